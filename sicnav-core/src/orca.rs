@@ -1,0 +1,1 @@
+//! ORCA geometry (filled in by the simulator work).

@@ -1,0 +1,7 @@
+//! One module per subcommand; each owns its arguments and its `run`.
+pub mod bench_solve;
+pub mod corridor;
+pub mod eval_tracking;
+pub mod orca_step;
+pub mod plan;
+pub mod solve;
