@@ -7,6 +7,7 @@
 //!   [`real::Real`].
 #![warn(missing_docs)]
 
+pub mod nav;
 pub mod orca;
 pub mod real;
 
