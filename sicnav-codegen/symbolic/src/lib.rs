@@ -1,0 +1,1 @@
+//! Symbolic engine of the sicnav code generator.
