@@ -7,8 +7,11 @@
 //!   [`real::Real`].
 #![warn(missing_docs)]
 
+pub mod config;
+pub mod layout;
 pub mod nav;
 pub mod orca;
+pub mod problem;
 pub mod real;
 
 pub use real::Real;

@@ -1,0 +1,473 @@
+//! Model configs (`models/*.toml`): one file per generated solver variant.
+//!
+//! Sizes (`[sizes]`) are fixed at code-generation time; everything else is a
+//! default for a runtime parameter that the MPC loop packs every cycle.
+//! Unknown keys are rejected and every value is validated before anything is
+//! generated; errors name the file and the field.
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// Which NLP a model describes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Formulation {
+    /// The bilevel SICNav MPC: `n_orca` humans predicted by ORCA (KKT lower level).
+    Sicnav,
+    /// The non-interactive baseline: every human at constant velocity.
+    Cvmm,
+}
+
+/// A whole model file.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ModelConfig {
+    /// Model name (must equal the file stem; a Rust identifier).
+    pub name: String,
+    /// Formulation.
+    pub formulation: Formulation,
+    /// One-line description.
+    #[serde(default)]
+    pub description: String,
+    /// Sizes fixed at code generation.
+    pub sizes: Sizes,
+    /// Robot model and limits.
+    #[serde(default)]
+    pub robot: Robot,
+    /// ORCA lower level.
+    #[serde(default)]
+    pub orca: Orca,
+    /// Clearance constraints.
+    #[serde(default)]
+    pub clearance: Clearance,
+    /// Cost weights and soft-constraint penalties.
+    #[serde(default)]
+    pub weights: Weights,
+    /// Solver settings.
+    #[serde(default)]
+    pub solver: SolverSettings,
+}
+
+/// Sizes fixed at code-generation time.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Sizes {
+    /// Number of MPC steps `K`.
+    pub horizon: usize,
+    /// Step length (s).
+    pub dt: f64,
+    /// Humans predicted with ORCA (bilevel).
+    pub n_orca: usize,
+    /// Humans predicted at constant velocity.
+    pub n_cv: usize,
+    /// Static line-segment slots.
+    pub n_seg: usize,
+}
+
+/// Robot model and limits.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Robot {
+    /// Disc radius (m).
+    pub radius: f64,
+    /// Maximum forward speed (m/s).
+    pub v_max: f64,
+    /// Minimum speed (m/s, <= 0; reverse limit).
+    pub v_min: f64,
+    /// Maximum angular rate (rad/s).
+    pub omega_max: f64,
+    /// Maximum acceleration (m/s^2).
+    pub accel_max: f64,
+    /// Maximum deceleration (m/s^2, positive).
+    pub decel_max: f64,
+    /// Maximum angular acceleration (rad/s^2).
+    pub omega_dot_max: f64,
+    /// Preferred speed along the reference path (m/s).
+    pub pref_speed: f64,
+}
+
+impl Default for Robot {
+    fn default() -> Self {
+        Robot {
+            radius: 0.25,
+            v_max: 0.95,
+            v_min: -0.2,
+            omega_max: 1.047,
+            accel_max: 0.5,
+            decel_max: 1.5,
+            omega_dot_max: 4.0,
+            pref_speed: 0.9,
+        }
+    }
+}
+
+/// ORCA lower level (and intent estimation).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Orca {
+    /// Agent time horizon `tau` (s).
+    pub time_horizon: f64,
+    /// Obstacle time horizon (s).
+    pub time_horizon_obst: f64,
+    /// Share of the avoidance each human assumes it takes (RVO2: 0.5).
+    pub responsibility: f64,
+    /// Weight `w_xi` of the squared slack `xi` relaxing the agent half-planes.
+    pub slack_weight: f64,
+    /// Margin added to every radius in the half-planes (m).
+    pub radius_margin: f64,
+    /// Maximum human speed `v_max_h` (m/s).
+    pub human_max_speed: f64,
+    /// Intent horizon: goal `g = p + T_intent v` (s).
+    pub intent_horizon: f64,
+    /// Default human radius when a track has none (m).
+    pub human_radius: f64,
+}
+
+impl Default for Orca {
+    fn default() -> Self {
+        Orca {
+            time_horizon: 2.0,
+            time_horizon_obst: 0.5,
+            responsibility: 0.5,
+            slack_weight: 1.0,
+            radius_margin: 0.01,
+            human_max_speed: 1.5,
+            intent_horizon: 2.0,
+            human_radius: 0.3,
+        }
+    }
+}
+
+/// Clearance constraints of the upper level.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Clearance {
+    /// Extra distance kept to humans beyond the radii (m).
+    pub human_margin: f64,
+    /// Extra distance kept to segments beyond the robot radius (m).
+    pub segment_margin: f64,
+    /// Humans farther than this from the robot are ignored (m).
+    pub human_range: f64,
+}
+
+impl Default for Clearance {
+    fn default() -> Self {
+        Clearance {
+            human_margin: 0.02,
+            segment_margin: 0.05,
+            human_range: 8.0,
+        }
+    }
+}
+
+/// Cost weights.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Weights {
+    /// Reference position tracking.
+    pub position: f64,
+    /// Multiplier of the position weight at the last step.
+    pub terminal_factor: f64,
+    /// Longitudinal acceleration.
+    pub v_dot: f64,
+    /// Angular rate.
+    pub omega: f64,
+    /// Angular acceleration.
+    pub omega_dot: f64,
+    /// Linear (exact, L1) penalty on clearance slacks.
+    pub slack_l1: f64,
+    /// Quadratic penalty on clearance slacks.
+    pub slack_l2: f64,
+}
+
+impl Default for Weights {
+    fn default() -> Self {
+        Weights {
+            position: 1.0,
+            terminal_factor: 100.0,
+            v_dot: 0.1,
+            omega: 0.1,
+            omega_dot: 0.01,
+            slack_l1: 1.0e3,
+            slack_l2: 1.0e4,
+        }
+    }
+}
+
+/// Interior-point solver settings.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SolverSettings {
+    /// Tolerance on primal infeasibility (max norm).
+    pub tol_primal: f64,
+    /// Tolerance on scaled dual infeasibility (max norm).
+    pub tol_dual: f64,
+    /// Final complementarity relaxation `tau` of the lower levels (`lambda_i g_i = tau`).
+    pub tau_final: f64,
+    /// Final barrier parameter.
+    pub mu_final: f64,
+    /// Initial barrier parameter on a cold start.
+    pub mu_init: f64,
+    /// Initial barrier parameter on a warm start.
+    pub mu_init_warm: f64,
+    /// Iteration cap.
+    pub max_iter: usize,
+    /// Wall-clock deadline per solve (s).
+    pub deadline_s: f64,
+}
+
+impl Default for SolverSettings {
+    fn default() -> Self {
+        SolverSettings {
+            tol_primal: 1e-8,
+            tol_dual: 1e-6,
+            tau_final: 1e-8,
+            mu_final: 1e-8,
+            mu_init: 1e-1,
+            mu_init_warm: 1e-3,
+            max_iter: 200,
+            deadline_s: 0.1,
+        }
+    }
+}
+
+/// A config error: file, field, what is wrong. Displays as one line.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{file}: {field}: {message}")]
+pub struct ConfigError {
+    /// The file (or `<string>`).
+    pub file: String,
+    /// The dotted field name (or `document` for syntax errors).
+    pub field: String,
+    /// What is wrong.
+    pub message: String,
+}
+
+impl ModelConfig {
+    /// Parses and validates a model file.
+    pub fn from_file(path: &Path) -> Result<ModelConfig, ConfigError> {
+        let file = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|e| ConfigError {
+            file: file.clone(),
+            field: "document".into(),
+            message: format!("cannot read: {e}"),
+        })?;
+        let cfg = Self::from_str_named(&text, &file)?;
+        let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or("");
+        if cfg.name != stem {
+            return Err(ConfigError {
+                file,
+                field: "name".into(),
+                message: format!("must equal the file name `{stem}` (got `{}`)", cfg.name),
+            });
+        }
+        Ok(cfg)
+    }
+
+    /// Parses and validates a model document; `file` names it in errors.
+    pub fn from_str_named(text: &str, file: &str) -> Result<ModelConfig, ConfigError> {
+        let cfg: ModelConfig = toml::from_str(text).map_err(|e| {
+            // toml's message is multi-line (with a snippet); keep one line.
+            let msg = e.message().replace('\n', " ");
+            let field = match e.span() {
+                Some(span) => {
+                    let line = text[..span.start.min(text.len())].matches('\n').count() + 1;
+                    format!("line {line}")
+                }
+                None => "document".into(),
+            };
+            ConfigError {
+                file: file.to_string(),
+                field,
+                message: msg,
+            }
+        })?;
+        cfg.validate().map_err(|(field, message)| ConfigError {
+            file: file.to_string(),
+            field,
+            message,
+        })?;
+        Ok(cfg)
+    }
+
+    /// Checks every value; returns `(field, message)` of the first problem.
+    pub fn validate(&self) -> Result<(), (String, String)> {
+        fn pos(field: &str, v: f64) -> Result<(), (String, String)> {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err((field.into(), format!("must be a finite number > 0 (got {v})")))
+            }
+        }
+        fn nonneg(field: &str, v: f64) -> Result<(), (String, String)> {
+            if v.is_finite() && v >= 0.0 {
+                Ok(())
+            } else {
+                Err((field.into(), format!("must be a finite number >= 0 (got {v})")))
+            }
+        }
+        let ident_ok = !self.name.is_empty()
+            && self
+                .name
+                .chars()
+                .all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '_')
+            && !self.name.starts_with(|c: char| c.is_ascii_digit());
+        if !ident_ok {
+            return Err((
+                "name".into(),
+                format!("must be a lower-case identifier (got `{}`)", self.name),
+            ));
+        }
+        let s = &self.sizes;
+        if s.horizon == 0 || s.horizon > 64 {
+            return Err((
+                "sizes.horizon".into(),
+                format!("must be in 1..=64 (got {})", s.horizon),
+            ));
+        }
+        pos("sizes.dt", s.dt)?;
+        match self.formulation {
+            Formulation::Sicnav => {
+                if s.n_orca == 0 {
+                    return Err((
+                        "sizes.n_orca".into(),
+                        "must be >= 1 for the sicnav formulation (got 0)".into(),
+                    ));
+                }
+            }
+            Formulation::Cvmm => {
+                if s.n_orca != 0 {
+                    return Err((
+                        "sizes.n_orca".into(),
+                        format!("must be 0 for the cvmm formulation (got {})", s.n_orca),
+                    ));
+                }
+            }
+        }
+        if s.n_orca > 12 || s.n_cv > 32 || s.n_seg > 32 {
+            return Err((
+                "sizes".into(),
+                format!(
+                    "too large: n_orca <= 12, n_cv <= 32, n_seg <= 32 (got {}, {}, {})",
+                    s.n_orca, s.n_cv, s.n_seg
+                ),
+            ));
+        }
+        let r = &self.robot;
+        pos("robot.radius", r.radius)?;
+        pos("robot.v_max", r.v_max)?;
+        if !(r.v_min.is_finite() && r.v_min <= 0.0) {
+            return Err((
+                "robot.v_min".into(),
+                format!("must be a finite number <= 0 (got {})", r.v_min),
+            ));
+        }
+        pos("robot.omega_max", r.omega_max)?;
+        pos("robot.accel_max", r.accel_max)?;
+        pos("robot.decel_max", r.decel_max)?;
+        pos("robot.omega_dot_max", r.omega_dot_max)?;
+        pos("robot.pref_speed", r.pref_speed)?;
+        if r.pref_speed > r.v_max {
+            return Err((
+                "robot.pref_speed".into(),
+                format!("must be <= robot.v_max = {} (got {})", r.v_max, r.pref_speed),
+            ));
+        }
+        let o = &self.orca;
+        pos("orca.time_horizon", o.time_horizon)?;
+        pos("orca.time_horizon_obst", o.time_horizon_obst)?;
+        if !(o.responsibility > 0.0 && o.responsibility <= 1.0) {
+            return Err((
+                "orca.responsibility".into(),
+                format!("must be in (0, 1] (got {})", o.responsibility),
+            ));
+        }
+        pos("orca.slack_weight", o.slack_weight)?;
+        nonneg("orca.radius_margin", o.radius_margin)?;
+        pos("orca.human_max_speed", o.human_max_speed)?;
+        pos("orca.intent_horizon", o.intent_horizon)?;
+        pos("orca.human_radius", o.human_radius)?;
+        let c = &self.clearance;
+        nonneg("clearance.human_margin", c.human_margin)?;
+        nonneg("clearance.segment_margin", c.segment_margin)?;
+        pos("clearance.human_range", c.human_range)?;
+        let w = &self.weights;
+        pos("weights.position", w.position)?;
+        pos("weights.terminal_factor", w.terminal_factor)?;
+        nonneg("weights.v_dot", w.v_dot)?;
+        nonneg("weights.omega", w.omega)?;
+        nonneg("weights.omega_dot", w.omega_dot)?;
+        pos("weights.slack_l1", w.slack_l1)?;
+        pos("weights.slack_l2", w.slack_l2)?;
+        let v = &self.solver;
+        pos("solver.tol_primal", v.tol_primal)?;
+        pos("solver.tol_dual", v.tol_dual)?;
+        pos("solver.tau_final", v.tau_final)?;
+        pos("solver.mu_final", v.mu_final)?;
+        pos("solver.mu_init", v.mu_init)?;
+        pos("solver.mu_init_warm", v.mu_init_warm)?;
+        if v.max_iter == 0 {
+            return Err(("solver.max_iter".into(), "must be >= 1 (got 0)".into()));
+        }
+        pos("solver.deadline_s", v.deadline_s)?;
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const OK: &str = r#"
+name = "m"
+formulation = "sicnav"
+[sizes]
+horizon = 8
+dt = 0.25
+n_orca = 2
+n_cv = 2
+n_seg = 4
+"#;
+
+    #[test]
+    fn parses_with_defaults() {
+        let c = ModelConfig::from_str_named(OK, "m.toml").unwrap();
+        assert_eq!(c.sizes.n_orca, 2);
+        assert_eq!(c.robot, Robot::default());
+    }
+
+    #[test]
+    fn unknown_key_is_rejected_with_line() {
+        let bad = OK.replace("n_seg = 4", "n_seg = 4\nn_sgment = 3");
+        let e = ModelConfig::from_str_named(&bad, "m.toml").unwrap_err();
+        assert_eq!(e.field, "line 10");
+        assert!(e.message.contains("n_sgment"), "{e}");
+        assert!(!e.to_string().contains('\n'));
+    }
+
+    #[test]
+    fn bad_values_name_the_field() {
+        let cases = [
+            ("horizon = 8", "horizon = 0", "sizes.horizon"),
+            ("n_orca = 2", "n_orca = 0", "sizes.n_orca"),
+            ("dt = 0.25", "dt = -0.25", "sizes.dt"),
+        ];
+        for (from, to, field) in cases {
+            let e = ModelConfig::from_str_named(&OK.replace(from, to), "m.toml").unwrap_err();
+            assert_eq!(e.field, field, "{e}");
+            assert!(e.to_string().starts_with("m.toml: "));
+        }
+        let e = ModelConfig::from_str_named(
+            &format!("{OK}\n[robot]\nradius = -1.0\n"),
+            "m.toml",
+        )
+        .unwrap_err();
+        assert_eq!(e.field, "robot.radius");
+    }
+
+    #[test]
+    fn cvmm_needs_no_orca_humans() {
+        let c = OK.replace("\"sicnav\"", "\"cvmm\"");
+        let e = ModelConfig::from_str_named(&c, "m.toml").unwrap_err();
+        assert_eq!(e.field, "sizes.n_orca");
+    }
+}

@@ -1,0 +1,281 @@
+//! Index layout of a model's decision variables and parameters.
+//!
+//! The code generator, the generated tables and the runtime all derive their
+//! indices from this one place.
+//!
+//! ## Decision variables `x`
+//! `[x_0 (7), h_0^j (4) for each ORCA human j]`, then for every step
+//! `t = 0..K`: `[u_t (2), (xi_t^j (1), lambda_t^j (m)) for each j,
+//! sigma_{t+1} (n_coll), x_{t+1} (7), h_{t+1}^j (4) for each j]`.
+//! `x_t = (x, y, theta, v, omega, v_dot, omega_dot)`, `h = (px, py, vx, vy)`,
+//! `lambda` are the lower-level multipliers (order: robot, other ORCA humans,
+//! segments, speed, `xi >= 0`), `sigma` the clearance slacks (order: ORCA
+//! humans, constant-velocity humans, segments).
+//!
+//! ## Parameters `p`
+//! A common block (see [`Common`]) followed by one block of
+//! [`STAGE_PARAMS`] per step: `[ref_x, ref_y, w_pos, t_next]`.
+use crate::config::ModelConfig;
+
+/// Robot state size.
+pub const NX_ROBOT: usize = 7;
+/// Robot input size.
+pub const NU: usize = 2;
+/// Human state size.
+pub const NH: usize = 4;
+/// Parameters per ORCA human slot: `h0 (4), radius, goal (2), speed, active`.
+pub const ORCA_SLOT_PARAMS: usize = 9;
+/// Parameters per constant-velocity human slot: `p0 (2), v0 (2), radius, active`.
+pub const CV_SLOT_PARAMS: usize = 6;
+/// Parameters per segment slot: `a (2), b (2), active`.
+pub const SEG_SLOT_PARAMS: usize = 5;
+/// Per-step parameters: `ref (2), w_pos, t_next`.
+pub const STAGE_PARAMS: usize = 4;
+
+/// Offsets of the scalar parameters of the common block (after the slots).
+#[allow(missing_docs)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Common {
+    pub x0: usize,
+    pub orca_slots: usize,
+    pub cv_slots: usize,
+    pub seg_slots: usize,
+    pub robot_radius: usize,
+    pub v_min: usize,
+    pub v_max: usize,
+    pub omega_max: usize,
+    pub accel_max: usize,
+    pub decel_max: usize,
+    pub omega_dot_max: usize,
+    pub inv_tau: usize,
+    pub inv_tau_obst: usize,
+    pub responsibility: usize,
+    pub slack_weight: usize,
+    pub radius_margin: usize,
+    pub human_max_speed: usize,
+    /// Complementarity relaxation `tau` (`lambda_i g_i = tau`), set by the solver.
+    pub tau_relax: usize,
+    pub human_margin: usize,
+    pub segment_margin: usize,
+    pub w_v_dot: usize,
+    pub w_omega: usize,
+    pub w_omega_dot: usize,
+    pub slack_l1: usize,
+    pub slack_l2: usize,
+    /// Size of the common block.
+    pub len: usize,
+}
+
+/// Variable and parameter layout of one model.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Layout {
+    /// Horizon `K`.
+    pub horizon: usize,
+    /// ORCA humans.
+    pub n_orca: usize,
+    /// Constant-velocity humans.
+    pub n_cv: usize,
+    /// Segment slots.
+    pub n_seg: usize,
+    /// Lower-level constraints (= multipliers) per ORCA human and step.
+    pub n_ll: usize,
+    /// Clearance constraints per step.
+    pub n_coll: usize,
+    /// Variables of the initial block `[x_0, h_0^j]`.
+    pub n_init: usize,
+    /// Variables added per step.
+    pub n_step: usize,
+    /// Total decision variables.
+    pub n_x: usize,
+    /// Common parameter offsets.
+    pub common: Common,
+    /// Total parameters.
+    pub n_p: usize,
+}
+
+impl Layout {
+    /// The layout of a model.
+    pub fn new(cfg: &ModelConfig) -> Layout {
+        Self::from_sizes(
+            cfg.sizes.horizon,
+            cfg.sizes.n_orca,
+            cfg.sizes.n_cv,
+            cfg.sizes.n_seg,
+        )
+    }
+
+    /// The layout for explicit sizes.
+    pub fn from_sizes(horizon: usize, n_orca: usize, n_cv: usize, n_seg: usize) -> Layout {
+        let n_ll = if n_orca > 0 { n_orca + n_seg + 2 } else { 0 };
+        let n_coll = n_orca + n_cv + n_seg;
+        let n_init = NX_ROBOT + NH * n_orca;
+        let n_step = NU + n_orca * (1 + n_ll) + n_coll + NX_ROBOT + NH * n_orca;
+        let n_x = n_init + horizon * n_step;
+        let mut k = 0;
+        let mut take = |n: usize| {
+            let o = k;
+            k += n;
+            o
+        };
+        let x0 = take(NX_ROBOT);
+        let orca_slots = take(ORCA_SLOT_PARAMS * n_orca);
+        let cv_slots = take(CV_SLOT_PARAMS * n_cv);
+        let seg_slots = take(SEG_SLOT_PARAMS * n_seg);
+        let common = Common {
+            x0,
+            orca_slots,
+            cv_slots,
+            seg_slots,
+            robot_radius: take(1),
+            v_min: take(1),
+            v_max: take(1),
+            omega_max: take(1),
+            accel_max: take(1),
+            decel_max: take(1),
+            omega_dot_max: take(1),
+            inv_tau: take(1),
+            inv_tau_obst: take(1),
+            responsibility: take(1),
+            slack_weight: take(1),
+            radius_margin: take(1),
+            human_max_speed: take(1),
+            tau_relax: take(1),
+            human_margin: take(1),
+            segment_margin: take(1),
+            w_v_dot: take(1),
+            w_omega: take(1),
+            w_omega_dot: take(1),
+            slack_l1: take(1),
+            slack_l2: take(1),
+            len: 0,
+        };
+        let len = k;
+        let common = Common { len, ..common };
+        Layout {
+            horizon,
+            n_orca,
+            n_cv,
+            n_seg,
+            n_ll,
+            n_coll,
+            n_init,
+            n_step,
+            n_x,
+            common,
+            n_p: len + STAGE_PARAMS * horizon,
+        }
+    }
+
+    /// Index of robot state `x_t` (t in 0..=K).
+    pub fn x(&self, t: usize) -> usize {
+        if t == 0 {
+            0
+        } else {
+            self.n_init + (t - 1) * self.n_step + self.n_step - NX_ROBOT - NH * self.n_orca
+        }
+    }
+    /// Index of human state `h_t^j` (t in 0..=K).
+    pub fn h(&self, j: usize, t: usize) -> usize {
+        if t == 0 {
+            NX_ROBOT + NH * j
+        } else {
+            self.x(t) + NX_ROBOT + NH * j
+        }
+    }
+    /// Index of input `u_t` (t in 0..K).
+    pub fn u(&self, t: usize) -> usize {
+        self.n_init + t * self.n_step
+    }
+    /// Index of slack `xi_t^j`.
+    pub fn xi(&self, j: usize, t: usize) -> usize {
+        self.u(t) + NU + j * (1 + self.n_ll)
+    }
+    /// Index of the first multiplier `lambda_t^j[0]`.
+    pub fn lam(&self, j: usize, t: usize) -> usize {
+        self.xi(j, t) + 1
+    }
+    /// Index of the first clearance slack of step t+1 (t in 0..K).
+    pub fn sigma(&self, t: usize) -> usize {
+        self.u(t) + NU + self.n_orca * (1 + self.n_ll)
+    }
+    /// Offset of ORCA human slot j's parameters.
+    pub fn p_orca(&self, j: usize) -> usize {
+        self.common.orca_slots + ORCA_SLOT_PARAMS * j
+    }
+    /// Offset of constant-velocity slot k's parameters.
+    pub fn p_cv(&self, k: usize) -> usize {
+        self.common.cv_slots + CV_SLOT_PARAMS * k
+    }
+    /// Offset of segment slot s's parameters.
+    pub fn p_seg(&self, s: usize) -> usize {
+        self.common.seg_slots + SEG_SLOT_PARAMS * s
+    }
+    /// Offset of step t's parameters (t in 0..K).
+    pub fn p_stage(&self, t: usize) -> usize {
+        self.common.len + STAGE_PARAMS * t
+    }
+
+    /// Size of the stage kernel's local variable vector:
+    /// `[x_t, u_t, x_{t+1}, (h_t^j, h_{t+1}^j, xi^j, lambda^j) for each j, sigma]`.
+    pub fn stage_local_len(&self) -> usize {
+        2 * NX_ROBOT + NU + self.n_orca * (2 * NH + 1 + self.n_ll) + self.n_coll
+    }
+
+    /// The global indices of the stage kernel's local variables at step t.
+    pub fn stage_var_map(&self, t: usize) -> Vec<usize> {
+        let mut m = Vec::with_capacity(self.stage_local_len());
+        m.extend(self.x(t)..self.x(t) + NX_ROBOT);
+        m.extend(self.u(t)..self.u(t) + NU);
+        m.extend(self.x(t + 1)..self.x(t + 1) + NX_ROBOT);
+        for j in 0..self.n_orca {
+            m.extend(self.h(j, t)..self.h(j, t) + NH);
+            m.extend(self.h(j, t + 1)..self.h(j, t + 1) + NH);
+            m.push(self.xi(j, t));
+            m.extend(self.lam(j, t)..self.lam(j, t) + self.n_ll);
+        }
+        m.extend(self.sigma(t)..self.sigma(t) + self.n_coll);
+        m
+    }
+
+    /// The global indices of the stage kernel's local parameters at step t:
+    /// the common block, then step t's block.
+    pub fn stage_par_map(&self, t: usize) -> Vec<usize> {
+        let mut m: Vec<usize> = (0..self.common.len).collect();
+        m.extend(self.p_stage(t)..self.p_stage(t) + STAGE_PARAMS);
+        m
+    }
+
+    /// The global indices of the initial kernel's variables `[x_0, h_0^j]`.
+    pub fn init_var_map(&self) -> Vec<usize> {
+        (0..self.n_init).collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_variable_has_exactly_one_home() {
+        for (k, no, ncv, ns) in [(8, 2, 4, 8), (3, 1, 0, 0), (5, 0, 6, 2), (4, 3, 1, 1)] {
+            let l = Layout::from_sizes(k, no, ncv, ns);
+            let mut seen = vec![0u32; l.n_x];
+            for i in l.init_var_map() {
+                seen[i] += 1;
+            }
+            for t in 0..k {
+                let m = l.stage_var_map(t);
+                assert_eq!(m.len(), l.stage_local_len());
+                // each stage owns u_t, xi, lambda, sigma and x_{t+1}, h_{t+1}
+                for &i in &m[NX_ROBOT..] {
+                    if !(l.h(0, t)..l.h(0, t) + NH * no).contains(&i) {
+                        seen[i] += 1;
+                    }
+                }
+            }
+            // h_t is owned by stage t-1 (as h_{t+1}) or by the initial block (t = 0)
+            assert!(seen.iter().all(|&c| c == 1), "{k} {no} {ncv} {ns}: {seen:?}");
+            assert_eq!(l.x(k) + NX_ROBOT + NH * no, l.n_x);
+        }
+    }
+}
