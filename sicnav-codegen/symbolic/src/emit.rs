@@ -1,0 +1,322 @@
+//! Rust emitter: straight-line, CSE'd functions over slices.
+//!
+//! Each DAG node used more than once (or used by a selection: `if_else`,
+//! `min`, `max`, a comparison) becomes a `let tK = ...;` temporary; a node
+//! used once by arithmetic is written inline into its user as long as the
+//! inline expression stays small (at most [`INLINE_SIZE`] operations), so the
+//! code reads like the formula without deep nesting. Parentheses are emitted
+//! only where Rust precedence needs them, never re-associating anything, so
+//! the evaluation order (and every rounding) is the interpreter's.
+//!
+//! | node | emitted |
+//! |---|---|
+//! | constant | shortest round-trip literal (`{:?}`), `f64::NAN`, `f64::INFINITY` |
+//! | `x[i]`, `p[i]` | `x[i]`, `p[i]` |
+//! | `a + b`, `a - b`, `a * b`, `a / b`, `-a` | the operator |
+//! | `sqrt`, `sin`, `cos`, `exp`, `abs`, `powi` | the `f64` method |
+//! | `min(a, b)` | `if b < a { b } else { a }` |
+//! | `max(a, b)` | `if b > a { b } else { a }` |
+//! | `a < b`, `a <= b` | `if a < b { 1.0 } else { 0.0 }` |
+//! | `if_else(c, a, b)` | `if c != 0.0 { a } else { b }` (`if a < b { .. }` when `c` is a comparison used only there) |
+use crate::function::Function;
+use crate::graph::{BinOp, Node, UnOp};
+use proc_macro2::TokenStream;
+use std::fmt::Write;
+use std::str::FromStr;
+
+/// Largest number of operations written inline into one expression.
+pub const INLINE_SIZE: u32 = 6;
+
+const P_ADD: u8 = 1;
+const P_MUL: u8 = 2;
+const P_NEG: u8 = 3;
+const P_ATOM: u8 = 4;
+
+/// An `f64` literal that reads back to exactly `v`, with its precedence.
+fn literal(v: f64) -> (String, u8) {
+    if v.is_nan() {
+        ("f64::NAN".into(), P_ATOM)
+    } else if v.is_infinite() {
+        if v > 0.0 {
+            ("f64::INFINITY".into(), P_ATOM)
+        } else {
+            ("f64::NEG_INFINITY".into(), P_ATOM)
+        }
+    } else if v.is_sign_negative() {
+        (format!("-{:?}", -v), P_NEG)
+    } else {
+        (format!("{v:?}"), P_ATOM)
+    }
+}
+
+/// `v` as a Rust `f64` literal expression (round-trip exact).
+pub fn f64_literal(v: f64) -> String {
+    literal(v).0
+}
+
+fn wrap(e: &(String, u8), need: u8) -> String {
+    if e.1 < need {
+        format!("({})", e.0)
+    } else {
+        e.0.clone()
+    }
+}
+
+#[derive(Clone, Copy, PartialEq)]
+enum Use {
+    /// Not referenced by any node.
+    None,
+    /// Exactly one reference, by an arithmetic node (may be inlined).
+    Arith,
+    /// Exactly one reference, as the condition of an `if_else`.
+    Cond,
+    /// Anything else.
+    Other,
+}
+
+/// Writes the body statements of `f` into `body`.
+fn body(f: &Function, body: &mut String) {
+    let n = f.nodes.len();
+    let uses = f.use_counts();
+    let mut kind = vec![Use::None; n];
+    for node in &f.nodes {
+        let arith = matches!(node, Node::Un(..) | Node::Powi(..))
+            || matches!(node, Node::Bin(op, ..) if matches!(op, BinOp::Add | BinOp::Sub | BinOp::Mul | BinOp::Div));
+        for (pos, c) in node.children().enumerate() {
+            let c = c as usize;
+            kind[c] = if uses[c] != 1 {
+                Use::Other
+            } else if arith {
+                Use::Arith
+            } else if matches!(node, Node::IfElse(..)) && pos == 0 {
+                Use::Cond
+            } else {
+                Use::Other
+            };
+        }
+    }
+    let mut out_of: Vec<Vec<usize>> = vec![Vec::new(); n];
+    for (k, &o) in f.outputs.iter().enumerate() {
+        out_of[o as usize].push(k);
+        kind[o as usize] = Use::Other;
+    }
+    // Expression text, precedence and inline size of each node.
+    let mut repr: Vec<(String, u8)> = vec![(String::new(), 0); n];
+    let mut size = vec![0u32; n];
+    let mut n_tmp = 0usize;
+    for i in 0..n {
+        let node = f.nodes[i];
+        let r = |j: u32| &repr[j as usize];
+        let (mut e, s): ((String, u8), u32) = match node {
+            Node::Const(b) => (literal(f64::from_bits(b)), 0),
+            Node::X(j) => ((format!("x[{j}]"), P_ATOM), 0),
+            Node::P(j) => ((format!("p[{j}]"), P_ATOM), 0),
+            Node::Un(op, a) => {
+                let s = 1 + size[a as usize];
+                let e = match op {
+                    UnOp::Neg => (format!("-{}", wrap(r(a), P_NEG)), P_NEG),
+                    UnOp::Sqrt => (format!("{}.sqrt()", wrap(r(a), P_ATOM)), P_ATOM),
+                    UnOp::Sin => (format!("{}.sin()", wrap(r(a), P_ATOM)), P_ATOM),
+                    UnOp::Cos => (format!("{}.cos()", wrap(r(a), P_ATOM)), P_ATOM),
+                    UnOp::Exp => (format!("{}.exp()", wrap(r(a), P_ATOM)), P_ATOM),
+                    UnOp::Abs => (format!("{}.abs()", wrap(r(a), P_ATOM)), P_ATOM),
+                };
+                (e, s)
+            }
+            Node::Powi(a, k) => (
+                (format!("{}.powi({k})", wrap(r(a), P_ATOM)), P_ATOM),
+                1 + size[a as usize],
+            ),
+            Node::Bin(op, a, b) => {
+                let s = 1 + size[a as usize] + size[b as usize];
+                let e = match op {
+                    BinOp::Add => (
+                        format!("{} + {}", wrap(r(a), P_ADD), wrap(r(b), P_MUL)),
+                        P_ADD,
+                    ),
+                    BinOp::Sub => (
+                        format!("{} - {}", wrap(r(a), P_ADD), wrap(r(b), P_MUL)),
+                        P_ADD,
+                    ),
+                    BinOp::Mul => (
+                        format!("{} * {}", wrap(r(a), P_MUL), wrap(r(b), P_NEG)),
+                        P_MUL,
+                    ),
+                    BinOp::Div => (
+                        format!("{} / {}", wrap(r(a), P_MUL), wrap(r(b), P_NEG)),
+                        P_MUL,
+                    ),
+                    // Operands of selections are atoms (temporaries, inputs, literals).
+                    BinOp::Min => (
+                        format!("if {1} < {0} {{ {1} }} else {{ {0} }}", r(a).0, r(b).0),
+                        0,
+                    ),
+                    BinOp::Max => (
+                        format!("if {1} > {0} {{ {1} }} else {{ {0} }}", r(a).0, r(b).0),
+                        0,
+                    ),
+                    BinOp::Lt | BinOp::Le => {
+                        let o = if op == BinOp::Lt { "<" } else { "<=" };
+                        if kind[i] == Use::Cond {
+                            (format!("{} {o} {}", r(a).0, r(b).0), 0)
+                        } else {
+                            (
+                                format!("if {} {o} {} {{ 1.0 }} else {{ 0.0 }}", r(a).0, r(b).0),
+                                0,
+                            )
+                        }
+                    }
+                };
+                (e, s)
+            }
+            Node::IfElse(c, a, b) => {
+                let cond = if kind[c as usize] == Use::Cond
+                    && matches!(f.nodes[c as usize], Node::Bin(BinOp::Lt | BinOp::Le, ..))
+                {
+                    r(c).0.clone()
+                } else {
+                    format!("{} != 0.0", r(c).0)
+                };
+                (
+                    (
+                        format!("if {cond} {{ {} }} else {{ {} }}", r(a).0, r(b).0),
+                        0,
+                    ),
+                    0,
+                )
+            }
+        };
+        let atom = matches!(node, Node::Const(_) | Node::X(_) | Node::P(_));
+        let is_cmp_cond =
+            kind[i] == Use::Cond && matches!(node, Node::Bin(BinOp::Lt | BinOp::Le, ..));
+        let inline = atom || is_cmp_cond || (kind[i] == Use::Arith && e.1 > 0 && s <= INLINE_SIZE);
+        if !out_of[i].is_empty() && !atom && out_of[i].len() == 1 && uses[i] == 1 {
+            // Used only as one output: assign directly.
+            let _ = writeln!(body, "out[{}] = {};", out_of[i][0], e.0);
+            continue;
+        }
+        if !inline {
+            let t = format!("t{n_tmp}");
+            n_tmp += 1;
+            let _ = writeln!(body, "let {t} = {};", e.0);
+            e = (t, P_ATOM);
+            size[i] = 0;
+        } else {
+            size[i] = s;
+        }
+        for &k in &out_of[i] {
+            let _ = writeln!(body, "out[{k}] = {};", e.0);
+        }
+        repr[i] = e;
+    }
+}
+
+/// Emits `pub fn <name>(x: &[f64], p: &[f64], out: &mut [f64])` computing
+/// `out = f(x, p)` as straight-line code (see the module documentation).
+///
+/// Contract of the emitted function: `x.len() == f.n_x()`,
+/// `p.len() == f.n_p()`, `out.len() == f.n_out()` (a `debug_assert!`
+/// checks this; release builds index-check every access); every `out[k]` is
+/// written; no allocation, no dependency beyond `core` float methods of `std`.
+///
+/// # Panics
+/// If `name` is not a valid Rust identifier.
+pub fn emit_function(name: &str, f: &Function) -> TokenStream {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "/// `{name}`: `x: [f64; {}]`, `p: [f64; {}]` -> `out: [f64; {}]` ({} DAG nodes).",
+        f.n_x,
+        f.n_p,
+        f.n_out(),
+        f.node_count()
+    );
+    s.push_str(
+        "#[allow(clippy::approx_constant, clippy::excessive_precision, clippy::eq_op, \
+         clippy::too_many_lines, clippy::unreadable_literal, clippy::neg_multiply, \
+         clippy::suboptimal_flops, clippy::manual_clamp)]\n",
+    );
+    let _ = writeln!(
+        s,
+        "pub fn {name}(x: &[f64], p: &[f64], out: &mut [f64]) {{\n\
+         debug_assert!(x.len() == {} && p.len() == {} && out.len() == {}, \"{name}: wrong slice lengths\");",
+        f.n_x,
+        f.n_p,
+        f.n_out()
+    );
+    body(f, &mut s);
+    s.push_str("}\n");
+    TokenStream::from_str(&s)
+        .unwrap_or_else(|e| panic!("emit_function({name}): invalid Rust emitted: {e}"))
+}
+
+fn emit_const(name: &str, ty: &str, items: &[String]) -> TokenStream {
+    let s = format!(
+        "pub const {name}: [{ty}; {}] = [{}];",
+        items.len(),
+        items.join(", ")
+    );
+    TokenStream::from_str(&s).unwrap_or_else(|e| panic!("emit_const({name}): {e}"))
+}
+
+/// Emits `pub const <NAME>: [u32; N] = [...];`.
+///
+/// # Panics
+/// If `name` is not a valid Rust identifier.
+pub fn emit_const_u32(name: &str, v: &[u32]) -> TokenStream {
+    emit_const(
+        name,
+        "u32",
+        &v.iter().map(|x| x.to_string()).collect::<Vec<_>>(),
+    )
+}
+
+/// Emits `pub const <NAME>: [usize; N] = [...];`.
+///
+/// # Panics
+/// If `name` is not a valid Rust identifier.
+pub fn emit_const_usize(name: &str, v: &[usize]) -> TokenStream {
+    emit_const(
+        name,
+        "usize",
+        &v.iter().map(|x| x.to_string()).collect::<Vec<_>>(),
+    )
+}
+
+/// Emits `pub const <NAME>: [f64; N] = [...];` with round-trip exact literals.
+///
+/// # Panics
+/// If `name` is not a valid Rust identifier.
+pub fn emit_const_f64(name: &str, v: &[f64]) -> TokenStream {
+    emit_const(
+        name,
+        "f64",
+        &v.iter().map(|&x| f64_literal(x)).collect::<Vec<_>>(),
+    )
+}
+
+/// Formats `items` with `prettyplease`, after `header`.
+///
+/// Each line of `header` is written as a `//` comment (lines that already start
+/// with `//` are kept as they are); an empty header writes nothing.
+///
+/// # Panics
+/// If `items` is not a sequence of Rust items.
+pub fn format_file(header: &str, items: TokenStream) -> String {
+    let file: syn::File =
+        syn::parse2(items).unwrap_or_else(|e| panic!("format_file: not a Rust file: {e}"));
+    let mut s = String::new();
+    for line in header.lines() {
+        if line.starts_with("//") {
+            s.push_str(line);
+        } else if line.is_empty() {
+            s.push_str("//");
+        } else {
+            s.push_str("// ");
+            s.push_str(line);
+        }
+        s.push('\n');
+    }
+    s.push_str(&prettyplease::unparse(&file));
+    s
+}
