@@ -9,6 +9,7 @@
 
 pub mod config;
 pub mod layout;
+pub mod ldl;
 pub mod nav;
 pub mod orca;
 pub mod problem;

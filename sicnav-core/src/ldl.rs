@@ -1,0 +1,289 @@
+//! Sparse LDL^T factorisation of a symmetric quasi-definite matrix with a
+//! structure fixed in advance (the QDLDL algorithm: up-looking, guided by the
+//! elimination tree).
+//!
+//! The symbolic part ([`etree`]) runs once, in the code generator; its results
+//! (elimination tree and column counts) are constants of the generated model,
+//! so the runtime only runs [`LdlNumeric::factor`] and [`LdlNumeric::solve`],
+//! which never allocate.
+//!
+//! The matrix is given as its upper triangle in CSC form (`ap`, `ai`, `ax`),
+//! rows sorted within each column, every diagonal entry present.
+
+/// Marker of an elimination-tree root.
+pub const NONE: u32 = u32::MAX;
+
+/// Symbolic analysis error.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum SymbolicError {
+    /// An entry below the diagonal in the upper-triangular input.
+    NotUpperTriangular {
+        /// Row.
+        row: usize,
+        /// Column.
+        col: usize,
+    },
+    /// A column without its diagonal entry.
+    MissingDiagonal(usize),
+}
+
+/// Elimination tree and column counts of L for the upper triangle `(ap, ai)`.
+pub fn etree(n: usize, ap: &[u32], ai: &[u32]) -> Result<(Vec<u32>, Vec<u32>), SymbolicError> {
+    let mut work = vec![NONE; n];
+    let mut lnz = vec![0u32; n];
+    let mut tree = vec![NONE; n];
+    for j in 0..n {
+        work[j] = j as u32;
+        let (a, b) = (ap[j] as usize, ap[j + 1] as usize);
+        if !ai[a..b].iter().any(|&i| i as usize == j) {
+            return Err(SymbolicError::MissingDiagonal(j));
+        }
+        for &row in &ai[a..b] {
+            let mut i = row as usize;
+            if i > j {
+                return Err(SymbolicError::NotUpperTriangular { row: i, col: j });
+            }
+            while work[i] != j as u32 {
+                if tree[i] == NONE {
+                    tree[i] = j as u32;
+                }
+                lnz[i] += 1;
+                work[i] = j as u32;
+                i = tree[i] as usize;
+            }
+        }
+    }
+    Ok((tree, lnz))
+}
+
+/// Numeric LDL^T workspace for one fixed structure. Allocated once.
+#[derive(Clone, Debug)]
+pub struct LdlNumeric {
+    n: usize,
+    etree: Vec<u32>,
+    lp: Vec<usize>,
+    li: Vec<u32>,
+    lx: Vec<f64>,
+    d: Vec<f64>,
+    dinv: Vec<f64>,
+    y_marker: Vec<bool>,
+    y_idx: Vec<u32>,
+    elim: Vec<u32>,
+    next: Vec<usize>,
+    y_vals: Vec<f64>,
+}
+
+/// A factorisation failure: a zero (or non-finite) pivot.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ZeroPivot(pub usize);
+
+impl LdlNumeric {
+    /// Sizes the workspace from the symbolic results.
+    pub fn new(etree: &[u32], lnz: &[u32]) -> LdlNumeric {
+        let n = etree.len();
+        let mut lp = vec![0usize; n + 1];
+        for i in 0..n {
+            lp[i + 1] = lp[i] + lnz[i] as usize;
+        }
+        let nnz = lp[n];
+        LdlNumeric {
+            n,
+            etree: etree.to_vec(),
+            lp,
+            li: vec![0; nnz],
+            lx: vec![0.0; nnz],
+            d: vec![0.0; n],
+            dinv: vec![0.0; n],
+            y_marker: vec![false; n],
+            y_idx: vec![0; n],
+            elim: vec![0; n],
+            next: vec![0; n],
+            y_vals: vec![0.0; n],
+        }
+    }
+
+    /// Dimension.
+    pub fn n(&self) -> usize {
+        self.n
+    }
+
+    /// Non-zeros of L (strictly lower part).
+    pub fn l_nnz(&self) -> usize {
+        self.lp[self.n]
+    }
+
+    /// Factors the matrix; returns the number of positive pivots of D
+    /// (the inertia: positive count, the rest negative).
+    pub fn factor(&mut self, ap: &[u32], ai: &[u32], ax: &[f64]) -> Result<usize, ZeroPivot> {
+        let n = self.n;
+        for i in 0..n {
+            self.y_marker[i] = false;
+            self.y_vals[i] = 0.0;
+            self.d[i] = 0.0;
+            self.next[i] = self.lp[i];
+        }
+        let mut positive = 0;
+        for k in 0..n {
+            let mut nnz_y = 0usize;
+            for p in ap[k] as usize..ap[k + 1] as usize {
+                let b = ai[p] as usize;
+                if b == k {
+                    self.d[k] = ax[p];
+                    continue;
+                }
+                self.y_vals[b] = ax[p];
+                if !self.y_marker[b] {
+                    self.y_marker[b] = true;
+                    self.elim[0] = b as u32;
+                    let mut n_e = 1usize;
+                    let mut nx = self.etree[b];
+                    while nx != NONE && (nx as usize) < k {
+                        if self.y_marker[nx as usize] {
+                            break;
+                        }
+                        self.y_marker[nx as usize] = true;
+                        self.elim[n_e] = nx;
+                        n_e += 1;
+                        nx = self.etree[nx as usize];
+                    }
+                    while n_e > 0 {
+                        n_e -= 1;
+                        self.y_idx[nnz_y] = self.elim[n_e];
+                        nnz_y += 1;
+                    }
+                }
+            }
+            for i in (0..nnz_y).rev() {
+                let c = self.y_idx[i] as usize;
+                let tmp = self.next[c];
+                let yc = self.y_vals[c];
+                for j in self.lp[c]..tmp {
+                    self.y_vals[self.li[j] as usize] -= self.lx[j] * yc;
+                }
+                self.li[tmp] = k as u32;
+                let l = yc * self.dinv[c];
+                self.lx[tmp] = l;
+                self.d[k] -= yc * l;
+                self.next[c] += 1;
+                self.y_vals[c] = 0.0;
+                self.y_marker[c] = false;
+            }
+            let dk = self.d[k];
+            if dk == 0.0 || !dk.is_finite() {
+                return Err(ZeroPivot(k));
+            }
+            if dk > 0.0 {
+                positive += 1;
+            }
+            self.dinv[k] = 1.0 / dk;
+        }
+        Ok(positive)
+    }
+
+    /// Solves `L D L^T x = b` in place (after a successful [`Self::factor`]).
+    pub fn solve(&self, x: &mut [f64]) {
+        let n = self.n;
+        for i in 0..n {
+            let xi = x[i];
+            for j in self.lp[i]..self.lp[i + 1] {
+                x[self.li[j] as usize] -= self.lx[j] * xi;
+            }
+        }
+        for i in 0..n {
+            x[i] *= self.dinv[i];
+        }
+        for i in (0..n).rev() {
+            let mut s = x[i];
+            for j in self.lp[i]..self.lp[i + 1] {
+                s -= self.lx[j] * x[self.li[j] as usize];
+            }
+            x[i] = s;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Tiny deterministic generator (no dependency).
+    struct Lcg(u64);
+    impl Lcg {
+        fn next(&mut self) -> f64 {
+            self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            ((self.0 >> 11) as f64) / ((1u64 << 53) as f64)
+        }
+    }
+
+    fn to_upper_csc(dense: &[Vec<f64>]) -> (Vec<u32>, Vec<u32>, Vec<f64>) {
+        let n = dense.len();
+        let (mut ap, mut ai, mut ax) = (vec![0u32], vec![], vec![]);
+        for j in 0..n {
+            for (i, row) in dense.iter().enumerate().take(j + 1) {
+                if row[j] != 0.0 || i == j {
+                    ai.push(i as u32);
+                    ax.push(row[j]);
+                }
+            }
+            ap.push(ai.len() as u32);
+        }
+        (ap, ai, ax)
+    }
+
+    #[test]
+    fn solves_random_quasidefinite_systems() {
+        let mut r = Lcg(7);
+        for trial in 0..50 {
+            let n1 = 3 + trial % 7;
+            let n2 = 1 + trial % 4;
+            let n = n1 + n2;
+            let mut a = vec![vec![0.0; n]; n];
+            // [[P + I, J^T], [J, -I]] with sparse random P, J
+            for i in 0..n1 {
+                for j in 0..=i {
+                    if r.next() < 0.3 || i == j {
+                        let v = r.next() - 0.5;
+                        a[i][j] += v;
+                        a[j][i] += if i == j { 0.0 } else { v };
+                    }
+                }
+                a[i][i] = a[i][i].abs() + n1 as f64;
+            }
+            for i in n1..n {
+                a[i][i] = -1.0 - r.next();
+                for j in 0..n1 {
+                    if r.next() < 0.4 {
+                        let v = r.next() - 0.5;
+                        a[i][j] = v;
+                        a[j][i] = v;
+                    }
+                }
+            }
+            let (ap, ai, ax) = to_upper_csc(&a);
+            let (tree, lnz) = etree(n, &ap, &ai).unwrap();
+            let mut f = LdlNumeric::new(&tree, &lnz);
+            let pos = f.factor(&ap, &ai, &ax).unwrap();
+            assert_eq!(pos, n1, "inertia");
+            let b: Vec<f64> = (0..n).map(|_| r.next()).collect();
+            let mut x = b.clone();
+            f.solve(&mut x);
+            for i in 0..n {
+                let ax_i: f64 = (0..n).map(|j| a[i][j] * x[j]).sum();
+                assert!((ax_i - b[i]).abs() < 1e-10, "{trial}: row {i}");
+            }
+        }
+    }
+
+    #[test]
+    fn reports_structure_errors_and_zero_pivots() {
+        // missing diagonal in column 1
+        assert_eq!(
+            etree(2, &[0, 1, 2], &[0, 0]),
+            Err(SymbolicError::MissingDiagonal(1))
+        );
+        let (tree, lnz) = etree(2, &[0, 1, 3], &[0, 0, 1]).unwrap();
+        let mut f = LdlNumeric::new(&tree, &lnz);
+        // [[1, 1], [1, 1]] is singular
+        assert_eq!(f.factor(&[0, 1, 3], &[0, 0, 1], &[1.0, 1.0, 1.0]), Err(ZeroPivot(1)));
+    }
+}
