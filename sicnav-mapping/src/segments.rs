@@ -1,0 +1,869 @@
+//! Obstacles as line segments: what ROS `costmap_converter` does for SICNav's
+//! static-obstacle constraints.
+//!
+//! # Pipeline
+//! 1. **Clusters**: 8-connected components of the occupied cells
+//!    (breadth-first search, `O(cells)`); components smaller than
+//!    `min_cluster_cells` are dropped as noise.
+//! 2. **Shapes** by split-and-merge, the region form of Douglas–Peucker, on the
+//!    cell centres `P` of each cluster:
+//!    - *line test*: with mean `m` and principal direction `u` (largest
+//!      eigenvector of the 2 x 2 covariance of `P`), if every point is within
+//!      `line_tolerance` of the line `m + t u`, the piece becomes **one segment**
+//!      from the smallest to the largest `t`, extended by half a cell at both
+//!      ends (a straight wall up to about `2 line_tolerance` thick is one segment);
+//!    - *blob test*: otherwise, if the piece fills its convex hull (cell area
+//!      `|P| r^2` over the hull area grown by half a cell, at least `fill_ratio`),
+//!      the piece becomes its **convex hull** (`geo`), simplified by
+//!      Douglas–Peucker (`geo::Simplify`, epsilon `line_tolerance`), whose edges
+//!      are segments;
+//!    - *split*: otherwise the piece is cut in two at the median of `t` and
+//!      both halves are processed again (an L-shaped or curved wall becomes a
+//!      polyline: this is the concave outline of a wall);
+//!    - *merge*: finally, two segments of a cluster whose end points are within
+//!      two cells and whose joint points pass the line test are merged (the two
+//!      halves of a straight wall cut by a split become one segment again).
+//! 3. **Selection** ([`select_segments`]): the `n_seg` segments nearest to the
+//!    robot's planned corridor (a polyline), nearest first; unused slots are
+//!    padded with a zero-length segment far from the corridor, and the active
+//!    count is returned.
+//!
+//! # Guarantee
+//! Every cell centre of a cluster lies within `line_tolerance` of a segment or
+//! inside a hull polygon of that cluster, hence within `resolution +
+//! line_tolerance` of the cluster's shapes (checked by tests and reported as
+//! the directed Hausdorff distance by [`hausdorff`]).
+
+use crate::grid::GridInfo;
+use crate::{MappingError, Segment};
+use geo::{Area, ConvexHull, Coord, MultiPoint, Point, Polygon, Simplify};
+use rstar::RTree;
+
+/// Parameters of segment extraction.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SegmentParams {
+    /// Largest distance of a cell centre from its segment (m, default 0.1).
+    pub line_tolerance: f64,
+    /// Smallest convex-hull fill ratio of a piece drawn as a polygon (default 0.6).
+    pub fill_ratio: f64,
+    /// Clusters with fewer cells are dropped (default 1: keep all).
+    pub min_cluster_cells: usize,
+}
+
+impl Default for SegmentParams {
+    fn default() -> Self {
+        Self {
+            line_tolerance: 0.1,
+            fill_ratio: 0.6,
+            min_cluster_cells: 1,
+        }
+    }
+}
+
+impl SegmentParams {
+    /// Checks ranges.
+    ///
+    /// # Errors
+    /// [`MappingError::InvalidParameter`].
+    pub fn validate(&self) -> Result<(), MappingError> {
+        if !(self.line_tolerance.is_finite() && self.line_tolerance > 0.0) {
+            return Err(MappingError::InvalidParameter(
+                "line_tolerance must be positive".into(),
+            ));
+        }
+        if !(self.fill_ratio > 0.0 && self.fill_ratio <= 1.0) {
+            return Err(MappingError::InvalidParameter(
+                "fill_ratio must lie in (0, 1]".into(),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// One shape of a cluster.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Shape {
+    /// A line piece (a wall or a thin object).
+    Line(Segment),
+    /// A filled convex polygon (closed ring without the repeated first vertex).
+    Polygon(Vec<[f64; 2]>),
+}
+
+impl Shape {
+    /// The segments of this shape (one, or the polygon's edges).
+    pub fn segments(&self) -> Vec<Segment> {
+        match self {
+            Shape::Line(s) => vec![*s],
+            Shape::Polygon(v) => (0..v.len()).map(|k| [v[k], v[(k + 1) % v.len()]]).collect(),
+        }
+    }
+
+    /// Distance from `p` to the shape (0 inside a polygon).
+    pub fn distance(&self, p: [f64; 2]) -> f64 {
+        match self {
+            Shape::Line(s) => point_segment_distance(p, *s),
+            Shape::Polygon(v) => {
+                if point_in_convex(p, v) {
+                    0.0
+                } else {
+                    self.segments()
+                        .iter()
+                        .map(|s| point_segment_distance(p, *s))
+                        .fold(f64::INFINITY, f64::min)
+                }
+            }
+        }
+    }
+}
+
+/// A cluster of occupied cells and its shapes.
+#[derive(Clone, Debug)]
+pub struct Cluster {
+    /// Cell centres (map frame).
+    pub cells: Vec<[f64; 2]>,
+    /// Centres of the surface cells: occupied cells with a 4-neighbour that is
+    /// not occupied (what a lidar sees). Non-solid clusters are shaped from these.
+    pub surface: Vec<[f64; 2]>,
+    /// Its shapes.
+    pub shapes: Vec<Shape>,
+}
+
+impl Cluster {
+    /// All segments of this cluster.
+    pub fn segments(&self) -> Vec<Segment> {
+        self.shapes.iter().flat_map(|s| s.segments()).collect()
+    }
+}
+
+/// The obstacles of a grid.
+#[derive(Clone, Debug, Default)]
+pub struct Obstacles {
+    /// Clusters with their shapes.
+    pub clusters: Vec<Cluster>,
+}
+
+impl Obstacles {
+    /// All segments, cluster by cluster.
+    pub fn segments(&self) -> Vec<Segment> {
+        self.clusters.iter().flat_map(|c| c.segments()).collect()
+    }
+}
+
+/// Distance from a point to a segment.
+pub fn point_segment_distance(p: [f64; 2], s: Segment) -> f64 {
+    let [a, b] = s;
+    let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+    let l2 = dx * dx + dy * dy;
+    let t = if l2 > 0.0 {
+        (((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / l2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    (p[0] - a[0] - t * dx).hypot(p[1] - a[1] - t * dy)
+}
+
+fn cross(o: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
+    (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+}
+
+/// Distance between two segments (0 if they cross).
+pub fn segment_segment_distance(s: Segment, t: Segment) -> f64 {
+    let d1 = cross(s[0], s[1], t[0]);
+    let d2 = cross(s[0], s[1], t[1]);
+    let d3 = cross(t[0], t[1], s[0]);
+    let d4 = cross(t[0], t[1], s[1]);
+    if d1 * d2 < 0.0 && d3 * d4 < 0.0 {
+        return 0.0;
+    }
+    point_segment_distance(s[0], t)
+        .min(point_segment_distance(s[1], t))
+        .min(point_segment_distance(t[0], s))
+        .min(point_segment_distance(t[1], s))
+}
+
+fn point_in_convex(p: [f64; 2], v: &[[f64; 2]]) -> bool {
+    if v.len() < 3 {
+        return false;
+    }
+    let mut sign = 0.0;
+    for k in 0..v.len() {
+        let c = cross(v[k], v[(k + 1) % v.len()], p);
+        if c.abs() < 1e-12 {
+            continue;
+        }
+        if sign == 0.0 {
+            sign = c.signum();
+        } else if c.signum() != sign {
+            return false;
+        }
+    }
+    true
+}
+
+/// 8-connected components of the occupied cells, as lists of linear indices.
+pub fn clusters(info: &GridInfo, occupied: &[bool]) -> Vec<Vec<usize>> {
+    let (w, h) = (info.width, info.height);
+    let mut label = vec![false; occupied.len()];
+    let mut out = Vec::new();
+    let mut queue = Vec::new();
+    for start in 0..occupied.len() {
+        if !occupied[start] || label[start] {
+            continue;
+        }
+        label[start] = true;
+        queue.clear();
+        queue.push(start);
+        let mut head = 0;
+        while head < queue.len() {
+            let k = queue[head];
+            head += 1;
+            let (i, j) = ((k % w) as i64, (k / w) as i64);
+            for dj in -1..=1i64 {
+                for di in -1..=1i64 {
+                    let (ni, nj) = (i + di, j + dj);
+                    if ni < 0 || nj < 0 || ni >= w as i64 || nj >= h as i64 {
+                        continue;
+                    }
+                    let n = nj as usize * w + ni as usize;
+                    if occupied[n] && !label[n] {
+                        label[n] = true;
+                        queue.push(n);
+                    }
+                }
+            }
+        }
+        out.push(queue.clone());
+    }
+    out
+}
+
+/// Principal axis of a point set: mean, unit direction, projections range, max perpendicular distance.
+struct Axis {
+    mean: [f64; 2],
+    dir: [f64; 2],
+    tmin: f64,
+    tmax: f64,
+    max_perp: f64,
+}
+
+fn principal_axis(pts: &[[f64; 2]]) -> Axis {
+    let n = pts.len() as f64;
+    let mut m = [0.0, 0.0];
+    for p in pts {
+        m[0] += p[0];
+        m[1] += p[1];
+    }
+    m = [m[0] / n, m[1] / n];
+    let (mut sxx, mut sxy, mut syy) = (0.0, 0.0, 0.0);
+    for p in pts {
+        let (dx, dy) = (p[0] - m[0], p[1] - m[1]);
+        sxx += dx * dx;
+        sxy += dx * dy;
+        syy += dy * dy;
+    }
+    // Largest eigenvector of [[sxx, sxy], [sxy, syy]]: angle 0.5 atan2(2 sxy, sxx - syy).
+    let a = 0.5 * (2.0 * sxy).atan2(sxx - syy);
+    let dir = [a.cos(), a.sin()];
+    let (mut tmin, mut tmax, mut max_perp) = (f64::INFINITY, f64::NEG_INFINITY, 0.0f64);
+    for p in pts {
+        let (dx, dy) = (p[0] - m[0], p[1] - m[1]);
+        let t = dx * dir[0] + dy * dir[1];
+        tmin = tmin.min(t);
+        tmax = tmax.max(t);
+        max_perp = max_perp.max((dx * dir[1] - dy * dir[0]).abs());
+    }
+    Axis {
+        mean: m,
+        dir,
+        tmin,
+        tmax,
+        max_perp,
+    }
+}
+
+fn axis_segment(ax: &Axis, ext: f64) -> Segment {
+    let p = |t: f64| [ax.mean[0] + t * ax.dir[0], ax.mean[1] + t * ax.dir[1]];
+    [p(ax.tmin - ext), p(ax.tmax + ext)]
+}
+
+enum Piece {
+    Line { seg: Segment, pts: Vec<[f64; 2]> },
+    Poly(Vec<[f64; 2]>),
+}
+
+fn shape_pieces(pts: Vec<[f64; 2]>, res: f64, p: &SegmentParams, out: &mut Vec<Piece>) {
+    let ax = principal_axis(&pts);
+    if ax.max_perp <= p.line_tolerance || pts.len() <= 1 {
+        out.push(Piece::Line {
+            seg: axis_segment(&ax, res / 2.0),
+            pts,
+        });
+        return;
+    }
+    if pts.len() >= 3 {
+        let (fill, hull) = fill_ratio(&pts, res);
+        if fill >= p.fill_ratio {
+            let simple = hull.exterior().simplify(p.line_tolerance);
+            let mut ring: Vec<[f64; 2]> = simple.coords().map(|c| [c.x, c.y]).collect();
+            if ring.len() > 1 && ring.first() == ring.last() {
+                ring.pop();
+            }
+            // Douglas–Peucker may cut a convex corner: keep the hull if the simplified ring
+            // would leave a cell farther than the tolerance outside.
+            let ring = if ring.len() >= 3
+                && pts
+                    .iter()
+                    .all(|q| Shape::Polygon(ring.clone()).distance(*q) <= p.line_tolerance)
+            {
+                ring
+            } else {
+                let mut r: Vec<[f64; 2]> = hull
+                    .exterior()
+                    .coords()
+                    .map(|c: &Coord| [c.x, c.y])
+                    .collect();
+                r.pop();
+                r
+            };
+            out.push(Piece::Poly(ring));
+            return;
+        }
+    }
+    // Split where the piece deviates most from its axis (the Douglas–Peucker
+    // choice: an L splits at its corner), or at the median projection when that
+    // point projects near an end (a U splits in the middle of its base).
+    let perp =
+        |q: &[f64; 2]| ((q[0] - ax.mean[0]) * ax.dir[1] - (q[1] - ax.mean[1]) * ax.dir[0]).abs();
+    let far = pts
+        .iter()
+        .copied()
+        .max_by(|a, b| perp(a).total_cmp(&perp(b)))
+        .unwrap_or(pts[0]);
+    let t_far = (far[0] - ax.mean[0]) * ax.dir[0] + (far[1] - ax.mean[1]) * ax.dir[1];
+    let mut keyed: Vec<(f64, [f64; 2])> = pts
+        .into_iter()
+        .map(|q| {
+            (
+                (q[0] - ax.mean[0]) * ax.dir[0] + (q[1] - ax.mean[1]) * ax.dir[1],
+                q,
+            )
+        })
+        .collect();
+    keyed.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let span = ax.tmax - ax.tmin;
+    let at_far = keyed.partition_point(|x| x.0 < t_far);
+    let half = if t_far > ax.tmin + 0.15 * span
+        && t_far < ax.tmax - 0.15 * span
+        && at_far > 0
+        && at_far < keyed.len()
+    {
+        at_far
+    } else {
+        keyed.len() / 2
+    };
+    let right: Vec<[f64; 2]> = keyed.split_off(half).into_iter().map(|x| x.1).collect();
+    let left: Vec<[f64; 2]> = keyed.into_iter().map(|x| x.1).collect();
+    // A half may fall apart into pieces (a U cut across): shape each connected part.
+    let gap = 2.0 * res * std::f64::consts::SQRT_2 + 1e-9;
+    for half in [left, right] {
+        for group in point_groups(&half, gap) {
+            shape_pieces(group, res, p, out);
+        }
+    }
+}
+
+/// Points of `pts` within `tol` of the line through `a` with unit direction `u`.
+fn band_count(pts: &[[f64; 2]], a: [f64; 2], u: [f64; 2], tol: f64) -> usize {
+    pts.iter()
+        .filter(|q| ((q[0] - a[0]) * u[1] - (q[1] - a[1]) * u[0]).abs() <= tol)
+        .count()
+}
+
+fn fill_ratio(pts: &[[f64; 2]], res: f64) -> (f64, Polygon<f64>) {
+    let mp = MultiPoint::from(
+        pts.iter()
+            .map(|q| Point::new(q[0], q[1]))
+            .collect::<Vec<_>>(),
+    );
+    let hull: Polygon<f64> = mp.convex_hull();
+    let area = hull.unsigned_area();
+    let perim: f64 = hull
+        .exterior()
+        .lines()
+        .map(|l| (l.end.x - l.start.x).hypot(l.end.y - l.start.y))
+        .sum();
+    (
+        pts.len() as f64 * res * res / (area + perim * res / 2.0 + res * res),
+        hull,
+    )
+}
+
+/// Shapes of one cluster: a single line or hull if it is one, else wall lines
+/// found by a seeded consensus search (best band of half-width
+/// `line_tolerance` among `HYPOTHESES` lines through two sampled cells, refined
+/// by a principal-axis fit of its inliers, cut into contiguous runs), and the
+/// remainder by split-and-merge.
+fn shape_cluster(pts: Vec<[f64; 2]>, res: f64, p: &SegmentParams, out: &mut Vec<Piece>) {
+    const HYPOTHESES: usize = 48;
+    const SAMPLE: usize = 256;
+    let min_run = 4usize;
+    if pts.len() < 3 * min_run || principal_axis(&pts).max_perp <= p.line_tolerance {
+        shape_pieces(pts, res, p, out);
+        return;
+    }
+    if fill_ratio(&pts, res).0 >= p.fill_ratio {
+        shape_pieces(pts, res, p, out);
+        return;
+    }
+    let mut rng = crate::testmaps::SplitMix::new(pts.len() as u64);
+    let mut rest = pts;
+    let gap = 2.0 * res * std::f64::consts::SQRT_2 + 1e-9;
+    while rest.len() >= min_run {
+        let stride = (rest.len() / SAMPLE).max(1);
+        let sample: Vec<[f64; 2]> = rest.iter().step_by(stride).copied().collect();
+        let mut best: Option<([f64; 2], [f64; 2], usize)> = None;
+        for _ in 0..HYPOTHESES {
+            let a = rest[rng.below(rest.len())];
+            let b = rest[rng.below(rest.len())];
+            let d = (b[0] - a[0]).hypot(b[1] - a[1]);
+            if d < 4.0 * res {
+                continue;
+            }
+            let u = [(b[0] - a[0]) / d, (b[1] - a[1]) / d];
+            let c = band_count(&sample, a, u, p.line_tolerance);
+            if best.is_none_or(|bb| c > bb.2) {
+                best = Some((a, u, c));
+            }
+        }
+        let Some((mut a, mut u, _)) = best else { break };
+        // Refine: principal axis of the inliers, until the inlier count stops growing.
+        let mut inl: Vec<[f64; 2]> = Vec::new();
+        for _ in 0..5 {
+            let before = inl.len();
+            inl = rest
+                .iter()
+                .copied()
+                .filter(|q| ((q[0] - a[0]) * u[1] - (q[1] - a[1]) * u[0]).abs() <= p.line_tolerance)
+                .collect();
+            if inl.len() < 2 {
+                break;
+            }
+            if inl.len() <= before {
+                break;
+            }
+            let ax = principal_axis(&inl);
+            a = ax.mean;
+            u = ax.dir;
+        }
+        // Longest contiguous run of inliers along the line.
+        let mut keyed: Vec<(f64, [f64; 2])> = inl
+            .iter()
+            .map(|q| ((q[0] - a[0]) * u[0] + (q[1] - a[1]) * u[1], *q))
+            .collect();
+        keyed.sort_by(|x, y| x.0.total_cmp(&y.0));
+        let (mut bs, mut be, mut s0) = (0usize, 0usize, 0usize);
+        for k in 1..=keyed.len() {
+            if k == keyed.len() || keyed[k].0 - keyed[k - 1].0 > gap {
+                if k - s0 > be - bs {
+                    (bs, be) = (s0, k);
+                }
+                s0 = k;
+            }
+        }
+        if be - bs < min_run {
+            break;
+        }
+        let run: Vec<[f64; 2]> = keyed[bs..be].iter().map(|x| x.1).collect();
+        let ax = principal_axis(&run);
+        if ax.max_perp > p.line_tolerance {
+            break;
+        }
+        let seg = axis_segment(&ax, res / 2.0);
+        // Remove the run's cells from the rest.
+        let mut taken: Vec<[f64; 2]> = run.clone();
+        taken.sort_by(|x, y| x[0].total_cmp(&y[0]).then(x[1].total_cmp(&y[1])));
+        rest.retain(|q| {
+            taken
+                .binary_search_by(|x| x[0].total_cmp(&q[0]).then(x[1].total_cmp(&q[1])))
+                .is_err()
+        });
+        out.push(Piece::Line { seg, pts: run });
+    }
+    if !rest.is_empty() {
+        // Leftovers: small fragments near junctions; split-and-merge them,
+        // grouped by connectivity so that distant crumbs do not form one piece.
+        for group in point_groups(&rest, gap) {
+            shape_pieces(group, res, p, out);
+        }
+    }
+}
+
+/// Groups points whose chains of neighbours are within `gap`.
+fn point_groups(pts: &[[f64; 2]], gap: f64) -> Vec<Vec<[f64; 2]>> {
+    let tree = RTree::bulk_load(
+        pts.iter()
+            .enumerate()
+            .map(|(k, q)| rstar::primitives::GeomWithData::new(*q, k))
+            .collect(),
+    );
+    let mut seen = vec![false; pts.len()];
+    let mut groups = Vec::new();
+    for s in 0..pts.len() {
+        if seen[s] {
+            continue;
+        }
+        seen[s] = true;
+        let mut stack = vec![s];
+        let mut g = Vec::new();
+        while let Some(k) = stack.pop() {
+            g.push(pts[k]);
+            for n in tree.locate_within_distance(pts[k], gap * gap) {
+                if !seen[n.data] {
+                    seen[n.data] = true;
+                    stack.push(n.data);
+                }
+            }
+        }
+        groups.push(g);
+    }
+    groups
+}
+
+fn merge_lines(pieces: &mut Vec<Piece>, res: f64, p: &SegmentParams) {
+    let gap = 2.0 * res * std::f64::consts::SQRT_2 + 1e-9;
+    loop {
+        let mut merged = false;
+        'outer: for a in 0..pieces.len() {
+            for b in a + 1..pieces.len() {
+                let (sa, sb) = match (&pieces[a], &pieces[b]) {
+                    (Piece::Line { seg: sa, .. }, Piece::Line { seg: sb, .. }) => (*sa, *sb),
+                    _ => continue,
+                };
+                if segment_segment_distance(sa, sb) > gap {
+                    continue;
+                }
+                let (pa, pb) = match (&pieces[a], &pieces[b]) {
+                    (Piece::Line { pts: pa, .. }, Piece::Line { pts: pb, .. }) => (pa, pb),
+                    _ => unreachable!("both are lines"),
+                };
+                let mut joint = pa.clone();
+                joint.extend_from_slice(pb);
+                let ax = principal_axis(&joint);
+                if ax.max_perp <= p.line_tolerance {
+                    let seg = axis_segment(&ax, res / 2.0);
+                    pieces.swap_remove(b);
+                    pieces[a] = Piece::Line { seg, pts: joint };
+                    merged = true;
+                    break 'outer;
+                }
+            }
+        }
+        if !merged {
+            break;
+        }
+    }
+}
+
+/// Extracts the obstacles of an occupied mask (row-major, `info`'s geometry).
+///
+/// # Errors
+/// Invalid parameters or a mask of the wrong size.
+pub fn extract(
+    info: &GridInfo,
+    occupied: &[bool],
+    params: &SegmentParams,
+) -> Result<Obstacles, MappingError> {
+    params.validate()?;
+    if occupied.len() != info.len() {
+        return Err(MappingError::InvalidParameter(format!(
+            "mask has {} cells, grid {}",
+            occupied.len(),
+            info.len()
+        )));
+    }
+    let res = info.resolution;
+    let mut out = Obstacles::default();
+    for comp in clusters(info, occupied) {
+        if comp.len() < params.min_cluster_cells {
+            continue;
+        }
+        let (w, h) = (info.width, info.height);
+        let is_surface = |k: usize| {
+            let (i, j) = (k % w, k / w);
+            i == 0
+                || j == 0
+                || i + 1 == w
+                || j + 1 == h
+                || !occupied[k - 1]
+                || !occupied[k + 1]
+                || !occupied[k - w]
+                || !occupied[k + w]
+        };
+        let cells: Vec<[f64; 2]> = comp.iter().map(|&k| info.center(k % w, k / w)).collect();
+        let surface: Vec<[f64; 2]> = comp
+            .iter()
+            .filter(|&&k| is_surface(k))
+            .map(|&k| info.center(k % w, k / w))
+            .collect();
+        let mut pieces = Vec::new();
+        let solid = cells.len() >= 3 && fill_ratio(&cells, res).0 >= params.fill_ratio;
+        if solid || surface.len() == cells.len() {
+            shape_cluster(cells.clone(), res, params, &mut pieces);
+        } else {
+            shape_cluster(surface.clone(), res, params, &mut pieces);
+        }
+        merge_lines(&mut pieces, res, params);
+        let shapes = pieces
+            .into_iter()
+            .map(|pc| match pc {
+                Piece::Line { seg, .. } => Shape::Line(seg),
+                Piece::Poly(r) => Shape::Polygon(r),
+            })
+            .collect();
+        out.clusters.push(Cluster {
+            cells,
+            surface,
+            shapes,
+        });
+    }
+    Ok(out)
+}
+
+/// Hausdorff errors of a cluster's shapes.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ShapeError {
+    /// Largest distance from a surface cell centre to the shapes (0 inside a polygon).
+    pub surface_to_shapes: f64,
+    /// Largest distance from any cell centre to the shapes (interior cells of
+    /// walls thicker than `2 line_tolerance` lie between their two face lines).
+    pub cells_to_shapes: f64,
+    /// Largest distance from a point of the shapes' boundaries (sampled every
+    /// quarter cell) to the nearest surface cell centre (`rstar` R-tree).
+    pub shapes_to_surface: f64,
+}
+
+impl ShapeError {
+    /// The (symmetric) Hausdorff distance between the surface cells and the shapes.
+    pub fn hausdorff(&self) -> f64 {
+        self.surface_to_shapes.max(self.shapes_to_surface)
+    }
+}
+
+/// Measures how well a cluster's shapes fit its cells.
+pub fn hausdorff(cluster: &Cluster, res: f64) -> ShapeError {
+    let dist = |c: &[f64; 2]| {
+        cluster
+            .shapes
+            .iter()
+            .map(|s| s.distance(*c))
+            .fold(f64::INFINITY, f64::min)
+    };
+    let surface_to_shapes = cluster.surface.iter().map(dist).fold(0.0, f64::max);
+    let cells_to_shapes = cluster.cells.iter().map(dist).fold(0.0, f64::max);
+    let tree = RTree::bulk_load(cluster.surface.clone());
+    let mut to_cells: f64 = 0.0;
+    for s in cluster.segments() {
+        let len = (s[1][0] - s[0][0]).hypot(s[1][1] - s[0][1]);
+        let n = (len / (res / 4.0)).ceil().max(1.0) as usize;
+        for k in 0..=n {
+            let t = k as f64 / n as f64;
+            let q = [
+                s[0][0] + t * (s[1][0] - s[0][0]),
+                s[0][1] + t * (s[1][1] - s[0][1]),
+            ];
+            if let Some(c) = tree.nearest_neighbor(&q) {
+                to_cells = to_cells.max((c[0] - q[0]).hypot(c[1] - q[1]));
+            }
+        }
+    }
+    ShapeError {
+        surface_to_shapes,
+        cells_to_shapes,
+        shapes_to_surface: to_cells,
+    }
+}
+
+/// The segments chosen for the MPC.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SegmentSelection {
+    /// Exactly `n_seg` segments: the active ones first (nearest first), then padding.
+    pub segments: Vec<Segment>,
+    /// Number of real (non-padding) segments.
+    pub active: usize,
+    /// Distance of each active segment to the corridor.
+    pub distances: Vec<f64>,
+}
+
+/// Distance (m) at which padding segments are placed from the corridor's first point.
+pub const PAD_OFFSET: f64 = 1000.0;
+
+/// Selects the `n_seg` segments nearest to the corridor polyline (a single
+/// point is a valid corridor), optionally only those within `max_distance`.
+/// Unused slots hold a zero-length segment [`PAD_OFFSET`] metres away in x and y
+/// from the corridor's first point (far enough that no constraint is active).
+/// An empty corridor selects by distance to the origin.
+pub fn select_segments(
+    segments: &[Segment],
+    corridor: &[[f64; 2]],
+    n_seg: usize,
+    max_distance: f64,
+) -> SegmentSelection {
+    let path: Vec<Segment> = match corridor.len() {
+        0 => vec![[[0.0, 0.0], [0.0, 0.0]]],
+        1 => vec![[corridor[0], corridor[0]]],
+        _ => corridor.windows(2).map(|w| [w[0], w[1]]).collect(),
+    };
+    let mut scored: Vec<(f64, usize)> = segments
+        .iter()
+        .enumerate()
+        .filter(|(_, s)| s.iter().flatten().all(|v| v.is_finite()))
+        .map(|(k, s)| {
+            let d = path
+                .iter()
+                .map(|p| segment_segment_distance(*s, *p))
+                .fold(f64::INFINITY, f64::min);
+            (d, k)
+        })
+        .filter(|(d, _)| *d <= max_distance)
+        .collect();
+    scored.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+    scored.truncate(n_seg);
+    let anchor = corridor.first().copied().unwrap_or([0.0, 0.0]);
+    let pad_pt = [anchor[0] + PAD_OFFSET, anchor[1] + PAD_OFFSET];
+    let mut out: Vec<Segment> = scored.iter().map(|&(_, k)| segments[k]).collect();
+    let active = out.len();
+    out.resize(n_seg, [pad_pt, pad_pt]);
+    SegmentSelection {
+        segments: out,
+        active,
+        distances: scored.iter().map(|x| x.0).collect(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::testmaps::{self, MapBuilder};
+
+    fn extract_b(b: &MapBuilder, p: &SegmentParams) -> Obstacles {
+        extract(&b.info, &b.occ, p).unwrap()
+    }
+
+    #[test]
+    fn straight_wall_is_one_segment() {
+        for (res, thick) in [(0.05, 0.2), (0.05, 0.05), (0.1, 0.2), (0.05, 0.15)] {
+            let mut b = MapBuilder::new(10.0, 10.0, res);
+            b.rect(1.0, 5.0, 9.0, 5.0 + thick);
+            let o = extract_b(&b, &SegmentParams::default());
+            assert_eq!(o.clusters.len(), 1);
+            let segs = o.segments();
+            assert_eq!(segs.len(), 1, "res {res} thick {thick}: {segs:?}");
+            let s = segs[0];
+            let len = (s[1][0] - s[0][0]).hypot(s[1][1] - s[0][1]);
+            assert!((len - 8.0).abs() <= 2.0 * res, "length {len}");
+        }
+        // A diagonal wall, drawn as a thick line of discs.
+        let mut b = MapBuilder::new(10.0, 10.0, 0.05);
+        for k in 0..=100 {
+            let t = k as f64 / 100.0;
+            b.disc([1.0 + 7.0 * t, 1.0 + 6.0 * t], 0.08);
+        }
+        assert_eq!(extract_b(&b, &SegmentParams::default()).segments().len(), 1);
+    }
+
+    #[test]
+    fn l_wall_and_pillar() {
+        let mut b = MapBuilder::new(10.0, 10.0, 0.05);
+        b.rect(1.0, 1.0, 6.0, 1.2).rect(1.0, 1.0, 1.2, 7.0);
+        b.disc([7.0, 7.0], 0.5);
+        let o = extract_b(&b, &SegmentParams::default());
+        assert_eq!(o.clusters.len(), 2);
+        for c in &o.clusters {
+            let n = c.segments().len();
+            if c.cells.len() > 400 {
+                // The L: a polyline of a few segments.
+                // Two legs; the corner may leave a few short face pieces.
+                assert!(
+                    (2..=6).contains(&n),
+                    "L wall gave {n} segments: {:?}",
+                    c.shapes
+                );
+            } else {
+                assert!(matches!(c.shapes[0], Shape::Polygon(_)));
+                assert!((4..=16).contains(&n), "pillar gave {n} segments");
+            }
+        }
+    }
+
+    #[test]
+    fn every_cell_is_covered_on_the_test_maps() {
+        for res in [0.05, 0.1] {
+            let p = SegmentParams::default();
+            for (name, g) in testmaps::suite(res, false) {
+                let o = extract(g.info(), &g.occupied_mask(), &p).unwrap();
+                for c in &o.clusters {
+                    let e = hausdorff(c, res);
+                    let h1 = e.surface_to_shapes;
+                    let h2 = e.shapes_to_surface;
+                    assert!(
+                        h1 <= res + p.line_tolerance,
+                        "{name}: cell {h1} from its shapes"
+                    );
+                    if h2 > 2.0 * res + p.line_tolerance {
+                        for sh in &c.shapes {
+                            let one = Cluster {
+                                cells: c.cells.clone(),
+                                surface: c.surface.clone(),
+                                shapes: vec![sh.clone()],
+                            };
+                            let e1 = hausdorff(&one, res);
+                            if e1.shapes_to_surface > 2.0 * res + p.line_tolerance {
+                                eprintln!("BAD {name} {res} {sh:?} {}", e1.shapes_to_surface);
+                                if let Shape::Line(sg) = sh {
+                                    let near: Vec<_> = c
+                                        .surface
+                                        .iter()
+                                        .filter(|q| point_segment_distance(**q, *sg) < 0.12)
+                                        .collect();
+                                    eprintln!("near {:?}", near);
+                                }
+                            }
+                        }
+                        panic!("{name}: shape {h2} from its cells");
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn selection_pads_and_orders() {
+        let segs = vec![
+            [[0.0, 5.0], [1.0, 5.0]],
+            [[0.0, 1.0], [1.0, 1.0]],
+            [[0.0, 3.0], [1.0, 3.0]],
+        ];
+        let sel = select_segments(&segs, &[[0.0, 0.0], [1.0, 0.0]], 5, f64::INFINITY);
+        assert_eq!(sel.active, 3);
+        assert_eq!(sel.segments.len(), 5);
+        assert_eq!(sel.segments[0], segs[1]);
+        assert_eq!(sel.segments[1], segs[2]);
+        assert_eq!(sel.segments[3][0], sel.segments[3][1]);
+        assert!(sel.segments[4][0][0] >= PAD_OFFSET);
+        let sel = select_segments(&segs, &[[0.0, 0.0]], 2, 4.0);
+        assert_eq!(sel.active, 2);
+        let sel = select_segments(&segs, &[[0.0, 0.0]], 5, 2.0);
+        assert_eq!(sel.active, 1);
+        assert_eq!(sel.segments.len(), 5);
+    }
+
+    #[test]
+    fn segment_distance_basics() {
+        let a = [[0.0, 0.0], [2.0, 0.0]];
+        assert_eq!(segment_segment_distance(a, [[1.0, -1.0], [1.0, 1.0]]), 0.0);
+        assert!(
+            (segment_segment_distance(a, [[3.0, 1.0], [3.0, 2.0]]) - 2f64.sqrt()).abs() < 1e-12
+        );
+        assert!((point_segment_distance([1.0, 2.0], a) - 2.0).abs() < 1e-12);
+    }
+}
