@@ -198,7 +198,7 @@ fn body(f: &Function, body: &mut String) {
         if !inline {
             let t = format!("t{n_tmp}");
             n_tmp += 1;
-            let _ = writeln!(body, "let {t} = {};", e.0);
+            let _ = writeln!(body, "let {t}: f64 = {};", e.0);
             e = (t, P_ATOM);
             size[i] = 0;
         } else {
@@ -236,13 +236,20 @@ pub fn emit_function(name: &str, f: &Function) -> TokenStream {
          clippy::too_many_lines, clippy::unreadable_literal, clippy::neg_multiply, \
          clippy::suboptimal_flops, clippy::manual_clamp)]\n",
     );
+    let len = |v: &str, n: usize| {
+        if n == 0 {
+            format!("{v}.is_empty()")
+        } else {
+            format!("{v}.len() == {n}")
+        }
+    };
     let _ = writeln!(
         s,
         "pub fn {name}(x: &[f64], p: &[f64], out: &mut [f64]) {{\n\
-         debug_assert!(x.len() == {} && p.len() == {} && out.len() == {}, \"{name}: wrong slice lengths\");",
-        f.n_x,
-        f.n_p,
-        f.n_out()
+         debug_assert!({} && {} && {}, \"{name}: wrong slice lengths\");",
+        len("x", f.n_x),
+        len("p", f.n_p),
+        len("out", f.n_out())
     );
     body(f, &mut s);
     s.push_str("}\n");
