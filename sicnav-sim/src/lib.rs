@@ -1,1 +1,13 @@
-//! sicnav simulator.
+//! The sicnav crowd simulator and corridor benchmark.
+//!
+//! * [`crowd`]: ORCA crowds with the exact one-step semantics of RVO2 2.0,
+//!   in double precision, built on the geometry of [`sicnav_core::orca`]
+//!   (the same code the MPC's lower level is generated from), with
+//!   [`lp`] (RVO2's linear programs) and [`obstacles`] (RVO2's obstacle
+//!   graph and kd-tree, including edge splitting).
+#![warn(missing_docs)]
+
+pub mod crowd;
+pub mod lp;
+pub mod obstacles;
+pub mod step_io;
