@@ -88,6 +88,86 @@ impl InflatedGrid {
         }
     }
 
+    /// True if every cell the segment `a -> b` passes through is unblocked
+    /// (exact grid traversal of Amanatides and Woo; at a cell corner both side
+    /// cells are checked).
+    pub fn segment_free(&self, a: [f64; 2], b: [f64; 2]) -> bool {
+        let info = &self.info;
+        let Some((mut i, mut j)) = info.cell_in(a) else {
+            return false;
+        };
+        let Some((ie, je)) = info.cell_in(b) else {
+            return false;
+        };
+        if self.blocked[info.index(i, j)] {
+            return false;
+        }
+        let res = info.resolution;
+        let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+        let (si, sj) = (
+            if dx > 0.0 { 1i64 } else { -1 },
+            if dy > 0.0 { 1i64 } else { -1 },
+        );
+        let next_x = info.origin[0] + (i as f64 + if dx > 0.0 { 1.0 } else { 0.0 }) * res;
+        let next_y = info.origin[1] + (j as f64 + if dy > 0.0 { 1.0 } else { 0.0 }) * res;
+        let mut tx = if dx.abs() > 1e-15 {
+            (next_x - a[0]) / dx
+        } else {
+            f64::INFINITY
+        };
+        let mut ty = if dy.abs() > 1e-15 {
+            (next_y - a[1]) / dy
+        } else {
+            f64::INFINITY
+        };
+        let dtx = if dx.abs() > 1e-15 {
+            res / dx.abs()
+        } else {
+            f64::INFINITY
+        };
+        let dty = if dy.abs() > 1e-15 {
+            res / dy.abs()
+        } else {
+            f64::INFINITY
+        };
+        let free = |i: i64, j: i64| {
+            info.contains_cell(i, j) && !self.blocked[info.index(i as usize, j as usize)]
+        };
+        let max_steps = info.width + info.height + 4;
+        for _ in 0..max_steps {
+            if i == ie && j == je {
+                return true;
+            }
+            let (ci, cj) = (i as i64, j as i64);
+            if (tx - ty).abs() < 1e-12 {
+                // Through a corner: both side cells must be free.
+                if !free(ci + si, cj) || !free(ci, cj + sj) {
+                    return false;
+                }
+                tx += dtx;
+                ty += dty;
+                (i, j) = ((ci + si) as usize, (cj + sj) as usize);
+            } else if tx < ty {
+                tx += dtx;
+                if !free(ci + si, cj) {
+                    return false;
+                }
+                i = (ci + si) as usize;
+            } else {
+                ty += dty;
+                if !free(ci, cj + sj) {
+                    return false;
+                }
+                j = (cj + sj) as usize;
+            }
+            if tx.min(ty) > 1.0 + 1e-9 && !(i == ie && j == je) {
+                // Numerical drift: finish on the end cell check.
+                return free(ie as i64, je as i64);
+            }
+        }
+        true
+    }
+
     /// Distance (m) from the cell containing `p` to the nearest obstacle cell
     /// (0 outside the grid; `f32::INFINITY`-like large values without obstacles).
     #[inline]
@@ -246,5 +326,10 @@ mod tests {
         assert!(!g.blocked(12, 12)); // 0.283 m
         assert!((g.clearance(info.center(10, 13)) - 0.3).abs() < 1e-6);
         assert!(!g.is_free([-1.0, 0.0]));
+        assert!(g.segment_free(info.center(10, 14), info.center(15, 14)));
+        assert!(!g.segment_free(info.center(5, 10), info.center(15, 10)));
+        // Diagonal past the blocked disc's edge.
+        assert!(!g.segment_free(info.center(8, 14), info.center(14, 8)));
+        assert!(g.segment_free(info.center(3, 3), info.center(3, 3)));
     }
 }

@@ -12,6 +12,8 @@
 //! - [`planner`]: hybrid A* with Dubins analytic expansion, smoothing, replanning.
 //! - [`testmaps`]: seeded synthetic maps (corridor, rooms with doors, plaza, maze).
 #![warn(missing_docs)]
+// `!(x > 0.0)` is used on purpose: it also rejects NaN parameters.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod grid;
 pub mod ground;
