@@ -215,33 +215,70 @@ impl Layout {
         self.common.len + STAGE_PARAMS * t
     }
 
-    /// Size of the stage kernel's local variable vector:
-    /// `[x_t, u_t, x_{t+1}, (h_t^j, h_{t+1}^j, xi^j, lambda^j) for each j, sigma]`.
+    /// Size of the robot stage kernel's local variable vector:
+    /// `[x_t, u_t, x_{t+1}, (p_{t+1}^j) for each ORCA human j, sigma]`.
     pub fn stage_local_len(&self) -> usize {
-        2 * NX_ROBOT + NU + self.n_orca * (2 * NH + 1 + self.n_ll) + self.n_coll
+        2 * NX_ROBOT + NU + 2 * self.n_orca + self.n_coll
     }
 
-    /// The global indices of the stage kernel's local variables at step t.
+    /// The global indices of the robot stage kernel's local variables at step t.
     pub fn stage_var_map(&self, t: usize) -> Vec<usize> {
         let mut m = Vec::with_capacity(self.stage_local_len());
         m.extend(self.x(t)..self.x(t) + NX_ROBOT);
         m.extend(self.u(t)..self.u(t) + NU);
         m.extend(self.x(t + 1)..self.x(t + 1) + NX_ROBOT);
         for j in 0..self.n_orca {
-            m.extend(self.h(j, t)..self.h(j, t) + NH);
-            m.extend(self.h(j, t + 1)..self.h(j, t + 1) + NH);
-            m.push(self.xi(j, t));
-            m.extend(self.lam(j, t)..self.lam(j, t) + self.n_ll);
+            m.extend(self.h(j, t + 1)..self.h(j, t + 1) + 2);
         }
         m.extend(self.sigma(t)..self.sigma(t) + self.n_coll);
         m
     }
 
-    /// The global indices of the stage kernel's local parameters at step t:
-    /// the common block, then step t's block.
+    /// The global indices of the robot stage kernel's local parameters at
+    /// step t: the common block, then step t's block.
     pub fn stage_par_map(&self, t: usize) -> Vec<usize> {
         let mut m: Vec<usize> = (0..self.common.len).collect();
         m.extend(self.p_stage(t)..self.p_stage(t) + STAGE_PARAMS);
+        m
+    }
+
+    /// Size of the human kernel's local variable vector:
+    /// `[x_t, h_t^j, h_{t+1}^j, xi_t^j, lambda_t^j, (h_t^k) for each other ORCA human k]`.
+    pub fn human_local_len(&self) -> usize {
+        NX_ROBOT + 2 * NH + 1 + self.n_ll + NH * self.n_orca.saturating_sub(1)
+    }
+
+    /// The other ORCA humans of human j, in slot order.
+    pub fn others(&self, j: usize) -> impl Iterator<Item = usize> {
+        (0..self.n_orca).filter(move |&k| k != j)
+    }
+
+    /// The global indices of the human kernel's local variables for ORCA
+    /// human j at step t.
+    pub fn human_var_map(&self, j: usize, t: usize) -> Vec<usize> {
+        let mut m = Vec::with_capacity(self.human_local_len());
+        m.extend(self.x(t)..self.x(t) + NX_ROBOT);
+        m.extend(self.h(j, t)..self.h(j, t) + NH);
+        m.extend(self.h(j, t + 1)..self.h(j, t + 1) + NH);
+        m.push(self.xi(j, t));
+        m.extend(self.lam(j, t)..self.lam(j, t) + self.n_ll);
+        for k in self.others(j) {
+            m.extend(self.h(k, t)..self.h(k, t) + NH);
+        }
+        m
+    }
+
+    /// The global indices of the human kernel's local parameters for ORCA
+    /// human j: the common block with the ORCA slots reordered so that slot 0
+    /// is human j and slots 1.. are the others in order.
+    pub fn human_par_map(&self, j: usize) -> Vec<usize> {
+        let mut m: Vec<usize> = (0..self.common.len).collect();
+        let order: Vec<usize> = std::iter::once(j).chain(self.others(j)).collect();
+        for (local, &global) in order.iter().enumerate() {
+            for f in 0..ORCA_SLOT_PARAMS {
+                m[self.p_orca(local) + f] = self.p_orca(global) + f;
+            }
+        }
         m
     }
 
@@ -266,16 +303,37 @@ mod tests {
             for t in 0..k {
                 let m = l.stage_var_map(t);
                 assert_eq!(m.len(), l.stage_local_len());
-                // each stage owns u_t, xi, lambda, sigma and x_{t+1}, h_{t+1}
-                for &i in &m[NX_ROBOT..] {
-                    if !(l.h(0, t)..l.h(0, t) + NH * no).contains(&i) {
+                // the robot stage owns u_t, x_{t+1}, sigma
+                for &i in m[NX_ROBOT..NX_ROBOT + NU + NX_ROBOT]
+                    .iter()
+                    .chain(&m[m.len() - l.n_coll..])
+                {
+                    seen[i] += 1;
+                }
+                // human j's kernel owns h_{t+1}^j, xi, lambda
+                for j in 0..no {
+                    let h = l.human_var_map(j, t);
+                    assert_eq!(h.len(), l.human_local_len());
+                    for &i in &h[NX_ROBOT + NH..NX_ROBOT + 2 * NH + 1 + l.n_ll] {
                         seen[i] += 1;
                     }
                 }
             }
-            // h_t is owned by stage t-1 (as h_{t+1}) or by the initial block (t = 0)
-            assert!(seen.iter().all(|&c| c == 1), "{k} {no} {ncv} {ns}: {seen:?}");
+            assert!(
+                seen.iter().all(|&c| c == 1),
+                "{k} {no} {ncv} {ns}: {seen:?}"
+            );
             assert_eq!(l.x(k) + NX_ROBOT + NH * no, l.n_x);
         }
+    }
+
+    #[test]
+    fn human_par_map_puts_self_first() {
+        let l = Layout::from_sizes(4, 3, 1, 2);
+        let m = l.human_par_map(1);
+        assert_eq!(m[l.p_orca(0)], l.p_orca(1));
+        assert_eq!(m[l.p_orca(1)], l.p_orca(0));
+        assert_eq!(m[l.p_orca(2) + 3], l.p_orca(2) + 3);
+        assert_eq!(m[l.common.tau_relax], l.common.tau_relax);
     }
 }

@@ -189,8 +189,8 @@ impl LdlNumeric {
                 x[self.li[j] as usize] -= self.lx[j] * xi;
             }
         }
-        for i in 0..n {
-            x[i] *= self.dinv[i];
+        for (xi, di) in x.iter_mut().zip(&self.dinv) {
+            *xi *= di;
         }
         for i in (0..n).rev() {
             let mut s = x[i];
@@ -210,7 +210,10 @@ mod tests {
     struct Lcg(u64);
     impl Lcg {
         fn next(&mut self) -> f64 {
-            self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            self.0 = self
+                .0
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             ((self.0 >> 11) as f64) / ((1u64 << 53) as f64)
         }
     }
@@ -284,6 +287,9 @@ mod tests {
         let (tree, lnz) = etree(2, &[0, 1, 3], &[0, 0, 1]).unwrap();
         let mut f = LdlNumeric::new(&tree, &lnz);
         // [[1, 1], [1, 1]] is singular
-        assert_eq!(f.factor(&[0, 1, 3], &[0, 0, 1], &[1.0, 1.0, 1.0]), Err(ZeroPivot(1)));
+        assert_eq!(
+            f.factor(&[0, 1, 3], &[0, 0, 1], &[1.0, 1.0, 1.0]),
+            Err(ZeroPivot(1))
+        );
     }
 }

@@ -133,7 +133,7 @@ pub struct NlpDescriptor {
     /// Block instances, in row order.
     pub instances: &'static [BlockInstance],
     /// Variable bounds `(p, xl, xu)`.
-    pub bounds: Kernel,
+    pub bounds: fn(&[f64], &mut [f64], &mut [f64]),
     /// KKT structure.
     pub kkt: KktPattern,
 }
