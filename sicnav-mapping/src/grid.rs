@@ -598,6 +598,97 @@ mod tests {
         assert!(w.grid().occupied_mask().iter().all(|o| !o));
     }
 
+    /// Ranges of a 360-beam laser at `pose` in a 10 m square room with a person
+    /// (disc r = 0.25 at `person`) and a parked bicycle (segment) in it.
+    fn laser(pose: [f64; 2], person: [f64; 2]) -> Vec<f64> {
+        let segs: Vec<[[f64; 2]; 2]> = vec![
+            [[-5.0, -5.0], [5.0, -5.0]],
+            [[5.0, -5.0], [5.0, 5.0]],
+            [[5.0, 5.0], [-5.0, 5.0]],
+            [[-5.0, 5.0], [-5.0, -5.0]],
+            [[-3.0, 2.0], [-1.2, 2.0]], // the bicycle
+        ];
+        (0..360)
+            .map(|k| {
+                let a = (k as f64).to_radians();
+                let d = [a.cos(), a.sin()];
+                let mut best = f64::INFINITY;
+                for s in &segs {
+                    let e = [s[1][0] - s[0][0], s[1][1] - s[0][1]];
+                    let den = d[0] * e[1] - d[1] * e[0];
+                    if den.abs() < 1e-12 {
+                        continue;
+                    }
+                    let w = [s[0][0] - pose[0], s[0][1] - pose[1]];
+                    let t = (w[0] * e[1] - w[1] * e[0]) / den;
+                    let u = (w[0] * d[1] - w[1] * d[0]) / den;
+                    if t > 0.0 && (0.0..=1.0).contains(&u) {
+                        best = best.min(t);
+                    }
+                }
+                // Person disc.
+                let w = [pose[0] - person[0], pose[1] - person[1]];
+                let b = w[0] * d[0] + w[1] * d[1];
+                let c = w[0] * w[0] + w[1] * w[1] - 0.25 * 0.25;
+                let disc = b * b - c;
+                if disc >= 0.0 {
+                    let t = -b - disc.sqrt();
+                    if t > 0.0 {
+                        best = best.min(t);
+                    }
+                }
+                best
+            })
+            .collect()
+    }
+
+    fn occupied_near(g: &OccupancyGrid, c: [f64; 2], r: f64) -> usize {
+        let info = *g.info();
+        (0..info.len())
+            .filter(|&k| {
+                let p = info.center(k % info.width, k / info.width);
+                (p[0] - c[0]).hypot(p[1] - c[1]) <= r && g.state_at(k) == CellState::Occupied
+            })
+            .count()
+    }
+
+    #[test]
+    fn tracked_person_is_filtered_bicycle_stays() {
+        let info = GridInfo::new(120, 120, 0.1, [-6.0, -6.0]).unwrap();
+        let mut g = OccupancyGrid::new(info, LogOddsParams::default()).unwrap();
+        let person = [3.0, 0.0];
+        let scan = laser([0.0, 0.0], person);
+        let inc = 1f64.to_radians();
+        for _ in 0..5 {
+            g.integrate_laser([0.0, 0.0, 0.0], 0.0, inc, &scan, &[person]);
+        }
+        assert_eq!(
+            occupied_near(&g, person, 0.4),
+            0,
+            "tracked person in the grid"
+        );
+        assert!(occupied_near(&g, [-2.0, 2.0], 0.3) > 0, "bicycle missing");
+        assert!(occupied_near(&g, [5.0, -3.0], 0.2) > 0, "wall missing");
+        // The track is dropped: the person becomes an obstacle.
+        for _ in 0..5 {
+            g.integrate_laser([0.0, 0.0, 0.0], 0.0, inc, &scan, &[]);
+        }
+        assert!(
+            occupied_near(&g, person, 0.4) > 0,
+            "untracked person not in the grid"
+        );
+        // Tracked again (e.g. starts walking): it fades out of the grid.
+        for _ in 0..10 {
+            g.integrate_laser([0.0, 0.0, 0.0], 0.0, inc, &scan, &[person]);
+        }
+        assert_eq!(
+            occupied_near(&g, person, 0.4),
+            0,
+            "re-tracked person still in the grid"
+        );
+        assert!(occupied_near(&g, [-2.0, 2.0], 0.3) > 0, "bicycle lost");
+    }
+
     #[test]
     fn bad_parameters_are_rejected() {
         assert!(GridInfo::new(10, 10, 0.0, [0.0, 0.0]).is_err());

@@ -142,9 +142,9 @@ impl MapBuilder {
 }
 
 /// A `length`-long corridor of free width `width` along x, bending up at
-/// 2/3 of its length, in a map of `length x length/2` metres.
+/// 2/3 of its length, in a map of `length x length` metres.
 pub fn corridor(length: f64, width: f64, res: f64) -> OccupancyGrid {
-    let h = length / 2.0;
+    let h = length;
     let mut b = MapBuilder::new(length, h, res);
     b.rect(0.0, 0.0, length, h);
     let t = 0.3;
@@ -329,6 +329,92 @@ pub fn suite(res: f64, large: bool) -> Vec<(&'static str, OccupancyGrid)> {
             ("maze", maze(6, 2.5, 0.4, res, 5)),
         ]
     }
+}
+
+/// A benchmark case: a named map with a start and a goal pose far apart.
+pub struct PlanCase {
+    /// Map name.
+    pub name: &'static str,
+    /// The map.
+    pub grid: OccupancyGrid,
+    /// Start pose.
+    pub start: [f64; 3],
+    /// Goal pose.
+    pub goal: [f64; 3],
+}
+
+/// The planner benchmark: the four maps at 100 m x 100 m (the maze 102 m),
+/// start and goal in opposite corners.
+pub fn plan_cases(res: f64) -> Vec<PlanCase> {
+    use std::f64::consts::FRAC_PI_2;
+    let (p, w) = (3.0, 2.0);
+    let m0 = maze_cell_center(0, 0, p, w);
+    let m1 = maze_cell_center(19, 19, p, w);
+    let mut plaza_map = plaza(100.0, res, 11, 400);
+    // Keep the corners clear for start and goal.
+    for c in [[3.0, 3.0], [97.0, 97.0]] {
+        let (i0, j0) = plaza_map.info().cell_of([c[0] - 1.5, c[1] - 1.5]);
+        let n = (3.0 / res) as i64;
+        for j in j0..j0 + n {
+            for i in i0..i0 + n {
+                plaza_map.set_state(i as usize, j as usize, CellState::Free);
+            }
+        }
+    }
+    vec![
+        PlanCase {
+            name: "corridor",
+            grid: corridor(100.0, 2.0, res),
+            start: [2.0, 2.0, 0.0],
+            goal: [67.67, 97.0, FRAC_PI_2],
+        },
+        PlanCase {
+            name: "rooms",
+            grid: rooms_with_doors(10, 10, 10.0, 1.2, res, 7),
+            start: [5.0, 5.0, 0.0],
+            goal: [95.0, 95.0, FRAC_PI_2],
+        },
+        PlanCase {
+            name: "plaza",
+            grid: plaza_map,
+            start: [3.0, 3.0, 0.0],
+            goal: [97.0, 97.0, FRAC_PI_2],
+        },
+        PlanCase {
+            name: "maze",
+            grid: maze(20, p, w, res, 5),
+            start: [m0[0], m0[1], 0.0],
+            goal: [m1[0], m1[1], 0.0],
+        },
+    ]
+}
+
+/// A `size x size` window of an occupied mask with its lower-left corner at `corner`.
+pub fn window(grid: &OccupancyGrid, corner: [f64; 2], size: f64) -> (GridInfo, Vec<bool>) {
+    let info = grid.info();
+    let n = (size / info.resolution).round() as usize;
+    let (i0, j0) = info.cell_of(corner);
+    let win = GridInfo::new(
+        n,
+        n,
+        info.resolution,
+        [
+            info.origin[0] + i0 as f64 * info.resolution,
+            info.origin[1] + j0 as f64 * info.resolution,
+        ],
+    )
+    .expect("valid window");
+    let occ = grid.occupied_mask();
+    let mut out = vec![false; n * n];
+    for j in 0..n as i64 {
+        for i in 0..n as i64 {
+            let (gi, gj) = (i0 + i, j0 + j);
+            if info.contains_cell(gi, gj) {
+                out[j as usize * n + i as usize] = occ[info.index(gi as usize, gj as usize)];
+            }
+        }
+    }
+    (win, out)
 }
 
 #[cfg(test)]

@@ -67,6 +67,10 @@ pub struct PlannerParams {
     pub max_expansions: usize,
     /// Coarsening of the Dijkstra heuristic grid (default 2).
     pub heuristic_factor: usize,
+    /// Weight of the heuristic (default 1.2; above 1 the search is greedier
+    /// and faster, and the path at most that factor longer than the best one
+    /// of the search graph).
+    pub heuristic_weight: f64,
     /// Goal tolerance when the search ends without an analytic expansion (m, default: 1 cell).
     pub goal_tolerance: f64,
     /// Smoothing iterations (default 60; 0 disables smoothing).
@@ -87,6 +91,7 @@ impl Default for PlannerParams {
             steer_penalty: 0.05,
             max_expansions: 300_000,
             heuristic_factor: 2,
+            heuristic_weight: 1.2,
             goal_tolerance: 0.0,
             smoothing_iterations: 60,
             spacing: 0.1,
@@ -113,6 +118,9 @@ impl PlannerParams {
         if !(self.reverse_penalty >= 1.0 && self.switch_penalty >= 0.0 && self.steer_penalty >= 0.0)
         {
             return bad("penalties must be non-negative, reverse_penalty >= 1");
+        }
+        if !(self.heuristic_weight >= 1.0 && self.heuristic_weight.is_finite()) {
+            return bad("heuristic_weight must be at least 1");
         }
         if self.max_expansions == 0 || self.heuristic_factor == 0 {
             return bad("max_expansions and heuristic_factor must be positive");
@@ -472,7 +480,7 @@ impl<'a> Search<'a> {
                         dir,
                     });
                     best.insert(nk, (g, idx));
-                    open.push(Reverse((Ord64(g + h), idx)));
+                    open.push(Reverse((Ord64(g + self.p.heuristic_weight * h), idx)));
                 }
             }
         }

@@ -1,0 +1,65 @@
+//! Quick timing of the planner benchmark cases (one run each), with path stats.
+//!
+//! `cargo run --release -p sicnav-mapping --example plan_timing`
+use sicnav_mapping::planner::{plan, PlannerParams};
+use sicnav_mapping::segments::{extract, hausdorff, SegmentParams};
+use sicnav_mapping::{testmaps, InflatedGrid};
+use std::time::Instant;
+
+fn main() {
+    let mut p = PlannerParams::default();
+    if let Ok(w) = std::env::var("HW") {
+        p.heuristic_weight = w.parse().unwrap();
+    }
+    if let Ok(w) = std::env::var("HF") {
+        p.heuristic_factor = w.parse().unwrap();
+    }
+    println!("| map | inflate ms | plan ms | expansions | analytic | length m |");
+    println!("|---|---|---|---|---|---|");
+    for case in testmaps::plan_cases(0.1) {
+        let t = Instant::now();
+        let g = InflatedGrid::from_grid(&case.grid, 0.25, false);
+        let ti = t.elapsed().as_secs_f64() * 1e3;
+        let t = Instant::now();
+        match plan(&g, case.start, case.goal, &p) {
+            Ok(path) => println!(
+                "| {} | {ti:.1} | {:.1} | {} | {} | {:.1} |",
+                case.name,
+                t.elapsed().as_secs_f64() * 1e3,
+                path.stats.expansions,
+                path.stats.analytic,
+                path.length
+            ),
+            Err(e) => println!(
+                "| {} | {ti:.1} | {:.1} | - | - | {e} |",
+                case.name,
+                t.elapsed().as_secs_f64() * 1e3
+            ),
+        }
+    }
+    println!();
+    println!("| map (res) | clusters | segments | max surface->shapes m | max shapes->surface m | max any cell->shapes m |");
+    println!("|---|---|---|---|---|---|");
+    for res in [0.05, 0.1] {
+        for (name, grid) in testmaps::suite(res, false) {
+            let o = extract(
+                grid.info(),
+                &grid.occupied_mask(),
+                &SegmentParams::default(),
+            )
+            .unwrap();
+            let (mut a, mut b, mut c) = (0.0f64, 0.0f64, 0.0f64);
+            for cl in &o.clusters {
+                let e = hausdorff(cl, res);
+                a = a.max(e.surface_to_shapes);
+                b = b.max(e.shapes_to_surface);
+                c = c.max(e.cells_to_shapes);
+            }
+            println!(
+                "| {name} ({res}) | {} | {} | {a:.3} | {b:.3} | {c:.3} |",
+                o.clusters.len(),
+                o.segments().len()
+            );
+        }
+    }
+}
