@@ -96,8 +96,9 @@ impl GroundParams {
                 "seed_height and distance_threshold must be positive, max_step non-negative",
             );
         }
-        if !(self.max_slope > 0.0 && self.max_slope < std::f64::consts::FRAC_PI_2)
-            || !self.ground_z.is_finite()
+        if !(self.max_slope > 0.0
+            && self.max_slope < std::f64::consts::FRAC_PI_2
+            && self.ground_z.is_finite())
         {
             return bad("max_slope must lie in (0, pi/2) and ground_z be finite");
         }
@@ -275,6 +276,34 @@ pub fn remove_ground(
         .collect())
 }
 
+/// Integrates a 3-D cloud into a 2-D grid: removes the ground, keeps points
+/// between `min_height` and `max_height` above `ground_z` (the robot's
+/// height band; overhangs above it are no obstacles), and ray-casts their xy
+/// from the sensor's xy with the human filter of [`crate::OccupancyGrid::integrate_scan`].
+///
+/// # Errors
+/// Invalid ground parameters.
+pub fn integrate_cloud(
+    grid: &mut crate::OccupancyGrid,
+    sensor: [f64; 3],
+    points: &[[f64; 3]],
+    params: &GroundParams,
+    height_band: [f64; 2],
+    tracked_humans: &[[f64; 2]],
+) -> Result<usize, MappingError> {
+    let kept = remove_ground(points, [sensor[0], sensor[1]], params)?;
+    let flat: Vec<[f64; 2]> = kept
+        .iter()
+        .filter(|q| {
+            let h = q[2] - params.ground_z;
+            h >= height_band[0] && h <= height_band[1]
+        })
+        .map(|q| [q[0], q[1]])
+        .collect();
+    grid.integrate_scan([sensor[0], sensor[1]], &flat, tracked_humans);
+    Ok(flat.len())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -430,32 +459,4 @@ mod tests {
         };
         assert!(segment_ground(&pts, [0.0, 0.0], &p).is_err());
     }
-}
-
-/// Integrates a 3-D cloud into a 2-D grid: removes the ground, keeps points
-/// between `min_height` and `max_height` above `ground_z` (the robot's
-/// height band; overhangs above it are no obstacles), and ray-casts their xy
-/// from the sensor's xy with the human filter of [`crate::OccupancyGrid::integrate_scan`].
-///
-/// # Errors
-/// Invalid ground parameters.
-pub fn integrate_cloud(
-    grid: &mut crate::OccupancyGrid,
-    sensor: [f64; 3],
-    points: &[[f64; 3]],
-    params: &GroundParams,
-    height_band: [f64; 2],
-    tracked_humans: &[[f64; 2]],
-) -> Result<usize, MappingError> {
-    let kept = remove_ground(points, [sensor[0], sensor[1]], params)?;
-    let flat: Vec<[f64; 2]> = kept
-        .iter()
-        .filter(|q| {
-            let h = q[2] - params.ground_z;
-            h >= height_band[0] && h <= height_band[1]
-        })
-        .map(|q| [q[0], q[1]])
-        .collect();
-    grid.integrate_scan([sensor[0], sensor[1]], &flat, tracked_humans);
-    Ok(flat.len())
 }
