@@ -59,7 +59,7 @@ pub struct TrackerConfig {
     /// its own (default 0.05 m).
     pub meas_sigma: f64,
     /// White-jerk spectral density `q` of the motion model while a track walks
-    /// steadily (default 0.003 m^2/s^5).
+    /// steadily (default 0.03 m^2/s^5).
     pub jerk_density: f64,
     /// Jerk density while a track manoeuvres (default 1.0 m^2/s^5); see
     /// "Manoeuvres" in the module docs.
@@ -104,7 +104,7 @@ impl Default for TrackerConfig {
     fn default() -> Self {
         Self {
             meas_sigma: 0.05,
-            jerk_density: 0.003,
+            jerk_density: 0.03,
             maneuver_jerk_density: 1.0,
             nis_fading: 0.6,
             maneuver_nis_threshold: 2.0,

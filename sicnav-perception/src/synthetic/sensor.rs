@@ -364,8 +364,8 @@ mod tests {
             5,
         )
         .unwrap();
-        let mut out = Vec::new();
-        for k in 0..50 {
+        let (mut pos, mut vel) = (crate::stats::Rms::default(), crate::stats::Rms::default());
+        for k in 0..100 {
             let t = k as f64 * 0.1;
             let h = GroundTruthHuman {
                 id: 0,
@@ -373,10 +373,16 @@ mod tests {
                 velocity: [1.0, 0.0],
                 radius: 0.3,
             };
-            out = tc.observe(t, &[h], [0.0, -3.0]);
+            let out = tc.observe(t, &[h], [0.0, -3.0]);
+            if k >= 30 {
+                // Projected to t: compared with the truth at t.
+                assert_eq!(out.len(), 1, "{out:?}");
+                pos.push_diff(out[0].position, h.position);
+                vel.push_diff(out[0].velocity, h.velocity);
+            }
         }
-        assert_eq!(out.len(), 1);
-        assert!((out[0].position[0] - 4.9).abs() < 0.1, "{out:?}");
-        assert!((out[0].velocity[0] - 1.0).abs() < 0.15, "{out:?}");
+        assert!(pos.value() < 0.06, "{}", pos.value());
+        assert!(vel.value() < 0.15, "{}", vel.value());
+        assert!(tc.stats().out_of_order > 0 || tc.stats().frames == 100);
     }
 }
