@@ -14,7 +14,8 @@
 //! 3. matched tracks are updated, unmatched ones count a miss;
 //! 4. **death**: a confirmed track dies after `max_misses` consecutive misses or
 //!    when its largest position standard deviation exceeds `max_position_std`; a
-//!    tentative one after `tentative_max_misses` misses;
+//!    tentative one after `tentative_max_misses` misses; any track faster than
+//!    `max_speed` is deleted;
 //! 5. **birth**: an unmatched detection (with confidence `>= min_confidence`, and
 //!    not within `birth_exclusion_radius` of an existing track) starts a
 //!    *tentative* track, which is *confirmed* after `confirm_hits` hits. Ids are
@@ -88,6 +89,10 @@ pub struct TrackerConfig {
     pub max_misses: u32,
     /// Largest position standard deviation before a track is deleted (default 1.0 m).
     pub max_position_std: f64,
+    /// Tracks faster than this are deleted: no person walks or runs at it, and a
+    /// coasting constant-acceleration track built from false positives can
+    /// (default 3.0 m/s).
+    pub max_speed: f64,
     /// Detections below this confidence update tracks but start none (default 0.3).
     pub min_confidence: f64,
     /// No birth within this distance of an existing track (default 0.35 m).
@@ -116,6 +121,7 @@ impl Default for TrackerConfig {
             tentative_max_misses: 2,
             max_misses: 10,
             max_position_std: 1.0,
+            max_speed: 3.0,
             min_confidence: 0.3,
             birth_exclusion_radius: 0.35,
             reorder_window: 0.5,
@@ -161,8 +167,8 @@ impl TrackerConfig {
         if self.confirm_hits == 0 || self.max_misses == 0 || self.tentative_max_misses == 0 {
             return Err(ConfigError("hit and miss counts must be >= 1"));
         }
-        if !pos(self.max_position_std) {
-            return Err(ConfigError("max_position_std must be > 0"));
+        if !pos(self.max_position_std) || !pos(self.max_speed) {
+            return Err(ConfigError("max_position_std and max_speed must be > 0"));
         }
         if !(self.min_confidence.is_finite() && (0.0..=1.0).contains(&self.min_confidence)) {
             return Err(ConfigError("min_confidence must be in [0, 1]"));
@@ -525,7 +531,13 @@ fn step(cfg: &TrackerConfig, s: &mut TrackerState, t: f64, f: &DetectionFrame) -
             TrackStatus::Confirmed => cfg.max_misses,
         };
         let std = tr.kf.position_std_max();
-        let dead = tr.misses >= limit || std.is_nan() || std > cfg.max_position_std;
+        let v = tr.kf.velocity();
+        let speed = v[0].hypot(v[1]);
+        let dead = tr.misses >= limit
+            || std.is_nan()
+            || std > cfg.max_position_std
+            || speed.is_nan()
+            || speed > cfg.max_speed;
         if dead {
             report.died.push(tr.id);
         }
