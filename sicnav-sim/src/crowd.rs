@@ -349,6 +349,15 @@ impl Crowd {
         out
     }
 
+    /// The new velocity of agent `i` alone (RVO2's `computeNeighbors` +
+    /// `computeNewVelocity` from the current state), without moving anyone.
+    pub fn compute_new_velocity(&mut self, i: usize) -> [f64; 2] {
+        self.build_tree();
+        let (v, info) = self.new_velocity(i);
+        self.info[i] = info;
+        v
+    }
+
     /// One RVO2 `doStep`: new velocities for all, then
     /// `velocity = new_velocity; position += velocity * time_step` for every
     /// non-passive agent.

@@ -7,7 +7,13 @@
 //!   graph and kd-tree, including edge splitting).
 #![warn(missing_docs)]
 
+pub mod bench;
 pub mod crowd;
 pub mod lp;
+pub mod metrics;
 pub mod obstacles;
+pub mod planners;
+pub mod plot;
+pub mod scenario;
 pub mod step_io;
+pub mod world;

@@ -1,12 +1,162 @@
-//! `sicnav corridor`.
+//! `sicnav corridor`: the paper's corridor benchmark (Sec. IV-C, Fig. 8):
+//! scenarios x methods x noise levels in parallel, with a progress bar;
+//! writes `summary.md`, `summary.csv`, `episodes.jsonl`, `figure.png` and
+//! trajectory pictures into the output folder.
+//!
+//! Methods are registered in [`factory`]: the cheap references of
+//! `sicnav-sim` (`orca`, `dwa`) and the MPC methods of `sicnav-runtime`
+//! (`sicnav`, `cvmm`).
+use sicnav_sim::bench::{run_bench, write_outputs, BenchConfig, Method, PAPER_NOISE};
+use sicnav_sim::planners::PlannerFactory;
+use sicnav_sim::scenario::ScenarioKind;
+use std::path::PathBuf;
 use std::process::ExitCode;
+
+/// Every method, in the order of the tables.
+const ALL_METHODS: &[&str] = &["sicnav", "cvmm", "orca", "dwa"];
 
 /// Arguments.
 #[derive(clap::Args, Debug)]
-pub struct Args {}
+pub struct Args {
+    /// Number of scenarios (default 200; 6 with --quick).
+    #[arg(long)]
+    pub scenarios: Option<usize>,
+    /// Comma-separated methods (sicnav, cvmm, orca, dwa); default: every method that is available.
+    #[arg(long, value_delimiter = ',')]
+    pub methods: Option<Vec<String>>,
+    /// Comma-separated noise standard deviations (m, m/s); default 0,0.01,0.02,0.03,0.05,0.1,0.2 (0,0.05 with --quick).
+    #[arg(long, value_delimiter = ',')]
+    pub noise: Option<Vec<f64>>,
+    /// Seed of the scenarios and of the noise.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Output folder.
+    #[arg(long, default_value = "out/corridor")]
+    pub out: PathBuf,
+    /// A smoke run: a few scenarios, two noise levels (under a minute).
+    #[arg(long)]
+    pub quick: bool,
+    /// Scenario family: corridor (the paper's), circle, doorway.
+    #[arg(long, default_value = "corridor")]
+    pub scenario: String,
+    /// How many scenarios get trajectory pictures (at the first noise level).
+    #[arg(long, default_value_t = 3)]
+    pub traced: usize,
+    /// No progress bar.
+    #[arg(long)]
+    pub no_progress: bool,
+}
+
+/// The factory of a method by name.
+fn factory(name: &str) -> Result<PlannerFactory, String> {
+    match name {
+        // When sicnav_runtime::mpc::MpcPlanner exists, these two lines replace the error arm below:
+        // "sicnav" => Ok(mpc_factory("sicnav_h2_k8")),
+        // "cvmm" => Ok(mpc_factory("cvmm_k8")),
+        "sicnav" | "cvmm" => Err(format!(
+            "method `{name}` needs the generated MPC (sicnav_runtime::mpc::MpcPlanner), which is not built yet; \
+             available now: orca, dwa"
+        )),
+        other => sicnav_sim::planners::builtin(other).ok_or_else(|| {
+            format!("unknown method `{other}` (known: {})", ALL_METHODS.join(", "))
+        }),
+    }
+}
+
+fn fail(msg: &str) -> ExitCode {
+    eprintln!("sicnav corridor: {msg}");
+    ExitCode::from(2)
+}
 
 /// Runs the command.
-pub fn run(_args: Args) -> ExitCode {
-    eprintln!("sicnav corridor: not built yet");
-    ExitCode::from(1)
+pub fn run(args: Args) -> ExitCode {
+    let Some(kind) = ScenarioKind::parse(&args.scenario) else {
+        return fail(&format!(
+            "--scenario: unknown family `{}` (corridor, circle, doorway)",
+            args.scenario
+        ));
+    };
+    let scenarios = args.scenarios.unwrap_or(if args.quick { 6 } else { 200 });
+    if scenarios == 0 {
+        return fail("--scenarios: must be at least 1");
+    }
+    let noise = args.noise.clone().unwrap_or_else(|| {
+        if args.quick {
+            vec![0.0, 0.05]
+        } else {
+            PAPER_NOISE.to_vec()
+        }
+    });
+    if noise.is_empty() || noise.iter().any(|s| !s.is_finite() || *s < 0.0) {
+        return fail("--noise: expected non-negative numbers");
+    }
+    let mut methods = Vec::new();
+    match &args.methods {
+        Some(names) => {
+            for n in names {
+                match factory(n.trim()) {
+                    Ok(f) => methods.push(Method {
+                        name: n.trim().to_string(),
+                        factory: f,
+                    }),
+                    Err(e) => return fail(&format!("--methods: {e}")),
+                }
+            }
+        }
+        None => {
+            for n in ALL_METHODS {
+                match factory(n) {
+                    Ok(f) => methods.push(Method {
+                        name: n.to_string(),
+                        factory: f,
+                    }),
+                    Err(e) => eprintln!("sicnav corridor: skipping {n}: {e}"),
+                }
+            }
+        }
+    }
+    if methods.is_empty() {
+        return fail("--methods: no method to run");
+    }
+    let cfg = BenchConfig {
+        kind,
+        scenarios,
+        noise,
+        seed: args.seed,
+        traced: args.traced.min(scenarios),
+        ..BenchConfig::default()
+    };
+    eprintln!(
+        "sicnav corridor: {} {} scenarios x {} methods ({}) x {} noise levels",
+        scenarios,
+        kind.name(),
+        methods.len(),
+        methods
+            .iter()
+            .map(|m| m.name.as_str())
+            .collect::<Vec<_>>()
+            .join(", "),
+        cfg.noise.len()
+    );
+    let res = match run_bench(&cfg, &methods, !args.no_progress) {
+        Ok(r) => r,
+        Err(e) => return fail(&e),
+    };
+    match write_outputs(&cfg, &res, &args.out) {
+        Ok(files) => {
+            print!("{}", sicnav_sim::bench::summary_markdown(&cfg, &res));
+            eprintln!(
+                "sicnav corridor: {} episodes in {:.1} s; wrote {} files into {}",
+                res.episodes.len(),
+                res.wall_time_s,
+                files.len(),
+                args.out.display()
+            );
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("sicnav corridor: {e}");
+            ExitCode::from(1)
+        }
+    }
 }

@@ -1,0 +1,319 @@
+//! The benchmark runner: scenarios x methods x noise levels in parallel
+//! (rayon), with a progress bar, aggregated per method and noise level, and
+//! the output files (`summary.md`, `summary.csv`, `episodes.jsonl`, the
+//! four-panel figure and trajectory pictures).
+use crate::metrics::{Aggregate, EpisodeMetrics};
+use crate::planners::PlannerFactory;
+use crate::plot;
+use crate::scenario::{Scenario, ScenarioKind};
+use crate::world::{run_episode, Trace, WorldConfig};
+use indicatif::{ProgressBar, ProgressStyle};
+use rayon::prelude::*;
+use std::fmt::Write as _;
+use std::path::Path;
+use std::time::Instant;
+
+/// The paper's noise levels (std, m and m/s).
+pub const PAPER_NOISE: &[f64] = &[0.0, 0.01, 0.02, 0.03, 0.05, 0.1, 0.2];
+
+/// A method: a name and a factory building a fresh planner per episode.
+#[derive(Clone)]
+pub struct Method {
+    /// Name (a column of the outputs).
+    pub name: String,
+    /// Factory.
+    pub factory: PlannerFactory,
+}
+
+/// What to run.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BenchConfig {
+    /// Scenario family.
+    pub kind: ScenarioKind,
+    /// Number of scenarios.
+    pub scenarios: usize,
+    /// Noise levels.
+    pub noise: Vec<f64>,
+    /// Seed of the scenarios and the noise.
+    pub seed: u64,
+    /// Simulation settings.
+    pub world: WorldConfig,
+    /// Scenarios (the first ones) whose episodes at the first noise level are traced for pictures.
+    pub traced: usize,
+}
+
+impl Default for BenchConfig {
+    fn default() -> Self {
+        BenchConfig {
+            kind: ScenarioKind::Corridor,
+            scenarios: 200,
+            noise: PAPER_NOISE.to_vec(),
+            seed: 0,
+            world: WorldConfig::default(),
+            traced: 3,
+        }
+    }
+}
+
+/// One traced episode.
+#[derive(Clone, Debug)]
+pub struct TracedEpisode {
+    /// Its metrics.
+    pub metrics: EpisodeMetrics,
+    /// Its scenario.
+    pub scenario: Scenario,
+    /// Its trajectories.
+    pub trace: Trace,
+}
+
+/// Everything a run produced.
+#[derive(Clone, Debug)]
+pub struct BenchResult {
+    /// Per-episode metrics (method-major, then noise, then scenario).
+    pub episodes: Vec<EpisodeMetrics>,
+    /// Per method and noise level.
+    pub aggregates: Vec<Aggregate>,
+    /// Traced episodes.
+    pub traces: Vec<TracedEpisode>,
+    /// Wall-clock time of the run (s).
+    pub wall_time_s: f64,
+    /// Worker threads used.
+    pub threads: usize,
+}
+
+/// Noise stream seed of one episode: the same for every method, so the
+/// methods face the same draws at the same noise level.
+fn noise_seed(seed: u64, noise_index: usize, scenario: usize) -> u64 {
+    let mut z = seed
+        .wrapping_add(0x9e37_79b9_7f4a_7c15u64.wrapping_mul(1 + scenario as u64))
+        .wrapping_add((noise_index as u64) << 40);
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    z ^ (z >> 31)
+}
+
+/// Runs the benchmark. Every factory is tried once first, so a method that
+/// cannot be built fails the run before anything starts.
+pub fn run_bench(
+    cfg: &BenchConfig,
+    methods: &[Method],
+    progress: bool,
+) -> Result<BenchResult, String> {
+    for m in methods {
+        (m.factory)().map_err(|e| format!("method `{}`: {e}", m.name))?;
+    }
+    let scenarios: Vec<Scenario> = (0..cfg.scenarios)
+        .map(|i| cfg.kind.generate(cfg.seed, i))
+        .collect();
+    let jobs: Vec<(usize, usize, usize)> = (0..methods.len())
+        .flat_map(|m| {
+            (0..cfg.noise.len()).flat_map(move |n| (0..cfg.scenarios).map(move |s| (m, n, s)))
+        })
+        .collect();
+    let pb = if progress {
+        let pb = ProgressBar::new(jobs.len() as u64);
+        pb.set_style(
+            ProgressStyle::with_template(
+                "{elapsed_precise} [{bar:40}] {pos}/{len} episodes (eta {eta})",
+            )
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
+        );
+        pb
+    } else {
+        ProgressBar::hidden()
+    };
+    let t0 = Instant::now();
+    let results: Vec<Result<(EpisodeMetrics, Option<Trace>), String>> = jobs
+        .par_iter()
+        .map(|&(m, n, s)| {
+            let mut planner =
+                (methods[m].factory)().map_err(|e| format!("method `{}`: {e}", methods[m].name))?;
+            let trace = n == 0 && s < cfg.traced;
+            let (mut metrics, tr) = run_episode(
+                &scenarios[s],
+                planner.as_mut(),
+                &cfg.world,
+                cfg.noise[n],
+                noise_seed(cfg.seed, n, s),
+                trace,
+            );
+            metrics.method = methods[m].name.clone();
+            pb.inc(1);
+            Ok((metrics, tr))
+        })
+        .collect();
+    pb.finish_and_clear();
+    let wall_time_s = t0.elapsed().as_secs_f64();
+    let mut episodes = Vec::with_capacity(results.len());
+    let mut traces = Vec::new();
+    for (r, &(_, _, s)) in results.into_iter().zip(&jobs) {
+        let (metrics, tr) = r?;
+        if let Some(trace) = tr {
+            traces.push(TracedEpisode {
+                metrics: metrics.clone(),
+                scenario: scenarios[s].clone(),
+                trace,
+            });
+        }
+        episodes.push(metrics);
+    }
+    let mut aggregates = Vec::new();
+    for m in methods {
+        for &noise in &cfg.noise {
+            let eps: Vec<&EpisodeMetrics> = episodes
+                .iter()
+                .filter(|e| e.method == m.name && e.noise_std == noise)
+                .collect();
+            aggregates.push(Aggregate::of(&m.name, noise, &eps));
+        }
+    }
+    Ok(BenchResult {
+        episodes,
+        aggregates,
+        traces,
+        wall_time_s,
+        threads: rayon::current_num_threads(),
+    })
+}
+
+fn fmt(x: f64, digits: usize) -> String {
+    if x.is_finite() {
+        format!("{x:.digits$}")
+    } else {
+        "-".to_string()
+    }
+}
+
+fn pm(s: &crate::metrics::Stat, digits: usize) -> String {
+    if s.ci95.is_finite() {
+        format!("{} ± {}", fmt(s.mean, digits), fmt(s.ci95, digits))
+    } else {
+        fmt(s.mean, digits)
+    }
+}
+
+/// The summary as CSV: one row per method and noise level.
+pub fn summary_csv(aggs: &[Aggregate]) -> String {
+    let mut s = String::from(
+        "method,noise_std,episodes,success_rate,success_ci_low,success_ci_high,nav_time_mean,nav_time_ci95,\
+         path_length_mean,freezing_mean,freezing_ci95,human_collisions_mean,human_collisions_ci95,\
+         wall_collisions_mean,wall_collisions_ci95,episodes_with_human_collision,episodes_with_wall_collision,\
+         min_human_clearance_mean,min_wall_clearance_mean,solve_time_mean_s,solve_time_max_s,unconverged_share\n",
+    );
+    let c = |x: f64| {
+        if x.is_finite() {
+            format!("{x}")
+        } else {
+            String::new()
+        }
+    };
+    for a in aggs {
+        let _ = writeln!(
+            s,
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            a.method,
+            a.noise_std,
+            a.episodes,
+            c(a.success_rate),
+            c(a.success_ci.0),
+            c(a.success_ci.1),
+            c(a.nav_time.mean),
+            c(a.nav_time.ci95),
+            c(a.path_length.mean),
+            c(a.freezing.mean),
+            c(a.freezing.ci95),
+            c(a.human_collisions.mean),
+            c(a.human_collisions.ci95),
+            c(a.wall_collisions.mean),
+            c(a.wall_collisions.ci95),
+            a.episodes_with_human_collision,
+            a.episodes_with_wall_collision,
+            c(a.min_human_clearance.mean),
+            c(a.min_wall_clearance.mean),
+            c(a.solve_time_mean),
+            c(a.solve_time_max),
+            c(a.unconverged_share),
+        );
+    }
+    s
+}
+
+/// The summary as a Markdown table (means ± 95% half-widths).
+pub fn summary_markdown(cfg: &BenchConfig, res: &BenchResult) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "# {} benchmark\n\n{} scenarios (seed {}), noise std {:?}, {} episodes in {:.1} s on {} threads.\n\
+         Means ± 95% half-widths; success rate with its Wilson 95% interval; navigation time and path \
+         length over successful episodes; collisions are contacts per episode.\n",
+        cfg.kind.name(),
+        cfg.scenarios,
+        cfg.seed,
+        cfg.noise,
+        res.episodes.len(),
+        res.wall_time_s,
+        res.threads
+    );
+    s.push_str(
+        "| method | noise std | episodes | success | nav time (s) | path (m) | freezing | human coll. | wall coll. | min clear. humans (m) | solve mean (ms) | solve max (ms) |\n\
+         | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n",
+    );
+    for a in &res.aggregates {
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} | {} [{}, {}] | {} | {} | {} | {} | {} | {} | {} | {} |",
+            a.method,
+            a.noise_std,
+            a.episodes,
+            fmt(a.success_rate, 3),
+            fmt(a.success_ci.0, 3),
+            fmt(a.success_ci.1, 3),
+            pm(&a.nav_time, 2),
+            pm(&a.path_length, 2),
+            pm(&a.freezing, 2),
+            pm(&a.human_collisions, 3),
+            pm(&a.wall_collisions, 3),
+            pm(&a.min_human_clearance, 3),
+            fmt(a.solve_time_mean * 1e3, 3),
+            fmt(a.solve_time_max * 1e3, 2),
+        );
+    }
+    s
+}
+
+/// Writes every output into `dir` (created if needed); returns the files written.
+pub fn write_outputs(
+    cfg: &BenchConfig,
+    res: &BenchResult,
+    dir: &Path,
+) -> Result<Vec<String>, String> {
+    std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    let mut written = Vec::new();
+    let mut put = |name: &str, text: &str| -> Result<(), String> {
+        let p = dir.join(name);
+        std::fs::write(&p, text).map_err(|e| format!("{}: {e}", p.display()))?;
+        written.push(p.display().to_string());
+        Ok(())
+    };
+    put("summary.md", &summary_markdown(cfg, res))?;
+    put("summary.csv", &summary_csv(&res.aggregates))?;
+    let mut jsonl = String::new();
+    for e in &res.episodes {
+        jsonl.push_str(&serde_json::to_string(e).map_err(|e| e.to_string())?);
+        jsonl.push('\n');
+    }
+    put("episodes.jsonl", &jsonl)?;
+    let fig = dir.join("figure.png");
+    plot::four_panel(&res.aggregates, &fig)?;
+    written.push(fig.display().to_string());
+    for t in &res.traces {
+        let p = dir.join(format!(
+            "trajectory_{}_{}_{}.png",
+            t.metrics.method, t.scenario.kind, t.scenario.index
+        ));
+        plot::trajectory(t, &p)?;
+        written.push(p.display().to_string());
+    }
+    Ok(written)
+}

@@ -1,0 +1,307 @@
+//! Episode metrics and their aggregation with 95% confidence intervals.
+//!
+//! * success: the robot centre within the robot radius of the goal before the
+//!   time limit; navigation time is over successful episodes only;
+//! * freezing instances: maximal runs of control cycles whose (clipped)
+//!   commanded speed is below 0.04 m/s while the robot is not at its goal;
+//! * collisions: the number of contacts (a contact is counted when it starts:
+//!   the robot disc entering a human disc, or a wall within the robot radius),
+//!   checked at every integration sub-step;
+//! * clearance: the smallest distance between the robot disc and a human disc
+//!   or a wall (negative in contact).
+//!
+//! Means come with a normal-approximation 95% interval `mean +- 1.96 s/sqrt(n)`;
+//! the success rate with the Wilson score interval.
+use crate::scenario::Scenario;
+use serde::{Deserialize, Serialize};
+use sicnav_core::nav::PlanStatus;
+
+/// Metrics of one episode.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct EpisodeMetrics {
+    /// Scenario family.
+    pub scenario: String,
+    /// Scenario index.
+    pub index: usize,
+    /// Method name.
+    pub method: String,
+    /// Observation noise std (m, m/s).
+    pub noise_std: f64,
+    /// Reached the goal in time.
+    pub success: bool,
+    /// Time to reach the goal (s), if it did.
+    pub nav_time: Option<f64>,
+    /// Distance driven (m).
+    pub path_length: f64,
+    /// Freezing instances.
+    pub freezing_instances: u32,
+    /// Time spent frozen (s).
+    pub frozen_time: f64,
+    /// Robot-human contacts.
+    pub human_collisions: u32,
+    /// Robot-wall contacts.
+    pub wall_collisions: u32,
+    /// Smallest robot-human clearance (m).
+    pub min_human_clearance: f64,
+    /// Smallest robot-wall clearance (m).
+    pub min_wall_clearance: f64,
+    /// Distance to the goal at the end (m).
+    pub final_goal_distance: f64,
+    /// Planning cycles.
+    pub cycles: u32,
+    /// Mean solve time (s).
+    pub solve_time_mean: f64,
+    /// Largest solve time (s).
+    pub solve_time_max: f64,
+    /// Cycles whose status was not `converged`.
+    pub unconverged_cycles: u32,
+    /// Cycles answered by the fallback.
+    pub fallback_cycles: u32,
+    #[serde(skip)]
+    solve_time_sum: f64,
+}
+
+impl EpisodeMetrics {
+    /// Empty metrics for an episode of `scenario` with `method`.
+    pub fn new(scenario: &Scenario, method: &str) -> Self {
+        EpisodeMetrics {
+            scenario: scenario.kind.clone(),
+            index: scenario.index,
+            method: method.to_string(),
+            noise_std: 0.0,
+            success: false,
+            nav_time: None,
+            path_length: 0.0,
+            freezing_instances: 0,
+            frozen_time: 0.0,
+            human_collisions: 0,
+            wall_collisions: 0,
+            min_human_clearance: f64::INFINITY,
+            min_wall_clearance: f64::INFINITY,
+            final_goal_distance: f64::NAN,
+            cycles: 0,
+            solve_time_mean: 0.0,
+            solve_time_max: 0.0,
+            unconverged_cycles: 0,
+            fallback_cycles: 0,
+            solve_time_sum: 0.0,
+        }
+    }
+
+    /// Records one planning cycle.
+    pub fn record_solve(&mut self, solve_time: f64, status: PlanStatus) {
+        self.cycles += 1;
+        self.solve_time_sum += solve_time;
+        self.solve_time_max = self.solve_time_max.max(solve_time);
+        if status != PlanStatus::Converged {
+            self.unconverged_cycles += 1;
+        }
+        if status == PlanStatus::Fallback {
+            self.fallback_cycles += 1;
+        }
+    }
+
+    /// Finalises the derived fields.
+    pub fn finish(&mut self) {
+        self.solve_time_mean = if self.cycles > 0 {
+            self.solve_time_sum / self.cycles as f64
+        } else {
+            0.0
+        };
+        // JSON has no infinity: no walls / no humans gives a large clearance marker.
+        for c in [&mut self.min_human_clearance, &mut self.min_wall_clearance] {
+            if !c.is_finite() {
+                *c = 1e3;
+            }
+        }
+    }
+}
+
+/// Mean with a 95% confidence half-width.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Stat {
+    /// Sample mean (NaN for no samples).
+    pub mean: f64,
+    /// Half-width of the 95% interval (NaN for fewer than 2 samples).
+    pub ci95: f64,
+    /// Number of samples.
+    pub n: usize,
+}
+
+impl Stat {
+    /// Mean and normal-approximation 95% half-width of `xs`.
+    pub fn of(xs: &[f64]) -> Stat {
+        let n = xs.len();
+        if n == 0 {
+            return Stat {
+                mean: f64::NAN,
+                ci95: f64::NAN,
+                n,
+            };
+        }
+        let mean = xs.iter().sum::<f64>() / n as f64;
+        let ci95 = if n > 1 {
+            let var = xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1) as f64;
+            1.96 * (var / n as f64).sqrt()
+        } else {
+            f64::NAN
+        };
+        Stat { mean, ci95, n }
+    }
+}
+
+/// Wilson score 95% interval `(low, high)` of `k` successes in `n` trials.
+pub fn wilson(k: usize, n: usize) -> (f64, f64) {
+    if n == 0 {
+        return (f64::NAN, f64::NAN);
+    }
+    let z = 1.96f64;
+    let nf = n as f64;
+    let p = k as f64 / nf;
+    let den = 1.0 + z * z / nf;
+    let centre = (p + z * z / (2.0 * nf)) / den;
+    let half = z * (p * (1.0 - p) / nf + z * z / (4.0 * nf * nf)).sqrt() / den;
+    ((centre - half).max(0.0), (centre + half).min(1.0))
+}
+
+/// The aggregate of one method at one noise level.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Aggregate {
+    /// Method name.
+    pub method: String,
+    /// Noise std.
+    pub noise_std: f64,
+    /// Episodes.
+    pub episodes: usize,
+    /// Success rate.
+    pub success_rate: f64,
+    /// Wilson 95% interval of the success rate.
+    pub success_ci: (f64, f64),
+    /// Navigation time over successful episodes (s).
+    pub nav_time: Stat,
+    /// Path length over successful episodes (m).
+    pub path_length: Stat,
+    /// Freezing instances per episode.
+    pub freezing: Stat,
+    /// Robot-human collisions per episode.
+    pub human_collisions: Stat,
+    /// Robot-wall collisions per episode.
+    pub wall_collisions: Stat,
+    /// Episodes with at least one robot-human collision.
+    pub episodes_with_human_collision: usize,
+    /// Episodes with at least one wall collision.
+    pub episodes_with_wall_collision: usize,
+    /// Smallest clearance to humans per episode (m).
+    pub min_human_clearance: Stat,
+    /// Smallest clearance to walls per episode (m).
+    pub min_wall_clearance: Stat,
+    /// Mean solve time over all cycles (s).
+    pub solve_time_mean: f64,
+    /// Largest solve time (s).
+    pub solve_time_max: f64,
+    /// Share of cycles not converged.
+    pub unconverged_share: f64,
+}
+
+impl Aggregate {
+    /// Aggregates `eps` (all of one method and noise level).
+    pub fn of(method: &str, noise_std: f64, eps: &[&EpisodeMetrics]) -> Aggregate {
+        let f = |g: &dyn Fn(&EpisodeMetrics) -> f64| eps.iter().map(|e| g(e)).collect::<Vec<_>>();
+        let succ: Vec<&&EpisodeMetrics> = eps.iter().filter(|e| e.success).collect();
+        let k = succ.len();
+        let cycles: u64 = eps.iter().map(|e| e.cycles as u64).sum();
+        let solve_sum: f64 = eps
+            .iter()
+            .map(|e| e.solve_time_mean * e.cycles as f64)
+            .sum();
+        let unconv: u64 = eps.iter().map(|e| e.unconverged_cycles as u64).sum();
+        Aggregate {
+            method: method.to_string(),
+            noise_std,
+            episodes: eps.len(),
+            success_rate: if eps.is_empty() {
+                f64::NAN
+            } else {
+                k as f64 / eps.len() as f64
+            },
+            success_ci: wilson(k, eps.len()),
+            nav_time: Stat::of(&succ.iter().filter_map(|e| e.nav_time).collect::<Vec<_>>()),
+            path_length: Stat::of(&succ.iter().map(|e| e.path_length).collect::<Vec<_>>()),
+            freezing: Stat::of(&f(&|e| e.freezing_instances as f64)),
+            human_collisions: Stat::of(&f(&|e| e.human_collisions as f64)),
+            wall_collisions: Stat::of(&f(&|e| e.wall_collisions as f64)),
+            episodes_with_human_collision: eps.iter().filter(|e| e.human_collisions > 0).count(),
+            episodes_with_wall_collision: eps.iter().filter(|e| e.wall_collisions > 0).count(),
+            min_human_clearance: Stat::of(&f(&|e| e.min_human_clearance)),
+            min_wall_clearance: Stat::of(&f(&|e| e.min_wall_clearance)),
+            solve_time_mean: if cycles > 0 {
+                solve_sum / cycles as f64
+            } else {
+                f64::NAN
+            },
+            solve_time_max: eps.iter().map(|e| e.solve_time_max).fold(0.0, f64::max),
+            unconverged_share: if cycles > 0 {
+                unconv as f64 / cycles as f64
+            } else {
+                f64::NAN
+            },
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scenario::ScenarioKind;
+
+    #[test]
+    fn stat_mean_and_interval() {
+        let s = Stat::of(&[1.0, 2.0, 3.0, 4.0]);
+        assert!((s.mean - 2.5).abs() < 1e-12);
+        // sample std = sqrt(5/3)
+        assert!((s.ci95 - 1.96 * (5.0f64 / 3.0).sqrt() / 2.0).abs() < 1e-12);
+        assert!(Stat::of(&[]).mean.is_nan());
+        assert!(Stat::of(&[3.0]).ci95.is_nan());
+    }
+
+    #[test]
+    fn wilson_interval_known_values() {
+        let (lo, hi) = wilson(0, 10);
+        assert_eq!(lo, 0.0);
+        assert!((hi - 0.2775).abs() < 1e-3);
+        let (lo, hi) = wilson(195, 200);
+        assert!(lo < 0.975 && hi > 0.975 && lo > 0.94 && hi <= 1.0);
+        let (lo, hi) = wilson(10, 10);
+        assert!((lo - 0.7225).abs() < 1e-3 && hi == 1.0);
+    }
+
+    #[test]
+    fn aggregate_counts() {
+        let s = ScenarioKind::Corridor.generate(0, 0);
+        let mut a = EpisodeMetrics::new(&s, "x");
+        a.success = true;
+        a.nav_time = Some(10.0);
+        a.freezing_instances = 2;
+        a.human_collisions = 1;
+        a.record_solve(0.01, PlanStatus::Converged);
+        a.record_solve(0.03, PlanStatus::Fallback);
+        a.finish();
+        assert!((a.solve_time_mean - 0.02).abs() < 1e-12);
+        let mut b = EpisodeMetrics::new(&s, "x");
+        b.wall_collisions = 3;
+        b.finish();
+        let g = Aggregate::of("x", 0.0, &[&a, &b]);
+        assert_eq!(g.episodes, 2);
+        assert_eq!(g.success_rate, 0.5);
+        assert_eq!(g.nav_time.n, 1);
+        assert_eq!(g.nav_time.mean, 10.0);
+        assert_eq!(g.freezing.mean, 1.0);
+        assert_eq!(g.human_collisions.mean, 0.5);
+        assert_eq!(g.wall_collisions.mean, 1.5);
+        assert_eq!(g.episodes_with_human_collision, 1);
+        assert_eq!(g.episodes_with_wall_collision, 1);
+        assert!((g.unconverged_share - 0.5).abs() < 1e-12);
+        // Robot-free metrics stay JSON-safe.
+        assert!(b.min_human_clearance.is_finite());
+    }
+}

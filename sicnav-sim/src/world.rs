@@ -1,0 +1,423 @@
+//! The simulated world: a unicycle robot, ORCA humans that see the robot as
+//! an agent with its actual velocity, and walls as segments.
+//!
+//! One control cycle (period `control_dt`, 0.25 s by default):
+//! 1. the planner gets an [`Observation`] of the true state, with zero-mean
+//!    Gaussian noise of std `noise_std` on the robot position and speed, the
+//!    human positions and velocities and the wall endpoints (never on the
+//!    truth);
+//! 2. its command is clipped to the robot limits of the MPC model
+//!    ([`sicnav_core::config::Robot`]: speed, angular rate, acceleration,
+//!    deceleration, angular acceleration);
+//! 3. the humans take one RVO2 step of `control_dt` (the robot is a passive
+//!    agent at its true position and velocity);
+//! 4. the robot follows the command on exact unicycle arcs over `substeps`
+//!    sub-steps, during which collisions, clearance and goal arrival are
+//!    checked against the linearly moving humans.
+use crate::crowd::{Agent, Crowd};
+use crate::metrics::EpisodeMetrics;
+use crate::obstacles::dist_sq_point_segment;
+use crate::scenario::Scenario;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, Normal};
+use serde::{Deserialize, Serialize};
+use sicnav_core::config::Robot;
+use sicnav_core::nav::{Command, HumanObs, Observation, Planner, RobotState};
+use sicnav_core::real::v2;
+use std::time::Instant;
+
+/// Simulation settings.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct WorldConfig {
+    /// Control period (s).
+    pub control_dt: f64,
+    /// Robot integration sub-steps per control period.
+    pub substeps: usize,
+    /// Episode time limit (s).
+    pub time_limit: f64,
+    /// Robot model and limits (those of the MPC model).
+    pub robot: Robot,
+    /// Human ORCA time horizon (s).
+    pub human_time_horizon: f64,
+    /// Human ORCA obstacle time horizon (s).
+    pub human_time_horizon_obst: f64,
+    /// Human maximum speed (m/s).
+    pub human_max_speed: f64,
+    /// Human neighbour distance (m).
+    pub human_neighbor_dist: f64,
+    /// Human maximum neighbours.
+    pub human_max_neighbors: usize,
+    /// Commanded speed below which a cycle away from the goal counts as frozen (m/s).
+    pub freeze_speed: f64,
+}
+
+impl Default for WorldConfig {
+    fn default() -> Self {
+        WorldConfig {
+            control_dt: 0.25,
+            substeps: 5,
+            time_limit: 30.0,
+            robot: Robot::default(),
+            human_time_horizon: 2.0,
+            human_time_horizon_obst: 0.5,
+            human_max_speed: 1.5,
+            human_neighbor_dist: 10.0,
+            human_max_neighbors: 10,
+            freeze_speed: 0.04,
+        }
+    }
+}
+
+/// What was recorded for trajectory pictures.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Trace {
+    /// Robot `(x, y, heading)` at every control cycle.
+    pub robot: Vec<[f64; 3]>,
+    /// Human positions at every control cycle.
+    pub humans: Vec<Vec<[f64; 2]>>,
+    /// The planner's robot plan at every control cycle (may be empty).
+    pub plans: Vec<Vec<[f64; 2]>>,
+    /// The planner's human predictions at every control cycle.
+    pub predictions: Vec<Vec<Vec<[f64; 2]>>>,
+}
+
+/// Clips a command to the robot limits, given the current speed and rate.
+pub fn clip_command(cmd: Command, v: f64, omega: f64, dt: f64, r: &Robot) -> Command {
+    let finite = |x: f64| if x.is_finite() { x } else { 0.0 };
+    let mut cv = finite(cmd.v).clamp(r.v_min, r.v_max);
+    cv = cv.clamp(v - r.decel_max * dt, v + r.accel_max * dt);
+    let mut co = finite(cmd.omega).clamp(-r.omega_max, r.omega_max);
+    co = co.clamp(omega - r.omega_dot_max * dt, omega + r.omega_dot_max * dt);
+    Command { v: cv, omega: co }
+}
+
+/// Exact unicycle motion over `dt` with constant `(v, omega)`.
+pub fn unicycle(pose: [f64; 3], v: f64, omega: f64, dt: f64) -> [f64; 3] {
+    let [x, y, th] = pose;
+    let th1 = th + omega * dt;
+    if omega.abs() < 1e-9 {
+        let c = 0.5 * (th + th1);
+        [x + v * dt * c.cos(), y + v * dt * c.sin(), th1]
+    } else {
+        let k = v / omega;
+        [
+            x + k * (th1.sin() - th.sin()),
+            y - k * (th1.cos() - th.cos()),
+            th1,
+        ]
+    }
+}
+
+fn wrap(a: f64) -> f64 {
+    let t = std::f64::consts::TAU;
+    let mut a = a % t;
+    if a > std::f64::consts::PI {
+        a -= t;
+    } else if a < -std::f64::consts::PI {
+        a += t;
+    }
+    a
+}
+
+/// Preferred velocity of a human towards its goal: the preferred speed, slowed
+/// to arrive within one step, zero at the goal.
+fn human_pref(p: [f64; 2], goal: [f64; 2], speed: f64, dt: f64) -> [f64; 2] {
+    let d = v2::sub(goal, p);
+    let dist = v2::norm_sq(d).sqrt();
+    if dist < 1e-6 {
+        return [0.0, 0.0];
+    }
+    let s = speed.min(dist / dt);
+    v2::scale(s / dist, d)
+}
+
+/// Runs one episode of `scenario` with `planner`. `noise_std` is the std of
+/// the observation noise, drawn from a stream seeded with `noise_seed`.
+/// With `trace`, records the trajectories for pictures.
+pub fn run_episode(
+    scenario: &Scenario,
+    planner: &mut dyn Planner,
+    cfg: &WorldConfig,
+    noise_std: f64,
+    noise_seed: u64,
+    trace: bool,
+) -> (EpisodeMetrics, Option<Trace>) {
+    planner.reset();
+    let dt = cfg.control_dt;
+    let r = &cfg.robot;
+    let mut noise_rng = ChaCha8Rng::seed_from_u64(noise_seed);
+    let normal = Normal::new(0.0, noise_std.max(0.0)).unwrap_or(Normal::new(0.0, 0.0).unwrap());
+    let noise = |rng: &mut ChaCha8Rng| {
+        if noise_std > 0.0 {
+            normal.sample(rng)
+        } else {
+            0.0
+        }
+    };
+
+    // Humans, then the robot as the last (passive) agent.
+    let mut agents: Vec<Agent> = scenario
+        .humans
+        .iter()
+        .map(|h| Agent {
+            position: h.start,
+            velocity: [0.0, 0.0],
+            pref_velocity: [0.0, 0.0],
+            radius: h.radius,
+            max_speed: cfg.human_max_speed,
+            time_horizon: cfg.human_time_horizon,
+            time_horizon_obst: cfg.human_time_horizon_obst,
+            neighbor_dist: cfg.human_neighbor_dist,
+            max_neighbors: cfg.human_max_neighbors,
+            passive: false,
+        })
+        .collect();
+    let nh = agents.len();
+    let [rx, ry, rth] = scenario.robot_start;
+    agents.push(Agent {
+        position: [rx, ry],
+        velocity: [0.0, 0.0],
+        pref_velocity: [0.0, 0.0],
+        radius: r.radius,
+        max_speed: r.v_max,
+        time_horizon: cfg.human_time_horizon,
+        time_horizon_obst: cfg.human_time_horizon_obst,
+        neighbor_dist: cfg.human_neighbor_dist,
+        max_neighbors: cfg.human_max_neighbors,
+        passive: true,
+    });
+    let mut crowd = Crowd::new(dt, agents, &scenario.walls);
+
+    let mut state = RobotState {
+        x: rx,
+        y: ry,
+        theta: rth,
+        ..RobotState::default()
+    };
+    let mut m = EpisodeMetrics::new(scenario, planner.name());
+    m.noise_std = noise_std;
+    let mut tr = trace.then(Trace::default);
+    let mut in_contact_h = vec![false; nh];
+    let mut in_contact_w = vec![false; scenario.walls.len()];
+    let mut frozen = false;
+    let goal = scenario.robot_goal;
+    let steps = (cfg.time_limit / dt).round() as usize;
+    let sub_dt = dt / cfg.substeps.max(1) as f64;
+
+    'outer: for k in 0..steps {
+        let t = k as f64 * dt;
+        // 1. Observation (noisy copy of the truth).
+        let obs = Observation {
+            time: t,
+            robot: RobotState {
+                x: state.x + noise(&mut noise_rng),
+                y: state.y + noise(&mut noise_rng),
+                v: state.v + noise(&mut noise_rng),
+                ..state
+            },
+            robot_radius: r.radius,
+            humans: crowd.agents[..nh]
+                .iter()
+                .enumerate()
+                .map(|(i, a)| HumanObs {
+                    id: i as u64,
+                    position: [
+                        a.position[0] + noise(&mut noise_rng),
+                        a.position[1] + noise(&mut noise_rng),
+                    ],
+                    velocity: [
+                        a.velocity[0] + noise(&mut noise_rng),
+                        a.velocity[1] + noise(&mut noise_rng),
+                    ],
+                    radius: a.radius,
+                })
+                .collect(),
+            segments: scenario
+                .walls
+                .iter()
+                .map(|s| {
+                    let mut s = *s;
+                    for p in s.iter_mut() {
+                        p[0] += noise(&mut noise_rng);
+                        p[1] += noise(&mut noise_rng);
+                    }
+                    s
+                })
+                .collect(),
+            goal,
+            reference_path: None,
+        };
+        // 2. Plan, clip to the limits.
+        let t0 = Instant::now();
+        let out = planner.plan(&obs);
+        let wall = t0.elapsed().as_secs_f64();
+        let solve_time = if out.solve_time_s.is_finite() && out.solve_time_s > 0.0 {
+            out.solve_time_s
+        } else {
+            wall
+        };
+        m.record_solve(solve_time, out.status);
+        let cmd = clip_command(out.command, state.v, state.omega, dt, r);
+        let dist_goal = v2::norm_sq(v2::sub([state.x, state.y], goal)).sqrt();
+        let now_frozen = cmd.v.abs() < cfg.freeze_speed && dist_goal > r.radius;
+        if now_frozen && !frozen {
+            m.freezing_instances += 1;
+        }
+        if now_frozen {
+            m.frozen_time += dt;
+        }
+        frozen = now_frozen;
+        if let Some(tr) = tr.as_mut() {
+            tr.robot.push([state.x, state.y, state.theta]);
+            tr.humans
+                .push(crowd.agents[..nh].iter().map(|a| a.position).collect());
+            tr.plans.push(out.robot_plan.clone());
+            tr.predictions.push(
+                out.human_predictions
+                    .iter()
+                    .map(|(_, p)| p.clone())
+                    .collect(),
+            );
+        }
+
+        // 3. Humans: one RVO2 step, seeing the robot with its actual velocity.
+        let human_before: Vec<[f64; 2]> = crowd.agents[..nh].iter().map(|a| a.position).collect();
+        for (i, h) in scenario.humans.iter().enumerate() {
+            let a = &mut crowd.agents[i];
+            a.pref_velocity = human_pref(a.position, h.goal, h.pref_speed, dt);
+        }
+        {
+            let ra = &mut crowd.agents[nh];
+            ra.position = [state.x, state.y];
+            ra.velocity = state.velocity();
+        }
+        crowd.step();
+
+        // 4. Robot along exact arcs; checks at every sub-step.
+        let mut pose = [state.x, state.y, state.theta];
+        for s in 1..=cfg.substeps.max(1) {
+            let prev = pose;
+            pose = unicycle(pose, cmd.v, cmd.omega, sub_dt);
+            m.path_length += v2::norm_sq(v2::sub([pose[0], pose[1]], [prev[0], prev[1]])).sqrt();
+            let frac = s as f64 / cfg.substeps.max(1) as f64;
+            let p = [pose[0], pose[1]];
+            for i in 0..nh {
+                let hp = v2::add(
+                    human_before[i],
+                    v2::scale(frac, v2::sub(crowd.agents[i].position, human_before[i])),
+                );
+                let clear = v2::norm_sq(v2::sub(p, hp)).sqrt() - r.radius - crowd.agents[i].radius;
+                m.min_human_clearance = m.min_human_clearance.min(clear);
+                let contact = clear < 0.0;
+                if contact && !in_contact_h[i] {
+                    m.human_collisions += 1;
+                }
+                in_contact_h[i] = contact;
+            }
+            for (w, seg) in scenario.walls.iter().enumerate() {
+                let clear = dist_sq_point_segment(seg[0], seg[1], p).sqrt() - r.radius;
+                m.min_wall_clearance = m.min_wall_clearance.min(clear);
+                let contact = clear < 0.0;
+                if contact && !in_contact_w[w] {
+                    m.wall_collisions += 1;
+                }
+                in_contact_w[w] = contact;
+            }
+            if v2::norm_sq(v2::sub(p, goal)).sqrt() <= r.radius {
+                m.success = true;
+                m.nav_time = Some(t + frac * dt);
+                state = RobotState {
+                    x: pose[0],
+                    y: pose[1],
+                    theta: wrap(pose[2]),
+                    v: cmd.v,
+                    omega: cmd.omega,
+                    v_dot: (cmd.v - state.v) / dt,
+                    omega_dot: (cmd.omega - state.omega) / dt,
+                };
+                break 'outer;
+            }
+        }
+        state = RobotState {
+            x: pose[0],
+            y: pose[1],
+            theta: wrap(pose[2]),
+            v: cmd.v,
+            omega: cmd.omega,
+            v_dot: (cmd.v - state.v) / dt,
+            omega_dot: (cmd.omega - state.omega) / dt,
+        };
+    }
+    if let Some(tr) = tr.as_mut() {
+        tr.robot.push([state.x, state.y, state.theta]);
+        tr.humans
+            .push(crowd.agents[..nh].iter().map(|a| a.position).collect());
+    }
+    m.final_goal_distance = v2::norm_sq(v2::sub([state.x, state.y], goal)).sqrt();
+    m.finish();
+    (m, tr)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn unicycle_arc_is_exact() {
+        // Quarter circle of radius 1.
+        let p = unicycle(
+            [1.0, 0.0, std::f64::consts::FRAC_PI_2],
+            1.0,
+            1.0,
+            std::f64::consts::FRAC_PI_2,
+        );
+        assert!((p[0] - 0.0).abs() < 1e-12 && (p[1] - 1.0).abs() < 1e-12);
+        let q = unicycle([0.0, 0.0, 0.0], 2.0, 0.0, 0.5);
+        assert!((q[0] - 1.0).abs() < 1e-12 && q[1].abs() < 1e-12);
+        // Small-omega branch agrees with the arc.
+        let a = unicycle([0.0, 0.0, 0.3], 1.0, 2e-9, 1.0);
+        let b = unicycle([0.0, 0.0, 0.3], 1.0, 2e-6, 1.0);
+        assert!((a[0] - b[0]).abs() < 1e-5 && (a[1] - b[1]).abs() < 1e-5);
+    }
+
+    #[test]
+    fn commands_are_clipped_to_the_limits() {
+        let r = Robot::default();
+        let c = clip_command(
+            Command {
+                v: 5.0,
+                omega: -9.0,
+            },
+            0.0,
+            0.0,
+            0.25,
+            &r,
+        );
+        assert!((c.v - r.accel_max * 0.25).abs() < 1e-12);
+        assert!((c.omega + r.omega_dot_max * 0.25).abs() < 1e-12);
+        let c = clip_command(
+            Command {
+                v: f64::NAN,
+                omega: f64::INFINITY,
+            },
+            0.9,
+            1.0,
+            0.25,
+            &r,
+        );
+        assert!((c.v - (0.9 - r.decel_max * 0.25)).abs() < 1e-12);
+        assert!(c.omega <= r.omega_max && c.omega.is_finite());
+        let c = clip_command(Command { v: 2.0, omega: 0.0 }, 0.9, 0.0, 0.25, &r);
+        assert_eq!(c.v, r.v_max);
+    }
+
+    #[test]
+    fn human_pref_slows_at_goal() {
+        assert_eq!(human_pref([0.0, 0.0], [0.0, 0.0], 1.0, 0.25), [0.0, 0.0]);
+        let p = human_pref([0.0, 0.0], [0.1, 0.0], 1.0, 0.25);
+        assert!((p[0] - 0.4).abs() < 1e-12);
+        let p = human_pref([0.0, 0.0], [3.0, 4.0], 1.0, 0.25);
+        assert!((p[0] - 0.6).abs() < 1e-12 && (p[1] - 0.8).abs() < 1e-12);
+    }
+}
