@@ -170,6 +170,18 @@ fn forward_sparse(g: &mut Graph, targets: &[u32]) -> Vec<Tangent> {
             Node::X(j) => Rc::new(vec![(j, one)]),
             _ => {
                 let parts = partials(g, i as u32);
+                if let [(a, Weight::Select(c, true)), (b, Weight::Select(c2, false))] = parts[..] {
+                    if c == c2 && dep[a as usize] && dep[b as usize] {
+                        // Both branches vary: one `if_else(c, da, db)` per entry.
+                        let (ta, tb) = (tan[a as usize].clone(), tan[b as usize].clone());
+                        let (ta, tb) = (
+                            ta.unwrap_or_else(|| empty.clone()),
+                            tb.unwrap_or_else(|| empty.clone()),
+                        );
+                        tan[i] = Some(Rc::new(merge_select(g, c, &ta, &tb)));
+                        continue;
+                    }
+                }
                 let mut acc: Option<Tangent> = None;
                 for (c, w) in parts {
                     if !dep[c as usize] {
@@ -194,6 +206,32 @@ fn forward_sparse(g: &mut Graph, targets: &[u32]) -> Vec<Tangent> {
         .iter()
         .map(|&t| tan[t as usize].clone().unwrap_or_else(|| empty.clone()))
         .collect()
+}
+
+/// Entry-wise `if_else(c, a_j, b_j)` of two sorted tangents (missing entries are 0).
+fn merge_select(g: &mut Graph, c: u32, a: &[(u32, u32)], b: &[(u32, u32)]) -> Vec<(u32, u32)> {
+    let z = g.zero();
+    let mut out = Vec::with_capacity(a.len() + b.len());
+    let (mut i, mut j) = (0, 0);
+    while i < a.len() || j < b.len() {
+        let ca = a.get(i).map_or(u32::MAX, |e| e.0);
+        let cb = b.get(j).map_or(u32::MAX, |e| e.0);
+        let col = ca.min(cb);
+        let da = if ca == col {
+            i += 1;
+            a[i - 1].1
+        } else {
+            z
+        };
+        let db = if cb == col {
+            j += 1;
+            b[j - 1].1
+        } else {
+            z
+        };
+        out.push((col, g.if_else(c, da, db)));
+    }
+    out
 }
 
 fn merge_add(g: &mut Graph, a: &[(u32, u32)], b: &[(u32, u32)]) -> Vec<(u32, u32)> {

@@ -74,8 +74,16 @@ enum Use {
     Other,
 }
 
-/// Writes the body statements of `f` into `body`.
-fn body(f: &Function, body: &mut String) {
+/// One emitted statement: its text, the temporary it defines, the temporaries
+/// it reads.
+struct Stmt {
+    text: String,
+    def: Option<u32>,
+    uses: Vec<u32>,
+}
+
+/// The straight-line statements computing `f`, in node order.
+fn statements(f: &Function) -> Vec<Stmt> {
     let n = f.nodes.len();
     let uses = f.use_counts();
     let mut kind = vec![Use::None; n];
@@ -100,10 +108,12 @@ fn body(f: &Function, body: &mut String) {
         out_of[o as usize].push(k);
         kind[o as usize] = Use::Other;
     }
-    // Expression text, precedence and inline size of each node.
+    // Expression text, precedence, temporaries read, and inline size of each node.
     let mut repr: Vec<(String, u8)> = vec![(String::new(), 0); n];
+    let mut reads: Vec<Vec<u32>> = vec![Vec::new(); n];
     let mut size = vec![0u32; n];
-    let mut n_tmp = 0usize;
+    let mut n_tmp = 0u32;
+    let mut stmts = Vec::new();
     for i in 0..n {
         let node = f.nodes[i];
         let r = |j: u32| &repr[j as usize];
@@ -186,28 +196,173 @@ fn body(f: &Function, body: &mut String) {
                 )
             }
         };
+        let mut rd: Vec<u32> = Vec::new();
+        for c in node.children() {
+            rd.extend_from_slice(&reads[c as usize]);
+        }
         let atom = matches!(node, Node::Const(_) | Node::X(_) | Node::P(_));
         let is_cmp_cond =
             kind[i] == Use::Cond && matches!(node, Node::Bin(BinOp::Lt | BinOp::Le, ..));
         let inline = atom || is_cmp_cond || (kind[i] == Use::Arith && e.1 > 0 && s <= INLINE_SIZE);
         if !out_of[i].is_empty() && !atom && out_of[i].len() == 1 && uses[i] == 1 {
             // Used only as one output: assign directly.
-            let _ = writeln!(body, "out[{}] = {};", out_of[i][0], e.0);
+            stmts.push(Stmt {
+                text: format!("out[{}] = {};", out_of[i][0], e.0),
+                def: None,
+                uses: rd,
+            });
             continue;
         }
         if !inline {
-            let t = format!("t{n_tmp}");
+            let t = n_tmp;
             n_tmp += 1;
-            let _ = writeln!(body, "let {t}: f64 = {};", e.0);
-            e = (t, P_ATOM);
+            // Only selections between literals need the type spelled out.
+            let literal_valued = match node {
+                Node::Bin(BinOp::Lt | BinOp::Le, ..) => true,
+                Node::IfElse(_, a, b) => {
+                    matches!(f.nodes[a as usize], Node::Const(_))
+                        && matches!(f.nodes[b as usize], Node::Const(_))
+                }
+                _ => false,
+            };
+            let ty = if literal_valued { ": f64" } else { "" };
+            stmts.push(Stmt {
+                text: format!("let t{t}{ty} = {};", e.0),
+                def: Some(t),
+                uses: rd,
+            });
+            e = (format!("t{t}"), P_ATOM);
+            rd = vec![t];
             size[i] = 0;
         } else {
             size[i] = s;
         }
         for &k in &out_of[i] {
-            let _ = writeln!(body, "out[{k}] = {};", e.0);
+            stmts.push(Stmt {
+                text: format!("out[{k}] = {};", e.0),
+                def: None,
+                uses: rd.clone(),
+            });
         }
         repr[i] = e;
+        reads[i] = rd;
+    }
+    stmts
+}
+
+/// Default number of statements per chunk function (see [`emit_function`]).
+/// Measured on the crowd bench (`examples/bench.rs`): 300 / 600 / 1000 / 1500 /
+/// 3000 statements per chunk compiled in 7.6 / 6.8 / 9.7 / 7.7 / 14.9 s
+/// (`rustc -C opt-level=3`, 57k nodes; one function unchunked: 52 s).
+pub const CHUNK_STATEMENTS: usize = 600;
+
+/// Emission options.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct EmitOptions {
+    /// Bodies with more statements than this are split into chunk functions.
+    pub chunk_statements: usize,
+}
+
+impl Default for EmitOptions {
+    fn default() -> Self {
+        EmitOptions {
+            chunk_statements: CHUNK_STATEMENTS,
+        }
+    }
+}
+
+/// Writes the body of `f` into `s`: straight-line code, or, for long bodies,
+/// a sequence of `#[inline(never)]` chunk functions sharing a stack workspace.
+fn body(f: &Function, s: &mut String, chunk: usize) {
+    let chunk = chunk.max(1);
+    let stmts = statements(f);
+    if stmts.len() <= chunk {
+        for st in &stmts {
+            s.push_str(&st.text);
+            s.push('\n');
+        }
+        return;
+    }
+    let chunk_of = |i: usize| i / chunk;
+    let n_chunks = chunk_of(stmts.len() - 1) + 1;
+    let n_tmp = stmts
+        .iter()
+        .filter_map(|st| st.def)
+        .max()
+        .map_or(0, |t| t as usize + 1);
+    let mut def_chunk = vec![usize::MAX; n_tmp];
+    let mut last_chunk = vec![0usize; n_tmp];
+    let mut spilled = vec![false; n_tmp];
+    for (i, st) in stmts.iter().enumerate() {
+        if let Some(t) = st.def {
+            def_chunk[t as usize] = chunk_of(i);
+            last_chunk[t as usize] = chunk_of(i);
+        }
+        for &t in &st.uses {
+            let c = chunk_of(i);
+            if c != def_chunk[t as usize] {
+                spilled[t as usize] = true;
+            }
+            last_chunk[t as usize] = last_chunk[t as usize].max(c);
+        }
+    }
+    // Workspace slots: a temporary read by a later chunk is stored in `w[slot]`;
+    // slots are reused once their last reader has loaded them.
+    let mut slot = vec![usize::MAX; n_tmp];
+    let mut free: std::collections::BTreeSet<usize> = std::collections::BTreeSet::new();
+    let mut n_slots = 0usize;
+    let mut live: Vec<usize> = Vec::new();
+    let mut chunks: Vec<String> = Vec::with_capacity(n_chunks);
+    for c in 0..n_chunks {
+        let range = c * chunk..((c + 1) * chunk).min(stmts.len());
+        let mut text = String::new();
+        let mut imports: Vec<u32> = stmts[range.clone()]
+            .iter()
+            .flat_map(|st| st.uses.iter().copied())
+            .filter(|&t| spilled[t as usize] && def_chunk[t as usize] < c)
+            .collect();
+        imports.sort_unstable();
+        imports.dedup();
+        for &t in &imports {
+            let _ = writeln!(text, "let t{t} = w[{}];", slot[t as usize]);
+        }
+        live.retain(|&t| {
+            if last_chunk[t] <= c {
+                free.insert(slot[t]);
+                false
+            } else {
+                true
+            }
+        });
+        for st in &stmts[range] {
+            text.push_str(&st.text);
+            text.push('\n');
+            if let Some(t) = st.def {
+                let t = t as usize;
+                if spilled[t] {
+                    let sl = free.pop_first().unwrap_or_else(|| {
+                        n_slots += 1;
+                        n_slots - 1
+                    });
+                    slot[t] = sl;
+                    live.push(t);
+                    let _ = writeln!(text, "w[{sl}] = t{t};");
+                }
+            }
+        }
+        chunks.push(text);
+    }
+    let w_len = n_slots.max(1);
+    let _ = writeln!(s, "let mut w = [0.0f64; {w_len}];");
+    for c in 0..n_chunks {
+        let _ = writeln!(s, "part_{c}(x, p, &mut w, out);");
+    }
+    for (c, text) in chunks.iter().enumerate() {
+        let _ = writeln!(
+            s,
+            "#[inline(never)]\n#[allow(unused_variables, clippy::too_many_lines)]\n\
+             fn part_{c}(x: &[f64], p: &[f64], w: &mut [f64; {w_len}], out: &mut [f64]) {{\n{text}}}"
+        );
     }
 }
 
@@ -217,11 +372,25 @@ fn body(f: &Function, body: &mut String) {
 /// Contract of the emitted function: `x.len() == f.n_x()`,
 /// `p.len() == f.n_p()`, `out.len() == f.n_out()` (a `debug_assert!`
 /// checks this; release builds index-check every access); every `out[k]` is
-/// written; no allocation, no dependency beyond `core` float methods of `std`.
+/// written; no allocation, no dependency beyond `f64` methods of `std`.
+///
+/// Bodies longer than [`CHUNK_STATEMENTS`] statements (see [`emit_function_with`]) are split into inner
+/// `#[inline(never)]` functions `part_0, part_1, ..` called in order, which
+/// pass the temporaries they share through a stack array `w` (slots reused
+/// once read for the last time): LLVM's cost grows faster than linearly with
+/// the size of one function, so this keeps compile time linear.
 ///
 /// # Panics
 /// If `name` is not a valid Rust identifier.
 pub fn emit_function(name: &str, f: &Function) -> TokenStream {
+    emit_function_with(name, f, EmitOptions::default())
+}
+
+/// [`emit_function`] with explicit [`EmitOptions`].
+///
+/// # Panics
+/// If `name` is not a valid Rust identifier.
+pub fn emit_function_with(name: &str, f: &Function, opts: EmitOptions) -> TokenStream {
     let mut s = String::new();
     let _ = writeln!(
         s,
@@ -251,7 +420,7 @@ pub fn emit_function(name: &str, f: &Function) -> TokenStream {
         len("p", f.n_p),
         len("out", f.n_out())
     );
-    body(f, &mut s);
+    body(f, &mut s, opts.chunk_statements);
     s.push_str("}\n");
     TokenStream::from_str(&s)
         .unwrap_or_else(|e| panic!("emit_function({name}): invalid Rust emitted: {e}"))

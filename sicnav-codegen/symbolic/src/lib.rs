@@ -48,8 +48,8 @@ mod graph;
 
 pub use casadi::casadi_script;
 pub use emit::{
-    emit_const_f64, emit_const_u32, emit_const_usize, emit_function, f64_literal, format_file,
-    INLINE_SIZE,
+    emit_const_f64, emit_const_u32, emit_const_usize, emit_function, emit_function_with,
+    f64_literal, format_file, EmitOptions, CHUNK_STATEMENTS, INLINE_SIZE,
 };
 pub use expr::Expr;
 pub use function::{Function, SparseFunction};

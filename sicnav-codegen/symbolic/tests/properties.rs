@@ -44,7 +44,7 @@ const FD_TOL: f64 = 1e-6;
 const H: f64 = 1e-5;
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 256, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: 512, ..ProptestConfig::default() })]
 
     #[test]
     fn simplification_preserves_values(
@@ -63,7 +63,7 @@ proptest! {
 
     #[test]
     fn jacobian_matches_finite_differences(
-        trees in proptest::collection::vec(tree(4), 1..4),
+        trees in proptest::collection::vec(tree(5), 1..4),
         x in point(NX),
         p in point(NP),
     ) {
@@ -99,7 +99,7 @@ proptest! {
 
     #[test]
     fn hessian_matches_finite_differences(
-        trees in proptest::collection::vec(tree(4), 1..4),
+        trees in proptest::collection::vec(tree(5), 1..4),
         x in point(NX),
         p in point(NP),
         sigma in -2.0..2.0f64,

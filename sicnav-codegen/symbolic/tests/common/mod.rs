@@ -110,7 +110,7 @@ fn leaf() -> impl Strategy<Value = Tree> {
 /// both sides of a binary operation (`a - a`, `a * a`, `min(a, a)`, ...) to
 /// exercise hash-consing and the identities.
 pub fn tree(depth: u32) -> impl Strategy<Value = Tree> {
-    leaf().prop_recursive(depth, 64, 3, |inner| {
+    leaf().prop_recursive(depth, 256, 2, |inner| {
         let bx = |t: Tree| Box::new(t);
         prop_oneof![
             inner.clone().prop_map(move |a| Tree::Neg(bx(a))),

@@ -4,7 +4,7 @@
 use super::*;
 use proptest::strategy::ValueTree;
 use proptest::test_runner::TestRunner;
-use sicnav_symbolic::{emit_function, format_file, Function};
+use sicnav_symbolic::{emit_function, emit_function_with, format_file, EmitOptions, Function};
 use std::str::FromStr;
 
 /// Number of random functions in the suite.
@@ -31,18 +31,31 @@ pub fn suite() -> Vec<(String, Function)> {
     let m = unicycle_m();
     let j = u.jacobian(1..m + 1);
     let h = u.hessian_lagrangian(Some(0), 1..m + 1);
-    v.push(("unicycle".to_string(), u));
-    v.push(("unicycle_jac_g".to_string(), j.values));
-    v.push(("unicycle_hess_l".to_string(), h.values));
+    v.push(("unicycle".to_string(), u.clone()));
+    v.push(("unicycle_jac_g".to_string(), j.values.clone()));
+    v.push(("unicycle_hess_l".to_string(), h.values.clone()));
+    // The same, emitted in small chunks (see `CHUNKED`).
+    v.push(("unicycle_c".to_string(), u));
+    v.push(("unicycle_jac_g_c".to_string(), j.values));
+    v.push(("unicycle_hess_l_c".to_string(), h.values));
     v
 }
+
+/// Functions (by suffix) emitted with tiny chunks, to exercise chunking.
+pub const CHUNKED: EmitOptions = EmitOptions {
+    chunk_statements: 7,
+};
 
 /// The text of `tests/generated/suite.rs`.
 pub fn suite_file() -> String {
     let s = suite();
     let mut items = proc_macro2::TokenStream::new();
     for (name, f) in &s {
-        items.extend(emit_function(name, f));
+        if name.ends_with("_c") {
+            items.extend(emit_function_with(name, f, CHUNKED));
+        } else {
+            items.extend(emit_function(name, f));
+        }
     }
     let table = format!(
         "/// Signature of every emitted function.\npub type Kernel = fn(&[f64], &[f64], &mut [f64]);\n\
