@@ -141,6 +141,7 @@ pub fn run(args: Args) -> ExitCode {
         "out_of_order": sum(&|r| r.out_of_order as f64) as usize,
         "refused": sum(&|r| r.refused as f64) as usize,
         "occluded": sum(&|r| r.occluded as f64) as usize,
+        "truth_rms_acceleration": sum(&|r| r.truth_rms_acceleration) / n,
         "runs": reports.len(),
         "seed": args.seed,
         "walkers": args.walkers,
@@ -178,6 +179,7 @@ pub fn run(args: Args) -> ExitCode {
             ),
             ("uncompensated error", "uncompensated_error", "m"),
             ("mean delay", "mean_delay", "s"),
+            ("truth RMS acceleration", "truth_rms_acceleration", "m/s^2"),
             ("misses (FN)", "misses", ""),
             ("false-positive tracks", "false_positives", ""),
             ("frames / out of order / refused", "frames", ""),
@@ -186,7 +188,10 @@ pub fn run(args: Args) -> ExitCode {
             let v = &doc[key];
             let s = if key == "frames" {
                 format!("{} / {} / {}", v, doc["out_of_order"], doc["refused"])
-            } else if let Some(f) = v.as_f64().filter(|_| !v.is_u64()) {
+            } else if let Some(f) = v
+                .as_f64()
+                .filter(|_| !v.is_u64() || key.contains("per_1000"))
+            {
                 format!("{f:.4}")
             } else {
                 v.to_string()

@@ -98,6 +98,8 @@ pub struct EvalReport {
     pub out_of_order: usize,
     /// Human-frames hidden by occlusion.
     pub occluded: usize,
+    /// RMS acceleration of the ground-truth walkers (m/s^2).
+    pub truth_rms_acceleration: f64,
 }
 
 /// What the plot needs: truth and track trajectories.
@@ -285,6 +287,7 @@ pub fn run(cfg: &EvalConfig) -> Result<(EvalReport, EvalTrace), ConfigError> {
         refused,
         out_of_order,
         occluded,
+        truth_rms_acceleration: crowd.rms_acceleration(),
     };
     Ok((report, trace))
 }

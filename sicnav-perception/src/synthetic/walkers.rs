@@ -205,6 +205,21 @@ impl Crowd {
             .collect()
     }
 
+    /// The root-mean-square acceleration of the walkers over the run (m/s^2):
+    /// how hard the crowd manoeuvres, which bounds how well any causal filter
+    /// can estimate velocities from noisy positions.
+    pub fn rms_acceleration(&self) -> f64 {
+        let mut rms = crate::stats::Rms::default();
+        for w in self.samples.windows(2) {
+            for (a, b) in w[0].iter().zip(&w[1]) {
+                rms.push(
+                    ((b.1[0] - a.1[0]) / self.dt).powi(2) + ((b.1[1] - a.1[1]) / self.dt).powi(2),
+                );
+            }
+        }
+        rms.value()
+    }
+
     /// The closest distance between two walkers' centres over the run (m).
     pub fn min_separation(&self) -> f64 {
         let mut m = f64::INFINITY;
