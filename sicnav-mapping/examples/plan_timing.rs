@@ -37,17 +37,34 @@ fn main() {
             ),
         }
     }
+    for case in testmaps::plan_cases(0.1) {
+        let t = Instant::now();
+        let o = extract(
+            case.grid.info(),
+            &case.grid.occupied_mask(),
+            &SegmentParams::default(),
+        )
+        .unwrap();
+        println!(
+            "extract {} 100 m: {} segments in {:.1} ms",
+            case.name,
+            o.segments().len(),
+            t.elapsed().as_secs_f64() * 1e3
+        );
+    }
     println!();
-    println!("| map (res) | clusters | segments | max surface->shapes m | max shapes->surface m | max any cell->shapes m |");
-    println!("|---|---|---|---|---|---|");
+    println!("| map (res) | clusters | segments | max surface->shapes m | max shapes->surface m | max any cell->shapes m | extract ms |");
+    println!("|---|---|---|---|---|---|---|");
     for res in [0.05, 0.1] {
         for (name, grid) in testmaps::suite(res, false) {
+            let t = Instant::now();
             let o = extract(
                 grid.info(),
                 &grid.occupied_mask(),
                 &SegmentParams::default(),
             )
             .unwrap();
+            let te = t.elapsed().as_secs_f64() * 1e3;
             let (mut a, mut b, mut c) = (0.0f64, 0.0f64, 0.0f64);
             for cl in &o.clusters {
                 let e = hausdorff(cl, res);
@@ -56,7 +73,7 @@ fn main() {
                 c = c.max(e.cells_to_shapes);
             }
             println!(
-                "| {name} ({res}) | {} | {} | {a:.3} | {b:.3} | {c:.3} |",
+                "| {name} ({res}) | {} | {} | {a:.3} | {b:.3} | {c:.3} | {te:.2} |",
                 o.clusters.len(),
                 o.segments().len()
             );

@@ -10,6 +10,7 @@
 //! - [`segments`]: obstacles as line segments (clusters, polygons,
 //!   Douglas-Peucker, corridor selection of `n_seg` segments).
 //! - [`planner`]: hybrid A* with Dubins analytic expansion, smoothing, replanning.
+//! - [`render`]: PNG pictures of a map, a path and segments (plotters, bitmap backend).
 //! - [`testmaps`]: seeded synthetic maps (corridor, rooms with doors, plaza, maze).
 #![warn(missing_docs)]
 // `!(x > 0.0)` is used on purpose: it also rejects NaN parameters.
@@ -20,6 +21,7 @@ pub mod ground;
 pub mod inflate;
 pub mod mapio;
 pub mod planner;
+pub mod render;
 pub mod segments;
 pub mod testmaps;
 

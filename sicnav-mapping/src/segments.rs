@@ -48,6 +48,10 @@ pub struct SegmentParams {
     pub fill_ratio: f64,
     /// Clusters with fewer cells are dropped (default 1: keep all).
     pub min_cluster_cells: usize,
+    /// Non-solid clusters with more surface cells are cut into tiles (default 4000).
+    pub max_piece_cells: usize,
+    /// Side of those tiles (m, default 6).
+    pub tile_size: f64,
 }
 
 impl Default for SegmentParams {
@@ -56,6 +60,8 @@ impl Default for SegmentParams {
             line_tolerance: 0.1,
             fill_ratio: 0.6,
             min_cluster_cells: 1,
+            max_piece_cells: 4000,
+            tile_size: 6.0,
         }
     }
 }
@@ -69,6 +75,11 @@ impl SegmentParams {
         if !(self.line_tolerance.is_finite() && self.line_tolerance > 0.0) {
             return Err(MappingError::InvalidParameter(
                 "line_tolerance must be positive".into(),
+            ));
+        }
+        if !(self.tile_size > 0.0 && self.tile_size.is_finite()) || self.max_piece_cells == 0 {
+            return Err(MappingError::InvalidParameter(
+                "tile_size and max_piece_cells must be positive".into(),
             ));
         }
         if !(self.fill_ratio > 0.0 && self.fill_ratio <= 1.0) {
@@ -404,8 +415,8 @@ fn fill_ratio(pts: &[[f64; 2]], res: f64) -> (f64, Polygon<f64>) {
 /// by a principal-axis fit of its inliers, cut into contiguous runs), and the
 /// remainder by split-and-merge.
 fn shape_cluster(pts: Vec<[f64; 2]>, res: f64, p: &SegmentParams, out: &mut Vec<Piece>) {
-    const HYPOTHESES: usize = 48;
-    const SAMPLE: usize = 256;
+    const HYPOTHESES: usize = 32;
+    const SAMPLE: usize = 128;
     let min_run = 4usize;
     if pts.len() < 3 * min_run || principal_axis(&pts).max_perp <= p.line_tolerance {
         shape_pieces(pts, res, p, out);
@@ -531,37 +542,50 @@ fn point_groups(pts: &[[f64; 2]], gap: f64) -> Vec<Vec<[f64; 2]>> {
 
 fn merge_lines(pieces: &mut Vec<Piece>, res: f64, p: &SegmentParams) {
     let gap = 2.0 * res * std::f64::consts::SQRT_2 + 1e-9;
-    loop {
-        let mut merged = false;
-        'outer: for a in 0..pieces.len() {
-            for b in a + 1..pieces.len() {
-                let (sa, sb) = match (&pieces[a], &pieces[b]) {
-                    (Piece::Line { seg: sa, .. }, Piece::Line { seg: sb, .. }) => (*sa, *sb),
-                    _ => continue,
-                };
-                if segment_segment_distance(sa, sb) > gap {
-                    continue;
+    let mut a = 0;
+    while a < pieces.len() {
+        let mut b = a + 1;
+        while b < pieces.len() {
+            let merged = match (&pieces[a], &pieces[b]) {
+                (Piece::Line { seg: sa, pts: pa }, Piece::Line { seg: sb, pts: pb })
+                    if segment_segment_distance(*sa, *sb) <= gap =>
+                {
+                    let mut joint = pa.clone();
+                    joint.extend_from_slice(pb);
+                    let ax = principal_axis(&joint);
+                    (ax.max_perp <= p.line_tolerance).then(|| Piece::Line {
+                        seg: axis_segment(&ax, res / 2.0),
+                        pts: joint,
+                    })
                 }
-                let (pa, pb) = match (&pieces[a], &pieces[b]) {
-                    (Piece::Line { pts: pa, .. }, Piece::Line { pts: pb, .. }) => (pa, pb),
-                    _ => unreachable!("both are lines"),
-                };
-                let mut joint = pa.clone();
-                joint.extend_from_slice(pb);
-                let ax = principal_axis(&joint);
-                if ax.max_perp <= p.line_tolerance {
-                    let seg = axis_segment(&ax, res / 2.0);
-                    pieces.swap_remove(b);
-                    pieces[a] = Piece::Line { seg, pts: joint };
-                    merged = true;
-                    break 'outer;
-                }
+                _ => None,
+            };
+            if let Some(m) = merged {
+                pieces[a] = m;
+                pieces.swap_remove(b);
+                b = a + 1; // the grown piece may now join earlier candidates
+            } else {
+                b += 1;
             }
         }
-        if !merged {
-            break;
-        }
+        a += 1;
     }
+}
+
+/// Splits a large point set into square tiles of side `tile` (m), each
+/// regrouped by connectivity, so that the line search stays local.
+fn tiles(pts: Vec<[f64; 2]>, tile: f64, gap: f64) -> Vec<Vec<[f64; 2]>> {
+    let mut map: rustc_hash::FxHashMap<(i64, i64), Vec<[f64; 2]>> = Default::default();
+    for q in pts {
+        map.entry(((q[0] / tile).floor() as i64, (q[1] / tile).floor() as i64))
+            .or_default()
+            .push(q);
+    }
+    let mut keys: Vec<(i64, i64)> = map.keys().copied().collect();
+    keys.sort_unstable();
+    keys.into_iter()
+        .flat_map(|k| point_groups(&map[&k], gap))
+        .collect()
 }
 
 /// Extracts the obstacles of an occupied mask (row-major, `info`'s geometry).
@@ -606,11 +630,35 @@ pub fn extract(
             .map(|&k| info.center(k % w, k / w))
             .collect();
         let mut pieces = Vec::new();
-        let solid = cells.len() >= 3 && fill_ratio(&cells, res).0 >= params.fill_ratio;
-        if solid || surface.len() == cells.len() {
-            shape_cluster(cells.clone(), res, params, &mut pieces);
+        // Solid: a compact blob that fills its convex hull, with every surface
+        // cell near the hull's boundary (no holes, no deep bays). Large clusters
+        // are never solid: their walls become lines.
+        let solid = cells.len() >= 3 && cells.len() <= 4 * params.max_piece_cells && {
+            // The hull of the surface cells is the hull of all cells.
+            let (hull_fill, hull) = fill_ratio(&surface, res);
+            let fill = hull_fill * cells.len() as f64 / surface.len().max(1) as f64;
+            let ring: Vec<[f64; 2]> = hull.exterior().coords().map(|c| [c.x, c.y]).collect();
+            fill >= params.fill_ratio
+                && surface.iter().all(|q| {
+                    ring.windows(2)
+                        .map(|w| point_segment_distance(*q, [w[0], w[1]]))
+                        .fold(f64::INFINITY, f64::min)
+                        <= params.line_tolerance + res
+                })
+        };
+        let source = if solid || surface.len() == cells.len() {
+            &cells
         } else {
-            shape_cluster(surface.clone(), res, params, &mut pieces);
+            &surface
+        };
+        if solid || source.len() <= params.max_piece_cells {
+            shape_cluster(source.clone(), res, params, &mut pieces);
+        } else {
+            // Large clusters (a building's walls): tiles, then merging across tiles.
+            let gap = 2.0 * res * std::f64::consts::SQRT_2 + 1e-9;
+            for part in tiles(source.clone(), params.tile_size, gap) {
+                shape_cluster(part, res, params, &mut pieces);
+            }
         }
         merge_lines(&mut pieces, res, params);
         let shapes = pieces
