@@ -71,7 +71,7 @@ pub fn render_png(pic: &Picture<'_>, file: &Path, max_px: u32) -> Result<(), Map
             h as i32 - 1 - ((p[1] - info.origin[1]) / info.resolution * scale) as i32,
         )
     };
-    let lw = ((w.max(h) / 400).max(1)) as u32;
+    let lw = (w.max(h) / 400).max(1);
     for s in pic.segments {
         root.draw(&PathElement::new(
             vec![to_px(s[0]), to_px(s[1])],
