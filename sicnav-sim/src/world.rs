@@ -359,6 +359,113 @@ pub fn run_episode(
     (m, tr)
 }
 
+/// What a robot-free crowd episode did.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct CrowdStats {
+    /// Largest agent-agent overlap `r_i + r_j - |p_i - p_j|` over the episode,
+    /// including the closest approach within each step (m; negative: never touched).
+    pub max_overlap: f64,
+    /// Largest overlap created in a step where both agents of the pair found
+    /// a feasible ORCA velocity (`linearProgram2` succeeded) and did not overlap
+    /// at the start of the step: ORCA's guarantee says this is never positive.
+    pub max_overlap_feasible: f64,
+    /// Steps in which some pair overlapped by more than 1e-3 m.
+    pub overlap_steps: usize,
+    /// Largest agent-wall overlap `r - dist` at the step ends (m).
+    pub max_wall_overlap: f64,
+    /// Steps simulated.
+    pub steps: usize,
+    /// Agent solves that needed `linearProgram3`.
+    pub infeasible_solves: usize,
+    /// Agents within 0.1 m of their goal at the end.
+    pub arrived: usize,
+}
+
+/// Smallest distance between two points moving linearly from `a0`/`b0` to
+/// `a1`/`b1` over the same interval.
+fn closest_approach(a0: [f64; 2], a1: [f64; 2], b0: [f64; 2], b1: [f64; 2]) -> f64 {
+    let d0 = v2::sub(a0, b0);
+    let dd = v2::sub(v2::sub(a1, b1), d0);
+    let den = v2::norm_sq(dd);
+    let t = if den > 0.0 {
+        (-v2::dot(d0, dd) / den).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    v2::norm_sq(v2::add(d0, v2::scale(t, dd))).sqrt()
+}
+
+/// Simulates the humans of `scenario` alone (no robot) for `duration`
+/// seconds with RVO2 steps of `cfg.control_dt`.
+pub fn run_crowd_episode(scenario: &Scenario, cfg: &WorldConfig, duration: f64) -> CrowdStats {
+    let dt = cfg.control_dt;
+    let agents: Vec<Agent> = scenario
+        .humans
+        .iter()
+        .map(|h| Agent {
+            position: h.start,
+            velocity: [0.0, 0.0],
+            pref_velocity: [0.0, 0.0],
+            radius: h.radius,
+            max_speed: cfg.human_max_speed,
+            time_horizon: cfg.human_time_horizon,
+            time_horizon_obst: cfg.human_time_horizon_obst,
+            neighbor_dist: cfg.human_neighbor_dist,
+            max_neighbors: cfg.human_max_neighbors,
+            passive: false,
+        })
+        .collect();
+    let n = agents.len();
+    let mut crowd = Crowd::new(dt, agents, &scenario.walls);
+    let mut st = CrowdStats {
+        max_overlap: f64::NEG_INFINITY,
+        max_overlap_feasible: f64::NEG_INFINITY,
+        max_wall_overlap: f64::NEG_INFINITY,
+        ..CrowdStats::default()
+    };
+    let steps = (duration / dt).round() as usize;
+    for _ in 0..steps {
+        for (a, h) in crowd.agents.iter_mut().zip(&scenario.humans) {
+            a.pref_velocity = human_pref(a.position, h.goal, h.pref_speed, dt);
+        }
+        let before: Vec<[f64; 2]> = crowd.agents.iter().map(|a| a.position).collect();
+        crowd.step();
+        st.infeasible_solves += crowd.info.iter().filter(|i| i.infeasible).count();
+        let mut overlapping = false;
+        for i in 0..n {
+            for j in i + 1..n {
+                let d = closest_approach(
+                    before[i],
+                    crowd.agents[i].position,
+                    before[j],
+                    crowd.agents[j].position,
+                );
+                let rr = crowd.agents[i].radius + crowd.agents[j].radius;
+                let ov = rr - d;
+                st.max_overlap = st.max_overlap.max(ov);
+                overlapping |= ov > 1e-3;
+                let apart_before = v2::norm_sq(v2::sub(before[i], before[j])) > rr * rr;
+                if apart_before && !crowd.info[i].infeasible && !crowd.info[j].infeasible {
+                    st.max_overlap_feasible = st.max_overlap_feasible.max(ov);
+                }
+            }
+            for w in &scenario.walls {
+                let d = dist_sq_point_segment(w[0], w[1], crowd.agents[i].position).sqrt();
+                st.max_wall_overlap = st.max_wall_overlap.max(crowd.agents[i].radius - d);
+            }
+        }
+        st.overlap_steps += overlapping as usize;
+        st.steps += 1;
+    }
+    st.arrived = crowd
+        .agents
+        .iter()
+        .zip(&scenario.humans)
+        .filter(|(a, h)| v2::norm_sq(v2::sub(a.position, h.goal)) < 0.01)
+        .count();
+    st
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
