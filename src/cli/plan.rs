@@ -53,7 +53,7 @@ pub struct Args {
     #[arg(long, default_value_t = 1.2)]
     pub heuristic_weight: f64,
     /// Smoothing iterations (0: none).
-    #[arg(long, default_value_t = 60)]
+    #[arg(long, default_value_t = 100)]
     pub smoothing_iterations: usize,
     /// Treat unknown cells as obstacles (default: traversable, like nav2's allow_unknown).
     #[arg(long)]

@@ -73,7 +73,7 @@ pub struct PlannerParams {
     pub heuristic_weight: f64,
     /// Goal tolerance when the search ends without an analytic expansion (m, default: 1 cell).
     pub goal_tolerance: f64,
-    /// Smoothing iterations (default 60; 0 disables smoothing).
+    /// Smoothing iterations (default 100; 0 disables smoothing).
     pub smoothing_iterations: usize,
     /// Output spacing (m, default 0.1).
     pub spacing: f64,
@@ -93,7 +93,7 @@ impl Default for PlannerParams {
             heuristic_factor: 2,
             heuristic_weight: 1.2,
             goal_tolerance: 0.0,
-            smoothing_iterations: 60,
+            smoothing_iterations: 100,
             spacing: 0.1,
         }
     }
@@ -664,7 +664,8 @@ fn runs(samples: &[Sample]) -> Vec<(bool, Vec<[f64; 2]>)> {
 }
 
 fn smooth_run(grid: &InflatedGrid, pts: &mut [[f64; 2]], iters: usize, kmax: f64) -> usize {
-    if pts.len() < 3 || iters == 0 {
+    let n = pts.len();
+    if n < 5 || iters == 0 {
         return 0;
     }
     let orig: Vec<[f64; 2]> = pts.to_vec();
@@ -677,21 +678,38 @@ fn smooth_run(grid: &InflatedGrid, pts: &mut [[f64; 2]], iters: usize, kmax: f64
     let mut kept = 0;
     let mut cand = pts.to_vec();
     for _ in 0..iters {
-        for i in 1..pts.len() - 1 {
+        // The two end points of each side stay: they fix the end tangents.
+        for i in 2..n - 2 {
             for d in 0..2 {
                 cand[i][d] = pts[i][d]
                     + ws * (pts[i - 1][d] + pts[i + 1][d] - 2.0 * pts[i][d])
                     + wd * (orig[i][d] - pts[i][d]);
             }
         }
-        if cand.windows(2).all(|w| grid.segment_free(w[0], w[1]))
-            && max_curvature(&cand, window) <= limit
-        {
-            pts.copy_from_slice(&cand);
-            kept += 1;
-        } else {
+        // Points whose chords would cross a blocked cell keep their place.
+        let mut all_free = false;
+        for _ in 0..4 {
+            let mut moved_back = false;
+            for i in 1..n {
+                if !grid.segment_free(cand[i - 1], cand[i]) {
+                    for k in [i - 1, i] {
+                        if cand[k] != pts[k] {
+                            cand[k] = pts[k];
+                            moved_back = true;
+                        }
+                    }
+                }
+            }
+            if !moved_back {
+                all_free = cand.windows(2).all(|w| grid.segment_free(w[0], w[1]));
+                break;
+            }
+        }
+        if !all_free || max_curvature(&cand, window) > limit {
             break;
         }
+        pts.copy_from_slice(&cand);
+        kept += 1;
     }
     kept
 }

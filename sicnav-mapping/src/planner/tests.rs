@@ -244,3 +244,27 @@ fn replans_when_path_is_blocked() {
         ReplanEvent::NewGoal
     );
 }
+
+#[test]
+fn benchmark_cases_plan_collision_free() {
+    let params = PlannerParams::default();
+    for case in testmaps::plan_cases(0.1) {
+        let g = InflatedGrid::from_grid(&case.grid, RADIUS, false);
+        let p = plan(&g, case.start, case.goal, &params)
+            .unwrap_or_else(|e| panic!("{}: {e}", case.name));
+        assert_collision_free(&g, &p);
+        assert_turning_limit(&p, params.min_turning_radius);
+        let (_, l2) = grid_astar(
+            &g,
+            [case.start[0], case.start[1]],
+            [case.goal[0], case.goal[1]],
+        )
+        .unwrap();
+        assert!(
+            p.length >= 0.9 * l2 && p.length <= 1.5 * l2 + 5.0,
+            "{}: {} vs grid {l2}",
+            case.name,
+            p.length
+        );
+    }
+}
