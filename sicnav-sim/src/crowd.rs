@@ -84,6 +84,7 @@ pub struct Crowd {
     agent_nb: Vec<(f64, usize)>,
     /// Per-agent information about the last step.
     pub info: Vec<SolveInfo>,
+    last_agent: usize,
 }
 
 impl Crowd {
@@ -101,6 +102,7 @@ impl Crowd {
             obst_nb: Vec::new(),
             agent_nb: Vec::new(),
             info: vec![SolveInfo::default(); n],
+            last_agent: 0,
         }
     }
 
@@ -326,6 +328,7 @@ impl Crowd {
         self.obst_nb = obst_nb;
         self.agent_nb = agent_nb;
         self.lines = lines;
+        self.last_agent = i;
         (v, info)
     }
 
@@ -356,6 +359,19 @@ impl Crowd {
         let (v, info) = self.new_velocity(i);
         self.info[i] = info;
         v
+    }
+
+    /// The ORCA lines of the last agent whose velocity was computed, and how
+    /// many of them (the first ones) are obstacle lines.
+    pub fn last_lines(&self) -> (&[Line<f64>], usize) {
+        let n_obst = self
+            .info
+            .iter()
+            .zip(0..)
+            .find(|(_, k)| *k == self.last_agent)
+            .map(|(i, _)| i.obstacle_lines)
+            .unwrap_or(0);
+        (&self.lines, n_obst.min(self.lines.len()))
     }
 
     /// One RVO2 `doStep`: new velocities for all, then

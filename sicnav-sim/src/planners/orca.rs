@@ -89,7 +89,34 @@ impl Planner for OrcaPlanner {
         }
         let mut crowd = Crowd::new(s.time_step, agents, &obs.segments);
         let v = crowd.compute_new_velocity(0);
-        let command = super::follow_velocity(v, obs.robot.theta, s.k_omega, s.robot.omega_max);
+        let mut command = super::follow_velocity(v, obs.robot.theta, s.k_omega, s.robot.omega_max);
+        // The unicycle moves along its heading, not along the ORCA velocity: take
+        // the largest speed along the heading (up to the follower's) that keeps
+        // the wall lines, and the agent lines where possible.
+        let heading = [obs.robot.theta.cos(), obs.robot.theta.sin()];
+        let (lines, n_obst) = crowd.last_lines();
+        let ok = |speed: f64, lines: &[sicnav_core::orca::Line<f64>]| {
+            let vel = v2::scale(speed, heading);
+            lines
+                .iter()
+                .all(|l| v2::det(l.direction, v2::sub(vel, l.point)) >= -1e-9)
+        };
+        let n = 20;
+        let candidates: Vec<f64> = (0..=n)
+            .rev()
+            .map(|k| command.v * k as f64 / n as f64)
+            .collect();
+        command.v = candidates
+            .iter()
+            .copied()
+            .find(|&sp| ok(sp, lines))
+            .or_else(|| {
+                candidates
+                    .iter()
+                    .copied()
+                    .find(|&sp| ok(sp, &lines[..n_obst]))
+            })
+            .unwrap_or(0.0);
         let plan: Vec<[f64; 2]> = (0..=8)
             .map(|k| v2::add(p, v2::scale(0.25 * k as f64, v)))
             .collect();
