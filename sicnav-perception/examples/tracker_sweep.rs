@@ -32,7 +32,11 @@ fn main() {
     for c in combos {
         let mut doc = serde_json::to_value(TrackerConfig::default()).expect("serialisable");
         for (k, v) in &c {
-            doc[k] = serde_json::json!(v);
+            doc[k] = if doc[k].is_boolean() {
+                serde_json::json!(*v != 0.0)
+            } else {
+                serde_json::json!(v)
+            };
         }
         let tcfg: TrackerConfig = match serde_json::from_value(doc) {
             Ok(t) => t,

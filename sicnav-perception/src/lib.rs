@@ -16,6 +16,7 @@
 #![warn(missing_docs)]
 
 pub mod detection;
+pub mod imm;
 pub mod kalman;
 pub mod messages;
 pub mod rewind;

@@ -21,7 +21,12 @@
 //!    *tentative* track, which is *confirmed* after `confirm_hits` hits. Ids are
 //!    assigned once, increasing, and never reused.
 //!
-//! **Manoeuvres** (adjustable process noise, Bar-Shalom et al., *Estimation
+//! **Manoeuvres.** By default each track runs an IMM ([`crate::imm`]) of two
+//! constant-acceleration filters, a steady one (`jerk_density`) and a
+//! manoeuvring one (`maneuver_jerk_density`); association, gating and output
+//! use the IMM's combined estimate. With `imm = false` a single filter
+//! switches its noise level instead
+//! (adjustable process noise, Bar-Shalom et al., *Estimation
 //! with Applications to Tracking and Navigation*, Sec. 11.2). A walking person
 //! mostly keeps a steady velocity, which a small jerk density `q` estimates
 //! with little noise, and sometimes turns, stops or dodges, which a small `q`
@@ -46,6 +51,7 @@
 //! from the newest frame's stamp to the planner's time with the motion model
 //! (mean `F(dt) x`, covariance `F P F^T + Q`), without changing the filter.
 
+use crate::imm::{Imm, ImmParams};
 use crate::kalman::{process_noise, CaKalman};
 use crate::messages::{parse_detection_frame, DetectionFrame, MessageError};
 use crate::rewind::{Applied, Rewind, RewindError};
@@ -60,9 +66,9 @@ pub struct TrackerConfig {
     /// its own (default 0.05 m).
     pub meas_sigma: f64,
     /// White-jerk spectral density `q` of the motion model while a track walks
-    /// steadily (default 0.03 m^2/s^5).
+    /// steadily (default 0.01 m^2/s^5).
     pub jerk_density: f64,
-    /// Jerk density while a track manoeuvres (default 1.0 m^2/s^5); see
+    /// Jerk density while a track manoeuvres (default 3.0 m^2/s^5); see
     /// "Manoeuvres" in the module docs.
     pub maneuver_jerk_density: f64,
     /// Fading factor `lambda` of the averaged NIS (default 0.6).
@@ -81,6 +87,12 @@ pub struct TrackerConfig {
     /// refuses the detections of a track that starts to turn while its
     /// covariance is small, which loses the track).
     pub gate_chi2: Option<f64>,
+    /// Use the two-model IMM ([`crate::imm`]) with `jerk_density` and
+    /// `maneuver_jerk_density` (default true); `false` selects the NIS-switched
+    /// noise level instead (see "Manoeuvres" in the module docs).
+    pub imm: bool,
+    /// Mean sojourn times of the IMM's steady and manoeuvre modes (default [10, 1] s).
+    pub imm_sojourn: [f64; 2],
     /// Hits needed to confirm a tentative track (default 3).
     pub confirm_hits: u32,
     /// Consecutive misses that delete a tentative track (default 2).
@@ -109,14 +121,16 @@ impl Default for TrackerConfig {
     fn default() -> Self {
         Self {
             meas_sigma: 0.05,
-            jerk_density: 0.03,
-            maneuver_jerk_density: 1.0,
+            jerk_density: 0.01,
+            maneuver_jerk_density: 3.0,
             nis_fading: 0.6,
             maneuver_nis_threshold: 2.0,
             init_sigma_v: 1.0,
             init_sigma_a: 1.0,
             gate_distance: 1.0,
             gate_chi2: None,
+            imm: true,
+            imm_sojourn: [10.0, 1.0],
             confirm_hits: 3,
             tentative_max_misses: 2,
             max_misses: 10,
@@ -167,6 +181,9 @@ impl TrackerConfig {
         if self.confirm_hits == 0 || self.max_misses == 0 || self.tentative_max_misses == 0 {
             return Err(ConfigError("hit and miss counts must be >= 1"));
         }
+        if !(pos(self.imm_sojourn[0]) && pos(self.imm_sojourn[1])) {
+            return Err(ConfigError("imm_sojourn must be > 0"));
+        }
         if !pos(self.max_position_std) || !pos(self.max_speed) {
             return Err(ConfigError("max_position_std and max_speed must be > 0"));
         }
@@ -210,6 +227,8 @@ struct Track {
     last_update: f64,
     /// Fading-memory sum of the NIS of the updates.
     nis_sum: f64,
+    /// The IMM, when configured (`kf` then holds its combined estimate).
+    imm: Option<Imm>,
 }
 
 impl Track {
@@ -220,6 +239,9 @@ impl Track {
 
     /// The jerk density of the next prediction.
     fn q(&self, cfg: &TrackerConfig) -> f64 {
+        if let Some(imm) = &self.imm {
+            return imm.mu[0] * cfg.jerk_density + imm.mu[1] * cfg.maneuver_jerk_density;
+        }
         if self.nis_level(cfg) > cfg.maneuver_nis_threshold {
             cfg.maneuver_jerk_density
         } else {
@@ -469,9 +491,18 @@ pub fn greedy_assign(
 fn step(cfg: &TrackerConfig, s: &mut TrackerState, t: f64, f: &DetectionFrame) -> FrameReport {
     let dt = s.time.map_or(0.0, |t0| (t - t0).max(0.0));
     s.time = Some(s.time.map_or(t, |t0| t0.max(t)));
+    let imm_params = ImmParams {
+        q: [cfg.jerk_density, cfg.maneuver_jerk_density],
+        sojourn: cfg.imm_sojourn,
+    };
     for tr in &mut s.tracks {
-        let q = tr.q(cfg);
-        tr.kf.predict(dt, q);
+        if let Some(imm) = &mut tr.imm {
+            imm.predict(dt, &imm_params);
+            tr.kf = imm.combined();
+        } else {
+            let q = tr.q(cfg);
+            tr.kf.predict(dt, q);
+        }
     }
     let sigma_of = |i: usize| f.detections[i].sigma.unwrap_or(cfg.meas_sigma);
     let mut track_taken = vec![false; s.tracks.len()];
@@ -501,14 +532,24 @@ fn step(cfg: &TrackerConfig, s: &mut TrackerState, t: f64, f: &DetectionFrame) -
     for &(ti, di) in &assignments {
         let tr = &mut s.tracks[ti];
         let nis = tr.kf.mahalanobis2(f.detections[di].position, sigma_of(di));
-        let was_quiet = tr.q(cfg) < cfg.maneuver_jerk_density;
+        let was_quiet = tr.imm.is_none() && tr.q(cfg) < cfg.maneuver_jerk_density;
         tr.nis_sum = cfg.nis_fading * tr.nis_sum + nis.min(1e6);
-        if was_quiet && dt > 0.0 && tr.q(cfg) >= cfg.maneuver_jerk_density {
+        if was_quiet && dt > 0.0 && tr.q(cfg) >= cfg.maneuver_jerk_density && tr.imm.is_none() {
             // Manoeuvre onset: redo this prediction with the manoeuvre noise
             // (Q is linear in q, so that adds Q(dt, q_m - q)).
             tr.kf.p += process_noise(dt, cfg.maneuver_jerk_density - cfg.jerk_density);
         }
-        if tr.kf.update(f.detections[di].position, sigma_of(di)) {
+        let updated = match &mut tr.imm {
+            Some(imm) => {
+                let ok = imm.update(f.detections[di].position, sigma_of(di));
+                if ok {
+                    tr.kf = imm.combined();
+                }
+                ok
+            }
+            None => tr.kf.update(f.detections[di].position, sigma_of(di)),
+        };
+        if updated {
             tr.hits += 1;
             tr.misses = 0;
             tr.last_update = t;
@@ -557,6 +598,7 @@ fn step(cfg: &TrackerConfig, s: &mut TrackerState, t: f64, f: &DetectionFrame) -
         let id = s.next_id;
         s.next_id += 1;
         let kf = CaKalman::new(d.position, sigma_of(di), cfg.init_sigma_v, cfg.init_sigma_a);
+        let imm = cfg.imm.then(|| Imm::new(kf.clone()));
         let status = if cfg.confirm_hits <= 1 {
             TrackStatus::Confirmed
         } else {
@@ -570,6 +612,7 @@ fn step(cfg: &TrackerConfig, s: &mut TrackerState, t: f64, f: &DetectionFrame) -
             status,
             last_update: t,
             nis_sum: 0.0,
+            imm,
         });
         report.born.push(id);
     }

@@ -378,7 +378,7 @@ mod tests {
         eprintln!("pooled: MOTA {mota:.4}, id switches {idsw} / {tf} track-frames, velocity RMSE {vel:.3}");
         assert!(mota >= 0.9);
         assert!(1000.0 * idsw as f64 / tf as f64 <= 1.0);
-        assert!(vel <= 0.32, "velocity RMSE regressed: {vel}");
+        assert!(vel <= 0.28, "velocity RMSE regressed: {vel}");
     }
 
     #[test]
