@@ -122,7 +122,7 @@ fn wrap(a: f64) -> f64 {
 
 /// Preferred velocity of a human towards its goal: the preferred speed, slowed
 /// to arrive within one step, zero at the goal.
-fn human_pref(p: [f64; 2], goal: [f64; 2], speed: f64, dt: f64) -> [f64; 2] {
+pub fn human_pref(p: [f64; 2], goal: [f64; 2], speed: f64, dt: f64) -> [f64; 2] {
     let d = v2::sub(goal, p);
     let dist = v2::norm_sq(d).sqrt();
     if dist < 1e-6 {

@@ -120,3 +120,43 @@ fn obstacles_match_rvo2() {
     }
     eprintln!("obstacles: {n} cases, max error {worst:e}");
 }
+
+/// Multi-step trajectories: after the first step (given preferred velocities),
+/// each agent's preferred velocity points at its goal at its preferred speed
+/// (slowed to arrive within a step), as `world::human_pref` does; RVO2's agent
+/// kd-tree keeps its order across steps (crowds of 12-40 agents use inner nodes).
+#[test]
+fn multi_step_trajectories_match_rvo2() {
+    use sicnav_sim::crowd::Crowd;
+    use sicnav_sim::world::human_pref;
+    let path = fixture_dir().join("multi_step.json");
+    let doc: Value = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    let mut worst = 0.0f64;
+    let cases = doc["cases"].as_array().unwrap();
+    for c in cases {
+        let name = c["name"].as_str().unwrap();
+        let input = parse_step_input(&c["input"].to_string()).unwrap();
+        let steps = c["input"]["steps"].as_u64().unwrap() as usize;
+        let goals: Vec<[f64; 2]> = serde_json::from_value(c["input"]["goals"].clone()).unwrap();
+        let speeds: Vec<f64> = serde_json::from_value(c["input"]["pref_speeds"].clone()).unwrap();
+        let mut crowd = Crowd::new(input.time_step, input.agents.clone(), &input.obstacles);
+        for s in 0..steps {
+            if s > 0 {
+                for (k, a) in crowd.agents.iter_mut().enumerate() {
+                    a.pref_velocity = human_pref(a.position, goals[k], speeds[k], input.time_step);
+                }
+            }
+            crowd.step();
+        }
+        let exp = c["expected"]["positions"].as_array().unwrap();
+        for (e, a) in exp.iter().zip(&crowd.agents) {
+            for d in 0..2 {
+                let err = (e[d].as_f64().unwrap() - a.position[d]).abs();
+                worst = worst.max(err);
+                assert!(err <= TOL, "{name}: rvo2 {e} ours {:?}", a.position);
+            }
+        }
+    }
+    assert!(branch_total("multi_step", "linear_program3") > 0);
+    eprintln!("multi_step: {} cases, max error {worst:e}", cases.len());
+}
