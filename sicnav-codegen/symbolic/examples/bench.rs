@@ -78,12 +78,12 @@ fn crowd_nlp(k_steps: usize, n_h: usize) -> Function {
         let goal = &p[4..6];
         let mut obj = c(0.0);
         let mut g = Vec::new();
-        for i in 0..4 {
-            g.push(rs(0)[i] - p[i]);
+        for (s0, p0) in rs(0).iter().zip(p) {
+            g.push(*s0 - *p0);
         }
         for h in 0..n_h {
-            for i in 0..4 {
-                g.push(hs(h, 0)[i] - p[6 + h * 6 + i]);
+            for (h0, p0) in hs(h, 0).iter().zip(&p[6 + h * 6..]) {
+                g.push(*h0 - *p0);
             }
         }
         for k in 0..k_steps {

@@ -1,38 +1,4 @@
 //! Sparse automatic differentiation on the DAG.
-//!
-//! **Local partials.** Every node `n = op(a, b, ..)` has, per differentiable
-//! child, a weight `w` with `dn = sum w * dchild`:
-//!
-//! | node | weights |
-//! |---|---|
-//! | `a + b`, `a - b` | `1`, `±1` |
-//! | `a * b` | `b`, `a` |
-//! | `a / b` | `1 / b`, `-n / b` |
-//! | `-a`, `sqrt a`, `sin a`, `cos a`, `exp a` | `-1`, `0.5 / n`, `cos a`, `-sin a`, `n` |
-//! | `abs a` | `sign a = (0 < a) - (a < 0)` (zero at zero) |
-//! | `powi(a, k)` | `k * powi(a, k - 1)` |
-//! | `min(a, b)` (`= b` if `b < a` else `a`) | selects: `b` where `b < a`, else `a` (the first on ties) |
-//! | `max(a, b)` (`= b` if `b > a` else `a`) | selects: `b` where `a < b`, else `a` (the first on ties) |
-//! | `if_else(c, a, b)` | selects: `a` where `c != 0`, else `b`; none for `c` |
-//! | `a < b`, `a <= b` | none (zero derivative) |
-//!
-//! A *select* weight applied to a derivative `d` gives `if_else(c, d, 0)` (or
-//! `if_else(c, 0, d)`): the derivative follows the active branch.
-//!
-//! **Jacobians** use sparse forward ("vertex") mode: every node carries the
-//! sorted list of its non-zero partial derivatives with respect to the inputs
-//! it structurally depends on, `dn = sum_children w * dchild`, merged entry by
-//! entry. This is one sweep with all seeds at once; it never computes a
-//! structurally zero entry and costs no more nodes than colored forward mode.
-//!
-//! **Gradients** use reverse mode: adjoints `bar[child] += w * bar[n]` in
-//! reverse topological order, seeded at the outputs.
-//!
-//! **Hessians of the Lagrangian** are forward-over-reverse: the reverse sweep
-//! builds the gradient of `L = sigma * f + sum_i lambda_i g_i` as expressions
-//! (with `sigma`, `lambda` extra parameters), then the sparse forward sweep
-//! differentiates those gradient expressions once more. Only the lower triangle
-//! is kept. Entries whose expression simplified to the constant `0` are dropped.
 use crate::function::{Function, SparseFunction};
 use crate::graph::{BinOp, Graph, Node, UnOp};
 use std::rc::Rc;

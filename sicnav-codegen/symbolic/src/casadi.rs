@@ -1,52 +1,6 @@
 //! CasADi export: a Python script that rebuilds a [`Function`] in CasADi SX,
 //! node for node, so CasADi's own AD (and IPOPT) can be run on exactly the
 //! same problem.
-//!
-//! # The script
-//!
-//! It defines the SX symbols `x` (`n_x`) and `p` (`n_p`), the outputs `out`
-//! in the same order as the Rust function, `f = out[objective]` (the constant
-//! `0` when there is no objective), `g = out[constraints]`, and the CasADi
-//! functions
-//!
-//! | name | inputs | output |
-//! |---|---|---|
-//! | `F_f` | `x, p` | `f` |
-//! | `F_g` | `x, p` | `g` |
-//! | `F_jac_g` | `x, p` | `sparsify(jacobian(g, x))` |
-//! | `F_hess_l` | `x, p, sigma, lambda` | `sparsify(tril(hessian(sigma * f + lambda . g, x)))` |
-//!
-//! Node translation: `min(a, b)` is `if_else(b < a, b, a)` and `max(a, b)` is
-//! `if_else(b > a, b, a)` (ties and derivatives as in Rust), `abs` is `fabs`
-//! (derivative `sign`), `powi(a, k)` is `a**k`, `if_else(c, a, b)` is
-//! `if_else(c, a, b)`, comparisons are SX comparisons (`1`/`0`).
-//!
-//! # Evaluation mode: `python3 script.py points.json out.json`
-//!
-//! `points.json` is a list (or `{"points": [...]}`) of
-//! `{"x": [n_x], "p": [n_p], "sigma": s, "lambda": [m]}` (`sigma` defaults to
-//! 1, `lambda` to zeros). `out.json`:
-//!
-//! ```json
-//! {"n_x": 3, "n_p": 1, "n_g": 2,
-//!  "jac_g": {"rows": [..], "cols": [..]},
-//!  "hess_l": {"rows": [..], "cols": [..]},
-//!  "points": [{"f": 1.0, "g": [..], "jac_g": [..], "hess_l": [..]}]}
-//! ```
-//!
-//! with the sparsity patterns as `(row, col)` lists in CasADi's column-major
-//! order and, per point, the values in that same order.
-//!
-//! # IPOPT mode: `python3 script.py --ipopt problem.json out.json`
-//!
-//! Solves `min f(x, p) s.t. lbg <= g(x, p) <= ubg, lbx <= x <= ubx` with
-//! IPOPT (CasADi's exact Hessian). `problem.json`:
-//! `{"x0": [n_x], "p": [n_p], "lbx": [n_x], "ubx": [n_x], "lbg": [m], "ubg": [m],
-//! "options": {"ipopt.tol": 1e-10, ...}}`; a bound given as `null` (or
-//! omitted, as a whole list) is infinite, `options` is passed to `nlpsol`
-//! as is (default: `{"ipopt.print_level": 0, "print_time": false}`).
-//! `out.json`: `{"status": "Solve_Succeeded", "success": true,
-//! "iterations": 12, "f": .., "x": [..], "g": [..], "lam_g": [..], "lam_x": [..]}`.
 use crate::function::Function;
 use crate::graph::{BinOp, Node, UnOp};
 use std::fmt::Write;
@@ -68,8 +22,53 @@ fn py_float(v: f64) -> String {
 
 /// Writes a Python script that rebuilds `f` in CasADi SX (same orderings of
 /// `x`, `p` and outputs), with `objective` and `constraints` selecting the
-/// NLP's `f` and `g` among the outputs. See the module documentation
-/// (re-exported at the crate root) for the script's modes and JSON shapes.
+/// NLP's `f` and `g` among the outputs.
+///
+/// # The script
+///
+/// It defines the SX symbols `x` (`n_x`) and `p` (`n_p`), the outputs `out`
+/// in the same order as the Rust function, `f = out[objective]` (the constant
+/// `0` when there is no objective), `g = out[constraints]`, and the CasADi
+/// functions
+///
+/// | name | inputs | output |
+/// |---|---|---|
+/// | `F_f` | `x, p` | `f` |
+/// | `F_g` | `x, p` | `g` |
+/// | `F_jac_g` | `x, p` | `sparsify(jacobian(g, x))` |
+/// | `F_hess_l` | `x, p, sigma, lambda` | `sparsify(tril(hessian(sigma * f + lambda . g, x)))` |
+///
+/// Node translation: `min(a, b)` is `if_else(b < a, b, a)` and `max(a, b)` is
+/// `if_else(b > a, b, a)` (ties and derivatives as in Rust), `abs` is `fabs`
+/// (derivative `sign`), `powi(a, k)` is `a**k`, `if_else(c, a, b)` is
+/// `if_else(c, a, b)`, comparisons are SX comparisons (`1`/`0`).
+///
+/// # Evaluation mode: `python3 script.py points.json out.json`
+///
+/// `points.json` is a list (or `{"points": [...]}`) of
+/// `{"x": [n_x], "p": [n_p], "sigma": s, "lambda": [m]}` (`sigma` defaults to
+/// 1, `lambda` to zeros). `out.json`:
+///
+/// ```json
+/// {"n_x": 3, "n_p": 1, "n_g": 2,
+///  "jac_g": {"rows": [..], "cols": [..]},
+///  "hess_l": {"rows": [..], "cols": [..]},
+///  "points": [{"f": 1.0, "g": [..], "jac_g": [..], "hess_l": [..]}]}
+/// ```
+///
+/// with the sparsity patterns as `(row, col)` lists in CasADi's column-major
+/// order and, per point, the values in that same order.
+///
+/// # IPOPT mode: `python3 script.py --ipopt problem.json out.json`
+///
+/// Solves `min f(x, p) s.t. lbg <= g(x, p) <= ubg, lbx <= x <= ubx` with
+/// IPOPT (CasADi's exact Hessian). `problem.json`:
+/// `{"x0": [n_x], "p": [n_p], "lbx": [n_x], "ubx": [n_x], "lbg": [m], "ubg": [m],
+/// "options": {"ipopt.tol": 1e-10, ...}}`; a bound given as `null` (or
+/// omitted, as a whole list) is infinite, `options` is passed to `nlpsol`
+/// as is (default: `{"ipopt.print_level": 0, "print_time": false}`).
+/// `out.json`: `{"status": "Solve_Succeeded", "success": true,
+/// "iterations": 12, "f": .., "x": [..], "g": [..], "lam_g": [..], "lam_x": [..]}`.
 ///
 /// # Panics
 /// If `objective` or `constraints` is out of `0..f.n_out()`.

@@ -1,23 +1,4 @@
 //! Rust emitter: straight-line, CSE'd functions over slices.
-//!
-//! Each DAG node used more than once (or used by a selection: `if_else`,
-//! `min`, `max`, a comparison) becomes a `let tK = ...;` temporary; a node
-//! used once by arithmetic is written inline into its user as long as the
-//! inline expression stays small (at most [`INLINE_SIZE`] operations), so the
-//! code reads like the formula without deep nesting. Parentheses are emitted
-//! only where Rust precedence needs them, never re-associating anything, so
-//! the evaluation order (and every rounding) is the interpreter's.
-//!
-//! | node | emitted |
-//! |---|---|
-//! | constant | shortest round-trip literal (`{:?}`), `f64::NAN`, `f64::INFINITY` |
-//! | `x[i]`, `p[i]` | `x[i]`, `p[i]` |
-//! | `a + b`, `a - b`, `a * b`, `a / b`, `-a` | the operator |
-//! | `sqrt`, `sin`, `cos`, `exp`, `abs`, `powi` | the `f64` method |
-//! | `min(a, b)` | `if b < a { b } else { a }` |
-//! | `max(a, b)` | `if b > a { b } else { a }` |
-//! | `a < b`, `a <= b` | `if a < b { 1.0 } else { 0.0 }` |
-//! | `if_else(c, a, b)` | `if c != 0.0 { a } else { b }` (`if a < b { .. }` when `c` is a comparison used only there) |
 use crate::function::Function;
 use crate::graph::{BinOp, Node, UnOp};
 use proc_macro2::TokenStream;
@@ -476,11 +457,14 @@ pub fn emit_const_f64(name: &str, v: &[f64]) -> TokenStream {
 /// Each line of `header` is written as a `//` comment (lines that already start
 /// with `//` are kept as they are); an empty header writes nothing.
 ///
+/// The output is exactly `prettyplease::unparse` of the whole file. Large
+/// inputs are split at item boundaries and formatted on
+/// `std::thread::available_parallelism()` threads (prettyplease prints items
+/// independently, so the concatenation is the same text).
+///
 /// # Panics
 /// If `items` is not a sequence of Rust items.
 pub fn format_file(header: &str, items: TokenStream) -> String {
-    let file: syn::File =
-        syn::parse2(items).unwrap_or_else(|e| panic!("format_file: not a Rust file: {e}"));
     let mut s = String::new();
     for line in header.lines() {
         if line.starts_with("//") {
@@ -493,6 +477,108 @@ pub fn format_file(header: &str, items: TokenStream) -> String {
         }
         s.push('\n');
     }
-    s.push_str(&prettyplease::unparse(&file));
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let body = format_parallel(&items, threads).unwrap_or_else(|| format_sequential(items));
+    s.push_str(&body);
     s
+}
+
+fn format_sequential(items: TokenStream) -> String {
+    let file: syn::File =
+        syn::parse2(items).unwrap_or_else(|e| panic!("format_file: not a Rust file: {e}"));
+    prettyplease::unparse(&file)
+}
+
+/// Splits a token stream into whole items (at a top-level `;`, or at a
+/// top-level `{ .. }` followed by the start of another item).
+fn split_items(items: &TokenStream) -> Vec<String> {
+    use proc_macro2::{Delimiter, TokenTree};
+    const STARTS: &[&str] = &[
+        "pub", "fn", "const", "static", "struct", "enum", "impl", "mod", "use", "type", "trait",
+        "extern", "unsafe", "union",
+    ];
+    let toks: Vec<TokenTree> = items.clone().into_iter().collect();
+    let mut out = Vec::new();
+    let mut cur = TokenStream::new();
+    for (i, t) in toks.iter().enumerate() {
+        cur.extend(std::iter::once(t.clone()));
+        let end = match t {
+            TokenTree::Punct(p) => p.as_char() == ';',
+            TokenTree::Group(g) if g.delimiter() == Delimiter::Brace => match toks.get(i + 1) {
+                None => true,
+                Some(TokenTree::Punct(p)) => p.as_char() == '#',
+                Some(TokenTree::Ident(id)) => STARTS.contains(&id.to_string().as_str()),
+                _ => false,
+            },
+            _ => false,
+        };
+        if end {
+            out.push(std::mem::take(&mut cur).to_string());
+        }
+    }
+    if !cur.is_empty() {
+        out.push(cur.to_string());
+    }
+    out
+}
+
+/// Formats on `threads` threads; `None` when not worth it or when the split
+/// does not parse (then the caller formats sequentially).
+fn format_parallel(items: &TokenStream, threads: usize) -> Option<String> {
+    let parts = split_items(items);
+    let total: usize = parts.iter().map(String::len).sum();
+    if threads < 2 || parts.len() < 2 || total < (1 << 18) {
+        return None;
+    }
+    // Contiguous buckets of about equal text size.
+    let per = total.div_ceil(threads);
+    let mut buckets: Vec<String> = vec![String::new()];
+    for part in parts {
+        if buckets.last().is_some_and(|b| b.len() >= per) {
+            buckets.push(String::new());
+        }
+        let b = buckets.last_mut().expect("non-empty");
+        b.push_str(&part);
+        b.push('\n');
+    }
+    let formatted: Vec<Option<String>> = std::thread::scope(|sc| {
+        let handles: Vec<_> = buckets
+            .iter()
+            .map(|b| sc.spawn(move || syn::parse_file(b).ok().map(|f| prettyplease::unparse(&f))))
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| h.join().ok().flatten())
+            .collect()
+    });
+    formatted
+        .into_iter()
+        .collect::<Option<Vec<String>>>()
+        .map(|v| v.concat())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn parallel_formatting_equals_sequential() {
+        let f = crate::Function::trace("f", 2, 1, |x, p| {
+            use sicnav_core::Real;
+            let mut acc = x[0];
+            for i in 0..3000 {
+                acc = (acc * p[0] + x[1]).sin() + crate::Expr::cst(i as f64);
+            }
+            vec![acc, x[0].max(x[1])]
+        });
+        let mut items = emit_const_u32("A", &[1, 2, 3]);
+        items.extend(emit_function("big", &f));
+        items.extend(emit_const_f64("B", &[0.5, -1e-300]));
+        items.extend(
+            TokenStream::from_str("pub struct S { a: f64 } const C: S = S { a: 1.0 };").unwrap(),
+        );
+        items.extend(emit_function("big2", &f));
+        let par = format_parallel(&items, 2).expect("large enough to split");
+        assert_eq!(par, format_sequential(items));
+    }
 }

@@ -47,7 +47,9 @@ impl Function {
         Function::from_graph(name, n_x, n_p, &graph, &ids)
     }
 
-    /// Extracts the cone of `outputs` from `graph`, keeping index order.
+    /// Extracts the cone of `outputs` from `graph`, in depth-first post-order
+    /// from the outputs (children in operand order): every node comes right
+    /// before its first use, which keeps live ranges (and emitted code) local.
     pub(crate) fn from_graph(
         name: &str,
         n_x: usize,
@@ -56,23 +58,29 @@ impl Function {
         outputs: &[u32],
     ) -> Function {
         let n = graph.len();
-        let mut live = vec![false; n];
-        for &o in outputs {
-            live[o as usize] = true;
-        }
-        for i in (0..n).rev() {
-            if live[i] {
-                for c in graph.nodes[i].children() {
-                    live[c as usize] = true;
-                }
-            }
-        }
         let mut remap = vec![u32::MAX; n];
-        let mut nodes = Vec::with_capacity(live.iter().filter(|&&l| l).count());
-        for i in 0..n {
-            if live[i] {
-                remap[i] = nodes.len() as u32;
-                nodes.push(graph.nodes[i].map(|c| remap[c as usize]));
+        let mut nodes = Vec::new();
+        let mut stack: Vec<(u32, u8)> = Vec::new();
+        for &o in outputs {
+            if remap[o as usize] != u32::MAX {
+                continue;
+            }
+            stack.push((o, 0));
+            while let Some(top) = stack.last_mut() {
+                let (v, k) = *top;
+                let node = graph.nodes[v as usize];
+                if let Some(c) = node.children().nth(k as usize) {
+                    top.1 += 1;
+                    // `u32::MAX - 1` marks a node on the stack (the DAG has no cycles).
+                    if remap[c as usize] == u32::MAX {
+                        remap[c as usize] = u32::MAX - 1;
+                        stack.push((c, 0));
+                    }
+                } else {
+                    stack.pop();
+                    remap[v as usize] = nodes.len() as u32;
+                    nodes.push(node.map(|c| remap[c as usize]));
+                }
             }
         }
         Function {

@@ -1,33 +1,4 @@
 //! The hash-consed expression graph and its simplifying constructors.
-//!
-//! A [`Graph`] is an arena of [`Node`]s in creation order. Every node only
-//! refers to nodes created before it, so index order is a topological order.
-//! Constructors look a node up before inserting it (hash-consing: the same
-//! operation on the same children is the same node, which is what makes common
-//! subexpressions shared) and apply constant folding and a few cheap algebraic
-//! identities first.
-//!
-//! Simplification rules (all exact in IEEE arithmetic for finite operands; the
-//! ones marked `*` assume finite operands, as the generated code does):
-//!
-//! | rule | |
-//! |---|---|
-//! | `op(c1, c2, ..)` with constant operands | folded with the `f64` semantics of `sicnav_core::Real` |
-//! | `x + 0`, `0 + x`, `x - 0`, `x * 1`, `1 * x`, `x / 1` | `x` |
-//! | `x * 0`, `0 * x`, `0 / x` `*` | `0` |
-//! | `x - x` `*` | `0` |
-//! | `0 - x`, `x * -1`, `-1 * x`, `x / -1` | `-x` |
-//! | `--x` | `x` |
-//! | `x + -y` / `-x + y` / `x - -y` | `x - y` / `y - x` / `x + y` |
-//! | `-x * -y`, `-x / -y` | `x * y`, `x / y` |
-//! | `a + b`, `a * b` | operands ordered by node index (IEEE `+` and `*` commute exactly) |
-//! | `powi(x, 0)`, `powi(x, 1)` | `1`, `x` |
-//! | `abs(-x)`, `abs(abs(x))` | `abs(x)` |
-//! | `min(x, x)`, `max(x, x)` | `x` |
-//! | `x < x`, `x <= x` `*` | `0`, `1` |
-//! | `if_else(c, a, b)` with constant `c` | `a` if `c != 0`, else `b` |
-//! | `if_else(c, a, a)` | `a` |
-//! | `if_else(cmp, 1, 0)` where `cmp` is a comparison | `cmp` |
 use std::collections::HashMap;
 use std::hash::{BuildHasherDefault, Hasher};
 

@@ -154,3 +154,67 @@ fn casadi_agrees_with_the_emitted_unicycle_nlp() {
         assert_close(&format!("point {k}: hess_l"), &ours, &vals, 1e-9);
     }
 }
+
+#[test]
+fn ipopt_mode_solves_the_unicycle_nlp_and_satisfies_our_kkt_conditions() {
+    require_casadi();
+    let f = unicycle();
+    let m = unicycle_m();
+    let dir = std::env::temp_dir().join(format!("sicnav-symbolic-ipopt-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let script = dir.join("unicycle.py");
+    std::fs::write(&script, casadi_script(&f, Some(0), 1..m + 1)).unwrap();
+    // Initial state, goal, a far obstacle, weights.
+    let p = vec![0.0, 0.0, 0.3, 0.5, 3.0, 1.0, 9.0, -7.0, 1.0, 0.1];
+    let mut lbg = vec![Some(0.0); UNI_NS * (UNI_K + 1)];
+    let mut ubg = lbg.clone();
+    for _ in 0..UNI_K {
+        lbg.extend([Some(-1.0), None, Some(0.0)]);
+        ubg.extend([Some(1.0), Some(1.5), None]);
+    }
+    let problem = json!({
+        "x0": vec![0.1; UNI_NX], "p": p, "lbg": lbg, "ubg": ubg,
+        "options": {"ipopt.print_level": 0, "print_time": false, "ipopt.tol": 1e-10},
+    });
+    let pj = dir.join("problem.json");
+    let out = dir.join("solution.json");
+    std::fs::write(&pj, problem.to_string()).unwrap();
+    let run = Command::new("python3")
+        .arg(&script)
+        .arg("--ipopt")
+        .arg(&pj)
+        .arg(&out)
+        .output()
+        .expect("run python3");
+    assert!(
+        run.status.success(),
+        "casadi script failed: {}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let sol: Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    let _ = std::fs::remove_dir_all(&dir);
+    assert_eq!(sol["success"], json!(true), "IPOPT: {}", sol["status"]);
+    let x = floats(&sol["x"]);
+    let lam_g = floats(&sol["lam_g"]);
+    let lam_x = floats(&sol["lam_x"]);
+    // Stationarity with our derivatives: grad f + J^T lam_g + lam_x = 0.
+    let grad = f.gradient(0).eval_dense(&x, &p);
+    let jac = f.jacobian(1..m + 1).eval_dense(&x, &p);
+    for c in 0..UNI_NX {
+        let mut r = grad[c] + lam_x[c];
+        for (i, l) in lam_g.iter().enumerate() {
+            r += jac[i * UNI_NX + c] * l;
+        }
+        assert!(r.abs() < 1e-6, "stationarity residual {r} at x[{c}]");
+    }
+    // Feasibility with our constraint values.
+    let g = f.eval_vec(&x, &p);
+    for i in 0..m {
+        let v = g[1 + i];
+        assert!(
+            lbg[i].is_none_or(|b| v >= b - 1e-7) && ubg[i].is_none_or(|b| v <= b + 1e-7),
+            "g[{i}] = {v}"
+        );
+    }
+    assert!((g[0] - sol["f"].as_f64().unwrap()).abs() < 1e-9);
+}

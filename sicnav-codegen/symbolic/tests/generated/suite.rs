@@ -15,12 +15,12 @@ pub fn r0_f(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
         x.len() == 3 && p.len() == 2 && out.len() == 3, "r0_f: wrong slice lengths"
     );
-    let t0 = -p[1];
     out[0] = (p[1] * p[1] + 0.25).sqrt();
     out[1] = 0.0;
-    let t1 = x[1].sin().exp();
-    let t2 = 2.0 * (x[2] - x[0]) + (t1 + t1);
-    let t3 = (0.25 + x[1] * x[1]).sqrt();
+    let t0 = x[1].sin().exp();
+    let t1 = 2.0 * (x[2] - x[0]) + (t0 + t0);
+    let t2 = (0.25 + x[1] * x[1]).sqrt();
+    let t3 = -p[1];
     let t4 = x[0] * (0.25 + p[0] * p[0]).sqrt();
     let t5 = if 0.5 < x[2] { 2.0 } else { t4 };
     let t6 = x[0].cos();
@@ -28,8 +28,8 @@ pub fn r0_f(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t8 = t7.abs();
     let t9 = x[1] + x[1];
     let t10 = if t6 != 0.0 { t8 } else { t9 };
-    let t11 = if t3 < t0 { t5 } else { t10 };
-    out[2] = (0.25 + t2 * t2).sqrt() - t11;
+    let t11 = if t2 < t3 { t5 } else { t10 };
+    out[2] = (0.25 + t1 * t1).sqrt() - t11;
 }
 /// `r0_jac`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (48 DAG nodes).
 #[allow(
@@ -46,25 +46,25 @@ pub fn r0_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
         x.len() == 3 && p.len() == 2 && out.len() == 3, "r0_jac: wrong slice lengths"
     );
-    let t0 = -p[1];
-    let t1 = x[1].sin().exp();
-    let t2 = 2.0 * (x[2] - x[0]) + (t1 + t1);
-    let t3 = (0.25 + x[1] * x[1]).sqrt();
-    let t4: f64 = if t3 < t0 { 1.0 } else { 0.0 };
-    let t5 = (0.25 + p[0] * p[0]).sqrt();
-    let t6 = x[0].cos();
-    let t7 = t1 * x[1].cos();
-    let t8 = t2 * -2.0;
-    let t9 = t2 * (t7 + t7);
-    let t10 = 2.0 * t2;
-    let t11 = 0.5 / (0.25 + t2 * t2).sqrt();
-    out[2] = (t10 + t10) * t11;
-    let t12 = if 0.5 < x[2] { 0.0 } else { t5 };
-    let t13: f64 = if t6 != 0.0 { 0.0 } else { 2.0 };
-    let t14 = if t4 != 0.0 { t12 } else { 0.0 };
-    let t15 = if t4 != 0.0 { 0.0 } else { t13 };
-    out[0] = (t8 + t8) * t11 - t14;
-    out[1] = (t9 + t9) * t11 - t15;
+    let t0 = x[1].sin().exp();
+    let t1 = 2.0 * (x[2] - x[0]) + (t0 + t0);
+    let t2 = t1 * -2.0;
+    let t3 = 0.5 / (0.25 + t1 * t1).sqrt();
+    let t4 = (0.25 + x[1] * x[1]).sqrt();
+    let t5 = -p[1];
+    let t6: f64 = if t4 < t5 { 1.0 } else { 0.0 };
+    let t7 = (0.25 + p[0] * p[0]).sqrt();
+    let t8 = if 0.5 < x[2] { 0.0 } else { t7 };
+    let t9 = if t6 != 0.0 { t8 } else { 0.0 };
+    out[0] = (t2 + t2) * t3 - t9;
+    let t10 = t0 * x[1].cos();
+    let t11 = t1 * (t10 + t10);
+    let t12 = x[0].cos();
+    let t13: f64 = if t12 != 0.0 { 0.0 } else { 2.0 };
+    let t14 = if t6 != 0.0 { 0.0 } else { t13 };
+    out[1] = (t11 + t11) * t3 - t14;
+    let t15 = 2.0 * t1;
+    out[2] = (t15 + t15) * t3;
 }
 /// `r0_hess`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 6]` (70 DAG nodes).
 #[allow(
@@ -87,28 +87,28 @@ pub fn r0_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t3 = (0.25 + t2 * t2).sqrt();
     let t4 = 0.5 / t3;
     let t5 = p[4] * t4;
-    let t6 = t2 * t5;
-    let t7 = t6 + t6;
-    let t8 = t7 + t7;
-    let t9 = x[1].cos();
-    let t10 = t1 * t9;
-    let t11 = t10 + t10;
-    let t12 = t2 * -2.0;
-    let t13 = t2 * t11;
-    let t14 = 2.0 * t2;
-    let t15 = -(t4 / t3);
-    let t16 = t5 * -2.0 + t2 * (p[4] * (t4 * (t12 + t12) * t15));
-    let t17 = t5 * t11 + t2 * (p[4] * (t4 * (t13 + t13) * t15));
-    let t18 = 2.0 * t5 + t2 * (p[4] * (t4 * (t14 + t14) * t15));
-    let t19 = t16 + t16;
-    let t20 = t17 + t17;
-    out[1] = t9 * (t1 * (t19 + t19));
-    out[3] = t9 * (t8 * t10 + t1 * (t20 + t20)) + t1 * t8 * -t0;
-    let t21 = 2.0 * t19;
-    out[2] = t21;
-    out[4] = 2.0 * t20;
-    out[5] = 2.0 * (t18 + t18);
-    out[0] = -t21;
+    let t6 = t2 * -2.0;
+    let t7 = -(t4 / t3);
+    let t8 = t5 * -2.0 + t2 * (p[4] * (t4 * (t6 + t6) * t7));
+    let t9 = t8 + t8;
+    let t10 = 2.0 * t9;
+    out[2] = t10;
+    out[0] = -t10;
+    let t11 = x[1].cos();
+    out[1] = t11 * (t1 * (t9 + t9));
+    let t12 = t2 * t5;
+    let t13 = t12 + t12;
+    let t14 = t13 + t13;
+    let t15 = t1 * t11;
+    let t16 = t15 + t15;
+    let t17 = t2 * t16;
+    let t18 = t5 * t16 + t2 * (p[4] * (t4 * (t17 + t17) * t7));
+    let t19 = t18 + t18;
+    out[3] = t11 * (t14 * t15 + t1 * (t19 + t19)) + t1 * t14 * -t0;
+    out[4] = 2.0 * t19;
+    let t20 = 2.0 * t2;
+    let t21 = 2.0 * t5 + t2 * (p[4] * (t4 * (t20 + t20) * t7));
+    out[5] = 2.0 * (t21 + t21);
 }
 /// `r1_f`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (34 DAG nodes).
 #[allow(
@@ -159,43 +159,43 @@ pub fn r1_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
         x.len() == 3 && p.len() == 2 && out.len() == 3, "r1_jac: wrong slice lengths"
     );
-    let t0 = x[1] + x[2];
-    let t1: f64 = if t0 < x[2] { 1.0 } else { 0.0 };
-    let t2 = p[0].cos();
-    let t3: f64 = if t2 < p[1] { 1.0 } else { 0.0 };
-    let t4: f64 = if -1.0 <= p[1] { 1.0 } else { 0.0 };
-    let t5 = x[2] + t4;
-    let t6 = (t5 * t5 + 0.25).sqrt();
-    let t7 = t1 + t3 + t6;
-    let t8 = if x[1] != 0.0 { x[2] } else { x[0] };
-    let t9 = t8 - p[0];
-    let t10 = p[0].sin();
-    let t11 = if t10 > t9 { t10 } else { t9 };
-    let t12 = x[2] * 2.0;
-    let t13 = t12.sin();
-    let t14 = if t13 < t11 { t13 } else { t11 };
-    let t15 = x[2].sin();
-    let t16 = if x[0] != 0.0 { x[2] } else { t15 };
-    let t17 = t16.sin();
-    let t18 = t17.sin().exp();
-    let t19 = (t5 + t5) * (0.5 / t6);
-    let t20: f64 = if x[1] != 0.0 { 0.0 } else { 1.0 };
-    let t21: f64 = if x[1] != 0.0 { 1.0 } else { 0.0 };
-    let t22: f64 = if t9 < t10 { 1.0 } else { 0.0 };
-    let t23 = if t22 != 0.0 { 0.0 } else { t20 };
-    let t24 = if t22 != 0.0 { 0.0 } else { t21 };
-    let t25 = 2.0 * t12.cos();
-    let t26: f64 = if t13 < t11 { 1.0 } else { 0.0 };
-    let t27 = if t26 != 0.0 { 0.0 } else { t23 };
-    let t28 = if t26 != 0.0 { t25 } else { t24 };
-    let t29: f64 = if t14 < t7 { 1.0 } else { 0.0 };
-    out[0] = if t29 != 0.0 { t27 } else { 0.0 };
-    out[1] = if t29 != 0.0 { t28 } else { t19 };
+    let t0 = if x[1] != 0.0 { x[2] } else { x[0] };
+    let t1 = t0 - p[0];
+    let t2 = p[0].sin();
+    let t3 = if t2 > t1 { t2 } else { t1 };
+    let t4 = x[2] * 2.0;
+    let t5 = t4.sin();
+    let t6 = if t5 < t3 { t5 } else { t3 };
+    let t7 = x[1] + x[2];
+    let t8: f64 = if t7 < x[2] { 1.0 } else { 0.0 };
+    let t9 = p[0].cos();
+    let t10: f64 = if t9 < p[1] { 1.0 } else { 0.0 };
+    let t11: f64 = if -1.0 <= p[1] { 1.0 } else { 0.0 };
+    let t12 = x[2] + t11;
+    let t13 = (t12 * t12 + 0.25).sqrt();
+    let t14 = t8 + t10 + t13;
+    let t15: f64 = if t6 < t14 { 1.0 } else { 0.0 };
+    let t16: f64 = if t5 < t3 { 1.0 } else { 0.0 };
+    let t17: f64 = if t1 < t2 { 1.0 } else { 0.0 };
+    let t18: f64 = if x[1] != 0.0 { 0.0 } else { 1.0 };
+    let t19 = if t17 != 0.0 { 0.0 } else { t18 };
+    let t20 = if t16 != 0.0 { 0.0 } else { t19 };
+    out[0] = if t15 != 0.0 { t20 } else { 0.0 };
+    let t21 = 2.0 * t4.cos();
+    let t22: f64 = if x[1] != 0.0 { 1.0 } else { 0.0 };
+    let t23 = if t17 != 0.0 { 0.0 } else { t22 };
+    let t24 = if t16 != 0.0 { t21 } else { t23 };
+    let t25 = (t12 + t12) * (0.5 / t13);
+    out[1] = if t15 != 0.0 { t24 } else { t25 };
+    let t26 = x[2].sin();
+    let t27 = if x[0] != 0.0 { x[2] } else { t26 };
+    let t28 = t27.sin();
+    let t29 = t28.sin().exp();
     let t30 = x[2].cos();
     let t31 = if x[0] != 0.0 { 1.0 } else { t30 };
-    let t32: f64 = if 0.0 < t18 { 1.0 } else { 0.0 };
-    let t33: f64 = if t18 < 0.0 { 1.0 } else { 0.0 };
-    out[2] = t18 * (t31 * t16.cos() * t17.cos()) * (t32 - t33);
+    let t32: f64 = if 0.0 < t29 { 1.0 } else { 0.0 };
+    let t33: f64 = if t29 < 0.0 { 1.0 } else { 0.0 };
+    out[2] = t29 * (t31 * t27.cos() * t28.cos()) * (t32 - t33);
 }
 /// `r1_hess`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 1]` (91 DAG nodes).
 #[allow(
@@ -212,50 +212,50 @@ pub fn r1_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
         x.len() == 3 && p.len() == 5 && out.len() == 1, "r1_hess: wrong slice lengths"
     );
-    let t0 = x[1] + x[2];
-    let t1: f64 = if t0 < x[2] { 1.0 } else { 0.0 };
-    let t2 = p[0].cos();
-    let t3: f64 = if t2 < p[1] { 1.0 } else { 0.0 };
-    let t4: f64 = if -1.0 <= p[1] { 1.0 } else { 0.0 };
-    let t5 = x[2] + t4;
-    let t6 = (t5 * t5 + 0.25).sqrt();
-    let t7 = t1 + t3 + t6;
-    let t8 = if x[1] != 0.0 { x[2] } else { x[0] };
-    let t9 = t8 - p[0];
-    let t10 = p[0].sin();
-    let t11 = if t10 > t9 { t10 } else { t9 };
-    let t12 = (x[2] * 2.0).sin();
-    let t13 = if t12 < t11 { t12 } else { t11 };
-    let t14 = x[2].sin();
-    let t15 = if x[0] != 0.0 { x[2] } else { t14 };
-    let t16 = t15.sin();
-    let t17 = t16.sin();
-    let t18 = t17.exp();
-    let t19: f64 = if 0.0 < t18 { 1.0 } else { 0.0 };
-    let t20: f64 = if t18 < 0.0 { 1.0 } else { 0.0 };
-    let t21 = p[3] * (t19 - t20);
-    let t22 = t18 * t21;
-    let t23 = t16.cos();
-    let t24 = t22 * t23;
-    let t25 = t15.cos();
-    let t26 = t24 * t25;
-    let t27 = if x[0] != 0.0 { 0.0 } else { t26 };
-    let t28 = x[2].cos();
-    let t29: f64 = if t13 < t7 { 1.0 } else { 0.0 };
-    let t30 = if t29 != 0.0 { p[2] } else { 0.0 };
-    let t31 = if t29 != 0.0 { 0.0 } else { p[2] };
-    let t32 = if t12 < t11 { t30 } else { 0.0 };
-    let t33 = 0.5 / t6;
-    let t34 = if x[0] != 0.0 { 1.0 } else { t28 };
-    let t35 = t25 * t34;
-    let t36 = t23 * (t21 * (t18 * (t23 * t35))) + t22 * (t35 * -t17);
-    let t37 = t25 * t36 + t24 * (t34 * -t16);
-    let t38 = if x[0] != 0.0 { t37 } else { 0.0 };
-    let t39 = if x[0] != 0.0 { 0.0 } else { t37 };
-    let t40 = t38 + (t28 * t39 + t27 * -t14) + 2.0 * (t32 * (2.0 * -t12));
-    let t41 = t5 * (t31 * (t33 * (t5 + t5) * -(t33 / t6)));
-    let t42 = t31 * t33 + t41;
-    out[0] = t40 + (t42 + t42);
+    let t0 = x[2].sin();
+    let t1 = if x[0] != 0.0 { x[2] } else { t0 };
+    let t2 = t1.cos();
+    let t3 = t1.sin();
+    let t4 = t3.cos();
+    let t5 = t3.sin();
+    let t6 = t5.exp();
+    let t7: f64 = if 0.0 < t6 { 1.0 } else { 0.0 };
+    let t8: f64 = if t6 < 0.0 { 1.0 } else { 0.0 };
+    let t9 = p[3] * (t7 - t8);
+    let t10 = x[2].cos();
+    let t11 = if x[0] != 0.0 { 1.0 } else { t10 };
+    let t12 = t2 * t11;
+    let t13 = t6 * t9;
+    let t14 = t4 * (t9 * (t6 * (t4 * t12))) + t13 * (t12 * -t5);
+    let t15 = t13 * t4;
+    let t16 = t2 * t14 + t15 * (t11 * -t3);
+    let t17 = if x[0] != 0.0 { t16 } else { 0.0 };
+    let t18 = if x[0] != 0.0 { 0.0 } else { t16 };
+    let t19 = t15 * t2;
+    let t20 = if x[0] != 0.0 { 0.0 } else { t19 };
+    let t21 = (x[2] * 2.0).sin();
+    let t22 = if x[1] != 0.0 { x[2] } else { x[0] };
+    let t23 = t22 - p[0];
+    let t24 = p[0].sin();
+    let t25 = if t24 > t23 { t24 } else { t23 };
+    let t26 = if t21 < t25 { t21 } else { t25 };
+    let t27 = x[1] + x[2];
+    let t28: f64 = if t27 < x[2] { 1.0 } else { 0.0 };
+    let t29 = p[0].cos();
+    let t30: f64 = if t29 < p[1] { 1.0 } else { 0.0 };
+    let t31: f64 = if -1.0 <= p[1] { 1.0 } else { 0.0 };
+    let t32 = x[2] + t31;
+    let t33 = (t32 * t32 + 0.25).sqrt();
+    let t34 = t28 + t30 + t33;
+    let t35: f64 = if t26 < t34 { 1.0 } else { 0.0 };
+    let t36 = if t35 != 0.0 { p[2] } else { 0.0 };
+    let t37 = if t21 < t25 { t36 } else { 0.0 };
+    let t38 = t17 + (t10 * t18 + t20 * -t0) + 2.0 * (t37 * (2.0 * -t21));
+    let t39 = if t35 != 0.0 { 0.0 } else { p[2] };
+    let t40 = 0.5 / t33;
+    let t41 = t32 * (t39 * (t40 * (t32 + t32) * -(t40 / t33)));
+    let t42 = t39 * t40 + t41;
+    out[0] = t38 + (t42 + t42);
 }
 /// `r2_f`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (29 DAG nodes).
 #[allow(
@@ -306,34 +306,34 @@ pub fn r2_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t3 = if x[1] < x[2] { x[1] } else { x[2] };
     let t4 = t3.sin().exp();
     let t5 = t2 * t4;
-    let t6 = if x[0] < x[1] { x[0] } else { x[1] };
-    let t7 = x[0] + t6;
-    let t8 = if x[2] > t7 { x[2] } else { t7 };
-    let t9 = -p[0];
-    let t10 = (0.25 + x[0] * x[0]).sqrt();
-    let t11 = t10.sin().exp();
-    let t12 = t0.sin();
-    let t13: f64 = if x[1] < x[2] { 1.0 } else { 0.0 };
-    let t14: f64 = if t13 != 0.0 { 0.0 } else { 1.0 };
-    let t15 = t3.cos();
-    let t16 = t2 * (t4 * (t13 * t15));
-    let t17 = t4 * ((x[2] + x[2]) * (0.5 / t2)) + t2 * (t4 * (t14 * t15));
-    let t18: f64 = if t1 < t5 { 1.0 } else { 0.0 };
-    out[0] = if t18 != 0.0 { 0.0 } else { t12 };
-    out[1] = if t18 != 0.0 { t16 } else { 0.0 };
-    out[2] = if t18 != 0.0 { t17 } else { 0.0 };
-    let t19: f64 = if x[0] < x[1] { 1.0 } else { 0.0 };
-    let t20: f64 = if t19 != 0.0 { 0.0 } else { 1.0 };
-    let t21 = 1.0 + t19;
-    let t22: f64 = if t7 < x[2] { 1.0 } else { 0.0 };
-    let t23 = if t22 != 0.0 { 0.0 } else { t21 };
-    let t24 = if t22 != 0.0 { 0.0 } else { t20 };
-    let t25 = -t8.sin();
-    out[3] = t23 * t25;
-    out[4] = t24 * t25;
-    out[5] = t22 * t25;
-    let t26 = t11 * ((x[0] + x[0]) * (0.5 / t10) * t10.cos());
-    let t27 = if t11 < t9 { t26 } else { 0.0 };
+    let t6: f64 = if t1 < t5 { 1.0 } else { 0.0 };
+    let t7 = t0.sin();
+    out[0] = if t6 != 0.0 { 0.0 } else { t7 };
+    let t8: f64 = if x[1] < x[2] { 1.0 } else { 0.0 };
+    let t9 = t3.cos();
+    let t10 = t2 * (t4 * (t8 * t9));
+    out[1] = if t6 != 0.0 { t10 } else { 0.0 };
+    let t11: f64 = if t8 != 0.0 { 0.0 } else { 1.0 };
+    let t12 = t4 * ((x[2] + x[2]) * (0.5 / t2)) + t2 * (t4 * (t11 * t9));
+    out[2] = if t6 != 0.0 { t12 } else { 0.0 };
+    let t13 = if x[0] < x[1] { x[0] } else { x[1] };
+    let t14 = x[0] + t13;
+    let t15: f64 = if t14 < x[2] { 1.0 } else { 0.0 };
+    let t16: f64 = if x[0] < x[1] { 1.0 } else { 0.0 };
+    let t17 = 1.0 + t16;
+    let t18 = if t15 != 0.0 { 0.0 } else { t17 };
+    let t19 = if x[2] > t14 { x[2] } else { t14 };
+    let t20 = -t19.sin();
+    out[3] = t18 * t20;
+    let t21: f64 = if t16 != 0.0 { 0.0 } else { 1.0 };
+    let t22 = if t15 != 0.0 { 0.0 } else { t21 };
+    out[4] = t22 * t20;
+    out[5] = t15 * t20;
+    let t23 = (0.25 + x[0] * x[0]).sqrt();
+    let t24 = t23.sin().exp();
+    let t25 = -p[0];
+    let t26 = t24 * ((x[0] + x[0]) * (0.5 / t23) * t23.cos());
+    let t27 = if t24 < t25 { t26 } else { 0.0 };
     out[6] = 0.479425538604203 * t27;
 }
 /// `r2_hess`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 6]` (139 DAG nodes).
@@ -351,73 +351,73 @@ pub fn r2_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
         x.len() == 3 && p.len() == 5 && out.len() == 6, "r2_hess: wrong slice lengths"
     );
-    let t0 = (p[1] - x[0]).cos();
-    let t1 = (x[2] * x[2] + 0.25).sqrt();
-    let t2 = if x[1] < x[2] { x[1] } else { x[2] };
-    let t3 = t2.sin();
-    let t4 = t3.exp();
-    let t5 = t1 * t4;
-    let t6 = if x[0] < x[1] { x[0] } else { x[1] };
-    let t7 = x[0] + t6;
-    let t8 = if x[2] > t7 { x[2] } else { t7 };
-    let t9 = t8.cos();
-    let t10 = -p[0];
-    let t11 = (0.25 + x[0] * x[0]).sqrt();
-    let t12 = t11.sin();
-    let t13 = t12.exp();
-    let t14 = 0.479425538604203 * p[4];
-    let t15 = if t13 < t10 { t14 } else { 0.0 };
-    let t16 = t13 * t15;
-    let t17 = t11.cos();
-    let t18 = t16 * t17;
-    let t19 = 0.5 / t11;
-    let t20: f64 = if t7 < x[2] { 1.0 } else { 0.0 };
-    let t21: f64 = if x[0] < x[1] { 1.0 } else { 0.0 };
-    let t22: f64 = if t0 < t5 { 1.0 } else { 0.0 };
-    let t23 = if t22 != 0.0 { p[2] } else { 0.0 };
-    let t24 = if t22 != 0.0 { 0.0 } else { p[2] };
-    let t25 = t4 * t23;
-    let t26 = t1 * t23;
-    let t27 = t4 * t26;
-    let t28 = t2.cos();
-    let t29: f64 = if x[1] < x[2] { 1.0 } else { 0.0 };
-    let t30 = 0.5 / t1;
-    let t31 = t30 * (x[2] + x[2]);
-    let t32: f64 = if t29 != 0.0 { 0.0 } else { 1.0 };
-    let t33 = t4 * (t28 * t29);
-    let t34 = t4 * (t28 * t32);
-    let t35: f64 = if t21 != 0.0 { 0.0 } else { 1.0 };
-    let t36 = 1.0 + t21;
-    let t37 = if t20 != 0.0 { 0.0 } else { t36 };
-    let t38 = if t20 != 0.0 { 0.0 } else { t35 };
-    let t39 = t19 * (x[0] + x[0]);
-    let t40 = t17 * (t15 * (t13 * (t17 * t39))) + t16 * (t39 * -t12);
-    let t41 = x[0] * (t19 * t40 + t18 * (t39 * -(t19 / t11)));
-    let t42 = t18 * t19 + t41;
-    let t43 = p[3] * -(t9 * t37);
-    let t44 = p[3] * -(t9 * t38);
-    let t45 = p[3] * -(t9 * t20);
-    out[2] = if t20 != 0.0 { t43 } else { 0.0 };
-    let t46 = if t20 != 0.0 { t44 } else { 0.0 };
-    let t47 = if t20 != 0.0 { t45 } else { 0.0 };
-    let t48 = if t20 != 0.0 { 0.0 } else { t43 };
-    let t49 = if t20 != 0.0 { 0.0 } else { t44 };
-    let t50 = if t21 != 0.0 { t48 } else { 0.0 };
-    out[1] = if t21 != 0.0 { 0.0 } else { t48 };
-    let t51 = if t21 != 0.0 { 0.0 } else { t49 };
-    let t52 = -t3;
-    let t53 = t28 * (t26 * t33) + t27 * (t29 * t52);
-    let t54 = t28 * (t26 * t34 + t4 * (t23 * t31)) + t27 * (t32 * t52);
-    let t55 = if t29 != 0.0 { t53 } else { 0.0 };
-    out[3] = t51 + t55;
-    let t56 = if t29 != 0.0 { 0.0 } else { t53 };
-    let t57 = if t29 != 0.0 { 0.0 } else { t54 };
-    let t58 = t30 * (t23 * t34) + t25 * (t31 * -(t30 / t1));
-    let t59 = x[2] * (t30 * (t23 * t33));
-    let t60 = t25 * t30 + x[2] * t58;
-    out[4] = t59 + (t46 + t56 + t59);
-    out[5] = t60 + (t47 + t57 + t60);
-    out[0] = t42 + t42 + t48 + t50 - t0 * t24;
+    let t0 = (0.25 + x[0] * x[0]).sqrt();
+    let t1 = t0.sin();
+    let t2 = t1.exp();
+    let t3 = -p[0];
+    let t4 = 0.479425538604203 * p[4];
+    let t5 = if t2 < t3 { t4 } else { 0.0 };
+    let t6 = t2 * t5;
+    let t7 = t0.cos();
+    let t8 = t6 * t7;
+    let t9 = 0.5 / t0;
+    let t10 = t9 * (x[0] + x[0]);
+    let t11 = t7 * (t5 * (t2 * (t7 * t10))) + t6 * (t10 * -t1);
+    let t12 = x[0] * (t9 * t11 + t8 * (t10 * -(t9 / t0)));
+    let t13 = t8 * t9 + t12;
+    let t14 = if x[0] < x[1] { x[0] } else { x[1] };
+    let t15 = x[0] + t14;
+    let t16: f64 = if t15 < x[2] { 1.0 } else { 0.0 };
+    let t17 = if x[2] > t15 { x[2] } else { t15 };
+    let t18 = t17.cos();
+    let t19: f64 = if x[0] < x[1] { 1.0 } else { 0.0 };
+    let t20 = 1.0 + t19;
+    let t21 = if t16 != 0.0 { 0.0 } else { t20 };
+    let t22 = p[3] * -(t18 * t21);
+    let t23 = if t16 != 0.0 { 0.0 } else { t22 };
+    let t24 = if t19 != 0.0 { t23 } else { 0.0 };
+    let t25 = (p[1] - x[0]).cos();
+    let t26 = (x[2] * x[2] + 0.25).sqrt();
+    let t27 = if x[1] < x[2] { x[1] } else { x[2] };
+    let t28 = t27.sin();
+    let t29 = t28.exp();
+    let t30 = t26 * t29;
+    let t31: f64 = if t25 < t30 { 1.0 } else { 0.0 };
+    let t32 = if t31 != 0.0 { 0.0 } else { p[2] };
+    out[0] = t13 + t13 + t23 + t24 - t25 * t32;
+    out[1] = if t19 != 0.0 { 0.0 } else { t23 };
+    out[2] = if t16 != 0.0 { t22 } else { 0.0 };
+    let t33: f64 = if t19 != 0.0 { 0.0 } else { 1.0 };
+    let t34 = if t16 != 0.0 { 0.0 } else { t33 };
+    let t35 = p[3] * -(t18 * t34);
+    let t36 = if t16 != 0.0 { 0.0 } else { t35 };
+    let t37 = if t19 != 0.0 { 0.0 } else { t36 };
+    let t38: f64 = if x[1] < x[2] { 1.0 } else { 0.0 };
+    let t39 = t27.cos();
+    let t40 = if t31 != 0.0 { p[2] } else { 0.0 };
+    let t41 = t26 * t40;
+    let t42 = t29 * (t39 * t38);
+    let t43 = t29 * t41;
+    let t44 = -t28;
+    let t45 = t39 * (t41 * t42) + t43 * (t38 * t44);
+    let t46 = if t38 != 0.0 { t45 } else { 0.0 };
+    out[3] = t37 + t46;
+    let t47 = 0.5 / t26;
+    let t48 = x[2] * (t47 * (t40 * t42));
+    let t49 = if t16 != 0.0 { t35 } else { 0.0 };
+    let t50 = if t38 != 0.0 { 0.0 } else { t45 };
+    out[4] = t48 + (t49 + t50 + t48);
+    let t51 = t29 * t40;
+    let t52: f64 = if t38 != 0.0 { 0.0 } else { 1.0 };
+    let t53 = t29 * (t39 * t52);
+    let t54 = t47 * (x[2] + x[2]);
+    let t55 = t47 * (t40 * t53) + t51 * (t54 * -(t47 / t26));
+    let t56 = t51 * t47 + x[2] * t55;
+    let t57 = p[3] * -(t18 * t16);
+    let t58 = if t16 != 0.0 { t57 } else { 0.0 };
+    let t59 = t39 * (t41 * t53 + t29 * (t40 * t54)) + t43 * (t52 * t44);
+    let t60 = if t38 != 0.0 { 0.0 } else { t59 };
+    out[5] = t56 + (t58 + t60 + t56);
 }
 /// `r3_f`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (52 DAG nodes).
 #[allow(
@@ -472,56 +472,56 @@ pub fn r3_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t0 = x[1] * x[1];
     let t1 = t0 + 0.5;
     let t2 = x[0] / t1;
-    let t3 = p[1].abs();
-    let t4 = x[0] * t3;
-    let t5 = 0.5 + t4 * t4;
-    let t6 = t2 * t2 / t5;
-    let t7 = x[0].cos();
-    let t8 = x[1] + p[1];
-    let t9 = (t0 + 0.25).sqrt();
-    let t10 = t9.sin();
-    let t11 = if t10 < t8 { t10 } else { t8 };
-    let t12 = 0.5 + t11 * t11;
-    let t13 = t7.abs() / t12;
-    let t14 = x[1].sin();
-    let t15 = t14.abs();
-    let t16 = if p[1] != 0.0 { 1.0 } else { x[1] };
-    let t17 = p[0] * p[0];
-    let t18 = 0.5 + t17 * t17;
-    let t19 = 0.38381200572976476 * (t16 / t18);
-    let t20 = t15 * t19;
-    let t21: f64 = if x[2] < p[0] { 1.0 } else { 0.0 };
-    let t22 = (0.25 + x[0] * x[0]).sqrt().sin();
-    let t23 = if t22 > t21 { t22 } else { t21 };
-    let t24 = x[1] + x[1];
-    let t25 = 1.0 / t1;
-    let t26 = t2 * t25;
-    let t27 = t2 * (t24 * -(t2 / t1));
-    let t28 = t3 * t4;
-    let t29 = 1.0 / t5;
-    let t30 = (t26 + t26) * t29 + (t28 + t28) * -(t6 / t5);
-    let t31 = t6.cos();
-    out[0] = t30 * t31;
-    out[1] = (t27 + t27) * t29 * t31;
-    let t32: f64 = if 0.0 < t7 { 1.0 } else { 0.0 };
-    let t33: f64 = if t7 < 0.0 { 1.0 } else { 0.0 };
-    let t34 = t24 * (0.5 / t9) * t9.cos();
-    let t35 = if t10 < t8 { t34 } else { 1.0 };
-    let t36 = t11 * t35;
-    let t37: f64 = if 0.0 < t14 { 1.0 } else { 0.0 };
-    let t38: f64 = if t14 < 0.0 { 1.0 } else { 0.0 };
-    let t39: f64 = if p[1] != 0.0 { 0.0 } else { 1.0 };
-    let t40 = t19 * (x[1].cos() * (t37 - t38))
-        + t15 * (0.38381200572976476 * (t39 * (1.0 / t18)));
-    out[2] = t20 * (-x[0].sin() * (t32 - t33) * (1.0 / t12));
-    out[3] = t20 * ((t36 + t36) * -(t13 / t12)) + t13 * t40;
-    let t41 = -(t25 + t24 * -(x[1] / t1 / t1));
-    let t42: f64 = if 0.0 < x[2] { 1.0 } else { 0.0 };
-    let t43: f64 = if x[2] < 0.0 { 1.0 } else { 0.0 };
-    let t44 = (t42 - t43) * x[2].abs().cos();
-    let t45 = if t23 != 0.0 { t41 } else { 0.0 };
-    let t46 = if t23 != 0.0 { 0.0 } else { t44 };
-    out[4] = t45 * 0.5714285714285714;
+    let t3 = 1.0 / t1;
+    let t4 = t2 * t3;
+    let t5 = p[1].abs();
+    let t6 = x[0] * t5;
+    let t7 = 0.5 + t6 * t6;
+    let t8 = 1.0 / t7;
+    let t9 = t5 * t6;
+    let t10 = t2 * t2 / t7;
+    let t11 = (t4 + t4) * t8 + (t9 + t9) * -(t10 / t7);
+    let t12 = t10.cos();
+    out[0] = t11 * t12;
+    let t13 = x[1] + x[1];
+    let t14 = t2 * (t13 * -(t2 / t1));
+    out[1] = (t14 + t14) * t8 * t12;
+    let t15 = x[1].sin();
+    let t16 = t15.abs();
+    let t17 = if p[1] != 0.0 { 1.0 } else { x[1] };
+    let t18 = p[0] * p[0];
+    let t19 = 0.5 + t18 * t18;
+    let t20 = 0.38381200572976476 * (t17 / t19);
+    let t21 = t16 * t20;
+    let t22 = x[0].cos();
+    let t23: f64 = if 0.0 < t22 { 1.0 } else { 0.0 };
+    let t24: f64 = if t22 < 0.0 { 1.0 } else { 0.0 };
+    let t25 = x[1] + p[1];
+    let t26 = (t0 + 0.25).sqrt();
+    let t27 = t26.sin();
+    let t28 = if t27 < t25 { t27 } else { t25 };
+    let t29 = 0.5 + t28 * t28;
+    out[2] = t21 * (-x[0].sin() * (t23 - t24) * (1.0 / t29));
+    let t30 = t13 * (0.5 / t26) * t26.cos();
+    let t31 = if t27 < t25 { t30 } else { 1.0 };
+    let t32 = t28 * t31;
+    let t33 = t22.abs() / t29;
+    let t34: f64 = if 0.0 < t15 { 1.0 } else { 0.0 };
+    let t35: f64 = if t15 < 0.0 { 1.0 } else { 0.0 };
+    let t36: f64 = if p[1] != 0.0 { 0.0 } else { 1.0 };
+    let t37 = t20 * (x[1].cos() * (t34 - t35))
+        + t16 * (0.38381200572976476 * (t36 * (1.0 / t19)));
+    out[3] = t21 * ((t32 + t32) * -(t33 / t29)) + t33 * t37;
+    let t38: f64 = if x[2] < p[0] { 1.0 } else { 0.0 };
+    let t39 = (0.25 + x[0] * x[0]).sqrt().sin();
+    let t40 = if t39 > t38 { t39 } else { t38 };
+    let t41 = -(t3 + t13 * -(x[1] / t1 / t1));
+    let t42 = if t40 != 0.0 { t41 } else { 0.0 };
+    out[4] = t42 * 0.5714285714285714;
+    let t43: f64 = if 0.0 < x[2] { 1.0 } else { 0.0 };
+    let t44: f64 = if x[2] < 0.0 { 1.0 } else { 0.0 };
+    let t45 = (t43 - t44) * x[2].abs().cos();
+    let t46 = if t40 != 0.0 { 0.0 } else { t45 };
     out[5] = t46 * 0.5714285714285714;
 }
 /// `r3_hess`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 4]` (275 DAG nodes).
@@ -539,122 +539,122 @@ pub fn r3_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
         x.len() == 3 && p.len() == 5 && out.len() == 4, "r3_hess: wrong slice lengths"
     );
-    let t0 = x[1] * x[1];
-    let t1 = t0 + 0.5;
-    let t2 = x[0] / t1;
-    let t3 = p[1].abs();
-    let t4 = x[0] * t3;
-    let t5 = 0.5 + t4 * t4;
-    let t6 = t2 * t2 / t5;
-    let t7 = x[0].cos();
-    let t8 = x[1] + p[1];
-    let t9 = (t0 + 0.25).sqrt();
+    let t0 = x[1].sin();
+    let t1 = t0.abs();
+    let t2 = if p[1] != 0.0 { 1.0 } else { x[1] };
+    let t3 = p[0] * p[0];
+    let t4 = 0.5 + t3 * t3;
+    let t5 = 0.38381200572976476 * (t2 / t4);
+    let t6 = t1 * t5 * p[3];
+    let t7 = x[1] + p[1];
+    let t8 = x[1] * x[1];
+    let t9 = (t8 + 0.25).sqrt();
     let t10 = t9.sin();
-    let t11 = if t10 < t8 { t10 } else { t8 };
+    let t11 = if t10 < t7 { t10 } else { t7 };
     let t12 = 0.5 + t11 * t11;
-    let t13 = t7.abs() / t12;
-    let t14 = x[1].sin();
-    let t15 = t14.abs();
-    let t16 = if p[1] != 0.0 { 1.0 } else { x[1] };
-    let t17 = p[0] * p[0];
-    let t18 = 0.5 + t17 * t17;
-    let t19 = 0.38381200572976476 * (t16 / t18);
-    let t20: f64 = if x[2] < p[0] { 1.0 } else { 0.0 };
-    let t21 = (0.25 + x[0] * x[0]).sqrt().sin();
-    let t22 = if t21 > t20 { t21 } else { t20 };
-    let t23 = p[4] * 0.5714285714285714;
-    let t24 = if t22 != 0.0 { t23 } else { 0.0 };
-    let t25 = if t22 != 0.0 { 0.0 } else { t23 };
-    let t26: f64 = if 0.0 < x[2] { 1.0 } else { 0.0 };
-    let t27: f64 = if x[2] < 0.0 { 1.0 } else { 0.0 };
-    let t28 = t26 - t27;
-    let t29 = 1.0 / t1;
-    let t30 = x[1] / t1 / t1;
-    let t31 = t15 * t19 * p[3];
-    let t32 = t13 * p[3];
-    let t33 = 1.0 / t18;
-    let t34: f64 = if 0.0 < t14 { 1.0 } else { 0.0 };
-    let t35: f64 = if t14 < 0.0 { 1.0 } else { 0.0 };
-    let t36 = t34 - t35;
-    let t37 = x[1].cos();
-    let t38 = 1.0 / t12;
-    let t39 = t13 / t12;
-    let t40 = -t39;
-    let t41 = t31 * t40;
-    let t42 = t11 * t41;
-    let t43 = t42 + t42;
-    let t44: f64 = if t10 < t8 { 1.0 } else { 0.0 };
-    let t45 = if t44 != 0.0 { t43 } else { 0.0 };
-    let t46 = t9.cos();
-    let t47 = t45 * t46;
-    let t48 = 0.5 / t9;
-    let t49: f64 = if 0.0 < t7 { 1.0 } else { 0.0 };
-    let t50: f64 = if t7 < 0.0 { 1.0 } else { 0.0 };
-    let t51 = t49 - t50;
-    let t52 = p[2] * t6.cos();
-    let t53 = 1.0 / t5;
-    let t54 = t6 / t5;
-    let t55 = -t54;
-    let t56 = t52 * t53;
-    let t57 = t2 * t56;
-    let t58 = t57 + t57;
-    let t59 = t2 / t1;
-    let t60 = -t59;
-    let t61 = x[1] + x[1];
-    let t62 = t60 * t61;
-    let t63 = t2 * t29;
-    let t64 = t2 * t62;
-    let t65 = t3 * t4;
-    let t66 = t65 + t65;
-    let t67 = t53 * (t63 + t63) + t55 * t66;
-    let t68 = t48 * t61;
-    let t69 = t46 * t68;
-    let t70 = if t44 != 0.0 { t69 } else { 1.0 };
-    let t71 = t11 * t70;
-    let t72 = t71 + t71;
-    let t73 = t38 * (t51 * -x[0].sin());
-    let t74 = t40 * t72;
-    let t75 = t36 * t37;
-    let t76: f64 = if p[1] != 0.0 { 0.0 } else { 1.0 };
-    let t77 = 0.38381200572976476 * (t33 * t76);
-    out[3] = t28 * (t25 * (t28 * -x[2].abs().sin()));
-    let t78 = t29 * (t29 + -t30 * t61) + t61 * -(t30 / t1);
-    let t79 = p[3] * t73;
-    let t80 = p[3] * t74;
-    let t81 = t33 * (0.38381200572976476 * (t15 * t79));
-    let t82 = t33 * (0.38381200572976476 * (t32 * t75 + t15 * t80));
-    let t83 = if p[1] != 0.0 { 0.0 } else { t81 };
-    let t84 = if p[1] != 0.0 { 0.0 } else { t82 };
-    let t85 = t37 * (t36 * (t32 * t77 + t19 * t80)) + t19 * t32 * t36 * -t14;
-    let t86 = -t24 * (t61 * -(t29 / t1)) + t84 + t85;
-    let t87 = t31 * -(t38 * t74 + t72 * -(t39 / t12));
-    let t88 = t11 * (t31 * -(t38 * t73));
-    let t89 = t11 * (t40 * (p[3] * (t19 * t75 + t15 * t77)) + t87);
-    let t90 = t41 * t70 + t89;
-    let t91 = t88 + t88;
-    let t92 = t90 + t90;
-    let t93 = if t44 != 0.0 { t91 } else { 0.0 };
-    let t94 = if t44 != 0.0 { t92 } else { 0.0 };
-    let t95 = if t44 != 0.0 { 0.0 } else { t91 };
-    let t96 = if t44 != 0.0 { 0.0 } else { t92 };
-    let t97 = t48 * (t46 * t94 + t45 * (t68 * -t10)) + t47 * (t68 * -(t48 / t9));
-    let t98 = -t6.sin();
-    let t99 = p[2] * (t67 * t98);
-    let t100 = t52 * -(t53 * t67 + t66 * -(t54 / t5));
-    let t101 = t3 * (t52 * t55) + t4 * (t55 * t99 + t100);
-    let t102 = t31 * t38 * t51 * -t7 + t3 * (t101 + t101);
-    let t103 = t2 * (t53 * t99 + t52 * (t66 * -(t53 / t5)));
-    let t104 = t29 * t56 + t103;
-    let t105 = t56 * t62 + t2 * (t53 * (p[2] * (t53 * (t64 + t64) * t98)));
-    let t106 = t104 + t104;
-    out[0] = t102 + t29 * t106;
-    let t107 = t58 * -(t29 * t62 + t61 * -(t59 / t1));
-    let t108 = t48 * (t46 * t93) + (t60 * t106 + t58 * -(t29 * t29));
-    let t109 = x[1] * t108;
-    let t110 = x[1] * (t97 + (t24 * t78 + (t60 * (t105 + t105) + t107)));
-    let t111 = t47 * t48 + (t24 * t30 + t58 * t60) + t110;
-    out[1] = t109 + (t83 + t37 * (t36 * (t19 * t79)) + t95 + t109);
-    out[2] = t111 + (t86 + t96 + t111);
+    let t13 = 1.0 / t12;
+    let t14 = x[0].cos();
+    let t15: f64 = if 0.0 < t14 { 1.0 } else { 0.0 };
+    let t16: f64 = if t14 < 0.0 { 1.0 } else { 0.0 };
+    let t17 = t15 - t16;
+    let t18 = p[1].abs();
+    let t19 = t8 + 0.5;
+    let t20 = x[0] / t19;
+    let t21 = x[0] * t18;
+    let t22 = 0.5 + t21 * t21;
+    let t23 = t20 * t20 / t22;
+    let t24 = p[2] * t23.cos();
+    let t25 = t23 / t22;
+    let t26 = -t25;
+    let t27 = 1.0 / t22;
+    let t28 = 1.0 / t19;
+    let t29 = t20 * t28;
+    let t30 = t18 * t21;
+    let t31 = t30 + t30;
+    let t32 = t27 * (t29 + t29) + t26 * t31;
+    let t33 = -t23.sin();
+    let t34 = p[2] * (t32 * t33);
+    let t35 = t24 * -(t27 * t32 + t31 * -(t25 / t22));
+    let t36 = t18 * (t24 * t26) + t21 * (t26 * t34 + t35);
+    let t37 = t6 * t13 * t17 * -t14 + t18 * (t36 + t36);
+    let t38 = t24 * t27;
+    let t39 = t20 * (t27 * t34 + t24 * (t31 * -(t27 / t22)));
+    let t40 = t28 * t38 + t39;
+    let t41 = t40 + t40;
+    out[0] = t37 + t28 * t41;
+    let t42 = 0.5 / t9;
+    let t43 = t9.cos();
+    let t44: f64 = if t10 < t7 { 1.0 } else { 0.0 };
+    let t45 = t13 * (t17 * -x[0].sin());
+    let t46 = t11 * (t6 * -(t13 * t45));
+    let t47 = t46 + t46;
+    let t48 = if t44 != 0.0 { t47 } else { 0.0 };
+    let t49 = t20 / t19;
+    let t50 = -t49;
+    let t51 = t20 * t38;
+    let t52 = t51 + t51;
+    let t53 = t42 * (t43 * t48) + (t50 * t41 + t52 * -(t28 * t28));
+    let t54 = x[1] * t53;
+    let t55 = 1.0 / t4;
+    let t56 = p[3] * t45;
+    let t57 = t55 * (0.38381200572976476 * (t1 * t56));
+    let t58 = if p[1] != 0.0 { 0.0 } else { t57 };
+    let t59 = x[1].cos();
+    let t60: f64 = if 0.0 < t0 { 1.0 } else { 0.0 };
+    let t61: f64 = if t0 < 0.0 { 1.0 } else { 0.0 };
+    let t62 = t60 - t61;
+    let t63 = if t44 != 0.0 { 0.0 } else { t47 };
+    out[1] = t54 + (t58 + t59 * (t62 * (t5 * t56)) + t63 + t54);
+    let t64 = t14.abs() / t12;
+    let t65 = t64 / t12;
+    let t66 = -t65;
+    let t67 = t6 * t66;
+    let t68 = t11 * t67;
+    let t69 = t68 + t68;
+    let t70 = if t44 != 0.0 { t69 } else { 0.0 };
+    let t71 = t70 * t43;
+    let t72: f64 = if x[2] < p[0] { 1.0 } else { 0.0 };
+    let t73 = (0.25 + x[0] * x[0]).sqrt().sin();
+    let t74 = if t73 > t72 { t73 } else { t72 };
+    let t75 = p[4] * 0.5714285714285714;
+    let t76 = if t74 != 0.0 { t75 } else { 0.0 };
+    let t77 = x[1] / t19 / t19;
+    let t78 = x[1] + x[1];
+    let t79 = t42 * t78;
+    let t80 = t43 * t79;
+    let t81 = if t44 != 0.0 { t80 } else { 1.0 };
+    let t82 = t62 * t59;
+    let t83: f64 = if p[1] != 0.0 { 0.0 } else { 1.0 };
+    let t84 = 0.38381200572976476 * (t55 * t83);
+    let t85 = t11 * t81;
+    let t86 = t85 + t85;
+    let t87 = t66 * t86;
+    let t88 = t6 * -(t13 * t87 + t86 * -(t65 / t12));
+    let t89 = t11 * (t66 * (p[3] * (t5 * t82 + t1 * t84)) + t88);
+    let t90 = t67 * t81 + t89;
+    let t91 = t90 + t90;
+    let t92 = if t44 != 0.0 { t91 } else { 0.0 };
+    let t93 = t42 * (t43 * t92 + t70 * (t79 * -t10)) + t71 * (t79 * -(t42 / t9));
+    let t94 = t28 * (t28 + -t77 * t78) + t78 * -(t77 / t19);
+    let t95 = t50 * t78;
+    let t96 = t20 * t95;
+    let t97 = t38 * t95 + t20 * (t27 * (p[2] * (t27 * (t96 + t96) * t33)));
+    let t98 = t52 * -(t28 * t95 + t78 * -(t49 / t19));
+    let t99 = x[1] * (t93 + (t76 * t94 + (t50 * (t97 + t97) + t98)));
+    let t100 = t71 * t42 + (t76 * t77 + t52 * t50) + t99;
+    let t101 = t64 * p[3];
+    let t102 = p[3] * t87;
+    let t103 = t55 * (0.38381200572976476 * (t101 * t82 + t1 * t102));
+    let t104 = if p[1] != 0.0 { 0.0 } else { t103 };
+    let t105 = t59 * (t62 * (t101 * t84 + t5 * t102)) + t5 * t101 * t62 * -t0;
+    let t106 = -t76 * (t78 * -(t28 / t19)) + t104 + t105;
+    let t107 = if t44 != 0.0 { 0.0 } else { t91 };
+    out[2] = t100 + (t106 + t107 + t100);
+    let t108: f64 = if 0.0 < x[2] { 1.0 } else { 0.0 };
+    let t109: f64 = if x[2] < 0.0 { 1.0 } else { 0.0 };
+    let t110 = t108 - t109;
+    let t111 = if t74 != 0.0 { 0.0 } else { t75 };
+    out[3] = t110 * (t111 * (t110 * -x[2].abs().sin()));
 }
 /// `r4_f`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (27 DAG nodes).
 #[allow(
@@ -708,16 +708,16 @@ pub fn r4_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t3 = t2.abs();
     let t4 = x[1].abs();
     let t5 = t4.sin();
-    let t6 = -x[1];
-    let t7 = if t0 < t1 { 1.0 } else { p[0] };
-    let t8: f64 = if 0.0 < t2 { 1.0 } else { 0.0 };
-    let t9: f64 = if t2 < 0.0 { 1.0 } else { 0.0 };
-    let t10 = t7 * (t8 - t9);
-    let t11: f64 = if 0.0 < x[1] { 1.0 } else { 0.0 };
-    let t12: f64 = if x[1] < 0.0 { 1.0 } else { 0.0 };
-    let t13 = (t11 - t12) * t4.cos();
-    out[0] = if t3 < t5 { t13 } else { t10 };
-    let t14: f64 = if x[1] < t6 { -1.0 } else { 1.0 };
+    let t6: f64 = if 0.0 < x[1] { 1.0 } else { 0.0 };
+    let t7: f64 = if x[1] < 0.0 { 1.0 } else { 0.0 };
+    let t8 = (t6 - t7) * t4.cos();
+    let t9 = if t0 < t1 { 1.0 } else { p[0] };
+    let t10: f64 = if 0.0 < t2 { 1.0 } else { 0.0 };
+    let t11: f64 = if t2 < 0.0 { 1.0 } else { 0.0 };
+    let t12 = t9 * (t10 - t11);
+    out[0] = if t3 < t5 { t8 } else { t12 };
+    let t13 = -x[1];
+    let t14: f64 = if x[1] < t13 { -1.0 } else { 1.0 };
     out[1] = 0.5 * t14;
 }
 /// `r4_hess`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 1]` (20 DAG nodes).
@@ -735,16 +735,16 @@ pub fn r4_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
         x.len() == 3 && p.len() == 5 && out.len() == 1, "r4_hess: wrong slice lengths"
     );
-    let t0 = x[1] * p[0];
-    let t1 = x[1] + p[1];
-    let t2 = if t1 > t0 { t1 } else { t0 };
-    let t3 = t2.abs();
-    let t4 = x[1].abs().sin();
-    let t5 = if t3 < t4 { p[2] } else { 0.0 };
-    let t6: f64 = if 0.0 < x[1] { 1.0 } else { 0.0 };
-    let t7: f64 = if x[1] < 0.0 { 1.0 } else { 0.0 };
-    let t8 = t6 - t7;
-    out[0] = t8 * (t5 * (t8 * -t4));
+    let t0: f64 = if 0.0 < x[1] { 1.0 } else { 0.0 };
+    let t1: f64 = if x[1] < 0.0 { 1.0 } else { 0.0 };
+    let t2 = t0 - t1;
+    let t3 = x[1] * p[0];
+    let t4 = x[1] + p[1];
+    let t5 = if t4 > t3 { t4 } else { t3 };
+    let t6 = t5.abs();
+    let t7 = x[1].abs().sin();
+    let t8 = if t6 < t7 { p[2] } else { 0.0 };
+    out[0] = t2 * (t8 * (t2 * -t7));
 }
 /// `r5_f`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (38 DAG nodes).
 #[allow(
@@ -795,12 +795,12 @@ pub fn r5_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     );
     let t0 = x[0].sin();
     let t1 = t0.exp();
-    let t2 = if t0 < 0.0 { t0 } else { 0.0 };
+    let t2 = x[0].cos();
+    out[0] = -(t1.sin().exp() * (t1 * t2 * t1.cos()));
     out[1] = 1.0;
-    let t3 = x[0].cos();
-    out[0] = -(t1.sin().exp() * (t1 * t3 * t1.cos()));
-    let t4 = if t0 < 0.0 { t3 } else { 0.0 };
-    out[2] = t2.sin().exp() * (t4 * t2.cos());
+    let t3 = if t0 < 0.0 { t0 } else { 0.0 };
+    let t4 = if t0 < 0.0 { t2 } else { 0.0 };
+    out[2] = t3.sin().exp() * (t4 * t3.cos());
 }
 /// `r5_hess`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 1]` (50 DAG nodes).
 #[allow(
@@ -817,29 +817,29 @@ pub fn r5_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
         x.len() == 3 && p.len() == 5 && out.len() == 1, "r5_hess: wrong slice lengths"
     );
-    let t0 = x[0].sin();
-    let t1 = t0.exp();
-    let t2 = t1.sin();
-    let t3 = t2.exp();
-    let t4 = if t0 < 0.0 { t0 } else { 0.0 };
-    let t5 = t4.sin();
+    let t0 = x[0].cos();
+    let t1 = x[0].sin();
+    let t2: f64 = if t1 < 0.0 { 1.0 } else { 0.0 };
+    let t3 = if t1 < 0.0 { t1 } else { 0.0 };
+    let t4 = t3.cos();
+    let t5 = t3.sin();
     let t6 = t5.exp();
-    let t7 = t6 * p[4];
-    let t8 = t4.cos();
-    let t9 = t7 * t8;
-    let t10: f64 = if t0 < 0.0 { 1.0 } else { 0.0 };
-    let t11 = if t10 != 0.0 { t9 } else { 0.0 };
-    let t12 = -p[2];
-    let t13 = t3 * t12;
-    let t14 = t1.cos();
+    let t7 = if t2 != 0.0 { t0 } else { 0.0 };
+    let t8 = t6 * p[4];
+    let t9 = t4 * (p[4] * (t6 * (t4 * t7))) + t8 * (t7 * -t5);
+    let t10 = if t2 != 0.0 { t9 } else { 0.0 };
+    let t11 = t1.exp();
+    let t12 = t11.sin();
+    let t13 = t12.exp();
+    let t14 = -p[2];
     let t15 = t13 * t14;
-    let t16 = x[0].cos();
-    let t17 = t1 * t16;
-    let t18 = if t10 != 0.0 { t16 } else { 0.0 };
-    let t19 = t8 * (p[4] * (t6 * (t8 * t18))) + t7 * (t18 * -t5);
-    let t20 = if t10 != 0.0 { t19 } else { 0.0 };
-    let t21 = t14 * (t12 * (t3 * (t14 * t17))) + t13 * (t17 * -t2);
-    out[0] = t16 * (t20 + (t15 * t17 + t1 * t21)) + (t11 + t1 * t15) * -t0;
+    let t16 = t11.cos();
+    let t17 = t15 * t16;
+    let t18 = t11 * t0;
+    let t19 = t16 * (t14 * (t13 * (t16 * t18))) + t15 * (t18 * -t12);
+    let t20 = t8 * t4;
+    let t21 = if t2 != 0.0 { t20 } else { 0.0 };
+    out[0] = t0 * (t10 + (t17 * t18 + t11 * t19)) + (t21 + t11 * t17) * -t1;
 }
 /// `r6_f`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (34 DAG nodes).
 #[allow(
@@ -889,30 +889,30 @@ pub fn r6_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
         x.len() == 3 && p.len() == 2 && out.len() == 2, "r6_jac: wrong slice lengths"
     );
-    let t0 = -p[0];
-    let t1 = if t0 < 0.9098044364744649 { t0 } else { 0.9098044364744649 };
-    let t2 = x[0].sin();
-    let t3: f64 = if p[1] < t2 { 1.0 } else { 0.0 };
-    let t4 = if x[1] < x[2] { x[1] } else { x[2] };
-    let t5 = t3 * t4;
-    let t6: f64 = if t1 <= t5 { 1.0 } else { 0.0 };
-    let t7 = t2.sin();
-    let t8 = t7.abs();
-    let t9 = t8 * t8 + 0.5;
-    let t10 = if x[2] < -1.0 { x[2] } else { -1.0 };
-    let t11: f64 = if p[0] < 0.0 { 1.0 } else { 0.0 };
-    let t12: f64 = if t10 < t11 { 1.0 } else { 0.0 };
+    let t0 = x[0].sin();
+    let t1 = t0.sin();
+    let t2 = t1.abs();
+    let t3: f64 = if 0.0 < t1 { 1.0 } else { 0.0 };
+    let t4: f64 = if t1 < 0.0 { 1.0 } else { 0.0 };
+    let t5 = t2 * (x[0].cos() * t0.cos() * (t3 - t4));
+    let t6 = -p[0];
+    let t7 = if t6 < 0.9098044364744649 { t6 } else { 0.9098044364744649 };
+    let t8: f64 = if p[1] < t0 { 1.0 } else { 0.0 };
+    let t9 = if x[1] < x[2] { x[1] } else { x[2] };
+    let t10 = t8 * t9;
+    let t11: f64 = if t7 <= t10 { 1.0 } else { 0.0 };
+    let t12 = t2 * t2 + 0.5;
+    out[0] = (t5 + t5) * -(t11 / t12 / t12);
     let t13 = x[2] + p[1];
     let t14 = (t13 * t13 + 0.25).sqrt();
-    let t15: f64 = if x[0] <= p[0] { 1.0 } else { 0.0 };
-    let t16 = if t15 > p[0] { t15 } else { p[0] };
-    let t17 = t12 + (t14 + t16);
-    let t18: f64 = if 0.0 < t7 { 1.0 } else { 0.0 };
-    let t19: f64 = if t7 < 0.0 { 1.0 } else { 0.0 };
-    let t20 = t8 * (x[0].cos() * t2.cos() * (t18 - t19));
-    out[0] = (t20 + t20) * -(t6 / t9 / t9);
-    let t21: f64 = if 0.0 < t17 { 1.0 } else { 0.0 };
-    let t22: f64 = if t17 < 0.0 { 1.0 } else { 0.0 };
+    let t15 = if x[2] < -1.0 { x[2] } else { -1.0 };
+    let t16: f64 = if p[0] < 0.0 { 1.0 } else { 0.0 };
+    let t17: f64 = if t15 < t16 { 1.0 } else { 0.0 };
+    let t18: f64 = if x[0] <= p[0] { 1.0 } else { 0.0 };
+    let t19 = if t18 > p[0] { t18 } else { p[0] };
+    let t20 = t17 + (t14 + t19);
+    let t21: f64 = if 0.0 < t20 { 1.0 } else { 0.0 };
+    let t22: f64 = if t20 < 0.0 { 1.0 } else { 0.0 };
     out[1] = (t13 + t13) * (0.5 / t14) * (t21 - t22);
 }
 /// `r6_hess`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 2]` (90 DAG nodes).
@@ -930,48 +930,48 @@ pub fn r6_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
         x.len() == 3 && p.len() == 5 && out.len() == 2, "r6_hess: wrong slice lengths"
     );
-    let t0 = -p[0];
-    let t1 = if t0 < 0.9098044364744649 { t0 } else { 0.9098044364744649 };
-    let t2 = x[0].sin();
-    let t3: f64 = if p[1] < t2 { 1.0 } else { 0.0 };
-    let t4 = if x[1] < x[2] { x[1] } else { x[2] };
-    let t5 = t3 * t4;
-    let t6: f64 = if t1 <= t5 { 1.0 } else { 0.0 };
-    let t7 = t2.sin();
-    let t8 = t7.abs();
-    let t9 = t8 * t8 + 0.5;
-    let t10 = if x[2] < -1.0 { x[2] } else { -1.0 };
-    let t11: f64 = if p[0] < 0.0 { 1.0 } else { 0.0 };
-    let t12: f64 = if t10 < t11 { 1.0 } else { 0.0 };
-    let t13 = x[2] + p[1];
-    let t14 = (t13 * t13 + 0.25).sqrt();
-    let t15: f64 = if x[0] <= p[0] { 1.0 } else { 0.0 };
-    let t16 = if t15 > p[0] { t15 } else { p[0] };
-    let t17 = t12 + (t14 + t16);
-    let t18: f64 = if 0.0 < t17 { 1.0 } else { 0.0 };
-    let t19: f64 = if t17 < 0.0 { 1.0 } else { 0.0 };
-    let t20 = p[3] * (t18 - t19);
-    let t21 = 0.5 / t14;
-    let t22 = t6 / t9 / t9;
-    let t23 = -t22;
-    let t24 = p[2] * t23;
-    let t25 = t8 * t24;
-    let t26: f64 = if 0.0 < t7 { 1.0 } else { 0.0 };
-    let t27: f64 = if t7 < 0.0 { 1.0 } else { 0.0 };
-    let t28 = t26 - t27;
-    let t29 = (t25 + t25) * t28;
-    let t30 = t2.cos();
-    let t31 = x[0].cos();
-    let t32 = t28 * (t30 * t31);
-    let t33 = t8 * t32;
-    let t34 = t33 + t33;
-    let t35 = t13 * (t20 * (t21 * (t13 + t13) * -(t21 / t14)));
-    let t36 = t20 * t21 + t35;
-    out[1] = t36 + t36;
-    let t37 = 1.0 / t9 * (t23 * t34) + t34 * -(t22 / t9);
-    let t38 = t24 * t32 + t8 * (p[2] * -t37);
-    let t39 = t30 * (t28 * (t38 + t38)) + t29 * (t31 * -t7);
-    out[0] = t31 * t39 + t29 * t30 * -t2;
+    let t0 = x[0].cos();
+    let t1 = x[0].sin();
+    let t2 = t1.cos();
+    let t3 = t1.sin();
+    let t4: f64 = if 0.0 < t3 { 1.0 } else { 0.0 };
+    let t5: f64 = if t3 < 0.0 { 1.0 } else { 0.0 };
+    let t6 = t4 - t5;
+    let t7 = -p[0];
+    let t8 = if t7 < 0.9098044364744649 { t7 } else { 0.9098044364744649 };
+    let t9: f64 = if p[1] < t1 { 1.0 } else { 0.0 };
+    let t10 = if x[1] < x[2] { x[1] } else { x[2] };
+    let t11 = t9 * t10;
+    let t12: f64 = if t8 <= t11 { 1.0 } else { 0.0 };
+    let t13 = t3.abs();
+    let t14 = t13 * t13 + 0.5;
+    let t15 = t12 / t14 / t14;
+    let t16 = -t15;
+    let t17 = p[2] * t16;
+    let t18 = t6 * (t2 * t0);
+    let t19 = t13 * t18;
+    let t20 = t19 + t19;
+    let t21 = 1.0 / t14 * (t16 * t20) + t20 * -(t15 / t14);
+    let t22 = t17 * t18 + t13 * (p[2] * -t21);
+    let t23 = t13 * t17;
+    let t24 = (t23 + t23) * t6;
+    let t25 = t2 * (t6 * (t22 + t22)) + t24 * (t0 * -t3);
+    out[0] = t0 * t25 + t24 * t2 * -t1;
+    let t26 = if x[2] < -1.0 { x[2] } else { -1.0 };
+    let t27: f64 = if p[0] < 0.0 { 1.0 } else { 0.0 };
+    let t28: f64 = if t26 < t27 { 1.0 } else { 0.0 };
+    let t29 = x[2] + p[1];
+    let t30 = (t29 * t29 + 0.25).sqrt();
+    let t31: f64 = if x[0] <= p[0] { 1.0 } else { 0.0 };
+    let t32 = if t31 > p[0] { t31 } else { p[0] };
+    let t33 = t28 + (t30 + t32);
+    let t34: f64 = if 0.0 < t33 { 1.0 } else { 0.0 };
+    let t35: f64 = if t33 < 0.0 { 1.0 } else { 0.0 };
+    let t36 = p[3] * (t34 - t35);
+    let t37 = 0.5 / t30;
+    let t38 = t29 * (t36 * (t37 * (t29 + t29) * -(t37 / t30)));
+    let t39 = t36 * t37 + t38;
+    out[1] = t39 + t39;
 }
 /// `r7_f`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (43 DAG nodes).
 #[allow(
@@ -1054,11 +1054,11 @@ pub fn r7_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t1 = t0.abs();
     let t2 = 2.0 + 2.0 / (0.5 + p[1] * p[1]);
     let t3 = if t1 != 0.0 { t2 } else { x[0] };
-    let t4 = t3.sin();
-    let t5 = t4.exp();
-    let t6 = t3.cos();
+    let t4 = t3.cos();
+    let t5 = t3.sin();
+    let t6 = t5.exp();
     let t7: f64 = if t1 != 0.0 { 0.0 } else { 1.0 };
-    let t8 = t6 * (p[4] * (t5 * (t6 * t7))) + t5 * p[4] * (t7 * -t4);
+    let t8 = t4 * (p[4] * (t6 * (t4 * t7))) + t6 * p[4] * (t7 * -t5);
     out[0] = if t1 != 0.0 { 0.0 } else { t8 };
 }
 /// `r8_f`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (33 DAG nodes).
@@ -1110,36 +1110,36 @@ pub fn r8_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
         x.len() == 3 && p.len() == 2 && out.len() == 4, "r8_jac: wrong slice lengths"
     );
-    let t0 = x[1] * x[1] + 0.5;
-    let t1 = (x[2] * x[2] + 0.25).sqrt();
-    let t2 = t1.abs();
-    let t3 = if x[1] < p[1] { x[1] } else { p[1] };
-    let t4 = (0.25 + p[0] * p[0]).sqrt();
-    let t5 = if t4 > t3 { t4 } else { t3 };
-    let t6 = x[2].powi(2);
-    let t7 = x[0] * x[0];
-    let t8 = p[0] / t0;
-    let t9 = if t8 < t7 { t8 } else { t7 };
-    let t10 = if t6 != 0.0 { t9 } else { 1.118033988749895 };
-    let t11: f64 = if 0.0 < t1 { 1.0 } else { 0.0 };
-    let t12: f64 = if t1 < 0.0 { 1.0 } else { 0.0 };
-    let t13 = (x[2] + x[2]) * (0.5 / t1) * (t11 - t12);
-    let t14: f64 = if x[1] < p[1] { 1.0 } else { 0.0 };
-    let t15 = if t3 < t4 { 0.0 } else { t14 };
-    let t16: f64 = if t5 < t2 { 1.0 } else { 0.0 };
-    out[0] = if t16 != 0.0 { t15 } else { 0.0 };
-    out[1] = if t16 != 0.0 { 0.0 } else { t13 };
-    let t17 = x[0] + x[0];
-    let t18 = (x[1] + x[1]) * -(t8 / t0);
-    let t19: f64 = if t8 < t7 { 1.0 } else { 0.0 };
-    let t20 = if t19 != 0.0 { 0.0 } else { t17 };
-    let t21 = if t19 != 0.0 { t18 } else { 0.0 };
-    let t22 = if t6 != 0.0 { t20 } else { 0.0 };
-    let t23 = if t6 != 0.0 { t21 } else { 0.0 };
-    let t24 = 2.0 * t10;
-    let t25 = t22 * t24;
-    let t26 = t23 * t24;
-    out[2] = t25 + t25;
+    let t0 = if x[1] < p[1] { x[1] } else { p[1] };
+    let t1 = (0.25 + p[0] * p[0]).sqrt();
+    let t2 = if t1 > t0 { t1 } else { t0 };
+    let t3 = (x[2] * x[2] + 0.25).sqrt();
+    let t4 = t3.abs();
+    let t5: f64 = if t2 < t4 { 1.0 } else { 0.0 };
+    let t6: f64 = if x[1] < p[1] { 1.0 } else { 0.0 };
+    let t7 = if t0 < t1 { 0.0 } else { t6 };
+    out[0] = if t5 != 0.0 { t7 } else { 0.0 };
+    let t8: f64 = if 0.0 < t3 { 1.0 } else { 0.0 };
+    let t9: f64 = if t3 < 0.0 { 1.0 } else { 0.0 };
+    let t10 = (x[2] + x[2]) * (0.5 / t3) * (t8 - t9);
+    out[1] = if t5 != 0.0 { 0.0 } else { t10 };
+    let t11 = x[2].powi(2);
+    let t12 = x[1] * x[1] + 0.5;
+    let t13 = p[0] / t12;
+    let t14 = x[0] * x[0];
+    let t15: f64 = if t13 < t14 { 1.0 } else { 0.0 };
+    let t16 = x[0] + x[0];
+    let t17 = if t15 != 0.0 { 0.0 } else { t16 };
+    let t18 = if t11 != 0.0 { t17 } else { 0.0 };
+    let t19 = if t13 < t14 { t13 } else { t14 };
+    let t20 = if t11 != 0.0 { t19 } else { 1.118033988749895 };
+    let t21 = 2.0 * t20;
+    let t22 = t18 * t21;
+    out[2] = t22 + t22;
+    let t23 = (x[1] + x[1]) * -(t13 / t12);
+    let t24 = if t15 != 0.0 { t23 } else { 0.0 };
+    let t25 = if t11 != 0.0 { t24 } else { 0.0 };
+    let t26 = t25 * t21;
     out[3] = t26 + t26;
 }
 /// `r8_hess`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 4]` (91 DAG nodes).
@@ -1158,53 +1158,53 @@ pub fn r8_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
         x.len() == 3 && p.len() == 5 && out.len() == 4, "r8_hess: wrong slice lengths"
     );
     let t0 = x[1] * x[1] + 0.5;
-    let t1 = (x[2] * x[2] + 0.25).sqrt();
-    let t2 = t1.abs();
-    let t3 = if x[1] < p[1] { x[1] } else { p[1] };
-    let t4 = (0.25 + p[0] * p[0]).sqrt();
-    let t5 = if t4 > t3 { t4 } else { t3 };
-    let t6 = x[2].powi(2);
-    let t7 = x[0] * x[0];
-    let t8 = p[0] / t0;
-    let t9 = if t8 < t7 { t8 } else { t7 };
-    let t10 = if t6 != 0.0 { t9 } else { 1.118033988749895 };
-    let t11 = p[4] + p[4];
-    let t12 = t11 * (2.0 * t10);
-    let t13 = if t6 != 0.0 { t12 } else { 0.0 };
-    let t14: f64 = if t8 < t7 { 1.0 } else { 0.0 };
-    let t15 = if t14 != 0.0 { t13 } else { 0.0 };
-    let t16 = if t14 != 0.0 { 0.0 } else { t13 };
-    let t17 = t8 / t0;
-    let t18 = -t17;
-    let t19 = if t5 < t2 { 0.0 } else { p[3] };
-    let t20: f64 = if 0.0 < t1 { 1.0 } else { 0.0 };
-    let t21: f64 = if t1 < 0.0 { 1.0 } else { 0.0 };
-    let t22 = t19 * (t20 - t21);
-    let t23 = 0.5 / t1;
-    let t24 = x[1] + x[1];
-    let t25 = x[0] + x[0];
-    let t26 = t18 * t24;
-    let t27 = if t14 != 0.0 { 0.0 } else { t25 };
-    let t28 = if t14 != 0.0 { t26 } else { 0.0 };
-    let t29 = if t6 != 0.0 { t27 } else { 0.0 };
-    let t30 = if t6 != 0.0 { t28 } else { 0.0 };
-    let t31 = t11 * (2.0 * t29);
-    let t32 = t11 * (2.0 * t30);
-    let t33 = if t6 != 0.0 { t31 } else { 0.0 };
-    let t34 = if t6 != 0.0 { t32 } else { 0.0 };
-    let t35 = if t14 != 0.0 { t33 } else { 0.0 };
-    let t36 = if t14 != 0.0 { t34 } else { 0.0 };
-    let t37 = if t14 != 0.0 { 0.0 } else { t33 };
-    let t38 = -(1.0 / t0 * t26 + t24 * -(t17 / t0));
-    let t39 = t16 + x[0] * t37;
-    out[0] = t39 + t39;
-    let t40 = x[2] * (t22 * (t23 * (x[2] + x[2]) * -(t23 / t1)));
-    let t41 = t22 * t23 + t40;
-    out[3] = t41 + t41;
-    let t42 = x[1] * (t18 * t35);
-    let t43 = t15 * t18 + x[1] * (t18 * t36 + t15 * t38);
-    out[1] = t42 + t42;
-    out[2] = t43 + t43;
+    let t1 = p[0] / t0;
+    let t2 = x[0] * x[0];
+    let t3: f64 = if t1 < t2 { 1.0 } else { 0.0 };
+    let t4 = x[2].powi(2);
+    let t5 = p[4] + p[4];
+    let t6 = if t1 < t2 { t1 } else { t2 };
+    let t7 = if t4 != 0.0 { t6 } else { 1.118033988749895 };
+    let t8 = t5 * (2.0 * t7);
+    let t9 = if t4 != 0.0 { t8 } else { 0.0 };
+    let t10 = if t3 != 0.0 { 0.0 } else { t9 };
+    let t11 = x[0] + x[0];
+    let t12 = if t3 != 0.0 { 0.0 } else { t11 };
+    let t13 = if t4 != 0.0 { t12 } else { 0.0 };
+    let t14 = t5 * (2.0 * t13);
+    let t15 = if t4 != 0.0 { t14 } else { 0.0 };
+    let t16 = if t3 != 0.0 { 0.0 } else { t15 };
+    let t17 = t10 + x[0] * t16;
+    out[0] = t17 + t17;
+    let t18 = t1 / t0;
+    let t19 = -t18;
+    let t20 = if t3 != 0.0 { t15 } else { 0.0 };
+    let t21 = x[1] * (t19 * t20);
+    out[1] = t21 + t21;
+    let t22 = if t3 != 0.0 { t9 } else { 0.0 };
+    let t23 = x[1] + x[1];
+    let t24 = t19 * t23;
+    let t25 = if t3 != 0.0 { t24 } else { 0.0 };
+    let t26 = if t4 != 0.0 { t25 } else { 0.0 };
+    let t27 = t5 * (2.0 * t26);
+    let t28 = if t4 != 0.0 { t27 } else { 0.0 };
+    let t29 = if t3 != 0.0 { t28 } else { 0.0 };
+    let t30 = -(1.0 / t0 * t24 + t23 * -(t18 / t0));
+    let t31 = t22 * t19 + x[1] * (t19 * t29 + t22 * t30);
+    out[2] = t31 + t31;
+    let t32 = if x[1] < p[1] { x[1] } else { p[1] };
+    let t33 = (0.25 + p[0] * p[0]).sqrt();
+    let t34 = if t33 > t32 { t33 } else { t32 };
+    let t35 = (x[2] * x[2] + 0.25).sqrt();
+    let t36 = t35.abs();
+    let t37 = if t34 < t36 { 0.0 } else { p[3] };
+    let t38: f64 = if 0.0 < t35 { 1.0 } else { 0.0 };
+    let t39: f64 = if t35 < 0.0 { 1.0 } else { 0.0 };
+    let t40 = t37 * (t38 - t39);
+    let t41 = 0.5 / t35;
+    let t42 = x[2] * (t40 * (t41 * (x[2] + x[2]) * -(t41 / t35)));
+    let t43 = t40 * t41 + t42;
+    out[3] = t43 + t43;
 }
 /// `r9_f`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (60 DAG nodes).
 #[allow(
@@ -1283,41 +1283,41 @@ pub fn r9_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t5 = p[0] * p[0] + 0.5;
     let t6 = t4 / t5;
     let t7 = t6.sin();
-    let t8 = if x[2] != 0.0 { x[1] } else { 1.0 };
-    let t9 = if p[1] > t8 { p[1] } else { t8 };
-    let t10 = -t9;
-    let t11 = -x[2].powi(2);
-    let t12 = if t11 > t10 { t11 } else { t10 };
-    let t13 = -p[0].abs();
-    let t14 = if p[1] > x[0] { p[1] } else { x[0] };
-    let t15 = t14 - x[0];
-    let t16 = if t15 < t13 { t15 } else { t13 };
-    let t17 = x[0] + x[0];
-    let t18 = p[1].sin().exp();
-    let t19 = if t18 < p[0] { t18 } else { p[0] };
-    let t20 = if t17 != 0.0 { t4 } else { t19 };
-    let t21: f64 = if 0.0 < x[2] { 1.0 } else { 0.0 };
-    let t22: f64 = if x[2] < 0.0 { 1.0 } else { 0.0 };
-    let t23 = t21 - t22;
-    let t24 = t7 * (t23 * (1.0 / t5) * t6.cos());
-    let t25 = (t24 + t24) * (0.5 / (t7 * t7 + 0.25).sqrt());
-    out[0] = if t3 != 0.0 { 0.0 } else { t25 };
+    let t8: f64 = if 0.0 < x[2] { 1.0 } else { 0.0 };
+    let t9: f64 = if x[2] < 0.0 { 1.0 } else { 0.0 };
+    let t10 = t8 - t9;
+    let t11 = t7 * (t10 * (1.0 / t5) * t6.cos());
+    let t12 = (t11 + t11) * (0.5 / (t7 * t7 + 0.25).sqrt());
+    out[0] = if t3 != 0.0 { 0.0 } else { t12 };
+    let t13 = if x[2] != 0.0 { x[1] } else { 1.0 };
+    let t14 = if p[1] > t13 { p[1] } else { t13 };
+    let t15 = -t14;
+    let t16 = -x[2].powi(2);
+    let t17 = if t16 > t15 { t16 } else { t15 };
+    let t18 = if p[1] > x[0] { p[1] } else { x[0] };
+    let t19 = t18 - x[0];
+    let t20 = -p[0].abs();
+    let t21: f64 = if x[0] < p[1] { 0.0 } else { 1.0 };
+    let t22 = t21 - 1.0;
+    let t23 = if t19 < t20 { t22 } else { 0.0 };
+    out[1] = t17 * t23;
+    let t24 = if t19 < t20 { t19 } else { t20 };
+    let t25: f64 = if t15 < t16 { 1.0 } else { 0.0 };
     let t26: f64 = if x[2] != 0.0 { 1.0 } else { 0.0 };
-    let t27 = if t8 < p[1] { 0.0 } else { t26 };
+    let t27 = if t13 < p[1] { 0.0 } else { t26 };
     let t28 = -t27;
-    let t29 = -(x[2] * 2.0);
-    let t30: f64 = if t10 < t11 { 1.0 } else { 0.0 };
-    let t31 = if t30 != 0.0 { 0.0 } else { t28 };
-    let t32 = if t30 != 0.0 { t29 } else { 0.0 };
-    let t33: f64 = if x[0] < p[1] { 0.0 } else { 1.0 };
-    let t34 = t33 - 1.0;
-    let t35 = if t15 < t13 { t34 } else { 0.0 };
-    out[2] = t16 * t31;
-    out[1] = t12 * t35;
-    let t36 = if t17 != 0.0 { t23 } else { 0.0 };
-    let t37: f64 = if 0.0 < t20 { 1.0 } else { 0.0 };
-    let t38: f64 = if t20 < 0.0 { 1.0 } else { 0.0 };
-    out[3] = t16 * t32 - t36 * (t37 - t38);
+    let t29 = if t25 != 0.0 { 0.0 } else { t28 };
+    out[2] = t24 * t29;
+    let t30 = -(x[2] * 2.0);
+    let t31 = if t25 != 0.0 { t30 } else { 0.0 };
+    let t32 = x[0] + x[0];
+    let t33 = if t32 != 0.0 { t10 } else { 0.0 };
+    let t34 = p[1].sin().exp();
+    let t35 = if t34 < p[0] { t34 } else { p[0] };
+    let t36 = if t32 != 0.0 { t4 } else { t35 };
+    let t37: f64 = if 0.0 < t36 { 1.0 } else { 0.0 };
+    let t38: f64 = if t36 < 0.0 { 1.0 } else { 0.0 };
+    out[3] = t24 * t31 - t33 * (t37 - t38);
 }
 /// `r9_hess`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 3]` (86 DAG nodes).
 #[allow(
@@ -1334,51 +1334,51 @@ pub fn r9_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
         x.len() == 3 && p.len() == 5 && out.len() == 3, "r9_hess: wrong slice lengths"
     );
-    let t0 = p[0].cos().sin();
-    let t1 = x[0].abs();
-    let t2: f64 = if t0 < t1 { 1.0 } else { 0.0 };
-    let t3 = t2.abs();
-    let t4 = p[0] * p[0] + 0.5;
-    let t5 = x[2].abs() / t4;
-    let t6 = t5.sin();
-    let t7 = (t6 * t6 + 0.25).sqrt();
-    let t8 = if x[2] != 0.0 { x[1] } else { 1.0 };
-    let t9 = if p[1] > t8 { p[1] } else { t8 };
-    let t10 = -t9;
-    let t11 = -x[2].powi(2);
-    let t12 = -p[0].abs();
-    let t13 = if p[1] > x[0] { p[1] } else { x[0] };
-    let t14 = t13 - x[0];
-    let t15 = if t14 < t12 { t14 } else { t12 };
-    let t16 = t15 * p[4];
-    let t17: f64 = if t10 < t11 { 1.0 } else { 0.0 };
-    let t18 = if t17 != 0.0 { t16 } else { 0.0 };
-    let t19 = if t3 != 0.0 { 0.0 } else { p[2] };
-    let t20 = 0.5 / t7;
-    let t21 = t19 * t20;
-    let t22 = t6 * t21;
-    let t23 = t5.cos();
-    let t24 = 1.0 / t4;
-    let t25: f64 = if 0.0 < x[2] { 1.0 } else { 0.0 };
-    let t26: f64 = if x[2] < 0.0 { 1.0 } else { 0.0 };
-    let t27 = t25 - t26;
-    let t28 = t24 * t27;
-    let t29 = t23 * t28;
-    let t30 = t6 * t29;
-    let t31: f64 = if x[0] < p[1] { 0.0 } else { 1.0 };
-    let t32 = t31 - 1.0;
-    let t33 = if t14 < t12 { t32 } else { 0.0 };
-    let t34 = p[4] * t33;
-    let t35 = if t17 != 0.0 { t34 } else { 0.0 };
-    let t36 = if t17 != 0.0 { 0.0 } else { t34 };
-    out[1] = x[2] * 2.0 * -t35;
-    let t37 = -t36;
-    let t38 = if t8 < p[1] { 0.0 } else { t37 };
-    out[0] = if x[2] != 0.0 { t38 } else { 0.0 };
-    let t39 = t6 * (t19 * (t20 * (t30 + t30) * -(t20 / t7)));
-    let t40 = t21 * t29 + t39;
-    let t41 = t23 * (t40 + t40) + (t22 + t22) * (t28 * -t6);
-    out[2] = 2.0 * -t18 + t27 * (t24 * t41);
+    let t0 = if x[2] != 0.0 { x[1] } else { 1.0 };
+    let t1 = if p[1] > t0 { p[1] } else { t0 };
+    let t2 = -t1;
+    let t3 = -x[2].powi(2);
+    let t4: f64 = if t2 < t3 { 1.0 } else { 0.0 };
+    let t5 = if p[1] > x[0] { p[1] } else { x[0] };
+    let t6 = t5 - x[0];
+    let t7 = -p[0].abs();
+    let t8: f64 = if x[0] < p[1] { 0.0 } else { 1.0 };
+    let t9 = t8 - 1.0;
+    let t10 = if t6 < t7 { t9 } else { 0.0 };
+    let t11 = p[4] * t10;
+    let t12 = if t4 != 0.0 { 0.0 } else { t11 };
+    let t13 = -t12;
+    let t14 = if t0 < p[1] { 0.0 } else { t13 };
+    out[0] = if x[2] != 0.0 { t14 } else { 0.0 };
+    let t15 = if t4 != 0.0 { t11 } else { 0.0 };
+    out[1] = x[2] * 2.0 * -t15;
+    let t16 = if t6 < t7 { t6 } else { t7 };
+    let t17 = t16 * p[4];
+    let t18 = if t4 != 0.0 { t17 } else { 0.0 };
+    let t19: f64 = if 0.0 < x[2] { 1.0 } else { 0.0 };
+    let t20: f64 = if x[2] < 0.0 { 1.0 } else { 0.0 };
+    let t21 = t19 - t20;
+    let t22 = p[0] * p[0] + 0.5;
+    let t23 = 1.0 / t22;
+    let t24 = x[2].abs() / t22;
+    let t25 = t24.cos();
+    let t26 = p[0].cos().sin();
+    let t27 = x[0].abs();
+    let t28: f64 = if t26 < t27 { 1.0 } else { 0.0 };
+    let t29 = t28.abs();
+    let t30 = if t29 != 0.0 { 0.0 } else { p[2] };
+    let t31 = t24.sin();
+    let t32 = (t31 * t31 + 0.25).sqrt();
+    let t33 = 0.5 / t32;
+    let t34 = t30 * t33;
+    let t35 = t23 * t21;
+    let t36 = t25 * t35;
+    let t37 = t31 * t36;
+    let t38 = t31 * (t30 * (t33 * (t37 + t37) * -(t33 / t32)));
+    let t39 = t34 * t36 + t38;
+    let t40 = t31 * t34;
+    let t41 = t25 * (t39 + t39) + (t40 + t40) * (t35 * -t31);
+    out[2] = 2.0 * -t18 + t21 * (t23 * t41);
 }
 /// `r10_f`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (37 DAG nodes).
 #[allow(
@@ -1426,21 +1426,21 @@ pub fn r10_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     );
     let t0 = p[0] * p[0] + 0.5;
     let t1 = x[0] * p[1] / t0;
-    let t2 = (t1 * t1 + 0.25).sqrt();
-    let t3 = x[2].sin().exp();
-    let t4 = t3.cos();
-    let t5 = t4.abs();
-    let t6 = t5.sin().exp();
-    let t7 = (0.25 + x[0] * x[0]).sqrt();
-    let t8 = (x[2] + 1.0).cos();
-    let t9: f64 = if t7 <= t8 { 1.0 } else { 0.0 };
-    let t10 = t1 * (p[1] * (1.0 / t0));
-    out[0] = (t10 + t10) * (0.5 / t2) * -t2.sin();
-    let t11: f64 = if 0.0 < t4 { 1.0 } else { 0.0 };
-    let t12: f64 = if t4 < 0.0 { 1.0 } else { 0.0 };
-    let t13 = t3 * x[2].cos() * -t3.sin() * (t11 - t12);
-    let t14 = t6 * (t13 * t5.cos());
-    out[1] = if t9 < t6 { 0.0 } else { t14 };
+    let t2 = t1 * (p[1] * (1.0 / t0));
+    let t3 = (t1 * t1 + 0.25).sqrt();
+    out[0] = (t2 + t2) * (0.5 / t3) * -t3.sin();
+    let t4 = (0.25 + x[0] * x[0]).sqrt();
+    let t5 = (x[2] + 1.0).cos();
+    let t6: f64 = if t4 <= t5 { 1.0 } else { 0.0 };
+    let t7 = x[2].sin().exp();
+    let t8 = t7.cos();
+    let t9 = t8.abs();
+    let t10 = t9.sin().exp();
+    let t11: f64 = if 0.0 < t8 { 1.0 } else { 0.0 };
+    let t12: f64 = if t8 < 0.0 { 1.0 } else { 0.0 };
+    let t13 = t7 * x[2].cos() * -t7.sin() * (t11 - t12);
+    let t14 = t10 * (t13 * t9.cos());
+    out[1] = if t6 < t10 { 0.0 } else { t14 };
 }
 /// `r10_hess`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 2]` (93 DAG nodes).
 #[allow(
@@ -1458,41 +1458,41 @@ pub fn r10_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
         x.len() == 3 && p.len() == 5 && out.len() == 2, "r10_hess: wrong slice lengths"
     );
     let t0 = p[0] * p[0] + 0.5;
-    let t1 = x[0] * p[1] / t0;
-    let t2 = (t1 * t1 + 0.25).sqrt();
-    let t3 = x[2].sin();
-    let t4 = t3.exp();
-    let t5 = t4.cos();
-    let t6 = t5.abs();
-    let t7 = t6.sin();
-    let t8 = t7.exp();
-    let t9 = (0.25 + x[0] * x[0]).sqrt();
-    let t10 = (x[2] + 1.0).cos();
-    let t11: f64 = if t9 <= t10 { 1.0 } else { 0.0 };
-    let t12 = if t11 < t8 { 0.0 } else { p[4] };
-    let t13 = t8 * t12;
-    let t14 = t6.cos();
-    let t15: f64 = if 0.0 < t5 { 1.0 } else { 0.0 };
-    let t16: f64 = if t5 < 0.0 { 1.0 } else { 0.0 };
-    let t17 = t15 - t16;
-    let t18 = t13 * t14 * t17;
-    let t19 = -t4.sin();
-    let t20 = t18 * t19;
-    let t21 = x[2].cos();
-    let t22 = p[3] * -t2.sin();
-    let t23 = 0.5 / t2;
-    let t24 = 1.0 / t0;
-    let t25 = p[1] * t24;
-    let t26 = t1 * t25;
-    let t27 = t23 * (t26 + t26);
-    let t28 = t4 * t21;
-    let t29 = t17 * (t19 * t28);
-    let t30 = t14 * (t12 * (t8 * (t14 * t29))) + t13 * (t29 * -t7);
-    let t31 = t4 * (t19 * (t17 * t30) + t18 * -(t5 * t28));
-    out[1] = t21 * (t20 * t28 + t31) + t4 * t20 * -t3;
-    let t32 = t23 * (p[3] * -(t2.cos() * t27)) + t22 * (t27 * -(t23 / t2));
-    let t33 = t22 * t23 * t25 + t1 * t32;
-    out[0] = p[1] * (t24 * (t33 + t33));
+    let t1 = 1.0 / t0;
+    let t2 = x[0] * p[1] / t0;
+    let t3 = (t2 * t2 + 0.25).sqrt();
+    let t4 = p[3] * -t3.sin();
+    let t5 = 0.5 / t3;
+    let t6 = p[1] * t1;
+    let t7 = t2 * t6;
+    let t8 = t5 * (t7 + t7);
+    let t9 = t5 * (p[3] * -(t3.cos() * t8)) + t4 * (t8 * -(t5 / t3));
+    let t10 = t4 * t5 * t6 + t2 * t9;
+    out[0] = p[1] * (t1 * (t10 + t10));
+    let t11 = x[2].cos();
+    let t12 = x[2].sin();
+    let t13 = t12.exp();
+    let t14 = t13.cos();
+    let t15 = t14.abs();
+    let t16 = t15.sin();
+    let t17 = t16.exp();
+    let t18 = (0.25 + x[0] * x[0]).sqrt();
+    let t19 = (x[2] + 1.0).cos();
+    let t20: f64 = if t18 <= t19 { 1.0 } else { 0.0 };
+    let t21 = if t20 < t17 { 0.0 } else { p[4] };
+    let t22 = t17 * t21;
+    let t23 = t15.cos();
+    let t24: f64 = if 0.0 < t14 { 1.0 } else { 0.0 };
+    let t25: f64 = if t14 < 0.0 { 1.0 } else { 0.0 };
+    let t26 = t24 - t25;
+    let t27 = t22 * t23 * t26;
+    let t28 = -t13.sin();
+    let t29 = t27 * t28;
+    let t30 = t13 * t11;
+    let t31 = t26 * (t28 * t30);
+    let t32 = t23 * (t21 * (t17 * (t23 * t31))) + t22 * (t31 * -t16);
+    let t33 = t13 * (t28 * (t26 * t32) + t27 * -(t14 * t30));
+    out[1] = t11 * (t29 * t30 + t33) + t13 * t29 * -t12;
 }
 /// `r11_f`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (44 DAG nodes).
 #[allow(
@@ -1544,35 +1544,35 @@ pub fn r11_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t0 = if p[0] > x[1] { p[0] } else { x[1] };
     let t1 = -t0.sin();
     let t2 = t1.sin().exp();
-    let t3 = p[0].powi(3);
-    let t4 = (t3 * t3 + 0.25).sqrt();
-    let t5 = p[1].cos();
-    let t6 = x[0].sin().exp() / (t5 * t5 + 0.5);
-    let t7 = if 0.9431770674033157 > x[1] { 0.9431770674033157 } else { x[1] };
-    let t8 = x[0] * x[1];
-    let t9 = if x[2] > p[1] { x[2] } else { p[1] };
-    let t10 = if x[2] != 0.0 { 1.341227396625419 } else { p[0] };
-    let t11 = -x[1];
-    let t12: f64 = if x[1] < p[0] { 0.0 } else { 1.0 };
-    let t13 = t2 * (-(t12 * t0.cos()) * t1.cos()) * t2.cos();
-    out[0] = t2.sin().exp() * t13;
-    let t14: f64 = if x[1] < 0.9431770674033157 { 0.0 } else { 1.0 };
-    let t15 = x[0] * t14;
-    let t16: f64 = if 0.0 < t8 { 1.0 } else { 0.0 };
-    let t17: f64 = if t8 < 0.0 { 1.0 } else { 0.0 };
-    let t18 = t16 - t17;
-    let t19 = x[1] * t18;
-    let t20 = x[0] * t18;
-    let t21 = if t6 != 0.0 { t7 } else { t19 };
-    let t22 = if t6 != 0.0 { t15 } else { t20 };
-    let t23: f64 = if t6 != 0.0 { 1.0 } else { 0.0 };
-    let t24: f64 = if p[1] < x[2] { 1.0 } else { 0.0 };
-    let t25 = if p[0] < t9 { 0.0 } else { t24 };
-    let t26 = t25 * (1.0 / (0.5 + t10 * t10));
-    out[1] = if t4 != 0.0 { t21 } else { 0.0 };
-    out[2] = if t4 != 0.0 { t22 } else { 0.0 };
-    out[3] = if t4 != 0.0 { t23 } else { t26 };
-    out[4] = -(t11.powi(2) * 3.0 * t11.powi(3).sin());
+    let t3: f64 = if x[1] < p[0] { 0.0 } else { 1.0 };
+    let t4 = t2 * (-(t3 * t0.cos()) * t1.cos()) * t2.cos();
+    out[0] = t2.sin().exp() * t4;
+    let t5 = p[0].powi(3);
+    let t6 = (t5 * t5 + 0.25).sqrt();
+    let t7 = p[1].cos();
+    let t8 = x[0].sin().exp() / (t7 * t7 + 0.5);
+    let t9 = if 0.9431770674033157 > x[1] { 0.9431770674033157 } else { x[1] };
+    let t10 = x[0] * x[1];
+    let t11: f64 = if 0.0 < t10 { 1.0 } else { 0.0 };
+    let t12: f64 = if t10 < 0.0 { 1.0 } else { 0.0 };
+    let t13 = t11 - t12;
+    let t14 = x[1] * t13;
+    let t15 = if t8 != 0.0 { t9 } else { t14 };
+    out[1] = if t6 != 0.0 { t15 } else { 0.0 };
+    let t16: f64 = if x[1] < 0.9431770674033157 { 0.0 } else { 1.0 };
+    let t17 = x[0] * t16;
+    let t18 = x[0] * t13;
+    let t19 = if t8 != 0.0 { t17 } else { t18 };
+    out[2] = if t6 != 0.0 { t19 } else { 0.0 };
+    let t20: f64 = if t8 != 0.0 { 1.0 } else { 0.0 };
+    let t21 = if x[2] > p[1] { x[2] } else { p[1] };
+    let t22: f64 = if p[1] < x[2] { 1.0 } else { 0.0 };
+    let t23 = if p[0] < t21 { 0.0 } else { t22 };
+    let t24 = if x[2] != 0.0 { 1.341227396625419 } else { p[0] };
+    let t25 = t23 * (1.0 / (0.5 + t24 * t24));
+    out[3] = if t6 != 0.0 { t20 } else { t25 };
+    let t26 = -x[1];
+    out[4] = -(t26.powi(2) * 3.0 * t26.powi(3).sin());
 }
 /// `r11_hess`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 2]` (94 DAG nodes).
 #[allow(
@@ -1589,44 +1589,44 @@ pub fn r11_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
         x.len() == 3 && p.len() == 5 && out.len() == 2, "r11_hess: wrong slice lengths"
     );
-    let t0 = if p[0] > x[1] { p[0] } else { x[1] };
-    let t1 = -t0.sin();
-    let t2 = t1.sin();
-    let t3 = t2.exp();
-    let t4 = t3.sin();
-    let t5 = t4.exp();
-    let t6 = p[0].powi(3);
-    let t7 = (t6 * t6 + 0.25).sqrt();
-    let t8 = p[1].cos();
-    let t9 = x[0].sin().exp() / (t8 * t8 + 0.5);
-    let t10 = x[0] * x[1];
-    let t11 = -x[1];
-    let t12 = t11.powi(3);
-    let t13 = t11.powi(2) * 3.0;
-    let t14 = if t7 != 0.0 { p[3] } else { 0.0 };
-    let t15 = if t9 != 0.0 { t14 } else { 0.0 };
-    let t16 = if t9 != 0.0 { 0.0 } else { t14 };
-    let t17: f64 = if 0.0 < t10 { 1.0 } else { 0.0 };
-    let t18: f64 = if t10 < 0.0 { 1.0 } else { 0.0 };
-    let t19 = t5 * p[2];
-    let t20 = t3.cos();
-    let t21 = t19 * t20;
-    let t22 = t3 * t21;
-    let t23 = t1.cos();
-    let t24 = t0.cos();
-    let t25: f64 = if x[1] < p[0] { 1.0 } else { 0.0 };
-    let t26: f64 = if t25 != 0.0 { 0.0 } else { 1.0 };
-    let t27 = t24 * t26;
-    let t28 = t3 * (t23 * -t27);
-    let t29 = t13 * (p[4] * (t12.cos() * -t13))
-        + p[4] * t12.sin() * (3.0 * -(t11 * 2.0));
-    let t30 = if x[1] < 0.9431770674033157 { 0.0 } else { t15 };
-    out[0] = t16 * (t17 - t18) + t30;
-    let t31 = t20 * (p[2] * (t5 * (t20 * t28))) + t19 * (t28 * -t4);
-    let t32 = t23 * (t21 * t28 + t3 * t31) + t22 * (t2 * t27);
-    let t33 = t24 * -t32 + -(t22 * t23) * (t1 * t26);
-    let t34 = if t25 != 0.0 { 0.0 } else { t33 };
-    out[1] = t34 - t29;
+    let t0 = p[1].cos();
+    let t1 = x[0].sin().exp() / (t0 * t0 + 0.5);
+    let t2 = p[0].powi(3);
+    let t3 = (t2 * t2 + 0.25).sqrt();
+    let t4 = if t3 != 0.0 { p[3] } else { 0.0 };
+    let t5 = if t1 != 0.0 { 0.0 } else { t4 };
+    let t6 = x[0] * x[1];
+    let t7: f64 = if 0.0 < t6 { 1.0 } else { 0.0 };
+    let t8: f64 = if t6 < 0.0 { 1.0 } else { 0.0 };
+    let t9 = if t1 != 0.0 { t4 } else { 0.0 };
+    let t10 = if x[1] < 0.9431770674033157 { 0.0 } else { t9 };
+    out[0] = t5 * (t7 - t8) + t10;
+    let t11: f64 = if x[1] < p[0] { 1.0 } else { 0.0 };
+    let t12 = if p[0] > x[1] { p[0] } else { x[1] };
+    let t13 = t12.cos();
+    let t14 = -t12.sin();
+    let t15 = t14.cos();
+    let t16 = t14.sin();
+    let t17 = t16.exp();
+    let t18 = t17.sin();
+    let t19 = t18.exp();
+    let t20 = t19 * p[2];
+    let t21 = t17.cos();
+    let t22 = t20 * t21;
+    let t23: f64 = if t11 != 0.0 { 0.0 } else { 1.0 };
+    let t24 = t13 * t23;
+    let t25 = t17 * (t15 * -t24);
+    let t26 = t21 * (p[2] * (t19 * (t21 * t25))) + t20 * (t25 * -t18);
+    let t27 = t17 * t22;
+    let t28 = t15 * (t22 * t25 + t17 * t26) + t27 * (t16 * t24);
+    let t29 = t13 * -t28 + -(t27 * t15) * (t14 * t23);
+    let t30 = if t11 != 0.0 { 0.0 } else { t29 };
+    let t31 = -x[1];
+    let t32 = t31.powi(2) * 3.0;
+    let t33 = t31.powi(3);
+    let t34 = t32 * (p[4] * (t33.cos() * -t32))
+        + p[4] * t33.sin() * (3.0 * -(t31 * 2.0));
+    out[1] = t30 - t34;
 }
 /// `r12_f`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (20 DAG nodes).
 #[allow(
@@ -1686,12 +1686,12 @@ pub fn r12_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
         x.len() == 3 && p.len() == 5 && out.len() == 1, "r12_hess: wrong slice lengths"
     );
     let t0 = p[1] * p[1] + 0.5;
-    let t1 = x[2] / t0;
-    let t2 = t1.sin();
-    let t3 = t1.cos();
-    let t4 = 1.0 / t0;
-    let t5 = t3 * (p[2] * (t3 * t4 * -t2.sin())) + p[2] * t2.cos() * (t4 * -t2);
-    out[0] = t4 * t5;
+    let t1 = 1.0 / t0;
+    let t2 = x[2] / t0;
+    let t3 = t2.cos();
+    let t4 = t2.sin();
+    let t5 = t3 * (p[2] * (t3 * t1 * -t4.sin())) + p[2] * t4.cos() * (t1 * -t4);
+    out[0] = t1 * t5;
 }
 /// `r13_f`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (33 DAG nodes).
 #[allow(
@@ -1738,14 +1738,14 @@ pub fn r13_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t0: f64 = if x[2] <= x[0] { 1.0 } else { 0.0 };
     let t1 = 0.5 + t0 * t0;
     let t2 = x[1] / t1;
-    let t3 = x[1].cos();
-    let t4 = t3 - x[0];
     out[0] = t2.sin().exp() * (1.0 / t1 * t2.cos());
-    let t5 = x[0] - t3;
-    let t6 = t4 * -x[1].sin();
-    let t7 = 0.5 / (0.25 + t4 * t4).sqrt();
-    out[1] = (t5 + t5) * t7;
-    out[2] = (t6 + t6) * t7;
+    let t3 = x[1].cos();
+    let t4 = x[0] - t3;
+    let t5 = t3 - x[0];
+    let t6 = 0.5 / (0.25 + t5 * t5).sqrt();
+    out[1] = (t4 + t4) * t6;
+    let t7 = t5 * -x[1].sin();
+    out[2] = (t7 + t7) * t6;
 }
 /// `r13_hess`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 3]` (63 DAG nodes).
 #[allow(
@@ -1762,30 +1762,30 @@ pub fn r13_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
         x.len() == 3 && p.len() == 5 && out.len() == 3, "r13_hess: wrong slice lengths"
     );
-    let t0: f64 = if x[2] <= x[0] { 1.0 } else { 0.0 };
-    let t1 = 0.5 + t0 * t0;
-    let t2 = x[1] / t1;
-    let t3 = t2.sin();
-    let t4 = t3.exp();
-    let t5 = x[1].cos();
-    let t6 = t5 - x[0];
-    let t7 = (0.25 + t6 * t6).sqrt();
-    let t8 = 0.5 / t7;
-    let t9 = p[4] * t8;
-    let t10 = t6 * t9;
-    let t11 = -x[1].sin();
-    let t12 = t2.cos();
-    let t13 = 1.0 / t1;
-    let t14 = x[0] - t5;
-    let t15 = t6 * t11;
-    let t16 = -(t8 / t7);
-    let t17 = t6 * (p[4] * (t8 * (t14 + t14) * t16)) - t9;
-    let t18 = t9 * t11 + t6 * (p[4] * (t8 * (t15 + t15) * t16));
-    let t19 = t17 + t17;
-    out[0] = -t19;
-    out[1] = t11 * t19;
-    let t20 = t12 * (p[3] * (t4 * (t12 * t13))) + t4 * p[3] * (t13 * -t3);
-    out[2] = t11 * (t18 + t18) + (t10 + t10) * -t5 + t13 * t20;
+    let t0 = x[1].cos();
+    let t1 = t0 - x[0];
+    let t2 = (0.25 + t1 * t1).sqrt();
+    let t3 = 0.5 / t2;
+    let t4 = x[0] - t0;
+    let t5 = -(t3 / t2);
+    let t6 = p[4] * t3;
+    let t7 = t1 * (p[4] * (t3 * (t4 + t4) * t5)) - t6;
+    let t8 = t7 + t7;
+    out[0] = -t8;
+    let t9 = -x[1].sin();
+    out[1] = t9 * t8;
+    let t10 = t1 * t9;
+    let t11 = t6 * t9 + t1 * (p[4] * (t3 * (t10 + t10) * t5));
+    let t12 = t1 * t6;
+    let t13: f64 = if x[2] <= x[0] { 1.0 } else { 0.0 };
+    let t14 = 0.5 + t13 * t13;
+    let t15 = 1.0 / t14;
+    let t16 = x[1] / t14;
+    let t17 = t16.cos();
+    let t18 = t16.sin();
+    let t19 = t18.exp();
+    let t20 = t17 * (p[3] * (t19 * (t17 * t15))) + t19 * p[3] * (t15 * -t18);
+    out[2] = t9 * (t11 + t11) + (t12 + t12) * -t0 + t15 * t20;
 }
 /// `r14_f`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (51 DAG nodes).
 #[allow(
@@ -1843,17 +1843,17 @@ pub fn r14_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t1 = x[2] - x[1].cos();
     let t2 = if t0 != 0.0 { p[0] } else { t1 };
     let t3 = x[2].sin() - x[2];
-    let t4 = if t3 > t2 { t3 } else { t2 };
+    let t4: f64 = if t2 < t3 { 1.0 } else { 0.0 };
     let t5 = x[1].sin();
     let t6 = if t0 != 0.0 { 0.0 } else { t5 };
-    let t7: f64 = if t0 != 0.0 { 0.0 } else { 1.0 };
-    let t8 = x[2].cos() - 1.0;
-    let t9: f64 = if t2 < t3 { 1.0 } else { 0.0 };
-    let t10 = if t9 != 0.0 { 0.0 } else { t6 };
-    let t11 = if t9 != 0.0 { t8 } else { t7 };
-    let t12 = -t4.sin();
-    out[0] = t10 * t12;
-    out[1] = t11 * t12;
+    let t7 = if t4 != 0.0 { 0.0 } else { t6 };
+    let t8 = if t3 > t2 { t3 } else { t2 };
+    let t9 = -t8.sin();
+    out[0] = t7 * t9;
+    let t10 = x[2].cos() - 1.0;
+    let t11: f64 = if t0 != 0.0 { 0.0 } else { 1.0 };
+    let t12 = if t4 != 0.0 { t10 } else { t11 };
+    out[1] = t12 * t9;
 }
 /// `r14_hess`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 3]` (55 DAG nodes).
 #[allow(
@@ -1870,37 +1870,37 @@ pub fn r14_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
         x.len() == 3 && p.len() == 5 && out.len() == 3, "r14_hess: wrong slice lengths"
     );
-    let t0 = (p[0] * p[0] + 0.25).sqrt();
-    let t1 = x[1].cos();
-    let t2 = x[2] - t1;
-    let t3 = if t0 != 0.0 { p[0] } else { t2 };
-    let t4 = x[2].sin();
-    let t5 = t4 - x[2];
-    let t6 = if t5 > t3 { t5 } else { t3 };
-    let t7 = t6.cos();
-    let t8 = x[2].cos();
-    let t9 = p[3] * -t6.sin();
-    let t10: f64 = if t3 < t5 { 1.0 } else { 0.0 };
-    let t11 = if t10 != 0.0 { t9 } else { 0.0 };
-    let t12 = if t10 != 0.0 { 0.0 } else { t9 };
-    let t13 = if t0 != 0.0 { 0.0 } else { t12 };
-    let t14 = x[1].sin();
-    let t15 = if t0 != 0.0 { 0.0 } else { t14 };
-    let t16: f64 = if t0 != 0.0 { 0.0 } else { 1.0 };
-    let t17 = t8 - 1.0;
-    let t18 = if t10 != 0.0 { 0.0 } else { t15 };
-    let t19 = if t10 != 0.0 { t17 } else { t16 };
-    let t20 = p[3] * -(t7 * t18);
-    let t21 = p[3] * -(t7 * t19);
-    let t22 = if t10 != 0.0 { t20 } else { 0.0 };
-    let t23 = if t10 != 0.0 { t21 } else { 0.0 };
-    let t24 = if t10 != 0.0 { 0.0 } else { t20 };
-    let t25 = if t10 != 0.0 { 0.0 } else { t21 };
-    let t26 = if t0 != 0.0 { 0.0 } else { t24 };
-    let t27 = if t0 != 0.0 { 0.0 } else { t25 };
-    out[1] = t8 * t22 - t22 + t26;
-    out[2] = t11 * -t4 + t8 * t23 - t23 + t27;
-    out[0] = t14 * t26 + t1 * t13;
+    let t0 = x[1].sin();
+    let t1 = (p[0] * p[0] + 0.25).sqrt();
+    let t2 = x[1].cos();
+    let t3 = x[2] - t2;
+    let t4 = if t1 != 0.0 { p[0] } else { t3 };
+    let t5 = x[2].sin();
+    let t6 = t5 - x[2];
+    let t7: f64 = if t4 < t6 { 1.0 } else { 0.0 };
+    let t8 = if t6 > t4 { t6 } else { t4 };
+    let t9 = t8.cos();
+    let t10 = if t1 != 0.0 { 0.0 } else { t0 };
+    let t11 = if t7 != 0.0 { 0.0 } else { t10 };
+    let t12 = p[3] * -(t9 * t11);
+    let t13 = if t7 != 0.0 { 0.0 } else { t12 };
+    let t14 = if t1 != 0.0 { 0.0 } else { t13 };
+    let t15 = p[3] * -t8.sin();
+    let t16 = if t7 != 0.0 { 0.0 } else { t15 };
+    let t17 = if t1 != 0.0 { 0.0 } else { t16 };
+    out[0] = t0 * t14 + t2 * t17;
+    let t18 = x[2].cos();
+    let t19 = if t7 != 0.0 { t12 } else { 0.0 };
+    out[1] = t18 * t19 - t19 + t14;
+    let t20 = if t7 != 0.0 { t15 } else { 0.0 };
+    let t21 = t18 - 1.0;
+    let t22: f64 = if t1 != 0.0 { 0.0 } else { 1.0 };
+    let t23 = if t7 != 0.0 { t21 } else { t22 };
+    let t24 = p[3] * -(t9 * t23);
+    let t25 = if t7 != 0.0 { t24 } else { 0.0 };
+    let t26 = if t7 != 0.0 { 0.0 } else { t24 };
+    let t27 = if t1 != 0.0 { 0.0 } else { t26 };
+    out[2] = t20 * -t5 + t18 * t25 - t25 + t27;
 }
 /// `r15_f`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (24 DAG nodes).
 #[allow(
@@ -1941,18 +1941,18 @@ pub fn r15_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
         x.len() == 3 && p.len() == 2 && out.len() == 2, "r15_jac: wrong slice lengths"
     );
-    let t0 = x[2].sin().exp();
-    let t1 = if x[2] != 0.0 { t0 } else { x[0] };
-    let t2: f64 = if t1 < 0.43107595064559234 { 1.0 } else { 0.0 };
-    let t3 = if x[0] != 0.0 { x[1] } else { p[1] };
-    let t4 = x[0] + t3;
-    let t5 = (t4 * t4 + 0.25).sqrt();
-    let t6: f64 = if x[0] != 0.0 { 1.0 } else { 0.0 };
-    let t7 = t4 * t6;
-    let t8 = 0.5 / t5;
-    let t9 = (t2 - t5).cos();
-    out[0] = -((t4 + t4) * t8) * t9;
-    out[1] = -((t7 + t7) * t8) * t9;
+    let t0 = if x[0] != 0.0 { x[1] } else { p[1] };
+    let t1 = x[0] + t0;
+    let t2 = (t1 * t1 + 0.25).sqrt();
+    let t3 = 0.5 / t2;
+    let t4 = x[2].sin().exp();
+    let t5 = if x[2] != 0.0 { t4 } else { x[0] };
+    let t6: f64 = if t5 < 0.43107595064559234 { 1.0 } else { 0.0 };
+    let t7 = (t6 - t2).cos();
+    out[0] = -((t1 + t1) * t3) * t7;
+    let t8: f64 = if x[0] != 0.0 { 1.0 } else { 0.0 };
+    let t9 = t1 * t8;
+    out[1] = -((t9 + t9) * t3) * t7;
 }
 /// `r15_hess`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 3]` (57 DAG nodes).
 #[allow(
@@ -1976,23 +1976,23 @@ pub fn r15_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t4 = x[0] + t3;
     let t5 = (t4 * t4 + 0.25).sqrt();
     let t6 = t2 - t5;
-    let t7 = t6.sin();
-    let t8 = -(p[3] * t6.cos());
-    let t9 = 0.5 / t5;
-    let t10 = t8 * t9;
-    let t11: f64 = if x[0] != 0.0 { 1.0 } else { 0.0 };
-    let t12 = t4 * t11;
-    let t13 = t9 * (t4 + t4);
-    let t14 = t9 * (t12 + t12);
-    let t15 = -(t9 / t5);
-    let t16 = t9 * -(p[3] * (t7 * t13)) + t8 * (t13 * t15);
-    let t17 = t9 * -(p[3] * (t7 * t14)) + t8 * (t14 * t15);
-    let t18 = t10 + t4 * t16;
-    let t19 = t10 * t11 + t4 * t17;
-    let t20 = t18 + t18;
-    out[0] = t20;
-    let t21 = t19 + t19;
-    out[1] = if x[0] != 0.0 { t20 } else { 0.0 };
+    let t7 = -(p[3] * t6.cos());
+    let t8 = 0.5 / t5;
+    let t9 = t7 * t8;
+    let t10 = t6.sin();
+    let t11 = t8 * (t4 + t4);
+    let t12 = -(t8 / t5);
+    let t13 = t8 * -(p[3] * (t10 * t11)) + t7 * (t11 * t12);
+    let t14 = t9 + t4 * t13;
+    let t15 = t14 + t14;
+    out[0] = t15;
+    out[1] = if x[0] != 0.0 { t15 } else { 0.0 };
+    let t16: f64 = if x[0] != 0.0 { 1.0 } else { 0.0 };
+    let t17 = t4 * t16;
+    let t18 = t8 * (t17 + t17);
+    let t19 = t8 * -(p[3] * (t10 * t18)) + t7 * (t18 * t12);
+    let t20 = t9 * t16 + t4 * t19;
+    let t21 = t20 + t20;
     out[2] = if x[0] != 0.0 { t21 } else { 0.0 };
 }
 /// `r16_f`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (27 DAG nodes).
@@ -2040,18 +2040,18 @@ pub fn r16_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
         x.len() == 3 && p.len() == 2 && out.len() == 1, "r16_jac: wrong slice lengths"
     );
-    let t0 = x[2].sin();
-    let t1 = t0.exp();
-    let t2 = if x[0] != 0.0 { t1 } else { t0 };
-    let t3 = (x[2] * x[2] + 0.25).sqrt();
-    let t4: f64 = if p[0] < t3 { 1.0 } else { 0.0 };
-    let t5: f64 = if x[0] < p[0] { 1.0 } else { 0.0 };
-    let t6: f64 = if t4 <= t5 { 1.0 } else { 0.0 };
+    let t0 = (x[2] * x[2] + 0.25).sqrt();
+    let t1: f64 = if p[0] < t0 { 1.0 } else { 0.0 };
+    let t2: f64 = if x[0] < p[0] { 1.0 } else { 0.0 };
+    let t3: f64 = if t1 <= t2 { 1.0 } else { 0.0 };
+    let t4 = x[2].sin();
+    let t5 = t4.exp();
+    let t6 = if x[0] != 0.0 { t5 } else { t4 };
     let t7 = x[2].cos();
-    let t8 = t1 * t7;
+    let t8 = t5 * t7;
     let t9 = if x[0] != 0.0 { t8 } else { t7 };
-    let t10 = t2 * t9;
-    out[0] = t6.sin() * (t10 + t10);
+    let t10 = t6 * t9;
+    out[0] = t3.sin() * (t10 + t10);
 }
 /// `r16_hess`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 1]` (38 DAG nodes).
 #[allow(
@@ -2068,26 +2068,26 @@ pub fn r16_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
         x.len() == 3 && p.len() == 5 && out.len() == 1, "r16_hess: wrong slice lengths"
     );
-    let t0 = x[2].sin();
-    let t1 = t0.exp();
-    let t2 = if x[0] != 0.0 { t1 } else { t0 };
-    let t3 = (x[2] * x[2] + 0.25).sqrt();
-    let t4: f64 = if p[0] < t3 { 1.0 } else { 0.0 };
-    let t5: f64 = if x[0] < p[0] { 1.0 } else { 0.0 };
-    let t6: f64 = if t4 <= t5 { 1.0 } else { 0.0 };
-    let t7 = t6.sin() * p[2];
-    let t8 = t2 * t7;
-    let t9 = t8 + t8;
-    let t10 = if x[0] != 0.0 { t9 } else { 0.0 };
-    let t11 = if x[0] != 0.0 { 0.0 } else { t9 };
-    let t12 = x[2].cos();
-    let t13 = t1 * t12;
-    let t14 = if x[0] != 0.0 { t13 } else { t12 };
-    let t15 = t7 * t14;
-    let t16 = t15 + t15;
-    let t17 = if x[0] != 0.0 { t16 } else { 0.0 };
-    let t18 = if x[0] != 0.0 { 0.0 } else { t16 };
-    out[0] = t12 * (t18 + (t10 * t13 + t1 * t17)) + (t11 + t1 * t10) * -t0;
+    let t0 = x[2].cos();
+    let t1 = (x[2] * x[2] + 0.25).sqrt();
+    let t2: f64 = if p[0] < t1 { 1.0 } else { 0.0 };
+    let t3: f64 = if x[0] < p[0] { 1.0 } else { 0.0 };
+    let t4: f64 = if t2 <= t3 { 1.0 } else { 0.0 };
+    let t5 = t4.sin() * p[2];
+    let t6 = x[2].sin();
+    let t7 = t6.exp();
+    let t8 = t7 * t0;
+    let t9 = if x[0] != 0.0 { t8 } else { t0 };
+    let t10 = t5 * t9;
+    let t11 = t10 + t10;
+    let t12 = if x[0] != 0.0 { 0.0 } else { t11 };
+    let t13 = if x[0] != 0.0 { t7 } else { t6 };
+    let t14 = t13 * t5;
+    let t15 = t14 + t14;
+    let t16 = if x[0] != 0.0 { t15 } else { 0.0 };
+    let t17 = if x[0] != 0.0 { t11 } else { 0.0 };
+    let t18 = if x[0] != 0.0 { 0.0 } else { t15 };
+    out[0] = t0 * (t12 + (t16 * t8 + t7 * t17)) + (t18 + t7 * t16) * -t6;
 }
 /// `r17_f`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (31 DAG nodes).
 #[allow(
@@ -2131,29 +2131,29 @@ pub fn r17_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
         x.len() == 3 && p.len() == 2 && out.len() == 3, "r17_jac: wrong slice lengths"
     );
     let t0 = x[0].powi(2);
-    let t1 = p[0] + 0.9092974268256817;
-    let t2 = if t1 < x[1] { t1 } else { x[1] };
-    let t3 = 0.5 + t2 * t2;
-    let t4 = p[0] / (p[0] * p[0] + 0.5);
-    let t5: f64 = if 0.5 <= t4 { 1.0 } else { 0.0 };
-    let t6 = 0.5 + p[1] * p[1];
-    let t7 = x[1] / t6;
-    let t8 = if t7 < t5 { t7 } else { t5 };
-    let t9 = (0.25 + x[1] * x[1]).sqrt();
-    let t10 = t9.abs();
-    let t11 = 0.5 + t10 * t10;
-    let t12: f64 = if 0.0 < t0 { 1.0 } else { 0.0 };
-    let t13: f64 = if t0 < 0.0 { 1.0 } else { 0.0 };
-    out[0] = x[0] * 2.0 * (t12 - t13);
-    let t14: f64 = if t1 < x[1] { 0.0 } else { 1.0 };
-    let t15 = t2 * t14;
-    out[1] = -((t15 + t15) * -(0.5 / t3 / t3));
-    let t16 = 1.0 / t6;
-    let t17 = if t7 < t5 { t16 } else { 0.0 };
-    let t18: f64 = if 0.0 < t9 { 1.0 } else { 0.0 };
-    let t19: f64 = if t9 < 0.0 { 1.0 } else { 0.0 };
-    let t20 = t10 * ((x[1] + x[1]) * (0.5 / t9) * (t18 - t19));
-    out[2] = t17 * -t8.sin() * (1.0 / t11) + (t20 + t20) * -(t8.cos() / t11 / t11);
+    let t1: f64 = if 0.0 < t0 { 1.0 } else { 0.0 };
+    let t2: f64 = if t0 < 0.0 { 1.0 } else { 0.0 };
+    out[0] = x[0] * 2.0 * (t1 - t2);
+    let t3 = p[0] + 0.9092974268256817;
+    let t4 = if t3 < x[1] { t3 } else { x[1] };
+    let t5: f64 = if t3 < x[1] { 0.0 } else { 1.0 };
+    let t6 = t4 * t5;
+    let t7 = 0.5 + t4 * t4;
+    out[1] = -((t6 + t6) * -(0.5 / t7 / t7));
+    let t8 = 0.5 + p[1] * p[1];
+    let t9 = x[1] / t8;
+    let t10 = p[0] / (p[0] * p[0] + 0.5);
+    let t11: f64 = if 0.5 <= t10 { 1.0 } else { 0.0 };
+    let t12 = 1.0 / t8;
+    let t13 = if t9 < t11 { t12 } else { 0.0 };
+    let t14 = if t9 < t11 { t9 } else { t11 };
+    let t15 = (0.25 + x[1] * x[1]).sqrt();
+    let t16 = t15.abs();
+    let t17 = 0.5 + t16 * t16;
+    let t18: f64 = if 0.0 < t15 { 1.0 } else { 0.0 };
+    let t19: f64 = if t15 < 0.0 { 1.0 } else { 0.0 };
+    let t20 = t16 * ((x[1] + x[1]) * (0.5 / t15) * (t18 - t19));
+    out[2] = t13 * -t14.sin() * (1.0 / t17) + (t20 + t20) * -(t14.cos() / t17 / t17);
 }
 /// `r17_hess`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 2]` (121 DAG nodes).
 #[allow(
@@ -2171,55 +2171,55 @@ pub fn r17_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
         x.len() == 3 && p.len() == 5 && out.len() == 2, "r17_hess: wrong slice lengths"
     );
     let t0 = x[0].powi(2);
-    let t1 = p[0] + 0.9092974268256817;
-    let t2 = if t1 < x[1] { t1 } else { x[1] };
-    let t3 = 0.5 + t2 * t2;
-    let t4 = p[0] / (p[0] * p[0] + 0.5);
-    let t5: f64 = if 0.5 <= t4 { 1.0 } else { 0.0 };
-    let t6 = 0.5 + p[1] * p[1];
-    let t7 = x[1] / t6;
-    let t8 = if t7 < t5 { t7 } else { t5 };
-    let t9 = t8.cos();
-    let t10 = (0.25 + x[1] * x[1]).sqrt();
-    let t11 = t10.abs();
-    let t12 = 0.5 + t11 * t11;
-    let t13 = 1.0 / t12;
-    let t14 = t9 / t12 / t12;
-    let t15 = -t14;
-    let t16 = p[4] * t15;
-    let t17 = t11 * t16;
-    let t18: f64 = if 0.0 < t10 { 1.0 } else { 0.0 };
-    let t19: f64 = if t10 < 0.0 { 1.0 } else { 0.0 };
-    let t20 = t18 - t19;
-    let t21 = (t17 + t17) * t20;
-    let t22 = 0.5 / t10;
-    let t23 = -t8.sin();
-    let t24: f64 = if t7 < t5 { 1.0 } else { 0.0 };
-    let t25 = 1.0 / t6;
-    let t26 = 0.5 / t3 / t3;
-    let t27: f64 = if t1 < x[1] { 1.0 } else { 0.0 };
-    let t28: f64 = if 0.0 < t0 { 1.0 } else { 0.0 };
-    let t29: f64 = if t0 < 0.0 { 1.0 } else { 0.0 };
-    let t30: f64 = if t27 != 0.0 { 0.0 } else { 1.0 };
-    let t31 = t2 * t30;
-    let t32 = t31 + t31;
-    let t33 = if t24 != 0.0 { t25 } else { 0.0 };
-    let t34 = t22 * (x[1] + x[1]);
-    let t35 = t20 * t34;
-    let t36 = t11 * t35;
-    let t37 = t36 + t36;
-    let t38 = t13 * (t13 * (t23 * t33) + t15 * t37) + t37 * -(t14 / t12);
-    let t39 = t16 * t35 + t11 * (p[4] * -t38);
-    let t40 = t22 * (t20 * (t39 + t39)) + t21 * (t34 * -(t22 / t10));
-    let t41 = t21 * t22 + x[1] * t40;
-    let t42 = t23 * (p[4] * (t37 * -(t13 / t12))) + p[4] * t13 * -(t9 * t33);
-    let t43 = if t24 != 0.0 { t42 } else { 0.0 };
-    let t44 = 1.0 / t3 * (-t26 * t32) + t32 * -(t26 / t3);
-    let t45 = p[3] * t26 * t30 + t2 * (p[3] * t44);
+    let t1: f64 = if 0.0 < t0 { 1.0 } else { 0.0 };
+    let t2: f64 = if t0 < 0.0 { 1.0 } else { 0.0 };
+    out[0] = p[2] * (t1 - t2) * 2.0;
+    let t3 = (0.25 + x[1] * x[1]).sqrt();
+    let t4 = t3.abs();
+    let t5 = p[0] / (p[0] * p[0] + 0.5);
+    let t6: f64 = if 0.5 <= t5 { 1.0 } else { 0.0 };
+    let t7 = 0.5 + p[1] * p[1];
+    let t8 = x[1] / t7;
+    let t9 = if t8 < t6 { t8 } else { t6 };
+    let t10 = t9.cos();
+    let t11 = 0.5 + t4 * t4;
+    let t12 = t10 / t11 / t11;
+    let t13 = -t12;
+    let t14 = p[4] * t13;
+    let t15 = t4 * t14;
+    let t16: f64 = if 0.0 < t3 { 1.0 } else { 0.0 };
+    let t17: f64 = if t3 < 0.0 { 1.0 } else { 0.0 };
+    let t18 = t16 - t17;
+    let t19 = (t15 + t15) * t18;
+    let t20 = 0.5 / t3;
+    let t21 = t20 * (x[1] + x[1]);
+    let t22 = t18 * t21;
+    let t23 = 1.0 / t11;
+    let t24 = -t9.sin();
+    let t25: f64 = if t8 < t6 { 1.0 } else { 0.0 };
+    let t26 = 1.0 / t7;
+    let t27 = if t25 != 0.0 { t26 } else { 0.0 };
+    let t28 = t4 * t22;
+    let t29 = t28 + t28;
+    let t30 = t23 * (t23 * (t24 * t27) + t13 * t29) + t29 * -(t12 / t11);
+    let t31 = t14 * t22 + t4 * (p[4] * -t30);
+    let t32 = t20 * (t18 * (t31 + t31)) + t19 * (t21 * -(t20 / t3));
+    let t33 = t19 * t20 + x[1] * t32;
+    let t34 = t24 * (p[4] * (t29 * -(t23 / t11))) + p[4] * t23 * -(t10 * t27);
+    let t35 = if t25 != 0.0 { t34 } else { 0.0 };
+    let t36 = p[0] + 0.9092974268256817;
+    let t37: f64 = if t36 < x[1] { 1.0 } else { 0.0 };
+    let t38 = if t36 < x[1] { t36 } else { x[1] };
+    let t39 = 0.5 + t38 * t38;
+    let t40 = 0.5 / t39 / t39;
+    let t41: f64 = if t37 != 0.0 { 0.0 } else { 1.0 };
+    let t42 = t38 * t41;
+    let t43 = t42 + t42;
+    let t44 = 1.0 / t39 * (-t40 * t43) + t43 * -(t40 / t39);
+    let t45 = p[3] * t40 * t41 + t38 * (p[3] * t44);
     let t46 = t45 + t45;
-    let t47 = if t27 != 0.0 { 0.0 } else { t46 };
-    out[1] = t41 + t41 + t25 * t43 + t47;
-    out[0] = p[2] * (t28 - t29) * 2.0;
+    let t47 = if t37 != 0.0 { 0.0 } else { t46 };
+    out[1] = t33 + t33 + t26 * t35 + t47;
 }
 /// `r18_f`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (30 DAG nodes).
 #[allow(
@@ -2266,24 +2266,24 @@ pub fn r18_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t1 = (p[1] - p[0]) / (t0 * t0 + 0.5);
     let t2 = if 1.0 > t1 { 1.0 } else { t1 };
     let t3 = if x[1] > x[2] { x[1] } else { x[2] };
-    let t4 = x[0] / 0.5 - x[0].abs();
-    let t5 = x[2] - (p[0] + p[1] / (0.5 + p[0] * p[0]));
-    let t6 = if t5 > t4 { t5 } else { t4 };
-    let t7: f64 = if x[2] < x[1] { 1.0 } else { 0.0 };
-    let t8: f64 = if t7 != 0.0 { 0.0 } else { 1.0 };
-    let t9 = t3 * t7;
-    let t10 = t3 * t8;
-    let t11 = 0.5 / (t3 * t3 + 0.25).sqrt();
-    out[0] = t2 * ((t9 + t9) * t11);
-    out[1] = t2 * ((t10 + t10) * t11);
-    let t12: f64 = if 0.0 < x[0] { 1.0 } else { 0.0 };
-    let t13: f64 = if x[0] < 0.0 { 1.0 } else { 0.0 };
-    let t14 = 2.0 + (t13 - t12);
-    let t15: f64 = if t4 < t5 { 1.0 } else { 0.0 };
-    let t16 = if t15 != 0.0 { 0.0 } else { t14 };
-    let t17 = t6.cos();
-    out[2] = t16 * t17;
-    out[3] = t15 * t17;
+    let t4: f64 = if x[2] < x[1] { 1.0 } else { 0.0 };
+    let t5 = t3 * t4;
+    let t6 = 0.5 / (t3 * t3 + 0.25).sqrt();
+    out[0] = t2 * ((t5 + t5) * t6);
+    let t7: f64 = if t4 != 0.0 { 0.0 } else { 1.0 };
+    let t8 = t3 * t7;
+    out[1] = t2 * ((t8 + t8) * t6);
+    let t9 = x[0] / 0.5 - x[0].abs();
+    let t10 = x[2] - (p[0] + p[1] / (0.5 + p[0] * p[0]));
+    let t11: f64 = if t9 < t10 { 1.0 } else { 0.0 };
+    let t12: f64 = if x[0] < 0.0 { 1.0 } else { 0.0 };
+    let t13: f64 = if 0.0 < x[0] { 1.0 } else { 0.0 };
+    let t14 = 2.0 + (t12 - t13);
+    let t15 = if t11 != 0.0 { 0.0 } else { t14 };
+    let t16 = if t10 > t9 { t10 } else { t9 };
+    let t17 = t16.cos();
+    out[2] = t15 * t17;
+    out[3] = t11 * t17;
 }
 /// `r18_hess`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 5]` (80 DAG nodes).
 #[allow(
@@ -2300,42 +2300,42 @@ pub fn r18_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
         x.len() == 3 && p.len() == 5 && out.len() == 5, "r18_hess: wrong slice lengths"
     );
-    let t0 = if p[0] > p[1] { p[0] } else { p[1] };
-    let t1 = (p[1] - p[0]) / (t0 * t0 + 0.5);
-    let t2 = if 1.0 > t1 { 1.0 } else { t1 };
-    let t3 = if x[1] > x[2] { x[1] } else { x[2] };
-    let t4 = (t3 * t3 + 0.25).sqrt();
-    let t5 = x[0] / 0.5 - x[0].abs();
-    let t6 = x[2] - (p[0] + p[1] / (0.5 + p[0] * p[0]));
-    let t7 = if t6 > t5 { t6 } else { t5 };
-    let t8: f64 = if t5 < t6 { 1.0 } else { 0.0 };
-    let t9: f64 = if 0.0 < x[0] { 1.0 } else { 0.0 };
-    let t10: f64 = if x[0] < 0.0 { 1.0 } else { 0.0 };
-    let t11 = t2 * p[2];
-    let t12 = 0.5 / t4;
-    let t13 = t11 * t12;
-    let t14: f64 = if x[2] < x[1] { 1.0 } else { 0.0 };
-    let t15: f64 = if t14 != 0.0 { 0.0 } else { 1.0 };
-    let t16 = t3 * t14;
-    let t17 = t3 * t15;
-    let t18 = 2.0 + (t10 - t9);
-    let t19 = if t8 != 0.0 { 0.0 } else { t18 };
-    let t20 = -t7.sin();
-    let t21 = p[4] * (t19 * t20);
-    let t22 = p[4] * (t8 * t20);
-    out[1] = if t8 != 0.0 { t21 } else { 0.0 };
-    let t23 = if t8 != 0.0 { t22 } else { 0.0 };
-    let t24 = if t8 != 0.0 { 0.0 } else { t21 };
-    out[0] = (t9 - t10) * -t24 + 2.0 * t24;
-    let t25 = -(t12 / t4);
-    let t26 = t13 * t14 + t3 * (t11 * (t12 * (t16 + t16) * t25));
-    let t27 = t13 * t15 + t3 * (t11 * (t12 * (t17 + t17) * t25));
-    let t28 = t26 + t26;
-    let t29 = t27 + t27;
-    out[2] = if t14 != 0.0 { t28 } else { 0.0 };
-    out[3] = if t14 != 0.0 { 0.0 } else { t28 };
-    let t30 = if t14 != 0.0 { 0.0 } else { t29 };
-    out[4] = t23 + t30;
+    let t0: f64 = if 0.0 < x[0] { 1.0 } else { 0.0 };
+    let t1: f64 = if x[0] < 0.0 { 1.0 } else { 0.0 };
+    let t2 = x[0] / 0.5 - x[0].abs();
+    let t3 = x[2] - (p[0] + p[1] / (0.5 + p[0] * p[0]));
+    let t4: f64 = if t2 < t3 { 1.0 } else { 0.0 };
+    let t5 = 2.0 + (t1 - t0);
+    let t6 = if t4 != 0.0 { 0.0 } else { t5 };
+    let t7 = if t3 > t2 { t3 } else { t2 };
+    let t8 = -t7.sin();
+    let t9 = p[4] * (t6 * t8);
+    let t10 = if t4 != 0.0 { 0.0 } else { t9 };
+    out[0] = (t0 - t1) * -t10 + 2.0 * t10;
+    out[1] = if t4 != 0.0 { t9 } else { 0.0 };
+    let t11: f64 = if x[2] < x[1] { 1.0 } else { 0.0 };
+    let t12 = if p[0] > p[1] { p[0] } else { p[1] };
+    let t13 = (p[1] - p[0]) / (t12 * t12 + 0.5);
+    let t14 = if 1.0 > t13 { 1.0 } else { t13 };
+    let t15 = t14 * p[2];
+    let t16 = if x[1] > x[2] { x[1] } else { x[2] };
+    let t17 = (t16 * t16 + 0.25).sqrt();
+    let t18 = 0.5 / t17;
+    let t19 = t15 * t18;
+    let t20 = t16 * t11;
+    let t21 = -(t18 / t17);
+    let t22 = t19 * t11 + t16 * (t15 * (t18 * (t20 + t20) * t21));
+    let t23 = t22 + t22;
+    out[2] = if t11 != 0.0 { t23 } else { 0.0 };
+    out[3] = if t11 != 0.0 { 0.0 } else { t23 };
+    let t24 = p[4] * (t4 * t8);
+    let t25 = if t4 != 0.0 { t24 } else { 0.0 };
+    let t26: f64 = if t11 != 0.0 { 0.0 } else { 1.0 };
+    let t27 = t16 * t26;
+    let t28 = t19 * t26 + t16 * (t15 * (t18 * (t27 + t27) * t21));
+    let t29 = t28 + t28;
+    let t30 = if t11 != 0.0 { 0.0 } else { t29 };
+    out[4] = t25 + t30;
 }
 /// `r19_f`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (45 DAG nodes).
 #[allow(
@@ -2389,13 +2389,13 @@ pub fn r19_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
         x.len() == 3 && p.len() == 2 && out.len() == 2, "r19_jac: wrong slice lengths"
     );
     let t0 = -x[1];
-    let t1 = -x[0];
-    let t2 = if t1 != 0.0 { p[0] } else { x[2] };
-    let t3: f64 = if t1 != 0.0 { 0.0 } else { 1.0 };
-    let t4 = t2 * t3;
-    out[1] = (t4 + t4) * (0.5 / (0.25 + t2 * t2).sqrt());
-    let t5: f64 = if t0 < 0.5 { -1.0 } else { 0.0 };
-    out[0] = -t5;
+    let t1: f64 = if t0 < 0.5 { -1.0 } else { 0.0 };
+    out[0] = -t1;
+    let t2 = -x[0];
+    let t3 = if t2 != 0.0 { p[0] } else { x[2] };
+    let t4: f64 = if t2 != 0.0 { 0.0 } else { 1.0 };
+    let t5 = t3 * t4;
+    out[1] = (t5 + t5) * (0.5 / (0.25 + t3 * t3).sqrt());
 }
 /// `r19_hess`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 1]` (28 DAG nodes).
 #[allow(
@@ -2519,18 +2519,18 @@ pub fn r21_f(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
         x.len() == 3 && p.len() == 2 && out.len() == 3, "r21_f: wrong slice lengths"
     );
-    let t0 = -p[0];
-    let t1 = (p[0] * p[0]).sin();
-    let t2 = if x[1] < 2.0 { x[1] } else { 2.0 };
-    let t3 = (p[0] * 1.2286246607441251 / (t2 * t2 + 0.5)).cos();
-    let t4 = x[0].sin().exp();
-    let t5 = x[1] + p[0];
-    let t6: f64 = if t4 < t5 { 1.0 } else { 0.0 };
-    let t7 = (t6 * t6 + 0.25).sqrt();
-    out[0] = if t1 != 0.0 { t3 } else { t7 };
-    let t8: f64 = if p[1] < x[2] { 1.0 } else { 0.0 };
-    let t9 = -t8;
-    let t10: f64 = if t9 < t0 { 1.0 } else { 0.0 };
+    let t0 = (p[0] * p[0]).sin();
+    let t1 = if x[1] < 2.0 { x[1] } else { 2.0 };
+    let t2 = (p[0] * 1.2286246607441251 / (t1 * t1 + 0.5)).cos();
+    let t3 = x[0].sin().exp();
+    let t4 = x[1] + p[0];
+    let t5: f64 = if t3 < t4 { 1.0 } else { 0.0 };
+    let t6 = (t5 * t5 + 0.25).sqrt();
+    out[0] = if t0 != 0.0 { t2 } else { t6 };
+    let t7: f64 = if p[1] < x[2] { 1.0 } else { 0.0 };
+    let t8 = -t7;
+    let t9 = -p[0];
+    let t10: f64 = if t8 < t9 { 1.0 } else { 0.0 };
     let t11 = p[0].sin();
     let t12: f64 = if t11 <= 0.0 { 1.0 } else { 0.0 };
     out[1] = t10 * t12.abs();
@@ -2558,28 +2558,28 @@ pub fn r21_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     );
     let t0 = (p[0] * p[0]).sin();
     let t1 = if x[1] < 2.0 { x[1] } else { 2.0 };
-    let t2 = t1 * t1 + 0.5;
-    let t3 = p[0] * 1.2286246607441251 / t2;
-    let t4 = x[0].abs();
-    let t5 = t4 + 2.49046770216742;
-    let t6 = if x[0] > x[2] { x[0] } else { x[2] };
-    let t7 = t5.abs() + (t6 - t4);
-    let t8 = p[0].cos();
-    let t9: f64 = if x[2] < t8 { 1.0 } else { 0.0 };
-    let t10: f64 = if x[1] < 2.0 { 1.0 } else { 0.0 };
-    let t11 = t1 * t10;
-    let t12 = (t11 + t11) * -(t3 / t2) * -t3.sin();
-    out[0] = if t0 != 0.0 { t12 } else { 0.0 };
-    let t13: f64 = if 0.0 < x[0] { 1.0 } else { 0.0 };
-    let t14: f64 = if x[0] < 0.0 { 1.0 } else { 0.0 };
-    let t15: f64 = if 0.0 < t5 { 1.0 } else { 0.0 };
-    let t16: f64 = if t5 < 0.0 { 1.0 } else { 0.0 };
-    let t17: f64 = if x[2] < x[0] { 1.0 } else { 0.0 };
-    let t18: f64 = if t17 != 0.0 { 0.0 } else { 1.0 };
-    let t19 = (t13 - t14) * (t15 - t16) + (t17 + (t14 - t13));
-    let t20: f64 = if t9 < t7 { 1.0 } else { 0.0 };
-    out[1] = if t20 != 0.0 { 0.0 } else { t19 };
-    out[2] = if t20 != 0.0 { 0.0 } else { t18 };
+    let t2: f64 = if x[1] < 2.0 { 1.0 } else { 0.0 };
+    let t3 = t1 * t2;
+    let t4 = t1 * t1 + 0.5;
+    let t5 = p[0] * 1.2286246607441251 / t4;
+    let t6 = (t3 + t3) * -(t5 / t4) * -t5.sin();
+    out[0] = if t0 != 0.0 { t6 } else { 0.0 };
+    let t7 = p[0].cos();
+    let t8: f64 = if x[2] < t7 { 1.0 } else { 0.0 };
+    let t9 = x[0].abs();
+    let t10 = t9 + 2.49046770216742;
+    let t11 = if x[0] > x[2] { x[0] } else { x[2] };
+    let t12 = t10.abs() + (t11 - t9);
+    let t13: f64 = if t8 < t12 { 1.0 } else { 0.0 };
+    let t14: f64 = if 0.0 < x[0] { 1.0 } else { 0.0 };
+    let t15: f64 = if x[0] < 0.0 { 1.0 } else { 0.0 };
+    let t16: f64 = if 0.0 < t10 { 1.0 } else { 0.0 };
+    let t17: f64 = if t10 < 0.0 { 1.0 } else { 0.0 };
+    let t18: f64 = if x[2] < x[0] { 1.0 } else { 0.0 };
+    let t19 = (t14 - t15) * (t16 - t17) + (t18 + (t15 - t14));
+    out[1] = if t13 != 0.0 { 0.0 } else { t19 };
+    let t20: f64 = if t18 != 0.0 { 0.0 } else { 1.0 };
+    out[2] = if t13 != 0.0 { 0.0 } else { t20 };
 }
 /// `r21_hess`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 1]` (45 DAG nodes).
 #[allow(
@@ -2596,23 +2596,23 @@ pub fn r21_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
         x.len() == 3 && p.len() == 5 && out.len() == 1, "r21_hess: wrong slice lengths"
     );
-    let t0 = (p[0] * p[0]).sin();
-    let t1 = if x[1] < 2.0 { x[1] } else { 2.0 };
-    let t2 = t1 * t1 + 0.5;
-    let t3 = p[0] * 1.2286246607441251 / t2;
-    let t4 = if t0 != 0.0 { p[2] } else { 0.0 };
-    let t5 = t4 * -t3.sin();
-    let t6 = t3 / t2;
-    let t7 = -t6;
-    let t8: f64 = if x[1] < 2.0 { 1.0 } else { 0.0 };
-    let t9 = t1 * t8;
+    let t0: f64 = if x[1] < 2.0 { 1.0 } else { 0.0 };
+    let t1 = (p[0] * p[0]).sin();
+    let t2 = if t1 != 0.0 { p[2] } else { 0.0 };
+    let t3 = if x[1] < 2.0 { x[1] } else { 2.0 };
+    let t4 = t3 * t3 + 0.5;
+    let t5 = p[0] * 1.2286246607441251 / t4;
+    let t6 = t2 * -t5.sin();
+    let t7 = t5 / t4;
+    let t8 = -t7;
+    let t9 = t3 * t0;
     let t10 = t9 + t9;
-    let t11 = t7 * t10;
-    let t12 = -(1.0 / t2 * t11 + t10 * -(t6 / t2));
-    let t13 = t7 * (t4 * -(t3.cos() * t11)) + t5 * t12;
-    let t14 = t5 * t7 * t8 + t1 * t13;
+    let t11 = t8 * t10;
+    let t12 = -(1.0 / t4 * t11 + t10 * -(t7 / t4));
+    let t13 = t8 * (t2 * -(t5.cos() * t11)) + t6 * t12;
+    let t14 = t6 * t8 * t0 + t3 * t13;
     let t15 = t14 + t14;
-    out[0] = if t8 != 0.0 { t15 } else { 0.0 };
+    out[0] = if t0 != 0.0 { t15 } else { 0.0 };
 }
 /// `r22_f`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (36 DAG nodes).
 #[allow(
@@ -2660,30 +2660,30 @@ pub fn r22_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
         x.len() == 3 && p.len() == 2 && out.len() == 4, "r22_jac: wrong slice lengths"
     );
-    let t0: f64 = if p[0] < x[2] { 1.0 } else { 0.0 };
-    let t1 = if 2.0 < t0 { 2.0 } else { t0 };
-    let t2 = p[0] + p[0];
-    let t3 = (t2 * t2 + 0.25).sqrt();
-    let t4 = p[1] - x[2];
-    let t5 = if x[0] < t4 { x[0] } else { t4 };
-    let t6 = -t5;
-    let t7 = if t6 < t3 { t6 } else { t3 };
     out[0] = x[0].sin().exp() * x[0].cos();
-    let t8: f64 = if 0.0 < x[1] { 1.0 } else { 0.0 };
-    let t9: f64 = if x[1] < 0.0 { 1.0 } else { 0.0 };
-    out[1] = (t9 - t8) * (t1.sin() - x[1].abs()).cos();
-    let t10: f64 = if x[0] < t4 { 1.0 } else { 0.0 };
-    let t11: f64 = if t10 != 0.0 { 0.0 } else { -1.0 };
-    let t12 = -t10;
-    let t13 = -t11;
-    let t14: f64 = if t6 < t3 { 1.0 } else { 0.0 };
-    let t15 = if t14 != 0.0 { t12 } else { 0.0 };
-    let t16 = if t14 != 0.0 { t13 } else { 0.0 };
-    let t17 = t7 * t15;
-    let t18 = t7 * t16;
-    let t19 = 0.5 / (0.25 + t7 * t7).sqrt();
-    out[2] = (t17 + t17) * t19;
-    out[3] = (t18 + t18) * t19;
+    let t0: f64 = if x[1] < 0.0 { 1.0 } else { 0.0 };
+    let t1: f64 = if 0.0 < x[1] { 1.0 } else { 0.0 };
+    let t2: f64 = if p[0] < x[2] { 1.0 } else { 0.0 };
+    let t3 = if 2.0 < t2 { 2.0 } else { t2 };
+    out[1] = (t0 - t1) * (t3.sin() - x[1].abs()).cos();
+    let t4 = p[0] + p[0];
+    let t5 = (t4 * t4 + 0.25).sqrt();
+    let t6 = p[1] - x[2];
+    let t7 = if x[0] < t6 { x[0] } else { t6 };
+    let t8 = -t7;
+    let t9 = if t8 < t5 { t8 } else { t5 };
+    let t10: f64 = if t8 < t5 { 1.0 } else { 0.0 };
+    let t11: f64 = if x[0] < t6 { 1.0 } else { 0.0 };
+    let t12 = -t11;
+    let t13 = if t10 != 0.0 { t12 } else { 0.0 };
+    let t14 = t9 * t13;
+    let t15 = 0.5 / (0.25 + t9 * t9).sqrt();
+    out[2] = (t14 + t14) * t15;
+    let t16: f64 = if t11 != 0.0 { 0.0 } else { -1.0 };
+    let t17 = -t16;
+    let t18 = if t10 != 0.0 { t17 } else { 0.0 };
+    let t19 = t9 * t18;
+    out[3] = (t19 + t19) * t15;
 }
 /// `r22_hess`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 4]` (88 DAG nodes).
 #[allow(
@@ -2700,49 +2700,49 @@ pub fn r22_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
         x.len() == 3 && p.len() == 5 && out.len() == 4, "r22_hess: wrong slice lengths"
     );
-    let t0 = x[0].sin();
-    let t1 = t0.exp();
-    let t2 = x[0].cos();
-    let t3: f64 = if p[0] < x[2] { 1.0 } else { 0.0 };
-    let t4 = if 2.0 < t3 { 2.0 } else { t3 };
-    let t5 = p[0] + p[0];
-    let t6 = (t5 * t5 + 0.25).sqrt();
-    let t7 = p[1] - x[2];
-    let t8 = if x[0] < t7 { x[0] } else { t7 };
-    let t9 = -t8;
-    let t10 = if t9 < t6 { t9 } else { t6 };
-    let t11 = (0.25 + t10 * t10).sqrt();
-    let t12 = 0.5 / t11;
-    let t13 = p[4] * t12;
-    let t14: f64 = if t9 < t6 { 1.0 } else { 0.0 };
-    let t15: f64 = if x[0] < t7 { 1.0 } else { 0.0 };
-    let t16: f64 = if 0.0 < x[1] { 1.0 } else { 0.0 };
-    let t17: f64 = if x[1] < 0.0 { 1.0 } else { 0.0 };
-    let t18: f64 = if t15 != 0.0 { 0.0 } else { -1.0 };
-    let t19 = -t15;
-    let t20 = -t18;
-    let t21 = if t14 != 0.0 { t19 } else { 0.0 };
-    let t22 = if t14 != 0.0 { t20 } else { 0.0 };
-    let t23 = t10 * t21;
-    let t24 = t10 * t22;
-    let t25 = -(t12 / t11);
-    let t26 = t13 * t21 + t10 * (p[4] * (t12 * (t23 + t23) * t25));
-    let t27 = t13 * t22 + t10 * (p[4] * (t12 * (t24 + t24) * t25));
-    let t28 = t26 + t26;
-    let t29 = t27 + t27;
-    let t30 = if t14 != 0.0 { t28 } else { 0.0 };
-    let t31 = if t14 != 0.0 { t29 } else { 0.0 };
-    let t32 = -t30;
-    let t33 = -t31;
-    let t34 = if t15 != 0.0 { t32 } else { 0.0 };
-    let t35 = if t15 != 0.0 { 0.0 } else { t32 };
-    let t36 = if t15 != 0.0 { 0.0 } else { t33 };
-    out[1] = -t35;
-    out[3] = -t36;
-    let t37 = (t17 - t16) * -(t4.sin() - x[1].abs()).sin();
-    out[2] = (t16 - t17) * -(p[3] * t37);
-    let t38 = t1 * p[2] * -t0 + t2 * (p[2] * (t1 * t2));
-    out[0] = t34 + t38;
+    let t0 = p[1] - x[2];
+    let t1: f64 = if x[0] < t0 { 1.0 } else { 0.0 };
+    let t2 = if x[0] < t0 { x[0] } else { t0 };
+    let t3 = -t2;
+    let t4 = p[0] + p[0];
+    let t5 = (t4 * t4 + 0.25).sqrt();
+    let t6: f64 = if t3 < t5 { 1.0 } else { 0.0 };
+    let t7 = if t3 < t5 { t3 } else { t5 };
+    let t8 = (0.25 + t7 * t7).sqrt();
+    let t9 = 0.5 / t8;
+    let t10 = p[4] * t9;
+    let t11 = -t1;
+    let t12 = if t6 != 0.0 { t11 } else { 0.0 };
+    let t13 = t7 * t12;
+    let t14 = -(t9 / t8);
+    let t15 = t10 * t12 + t7 * (p[4] * (t9 * (t13 + t13) * t14));
+    let t16 = t15 + t15;
+    let t17 = if t6 != 0.0 { t16 } else { 0.0 };
+    let t18 = -t17;
+    let t19 = if t1 != 0.0 { t18 } else { 0.0 };
+    let t20 = x[0].sin();
+    let t21 = t20.exp();
+    let t22 = x[0].cos();
+    let t23 = t21 * p[2] * -t20 + t22 * (p[2] * (t21 * t22));
+    out[0] = t19 + t23;
+    let t24 = if t1 != 0.0 { 0.0 } else { t18 };
+    out[1] = -t24;
+    let t25: f64 = if 0.0 < x[1] { 1.0 } else { 0.0 };
+    let t26: f64 = if x[1] < 0.0 { 1.0 } else { 0.0 };
+    let t27: f64 = if p[0] < x[2] { 1.0 } else { 0.0 };
+    let t28 = if 2.0 < t27 { 2.0 } else { t27 };
+    let t29 = (t26 - t25) * -(t28.sin() - x[1].abs()).sin();
+    out[2] = (t25 - t26) * -(p[3] * t29);
+    let t30: f64 = if t1 != 0.0 { 0.0 } else { -1.0 };
+    let t31 = -t30;
+    let t32 = if t6 != 0.0 { t31 } else { 0.0 };
+    let t33 = t7 * t32;
+    let t34 = t10 * t32 + t7 * (p[4] * (t9 * (t33 + t33) * t14));
+    let t35 = t34 + t34;
+    let t36 = if t6 != 0.0 { t35 } else { 0.0 };
+    let t37 = -t36;
+    let t38 = if t1 != 0.0 { 0.0 } else { t37 };
+    out[3] = -t38;
 }
 /// `r23_f`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (48 DAG nodes).
 #[allow(
@@ -2795,40 +2795,40 @@ pub fn r23_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
         x.len() == 3 && p.len() == 2 && out.len() == 4, "r23_jac: wrong slice lengths"
     );
-    let t0 = p[0].sin();
-    let t1 = x[1].cos();
-    let t2 = x[0] * x[0];
-    let t3 = (t2 + 0.25).sqrt();
-    let t4 = if p[1] > t3 { p[1] } else { t3 };
-    let t5 = if t4 < t1 { t4 } else { t1 };
-    let t6 = 0.5 + t5 * t5;
-    let t7 = (x[1] + x[2]).cos();
-    let t8 = -x[2];
-    let t9 = x[1] / (0.5 + t2);
-    let t10 = if t0 != 0.0 { t8 } else { t9 };
-    let t11: f64 = if t7 <= t10 { 1.0 } else { 0.0 };
-    let t12 = 0.5 + x[1] * x[1];
-    let t13 = x[2] / t12;
-    let t14 = if t13 < x[2] { t13 } else { x[2] };
-    let t15 = -x[1].sin();
-    let t16 = (x[0] + x[0]) * (0.5 / t3);
-    let t17 = if t3 < p[1] { 0.0 } else { t16 };
-    let t18: f64 = if t4 < t1 { 1.0 } else { 0.0 };
-    let t19 = if t18 != 0.0 { t17 } else { 0.0 };
-    let t20 = if t18 != 0.0 { 0.0 } else { t15 };
-    let t21 = t5 * t19;
-    let t22 = t5 * t20;
-    let t23 = -(t0 / t6 / t6);
-    out[0] = (t21 + t21) * t23;
-    out[1] = (t22 + t22) * t23;
-    let t24 = 1.0 / t12;
-    let t25 = (x[1] + x[1]) * -(t13 / t12);
-    let t26: f64 = if t13 < x[2] { 1.0 } else { 0.0 };
-    let t27 = if t26 != 0.0 { t25 } else { 0.0 };
-    let t28 = if t26 != 0.0 { t24 } else { 1.0 };
-    let t29 = -(x[2] * t14).sin();
-    out[2] = t11 * (x[2] * t27 * t29);
-    out[3] = t11 * ((t14 + x[2] * t28) * t29);
+    let t0 = x[1].cos();
+    let t1 = x[0] * x[0];
+    let t2 = (t1 + 0.25).sqrt();
+    let t3 = if p[1] > t2 { p[1] } else { t2 };
+    let t4 = if t3 < t0 { t3 } else { t0 };
+    let t5: f64 = if t3 < t0 { 1.0 } else { 0.0 };
+    let t6 = (x[0] + x[0]) * (0.5 / t2);
+    let t7 = if t2 < p[1] { 0.0 } else { t6 };
+    let t8 = if t5 != 0.0 { t7 } else { 0.0 };
+    let t9 = t4 * t8;
+    let t10 = p[0].sin();
+    let t11 = 0.5 + t4 * t4;
+    let t12 = -(t10 / t11 / t11);
+    out[0] = (t9 + t9) * t12;
+    let t13 = -x[1].sin();
+    let t14 = if t5 != 0.0 { 0.0 } else { t13 };
+    let t15 = t4 * t14;
+    out[1] = (t15 + t15) * t12;
+    let t16 = (x[1] + x[2]).cos();
+    let t17 = -x[2];
+    let t18 = x[1] / (0.5 + t1);
+    let t19 = if t10 != 0.0 { t17 } else { t18 };
+    let t20: f64 = if t16 <= t19 { 1.0 } else { 0.0 };
+    let t21 = 0.5 + x[1] * x[1];
+    let t22 = x[2] / t21;
+    let t23: f64 = if t22 < x[2] { 1.0 } else { 0.0 };
+    let t24 = (x[1] + x[1]) * -(t22 / t21);
+    let t25 = if t23 != 0.0 { t24 } else { 0.0 };
+    let t26 = if t22 < x[2] { t22 } else { x[2] };
+    let t27 = -(x[2] * t26).sin();
+    out[2] = t20 * (x[2] * t25 * t27);
+    let t28 = 1.0 / t21;
+    let t29 = if t23 != 0.0 { t28 } else { 1.0 };
+    out[3] = t20 * ((t26 + x[2] * t29) * t27);
 }
 /// `r23_hess`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 5]` (159 DAG nodes).
 #[allow(
@@ -2845,84 +2845,84 @@ pub fn r23_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
         x.len() == 3 && p.len() == 5 && out.len() == 5, "r23_hess: wrong slice lengths"
     );
-    let t0 = p[0].sin();
-    let t1 = x[1].cos();
-    let t2 = x[0] * x[0];
-    let t3 = (t2 + 0.25).sqrt();
-    let t4 = if p[1] > t3 { p[1] } else { t3 };
-    let t5 = if t4 < t1 { t4 } else { t1 };
-    let t6 = 0.5 + t5 * t5;
-    let t7 = (x[1] + x[2]).cos();
-    let t8 = -x[2];
-    let t9 = x[1] / (0.5 + t2);
-    let t10 = if t0 != 0.0 { t8 } else { t9 };
-    let t11: f64 = if t7 <= t10 { 1.0 } else { 0.0 };
-    let t12 = 0.5 + x[1] * x[1];
-    let t13 = x[2] / t12;
-    let t14 = if t13 < x[2] { t13 } else { x[2] };
-    let t15 = x[2] * t14;
-    let t16 = t15.cos();
-    let t17 = t11 * p[4];
-    let t18 = t17 * -t15.sin();
-    let t19 = x[2] * t18;
-    let t20: f64 = if t13 < x[2] { 1.0 } else { 0.0 };
-    let t21 = if t20 != 0.0 { t19 } else { 0.0 };
-    let t22 = 1.0 / t12;
-    let t23 = t13 / t12;
-    let t24 = -t23;
-    let t25 = 1.0 / t6;
-    let t26 = t0 / t6 / t6;
-    let t27 = -t26;
-    let t28 = p[3] * t27;
-    let t29 = t5 * t28;
-    let t30 = t29 + t29;
-    let t31: f64 = if t4 < t1 { 1.0 } else { 0.0 };
-    let t32 = if t31 != 0.0 { t30 } else { 0.0 };
-    let t33 = if t31 != 0.0 { 0.0 } else { t30 };
-    let t34: f64 = if t3 < p[1] { 1.0 } else { 0.0 };
-    let t35 = if t34 != 0.0 { 0.0 } else { t32 };
-    let t36 = 0.5 / t3;
-    let t37 = -x[1].sin();
-    let t38 = t36 * (x[0] + x[0]);
-    let t39 = if t34 != 0.0 { 0.0 } else { t38 };
-    let t40 = if t31 != 0.0 { t39 } else { 0.0 };
-    let t41 = if t31 != 0.0 { 0.0 } else { t37 };
-    let t42 = t5 * t40;
-    let t43 = t5 * t41;
-    let t44 = t42 + t42;
-    let t45 = t43 + t43;
-    let t46 = x[1] + x[1];
-    let t47 = t24 * t46;
-    let t48 = if t20 != 0.0 { t47 } else { 0.0 };
-    let t49 = if t20 != 0.0 { t22 } else { 1.0 };
-    let t50 = t17 * -(t16 * (x[2] * t48));
-    let t51 = t17 * -(t16 * (t14 + x[2] * t49));
-    let t52 = x[2] * t50;
-    let t53 = t18 + x[2] * t51;
-    let t54 = if t20 != 0.0 { t52 } else { 0.0 };
-    let t55 = if t20 != 0.0 { t53 } else { 0.0 };
-    let t56 = if t20 != 0.0 { 0.0 } else { t52 };
-    let t57 = if t20 != 0.0 { 0.0 } else { t53 };
-    out[3] = t18 * t48 + t14 * t50 + t56 + (t22 * t54 + t21 * (t46 * -(t22 / t12)));
-    out[4] = t18 * t49 + t14 * t51 + t57 + t22 * t55;
-    let t58 = t21 * -(t22 * t47 + t46 * -(t23 / t12));
-    let t59 = t21 * t24 + x[1] * (t24 * t54 + t58);
-    let t60 = -(t26 / t6);
-    let t61 = t5 * (p[3] * -(t25 * (t27 * t44) + t44 * t60));
-    let t62 = t5 * (p[3] * -(t25 * (t27 * t45) + t45 * t60));
-    let t63 = t28 * t40 + t61;
-    let t64 = t28 * t41 + t62;
-    let t65 = t63 + t63;
-    let t66 = t64 + t64;
-    let t67 = if t31 != 0.0 { t65 } else { 0.0 };
-    let t68 = if t31 != 0.0 { 0.0 } else { t65 };
-    let t69 = if t31 != 0.0 { 0.0 } else { t66 };
-    let t70 = if t34 != 0.0 { 0.0 } else { t67 };
-    let t71 = x[0] * (t36 * t70 + t35 * (t38 * -(t36 / t3)));
-    let t72 = t35 * t36 + t71;
-    out[0] = t72 + t72;
-    out[1] = t37 * t68;
-    out[2] = t59 + t59 + (t37 * t69 + t33 * -t1);
+    let t0 = x[0] * x[0];
+    let t1 = (t0 + 0.25).sqrt();
+    let t2: f64 = if t1 < p[1] { 1.0 } else { 0.0 };
+    let t3 = if p[1] > t1 { p[1] } else { t1 };
+    let t4 = x[1].cos();
+    let t5: f64 = if t3 < t4 { 1.0 } else { 0.0 };
+    let t6 = if t3 < t4 { t3 } else { t4 };
+    let t7 = p[0].sin();
+    let t8 = 0.5 + t6 * t6;
+    let t9 = t7 / t8 / t8;
+    let t10 = -t9;
+    let t11 = p[3] * t10;
+    let t12 = t6 * t11;
+    let t13 = t12 + t12;
+    let t14 = if t5 != 0.0 { t13 } else { 0.0 };
+    let t15 = if t2 != 0.0 { 0.0 } else { t14 };
+    let t16 = 0.5 / t1;
+    let t17 = t16 * (x[0] + x[0]);
+    let t18 = if t2 != 0.0 { 0.0 } else { t17 };
+    let t19 = if t5 != 0.0 { t18 } else { 0.0 };
+    let t20 = 1.0 / t8;
+    let t21 = t6 * t19;
+    let t22 = t21 + t21;
+    let t23 = -(t9 / t8);
+    let t24 = t6 * (p[3] * -(t20 * (t10 * t22) + t22 * t23));
+    let t25 = t11 * t19 + t24;
+    let t26 = t25 + t25;
+    let t27 = if t5 != 0.0 { t26 } else { 0.0 };
+    let t28 = if t2 != 0.0 { 0.0 } else { t27 };
+    let t29 = x[0] * (t16 * t28 + t15 * (t17 * -(t16 / t1)));
+    let t30 = t15 * t16 + t29;
+    out[0] = t30 + t30;
+    let t31 = -x[1].sin();
+    let t32 = if t5 != 0.0 { 0.0 } else { t26 };
+    out[1] = t31 * t32;
+    let t33 = 0.5 + x[1] * x[1];
+    let t34 = x[2] / t33;
+    let t35: f64 = if t34 < x[2] { 1.0 } else { 0.0 };
+    let t36 = (x[1] + x[2]).cos();
+    let t37 = -x[2];
+    let t38 = x[1] / (0.5 + t0);
+    let t39 = if t7 != 0.0 { t37 } else { t38 };
+    let t40: f64 = if t36 <= t39 { 1.0 } else { 0.0 };
+    let t41 = t40 * p[4];
+    let t42 = if t34 < x[2] { t34 } else { x[2] };
+    let t43 = x[2] * t42;
+    let t44 = t41 * -t43.sin();
+    let t45 = x[2] * t44;
+    let t46 = if t35 != 0.0 { t45 } else { 0.0 };
+    let t47 = t34 / t33;
+    let t48 = -t47;
+    let t49 = t43.cos();
+    let t50 = x[1] + x[1];
+    let t51 = t48 * t50;
+    let t52 = if t35 != 0.0 { t51 } else { 0.0 };
+    let t53 = t41 * -(t49 * (x[2] * t52));
+    let t54 = x[2] * t53;
+    let t55 = if t35 != 0.0 { t54 } else { 0.0 };
+    let t56 = 1.0 / t33;
+    let t57 = t46 * -(t56 * t51 + t50 * -(t47 / t33));
+    let t58 = t46 * t48 + x[1] * (t48 * t55 + t57);
+    let t59 = if t5 != 0.0 { 0.0 } else { t31 };
+    let t60 = t6 * t59;
+    let t61 = t60 + t60;
+    let t62 = t6 * (p[3] * -(t20 * (t10 * t61) + t61 * t23));
+    let t63 = t11 * t59 + t62;
+    let t64 = t63 + t63;
+    let t65 = if t5 != 0.0 { 0.0 } else { t64 };
+    let t66 = if t5 != 0.0 { 0.0 } else { t13 };
+    out[2] = t58 + t58 + (t31 * t65 + t66 * -t4);
+    let t67 = if t35 != 0.0 { 0.0 } else { t54 };
+    out[3] = t44 * t52 + t42 * t53 + t67 + (t56 * t55 + t46 * (t50 * -(t56 / t33)));
+    let t68 = if t35 != 0.0 { t56 } else { 1.0 };
+    let t69 = t41 * -(t49 * (t42 + x[2] * t68));
+    let t70 = t44 + x[2] * t69;
+    let t71 = if t35 != 0.0 { 0.0 } else { t70 };
+    let t72 = if t35 != 0.0 { t70 } else { 0.0 };
+    out[4] = t44 * t68 + t42 * t69 + t71 + t56 * t72;
 }
 /// `unicycle`: `x: [f64; 40]`, `p: [f64; 10]` -> `out: [f64; 47]` (342 DAG nodes).
 #[allow(
@@ -3064,12 +3064,12 @@ pub fn unicycle(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[44] = x[27] * t74;
     out[45] = x[39].abs();
     let t75 = p[6] - x[24];
-    let t76 = p[7] - x[25];
-    let t77 = x[26].cos();
+    let t76 = x[26].cos();
+    let t77 = p[7] - x[25];
     let t78 = x[26].sin();
-    let t79 = t75 * t77 + t76 * t78;
-    let t80 = (t75 * t75 + t76 * t76).sqrt();
-    let t81 = (t75 * t78 - t76 * t77).abs();
+    let t79 = t75 * t76 + t77 * t78;
+    let t80 = (t75 * t75 + t77 * t77).sqrt();
+    let t81 = (t75 * t78 - t77 * t76).abs();
     let t82 = if t79 < 0.0 { t80 } else { t81 };
     out[46] = t82 - 0.5;
 }
@@ -3089,49 +3089,6 @@ pub fn unicycle_jac_g(x: &[f64], p: &[f64], out: &mut [f64]) {
         x.len() == 40 && p.len() == 10 && out.len() == 124,
         "unicycle_jac_g: wrong slice lengths"
     );
-    let t0 = x[3] * 0.25;
-    let t1 = x[2].cos();
-    let t2 = x[2].sin();
-    let t3 = x[7] * 0.25;
-    let t4 = x[6].cos();
-    let t5 = x[6].sin();
-    let t6 = x[11] * 0.25;
-    let t7 = x[10].cos();
-    let t8 = x[10].sin();
-    let t9 = x[15] * 0.25;
-    let t10 = x[14].cos();
-    let t11 = x[14].sin();
-    let t12 = x[19] * 0.25;
-    let t13 = x[18].cos();
-    let t14 = x[18].sin();
-    let t15 = x[23] * 0.25;
-    let t16 = x[22].cos();
-    let t17 = x[22].sin();
-    out[4] = -1.0;
-    out[8] = -1.0;
-    out[12] = -1.0;
-    out[15] = -1.0;
-    out[18] = -1.0;
-    out[22] = -1.0;
-    out[26] = -1.0;
-    out[29] = -1.0;
-    out[32] = -1.0;
-    out[36] = -1.0;
-    out[40] = -1.0;
-    out[43] = -1.0;
-    out[46] = -1.0;
-    out[50] = -1.0;
-    out[54] = -1.0;
-    out[57] = -1.0;
-    out[60] = -1.0;
-    out[64] = -1.0;
-    out[68] = -1.0;
-    out[71] = -1.0;
-    out[74] = -1.0;
-    out[78] = -1.0;
-    out[82] = -1.0;
-    out[85] = -1.0;
-    let t18 = if -1.0 > x[29] { -1.0 } else { x[29] };
     out[0] = 1.0;
     out[1] = 1.0;
     out[2] = 1.0;
@@ -3160,59 +3117,37 @@ pub fn unicycle_jac_g(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[81] = 1.0;
     out[83] = 1.0;
     out[86] = 1.0;
-    out[88] = if 1.0 < t18 { 1.0 } else { t18 };
-    let t19 = p[6] - x[4];
-    let t20 = p[7] - x[5];
-    let t21 = t4 * t19;
-    let t22 = t21 + t5 * t20;
-    let t23 = t5 * t19 - t4 * t20;
-    let t24: f64 = if t22 < 0.0 { 1.0 } else { 0.0 };
-    let t25 = if -1.0 > x[31] { -1.0 } else { x[31] };
-    out[94] = if 1.0 < t25 { 1.0 } else { t25 };
-    let t26 = p[6] - x[8];
-    let t27 = p[7] - x[9];
-    let t28 = t7 * t26;
-    let t29 = t28 + t8 * t27;
-    let t30 = t8 * t26 - t7 * t27;
-    let t31: f64 = if t29 < 0.0 { 1.0 } else { 0.0 };
-    let t32 = if -1.0 > x[33] { -1.0 } else { x[33] };
-    out[100] = if 1.0 < t32 { 1.0 } else { t32 };
-    let t33 = p[6] - x[12];
-    let t34 = p[7] - x[13];
-    let t35 = t10 * t33;
-    let t36 = t35 + t11 * t34;
-    let t37 = t11 * t33 - t10 * t34;
-    let t38: f64 = if t36 < 0.0 { 1.0 } else { 0.0 };
-    let t39 = if -1.0 > x[35] { -1.0 } else { x[35] };
-    out[106] = if 1.0 < t39 { 1.0 } else { t39 };
-    let t40 = p[6] - x[16];
-    let t41 = p[7] - x[17];
-    let t42 = t13 * t40;
-    let t43 = t42 + t14 * t41;
-    let t44 = t14 * t40 - t13 * t41;
-    let t45: f64 = if t43 < 0.0 { 1.0 } else { 0.0 };
-    let t46 = if -1.0 > x[37] { -1.0 } else { x[37] };
-    out[112] = if 1.0 < t46 { 1.0 } else { t46 };
-    let t47 = p[6] - x[20];
-    let t48 = p[7] - x[21];
-    let t49 = t16 * t47;
-    let t50 = t49 + t17 * t48;
-    let t51 = t17 * t47 - t16 * t48;
-    let t52: f64 = if t50 < 0.0 { 1.0 } else { 0.0 };
-    let t53 = if -1.0 > x[39] { -1.0 } else { x[39] };
-    out[118] = if 1.0 < t53 { 1.0 } else { t53 };
-    let t54 = p[6] - x[24];
-    let t55 = p[7] - x[25];
-    let t56 = x[26].cos();
-    let t57 = x[26].sin();
-    let t58 = t54 * t56;
-    let t59 = t58 + t55 * t57;
-    let t60 = t54 * t57 - t55 * t56;
-    let t61: f64 = if t59 < 0.0 { 1.0 } else { 0.0 };
-    out[5] = -(t0 * -t2);
-    out[6] = -(0.25 * t1);
-    out[9] = -(t0 * t1);
-    out[10] = -(0.25 * t2);
+    out[4] = -1.0;
+    out[8] = -1.0;
+    out[12] = -1.0;
+    out[15] = -1.0;
+    out[18] = -1.0;
+    out[22] = -1.0;
+    out[26] = -1.0;
+    out[29] = -1.0;
+    out[32] = -1.0;
+    out[36] = -1.0;
+    out[40] = -1.0;
+    out[43] = -1.0;
+    out[46] = -1.0;
+    out[50] = -1.0;
+    out[54] = -1.0;
+    out[57] = -1.0;
+    out[60] = -1.0;
+    out[64] = -1.0;
+    out[68] = -1.0;
+    out[71] = -1.0;
+    out[74] = -1.0;
+    out[78] = -1.0;
+    out[82] = -1.0;
+    out[85] = -1.0;
+    let t0 = x[3] * 0.25;
+    let t1 = x[2].sin();
+    out[5] = -(t0 * -t1);
+    let t2 = x[2].cos();
+    out[6] = -(0.25 * t2);
+    out[9] = -(t0 * t2);
+    out[10] = -(0.25 * t1);
     out[14] = -0.25;
     out[17] = -0.25;
     out[28] = -0.25;
@@ -3225,152 +3160,217 @@ pub fn unicycle_jac_g(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[73] = -0.25;
     out[84] = -0.25;
     out[87] = -0.25;
-    let t62 = -t5;
-    out[19] = -(t3 * t62);
-    out[20] = -(0.25 * t4);
-    out[23] = -(t3 * t4);
-    out[24] = -(0.25 * t5);
-    let t63 = -t8;
-    out[33] = -(t6 * t63);
-    out[34] = -(0.25 * t7);
-    out[37] = -(t6 * t7);
+    let t3 = x[7] * 0.25;
+    let t4 = x[6].sin();
+    let t5 = -t4;
+    out[19] = -(t3 * t5);
+    let t6 = x[6].cos();
+    out[20] = -(0.25 * t6);
+    out[23] = -(t3 * t6);
+    out[24] = -(0.25 * t4);
+    let t7 = x[11] * 0.25;
+    let t8 = x[10].sin();
+    let t9 = -t8;
+    out[33] = -(t7 * t9);
+    let t10 = x[10].cos();
+    out[34] = -(0.25 * t10);
+    out[37] = -(t7 * t10);
     out[38] = -(0.25 * t8);
-    let t64 = -t11;
-    out[47] = -(t9 * t64);
-    out[48] = -(0.25 * t10);
-    out[51] = -(t9 * t10);
-    out[52] = -(0.25 * t11);
-    let t65 = -t14;
-    out[61] = -(t12 * t65);
-    out[62] = -(0.25 * t13);
-    out[65] = -(t12 * t13);
-    out[66] = -(0.25 * t14);
-    let t66 = -t17;
-    out[75] = -(t15 * t66);
-    out[76] = -(0.25 * t16);
-    out[79] = -(t15 * t16);
-    out[80] = -(0.25 * t17);
-    let t67: f64 = if x[29] < -1.0 { 0.0 } else { 1.0 };
-    let t68 = if 1.0 < t18 { 0.0 } else { t67 };
-    out[89] = x[7] * t68;
-    let t69: f64 = if 0.0 < x[29] { 1.0 } else { 0.0 };
-    let t70: f64 = if x[29] < 0.0 { 1.0 } else { 0.0 };
-    out[90] = t69 - t70;
-    let t71 = x[4] - p[6];
-    let t72 = x[5] - p[7];
-    let t73 = 0.5 / (t19 * t19 + t20 * t20).sqrt();
-    let t74 = (t71 + t71) * t73;
-    let t75 = (t72 + t72) * t73;
-    let t76: f64 = if 0.0 < t23 { 1.0 } else { 0.0 };
-    let t77: f64 = if t23 < 0.0 { 1.0 } else { 0.0 };
-    let t78 = t76 - t77;
-    let t79 = t62 * t78;
-    let t80 = t4 * t78;
-    let t81 = (t21 - t20 * t62) * t78;
-    out[91] = if t24 != 0.0 { t74 } else { t79 };
-    out[92] = if t24 != 0.0 { t75 } else { t80 };
-    out[93] = if t24 != 0.0 { 0.0 } else { t81 };
-    let t82: f64 = if x[31] < -1.0 { 0.0 } else { 1.0 };
-    let t83 = if 1.0 < t25 { 0.0 } else { t82 };
-    out[95] = x[11] * t83;
-    let t84: f64 = if 0.0 < x[31] { 1.0 } else { 0.0 };
-    let t85: f64 = if x[31] < 0.0 { 1.0 } else { 0.0 };
-    out[96] = t84 - t85;
-    let t86 = x[8] - p[6];
-    let t87 = x[9] - p[7];
-    let t88 = 0.5 / (t26 * t26 + t27 * t27).sqrt();
-    let t89 = (t86 + t86) * t88;
-    let t90 = (t87 + t87) * t88;
-    let t91: f64 = if 0.0 < t30 { 1.0 } else { 0.0 };
-    let t92: f64 = if t30 < 0.0 { 1.0 } else { 0.0 };
-    let t93 = t91 - t92;
-    let t94 = t63 * t93;
-    let t95 = t7 * t93;
-    let t96 = (t28 - t27 * t63) * t93;
-    out[97] = if t31 != 0.0 { t89 } else { t94 };
-    out[98] = if t31 != 0.0 { t90 } else { t95 };
-    out[99] = if t31 != 0.0 { 0.0 } else { t96 };
-    let t97: f64 = if x[33] < -1.0 { 0.0 } else { 1.0 };
-    let t98 = if 1.0 < t32 { 0.0 } else { t97 };
-    out[101] = x[15] * t98;
-    let t99: f64 = if 0.0 < x[33] { 1.0 } else { 0.0 };
-    let t100: f64 = if x[33] < 0.0 { 1.0 } else { 0.0 };
-    out[102] = t99 - t100;
-    let t101 = x[12] - p[6];
-    let t102 = x[13] - p[7];
-    let t103 = 0.5 / (t33 * t33 + t34 * t34).sqrt();
-    let t104 = (t101 + t101) * t103;
-    let t105 = (t102 + t102) * t103;
-    let t106: f64 = if 0.0 < t37 { 1.0 } else { 0.0 };
-    let t107: f64 = if t37 < 0.0 { 1.0 } else { 0.0 };
-    let t108 = t106 - t107;
-    let t109 = t64 * t108;
-    let t110 = t10 * t108;
-    let t111 = (t35 - t34 * t64) * t108;
-    out[103] = if t38 != 0.0 { t104 } else { t109 };
-    out[104] = if t38 != 0.0 { t105 } else { t110 };
-    out[105] = if t38 != 0.0 { 0.0 } else { t111 };
-    let t112: f64 = if x[35] < -1.0 { 0.0 } else { 1.0 };
-    let t113 = if 1.0 < t39 { 0.0 } else { t112 };
-    out[107] = x[19] * t113;
-    let t114: f64 = if 0.0 < x[35] { 1.0 } else { 0.0 };
-    let t115: f64 = if x[35] < 0.0 { 1.0 } else { 0.0 };
-    out[108] = t114 - t115;
-    let t116 = x[16] - p[6];
-    let t117 = x[17] - p[7];
-    let t118 = 0.5 / (t40 * t40 + t41 * t41).sqrt();
-    let t119 = (t116 + t116) * t118;
-    let t120 = (t117 + t117) * t118;
-    let t121: f64 = if 0.0 < t44 { 1.0 } else { 0.0 };
-    let t122: f64 = if t44 < 0.0 { 1.0 } else { 0.0 };
-    let t123 = t121 - t122;
-    let t124 = t65 * t123;
-    let t125 = t13 * t123;
-    let t126 = (t42 - t41 * t65) * t123;
-    out[109] = if t45 != 0.0 { t119 } else { t124 };
-    out[110] = if t45 != 0.0 { t120 } else { t125 };
-    out[111] = if t45 != 0.0 { 0.0 } else { t126 };
-    let t127: f64 = if x[37] < -1.0 { 0.0 } else { 1.0 };
-    let t128 = if 1.0 < t46 { 0.0 } else { t127 };
-    out[113] = x[23] * t128;
-    let t129: f64 = if 0.0 < x[37] { 1.0 } else { 0.0 };
-    let t130: f64 = if x[37] < 0.0 { 1.0 } else { 0.0 };
-    out[114] = t129 - t130;
-    let t131 = x[20] - p[6];
-    let t132 = x[21] - p[7];
-    let t133 = 0.5 / (t47 * t47 + t48 * t48).sqrt();
-    let t134 = (t131 + t131) * t133;
-    let t135 = (t132 + t132) * t133;
-    let t136: f64 = if 0.0 < t51 { 1.0 } else { 0.0 };
-    let t137: f64 = if t51 < 0.0 { 1.0 } else { 0.0 };
-    let t138 = t136 - t137;
-    let t139 = t66 * t138;
-    let t140 = t16 * t138;
-    let t141 = (t49 - t48 * t66) * t138;
-    out[115] = if t52 != 0.0 { t134 } else { t139 };
-    out[116] = if t52 != 0.0 { t135 } else { t140 };
-    out[117] = if t52 != 0.0 { 0.0 } else { t141 };
-    let t142: f64 = if x[39] < -1.0 { 0.0 } else { 1.0 };
-    let t143 = if 1.0 < t53 { 0.0 } else { t142 };
-    out[119] = x[27] * t143;
-    let t144: f64 = if 0.0 < x[39] { 1.0 } else { 0.0 };
-    let t145: f64 = if x[39] < 0.0 { 1.0 } else { 0.0 };
-    out[120] = t144 - t145;
-    let t146 = -t57;
-    let t147 = x[24] - p[6];
-    let t148 = x[25] - p[7];
-    let t149 = 0.5 / (t54 * t54 + t55 * t55).sqrt();
-    let t150 = (t147 + t147) * t149;
-    let t151 = (t148 + t148) * t149;
-    let t152: f64 = if 0.0 < t60 { 1.0 } else { 0.0 };
-    let t153: f64 = if t60 < 0.0 { 1.0 } else { 0.0 };
-    let t154 = t152 - t153;
-    let t155 = t146 * t154;
-    let t156 = t56 * t154;
-    let t157 = (t58 - t55 * t146) * t154;
-    out[121] = if t61 != 0.0 { t150 } else { t155 };
-    out[122] = if t61 != 0.0 { t151 } else { t156 };
-    out[123] = if t61 != 0.0 { 0.0 } else { t157 };
+    let t11 = x[15] * 0.25;
+    let t12 = x[14].sin();
+    let t13 = -t12;
+    out[47] = -(t11 * t13);
+    let t14 = x[14].cos();
+    out[48] = -(0.25 * t14);
+    out[51] = -(t11 * t14);
+    out[52] = -(0.25 * t12);
+    let t15 = x[19] * 0.25;
+    let t16 = x[18].sin();
+    let t17 = -t16;
+    out[61] = -(t15 * t17);
+    let t18 = x[18].cos();
+    out[62] = -(0.25 * t18);
+    out[65] = -(t15 * t18);
+    out[66] = -(0.25 * t16);
+    let t19 = x[23] * 0.25;
+    let t20 = x[22].sin();
+    let t21 = -t20;
+    out[75] = -(t19 * t21);
+    let t22 = x[22].cos();
+    out[76] = -(0.25 * t22);
+    out[79] = -(t19 * t22);
+    out[80] = -(0.25 * t20);
+    let t23 = if -1.0 > x[29] { -1.0 } else { x[29] };
+    out[88] = if 1.0 < t23 { 1.0 } else { t23 };
+    let t24: f64 = if x[29] < -1.0 { 0.0 } else { 1.0 };
+    let t25 = if 1.0 < t23 { 0.0 } else { t24 };
+    out[89] = x[7] * t25;
+    let t26: f64 = if 0.0 < x[29] { 1.0 } else { 0.0 };
+    let t27: f64 = if x[29] < 0.0 { 1.0 } else { 0.0 };
+    out[90] = t26 - t27;
+    let t28 = p[6] - x[4];
+    let t29 = t6 * t28;
+    let t30 = p[7] - x[5];
+    let t31 = t29 + t4 * t30;
+    let t32: f64 = if t31 < 0.0 { 1.0 } else { 0.0 };
+    let t33 = x[4] - p[6];
+    let t34 = 0.5 / (t28 * t28 + t30 * t30).sqrt();
+    let t35 = (t33 + t33) * t34;
+    let t36 = t4 * t28 - t6 * t30;
+    let t37: f64 = if 0.0 < t36 { 1.0 } else { 0.0 };
+    let t38: f64 = if t36 < 0.0 { 1.0 } else { 0.0 };
+    let t39 = t37 - t38;
+    let t40 = t5 * t39;
+    out[91] = if t32 != 0.0 { t35 } else { t40 };
+    let t41 = x[5] - p[7];
+    let t42 = (t41 + t41) * t34;
+    let t43 = t6 * t39;
+    out[92] = if t32 != 0.0 { t42 } else { t43 };
+    let t44 = (t29 - t30 * t5) * t39;
+    out[93] = if t32 != 0.0 { 0.0 } else { t44 };
+    let t45 = if -1.0 > x[31] { -1.0 } else { x[31] };
+    out[94] = if 1.0 < t45 { 1.0 } else { t45 };
+    let t46: f64 = if x[31] < -1.0 { 0.0 } else { 1.0 };
+    let t47 = if 1.0 < t45 { 0.0 } else { t46 };
+    out[95] = x[11] * t47;
+    let t48: f64 = if 0.0 < x[31] { 1.0 } else { 0.0 };
+    let t49: f64 = if x[31] < 0.0 { 1.0 } else { 0.0 };
+    out[96] = t48 - t49;
+    let t50 = p[6] - x[8];
+    let t51 = t10 * t50;
+    let t52 = p[7] - x[9];
+    let t53 = t51 + t8 * t52;
+    let t54: f64 = if t53 < 0.0 { 1.0 } else { 0.0 };
+    let t55 = x[8] - p[6];
+    let t56 = 0.5 / (t50 * t50 + t52 * t52).sqrt();
+    let t57 = (t55 + t55) * t56;
+    let t58 = t8 * t50 - t10 * t52;
+    let t59: f64 = if 0.0 < t58 { 1.0 } else { 0.0 };
+    let t60: f64 = if t58 < 0.0 { 1.0 } else { 0.0 };
+    let t61 = t59 - t60;
+    let t62 = t9 * t61;
+    out[97] = if t54 != 0.0 { t57 } else { t62 };
+    let t63 = x[9] - p[7];
+    let t64 = (t63 + t63) * t56;
+    let t65 = t10 * t61;
+    out[98] = if t54 != 0.0 { t64 } else { t65 };
+    let t66 = (t51 - t52 * t9) * t61;
+    out[99] = if t54 != 0.0 { 0.0 } else { t66 };
+    let t67 = if -1.0 > x[33] { -1.0 } else { x[33] };
+    out[100] = if 1.0 < t67 { 1.0 } else { t67 };
+    let t68: f64 = if x[33] < -1.0 { 0.0 } else { 1.0 };
+    let t69 = if 1.0 < t67 { 0.0 } else { t68 };
+    out[101] = x[15] * t69;
+    let t70: f64 = if 0.0 < x[33] { 1.0 } else { 0.0 };
+    let t71: f64 = if x[33] < 0.0 { 1.0 } else { 0.0 };
+    out[102] = t70 - t71;
+    let t72 = p[6] - x[12];
+    let t73 = t14 * t72;
+    let t74 = p[7] - x[13];
+    let t75 = t73 + t12 * t74;
+    let t76: f64 = if t75 < 0.0 { 1.0 } else { 0.0 };
+    let t77 = x[12] - p[6];
+    let t78 = 0.5 / (t72 * t72 + t74 * t74).sqrt();
+    let t79 = (t77 + t77) * t78;
+    let t80 = t12 * t72 - t14 * t74;
+    let t81: f64 = if 0.0 < t80 { 1.0 } else { 0.0 };
+    let t82: f64 = if t80 < 0.0 { 1.0 } else { 0.0 };
+    let t83 = t81 - t82;
+    let t84 = t13 * t83;
+    out[103] = if t76 != 0.0 { t79 } else { t84 };
+    let t85 = x[13] - p[7];
+    let t86 = (t85 + t85) * t78;
+    let t87 = t14 * t83;
+    out[104] = if t76 != 0.0 { t86 } else { t87 };
+    let t88 = (t73 - t74 * t13) * t83;
+    out[105] = if t76 != 0.0 { 0.0 } else { t88 };
+    let t89 = if -1.0 > x[35] { -1.0 } else { x[35] };
+    out[106] = if 1.0 < t89 { 1.0 } else { t89 };
+    let t90: f64 = if x[35] < -1.0 { 0.0 } else { 1.0 };
+    let t91 = if 1.0 < t89 { 0.0 } else { t90 };
+    out[107] = x[19] * t91;
+    let t92: f64 = if 0.0 < x[35] { 1.0 } else { 0.0 };
+    let t93: f64 = if x[35] < 0.0 { 1.0 } else { 0.0 };
+    out[108] = t92 - t93;
+    let t94 = p[6] - x[16];
+    let t95 = t18 * t94;
+    let t96 = p[7] - x[17];
+    let t97 = t95 + t16 * t96;
+    let t98: f64 = if t97 < 0.0 { 1.0 } else { 0.0 };
+    let t99 = x[16] - p[6];
+    let t100 = 0.5 / (t94 * t94 + t96 * t96).sqrt();
+    let t101 = (t99 + t99) * t100;
+    let t102 = t16 * t94 - t18 * t96;
+    let t103: f64 = if 0.0 < t102 { 1.0 } else { 0.0 };
+    let t104: f64 = if t102 < 0.0 { 1.0 } else { 0.0 };
+    let t105 = t103 - t104;
+    let t106 = t17 * t105;
+    out[109] = if t98 != 0.0 { t101 } else { t106 };
+    let t107 = x[17] - p[7];
+    let t108 = (t107 + t107) * t100;
+    let t109 = t18 * t105;
+    out[110] = if t98 != 0.0 { t108 } else { t109 };
+    let t110 = (t95 - t96 * t17) * t105;
+    out[111] = if t98 != 0.0 { 0.0 } else { t110 };
+    let t111 = if -1.0 > x[37] { -1.0 } else { x[37] };
+    out[112] = if 1.0 < t111 { 1.0 } else { t111 };
+    let t112: f64 = if x[37] < -1.0 { 0.0 } else { 1.0 };
+    let t113 = if 1.0 < t111 { 0.0 } else { t112 };
+    out[113] = x[23] * t113;
+    let t114: f64 = if 0.0 < x[37] { 1.0 } else { 0.0 };
+    let t115: f64 = if x[37] < 0.0 { 1.0 } else { 0.0 };
+    out[114] = t114 - t115;
+    let t116 = p[6] - x[20];
+    let t117 = t22 * t116;
+    let t118 = p[7] - x[21];
+    let t119 = t117 + t20 * t118;
+    let t120: f64 = if t119 < 0.0 { 1.0 } else { 0.0 };
+    let t121 = x[20] - p[6];
+    let t122 = 0.5 / (t116 * t116 + t118 * t118).sqrt();
+    let t123 = (t121 + t121) * t122;
+    let t124 = t20 * t116 - t22 * t118;
+    let t125: f64 = if 0.0 < t124 { 1.0 } else { 0.0 };
+    let t126: f64 = if t124 < 0.0 { 1.0 } else { 0.0 };
+    let t127 = t125 - t126;
+    let t128 = t21 * t127;
+    out[115] = if t120 != 0.0 { t123 } else { t128 };
+    let t129 = x[21] - p[7];
+    let t130 = (t129 + t129) * t122;
+    let t131 = t22 * t127;
+    out[116] = if t120 != 0.0 { t130 } else { t131 };
+    let t132 = (t117 - t118 * t21) * t127;
+    out[117] = if t120 != 0.0 { 0.0 } else { t132 };
+    let t133 = if -1.0 > x[39] { -1.0 } else { x[39] };
+    out[118] = if 1.0 < t133 { 1.0 } else { t133 };
+    let t134: f64 = if x[39] < -1.0 { 0.0 } else { 1.0 };
+    let t135 = if 1.0 < t133 { 0.0 } else { t134 };
+    out[119] = x[27] * t135;
+    let t136: f64 = if 0.0 < x[39] { 1.0 } else { 0.0 };
+    let t137: f64 = if x[39] < 0.0 { 1.0 } else { 0.0 };
+    out[120] = t136 - t137;
+    let t138 = p[6] - x[24];
+    let t139 = x[26].cos();
+    let t140 = t138 * t139;
+    let t141 = p[7] - x[25];
+    let t142 = x[26].sin();
+    let t143 = t140 + t141 * t142;
+    let t144: f64 = if t143 < 0.0 { 1.0 } else { 0.0 };
+    let t145 = x[24] - p[6];
+    let t146 = 0.5 / (t138 * t138 + t141 * t141).sqrt();
+    let t147 = (t145 + t145) * t146;
+    let t148 = -t142;
+    let t149 = t138 * t142 - t141 * t139;
+    let t150: f64 = if 0.0 < t149 { 1.0 } else { 0.0 };
+    let t151: f64 = if t149 < 0.0 { 1.0 } else { 0.0 };
+    let t152 = t150 - t151;
+    let t153 = t148 * t152;
+    out[121] = if t144 != 0.0 { t147 } else { t153 };
+    let t154 = x[25] - p[7];
+    let t155 = (t154 + t154) * t146;
+    let t156 = t139 * t152;
+    out[122] = if t144 != 0.0 { t155 } else { t156 };
+    let t157 = (t140 - t141 * t148) * t152;
+    out[123] = if t144 != 0.0 { 0.0 } else { t157 };
 }
 /// `unicycle_hess_l`: `x: [f64; 40]`, `p: [f64; 57]` -> `out: [f64; 61]` (506 DAG nodes).
 #[allow(
@@ -3389,240 +3389,240 @@ pub fn unicycle_hess_l(x: &[f64], p: &[f64], out: &mut [f64]) {
         "unicycle_hess_l: wrong slice lengths"
     );
     let t0 = x[3] * 0.25;
-    let t1 = x[2].cos();
+    let t1 = -p[16];
     let t2 = x[2].sin();
-    let t3 = x[7] * 0.25;
-    let t4 = x[6].cos();
-    let t5 = x[6].sin();
-    let t6 = x[11] * 0.25;
-    let t7 = x[10].cos();
-    let t8 = x[10].sin();
-    let t9 = x[15] * 0.25;
-    let t10 = x[14].cos();
-    let t11 = x[14].sin();
-    let t12 = x[19] * 0.25;
-    let t13 = x[18].cos();
-    let t14 = x[18].sin();
-    let t15 = x[23] * 0.25;
-    let t16 = x[22].cos();
-    let t17 = x[22].sin();
-    let t18 = if -1.0 > x[29] { -1.0 } else { x[29] };
-    let t19 = p[6] - x[4];
-    let t20 = p[7] - x[5];
-    let t21 = t4 * t19 + t5 * t20;
-    let t22 = (t19 * t19 + t20 * t20).sqrt();
-    let t23 = t5 * t19 - t4 * t20;
-    let t24: f64 = if t21 < 0.0 { 1.0 } else { 0.0 };
-    let t25 = if -1.0 > x[31] { -1.0 } else { x[31] };
-    let t26 = p[6] - x[8];
-    let t27 = p[7] - x[9];
-    let t28 = t7 * t26 + t8 * t27;
-    let t29 = (t26 * t26 + t27 * t27).sqrt();
-    let t30 = t8 * t26 - t7 * t27;
-    let t31: f64 = if t28 < 0.0 { 1.0 } else { 0.0 };
-    let t32 = if -1.0 > x[33] { -1.0 } else { x[33] };
-    let t33 = p[6] - x[12];
-    let t34 = p[7] - x[13];
-    let t35 = t10 * t33 + t11 * t34;
-    let t36 = (t33 * t33 + t34 * t34).sqrt();
-    let t37 = t11 * t33 - t10 * t34;
-    let t38: f64 = if t35 < 0.0 { 1.0 } else { 0.0 };
-    let t39 = if -1.0 > x[35] { -1.0 } else { x[35] };
-    let t40 = p[6] - x[16];
-    let t41 = p[7] - x[17];
-    let t42 = t13 * t40 + t14 * t41;
-    let t43 = (t40 * t40 + t41 * t41).sqrt();
-    let t44 = t14 * t40 - t13 * t41;
-    let t45: f64 = if t42 < 0.0 { 1.0 } else { 0.0 };
-    let t46 = if -1.0 > x[37] { -1.0 } else { x[37] };
-    let t47 = p[6] - x[20];
-    let t48 = p[7] - x[21];
-    let t49 = t16 * t47 + t17 * t48;
-    let t50 = (t47 * t47 + t48 * t48).sqrt();
-    let t51 = t17 * t47 - t16 * t48;
-    let t52: f64 = if t49 < 0.0 { 1.0 } else { 0.0 };
-    let t53 = if -1.0 > x[39] { -1.0 } else { x[39] };
-    let t54 = p[6] - x[24];
-    let t55 = p[7] - x[25];
-    let t56 = x[26].cos();
-    let t57 = x[26].sin();
-    let t58 = t54 * t56 + t55 * t57;
-    let t59 = (t54 * t54 + t55 * t55).sqrt();
-    let t60 = t54 * t57 - t55 * t56;
-    let t61: f64 = if t58 < 0.0 { 1.0 } else { 0.0 };
-    let t62 = if t61 != 0.0 { p[56] } else { 0.0 };
-    let t63 = if t61 != 0.0 { 0.0 } else { p[56] };
-    let t64: f64 = if 0.0 < t60 { 1.0 } else { 0.0 };
-    let t65: f64 = if t60 < 0.0 { 1.0 } else { 0.0 };
-    let t66 = t63 * (t64 - t65);
-    let t67 = -t66;
-    out[44] = t56 * t67;
-    let t68 = 0.5 / t59;
-    let t69 = t62 * t68;
-    let t70 = -t57;
-    let t71 = if t52 != 0.0 { p[53] } else { 0.0 };
-    let t72 = if t52 != 0.0 { 0.0 } else { p[53] };
-    let t73: f64 = if 0.0 < t51 { 1.0 } else { 0.0 };
-    let t74: f64 = if t51 < 0.0 { 1.0 } else { 0.0 };
-    let t75 = t72 * (t73 - t74);
-    let t76 = -t75;
-    out[36] = t16 * t76;
-    let t77 = 0.5 / t50;
-    let t78 = t71 * t77;
-    let t79 = if t45 != 0.0 { p[50] } else { 0.0 };
-    let t80 = if t45 != 0.0 { 0.0 } else { p[50] };
-    let t81: f64 = if 0.0 < t44 { 1.0 } else { 0.0 };
-    let t82: f64 = if t44 < 0.0 { 1.0 } else { 0.0 };
-    let t83 = t80 * (t81 - t82);
-    let t84 = -t83;
-    out[28] = t13 * t84;
-    let t85 = 0.5 / t43;
-    let t86 = t79 * t85;
-    let t87 = if t38 != 0.0 { p[47] } else { 0.0 };
-    let t88 = if t38 != 0.0 { 0.0 } else { p[47] };
-    let t89: f64 = if 0.0 < t37 { 1.0 } else { 0.0 };
-    let t90: f64 = if t37 < 0.0 { 1.0 } else { 0.0 };
-    let t91 = t88 * (t89 - t90);
-    let t92 = -t91;
-    out[20] = t10 * t92;
-    let t93 = 0.5 / t36;
-    let t94 = t87 * t93;
-    let t95 = if t31 != 0.0 { p[44] } else { 0.0 };
-    let t96 = if t31 != 0.0 { 0.0 } else { p[44] };
-    let t97: f64 = if 0.0 < t30 { 1.0 } else { 0.0 };
-    let t98: f64 = if t30 < 0.0 { 1.0 } else { 0.0 };
-    let t99 = t96 * (t97 - t98);
-    let t100 = -t99;
-    out[12] = t7 * t100;
-    let t101 = 0.5 / t29;
-    let t102 = t95 * t101;
-    let t103 = if t24 != 0.0 { p[41] } else { 0.0 };
-    let t104 = if t24 != 0.0 { 0.0 } else { p[41] };
-    let t105: f64 = if 0.0 < t23 { 1.0 } else { 0.0 };
-    let t106: f64 = if t23 < 0.0 { 1.0 } else { 0.0 };
-    let t107 = t104 * (t105 - t106);
-    let t108 = -t107;
-    out[4] = t4 * t108;
-    let t109 = 0.5 / t22;
-    let t110 = t103 * t109;
-    let t111 = -p[36];
-    let t112 = -t17;
-    let t113 = -p[32];
-    let t114 = -t14;
-    let t115 = -p[28];
-    let t116 = -t11;
-    let t117 = -p[24];
-    let t118 = -t8;
-    let t119 = -p[20];
-    let t120 = -t5;
-    let t121 = -p[16];
-    let t122 = p[9] * p[10];
-    let t123 = p[8] * p[10];
-    let t124 = x[4] - p[6];
-    let t125 = x[5] - p[7];
-    let t126 = x[8] - p[6];
-    let t127 = x[9] - p[7];
-    let t128 = x[12] - p[6];
-    let t129 = x[13] - p[7];
-    let t130 = x[16] - p[6];
-    let t131 = x[17] - p[7];
-    let t132 = x[20] - p[6];
-    let t133 = x[21] - p[7];
-    let t134 = x[24] - p[6];
-    let t135 = x[25] - p[7];
-    let t136 = -(t68 / t59);
-    let t137 = t62 * (t68 * (t134 + t134) * t136);
-    let t138 = t55 * t137;
-    let t139 = t55 * (t62 * (t68 * (t135 + t135) * t136)) - t69;
-    let t140 = t54 * t137 - t69;
-    out[46] = t66 * t70;
-    out[47] = t54 * t66 * t70 + t55 * t67 * -t56;
-    let t141 = if 1.0 < t53 { 0.0 } else { p[54] };
-    out[48] = if x[39] < -1.0 { 0.0 } else { t141 };
-    let t142 = -(t77 / t50);
-    let t143 = t71 * (t77 * (t132 + t132) * t142);
-    let t144 = t48 * t143;
-    let t145 = t48 * (t71 * (t77 * (t133 + t133) * t142)) - t78;
-    let t146 = t47 * t143 - t78;
-    out[35] = -(t144 + t144);
-    let t147 = if 1.0 < t46 { 0.0 } else { p[51] };
-    out[41] = if x[37] < -1.0 { 0.0 } else { t147 };
-    let t148 = -(t85 / t43);
-    let t149 = t79 * (t85 * (t130 + t130) * t148);
-    let t150 = t41 * t149;
-    let t151 = t41 * (t79 * (t85 * (t131 + t131) * t148)) - t86;
-    let t152 = t40 * t149 - t86;
-    out[27] = -(t150 + t150);
-    let t153 = if 1.0 < t39 { 0.0 } else { p[48] };
-    out[33] = if x[35] < -1.0 { 0.0 } else { t153 };
-    let t154 = -(t93 / t36);
-    let t155 = t87 * (t93 * (t128 + t128) * t154);
-    let t156 = t34 * t155;
-    let t157 = t34 * (t87 * (t93 * (t129 + t129) * t154)) - t94;
-    let t158 = t33 * t155 - t94;
-    out[19] = -(t156 + t156);
-    let t159 = if 1.0 < t32 { 0.0 } else { p[45] };
-    out[25] = if x[33] < -1.0 { 0.0 } else { t159 };
-    let t160 = -(t101 / t29);
-    let t161 = t95 * (t101 * (t126 + t126) * t160);
-    let t162 = t27 * t161;
-    let t163 = t27 * (t95 * (t101 * (t127 + t127) * t160)) - t102;
-    let t164 = t26 * t161 - t102;
-    out[11] = -(t162 + t162);
-    let t165 = if 1.0 < t25 { 0.0 } else { p[42] };
-    out[17] = if x[31] < -1.0 { 0.0 } else { t165 };
-    let t166 = -(t109 / t22);
-    let t167 = t103 * (t109 * (t124 + t124) * t166);
-    let t168 = t20 * t167;
-    let t169 = t20 * (t103 * (t109 * (t125 + t125) * t166)) - t110;
-    let t170 = t19 * t167 - t110;
-    out[3] = -(t168 + t168);
-    let t171 = if 1.0 < t18 { 0.0 } else { p[39] };
-    out[9] = if x[29] < -1.0 { 0.0 } else { t171 };
-    out[43] = -(t138 + t138);
-    out[38] = t75 * t112;
-    out[39] = (t47 * t75 + t15 * t111) * t112 + (t48 * t76 + t15 * -p[35]) * -t16;
-    out[40] = 0.25 * (t16 * t111 + t17 * p[35]);
-    out[30] = t83 * t114;
-    out[31] = (t40 * t83 + t12 * t113) * t114 + (t41 * t84 + t12 * -p[31]) * -t13;
-    out[32] = 0.25 * (t13 * t113 + t14 * p[31]);
-    out[22] = t91 * t116;
-    out[23] = (t33 * t91 + t9 * t115) * t116 + (t34 * t92 + t9 * -p[27]) * -t10;
-    out[24] = 0.25 * (t10 * t115 + t11 * p[27]);
-    out[14] = t99 * t118;
-    out[15] = (t26 * t99 + t6 * t117) * t118 + (t27 * t100 + t6 * -p[23]) * -t7;
-    out[16] = 0.25 * (t7 * t117 + t8 * p[23]);
-    out[6] = t107 * t120;
-    out[7] = (t19 * t107 + t3 * t119) * t120 + (t20 * t108 + t3 * -p[19]) * -t4;
-    out[8] = 0.25 * (t4 * t119 + t5 * p[19]);
-    out[0] = t0 * t121 * -t2 + t0 * -p[15] * -t1;
-    out[1] = 0.25 * (t1 * t121 + t2 * p[15]);
-    let t172 = t122 + t122;
-    out[49] = t172;
-    out[50] = t172;
-    out[51] = t172;
-    out[52] = t172;
-    out[53] = t172;
-    out[54] = t172;
-    out[55] = t172;
-    out[56] = t172;
-    out[57] = t172;
-    out[58] = t172;
-    out[59] = t172;
-    out[60] = t172;
-    let t173 = t123 + t123;
-    out[45] = t173 - (t139 + t139);
-    out[42] = t173 - (t140 + t140);
-    out[37] = t173 - (t145 + t145);
-    out[34] = t173 - (t146 + t146);
-    out[29] = t173 - (t151 + t151);
-    out[26] = t173 - (t152 + t152);
-    out[21] = t173 - (t157 + t157);
-    out[18] = t173 - (t158 + t158);
-    out[13] = t173 - (t163 + t163);
-    out[10] = t173 - (t164 + t164);
-    out[5] = t173 - (t169 + t169);
-    out[2] = t173 - (t170 + t170);
+    let t3 = x[2].cos();
+    out[0] = t0 * t1 * -t2 + t0 * -p[15] * -t3;
+    out[1] = 0.25 * (t3 * t1 + t2 * p[15]);
+    let t4 = p[8] * p[10];
+    let t5 = t4 + t4;
+    let t6 = p[6] - x[4];
+    let t7 = x[6].cos();
+    let t8 = x[6].sin();
+    let t9 = p[7] - x[5];
+    let t10 = t7 * t6 + t8 * t9;
+    let t11: f64 = if t10 < 0.0 { 1.0 } else { 0.0 };
+    let t12 = if t11 != 0.0 { p[41] } else { 0.0 };
+    let t13 = (t6 * t6 + t9 * t9).sqrt();
+    let t14 = 0.5 / t13;
+    let t15 = x[4] - p[6];
+    let t16 = -(t14 / t13);
+    let t17 = t12 * (t14 * (t15 + t15) * t16);
+    let t18 = t12 * t14;
+    let t19 = t6 * t17 - t18;
+    out[2] = t5 - (t19 + t19);
+    let t20 = t9 * t17;
+    out[3] = -(t20 + t20);
+    let t21 = if t11 != 0.0 { 0.0 } else { p[41] };
+    let t22 = t8 * t6 - t7 * t9;
+    let t23: f64 = if 0.0 < t22 { 1.0 } else { 0.0 };
+    let t24: f64 = if t22 < 0.0 { 1.0 } else { 0.0 };
+    let t25 = t21 * (t23 - t24);
+    let t26 = -t25;
+    out[4] = t7 * t26;
+    let t27 = x[5] - p[7];
+    let t28 = t9 * (t12 * (t14 * (t27 + t27) * t16)) - t18;
+    out[5] = t5 - (t28 + t28);
+    let t29 = -t8;
+    out[6] = t25 * t29;
+    let t30 = x[7] * 0.25;
+    let t31 = -p[20];
+    out[7] = (t6 * t25 + t30 * t31) * t29 + (t9 * t26 + t30 * -p[19]) * -t7;
+    out[8] = 0.25 * (t7 * t31 + t8 * p[19]);
+    let t32 = if -1.0 > x[29] { -1.0 } else { x[29] };
+    let t33 = if 1.0 < t32 { 0.0 } else { p[39] };
+    out[9] = if x[29] < -1.0 { 0.0 } else { t33 };
+    let t34 = p[6] - x[8];
+    let t35 = x[10].cos();
+    let t36 = x[10].sin();
+    let t37 = p[7] - x[9];
+    let t38 = t35 * t34 + t36 * t37;
+    let t39: f64 = if t38 < 0.0 { 1.0 } else { 0.0 };
+    let t40 = if t39 != 0.0 { p[44] } else { 0.0 };
+    let t41 = (t34 * t34 + t37 * t37).sqrt();
+    let t42 = 0.5 / t41;
+    let t43 = x[8] - p[6];
+    let t44 = -(t42 / t41);
+    let t45 = t40 * (t42 * (t43 + t43) * t44);
+    let t46 = t40 * t42;
+    let t47 = t34 * t45 - t46;
+    out[10] = t5 - (t47 + t47);
+    let t48 = t37 * t45;
+    out[11] = -(t48 + t48);
+    let t49 = if t39 != 0.0 { 0.0 } else { p[44] };
+    let t50 = t36 * t34 - t35 * t37;
+    let t51: f64 = if 0.0 < t50 { 1.0 } else { 0.0 };
+    let t52: f64 = if t50 < 0.0 { 1.0 } else { 0.0 };
+    let t53 = t49 * (t51 - t52);
+    let t54 = -t53;
+    out[12] = t35 * t54;
+    let t55 = x[9] - p[7];
+    let t56 = t37 * (t40 * (t42 * (t55 + t55) * t44)) - t46;
+    out[13] = t5 - (t56 + t56);
+    let t57 = -t36;
+    out[14] = t53 * t57;
+    let t58 = x[11] * 0.25;
+    let t59 = -p[24];
+    out[15] = (t34 * t53 + t58 * t59) * t57 + (t37 * t54 + t58 * -p[23]) * -t35;
+    out[16] = 0.25 * (t35 * t59 + t36 * p[23]);
+    let t60 = if -1.0 > x[31] { -1.0 } else { x[31] };
+    let t61 = if 1.0 < t60 { 0.0 } else { p[42] };
+    out[17] = if x[31] < -1.0 { 0.0 } else { t61 };
+    let t62 = p[6] - x[12];
+    let t63 = x[14].cos();
+    let t64 = x[14].sin();
+    let t65 = p[7] - x[13];
+    let t66 = t63 * t62 + t64 * t65;
+    let t67: f64 = if t66 < 0.0 { 1.0 } else { 0.0 };
+    let t68 = if t67 != 0.0 { p[47] } else { 0.0 };
+    let t69 = (t62 * t62 + t65 * t65).sqrt();
+    let t70 = 0.5 / t69;
+    let t71 = x[12] - p[6];
+    let t72 = -(t70 / t69);
+    let t73 = t68 * (t70 * (t71 + t71) * t72);
+    let t74 = t68 * t70;
+    let t75 = t62 * t73 - t74;
+    out[18] = t5 - (t75 + t75);
+    let t76 = t65 * t73;
+    out[19] = -(t76 + t76);
+    let t77 = if t67 != 0.0 { 0.0 } else { p[47] };
+    let t78 = t64 * t62 - t63 * t65;
+    let t79: f64 = if 0.0 < t78 { 1.0 } else { 0.0 };
+    let t80: f64 = if t78 < 0.0 { 1.0 } else { 0.0 };
+    let t81 = t77 * (t79 - t80);
+    let t82 = -t81;
+    out[20] = t63 * t82;
+    let t83 = x[13] - p[7];
+    let t84 = t65 * (t68 * (t70 * (t83 + t83) * t72)) - t74;
+    out[21] = t5 - (t84 + t84);
+    let t85 = -t64;
+    out[22] = t81 * t85;
+    let t86 = x[15] * 0.25;
+    let t87 = -p[28];
+    out[23] = (t62 * t81 + t86 * t87) * t85 + (t65 * t82 + t86 * -p[27]) * -t63;
+    out[24] = 0.25 * (t63 * t87 + t64 * p[27]);
+    let t88 = if -1.0 > x[33] { -1.0 } else { x[33] };
+    let t89 = if 1.0 < t88 { 0.0 } else { p[45] };
+    out[25] = if x[33] < -1.0 { 0.0 } else { t89 };
+    let t90 = p[6] - x[16];
+    let t91 = x[18].cos();
+    let t92 = x[18].sin();
+    let t93 = p[7] - x[17];
+    let t94 = t91 * t90 + t92 * t93;
+    let t95: f64 = if t94 < 0.0 { 1.0 } else { 0.0 };
+    let t96 = if t95 != 0.0 { p[50] } else { 0.0 };
+    let t97 = (t90 * t90 + t93 * t93).sqrt();
+    let t98 = 0.5 / t97;
+    let t99 = x[16] - p[6];
+    let t100 = -(t98 / t97);
+    let t101 = t96 * (t98 * (t99 + t99) * t100);
+    let t102 = t96 * t98;
+    let t103 = t90 * t101 - t102;
+    out[26] = t5 - (t103 + t103);
+    let t104 = t93 * t101;
+    out[27] = -(t104 + t104);
+    let t105 = if t95 != 0.0 { 0.0 } else { p[50] };
+    let t106 = t92 * t90 - t91 * t93;
+    let t107: f64 = if 0.0 < t106 { 1.0 } else { 0.0 };
+    let t108: f64 = if t106 < 0.0 { 1.0 } else { 0.0 };
+    let t109 = t105 * (t107 - t108);
+    let t110 = -t109;
+    out[28] = t91 * t110;
+    let t111 = x[17] - p[7];
+    let t112 = t93 * (t96 * (t98 * (t111 + t111) * t100)) - t102;
+    out[29] = t5 - (t112 + t112);
+    let t113 = -t92;
+    out[30] = t109 * t113;
+    let t114 = x[19] * 0.25;
+    let t115 = -p[32];
+    out[31] = (t90 * t109 + t114 * t115) * t113 + (t93 * t110 + t114 * -p[31]) * -t91;
+    out[32] = 0.25 * (t91 * t115 + t92 * p[31]);
+    let t116 = if -1.0 > x[35] { -1.0 } else { x[35] };
+    let t117 = if 1.0 < t116 { 0.0 } else { p[48] };
+    out[33] = if x[35] < -1.0 { 0.0 } else { t117 };
+    let t118 = p[6] - x[20];
+    let t119 = x[22].cos();
+    let t120 = x[22].sin();
+    let t121 = p[7] - x[21];
+    let t122 = t119 * t118 + t120 * t121;
+    let t123: f64 = if t122 < 0.0 { 1.0 } else { 0.0 };
+    let t124 = if t123 != 0.0 { p[53] } else { 0.0 };
+    let t125 = (t118 * t118 + t121 * t121).sqrt();
+    let t126 = 0.5 / t125;
+    let t127 = x[20] - p[6];
+    let t128 = -(t126 / t125);
+    let t129 = t124 * (t126 * (t127 + t127) * t128);
+    let t130 = t124 * t126;
+    let t131 = t118 * t129 - t130;
+    out[34] = t5 - (t131 + t131);
+    let t132 = t121 * t129;
+    out[35] = -(t132 + t132);
+    let t133 = if t123 != 0.0 { 0.0 } else { p[53] };
+    let t134 = t120 * t118 - t119 * t121;
+    let t135: f64 = if 0.0 < t134 { 1.0 } else { 0.0 };
+    let t136: f64 = if t134 < 0.0 { 1.0 } else { 0.0 };
+    let t137 = t133 * (t135 - t136);
+    let t138 = -t137;
+    out[36] = t119 * t138;
+    let t139 = x[21] - p[7];
+    let t140 = t121 * (t124 * (t126 * (t139 + t139) * t128)) - t130;
+    out[37] = t5 - (t140 + t140);
+    let t141 = -t120;
+    out[38] = t137 * t141;
+    let t142 = x[23] * 0.25;
+    let t143 = -p[36];
+    out[39] = (t118 * t137 + t142 * t143) * t141 + (t121 * t138 + t142 * -p[35]) * -t119;
+    out[40] = 0.25 * (t119 * t143 + t120 * p[35]);
+    let t144 = if -1.0 > x[37] { -1.0 } else { x[37] };
+    let t145 = if 1.0 < t144 { 0.0 } else { p[51] };
+    out[41] = if x[37] < -1.0 { 0.0 } else { t145 };
+    let t146 = p[6] - x[24];
+    let t147 = x[26].cos();
+    let t148 = p[7] - x[25];
+    let t149 = x[26].sin();
+    let t150 = t146 * t147 + t148 * t149;
+    let t151: f64 = if t150 < 0.0 { 1.0 } else { 0.0 };
+    let t152 = if t151 != 0.0 { p[56] } else { 0.0 };
+    let t153 = (t146 * t146 + t148 * t148).sqrt();
+    let t154 = 0.5 / t153;
+    let t155 = x[24] - p[6];
+    let t156 = -(t154 / t153);
+    let t157 = t152 * (t154 * (t155 + t155) * t156);
+    let t158 = t152 * t154;
+    let t159 = t146 * t157 - t158;
+    out[42] = t5 - (t159 + t159);
+    let t160 = t148 * t157;
+    out[43] = -(t160 + t160);
+    let t161 = if t151 != 0.0 { 0.0 } else { p[56] };
+    let t162 = t146 * t149 - t148 * t147;
+    let t163: f64 = if 0.0 < t162 { 1.0 } else { 0.0 };
+    let t164: f64 = if t162 < 0.0 { 1.0 } else { 0.0 };
+    let t165 = t161 * (t163 - t164);
+    let t166 = -t165;
+    out[44] = t147 * t166;
+    let t167 = x[25] - p[7];
+    let t168 = t148 * (t152 * (t154 * (t167 + t167) * t156)) - t158;
+    out[45] = t5 - (t168 + t168);
+    let t169 = -t149;
+    out[46] = t165 * t169;
+    out[47] = t146 * t165 * t169 + t148 * t166 * -t147;
+    let t170 = if -1.0 > x[39] { -1.0 } else { x[39] };
+    let t171 = if 1.0 < t170 { 0.0 } else { p[54] };
+    out[48] = if x[39] < -1.0 { 0.0 } else { t171 };
+    let t172 = p[9] * p[10];
+    let t173 = t172 + t172;
+    out[49] = t173;
+    out[50] = t173;
+    out[51] = t173;
+    out[52] = t173;
+    out[53] = t173;
+    out[54] = t173;
+    out[55] = t173;
+    out[56] = t173;
+    out[57] = t173;
+    out[58] = t173;
+    out[59] = t173;
+    out[60] = t173;
 }
 /// `unicycle_c`: `x: [f64; 40]`, `p: [f64; 10]` -> `out: [f64; 47]` (342 DAG nodes).
 #[allow(
@@ -3927,13 +3927,13 @@ pub fn unicycle_c(x: &[f64], p: &[f64], out: &mut [f64]) {
         out[45] = x[39].abs();
         let t75 = p[6] - x[24];
         w[0] = t75;
-        let t76 = p[7] - x[25];
+        let t76 = x[26].cos();
         w[1] = t76;
-        let t77 = x[26].cos();
+        let t77 = p[7] - x[25];
         w[2] = t77;
         let t78 = x[26].sin();
         w[3] = t78;
-        let t79 = t75 * t77 + t76 * t78;
+        let t79 = t75 * t76 + t77 * t78;
         w[4] = t79;
     }
     #[inline(never)]
@@ -3944,8 +3944,8 @@ pub fn unicycle_c(x: &[f64], p: &[f64], out: &mut [f64]) {
         let t77 = w[2];
         let t78 = w[3];
         let t79 = w[4];
-        let t80 = (t75 * t75 + t76 * t76).sqrt();
-        let t81 = (t75 * t78 - t76 * t77).abs();
+        let t80 = (t75 * t75 + t77 * t77).sqrt();
+        let t81 = (t75 * t78 - t77 * t76).abs();
         let t82 = if t79 < 0.0 { t80 } else { t81 };
         out[46] = t82 - 0.5;
     }
@@ -3966,7 +3966,7 @@ pub fn unicycle_jac_g_c(x: &[f64], p: &[f64], out: &mut [f64]) {
         x.len() == 40 && p.len() == 10 && out.len() == 124,
         "unicycle_jac_g_c: wrong slice lengths"
     );
-    let mut w = [0.0f64; 56];
+    let mut w = [0.0f64; 21];
     part_0(x, p, &mut w, out);
     part_1(x, p, &mut w, out);
     part_2(x, p, &mut w, out);
@@ -4010,698 +4010,648 @@ pub fn unicycle_jac_g_c(x: &[f64], p: &[f64], out: &mut [f64]) {
     part_40(x, p, &mut w, out);
     #[inline(never)]
     #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_0(x: &[f64], p: &[f64], w: &mut [f64; 56], out: &mut [f64]) {
-        let t0 = x[3] * 0.25;
-        w[0] = t0;
-        let t1 = x[2].cos();
-        w[1] = t1;
-        let t2 = x[2].sin();
-        w[2] = t2;
-        let t3 = x[7] * 0.25;
-        w[3] = t3;
-        let t4 = x[6].cos();
-        w[4] = t4;
-        let t5 = x[6].sin();
-        w[5] = t5;
-        let t6 = x[11] * 0.25;
-        w[6] = t6;
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_1(x: &[f64], p: &[f64], w: &mut [f64; 56], out: &mut [f64]) {
-        let t7 = x[10].cos();
-        w[7] = t7;
-        let t8 = x[10].sin();
-        w[8] = t8;
-        let t9 = x[15] * 0.25;
-        w[9] = t9;
-        let t10 = x[14].cos();
-        w[10] = t10;
-        let t11 = x[14].sin();
-        w[11] = t11;
-        let t12 = x[19] * 0.25;
-        w[12] = t12;
-        let t13 = x[18].cos();
-        w[13] = t13;
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_2(x: &[f64], p: &[f64], w: &mut [f64; 56], out: &mut [f64]) {
-        let t14 = x[18].sin();
-        w[14] = t14;
-        let t15 = x[23] * 0.25;
-        w[15] = t15;
-        let t16 = x[22].cos();
-        w[16] = t16;
-        let t17 = x[22].sin();
-        w[17] = t17;
-        out[4] = -1.0;
-        out[8] = -1.0;
-        out[12] = -1.0;
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_3(x: &[f64], p: &[f64], w: &mut [f64; 56], out: &mut [f64]) {
-        out[15] = -1.0;
-        out[18] = -1.0;
-        out[22] = -1.0;
-        out[26] = -1.0;
-        out[29] = -1.0;
-        out[32] = -1.0;
-        out[36] = -1.0;
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_4(x: &[f64], p: &[f64], w: &mut [f64; 56], out: &mut [f64]) {
-        out[40] = -1.0;
-        out[43] = -1.0;
-        out[46] = -1.0;
-        out[50] = -1.0;
-        out[54] = -1.0;
-        out[57] = -1.0;
-        out[60] = -1.0;
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_5(x: &[f64], p: &[f64], w: &mut [f64; 56], out: &mut [f64]) {
-        out[64] = -1.0;
-        out[68] = -1.0;
-        out[71] = -1.0;
-        out[74] = -1.0;
-        out[78] = -1.0;
-        out[82] = -1.0;
-        out[85] = -1.0;
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_6(x: &[f64], p: &[f64], w: &mut [f64; 56], out: &mut [f64]) {
-        let t18 = if -1.0 > x[29] { -1.0 } else { x[29] };
-        w[18] = t18;
+    fn part_0(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
         out[0] = 1.0;
         out[1] = 1.0;
         out[2] = 1.0;
         out[3] = 1.0;
         out[7] = 1.0;
         out[11] = 1.0;
+        out[13] = 1.0;
     }
     #[inline(never)]
     #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_7(x: &[f64], p: &[f64], w: &mut [f64; 56], out: &mut [f64]) {
-        out[13] = 1.0;
+    fn part_1(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
         out[16] = 1.0;
         out[21] = 1.0;
         out[25] = 1.0;
         out[27] = 1.0;
         out[30] = 1.0;
         out[35] = 1.0;
+        out[39] = 1.0;
     }
     #[inline(never)]
     #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_8(x: &[f64], p: &[f64], w: &mut [f64; 56], out: &mut [f64]) {
-        out[39] = 1.0;
+    fn part_2(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
         out[41] = 1.0;
         out[44] = 1.0;
         out[49] = 1.0;
         out[53] = 1.0;
         out[55] = 1.0;
         out[58] = 1.0;
+        out[63] = 1.0;
     }
     #[inline(never)]
     #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_9(x: &[f64], p: &[f64], w: &mut [f64; 56], out: &mut [f64]) {
-        out[63] = 1.0;
+    fn part_3(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
         out[67] = 1.0;
         out[69] = 1.0;
         out[72] = 1.0;
         out[77] = 1.0;
         out[81] = 1.0;
         out[83] = 1.0;
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_10(x: &[f64], p: &[f64], w: &mut [f64; 56], out: &mut [f64]) {
-        let t4 = w[4];
-        let t5 = w[5];
-        let t18 = w[18];
         out[86] = 1.0;
-        out[88] = if 1.0 < t18 { 1.0 } else { t18 };
-        let t19 = p[6] - x[4];
-        w[19] = t19;
-        let t20 = p[7] - x[5];
-        w[20] = t20;
-        let t21 = t4 * t19;
-        w[21] = t21;
-        let t22 = t21 + t5 * t20;
-        w[22] = t22;
-        let t23 = t5 * t19 - t4 * t20;
-        w[23] = t23;
     }
     #[inline(never)]
     #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_11(x: &[f64], p: &[f64], w: &mut [f64; 56], out: &mut [f64]) {
-        let t7 = w[7];
-        let t8 = w[8];
-        let t22 = w[22];
-        let t24: f64 = if t22 < 0.0 { 1.0 } else { 0.0 };
-        w[22] = t24;
-        let t25 = if -1.0 > x[31] { -1.0 } else { x[31] };
-        w[24] = t25;
-        out[94] = if 1.0 < t25 { 1.0 } else { t25 };
-        let t26 = p[6] - x[8];
-        w[25] = t26;
-        let t27 = p[7] - x[9];
-        w[26] = t27;
-        let t28 = t7 * t26;
-        w[27] = t28;
-        let t29 = t28 + t8 * t27;
-        w[28] = t29;
+    fn part_4(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+        out[4] = -1.0;
+        out[8] = -1.0;
+        out[12] = -1.0;
+        out[15] = -1.0;
+        out[18] = -1.0;
+        out[22] = -1.0;
+        out[26] = -1.0;
     }
     #[inline(never)]
     #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_12(x: &[f64], p: &[f64], w: &mut [f64; 56], out: &mut [f64]) {
-        let t7 = w[7];
-        let t8 = w[8];
-        let t10 = w[10];
-        let t26 = w[25];
-        let t27 = w[26];
-        let t29 = w[28];
-        let t30 = t8 * t26 - t7 * t27;
-        w[28] = t30;
-        let t31: f64 = if t29 < 0.0 { 1.0 } else { 0.0 };
-        w[29] = t31;
-        let t32 = if -1.0 > x[33] { -1.0 } else { x[33] };
-        w[30] = t32;
-        out[100] = if 1.0 < t32 { 1.0 } else { t32 };
-        let t33 = p[6] - x[12];
-        w[31] = t33;
-        let t34 = p[7] - x[13];
-        w[32] = t34;
-        let t35 = t10 * t33;
-        w[33] = t35;
+    fn part_5(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+        out[29] = -1.0;
+        out[32] = -1.0;
+        out[36] = -1.0;
+        out[40] = -1.0;
+        out[43] = -1.0;
+        out[46] = -1.0;
+        out[50] = -1.0;
     }
     #[inline(never)]
     #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_13(x: &[f64], p: &[f64], w: &mut [f64; 56], out: &mut [f64]) {
-        let t10 = w[10];
-        let t11 = w[11];
-        let t33 = w[31];
-        let t34 = w[32];
-        let t35 = w[33];
-        let t36 = t35 + t11 * t34;
-        let t37 = t11 * t33 - t10 * t34;
-        w[34] = t37;
-        let t38: f64 = if t36 < 0.0 { 1.0 } else { 0.0 };
-        w[35] = t38;
-        let t39 = if -1.0 > x[35] { -1.0 } else { x[35] };
-        w[36] = t39;
-        out[106] = if 1.0 < t39 { 1.0 } else { t39 };
-        let t40 = p[6] - x[16];
-        w[37] = t40;
-        let t41 = p[7] - x[17];
-        w[38] = t41;
+    fn part_6(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+        out[54] = -1.0;
+        out[57] = -1.0;
+        out[60] = -1.0;
+        out[64] = -1.0;
+        out[68] = -1.0;
+        out[71] = -1.0;
+        out[74] = -1.0;
     }
     #[inline(never)]
     #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_14(x: &[f64], p: &[f64], w: &mut [f64; 56], out: &mut [f64]) {
-        let t13 = w[13];
-        let t14 = w[14];
-        let t40 = w[37];
-        let t41 = w[38];
-        let t42 = t13 * t40;
-        w[39] = t42;
-        let t43 = t42 + t14 * t41;
-        let t44 = t14 * t40 - t13 * t41;
-        w[40] = t44;
-        let t45: f64 = if t43 < 0.0 { 1.0 } else { 0.0 };
-        w[41] = t45;
-        let t46 = if -1.0 > x[37] { -1.0 } else { x[37] };
-        w[42] = t46;
-        out[112] = if 1.0 < t46 { 1.0 } else { t46 };
-        let t47 = p[6] - x[20];
-        w[43] = t47;
+    fn part_7(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+        out[78] = -1.0;
+        out[82] = -1.0;
+        out[85] = -1.0;
+        let t0 = x[3] * 0.25;
+        w[0] = t0;
+        let t1 = x[2].sin();
+        w[1] = t1;
+        out[5] = -(t0 * -t1);
+        let t2 = x[2].cos();
+        w[2] = t2;
     }
     #[inline(never)]
     #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_15(x: &[f64], p: &[f64], w: &mut [f64; 56], out: &mut [f64]) {
-        let t16 = w[16];
-        let t17 = w[17];
-        let t47 = w[43];
-        let t48 = p[7] - x[21];
-        w[44] = t48;
-        let t49 = t16 * t47;
-        w[45] = t49;
-        let t50 = t49 + t17 * t48;
-        let t51 = t17 * t47 - t16 * t48;
-        w[46] = t51;
-        let t52: f64 = if t50 < 0.0 { 1.0 } else { 0.0 };
-        w[47] = t52;
-        let t53 = if -1.0 > x[39] { -1.0 } else { x[39] };
-        w[48] = t53;
-        out[118] = if 1.0 < t53 { 1.0 } else { t53 };
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_16(x: &[f64], p: &[f64], w: &mut [f64; 56], out: &mut [f64]) {
-        let t54 = p[6] - x[24];
-        w[49] = t54;
-        let t55 = p[7] - x[25];
-        w[50] = t55;
-        let t56 = x[26].cos();
-        w[51] = t56;
-        let t57 = x[26].sin();
-        w[52] = t57;
-        let t58 = t54 * t56;
-        w[53] = t58;
-        let t59 = t58 + t55 * t57;
-        w[54] = t59;
-        let t60 = t54 * t57 - t55 * t56;
-        w[55] = t60;
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_17(x: &[f64], p: &[f64], w: &mut [f64; 56], out: &mut [f64]) {
+    fn part_8(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
         let t0 = w[0];
         let t1 = w[1];
         let t2 = w[2];
-        let t59 = w[54];
-        let t61: f64 = if t59 < 0.0 { 1.0 } else { 0.0 };
-        w[0] = t61;
-        out[5] = -(t0 * -t2);
-        out[6] = -(0.25 * t1);
-        out[9] = -(t0 * t1);
-        out[10] = -(0.25 * t2);
+        out[6] = -(0.25 * t2);
+        out[9] = -(t0 * t2);
+        out[10] = -(0.25 * t1);
         out[14] = -0.25;
         out[17] = -0.25;
+        out[28] = -0.25;
+        out[31] = -0.25;
     }
     #[inline(never)]
     #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_18(x: &[f64], p: &[f64], w: &mut [f64; 56], out: &mut [f64]) {
-        out[28] = -0.25;
-        out[31] = -0.25;
+    fn part_9(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
         out[42] = -0.25;
         out[45] = -0.25;
         out[56] = -0.25;
         out[59] = -0.25;
         out[70] = -0.25;
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_19(x: &[f64], p: &[f64], w: &mut [f64; 56], out: &mut [f64]) {
-        let t3 = w[3];
-        let t4 = w[4];
-        let t5 = w[5];
         out[73] = -0.25;
         out[84] = -0.25;
+    }
+    #[inline(never)]
+    #[allow(unused_variables, clippy::too_many_lines)]
+    fn part_10(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
         out[87] = -0.25;
-        let t62 = -t5;
-        w[1] = t62;
-        out[19] = -(t3 * t62);
-        out[20] = -(0.25 * t4);
-        out[23] = -(t3 * t4);
+        let t3 = x[7] * 0.25;
+        w[0] = t3;
+        let t4 = x[6].sin();
+        w[1] = t4;
+        let t5 = -t4;
+        w[2] = t5;
+        out[19] = -(t3 * t5);
+        let t6 = x[6].cos();
+        w[3] = t6;
+        out[20] = -(0.25 * t6);
     }
     #[inline(never)]
     #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_20(x: &[f64], p: &[f64], w: &mut [f64; 56], out: &mut [f64]) {
-        let t5 = w[5];
-        let t6 = w[6];
-        let t7 = w[7];
-        let t8 = w[8];
-        let t11 = w[11];
-        out[24] = -(0.25 * t5);
-        let t63 = -t8;
-        w[2] = t63;
-        out[33] = -(t6 * t63);
-        out[34] = -(0.25 * t7);
-        out[37] = -(t6 * t7);
+    fn part_11(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+        let t3 = w[0];
+        let t4 = w[1];
+        let t6 = w[3];
+        out[23] = -(t3 * t6);
+        out[24] = -(0.25 * t4);
+        let t7 = x[11] * 0.25;
+        w[0] = t7;
+        let t8 = x[10].sin();
+        w[4] = t8;
+        let t9 = -t8;
+        w[5] = t9;
+        out[33] = -(t7 * t9);
+        let t10 = x[10].cos();
+        w[6] = t10;
+    }
+    #[inline(never)]
+    #[allow(unused_variables, clippy::too_many_lines)]
+    fn part_12(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+        let t7 = w[0];
+        let t8 = w[4];
+        let t10 = w[6];
+        out[34] = -(0.25 * t10);
+        out[37] = -(t7 * t10);
         out[38] = -(0.25 * t8);
-        let t64 = -t11;
-        w[3] = t64;
+        let t11 = x[15] * 0.25;
+        w[0] = t11;
+        let t12 = x[14].sin();
+        w[7] = t12;
+        let t13 = -t12;
+        w[8] = t13;
+        out[47] = -(t11 * t13);
     }
     #[inline(never)]
     #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_21(x: &[f64], p: &[f64], w: &mut [f64; 56], out: &mut [f64]) {
-        let t9 = w[9];
-        let t10 = w[10];
-        let t11 = w[11];
-        let t12 = w[12];
-        let t13 = w[13];
-        let t14 = w[14];
-        let t64 = w[3];
-        out[47] = -(t9 * t64);
-        out[48] = -(0.25 * t10);
-        out[51] = -(t9 * t10);
-        out[52] = -(0.25 * t11);
-        let t65 = -t14;
-        w[5] = t65;
-        out[61] = -(t12 * t65);
-        out[62] = -(0.25 * t13);
+    fn part_13(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+        let t11 = w[0];
+        let t12 = w[7];
+        let t14 = x[14].cos();
+        w[0] = t14;
+        out[48] = -(0.25 * t14);
+        out[51] = -(t11 * t14);
+        out[52] = -(0.25 * t12);
+        let t15 = x[19] * 0.25;
+        w[9] = t15;
+        let t16 = x[18].sin();
+        w[10] = t16;
+        let t17 = -t16;
+        w[11] = t17;
     }
     #[inline(never)]
     #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_22(x: &[f64], p: &[f64], w: &mut [f64; 56], out: &mut [f64]) {
-        let t12 = w[12];
-        let t13 = w[13];
-        let t14 = w[14];
-        let t15 = w[15];
-        let t16 = w[16];
-        let t17 = w[17];
-        out[65] = -(t12 * t13);
-        out[66] = -(0.25 * t14);
-        let t66 = -t17;
-        w[6] = t66;
-        out[75] = -(t15 * t66);
-        out[76] = -(0.25 * t16);
-        out[79] = -(t15 * t16);
-        out[80] = -(0.25 * t17);
+    fn part_14(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+        let t15 = w[9];
+        let t16 = w[10];
+        let t17 = w[11];
+        out[61] = -(t15 * t17);
+        let t18 = x[18].cos();
+        w[9] = t18;
+        out[62] = -(0.25 * t18);
+        out[65] = -(t15 * t18);
+        out[66] = -(0.25 * t16);
+        let t19 = x[23] * 0.25;
+        w[12] = t19;
+        let t20 = x[22].sin();
+        w[13] = t20;
     }
     #[inline(never)]
     #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_23(x: &[f64], p: &[f64], w: &mut [f64; 56], out: &mut [f64]) {
-        let t18 = w[18];
-        let t67: f64 = if x[29] < -1.0 { 0.0 } else { 1.0 };
-        let t68 = if 1.0 < t18 { 0.0 } else { t67 };
-        out[89] = x[7] * t68;
-        let t69: f64 = if 0.0 < x[29] { 1.0 } else { 0.0 };
-        let t70: f64 = if x[29] < 0.0 { 1.0 } else { 0.0 };
-        out[90] = t69 - t70;
-        let t71 = x[4] - p[6];
-        w[8] = t71;
+    fn part_15(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+        let t19 = w[12];
+        let t20 = w[13];
+        let t21 = -t20;
+        w[12] = t21;
+        out[75] = -(t19 * t21);
+        let t22 = x[22].cos();
+        w[14] = t22;
+        out[76] = -(0.25 * t22);
+        out[79] = -(t19 * t22);
+        out[80] = -(0.25 * t20);
+        let t23 = if -1.0 > x[29] { -1.0 } else { x[29] };
+        w[15] = t23;
     }
     #[inline(never)]
     #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_24(x: &[f64], p: &[f64], w: &mut [f64; 56], out: &mut [f64]) {
-        let t19 = w[19];
-        let t20 = w[20];
-        let t23 = w[23];
-        let t71 = w[8];
-        let t72 = x[5] - p[7];
-        let t73 = 0.5 / (t19 * t19 + t20 * t20).sqrt();
-        let t74 = (t71 + t71) * t73;
-        w[8] = t74;
-        let t75 = (t72 + t72) * t73;
-        w[9] = t75;
-        let t76: f64 = if 0.0 < t23 { 1.0 } else { 0.0 };
-        let t77: f64 = if t23 < 0.0 { 1.0 } else { 0.0 };
-        let t78 = t76 - t77;
-        w[11] = t78;
+    fn part_16(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+        let t23 = w[15];
+        out[88] = if 1.0 < t23 { 1.0 } else { t23 };
+        let t24: f64 = if x[29] < -1.0 { 0.0 } else { 1.0 };
+        let t25 = if 1.0 < t23 { 0.0 } else { t24 };
+        out[89] = x[7] * t25;
+        let t26: f64 = if 0.0 < x[29] { 1.0 } else { 0.0 };
+        let t27: f64 = if x[29] < 0.0 { 1.0 } else { 0.0 };
+        out[90] = t26 - t27;
     }
     #[inline(never)]
     #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_25(x: &[f64], p: &[f64], w: &mut [f64; 56], out: &mut [f64]) {
-        let t4 = w[4];
-        let t20 = w[20];
-        let t21 = w[21];
-        let t24 = w[22];
-        let t62 = w[1];
-        let t74 = w[8];
-        let t75 = w[9];
-        let t78 = w[11];
-        let t79 = t62 * t78;
-        let t80 = t4 * t78;
-        let t81 = (t21 - t20 * t62) * t78;
-        out[91] = if t24 != 0.0 { t74 } else { t79 };
-        out[92] = if t24 != 0.0 { t75 } else { t80 };
-        out[93] = if t24 != 0.0 { 0.0 } else { t81 };
-        let t82: f64 = if x[31] < -1.0 { 0.0 } else { 1.0 };
-        w[1] = t82;
+    fn part_17(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+        let t4 = w[1];
+        let t6 = w[3];
+        let t28 = p[6] - x[4];
+        w[15] = t28;
+        let t29 = t6 * t28;
+        w[16] = t29;
+        let t30 = p[7] - x[5];
+        w[17] = t30;
+        let t31 = t29 + t4 * t30;
+        let t32: f64 = if t31 < 0.0 { 1.0 } else { 0.0 };
+        w[18] = t32;
+        let t33 = x[4] - p[6];
+        w[19] = t33;
+        let t34 = 0.5 / (t28 * t28 + t30 * t30).sqrt();
+        w[20] = t34;
     }
     #[inline(never)]
     #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_26(x: &[f64], p: &[f64], w: &mut [f64; 56], out: &mut [f64]) {
-        let t25 = w[24];
-        let t82 = w[1];
-        let t83 = if 1.0 < t25 { 0.0 } else { t82 };
-        out[95] = x[11] * t83;
-        let t84: f64 = if 0.0 < x[31] { 1.0 } else { 0.0 };
-        let t85: f64 = if x[31] < 0.0 { 1.0 } else { 0.0 };
-        out[96] = t84 - t85;
-        let t86 = x[8] - p[6];
-        w[1] = t86;
-        let t87 = x[9] - p[7];
-        w[4] = t87;
+    fn part_18(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+        let t4 = w[1];
+        let t5 = w[2];
+        let t6 = w[3];
+        let t28 = w[15];
+        let t30 = w[17];
+        let t32 = w[18];
+        let t33 = w[19];
+        let t34 = w[20];
+        let t35 = (t33 + t33) * t34;
+        let t36 = t4 * t28 - t6 * t30;
+        let t37: f64 = if 0.0 < t36 { 1.0 } else { 0.0 };
+        let t38: f64 = if t36 < 0.0 { 1.0 } else { 0.0 };
+        let t39 = t37 - t38;
+        w[1] = t39;
+        let t40 = t5 * t39;
+        out[91] = if t32 != 0.0 { t35 } else { t40 };
     }
     #[inline(never)]
     #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_27(x: &[f64], p: &[f64], w: &mut [f64; 56], out: &mut [f64]) {
-        let t26 = w[25];
-        let t27 = w[26];
-        let t30 = w[28];
-        let t63 = w[2];
-        let t86 = w[1];
-        let t87 = w[4];
-        let t88 = 0.5 / (t26 * t26 + t27 * t27).sqrt();
-        let t89 = (t86 + t86) * t88;
-        w[1] = t89;
-        let t90 = (t87 + t87) * t88;
-        w[4] = t90;
-        let t91: f64 = if 0.0 < t30 { 1.0 } else { 0.0 };
-        let t92: f64 = if t30 < 0.0 { 1.0 } else { 0.0 };
-        let t93 = t91 - t92;
-        w[8] = t93;
-        let t94 = t63 * t93;
-        w[9] = t94;
+    fn part_19(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+        let t5 = w[2];
+        let t6 = w[3];
+        let t29 = w[16];
+        let t30 = w[17];
+        let t32 = w[18];
+        let t34 = w[20];
+        let t39 = w[1];
+        let t41 = x[5] - p[7];
+        let t42 = (t41 + t41) * t34;
+        let t43 = t6 * t39;
+        out[92] = if t32 != 0.0 { t42 } else { t43 };
+        let t44 = (t29 - t30 * t5) * t39;
+        out[93] = if t32 != 0.0 { 0.0 } else { t44 };
+        let t45 = if -1.0 > x[31] { -1.0 } else { x[31] };
+        w[1] = t45;
     }
     #[inline(never)]
     #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_28(x: &[f64], p: &[f64], w: &mut [f64; 56], out: &mut [f64]) {
-        let t7 = w[7];
-        let t27 = w[26];
-        let t28 = w[27];
-        let t31 = w[29];
-        let t32 = w[30];
-        let t63 = w[2];
-        let t89 = w[1];
-        let t90 = w[4];
-        let t93 = w[8];
-        let t94 = w[9];
-        let t95 = t7 * t93;
-        let t96 = (t28 - t27 * t63) * t93;
-        out[97] = if t31 != 0.0 { t89 } else { t94 };
-        out[98] = if t31 != 0.0 { t90 } else { t95 };
-        out[99] = if t31 != 0.0 { 0.0 } else { t96 };
-        let t97: f64 = if x[33] < -1.0 { 0.0 } else { 1.0 };
-        let t98 = if 1.0 < t32 { 0.0 } else { t97 };
-        w[1] = t98;
+    fn part_20(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+        let t45 = w[1];
+        out[94] = if 1.0 < t45 { 1.0 } else { t45 };
+        let t46: f64 = if x[31] < -1.0 { 0.0 } else { 1.0 };
+        let t47 = if 1.0 < t45 { 0.0 } else { t46 };
+        out[95] = x[11] * t47;
+        let t48: f64 = if 0.0 < x[31] { 1.0 } else { 0.0 };
+        let t49: f64 = if x[31] < 0.0 { 1.0 } else { 0.0 };
+        out[96] = t48 - t49;
     }
     #[inline(never)]
     #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_29(x: &[f64], p: &[f64], w: &mut [f64; 56], out: &mut [f64]) {
-        let t33 = w[31];
-        let t34 = w[32];
-        let t98 = w[1];
-        out[101] = x[15] * t98;
-        let t99: f64 = if 0.0 < x[33] { 1.0 } else { 0.0 };
-        let t100: f64 = if x[33] < 0.0 { 1.0 } else { 0.0 };
-        out[102] = t99 - t100;
-        let t101 = x[12] - p[6];
-        w[1] = t101;
-        let t102 = x[13] - p[7];
-        w[2] = t102;
-        let t103 = 0.5 / (t33 * t33 + t34 * t34).sqrt();
-        w[4] = t103;
+    fn part_21(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+        let t8 = w[4];
+        let t10 = w[6];
+        let t50 = p[6] - x[8];
+        w[1] = t50;
+        let t51 = t10 * t50;
+        w[2] = t51;
+        let t52 = p[7] - x[9];
+        w[3] = t52;
+        let t53 = t51 + t8 * t52;
+        let t54: f64 = if t53 < 0.0 { 1.0 } else { 0.0 };
+        w[15] = t54;
+        let t55 = x[8] - p[6];
+        w[16] = t55;
+        let t56 = 0.5 / (t50 * t50 + t52 * t52).sqrt();
+        w[17] = t56;
     }
     #[inline(never)]
     #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_30(x: &[f64], p: &[f64], w: &mut [f64; 56], out: &mut [f64]) {
-        let t10 = w[10];
-        let t37 = w[34];
-        let t64 = w[3];
-        let t101 = w[1];
-        let t102 = w[2];
-        let t103 = w[4];
-        let t104 = (t101 + t101) * t103;
-        w[1] = t104;
-        let t105 = (t102 + t102) * t103;
-        w[2] = t105;
-        let t106: f64 = if 0.0 < t37 { 1.0 } else { 0.0 };
-        let t107: f64 = if t37 < 0.0 { 1.0 } else { 0.0 };
-        let t108 = t106 - t107;
-        w[4] = t108;
-        let t109 = t64 * t108;
-        w[7] = t109;
-        let t110 = t10 * t108;
-        w[8] = t110;
+    fn part_22(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+        let t8 = w[4];
+        let t9 = w[5];
+        let t10 = w[6];
+        let t50 = w[1];
+        let t52 = w[3];
+        let t54 = w[15];
+        let t55 = w[16];
+        let t56 = w[17];
+        let t57 = (t55 + t55) * t56;
+        let t58 = t8 * t50 - t10 * t52;
+        let t59: f64 = if 0.0 < t58 { 1.0 } else { 0.0 };
+        let t60: f64 = if t58 < 0.0 { 1.0 } else { 0.0 };
+        let t61 = t59 - t60;
+        w[1] = t61;
+        let t62 = t9 * t61;
+        out[97] = if t54 != 0.0 { t57 } else { t62 };
     }
     #[inline(never)]
     #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_31(x: &[f64], p: &[f64], w: &mut [f64; 56], out: &mut [f64]) {
-        let t34 = w[32];
-        let t35 = w[33];
-        let t38 = w[35];
-        let t39 = w[36];
-        let t64 = w[3];
-        let t104 = w[1];
-        let t105 = w[2];
-        let t108 = w[4];
-        let t109 = w[7];
-        let t110 = w[8];
-        let t111 = (t35 - t34 * t64) * t108;
-        out[103] = if t38 != 0.0 { t104 } else { t109 };
-        out[104] = if t38 != 0.0 { t105 } else { t110 };
-        out[105] = if t38 != 0.0 { 0.0 } else { t111 };
-        let t112: f64 = if x[35] < -1.0 { 0.0 } else { 1.0 };
-        let t113 = if 1.0 < t39 { 0.0 } else { t112 };
-        out[107] = x[19] * t113;
+    fn part_23(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+        let t9 = w[5];
+        let t10 = w[6];
+        let t51 = w[2];
+        let t52 = w[3];
+        let t54 = w[15];
+        let t56 = w[17];
+        let t61 = w[1];
+        let t63 = x[9] - p[7];
+        let t64 = (t63 + t63) * t56;
+        let t65 = t10 * t61;
+        out[98] = if t54 != 0.0 { t64 } else { t65 };
+        let t66 = (t51 - t52 * t9) * t61;
+        out[99] = if t54 != 0.0 { 0.0 } else { t66 };
+        let t67 = if -1.0 > x[33] { -1.0 } else { x[33] };
+        w[1] = t67;
     }
     #[inline(never)]
     #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_32(x: &[f64], p: &[f64], w: &mut [f64; 56], out: &mut [f64]) {
-        let t40 = w[37];
-        let t41 = w[38];
-        let t114: f64 = if 0.0 < x[35] { 1.0 } else { 0.0 };
-        let t115: f64 = if x[35] < 0.0 { 1.0 } else { 0.0 };
-        out[108] = t114 - t115;
-        let t116 = x[16] - p[6];
-        let t117 = x[17] - p[7];
+    fn part_24(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+        let t67 = w[1];
+        out[100] = if 1.0 < t67 { 1.0 } else { t67 };
+        let t68: f64 = if x[33] < -1.0 { 0.0 } else { 1.0 };
+        let t69 = if 1.0 < t67 { 0.0 } else { t68 };
+        out[101] = x[15] * t69;
+        let t70: f64 = if 0.0 < x[33] { 1.0 } else { 0.0 };
+        let t71: f64 = if x[33] < 0.0 { 1.0 } else { 0.0 };
+        out[102] = t70 - t71;
+    }
+    #[inline(never)]
+    #[allow(unused_variables, clippy::too_many_lines)]
+    fn part_25(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+        let t12 = w[7];
+        let t14 = w[0];
+        let t72 = p[6] - x[12];
+        w[1] = t72;
+        let t73 = t14 * t72;
+        w[2] = t73;
+        let t74 = p[7] - x[13];
+        w[3] = t74;
+        let t75 = t73 + t12 * t74;
+        let t76: f64 = if t75 < 0.0 { 1.0 } else { 0.0 };
+        w[4] = t76;
+        let t77 = x[12] - p[6];
+        w[5] = t77;
+        let t78 = 0.5 / (t72 * t72 + t74 * t74).sqrt();
+        w[6] = t78;
+    }
+    #[inline(never)]
+    #[allow(unused_variables, clippy::too_many_lines)]
+    fn part_26(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+        let t12 = w[7];
+        let t13 = w[8];
+        let t14 = w[0];
+        let t72 = w[1];
+        let t74 = w[3];
+        let t76 = w[4];
+        let t77 = w[5];
+        let t78 = w[6];
+        let t79 = (t77 + t77) * t78;
+        let t80 = t12 * t72 - t14 * t74;
+        let t81: f64 = if 0.0 < t80 { 1.0 } else { 0.0 };
+        let t82: f64 = if t80 < 0.0 { 1.0 } else { 0.0 };
+        let t83 = t81 - t82;
+        w[1] = t83;
+        let t84 = t13 * t83;
+        out[103] = if t76 != 0.0 { t79 } else { t84 };
+    }
+    #[inline(never)]
+    #[allow(unused_variables, clippy::too_many_lines)]
+    fn part_27(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+        let t13 = w[8];
+        let t14 = w[0];
+        let t73 = w[2];
+        let t74 = w[3];
+        let t76 = w[4];
+        let t78 = w[6];
+        let t83 = w[1];
+        let t85 = x[13] - p[7];
+        let t86 = (t85 + t85) * t78;
+        let t87 = t14 * t83;
+        out[104] = if t76 != 0.0 { t86 } else { t87 };
+        let t88 = (t73 - t74 * t13) * t83;
+        out[105] = if t76 != 0.0 { 0.0 } else { t88 };
+        let t89 = if -1.0 > x[35] { -1.0 } else { x[35] };
+        w[0] = t89;
+    }
+    #[inline(never)]
+    #[allow(unused_variables, clippy::too_many_lines)]
+    fn part_28(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+        let t89 = w[0];
+        out[106] = if 1.0 < t89 { 1.0 } else { t89 };
+        let t90: f64 = if x[35] < -1.0 { 0.0 } else { 1.0 };
+        let t91 = if 1.0 < t89 { 0.0 } else { t90 };
+        out[107] = x[19] * t91;
+        let t92: f64 = if 0.0 < x[35] { 1.0 } else { 0.0 };
+        let t93: f64 = if x[35] < 0.0 { 1.0 } else { 0.0 };
+        out[108] = t92 - t93;
+    }
+    #[inline(never)]
+    #[allow(unused_variables, clippy::too_many_lines)]
+    fn part_29(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+        let t16 = w[10];
+        let t18 = w[9];
+        let t94 = p[6] - x[16];
+        w[0] = t94;
+        let t95 = t18 * t94;
+        w[1] = t95;
+        let t96 = p[7] - x[17];
+        w[2] = t96;
+        let t97 = t95 + t16 * t96;
+        let t98: f64 = if t97 < 0.0 { 1.0 } else { 0.0 };
+        w[3] = t98;
+        let t99 = x[16] - p[6];
+        w[4] = t99;
+        let t100 = 0.5 / (t94 * t94 + t96 * t96).sqrt();
+        w[5] = t100;
+    }
+    #[inline(never)]
+    #[allow(unused_variables, clippy::too_many_lines)]
+    fn part_30(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+        let t16 = w[10];
+        let t17 = w[11];
+        let t18 = w[9];
+        let t94 = w[0];
+        let t96 = w[2];
+        let t98 = w[3];
+        let t99 = w[4];
+        let t100 = w[5];
+        let t101 = (t99 + t99) * t100;
+        let t102 = t16 * t94 - t18 * t96;
+        let t103: f64 = if 0.0 < t102 { 1.0 } else { 0.0 };
+        let t104: f64 = if t102 < 0.0 { 1.0 } else { 0.0 };
+        let t105 = t103 - t104;
+        w[0] = t105;
+        let t106 = t17 * t105;
+        out[109] = if t98 != 0.0 { t101 } else { t106 };
+    }
+    #[inline(never)]
+    #[allow(unused_variables, clippy::too_many_lines)]
+    fn part_31(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+        let t17 = w[11];
+        let t18 = w[9];
+        let t95 = w[1];
+        let t96 = w[2];
+        let t98 = w[3];
+        let t100 = w[5];
+        let t105 = w[0];
+        let t107 = x[17] - p[7];
+        let t108 = (t107 + t107) * t100;
+        let t109 = t18 * t105;
+        out[110] = if t98 != 0.0 { t108 } else { t109 };
+        let t110 = (t95 - t96 * t17) * t105;
+        out[111] = if t98 != 0.0 { 0.0 } else { t110 };
+        let t111 = if -1.0 > x[37] { -1.0 } else { x[37] };
+        w[0] = t111;
+    }
+    #[inline(never)]
+    #[allow(unused_variables, clippy::too_many_lines)]
+    fn part_32(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+        let t111 = w[0];
+        out[112] = if 1.0 < t111 { 1.0 } else { t111 };
+        let t112: f64 = if x[37] < -1.0 { 0.0 } else { 1.0 };
+        let t113 = if 1.0 < t111 { 0.0 } else { t112 };
+        out[113] = x[23] * t113;
+        let t114: f64 = if 0.0 < x[37] { 1.0 } else { 0.0 };
+        let t115: f64 = if x[37] < 0.0 { 1.0 } else { 0.0 };
+        out[114] = t114 - t115;
+    }
+    #[inline(never)]
+    #[allow(unused_variables, clippy::too_many_lines)]
+    fn part_33(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+        let t20 = w[13];
+        let t22 = w[14];
+        let t116 = p[6] - x[20];
+        w[0] = t116;
+        let t117 = t22 * t116;
         w[1] = t117;
-        let t118 = 0.5 / (t40 * t40 + t41 * t41).sqrt();
+        let t118 = p[7] - x[21];
         w[2] = t118;
-        let t119 = (t116 + t116) * t118;
-        w[3] = t119;
+        let t119 = t117 + t20 * t118;
+        let t120: f64 = if t119 < 0.0 { 1.0 } else { 0.0 };
+        w[3] = t120;
+        let t121 = x[20] - p[6];
+        w[4] = t121;
+        let t122 = 0.5 / (t116 * t116 + t118 * t118).sqrt();
+        w[5] = t122;
     }
     #[inline(never)]
     #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_33(x: &[f64], p: &[f64], w: &mut [f64; 56], out: &mut [f64]) {
-        let t13 = w[13];
-        let t41 = w[38];
-        let t42 = w[39];
-        let t44 = w[40];
-        let t65 = w[5];
+    fn part_34(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+        let t20 = w[13];
+        let t21 = w[12];
+        let t22 = w[14];
+        let t116 = w[0];
+        let t118 = w[2];
+        let t120 = w[3];
+        let t121 = w[4];
+        let t122 = w[5];
+        let t123 = (t121 + t121) * t122;
+        let t124 = t20 * t116 - t22 * t118;
+        let t125: f64 = if 0.0 < t124 { 1.0 } else { 0.0 };
+        let t126: f64 = if t124 < 0.0 { 1.0 } else { 0.0 };
+        let t127 = t125 - t126;
+        w[0] = t127;
+        let t128 = t21 * t127;
+        out[115] = if t120 != 0.0 { t123 } else { t128 };
+    }
+    #[inline(never)]
+    #[allow(unused_variables, clippy::too_many_lines)]
+    fn part_35(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+        let t21 = w[12];
+        let t22 = w[14];
         let t117 = w[1];
         let t118 = w[2];
-        let t120 = (t117 + t117) * t118;
-        w[1] = t120;
-        let t121: f64 = if 0.0 < t44 { 1.0 } else { 0.0 };
-        let t122: f64 = if t44 < 0.0 { 1.0 } else { 0.0 };
-        let t123 = t121 - t122;
-        let t124 = t65 * t123;
-        w[2] = t124;
-        let t125 = t13 * t123;
-        w[4] = t125;
-        let t126 = (t42 - t41 * t65) * t123;
-        w[5] = t126;
+        let t120 = w[3];
+        let t122 = w[5];
+        let t127 = w[0];
+        let t129 = x[21] - p[7];
+        let t130 = (t129 + t129) * t122;
+        let t131 = t22 * t127;
+        out[116] = if t120 != 0.0 { t130 } else { t131 };
+        let t132 = (t117 - t118 * t21) * t127;
+        out[117] = if t120 != 0.0 { 0.0 } else { t132 };
+        let t133 = if -1.0 > x[39] { -1.0 } else { x[39] };
+        w[0] = t133;
     }
     #[inline(never)]
     #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_34(x: &[f64], p: &[f64], w: &mut [f64; 56], out: &mut [f64]) {
-        let t45 = w[41];
-        let t46 = w[42];
-        let t119 = w[3];
-        let t120 = w[1];
-        let t124 = w[2];
-        let t125 = w[4];
-        let t126 = w[5];
-        out[109] = if t45 != 0.0 { t119 } else { t124 };
-        out[110] = if t45 != 0.0 { t120 } else { t125 };
-        out[111] = if t45 != 0.0 { 0.0 } else { t126 };
-        let t127: f64 = if x[37] < -1.0 { 0.0 } else { 1.0 };
-        let t128 = if 1.0 < t46 { 0.0 } else { t127 };
-        out[113] = x[23] * t128;
-        let t129: f64 = if 0.0 < x[37] { 1.0 } else { 0.0 };
-        w[1] = t129;
+    fn part_36(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+        let t133 = w[0];
+        out[118] = if 1.0 < t133 { 1.0 } else { t133 };
+        let t134: f64 = if x[39] < -1.0 { 0.0 } else { 1.0 };
+        let t135 = if 1.0 < t133 { 0.0 } else { t134 };
+        out[119] = x[27] * t135;
+        let t136: f64 = if 0.0 < x[39] { 1.0 } else { 0.0 };
+        let t137: f64 = if x[39] < 0.0 { 1.0 } else { 0.0 };
+        out[120] = t136 - t137;
     }
     #[inline(never)]
     #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_35(x: &[f64], p: &[f64], w: &mut [f64; 56], out: &mut [f64]) {
-        let t47 = w[43];
-        let t48 = w[44];
-        let t129 = w[1];
-        let t130: f64 = if x[37] < 0.0 { 1.0 } else { 0.0 };
-        out[114] = t129 - t130;
-        let t131 = x[20] - p[6];
-        let t132 = x[21] - p[7];
-        let t133 = 0.5 / (t47 * t47 + t48 * t48).sqrt();
-        let t134 = (t131 + t131) * t133;
-        w[1] = t134;
-        let t135 = (t132 + t132) * t133;
-        w[2] = t135;
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_36(x: &[f64], p: &[f64], w: &mut [f64; 56], out: &mut [f64]) {
-        let t16 = w[16];
-        let t48 = w[44];
-        let t49 = w[45];
-        let t51 = w[46];
-        let t52 = w[47];
-        let t66 = w[6];
-        let t134 = w[1];
-        let t136: f64 = if 0.0 < t51 { 1.0 } else { 0.0 };
-        let t137: f64 = if t51 < 0.0 { 1.0 } else { 0.0 };
-        let t138 = t136 - t137;
-        let t139 = t66 * t138;
-        let t140 = t16 * t138;
-        w[1] = t140;
-        let t141 = (t49 - t48 * t66) * t138;
+    fn part_37(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+        let t138 = p[6] - x[24];
+        w[0] = t138;
+        let t139 = x[26].cos();
+        w[1] = t139;
+        let t140 = t138 * t139;
+        w[2] = t140;
+        let t141 = p[7] - x[25];
         w[3] = t141;
-        out[115] = if t52 != 0.0 { t134 } else { t139 };
+        let t142 = x[26].sin();
+        w[4] = t142;
+        let t143 = t140 + t141 * t142;
+        let t144: f64 = if t143 < 0.0 { 1.0 } else { 0.0 };
+        w[5] = t144;
     }
     #[inline(never)]
     #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_37(x: &[f64], p: &[f64], w: &mut [f64; 56], out: &mut [f64]) {
-        let t52 = w[47];
-        let t53 = w[48];
-        let t135 = w[2];
-        let t140 = w[1];
+    fn part_38(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+        let t138 = w[0];
+        let t139 = w[1];
         let t141 = w[3];
-        out[116] = if t52 != 0.0 { t135 } else { t140 };
-        out[117] = if t52 != 0.0 { 0.0 } else { t141 };
-        let t142: f64 = if x[39] < -1.0 { 0.0 } else { 1.0 };
-        let t143 = if 1.0 < t53 { 0.0 } else { t142 };
-        out[119] = x[27] * t143;
-        let t144: f64 = if 0.0 < x[39] { 1.0 } else { 0.0 };
-        w[1] = t144;
-        let t145: f64 = if x[39] < 0.0 { 1.0 } else { 0.0 };
-        w[2] = t145;
+        let t142 = w[4];
+        let t145 = x[24] - p[6];
+        let t146 = 0.5 / (t138 * t138 + t141 * t141).sqrt();
+        w[0] = t146;
+        let t147 = (t145 + t145) * t146;
+        w[4] = t147;
+        let t148 = -t142;
+        w[6] = t148;
+        let t149 = t138 * t142 - t141 * t139;
+        let t150: f64 = if 0.0 < t149 { 1.0 } else { 0.0 };
+        w[7] = t150;
+        let t151: f64 = if t149 < 0.0 { 1.0 } else { 0.0 };
+        w[8] = t151;
     }
     #[inline(never)]
     #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_38(x: &[f64], p: &[f64], w: &mut [f64; 56], out: &mut [f64]) {
-        let t54 = w[49];
-        let t55 = w[50];
-        let t57 = w[52];
-        let t144 = w[1];
-        let t145 = w[2];
-        out[120] = t144 - t145;
-        let t146 = -t57;
-        w[1] = t146;
-        let t147 = x[24] - p[6];
-        let t148 = x[25] - p[7];
-        let t149 = 0.5 / (t54 * t54 + t55 * t55).sqrt();
-        let t150 = (t147 + t147) * t149;
-        w[2] = t150;
-        let t151 = (t148 + t148) * t149;
-        w[3] = t151;
+    fn part_39(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+        let t139 = w[1];
+        let t144 = w[5];
+        let t146 = w[0];
+        let t147 = w[4];
+        let t148 = w[6];
+        let t150 = w[7];
+        let t151 = w[8];
+        let t152 = t150 - t151;
+        w[0] = t152;
+        let t153 = t148 * t152;
+        out[121] = if t144 != 0.0 { t147 } else { t153 };
+        let t154 = x[25] - p[7];
+        let t155 = (t154 + t154) * t146;
+        let t156 = t139 * t152;
+        out[122] = if t144 != 0.0 { t155 } else { t156 };
     }
     #[inline(never)]
     #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_39(x: &[f64], p: &[f64], w: &mut [f64; 56], out: &mut [f64]) {
-        let t55 = w[50];
-        let t56 = w[51];
-        let t58 = w[53];
-        let t60 = w[55];
-        let t61 = w[0];
-        let t146 = w[1];
-        let t150 = w[2];
-        let t152: f64 = if 0.0 < t60 { 1.0 } else { 0.0 };
-        let t153: f64 = if t60 < 0.0 { 1.0 } else { 0.0 };
-        let t154 = t152 - t153;
-        let t155 = t146 * t154;
-        let t156 = t56 * t154;
-        w[1] = t156;
-        let t157 = (t58 - t55 * t146) * t154;
-        w[2] = t157;
-        out[121] = if t61 != 0.0 { t150 } else { t155 };
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_40(x: &[f64], p: &[f64], w: &mut [f64; 56], out: &mut [f64]) {
-        let t61 = w[0];
-        let t151 = w[3];
-        let t156 = w[1];
-        let t157 = w[2];
-        out[122] = if t61 != 0.0 { t151 } else { t156 };
-        out[123] = if t61 != 0.0 { 0.0 } else { t157 };
+    fn part_40(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+        let t140 = w[2];
+        let t141 = w[3];
+        let t144 = w[5];
+        let t148 = w[6];
+        let t152 = w[0];
+        let t157 = (t140 - t141 * t148) * t152;
+        out[123] = if t144 != 0.0 { 0.0 } else { t157 };
     }
 }
 /// `unicycle_hess_l_c`: `x: [f64; 40]`, `p: [f64; 57]` -> `out: [f64; 61]` (506 DAG nodes).
@@ -4720,7 +4670,7 @@ pub fn unicycle_hess_l_c(x: &[f64], p: &[f64], out: &mut [f64]) {
         x.len() == 40 && p.len() == 57 && out.len() == 61,
         "unicycle_hess_l_c: wrong slice lengths"
     );
-    let mut w = [0.0f64; 97];
+    let mut w = [0.0f64; 12];
     part_0(x, p, &mut w, out);
     part_1(x, p, &mut w, out);
     part_2(x, p, &mut w, out);
@@ -4757,723 +4707,652 @@ pub fn unicycle_hess_l_c(x: &[f64], p: &[f64], out: &mut [f64]) {
     part_33(x, p, &mut w, out);
     #[inline(never)]
     #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_0(x: &[f64], p: &[f64], w: &mut [f64; 97], out: &mut [f64]) {
+    fn part_0(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
         let t0 = x[3] * 0.25;
-        w[0] = t0;
-        let t1 = x[2].cos();
-        w[1] = t1;
+        let t1 = -p[16];
         let t2 = x[2].sin();
-        w[2] = t2;
-        let t3 = x[7] * 0.25;
-        w[3] = t3;
-        let t4 = x[6].cos();
-        w[4] = t4;
-        let t5 = x[6].sin();
-        w[5] = t5;
-        let t6 = x[11] * 0.25;
-        w[6] = t6;
+        let t3 = x[2].cos();
+        out[0] = t0 * t1 * -t2 + t0 * -p[15] * -t3;
+        out[1] = 0.25 * (t3 * t1 + t2 * p[15]);
+        let t4 = p[8] * p[10];
+        w[0] = t4;
     }
     #[inline(never)]
     #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_1(x: &[f64], p: &[f64], w: &mut [f64; 97], out: &mut [f64]) {
-        let t7 = x[10].cos();
-        w[7] = t7;
-        let t8 = x[10].sin();
-        w[8] = t8;
-        let t9 = x[15] * 0.25;
-        w[9] = t9;
-        let t10 = x[14].cos();
-        w[10] = t10;
-        let t11 = x[14].sin();
-        w[11] = t11;
-        let t12 = x[19] * 0.25;
-        w[12] = t12;
-        let t13 = x[18].cos();
-        w[13] = t13;
+    fn part_1(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+        let t4 = w[0];
+        let t5 = t4 + t4;
+        w[0] = t5;
+        let t6 = p[6] - x[4];
+        w[1] = t6;
+        let t7 = x[6].cos();
+        w[2] = t7;
+        let t8 = x[6].sin();
+        w[3] = t8;
+        let t9 = p[7] - x[5];
+        w[4] = t9;
+        let t10 = t7 * t6 + t8 * t9;
+        let t11: f64 = if t10 < 0.0 { 1.0 } else { 0.0 };
+        w[5] = t11;
     }
     #[inline(never)]
     #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_2(x: &[f64], p: &[f64], w: &mut [f64; 97], out: &mut [f64]) {
-        let t14 = x[18].sin();
-        w[14] = t14;
-        let t15 = x[23] * 0.25;
-        w[15] = t15;
-        let t16 = x[22].cos();
-        w[16] = t16;
-        let t17 = x[22].sin();
-        w[17] = t17;
-        let t18 = if -1.0 > x[29] { -1.0 } else { x[29] };
-        w[18] = t18;
-        let t19 = p[6] - x[4];
-        w[19] = t19;
-        let t20 = p[7] - x[5];
-        w[20] = t20;
+    fn part_2(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+        let t6 = w[1];
+        let t9 = w[4];
+        let t11 = w[5];
+        let t12 = if t11 != 0.0 { p[41] } else { 0.0 };
+        w[6] = t12;
+        let t13 = (t6 * t6 + t9 * t9).sqrt();
+        let t14 = 0.5 / t13;
+        w[7] = t14;
+        let t15 = x[4] - p[6];
+        let t16 = -(t14 / t13);
+        w[8] = t16;
+        let t17 = t12 * (t14 * (t15 + t15) * t16);
+        w[9] = t17;
+        let t18 = t12 * t14;
+        w[10] = t18;
     }
     #[inline(never)]
     #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_3(x: &[f64], p: &[f64], w: &mut [f64; 97], out: &mut [f64]) {
-        let t4 = w[4];
-        let t5 = w[5];
-        let t19 = w[19];
-        let t20 = w[20];
-        let t21 = t4 * t19 + t5 * t20;
-        let t22 = (t19 * t19 + t20 * t20).sqrt();
-        w[21] = t22;
-        let t23 = t5 * t19 - t4 * t20;
-        w[22] = t23;
-        let t24: f64 = if t21 < 0.0 { 1.0 } else { 0.0 };
-        w[23] = t24;
-        let t25 = if -1.0 > x[31] { -1.0 } else { x[31] };
-        w[24] = t25;
-        let t26 = p[6] - x[8];
-        w[25] = t26;
-        let t27 = p[7] - x[9];
-        w[26] = t27;
+    fn part_3(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+        let t5 = w[0];
+        let t6 = w[1];
+        let t7 = w[2];
+        let t8 = w[3];
+        let t9 = w[4];
+        let t11 = w[5];
+        let t17 = w[9];
+        let t18 = w[10];
+        let t19 = t6 * t17 - t18;
+        out[2] = t5 - (t19 + t19);
+        let t20 = t9 * t17;
+        out[3] = -(t20 + t20);
+        let t21 = if t11 != 0.0 { 0.0 } else { p[41] };
+        w[5] = t21;
+        let t22 = t8 * t6 - t7 * t9;
+        w[9] = t22;
+        let t23: f64 = if 0.0 < t22 { 1.0 } else { 0.0 };
+        w[11] = t23;
     }
     #[inline(never)]
     #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_4(x: &[f64], p: &[f64], w: &mut [f64; 97], out: &mut [f64]) {
-        let t7 = w[7];
-        let t8 = w[8];
-        let t26 = w[25];
-        let t27 = w[26];
-        let t28 = t7 * t26 + t8 * t27;
-        let t29 = (t26 * t26 + t27 * t27).sqrt();
-        w[27] = t29;
-        let t30 = t8 * t26 - t7 * t27;
-        w[28] = t30;
-        let t31: f64 = if t28 < 0.0 { 1.0 } else { 0.0 };
-        w[29] = t31;
-        let t32 = if -1.0 > x[33] { -1.0 } else { x[33] };
-        w[30] = t32;
-        let t33 = p[6] - x[12];
-        w[31] = t33;
-        let t34 = p[7] - x[13];
-        w[32] = t34;
+    fn part_4(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+        let t5 = w[0];
+        let t7 = w[2];
+        let t9 = w[4];
+        let t12 = w[6];
+        let t14 = w[7];
+        let t16 = w[8];
+        let t18 = w[10];
+        let t21 = w[5];
+        let t22 = w[9];
+        let t23 = w[11];
+        let t24: f64 = if t22 < 0.0 { 1.0 } else { 0.0 };
+        let t25 = t21 * (t23 - t24);
+        w[5] = t25;
+        let t26 = -t25;
+        w[6] = t26;
+        out[4] = t7 * t26;
+        let t27 = x[5] - p[7];
+        let t28 = t9 * (t12 * (t14 * (t27 + t27) * t16)) - t18;
+        out[5] = t5 - (t28 + t28);
     }
     #[inline(never)]
     #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_5(x: &[f64], p: &[f64], w: &mut [f64; 97], out: &mut [f64]) {
-        let t10 = w[10];
-        let t11 = w[11];
-        let t33 = w[31];
-        let t34 = w[32];
-        let t35 = t10 * t33 + t11 * t34;
-        let t36 = (t33 * t33 + t34 * t34).sqrt();
-        w[33] = t36;
-        let t37 = t11 * t33 - t10 * t34;
-        w[34] = t37;
-        let t38: f64 = if t35 < 0.0 { 1.0 } else { 0.0 };
-        w[35] = t38;
-        let t39 = if -1.0 > x[35] { -1.0 } else { x[35] };
-        w[36] = t39;
-        let t40 = p[6] - x[16];
-        w[37] = t40;
-        let t41 = p[7] - x[17];
-        w[38] = t41;
+    fn part_5(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+        let t6 = w[1];
+        let t7 = w[2];
+        let t8 = w[3];
+        let t9 = w[4];
+        let t25 = w[5];
+        let t26 = w[6];
+        let t29 = -t8;
+        out[6] = t25 * t29;
+        let t30 = x[7] * 0.25;
+        let t31 = -p[20];
+        out[7] = (t6 * t25 + t30 * t31) * t29 + (t9 * t26 + t30 * -p[19]) * -t7;
+        out[8] = 0.25 * (t7 * t31 + t8 * p[19]);
+        let t32 = if -1.0 > x[29] { -1.0 } else { x[29] };
+        w[1] = t32;
     }
     #[inline(never)]
     #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_6(x: &[f64], p: &[f64], w: &mut [f64; 97], out: &mut [f64]) {
-        let t13 = w[13];
-        let t14 = w[14];
-        let t40 = w[37];
-        let t41 = w[38];
-        let t42 = t13 * t40 + t14 * t41;
-        let t43 = (t40 * t40 + t41 * t41).sqrt();
-        w[39] = t43;
-        let t44 = t14 * t40 - t13 * t41;
-        w[40] = t44;
-        let t45: f64 = if t42 < 0.0 { 1.0 } else { 0.0 };
-        w[41] = t45;
-        let t46 = if -1.0 > x[37] { -1.0 } else { x[37] };
-        w[42] = t46;
-        let t47 = p[6] - x[20];
-        w[43] = t47;
-        let t48 = p[7] - x[21];
-        w[44] = t48;
+    fn part_6(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+        let t32 = w[1];
+        let t33 = if 1.0 < t32 { 0.0 } else { p[39] };
+        out[9] = if x[29] < -1.0 { 0.0 } else { t33 };
+        let t34 = p[6] - x[8];
+        w[1] = t34;
+        let t35 = x[10].cos();
+        w[2] = t35;
+        let t36 = x[10].sin();
+        w[3] = t36;
+        let t37 = p[7] - x[9];
+        w[4] = t37;
+        let t38 = t35 * t34 + t36 * t37;
+        w[5] = t38;
     }
     #[inline(never)]
     #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_7(x: &[f64], p: &[f64], w: &mut [f64; 97], out: &mut [f64]) {
-        let t16 = w[16];
-        let t17 = w[17];
-        let t47 = w[43];
-        let t48 = w[44];
-        let t49 = t16 * t47 + t17 * t48;
-        let t50 = (t47 * t47 + t48 * t48).sqrt();
-        w[45] = t50;
-        let t51 = t17 * t47 - t16 * t48;
-        w[46] = t51;
-        let t52: f64 = if t49 < 0.0 { 1.0 } else { 0.0 };
-        w[47] = t52;
-        let t53 = if -1.0 > x[39] { -1.0 } else { x[39] };
-        w[48] = t53;
-        let t54 = p[6] - x[24];
-        w[49] = t54;
-        let t55 = p[7] - x[25];
-        w[50] = t55;
+    fn part_7(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+        let t34 = w[1];
+        let t37 = w[4];
+        let t38 = w[5];
+        let t39: f64 = if t38 < 0.0 { 1.0 } else { 0.0 };
+        w[5] = t39;
+        let t40 = if t39 != 0.0 { p[44] } else { 0.0 };
+        w[6] = t40;
+        let t41 = (t34 * t34 + t37 * t37).sqrt();
+        let t42 = 0.5 / t41;
+        w[7] = t42;
+        let t43 = x[8] - p[6];
+        let t44 = -(t42 / t41);
+        w[8] = t44;
+        let t45 = t40 * (t42 * (t43 + t43) * t44);
+        w[9] = t45;
     }
     #[inline(never)]
     #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_8(x: &[f64], p: &[f64], w: &mut [f64; 97], out: &mut [f64]) {
-        let t54 = w[49];
-        let t55 = w[50];
-        let t56 = x[26].cos();
-        w[51] = t56;
-        let t57 = x[26].sin();
-        w[52] = t57;
-        let t58 = t54 * t56 + t55 * t57;
-        let t59 = (t54 * t54 + t55 * t55).sqrt();
-        w[53] = t59;
-        let t60 = t54 * t57 - t55 * t56;
-        w[54] = t60;
-        let t61: f64 = if t58 < 0.0 { 1.0 } else { 0.0 };
-        w[55] = t61;
-        let t62 = if t61 != 0.0 { p[56] } else { 0.0 };
-        w[56] = t62;
+    fn part_8(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+        let t5 = w[0];
+        let t34 = w[1];
+        let t35 = w[2];
+        let t36 = w[3];
+        let t37 = w[4];
+        let t39 = w[5];
+        let t40 = w[6];
+        let t42 = w[7];
+        let t45 = w[9];
+        let t46 = t40 * t42;
+        w[5] = t46;
+        let t47 = t34 * t45 - t46;
+        out[10] = t5 - (t47 + t47);
+        let t48 = t37 * t45;
+        out[11] = -(t48 + t48);
+        let t49 = if t39 != 0.0 { 0.0 } else { p[44] };
+        w[9] = t49;
+        let t50 = t36 * t34 - t35 * t37;
+        w[10] = t50;
     }
     #[inline(never)]
     #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_9(x: &[f64], p: &[f64], w: &mut [f64; 97], out: &mut [f64]) {
-        let t56 = w[51];
-        let t59 = w[53];
-        let t60 = w[54];
-        let t61 = w[55];
-        let t63 = if t61 != 0.0 { 0.0 } else { p[56] };
-        let t64: f64 = if 0.0 < t60 { 1.0 } else { 0.0 };
-        let t65: f64 = if t60 < 0.0 { 1.0 } else { 0.0 };
-        let t66 = t63 * (t64 - t65);
-        w[54] = t66;
-        let t67 = -t66;
-        w[55] = t67;
-        out[44] = t56 * t67;
-        let t68 = 0.5 / t59;
-        w[57] = t68;
+    fn part_9(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+        let t35 = w[2];
+        let t37 = w[4];
+        let t40 = w[6];
+        let t42 = w[7];
+        let t44 = w[8];
+        let t46 = w[5];
+        let t49 = w[9];
+        let t50 = w[10];
+        let t51: f64 = if 0.0 < t50 { 1.0 } else { 0.0 };
+        let t52: f64 = if t50 < 0.0 { 1.0 } else { 0.0 };
+        let t53 = t49 * (t51 - t52);
+        w[5] = t53;
+        let t54 = -t53;
+        w[6] = t54;
+        out[12] = t35 * t54;
+        let t55 = x[9] - p[7];
+        let t56 = t37 * (t40 * (t42 * (t55 + t55) * t44)) - t46;
+        w[7] = t56;
     }
     #[inline(never)]
     #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_10(x: &[f64], p: &[f64], w: &mut [f64; 97], out: &mut [f64]) {
-        let t51 = w[46];
-        let t52 = w[47];
-        let t57 = w[52];
-        let t62 = w[56];
-        let t68 = w[57];
-        let t69 = t62 * t68;
-        w[46] = t69;
-        let t70 = -t57;
-        w[47] = t70;
-        let t71 = if t52 != 0.0 { p[53] } else { 0.0 };
-        w[52] = t71;
-        let t72 = if t52 != 0.0 { 0.0 } else { p[53] };
-        let t73: f64 = if 0.0 < t51 { 1.0 } else { 0.0 };
-        let t74: f64 = if t51 < 0.0 { 1.0 } else { 0.0 };
-        let t75 = t72 * (t73 - t74);
-        w[58] = t75;
+    fn part_10(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+        let t5 = w[0];
+        let t34 = w[1];
+        let t35 = w[2];
+        let t36 = w[3];
+        let t37 = w[4];
+        let t53 = w[5];
+        let t54 = w[6];
+        let t56 = w[7];
+        out[13] = t5 - (t56 + t56);
+        let t57 = -t36;
+        out[14] = t53 * t57;
+        let t58 = x[11] * 0.25;
+        let t59 = -p[24];
+        out[15] = (t34 * t53 + t58 * t59) * t57 + (t37 * t54 + t58 * -p[23]) * -t35;
+        out[16] = 0.25 * (t35 * t59 + t36 * p[23]);
     }
     #[inline(never)]
     #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_11(x: &[f64], p: &[f64], w: &mut [f64; 97], out: &mut [f64]) {
-        let t16 = w[16];
-        let t44 = w[40];
-        let t45 = w[41];
-        let t50 = w[45];
-        let t71 = w[52];
-        let t75 = w[58];
-        let t76 = -t75;
-        w[41] = t76;
-        out[36] = t16 * t76;
-        let t77 = 0.5 / t50;
-        w[59] = t77;
-        let t78 = t71 * t77;
-        w[60] = t78;
-        let t79 = if t45 != 0.0 { p[50] } else { 0.0 };
-        w[61] = t79;
-        let t80 = if t45 != 0.0 { 0.0 } else { p[50] };
-        w[62] = t80;
-        let t81: f64 = if 0.0 < t44 { 1.0 } else { 0.0 };
-        w[63] = t81;
+    fn part_11(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+        let t60 = if -1.0 > x[31] { -1.0 } else { x[31] };
+        let t61 = if 1.0 < t60 { 0.0 } else { p[42] };
+        out[17] = if x[31] < -1.0 { 0.0 } else { t61 };
+        let t62 = p[6] - x[12];
+        w[1] = t62;
+        let t63 = x[14].cos();
+        w[2] = t63;
+        let t64 = x[14].sin();
+        w[3] = t64;
+        let t65 = p[7] - x[13];
+        w[4] = t65;
     }
     #[inline(never)]
     #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_12(x: &[f64], p: &[f64], w: &mut [f64; 97], out: &mut [f64]) {
-        let t13 = w[13];
-        let t38 = w[35];
-        let t43 = w[39];
-        let t44 = w[40];
-        let t79 = w[61];
-        let t80 = w[62];
-        let t81 = w[63];
-        let t82: f64 = if t44 < 0.0 { 1.0 } else { 0.0 };
-        let t83 = t80 * (t81 - t82);
-        w[40] = t83;
-        let t84 = -t83;
-        w[62] = t84;
-        out[28] = t13 * t84;
-        let t85 = 0.5 / t43;
-        w[63] = t85;
-        let t86 = t79 * t85;
-        w[64] = t86;
-        let t87 = if t38 != 0.0 { p[47] } else { 0.0 };
-        w[65] = t87;
+    fn part_12(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+        let t62 = w[1];
+        let t63 = w[2];
+        let t64 = w[3];
+        let t65 = w[4];
+        let t66 = t63 * t62 + t64 * t65;
+        let t67: f64 = if t66 < 0.0 { 1.0 } else { 0.0 };
+        w[5] = t67;
+        let t68 = if t67 != 0.0 { p[47] } else { 0.0 };
+        w[6] = t68;
+        let t69 = (t62 * t62 + t65 * t65).sqrt();
+        let t70 = 0.5 / t69;
+        w[7] = t70;
+        let t71 = x[12] - p[6];
+        w[8] = t71;
+        let t72 = -(t70 / t69);
+        w[9] = t72;
     }
     #[inline(never)]
     #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_13(x: &[f64], p: &[f64], w: &mut [f64; 97], out: &mut [f64]) {
-        let t10 = w[10];
-        let t36 = w[33];
-        let t37 = w[34];
-        let t38 = w[35];
-        let t88 = if t38 != 0.0 { 0.0 } else { p[47] };
-        let t89: f64 = if 0.0 < t37 { 1.0 } else { 0.0 };
-        let t90: f64 = if t37 < 0.0 { 1.0 } else { 0.0 };
-        let t91 = t88 * (t89 - t90);
-        w[34] = t91;
-        let t92 = -t91;
-        w[35] = t92;
-        out[20] = t10 * t92;
-        let t93 = 0.5 / t36;
-        w[66] = t93;
+    fn part_13(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+        let t5 = w[0];
+        let t62 = w[1];
+        let t65 = w[4];
+        let t67 = w[5];
+        let t68 = w[6];
+        let t70 = w[7];
+        let t71 = w[8];
+        let t72 = w[9];
+        let t73 = t68 * (t70 * (t71 + t71) * t72);
+        let t74 = t68 * t70;
+        w[5] = t74;
+        let t75 = t62 * t73 - t74;
+        out[18] = t5 - (t75 + t75);
+        let t76 = t65 * t73;
+        out[19] = -(t76 + t76);
+        let t77 = if t67 != 0.0 { 0.0 } else { p[47] };
+        w[8] = t77;
     }
     #[inline(never)]
     #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_14(x: &[f64], p: &[f64], w: &mut [f64; 97], out: &mut [f64]) {
-        let t30 = w[28];
-        let t31 = w[29];
-        let t87 = w[65];
-        let t93 = w[66];
-        let t94 = t87 * t93;
-        w[28] = t94;
-        let t95 = if t31 != 0.0 { p[44] } else { 0.0 };
-        w[29] = t95;
-        let t96 = if t31 != 0.0 { 0.0 } else { p[44] };
-        let t97: f64 = if 0.0 < t30 { 1.0 } else { 0.0 };
-        let t98: f64 = if t30 < 0.0 { 1.0 } else { 0.0 };
-        let t99 = t96 * (t97 - t98);
-        w[67] = t99;
-        let t100 = -t99;
-        w[68] = t100;
+    fn part_14(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+        let t62 = w[1];
+        let t63 = w[2];
+        let t64 = w[3];
+        let t65 = w[4];
+        let t77 = w[8];
+        let t78 = t64 * t62 - t63 * t65;
+        let t79: f64 = if 0.0 < t78 { 1.0 } else { 0.0 };
+        let t80: f64 = if t78 < 0.0 { 1.0 } else { 0.0 };
+        let t81 = t77 * (t79 - t80);
+        w[8] = t81;
+        let t82 = -t81;
+        w[10] = t82;
+        out[20] = t63 * t82;
+        let t83 = x[13] - p[7];
+        w[11] = t83;
     }
     #[inline(never)]
     #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_15(x: &[f64], p: &[f64], w: &mut [f64; 97], out: &mut [f64]) {
-        let t7 = w[7];
-        let t23 = w[22];
-        let t24 = w[23];
-        let t29 = w[27];
-        let t95 = w[29];
-        let t100 = w[68];
-        out[12] = t7 * t100;
-        let t101 = 0.5 / t29;
-        w[22] = t101;
-        let t102 = t95 * t101;
-        w[23] = t102;
-        let t103 = if t24 != 0.0 { p[41] } else { 0.0 };
-        w[69] = t103;
-        let t104 = if t24 != 0.0 { 0.0 } else { p[41] };
-        w[70] = t104;
-        let t105: f64 = if 0.0 < t23 { 1.0 } else { 0.0 };
-        w[71] = t105;
-        let t106: f64 = if t23 < 0.0 { 1.0 } else { 0.0 };
-        w[72] = t106;
+    fn part_15(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+        let t5 = w[0];
+        let t62 = w[1];
+        let t63 = w[2];
+        let t64 = w[3];
+        let t65 = w[4];
+        let t68 = w[6];
+        let t70 = w[7];
+        let t72 = w[9];
+        let t74 = w[5];
+        let t81 = w[8];
+        let t82 = w[10];
+        let t83 = w[11];
+        let t84 = t65 * (t68 * (t70 * (t83 + t83) * t72)) - t74;
+        out[21] = t5 - (t84 + t84);
+        let t85 = -t64;
+        out[22] = t81 * t85;
+        let t86 = x[15] * 0.25;
+        let t87 = -p[28];
+        w[1] = t87;
+        out[23] = (t62 * t81 + t86 * t87) * t85 + (t65 * t82 + t86 * -p[27]) * -t63;
     }
     #[inline(never)]
     #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_16(x: &[f64], p: &[f64], w: &mut [f64; 97], out: &mut [f64]) {
-        let t4 = w[4];
-        let t17 = w[17];
-        let t22 = w[21];
-        let t103 = w[69];
-        let t104 = w[70];
-        let t105 = w[71];
-        let t106 = w[72];
-        let t107 = t104 * (t105 - t106);
-        w[70] = t107;
-        let t108 = -t107;
-        w[71] = t108;
-        out[4] = t4 * t108;
-        let t109 = 0.5 / t22;
-        w[72] = t109;
-        let t110 = t103 * t109;
-        w[73] = t110;
-        let t111 = -p[36];
-        w[74] = t111;
-        let t112 = -t17;
-        w[75] = t112;
+    fn part_16(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+        let t63 = w[2];
+        let t64 = w[3];
+        let t87 = w[1];
+        out[24] = 0.25 * (t63 * t87 + t64 * p[27]);
+        let t88 = if -1.0 > x[33] { -1.0 } else { x[33] };
+        let t89 = if 1.0 < t88 { 0.0 } else { p[45] };
+        out[25] = if x[33] < -1.0 { 0.0 } else { t89 };
+        let t90 = p[6] - x[16];
+        w[1] = t90;
+        let t91 = x[18].cos();
+        w[2] = t91;
+        let t92 = x[18].sin();
+        w[3] = t92;
     }
     #[inline(never)]
     #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_17(x: &[f64], p: &[f64], w: &mut [f64; 97], out: &mut [f64]) {
-        let t8 = w[8];
-        let t11 = w[11];
-        let t14 = w[14];
-        let t113 = -p[32];
-        w[76] = t113;
-        let t114 = -t14;
-        w[77] = t114;
-        let t115 = -p[28];
-        w[78] = t115;
-        let t116 = -t11;
-        w[79] = t116;
-        let t117 = -p[24];
-        w[80] = t117;
-        let t118 = -t8;
-        w[81] = t118;
-        let t119 = -p[20];
-        w[82] = t119;
+    fn part_17(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+        let t90 = w[1];
+        let t91 = w[2];
+        let t92 = w[3];
+        let t93 = p[7] - x[17];
+        w[4] = t93;
+        let t94 = t91 * t90 + t92 * t93;
+        let t95: f64 = if t94 < 0.0 { 1.0 } else { 0.0 };
+        w[5] = t95;
+        let t96 = if t95 != 0.0 { p[50] } else { 0.0 };
+        w[6] = t96;
+        let t97 = (t90 * t90 + t93 * t93).sqrt();
+        w[7] = t97;
+        let t98 = 0.5 / t97;
+        w[8] = t98;
+        let t99 = x[16] - p[6];
+        w[9] = t99;
     }
     #[inline(never)]
     #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_18(x: &[f64], p: &[f64], w: &mut [f64; 97], out: &mut [f64]) {
-        let t5 = w[5];
-        let t120 = -t5;
-        w[83] = t120;
-        let t121 = -p[16];
-        w[84] = t121;
-        let t122 = p[9] * p[10];
-        w[85] = t122;
-        let t123 = p[8] * p[10];
-        w[86] = t123;
-        let t124 = x[4] - p[6];
-        w[87] = t124;
-        let t125 = x[5] - p[7];
-        w[88] = t125;
-        let t126 = x[8] - p[6];
-        w[89] = t126;
+    fn part_18(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+        let t5 = w[0];
+        let t90 = w[1];
+        let t93 = w[4];
+        let t96 = w[6];
+        let t97 = w[7];
+        let t98 = w[8];
+        let t99 = w[9];
+        let t100 = -(t98 / t97);
+        w[7] = t100;
+        let t101 = t96 * (t98 * (t99 + t99) * t100);
+        let t102 = t96 * t98;
+        w[9] = t102;
+        let t103 = t90 * t101 - t102;
+        out[26] = t5 - (t103 + t103);
+        let t104 = t93 * t101;
+        out[27] = -(t104 + t104);
     }
     #[inline(never)]
     #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_19(x: &[f64], p: &[f64], w: &mut [f64; 97], out: &mut [f64]) {
-        let t127 = x[9] - p[7];
-        w[90] = t127;
-        let t128 = x[12] - p[6];
-        w[91] = t128;
-        let t129 = x[13] - p[7];
-        w[92] = t129;
-        let t130 = x[16] - p[6];
-        w[93] = t130;
-        let t131 = x[17] - p[7];
-        w[94] = t131;
-        let t132 = x[20] - p[6];
-        w[95] = t132;
-        let t133 = x[21] - p[7];
-        w[96] = t133;
+    fn part_19(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+        let t90 = w[1];
+        let t91 = w[2];
+        let t92 = w[3];
+        let t93 = w[4];
+        let t95 = w[5];
+        let t105 = if t95 != 0.0 { 0.0 } else { p[50] };
+        let t106 = t92 * t90 - t91 * t93;
+        let t107: f64 = if 0.0 < t106 { 1.0 } else { 0.0 };
+        let t108: f64 = if t106 < 0.0 { 1.0 } else { 0.0 };
+        let t109 = t105 * (t107 - t108);
+        w[5] = t109;
+        let t110 = -t109;
+        w[10] = t110;
+        out[28] = t91 * t110;
     }
     #[inline(never)]
     #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_20(x: &[f64], p: &[f64], w: &mut [f64; 97], out: &mut [f64]) {
-        let t54 = w[49];
-        let t55 = w[50];
-        let t59 = w[53];
-        let t62 = w[56];
-        let t68 = w[57];
-        let t69 = w[46];
-        let t134 = x[24] - p[6];
-        let t135 = x[25] - p[7];
-        let t136 = -(t68 / t59);
-        let t137 = t62 * (t68 * (t134 + t134) * t136);
-        let t138 = t55 * t137;
-        w[46] = t138;
-        let t139 = t55 * (t62 * (t68 * (t135 + t135) * t136)) - t69;
-        w[53] = t139;
-        let t140 = t54 * t137 - t69;
-        w[56] = t140;
+    fn part_20(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+        let t5 = w[0];
+        let t92 = w[3];
+        let t93 = w[4];
+        let t96 = w[6];
+        let t98 = w[8];
+        let t100 = w[7];
+        let t102 = w[9];
+        let t109 = w[5];
+        let t111 = x[17] - p[7];
+        let t112 = t93 * (t96 * (t98 * (t111 + t111) * t100)) - t102;
+        out[29] = t5 - (t112 + t112);
+        let t113 = -t92;
+        w[6] = t113;
+        out[30] = t109 * t113;
+        let t114 = x[19] * 0.25;
+        w[7] = t114;
+        let t115 = -p[32];
+        w[8] = t115;
     }
     #[inline(never)]
     #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_21(x: &[f64], p: &[f64], w: &mut [f64; 97], out: &mut [f64]) {
-        let t48 = w[44];
-        let t50 = w[45];
-        let t53 = w[48];
-        let t54 = w[49];
-        let t55 = w[50];
-        let t56 = w[51];
-        let t66 = w[54];
-        let t67 = w[55];
-        let t70 = w[47];
-        let t71 = w[52];
-        let t77 = w[59];
-        let t132 = w[95];
-        out[46] = t66 * t70;
-        out[47] = t54 * t66 * t70 + t55 * t67 * -t56;
-        let t141 = if 1.0 < t53 { 0.0 } else { p[54] };
-        out[48] = if x[39] < -1.0 { 0.0 } else { t141 };
-        let t142 = -(t77 / t50);
-        w[45] = t142;
-        let t143 = t71 * (t77 * (t132 + t132) * t142);
-        w[47] = t143;
-        let t144 = t48 * t143;
-        w[48] = t144;
+    fn part_21(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+        let t90 = w[1];
+        let t91 = w[2];
+        let t92 = w[3];
+        let t93 = w[4];
+        let t109 = w[5];
+        let t110 = w[10];
+        let t113 = w[6];
+        let t114 = w[7];
+        let t115 = w[8];
+        out[31] = (t90 * t109 + t114 * t115) * t113
+            + (t93 * t110 + t114 * -p[31]) * -t91;
+        out[32] = 0.25 * (t91 * t115 + t92 * p[31]);
+        let t116 = if -1.0 > x[35] { -1.0 } else { x[35] };
+        let t117 = if 1.0 < t116 { 0.0 } else { p[48] };
+        out[33] = if x[35] < -1.0 { 0.0 } else { t117 };
+        let t118 = p[6] - x[20];
+        w[1] = t118;
+        let t119 = x[22].cos();
+        w[2] = t119;
     }
     #[inline(never)]
     #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_22(x: &[f64], p: &[f64], w: &mut [f64; 97], out: &mut [f64]) {
-        let t43 = w[39];
-        let t46 = w[42];
-        let t47 = w[43];
-        let t48 = w[44];
-        let t71 = w[52];
-        let t77 = w[59];
-        let t78 = w[60];
-        let t79 = w[61];
-        let t85 = w[63];
-        let t130 = w[93];
-        let t133 = w[96];
-        let t142 = w[45];
-        let t143 = w[47];
-        let t144 = w[48];
-        let t145 = t48 * (t71 * (t77 * (t133 + t133) * t142)) - t78;
-        w[39] = t145;
-        let t146 = t47 * t143 - t78;
-        w[42] = t146;
-        out[35] = -(t144 + t144);
-        let t147 = if 1.0 < t46 { 0.0 } else { p[51] };
-        out[41] = if x[37] < -1.0 { 0.0 } else { t147 };
-        let t148 = -(t85 / t43);
-        w[45] = t148;
-        let t149 = t79 * (t85 * (t130 + t130) * t148);
-        w[47] = t149;
+    fn part_22(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+        let t118 = w[1];
+        let t119 = w[2];
+        let t120 = x[22].sin();
+        w[3] = t120;
+        let t121 = p[7] - x[21];
+        w[4] = t121;
+        let t122 = t119 * t118 + t120 * t121;
+        let t123: f64 = if t122 < 0.0 { 1.0 } else { 0.0 };
+        w[5] = t123;
+        let t124 = if t123 != 0.0 { p[53] } else { 0.0 };
+        w[6] = t124;
+        let t125 = (t118 * t118 + t121 * t121).sqrt();
+        w[7] = t125;
+        let t126 = 0.5 / t125;
+        w[8] = t126;
     }
     #[inline(never)]
     #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_23(x: &[f64], p: &[f64], w: &mut [f64; 97], out: &mut [f64]) {
-        let t36 = w[33];
-        let t39 = w[36];
-        let t40 = w[37];
-        let t41 = w[38];
-        let t79 = w[61];
-        let t85 = w[63];
-        let t86 = w[64];
-        let t93 = w[66];
-        let t131 = w[94];
-        let t148 = w[45];
-        let t149 = w[47];
-        let t150 = t41 * t149;
-        let t151 = t41 * (t79 * (t85 * (t131 + t131) * t148)) - t86;
-        w[33] = t151;
-        let t152 = t40 * t149 - t86;
-        w[36] = t152;
-        out[27] = -(t150 + t150);
-        let t153 = if 1.0 < t39 { 0.0 } else { p[48] };
-        out[33] = if x[35] < -1.0 { 0.0 } else { t153 };
-        let t154 = -(t93 / t36);
-        w[45] = t154;
+    fn part_23(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+        let t5 = w[0];
+        let t118 = w[1];
+        let t121 = w[4];
+        let t124 = w[6];
+        let t125 = w[7];
+        let t126 = w[8];
+        let t127 = x[20] - p[6];
+        let t128 = -(t126 / t125);
+        w[7] = t128;
+        let t129 = t124 * (t126 * (t127 + t127) * t128);
+        let t130 = t124 * t126;
+        w[9] = t130;
+        let t131 = t118 * t129 - t130;
+        out[34] = t5 - (t131 + t131);
+        let t132 = t121 * t129;
+        w[10] = t132;
     }
     #[inline(never)]
     #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_24(x: &[f64], p: &[f64], w: &mut [f64; 97], out: &mut [f64]) {
-        let t32 = w[30];
-        let t33 = w[31];
-        let t34 = w[32];
-        let t87 = w[65];
-        let t93 = w[66];
-        let t94 = w[28];
-        let t128 = w[91];
-        let t129 = w[92];
-        let t154 = w[45];
-        let t155 = t87 * (t93 * (t128 + t128) * t154);
-        let t156 = t34 * t155;
-        let t157 = t34 * (t87 * (t93 * (t129 + t129) * t154)) - t94;
-        w[28] = t157;
-        let t158 = t33 * t155 - t94;
-        w[30] = t158;
-        out[19] = -(t156 + t156);
-        let t159 = if 1.0 < t32 { 0.0 } else { p[45] };
-        out[25] = if x[33] < -1.0 { 0.0 } else { t159 };
+    fn part_24(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+        let t118 = w[1];
+        let t119 = w[2];
+        let t120 = w[3];
+        let t121 = w[4];
+        let t123 = w[5];
+        let t132 = w[10];
+        out[35] = -(t132 + t132);
+        let t133 = if t123 != 0.0 { 0.0 } else { p[53] };
+        let t134 = t120 * t118 - t119 * t121;
+        let t135: f64 = if 0.0 < t134 { 1.0 } else { 0.0 };
+        let t136: f64 = if t134 < 0.0 { 1.0 } else { 0.0 };
+        let t137 = t133 * (t135 - t136);
+        w[5] = t137;
+        let t138 = -t137;
+        w[10] = t138;
     }
     #[inline(never)]
     #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_25(x: &[f64], p: &[f64], w: &mut [f64; 97], out: &mut [f64]) {
-        let t25 = w[24];
-        let t26 = w[25];
-        let t27 = w[26];
-        let t29 = w[27];
-        let t95 = w[29];
-        let t101 = w[22];
-        let t102 = w[23];
-        let t126 = w[89];
-        let t127 = w[90];
-        let t160 = -(t101 / t29);
-        let t161 = t95 * (t101 * (t126 + t126) * t160);
-        let t162 = t27 * t161;
-        let t163 = t27 * (t95 * (t101 * (t127 + t127) * t160)) - t102;
-        w[22] = t163;
-        let t164 = t26 * t161 - t102;
-        w[23] = t164;
-        out[11] = -(t162 + t162);
-        let t165 = if 1.0 < t25 { 0.0 } else { p[42] };
-        w[24] = t165;
+    fn part_25(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+        let t5 = w[0];
+        let t119 = w[2];
+        let t120 = w[3];
+        let t121 = w[4];
+        let t124 = w[6];
+        let t126 = w[8];
+        let t128 = w[7];
+        let t130 = w[9];
+        let t137 = w[5];
+        let t138 = w[10];
+        out[36] = t119 * t138;
+        let t139 = x[21] - p[7];
+        let t140 = t121 * (t124 * (t126 * (t139 + t139) * t128)) - t130;
+        out[37] = t5 - (t140 + t140);
+        let t141 = -t120;
+        w[6] = t141;
+        out[38] = t137 * t141;
+        let t142 = x[23] * 0.25;
+        w[7] = t142;
     }
     #[inline(never)]
     #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_26(x: &[f64], p: &[f64], w: &mut [f64; 97], out: &mut [f64]) {
-        let t19 = w[19];
-        let t20 = w[20];
-        let t22 = w[21];
-        let t103 = w[69];
-        let t109 = w[72];
-        let t110 = w[73];
-        let t124 = w[87];
-        let t125 = w[88];
-        let t165 = w[24];
-        out[17] = if x[31] < -1.0 { 0.0 } else { t165 };
-        let t166 = -(t109 / t22);
-        let t167 = t103 * (t109 * (t124 + t124) * t166);
-        let t168 = t20 * t167;
-        let t169 = t20 * (t103 * (t109 * (t125 + t125) * t166)) - t110;
-        w[21] = t169;
-        let t170 = t19 * t167 - t110;
-        w[24] = t170;
-        out[3] = -(t168 + t168);
+    fn part_26(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+        let t118 = w[1];
+        let t119 = w[2];
+        let t120 = w[3];
+        let t121 = w[4];
+        let t137 = w[5];
+        let t138 = w[10];
+        let t141 = w[6];
+        let t142 = w[7];
+        let t143 = -p[36];
+        out[39] = (t118 * t137 + t142 * t143) * t141
+            + (t121 * t138 + t142 * -p[35]) * -t119;
+        out[40] = 0.25 * (t119 * t143 + t120 * p[35]);
+        let t144 = if -1.0 > x[37] { -1.0 } else { x[37] };
+        let t145 = if 1.0 < t144 { 0.0 } else { p[51] };
+        out[41] = if x[37] < -1.0 { 0.0 } else { t145 };
+        let t146 = p[6] - x[24];
+        w[1] = t146;
     }
     #[inline(never)]
     #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_27(x: &[f64], p: &[f64], w: &mut [f64; 97], out: &mut [f64]) {
-        let t15 = w[15];
-        let t16 = w[16];
-        let t17 = w[17];
-        let t18 = w[18];
-        let t47 = w[43];
-        let t48 = w[44];
-        let t75 = w[58];
-        let t76 = w[41];
-        let t83 = w[40];
-        let t111 = w[74];
-        let t112 = w[75];
-        let t114 = w[77];
-        let t138 = w[46];
-        let t171 = if 1.0 < t18 { 0.0 } else { p[39] };
-        out[9] = if x[29] < -1.0 { 0.0 } else { t171 };
-        out[43] = -(t138 + t138);
-        out[38] = t75 * t112;
-        out[39] = (t47 * t75 + t15 * t111) * t112 + (t48 * t76 + t15 * -p[35]) * -t16;
-        out[40] = 0.25 * (t16 * t111 + t17 * p[35]);
-        out[30] = t83 * t114;
+    fn part_27(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+        let t146 = w[1];
+        let t147 = x[26].cos();
+        w[2] = t147;
+        let t148 = p[7] - x[25];
+        w[3] = t148;
+        let t149 = x[26].sin();
+        w[4] = t149;
+        let t150 = t146 * t147 + t148 * t149;
+        let t151: f64 = if t150 < 0.0 { 1.0 } else { 0.0 };
+        w[5] = t151;
+        let t152 = if t151 != 0.0 { p[56] } else { 0.0 };
+        w[6] = t152;
+        let t153 = (t146 * t146 + t148 * t148).sqrt();
+        w[7] = t153;
     }
     #[inline(never)]
     #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_28(x: &[f64], p: &[f64], w: &mut [f64; 97], out: &mut [f64]) {
-        let t6 = w[6];
-        let t7 = w[7];
-        let t9 = w[9];
-        let t10 = w[10];
-        let t11 = w[11];
-        let t12 = w[12];
-        let t13 = w[13];
-        let t14 = w[14];
-        let t26 = w[25];
-        let t27 = w[26];
-        let t33 = w[31];
-        let t34 = w[32];
-        let t40 = w[37];
-        let t41 = w[38];
-        let t83 = w[40];
-        let t84 = w[62];
-        let t91 = w[34];
-        let t92 = w[35];
-        let t99 = w[67];
-        let t100 = w[68];
-        let t113 = w[76];
-        let t114 = w[77];
-        let t115 = w[78];
-        let t116 = w[79];
-        let t117 = w[80];
-        let t118 = w[81];
-        out[31] = (t40 * t83 + t12 * t113) * t114 + (t41 * t84 + t12 * -p[31]) * -t13;
-        out[32] = 0.25 * (t13 * t113 + t14 * p[31]);
-        out[22] = t91 * t116;
-        out[23] = (t33 * t91 + t9 * t115) * t116 + (t34 * t92 + t9 * -p[27]) * -t10;
-        out[24] = 0.25 * (t10 * t115 + t11 * p[27]);
-        out[14] = t99 * t118;
-        out[15] = (t26 * t99 + t6 * t117) * t118 + (t27 * t100 + t6 * -p[23]) * -t7;
+    fn part_28(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+        let t5 = w[0];
+        let t146 = w[1];
+        let t152 = w[6];
+        let t153 = w[7];
+        let t154 = 0.5 / t153;
+        w[7] = t154;
+        let t155 = x[24] - p[6];
+        let t156 = -(t154 / t153);
+        w[8] = t156;
+        let t157 = t152 * (t154 * (t155 + t155) * t156);
+        w[9] = t157;
+        let t158 = t152 * t154;
+        w[10] = t158;
+        let t159 = t146 * t157 - t158;
+        out[42] = t5 - (t159 + t159);
     }
     #[inline(never)]
     #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_29(x: &[f64], p: &[f64], w: &mut [f64; 97], out: &mut [f64]) {
-        let t0 = w[0];
-        let t1 = w[1];
-        let t2 = w[2];
-        let t3 = w[3];
-        let t4 = w[4];
-        let t5 = w[5];
-        let t7 = w[7];
-        let t8 = w[8];
-        let t19 = w[19];
-        let t20 = w[20];
-        let t107 = w[70];
-        let t108 = w[71];
-        let t117 = w[80];
-        let t119 = w[82];
-        let t120 = w[83];
-        let t121 = w[84];
-        let t122 = w[85];
-        out[16] = 0.25 * (t7 * t117 + t8 * p[23]);
-        out[6] = t107 * t120;
-        out[7] = (t19 * t107 + t3 * t119) * t120 + (t20 * t108 + t3 * -p[19]) * -t4;
-        out[8] = 0.25 * (t4 * t119 + t5 * p[19]);
-        out[0] = t0 * t121 * -t2 + t0 * -p[15] * -t1;
-        out[1] = 0.25 * (t1 * t121 + t2 * p[15]);
-        let t172 = t122 + t122;
-        w[0] = t172;
+    fn part_29(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+        let t146 = w[1];
+        let t147 = w[2];
+        let t148 = w[3];
+        let t149 = w[4];
+        let t151 = w[5];
+        let t157 = w[9];
+        let t160 = t148 * t157;
+        out[43] = -(t160 + t160);
+        let t161 = if t151 != 0.0 { 0.0 } else { p[56] };
+        let t162 = t146 * t149 - t148 * t147;
+        let t163: f64 = if 0.0 < t162 { 1.0 } else { 0.0 };
+        let t164: f64 = if t162 < 0.0 { 1.0 } else { 0.0 };
+        let t165 = t161 * (t163 - t164);
+        w[5] = t165;
     }
     #[inline(never)]
     #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_30(x: &[f64], p: &[f64], w: &mut [f64; 97], out: &mut [f64]) {
-        let t172 = w[0];
-        out[49] = t172;
-        out[50] = t172;
-        out[51] = t172;
-        out[52] = t172;
-        out[53] = t172;
-        out[54] = t172;
-        out[55] = t172;
+    fn part_30(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+        let t5 = w[0];
+        let t147 = w[2];
+        let t148 = w[3];
+        let t149 = w[4];
+        let t152 = w[6];
+        let t154 = w[7];
+        let t156 = w[8];
+        let t158 = w[10];
+        let t165 = w[5];
+        let t166 = -t165;
+        w[0] = t166;
+        out[44] = t147 * t166;
+        let t167 = x[25] - p[7];
+        let t168 = t148 * (t152 * (t154 * (t167 + t167) * t156)) - t158;
+        out[45] = t5 - (t168 + t168);
+        let t169 = -t149;
+        w[4] = t169;
+        out[46] = t165 * t169;
     }
     #[inline(never)]
     #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_31(x: &[f64], p: &[f64], w: &mut [f64; 97], out: &mut [f64]) {
-        let t123 = w[86];
-        let t139 = w[53];
-        let t172 = w[0];
-        out[56] = t172;
-        out[57] = t172;
-        out[58] = t172;
-        out[59] = t172;
-        out[60] = t172;
-        let t173 = t123 + t123;
+    fn part_31(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+        let t146 = w[1];
+        let t147 = w[2];
+        let t148 = w[3];
+        let t165 = w[5];
+        let t166 = w[0];
+        let t169 = w[4];
+        out[47] = t146 * t165 * t169 + t148 * t166 * -t147;
+        let t170 = if -1.0 > x[39] { -1.0 } else { x[39] };
+        let t171 = if 1.0 < t170 { 0.0 } else { p[54] };
+        out[48] = if x[39] < -1.0 { 0.0 } else { t171 };
+        let t172 = p[9] * p[10];
+        let t173 = t172 + t172;
         w[0] = t173;
-        out[45] = t173 - (t139 + t139);
+        out[49] = t173;
     }
     #[inline(never)]
     #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_32(x: &[f64], p: &[f64], w: &mut [f64; 97], out: &mut [f64]) {
-        let t140 = w[56];
-        let t145 = w[39];
-        let t146 = w[42];
-        let t151 = w[33];
-        let t152 = w[36];
-        let t157 = w[28];
-        let t158 = w[30];
+    fn part_32(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
         let t173 = w[0];
-        out[42] = t173 - (t140 + t140);
-        out[37] = t173 - (t145 + t145);
-        out[34] = t173 - (t146 + t146);
-        out[29] = t173 - (t151 + t151);
-        out[26] = t173 - (t152 + t152);
-        out[21] = t173 - (t157 + t157);
-        out[18] = t173 - (t158 + t158);
+        out[50] = t173;
+        out[51] = t173;
+        out[52] = t173;
+        out[53] = t173;
+        out[54] = t173;
+        out[55] = t173;
+        out[56] = t173;
     }
     #[inline(never)]
     #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_33(x: &[f64], p: &[f64], w: &mut [f64; 97], out: &mut [f64]) {
-        let t163 = w[22];
-        let t164 = w[23];
-        let t169 = w[21];
-        let t170 = w[24];
+    fn part_33(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
         let t173 = w[0];
-        out[13] = t173 - (t163 + t163);
-        out[10] = t173 - (t164 + t164);
-        out[5] = t173 - (t169 + t169);
-        out[2] = t173 - (t170 + t170);
+        out[57] = t173;
+        out[58] = t173;
+        out[59] = t173;
+        out[60] = t173;
     }
 }
 /// Signature of every emitted function.
