@@ -24,6 +24,7 @@
 //! final value), `g_i >= 0`, and `lambda_i >= 0` (a bound). Disabled slots
 //! (inactive human or segment, or RVO2 adding no line) become `g_i = 1`.
 use sicnav_core::layout::{Layout, NH, NU, NX_ROBOT, STAGE_PARAMS};
+use sicnav_core::model::{dist_sq_point_segment, pref_velocity, robot_step};
 use sicnav_core::orca::{agent_line, segment_line};
 use sicnav_core::problem::{EQ, INEQ};
 use sicnav_core::real::v2;
@@ -117,26 +118,6 @@ struct Affine<S> {
     name: String,
 }
 
-/// Squared distance from `p` to the segment `a-b` (a point when `a = b`).
-pub fn dist_sq_point_segment<S: Real>(p: [S; 2], a: [S; 2], b: [S; 2]) -> S {
-    let ab = v2::sub(b, a);
-    let len_sq = v2::norm_sq(ab).max(S::cst(1e-12));
-    let s = (v2::dot(v2::sub(p, a), ab) / len_sq)
-        .max(S::cst(0.0))
-        .min(S::cst(1.0));
-    let c = v2::add(a, v2::scale(s, ab));
-    v2::norm_sq(v2::sub(p, c))
-}
-
-/// Preferred velocity of a human at position `pos` heading to `goal` at
-/// `speed` (capped by `v_max` and by arriving within one step).
-pub fn pref_velocity<S: Real>(pos: [S; 2], goal: [S; 2], speed: S, v_max: S, dt: f64) -> [S; 2] {
-    let d = v2::sub(goal, pos);
-    let dist = (v2::norm_sq(d) + S::cst(1e-12)).sqrt();
-    let s = speed.min(v_max).min(dist / S::cst(dt));
-    v2::scale(s / dist, d)
-}
-
 /// The stage kernel of step t (the same code for every t; `t` enters through
 /// the step parameters).
 pub fn stage_block<S: Real>(l: &Layout, dt: f64, x: &[S], p: &[S]) -> Rows<S> {
@@ -164,20 +145,9 @@ pub fn stage_block<S: Real>(l: &Layout, dt: f64, x: &[S], p: &[S]) -> Rows<S> {
     let mut rows = Rows::new(cost);
 
     // ---- robot dynamics
-    let inv_dt = S::cst(1.0 / dt);
-    let dts = S::cst(dt);
-    let th = xt[2] + dts * u[1];
-    let dyn_rows = [
-        xn[0] - (xt[0] + dts * u[0] * th.cos()),
-        xn[1] - (xt[1] + dts * u[0] * th.sin()),
-        xn[2] - th,
-        xn[3] - u[0],
-        xn[4] - u[1],
-        xn[5] - (u[0] - xt[3]) * inv_dt,
-        xn[6] - (u[1] - xt[4]) * inv_dt,
-    ];
-    for (i, v) in dyn_rows.into_iter().enumerate() {
-        rows.eq(v, format!("robot dynamics {i}"));
+    let next = robot_step(xt, u, dt);
+    for (i, v) in next.into_iter().enumerate() {
+        rows.eq(xn[i] - v, format!("robot dynamics {i}"));
     }
 
     // ---- clearance at t+1

@@ -10,6 +10,7 @@
 pub mod config;
 pub mod layout;
 pub mod ldl;
+pub mod model;
 pub mod nav;
 pub mod orca;
 pub mod problem;

@@ -54,6 +54,10 @@ use crate::real::{v2, Real};
 const EPS_LEN: f64 = 1e-12;
 /// Lower bound used to guard divisions by squared lengths.
 const EPS_SQ: f64 = 1e-20;
+/// Floor under every square root's argument: `sqrt(max(x, SQRT_FLOOR))` has a
+/// finite derivative everywhere, so a reverse-mode adjoint of zero from an
+/// unselected branch never meets an infinite partial (0 * inf = NaN).
+const SQRT_FLOOR: f64 = 1e-24;
 /// A segment whose squared length is below this is treated as a point.
 const POINT_SQ: f64 = 1e-20;
 /// Stand-in for RVO2's `+infinity` in the "closest feature" comparison
@@ -118,7 +122,7 @@ fn perp<S: Real>(a: [S; 2]) -> [S; 2] {
 
 /// Guarded Euclidean norm.
 fn norm<S: Real>(a: [S; 2]) -> S {
-    v2::norm_sq(a).max(S::cst(0.0)).sqrt()
+    v2::norm_sq(a).max(S::cst(SQRT_FLOOR)).sqrt()
 }
 
 /// `a / |a|`, with the fallback where `|a|` is (nearly) zero.
@@ -166,13 +170,13 @@ pub fn agent_line<S: Real>(
     let on_circle = dot1.lt(zero).and((dot1 * dot1).gt(comb_sq * w_len_sq));
 
     // Cut-off circle.
-    let w_len = w_len_sq.max(zero).sqrt();
+    let w_len = w_len_sq.max(S::cst(SQRT_FLOOR)).sqrt();
     let unit_w = v2::scale(S::cst(1.0) / w_len.max(S::cst(EPS_LEN)), w);
     let dir_circle = [unit_w[1], -unit_w[0]];
     let u_circle = v2::scale(comb * inv_time_horizon - w_len, unit_w);
 
     // Legs.
-    let leg = (dist_sq - comb_sq).max(zero).sqrt();
+    let leg = (dist_sq - comb_sq).max(S::cst(SQRT_FLOOR)).sqrt();
     let inv_d = S::cst(1.0) / dist_sq.max(S::cst(EPS_SQ));
     let (px, py) = (rel_pos[0], rel_pos[1]);
     let dir_left = v2::scale(inv_d, [px * leg - py * comb, px * comb + py * leg]);
@@ -205,7 +209,7 @@ pub fn agent_line<S: Real>(
 /// (RVO2's `leftLegDirection`), guarded.
 fn left_leg<S: Real>(rel: [S; 2], radius: S, r_sq: S) -> [S; 2] {
     let d_sq = v2::norm_sq(rel);
-    let leg = (d_sq - r_sq).max(S::cst(0.0)).sqrt();
+    let leg = (d_sq - r_sq).max(S::cst(SQRT_FLOOR)).sqrt();
     let inv = S::cst(1.0) / d_sq.max(S::cst(EPS_SQ));
     v2::scale(
         inv,
@@ -220,7 +224,7 @@ fn left_leg<S: Real>(rel: [S; 2], radius: S, r_sq: S) -> [S; 2] {
 /// (RVO2's `rightLegDirection`), guarded.
 fn right_leg<S: Real>(rel: [S; 2], radius: S, r_sq: S) -> [S; 2] {
     let d_sq = v2::norm_sq(rel);
-    let leg = (d_sq - r_sq).max(S::cst(0.0)).sqrt();
+    let leg = (d_sq - r_sq).max(S::cst(SQRT_FLOOR)).sqrt();
     let inv = S::cst(1.0) / d_sq.max(S::cst(EPS_SQ));
     v2::scale(
         inv,

@@ -1,1 +1,8 @@
-//! sicnav runtime.
+//! sicnav runtime: the interior-point solver over generated problems and the
+//! MPC loop around it.
+#![warn(missing_docs)]
+
+pub mod mpc;
+pub mod scenario;
+pub mod situations;
+pub mod solver;

@@ -1,0 +1,75 @@
+//! Small pieces of the MPC model shared by the code generator (traced),
+//! the runtime (initial guesses, post-processing) and the simulator.
+use crate::real::{v2, Real};
+
+/// One step of the kinematic unicycle of problem.md: state
+/// `(x, y, theta, v, omega, v_dot, omega_dot)`, input `(v_cmd, omega_cmd)`:
+/// `theta+ = theta + dt w`, `x+ = x + dt v cos(theta+)`, `y+ = y + dt v sin(theta+)`,
+/// `v+ = v_cmd`, `omega+ = w_cmd`, `v_dot+ = (v_cmd - v)/dt`, `omega_dot+ = (w_cmd - omega)/dt`.
+pub fn robot_step<S: Real>(x: &[S], u: &[S], dt: f64) -> [S; 7] {
+    let dts = S::cst(dt);
+    let inv_dt = S::cst(1.0 / dt);
+    let th = x[2] + dts * u[1];
+    [
+        x[0] + dts * u[0] * th.cos(),
+        x[1] + dts * u[0] * th.sin(),
+        th,
+        u[0],
+        u[1],
+        (u[0] - x[3]) * inv_dt,
+        (u[1] - x[4]) * inv_dt,
+    ]
+}
+
+/// Squared distance from `p` to the segment `a-b` (a point when `a = b`).
+pub fn dist_sq_point_segment<S: Real>(p: [S; 2], a: [S; 2], b: [S; 2]) -> S {
+    let ab = v2::sub(b, a);
+    let len_sq = v2::norm_sq(ab).max(S::cst(1e-12));
+    let s = (v2::dot(v2::sub(p, a), ab) / len_sq)
+        .max(S::cst(0.0))
+        .min(S::cst(1.0));
+    let c = v2::add(a, v2::scale(s, ab));
+    v2::norm_sq(v2::sub(p, c))
+}
+
+/// Preferred velocity of a human at `pos` heading to its intended `goal` at
+/// `speed`, capped by `v_max` and by arriving within one step `dt`.
+pub fn pref_velocity<S: Real>(pos: [S; 2], goal: [S; 2], speed: S, v_max: S, dt: f64) -> [S; 2] {
+    let d = v2::sub(goal, pos);
+    let dist = (v2::norm_sq(d) + S::cst(1e-12)).sqrt();
+    let s = speed.min(v_max).min(dist / S::cst(dt));
+    v2::scale(s / dist, d)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn unicycle_step_matches_the_definition() {
+        let x = [1.0, 2.0, 0.5, 0.4, 0.1, 0.0, 0.0];
+        let n = robot_step(&x, &[0.6, -0.2], 0.25);
+        let th = 0.5 - 0.05;
+        assert!((n[0] - (1.0 + 0.25 * 0.6 * f64::cos(th))).abs() < 1e-15);
+        assert!((n[5] - 0.8).abs() < 1e-12 && (n[6] + 1.2).abs() < 1e-12);
+    }
+
+    #[test]
+    fn segment_distance_cases() {
+        let (a, b) = ([0.0, 0.0], [2.0, 0.0]);
+        assert!((dist_sq_point_segment([1.0, 1.0], a, b) - 1.0).abs() < 1e-15);
+        assert!((dist_sq_point_segment([-1.0, 0.0], a, b) - 1.0).abs() < 1e-15);
+        assert!((dist_sq_point_segment([3.0, 1.0], a, b) - 2.0).abs() < 1e-15);
+        assert!((dist_sq_point_segment([1.0, 1.0], a, a) - 2.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn preferred_velocity_is_capped() {
+        let v = pref_velocity([0.0, 0.0], [10.0, 0.0], 2.0, 1.5, 0.25);
+        assert!((v[0] - 1.5).abs() < 1e-9 && v[1].abs() < 1e-12);
+        let v = pref_velocity([0.0, 0.0], [0.1, 0.0], 1.0, 1.5, 0.25);
+        assert!((v[0] - 0.4).abs() < 1e-6);
+        let v = pref_velocity([1.0, 1.0], [1.0, 1.0], 1.0, 1.5, 0.25);
+        assert!(v[0].is_finite() && v[0].abs() < 1e-5);
+    }
+}

@@ -1,0 +1,40 @@
+use sicnav_runtime::mpc::Mpc;
+use sicnav_runtime::situations::situation;
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let n: u64 = args[2].parse().unwrap();
+    let mut mpc = Mpc::new(&args[1]).unwrap();
+    let mut counts = std::collections::BTreeMap::new();
+    let mut times = vec![];
+    let mut its = vec![];
+    for i in 0..n {
+        let obs = situation(1, i);
+        mpc.reset();
+        let r = mpc.solve(&obs, false);
+        *counts.entry(format!("{:?}", r.status)).or_insert(0) += 1;
+        times.push(r.info.time_total.as_secs_f64() * 1e3);
+        its.push(r.info.iterations);
+        if args.len() > 3 {
+            println!(
+                "{i}: {:?} it {} t {:.2}ms prim {:.1e} llc {:.1e} worst {}",
+                r.status,
+                r.info.iterations,
+                r.info.time_total.as_secs_f64() * 1e3,
+                r.info.primal,
+                r.complementarity,
+                mpc.row_name(r.info.worst_row)
+            );
+        }
+    }
+    times.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    its.sort();
+    println!(
+        "{:?} median {:.2} ms p90 {:.2} max {:.2}; iters median {} max {}",
+        counts,
+        times[times.len() / 2],
+        times[times.len() * 9 / 10],
+        times[times.len() - 1],
+        its[its.len() / 2],
+        its[its.len() - 1]
+    );
+}

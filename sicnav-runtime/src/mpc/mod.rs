@@ -1,0 +1,882 @@
+//! The MPC loop around a generated solver: human selection, parameter
+//! packing, initial guesses (cold: ORCA rolled forward along a straight robot
+//! plan; warm: the previous plan shifted by one step), the solve, and the
+//! extraction of the plan, the predictions and the residuals.
+//!
+//! [`MpcPlanner`] adds the fallback ladder and implements
+//! [`sicnav_core::nav::Planner`].
+pub mod orca_qp;
+mod planner;
+
+pub use planner::MpcPlanner;
+
+use crate::solver::{Info, Ipm, Settings, SetupError, Status};
+use orca_qp::{affine_constraints, solve_orca_qp, OrcaQp, OrcaScene};
+use sicnav_core::config::{ConfigError, Formulation, ModelConfig};
+use sicnav_core::layout::{Layout, NH, NU, NX_ROBOT, STAGE_PARAMS};
+use sicnav_core::model::{dist_sq_point_segment, pref_velocity, robot_step};
+use sicnav_core::nav::{HumanObs, Observation, Segment};
+use sicnav_core::problem::NlpDescriptor;
+use std::time::Duration;
+
+/// Errors creating an MPC.
+#[derive(Debug, thiserror::Error)]
+pub enum MpcError {
+    /// No generated model of that name.
+    #[error("unknown model `{0}` (known: {1})")]
+    UnknownModel(String, String),
+    /// The embedded model file does not parse (a generator bug).
+    #[error("embedded model file: {0}")]
+    Config(#[from] ConfigError),
+    /// Solver setup failed.
+    #[error(transparent)]
+    Setup(#[from] SetupError),
+}
+
+/// How a human of the input is modelled.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Role {
+    /// ORCA-predicted, in this slot.
+    Orca(usize),
+    /// Constant velocity, in this slot.
+    Cv(usize),
+    /// Not modelled (out of range, over capacity, or invalid).
+    Ignored,
+}
+
+impl Role {
+    /// The role name of the `sicnav solve` document.
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            Role::Orca(_) => "orca",
+            Role::Cv(_) => "cv",
+            Role::Ignored => "ignored",
+        }
+    }
+}
+
+/// One human's part of a solution.
+#[derive(Clone, Debug, PartialEq)]
+pub struct HumanResult {
+    /// Track id.
+    pub id: u64,
+    /// Role.
+    pub role: Role,
+    /// Radius used in the half-planes (with margin; raw for cv/ignored).
+    pub radius: f64,
+    /// Predicted states `[x, y, vx, vy]`, K+1 (empty for ignored humans).
+    pub states: Vec<[f64; 4]>,
+    /// `v_pref` at each step (orca humans).
+    pub pref_velocities: Vec<[f64; 2]>,
+    /// Lower-level multipliers at each step (orca humans).
+    pub multipliers: Vec<Vec<f64>>,
+}
+
+/// A solved MPC instance.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MpcResult {
+    /// Solver status.
+    pub status: Status,
+    /// Solver info.
+    pub info: Info,
+    /// Whether the solve was warm-started.
+    pub warm: bool,
+    /// Robot states, K+1 (index 0 = the, possibly clamped, input state).
+    pub robot_plan: Vec<[f64; 7]>,
+    /// Inputs, K.
+    pub robot_inputs: Vec<[f64; 2]>,
+    /// Every input human, in input order.
+    pub humans: Vec<HumanResult>,
+    /// The segments in the NLP, in slot order.
+    pub segments_used: Vec<Segment>,
+    /// Largest clearance slack (m^2 of the squared-distance constraints).
+    pub soft_violation: f64,
+    /// Largest lower-level complementarity `|lambda_i g_i|`.
+    pub complementarity: f64,
+    /// Largest clearance violation (m) of the plan against the predictions.
+    pub clearance_violation: f64,
+}
+
+/// The MPC of one generated model.
+pub struct Mpc {
+    nlp: &'static NlpDescriptor,
+    cfg: ModelConfig,
+    lay: Layout,
+    ipm: Ipm,
+    /// Solver settings (from the model file; may be changed).
+    pub settings: Settings,
+    /// Settings used on a warm start.
+    pub warm_settings: Settings,
+    p: Vec<f64>,
+    x: Vec<f64>,
+    y: Vec<f64>,
+    prev: Option<Prev>,
+}
+
+#[derive(Clone)]
+struct Prev {
+    x: Vec<f64>,
+    y: Vec<f64>,
+    ids: Vec<Option<u64>>,
+}
+
+/// Finds a generated model by name.
+pub fn find_model(name: &str) -> Result<&'static NlpDescriptor, MpcError> {
+    sicnav_generated::find(name).ok_or_else(|| {
+        let known: Vec<&str> = sicnav_generated::MODELS.iter().map(|m| m.model).collect();
+        MpcError::UnknownModel(name.to_string(), known.join(", "))
+    })
+}
+
+fn finite2(v: [f64; 2]) -> bool {
+    v[0].is_finite() && v[1].is_finite()
+}
+
+impl Mpc {
+    /// The MPC of the generated model `name` with the defaults of its file.
+    pub fn new(name: &str) -> Result<Mpc, MpcError> {
+        Self::from_descriptor(find_model(name)?)
+    }
+
+    /// The MPC of a generated model.
+    pub fn from_descriptor(nlp: &'static NlpDescriptor) -> Result<Mpc, MpcError> {
+        let cfg = ModelConfig::from_str_named(nlp.model_toml, nlp.model)?;
+        let lay = Layout::new(&cfg);
+        let ipm = Ipm::new(nlp)?;
+        let s = &cfg.solver;
+        let settings = Settings {
+            tol_primal: s.tol_primal,
+            tol_dual: s.tol_dual,
+            mu_final: s.mu_final,
+            mu_init: s.mu_init,
+            max_iter: s.max_iter,
+            deadline: Some(Duration::from_secs_f64(s.deadline_s)),
+            homotopy: Some((lay.common.tau_relax, s.tau_final)),
+            bound_push: 1e-2,
+        };
+        let warm_settings = Settings {
+            mu_init: s.mu_init_warm,
+            bound_push: 1e-4,
+            ..settings.clone()
+        };
+        Ok(Mpc {
+            nlp,
+            p: vec![0.0; lay.n_p],
+            x: vec![0.0; lay.n_x],
+            y: vec![0.0; nlp.n_g],
+            cfg,
+            lay,
+            ipm,
+            settings,
+            warm_settings,
+            prev: None,
+        })
+    }
+
+    /// The model config.
+    pub fn config(&self) -> &ModelConfig {
+        &self.cfg
+    }
+
+    /// The layout.
+    pub fn layout(&self) -> &Layout {
+        &self.lay
+    }
+
+    /// The generated model.
+    pub fn nlp(&self) -> &'static NlpDescriptor {
+        self.nlp
+    }
+
+    /// The name of a constraint row (for residual reports).
+    pub fn row_name(&mut self, row: usize) -> String {
+        self.ipm.evaluator().row_name(row)
+    }
+
+    /// Forgets the warm start.
+    pub fn reset(&mut self) {
+        self.prev = None;
+    }
+
+    /// The last primal solution.
+    pub fn primal(&self) -> &[f64] {
+        &self.x
+    }
+
+    /// The last parameter vector.
+    pub fn params(&self) -> &[f64] {
+        &self.p
+    }
+
+    /// Selects the modelled humans: the `n_orca` with the lowest
+    /// time-to-collision become ORCA humans, the next `n_cv` constant-velocity
+    /// ones; humans with non-finite data or beyond range are ignored.
+    pub fn assign(&self, obs: &Observation) -> Vec<Role> {
+        let r = &obs.robot;
+        let rp = [r.x, r.y];
+        let rv = r.velocity();
+        let mut keyed: Vec<(f64, f64, usize)> = Vec::new();
+        for (i, h) in obs.humans.iter().enumerate() {
+            if !(finite2(h.position)
+                && finite2(h.velocity)
+                && h.radius.is_finite()
+                && h.radius > 0.0)
+            {
+                continue;
+            }
+            let d = [h.position[0] - rp[0], h.position[1] - rp[1]];
+            let dist = (d[0] * d[0] + d[1] * d[1]).sqrt();
+            if dist > self.cfg.clearance.human_range {
+                continue;
+            }
+            let ttc = time_to_collision(
+                d,
+                [h.velocity[0] - rv[0], h.velocity[1] - rv[1]],
+                obs.robot_radius + h.radius,
+            );
+            keyed.push((ttc, dist, i));
+        }
+        keyed.sort_by(|a, b| {
+            a.0.total_cmp(&b.0)
+                .then(a.1.total_cmp(&b.1))
+                .then(a.2.cmp(&b.2))
+        });
+        let mut roles = vec![Role::Ignored; obs.humans.len()];
+        let (no, nc) = (self.lay.n_orca, self.lay.n_cv);
+        for (rank, &(_, _, i)) in keyed.iter().enumerate() {
+            roles[i] = if rank < no {
+                Role::Orca(rank)
+            } else if rank < no + nc {
+                Role::Cv(rank - no)
+            } else {
+                Role::Ignored
+            };
+        }
+        roles
+    }
+
+    /// The segments used, nearest first, at most `n_seg` (non-finite ones dropped).
+    pub fn select_segments(&self, obs: &Observation) -> Vec<Segment> {
+        let rp = [obs.robot.x, obs.robot.y];
+        let mut segs: Vec<(f64, Segment)> = obs
+            .segments
+            .iter()
+            .filter(|s| finite2(s[0]) && finite2(s[1]))
+            .map(|s| (dist_sq_point_segment(rp, s[0], s[1]), *s))
+            .collect();
+        segs.sort_by(|a, b| a.0.total_cmp(&b.0));
+        segs.into_iter().take(self.lay.n_seg).map(|s| s.1).collect()
+    }
+
+    /// The robot state as used (clamped so that the first input is feasible).
+    fn clamped_state(&self, obs: &Observation) -> [f64; 7] {
+        let rb = &self.cfg.robot;
+        let dt = self.cfg.sizes.dt;
+        let mut s = obs.robot.to_array();
+        for v in s.iter_mut() {
+            if !v.is_finite() {
+                *v = 0.0;
+            }
+        }
+        s[3] = s[3].clamp(rb.v_min - rb.accel_max * dt, rb.v_max + rb.decel_max * dt);
+        s[4] = s[4].clamp(
+            -rb.omega_max - rb.omega_dot_max * dt,
+            rb.omega_max + rb.omega_dot_max * dt,
+        );
+        s
+    }
+
+    /// Packs the parameter vector; returns the roles and the segments used.
+    fn pack(&mut self, obs: &Observation) -> (Vec<Role>, Vec<Segment>) {
+        let l = &self.lay;
+        let c = l.common;
+        let cfg = &self.cfg;
+        let dt = cfg.sizes.dt;
+        let x0 = self.clamped_state(obs);
+        let roles = self.assign(obs);
+        let p = &mut self.p;
+        p.fill(0.0);
+        p[c.x0..c.x0 + NX_ROBOT].copy_from_slice(&x0);
+        let far = [x0[0] + 100.0, x0[1] + 100.0];
+        for j in 0..l.n_orca {
+            let q = l.p_orca(j);
+            let fp = [far[0] + 10.0 * j as f64, far[1]];
+            p[q..q + 9].copy_from_slice(&[
+                fp[0],
+                fp[1],
+                0.0,
+                0.0,
+                cfg.orca.human_radius,
+                fp[0],
+                fp[1],
+                0.0,
+                0.0,
+            ]);
+        }
+        for k in 0..l.n_cv {
+            let q = l.p_cv(k);
+            let fp = [far[0] - 10.0 * (k + 1) as f64, far[1] - 30.0];
+            p[q..q + 6].copy_from_slice(&[fp[0], fp[1], 0.0, 0.0, cfg.orca.human_radius, 0.0]);
+        }
+        for (h, role) in obs.humans.iter().zip(&roles) {
+            match *role {
+                Role::Orca(j) => {
+                    let q = l.p_orca(j);
+                    let speed = (h.velocity[0].powi(2) + h.velocity[1].powi(2)).sqrt();
+                    let t = cfg.orca.intent_horizon;
+                    p[q..q + 9].copy_from_slice(&[
+                        h.position[0],
+                        h.position[1],
+                        h.velocity[0],
+                        h.velocity[1],
+                        h.radius,
+                        h.position[0] + t * h.velocity[0],
+                        h.position[1] + t * h.velocity[1],
+                        speed,
+                        1.0,
+                    ]);
+                }
+                Role::Cv(k) => {
+                    let q = l.p_cv(k);
+                    p[q..q + 6].copy_from_slice(&[
+                        h.position[0],
+                        h.position[1],
+                        h.velocity[0],
+                        h.velocity[1],
+                        h.radius,
+                        1.0,
+                    ]);
+                }
+                Role::Ignored => {}
+            }
+        }
+        let segs = {
+            let rp = [x0[0], x0[1]];
+            let mut v: Vec<(f64, Segment)> = obs
+                .segments
+                .iter()
+                .filter(|s| finite2(s[0]) && finite2(s[1]))
+                .map(|s| (dist_sq_point_segment(rp, s[0], s[1]), *s))
+                .collect();
+            v.sort_by(|a, b| a.0.total_cmp(&b.0));
+            v.into_iter().take(l.n_seg).map(|s| s.1).collect::<Vec<_>>()
+        };
+        for s in 0..l.n_seg {
+            let q = l.p_seg(s);
+            match segs.get(s) {
+                Some(seg) => {
+                    p[q..q + 5].copy_from_slice(&[seg[0][0], seg[0][1], seg[1][0], seg[1][1], 1.0])
+                }
+                None => {
+                    let fp = [far[0] + 50.0 + 3.0 * s as f64, far[1] + 50.0];
+                    p[q..q + 5].copy_from_slice(&[fp[0], fp[1], fp[0] + 1.0, fp[1], 0.0]);
+                }
+            }
+        }
+        let rb = &cfg.robot;
+        let o = &cfg.orca;
+        let w = &cfg.weights;
+        let set = |p: &mut [f64], i: usize, v: f64| p[i] = v;
+        set(p, c.robot_radius, obs.robot_radius.max(1e-3));
+        set(p, c.v_min, rb.v_min);
+        set(p, c.v_max, rb.v_max);
+        set(p, c.omega_max, rb.omega_max);
+        set(p, c.accel_max, rb.accel_max);
+        set(p, c.decel_max, rb.decel_max);
+        set(p, c.omega_dot_max, rb.omega_dot_max);
+        set(p, c.inv_tau, 1.0 / o.time_horizon);
+        set(p, c.inv_tau_obst, 1.0 / o.time_horizon_obst);
+        set(p, c.responsibility, o.responsibility);
+        set(p, c.slack_weight, o.slack_weight);
+        set(p, c.radius_margin, o.radius_margin);
+        set(p, c.human_max_speed, o.human_max_speed);
+        set(p, c.tau_relax, cfg.solver.tau_final);
+        set(p, c.human_margin, cfg.clearance.human_margin);
+        set(p, c.segment_margin, cfg.clearance.segment_margin);
+        set(p, c.w_v_dot, w.v_dot);
+        set(p, c.w_omega, w.omega);
+        set(p, c.w_omega_dot, w.omega_dot);
+        set(p, c.slack_l1, w.slack_l1);
+        set(p, c.slack_l2, w.slack_l2);
+        // reference: the path (or the straight line to the goal) from the
+        // robot's projection on it, at the preferred speed
+        let path: Vec<[f64; 2]> = match &obs.reference_path {
+            Some(pth) if pth.len() >= 2 && pth.iter().all(|q| finite2(*q)) => pth.clone(),
+            _ => vec![[x0[0], x0[1]], obs.goal],
+        };
+        let goal_ok = finite2(obs.goal);
+        let path = if goal_ok {
+            path
+        } else {
+            vec![[x0[0], x0[1]], [x0[0], x0[1]]]
+        };
+        let s0 = project_on_path(&path, [x0[0], x0[1]]);
+        for t in 0..l.horizon {
+            let q = l.p_stage(t);
+            let r = point_at(&path, s0 + (t + 1) as f64 * dt * rb.pref_speed);
+            let wp = if t + 1 == l.horizon {
+                w.position * w.terminal_factor
+            } else {
+                w.position
+            };
+            p[q..q + STAGE_PARAMS].copy_from_slice(&[r[0], r[1], wp, (t + 1) as f64 * dt]);
+        }
+        (roles, segs)
+    }
+
+    /// Robot inputs of the initial guess (shifted previous or straight ahead),
+    /// clipped to the bounds, rolled out from `x0` into `self.x`.
+    fn robot_guess(&mut self, x0: &[f64; 7], warm: bool) {
+        let l = &self.lay;
+        let rb = &self.cfg.robot;
+        let dt = self.cfg.sizes.dt;
+        let mut st = *x0;
+        self.x[0..NX_ROBOT].copy_from_slice(x0);
+        for t in 0..l.horizon {
+            let mut u = match (&self.prev, warm) {
+                (Some(prev), true) => {
+                    let tt = (t + 1).min(l.horizon - 1);
+                    [prev.x[l.u(tt)], prev.x[l.u(tt) + 1]]
+                }
+                _ => [x0[3], 0.0],
+            };
+            u[0] = u[0]
+                .clamp(st[3] - rb.decel_max * dt, st[3] + rb.accel_max * dt)
+                .clamp(rb.v_min, rb.v_max);
+            u[1] = u[1]
+                .clamp(st[4] - rb.omega_dot_max * dt, st[4] + rb.omega_dot_max * dt)
+                .clamp(-rb.omega_max, rb.omega_max);
+            let next = robot_step(&st, &u, dt);
+            self.x[l.u(t)..l.u(t) + NU].copy_from_slice(&u);
+            self.x[l.x(t + 1)..l.x(t + 1) + NX_ROBOT].copy_from_slice(&next);
+            st = next;
+        }
+    }
+
+    /// Human states, slacks and multipliers of the initial guess: each ORCA
+    /// human's lower level solved exactly along the robot guess.
+    fn human_guess(&mut self) {
+        let l = self.lay.clone();
+        let c = l.common;
+        let dt = self.cfg.sizes.dt;
+        let p = &self.p;
+        let tau0 = self.settings.mu_init;
+        let margin = p[c.radius_margin];
+        for j in 0..l.n_orca {
+            let q = l.p_orca(j);
+            self.x[l.h(j, 0)..l.h(j, 0) + NH].copy_from_slice(&p[q..q + 4]);
+        }
+        for t in 0..l.horizon {
+            let xt = &self.x[l.x(t)..l.x(t) + NX_ROBOT];
+            let robot = (
+                [xt[0], xt[1]],
+                [xt[3] * xt[2].cos(), xt[3] * xt[2].sin()],
+                p[c.robot_radius] + margin,
+            );
+            let hs: Vec<[f64; 4]> = (0..l.n_orca)
+                .map(|j| {
+                    let i = l.h(j, t);
+                    [self.x[i], self.x[i + 1], self.x[i + 2], self.x[i + 3]]
+                })
+                .collect();
+            let segs: Vec<([f64; 2], [f64; 2], bool)> = (0..l.n_seg)
+                .map(|s| {
+                    let q = l.p_seg(s);
+                    ([p[q], p[q + 1]], [p[q + 2], p[q + 3]], p[q + 4] != 0.0)
+                })
+                .collect();
+            for j in 0..l.n_orca {
+                let q = l.p_orca(j);
+                let active = p[q + 8] != 0.0;
+                let others: Vec<([f64; 2], [f64; 2], f64, bool)> = l
+                    .others(j)
+                    .map(|k| {
+                        let qk = l.p_orca(k);
+                        (
+                            [hs[k][0], hs[k][1]],
+                            [hs[k][2], hs[k][3]],
+                            p[qk + 4] + margin,
+                            p[qk + 8] != 0.0,
+                        )
+                    })
+                    .collect();
+                let h = hs[j];
+                let scene = OrcaScene {
+                    pos: [h[0], h[1]],
+                    vel: [h[2], h[3]],
+                    radius: p[q + 4] + margin,
+                    robot: active.then_some(robot),
+                    others: &others,
+                    segments: &segs,
+                    inv_tau: p[c.inv_tau],
+                    inv_tau_obst: p[c.inv_tau_obst],
+                    inv_dt: 1.0 / dt,
+                    responsibility: p[c.responsibility],
+                };
+                let affine = affine_constraints(&scene);
+                let vpref = pref_velocity(
+                    [h[0], h[1]],
+                    [p[q + 5], p[q + 6]],
+                    p[q + 7],
+                    p[c.human_max_speed],
+                    dt,
+                );
+                let qp = OrcaQp {
+                    affine: affine.clone(),
+                    v_pref: vpref,
+                    v_max: p[c.human_max_speed],
+                    w_xi: p[c.slack_weight],
+                };
+                let sol = solve_orca_qp(&qp).unwrap_or(orca_qp::OrcaSolution {
+                    v: [0.0, 0.0],
+                    xi: 0.0,
+                    lambda: vec![0.0; l.n_ll],
+                });
+                // values of g at the solution, multipliers on the relaxed central path
+                let mut gs: Vec<f64> = affine
+                    .iter()
+                    .map(|g| g.a[0] * sol.v[0] + g.a[1] * sol.v[1] + g.a_xi * sol.xi + g.c)
+                    .collect();
+                gs.push(qp.v_max.powi(2) - sol.v[0].powi(2) - sol.v[1].powi(2));
+                gs.push(sol.xi);
+                let xi = sol.xi.max(0.0);
+                self.x[l.xi(j, t)] = xi;
+                // on the relaxed central path lambda_i g_i = tau0: inactive
+                // constraints get tau0 / g, active ones keep their QP multiplier
+                let floor = tau0.sqrt();
+                for (i, g) in gs.iter().enumerate() {
+                    let lam_qp = sol.lambda.get(i).copied().unwrap_or(0.0).max(0.0);
+                    let lam = if *g > floor {
+                        tau0 / g
+                    } else {
+                        lam_qp.max(floor)
+                    };
+                    self.x[l.lam(j, t) + i] = lam.min(1e6);
+                }
+                let hn = l.h(j, t + 1);
+                self.x[hn..hn + NH].copy_from_slice(&[
+                    h[0] + dt * sol.v[0],
+                    h[1] + dt * sol.v[1],
+                    sol.v[0],
+                    sol.v[1],
+                ]);
+            }
+        }
+    }
+
+    /// Clearance slacks of the initial guess.
+    fn sigma_guess(&mut self) {
+        let l = self.lay.clone();
+        let c = l.common;
+        let p = &self.p;
+        for t in 0..l.horizon {
+            let xn = l.x(t + 1);
+            let pr = [self.x[xn], self.x[xn + 1]];
+            let rr = p[c.robot_radius];
+            let mut ci = 0;
+            let mut put = |x: &mut Vec<f64>, d: f64| {
+                x[l.sigma(t) + ci] = (-d).max(0.0) + 1e-3;
+                ci += 1;
+            };
+            for j in 0..l.n_orca {
+                let q = l.p_orca(j);
+                let h = l.h(j, t + 1);
+                let d = (pr[0] - self.x[h]).powi(2) + (pr[1] - self.x[h + 1]).powi(2)
+                    - (rr + p[q + 4] + p[c.human_margin]).powi(2);
+                put(&mut self.x, if p[q + 8] != 0.0 { d } else { 1.0 });
+            }
+            let tn = (t + 1) as f64 * self.cfg.sizes.dt;
+            for k in 0..l.n_cv {
+                let q = l.p_cv(k);
+                let ph = [p[q] + tn * p[q + 2], p[q + 1] + tn * p[q + 3]];
+                let d = (pr[0] - ph[0]).powi(2) + (pr[1] - ph[1]).powi(2)
+                    - (rr + p[q + 4] + p[c.human_margin]).powi(2);
+                put(&mut self.x, if p[q + 5] != 0.0 { d } else { 1.0 });
+            }
+            for s in 0..l.n_seg {
+                let q = l.p_seg(s);
+                let d = dist_sq_point_segment(pr, [p[q], p[q + 1]], [p[q + 2], p[q + 3]])
+                    - (rr + p[c.segment_margin]).powi(2);
+                put(&mut self.x, if p[q + 4] != 0.0 { d } else { 1.0 });
+            }
+        }
+    }
+
+    /// Solves one situation. Warm-starts from the previous solution when
+    /// there is one and `warm` is true.
+    pub fn solve(&mut self, obs: &Observation, warm: bool) -> MpcResult {
+        let (roles, segs) = self.pack(obs);
+        let x0 = self.clamped_state(obs);
+        let ids: Vec<Option<u64>> = {
+            let mut v = vec![None; self.lay.n_orca];
+            for (h, r) in obs.humans.iter().zip(&roles) {
+                if let Role::Orca(j) = r {
+                    v[*j] = Some(h.id);
+                }
+            }
+            v
+        };
+        let warm = warm && self.prev.is_some();
+        self.robot_guess(&x0, warm);
+        self.human_guess();
+        self.sigma_guess();
+        self.y.fill(0.0);
+        if warm {
+            // shift the multipliers of every block instance by one step
+            if let Some(prev) = &self.prev {
+                let per_step = 1 + if self.cfg.formulation == Formulation::Sicnav {
+                    self.lay.n_orca
+                } else {
+                    0
+                };
+                let inst = self.nlp.instances;
+                let same_humans = prev.ids == ids;
+                for (ii, dst) in inst.iter().enumerate().skip(1) {
+                    let (t, r) = ((ii - 1) / per_step, (ii - 1) % per_step);
+                    let src = &inst[1 + (t + 1).min(self.lay.horizon - 1) * per_step + r];
+                    let n = self.nlp.kinds[dst.kind].n_g;
+                    if r > 0 && !same_humans {
+                        continue;
+                    }
+                    self.y[dst.row_offset..dst.row_offset + n]
+                        .copy_from_slice(&prev.y[src.row_offset..src.row_offset + n]);
+                }
+            }
+        }
+        let set = if warm {
+            self.warm_settings.clone()
+        } else {
+            self.settings.clone()
+        };
+        let (status, info) = self.ipm.solve(&self.p, &mut self.x, &mut self.y, &set);
+        self.p.copy_from_slice(self.ipm.params());
+        let result = self.extract(obs, &roles, segs, status, info, warm);
+        if status == Status::Converged
+            || status == Status::MaxIterations
+            || status == Status::Deadline
+        {
+            self.prev = Some(Prev {
+                x: self.x.clone(),
+                y: self.y.clone(),
+                ids,
+            });
+        } else {
+            self.prev = None;
+        }
+        result
+    }
+
+    fn extract(
+        &self,
+        obs: &Observation,
+        roles: &[Role],
+        segs: Vec<Segment>,
+        status: Status,
+        info: Info,
+        warm: bool,
+    ) -> MpcResult {
+        let l = &self.lay;
+        let c = l.common;
+        let p = &self.p;
+        let x = &self.x;
+        let dt = self.cfg.sizes.dt;
+        let k = l.horizon;
+        let robot_plan: Vec<[f64; 7]> = (0..=k)
+            .map(|t| {
+                let mut s = [0.0; 7];
+                s.copy_from_slice(&x[l.x(t)..l.x(t) + 7]);
+                s
+            })
+            .collect();
+        let robot_inputs: Vec<[f64; 2]> = (0..k).map(|t| [x[l.u(t)], x[l.u(t) + 1]]).collect();
+        let g = self.ipm.constraints();
+        let mut compl = 0.0f64;
+        let mut humans = Vec::with_capacity(obs.humans.len());
+        for (h, role) in obs.humans.iter().zip(roles) {
+            let hr = match *role {
+                Role::Orca(j) => {
+                    let q = l.p_orca(j);
+                    let states: Vec<[f64; 4]> = (0..=k)
+                        .map(|t| {
+                            let i = l.h(j, t);
+                            [x[i], x[i + 1], x[i + 2], x[i + 3]]
+                        })
+                        .collect();
+                    let prefs = (0..k)
+                        .map(|t| {
+                            let s = states[t];
+                            pref_velocity(
+                                [s[0], s[1]],
+                                [p[q + 5], p[q + 6]],
+                                p[q + 7],
+                                p[c.human_max_speed],
+                                dt,
+                            )
+                        })
+                        .collect();
+                    let mut mults = Vec::with_capacity(k);
+                    for t in 0..k {
+                        let lam = &x[l.lam(j, t)..l.lam(j, t) + l.n_ll];
+                        mults.push(lam.to_vec());
+                        // rows of instance "step t human j": dyn 2, stationarity 3, compl n_ll, feas n_ll
+                        let inst = &self.nlp.instances[1 + t * (1 + l.n_orca) + 1 + j];
+                        let feas = inst.row_offset + 5 + l.n_ll;
+                        for (i, lv) in lam.iter().enumerate() {
+                            compl = compl.max((lv * g[feas + i]).abs());
+                        }
+                    }
+                    HumanResult {
+                        id: h.id,
+                        role: *role,
+                        radius: h.radius + p[c.radius_margin],
+                        states,
+                        pref_velocities: prefs,
+                        multipliers: mults,
+                    }
+                }
+                Role::Cv(_) => HumanResult {
+                    id: h.id,
+                    role: *role,
+                    radius: h.radius,
+                    states: (0..=k)
+                        .map(|t| {
+                            let tt = t as f64 * dt;
+                            [
+                                h.position[0] + tt * h.velocity[0],
+                                h.position[1] + tt * h.velocity[1],
+                                h.velocity[0],
+                                h.velocity[1],
+                            ]
+                        })
+                        .collect(),
+                    pref_velocities: vec![],
+                    multipliers: vec![],
+                },
+                Role::Ignored => HumanResult {
+                    id: h.id,
+                    role: *role,
+                    radius: h.radius,
+                    states: vec![],
+                    pref_velocities: vec![],
+                    multipliers: vec![],
+                },
+            };
+            humans.push(hr);
+        }
+        let soft = (0..k)
+            .flat_map(|t| x[l.sigma(t)..l.sigma(t) + l.n_coll].iter().copied())
+            .fold(0.0f64, f64::max);
+        let clearance_violation =
+            clearance_violation(&robot_plan, &humans, &segs, obs.robot_radius, &self.cfg);
+        MpcResult {
+            status,
+            info,
+            warm,
+            robot_plan,
+            robot_inputs,
+            humans,
+            segments_used: segs,
+            soft_violation: soft,
+            complementarity: compl,
+            clearance_violation,
+        }
+    }
+}
+
+/// Largest violation (m) of the required clearances by a robot plan against
+/// human predictions and segments (steps 1..=K).
+pub fn clearance_violation(
+    plan: &[[f64; 7]],
+    humans: &[HumanResult],
+    segs: &[Segment],
+    robot_radius: f64,
+    cfg: &ModelConfig,
+) -> f64 {
+    let mut worst = 0.0f64;
+    for (t, s) in plan.iter().enumerate().skip(1) {
+        for h in humans {
+            if let Some(hs) = h.states.get(t) {
+                let raw = match h.role {
+                    Role::Orca(_) => h.radius - cfg.orca.radius_margin,
+                    _ => h.radius,
+                };
+                let need = robot_radius + raw + cfg.clearance.human_margin;
+                let d = ((s[0] - hs[0]).powi(2) + (s[1] - hs[1]).powi(2)).sqrt();
+                worst = worst.max(need - d);
+            }
+        }
+        for seg in segs {
+            let d = dist_sq_point_segment([s[0], s[1]], seg[0], seg[1]).sqrt();
+            worst = worst.max(robot_radius + cfg.clearance.segment_margin - d);
+        }
+    }
+    worst
+}
+
+/// Time until two discs (relative position `d`, relative velocity `w`,
+/// radii sum `r`) touch; 0 when they overlap, infinity when they never do.
+pub fn time_to_collision(d: [f64; 2], w: [f64; 2], r: f64) -> f64 {
+    let c = d[0] * d[0] + d[1] * d[1] - r * r;
+    if c <= 0.0 {
+        return 0.0;
+    }
+    let a = w[0] * w[0] + w[1] * w[1];
+    let b = d[0] * w[0] + d[1] * w[1];
+    if a <= 1e-12 || b >= 0.0 {
+        return f64::INFINITY;
+    }
+    let disc = b * b - a * c;
+    if disc < 0.0 {
+        return f64::INFINITY;
+    }
+    (-b - disc.sqrt()) / a
+}
+
+/// Arc length of the projection of `q` on the polyline.
+fn project_on_path(path: &[[f64; 2]], q: [f64; 2]) -> f64 {
+    let (mut best, mut best_s, mut acc) = (f64::INFINITY, 0.0, 0.0);
+    for w in path.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        let ab = [b[0] - a[0], b[1] - a[1]];
+        let len2 = ab[0] * ab[0] + ab[1] * ab[1];
+        let len = len2.sqrt();
+        let s = if len2 > 1e-12 {
+            (((q[0] - a[0]) * ab[0] + (q[1] - a[1]) * ab[1]) / len2).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        let c = [a[0] + s * ab[0], a[1] + s * ab[1]];
+        let d = (q[0] - c[0]).powi(2) + (q[1] - c[1]).powi(2);
+        if d < best {
+            best = d;
+            best_s = acc + s * len;
+        }
+        acc += len;
+    }
+    best_s
+}
+
+/// The point at arc length `s` of the polyline (clamped to its ends).
+fn point_at(path: &[[f64; 2]], s: f64) -> [f64; 2] {
+    let mut acc = 0.0;
+    for w in path.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        let len = ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt();
+        if acc + len >= s && len > 1e-12 {
+            let f = ((s - acc) / len).clamp(0.0, 1.0);
+            return [a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1])];
+        }
+        acc += len;
+    }
+    *path.last().unwrap_or(&[0.0, 0.0])
+}
+
+/// A convenience constructor of an observed human.
+pub fn human(id: u64, position: [f64; 2], velocity: [f64; 2], radius: f64) -> HumanObs {
+    HumanObs {
+        id,
+        position,
+        velocity,
+        radius,
+    }
+}

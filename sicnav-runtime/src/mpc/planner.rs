@@ -1,0 +1,205 @@
+//! The MPC as a [`Planner`], with the fallback ladder of problem.md step 5:
+//! use the solution when it converged (or stopped early at a point that is
+//! feasible and keeps the clearances); otherwise retry once from a cold
+//! start; otherwise run the previous plan shifted by one step if it is still
+//! collision-free; otherwise brake at the deceleration limit. The command is
+//! always finite.
+use super::{clearance_violation, Mpc, MpcError, MpcResult, Role};
+use crate::solver::Status;
+use sicnav_core::nav::{Command, Observation, PlanOutput, PlanStatus, Planner};
+use std::time::Instant;
+
+/// Counters of the fallback ladder.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct LadderStats {
+    /// Cycles.
+    pub cycles: usize,
+    /// Converged solves used.
+    pub converged: usize,
+    /// Early-stopped but acceptable solves used.
+    pub accepted_unconverged: usize,
+    /// Cold retries.
+    pub retries: usize,
+    /// Shifted previous plans used.
+    pub shifted: usize,
+    /// Braking commands.
+    pub braked: usize,
+}
+
+/// The MPC planner (`sicnav` or `cvmm`, by model).
+pub struct MpcPlanner {
+    mpc: Mpc,
+    name: String,
+    last_inputs: Option<(Vec<[f64; 2]>, Vec<[f64; 7]>)>,
+    shift: usize,
+    /// Ladder statistics.
+    pub stats: LadderStats,
+    /// The last solver result.
+    pub last: Option<MpcResult>,
+}
+
+impl MpcPlanner {
+    /// A planner on the generated model `model` (`sicnav_h2_k8`, `cvmm_k8`, ...).
+    pub fn new(model: &str) -> Result<MpcPlanner, MpcError> {
+        let mpc = Mpc::new(model)?;
+        let name = match mpc.config().formulation {
+            sicnav_core::config::Formulation::Sicnav => "sicnav",
+            sicnav_core::config::Formulation::Cvmm => "cvmm",
+        }
+        .to_string();
+        Ok(MpcPlanner {
+            mpc,
+            name,
+            last_inputs: None,
+            shift: 0,
+            stats: LadderStats::default(),
+            last: None,
+        })
+    }
+
+    /// The MPC.
+    pub fn mpc(&mut self) -> &mut Mpc {
+        &mut self.mpc
+    }
+
+    fn acceptable(r: &MpcResult) -> bool {
+        match r.status {
+            Status::Converged => true,
+            Status::MaxIterations | Status::Deadline => {
+                r.info.primal <= 1e-4 && r.clearance_violation <= 0.01
+            }
+            Status::NumericalFailure => false,
+        }
+    }
+
+    fn brake(obs: &Observation, decel: f64, dt: f64) -> Command {
+        let v = if obs.robot.v.is_finite() {
+            obs.robot.v
+        } else {
+            0.0
+        };
+        let dv = decel * dt;
+        let v = if v > 0.0 {
+            (v - dv).max(0.0)
+        } else {
+            (v + dv).min(0.0)
+        };
+        Command { v, omega: 0.0 }
+    }
+}
+
+fn output(cmd: Command, status: PlanStatus, t0: Instant, r: Option<&MpcResult>) -> PlanOutput {
+    let cmd = Command {
+        v: if cmd.v.is_finite() { cmd.v } else { 0.0 },
+        omega: if cmd.omega.is_finite() {
+            cmd.omega
+        } else {
+            0.0
+        },
+    };
+    PlanOutput {
+        command: cmd,
+        status,
+        solve_time_s: t0.elapsed().as_secs_f64(),
+        iterations: r.map(|r| r.info.iterations).unwrap_or(0),
+        robot_plan: r
+            .map(|r| r.robot_plan.iter().map(|s| [s[0], s[1]]).collect())
+            .unwrap_or_default(),
+        human_predictions: r
+            .map(|r| {
+                r.humans
+                    .iter()
+                    .filter(|h| h.role != Role::Ignored)
+                    .map(|h| (h.id, h.states.iter().map(|s| [s[0], s[1]]).collect()))
+                    .collect()
+            })
+            .unwrap_or_default(),
+    }
+}
+
+impl Planner for MpcPlanner {
+    fn name(&self) -> &str {
+        &self.name
+    }
+
+    fn reset(&mut self) {
+        self.mpc.reset();
+        self.last_inputs = None;
+        self.shift = 0;
+        self.last = None;
+    }
+
+    fn plan(&mut self, obs: &Observation) -> PlanOutput {
+        let t0 = Instant::now();
+        self.stats.cycles += 1;
+        let mut r = self.mpc.solve(obs, true);
+        if !Self::acceptable(&r) && r.warm {
+            self.stats.retries += 1;
+            self.mpc.reset();
+            r = self.mpc.solve(obs, false);
+        }
+        let cfg = self.mpc.config().clone();
+        if Self::acceptable(&r) {
+            if r.status == Status::Converged {
+                self.stats.converged += 1;
+            } else {
+                self.stats.accepted_unconverged += 1;
+            }
+            let u = r.robot_inputs[0];
+            self.last_inputs = Some((r.robot_inputs.clone(), r.robot_plan.clone()));
+            self.shift = 0;
+            let status = match r.status {
+                Status::Converged => PlanStatus::Converged,
+                Status::MaxIterations => PlanStatus::MaxIterations,
+                _ => PlanStatus::Deadline,
+            };
+            let out = output(
+                Command {
+                    v: u[0],
+                    omega: u[1],
+                },
+                status,
+                t0,
+                Some(&r),
+            );
+            self.last = Some(r);
+            return out;
+        }
+        // the previous plan, shifted, if still collision-free against what we see now
+        if let Some((inputs, plan)) = &self.last_inputs {
+            let k = self.shift + 1;
+            if k < inputs.len() {
+                let shifted: Vec<[f64; 7]> = plan[k..].to_vec();
+                let viol = clearance_violation(
+                    &shifted,
+                    &r.humans,
+                    &r.segments_used,
+                    obs.robot_radius,
+                    &cfg,
+                );
+                if viol <= 0.0 {
+                    self.shift = k;
+                    self.stats.shifted += 1;
+                    let u = inputs[k];
+                    let out = output(
+                        Command {
+                            v: u[0],
+                            omega: u[1],
+                        },
+                        PlanStatus::Fallback,
+                        t0,
+                        Some(&r),
+                    );
+                    self.last = Some(r);
+                    return out;
+                }
+            }
+        }
+        self.stats.braked += 1;
+        self.last_inputs = None;
+        let cmd = Self::brake(obs, cfg.robot.decel_max, cfg.sizes.dt);
+        let out = output(cmd, PlanStatus::Fallback, t0, Some(&r));
+        self.last = Some(r);
+        out
+    }
+}

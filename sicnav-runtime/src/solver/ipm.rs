@@ -1,0 +1,885 @@
+//! A primal-dual interior-point method (IPOPT's scheme, specialised) for a
+//! generated NLP:
+//!
+//! ```text
+//!   min f(x)  s.t.  g_E(x) = 0,  g_I(x) - s = 0,  s >= 0,  xl <= x <= xu
+//! ```
+//!
+//! * barrier problem with a monotone (Fiacco-McCormick) barrier parameter,
+//!   and an optional homotopy parameter `tau = max(tau_final, mu)` written
+//!   into the parameter vector each iteration (the lower levels' relaxed
+//!   complementarity `lambda_i g_i = tau`);
+//! * Newton steps from the reduced KKT system
+//!   `[[W + Sigma_x + dw I, J^T], [J, -D]]`, `D = dc` on equality rows and
+//!   `1/Sigma_s + dc` on inequality rows, factored by a sparse LDL^T whose
+//!   ordering, elimination tree and fill were fixed at code generation;
+//! * inertia correction (`dw` raised until the factor has `n_x` positive
+//!   pivots), `dc > 0` on singular Jacobians;
+//! * fraction-to-the-boundary, a backtracking line search on the l1 merit
+//!   function `phi_mu + nu ||c||_1` with a second-order correction, and
+//!   `kappa_Sigma` safeguarding of the bound duals;
+//! * iterative refinement of every linear solve.
+//!
+//! No allocation happens in [`Ipm::solve`].
+use super::eval::Evaluator;
+use sicnav_core::ldl::LdlNumeric;
+use sicnav_core::problem::{NlpDescriptor, BOUND_INF, EQ};
+use std::time::{Duration, Instant};
+
+/// Solver settings (see the model file's `[solver]` table).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Settings {
+    /// Primal infeasibility tolerance (max norm).
+    pub tol_primal: f64,
+    /// Scaled dual infeasibility tolerance (max norm); also the barrier complementarity tolerance.
+    pub tol_dual: f64,
+    /// Final barrier parameter.
+    pub mu_final: f64,
+    /// Initial barrier parameter.
+    pub mu_init: f64,
+    /// Iteration cap.
+    pub max_iter: usize,
+    /// Wall-clock deadline of one solve.
+    pub deadline: Option<Duration>,
+    /// Homotopy parameter: `(index in p, final value)`; set to `max(final, mu)`.
+    pub homotopy: Option<(usize, f64)>,
+    /// Relative distance by which the initial point is pushed inside its bounds.
+    pub bound_push: f64,
+}
+
+impl Default for Settings {
+    fn default() -> Self {
+        Settings {
+            tol_primal: 1e-8,
+            tol_dual: 1e-6,
+            mu_final: 1e-9,
+            mu_init: 1e-1,
+            max_iter: 200,
+            deadline: None,
+            homotopy: None,
+            bound_push: 1e-2,
+        }
+    }
+}
+
+impl Settings {
+    /// Checks the values.
+    pub fn validate(&self) -> Result<(), String> {
+        for (n, v) in [
+            ("tol_primal", self.tol_primal),
+            ("tol_dual", self.tol_dual),
+            ("mu_final", self.mu_final),
+            ("mu_init", self.mu_init),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(format!(
+                    "solver setting {n} must be finite and > 0 (got {v})"
+                ));
+            }
+        }
+        if self.max_iter == 0 {
+            return Err("solver setting max_iter must be >= 1".into());
+        }
+        Ok(())
+    }
+}
+
+/// How a solve ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Status {
+    /// Converged to the tolerances at the final barrier (and homotopy) value.
+    Converged,
+    /// Iteration cap reached.
+    MaxIterations,
+    /// Deadline reached.
+    Deadline,
+    /// A step could not be computed or accepted.
+    NumericalFailure,
+}
+
+/// What a solve reports.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Info {
+    /// Iterations.
+    pub iterations: usize,
+    /// Final objective.
+    pub objective: f64,
+    /// Max-norm primal infeasibility `max(|g_E|, max(-g_I, 0), bound violation)`.
+    pub primal: f64,
+    /// Scaled max-norm dual infeasibility.
+    pub dual: f64,
+    /// Max barrier complementarity.
+    pub complementarity: f64,
+    /// Final barrier parameter.
+    pub mu: f64,
+    /// Row with the largest primal infeasibility.
+    pub worst_row: usize,
+    /// Time in function evaluations.
+    pub time_eval: Duration,
+    /// Time in KKT assembly and factorisation.
+    pub time_factor: Duration,
+    /// Total time.
+    pub time_total: Duration,
+    /// Regularised factorisations (inertia corrections).
+    pub regularisations: usize,
+}
+
+/// Setup errors.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum SetupError {
+    /// The descriptor is inconsistent.
+    #[error("inconsistent generated model `{model}`: {what}")]
+    Inconsistent {
+        /// Model.
+        model: &'static str,
+        /// What.
+        what: String,
+    },
+}
+
+/// The interior-point solver and its workspace.
+pub struct Ipm {
+    ev: Evaluator,
+    nlp: &'static NlpDescriptor,
+    n: usize,
+    m: usize,
+    kinds: Vec<u8>,
+    // bounds
+    xl: Vec<f64>,
+    xu: Vec<f64>,
+    has_l: Vec<bool>,
+    has_u: Vec<bool>,
+    // iterate
+    s: Vec<f64>,
+    zl: Vec<f64>,
+    zu: Vec<f64>,
+    v: Vec<f64>,
+    // evaluations
+    g: Vec<f64>,
+    grad: Vec<f64>,
+    jac: Vec<f64>,
+    hess: Vec<f64>,
+    // linear algebra
+    ax: Vec<f64>,
+    ldl: LdlNumeric,
+    rhs: Vec<f64>,
+    sol: Vec<f64>,
+    tmp: Vec<f64>,
+    res: Vec<f64>,
+    diag: Vec<f64>,
+    // directions and trial point
+    dx: Vec<f64>,
+    ds: Vec<f64>,
+    dy: Vec<f64>,
+    dzl: Vec<f64>,
+    dzu: Vec<f64>,
+    dv: Vec<f64>,
+    xt: Vec<f64>,
+    st: Vec<f64>,
+    gt: Vec<f64>,
+    rd: Vec<f64>,
+    p: Vec<f64>,
+    dw_last: f64,
+}
+
+impl Ipm {
+    /// Sets up the workspace for a generated model.
+    pub fn new(nlp: &'static NlpDescriptor) -> Result<Ipm, SetupError> {
+        let (n, m) = (nlp.n_x, nlp.n_g);
+        let bad = |what: String| SetupError::Inconsistent {
+            model: nlp.model,
+            what,
+        };
+        let k = &nlp.kkt;
+        if k.n != n + m || k.ap.len() != k.n + 1 || k.diag_pos.len() != k.n {
+            return Err(bad("KKT dimensions".into()));
+        }
+        if k.hess_pos.len() != nlp.hess_nnz || k.jac_pos.len() != nlp.jac_nnz {
+            return Err(bad("KKT maps".into()));
+        }
+        let ev = Evaluator::new(nlp);
+        let kinds = ev.row_kinds();
+        if kinds.len() != m {
+            return Err(bad(format!("{} row kinds for {m} rows", kinds.len())));
+        }
+        let nnz = k.ai.len();
+        let z = |len: usize| vec![0.0; len];
+        Ok(Ipm {
+            ev,
+            nlp,
+            n,
+            m,
+            kinds,
+            xl: z(n),
+            xu: z(n),
+            has_l: vec![false; n],
+            has_u: vec![false; n],
+            s: z(m),
+            zl: z(n),
+            zu: z(n),
+            v: z(m),
+            g: z(m),
+            grad: z(n),
+            jac: z(nlp.jac_nnz),
+            hess: z(nlp.hess_nnz),
+            ax: z(nnz),
+            ldl: LdlNumeric::new(k.etree, k.lnz),
+            rhs: z(n + m),
+            sol: z(n + m),
+            tmp: z(n + m),
+            res: z(n + m),
+            diag: z(n + m),
+            dx: z(n),
+            ds: z(m),
+            dy: z(m),
+            dzl: z(n),
+            dzu: z(n),
+            dv: z(m),
+            xt: z(n),
+            st: z(m),
+            gt: z(m),
+            rd: z(n),
+            p: z(nlp.n_p),
+            dw_last: 0.0,
+        })
+    }
+
+    /// The model.
+    pub fn nlp(&self) -> &'static NlpDescriptor {
+        self.nlp
+    }
+
+    /// The evaluator (for residual names and post-processing).
+    pub fn evaluator(&mut self) -> &mut Evaluator {
+        &mut self.ev
+    }
+
+    /// The constraint values at the last iterate.
+    pub fn constraints(&self) -> &[f64] {
+        &self.g
+    }
+
+    /// The parameter vector of the last solve (with the final homotopy value).
+    pub fn params(&self) -> &[f64] {
+        &self.p
+    }
+
+    /// The barrier objective `f - mu sum log(slacks)`.
+    fn barrier_obj(&self, x: &[f64], s: &[f64], f: f64, mu: f64) -> f64 {
+        let mut phi = f;
+        for i in 0..self.n {
+            if self.has_l[i] {
+                phi -= mu * (x[i] - self.xl[i]).ln();
+            }
+            if self.has_u[i] {
+                phi -= mu * (self.xu[i] - x[i]).ln();
+            }
+        }
+        for r in 0..self.m {
+            if self.kinds[r] != EQ {
+                phi -= mu * s[r].ln();
+            }
+        }
+        phi
+    }
+
+    #[allow(dead_code)]
+    fn barrier_merit(&self, x: &[f64], s: &[f64], f: f64, g: &[f64], mu: f64, nu: f64) -> f64 {
+        let mut phi = f;
+        for i in 0..self.n {
+            if self.has_l[i] {
+                phi -= mu * (x[i] - self.xl[i]).ln();
+            }
+            if self.has_u[i] {
+                phi -= mu * (self.xu[i] - x[i]).ln();
+            }
+        }
+        let mut infeas = 0.0;
+        for r in 0..self.m {
+            if self.kinds[r] == EQ {
+                infeas += g[r].abs();
+            } else {
+                phi -= mu * s[r].ln();
+                infeas += (g[r] - s[r]).abs();
+            }
+        }
+        phi + nu * infeas
+    }
+
+    fn c_norm1(&self, g: &[f64], s: &[f64]) -> f64 {
+        (0..self.m)
+            .map(|r| {
+                if self.kinds[r] == EQ {
+                    g[r].abs()
+                } else {
+                    (g[r] - s[r]).abs()
+                }
+            })
+            .sum()
+    }
+
+    /// Symmetric product with the assembled (permuted) KKT upper triangle.
+    fn kkt_mul(&self, xin: &[f64], out: &mut [f64]) {
+        let k = &self.nlp.kkt;
+        out.fill(0.0);
+        for c in 0..k.n {
+            for q in k.ap[c] as usize..k.ap[c + 1] as usize {
+                let r = k.ai[q] as usize;
+                let a = self.ax[q];
+                out[r] += a * xin[c];
+                if r != c {
+                    out[c] += a * xin[r];
+                }
+            }
+        }
+    }
+
+    /// Solves the factored system for `self.rhs` (original ordering) into
+    /// `self.sol`, with two steps of iterative refinement.
+    fn kkt_solve(&mut self) {
+        let k = &self.nlp.kkt;
+        let nn = k.n;
+        for i in 0..nn {
+            self.tmp[i] = self.rhs[k.perm[i] as usize];
+        }
+        // tmp = permuted rhs; sol_p kept in res temporarily
+        self.sol[..nn].copy_from_slice(&self.tmp[..nn]);
+        self.ldl.solve(&mut self.sol[..nn]);
+        for _ in 0..2 {
+            let mut r = std::mem::take(&mut self.res);
+            self.kkt_mul(&self.sol, &mut r);
+            let mut err: f64 = 0.0;
+            for i in 0..nn {
+                r[i] = self.tmp[i] - r[i];
+                err = err.max(r[i].abs());
+            }
+            if err < 1e-14 {
+                self.res = r;
+                break;
+            }
+            self.ldl.solve(&mut r[..nn]);
+            for i in 0..nn {
+                self.sol[i] += r[i];
+            }
+            self.res = r;
+        }
+        // un-permute into rhs scratch, then copy
+        for i in 0..nn {
+            self.res[k.perm[i] as usize] = self.sol[i];
+        }
+        self.sol[..nn].copy_from_slice(&self.res[..nn]);
+    }
+
+    /// Assembles and factors the KKT matrix with `dw`, `dc`; returns the
+    /// number of positive pivots, or None for a zero pivot.
+    fn factor(&mut self, dw: f64, dc: f64) -> Option<usize> {
+        let k = &self.nlp.kkt;
+        self.ax.fill(0.0);
+        for (q, &pos) in k.hess_pos.iter().enumerate() {
+            self.ax[pos as usize] += self.hess[q];
+        }
+        for (q, &pos) in k.jac_pos.iter().enumerate() {
+            self.ax[pos as usize] += self.jac[q];
+        }
+        for i in 0..self.n {
+            self.ax[k.diag_pos[i] as usize] += self.diag[i] + dw;
+        }
+        for r in 0..self.m {
+            self.ax[k.diag_pos[self.n + r] as usize] += self.diag[self.n + r] - dc;
+        }
+        self.ldl.factor(k.ap, k.ai, &self.ax).ok()
+    }
+
+    /// Solves from the initial guess `x` (length `n_x`) and multipliers `y`
+    /// (length `n_g`; zeros on a cold start) with parameters `p`. On return `x`
+    /// and `y` hold the last iterate.
+    ///
+    /// # Panics
+    /// If a slice has the wrong length (API misuse).
+    pub fn solve(
+        &mut self,
+        p: &[f64],
+        x: &mut [f64],
+        y: &mut [f64],
+        set: &Settings,
+    ) -> (Status, Info) {
+        assert_eq!(p.len(), self.nlp.n_p, "parameter vector length");
+        assert_eq!(x.len(), self.n, "primal vector length");
+        assert_eq!(y.len(), self.m, "multiplier vector length");
+        let t0 = Instant::now();
+        let mut info = Info::default();
+        let (n, m) = (self.n, self.m);
+        self.p.copy_from_slice(p);
+        (self.nlp.bounds)(&self.p, &mut self.xl, &mut self.xu);
+        for i in 0..n {
+            self.has_l[i] = self.xl[i] > -BOUND_INF;
+            self.has_u[i] = self.xu[i] < BOUND_INF;
+        }
+        let mut mu = set.mu_init.max(set.mu_final);
+        let set_tau = |p: &mut [f64], mu: f64| {
+            if let Some((i, fin)) = set.homotopy {
+                p[i] = fin.max(mu);
+            }
+        };
+        set_tau(&mut self.p, mu);
+
+        // push x inside its bounds
+        for i in 0..n {
+            if !x[i].is_finite() {
+                x[i] = 0.0;
+            }
+            let (l, u) = (self.xl[i], self.xu[i]);
+            if self.has_l[i] && self.has_u[i] {
+                let pl = (set.bound_push * l.abs().max(1.0)).min(0.5 * (u - l));
+                x[i] = x[i].clamp(l + pl, u - pl);
+            } else if self.has_l[i] {
+                x[i] = x[i].max(l + set.bound_push * l.abs().max(1.0));
+            } else if self.has_u[i] {
+                x[i] = x[i].min(u - set.bound_push * u.abs().max(1.0));
+            }
+        }
+        for yi in y.iter_mut() {
+            if !yi.is_finite() {
+                *yi = 0.0;
+            }
+        }
+        let te = Instant::now();
+        self.ev.eval_fg(x, &self.p, &mut self.g);
+        info.time_eval += te.elapsed();
+        for r in 0..m {
+            if self.kinds[r] != EQ {
+                self.s[r] = self.g[r].max(set.bound_push * self.g[r].abs().max(1.0));
+                if !self.s[r].is_finite() {
+                    self.s[r] = 1.0;
+                }
+                // y_I must be <= 0 (y_I = -v)
+                if y[r] > -1e-8 {
+                    y[r] = -mu / self.s[r];
+                }
+                self.v[r] = -y[r];
+            } else {
+                self.s[r] = 0.0;
+                self.v[r] = 0.0;
+            }
+        }
+        for i in 0..n {
+            self.zl[i] = if self.has_l[i] {
+                mu / (x[i] - self.xl[i])
+            } else {
+                0.0
+            };
+            self.zu[i] = if self.has_u[i] {
+                mu / (self.xu[i] - x[i])
+            } else {
+                0.0
+            };
+        }
+
+        let trace = std::env::var_os("SICNAV_IPM_TRACE").is_some();
+        let mut filter = [(0.0f64, 0.0f64); 64];
+        let mut filter_len = 0usize;
+        let mut mu_filter = f64::NAN;
+        let mut theta_max = 1e4;
+        let mut ls_failures = 0usize;
+        let status;
+        let kappa_eps = 10.0;
+        let mut f;
+        let mut it = 0;
+        loop {
+            // ---- evaluate
+            let te = Instant::now();
+            f = self.ev.eval_fg(x, &self.p, &mut self.g);
+            self.ev.eval_grad(x, &self.p, &mut self.grad);
+            self.ev.eval_jac(x, &self.p, &mut self.jac);
+            info.time_eval += te.elapsed();
+            if !f.is_finite() || self.g.iter().any(|v| !v.is_finite()) {
+                status = Status::NumericalFailure;
+                break;
+            }
+            // ---- residuals
+            self.rd.copy_from_slice(&self.grad);
+            self.ev.jac_t_mul_add(&self.jac, y, &mut self.rd);
+            for i in 0..n {
+                self.rd[i] += self.zu[i] - self.zl[i];
+            }
+            let (mut prim, mut worst) = (0.0f64, 0usize);
+            for r in 0..m {
+                let c = if self.kinds[r] == EQ {
+                    self.g[r].abs()
+                } else {
+                    (-self.g[r]).max(0.0)
+                };
+                if c > prim {
+                    prim = c;
+                    worst = r;
+                }
+            }
+            let mut ysum = 0.0;
+            for r in 0..m {
+                ysum += y[r].abs();
+            }
+            for i in 0..n {
+                ysum += self.zl[i] + self.zu[i];
+            }
+            let sd = (ysum / (n + m) as f64).max(100.0) / 100.0;
+            let mut dual = self.rd.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+            for r in 0..m {
+                if self.kinds[r] != EQ {
+                    dual = dual.max((-y[r] - self.v[r]).abs());
+                }
+            }
+            dual /= sd;
+            let compl = |mu_t: f64, this: &Self, x: &[f64]| {
+                let mut c = 0.0f64;
+                for i in 0..n {
+                    if this.has_l[i] {
+                        c = c.max(((x[i] - this.xl[i]) * this.zl[i] - mu_t).abs());
+                    }
+                    if this.has_u[i] {
+                        c = c.max(((this.xu[i] - x[i]) * this.zu[i] - mu_t).abs());
+                    }
+                }
+                for r in 0..m {
+                    if this.kinds[r] != EQ {
+                        c = c.max((this.s[r] * this.v[r] - mu_t).abs());
+                    }
+                }
+                c
+            };
+            let c0 = compl(0.0, self, x);
+            info.primal = prim;
+            info.dual = dual;
+            info.complementarity = c0;
+            info.worst_row = worst;
+            info.objective = f;
+            info.mu = mu;
+            if trace {
+                eprintln!(
+                    "it {it:3} f {f:12.6e} prim {prim:8.2e} dual {dual:8.2e} compl {c0:8.2e} mu {mu:8.2e} dw {:8.2e} worst {worst}",
+                    self.dw_last
+                );
+            }
+            let at_final = mu <= set.mu_final * 1.000001;
+            if at_final && prim <= set.tol_primal && dual <= set.tol_dual && c0 <= set.tol_dual {
+                status = Status::Converged;
+                break;
+            }
+            if it >= set.max_iter {
+                status = Status::MaxIterations;
+                break;
+            }
+            if let Some(d) = set.deadline {
+                if t0.elapsed() >= d {
+                    status = Status::Deadline;
+                    break;
+                }
+            }
+            // ---- barrier update (once per iteration: the homotopy parameter
+            // moves the lower levels' central path with it)
+            {
+                let cm = compl(mu, self, x);
+                let e_mu = prim.max(dual).max(cm);
+                if mu > set.mu_final && e_mu <= kappa_eps * mu {
+                    mu = set.mu_final.max((0.2 * mu).min(mu.powf(1.5)));
+                    set_tau(&mut self.p, mu);
+                }
+            }
+            // homotopy parameter changed => g changed; re-evaluate g cheaply
+            if set.homotopy.is_some() {
+                self.ev.eval_fg(x, &self.p, &mut self.g);
+            }
+            it += 1;
+
+            // ---- Hessian and KKT
+            let te = Instant::now();
+            self.ev.eval_hess(x, &self.p, 1.0, y, &mut self.hess);
+            info.time_eval += te.elapsed();
+            let tf = Instant::now();
+            for i in 0..n {
+                let mut d = 0.0;
+                if self.has_l[i] {
+                    d += self.zl[i] / (x[i] - self.xl[i]);
+                }
+                if self.has_u[i] {
+                    d += self.zu[i] / (self.xu[i] - x[i]);
+                }
+                self.diag[i] = d;
+            }
+            for r in 0..m {
+                self.diag[n + r] = if self.kinds[r] == EQ {
+                    0.0
+                } else {
+                    -self.s[r] / self.v[r]
+                };
+            }
+            // inertia correction
+            let mut dw = 0.0;
+            // a tiny static regularisation keeps the matrix quasi-definite
+            // (any pivot order is then stable); refinement removes its effect
+            let mut dc = 1e-9;
+            let mut ok = false;
+            for attempt in 0..30 {
+                match self.factor(dw, dc) {
+                    Some(pos) if pos == n => {
+                        ok = true;
+                        break;
+                    }
+                    Some(_) | None => {
+                        info.regularisations += 1;
+                        if attempt == 0 {
+                            dc = dc.max(1e-8 * mu.powf(0.25));
+                        }
+                        dw = if dw == 0.0 {
+                            if self.dw_last == 0.0 {
+                                1e-4
+                            } else {
+                                (self.dw_last / 3.0).max(1e-20)
+                            }
+                        } else if self.dw_last == 0.0 {
+                            dw * 100.0
+                        } else {
+                            dw * 8.0
+                        };
+                        if dw > 1e40 {
+                            break;
+                        }
+                    }
+                }
+            }
+            if dw > 0.0 {
+                self.dw_last = dw;
+            }
+            info.time_factor += tf.elapsed();
+            if !ok {
+                status = Status::NumericalFailure;
+                break;
+            }
+            // ---- right-hand side
+            for i in 0..n {
+                let mut r = self.grad[i];
+                if self.has_l[i] {
+                    r -= mu / (x[i] - self.xl[i]);
+                }
+                if self.has_u[i] {
+                    r += mu / (self.xu[i] - x[i]);
+                }
+                self.rhs[i] = -r;
+            }
+            {
+                // rhs_x -= J^T y
+                let mut tmp = std::mem::take(&mut self.tmp);
+                tmp[..n].fill(0.0);
+                self.ev.jac_t_mul_add(&self.jac, y, &mut tmp[..n]);
+                for i in 0..n {
+                    self.rhs[i] -= tmp[i];
+                }
+                self.tmp = tmp;
+            }
+            for r in 0..m {
+                if self.kinds[r] == EQ {
+                    self.rhs[n + r] = -self.g[r];
+                } else {
+                    let sig = self.v[r] / self.s[r];
+                    let phis = -y[r] - mu / self.s[r];
+                    self.rhs[n + r] = -(self.g[r] - self.s[r]) - phis / sig;
+                }
+            }
+            let tf = Instant::now();
+            self.kkt_solve();
+            info.time_factor += tf.elapsed();
+            if self.sol.iter().any(|v| !v.is_finite()) {
+                status = Status::NumericalFailure;
+                break;
+            }
+            self.dx.copy_from_slice(&self.sol[..n]);
+            self.dy.copy_from_slice(&self.sol[n..n + m]);
+            for r in 0..m {
+                if self.kinds[r] != EQ {
+                    let sig = self.v[r] / self.s[r];
+                    let phis = -y[r] - mu / self.s[r];
+                    self.ds[r] = (self.dy[r] - phis) / sig;
+                    self.dv[r] = mu / self.s[r] - self.v[r] - sig * self.ds[r];
+                } else {
+                    self.ds[r] = 0.0;
+                    self.dv[r] = 0.0;
+                }
+            }
+            for i in 0..n {
+                self.dzl[i] = if self.has_l[i] {
+                    let d = x[i] - self.xl[i];
+                    mu / d - self.zl[i] - self.zl[i] / d * self.dx[i]
+                } else {
+                    0.0
+                };
+                self.dzu[i] = if self.has_u[i] {
+                    let d = self.xu[i] - x[i];
+                    mu / d - self.zu[i] + self.zu[i] / d * self.dx[i]
+                } else {
+                    0.0
+                };
+            }
+            // ---- fraction to the boundary
+            let tau_b = (1.0 - mu).max(0.99);
+            let mut a_p: f64 = 1.0;
+            let mut a_d: f64 = 1.0;
+            for i in 0..n {
+                if self.has_l[i] && self.dx[i] < 0.0 {
+                    a_p = a_p.min(-tau_b * (x[i] - self.xl[i]) / self.dx[i]);
+                }
+                if self.has_u[i] && self.dx[i] > 0.0 {
+                    a_p = a_p.min(tau_b * (self.xu[i] - x[i]) / self.dx[i]);
+                }
+                if self.has_l[i] && self.dzl[i] < 0.0 {
+                    a_d = a_d.min(-tau_b * self.zl[i] / self.dzl[i]);
+                }
+                if self.has_u[i] && self.dzu[i] < 0.0 {
+                    a_d = a_d.min(-tau_b * self.zu[i] / self.dzu[i]);
+                }
+            }
+            for r in 0..m {
+                if self.kinds[r] != EQ {
+                    if self.ds[r] < 0.0 {
+                        a_p = a_p.min(-tau_b * self.s[r] / self.ds[r]);
+                    }
+                    if self.dv[r] < 0.0 {
+                        a_d = a_d.min(-tau_b * self.v[r] / self.dv[r]);
+                    }
+                }
+            }
+            // ---- filter line search (Waechter & Biegler 2006, without restoration)
+            let theta = self.c_norm1(&self.g, &self.s);
+            let phi = self.barrier_obj(x, &self.s, f, mu);
+            let mut dphi = 0.0;
+            for i in 0..n {
+                let mut gi = self.grad[i];
+                if self.has_l[i] {
+                    gi -= mu / (x[i] - self.xl[i]);
+                }
+                if self.has_u[i] {
+                    gi += mu / (self.xu[i] - x[i]);
+                }
+                dphi += gi * self.dx[i];
+            }
+            for r in 0..m {
+                if self.kinds[r] != EQ {
+                    dphi -= mu / self.s[r] * self.ds[r];
+                }
+            }
+            if it == 1 || mu != mu_filter {
+                filter_len = 0;
+                mu_filter = mu;
+                theta_max = 1e4 * theta.max(1.0);
+            }
+            let (g_th, g_ph, eta) = (1e-5, 1e-8, 1e-4);
+            let mut alpha = a_p;
+            let mut accepted = false;
+            let mut f_type = false;
+            for _ in 0..30 {
+                for i in 0..n {
+                    self.xt[i] = x[i] + alpha * self.dx[i];
+                }
+                for r in 0..m {
+                    self.st[r] = self.s[r] + alpha * self.ds[r];
+                }
+                let te = Instant::now();
+                let ft = self.ev.eval_fg(&self.xt, &self.p, &mut self.gt);
+                info.time_eval += te.elapsed();
+                let th_t = self.c_norm1(&self.gt, &self.st);
+                let ph_t = self.barrier_obj(&self.xt, &self.st, ft, mu);
+                if ft.is_finite() && ph_t.is_finite() && th_t <= theta_max {
+                    let in_filter = filter[..filter_len]
+                        .iter()
+                        .any(|&(ft_, fp_)| th_t >= ft_ && ph_t >= fp_);
+                    if !in_filter {
+                        let switching = dphi < 0.0
+                            && alpha * (-dphi).powf(2.3) > theta.powf(1.1)
+                            && theta <= 1e-4 * theta_max.max(1.0);
+                        if switching {
+                            if ph_t <= phi + eta * alpha * dphi + 1e-14 * phi.abs() {
+                                accepted = true;
+                                f_type = true;
+                                break;
+                            }
+                        } else if th_t <= (1.0 - g_th) * theta || ph_t <= phi - g_ph * theta {
+                            accepted = true;
+                            break;
+                        }
+                    }
+                }
+                alpha *= 0.5;
+                if alpha < 1e-10 {
+                    break;
+                }
+            }
+            if accepted && !f_type && filter_len < filter.len() {
+                filter[filter_len] = ((1.0 - g_th) * theta, phi - g_ph * theta);
+                filter_len += 1;
+            }
+            if !accepted {
+                // no acceptable point: take a short step (keeps the iterate
+                // interior) and count the failure
+                ls_failures += 1;
+                alpha = (a_p * 1e-2).min(1e-2);
+                for i in 0..n {
+                    self.xt[i] = x[i] + alpha * self.dx[i];
+                }
+                for r in 0..m {
+                    self.st[r] = self.s[r] + alpha * self.ds[r];
+                }
+                if ls_failures > 20 {
+                    status = Status::NumericalFailure;
+                    break;
+                }
+            }
+            if trace {
+                let (mut dxm, mut dxi) = (0.0f64, 0usize);
+                for i in 0..n {
+                    if self.dx[i].abs() > dxm {
+                        dxm = self.dx[i].abs();
+                        dxi = i;
+                    }
+                }
+                let dym = self.dy.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+                let ym = y.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+                eprintln!(
+                    "       |dx| {dxm:8.2e} at {dxi} (x {:9.3e}) |dy| {dym:8.2e} |y| {ym:8.2e}",
+                    x[dxi]
+                );
+                eprintln!("       a_p {a_p:8.2e} alpha {alpha:8.2e} a_d {a_d:8.2e} accepted {accepted} dphi {dphi:9.2e} theta {theta:8.2e}");
+            }
+            // ---- update
+            x.copy_from_slice(&self.xt);
+            for r in 0..m {
+                if self.kinds[r] != EQ {
+                    self.s[r] = self.st[r];
+                }
+                y[r] += alpha * self.dy[r];
+            }
+            let a_z = a_d;
+            let kappa_sigma = 1e10;
+            for i in 0..n {
+                if self.has_l[i] {
+                    let d = x[i] - self.xl[i];
+                    let z = self.zl[i] + a_z * self.dzl[i];
+                    self.zl[i] = z.clamp(mu / (kappa_sigma * d), kappa_sigma * mu / d);
+                }
+                if self.has_u[i] {
+                    let d = self.xu[i] - x[i];
+                    let z = self.zu[i] + a_z * self.dzu[i];
+                    self.zu[i] = z.clamp(mu / (kappa_sigma * d), kappa_sigma * mu / d);
+                }
+            }
+            for r in 0..m {
+                if self.kinds[r] != EQ {
+                    let vv = self.v[r] + a_z * self.dv[r];
+                    self.v[r] =
+                        vv.clamp(mu / (kappa_sigma * self.s[r]), kappa_sigma * mu / self.s[r]);
+                }
+            }
+        }
+        info.iterations = it;
+        info.objective = f;
+        info.time_total = t0.elapsed();
+        (status, info)
+    }
+}
