@@ -4,6 +4,10 @@
 //! split, bilinear complementarity and stationarity rows), then times trace,
 //! sparse Jacobian, Lagrangian Hessian, emission and formatting.
 //!
+//! It also times one evaluation of the emitted, compiled unicycle kernels of
+//! the test suite (`tests/generated/suite.rs`, 40 variables, 46 constraints)
+//! against the interpreter [`Function::eval`].
+//!
 //! `cargo run --release -p sicnav-symbolic --example bench [-- K H RUNS]`
 use sicnav_core::real::v2;
 use sicnav_core::Real;
@@ -141,6 +145,24 @@ fn crowd_nlp(k_steps: usize, n_h: usize) -> Function {
     })
 }
 
+#[allow(dead_code)]
+mod suite {
+    include!("../tests/generated/suite.rs");
+}
+
+/// Median time of one call of `f`, in nanoseconds.
+fn time_call(mut f: impl FnMut()) -> f64 {
+    let mut samples = Vec::new();
+    for _ in 0..31 {
+        let t = Instant::now();
+        for _ in 0..200 {
+            f();
+        }
+        samples.push(t.elapsed().as_secs_f64() * 1e9 / 200.0);
+    }
+    median(samples)
+}
+
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
     v[v.len() / 2]
@@ -231,4 +253,45 @@ fn main() {
     for (n, v) in names.iter().zip(t) {
         println!("| {n} | {:.3} s |", median(v));
     }
+    kernels();
+}
+
+/// Emitted code vs interpreter on the unicycle kernels of the test suite.
+fn kernels() {
+    println!("\nunicycle kernels (tests/generated/suite.rs), one call, median");
+    println!("| kernel | nodes | outputs | emitted | interpreter |\n|---|---|---|---|---|");
+    let fns = unicycle_functions();
+    for (name, f) in &fns {
+        let kernel = suite::SUITE
+            .iter()
+            .find(|(n, _)| n == name)
+            .expect("kernel in suite")
+            .1;
+        let x: Vec<f64> = (0..f.n_x()).map(|i| 0.1 + 0.01 * i as f64).collect();
+        let p: Vec<f64> = (0..f.n_p()).map(|i| 0.5 - 0.02 * i as f64).collect();
+        let mut out = vec![0.0; f.n_out()];
+        let emitted = time_call(|| kernel(std::hint::black_box(&x), &p, &mut out));
+        let interp = time_call(|| f.eval(std::hint::black_box(&x), &p, &mut out));
+        println!(
+            "| {name} | {} | {} | {emitted:.0} ns | {interp:.0} ns |",
+            f.node_count(),
+            f.n_out()
+        );
+    }
+}
+
+/// The unicycle test NLP of `tests/common/mod.rs` and its derivatives, as the
+/// suite emitted them.
+fn unicycle_functions() -> Vec<(String, Function)> {
+    #[path = "../tests/common/mod.rs"]
+    mod common;
+    let f = common::unicycle();
+    let m = common::unicycle_m();
+    let jac = f.jacobian(1..m + 1);
+    let hess = f.hessian_lagrangian(Some(0), 1..m + 1);
+    vec![
+        ("unicycle".to_string(), f),
+        ("unicycle_jac_g".to_string(), jac.values),
+        ("unicycle_hess_l".to_string(), hess.values),
+    ]
 }
