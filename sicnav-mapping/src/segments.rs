@@ -415,7 +415,7 @@ fn fill_ratio(pts: &[[f64; 2]], res: f64) -> (f64, Polygon<f64>) {
 /// by a principal-axis fit of its inliers, cut into contiguous runs), and the
 /// remainder by split-and-merge.
 fn shape_cluster(pts: Vec<[f64; 2]>, res: f64, p: &SegmentParams, out: &mut Vec<Piece>) {
-    const HYPOTHESES: usize = 32;
+    const HYPOTHESES: usize = 48;
     const SAMPLE: usize = 128;
     let min_run = 4usize;
     if pts.len() < 3 * min_run || principal_axis(&pts).max_perp <= p.line_tolerance {
@@ -433,9 +433,25 @@ fn shape_cluster(pts: Vec<[f64; 2]>, res: f64, p: &SegmentParams, out: &mut Vec<
         let stride = (rest.len() / SAMPLE).max(1);
         let sample: Vec<[f64; 2]> = rest.iter().step_by(stride).copied().collect();
         let mut best: Option<([f64; 2], [f64; 2], usize)> = None;
-        for _ in 0..HYPOTHESES {
+        let mut near = Vec::with_capacity(sample.len());
+        for h in 0..HYPOTHESES {
             let a = rest[rng.below(rest.len())];
-            let b = rest[rng.below(rest.len())];
+            // Half of the hypotheses pair `a` with a sampled cell at most 1.5 m
+            // away (likely on the same wall); the others with any cell.
+            let b = if h % 2 == 0 {
+                near.clear();
+                near.extend(sample.iter().copied().filter(|q| {
+                    let d = (q[0] - a[0]).hypot(q[1] - a[1]);
+                    d >= 4.0 * res && d <= 1.5
+                }));
+                if near.is_empty() {
+                    rest[rng.below(rest.len())]
+                } else {
+                    near[rng.below(near.len())]
+                }
+            } else {
+                rest[rng.below(rest.len())]
+            };
             let d = (b[0] - a[0]).hypot(b[1] - a[1]);
             if d < 4.0 * res {
                 continue;
