@@ -76,6 +76,8 @@ pub struct Trace {
     pub robot: Vec<[f64; 3]>,
     /// Human positions at every control cycle.
     pub humans: Vec<Vec<[f64; 2]>>,
+    /// The applied (clipped) command `(v, omega)` at every control cycle.
+    pub commands: Vec<[f64; 2]>,
     /// The planner's robot plan at every control cycle (may be empty).
     pub plans: Vec<Vec<[f64; 2]>>,
     /// The planner's human predictions at every control cycle.
@@ -272,6 +274,7 @@ pub fn run_episode(
             tr.robot.push([state.x, state.y, state.theta]);
             tr.humans
                 .push(crowd.agents[..nh].iter().map(|a| a.position).collect());
+            tr.commands.push([cmd.v, cmd.omega]);
             tr.plans.push(out.robot_plan.clone());
             tr.predictions.push(
                 out.human_predictions
