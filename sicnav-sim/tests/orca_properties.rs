@@ -88,7 +88,7 @@ proptest! {
 
     #[test]
     fn segment_line_forbids_heading_into_a_touched_segment(
-        s in 0.05..0.95f64, h in 0.01..0.29f64, ang in 0.0..6.28f64, speed in 0.1..2.0f64,
+        s in 0.05..0.95f64, h in 0.01..0.29f64, ang in 0.0..std::f64::consts::TAU, speed in 0.1..2.0f64,
     ) {
         // Agent within its radius of the segment's interior, on either side:
         // the collision line forbids every velocity towards the segment.
