@@ -170,7 +170,8 @@ pub fn point_segment_distance(p: [f64; 2], s: Segment) -> f64 {
     } else {
         0.0
     };
-    (p[0] - a[0] - t * dx).hypot(p[1] - a[1] - t * dy)
+    let (ex, ey) = (p[0] - a[0] - t * dx, p[1] - a[1] - t * dy);
+    (ex * ex + ey * ey).sqrt()
 }
 
 fn cross(o: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
@@ -440,9 +441,10 @@ fn shape_cluster(pts: Vec<[f64; 2]>, res: f64, p: &SegmentParams, out: &mut Vec<
             // away (likely on the same wall); the others with any cell.
             let b = if h % 2 == 0 {
                 near.clear();
+                let (lo, hi) = (16.0 * res * res, 1.5 * 1.5);
                 near.extend(sample.iter().copied().filter(|q| {
-                    let d = (q[0] - a[0]).hypot(q[1] - a[1]);
-                    d >= 4.0 * res && d <= 1.5
+                    let d2 = (q[0] - a[0]) * (q[0] - a[0]) + (q[1] - a[1]) * (q[1] - a[1]);
+                    d2 >= lo && d2 <= hi
                 }));
                 if near.is_empty() {
                     rest[rng.below(rest.len())]
@@ -525,29 +527,48 @@ fn shape_cluster(pts: Vec<[f64; 2]>, res: f64, p: &SegmentParams, out: &mut Vec<
     }
 }
 
-/// Groups points whose chains of neighbours are within `gap`.
+/// Groups points whose chains of neighbours are within `gap` (points are
+/// cell centres: a hash of their cells, neighbours searched in the cells
+/// within `gap`).
 fn point_groups(pts: &[[f64; 2]], gap: f64) -> Vec<Vec<[f64; 2]>> {
-    let tree = RTree::bulk_load(
-        pts.iter()
-            .enumerate()
-            .map(|(k, q)| rstar::primitives::GeomWithData::new(*q, k))
-            .collect(),
-    );
+    if pts.is_empty() {
+        return Vec::new();
+    }
+    let cell = gap;
+    let key = |q: &[f64; 2]| ((q[0] / cell).floor() as i64, (q[1] / cell).floor() as i64);
+    let mut map: rustc_hash::FxHashMap<(i64, i64), Vec<u32>> = Default::default();
+    for (k, q) in pts.iter().enumerate() {
+        map.entry(key(q)).or_default().push(k as u32);
+    }
+    let g2 = gap * gap;
     let mut seen = vec![false; pts.len()];
     let mut groups = Vec::new();
+    let mut stack = Vec::new();
     for s in 0..pts.len() {
         if seen[s] {
             continue;
         }
         seen[s] = true;
-        let mut stack = vec![s];
+        stack.push(s);
         let mut g = Vec::new();
         while let Some(k) = stack.pop() {
-            g.push(pts[k]);
-            for n in tree.locate_within_distance(pts[k], gap * gap) {
-                if !seen[n.data] {
-                    seen[n.data] = true;
-                    stack.push(n.data);
+            let q = pts[k];
+            g.push(q);
+            let (ci, cj) = key(&q);
+            for dj in -1..=1 {
+                for di in -1..=1 {
+                    if let Some(v) = map.get(&(ci + di, cj + dj)) {
+                        for &n in v {
+                            let n = n as usize;
+                            if !seen[n] {
+                                let (dx, dy) = (pts[n][0] - q[0], pts[n][1] - q[1]);
+                                if dx * dx + dy * dy <= g2 {
+                                    seen[n] = true;
+                                    stack.push(n);
+                                }
+                            }
+                        }
+                    }
                 }
             }
         }
