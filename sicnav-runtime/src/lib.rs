@@ -3,6 +3,8 @@
 #![warn(missing_docs)]
 
 pub mod mpc;
+#[cfg(feature = "ipopt")]
+pub mod reference;
 pub mod scenario;
 pub mod situations;
 pub mod solver;

@@ -4,4 +4,5 @@ pub mod corridor;
 pub mod eval_tracking;
 pub mod orca_step;
 pub mod plan;
+pub mod reference;
 pub mod solve;

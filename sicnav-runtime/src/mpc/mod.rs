@@ -113,6 +113,18 @@ pub struct Mpc {
     prev: Option<Prev>,
 }
 
+/// What [`Mpc::prepare`] decided, for [`Mpc::finish`].
+#[derive(Clone, Debug)]
+pub struct Prepared {
+    /// Roles of the input humans.
+    pub roles: Vec<Role>,
+    /// Segments used.
+    pub segs: Vec<Segment>,
+    ids: Vec<Option<u64>>,
+    /// Whether the guess is a warm start.
+    pub warm: bool,
+}
+
 #[derive(Clone)]
 struct Prev {
     x: Vec<f64>,
@@ -602,9 +614,9 @@ impl Mpc {
         }
     }
 
-    /// Solves one situation. Warm-starts from the previous solution when
-    /// there is one and `warm` is true.
-    pub fn solve(&mut self, obs: &Observation, warm: bool) -> MpcResult {
+    /// Packs the parameters and builds the initial guess (`x`, `y`) for one
+    /// situation; returns what [`Self::finish`] needs.
+    pub fn prepare(&mut self, obs: &Observation, warm: bool) -> Prepared {
         let (roles, segs) = self.pack(obs);
         let x0 = self.clamped_state(obs);
         let ids: Vec<Option<u64>> = {
@@ -643,22 +655,53 @@ impl Mpc {
                 }
             }
         }
-        let set = if warm {
+        Prepared {
+            roles,
+            segs,
+            ids,
+            warm,
+        }
+    }
+
+    /// Solves one situation. Warm-starts from the previous solution when
+    /// there is one and `warm` is true.
+    pub fn solve(&mut self, obs: &Observation, warm: bool) -> MpcResult {
+        let prep = self.prepare(obs, warm);
+        let set = if prep.warm {
             self.warm_settings.clone()
         } else {
             self.settings.clone()
         };
         let (status, info) = self.ipm.solve(&self.p, &mut self.x, &mut self.y, &set);
         self.p.copy_from_slice(self.ipm.params());
-        let result = self.extract(obs, &roles, segs, status, info, warm);
-        if status == Status::Converged
-            || status == Status::MaxIterations
-            || status == Status::Deadline
-        {
+        self.finish(obs, prep, status, info)
+    }
+
+    /// The current iterate `(p, x, y)`, for an external solver.
+    pub fn iterate_mut(&mut self) -> (&mut [f64], &mut [f64], &mut [f64]) {
+        (&mut self.p, &mut self.x, &mut self.y)
+    }
+
+    /// Builds the result from the current iterate and remembers it for the
+    /// next warm start.
+    pub fn finish(
+        &mut self,
+        obs: &Observation,
+        prep: Prepared,
+        status: Status,
+        info: Info,
+    ) -> MpcResult {
+        let mut g = vec![0.0; self.nlp.n_g];
+        self.ipm.evaluator().eval_fg(&self.x, &self.p, &mut g);
+        let result = self.extract(obs, &prep.roles, prep.segs, &g, status, info, prep.warm);
+        if matches!(
+            status,
+            Status::Converged | Status::MaxIterations | Status::Deadline
+        ) {
             self.prev = Some(Prev {
                 x: self.x.clone(),
                 y: self.y.clone(),
-                ids,
+                ids: prep.ids,
             });
         } else {
             self.prev = None;
@@ -666,11 +709,13 @@ impl Mpc {
         result
     }
 
+    #[allow(clippy::too_many_arguments)]
     fn extract(
         &self,
         obs: &Observation,
         roles: &[Role],
         segs: Vec<Segment>,
+        g: &[f64],
         status: Status,
         info: Info,
         warm: bool,
@@ -689,7 +734,6 @@ impl Mpc {
             })
             .collect();
         let robot_inputs: Vec<[f64; 2]> = (0..k).map(|t| [x[l.u(t)], x[l.u(t) + 1]]).collect();
-        let g = self.ipm.constraints();
         let mut compl = 0.0f64;
         let mut humans = Vec::with_capacity(obs.humans.len());
         for (h, role) in obs.humans.iter().zip(roles) {
