@@ -198,7 +198,7 @@ pub fn summary_csv(aggs: &[Aggregate]) -> String {
     let mut s = String::from(
         "method,noise_std,episodes,success_rate,success_ci_low,success_ci_high,nav_time_mean,nav_time_ci95,\
          path_length_mean,freezing_mean,freezing_ci95,human_collisions_mean,human_collisions_ci95,\
-         wall_collisions_mean,wall_collisions_ci95,episodes_with_human_collision,episodes_with_wall_collision,\
+         human_collisions_robot_stopped_mean,wall_collisions_mean,wall_collisions_ci95,episodes_with_human_collision,episodes_with_wall_collision,\
          min_human_clearance_mean,min_wall_clearance_mean,solve_time_mean_s,solve_time_max_s,unconverged_share\n",
     );
     let c = |x: f64| {
@@ -211,7 +211,7 @@ pub fn summary_csv(aggs: &[Aggregate]) -> String {
     for a in aggs {
         let _ = writeln!(
             s,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             a.method,
             a.noise_std,
             a.episodes,
@@ -225,6 +225,7 @@ pub fn summary_csv(aggs: &[Aggregate]) -> String {
             c(a.freezing.ci95),
             c(a.human_collisions.mean),
             c(a.human_collisions.ci95),
+            c(a.human_collisions_robot_stopped.mean),
             c(a.wall_collisions.mean),
             c(a.wall_collisions.ci95),
             a.episodes_with_human_collision,
@@ -256,13 +257,13 @@ pub fn summary_markdown(cfg: &BenchConfig, res: &BenchResult) -> String {
         res.threads
     );
     s.push_str(
-        "| method | noise std | episodes | success | nav time (s) | path (m) | freezing | human coll. | wall coll. | min clear. humans (m) | solve mean (ms) | solve max (ms) |\n\
-         | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n",
+        "| method | noise std | episodes | success | nav time (s) | path (m) | freezing | human coll. | of which robot stopped | wall coll. | min clear. humans (m) | solve mean (ms) | solve max (ms) |\n\
+         | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n",
     );
     for a in &res.aggregates {
         let _ = writeln!(
             s,
-            "| {} | {} | {} | {} [{}, {}] | {} | {} | {} | {} | {} | {} | {} | {} |",
+            "| {} | {} | {} | {} [{}, {}] | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
             a.method,
             a.noise_std,
             a.episodes,
@@ -273,6 +274,7 @@ pub fn summary_markdown(cfg: &BenchConfig, res: &BenchResult) -> String {
             pm(&a.path_length, 2),
             pm(&a.freezing, 2),
             pm(&a.human_collisions, 3),
+            fmt(a.human_collisions_robot_stopped.mean, 3),
             pm(&a.wall_collisions, 3),
             pm(&a.min_human_clearance, 3),
             fmt(a.solve_time_mean * 1e3, 3),

@@ -39,6 +39,9 @@ pub struct EpisodeMetrics {
     pub frozen_time: f64,
     /// Robot-human contacts.
     pub human_collisions: u32,
+    /// Robot-human contacts that began while the robot was stopped
+    /// (commanded speed below the freezing threshold): a human walked into it.
+    pub human_collisions_robot_stopped: u32,
     /// Robot-wall contacts.
     pub wall_collisions: u32,
     /// Smallest robot-human clearance (m).
@@ -75,6 +78,7 @@ impl EpisodeMetrics {
             freezing_instances: 0,
             frozen_time: 0.0,
             human_collisions: 0,
+            human_collisions_robot_stopped: 0,
             wall_collisions: 0,
             min_human_clearance: f64::INFINITY,
             min_wall_clearance: f64::INFINITY,
@@ -185,6 +189,8 @@ pub struct Aggregate {
     pub freezing: Stat,
     /// Robot-human collisions per episode.
     pub human_collisions: Stat,
+    /// Robot-human collisions per episode that began with the robot stopped.
+    pub human_collisions_robot_stopped: Stat,
     /// Robot-wall collisions per episode.
     pub wall_collisions: Stat,
     /// Episodes with at least one robot-human collision.
@@ -229,6 +235,9 @@ impl Aggregate {
             path_length: Stat::of(&succ.iter().map(|e| e.path_length).collect::<Vec<_>>()),
             freezing: Stat::of(&f(&|e| e.freezing_instances as f64)),
             human_collisions: Stat::of(&f(&|e| e.human_collisions as f64)),
+            human_collisions_robot_stopped: Stat::of(&f(&|e| {
+                e.human_collisions_robot_stopped as f64
+            })),
             wall_collisions: Stat::of(&f(&|e| e.wall_collisions as f64)),
             episodes_with_human_collision: eps.iter().filter(|e| e.human_collisions > 0).count(),
             episodes_with_wall_collision: eps.iter().filter(|e| e.wall_collisions > 0).count(),

@@ -315,6 +315,9 @@ pub fn run_episode(
                 let contact = clear < 0.0;
                 if contact && !in_contact_h[i] {
                     m.human_collisions += 1;
+                    if cmd.v.abs() < cfg.freeze_speed {
+                        m.human_collisions_robot_stopped += 1;
+                    }
                 }
                 in_contact_h[i] = contact;
             }

@@ -50,17 +50,24 @@ pub struct Args {
 /// The factory of a method by name.
 fn factory(name: &str) -> Result<PlannerFactory, String> {
     match name {
-        // When sicnav_runtime::mpc::MpcPlanner exists, these two lines replace the error arm below:
-        // "sicnav" => Ok(mpc_factory("sicnav_h2_k8")),
-        // "cvmm" => Ok(mpc_factory("cvmm_k8")),
-        "sicnav" | "cvmm" => Err(format!(
-            "method `{name}` needs the generated MPC (sicnav_runtime::mpc::MpcPlanner), which is not built yet; \
-             available now: orca, dwa"
-        )),
+        "sicnav" => Ok(mpc_factory("sicnav_h2_k8")),
+        "cvmm" => Ok(mpc_factory("cvmm_k8")),
         other => sicnav_sim::planners::builtin(other).ok_or_else(|| {
-            format!("unknown method `{other}` (known: {})", ALL_METHODS.join(", "))
+            format!(
+                "unknown method `{other}` (known: {})",
+                ALL_METHODS.join(", ")
+            )
         }),
     }
+}
+
+/// A factory of the generated MPC on `model` (one planner per episode).
+fn mpc_factory(model: &'static str) -> PlannerFactory {
+    std::sync::Arc::new(move || {
+        sicnav_runtime::mpc::MpcPlanner::new(model)
+            .map(|p| Box::new(p) as Box<dyn sicnav_core::nav::Planner>)
+            .map_err(|e| format!("model `{model}`: {e}"))
+    })
 }
 
 fn fail(msg: &str) -> ExitCode {
