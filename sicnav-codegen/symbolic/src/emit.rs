@@ -254,7 +254,7 @@ impl Default for EmitOptions {
 
 /// Writes the body of `f` into `s`: straight-line code, or, for long bodies,
 /// a sequence of `#[inline(never)]` chunk functions sharing a stack workspace.
-fn body(f: &Function, s: &mut String, chunk: usize) {
+fn body(name: &str, f: &Function, s: &mut String, helpers: &mut String, chunk: usize) {
     let chunk = chunk.max(1);
     let stmts = statements(f);
     if stmts.len() <= chunk {
@@ -336,13 +336,18 @@ fn body(f: &Function, s: &mut String, chunk: usize) {
     let w_len = n_slots.max(1);
     let _ = writeln!(s, "let mut w = [0.0f64; {w_len}];");
     for c in 0..n_chunks {
-        let _ = writeln!(s, "part_{c}(x, p, &mut w, out);");
+        let _ = writeln!(s, "{name}_part_{c}(x, p, &mut w, out);");
     }
     for (c, text) in chunks.iter().enumerate() {
         let _ = writeln!(
-            s,
-            "#[inline(never)]\n#[allow(unused_variables, clippy::too_many_lines)]\n\
-             fn part_{c}(x: &[f64], p: &[f64], w: &mut [f64; {w_len}], out: &mut [f64]) {{\n{text}}}"
+            helpers,
+            "/// Part {c} of [`{name}`] (its statements {}..{}).\n\
+             #[inline(never)]\n#[allow(unused_variables, clippy::too_many_lines, clippy::approx_constant, \
+             clippy::excessive_precision, clippy::eq_op, clippy::unreadable_literal, clippy::neg_multiply, \
+             clippy::suboptimal_flops, clippy::manual_clamp)]\n\
+             fn {name}_part_{c}(x: &[f64], p: &[f64], w: &mut [f64; {w_len}], out: &mut [f64]) {{\n{text}}}",
+            c * chunk,
+            ((c + 1) * chunk).min(stmts.len())
         );
     }
 }
@@ -355,8 +360,8 @@ fn body(f: &Function, s: &mut String, chunk: usize) {
 /// checks this; release builds index-check every access); every `out[k]` is
 /// written; no allocation, no dependency beyond `f64` methods of `std`.
 ///
-/// Bodies longer than [`CHUNK_STATEMENTS`] statements (see [`emit_function_with`]) are split into inner
-/// `#[inline(never)]` functions `part_0, part_1, ..` called in order, which
+/// Bodies longer than [`CHUNK_STATEMENTS`] statements (see [`emit_function_with`]) are split into private
+/// `#[inline(never)]` functions `<name>_part_0, <name>_part_1, ..` (emitted after it) called in order, which
 /// pass the temporaries they share through a stack array `w` (slots reused
 /// once read for the last time): LLVM's cost grows faster than linearly with
 /// the size of one function, so this keeps compile time linear.
@@ -401,8 +406,10 @@ pub fn emit_function_with(name: &str, f: &Function, opts: EmitOptions) -> TokenS
         len("p", f.n_p),
         len("out", f.n_out())
     );
-    body(f, &mut s, opts.chunk_statements);
+    let mut helpers = String::new();
+    body(name, f, &mut s, &mut helpers, opts.chunk_statements);
     s.push_str("}\n");
+    s.push_str(&helpers);
     TokenStream::from_str(&s)
         .unwrap_or_else(|e| panic!("emit_function({name}): invalid Rust emitted: {e}"))
 }

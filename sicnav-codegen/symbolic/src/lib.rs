@@ -55,8 +55,9 @@
 //! | `a < b`, `a <= b` | `if a < b { 1.0 } else { 0.0 }` |
 //! | `if_else(c, a, b)` | `if c != 0.0 { a } else { b }` (`if a < b { .. }` when `c` is a comparison used only there) |
 //!
-//! Bodies longer than [`CHUNK_STATEMENTS`] statements are split into inner
-//! `#[inline(never)]` functions `part_0, part_1, ..` called in order, sharing
+//! Bodies longer than [`CHUNK_STATEMENTS`] statements are split into private
+//! `#[inline(never)]` functions `<name>_part_0, <name>_part_1, ..` (emitted right after
+//! it) called in order, sharing
 //! the temporaries they pass on through a stack array `w` (see
 //! [`emit_function`]); this keeps rustc/LLVM time linear in the code size.
 //!

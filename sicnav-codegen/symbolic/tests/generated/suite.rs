@@ -3641,314 +3641,520 @@ pub fn unicycle_c(x: &[f64], p: &[f64], out: &mut [f64]) {
         "unicycle_c: wrong slice lengths"
     );
     let mut w = [0.0f64; 14];
-    part_0(x, p, &mut w, out);
-    part_1(x, p, &mut w, out);
-    part_2(x, p, &mut w, out);
-    part_3(x, p, &mut w, out);
-    part_4(x, p, &mut w, out);
-    part_5(x, p, &mut w, out);
-    part_6(x, p, &mut w, out);
-    part_7(x, p, &mut w, out);
-    part_8(x, p, &mut w, out);
-    part_9(x, p, &mut w, out);
-    part_10(x, p, &mut w, out);
-    part_11(x, p, &mut w, out);
-    part_12(x, p, &mut w, out);
-    part_13(x, p, &mut w, out);
-    part_14(x, p, &mut w, out);
-    part_15(x, p, &mut w, out);
-    part_16(x, p, &mut w, out);
-    part_17(x, p, &mut w, out);
-    part_18(x, p, &mut w, out);
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_0(x: &[f64], p: &[f64], w: &mut [f64; 14], out: &mut [f64]) {
-        let t0 = x[4] - p[4];
-        let t1 = x[5] - p[5];
-        let t2 = p[8] * (t0 * t0 + t1 * t1) + p[9] * (x[28] * x[28] + x[29] * x[29]);
-        let t3 = x[8] - p[4];
-        let t4 = x[9] - p[5];
-        let t5 = t2 + p[8] * (t3 * t3 + t4 * t4)
-            + p[9] * (x[30] * x[30] + x[31] * x[31]);
-        w[0] = t5;
-        let t6 = x[12] - p[4];
-        w[1] = t6;
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_1(x: &[f64], p: &[f64], w: &mut [f64; 14], out: &mut [f64]) {
-        let t5 = w[0];
-        let t6 = w[1];
-        let t7 = x[13] - p[5];
-        let t8 = t5 + p[8] * (t6 * t6 + t7 * t7)
-            + p[9] * (x[32] * x[32] + x[33] * x[33]);
-        let t9 = x[16] - p[4];
-        let t10 = x[17] - p[5];
-        let t11 = t8 + p[8] * (t9 * t9 + t10 * t10)
-            + p[9] * (x[34] * x[34] + x[35] * x[35]);
-        w[0] = t11;
-        let t12 = x[20] - p[4];
-        w[1] = t12;
-        let t13 = x[21] - p[5];
-        w[2] = t13;
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_2(x: &[f64], p: &[f64], w: &mut [f64; 14], out: &mut [f64]) {
-        let t11 = w[0];
-        let t12 = w[1];
-        let t13 = w[2];
-        let t14 = t11 + p[8] * (t12 * t12 + t13 * t13)
-            + p[9] * (x[36] * x[36] + x[37] * x[37]);
-        let t15 = x[24] - p[4];
-        let t16 = x[25] - p[5];
-        out[0] = t14 + p[8] * (t15 * t15 + t16 * t16)
-            + p[9] * (x[38] * x[38] + x[39] * x[39]);
-        out[1] = x[0] - p[0];
-        out[2] = x[1] - p[1];
-        out[3] = x[2] - p[2];
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_3(x: &[f64], p: &[f64], w: &mut [f64; 14], out: &mut [f64]) {
-        out[4] = x[3] - p[3];
-        let t17 = x[3] * 0.25;
-        out[5] = x[4] - (x[0] + t17 * x[2].cos());
-        out[6] = x[5] - (x[1] + t17 * x[2].sin());
-        out[7] = x[6] - (x[2] + x[29] * 0.25);
-        out[8] = x[7] - (x[3] + x[28] * 0.25);
-        let t18 = x[7] * 0.25;
-        w[0] = t18;
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_4(x: &[f64], p: &[f64], w: &mut [f64; 14], out: &mut [f64]) {
-        let t18 = w[0];
-        let t19 = x[6].cos();
-        w[0] = t19;
-        out[9] = x[8] - (x[4] + t18 * t19);
-        let t20 = x[6].sin();
-        w[1] = t20;
-        out[10] = x[9] - (x[5] + t18 * t20);
-        out[11] = x[10] - (x[6] + x[31] * 0.25);
-        out[12] = x[11] - (x[7] + x[30] * 0.25);
-        let t21 = x[11] * 0.25;
-        w[2] = t21;
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_5(x: &[f64], p: &[f64], w: &mut [f64; 14], out: &mut [f64]) {
-        let t21 = w[2];
-        let t22 = x[10].cos();
-        w[2] = t22;
-        out[13] = x[12] - (x[8] + t21 * t22);
-        let t23 = x[10].sin();
-        w[3] = t23;
-        out[14] = x[13] - (x[9] + t21 * t23);
-        out[15] = x[14] - (x[10] + x[33] * 0.25);
-        out[16] = x[15] - (x[11] + x[32] * 0.25);
-        let t24 = x[15] * 0.25;
-        w[4] = t24;
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_6(x: &[f64], p: &[f64], w: &mut [f64; 14], out: &mut [f64]) {
-        let t24 = w[4];
-        let t25 = x[14].cos();
-        w[4] = t25;
-        out[17] = x[16] - (x[12] + t24 * t25);
-        let t26 = x[14].sin();
-        w[5] = t26;
-        out[18] = x[17] - (x[13] + t24 * t26);
-        out[19] = x[18] - (x[14] + x[35] * 0.25);
-        out[20] = x[19] - (x[15] + x[34] * 0.25);
-        let t27 = x[19] * 0.25;
-        w[6] = t27;
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_7(x: &[f64], p: &[f64], w: &mut [f64; 14], out: &mut [f64]) {
-        let t27 = w[6];
-        let t28 = x[18].cos();
-        w[6] = t28;
-        out[21] = x[20] - (x[16] + t27 * t28);
-        let t29 = x[18].sin();
-        w[7] = t29;
-        out[22] = x[21] - (x[17] + t27 * t29);
-        out[23] = x[22] - (x[18] + x[37] * 0.25);
-        out[24] = x[23] - (x[19] + x[36] * 0.25);
-        let t30 = x[23] * 0.25;
-        w[8] = t30;
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_8(x: &[f64], p: &[f64], w: &mut [f64; 14], out: &mut [f64]) {
-        let t30 = w[8];
-        let t31 = x[22].cos();
-        w[8] = t31;
-        out[25] = x[24] - (x[20] + t30 * t31);
-        let t32 = x[22].sin();
-        w[9] = t32;
-        out[26] = x[25] - (x[21] + t30 * t32);
-        out[27] = x[26] - (x[22] + x[39] * 0.25);
-        out[28] = x[27] - (x[23] + x[38] * 0.25);
-        let t33 = if -1.0 > x[29] { -1.0 } else { x[29] };
-        w[10] = t33;
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_9(x: &[f64], p: &[f64], w: &mut [f64; 14], out: &mut [f64]) {
-        let t19 = w[0];
-        let t20 = w[1];
-        let t33 = w[10];
-        let t34 = if 1.0 < t33 { 1.0 } else { t33 };
-        out[29] = x[7] * t34;
-        out[30] = x[29].abs();
-        let t35 = p[6] - x[4];
-        w[10] = t35;
-        let t36 = p[7] - x[5];
-        w[11] = t36;
-        let t37 = t19 * t35 + t20 * t36;
-        w[12] = t37;
-        let t38 = (t35 * t35 + t36 * t36).sqrt();
-        w[13] = t38;
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_10(x: &[f64], p: &[f64], w: &mut [f64; 14], out: &mut [f64]) {
-        let t19 = w[0];
-        let t20 = w[1];
-        let t35 = w[10];
-        let t36 = w[11];
-        let t37 = w[12];
-        let t38 = w[13];
-        let t39 = (t20 * t35 - t19 * t36).abs();
-        let t40 = if t37 < 0.0 { t38 } else { t39 };
-        out[31] = t40 - 0.5;
-        let t41 = if -1.0 > x[31] { -1.0 } else { x[31] };
-        let t42 = if 1.0 < t41 { 1.0 } else { t41 };
-        out[32] = x[11] * t42;
-        out[33] = x[31].abs();
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_11(x: &[f64], p: &[f64], w: &mut [f64; 14], out: &mut [f64]) {
-        let t22 = w[2];
-        let t23 = w[3];
-        let t43 = p[6] - x[8];
-        let t44 = p[7] - x[9];
-        let t45 = t22 * t43 + t23 * t44;
-        let t46 = (t43 * t43 + t44 * t44).sqrt();
-        let t47 = (t23 * t43 - t22 * t44).abs();
-        let t48 = if t45 < 0.0 { t46 } else { t47 };
-        out[34] = t48 - 0.5;
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_12(x: &[f64], p: &[f64], w: &mut [f64; 14], out: &mut [f64]) {
-        let t25 = w[4];
-        let t26 = w[5];
-        let t49 = if -1.0 > x[33] { -1.0 } else { x[33] };
-        let t50 = if 1.0 < t49 { 1.0 } else { t49 };
-        out[35] = x[15] * t50;
-        out[36] = x[33].abs();
-        let t51 = p[6] - x[12];
-        w[0] = t51;
-        let t52 = p[7] - x[13];
-        w[1] = t52;
-        let t53 = t25 * t51 + t26 * t52;
-        w[2] = t53;
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_13(x: &[f64], p: &[f64], w: &mut [f64; 14], out: &mut [f64]) {
-        let t25 = w[4];
-        let t26 = w[5];
-        let t51 = w[0];
-        let t52 = w[1];
-        let t53 = w[2];
-        let t54 = (t51 * t51 + t52 * t52).sqrt();
-        let t55 = (t26 * t51 - t25 * t52).abs();
-        let t56 = if t53 < 0.0 { t54 } else { t55 };
-        out[37] = t56 - 0.5;
-        let t57 = if -1.0 > x[35] { -1.0 } else { x[35] };
-        let t58 = if 1.0 < t57 { 1.0 } else { t57 };
-        out[38] = x[19] * t58;
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_14(x: &[f64], p: &[f64], w: &mut [f64; 14], out: &mut [f64]) {
-        let t28 = w[6];
-        let t29 = w[7];
-        out[39] = x[35].abs();
-        let t59 = p[6] - x[16];
-        let t60 = p[7] - x[17];
-        let t61 = t28 * t59 + t29 * t60;
-        let t62 = (t59 * t59 + t60 * t60).sqrt();
-        let t63 = (t29 * t59 - t28 * t60).abs();
-        let t64 = if t61 < 0.0 { t62 } else { t63 };
-        w[0] = t64;
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_15(x: &[f64], p: &[f64], w: &mut [f64; 14], out: &mut [f64]) {
-        let t64 = w[0];
-        out[40] = t64 - 0.5;
-        let t65 = if -1.0 > x[37] { -1.0 } else { x[37] };
-        let t66 = if 1.0 < t65 { 1.0 } else { t65 };
-        out[41] = x[23] * t66;
-        out[42] = x[37].abs();
-        let t67 = p[6] - x[20];
-        w[0] = t67;
-        let t68 = p[7] - x[21];
-        w[1] = t68;
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_16(x: &[f64], p: &[f64], w: &mut [f64; 14], out: &mut [f64]) {
-        let t31 = w[8];
-        let t32 = w[9];
-        let t67 = w[0];
-        let t68 = w[1];
-        let t69 = t31 * t67 + t32 * t68;
-        let t70 = (t67 * t67 + t68 * t68).sqrt();
-        let t71 = (t32 * t67 - t31 * t68).abs();
-        let t72 = if t69 < 0.0 { t70 } else { t71 };
-        out[43] = t72 - 0.5;
-        let t73 = if -1.0 > x[39] { -1.0 } else { x[39] };
-        let t74 = if 1.0 < t73 { 1.0 } else { t73 };
-        w[0] = t74;
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_17(x: &[f64], p: &[f64], w: &mut [f64; 14], out: &mut [f64]) {
-        let t74 = w[0];
-        out[44] = x[27] * t74;
-        out[45] = x[39].abs();
-        let t75 = p[6] - x[24];
-        w[0] = t75;
-        let t76 = x[26].cos();
-        w[1] = t76;
-        let t77 = p[7] - x[25];
-        w[2] = t77;
-        let t78 = x[26].sin();
-        w[3] = t78;
-        let t79 = t75 * t76 + t77 * t78;
-        w[4] = t79;
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_18(x: &[f64], p: &[f64], w: &mut [f64; 14], out: &mut [f64]) {
-        let t75 = w[0];
-        let t76 = w[1];
-        let t77 = w[2];
-        let t78 = w[3];
-        let t79 = w[4];
-        let t80 = (t75 * t75 + t77 * t77).sqrt();
-        let t81 = (t75 * t78 - t77 * t76).abs();
-        let t82 = if t79 < 0.0 { t80 } else { t81 };
-        out[46] = t82 - 0.5;
-    }
+    unicycle_c_part_0(x, p, &mut w, out);
+    unicycle_c_part_1(x, p, &mut w, out);
+    unicycle_c_part_2(x, p, &mut w, out);
+    unicycle_c_part_3(x, p, &mut w, out);
+    unicycle_c_part_4(x, p, &mut w, out);
+    unicycle_c_part_5(x, p, &mut w, out);
+    unicycle_c_part_6(x, p, &mut w, out);
+    unicycle_c_part_7(x, p, &mut w, out);
+    unicycle_c_part_8(x, p, &mut w, out);
+    unicycle_c_part_9(x, p, &mut w, out);
+    unicycle_c_part_10(x, p, &mut w, out);
+    unicycle_c_part_11(x, p, &mut w, out);
+    unicycle_c_part_12(x, p, &mut w, out);
+    unicycle_c_part_13(x, p, &mut w, out);
+    unicycle_c_part_14(x, p, &mut w, out);
+    unicycle_c_part_15(x, p, &mut w, out);
+    unicycle_c_part_16(x, p, &mut w, out);
+    unicycle_c_part_17(x, p, &mut w, out);
+    unicycle_c_part_18(x, p, &mut w, out);
+}
+/// Part 0 of [`unicycle_c`] (its statements 0..7).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_c_part_0(x: &[f64], p: &[f64], w: &mut [f64; 14], out: &mut [f64]) {
+    let t0 = x[4] - p[4];
+    let t1 = x[5] - p[5];
+    let t2 = p[8] * (t0 * t0 + t1 * t1) + p[9] * (x[28] * x[28] + x[29] * x[29]);
+    let t3 = x[8] - p[4];
+    let t4 = x[9] - p[5];
+    let t5 = t2 + p[8] * (t3 * t3 + t4 * t4) + p[9] * (x[30] * x[30] + x[31] * x[31]);
+    w[0] = t5;
+    let t6 = x[12] - p[4];
+    w[1] = t6;
+}
+/// Part 1 of [`unicycle_c`] (its statements 7..14).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_c_part_1(x: &[f64], p: &[f64], w: &mut [f64; 14], out: &mut [f64]) {
+    let t5 = w[0];
+    let t6 = w[1];
+    let t7 = x[13] - p[5];
+    let t8 = t5 + p[8] * (t6 * t6 + t7 * t7) + p[9] * (x[32] * x[32] + x[33] * x[33]);
+    let t9 = x[16] - p[4];
+    let t10 = x[17] - p[5];
+    let t11 = t8 + p[8] * (t9 * t9 + t10 * t10) + p[9] * (x[34] * x[34] + x[35] * x[35]);
+    w[0] = t11;
+    let t12 = x[20] - p[4];
+    w[1] = t12;
+    let t13 = x[21] - p[5];
+    w[2] = t13;
+}
+/// Part 2 of [`unicycle_c`] (its statements 14..21).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_c_part_2(x: &[f64], p: &[f64], w: &mut [f64; 14], out: &mut [f64]) {
+    let t11 = w[0];
+    let t12 = w[1];
+    let t13 = w[2];
+    let t14 = t11 + p[8] * (t12 * t12 + t13 * t13)
+        + p[9] * (x[36] * x[36] + x[37] * x[37]);
+    let t15 = x[24] - p[4];
+    let t16 = x[25] - p[5];
+    out[0] = t14 + p[8] * (t15 * t15 + t16 * t16)
+        + p[9] * (x[38] * x[38] + x[39] * x[39]);
+    out[1] = x[0] - p[0];
+    out[2] = x[1] - p[1];
+    out[3] = x[2] - p[2];
+}
+/// Part 3 of [`unicycle_c`] (its statements 21..28).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_c_part_3(x: &[f64], p: &[f64], w: &mut [f64; 14], out: &mut [f64]) {
+    out[4] = x[3] - p[3];
+    let t17 = x[3] * 0.25;
+    out[5] = x[4] - (x[0] + t17 * x[2].cos());
+    out[6] = x[5] - (x[1] + t17 * x[2].sin());
+    out[7] = x[6] - (x[2] + x[29] * 0.25);
+    out[8] = x[7] - (x[3] + x[28] * 0.25);
+    let t18 = x[7] * 0.25;
+    w[0] = t18;
+}
+/// Part 4 of [`unicycle_c`] (its statements 28..35).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_c_part_4(x: &[f64], p: &[f64], w: &mut [f64; 14], out: &mut [f64]) {
+    let t18 = w[0];
+    let t19 = x[6].cos();
+    w[0] = t19;
+    out[9] = x[8] - (x[4] + t18 * t19);
+    let t20 = x[6].sin();
+    w[1] = t20;
+    out[10] = x[9] - (x[5] + t18 * t20);
+    out[11] = x[10] - (x[6] + x[31] * 0.25);
+    out[12] = x[11] - (x[7] + x[30] * 0.25);
+    let t21 = x[11] * 0.25;
+    w[2] = t21;
+}
+/// Part 5 of [`unicycle_c`] (its statements 35..42).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_c_part_5(x: &[f64], p: &[f64], w: &mut [f64; 14], out: &mut [f64]) {
+    let t21 = w[2];
+    let t22 = x[10].cos();
+    w[2] = t22;
+    out[13] = x[12] - (x[8] + t21 * t22);
+    let t23 = x[10].sin();
+    w[3] = t23;
+    out[14] = x[13] - (x[9] + t21 * t23);
+    out[15] = x[14] - (x[10] + x[33] * 0.25);
+    out[16] = x[15] - (x[11] + x[32] * 0.25);
+    let t24 = x[15] * 0.25;
+    w[4] = t24;
+}
+/// Part 6 of [`unicycle_c`] (its statements 42..49).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_c_part_6(x: &[f64], p: &[f64], w: &mut [f64; 14], out: &mut [f64]) {
+    let t24 = w[4];
+    let t25 = x[14].cos();
+    w[4] = t25;
+    out[17] = x[16] - (x[12] + t24 * t25);
+    let t26 = x[14].sin();
+    w[5] = t26;
+    out[18] = x[17] - (x[13] + t24 * t26);
+    out[19] = x[18] - (x[14] + x[35] * 0.25);
+    out[20] = x[19] - (x[15] + x[34] * 0.25);
+    let t27 = x[19] * 0.25;
+    w[6] = t27;
+}
+/// Part 7 of [`unicycle_c`] (its statements 49..56).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_c_part_7(x: &[f64], p: &[f64], w: &mut [f64; 14], out: &mut [f64]) {
+    let t27 = w[6];
+    let t28 = x[18].cos();
+    w[6] = t28;
+    out[21] = x[20] - (x[16] + t27 * t28);
+    let t29 = x[18].sin();
+    w[7] = t29;
+    out[22] = x[21] - (x[17] + t27 * t29);
+    out[23] = x[22] - (x[18] + x[37] * 0.25);
+    out[24] = x[23] - (x[19] + x[36] * 0.25);
+    let t30 = x[23] * 0.25;
+    w[8] = t30;
+}
+/// Part 8 of [`unicycle_c`] (its statements 56..63).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_c_part_8(x: &[f64], p: &[f64], w: &mut [f64; 14], out: &mut [f64]) {
+    let t30 = w[8];
+    let t31 = x[22].cos();
+    w[8] = t31;
+    out[25] = x[24] - (x[20] + t30 * t31);
+    let t32 = x[22].sin();
+    w[9] = t32;
+    out[26] = x[25] - (x[21] + t30 * t32);
+    out[27] = x[26] - (x[22] + x[39] * 0.25);
+    out[28] = x[27] - (x[23] + x[38] * 0.25);
+    let t33 = if -1.0 > x[29] { -1.0 } else { x[29] };
+    w[10] = t33;
+}
+/// Part 9 of [`unicycle_c`] (its statements 63..70).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_c_part_9(x: &[f64], p: &[f64], w: &mut [f64; 14], out: &mut [f64]) {
+    let t19 = w[0];
+    let t20 = w[1];
+    let t33 = w[10];
+    let t34 = if 1.0 < t33 { 1.0 } else { t33 };
+    out[29] = x[7] * t34;
+    out[30] = x[29].abs();
+    let t35 = p[6] - x[4];
+    w[10] = t35;
+    let t36 = p[7] - x[5];
+    w[11] = t36;
+    let t37 = t19 * t35 + t20 * t36;
+    w[12] = t37;
+    let t38 = (t35 * t35 + t36 * t36).sqrt();
+    w[13] = t38;
+}
+/// Part 10 of [`unicycle_c`] (its statements 70..77).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_c_part_10(x: &[f64], p: &[f64], w: &mut [f64; 14], out: &mut [f64]) {
+    let t19 = w[0];
+    let t20 = w[1];
+    let t35 = w[10];
+    let t36 = w[11];
+    let t37 = w[12];
+    let t38 = w[13];
+    let t39 = (t20 * t35 - t19 * t36).abs();
+    let t40 = if t37 < 0.0 { t38 } else { t39 };
+    out[31] = t40 - 0.5;
+    let t41 = if -1.0 > x[31] { -1.0 } else { x[31] };
+    let t42 = if 1.0 < t41 { 1.0 } else { t41 };
+    out[32] = x[11] * t42;
+    out[33] = x[31].abs();
+}
+/// Part 11 of [`unicycle_c`] (its statements 77..84).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_c_part_11(x: &[f64], p: &[f64], w: &mut [f64; 14], out: &mut [f64]) {
+    let t22 = w[2];
+    let t23 = w[3];
+    let t43 = p[6] - x[8];
+    let t44 = p[7] - x[9];
+    let t45 = t22 * t43 + t23 * t44;
+    let t46 = (t43 * t43 + t44 * t44).sqrt();
+    let t47 = (t23 * t43 - t22 * t44).abs();
+    let t48 = if t45 < 0.0 { t46 } else { t47 };
+    out[34] = t48 - 0.5;
+}
+/// Part 12 of [`unicycle_c`] (its statements 84..91).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_c_part_12(x: &[f64], p: &[f64], w: &mut [f64; 14], out: &mut [f64]) {
+    let t25 = w[4];
+    let t26 = w[5];
+    let t49 = if -1.0 > x[33] { -1.0 } else { x[33] };
+    let t50 = if 1.0 < t49 { 1.0 } else { t49 };
+    out[35] = x[15] * t50;
+    out[36] = x[33].abs();
+    let t51 = p[6] - x[12];
+    w[0] = t51;
+    let t52 = p[7] - x[13];
+    w[1] = t52;
+    let t53 = t25 * t51 + t26 * t52;
+    w[2] = t53;
+}
+/// Part 13 of [`unicycle_c`] (its statements 91..98).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_c_part_13(x: &[f64], p: &[f64], w: &mut [f64; 14], out: &mut [f64]) {
+    let t25 = w[4];
+    let t26 = w[5];
+    let t51 = w[0];
+    let t52 = w[1];
+    let t53 = w[2];
+    let t54 = (t51 * t51 + t52 * t52).sqrt();
+    let t55 = (t26 * t51 - t25 * t52).abs();
+    let t56 = if t53 < 0.0 { t54 } else { t55 };
+    out[37] = t56 - 0.5;
+    let t57 = if -1.0 > x[35] { -1.0 } else { x[35] };
+    let t58 = if 1.0 < t57 { 1.0 } else { t57 };
+    out[38] = x[19] * t58;
+}
+/// Part 14 of [`unicycle_c`] (its statements 98..105).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_c_part_14(x: &[f64], p: &[f64], w: &mut [f64; 14], out: &mut [f64]) {
+    let t28 = w[6];
+    let t29 = w[7];
+    out[39] = x[35].abs();
+    let t59 = p[6] - x[16];
+    let t60 = p[7] - x[17];
+    let t61 = t28 * t59 + t29 * t60;
+    let t62 = (t59 * t59 + t60 * t60).sqrt();
+    let t63 = (t29 * t59 - t28 * t60).abs();
+    let t64 = if t61 < 0.0 { t62 } else { t63 };
+    w[0] = t64;
+}
+/// Part 15 of [`unicycle_c`] (its statements 105..112).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_c_part_15(x: &[f64], p: &[f64], w: &mut [f64; 14], out: &mut [f64]) {
+    let t64 = w[0];
+    out[40] = t64 - 0.5;
+    let t65 = if -1.0 > x[37] { -1.0 } else { x[37] };
+    let t66 = if 1.0 < t65 { 1.0 } else { t65 };
+    out[41] = x[23] * t66;
+    out[42] = x[37].abs();
+    let t67 = p[6] - x[20];
+    w[0] = t67;
+    let t68 = p[7] - x[21];
+    w[1] = t68;
+}
+/// Part 16 of [`unicycle_c`] (its statements 112..119).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_c_part_16(x: &[f64], p: &[f64], w: &mut [f64; 14], out: &mut [f64]) {
+    let t31 = w[8];
+    let t32 = w[9];
+    let t67 = w[0];
+    let t68 = w[1];
+    let t69 = t31 * t67 + t32 * t68;
+    let t70 = (t67 * t67 + t68 * t68).sqrt();
+    let t71 = (t32 * t67 - t31 * t68).abs();
+    let t72 = if t69 < 0.0 { t70 } else { t71 };
+    out[43] = t72 - 0.5;
+    let t73 = if -1.0 > x[39] { -1.0 } else { x[39] };
+    let t74 = if 1.0 < t73 { 1.0 } else { t73 };
+    w[0] = t74;
+}
+/// Part 17 of [`unicycle_c`] (its statements 119..126).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_c_part_17(x: &[f64], p: &[f64], w: &mut [f64; 14], out: &mut [f64]) {
+    let t74 = w[0];
+    out[44] = x[27] * t74;
+    out[45] = x[39].abs();
+    let t75 = p[6] - x[24];
+    w[0] = t75;
+    let t76 = x[26].cos();
+    w[1] = t76;
+    let t77 = p[7] - x[25];
+    w[2] = t77;
+    let t78 = x[26].sin();
+    w[3] = t78;
+    let t79 = t75 * t76 + t77 * t78;
+    w[4] = t79;
+}
+/// Part 18 of [`unicycle_c`] (its statements 126..130).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_c_part_18(x: &[f64], p: &[f64], w: &mut [f64; 14], out: &mut [f64]) {
+    let t75 = w[0];
+    let t76 = w[1];
+    let t77 = w[2];
+    let t78 = w[3];
+    let t79 = w[4];
+    let t80 = (t75 * t75 + t77 * t77).sqrt();
+    let t81 = (t75 * t78 - t77 * t76).abs();
+    let t82 = if t79 < 0.0 { t80 } else { t81 };
+    out[46] = t82 - 0.5;
 }
 /// `unicycle_jac_g_c`: `x: [f64; 40]`, `p: [f64; 10]` -> `out: [f64; 124]` (361 DAG nodes).
 #[allow(
@@ -3967,692 +4173,1143 @@ pub fn unicycle_jac_g_c(x: &[f64], p: &[f64], out: &mut [f64]) {
         "unicycle_jac_g_c: wrong slice lengths"
     );
     let mut w = [0.0f64; 21];
-    part_0(x, p, &mut w, out);
-    part_1(x, p, &mut w, out);
-    part_2(x, p, &mut w, out);
-    part_3(x, p, &mut w, out);
-    part_4(x, p, &mut w, out);
-    part_5(x, p, &mut w, out);
-    part_6(x, p, &mut w, out);
-    part_7(x, p, &mut w, out);
-    part_8(x, p, &mut w, out);
-    part_9(x, p, &mut w, out);
-    part_10(x, p, &mut w, out);
-    part_11(x, p, &mut w, out);
-    part_12(x, p, &mut w, out);
-    part_13(x, p, &mut w, out);
-    part_14(x, p, &mut w, out);
-    part_15(x, p, &mut w, out);
-    part_16(x, p, &mut w, out);
-    part_17(x, p, &mut w, out);
-    part_18(x, p, &mut w, out);
-    part_19(x, p, &mut w, out);
-    part_20(x, p, &mut w, out);
-    part_21(x, p, &mut w, out);
-    part_22(x, p, &mut w, out);
-    part_23(x, p, &mut w, out);
-    part_24(x, p, &mut w, out);
-    part_25(x, p, &mut w, out);
-    part_26(x, p, &mut w, out);
-    part_27(x, p, &mut w, out);
-    part_28(x, p, &mut w, out);
-    part_29(x, p, &mut w, out);
-    part_30(x, p, &mut w, out);
-    part_31(x, p, &mut w, out);
-    part_32(x, p, &mut w, out);
-    part_33(x, p, &mut w, out);
-    part_34(x, p, &mut w, out);
-    part_35(x, p, &mut w, out);
-    part_36(x, p, &mut w, out);
-    part_37(x, p, &mut w, out);
-    part_38(x, p, &mut w, out);
-    part_39(x, p, &mut w, out);
-    part_40(x, p, &mut w, out);
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_0(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
-        out[0] = 1.0;
-        out[1] = 1.0;
-        out[2] = 1.0;
-        out[3] = 1.0;
-        out[7] = 1.0;
-        out[11] = 1.0;
-        out[13] = 1.0;
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_1(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
-        out[16] = 1.0;
-        out[21] = 1.0;
-        out[25] = 1.0;
-        out[27] = 1.0;
-        out[30] = 1.0;
-        out[35] = 1.0;
-        out[39] = 1.0;
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_2(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
-        out[41] = 1.0;
-        out[44] = 1.0;
-        out[49] = 1.0;
-        out[53] = 1.0;
-        out[55] = 1.0;
-        out[58] = 1.0;
-        out[63] = 1.0;
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_3(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
-        out[67] = 1.0;
-        out[69] = 1.0;
-        out[72] = 1.0;
-        out[77] = 1.0;
-        out[81] = 1.0;
-        out[83] = 1.0;
-        out[86] = 1.0;
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_4(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
-        out[4] = -1.0;
-        out[8] = -1.0;
-        out[12] = -1.0;
-        out[15] = -1.0;
-        out[18] = -1.0;
-        out[22] = -1.0;
-        out[26] = -1.0;
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_5(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
-        out[29] = -1.0;
-        out[32] = -1.0;
-        out[36] = -1.0;
-        out[40] = -1.0;
-        out[43] = -1.0;
-        out[46] = -1.0;
-        out[50] = -1.0;
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_6(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
-        out[54] = -1.0;
-        out[57] = -1.0;
-        out[60] = -1.0;
-        out[64] = -1.0;
-        out[68] = -1.0;
-        out[71] = -1.0;
-        out[74] = -1.0;
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_7(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
-        out[78] = -1.0;
-        out[82] = -1.0;
-        out[85] = -1.0;
-        let t0 = x[3] * 0.25;
-        w[0] = t0;
-        let t1 = x[2].sin();
-        w[1] = t1;
-        out[5] = -(t0 * -t1);
-        let t2 = x[2].cos();
-        w[2] = t2;
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_8(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
-        let t0 = w[0];
-        let t1 = w[1];
-        let t2 = w[2];
-        out[6] = -(0.25 * t2);
-        out[9] = -(t0 * t2);
-        out[10] = -(0.25 * t1);
-        out[14] = -0.25;
-        out[17] = -0.25;
-        out[28] = -0.25;
-        out[31] = -0.25;
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_9(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
-        out[42] = -0.25;
-        out[45] = -0.25;
-        out[56] = -0.25;
-        out[59] = -0.25;
-        out[70] = -0.25;
-        out[73] = -0.25;
-        out[84] = -0.25;
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_10(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
-        out[87] = -0.25;
-        let t3 = x[7] * 0.25;
-        w[0] = t3;
-        let t4 = x[6].sin();
-        w[1] = t4;
-        let t5 = -t4;
-        w[2] = t5;
-        out[19] = -(t3 * t5);
-        let t6 = x[6].cos();
-        w[3] = t6;
-        out[20] = -(0.25 * t6);
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_11(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
-        let t3 = w[0];
-        let t4 = w[1];
-        let t6 = w[3];
-        out[23] = -(t3 * t6);
-        out[24] = -(0.25 * t4);
-        let t7 = x[11] * 0.25;
-        w[0] = t7;
-        let t8 = x[10].sin();
-        w[4] = t8;
-        let t9 = -t8;
-        w[5] = t9;
-        out[33] = -(t7 * t9);
-        let t10 = x[10].cos();
-        w[6] = t10;
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_12(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
-        let t7 = w[0];
-        let t8 = w[4];
-        let t10 = w[6];
-        out[34] = -(0.25 * t10);
-        out[37] = -(t7 * t10);
-        out[38] = -(0.25 * t8);
-        let t11 = x[15] * 0.25;
-        w[0] = t11;
-        let t12 = x[14].sin();
-        w[7] = t12;
-        let t13 = -t12;
-        w[8] = t13;
-        out[47] = -(t11 * t13);
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_13(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
-        let t11 = w[0];
-        let t12 = w[7];
-        let t14 = x[14].cos();
-        w[0] = t14;
-        out[48] = -(0.25 * t14);
-        out[51] = -(t11 * t14);
-        out[52] = -(0.25 * t12);
-        let t15 = x[19] * 0.25;
-        w[9] = t15;
-        let t16 = x[18].sin();
-        w[10] = t16;
-        let t17 = -t16;
-        w[11] = t17;
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_14(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
-        let t15 = w[9];
-        let t16 = w[10];
-        let t17 = w[11];
-        out[61] = -(t15 * t17);
-        let t18 = x[18].cos();
-        w[9] = t18;
-        out[62] = -(0.25 * t18);
-        out[65] = -(t15 * t18);
-        out[66] = -(0.25 * t16);
-        let t19 = x[23] * 0.25;
-        w[12] = t19;
-        let t20 = x[22].sin();
-        w[13] = t20;
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_15(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
-        let t19 = w[12];
-        let t20 = w[13];
-        let t21 = -t20;
-        w[12] = t21;
-        out[75] = -(t19 * t21);
-        let t22 = x[22].cos();
-        w[14] = t22;
-        out[76] = -(0.25 * t22);
-        out[79] = -(t19 * t22);
-        out[80] = -(0.25 * t20);
-        let t23 = if -1.0 > x[29] { -1.0 } else { x[29] };
-        w[15] = t23;
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_16(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
-        let t23 = w[15];
-        out[88] = if 1.0 < t23 { 1.0 } else { t23 };
-        let t24: f64 = if x[29] < -1.0 { 0.0 } else { 1.0 };
-        let t25 = if 1.0 < t23 { 0.0 } else { t24 };
-        out[89] = x[7] * t25;
-        let t26: f64 = if 0.0 < x[29] { 1.0 } else { 0.0 };
-        let t27: f64 = if x[29] < 0.0 { 1.0 } else { 0.0 };
-        out[90] = t26 - t27;
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_17(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
-        let t4 = w[1];
-        let t6 = w[3];
-        let t28 = p[6] - x[4];
-        w[15] = t28;
-        let t29 = t6 * t28;
-        w[16] = t29;
-        let t30 = p[7] - x[5];
-        w[17] = t30;
-        let t31 = t29 + t4 * t30;
-        let t32: f64 = if t31 < 0.0 { 1.0 } else { 0.0 };
-        w[18] = t32;
-        let t33 = x[4] - p[6];
-        w[19] = t33;
-        let t34 = 0.5 / (t28 * t28 + t30 * t30).sqrt();
-        w[20] = t34;
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_18(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
-        let t4 = w[1];
-        let t5 = w[2];
-        let t6 = w[3];
-        let t28 = w[15];
-        let t30 = w[17];
-        let t32 = w[18];
-        let t33 = w[19];
-        let t34 = w[20];
-        let t35 = (t33 + t33) * t34;
-        let t36 = t4 * t28 - t6 * t30;
-        let t37: f64 = if 0.0 < t36 { 1.0 } else { 0.0 };
-        let t38: f64 = if t36 < 0.0 { 1.0 } else { 0.0 };
-        let t39 = t37 - t38;
-        w[1] = t39;
-        let t40 = t5 * t39;
-        out[91] = if t32 != 0.0 { t35 } else { t40 };
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_19(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
-        let t5 = w[2];
-        let t6 = w[3];
-        let t29 = w[16];
-        let t30 = w[17];
-        let t32 = w[18];
-        let t34 = w[20];
-        let t39 = w[1];
-        let t41 = x[5] - p[7];
-        let t42 = (t41 + t41) * t34;
-        let t43 = t6 * t39;
-        out[92] = if t32 != 0.0 { t42 } else { t43 };
-        let t44 = (t29 - t30 * t5) * t39;
-        out[93] = if t32 != 0.0 { 0.0 } else { t44 };
-        let t45 = if -1.0 > x[31] { -1.0 } else { x[31] };
-        w[1] = t45;
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_20(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
-        let t45 = w[1];
-        out[94] = if 1.0 < t45 { 1.0 } else { t45 };
-        let t46: f64 = if x[31] < -1.0 { 0.0 } else { 1.0 };
-        let t47 = if 1.0 < t45 { 0.0 } else { t46 };
-        out[95] = x[11] * t47;
-        let t48: f64 = if 0.0 < x[31] { 1.0 } else { 0.0 };
-        let t49: f64 = if x[31] < 0.0 { 1.0 } else { 0.0 };
-        out[96] = t48 - t49;
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_21(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
-        let t8 = w[4];
-        let t10 = w[6];
-        let t50 = p[6] - x[8];
-        w[1] = t50;
-        let t51 = t10 * t50;
-        w[2] = t51;
-        let t52 = p[7] - x[9];
-        w[3] = t52;
-        let t53 = t51 + t8 * t52;
-        let t54: f64 = if t53 < 0.0 { 1.0 } else { 0.0 };
-        w[15] = t54;
-        let t55 = x[8] - p[6];
-        w[16] = t55;
-        let t56 = 0.5 / (t50 * t50 + t52 * t52).sqrt();
-        w[17] = t56;
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_22(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
-        let t8 = w[4];
-        let t9 = w[5];
-        let t10 = w[6];
-        let t50 = w[1];
-        let t52 = w[3];
-        let t54 = w[15];
-        let t55 = w[16];
-        let t56 = w[17];
-        let t57 = (t55 + t55) * t56;
-        let t58 = t8 * t50 - t10 * t52;
-        let t59: f64 = if 0.0 < t58 { 1.0 } else { 0.0 };
-        let t60: f64 = if t58 < 0.0 { 1.0 } else { 0.0 };
-        let t61 = t59 - t60;
-        w[1] = t61;
-        let t62 = t9 * t61;
-        out[97] = if t54 != 0.0 { t57 } else { t62 };
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_23(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
-        let t9 = w[5];
-        let t10 = w[6];
-        let t51 = w[2];
-        let t52 = w[3];
-        let t54 = w[15];
-        let t56 = w[17];
-        let t61 = w[1];
-        let t63 = x[9] - p[7];
-        let t64 = (t63 + t63) * t56;
-        let t65 = t10 * t61;
-        out[98] = if t54 != 0.0 { t64 } else { t65 };
-        let t66 = (t51 - t52 * t9) * t61;
-        out[99] = if t54 != 0.0 { 0.0 } else { t66 };
-        let t67 = if -1.0 > x[33] { -1.0 } else { x[33] };
-        w[1] = t67;
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_24(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
-        let t67 = w[1];
-        out[100] = if 1.0 < t67 { 1.0 } else { t67 };
-        let t68: f64 = if x[33] < -1.0 { 0.0 } else { 1.0 };
-        let t69 = if 1.0 < t67 { 0.0 } else { t68 };
-        out[101] = x[15] * t69;
-        let t70: f64 = if 0.0 < x[33] { 1.0 } else { 0.0 };
-        let t71: f64 = if x[33] < 0.0 { 1.0 } else { 0.0 };
-        out[102] = t70 - t71;
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_25(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
-        let t12 = w[7];
-        let t14 = w[0];
-        let t72 = p[6] - x[12];
-        w[1] = t72;
-        let t73 = t14 * t72;
-        w[2] = t73;
-        let t74 = p[7] - x[13];
-        w[3] = t74;
-        let t75 = t73 + t12 * t74;
-        let t76: f64 = if t75 < 0.0 { 1.0 } else { 0.0 };
-        w[4] = t76;
-        let t77 = x[12] - p[6];
-        w[5] = t77;
-        let t78 = 0.5 / (t72 * t72 + t74 * t74).sqrt();
-        w[6] = t78;
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_26(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
-        let t12 = w[7];
-        let t13 = w[8];
-        let t14 = w[0];
-        let t72 = w[1];
-        let t74 = w[3];
-        let t76 = w[4];
-        let t77 = w[5];
-        let t78 = w[6];
-        let t79 = (t77 + t77) * t78;
-        let t80 = t12 * t72 - t14 * t74;
-        let t81: f64 = if 0.0 < t80 { 1.0 } else { 0.0 };
-        let t82: f64 = if t80 < 0.0 { 1.0 } else { 0.0 };
-        let t83 = t81 - t82;
-        w[1] = t83;
-        let t84 = t13 * t83;
-        out[103] = if t76 != 0.0 { t79 } else { t84 };
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_27(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
-        let t13 = w[8];
-        let t14 = w[0];
-        let t73 = w[2];
-        let t74 = w[3];
-        let t76 = w[4];
-        let t78 = w[6];
-        let t83 = w[1];
-        let t85 = x[13] - p[7];
-        let t86 = (t85 + t85) * t78;
-        let t87 = t14 * t83;
-        out[104] = if t76 != 0.0 { t86 } else { t87 };
-        let t88 = (t73 - t74 * t13) * t83;
-        out[105] = if t76 != 0.0 { 0.0 } else { t88 };
-        let t89 = if -1.0 > x[35] { -1.0 } else { x[35] };
-        w[0] = t89;
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_28(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
-        let t89 = w[0];
-        out[106] = if 1.0 < t89 { 1.0 } else { t89 };
-        let t90: f64 = if x[35] < -1.0 { 0.0 } else { 1.0 };
-        let t91 = if 1.0 < t89 { 0.0 } else { t90 };
-        out[107] = x[19] * t91;
-        let t92: f64 = if 0.0 < x[35] { 1.0 } else { 0.0 };
-        let t93: f64 = if x[35] < 0.0 { 1.0 } else { 0.0 };
-        out[108] = t92 - t93;
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_29(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
-        let t16 = w[10];
-        let t18 = w[9];
-        let t94 = p[6] - x[16];
-        w[0] = t94;
-        let t95 = t18 * t94;
-        w[1] = t95;
-        let t96 = p[7] - x[17];
-        w[2] = t96;
-        let t97 = t95 + t16 * t96;
-        let t98: f64 = if t97 < 0.0 { 1.0 } else { 0.0 };
-        w[3] = t98;
-        let t99 = x[16] - p[6];
-        w[4] = t99;
-        let t100 = 0.5 / (t94 * t94 + t96 * t96).sqrt();
-        w[5] = t100;
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_30(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
-        let t16 = w[10];
-        let t17 = w[11];
-        let t18 = w[9];
-        let t94 = w[0];
-        let t96 = w[2];
-        let t98 = w[3];
-        let t99 = w[4];
-        let t100 = w[5];
-        let t101 = (t99 + t99) * t100;
-        let t102 = t16 * t94 - t18 * t96;
-        let t103: f64 = if 0.0 < t102 { 1.0 } else { 0.0 };
-        let t104: f64 = if t102 < 0.0 { 1.0 } else { 0.0 };
-        let t105 = t103 - t104;
-        w[0] = t105;
-        let t106 = t17 * t105;
-        out[109] = if t98 != 0.0 { t101 } else { t106 };
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_31(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
-        let t17 = w[11];
-        let t18 = w[9];
-        let t95 = w[1];
-        let t96 = w[2];
-        let t98 = w[3];
-        let t100 = w[5];
-        let t105 = w[0];
-        let t107 = x[17] - p[7];
-        let t108 = (t107 + t107) * t100;
-        let t109 = t18 * t105;
-        out[110] = if t98 != 0.0 { t108 } else { t109 };
-        let t110 = (t95 - t96 * t17) * t105;
-        out[111] = if t98 != 0.0 { 0.0 } else { t110 };
-        let t111 = if -1.0 > x[37] { -1.0 } else { x[37] };
-        w[0] = t111;
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_32(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
-        let t111 = w[0];
-        out[112] = if 1.0 < t111 { 1.0 } else { t111 };
-        let t112: f64 = if x[37] < -1.0 { 0.0 } else { 1.0 };
-        let t113 = if 1.0 < t111 { 0.0 } else { t112 };
-        out[113] = x[23] * t113;
-        let t114: f64 = if 0.0 < x[37] { 1.0 } else { 0.0 };
-        let t115: f64 = if x[37] < 0.0 { 1.0 } else { 0.0 };
-        out[114] = t114 - t115;
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_33(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
-        let t20 = w[13];
-        let t22 = w[14];
-        let t116 = p[6] - x[20];
-        w[0] = t116;
-        let t117 = t22 * t116;
-        w[1] = t117;
-        let t118 = p[7] - x[21];
-        w[2] = t118;
-        let t119 = t117 + t20 * t118;
-        let t120: f64 = if t119 < 0.0 { 1.0 } else { 0.0 };
-        w[3] = t120;
-        let t121 = x[20] - p[6];
-        w[4] = t121;
-        let t122 = 0.5 / (t116 * t116 + t118 * t118).sqrt();
-        w[5] = t122;
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_34(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
-        let t20 = w[13];
-        let t21 = w[12];
-        let t22 = w[14];
-        let t116 = w[0];
-        let t118 = w[2];
-        let t120 = w[3];
-        let t121 = w[4];
-        let t122 = w[5];
-        let t123 = (t121 + t121) * t122;
-        let t124 = t20 * t116 - t22 * t118;
-        let t125: f64 = if 0.0 < t124 { 1.0 } else { 0.0 };
-        let t126: f64 = if t124 < 0.0 { 1.0 } else { 0.0 };
-        let t127 = t125 - t126;
-        w[0] = t127;
-        let t128 = t21 * t127;
-        out[115] = if t120 != 0.0 { t123 } else { t128 };
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_35(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
-        let t21 = w[12];
-        let t22 = w[14];
-        let t117 = w[1];
-        let t118 = w[2];
-        let t120 = w[3];
-        let t122 = w[5];
-        let t127 = w[0];
-        let t129 = x[21] - p[7];
-        let t130 = (t129 + t129) * t122;
-        let t131 = t22 * t127;
-        out[116] = if t120 != 0.0 { t130 } else { t131 };
-        let t132 = (t117 - t118 * t21) * t127;
-        out[117] = if t120 != 0.0 { 0.0 } else { t132 };
-        let t133 = if -1.0 > x[39] { -1.0 } else { x[39] };
-        w[0] = t133;
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_36(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
-        let t133 = w[0];
-        out[118] = if 1.0 < t133 { 1.0 } else { t133 };
-        let t134: f64 = if x[39] < -1.0 { 0.0 } else { 1.0 };
-        let t135 = if 1.0 < t133 { 0.0 } else { t134 };
-        out[119] = x[27] * t135;
-        let t136: f64 = if 0.0 < x[39] { 1.0 } else { 0.0 };
-        let t137: f64 = if x[39] < 0.0 { 1.0 } else { 0.0 };
-        out[120] = t136 - t137;
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_37(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
-        let t138 = p[6] - x[24];
-        w[0] = t138;
-        let t139 = x[26].cos();
-        w[1] = t139;
-        let t140 = t138 * t139;
-        w[2] = t140;
-        let t141 = p[7] - x[25];
-        w[3] = t141;
-        let t142 = x[26].sin();
-        w[4] = t142;
-        let t143 = t140 + t141 * t142;
-        let t144: f64 = if t143 < 0.0 { 1.0 } else { 0.0 };
-        w[5] = t144;
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_38(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
-        let t138 = w[0];
-        let t139 = w[1];
-        let t141 = w[3];
-        let t142 = w[4];
-        let t145 = x[24] - p[6];
-        let t146 = 0.5 / (t138 * t138 + t141 * t141).sqrt();
-        w[0] = t146;
-        let t147 = (t145 + t145) * t146;
-        w[4] = t147;
-        let t148 = -t142;
-        w[6] = t148;
-        let t149 = t138 * t142 - t141 * t139;
-        let t150: f64 = if 0.0 < t149 { 1.0 } else { 0.0 };
-        w[7] = t150;
-        let t151: f64 = if t149 < 0.0 { 1.0 } else { 0.0 };
-        w[8] = t151;
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_39(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
-        let t139 = w[1];
-        let t144 = w[5];
-        let t146 = w[0];
-        let t147 = w[4];
-        let t148 = w[6];
-        let t150 = w[7];
-        let t151 = w[8];
-        let t152 = t150 - t151;
-        w[0] = t152;
-        let t153 = t148 * t152;
-        out[121] = if t144 != 0.0 { t147 } else { t153 };
-        let t154 = x[25] - p[7];
-        let t155 = (t154 + t154) * t146;
-        let t156 = t139 * t152;
-        out[122] = if t144 != 0.0 { t155 } else { t156 };
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_40(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
-        let t140 = w[2];
-        let t141 = w[3];
-        let t144 = w[5];
-        let t148 = w[6];
-        let t152 = w[0];
-        let t157 = (t140 - t141 * t148) * t152;
-        out[123] = if t144 != 0.0 { 0.0 } else { t157 };
-    }
+    unicycle_jac_g_c_part_0(x, p, &mut w, out);
+    unicycle_jac_g_c_part_1(x, p, &mut w, out);
+    unicycle_jac_g_c_part_2(x, p, &mut w, out);
+    unicycle_jac_g_c_part_3(x, p, &mut w, out);
+    unicycle_jac_g_c_part_4(x, p, &mut w, out);
+    unicycle_jac_g_c_part_5(x, p, &mut w, out);
+    unicycle_jac_g_c_part_6(x, p, &mut w, out);
+    unicycle_jac_g_c_part_7(x, p, &mut w, out);
+    unicycle_jac_g_c_part_8(x, p, &mut w, out);
+    unicycle_jac_g_c_part_9(x, p, &mut w, out);
+    unicycle_jac_g_c_part_10(x, p, &mut w, out);
+    unicycle_jac_g_c_part_11(x, p, &mut w, out);
+    unicycle_jac_g_c_part_12(x, p, &mut w, out);
+    unicycle_jac_g_c_part_13(x, p, &mut w, out);
+    unicycle_jac_g_c_part_14(x, p, &mut w, out);
+    unicycle_jac_g_c_part_15(x, p, &mut w, out);
+    unicycle_jac_g_c_part_16(x, p, &mut w, out);
+    unicycle_jac_g_c_part_17(x, p, &mut w, out);
+    unicycle_jac_g_c_part_18(x, p, &mut w, out);
+    unicycle_jac_g_c_part_19(x, p, &mut w, out);
+    unicycle_jac_g_c_part_20(x, p, &mut w, out);
+    unicycle_jac_g_c_part_21(x, p, &mut w, out);
+    unicycle_jac_g_c_part_22(x, p, &mut w, out);
+    unicycle_jac_g_c_part_23(x, p, &mut w, out);
+    unicycle_jac_g_c_part_24(x, p, &mut w, out);
+    unicycle_jac_g_c_part_25(x, p, &mut w, out);
+    unicycle_jac_g_c_part_26(x, p, &mut w, out);
+    unicycle_jac_g_c_part_27(x, p, &mut w, out);
+    unicycle_jac_g_c_part_28(x, p, &mut w, out);
+    unicycle_jac_g_c_part_29(x, p, &mut w, out);
+    unicycle_jac_g_c_part_30(x, p, &mut w, out);
+    unicycle_jac_g_c_part_31(x, p, &mut w, out);
+    unicycle_jac_g_c_part_32(x, p, &mut w, out);
+    unicycle_jac_g_c_part_33(x, p, &mut w, out);
+    unicycle_jac_g_c_part_34(x, p, &mut w, out);
+    unicycle_jac_g_c_part_35(x, p, &mut w, out);
+    unicycle_jac_g_c_part_36(x, p, &mut w, out);
+    unicycle_jac_g_c_part_37(x, p, &mut w, out);
+    unicycle_jac_g_c_part_38(x, p, &mut w, out);
+    unicycle_jac_g_c_part_39(x, p, &mut w, out);
+    unicycle_jac_g_c_part_40(x, p, &mut w, out);
+}
+/// Part 0 of [`unicycle_jac_g_c`] (its statements 0..7).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_jac_g_c_part_0(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+    out[0] = 1.0;
+    out[1] = 1.0;
+    out[2] = 1.0;
+    out[3] = 1.0;
+    out[7] = 1.0;
+    out[11] = 1.0;
+    out[13] = 1.0;
+}
+/// Part 1 of [`unicycle_jac_g_c`] (its statements 7..14).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_jac_g_c_part_1(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+    out[16] = 1.0;
+    out[21] = 1.0;
+    out[25] = 1.0;
+    out[27] = 1.0;
+    out[30] = 1.0;
+    out[35] = 1.0;
+    out[39] = 1.0;
+}
+/// Part 2 of [`unicycle_jac_g_c`] (its statements 14..21).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_jac_g_c_part_2(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+    out[41] = 1.0;
+    out[44] = 1.0;
+    out[49] = 1.0;
+    out[53] = 1.0;
+    out[55] = 1.0;
+    out[58] = 1.0;
+    out[63] = 1.0;
+}
+/// Part 3 of [`unicycle_jac_g_c`] (its statements 21..28).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_jac_g_c_part_3(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+    out[67] = 1.0;
+    out[69] = 1.0;
+    out[72] = 1.0;
+    out[77] = 1.0;
+    out[81] = 1.0;
+    out[83] = 1.0;
+    out[86] = 1.0;
+}
+/// Part 4 of [`unicycle_jac_g_c`] (its statements 28..35).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_jac_g_c_part_4(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+    out[4] = -1.0;
+    out[8] = -1.0;
+    out[12] = -1.0;
+    out[15] = -1.0;
+    out[18] = -1.0;
+    out[22] = -1.0;
+    out[26] = -1.0;
+}
+/// Part 5 of [`unicycle_jac_g_c`] (its statements 35..42).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_jac_g_c_part_5(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+    out[29] = -1.0;
+    out[32] = -1.0;
+    out[36] = -1.0;
+    out[40] = -1.0;
+    out[43] = -1.0;
+    out[46] = -1.0;
+    out[50] = -1.0;
+}
+/// Part 6 of [`unicycle_jac_g_c`] (its statements 42..49).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_jac_g_c_part_6(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+    out[54] = -1.0;
+    out[57] = -1.0;
+    out[60] = -1.0;
+    out[64] = -1.0;
+    out[68] = -1.0;
+    out[71] = -1.0;
+    out[74] = -1.0;
+}
+/// Part 7 of [`unicycle_jac_g_c`] (its statements 49..56).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_jac_g_c_part_7(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+    out[78] = -1.0;
+    out[82] = -1.0;
+    out[85] = -1.0;
+    let t0 = x[3] * 0.25;
+    w[0] = t0;
+    let t1 = x[2].sin();
+    w[1] = t1;
+    out[5] = -(t0 * -t1);
+    let t2 = x[2].cos();
+    w[2] = t2;
+}
+/// Part 8 of [`unicycle_jac_g_c`] (its statements 56..63).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_jac_g_c_part_8(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+    let t0 = w[0];
+    let t1 = w[1];
+    let t2 = w[2];
+    out[6] = -(0.25 * t2);
+    out[9] = -(t0 * t2);
+    out[10] = -(0.25 * t1);
+    out[14] = -0.25;
+    out[17] = -0.25;
+    out[28] = -0.25;
+    out[31] = -0.25;
+}
+/// Part 9 of [`unicycle_jac_g_c`] (its statements 63..70).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_jac_g_c_part_9(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+    out[42] = -0.25;
+    out[45] = -0.25;
+    out[56] = -0.25;
+    out[59] = -0.25;
+    out[70] = -0.25;
+    out[73] = -0.25;
+    out[84] = -0.25;
+}
+/// Part 10 of [`unicycle_jac_g_c`] (its statements 70..77).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_jac_g_c_part_10(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+    out[87] = -0.25;
+    let t3 = x[7] * 0.25;
+    w[0] = t3;
+    let t4 = x[6].sin();
+    w[1] = t4;
+    let t5 = -t4;
+    w[2] = t5;
+    out[19] = -(t3 * t5);
+    let t6 = x[6].cos();
+    w[3] = t6;
+    out[20] = -(0.25 * t6);
+}
+/// Part 11 of [`unicycle_jac_g_c`] (its statements 77..84).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_jac_g_c_part_11(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+    let t3 = w[0];
+    let t4 = w[1];
+    let t6 = w[3];
+    out[23] = -(t3 * t6);
+    out[24] = -(0.25 * t4);
+    let t7 = x[11] * 0.25;
+    w[0] = t7;
+    let t8 = x[10].sin();
+    w[4] = t8;
+    let t9 = -t8;
+    w[5] = t9;
+    out[33] = -(t7 * t9);
+    let t10 = x[10].cos();
+    w[6] = t10;
+}
+/// Part 12 of [`unicycle_jac_g_c`] (its statements 84..91).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_jac_g_c_part_12(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+    let t7 = w[0];
+    let t8 = w[4];
+    let t10 = w[6];
+    out[34] = -(0.25 * t10);
+    out[37] = -(t7 * t10);
+    out[38] = -(0.25 * t8);
+    let t11 = x[15] * 0.25;
+    w[0] = t11;
+    let t12 = x[14].sin();
+    w[7] = t12;
+    let t13 = -t12;
+    w[8] = t13;
+    out[47] = -(t11 * t13);
+}
+/// Part 13 of [`unicycle_jac_g_c`] (its statements 91..98).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_jac_g_c_part_13(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+    let t11 = w[0];
+    let t12 = w[7];
+    let t14 = x[14].cos();
+    w[0] = t14;
+    out[48] = -(0.25 * t14);
+    out[51] = -(t11 * t14);
+    out[52] = -(0.25 * t12);
+    let t15 = x[19] * 0.25;
+    w[9] = t15;
+    let t16 = x[18].sin();
+    w[10] = t16;
+    let t17 = -t16;
+    w[11] = t17;
+}
+/// Part 14 of [`unicycle_jac_g_c`] (its statements 98..105).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_jac_g_c_part_14(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+    let t15 = w[9];
+    let t16 = w[10];
+    let t17 = w[11];
+    out[61] = -(t15 * t17);
+    let t18 = x[18].cos();
+    w[9] = t18;
+    out[62] = -(0.25 * t18);
+    out[65] = -(t15 * t18);
+    out[66] = -(0.25 * t16);
+    let t19 = x[23] * 0.25;
+    w[12] = t19;
+    let t20 = x[22].sin();
+    w[13] = t20;
+}
+/// Part 15 of [`unicycle_jac_g_c`] (its statements 105..112).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_jac_g_c_part_15(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+    let t19 = w[12];
+    let t20 = w[13];
+    let t21 = -t20;
+    w[12] = t21;
+    out[75] = -(t19 * t21);
+    let t22 = x[22].cos();
+    w[14] = t22;
+    out[76] = -(0.25 * t22);
+    out[79] = -(t19 * t22);
+    out[80] = -(0.25 * t20);
+    let t23 = if -1.0 > x[29] { -1.0 } else { x[29] };
+    w[15] = t23;
+}
+/// Part 16 of [`unicycle_jac_g_c`] (its statements 112..119).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_jac_g_c_part_16(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+    let t23 = w[15];
+    out[88] = if 1.0 < t23 { 1.0 } else { t23 };
+    let t24: f64 = if x[29] < -1.0 { 0.0 } else { 1.0 };
+    let t25 = if 1.0 < t23 { 0.0 } else { t24 };
+    out[89] = x[7] * t25;
+    let t26: f64 = if 0.0 < x[29] { 1.0 } else { 0.0 };
+    let t27: f64 = if x[29] < 0.0 { 1.0 } else { 0.0 };
+    out[90] = t26 - t27;
+}
+/// Part 17 of [`unicycle_jac_g_c`] (its statements 119..126).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_jac_g_c_part_17(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+    let t4 = w[1];
+    let t6 = w[3];
+    let t28 = p[6] - x[4];
+    w[15] = t28;
+    let t29 = t6 * t28;
+    w[16] = t29;
+    let t30 = p[7] - x[5];
+    w[17] = t30;
+    let t31 = t29 + t4 * t30;
+    let t32: f64 = if t31 < 0.0 { 1.0 } else { 0.0 };
+    w[18] = t32;
+    let t33 = x[4] - p[6];
+    w[19] = t33;
+    let t34 = 0.5 / (t28 * t28 + t30 * t30).sqrt();
+    w[20] = t34;
+}
+/// Part 18 of [`unicycle_jac_g_c`] (its statements 126..133).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_jac_g_c_part_18(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+    let t4 = w[1];
+    let t5 = w[2];
+    let t6 = w[3];
+    let t28 = w[15];
+    let t30 = w[17];
+    let t32 = w[18];
+    let t33 = w[19];
+    let t34 = w[20];
+    let t35 = (t33 + t33) * t34;
+    let t36 = t4 * t28 - t6 * t30;
+    let t37: f64 = if 0.0 < t36 { 1.0 } else { 0.0 };
+    let t38: f64 = if t36 < 0.0 { 1.0 } else { 0.0 };
+    let t39 = t37 - t38;
+    w[1] = t39;
+    let t40 = t5 * t39;
+    out[91] = if t32 != 0.0 { t35 } else { t40 };
+}
+/// Part 19 of [`unicycle_jac_g_c`] (its statements 133..140).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_jac_g_c_part_19(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+    let t5 = w[2];
+    let t6 = w[3];
+    let t29 = w[16];
+    let t30 = w[17];
+    let t32 = w[18];
+    let t34 = w[20];
+    let t39 = w[1];
+    let t41 = x[5] - p[7];
+    let t42 = (t41 + t41) * t34;
+    let t43 = t6 * t39;
+    out[92] = if t32 != 0.0 { t42 } else { t43 };
+    let t44 = (t29 - t30 * t5) * t39;
+    out[93] = if t32 != 0.0 { 0.0 } else { t44 };
+    let t45 = if -1.0 > x[31] { -1.0 } else { x[31] };
+    w[1] = t45;
+}
+/// Part 20 of [`unicycle_jac_g_c`] (its statements 140..147).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_jac_g_c_part_20(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+    let t45 = w[1];
+    out[94] = if 1.0 < t45 { 1.0 } else { t45 };
+    let t46: f64 = if x[31] < -1.0 { 0.0 } else { 1.0 };
+    let t47 = if 1.0 < t45 { 0.0 } else { t46 };
+    out[95] = x[11] * t47;
+    let t48: f64 = if 0.0 < x[31] { 1.0 } else { 0.0 };
+    let t49: f64 = if x[31] < 0.0 { 1.0 } else { 0.0 };
+    out[96] = t48 - t49;
+}
+/// Part 21 of [`unicycle_jac_g_c`] (its statements 147..154).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_jac_g_c_part_21(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+    let t8 = w[4];
+    let t10 = w[6];
+    let t50 = p[6] - x[8];
+    w[1] = t50;
+    let t51 = t10 * t50;
+    w[2] = t51;
+    let t52 = p[7] - x[9];
+    w[3] = t52;
+    let t53 = t51 + t8 * t52;
+    let t54: f64 = if t53 < 0.0 { 1.0 } else { 0.0 };
+    w[15] = t54;
+    let t55 = x[8] - p[6];
+    w[16] = t55;
+    let t56 = 0.5 / (t50 * t50 + t52 * t52).sqrt();
+    w[17] = t56;
+}
+/// Part 22 of [`unicycle_jac_g_c`] (its statements 154..161).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_jac_g_c_part_22(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+    let t8 = w[4];
+    let t9 = w[5];
+    let t10 = w[6];
+    let t50 = w[1];
+    let t52 = w[3];
+    let t54 = w[15];
+    let t55 = w[16];
+    let t56 = w[17];
+    let t57 = (t55 + t55) * t56;
+    let t58 = t8 * t50 - t10 * t52;
+    let t59: f64 = if 0.0 < t58 { 1.0 } else { 0.0 };
+    let t60: f64 = if t58 < 0.0 { 1.0 } else { 0.0 };
+    let t61 = t59 - t60;
+    w[1] = t61;
+    let t62 = t9 * t61;
+    out[97] = if t54 != 0.0 { t57 } else { t62 };
+}
+/// Part 23 of [`unicycle_jac_g_c`] (its statements 161..168).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_jac_g_c_part_23(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+    let t9 = w[5];
+    let t10 = w[6];
+    let t51 = w[2];
+    let t52 = w[3];
+    let t54 = w[15];
+    let t56 = w[17];
+    let t61 = w[1];
+    let t63 = x[9] - p[7];
+    let t64 = (t63 + t63) * t56;
+    let t65 = t10 * t61;
+    out[98] = if t54 != 0.0 { t64 } else { t65 };
+    let t66 = (t51 - t52 * t9) * t61;
+    out[99] = if t54 != 0.0 { 0.0 } else { t66 };
+    let t67 = if -1.0 > x[33] { -1.0 } else { x[33] };
+    w[1] = t67;
+}
+/// Part 24 of [`unicycle_jac_g_c`] (its statements 168..175).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_jac_g_c_part_24(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+    let t67 = w[1];
+    out[100] = if 1.0 < t67 { 1.0 } else { t67 };
+    let t68: f64 = if x[33] < -1.0 { 0.0 } else { 1.0 };
+    let t69 = if 1.0 < t67 { 0.0 } else { t68 };
+    out[101] = x[15] * t69;
+    let t70: f64 = if 0.0 < x[33] { 1.0 } else { 0.0 };
+    let t71: f64 = if x[33] < 0.0 { 1.0 } else { 0.0 };
+    out[102] = t70 - t71;
+}
+/// Part 25 of [`unicycle_jac_g_c`] (its statements 175..182).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_jac_g_c_part_25(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+    let t12 = w[7];
+    let t14 = w[0];
+    let t72 = p[6] - x[12];
+    w[1] = t72;
+    let t73 = t14 * t72;
+    w[2] = t73;
+    let t74 = p[7] - x[13];
+    w[3] = t74;
+    let t75 = t73 + t12 * t74;
+    let t76: f64 = if t75 < 0.0 { 1.0 } else { 0.0 };
+    w[4] = t76;
+    let t77 = x[12] - p[6];
+    w[5] = t77;
+    let t78 = 0.5 / (t72 * t72 + t74 * t74).sqrt();
+    w[6] = t78;
+}
+/// Part 26 of [`unicycle_jac_g_c`] (its statements 182..189).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_jac_g_c_part_26(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+    let t12 = w[7];
+    let t13 = w[8];
+    let t14 = w[0];
+    let t72 = w[1];
+    let t74 = w[3];
+    let t76 = w[4];
+    let t77 = w[5];
+    let t78 = w[6];
+    let t79 = (t77 + t77) * t78;
+    let t80 = t12 * t72 - t14 * t74;
+    let t81: f64 = if 0.0 < t80 { 1.0 } else { 0.0 };
+    let t82: f64 = if t80 < 0.0 { 1.0 } else { 0.0 };
+    let t83 = t81 - t82;
+    w[1] = t83;
+    let t84 = t13 * t83;
+    out[103] = if t76 != 0.0 { t79 } else { t84 };
+}
+/// Part 27 of [`unicycle_jac_g_c`] (its statements 189..196).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_jac_g_c_part_27(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+    let t13 = w[8];
+    let t14 = w[0];
+    let t73 = w[2];
+    let t74 = w[3];
+    let t76 = w[4];
+    let t78 = w[6];
+    let t83 = w[1];
+    let t85 = x[13] - p[7];
+    let t86 = (t85 + t85) * t78;
+    let t87 = t14 * t83;
+    out[104] = if t76 != 0.0 { t86 } else { t87 };
+    let t88 = (t73 - t74 * t13) * t83;
+    out[105] = if t76 != 0.0 { 0.0 } else { t88 };
+    let t89 = if -1.0 > x[35] { -1.0 } else { x[35] };
+    w[0] = t89;
+}
+/// Part 28 of [`unicycle_jac_g_c`] (its statements 196..203).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_jac_g_c_part_28(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+    let t89 = w[0];
+    out[106] = if 1.0 < t89 { 1.0 } else { t89 };
+    let t90: f64 = if x[35] < -1.0 { 0.0 } else { 1.0 };
+    let t91 = if 1.0 < t89 { 0.0 } else { t90 };
+    out[107] = x[19] * t91;
+    let t92: f64 = if 0.0 < x[35] { 1.0 } else { 0.0 };
+    let t93: f64 = if x[35] < 0.0 { 1.0 } else { 0.0 };
+    out[108] = t92 - t93;
+}
+/// Part 29 of [`unicycle_jac_g_c`] (its statements 203..210).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_jac_g_c_part_29(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+    let t16 = w[10];
+    let t18 = w[9];
+    let t94 = p[6] - x[16];
+    w[0] = t94;
+    let t95 = t18 * t94;
+    w[1] = t95;
+    let t96 = p[7] - x[17];
+    w[2] = t96;
+    let t97 = t95 + t16 * t96;
+    let t98: f64 = if t97 < 0.0 { 1.0 } else { 0.0 };
+    w[3] = t98;
+    let t99 = x[16] - p[6];
+    w[4] = t99;
+    let t100 = 0.5 / (t94 * t94 + t96 * t96).sqrt();
+    w[5] = t100;
+}
+/// Part 30 of [`unicycle_jac_g_c`] (its statements 210..217).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_jac_g_c_part_30(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+    let t16 = w[10];
+    let t17 = w[11];
+    let t18 = w[9];
+    let t94 = w[0];
+    let t96 = w[2];
+    let t98 = w[3];
+    let t99 = w[4];
+    let t100 = w[5];
+    let t101 = (t99 + t99) * t100;
+    let t102 = t16 * t94 - t18 * t96;
+    let t103: f64 = if 0.0 < t102 { 1.0 } else { 0.0 };
+    let t104: f64 = if t102 < 0.0 { 1.0 } else { 0.0 };
+    let t105 = t103 - t104;
+    w[0] = t105;
+    let t106 = t17 * t105;
+    out[109] = if t98 != 0.0 { t101 } else { t106 };
+}
+/// Part 31 of [`unicycle_jac_g_c`] (its statements 217..224).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_jac_g_c_part_31(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+    let t17 = w[11];
+    let t18 = w[9];
+    let t95 = w[1];
+    let t96 = w[2];
+    let t98 = w[3];
+    let t100 = w[5];
+    let t105 = w[0];
+    let t107 = x[17] - p[7];
+    let t108 = (t107 + t107) * t100;
+    let t109 = t18 * t105;
+    out[110] = if t98 != 0.0 { t108 } else { t109 };
+    let t110 = (t95 - t96 * t17) * t105;
+    out[111] = if t98 != 0.0 { 0.0 } else { t110 };
+    let t111 = if -1.0 > x[37] { -1.0 } else { x[37] };
+    w[0] = t111;
+}
+/// Part 32 of [`unicycle_jac_g_c`] (its statements 224..231).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_jac_g_c_part_32(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+    let t111 = w[0];
+    out[112] = if 1.0 < t111 { 1.0 } else { t111 };
+    let t112: f64 = if x[37] < -1.0 { 0.0 } else { 1.0 };
+    let t113 = if 1.0 < t111 { 0.0 } else { t112 };
+    out[113] = x[23] * t113;
+    let t114: f64 = if 0.0 < x[37] { 1.0 } else { 0.0 };
+    let t115: f64 = if x[37] < 0.0 { 1.0 } else { 0.0 };
+    out[114] = t114 - t115;
+}
+/// Part 33 of [`unicycle_jac_g_c`] (its statements 231..238).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_jac_g_c_part_33(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+    let t20 = w[13];
+    let t22 = w[14];
+    let t116 = p[6] - x[20];
+    w[0] = t116;
+    let t117 = t22 * t116;
+    w[1] = t117;
+    let t118 = p[7] - x[21];
+    w[2] = t118;
+    let t119 = t117 + t20 * t118;
+    let t120: f64 = if t119 < 0.0 { 1.0 } else { 0.0 };
+    w[3] = t120;
+    let t121 = x[20] - p[6];
+    w[4] = t121;
+    let t122 = 0.5 / (t116 * t116 + t118 * t118).sqrt();
+    w[5] = t122;
+}
+/// Part 34 of [`unicycle_jac_g_c`] (its statements 238..245).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_jac_g_c_part_34(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+    let t20 = w[13];
+    let t21 = w[12];
+    let t22 = w[14];
+    let t116 = w[0];
+    let t118 = w[2];
+    let t120 = w[3];
+    let t121 = w[4];
+    let t122 = w[5];
+    let t123 = (t121 + t121) * t122;
+    let t124 = t20 * t116 - t22 * t118;
+    let t125: f64 = if 0.0 < t124 { 1.0 } else { 0.0 };
+    let t126: f64 = if t124 < 0.0 { 1.0 } else { 0.0 };
+    let t127 = t125 - t126;
+    w[0] = t127;
+    let t128 = t21 * t127;
+    out[115] = if t120 != 0.0 { t123 } else { t128 };
+}
+/// Part 35 of [`unicycle_jac_g_c`] (its statements 245..252).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_jac_g_c_part_35(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+    let t21 = w[12];
+    let t22 = w[14];
+    let t117 = w[1];
+    let t118 = w[2];
+    let t120 = w[3];
+    let t122 = w[5];
+    let t127 = w[0];
+    let t129 = x[21] - p[7];
+    let t130 = (t129 + t129) * t122;
+    let t131 = t22 * t127;
+    out[116] = if t120 != 0.0 { t130 } else { t131 };
+    let t132 = (t117 - t118 * t21) * t127;
+    out[117] = if t120 != 0.0 { 0.0 } else { t132 };
+    let t133 = if -1.0 > x[39] { -1.0 } else { x[39] };
+    w[0] = t133;
+}
+/// Part 36 of [`unicycle_jac_g_c`] (its statements 252..259).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_jac_g_c_part_36(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+    let t133 = w[0];
+    out[118] = if 1.0 < t133 { 1.0 } else { t133 };
+    let t134: f64 = if x[39] < -1.0 { 0.0 } else { 1.0 };
+    let t135 = if 1.0 < t133 { 0.0 } else { t134 };
+    out[119] = x[27] * t135;
+    let t136: f64 = if 0.0 < x[39] { 1.0 } else { 0.0 };
+    let t137: f64 = if x[39] < 0.0 { 1.0 } else { 0.0 };
+    out[120] = t136 - t137;
+}
+/// Part 37 of [`unicycle_jac_g_c`] (its statements 259..266).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_jac_g_c_part_37(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+    let t138 = p[6] - x[24];
+    w[0] = t138;
+    let t139 = x[26].cos();
+    w[1] = t139;
+    let t140 = t138 * t139;
+    w[2] = t140;
+    let t141 = p[7] - x[25];
+    w[3] = t141;
+    let t142 = x[26].sin();
+    w[4] = t142;
+    let t143 = t140 + t141 * t142;
+    let t144: f64 = if t143 < 0.0 { 1.0 } else { 0.0 };
+    w[5] = t144;
+}
+/// Part 38 of [`unicycle_jac_g_c`] (its statements 266..273).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_jac_g_c_part_38(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+    let t138 = w[0];
+    let t139 = w[1];
+    let t141 = w[3];
+    let t142 = w[4];
+    let t145 = x[24] - p[6];
+    let t146 = 0.5 / (t138 * t138 + t141 * t141).sqrt();
+    w[0] = t146;
+    let t147 = (t145 + t145) * t146;
+    w[4] = t147;
+    let t148 = -t142;
+    w[6] = t148;
+    let t149 = t138 * t142 - t141 * t139;
+    let t150: f64 = if 0.0 < t149 { 1.0 } else { 0.0 };
+    w[7] = t150;
+    let t151: f64 = if t149 < 0.0 { 1.0 } else { 0.0 };
+    w[8] = t151;
+}
+/// Part 39 of [`unicycle_jac_g_c`] (its statements 273..280).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_jac_g_c_part_39(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+    let t139 = w[1];
+    let t144 = w[5];
+    let t146 = w[0];
+    let t147 = w[4];
+    let t148 = w[6];
+    let t150 = w[7];
+    let t151 = w[8];
+    let t152 = t150 - t151;
+    w[0] = t152;
+    let t153 = t148 * t152;
+    out[121] = if t144 != 0.0 { t147 } else { t153 };
+    let t154 = x[25] - p[7];
+    let t155 = (t154 + t154) * t146;
+    let t156 = t139 * t152;
+    out[122] = if t144 != 0.0 { t155 } else { t156 };
+}
+/// Part 40 of [`unicycle_jac_g_c`] (its statements 280..282).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_jac_g_c_part_40(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+    let t140 = w[2];
+    let t141 = w[3];
+    let t144 = w[5];
+    let t148 = w[6];
+    let t152 = w[0];
+    let t157 = (t140 - t141 * t148) * t152;
+    out[123] = if t144 != 0.0 { 0.0 } else { t157 };
 }
 /// `unicycle_hess_l_c`: `x: [f64; 40]`, `p: [f64; 57]` -> `out: [f64; 61]` (506 DAG nodes).
 #[allow(
@@ -4671,689 +5328,1061 @@ pub fn unicycle_hess_l_c(x: &[f64], p: &[f64], out: &mut [f64]) {
         "unicycle_hess_l_c: wrong slice lengths"
     );
     let mut w = [0.0f64; 12];
-    part_0(x, p, &mut w, out);
-    part_1(x, p, &mut w, out);
-    part_2(x, p, &mut w, out);
-    part_3(x, p, &mut w, out);
-    part_4(x, p, &mut w, out);
-    part_5(x, p, &mut w, out);
-    part_6(x, p, &mut w, out);
-    part_7(x, p, &mut w, out);
-    part_8(x, p, &mut w, out);
-    part_9(x, p, &mut w, out);
-    part_10(x, p, &mut w, out);
-    part_11(x, p, &mut w, out);
-    part_12(x, p, &mut w, out);
-    part_13(x, p, &mut w, out);
-    part_14(x, p, &mut w, out);
-    part_15(x, p, &mut w, out);
-    part_16(x, p, &mut w, out);
-    part_17(x, p, &mut w, out);
-    part_18(x, p, &mut w, out);
-    part_19(x, p, &mut w, out);
-    part_20(x, p, &mut w, out);
-    part_21(x, p, &mut w, out);
-    part_22(x, p, &mut w, out);
-    part_23(x, p, &mut w, out);
-    part_24(x, p, &mut w, out);
-    part_25(x, p, &mut w, out);
-    part_26(x, p, &mut w, out);
-    part_27(x, p, &mut w, out);
-    part_28(x, p, &mut w, out);
-    part_29(x, p, &mut w, out);
-    part_30(x, p, &mut w, out);
-    part_31(x, p, &mut w, out);
-    part_32(x, p, &mut w, out);
-    part_33(x, p, &mut w, out);
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_0(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
-        let t0 = x[3] * 0.25;
-        let t1 = -p[16];
-        let t2 = x[2].sin();
-        let t3 = x[2].cos();
-        out[0] = t0 * t1 * -t2 + t0 * -p[15] * -t3;
-        out[1] = 0.25 * (t3 * t1 + t2 * p[15]);
-        let t4 = p[8] * p[10];
-        w[0] = t4;
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_1(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
-        let t4 = w[0];
-        let t5 = t4 + t4;
-        w[0] = t5;
-        let t6 = p[6] - x[4];
-        w[1] = t6;
-        let t7 = x[6].cos();
-        w[2] = t7;
-        let t8 = x[6].sin();
-        w[3] = t8;
-        let t9 = p[7] - x[5];
-        w[4] = t9;
-        let t10 = t7 * t6 + t8 * t9;
-        let t11: f64 = if t10 < 0.0 { 1.0 } else { 0.0 };
-        w[5] = t11;
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_2(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
-        let t6 = w[1];
-        let t9 = w[4];
-        let t11 = w[5];
-        let t12 = if t11 != 0.0 { p[41] } else { 0.0 };
-        w[6] = t12;
-        let t13 = (t6 * t6 + t9 * t9).sqrt();
-        let t14 = 0.5 / t13;
-        w[7] = t14;
-        let t15 = x[4] - p[6];
-        let t16 = -(t14 / t13);
-        w[8] = t16;
-        let t17 = t12 * (t14 * (t15 + t15) * t16);
-        w[9] = t17;
-        let t18 = t12 * t14;
-        w[10] = t18;
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_3(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
-        let t5 = w[0];
-        let t6 = w[1];
-        let t7 = w[2];
-        let t8 = w[3];
-        let t9 = w[4];
-        let t11 = w[5];
-        let t17 = w[9];
-        let t18 = w[10];
-        let t19 = t6 * t17 - t18;
-        out[2] = t5 - (t19 + t19);
-        let t20 = t9 * t17;
-        out[3] = -(t20 + t20);
-        let t21 = if t11 != 0.0 { 0.0 } else { p[41] };
-        w[5] = t21;
-        let t22 = t8 * t6 - t7 * t9;
-        w[9] = t22;
-        let t23: f64 = if 0.0 < t22 { 1.0 } else { 0.0 };
-        w[11] = t23;
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_4(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
-        let t5 = w[0];
-        let t7 = w[2];
-        let t9 = w[4];
-        let t12 = w[6];
-        let t14 = w[7];
-        let t16 = w[8];
-        let t18 = w[10];
-        let t21 = w[5];
-        let t22 = w[9];
-        let t23 = w[11];
-        let t24: f64 = if t22 < 0.0 { 1.0 } else { 0.0 };
-        let t25 = t21 * (t23 - t24);
-        w[5] = t25;
-        let t26 = -t25;
-        w[6] = t26;
-        out[4] = t7 * t26;
-        let t27 = x[5] - p[7];
-        let t28 = t9 * (t12 * (t14 * (t27 + t27) * t16)) - t18;
-        out[5] = t5 - (t28 + t28);
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_5(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
-        let t6 = w[1];
-        let t7 = w[2];
-        let t8 = w[3];
-        let t9 = w[4];
-        let t25 = w[5];
-        let t26 = w[6];
-        let t29 = -t8;
-        out[6] = t25 * t29;
-        let t30 = x[7] * 0.25;
-        let t31 = -p[20];
-        out[7] = (t6 * t25 + t30 * t31) * t29 + (t9 * t26 + t30 * -p[19]) * -t7;
-        out[8] = 0.25 * (t7 * t31 + t8 * p[19]);
-        let t32 = if -1.0 > x[29] { -1.0 } else { x[29] };
-        w[1] = t32;
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_6(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
-        let t32 = w[1];
-        let t33 = if 1.0 < t32 { 0.0 } else { p[39] };
-        out[9] = if x[29] < -1.0 { 0.0 } else { t33 };
-        let t34 = p[6] - x[8];
-        w[1] = t34;
-        let t35 = x[10].cos();
-        w[2] = t35;
-        let t36 = x[10].sin();
-        w[3] = t36;
-        let t37 = p[7] - x[9];
-        w[4] = t37;
-        let t38 = t35 * t34 + t36 * t37;
-        w[5] = t38;
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_7(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
-        let t34 = w[1];
-        let t37 = w[4];
-        let t38 = w[5];
-        let t39: f64 = if t38 < 0.0 { 1.0 } else { 0.0 };
-        w[5] = t39;
-        let t40 = if t39 != 0.0 { p[44] } else { 0.0 };
-        w[6] = t40;
-        let t41 = (t34 * t34 + t37 * t37).sqrt();
-        let t42 = 0.5 / t41;
-        w[7] = t42;
-        let t43 = x[8] - p[6];
-        let t44 = -(t42 / t41);
-        w[8] = t44;
-        let t45 = t40 * (t42 * (t43 + t43) * t44);
-        w[9] = t45;
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_8(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
-        let t5 = w[0];
-        let t34 = w[1];
-        let t35 = w[2];
-        let t36 = w[3];
-        let t37 = w[4];
-        let t39 = w[5];
-        let t40 = w[6];
-        let t42 = w[7];
-        let t45 = w[9];
-        let t46 = t40 * t42;
-        w[5] = t46;
-        let t47 = t34 * t45 - t46;
-        out[10] = t5 - (t47 + t47);
-        let t48 = t37 * t45;
-        out[11] = -(t48 + t48);
-        let t49 = if t39 != 0.0 { 0.0 } else { p[44] };
-        w[9] = t49;
-        let t50 = t36 * t34 - t35 * t37;
-        w[10] = t50;
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_9(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
-        let t35 = w[2];
-        let t37 = w[4];
-        let t40 = w[6];
-        let t42 = w[7];
-        let t44 = w[8];
-        let t46 = w[5];
-        let t49 = w[9];
-        let t50 = w[10];
-        let t51: f64 = if 0.0 < t50 { 1.0 } else { 0.0 };
-        let t52: f64 = if t50 < 0.0 { 1.0 } else { 0.0 };
-        let t53 = t49 * (t51 - t52);
-        w[5] = t53;
-        let t54 = -t53;
-        w[6] = t54;
-        out[12] = t35 * t54;
-        let t55 = x[9] - p[7];
-        let t56 = t37 * (t40 * (t42 * (t55 + t55) * t44)) - t46;
-        w[7] = t56;
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_10(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
-        let t5 = w[0];
-        let t34 = w[1];
-        let t35 = w[2];
-        let t36 = w[3];
-        let t37 = w[4];
-        let t53 = w[5];
-        let t54 = w[6];
-        let t56 = w[7];
-        out[13] = t5 - (t56 + t56);
-        let t57 = -t36;
-        out[14] = t53 * t57;
-        let t58 = x[11] * 0.25;
-        let t59 = -p[24];
-        out[15] = (t34 * t53 + t58 * t59) * t57 + (t37 * t54 + t58 * -p[23]) * -t35;
-        out[16] = 0.25 * (t35 * t59 + t36 * p[23]);
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_11(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
-        let t60 = if -1.0 > x[31] { -1.0 } else { x[31] };
-        let t61 = if 1.0 < t60 { 0.0 } else { p[42] };
-        out[17] = if x[31] < -1.0 { 0.0 } else { t61 };
-        let t62 = p[6] - x[12];
-        w[1] = t62;
-        let t63 = x[14].cos();
-        w[2] = t63;
-        let t64 = x[14].sin();
-        w[3] = t64;
-        let t65 = p[7] - x[13];
-        w[4] = t65;
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_12(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
-        let t62 = w[1];
-        let t63 = w[2];
-        let t64 = w[3];
-        let t65 = w[4];
-        let t66 = t63 * t62 + t64 * t65;
-        let t67: f64 = if t66 < 0.0 { 1.0 } else { 0.0 };
-        w[5] = t67;
-        let t68 = if t67 != 0.0 { p[47] } else { 0.0 };
-        w[6] = t68;
-        let t69 = (t62 * t62 + t65 * t65).sqrt();
-        let t70 = 0.5 / t69;
-        w[7] = t70;
-        let t71 = x[12] - p[6];
-        w[8] = t71;
-        let t72 = -(t70 / t69);
-        w[9] = t72;
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_13(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
-        let t5 = w[0];
-        let t62 = w[1];
-        let t65 = w[4];
-        let t67 = w[5];
-        let t68 = w[6];
-        let t70 = w[7];
-        let t71 = w[8];
-        let t72 = w[9];
-        let t73 = t68 * (t70 * (t71 + t71) * t72);
-        let t74 = t68 * t70;
-        w[5] = t74;
-        let t75 = t62 * t73 - t74;
-        out[18] = t5 - (t75 + t75);
-        let t76 = t65 * t73;
-        out[19] = -(t76 + t76);
-        let t77 = if t67 != 0.0 { 0.0 } else { p[47] };
-        w[8] = t77;
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_14(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
-        let t62 = w[1];
-        let t63 = w[2];
-        let t64 = w[3];
-        let t65 = w[4];
-        let t77 = w[8];
-        let t78 = t64 * t62 - t63 * t65;
-        let t79: f64 = if 0.0 < t78 { 1.0 } else { 0.0 };
-        let t80: f64 = if t78 < 0.0 { 1.0 } else { 0.0 };
-        let t81 = t77 * (t79 - t80);
-        w[8] = t81;
-        let t82 = -t81;
-        w[10] = t82;
-        out[20] = t63 * t82;
-        let t83 = x[13] - p[7];
-        w[11] = t83;
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_15(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
-        let t5 = w[0];
-        let t62 = w[1];
-        let t63 = w[2];
-        let t64 = w[3];
-        let t65 = w[4];
-        let t68 = w[6];
-        let t70 = w[7];
-        let t72 = w[9];
-        let t74 = w[5];
-        let t81 = w[8];
-        let t82 = w[10];
-        let t83 = w[11];
-        let t84 = t65 * (t68 * (t70 * (t83 + t83) * t72)) - t74;
-        out[21] = t5 - (t84 + t84);
-        let t85 = -t64;
-        out[22] = t81 * t85;
-        let t86 = x[15] * 0.25;
-        let t87 = -p[28];
-        w[1] = t87;
-        out[23] = (t62 * t81 + t86 * t87) * t85 + (t65 * t82 + t86 * -p[27]) * -t63;
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_16(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
-        let t63 = w[2];
-        let t64 = w[3];
-        let t87 = w[1];
-        out[24] = 0.25 * (t63 * t87 + t64 * p[27]);
-        let t88 = if -1.0 > x[33] { -1.0 } else { x[33] };
-        let t89 = if 1.0 < t88 { 0.0 } else { p[45] };
-        out[25] = if x[33] < -1.0 { 0.0 } else { t89 };
-        let t90 = p[6] - x[16];
-        w[1] = t90;
-        let t91 = x[18].cos();
-        w[2] = t91;
-        let t92 = x[18].sin();
-        w[3] = t92;
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_17(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
-        let t90 = w[1];
-        let t91 = w[2];
-        let t92 = w[3];
-        let t93 = p[7] - x[17];
-        w[4] = t93;
-        let t94 = t91 * t90 + t92 * t93;
-        let t95: f64 = if t94 < 0.0 { 1.0 } else { 0.0 };
-        w[5] = t95;
-        let t96 = if t95 != 0.0 { p[50] } else { 0.0 };
-        w[6] = t96;
-        let t97 = (t90 * t90 + t93 * t93).sqrt();
-        w[7] = t97;
-        let t98 = 0.5 / t97;
-        w[8] = t98;
-        let t99 = x[16] - p[6];
-        w[9] = t99;
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_18(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
-        let t5 = w[0];
-        let t90 = w[1];
-        let t93 = w[4];
-        let t96 = w[6];
-        let t97 = w[7];
-        let t98 = w[8];
-        let t99 = w[9];
-        let t100 = -(t98 / t97);
-        w[7] = t100;
-        let t101 = t96 * (t98 * (t99 + t99) * t100);
-        let t102 = t96 * t98;
-        w[9] = t102;
-        let t103 = t90 * t101 - t102;
-        out[26] = t5 - (t103 + t103);
-        let t104 = t93 * t101;
-        out[27] = -(t104 + t104);
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_19(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
-        let t90 = w[1];
-        let t91 = w[2];
-        let t92 = w[3];
-        let t93 = w[4];
-        let t95 = w[5];
-        let t105 = if t95 != 0.0 { 0.0 } else { p[50] };
-        let t106 = t92 * t90 - t91 * t93;
-        let t107: f64 = if 0.0 < t106 { 1.0 } else { 0.0 };
-        let t108: f64 = if t106 < 0.0 { 1.0 } else { 0.0 };
-        let t109 = t105 * (t107 - t108);
-        w[5] = t109;
-        let t110 = -t109;
-        w[10] = t110;
-        out[28] = t91 * t110;
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_20(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
-        let t5 = w[0];
-        let t92 = w[3];
-        let t93 = w[4];
-        let t96 = w[6];
-        let t98 = w[8];
-        let t100 = w[7];
-        let t102 = w[9];
-        let t109 = w[5];
-        let t111 = x[17] - p[7];
-        let t112 = t93 * (t96 * (t98 * (t111 + t111) * t100)) - t102;
-        out[29] = t5 - (t112 + t112);
-        let t113 = -t92;
-        w[6] = t113;
-        out[30] = t109 * t113;
-        let t114 = x[19] * 0.25;
-        w[7] = t114;
-        let t115 = -p[32];
-        w[8] = t115;
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_21(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
-        let t90 = w[1];
-        let t91 = w[2];
-        let t92 = w[3];
-        let t93 = w[4];
-        let t109 = w[5];
-        let t110 = w[10];
-        let t113 = w[6];
-        let t114 = w[7];
-        let t115 = w[8];
-        out[31] = (t90 * t109 + t114 * t115) * t113
-            + (t93 * t110 + t114 * -p[31]) * -t91;
-        out[32] = 0.25 * (t91 * t115 + t92 * p[31]);
-        let t116 = if -1.0 > x[35] { -1.0 } else { x[35] };
-        let t117 = if 1.0 < t116 { 0.0 } else { p[48] };
-        out[33] = if x[35] < -1.0 { 0.0 } else { t117 };
-        let t118 = p[6] - x[20];
-        w[1] = t118;
-        let t119 = x[22].cos();
-        w[2] = t119;
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_22(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
-        let t118 = w[1];
-        let t119 = w[2];
-        let t120 = x[22].sin();
-        w[3] = t120;
-        let t121 = p[7] - x[21];
-        w[4] = t121;
-        let t122 = t119 * t118 + t120 * t121;
-        let t123: f64 = if t122 < 0.0 { 1.0 } else { 0.0 };
-        w[5] = t123;
-        let t124 = if t123 != 0.0 { p[53] } else { 0.0 };
-        w[6] = t124;
-        let t125 = (t118 * t118 + t121 * t121).sqrt();
-        w[7] = t125;
-        let t126 = 0.5 / t125;
-        w[8] = t126;
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_23(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
-        let t5 = w[0];
-        let t118 = w[1];
-        let t121 = w[4];
-        let t124 = w[6];
-        let t125 = w[7];
-        let t126 = w[8];
-        let t127 = x[20] - p[6];
-        let t128 = -(t126 / t125);
-        w[7] = t128;
-        let t129 = t124 * (t126 * (t127 + t127) * t128);
-        let t130 = t124 * t126;
-        w[9] = t130;
-        let t131 = t118 * t129 - t130;
-        out[34] = t5 - (t131 + t131);
-        let t132 = t121 * t129;
-        w[10] = t132;
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_24(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
-        let t118 = w[1];
-        let t119 = w[2];
-        let t120 = w[3];
-        let t121 = w[4];
-        let t123 = w[5];
-        let t132 = w[10];
-        out[35] = -(t132 + t132);
-        let t133 = if t123 != 0.0 { 0.0 } else { p[53] };
-        let t134 = t120 * t118 - t119 * t121;
-        let t135: f64 = if 0.0 < t134 { 1.0 } else { 0.0 };
-        let t136: f64 = if t134 < 0.0 { 1.0 } else { 0.0 };
-        let t137 = t133 * (t135 - t136);
-        w[5] = t137;
-        let t138 = -t137;
-        w[10] = t138;
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_25(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
-        let t5 = w[0];
-        let t119 = w[2];
-        let t120 = w[3];
-        let t121 = w[4];
-        let t124 = w[6];
-        let t126 = w[8];
-        let t128 = w[7];
-        let t130 = w[9];
-        let t137 = w[5];
-        let t138 = w[10];
-        out[36] = t119 * t138;
-        let t139 = x[21] - p[7];
-        let t140 = t121 * (t124 * (t126 * (t139 + t139) * t128)) - t130;
-        out[37] = t5 - (t140 + t140);
-        let t141 = -t120;
-        w[6] = t141;
-        out[38] = t137 * t141;
-        let t142 = x[23] * 0.25;
-        w[7] = t142;
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_26(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
-        let t118 = w[1];
-        let t119 = w[2];
-        let t120 = w[3];
-        let t121 = w[4];
-        let t137 = w[5];
-        let t138 = w[10];
-        let t141 = w[6];
-        let t142 = w[7];
-        let t143 = -p[36];
-        out[39] = (t118 * t137 + t142 * t143) * t141
-            + (t121 * t138 + t142 * -p[35]) * -t119;
-        out[40] = 0.25 * (t119 * t143 + t120 * p[35]);
-        let t144 = if -1.0 > x[37] { -1.0 } else { x[37] };
-        let t145 = if 1.0 < t144 { 0.0 } else { p[51] };
-        out[41] = if x[37] < -1.0 { 0.0 } else { t145 };
-        let t146 = p[6] - x[24];
-        w[1] = t146;
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_27(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
-        let t146 = w[1];
-        let t147 = x[26].cos();
-        w[2] = t147;
-        let t148 = p[7] - x[25];
-        w[3] = t148;
-        let t149 = x[26].sin();
-        w[4] = t149;
-        let t150 = t146 * t147 + t148 * t149;
-        let t151: f64 = if t150 < 0.0 { 1.0 } else { 0.0 };
-        w[5] = t151;
-        let t152 = if t151 != 0.0 { p[56] } else { 0.0 };
-        w[6] = t152;
-        let t153 = (t146 * t146 + t148 * t148).sqrt();
-        w[7] = t153;
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_28(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
-        let t5 = w[0];
-        let t146 = w[1];
-        let t152 = w[6];
-        let t153 = w[7];
-        let t154 = 0.5 / t153;
-        w[7] = t154;
-        let t155 = x[24] - p[6];
-        let t156 = -(t154 / t153);
-        w[8] = t156;
-        let t157 = t152 * (t154 * (t155 + t155) * t156);
-        w[9] = t157;
-        let t158 = t152 * t154;
-        w[10] = t158;
-        let t159 = t146 * t157 - t158;
-        out[42] = t5 - (t159 + t159);
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_29(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
-        let t146 = w[1];
-        let t147 = w[2];
-        let t148 = w[3];
-        let t149 = w[4];
-        let t151 = w[5];
-        let t157 = w[9];
-        let t160 = t148 * t157;
-        out[43] = -(t160 + t160);
-        let t161 = if t151 != 0.0 { 0.0 } else { p[56] };
-        let t162 = t146 * t149 - t148 * t147;
-        let t163: f64 = if 0.0 < t162 { 1.0 } else { 0.0 };
-        let t164: f64 = if t162 < 0.0 { 1.0 } else { 0.0 };
-        let t165 = t161 * (t163 - t164);
-        w[5] = t165;
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_30(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
-        let t5 = w[0];
-        let t147 = w[2];
-        let t148 = w[3];
-        let t149 = w[4];
-        let t152 = w[6];
-        let t154 = w[7];
-        let t156 = w[8];
-        let t158 = w[10];
-        let t165 = w[5];
-        let t166 = -t165;
-        w[0] = t166;
-        out[44] = t147 * t166;
-        let t167 = x[25] - p[7];
-        let t168 = t148 * (t152 * (t154 * (t167 + t167) * t156)) - t158;
-        out[45] = t5 - (t168 + t168);
-        let t169 = -t149;
-        w[4] = t169;
-        out[46] = t165 * t169;
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_31(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
-        let t146 = w[1];
-        let t147 = w[2];
-        let t148 = w[3];
-        let t165 = w[5];
-        let t166 = w[0];
-        let t169 = w[4];
-        out[47] = t146 * t165 * t169 + t148 * t166 * -t147;
-        let t170 = if -1.0 > x[39] { -1.0 } else { x[39] };
-        let t171 = if 1.0 < t170 { 0.0 } else { p[54] };
-        out[48] = if x[39] < -1.0 { 0.0 } else { t171 };
-        let t172 = p[9] * p[10];
-        let t173 = t172 + t172;
-        w[0] = t173;
-        out[49] = t173;
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_32(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
-        let t173 = w[0];
-        out[50] = t173;
-        out[51] = t173;
-        out[52] = t173;
-        out[53] = t173;
-        out[54] = t173;
-        out[55] = t173;
-        out[56] = t173;
-    }
-    #[inline(never)]
-    #[allow(unused_variables, clippy::too_many_lines)]
-    fn part_33(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
-        let t173 = w[0];
-        out[57] = t173;
-        out[58] = t173;
-        out[59] = t173;
-        out[60] = t173;
-    }
+    unicycle_hess_l_c_part_0(x, p, &mut w, out);
+    unicycle_hess_l_c_part_1(x, p, &mut w, out);
+    unicycle_hess_l_c_part_2(x, p, &mut w, out);
+    unicycle_hess_l_c_part_3(x, p, &mut w, out);
+    unicycle_hess_l_c_part_4(x, p, &mut w, out);
+    unicycle_hess_l_c_part_5(x, p, &mut w, out);
+    unicycle_hess_l_c_part_6(x, p, &mut w, out);
+    unicycle_hess_l_c_part_7(x, p, &mut w, out);
+    unicycle_hess_l_c_part_8(x, p, &mut w, out);
+    unicycle_hess_l_c_part_9(x, p, &mut w, out);
+    unicycle_hess_l_c_part_10(x, p, &mut w, out);
+    unicycle_hess_l_c_part_11(x, p, &mut w, out);
+    unicycle_hess_l_c_part_12(x, p, &mut w, out);
+    unicycle_hess_l_c_part_13(x, p, &mut w, out);
+    unicycle_hess_l_c_part_14(x, p, &mut w, out);
+    unicycle_hess_l_c_part_15(x, p, &mut w, out);
+    unicycle_hess_l_c_part_16(x, p, &mut w, out);
+    unicycle_hess_l_c_part_17(x, p, &mut w, out);
+    unicycle_hess_l_c_part_18(x, p, &mut w, out);
+    unicycle_hess_l_c_part_19(x, p, &mut w, out);
+    unicycle_hess_l_c_part_20(x, p, &mut w, out);
+    unicycle_hess_l_c_part_21(x, p, &mut w, out);
+    unicycle_hess_l_c_part_22(x, p, &mut w, out);
+    unicycle_hess_l_c_part_23(x, p, &mut w, out);
+    unicycle_hess_l_c_part_24(x, p, &mut w, out);
+    unicycle_hess_l_c_part_25(x, p, &mut w, out);
+    unicycle_hess_l_c_part_26(x, p, &mut w, out);
+    unicycle_hess_l_c_part_27(x, p, &mut w, out);
+    unicycle_hess_l_c_part_28(x, p, &mut w, out);
+    unicycle_hess_l_c_part_29(x, p, &mut w, out);
+    unicycle_hess_l_c_part_30(x, p, &mut w, out);
+    unicycle_hess_l_c_part_31(x, p, &mut w, out);
+    unicycle_hess_l_c_part_32(x, p, &mut w, out);
+    unicycle_hess_l_c_part_33(x, p, &mut w, out);
+}
+/// Part 0 of [`unicycle_hess_l_c`] (its statements 0..7).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_hess_l_c_part_0(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+    let t0 = x[3] * 0.25;
+    let t1 = -p[16];
+    let t2 = x[2].sin();
+    let t3 = x[2].cos();
+    out[0] = t0 * t1 * -t2 + t0 * -p[15] * -t3;
+    out[1] = 0.25 * (t3 * t1 + t2 * p[15]);
+    let t4 = p[8] * p[10];
+    w[0] = t4;
+}
+/// Part 1 of [`unicycle_hess_l_c`] (its statements 7..14).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_hess_l_c_part_1(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+    let t4 = w[0];
+    let t5 = t4 + t4;
+    w[0] = t5;
+    let t6 = p[6] - x[4];
+    w[1] = t6;
+    let t7 = x[6].cos();
+    w[2] = t7;
+    let t8 = x[6].sin();
+    w[3] = t8;
+    let t9 = p[7] - x[5];
+    w[4] = t9;
+    let t10 = t7 * t6 + t8 * t9;
+    let t11: f64 = if t10 < 0.0 { 1.0 } else { 0.0 };
+    w[5] = t11;
+}
+/// Part 2 of [`unicycle_hess_l_c`] (its statements 14..21).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_hess_l_c_part_2(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+    let t6 = w[1];
+    let t9 = w[4];
+    let t11 = w[5];
+    let t12 = if t11 != 0.0 { p[41] } else { 0.0 };
+    w[6] = t12;
+    let t13 = (t6 * t6 + t9 * t9).sqrt();
+    let t14 = 0.5 / t13;
+    w[7] = t14;
+    let t15 = x[4] - p[6];
+    let t16 = -(t14 / t13);
+    w[8] = t16;
+    let t17 = t12 * (t14 * (t15 + t15) * t16);
+    w[9] = t17;
+    let t18 = t12 * t14;
+    w[10] = t18;
+}
+/// Part 3 of [`unicycle_hess_l_c`] (its statements 21..28).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_hess_l_c_part_3(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+    let t5 = w[0];
+    let t6 = w[1];
+    let t7 = w[2];
+    let t8 = w[3];
+    let t9 = w[4];
+    let t11 = w[5];
+    let t17 = w[9];
+    let t18 = w[10];
+    let t19 = t6 * t17 - t18;
+    out[2] = t5 - (t19 + t19);
+    let t20 = t9 * t17;
+    out[3] = -(t20 + t20);
+    let t21 = if t11 != 0.0 { 0.0 } else { p[41] };
+    w[5] = t21;
+    let t22 = t8 * t6 - t7 * t9;
+    w[9] = t22;
+    let t23: f64 = if 0.0 < t22 { 1.0 } else { 0.0 };
+    w[11] = t23;
+}
+/// Part 4 of [`unicycle_hess_l_c`] (its statements 28..35).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_hess_l_c_part_4(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+    let t5 = w[0];
+    let t7 = w[2];
+    let t9 = w[4];
+    let t12 = w[6];
+    let t14 = w[7];
+    let t16 = w[8];
+    let t18 = w[10];
+    let t21 = w[5];
+    let t22 = w[9];
+    let t23 = w[11];
+    let t24: f64 = if t22 < 0.0 { 1.0 } else { 0.0 };
+    let t25 = t21 * (t23 - t24);
+    w[5] = t25;
+    let t26 = -t25;
+    w[6] = t26;
+    out[4] = t7 * t26;
+    let t27 = x[5] - p[7];
+    let t28 = t9 * (t12 * (t14 * (t27 + t27) * t16)) - t18;
+    out[5] = t5 - (t28 + t28);
+}
+/// Part 5 of [`unicycle_hess_l_c`] (its statements 35..42).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_hess_l_c_part_5(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+    let t6 = w[1];
+    let t7 = w[2];
+    let t8 = w[3];
+    let t9 = w[4];
+    let t25 = w[5];
+    let t26 = w[6];
+    let t29 = -t8;
+    out[6] = t25 * t29;
+    let t30 = x[7] * 0.25;
+    let t31 = -p[20];
+    out[7] = (t6 * t25 + t30 * t31) * t29 + (t9 * t26 + t30 * -p[19]) * -t7;
+    out[8] = 0.25 * (t7 * t31 + t8 * p[19]);
+    let t32 = if -1.0 > x[29] { -1.0 } else { x[29] };
+    w[1] = t32;
+}
+/// Part 6 of [`unicycle_hess_l_c`] (its statements 42..49).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_hess_l_c_part_6(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+    let t32 = w[1];
+    let t33 = if 1.0 < t32 { 0.0 } else { p[39] };
+    out[9] = if x[29] < -1.0 { 0.0 } else { t33 };
+    let t34 = p[6] - x[8];
+    w[1] = t34;
+    let t35 = x[10].cos();
+    w[2] = t35;
+    let t36 = x[10].sin();
+    w[3] = t36;
+    let t37 = p[7] - x[9];
+    w[4] = t37;
+    let t38 = t35 * t34 + t36 * t37;
+    w[5] = t38;
+}
+/// Part 7 of [`unicycle_hess_l_c`] (its statements 49..56).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_hess_l_c_part_7(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+    let t34 = w[1];
+    let t37 = w[4];
+    let t38 = w[5];
+    let t39: f64 = if t38 < 0.0 { 1.0 } else { 0.0 };
+    w[5] = t39;
+    let t40 = if t39 != 0.0 { p[44] } else { 0.0 };
+    w[6] = t40;
+    let t41 = (t34 * t34 + t37 * t37).sqrt();
+    let t42 = 0.5 / t41;
+    w[7] = t42;
+    let t43 = x[8] - p[6];
+    let t44 = -(t42 / t41);
+    w[8] = t44;
+    let t45 = t40 * (t42 * (t43 + t43) * t44);
+    w[9] = t45;
+}
+/// Part 8 of [`unicycle_hess_l_c`] (its statements 56..63).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_hess_l_c_part_8(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+    let t5 = w[0];
+    let t34 = w[1];
+    let t35 = w[2];
+    let t36 = w[3];
+    let t37 = w[4];
+    let t39 = w[5];
+    let t40 = w[6];
+    let t42 = w[7];
+    let t45 = w[9];
+    let t46 = t40 * t42;
+    w[5] = t46;
+    let t47 = t34 * t45 - t46;
+    out[10] = t5 - (t47 + t47);
+    let t48 = t37 * t45;
+    out[11] = -(t48 + t48);
+    let t49 = if t39 != 0.0 { 0.0 } else { p[44] };
+    w[9] = t49;
+    let t50 = t36 * t34 - t35 * t37;
+    w[10] = t50;
+}
+/// Part 9 of [`unicycle_hess_l_c`] (its statements 63..70).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_hess_l_c_part_9(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+    let t35 = w[2];
+    let t37 = w[4];
+    let t40 = w[6];
+    let t42 = w[7];
+    let t44 = w[8];
+    let t46 = w[5];
+    let t49 = w[9];
+    let t50 = w[10];
+    let t51: f64 = if 0.0 < t50 { 1.0 } else { 0.0 };
+    let t52: f64 = if t50 < 0.0 { 1.0 } else { 0.0 };
+    let t53 = t49 * (t51 - t52);
+    w[5] = t53;
+    let t54 = -t53;
+    w[6] = t54;
+    out[12] = t35 * t54;
+    let t55 = x[9] - p[7];
+    let t56 = t37 * (t40 * (t42 * (t55 + t55) * t44)) - t46;
+    w[7] = t56;
+}
+/// Part 10 of [`unicycle_hess_l_c`] (its statements 70..77).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_hess_l_c_part_10(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+    let t5 = w[0];
+    let t34 = w[1];
+    let t35 = w[2];
+    let t36 = w[3];
+    let t37 = w[4];
+    let t53 = w[5];
+    let t54 = w[6];
+    let t56 = w[7];
+    out[13] = t5 - (t56 + t56);
+    let t57 = -t36;
+    out[14] = t53 * t57;
+    let t58 = x[11] * 0.25;
+    let t59 = -p[24];
+    out[15] = (t34 * t53 + t58 * t59) * t57 + (t37 * t54 + t58 * -p[23]) * -t35;
+    out[16] = 0.25 * (t35 * t59 + t36 * p[23]);
+}
+/// Part 11 of [`unicycle_hess_l_c`] (its statements 77..84).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_hess_l_c_part_11(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+    let t60 = if -1.0 > x[31] { -1.0 } else { x[31] };
+    let t61 = if 1.0 < t60 { 0.0 } else { p[42] };
+    out[17] = if x[31] < -1.0 { 0.0 } else { t61 };
+    let t62 = p[6] - x[12];
+    w[1] = t62;
+    let t63 = x[14].cos();
+    w[2] = t63;
+    let t64 = x[14].sin();
+    w[3] = t64;
+    let t65 = p[7] - x[13];
+    w[4] = t65;
+}
+/// Part 12 of [`unicycle_hess_l_c`] (its statements 84..91).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_hess_l_c_part_12(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+    let t62 = w[1];
+    let t63 = w[2];
+    let t64 = w[3];
+    let t65 = w[4];
+    let t66 = t63 * t62 + t64 * t65;
+    let t67: f64 = if t66 < 0.0 { 1.0 } else { 0.0 };
+    w[5] = t67;
+    let t68 = if t67 != 0.0 { p[47] } else { 0.0 };
+    w[6] = t68;
+    let t69 = (t62 * t62 + t65 * t65).sqrt();
+    let t70 = 0.5 / t69;
+    w[7] = t70;
+    let t71 = x[12] - p[6];
+    w[8] = t71;
+    let t72 = -(t70 / t69);
+    w[9] = t72;
+}
+/// Part 13 of [`unicycle_hess_l_c`] (its statements 91..98).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_hess_l_c_part_13(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+    let t5 = w[0];
+    let t62 = w[1];
+    let t65 = w[4];
+    let t67 = w[5];
+    let t68 = w[6];
+    let t70 = w[7];
+    let t71 = w[8];
+    let t72 = w[9];
+    let t73 = t68 * (t70 * (t71 + t71) * t72);
+    let t74 = t68 * t70;
+    w[5] = t74;
+    let t75 = t62 * t73 - t74;
+    out[18] = t5 - (t75 + t75);
+    let t76 = t65 * t73;
+    out[19] = -(t76 + t76);
+    let t77 = if t67 != 0.0 { 0.0 } else { p[47] };
+    w[8] = t77;
+}
+/// Part 14 of [`unicycle_hess_l_c`] (its statements 98..105).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_hess_l_c_part_14(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+    let t62 = w[1];
+    let t63 = w[2];
+    let t64 = w[3];
+    let t65 = w[4];
+    let t77 = w[8];
+    let t78 = t64 * t62 - t63 * t65;
+    let t79: f64 = if 0.0 < t78 { 1.0 } else { 0.0 };
+    let t80: f64 = if t78 < 0.0 { 1.0 } else { 0.0 };
+    let t81 = t77 * (t79 - t80);
+    w[8] = t81;
+    let t82 = -t81;
+    w[10] = t82;
+    out[20] = t63 * t82;
+    let t83 = x[13] - p[7];
+    w[11] = t83;
+}
+/// Part 15 of [`unicycle_hess_l_c`] (its statements 105..112).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_hess_l_c_part_15(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+    let t5 = w[0];
+    let t62 = w[1];
+    let t63 = w[2];
+    let t64 = w[3];
+    let t65 = w[4];
+    let t68 = w[6];
+    let t70 = w[7];
+    let t72 = w[9];
+    let t74 = w[5];
+    let t81 = w[8];
+    let t82 = w[10];
+    let t83 = w[11];
+    let t84 = t65 * (t68 * (t70 * (t83 + t83) * t72)) - t74;
+    out[21] = t5 - (t84 + t84);
+    let t85 = -t64;
+    out[22] = t81 * t85;
+    let t86 = x[15] * 0.25;
+    let t87 = -p[28];
+    w[1] = t87;
+    out[23] = (t62 * t81 + t86 * t87) * t85 + (t65 * t82 + t86 * -p[27]) * -t63;
+}
+/// Part 16 of [`unicycle_hess_l_c`] (its statements 112..119).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_hess_l_c_part_16(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+    let t63 = w[2];
+    let t64 = w[3];
+    let t87 = w[1];
+    out[24] = 0.25 * (t63 * t87 + t64 * p[27]);
+    let t88 = if -1.0 > x[33] { -1.0 } else { x[33] };
+    let t89 = if 1.0 < t88 { 0.0 } else { p[45] };
+    out[25] = if x[33] < -1.0 { 0.0 } else { t89 };
+    let t90 = p[6] - x[16];
+    w[1] = t90;
+    let t91 = x[18].cos();
+    w[2] = t91;
+    let t92 = x[18].sin();
+    w[3] = t92;
+}
+/// Part 17 of [`unicycle_hess_l_c`] (its statements 119..126).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_hess_l_c_part_17(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+    let t90 = w[1];
+    let t91 = w[2];
+    let t92 = w[3];
+    let t93 = p[7] - x[17];
+    w[4] = t93;
+    let t94 = t91 * t90 + t92 * t93;
+    let t95: f64 = if t94 < 0.0 { 1.0 } else { 0.0 };
+    w[5] = t95;
+    let t96 = if t95 != 0.0 { p[50] } else { 0.0 };
+    w[6] = t96;
+    let t97 = (t90 * t90 + t93 * t93).sqrt();
+    w[7] = t97;
+    let t98 = 0.5 / t97;
+    w[8] = t98;
+    let t99 = x[16] - p[6];
+    w[9] = t99;
+}
+/// Part 18 of [`unicycle_hess_l_c`] (its statements 126..133).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_hess_l_c_part_18(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+    let t5 = w[0];
+    let t90 = w[1];
+    let t93 = w[4];
+    let t96 = w[6];
+    let t97 = w[7];
+    let t98 = w[8];
+    let t99 = w[9];
+    let t100 = -(t98 / t97);
+    w[7] = t100;
+    let t101 = t96 * (t98 * (t99 + t99) * t100);
+    let t102 = t96 * t98;
+    w[9] = t102;
+    let t103 = t90 * t101 - t102;
+    out[26] = t5 - (t103 + t103);
+    let t104 = t93 * t101;
+    out[27] = -(t104 + t104);
+}
+/// Part 19 of [`unicycle_hess_l_c`] (its statements 133..140).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_hess_l_c_part_19(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+    let t90 = w[1];
+    let t91 = w[2];
+    let t92 = w[3];
+    let t93 = w[4];
+    let t95 = w[5];
+    let t105 = if t95 != 0.0 { 0.0 } else { p[50] };
+    let t106 = t92 * t90 - t91 * t93;
+    let t107: f64 = if 0.0 < t106 { 1.0 } else { 0.0 };
+    let t108: f64 = if t106 < 0.0 { 1.0 } else { 0.0 };
+    let t109 = t105 * (t107 - t108);
+    w[5] = t109;
+    let t110 = -t109;
+    w[10] = t110;
+    out[28] = t91 * t110;
+}
+/// Part 20 of [`unicycle_hess_l_c`] (its statements 140..147).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_hess_l_c_part_20(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+    let t5 = w[0];
+    let t92 = w[3];
+    let t93 = w[4];
+    let t96 = w[6];
+    let t98 = w[8];
+    let t100 = w[7];
+    let t102 = w[9];
+    let t109 = w[5];
+    let t111 = x[17] - p[7];
+    let t112 = t93 * (t96 * (t98 * (t111 + t111) * t100)) - t102;
+    out[29] = t5 - (t112 + t112);
+    let t113 = -t92;
+    w[6] = t113;
+    out[30] = t109 * t113;
+    let t114 = x[19] * 0.25;
+    w[7] = t114;
+    let t115 = -p[32];
+    w[8] = t115;
+}
+/// Part 21 of [`unicycle_hess_l_c`] (its statements 147..154).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_hess_l_c_part_21(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+    let t90 = w[1];
+    let t91 = w[2];
+    let t92 = w[3];
+    let t93 = w[4];
+    let t109 = w[5];
+    let t110 = w[10];
+    let t113 = w[6];
+    let t114 = w[7];
+    let t115 = w[8];
+    out[31] = (t90 * t109 + t114 * t115) * t113 + (t93 * t110 + t114 * -p[31]) * -t91;
+    out[32] = 0.25 * (t91 * t115 + t92 * p[31]);
+    let t116 = if -1.0 > x[35] { -1.0 } else { x[35] };
+    let t117 = if 1.0 < t116 { 0.0 } else { p[48] };
+    out[33] = if x[35] < -1.0 { 0.0 } else { t117 };
+    let t118 = p[6] - x[20];
+    w[1] = t118;
+    let t119 = x[22].cos();
+    w[2] = t119;
+}
+/// Part 22 of [`unicycle_hess_l_c`] (its statements 154..161).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_hess_l_c_part_22(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+    let t118 = w[1];
+    let t119 = w[2];
+    let t120 = x[22].sin();
+    w[3] = t120;
+    let t121 = p[7] - x[21];
+    w[4] = t121;
+    let t122 = t119 * t118 + t120 * t121;
+    let t123: f64 = if t122 < 0.0 { 1.0 } else { 0.0 };
+    w[5] = t123;
+    let t124 = if t123 != 0.0 { p[53] } else { 0.0 };
+    w[6] = t124;
+    let t125 = (t118 * t118 + t121 * t121).sqrt();
+    w[7] = t125;
+    let t126 = 0.5 / t125;
+    w[8] = t126;
+}
+/// Part 23 of [`unicycle_hess_l_c`] (its statements 161..168).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_hess_l_c_part_23(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+    let t5 = w[0];
+    let t118 = w[1];
+    let t121 = w[4];
+    let t124 = w[6];
+    let t125 = w[7];
+    let t126 = w[8];
+    let t127 = x[20] - p[6];
+    let t128 = -(t126 / t125);
+    w[7] = t128;
+    let t129 = t124 * (t126 * (t127 + t127) * t128);
+    let t130 = t124 * t126;
+    w[9] = t130;
+    let t131 = t118 * t129 - t130;
+    out[34] = t5 - (t131 + t131);
+    let t132 = t121 * t129;
+    w[10] = t132;
+}
+/// Part 24 of [`unicycle_hess_l_c`] (its statements 168..175).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_hess_l_c_part_24(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+    let t118 = w[1];
+    let t119 = w[2];
+    let t120 = w[3];
+    let t121 = w[4];
+    let t123 = w[5];
+    let t132 = w[10];
+    out[35] = -(t132 + t132);
+    let t133 = if t123 != 0.0 { 0.0 } else { p[53] };
+    let t134 = t120 * t118 - t119 * t121;
+    let t135: f64 = if 0.0 < t134 { 1.0 } else { 0.0 };
+    let t136: f64 = if t134 < 0.0 { 1.0 } else { 0.0 };
+    let t137 = t133 * (t135 - t136);
+    w[5] = t137;
+    let t138 = -t137;
+    w[10] = t138;
+}
+/// Part 25 of [`unicycle_hess_l_c`] (its statements 175..182).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_hess_l_c_part_25(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+    let t5 = w[0];
+    let t119 = w[2];
+    let t120 = w[3];
+    let t121 = w[4];
+    let t124 = w[6];
+    let t126 = w[8];
+    let t128 = w[7];
+    let t130 = w[9];
+    let t137 = w[5];
+    let t138 = w[10];
+    out[36] = t119 * t138;
+    let t139 = x[21] - p[7];
+    let t140 = t121 * (t124 * (t126 * (t139 + t139) * t128)) - t130;
+    out[37] = t5 - (t140 + t140);
+    let t141 = -t120;
+    w[6] = t141;
+    out[38] = t137 * t141;
+    let t142 = x[23] * 0.25;
+    w[7] = t142;
+}
+/// Part 26 of [`unicycle_hess_l_c`] (its statements 182..189).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_hess_l_c_part_26(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+    let t118 = w[1];
+    let t119 = w[2];
+    let t120 = w[3];
+    let t121 = w[4];
+    let t137 = w[5];
+    let t138 = w[10];
+    let t141 = w[6];
+    let t142 = w[7];
+    let t143 = -p[36];
+    out[39] = (t118 * t137 + t142 * t143) * t141 + (t121 * t138 + t142 * -p[35]) * -t119;
+    out[40] = 0.25 * (t119 * t143 + t120 * p[35]);
+    let t144 = if -1.0 > x[37] { -1.0 } else { x[37] };
+    let t145 = if 1.0 < t144 { 0.0 } else { p[51] };
+    out[41] = if x[37] < -1.0 { 0.0 } else { t145 };
+    let t146 = p[6] - x[24];
+    w[1] = t146;
+}
+/// Part 27 of [`unicycle_hess_l_c`] (its statements 189..196).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_hess_l_c_part_27(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+    let t146 = w[1];
+    let t147 = x[26].cos();
+    w[2] = t147;
+    let t148 = p[7] - x[25];
+    w[3] = t148;
+    let t149 = x[26].sin();
+    w[4] = t149;
+    let t150 = t146 * t147 + t148 * t149;
+    let t151: f64 = if t150 < 0.0 { 1.0 } else { 0.0 };
+    w[5] = t151;
+    let t152 = if t151 != 0.0 { p[56] } else { 0.0 };
+    w[6] = t152;
+    let t153 = (t146 * t146 + t148 * t148).sqrt();
+    w[7] = t153;
+}
+/// Part 28 of [`unicycle_hess_l_c`] (its statements 196..203).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_hess_l_c_part_28(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+    let t5 = w[0];
+    let t146 = w[1];
+    let t152 = w[6];
+    let t153 = w[7];
+    let t154 = 0.5 / t153;
+    w[7] = t154;
+    let t155 = x[24] - p[6];
+    let t156 = -(t154 / t153);
+    w[8] = t156;
+    let t157 = t152 * (t154 * (t155 + t155) * t156);
+    w[9] = t157;
+    let t158 = t152 * t154;
+    w[10] = t158;
+    let t159 = t146 * t157 - t158;
+    out[42] = t5 - (t159 + t159);
+}
+/// Part 29 of [`unicycle_hess_l_c`] (its statements 203..210).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_hess_l_c_part_29(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+    let t146 = w[1];
+    let t147 = w[2];
+    let t148 = w[3];
+    let t149 = w[4];
+    let t151 = w[5];
+    let t157 = w[9];
+    let t160 = t148 * t157;
+    out[43] = -(t160 + t160);
+    let t161 = if t151 != 0.0 { 0.0 } else { p[56] };
+    let t162 = t146 * t149 - t148 * t147;
+    let t163: f64 = if 0.0 < t162 { 1.0 } else { 0.0 };
+    let t164: f64 = if t162 < 0.0 { 1.0 } else { 0.0 };
+    let t165 = t161 * (t163 - t164);
+    w[5] = t165;
+}
+/// Part 30 of [`unicycle_hess_l_c`] (its statements 210..217).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_hess_l_c_part_30(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+    let t5 = w[0];
+    let t147 = w[2];
+    let t148 = w[3];
+    let t149 = w[4];
+    let t152 = w[6];
+    let t154 = w[7];
+    let t156 = w[8];
+    let t158 = w[10];
+    let t165 = w[5];
+    let t166 = -t165;
+    w[0] = t166;
+    out[44] = t147 * t166;
+    let t167 = x[25] - p[7];
+    let t168 = t148 * (t152 * (t154 * (t167 + t167) * t156)) - t158;
+    out[45] = t5 - (t168 + t168);
+    let t169 = -t149;
+    w[4] = t169;
+    out[46] = t165 * t169;
+}
+/// Part 31 of [`unicycle_hess_l_c`] (its statements 217..224).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_hess_l_c_part_31(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+    let t146 = w[1];
+    let t147 = w[2];
+    let t148 = w[3];
+    let t165 = w[5];
+    let t166 = w[0];
+    let t169 = w[4];
+    out[47] = t146 * t165 * t169 + t148 * t166 * -t147;
+    let t170 = if -1.0 > x[39] { -1.0 } else { x[39] };
+    let t171 = if 1.0 < t170 { 0.0 } else { p[54] };
+    out[48] = if x[39] < -1.0 { 0.0 } else { t171 };
+    let t172 = p[9] * p[10];
+    let t173 = t172 + t172;
+    w[0] = t173;
+    out[49] = t173;
+}
+/// Part 32 of [`unicycle_hess_l_c`] (its statements 224..231).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_hess_l_c_part_32(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+    let t173 = w[0];
+    out[50] = t173;
+    out[51] = t173;
+    out[52] = t173;
+    out[53] = t173;
+    out[54] = t173;
+    out[55] = t173;
+    out[56] = t173;
+}
+/// Part 33 of [`unicycle_hess_l_c`] (its statements 231..235).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn unicycle_hess_l_c_part_33(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+    let t173 = w[0];
+    out[57] = t173;
+    out[58] = t173;
+    out[59] = t173;
+    out[60] = t173;
 }
 /// Signature of every emitted function.
 pub type Kernel = fn(&[f64], &[f64], &mut [f64]);
