@@ -942,6 +942,57 @@ mod tests {
         assert_eq!(sel.segments.len(), 5);
     }
 
+    proptest::proptest! {
+        #[test]
+        fn selection_is_sorted_padded_and_complete(
+            raw in proptest::collection::vec((-20.0..20.0f64, -20.0..20.0f64, -20.0..20.0f64, -20.0..20.0f64), 0..40),
+            n_seg in 0usize..12,
+            px in -5.0..5.0f64,
+        ) {
+            let segs: Vec<Segment> = raw.iter().map(|r| [[r.0, r.1], [r.2, r.3]]).collect();
+            let corridor = [[px, 0.0], [px + 3.0, 1.0]];
+            let sel = select_segments(&segs, &corridor, n_seg, f64::INFINITY);
+            proptest::prop_assert_eq!(sel.segments.len(), n_seg);
+            proptest::prop_assert_eq!(sel.active, segs.len().min(n_seg));
+            proptest::prop_assert!(sel.distances.windows(2).all(|w| w[0] <= w[1]));
+            // No unselected segment is nearer than the farthest selected one.
+            if let Some(&worst) = sel.distances.last() {
+                let chosen = &sel.segments[..sel.active];
+                for s in &segs {
+                    if !chosen.contains(s) {
+                        let d = segment_segment_distance(*s, corridor_seg(&corridor));
+                        proptest::prop_assert!(d >= worst - 1e-12);
+                    }
+                }
+            }
+        }
+
+        #[test]
+        fn random_blobs_are_covered(seed in 0u64..500) {
+            let mut rng = crate::testmaps::SplitMix::new(seed);
+            let mut b = MapBuilder::new(6.0, 6.0, 0.05);
+            for _ in 0..1 + rng.below(4) {
+                let (x, y) = (rng.uniform(0.5, 5.5), rng.uniform(0.5, 5.5));
+                match rng.below(3) {
+                    0 => { b.disc([x, y], rng.uniform(0.05, 0.6)); }
+                    1 => { b.rect(x, y, x + rng.uniform(0.05, 2.0), y + rng.uniform(0.05, 0.3)); }
+                    _ => { b.rect(x, y, x + rng.uniform(0.05, 0.3), y + rng.uniform(0.05, 2.0)); }
+                }
+            }
+            let p = SegmentParams::default();
+            let o = extract(&b.info, &b.occ, &p).unwrap();
+            for c in &o.clusters {
+                let e = hausdorff(c, 0.05);
+                proptest::prop_assert!(e.surface_to_shapes <= 0.05 + p.line_tolerance, "{e:?}");
+                proptest::prop_assert!(e.shapes_to_surface <= 2.0 * 0.05 + p.line_tolerance, "{e:?}");
+            }
+        }
+    }
+
+    fn corridor_seg(c: &[[f64; 2]; 2]) -> Segment {
+        [c[0], c[1]]
+    }
+
     #[test]
     fn segment_distance_basics() {
         let a = [[0.0, 0.0], [2.0, 0.0]];

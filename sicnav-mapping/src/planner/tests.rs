@@ -91,11 +91,14 @@ fn goal_behind_uses_reverse_or_turn() {
 fn hybrid_matches_grid_astar_on_test_maps() {
     let params = PlannerParams::default();
     let clearance = RADIUS + params.min_turning_radius;
-    for (name, grid) in testmaps::suite(0.1, false) {
+    for (name, grid) in testmaps::suite(0.1, false)
+        .into_iter()
+        .chain(testmaps::suite(0.05, false))
+    {
         let g = InflatedGrid::from_grid(&grid, RADIUS, false);
         let mut rng = ChaCha8Rng::seed_from_u64(42);
         let (mut both, mut neither) = (0, 0);
-        for trial in 0..12 {
+        for trial in 0..20 {
             let s = free_pose(&g, &mut rng, clearance);
             let e = free_pose(&g, &mut rng, clearance);
             let grid_path = grid_astar(&g, [s[0], s[1]], [e[0], e[1]]);
