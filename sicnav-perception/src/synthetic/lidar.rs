@@ -75,6 +75,18 @@ pub fn person_scene(cfg: &SceneConfig, seed: u64) -> PersonScene {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let d = rng.random_range(2.0..12.0);
     let phi: f64 = rng.random_range(-PI / 3.0..PI / 3.0);
+    render(cfg, [d * phi.cos(), d * phi.sin()], &mut rng)
+}
+
+/// A scene with the person's axis at `axis` (sensor frame, m; at least 0.5 m
+/// away); wall gap, dilation, ground band and range noise drawn with `seed`.
+pub fn person_scene_at(cfg: &SceneConfig, axis: [f64; 2], seed: u64) -> PersonScene {
+    render(cfg, axis, &mut ChaCha8Rng::seed_from_u64(seed))
+}
+
+fn render(cfg: &SceneConfig, axis: [f64; 2], rng: &mut ChaCha8Rng) -> PersonScene {
+    let d = axis[0].hypot(axis[1]).max(0.5);
+    let phi = axis[1].atan2(axis[0]);
     let gap = rng.random_range(0.8..6.0);
     let dilate = rng.random_range(1..=3) as i64;
     let band = rng.random_range(1..=4) as i64;
@@ -126,7 +138,7 @@ pub fn person_scene(cfg: &SceneConfig, seed: u64) -> PersonScene {
                 }
                 n_surf += 1;
             }
-            let tn = t + noise.sample(&mut rng);
+            let tn = t + noise.sample(rng);
             pts[v * w + u] = [
                 (tn * dir[0]) as f32,
                 (tn * dir[1]) as f32,
