@@ -343,7 +343,10 @@ impl RobotEkf {
     }
 
     /// The estimate projected to time `t` with the motion model (delay
-    /// compensation), the projection clamped to `[0, max_projection]`.
+    /// compensation), the projection clamped to `[0, max_projection]`. Before
+    /// the first SLAM pose ([`RobotEkf::is_initialized`] false) the pose part
+    /// is meaningless (zero with a huge covariance); only `v`, `omega` from
+    /// odometry are informative then.
     pub fn state_at(&self, t: f64) -> RobotState {
         let s = self.buf.state();
         let Some(now) = s.time else {
