@@ -11,9 +11,19 @@ fn json_has_the_documented_fields() {
         .args(["eval-tracking", "--seed", "3", "--duration", "20", "--json"])
         .output()
         .expect("runs");
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON document");
-    for k in ["mota", "id_switches", "track_frames", "position_rmse", "velocity_rmse"] {
+    for k in [
+        "mota",
+        "id_switches",
+        "track_frames",
+        "position_rmse",
+        "velocity_rmse",
+    ] {
         assert!(v.get(k).is_some(), "missing {k}: {v}");
     }
     assert!(v["mota"].as_f64().unwrap() > 0.8, "{v}");
@@ -29,7 +39,11 @@ fn json_has_the_documented_fields() {
 
 #[test]
 fn bad_arguments_exit_2() {
-    for args in [&["--walkers", "0"][..], &["--sigma", "-1"], &["--miss", "2"]] {
+    for args in [
+        &["--walkers", "0"][..],
+        &["--sigma", "-1"],
+        &["--miss", "2"],
+    ] {
         let out = sicnav().arg("eval-tracking").args(args).output().unwrap();
         assert_eq!(out.status.code(), Some(2), "{args:?}");
         assert!(out.stdout.is_empty());
@@ -42,11 +56,22 @@ fn plot_is_a_png() {
     std::fs::create_dir_all(&dir).unwrap();
     let png = dir.join("tracks.png");
     let out = sicnav()
-        .args(["eval-tracking", "--duration", "10", "--walkers", "4", "--plot"])
+        .args([
+            "eval-tracking",
+            "--duration",
+            "10",
+            "--walkers",
+            "4",
+            "--plot",
+        ])
         .arg(&png)
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let bytes = std::fs::read(&png).unwrap();
     assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
     assert!(bytes.len() > 10_000);
