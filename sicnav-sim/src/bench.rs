@@ -81,12 +81,13 @@ pub struct BenchResult {
     pub threads: usize,
 }
 
-/// Noise stream seed of one episode: the same for every method, so the
-/// methods face the same draws at the same noise level.
-fn noise_seed(seed: u64, noise_index: usize, scenario: usize) -> u64 {
+/// Noise stream seed of one episode: a function of the seed, the scenario
+/// and the noise level's value only, so every method faces the same draws at
+/// the same noise level, in whatever run and list of levels.
+fn noise_seed(seed: u64, noise_std: f64, scenario: usize) -> u64 {
     let mut z = seed
         .wrapping_add(0x9e37_79b9_7f4a_7c15u64.wrapping_mul(1 + scenario as u64))
-        .wrapping_add((noise_index as u64) << 40);
+        .wrapping_add(noise_std.to_bits().rotate_left(17));
     z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
     z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
     z ^ (z >> 31)
@@ -135,7 +136,7 @@ pub fn run_bench(
                 planner.as_mut(),
                 &cfg.world,
                 cfg.noise[n],
-                noise_seed(cfg.seed, n, s),
+                noise_seed(cfg.seed, cfg.noise[n], s),
                 trace,
             );
             metrics.method = methods[m].name.clone();
