@@ -42,6 +42,9 @@ pub struct EpisodeMetrics {
     /// Robot-human contacts that began while the robot was stopped
     /// (commanded speed below the freezing threshold): a human walked into it.
     pub human_collisions_robot_stopped: u32,
+    /// Robot-human contacts that began strictly between two control instants
+    /// (where a planner constraining only the sampled instants does not look).
+    pub human_collisions_between_steps: u32,
     /// Robot-wall contacts.
     pub wall_collisions: u32,
     /// Smallest robot-human clearance (m).
@@ -79,6 +82,7 @@ impl EpisodeMetrics {
             frozen_time: 0.0,
             human_collisions: 0,
             human_collisions_robot_stopped: 0,
+            human_collisions_between_steps: 0,
             wall_collisions: 0,
             min_human_clearance: f64::INFINITY,
             min_wall_clearance: f64::INFINITY,

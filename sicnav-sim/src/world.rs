@@ -318,6 +318,9 @@ pub fn run_episode(
                     if cmd.v.abs() < cfg.freeze_speed {
                         m.human_collisions_robot_stopped += 1;
                     }
+                    if s < cfg.substeps.max(1) {
+                        m.human_collisions_between_steps += 1;
+                    }
                 }
                 in_contact_h[i] = contact;
             }
