@@ -109,22 +109,31 @@ type Tangent = Rc<Vec<(u32, u32)>>;
 
 /// Sparse forward mode: for each target node, the sorted `(x index, derivative
 /// node)` list of its structurally non-zero partials.
-fn forward_sparse(g: &mut Graph, targets: &[u32]) -> Vec<Tangent> {
+///
+/// `limits[k]` is the largest `x` index whose derivative is wanted for
+/// `targets[k]`; each node only carries the entries some target below it wants
+/// (`need[i]`: the largest limit over the targets `i` feeds). The Hessian uses
+/// this to skip the upper triangle.
+fn forward_sparse(g: &mut Graph, targets: &[u32], limits: &[u32]) -> Vec<Tangent> {
     let n0 = g.len();
     let dep = depends_on_x(g);
-    let mut needed = vec![false; n0];
-    for &t in targets {
-        needed[t as usize] = dep[t as usize];
+    // need[i] = 1 + the largest wanted column at node i (0: not needed).
+    let mut need = vec![0u64; n0];
+    for (&t, &lim) in targets.iter().zip(limits) {
+        if dep[t as usize] {
+            need[t as usize] = need[t as usize].max(u64::from(lim) + 1);
+        }
     }
     for i in (0..n0).rev() {
-        if needed[i] {
+        if need[i] > 0 {
             for c in g.nodes[i].children() {
                 if dep[c as usize] {
-                    needed[c as usize] = true;
+                    need[c as usize] = need[c as usize].max(need[i]);
                 }
             }
         }
     }
+    let needed: Vec<bool> = need.iter().map(|&n| n > 0).collect();
     let empty: Tangent = Rc::new(Vec::new());
     let mut tan: Vec<Option<Tangent>> = vec![None; n0];
     let one = g.cst(1.0);
@@ -133,17 +142,29 @@ fn forward_sparse(g: &mut Graph, targets: &[u32]) -> Vec<Tangent> {
             continue;
         }
         let t = match g.nodes[i] {
-            Node::X(j) => Rc::new(vec![(j, one)]),
+            Node::X(j) if u64::from(j) < need[i] => Rc::new(vec![(j, one)]),
+            Node::X(_) => empty.clone(),
             _ => {
                 let parts = partials(g, i as u32);
+                let lim = need[i];
+                // A child's entries up to this node's limit (a prefix: entries are sorted).
+                let cut = |t: &Option<Tangent>| -> Tangent {
+                    match t {
+                        None => empty.clone(),
+                        Some(t) => {
+                            let k = t.partition_point(|e| u64::from(e.0) < lim);
+                            if k == t.len() {
+                                t.clone()
+                            } else {
+                                Rc::new(t[..k].to_vec())
+                            }
+                        }
+                    }
+                };
                 if let [(a, Weight::Select(c, true)), (b, Weight::Select(c2, false))] = parts[..] {
                     if c == c2 && dep[a as usize] && dep[b as usize] {
                         // Both branches vary: one `if_else(c, da, db)` per entry.
-                        let (ta, tb) = (tan[a as usize].clone(), tan[b as usize].clone());
-                        let (ta, tb) = (
-                            ta.unwrap_or_else(|| empty.clone()),
-                            tb.unwrap_or_else(|| empty.clone()),
-                        );
+                        let (ta, tb) = (cut(&tan[a as usize]), cut(&tan[b as usize]));
                         tan[i] = Some(Rc::new(merge_select(g, c, &ta, &tb)));
                         continue;
                     }
@@ -153,7 +174,7 @@ fn forward_sparse(g: &mut Graph, targets: &[u32]) -> Vec<Tangent> {
                     if !dep[c as usize] {
                         continue;
                     }
-                    let child = tan[c as usize].clone().unwrap_or_else(|| empty.clone());
+                    let child = cut(&tan[c as usize]);
                     let scaled: Tangent = match w {
                         Weight::Scale(s) if s == one => child,
                         _ => Rc::new(child.iter().map(|&(j, d)| (j, apply(g, w, d))).collect()),
@@ -285,7 +306,7 @@ impl Function {
         );
         let mut g = Graph::from_nodes(&self.nodes);
         let targets: Vec<u32> = self.outputs[rows.clone()].to_vec();
-        let tans = forward_sparse(&mut g, &targets);
+        let tans = forward_sparse(&mut g, &targets, &vec![u32::MAX; targets.len()]);
         let mut entries = Vec::new();
         let mut outs = Vec::new();
         for (r, t) in tans.iter().enumerate() {
@@ -342,6 +363,69 @@ impl Function {
         }
     }
 
+    /// Gradient (reverse mode) with respect to `x` of the Lagrangian
+    /// `sigma * out[objective] + sum_i lambda_i * out[constraints.start + i]`,
+    /// as a `1 x n_x` [`SparseFunction`] (entries `(0, col)` sorted by `col`)
+    /// whose `values` take `x` and `[p..., sigma, lambda_0, ..., lambda_{m-1}]`
+    /// like [`Function::hessian_lagrangian`].
+    ///
+    /// # Panics
+    /// If `objective` or `constraints` is out of `0..n_out`.
+    pub fn gradient_lagrangian(
+        &self,
+        objective: Option<usize>,
+        constraints: core::ops::Range<usize>,
+    ) -> SparseFunction {
+        let (g, grad) = self.lagrangian_gradient_graph(objective, constraints.clone());
+        let mut entries = Vec::new();
+        let mut outs = Vec::new();
+        for (c, &e) in grad.iter().enumerate() {
+            if !is_zero(&g, e) {
+                entries.push((0, c as u32));
+                outs.push(e);
+            }
+        }
+        SparseFunction {
+            nrows: 1,
+            ncols: self.n_x,
+            entries,
+            values: Function::from_graph(
+                &format!("{}_grad_l", self.name),
+                self.n_x,
+                self.n_p + 1 + constraints.len(),
+                &g,
+                &outs,
+            ),
+        }
+    }
+
+    /// The graph holding the gradient of the Lagrangian (one node per `x`).
+    fn lagrangian_gradient_graph(
+        &self,
+        objective: Option<usize>,
+        constraints: core::ops::Range<usize>,
+    ) -> (Graph, Vec<u32>) {
+        assert!(
+            constraints.start <= constraints.end && constraints.end <= self.n_out(),
+            "Lagrangian constraints out of range"
+        );
+        if let Some(o) = objective {
+            assert!(o < self.n_out(), "Lagrangian objective out of range");
+        }
+        let mut g = Graph::from_nodes(&self.nodes);
+        let sigma = g.p(self.n_p as u32);
+        let mut seeds = Vec::with_capacity(constraints.len() + 1);
+        if let Some(o) = objective {
+            seeds.push((self.outputs[o], sigma));
+        }
+        for (i, k) in constraints.enumerate() {
+            let lam = g.p((self.n_p + 1 + i) as u32);
+            seeds.push((self.outputs[k], lam));
+        }
+        let grad = reverse(&mut g, self.n_x, &seeds);
+        (g, grad)
+    }
+
     /// Lower triangle (`row >= col`) of the Hessian with respect to `x` of the
     /// Lagrangian `sigma * out[objective] + sum_i lambda_i * out[constraints.start + i]`
     /// (`objective == None`: no `sigma` term).
@@ -359,26 +443,11 @@ impl Function {
         objective: Option<usize>,
         constraints: core::ops::Range<usize>,
     ) -> SparseFunction {
-        assert!(
-            constraints.start <= constraints.end && constraints.end <= self.n_out(),
-            "hessian constraints out of range"
-        );
-        if let Some(o) = objective {
-            assert!(o < self.n_out(), "hessian objective out of range");
-        }
         let m = constraints.len();
-        let mut g = Graph::from_nodes(&self.nodes);
-        let sigma = g.p(self.n_p as u32);
-        let mut seeds = Vec::with_capacity(m + 1);
-        if let Some(o) = objective {
-            seeds.push((self.outputs[o], sigma));
-        }
-        for (i, k) in constraints.enumerate() {
-            let lam = g.p((self.n_p + 1 + i) as u32);
-            seeds.push((self.outputs[k], lam));
-        }
-        let grad = reverse(&mut g, self.n_x, &seeds);
-        let tans = forward_sparse(&mut g, &grad);
+        let (mut g, grad) = self.lagrangian_gradient_graph(objective, constraints);
+        // Row r of the lower triangle only needs columns 0..=r.
+        let limits: Vec<u32> = (0..grad.len() as u32).collect();
+        let tans = forward_sparse(&mut g, &grad, &limits);
         let mut trip = Vec::new();
         for (r, t) in tans.iter().enumerate() {
             for &(c, e) in t.iter() {

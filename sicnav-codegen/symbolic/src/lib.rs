@@ -29,6 +29,7 @@
 //! |---|---|---|---|
 //! | [`Function::jacobian`]`(rows)` | `rows.len() x n_x` | `(row - rows.start, col)` by `(row, col)` (CSR) | `x`, `p` |
 //! | [`Function::gradient`]`(k)` | `1 x n_x` | `(0, col)` by `col` | `x`, `p` |
+//! | [`Function::gradient_lagrangian`]`(obj, cons)` | `1 x n_x` | `(0, col)` by `col` | `x`, `[p..., sigma, lambda_0.., lambda_{m-1}]` |
 //! | [`Function::hessian_lagrangian`]`(obj, cons)` | `n_x x n_x`, lower triangle `row >= col` | by `(col, row)` (CSC) | `x`, `[p..., sigma, lambda_0.., lambda_{m-1}]` |
 //!
 //! with `values` output `k` the value of `entries[k]`. Only structurally
@@ -130,7 +131,8 @@
 //! builds the gradient of `L = sigma * f + sum_i lambda_i g_i` as expressions
 //! (with `sigma`, `lambda` extra parameters), then the sparse forward sweep
 //! differentiates those gradient expressions once more. Only the lower triangle
-//! is kept. Entries whose expression simplified to the constant `0` are dropped.
+//! is kept, and each node only carries the derivative columns some lower-triangle
+//! entry below it needs. Entries whose expression simplified to the constant `0` are dropped.
 //!
 //! # Determinism
 //! Nodes are kept in creation order and every map used for output is ordered by

@@ -6,17 +6,25 @@ use common::*;
 use proptest::prelude::*;
 use sicnav_symbolic::Function;
 
-/// Central finite differences of `f` (output `out` of the function) at `x`.
+/// Central finite differences of `f` at `x`, Richardson-extrapolated from steps
+/// `h` and `h / 2` (error O(h^4)).
 fn fd_jacobian(f: &dyn Fn(&[f64]) -> Vec<f64>, x: &[f64], h: f64) -> Vec<Vec<f64>> {
     let n_out = f(x).len();
-    let mut jac = vec![vec![0.0; x.len()]; n_out];
-    for j in 0..x.len() {
+    let central = |j: usize, h: f64| -> Vec<f64> {
         let (mut xp, mut xm) = (x.to_vec(), x.to_vec());
         xp[j] += h;
         xm[j] -= h;
         let (fp, fm) = (f(&xp), f(&xm));
-        for i in 0..n_out {
-            jac[i][j] = (fp[i] - fm[i]) / (2.0 * h);
+        fp.iter()
+            .zip(&fm)
+            .map(|(a, b)| (a - b) / (2.0 * h))
+            .collect()
+    };
+    let mut jac = vec![vec![0.0; x.len()]; n_out];
+    for j in 0..x.len() {
+        let (d1, d2) = (central(j, h), central(j, h / 2.0));
+        for (row, (a, b)) in jac.iter_mut().zip(d1.iter().zip(&d2)) {
+            row[j] = (4.0 * b - a) / 3.0;
         }
     }
     jac
@@ -44,7 +52,15 @@ const FD_TOL: f64 = 1e-6;
 const H: f64 = 1e-5;
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 512, ..ProptestConfig::default() })]
+    // Seeded (reproducible in CI); about half of the random points are rejected as
+    // too close to a kink, hence the generous reject budget.
+    #![proptest_config(ProptestConfig {
+        cases: 512,
+        max_global_rejects: 1 << 20,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(0x51c0_a5d0),
+        failure_persistence: None,
+        ..ProptestConfig::default()
+    })]
 
     #[test]
     fn simplification_preserves_values(
@@ -131,6 +147,12 @@ proptest! {
                 s
             }).collect()
         };
+        // The reverse-mode Lagrangian gradient agrees with the Jacobian combination.
+        let gl = f.gradient_lagrangian(obj, cons.clone()).eval_dense(&x, &pe);
+        let gj = grad_l(&x);
+        for c in 0..NX {
+            prop_assert!(close(gl[c], gj[c], 1e-12), "grad L[{}]: {} vs {}", c, gl[c], gj[c]);
+        }
         let fd = fd_jacobian(&grad_l, &x, H);
         for r in 0..NX {
             for c in 0..=r {
