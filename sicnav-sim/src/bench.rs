@@ -199,7 +199,7 @@ pub fn summary_csv(aggs: &[Aggregate]) -> String {
     let mut s = String::from(
         "method,noise_std,episodes,success_rate,success_ci_low,success_ci_high,nav_time_mean,nav_time_ci95,\
          path_length_mean,freezing_mean,freezing_ci95,human_collisions_mean,human_collisions_ci95,\
-         human_collisions_robot_stopped_mean,wall_collisions_mean,wall_collisions_ci95,episodes_with_human_collision,episodes_with_wall_collision,\
+         human_collisions_robot_stopped_mean,human_collisions_between_steps_mean,wall_collisions_mean,wall_collisions_ci95,episodes_with_human_collision,episodes_with_wall_collision,\
          min_human_clearance_mean,min_wall_clearance_mean,solve_time_mean_s,solve_time_max_s,unconverged_share\n",
     );
     let c = |x: f64| {
@@ -212,7 +212,7 @@ pub fn summary_csv(aggs: &[Aggregate]) -> String {
     for a in aggs {
         let _ = writeln!(
             s,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             a.method,
             a.noise_std,
             a.episodes,
@@ -227,6 +227,7 @@ pub fn summary_csv(aggs: &[Aggregate]) -> String {
             c(a.human_collisions.mean),
             c(a.human_collisions.ci95),
             c(a.human_collisions_robot_stopped.mean),
+            c(a.human_collisions_between_steps.mean),
             c(a.wall_collisions.mean),
             c(a.wall_collisions.ci95),
             a.episodes_with_human_collision,

@@ -195,6 +195,8 @@ pub struct Aggregate {
     pub human_collisions: Stat,
     /// Robot-human collisions per episode that began with the robot stopped.
     pub human_collisions_robot_stopped: Stat,
+    /// Robot-human collisions per episode that began between control instants.
+    pub human_collisions_between_steps: Stat,
     /// Robot-wall collisions per episode.
     pub wall_collisions: Stat,
     /// Episodes with at least one robot-human collision.
