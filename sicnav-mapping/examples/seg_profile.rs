@@ -6,8 +6,15 @@ use sicnav_mapping::testmaps;
 use std::time::Instant;
 
 fn main() {
-    let grid = testmaps::rooms_with_doors(3, 3, 6.0, 1.2, 0.05, 7);
-    let (info, occ) = testmaps::window(&grid, [4.0, 4.0], 10.0);
+    let (grid, corner) = if std::env::args().nth(1).as_deref() == Some("corridor") {
+        (testmaps::corridor(24.0, 2.0, 0.05), [10.0, 0.0])
+    } else {
+        (
+            testmaps::rooms_with_doors(3, 3, 6.0, 1.2, 0.05, 7),
+            [4.0, 4.0],
+        )
+    };
+    let (info, occ) = testmaps::window(&grid, corner, 10.0);
     let p = SegmentParams::default();
     let n = 200;
     let t = Instant::now();

@@ -217,34 +217,44 @@ pub fn clusters(info: &GridInfo, occupied: &[bool]) -> Vec<Vec<usize>> {
     let (w, h) = (info.width, info.height);
     let mut label = vec![false; occupied.len()];
     let mut out = Vec::new();
-    let mut queue = Vec::new();
+    let wi = w as isize;
+    let offs = [-wi - 1, -wi, -wi + 1, -1, 1, wi - 1, wi, wi + 1];
     for start in 0..occupied.len() {
         if !occupied[start] || label[start] {
             continue;
         }
         label[start] = true;
-        queue.clear();
-        queue.push(start);
+        let mut queue = vec![start];
         let mut head = 0;
         while head < queue.len() {
             let k = queue[head];
             head += 1;
-            let (i, j) = ((k % w) as i64, (k / w) as i64);
-            for dj in -1..=1i64 {
-                for di in -1..=1i64 {
-                    let (ni, nj) = (i + di, j + dj);
-                    if ni < 0 || nj < 0 || ni >= w as i64 || nj >= h as i64 {
-                        continue;
-                    }
-                    let n = nj as usize * w + ni as usize;
+            let (i, j) = (k % w, k / w);
+            if i > 0 && j > 0 && i + 1 < w && j + 1 < h {
+                for o in offs {
+                    let n = (k as isize + o) as usize;
                     if occupied[n] && !label[n] {
                         label[n] = true;
                         queue.push(n);
                     }
                 }
+            } else {
+                for dj in -1..=1i64 {
+                    for di in -1..=1i64 {
+                        let (ni, nj) = (i as i64 + di, j as i64 + dj);
+                        if ni < 0 || nj < 0 || ni >= w as i64 || nj >= h as i64 {
+                            continue;
+                        }
+                        let n = nj as usize * w + ni as usize;
+                        if occupied[n] && !label[n] {
+                            label[n] = true;
+                            queue.push(n);
+                        }
+                    }
+                }
             }
         }
-        out.push(queue.clone());
+        out.push(queue);
     }
     out
 }
@@ -649,16 +659,20 @@ pub fn extract(
             continue;
         }
         let (w, h) = (info.width, info.height);
+        // Surface: a 4-neighbour is free. Beyond the grid's edge counts as
+        // occupied, so a window cutting through a solid block creates no
+        // surface there; the outline (also cells on the grid's edge) bounds
+        // the cluster's convex hull.
         let is_surface = |k: usize| {
             let (i, j) = (k % w, k / w);
-            i == 0
-                || j == 0
-                || i + 1 == w
-                || j + 1 == h
-                || !occupied[k - 1]
-                || !occupied[k + 1]
-                || !occupied[k - w]
-                || !occupied[k + w]
+            (i > 0 && !occupied[k - 1])
+                || (i + 1 < w && !occupied[k + 1])
+                || (j > 0 && !occupied[k - w])
+                || (j + 1 < h && !occupied[k + w])
+        };
+        let on_edge = |k: usize| {
+            let (i, j) = (k % w, k / w);
+            i == 0 || j == 0 || i + 1 == w || j + 1 == h
         };
         let cells: Vec<[f64; 2]> = comp.iter().map(|&k| info.center(k % w, k / w)).collect();
         let surface: Vec<[f64; 2]> = comp
@@ -671,9 +685,14 @@ pub fn extract(
         // cell near the hull's boundary (no holes, no deep bays). Large clusters
         // are never solid: their walls become lines.
         let solid = cells.len() >= 3 && cells.len() <= 4 * params.max_piece_cells && {
-            // The hull of the surface cells is the hull of all cells.
-            let (hull_fill, hull) = fill_ratio(&surface, res);
-            let fill = hull_fill * cells.len() as f64 / surface.len().max(1) as f64;
+            // The hull of the outline cells is the hull of all cells.
+            let outline: Vec<[f64; 2]> = comp
+                .iter()
+                .filter(|&&k| is_surface(k) || on_edge(k))
+                .map(|&k| info.center(k % w, k / w))
+                .collect();
+            let (hull_fill, hull) = fill_ratio(&outline, res);
+            let fill = hull_fill * cells.len() as f64 / outline.len().max(1) as f64;
             let ring: Vec<[f64; 2]> = hull.exterior().coords().map(|c| [c.x, c.y]).collect();
             fill >= params.fill_ratio
                 && surface.iter().all(|q| {
