@@ -244,6 +244,9 @@ impl Aggregate {
             human_collisions_robot_stopped: Stat::of(&f(&|e| {
                 e.human_collisions_robot_stopped as f64
             })),
+            human_collisions_between_steps: Stat::of(&f(&|e| {
+                e.human_collisions_between_steps as f64
+            })),
             wall_collisions: Stat::of(&f(&|e| e.wall_collisions as f64)),
             episodes_with_human_collision: eps.iter().filter(|e| e.human_collisions > 0).count(),
             episodes_with_wall_collision: eps.iter().filter(|e| e.wall_collisions > 0).count(),
