@@ -295,14 +295,20 @@ impl ModelConfig {
             if v.is_finite() && v > 0.0 {
                 Ok(())
             } else {
-                Err((field.into(), format!("must be a finite number > 0 (got {v})")))
+                Err((
+                    field.into(),
+                    format!("must be a finite number > 0 (got {v})"),
+                ))
             }
         }
         fn nonneg(field: &str, v: f64) -> Result<(), (String, String)> {
             if v.is_finite() && v >= 0.0 {
                 Ok(())
             } else {
-                Err((field.into(), format!("must be a finite number >= 0 (got {v})")))
+                Err((
+                    field.into(),
+                    format!("must be a finite number >= 0 (got {v})"),
+                ))
             }
         }
         let ident_ok = !self.name.is_empty()
@@ -369,7 +375,10 @@ impl ModelConfig {
         if r.pref_speed > r.v_max {
             return Err((
                 "robot.pref_speed".into(),
-                format!("must be <= robot.v_max = {} (got {})", r.v_max, r.pref_speed),
+                format!(
+                    "must be <= robot.v_max = {} (got {})",
+                    r.v_max, r.pref_speed
+                ),
             ));
         }
         let o = &self.orca;
@@ -456,11 +465,8 @@ n_seg = 4
             assert_eq!(e.field, field, "{e}");
             assert!(e.to_string().starts_with("m.toml: "));
         }
-        let e = ModelConfig::from_str_named(
-            &format!("{OK}\n[robot]\nradius = -1.0\n"),
-            "m.toml",
-        )
-        .unwrap_err();
+        let e = ModelConfig::from_str_named(&format!("{OK}\n[robot]\nradius = -1.0\n"), "m.toml")
+            .unwrap_err();
         assert_eq!(e.field, "robot.radius");
     }
 

@@ -4,11 +4,27 @@ fn main() {
     let args: Vec<String> = std::env::args().collect();
     let n: u64 = args[2].parse().unwrap();
     let mut mpc = Mpc::new(&args[1]).unwrap();
+    if std::env::var_os("NO_DEADLINE").is_some() {
+        mpc.settings.deadline = None;
+        mpc.settings.max_iter = 500;
+    }
+    if let Ok(t) = std::env::var("TOL_DUAL") {
+        mpc.settings.tol_dual = t.parse().unwrap();
+    }
+    if let Ok(t) = std::env::var("MU_INIT") {
+        mpc.settings.mu_init = t.parse().unwrap();
+    }
     let mut counts = std::collections::BTreeMap::new();
     let mut times = vec![];
     let mut its = vec![];
     for i in 0..n {
-        let obs = situation(1, i);
+        let mut obs = situation(1, i);
+        if std::env::var_os("NO_SEGS").is_some() {
+            obs.segments.clear();
+        }
+        if let Ok(k) = std::env::var("MAX_HUMANS") {
+            obs.humans.truncate(k.parse().unwrap());
+        }
         mpc.reset();
         let r = mpc.solve(&obs, false);
         *counts.entry(format!("{:?}", r.status)).or_insert(0) += 1;

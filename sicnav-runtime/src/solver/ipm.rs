@@ -416,9 +416,13 @@ impl Ipm {
             self.has_u[i] = self.xu[i] < BOUND_INF;
         }
         let mut mu = set.mu_init.max(set.mu_final);
+        let tau_factor: f64 = std::env::var("SICNAV_TAU_FACTOR")
+            .ok()
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(1.0);
         let set_tau = |p: &mut [f64], mu: f64| {
             if let Some((i, fin)) = set.homotopy {
-                p[i] = fin.max(mu);
+                p[i] = fin.max(tau_factor * mu);
             }
         };
         set_tau(&mut self.p, mu);
@@ -774,7 +778,8 @@ impl Ipm {
             let mut alpha = a_p;
             let mut accepted = false;
             let mut f_type = false;
-            for _ in 0..30 {
+            let mut best = (f64::INFINITY, 0.0f64);
+            for _ in 0..12 {
                 for i in 0..n {
                     self.xt[i] = x[i] + alpha * self.dx[i];
                 }
@@ -786,6 +791,9 @@ impl Ipm {
                 info.time_eval += te.elapsed();
                 let th_t = self.c_norm1(&self.gt, &self.st);
                 let ph_t = self.barrier_obj(&self.xt, &self.st, ft, mu);
+                if ft.is_finite() && ph_t.is_finite() && th_t < best.0 {
+                    best = (th_t, alpha);
+                }
                 if ft.is_finite() && ph_t.is_finite() && th_t <= theta_max {
                     let in_filter = filter[..filter_len]
                         .iter()
@@ -815,18 +823,65 @@ impl Ipm {
                 filter[filter_len] = ((1.0 - g_th) * theta, phi - g_ph * theta);
                 filter_len += 1;
             }
+            if !accepted && trace {
+                let mut row_worst = (0.0f64, 0usize);
+                for k in 0..9 {
+                    let al = 10f64.powi(-k);
+                    for i in 0..n {
+                        self.xt[i] = x[i] + al * self.dx[i];
+                    }
+                    for r in 0..m {
+                        self.st[r] = self.s[r] + al * self.ds[r];
+                    }
+                    self.ev.eval_fg(&self.xt, &self.p, &mut self.gt);
+                    let th_t = self.c_norm1(&self.gt, &self.st);
+                    // predicted (linear) theta change per row vs actual
+                    if k == 6 {
+                        self.ev.jac_mul(&self.jac, &self.dx, &mut self.res[..m]);
+                        for r in 0..m {
+                            let lin = if self.kinds[r] == EQ {
+                                self.g[r] + al * self.res[r]
+                            } else {
+                                self.g[r] - self.s[r] + al * (self.res[r] - self.ds[r])
+                            };
+                            let act = if self.kinds[r] == EQ {
+                                self.gt[r]
+                            } else {
+                                self.gt[r] - self.st[r]
+                            };
+                            let e = (lin - act).abs() / al;
+                            if e > row_worst.0 {
+                                row_worst = (e, r);
+                            }
+                        }
+                    }
+                    eprintln!("         alpha {al:7.1e} theta {th_t:10.4e} (theta0 {theta:10.4e})");
+                }
+                eprintln!(
+                    "         worst nonlinearity at alpha 1e-6: {:.3e} row {} {}",
+                    row_worst.0,
+                    row_worst.1,
+                    self.ev.row_name(row_worst.1)
+                );
+            }
             if !accepted {
-                // no acceptable point: take a short step (keeps the iterate
-                // interior) and count the failure
+                // No point acceptable to the filter. Restoration-lite: take
+                // the trial step that reduced the infeasibility most, and
+                // restart the filter from there.
                 ls_failures += 1;
-                alpha = (a_p * 1e-2).min(1e-2);
+                alpha = if best.0 < theta {
+                    best.1
+                } else {
+                    (a_p * 1e-2).min(1e-2)
+                };
                 for i in 0..n {
                     self.xt[i] = x[i] + alpha * self.dx[i];
                 }
                 for r in 0..m {
                     self.st[r] = self.s[r] + alpha * self.ds[r];
                 }
-                if ls_failures > 20 {
+                filter_len = 0;
+                if ls_failures > 30 {
                     status = Status::NumericalFailure;
                     break;
                 }
