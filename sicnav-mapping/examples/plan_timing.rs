@@ -53,7 +53,7 @@ fn main() {
         );
     }
     println!();
-    println!("| map (res) | clusters | segments | max surface->shapes m | max shapes->surface m | max any cell->shapes m | extract ms |");
+    println!("| map (res) | clusters | segments | max surface->shapes m | max shapes->cells m | max any cell->shapes m | extract ms |");
     println!("|---|---|---|---|---|---|---|");
     for res in [0.05, 0.1] {
         for (name, grid) in testmaps::suite(res, false) {
@@ -69,7 +69,7 @@ fn main() {
             for cl in &o.clusters {
                 let e = hausdorff(cl, res);
                 a = a.max(e.surface_to_shapes);
-                b = b.max(e.shapes_to_surface);
+                b = b.max(e.shapes_to_cells);
                 c = c.max(e.cells_to_shapes);
             }
             println!(
