@@ -149,14 +149,11 @@ pub fn run_episode(
     let dt = cfg.control_dt;
     let r = &cfg.robot;
     let mut noise_rng = ChaCha8Rng::seed_from_u64(noise_seed);
-    let normal = Normal::new(0.0, noise_std.max(0.0)).unwrap_or(Normal::new(0.0, 0.0).unwrap());
-    let noise = |rng: &mut ChaCha8Rng| {
-        if noise_std > 0.0 {
-            normal.sample(rng)
-        } else {
-            0.0
-        }
-    };
+    // No noise for a zero, negative or non-finite std.
+    let normal = (noise_std > 0.0 && noise_std.is_finite())
+        .then(|| Normal::new(0.0, noise_std).ok())
+        .flatten();
+    let noise = |rng: &mut ChaCha8Rng| normal.as_ref().map_or(0.0, |d| d.sample(rng));
 
     // Humans, then the robot as the last (passive) agent.
     let mut agents: Vec<Agent> = scenario
