@@ -27,16 +27,38 @@ fn plans_on_a_saved_map_and_writes_json_and_png() {
     let yaml = d.join("rooms.yaml");
     save_map(&testmaps::rooms_with_doors(3, 3, 6.0, 1.2, 0.05, 7), &yaml).unwrap();
     let (out, png) = (d.join("path.json"), d.join("path.png"));
-    let o = run(&yaml, "3,3,0", "15,15,1.57", &out, &["--png", png.to_str().unwrap()]);
+    let o = run(
+        &yaml,
+        "3,3,0",
+        "15,15,1.57",
+        &out,
+        &["--png", png.to_str().unwrap()],
+    );
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let doc: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    let doc: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
     let path = doc["path"].as_array().unwrap();
     assert!(path.len() > 50);
-    let first: Vec<f64> = path[0].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
-    let last: Vec<f64> = path.last().unwrap().as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+    let first: Vec<f64> = path[0]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    let last: Vec<f64> = path
+        .last()
+        .unwrap()
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
     assert_eq!(first.len(), 3);
     assert!((first[0] - 3.0).abs() < 1e-9 && (first[1] - 3.0).abs() < 1e-9);
-    assert!((last[0] - 15.0).abs() < 0.1 && (last[1] - 15.0).abs() < 0.1, "{last:?}");
+    assert!(
+        (last[0] - 15.0).abs() < 0.1 && (last[1] - 15.0).abs() < 0.1,
+        "{last:?}"
+    );
     let length = doc["length"].as_f64().unwrap();
     assert!(length > 16.9 && length < 40.0, "length {length}");
     let segs = doc["segments"].as_array().unwrap();
@@ -53,7 +75,9 @@ fn bad_inputs_exit_2_and_no_path_exits_3() {
     let d = tmpdir("bad");
     let yaml = d.join("m.yaml");
     let mut b = testmaps::MapBuilder::new(10.0, 10.0, 0.1);
-    b.border(0.2).rect(5.0, 0.0, 5.2, 10.0).rect(2.0, 2.0, 3.0, 3.0);
+    b.border(0.2)
+        .rect(5.0, 0.0, 5.2, 10.0)
+        .rect(2.0, 2.0, 3.0, 3.0);
     save_map(&b.build(), &yaml).unwrap();
     let out = d.join("p.json");
     let cases: Vec<(&str, &str, u8, &str)> = vec![

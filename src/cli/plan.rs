@@ -73,7 +73,9 @@ fn parse_pose(s: &str) -> Result<[f64; 3], String> {
     }
     let mut out = [0.0; 3];
     for (o, p) in out.iter_mut().zip(&parts) {
-        *o = p.parse::<f64>().map_err(|_| format!("`{p}` is not a number in `{s}`"))?;
+        *o = p
+            .parse::<f64>()
+            .map_err(|_| format!("`{p}` is not a number in `{s}`"))?;
         if !o.is_finite() {
             return Err(format!("`{p}` is not finite"));
         }
@@ -88,7 +90,13 @@ pub fn run(args: Args) -> ExitCode {
         ExitCode::from(code)
     };
     if !(args.radius.is_finite() && args.radius >= 0.0) {
-        return fail(2, format!("--radius must be a non-negative number, got {}", args.radius));
+        return fail(
+            2,
+            format!(
+                "--radius must be a non-negative number, got {}",
+                args.radius
+            ),
+        );
     }
     let grid = match load_map(&args.map) {
         Ok(g) => g,
