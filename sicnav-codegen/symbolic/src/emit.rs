@@ -60,11 +60,119 @@ enum Use {
 struct Stmt {
     text: String,
     def: Option<u32>,
+    /// Right-hand side of a `let` (lazy branches use it as a block's tail).
+    rhs: Option<String>,
     uses: Vec<u32>,
 }
 
+/// Lazy-branch placement: the innermost block (0 = the function body; each
+/// `if_else` has a then- and an else-block) that contains every use of each
+/// node.
+struct Placement {
+    /// Block of each node's statement.
+    place: Vec<usize>,
+    /// Then-block of each `if_else` node (`usize::MAX` otherwise).
+    then_b: Vec<usize>,
+    /// Else-block of each `if_else` node (`usize::MAX` otherwise).
+    else_b: Vec<usize>,
+    /// Number of blocks.
+    n_blocks: usize,
+}
+
+fn placement(f: &Function) -> Placement {
+    let n = f.nodes.len();
+    let mut users: Vec<Vec<(u32, u8)>> = vec![Vec::new(); n];
+    for (u, node) in f.nodes.iter().enumerate() {
+        for (pos, c) in node.children().enumerate() {
+            users[c as usize].push((u as u32, pos as u8));
+        }
+    }
+    let mut is_out = vec![false; n];
+    for &o in &f.outputs {
+        is_out[o as usize] = true;
+    }
+    // Blocks: (parent, depth).
+    let mut blocks: Vec<(usize, usize)> = vec![(0, 0)];
+    let mut place = vec![0usize; n];
+    let mut then_b = vec![usize::MAX; n];
+    let mut else_b = vec![usize::MAX; n];
+    let lca = |blocks: &[(usize, usize)], mut a: usize, mut b: usize| {
+        while a != b {
+            if blocks[a].1 >= blocks[b].1 {
+                a = blocks[a].0;
+            } else {
+                b = blocks[b].0;
+            }
+        }
+        a
+    };
+    for v in (0..n).rev() {
+        let mut pl: Option<usize> = if is_out[v] { Some(0) } else { None };
+        for &(u, pos) in &users[v] {
+            let u = u as usize;
+            let ub = match (f.nodes[u], pos) {
+                (Node::IfElse(..), 1) => then_b[u],
+                (Node::IfElse(..), 2) => else_b[u],
+                _ => place[u],
+            };
+            pl = Some(match pl {
+                None => ub,
+                Some(b) => lca(&blocks, b, ub),
+            });
+        }
+        place[v] = pl.unwrap_or(0);
+        if matches!(f.nodes[v], Node::IfElse(..)) {
+            let d = blocks[place[v]].1 + 1;
+            then_b[v] = blocks.len();
+            blocks.push((place[v], d));
+            else_b[v] = blocks.len();
+            blocks.push((place[v], d));
+        }
+    }
+    Placement {
+        place,
+        then_b,
+        else_b,
+        n_blocks: blocks.len(),
+    }
+}
+
+/// The text of one lazy branch block with `tail` as its value, its reads
+/// (temporaries defined outside) and the temporaries it defines.
+fn branch_block(stmts: Vec<Stmt>, tail: &(String, u8), tail_reads: &[u32]) -> (String, Vec<u32>) {
+    let mut stmts = stmts;
+    let mut tail_text = tail.0.clone();
+    // `let t = e; t` would be clippy's `let_and_return`: end with `e` instead.
+    if let Some(last) = stmts.last() {
+        if last.def.is_some_and(|t| tail.0 == format!("t{t}")) {
+            let last = stmts.pop().expect("non-empty");
+            tail_text = last.rhs.expect("a let has a right-hand side");
+            stmts.push(Stmt {
+                text: String::new(),
+                def: last.def,
+                rhs: None,
+                uses: last.uses,
+            });
+        }
+    }
+    let mut text = String::new();
+    let mut defs = Vec::new();
+    let mut reads: Vec<u32> = tail_reads.to_vec();
+    for st in &stmts {
+        if !st.text.is_empty() {
+            text.push_str(&st.text);
+            text.push('\n');
+        }
+        defs.extend(st.def);
+        reads.extend_from_slice(&st.uses);
+    }
+    text.push_str(&tail_text);
+    reads.retain(|t| !defs.contains(t));
+    (text, reads)
+}
+
 /// The straight-line statements computing `f`, in node order.
-fn statements(f: &Function) -> Vec<Stmt> {
+fn statements(f: &Function, lazy: bool) -> Vec<Stmt> {
     let n = f.nodes.len();
     let uses = f.use_counts();
     let mut kind = vec![Use::None; n];
@@ -94,7 +202,23 @@ fn statements(f: &Function) -> Vec<Stmt> {
     let mut reads: Vec<Vec<u32>> = vec![Vec::new(); n];
     let mut size = vec![0u32; n];
     let mut n_tmp = 0u32;
-    let mut stmts = Vec::new();
+    let Placement {
+        place,
+        then_b,
+        else_b,
+        n_blocks,
+    } = if lazy {
+        placement(f)
+    } else {
+        Placement {
+            place: vec![0; n],
+            then_b: vec![usize::MAX; n],
+            else_b: vec![usize::MAX; n],
+            n_blocks: 1,
+        }
+    };
+    let mut block_stmts: Vec<Vec<Stmt>> = (0..n_blocks).map(|_| Vec::new()).collect();
+    let mut lazy_reads: Vec<Option<Vec<u32>>> = vec![None; n];
     for i in 0..n {
         let node = f.nodes[i];
         let r = |j: u32| &repr[j as usize];
@@ -168,18 +292,36 @@ fn statements(f: &Function) -> Vec<Stmt> {
                 } else {
                     format!("{} != 0.0", r(c).0)
                 };
-                (
+                let (tb, eb) = (then_b[i], else_b[i]);
+                let lazy_here = lazy && !(block_stmts[tb].is_empty() && block_stmts[eb].is_empty());
+                if lazy_here {
+                    let ts = std::mem::take(&mut block_stmts[tb]);
+                    let es = std::mem::take(&mut block_stmts[eb]);
+                    let (tt, mut tr) = branch_block(ts, r(a), &reads[a as usize]);
+                    let (et, er) = branch_block(es, r(b), &reads[b as usize]);
+                    tr.extend(er);
+                    tr.extend_from_slice(&reads[c as usize]);
+                    lazy_reads[i] = Some(tr);
+                    ((format!("if {cond} {{\n{tt}\n}} else {{\n{et}\n}}"), 0), 0)
+                } else {
                     (
-                        format!("if {cond} {{ {} }} else {{ {} }}", r(a).0, r(b).0),
+                        (
+                            format!("if {cond} {{ {} }} else {{ {} }}", r(a).0, r(b).0),
+                            0,
+                        ),
                         0,
-                    ),
-                    0,
-                )
+                    )
+                }
             }
         };
+        let stmts = &mut block_stmts[place[i]];
         let mut rd: Vec<u32> = Vec::new();
-        for c in node.children() {
-            rd.extend_from_slice(&reads[c as usize]);
+        if let Some(lr) = lazy_reads[i].take() {
+            rd = lr;
+        } else {
+            for c in node.children() {
+                rd.extend_from_slice(&reads[c as usize]);
+            }
         }
         let atom = matches!(node, Node::Const(_) | Node::X(_) | Node::P(_));
         let is_cmp_cond =
@@ -190,6 +332,7 @@ fn statements(f: &Function) -> Vec<Stmt> {
             stmts.push(Stmt {
                 text: format!("out[{}] = {};", out_of[i][0], e.0),
                 def: None,
+                rhs: None,
                 uses: rd,
             });
             continue;
@@ -210,6 +353,7 @@ fn statements(f: &Function) -> Vec<Stmt> {
             stmts.push(Stmt {
                 text: format!("let t{t}{ty} = {};", e.0),
                 def: Some(t),
+                rhs: Some(e.0.clone()),
                 uses: rd,
             });
             e = (format!("t{t}"), P_ATOM);
@@ -222,13 +366,14 @@ fn statements(f: &Function) -> Vec<Stmt> {
             stmts.push(Stmt {
                 text: format!("out[{k}] = {};", e.0),
                 def: None,
+                rhs: None,
                 uses: rd.clone(),
             });
         }
         repr[i] = e;
         reads[i] = rd;
     }
-    stmts
+    std::mem::take(&mut block_stmts[0])
 }
 
 /// Default number of statements per chunk function (see [`emit_function`]).
@@ -242,21 +387,27 @@ pub const CHUNK_STATEMENTS: usize = 600;
 pub struct EmitOptions {
     /// Bodies with more statements than this are split into chunk functions.
     pub chunk_statements: usize,
+    /// Lazy branches: nodes used only inside one branch of an `if_else` are
+    /// computed inside that branch (`if c { ..; a } else { ..; b }`) instead of
+    /// eagerly before it. Same values (every node is pure); less work when
+    /// branches are large, more control flow for the compiler. Default `false`.
+    pub lazy_branches: bool,
 }
 
 impl Default for EmitOptions {
     fn default() -> Self {
         EmitOptions {
             chunk_statements: CHUNK_STATEMENTS,
+            lazy_branches: false,
         }
     }
 }
 
 /// Writes the body of `f` into `s`: straight-line code, or, for long bodies,
 /// a sequence of `#[inline(never)]` chunk functions sharing a stack workspace.
-fn body(name: &str, f: &Function, s: &mut String, helpers: &mut String, chunk: usize) {
-    let chunk = chunk.max(1);
-    let stmts = statements(f);
+fn body(name: &str, f: &Function, s: &mut String, helpers: &mut String, opts: EmitOptions) {
+    let chunk = opts.chunk_statements.max(1);
+    let stmts = statements(f, opts.lazy_branches);
     if stmts.len() <= chunk {
         for st in &stmts {
             s.push_str(&st.text);
@@ -407,7 +558,7 @@ pub fn emit_function_with(name: &str, f: &Function, opts: EmitOptions) -> TokenS
         len("out", f.n_out())
     );
     let mut helpers = String::new();
-    body(name, f, &mut s, &mut helpers, opts.chunk_statements);
+    body(name, f, &mut s, &mut helpers, opts);
     s.push_str("}\n");
     s.push_str(&helpers);
     TokenStream::from_str(&s)

@@ -62,6 +62,10 @@
 //! the temporaries they pass on through a stack array `w` (see
 //! [`emit_function`]); this keeps rustc/LLVM time linear in the code size.
 //!
+//! With [`EmitOptions::lazy_branches`] (off by default), nodes used only
+//! inside one branch of an `if_else` are computed inside that branch:
+//! `let t = if c { let u = ..; a } else { b };`.
+//!
 //! # Simplification
 //!
 //! The graph is an arena of nodes in creation order. Every node only

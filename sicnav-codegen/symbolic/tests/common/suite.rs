@@ -31,19 +31,33 @@ pub fn suite() -> Vec<(String, Function)> {
     let m = unicycle_m();
     let j = u.jacobian(1..m + 1);
     let h = u.hessian_lagrangian(Some(0), 1..m + 1);
+    // Every random function again, with lazy branches.
+    let lazy: Vec<(String, Function)> = v
+        .iter()
+        .map(|(n, f)| (format!("{n}_lz"), f.clone()))
+        .collect();
+    v.extend(lazy);
     v.push(("unicycle".to_string(), u.clone()));
     v.push(("unicycle_jac_g".to_string(), j.values.clone()));
     v.push(("unicycle_hess_l".to_string(), h.values.clone()));
-    // The same, emitted in small chunks (see `CHUNKED`).
+    // The same, emitted in small chunks with lazy branches (see `CHUNKED`).
     v.push(("unicycle_c".to_string(), u));
     v.push(("unicycle_jac_g_c".to_string(), j.values));
     v.push(("unicycle_hess_l_c".to_string(), h.values));
     v
 }
 
-/// Functions (by suffix) emitted with tiny chunks, to exercise chunking.
+/// Functions with the suffix `_c` are emitted with tiny chunks and lazy
+/// branches, to exercise both together.
 pub const CHUNKED: EmitOptions = EmitOptions {
     chunk_statements: 7,
+    lazy_branches: true,
+};
+
+/// Functions with the suffix `_lz` are emitted with lazy branches.
+pub const LAZY: EmitOptions = EmitOptions {
+    chunk_statements: sicnav_symbolic::CHUNK_STATEMENTS,
+    lazy_branches: true,
 };
 
 /// The text of `tests/generated/suite.rs`.
@@ -53,6 +67,8 @@ pub fn suite_file() -> String {
     for (name, f) in &s {
         if name.ends_with("_c") {
             items.extend(emit_function_with(name, f, CHUNKED));
+        } else if name.ends_with("_lz") {
+            items.extend(emit_function_with(name, f, LAZY));
         } else {
             items.extend(emit_function(name, f));
         }

@@ -2924,6 +2924,3053 @@ pub fn r23_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t72 = if t35 != 0.0 { t70 } else { 0.0 };
     out[4] = t44 * t68 + t42 * t69 + t71 + t56 * t72;
 }
+/// `r0_f_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (39 DAG nodes).
+#[allow(
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::too_many_lines,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+pub fn r0_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
+    debug_assert!(
+        x.len() == 3 && p.len() == 2 && out.len() == 3, "r0_f_lz: wrong slice lengths"
+    );
+    out[0] = (p[1] * p[1] + 0.25).sqrt();
+    out[1] = 0.0;
+    let t0 = x[1].sin().exp();
+    let t1 = 2.0 * (x[2] - x[0]) + (t0 + t0);
+    let t2 = (0.25 + x[1] * x[1]).sqrt();
+    let t3 = -p[1];
+    let t11 = if t2 < t3 {
+        if 0.5 < x[2] { 2.0 } else { x[0] * (0.25 + p[0] * p[0]).sqrt() }
+    } else {
+        let t6 = x[0].cos();
+        if t6 != 0.0 {
+            let t7: f64 = if p[0] < x[1] { 1.0 } else { 0.0 };
+            t7.abs()
+        } else {
+            x[1] + x[1]
+        }
+    };
+    out[2] = (0.25 + t1 * t1).sqrt() - t11;
+}
+/// `r0_jac_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (48 DAG nodes).
+#[allow(
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::too_many_lines,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+pub fn r0_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
+    debug_assert!(
+        x.len() == 3 && p.len() == 2 && out.len() == 3, "r0_jac_lz: wrong slice lengths"
+    );
+    let t0 = x[1].sin().exp();
+    let t1 = 2.0 * (x[2] - x[0]) + (t0 + t0);
+    let t2 = t1 * -2.0;
+    let t3 = 0.5 / (0.25 + t1 * t1).sqrt();
+    let t4 = (0.25 + x[1] * x[1]).sqrt();
+    let t5 = -p[1];
+    let t6: f64 = if t4 < t5 { 1.0 } else { 0.0 };
+    let t9 = if t6 != 0.0 {
+        if 0.5 < x[2] { 0.0 } else { (0.25 + p[0] * p[0]).sqrt() }
+    } else {
+        0.0
+    };
+    out[0] = (t2 + t2) * t3 - t9;
+    let t10 = t0 * x[1].cos();
+    let t11 = t1 * (t10 + t10);
+    let t14 = if t6 != 0.0 {
+        0.0
+    } else {
+        let t12 = x[0].cos();
+        if t12 != 0.0 { 0.0 } else { 2.0 }
+    };
+    out[1] = (t11 + t11) * t3 - t14;
+    let t15 = 2.0 * t1;
+    out[2] = (t15 + t15) * t3;
+}
+/// `r0_hess_lz`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 6]` (70 DAG nodes).
+#[allow(
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::too_many_lines,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+pub fn r0_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
+    debug_assert!(
+        x.len() == 3 && p.len() == 5 && out.len() == 6, "r0_hess_lz: wrong slice lengths"
+    );
+    let t0 = x[1].sin();
+    let t1 = t0.exp();
+    let t2 = 2.0 * (x[2] - x[0]) + (t1 + t1);
+    let t3 = (0.25 + t2 * t2).sqrt();
+    let t4 = 0.5 / t3;
+    let t5 = p[4] * t4;
+    let t6 = t2 * -2.0;
+    let t7 = -(t4 / t3);
+    let t8 = t5 * -2.0 + t2 * (p[4] * (t4 * (t6 + t6) * t7));
+    let t9 = t8 + t8;
+    let t10 = 2.0 * t9;
+    out[2] = t10;
+    out[0] = -t10;
+    let t11 = x[1].cos();
+    out[1] = t11 * (t1 * (t9 + t9));
+    let t12 = t2 * t5;
+    let t13 = t12 + t12;
+    let t14 = t13 + t13;
+    let t15 = t1 * t11;
+    let t16 = t15 + t15;
+    let t17 = t2 * t16;
+    let t18 = t5 * t16 + t2 * (p[4] * (t4 * (t17 + t17) * t7));
+    let t19 = t18 + t18;
+    out[3] = t11 * (t14 * t15 + t1 * (t19 + t19)) + t1 * t14 * -t0;
+    out[4] = 2.0 * t19;
+    let t20 = 2.0 * t2;
+    let t21 = 2.0 * t5 + t2 * (p[4] * (t4 * (t20 + t20) * t7));
+    out[5] = 2.0 * (t21 + t21);
+}
+/// `r1_f_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (34 DAG nodes).
+#[allow(
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::too_many_lines,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+pub fn r1_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
+    debug_assert!(
+        x.len() == 3 && p.len() == 2 && out.len() == 3, "r1_f_lz: wrong slice lengths"
+    );
+    let t0 = x[1] + x[2];
+    let t1: f64 = if t0 < x[2] { 1.0 } else { 0.0 };
+    let t2 = p[0].cos();
+    let t3: f64 = if t2 < p[1] { 1.0 } else { 0.0 };
+    let t4: f64 = if -1.0 <= p[1] { 1.0 } else { 0.0 };
+    let t5 = x[2] + t4;
+    let t6 = t1 + t3 + (t5 * t5 + 0.25).sqrt();
+    let t7 = if x[1] != 0.0 { x[2] } else { x[0] };
+    let t8 = t7 - p[0];
+    let t9 = p[0].sin();
+    let t10 = if t9 > t8 { t9 } else { t8 };
+    let t11 = (x[2] * 2.0).sin();
+    let t12 = if t11 < t10 { t11 } else { t10 };
+    out[0] = if t12 < t6 { t12 } else { t6 };
+    let t14 = if x[0] != 0.0 { x[2] } else { x[2].sin() };
+    out[1] = t14.sin().sin().exp().abs();
+    out[2] = 1.0;
+}
+/// `r1_jac_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (61 DAG nodes).
+#[allow(
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::too_many_lines,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+pub fn r1_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
+    debug_assert!(
+        x.len() == 3 && p.len() == 2 && out.len() == 3, "r1_jac_lz: wrong slice lengths"
+    );
+    let t0 = if x[1] != 0.0 { x[2] } else { x[0] };
+    let t1 = t0 - p[0];
+    let t2 = p[0].sin();
+    let t3 = if t2 > t1 { t2 } else { t1 };
+    let t4 = x[2] * 2.0;
+    let t5 = t4.sin();
+    let t6 = if t5 < t3 { t5 } else { t3 };
+    let t7 = x[1] + x[2];
+    let t8: f64 = if t7 < x[2] { 1.0 } else { 0.0 };
+    let t9 = p[0].cos();
+    let t10: f64 = if t9 < p[1] { 1.0 } else { 0.0 };
+    let t11: f64 = if -1.0 <= p[1] { 1.0 } else { 0.0 };
+    let t12 = x[2] + t11;
+    let t13 = (t12 * t12 + 0.25).sqrt();
+    let t14 = t8 + t10 + t13;
+    let t15: f64 = if t6 < t14 { 1.0 } else { 0.0 };
+    let t16: f64 = if t5 < t3 { 1.0 } else { 0.0 };
+    let t17: f64 = if t1 < t2 { 1.0 } else { 0.0 };
+    out[0] = if t15 != 0.0 {
+        if t16 != 0.0 {
+            0.0
+        } else {
+            if t17 != 0.0 { 0.0 } else { if x[1] != 0.0 { 0.0 } else { 1.0 } }
+        }
+    } else {
+        0.0
+    };
+    out[1] = if t15 != 0.0 {
+        if t16 != 0.0 {
+            2.0 * t4.cos()
+        } else {
+            if t17 != 0.0 { 0.0 } else { if x[1] != 0.0 { 1.0 } else { 0.0 } }
+        }
+    } else {
+        (t12 + t12) * (0.5 / t13)
+    };
+    let t27 = if x[0] != 0.0 { x[2] } else { x[2].sin() };
+    let t28 = t27.sin();
+    let t29 = t28.sin().exp();
+    let t31 = if x[0] != 0.0 { 1.0 } else { x[2].cos() };
+    let t32: f64 = if 0.0 < t29 { 1.0 } else { 0.0 };
+    let t33: f64 = if t29 < 0.0 { 1.0 } else { 0.0 };
+    out[2] = t29 * (t31 * t27.cos() * t28.cos()) * (t32 - t33);
+}
+/// `r1_hess_lz`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 1]` (91 DAG nodes).
+#[allow(
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::too_many_lines,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+pub fn r1_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
+    debug_assert!(
+        x.len() == 3 && p.len() == 5 && out.len() == 1, "r1_hess_lz: wrong slice lengths"
+    );
+    let t0 = x[2].sin();
+    let t1 = if x[0] != 0.0 { x[2] } else { t0 };
+    let t2 = t1.cos();
+    let t3 = t1.sin();
+    let t4 = t3.cos();
+    let t5 = t3.sin();
+    let t6 = t5.exp();
+    let t7: f64 = if 0.0 < t6 { 1.0 } else { 0.0 };
+    let t8: f64 = if t6 < 0.0 { 1.0 } else { 0.0 };
+    let t9 = p[3] * (t7 - t8);
+    let t10 = x[2].cos();
+    let t11 = if x[0] != 0.0 { 1.0 } else { t10 };
+    let t12 = t2 * t11;
+    let t13 = t6 * t9;
+    let t14 = t4 * (t9 * (t6 * (t4 * t12))) + t13 * (t12 * -t5);
+    let t15 = t13 * t4;
+    let t16 = t2 * t14 + t15 * (t11 * -t3);
+    let t17 = if x[0] != 0.0 { t16 } else { 0.0 };
+    let t18 = if x[0] != 0.0 { 0.0 } else { t16 };
+    let t20 = if x[0] != 0.0 { 0.0 } else { t15 * t2 };
+    let t21 = (x[2] * 2.0).sin();
+    let t22 = if x[1] != 0.0 { x[2] } else { x[0] };
+    let t23 = t22 - p[0];
+    let t24 = p[0].sin();
+    let t25 = if t24 > t23 { t24 } else { t23 };
+    let t26 = if t21 < t25 { t21 } else { t25 };
+    let t27 = x[1] + x[2];
+    let t28: f64 = if t27 < x[2] { 1.0 } else { 0.0 };
+    let t29 = p[0].cos();
+    let t30: f64 = if t29 < p[1] { 1.0 } else { 0.0 };
+    let t31: f64 = if -1.0 <= p[1] { 1.0 } else { 0.0 };
+    let t32 = x[2] + t31;
+    let t33 = (t32 * t32 + 0.25).sqrt();
+    let t34 = t28 + t30 + t33;
+    let t35: f64 = if t26 < t34 { 1.0 } else { 0.0 };
+    let t37 = if t21 < t25 { if t35 != 0.0 { p[2] } else { 0.0 } } else { 0.0 };
+    let t38 = t17 + (t10 * t18 + t20 * -t0) + 2.0 * (t37 * (2.0 * -t21));
+    let t39 = if t35 != 0.0 { 0.0 } else { p[2] };
+    let t40 = 0.5 / t33;
+    let t41 = t32 * (t39 * (t40 * (t32 + t32) * -(t40 / t33)));
+    let t42 = t39 * t40 + t41;
+    out[0] = t38 + (t42 + t42);
+}
+/// `r2_f_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (29 DAG nodes).
+#[allow(
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::too_many_lines,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+pub fn r2_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
+    debug_assert!(
+        x.len() == 3 && p.len() == 2 && out.len() == 3, "r2_f_lz: wrong slice lengths"
+    );
+    let t0 = (p[1] - x[0]).cos();
+    let t1 = if x[1] < x[2] { x[1] } else { x[2] };
+    let t2 = (x[2] * x[2] + 0.25).sqrt() * t1.sin().exp();
+    out[0] = if t2 > t0 { t2 } else { t0 };
+    let t3 = if x[0] < x[1] { x[0] } else { x[1] };
+    let t4 = x[0] + t3;
+    let t5 = if x[2] > t4 { x[2] } else { t4 };
+    out[1] = t5.cos();
+    let t6 = -p[0];
+    let t7 = (0.25 + x[0] * x[0]).sqrt().sin().exp();
+    let t8 = if t7 < t6 { t7 } else { t6 };
+    out[2] = t8 * 0.479425538604203;
+}
+/// `r2_jac_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 7]` (67 DAG nodes).
+#[allow(
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::too_many_lines,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+pub fn r2_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
+    debug_assert!(
+        x.len() == 3 && p.len() == 2 && out.len() == 7, "r2_jac_lz: wrong slice lengths"
+    );
+    let t0 = p[1] - x[0];
+    let t1 = t0.cos();
+    let t2 = (x[2] * x[2] + 0.25).sqrt();
+    let t3 = if x[1] < x[2] { x[1] } else { x[2] };
+    let t4 = t3.sin().exp();
+    let t5 = t2 * t4;
+    let t6: f64 = if t1 < t5 { 1.0 } else { 0.0 };
+    out[0] = if t6 != 0.0 { 0.0 } else { t0.sin() };
+    let t8: f64 = if x[1] < x[2] { 1.0 } else { 0.0 };
+    let t9 = t3.cos();
+    out[1] = if t6 != 0.0 { t2 * (t4 * (t8 * t9)) } else { 0.0 };
+    out[2] = if t6 != 0.0 {
+        let t11: f64 = if t8 != 0.0 { 0.0 } else { 1.0 };
+        t4 * ((x[2] + x[2]) * (0.5 / t2)) + t2 * (t4 * (t11 * t9))
+    } else {
+        0.0
+    };
+    let t13 = if x[0] < x[1] { x[0] } else { x[1] };
+    let t14 = x[0] + t13;
+    let t15: f64 = if t14 < x[2] { 1.0 } else { 0.0 };
+    let t16: f64 = if x[0] < x[1] { 1.0 } else { 0.0 };
+    let t18 = if t15 != 0.0 { 0.0 } else { 1.0 + t16 };
+    let t19 = if x[2] > t14 { x[2] } else { t14 };
+    let t20 = -t19.sin();
+    out[3] = t18 * t20;
+    let t22 = if t15 != 0.0 { 0.0 } else { if t16 != 0.0 { 0.0 } else { 1.0 } };
+    out[4] = t22 * t20;
+    out[5] = t15 * t20;
+    let t23 = (0.25 + x[0] * x[0]).sqrt();
+    let t24 = t23.sin().exp();
+    let t25 = -p[0];
+    let t27 = if t24 < t25 {
+        t24 * ((x[0] + x[0]) * (0.5 / t23) * t23.cos())
+    } else {
+        0.0
+    };
+    out[6] = 0.479425538604203 * t27;
+}
+/// `r2_hess_lz`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 6]` (139 DAG nodes).
+#[allow(
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::too_many_lines,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+pub fn r2_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
+    debug_assert!(
+        x.len() == 3 && p.len() == 5 && out.len() == 6, "r2_hess_lz: wrong slice lengths"
+    );
+    let t0 = (0.25 + x[0] * x[0]).sqrt();
+    let t1 = t0.sin();
+    let t2 = t1.exp();
+    let t3 = -p[0];
+    let t5 = if t2 < t3 { 0.479425538604203 * p[4] } else { 0.0 };
+    let t6 = t2 * t5;
+    let t7 = t0.cos();
+    let t8 = t6 * t7;
+    let t9 = 0.5 / t0;
+    let t10 = t9 * (x[0] + x[0]);
+    let t11 = t7 * (t5 * (t2 * (t7 * t10))) + t6 * (t10 * -t1);
+    let t12 = x[0] * (t9 * t11 + t8 * (t10 * -(t9 / t0)));
+    let t13 = t8 * t9 + t12;
+    let t14 = if x[0] < x[1] { x[0] } else { x[1] };
+    let t15 = x[0] + t14;
+    let t16: f64 = if t15 < x[2] { 1.0 } else { 0.0 };
+    let t17 = if x[2] > t15 { x[2] } else { t15 };
+    let t18 = t17.cos();
+    let t19: f64 = if x[0] < x[1] { 1.0 } else { 0.0 };
+    let t21 = if t16 != 0.0 { 0.0 } else { 1.0 + t19 };
+    let t22 = p[3] * -(t18 * t21);
+    let t23 = if t16 != 0.0 { 0.0 } else { t22 };
+    let t24 = if t19 != 0.0 { t23 } else { 0.0 };
+    let t25 = (p[1] - x[0]).cos();
+    let t26 = (x[2] * x[2] + 0.25).sqrt();
+    let t27 = if x[1] < x[2] { x[1] } else { x[2] };
+    let t28 = t27.sin();
+    let t29 = t28.exp();
+    let t30 = t26 * t29;
+    let t31: f64 = if t25 < t30 { 1.0 } else { 0.0 };
+    let t32 = if t31 != 0.0 { 0.0 } else { p[2] };
+    out[0] = t13 + t13 + t23 + t24 - t25 * t32;
+    out[1] = if t19 != 0.0 { 0.0 } else { t23 };
+    out[2] = if t16 != 0.0 { t22 } else { 0.0 };
+    let t34 = if t16 != 0.0 { 0.0 } else { if t19 != 0.0 { 0.0 } else { 1.0 } };
+    let t35 = p[3] * -(t18 * t34);
+    let t37 = if t19 != 0.0 { 0.0 } else { if t16 != 0.0 { 0.0 } else { t35 } };
+    let t38: f64 = if x[1] < x[2] { 1.0 } else { 0.0 };
+    let t39 = t27.cos();
+    let t40 = if t31 != 0.0 { p[2] } else { 0.0 };
+    let t41 = t26 * t40;
+    let t42 = t29 * (t39 * t38);
+    let t43 = t29 * t41;
+    let t44 = -t28;
+    let t45 = t39 * (t41 * t42) + t43 * (t38 * t44);
+    let t46 = if t38 != 0.0 { t45 } else { 0.0 };
+    out[3] = t37 + t46;
+    let t47 = 0.5 / t26;
+    let t48 = x[2] * (t47 * (t40 * t42));
+    let t49 = if t16 != 0.0 { t35 } else { 0.0 };
+    let t50 = if t38 != 0.0 { 0.0 } else { t45 };
+    out[4] = t48 + (t49 + t50 + t48);
+    let t51 = t29 * t40;
+    let t52: f64 = if t38 != 0.0 { 0.0 } else { 1.0 };
+    let t53 = t29 * (t39 * t52);
+    let t54 = t47 * (x[2] + x[2]);
+    let t55 = t47 * (t40 * t53) + t51 * (t54 * -(t47 / t26));
+    let t56 = t51 * t47 + x[2] * t55;
+    let t58 = if t16 != 0.0 { p[3] * -(t18 * t16) } else { 0.0 };
+    let t60 = if t38 != 0.0 {
+        0.0
+    } else {
+        t39 * (t41 * t53 + t29 * (t40 * t54)) + t43 * (t52 * t44)
+    };
+    out[5] = t56 + (t58 + t60 + t56);
+}
+/// `r3_f_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (52 DAG nodes).
+#[allow(
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::too_many_lines,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+pub fn r3_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
+    debug_assert!(
+        x.len() == 3 && p.len() == 2 && out.len() == 3, "r3_f_lz: wrong slice lengths"
+    );
+    let t0 = x[1] * x[1];
+    let t1 = t0 + 0.5;
+    let t2 = x[0] / t1;
+    let t3 = x[0] * p[1].abs();
+    out[0] = (t2 * t2 / (0.5 + t3 * t3)).sin();
+    let t4 = x[1] + p[1];
+    let t5 = (t0 + 0.25).sqrt().sin();
+    let t6 = if t5 < t4 { t5 } else { t4 };
+    let t7 = if p[1] != 0.0 { 1.0 } else { x[1] };
+    let t8 = p[0] * p[0];
+    let t9 = x[1].sin().abs() * (0.38381200572976476 * (t7 / (0.5 + t8 * t8)));
+    out[1] = x[0].cos().abs() / (0.5 + t6 * t6) * t9;
+    let t10: f64 = if x[2] < p[0] { 1.0 } else { 0.0 };
+    let t11 = (0.25 + x[0] * x[0]).sqrt().sin();
+    let t12 = if t11 > t10 { t11 } else { t10 };
+    let t15 = if t12 != 0.0 { 1.0 - x[1] / t1 } else { x[2].abs().sin() };
+    out[2] = t15 / 1.7500000000000002;
+}
+/// `r3_jac_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 6]` (117 DAG nodes).
+#[allow(
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::too_many_lines,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+pub fn r3_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
+    debug_assert!(
+        x.len() == 3 && p.len() == 2 && out.len() == 6, "r3_jac_lz: wrong slice lengths"
+    );
+    let t0 = x[1] * x[1];
+    let t1 = t0 + 0.5;
+    let t2 = x[0] / t1;
+    let t3 = 1.0 / t1;
+    let t4 = t2 * t3;
+    let t5 = p[1].abs();
+    let t6 = x[0] * t5;
+    let t7 = 0.5 + t6 * t6;
+    let t8 = 1.0 / t7;
+    let t9 = t5 * t6;
+    let t10 = t2 * t2 / t7;
+    let t11 = (t4 + t4) * t8 + (t9 + t9) * -(t10 / t7);
+    let t12 = t10.cos();
+    out[0] = t11 * t12;
+    let t13 = x[1] + x[1];
+    let t14 = t2 * (t13 * -(t2 / t1));
+    out[1] = (t14 + t14) * t8 * t12;
+    let t15 = x[1].sin();
+    let t16 = t15.abs();
+    let t17 = if p[1] != 0.0 { 1.0 } else { x[1] };
+    let t18 = p[0] * p[0];
+    let t19 = 0.5 + t18 * t18;
+    let t20 = 0.38381200572976476 * (t17 / t19);
+    let t21 = t16 * t20;
+    let t22 = x[0].cos();
+    let t23: f64 = if 0.0 < t22 { 1.0 } else { 0.0 };
+    let t24: f64 = if t22 < 0.0 { 1.0 } else { 0.0 };
+    let t25 = x[1] + p[1];
+    let t26 = (t0 + 0.25).sqrt();
+    let t27 = t26.sin();
+    let t28 = if t27 < t25 { t27 } else { t25 };
+    let t29 = 0.5 + t28 * t28;
+    out[2] = t21 * (-x[0].sin() * (t23 - t24) * (1.0 / t29));
+    let t31 = if t27 < t25 { t13 * (0.5 / t26) * t26.cos() } else { 1.0 };
+    let t32 = t28 * t31;
+    let t33 = t22.abs() / t29;
+    let t34: f64 = if 0.0 < t15 { 1.0 } else { 0.0 };
+    let t35: f64 = if t15 < 0.0 { 1.0 } else { 0.0 };
+    let t36: f64 = if p[1] != 0.0 { 0.0 } else { 1.0 };
+    let t37 = t20 * (x[1].cos() * (t34 - t35))
+        + t16 * (0.38381200572976476 * (t36 * (1.0 / t19)));
+    out[3] = t21 * ((t32 + t32) * -(t33 / t29)) + t33 * t37;
+    let t38: f64 = if x[2] < p[0] { 1.0 } else { 0.0 };
+    let t39 = (0.25 + x[0] * x[0]).sqrt().sin();
+    let t40 = if t39 > t38 { t39 } else { t38 };
+    let t42 = if t40 != 0.0 { -(t3 + t13 * -(x[1] / t1 / t1)) } else { 0.0 };
+    out[4] = t42 * 0.5714285714285714;
+    let t46 = if t40 != 0.0 {
+        0.0
+    } else {
+        let t43: f64 = if 0.0 < x[2] { 1.0 } else { 0.0 };
+        let t44: f64 = if x[2] < 0.0 { 1.0 } else { 0.0 };
+        (t43 - t44) * x[2].abs().cos()
+    };
+    out[5] = t46 * 0.5714285714285714;
+}
+/// `r3_hess_lz`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 4]` (275 DAG nodes).
+#[allow(
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::too_many_lines,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+pub fn r3_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
+    debug_assert!(
+        x.len() == 3 && p.len() == 5 && out.len() == 4, "r3_hess_lz: wrong slice lengths"
+    );
+    let t0 = x[1].sin();
+    let t1 = t0.abs();
+    let t2 = if p[1] != 0.0 { 1.0 } else { x[1] };
+    let t3 = p[0] * p[0];
+    let t4 = 0.5 + t3 * t3;
+    let t5 = 0.38381200572976476 * (t2 / t4);
+    let t6 = t1 * t5 * p[3];
+    let t7 = x[1] + p[1];
+    let t8 = x[1] * x[1];
+    let t9 = (t8 + 0.25).sqrt();
+    let t10 = t9.sin();
+    let t11 = if t10 < t7 { t10 } else { t7 };
+    let t12 = 0.5 + t11 * t11;
+    let t13 = 1.0 / t12;
+    let t14 = x[0].cos();
+    let t15: f64 = if 0.0 < t14 { 1.0 } else { 0.0 };
+    let t16: f64 = if t14 < 0.0 { 1.0 } else { 0.0 };
+    let t17 = t15 - t16;
+    let t18 = p[1].abs();
+    let t19 = t8 + 0.5;
+    let t20 = x[0] / t19;
+    let t21 = x[0] * t18;
+    let t22 = 0.5 + t21 * t21;
+    let t23 = t20 * t20 / t22;
+    let t24 = p[2] * t23.cos();
+    let t25 = t23 / t22;
+    let t26 = -t25;
+    let t27 = 1.0 / t22;
+    let t28 = 1.0 / t19;
+    let t29 = t20 * t28;
+    let t30 = t18 * t21;
+    let t31 = t30 + t30;
+    let t32 = t27 * (t29 + t29) + t26 * t31;
+    let t33 = -t23.sin();
+    let t34 = p[2] * (t32 * t33);
+    let t35 = t24 * -(t27 * t32 + t31 * -(t25 / t22));
+    let t36 = t18 * (t24 * t26) + t21 * (t26 * t34 + t35);
+    let t37 = t6 * t13 * t17 * -t14 + t18 * (t36 + t36);
+    let t38 = t24 * t27;
+    let t39 = t20 * (t27 * t34 + t24 * (t31 * -(t27 / t22)));
+    let t40 = t28 * t38 + t39;
+    let t41 = t40 + t40;
+    out[0] = t37 + t28 * t41;
+    let t42 = 0.5 / t9;
+    let t43 = t9.cos();
+    let t44: f64 = if t10 < t7 { 1.0 } else { 0.0 };
+    let t45 = t13 * (t17 * -x[0].sin());
+    let t46 = t11 * (t6 * -(t13 * t45));
+    let t47 = t46 + t46;
+    let t48 = if t44 != 0.0 { t47 } else { 0.0 };
+    let t49 = t20 / t19;
+    let t50 = -t49;
+    let t51 = t20 * t38;
+    let t52 = t51 + t51;
+    let t53 = t42 * (t43 * t48) + (t50 * t41 + t52 * -(t28 * t28));
+    let t54 = x[1] * t53;
+    let t55 = 1.0 / t4;
+    let t56 = p[3] * t45;
+    let t58 = if p[1] != 0.0 { 0.0 } else { t55 * (0.38381200572976476 * (t1 * t56)) };
+    let t59 = x[1].cos();
+    let t60: f64 = if 0.0 < t0 { 1.0 } else { 0.0 };
+    let t61: f64 = if t0 < 0.0 { 1.0 } else { 0.0 };
+    let t62 = t60 - t61;
+    let t63 = if t44 != 0.0 { 0.0 } else { t47 };
+    out[1] = t54 + (t58 + t59 * (t62 * (t5 * t56)) + t63 + t54);
+    let t64 = t14.abs() / t12;
+    let t65 = t64 / t12;
+    let t66 = -t65;
+    let t67 = t6 * t66;
+    let t70 = if t44 != 0.0 {
+        let t68 = t11 * t67;
+        t68 + t68
+    } else {
+        0.0
+    };
+    let t71 = t70 * t43;
+    let t72: f64 = if x[2] < p[0] { 1.0 } else { 0.0 };
+    let t73 = (0.25 + x[0] * x[0]).sqrt().sin();
+    let t74 = if t73 > t72 { t73 } else { t72 };
+    let t75 = p[4] * 0.5714285714285714;
+    let t76 = if t74 != 0.0 { t75 } else { 0.0 };
+    let t77 = x[1] / t19 / t19;
+    let t78 = x[1] + x[1];
+    let t79 = t42 * t78;
+    let t81 = if t44 != 0.0 { t43 * t79 } else { 1.0 };
+    let t82 = t62 * t59;
+    let t83: f64 = if p[1] != 0.0 { 0.0 } else { 1.0 };
+    let t84 = 0.38381200572976476 * (t55 * t83);
+    let t85 = t11 * t81;
+    let t86 = t85 + t85;
+    let t87 = t66 * t86;
+    let t88 = t6 * -(t13 * t87 + t86 * -(t65 / t12));
+    let t89 = t11 * (t66 * (p[3] * (t5 * t82 + t1 * t84)) + t88);
+    let t90 = t67 * t81 + t89;
+    let t91 = t90 + t90;
+    let t92 = if t44 != 0.0 { t91 } else { 0.0 };
+    let t93 = t42 * (t43 * t92 + t70 * (t79 * -t10)) + t71 * (t79 * -(t42 / t9));
+    let t94 = t28 * (t28 + -t77 * t78) + t78 * -(t77 / t19);
+    let t95 = t50 * t78;
+    let t96 = t20 * t95;
+    let t97 = t38 * t95 + t20 * (t27 * (p[2] * (t27 * (t96 + t96) * t33)));
+    let t98 = t52 * -(t28 * t95 + t78 * -(t49 / t19));
+    let t99 = x[1] * (t93 + (t76 * t94 + (t50 * (t97 + t97) + t98)));
+    let t100 = t71 * t42 + (t76 * t77 + t52 * t50) + t99;
+    let t101 = t64 * p[3];
+    let t102 = p[3] * t87;
+    let t104 = if p[1] != 0.0 {
+        0.0
+    } else {
+        t55 * (0.38381200572976476 * (t101 * t82 + t1 * t102))
+    };
+    let t105 = t59 * (t62 * (t101 * t84 + t5 * t102)) + t5 * t101 * t62 * -t0;
+    let t106 = -t76 * (t78 * -(t28 / t19)) + t104 + t105;
+    let t107 = if t44 != 0.0 { 0.0 } else { t91 };
+    out[2] = t100 + (t106 + t107 + t100);
+    let t108: f64 = if 0.0 < x[2] { 1.0 } else { 0.0 };
+    let t109: f64 = if x[2] < 0.0 { 1.0 } else { 0.0 };
+    let t110 = t108 - t109;
+    let t111 = if t74 != 0.0 { 0.0 } else { t75 };
+    out[3] = t110 * (t111 * (t110 * -x[2].abs().sin()));
+}
+/// `r4_f_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (27 DAG nodes).
+#[allow(
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::too_many_lines,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+pub fn r4_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
+    debug_assert!(
+        x.len() == 3 && p.len() == 2 && out.len() == 3, "r4_f_lz: wrong slice lengths"
+    );
+    let t0 = x[1] * p[0];
+    let t1 = x[1] + p[1];
+    let t2 = if t1 > t0 { t1 } else { t0 };
+    let t3 = t2.abs();
+    let t4 = x[1].abs();
+    let t5 = t4.sin();
+    out[0] = if t5 > t3 { t5 } else { t3 };
+    let t6 = -x[1];
+    let t7 = if t6 > x[1] { t6 } else { x[1] };
+    out[1] = t7 * 0.5;
+    let t8 = (0.25 + t4 * t4).sqrt();
+    let t9 = if x[2] < 0.0 { x[2] } else { 0.0 };
+    let t10 = t9.sin().exp();
+    let t11: f64 = if t8 <= t10 { 1.0 } else { 0.0 };
+    out[2] = (0.25 + t11 * t11).sqrt();
+}
+/// `r4_jac_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 2]` (30 DAG nodes).
+#[allow(
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::too_many_lines,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+pub fn r4_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
+    debug_assert!(
+        x.len() == 3 && p.len() == 2 && out.len() == 2, "r4_jac_lz: wrong slice lengths"
+    );
+    let t0 = x[1] * p[0];
+    let t1 = x[1] + p[1];
+    let t2 = if t1 > t0 { t1 } else { t0 };
+    let t3 = t2.abs();
+    let t4 = x[1].abs();
+    let t5 = t4.sin();
+    out[0] = if t3 < t5 {
+        let t6: f64 = if 0.0 < x[1] { 1.0 } else { 0.0 };
+        let t7: f64 = if x[1] < 0.0 { 1.0 } else { 0.0 };
+        (t6 - t7) * t4.cos()
+    } else {
+        let t9 = if t0 < t1 { 1.0 } else { p[0] };
+        let t10: f64 = if 0.0 < t2 { 1.0 } else { 0.0 };
+        let t11: f64 = if t2 < 0.0 { 1.0 } else { 0.0 };
+        t9 * (t10 - t11)
+    };
+    let t13 = -x[1];
+    let t14: f64 = if x[1] < t13 { -1.0 } else { 1.0 };
+    out[1] = 0.5 * t14;
+}
+/// `r4_hess_lz`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 1]` (20 DAG nodes).
+#[allow(
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::too_many_lines,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+pub fn r4_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
+    debug_assert!(
+        x.len() == 3 && p.len() == 5 && out.len() == 1, "r4_hess_lz: wrong slice lengths"
+    );
+    let t0: f64 = if 0.0 < x[1] { 1.0 } else { 0.0 };
+    let t1: f64 = if x[1] < 0.0 { 1.0 } else { 0.0 };
+    let t2 = t0 - t1;
+    let t3 = x[1] * p[0];
+    let t4 = x[1] + p[1];
+    let t5 = if t4 > t3 { t4 } else { t3 };
+    let t6 = t5.abs();
+    let t7 = x[1].abs().sin();
+    let t8 = if t6 < t7 { p[2] } else { 0.0 };
+    out[0] = t2 * (t8 * (t2 * -t7));
+}
+/// `r5_f_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (38 DAG nodes).
+#[allow(
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::too_many_lines,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+pub fn r5_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
+    debug_assert!(
+        x.len() == 3 && p.len() == 2 && out.len() == 3, "r5_f_lz: wrong slice lengths"
+    );
+    let t0 = x[0].sin();
+    out[0] = x[2] + p[0] - t0.exp().sin().exp();
+    let t1 = if 2.0 < p[0] { 2.0 } else { p[0] };
+    let t2 = x[1] / (t1 * t1 + 0.5);
+    let t3 = x[0].abs();
+    let t4 = if t3 > t2 { t3 } else { t2 };
+    let t5 = x[1].sin().exp();
+    let t6: f64 = if 0.0 <= x[1] { 1.0 } else { 0.0 };
+    let t7: f64 = if t6 < 2.0 { 1.0 } else { 0.0 };
+    let t8: f64 = if t5 <= t7 { 1.0 } else { 0.0 };
+    let t9 = t4 / (0.5 + t8 * t8);
+    let t10 = if x[1] != 0.0 { x[0] } else { 0.8933737496098811 };
+    let t11 = (t10 * t10 + 0.25).sqrt().abs();
+    out[1] = if t9 < t11 { 1.0 } else { 0.0 };
+    let t12 = if t0 < 0.0 { t0 } else { 0.0 };
+    out[2] = t12.sin().exp();
+}
+/// `r5_jac_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (21 DAG nodes).
+#[allow(
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::too_many_lines,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+pub fn r5_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
+    debug_assert!(
+        x.len() == 3 && p.len() == 2 && out.len() == 3, "r5_jac_lz: wrong slice lengths"
+    );
+    let t0 = x[0].sin();
+    let t1 = t0.exp();
+    let t2 = x[0].cos();
+    out[0] = -(t1.sin().exp() * (t1 * t2 * t1.cos()));
+    out[1] = 1.0;
+    let t3 = if t0 < 0.0 { t0 } else { 0.0 };
+    let t4 = if t0 < 0.0 { t2 } else { 0.0 };
+    out[2] = t3.sin().exp() * (t4 * t3.cos());
+}
+/// `r5_hess_lz`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 1]` (50 DAG nodes).
+#[allow(
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::too_many_lines,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+pub fn r5_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
+    debug_assert!(
+        x.len() == 3 && p.len() == 5 && out.len() == 1, "r5_hess_lz: wrong slice lengths"
+    );
+    let t0 = x[0].cos();
+    let t1 = x[0].sin();
+    let t2: f64 = if t1 < 0.0 { 1.0 } else { 0.0 };
+    let t3 = if t1 < 0.0 { t1 } else { 0.0 };
+    let t4 = t3.cos();
+    let t5 = t3.sin();
+    let t6 = t5.exp();
+    let t8 = t6 * p[4];
+    let t10 = if t2 != 0.0 {
+        let t7 = if t2 != 0.0 { t0 } else { 0.0 };
+        t4 * (p[4] * (t6 * (t4 * t7))) + t8 * (t7 * -t5)
+    } else {
+        0.0
+    };
+    let t11 = t1.exp();
+    let t12 = t11.sin();
+    let t13 = t12.exp();
+    let t14 = -p[2];
+    let t15 = t13 * t14;
+    let t16 = t11.cos();
+    let t17 = t15 * t16;
+    let t18 = t11 * t0;
+    let t19 = t16 * (t14 * (t13 * (t16 * t18))) + t15 * (t18 * -t12);
+    let t21 = if t2 != 0.0 { t8 * t4 } else { 0.0 };
+    out[0] = t0 * (t10 + (t17 * t18 + t11 * t19)) + (t21 + t11 * t17) * -t1;
+}
+/// `r6_f_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (34 DAG nodes).
+#[allow(
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::too_many_lines,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+pub fn r6_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
+    debug_assert!(
+        x.len() == 3 && p.len() == 2 && out.len() == 3, "r6_f_lz: wrong slice lengths"
+    );
+    let t0 = -p[0];
+    let t1 = if t0 < 0.9098044364744649 { t0 } else { 0.9098044364744649 };
+    let t2 = x[0].sin();
+    let t3: f64 = if p[1] < t2 { 1.0 } else { 0.0 };
+    let t4 = if x[1] < x[2] { x[1] } else { x[2] };
+    let t5 = t3 * t4;
+    let t6: f64 = if t1 <= t5 { 1.0 } else { 0.0 };
+    let t7 = t2.sin().abs();
+    out[0] = t6 / (t7 * t7 + 0.5);
+    let t8 = if x[2] < -1.0 { x[2] } else { -1.0 };
+    out[2] = 0.0;
+    let t9: f64 = if p[0] < 0.0 { 1.0 } else { 0.0 };
+    let t10: f64 = if t8 < t9 { 1.0 } else { 0.0 };
+    let t11 = x[2] + p[1];
+    let t12: f64 = if x[0] <= p[0] { 1.0 } else { 0.0 };
+    let t13 = if t12 > p[0] { t12 } else { p[0] };
+    out[1] = (t10 + ((t11 * t11 + 0.25).sqrt() + t13)).abs();
+}
+/// `r6_jac_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 2]` (52 DAG nodes).
+#[allow(
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::too_many_lines,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+pub fn r6_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
+    debug_assert!(
+        x.len() == 3 && p.len() == 2 && out.len() == 2, "r6_jac_lz: wrong slice lengths"
+    );
+    let t0 = x[0].sin();
+    let t1 = t0.sin();
+    let t2 = t1.abs();
+    let t3: f64 = if 0.0 < t1 { 1.0 } else { 0.0 };
+    let t4: f64 = if t1 < 0.0 { 1.0 } else { 0.0 };
+    let t5 = t2 * (x[0].cos() * t0.cos() * (t3 - t4));
+    let t6 = -p[0];
+    let t7 = if t6 < 0.9098044364744649 { t6 } else { 0.9098044364744649 };
+    let t8: f64 = if p[1] < t0 { 1.0 } else { 0.0 };
+    let t9 = if x[1] < x[2] { x[1] } else { x[2] };
+    let t10 = t8 * t9;
+    let t11: f64 = if t7 <= t10 { 1.0 } else { 0.0 };
+    let t12 = t2 * t2 + 0.5;
+    out[0] = (t5 + t5) * -(t11 / t12 / t12);
+    let t13 = x[2] + p[1];
+    let t14 = (t13 * t13 + 0.25).sqrt();
+    let t15 = if x[2] < -1.0 { x[2] } else { -1.0 };
+    let t16: f64 = if p[0] < 0.0 { 1.0 } else { 0.0 };
+    let t17: f64 = if t15 < t16 { 1.0 } else { 0.0 };
+    let t18: f64 = if x[0] <= p[0] { 1.0 } else { 0.0 };
+    let t19 = if t18 > p[0] { t18 } else { p[0] };
+    let t20 = t17 + (t14 + t19);
+    let t21: f64 = if 0.0 < t20 { 1.0 } else { 0.0 };
+    let t22: f64 = if t20 < 0.0 { 1.0 } else { 0.0 };
+    out[1] = (t13 + t13) * (0.5 / t14) * (t21 - t22);
+}
+/// `r6_hess_lz`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 2]` (90 DAG nodes).
+#[allow(
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::too_many_lines,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+pub fn r6_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
+    debug_assert!(
+        x.len() == 3 && p.len() == 5 && out.len() == 2, "r6_hess_lz: wrong slice lengths"
+    );
+    let t0 = x[0].cos();
+    let t1 = x[0].sin();
+    let t2 = t1.cos();
+    let t3 = t1.sin();
+    let t4: f64 = if 0.0 < t3 { 1.0 } else { 0.0 };
+    let t5: f64 = if t3 < 0.0 { 1.0 } else { 0.0 };
+    let t6 = t4 - t5;
+    let t7 = -p[0];
+    let t8 = if t7 < 0.9098044364744649 { t7 } else { 0.9098044364744649 };
+    let t9: f64 = if p[1] < t1 { 1.0 } else { 0.0 };
+    let t10 = if x[1] < x[2] { x[1] } else { x[2] };
+    let t11 = t9 * t10;
+    let t12: f64 = if t8 <= t11 { 1.0 } else { 0.0 };
+    let t13 = t3.abs();
+    let t14 = t13 * t13 + 0.5;
+    let t15 = t12 / t14 / t14;
+    let t16 = -t15;
+    let t17 = p[2] * t16;
+    let t18 = t6 * (t2 * t0);
+    let t19 = t13 * t18;
+    let t20 = t19 + t19;
+    let t21 = 1.0 / t14 * (t16 * t20) + t20 * -(t15 / t14);
+    let t22 = t17 * t18 + t13 * (p[2] * -t21);
+    let t23 = t13 * t17;
+    let t24 = (t23 + t23) * t6;
+    let t25 = t2 * (t6 * (t22 + t22)) + t24 * (t0 * -t3);
+    out[0] = t0 * t25 + t24 * t2 * -t1;
+    let t26 = if x[2] < -1.0 { x[2] } else { -1.0 };
+    let t27: f64 = if p[0] < 0.0 { 1.0 } else { 0.0 };
+    let t28: f64 = if t26 < t27 { 1.0 } else { 0.0 };
+    let t29 = x[2] + p[1];
+    let t30 = (t29 * t29 + 0.25).sqrt();
+    let t31: f64 = if x[0] <= p[0] { 1.0 } else { 0.0 };
+    let t32 = if t31 > p[0] { t31 } else { p[0] };
+    let t33 = t28 + (t30 + t32);
+    let t34: f64 = if 0.0 < t33 { 1.0 } else { 0.0 };
+    let t35: f64 = if t33 < 0.0 { 1.0 } else { 0.0 };
+    let t36 = p[3] * (t34 - t35);
+    let t37 = 0.5 / t30;
+    let t38 = t29 * (t36 * (t37 * (t29 + t29) * -(t37 / t30)));
+    let t39 = t36 * t37 + t38;
+    out[1] = t39 + t39;
+}
+/// `r7_f_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (43 DAG nodes).
+#[allow(
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::too_many_lines,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+pub fn r7_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
+    debug_assert!(
+        x.len() == 3 && p.len() == 2 && out.len() == 3, "r7_f_lz: wrong slice lengths"
+    );
+    let t0: f64 = if 0.5 < x[1] { 1.0 } else { 0.0 };
+    let t1: f64 = if x[2] <= t0 { 1.0 } else { 0.0 };
+    let t2 = -t1;
+    let t3 = p[1] * p[1];
+    let t4 = (t3 + 0.25).sqrt();
+    let t5 = p[1] * t4;
+    let t6 = p[1] / (0.5 + x[2] * x[2]);
+    let t7: f64 = if t5 <= t6 { 1.0 } else { 0.0 };
+    let t8 = (0.25 + t7 * t7).sqrt();
+    out[0] = if t8 < t2 { t8 } else { t2 };
+    let t9: f64 = if 0.0 < x[0] { 1.0 } else { 0.0 };
+    let t10: f64 = if p[1] < t9 { 1.0 } else { 0.0 };
+    let t11 = x[0].sin();
+    let t12 = t10 * t11;
+    let t13 = t11.exp();
+    let t15 = if t13 != 0.0 { t4 } else { p[0].cos() };
+    let t16: f64 = if t12 <= t15 { 1.0 } else { 0.0 };
+    out[1] = (0.25 + t16 * t16).sqrt();
+    let t17 = if x[2] > x[0] { x[2] } else { x[0] };
+    let t18 = t17.abs();
+    let t20 = if t18 != 0.0 { 2.0 + 2.0 / (0.5 + t3) } else { x[0] };
+    out[2] = t20.sin().exp();
+}
+/// `r7_jac_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 1]` (20 DAG nodes).
+#[allow(
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::too_many_lines,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+pub fn r7_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
+    debug_assert!(
+        x.len() == 3 && p.len() == 2 && out.len() == 1, "r7_jac_lz: wrong slice lengths"
+    );
+    let t0 = if x[2] > x[0] { x[2] } else { x[0] };
+    let t1 = t0.abs();
+    let t3 = if t1 != 0.0 { 2.0 + 2.0 / (0.5 + p[1] * p[1]) } else { x[0] };
+    let t4: f64 = if t1 != 0.0 { 0.0 } else { 1.0 };
+    out[0] = t3.sin().exp() * (t4 * t3.cos());
+}
+/// `r7_hess_lz`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 1]` (29 DAG nodes).
+#[allow(
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::too_many_lines,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+pub fn r7_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
+    debug_assert!(
+        x.len() == 3 && p.len() == 5 && out.len() == 1, "r7_hess_lz: wrong slice lengths"
+    );
+    let t0 = if x[2] > x[0] { x[2] } else { x[0] };
+    let t1 = t0.abs();
+    out[0] = if t1 != 0.0 {
+        0.0
+    } else {
+        let t3 = if t1 != 0.0 { 2.0 + 2.0 / (0.5 + p[1] * p[1]) } else { x[0] };
+        let t4 = t3.cos();
+        let t5 = t3.sin();
+        let t6 = t5.exp();
+        let t7: f64 = if t1 != 0.0 { 0.0 } else { 1.0 };
+        t4 * (p[4] * (t6 * (t4 * t7))) + t6 * p[4] * (t7 * -t5)
+    };
+}
+/// `r8_f_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (33 DAG nodes).
+#[allow(
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::too_many_lines,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+pub fn r8_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
+    debug_assert!(
+        x.len() == 3 && p.len() == 2 && out.len() == 3, "r8_f_lz: wrong slice lengths"
+    );
+    let t0 = -p[1];
+    let t1 = if 2.0 > t0 { 2.0 } else { t0 };
+    let t2 = x[1] * x[1] + 0.5;
+    let t3 = x[0] / t2;
+    let t4: f64 = if p[0] < t3 { 1.0 } else { 0.0 };
+    out[0] = t1 - t4;
+    let t5 = (x[2] * x[2] + 0.25).sqrt().abs();
+    let t6 = if x[1] < p[1] { x[1] } else { p[1] };
+    let t7 = (0.25 + p[0] * p[0]).sqrt();
+    let t8 = if t7 > t6 { t7 } else { t6 };
+    out[1] = if t8 < t5 { t8 } else { t5 };
+    let t9 = x[2].powi(2);
+    let t13 = if t9 != 0.0 {
+        let t10 = x[0] * x[0];
+        let t11 = p[0] / t2;
+        if t11 < t10 { t11 } else { t10 }
+    } else {
+        1.118033988749895
+    };
+    let t14 = t13.powi(2);
+    out[2] = t14 + t14;
+}
+/// `r8_jac_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 4]` (54 DAG nodes).
+#[allow(
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::too_many_lines,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+pub fn r8_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
+    debug_assert!(
+        x.len() == 3 && p.len() == 2 && out.len() == 4, "r8_jac_lz: wrong slice lengths"
+    );
+    let t0 = if x[1] < p[1] { x[1] } else { p[1] };
+    let t1 = (0.25 + p[0] * p[0]).sqrt();
+    let t2 = if t1 > t0 { t1 } else { t0 };
+    let t3 = (x[2] * x[2] + 0.25).sqrt();
+    let t4 = t3.abs();
+    let t5: f64 = if t2 < t4 { 1.0 } else { 0.0 };
+    out[0] = if t5 != 0.0 {
+        if t0 < t1 { 0.0 } else { if x[1] < p[1] { 1.0 } else { 0.0 } }
+    } else {
+        0.0
+    };
+    out[1] = if t5 != 0.0 {
+        0.0
+    } else {
+        let t8: f64 = if 0.0 < t3 { 1.0 } else { 0.0 };
+        let t9: f64 = if t3 < 0.0 { 1.0 } else { 0.0 };
+        (x[2] + x[2]) * (0.5 / t3) * (t8 - t9)
+    };
+    let t11 = x[2].powi(2);
+    let t12 = x[1] * x[1] + 0.5;
+    let t13 = p[0] / t12;
+    let t14 = x[0] * x[0];
+    let t15: f64 = if t13 < t14 { 1.0 } else { 0.0 };
+    let t18 = if t11 != 0.0 { if t15 != 0.0 { 0.0 } else { x[0] + x[0] } } else { 0.0 };
+    let t20 = if t11 != 0.0 {
+        if t13 < t14 { t13 } else { t14 }
+    } else {
+        1.118033988749895
+    };
+    let t21 = 2.0 * t20;
+    let t22 = t18 * t21;
+    out[2] = t22 + t22;
+    let t25 = if t11 != 0.0 {
+        if t15 != 0.0 { (x[1] + x[1]) * -(t13 / t12) } else { 0.0 }
+    } else {
+        0.0
+    };
+    let t26 = t25 * t21;
+    out[3] = t26 + t26;
+}
+/// `r8_hess_lz`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 4]` (91 DAG nodes).
+#[allow(
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::too_many_lines,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+pub fn r8_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
+    debug_assert!(
+        x.len() == 3 && p.len() == 5 && out.len() == 4, "r8_hess_lz: wrong slice lengths"
+    );
+    let t0 = x[1] * x[1] + 0.5;
+    let t1 = p[0] / t0;
+    let t2 = x[0] * x[0];
+    let t3: f64 = if t1 < t2 { 1.0 } else { 0.0 };
+    let t4 = x[2].powi(2);
+    let t5 = p[4] + p[4];
+    let t9 = if t4 != 0.0 {
+        let t7 = if t4 != 0.0 {
+            if t1 < t2 { t1 } else { t2 }
+        } else {
+            1.118033988749895
+        };
+        t5 * (2.0 * t7)
+    } else {
+        0.0
+    };
+    let t10 = if t3 != 0.0 { 0.0 } else { t9 };
+    let t15 = if t4 != 0.0 {
+        let t13 = if t4 != 0.0 {
+            if t3 != 0.0 { 0.0 } else { x[0] + x[0] }
+        } else {
+            0.0
+        };
+        t5 * (2.0 * t13)
+    } else {
+        0.0
+    };
+    let t16 = if t3 != 0.0 { 0.0 } else { t15 };
+    let t17 = t10 + x[0] * t16;
+    out[0] = t17 + t17;
+    let t18 = t1 / t0;
+    let t19 = -t18;
+    let t20 = if t3 != 0.0 { t15 } else { 0.0 };
+    let t21 = x[1] * (t19 * t20);
+    out[1] = t21 + t21;
+    let t22 = if t3 != 0.0 { t9 } else { 0.0 };
+    let t23 = x[1] + x[1];
+    let t24 = t19 * t23;
+    let t29 = if t3 != 0.0 {
+        if t4 != 0.0 {
+            let t26 = if t4 != 0.0 { if t3 != 0.0 { t24 } else { 0.0 } } else { 0.0 };
+            t5 * (2.0 * t26)
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    let t30 = -(1.0 / t0 * t24 + t23 * -(t18 / t0));
+    let t31 = t22 * t19 + x[1] * (t19 * t29 + t22 * t30);
+    out[2] = t31 + t31;
+    let t32 = if x[1] < p[1] { x[1] } else { p[1] };
+    let t33 = (0.25 + p[0] * p[0]).sqrt();
+    let t34 = if t33 > t32 { t33 } else { t32 };
+    let t35 = (x[2] * x[2] + 0.25).sqrt();
+    let t36 = t35.abs();
+    let t37 = if t34 < t36 { 0.0 } else { p[3] };
+    let t38: f64 = if 0.0 < t35 { 1.0 } else { 0.0 };
+    let t39: f64 = if t35 < 0.0 { 1.0 } else { 0.0 };
+    let t40 = t37 * (t38 - t39);
+    let t41 = 0.5 / t35;
+    let t42 = x[2] * (t40 * (t41 * (x[2] + x[2]) * -(t41 / t35)));
+    let t43 = t40 * t41 + t42;
+    out[3] = t43 + t43;
+}
+/// `r9_f_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (60 DAG nodes).
+#[allow(
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::too_many_lines,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+pub fn r9_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
+    debug_assert!(
+        x.len() == 3 && p.len() == 2 && out.len() == 3, "r9_f_lz: wrong slice lengths"
+    );
+    let t0 = p[0].cos().sin();
+    let t1 = x[0].abs();
+    let t2: f64 = if t0 < t1 { 1.0 } else { 0.0 };
+    let t3 = t2.abs();
+    let t12 = x[2].abs();
+    out[0] = if t3 != 0.0 {
+        let t4: f64 = if x[0] < p[1] { 1.0 } else { 0.0 };
+        let t5 = if x[2] > t4 { x[2] } else { t4 };
+        let t6 = t5.cos();
+        let t7 = if x[2] > x[1] { x[2] } else { x[1] };
+        let t8 = x[1] + t7;
+        let t9 = x[1].sin();
+        let t10: f64 = if t8 < t9 { 1.0 } else { 0.0 };
+        if t6 < t10 { 1.0 } else { 0.0 }
+    } else {
+        let t13 = (t12 / (p[0] * p[0] + 0.5)).sin();
+        (t13 * t13 + 0.25).sqrt()
+    };
+    let t15 = x[0] - p[0];
+    let t19 = if t15 != 0.0 {
+        let t16 = if x[0] < x[2] { x[0] } else { x[2] };
+        t16 - 2.0
+    } else {
+        p[0].powi(3)
+    };
+    let t20 = -x[0] / 0.5 - x[0];
+    let t21: f64 = if t19 <= t20 { 1.0 } else { 0.0 };
+    out[1] = t21.cos();
+    let t22 = if x[2] != 0.0 { x[1] } else { 1.0 };
+    let t23 = if p[1] > t22 { p[1] } else { t22 };
+    let t24 = -t23;
+    let t25 = -x[2].powi(2);
+    let t26 = if t25 > t24 { t25 } else { t24 };
+    let t27 = -p[0].abs();
+    let t28 = if p[1] > x[0] { p[1] } else { x[0] };
+    let t29 = t28 - x[0];
+    let t30 = if t29 < t27 { t29 } else { t27 };
+    let t31 = x[0] + x[0];
+    let t34 = if t31 != 0.0 {
+        t12
+    } else {
+        let t32 = p[1].sin().exp();
+        if t32 < p[0] { t32 } else { p[0] }
+    };
+    out[2] = t26 * t30 - t34.abs();
+}
+/// `r9_jac_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 4]` (74 DAG nodes).
+#[allow(
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::too_many_lines,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+pub fn r9_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
+    debug_assert!(
+        x.len() == 3 && p.len() == 2 && out.len() == 4, "r9_jac_lz: wrong slice lengths"
+    );
+    let t0 = p[0].cos().sin();
+    let t1 = x[0].abs();
+    let t2: f64 = if t0 < t1 { 1.0 } else { 0.0 };
+    let t3 = t2.abs();
+    let t4 = x[2].abs();
+    let t8: f64 = if 0.0 < x[2] { 1.0 } else { 0.0 };
+    let t9: f64 = if x[2] < 0.0 { 1.0 } else { 0.0 };
+    let t10 = t8 - t9;
+    out[0] = if t3 != 0.0 {
+        0.0
+    } else {
+        let t5 = p[0] * p[0] + 0.5;
+        let t6 = t4 / t5;
+        let t7 = t6.sin();
+        let t11 = t7 * (t10 * (1.0 / t5) * t6.cos());
+        (t11 + t11) * (0.5 / (t7 * t7 + 0.25).sqrt())
+    };
+    let t13 = if x[2] != 0.0 { x[1] } else { 1.0 };
+    let t14 = if p[1] > t13 { p[1] } else { t13 };
+    let t15 = -t14;
+    let t16 = -x[2].powi(2);
+    let t17 = if t16 > t15 { t16 } else { t15 };
+    let t18 = if p[1] > x[0] { p[1] } else { x[0] };
+    let t19 = t18 - x[0];
+    let t20 = -p[0].abs();
+    let t23 = if t19 < t20 {
+        let t21: f64 = if x[0] < p[1] { 0.0 } else { 1.0 };
+        t21 - 1.0
+    } else {
+        0.0
+    };
+    out[1] = t17 * t23;
+    let t24 = if t19 < t20 { t19 } else { t20 };
+    let t25: f64 = if t15 < t16 { 1.0 } else { 0.0 };
+    let t29 = if t25 != 0.0 {
+        0.0
+    } else {
+        let t27 = if t13 < p[1] { 0.0 } else { if x[2] != 0.0 { 1.0 } else { 0.0 } };
+        -t27
+    };
+    out[2] = t24 * t29;
+    let t31 = if t25 != 0.0 { -(x[2] * 2.0) } else { 0.0 };
+    let t32 = x[0] + x[0];
+    let t33 = if t32 != 0.0 { t10 } else { 0.0 };
+    let t36 = if t32 != 0.0 {
+        t4
+    } else {
+        let t34 = p[1].sin().exp();
+        if t34 < p[0] { t34 } else { p[0] }
+    };
+    let t37: f64 = if 0.0 < t36 { 1.0 } else { 0.0 };
+    let t38: f64 = if t36 < 0.0 { 1.0 } else { 0.0 };
+    out[3] = t24 * t31 - t33 * (t37 - t38);
+}
+/// `r9_hess_lz`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 3]` (86 DAG nodes).
+#[allow(
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::too_many_lines,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+pub fn r9_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
+    debug_assert!(
+        x.len() == 3 && p.len() == 5 && out.len() == 3, "r9_hess_lz: wrong slice lengths"
+    );
+    let t0 = if x[2] != 0.0 { x[1] } else { 1.0 };
+    let t1 = if p[1] > t0 { p[1] } else { t0 };
+    let t2 = -t1;
+    let t3 = -x[2].powi(2);
+    let t4: f64 = if t2 < t3 { 1.0 } else { 0.0 };
+    let t5 = if p[1] > x[0] { p[1] } else { x[0] };
+    let t6 = t5 - x[0];
+    let t7 = -p[0].abs();
+    let t10 = if t6 < t7 {
+        let t8: f64 = if x[0] < p[1] { 0.0 } else { 1.0 };
+        t8 - 1.0
+    } else {
+        0.0
+    };
+    let t11 = p[4] * t10;
+    out[0] = if x[2] != 0.0 {
+        if t0 < p[1] {
+            0.0
+        } else {
+            let t12 = if t4 != 0.0 { 0.0 } else { t11 };
+            -t12
+        }
+    } else {
+        0.0
+    };
+    let t15 = if t4 != 0.0 { t11 } else { 0.0 };
+    out[1] = x[2] * 2.0 * -t15;
+    let t18 = if t4 != 0.0 {
+        let t16 = if t6 < t7 { t6 } else { t7 };
+        t16 * p[4]
+    } else {
+        0.0
+    };
+    let t19: f64 = if 0.0 < x[2] { 1.0 } else { 0.0 };
+    let t20: f64 = if x[2] < 0.0 { 1.0 } else { 0.0 };
+    let t21 = t19 - t20;
+    let t22 = p[0] * p[0] + 0.5;
+    let t23 = 1.0 / t22;
+    let t24 = x[2].abs() / t22;
+    let t25 = t24.cos();
+    let t26 = p[0].cos().sin();
+    let t27 = x[0].abs();
+    let t28: f64 = if t26 < t27 { 1.0 } else { 0.0 };
+    let t29 = t28.abs();
+    let t30 = if t29 != 0.0 { 0.0 } else { p[2] };
+    let t31 = t24.sin();
+    let t32 = (t31 * t31 + 0.25).sqrt();
+    let t33 = 0.5 / t32;
+    let t34 = t30 * t33;
+    let t35 = t23 * t21;
+    let t36 = t25 * t35;
+    let t37 = t31 * t36;
+    let t38 = t31 * (t30 * (t33 * (t37 + t37) * -(t33 / t32)));
+    let t39 = t34 * t36 + t38;
+    let t40 = t31 * t34;
+    let t41 = t25 * (t39 + t39) + (t40 + t40) * (t35 * -t31);
+    out[2] = 2.0 * -t18 + t21 * (t23 * t41);
+}
+/// `r10_f_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (37 DAG nodes).
+#[allow(
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::too_many_lines,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+pub fn r10_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
+    debug_assert!(
+        x.len() == 3 && p.len() == 2 && out.len() == 3, "r10_f_lz: wrong slice lengths"
+    );
+    let t0 = p[0].sin();
+    let t3 = if t0 != 0.0 { p[0] + p[0] } else { -p[0] };
+    let t4: f64 = if p[0] <= p[1] { 1.0 } else { 0.0 };
+    out[0] = t3.powi(2) + (-t4).cos();
+    let t5 = x[0] * p[1] / (p[0] * p[0] + 0.5);
+    out[1] = (t5 * t5 + 0.25).sqrt().cos();
+    let t6 = x[2].sin().exp().cos().abs().sin().exp();
+    let t7 = (0.25 + x[0] * x[0]).sqrt();
+    let t8 = (x[2] + 1.0).cos();
+    let t9: f64 = if t7 <= t8 { 1.0 } else { 0.0 };
+    out[2] = if t9 < t6 { t9 } else { t6 };
+}
+/// `r10_jac_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 2]` (50 DAG nodes).
+#[allow(
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::too_many_lines,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+pub fn r10_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
+    debug_assert!(
+        x.len() == 3 && p.len() == 2 && out.len() == 2, "r10_jac_lz: wrong slice lengths"
+    );
+    let t0 = p[0] * p[0] + 0.5;
+    let t1 = x[0] * p[1] / t0;
+    let t2 = t1 * (p[1] * (1.0 / t0));
+    let t3 = (t1 * t1 + 0.25).sqrt();
+    out[0] = (t2 + t2) * (0.5 / t3) * -t3.sin();
+    let t4 = (0.25 + x[0] * x[0]).sqrt();
+    let t5 = (x[2] + 1.0).cos();
+    let t6: f64 = if t4 <= t5 { 1.0 } else { 0.0 };
+    let t7 = x[2].sin().exp();
+    let t8 = t7.cos();
+    let t9 = t8.abs();
+    let t10 = t9.sin().exp();
+    out[1] = if t6 < t10 {
+        0.0
+    } else {
+        let t11: f64 = if 0.0 < t8 { 1.0 } else { 0.0 };
+        let t12: f64 = if t8 < 0.0 { 1.0 } else { 0.0 };
+        let t13 = t7 * x[2].cos() * -t7.sin() * (t11 - t12);
+        t10 * (t13 * t9.cos())
+    };
+}
+/// `r10_hess_lz`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 2]` (93 DAG nodes).
+#[allow(
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::too_many_lines,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+pub fn r10_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
+    debug_assert!(
+        x.len() == 3 && p.len() == 5 && out.len() == 2,
+        "r10_hess_lz: wrong slice lengths"
+    );
+    let t0 = p[0] * p[0] + 0.5;
+    let t1 = 1.0 / t0;
+    let t2 = x[0] * p[1] / t0;
+    let t3 = (t2 * t2 + 0.25).sqrt();
+    let t4 = p[3] * -t3.sin();
+    let t5 = 0.5 / t3;
+    let t6 = p[1] * t1;
+    let t7 = t2 * t6;
+    let t8 = t5 * (t7 + t7);
+    let t9 = t5 * (p[3] * -(t3.cos() * t8)) + t4 * (t8 * -(t5 / t3));
+    let t10 = t4 * t5 * t6 + t2 * t9;
+    out[0] = p[1] * (t1 * (t10 + t10));
+    let t11 = x[2].cos();
+    let t12 = x[2].sin();
+    let t13 = t12.exp();
+    let t14 = t13.cos();
+    let t15 = t14.abs();
+    let t16 = t15.sin();
+    let t17 = t16.exp();
+    let t18 = (0.25 + x[0] * x[0]).sqrt();
+    let t19 = (x[2] + 1.0).cos();
+    let t20: f64 = if t18 <= t19 { 1.0 } else { 0.0 };
+    let t21 = if t20 < t17 { 0.0 } else { p[4] };
+    let t22 = t17 * t21;
+    let t23 = t15.cos();
+    let t24: f64 = if 0.0 < t14 { 1.0 } else { 0.0 };
+    let t25: f64 = if t14 < 0.0 { 1.0 } else { 0.0 };
+    let t26 = t24 - t25;
+    let t27 = t22 * t23 * t26;
+    let t28 = -t13.sin();
+    let t29 = t27 * t28;
+    let t30 = t13 * t11;
+    let t31 = t26 * (t28 * t30);
+    let t32 = t23 * (t21 * (t17 * (t23 * t31))) + t22 * (t31 * -t16);
+    let t33 = t13 * (t28 * (t26 * t32) + t27 * -(t14 * t30));
+    out[1] = t11 * (t29 * t30 + t33) + t13 * t29 * -t12;
+}
+/// `r11_f_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (44 DAG nodes).
+#[allow(
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::too_many_lines,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+pub fn r11_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
+    debug_assert!(
+        x.len() == 3 && p.len() == 2 && out.len() == 3, "r11_f_lz: wrong slice lengths"
+    );
+    let t0 = if p[0] > x[1] { p[0] } else { x[1] };
+    out[0] = (-t0.sin()).sin().exp().sin().exp();
+    let t1 = p[0].powi(3);
+    let t2 = (t1 * t1 + 0.25).sqrt();
+    out[1] = if t2 != 0.0 {
+        let t3 = p[1].cos();
+        let t4 = x[0].sin().exp() / (t3 * t3 + 0.5);
+        if t4 != 0.0 {
+            let t5 = if 0.9431770674033157 > x[1] { 0.9431770674033157 } else { x[1] };
+            x[0] * t5 + (x[2] - p[0])
+        } else {
+            (x[0] * x[1]).abs()
+        }
+    } else {
+        let t9 = if x[2] > p[1] { x[2] } else { p[1] };
+        let t10 = if p[0] < t9 { p[0] } else { t9 };
+        let t11 = if x[2] != 0.0 { 1.341227396625419 } else { p[0] };
+        t10 / (0.5 + t11 * t11)
+    };
+    out[2] = -(-x[1]).powi(3).cos();
+}
+/// `r11_jac_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 5]` (72 DAG nodes).
+#[allow(
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::too_many_lines,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+pub fn r11_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
+    debug_assert!(
+        x.len() == 3 && p.len() == 2 && out.len() == 5, "r11_jac_lz: wrong slice lengths"
+    );
+    let t0 = if p[0] > x[1] { p[0] } else { x[1] };
+    let t1 = -t0.sin();
+    let t2 = t1.sin().exp();
+    let t3: f64 = if x[1] < p[0] { 0.0 } else { 1.0 };
+    let t4 = t2 * (-(t3 * t0.cos()) * t1.cos()) * t2.cos();
+    out[0] = t2.sin().exp() * t4;
+    let t5 = p[0].powi(3);
+    let t6 = (t5 * t5 + 0.25).sqrt();
+    let t7 = p[1].cos();
+    let t8 = x[0].sin().exp() / (t7 * t7 + 0.5);
+    let t10 = x[0] * x[1];
+    let t11: f64 = if 0.0 < t10 { 1.0 } else { 0.0 };
+    let t12: f64 = if t10 < 0.0 { 1.0 } else { 0.0 };
+    let t13 = t11 - t12;
+    out[1] = if t6 != 0.0 {
+        if t8 != 0.0 {
+            if 0.9431770674033157 > x[1] { 0.9431770674033157 } else { x[1] }
+        } else {
+            x[1] * t13
+        }
+    } else {
+        0.0
+    };
+    out[2] = if t6 != 0.0 {
+        if t8 != 0.0 {
+            let t16: f64 = if x[1] < 0.9431770674033157 { 0.0 } else { 1.0 };
+            x[0] * t16
+        } else {
+            x[0] * t13
+        }
+    } else {
+        0.0
+    };
+    out[3] = if t6 != 0.0 {
+        if t8 != 0.0 { 1.0 } else { 0.0 }
+    } else {
+        let t21 = if x[2] > p[1] { x[2] } else { p[1] };
+        let t23 = if p[0] < t21 { 0.0 } else { if p[1] < x[2] { 1.0 } else { 0.0 } };
+        let t24 = if x[2] != 0.0 { 1.341227396625419 } else { p[0] };
+        t23 * (1.0 / (0.5 + t24 * t24))
+    };
+    let t26 = -x[1];
+    out[4] = -(t26.powi(2) * 3.0 * t26.powi(3).sin());
+}
+/// `r11_hess_lz`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 2]` (94 DAG nodes).
+#[allow(
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::too_many_lines,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+pub fn r11_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
+    debug_assert!(
+        x.len() == 3 && p.len() == 5 && out.len() == 2,
+        "r11_hess_lz: wrong slice lengths"
+    );
+    let t0 = p[1].cos();
+    let t1 = x[0].sin().exp() / (t0 * t0 + 0.5);
+    let t2 = p[0].powi(3);
+    let t3 = (t2 * t2 + 0.25).sqrt();
+    let t4 = if t3 != 0.0 { p[3] } else { 0.0 };
+    let t5 = if t1 != 0.0 { 0.0 } else { t4 };
+    let t6 = x[0] * x[1];
+    let t7: f64 = if 0.0 < t6 { 1.0 } else { 0.0 };
+    let t8: f64 = if t6 < 0.0 { 1.0 } else { 0.0 };
+    let t10 = if x[1] < 0.9431770674033157 {
+        0.0
+    } else {
+        if t1 != 0.0 { t4 } else { 0.0 }
+    };
+    out[0] = t5 * (t7 - t8) + t10;
+    let t11: f64 = if x[1] < p[0] { 1.0 } else { 0.0 };
+    let t30 = if t11 != 0.0 {
+        0.0
+    } else {
+        let t12 = if p[0] > x[1] { p[0] } else { x[1] };
+        let t13 = t12.cos();
+        let t14 = -t12.sin();
+        let t15 = t14.cos();
+        let t16 = t14.sin();
+        let t17 = t16.exp();
+        let t18 = t17.sin();
+        let t19 = t18.exp();
+        let t20 = t19 * p[2];
+        let t21 = t17.cos();
+        let t22 = t20 * t21;
+        let t23: f64 = if t11 != 0.0 { 0.0 } else { 1.0 };
+        let t24 = t13 * t23;
+        let t25 = t17 * (t15 * -t24);
+        let t26 = t21 * (p[2] * (t19 * (t21 * t25))) + t20 * (t25 * -t18);
+        let t27 = t17 * t22;
+        let t28 = t15 * (t22 * t25 + t17 * t26) + t27 * (t16 * t24);
+        t13 * -t28 + -(t27 * t15) * (t14 * t23)
+    };
+    let t31 = -x[1];
+    let t32 = t31.powi(2) * 3.0;
+    let t33 = t31.powi(3);
+    let t34 = t32 * (p[4] * (t33.cos() * -t32))
+        + p[4] * t33.sin() * (3.0 * -(t31 * 2.0));
+    out[1] = t30 - t34;
+}
+/// `r12_f_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (20 DAG nodes).
+#[allow(
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::too_many_lines,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+pub fn r12_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
+    debug_assert!(
+        x.len() == 3 && p.len() == 2 && out.len() == 3, "r12_f_lz: wrong slice lengths"
+    );
+    out[0] = (x[2] / (p[1] * p[1] + 0.5)).sin().sin();
+    let t0 = x[1] / 4.826534353421308;
+    out[1] = if p[1] <= t0 { 1.0 } else { 0.0 };
+    let t1 = if p[0] > x[1] { p[0] } else { x[1] };
+    let t2: f64 = if t1 <= p[0] { 1.0 } else { 0.0 };
+    let t3: f64 = if 2.0 < x[2] { 1.0 } else { 0.0 };
+    out[2] = (t2 + t3).sin().exp();
+}
+/// `r12_jac_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 1]` (13 DAG nodes).
+#[allow(
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::too_many_lines,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+pub fn r12_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
+    debug_assert!(
+        x.len() == 3 && p.len() == 2 && out.len() == 1, "r12_jac_lz: wrong slice lengths"
+    );
+    let t0 = p[1] * p[1] + 0.5;
+    let t1 = x[2] / t0;
+    out[0] = 1.0 / t0 * t1.cos() * t1.sin().cos();
+}
+/// `r12_hess_lz`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 1]` (24 DAG nodes).
+#[allow(
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::too_many_lines,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+pub fn r12_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
+    debug_assert!(
+        x.len() == 3 && p.len() == 5 && out.len() == 1,
+        "r12_hess_lz: wrong slice lengths"
+    );
+    let t0 = p[1] * p[1] + 0.5;
+    let t1 = 1.0 / t0;
+    let t2 = x[2] / t0;
+    let t3 = t2.cos();
+    let t4 = t2.sin();
+    let t5 = t3 * (p[2] * (t3 * t1 * -t4.sin())) + p[2] * t4.cos() * (t1 * -t4);
+    out[0] = t1 * t5;
+}
+/// `r13_f_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (33 DAG nodes).
+#[allow(
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::too_many_lines,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+pub fn r13_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
+    debug_assert!(
+        x.len() == 3 && p.len() == 2 && out.len() == 3, "r13_f_lz: wrong slice lengths"
+    );
+    let t0 = (x[2] * x[2] + 0.25).sqrt();
+    let t1 = if t0 < x[1] { t0 } else { x[1] };
+    let t2 = (x[0] + 1.0) / (t1 * t1 + 0.5);
+    let t3 = if x[0] < t2 { x[0] } else { t2 };
+    let t4 = if -0.9205979800280605 < p[1] { -0.9205979800280605 } else { p[1] };
+    let t5 = t4.cos().abs().sin();
+    out[0] = if t3 <= t5 { 1.0 } else { 0.0 };
+    let t6: f64 = if x[2] <= x[0] { 1.0 } else { 0.0 };
+    out[1] = (x[1] / (0.5 + t6 * t6)).sin().exp();
+    let t7 = x[1].cos() - x[0];
+    out[2] = (0.25 + t7 * t7).sqrt();
+}
+/// `r13_jac_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (30 DAG nodes).
+#[allow(
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::too_many_lines,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+pub fn r13_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
+    debug_assert!(
+        x.len() == 3 && p.len() == 2 && out.len() == 3, "r13_jac_lz: wrong slice lengths"
+    );
+    let t0: f64 = if x[2] <= x[0] { 1.0 } else { 0.0 };
+    let t1 = 0.5 + t0 * t0;
+    let t2 = x[1] / t1;
+    out[0] = t2.sin().exp() * (1.0 / t1 * t2.cos());
+    let t3 = x[1].cos();
+    let t4 = x[0] - t3;
+    let t5 = t3 - x[0];
+    let t6 = 0.5 / (0.25 + t5 * t5).sqrt();
+    out[1] = (t4 + t4) * t6;
+    let t7 = t5 * -x[1].sin();
+    out[2] = (t7 + t7) * t6;
+}
+/// `r13_hess_lz`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 3]` (63 DAG nodes).
+#[allow(
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::too_many_lines,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+pub fn r13_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
+    debug_assert!(
+        x.len() == 3 && p.len() == 5 && out.len() == 3,
+        "r13_hess_lz: wrong slice lengths"
+    );
+    let t0 = x[1].cos();
+    let t1 = t0 - x[0];
+    let t2 = (0.25 + t1 * t1).sqrt();
+    let t3 = 0.5 / t2;
+    let t4 = x[0] - t0;
+    let t5 = -(t3 / t2);
+    let t6 = p[4] * t3;
+    let t7 = t1 * (p[4] * (t3 * (t4 + t4) * t5)) - t6;
+    let t8 = t7 + t7;
+    out[0] = -t8;
+    let t9 = -x[1].sin();
+    out[1] = t9 * t8;
+    let t10 = t1 * t9;
+    let t11 = t6 * t9 + t1 * (p[4] * (t3 * (t10 + t10) * t5));
+    let t12 = t1 * t6;
+    let t13: f64 = if x[2] <= x[0] { 1.0 } else { 0.0 };
+    let t14 = 0.5 + t13 * t13;
+    let t15 = 1.0 / t14;
+    let t16 = x[1] / t14;
+    let t17 = t16.cos();
+    let t18 = t16.sin();
+    let t19 = t18.exp();
+    let t20 = t17 * (p[3] * (t19 * (t17 * t15))) + t19 * p[3] * (t15 * -t18);
+    out[2] = t9 * (t11 + t11) + (t12 + t12) * -t0 + t15 * t20;
+}
+/// `r14_f_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (51 DAG nodes).
+#[allow(
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::too_many_lines,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+pub fn r14_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
+    debug_assert!(
+        x.len() == 3 && p.len() == 2 && out.len() == 3, "r14_f_lz: wrong slice lengths"
+    );
+    let t0: f64 = if p[0] < x[0] { 1.0 } else { 0.0 };
+    let t1 = x[0].abs();
+    let t2: f64 = if t0 < t1 { 1.0 } else { 0.0 };
+    out[0] = t2.sin().exp();
+    let t3 = (p[0] * p[0] + 0.25).sqrt();
+    let t5 = if t3 != 0.0 { p[0] } else { x[2] - x[1].cos() };
+    let t6 = x[2].sin() - x[2];
+    let t7 = if t6 > t5 { t6 } else { t5 };
+    out[1] = t7.cos();
+    let t8 = (0.25 + x[0] * x[0]).sqrt();
+    let t10 = if t8 != 0.0 { p[0] } else { (0.25 + x[2] * x[2]).sqrt() };
+    let t11 = p[0].sin().exp();
+    let t12 = p[1].cos() / (t11 * t11 + 0.5);
+    let t13 = (x[2] - x[2].cos() - t10) / (0.5 + t12 * t12);
+    let t14 = 1.2299490548143095 + (x[2] - p[1]);
+    let t15 = p[0] / 1.5;
+    let t17 = if t14 < t15 { -0.7831452900742195 } else { x[0] * x[2] };
+    out[2] = if t13 <= t17 { 1.0 } else { 0.0 };
+}
+/// `r14_jac_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 2]` (27 DAG nodes).
+#[allow(
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::too_many_lines,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+pub fn r14_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
+    debug_assert!(
+        x.len() == 3 && p.len() == 2 && out.len() == 2, "r14_jac_lz: wrong slice lengths"
+    );
+    let t0 = (p[0] * p[0] + 0.25).sqrt();
+    let t2 = if t0 != 0.0 { p[0] } else { x[2] - x[1].cos() };
+    let t3 = x[2].sin() - x[2];
+    let t4: f64 = if t2 < t3 { 1.0 } else { 0.0 };
+    let t7 = if t4 != 0.0 { 0.0 } else { if t0 != 0.0 { 0.0 } else { x[1].sin() } };
+    let t8 = if t3 > t2 { t3 } else { t2 };
+    let t9 = -t8.sin();
+    out[0] = t7 * t9;
+    let t12 = if t4 != 0.0 {
+        x[2].cos() - 1.0
+    } else {
+        if t0 != 0.0 { 0.0 } else { 1.0 }
+    };
+    out[1] = t12 * t9;
+}
+/// `r14_hess_lz`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 3]` (55 DAG nodes).
+#[allow(
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::too_many_lines,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+pub fn r14_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
+    debug_assert!(
+        x.len() == 3 && p.len() == 5 && out.len() == 3,
+        "r14_hess_lz: wrong slice lengths"
+    );
+    let t0 = x[1].sin();
+    let t1 = (p[0] * p[0] + 0.25).sqrt();
+    let t2 = x[1].cos();
+    let t4 = if t1 != 0.0 { p[0] } else { x[2] - t2 };
+    let t5 = x[2].sin();
+    let t6 = t5 - x[2];
+    let t7: f64 = if t4 < t6 { 1.0 } else { 0.0 };
+    let t8 = if t6 > t4 { t6 } else { t4 };
+    let t9 = t8.cos();
+    let t11 = if t7 != 0.0 { 0.0 } else { if t1 != 0.0 { 0.0 } else { t0 } };
+    let t12 = p[3] * -(t9 * t11);
+    let t14 = if t1 != 0.0 { 0.0 } else { if t7 != 0.0 { 0.0 } else { t12 } };
+    let t15 = p[3] * -t8.sin();
+    let t17 = if t1 != 0.0 { 0.0 } else { if t7 != 0.0 { 0.0 } else { t15 } };
+    out[0] = t0 * t14 + t2 * t17;
+    let t18 = x[2].cos();
+    let t19 = if t7 != 0.0 { t12 } else { 0.0 };
+    out[1] = t18 * t19 - t19 + t14;
+    let t20 = if t7 != 0.0 { t15 } else { 0.0 };
+    let t23 = if t7 != 0.0 { t18 - 1.0 } else { if t1 != 0.0 { 0.0 } else { 1.0 } };
+    let t24 = p[3] * -(t9 * t23);
+    let t25 = if t7 != 0.0 { t24 } else { 0.0 };
+    let t27 = if t1 != 0.0 { 0.0 } else { if t7 != 0.0 { 0.0 } else { t24 } };
+    out[2] = t20 * -t5 + t18 * t25 - t25 + t27;
+}
+/// `r15_f_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (24 DAG nodes).
+#[allow(
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::too_many_lines,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+pub fn r15_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
+    debug_assert!(
+        x.len() == 3 && p.len() == 2 && out.len() == 3, "r15_f_lz: wrong slice lengths"
+    );
+    out[0] = 0.5403023058681398;
+    let t1 = if x[2] != 0.0 { x[2].sin().exp() } else { x[0] };
+    let t2: f64 = if t1 < 0.43107595064559234 { 1.0 } else { 0.0 };
+    let t3 = if x[0] != 0.0 { x[1] } else { p[1] };
+    let t4 = x[0] + t3;
+    out[1] = (t2 - (t4 * t4 + 0.25).sqrt()).sin();
+    out[2] = (0.25 + p[0] * p[0]).sqrt().sin().exp();
+}
+/// `r15_jac_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 2]` (31 DAG nodes).
+#[allow(
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::too_many_lines,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+pub fn r15_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
+    debug_assert!(
+        x.len() == 3 && p.len() == 2 && out.len() == 2, "r15_jac_lz: wrong slice lengths"
+    );
+    let t0 = if x[0] != 0.0 { x[1] } else { p[1] };
+    let t1 = x[0] + t0;
+    let t2 = (t1 * t1 + 0.25).sqrt();
+    let t3 = 0.5 / t2;
+    let t5 = if x[2] != 0.0 { x[2].sin().exp() } else { x[0] };
+    let t6: f64 = if t5 < 0.43107595064559234 { 1.0 } else { 0.0 };
+    let t7 = (t6 - t2).cos();
+    out[0] = -((t1 + t1) * t3) * t7;
+    let t8: f64 = if x[0] != 0.0 { 1.0 } else { 0.0 };
+    let t9 = t1 * t8;
+    out[1] = -((t9 + t9) * t3) * t7;
+}
+/// `r15_hess_lz`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 3]` (57 DAG nodes).
+#[allow(
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::too_many_lines,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+pub fn r15_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
+    debug_assert!(
+        x.len() == 3 && p.len() == 5 && out.len() == 3,
+        "r15_hess_lz: wrong slice lengths"
+    );
+    let t1 = if x[2] != 0.0 { x[2].sin().exp() } else { x[0] };
+    let t2: f64 = if t1 < 0.43107595064559234 { 1.0 } else { 0.0 };
+    let t3 = if x[0] != 0.0 { x[1] } else { p[1] };
+    let t4 = x[0] + t3;
+    let t5 = (t4 * t4 + 0.25).sqrt();
+    let t6 = t2 - t5;
+    let t7 = -(p[3] * t6.cos());
+    let t8 = 0.5 / t5;
+    let t9 = t7 * t8;
+    let t10 = t6.sin();
+    let t11 = t8 * (t4 + t4);
+    let t12 = -(t8 / t5);
+    let t13 = t8 * -(p[3] * (t10 * t11)) + t7 * (t11 * t12);
+    let t14 = t9 + t4 * t13;
+    let t15 = t14 + t14;
+    out[0] = t15;
+    out[1] = if x[0] != 0.0 { t15 } else { 0.0 };
+    out[2] = if x[0] != 0.0 {
+        let t16: f64 = if x[0] != 0.0 { 1.0 } else { 0.0 };
+        let t17 = t4 * t16;
+        let t18 = t8 * (t17 + t17);
+        let t19 = t8 * -(p[3] * (t10 * t18)) + t7 * (t18 * t12);
+        let t20 = t9 * t16 + t4 * t19;
+        t20 + t20
+    } else {
+        0.0
+    };
+}
+/// `r16_f_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (27 DAG nodes).
+#[allow(
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::too_many_lines,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+pub fn r16_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
+    debug_assert!(
+        x.len() == 3 && p.len() == 2 && out.len() == 3, "r16_f_lz: wrong slice lengths"
+    );
+    let t0 = x[2].sin();
+    let t2 = if x[0] != 0.0 { t0.exp() } else { t0 };
+    let t3 = (x[2] * x[2] + 0.25).sqrt();
+    let t4: f64 = if p[0] < t3 { 1.0 } else { 0.0 };
+    let t5: f64 = if x[0] < p[0] { 1.0 } else { 0.0 };
+    let t6: f64 = if t4 <= t5 { 1.0 } else { 0.0 };
+    out[0] = t2 * t2 * t6.sin();
+    let t7 = p[0].abs();
+    let t8 = (t7 * t7).abs();
+    let t9 = (0.25 + p[0] * p[0]).sqrt();
+    let t10 = (0.25 + t9 * t9).sqrt();
+    out[1] = if t8 < t10 { 1.0 } else { 0.0 };
+    out[2] = 2.319776824715853;
+}
+/// `r16_jac_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 1]` (20 DAG nodes).
+#[allow(
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::too_many_lines,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+pub fn r16_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
+    debug_assert!(
+        x.len() == 3 && p.len() == 2 && out.len() == 1, "r16_jac_lz: wrong slice lengths"
+    );
+    let t0 = (x[2] * x[2] + 0.25).sqrt();
+    let t1: f64 = if p[0] < t0 { 1.0 } else { 0.0 };
+    let t2: f64 = if x[0] < p[0] { 1.0 } else { 0.0 };
+    let t3: f64 = if t1 <= t2 { 1.0 } else { 0.0 };
+    let t4 = x[2].sin();
+    let t5 = t4.exp();
+    let t6 = if x[0] != 0.0 { t5 } else { t4 };
+    let t7 = x[2].cos();
+    let t9 = if x[0] != 0.0 { t5 * t7 } else { t7 };
+    let t10 = t6 * t9;
+    out[0] = t3.sin() * (t10 + t10);
+}
+/// `r16_hess_lz`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 1]` (38 DAG nodes).
+#[allow(
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::too_many_lines,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+pub fn r16_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
+    debug_assert!(
+        x.len() == 3 && p.len() == 5 && out.len() == 1,
+        "r16_hess_lz: wrong slice lengths"
+    );
+    let t0 = x[2].cos();
+    let t1 = (x[2] * x[2] + 0.25).sqrt();
+    let t2: f64 = if p[0] < t1 { 1.0 } else { 0.0 };
+    let t3: f64 = if x[0] < p[0] { 1.0 } else { 0.0 };
+    let t4: f64 = if t2 <= t3 { 1.0 } else { 0.0 };
+    let t5 = t4.sin() * p[2];
+    let t6 = x[2].sin();
+    let t7 = t6.exp();
+    let t8 = t7 * t0;
+    let t9 = if x[0] != 0.0 { t8 } else { t0 };
+    let t10 = t5 * t9;
+    let t11 = t10 + t10;
+    let t12 = if x[0] != 0.0 { 0.0 } else { t11 };
+    let t13 = if x[0] != 0.0 { t7 } else { t6 };
+    let t14 = t13 * t5;
+    let t15 = t14 + t14;
+    let t16 = if x[0] != 0.0 { t15 } else { 0.0 };
+    let t17 = if x[0] != 0.0 { t11 } else { 0.0 };
+    let t18 = if x[0] != 0.0 { 0.0 } else { t15 };
+    out[0] = t0 * (t12 + (t16 * t8 + t7 * t17)) + (t18 + t7 * t16) * -t6;
+}
+/// `r17_f_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (31 DAG nodes).
+#[allow(
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::too_many_lines,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+pub fn r17_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
+    debug_assert!(
+        x.len() == 3 && p.len() == 2 && out.len() == 3, "r17_f_lz: wrong slice lengths"
+    );
+    out[0] = x[0].powi(2).abs();
+    let t0 = p[0] + 0.9092974268256817;
+    let t1 = if t0 < x[1] { t0 } else { x[1] };
+    out[1] = -(0.5 / (0.5 + t1 * t1));
+    let t2 = p[0] / (p[0] * p[0] + 0.5);
+    let t3: f64 = if 0.5 <= t2 { 1.0 } else { 0.0 };
+    let t4 = x[1] / (0.5 + p[1] * p[1]);
+    let t5 = if t4 < t3 { t4 } else { t3 };
+    let t6 = (0.25 + x[1] * x[1]).sqrt().abs();
+    out[2] = t5.cos() / (0.5 + t6 * t6);
+}
+/// `r17_jac_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (66 DAG nodes).
+#[allow(
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::too_many_lines,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+pub fn r17_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
+    debug_assert!(
+        x.len() == 3 && p.len() == 2 && out.len() == 3, "r17_jac_lz: wrong slice lengths"
+    );
+    let t0 = x[0].powi(2);
+    let t1: f64 = if 0.0 < t0 { 1.0 } else { 0.0 };
+    let t2: f64 = if t0 < 0.0 { 1.0 } else { 0.0 };
+    out[0] = x[0] * 2.0 * (t1 - t2);
+    let t3 = p[0] + 0.9092974268256817;
+    let t4 = if t3 < x[1] { t3 } else { x[1] };
+    let t5: f64 = if t3 < x[1] { 0.0 } else { 1.0 };
+    let t6 = t4 * t5;
+    let t7 = 0.5 + t4 * t4;
+    out[1] = -((t6 + t6) * -(0.5 / t7 / t7));
+    let t8 = 0.5 + p[1] * p[1];
+    let t9 = x[1] / t8;
+    let t10 = p[0] / (p[0] * p[0] + 0.5);
+    let t11: f64 = if 0.5 <= t10 { 1.0 } else { 0.0 };
+    let t13 = if t9 < t11 { 1.0 / t8 } else { 0.0 };
+    let t14 = if t9 < t11 { t9 } else { t11 };
+    let t15 = (0.25 + x[1] * x[1]).sqrt();
+    let t16 = t15.abs();
+    let t17 = 0.5 + t16 * t16;
+    let t18: f64 = if 0.0 < t15 { 1.0 } else { 0.0 };
+    let t19: f64 = if t15 < 0.0 { 1.0 } else { 0.0 };
+    let t20 = t16 * ((x[1] + x[1]) * (0.5 / t15) * (t18 - t19));
+    out[2] = t13 * -t14.sin() * (1.0 / t17) + (t20 + t20) * -(t14.cos() / t17 / t17);
+}
+/// `r17_hess_lz`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 2]` (121 DAG nodes).
+#[allow(
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::too_many_lines,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+pub fn r17_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
+    debug_assert!(
+        x.len() == 3 && p.len() == 5 && out.len() == 2,
+        "r17_hess_lz: wrong slice lengths"
+    );
+    let t0 = x[0].powi(2);
+    let t1: f64 = if 0.0 < t0 { 1.0 } else { 0.0 };
+    let t2: f64 = if t0 < 0.0 { 1.0 } else { 0.0 };
+    out[0] = p[2] * (t1 - t2) * 2.0;
+    let t3 = (0.25 + x[1] * x[1]).sqrt();
+    let t4 = t3.abs();
+    let t5 = p[0] / (p[0] * p[0] + 0.5);
+    let t6: f64 = if 0.5 <= t5 { 1.0 } else { 0.0 };
+    let t7 = 0.5 + p[1] * p[1];
+    let t8 = x[1] / t7;
+    let t9 = if t8 < t6 { t8 } else { t6 };
+    let t10 = t9.cos();
+    let t11 = 0.5 + t4 * t4;
+    let t12 = t10 / t11 / t11;
+    let t13 = -t12;
+    let t14 = p[4] * t13;
+    let t15 = t4 * t14;
+    let t16: f64 = if 0.0 < t3 { 1.0 } else { 0.0 };
+    let t17: f64 = if t3 < 0.0 { 1.0 } else { 0.0 };
+    let t18 = t16 - t17;
+    let t19 = (t15 + t15) * t18;
+    let t20 = 0.5 / t3;
+    let t21 = t20 * (x[1] + x[1]);
+    let t22 = t18 * t21;
+    let t23 = 1.0 / t11;
+    let t24 = -t9.sin();
+    let t25: f64 = if t8 < t6 { 1.0 } else { 0.0 };
+    let t26 = 1.0 / t7;
+    let t27 = if t25 != 0.0 { t26 } else { 0.0 };
+    let t28 = t4 * t22;
+    let t29 = t28 + t28;
+    let t30 = t23 * (t23 * (t24 * t27) + t13 * t29) + t29 * -(t12 / t11);
+    let t31 = t14 * t22 + t4 * (p[4] * -t30);
+    let t32 = t20 * (t18 * (t31 + t31)) + t19 * (t21 * -(t20 / t3));
+    let t33 = t19 * t20 + x[1] * t32;
+    let t35 = if t25 != 0.0 {
+        t24 * (p[4] * (t29 * -(t23 / t11))) + p[4] * t23 * -(t10 * t27)
+    } else {
+        0.0
+    };
+    let t36 = p[0] + 0.9092974268256817;
+    let t37: f64 = if t36 < x[1] { 1.0 } else { 0.0 };
+    let t47 = if t37 != 0.0 {
+        0.0
+    } else {
+        let t38 = if t36 < x[1] { t36 } else { x[1] };
+        let t39 = 0.5 + t38 * t38;
+        let t40 = 0.5 / t39 / t39;
+        let t41: f64 = if t37 != 0.0 { 0.0 } else { 1.0 };
+        let t42 = t38 * t41;
+        let t43 = t42 + t42;
+        let t44 = 1.0 / t39 * (-t40 * t43) + t43 * -(t40 / t39);
+        let t45 = p[3] * t40 * t41 + t38 * (p[3] * t44);
+        t45 + t45
+    };
+    out[1] = t33 + t33 + t26 * t35 + t47;
+}
+/// `r18_f_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (30 DAG nodes).
+#[allow(
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::too_many_lines,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+pub fn r18_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
+    debug_assert!(
+        x.len() == 3 && p.len() == 2 && out.len() == 3, "r18_f_lz: wrong slice lengths"
+    );
+    let t0 = if p[0] > p[1] { p[0] } else { p[1] };
+    let t1 = (p[1] - p[0]) / (t0 * t0 + 0.5);
+    let t2 = if 1.0 > t1 { 1.0 } else { t1 };
+    let t3 = if x[1] > x[2] { x[1] } else { x[2] };
+    out[0] = t2 * (t3 * t3 + 0.25).sqrt();
+    out[1] = 0.0;
+    let t4 = x[0] / 0.5 - x[0].abs();
+    let t5 = x[2] - (p[0] + p[1] / (0.5 + p[0] * p[0]));
+    let t6 = if t5 > t4 { t5 } else { t4 };
+    out[2] = t6.sin();
+}
+/// `r18_jac_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 4]` (49 DAG nodes).
+#[allow(
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::too_many_lines,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+pub fn r18_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
+    debug_assert!(
+        x.len() == 3 && p.len() == 2 && out.len() == 4, "r18_jac_lz: wrong slice lengths"
+    );
+    let t0 = if p[0] > p[1] { p[0] } else { p[1] };
+    let t1 = (p[1] - p[0]) / (t0 * t0 + 0.5);
+    let t2 = if 1.0 > t1 { 1.0 } else { t1 };
+    let t3 = if x[1] > x[2] { x[1] } else { x[2] };
+    let t4: f64 = if x[2] < x[1] { 1.0 } else { 0.0 };
+    let t5 = t3 * t4;
+    let t6 = 0.5 / (t3 * t3 + 0.25).sqrt();
+    out[0] = t2 * ((t5 + t5) * t6);
+    let t7: f64 = if t4 != 0.0 { 0.0 } else { 1.0 };
+    let t8 = t3 * t7;
+    out[1] = t2 * ((t8 + t8) * t6);
+    let t9 = x[0] / 0.5 - x[0].abs();
+    let t10 = x[2] - (p[0] + p[1] / (0.5 + p[0] * p[0]));
+    let t11: f64 = if t9 < t10 { 1.0 } else { 0.0 };
+    let t15 = if t11 != 0.0 {
+        0.0
+    } else {
+        let t12: f64 = if x[0] < 0.0 { 1.0 } else { 0.0 };
+        let t13: f64 = if 0.0 < x[0] { 1.0 } else { 0.0 };
+        2.0 + (t12 - t13)
+    };
+    let t16 = if t10 > t9 { t10 } else { t9 };
+    let t17 = t16.cos();
+    out[2] = t15 * t17;
+    out[3] = t11 * t17;
+}
+/// `r18_hess_lz`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 5]` (80 DAG nodes).
+#[allow(
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::too_many_lines,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+pub fn r18_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
+    debug_assert!(
+        x.len() == 3 && p.len() == 5 && out.len() == 5,
+        "r18_hess_lz: wrong slice lengths"
+    );
+    let t0: f64 = if 0.0 < x[0] { 1.0 } else { 0.0 };
+    let t1: f64 = if x[0] < 0.0 { 1.0 } else { 0.0 };
+    let t2 = x[0] / 0.5 - x[0].abs();
+    let t3 = x[2] - (p[0] + p[1] / (0.5 + p[0] * p[0]));
+    let t4: f64 = if t2 < t3 { 1.0 } else { 0.0 };
+    let t6 = if t4 != 0.0 { 0.0 } else { 2.0 + (t1 - t0) };
+    let t7 = if t3 > t2 { t3 } else { t2 };
+    let t8 = -t7.sin();
+    let t9 = p[4] * (t6 * t8);
+    let t10 = if t4 != 0.0 { 0.0 } else { t9 };
+    out[0] = (t0 - t1) * -t10 + 2.0 * t10;
+    out[1] = if t4 != 0.0 { t9 } else { 0.0 };
+    let t11: f64 = if x[2] < x[1] { 1.0 } else { 0.0 };
+    let t12 = if p[0] > p[1] { p[0] } else { p[1] };
+    let t13 = (p[1] - p[0]) / (t12 * t12 + 0.5);
+    let t14 = if 1.0 > t13 { 1.0 } else { t13 };
+    let t15 = t14 * p[2];
+    let t16 = if x[1] > x[2] { x[1] } else { x[2] };
+    let t17 = (t16 * t16 + 0.25).sqrt();
+    let t18 = 0.5 / t17;
+    let t19 = t15 * t18;
+    let t20 = t16 * t11;
+    let t21 = -(t18 / t17);
+    let t22 = t19 * t11 + t16 * (t15 * (t18 * (t20 + t20) * t21));
+    let t23 = t22 + t22;
+    out[2] = if t11 != 0.0 { t23 } else { 0.0 };
+    out[3] = if t11 != 0.0 { 0.0 } else { t23 };
+    let t25 = if t4 != 0.0 { p[4] * (t4 * t8) } else { 0.0 };
+    let t30 = if t11 != 0.0 {
+        0.0
+    } else {
+        let t26: f64 = if t11 != 0.0 { 0.0 } else { 1.0 };
+        let t27 = t16 * t26;
+        let t28 = t19 * t26 + t16 * (t15 * (t18 * (t27 + t27) * t21));
+        t28 + t28
+    };
+    out[4] = t25 + t30;
+}
+/// `r19_f_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (45 DAG nodes).
+#[allow(
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::too_many_lines,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+pub fn r19_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
+    debug_assert!(
+        x.len() == 3 && p.len() == 2 && out.len() == 3, "r19_f_lz: wrong slice lengths"
+    );
+    let t0 = x[1].cos();
+    let t1 = -x[1];
+    let t2: f64 = if t0 < t1 { 1.0 } else { 0.0 };
+    out[0] = -t2 - 1.0;
+    let t3 = -x[0];
+    let t4 = if t3 != 0.0 { p[0] } else { x[2] };
+    let t5 = if t1 < 0.5 { t1 } else { 0.5 };
+    out[1] = (0.25 + t4 * t4).sqrt() - t5;
+    let t11 = if x[0] <= x[2] {
+        let t6 = p[0].sin().exp();
+        let t7 = if t6 > x[2] { t6 } else { x[2] };
+        (0.25 + t7 * t7).sqrt()
+    } else {
+        let t9: f64 = if x[1] <= p[0] { 1.0 } else { 0.0 };
+        x[0] + x[1] - t9
+    };
+    let t12 = x[1] * x[2];
+    let t13 = x[2].cos();
+    let t14 = x[1] / (0.5 + t12 * t12) + x[0] / (0.5 + t13 * t13);
+    let t16 = if t14 != 0.0 { (0.5 / (0.5 + x[1] * x[1])).abs() } else { x[0] };
+    out[2] = if t11 <= t16 { 1.0 } else { 0.0 };
+}
+/// `r19_jac_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 2]` (23 DAG nodes).
+#[allow(
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::too_many_lines,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+pub fn r19_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
+    debug_assert!(
+        x.len() == 3 && p.len() == 2 && out.len() == 2, "r19_jac_lz: wrong slice lengths"
+    );
+    let t0 = -x[1];
+    let t1: f64 = if t0 < 0.5 { -1.0 } else { 0.0 };
+    out[0] = -t1;
+    let t2 = -x[0];
+    let t3 = if t2 != 0.0 { p[0] } else { x[2] };
+    let t4: f64 = if t2 != 0.0 { 0.0 } else { 1.0 };
+    let t5 = t3 * t4;
+    out[1] = (t5 + t5) * (0.5 / (0.25 + t3 * t3).sqrt());
+}
+/// `r19_hess_lz`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 1]` (28 DAG nodes).
+#[allow(
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::too_many_lines,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+pub fn r19_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
+    debug_assert!(
+        x.len() == 3 && p.len() == 5 && out.len() == 1,
+        "r19_hess_lz: wrong slice lengths"
+    );
+    let t0 = -x[0];
+    out[0] = if t0 != 0.0 {
+        0.0
+    } else {
+        let t1 = if t0 != 0.0 { p[0] } else { x[2] };
+        let t2 = (0.25 + t1 * t1).sqrt();
+        let t3 = 0.5 / t2;
+        let t4: f64 = if t0 != 0.0 { 0.0 } else { 1.0 };
+        let t5 = t1 * t4;
+        let t6 = t1 * (p[3] * (t3 * (t5 + t5) * -(t3 / t2)));
+        let t7 = p[3] * t3 * t4 + t6;
+        t7 + t7
+    };
+}
+/// `r20_f_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (33 DAG nodes).
+#[allow(
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::too_many_lines,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+pub fn r20_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
+    debug_assert!(
+        x.len() == 3 && p.len() == 2 && out.len() == 3, "r20_f_lz: wrong slice lengths"
+    );
+    let t0 = (x[0] * x[0] + 0.25).sqrt();
+    let t1 = (p[0] + (0.25 + p[1] * p[1]).sqrt()).abs();
+    out[0] = (t0 / (t1 * t1 + 0.5)).abs();
+    let t2: f64 = if x[2] < p[0] { 1.0 } else { 0.0 };
+    let t4 = if x[2] != 0.0 { x[0] } else { p[0] - 0.13041976749541442 };
+    let t5: f64 = if t4 <= 0.5 { 1.0 } else { 0.0 };
+    let t6 = t2 + t5;
+    out[1] = if t6 < 2.319776824715853 { t6 } else { 2.319776824715853 };
+    let t7 = x[1].sin();
+    let t8 = if t7 < p[1] { t7 } else { p[1] };
+    let t9 = t7 * t8;
+    let t10 = -t0;
+    let t11: f64 = if t9 < t10 { 1.0 } else { 0.0 };
+    out[2] = -t11;
+}
+/// `r20_jac_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 1]` (27 DAG nodes).
+#[allow(
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::too_many_lines,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+pub fn r20_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
+    debug_assert!(
+        x.len() == 3 && p.len() == 2 && out.len() == 1, "r20_jac_lz: wrong slice lengths"
+    );
+    let t0 = (x[0] * x[0] + 0.25).sqrt();
+    let t1 = (p[0] + (0.25 + p[1] * p[1]).sqrt()).abs();
+    let t2 = t1 * t1 + 0.5;
+    let t3 = t0 / t2;
+    let t4: f64 = if 0.0 < t3 { 1.0 } else { 0.0 };
+    let t5: f64 = if t3 < 0.0 { 1.0 } else { 0.0 };
+    out[0] = (x[0] + x[0]) * (0.5 / t0) * (1.0 / t2) * (t4 - t5);
+}
+/// `r20_hess_lz`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 1]` (36 DAG nodes).
+#[allow(
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::too_many_lines,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+pub fn r20_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
+    debug_assert!(
+        x.len() == 3 && p.len() == 5 && out.len() == 1,
+        "r20_hess_lz: wrong slice lengths"
+    );
+    let t0 = (x[0] * x[0] + 0.25).sqrt();
+    let t1 = (p[0] + (0.25 + p[1] * p[1]).sqrt()).abs();
+    let t2 = t1 * t1 + 0.5;
+    let t3 = t0 / t2;
+    let t4: f64 = if 0.0 < t3 { 1.0 } else { 0.0 };
+    let t5: f64 = if t3 < 0.0 { 1.0 } else { 0.0 };
+    let t6 = p[2] * (t4 - t5) * (1.0 / t2);
+    let t7 = 0.5 / t0;
+    let t8 = x[0] * (t6 * (t7 * (x[0] + x[0]) * -(t7 / t0)));
+    let t9 = t6 * t7 + t8;
+    out[0] = t9 + t9;
+}
+/// `r21_f_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (44 DAG nodes).
+#[allow(
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::too_many_lines,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+pub fn r21_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
+    debug_assert!(
+        x.len() == 3 && p.len() == 2 && out.len() == 3, "r21_f_lz: wrong slice lengths"
+    );
+    let t0 = (p[0] * p[0]).sin();
+    out[0] = if t0 != 0.0 {
+        let t1 = if x[1] < 2.0 { x[1] } else { 2.0 };
+        (p[0] * 1.2286246607441251 / (t1 * t1 + 0.5)).cos()
+    } else {
+        let t3 = x[0].sin().exp();
+        let t4 = x[1] + p[0];
+        let t5: f64 = if t3 < t4 { 1.0 } else { 0.0 };
+        (t5 * t5 + 0.25).sqrt()
+    };
+    let t7: f64 = if p[1] < x[2] { 1.0 } else { 0.0 };
+    let t8 = -t7;
+    let t9 = -p[0];
+    let t10: f64 = if t8 < t9 { 1.0 } else { 0.0 };
+    let t11 = p[0].sin();
+    let t12: f64 = if t11 <= 0.0 { 1.0 } else { 0.0 };
+    out[1] = t10 * t12.abs();
+    let t13 = x[0].abs();
+    let t14 = if x[0] > x[2] { x[0] } else { x[2] };
+    let t15 = (t13 + 2.49046770216742).abs() + (t14 - t13);
+    let t16 = p[0].cos();
+    let t17: f64 = if x[2] < t16 { 1.0 } else { 0.0 };
+    out[2] = if t17 < t15 { t17 } else { t15 };
+}
+/// `r21_jac_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (50 DAG nodes).
+#[allow(
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::too_many_lines,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+pub fn r21_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
+    debug_assert!(
+        x.len() == 3 && p.len() == 2 && out.len() == 3, "r21_jac_lz: wrong slice lengths"
+    );
+    let t0 = (p[0] * p[0]).sin();
+    out[0] = if t0 != 0.0 {
+        let t1 = if x[1] < 2.0 { x[1] } else { 2.0 };
+        let t2: f64 = if x[1] < 2.0 { 1.0 } else { 0.0 };
+        let t3 = t1 * t2;
+        let t4 = t1 * t1 + 0.5;
+        let t5 = p[0] * 1.2286246607441251 / t4;
+        (t3 + t3) * -(t5 / t4) * -t5.sin()
+    } else {
+        0.0
+    };
+    let t7 = p[0].cos();
+    let t8: f64 = if x[2] < t7 { 1.0 } else { 0.0 };
+    let t9 = x[0].abs();
+    let t10 = t9 + 2.49046770216742;
+    let t11 = if x[0] > x[2] { x[0] } else { x[2] };
+    let t12 = t10.abs() + (t11 - t9);
+    let t13: f64 = if t8 < t12 { 1.0 } else { 0.0 };
+    let t18: f64 = if x[2] < x[0] { 1.0 } else { 0.0 };
+    out[1] = if t13 != 0.0 {
+        0.0
+    } else {
+        let t14: f64 = if 0.0 < x[0] { 1.0 } else { 0.0 };
+        let t15: f64 = if x[0] < 0.0 { 1.0 } else { 0.0 };
+        let t16: f64 = if 0.0 < t10 { 1.0 } else { 0.0 };
+        let t17: f64 = if t10 < 0.0 { 1.0 } else { 0.0 };
+        (t14 - t15) * (t16 - t17) + (t18 + (t15 - t14))
+    };
+    out[2] = if t13 != 0.0 { 0.0 } else { if t18 != 0.0 { 0.0 } else { 1.0 } };
+}
+/// `r21_hess_lz`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 1]` (45 DAG nodes).
+#[allow(
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::too_many_lines,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+pub fn r21_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
+    debug_assert!(
+        x.len() == 3 && p.len() == 5 && out.len() == 1,
+        "r21_hess_lz: wrong slice lengths"
+    );
+    let t0: f64 = if x[1] < 2.0 { 1.0 } else { 0.0 };
+    out[0] = if t0 != 0.0 {
+        let t1 = (p[0] * p[0]).sin();
+        let t2 = if t1 != 0.0 { p[2] } else { 0.0 };
+        let t3 = if x[1] < 2.0 { x[1] } else { 2.0 };
+        let t4 = t3 * t3 + 0.5;
+        let t5 = p[0] * 1.2286246607441251 / t4;
+        let t6 = t2 * -t5.sin();
+        let t7 = t5 / t4;
+        let t8 = -t7;
+        let t9 = t3 * t0;
+        let t10 = t9 + t9;
+        let t11 = t8 * t10;
+        let t12 = -(1.0 / t4 * t11 + t10 * -(t7 / t4));
+        let t13 = t8 * (t2 * -(t5.cos() * t11)) + t6 * t12;
+        let t14 = t6 * t8 * t0 + t3 * t13;
+        t14 + t14
+    } else {
+        0.0
+    };
+}
+/// `r22_f_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (36 DAG nodes).
+#[allow(
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::too_many_lines,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+pub fn r22_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
+    debug_assert!(
+        x.len() == 3 && p.len() == 2 && out.len() == 3, "r22_f_lz: wrong slice lengths"
+    );
+    let t0 = p[1].sin();
+    let t1 = 1.0 / (t0 * t0 + 0.5);
+    let t2 = x[0].cos().sin();
+    let t3: f64 = if t1 <= t2 { 1.0 } else { 0.0 };
+    out[0] = x[0].sin().exp() - t3;
+    let t4: f64 = if p[0] < x[2] { 1.0 } else { 0.0 };
+    let t5 = if 2.0 < t4 { 2.0 } else { t4 };
+    out[1] = (t5.sin() - x[1].abs()).sin();
+    let t6 = p[0] + p[0];
+    let t7 = (t6 * t6 + 0.25).sqrt();
+    let t8 = p[1] - x[2];
+    let t9 = if x[0] < t8 { x[0] } else { t8 };
+    let t10 = -t9;
+    let t11 = if t10 < t7 { t10 } else { t7 };
+    out[2] = (0.25 + t11 * t11).sqrt();
+}
+/// `r22_jac_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 4]` (49 DAG nodes).
+#[allow(
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::too_many_lines,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+pub fn r22_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
+    debug_assert!(
+        x.len() == 3 && p.len() == 2 && out.len() == 4, "r22_jac_lz: wrong slice lengths"
+    );
+    out[0] = x[0].sin().exp() * x[0].cos();
+    let t0: f64 = if x[1] < 0.0 { 1.0 } else { 0.0 };
+    let t1: f64 = if 0.0 < x[1] { 1.0 } else { 0.0 };
+    let t2: f64 = if p[0] < x[2] { 1.0 } else { 0.0 };
+    let t3 = if 2.0 < t2 { 2.0 } else { t2 };
+    out[1] = (t0 - t1) * (t3.sin() - x[1].abs()).cos();
+    let t4 = p[0] + p[0];
+    let t5 = (t4 * t4 + 0.25).sqrt();
+    let t6 = p[1] - x[2];
+    let t7 = if x[0] < t6 { x[0] } else { t6 };
+    let t8 = -t7;
+    let t9 = if t8 < t5 { t8 } else { t5 };
+    let t10: f64 = if t8 < t5 { 1.0 } else { 0.0 };
+    let t11: f64 = if x[0] < t6 { 1.0 } else { 0.0 };
+    let t13 = if t10 != 0.0 { -t11 } else { 0.0 };
+    let t14 = t9 * t13;
+    let t15 = 0.5 / (0.25 + t9 * t9).sqrt();
+    out[2] = (t14 + t14) * t15;
+    let t18 = if t10 != 0.0 {
+        let t16: f64 = if t11 != 0.0 { 0.0 } else { -1.0 };
+        -t16
+    } else {
+        0.0
+    };
+    let t19 = t9 * t18;
+    out[3] = (t19 + t19) * t15;
+}
+/// `r22_hess_lz`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 4]` (88 DAG nodes).
+#[allow(
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::too_many_lines,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+pub fn r22_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
+    debug_assert!(
+        x.len() == 3 && p.len() == 5 && out.len() == 4,
+        "r22_hess_lz: wrong slice lengths"
+    );
+    let t0 = p[1] - x[2];
+    let t1: f64 = if x[0] < t0 { 1.0 } else { 0.0 };
+    let t2 = if x[0] < t0 { x[0] } else { t0 };
+    let t3 = -t2;
+    let t4 = p[0] + p[0];
+    let t5 = (t4 * t4 + 0.25).sqrt();
+    let t6: f64 = if t3 < t5 { 1.0 } else { 0.0 };
+    let t7 = if t3 < t5 { t3 } else { t5 };
+    let t8 = (0.25 + t7 * t7).sqrt();
+    let t9 = 0.5 / t8;
+    let t10 = p[4] * t9;
+    let t14 = -(t9 / t8);
+    let t17 = if t6 != 0.0 {
+        let t12 = if t6 != 0.0 { -t1 } else { 0.0 };
+        let t13 = t7 * t12;
+        let t15 = t10 * t12 + t7 * (p[4] * (t9 * (t13 + t13) * t14));
+        t15 + t15
+    } else {
+        0.0
+    };
+    let t18 = -t17;
+    let t19 = if t1 != 0.0 { t18 } else { 0.0 };
+    let t20 = x[0].sin();
+    let t21 = t20.exp();
+    let t22 = x[0].cos();
+    let t23 = t21 * p[2] * -t20 + t22 * (p[2] * (t21 * t22));
+    out[0] = t19 + t23;
+    let t24 = if t1 != 0.0 { 0.0 } else { t18 };
+    out[1] = -t24;
+    let t25: f64 = if 0.0 < x[1] { 1.0 } else { 0.0 };
+    let t26: f64 = if x[1] < 0.0 { 1.0 } else { 0.0 };
+    let t27: f64 = if p[0] < x[2] { 1.0 } else { 0.0 };
+    let t28 = if 2.0 < t27 { 2.0 } else { t27 };
+    let t29 = (t26 - t25) * -(t28.sin() - x[1].abs()).sin();
+    out[2] = (t25 - t26) * -(p[3] * t29);
+    let t38 = if t1 != 0.0 {
+        0.0
+    } else {
+        let t36 = if t6 != 0.0 {
+            let t32 = if t6 != 0.0 {
+                let t30: f64 = if t1 != 0.0 { 0.0 } else { -1.0 };
+                -t30
+            } else {
+                0.0
+            };
+            let t33 = t7 * t32;
+            let t34 = t10 * t32 + t7 * (p[4] * (t9 * (t33 + t33) * t14));
+            t34 + t34
+        } else {
+            0.0
+        };
+        -t36
+    };
+    out[3] = -t38;
+}
+/// `r23_f_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (48 DAG nodes).
+#[allow(
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::too_many_lines,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+pub fn r23_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
+    debug_assert!(
+        x.len() == 3 && p.len() == 2 && out.len() == 3, "r23_f_lz: wrong slice lengths"
+    );
+    let t0: f64 = if -0.8874140132194693 < p[0] { 1.0 } else { 0.0 };
+    let t1: f64 = if x[0] < t0 { 1.0 } else { 0.0 };
+    out[0] = (2.0 - p[1] - t1).sin().exp().powi(2);
+    let t2 = x[2] / (p[0] * p[0] + 0.5);
+    let t3: f64 = if p[1] < t2 { 1.0 } else { 0.0 };
+    let t4 = p[0].sin();
+    let t5 = x[1].cos();
+    let t6 = x[0] * x[0];
+    let t7 = (t6 + 0.25).sqrt();
+    let t8 = if p[1] > t7 { p[1] } else { t7 };
+    let t9 = if t8 < t5 { t8 } else { t5 };
+    out[1] = t3.sin().exp().powi(2) + t4 / (0.5 + t9 * t9);
+    let t10 = (x[1] + x[2]).cos();
+    let t13 = if t4 != 0.0 { -x[2] } else { x[1] / (0.5 + t6) };
+    let t14: f64 = if t10 <= t13 { 1.0 } else { 0.0 };
+    let t15 = x[2] / (0.5 + x[1] * x[1]);
+    let t16 = if t15 < x[2] { t15 } else { x[2] };
+    out[2] = t14 * (x[2] * t16).cos();
+}
+/// `r23_jac_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 4]` (66 DAG nodes).
+#[allow(
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::too_many_lines,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+pub fn r23_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
+    debug_assert!(
+        x.len() == 3 && p.len() == 2 && out.len() == 4, "r23_jac_lz: wrong slice lengths"
+    );
+    let t0 = x[1].cos();
+    let t1 = x[0] * x[0];
+    let t2 = (t1 + 0.25).sqrt();
+    let t3 = if p[1] > t2 { p[1] } else { t2 };
+    let t4 = if t3 < t0 { t3 } else { t0 };
+    let t5: f64 = if t3 < t0 { 1.0 } else { 0.0 };
+    let t8 = if t5 != 0.0 {
+        if t2 < p[1] { 0.0 } else { (x[0] + x[0]) * (0.5 / t2) }
+    } else {
+        0.0
+    };
+    let t9 = t4 * t8;
+    let t10 = p[0].sin();
+    let t11 = 0.5 + t4 * t4;
+    let t12 = -(t10 / t11 / t11);
+    out[0] = (t9 + t9) * t12;
+    let t14 = if t5 != 0.0 { 0.0 } else { -x[1].sin() };
+    let t15 = t4 * t14;
+    out[1] = (t15 + t15) * t12;
+    let t16 = (x[1] + x[2]).cos();
+    let t19 = if t10 != 0.0 { -x[2] } else { x[1] / (0.5 + t1) };
+    let t20: f64 = if t16 <= t19 { 1.0 } else { 0.0 };
+    let t21 = 0.5 + x[1] * x[1];
+    let t22 = x[2] / t21;
+    let t23: f64 = if t22 < x[2] { 1.0 } else { 0.0 };
+    let t25 = if t23 != 0.0 { (x[1] + x[1]) * -(t22 / t21) } else { 0.0 };
+    let t26 = if t22 < x[2] { t22 } else { x[2] };
+    let t27 = -(x[2] * t26).sin();
+    out[2] = t20 * (x[2] * t25 * t27);
+    let t29 = if t23 != 0.0 { 1.0 / t21 } else { 1.0 };
+    out[3] = t20 * ((t26 + x[2] * t29) * t27);
+}
+/// `r23_hess_lz`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 5]` (159 DAG nodes).
+#[allow(
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::too_many_lines,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+pub fn r23_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
+    debug_assert!(
+        x.len() == 3 && p.len() == 5 && out.len() == 5,
+        "r23_hess_lz: wrong slice lengths"
+    );
+    let t0 = x[0] * x[0];
+    let t1 = (t0 + 0.25).sqrt();
+    let t2: f64 = if t1 < p[1] { 1.0 } else { 0.0 };
+    let t3 = if p[1] > t1 { p[1] } else { t1 };
+    let t4 = x[1].cos();
+    let t5: f64 = if t3 < t4 { 1.0 } else { 0.0 };
+    let t6 = if t3 < t4 { t3 } else { t4 };
+    let t7 = p[0].sin();
+    let t8 = 0.5 + t6 * t6;
+    let t9 = t7 / t8 / t8;
+    let t10 = -t9;
+    let t11 = p[3] * t10;
+    let t12 = t6 * t11;
+    let t13 = t12 + t12;
+    let t15 = if t2 != 0.0 { 0.0 } else { if t5 != 0.0 { t13 } else { 0.0 } };
+    let t16 = 0.5 / t1;
+    let t17 = t16 * (x[0] + x[0]);
+    let t19 = if t5 != 0.0 { if t2 != 0.0 { 0.0 } else { t17 } } else { 0.0 };
+    let t20 = 1.0 / t8;
+    let t21 = t6 * t19;
+    let t22 = t21 + t21;
+    let t23 = -(t9 / t8);
+    let t24 = t6 * (p[3] * -(t20 * (t10 * t22) + t22 * t23));
+    let t25 = t11 * t19 + t24;
+    let t26 = t25 + t25;
+    let t28 = if t2 != 0.0 { 0.0 } else { if t5 != 0.0 { t26 } else { 0.0 } };
+    let t29 = x[0] * (t16 * t28 + t15 * (t17 * -(t16 / t1)));
+    let t30 = t15 * t16 + t29;
+    out[0] = t30 + t30;
+    let t31 = -x[1].sin();
+    let t32 = if t5 != 0.0 { 0.0 } else { t26 };
+    out[1] = t31 * t32;
+    let t33 = 0.5 + x[1] * x[1];
+    let t34 = x[2] / t33;
+    let t35: f64 = if t34 < x[2] { 1.0 } else { 0.0 };
+    let t36 = (x[1] + x[2]).cos();
+    let t39 = if t7 != 0.0 { -x[2] } else { x[1] / (0.5 + t0) };
+    let t40: f64 = if t36 <= t39 { 1.0 } else { 0.0 };
+    let t41 = t40 * p[4];
+    let t42 = if t34 < x[2] { t34 } else { x[2] };
+    let t43 = x[2] * t42;
+    let t44 = t41 * -t43.sin();
+    let t46 = if t35 != 0.0 { x[2] * t44 } else { 0.0 };
+    let t47 = t34 / t33;
+    let t48 = -t47;
+    let t49 = t43.cos();
+    let t50 = x[1] + x[1];
+    let t51 = t48 * t50;
+    let t52 = if t35 != 0.0 { t51 } else { 0.0 };
+    let t53 = t41 * -(t49 * (x[2] * t52));
+    let t54 = x[2] * t53;
+    let t55 = if t35 != 0.0 { t54 } else { 0.0 };
+    let t56 = 1.0 / t33;
+    let t57 = t46 * -(t56 * t51 + t50 * -(t47 / t33));
+    let t58 = t46 * t48 + x[1] * (t48 * t55 + t57);
+    let t65 = if t5 != 0.0 {
+        0.0
+    } else {
+        let t59 = if t5 != 0.0 { 0.0 } else { t31 };
+        let t60 = t6 * t59;
+        let t61 = t60 + t60;
+        let t62 = t6 * (p[3] * -(t20 * (t10 * t61) + t61 * t23));
+        let t63 = t11 * t59 + t62;
+        t63 + t63
+    };
+    let t66 = if t5 != 0.0 { 0.0 } else { t13 };
+    out[2] = t58 + t58 + (t31 * t65 + t66 * -t4);
+    let t67 = if t35 != 0.0 { 0.0 } else { t54 };
+    out[3] = t44 * t52 + t42 * t53 + t67 + (t56 * t55 + t46 * (t50 * -(t56 / t33)));
+    let t68 = if t35 != 0.0 { t56 } else { 1.0 };
+    let t69 = t41 * -(t49 * (t42 + x[2] * t68));
+    let t70 = t44 + x[2] * t69;
+    let t71 = if t35 != 0.0 { 0.0 } else { t70 };
+    let t72 = if t35 != 0.0 { t70 } else { 0.0 };
+    out[4] = t44 * t68 + t42 * t69 + t71 + t56 * t72;
+}
 /// `unicycle`: `x: [f64; 40]`, `p: [f64; 10]` -> `out: [f64; 47]` (342 DAG nodes).
 #[allow(
     clippy::approx_constant,
@@ -3640,7 +6687,7 @@ pub fn unicycle_c(x: &[f64], p: &[f64], out: &mut [f64]) {
         x.len() == 40 && p.len() == 10 && out.len() == 47,
         "unicycle_c: wrong slice lengths"
     );
-    let mut w = [0.0f64; 14];
+    let mut w = [0.0f64; 11];
     unicycle_c_part_0(x, p, &mut w, out);
     unicycle_c_part_1(x, p, &mut w, out);
     unicycle_c_part_2(x, p, &mut w, out);
@@ -3658,8 +6705,6 @@ pub fn unicycle_c(x: &[f64], p: &[f64], out: &mut [f64]) {
     unicycle_c_part_14(x, p, &mut w, out);
     unicycle_c_part_15(x, p, &mut w, out);
     unicycle_c_part_16(x, p, &mut w, out);
-    unicycle_c_part_17(x, p, &mut w, out);
-    unicycle_c_part_18(x, p, &mut w, out);
 }
 /// Part 0 of [`unicycle_c`] (its statements 0..7).
 #[inline(never)]
@@ -3674,7 +6719,7 @@ pub fn unicycle_c(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_c_part_0(x: &[f64], p: &[f64], w: &mut [f64; 14], out: &mut [f64]) {
+fn unicycle_c_part_0(x: &[f64], p: &[f64], w: &mut [f64; 11], out: &mut [f64]) {
     let t0 = x[4] - p[4];
     let t1 = x[5] - p[5];
     let t2 = p[8] * (t0 * t0 + t1 * t1) + p[9] * (x[28] * x[28] + x[29] * x[29]);
@@ -3698,7 +6743,7 @@ fn unicycle_c_part_0(x: &[f64], p: &[f64], w: &mut [f64; 14], out: &mut [f64]) {
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_c_part_1(x: &[f64], p: &[f64], w: &mut [f64; 14], out: &mut [f64]) {
+fn unicycle_c_part_1(x: &[f64], p: &[f64], w: &mut [f64; 11], out: &mut [f64]) {
     let t5 = w[0];
     let t6 = w[1];
     let t7 = x[13] - p[5];
@@ -3725,7 +6770,7 @@ fn unicycle_c_part_1(x: &[f64], p: &[f64], w: &mut [f64; 14], out: &mut [f64]) {
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_c_part_2(x: &[f64], p: &[f64], w: &mut [f64; 14], out: &mut [f64]) {
+fn unicycle_c_part_2(x: &[f64], p: &[f64], w: &mut [f64; 11], out: &mut [f64]) {
     let t11 = w[0];
     let t12 = w[1];
     let t13 = w[2];
@@ -3752,7 +6797,7 @@ fn unicycle_c_part_2(x: &[f64], p: &[f64], w: &mut [f64; 14], out: &mut [f64]) {
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_c_part_3(x: &[f64], p: &[f64], w: &mut [f64; 14], out: &mut [f64]) {
+fn unicycle_c_part_3(x: &[f64], p: &[f64], w: &mut [f64; 11], out: &mut [f64]) {
     out[4] = x[3] - p[3];
     let t17 = x[3] * 0.25;
     out[5] = x[4] - (x[0] + t17 * x[2].cos());
@@ -3775,7 +6820,7 @@ fn unicycle_c_part_3(x: &[f64], p: &[f64], w: &mut [f64; 14], out: &mut [f64]) {
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_c_part_4(x: &[f64], p: &[f64], w: &mut [f64; 14], out: &mut [f64]) {
+fn unicycle_c_part_4(x: &[f64], p: &[f64], w: &mut [f64; 11], out: &mut [f64]) {
     let t18 = w[0];
     let t19 = x[6].cos();
     w[0] = t19;
@@ -3801,7 +6846,7 @@ fn unicycle_c_part_4(x: &[f64], p: &[f64], w: &mut [f64; 14], out: &mut [f64]) {
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_c_part_5(x: &[f64], p: &[f64], w: &mut [f64; 14], out: &mut [f64]) {
+fn unicycle_c_part_5(x: &[f64], p: &[f64], w: &mut [f64; 11], out: &mut [f64]) {
     let t21 = w[2];
     let t22 = x[10].cos();
     w[2] = t22;
@@ -3827,7 +6872,7 @@ fn unicycle_c_part_5(x: &[f64], p: &[f64], w: &mut [f64; 14], out: &mut [f64]) {
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_c_part_6(x: &[f64], p: &[f64], w: &mut [f64; 14], out: &mut [f64]) {
+fn unicycle_c_part_6(x: &[f64], p: &[f64], w: &mut [f64; 11], out: &mut [f64]) {
     let t24 = w[4];
     let t25 = x[14].cos();
     w[4] = t25;
@@ -3853,7 +6898,7 @@ fn unicycle_c_part_6(x: &[f64], p: &[f64], w: &mut [f64; 14], out: &mut [f64]) {
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_c_part_7(x: &[f64], p: &[f64], w: &mut [f64; 14], out: &mut [f64]) {
+fn unicycle_c_part_7(x: &[f64], p: &[f64], w: &mut [f64; 11], out: &mut [f64]) {
     let t27 = w[6];
     let t28 = x[18].cos();
     w[6] = t28;
@@ -3879,7 +6924,7 @@ fn unicycle_c_part_7(x: &[f64], p: &[f64], w: &mut [f64; 14], out: &mut [f64]) {
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_c_part_8(x: &[f64], p: &[f64], w: &mut [f64; 14], out: &mut [f64]) {
+fn unicycle_c_part_8(x: &[f64], p: &[f64], w: &mut [f64; 11], out: &mut [f64]) {
     let t30 = w[8];
     let t31 = x[22].cos();
     w[8] = t31;
@@ -3905,7 +6950,7 @@ fn unicycle_c_part_8(x: &[f64], p: &[f64], w: &mut [f64; 14], out: &mut [f64]) {
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_c_part_9(x: &[f64], p: &[f64], w: &mut [f64; 14], out: &mut [f64]) {
+fn unicycle_c_part_9(x: &[f64], p: &[f64], w: &mut [f64; 11], out: &mut [f64]) {
     let t19 = w[0];
     let t20 = w[1];
     let t33 = w[10];
@@ -3913,13 +6958,14 @@ fn unicycle_c_part_9(x: &[f64], p: &[f64], w: &mut [f64; 14], out: &mut [f64]) {
     out[29] = x[7] * t34;
     out[30] = x[29].abs();
     let t35 = p[6] - x[4];
-    w[10] = t35;
     let t36 = p[7] - x[5];
-    w[11] = t36;
     let t37 = t19 * t35 + t20 * t36;
-    w[12] = t37;
-    let t38 = (t35 * t35 + t36 * t36).sqrt();
-    w[13] = t38;
+    let t40 = if t37 < 0.0 {
+        (t35 * t35 + t36 * t36).sqrt()
+    } else {
+        (t20 * t35 - t19 * t36).abs()
+    };
+    w[0] = t40;
 }
 /// Part 10 of [`unicycle_c`] (its statements 70..77).
 #[inline(never)]
@@ -3934,20 +6980,17 @@ fn unicycle_c_part_9(x: &[f64], p: &[f64], w: &mut [f64; 14], out: &mut [f64]) {
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_c_part_10(x: &[f64], p: &[f64], w: &mut [f64; 14], out: &mut [f64]) {
-    let t19 = w[0];
-    let t20 = w[1];
-    let t35 = w[10];
-    let t36 = w[11];
-    let t37 = w[12];
-    let t38 = w[13];
-    let t39 = (t20 * t35 - t19 * t36).abs();
-    let t40 = if t37 < 0.0 { t38 } else { t39 };
+fn unicycle_c_part_10(x: &[f64], p: &[f64], w: &mut [f64; 11], out: &mut [f64]) {
+    let t40 = w[0];
     out[31] = t40 - 0.5;
     let t41 = if -1.0 > x[31] { -1.0 } else { x[31] };
     let t42 = if 1.0 < t41 { 1.0 } else { t41 };
     out[32] = x[11] * t42;
     out[33] = x[31].abs();
+    let t43 = p[6] - x[8];
+    w[0] = t43;
+    let t44 = p[7] - x[9];
+    w[1] = t44;
 }
 /// Part 11 of [`unicycle_c`] (its statements 77..84).
 #[inline(never)]
@@ -3962,16 +7005,22 @@ fn unicycle_c_part_10(x: &[f64], p: &[f64], w: &mut [f64; 14], out: &mut [f64]) 
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_c_part_11(x: &[f64], p: &[f64], w: &mut [f64; 14], out: &mut [f64]) {
+fn unicycle_c_part_11(x: &[f64], p: &[f64], w: &mut [f64; 11], out: &mut [f64]) {
     let t22 = w[2];
     let t23 = w[3];
-    let t43 = p[6] - x[8];
-    let t44 = p[7] - x[9];
+    let t43 = w[0];
+    let t44 = w[1];
     let t45 = t22 * t43 + t23 * t44;
-    let t46 = (t43 * t43 + t44 * t44).sqrt();
-    let t47 = (t23 * t43 - t22 * t44).abs();
-    let t48 = if t45 < 0.0 { t46 } else { t47 };
+    let t48 = if t45 < 0.0 {
+        (t43 * t43 + t44 * t44).sqrt()
+    } else {
+        (t23 * t43 - t22 * t44).abs()
+    };
     out[34] = t48 - 0.5;
+    let t49 = if -1.0 > x[33] { -1.0 } else { x[33] };
+    let t50 = if 1.0 < t49 { 1.0 } else { t49 };
+    out[35] = x[15] * t50;
+    out[36] = x[33].abs();
 }
 /// Part 12 of [`unicycle_c`] (its statements 84..91).
 #[inline(never)]
@@ -3986,19 +7035,21 @@ fn unicycle_c_part_11(x: &[f64], p: &[f64], w: &mut [f64; 14], out: &mut [f64]) 
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_c_part_12(x: &[f64], p: &[f64], w: &mut [f64; 14], out: &mut [f64]) {
+fn unicycle_c_part_12(x: &[f64], p: &[f64], w: &mut [f64; 11], out: &mut [f64]) {
     let t25 = w[4];
     let t26 = w[5];
-    let t49 = if -1.0 > x[33] { -1.0 } else { x[33] };
-    let t50 = if 1.0 < t49 { 1.0 } else { t49 };
-    out[35] = x[15] * t50;
-    out[36] = x[33].abs();
     let t51 = p[6] - x[12];
-    w[0] = t51;
     let t52 = p[7] - x[13];
-    w[1] = t52;
     let t53 = t25 * t51 + t26 * t52;
-    w[2] = t53;
+    let t56 = if t53 < 0.0 {
+        (t51 * t51 + t52 * t52).sqrt()
+    } else {
+        (t26 * t51 - t25 * t52).abs()
+    };
+    out[37] = t56 - 0.5;
+    let t57 = if -1.0 > x[35] { -1.0 } else { x[35] };
+    let t58 = if 1.0 < t57 { 1.0 } else { t57 };
+    w[0] = t58;
 }
 /// Part 13 of [`unicycle_c`] (its statements 91..98).
 #[inline(never)]
@@ -4013,19 +7064,21 @@ fn unicycle_c_part_12(x: &[f64], p: &[f64], w: &mut [f64; 14], out: &mut [f64]) 
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_c_part_13(x: &[f64], p: &[f64], w: &mut [f64; 14], out: &mut [f64]) {
-    let t25 = w[4];
-    let t26 = w[5];
-    let t51 = w[0];
-    let t52 = w[1];
-    let t53 = w[2];
-    let t54 = (t51 * t51 + t52 * t52).sqrt();
-    let t55 = (t26 * t51 - t25 * t52).abs();
-    let t56 = if t53 < 0.0 { t54 } else { t55 };
-    out[37] = t56 - 0.5;
-    let t57 = if -1.0 > x[35] { -1.0 } else { x[35] };
-    let t58 = if 1.0 < t57 { 1.0 } else { t57 };
+fn unicycle_c_part_13(x: &[f64], p: &[f64], w: &mut [f64; 11], out: &mut [f64]) {
+    let t28 = w[6];
+    let t29 = w[7];
+    let t58 = w[0];
     out[38] = x[19] * t58;
+    out[39] = x[35].abs();
+    let t59 = p[6] - x[16];
+    let t60 = p[7] - x[17];
+    let t61 = t28 * t59 + t29 * t60;
+    let t64 = if t61 < 0.0 {
+        (t59 * t59 + t60 * t60).sqrt()
+    } else {
+        (t29 * t59 - t28 * t60).abs()
+    };
+    out[40] = t64 - 0.5;
 }
 /// Part 14 of [`unicycle_c`] (its statements 98..105).
 #[inline(never)]
@@ -4040,17 +7093,19 @@ fn unicycle_c_part_13(x: &[f64], p: &[f64], w: &mut [f64; 14], out: &mut [f64]) 
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_c_part_14(x: &[f64], p: &[f64], w: &mut [f64; 14], out: &mut [f64]) {
-    let t28 = w[6];
-    let t29 = w[7];
-    out[39] = x[35].abs();
-    let t59 = p[6] - x[16];
-    let t60 = p[7] - x[17];
-    let t61 = t28 * t59 + t29 * t60;
-    let t62 = (t59 * t59 + t60 * t60).sqrt();
-    let t63 = (t29 * t59 - t28 * t60).abs();
-    let t64 = if t61 < 0.0 { t62 } else { t63 };
-    w[0] = t64;
+fn unicycle_c_part_14(x: &[f64], p: &[f64], w: &mut [f64; 11], out: &mut [f64]) {
+    let t31 = w[8];
+    let t32 = w[9];
+    let t65 = if -1.0 > x[37] { -1.0 } else { x[37] };
+    let t66 = if 1.0 < t65 { 1.0 } else { t65 };
+    out[41] = x[23] * t66;
+    out[42] = x[37].abs();
+    let t67 = p[6] - x[20];
+    w[0] = t67;
+    let t68 = p[7] - x[21];
+    w[1] = t68;
+    let t69 = t31 * t67 + t32 * t68;
+    w[2] = t69;
 }
 /// Part 15 of [`unicycle_c`] (its statements 105..112).
 #[inline(never)]
@@ -4065,74 +7120,26 @@ fn unicycle_c_part_14(x: &[f64], p: &[f64], w: &mut [f64; 14], out: &mut [f64]) 
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_c_part_15(x: &[f64], p: &[f64], w: &mut [f64; 14], out: &mut [f64]) {
-    let t64 = w[0];
-    out[40] = t64 - 0.5;
-    let t65 = if -1.0 > x[37] { -1.0 } else { x[37] };
-    let t66 = if 1.0 < t65 { 1.0 } else { t65 };
-    out[41] = x[23] * t66;
-    out[42] = x[37].abs();
-    let t67 = p[6] - x[20];
-    w[0] = t67;
-    let t68 = p[7] - x[21];
-    w[1] = t68;
-}
-/// Part 16 of [`unicycle_c`] (its statements 112..119).
-#[inline(never)]
-#[allow(
-    unused_variables,
-    clippy::too_many_lines,
-    clippy::approx_constant,
-    clippy::excessive_precision,
-    clippy::eq_op,
-    clippy::unreadable_literal,
-    clippy::neg_multiply,
-    clippy::suboptimal_flops,
-    clippy::manual_clamp
-)]
-fn unicycle_c_part_16(x: &[f64], p: &[f64], w: &mut [f64; 14], out: &mut [f64]) {
+fn unicycle_c_part_15(x: &[f64], p: &[f64], w: &mut [f64; 11], out: &mut [f64]) {
     let t31 = w[8];
     let t32 = w[9];
     let t67 = w[0];
     let t68 = w[1];
-    let t69 = t31 * t67 + t32 * t68;
-    let t70 = (t67 * t67 + t68 * t68).sqrt();
-    let t71 = (t32 * t67 - t31 * t68).abs();
-    let t72 = if t69 < 0.0 { t70 } else { t71 };
+    let t69 = w[2];
+    let t72 = if t69 < 0.0 {
+        (t67 * t67 + t68 * t68).sqrt()
+    } else {
+        (t32 * t67 - t31 * t68).abs()
+    };
     out[43] = t72 - 0.5;
     let t73 = if -1.0 > x[39] { -1.0 } else { x[39] };
     let t74 = if 1.0 < t73 { 1.0 } else { t73 };
-    w[0] = t74;
-}
-/// Part 17 of [`unicycle_c`] (its statements 119..126).
-#[inline(never)]
-#[allow(
-    unused_variables,
-    clippy::too_many_lines,
-    clippy::approx_constant,
-    clippy::excessive_precision,
-    clippy::eq_op,
-    clippy::unreadable_literal,
-    clippy::neg_multiply,
-    clippy::suboptimal_flops,
-    clippy::manual_clamp
-)]
-fn unicycle_c_part_17(x: &[f64], p: &[f64], w: &mut [f64; 14], out: &mut [f64]) {
-    let t74 = w[0];
     out[44] = x[27] * t74;
     out[45] = x[39].abs();
     let t75 = p[6] - x[24];
     w[0] = t75;
-    let t76 = x[26].cos();
-    w[1] = t76;
-    let t77 = p[7] - x[25];
-    w[2] = t77;
-    let t78 = x[26].sin();
-    w[3] = t78;
-    let t79 = t75 * t76 + t77 * t78;
-    w[4] = t79;
 }
-/// Part 18 of [`unicycle_c`] (its statements 126..130).
+/// Part 16 of [`unicycle_c`] (its statements 112..118).
 #[inline(never)]
 #[allow(
     unused_variables,
@@ -4145,15 +7152,17 @@ fn unicycle_c_part_17(x: &[f64], p: &[f64], w: &mut [f64; 14], out: &mut [f64]) 
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_c_part_18(x: &[f64], p: &[f64], w: &mut [f64; 14], out: &mut [f64]) {
+fn unicycle_c_part_16(x: &[f64], p: &[f64], w: &mut [f64; 11], out: &mut [f64]) {
     let t75 = w[0];
-    let t76 = w[1];
-    let t77 = w[2];
-    let t78 = w[3];
-    let t79 = w[4];
-    let t80 = (t75 * t75 + t77 * t77).sqrt();
-    let t81 = (t75 * t78 - t77 * t76).abs();
-    let t82 = if t79 < 0.0 { t80 } else { t81 };
+    let t76 = x[26].cos();
+    let t77 = p[7] - x[25];
+    let t78 = x[26].sin();
+    let t79 = t75 * t76 + t77 * t78;
+    let t82 = if t79 < 0.0 {
+        (t75 * t75 + t77 * t77).sqrt()
+    } else {
+        (t75 * t78 - t77 * t76).abs()
+    };
     out[46] = t82 - 0.5;
 }
 /// `unicycle_jac_g_c`: `x: [f64; 40]`, `p: [f64; 10]` -> `out: [f64; 124]` (361 DAG nodes).
@@ -4172,7 +7181,7 @@ pub fn unicycle_jac_g_c(x: &[f64], p: &[f64], out: &mut [f64]) {
         x.len() == 40 && p.len() == 10 && out.len() == 124,
         "unicycle_jac_g_c: wrong slice lengths"
     );
-    let mut w = [0.0f64; 21];
+    let mut w = [0.0f64; 20];
     unicycle_jac_g_c_part_0(x, p, &mut w, out);
     unicycle_jac_g_c_part_1(x, p, &mut w, out);
     unicycle_jac_g_c_part_2(x, p, &mut w, out);
@@ -4207,13 +7216,6 @@ pub fn unicycle_jac_g_c(x: &[f64], p: &[f64], out: &mut [f64]) {
     unicycle_jac_g_c_part_31(x, p, &mut w, out);
     unicycle_jac_g_c_part_32(x, p, &mut w, out);
     unicycle_jac_g_c_part_33(x, p, &mut w, out);
-    unicycle_jac_g_c_part_34(x, p, &mut w, out);
-    unicycle_jac_g_c_part_35(x, p, &mut w, out);
-    unicycle_jac_g_c_part_36(x, p, &mut w, out);
-    unicycle_jac_g_c_part_37(x, p, &mut w, out);
-    unicycle_jac_g_c_part_38(x, p, &mut w, out);
-    unicycle_jac_g_c_part_39(x, p, &mut w, out);
-    unicycle_jac_g_c_part_40(x, p, &mut w, out);
 }
 /// Part 0 of [`unicycle_jac_g_c`] (its statements 0..7).
 #[inline(never)]
@@ -4228,7 +7230,7 @@ pub fn unicycle_jac_g_c(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_jac_g_c_part_0(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+fn unicycle_jac_g_c_part_0(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [f64]) {
     out[0] = 1.0;
     out[1] = 1.0;
     out[2] = 1.0;
@@ -4250,7 +7252,7 @@ fn unicycle_jac_g_c_part_0(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_jac_g_c_part_1(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+fn unicycle_jac_g_c_part_1(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [f64]) {
     out[16] = 1.0;
     out[21] = 1.0;
     out[25] = 1.0;
@@ -4272,7 +7274,7 @@ fn unicycle_jac_g_c_part_1(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_jac_g_c_part_2(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+fn unicycle_jac_g_c_part_2(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [f64]) {
     out[41] = 1.0;
     out[44] = 1.0;
     out[49] = 1.0;
@@ -4294,7 +7296,7 @@ fn unicycle_jac_g_c_part_2(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_jac_g_c_part_3(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+fn unicycle_jac_g_c_part_3(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [f64]) {
     out[67] = 1.0;
     out[69] = 1.0;
     out[72] = 1.0;
@@ -4316,7 +7318,7 @@ fn unicycle_jac_g_c_part_3(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_jac_g_c_part_4(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+fn unicycle_jac_g_c_part_4(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [f64]) {
     out[4] = -1.0;
     out[8] = -1.0;
     out[12] = -1.0;
@@ -4338,7 +7340,7 @@ fn unicycle_jac_g_c_part_4(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_jac_g_c_part_5(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+fn unicycle_jac_g_c_part_5(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [f64]) {
     out[29] = -1.0;
     out[32] = -1.0;
     out[36] = -1.0;
@@ -4360,7 +7362,7 @@ fn unicycle_jac_g_c_part_5(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_jac_g_c_part_6(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+fn unicycle_jac_g_c_part_6(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [f64]) {
     out[54] = -1.0;
     out[57] = -1.0;
     out[60] = -1.0;
@@ -4382,7 +7384,7 @@ fn unicycle_jac_g_c_part_6(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_jac_g_c_part_7(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+fn unicycle_jac_g_c_part_7(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [f64]) {
     out[78] = -1.0;
     out[82] = -1.0;
     out[85] = -1.0;
@@ -4407,7 +7409,7 @@ fn unicycle_jac_g_c_part_7(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_jac_g_c_part_8(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+fn unicycle_jac_g_c_part_8(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [f64]) {
     let t0 = w[0];
     let t1 = w[1];
     let t2 = w[2];
@@ -4432,7 +7434,7 @@ fn unicycle_jac_g_c_part_8(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_jac_g_c_part_9(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+fn unicycle_jac_g_c_part_9(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [f64]) {
     out[42] = -0.25;
     out[45] = -0.25;
     out[56] = -0.25;
@@ -4454,7 +7456,7 @@ fn unicycle_jac_g_c_part_9(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_jac_g_c_part_10(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+fn unicycle_jac_g_c_part_10(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [f64]) {
     out[87] = -0.25;
     let t3 = x[7] * 0.25;
     w[0] = t3;
@@ -4480,7 +7482,7 @@ fn unicycle_jac_g_c_part_10(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_jac_g_c_part_11(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+fn unicycle_jac_g_c_part_11(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [f64]) {
     let t3 = w[0];
     let t4 = w[1];
     let t6 = w[3];
@@ -4509,7 +7511,7 @@ fn unicycle_jac_g_c_part_11(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_jac_g_c_part_12(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+fn unicycle_jac_g_c_part_12(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [f64]) {
     let t7 = w[0];
     let t8 = w[4];
     let t10 = w[6];
@@ -4537,7 +7539,7 @@ fn unicycle_jac_g_c_part_12(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_jac_g_c_part_13(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+fn unicycle_jac_g_c_part_13(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [f64]) {
     let t11 = w[0];
     let t12 = w[7];
     let t14 = x[14].cos();
@@ -4565,7 +7567,7 @@ fn unicycle_jac_g_c_part_13(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_jac_g_c_part_14(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+fn unicycle_jac_g_c_part_14(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [f64]) {
     let t15 = w[9];
     let t16 = w[10];
     let t17 = w[11];
@@ -4593,7 +7595,7 @@ fn unicycle_jac_g_c_part_14(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_jac_g_c_part_15(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+fn unicycle_jac_g_c_part_15(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [f64]) {
     let t19 = w[12];
     let t20 = w[13];
     let t21 = -t20;
@@ -4620,15 +7622,16 @@ fn unicycle_jac_g_c_part_15(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_jac_g_c_part_16(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+fn unicycle_jac_g_c_part_16(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [f64]) {
     let t23 = w[15];
     out[88] = if 1.0 < t23 { 1.0 } else { t23 };
-    let t24: f64 = if x[29] < -1.0 { 0.0 } else { 1.0 };
-    let t25 = if 1.0 < t23 { 0.0 } else { t24 };
+    let t25 = if 1.0 < t23 { 0.0 } else { if x[29] < -1.0 { 0.0 } else { 1.0 } };
     out[89] = x[7] * t25;
     let t26: f64 = if 0.0 < x[29] { 1.0 } else { 0.0 };
     let t27: f64 = if x[29] < 0.0 { 1.0 } else { 0.0 };
     out[90] = t26 - t27;
+    let t28 = p[6] - x[4];
+    w[15] = t28;
 }
 /// Part 17 of [`unicycle_jac_g_c`] (its statements 119..126).
 #[inline(never)]
@@ -4643,22 +7646,23 @@ fn unicycle_jac_g_c_part_16(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_jac_g_c_part_17(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+fn unicycle_jac_g_c_part_17(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [f64]) {
     let t4 = w[1];
     let t6 = w[3];
-    let t28 = p[6] - x[4];
-    w[15] = t28;
+    let t28 = w[15];
     let t29 = t6 * t28;
-    w[16] = t29;
+    w[1] = t29;
     let t30 = p[7] - x[5];
-    w[17] = t30;
+    w[15] = t30;
     let t31 = t29 + t4 * t30;
     let t32: f64 = if t31 < 0.0 { 1.0 } else { 0.0 };
-    w[18] = t32;
-    let t33 = x[4] - p[6];
-    w[19] = t33;
+    w[16] = t32;
     let t34 = 0.5 / (t28 * t28 + t30 * t30).sqrt();
-    w[20] = t34;
+    w[17] = t34;
+    let t36 = t4 * t28 - t6 * t30;
+    w[18] = t36;
+    let t37: f64 = if 0.0 < t36 { 1.0 } else { 0.0 };
+    w[19] = t37;
 }
 /// Part 18 of [`unicycle_jac_g_c`] (its statements 126..133).
 #[inline(never)]
@@ -4673,23 +7677,33 @@ fn unicycle_jac_g_c_part_17(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_jac_g_c_part_18(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
-    let t4 = w[1];
+fn unicycle_jac_g_c_part_18(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [f64]) {
     let t5 = w[2];
     let t6 = w[3];
-    let t28 = w[15];
-    let t30 = w[17];
-    let t32 = w[18];
-    let t33 = w[19];
-    let t34 = w[20];
-    let t35 = (t33 + t33) * t34;
-    let t36 = t4 * t28 - t6 * t30;
-    let t37: f64 = if 0.0 < t36 { 1.0 } else { 0.0 };
+    let t29 = w[1];
+    let t30 = w[15];
+    let t32 = w[16];
+    let t34 = w[17];
+    let t36 = w[18];
+    let t37 = w[19];
     let t38: f64 = if t36 < 0.0 { 1.0 } else { 0.0 };
     let t39 = t37 - t38;
-    w[1] = t39;
-    let t40 = t5 * t39;
-    out[91] = if t32 != 0.0 { t35 } else { t40 };
+    out[91] = if t32 != 0.0 {
+        let t33 = x[4] - p[6];
+        (t33 + t33) * t34
+    } else {
+        t5 * t39
+    };
+    out[92] = if t32 != 0.0 {
+        let t41 = x[5] - p[7];
+        (t41 + t41) * t34
+    } else {
+        t6 * t39
+    };
+    out[93] = if t32 != 0.0 { 0.0 } else { (t29 - t30 * t5) * t39 };
+    let t45 = if -1.0 > x[31] { -1.0 } else { x[31] };
+    w[1] = t45;
+    out[94] = if 1.0 < t45 { 1.0 } else { t45 };
 }
 /// Part 19 of [`unicycle_jac_g_c`] (its statements 133..140).
 #[inline(never)]
@@ -4704,22 +7718,18 @@ fn unicycle_jac_g_c_part_18(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_jac_g_c_part_19(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
-    let t5 = w[2];
-    let t6 = w[3];
-    let t29 = w[16];
-    let t30 = w[17];
-    let t32 = w[18];
-    let t34 = w[20];
-    let t39 = w[1];
-    let t41 = x[5] - p[7];
-    let t42 = (t41 + t41) * t34;
-    let t43 = t6 * t39;
-    out[92] = if t32 != 0.0 { t42 } else { t43 };
-    let t44 = (t29 - t30 * t5) * t39;
-    out[93] = if t32 != 0.0 { 0.0 } else { t44 };
-    let t45 = if -1.0 > x[31] { -1.0 } else { x[31] };
-    w[1] = t45;
+fn unicycle_jac_g_c_part_19(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [f64]) {
+    let t10 = w[6];
+    let t45 = w[1];
+    let t47 = if 1.0 < t45 { 0.0 } else { if x[31] < -1.0 { 0.0 } else { 1.0 } };
+    out[95] = x[11] * t47;
+    let t48: f64 = if 0.0 < x[31] { 1.0 } else { 0.0 };
+    let t49: f64 = if x[31] < 0.0 { 1.0 } else { 0.0 };
+    out[96] = t48 - t49;
+    let t50 = p[6] - x[8];
+    w[1] = t50;
+    let t51 = t10 * t50;
+    w[2] = t51;
 }
 /// Part 20 of [`unicycle_jac_g_c`] (its statements 140..147).
 #[inline(never)]
@@ -4734,15 +7744,23 @@ fn unicycle_jac_g_c_part_19(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_jac_g_c_part_20(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
-    let t45 = w[1];
-    out[94] = if 1.0 < t45 { 1.0 } else { t45 };
-    let t46: f64 = if x[31] < -1.0 { 0.0 } else { 1.0 };
-    let t47 = if 1.0 < t45 { 0.0 } else { t46 };
-    out[95] = x[11] * t47;
-    let t48: f64 = if 0.0 < x[31] { 1.0 } else { 0.0 };
-    let t49: f64 = if x[31] < 0.0 { 1.0 } else { 0.0 };
-    out[96] = t48 - t49;
+fn unicycle_jac_g_c_part_20(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [f64]) {
+    let t8 = w[4];
+    let t10 = w[6];
+    let t50 = w[1];
+    let t51 = w[2];
+    let t52 = p[7] - x[9];
+    w[1] = t52;
+    let t53 = t51 + t8 * t52;
+    let t54: f64 = if t53 < 0.0 { 1.0 } else { 0.0 };
+    w[3] = t54;
+    let t56 = 0.5 / (t50 * t50 + t52 * t52).sqrt();
+    w[4] = t56;
+    let t58 = t8 * t50 - t10 * t52;
+    let t59: f64 = if 0.0 < t58 { 1.0 } else { 0.0 };
+    w[15] = t59;
+    let t60: f64 = if t58 < 0.0 { 1.0 } else { 0.0 };
+    w[16] = t60;
 }
 /// Part 21 of [`unicycle_jac_g_c`] (its statements 147..154).
 #[inline(never)]
@@ -4757,22 +7775,33 @@ fn unicycle_jac_g_c_part_20(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_jac_g_c_part_21(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
-    let t8 = w[4];
+fn unicycle_jac_g_c_part_21(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [f64]) {
+    let t9 = w[5];
     let t10 = w[6];
-    let t50 = p[6] - x[8];
-    w[1] = t50;
-    let t51 = t10 * t50;
-    w[2] = t51;
-    let t52 = p[7] - x[9];
-    w[3] = t52;
-    let t53 = t51 + t8 * t52;
-    let t54: f64 = if t53 < 0.0 { 1.0 } else { 0.0 };
-    w[15] = t54;
-    let t55 = x[8] - p[6];
-    w[16] = t55;
-    let t56 = 0.5 / (t50 * t50 + t52 * t52).sqrt();
-    w[17] = t56;
+    let t51 = w[2];
+    let t52 = w[1];
+    let t54 = w[3];
+    let t56 = w[4];
+    let t59 = w[15];
+    let t60 = w[16];
+    let t61 = t59 - t60;
+    out[97] = if t54 != 0.0 {
+        let t55 = x[8] - p[6];
+        (t55 + t55) * t56
+    } else {
+        t9 * t61
+    };
+    out[98] = if t54 != 0.0 {
+        let t63 = x[9] - p[7];
+        (t63 + t63) * t56
+    } else {
+        t10 * t61
+    };
+    out[99] = if t54 != 0.0 { 0.0 } else { (t51 - t52 * t9) * t61 };
+    let t67 = if -1.0 > x[33] { -1.0 } else { x[33] };
+    out[100] = if 1.0 < t67 { 1.0 } else { t67 };
+    let t69 = if 1.0 < t67 { 0.0 } else { if x[33] < -1.0 { 0.0 } else { 1.0 } };
+    w[1] = t69;
 }
 /// Part 22 of [`unicycle_jac_g_c`] (its statements 154..161).
 #[inline(never)]
@@ -4787,23 +7816,19 @@ fn unicycle_jac_g_c_part_21(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_jac_g_c_part_22(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
-    let t8 = w[4];
-    let t9 = w[5];
-    let t10 = w[6];
-    let t50 = w[1];
-    let t52 = w[3];
-    let t54 = w[15];
-    let t55 = w[16];
-    let t56 = w[17];
-    let t57 = (t55 + t55) * t56;
-    let t58 = t8 * t50 - t10 * t52;
-    let t59: f64 = if 0.0 < t58 { 1.0 } else { 0.0 };
-    let t60: f64 = if t58 < 0.0 { 1.0 } else { 0.0 };
-    let t61 = t59 - t60;
-    w[1] = t61;
-    let t62 = t9 * t61;
-    out[97] = if t54 != 0.0 { t57 } else { t62 };
+fn unicycle_jac_g_c_part_22(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [f64]) {
+    let t14 = w[0];
+    let t69 = w[1];
+    out[101] = x[15] * t69;
+    let t70: f64 = if 0.0 < x[33] { 1.0 } else { 0.0 };
+    let t71: f64 = if x[33] < 0.0 { 1.0 } else { 0.0 };
+    out[102] = t70 - t71;
+    let t72 = p[6] - x[12];
+    w[1] = t72;
+    let t73 = t14 * t72;
+    w[2] = t73;
+    let t74 = p[7] - x[13];
+    w[3] = t74;
 }
 /// Part 23 of [`unicycle_jac_g_c`] (its statements 161..168).
 #[inline(never)]
@@ -4818,22 +7843,22 @@ fn unicycle_jac_g_c_part_22(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_jac_g_c_part_23(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
-    let t9 = w[5];
-    let t10 = w[6];
-    let t51 = w[2];
-    let t52 = w[3];
-    let t54 = w[15];
-    let t56 = w[17];
-    let t61 = w[1];
-    let t63 = x[9] - p[7];
-    let t64 = (t63 + t63) * t56;
-    let t65 = t10 * t61;
-    out[98] = if t54 != 0.0 { t64 } else { t65 };
-    let t66 = (t51 - t52 * t9) * t61;
-    out[99] = if t54 != 0.0 { 0.0 } else { t66 };
-    let t67 = if -1.0 > x[33] { -1.0 } else { x[33] };
-    w[1] = t67;
+fn unicycle_jac_g_c_part_23(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [f64]) {
+    let t12 = w[7];
+    let t14 = w[0];
+    let t72 = w[1];
+    let t73 = w[2];
+    let t74 = w[3];
+    let t75 = t73 + t12 * t74;
+    let t76: f64 = if t75 < 0.0 { 1.0 } else { 0.0 };
+    w[1] = t76;
+    let t78 = 0.5 / (t72 * t72 + t74 * t74).sqrt();
+    w[4] = t78;
+    let t80 = t12 * t72 - t14 * t74;
+    let t81: f64 = if 0.0 < t80 { 1.0 } else { 0.0 };
+    let t82: f64 = if t80 < 0.0 { 1.0 } else { 0.0 };
+    let t83 = t81 - t82;
+    w[5] = t83;
 }
 /// Part 24 of [`unicycle_jac_g_c`] (its statements 168..175).
 #[inline(never)]
@@ -4848,15 +7873,31 @@ fn unicycle_jac_g_c_part_23(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_jac_g_c_part_24(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
-    let t67 = w[1];
-    out[100] = if 1.0 < t67 { 1.0 } else { t67 };
-    let t68: f64 = if x[33] < -1.0 { 0.0 } else { 1.0 };
-    let t69 = if 1.0 < t67 { 0.0 } else { t68 };
-    out[101] = x[15] * t69;
-    let t70: f64 = if 0.0 < x[33] { 1.0 } else { 0.0 };
-    let t71: f64 = if x[33] < 0.0 { 1.0 } else { 0.0 };
-    out[102] = t70 - t71;
+fn unicycle_jac_g_c_part_24(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [f64]) {
+    let t13 = w[8];
+    let t14 = w[0];
+    let t73 = w[2];
+    let t74 = w[3];
+    let t76 = w[1];
+    let t78 = w[4];
+    let t83 = w[5];
+    out[103] = if t76 != 0.0 {
+        let t77 = x[12] - p[6];
+        (t77 + t77) * t78
+    } else {
+        t13 * t83
+    };
+    out[104] = if t76 != 0.0 {
+        let t85 = x[13] - p[7];
+        (t85 + t85) * t78
+    } else {
+        t14 * t83
+    };
+    out[105] = if t76 != 0.0 { 0.0 } else { (t73 - t74 * t13) * t83 };
+    let t89 = if -1.0 > x[35] { -1.0 } else { x[35] };
+    out[106] = if 1.0 < t89 { 1.0 } else { t89 };
+    let t91 = if 1.0 < t89 { 0.0 } else { if x[35] < -1.0 { 0.0 } else { 1.0 } };
+    out[107] = x[19] * t91;
 }
 /// Part 25 of [`unicycle_jac_g_c`] (its statements 175..182).
 #[inline(never)]
@@ -4871,22 +7912,20 @@ fn unicycle_jac_g_c_part_24(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_jac_g_c_part_25(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
-    let t12 = w[7];
-    let t14 = w[0];
-    let t72 = p[6] - x[12];
-    w[1] = t72;
-    let t73 = t14 * t72;
-    w[2] = t73;
-    let t74 = p[7] - x[13];
-    w[3] = t74;
-    let t75 = t73 + t12 * t74;
-    let t76: f64 = if t75 < 0.0 { 1.0 } else { 0.0 };
-    w[4] = t76;
-    let t77 = x[12] - p[6];
-    w[5] = t77;
-    let t78 = 0.5 / (t72 * t72 + t74 * t74).sqrt();
-    w[6] = t78;
+fn unicycle_jac_g_c_part_25(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [f64]) {
+    let t16 = w[10];
+    let t18 = w[9];
+    let t92: f64 = if 0.0 < x[35] { 1.0 } else { 0.0 };
+    let t93: f64 = if x[35] < 0.0 { 1.0 } else { 0.0 };
+    out[108] = t92 - t93;
+    let t94 = p[6] - x[16];
+    w[0] = t94;
+    let t95 = t18 * t94;
+    w[1] = t95;
+    let t96 = p[7] - x[17];
+    w[2] = t96;
+    let t97 = t95 + t16 * t96;
+    w[3] = t97;
 }
 /// Part 26 of [`unicycle_jac_g_c`] (its statements 182..189).
 #[inline(never)]
@@ -4901,23 +7940,28 @@ fn unicycle_jac_g_c_part_25(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_jac_g_c_part_26(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
-    let t12 = w[7];
-    let t13 = w[8];
-    let t14 = w[0];
-    let t72 = w[1];
-    let t74 = w[3];
-    let t76 = w[4];
-    let t77 = w[5];
-    let t78 = w[6];
-    let t79 = (t77 + t77) * t78;
-    let t80 = t12 * t72 - t14 * t74;
-    let t81: f64 = if 0.0 < t80 { 1.0 } else { 0.0 };
-    let t82: f64 = if t80 < 0.0 { 1.0 } else { 0.0 };
-    let t83 = t81 - t82;
-    w[1] = t83;
-    let t84 = t13 * t83;
-    out[103] = if t76 != 0.0 { t79 } else { t84 };
+fn unicycle_jac_g_c_part_26(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [f64]) {
+    let t16 = w[10];
+    let t17 = w[11];
+    let t18 = w[9];
+    let t94 = w[0];
+    let t96 = w[2];
+    let t97 = w[3];
+    let t98: f64 = if t97 < 0.0 { 1.0 } else { 0.0 };
+    w[0] = t98;
+    let t100 = 0.5 / (t94 * t94 + t96 * t96).sqrt();
+    w[3] = t100;
+    let t102 = t16 * t94 - t18 * t96;
+    let t103: f64 = if 0.0 < t102 { 1.0 } else { 0.0 };
+    let t104: f64 = if t102 < 0.0 { 1.0 } else { 0.0 };
+    let t105 = t103 - t104;
+    w[4] = t105;
+    out[109] = if t98 != 0.0 {
+        let t99 = x[16] - p[6];
+        (t99 + t99) * t100
+    } else {
+        t17 * t105
+    };
 }
 /// Part 27 of [`unicycle_jac_g_c`] (its statements 189..196).
 #[inline(never)]
@@ -4932,22 +7976,27 @@ fn unicycle_jac_g_c_part_26(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_jac_g_c_part_27(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
-    let t13 = w[8];
-    let t14 = w[0];
-    let t73 = w[2];
-    let t74 = w[3];
-    let t76 = w[4];
-    let t78 = w[6];
-    let t83 = w[1];
-    let t85 = x[13] - p[7];
-    let t86 = (t85 + t85) * t78;
-    let t87 = t14 * t83;
-    out[104] = if t76 != 0.0 { t86 } else { t87 };
-    let t88 = (t73 - t74 * t13) * t83;
-    out[105] = if t76 != 0.0 { 0.0 } else { t88 };
-    let t89 = if -1.0 > x[35] { -1.0 } else { x[35] };
-    w[0] = t89;
+fn unicycle_jac_g_c_part_27(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [f64]) {
+    let t17 = w[11];
+    let t18 = w[9];
+    let t95 = w[1];
+    let t96 = w[2];
+    let t98 = w[0];
+    let t100 = w[3];
+    let t105 = w[4];
+    out[110] = if t98 != 0.0 {
+        let t107 = x[17] - p[7];
+        (t107 + t107) * t100
+    } else {
+        t18 * t105
+    };
+    out[111] = if t98 != 0.0 { 0.0 } else { (t95 - t96 * t17) * t105 };
+    let t111 = if -1.0 > x[37] { -1.0 } else { x[37] };
+    out[112] = if 1.0 < t111 { 1.0 } else { t111 };
+    let t113 = if 1.0 < t111 { 0.0 } else { if x[37] < -1.0 { 0.0 } else { 1.0 } };
+    out[113] = x[23] * t113;
+    let t114: f64 = if 0.0 < x[37] { 1.0 } else { 0.0 };
+    w[0] = t114;
 }
 /// Part 28 of [`unicycle_jac_g_c`] (its statements 196..203).
 #[inline(never)]
@@ -4962,15 +8011,21 @@ fn unicycle_jac_g_c_part_27(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_jac_g_c_part_28(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
-    let t89 = w[0];
-    out[106] = if 1.0 < t89 { 1.0 } else { t89 };
-    let t90: f64 = if x[35] < -1.0 { 0.0 } else { 1.0 };
-    let t91 = if 1.0 < t89 { 0.0 } else { t90 };
-    out[107] = x[19] * t91;
-    let t92: f64 = if 0.0 < x[35] { 1.0 } else { 0.0 };
-    let t93: f64 = if x[35] < 0.0 { 1.0 } else { 0.0 };
-    out[108] = t92 - t93;
+fn unicycle_jac_g_c_part_28(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [f64]) {
+    let t20 = w[13];
+    let t22 = w[14];
+    let t114 = w[0];
+    let t115: f64 = if x[37] < 0.0 { 1.0 } else { 0.0 };
+    out[114] = t114 - t115;
+    let t116 = p[6] - x[20];
+    w[0] = t116;
+    let t117 = t22 * t116;
+    w[1] = t117;
+    let t118 = p[7] - x[21];
+    w[2] = t118;
+    let t119 = t117 + t20 * t118;
+    let t120: f64 = if t119 < 0.0 { 1.0 } else { 0.0 };
+    w[3] = t120;
 }
 /// Part 29 of [`unicycle_jac_g_c`] (its statements 203..210).
 #[inline(never)]
@@ -4985,22 +8040,31 @@ fn unicycle_jac_g_c_part_28(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_jac_g_c_part_29(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
-    let t16 = w[10];
-    let t18 = w[9];
-    let t94 = p[6] - x[16];
-    w[0] = t94;
-    let t95 = t18 * t94;
-    w[1] = t95;
-    let t96 = p[7] - x[17];
-    w[2] = t96;
-    let t97 = t95 + t16 * t96;
-    let t98: f64 = if t97 < 0.0 { 1.0 } else { 0.0 };
-    w[3] = t98;
-    let t99 = x[16] - p[6];
-    w[4] = t99;
-    let t100 = 0.5 / (t94 * t94 + t96 * t96).sqrt();
-    w[5] = t100;
+fn unicycle_jac_g_c_part_29(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [f64]) {
+    let t20 = w[13];
+    let t21 = w[12];
+    let t22 = w[14];
+    let t116 = w[0];
+    let t118 = w[2];
+    let t120 = w[3];
+    let t122 = 0.5 / (t116 * t116 + t118 * t118).sqrt();
+    let t124 = t20 * t116 - t22 * t118;
+    let t125: f64 = if 0.0 < t124 { 1.0 } else { 0.0 };
+    let t126: f64 = if t124 < 0.0 { 1.0 } else { 0.0 };
+    let t127 = t125 - t126;
+    w[0] = t127;
+    out[115] = if t120 != 0.0 {
+        let t121 = x[20] - p[6];
+        (t121 + t121) * t122
+    } else {
+        t21 * t127
+    };
+    out[116] = if t120 != 0.0 {
+        let t129 = x[21] - p[7];
+        (t129 + t129) * t122
+    } else {
+        t22 * t127
+    };
 }
 /// Part 30 of [`unicycle_jac_g_c`] (its statements 210..217).
 #[inline(never)]
@@ -5015,23 +8079,21 @@ fn unicycle_jac_g_c_part_29(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_jac_g_c_part_30(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
-    let t16 = w[10];
-    let t17 = w[11];
-    let t18 = w[9];
-    let t94 = w[0];
-    let t96 = w[2];
-    let t98 = w[3];
-    let t99 = w[4];
-    let t100 = w[5];
-    let t101 = (t99 + t99) * t100;
-    let t102 = t16 * t94 - t18 * t96;
-    let t103: f64 = if 0.0 < t102 { 1.0 } else { 0.0 };
-    let t104: f64 = if t102 < 0.0 { 1.0 } else { 0.0 };
-    let t105 = t103 - t104;
-    w[0] = t105;
-    let t106 = t17 * t105;
-    out[109] = if t98 != 0.0 { t101 } else { t106 };
+fn unicycle_jac_g_c_part_30(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [f64]) {
+    let t21 = w[12];
+    let t117 = w[1];
+    let t118 = w[2];
+    let t120 = w[3];
+    let t127 = w[0];
+    out[117] = if t120 != 0.0 { 0.0 } else { (t117 - t118 * t21) * t127 };
+    let t133 = if -1.0 > x[39] { -1.0 } else { x[39] };
+    out[118] = if 1.0 < t133 { 1.0 } else { t133 };
+    let t135 = if 1.0 < t133 { 0.0 } else { if x[39] < -1.0 { 0.0 } else { 1.0 } };
+    out[119] = x[27] * t135;
+    let t136: f64 = if 0.0 < x[39] { 1.0 } else { 0.0 };
+    w[0] = t136;
+    let t137: f64 = if x[39] < 0.0 { 1.0 } else { 0.0 };
+    w[1] = t137;
 }
 /// Part 31 of [`unicycle_jac_g_c`] (its statements 217..224).
 #[inline(never)]
@@ -5046,22 +8108,22 @@ fn unicycle_jac_g_c_part_30(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_jac_g_c_part_31(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
-    let t17 = w[11];
-    let t18 = w[9];
-    let t95 = w[1];
-    let t96 = w[2];
-    let t98 = w[3];
-    let t100 = w[5];
-    let t105 = w[0];
-    let t107 = x[17] - p[7];
-    let t108 = (t107 + t107) * t100;
-    let t109 = t18 * t105;
-    out[110] = if t98 != 0.0 { t108 } else { t109 };
-    let t110 = (t95 - t96 * t17) * t105;
-    out[111] = if t98 != 0.0 { 0.0 } else { t110 };
-    let t111 = if -1.0 > x[37] { -1.0 } else { x[37] };
-    w[0] = t111;
+fn unicycle_jac_g_c_part_31(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [f64]) {
+    let t136 = w[0];
+    let t137 = w[1];
+    out[120] = t136 - t137;
+    let t138 = p[6] - x[24];
+    w[0] = t138;
+    let t139 = x[26].cos();
+    w[1] = t139;
+    let t140 = t138 * t139;
+    w[2] = t140;
+    let t141 = p[7] - x[25];
+    w[3] = t141;
+    let t142 = x[26].sin();
+    w[4] = t142;
+    let t143 = t140 + t141 * t142;
+    w[5] = t143;
 }
 /// Part 32 of [`unicycle_jac_g_c`] (its statements 224..231).
 #[inline(never)]
@@ -5076,220 +8138,25 @@ fn unicycle_jac_g_c_part_31(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_jac_g_c_part_32(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
-    let t111 = w[0];
-    out[112] = if 1.0 < t111 { 1.0 } else { t111 };
-    let t112: f64 = if x[37] < -1.0 { 0.0 } else { 1.0 };
-    let t113 = if 1.0 < t111 { 0.0 } else { t112 };
-    out[113] = x[23] * t113;
-    let t114: f64 = if 0.0 < x[37] { 1.0 } else { 0.0 };
-    let t115: f64 = if x[37] < 0.0 { 1.0 } else { 0.0 };
-    out[114] = t114 - t115;
-}
-/// Part 33 of [`unicycle_jac_g_c`] (its statements 231..238).
-#[inline(never)]
-#[allow(
-    unused_variables,
-    clippy::too_many_lines,
-    clippy::approx_constant,
-    clippy::excessive_precision,
-    clippy::eq_op,
-    clippy::unreadable_literal,
-    clippy::neg_multiply,
-    clippy::suboptimal_flops,
-    clippy::manual_clamp
-)]
-fn unicycle_jac_g_c_part_33(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
-    let t20 = w[13];
-    let t22 = w[14];
-    let t116 = p[6] - x[20];
-    w[0] = t116;
-    let t117 = t22 * t116;
-    w[1] = t117;
-    let t118 = p[7] - x[21];
-    w[2] = t118;
-    let t119 = t117 + t20 * t118;
-    let t120: f64 = if t119 < 0.0 { 1.0 } else { 0.0 };
-    w[3] = t120;
-    let t121 = x[20] - p[6];
-    w[4] = t121;
-    let t122 = 0.5 / (t116 * t116 + t118 * t118).sqrt();
-    w[5] = t122;
-}
-/// Part 34 of [`unicycle_jac_g_c`] (its statements 238..245).
-#[inline(never)]
-#[allow(
-    unused_variables,
-    clippy::too_many_lines,
-    clippy::approx_constant,
-    clippy::excessive_precision,
-    clippy::eq_op,
-    clippy::unreadable_literal,
-    clippy::neg_multiply,
-    clippy::suboptimal_flops,
-    clippy::manual_clamp
-)]
-fn unicycle_jac_g_c_part_34(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
-    let t20 = w[13];
-    let t21 = w[12];
-    let t22 = w[14];
-    let t116 = w[0];
-    let t118 = w[2];
-    let t120 = w[3];
-    let t121 = w[4];
-    let t122 = w[5];
-    let t123 = (t121 + t121) * t122;
-    let t124 = t20 * t116 - t22 * t118;
-    let t125: f64 = if 0.0 < t124 { 1.0 } else { 0.0 };
-    let t126: f64 = if t124 < 0.0 { 1.0 } else { 0.0 };
-    let t127 = t125 - t126;
-    w[0] = t127;
-    let t128 = t21 * t127;
-    out[115] = if t120 != 0.0 { t123 } else { t128 };
-}
-/// Part 35 of [`unicycle_jac_g_c`] (its statements 245..252).
-#[inline(never)]
-#[allow(
-    unused_variables,
-    clippy::too_many_lines,
-    clippy::approx_constant,
-    clippy::excessive_precision,
-    clippy::eq_op,
-    clippy::unreadable_literal,
-    clippy::neg_multiply,
-    clippy::suboptimal_flops,
-    clippy::manual_clamp
-)]
-fn unicycle_jac_g_c_part_35(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
-    let t21 = w[12];
-    let t22 = w[14];
-    let t117 = w[1];
-    let t118 = w[2];
-    let t120 = w[3];
-    let t122 = w[5];
-    let t127 = w[0];
-    let t129 = x[21] - p[7];
-    let t130 = (t129 + t129) * t122;
-    let t131 = t22 * t127;
-    out[116] = if t120 != 0.0 { t130 } else { t131 };
-    let t132 = (t117 - t118 * t21) * t127;
-    out[117] = if t120 != 0.0 { 0.0 } else { t132 };
-    let t133 = if -1.0 > x[39] { -1.0 } else { x[39] };
-    w[0] = t133;
-}
-/// Part 36 of [`unicycle_jac_g_c`] (its statements 252..259).
-#[inline(never)]
-#[allow(
-    unused_variables,
-    clippy::too_many_lines,
-    clippy::approx_constant,
-    clippy::excessive_precision,
-    clippy::eq_op,
-    clippy::unreadable_literal,
-    clippy::neg_multiply,
-    clippy::suboptimal_flops,
-    clippy::manual_clamp
-)]
-fn unicycle_jac_g_c_part_36(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
-    let t133 = w[0];
-    out[118] = if 1.0 < t133 { 1.0 } else { t133 };
-    let t134: f64 = if x[39] < -1.0 { 0.0 } else { 1.0 };
-    let t135 = if 1.0 < t133 { 0.0 } else { t134 };
-    out[119] = x[27] * t135;
-    let t136: f64 = if 0.0 < x[39] { 1.0 } else { 0.0 };
-    let t137: f64 = if x[39] < 0.0 { 1.0 } else { 0.0 };
-    out[120] = t136 - t137;
-}
-/// Part 37 of [`unicycle_jac_g_c`] (its statements 259..266).
-#[inline(never)]
-#[allow(
-    unused_variables,
-    clippy::too_many_lines,
-    clippy::approx_constant,
-    clippy::excessive_precision,
-    clippy::eq_op,
-    clippy::unreadable_literal,
-    clippy::neg_multiply,
-    clippy::suboptimal_flops,
-    clippy::manual_clamp
-)]
-fn unicycle_jac_g_c_part_37(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
-    let t138 = p[6] - x[24];
-    w[0] = t138;
-    let t139 = x[26].cos();
-    w[1] = t139;
-    let t140 = t138 * t139;
-    w[2] = t140;
-    let t141 = p[7] - x[25];
-    w[3] = t141;
-    let t142 = x[26].sin();
-    w[4] = t142;
-    let t143 = t140 + t141 * t142;
-    let t144: f64 = if t143 < 0.0 { 1.0 } else { 0.0 };
-    w[5] = t144;
-}
-/// Part 38 of [`unicycle_jac_g_c`] (its statements 266..273).
-#[inline(never)]
-#[allow(
-    unused_variables,
-    clippy::too_many_lines,
-    clippy::approx_constant,
-    clippy::excessive_precision,
-    clippy::eq_op,
-    clippy::unreadable_literal,
-    clippy::neg_multiply,
-    clippy::suboptimal_flops,
-    clippy::manual_clamp
-)]
-fn unicycle_jac_g_c_part_38(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+fn unicycle_jac_g_c_part_32(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [f64]) {
     let t138 = w[0];
     let t139 = w[1];
     let t141 = w[3];
     let t142 = w[4];
-    let t145 = x[24] - p[6];
+    let t143 = w[5];
+    let t144: f64 = if t143 < 0.0 { 1.0 } else { 0.0 };
+    w[0] = t144;
     let t146 = 0.5 / (t138 * t138 + t141 * t141).sqrt();
-    w[0] = t146;
-    let t147 = (t145 + t145) * t146;
-    w[4] = t147;
+    w[4] = t146;
     let t148 = -t142;
-    w[6] = t148;
+    w[5] = t148;
     let t149 = t138 * t142 - t141 * t139;
     let t150: f64 = if 0.0 < t149 { 1.0 } else { 0.0 };
-    w[7] = t150;
     let t151: f64 = if t149 < 0.0 { 1.0 } else { 0.0 };
-    w[8] = t151;
-}
-/// Part 39 of [`unicycle_jac_g_c`] (its statements 273..280).
-#[inline(never)]
-#[allow(
-    unused_variables,
-    clippy::too_many_lines,
-    clippy::approx_constant,
-    clippy::excessive_precision,
-    clippy::eq_op,
-    clippy::unreadable_literal,
-    clippy::neg_multiply,
-    clippy::suboptimal_flops,
-    clippy::manual_clamp
-)]
-fn unicycle_jac_g_c_part_39(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
-    let t139 = w[1];
-    let t144 = w[5];
-    let t146 = w[0];
-    let t147 = w[4];
-    let t148 = w[6];
-    let t150 = w[7];
-    let t151 = w[8];
     let t152 = t150 - t151;
-    w[0] = t152;
-    let t153 = t148 * t152;
-    out[121] = if t144 != 0.0 { t147 } else { t153 };
-    let t154 = x[25] - p[7];
-    let t155 = (t154 + t154) * t146;
-    let t156 = t139 * t152;
-    out[122] = if t144 != 0.0 { t155 } else { t156 };
+    w[6] = t152;
 }
-/// Part 40 of [`unicycle_jac_g_c`] (its statements 280..282).
+/// Part 33 of [`unicycle_jac_g_c`] (its statements 231..234).
 #[inline(never)]
 #[allow(
     unused_variables,
@@ -5302,14 +8169,27 @@ fn unicycle_jac_g_c_part_39(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_jac_g_c_part_40(x: &[f64], p: &[f64], w: &mut [f64; 21], out: &mut [f64]) {
+fn unicycle_jac_g_c_part_33(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [f64]) {
+    let t139 = w[1];
     let t140 = w[2];
     let t141 = w[3];
-    let t144 = w[5];
-    let t148 = w[6];
-    let t152 = w[0];
-    let t157 = (t140 - t141 * t148) * t152;
-    out[123] = if t144 != 0.0 { 0.0 } else { t157 };
+    let t144 = w[0];
+    let t146 = w[4];
+    let t148 = w[5];
+    let t152 = w[6];
+    out[121] = if t144 != 0.0 {
+        let t145 = x[24] - p[6];
+        (t145 + t145) * t146
+    } else {
+        t148 * t152
+    };
+    out[122] = if t144 != 0.0 {
+        let t154 = x[25] - p[7];
+        (t154 + t154) * t146
+    } else {
+        t139 * t152
+    };
+    out[123] = if t144 != 0.0 { 0.0 } else { (t140 - t141 * t148) * t152 };
 }
 /// `unicycle_hess_l_c`: `x: [f64; 40]`, `p: [f64; 57]` -> `out: [f64; 61]` (506 DAG nodes).
 #[allow(
@@ -5360,8 +8240,6 @@ pub fn unicycle_hess_l_c(x: &[f64], p: &[f64], out: &mut [f64]) {
     unicycle_hess_l_c_part_29(x, p, &mut w, out);
     unicycle_hess_l_c_part_30(x, p, &mut w, out);
     unicycle_hess_l_c_part_31(x, p, &mut w, out);
-    unicycle_hess_l_c_part_32(x, p, &mut w, out);
-    unicycle_hess_l_c_part_33(x, p, &mut w, out);
 }
 /// Part 0 of [`unicycle_hess_l_c`] (its statements 0..7).
 #[inline(never)]
@@ -5538,8 +8416,12 @@ fn unicycle_hess_l_c_part_5(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [
     let t31 = -p[20];
     out[7] = (t6 * t25 + t30 * t31) * t29 + (t9 * t26 + t30 * -p[19]) * -t7;
     out[8] = 0.25 * (t7 * t31 + t8 * p[19]);
-    let t32 = if -1.0 > x[29] { -1.0 } else { x[29] };
-    w[1] = t32;
+    out[9] = if x[29] < -1.0 {
+        0.0
+    } else {
+        let t32 = if -1.0 > x[29] { -1.0 } else { x[29] };
+        if 1.0 < t32 { 0.0 } else { p[39] }
+    };
 }
 /// Part 6 of [`unicycle_hess_l_c`] (its statements 42..49).
 #[inline(never)]
@@ -5555,9 +8437,6 @@ fn unicycle_hess_l_c_part_5(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [
     clippy::manual_clamp
 )]
 fn unicycle_hess_l_c_part_6(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
-    let t32 = w[1];
-    let t33 = if 1.0 < t32 { 0.0 } else { p[39] };
-    out[9] = if x[29] < -1.0 { 0.0 } else { t33 };
     let t34 = p[6] - x[8];
     w[1] = t34;
     let t35 = x[10].cos();
@@ -5567,7 +8446,10 @@ fn unicycle_hess_l_c_part_6(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [
     let t37 = p[7] - x[9];
     w[4] = t37;
     let t38 = t35 * t34 + t36 * t37;
-    w[5] = t38;
+    let t39: f64 = if t38 < 0.0 { 1.0 } else { 0.0 };
+    w[5] = t39;
+    let t40 = if t39 != 0.0 { p[44] } else { 0.0 };
+    w[6] = t40;
 }
 /// Part 7 of [`unicycle_hess_l_c`] (its statements 49..56).
 #[inline(never)]
@@ -5585,11 +8467,7 @@ fn unicycle_hess_l_c_part_6(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [
 fn unicycle_hess_l_c_part_7(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
     let t34 = w[1];
     let t37 = w[4];
-    let t38 = w[5];
-    let t39: f64 = if t38 < 0.0 { 1.0 } else { 0.0 };
-    w[5] = t39;
-    let t40 = if t39 != 0.0 { p[44] } else { 0.0 };
-    w[6] = t40;
+    let t40 = w[6];
     let t41 = (t34 * t34 + t37 * t37).sqrt();
     let t42 = 0.5 / t41;
     w[7] = t42;
@@ -5598,6 +8476,10 @@ fn unicycle_hess_l_c_part_7(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [
     w[8] = t44;
     let t45 = t40 * (t42 * (t43 + t43) * t44);
     w[9] = t45;
+    let t46 = t40 * t42;
+    w[10] = t46;
+    let t47 = t34 * t45 - t46;
+    w[11] = t47;
 }
 /// Part 8 of [`unicycle_hess_l_c`] (its statements 56..63).
 #[inline(never)]
@@ -5619,19 +8501,18 @@ fn unicycle_hess_l_c_part_8(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [
     let t36 = w[3];
     let t37 = w[4];
     let t39 = w[5];
-    let t40 = w[6];
-    let t42 = w[7];
     let t45 = w[9];
-    let t46 = t40 * t42;
-    w[5] = t46;
-    let t47 = t34 * t45 - t46;
+    let t47 = w[11];
     out[10] = t5 - (t47 + t47);
     let t48 = t37 * t45;
     out[11] = -(t48 + t48);
     let t49 = if t39 != 0.0 { 0.0 } else { p[44] };
-    w[9] = t49;
+    w[5] = t49;
     let t50 = t36 * t34 - t35 * t37;
-    w[10] = t50;
+    let t51: f64 = if 0.0 < t50 { 1.0 } else { 0.0 };
+    w[9] = t51;
+    let t52: f64 = if t50 < 0.0 { 1.0 } else { 0.0 };
+    w[11] = t52;
 }
 /// Part 9 of [`unicycle_hess_l_c`] (its statements 63..70).
 #[inline(never)]
@@ -5647,16 +8528,17 @@ fn unicycle_hess_l_c_part_8(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [
     clippy::manual_clamp
 )]
 fn unicycle_hess_l_c_part_9(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+    let t5 = w[0];
     let t35 = w[2];
+    let t36 = w[3];
     let t37 = w[4];
     let t40 = w[6];
     let t42 = w[7];
     let t44 = w[8];
-    let t46 = w[5];
-    let t49 = w[9];
-    let t50 = w[10];
-    let t51: f64 = if 0.0 < t50 { 1.0 } else { 0.0 };
-    let t52: f64 = if t50 < 0.0 { 1.0 } else { 0.0 };
+    let t46 = w[10];
+    let t49 = w[5];
+    let t51 = w[9];
+    let t52 = w[11];
     let t53 = t49 * (t51 - t52);
     w[5] = t53;
     let t54 = -t53;
@@ -5664,7 +8546,9 @@ fn unicycle_hess_l_c_part_9(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [
     out[12] = t35 * t54;
     let t55 = x[9] - p[7];
     let t56 = t37 * (t40 * (t42 * (t55 + t55) * t44)) - t46;
-    w[7] = t56;
+    out[13] = t5 - (t56 + t56);
+    let t57 = -t36;
+    w[7] = t57;
 }
 /// Part 10 of [`unicycle_hess_l_c`] (its statements 70..77).
 #[inline(never)]
@@ -5680,21 +8564,26 @@ fn unicycle_hess_l_c_part_9(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [
     clippy::manual_clamp
 )]
 fn unicycle_hess_l_c_part_10(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
-    let t5 = w[0];
     let t34 = w[1];
     let t35 = w[2];
     let t36 = w[3];
     let t37 = w[4];
     let t53 = w[5];
     let t54 = w[6];
-    let t56 = w[7];
-    out[13] = t5 - (t56 + t56);
-    let t57 = -t36;
+    let t57 = w[7];
     out[14] = t53 * t57;
     let t58 = x[11] * 0.25;
     let t59 = -p[24];
     out[15] = (t34 * t53 + t58 * t59) * t57 + (t37 * t54 + t58 * -p[23]) * -t35;
     out[16] = 0.25 * (t35 * t59 + t36 * p[23]);
+    out[17] = if x[31] < -1.0 {
+        0.0
+    } else {
+        let t60 = if -1.0 > x[31] { -1.0 } else { x[31] };
+        if 1.0 < t60 { 0.0 } else { p[42] }
+    };
+    let t62 = p[6] - x[12];
+    w[1] = t62;
 }
 /// Part 11 of [`unicycle_hess_l_c`] (its statements 77..84).
 #[inline(never)]
@@ -5710,17 +8599,20 @@ fn unicycle_hess_l_c_part_10(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut 
     clippy::manual_clamp
 )]
 fn unicycle_hess_l_c_part_11(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
-    let t60 = if -1.0 > x[31] { -1.0 } else { x[31] };
-    let t61 = if 1.0 < t60 { 0.0 } else { p[42] };
-    out[17] = if x[31] < -1.0 { 0.0 } else { t61 };
-    let t62 = p[6] - x[12];
-    w[1] = t62;
+    let t62 = w[1];
     let t63 = x[14].cos();
     w[2] = t63;
     let t64 = x[14].sin();
     w[3] = t64;
     let t65 = p[7] - x[13];
     w[4] = t65;
+    let t66 = t63 * t62 + t64 * t65;
+    let t67: f64 = if t66 < 0.0 { 1.0 } else { 0.0 };
+    w[5] = t67;
+    let t68 = if t67 != 0.0 { p[47] } else { 0.0 };
+    w[6] = t68;
+    let t69 = (t62 * t62 + t65 * t65).sqrt();
+    w[7] = t69;
 }
 /// Part 12 of [`unicycle_hess_l_c`] (its statements 84..91).
 #[inline(never)]
@@ -5736,22 +8628,21 @@ fn unicycle_hess_l_c_part_11(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut 
     clippy::manual_clamp
 )]
 fn unicycle_hess_l_c_part_12(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+    let t5 = w[0];
     let t62 = w[1];
-    let t63 = w[2];
-    let t64 = w[3];
-    let t65 = w[4];
-    let t66 = t63 * t62 + t64 * t65;
-    let t67: f64 = if t66 < 0.0 { 1.0 } else { 0.0 };
-    w[5] = t67;
-    let t68 = if t67 != 0.0 { p[47] } else { 0.0 };
-    w[6] = t68;
-    let t69 = (t62 * t62 + t65 * t65).sqrt();
+    let t68 = w[6];
+    let t69 = w[7];
     let t70 = 0.5 / t69;
     w[7] = t70;
     let t71 = x[12] - p[6];
-    w[8] = t71;
     let t72 = -(t70 / t69);
-    w[9] = t72;
+    w[8] = t72;
+    let t73 = t68 * (t70 * (t71 + t71) * t72);
+    w[9] = t73;
+    let t74 = t68 * t70;
+    w[10] = t74;
+    let t75 = t62 * t73 - t74;
+    out[18] = t5 - (t75 + t75);
 }
 /// Part 13 of [`unicycle_hess_l_c`] (its statements 91..98).
 #[inline(never)]
@@ -5767,23 +8658,20 @@ fn unicycle_hess_l_c_part_12(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut 
     clippy::manual_clamp
 )]
 fn unicycle_hess_l_c_part_13(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
-    let t5 = w[0];
     let t62 = w[1];
+    let t63 = w[2];
+    let t64 = w[3];
     let t65 = w[4];
     let t67 = w[5];
-    let t68 = w[6];
-    let t70 = w[7];
-    let t71 = w[8];
-    let t72 = w[9];
-    let t73 = t68 * (t70 * (t71 + t71) * t72);
-    let t74 = t68 * t70;
-    w[5] = t74;
-    let t75 = t62 * t73 - t74;
-    out[18] = t5 - (t75 + t75);
+    let t73 = w[9];
     let t76 = t65 * t73;
     out[19] = -(t76 + t76);
     let t77 = if t67 != 0.0 { 0.0 } else { p[47] };
-    w[8] = t77;
+    let t78 = t64 * t62 - t63 * t65;
+    let t79: f64 = if 0.0 < t78 { 1.0 } else { 0.0 };
+    let t80: f64 = if t78 < 0.0 { 1.0 } else { 0.0 };
+    let t81 = t77 * (t79 - t80);
+    w[5] = t81;
 }
 /// Part 14 of [`unicycle_hess_l_c`] (its statements 98..105).
 #[inline(never)]
@@ -5799,21 +8687,24 @@ fn unicycle_hess_l_c_part_13(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut 
     clippy::manual_clamp
 )]
 fn unicycle_hess_l_c_part_14(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
-    let t62 = w[1];
+    let t5 = w[0];
     let t63 = w[2];
     let t64 = w[3];
     let t65 = w[4];
-    let t77 = w[8];
-    let t78 = t64 * t62 - t63 * t65;
-    let t79: f64 = if 0.0 < t78 { 1.0 } else { 0.0 };
-    let t80: f64 = if t78 < 0.0 { 1.0 } else { 0.0 };
-    let t81 = t77 * (t79 - t80);
-    w[8] = t81;
+    let t68 = w[6];
+    let t70 = w[7];
+    let t72 = w[8];
+    let t74 = w[10];
+    let t81 = w[5];
     let t82 = -t81;
-    w[10] = t82;
+    w[6] = t82;
     out[20] = t63 * t82;
     let t83 = x[13] - p[7];
-    w[11] = t83;
+    let t84 = t65 * (t68 * (t70 * (t83 + t83) * t72)) - t74;
+    out[21] = t5 - (t84 + t84);
+    let t85 = -t64;
+    w[7] = t85;
+    out[22] = t81 * t85;
 }
 /// Part 15 of [`unicycle_hess_l_c`] (its statements 105..112).
 #[inline(never)]
@@ -5829,26 +8720,27 @@ fn unicycle_hess_l_c_part_14(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut 
     clippy::manual_clamp
 )]
 fn unicycle_hess_l_c_part_15(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
-    let t5 = w[0];
     let t62 = w[1];
     let t63 = w[2];
     let t64 = w[3];
     let t65 = w[4];
-    let t68 = w[6];
-    let t70 = w[7];
-    let t72 = w[9];
-    let t74 = w[5];
-    let t81 = w[8];
-    let t82 = w[10];
-    let t83 = w[11];
-    let t84 = t65 * (t68 * (t70 * (t83 + t83) * t72)) - t74;
-    out[21] = t5 - (t84 + t84);
-    let t85 = -t64;
-    out[22] = t81 * t85;
+    let t81 = w[5];
+    let t82 = w[6];
+    let t85 = w[7];
     let t86 = x[15] * 0.25;
     let t87 = -p[28];
-    w[1] = t87;
     out[23] = (t62 * t81 + t86 * t87) * t85 + (t65 * t82 + t86 * -p[27]) * -t63;
+    out[24] = 0.25 * (t63 * t87 + t64 * p[27]);
+    out[25] = if x[33] < -1.0 {
+        0.0
+    } else {
+        let t88 = if -1.0 > x[33] { -1.0 } else { x[33] };
+        if 1.0 < t88 { 0.0 } else { p[45] }
+    };
+    let t90 = p[6] - x[16];
+    w[1] = t90;
+    let t91 = x[18].cos();
+    w[2] = t91;
 }
 /// Part 16 of [`unicycle_hess_l_c`] (its statements 112..119).
 #[inline(never)]
@@ -5864,19 +8756,21 @@ fn unicycle_hess_l_c_part_15(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut 
     clippy::manual_clamp
 )]
 fn unicycle_hess_l_c_part_16(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
-    let t63 = w[2];
-    let t64 = w[3];
-    let t87 = w[1];
-    out[24] = 0.25 * (t63 * t87 + t64 * p[27]);
-    let t88 = if -1.0 > x[33] { -1.0 } else { x[33] };
-    let t89 = if 1.0 < t88 { 0.0 } else { p[45] };
-    out[25] = if x[33] < -1.0 { 0.0 } else { t89 };
-    let t90 = p[6] - x[16];
-    w[1] = t90;
-    let t91 = x[18].cos();
-    w[2] = t91;
+    let t90 = w[1];
+    let t91 = w[2];
     let t92 = x[18].sin();
     w[3] = t92;
+    let t93 = p[7] - x[17];
+    w[4] = t93;
+    let t94 = t91 * t90 + t92 * t93;
+    let t95: f64 = if t94 < 0.0 { 1.0 } else { 0.0 };
+    w[5] = t95;
+    let t96 = if t95 != 0.0 { p[50] } else { 0.0 };
+    w[6] = t96;
+    let t97 = (t90 * t90 + t93 * t93).sqrt();
+    w[7] = t97;
+    let t98 = 0.5 / t97;
+    w[8] = t98;
 }
 /// Part 17 of [`unicycle_hess_l_c`] (its statements 119..126).
 #[inline(never)]
@@ -5892,22 +8786,22 @@ fn unicycle_hess_l_c_part_16(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut 
     clippy::manual_clamp
 )]
 fn unicycle_hess_l_c_part_17(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+    let t5 = w[0];
     let t90 = w[1];
-    let t91 = w[2];
-    let t92 = w[3];
-    let t93 = p[7] - x[17];
-    w[4] = t93;
-    let t94 = t91 * t90 + t92 * t93;
-    let t95: f64 = if t94 < 0.0 { 1.0 } else { 0.0 };
-    w[5] = t95;
-    let t96 = if t95 != 0.0 { p[50] } else { 0.0 };
-    w[6] = t96;
-    let t97 = (t90 * t90 + t93 * t93).sqrt();
-    w[7] = t97;
-    let t98 = 0.5 / t97;
-    w[8] = t98;
+    let t93 = w[4];
+    let t96 = w[6];
+    let t97 = w[7];
+    let t98 = w[8];
     let t99 = x[16] - p[6];
-    w[9] = t99;
+    let t100 = -(t98 / t97);
+    w[7] = t100;
+    let t101 = t96 * (t98 * (t99 + t99) * t100);
+    let t102 = t96 * t98;
+    w[9] = t102;
+    let t103 = t90 * t101 - t102;
+    out[26] = t5 - (t103 + t103);
+    let t104 = t93 * t101;
+    w[10] = t104;
 }
 /// Part 18 of [`unicycle_hess_l_c`] (its statements 126..133).
 #[inline(never)]
@@ -5923,22 +8817,21 @@ fn unicycle_hess_l_c_part_17(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut 
     clippy::manual_clamp
 )]
 fn unicycle_hess_l_c_part_18(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
-    let t5 = w[0];
     let t90 = w[1];
+    let t91 = w[2];
+    let t92 = w[3];
     let t93 = w[4];
-    let t96 = w[6];
-    let t97 = w[7];
-    let t98 = w[8];
-    let t99 = w[9];
-    let t100 = -(t98 / t97);
-    w[7] = t100;
-    let t101 = t96 * (t98 * (t99 + t99) * t100);
-    let t102 = t96 * t98;
-    w[9] = t102;
-    let t103 = t90 * t101 - t102;
-    out[26] = t5 - (t103 + t103);
-    let t104 = t93 * t101;
+    let t95 = w[5];
+    let t104 = w[10];
     out[27] = -(t104 + t104);
+    let t105 = if t95 != 0.0 { 0.0 } else { p[50] };
+    let t106 = t92 * t90 - t91 * t93;
+    let t107: f64 = if 0.0 < t106 { 1.0 } else { 0.0 };
+    let t108: f64 = if t106 < 0.0 { 1.0 } else { 0.0 };
+    let t109 = t105 * (t107 - t108);
+    w[5] = t109;
+    let t110 = -t109;
+    w[10] = t110;
 }
 /// Part 19 of [`unicycle_hess_l_c`] (its statements 133..140).
 #[inline(never)]
@@ -5954,20 +8847,25 @@ fn unicycle_hess_l_c_part_18(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut 
     clippy::manual_clamp
 )]
 fn unicycle_hess_l_c_part_19(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
-    let t90 = w[1];
+    let t5 = w[0];
     let t91 = w[2];
     let t92 = w[3];
     let t93 = w[4];
-    let t95 = w[5];
-    let t105 = if t95 != 0.0 { 0.0 } else { p[50] };
-    let t106 = t92 * t90 - t91 * t93;
-    let t107: f64 = if 0.0 < t106 { 1.0 } else { 0.0 };
-    let t108: f64 = if t106 < 0.0 { 1.0 } else { 0.0 };
-    let t109 = t105 * (t107 - t108);
-    w[5] = t109;
-    let t110 = -t109;
-    w[10] = t110;
+    let t96 = w[6];
+    let t98 = w[8];
+    let t100 = w[7];
+    let t102 = w[9];
+    let t109 = w[5];
+    let t110 = w[10];
     out[28] = t91 * t110;
+    let t111 = x[17] - p[7];
+    let t112 = t93 * (t96 * (t98 * (t111 + t111) * t100)) - t102;
+    out[29] = t5 - (t112 + t112);
+    let t113 = -t92;
+    w[6] = t113;
+    out[30] = t109 * t113;
+    let t114 = x[19] * 0.25;
+    w[7] = t114;
 }
 /// Part 20 of [`unicycle_hess_l_c`] (its statements 140..147).
 #[inline(never)]
@@ -5983,24 +8881,29 @@ fn unicycle_hess_l_c_part_19(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut 
     clippy::manual_clamp
 )]
 fn unicycle_hess_l_c_part_20(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
-    let t5 = w[0];
+    let t90 = w[1];
+    let t91 = w[2];
     let t92 = w[3];
     let t93 = w[4];
-    let t96 = w[6];
-    let t98 = w[8];
-    let t100 = w[7];
-    let t102 = w[9];
     let t109 = w[5];
-    let t111 = x[17] - p[7];
-    let t112 = t93 * (t96 * (t98 * (t111 + t111) * t100)) - t102;
-    out[29] = t5 - (t112 + t112);
-    let t113 = -t92;
-    w[6] = t113;
-    out[30] = t109 * t113;
-    let t114 = x[19] * 0.25;
-    w[7] = t114;
+    let t110 = w[10];
+    let t113 = w[6];
+    let t114 = w[7];
     let t115 = -p[32];
-    w[8] = t115;
+    out[31] = (t90 * t109 + t114 * t115) * t113 + (t93 * t110 + t114 * -p[31]) * -t91;
+    out[32] = 0.25 * (t91 * t115 + t92 * p[31]);
+    out[33] = if x[35] < -1.0 {
+        0.0
+    } else {
+        let t116 = if -1.0 > x[35] { -1.0 } else { x[35] };
+        if 1.0 < t116 { 0.0 } else { p[48] }
+    };
+    let t118 = p[6] - x[20];
+    w[1] = t118;
+    let t119 = x[22].cos();
+    w[2] = t119;
+    let t120 = x[22].sin();
+    w[3] = t120;
 }
 /// Part 21 of [`unicycle_hess_l_c`] (its statements 147..154).
 #[inline(never)]
@@ -6016,24 +8919,22 @@ fn unicycle_hess_l_c_part_20(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut 
     clippy::manual_clamp
 )]
 fn unicycle_hess_l_c_part_21(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
-    let t90 = w[1];
-    let t91 = w[2];
-    let t92 = w[3];
-    let t93 = w[4];
-    let t109 = w[5];
-    let t110 = w[10];
-    let t113 = w[6];
-    let t114 = w[7];
-    let t115 = w[8];
-    out[31] = (t90 * t109 + t114 * t115) * t113 + (t93 * t110 + t114 * -p[31]) * -t91;
-    out[32] = 0.25 * (t91 * t115 + t92 * p[31]);
-    let t116 = if -1.0 > x[35] { -1.0 } else { x[35] };
-    let t117 = if 1.0 < t116 { 0.0 } else { p[48] };
-    out[33] = if x[35] < -1.0 { 0.0 } else { t117 };
-    let t118 = p[6] - x[20];
-    w[1] = t118;
-    let t119 = x[22].cos();
-    w[2] = t119;
+    let t118 = w[1];
+    let t119 = w[2];
+    let t120 = w[3];
+    let t121 = p[7] - x[21];
+    w[4] = t121;
+    let t122 = t119 * t118 + t120 * t121;
+    let t123: f64 = if t122 < 0.0 { 1.0 } else { 0.0 };
+    w[5] = t123;
+    let t124 = if t123 != 0.0 { p[53] } else { 0.0 };
+    w[6] = t124;
+    let t125 = (t118 * t118 + t121 * t121).sqrt();
+    w[7] = t125;
+    let t126 = 0.5 / t125;
+    w[8] = t126;
+    let t127 = x[20] - p[6];
+    w[9] = t127;
 }
 /// Part 22 of [`unicycle_hess_l_c`] (its statements 154..161).
 #[inline(never)]
@@ -6049,21 +8950,22 @@ fn unicycle_hess_l_c_part_21(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut 
     clippy::manual_clamp
 )]
 fn unicycle_hess_l_c_part_22(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+    let t5 = w[0];
     let t118 = w[1];
-    let t119 = w[2];
-    let t120 = x[22].sin();
-    w[3] = t120;
-    let t121 = p[7] - x[21];
-    w[4] = t121;
-    let t122 = t119 * t118 + t120 * t121;
-    let t123: f64 = if t122 < 0.0 { 1.0 } else { 0.0 };
-    w[5] = t123;
-    let t124 = if t123 != 0.0 { p[53] } else { 0.0 };
-    w[6] = t124;
-    let t125 = (t118 * t118 + t121 * t121).sqrt();
-    w[7] = t125;
-    let t126 = 0.5 / t125;
-    w[8] = t126;
+    let t121 = w[4];
+    let t124 = w[6];
+    let t125 = w[7];
+    let t126 = w[8];
+    let t127 = w[9];
+    let t128 = -(t126 / t125);
+    w[7] = t128;
+    let t129 = t124 * (t126 * (t127 + t127) * t128);
+    let t130 = t124 * t126;
+    w[9] = t130;
+    let t131 = t118 * t129 - t130;
+    out[34] = t5 - (t131 + t131);
+    let t132 = t121 * t129;
+    out[35] = -(t132 + t132);
 }
 /// Part 23 of [`unicycle_hess_l_c`] (its statements 161..168).
 #[inline(never)]
@@ -6079,22 +8981,20 @@ fn unicycle_hess_l_c_part_22(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut 
     clippy::manual_clamp
 )]
 fn unicycle_hess_l_c_part_23(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
-    let t5 = w[0];
     let t118 = w[1];
+    let t119 = w[2];
+    let t120 = w[3];
     let t121 = w[4];
-    let t124 = w[6];
-    let t125 = w[7];
-    let t126 = w[8];
-    let t127 = x[20] - p[6];
-    let t128 = -(t126 / t125);
-    w[7] = t128;
-    let t129 = t124 * (t126 * (t127 + t127) * t128);
-    let t130 = t124 * t126;
-    w[9] = t130;
-    let t131 = t118 * t129 - t130;
-    out[34] = t5 - (t131 + t131);
-    let t132 = t121 * t129;
-    w[10] = t132;
+    let t123 = w[5];
+    let t133 = if t123 != 0.0 { 0.0 } else { p[53] };
+    let t134 = t120 * t118 - t119 * t121;
+    let t135: f64 = if 0.0 < t134 { 1.0 } else { 0.0 };
+    let t136: f64 = if t134 < 0.0 { 1.0 } else { 0.0 };
+    let t137 = t133 * (t135 - t136);
+    w[5] = t137;
+    let t138 = -t137;
+    w[10] = t138;
+    out[36] = t119 * t138;
 }
 /// Part 24 of [`unicycle_hess_l_c`] (its statements 168..175).
 #[inline(never)]
@@ -6110,21 +9010,24 @@ fn unicycle_hess_l_c_part_23(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut 
     clippy::manual_clamp
 )]
 fn unicycle_hess_l_c_part_24(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
-    let t118 = w[1];
-    let t119 = w[2];
+    let t5 = w[0];
     let t120 = w[3];
     let t121 = w[4];
-    let t123 = w[5];
-    let t132 = w[10];
-    out[35] = -(t132 + t132);
-    let t133 = if t123 != 0.0 { 0.0 } else { p[53] };
-    let t134 = t120 * t118 - t119 * t121;
-    let t135: f64 = if 0.0 < t134 { 1.0 } else { 0.0 };
-    let t136: f64 = if t134 < 0.0 { 1.0 } else { 0.0 };
-    let t137 = t133 * (t135 - t136);
-    w[5] = t137;
-    let t138 = -t137;
-    w[10] = t138;
+    let t124 = w[6];
+    let t126 = w[8];
+    let t128 = w[7];
+    let t130 = w[9];
+    let t137 = w[5];
+    let t139 = x[21] - p[7];
+    let t140 = t121 * (t124 * (t126 * (t139 + t139) * t128)) - t130;
+    out[37] = t5 - (t140 + t140);
+    let t141 = -t120;
+    w[6] = t141;
+    out[38] = t137 * t141;
+    let t142 = x[23] * 0.25;
+    w[7] = t142;
+    let t143 = -p[36];
+    w[8] = t143;
 }
 /// Part 25 of [`unicycle_hess_l_c`] (its statements 175..182).
 #[inline(never)]
@@ -6140,25 +9043,31 @@ fn unicycle_hess_l_c_part_24(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut 
     clippy::manual_clamp
 )]
 fn unicycle_hess_l_c_part_25(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
-    let t5 = w[0];
+    let t118 = w[1];
     let t119 = w[2];
     let t120 = w[3];
     let t121 = w[4];
-    let t124 = w[6];
-    let t126 = w[8];
-    let t128 = w[7];
-    let t130 = w[9];
     let t137 = w[5];
     let t138 = w[10];
-    out[36] = t119 * t138;
-    let t139 = x[21] - p[7];
-    let t140 = t121 * (t124 * (t126 * (t139 + t139) * t128)) - t130;
-    out[37] = t5 - (t140 + t140);
-    let t141 = -t120;
-    w[6] = t141;
-    out[38] = t137 * t141;
-    let t142 = x[23] * 0.25;
-    w[7] = t142;
+    let t141 = w[6];
+    let t142 = w[7];
+    let t143 = w[8];
+    out[39] = (t118 * t137 + t142 * t143) * t141 + (t121 * t138 + t142 * -p[35]) * -t119;
+    out[40] = 0.25 * (t119 * t143 + t120 * p[35]);
+    out[41] = if x[37] < -1.0 {
+        0.0
+    } else {
+        let t144 = if -1.0 > x[37] { -1.0 } else { x[37] };
+        if 1.0 < t144 { 0.0 } else { p[51] }
+    };
+    let t146 = p[6] - x[24];
+    w[1] = t146;
+    let t147 = x[26].cos();
+    w[2] = t147;
+    let t148 = p[7] - x[25];
+    w[3] = t148;
+    let t149 = x[26].sin();
+    w[4] = t149;
 }
 /// Part 26 of [`unicycle_hess_l_c`] (its statements 182..189).
 #[inline(never)]
@@ -6174,22 +9083,22 @@ fn unicycle_hess_l_c_part_25(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut 
     clippy::manual_clamp
 )]
 fn unicycle_hess_l_c_part_26(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
-    let t118 = w[1];
-    let t119 = w[2];
-    let t120 = w[3];
-    let t121 = w[4];
-    let t137 = w[5];
-    let t138 = w[10];
-    let t141 = w[6];
-    let t142 = w[7];
-    let t143 = -p[36];
-    out[39] = (t118 * t137 + t142 * t143) * t141 + (t121 * t138 + t142 * -p[35]) * -t119;
-    out[40] = 0.25 * (t119 * t143 + t120 * p[35]);
-    let t144 = if -1.0 > x[37] { -1.0 } else { x[37] };
-    let t145 = if 1.0 < t144 { 0.0 } else { p[51] };
-    out[41] = if x[37] < -1.0 { 0.0 } else { t145 };
-    let t146 = p[6] - x[24];
-    w[1] = t146;
+    let t146 = w[1];
+    let t147 = w[2];
+    let t148 = w[3];
+    let t149 = w[4];
+    let t150 = t146 * t147 + t148 * t149;
+    let t151: f64 = if t150 < 0.0 { 1.0 } else { 0.0 };
+    w[5] = t151;
+    let t152 = if t151 != 0.0 { p[56] } else { 0.0 };
+    w[6] = t152;
+    let t153 = (t146 * t146 + t148 * t148).sqrt();
+    let t154 = 0.5 / t153;
+    w[7] = t154;
+    let t155 = x[24] - p[6];
+    w[8] = t155;
+    let t156 = -(t154 / t153);
+    w[9] = t156;
 }
 /// Part 27 of [`unicycle_hess_l_c`] (its statements 189..196).
 #[inline(never)]
@@ -6205,20 +9114,23 @@ fn unicycle_hess_l_c_part_26(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut 
     clippy::manual_clamp
 )]
 fn unicycle_hess_l_c_part_27(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+    let t5 = w[0];
     let t146 = w[1];
-    let t147 = x[26].cos();
-    w[2] = t147;
-    let t148 = p[7] - x[25];
-    w[3] = t148;
-    let t149 = x[26].sin();
-    w[4] = t149;
-    let t150 = t146 * t147 + t148 * t149;
-    let t151: f64 = if t150 < 0.0 { 1.0 } else { 0.0 };
-    w[5] = t151;
-    let t152 = if t151 != 0.0 { p[56] } else { 0.0 };
-    w[6] = t152;
-    let t153 = (t146 * t146 + t148 * t148).sqrt();
-    w[7] = t153;
+    let t148 = w[3];
+    let t151 = w[5];
+    let t152 = w[6];
+    let t154 = w[7];
+    let t155 = w[8];
+    let t156 = w[9];
+    let t157 = t152 * (t154 * (t155 + t155) * t156);
+    let t158 = t152 * t154;
+    w[5] = t158;
+    let t159 = t146 * t157 - t158;
+    out[42] = t5 - (t159 + t159);
+    let t160 = t148 * t157;
+    out[43] = -(t160 + t160);
+    let t161 = if t151 != 0.0 { 0.0 } else { p[56] };
+    w[8] = t161;
 }
 /// Part 28 of [`unicycle_hess_l_c`] (its statements 196..203).
 #[inline(never)]
@@ -6234,21 +9146,21 @@ fn unicycle_hess_l_c_part_27(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut 
     clippy::manual_clamp
 )]
 fn unicycle_hess_l_c_part_28(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
-    let t5 = w[0];
     let t146 = w[1];
-    let t152 = w[6];
-    let t153 = w[7];
-    let t154 = 0.5 / t153;
-    w[7] = t154;
-    let t155 = x[24] - p[6];
-    let t156 = -(t154 / t153);
-    w[8] = t156;
-    let t157 = t152 * (t154 * (t155 + t155) * t156);
-    w[9] = t157;
-    let t158 = t152 * t154;
-    w[10] = t158;
-    let t159 = t146 * t157 - t158;
-    out[42] = t5 - (t159 + t159);
+    let t147 = w[2];
+    let t148 = w[3];
+    let t149 = w[4];
+    let t161 = w[8];
+    let t162 = t146 * t149 - t148 * t147;
+    let t163: f64 = if 0.0 < t162 { 1.0 } else { 0.0 };
+    let t164: f64 = if t162 < 0.0 { 1.0 } else { 0.0 };
+    let t165 = t161 * (t163 - t164);
+    w[8] = t165;
+    let t166 = -t165;
+    w[10] = t166;
+    out[44] = t147 * t166;
+    let t167 = x[25] - p[7];
+    w[11] = t167;
 }
 /// Part 29 of [`unicycle_hess_l_c`] (its statements 203..210).
 #[inline(never)]
@@ -6264,20 +9176,31 @@ fn unicycle_hess_l_c_part_28(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut 
     clippy::manual_clamp
 )]
 fn unicycle_hess_l_c_part_29(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+    let t5 = w[0];
     let t146 = w[1];
     let t147 = w[2];
     let t148 = w[3];
     let t149 = w[4];
-    let t151 = w[5];
-    let t157 = w[9];
-    let t160 = t148 * t157;
-    out[43] = -(t160 + t160);
-    let t161 = if t151 != 0.0 { 0.0 } else { p[56] };
-    let t162 = t146 * t149 - t148 * t147;
-    let t163: f64 = if 0.0 < t162 { 1.0 } else { 0.0 };
-    let t164: f64 = if t162 < 0.0 { 1.0 } else { 0.0 };
-    let t165 = t161 * (t163 - t164);
-    w[5] = t165;
+    let t152 = w[6];
+    let t154 = w[7];
+    let t156 = w[9];
+    let t158 = w[5];
+    let t165 = w[8];
+    let t166 = w[10];
+    let t167 = w[11];
+    let t168 = t148 * (t152 * (t154 * (t167 + t167) * t156)) - t158;
+    out[45] = t5 - (t168 + t168);
+    let t169 = -t149;
+    out[46] = t165 * t169;
+    out[47] = t146 * t165 * t169 + t148 * t166 * -t147;
+    out[48] = if x[39] < -1.0 {
+        0.0
+    } else {
+        let t170 = if -1.0 > x[39] { -1.0 } else { x[39] };
+        if 1.0 < t170 { 0.0 } else { p[54] }
+    };
+    let t172 = p[9] * p[10];
+    w[0] = t172;
 }
 /// Part 30 of [`unicycle_hess_l_c`] (its statements 210..217).
 #[inline(never)]
@@ -6293,26 +9216,17 @@ fn unicycle_hess_l_c_part_29(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut 
     clippy::manual_clamp
 )]
 fn unicycle_hess_l_c_part_30(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
-    let t5 = w[0];
-    let t147 = w[2];
-    let t148 = w[3];
-    let t149 = w[4];
-    let t152 = w[6];
-    let t154 = w[7];
-    let t156 = w[8];
-    let t158 = w[10];
-    let t165 = w[5];
-    let t166 = -t165;
-    w[0] = t166;
-    out[44] = t147 * t166;
-    let t167 = x[25] - p[7];
-    let t168 = t148 * (t152 * (t154 * (t167 + t167) * t156)) - t158;
-    out[45] = t5 - (t168 + t168);
-    let t169 = -t149;
-    w[4] = t169;
-    out[46] = t165 * t169;
+    let t172 = w[0];
+    let t173 = t172 + t172;
+    w[0] = t173;
+    out[49] = t173;
+    out[50] = t173;
+    out[51] = t173;
+    out[52] = t173;
+    out[53] = t173;
+    out[54] = t173;
 }
-/// Part 31 of [`unicycle_hess_l_c`] (its statements 217..224).
+/// Part 31 of [`unicycle_hess_l_c`] (its statements 217..223).
 #[inline(never)]
 #[allow(
     unused_variables,
@@ -6326,59 +9240,9 @@ fn unicycle_hess_l_c_part_30(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut 
     clippy::manual_clamp
 )]
 fn unicycle_hess_l_c_part_31(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
-    let t146 = w[1];
-    let t147 = w[2];
-    let t148 = w[3];
-    let t165 = w[5];
-    let t166 = w[0];
-    let t169 = w[4];
-    out[47] = t146 * t165 * t169 + t148 * t166 * -t147;
-    let t170 = if -1.0 > x[39] { -1.0 } else { x[39] };
-    let t171 = if 1.0 < t170 { 0.0 } else { p[54] };
-    out[48] = if x[39] < -1.0 { 0.0 } else { t171 };
-    let t172 = p[9] * p[10];
-    let t173 = t172 + t172;
-    w[0] = t173;
-    out[49] = t173;
-}
-/// Part 32 of [`unicycle_hess_l_c`] (its statements 224..231).
-#[inline(never)]
-#[allow(
-    unused_variables,
-    clippy::too_many_lines,
-    clippy::approx_constant,
-    clippy::excessive_precision,
-    clippy::eq_op,
-    clippy::unreadable_literal,
-    clippy::neg_multiply,
-    clippy::suboptimal_flops,
-    clippy::manual_clamp
-)]
-fn unicycle_hess_l_c_part_32(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
     let t173 = w[0];
-    out[50] = t173;
-    out[51] = t173;
-    out[52] = t173;
-    out[53] = t173;
-    out[54] = t173;
     out[55] = t173;
     out[56] = t173;
-}
-/// Part 33 of [`unicycle_hess_l_c`] (its statements 231..235).
-#[inline(never)]
-#[allow(
-    unused_variables,
-    clippy::too_many_lines,
-    clippy::approx_constant,
-    clippy::excessive_precision,
-    clippy::eq_op,
-    clippy::unreadable_literal,
-    clippy::neg_multiply,
-    clippy::suboptimal_flops,
-    clippy::manual_clamp
-)]
-fn unicycle_hess_l_c_part_33(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
-    let t173 = w[0];
     out[57] = t173;
     out[58] = t173;
     out[59] = t173;
@@ -6387,7 +9251,7 @@ fn unicycle_hess_l_c_part_33(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut 
 /// Signature of every emitted function.
 pub type Kernel = fn(&[f64], &[f64], &mut [f64]);
 /// All functions of the suite, in order.
-pub const SUITE: [(&str, Kernel); 78] = [
+pub const SUITE: [(&str, Kernel); 150] = [
     ("r0_f", r0_f),
     ("r0_jac", r0_jac),
     ("r0_hess", r0_hess),
@@ -6460,6 +9324,78 @@ pub const SUITE: [(&str, Kernel); 78] = [
     ("r23_f", r23_f),
     ("r23_jac", r23_jac),
     ("r23_hess", r23_hess),
+    ("r0_f_lz", r0_f_lz),
+    ("r0_jac_lz", r0_jac_lz),
+    ("r0_hess_lz", r0_hess_lz),
+    ("r1_f_lz", r1_f_lz),
+    ("r1_jac_lz", r1_jac_lz),
+    ("r1_hess_lz", r1_hess_lz),
+    ("r2_f_lz", r2_f_lz),
+    ("r2_jac_lz", r2_jac_lz),
+    ("r2_hess_lz", r2_hess_lz),
+    ("r3_f_lz", r3_f_lz),
+    ("r3_jac_lz", r3_jac_lz),
+    ("r3_hess_lz", r3_hess_lz),
+    ("r4_f_lz", r4_f_lz),
+    ("r4_jac_lz", r4_jac_lz),
+    ("r4_hess_lz", r4_hess_lz),
+    ("r5_f_lz", r5_f_lz),
+    ("r5_jac_lz", r5_jac_lz),
+    ("r5_hess_lz", r5_hess_lz),
+    ("r6_f_lz", r6_f_lz),
+    ("r6_jac_lz", r6_jac_lz),
+    ("r6_hess_lz", r6_hess_lz),
+    ("r7_f_lz", r7_f_lz),
+    ("r7_jac_lz", r7_jac_lz),
+    ("r7_hess_lz", r7_hess_lz),
+    ("r8_f_lz", r8_f_lz),
+    ("r8_jac_lz", r8_jac_lz),
+    ("r8_hess_lz", r8_hess_lz),
+    ("r9_f_lz", r9_f_lz),
+    ("r9_jac_lz", r9_jac_lz),
+    ("r9_hess_lz", r9_hess_lz),
+    ("r10_f_lz", r10_f_lz),
+    ("r10_jac_lz", r10_jac_lz),
+    ("r10_hess_lz", r10_hess_lz),
+    ("r11_f_lz", r11_f_lz),
+    ("r11_jac_lz", r11_jac_lz),
+    ("r11_hess_lz", r11_hess_lz),
+    ("r12_f_lz", r12_f_lz),
+    ("r12_jac_lz", r12_jac_lz),
+    ("r12_hess_lz", r12_hess_lz),
+    ("r13_f_lz", r13_f_lz),
+    ("r13_jac_lz", r13_jac_lz),
+    ("r13_hess_lz", r13_hess_lz),
+    ("r14_f_lz", r14_f_lz),
+    ("r14_jac_lz", r14_jac_lz),
+    ("r14_hess_lz", r14_hess_lz),
+    ("r15_f_lz", r15_f_lz),
+    ("r15_jac_lz", r15_jac_lz),
+    ("r15_hess_lz", r15_hess_lz),
+    ("r16_f_lz", r16_f_lz),
+    ("r16_jac_lz", r16_jac_lz),
+    ("r16_hess_lz", r16_hess_lz),
+    ("r17_f_lz", r17_f_lz),
+    ("r17_jac_lz", r17_jac_lz),
+    ("r17_hess_lz", r17_hess_lz),
+    ("r18_f_lz", r18_f_lz),
+    ("r18_jac_lz", r18_jac_lz),
+    ("r18_hess_lz", r18_hess_lz),
+    ("r19_f_lz", r19_f_lz),
+    ("r19_jac_lz", r19_jac_lz),
+    ("r19_hess_lz", r19_hess_lz),
+    ("r20_f_lz", r20_f_lz),
+    ("r20_jac_lz", r20_jac_lz),
+    ("r20_hess_lz", r20_hess_lz),
+    ("r21_f_lz", r21_f_lz),
+    ("r21_jac_lz", r21_jac_lz),
+    ("r21_hess_lz", r21_hess_lz),
+    ("r22_f_lz", r22_f_lz),
+    ("r22_jac_lz", r22_jac_lz),
+    ("r22_hess_lz", r22_hess_lz),
+    ("r23_f_lz", r23_f_lz),
+    ("r23_jac_lz", r23_jac_lz),
+    ("r23_hess_lz", r23_hess_lz),
     ("unicycle", unicycle),
     ("unicycle_jac_g", unicycle_jac_g),
     ("unicycle_hess_l", unicycle_hess_l),
