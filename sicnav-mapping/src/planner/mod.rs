@@ -100,6 +100,16 @@ impl Default for PlannerParams {
 }
 
 impl PlannerParams {
+    /// Output spacing for a reference followed at `speed` (m/s) by an MPC with
+    /// step `dt` (s): one pose per step. Non-positive input keeps the spacing.
+    pub fn with_preferred_speed(mut self, speed: f64, dt: f64) -> Self {
+        let s = speed * dt;
+        if s.is_finite() && s > 0.0 {
+            self.spacing = s;
+        }
+        self
+    }
+
     /// Checks ranges.
     ///
     /// # Errors

@@ -12,7 +12,6 @@ pub(crate) fn assert_collision_free(g: &InflatedGrid, p: &Path) {
     for w in p.poses.windows(2) {
         let (a, b) = (w[0], w[1]);
         let l = (b[0] - a[0]).hypot(b[1] - a[1]);
-        assert!(l <= 2.0 * res.max(0.1) + 1e-9, "gap of {l} m between poses");
         let n = (l / (res / 4.0)).ceil().max(1.0) as usize;
         for i in 0..=n {
             let t = i as f64 / n as f64;
@@ -67,6 +66,27 @@ fn open_map_path_reaches_goal() {
         let l = (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]);
         assert!(l <= params.spacing + 1e-6 && l > 0.0, "spacing {l}");
     }
+}
+
+#[test]
+fn spacing_follows_preferred_speed() {
+    let mut b = MapBuilder::new(12.0, 6.0, 0.05);
+    b.border(0.2);
+    let g = InflatedGrid::from_mask(b.info, &b.occ, None, RADIUS);
+    let params = PlannerParams::default().with_preferred_speed(1.0, 0.25);
+    assert_eq!(params.spacing, 0.25);
+    let p = plan(&g, [1.0, 3.0, 0.0], [11.0, 3.5, 0.0], &params).unwrap();
+    for w in p.poses.windows(2).take(p.poses.len() - 2) {
+        let l = (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]);
+        assert!(l <= 0.25 + 1e-6 && l > 0.2, "spacing {l}");
+    }
+    assert_collision_free(&g, &p);
+    assert_eq!(
+        PlannerParams::default()
+            .with_preferred_speed(-1.0, 0.25)
+            .spacing,
+        0.1
+    );
 }
 
 #[test]
