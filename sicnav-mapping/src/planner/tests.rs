@@ -291,3 +291,49 @@ fn benchmark_cases_plan_collision_free() {
         );
     }
 }
+
+#[test]
+fn start_at_goal_and_turn_in_place_goal() {
+    let mut b = MapBuilder::new(8.0, 8.0, 0.1);
+    b.border(0.2);
+    let g = InflatedGrid::from_mask(b.info, &b.occ, None, RADIUS);
+    let p = plan(
+        &g,
+        [4.0, 4.0, 0.3],
+        [4.0, 4.0, 0.3],
+        &PlannerParams::default(),
+    )
+    .unwrap();
+    assert_eq!(p.poses.len(), 1);
+    assert_eq!(p.length, 0.0);
+    // Same place, opposite heading: a manoeuvre within the turning limit.
+    let params = PlannerParams::default();
+    let p = plan(&g, [4.0, 4.0, 0.0], [4.0, 4.0, PI], &params).unwrap();
+    assert!(p.length > 0.5, "length {}", p.length);
+    let last = p.poses.last().unwrap();
+    assert!((last[0] - 4.0).abs() < 0.11 && (last[1] - 4.0).abs() < 0.11);
+    assert_collision_free(&g, &p);
+    assert_turning_limit(&p, params.min_turning_radius);
+}
+
+#[test]
+fn unknown_cells_block_only_when_asked() {
+    use crate::grid::{CellState, GridInfo, LogOddsParams, OccupancyGrid};
+    let info = GridInfo::new(80, 40, 0.1, [0.0, 0.0]).unwrap();
+    let mut states = vec![CellState::Free; info.len()];
+    // An unknown band across the map at x in [3.5, 4.5].
+    for j in 0..40 {
+        for i in 35..45 {
+            states[info.index(i, j)] = CellState::Unknown;
+        }
+    }
+    let grid = OccupancyGrid::from_states(info, LogOddsParams::default(), &states).unwrap();
+    let p = PlannerParams::default();
+    let open = InflatedGrid::from_grid(&grid, RADIUS, false);
+    assert!(plan(&open, [1.0, 2.0, 0.0], [7.0, 2.0, 0.0], &p).is_ok());
+    let closed = InflatedGrid::from_grid(&grid, RADIUS, true);
+    assert_eq!(
+        plan(&closed, [1.0, 2.0, 0.0], [7.0, 2.0, 0.0], &p).unwrap_err(),
+        PlanError::NoPath(NoPathReason::Unreachable)
+    );
+}
