@@ -19,6 +19,12 @@ struct Problem {
     kinds: Vec<u8>,
     jac_rc: Vec<(Index, Index)>,
     hess_rc: Vec<(Index, Index)>,
+    iters: usize,
+}
+
+fn count_iterations(p: &mut Problem, d: ipopt::IntermediateCallbackData) -> bool {
+    p.iters = d.iter_count.max(0) as usize;
+    true
 }
 
 impl BasicProblem for Problem {
@@ -133,21 +139,18 @@ pub fn solve_with_ipopt(mpc: &mut Mpc, obs: &Observation) -> MpcResult {
         kinds,
         jac_rc,
         hess_rc,
+        iters: 0,
     };
     let mut status = Status::NumericalFailure;
     let mut info = Info::default();
-    match Ipopt::new(problem) {
-        Ok(mut solver) => {
+    if let Ok(mut solver) = Ipopt::new(problem) {
+        {
             solver.set_option("print_level", 0);
             solver.set_option("sb", "yes");
             solver.set_option("tol", 1e-8);
             solver.set_option("max_iter", 3000);
-            solver.set_option("max_cpu_time", 20.0);
-            let mut iters = 0usize;
-            solver.set_intermediate_callback(Some(|_nlp, data| {
-                let _ = data;
-                true
-            }));
+            solver.set_option("max_cpu_time", 10.0);
+            solver.set_intermediate_callback(Some(count_iterations));
             let res = solver.solve();
             status = match res.status {
                 SolveStatus::SolveSucceeded | SolveStatus::SolvedToAcceptableLevel => {
@@ -173,10 +176,8 @@ pub fn solve_with_ipopt(mpc: &mut Mpc, obs: &Observation) -> MpcResult {
                 }
             }
             info.primal = prim;
-            iters = iters.max(0);
-            info.iterations = iters;
+            info.iterations = res.solver_data.problem.iters;
         }
-        Err(_) => {}
     }
     info.time_total = t0.elapsed();
     info.mu = tau_final;

@@ -4,5 +4,6 @@ pub mod corridor;
 pub mod eval_tracking;
 pub mod orca_step;
 pub mod plan;
+pub mod plot;
 pub mod reference;
 pub mod solve;

@@ -165,6 +165,7 @@ impl Mpc {
             deadline: Some(Duration::from_secs_f64(s.deadline_s)),
             homotopy: Some((lay.common.tau_relax, s.tau_final)),
             bound_push: 1e-2,
+            trace: std::env::var_os("SICNAV_IPM_TRACE").is_some(),
         };
         let warm_settings = Settings {
             mu_init: s.mu_init_warm,

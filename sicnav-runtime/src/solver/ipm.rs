@@ -45,6 +45,8 @@ pub struct Settings {
     pub homotopy: Option<(usize, f64)>,
     /// Relative distance by which the initial point is pushed inside its bounds.
     pub bound_push: f64,
+    /// Print one line per iteration to stderr (debugging).
+    pub trace: bool,
 }
 
 impl Default for Settings {
@@ -58,6 +60,7 @@ impl Default for Settings {
             deadline: None,
             homotopy: None,
             bound_push: 1e-2,
+            trace: false,
         }
     }
 }
@@ -416,13 +419,9 @@ impl Ipm {
             self.has_u[i] = self.xu[i] < BOUND_INF;
         }
         let mut mu = set.mu_init.max(set.mu_final);
-        let tau_factor: f64 = std::env::var("SICNAV_TAU_FACTOR")
-            .ok()
-            .and_then(|v| v.parse().ok())
-            .unwrap_or(1.0);
         let set_tau = |p: &mut [f64], mu: f64| {
             if let Some((i, fin)) = set.homotopy {
-                p[i] = fin.max(tau_factor * mu);
+                p[i] = fin.max(mu);
             }
         };
         set_tau(&mut self.p, mu);
@@ -479,7 +478,7 @@ impl Ipm {
             };
         }
 
-        let trace = std::env::var_os("SICNAV_IPM_TRACE").is_some();
+        let trace = set.trace;
         let mut filter = [(0.0f64, 0.0f64); 64];
         let mut filter_len = 0usize;
         let mut mu_filter = f64::NAN;

@@ -1,0 +1,159 @@
+//! Solver correctness on seeded situations: convergence, residuals, and the
+//! lower level: every predicted ORCA velocity is the optimum of that human's
+//! ORCA QP, recomputed independently (Clarabel) from the predicted states.
+use sicnav_core::model::pref_velocity;
+use sicnav_runtime::mpc::orca_qp::{affine_constraints, solve_orca_qp, OrcaQp, OrcaScene};
+use sicnav_runtime::mpc::{Mpc, MpcResult, Role};
+use sicnav_runtime::situations::situation;
+use sicnav_runtime::solver::Status;
+
+fn no_deadline(m: &mut Mpc) {
+    m.settings.deadline = None;
+    m.warm_settings.deadline = None;
+}
+
+/// Max |v_pred - v_orca| over all ORCA humans and steps.
+fn lower_level_error(mpc: &Mpc, obs: &sicnav_core::nav::Observation, r: &MpcResult) -> f64 {
+    let cfg = mpc.config();
+    let dt = cfg.sizes.dt;
+    let margin = cfg.orca.radius_margin;
+    let orca: Vec<_> = r
+        .humans
+        .iter()
+        .filter(|h| matches!(h.role, Role::Orca(_)))
+        .collect();
+    let segs: Vec<([f64; 2], [f64; 2], bool)> =
+        r.segments_used.iter().map(|s| (s[0], s[1], true)).collect();
+    let mut worst = 0.0f64;
+    for t in 0..cfg.sizes.horizon {
+        let x = r.robot_plan[t];
+        let robot = (
+            [x[0], x[1]],
+            [x[3] * x[2].cos(), x[3] * x[2].sin()],
+            obs.robot_radius + margin,
+        );
+        for (j, h) in orca.iter().enumerate() {
+            let s = h.states[t];
+            let others: Vec<_> = orca
+                .iter()
+                .enumerate()
+                .filter(|(k, _)| *k != j)
+                .map(|(_, o)| {
+                    (
+                        [o.states[t][0], o.states[t][1]],
+                        [o.states[t][2], o.states[t][3]],
+                        o.radius,
+                        true,
+                    )
+                })
+                .collect();
+            let scene = OrcaScene {
+                pos: [s[0], s[1]],
+                vel: [s[2], s[3]],
+                radius: h.radius,
+                robot: Some(robot),
+                others: &others,
+                segments: &segs,
+                inv_tau: 1.0 / cfg.orca.time_horizon,
+                inv_tau_obst: 1.0 / cfg.orca.time_horizon_obst,
+                inv_dt: 1.0 / dt,
+                responsibility: cfg.orca.responsibility,
+            };
+            let h0 = obs.humans.iter().find(|o| o.id == h.id).unwrap();
+            let goal = [
+                h0.position[0] + cfg.orca.intent_horizon * h0.velocity[0],
+                h0.position[1] + cfg.orca.intent_horizon * h0.velocity[1],
+            ];
+            let speed = (h0.velocity[0].powi(2) + h0.velocity[1].powi(2)).sqrt();
+            let vp = pref_velocity([s[0], s[1]], goal, speed, cfg.orca.human_max_speed, dt);
+            assert!((vp[0] - h.pref_velocities[t][0]).abs() < 1e-12);
+            let qp = OrcaQp {
+                affine: affine_constraints(&scene),
+                v_pref: vp,
+                v_max: cfg.orca.human_max_speed,
+                w_xi: cfg.orca.slack_weight,
+            };
+            let sol = solve_orca_qp(&qp).expect("the ORCA QP is feasible");
+            let next = h.states[t + 1];
+            worst = worst
+                .max((next[2] - sol.v[0]).abs())
+                .max((next[3] - sol.v[1]).abs());
+        }
+    }
+    worst
+}
+
+#[test]
+fn cvmm_converges_on_every_situation() {
+    let mut mpc = Mpc::new("cvmm_k8").unwrap();
+    no_deadline(&mut mpc);
+    for i in 0..100 {
+        let obs = situation(7, i);
+        mpc.reset();
+        let r = mpc.solve(&obs, false);
+        assert_eq!(r.status, Status::Converged, "situation {i}");
+        assert!(
+            r.info.primal <= 1e-6,
+            "situation {i}: primal {}",
+            r.info.primal
+        );
+        assert!(r
+            .robot_inputs
+            .iter()
+            .all(|u| u[0].is_finite() && u[1].is_finite()));
+    }
+}
+
+#[test]
+fn sicnav_solutions_satisfy_the_lower_level_exactly() {
+    for model in ["sicnav_h1_k8", "sicnav_h2_k8"] {
+        let mut mpc = Mpc::new(model).unwrap();
+        no_deadline(&mut mpc);
+        let n = 30;
+        let mut converged = 0;
+        for i in 0..n {
+            let obs = situation(11, i);
+            mpc.reset();
+            let r = mpc.solve(&obs, false);
+            if r.status != Status::Converged {
+                continue;
+            }
+            converged += 1;
+            assert!(
+                r.info.primal <= 1e-6,
+                "{model} {i}: primal {}",
+                r.info.primal
+            );
+            assert!(
+                r.complementarity <= 1e-6,
+                "{model} {i}: complementarity {}",
+                r.complementarity
+            );
+            let e = lower_level_error(&mpc, &obs, &r);
+            assert!(
+                e <= 1e-4,
+                "{model} {i}: predicted velocity differs from the ORCA optimum by {e}"
+            );
+        }
+        // a regression guard on the convergence rate (measured: see README)
+        assert!(
+            converged * 2 >= n,
+            "{model}: only {converged}/{n} converged"
+        );
+    }
+}
+
+#[test]
+fn warm_start_shifts_and_converges() {
+    let mut mpc = Mpc::new("cvmm_k8").unwrap();
+    no_deadline(&mut mpc);
+    let obs = situation(3, 0);
+    let r0 = mpc.solve(&obs, false);
+    assert_eq!(r0.status, Status::Converged);
+    let r1 = mpc.solve(&obs, true);
+    assert!(r1.warm);
+    assert_eq!(r1.status, Status::Converged);
+    assert!(
+        (r1.info.objective - r0.info.objective).abs() <= 1e-6 * (1.0 + r0.info.objective.abs())
+    );
+}
