@@ -321,3 +321,77 @@ pub fn write_outputs(
     }
     Ok(written)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::planners::builtin;
+
+    #[test]
+    fn noise_streams_depend_on_the_level_not_its_position() {
+        assert_eq!(noise_seed(3, 0.05, 7), noise_seed(3, 0.05, 7));
+        assert_ne!(noise_seed(3, 0.05, 7), noise_seed(3, 0.1, 7));
+        assert_ne!(noise_seed(3, 0.05, 7), noise_seed(3, 0.05, 8));
+        assert_ne!(noise_seed(3, 0.05, 7), noise_seed(4, 0.05, 7));
+        // A level gives the same episodes alone or within a sweep.
+        let m = vec![Method {
+            name: "orca".into(),
+            factory: builtin("orca").unwrap(),
+        }];
+        let cfg = |noise: Vec<f64>| BenchConfig {
+            scenarios: 2,
+            noise,
+            traced: 0,
+            ..BenchConfig::default()
+        };
+        let alone = run_bench(&cfg(vec![0.05]), &m, false).unwrap();
+        let sweep = run_bench(&cfg(vec![0.0, 0.05]), &m, false).unwrap();
+        let at = |r: &BenchResult| -> Vec<f64> {
+            r.episodes
+                .iter()
+                .filter(|e| e.noise_std == 0.05)
+                .map(|e| e.path_length)
+                .collect()
+        };
+        assert_eq!(at(&alone), at(&sweep));
+    }
+
+    #[test]
+    fn csv_has_one_row_per_method_and_level() {
+        let m: Vec<Method> = ["orca", "dwa"]
+            .iter()
+            .map(|n| Method {
+                name: n.to_string(),
+                factory: builtin(n).unwrap(),
+            })
+            .collect();
+        let cfg = BenchConfig {
+            scenarios: 2,
+            noise: vec![0.0, 0.1],
+            traced: 1,
+            ..BenchConfig::default()
+        };
+        let res = run_bench(&cfg, &m, false).unwrap();
+        assert_eq!(res.episodes.len(), 8);
+        assert_eq!(res.traces.len(), 2);
+        let csv = summary_csv(&res.aggregates);
+        let lines: Vec<&str> = csv.lines().collect();
+        assert_eq!(lines.len(), 5);
+        let ncol = lines[0].split(',').count();
+        assert!(lines.iter().all(|l| l.split(',').count() == ncol));
+        assert!(lines[1].starts_with("orca,0,2,"));
+        let md = summary_markdown(&cfg, &res);
+        assert_eq!(
+            md.lines()
+                .filter(|l| l.starts_with("| orca") || l.starts_with("| dwa"))
+                .count(),
+            4
+        );
+        // A failing factory stops the run before it starts.
+        let bad = vec![Method {
+            name: "broken".into(),
+            factory: std::sync::Arc::new(|| Err("no model".to_string())),
+        }];
+        assert!(run_bench(&cfg, &bad, false).unwrap_err().contains("broken"));
+    }
+}
