@@ -14,8 +14,9 @@
 //!
 //! The heuristic is `max(h2d, h_nh)`: `h2d` the obstacle-aware Dijkstra
 //! distance ([`heuristic::DistanceHeuristic`]) and `h_nh` the
-//! non-holonomic distance ignoring obstacles (the Dubins length; without
-//! reverse it is exact, with reverse it is an estimate). Every few expansions
+//! non-holonomic distance ignoring obstacles (the Dubins length without
+//! reverse; with reverse a Reeds–Shepp length over the `CSC` and `C|CC`
+//! families, [`reeds_shepp`]). Every few expansions
 //! (more often near the goal) a Dubins path to the goal is tried (analytic
 //! expansion) and taken when collision-free.
 //!
@@ -34,6 +35,7 @@
 
 pub mod dubins;
 pub mod heuristic;
+pub mod reeds_shepp;
 mod replan;
 
 pub use replan::{ReplanEvent, Replanner};
@@ -338,8 +340,7 @@ impl<'a> Search<'a> {
             return f64::INFINITY;
         }
         let nh = if self.p.allow_reverse {
-            // With reverse the Dubins length overestimates; use the Euclidean distance.
-            (q[0] - self.goal[0]).hypot(q[1] - self.goal[1])
+            reeds_shepp::length(q, self.goal, self.p.min_turning_radius)
         } else {
             DubinsPath::shortest(q, self.goal, self.p.min_turning_radius)
                 .map_or(0.0, |d| d.length())
