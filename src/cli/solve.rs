@@ -118,7 +118,16 @@ pub fn run(args: Args) -> ExitCode {
             return ExitCode::from(2);
         }
     };
-    let mut mpc = match Mpc::new(&args.model) {
+    let Some(desc) = sicnav::find_model(&args.model) else {
+        let known: Vec<&str> = sicnav_generated::MODELS.iter().map(|m| m.model).collect();
+        eprintln!(
+            "sicnav solve: unknown model `{}` (known: {})",
+            args.model,
+            known.join(", ")
+        );
+        return ExitCode::from(2);
+    };
+    let mut mpc = match Mpc::from_descriptor(desc) {
         Ok(m) => m,
         Err(e) => {
             eprintln!("sicnav solve: {e}");

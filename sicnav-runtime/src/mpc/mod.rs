@@ -727,13 +727,14 @@ impl Mpc {
         let x = &self.x;
         let dt = self.cfg.sizes.dt;
         let k = l.horizon;
-        let robot_plan: Vec<[f64; 7]> = (0..=k)
+        let mut robot_plan: Vec<[f64; 7]> = (0..=k)
             .map(|t| {
                 let mut s = [0.0; 7];
                 s.copy_from_slice(&x[l.x(t)..l.x(t) + 7]);
                 s
             })
             .collect();
+        robot_plan[0].copy_from_slice(&p[c.x0..c.x0 + 7]);
         let robot_inputs: Vec<[f64; 2]> = (0..k).map(|t| [x[l.u(t)], x[l.u(t) + 1]]).collect();
         let mut compl = 0.0f64;
         let mut humans = Vec::with_capacity(obs.humans.len());
@@ -741,12 +742,14 @@ impl Mpc {
             let hr = match *role {
                 Role::Orca(j) => {
                     let q = l.p_orca(j);
-                    let states: Vec<[f64; 4]> = (0..=k)
+                    let mut states: Vec<[f64; 4]> = (0..=k)
                         .map(|t| {
                             let i = l.h(j, t);
                             [x[i], x[i + 1], x[i + 2], x[i + 3]]
                         })
                         .collect();
+                    // index 0 is the observation itself (the solver holds it to tolerance)
+                    states[0] = [p[q], p[q + 1], p[q + 2], p[q + 3]];
                     let prefs = (0..k)
                         .map(|t| {
                             let s = states[t];
