@@ -228,7 +228,7 @@ pub fn generate_lib(modules: &[String]) -> String {
     let items = quote! {
         //! Generated solvers of sicnav, one module per `models/*.toml`.
         //! Do not edit: run `cargo run -p sicnav-codegen -- generate`.
-        #(pub mod #mods;)*
+        #(#[rustfmt::skip] pub mod #mods;)*
         use sicnav_core::problem::NlpDescriptor;
         /// Every generated model.
         pub static MODELS: &[&NlpDescriptor] = &[#(&#mods2::NLP),*];

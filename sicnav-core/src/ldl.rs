@@ -203,6 +203,7 @@ impl LdlNumeric {
 }
 
 #[cfg(test)]
+#[allow(clippy::needless_range_loop)] // dense test matrices, indexed on purpose
 mod tests {
     use super::*;
 

@@ -77,7 +77,7 @@ pub fn situation(seed: u64, i: u64) -> Observation {
                 if ((c[0] - robot.x).powi(2) + (c[1] - robot.y).powi(2)).sqrt() < 0.8 {
                     continue;
                 }
-                let a: f64 = r.random_range(0.0..3.14);
+                let a: f64 = r.random_range(0.0..std::f64::consts::PI);
                 let l: f64 = if r.random_bool(0.2) {
                     0.0
                 } else {

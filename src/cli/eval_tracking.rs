@@ -56,7 +56,7 @@ fn check(args: &Args) -> Result<(), String> {
     if !finite_pos(args.sigma) || !finite_pos(args.rate) {
         return Err("--sigma and --rate must be > 0".into());
     }
-    if !(0.0..=1.0).contains(&args.miss) || !(args.fp.is_finite() && args.fp >= 0.0) {
+    if !((0.0..=1.0).contains(&args.miss) && args.fp.is_finite() && args.fp >= 0.0) {
         return Err("--miss must be in [0, 1] and --fp >= 0".into());
     }
     if !(args.latency.is_finite() && args.latency >= 0.0) {

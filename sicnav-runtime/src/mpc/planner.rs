@@ -26,11 +26,14 @@ pub struct LadderStats {
     pub braked: usize,
 }
 
+/// The inputs and states of the last accepted plan.
+type LastPlan = (Vec<[f64; 2]>, Vec<[f64; 7]>);
+
 /// The MPC planner (`sicnav` or `cvmm`, by model).
 pub struct MpcPlanner {
     mpc: Mpc,
     name: String,
-    last_inputs: Option<(Vec<[f64; 2]>, Vec<[f64; 7]>)>,
+    last_inputs: Option<LastPlan>,
     shift: usize,
     /// Ladder statistics.
     pub stats: LadderStats,

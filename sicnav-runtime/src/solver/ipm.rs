@@ -21,6 +21,9 @@
 //! * iterative refinement of every linear solve.
 //!
 //! No allocation happens in [`Ipm::solve`].
+// The numerical loops index several equally long arrays in lockstep
+// (x, bounds, duals, directions); iterator chains would hide that.
+#![allow(clippy::needless_range_loop)]
 use super::eval::Evaluator;
 use sicnav_core::ldl::LdlNumeric;
 use sicnav_core::problem::{NlpDescriptor, BOUND_INF, EQ};
@@ -284,29 +287,6 @@ impl Ipm {
             }
         }
         phi
-    }
-
-    #[allow(dead_code)]
-    fn barrier_merit(&self, x: &[f64], s: &[f64], f: f64, g: &[f64], mu: f64, nu: f64) -> f64 {
-        let mut phi = f;
-        for i in 0..self.n {
-            if self.has_l[i] {
-                phi -= mu * (x[i] - self.xl[i]).ln();
-            }
-            if self.has_u[i] {
-                phi -= mu * (self.xu[i] - x[i]).ln();
-            }
-        }
-        let mut infeas = 0.0;
-        for r in 0..self.m {
-            if self.kinds[r] == EQ {
-                infeas += g[r].abs();
-            } else {
-                phi -= mu * s[r].ln();
-                infeas += (g[r] - s[r]).abs();
-            }
-        }
-        phi + nu * infeas
     }
 
     fn c_norm1(&self, g: &[f64], s: &[f64]) -> f64 {
