@@ -50,5 +50,35 @@ fn hybrid(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, segments, hybrid);
+fn grid_updates(c: &mut Criterion) {
+    let mut g = c.benchmark_group("grid");
+    g.sample_size(20)
+        .warm_up_time(Duration::from_millis(300))
+        .measurement_time(Duration::from_secs(2));
+    // One 360-beam scan (ranges 4-8 m) into a 10 m x 10 m window at 5 cm, two tracked humans.
+    let mut w =
+        sicnav_mapping::RollingWindow::new(10.0, 0.05, [0.0, 0.0], Default::default()).unwrap();
+    let ranges: Vec<f64> = (0..360)
+        .map(|k| 4.0 + 4.0 * ((k as f64) * 0.1).sin().abs())
+        .collect();
+    let humans = [[2.0, 1.0], [-1.0, 3.0]];
+    g.bench_function("integrate_laser_360_10m_5cm", |b| {
+        b.iter(|| {
+            w.grid_mut().integrate_laser(
+                [0.0, 0.0, 0.0],
+                0.0,
+                1f64.to_radians(),
+                black_box(&ranges),
+                &humans,
+            )
+        })
+    });
+    let big = testmaps::plan_cases(0.1).remove(1).grid;
+    g.bench_function("inflate_100m_10cm", |b| {
+        b.iter(|| InflatedGrid::from_grid(black_box(&big), 0.25, false))
+    });
+    g.finish();
+}
+
+criterion_group!(benches, segments, hybrid, grid_updates);
 criterion_main!(benches);
