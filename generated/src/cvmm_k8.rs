@@ -154,139 +154,181 @@ pub fn stage_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[5] = x[13] - x[8];
     out[6] = x[14] - 4.0 * (x[7] - x[3]);
     out[7] = x[15] - 4.0 * (x[8] - x[4]);
-    let t14 = x[9] - (p[7] + p[9] * p[107]);
-    let t15 = x[10] - (p[8] + p[10] * p[107]);
-    let t16 = p[97] + (p[11] + p[83]);
-    let t17 = t14 * t14 + t15 * t15 - t16 * t16;
-    let t18 = if p[12] != 0.0 { t17 } else { 1.0 };
+    let t18 = if p[12] != 0.0 {
+        let t14 = x[9] - (p[7] + p[9] * p[107]);
+        let t15 = x[10] - (p[8] + p[10] * p[107]);
+        let t16 = p[97] + (p[11] + p[83]);
+        t14 * t14 + t15 * t15 - t16 * t16
+    } else {
+        1.0
+    };
     out[8] = x[16] + t18;
-    let t19 = x[9] - (p[13] + p[15] * p[107]);
-    let t20 = x[10] - (p[14] + p[16] * p[107]);
-    let t21 = p[97] + (p[17] + p[83]);
-    let t22 = t19 * t19 + t20 * t20 - t21 * t21;
-    let t23 = if p[18] != 0.0 { t22 } else { 1.0 };
+    let t23 = if p[18] != 0.0 {
+        let t19 = x[9] - (p[13] + p[15] * p[107]);
+        let t20 = x[10] - (p[14] + p[16] * p[107]);
+        let t21 = p[97] + (p[17] + p[83]);
+        t19 * t19 + t20 * t20 - t21 * t21
+    } else {
+        1.0
+    };
     out[9] = x[17] + t23;
-    let t24 = x[9] - (p[19] + p[21] * p[107]);
-    let t25 = x[10] - (p[20] + p[22] * p[107]);
-    let t26 = p[97] + (p[23] + p[83]);
-    let t27 = t24 * t24 + t25 * t25 - t26 * t26;
-    let t28 = if p[24] != 0.0 { t27 } else { 1.0 };
+    let t28 = if p[24] != 0.0 {
+        let t24 = x[9] - (p[19] + p[21] * p[107]);
+        let t25 = x[10] - (p[20] + p[22] * p[107]);
+        let t26 = p[97] + (p[23] + p[83]);
+        t24 * t24 + t25 * t25 - t26 * t26
+    } else {
+        1.0
+    };
     out[10] = x[18] + t28;
-    let t29 = x[9] - (p[25] + p[27] * p[107]);
-    let t30 = x[10] - (p[26] + p[28] * p[107]);
-    let t31 = p[97] + (p[29] + p[83]);
-    let t32 = t29 * t29 + t30 * t30 - t31 * t31;
-    let t33 = if p[30] != 0.0 { t32 } else { 1.0 };
+    let t33 = if p[30] != 0.0 {
+        let t29 = x[9] - (p[25] + p[27] * p[107]);
+        let t30 = x[10] - (p[26] + p[28] * p[107]);
+        let t31 = p[97] + (p[29] + p[83]);
+        t29 * t29 + t30 * t30 - t31 * t31
+    } else {
+        1.0
+    };
     out[11] = x[19] + t33;
-    let t34 = x[9] - (p[31] + p[33] * p[107]);
-    let t35 = x[10] - (p[32] + p[34] * p[107]);
-    let t36 = p[97] + (p[35] + p[83]);
-    let t37 = t34 * t34 + t35 * t35 - t36 * t36;
-    let t38 = if p[36] != 0.0 { t37 } else { 1.0 };
+    let t38 = if p[36] != 0.0 {
+        let t34 = x[9] - (p[31] + p[33] * p[107]);
+        let t35 = x[10] - (p[32] + p[34] * p[107]);
+        let t36 = p[97] + (p[35] + p[83]);
+        t34 * t34 + t35 * t35 - t36 * t36
+    } else {
+        1.0
+    };
     out[12] = x[20] + t38;
-    let t39 = x[9] - (p[37] + p[39] * p[107]);
-    let t40 = x[10] - (p[38] + p[40] * p[107]);
-    let t41 = p[97] + (p[41] + p[83]);
-    let t42 = t39 * t39 + t40 * t40 - t41 * t41;
-    let t43 = if p[42] != 0.0 { t42 } else { 1.0 };
+    let t43 = if p[42] != 0.0 {
+        let t39 = x[9] - (p[37] + p[39] * p[107]);
+        let t40 = x[10] - (p[38] + p[40] * p[107]);
+        let t41 = p[97] + (p[41] + p[83]);
+        t39 * t39 + t40 * t40 - t41 * t41
+    } else {
+        1.0
+    };
     out[13] = x[21] + t43;
-    let t44 = p[45] - p[43];
-    let t45 = p[46] - p[44];
-    let t46 = t44 * t44 + t45 * t45;
-    let t47 = if 1e-12 > t46 { 1e-12 } else { t46 };
-    let t48 = (t44 * (x[9] - p[43]) + t45 * (x[10] - p[44])) / t47;
-    let t49 = if 0.0 > t48 { 0.0 } else { t48 };
-    let t50 = if 1.0 < t49 { 1.0 } else { t49 };
-    let t51 = x[9] - (p[43] + t44 * t50);
-    let t52 = x[10] - (p[44] + t45 * t50);
     let t53 = p[83] + p[98];
     let t54 = t53 * t53;
-    let t55 = t51 * t51 + t52 * t52 - t54;
-    let t56 = if p[47] != 0.0 { t55 } else { 1.0 };
+    let t56 = if p[47] != 0.0 {
+        let t44 = p[45] - p[43];
+        let t45 = p[46] - p[44];
+        let t46 = t44 * t44 + t45 * t45;
+        let t47 = if 1e-12 > t46 { 1e-12 } else { t46 };
+        let t48 = (t44 * (x[9] - p[43]) + t45 * (x[10] - p[44])) / t47;
+        let t49 = if 0.0 > t48 { 0.0 } else { t48 };
+        let t50 = if 1.0 < t49 { 1.0 } else { t49 };
+        let t51 = x[9] - (p[43] + t44 * t50);
+        let t52 = x[10] - (p[44] + t45 * t50);
+        t51 * t51 + t52 * t52 - t54
+    } else {
+        1.0
+    };
     out[14] = x[22] + t56;
-    let t57 = p[50] - p[48];
-    let t58 = p[51] - p[49];
-    let t59 = t57 * t57 + t58 * t58;
-    let t60 = if 1e-12 > t59 { 1e-12 } else { t59 };
-    let t61 = (t57 * (x[9] - p[48]) + t58 * (x[10] - p[49])) / t60;
-    let t62 = if 0.0 > t61 { 0.0 } else { t61 };
-    let t63 = if 1.0 < t62 { 1.0 } else { t62 };
-    let t64 = x[9] - (p[48] + t57 * t63);
-    let t65 = x[10] - (p[49] + t58 * t63);
-    let t66 = t64 * t64 + t65 * t65 - t54;
-    let t67 = if p[52] != 0.0 { t66 } else { 1.0 };
+    let t67 = if p[52] != 0.0 {
+        let t57 = p[50] - p[48];
+        let t58 = p[51] - p[49];
+        let t59 = t57 * t57 + t58 * t58;
+        let t60 = if 1e-12 > t59 { 1e-12 } else { t59 };
+        let t61 = (t57 * (x[9] - p[48]) + t58 * (x[10] - p[49])) / t60;
+        let t62 = if 0.0 > t61 { 0.0 } else { t61 };
+        let t63 = if 1.0 < t62 { 1.0 } else { t62 };
+        let t64 = x[9] - (p[48] + t57 * t63);
+        let t65 = x[10] - (p[49] + t58 * t63);
+        t64 * t64 + t65 * t65 - t54
+    } else {
+        1.0
+    };
     out[15] = x[23] + t67;
-    let t68 = p[55] - p[53];
-    let t69 = p[56] - p[54];
-    let t70 = t68 * t68 + t69 * t69;
-    let t71 = if 1e-12 > t70 { 1e-12 } else { t70 };
-    let t72 = (t68 * (x[9] - p[53]) + t69 * (x[10] - p[54])) / t71;
-    let t73 = if 0.0 > t72 { 0.0 } else { t72 };
-    let t74 = if 1.0 < t73 { 1.0 } else { t73 };
-    let t75 = x[9] - (p[53] + t68 * t74);
-    let t76 = x[10] - (p[54] + t69 * t74);
-    let t77 = t75 * t75 + t76 * t76 - t54;
-    let t78 = if p[57] != 0.0 { t77 } else { 1.0 };
+    let t78 = if p[57] != 0.0 {
+        let t68 = p[55] - p[53];
+        let t69 = p[56] - p[54];
+        let t70 = t68 * t68 + t69 * t69;
+        let t71 = if 1e-12 > t70 { 1e-12 } else { t70 };
+        let t72 = (t68 * (x[9] - p[53]) + t69 * (x[10] - p[54])) / t71;
+        let t73 = if 0.0 > t72 { 0.0 } else { t72 };
+        let t74 = if 1.0 < t73 { 1.0 } else { t73 };
+        let t75 = x[9] - (p[53] + t68 * t74);
+        let t76 = x[10] - (p[54] + t69 * t74);
+        t75 * t75 + t76 * t76 - t54
+    } else {
+        1.0
+    };
     out[16] = x[24] + t78;
-    let t79 = p[60] - p[58];
-    let t80 = p[61] - p[59];
-    let t81 = t79 * t79 + t80 * t80;
-    let t82 = if 1e-12 > t81 { 1e-12 } else { t81 };
-    let t83 = (t79 * (x[9] - p[58]) + t80 * (x[10] - p[59])) / t82;
-    let t84 = if 0.0 > t83 { 0.0 } else { t83 };
-    let t85 = if 1.0 < t84 { 1.0 } else { t84 };
-    let t86 = x[9] - (p[58] + t79 * t85);
-    let t87 = x[10] - (p[59] + t80 * t85);
-    let t88 = t86 * t86 + t87 * t87 - t54;
-    let t89 = if p[62] != 0.0 { t88 } else { 1.0 };
+    let t89 = if p[62] != 0.0 {
+        let t79 = p[60] - p[58];
+        let t80 = p[61] - p[59];
+        let t81 = t79 * t79 + t80 * t80;
+        let t82 = if 1e-12 > t81 { 1e-12 } else { t81 };
+        let t83 = (t79 * (x[9] - p[58]) + t80 * (x[10] - p[59])) / t82;
+        let t84 = if 0.0 > t83 { 0.0 } else { t83 };
+        let t85 = if 1.0 < t84 { 1.0 } else { t84 };
+        let t86 = x[9] - (p[58] + t79 * t85);
+        let t87 = x[10] - (p[59] + t80 * t85);
+        t86 * t86 + t87 * t87 - t54
+    } else {
+        1.0
+    };
     out[17] = x[25] + t89;
-    let t90 = p[65] - p[63];
-    let t91 = p[66] - p[64];
-    let t92 = t90 * t90 + t91 * t91;
-    let t93 = if 1e-12 > t92 { 1e-12 } else { t92 };
-    let t94 = (t90 * (x[9] - p[63]) + t91 * (x[10] - p[64])) / t93;
-    let t95 = if 0.0 > t94 { 0.0 } else { t94 };
-    let t96 = if 1.0 < t95 { 1.0 } else { t95 };
-    let t97 = x[9] - (p[63] + t90 * t96);
-    let t98 = x[10] - (p[64] + t91 * t96);
-    let t99 = t97 * t97 + t98 * t98 - t54;
-    let t100 = if p[67] != 0.0 { t99 } else { 1.0 };
+    let t100 = if p[67] != 0.0 {
+        let t90 = p[65] - p[63];
+        let t91 = p[66] - p[64];
+        let t92 = t90 * t90 + t91 * t91;
+        let t93 = if 1e-12 > t92 { 1e-12 } else { t92 };
+        let t94 = (t90 * (x[9] - p[63]) + t91 * (x[10] - p[64])) / t93;
+        let t95 = if 0.0 > t94 { 0.0 } else { t94 };
+        let t96 = if 1.0 < t95 { 1.0 } else { t95 };
+        let t97 = x[9] - (p[63] + t90 * t96);
+        let t98 = x[10] - (p[64] + t91 * t96);
+        t97 * t97 + t98 * t98 - t54
+    } else {
+        1.0
+    };
     out[18] = x[26] + t100;
-    let t101 = p[70] - p[68];
-    let t102 = p[71] - p[69];
-    let t103 = t101 * t101 + t102 * t102;
-    let t104 = if 1e-12 > t103 { 1e-12 } else { t103 };
-    let t105 = (t101 * (x[9] - p[68]) + t102 * (x[10] - p[69])) / t104;
-    let t106 = if 0.0 > t105 { 0.0 } else { t105 };
-    let t107 = if 1.0 < t106 { 1.0 } else { t106 };
-    let t108 = x[9] - (p[68] + t101 * t107);
-    let t109 = x[10] - (p[69] + t102 * t107);
-    let t110 = t108 * t108 + t109 * t109 - t54;
-    let t111 = if p[72] != 0.0 { t110 } else { 1.0 };
+    let t111 = if p[72] != 0.0 {
+        let t101 = p[70] - p[68];
+        let t102 = p[71] - p[69];
+        let t103 = t101 * t101 + t102 * t102;
+        let t104 = if 1e-12 > t103 { 1e-12 } else { t103 };
+        let t105 = (t101 * (x[9] - p[68]) + t102 * (x[10] - p[69])) / t104;
+        let t106 = if 0.0 > t105 { 0.0 } else { t105 };
+        let t107 = if 1.0 < t106 { 1.0 } else { t106 };
+        let t108 = x[9] - (p[68] + t101 * t107);
+        let t109 = x[10] - (p[69] + t102 * t107);
+        t108 * t108 + t109 * t109 - t54
+    } else {
+        1.0
+    };
     out[19] = x[27] + t111;
-    let t112 = p[75] - p[73];
-    let t113 = p[76] - p[74];
-    let t114 = t112 * t112 + t113 * t113;
-    let t115 = if 1e-12 > t114 { 1e-12 } else { t114 };
-    let t116 = (t112 * (x[9] - p[73]) + t113 * (x[10] - p[74])) / t115;
-    let t117 = if 0.0 > t116 { 0.0 } else { t116 };
-    let t118 = if 1.0 < t117 { 1.0 } else { t117 };
-    let t119 = x[9] - (p[73] + t112 * t118);
-    let t120 = x[10] - (p[74] + t113 * t118);
-    let t121 = t119 * t119 + t120 * t120 - t54;
-    let t122 = if p[77] != 0.0 { t121 } else { 1.0 };
+    let t122 = if p[77] != 0.0 {
+        let t112 = p[75] - p[73];
+        let t113 = p[76] - p[74];
+        let t114 = t112 * t112 + t113 * t113;
+        let t115 = if 1e-12 > t114 { 1e-12 } else { t114 };
+        let t116 = (t112 * (x[9] - p[73]) + t113 * (x[10] - p[74])) / t115;
+        let t117 = if 0.0 > t116 { 0.0 } else { t116 };
+        let t118 = if 1.0 < t117 { 1.0 } else { t117 };
+        let t119 = x[9] - (p[73] + t112 * t118);
+        let t120 = x[10] - (p[74] + t113 * t118);
+        t119 * t119 + t120 * t120 - t54
+    } else {
+        1.0
+    };
     out[20] = x[28] + t122;
-    let t123 = p[80] - p[78];
-    let t124 = p[81] - p[79];
-    let t125 = t123 * t123 + t124 * t124;
-    let t126 = if 1e-12 > t125 { 1e-12 } else { t125 };
-    let t127 = (t123 * (x[9] - p[78]) + t124 * (x[10] - p[79])) / t126;
-    let t128 = if 0.0 > t127 { 0.0 } else { t127 };
-    let t129 = if 1.0 < t128 { 1.0 } else { t128 };
-    let t130 = x[9] - (p[78] + t123 * t129);
-    let t131 = x[10] - (p[79] + t124 * t129);
-    let t132 = t130 * t130 + t131 * t131 - t54;
-    let t133 = if p[82] != 0.0 { t132 } else { 1.0 };
+    let t133 = if p[82] != 0.0 {
+        let t123 = p[80] - p[78];
+        let t124 = p[81] - p[79];
+        let t125 = t123 * t123 + t124 * t124;
+        let t126 = if 1e-12 > t125 { 1e-12 } else { t125 };
+        let t127 = (t123 * (x[9] - p[78]) + t124 * (x[10] - p[79])) / t126;
+        let t128 = if 0.0 > t127 { 0.0 } else { t127 };
+        let t129 = if 1.0 < t128 { 1.0 } else { t128 };
+        let t130 = x[9] - (p[78] + t123 * t129);
+        let t131 = x[10] - (p[79] + t124 * t129);
+        t130 * t130 + t131 * t131 - t54
+    } else {
+        1.0
+    };
     out[21] = x[29] + t133;
 }
 /// `stage_grad`: `x: [f64; 30]`, `p: [f64; 108]` -> `out: [f64; 19]` (81 DAG nodes).
@@ -386,42 +428,78 @@ pub fn stage_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[20] = 4.0;
     out[18] = -4.0;
     out[21] = -4.0;
-    let t6 = x[9] - (p[7] + p[9] * p[107]);
-    let t7 = t6 + t6;
-    out[23] = if p[12] != 0.0 { t7 } else { 0.0 };
-    let t8 = x[10] - (p[8] + p[10] * p[107]);
-    let t9 = t8 + t8;
-    out[24] = if p[12] != 0.0 { t9 } else { 0.0 };
-    let t10 = x[9] - (p[13] + p[15] * p[107]);
-    let t11 = t10 + t10;
-    out[26] = if p[18] != 0.0 { t11 } else { 0.0 };
-    let t12 = x[10] - (p[14] + p[16] * p[107]);
-    let t13 = t12 + t12;
-    out[27] = if p[18] != 0.0 { t13 } else { 0.0 };
-    let t14 = x[9] - (p[19] + p[21] * p[107]);
-    let t15 = t14 + t14;
-    out[29] = if p[24] != 0.0 { t15 } else { 0.0 };
-    let t16 = x[10] - (p[20] + p[22] * p[107]);
-    let t17 = t16 + t16;
-    out[30] = if p[24] != 0.0 { t17 } else { 0.0 };
-    let t18 = x[9] - (p[25] + p[27] * p[107]);
-    let t19 = t18 + t18;
-    out[32] = if p[30] != 0.0 { t19 } else { 0.0 };
-    let t20 = x[10] - (p[26] + p[28] * p[107]);
-    let t21 = t20 + t20;
-    out[33] = if p[30] != 0.0 { t21 } else { 0.0 };
-    let t22 = x[9] - (p[31] + p[33] * p[107]);
-    let t23 = t22 + t22;
-    out[35] = if p[36] != 0.0 { t23 } else { 0.0 };
-    let t24 = x[10] - (p[32] + p[34] * p[107]);
-    let t25 = t24 + t24;
-    out[36] = if p[36] != 0.0 { t25 } else { 0.0 };
-    let t26 = x[9] - (p[37] + p[39] * p[107]);
-    let t27 = t26 + t26;
-    out[38] = if p[42] != 0.0 { t27 } else { 0.0 };
-    let t28 = x[10] - (p[38] + p[40] * p[107]);
-    let t29 = t28 + t28;
-    out[39] = if p[42] != 0.0 { t29 } else { 0.0 };
+    out[23] = if p[12] != 0.0 {
+        let t6 = x[9] - (p[7] + p[9] * p[107]);
+        t6 + t6
+    } else {
+        0.0
+    };
+    out[24] = if p[12] != 0.0 {
+        let t8 = x[10] - (p[8] + p[10] * p[107]);
+        t8 + t8
+    } else {
+        0.0
+    };
+    out[26] = if p[18] != 0.0 {
+        let t10 = x[9] - (p[13] + p[15] * p[107]);
+        t10 + t10
+    } else {
+        0.0
+    };
+    out[27] = if p[18] != 0.0 {
+        let t12 = x[10] - (p[14] + p[16] * p[107]);
+        t12 + t12
+    } else {
+        0.0
+    };
+    out[29] = if p[24] != 0.0 {
+        let t14 = x[9] - (p[19] + p[21] * p[107]);
+        t14 + t14
+    } else {
+        0.0
+    };
+    out[30] = if p[24] != 0.0 {
+        let t16 = x[10] - (p[20] + p[22] * p[107]);
+        t16 + t16
+    } else {
+        0.0
+    };
+    out[32] = if p[30] != 0.0 {
+        let t18 = x[9] - (p[25] + p[27] * p[107]);
+        t18 + t18
+    } else {
+        0.0
+    };
+    out[33] = if p[30] != 0.0 {
+        let t20 = x[10] - (p[26] + p[28] * p[107]);
+        t20 + t20
+    } else {
+        0.0
+    };
+    out[35] = if p[36] != 0.0 {
+        let t22 = x[9] - (p[31] + p[33] * p[107]);
+        t22 + t22
+    } else {
+        0.0
+    };
+    out[36] = if p[36] != 0.0 {
+        let t24 = x[10] - (p[32] + p[34] * p[107]);
+        t24 + t24
+    } else {
+        0.0
+    };
+    out[38] = if p[42] != 0.0 {
+        let t26 = x[9] - (p[37] + p[39] * p[107]);
+        t26 + t26
+    } else {
+        0.0
+    };
+    out[39] = if p[42] != 0.0 {
+        let t28 = x[10] - (p[38] + p[40] * p[107]);
+        t28 + t28
+    } else {
+        0.0
+    };
     let t30 = p[45] - p[43];
     let t31 = p[46] - p[44];
     let t32 = t30 * t30 + t31 * t31;
@@ -433,21 +511,31 @@ pub fn stage_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t38: f64 = if 1.0 < t35 { 1.0 } else { 0.0 };
     let t39: f64 = if t34 < 0.0 { 1.0 } else { 0.0 };
     let t40 = 1.0 / t33;
-    let t41 = t30 * t40;
-    let t42 = if t39 != 0.0 { 0.0 } else { t41 };
-    let t43 = if t38 != 0.0 { 0.0 } else { t42 };
-    let t44 = t37 * (1.0 - t30 * t43);
     let t45 = x[10] - (p[44] + t31 * t36);
-    let t46 = t45 * -(t31 * t43);
-    let t47 = t44 + t44 + (t46 + t46);
-    out[41] = if p[47] != 0.0 { t47 } else { 0.0 };
-    let t48 = t31 * t40;
-    let t49 = if t39 != 0.0 { 0.0 } else { t48 };
-    let t50 = if t38 != 0.0 { 0.0 } else { t49 };
-    let t51 = t37 * -(t30 * t50);
-    let t52 = t45 * (1.0 - t31 * t50);
-    let t53 = t51 + t51 + (t52 + t52);
-    out[42] = if p[47] != 0.0 { t53 } else { 0.0 };
+    out[41] = if p[47] != 0.0 {
+        let t43 = if t38 != 0.0 {
+            0.0
+        } else {
+            if t39 != 0.0 { 0.0 } else { t30 * t40 }
+        };
+        let t44 = t37 * (1.0 - t30 * t43);
+        let t46 = t45 * -(t31 * t43);
+        t44 + t44 + (t46 + t46)
+    } else {
+        0.0
+    };
+    out[42] = if p[47] != 0.0 {
+        let t50 = if t38 != 0.0 {
+            0.0
+        } else {
+            if t39 != 0.0 { 0.0 } else { t31 * t40 }
+        };
+        let t51 = t37 * -(t30 * t50);
+        let t52 = t45 * (1.0 - t31 * t50);
+        t51 + t51 + (t52 + t52)
+    } else {
+        0.0
+    };
     let t54 = p[50] - p[48];
     let t55 = p[51] - p[49];
     let t56 = t54 * t54 + t55 * t55;
@@ -459,21 +547,31 @@ pub fn stage_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t62: f64 = if 1.0 < t59 { 1.0 } else { 0.0 };
     let t63: f64 = if t58 < 0.0 { 1.0 } else { 0.0 };
     let t64 = 1.0 / t57;
-    let t65 = t54 * t64;
-    let t66 = if t63 != 0.0 { 0.0 } else { t65 };
-    let t67 = if t62 != 0.0 { 0.0 } else { t66 };
-    let t68 = t61 * (1.0 - t54 * t67);
     let t69 = x[10] - (p[49] + t55 * t60);
-    let t70 = t69 * -(t55 * t67);
-    let t71 = t68 + t68 + (t70 + t70);
-    out[44] = if p[52] != 0.0 { t71 } else { 0.0 };
-    let t72 = t55 * t64;
-    let t73 = if t63 != 0.0 { 0.0 } else { t72 };
-    let t74 = if t62 != 0.0 { 0.0 } else { t73 };
-    let t75 = t61 * -(t54 * t74);
-    let t76 = t69 * (1.0 - t55 * t74);
-    let t77 = t75 + t75 + (t76 + t76);
-    out[45] = if p[52] != 0.0 { t77 } else { 0.0 };
+    out[44] = if p[52] != 0.0 {
+        let t67 = if t62 != 0.0 {
+            0.0
+        } else {
+            if t63 != 0.0 { 0.0 } else { t54 * t64 }
+        };
+        let t68 = t61 * (1.0 - t54 * t67);
+        let t70 = t69 * -(t55 * t67);
+        t68 + t68 + (t70 + t70)
+    } else {
+        0.0
+    };
+    out[45] = if p[52] != 0.0 {
+        let t74 = if t62 != 0.0 {
+            0.0
+        } else {
+            if t63 != 0.0 { 0.0 } else { t55 * t64 }
+        };
+        let t75 = t61 * -(t54 * t74);
+        let t76 = t69 * (1.0 - t55 * t74);
+        t75 + t75 + (t76 + t76)
+    } else {
+        0.0
+    };
     let t78 = p[55] - p[53];
     let t79 = p[56] - p[54];
     let t80 = t78 * t78 + t79 * t79;
@@ -485,21 +583,31 @@ pub fn stage_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t86: f64 = if 1.0 < t83 { 1.0 } else { 0.0 };
     let t87: f64 = if t82 < 0.0 { 1.0 } else { 0.0 };
     let t88 = 1.0 / t81;
-    let t89 = t78 * t88;
-    let t90 = if t87 != 0.0 { 0.0 } else { t89 };
-    let t91 = if t86 != 0.0 { 0.0 } else { t90 };
-    let t92 = t85 * (1.0 - t78 * t91);
     let t93 = x[10] - (p[54] + t79 * t84);
-    let t94 = t93 * -(t79 * t91);
-    let t95 = t92 + t92 + (t94 + t94);
-    out[47] = if p[57] != 0.0 { t95 } else { 0.0 };
-    let t96 = t79 * t88;
-    let t97 = if t87 != 0.0 { 0.0 } else { t96 };
-    let t98 = if t86 != 0.0 { 0.0 } else { t97 };
-    let t99 = t85 * -(t78 * t98);
-    let t100 = t93 * (1.0 - t79 * t98);
-    let t101 = t99 + t99 + (t100 + t100);
-    out[48] = if p[57] != 0.0 { t101 } else { 0.0 };
+    out[47] = if p[57] != 0.0 {
+        let t91 = if t86 != 0.0 {
+            0.0
+        } else {
+            if t87 != 0.0 { 0.0 } else { t78 * t88 }
+        };
+        let t92 = t85 * (1.0 - t78 * t91);
+        let t94 = t93 * -(t79 * t91);
+        t92 + t92 + (t94 + t94)
+    } else {
+        0.0
+    };
+    out[48] = if p[57] != 0.0 {
+        let t98 = if t86 != 0.0 {
+            0.0
+        } else {
+            if t87 != 0.0 { 0.0 } else { t79 * t88 }
+        };
+        let t99 = t85 * -(t78 * t98);
+        let t100 = t93 * (1.0 - t79 * t98);
+        t99 + t99 + (t100 + t100)
+    } else {
+        0.0
+    };
     let t102 = p[60] - p[58];
     let t103 = p[61] - p[59];
     let t104 = t102 * t102 + t103 * t103;
@@ -511,21 +619,31 @@ pub fn stage_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t110: f64 = if 1.0 < t107 { 1.0 } else { 0.0 };
     let t111: f64 = if t106 < 0.0 { 1.0 } else { 0.0 };
     let t112 = 1.0 / t105;
-    let t113 = t102 * t112;
-    let t114 = if t111 != 0.0 { 0.0 } else { t113 };
-    let t115 = if t110 != 0.0 { 0.0 } else { t114 };
-    let t116 = t109 * (1.0 - t102 * t115);
     let t117 = x[10] - (p[59] + t103 * t108);
-    let t118 = t117 * -(t103 * t115);
-    let t119 = t116 + t116 + (t118 + t118);
-    out[50] = if p[62] != 0.0 { t119 } else { 0.0 };
-    let t120 = t103 * t112;
-    let t121 = if t111 != 0.0 { 0.0 } else { t120 };
-    let t122 = if t110 != 0.0 { 0.0 } else { t121 };
-    let t123 = t109 * -(t102 * t122);
-    let t124 = t117 * (1.0 - t103 * t122);
-    let t125 = t123 + t123 + (t124 + t124);
-    out[51] = if p[62] != 0.0 { t125 } else { 0.0 };
+    out[50] = if p[62] != 0.0 {
+        let t115 = if t110 != 0.0 {
+            0.0
+        } else {
+            if t111 != 0.0 { 0.0 } else { t102 * t112 }
+        };
+        let t116 = t109 * (1.0 - t102 * t115);
+        let t118 = t117 * -(t103 * t115);
+        t116 + t116 + (t118 + t118)
+    } else {
+        0.0
+    };
+    out[51] = if p[62] != 0.0 {
+        let t122 = if t110 != 0.0 {
+            0.0
+        } else {
+            if t111 != 0.0 { 0.0 } else { t103 * t112 }
+        };
+        let t123 = t109 * -(t102 * t122);
+        let t124 = t117 * (1.0 - t103 * t122);
+        t123 + t123 + (t124 + t124)
+    } else {
+        0.0
+    };
     let t126 = p[65] - p[63];
     let t127 = p[66] - p[64];
     let t128 = t126 * t126 + t127 * t127;
@@ -537,21 +655,31 @@ pub fn stage_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t134: f64 = if 1.0 < t131 { 1.0 } else { 0.0 };
     let t135: f64 = if t130 < 0.0 { 1.0 } else { 0.0 };
     let t136 = 1.0 / t129;
-    let t137 = t126 * t136;
-    let t138 = if t135 != 0.0 { 0.0 } else { t137 };
-    let t139 = if t134 != 0.0 { 0.0 } else { t138 };
-    let t140 = t133 * (1.0 - t126 * t139);
     let t141 = x[10] - (p[64] + t127 * t132);
-    let t142 = t141 * -(t127 * t139);
-    let t143 = t140 + t140 + (t142 + t142);
-    out[53] = if p[67] != 0.0 { t143 } else { 0.0 };
-    let t144 = t127 * t136;
-    let t145 = if t135 != 0.0 { 0.0 } else { t144 };
-    let t146 = if t134 != 0.0 { 0.0 } else { t145 };
-    let t147 = t133 * -(t126 * t146);
-    let t148 = t141 * (1.0 - t127 * t146);
-    let t149 = t147 + t147 + (t148 + t148);
-    out[54] = if p[67] != 0.0 { t149 } else { 0.0 };
+    out[53] = if p[67] != 0.0 {
+        let t139 = if t134 != 0.0 {
+            0.0
+        } else {
+            if t135 != 0.0 { 0.0 } else { t126 * t136 }
+        };
+        let t140 = t133 * (1.0 - t126 * t139);
+        let t142 = t141 * -(t127 * t139);
+        t140 + t140 + (t142 + t142)
+    } else {
+        0.0
+    };
+    out[54] = if p[67] != 0.0 {
+        let t146 = if t134 != 0.0 {
+            0.0
+        } else {
+            if t135 != 0.0 { 0.0 } else { t127 * t136 }
+        };
+        let t147 = t133 * -(t126 * t146);
+        let t148 = t141 * (1.0 - t127 * t146);
+        t147 + t147 + (t148 + t148)
+    } else {
+        0.0
+    };
     let t150 = p[70] - p[68];
     let t151 = p[71] - p[69];
     let t152 = t150 * t150 + t151 * t151;
@@ -563,21 +691,31 @@ pub fn stage_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t158: f64 = if 1.0 < t155 { 1.0 } else { 0.0 };
     let t159: f64 = if t154 < 0.0 { 1.0 } else { 0.0 };
     let t160 = 1.0 / t153;
-    let t161 = t150 * t160;
-    let t162 = if t159 != 0.0 { 0.0 } else { t161 };
-    let t163 = if t158 != 0.0 { 0.0 } else { t162 };
-    let t164 = t157 * (1.0 - t150 * t163);
     let t165 = x[10] - (p[69] + t151 * t156);
-    let t166 = t165 * -(t151 * t163);
-    let t167 = t164 + t164 + (t166 + t166);
-    out[56] = if p[72] != 0.0 { t167 } else { 0.0 };
-    let t168 = t151 * t160;
-    let t169 = if t159 != 0.0 { 0.0 } else { t168 };
-    let t170 = if t158 != 0.0 { 0.0 } else { t169 };
-    let t171 = t157 * -(t150 * t170);
-    let t172 = t165 * (1.0 - t151 * t170);
-    let t173 = t171 + t171 + (t172 + t172);
-    out[57] = if p[72] != 0.0 { t173 } else { 0.0 };
+    out[56] = if p[72] != 0.0 {
+        let t163 = if t158 != 0.0 {
+            0.0
+        } else {
+            if t159 != 0.0 { 0.0 } else { t150 * t160 }
+        };
+        let t164 = t157 * (1.0 - t150 * t163);
+        let t166 = t165 * -(t151 * t163);
+        t164 + t164 + (t166 + t166)
+    } else {
+        0.0
+    };
+    out[57] = if p[72] != 0.0 {
+        let t170 = if t158 != 0.0 {
+            0.0
+        } else {
+            if t159 != 0.0 { 0.0 } else { t151 * t160 }
+        };
+        let t171 = t157 * -(t150 * t170);
+        let t172 = t165 * (1.0 - t151 * t170);
+        t171 + t171 + (t172 + t172)
+    } else {
+        0.0
+    };
     let t174 = p[75] - p[73];
     let t175 = p[76] - p[74];
     let t176 = t174 * t174 + t175 * t175;
@@ -589,21 +727,31 @@ pub fn stage_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t182: f64 = if 1.0 < t179 { 1.0 } else { 0.0 };
     let t183: f64 = if t178 < 0.0 { 1.0 } else { 0.0 };
     let t184 = 1.0 / t177;
-    let t185 = t174 * t184;
-    let t186 = if t183 != 0.0 { 0.0 } else { t185 };
-    let t187 = if t182 != 0.0 { 0.0 } else { t186 };
-    let t188 = t181 * (1.0 - t174 * t187);
     let t189 = x[10] - (p[74] + t175 * t180);
-    let t190 = t189 * -(t175 * t187);
-    let t191 = t188 + t188 + (t190 + t190);
-    out[59] = if p[77] != 0.0 { t191 } else { 0.0 };
-    let t192 = t175 * t184;
-    let t193 = if t183 != 0.0 { 0.0 } else { t192 };
-    let t194 = if t182 != 0.0 { 0.0 } else { t193 };
-    let t195 = t181 * -(t174 * t194);
-    let t196 = t189 * (1.0 - t175 * t194);
-    let t197 = t195 + t195 + (t196 + t196);
-    out[60] = if p[77] != 0.0 { t197 } else { 0.0 };
+    out[59] = if p[77] != 0.0 {
+        let t187 = if t182 != 0.0 {
+            0.0
+        } else {
+            if t183 != 0.0 { 0.0 } else { t174 * t184 }
+        };
+        let t188 = t181 * (1.0 - t174 * t187);
+        let t190 = t189 * -(t175 * t187);
+        t188 + t188 + (t190 + t190)
+    } else {
+        0.0
+    };
+    out[60] = if p[77] != 0.0 {
+        let t194 = if t182 != 0.0 {
+            0.0
+        } else {
+            if t183 != 0.0 { 0.0 } else { t175 * t184 }
+        };
+        let t195 = t181 * -(t174 * t194);
+        let t196 = t189 * (1.0 - t175 * t194);
+        t195 + t195 + (t196 + t196)
+    } else {
+        0.0
+    };
     let t198 = p[80] - p[78];
     let t199 = p[81] - p[79];
     let t200 = t198 * t198 + t199 * t199;
@@ -615,21 +763,31 @@ pub fn stage_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t206: f64 = if 1.0 < t203 { 1.0 } else { 0.0 };
     let t207: f64 = if t202 < 0.0 { 1.0 } else { 0.0 };
     let t208 = 1.0 / t201;
-    let t209 = t198 * t208;
-    let t210 = if t207 != 0.0 { 0.0 } else { t209 };
-    let t211 = if t206 != 0.0 { 0.0 } else { t210 };
-    let t212 = t205 * (1.0 - t198 * t211);
     let t213 = x[10] - (p[79] + t199 * t204);
-    let t214 = t213 * -(t199 * t211);
-    let t215 = t212 + t212 + (t214 + t214);
-    out[62] = if p[82] != 0.0 { t215 } else { 0.0 };
-    let t216 = t199 * t208;
-    let t217 = if t207 != 0.0 { 0.0 } else { t216 };
-    let t218 = if t206 != 0.0 { 0.0 } else { t217 };
-    let t219 = t205 * -(t198 * t218);
-    let t220 = t213 * (1.0 - t199 * t218);
-    let t221 = t219 + t219 + (t220 + t220);
-    out[63] = if p[82] != 0.0 { t221 } else { 0.0 };
+    out[62] = if p[82] != 0.0 {
+        let t211 = if t206 != 0.0 {
+            0.0
+        } else {
+            if t207 != 0.0 { 0.0 } else { t198 * t208 }
+        };
+        let t212 = t205 * (1.0 - t198 * t211);
+        let t214 = t213 * -(t199 * t211);
+        t212 + t212 + (t214 + t214)
+    } else {
+        0.0
+    };
+    out[63] = if p[82] != 0.0 {
+        let t218 = if t206 != 0.0 {
+            0.0
+        } else {
+            if t207 != 0.0 { 0.0 } else { t199 * t208 }
+        };
+        let t219 = t205 * -(t198 * t218);
+        let t220 = t213 * (1.0 - t199 * t218);
+        t219 + t219 + (t220 + t220)
+    } else {
+        0.0
+    };
 }
 /// `stage_hess`: `x: [f64; 30]`, `p: [f64; 130]` -> `out: [f64; 25]` (654 DAG nodes).
 #[allow(
@@ -672,16 +830,16 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t17: f64 = if 1.0 < t16 { 1.0 } else { 0.0 };
     let t18: f64 = if t15 < 0.0 { 1.0 } else { 0.0 };
     let t19 = 1.0 / t14;
-    let t20 = t11 * t19;
-    let t21 = if t18 != 0.0 { 0.0 } else { t20 };
-    let t22 = if t17 != 0.0 { 0.0 } else { t21 };
+    let t22 = if t17 != 0.0 { 0.0 } else { if t18 != 0.0 { 0.0 } else { t11 * t19 } };
     let t23 = t10 * (1.0 - t11 * t22);
     let t24 = t23 + t23;
     let t25 = t10 * -(t12 * t22);
     let t26 = t25 + t25;
-    let t27 = t12 * -t26 + t11 * -t24;
-    let t28 = if t17 != 0.0 { 0.0 } else { t27 };
-    let t29 = if t18 != 0.0 { 0.0 } else { t28 };
+    let t29 = if t18 != 0.0 {
+        0.0
+    } else {
+        if t17 != 0.0 { 0.0 } else { t12 * -t26 + t11 * -t24 }
+    };
     let t30 = t19 * t29;
     let t31 = if p[77] != 0.0 { p[128] } else { 0.0 };
     let t32 = p[75] - p[73];
@@ -693,16 +851,16 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t38: f64 = if 1.0 < t37 { 1.0 } else { 0.0 };
     let t39: f64 = if t36 < 0.0 { 1.0 } else { 0.0 };
     let t40 = 1.0 / t35;
-    let t41 = t32 * t40;
-    let t42 = if t39 != 0.0 { 0.0 } else { t41 };
-    let t43 = if t38 != 0.0 { 0.0 } else { t42 };
+    let t43 = if t38 != 0.0 { 0.0 } else { if t39 != 0.0 { 0.0 } else { t32 * t40 } };
     let t44 = t31 * (1.0 - t32 * t43);
     let t45 = t44 + t44;
     let t46 = t31 * -(t33 * t43);
     let t47 = t46 + t46;
-    let t48 = t33 * -t47 + t32 * -t45;
-    let t49 = if t38 != 0.0 { 0.0 } else { t48 };
-    let t50 = if t39 != 0.0 { 0.0 } else { t49 };
+    let t50 = if t39 != 0.0 {
+        0.0
+    } else {
+        if t38 != 0.0 { 0.0 } else { t33 * -t47 + t32 * -t45 }
+    };
     let t51 = t40 * t50;
     let t52 = if p[72] != 0.0 { p[127] } else { 0.0 };
     let t53 = p[70] - p[68];
@@ -714,16 +872,16 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t59: f64 = if 1.0 < t58 { 1.0 } else { 0.0 };
     let t60: f64 = if t57 < 0.0 { 1.0 } else { 0.0 };
     let t61 = 1.0 / t56;
-    let t62 = t53 * t61;
-    let t63 = if t60 != 0.0 { 0.0 } else { t62 };
-    let t64 = if t59 != 0.0 { 0.0 } else { t63 };
+    let t64 = if t59 != 0.0 { 0.0 } else { if t60 != 0.0 { 0.0 } else { t53 * t61 } };
     let t65 = t52 * (1.0 - t53 * t64);
     let t66 = t65 + t65;
     let t67 = t52 * -(t54 * t64);
     let t68 = t67 + t67;
-    let t69 = t54 * -t68 + t53 * -t66;
-    let t70 = if t59 != 0.0 { 0.0 } else { t69 };
-    let t71 = if t60 != 0.0 { 0.0 } else { t70 };
+    let t71 = if t60 != 0.0 {
+        0.0
+    } else {
+        if t59 != 0.0 { 0.0 } else { t54 * -t68 + t53 * -t66 }
+    };
     let t72 = t61 * t71;
     let t73 = t24 + t11 * t30 + t45 + t32 * t51 + t66 + t53 * t72;
     let t74 = if p[67] != 0.0 { p[126] } else { 0.0 };
@@ -736,16 +894,16 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t81: f64 = if 1.0 < t80 { 1.0 } else { 0.0 };
     let t82: f64 = if t79 < 0.0 { 1.0 } else { 0.0 };
     let t83 = 1.0 / t78;
-    let t84 = t75 * t83;
-    let t85 = if t82 != 0.0 { 0.0 } else { t84 };
-    let t86 = if t81 != 0.0 { 0.0 } else { t85 };
+    let t86 = if t81 != 0.0 { 0.0 } else { if t82 != 0.0 { 0.0 } else { t75 * t83 } };
     let t87 = t74 * (1.0 - t75 * t86);
     let t88 = t87 + t87;
     let t89 = t74 * -(t76 * t86);
     let t90 = t89 + t89;
-    let t91 = t76 * -t90 + t75 * -t88;
-    let t92 = if t81 != 0.0 { 0.0 } else { t91 };
-    let t93 = if t82 != 0.0 { 0.0 } else { t92 };
+    let t93 = if t82 != 0.0 {
+        0.0
+    } else {
+        if t81 != 0.0 { 0.0 } else { t76 * -t90 + t75 * -t88 }
+    };
     let t94 = t83 * t93;
     let t95 = if p[62] != 0.0 { p[125] } else { 0.0 };
     let t96 = p[60] - p[58];
@@ -757,16 +915,20 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t102: f64 = if 1.0 < t101 { 1.0 } else { 0.0 };
     let t103: f64 = if t100 < 0.0 { 1.0 } else { 0.0 };
     let t104 = 1.0 / t99;
-    let t105 = t96 * t104;
-    let t106 = if t103 != 0.0 { 0.0 } else { t105 };
-    let t107 = if t102 != 0.0 { 0.0 } else { t106 };
+    let t107 = if t102 != 0.0 {
+        0.0
+    } else {
+        if t103 != 0.0 { 0.0 } else { t96 * t104 }
+    };
     let t108 = t95 * (1.0 - t96 * t107);
     let t109 = t108 + t108;
     let t110 = t95 * -(t97 * t107);
     let t111 = t110 + t110;
-    let t112 = t97 * -t111 + t96 * -t109;
-    let t113 = if t102 != 0.0 { 0.0 } else { t112 };
-    let t114 = if t103 != 0.0 { 0.0 } else { t113 };
+    let t114 = if t103 != 0.0 {
+        0.0
+    } else {
+        if t102 != 0.0 { 0.0 } else { t97 * -t111 + t96 * -t109 }
+    };
     let t115 = t104 * t114;
     let t116 = if p[57] != 0.0 { p[124] } else { 0.0 };
     let t117 = p[55] - p[53];
@@ -778,17 +940,21 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t123: f64 = if 1.0 < t122 { 1.0 } else { 0.0 };
     let t124: f64 = if t121 < 0.0 { 1.0 } else { 0.0 };
     let t125 = 1.0 / t120;
-    let t126 = t117 * t125;
-    let t127 = if t124 != 0.0 { 0.0 } else { t126 };
-    let t128 = if t123 != 0.0 { 0.0 } else { t127 };
+    let t128 = if t123 != 0.0 {
+        0.0
+    } else {
+        if t124 != 0.0 { 0.0 } else { t117 * t125 }
+    };
     let t129 = t116 * (1.0 - t117 * t128);
     let t130 = t129 + t129;
     let t131 = t73 + t88 + t75 * t94 + t109 + t96 * t115 + t130;
     let t132 = t116 * -(t118 * t128);
     let t133 = t132 + t132;
-    let t134 = t118 * -t133 + t117 * -t130;
-    let t135 = if t123 != 0.0 { 0.0 } else { t134 };
-    let t136 = if t124 != 0.0 { 0.0 } else { t135 };
+    let t136 = if t124 != 0.0 {
+        0.0
+    } else {
+        if t123 != 0.0 { 0.0 } else { t118 * -t133 + t117 * -t130 }
+    };
     let t137 = t125 * t136;
     let t138 = if p[52] != 0.0 { p[123] } else { 0.0 };
     let t139 = p[50] - p[48];
@@ -800,16 +966,20 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t145: f64 = if 1.0 < t144 { 1.0 } else { 0.0 };
     let t146: f64 = if t143 < 0.0 { 1.0 } else { 0.0 };
     let t147 = 1.0 / t142;
-    let t148 = t139 * t147;
-    let t149 = if t146 != 0.0 { 0.0 } else { t148 };
-    let t150 = if t145 != 0.0 { 0.0 } else { t149 };
+    let t150 = if t145 != 0.0 {
+        0.0
+    } else {
+        if t146 != 0.0 { 0.0 } else { t139 * t147 }
+    };
     let t151 = t138 * (1.0 - t139 * t150);
     let t152 = t151 + t151;
     let t153 = t138 * -(t140 * t150);
     let t154 = t153 + t153;
-    let t155 = t140 * -t154 + t139 * -t152;
-    let t156 = if t145 != 0.0 { 0.0 } else { t155 };
-    let t157 = if t146 != 0.0 { 0.0 } else { t156 };
+    let t157 = if t146 != 0.0 {
+        0.0
+    } else {
+        if t145 != 0.0 { 0.0 } else { t140 * -t154 + t139 * -t152 }
+    };
     let t158 = t147 * t157;
     let t159 = if p[47] != 0.0 { p[122] } else { 0.0 };
     let t160 = p[45] - p[43];
@@ -821,16 +991,20 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t166: f64 = if 1.0 < t165 { 1.0 } else { 0.0 };
     let t167: f64 = if t164 < 0.0 { 1.0 } else { 0.0 };
     let t168 = 1.0 / t163;
-    let t169 = t160 * t168;
-    let t170 = if t167 != 0.0 { 0.0 } else { t169 };
-    let t171 = if t166 != 0.0 { 0.0 } else { t170 };
+    let t171 = if t166 != 0.0 {
+        0.0
+    } else {
+        if t167 != 0.0 { 0.0 } else { t160 * t168 }
+    };
     let t172 = t159 * (1.0 - t160 * t171);
     let t173 = t172 + t172;
     let t174 = t159 * -(t161 * t171);
     let t175 = t174 + t174;
-    let t176 = t161 * -t175 + t160 * -t173;
-    let t177 = if t166 != 0.0 { 0.0 } else { t176 };
-    let t178 = if t167 != 0.0 { 0.0 } else { t177 };
+    let t178 = if t167 != 0.0 {
+        0.0
+    } else {
+        if t166 != 0.0 { 0.0 } else { t161 * -t175 + t160 * -t173 }
+    };
     let t179 = t168 * t178;
     let t180 = t131 + t117 * t137 + t152 + t139 * t158 + t173 + t160 * t179;
     let t181 = if p[42] != 0.0 { p[121] } else { 0.0 };
@@ -851,81 +1025,129 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t195 = t26 + t12 * t30 + t47 + t33 * t51 + t68 + t54 * t72;
     let t196 = t195 + t90 + t76 * t94 + t111 + t97 * t115 + t133;
     out[6] = t196 + t118 * t137 + t154 + t140 * t158 + t175 + t161 * t179;
-    let t197 = t12 * t19;
-    let t198 = if t18 != 0.0 { 0.0 } else { t197 };
-    let t199 = if t17 != 0.0 { 0.0 } else { t198 };
+    let t199 = if t17 != 0.0 { 0.0 } else { if t18 != 0.0 { 0.0 } else { t12 * t19 } };
     let t200 = t10 * (1.0 - t12 * t199);
     let t201 = t200 + t200;
-    let t202 = t10 * -(t11 * t199);
-    let t203 = t12 * -t201 + t11 * -(t202 + t202);
-    let t204 = if t17 != 0.0 { 0.0 } else { t203 };
-    let t205 = if t18 != 0.0 { 0.0 } else { t204 };
-    let t206 = t33 * t40;
-    let t207 = if t39 != 0.0 { 0.0 } else { t206 };
-    let t208 = if t38 != 0.0 { 0.0 } else { t207 };
+    let t205 = if t18 != 0.0 {
+        0.0
+    } else {
+        if t17 != 0.0 {
+            0.0
+        } else {
+            let t202 = t10 * -(t11 * t199);
+            t12 * -t201 + t11 * -(t202 + t202)
+        }
+    };
+    let t208 = if t38 != 0.0 { 0.0 } else { if t39 != 0.0 { 0.0 } else { t33 * t40 } };
     let t209 = t31 * (1.0 - t33 * t208);
     let t210 = t209 + t209;
-    let t211 = t31 * -(t32 * t208);
-    let t212 = t33 * -t210 + t32 * -(t211 + t211);
-    let t213 = if t38 != 0.0 { 0.0 } else { t212 };
-    let t214 = if t39 != 0.0 { 0.0 } else { t213 };
+    let t214 = if t39 != 0.0 {
+        0.0
+    } else {
+        if t38 != 0.0 {
+            0.0
+        } else {
+            let t211 = t31 * -(t32 * t208);
+            t33 * -t210 + t32 * -(t211 + t211)
+        }
+    };
     let t215 = t201 + t12 * (t19 * t205) + t210 + t33 * (t40 * t214);
-    let t216 = t54 * t61;
-    let t217 = if t60 != 0.0 { 0.0 } else { t216 };
-    let t218 = if t59 != 0.0 { 0.0 } else { t217 };
+    let t218 = if t59 != 0.0 { 0.0 } else { if t60 != 0.0 { 0.0 } else { t54 * t61 } };
     let t219 = t52 * (1.0 - t54 * t218);
     let t220 = t219 + t219;
-    let t221 = t52 * -(t53 * t218);
-    let t222 = t54 * -t220 + t53 * -(t221 + t221);
-    let t223 = if t59 != 0.0 { 0.0 } else { t222 };
-    let t224 = if t60 != 0.0 { 0.0 } else { t223 };
-    let t225 = t76 * t83;
-    let t226 = if t82 != 0.0 { 0.0 } else { t225 };
-    let t227 = if t81 != 0.0 { 0.0 } else { t226 };
+    let t224 = if t60 != 0.0 {
+        0.0
+    } else {
+        if t59 != 0.0 {
+            0.0
+        } else {
+            let t221 = t52 * -(t53 * t218);
+            t54 * -t220 + t53 * -(t221 + t221)
+        }
+    };
+    let t227 = if t81 != 0.0 { 0.0 } else { if t82 != 0.0 { 0.0 } else { t76 * t83 } };
     let t228 = t74 * (1.0 - t76 * t227);
     let t229 = t228 + t228;
-    let t230 = t74 * -(t75 * t227);
-    let t231 = t76 * -t229 + t75 * -(t230 + t230);
-    let t232 = if t81 != 0.0 { 0.0 } else { t231 };
-    let t233 = if t82 != 0.0 { 0.0 } else { t232 };
+    let t233 = if t82 != 0.0 {
+        0.0
+    } else {
+        if t81 != 0.0 {
+            0.0
+        } else {
+            let t230 = t74 * -(t75 * t227);
+            t76 * -t229 + t75 * -(t230 + t230)
+        }
+    };
     let t234 = t215 + t220 + t54 * (t61 * t224) + t229 + t76 * (t83 * t233);
-    let t235 = t97 * t104;
-    let t236 = if t103 != 0.0 { 0.0 } else { t235 };
-    let t237 = if t102 != 0.0 { 0.0 } else { t236 };
+    let t237 = if t102 != 0.0 {
+        0.0
+    } else {
+        if t103 != 0.0 { 0.0 } else { t97 * t104 }
+    };
     let t238 = t95 * (1.0 - t97 * t237);
     let t239 = t238 + t238;
-    let t240 = t95 * -(t96 * t237);
-    let t241 = t97 * -t239 + t96 * -(t240 + t240);
-    let t242 = if t102 != 0.0 { 0.0 } else { t241 };
-    let t243 = if t103 != 0.0 { 0.0 } else { t242 };
-    let t244 = t118 * t125;
-    let t245 = if t124 != 0.0 { 0.0 } else { t244 };
-    let t246 = if t123 != 0.0 { 0.0 } else { t245 };
+    let t243 = if t103 != 0.0 {
+        0.0
+    } else {
+        if t102 != 0.0 {
+            0.0
+        } else {
+            let t240 = t95 * -(t96 * t237);
+            t97 * -t239 + t96 * -(t240 + t240)
+        }
+    };
+    let t246 = if t123 != 0.0 {
+        0.0
+    } else {
+        if t124 != 0.0 { 0.0 } else { t118 * t125 }
+    };
     let t247 = t116 * (1.0 - t118 * t246);
     let t248 = t247 + t247;
-    let t249 = t116 * -(t117 * t246);
-    let t250 = t118 * -t248 + t117 * -(t249 + t249);
-    let t251 = if t123 != 0.0 { 0.0 } else { t250 };
-    let t252 = if t124 != 0.0 { 0.0 } else { t251 };
+    let t252 = if t124 != 0.0 {
+        0.0
+    } else {
+        if t123 != 0.0 {
+            0.0
+        } else {
+            let t249 = t116 * -(t117 * t246);
+            t118 * -t248 + t117 * -(t249 + t249)
+        }
+    };
     let t253 = t234 + t239 + t97 * (t104 * t243) + t248 + t118 * (t125 * t252);
-    let t254 = t140 * t147;
-    let t255 = if t146 != 0.0 { 0.0 } else { t254 };
-    let t256 = if t145 != 0.0 { 0.0 } else { t255 };
+    let t256 = if t145 != 0.0 {
+        0.0
+    } else {
+        if t146 != 0.0 { 0.0 } else { t140 * t147 }
+    };
     let t257 = t138 * (1.0 - t140 * t256);
     let t258 = t257 + t257;
-    let t259 = t138 * -(t139 * t256);
-    let t260 = t140 * -t258 + t139 * -(t259 + t259);
-    let t261 = if t145 != 0.0 { 0.0 } else { t260 };
-    let t262 = if t146 != 0.0 { 0.0 } else { t261 };
-    let t263 = t161 * t168;
-    let t264 = if t167 != 0.0 { 0.0 } else { t263 };
-    let t265 = if t166 != 0.0 { 0.0 } else { t264 };
+    let t262 = if t146 != 0.0 {
+        0.0
+    } else {
+        if t145 != 0.0 {
+            0.0
+        } else {
+            let t259 = t138 * -(t139 * t256);
+            t140 * -t258 + t139 * -(t259 + t259)
+        }
+    };
+    let t265 = if t166 != 0.0 {
+        0.0
+    } else {
+        if t167 != 0.0 { 0.0 } else { t161 * t168 }
+    };
     let t266 = t159 * (1.0 - t161 * t265);
     let t267 = t266 + t266;
-    let t268 = t159 * -(t160 * t265);
-    let t269 = t161 * -t267 + t160 * -(t268 + t268);
-    let t270 = if t166 != 0.0 { 0.0 } else { t269 };
-    let t271 = if t167 != 0.0 { 0.0 } else { t270 };
+    let t271 = if t167 != 0.0 {
+        0.0
+    } else {
+        if t166 != 0.0 {
+            0.0
+        } else {
+            let t268 = t159 * -(t160 * t265);
+            t161 * -t267 + t160 * -(t268 + t268)
+        }
+    };
     let t272 = t253 + t258 + t140 * (t147 * t262) + t267 + t161 * (t168 * t271);
     out[7] = t272 + t182 + t184 + t186 + t188 + t190 + t192 + t194;
     let t273 = p[100] * p[108];

@@ -6,7 +6,7 @@ use proc_macro2::{Literal, TokenStream};
 use quote::{format_ident, quote};
 use sicnav_core::config::ModelConfig;
 use sicnav_core::problem::fnv1a;
-use sicnav_symbolic::{emit_function, format_file};
+use sicnav_symbolic::{emit_function_with, format_file, EmitOptions, CHUNK_STATEMENTS};
 
 /// Version of the generator (written into every header).
 pub const GENERATOR: &str = concat!("sicnav-codegen ", env!("CARGO_PKG_VERSION"));
@@ -99,10 +99,15 @@ pub fn generate_model(cfg: &ModelConfig, source: &str, toml_text: &str) -> Gener
         let f_grad = format!("{kn}_grad");
         let f_jac = format!("{kn}_jac");
         let f_hess = format!("{kn}_hess");
-        items.extend(emit_function(&f_eval, &k.eval));
-        items.extend(emit_function(&f_grad, &k.grad.values));
-        items.extend(emit_function(&f_jac, &k.jac.values));
-        items.extend(emit_function(&f_hess, &k.hess.values));
+        // lazy branches: only the active ORCA case is evaluated at run time
+        let opts = EmitOptions {
+            chunk_statements: CHUNK_STATEMENTS,
+            lazy_branches: true,
+        };
+        items.extend(emit_function_with(&f_eval, &k.eval, opts));
+        items.extend(emit_function_with(&f_grad, &k.grad.values, opts));
+        items.extend(emit_function_with(&f_jac, &k.jac.values, opts));
+        items.extend(emit_function_with(&f_hess, &k.hess.values, opts));
         items.extend(static_u32(&format!("{up}_GRAD_COLS"), &k.grad.cols()));
         items.extend(static_u32(&format!("{up}_JAC_ROWS"), &k.jac.rows()));
         items.extend(static_u32(&format!("{up}_JAC_COLS"), &k.jac.cols()));
@@ -141,7 +146,11 @@ pub fn generate_model(cfg: &ModelConfig, source: &str, toml_text: &str) -> Gener
             }
         });
     }
-    items.extend(emit_function("bounds_eval", &nlp.bounds));
+    items.extend(emit_function_with(
+        "bounds_eval",
+        &nlp.bounds,
+        EmitOptions::default(),
+    ));
     items.extend(quote! {
         fn bounds(p: &[f64], xl: &mut [f64], xu: &mut [f64]) {
             let mut out = [0.0; 2 * N_X];
