@@ -18,7 +18,11 @@ fn main() {
     let mut times = vec![];
     let mut its = vec![];
     for i in 0..n {
-        if let Ok(o) = std::env::var("ONLY") { if o.parse::<u64>().unwrap() != i { continue; } }
+        if let Ok(o) = std::env::var("ONLY") {
+            if o.parse::<u64>().unwrap() != i {
+                continue;
+            }
+        }
         let mut obs = situation(1, i);
         if std::env::var_os("NO_SEGS").is_some() {
             obs.segments.clear();
