@@ -154,27 +154,31 @@ pub fn stage_block<S: Real>(l: &Layout, dt: f64, x: &[S], p: &[S]) -> Rows<S> {
     let pr = [xn[0], xn[1]];
     let rr = p[c.robot_radius];
     let mut ci = 0;
-    for j in 0..l.n_orca {
-        let b = o.human[j];
-        let ph = [x[b], x[b + 1]];
-        let pj = l.p_orca(j);
-        let rsum = rr + p[pj + 4] + p[c.human_margin];
+    // robot-human clearance: (position, radius, active flag, name)
+    let humans = (0..l.n_orca)
+        .map(|j| {
+            let (b, q) = (o.human[j], l.p_orca(j));
+            (
+                [x[b], x[b + 1]],
+                p[q + 4],
+                p[q + 8],
+                format!("clearance robot-human {j} (orca)"),
+            )
+        })
+        .chain((0..l.n_cv).map(|k| {
+            let q = l.p_cv(k);
+            let ph = [p[q] + t_next * p[q + 2], p[q + 1] + t_next * p[q + 3]];
+            (
+                ph,
+                p[q + 4],
+                p[q + 5],
+                format!("clearance robot-human {k} (cv)"),
+            )
+        }));
+    for (ph, rh, on, name) in humans {
+        let rsum = rr + rh + p[c.human_margin];
         let d = v2::norm_sq(v2::sub(pr, ph)) - rsum.sq();
-        rows.ineq(
-            S::if_else(p[pj + 8], d, one) + sig[ci],
-            format!("clearance robot-human {j} (orca)"),
-        );
-        ci += 1;
-    }
-    for k in 0..l.n_cv {
-        let q = l.p_cv(k);
-        let ph = [p[q] + t_next * p[q + 2], p[q + 1] + t_next * p[q + 3]];
-        let rsum = rr + p[q + 4] + p[c.human_margin];
-        let d = v2::norm_sq(v2::sub(pr, ph)) - rsum.sq();
-        rows.ineq(
-            S::if_else(p[q + 5], d, one) + sig[ci],
-            format!("clearance robot-human {k} (cv)"),
-        );
+        rows.ineq(S::if_else(on, d, one) + sig[ci], name);
         ci += 1;
     }
     for s in 0..l.n_seg {

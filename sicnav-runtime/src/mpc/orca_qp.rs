@@ -85,50 +85,32 @@ pub fn affine_constraints(sc: &OrcaScene) -> Vec<Affine> {
         c: 1.0,
     };
     let active = sc.robot.is_some();
-    match sc.robot {
-        Some((rp, rv, rr)) => {
-            let l = agent_line(
-                sc.pos,
-                sc.vel,
-                sc.radius,
-                rp,
-                rv,
-                rr,
-                sc.inv_tau,
-                sc.inv_dt,
-                sc.responsibility,
-            );
-            let (n, b) = l.halfplane();
-            out.push(Affine {
-                a: n,
-                a_xi: 1.0,
-                c: -b,
-            });
+    // the half-plane against another agent, relaxed by xi
+    let agent = |op: [f64; 2], ov: [f64; 2], or: f64| {
+        let l = agent_line(
+            sc.pos,
+            sc.vel,
+            sc.radius,
+            op,
+            ov,
+            or,
+            sc.inv_tau,
+            sc.inv_dt,
+            sc.responsibility,
+        );
+        let (n, b) = l.halfplane();
+        Affine {
+            a: n,
+            a_xi: 1.0,
+            c: -b,
         }
-        None => out.push(off),
-    }
+    };
+    out.push(match sc.robot {
+        Some((rp, rv, rr)) => agent(rp, rv, rr),
+        None => off,
+    });
     for &(op, ov, or, on) in sc.others {
-        if active && on {
-            let l = agent_line(
-                sc.pos,
-                sc.vel,
-                sc.radius,
-                op,
-                ov,
-                or,
-                sc.inv_tau,
-                sc.inv_dt,
-                sc.responsibility,
-            );
-            let (n, b) = l.halfplane();
-            out.push(Affine {
-                a: n,
-                a_xi: 1.0,
-                c: -b,
-            });
-        } else {
-            out.push(off);
-        }
+        out.push(if active && on { agent(op, ov, or) } else { off });
     }
     for &(a, b, on) in sc.segments {
         let (l, rvo) = segment_line(sc.pos, sc.vel, sc.radius, sc.inv_tau_obst, a, b);
