@@ -13,7 +13,9 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 /// Every method, in the order of the tables.
-const ALL_METHODS: &[&str] = &["sicnav", "cvmm", "orca", "dwa"];
+const ALL_METHODS: &[&str] = &["sicnav", "cvmm", "orca", "dwa", "sicnav+cvmm"];
+/// The methods of the default run (the paper's comparison plus the references).
+const DEFAULT_METHODS: &[&str] = &["sicnav", "cvmm", "orca", "dwa"];
 
 /// Arguments.
 #[derive(clap::Args, Debug)]
@@ -21,7 +23,7 @@ pub struct Args {
     /// Number of scenarios (default 200; 6 with --quick).
     #[arg(long)]
     pub scenarios: Option<usize>,
-    /// Comma-separated methods (sicnav, cvmm, orca, dwa); default: every method that is available.
+    /// Comma-separated methods (sicnav, cvmm, orca, dwa, sicnav+cvmm); default: the first four.
     #[arg(long, value_delimiter = ',')]
     pub methods: Option<Vec<String>>,
     /// Comma-separated noise standard deviations (m, m/s); default 0,0.01,0.02,0.03,0.05,0.1,0.2 (0,0.05 with --quick).
@@ -52,6 +54,13 @@ fn factory(name: &str) -> Result<PlannerFactory, String> {
     match name {
         "sicnav" => Ok(mpc_factory("sicnav_h2_k8")),
         "cvmm" => Ok(mpc_factory("cvmm_k8")),
+        // SICNav with the constant-velocity MPC as a rung of its fallback ladder
+        "sicnav+cvmm" => Ok(std::sync::Arc::new(|| {
+            sicnav_runtime::mpc::MpcPlanner::new("sicnav_h2_k8")
+                .and_then(|p| p.with_backup("cvmm_k8"))
+                .map(|p| Box::new(p) as Box<dyn sicnav_core::nav::Planner>)
+                .map_err(|e| format!("sicnav+cvmm: {e}"))
+        })),
         other => sicnav_sim::planners::builtin(other).ok_or_else(|| {
             format!(
                 "unknown method `{other}` (known: {})",
@@ -111,7 +120,7 @@ pub fn run(args: Args) -> ExitCode {
             }
         }
         None => {
-            for n in ALL_METHODS {
+            for n in DEFAULT_METHODS {
                 match factory(n) {
                     Ok(f) => methods.push(Method {
                         name: n.to_string(),

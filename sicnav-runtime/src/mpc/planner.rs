@@ -1,9 +1,10 @@
 //! The MPC as a [`Planner`], with the fallback ladder of problem.md step 5:
 //! use the solution when it converged (or stopped early at a point that is
 //! feasible and keeps the clearances); otherwise retry once from a cold
-//! start; otherwise run the previous plan shifted by one step if it is still
-//! collision-free; otherwise brake at the deceleration limit. The command is
-//! always finite.
+//! start; otherwise (when a backup model is set, [`MpcPlanner::with_backup`])
+//! use the non-interactive MPC's solution; otherwise run the previous plan
+//! shifted by one step if it is still collision-free; otherwise brake at the
+//! deceleration limit. The command is always finite.
 use super::{clearance_violation, Mpc, MpcError, MpcResult, Role};
 use crate::solver::Status;
 use sicnav_core::nav::{Command, Observation, PlanOutput, PlanStatus, Planner};
@@ -20,6 +21,8 @@ pub struct LadderStats {
     pub accepted_unconverged: usize,
     /// Cold retries.
     pub retries: usize,
+    /// Commands from the non-interactive MPC (when the bilevel solve failed).
+    pub backup: usize,
     /// Shifted previous plans used.
     pub shifted: usize,
     /// Braking commands.
@@ -32,6 +35,7 @@ type LastPlan = (Vec<[f64; 2]>, Vec<[f64; 7]>);
 /// The MPC planner (`sicnav` or `cvmm`, by model).
 pub struct MpcPlanner {
     mpc: Mpc,
+    backup: Option<Mpc>,
     name: String,
     last_inputs: Option<LastPlan>,
     shift: usize,
@@ -52,12 +56,21 @@ impl MpcPlanner {
         .to_string();
         Ok(MpcPlanner {
             mpc,
+            backup: None,
             name,
             last_inputs: None,
             shift: 0,
             stats: LadderStats::default(),
             last: None,
         })
+    }
+
+    /// The same planner with a second, non-interactive MPC (`cvmm_k8`, say)
+    /// on the ladder: when the bilevel solve fails even from a cold start,
+    /// its solution is used before the shifted plan and braking.
+    pub fn with_backup(mut self, model: &str) -> Result<MpcPlanner, MpcError> {
+        self.backup = Some(Mpc::new(model)?);
+        Ok(self)
     }
 
     /// The MPC.
@@ -127,6 +140,9 @@ impl Planner for MpcPlanner {
 
     fn reset(&mut self) {
         self.mpc.reset();
+        if let Some(b) = self.backup.as_mut() {
+            b.reset();
+        }
         self.last_inputs = None;
         self.shift = 0;
         self.last = None;
@@ -167,6 +183,27 @@ impl Planner for MpcPlanner {
             );
             self.last = Some(r);
             return out;
+        }
+        // the non-interactive MPC, if there is one
+        if let Some(b) = self.backup.as_mut() {
+            let rb = b.solve(obs, true);
+            if Self::acceptable(&rb) {
+                self.stats.backup += 1;
+                let u = rb.robot_inputs[0];
+                self.last_inputs = Some((rb.robot_inputs.clone(), rb.robot_plan.clone()));
+                self.shift = 0;
+                let out = output(
+                    Command {
+                        v: u[0],
+                        omega: u[1],
+                    },
+                    PlanStatus::Fallback,
+                    t0,
+                    Some(&rb),
+                );
+                self.last = Some(r);
+                return out;
+            }
         }
         // the previous plan, shifted, if still collision-free against what we see now
         if let Some((inputs, plan)) = &self.last_inputs {
