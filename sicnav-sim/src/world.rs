@@ -156,22 +156,7 @@ pub fn run_episode(
     let noise = |rng: &mut ChaCha8Rng| normal.as_ref().map_or(0.0, |d| d.sample(rng));
 
     // Humans, then the robot as the last (passive) agent.
-    let mut agents: Vec<Agent> = scenario
-        .humans
-        .iter()
-        .map(|h| Agent {
-            position: h.start,
-            velocity: [0.0, 0.0],
-            pref_velocity: [0.0, 0.0],
-            radius: h.radius,
-            max_speed: cfg.human_max_speed,
-            time_horizon: cfg.human_time_horizon,
-            time_horizon_obst: cfg.human_time_horizon_obst,
-            neighbor_dist: cfg.human_neighbor_dist,
-            max_neighbors: cfg.human_max_neighbors,
-            passive: false,
-        })
-        .collect();
+    let mut agents = human_agents(scenario, cfg);
     let nh = agents.len();
     let [rx, ry, rth] = scenario.robot_start;
     agents.push(Agent {
@@ -401,11 +386,9 @@ fn closest_approach(a0: [f64; 2], a1: [f64; 2], b0: [f64; 2], b1: [f64; 2]) -> f
     v2::norm_sq(v2::add(d0, v2::scale(t, dd))).sqrt()
 }
 
-/// Simulates the humans of `scenario` alone (no robot) for `duration`
-/// seconds with RVO2 steps of `cfg.control_dt`.
-pub fn run_crowd_episode(scenario: &Scenario, cfg: &WorldConfig, duration: f64) -> CrowdStats {
-    let dt = cfg.control_dt;
-    let agents: Vec<Agent> = scenario
+/// The scenario's humans as ORCA agents at their starts, at rest.
+fn human_agents(scenario: &Scenario, cfg: &WorldConfig) -> Vec<Agent> {
+    scenario
         .humans
         .iter()
         .map(|h| Agent {
@@ -420,7 +403,14 @@ pub fn run_crowd_episode(scenario: &Scenario, cfg: &WorldConfig, duration: f64) 
             max_neighbors: cfg.human_max_neighbors,
             passive: false,
         })
-        .collect();
+        .collect()
+}
+
+/// Simulates the humans of `scenario` alone (no robot) for `duration`
+/// seconds with RVO2 steps of `cfg.control_dt`.
+pub fn run_crowd_episode(scenario: &Scenario, cfg: &WorldConfig, duration: f64) -> CrowdStats {
+    let dt = cfg.control_dt;
+    let agents = human_agents(scenario, cfg);
     let n = agents.len();
     let mut crowd = Crowd::new(dt, agents, &scenario.walls);
     let mut st = CrowdStats {
