@@ -14,6 +14,15 @@ fn main() {
     if let Ok(t) = std::env::var("MU_INIT") {
         mpc.settings.mu_init = t.parse().unwrap();
     }
+    if let Ok(v) = std::env::var("SLACK_L1") {
+        mpc.config_mut().weights.slack_l1 = v.parse().unwrap();
+    }
+    if let Ok(v) = std::env::var("SLACK_L2") {
+        mpc.config_mut().weights.slack_l2 = v.parse().unwrap();
+    }
+    if let Ok(v) = std::env::var("W_XI") {
+        mpc.config_mut().orca.slack_weight = v.parse().unwrap();
+    }
     let mut counts = std::collections::BTreeMap::new();
     let mut times = vec![];
     let mut its = vec![];

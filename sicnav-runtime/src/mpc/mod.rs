@@ -191,6 +191,13 @@ impl Mpc {
         &self.cfg
     }
 
+    /// The model config, to change runtime parameters (weights, bounds,
+    /// radii, ORCA settings; not `[sizes]`, which are fixed by the generated
+    /// code and ignored here). Takes effect at the next solve.
+    pub fn config_mut(&mut self) -> &mut ModelConfig {
+        &mut self.cfg
+    }
+
     /// The layout.
     pub fn layout(&self) -> &Layout {
         &self.lay
