@@ -75,12 +75,12 @@ fn run(model: &str, cycles: u64, deadline_ms: u64) {
 
 #[test]
 fn cvmm_survives_garbage() {
-    run("cvmm_k8", 3000, 20);
+    run("cvmm_k8", 10_000, 20);
 }
 
 #[test]
 fn sicnav_survives_garbage() {
-    run("sicnav_h2_k8", 300, 10);
+    run("sicnav_h2_k8", 10_000, 5);
 }
 
 proptest! {
