@@ -341,26 +341,13 @@ impl Function {
         let mut g = Graph::from_nodes(&self.nodes);
         let one = g.cst(1.0);
         let grad = reverse(&mut g, self.n_x, &[(self.outputs[output], one)]);
-        let mut entries = Vec::new();
-        let mut outs = Vec::new();
-        for (c, &e) in grad.iter().enumerate() {
-            if !is_zero(&g, e) {
-                entries.push((0, c as u32));
-                outs.push(e);
-            }
-        }
-        SparseFunction {
-            nrows: 1,
-            ncols: self.n_x,
-            entries,
-            values: Function::from_graph(
-                &format!("{}_grad", self.name),
-                self.n_x,
-                self.n_p,
-                &g,
-                &outs,
-            ),
-        }
+        sparse_row(
+            &format!("{}_grad", self.name),
+            self.n_x,
+            self.n_p,
+            &g,
+            &grad,
+        )
     }
 
     /// Gradient (reverse mode) with respect to `x` of the Lagrangian
@@ -377,26 +364,13 @@ impl Function {
         constraints: core::ops::Range<usize>,
     ) -> SparseFunction {
         let (g, grad) = self.lagrangian_gradient_graph(objective, constraints.clone());
-        let mut entries = Vec::new();
-        let mut outs = Vec::new();
-        for (c, &e) in grad.iter().enumerate() {
-            if !is_zero(&g, e) {
-                entries.push((0, c as u32));
-                outs.push(e);
-            }
-        }
-        SparseFunction {
-            nrows: 1,
-            ncols: self.n_x,
-            entries,
-            values: Function::from_graph(
-                &format!("{}_grad_l", self.name),
-                self.n_x,
-                self.n_p + 1 + constraints.len(),
-                &g,
-                &outs,
-            ),
-        }
+        sparse_row(
+            &format!("{}_grad_l", self.name),
+            self.n_x,
+            self.n_p + 1 + constraints.len(),
+            &g,
+            &grad,
+        )
     }
 
     /// The graph holding the gradient of the Lagrangian (one node per `x`).
@@ -471,5 +445,24 @@ impl Function {
                 &outs,
             ),
         }
+    }
+}
+
+/// A dense gradient (one node per input) as a `1 x n_x` [`SparseFunction`]
+/// keeping only the structurally non-zero entries, in column order.
+fn sparse_row(name: &str, n_x: usize, n_p: usize, g: &Graph, grad: &[u32]) -> SparseFunction {
+    let mut entries = Vec::new();
+    let mut outs = Vec::new();
+    for (c, &e) in grad.iter().enumerate() {
+        if !is_zero(g, e) {
+            entries.push((0, c as u32));
+            outs.push(e);
+        }
+    }
+    SparseFunction {
+        nrows: 1,
+        ncols: n_x,
+        entries,
+        values: Function::from_graph(name, n_x, n_p, g, &outs),
     }
 }
