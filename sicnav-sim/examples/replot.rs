@@ -39,6 +39,9 @@ fn main() {
                 num("noise_std"),
                 &[],
             );
+            if let Some(o) = cells.get("observation") {
+                a.observation = o.to_string();
+            }
             a.episodes = num("episodes") as usize;
             a.success_rate = num("success_rate");
             a.nav_time = stat("nav_time");

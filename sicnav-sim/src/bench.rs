@@ -6,7 +6,7 @@ use crate::metrics::{Aggregate, EpisodeMetrics};
 use crate::planners::PlannerFactory;
 use crate::plot;
 use crate::scenario::{Scenario, ScenarioKind};
-use crate::world::{run_episode, Trace, WorldConfig};
+use crate::world::{run_episode_observed, HumanObserver, Trace, WorldConfig};
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 use std::fmt::Write as _;
@@ -23,6 +23,31 @@ pub struct Method {
     pub name: String,
     /// Factory.
     pub factory: PlannerFactory,
+}
+
+/// A factory of the observer of one episode, given that episode's seed.
+pub type ObserverFactory =
+    std::sync::Arc<dyn Fn(u64) -> Result<Box<dyn HumanObserver>, String> + Send + Sync>;
+
+/// How the planner observes the humans in a run.
+#[derive(Clone)]
+pub struct ObservationMode {
+    /// Name (the `observation` column): `additive` or the observer's.
+    pub name: String,
+    /// `None`: the truth plus the additive noise; otherwise a fresh
+    /// observer per episode (the additive noise then applies to the robot
+    /// state and the walls only).
+    pub observer: Option<ObserverFactory>,
+}
+
+impl ObservationMode {
+    /// The default: the humans' truth plus additive Gaussian noise.
+    pub fn additive() -> Self {
+        ObservationMode {
+            name: crate::metrics::additive(),
+            observer: None,
+        }
+    }
 }
 
 /// What to run.
@@ -93,22 +118,48 @@ fn noise_seed(seed: u64, noise_std: f64, scenario: usize) -> u64 {
     z ^ (z >> 31)
 }
 
-/// Runs the benchmark. Every factory is tried once first, so a method that
-/// cannot be built fails the run before anything starts.
+/// Seed of an episode's observer: derived from its noise stream's seed, so
+/// every method faces the same detections' randomness.
+fn observer_seed(noise_seed: u64) -> u64 {
+    noise_seed ^ 0x6a09_e667_f3bc_c909
+}
+
+/// Runs the benchmark with the additive observation noise (see
+/// [`run_bench_observed`]).
 pub fn run_bench(
     cfg: &BenchConfig,
     methods: &[Method],
     progress: bool,
 ) -> Result<BenchResult, String> {
+    run_bench_observed(cfg, methods, &[ObservationMode::additive()], progress)
+}
+
+/// Runs methods x observation modes x noise levels x scenarios. Every
+/// factory is tried once first, so a method or observer that cannot be built
+/// fails the run before anything starts.
+pub fn run_bench_observed(
+    cfg: &BenchConfig,
+    methods: &[Method],
+    modes: &[ObservationMode],
+    progress: bool,
+) -> Result<BenchResult, String> {
     for m in methods {
         (m.factory)().map_err(|e| format!("method `{}`: {e}", m.name))?;
+    }
+    for o in modes {
+        if let Some(f) = &o.observer {
+            f(0).map_err(|e| format!("observation `{}`: {e}", o.name))?;
+        }
     }
     let scenarios: Vec<Scenario> = (0..cfg.scenarios)
         .map(|i| cfg.kind.generate(cfg.seed, i))
         .collect();
-    let jobs: Vec<(usize, usize, usize)> = (0..methods.len())
+    let jobs: Vec<(usize, usize, usize, usize)> = (0..methods.len())
         .flat_map(|m| {
-            (0..cfg.noise.len()).flat_map(move |n| (0..cfg.scenarios).map(move |s| (m, n, s)))
+            (0..modes.len()).flat_map(move |o| {
+                (0..cfg.noise.len())
+                    .flat_map(move |n| (0..cfg.scenarios).map(move |s| (m, o, n, s)))
+            })
         })
         .collect();
     let pb = if progress {
@@ -127,19 +178,31 @@ pub fn run_bench(
     let t0 = Instant::now();
     let results: Vec<Result<(EpisodeMetrics, Option<Trace>), String>> = jobs
         .par_iter()
-        .map(|&(m, n, s)| {
+        .map(|&(m, o, n, s)| {
             let mut planner =
                 (methods[m].factory)().map_err(|e| format!("method `{}`: {e}", methods[m].name))?;
             let trace = n == 0 && s < cfg.traced;
-            let (mut metrics, tr) = run_episode(
+            let seed = noise_seed(cfg.seed, cfg.noise[n], s);
+            let mut observer = match &modes[o].observer {
+                Some(f) => Some(
+                    f(observer_seed(seed))
+                        .map_err(|e| format!("observation `{}`: {e}", modes[o].name))?,
+                ),
+                None => None,
+            };
+            let (mut metrics, tr) = run_episode_observed(
                 &scenarios[s],
                 planner.as_mut(),
                 &cfg.world,
                 cfg.noise[n],
-                noise_seed(cfg.seed, cfg.noise[n], s),
+                seed,
+                observer
+                    .as_mut()
+                    .map(|b| b.as_mut() as &mut dyn HumanObserver),
                 trace,
             );
             metrics.method = methods[m].name.clone();
+            metrics.observation = modes[o].name.clone();
             pb.inc(1);
             Ok((metrics, tr))
         })
@@ -148,7 +211,7 @@ pub fn run_bench(
     let wall_time_s = t0.elapsed().as_secs_f64();
     let mut episodes = Vec::with_capacity(results.len());
     let mut traces = Vec::new();
-    for (r, &(_, _, s)) in results.into_iter().zip(&jobs) {
+    for (r, &(_, _, _, s)) in results.into_iter().zip(&jobs) {
         let (metrics, tr) = r?;
         if let Some(trace) = tr {
             traces.push(TracedEpisode {
@@ -161,12 +224,18 @@ pub fn run_bench(
     }
     let mut aggregates = Vec::new();
     for m in methods {
-        for &noise in &cfg.noise {
-            let eps: Vec<&EpisodeMetrics> = episodes
-                .iter()
-                .filter(|e| e.method == m.name && e.noise_std == noise)
-                .collect();
-            aggregates.push(Aggregate::of(&m.name, noise, &eps));
+        for o in modes {
+            for &noise in &cfg.noise {
+                let eps: Vec<&EpisodeMetrics> = episodes
+                    .iter()
+                    .filter(|e| {
+                        e.method == m.name && e.observation == o.name && e.noise_std == noise
+                    })
+                    .collect();
+                let mut a = Aggregate::of(&m.name, noise, &eps);
+                a.observation = o.name.clone();
+                aggregates.push(a);
+            }
         }
     }
     Ok(BenchResult {
@@ -197,10 +266,11 @@ fn pm(s: &crate::metrics::Stat, digits: usize) -> String {
 /// The summary as CSV: one row per method and noise level.
 pub fn summary_csv(aggs: &[Aggregate]) -> String {
     let mut s = String::from(
-        "method,noise_std,episodes,success_rate,success_ci_low,success_ci_high,nav_time_mean,nav_time_ci95,\
+        "method,noise_std,observation,episodes,success_rate,success_ci_low,success_ci_high,nav_time_mean,nav_time_ci95,\
          path_length_mean,freezing_mean,freezing_ci95,human_collisions_mean,human_collisions_ci95,\
          human_collisions_robot_stopped_mean,human_collisions_between_steps_mean,wall_collisions_mean,wall_collisions_ci95,episodes_with_human_collision,episodes_with_wall_collision,\
-         min_human_clearance_mean,min_wall_clearance_mean,solve_time_mean_s,solve_time_max_s,unconverged_share\n",
+         min_human_clearance_mean,min_wall_clearance_mean,solve_time_mean_s,solve_time_max_s,unconverged_share,\
+         observed_humans_mean,observed_ids_mean\n",
     );
     let c = |x: f64| {
         if x.is_finite() {
@@ -212,9 +282,10 @@ pub fn summary_csv(aggs: &[Aggregate]) -> String {
     for a in aggs {
         let _ = writeln!(
             s,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             a.method,
             a.noise_std,
+            a.observation,
             a.episodes,
             c(a.success_rate),
             c(a.success_ci.0),
@@ -237,6 +308,8 @@ pub fn summary_csv(aggs: &[Aggregate]) -> String {
             c(a.solve_time_mean),
             c(a.solve_time_max),
             c(a.unconverged_share),
+            c(a.observed_humans.mean),
+            c(a.observed_ids.mean),
         );
     }
     s
@@ -259,15 +332,16 @@ pub fn summary_markdown(cfg: &BenchConfig, res: &BenchResult) -> String {
         res.threads
     );
     s.push_str(
-        "| method | noise std | episodes | success | nav time (s) | path (m) | freezing | human coll. | of which robot stopped | wall coll. | min clear. humans (m) | solve mean (ms) | solve max (ms) |\n\
-         | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n",
+        "| method | noise std | observation | episodes | success | nav time (s) | path (m) | freezing | human coll. | of which robot stopped | wall coll. | min clear. humans (m) | solve mean (ms) | solve max (ms) |\n\
+         | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n",
     );
     for a in &res.aggregates {
         let _ = writeln!(
             s,
-            "| {} | {} | {} | {} [{}, {}] | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+            "| {} | {} | {} | {} | {} [{}, {}] | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
             a.method,
             a.noise_std,
+            a.observation,
             a.episodes,
             fmt(a.success_rate, 3),
             fmt(a.success_ci.0, 3),
@@ -312,9 +386,14 @@ pub fn write_outputs(
     plot::four_panel(&res.aggregates, &fig)?;
     written.push(fig.display().to_string());
     for t in &res.traces {
+        let mode = if t.metrics.observation == "additive" {
+            String::new()
+        } else {
+            format!("_{}", t.metrics.observation)
+        };
         let p = dir.join(format!(
-            "trajectory_{}_{}_{}.png",
-            t.metrics.method, t.scenario.kind, t.scenario.index
+            "trajectory_{}{}_{}_{}.png",
+            t.metrics.method, mode, t.scenario.kind, t.scenario.index
         ));
         plot::trajectory(t, &p)?;
         written.push(p.display().to_string());
@@ -379,7 +458,7 @@ mod tests {
         assert_eq!(lines.len(), 5);
         let ncol = lines[0].split(',').count();
         assert!(lines.iter().all(|l| l.split(',').count() == ncol));
-        assert!(lines[1].starts_with("orca,0,2,"));
+        assert!(lines[1].starts_with("orca,0,additive,2,"));
         let md = summary_markdown(&cfg, &res);
         assert_eq!(
             md.lines()

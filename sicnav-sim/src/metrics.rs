@@ -27,6 +27,20 @@ pub struct EpisodeMetrics {
     pub method: String,
     /// Observation noise std (m, m/s).
     pub noise_std: f64,
+    /// How the humans were observed: `additive` (the truth plus noise of
+    /// `noise_std`) or the name of a [`crate::world::HumanObserver`] mode
+    /// (`tracker`: detections and a tracker; `noise_std` then applies to the
+    /// robot state and the walls only).
+    #[serde(default = "additive")]
+    pub observation: String,
+    /// Mean number of humans in the planner's observation per cycle (the
+    /// scenario's count with `additive`; confirmed tracks with `tracker`).
+    #[serde(default)]
+    pub observed_humans_mean: f64,
+    /// Distinct human ids the planner was shown over the episode (more than
+    /// the scenario's humans: id changes or false tracks).
+    #[serde(default)]
+    pub observed_ids: u32,
     /// Reached the goal in time.
     pub success: bool,
     /// Time to reach the goal (s), if it did.
@@ -75,6 +89,9 @@ impl EpisodeMetrics {
             index: scenario.index,
             method: method.to_string(),
             noise_std: 0.0,
+            observation: additive(),
+            observed_humans_mean: 0.0,
+            observed_ids: 0,
             success: false,
             nav_time: None,
             path_length: 0.0,
@@ -123,6 +140,11 @@ impl EpisodeMetrics {
             }
         }
     }
+}
+
+/// The name of the default observation mode.
+pub fn additive() -> String {
+    "additive".to_string()
 }
 
 /// Mean with a 95% confidence half-width.
@@ -179,6 +201,8 @@ pub struct Aggregate {
     pub method: String,
     /// Noise std.
     pub noise_std: f64,
+    /// Observation mode (`additive`, `tracker`).
+    pub observation: String,
     /// Episodes.
     pub episodes: usize,
     /// Success rate.
@@ -213,10 +237,25 @@ pub struct Aggregate {
     pub solve_time_max: f64,
     /// Share of cycles not converged.
     pub unconverged_share: f64,
+    /// Mean humans in the planner's observation per cycle, per episode.
+    pub observed_humans: Stat,
+    /// Distinct human ids shown to the planner per episode.
+    pub observed_ids: Stat,
 }
 
 impl Aggregate {
-    /// Aggregates `eps` (all of one method and noise level).
+    /// The name of its line in figures: the method, followed by the
+    /// observation mode in brackets unless it is `additive`.
+    pub fn series(&self) -> String {
+        if self.observation == "additive" {
+            self.method.clone()
+        } else {
+            format!("{} [{}]", self.method, self.observation)
+        }
+    }
+
+    /// Aggregates `eps` (all of one method, observation mode and noise
+    /// level); the mode is that of the first episode (`additive` for none).
     pub fn of(method: &str, noise_std: f64, eps: &[&EpisodeMetrics]) -> Aggregate {
         let f = |g: &dyn Fn(&EpisodeMetrics) -> f64| eps.iter().map(|e| g(e)).collect::<Vec<_>>();
         let succ: Vec<&&EpisodeMetrics> = eps.iter().filter(|e| e.success).collect();
@@ -230,6 +269,7 @@ impl Aggregate {
         Aggregate {
             method: method.to_string(),
             noise_std,
+            observation: eps.first().map_or_else(additive, |e| e.observation.clone()),
             episodes: eps.len(),
             success_rate: if eps.is_empty() {
                 f64::NAN
@@ -263,6 +303,8 @@ impl Aggregate {
             } else {
                 f64::NAN
             },
+            observed_humans: Stat::of(&f(&|e| e.observed_humans_mean)),
+            observed_ids: Stat::of(&f(&|e| e.observed_ids as f64)),
         }
     }
 }

@@ -46,10 +46,10 @@ pub fn four_panel(aggs: &[Aggregate], path: &Path) -> Result<(), String> {
         ))
         .map_err(e)?;
     let panels = body.split_evenly((2, 2));
-    let mut methods: Vec<&str> = Vec::new();
+    let mut methods: Vec<String> = Vec::new();
     for a in aggs {
-        if !methods.contains(&a.method.as_str()) {
-            methods.push(&a.method);
+        if !methods.contains(&a.series()) {
+            methods.push(a.series());
         }
     }
     type Get = fn(&Aggregate) -> Stat;
@@ -105,7 +105,7 @@ pub fn four_panel(aggs: &[Aggregate], path: &Path) -> Result<(), String> {
             let color = COLORS[k % COLORS.len()];
             let mut pts: Vec<(f64, Stat)> = aggs
                 .iter()
-                .filter(|a| a.method == *m)
+                .filter(|a| a.series() == *m)
                 .map(|a| (a.noise_std, get(a)))
                 .filter(|(_, s)| s.mean.is_finite())
                 .collect();
@@ -116,7 +116,7 @@ pub fn four_panel(aggs: &[Aggregate], path: &Path) -> Result<(), String> {
                     color.stroke_width(3),
                 ))
                 .map_err(e)?
-                .label(*m)
+                .label(m.as_str())
                 .legend(move |(x, y)| {
                     PathElement::new(vec![(x, y), (x + 25, y)], color.stroke_width(3))
                 });
@@ -188,8 +188,13 @@ pub fn trajectory(t: &TracedEpisode, path: &Path) -> Result<(), String> {
     let (head, root) = full.split_vertically(60);
     let m = &t.metrics;
     let caption = format!(
-        "{} | {} #{} | {}",
+        "{}{} | {} #{} | {}",
         m.method,
+        if m.observation == "additive" {
+            String::new()
+        } else {
+            format!(" [{}]", m.observation)
+        },
         m.scenario,
         m.index,
         if m.success {

@@ -14,6 +14,14 @@
 //! 4. the robot follows the command on exact unicycle arcs over `substeps`
 //!    sub-steps, during which collisions, clearance and goal arrival are
 //!    checked against the linearly moving humans.
+//!
+//! With a [`HumanObserver`] ([`run_episode_observed`]), step 1 takes the
+//! humans from the observer instead of the noisy truth: the world shows it the
+//! true humans and the robot position (the sensor) at `t = 0` and at
+//! `samples_per_period` equally spaced instants of every period (the humans
+//! move linearly within a period, so these are exact), and asks it for the
+//! planner's view at each control instant. The robot state and the walls keep
+//! the additive noise of `noise_std`.
 use crate::crowd::{Agent, Crowd};
 use crate::metrics::EpisodeMetrics;
 use crate::obstacles::dist_sq_point_segment;
@@ -134,6 +142,22 @@ pub fn human_pref(p: [f64; 2], goal: [f64; 2], speed: f64, dt: f64) -> [f64; 2] 
     v2::scale(s / dist, d)
 }
 
+/// How the planner perceives the humans when it does not get their noisy
+/// truth: a perception pipeline in the loop (for instance detections and a
+/// tracker). The world calls, in increasing time, [`HumanObserver::sense`] with
+/// the true humans (ids are the scenario indices; velocities the true ones)
+/// and [`HumanObserver::humans_at`] at every control instant, after the
+/// `sense` call of that instant.
+pub trait HumanObserver: Send {
+    /// Sensing instants per control period of length `control_dt` (at least 1):
+    /// `sense` is called at `t_k + j control_dt / n`, `j = 1..=n`, and at `t = 0`.
+    fn samples_per_period(&self, control_dt: f64) -> usize;
+    /// The true humans at `t`, seen from `sensor` (the true robot position).
+    fn sense(&mut self, t: f64, humans: &[HumanObs], sensor: [f64; 2]);
+    /// What the planner is told about the humans at control instant `t`.
+    fn humans_at(&mut self, t: f64) -> Vec<HumanObs>;
+}
+
 /// Runs one episode of `scenario` with `planner`. `noise_std` is the std of
 /// the observation noise, drawn from a stream seeded with `noise_seed`.
 /// With `trace`, records the trajectories for pictures.
@@ -143,6 +167,37 @@ pub fn run_episode(
     cfg: &WorldConfig,
     noise_std: f64,
     noise_seed: u64,
+    trace: bool,
+) -> (EpisodeMetrics, Option<Trace>) {
+    run_episode_observed(scenario, planner, cfg, noise_std, noise_seed, None, trace)
+}
+
+/// The true humans at fraction `frac` of the step from `before` to the
+/// agents' current positions (linear; the step's velocity).
+fn humans_between(before: &[[f64; 2]], agents: &[Agent], frac: f64) -> Vec<HumanObs> {
+    before
+        .iter()
+        .zip(agents)
+        .enumerate()
+        .map(|(i, (b, a))| HumanObs {
+            id: i as u64,
+            position: v2::add(*b, v2::scale(frac, v2::sub(a.position, *b))),
+            velocity: a.velocity,
+            radius: a.radius,
+        })
+        .collect()
+}
+
+/// As [`run_episode`]; with `observer`, the planner's humans come from it
+/// (see [`HumanObserver`]) and `noise_std` applies to the robot state and the
+/// walls only.
+pub fn run_episode_observed(
+    scenario: &Scenario,
+    planner: &mut dyn Planner,
+    cfg: &WorldConfig,
+    noise_std: f64,
+    noise_seed: u64,
+    mut observer: Option<&mut dyn HumanObserver>,
     trace: bool,
 ) -> (EpisodeMetrics, Option<Trace>) {
     planner.reset();
@@ -188,11 +243,24 @@ pub fn run_episode(
     let goal = scenario.robot_goal;
     let steps = (cfg.time_limit / dt).round() as usize;
     let sub_dt = dt / cfg.substeps.max(1) as f64;
+    let sense_n = observer
+        .as_ref()
+        .map_or(0, |o| o.samples_per_period(dt).max(1));
+    let mut observed_sum = 0.0;
+    let mut seen_ids = std::collections::BTreeSet::new();
+    if let Some(o) = observer.as_mut() {
+        let now: Vec<[f64; 2]> = crowd.agents[..nh].iter().map(|a| a.position).collect();
+        o.sense(
+            0.0,
+            &humans_between(&now, &crowd.agents[..nh], 0.0),
+            [rx, ry],
+        );
+    }
 
     'outer: for k in 0..steps {
         let t = k as f64 * dt;
-        // 1. Observation (noisy copy of the truth).
-        let obs = Observation {
+        // 1. Observation (noisy copy of the truth, or the observer's humans).
+        let mut obs = Observation {
             time: t,
             robot: RobotState {
                 x: state.x + noise(&mut noise_rng),
@@ -232,6 +300,11 @@ pub fn run_episode(
             goal,
             reference_path: None,
         };
+        if let Some(o) = observer.as_mut() {
+            obs.humans = o.humans_at(t);
+        }
+        observed_sum += obs.humans.len() as f64;
+        seen_ids.extend(obs.humans.iter().map(|h| h.id));
         // 2. Plan, clip to the limits.
         let t0 = Instant::now();
         let out = planner.plan(&obs);
@@ -278,6 +351,23 @@ pub fn run_episode(
             ra.velocity = state.velocity();
         }
         crowd.step();
+
+        // The observer senses the period (robot and humans on their exact paths).
+        if let Some(o) = observer.as_mut() {
+            let start = [state.x, state.y, state.theta];
+            for j in 1..=sense_n {
+                let frac = j as f64 / sense_n as f64;
+                let rp = unicycle(start, cmd.v, cmd.omega, frac * dt);
+                let hs = humans_between(&human_before, &crowd.agents[..nh], frac);
+                // The instant t_(k+1) is (k+1) dt exactly, as the next observation's.
+                let ts = if j == sense_n {
+                    (k + 1) as f64 * dt
+                } else {
+                    t + frac * dt
+                };
+                o.sense(ts, &hs, [rp[0], rp[1]]);
+            }
+        }
 
         // 4. Robot along exact arcs; checks at every sub-step.
         let mut pose = [state.x, state.y, state.theta];
@@ -346,7 +436,13 @@ pub fn run_episode(
             .push(crowd.agents[..nh].iter().map(|a| a.position).collect());
     }
     m.final_goal_distance = v2::norm_sq(v2::sub([state.x, state.y], goal)).sqrt();
+    m.observed_ids = seen_ids.len() as u32;
     m.finish();
+    m.observed_humans_mean = if m.cycles > 0 {
+        observed_sum / m.cycles as f64
+    } else {
+        0.0
+    };
     (m, tr)
 }
 

@@ -6,11 +6,101 @@
 //! Methods are registered in [`factory`]: the cheap references of
 //! `sicnav-sim` (`orca`, `dwa`) and the MPC methods of `sicnav-runtime`
 //! (`sicnav`, `cvmm`).
-use sicnav_sim::bench::{run_bench, write_outputs, BenchConfig, Method, PAPER_NOISE};
+//!
+//! Observation modes (`--observation`): `additive` (the default: the true
+//! humans plus Gaussian noise of each `--noise` std) and `tracker`: the humans
+//! are seen only through `sicnav-perception`'s synthetic detector and tracker
+//! ([`TrackerObserver`]): 10 Hz frames of the true positions with
+//! `N(0, 0.05^2)` noise, 10 % misses, 5 % false positives, 80 ± 30 ms latency
+//! (5 % of the frames 0.1-0.3 s later), fed to the tracker, whose confirmed
+//! tracks, projected to the control instant, are the planner's humans (their
+//! ids, positions and velocities: no ground-truth velocity, no track before
+//! three detections). `--noise` then applies to the robot state and the walls only
+//! (default 0: exact).
+use sicnav_core::nav::HumanObs;
+use sicnav_perception::synthetic::{DetectorConfig, GroundTruthHuman, TrackedCrowd};
+use sicnav_perception::TrackerConfig;
+use sicnav_sim::bench::{
+    run_bench_observed, write_outputs, BenchConfig, Method, ObservationMode, PAPER_NOISE,
+};
 use sicnav_sim::planners::PlannerFactory;
 use sicnav_sim::scenario::ScenarioKind;
+use sicnav_sim::world::HumanObserver;
 use std::path::PathBuf;
 use std::process::ExitCode;
+
+/// The perception pipeline in the loop: simulated detections of the true
+/// humans into `sicnav-perception`'s tracker; the planner gets the tracks.
+pub struct TrackerObserver {
+    crowd: TrackedCrowd,
+    rate: f64,
+}
+
+impl TrackerObserver {
+    /// A detector (seeded with `seed`) and a tracker.
+    pub fn new(det: DetectorConfig, trk: TrackerConfig, seed: u64) -> Result<Self, String> {
+        let rate = det.rate;
+        let crowd = TrackedCrowd::new(det, trk, seed).map_err(|e| e.to_string())?;
+        Ok(TrackerObserver { crowd, rate })
+    }
+
+    /// The default pipeline (perception's synthetic defaults).
+    pub fn with_defaults(seed: u64) -> Result<Self, String> {
+        Self::new(DetectorConfig::default(), TrackerConfig::default(), seed)
+    }
+}
+
+impl HumanObserver for TrackerObserver {
+    /// The fewest instants per period whose spacing divides the frame
+    /// period (5 for 0.25 s and 10 Hz: frames exactly every 0.1 s); if none up
+    /// to 1,000, four per frame period (frames at the first instant after
+    /// each due time).
+    fn samples_per_period(&self, control_dt: f64) -> usize {
+        let frames = control_dt * self.rate;
+        if !(frames.is_finite() && frames > 0.0) {
+            return 1;
+        }
+        (1..=1000usize)
+            .find(|&n| {
+                let k = n as f64 / frames;
+                (k - k.round()).abs() < 1e-6 && k.round() >= 1.0
+            })
+            .unwrap_or_else(|| (4.0 * frames).ceil().clamp(1.0, 1000.0) as usize)
+    }
+
+    fn sense(&mut self, t: f64, humans: &[HumanObs], sensor: [f64; 2]) {
+        let truth: Vec<GroundTruthHuman> = humans
+            .iter()
+            .map(|h| GroundTruthHuman {
+                id: h.id,
+                position: h.position,
+                velocity: h.velocity,
+                radius: h.radius,
+            })
+            .collect();
+        self.crowd.step(t, &truth, sensor);
+    }
+
+    fn humans_at(&mut self, t: f64) -> Vec<HumanObs> {
+        self.crowd.tracker().human_obs_at(t)
+    }
+}
+
+/// An observation mode by name.
+fn observation_mode(name: &str) -> Result<ObservationMode, String> {
+    match name {
+        "additive" => Ok(ObservationMode::additive()),
+        "tracker" => Ok(ObservationMode {
+            name: "tracker".to_string(),
+            observer: Some(std::sync::Arc::new(|seed| {
+                TrackerObserver::with_defaults(seed).map(|o| Box::new(o) as Box<dyn HumanObserver>)
+            })),
+        }),
+        other => Err(format!(
+            "unknown observation `{other}` (known: additive, tracker)"
+        )),
+    }
+}
 
 /// Every method, in the order of the tables.
 const ALL_METHODS: &[&str] = &["sicnav", "cvmm", "orca", "dwa", "sicnav+cvmm"];
@@ -26,9 +116,14 @@ pub struct Args {
     /// Comma-separated methods (sicnav, cvmm, orca, dwa, sicnav+cvmm); default: the first four.
     #[arg(long, value_delimiter = ',')]
     pub methods: Option<Vec<String>>,
-    /// Comma-separated noise standard deviations (m, m/s); default 0,0.01,0.02,0.03,0.05,0.1,0.2 (0,0.05 with --quick).
+    /// Comma-separated noise standard deviations (m, m/s); default 0,0.01,0.02,0.03,0.05,0.1,0.2 (0,0.05 with --quick;
+    /// 0 with --observation tracker alone).
     #[arg(long, value_delimiter = ',')]
     pub noise: Option<Vec<f64>>,
+    /// Comma-separated observation modes of the humans: additive (truth + noise), tracker (simulated detections
+    /// through the tracker; --noise then applies to the robot state and walls only).
+    #[arg(long, value_delimiter = ',', default_value = "additive")]
+    pub observation: Vec<String>,
     /// Seed of the scenarios and of the noise.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
@@ -96,8 +191,22 @@ pub fn run(args: Args) -> ExitCode {
     if scenarios == 0 {
         return fail("--scenarios: must be at least 1");
     }
+    let mut modes = Vec::new();
+    for o in &args.observation {
+        match observation_mode(o.trim()) {
+            Ok(m) if modes.iter().any(|x: &ObservationMode| x.name == m.name) => {}
+            Ok(m) => modes.push(m),
+            Err(e) => return fail(&format!("--observation: {e}")),
+        }
+    }
+    if modes.is_empty() {
+        return fail("--observation: no mode");
+    }
+    let tracker_only = modes.iter().all(|m| m.observer.is_some());
     let noise = args.noise.clone().unwrap_or_else(|| {
-        if args.quick {
+        if tracker_only {
+            vec![0.0]
+        } else if args.quick {
             vec![0.0, 0.05]
         } else {
             PAPER_NOISE.to_vec()
@@ -143,7 +252,7 @@ pub fn run(args: Args) -> ExitCode {
         ..BenchConfig::default()
     };
     eprintln!(
-        "sicnav corridor: {} {} scenarios x {} methods ({}) x {} noise levels",
+        "sicnav corridor: {} {} scenarios x {} methods ({}) x {} observation modes ({}) x {} noise levels",
         scenarios,
         kind.name(),
         methods.len(),
@@ -152,9 +261,15 @@ pub fn run(args: Args) -> ExitCode {
             .map(|m| m.name.as_str())
             .collect::<Vec<_>>()
             .join(", "),
+        modes.len(),
+        modes
+            .iter()
+            .map(|m| m.name.as_str())
+            .collect::<Vec<_>>()
+            .join(", "),
         cfg.noise.len()
     );
-    let res = match run_bench(&cfg, &methods, !args.no_progress) {
+    let res = match run_bench_observed(&cfg, &methods, &modes, !args.no_progress) {
         Ok(r) => r,
         Err(e) => return fail(&e),
     };
