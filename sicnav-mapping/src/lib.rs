@@ -7,6 +7,7 @@
 //! - [`inflate`]: exact Euclidean distance transform and inflation by the robot radius.
 //! - [`mapio`]: ROS `map_server` maps (YAML + PGM), load and save.
 //! - [`ground`]: per-sector ground-plane removal for 3-D point clouds.
+//! - [`outline`]: square opening (thick parts), crack contours and ring simplification.
 //! - [`segments`]: obstacles as line segments (clusters, polygons,
 //!   Douglas-Peucker, corridor selection of `n_seg` segments).
 //! - [`planner`]: hybrid A* with Dubins analytic expansion, smoothing, replanning.
@@ -20,6 +21,7 @@ pub mod grid;
 pub mod ground;
 pub mod inflate;
 pub mod mapio;
+pub mod outline;
 pub mod planner;
 pub mod render;
 pub mod segments;

@@ -35,6 +35,7 @@
 //! the directed Hausdorff distance by [`hausdorff`]).
 
 use crate::grid::GridInfo;
+use crate::outline;
 use crate::{MappingError, Segment};
 use geo::{Area, ConvexHull, Coord, MultiPoint, Point, Polygon, Simplify};
 use rstar::RTree;
@@ -98,6 +99,12 @@ pub enum Shape {
     Line(Segment),
     /// A filled convex polygon (closed ring without the repeated first vertex).
     Polygon(Vec<[f64; 2]>),
+    /// A closed region, the even-odd union of closed rings (no repeated first
+    /// vertex; outer boundaries counter-clockwise, holes clockwise): the
+    /// outline of a thick part (a thick wall becomes a thin quadrilateral, a
+    /// block with a corridor cut out its outer boundary and the corridor's).
+    /// A ring of two vertices is a single segment.
+    Region(Vec<Vec<[f64; 2]>>),
 }
 
 impl Shape {
@@ -106,6 +113,13 @@ impl Shape {
         match self {
             Shape::Line(s) => vec![*s],
             Shape::Polygon(v) => (0..v.len()).map(|k| [v[k], v[(k + 1) % v.len()]]).collect(),
+            Shape::Region(rings) => rings
+                .iter()
+                .flat_map(|v| {
+                    let n = if v.len() == 2 { 1 } else { v.len() };
+                    (0..n).map(move |k| [v[k], v[(k + 1) % v.len()]])
+                })
+                .collect(),
         }
     }
 
@@ -113,16 +127,8 @@ impl Shape {
     pub fn distance(&self, p: [f64; 2]) -> f64 {
         match self {
             Shape::Line(s) => point_segment_distance(p, *s),
-            Shape::Polygon(v) => {
-                if point_in_convex(p, v) {
-                    0.0
-                } else {
-                    self.segments()
-                        .iter()
-                        .map(|s| point_segment_distance(p, *s))
-                        .fold(f64::INFINITY, f64::min)
-                }
-            }
+            Shape::Polygon(v) => convex_distance(p, v),
+            Shape::Region(rings) => region_distance(p, rings),
         }
     }
 }
@@ -309,13 +315,48 @@ fn axis_segment(ax: &Axis, ext: f64) -> Segment {
 }
 
 enum Piece {
-    Line { seg: Segment, pts: Vec<[f64; 2]> },
-    Poly(Vec<[f64; 2]>),
+    Line {
+        seg: Segment,
+        pts: Vec<[f64; 2]>,
+    },
+    Poly {
+        ring: Vec<[f64; 2]>,
+        pts: Vec<[f64; 2]>,
+    },
+    Region(Vec<Vec<[f64; 2]>>),
+}
+
+impl Piece {
+    fn distance(&self, q: [f64; 2]) -> f64 {
+        match self {
+            Piece::Line { seg, .. } => point_segment_distance(q, *seg),
+            Piece::Poly { ring, .. } => convex_distance(q, ring),
+            Piece::Region(rings) => region_distance(q, rings),
+        }
+    }
+}
+
+fn convex_distance(q: [f64; 2], ring: &[[f64; 2]]) -> f64 {
+    if point_in_convex(q, ring) {
+        return 0.0;
+    }
+    let n = ring.len();
+    (0..n)
+        .map(|k| point_segment_distance(q, [ring[k], ring[(k + 1) % n]]))
+        .fold(f64::INFINITY, f64::min)
+}
+
+fn region_distance(q: [f64; 2], rings: &[Vec<[f64; 2]>]) -> f64 {
+    if outline::inside_rings(q, rings) {
+        0.0
+    } else {
+        outline::rings_boundary_distance(q, rings)
+    }
 }
 
 fn shape_pieces(pts: Vec<[f64; 2]>, res: f64, p: &SegmentParams, out: &mut Vec<Piece>) {
     let ax = principal_axis(&pts);
-    if ax.max_perp <= p.line_tolerance || pts.len() <= 1 {
+    if ax.max_perp <= p.line_tolerance + 1e-9 || pts.len() <= 1 {
         out.push(Piece::Line {
             seg: axis_segment(&ax, res / 2.0),
             pts,
@@ -335,7 +376,7 @@ fn shape_pieces(pts: Vec<[f64; 2]>, res: f64, p: &SegmentParams, out: &mut Vec<P
             let ring = if ring.len() >= 3
                 && pts
                     .iter()
-                    .all(|q| Shape::Polygon(ring.clone()).distance(*q) <= p.line_tolerance)
+                    .all(|q| convex_distance(*q, &ring) <= p.line_tolerance)
             {
                 ring
             } else {
@@ -347,7 +388,7 @@ fn shape_pieces(pts: Vec<[f64; 2]>, res: f64, p: &SegmentParams, out: &mut Vec<P
                 r.pop();
                 r
             };
-            out.push(Piece::Poly(ring));
+            out.push(Piece::Poly { ring, pts });
             return;
         }
     }
@@ -394,11 +435,31 @@ fn shape_pieces(pts: Vec<[f64; 2]>, res: f64, p: &SegmentParams, out: &mut Vec<P
     }
 }
 
-/// Points of `pts` within `tol` of the line through `a` with unit direction `u`.
-fn band_count(pts: &[[f64; 2]], a: [f64; 2], u: [f64; 2], tol: f64) -> usize {
-    pts.iter()
-        .filter(|q| ((q[0] - a[0]) * u[1] - (q[1] - a[1]) * u[0]).abs() <= tol)
-        .count()
+/// Score of the line through `a` with unit direction `u`: the most points of
+/// `pts` in a band of width `2 tol` parallel to the line, placed anywhere
+/// within `2 tol + res` of it (a histogram of the offsets in half-cell bins
+/// and a sliding window), so that a line along one face of a wall scores
+/// both faces, as its centred band will hold them.
+fn band_score(pts: &[[f64; 2]], a: [f64; 2], u: [f64; 2], tol: f64, res: f64) -> usize {
+    const MAX_BINS: usize = 64;
+    let reach = 2.0 * tol + res;
+    let bw = (res / 2.0).max(2.0 * reach / MAX_BINS as f64);
+    let nb = ((2.0 * reach / bw).ceil() as usize).clamp(1, MAX_BINS);
+    let wb = ((2.0 * tol / bw + 1e-9).floor() as usize + 1).clamp(1, nb);
+    let mut hist = [0usize; MAX_BINS];
+    for q in pts {
+        let o = (q[0] - a[0]) * u[1] - (q[1] - a[1]) * u[0] + reach;
+        if (0.0..2.0 * reach).contains(&o) {
+            hist[((o / bw) as usize).min(nb - 1)] += 1;
+        }
+    }
+    let mut win: usize = hist[..wb].iter().sum();
+    let mut best = win;
+    for k in wb..nb {
+        win = win + hist[k] - hist[k - wb];
+        best = best.max(win);
+    }
+    best
 }
 
 fn fill_ratio(pts: &[[f64; 2]], res: f64) -> (f64, Polygon<f64>) {
@@ -429,7 +490,7 @@ fn shape_cluster(pts: Vec<[f64; 2]>, res: f64, p: &SegmentParams, out: &mut Vec<
     const HYPOTHESES: usize = 48;
     const SAMPLE: usize = 128;
     let min_run = 4usize;
-    if pts.len() < 3 * min_run || principal_axis(&pts).max_perp <= p.line_tolerance {
+    if pts.len() < 3 * min_run || principal_axis(&pts).max_perp <= p.line_tolerance + 1e-9 {
         shape_pieces(pts, res, p, out);
         return;
     }
@@ -469,7 +530,7 @@ fn shape_cluster(pts: Vec<[f64; 2]>, res: f64, p: &SegmentParams, out: &mut Vec<
                 continue;
             }
             let u = [(b[0] - a[0]) / d, (b[1] - a[1]) / d];
-            let c = band_count(&sample, a, u, p.line_tolerance);
+            let c = band_score(&sample, a, u, p.line_tolerance, res);
             if best.is_none_or(|bb| c > bb.2) {
                 best = Some((a, u, c));
             }
@@ -494,6 +555,44 @@ fn shape_cluster(pts: Vec<[f64; 2]>, res: f64, p: &SegmentParams, out: &mut Vec<
             a = ax.mean;
             u = ax.dir;
         }
+        // Centre the band on the wall: the window of width `2 tol` holding the
+        // most cells within `2 tol + res` of the line, so that both faces of a
+        // wall up to `2 tol` thick are inliers of one centre line (crossing
+        // walls add only a few cells to every window); then refit the
+        // direction to both faces and centre again.
+        for round in 0..3 {
+            let offset = |q: &[f64; 2]| (q[0] - a[0]) * u[1] - (q[1] - a[1]) * u[0];
+            let mut offs: Vec<f64> = rest
+                .iter()
+                .map(offset)
+                .filter(|o| o.abs() <= 2.0 * p.line_tolerance + res)
+                .collect();
+            offs.sort_by(f64::total_cmp);
+            let (mut best_n, mut centre, mut e) = (0usize, 0.0, 0usize);
+            for s0 in 0..offs.len() {
+                e = e.max(s0);
+                while e + 1 < offs.len() && offs[e + 1] - offs[s0] <= 2.0 * p.line_tolerance + 1e-9
+                {
+                    e += 1;
+                }
+                if e + 1 - s0 > best_n {
+                    best_n = e + 1 - s0;
+                    centre = 0.5 * (offs[s0] + offs[e]);
+                }
+            }
+            a = [a[0] + centre * u[1], a[1] - centre * u[0]];
+            let offset = |q: &[f64; 2]| (q[0] - a[0]) * u[1] - (q[1] - a[1]) * u[0];
+            inl = rest
+                .iter()
+                .copied()
+                .filter(|q| offset(q).abs() <= p.line_tolerance + 1e-9)
+                .collect();
+            if round < 2 && inl.len() >= 2 {
+                let ax = principal_axis(&inl);
+                a = ax.mean;
+                u = ax.dir;
+            }
+        }
         // Longest contiguous run of inliers along the line.
         let mut keyed: Vec<(f64, [f64; 2])> = inl
             .iter()
@@ -513,11 +612,9 @@ fn shape_cluster(pts: Vec<[f64; 2]>, res: f64, p: &SegmentParams, out: &mut Vec<
             break;
         }
         let run: Vec<[f64; 2]> = keyed[bs..be].iter().map(|x| x.1).collect();
-        let ax = principal_axis(&run);
-        if ax.max_perp > p.line_tolerance {
-            break;
-        }
-        let seg = axis_segment(&ax, res / 2.0);
+        // Every run cell is within `tol` of the line: one segment over the run.
+        let at = |t: f64| [a[0] + t * u[0], a[1] + t * u[1]];
+        let seg = [at(keyed[bs].0 - res / 2.0), at(keyed[be - 1].0 + res / 2.0)];
         // Remove the run's cells from the rest.
         let mut taken: Vec<[f64; 2]> = run.clone();
         taken.sort_by(|x, y| x[0].total_cmp(&y[0]).then(x[1].total_cmp(&y[1])));
@@ -588,7 +685,8 @@ fn point_groups(pts: &[[f64; 2]], gap: f64) -> Vec<Vec<[f64; 2]>> {
 }
 
 fn merge_lines(pieces: &mut Vec<Piece>, res: f64, p: &SegmentParams) {
-    let gap = 2.0 * res * std::f64::consts::SQRT_2 + 1e-9;
+    // Up to a junction's width apart (a wall crossing a wall cuts its faces).
+    let gap = 2.0 * (p.line_tolerance + res) + 1e-9;
     let mut a = 0;
     while a < pieces.len() {
         let mut b = a + 1;
@@ -600,7 +698,7 @@ fn merge_lines(pieces: &mut Vec<Piece>, res: f64, p: &SegmentParams) {
                     let mut joint = pa.clone();
                     joint.extend_from_slice(pb);
                     let ax = principal_axis(&joint);
-                    (ax.max_perp <= p.line_tolerance).then(|| Piece::Line {
+                    (ax.max_perp <= p.line_tolerance + 1e-9).then(|| Piece::Line {
                         seg: axis_segment(&ax, res / 2.0),
                         pts: joint,
                     })
@@ -635,7 +733,34 @@ fn tiles(pts: Vec<[f64; 2]>, tile: f64, gap: f64) -> Vec<Vec<[f64; 2]>> {
         .collect()
 }
 
+/// Side (cells) of the square whose opening marks the thick parts: the
+/// smallest axis-aligned wall thickness whose cells are not all within
+/// `line_tolerance` of its centre line (`(n - 1) res / 2 > tol`).
+pub fn thick_square_cells(res: f64, line_tolerance: f64) -> usize {
+    (2.0 * line_tolerance / res + 1e-9).floor().max(0.0) as usize + 2
+}
+
 /// Extracts the obstacles of an occupied mask (row-major, `info`'s geometry).
+///
+/// Every cluster's shapes form a closed region (lines count as degenerate
+/// polygons, hull polygons and [`Shape::Region`]s as their interiors) that
+/// holds every cell centre of the cluster within `line_tolerance +
+/// resolution / 2` (0 inside). Per cluster:
+/// 1. a *solid* blob (fills its convex hull, no surface cell deep inside the
+///    hull) is its hull polygon;
+/// 2. otherwise its *thick* cells (the square opening by
+///    [`thick_square_cells`], see [`outline`]) become a [`Shape::Region`]: their
+///    crack contours simplified by Douglas–Peucker with `line_tolerance`
+///    (outer boundary plus holes; a thick straight wall is a quadrilateral,
+///    its two faces and two end caps);
+/// 3. the remaining cells not already within the bound of that region are thin
+///    parts: their surface cells become lines (consensus line search and
+///    split-and-merge, collinear pieces merged across junctions, corners
+///    joined, redundant crumbs dropped); a thin straight wall is one segment;
+/// 4. the interior cells of the thin parts are checked (neighbour's shape
+///    first, then all shapes); any cell still outside the bound gets a small
+///    closed patch (the crack contour of the uncovered cells), so the bound
+///    holds by construction.
 ///
 /// # Errors
 /// Invalid parameters or a mask of the wrong size.
@@ -653,12 +778,36 @@ pub fn extract(
         )));
     }
     let res = info.resolution;
+    let tol = params.line_tolerance;
+    let bound = tol + res / 2.0;
+    let (w, h) = (info.width, info.height);
+    let comps = clusters(info, occupied);
+    // Thick parts and their outlines, by cluster.
+    let thick = outline::square_opening(w, h, occupied, thick_square_cells(res, tol));
+    let any_thick = thick.iter().any(|&t| t);
+    let mut thick_rings: Vec<Vec<Vec<[f64; 2]>>> = vec![Vec::new(); comps.len()];
+    let near_thick = if any_thick {
+        let mut label = vec![u32::MAX; occupied.len()];
+        for (ci, comp) in comps.iter().enumerate() {
+            for &k in comp {
+                label[k] = ci as u32;
+            }
+        }
+        for r in outline::trace_rings(w, h, &thick) {
+            let ring = lattice_to_map(info, &r.corners, [0, 0]);
+            thick_rings[label[r.cell] as usize].push(outline::simplify_ring(&ring, tol));
+        }
+        let reach = ((2.0 * tol + res) / res).ceil() as usize;
+        outline::square_dilation(w, h, &thick, reach)
+    } else {
+        Vec::new()
+    };
+    let mut owner = vec![u32::MAX; occupied.len()];
     let mut out = Obstacles::default();
-    for comp in clusters(info, occupied) {
+    for (ci, comp) in comps.into_iter().enumerate() {
         if comp.len() < params.min_cluster_cells {
             continue;
         }
-        let (w, h) = (info.width, info.height);
         // Surface: a 4-neighbour is free. Beyond the grid's edge counts as
         // occupied, so a window cutting through a solid block creates no
         // surface there; the outline (also cells on the grid's edge) bounds
@@ -702,26 +851,62 @@ pub fn extract(
                         <= params.line_tolerance + res
                 })
         };
-        let source = if solid || surface.len() == cells.len() {
-            &cells
+        if solid {
+            // The hull holds every cell.
+            shape_cluster(cells.clone(), res, params, &mut pieces);
+            merge_lines(&mut pieces, res, params);
         } else {
-            &surface
-        };
-        if solid || source.len() <= params.max_piece_cells {
-            shape_cluster(source.clone(), res, params, &mut pieces);
-        } else {
-            // Large clusters (a building's walls): tiles, then merging across tiles.
-            let gap = 2.0 * res * std::f64::consts::SQRT_2 + 1e-9;
-            for part in tiles(source.clone(), params.tile_size, gap) {
-                shape_cluster(part, res, params, &mut pieces);
+            // The thin rest: cells neither thick nor within the bound of the thick region.
+            // Its lines are fitted to its surface cells and its cells on the grid's
+            // edge (a thin wall along the edge is one line, not its inner face).
+            let rings = std::mem::take(&mut thick_rings[ci]);
+            let mut thin: Vec<usize> = Vec::with_capacity(comp.len());
+            if rings.is_empty() {
+                thin.extend_from_slice(&comp);
+            } else {
+                for &k in &comp {
+                    if thick[k] {
+                        continue;
+                    }
+                    if near_thick[k] && region_distance(info.center(k % w, k / w), &rings) <= bound
+                    {
+                        continue;
+                    }
+                    thin.push(k);
+                }
+                pieces.push(Piece::Region(rings));
             }
+            let (src, inner): (Vec<usize>, Vec<usize>) =
+                thin.iter().partition(|&&k| is_surface(k) || on_edge(k));
+            let (source, inner) = if src.is_empty() {
+                (inner, Vec::new())
+            } else {
+                (src, inner)
+            };
+            let source: Vec<[f64; 2]> = source.iter().map(|&k| info.center(k % w, k / w)).collect();
+            let first_line = pieces.len();
+            if source.is_empty() {
+                // Nothing thin: the thick region is the whole cluster.
+            } else if source.len() <= params.max_piece_cells {
+                shape_cluster(source, res, params, &mut pieces);
+            } else {
+                // Large clusters (a building's walls): tiles, then merging across tiles.
+                let gap = 2.0 * res * std::f64::consts::SQRT_2 + 1e-9;
+                for part in tiles(source, params.tile_size, gap) {
+                    shape_cluster(part, res, params, &mut pieces);
+                }
+            }
+            merge_lines(&mut pieces, res, params);
+            join_corners(&mut pieces[first_line..], res, params);
+            drop_redundant(&mut pieces, first_line, params);
+            cover_inner(info, &comp, &thick, &inner, bound, &mut owner, &mut pieces);
         }
-        merge_lines(&mut pieces, res, params);
         let shapes = pieces
             .into_iter()
             .map(|pc| match pc {
                 Piece::Line { seg, .. } => Shape::Line(seg),
-                Piece::Poly(r) => Shape::Polygon(r),
+                Piece::Poly { ring, .. } => Shape::Polygon(ring),
+                Piece::Region(rings) => Shape::Region(rings),
             })
             .collect();
         out.clusters.push(Cluster {
@@ -731,6 +916,233 @@ pub fn extract(
         });
     }
     Ok(out)
+}
+
+/// Map coordinates of cell-corner lattice points (offset by `off` cells).
+fn lattice_to_map(info: &GridInfo, corners: &[(i32, i32)], off: [usize; 2]) -> Vec<[f64; 2]> {
+    corners
+        .iter()
+        .map(|&(i, j)| {
+            [
+                info.origin[0] + (i as f64 + off[0] as f64) * info.resolution,
+                info.origin[1] + (j as f64 + off[1] as f64) * info.resolution,
+            ]
+        })
+        .collect()
+}
+
+/// Checks that the interior cells `inner` of a cluster's thin parts are within
+/// `bound` of its pieces (first the piece owning a neighbour cell, in up to
+/// four sweeps inward, then all pieces), and closes any cell still outside in
+/// a patch: the crack contours of the uncovered cells, simplified with the
+/// line tolerance (so the patch holds them within `bound`).
+fn cover_inner(
+    info: &GridInfo,
+    comp: &[usize],
+    thick: &[bool],
+    inner: &[usize],
+    bound: f64,
+    owner: &mut [u32],
+    pieces: &mut Vec<Piece>,
+) {
+    if inner.is_empty() {
+        return;
+    }
+    let (w, h) = (info.width, info.height);
+    let cell = |q: &[f64; 2]| {
+        let (i, j) = info.cell_of(*q);
+        j as usize * w + i as usize
+    };
+    let region = pieces.iter().position(|p| matches!(p, Piece::Region(_)));
+    if let Some(r) = region {
+        for &k in comp {
+            owner[k] = if thick[k] { r as u32 } else { u32::MAX };
+        }
+    } else {
+        for &k in comp {
+            owner[k] = u32::MAX;
+        }
+    }
+    for (pi, pc) in pieces.iter().enumerate() {
+        if let Piece::Line { pts, .. } | Piece::Poly { pts, .. } = pc {
+            for q in pts {
+                owner[cell(q)] = pi as u32;
+            }
+        }
+    }
+    let mut pending: Vec<usize> = inner.to_vec();
+    for _ in 0..4 {
+        let before = pending.len();
+        pending.retain(|&k| {
+            let (i, j) = ((k % w) as i64, (k / w) as i64);
+            let c = info.center(k % w, k / w);
+            for (di, dj) in [
+                (1, 0),
+                (-1, 0),
+                (0, 1),
+                (0, -1),
+                (1, 1),
+                (-1, 1),
+                (1, -1),
+                (-1, -1),
+            ] {
+                let (ni, nj) = (i + di, j + dj);
+                if ni < 0 || nj < 0 || ni >= w as i64 || nj >= h as i64 {
+                    continue;
+                }
+                let o = owner[nj as usize * w + ni as usize];
+                if o != u32::MAX && pieces[o as usize].distance(c) <= bound {
+                    owner[k] = o;
+                    return false;
+                }
+            }
+            true
+        });
+        if pending.is_empty() || pending.len() == before {
+            break;
+        }
+    }
+    pending.retain(|&k| {
+        let c = info.center(k % w, k / w);
+        match pieces.iter().position(|pc| pc.distance(c) <= bound) {
+            Some(o) => {
+                owner[k] = o as u32;
+                false
+            }
+            None => true,
+        }
+    });
+    if pending.is_empty() {
+        return;
+    }
+    // Patch: crack contours of the uncovered cells in their bounding box.
+    let (mut i0, mut j0, mut i1, mut j1) = (usize::MAX, usize::MAX, 0usize, 0usize);
+    for &k in &pending {
+        let (i, j) = (k % w, k / w);
+        (i0, j0, i1, j1) = (i0.min(i), j0.min(j), i1.max(i), j1.max(j));
+    }
+    let (bw, bh) = (i1 - i0 + 1, j1 - j0 + 1);
+    let mut mask = vec![false; bw * bh];
+    for &k in &pending {
+        mask[(k / w - j0) * bw + (k % w - i0)] = true;
+    }
+    let tol = bound - info.resolution / 2.0;
+    let rings: Vec<Vec<[f64; 2]>> = outline::trace_rings(bw, bh, &mask)
+        .into_iter()
+        .map(|r| outline::simplify_ring(&lattice_to_map(info, &r.corners, [i0, j0]), tol))
+        .collect();
+    pieces.push(Piece::Region(rings));
+}
+
+/// Joins the ends of non-parallel lines (more than 30 degrees apart) to their
+/// intersection when it lies within `2 (line_tolerance + resolution)` beyond
+/// an end: an L-shaped wall becomes two segments meeting at the corner, a
+/// T-junction's stem reaches the through wall's line. Ends only move outward
+/// (a line never gets shorter), so its cells stay within the tolerance.
+fn join_corners(pieces: &mut [Piece], res: f64, p: &SegmentParams) {
+    let reach = 2.0 * (p.line_tolerance + res);
+    let lines: Vec<usize> = (0..pieces.len())
+        .filter(|&k| matches!(pieces[k], Piece::Line { .. }))
+        .collect();
+    let seg = |pcs: &[Piece], k: usize| match &pcs[k] {
+        Piece::Line { seg, .. } => *seg,
+        _ => unreachable!("only lines are indexed"),
+    };
+    for &a in &lines {
+        for e in 0..2 {
+            let sa = seg(pieces, a);
+            let (pa, qa) = (sa[e], sa[1 - e]);
+            let la = (pa[0] - qa[0]).hypot(pa[1] - qa[1]);
+            if la <= 0.0 {
+                continue;
+            }
+            let ua = [(pa[0] - qa[0]) / la, (pa[1] - qa[1]) / la]; // outward at end e
+            let mut best: Option<(f64, [f64; 2], usize, Option<usize>)> = None;
+            for &b in &lines {
+                if b == a {
+                    continue;
+                }
+                let sb = seg(pieces, b);
+                let lb = (sb[1][0] - sb[0][0]).hypot(sb[1][1] - sb[0][1]);
+                if lb <= 0.0 {
+                    continue;
+                }
+                let ub = [(sb[1][0] - sb[0][0]) / lb, (sb[1][1] - sb[0][1]) / lb];
+                let sin = ua[0] * ub[1] - ua[1] * ub[0];
+                if sin.abs() < 0.5 {
+                    continue;
+                }
+                // pa + s ua = sb0 + t ub.
+                let (dx, dy) = (sb[0][0] - pa[0], sb[0][1] - pa[1]);
+                let s = (dx * ub[1] - dy * ub[0]) / sin;
+                let t = (dx * ua[1] - dy * ua[0]) / sin;
+                if !(0.0..=reach).contains(&s) || t < -reach || t > lb + reach {
+                    continue;
+                }
+                let end_b = if t < 0.0 {
+                    Some(0)
+                } else if t > lb {
+                    Some(1)
+                } else {
+                    None
+                };
+                let x = [pa[0] + s * ua[0], pa[1] + s * ua[1]];
+                if best.is_none_or(|bb| s < bb.0) {
+                    best = Some((s, x, b, end_b));
+                }
+            }
+            if let Some((_, x, b, end_b)) = best {
+                if let Piece::Line { seg, .. } = &mut pieces[a] {
+                    seg[e] = x;
+                }
+                if let (Some(eb), Piece::Line { seg, .. }) = (end_b, &mut pieces[b]) {
+                    seg[eb] = x;
+                }
+            }
+        }
+    }
+}
+
+/// Drops short lines (at most 2 m) all of whose cells are within the line
+/// tolerance of other pieces (crumbs left at junctions), shortest first.
+fn drop_redundant(pieces: &mut Vec<Piece>, first_line: usize, p: &SegmentParams) {
+    let tol = p.line_tolerance;
+    let len = |pc: &Piece| match pc {
+        Piece::Line { seg, .. } => (seg[1][0] - seg[0][0]).hypot(seg[1][1] - seg[0][1]),
+        _ => f64::INFINITY,
+    };
+    let mut order: Vec<usize> = (first_line..pieces.len())
+        .filter(|&k| len(&pieces[k]) <= 2.0)
+        .collect();
+    order.sort_by(|&a, &b| len(&pieces[a]).total_cmp(&len(&pieces[b])));
+    let mut gone = vec![false; pieces.len()];
+    for a in order {
+        let Piece::Line { seg: sa, pts } = &pieces[a] else {
+            continue;
+        };
+        let near: Vec<usize> = (0..pieces.len())
+            .filter(|&b| {
+                b != a
+                    && !gone[b]
+                    && match &pieces[b] {
+                        Piece::Line { seg, .. } => segment_segment_distance(*sa, *seg) <= tol,
+                        _ => true,
+                    }
+            })
+            .collect();
+        if !near.is_empty()
+            && pts
+                .iter()
+                .all(|q| near.iter().any(|&b| pieces[b].distance(*q) <= tol))
+        {
+            gone[a] = true;
+        }
+    }
+    let mut k = 0;
+    pieces.retain(|_| {
+        k += 1;
+        !gone[k - 1]
+    });
 }
 
 /// Hausdorff errors of a cluster's shapes.
