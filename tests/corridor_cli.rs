@@ -103,3 +103,102 @@ fn bad_methods_fail_with_a_message() {
         .unwrap();
     assert_eq!(st.status.code(), Some(2));
 }
+
+/// `--observation tracker`: the humans reach the planner through simulated
+/// detections and the tracker; the run writes the usual outputs with an
+/// `observation` column and finite metrics.
+#[test]
+fn tracker_observation_runs_with_finite_metrics() {
+    let out = std::env::temp_dir().join(format!("sicnav_corridor_trk_{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let st = sicnav()
+        .args([
+            "corridor",
+            "--quick",
+            "--observation",
+            "tracker,additive",
+            "--methods",
+            "orca,cvmm",
+            "--scenarios",
+            "3",
+            "--noise",
+            "0",
+            "--traced",
+            "1",
+            "--no-progress",
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(
+        st.status.success(),
+        "{}",
+        String::from_utf8_lossy(&st.stderr)
+    );
+    let csv = std::fs::read_to_string(out.join("summary.csv")).unwrap();
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    // 2 methods x 2 observation modes x 1 noise level.
+    assert_eq!(rows.len(), 4);
+    let tracker: Vec<&Vec<&str>> = rows
+        .iter()
+        .filter(|r| r[col("observation")] == "tracker")
+        .collect();
+    assert_eq!(tracker.len(), 2);
+    for r in &tracker {
+        assert_eq!(r[col("episodes")], "3");
+        for c in [
+            "success_rate",
+            "freezing_mean",
+            "human_collisions_mean",
+            "wall_collisions_mean",
+            "min_human_clearance_mean",
+            "observed_humans_mean",
+            "observed_ids_mean",
+        ] {
+            let v: f64 = r[col(c)].parse().unwrap_or(f64::NAN);
+            assert!(v.is_finite() && v >= -1.0, "{c} = {}", r[col(c)]);
+        }
+        // Tracks, not the truth: at the first cycles there is none, so fewer
+        // than the scenario's 3 humans on average.
+        let seen: f64 = r[col("observed_humans_mean")].parse().unwrap();
+        assert!(seen > 0.5 && seen < 3.0, "{seen}");
+    }
+    let additive_seen: f64 = rows
+        .iter()
+        .find(|r| r[col("observation")] == "additive")
+        .unwrap()[col("observed_humans_mean")]
+    .parse()
+    .unwrap();
+    assert_eq!(additive_seen, 3.0);
+    let jsonl = std::fs::read_to_string(out.join("episodes.jsonl")).unwrap();
+    assert_eq!(jsonl.lines().count(), 12);
+    let n_tracker = jsonl
+        .lines()
+        .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap())
+        .filter(|v| v["observation"] == "tracker")
+        .inspect(|v| assert!(v["path_length"].as_f64().unwrap().is_finite()))
+        .count();
+    assert_eq!(n_tracker, 6);
+    assert!(out.join("trajectory_orca_tracker_corridor_0.png").exists());
+    assert!(out.join("trajectory_orca_corridor_0.png").exists());
+    let _ = std::fs::remove_dir_all(&out);
+    // An unknown mode fails cleanly.
+    let st = sicnav()
+        .args([
+            "corridor",
+            "--quick",
+            "--no-progress",
+            "--observation",
+            "oracle",
+            "--out",
+        ])
+        .arg(std::env::temp_dir().join("sicnav_corridor_cli_bad"))
+        .output()
+        .unwrap();
+    assert_eq!(st.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&st.stderr).contains("unknown observation"));
+}

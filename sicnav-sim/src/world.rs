@@ -611,6 +611,119 @@ mod tests {
         assert_eq!(c.v, r.v_max);
     }
 
+    /// Records what it is shown and tells the planner of one fixed human.
+    struct Recorder {
+        n: usize,
+        sensed: Vec<(f64, Vec<HumanObs>, [f64; 2])>,
+    }
+
+    impl HumanObserver for Recorder {
+        fn samples_per_period(&self, _dt: f64) -> usize {
+            self.n
+        }
+        fn sense(&mut self, t: f64, humans: &[HumanObs], sensor: [f64; 2]) {
+            self.sensed.push((t, humans.to_vec(), sensor));
+        }
+        fn humans_at(&mut self, t: f64) -> Vec<HumanObs> {
+            vec![HumanObs {
+                id: 99,
+                position: [t, 100.0],
+                velocity: [0.0, 0.0],
+                radius: 0.3,
+            }]
+        }
+    }
+
+    /// Drives straight at 0.5 m/s and keeps the humans it was given.
+    struct Blind(std::sync::Arc<std::sync::Mutex<Vec<Vec<HumanObs>>>>);
+
+    impl Planner for Blind {
+        fn name(&self) -> &str {
+            "blind"
+        }
+        fn reset(&mut self) {}
+        fn plan(&mut self, obs: &Observation) -> sicnav_core::nav::PlanOutput {
+            self.0.lock().unwrap().push(obs.humans.clone());
+            sicnav_core::nav::PlanOutput {
+                command: Command { v: 0.5, omega: 0.0 },
+                status: sicnav_core::nav::PlanStatus::Converged,
+                solve_time_s: 0.0,
+                iterations: 0,
+                robot_plan: Vec::new(),
+                human_predictions: Vec::new(),
+            }
+        }
+    }
+
+    #[test]
+    fn observer_senses_the_exact_truth_on_its_grid_and_replaces_the_humans() {
+        let sc = crate::scenario::ScenarioKind::Corridor.generate(0, 1);
+        let cfg = WorldConfig {
+            time_limit: 3.0,
+            ..WorldConfig::default()
+        };
+        let seen = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
+        let mut rec = Recorder {
+            n: 5,
+            sensed: Vec::new(),
+        };
+        let (m, tr) = run_episode_observed(
+            &sc,
+            &mut Blind(seen.clone()),
+            &cfg,
+            0.0,
+            1,
+            Some(&mut rec),
+            true,
+        );
+        let tr = tr.unwrap();
+        let cycles = m.cycles as usize;
+        assert_eq!(cycles, 12);
+        // t = 0 and five instants per period, increasing, on the 0.05 s grid.
+        assert_eq!(rec.sensed.len(), 1 + 5 * cycles);
+        for (j, (t, hs, _)) in rec.sensed.iter().enumerate() {
+            assert!((t - 0.05 * j as f64).abs() < 1e-12, "{j}: {t}");
+            assert_eq!(hs.len(), sc.humans.len());
+        }
+        // At the control instants: the simulated truth (humans and robot).
+        for k in 0..=cycles {
+            let (_, hs, sensor) = &rec.sensed[5 * k];
+            for (h, p) in hs.iter().zip(&tr.humans[k]) {
+                assert!(v2::norm_sq(v2::sub(h.position, *p)) < 1e-24);
+            }
+            let r = tr.robot[k];
+            assert!(v2::norm_sq(v2::sub(*sensor, [r[0], r[1]])) < 1e-20);
+        }
+        // Between them: on the straight segment between the two instants.
+        let (_, a, _) = &rec.sensed[5];
+        let (_, b, _) = &rec.sensed[10];
+        let (_, mid, _) = &rec.sensed[7];
+        let want = v2::add(
+            a[0].position,
+            v2::scale(0.4, v2::sub(b[0].position, a[0].position)),
+        );
+        assert!(v2::norm_sq(v2::sub(mid[0].position, want)) < 1e-20);
+        // The planner saw the observer's humans only.
+        let seen = seen.lock().unwrap();
+        assert_eq!(seen.len(), cycles);
+        for (k, hs) in seen.iter().enumerate() {
+            assert_eq!(hs.len(), 1);
+            assert_eq!(hs[0].id, 99);
+            assert_eq!(hs[0].position, [k as f64 * 0.25, 100.0]);
+        }
+        assert_eq!(m.observed_ids, 1);
+        assert!((m.observed_humans_mean - 1.0).abs() < 1e-12);
+        // Without an observer: the scenario's humans, every cycle.
+        let seen2 = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
+        let (m2, _) = run_episode(&sc, &mut Blind(seen2.clone()), &cfg, 0.0, 1, false);
+        assert!(seen2
+            .lock()
+            .unwrap()
+            .iter()
+            .all(|h| h.len() == sc.humans.len()));
+        assert_eq!(m2.observed_ids as usize, sc.humans.len());
+    }
+
     #[test]
     fn human_pref_slows_at_goal() {
         assert_eq!(human_pref([0.0, 0.0], [0.0, 0.0], 1.0, 0.25), [0.0, 0.0]);

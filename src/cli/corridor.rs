@@ -291,3 +291,154 @@ pub fn run(args: Args) -> ExitCode {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use sicnav_core::nav::{Command, Observation, PlanOutput, PlanStatus, Planner};
+    use sicnav_sim::world::{run_episode_observed, WorldConfig};
+    use std::sync::{Arc, Mutex};
+
+    fn truth(id: u64, position: [f64; 2], velocity: [f64; 2]) -> HumanObs {
+        HumanObs {
+            id,
+            position,
+            velocity,
+            radius: 0.3,
+        }
+    }
+
+    fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
+        (a[0] - b[0]).hypot(a[1] - b[1])
+    }
+
+    #[test]
+    fn sensing_grid_puts_frames_on_the_frame_period() {
+        let o = TrackerObserver::with_defaults(0).unwrap();
+        assert_eq!(o.samples_per_period(0.25), 5);
+        assert_eq!(o.samples_per_period(0.1), 1);
+        assert_eq!(o.samples_per_period(0.5), 5);
+        assert_eq!(o.samples_per_period(f64::NAN), 1);
+        assert!(TrackerObserver::new(
+            DetectorConfig {
+                rate: 0.0,
+                ..DetectorConfig::default()
+            },
+            TrackerConfig::default(),
+            0
+        )
+        .is_err());
+    }
+
+    /// A human the detector never sees (hidden behind another one, seen from
+    /// the robot) never reaches the planner; the velocities are the tracker's
+    /// estimates, not the ground truth handed to the detector; ids are the
+    /// tracker's.
+    #[test]
+    fn tracker_observation_does_not_leak_the_ground_truth() {
+        let det = DetectorConfig {
+            occlusion: true,
+            miss_prob: 0.0,
+            fp_rate: 0.0,
+            ..DetectorConfig::default()
+        };
+        let mut o = TrackerObserver::new(det, TrackerConfig::default(), 7).unwrap();
+        // Standing still, with a wrong velocity in the truth records.
+        let bogus = [5.0, -5.0];
+        let front = [2.0, 0.0];
+        let hidden = [4.0, 0.05];
+        let side = [0.0, 3.0];
+        let hs = [
+            truth(10, front, bogus),
+            truth(11, hidden, bogus),
+            truth(12, side, bogus),
+        ];
+        let mut shown = 0;
+        for k in 0..=120 {
+            let t = 0.05 * k as f64;
+            o.sense(t, &hs, [0.0, 0.0]);
+            if k % 5 == 0 {
+                let obs = o.humans_at(t);
+                assert!(
+                    obs.iter().all(|h| dist(h.position, hidden) > 0.5),
+                    "t = {t}: {obs:?}"
+                );
+                if t == 0.0 {
+                    assert!(obs.is_empty(), "a track before any detection: {obs:?}");
+                }
+                if t >= 1.0 {
+                    assert_eq!(obs.len(), 2, "t = {t}: {obs:?}");
+                    assert!(obs.iter().any(|h| dist(h.position, front) < 0.3));
+                    assert!(obs.iter().any(|h| dist(h.position, side) < 0.3), "{obs:?}");
+                    for h in &obs {
+                        assert!(h.velocity[0].hypot(h.velocity[1]) < 1.0, "{h:?}");
+                    }
+                    shown += obs.len();
+                }
+            }
+        }
+        assert!(shown > 0);
+    }
+
+    /// Keeps what it was shown; drives towards the goal.
+    struct Keep(Arc<Mutex<Vec<Observation>>>);
+
+    impl Planner for Keep {
+        fn name(&self) -> &str {
+            "keep"
+        }
+        fn reset(&mut self) {}
+        fn plan(&mut self, obs: &Observation) -> PlanOutput {
+            self.0.lock().unwrap().push(obs.clone());
+            PlanOutput {
+                command: Command { v: 0.6, omega: 0.0 },
+                status: PlanStatus::Converged,
+                solve_time_s: 0.0,
+                iterations: 0,
+                robot_plan: Vec::new(),
+                human_predictions: Vec::new(),
+            }
+        }
+    }
+
+    fn corridor_observations(det: DetectorConfig, seed: u64) -> Vec<Observation> {
+        let sc = ScenarioKind::Corridor.generate(0, 2);
+        let kept = Arc::new(Mutex::new(Vec::new()));
+        let mut o = TrackerObserver::new(det, TrackerConfig::default(), seed).unwrap();
+        let cfg = WorldConfig {
+            time_limit: 8.0,
+            ..WorldConfig::default()
+        };
+        let _ = run_episode_observed(
+            &sc,
+            &mut Keep(kept.clone()),
+            &cfg,
+            0.0,
+            3,
+            Some(&mut o),
+            false,
+        );
+        let v = kept.lock().unwrap().clone();
+        v
+    }
+
+    #[test]
+    fn undetected_humans_are_not_observed_in_an_episode() {
+        // A detector that misses everyone: the planner never sees a human.
+        let blind = DetectorConfig {
+            miss_prob: 1.0,
+            fp_rate: 0.0,
+            ..DetectorConfig::default()
+        };
+        let obs = corridor_observations(blind, 1);
+        assert_eq!(obs.len(), 32);
+        assert!(obs.iter().all(|o| o.humans.is_empty()));
+        // The default pipeline: nothing before three detections (t = 0.2 s at
+        // the earliest, plus latency), tracks later, never the truth's ids 0..3
+        // with its exact velocities.
+        let obs = corridor_observations(DetectorConfig::default(), 1);
+        assert!(obs[0].humans.is_empty() && obs[1].humans.is_empty());
+        assert!(obs.iter().any(|o| !o.humans.is_empty()));
+        assert!(obs.iter().all(|o| o.humans.len() <= 6));
+    }
+}
