@@ -38,11 +38,47 @@ fn json_has_the_documented_fields() {
 }
 
 #[test]
+fn truth_sources_differ_and_report_themselves() {
+    let run = |truth: &str| -> serde_json::Value {
+        let out = sicnav()
+            .args([
+                "eval-tracking",
+                "--duration",
+                "15",
+                "--json",
+                "--truth",
+                truth,
+            ])
+            .output()
+            .expect("runs");
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        serde_json::from_slice(&out.stdout).expect("one JSON document")
+    };
+    let (orca, scripted) = (run("orca"), run("scripted"));
+    assert_eq!(orca["truth"], "orca");
+    assert_eq!(scripted["truth"], "scripted");
+    assert_ne!(orca["velocity_rmse"], scripted["velocity_rmse"]);
+    // ORCA is the default.
+    let out = sicnav()
+        .args(["eval-tracking", "--duration", "15", "--json"])
+        .output()
+        .unwrap();
+    let default: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(default, orca);
+}
+
+#[test]
 fn bad_arguments_exit_2() {
     for args in [
         &["--walkers", "0"][..],
         &["--sigma", "-1"],
         &["--miss", "2"],
+        &["--truth", "rvo"],
+        &["--orca-dt", "0"],
     ] {
         let out = sicnav().arg("eval-tracking").args(args).output().unwrap();
         assert_eq!(out.status.code(), Some(2), "{args:?}");

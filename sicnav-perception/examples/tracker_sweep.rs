@@ -1,16 +1,40 @@
 //! Sweeps tracker parameters over seeded benchmark runs (tuning aid):
-//! `cargo run -p sicnav-perception --release --example tracker_sweep -- KEY=V1,V2 ...`
+//! `cargo run -p sicnav-perception --release --example tracker_sweep -- [truth=orca|scripted] [seeds=A-B] KEY=V1,V2 ...`
 //! prints, for each combination of the values given (field names of
-//! `TrackerConfig`), the pooled metrics of seeds 1..=5 of the default benchmark.
-use sicnav_perception::synthetic::{run_benchmark, EvalConfig};
+//! `TrackerConfig`; `NAME0` / `NAME1` for the elements of an array field, and
+//! `imm_model0` / `imm_model1` = 0 for `ca`, 1 for `cv`), the pooled metrics of seeds `A..=B` (default the tuning
+//! seeds 101-105, disjoint from the evaluation seeds 1-10) of the benchmark
+//! with the given truth source (default ORCA).
+use sicnav_perception::synthetic::{run_benchmark, EvalConfig, TruthSource};
 use sicnav_perception::TrackerConfig;
 
 fn main() {
     let mut combos: Vec<Vec<(String, f64)>> = vec![vec![]];
+    let mut truth = TruthSource::Orca;
+    let mut seeds = 101..=105u64;
     for a in std::env::args().skip(1) {
         let Some((k, vs)) = a.split_once('=') else {
             continue;
         };
+        if k == "truth" {
+            match TruthSource::parse(vs) {
+                Some(t) => truth = t,
+                None => {
+                    eprintln!("truth must be orca or scripted");
+                    return;
+                }
+            }
+            continue;
+        }
+        if k == "seeds" {
+            let r: Vec<u64> = vs.split('-').filter_map(|v| v.parse().ok()).collect();
+            if r.len() != 2 || r[0] > r[1] {
+                eprintln!("seeds=A-B");
+                return;
+            }
+            seeds = r[0]..=r[1];
+            continue;
+        }
         let vals: Vec<f64> = vs.split(',').filter_map(|v| v.parse().ok()).collect();
         combos = combos
             .into_iter()
@@ -32,6 +56,21 @@ fn main() {
     for c in combos {
         let mut doc = serde_json::to_value(TrackerConfig::default()).expect("serialisable");
         for (k, v) in &c {
+            if let Some(m) = k.strip_prefix("imm_model") {
+                // imm_model0 / imm_model1 = 0 (ca) or 1 (cv)
+                let i: usize = m.parse().unwrap_or(0).min(1);
+                doc["imm_models"][i] = serde_json::json!(if *v != 0.0 { "cv" } else { "ca" });
+                continue;
+            }
+            if let Some((name, i)) = k
+                .strip_suffix(['0', '1'])
+                .filter(|n| doc[*n].is_array())
+                .map(|n| (n, k.ends_with('1') as usize))
+            {
+                // an array field: NAME0 / NAME1 set its elements
+                doc[name][i] = serde_json::json!(v);
+                continue;
+            }
             doc[k] = if doc[k].is_boolean() {
                 serde_json::json!(*v != 0.0)
             } else {
@@ -47,9 +86,10 @@ fn main() {
         };
         let (mut idsw, mut tf, mut gt, mut err) = (0, 0, 0, 0);
         let (mut p2, mut v2, mut c2, mut u2) = (0.0, 0.0, 0.0, 0.0);
-        for seed in 1..=5 {
+        for seed in seeds.clone() {
             let cfg = EvalConfig {
                 seed,
+                truth,
                 tracker: tcfg,
                 ..Default::default()
             };

@@ -1,6 +1,7 @@
-//! Interacting multiple model (IMM) estimator of two constant-acceleration
-//! Kalman filters that differ only in their jerk density: a *steady* model
-//! (small `q_0`) and a *manoeuvre* model (large `q_1`).
+//! Interacting multiple model (IMM) estimator of two Kalman filters in the
+//! state space of [`crate::kalman`]: a *steady* model (small `q_0`) and a
+//! *manoeuvre* model (large `q_1`), each a constant-acceleration or a
+//! constant-velocity model ([`MotionModel`]).
 //!
 //! One cycle (Bar-Shalom, Li & Kirubarajan, *Estimation with Applications to
 //! Tracking and Navigation*, Sec. 11.6), with the mode-switching matrix
@@ -16,10 +17,10 @@
 //!    `mu_j = c_j`;
 //! 4. output: `x = sum_j mu_j x_j`, `P = sum_j mu_j (P_j + (x_j - x)(x_j - x)^T)`.
 //!
-//! Both models are the constant-acceleration model of [`crate::kalman`]; the
-//! IMM only mixes two noise levels of it.
+//! Both models share the state `(p, v, a)`; a constant-velocity mode holds
+//! `a = 0` (its mixed-in acceleration is dropped by its prediction).
 
-use crate::kalman::CaKalman;
+use crate::kalman::{CaKalman, MotionModel};
 use nalgebra::{Matrix6, Vector6};
 
 /// Two-model IMM state.
@@ -34,8 +35,11 @@ pub struct Imm {
 /// IMM parameters.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ImmParams {
-    /// Jerk densities `[q_0, q_1]`.
+    /// Process noise densities `[q_0, q_1]` (jerk density for a
+    /// constant-acceleration mode, acceleration density for a constant-velocity one).
     pub q: [f64; 2],
+    /// The modes' motion models.
+    pub models: [MotionModel; 2],
     /// Mean sojourn times `[tau_0, tau_1]` (s).
     pub sojourn: [f64; 2],
 }
@@ -81,7 +85,7 @@ impl Imm {
             }
             mixed[j].x = x0;
             mixed[j].p = p0;
-            mixed[j].predict(dt, p.q[j]);
+            mixed[j].predict_model(dt, p.q[j], p.models[j]);
         }
         self.filters = mixed;
         self.mu = c;
@@ -116,6 +120,14 @@ impl Imm {
         true
     }
 
+    /// The combined estimate after a prediction by `dt` (delay compensation),
+    /// leaving `self` unchanged.
+    pub fn predicted(&self, dt: f64, p: &ImmParams) -> CaKalman {
+        let mut c = self.clone();
+        c.predict(dt, p);
+        c.combined()
+    }
+
     /// The combined estimate.
     pub fn combined(&self) -> CaKalman {
         let x = self.filters[0].x * self.mu[0] + self.filters[1].x * self.mu[1];
@@ -135,12 +147,63 @@ mod tests {
     use rand_chacha::ChaCha8Rng;
     use rand_distr::{Distribution, Normal};
 
+    /// The default tracker's IMM (constant-velocity modes, q = 0.001 / 0.75
+    /// m^2/s^3): the CV modes hold the acceleration at 0, steady walking gives
+    /// a small velocity error, and a 90-degree turn within one step raises the
+    /// manoeuvre mode and is followed within 1 s.
+    #[test]
+    fn constant_velocity_modes_follow_the_motion() {
+        let p = ImmParams {
+            q: [0.001, 0.75],
+            models: [MotionModel::Cv; 2],
+            sojourn: [3.0, 1.0],
+        };
+        let mut rng = ChaCha8Rng::seed_from_u64(9);
+        let n = Normal::new(0.0, 0.05).unwrap();
+        let mut imm = Imm::new(CaKalman::new([0.0, 0.0], 0.05, 1.0, 1.0));
+        let mut v_err = crate::stats::Rms::default();
+        let mut mu_turn: f64 = 0.0;
+        let (mut pos, mut vel) = ([0.0, 0.0], [1.2, 0.0]);
+        for k in 1..300 {
+            let dt = 0.1;
+            if k == 200 {
+                vel = [0.0, 1.2];
+            }
+            pos = [pos[0] + vel[0] * dt, pos[1] + vel[1] * dt];
+            imm.predict(dt, &p);
+            assert_eq!(imm.combined().acceleration(), [0.0, 0.0]);
+            let z = [pos[0] + n.sample(&mut rng), pos[1] + n.sample(&mut rng)];
+            assert!(imm.update(z, 0.05));
+            if (50..200).contains(&k) {
+                v_err.push_diff(imm.combined().velocity(), vel);
+            }
+            if (200..206).contains(&k) {
+                mu_turn = mu_turn.max(imm.mu[1]);
+            }
+        }
+        eprintln!(
+            "CV IMM steady velocity RMSE {:.4}, manoeuvre mode after the turn {mu_turn:.3}",
+            v_err.value()
+        );
+        assert!(v_err.value() < 0.085, "{}", v_err.value());
+        assert!(mu_turn > 0.9, "{mu_turn}");
+        let e = imm.combined().velocity();
+        assert!(e[0].abs() < 0.15 && (e[1] - 1.2).abs() < 0.15, "{e:?}");
+        // Projection leaves the IMM unchanged and moves at the estimated velocity.
+        let before = imm.clone();
+        let ahead = imm.predicted(0.5, &p);
+        assert_eq!(imm, before);
+        let c = imm.combined();
+        assert!((ahead.position()[1] - c.position()[1] - 0.5 * c.velocity()[1]).abs() < 1e-9);
+    }
+
     /// Steady walking: the steady mode dominates and the velocity error is
     /// that of the low-noise filter; a sharp turn raises the manoeuvre mode.
     #[test]
     fn modes_follow_the_motion() {
         let p = ImmParams {
             q: [0.01, 3.0],
+            models: [MotionModel::Ca; 2],
             sojourn: [10.0, 1.0],
         };
         let mut rng = ChaCha8Rng::seed_from_u64(9);

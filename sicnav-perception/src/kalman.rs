@@ -19,8 +19,21 @@
 //! The normalised innovation squared `d^2 = nu^T S^-1 nu` (`S = H P H^T + R`) is
 //! chi-square with 2 degrees of freedom for a consistent filter; the tracker
 //! uses it for gating.
+//!
+//! **Constant-velocity variant** ([`MotionModel::Cv`]): the same state vector
+//! with the acceleration held at zero, `dv/dt = w(t)`, `E[w(t) w(s)] = q delta(t - s)`
+//! (white acceleration, `q` in m^2/s^3), per axis on `(p, v)`
+//!
+//! ```text
+//! F = [1 dt]      Q = q [dt^3/3  dt^2/2]
+//!     [0  1]            [dt^2/2  dt    ]
+//! ```
+//!
+//! and `a = 0` with zero variance after every prediction (so an IMM can mix
+//! it with the constant-acceleration filter in one state space).
 
 use nalgebra::{Matrix2, Matrix6, Matrix6x2, SMatrix, Vector2, Vector6};
+use serde::{Deserialize, Serialize};
 
 /// `2 x 6` measurement matrix type.
 type Matrix2x6 = SMatrix<f64, 2, 6>;
@@ -64,6 +77,42 @@ pub fn process_noise(dt: f64, q: f64) -> Matrix6<f64> {
     m
 }
 
+/// The motion model of one prediction.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MotionModel {
+    /// Constant acceleration, white jerk of density `q` (m^2/s^5).
+    #[default]
+    Ca,
+    /// Constant velocity, white acceleration of density `q` (m^2/s^3); the
+    /// acceleration state is held at zero.
+    Cv,
+}
+
+/// The transition matrix of the constant-velocity model (acceleration rows zero).
+pub fn transition_cv(dt: f64) -> Matrix6<f64> {
+    let mut f = Matrix6::identity();
+    for k in 0..2 {
+        f[(k, 2 + k)] = dt;
+        f[(4 + k, 4 + k)] = 0.0;
+    }
+    f
+}
+
+/// The process covariance of the white-acceleration model with density `q`.
+pub fn process_noise_cv(dt: f64, q: f64) -> Matrix6<f64> {
+    let blk = [[dt.powi(3) / 3.0, dt * dt / 2.0], [dt * dt / 2.0, dt]];
+    let mut m = Matrix6::zeros();
+    for axis in 0..2 {
+        for i in 0..2 {
+            for j in 0..2 {
+                m[(axis + 2 * i, axis + 2 * j)] = q * blk[i][j];
+            }
+        }
+    }
+    m
+}
+
 fn h() -> Matrix2x6 {
     let mut h = Matrix2x6::zeros();
     h[(0, 0)] = 1.0;
@@ -100,6 +149,23 @@ impl CaKalman {
         self.x = f * self.x;
         self.p = f * self.p * f.transpose() + process_noise(dt, q);
         self.symmetrize();
+    }
+
+    /// Propagates by `dt >= 0` seconds with `model` and density `q`.
+    pub fn predict_model(&mut self, dt: f64, q: f64, model: MotionModel) {
+        match model {
+            MotionModel::Ca => self.predict(dt, q),
+            MotionModel::Cv => {
+                let dt = dt.max(0.0);
+                if dt == 0.0 {
+                    return;
+                }
+                let f = transition_cv(dt);
+                self.x = f * self.x;
+                self.p = f * self.p * f.transpose() + process_noise_cv(dt, q);
+                self.symmetrize();
+            }
+        }
     }
 
     /// The filter propagated by `dt`, leaving `self` unchanged (delay
@@ -279,6 +345,75 @@ mod tests {
         assert!(outside <= 8, "{outside} of {} tests outside", 2 * steps);
         let last = nees_sum[steps - 1] / n;
         assert!((lo6..=hi6).contains(&last), "final-step NEES {last}");
+    }
+
+    /// NEES consistency of the constant-velocity (white-acceleration) variant:
+    /// 1,000 seeded runs of that model, 50 steps of 10 Hz; the run-averaged NEES
+    /// of the `(p, v)` block (4 dof; the acceleration is held at exactly 0)
+    /// and NIS (2 dof) per step against their 95 % bands.
+    #[test]
+    fn cv_nees_within_95_percent_band_over_1000_runs() {
+        let (runs, steps, dt, q, sigma) = (1000usize, 50usize, 0.1, 0.75, 0.05);
+        let (sp, sv) = (sigma, 1.0);
+        let qd = process_noise_cv(dt, q);
+        let q4 = qd.fixed_view::<4, 4>(0, 0).into_owned();
+        let l4 = Cholesky::new(q4).expect("positive definite").l();
+        let mut nees_sum = vec![0.0; steps];
+        let mut nis_sum = vec![0.0; steps];
+        let mut rng = ChaCha8Rng::seed_from_u64(20261213);
+        for _ in 0..runs {
+            let mut kf = CaKalman::new([0.0, 0.0], sp, sv, 1.0);
+            // Truth from the prior (acceleration 0: the CV model's first
+            // prediction zeroes the filter's acceleration and its variance).
+            let g = |rng: &mut ChaCha8Rng| -> f64 { StandardNormal.sample(rng) };
+            let mut truth = Vector6::new(
+                sp * g(&mut rng),
+                sp * g(&mut rng),
+                sv * g(&mut rng),
+                sv * g(&mut rng),
+                0.0,
+                0.0,
+            );
+            let f = transition_cv(dt);
+            for k in 0..steps {
+                let w = l4 * nalgebra::Vector4::from_fn(|_, _| g(&mut rng));
+                truth = f * truth;
+                for i in 0..4 {
+                    truth[i] += w[i];
+                }
+                kf.predict_model(dt, q, MotionModel::Cv);
+                assert_eq!(kf.acceleration(), [0.0, 0.0]);
+                let z = [
+                    truth[0] + sigma * g(&mut rng),
+                    truth[1] + sigma * g(&mut rng),
+                ];
+                nis_sum[k] += kf.mahalanobis2(z, sigma);
+                assert!(kf.update(z, sigma));
+                let e = (kf.x - truth).fixed_rows::<4>(0).into_owned();
+                let p4 = kf.p.fixed_view::<4, 4>(0, 0).into_owned();
+                nees_sum[k] += (e.transpose() * p4.try_inverse().expect("pd") * e)[0];
+            }
+        }
+        let n = runs as f64;
+        let band = |dof: f64| {
+            (
+                chi2_quantile(0.025, dof * n) / n,
+                chi2_quantile(0.975, dof * n) / n,
+            )
+        };
+        let ((lo4, hi4), (lo2, hi2)) = (band(4.0), band(2.0));
+        let outside = (0..steps)
+            .filter(|&k| {
+                !(lo4..=hi4).contains(&(nees_sum[k] / n))
+                    || !(lo2..=hi2).contains(&(nis_sum[k] / n))
+            })
+            .count();
+        let mean = nees_sum.iter().sum::<f64>() / (n * steps as f64);
+        eprintln!(
+            "CV NEES band [{lo4:.3}, {hi4:.3}], mean {mean:.3}; steps outside: {outside}/{steps}"
+        );
+        assert!(outside <= 8, "{outside} of {} tests outside", 2 * steps);
+        assert!((lo4..=hi4).contains(&(nees_sum[steps - 1] / n)));
     }
 
     #[test]

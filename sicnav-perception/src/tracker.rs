@@ -22,10 +22,11 @@
 //!    assigned once, increasing, and never reused.
 //!
 //! **Manoeuvres.** By default each track runs an IMM ([`crate::imm`]) of two
-//! constant-acceleration filters, a steady one (`jerk_density`) and a
-//! manoeuvring one (`maneuver_jerk_density`); association, gating and output
-//! use the IMM's combined estimate. With `imm = false` a single filter
-//! switches its noise level instead
+//! filters, a steady one (`jerk_density`) and a manoeuvring one
+//! (`maneuver_jerk_density`), both constant-velocity models by default
+//! (`imm_models`; constant-acceleration modes are available); association,
+//! gating and output use the IMM's combined estimate. With `imm = false` a
+//! single constant-acceleration filter switches its noise level instead
 //! (adjustable process noise, Bar-Shalom et al., *Estimation
 //! with Applications to Tracking and Navigation*, Sec. 11.2). A walking person
 //! mostly keeps a steady velocity, which a small jerk density `q` estimates
@@ -40,6 +41,28 @@
 //! is linear in `q`). The model stays the constant-acceleration one; only its
 //! noise level changes.
 //!
+//! **Process noise** (derivation of the defaults). For the white-acceleration
+//! model the velocity increment over `T` has the per-axis variance `q T`, so
+//! `q = E[dv_x^2] / T` is read off the ground-truth velocity increments over
+//! the detector period `T = 0.1 s`. Both synthetic crowds (seeds 101-105,
+//! 60 s, 10 walkers) are bimodal: most increments are small and a few are
+//! large. Splitting the windows at `|dv| = 0.05 m/s`:
+//!
+//! | crowd | all windows `q` | steady `q_0` | manoeuvre `q_1` | manoeuvre share | mean run steady / manoeuvre |
+//! | --- | --- | --- | --- | --- | --- |
+//! | ORCA (0.25 s RVO2 steps) | 0.134 | 1.2e-4 | 1.63 | 8 % | 1.1 s / 0.1 s |
+//! | scripted (social force) | 0.025 | 2.6e-3 | 0.066 | 36 % | 2.0 s / 1.1 s |
+//!
+//! (thresholds 0.02 / 0.1 m/s give `q_0` in 1e-5..8e-3 and `q_1` in
+//! 0.04..2.0). The defaults take `q_0 = 1e-3 m^2/s^3` (between the two
+//! crowds' steady levels) and `q_1 = 0.75 m^2/s^3`, sojourns `[3, 1] s`: a
+//! sweep of the tracking benchmark on the same tuning seeds over
+//! `q_1 in {0.5, 0.75, 1}`, `tau in {3, 10} x {0.3, 1}` found the velocity
+//! RMSE flat within 0.006 m/s around these values for both crowds, and the
+//! manoeuvre mode needs more noise than the scripted crowd's `q_1` because it
+//! has to catch up with the lag accumulated before it is switched in
+//! (`sicnav-perception/README.md` has the sweep).
+//!
 //! **Timestamps.** Frames are processed in stamp order through a [`Rewind`]
 //! buffer: a frame that arrives late but within `reorder_window` seconds of the
 //! newest stamp is inserted and the later frames replayed; an older one is
@@ -52,7 +75,7 @@
 //! (mean `F(dt) x`, covariance `F P F^T + Q`), without changing the filter.
 
 use crate::imm::{Imm, ImmParams};
-use crate::kalman::{process_noise, CaKalman};
+use crate::kalman::{process_noise, CaKalman, MotionModel};
 use crate::messages::{parse_detection_frame, DetectionFrame, MessageError};
 use crate::rewind::{Applied, Rewind, RewindError};
 use serde::{Deserialize, Serialize};
@@ -65,11 +88,14 @@ pub struct TrackerConfig {
     /// Detection position standard deviation when a detection does not carry
     /// its own (default 0.05 m).
     pub meas_sigma: f64,
-    /// White-jerk spectral density `q` of the motion model while a track walks
-    /// steadily (default 0.01 m^2/s^5).
+    /// Process-noise density `q_0` of the steady mode (default 0.001): an
+    /// acceleration density (m^2/s^3) when that mode is constant-velocity
+    /// (`imm_models[0] = cv`, the default), a jerk density (m^2/s^5) when it
+    /// is constant-acceleration and for the single filter (`imm = false`).
+    /// See "Process noise" in the module docs for the derivation.
     pub jerk_density: f64,
-    /// Jerk density while a track manoeuvres (default 3.0 m^2/s^5); see
-    /// "Manoeuvres" in the module docs.
+    /// Density `q_1` of the manoeuvre mode (default 0.75, same units rule);
+    /// see "Manoeuvres" in the module docs.
     pub maneuver_jerk_density: f64,
     /// Fading factor `lambda` of the averaged NIS (default 0.6).
     pub nis_fading: f64,
@@ -91,8 +117,12 @@ pub struct TrackerConfig {
     /// `maneuver_jerk_density` (default true); `false` selects the NIS-switched
     /// noise level instead (see "Manoeuvres" in the module docs).
     pub imm: bool,
-    /// Mean sojourn times of the IMM's steady and manoeuvre modes (default [10, 1] s).
+    /// Mean sojourn times of the IMM's steady and manoeuvre modes (default [3, 1] s).
     pub imm_sojourn: [f64; 2],
+    /// Motion models of the IMM's steady and manoeuvre modes (default
+    /// `[cv, cv]`); with `cv`, that mode's density is an acceleration density
+    /// (m^2/s^3), with `ca` a jerk density (m^2/s^5).
+    pub imm_models: [MotionModel; 2],
     /// Hits needed to confirm a tentative track (default 3).
     pub confirm_hits: u32,
     /// Consecutive misses that delete a tentative track (default 2).
@@ -121,8 +151,8 @@ impl Default for TrackerConfig {
     fn default() -> Self {
         Self {
             meas_sigma: 0.05,
-            jerk_density: 0.01,
-            maneuver_jerk_density: 3.0,
+            jerk_density: 0.001,
+            maneuver_jerk_density: 0.75,
             nis_fading: 0.6,
             maneuver_nis_threshold: 2.0,
             init_sigma_v: 1.0,
@@ -130,7 +160,8 @@ impl Default for TrackerConfig {
             gate_distance: 1.0,
             gate_chi2: None,
             imm: true,
-            imm_sojourn: [10.0, 1.0],
+            imm_sojourn: [3.0, 1.0],
+            imm_models: [MotionModel::Cv; 2],
             confirm_hits: 3,
             tentative_max_misses: 2,
             max_misses: 10,
@@ -151,6 +182,15 @@ impl Default for TrackerConfig {
 pub struct ConfigError(pub &'static str);
 
 impl TrackerConfig {
+    /// The IMM parameters of this configuration.
+    pub fn imm_params(&self) -> ImmParams {
+        ImmParams {
+            q: [self.jerk_density, self.maneuver_jerk_density],
+            models: self.imm_models,
+            sojourn: self.imm_sojourn,
+        }
+    }
+
     /// Checks every parameter (finite, positive where it must be).
     pub fn validate(&self) -> Result<(), ConfigError> {
         let pos = |v: f64| v.is_finite() && v > 0.0;
@@ -160,10 +200,12 @@ impl TrackerConfig {
         if !(self.jerk_density.is_finite()
             && self.jerk_density >= 0.0
             && self.maneuver_jerk_density.is_finite()
-            && self.maneuver_jerk_density >= self.jerk_density)
+            && self.maneuver_jerk_density >= 0.0
+            && (self.imm_models[0] != self.imm_models[1]
+                || self.maneuver_jerk_density >= self.jerk_density))
         {
             return Err(ConfigError(
-                "need finite 0 <= jerk_density <= maneuver_jerk_density",
+                "need finite 0 <= jerk_density <= maneuver_jerk_density (same models)",
             ));
         }
         if !(self.nis_fading.is_finite() && (0.0..1.0).contains(&self.nis_fading)) {
@@ -441,7 +483,10 @@ impl Tracker {
             .iter()
             .filter(|tr| tr.status == TrackStatus::Confirmed)
             .map(|tr| {
-                let kf = tr.kf.predicted(dt, tr.q(&self.cfg));
+                let kf = match &tr.imm {
+                    Some(imm) => imm.predicted(dt, &self.cfg.imm_params()),
+                    None => tr.kf.predicted(dt, tr.q(&self.cfg)),
+                };
                 estimate(tr, &kf, now + dt, self.cfg.human_radius)
             })
             .collect()
@@ -491,10 +536,7 @@ pub fn greedy_assign(
 fn step(cfg: &TrackerConfig, s: &mut TrackerState, t: f64, f: &DetectionFrame) -> FrameReport {
     let dt = s.time.map_or(0.0, |t0| (t - t0).max(0.0));
     s.time = Some(s.time.map_or(t, |t0| t0.max(t)));
-    let imm_params = ImmParams {
-        q: [cfg.jerk_density, cfg.maneuver_jerk_density],
-        sojourn: cfg.imm_sojourn,
-    };
+    let imm_params = cfg.imm_params();
     for tr in &mut s.tracks {
         if let Some(imm) = &mut tr.imm {
             imm.predict(dt, &imm_params);

@@ -1,9 +1,11 @@
 //! `sicnav eval-tracking`: the synthetic benchmark of the human tracker.
 //!
-//! Scripted walkers (seeded), a detector with Gaussian noise, misses, false
-//! positives, latency and reordering (optionally occlusion), the aUToTrack-style
-//! tracker, and CLEAR-MOT metrics; see `sicnav_perception::synthetic::eval`.
-use sicnav_perception::synthetic::{plot::plot_tracks, run_benchmark, EvalConfig};
+//! Ground truth from the simulator's ORCA humans (`--truth orca`, default) or
+//! scripted walkers (`--truth scripted`), seeded; a detector with Gaussian
+//! noise, misses, false positives, latency and reordering (optionally
+//! occlusion), the aUToTrack-style tracker, and CLEAR-MOT metrics; see
+//! `sicnav_perception::synthetic::eval`.
+use sicnav_perception::synthetic::{plot::plot_tracks, run_benchmark, EvalConfig, TruthSource};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -13,6 +15,13 @@ pub struct Args {
     /// Seed of the crowd and the detector.
     #[arg(long, default_value_t = 1)]
     seed: u64,
+    /// Ground truth: `orca` (the simulator's RVO2 humans walking between
+    /// random goals) or `scripted` (social-force walkers with pauses).
+    #[arg(long, default_value = "orca")]
+    truth: String,
+    /// RVO2 time step of the ORCA humans (s; the simulator's control period).
+    #[arg(long, default_value_t = 0.25)]
+    orca_dt: f64,
     /// Number of walkers.
     #[arg(long, default_value_t = 10)]
     walkers: usize,
@@ -65,6 +74,15 @@ fn check(args: &Args) -> Result<(), String> {
     if args.walkers == 0 || args.walkers > 500 || args.runs == 0 {
         return Err("--walkers must be in 1..=500 and --runs >= 1".into());
     }
+    if TruthSource::parse(&args.truth).is_none() {
+        return Err(format!(
+            "--truth must be orca or scripted, not {:?}",
+            args.truth
+        ));
+    }
+    if !finite_pos(args.orca_dt) || args.orca_dt > 1.0 {
+        return Err("--orca-dt must be in (0, 1] s".into());
+    }
     Ok(())
 }
 
@@ -78,8 +96,10 @@ pub fn run(args: Args) -> ExitCode {
     for k in 0..args.runs {
         let mut cfg = EvalConfig {
             seed: args.seed.wrapping_add(k),
+            truth: TruthSource::parse(&args.truth).unwrap_or_default(),
             ..Default::default()
         };
+        cfg.orca.time_step = args.orca_dt;
         cfg.walkers.walkers = args.walkers;
         cfg.walkers.duration = args.duration;
         cfg.detector.sigma = args.sigma;
@@ -98,7 +118,7 @@ pub fn run(args: Args) -> ExitCode {
         };
         if k == 0 {
             if let Some(p) = &args.plot {
-                let title = format!("seed {}, {} walkers", cfg.seed, args.walkers);
+                let title = format!("seed {}, {} {} walkers", cfg.seed, args.walkers, args.truth);
                 if let Err(e) = plot_tracks(p, &trace, &rep, &title) {
                     eprintln!("sicnav eval-tracking: {e}");
                     return ExitCode::from(1);
@@ -145,13 +165,15 @@ pub fn run(args: Args) -> ExitCode {
         "runs": reports.len(),
         "seed": args.seed,
         "walkers": args.walkers,
+        "truth": args.truth,
     });
     if args.json {
         println!("{doc}");
     } else {
         println!(
-            "eval-tracking: {} walkers, {} run(s) from seed {}, {:.0} s, {} Hz, sigma {} m, miss {}, fp {}{}",
+            "eval-tracking: {} {} walkers, {} run(s) from seed {}, {:.0} s, {} Hz, sigma {} m, miss {}, fp {}{}",
             args.walkers,
+            args.truth,
             args.runs,
             args.seed,
             args.duration,

@@ -1,6 +1,8 @@
 //! The synthetic tracking benchmark behind `sicnav eval-tracking`.
 //!
-//! A scripted crowd ([`Crowd::scripted`]) is observed by the synthetic detector
+//! A ground-truth crowd, by default the simulator's ORCA humans
+//! ([`crate::synthetic::orca_walkers`], [`TruthSource::Orca`]) or the scripted
+//! walkers ([`Crowd::scripted`], [`TruthSource::Scripted`]), is observed by the synthetic detector
 //! through a [`TrackedCrowd`] at the planner's rate (10 Hz), exactly as a
 //! simulator would run it. Every time new frames have been processed, the
 //! confirmed tracks at the tracker's stamp `t_s` are compared with the truth at
@@ -22,19 +24,47 @@
 //! truth at `t` (`uncompensated_error`), over the same matched pairs.
 
 use crate::stats::Rms;
+use crate::synthetic::orca_walkers::{orca_crowd, OrcaWalkerConfig};
 use crate::synthetic::sensor::{DetectorConfig, LoopStats, TrackedCrowd};
 use crate::synthetic::walkers::{Crowd, GroundTruthHuman, WalkerConfig};
 use crate::tracker::{ConfigError, TrackEstimate, TrackerConfig};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
+/// Where the ground-truth crowd comes from.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TruthSource {
+    /// The simulator's RVO2-exact ORCA humans walking between random goals
+    /// ([`crate::synthetic::orca_walkers`]; default).
+    #[default]
+    Orca,
+    /// The scripted social-force walkers with pauses ([`Crowd::scripted`]).
+    Scripted,
+}
+
+impl TruthSource {
+    /// Parses `orca` or `scripted`.
+    pub fn parse(s: &str) -> Option<Self> {
+        match s {
+            "orca" => Some(Self::Orca),
+            "scripted" => Some(Self::Scripted),
+            _ => None,
+        }
+    }
+}
+
 /// Benchmark configuration.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct EvalConfig {
     /// Seed of the crowd and the detector.
     pub seed: u64,
-    /// The crowd.
+    /// Ground-truth source (default ORCA).
+    pub truth: TruthSource,
+    /// The crowd (count, area, duration, radius; both sources).
     pub walkers: WalkerConfig,
+    /// ORCA parameters (with [`TruthSource::Orca`]).
+    pub orca: OrcaWalkerConfig,
     /// The detector.
     pub detector: DetectorConfig,
     /// The tracker.
@@ -51,7 +81,9 @@ impl Default for EvalConfig {
     fn default() -> Self {
         Self {
             seed: 1,
+            truth: TruthSource::default(),
             walkers: WalkerConfig::default(),
+            orca: OrcaWalkerConfig::default(),
             detector: DetectorConfig::default(),
             tracker: TrackerConfig::default(),
             planner_rate: 10.0,
@@ -194,12 +226,23 @@ impl Mot {
     }
 }
 
+/// The ground-truth crowd of `cfg`.
+pub fn truth_crowd(cfg: &EvalConfig) -> Result<Crowd, ConfigError> {
+    Ok(match cfg.truth {
+        TruthSource::Scripted => Crowd::scripted(&cfg.walkers, cfg.seed),
+        TruthSource::Orca => {
+            cfg.orca.validate().map_err(ConfigError)?;
+            orca_crowd(&cfg.walkers, &cfg.orca, cfg.seed)
+        }
+    })
+}
+
 /// Runs the benchmark; also returns the trajectories for the plot.
 pub fn run(cfg: &EvalConfig) -> Result<(EvalReport, EvalTrace), ConfigError> {
     if !(cfg.planner_rate.is_finite() && cfg.planner_rate > 0.0) {
         return Err(ConfigError("planner_rate must be > 0"));
     }
-    let crowd = Crowd::scripted(&cfg.walkers, cfg.seed);
+    let crowd = truth_crowd(cfg)?;
     let mut lp = TrackedCrowd::new(
         cfg.detector,
         cfg.tracker,
@@ -349,22 +392,13 @@ mod tests {
         assert!(a.out_of_order > 0 || a.frames < 50);
     }
 
-    /// The acceptance configuration of issue 5 (10 walkers, 10 Hz, sigma 0.05 m,
-    /// 10 % misses, 5 % false positives, latency and reordering), seeds 1-3,
-    /// 60 s each. MOTA and id switches meet the targets; the velocity RMSE does
-    /// not reach 0.10 m/s on this crowd (see the README), so it is held to a
-    /// regression bound here.
-    #[test]
-    fn acceptance_configuration() {
+    /// Pooled figures of seeds `seeds` of `cfg` (counts summed, RMSEs pooled
+    /// by track-frames): `(MOTA, id switches per 1,000 track-frames, velocity RMSE)`.
+    fn pooled(cfg: EvalConfig, seeds: std::ops::RangeInclusive<u64>) -> (f64, f64, f64) {
         let (mut tf, mut idsw, mut v2, mut errs, mut gt) = (0usize, 0usize, 0.0, 0usize, 0usize);
-        for seed in 1..=3 {
-            let cfg = EvalConfig {
-                seed,
-                ..Default::default()
-            };
-            let (r, _) = run(&cfg).unwrap();
-            eprintln!("seed {seed}: {r:?}");
-            assert!(r.mota >= 0.9, "seed {seed}: {r:?}");
+        for seed in seeds {
+            let (r, _) = run(&EvalConfig { seed, ..cfg }).unwrap();
+            eprintln!("{:?} seed {seed}: {r:?}", cfg.truth);
             assert!(r.out_of_order > 0, "late frames exercised");
             assert!(r.latency_compensated_error < r.uncompensated_error);
             tf += r.track_frames;
@@ -373,12 +407,80 @@ mod tests {
             errs += r.misses + r.false_positives + r.id_switches;
             gt += r.ground_truth;
         }
-        let mota = 1.0 - errs as f64 / gt as f64;
-        let vel = (v2 / tf as f64).sqrt();
-        eprintln!("pooled: MOTA {mota:.4}, id switches {idsw} / {tf} track-frames, velocity RMSE {vel:.3}");
-        assert!(mota >= 0.9);
-        assert!(1000.0 * idsw as f64 / tf as f64 <= 1.0);
-        assert!(vel <= 0.28, "velocity RMSE regressed: {vel}");
+        let mota = 1.0 - errs as f64 / gt.max(1) as f64;
+        let per_1000 = 1000.0 * idsw as f64 / tf.max(1) as f64;
+        let vel = (v2 / tf.max(1) as f64).sqrt();
+        eprintln!(
+            "{:?} pooled: MOTA {mota:.4}, id switches {idsw} / {tf} track-frames ({per_1000:.3} per 1,000), velocity RMSE {vel:.4}",
+            cfg.truth
+        );
+        (mota, per_1000, vel)
+    }
+
+    /// Issue 5's acceptance thresholds. The velocity target (0.10 m/s) is not
+    /// met on either crowd with sigma 0.05 m at 10 Hz (see the README), so the
+    /// velocity RMSE is checked against `vel_bound`, a regression bound
+    /// a few percent above the measured value.
+    fn acceptance(
+        cfg: EvalConfig,
+        seeds: std::ops::RangeInclusive<u64>,
+        vel_bound: f64,
+    ) -> Result<(), String> {
+        let (mota, per_1000, vel) = pooled(cfg, seeds);
+        if mota < 0.9 {
+            return Err(format!("MOTA {mota} < 0.9"));
+        }
+        if per_1000 > 1.0 {
+            return Err(format!("{per_1000} id switches per 1,000 track-frames > 1"));
+        }
+        if vel > vel_bound {
+            return Err(format!("velocity RMSE {vel} > {vel_bound}"));
+        }
+        Ok(())
+    }
+
+    /// The acceptance configuration of issue 5 (10 walkers, 10 Hz, sigma 0.05 m,
+    /// 10 % misses, 5 % false positives, latency and reordering) with the
+    /// simulator's ORCA humans as ground truth (the default), seeds 1-3, 60 s
+    /// each: MOTA >= 0.9 and <= 1 id switch per 1,000 track-frames hold;
+    /// velocity RMSE measured 0.244 here, held to <= 0.25 (target 0.10 not met).
+    #[test]
+    fn acceptance_configuration_orca_truth() {
+        let cfg = EvalConfig::default();
+        assert_eq!(cfg.truth, TruthSource::Orca);
+        acceptance(cfg, 1..=3, 0.25).unwrap();
+    }
+
+    /// The same with the scripted walkers (velocity RMSE measured 0.230 here).
+    #[test]
+    fn acceptance_configuration_scripted_truth() {
+        let cfg = EvalConfig {
+            truth: TruthSource::Scripted,
+            ..Default::default()
+        };
+        acceptance(cfg, 1..=3, 0.25).unwrap();
+    }
+
+    /// The acceptance check fails for a worse tracker: the previous default
+    /// (constant-acceleration IMM, q = 0.01 / 3.0 m^2/s^5) exceeds the
+    /// velocity bound on the ORCA crowd, and a tracker that confirms every
+    /// detection at once (false-positive tracks) fails MOTA.
+    #[test]
+    fn acceptance_check_fails_for_worse_trackers() {
+        let mut old = EvalConfig::default();
+        old.tracker.imm_models = [crate::kalman::MotionModel::Ca; 2];
+        old.tracker.jerk_density = 0.01;
+        old.tracker.maneuver_jerk_density = 3.0;
+        old.tracker.imm_sojourn = [10.0, 1.0];
+        let e = acceptance(old, 1..=3, 0.25).unwrap_err();
+        assert!(e.contains("velocity"), "{e}");
+        let mut eager = EvalConfig::default();
+        eager.tracker.confirm_hits = 1;
+        eager.tracker.min_confidence = 0.0;
+        eager.tracker.birth_exclusion_radius = 0.0;
+        eager.detector.fp_rate = 1.0;
+        let e = acceptance(eager, 1..=1, 10.0).unwrap_err();
+        assert!(e.contains("MOTA"), "{e}");
     }
 
     #[test]

@@ -10,10 +10,12 @@
 
 pub mod eval;
 pub mod lidar;
+pub mod orca_walkers;
 pub mod plot;
 pub mod sensor;
 pub mod walkers;
 
-pub use eval::{run as run_benchmark, EvalConfig, EvalReport, EvalTrace};
+pub use eval::{run as run_benchmark, truth_crowd, EvalConfig, EvalReport, EvalTrace, TruthSource};
+pub use orca_walkers::{orca_crowd, OrcaWalkerConfig};
 pub use sensor::{DetectorConfig, DetectorModel, SyntheticFrame, TrackedCrowd};
 pub use walkers::{Crowd, GroundTruthHuman, WalkerConfig};

@@ -54,10 +54,15 @@ impl Default for WalkerConfig {
 /// The stored trajectories of a scripted crowd.
 #[derive(Clone, Debug)]
 pub struct Crowd {
-    dt: f64,
-    radius: f64,
+    pub(crate) dt: f64,
+    pub(crate) radius: f64,
     /// `samples[k][i] = (position, velocity)` of walker `i` at `k dt`.
-    samples: Vec<Vec<([f64; 2], [f64; 2])>>,
+    pub(crate) samples: Vec<Vec<([f64; 2], [f64; 2])>>,
+    /// `false`: velocities are interpolated linearly like the positions
+    /// (scripted walkers, integrated finely). `true`: the velocity of
+    /// sample `k` is the constant velocity over `[k dt, (k + 1) dt)` (ORCA
+    /// steps: positions piecewise linear, velocities piecewise constant).
+    pub(crate) velocity_hold: bool,
 }
 
 struct Walker {
@@ -160,6 +165,7 @@ impl Crowd {
             dt,
             radius: cfg.radius,
             samples,
+            velocity_hold: false,
         }
     }
 
@@ -192,14 +198,25 @@ impl Crowd {
         let k1 = (k + 1).min(self.samples.len() - 1);
         let f = (t / self.dt - k as f64).clamp(0.0, 1.0);
         let lerp = |a: [f64; 2], b: [f64; 2]| [a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1])];
+        // Held velocities: the interval `(k dt, (k + 1) dt]` has the velocity of
+        // sample `k`; at a step boundary (within 1e-9 of a step) it is the velocity that
+        // brought the walker there (the simulator's convention: after a step,
+        // an agent's velocity is the one it just moved with).
+        let kv = if self.velocity_hold {
+            (((t / self.dt) - 1e-9).ceil().max(1.0) as usize - 1).min(self.samples.len() - 1)
+        } else {
+            k
+        };
+        let hold = self.velocity_hold;
         self.samples[k]
             .iter()
             .zip(&self.samples[k1])
+            .zip(&self.samples[kv])
             .enumerate()
-            .map(|(i, (a, b))| GroundTruthHuman {
+            .map(|(i, ((a, b), c))| GroundTruthHuman {
                 id: i as u64,
                 position: lerp(a.0, b.0),
-                velocity: lerp(a.1, b.1),
+                velocity: if hold { c.1 } else { lerp(a.1, b.1) },
                 radius: self.radius,
             })
             .collect()
@@ -207,7 +224,9 @@ impl Crowd {
 
     /// The root-mean-square acceleration of the walkers over the run (m/s^2):
     /// how hard the crowd manoeuvres, which bounds how well any causal filter
-    /// can estimate velocities from noisy positions.
+    /// can estimate velocities from noisy positions. Finite differences of the
+    /// stored velocities over the crowd's time step (100 Hz for the scripted
+    /// walkers, the ORCA step for [`crate::synthetic::orca_walkers`]).
     pub fn rms_acceleration(&self) -> f64 {
         let mut rms = crate::stats::Rms::default();
         for w in self.samples.windows(2) {
