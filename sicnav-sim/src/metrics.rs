@@ -12,6 +12,7 @@
 //!
 //! Means come with a normal-approximation 95% interval `mean +- 1.96 s/sqrt(n)`;
 //! the success rate with the Wilson score interval.
+use crate::contact::ContactStats;
 use crate::scenario::Scenario;
 use serde::{Deserialize, Serialize};
 use sicnav_core::nav::PlanStatus;
@@ -41,6 +42,9 @@ pub struct EpisodeMetrics {
     /// the scenario's humans: id changes or false tracks).
     #[serde(default)]
     pub observed_ids: u32,
+    /// The continuous-time contact audit ([`crate::contact`]).
+    #[serde(default)]
+    pub contacts: ContactStats,
     /// Reached the goal in time.
     pub success: bool,
     /// Time to reach the goal (s), if it did.
@@ -92,6 +96,7 @@ impl EpisodeMetrics {
             observation: additive(),
             observed_humans_mean: 0.0,
             observed_ids: 0,
+            contacts: ContactStats::default(),
             success: false,
             nav_time: None,
             path_length: 0.0,
@@ -241,6 +246,18 @@ pub struct Aggregate {
     pub observed_humans: Stat,
     /// Distinct human ids shown to the planner per episode.
     pub observed_ids: Stat,
+    /// Continuous-time robot-human contact events per episode.
+    pub contact_events: Stat,
+    /// Robot-human contact onsets seen at the control instants only, per episode.
+    pub contact_events_at_instants: Stat,
+    /// Continuous-time events containing no control instant, per episode.
+    pub contact_events_unseen: Stat,
+    /// Re-contacts (within one period of the previous event's end), per episode.
+    pub recontacts: Stat,
+    /// Time in contact with humans per episode (s).
+    pub contact_time: Stat,
+    /// Continuous-time robot-wall contact events per episode.
+    pub wall_contact_events: Stat,
 }
 
 impl Aggregate {
@@ -305,6 +322,16 @@ impl Aggregate {
             },
             observed_humans: Stat::of(&f(&|e| e.observed_humans_mean)),
             observed_ids: Stat::of(&f(&|e| e.observed_ids as f64)),
+            contact_events: Stat::of(&f(&|e| e.contacts.human_events as f64)),
+            contact_events_at_instants: Stat::of(&f(&|e| {
+                e.contacts.human_events_at_instants as f64
+            })),
+            contact_events_unseen: Stat::of(&f(&|e| {
+                e.contacts.human_events_unseen_at_instants as f64
+            })),
+            recontacts: Stat::of(&f(&|e| e.contacts.human_recontacts as f64)),
+            contact_time: Stat::of(&f(&|e| e.contacts.human_contact_time)),
+            wall_contact_events: Stat::of(&f(&|e| e.contacts.wall_events as f64)),
         }
     }
 }

@@ -22,6 +22,7 @@
 //! move linearly within a period, so these are exact), and asks it for the
 //! planner's view at each control instant. The robot state and the walls keep
 //! the additive noise of `noise_std`.
+use crate::contact::ContactAudit;
 use crate::crowd::{Agent, Crowd};
 use crate::metrics::EpisodeMetrics;
 use crate::obstacles::dist_sq_point_segment;
@@ -246,6 +247,12 @@ pub fn run_episode_observed(
     let sense_n = observer
         .as_ref()
         .map_or(0, |o| o.samples_per_period(dt).max(1));
+    let radii: Vec<f64> = crowd.agents[..nh].iter().map(|a| a.radius).collect();
+    let mut audit = ContactAudit::new(nh, scenario.walls.len(), dt);
+    {
+        let now: Vec<[f64; 2]> = crowd.agents[..nh].iter().map(|a| a.position).collect();
+        audit.start(r.radius, [rx, ry], &now, &radii);
+    }
     let mut observed_sum = 0.0;
     let mut seen_ids = std::collections::BTreeSet::new();
     if let Some(o) = observer.as_mut() {
@@ -371,12 +378,30 @@ pub fn run_episode_observed(
 
         // 4. Robot along exact arcs; checks at every sub-step.
         let mut pose = [state.x, state.y, state.theta];
+        let mut h_prev = human_before.clone();
         for s in 1..=cfg.substeps.max(1) {
             let prev = pose;
             pose = unicycle(pose, cmd.v, cmd.omega, sub_dt);
             m.path_length += v2::norm_sq(v2::sub([pose[0], pose[1]], [prev[0], prev[1]])).sqrt();
             let frac = s as f64 / cfg.substeps.max(1) as f64;
             let p = [pose[0], pose[1]];
+            let h_now: Vec<[f64; 2]> = humans_between(&human_before, &crowd.agents[..nh], frac)
+                .iter()
+                .map(|h| h.position)
+                .collect();
+            audit.substep(
+                t + (s - 1) as f64 * sub_dt,
+                sub_dt,
+                r.radius,
+                [prev[0], prev[1]],
+                p,
+                &h_prev,
+                &h_now,
+                &radii,
+                &scenario.walls,
+                s == cfg.substeps.max(1),
+            );
+            h_prev = h_now;
             for i in 0..nh {
                 let hp = v2::add(
                     human_before[i],
@@ -437,6 +462,7 @@ pub fn run_episode_observed(
     }
     m.final_goal_distance = v2::norm_sq(v2::sub([state.x, state.y], goal)).sqrt();
     m.observed_ids = seen_ids.len() as u32;
+    m.contacts = audit.finish();
     m.finish();
     m.observed_humans_mean = if m.cycles > 0 {
         observed_sum / m.cycles as f64
@@ -722,6 +748,33 @@ mod tests {
             .iter()
             .all(|h| h.len() == sc.humans.len()));
         assert_eq!(m2.observed_ids as usize, sc.humans.len());
+    }
+
+    /// The continuous audit sees every sampled contact: its events are at
+    /// least the sub-step counter's, which are at least the control-instant
+    /// counter's, and its clearance is at most the sampled one.
+    #[test]
+    fn contact_audit_bounds_the_sampled_counters() {
+        let cfg = WorldConfig::default();
+        let (mut events, mut sampled) = (0, 0);
+        for name in ["dwa", "orca"] {
+            let f = crate::planners::builtin(name).unwrap();
+            for i in 0..12 {
+                let sc = crate::scenario::ScenarioKind::Corridor.generate(0, i);
+                let (m, _) = run_episode(&sc, f().unwrap().as_mut(), &cfg, 0.0, 1, false);
+                let c = &m.contacts;
+                assert!(c.human_events >= m.human_collisions, "{name} {i}: {c:?}");
+                assert!(m.human_collisions >= c.human_events_at_instants);
+                assert!(c.human_events_unseen_at_instants <= c.human_events);
+                assert!(c.min_human_clearance <= m.min_human_clearance + 1e-12);
+                assert!(c.wall_events >= m.wall_collisions);
+                assert_eq!(c.human_onset_phases.len(), c.human_events as usize);
+                assert!(c.human_contact_time >= 0.0);
+                events += c.human_events;
+                sampled += m.human_collisions;
+            }
+        }
+        assert!(sampled > 0 && events >= sampled);
     }
 
     #[test]
