@@ -66,7 +66,13 @@ fn cross_check(model: &str) {
         let obs = situation(5, i);
         mpc.reset();
         let _ = mpc.prepare(&obs, false);
+        let freeze = mpc.layout().common.freeze_cases;
         let (p, x, _) = mpc.iterate_mut();
+        // even points: the frozen pieces (ORCA cases and active sets) the
+        // MPC solves; odd points: cases and complementarity following x
+        if i % 2 == 1 {
+            p[freeze] = 0.0;
+        }
         let x: Vec<f64> = x
             .iter()
             .map(|v| v + rng.random_range(-0.05..0.05))

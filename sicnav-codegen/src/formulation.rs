@@ -23,9 +23,15 @@
 //! complementarity `lambda_i g_i - tau = 0` (the solver drives `tau` to its
 //! final value), `g_i >= 0`, and `lambda_i >= 0` (a bound). Disabled slots
 //! (inactive human or segment, or RVO2 adding no line) become `g_i = 1`.
-use sicnav_core::layout::{Layout, NH, NU, NX_ROBOT, STAGE_PARAMS};
+//!
+//! Frozen pieces (parameters, used where `freeze_cases = 1`): the ORCA case of
+//! each agent line, and the active set of each lower level, where the
+//! complementarity row becomes `g_i = 0` (active) or `lambda_i = 0`
+//! (inactive), the other sign condition staying a constraint. A piece is a
+//! smooth NLP without complementarity; the runtime chooses the pieces.
+use sicnav_core::layout::{Layout, CASE_FLAGS, NH, NU, NX_ROBOT, STAGE_PARAMS};
 use sicnav_core::model::{dist_sq_point_segment, pref_velocity, robot_step};
-use sicnav_core::orca::{agent_line, segment_line};
+use sicnav_core::orca::{agent_case, agent_line_in_case, segment_line, AgentCase};
 use sicnav_core::problem::{EQ, INEQ};
 use sicnav_core::real::v2;
 use sicnav_core::Real;
@@ -268,30 +274,41 @@ pub fn human_block<S: Real>(l: &Layout, dt: f64, x: &[S], p: &[S]) -> Rows<S> {
             name,
         }
     };
-    let line = agent_line(
-        pos,
-        vel,
-        rj,
-        robot_pos,
-        robot_vel,
-        robot_r_orca,
-        p[c.inv_tau],
-        inv_dt,
-        p[c.responsibility],
-    );
-    aff.push(agent(line, active_j, "ORCA vs robot".to_string()));
-    for (m, &b) in o.others.iter().enumerate() {
-        let pk = l.p_orca(m + 1);
-        let line = agent_line(
+    // The agent line against (position, velocity, radius) in its case: the
+    // frozen flags of the parameters where `freeze_cases` is 1, else the case
+    // of the current variables.
+    let freeze = p[c.freeze_cases];
+    let line_k = |k: usize, op: [S; 2], ov: [S; 2], orad: S| {
+        let live = agent_case(pos, vel, rj, op, ov, orad, p[c.inv_tau]);
+        let f = c.len + CASE_FLAGS * k;
+        let frozen = freeze * p[f];
+        let case = AgentCase {
+            no_collision: S::if_else(frozen, p[f + 1], live.no_collision),
+            on_circle: S::if_else(frozen, p[f + 2], live.on_circle),
+            is_left: S::if_else(frozen, p[f + 3], live.is_left),
+        };
+        agent_line_in_case(
             pos,
             vel,
             rj,
-            [x[b], x[b + 1]],
-            [x[b + 2], x[b + 3]],
-            p[pk + 4] + margin,
+            op,
+            ov,
+            orad,
             p[c.inv_tau],
             inv_dt,
             p[c.responsibility],
+            &case,
+        )
+    };
+    let line = line_k(0, robot_pos, robot_vel, robot_r_orca);
+    aff.push(agent(line, active_j, "ORCA vs robot".to_string()));
+    for (m, &b) in o.others.iter().enumerate() {
+        let pk = l.p_orca(m + 1);
+        let line = line_k(
+            m + 1,
+            [x[b], x[b + 1]],
+            [x[b + 2], x[b + 3]],
+            p[pk + 4] + margin,
         );
         let on = active_j * p[pk + 8];
         aff.push(agent(line, on, format!("ORCA vs other human {m}")));
@@ -344,12 +361,27 @@ pub fn human_block<S: Real>(l: &Layout, dt: f64, x: &[S], p: &[S]) -> Rows<S> {
         .collect();
     gs.push((vmax.sq() - v2::norm_sq(v), "ORCA speed".to_string()));
     gs.push((xi, "ORCA slack".to_string()));
+    // Complementarity: relaxed `lambda_i g_i = tau` where the active set is
+    // live; in a frozen active set `g_i = 0` (active; `lambda_i >= 0` stays a
+    // bound) or `lambda_i = 0` (inactive; `g_i >= 0` stays a constraint), so
+    // the pieces' boundaries are constraints and every solution of a piece is
+    // an exact lower-level solution.
     let tau = p[c.tau_relax];
+    let fa = c.len + l.n_orca * CASE_FLAGS;
     for (i, (g, name)) in gs.iter().enumerate() {
-        rows.eq(lam[i] * *g - tau, format!("{name} complementarity"));
+        let frozen = freeze * p[fa + 2 * i];
+        let active = p[fa + 2 * i + 1];
+        rows.eq(
+            S::if_else(frozen, S::if_else(active, *g, lam[i]), lam[i] * *g - tau),
+            format!("{name} complementarity"),
+        );
     }
-    for (g, name) in gs {
-        rows.ineq(g, format!("{name} feasibility"));
+    for (i, (g, name)) in gs.into_iter().enumerate() {
+        let frozen_active = freeze * p[fa + 2 * i] * p[fa + 2 * i + 1];
+        rows.ineq(
+            S::if_else(frozen_active, one, g),
+            format!("{name} feasibility"),
+        );
     }
     rows
 }
@@ -373,8 +405,11 @@ pub fn bounds<S: Real>(l: &Layout, p: &[S]) -> Vec<S> {
         lo[xn + 6] = -p[c.omega_dot_max];
         hi[xn + 6] = p[c.omega_dot_max];
         for j in 0..l.n_orca {
+            let fa = l.p_active(j, t);
             for i in 0..l.n_ll {
-                lo[l.lam(j, t) + i] = S::cst(0.0);
+                // no bound where the multiplier is fixed to 0 (frozen inactive)
+                let fixed = p[c.freeze_cases] * p[fa + 2 * i] * (S::cst(1.0) - p[fa + 2 * i + 1]);
+                lo[l.lam(j, t) + i] = S::if_else(fixed, -inf, S::cst(0.0));
             }
         }
         for i in 0..l.n_coll {

@@ -114,13 +114,14 @@ impl Nlp {
             Kind::new("stage", stage_f, stage_meta),
         ];
         if sicnav {
+            let n_pl_human = l.common.len + l.freeze_len();
             let human_meta = meta(&human_block(
                 &l,
                 dt,
                 &vec![0.0; l.human_local_len()],
-                &vec![0.0; l.common.len],
+                &vec![0.0; n_pl_human],
             ));
-            let human_f = Function::trace("human", l.human_local_len(), l.common.len, |x, p| {
+            let human_f = Function::trace("human", l.human_local_len(), n_pl_human, |x, p| {
                 human_block::<Expr>(&l, dt, x, p).values
             });
             kinds.push(Kind::new("human", human_f, human_meta));
@@ -161,7 +162,7 @@ impl Nlp {
                         2,
                         format!("step {t} human {j}"),
                         l.human_var_map(j, t),
-                        l.human_par_map(j),
+                        l.human_par_map(j, t),
                     );
                 }
             }

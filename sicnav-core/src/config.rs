@@ -213,6 +213,15 @@ pub struct SolverSettings {
     pub max_iter: usize,
     /// Wall-clock deadline per solve (s).
     pub deadline_s: f64,
+    /// Solves with frozen ORCA agent cases: the case of every agent
+    /// half-plane (collision, cut-off circle, left or right leg) is fixed
+    /// from the initial guess, so the NLP is smooth; at its solution the
+    /// cases are recomputed and, where one changed, the NLP is re-solved
+    /// from there, at most this many times. 0: the cases follow the iterate
+    /// (piecewise-smooth NLP).
+    pub case_rounds: usize,
+    /// Initial barrier parameter of a re-solve after the ORCA cases changed.
+    pub mu_init_case: f64,
 }
 
 impl Default for SolverSettings {
@@ -226,6 +235,8 @@ impl Default for SolverSettings {
             mu_init_warm: 1e-3,
             max_iter: 200,
             deadline_s: 0.1,
+            case_rounds: 4,
+            mu_init_case: 1e-2,
         }
     }
 }
@@ -418,6 +429,7 @@ impl ModelConfig {
             return Err(("solver.max_iter".into(), "must be >= 1 (got 0)".into()));
         }
         pos("solver.deadline_s", v.deadline_s)?;
+        pos("solver.mu_init_case", v.mu_init_case)?;
         Ok(())
     }
 }

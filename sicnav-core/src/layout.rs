@@ -14,7 +14,12 @@
 //!
 //! ## Parameters `p`
 //! A common block (see [`Common`]) followed by one block of
-//! [`STAGE_PARAMS`] per step: `[ref_x, ref_y, w_pos, t_next]`.
+//! [`STAGE_PARAMS`] per step: `[ref_x, ref_y, w_pos, t_next]`, then, for
+//! each step `t` and ORCA human `j`, the frozen ORCA cases of its agent lines
+//! (robot, then the other ORCA humans in slot order), [`CASE_FLAGS`] each
+//! (see [`crate::orca::AgentCase`]), then its frozen active set, two flags
+//! `(frozen, active)` per lower-level constraint; they are used where the
+//! common parameter `freeze_cases` is 1.
 use crate::config::ModelConfig;
 
 /// Robot state size.
@@ -31,6 +36,9 @@ pub const CV_SLOT_PARAMS: usize = 6;
 pub const SEG_SLOT_PARAMS: usize = 5;
 /// Per-step parameters: `ref (2), w_pos, t_next`.
 pub const STAGE_PARAMS: usize = 4;
+/// Flags per agent line: `frozen, no_collision, on_circle, is_left` (the
+/// case flags are used where `frozen` and the common `freeze_cases` are 1).
+pub const CASE_FLAGS: usize = 4;
 
 /// Offsets of the scalar parameters of the common block (after the slots).
 #[allow(missing_docs)]
@@ -62,6 +70,9 @@ pub struct Common {
     pub w_omega_dot: usize,
     pub slack_l1: usize,
     pub slack_l2: usize,
+    /// 1: the ORCA agent cases are the frozen flags; 0: computed from the
+    /// variables.
+    pub freeze_cases: usize,
     /// Size of the common block.
     pub len: usize,
 }
@@ -147,6 +158,7 @@ impl Layout {
             w_omega_dot: take(1),
             slack_l1: take(1),
             slack_l2: take(1),
+            freeze_cases: take(1),
             len: 0,
         };
         let len = k;
@@ -162,7 +174,7 @@ impl Layout {
             n_step,
             n_x,
             common,
-            n_p: len + STAGE_PARAMS * horizon,
+            n_p: len + STAGE_PARAMS * horizon + horizon * n_orca * (n_orca * CASE_FLAGS + 2 * n_ll),
         }
     }
 
@@ -213,6 +225,25 @@ impl Layout {
     /// Offset of step t's parameters (t in 0..K).
     pub fn p_stage(&self, t: usize) -> usize {
         self.common.len + STAGE_PARAMS * t
+    }
+
+    /// Offset of the frozen case flags of ORCA human j's agent lines at step
+    /// t: line `k` (0 = robot, then the other humans in slot order) has its
+    /// [`CASE_FLAGS`] flags at `p_case(j, t) + CASE_FLAGS * k`.
+    pub fn p_case(&self, j: usize, t: usize) -> usize {
+        self.common.len + STAGE_PARAMS * self.horizon + (t * self.n_orca + j) * self.freeze_len()
+    }
+
+    /// Offset of the frozen active-set flags of ORCA human j at step t:
+    /// lower-level constraint `i` has `(frozen, active)` at
+    /// `p_active(j, t) + 2 i`.
+    pub fn p_active(&self, j: usize, t: usize) -> usize {
+        self.p_case(j, t) + self.n_orca * CASE_FLAGS
+    }
+
+    /// Size of the frozen-case block of one (human, step).
+    pub fn freeze_len(&self) -> usize {
+        self.n_orca * CASE_FLAGS + 2 * self.n_ll
     }
 
     /// Size of the robot stage kernel's local variable vector:
@@ -269,9 +300,10 @@ impl Layout {
     }
 
     /// The global indices of the human kernel's local parameters for ORCA
-    /// human j: the common block with the ORCA slots reordered so that slot 0
-    /// is human j and slots 1.. are the others in order.
-    pub fn human_par_map(&self, j: usize) -> Vec<usize> {
+    /// human j at step t: the common block with the ORCA slots reordered so
+    /// that slot 0 is human j and slots 1.. are the others in order, then the
+    /// frozen case flags of (j, t) (local offset `common.len`).
+    pub fn human_par_map(&self, j: usize, t: usize) -> Vec<usize> {
         let mut m: Vec<usize> = (0..self.common.len).collect();
         let order: Vec<usize> = std::iter::once(j).chain(self.others(j)).collect();
         for (local, &global) in order.iter().enumerate() {
@@ -279,6 +311,8 @@ impl Layout {
                 m[self.p_orca(local) + f] = self.p_orca(global) + f;
             }
         }
+        let q = self.p_case(j, t);
+        m.extend(q..q + self.freeze_len());
         m
     }
 
@@ -330,7 +364,10 @@ mod tests {
     #[test]
     fn human_par_map_puts_self_first() {
         let l = Layout::from_sizes(4, 3, 1, 2);
-        let m = l.human_par_map(1);
+        let m = l.human_par_map(1, 2);
+        assert_eq!(m.len(), l.common.len + l.freeze_len());
+        assert_eq!(m[l.common.len], l.p_case(1, 2));
+        assert_eq!(l.p_case(2, 3) + 3 * CASE_FLAGS + 2 * l.n_ll, l.n_p);
         assert_eq!(m[l.p_orca(0)], l.p_orca(1));
         assert_eq!(m[l.p_orca(1)], l.p_orca(0));
         assert_eq!(m[l.p_orca(2) + 3], l.p_orca(2) + 3);

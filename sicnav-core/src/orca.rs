@@ -155,19 +155,111 @@ pub fn agent_line<S: Real>(
     inv_time_step: S,
     responsibility: S,
 ) -> Line<S> {
+    let case = agent_case(
+        pos,
+        vel,
+        radius,
+        other_pos,
+        other_vel,
+        other_radius,
+        inv_time_horizon,
+    );
+    agent_line_in_case(
+        pos,
+        vel,
+        radius,
+        other_pos,
+        other_vel,
+        other_radius,
+        inv_time_horizon,
+        inv_time_step,
+        responsibility,
+        &case,
+    )
+}
+
+/// Which branch of [`agent_line`] applies: each flag is `1` or `0` (a
+/// [`Real`] condition).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AgentCase<S> {
+    /// The discs do not overlap (`|p| > R`); else the collision branch.
+    pub no_collision: S,
+    /// Projection on the cut-off circle (given no collision); else a leg.
+    pub on_circle: S,
+    /// The left leg (given a leg); else the right leg.
+    pub is_left: S,
+}
+
+impl AgentCase<f64> {
+    /// The case as a small integer: 0 collision, 1 cut-off circle, 2 left
+    /// leg, 3 right leg.
+    pub fn code(&self) -> u8 {
+        if self.no_collision == 0.0 {
+            0
+        } else if self.on_circle != 0.0 {
+            1
+        } else if self.is_left != 0.0 {
+            2
+        } else {
+            3
+        }
+    }
+}
+
+/// The branch of [`agent_line`] at these arguments (RVO2's tests).
+pub fn agent_case<S: Real>(
+    pos: [S; 2],
+    vel: [S; 2],
+    radius: S,
+    other_pos: [S; 2],
+    other_vel: [S; 2],
+    other_radius: S,
+    inv_time_horizon: S,
+) -> AgentCase<S> {
     let zero = S::cst(0.0);
     let rel_pos = v2::sub(other_pos, pos);
     let rel_vel = v2::sub(vel, other_vel);
     let dist_sq = v2::norm_sq(rel_pos);
     let comb = radius + other_radius;
     let comb_sq = comb * comb;
-    let no_collision = dist_sq.gt(comb_sq);
+    let w = v2::sub(rel_vel, v2::scale(inv_time_horizon, rel_pos));
+    let dot1 = v2::dot(w, rel_pos);
+    AgentCase {
+        no_collision: dist_sq.gt(comb_sq),
+        on_circle: dot1
+            .lt(zero)
+            .and((dot1 * dot1).gt(comb_sq * v2::norm_sq(w))),
+        is_left: v2::det(rel_pos, w).gt(zero),
+    }
+}
+
+/// [`agent_line`] in a given branch: the formulas of `case`, whether or not
+/// the arguments lie in that branch's region (every branch is finite
+/// everywhere). With `case = agent_case(..)` it is [`agent_line`]; the
+/// predictor freezes the case during a solve so that its constraints are
+/// smooth.
+#[allow(clippy::too_many_arguments)]
+pub fn agent_line_in_case<S: Real>(
+    pos: [S; 2],
+    vel: [S; 2],
+    radius: S,
+    other_pos: [S; 2],
+    other_vel: [S; 2],
+    other_radius: S,
+    inv_time_horizon: S,
+    inv_time_step: S,
+    responsibility: S,
+    case: &AgentCase<S>,
+) -> Line<S> {
+    let rel_pos = v2::sub(other_pos, pos);
+    let rel_vel = v2::sub(vel, other_vel);
+    let dist_sq = v2::norm_sq(rel_pos);
+    let comb = radius + other_radius;
+    let comb_sq = comb * comb;
 
     // --- no collision: vector from cut-off centre to relative velocity.
     let w = v2::sub(rel_vel, v2::scale(inv_time_horizon, rel_pos));
     let w_len_sq = v2::norm_sq(w);
-    let dot1 = v2::dot(w, rel_pos);
-    let on_circle = dot1.lt(zero).and((dot1 * dot1).gt(comb_sq * w_len_sq));
 
     // Cut-off circle.
     let w_len = w_len_sq.max(S::cst(SQRT_FLOOR)).sqrt();
@@ -181,24 +273,27 @@ pub fn agent_line<S: Real>(
     let (px, py) = (rel_pos[0], rel_pos[1]);
     let dir_left = v2::scale(inv_d, [px * leg - py * comb, px * comb + py * leg]);
     let dir_right = v2::scale(inv_d, [-(px * leg + py * comb), -(-px * comb + py * leg)]);
-    let is_left = v2::det(rel_pos, w).gt(zero);
-    let dir_leg = v2::select(is_left, dir_left, dir_right);
+    let dir_leg = v2::select(case.is_left, dir_left, dir_right);
     let u_leg = v2::sub(v2::scale(v2::dot(rel_vel, dir_leg), dir_leg), rel_vel);
 
     // --- collision: cut-off circle of the time step.
     let w_c = v2::sub(rel_vel, v2::scale(inv_time_step, rel_pos));
     let w_c_len = norm(w_c);
-    let fallback = normalize_or(neg(rel_pos), [S::cst(-1.0), zero]);
+    let fallback = normalize_or(neg(rel_pos), [S::cst(-1.0), S::cst(0.0)]);
     let unit_w_c = normalize_or(w_c, fallback);
     let dir_coll = [unit_w_c[1], -unit_w_c[0]];
     let u_coll = v2::scale(comb * inv_time_step - w_c_len, unit_w_c);
 
     let dir = v2::select(
-        no_collision,
-        v2::select(on_circle, dir_circle, dir_leg),
+        case.no_collision,
+        v2::select(case.on_circle, dir_circle, dir_leg),
         dir_coll,
     );
-    let u = v2::select(no_collision, v2::select(on_circle, u_circle, u_leg), u_coll);
+    let u = v2::select(
+        case.no_collision,
+        v2::select(case.on_circle, u_circle, u_leg),
+        u_coll,
+    );
     Line {
         point: v2::add(vel, v2::scale(responsibility, u)),
         direction: dir,

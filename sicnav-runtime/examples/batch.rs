@@ -7,6 +7,8 @@ fn main() {
     if std::env::var_os("NO_DEADLINE").is_some() {
         mpc.settings.deadline = None;
         mpc.settings.max_iter = 500;
+        mpc.warm_settings.deadline = None;
+        mpc.warm_settings.max_iter = 500;
     }
     if let Ok(t) = std::env::var("TOL_DUAL") {
         mpc.settings.tol_dual = t.parse().unwrap();
@@ -19,6 +21,12 @@ fn main() {
     }
     if let Ok(v) = std::env::var("SLACK_L2") {
         mpc.config_mut().weights.slack_l2 = v.parse().unwrap();
+    }
+    if let Ok(v) = std::env::var("CASE_ROUNDS") {
+        mpc.config_mut().solver.case_rounds = v.parse().unwrap();
+    }
+    if let Ok(v) = std::env::var("MU_CASE") {
+        mpc.config_mut().solver.mu_init_case = v.parse().unwrap();
     }
     if let Ok(v) = std::env::var("W_XI") {
         mpc.config_mut().orca.slack_weight = v.parse().unwrap();
@@ -46,10 +54,12 @@ fn main() {
         its.push(r.info.iterations);
         if args.len() > 3 {
             println!(
-                "{i}: {:?} it {} t {:.2}ms prim {:.1e} llc {:.1e} worst {}",
+                "{i}: {:?} it {} t {:.2}ms (eval {:.2} factor {:.2}) prim {:.1e} llc {:.1e} worst {}",
                 r.status,
                 r.info.iterations,
                 r.info.time_total.as_secs_f64() * 1e3,
+                r.info.time_eval.as_secs_f64() * 1e3,
+                r.info.time_factor.as_secs_f64() * 1e3,
                 r.info.primal,
                 r.complementarity,
                 mpc.row_name(r.info.worst_row)

@@ -108,7 +108,12 @@ impl ConstrainedProblem for Problem {
 /// with the lower-level relaxation fixed at its final value.
 pub fn solve_with_ipopt(mpc: &mut Mpc, obs: &Observation) -> MpcResult {
     let t0 = Instant::now();
+    // the reference solves the NLP itself (ORCA cases and active sets
+    // following the iterate), not a frozen piece of it
+    let rounds = mpc.config().solver.case_rounds;
+    mpc.config_mut().solver.case_rounds = 0;
     let prep = mpc.prepare(obs, false);
+    mpc.config_mut().solver.case_rounds = rounds;
     let nlp = mpc.nlp();
     let tau = mpc.layout().common.tau_relax;
     let tau_final = mpc.config().solver.tau_final;

@@ -11,13 +11,41 @@ mod planner;
 pub use planner::MpcPlanner;
 
 use crate::solver::{Info, Ipm, Settings, SetupError, Status};
-use orca_qp::{affine_constraints, solve_orca_qp, OrcaQp, OrcaScene};
+use orca_qp::{affine_constraints, solve_orca_qp, OrcaQp, OrcaScene, OrcaSolution};
 use sicnav_core::config::{ConfigError, Formulation, ModelConfig};
-use sicnav_core::layout::{Layout, NH, NU, NX_ROBOT, STAGE_PARAMS};
+use sicnav_core::layout::{Layout, CASE_FLAGS, NH, NU, NX_ROBOT, STAGE_PARAMS};
 use sicnav_core::model::{dist_sq_point_segment, pref_velocity, robot_step};
 use sicnav_core::nav::{HumanObs, Observation, Segment};
+use sicnav_core::orca::agent_case;
 use sicnav_core::problem::NlpDescriptor;
 use std::time::Duration;
+
+/// Largest difference (m/s) between a predicted human velocity and the exact
+/// ORCA optimum at its predicted state for which a solution whose ORCA cases
+/// changed is still accepted (the cut-off circle and the legs meet smoothly).
+pub const LOWER_LEVEL_TOL: f64 = 1e-4;
+
+/// An agent line whose case changed this many times at the solutions of one
+/// solve is no longer frozen (its case follows the iterate): it sits where
+/// ORCA's half-plane jumps.
+pub const CASE_CHANGES_TO_UNFREEZE: u8 = 2;
+
+/// A lower-level constraint is frozen active when its exact multiplier
+/// exceeds both this and its value.
+pub const ACTIVE_EPS: f64 = 1e-9;
+
+/// How [`Mpc::freeze_cases`] updates the case flags.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum CaseUpdate {
+    /// Start of a solve: every line frozen in its case at `x`.
+    Start,
+    /// At a solution: lines not in their frozen case take the case at `x`,
+    /// or are unfrozen after [`CASE_CHANGES_TO_UNFREEZE`] changes.
+    Solution,
+    /// After the humans were rolled out again: frozen lines take the case
+    /// at `x` (not counted as changes).
+    Rolled,
+}
 
 /// Errors creating an MPC.
 #[derive(Debug, thiserror::Error)]
@@ -111,6 +139,7 @@ pub struct Mpc {
     x: Vec<f64>,
     y: Vec<f64>,
     prev: Option<Prev>,
+    case_changes: Vec<u8>,
 }
 
 /// What [`Mpc::prepare`] decided, for [`Mpc::finish`].
@@ -183,6 +212,7 @@ impl Mpc {
             settings,
             warm_settings,
             prev: None,
+            case_changes: Vec::new(),
         })
     }
 
@@ -418,6 +448,8 @@ impl Mpc {
         set(p, c.w_omega_dot, w.omega_dot);
         set(p, c.slack_l1, w.slack_l1);
         set(p, c.slack_l2, w.slack_l2);
+        let freezing = cfg.formulation == Formulation::Sicnav && cfg.solver.case_rounds > 0;
+        set(p, c.freeze_cases, if freezing { 1.0 } else { 0.0 });
         // reference: the path (or the straight line to the goal) from the
         // robot's projection on it, at the preferred speed
         let path: Vec<[f64; 2]> = match &obs.reference_path {
@@ -473,100 +505,150 @@ impl Mpc {
         }
     }
 
-    /// Human states, slacks and multipliers of the initial guess: each ORCA
-    /// human's lower level solved exactly along the robot guess.
-    fn human_guess(&mut self) {
-        let l = self.lay.clone();
+    /// The ORCA lower level of human j at step t at the states of `x`,
+    /// solved exactly (with the cases of those states): the problem, the
+    /// values of its constraints at the optimum, and the optimum.
+    fn lower_level_at(&self, x: &[f64], t: usize, j: usize) -> (OrcaQp, Vec<f64>, OrcaSolution) {
+        let l = &self.lay;
         let c = l.common;
         let dt = self.cfg.sizes.dt;
         let p = &self.p;
-        let tau0 = self.settings.mu_init;
         let margin = p[c.radius_margin];
+        let xt = &x[l.x(t)..l.x(t) + NX_ROBOT];
+        let robot = (
+            [xt[0], xt[1]],
+            [xt[3] * xt[2].cos(), xt[3] * xt[2].sin()],
+            p[c.robot_radius] + margin,
+        );
+        let segs: Vec<([f64; 2], [f64; 2], bool)> = (0..l.n_seg)
+            .map(|s| {
+                let q = l.p_seg(s);
+                ([p[q], p[q + 1]], [p[q + 2], p[q + 3]], p[q + 4] != 0.0)
+            })
+            .collect();
+        let q = l.p_orca(j);
+        let active = p[q + 8] != 0.0;
+        let others: Vec<([f64; 2], [f64; 2], f64, bool)> = l
+            .others(j)
+            .map(|k| {
+                let qk = l.p_orca(k);
+                let i = l.h(k, t);
+                (
+                    [x[i], x[i + 1]],
+                    [x[i + 2], x[i + 3]],
+                    p[qk + 4] + margin,
+                    p[qk + 8] != 0.0,
+                )
+            })
+            .collect();
+        let i = l.h(j, t);
+        let h = [x[i], x[i + 1], x[i + 2], x[i + 3]];
+        let scene = OrcaScene {
+            pos: [h[0], h[1]],
+            vel: [h[2], h[3]],
+            radius: p[q + 4] + margin,
+            robot: active.then_some(robot),
+            others: &others,
+            segments: &segs,
+            inv_tau: p[c.inv_tau],
+            inv_tau_obst: p[c.inv_tau_obst],
+            inv_dt: 1.0 / dt,
+            responsibility: p[c.responsibility],
+        };
+        let affine = affine_constraints(&scene);
+        let vpref = pref_velocity(
+            [h[0], h[1]],
+            [p[q + 5], p[q + 6]],
+            p[q + 7],
+            p[c.human_max_speed],
+            dt,
+        );
+        let qp = OrcaQp {
+            affine,
+            v_pref: vpref,
+            v_max: p[c.human_max_speed],
+            w_xi: p[c.slack_weight],
+        };
+        let sol = solve_orca_qp(&qp).unwrap_or(OrcaSolution {
+            v: [0.0, 0.0],
+            xi: 0.0,
+            lambda: vec![0.0; l.n_ll],
+        });
+        let mut gs: Vec<f64> = qp
+            .affine
+            .iter()
+            .map(|g| g.a[0] * sol.v[0] + g.a[1] * sol.v[1] + g.a_xi * sol.xi + g.c)
+            .collect();
+        gs.push(qp.v_max.powi(2) - sol.v[0].powi(2) - sol.v[1].powi(2));
+        gs.push(sol.xi);
+        (qp, gs, sol)
+    }
+
+    /// The largest difference (m/s) between a predicted human velocity of
+    /// the current iterate and the exact ORCA optimum at the predicted states
+    /// it follows from (the lower levels' optimality, checked independently
+    /// of the NLP).
+    pub fn lower_level_error(&self) -> f64 {
+        let l = &self.lay;
+        let mut e = 0.0f64;
+        for t in 0..l.horizon {
+            for j in 0..l.n_orca {
+                if self.p[l.p_orca(j) + 8] == 0.0 {
+                    continue;
+                }
+                let (_, _, sol) = self.lower_level_at(&self.x, t, j);
+                let hn = l.h(j, t + 1);
+                e = e
+                    .max((self.x[hn + 2] - sol.v[0]).abs())
+                    .max((self.x[hn + 3] - sol.v[1]).abs());
+            }
+        }
+        e
+    }
+
+    /// Human states, slacks and multipliers of the initial guess: each ORCA
+    /// human's lower level solved exactly along the robot plan in `x`, with
+    /// multipliers on the relaxed central path of `tau0`.
+    ///
+    /// With frozen pieces (`freeze_cases = 1`) it also freezes each lower
+    /// level's active set at that exact solution.
+    fn human_guess(&mut self, tau0: f64) {
+        let l = self.lay.clone();
+        let dt = self.cfg.sizes.dt;
+        let freezing = self.p[l.common.freeze_cases] != 0.0;
         for j in 0..l.n_orca {
             let q = l.p_orca(j);
-            self.x[l.h(j, 0)..l.h(j, 0) + NH].copy_from_slice(&p[q..q + 4]);
+            let h0 = l.h(j, 0);
+            let src: [f64; 4] = [self.p[q], self.p[q + 1], self.p[q + 2], self.p[q + 3]];
+            self.x[h0..h0 + NH].copy_from_slice(&src);
         }
         for t in 0..l.horizon {
-            let xt = &self.x[l.x(t)..l.x(t) + NX_ROBOT];
-            let robot = (
-                [xt[0], xt[1]],
-                [xt[3] * xt[2].cos(), xt[3] * xt[2].sin()],
-                p[c.robot_radius] + margin,
-            );
-            let hs: Vec<[f64; 4]> = (0..l.n_orca)
-                .map(|j| {
-                    let i = l.h(j, t);
-                    [self.x[i], self.x[i + 1], self.x[i + 2], self.x[i + 3]]
-                })
+            let sols: Vec<_> = (0..l.n_orca)
+                .map(|j| self.lower_level_at(&self.x, t, j))
                 .collect();
-            let segs: Vec<([f64; 2], [f64; 2], bool)> = (0..l.n_seg)
-                .map(|s| {
-                    let q = l.p_seg(s);
-                    ([p[q], p[q + 1]], [p[q + 2], p[q + 3]], p[q + 4] != 0.0)
-                })
-                .collect();
-            for j in 0..l.n_orca {
-                let q = l.p_orca(j);
-                let active = p[q + 8] != 0.0;
-                let others: Vec<([f64; 2], [f64; 2], f64, bool)> = l
-                    .others(j)
-                    .map(|k| {
-                        let qk = l.p_orca(k);
-                        (
-                            [hs[k][0], hs[k][1]],
-                            [hs[k][2], hs[k][3]],
-                            p[qk + 4] + margin,
-                            p[qk + 8] != 0.0,
-                        )
-                    })
-                    .collect();
-                let h = hs[j];
-                let scene = OrcaScene {
-                    pos: [h[0], h[1]],
-                    vel: [h[2], h[3]],
-                    radius: p[q + 4] + margin,
-                    robot: active.then_some(robot),
-                    others: &others,
-                    segments: &segs,
-                    inv_tau: p[c.inv_tau],
-                    inv_tau_obst: p[c.inv_tau_obst],
-                    inv_dt: 1.0 / dt,
-                    responsibility: p[c.responsibility],
-                };
-                let affine = affine_constraints(&scene);
-                let vpref = pref_velocity(
-                    [h[0], h[1]],
-                    [p[q + 5], p[q + 6]],
-                    p[q + 7],
-                    p[c.human_max_speed],
-                    dt,
-                );
-                let qp = OrcaQp {
-                    affine: affine.clone(),
-                    v_pref: vpref,
-                    v_max: p[c.human_max_speed],
-                    w_xi: p[c.slack_weight],
-                };
-                let sol = solve_orca_qp(&qp).unwrap_or(orca_qp::OrcaSolution {
-                    v: [0.0, 0.0],
-                    xi: 0.0,
-                    lambda: vec![0.0; l.n_ll],
-                });
-                // values of g at the solution, multipliers on the relaxed central path
-                let mut gs: Vec<f64> = affine
-                    .iter()
-                    .map(|g| g.a[0] * sol.v[0] + g.a[1] * sol.v[1] + g.a_xi * sol.xi + g.c)
-                    .collect();
-                gs.push(qp.v_max.powi(2) - sol.v[0].powi(2) - sol.v[1].powi(2));
-                gs.push(sol.xi);
-                let xi = sol.xi.max(0.0);
-                self.x[l.xi(j, t)] = xi;
-                // on the relaxed central path lambda_i g_i = tau0: inactive
-                // constraints get tau0 / g, active ones keep their QP multiplier
+            for (j, (_, gs, sol)) in sols.into_iter().enumerate() {
+                let h = l.h(j, t);
+                let h = [self.x[h], self.x[h + 1]];
+                self.x[l.xi(j, t)] = sol.xi.max(0.0);
+                let fa = l.p_active(j, t);
                 let floor = tau0.sqrt();
                 for (i, g) in gs.iter().enumerate() {
                     let lam_qp = sol.lambda.get(i).copied().unwrap_or(0.0).max(0.0);
-                    let lam = if *g > floor {
+                    let lam = if freezing {
+                        // the active set of the exact solution; weakly active
+                        // constraints (lambda = g = 0) count as inactive
+                        let active = lam_qp > (*g).max(ACTIVE_EPS);
+                        self.p[fa + 2 * i] = 1.0;
+                        self.p[fa + 2 * i + 1] = if active { 1.0 } else { 0.0 };
+                        if active {
+                            lam_qp
+                        } else {
+                            0.0
+                        }
+                    } else if *g > floor {
+                        // on the relaxed central path lambda_i g_i = tau0:
+                        // inactive constraints get tau0 / g, active ones keep
+                        // their QP multiplier
                         tau0 / g
                     } else {
                         lam_qp.max(floor)
@@ -638,7 +720,7 @@ impl Mpc {
         };
         let warm = warm && self.prev.is_some();
         self.robot_guess(&x0, warm);
-        self.human_guess();
+        self.human_guess(self.settings.mu_init);
         self.sigma_guess();
         self.y.fill(0.0);
         if warm {
@@ -671,16 +753,157 @@ impl Mpc {
         }
     }
 
+    /// Writes the ORCA agent cases at the current iterate `x` into the case
+    /// flags of the parameters (see [`CaseUpdate`]); returns how many frozen
+    /// agent lines are not in their frozen case at `x` (before the update).
+    pub fn freeze_cases(&mut self, how: CaseUpdate) -> usize {
+        let l = &self.lay;
+        let c = l.common;
+        let p = &mut self.p;
+        let x = &self.x;
+        let margin = p[c.radius_margin];
+        let mut changed = 0;
+        let n_lines = l.horizon * l.n_orca * l.n_orca;
+        if how == CaseUpdate::Start {
+            self.case_changes.clear();
+            self.case_changes.resize(n_lines, 0);
+        }
+        let mut line = 0;
+        for t in 0..l.horizon {
+            let xt = &x[l.x(t)..l.x(t) + NX_ROBOT];
+            let robot = (
+                [xt[0], xt[1]],
+                [xt[3] * xt[2].cos(), xt[3] * xt[2].sin()],
+                p[c.robot_radius] + margin,
+            );
+            for j in 0..l.n_orca {
+                let hj = &x[l.h(j, t)..l.h(j, t) + NH];
+                let rj = p[l.p_orca(j) + 4] + margin;
+                let others = l.others(j).map(|k| {
+                    let hk = &x[l.h(k, t)..l.h(k, t) + NH];
+                    ([hk[0], hk[1]], [hk[2], hk[3]], p[l.p_orca(k) + 4] + margin)
+                });
+                let lines: Vec<_> = std::iter::once(robot).chain(others).collect();
+                for (k, (op, ov, orad)) in lines.into_iter().enumerate() {
+                    let case = agent_case(
+                        [hj[0], hj[1]],
+                        [hj[2], hj[3]],
+                        rj,
+                        op,
+                        ov,
+                        orad,
+                        p[c.inv_tau],
+                    );
+                    let q = l.p_case(j, t) + CASE_FLAGS * k;
+                    let new = [1.0, case.no_collision, case.on_circle, case.is_left];
+                    let frozen = p[q] != 0.0;
+                    let differs = p[q + 1..q + CASE_FLAGS] != new[1..];
+                    match how {
+                        CaseUpdate::Start => p[q..q + CASE_FLAGS].copy_from_slice(&new),
+                        CaseUpdate::Rolled => {
+                            if frozen {
+                                p[q..q + CASE_FLAGS].copy_from_slice(&new);
+                            }
+                        }
+                        CaseUpdate::Solution => {
+                            if frozen && differs {
+                                changed += 1;
+                                self.case_changes[line] += 1;
+                                if self.case_changes[line] >= CASE_CHANGES_TO_UNFREEZE {
+                                    p[q] = 0.0;
+                                } else {
+                                    p[q..q + CASE_FLAGS].copy_from_slice(&new);
+                                }
+                            }
+                        }
+                    }
+                    line += 1;
+                }
+            }
+        }
+        changed
+    }
+
     /// Solves one situation. Warm-starts from the previous solution when
     /// there is one and `warm` is true.
+    ///
+    /// With `solver.case_rounds > 0` (SICNav models) the ORCA agent cases
+    /// are frozen at the initial guess; when a case differs at the solution,
+    /// the NLP is re-solved with the new cases from that solution (warm
+    /// settings), at most `case_rounds` times within the deadline. A solution
+    /// whose cases still differ is reported as [`Status::MaxIterations`].
     pub fn solve(&mut self, obs: &Observation, warm: bool) -> MpcResult {
         let prep = self.prepare(obs, warm);
-        let set = if prep.warm {
+        let mut set = if prep.warm {
             self.warm_settings.clone()
         } else {
             self.settings.clone()
         };
-        let (status, info) = self.ipm.solve(&self.p, &mut self.x, &mut self.y, &set);
+        let rounds = if self.lay.n_orca > 0 && self.cfg.formulation == Formulation::Sicnav {
+            self.cfg.solver.case_rounds
+        } else {
+            0
+        };
+        if rounds > 0 {
+            self.freeze_cases(CaseUpdate::Start);
+        }
+        let (mut status, mut info) = self.ipm.solve(&self.p, &mut self.x, &mut self.y, &set);
+        let mut round = 0;
+        while rounds > 0 && status == Status::Converged {
+            let ch = self.freeze_cases(CaseUpdate::Solution);
+            let err = if ch > 0 {
+                self.lower_level_error()
+            } else {
+                0.0
+            };
+            if std::env::var_os("CASE_TRACE").is_some() {
+                eprintln!(
+                    "round {round}: {status:?} it {} changed {ch} ll_err {err:.2e}",
+                    info.iterations
+                );
+            }
+            if ch == 0 || err <= LOWER_LEVEL_TOL {
+                break;
+            }
+            if round == rounds {
+                status = Status::MaxIterations;
+                break;
+            }
+            round += 1;
+            let mut again = if std::env::var_os("CASE_COLD").is_some() {
+                self.y.fill(0.0);
+                self.settings.clone()
+            } else {
+                self.warm_settings.clone()
+            };
+            again.mu_init = self.cfg.solver.mu_init_case;
+            if let Some(d) = set.deadline {
+                match d.checked_sub(info.time_total) {
+                    Some(rest) if !rest.is_zero() => again.deadline = Some(rest),
+                    _ => {
+                        status = Status::Deadline;
+                        break;
+                    }
+                }
+            }
+            again.max_iter = set.max_iter.saturating_sub(info.iterations).max(1);
+            set = again;
+            // the humans rolled out exactly along the robot plan found, their
+            // cases frozen there
+            self.human_guess(set.mu_init);
+            self.sigma_guess();
+            self.freeze_cases(CaseUpdate::Rolled);
+            let (s2, i2) = self.ipm.solve(&self.p, &mut self.x, &mut self.y, &set);
+            status = s2;
+            info = Info {
+                iterations: info.iterations + i2.iterations,
+                time_eval: info.time_eval + i2.time_eval,
+                time_factor: info.time_factor + i2.time_factor,
+                time_total: info.time_total + i2.time_total,
+                regularisations: info.regularisations + i2.regularisations,
+                ..i2
+            };
+        }
         self.p.copy_from_slice(self.ipm.params());
         self.finish(obs, prep, status, info)
     }
@@ -775,9 +998,20 @@ impl Mpc {
                         mults.push(lam.to_vec());
                         // rows of instance "step t human j": dyn 2, stationarity 3, compl n_ll, feas n_ll
                         let inst = &self.nlp.instances[1 + t * (1 + l.n_orca) + 1 + j];
-                        let feas = inst.row_offset + 5 + l.n_ll;
+                        let cr = inst.row_offset + 5;
+                        let feas = cr + l.n_ll;
+                        let fa = l.p_active(j, t);
                         for (i, lv) in lam.iter().enumerate() {
-                            compl = compl.max((lv * g[feas + i]).abs());
+                            // a frozen active constraint's value is in its
+                            // complementarity row (its feasibility row is 1)
+                            let frozen_active =
+                                p[c.freeze_cases] * p[fa + 2 * i] * p[fa + 2 * i + 1];
+                            let gi = if frozen_active != 0.0 {
+                                g[cr + i]
+                            } else {
+                                g[feas + i]
+                            };
+                            compl = compl.max((lv * gi).abs());
                         }
                     }
                     HumanResult {
