@@ -6,6 +6,7 @@
 //! occlusion), the aUToTrack-style tracker, and CLEAR-MOT metrics; see
 //! `sicnav_perception::synthetic::eval`.
 use sicnav_perception::synthetic::{plot::plot_tracks, run_benchmark, EvalConfig, TruthSource};
+use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -167,10 +168,13 @@ pub fn run(args: Args) -> ExitCode {
         "walkers": args.walkers,
         "truth": args.truth,
     });
+    // A closed pipe (`| head`) ends the output quietly instead of panicking.
+    let mut out = std::io::stdout().lock();
     if args.json {
-        println!("{doc}");
+        let _ = writeln!(out, "{doc}");
     } else {
-        println!(
+        let _ = writeln!(
+            out,
             "eval-tracking: {} {} walkers, {} run(s) from seed {}, {:.0} s, {} Hz, sigma {} m, miss {}, fp {}{}",
             args.walkers,
             args.truth,
@@ -218,7 +222,7 @@ pub fn run(args: Args) -> ExitCode {
             } else {
                 v.to_string()
             };
-            println!("  {label:<34} {s} {unit}");
+            let _ = writeln!(out, "  {label:<34} {s} {unit}");
         }
     }
     ExitCode::SUCCESS
