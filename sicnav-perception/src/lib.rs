@@ -10,7 +10,8 @@
 //! * [`robot_ekf`]: the robot state EKF (SLAM pose + wheel odometry -> the MPC's
 //!   7-state) with Mahalanobis gating of pose jumps.
 //! * [`rewind`]: out-of-order messages handled by rewind and replay.
-//! * [`synthetic`]: scripted walkers, a noisy detector model and the tracking
+//! * [`synthetic`]: ground-truth crowds (the simulator's ORCA humans, scripted
+//!   walkers), a noisy detector model and the tracking
 //!   benchmark (`sicnav eval-tracking`), plus the API the simulator calls to put
 //!   the tracker in its loop.
 #![warn(missing_docs)]

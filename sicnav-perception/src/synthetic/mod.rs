@@ -1,4 +1,4 @@
-//! Synthetic data: scripted walkers, a noisy delayed detector, the tracking
+//! Synthetic data: ORCA and scripted ground-truth crowds, a noisy delayed detector, the tracking
 //! benchmark, a lidar-scene generator for the centroid filter, and the plot.
 //!
 //! **API for the simulator** (tracker in the loop): build a
