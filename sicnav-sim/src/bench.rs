@@ -271,7 +271,8 @@ pub fn summary_csv(aggs: &[Aggregate]) -> String {
          human_collisions_robot_stopped_mean,human_collisions_between_steps_mean,wall_collisions_mean,wall_collisions_ci95,episodes_with_human_collision,episodes_with_wall_collision,\
          min_human_clearance_mean,min_wall_clearance_mean,solve_time_mean_s,solve_time_max_s,unconverged_share,\
          observed_humans_mean,observed_ids_mean,contact_events_mean,contact_events_at_instants_mean,\
-         contact_events_unseen_mean,recontacts_mean,contact_time_mean,wall_contact_events_mean\n",
+         contact_events_unseen_mean,recontacts_mean,contact_time_mean,wall_contact_events_mean,\
+         episodes_with_wall_crossing,wall_blocks_mean\n",
     );
     let c = |x: f64| {
         if x.is_finite() {
@@ -283,7 +284,7 @@ pub fn summary_csv(aggs: &[Aggregate]) -> String {
     for a in aggs {
         let _ = writeln!(
             s,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             a.method,
             a.noise_std,
             a.observation,
@@ -317,6 +318,8 @@ pub fn summary_csv(aggs: &[Aggregate]) -> String {
             c(a.recontacts.mean),
             c(a.contact_time.mean),
             c(a.wall_contact_events.mean),
+            a.episodes_with_wall_crossing,
+            c(a.wall_blocks.mean),
         );
     }
     s

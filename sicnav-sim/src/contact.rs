@@ -54,6 +54,21 @@ pub struct ContactStats {
     pub wall_events_at_instants: u32,
     /// Smallest robot-wall clearance over continuous time (m).
     pub min_wall_clearance: f64,
+    /// Sub-steps in which the robot centre crossed a wall segment (drove
+    /// through the wall, which the sampled contacts count as one contact).
+    pub wall_crossings: u32,
+}
+
+/// Whether the segments `p0 p1` and `q0 q1` cross properly (each one's end
+/// points strictly on both sides of the other's line).
+pub fn segments_cross(p0: [f64; 2], p1: [f64; 2], q0: [f64; 2], q1: [f64; 2]) -> bool {
+    let cross = |o: [f64; 2], a: [f64; 2], b: [f64; 2]| {
+        let (u, w) = (v2::sub(a, o), v2::sub(b, o));
+        u[0] * w[1] - u[1] * w[0]
+    };
+    let (d1, d2) = (cross(q0, q1, p0), cross(q0, q1, p1));
+    let (d3, d4) = (cross(p0, p1, q0), cross(p0, p1, q1));
+    d1 * d2 < 0.0 && d3 * d4 < 0.0
 }
 
 /// Sub-interval of `[0, 1]` where `|d0 + s dd| < rr` (`None`: never).
@@ -84,13 +99,7 @@ pub fn contact_interval(d0: [f64; 2], dd: [f64; 2], rr: f64) -> Option<(f64, f64
 
 /// Smallest distance between the segments `p0 p1` and `q0 q1`.
 pub fn segment_distance(p0: [f64; 2], p1: [f64; 2], q0: [f64; 2], q1: [f64; 2]) -> f64 {
-    let cross = |o: [f64; 2], a: [f64; 2], b: [f64; 2]| {
-        let (u, w) = (v2::sub(a, o), v2::sub(b, o));
-        u[0] * w[1] - u[1] * w[0]
-    };
-    let (d1, d2) = (cross(q0, q1, p0), cross(q0, q1, p1));
-    let (d3, d4) = (cross(p0, p1, q0), cross(p0, p1, q1));
-    if d1 * d2 < 0.0 && d3 * d4 < 0.0 {
+    if segments_cross(p0, p1, q0, q1) {
         return 0.0;
     }
     dist_sq_point_segment(q0, q1, p0)
@@ -208,6 +217,9 @@ impl ContactAudit {
             }
         }
         for (w, seg) in walls.iter().enumerate().take(self.w_in.len()) {
+            if segments_cross(ra, rb, seg[0], seg[1]) {
+                self.stats.wall_crossings += 1;
+            }
             let dmin = segment_distance(ra, rb, seg[0], seg[1]);
             if dmin.is_finite() {
                 self.stats.min_wall_clearance = self.stats.min_wall_clearance.min(dmin - r);
@@ -443,6 +455,29 @@ mod tests {
         let s = a.finish();
         assert_eq!(s.wall_events, 1);
         assert_eq!(s.wall_events_at_instants, 1);
+        assert_eq!(s.wall_crossings, 0);
         assert!((s.min_wall_clearance + 0.05).abs() < 1e-12);
+        // Through the wall: one event, one crossing.
+        let mut b = ContactAudit::new(0, 1, 0.25);
+        b.substep(
+            0.0,
+            0.05,
+            0.25,
+            [0.0, 0.1],
+            [0.0, -0.1],
+            &[],
+            &[],
+            &[],
+            &wall,
+            true,
+        );
+        let s = b.finish();
+        assert_eq!((s.wall_events, s.wall_crossings), (1, 1));
+        assert!(!segments_cross(
+            [0.0, 0.1],
+            [0.0, 0.2],
+            wall[0][0],
+            wall[0][1]
+        ));
     }
 }

@@ -42,6 +42,10 @@ pub struct EpisodeMetrics {
     /// the scenario's humans: id changes or false tracks).
     #[serde(default)]
     pub observed_ids: u32,
+    /// Sub-steps refused because the robot centre would have crossed a wall
+    /// (only with `WorldConfig::solid_walls`).
+    #[serde(default)]
+    pub wall_blocks: u32,
     /// The continuous-time contact audit ([`crate::contact`]).
     #[serde(default)]
     pub contacts: ContactStats,
@@ -96,6 +100,7 @@ impl EpisodeMetrics {
             observation: additive(),
             observed_humans_mean: 0.0,
             observed_ids: 0,
+            wall_blocks: 0,
             contacts: ContactStats::default(),
             success: false,
             nav_time: None,
@@ -258,6 +263,10 @@ pub struct Aggregate {
     pub contact_time: Stat,
     /// Continuous-time robot-wall contact events per episode.
     pub wall_contact_events: Stat,
+    /// Episodes in which the robot centre crossed a wall.
+    pub episodes_with_wall_crossing: usize,
+    /// Wall crossings refused (solid walls) per episode.
+    pub wall_blocks: Stat,
 }
 
 impl Aggregate {
@@ -332,6 +341,11 @@ impl Aggregate {
             recontacts: Stat::of(&f(&|e| e.contacts.human_recontacts as f64)),
             contact_time: Stat::of(&f(&|e| e.contacts.human_contact_time)),
             wall_contact_events: Stat::of(&f(&|e| e.contacts.wall_events as f64)),
+            episodes_with_wall_crossing: eps
+                .iter()
+                .filter(|e| e.contacts.wall_crossings > 0)
+                .count(),
+            wall_blocks: Stat::of(&f(&|e| e.wall_blocks as f64)),
         }
     }
 }

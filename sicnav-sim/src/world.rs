@@ -22,7 +22,7 @@
 //! move linearly within a period, so these are exact), and asks it for the
 //! planner's view at each control instant. The robot state and the walls keep
 //! the additive noise of `noise_std`.
-use crate::contact::ContactAudit;
+use crate::contact::{segments_cross, ContactAudit};
 use crate::crowd::{Agent, Crowd};
 use crate::metrics::EpisodeMetrics;
 use crate::obstacles::dist_sq_point_segment;
@@ -59,6 +59,12 @@ pub struct WorldConfig {
     pub human_max_neighbors: usize,
     /// Commanded speed below which a cycle away from the goal counts as frozen (m/s).
     pub freeze_speed: f64,
+    /// Walls the robot centre cannot cross: a sub-step whose chord would cross
+    /// a wall segment is not taken and the robot stops (v = omega = 0) for the
+    /// rest of the period (default false: walls are only counted, and a robot
+    /// can drive through them).
+    #[serde(default)]
+    pub solid_walls: bool,
 }
 
 impl Default for WorldConfig {
@@ -74,6 +80,7 @@ impl Default for WorldConfig {
             human_neighbor_dist: 10.0,
             human_max_neighbors: 10,
             freeze_speed: 0.04,
+            solid_walls: false,
         }
     }
 }
@@ -379,9 +386,23 @@ pub fn run_episode_observed(
         // 4. Robot along exact arcs; checks at every sub-step.
         let mut pose = [state.x, state.y, state.theta];
         let mut h_prev = human_before.clone();
+        let mut blocked = false;
         for s in 1..=cfg.substeps.max(1) {
             let prev = pose;
-            pose = unicycle(pose, cmd.v, cmd.omega, sub_dt);
+            if !blocked {
+                pose = unicycle(pose, cmd.v, cmd.omega, sub_dt);
+            }
+            if cfg.solid_walls
+                && !blocked
+                && scenario
+                    .walls
+                    .iter()
+                    .any(|w| segments_cross([prev[0], prev[1]], [pose[0], pose[1]], w[0], w[1]))
+            {
+                pose = prev;
+                blocked = true;
+                m.wall_blocks += 1;
+            }
             m.path_length += v2::norm_sq(v2::sub([pose[0], pose[1]], [prev[0], prev[1]])).sqrt();
             let frac = s as f64 / cfg.substeps.max(1) as f64;
             let p = [pose[0], pose[1]];
@@ -445,14 +466,19 @@ pub fn run_episode_observed(
                 break 'outer;
             }
         }
+        let (v, omega) = if blocked {
+            (0.0, 0.0)
+        } else {
+            (cmd.v, cmd.omega)
+        };
         state = RobotState {
             x: pose[0],
             y: pose[1],
             theta: wrap(pose[2]),
-            v: cmd.v,
-            omega: cmd.omega,
-            v_dot: (cmd.v - state.v) / dt,
-            omega_dot: (cmd.omega - state.omega) / dt,
+            v,
+            omega,
+            v_dot: (v - state.v) / dt,
+            omega_dot: (omega - state.omega) / dt,
         };
     }
     if let Some(tr) = tr.as_mut() {
@@ -775,6 +801,38 @@ mod tests {
             }
         }
         assert!(sampled > 0 && events >= sampled);
+    }
+
+    /// A robot driving at a wall goes through it unless the walls are solid;
+    /// the audit counts the crossing.
+    #[test]
+    fn solid_walls_stop_the_robot_at_the_wall() {
+        let mut sc = crate::scenario::ScenarioKind::Corridor.generate(0, 3);
+        sc.robot_start[2] = std::f64::consts::PI; // facing the wall x = -0.875
+        sc.humans.clear();
+        let run = |solid: bool| {
+            let cfg = WorldConfig {
+                time_limit: 4.0,
+                solid_walls: solid,
+                ..WorldConfig::default()
+            };
+            let seen = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
+            run_episode(&sc, &mut Blind(seen), &cfg, 0.0, 1, true)
+        };
+        let (m, tr) = run(false);
+        assert!(tr.unwrap().robot.last().unwrap()[0] < -0.875);
+        assert!(m.contacts.wall_crossings >= 1 && m.wall_blocks == 0);
+        assert_eq!(m.wall_collisions, 1);
+        let (m, tr) = run(true);
+        let tr = tr.unwrap();
+        assert!(
+            tr.robot.iter().all(|p| p[0] > -0.875),
+            "{:?}",
+            tr.robot.last()
+        );
+        assert!(m.wall_blocks >= 1);
+        assert_eq!(m.contacts.wall_crossings, 0);
+        assert!(m.min_wall_clearance < 0.0);
     }
 
     #[test]

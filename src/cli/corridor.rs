@@ -142,6 +142,9 @@ pub struct Args {
     /// No progress bar.
     #[arg(long)]
     pub no_progress: bool,
+    /// Walls the robot centre cannot cross (it stops at them); by default walls only count contacts.
+    #[arg(long)]
+    pub solid_walls: bool,
 }
 
 /// The factory of a method by name.
@@ -249,6 +252,10 @@ pub fn run(args: Args) -> ExitCode {
         noise,
         seed: args.seed,
         traced: args.traced.min(scenarios),
+        world: sicnav_sim::world::WorldConfig {
+            solid_walls: args.solid_walls,
+            ..Default::default()
+        },
         ..BenchConfig::default()
     };
     eprintln!(
