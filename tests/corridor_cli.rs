@@ -202,3 +202,48 @@ fn tracker_observation_runs_with_finite_metrics() {
     assert_eq!(st.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&st.stderr).contains("unknown observation"));
 }
+
+/// `--solid-walls` runs and reports the audit's wall columns.
+#[test]
+fn solid_walls_flag_runs() {
+    let out = std::env::temp_dir().join(format!("sicnav_corridor_solid_{}", std::process::id()));
+    let st = sicnav()
+        .args([
+            "corridor",
+            "--quick",
+            "--methods",
+            "dwa",
+            "--scenarios",
+            "2",
+            "--traced",
+            "0",
+            "--solid-walls",
+            "--no-progress",
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(
+        st.status.success(),
+        "{}",
+        String::from_utf8_lossy(&st.stderr)
+    );
+    let csv = std::fs::read_to_string(out.join("summary.csv")).unwrap();
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    for col in [
+        "wall_blocks_mean",
+        "episodes_with_wall_crossing",
+        "contact_events_mean",
+        "contact_events_at_instants_mean",
+    ] {
+        assert!(header.contains(&col), "{col}");
+    }
+    let row: Vec<&str> = csv.lines().nth(1).unwrap().split(',').collect();
+    let i = header
+        .iter()
+        .position(|h| *h == "episodes_with_wall_crossing")
+        .unwrap();
+    assert_eq!(row[i], "0");
+    let _ = std::fs::remove_dir_all(&out);
+}
