@@ -33,21 +33,29 @@
 /// Morphological opening of `mask` (`w x h`, row-major) by an `m x m` square:
 /// a cell is kept iff some `m x m` square of mask cells contains it (beyond the
 /// grid is not mask). `m == 0` or a square larger than the grid keeps nothing.
+///
+/// Four row-major run-length sweeps: mask runs of `m` to the right, of those
+/// `m` rows up (the lower-left anchors of full squares), then anchors within
+/// `m - 1` to the left and `m - 1` rows down.
 pub fn square_opening(w: usize, h: usize, mask: &[bool], m: usize) -> Vec<bool> {
     let mut out = vec![false; w * h];
-    if m == 0 || m > w || m > h || mask.len() != w * h {
+    if m == 0 || m > w || m > h || m > u16::MAX as usize || mask.len() != w * h {
         return out;
     }
-    let s = integral(w, h, |k| mask[k]);
-    // Anchors (lower-left cells) of full squares.
-    let (aw, ah) = (w - m + 1, h - m + 1);
-    let full = (m * m) as u32;
-    let mut anchor = vec![false; aw * ah];
+    let m16 = m as u16;
+    // Full squares: `run[k]` = mask cells to the right of k (capped), then the
+    // number of rows above with a horizontal run of m.
+    let mut anchor = vec![false; w * h];
+    let mut col = vec![0u16; w];
     let mut any = false;
-    for j in 0..ah {
-        for i in 0..aw {
-            if box_sum(&s, w, i, i + m, j, j + m) == full {
-                anchor[j * aw + i] = true;
+    for j in (0..h).rev() {
+        let row = &mask[j * w..(j + 1) * w];
+        let mut run = 0u16;
+        for i in (0..w).rev() {
+            run = if row[i] { (run + 1).min(m16) } else { 0 };
+            col[i] = if run >= m16 { (col[i] + 1).min(m16) } else { 0 };
+            if col[i] >= m16 {
+                anchor[j * w + i] = true;
                 any = true;
             }
         }
@@ -55,63 +63,70 @@ pub fn square_opening(w: usize, h: usize, mask: &[bool], m: usize) -> Vec<bool> 
     if !any {
         return out;
     }
-    let sa = integral(aw, ah, |k| anchor[k]);
+    // Covered: an anchor within m - 1 to the left and m - 1 rows below.
+    let far = m16;
+    col.iter_mut().for_each(|c| *c = far);
     for j in 0..h {
-        let (j0, j1) = (j.saturating_sub(m - 1), (j + 1).min(ah));
-        if j0 >= j1 {
-            continue;
-        }
-        for i in 0..w {
+        let mut since = far;
+        for (i, c) in col.iter_mut().enumerate() {
             let k = j * w + i;
-            if !mask[k] {
-                continue;
-            }
-            let (i0, i1) = (i.saturating_sub(m - 1), (i + 1).min(aw));
-            if i0 < i1 && box_sum(&sa, aw, i0, i1, j0, j1) > 0 {
-                out[k] = true;
-            }
+            since = if anchor[k] {
+                0
+            } else {
+                since.saturating_add(1).min(far)
+            };
+            *c = if since < m16 {
+                0
+            } else {
+                c.saturating_add(1).min(far)
+            };
+            out[k] = *c < m16 && mask[k];
         }
     }
     out
 }
 
 /// Cells of `w x h` within the `(2 r + 1)`-square around a cell of `mask` (a
-/// square dilation; beyond the grid is not mask).
+/// square dilation; beyond the grid is not mask). Run-length sweeps both ways
+/// along the rows, then both ways along the columns.
 pub fn square_dilation(w: usize, h: usize, mask: &[bool], r: usize) -> Vec<bool> {
     let mut out = vec![false; w * h];
     if mask.len() != w * h {
         return out;
     }
-    let s = integral(w, h, |k| mask[k]);
+    let r = r.min(w.max(h));
+    let far = r + 1;
+    let mut rows = vec![false; w * h];
     for j in 0..h {
-        let (j0, j1) = (j.saturating_sub(r), (j + r + 1).min(h));
+        let (src, dst) = (&mask[j * w..(j + 1) * w], &mut rows[j * w..(j + 1) * w]);
+        let mut since = far;
         for i in 0..w {
-            let (i0, i1) = (i.saturating_sub(r), (i + r + 1).min(w));
-            out[j * w + i] = box_sum(&s, w, i0, i1, j0, j1) > 0;
+            since = if src[i] { 0 } else { (since + 1).min(far) };
+            dst[i] = since <= r;
+        }
+        since = far;
+        for i in (0..w).rev() {
+            since = if src[i] { 0 } else { (since + 1).min(far) };
+            dst[i] |= since <= r;
+        }
+    }
+    let mut col = vec![far; w];
+    for j in 0..h {
+        for (i, c) in col.iter_mut().enumerate() {
+            let k = j * w + i;
+            *c = if rows[k] { 0 } else { (*c + 1).min(far) };
+            out[k] = *c <= r;
+        }
+    }
+    col.iter_mut().for_each(|c| *c = far);
+    for j in (0..h).rev() {
+        for (i, c) in col.iter_mut().enumerate() {
+            let k = j * w + i;
+            *c = if rows[k] { 0 } else { (*c + 1).min(far) };
+            out[k] |= *c <= r;
         }
     }
     out
-}
-
-/// Summed-area table with a zero first row and column: `s[(j) (w + 1) + i]` =
-/// number of set cells in `[0, i) x [0, j)`.
-fn integral(w: usize, h: usize, set: impl Fn(usize) -> bool) -> Vec<u32> {
-    let mut s = vec![0u32; (w + 1) * (h + 1)];
-    for j in 0..h {
-        let mut row = 0u32;
-        for i in 0..w {
-            row += set(j * w + i) as u32;
-            s[(j + 1) * (w + 1) + i + 1] = s[j * (w + 1) + i + 1] + row;
-        }
-    }
-    s
-}
-
-/// Set cells in `[i0, i1) x [j0, j1)` of a table of a `w`-wide grid.
-#[inline]
-fn box_sum(s: &[u32], w: usize, i0: usize, i1: usize, j0: usize, j1: usize) -> u32 {
-    let ww = w + 1;
-    s[j1 * ww + i1] + s[j0 * ww + i0] - s[j0 * ww + i1] - s[j1 * ww + i0]
 }
 
 /// A crack contour: corner vertices on the cell-corner lattice (`(i, j)` is the

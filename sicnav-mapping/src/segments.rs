@@ -447,10 +447,14 @@ fn band_score(pts: &[[f64; 2]], a: [f64; 2], u: [f64; 2], tol: f64, res: f64) ->
     let nb = ((2.0 * reach / bw).ceil() as usize).clamp(1, MAX_BINS);
     let wb = ((2.0 * tol / bw + 1e-9).floor() as usize + 1).clamp(1, nb);
     let mut hist = [0usize; MAX_BINS];
+    let inv = 1.0 / bw;
+    let (top, c0) = (nb as f64, (reach - a[0] * u[1] + a[1] * u[0]) * inv);
+    let (cx, cy) = (u[1] * inv, -u[0] * inv);
     for q in pts {
-        let o = (q[0] - a[0]) * u[1] - (q[1] - a[1]) * u[0] + reach;
-        if (0.0..2.0 * reach).contains(&o) {
-            hist[((o / bw) as usize).min(nb - 1)] += 1;
+        // Bin coordinate of the offset shifted by `reach`.
+        let b = q[0] * cx + q[1] * cy + c0;
+        if b >= 0.0 && b < top {
+            hist[b as usize] += 1;
         }
     }
     let mut win: usize = hist[..wb].iter().sum();
@@ -504,70 +508,61 @@ fn shape_cluster(pts: Vec<[f64; 2]>, res: f64, p: &SegmentParams, out: &mut Vec<
     while rest.len() >= min_run {
         let stride = (rest.len() / SAMPLE).max(1);
         let sample: Vec<[f64; 2]> = rest.iter().step_by(stride).copied().collect();
-        let mut best: Option<([f64; 2], [f64; 2], usize)> = None;
-        let mut near = Vec::with_capacity(sample.len());
+        // Hypotheses scored on a quarter of the sample; the best few rescored on all of it.
+        let coarse: Vec<[f64; 2]> = sample.iter().step_by(4).copied().collect();
+        let mut scored: Vec<(usize, [f64; 2], [f64; 2])> = Vec::with_capacity(HYPOTHESES);
         for h in 0..HYPOTHESES {
             let a = rest[rng.below(rest.len())];
             // Half of the hypotheses pair `a` with a sampled cell at most 1.5 m
-            // away (likely on the same wall); the others with any cell.
-            let b = if h % 2 == 0 {
-                near.clear();
+            // away (likely on the same wall, found by rejection sampling); the
+            // others with any cell.
+            let mut b = rest[rng.below(rest.len())];
+            if h % 2 == 0 {
                 let (lo, hi) = (16.0 * res * res, 1.5 * 1.5);
-                near.extend(sample.iter().copied().filter(|q| {
+                for _ in 0..8 {
+                    let q = sample[rng.below(sample.len())];
                     let d2 = (q[0] - a[0]) * (q[0] - a[0]) + (q[1] - a[1]) * (q[1] - a[1]);
-                    d2 >= lo && d2 <= hi
-                }));
-                if near.is_empty() {
-                    rest[rng.below(rest.len())]
-                } else {
-                    near[rng.below(near.len())]
+                    if d2 >= lo && d2 <= hi {
+                        b = q;
+                        break;
+                    }
                 }
-            } else {
-                rest[rng.below(rest.len())]
-            };
+            }
             let d = (b[0] - a[0]).hypot(b[1] - a[1]);
             if d < 4.0 * res {
                 continue;
             }
             let u = [(b[0] - a[0]) / d, (b[1] - a[1]) / d];
+            scored.push((band_score(&coarse, a, u, p.line_tolerance, res), a, u));
+        }
+        scored.sort_by_key(|x| std::cmp::Reverse(x.0));
+        let mut best: Option<([f64; 2], [f64; 2], usize)> = None;
+        for &(_, a, u) in scored.iter().take(6) {
             let c = band_score(&sample, a, u, p.line_tolerance, res);
             if best.is_none_or(|bb| c > bb.2) {
                 best = Some((a, u, c));
             }
         }
         let Some((mut a, mut u, _)) = best else { break };
-        // Refine: principal axis of the inliers, until the inlier count stops growing.
-        let mut inl: Vec<[f64; 2]> = Vec::new();
-        for _ in 0..5 {
-            let before = inl.len();
-            inl = rest
-                .iter()
-                .copied()
-                .filter(|q| ((q[0] - a[0]) * u[1] - (q[1] - a[1]) * u[0]).abs() <= p.line_tolerance)
-                .collect();
-            if inl.len() < 2 {
-                break;
-            }
-            if inl.len() <= before {
-                break;
-            }
-            let ax = principal_axis(&inl);
-            a = ax.mean;
-            u = ax.dir;
-        }
-        // Centre the band on the wall: the window of width `2 tol` holding the
-        // most cells within `2 tol + res` of the line, so that both faces of a
-        // wall up to `2 tol` thick are inliers of one centre line (crossing
-        // walls add only a few cells to every window); then refit the
-        // direction to both faces and centre again.
+        // Refine on the cells near the hypothesis: centre the band on the wall
+        // (the window of width `2 tol` holding the most cells within `2 tol +
+        // res` of the line, so that both faces of a wall up to `2 tol` thick
+        // are inliers of one centre line; crossing walls add only a few cells
+        // to every window), refit the direction to the band's cells by their
+        // principal axis, three times.
+        let reach = 2.0 * p.line_tolerance + res;
+        let cand: Vec<[f64; 2]> = rest
+            .iter()
+            .copied()
+            .filter(|q| ((q[0] - a[0]) * u[1] - (q[1] - a[1]) * u[0]).abs() <= 3.0 * reach)
+            .collect();
+        let mut offs: Vec<f64> = Vec::with_capacity(cand.len());
+        let mut inl: Vec<[f64; 2]> = Vec::with_capacity(cand.len());
         for round in 0..3 {
             let offset = |q: &[f64; 2]| (q[0] - a[0]) * u[1] - (q[1] - a[1]) * u[0];
-            let mut offs: Vec<f64> = rest
-                .iter()
-                .map(offset)
-                .filter(|o| o.abs() <= 2.0 * p.line_tolerance + res)
-                .collect();
-            offs.sort_by(f64::total_cmp);
+            offs.clear();
+            offs.extend(cand.iter().map(offset).filter(|o| o.abs() <= reach));
+            offs.sort_unstable_by(f64::total_cmp);
             let (mut best_n, mut centre, mut e) = (0usize, 0.0, 0usize);
             for s0 in 0..offs.len() {
                 e = e.max(s0);
@@ -581,24 +576,32 @@ fn shape_cluster(pts: Vec<[f64; 2]>, res: f64, p: &SegmentParams, out: &mut Vec<
                 }
             }
             a = [a[0] + centre * u[1], a[1] - centre * u[0]];
+            if round == 2 {
+                break;
+            }
             let offset = |q: &[f64; 2]| (q[0] - a[0]) * u[1] - (q[1] - a[1]) * u[0];
-            inl = rest
-                .iter()
-                .copied()
-                .filter(|q| offset(q).abs() <= p.line_tolerance + 1e-9)
-                .collect();
-            if round < 2 && inl.len() >= 2 {
+            inl.clear();
+            inl.extend(
+                cand.iter()
+                    .copied()
+                    .filter(|q| offset(q).abs() <= p.line_tolerance + 1e-9),
+            );
+            if inl.len() >= 2 {
                 let ax = principal_axis(&inl);
                 a = ax.mean;
                 u = ax.dir;
             }
         }
-        // Longest contiguous run of inliers along the line.
-        let mut keyed: Vec<(f64, [f64; 2])> = inl
+        // Longest contiguous run of inliers (indices into `rest`) along the line.
+        let mut keyed: Vec<(f64, u32)> = rest
             .iter()
-            .map(|q| ((q[0] - a[0]) * u[0] + (q[1] - a[1]) * u[1], *q))
+            .enumerate()
+            .filter(|(_, q)| {
+                ((q[0] - a[0]) * u[1] - (q[1] - a[1]) * u[0]).abs() <= p.line_tolerance + 1e-9
+            })
+            .map(|(k, q)| ((q[0] - a[0]) * u[0] + (q[1] - a[1]) * u[1], k as u32))
             .collect();
-        keyed.sort_by(|x, y| x.0.total_cmp(&y.0));
+        keyed.sort_unstable_by(|x, y| x.0.total_cmp(&y.0));
         let (mut bs, mut be, mut s0) = (0usize, 0usize, 0usize);
         for k in 1..=keyed.len() {
             if k == keyed.len() || keyed[k].0 - keyed[k - 1].0 > gap {
@@ -611,17 +614,19 @@ fn shape_cluster(pts: Vec<[f64; 2]>, res: f64, p: &SegmentParams, out: &mut Vec<
         if be - bs < min_run {
             break;
         }
-        let run: Vec<[f64; 2]> = keyed[bs..be].iter().map(|x| x.1).collect();
+        let run: Vec<[f64; 2]> = keyed[bs..be].iter().map(|x| rest[x.1 as usize]).collect();
         // Every run cell is within `tol` of the line: one segment over the run.
         let at = |t: f64| [a[0] + t * u[0], a[1] + t * u[1]];
         let seg = [at(keyed[bs].0 - res / 2.0), at(keyed[be - 1].0 + res / 2.0)];
         // Remove the run's cells from the rest.
-        let mut taken: Vec<[f64; 2]> = run.clone();
-        taken.sort_by(|x, y| x[0].total_cmp(&y[0]).then(x[1].total_cmp(&y[1])));
-        rest.retain(|q| {
-            taken
-                .binary_search_by(|x| x[0].total_cmp(&q[0]).then(x[1].total_cmp(&q[1])))
-                .is_err()
+        let mut taken = vec![false; rest.len()];
+        for x in &keyed[bs..be] {
+            taken[x.1 as usize] = true;
+        }
+        let mut k = 0;
+        rest.retain(|_| {
+            k += 1;
+            !taken[k - 1]
         });
         out.push(Piece::Line { seg, pts: run });
     }
@@ -786,7 +791,7 @@ pub fn extract(
     let thick = outline::square_opening(w, h, occupied, thick_square_cells(res, tol));
     let any_thick = thick.iter().any(|&t| t);
     let mut thick_rings: Vec<Vec<Vec<[f64; 2]>>> = vec![Vec::new(); comps.len()];
-    let near_thick = if any_thick {
+    if any_thick {
         let mut label = vec![u32::MAX; occupied.len()];
         for (ci, comp) in comps.iter().enumerate() {
             for &k in comp {
@@ -797,12 +802,17 @@ pub fn extract(
             let ring = lattice_to_map(info, &r.corners, [0, 0]);
             thick_rings[label[r.cell] as usize].push(outline::simplify_ring(&ring, tol));
         }
-        let reach = ((2.0 * tol + res) / res).ceil() as usize;
-        outline::square_dilation(w, h, &thick, reach)
-    } else {
-        Vec::new()
+    }
+    // A cell within `bound` of the thick region lies within `2 tol + res` of a
+    // thick cell (the simplified rings are within `tol` of the thick cells).
+    let reach = ((2.0 * tol + res) / res).ceil() as usize;
+    let near_thick = |k: usize| {
+        let (i, j) = (k % w, k / w);
+        let (i0, i1) = (i.saturating_sub(reach), (i + reach).min(w - 1));
+        (j.saturating_sub(reach)..=(j + reach).min(h - 1))
+            .any(|y| thick[y * w + i0..=y * w + i1].iter().any(|&t| t))
     };
-    let mut owner = vec![u32::MAX; occupied.len()];
+    let mut owner: Vec<u32> = Vec::new(); // allocated when first needed
     let mut out = Obstacles::default();
     for (ci, comp) in comps.into_iter().enumerate() {
         if comp.len() < params.min_cluster_cells {
@@ -868,7 +878,7 @@ pub fn extract(
                     if thick[k] {
                         continue;
                     }
-                    if near_thick[k] && region_distance(info.center(k % w, k / w), &rings) <= bound
+                    if near_thick(k) && region_distance(info.center(k % w, k / w), &rings) <= bound
                     {
                         continue;
                     }
@@ -942,11 +952,14 @@ fn cover_inner(
     thick: &[bool],
     inner: &[usize],
     bound: f64,
-    owner: &mut [u32],
+    owner: &mut Vec<u32>,
     pieces: &mut Vec<Piece>,
 ) {
     if inner.is_empty() {
         return;
+    }
+    if owner.is_empty() {
+        owner.resize(info.len(), u32::MAX);
     }
     let (w, h) = (info.width, info.height);
     let cell = |q: &[f64; 2]| {
