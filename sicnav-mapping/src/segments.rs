@@ -37,7 +37,7 @@
 use crate::grid::GridInfo;
 use crate::outline;
 use crate::{MappingError, Segment};
-use geo::{Area, ConvexHull, Coord, MultiPoint, Point, Polygon, Simplify};
+use geo::{Area, ConvexHull, Coord, MultiPoint, Point, Polygon};
 use rstar::RTree;
 
 /// Parameters of segment extraction.
@@ -366,13 +366,18 @@ fn shape_pieces(pts: Vec<[f64; 2]>, res: f64, p: &SegmentParams, out: &mut Vec<P
     if pts.len() >= 3 {
         let (fill, hull) = fill_ratio(&pts, res);
         if fill >= p.fill_ratio {
-            let simple = hull.exterior().simplify(p.line_tolerance);
-            let mut ring: Vec<[f64; 2]> = simple.coords().map(|c| [c.x, c.y]).collect();
-            if ring.len() > 1 && ring.first() == ring.last() {
-                ring.pop();
+            let mut full: Vec<[f64; 2]> = hull
+                .exterior()
+                .coords()
+                .map(|c: &Coord| [c.x, c.y])
+                .collect();
+            if full.len() > 1 && full.first() == full.last() {
+                full.pop();
             }
-            // Douglas–Peucker may cut a convex corner: keep the hull if the simplified ring
-            // would leave a cell farther than the tolerance outside.
+            // Douglas–Peucker on the closed hull keeps a subsequence of its
+            // vertices (still convex) but may cut a corner: keep the hull if
+            // the simplified ring would leave a cell farther than the tolerance outside.
+            let ring = outline::simplify_ring(&full, p.line_tolerance);
             let ring = if ring.len() >= 3
                 && pts
                     .iter()
@@ -380,13 +385,7 @@ fn shape_pieces(pts: Vec<[f64; 2]>, res: f64, p: &SegmentParams, out: &mut Vec<P
             {
                 ring
             } else {
-                let mut r: Vec<[f64; 2]> = hull
-                    .exterior()
-                    .coords()
-                    .map(|c: &Coord| [c.x, c.y])
-                    .collect();
-                r.pop();
-                r
+                full
             };
             out.push(Piece::Poly { ring, pts });
             return;
@@ -689,16 +688,44 @@ fn point_groups(pts: &[[f64; 2]], gap: f64) -> Vec<Vec<[f64; 2]>> {
     groups
 }
 
-fn merge_lines(pieces: &mut Vec<Piece>, res: f64, p: &SegmentParams) {
-    // Up to a junction's width apart (a wall crossing a wall cuts its faces).
+/// Merges collinear line pieces of a cluster up to a junction's width apart (a
+/// wall crossing a wall cuts its faces); beyond two diagonal cells the gap
+/// between their nearest ends must lie on occupied cells (`on_cells`), so no
+/// merged line bridges free space.
+fn merge_lines(
+    pieces: &mut Vec<Piece>,
+    res: f64,
+    p: &SegmentParams,
+    on_cells: &dyn Fn([f64; 2], [f64; 2]) -> bool,
+) {
+    let near = 2.0 * res * std::f64::consts::SQRT_2 + 1e-9;
     let gap = 2.0 * (p.line_tolerance + res) + 1e-9;
+    let bridged = |sa: &Segment, sb: &Segment| {
+        let d = segment_segment_distance(*sa, *sb);
+        if d <= near {
+            return true;
+        }
+        if d > gap {
+            return false;
+        }
+        let mut best = (f64::INFINITY, sa[0], sb[0]);
+        for ea in sa {
+            for eb in sb {
+                let l = (ea[0] - eb[0]).hypot(ea[1] - eb[1]);
+                if l < best.0 {
+                    best = (l, *ea, *eb);
+                }
+            }
+        }
+        on_cells(best.1, best.2)
+    };
     let mut a = 0;
     while a < pieces.len() {
         let mut b = a + 1;
         while b < pieces.len() {
             let merged = match (&pieces[a], &pieces[b]) {
                 (Piece::Line { seg: sa, pts: pa }, Piece::Line { seg: sb, pts: pb })
-                    if segment_segment_distance(*sa, *sb) <= gap =>
+                    if bridged(sa, sb) =>
                 {
                     let mut joint = pa.clone();
                     joint.extend_from_slice(pb);
@@ -813,6 +840,7 @@ pub fn extract(
             .any(|y| thick[y * w + i0..=y * w + i1].iter().any(|&t| t))
     };
     let mut owner: Vec<u32> = Vec::new(); // allocated when first needed
+    let on_cells = |a: [f64; 2], b: [f64; 2]| hull_on_cells(info, occupied, &[a, b], tol);
     let mut out = Obstacles::default();
     for (ci, comp) in comps.into_iter().enumerate() {
         if comp.len() < params.min_cluster_cells {
@@ -860,11 +888,12 @@ pub fn extract(
                         .fold(f64::INFINITY, f64::min)
                         <= params.line_tolerance + res
                 })
+                && hull_on_cells(info, occupied, &ring, params.line_tolerance + res)
         };
         if solid {
             // The hull holds every cell.
             shape_cluster(cells.clone(), res, params, &mut pieces);
-            merge_lines(&mut pieces, res, params);
+            merge_lines(&mut pieces, res, params, &on_cells);
         } else {
             // The thin rest: cells neither thick nor within the bound of the thick region.
             // Its lines are fitted to its surface cells and its cells on the grid's
@@ -895,19 +924,24 @@ pub fn extract(
             };
             let source: Vec<[f64; 2]> = source.iter().map(|&k| info.center(k % w, k / w)).collect();
             let first_line = pieces.len();
+            // Source cells in groups (chains of cells at most `2 tol + res` apart:
+            // the two faces of a thin wall stay together, parts of the thin rest
+            // separated by a thick part do not form one line).
+            let group_gap = 2.0 * params.line_tolerance + res + 1e-9;
             if source.is_empty() {
                 // Nothing thin: the thick region is the whole cluster.
             } else if source.len() <= params.max_piece_cells {
-                shape_cluster(source, res, params, &mut pieces);
+                for group in point_groups(&source, group_gap) {
+                    shape_cluster(group, res, params, &mut pieces);
+                }
             } else {
                 // Large clusters (a building's walls): tiles, then merging across tiles.
-                let gap = 2.0 * res * std::f64::consts::SQRT_2 + 1e-9;
-                for part in tiles(source, params.tile_size, gap) {
+                for part in tiles(source, params.tile_size, group_gap) {
                     shape_cluster(part, res, params, &mut pieces);
                 }
             }
-            merge_lines(&mut pieces, res, params);
-            join_corners(&mut pieces[first_line..], res, params);
+            merge_lines(&mut pieces, res, params, &on_cells);
+            join_corners(&mut pieces[first_line..], res, params, &on_cells);
             drop_redundant(&mut pieces, first_line, params);
             cover_inner(info, &comp, &thick, &inner, bound, &mut owner, &mut pieces);
         }
@@ -926,6 +960,39 @@ pub fn extract(
         });
     }
     Ok(out)
+}
+
+/// Whether every point of the polyline `ring` (sampled every half cell)
+/// lies within `reach` of an occupied cell centre: a hull that bridges a bay
+/// of free space (a blob cut by the grid's edge) fails.
+fn hull_on_cells(info: &GridInfo, occupied: &[bool], ring: &[[f64; 2]], reach: f64) -> bool {
+    let res = info.resolution;
+    let r = (reach / res).ceil() as i64;
+    let near = |q: [f64; 2]| {
+        let (ci, cj) = info.cell_of(q);
+        for j in cj - r..=cj + r {
+            for i in ci - r..=ci + r {
+                if info.contains_cell(i, j) && occupied[info.index(i as usize, j as usize)] {
+                    let c = info.center(i as usize, j as usize);
+                    if (c[0] - q[0]).hypot(c[1] - q[1]) <= reach {
+                        return true;
+                    }
+                }
+            }
+        }
+        false
+    };
+    ring.windows(2).all(|w| {
+        let len = (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]);
+        let n = (len / (res / 2.0)).ceil().max(1.0) as usize;
+        (0..=n).all(|k| {
+            let t = k as f64 / n as f64;
+            near([
+                w[0][0] + t * (w[1][0] - w[0][0]),
+                w[0][1] + t * (w[1][1] - w[0][1]),
+            ])
+        })
+    })
 }
 
 /// Map coordinates of cell-corner lattice points (offset by `off` cells).
@@ -1051,8 +1118,14 @@ fn cover_inner(
 /// intersection when it lies within `2 (line_tolerance + resolution)` beyond
 /// an end: an L-shaped wall becomes two segments meeting at the corner, a
 /// T-junction's stem reaches the through wall's line. Ends only move outward
-/// (a line never gets shorter), so its cells stay within the tolerance.
-fn join_corners(pieces: &mut [Piece], res: f64, p: &SegmentParams) {
+/// (a line never gets shorter), so its cells stay within the tolerance, and
+/// only over occupied cells (`on_cells`).
+fn join_corners(
+    pieces: &mut [Piece],
+    res: f64,
+    p: &SegmentParams,
+    on_cells: &dyn Fn([f64; 2], [f64; 2]) -> bool,
+) {
     let reach = 2.0 * (p.line_tolerance + res);
     let lines: Vec<usize> = (0..pieces.len())
         .filter(|&k| matches!(pieces[k], Piece::Line { .. }))
@@ -1100,6 +1173,10 @@ fn join_corners(pieces: &mut [Piece], res: f64, p: &SegmentParams) {
                     None
                 };
                 let x = [pa[0] + s * ua[0], pa[1] + s * ua[1]];
+                // The extensions must lie on the cells (not in the free space of an obtuse corner).
+                if !on_cells(pa, x) || (end_b.is_some_and(|eb| !on_cells(sb[eb], x))) {
+                    continue;
+                }
                 if best.is_none_or(|bb| s < bb.0) {
                     best = Some((s, x, b, end_b));
                 }
@@ -1302,47 +1379,159 @@ mod tests {
 
     #[test]
     fn l_wall_and_pillar() {
-        let mut b = MapBuilder::new(10.0, 10.0, 0.05);
-        b.rect(1.0, 1.0, 6.0, 1.2).rect(1.0, 1.0, 1.2, 7.0);
-        b.disc([7.0, 7.0], 0.5);
-        let o = extract_b(&b, &SegmentParams::default());
-        assert_eq!(o.clusters.len(), 2);
-        for c in &o.clusters {
-            let n = c.segments().len();
-            if c.cells.len() > 400 {
-                // The L: a polyline of a few segments.
-                // Two legs; the corner may leave a few short face pieces.
-                assert!(
-                    (2..=6).contains(&n),
-                    "L wall gave {n} segments: {:?}",
-                    c.shapes
-                );
-            } else {
-                assert!(matches!(c.shapes[0], Shape::Polygon(_)));
-                assert!((4..=16).contains(&n), "pillar gave {n} segments");
+        for res in [0.05, 0.1] {
+            let mut b = MapBuilder::new(10.0, 10.0, res);
+            b.rect(1.0, 1.0, 6.0, 1.2).rect(1.0, 1.0, 1.2, 7.0);
+            b.disc([7.0, 7.0], 0.5);
+            let o = extract_b(&b, &SegmentParams::default());
+            assert_eq!(o.clusters.len(), 2);
+            for c in &o.clusters {
+                let segs = c.segments();
+                if c.cells.len() * 400 > (0.05 / res * 0.05 / res * 400.0 * 400.0) as usize {
+                    // The L: two legs meeting at the corner.
+                    assert_eq!(segs.len(), 2, "res {res}: L wall gave {:?}", c.shapes);
+                    let joined = segs[0].iter().any(|p| {
+                        segs[1]
+                            .iter()
+                            .any(|q| (p[0] - q[0]).hypot(p[1] - q[1]) < 1e-9)
+                    });
+                    let crossing = segment_segment_distance(segs[0], segs[1]) < 1e-9;
+                    assert!(joined || crossing, "legs do not meet: {segs:?}");
+                } else {
+                    assert!(matches!(c.shapes[0], Shape::Polygon(_)));
+                    assert!((4..=16).contains(&segs.len()), "pillar gave {}", segs.len());
+                }
             }
         }
     }
 
+    #[test]
+    fn thick_walls_are_closed_outlines() {
+        let p = SegmentParams::default();
+        // A straight wall 0.4 m thick: its two faces and two end caps.
+        for res in [0.05, 0.1] {
+            let mut b = MapBuilder::new(10.0, 10.0, res);
+            b.rect(1.0, 5.0, 9.0, 5.4);
+            let o = extract_b(&b, &p);
+            assert_eq!(o.clusters.len(), 1);
+            let c = &o.clusters[0];
+            // A convex block: its hull (a closed quadrilateral).
+            assert_eq!(c.shapes.len(), 1, "{:?}", c.shapes);
+            assert!(matches!(&c.shapes[0], Shape::Polygon(v) if v.len() == 4));
+            assert_eq!(c.segments().len(), 4);
+            assert_eq!(hausdorff(c, res).cells_to_shapes, 0.0);
+            // A thick T (not convex): its outline, 8 edges on the cells' outer edges.
+            b.rect(4.8, 5.0, 5.2, 9.0);
+            let o = extract_b(&b, &p);
+            let c = &o.clusters[0];
+            assert_eq!(c.shapes.len(), 1, "{:?}", c.shapes);
+            let Shape::Region(rings) = &c.shapes[0] else {
+                panic!("thick T not a region: {:?}", c.shapes)
+            };
+            assert_eq!(rings.len(), 1);
+            assert_eq!(rings[0].len(), 8, "{rings:?}");
+            assert_eq!(hausdorff(c, res).cells_to_shapes, 0.0);
+            for v in &rings[0] {
+                let on_edge = |z: f64| {
+                    [1.0, 5.0, 5.4, 9.0, 4.8, 5.2]
+                        .iter()
+                        .any(|e| (z - e).abs() < 1e-9)
+                };
+                assert!(on_edge(v[0]) && on_edge(v[1]), "{v:?}");
+            }
+        }
+        // A thick L: a hexagon.
+        let mut b = MapBuilder::new(10.0, 10.0, 0.05);
+        b.rect(1.0, 1.0, 6.0, 1.5).rect(1.0, 1.0, 1.5, 7.0);
+        let o = extract_b(&b, &p);
+        assert_eq!(o.segments().len(), 6, "{:?}", o.clusters[0].shapes);
+        assert!(matches!(&o.clusters[0].shapes[0], Shape::Region(_)));
+        // A thin wall crossing a thin wall (a junction of 0.2 m walls): two or
+        // three segments (one wall may stay cut at the junction).
+        let mut b = MapBuilder::new(10.0, 10.0, 0.05);
+        b.rect(1.0, 4.9, 9.0, 5.1).rect(4.9, 1.0, 5.1, 9.0);
+        let o = extract_b(&b, &p);
+        assert!(o.segments().len() <= 3, "{:?}", o.clusters[0].shapes);
+        // A thin wall attached to a thick block: the block's outline and one line.
+        let mut b = MapBuilder::new(10.0, 10.0, 0.05);
+        b.rect(1.0, 1.0, 4.0, 4.0).rect(4.0, 2.4, 8.0, 2.6);
+        let o = extract_b(&b, &p);
+        let c = &o.clusters[0];
+        let lines = c
+            .shapes
+            .iter()
+            .filter(|s| matches!(s, Shape::Line(_)))
+            .count();
+        assert!(lines == 1 && c.segments().len() <= 6, "{:?}", c.shapes);
+        assert!(hausdorff(c, 0.05).cells_to_shapes <= 0.05 / 2.0 + p.line_tolerance);
+    }
+
+    /// Every occupied cell, surface and interior, lies within the resolution plus
+    /// the tolerance of its cluster's closed region (0 inside); by construction
+    /// even within half a cell plus the tolerance.
     #[test]
     fn every_cell_is_covered_on_the_test_maps() {
         for res in [0.05, 0.1] {
             let p = SegmentParams::default();
             for (name, g) in testmaps::suite(res, false) {
                 let o = extract(g.info(), &g.occupied_mask(), &p).unwrap();
+                let cells: usize = o.clusters.iter().map(|c| c.cells.len()).sum();
+                assert_eq!(cells, g.occupied_mask().iter().filter(|&&x| x).count());
                 for c in &o.clusters {
                     let e = hausdorff(c, res);
-                    let h1 = e.surface_to_shapes;
-                    let h2 = e.shapes_to_cells;
                     assert!(
-                        h1 <= res + p.line_tolerance,
-                        "{name}: cell {h1} from its shapes"
+                        e.cells_to_shapes <= res + p.line_tolerance,
+                        "{name} ({res}): a cell {} from its cluster's region",
+                        e.cells_to_shapes
                     );
                     assert!(
-                        h2 <= 2.0 * res + p.line_tolerance,
-                        "{name}: shape {h2} from its cells"
+                        e.cells_to_shapes <= res / 2.0 + p.line_tolerance + 1e-9,
+                        "{name} ({res}): a cell {} from its cluster's region",
+                        e.cells_to_shapes
+                    );
+                    assert!(e.surface_to_shapes <= e.cells_to_shapes);
+                    assert!(
+                        e.shapes_to_cells <= 2.0 * res + p.line_tolerance,
+                        "{name}: shape {} from its cells",
+                        e.shapes_to_cells
                     );
                 }
+            }
+        }
+    }
+
+    /// The coverage measure sees interior cells: the same outlines taken as open
+    /// segments (no interior), or a cluster missing one of its shapes, fail it.
+    #[test]
+    fn coverage_measure_fails_without_closed_regions() {
+        let res = 0.05;
+        let p = SegmentParams::default();
+        let bound = res + p.line_tolerance;
+        for (name, g) in testmaps::suite(res, false) {
+            let o = extract(g.info(), &g.occupied_mask(), &p).unwrap();
+            let mut failed_open = false;
+            let mut failed_drop = false;
+            for c in &o.clusters {
+                if c.shapes.iter().any(|s| matches!(s, Shape::Region(_))) {
+                    let open = Cluster {
+                        shapes: c.segments().into_iter().map(Shape::Line).collect(),
+                        ..c.clone()
+                    };
+                    let e = hausdorff(&open, res);
+                    assert!(e.surface_to_shapes <= bound, "{name}: {e:?}");
+                    failed_open |= e.cells_to_shapes > bound;
+                }
+                if c.shapes.len() > 1 {
+                    let mut fewer = c.clone();
+                    fewer.shapes.remove(0);
+                    failed_drop |= hausdorff(&fewer, res).cells_to_shapes > bound;
+                }
+            }
+            // Corridor, plaza border and maze walls are thick; rooms' walls are lines.
+            if name != "rooms" {
+                assert!(failed_open, "{name}: open outlines passed the measure");
+            } else {
+                assert!(failed_drop, "{name}: a missing shape passed the measure");
             }
         }
     }
@@ -1409,8 +1598,48 @@ mod tests {
             let o = extract(&b.info, &b.occ, &p).unwrap();
             for c in &o.clusters {
                 let e = hausdorff(c, 0.05);
-                proptest::prop_assert!(e.surface_to_shapes <= 0.05 + p.line_tolerance, "{e:?}");
+                proptest::prop_assert!(e.cells_to_shapes <= 0.05 / 2.0 + p.line_tolerance + 1e-9, "{e:?}");
                 proptest::prop_assert!(e.shapes_to_cells <= 2.0 * 0.05 + p.line_tolerance, "{e:?}");
+            }
+        }
+
+        /// Random scenes of thin and thick walls at any angle, blocks and discs,
+        /// overlapping, cut by the grid's edge, at 5 or 10 cm: every cell within
+        /// half a cell plus the tolerance of its cluster's region.
+        #[test]
+        fn random_scenes_are_covered(seed in 0u64..10_000) {
+            use rand::{RngExt, SeedableRng};
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+            let res = if rng.random_bool(0.5) { 0.05 } else { 0.1 };
+            let mut b = MapBuilder::new(8.0, 8.0, res);
+            for _ in 0..rng.random_range(1..6) {
+                let (x, y) = (rng.random_range(-0.5..8.5), rng.random_range(-0.5..8.5));
+                match rng.random_range(0..3) {
+                    0 => { b.disc([x, y], rng.random_range(0.05..1.5)); }
+                    1 => {
+                        b.rect(x, y, x + rng.random_range(0.05..4.0), y + rng.random_range(0.05..1.0));
+                    }
+                    _ => {
+                        // A straight wall at any angle, 0.05-0.8 m thick.
+                        let (len, th, ang) = (
+                            rng.random_range(0.5..6.0),
+                            rng.random_range(0.05..0.8),
+                            rng.random_range(0.0..std::f64::consts::PI),
+                        );
+                        let n = (len / (res / 2.0)).ceil() as usize;
+                        for k in 0..=n {
+                            let t = len * k as f64 / n as f64;
+                            b.disc([x + t * ang.cos(), y + t * ang.sin()], th / 2.0);
+                        }
+                    }
+                }
+            }
+            let p = SegmentParams::default();
+            let o = extract(&b.info, &b.occ, &p).unwrap();
+            for c in &o.clusters {
+                let e = hausdorff(c, res);
+                proptest::prop_assert!(e.cells_to_shapes <= res / 2.0 + p.line_tolerance + 1e-9, "seed {seed}: {e:?}");
+                proptest::prop_assert!(e.shapes_to_cells <= 2.0 * res + p.line_tolerance, "seed {seed}: {e:?}");
             }
         }
     }
