@@ -31,7 +31,9 @@
 //! smooth NLP without complementarity; the runtime chooses the pieces.
 use sicnav_core::layout::{Layout, CASE_FLAGS, NH, NU, NX_ROBOT, STAGE_PARAMS};
 use sicnav_core::model::{dist_sq_point_segment, pref_velocity, robot_step};
-use sicnav_core::orca::{agent_case, agent_line_in_case, segment_line, AgentCase};
+use sicnav_core::orca::{
+    agent_case, agent_case_margins, agent_line_in_case, segment_line, AgentCase,
+};
 use sicnav_core::problem::{EQ, INEQ};
 use sicnav_core::real::v2;
 use sicnav_core::Real;
@@ -278,7 +280,12 @@ pub fn human_block<S: Real>(l: &Layout, dt: f64, x: &[S], p: &[S]) -> Rows<S> {
     // frozen flags of the parameters where `freeze_cases` is 1, else the case
     // of the current variables.
     let freeze = p[c.freeze_cases];
-    let line_k = |k: usize, op: [S; 2], ov: [S; 2], orad: S| {
+    // Each frozen case is kept by constraints on the margins of its tests
+    // (`region`), so a solution of the piece is in the piece; the tests with
+    // a jump of the half-plane (collision, leg side) keep `REGION_EPS` off
+    // their boundary.
+    let mut region: Vec<(S, String)> = Vec::new();
+    let mut line_k = |k: usize, op: [S; 2], ov: [S; 2], orad: S, on: S, name: &str| {
         let live = agent_case(pos, vel, rj, op, ov, orad, p[c.inv_tau]);
         let f = c.len + CASE_FLAGS * k;
         let frozen = freeze * p[f];
@@ -287,7 +294,24 @@ pub fn human_block<S: Real>(l: &Layout, dt: f64, x: &[S], p: &[S]) -> Rows<S> {
             on_circle: S::if_else(frozen, p[f + 2], live.on_circle),
             is_left: S::if_else(frozen, p[f + 3], live.is_left),
         };
-        agent_line_in_case(
+        let m = agent_case_margins(pos, vel, rj, op, ov, orad, p[c.inv_tau]);
+        let eps = S::cst(REGION_EPS);
+        let side = |flag: S, m: S, e: S| S::if_else(flag, m - e, -m - e);
+        let fz = on * frozen;
+        let (nc, circ) = (p[f + 1], p[f + 2]);
+        region.push((
+            S::if_else(fz, side(nc, m[0], eps), one),
+            format!("{name} case region (collision)"),
+        ));
+        region.push((
+            S::if_else(fz * nc, side(circ, m[1], zero), one),
+            format!("{name} case region (cut-off circle)"),
+        ));
+        region.push((
+            S::if_else(fz * nc * (one - circ), side(p[f + 3], m[2], eps), one),
+            format!("{name} case region (leg side)"),
+        ));
+        let line = agent_line_in_case(
             pos,
             vel,
             rj,
@@ -298,20 +322,27 @@ pub fn human_block<S: Real>(l: &Layout, dt: f64, x: &[S], p: &[S]) -> Rows<S> {
             inv_dt,
             p[c.responsibility],
             &case,
-        )
+        );
+        agent(line, on, name.to_string())
     };
-    let line = line_k(0, robot_pos, robot_vel, robot_r_orca);
-    aff.push(agent(line, active_j, "ORCA vs robot".to_string()));
+    aff.push(line_k(
+        0,
+        robot_pos,
+        robot_vel,
+        robot_r_orca,
+        active_j,
+        "ORCA vs robot",
+    ));
     for (m, &b) in o.others.iter().enumerate() {
         let pk = l.p_orca(m + 1);
-        let line = line_k(
+        aff.push(line_k(
             m + 1,
             [x[b], x[b + 1]],
             [x[b + 2], x[b + 3]],
             p[pk + 4] + margin,
-        );
-        let on = active_j * p[pk + 8];
-        aff.push(agent(line, on, format!("ORCA vs other human {m}")));
+            active_j * p[pk + 8],
+            &format!("ORCA vs other human {m}"),
+        ));
     }
     for s in 0..l.n_seg {
         let q = l.p_seg(s);
@@ -383,8 +414,15 @@ pub fn human_block<S: Real>(l: &Layout, dt: f64, x: &[S], p: &[S]) -> Rows<S> {
             format!("{name} feasibility"),
         );
     }
+    for (r, name) in region {
+        rows.ineq(r, name);
+    }
     rows
 }
+
+/// Distance kept from the boundary of a frozen ORCA case where the
+/// half-plane jumps (collision test in m^2, leg side in m^2/s).
+pub const REGION_EPS: f64 = 1e-6;
 
 /// Variable bounds `[xl (n_x), xu (n_x)]` as functions of the parameters.
 pub fn bounds<S: Real>(l: &Layout, p: &[S]) -> Vec<S> {

@@ -213,15 +213,21 @@ pub struct SolverSettings {
     pub max_iter: usize,
     /// Wall-clock deadline per solve (s).
     pub deadline_s: f64,
-    /// Solves with frozen ORCA agent cases: the case of every agent
-    /// half-plane (collision, cut-off circle, left or right leg) is fixed
-    /// from the initial guess, so the NLP is smooth; at its solution the
-    /// cases are recomputed and, where one changed, the NLP is re-solved
-    /// from there, at most this many times. 0: the cases follow the iterate
-    /// (piecewise-smooth NLP).
+    /// Solves on frozen pieces (SICNav models): the case of every agent
+    /// half-plane (collision, cut-off circle, left or right leg) and the
+    /// active set of every lower level are fixed from the initial guess and
+    /// kept by constraints, so the NLP is smooth and free of complementarity
+    /// and its solutions are exact bilevel solutions. After a failed piece
+    /// (or a case tie at the solution) another piece is tried, rolled out
+    /// from the last iterate, at most this many times. 0: one NLP whose cases
+    /// and relaxed complementarity follow the iterate.
     pub case_rounds: usize,
     /// Initial barrier parameter of a re-solve after the ORCA cases changed.
     pub mu_init_case: f64,
+    /// Iteration cap of one piece (with `case_rounds > 0`): a piece not
+    /// solved within it is left for the next one, rolled out from its last
+    /// iterate.
+    pub piece_max_iter: usize,
 }
 
 impl Default for SolverSettings {
@@ -237,6 +243,7 @@ impl Default for SolverSettings {
             deadline_s: 0.1,
             case_rounds: 4,
             mu_init_case: 1e-2,
+            piece_max_iter: 40,
         }
     }
 }
@@ -425,6 +432,12 @@ impl ModelConfig {
         pos("solver.mu_final", v.mu_final)?;
         pos("solver.mu_init", v.mu_init)?;
         pos("solver.mu_init_warm", v.mu_init_warm)?;
+        if v.piece_max_iter == 0 {
+            return Err((
+                "solver.piece_max_iter".into(),
+                "must be >= 1 (got 0)".into(),
+            ));
+        }
         if v.max_iter == 0 {
             return Err(("solver.max_iter".into(), "must be >= 1 (got 0)".into()));
         }

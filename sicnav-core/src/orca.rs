@@ -233,6 +233,31 @@ pub fn agent_case<S: Real>(
     }
 }
 
+/// Signed margins of the tests of [`agent_case`]: `(|p|^2 - R^2,
+/// -(w . p + R |w|), det(p, w))`, positive where `no_collision`, `on_circle`
+/// and `is_left` hold (`w . p < -R |w|` is RVO2's `w . p < 0` and
+/// `(w . p)^2 > R^2 |w|^2` in one smooth function). The predictor keeps a
+/// frozen case's margins on their side as constraints.
+pub fn agent_case_margins<S: Real>(
+    pos: [S; 2],
+    vel: [S; 2],
+    radius: S,
+    other_pos: [S; 2],
+    other_vel: [S; 2],
+    other_radius: S,
+    inv_time_horizon: S,
+) -> [S; 3] {
+    let rel_pos = v2::sub(other_pos, pos);
+    let rel_vel = v2::sub(vel, other_vel);
+    let comb = radius + other_radius;
+    let w = v2::sub(rel_vel, v2::scale(inv_time_horizon, rel_pos));
+    [
+        v2::norm_sq(rel_pos) - comb * comb,
+        -(v2::dot(w, rel_pos) + comb * norm(w)),
+        v2::det(rel_pos, w),
+    ]
+}
+
 /// [`agent_line`] in a given branch: the formulas of `case`, whether or not
 /// the arguments lie in that branch's region (every branch is finite
 /// everywhere). With `case = agent_case(..)` it is [`agent_line`]; the

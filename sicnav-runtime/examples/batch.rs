@@ -25,6 +25,9 @@ fn main() {
     if let Ok(v) = std::env::var("CASE_ROUNDS") {
         mpc.config_mut().solver.case_rounds = v.parse().unwrap();
     }
+    if let Ok(v) = std::env::var("PIECE_ITER") {
+        mpc.config_mut().solver.piece_max_iter = v.parse().unwrap();
+    }
     if let Ok(v) = std::env::var("MU_CASE") {
         mpc.config_mut().solver.mu_init_case = v.parse().unwrap();
     }

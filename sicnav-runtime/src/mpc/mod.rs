@@ -34,6 +34,17 @@ pub const CASE_CHANGES_TO_UNFREEZE: u8 = 2;
 /// exceeds both this and its value.
 pub const ACTIVE_EPS: f64 = 1e-9;
 
+/// Where the robot inputs of a rollout come from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum InputSource {
+    /// Straight ahead at the current speed.
+    Straight,
+    /// The previous solution shifted by one step.
+    Shifted,
+    /// The current iterate.
+    Current,
+}
+
 /// How [`Mpc::freeze_cases`] updates the case flags.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum CaseUpdate {
@@ -479,19 +490,34 @@ impl Mpc {
     /// Robot inputs of the initial guess (shifted previous or straight ahead),
     /// clipped to the bounds, rolled out from `x0` into `self.x`.
     fn robot_guess(&mut self, x0: &[f64; 7], warm: bool) {
+        let src = if warm && self.prev.is_some() {
+            InputSource::Shifted
+        } else {
+            InputSource::Straight
+        };
+        self.robot_rollout(x0, src);
+    }
+
+    /// Rolls the robot out from `x0` with inputs from `src`, clipped to the
+    /// bounds, into `self.x`.
+    fn robot_rollout(&mut self, x0: &[f64; 7], src: InputSource) {
         let l = &self.lay;
         let rb = &self.cfg.robot;
         let dt = self.cfg.sizes.dt;
         let mut st = *x0;
         self.x[0..NX_ROBOT].copy_from_slice(x0);
         for t in 0..l.horizon {
-            let mut u = match (&self.prev, warm) {
-                (Some(prev), true) => {
+            let mut u = match (&self.prev, src) {
+                (Some(prev), InputSource::Shifted) => {
                     let tt = (t + 1).min(l.horizon - 1);
                     [prev.x[l.u(tt)], prev.x[l.u(tt) + 1]]
                 }
+                (_, InputSource::Current) => [self.x[l.u(t)], self.x[l.u(t) + 1]],
                 _ => [x0[3], 0.0],
             };
+            if !(u[0].is_finite() && u[1].is_finite()) {
+                u = [st[3], 0.0];
+            }
             u[0] = u[0]
                 .clamp(st[3] - rb.decel_max * dt, st[3] + rb.accel_max * dt)
                 .clamp(rb.v_min, rb.v_max);
@@ -827,11 +853,15 @@ impl Mpc {
     /// Solves one situation. Warm-starts from the previous solution when
     /// there is one and `warm` is true.
     ///
-    /// With `solver.case_rounds > 0` (SICNav models) the ORCA agent cases
-    /// are frozen at the initial guess; when a case differs at the solution,
-    /// the NLP is re-solved with the new cases from that solution (warm
-    /// settings), at most `case_rounds` times within the deadline. A solution
-    /// whose cases still differ is reported as [`Status::MaxIterations`].
+    /// With `solver.case_rounds > 0` (SICNav models) the NLP is solved on a
+    /// frozen piece: the ORCA agent cases and the lower levels' active sets
+    /// of the initial guess (each kept by constraints, so a solution of the
+    /// piece is an exact bilevel solution). Where a case still differs at the
+    /// solution (a tie, or an unfrozen line) and the lower levels are off by
+    /// more than [`LOWER_LEVEL_TOL`], or the solve failed, another piece is
+    /// tried from the robot plan found (humans rolled out again along it),
+    /// at most `case_rounds` times within the deadline. A solution whose
+    /// cases still differ is reported as [`Status::MaxIterations`].
     pub fn solve(&mut self, obs: &Observation, warm: bool) -> MpcResult {
         let prep = self.prepare(obs, warm);
         let mut set = if prep.warm {
@@ -844,52 +874,73 @@ impl Mpc {
         } else {
             0
         };
+        let total_iter = set.max_iter;
+        let piece_iter = self.cfg.solver.piece_max_iter;
         if rounds > 0 {
             self.freeze_cases(CaseUpdate::Start);
+            set.max_iter = total_iter.min(piece_iter);
         }
         let (mut status, mut info) = self.ipm.solve(&self.p, &mut self.x, &mut self.y, &set);
         let mut round = 0;
-        while rounds > 0 && status == Status::Converged {
-            let ch = self.freeze_cases(CaseUpdate::Solution);
-            let err = if ch > 0 {
-                self.lower_level_error()
-            } else {
-                0.0
-            };
-            if std::env::var_os("CASE_TRACE").is_some() {
-                eprintln!(
-                    "round {round}: {status:?} it {} changed {ch} ll_err {err:.2e}",
-                    info.iterations
-                );
+        let trace = std::env::var_os("CASE_TRACE").is_some();
+        while rounds > 0 {
+            let converged = status == Status::Converged;
+            if converged {
+                let ch = self.freeze_cases(CaseUpdate::Solution);
+                let err = if ch > 0 {
+                    self.lower_level_error()
+                } else {
+                    0.0
+                };
+                if trace {
+                    eprintln!(
+                        "round {round}: converged it {} changed {ch} ll_err {err:.2e}",
+                        info.iterations
+                    );
+                }
+                if ch == 0 || err <= LOWER_LEVEL_TOL {
+                    break;
+                }
+            } else if trace {
+                eprintln!("round {round}: {status:?} it {}", info.iterations);
             }
-            if ch == 0 || err <= LOWER_LEVEL_TOL {
-                break;
-            }
-            if round == rounds {
-                status = Status::MaxIterations;
+            if round == rounds || status == Status::Deadline {
+                if converged {
+                    status = Status::MaxIterations;
+                }
                 break;
             }
             round += 1;
-            let mut again = if std::env::var_os("CASE_COLD").is_some() {
+            // Another piece: the robot plan found (or the last iterate), the
+            // humans rolled out exactly along it, cases and active sets frozen
+            // there. After a failure, from a cold start.
+            let mut again = if converged {
+                let mut w = self.warm_settings.clone();
+                w.mu_init = self.cfg.solver.mu_init_case;
+                w
+            } else {
                 self.y.fill(0.0);
                 self.settings.clone()
-            } else {
-                self.warm_settings.clone()
             };
-            again.mu_init = self.cfg.solver.mu_init_case;
             if let Some(d) = set.deadline {
                 match d.checked_sub(info.time_total) {
                     Some(rest) if !rest.is_zero() => again.deadline = Some(rest),
                     _ => {
-                        status = Status::Deadline;
+                        if converged {
+                            status = Status::Deadline;
+                        }
                         break;
                     }
                 }
             }
-            again.max_iter = set.max_iter.saturating_sub(info.iterations).max(1);
+            let left = total_iter.saturating_sub(info.iterations);
+            if left == 0 {
+                break;
+            }
+            again.max_iter = left.min(piece_iter);
             set = again;
-            // the humans rolled out exactly along the robot plan found, their
-            // cases frozen there
+            let x0: [f64; 7] = std::array::from_fn(|i| self.p[self.lay.common.x0 + i]);
+            self.robot_rollout(&x0, InputSource::Current);
             self.human_guess(set.mu_init);
             self.sigma_guess();
             self.freeze_cases(CaseUpdate::Rolled);
