@@ -883,7 +883,7 @@ impl Mpc {
         let (mut status, mut info) = self.ipm.solve(&self.p, &mut self.x, &mut self.y, &set);
         let mut round = 0;
         let trace = std::env::var_os("CASE_TRACE").is_some();
-        while rounds > 0 {
+        while rounds > 0 && round <= rounds {
             let converged = status == Status::Converged;
             if converged {
                 let ch = self.freeze_cases(CaseUpdate::Solution);
