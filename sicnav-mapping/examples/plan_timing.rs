@@ -2,7 +2,7 @@
 //!
 //! `cargo run --release -p sicnav-mapping --example plan_timing`
 use sicnav_mapping::planner::{plan, PlannerParams};
-use sicnav_mapping::segments::{extract, hausdorff, SegmentParams};
+use sicnav_mapping::segments::{extract, hausdorff, SegmentParams, Shape};
 use sicnav_mapping::{testmaps, InflatedGrid};
 use std::time::Instant;
 
@@ -53,8 +53,8 @@ fn main() {
         );
     }
     println!();
-    println!("| map (res) | clusters | segments | max surface->shapes m | max shapes->cells m | max any cell->shapes m | extract ms |");
-    println!("|---|---|---|---|---|---|---|");
+    println!("| map (res) | clusters | segments | lines / hulls / region rings | max surface->shapes m | max shapes->cells m | max any cell->shapes m | bound res+tol m | extract ms |");
+    println!("|---|---|---|---|---|---|---|---|---|");
     for res in [0.05, 0.1] {
         for (name, grid) in testmaps::suite(res, false) {
             let t = Instant::now();
@@ -66,6 +66,14 @@ fn main() {
             .unwrap();
             let te = t.elapsed().as_secs_f64() * 1e3;
             let (mut a, mut b, mut c) = (0.0f64, 0.0f64, 0.0f64);
+            let (mut nl, mut nh, mut nr) = (0, 0, 0);
+            for s in o.clusters.iter().flat_map(|c| &c.shapes) {
+                match s {
+                    Shape::Line(_) => nl += 1,
+                    Shape::Polygon(_) => nh += 1,
+                    Shape::Region(r) => nr += r.len(),
+                }
+            }
             for cl in &o.clusters {
                 let e = hausdorff(cl, res);
                 a = a.max(e.surface_to_shapes);
@@ -73,9 +81,10 @@ fn main() {
                 c = c.max(e.cells_to_shapes);
             }
             println!(
-                "| {name} ({res}) | {} | {} | {a:.3} | {b:.3} | {c:.3} | {te:.2} |",
+                "| {name} ({res}) | {} | {} | {nl} / {nh} / {nr} | {a:.3} | {b:.3} | {c:.3} | {:.2} | {te:.2} |",
                 o.clusters.len(),
-                o.segments().len()
+                o.segments().len(),
+                res + SegmentParams::default().line_tolerance
             );
         }
     }

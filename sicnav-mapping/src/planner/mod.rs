@@ -17,8 +17,12 @@
 //! non-holonomic distance ignoring obstacles (the Dubins length without
 //! reverse; with reverse a Reeds–Shepp length over the `CSC` and `C|CC`
 //! families, [`reeds_shepp`]). Every few expansions
-//! (more often near the goal) a Dubins path to the goal is tried (analytic
-//! expansion) and taken when collision-free.
+//! (more often near the goal) an analytic expansion is tried: the forward
+//! Dubins path to the goal and, with reversing allowed, the Reeds–Shepp path
+//! ([`reeds_shepp::ReedsSheppPath`], when it reverses), cheaper first by the
+//! search's cost model (reversed length times `reverse_penalty`,
+//! `switch_penalty` per change of direction); a shot is taken when it is
+//! collision-free and not a detour (at most `1.5 h + r` long).
 //!
 //! # Termination
 //! The search is bounded by `max_expansions`; an unreachable goal is detected
@@ -43,6 +47,7 @@ pub use replan::{ReplanEvent, Replanner};
 use crate::inflate::InflatedGrid;
 use dubins::{advance, DubinsPath};
 use heuristic::DistanceHeuristic;
+use reeds_shepp::ReedsSheppPath;
 use rustc_hash::FxHashMap;
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
@@ -223,7 +228,7 @@ pub struct Path {
 pub struct PlanStats {
     /// Nodes expanded.
     pub expansions: usize,
-    /// The path ended with an analytic (Dubins) expansion.
+    /// The path ended with an analytic (Dubins or Reeds–Shepp) expansion.
     pub analytic: bool,
     /// Smoothing iterations kept.
     pub smoothing_kept: usize,
@@ -374,6 +379,56 @@ impl<'a> Search<'a> {
         })
     }
 
+    fn reeds_shepp_free(&self, p: &ReedsSheppPath) -> bool {
+        let mut prev = [p.start[0], p.start[1]];
+        p.sample(self.check_ds).iter().all(|(q, _)| {
+            let f = self.grid.segment_free(prev, [q[0], q[1]]);
+            prev = [q[0], q[1]];
+            f
+        })
+    }
+
+    /// Analytic expansion from pose `q` (reached driving in direction `dir`):
+    /// the forward Dubins path and, with reversing allowed, the Reeds–Shepp
+    /// path, tried in the order of the search's cost (reversed length times
+    /// `reverse_penalty`, `switch_penalty` per change of direction, also at
+    /// the junction); a shot is taken if collision-free and not a detour
+    /// (length at most `1.5 h + r`, so no loop where reversing is shorter).
+    fn analytic_shot(&self, q: [f64; 3], dir: i8) -> Option<Tail> {
+        let r = self.p.min_turning_radius;
+        let limit = 1.5 * self.h(q) + r;
+        let junction = |first_back: bool| {
+            if (dir < 0) != first_back {
+                self.p.switch_penalty
+            } else {
+                0.0
+            }
+        };
+        let dubins = DubinsPath::shortest(q, self.goal, r)
+            .filter(|d| d.length() <= limit)
+            .map(|d| (d.length() + junction(false), Tail::Dubins(d)));
+        let rs = if self.p.allow_reverse {
+            ReedsSheppPath::shortest(q, self.goal, r)
+                .filter(|p| p.reverses() && p.length() <= limit)
+                .map(|p| {
+                    let first_back = p.segments.first().is_some_and(|s| s.1 < 0.0);
+                    (
+                        p.cost(self.p.reverse_penalty, self.p.switch_penalty)
+                            + junction(first_back),
+                        Tail::ReedsShepp(p),
+                    )
+                })
+        } else {
+            None
+        };
+        let mut shots: Vec<(f64, Tail)> = dubins.into_iter().chain(rs).collect();
+        shots.sort_by(|a, b| a.0.total_cmp(&b.0));
+        shots.into_iter().map(|(_, t)| t).find(|t| match t {
+            Tail::Dubins(d) => self.dubins_free(d),
+            Tail::ReedsShepp(p) => self.reeds_shepp_free(p),
+        })
+    }
+
     fn run(&self, start: [f64; 3]) -> Result<(Vec<Sample>, PlanStats), PlanError> {
         let mut nodes: Vec<Node> = vec![Node {
             pose: start,
@@ -430,20 +485,15 @@ impl<'a> Search<'a> {
             let every = ((h2 / 2.0) as usize).clamp(1, 30);
             if since_analytic >= every && h2 <= dgoal * 1.3 + 1.0 {
                 since_analytic = 0;
-                if let Some(d) = DubinsPath::shortest(q, self.goal, self.p.min_turning_radius) {
-                    // Take the shot only if it is not a detour (a loop where reversing is shorter).
-                    if d.length() <= 1.5 * self.h(q) + self.p.min_turning_radius
-                        && self.dubins_free(&d)
-                    {
-                        return Ok((
-                            self.trace(&nodes, ni, Some(&d)),
-                            PlanStats {
-                                expansions,
-                                analytic: true,
-                                smoothing_kept: 0,
-                            },
-                        ));
-                    }
+                if let Some(tail) = self.analytic_shot(q, node.dir) {
+                    return Ok((
+                        self.trace(&nodes, ni, Some(&tail)),
+                        PlanStats {
+                            expansions,
+                            analytic: true,
+                            smoothing_kept: 0,
+                        },
+                    ));
                 }
             }
             for &dir in dirs {
@@ -501,7 +551,7 @@ impl<'a> Search<'a> {
     }
 
     /// Dense samples from the start to node `ni` (and along the Dubins tail).
-    fn trace(&self, nodes: &[Node], ni: u32, tail: Option<&DubinsPath>) -> Vec<Sample> {
+    fn trace(&self, nodes: &[Node], ni: u32, tail: Option<&Tail>) -> Vec<Sample> {
         let mut chain = vec![ni];
         let mut c = ni;
         while nodes[c as usize].parent != u32::MAX {
@@ -559,27 +609,57 @@ impl<'a> Search<'a> {
                 });
             }
         }
-        if let Some(d) = tail {
-            if let Some(last) = out.last_mut() {
-                last.reverse = false;
-            }
-            let pts = |ds: f64| {
-                d.sample(ds)
-                    .into_iter()
-                    .skip(1)
-                    .map(|(q, _)| [q[0], q[1]])
-                    .collect::<Vec<_>>()
+        if let Some(t) = tail {
+            // Points after the tail's start, each with whether it is reached backwards.
+            let pts = |ds: f64| -> Vec<([f64; 2], bool)> {
+                match t {
+                    Tail::Dubins(d) => d
+                        .sample(ds)
+                        .into_iter()
+                        .skip(1)
+                        .map(|(q, _)| ([q[0], q[1]], false))
+                        .collect(),
+                    Tail::ReedsShepp(p) => p
+                        .sample(ds)
+                        .into_iter()
+                        .map(|(q, back)| ([q[0], q[1]], back))
+                        .collect(),
+                }
             };
-            let from = [d.start[0], d.start[1]];
-            for q in pick(pts(fine), pts(self.check_ds), from) {
+            let start = match t {
+                Tail::Dubins(d) => d.start,
+                Tail::ReedsShepp(p) => p.start,
+            };
+            let fine_pts = pts(fine);
+            let mut prev = [start[0], start[1]];
+            let chosen = if fine_pts.iter().all(|(q, _)| {
+                let f = self.grid.segment_free(prev, *q);
+                prev = *q;
+                f
+            }) {
+                fine_pts
+            } else {
+                pts(self.check_ds)
+            };
+            // A sample's flag: the robot drives backwards to the next one.
+            if let Some(last) = out.last_mut() {
+                last.reverse = chosen.first().is_some_and(|x| x.1);
+            }
+            for (k, &(q, _)) in chosen.iter().enumerate() {
                 out.push(Sample {
                     p: q,
-                    reverse: false,
+                    reverse: chosen.get(k + 1).is_some_and(|n| n.1),
                 });
             }
         }
         out
     }
+}
+
+/// The analytic tail of a path.
+enum Tail {
+    Dubins(DubinsPath),
+    ReedsShepp(ReedsSheppPath),
 }
 
 /// Total order on f64 for the heap.

@@ -107,6 +107,65 @@ fn goal_behind_uses_reverse_or_turn() {
     );
 }
 
+/// A dead-end corridor too narrow to turn in, the goal behind the robot: the
+/// first analytic expansion is a Reeds-Shepp path that backs out (no search),
+/// collision-free and within the turning limit; without reversing, no path.
+#[test]
+fn reeds_shepp_shot_backs_out_of_a_dead_end() {
+    let mut b = MapBuilder::new(10.0, 4.0, 0.05);
+    b.rect(0.0, 0.0, 10.0, 4.0).clear(1.0, 1.5, 9.0, 2.5); // 1 m wide, closed at both ends
+    let g = InflatedGrid::from_mask(b.info, &b.occ, None, RADIUS);
+    let params = PlannerParams::default();
+    let (start, goal) = ([7.0, 2.0, 0.0], [3.0, 2.0, 0.0]);
+    let p = plan(&g, start, goal, &params).unwrap();
+    assert!(p.stats.analytic, "{:?}", p.stats);
+    assert_eq!(p.stats.expansions, 1, "{:?}", p.stats);
+    assert!(p.reverse[..p.reverse.len() - 1].iter().all(|&r| r));
+    assert!((p.length - 4.0).abs() < 0.05, "length {}", p.length);
+    assert_collision_free(&g, &p);
+    assert_turning_limit(&p, params.min_turning_radius);
+    let forward_only = PlannerParams {
+        allow_reverse: false,
+        ..Default::default()
+    };
+    assert!(matches!(
+        plan(&g, start, goal, &forward_only),
+        Err(PlanError::NoPath(_))
+    ));
+}
+
+/// A goal just behind and beside the robot in the open: the shot is taken when
+/// the search's cost model prefers it (a cheap reverse), and the path reaches
+/// the goal pose exactly, with a cusp, free and within the turning limit.
+#[test]
+fn reeds_shepp_shot_with_a_cusp() {
+    let mut b = MapBuilder::new(10.0, 10.0, 0.05);
+    b.border(0.2);
+    let g = InflatedGrid::from_mask(b.info, &b.occ, None, RADIUS);
+    let params = PlannerParams {
+        reverse_penalty: 1.0,
+        switch_penalty: 0.1,
+        ..Default::default()
+    };
+    let (start, goal) = ([5.0, 5.0, 0.0], [4.2, 5.6, 0.6]);
+    let p = plan(&g, start, goal, &params).unwrap();
+    assert!(p.stats.analytic);
+    assert!(p.reverse.iter().any(|&r| r));
+    let last = *p.poses.last().unwrap();
+    assert!(
+        (last[0] - goal[0]).hypot(last[1] - goal[1]) < 1e-6,
+        "{last:?}"
+    );
+    let rs = super::reeds_shepp::length(start, goal, params.min_turning_radius);
+    assert!(
+        p.length <= rs + 0.3,
+        "length {} vs Reeds-Shepp {rs}",
+        p.length
+    );
+    assert_collision_free(&g, &p);
+    assert_turning_limit(&p, params.min_turning_radius);
+}
+
 #[test]
 fn hybrid_matches_grid_astar_on_test_maps() {
     let params = PlannerParams::default();
