@@ -5,34 +5,63 @@
 //! 1. **Clusters**: 8-connected components of the occupied cells
 //!    (breadth-first search, `O(cells)`); components smaller than
 //!    `min_cluster_cells` are dropped as noise.
-//! 2. **Shapes** by split-and-merge, the region form of Douglas–Peucker, on the
-//!    cell centres `P` of each cluster:
+//! 2. **Thick parts** ([`crate::outline`]): the square opening of the occupied
+//!    mask by [`thick_square_cells`] (`floor(2 tol / res) + 2` cells) marks the
+//!    parts too thick for one centre line. A non-solid cluster's thick cells
+//!    become a [`Shape::Region`]: crack contours (outer boundary and holes)
+//!    simplified by Douglas–Peucker with `line_tolerance`. A thick straight wall
+//!    is a quadrilateral (two faces, two end caps), a block with a corridor cut
+//!    out its outer boundary plus the corridor's outline.
+//! 3. **Thin parts**: the remaining surface cells (and cells on the grid's
+//!    edge), grouped by chains at most `2 tol + res` apart, are shaped by a
+//!    consensus line search and split-and-merge, the region form of
+//!    Douglas–Peucker:
+//!    - *consensus*: lines through pairs of sampled cells, scored by the most
+//!      cells in a band of width `2 line_tolerance` anywhere within `2 tol +
+//!      res` of the line (so a line along one face also counts the other face);
+//!      the best is centred on the band and refitted, and its longest
+//!      contiguous run of inliers becomes **one segment** (a thin straight wall,
+//!      both faces, is one centre line);
 //!    - *line test*: with mean `m` and principal direction `u` (largest
 //!      eigenvector of the 2 x 2 covariance of `P`), if every point is within
-//!      `line_tolerance` of the line `m + t u`, the piece becomes **one segment**
-//!      from the smallest to the largest `t`, extended by half a cell at both
-//!      ends (a straight wall up to about `2 line_tolerance` thick is one segment);
+//!      `line_tolerance` of the line `m + t u`, the piece becomes one segment
+//!      from the smallest to the largest `t`, extended by half a cell at both ends;
 //!    - *blob test*: otherwise, if the piece fills its convex hull (cell area
 //!      `|P| r^2` over the hull area grown by half a cell, at least `fill_ratio`),
 //!      the piece becomes its **convex hull** (`geo`), simplified by
-//!      Douglas–Peucker (`geo::Simplify`, epsilon `line_tolerance`), whose edges
-//!      are segments;
-//!    - *split*: otherwise the piece is cut in two at the median of `t` and
-//!      both halves are processed again (an L-shaped or curved wall becomes a
-//!      polyline: this is the concave outline of a wall);
-//!    - *merge*: finally, two segments of a cluster whose end points are within
-//!      two cells and whose joint points pass the line test are merged (the two
-//!      halves of a straight wall cut by a split become one segment again).
-//! 3. **Selection** ([`select_segments`]): the `n_seg` segments nearest to the
+//!      Douglas–Peucker on the closed ring (epsilon `line_tolerance`);
+//!    - *split*: otherwise the piece is cut in two where it deviates most (or
+//!      at the median of `t`) and both halves are processed again;
+//!    - *merge*: collinear pieces whose joint points pass the line test are
+//!      merged up to `2 (tol + res)` apart when the gap lies on occupied cells
+//!      (a wall is cut by a crossing wall); *corner joins* extend non-parallel
+//!      lines to their intersection over occupied cells (an L-shaped wall is two
+//!      segments meeting at the corner); lines all of whose cells are within
+//!      the tolerance of other shapes are dropped.
+//! 4. **Coverage**: interior cells of thin parts are checked; any cell farther
+//!    than `line_tolerance + res / 2` gets a closed patch (its crack contour).
+//!    Compact convex blobs (solid clusters) are their hull polygon.
+//! 5. **Selection** ([`select_segments`]): the `n_seg` segments nearest to the
 //!    robot's planned corridor (a polyline), nearest first; unused slots are
 //!    padded with a zero-length segment far from the corridor, and the active
 //!    count is returned.
 //!
 //! # Guarantee
-//! Every cell centre of a cluster lies within `line_tolerance` of a segment or
-//! inside a hull polygon of that cluster, hence within `resolution +
-//! line_tolerance` of the cluster's shapes (checked by tests and reported as
-//! the directed Hausdorff distance by [`hausdorff`]).
+//! A cluster's shapes form a closed region: lines (degenerate polygons), hull
+//! polygons and regions with their interiors. Every cell centre of the cluster,
+//! surface and interior, lies within `line_tolerance + resolution / 2` of it
+//! (0 inside), hence within `resolution + line_tolerance`: by construction
+//! (lines cover their cells within the tolerance, hulls and regions contain
+//! theirs, every other cell is checked or patched), and checked by the tests
+//! with [`hausdorff`]'s `cells_to_shapes`. A hull is used only if its boundary
+//! stays within `tol + res` of occupied cells.
+//!
+//! # Segment counts for the MPC
+//! A thin straight wall is one segment, an L of thin walls two; a thick wall
+//! four (two faces and two short end caps, so the region is closed; the far
+//! face ranks behind the near one in [`select_segments`]); a region cut by the
+//! grid's edge is closed along the edge (segments on the window's border, never
+//! nearer to the robot than the obstacle's faces in front of them).
 
 use crate::grid::GridInfo;
 use crate::outline;
@@ -730,10 +759,44 @@ fn merge_lines(
                     let mut joint = pa.clone();
                     joint.extend_from_slice(pb);
                     let ax = principal_axis(&joint);
-                    (ax.max_perp <= p.line_tolerance + 1e-9).then(|| Piece::Line {
-                        seg: axis_segment(&ax, res / 2.0),
-                        pts: joint,
-                    })
+                    let tol = p.line_tolerance + 1e-9;
+                    if ax.max_perp <= tol {
+                        Some(Piece::Line {
+                            seg: axis_segment(&ax, res / 2.0),
+                            pts: joint,
+                        })
+                    } else if parallel(sa, sb, 5f64.to_radians()) {
+                        // The halves of a wall cut by a crossing wall also hold some of
+                        // its cells: fit without the cells within the tolerance of
+                        // another line (they stay covered by it; the coverage check
+                        // of every thin cell confirms).
+                        let others: Vec<Segment> = pieces
+                            .iter()
+                            .enumerate()
+                            .filter(|&(k, _)| k != a && k != b)
+                            .filter_map(|(_, pc)| match pc {
+                                Piece::Line { seg, .. } => Some(*seg),
+                                _ => None,
+                            })
+                            .collect();
+                        joint.retain(|q| {
+                            !others
+                                .iter()
+                                .any(|o| point_segment_distance(*q, *o) <= p.line_tolerance)
+                        });
+                        (joint.len() >= 2)
+                            .then(|| principal_axis(&joint))
+                            .filter(|ax| {
+                                ax.max_perp <= tol
+                                    && parallel(sa, &axis_segment(ax, 0.0), 5f64.to_radians())
+                            })
+                            .map(|ax| Piece::Line {
+                                seg: axis_segment(&ax, res / 2.0),
+                                pts: joint,
+                            })
+                    } else {
+                        None
+                    }
                 }
                 _ => None,
             };
@@ -747,6 +810,14 @@ fn merge_lines(
         }
         a += 1;
     }
+}
+
+/// Whether two segments' directions are within `angle` (rad) of each other.
+fn parallel(a: &Segment, b: &Segment, angle: f64) -> bool {
+    let (ux, uy) = (a[1][0] - a[0][0], a[1][1] - a[0][1]);
+    let (vx, vy) = (b[1][0] - b[0][0], b[1][1] - b[0][1]);
+    let (la, lb) = (ux.hypot(uy), vx.hypot(vy));
+    la > 0.0 && lb > 0.0 && (ux * vy - uy * vx).abs() <= angle.sin() * la * lb
 }
 
 /// Splits a large point set into square tiles of side `tile` (m), each
@@ -922,7 +993,11 @@ pub fn extract(
             } else {
                 (src, inner)
             };
-            let source: Vec<[f64; 2]> = source.iter().map(|&k| info.center(k % w, k / w)).collect();
+            let source_cells = source;
+            let source: Vec<[f64; 2]> = source_cells
+                .iter()
+                .map(|&k| info.center(k % w, k / w))
+                .collect();
             let first_line = pieces.len();
             // Source cells in groups (chains of cells at most `2 tol + res` apart:
             // the two faces of a thin wall stay together, parts of the thin rest
@@ -943,7 +1018,15 @@ pub fn extract(
             merge_lines(&mut pieces, res, params, &on_cells);
             join_corners(&mut pieces[first_line..], res, params, &on_cells);
             drop_redundant(&mut pieces, first_line, params);
-            cover_inner(info, &comp, &thick, &inner, bound, &mut owner, &mut pieces);
+            cover_thin(
+                info,
+                &comp,
+                &thick,
+                (&source_cells, &inner),
+                bound,
+                &mut owner,
+                &mut pieces,
+            );
         }
         let shapes = pieces
             .into_iter()
@@ -1008,21 +1091,22 @@ fn lattice_to_map(info: &GridInfo, corners: &[(i32, i32)], off: [usize; 2]) -> V
         .collect()
 }
 
-/// Checks that the interior cells `inner` of a cluster's thin parts are within
-/// `bound` of its pieces (first the piece owning a neighbour cell, in up to
-/// four sweeps inward, then all pieces), and closes any cell still outside in
-/// a patch: the crack contours of the uncovered cells, simplified with the
+/// Checks that the cells of a cluster's thin parts (the interior cells `inner`
+/// and the `source` cells the lines were fitted to) are within `bound` of its
+/// pieces (a source cell: the piece that took it; else the piece owning a
+/// neighbour cell, in up to four sweeps inward, then all pieces), and closes
+/// any cell still outside in a patch: the crack contours of the uncovered cells, simplified with the
 /// line tolerance (so the patch holds them within `bound`).
-fn cover_inner(
+fn cover_thin(
     info: &GridInfo,
     comp: &[usize],
     thick: &[bool],
-    inner: &[usize],
+    (source, inner): (&[usize], &[usize]),
     bound: f64,
     owner: &mut Vec<u32>,
     pieces: &mut Vec<Piece>,
 ) {
-    if inner.is_empty() {
+    if inner.is_empty() && source.is_empty() {
         return;
     }
     if owner.is_empty() {
@@ -1050,7 +1134,14 @@ fn cover_inner(
             }
         }
     }
+    // Source cells: normally within the tolerance of the piece that took them
+    // (a merge may hand a crossing wall's cells to that wall's line, a dropped
+    // crumb's cells to its neighbours); any other goes through the search below.
     let mut pending: Vec<usize> = inner.to_vec();
+    pending.extend(source.iter().copied().filter(|&k| {
+        let o = owner[k];
+        o == u32::MAX || pieces[o as usize].distance(info.center(k % w, k / w)) > bound
+    }));
     for _ in 0..4 {
         let before = pending.len();
         pending.retain(|&k| {
@@ -1446,12 +1537,11 @@ mod tests {
         let o = extract_b(&b, &p);
         assert_eq!(o.segments().len(), 6, "{:?}", o.clusters[0].shapes);
         assert!(matches!(&o.clusters[0].shapes[0], Shape::Region(_)));
-        // A thin wall crossing a thin wall (a junction of 0.2 m walls): two or
-        // three segments (one wall may stay cut at the junction).
+        // A thin wall crossing a thin wall (a junction of 0.2 m walls): two segments.
         let mut b = MapBuilder::new(10.0, 10.0, 0.05);
         b.rect(1.0, 4.9, 9.0, 5.1).rect(4.9, 1.0, 5.1, 9.0);
         let o = extract_b(&b, &p);
-        assert!(o.segments().len() <= 3, "{:?}", o.clusters[0].shapes);
+        assert_eq!(o.segments().len(), 2, "{:?}", o.clusters[0].shapes);
         // A thin wall attached to a thick block: the block's outline and one line.
         let mut b = MapBuilder::new(10.0, 10.0, 0.05);
         b.rect(1.0, 1.0, 4.0, 4.0).rect(4.0, 2.4, 8.0, 2.6);

@@ -58,7 +58,8 @@ pub struct Args {
     /// Treat unknown cells as obstacles (default: traversable, like nav2's allow_unknown).
     #[arg(long)]
     pub unknown_is_obstacle: bool,
-    /// Largest distance of an occupied cell from its segment (m).
+    /// Segment tolerance (m): largest distance of a cell centre from its line;
+    /// every occupied cell lies within it plus half a cell of its cluster's closed shapes.
     #[arg(long, default_value_t = 0.1)]
     pub segment_tolerance: f64,
     /// Longer side of the PNG (pixels).
