@@ -256,7 +256,6 @@ pub fn run(args: Args) -> ExitCode {
             solid_walls: args.solid_walls,
             ..Default::default()
         },
-        ..BenchConfig::default()
     };
     eprintln!(
         "sicnav corridor: {} {} scenarios x {} methods ({}) x {} observation modes ({}) x {} noise levels",
