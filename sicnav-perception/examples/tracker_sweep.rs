@@ -1,5 +1,5 @@
 //! Sweeps tracker parameters over seeded benchmark runs (tuning aid):
-//! `cargo run -p sicnav-perception --release --example tracker_sweep -- [truth=orca|scripted] [seeds=A-B] KEY=V1,V2 ...`
+//! `cargo run -p sicnav-perception --release --example tracker_sweep -- [truth=orca|scripted] [seeds=A-B] [det_sigma=S] [occlusion=1] KEY=V1,V2 ...`
 //! prints, for each combination of the values given (field names of
 //! `TrackerConfig`; `NAME0` / `NAME1` for the elements of an array field, and
 //! `imm_model0` / `imm_model1` = 0 for `ca`, 1 for `cv`), the pooled metrics of seeds `A..=B` (default the tuning
@@ -12,6 +12,8 @@ fn main() {
     let mut combos: Vec<Vec<(String, f64)>> = vec![vec![]];
     let mut truth = TruthSource::Orca;
     let mut seeds = 101..=105u64;
+    let mut det_sigma: Option<f64> = None;
+    let mut occlusion = false;
     for a in std::env::args().skip(1) {
         let Some((k, vs)) = a.split_once('=') else {
             continue;
@@ -24,6 +26,15 @@ fn main() {
                     return;
                 }
             }
+            continue;
+        }
+        if k == "occlusion" {
+            occlusion = vs == "1";
+            continue;
+        }
+        if k == "det_sigma" {
+            // detector noise (m); also sets the tracker's meas_sigma unless given
+            det_sigma = vs.parse().ok();
             continue;
         }
         if k == "seeds" {
@@ -87,12 +98,19 @@ fn main() {
         let (mut idsw, mut tf, mut gt, mut err) = (0, 0, 0, 0);
         let (mut p2, mut v2, mut c2, mut u2) = (0.0, 0.0, 0.0, 0.0);
         for seed in seeds.clone() {
-            let cfg = EvalConfig {
+            let mut cfg = EvalConfig {
                 seed,
                 truth,
                 tracker: tcfg,
                 ..Default::default()
             };
+            cfg.detector.occlusion = occlusion;
+            if let Some(sd) = det_sigma {
+                cfg.detector.sigma = sd;
+                if !c.iter().any(|(k, _)| k == "meas_sigma") {
+                    cfg.tracker.meas_sigma = sd;
+                }
+            }
             let (r, _) = run_benchmark(&cfg).expect("valid config");
             idsw += r.id_switches;
             tf += r.track_frames;

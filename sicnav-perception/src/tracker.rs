@@ -106,7 +106,10 @@ pub struct TrackerConfig {
     pub init_sigma_v: f64,
     /// Initial acceleration standard deviation of a new track (default 1.0 m/s^2).
     pub init_sigma_a: f64,
-    /// Association gate on the Euclidean distance (default 1.0 m).
+    /// Association gate on the Euclidean distance (default 0.5 m: below the
+    /// 0.6 m closest distance of two 0.3 m bodies, so a track whose own
+    /// detection is missed does not take a neighbour's; walking at 1.5 m/s
+    /// moves 0.15 m per 10 Hz frame, which leaves 0.35 m for prediction errors).
     pub gate_distance: f64,
     /// Optional association gate on the normalised innovation squared `d^2`
     /// (default none: the Euclidean gate of aUToTrack only; a chi-square gate
@@ -157,7 +160,7 @@ impl Default for TrackerConfig {
             maneuver_nis_threshold: 2.0,
             init_sigma_v: 1.0,
             init_sigma_a: 1.0,
-            gate_distance: 1.0,
+            gate_distance: 0.5,
             gate_chi2: None,
             imm: true,
             imm_sojourn: [3.0, 1.0],

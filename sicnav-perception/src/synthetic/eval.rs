@@ -443,7 +443,7 @@ mod tests {
     /// 10 % misses, 5 % false positives, latency and reordering) with the
     /// simulator's ORCA humans as ground truth (the default), seeds 1-3, 60 s
     /// each: MOTA >= 0.9 and <= 1 id switch per 1,000 track-frames hold;
-    /// velocity RMSE measured 0.244 here, held to <= 0.25 (target 0.10 not met).
+    /// velocity RMSE measured 0.237 here, held to <= 0.25 (target 0.10 not met).
     #[test]
     fn acceptance_configuration_orca_truth() {
         let cfg = EvalConfig::default();
@@ -451,7 +451,7 @@ mod tests {
         acceptance(cfg, 1..=3, 0.25).unwrap();
     }
 
-    /// The same with the scripted walkers (velocity RMSE measured 0.230 here).
+    /// The same with the scripted walkers (velocity RMSE measured 0.224 here).
     #[test]
     fn acceptance_configuration_scripted_truth() {
         let cfg = EvalConfig {
@@ -462,7 +462,7 @@ mod tests {
     }
 
     /// The acceptance check fails for a worse tracker: the previous default
-    /// (constant-acceleration IMM, q = 0.01 / 3.0 m^2/s^5) exceeds the
+    /// (constant-acceleration IMM, q = 0.01 / 3.0 m^2/s^5, 1 m gate) exceeds the
     /// velocity bound on the ORCA crowd, and a tracker that confirms every
     /// detection at once (false-positive tracks) fails MOTA.
     #[test]
@@ -472,6 +472,7 @@ mod tests {
         old.tracker.jerk_density = 0.01;
         old.tracker.maneuver_jerk_density = 3.0;
         old.tracker.imm_sojourn = [10.0, 1.0];
+        old.tracker.gate_distance = 1.0;
         let e = acceptance(old, 1..=3, 0.25).unwrap_err();
         assert!(e.contains("velocity"), "{e}");
         let mut eager = EvalConfig::default();
