@@ -22,6 +22,12 @@
 //! move linearly within a period, so these are exact), and asks it for the
 //! planner's view at each control instant. The robot state and the walls keep
 //! the additive noise of `noise_std`.
+//!
+//! Every sub-step also feeds the continuous-time contact audit
+//! ([`crate::contact`]). With `solid_walls`, a sub-step whose chord would take
+//! the robot centre across a wall is refused and the robot stops for the rest
+//! of the period (the observer's sensor positions, used for occlusion only, are
+//! those of the commanded motion).
 use crate::contact::{segments_cross, ContactAudit};
 use crate::crowd::{Agent, Crowd};
 use crate::metrics::EpisodeMetrics;
