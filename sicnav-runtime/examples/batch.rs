@@ -57,9 +57,10 @@ fn main() {
         its.push(r.info.iterations);
         if args.len() > 3 {
             println!(
-                "{i}: {:?} it {} t {:.2}ms (eval {:.2} factor {:.2}) prim {:.1e} llc {:.1e} worst {}",
+                "{i}: {:?} it {} reg {} t {:.2}ms (eval {:.2} factor {:.2}) prim {:.1e} llc {:.1e} worst {}",
                 r.status,
                 r.info.iterations,
+                r.info.regularisations,
                 r.info.time_total.as_secs_f64() * 1e3,
                 r.info.time_eval.as_secs_f64() * 1e3,
                 r.info.time_factor.as_secs_f64() * 1e3,

@@ -106,9 +106,17 @@ fn cvmm_converges_on_every_situation() {
 
 #[test]
 fn sicnav_solutions_satisfy_the_lower_level_exactly() {
-    for model in ["sicnav_h1_k8", "sicnav_h2_k8"] {
+    // (model, solver.case_rounds, least converged share in %): frozen pieces
+    // (the default), and the NLP whose cases and relaxed complementarity
+    // follow the iterate
+    for (model, rounds, least) in [
+        ("sicnav_h1_k8", 4, 85),
+        ("sicnav_h2_k8", 4, 85),
+        ("sicnav_h2_k8", 0, 50),
+    ] {
         let mut mpc = Mpc::new(model).unwrap();
         no_deadline(&mut mpc);
+        mpc.config_mut().solver.case_rounds = rounds;
         let n = 30;
         let mut converged = 0;
         for i in 0..n {
@@ -121,7 +129,7 @@ fn sicnav_solutions_satisfy_the_lower_level_exactly() {
             converged += 1;
             assert!(
                 r.info.primal <= 1e-6,
-                "{model} {i}: primal {}",
+                "{model} ({rounds}) {i}: primal {}",
                 r.info.primal
             );
             assert!(
@@ -135,10 +143,11 @@ fn sicnav_solutions_satisfy_the_lower_level_exactly() {
                 "{model} {i}: predicted velocity differs from the ORCA optimum by {e}"
             );
         }
+        eprintln!("{model} (case_rounds {rounds}): {converged}/{n} converged");
         // a regression guard on the convergence rate (measured: see README)
         assert!(
-            converged * 2 >= n,
-            "{model}: only {converged}/{n} converged"
+            converged * 100 >= least * n,
+            "{model} (case_rounds {rounds}): only {converged}/{n} converged"
         );
     }
 }

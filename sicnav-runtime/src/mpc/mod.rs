@@ -863,6 +863,7 @@ impl Mpc {
     /// at most `case_rounds` times within the deadline. A solution whose
     /// cases still differ is reported as [`Status::MaxIterations`].
     pub fn solve(&mut self, obs: &Observation, warm: bool) -> MpcResult {
+        let t_start = std::time::Instant::now();
         let prep = self.prepare(obs, warm);
         let mut set = if prep.warm {
             self.warm_settings.clone()
@@ -874,6 +875,9 @@ impl Mpc {
         } else {
             0
         };
+        if let Some(d) = set.deadline {
+            set.deadline = Some(d.saturating_sub(t_start.elapsed()));
+        }
         let total_iter = set.max_iter;
         let piece_iter = self.cfg.solver.piece_max_iter;
         if rounds > 0 {
@@ -922,8 +926,9 @@ impl Mpc {
                 self.y.fill(0.0);
                 self.settings.clone()
             };
-            if let Some(d) = set.deadline {
-                match d.checked_sub(info.time_total) {
+            if let Some(d) = self.settings.deadline {
+                // the whole cycle counts: guesses and checks between pieces too
+                match d.checked_sub(t_start.elapsed()) {
                     Some(rest) if !rest.is_zero() => again.deadline = Some(rest),
                     _ => {
                         if converged {
