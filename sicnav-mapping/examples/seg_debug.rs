@@ -1,4 +1,7 @@
-//! Development aid: shapes of the test maps.
+//! Development aid: per-cluster shapes, segment counts and errors of the test maps.
+//!
+//! `SHOW=rooms0.050 cargo run --release -p sicnav-mapping --example seg_debug`
+//! (`SHOW=<map><res><cluster>` prints that cluster's shapes).
 use sicnav_mapping::segments::{extract, hausdorff, SegmentParams, Shape};
 use sicnav_mapping::testmaps;
 fn main() {
