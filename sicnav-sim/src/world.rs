@@ -841,6 +841,40 @@ mod tests {
         assert!(m.min_wall_clearance < 0.0);
     }
 
+    /// The MPC's model (`sicnav_core::model::robot_step`: turn, then drive
+    /// along the new heading) against the simulator's exact arc over one
+    /// control period: the displacement differs by
+    /// `|v dt e^(i w dt / 2) - L|`, `L = 2 (v / w) sin(w dt / 2)` the chord,
+    /// at most 3.1 cm at the robot's limits (0.95 m/s, 1.047 rad/s, 0.25 s).
+    #[test]
+    fn mpc_model_step_against_the_exact_arc() {
+        let r = Robot::default();
+        let dt = 0.25;
+        let mut worst: f64 = 0.0;
+        for i in 0..=20 {
+            for j in 0..=40 {
+                let v = r.v_max * i as f64 / 20.0;
+                let w = r.omega_max * (j as f64 / 20.0 - 1.0);
+                let th = 0.3;
+                let model =
+                    sicnav_core::model::robot_step(&[0.0, 0.0, th, v, w, 0.0, 0.0], &[v, w], dt);
+                let arc = unicycle([0.0, 0.0, th], v, w, dt);
+                let err = (model[0] - arc[0]).hypot(model[1] - arc[1]);
+                let half = w * dt / 2.0;
+                let chord = if w.abs() > 1e-12 {
+                    2.0 * v / w * half.sin()
+                } else {
+                    v * dt
+                };
+                let want = (v * dt * half.cos() - chord).hypot(v * dt * half.sin());
+                assert!((err - want).abs() < 1e-12, "{v} {w}: {err} vs {want}");
+                assert!((model[2] - arc[2]).abs() < 1e-12);
+                worst = worst.max(err);
+            }
+        }
+        assert!(worst > 0.030 && worst < 0.032, "{worst}");
+    }
+
     #[test]
     fn human_pref_slows_at_goal() {
         assert_eq!(human_pref([0.0, 0.0], [0.0, 0.0], 1.0, 0.25), [0.0, 0.0]);
