@@ -47,9 +47,13 @@ pub fn four_panel(aggs: &[Aggregate], path: &Path) -> Result<(), String> {
         .map_err(e)?;
     let panels = body.split_evenly((2, 2));
     let mut methods: Vec<String> = Vec::new();
+    let mut method_names: Vec<&str> = Vec::new();
     for a in aggs {
         if !methods.contains(&a.series()) {
             methods.push(a.series());
+        }
+        if !method_names.contains(&a.method.as_str()) {
+            method_names.push(&a.method);
         }
     }
     type Get = fn(&Aggregate) -> Stat;
@@ -71,8 +75,18 @@ pub fn four_panel(aggs: &[Aggregate], path: &Path) -> Result<(), String> {
         .iter()
         .map(|a| a.noise_std)
         .fold(0.0, f64::max)
-        .max(1e-3)
+        .max(0.05)
         * 1.05;
+    // The legend goes where the data is not: the upper left for a sweep (the
+    // low levels have the low values), the upper right when every point is at 0.
+    let all_at_zero = aggs.iter().all(|a| a.noise_std == 0.0);
+    let legend_at = || {
+        if all_at_zero {
+            SeriesLabelPosition::UpperRight
+        } else {
+            SeriesLabelPosition::UpperLeft
+        }
+    };
     for (panel, (name, ylabel, get)) in panels.iter().zip(specs.iter()) {
         // Every plotted quantity is non-negative: the axis starts at 0.
         let mut y_max: f64 = 0.0;
@@ -101,8 +115,15 @@ pub fn four_panel(aggs: &[Aggregate], path: &Path) -> Result<(), String> {
             .light_line_style(WHITE.mix(0.0))
             .draw()
             .map_err(e)?;
-        for (k, m) in methods.iter().enumerate() {
+        for m in methods.iter() {
+            // One colour per method; other observation modes than `additive`
+            // get triangles and a thinner line.
+            let first = aggs.iter().find(|a| a.series() == *m);
+            let method = first.map_or(m.as_str(), |a| a.method.as_str());
+            let k = method_names.iter().position(|n| *n == method).unwrap_or(0);
             let color = COLORS[k % COLORS.len()];
+            let additive = first.is_none_or(|a| a.observation == "additive");
+            let width = if additive { 3 } else { 2 };
             let mut pts: Vec<(f64, Stat)> = aggs
                 .iter()
                 .filter(|a| a.series() == *m)
@@ -118,14 +139,28 @@ pub fn four_panel(aggs: &[Aggregate], path: &Path) -> Result<(), String> {
                 .map_err(e)?
                 .label(m.as_str())
                 .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 25, y)], color.stroke_width(3))
+                    // Both markers, one of size 0 (one element type for both modes).
+                    let (disc, tri) = if additive { (5, 0) } else { (0, 8) };
+                    EmptyElement::at((x, y))
+                        + PathElement::new(vec![(0, 0), (25, 0)], color.stroke_width(width))
+                        + Circle::new((12, 0), disc, color.filled())
+                        + TriangleMarker::new((12, 0), tri, color.filled())
                 });
-            chart
-                .draw_series(
-                    pts.iter()
-                        .map(|(x, s)| Circle::new((*x, s.mean), 5, color.filled())),
-                )
-                .map_err(e)?;
+            if additive {
+                chart
+                    .draw_series(
+                        pts.iter()
+                            .map(|(x, s)| Circle::new((*x, s.mean), 5, color.filled())),
+                    )
+                    .map_err(e)?;
+            } else {
+                chart
+                    .draw_series(
+                        pts.iter()
+                            .map(|(x, s)| TriangleMarker::new((*x, s.mean), 8, color.filled())),
+                    )
+                    .map_err(e)?;
+            }
             chart
                 .draw_series(
                     pts.iter()
@@ -144,7 +179,7 @@ pub fn four_panel(aggs: &[Aggregate], path: &Path) -> Result<(), String> {
             .background_style(WHITE.mix(0.85))
             .border_style(BLACK)
             .label_font(("sans-serif", 16))
-            .position(SeriesLabelPosition::UpperLeft)
+            .position(legend_at())
             .draw()
             .map_err(e)?;
     }
