@@ -318,7 +318,8 @@ impl Ipm {
     }
 
     /// Solves the factored system for `self.rhs` (original ordering) into
-    /// `self.sol`, with two steps of iterative refinement.
+    /// `self.sol`, with up to two steps of iterative refinement (none once the
+    /// residual is at rounding level).
     fn kkt_solve(&mut self) {
         let k = &self.nlp.kkt;
         let nn = k.n;
@@ -328,6 +329,7 @@ impl Ipm {
         // tmp = permuted rhs; sol_p kept in res temporarily
         self.sol[..nn].copy_from_slice(&self.tmp[..nn]);
         self.ldl.solve(&mut self.sol[..nn]);
+        let scale = 1.0 + self.tmp[..nn].iter().fold(0.0f64, |a, v| a.max(v.abs()));
         for _ in 0..2 {
             let mut r = std::mem::take(&mut self.res);
             self.kkt_mul(&self.sol, &mut r);
@@ -336,7 +338,7 @@ impl Ipm {
                 r[i] = self.tmp[i] - r[i];
                 err = err.max(r[i].abs());
             }
-            if err < 1e-14 {
+            if err <= 1e-12 * scale {
                 self.res = r;
                 break;
             }
@@ -468,10 +470,15 @@ impl Ipm {
         let kappa_eps = 10.0;
         let mut f;
         let mut it = 0;
+        // f and g at x are known after an accepted trial point (`have_fg`)
+        let mut have_fg = false;
+        f = 0.0;
         loop {
             // ---- evaluate
             let te = Instant::now();
-            f = self.ev.eval_fg(x, &self.p, &mut self.g);
+            if !have_fg {
+                f = self.ev.eval_fg(x, &self.p, &mut self.g);
+            }
             self.ev.eval_grad(x, &self.p, &mut self.grad);
             self.ev.eval_jac(x, &self.p, &mut self.jac);
             info.time_eval += te.elapsed();
@@ -565,11 +572,11 @@ impl Ipm {
                 if mu > set.mu_final && e_mu <= kappa_eps * mu {
                     mu = set.mu_final.max((0.2 * mu).min(mu.powf(1.5)));
                     set_tau(&mut self.p, mu);
+                    // the homotopy parameter changed => g changed
+                    if set.homotopy.is_some() {
+                        f = self.ev.eval_fg(x, &self.p, &mut self.g);
+                    }
                 }
-            }
-            // homotopy parameter changed => g changed; re-evaluate g cheaply
-            if set.homotopy.is_some() {
-                self.ev.eval_fg(x, &self.p, &mut self.g);
             }
             it += 1;
 
@@ -758,6 +765,7 @@ impl Ipm {
             let mut accepted = false;
             let mut f_type = false;
             let mut best = (f64::INFINITY, 0.0f64);
+            let mut f_trial = f64::NAN;
             for _ in 0..12 {
                 for i in 0..n {
                     self.xt[i] = x[i] + alpha * self.dx[i];
@@ -767,6 +775,7 @@ impl Ipm {
                 }
                 let te = Instant::now();
                 let ft = self.ev.eval_fg(&self.xt, &self.p, &mut self.gt);
+                f_trial = ft;
                 info.time_eval += te.elapsed();
                 let th_t = self.c_norm1(&self.gt, &self.st);
                 let ph_t = self.barrier_obj(&self.xt, &self.st, ft, mu);
@@ -883,6 +892,13 @@ impl Ipm {
             }
             // ---- update
             x.copy_from_slice(&self.xt);
+            // the last trial evaluation was at xt, unless the diagnostics or
+            // the restoration-lite step moved it
+            have_fg = accepted && !trace;
+            if have_fg {
+                std::mem::swap(&mut self.g, &mut self.gt);
+                f = f_trial;
+            }
             for r in 0..m {
                 if self.kinds[r] != EQ {
                     self.s[r] = self.st[r];
