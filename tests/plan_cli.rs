@@ -65,6 +65,34 @@ fn plans_on_a_saved_map_and_writes_json_and_png() {
     assert!(!segs.is_empty());
     assert_eq!(segs[0].as_array().unwrap().len(), 2);
     assert_eq!(segs[0][0].as_array().unwrap().len(), 2);
+    // The 0.2 m walls of the 3 x 3 rooms are centre lines (one per straight
+    // wall piece between doors), every segment on the walls' cells.
+    assert!(segs.len() <= 30, "{} segments", segs.len());
+    let grid = testmaps::rooms_with_doors(3, 3, 6.0, 1.2, 0.05, 7);
+    let occ = grid.occupied_mask();
+    let info = grid.info();
+    for s in segs {
+        let p: Vec<[f64; 2]> = (0..2)
+            .map(|k| [s[k][0].as_f64().unwrap(), s[k][1].as_f64().unwrap()])
+            .collect();
+        for t in 0..=20 {
+            let t = t as f64 / 20.0;
+            let q = [
+                p[0][0] + t * (p[1][0] - p[0][0]),
+                p[0][1] + t * (p[1][1] - p[0][1]),
+            ];
+            let (ci, cj) = info.cell_of(q);
+            let near = (cj - 3..=cj + 3).any(|j| {
+                (ci - 3..=ci + 3).any(|i| {
+                    info.contains_cell(i, j) && occ[info.index(i as usize, j as usize)] && {
+                        let c = info.center(i as usize, j as usize);
+                        (c[0] - q[0]).hypot(c[1] - q[1]) <= 0.2
+                    }
+                })
+            });
+            assert!(near, "segment {p:?} leaves the walls at {q:?}");
+        }
+    }
     let bytes = std::fs::read(&png).unwrap();
     assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
     std::fs::remove_dir_all(&d).ok();
