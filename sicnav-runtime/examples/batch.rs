@@ -13,6 +13,12 @@ fn main() {
     if let Ok(t) = std::env::var("TOL_DUAL") {
         mpc.settings.tol_dual = t.parse().unwrap();
     }
+    if let Ok(t) = std::env::var("MU_WARM") {
+        mpc.warm_settings.mu_init = t.parse().unwrap();
+    }
+    if let Ok(t) = std::env::var("PUSH_WARM") {
+        mpc.warm_settings.bound_push = t.parse().unwrap();
+    }
     if let Ok(t) = std::env::var("MU_INIT") {
         mpc.settings.mu_init = t.parse().unwrap();
     }
@@ -51,7 +57,27 @@ fn main() {
             obs.humans.truncate(k.parse().unwrap());
         }
         mpc.reset();
-        let r = mpc.solve(&obs, false);
+        let mut r = mpc.solve(&obs, false);
+        if std::env::var_os("WARM").is_some() {
+            // the next control period: the robot applied its first command,
+            // the humans walked on at constant velocity
+            let dt = mpc.config().sizes.dt;
+            let mut o = obs.clone();
+            let n = sicnav_core::model::robot_step(&obs.robot.to_array(), &r.robot_inputs[0], dt);
+            o.robot.x = n[0];
+            o.robot.y = n[1];
+            o.robot.theta = n[2];
+            o.robot.v = n[3];
+            o.robot.omega = n[4];
+            o.robot.v_dot = n[5];
+            o.robot.omega_dot = n[6];
+            for h in &mut o.humans {
+                h.position[0] += dt * h.velocity[0];
+                h.position[1] += dt * h.velocity[1];
+            }
+            o.time += dt;
+            r = mpc.solve(&o, true);
+        }
         *counts.entry(format!("{:?}", r.status)).or_insert(0) += 1;
         times.push(r.info.time_total.as_secs_f64() * 1e3);
         its.push(r.info.iterations);

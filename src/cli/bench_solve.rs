@@ -105,6 +105,17 @@ pub fn advance(obs: &Observation, r: &MpcResult, dt: f64) -> Observation {
     o
 }
 
+/// Solves and records `(wall time of the whole MPC cycle, iterations,
+/// converged)`: the time includes packing, the initial guess (the ORCA
+/// rollouts) and everything between the pieces, not only the IPM.
+fn timed(mpc: &mut Mpc, obs: &Observation, warm: bool) -> (MpcResult, (f64, usize, bool)) {
+    let t0 = std::time::Instant::now();
+    let r = mpc.solve(obs, warm);
+    let t = t0.elapsed().as_secs_f64();
+    let rec = (t, r.info.iterations, r.status == Status::Converged);
+    (r, rec)
+}
+
 fn rec(r: &MpcResult) -> (f64, usize, bool) {
     (
         r.info.time_total.as_secs_f64(),
@@ -121,11 +132,11 @@ pub fn bench_model(model: &str, n: u64, seed: u64, ipopt: u64) -> Result<Vec<Row
     for i in 0..n {
         let obs = situation(seed, i);
         mpc.reset();
-        let r = mpc.solve(&obs, false);
-        cold.push(rec(&r));
+        let (r, rc) = timed(&mut mpc, &obs, false);
+        cold.push(rc);
         let next = advance(&obs, &r, dt);
-        let rw = mpc.solve(&next, true);
-        warm.push(rec(&rw));
+        let (_, rw) = timed(&mut mpc, &next, true);
+        warm.push(rw);
         if i < ipopt {
             match crate::cli::reference::solve_ipopt(&mut mpc, &obs) {
                 Ok(ri) => ip.push(rec(&ri)),
