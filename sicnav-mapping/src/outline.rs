@@ -3,11 +3,12 @@
 //!
 //! # Thick parts: a square opening
 //! [`square_opening`] keeps the cells of a mask covered by some `m x m` square
-//! of mask cells (erosion then dilation by the square, both by summed-area
-//! tables, `O(cells)` for any `m`). With `m = floor(2 tol / res) + 2` the
-//! opening holds exactly the parts of an obstacle too thick for one centre
-//! line within `tol` of all its cells (an axis-aligned wall of `n` cells has
-//! its cell centres within `(n - 1) res / 2` of its centre line); axis-aligned
+//! of mask cells (erosion then dilation by the square, both by run-length
+//! sweeps, `O(cells)` for any `m`). With `m = floor(2 tol / res) + 1` the
+//! opening holds the parts of an obstacle thicker than `2 tol`: an
+//! axis-aligned wall of `n < m` cells has its cell centres within
+//! `(n - 1) res / 2 <= tol - res / 2` of its centre line (half a cell of slack,
+//! so a slightly tilted fit still holds them); axis-aligned
 //! rectangles and walls of at least `m` cells are kept whole, including their
 //! corners, and a half-plane at any angle is kept whole too.
 //!

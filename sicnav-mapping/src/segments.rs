@@ -6,8 +6,9 @@
 //!    (breadth-first search, `O(cells)`); components smaller than
 //!    `min_cluster_cells` are dropped as noise.
 //! 2. **Thick parts** ([`crate::outline`]): the square opening of the occupied
-//!    mask by [`thick_square_cells`] (`floor(2 tol / res) + 2` cells) marks the
-//!    parts too thick for one centre line. A non-solid cluster's thick cells
+//!    mask by [`thick_square_cells`] (`floor(2 tol / res) + 1` cells) marks the
+//!    parts thicker than `2 line_tolerance`, too thick for one centre line with
+//!    slack. A non-solid cluster's thick cells
 //!    become a [`Shape::Region`]: crack contours (outer boundary and holes)
 //!    simplified by Douglas–Peucker with `line_tolerance`. A thick straight wall
 //!    is a quadrilateral (two faces, two end caps), a block with a corridor cut
@@ -837,10 +838,13 @@ fn tiles(pts: Vec<[f64; 2]>, tile: f64, gap: f64) -> Vec<Vec<[f64; 2]>> {
 }
 
 /// Side (cells) of the square whose opening marks the thick parts: the
-/// smallest axis-aligned wall thickness whose cells are not all within
-/// `line_tolerance` of its centre line (`(n - 1) res / 2 > tol`).
+/// smallest axis-aligned wall thickness `n res` above `2 line_tolerance`.
+/// Thinner walls have their cell centres within `tol - res / 2` of the centre
+/// line (half a cell of slack for the fit); at exactly `2 tol + res` the
+/// outer rows would sit on the band's edge, where any tilt of the fitted line
+/// splits the wall into face lines.
 pub fn thick_square_cells(res: f64, line_tolerance: f64) -> usize {
-    (2.0 * line_tolerance / res + 1e-9).floor().max(0.0) as usize + 2
+    (2.0 * line_tolerance / res + 1e-9).floor().max(0.0) as usize + 1
 }
 
 /// Extracts the obstacles of an occupied mask (row-major, `info`'s geometry).
