@@ -736,6 +736,31 @@ impl Ipm {
                     }
                 }
             }
+            if trace {
+                // which variable or slack limits the primal step
+                let mut lim = (1.0f64, String::new());
+                for i in 0..n {
+                    let a = if self.has_l[i] && self.dx[i] < 0.0 {
+                        -tau_b * (x[i] - self.xl[i]) / self.dx[i]
+                    } else if self.has_u[i] && self.dx[i] > 0.0 {
+                        tau_b * (self.xu[i] - x[i]) / self.dx[i]
+                    } else {
+                        1.0
+                    };
+                    if a < lim.0 {
+                        lim = (a, format!("x[{i}] = {:.3e}", x[i]));
+                    }
+                }
+                for r in 0..m {
+                    if self.kinds[r] != EQ && self.ds[r] < 0.0 {
+                        let a = -tau_b * self.s[r] / self.ds[r];
+                        if a < lim.0 {
+                            lim = (a, format!("slack of {}", self.ev.row_name(r)));
+                        }
+                    }
+                }
+                eprintln!("       step limited to {:.2e} by {}", lim.0, lim.1);
+            }
             // ---- filter line search (Waechter & Biegler 2006, without restoration)
             let theta = self.c_norm1(&self.g, &self.s);
             let phi = self.barrier_obj(x, &self.s, f, mu);
