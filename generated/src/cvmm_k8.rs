@@ -16,10 +16,10 @@ pub const DT: f64 = 0.25;
 /// Decision variables.
 pub const N_X: usize = 191usize;
 /// Parameters.
-pub const N_P: usize = 137usize;
+pub const N_P: usize = 145usize;
 /// Constraint rows.
 pub const N_G: usize = 175usize;
-/// `init_eval`: `x: [f64; 7]`, `p: [f64; 105]` -> `out: [f64; 8]` (22 DAG nodes).
+/// `init_eval`: `x: [f64; 7]`, `p: [f64; 113]` -> `out: [f64; 8]` (22 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -32,7 +32,7 @@ pub const N_G: usize = 175usize;
 )]
 pub fn init_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 7 && p.len() == 105 && out.len() == 8,
+        x.len() == 7 && p.len() == 113 && out.len() == 8,
         "init_eval: wrong slice lengths"
     );
     out[0] = 0.0;
@@ -44,7 +44,7 @@ pub fn init_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[6] = x[5] - p[5];
     out[7] = x[6] - p[6];
 }
-/// `init_grad`: `x: [f64; 7]`, `p: [f64; 105]` -> `out: [f64; 0]` (0 DAG nodes).
+/// `init_grad`: `x: [f64; 7]`, `p: [f64; 113]` -> `out: [f64; 0]` (0 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -57,11 +57,11 @@ pub fn init_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn init_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 7 && p.len() == 105 && out.is_empty(),
+        x.len() == 7 && p.len() == 113 && out.is_empty(),
         "init_grad: wrong slice lengths"
     );
 }
-/// `init_jac`: `x: [f64; 7]`, `p: [f64; 105]` -> `out: [f64; 7]` (1 DAG nodes).
+/// `init_jac`: `x: [f64; 7]`, `p: [f64; 113]` -> `out: [f64; 7]` (1 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -74,7 +74,7 @@ pub fn init_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn init_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 7 && p.len() == 105 && out.len() == 7, "init_jac: wrong slice lengths"
+        x.len() == 7 && p.len() == 113 && out.len() == 7, "init_jac: wrong slice lengths"
     );
     out[0] = 1.0;
     out[1] = 1.0;
@@ -84,7 +84,7 @@ pub fn init_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[5] = 1.0;
     out[6] = 1.0;
 }
-/// `init_hess`: `x: [f64; 7]`, `p: [f64; 113]` -> `out: [f64; 0]` (0 DAG nodes).
+/// `init_hess`: `x: [f64; 7]`, `p: [f64; 121]` -> `out: [f64; 0]` (0 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -97,7 +97,7 @@ pub fn init_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn init_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 7 && p.len() == 113 && out.is_empty(),
+        x.len() == 7 && p.len() == 121 && out.is_empty(),
         "init_hess: wrong slice lengths"
     );
 }
@@ -116,7 +116,7 @@ pub static INIT_ROW_NAMES: [&str; 7usize] = [
     "initial robot v_dot",
     "initial robot omega_dot",
 ];
-/// `stage_eval`: `x: [f64; 30]`, `p: [f64; 109]` -> `out: [f64; 22]` (526 DAG nodes).
+/// `stage_eval`: `x: [f64; 30]`, `p: [f64; 117]` -> `out: [f64; 22]` (654 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -129,22 +129,22 @@ pub static INIT_ROW_NAMES: [&str; 7usize] = [
 )]
 pub fn stage_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 30 && p.len() == 109 && out.len() == 22,
+        x.len() == 30 && p.len() == 117 && out.len() == 22,
         "stage_eval: wrong slice lengths"
     );
-    let t0 = x[9] - p[105];
-    let t1 = x[10] - p[106];
-    let t2 = p[107] * (t0 * t0 + t1 * t1) + p[99] * (x[14] * x[14]);
-    let t3 = t2 + p[100] * (x[13] * x[13]) + p[101] * (x[15] * x[15]) + x[16] * p[102];
-    let t4 = t3 + p[103] * (x[16] * x[16]) + x[17] * p[102] + p[103] * (x[17] * x[17]);
-    let t5 = t4 + x[18] * p[102] + p[103] * (x[18] * x[18]) + x[19] * p[102];
-    let t6 = t5 + p[103] * (x[19] * x[19]) + x[20] * p[102] + p[103] * (x[20] * x[20]);
-    let t7 = t6 + x[21] * p[102] + p[103] * (x[21] * x[21]) + x[22] * p[102];
-    let t8 = t7 + p[103] * (x[22] * x[22]) + x[23] * p[102] + p[103] * (x[23] * x[23]);
-    let t9 = t8 + x[24] * p[102] + p[103] * (x[24] * x[24]) + x[25] * p[102];
-    let t10 = t9 + p[103] * (x[25] * x[25]) + x[26] * p[102] + p[103] * (x[26] * x[26]);
-    let t11 = t10 + x[27] * p[102] + p[103] * (x[27] * x[27]) + x[28] * p[102];
-    out[0] = t11 + p[103] * (x[28] * x[28]) + x[29] * p[102] + p[103] * (x[29] * x[29]);
+    let t0 = x[9] - p[113];
+    let t1 = x[10] - p[114];
+    let t2 = p[115] * (t0 * t0 + t1 * t1) + p[107] * (x[14] * x[14]);
+    let t3 = t2 + p[108] * (x[13] * x[13]) + p[109] * (x[15] * x[15]) + x[16] * p[110];
+    let t4 = t3 + p[111] * (x[16] * x[16]) + x[17] * p[110] + p[111] * (x[17] * x[17]);
+    let t5 = t4 + x[18] * p[110] + p[111] * (x[18] * x[18]) + x[19] * p[110];
+    let t6 = t5 + p[111] * (x[19] * x[19]) + x[20] * p[110] + p[111] * (x[20] * x[20]);
+    let t7 = t6 + x[21] * p[110] + p[111] * (x[21] * x[21]) + x[22] * p[110];
+    let t8 = t7 + p[111] * (x[22] * x[22]) + x[23] * p[110] + p[111] * (x[23] * x[23]);
+    let t9 = t8 + x[24] * p[110] + p[111] * (x[24] * x[24]) + x[25] * p[110];
+    let t10 = t9 + p[111] * (x[25] * x[25]) + x[26] * p[110] + p[111] * (x[26] * x[26]);
+    let t11 = t10 + x[27] * p[110] + p[111] * (x[27] * x[27]) + x[28] * p[110];
+    out[0] = t11 + p[111] * (x[28] * x[28]) + x[29] * p[110] + p[111] * (x[29] * x[29]);
     let t12 = x[7] * 0.25;
     let t13 = x[2] + x[8] * 0.25;
     out[1] = x[9] - (x[0] + t12 * t13.cos());
@@ -155,183 +155,303 @@ pub fn stage_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[6] = x[14] - 4.0 * (x[7] - x[3]);
     out[7] = x[15] - 4.0 * (x[8] - x[4]);
     let t18 = if p[12] != 0.0 {
-        let t14 = x[9] - (p[7] + p[9] * p[108]);
-        let t15 = x[10] - (p[8] + p[10] * p[108]);
-        let t16 = p[97] + (p[11] + p[83]);
+        let t14 = x[9] - (p[7] + p[9] * p[116]);
+        let t15 = x[10] - (p[8] + p[10] * p[116]);
+        let t16 = p[105] + (p[11] + p[91]);
         t14 * t14 + t15 * t15 - t16 * t16
     } else {
         1.0
     };
     out[8] = x[16] + t18;
     let t23 = if p[18] != 0.0 {
-        let t19 = x[9] - (p[13] + p[15] * p[108]);
-        let t20 = x[10] - (p[14] + p[16] * p[108]);
-        let t21 = p[97] + (p[17] + p[83]);
+        let t19 = x[9] - (p[13] + p[15] * p[116]);
+        let t20 = x[10] - (p[14] + p[16] * p[116]);
+        let t21 = p[105] + (p[17] + p[91]);
         t19 * t19 + t20 * t20 - t21 * t21
     } else {
         1.0
     };
     out[9] = x[17] + t23;
     let t28 = if p[24] != 0.0 {
-        let t24 = x[9] - (p[19] + p[21] * p[108]);
-        let t25 = x[10] - (p[20] + p[22] * p[108]);
-        let t26 = p[97] + (p[23] + p[83]);
+        let t24 = x[9] - (p[19] + p[21] * p[116]);
+        let t25 = x[10] - (p[20] + p[22] * p[116]);
+        let t26 = p[105] + (p[23] + p[91]);
         t24 * t24 + t25 * t25 - t26 * t26
     } else {
         1.0
     };
     out[10] = x[18] + t28;
     let t33 = if p[30] != 0.0 {
-        let t29 = x[9] - (p[25] + p[27] * p[108]);
-        let t30 = x[10] - (p[26] + p[28] * p[108]);
-        let t31 = p[97] + (p[29] + p[83]);
+        let t29 = x[9] - (p[25] + p[27] * p[116]);
+        let t30 = x[10] - (p[26] + p[28] * p[116]);
+        let t31 = p[105] + (p[29] + p[91]);
         t29 * t29 + t30 * t30 - t31 * t31
     } else {
         1.0
     };
     out[11] = x[19] + t33;
     let t38 = if p[36] != 0.0 {
-        let t34 = x[9] - (p[31] + p[33] * p[108]);
-        let t35 = x[10] - (p[32] + p[34] * p[108]);
-        let t36 = p[97] + (p[35] + p[83]);
+        let t34 = x[9] - (p[31] + p[33] * p[116]);
+        let t35 = x[10] - (p[32] + p[34] * p[116]);
+        let t36 = p[105] + (p[35] + p[91]);
         t34 * t34 + t35 * t35 - t36 * t36
     } else {
         1.0
     };
     out[12] = x[20] + t38;
     let t43 = if p[42] != 0.0 {
-        let t39 = x[9] - (p[37] + p[39] * p[108]);
-        let t40 = x[10] - (p[38] + p[40] * p[108]);
-        let t41 = p[97] + (p[41] + p[83]);
+        let t39 = x[9] - (p[37] + p[39] * p[116]);
+        let t40 = x[10] - (p[38] + p[40] * p[116]);
+        let t41 = p[105] + (p[41] + p[91]);
         t39 * t39 + t40 * t40 - t41 * t41
     } else {
         1.0
     };
     out[13] = x[21] + t43;
-    let t53 = p[83] + p[98];
-    let t54 = t53 * t53;
-    let t56 = if p[47] != 0.0 {
+    let t64 = p[91] + p[106];
+    let t65 = t64 * t64;
+    let t67 = if p[47] != 0.0 {
         let t44 = p[45] - p[43];
-        let t45 = p[46] - p[44];
-        let t46 = t44 * t44 + t45 * t45;
-        let t47 = if 1e-12 > t46 { 1e-12 } else { t46 };
-        let t48 = (t44 * (x[9] - p[43]) + t45 * (x[10] - p[44])) / t47;
-        let t49 = if 0.0 > t48 { 0.0 } else { t48 };
-        let t50 = if 1.0 < t49 { 1.0 } else { t49 };
-        let t51 = x[9] - (p[43] + t44 * t50);
-        let t52 = x[10] - (p[44] + t45 * t50);
-        t51 * t51 + t52 * t52 - t54
+        let t45 = x[9] - p[43];
+        let t46 = p[46] - p[44];
+        let t47 = x[10] - p[44];
+        let t48 = t44 * t44 + t46 * t46;
+        let t49 = if 1e-12 > t48 { 1e-12 } else { t48 };
+        let t50 = (t44 * t45 + t46 * t47) / t49;
+        let t52 = if 0.0 <= t50 { if t50 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+        let t55 = if t52 != 0.0 {
+            let t53 = p[48] * p[48];
+            if 0.0 < t53 { 1.0 } else { 0.0 }
+        } else {
+            0.0
+        };
+        let t63 = if t55 != 0.0 {
+            let t56 = p[48] * (t44 * t47 - t46 * t45) / t49.sqrt();
+            t56 * t56.abs()
+        } else {
+            let t58 = if 0.0 > t50 { 0.0 } else { t50 };
+            let t59 = if 1.0 < t58 { 1.0 } else { t58 };
+            let t60 = x[9] - (p[43] + t44 * t59);
+            let t61 = x[10] - (p[44] + t46 * t59);
+            t60 * t60 + t61 * t61
+        };
+        t63 - t65
     } else {
         1.0
     };
-    out[14] = x[22] + t56;
-    let t67 = if p[52] != 0.0 {
-        let t57 = p[50] - p[48];
-        let t58 = p[51] - p[49];
-        let t59 = t57 * t57 + t58 * t58;
-        let t60 = if 1e-12 > t59 { 1e-12 } else { t59 };
-        let t61 = (t57 * (x[9] - p[48]) + t58 * (x[10] - p[49])) / t60;
-        let t62 = if 0.0 > t61 { 0.0 } else { t61 };
-        let t63 = if 1.0 < t62 { 1.0 } else { t62 };
-        let t64 = x[9] - (p[48] + t57 * t63);
-        let t65 = x[10] - (p[49] + t58 * t63);
-        t64 * t64 + t65 * t65 - t54
+    out[14] = x[22] + t67;
+    let t89 = if p[53] != 0.0 {
+        let t68 = p[51] - p[49];
+        let t69 = x[9] - p[49];
+        let t70 = p[52] - p[50];
+        let t71 = x[10] - p[50];
+        let t72 = t68 * t68 + t70 * t70;
+        let t73 = if 1e-12 > t72 { 1e-12 } else { t72 };
+        let t74 = (t68 * t69 + t70 * t71) / t73;
+        let t76 = if 0.0 <= t74 { if t74 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+        let t79 = if t76 != 0.0 {
+            let t77 = p[54] * p[54];
+            if 0.0 < t77 { 1.0 } else { 0.0 }
+        } else {
+            0.0
+        };
+        let t87 = if t79 != 0.0 {
+            let t80 = p[54] * (t68 * t71 - t70 * t69) / t73.sqrt();
+            t80 * t80.abs()
+        } else {
+            let t82 = if 0.0 > t74 { 0.0 } else { t74 };
+            let t83 = if 1.0 < t82 { 1.0 } else { t82 };
+            let t84 = x[9] - (p[49] + t68 * t83);
+            let t85 = x[10] - (p[50] + t70 * t83);
+            t84 * t84 + t85 * t85
+        };
+        t87 - t65
     } else {
         1.0
     };
-    out[15] = x[23] + t67;
-    let t78 = if p[57] != 0.0 {
-        let t68 = p[55] - p[53];
-        let t69 = p[56] - p[54];
-        let t70 = t68 * t68 + t69 * t69;
-        let t71 = if 1e-12 > t70 { 1e-12 } else { t70 };
-        let t72 = (t68 * (x[9] - p[53]) + t69 * (x[10] - p[54])) / t71;
-        let t73 = if 0.0 > t72 { 0.0 } else { t72 };
-        let t74 = if 1.0 < t73 { 1.0 } else { t73 };
-        let t75 = x[9] - (p[53] + t68 * t74);
-        let t76 = x[10] - (p[54] + t69 * t74);
-        t75 * t75 + t76 * t76 - t54
+    out[15] = x[23] + t89;
+    let t111 = if p[59] != 0.0 {
+        let t90 = p[57] - p[55];
+        let t91 = x[9] - p[55];
+        let t92 = p[58] - p[56];
+        let t93 = x[10] - p[56];
+        let t94 = t90 * t90 + t92 * t92;
+        let t95 = if 1e-12 > t94 { 1e-12 } else { t94 };
+        let t96 = (t90 * t91 + t92 * t93) / t95;
+        let t98 = if 0.0 <= t96 { if t96 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+        let t101 = if t98 != 0.0 {
+            let t99 = p[60] * p[60];
+            if 0.0 < t99 { 1.0 } else { 0.0 }
+        } else {
+            0.0
+        };
+        let t109 = if t101 != 0.0 {
+            let t102 = p[60] * (t90 * t93 - t92 * t91) / t95.sqrt();
+            t102 * t102.abs()
+        } else {
+            let t104 = if 0.0 > t96 { 0.0 } else { t96 };
+            let t105 = if 1.0 < t104 { 1.0 } else { t104 };
+            let t106 = x[9] - (p[55] + t90 * t105);
+            let t107 = x[10] - (p[56] + t92 * t105);
+            t106 * t106 + t107 * t107
+        };
+        t109 - t65
     } else {
         1.0
     };
-    out[16] = x[24] + t78;
-    let t89 = if p[62] != 0.0 {
-        let t79 = p[60] - p[58];
-        let t80 = p[61] - p[59];
-        let t81 = t79 * t79 + t80 * t80;
-        let t82 = if 1e-12 > t81 { 1e-12 } else { t81 };
-        let t83 = (t79 * (x[9] - p[58]) + t80 * (x[10] - p[59])) / t82;
-        let t84 = if 0.0 > t83 { 0.0 } else { t83 };
-        let t85 = if 1.0 < t84 { 1.0 } else { t84 };
-        let t86 = x[9] - (p[58] + t79 * t85);
-        let t87 = x[10] - (p[59] + t80 * t85);
-        t86 * t86 + t87 * t87 - t54
+    out[16] = x[24] + t111;
+    let t133 = if p[65] != 0.0 {
+        let t112 = p[63] - p[61];
+        let t113 = x[9] - p[61];
+        let t114 = p[64] - p[62];
+        let t115 = x[10] - p[62];
+        let t116 = t112 * t112 + t114 * t114;
+        let t117 = if 1e-12 > t116 { 1e-12 } else { t116 };
+        let t118 = (t112 * t113 + t114 * t115) / t117;
+        let t120 = if 0.0 <= t118 { if t118 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+        let t123 = if t120 != 0.0 {
+            let t121 = p[66] * p[66];
+            if 0.0 < t121 { 1.0 } else { 0.0 }
+        } else {
+            0.0
+        };
+        let t131 = if t123 != 0.0 {
+            let t124 = p[66] * (t112 * t115 - t114 * t113) / t117.sqrt();
+            t124 * t124.abs()
+        } else {
+            let t126 = if 0.0 > t118 { 0.0 } else { t118 };
+            let t127 = if 1.0 < t126 { 1.0 } else { t126 };
+            let t128 = x[9] - (p[61] + t112 * t127);
+            let t129 = x[10] - (p[62] + t114 * t127);
+            t128 * t128 + t129 * t129
+        };
+        t131 - t65
     } else {
         1.0
     };
-    out[17] = x[25] + t89;
-    let t100 = if p[67] != 0.0 {
-        let t90 = p[65] - p[63];
-        let t91 = p[66] - p[64];
-        let t92 = t90 * t90 + t91 * t91;
-        let t93 = if 1e-12 > t92 { 1e-12 } else { t92 };
-        let t94 = (t90 * (x[9] - p[63]) + t91 * (x[10] - p[64])) / t93;
-        let t95 = if 0.0 > t94 { 0.0 } else { t94 };
-        let t96 = if 1.0 < t95 { 1.0 } else { t95 };
-        let t97 = x[9] - (p[63] + t90 * t96);
-        let t98 = x[10] - (p[64] + t91 * t96);
-        t97 * t97 + t98 * t98 - t54
+    out[17] = x[25] + t133;
+    let t155 = if p[71] != 0.0 {
+        let t134 = p[69] - p[67];
+        let t135 = x[9] - p[67];
+        let t136 = p[70] - p[68];
+        let t137 = x[10] - p[68];
+        let t138 = t134 * t134 + t136 * t136;
+        let t139 = if 1e-12 > t138 { 1e-12 } else { t138 };
+        let t140 = (t134 * t135 + t136 * t137) / t139;
+        let t142 = if 0.0 <= t140 { if t140 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+        let t145 = if t142 != 0.0 {
+            let t143 = p[72] * p[72];
+            if 0.0 < t143 { 1.0 } else { 0.0 }
+        } else {
+            0.0
+        };
+        let t153 = if t145 != 0.0 {
+            let t146 = p[72] * (t134 * t137 - t136 * t135) / t139.sqrt();
+            t146 * t146.abs()
+        } else {
+            let t148 = if 0.0 > t140 { 0.0 } else { t140 };
+            let t149 = if 1.0 < t148 { 1.0 } else { t148 };
+            let t150 = x[9] - (p[67] + t134 * t149);
+            let t151 = x[10] - (p[68] + t136 * t149);
+            t150 * t150 + t151 * t151
+        };
+        t153 - t65
     } else {
         1.0
     };
-    out[18] = x[26] + t100;
-    let t111 = if p[72] != 0.0 {
-        let t101 = p[70] - p[68];
-        let t102 = p[71] - p[69];
-        let t103 = t101 * t101 + t102 * t102;
-        let t104 = if 1e-12 > t103 { 1e-12 } else { t103 };
-        let t105 = (t101 * (x[9] - p[68]) + t102 * (x[10] - p[69])) / t104;
-        let t106 = if 0.0 > t105 { 0.0 } else { t105 };
-        let t107 = if 1.0 < t106 { 1.0 } else { t106 };
-        let t108 = x[9] - (p[68] + t101 * t107);
-        let t109 = x[10] - (p[69] + t102 * t107);
-        t108 * t108 + t109 * t109 - t54
+    out[18] = x[26] + t155;
+    let t177 = if p[77] != 0.0 {
+        let t156 = p[75] - p[73];
+        let t157 = x[9] - p[73];
+        let t158 = p[76] - p[74];
+        let t159 = x[10] - p[74];
+        let t160 = t156 * t156 + t158 * t158;
+        let t161 = if 1e-12 > t160 { 1e-12 } else { t160 };
+        let t162 = (t156 * t157 + t158 * t159) / t161;
+        let t164 = if 0.0 <= t162 { if t162 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+        let t167 = if t164 != 0.0 {
+            let t165 = p[78] * p[78];
+            if 0.0 < t165 { 1.0 } else { 0.0 }
+        } else {
+            0.0
+        };
+        let t175 = if t167 != 0.0 {
+            let t168 = p[78] * (t156 * t159 - t158 * t157) / t161.sqrt();
+            t168 * t168.abs()
+        } else {
+            let t170 = if 0.0 > t162 { 0.0 } else { t162 };
+            let t171 = if 1.0 < t170 { 1.0 } else { t170 };
+            let t172 = x[9] - (p[73] + t156 * t171);
+            let t173 = x[10] - (p[74] + t158 * t171);
+            t172 * t172 + t173 * t173
+        };
+        t175 - t65
     } else {
         1.0
     };
-    out[19] = x[27] + t111;
-    let t122 = if p[77] != 0.0 {
-        let t112 = p[75] - p[73];
-        let t113 = p[76] - p[74];
-        let t114 = t112 * t112 + t113 * t113;
-        let t115 = if 1e-12 > t114 { 1e-12 } else { t114 };
-        let t116 = (t112 * (x[9] - p[73]) + t113 * (x[10] - p[74])) / t115;
-        let t117 = if 0.0 > t116 { 0.0 } else { t116 };
-        let t118 = if 1.0 < t117 { 1.0 } else { t117 };
-        let t119 = x[9] - (p[73] + t112 * t118);
-        let t120 = x[10] - (p[74] + t113 * t118);
-        t119 * t119 + t120 * t120 - t54
+    out[19] = x[27] + t177;
+    let t199 = if p[83] != 0.0 {
+        let t178 = p[81] - p[79];
+        let t179 = x[9] - p[79];
+        let t180 = p[82] - p[80];
+        let t181 = x[10] - p[80];
+        let t182 = t178 * t178 + t180 * t180;
+        let t183 = if 1e-12 > t182 { 1e-12 } else { t182 };
+        let t184 = (t178 * t179 + t180 * t181) / t183;
+        let t186 = if 0.0 <= t184 { if t184 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+        let t189 = if t186 != 0.0 {
+            let t187 = p[84] * p[84];
+            if 0.0 < t187 { 1.0 } else { 0.0 }
+        } else {
+            0.0
+        };
+        let t197 = if t189 != 0.0 {
+            let t190 = p[84] * (t178 * t181 - t180 * t179) / t183.sqrt();
+            t190 * t190.abs()
+        } else {
+            let t192 = if 0.0 > t184 { 0.0 } else { t184 };
+            let t193 = if 1.0 < t192 { 1.0 } else { t192 };
+            let t194 = x[9] - (p[79] + t178 * t193);
+            let t195 = x[10] - (p[80] + t180 * t193);
+            t194 * t194 + t195 * t195
+        };
+        t197 - t65
     } else {
         1.0
     };
-    out[20] = x[28] + t122;
-    let t133 = if p[82] != 0.0 {
-        let t123 = p[80] - p[78];
-        let t124 = p[81] - p[79];
-        let t125 = t123 * t123 + t124 * t124;
-        let t126 = if 1e-12 > t125 { 1e-12 } else { t125 };
-        let t127 = (t123 * (x[9] - p[78]) + t124 * (x[10] - p[79])) / t126;
-        let t128 = if 0.0 > t127 { 0.0 } else { t127 };
-        let t129 = if 1.0 < t128 { 1.0 } else { t128 };
-        let t130 = x[9] - (p[78] + t123 * t129);
-        let t131 = x[10] - (p[79] + t124 * t129);
-        t130 * t130 + t131 * t131 - t54
+    out[20] = x[28] + t199;
+    let t221 = if p[89] != 0.0 {
+        let t200 = p[87] - p[85];
+        let t201 = x[9] - p[85];
+        let t202 = p[88] - p[86];
+        let t203 = x[10] - p[86];
+        let t204 = t200 * t200 + t202 * t202;
+        let t205 = if 1e-12 > t204 { 1e-12 } else { t204 };
+        let t206 = (t200 * t201 + t202 * t203) / t205;
+        let t208 = if 0.0 <= t206 { if t206 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+        let t211 = if t208 != 0.0 {
+            let t209 = p[90] * p[90];
+            if 0.0 < t209 { 1.0 } else { 0.0 }
+        } else {
+            0.0
+        };
+        let t219 = if t211 != 0.0 {
+            let t212 = p[90] * (t200 * t203 - t202 * t201) / t205.sqrt();
+            t212 * t212.abs()
+        } else {
+            let t214 = if 0.0 > t206 { 0.0 } else { t206 };
+            let t215 = if 1.0 < t214 { 1.0 } else { t214 };
+            let t216 = x[9] - (p[85] + t200 * t215);
+            let t217 = x[10] - (p[86] + t202 * t215);
+            t216 * t216 + t217 * t217
+        };
+        t219 - t65
     } else {
         1.0
     };
-    out[21] = x[29] + t133;
+    out[21] = x[29] + t221;
 }
-/// `stage_grad`: `x: [f64; 30]`, `p: [f64; 109]` -> `out: [f64; 19]` (81 DAG nodes).
+/// `stage_grad`: `x: [f64; 30]`, `p: [f64; 117]` -> `out: [f64; 19]` (81 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -344,32 +464,32 @@ pub fn stage_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn stage_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 30 && p.len() == 109 && out.len() == 19,
+        x.len() == 30 && p.len() == 117 && out.len() == 19,
         "stage_grad: wrong slice lengths"
     );
-    let t0 = x[9] - p[105];
-    out[0] = p[107] * (t0 + t0);
-    let t1 = x[10] - p[106];
-    out[1] = p[107] * (t1 + t1);
-    out[2] = p[100] * (x[13] + x[13]);
-    out[3] = p[99] * (x[14] + x[14]);
-    out[4] = p[101] * (x[15] + x[15]);
-    out[5] = p[102] + p[103] * (x[16] + x[16]);
-    out[6] = p[102] + p[103] * (x[17] + x[17]);
-    out[7] = p[102] + p[103] * (x[18] + x[18]);
-    out[8] = p[102] + p[103] * (x[19] + x[19]);
-    out[9] = p[102] + p[103] * (x[20] + x[20]);
-    out[10] = p[102] + p[103] * (x[21] + x[21]);
-    out[11] = p[102] + p[103] * (x[22] + x[22]);
-    out[12] = p[102] + p[103] * (x[23] + x[23]);
-    out[13] = p[102] + p[103] * (x[24] + x[24]);
-    out[14] = p[102] + p[103] * (x[25] + x[25]);
-    out[15] = p[102] + p[103] * (x[26] + x[26]);
-    out[16] = p[102] + p[103] * (x[27] + x[27]);
-    out[17] = p[102] + p[103] * (x[28] + x[28]);
-    out[18] = p[102] + p[103] * (x[29] + x[29]);
+    let t0 = x[9] - p[113];
+    out[0] = p[115] * (t0 + t0);
+    let t1 = x[10] - p[114];
+    out[1] = p[115] * (t1 + t1);
+    out[2] = p[108] * (x[13] + x[13]);
+    out[3] = p[107] * (x[14] + x[14]);
+    out[4] = p[109] * (x[15] + x[15]);
+    out[5] = p[110] + p[111] * (x[16] + x[16]);
+    out[6] = p[110] + p[111] * (x[17] + x[17]);
+    out[7] = p[110] + p[111] * (x[18] + x[18]);
+    out[8] = p[110] + p[111] * (x[19] + x[19]);
+    out[9] = p[110] + p[111] * (x[20] + x[20]);
+    out[10] = p[110] + p[111] * (x[21] + x[21]);
+    out[11] = p[110] + p[111] * (x[22] + x[22]);
+    out[12] = p[110] + p[111] * (x[23] + x[23]);
+    out[13] = p[110] + p[111] * (x[24] + x[24]);
+    out[14] = p[110] + p[111] * (x[25] + x[25]);
+    out[15] = p[110] + p[111] * (x[26] + x[26]);
+    out[16] = p[110] + p[111] * (x[27] + x[27]);
+    out[17] = p[110] + p[111] * (x[28] + x[28]);
+    out[18] = p[110] + p[111] * (x[29] + x[29]);
 }
-/// `stage_jac`: `x: [f64; 30]`, `p: [f64; 109]` -> `out: [f64; 65]` (555 DAG nodes).
+/// `stage_jac`: `x: [f64; 30]`, `p: [f64; 117]` -> `out: [f64; 65]` (819 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -382,7 +502,7 @@ pub fn stage_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn stage_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 30 && p.len() == 109 && out.len() == 65,
+        x.len() == 30 && p.len() == 117 && out.len() == 65,
         "stage_jac: wrong slice lengths"
     );
     out[0] = -1.0;
@@ -429,367 +549,575 @@ pub fn stage_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[18] = -4.0;
     out[21] = -4.0;
     out[23] = if p[12] != 0.0 {
-        let t6 = x[9] - (p[7] + p[9] * p[108]);
+        let t6 = x[9] - (p[7] + p[9] * p[116]);
         t6 + t6
     } else {
         0.0
     };
     out[24] = if p[12] != 0.0 {
-        let t8 = x[10] - (p[8] + p[10] * p[108]);
+        let t8 = x[10] - (p[8] + p[10] * p[116]);
         t8 + t8
     } else {
         0.0
     };
     out[26] = if p[18] != 0.0 {
-        let t10 = x[9] - (p[13] + p[15] * p[108]);
+        let t10 = x[9] - (p[13] + p[15] * p[116]);
         t10 + t10
     } else {
         0.0
     };
     out[27] = if p[18] != 0.0 {
-        let t12 = x[10] - (p[14] + p[16] * p[108]);
+        let t12 = x[10] - (p[14] + p[16] * p[116]);
         t12 + t12
     } else {
         0.0
     };
     out[29] = if p[24] != 0.0 {
-        let t14 = x[9] - (p[19] + p[21] * p[108]);
+        let t14 = x[9] - (p[19] + p[21] * p[116]);
         t14 + t14
     } else {
         0.0
     };
     out[30] = if p[24] != 0.0 {
-        let t16 = x[10] - (p[20] + p[22] * p[108]);
+        let t16 = x[10] - (p[20] + p[22] * p[116]);
         t16 + t16
     } else {
         0.0
     };
     out[32] = if p[30] != 0.0 {
-        let t18 = x[9] - (p[25] + p[27] * p[108]);
+        let t18 = x[9] - (p[25] + p[27] * p[116]);
         t18 + t18
     } else {
         0.0
     };
     out[33] = if p[30] != 0.0 {
-        let t20 = x[10] - (p[26] + p[28] * p[108]);
+        let t20 = x[10] - (p[26] + p[28] * p[116]);
         t20 + t20
     } else {
         0.0
     };
     out[35] = if p[36] != 0.0 {
-        let t22 = x[9] - (p[31] + p[33] * p[108]);
+        let t22 = x[9] - (p[31] + p[33] * p[116]);
         t22 + t22
     } else {
         0.0
     };
     out[36] = if p[36] != 0.0 {
-        let t24 = x[10] - (p[32] + p[34] * p[108]);
+        let t24 = x[10] - (p[32] + p[34] * p[116]);
         t24 + t24
     } else {
         0.0
     };
     out[38] = if p[42] != 0.0 {
-        let t26 = x[9] - (p[37] + p[39] * p[108]);
+        let t26 = x[9] - (p[37] + p[39] * p[116]);
         t26 + t26
     } else {
         0.0
     };
     out[39] = if p[42] != 0.0 {
-        let t28 = x[10] - (p[38] + p[40] * p[108]);
+        let t28 = x[10] - (p[38] + p[40] * p[116]);
         t28 + t28
     } else {
         0.0
     };
     let t30 = p[45] - p[43];
-    let t31 = p[46] - p[44];
-    let t32 = t30 * t30 + t31 * t31;
-    let t33 = if 1e-12 > t32 { 1e-12 } else { t32 };
-    let t34 = (t30 * (x[9] - p[43]) + t31 * (x[10] - p[44])) / t33;
-    let t35 = if 0.0 > t34 { 0.0 } else { t34 };
-    let t36 = if 1.0 < t35 { 1.0 } else { t35 };
-    let t37 = x[9] - (p[43] + t30 * t36);
-    let t38: f64 = if 1.0 < t35 { 1.0 } else { 0.0 };
-    let t39: f64 = if t34 < 0.0 { 1.0 } else { 0.0 };
-    let t40 = 1.0 / t33;
-    let t45 = x[10] - (p[44] + t31 * t36);
+    let t31 = x[9] - p[43];
+    let t32 = p[46] - p[44];
+    let t33 = x[10] - p[44];
+    let t34 = t30 * t30 + t32 * t32;
+    let t35 = if 1e-12 > t34 { 1e-12 } else { t34 };
+    let t36 = (t30 * t31 + t32 * t33) / t35;
+    let t38 = if 0.0 <= t36 { if t36 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t41 = if t38 != 0.0 {
+        let t39 = p[48] * p[48];
+        if 0.0 < t39 { 1.0 } else { 0.0 }
+    } else {
+        0.0
+    };
+    let t42 = t35.sqrt();
+    let t43 = p[48] * (t30 * t33 - t32 * t31) / t42;
+    let t44 = t43.abs();
+    let t45 = 1.0 / t42;
+    let t47: f64 = if 0.0 < t43 { 1.0 } else { 0.0 };
+    let t48: f64 = if t43 < 0.0 { 1.0 } else { 0.0 };
+    let t49 = t47 - t48;
+    let t51 = if 0.0 > t36 { 0.0 } else { t36 };
+    let t52 = if 1.0 < t51 { 1.0 } else { t51 };
+    let t53 = x[9] - (p[43] + t30 * t52);
+    let t54: f64 = if 1.0 < t51 { 1.0 } else { 0.0 };
+    let t55: f64 = if t36 < 0.0 { 1.0 } else { 0.0 };
+    let t56 = 1.0 / t35;
+    let t61 = x[10] - (p[44] + t32 * t52);
     out[41] = if p[47] != 0.0 {
-        let t43 = if t38 != 0.0 {
-            0.0
+        if t41 != 0.0 {
+            let t46 = p[48] * (p[44] - p[46]) * t45;
+            t44 * t46 + t43 * (t46 * t49)
         } else {
-            if t39 != 0.0 { 0.0 } else { t30 * t40 }
-        };
-        let t44 = t37 * (1.0 - t30 * t43);
-        let t46 = t45 * -(t31 * t43);
-        t44 + t44 + (t46 + t46)
+            let t59 = if t54 != 0.0 {
+                0.0
+            } else {
+                if t55 != 0.0 { 0.0 } else { t30 * t56 }
+            };
+            let t60 = t53 * (1.0 - t30 * t59);
+            let t62 = t61 * -(t32 * t59);
+            t60 + t60 + (t62 + t62)
+        }
     } else {
         0.0
     };
     out[42] = if p[47] != 0.0 {
-        let t50 = if t38 != 0.0 {
-            0.0
+        if t41 != 0.0 {
+            let t65 = t30 * p[48] * t45;
+            t44 * t65 + t43 * (t65 * t49)
         } else {
-            if t39 != 0.0 { 0.0 } else { t31 * t40 }
-        };
-        let t51 = t37 * -(t30 * t50);
-        let t52 = t45 * (1.0 - t31 * t50);
-        t51 + t51 + (t52 + t52)
+            let t69 = if t54 != 0.0 {
+                0.0
+            } else {
+                if t55 != 0.0 { 0.0 } else { t32 * t56 }
+            };
+            let t70 = t53 * -(t30 * t69);
+            let t71 = t61 * (1.0 - t32 * t69);
+            t70 + t70 + (t71 + t71)
+        }
     } else {
         0.0
     };
-    let t54 = p[50] - p[48];
-    let t55 = p[51] - p[49];
-    let t56 = t54 * t54 + t55 * t55;
-    let t57 = if 1e-12 > t56 { 1e-12 } else { t56 };
-    let t58 = (t54 * (x[9] - p[48]) + t55 * (x[10] - p[49])) / t57;
-    let t59 = if 0.0 > t58 { 0.0 } else { t58 };
-    let t60 = if 1.0 < t59 { 1.0 } else { t59 };
-    let t61 = x[9] - (p[48] + t54 * t60);
-    let t62: f64 = if 1.0 < t59 { 1.0 } else { 0.0 };
-    let t63: f64 = if t58 < 0.0 { 1.0 } else { 0.0 };
-    let t64 = 1.0 / t57;
-    let t69 = x[10] - (p[49] + t55 * t60);
-    out[44] = if p[52] != 0.0 {
-        let t67 = if t62 != 0.0 {
-            0.0
-        } else {
-            if t63 != 0.0 { 0.0 } else { t54 * t64 }
-        };
-        let t68 = t61 * (1.0 - t54 * t67);
-        let t70 = t69 * -(t55 * t67);
-        t68 + t68 + (t70 + t70)
+    let t74 = p[51] - p[49];
+    let t75 = x[9] - p[49];
+    let t76 = p[52] - p[50];
+    let t77 = x[10] - p[50];
+    let t78 = t74 * t74 + t76 * t76;
+    let t79 = if 1e-12 > t78 { 1e-12 } else { t78 };
+    let t80 = (t74 * t75 + t76 * t77) / t79;
+    let t82 = if 0.0 <= t80 { if t80 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t85 = if t82 != 0.0 {
+        let t83 = p[54] * p[54];
+        if 0.0 < t83 { 1.0 } else { 0.0 }
     } else {
         0.0
     };
-    out[45] = if p[52] != 0.0 {
-        let t74 = if t62 != 0.0 {
-            0.0
+    let t86 = t79.sqrt();
+    let t87 = p[54] * (t74 * t77 - t76 * t75) / t86;
+    let t88 = t87.abs();
+    let t89 = 1.0 / t86;
+    let t91: f64 = if 0.0 < t87 { 1.0 } else { 0.0 };
+    let t92: f64 = if t87 < 0.0 { 1.0 } else { 0.0 };
+    let t93 = t91 - t92;
+    let t95 = if 0.0 > t80 { 0.0 } else { t80 };
+    let t96 = if 1.0 < t95 { 1.0 } else { t95 };
+    let t97 = x[9] - (p[49] + t74 * t96);
+    let t98: f64 = if 1.0 < t95 { 1.0 } else { 0.0 };
+    let t99: f64 = if t80 < 0.0 { 1.0 } else { 0.0 };
+    let t100 = 1.0 / t79;
+    let t105 = x[10] - (p[50] + t76 * t96);
+    out[44] = if p[53] != 0.0 {
+        if t85 != 0.0 {
+            let t90 = p[54] * (p[50] - p[52]) * t89;
+            t88 * t90 + t87 * (t90 * t93)
         } else {
-            if t63 != 0.0 { 0.0 } else { t55 * t64 }
-        };
-        let t75 = t61 * -(t54 * t74);
-        let t76 = t69 * (1.0 - t55 * t74);
-        t75 + t75 + (t76 + t76)
+            let t103 = if t98 != 0.0 {
+                0.0
+            } else {
+                if t99 != 0.0 { 0.0 } else { t74 * t100 }
+            };
+            let t104 = t97 * (1.0 - t74 * t103);
+            let t106 = t105 * -(t76 * t103);
+            t104 + t104 + (t106 + t106)
+        }
     } else {
         0.0
     };
-    let t78 = p[55] - p[53];
-    let t79 = p[56] - p[54];
-    let t80 = t78 * t78 + t79 * t79;
-    let t81 = if 1e-12 > t80 { 1e-12 } else { t80 };
-    let t82 = (t78 * (x[9] - p[53]) + t79 * (x[10] - p[54])) / t81;
-    let t83 = if 0.0 > t82 { 0.0 } else { t82 };
-    let t84 = if 1.0 < t83 { 1.0 } else { t83 };
-    let t85 = x[9] - (p[53] + t78 * t84);
-    let t86: f64 = if 1.0 < t83 { 1.0 } else { 0.0 };
-    let t87: f64 = if t82 < 0.0 { 1.0 } else { 0.0 };
-    let t88 = 1.0 / t81;
-    let t93 = x[10] - (p[54] + t79 * t84);
-    out[47] = if p[57] != 0.0 {
-        let t91 = if t86 != 0.0 {
-            0.0
+    out[45] = if p[53] != 0.0 {
+        if t85 != 0.0 {
+            let t109 = t74 * p[54] * t89;
+            t88 * t109 + t87 * (t109 * t93)
         } else {
-            if t87 != 0.0 { 0.0 } else { t78 * t88 }
-        };
-        let t92 = t85 * (1.0 - t78 * t91);
-        let t94 = t93 * -(t79 * t91);
-        t92 + t92 + (t94 + t94)
+            let t113 = if t98 != 0.0 {
+                0.0
+            } else {
+                if t99 != 0.0 { 0.0 } else { t76 * t100 }
+            };
+            let t114 = t97 * -(t74 * t113);
+            let t115 = t105 * (1.0 - t76 * t113);
+            t114 + t114 + (t115 + t115)
+        }
     } else {
         0.0
     };
-    out[48] = if p[57] != 0.0 {
-        let t98 = if t86 != 0.0 {
-            0.0
-        } else {
-            if t87 != 0.0 { 0.0 } else { t79 * t88 }
-        };
-        let t99 = t85 * -(t78 * t98);
-        let t100 = t93 * (1.0 - t79 * t98);
-        t99 + t99 + (t100 + t100)
+    let t118 = p[57] - p[55];
+    let t119 = x[9] - p[55];
+    let t120 = p[58] - p[56];
+    let t121 = x[10] - p[56];
+    let t122 = t118 * t118 + t120 * t120;
+    let t123 = if 1e-12 > t122 { 1e-12 } else { t122 };
+    let t124 = (t118 * t119 + t120 * t121) / t123;
+    let t126 = if 0.0 <= t124 { if t124 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t129 = if t126 != 0.0 {
+        let t127 = p[60] * p[60];
+        if 0.0 < t127 { 1.0 } else { 0.0 }
     } else {
         0.0
     };
-    let t102 = p[60] - p[58];
-    let t103 = p[61] - p[59];
-    let t104 = t102 * t102 + t103 * t103;
-    let t105 = if 1e-12 > t104 { 1e-12 } else { t104 };
-    let t106 = (t102 * (x[9] - p[58]) + t103 * (x[10] - p[59])) / t105;
-    let t107 = if 0.0 > t106 { 0.0 } else { t106 };
-    let t108 = if 1.0 < t107 { 1.0 } else { t107 };
-    let t109 = x[9] - (p[58] + t102 * t108);
-    let t110: f64 = if 1.0 < t107 { 1.0 } else { 0.0 };
-    let t111: f64 = if t106 < 0.0 { 1.0 } else { 0.0 };
-    let t112 = 1.0 / t105;
-    let t117 = x[10] - (p[59] + t103 * t108);
-    out[50] = if p[62] != 0.0 {
-        let t115 = if t110 != 0.0 {
-            0.0
+    let t130 = t123.sqrt();
+    let t131 = p[60] * (t118 * t121 - t120 * t119) / t130;
+    let t132 = t131.abs();
+    let t133 = 1.0 / t130;
+    let t135: f64 = if 0.0 < t131 { 1.0 } else { 0.0 };
+    let t136: f64 = if t131 < 0.0 { 1.0 } else { 0.0 };
+    let t137 = t135 - t136;
+    let t139 = if 0.0 > t124 { 0.0 } else { t124 };
+    let t140 = if 1.0 < t139 { 1.0 } else { t139 };
+    let t141 = x[9] - (p[55] + t118 * t140);
+    let t142: f64 = if 1.0 < t139 { 1.0 } else { 0.0 };
+    let t143: f64 = if t124 < 0.0 { 1.0 } else { 0.0 };
+    let t144 = 1.0 / t123;
+    let t149 = x[10] - (p[56] + t120 * t140);
+    out[47] = if p[59] != 0.0 {
+        if t129 != 0.0 {
+            let t134 = p[60] * (p[56] - p[58]) * t133;
+            t132 * t134 + t131 * (t134 * t137)
         } else {
-            if t111 != 0.0 { 0.0 } else { t102 * t112 }
-        };
-        let t116 = t109 * (1.0 - t102 * t115);
-        let t118 = t117 * -(t103 * t115);
-        t116 + t116 + (t118 + t118)
+            let t147 = if t142 != 0.0 {
+                0.0
+            } else {
+                if t143 != 0.0 { 0.0 } else { t118 * t144 }
+            };
+            let t148 = t141 * (1.0 - t118 * t147);
+            let t150 = t149 * -(t120 * t147);
+            t148 + t148 + (t150 + t150)
+        }
     } else {
         0.0
     };
-    out[51] = if p[62] != 0.0 {
-        let t122 = if t110 != 0.0 {
-            0.0
+    out[48] = if p[59] != 0.0 {
+        if t129 != 0.0 {
+            let t153 = t118 * p[60] * t133;
+            t132 * t153 + t131 * (t153 * t137)
         } else {
-            if t111 != 0.0 { 0.0 } else { t103 * t112 }
-        };
-        let t123 = t109 * -(t102 * t122);
-        let t124 = t117 * (1.0 - t103 * t122);
-        t123 + t123 + (t124 + t124)
+            let t157 = if t142 != 0.0 {
+                0.0
+            } else {
+                if t143 != 0.0 { 0.0 } else { t120 * t144 }
+            };
+            let t158 = t141 * -(t118 * t157);
+            let t159 = t149 * (1.0 - t120 * t157);
+            t158 + t158 + (t159 + t159)
+        }
     } else {
         0.0
     };
-    let t126 = p[65] - p[63];
-    let t127 = p[66] - p[64];
-    let t128 = t126 * t126 + t127 * t127;
-    let t129 = if 1e-12 > t128 { 1e-12 } else { t128 };
-    let t130 = (t126 * (x[9] - p[63]) + t127 * (x[10] - p[64])) / t129;
-    let t131 = if 0.0 > t130 { 0.0 } else { t130 };
-    let t132 = if 1.0 < t131 { 1.0 } else { t131 };
-    let t133 = x[9] - (p[63] + t126 * t132);
-    let t134: f64 = if 1.0 < t131 { 1.0 } else { 0.0 };
-    let t135: f64 = if t130 < 0.0 { 1.0 } else { 0.0 };
-    let t136 = 1.0 / t129;
-    let t141 = x[10] - (p[64] + t127 * t132);
-    out[53] = if p[67] != 0.0 {
-        let t139 = if t134 != 0.0 {
-            0.0
-        } else {
-            if t135 != 0.0 { 0.0 } else { t126 * t136 }
-        };
-        let t140 = t133 * (1.0 - t126 * t139);
-        let t142 = t141 * -(t127 * t139);
-        t140 + t140 + (t142 + t142)
+    let t162 = p[63] - p[61];
+    let t163 = x[9] - p[61];
+    let t164 = p[64] - p[62];
+    let t165 = x[10] - p[62];
+    let t166 = t162 * t162 + t164 * t164;
+    let t167 = if 1e-12 > t166 { 1e-12 } else { t166 };
+    let t168 = (t162 * t163 + t164 * t165) / t167;
+    let t170 = if 0.0 <= t168 { if t168 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t173 = if t170 != 0.0 {
+        let t171 = p[66] * p[66];
+        if 0.0 < t171 { 1.0 } else { 0.0 }
     } else {
         0.0
     };
-    out[54] = if p[67] != 0.0 {
-        let t146 = if t134 != 0.0 {
-            0.0
+    let t174 = t167.sqrt();
+    let t175 = p[66] * (t162 * t165 - t164 * t163) / t174;
+    let t176 = t175.abs();
+    let t177 = 1.0 / t174;
+    let t179: f64 = if 0.0 < t175 { 1.0 } else { 0.0 };
+    let t180: f64 = if t175 < 0.0 { 1.0 } else { 0.0 };
+    let t181 = t179 - t180;
+    let t183 = if 0.0 > t168 { 0.0 } else { t168 };
+    let t184 = if 1.0 < t183 { 1.0 } else { t183 };
+    let t185 = x[9] - (p[61] + t162 * t184);
+    let t186: f64 = if 1.0 < t183 { 1.0 } else { 0.0 };
+    let t187: f64 = if t168 < 0.0 { 1.0 } else { 0.0 };
+    let t188 = 1.0 / t167;
+    let t193 = x[10] - (p[62] + t164 * t184);
+    out[50] = if p[65] != 0.0 {
+        if t173 != 0.0 {
+            let t178 = p[66] * (p[62] - p[64]) * t177;
+            t176 * t178 + t175 * (t178 * t181)
         } else {
-            if t135 != 0.0 { 0.0 } else { t127 * t136 }
-        };
-        let t147 = t133 * -(t126 * t146);
-        let t148 = t141 * (1.0 - t127 * t146);
-        t147 + t147 + (t148 + t148)
+            let t191 = if t186 != 0.0 {
+                0.0
+            } else {
+                if t187 != 0.0 { 0.0 } else { t162 * t188 }
+            };
+            let t192 = t185 * (1.0 - t162 * t191);
+            let t194 = t193 * -(t164 * t191);
+            t192 + t192 + (t194 + t194)
+        }
     } else {
         0.0
     };
-    let t150 = p[70] - p[68];
-    let t151 = p[71] - p[69];
-    let t152 = t150 * t150 + t151 * t151;
-    let t153 = if 1e-12 > t152 { 1e-12 } else { t152 };
-    let t154 = (t150 * (x[9] - p[68]) + t151 * (x[10] - p[69])) / t153;
-    let t155 = if 0.0 > t154 { 0.0 } else { t154 };
-    let t156 = if 1.0 < t155 { 1.0 } else { t155 };
-    let t157 = x[9] - (p[68] + t150 * t156);
-    let t158: f64 = if 1.0 < t155 { 1.0 } else { 0.0 };
-    let t159: f64 = if t154 < 0.0 { 1.0 } else { 0.0 };
-    let t160 = 1.0 / t153;
-    let t165 = x[10] - (p[69] + t151 * t156);
-    out[56] = if p[72] != 0.0 {
-        let t163 = if t158 != 0.0 {
-            0.0
+    out[51] = if p[65] != 0.0 {
+        if t173 != 0.0 {
+            let t197 = t162 * p[66] * t177;
+            t176 * t197 + t175 * (t197 * t181)
         } else {
-            if t159 != 0.0 { 0.0 } else { t150 * t160 }
-        };
-        let t164 = t157 * (1.0 - t150 * t163);
-        let t166 = t165 * -(t151 * t163);
-        t164 + t164 + (t166 + t166)
+            let t201 = if t186 != 0.0 {
+                0.0
+            } else {
+                if t187 != 0.0 { 0.0 } else { t164 * t188 }
+            };
+            let t202 = t185 * -(t162 * t201);
+            let t203 = t193 * (1.0 - t164 * t201);
+            t202 + t202 + (t203 + t203)
+        }
     } else {
         0.0
     };
-    out[57] = if p[72] != 0.0 {
-        let t170 = if t158 != 0.0 {
-            0.0
-        } else {
-            if t159 != 0.0 { 0.0 } else { t151 * t160 }
-        };
-        let t171 = t157 * -(t150 * t170);
-        let t172 = t165 * (1.0 - t151 * t170);
-        t171 + t171 + (t172 + t172)
+    let t206 = p[69] - p[67];
+    let t207 = x[9] - p[67];
+    let t208 = p[70] - p[68];
+    let t209 = x[10] - p[68];
+    let t210 = t206 * t206 + t208 * t208;
+    let t211 = if 1e-12 > t210 { 1e-12 } else { t210 };
+    let t212 = (t206 * t207 + t208 * t209) / t211;
+    let t214 = if 0.0 <= t212 { if t212 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t217 = if t214 != 0.0 {
+        let t215 = p[72] * p[72];
+        if 0.0 < t215 { 1.0 } else { 0.0 }
     } else {
         0.0
     };
-    let t174 = p[75] - p[73];
-    let t175 = p[76] - p[74];
-    let t176 = t174 * t174 + t175 * t175;
-    let t177 = if 1e-12 > t176 { 1e-12 } else { t176 };
-    let t178 = (t174 * (x[9] - p[73]) + t175 * (x[10] - p[74])) / t177;
-    let t179 = if 0.0 > t178 { 0.0 } else { t178 };
-    let t180 = if 1.0 < t179 { 1.0 } else { t179 };
-    let t181 = x[9] - (p[73] + t174 * t180);
-    let t182: f64 = if 1.0 < t179 { 1.0 } else { 0.0 };
-    let t183: f64 = if t178 < 0.0 { 1.0 } else { 0.0 };
-    let t184 = 1.0 / t177;
-    let t189 = x[10] - (p[74] + t175 * t180);
-    out[59] = if p[77] != 0.0 {
-        let t187 = if t182 != 0.0 {
-            0.0
+    let t218 = t211.sqrt();
+    let t219 = p[72] * (t206 * t209 - t208 * t207) / t218;
+    let t220 = t219.abs();
+    let t221 = 1.0 / t218;
+    let t223: f64 = if 0.0 < t219 { 1.0 } else { 0.0 };
+    let t224: f64 = if t219 < 0.0 { 1.0 } else { 0.0 };
+    let t225 = t223 - t224;
+    let t227 = if 0.0 > t212 { 0.0 } else { t212 };
+    let t228 = if 1.0 < t227 { 1.0 } else { t227 };
+    let t229 = x[9] - (p[67] + t206 * t228);
+    let t230: f64 = if 1.0 < t227 { 1.0 } else { 0.0 };
+    let t231: f64 = if t212 < 0.0 { 1.0 } else { 0.0 };
+    let t232 = 1.0 / t211;
+    let t237 = x[10] - (p[68] + t208 * t228);
+    out[53] = if p[71] != 0.0 {
+        if t217 != 0.0 {
+            let t222 = p[72] * (p[68] - p[70]) * t221;
+            t220 * t222 + t219 * (t222 * t225)
         } else {
-            if t183 != 0.0 { 0.0 } else { t174 * t184 }
-        };
-        let t188 = t181 * (1.0 - t174 * t187);
-        let t190 = t189 * -(t175 * t187);
-        t188 + t188 + (t190 + t190)
+            let t235 = if t230 != 0.0 {
+                0.0
+            } else {
+                if t231 != 0.0 { 0.0 } else { t206 * t232 }
+            };
+            let t236 = t229 * (1.0 - t206 * t235);
+            let t238 = t237 * -(t208 * t235);
+            t236 + t236 + (t238 + t238)
+        }
     } else {
         0.0
     };
-    out[60] = if p[77] != 0.0 {
-        let t194 = if t182 != 0.0 {
-            0.0
+    out[54] = if p[71] != 0.0 {
+        if t217 != 0.0 {
+            let t241 = t206 * p[72] * t221;
+            t220 * t241 + t219 * (t241 * t225)
         } else {
-            if t183 != 0.0 { 0.0 } else { t175 * t184 }
-        };
-        let t195 = t181 * -(t174 * t194);
-        let t196 = t189 * (1.0 - t175 * t194);
-        t195 + t195 + (t196 + t196)
+            let t245 = if t230 != 0.0 {
+                0.0
+            } else {
+                if t231 != 0.0 { 0.0 } else { t208 * t232 }
+            };
+            let t246 = t229 * -(t206 * t245);
+            let t247 = t237 * (1.0 - t208 * t245);
+            t246 + t246 + (t247 + t247)
+        }
     } else {
         0.0
     };
-    let t198 = p[80] - p[78];
-    let t199 = p[81] - p[79];
-    let t200 = t198 * t198 + t199 * t199;
-    let t201 = if 1e-12 > t200 { 1e-12 } else { t200 };
-    let t202 = (t198 * (x[9] - p[78]) + t199 * (x[10] - p[79])) / t201;
-    let t203 = if 0.0 > t202 { 0.0 } else { t202 };
-    let t204 = if 1.0 < t203 { 1.0 } else { t203 };
-    let t205 = x[9] - (p[78] + t198 * t204);
-    let t206: f64 = if 1.0 < t203 { 1.0 } else { 0.0 };
-    let t207: f64 = if t202 < 0.0 { 1.0 } else { 0.0 };
-    let t208 = 1.0 / t201;
-    let t213 = x[10] - (p[79] + t199 * t204);
-    out[62] = if p[82] != 0.0 {
-        let t211 = if t206 != 0.0 {
-            0.0
-        } else {
-            if t207 != 0.0 { 0.0 } else { t198 * t208 }
-        };
-        let t212 = t205 * (1.0 - t198 * t211);
-        let t214 = t213 * -(t199 * t211);
-        t212 + t212 + (t214 + t214)
+    let t250 = p[75] - p[73];
+    let t251 = x[9] - p[73];
+    let t252 = p[76] - p[74];
+    let t253 = x[10] - p[74];
+    let t254 = t250 * t250 + t252 * t252;
+    let t255 = if 1e-12 > t254 { 1e-12 } else { t254 };
+    let t256 = (t250 * t251 + t252 * t253) / t255;
+    let t258 = if 0.0 <= t256 { if t256 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t261 = if t258 != 0.0 {
+        let t259 = p[78] * p[78];
+        if 0.0 < t259 { 1.0 } else { 0.0 }
     } else {
         0.0
     };
-    out[63] = if p[82] != 0.0 {
-        let t218 = if t206 != 0.0 {
-            0.0
+    let t262 = t255.sqrt();
+    let t263 = p[78] * (t250 * t253 - t252 * t251) / t262;
+    let t264 = t263.abs();
+    let t265 = 1.0 / t262;
+    let t267: f64 = if 0.0 < t263 { 1.0 } else { 0.0 };
+    let t268: f64 = if t263 < 0.0 { 1.0 } else { 0.0 };
+    let t269 = t267 - t268;
+    let t271 = if 0.0 > t256 { 0.0 } else { t256 };
+    let t272 = if 1.0 < t271 { 1.0 } else { t271 };
+    let t273 = x[9] - (p[73] + t250 * t272);
+    let t274: f64 = if 1.0 < t271 { 1.0 } else { 0.0 };
+    let t275: f64 = if t256 < 0.0 { 1.0 } else { 0.0 };
+    let t276 = 1.0 / t255;
+    let t281 = x[10] - (p[74] + t252 * t272);
+    out[56] = if p[77] != 0.0 {
+        if t261 != 0.0 {
+            let t266 = p[78] * (p[74] - p[76]) * t265;
+            t264 * t266 + t263 * (t266 * t269)
         } else {
-            if t207 != 0.0 { 0.0 } else { t199 * t208 }
-        };
-        let t219 = t205 * -(t198 * t218);
-        let t220 = t213 * (1.0 - t199 * t218);
-        t219 + t219 + (t220 + t220)
+            let t279 = if t274 != 0.0 {
+                0.0
+            } else {
+                if t275 != 0.0 { 0.0 } else { t250 * t276 }
+            };
+            let t280 = t273 * (1.0 - t250 * t279);
+            let t282 = t281 * -(t252 * t279);
+            t280 + t280 + (t282 + t282)
+        }
+    } else {
+        0.0
+    };
+    out[57] = if p[77] != 0.0 {
+        if t261 != 0.0 {
+            let t285 = t250 * p[78] * t265;
+            t264 * t285 + t263 * (t285 * t269)
+        } else {
+            let t289 = if t274 != 0.0 {
+                0.0
+            } else {
+                if t275 != 0.0 { 0.0 } else { t252 * t276 }
+            };
+            let t290 = t273 * -(t250 * t289);
+            let t291 = t281 * (1.0 - t252 * t289);
+            t290 + t290 + (t291 + t291)
+        }
+    } else {
+        0.0
+    };
+    let t294 = p[81] - p[79];
+    let t295 = x[9] - p[79];
+    let t296 = p[82] - p[80];
+    let t297 = x[10] - p[80];
+    let t298 = t294 * t294 + t296 * t296;
+    let t299 = if 1e-12 > t298 { 1e-12 } else { t298 };
+    let t300 = (t294 * t295 + t296 * t297) / t299;
+    let t302 = if 0.0 <= t300 { if t300 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t305 = if t302 != 0.0 {
+        let t303 = p[84] * p[84];
+        if 0.0 < t303 { 1.0 } else { 0.0 }
+    } else {
+        0.0
+    };
+    let t306 = t299.sqrt();
+    let t307 = p[84] * (t294 * t297 - t296 * t295) / t306;
+    let t308 = t307.abs();
+    let t309 = 1.0 / t306;
+    let t311: f64 = if 0.0 < t307 { 1.0 } else { 0.0 };
+    let t312: f64 = if t307 < 0.0 { 1.0 } else { 0.0 };
+    let t313 = t311 - t312;
+    let t315 = if 0.0 > t300 { 0.0 } else { t300 };
+    let t316 = if 1.0 < t315 { 1.0 } else { t315 };
+    let t317 = x[9] - (p[79] + t294 * t316);
+    let t318: f64 = if 1.0 < t315 { 1.0 } else { 0.0 };
+    let t319: f64 = if t300 < 0.0 { 1.0 } else { 0.0 };
+    let t320 = 1.0 / t299;
+    let t325 = x[10] - (p[80] + t296 * t316);
+    out[59] = if p[83] != 0.0 {
+        if t305 != 0.0 {
+            let t310 = p[84] * (p[80] - p[82]) * t309;
+            t308 * t310 + t307 * (t310 * t313)
+        } else {
+            let t323 = if t318 != 0.0 {
+                0.0
+            } else {
+                if t319 != 0.0 { 0.0 } else { t294 * t320 }
+            };
+            let t324 = t317 * (1.0 - t294 * t323);
+            let t326 = t325 * -(t296 * t323);
+            t324 + t324 + (t326 + t326)
+        }
+    } else {
+        0.0
+    };
+    out[60] = if p[83] != 0.0 {
+        if t305 != 0.0 {
+            let t329 = t294 * p[84] * t309;
+            t308 * t329 + t307 * (t329 * t313)
+        } else {
+            let t333 = if t318 != 0.0 {
+                0.0
+            } else {
+                if t319 != 0.0 { 0.0 } else { t296 * t320 }
+            };
+            let t334 = t317 * -(t294 * t333);
+            let t335 = t325 * (1.0 - t296 * t333);
+            t334 + t334 + (t335 + t335)
+        }
+    } else {
+        0.0
+    };
+    let t338 = p[87] - p[85];
+    let t339 = x[9] - p[85];
+    let t340 = p[88] - p[86];
+    let t341 = x[10] - p[86];
+    let t342 = t338 * t338 + t340 * t340;
+    let t343 = if 1e-12 > t342 { 1e-12 } else { t342 };
+    let t344 = (t338 * t339 + t340 * t341) / t343;
+    let t346 = if 0.0 <= t344 { if t344 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t349 = if t346 != 0.0 {
+        let t347 = p[90] * p[90];
+        if 0.0 < t347 { 1.0 } else { 0.0 }
+    } else {
+        0.0
+    };
+    let t350 = t343.sqrt();
+    let t351 = p[90] * (t338 * t341 - t340 * t339) / t350;
+    let t352 = t351.abs();
+    let t353 = 1.0 / t350;
+    let t355: f64 = if 0.0 < t351 { 1.0 } else { 0.0 };
+    let t356: f64 = if t351 < 0.0 { 1.0 } else { 0.0 };
+    let t357 = t355 - t356;
+    let t359 = if 0.0 > t344 { 0.0 } else { t344 };
+    let t360 = if 1.0 < t359 { 1.0 } else { t359 };
+    let t361 = x[9] - (p[85] + t338 * t360);
+    let t362: f64 = if 1.0 < t359 { 1.0 } else { 0.0 };
+    let t363: f64 = if t344 < 0.0 { 1.0 } else { 0.0 };
+    let t364 = 1.0 / t343;
+    let t369 = x[10] - (p[86] + t340 * t360);
+    out[62] = if p[89] != 0.0 {
+        if t349 != 0.0 {
+            let t354 = p[90] * (p[86] - p[88]) * t353;
+            t352 * t354 + t351 * (t354 * t357)
+        } else {
+            let t367 = if t362 != 0.0 {
+                0.0
+            } else {
+                if t363 != 0.0 { 0.0 } else { t338 * t364 }
+            };
+            let t368 = t361 * (1.0 - t338 * t367);
+            let t370 = t369 * -(t340 * t367);
+            t368 + t368 + (t370 + t370)
+        }
+    } else {
+        0.0
+    };
+    out[63] = if p[89] != 0.0 {
+        if t349 != 0.0 {
+            let t373 = t338 * p[90] * t353;
+            t352 * t373 + t351 * (t373 * t357)
+        } else {
+            let t377 = if t362 != 0.0 {
+                0.0
+            } else {
+                if t363 != 0.0 { 0.0 } else { t340 * t364 }
+            };
+            let t378 = t361 * -(t338 * t377);
+            let t379 = t369 * (1.0 - t340 * t377);
+            t378 + t378 + (t379 + t379)
+        }
     } else {
         0.0
     };
 }
-/// `stage_hess`: `x: [f64; 30]`, `p: [f64; 131]` -> `out: [f64; 25]` (654 DAG nodes).
+/// `stage_hess`: `x: [f64; 30]`, `p: [f64; 139]` -> `out: [f64; 25]` (1014 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -802,376 +1130,570 @@ pub fn stage_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 30 && p.len() == 131 && out.len() == 25,
+        x.len() == 30 && p.len() == 139 && out.len() == 25,
         "stage_hess: wrong slice lengths"
     );
     let t0 = x[7] * 0.25;
-    let t1 = -p[111];
+    let t1 = -p[119];
     let t2 = t0 * t1;
     let t3 = x[2] + x[8] * 0.25;
     let t4 = t3.sin();
     let t5 = -t4;
-    let t6 = -p[110];
+    let t6 = -p[118];
     let t7 = t0 * t6;
     let t8 = t3.cos();
     let t9 = t2 * t5 + t7 * -t8;
     out[0] = t9;
-    out[1] = 0.25 * (t8 * t1 + t4 * p[110]);
+    out[1] = 0.25 * (t8 * t1 + t4 * p[118]);
     out[2] = 0.25 * t9;
     out[3] = 0.25 * (t8 * (0.25 * t1) + t5 * (0.25 * t6));
     out[4] = 0.25 * (t2 * (0.25 * t5) + t7 * -(0.25 * t8));
-    let t10 = if p[82] != 0.0 { p[130] } else { 0.0 };
-    let t11 = p[80] - p[78];
-    let t12 = p[81] - p[79];
-    let t13 = t11 * t11 + t12 * t12;
-    let t14 = if 1e-12 > t13 { 1e-12 } else { t13 };
-    let t15 = (t11 * (x[9] - p[78]) + t12 * (x[10] - p[79])) / t14;
-    let t16 = if 0.0 > t15 { 0.0 } else { t15 };
-    let t17: f64 = if 1.0 < t16 { 1.0 } else { 0.0 };
-    let t18: f64 = if t15 < 0.0 { 1.0 } else { 0.0 };
-    let t19 = 1.0 / t14;
-    let t22 = if t17 != 0.0 { 0.0 } else { if t18 != 0.0 { 0.0 } else { t11 * t19 } };
-    let t23 = t10 * (1.0 - t11 * t22);
-    let t24 = t23 + t23;
-    let t25 = t10 * -(t12 * t22);
-    let t26 = t25 + t25;
-    let t29 = if t18 != 0.0 {
+    let t10 = p[87] - p[85];
+    let t11 = x[9] - p[85];
+    let t12 = p[88] - p[86];
+    let t13 = x[10] - p[86];
+    let t14 = t10 * t10 + t12 * t12;
+    let t15 = if 1e-12 > t14 { 1e-12 } else { t14 };
+    let t16 = (t10 * t11 + t12 * t13) / t15;
+    let t18 = if 0.0 <= t16 { if t16 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t21 = if t18 != 0.0 {
+        let t19 = p[90] * p[90];
+        if 0.0 < t19 { 1.0 } else { 0.0 }
+    } else {
+        0.0
+    };
+    let t22 = if p[89] != 0.0 { p[138] } else { 0.0 };
+    let t23 = if t21 != 0.0 { 0.0 } else { t22 };
+    let t24 = if 0.0 > t16 { 0.0 } else { t16 };
+    let t25: f64 = if 1.0 < t24 { 1.0 } else { 0.0 };
+    let t26: f64 = if t16 < 0.0 { 1.0 } else { 0.0 };
+    let t27 = 1.0 / t15;
+    let t30 = if t25 != 0.0 { 0.0 } else { if t26 != 0.0 { 0.0 } else { t10 * t27 } };
+    let t31 = t23 * (1.0 - t10 * t30);
+    let t32 = t31 + t31;
+    let t33 = t15.sqrt();
+    let t34 = 1.0 / t33;
+    let t35 = if t21 != 0.0 { t22 } else { 0.0 };
+    let t36 = p[90] * (t10 * t13 - t12 * t11) / t33;
+    let t37: f64 = if 0.0 < t36 { 1.0 } else { 0.0 };
+    let t38: f64 = if t36 < 0.0 { 1.0 } else { 0.0 };
+    let t39 = t37 - t38;
+    let t40 = t34 * (p[90] * (p[86] - p[88]));
+    let t41 = p[90] * (t34 * (t35 * (t39 * t40) + t39 * (t35 * t40)));
+    let t42 = t23 * -(t12 * t30);
+    let t43 = t42 + t42;
+    let t46 = if t26 != 0.0 {
         0.0
     } else {
-        if t17 != 0.0 { 0.0 } else { t12 * -t26 + t11 * -t24 }
+        if t25 != 0.0 { 0.0 } else { t12 * -t43 + t10 * -t32 }
     };
-    let t30 = t19 * t29;
-    let t31 = if p[77] != 0.0 { p[129] } else { 0.0 };
-    let t32 = p[75] - p[73];
-    let t33 = p[76] - p[74];
-    let t34 = t32 * t32 + t33 * t33;
-    let t35 = if 1e-12 > t34 { 1e-12 } else { t34 };
-    let t36 = (t32 * (x[9] - p[73]) + t33 * (x[10] - p[74])) / t35;
-    let t37 = if 0.0 > t36 { 0.0 } else { t36 };
-    let t38: f64 = if 1.0 < t37 { 1.0 } else { 0.0 };
-    let t39: f64 = if t36 < 0.0 { 1.0 } else { 0.0 };
-    let t40 = 1.0 / t35;
-    let t43 = if t38 != 0.0 { 0.0 } else { if t39 != 0.0 { 0.0 } else { t32 * t40 } };
-    let t44 = t31 * (1.0 - t32 * t43);
-    let t45 = t44 + t44;
-    let t46 = t31 * -(t33 * t43);
-    let t47 = t46 + t46;
-    let t50 = if t39 != 0.0 {
+    let t47 = t27 * t46;
+    let t48 = p[81] - p[79];
+    let t49 = x[9] - p[79];
+    let t50 = p[82] - p[80];
+    let t51 = x[10] - p[80];
+    let t52 = t48 * t48 + t50 * t50;
+    let t53 = if 1e-12 > t52 { 1e-12 } else { t52 };
+    let t54 = (t48 * t49 + t50 * t51) / t53;
+    let t56 = if 0.0 <= t54 { if t54 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t59 = if t56 != 0.0 {
+        let t57 = p[84] * p[84];
+        if 0.0 < t57 { 1.0 } else { 0.0 }
+    } else {
+        0.0
+    };
+    let t60 = if p[83] != 0.0 { p[137] } else { 0.0 };
+    let t61 = if t59 != 0.0 { 0.0 } else { t60 };
+    let t62 = if 0.0 > t54 { 0.0 } else { t54 };
+    let t63: f64 = if 1.0 < t62 { 1.0 } else { 0.0 };
+    let t64: f64 = if t54 < 0.0 { 1.0 } else { 0.0 };
+    let t65 = 1.0 / t53;
+    let t68 = if t63 != 0.0 { 0.0 } else { if t64 != 0.0 { 0.0 } else { t48 * t65 } };
+    let t69 = t61 * (1.0 - t48 * t68);
+    let t70 = t69 + t69;
+    let t71 = t53.sqrt();
+    let t72 = 1.0 / t71;
+    let t73 = if t59 != 0.0 { t60 } else { 0.0 };
+    let t74 = p[84] * (t48 * t51 - t50 * t49) / t71;
+    let t75: f64 = if 0.0 < t74 { 1.0 } else { 0.0 };
+    let t76: f64 = if t74 < 0.0 { 1.0 } else { 0.0 };
+    let t77 = t75 - t76;
+    let t78 = t72 * (p[84] * (p[80] - p[82]));
+    let t79 = p[84] * (t72 * (t73 * (t77 * t78) + t77 * (t73 * t78)));
+    let t80 = t61 * -(t50 * t68);
+    let t81 = t80 + t80;
+    let t84 = if t64 != 0.0 {
         0.0
     } else {
-        if t38 != 0.0 { 0.0 } else { t33 * -t47 + t32 * -t45 }
+        if t63 != 0.0 { 0.0 } else { t50 * -t81 + t48 * -t70 }
     };
-    let t51 = t40 * t50;
-    let t52 = if p[72] != 0.0 { p[128] } else { 0.0 };
-    let t53 = p[70] - p[68];
-    let t54 = p[71] - p[69];
-    let t55 = t53 * t53 + t54 * t54;
-    let t56 = if 1e-12 > t55 { 1e-12 } else { t55 };
-    let t57 = (t53 * (x[9] - p[68]) + t54 * (x[10] - p[69])) / t56;
-    let t58 = if 0.0 > t57 { 0.0 } else { t57 };
-    let t59: f64 = if 1.0 < t58 { 1.0 } else { 0.0 };
-    let t60: f64 = if t57 < 0.0 { 1.0 } else { 0.0 };
-    let t61 = 1.0 / t56;
-    let t64 = if t59 != 0.0 { 0.0 } else { if t60 != 0.0 { 0.0 } else { t53 * t61 } };
-    let t65 = t52 * (1.0 - t53 * t64);
-    let t66 = t65 + t65;
-    let t67 = t52 * -(t54 * t64);
-    let t68 = t67 + t67;
-    let t71 = if t60 != 0.0 {
-        0.0
+    let t85 = t65 * t84;
+    let t86 = t32 + (t12 * -t41 + t10 * t47) + t70 + (t50 * -t79 + t48 * t85);
+    let t87 = p[75] - p[73];
+    let t88 = x[9] - p[73];
+    let t89 = p[76] - p[74];
+    let t90 = x[10] - p[74];
+    let t91 = t87 * t87 + t89 * t89;
+    let t92 = if 1e-12 > t91 { 1e-12 } else { t91 };
+    let t93 = (t87 * t88 + t89 * t90) / t92;
+    let t95 = if 0.0 <= t93 { if t93 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t98 = if t95 != 0.0 {
+        let t96 = p[78] * p[78];
+        if 0.0 < t96 { 1.0 } else { 0.0 }
     } else {
-        if t59 != 0.0 { 0.0 } else { t54 * -t68 + t53 * -t66 }
-    };
-    let t72 = t61 * t71;
-    let t73 = t24 + t11 * t30 + t45 + t32 * t51 + t66 + t53 * t72;
-    let t74 = if p[67] != 0.0 { p[127] } else { 0.0 };
-    let t75 = p[65] - p[63];
-    let t76 = p[66] - p[64];
-    let t77 = t75 * t75 + t76 * t76;
-    let t78 = if 1e-12 > t77 { 1e-12 } else { t77 };
-    let t79 = (t75 * (x[9] - p[63]) + t76 * (x[10] - p[64])) / t78;
-    let t80 = if 0.0 > t79 { 0.0 } else { t79 };
-    let t81: f64 = if 1.0 < t80 { 1.0 } else { 0.0 };
-    let t82: f64 = if t79 < 0.0 { 1.0 } else { 0.0 };
-    let t83 = 1.0 / t78;
-    let t86 = if t81 != 0.0 { 0.0 } else { if t82 != 0.0 { 0.0 } else { t75 * t83 } };
-    let t87 = t74 * (1.0 - t75 * t86);
-    let t88 = t87 + t87;
-    let t89 = t74 * -(t76 * t86);
-    let t90 = t89 + t89;
-    let t93 = if t82 != 0.0 {
         0.0
-    } else {
-        if t81 != 0.0 { 0.0 } else { t76 * -t90 + t75 * -t88 }
     };
-    let t94 = t83 * t93;
-    let t95 = if p[62] != 0.0 { p[126] } else { 0.0 };
-    let t96 = p[60] - p[58];
-    let t97 = p[61] - p[59];
-    let t98 = t96 * t96 + t97 * t97;
-    let t99 = if 1e-12 > t98 { 1e-12 } else { t98 };
-    let t100 = (t96 * (x[9] - p[58]) + t97 * (x[10] - p[59])) / t99;
-    let t101 = if 0.0 > t100 { 0.0 } else { t100 };
+    let t99 = if p[77] != 0.0 { p[136] } else { 0.0 };
+    let t100 = if t98 != 0.0 { 0.0 } else { t99 };
+    let t101 = if 0.0 > t93 { 0.0 } else { t93 };
     let t102: f64 = if 1.0 < t101 { 1.0 } else { 0.0 };
-    let t103: f64 = if t100 < 0.0 { 1.0 } else { 0.0 };
-    let t104 = 1.0 / t99;
+    let t103: f64 = if t93 < 0.0 { 1.0 } else { 0.0 };
+    let t104 = 1.0 / t92;
     let t107 = if t102 != 0.0 {
         0.0
     } else {
-        if t103 != 0.0 { 0.0 } else { t96 * t104 }
+        if t103 != 0.0 { 0.0 } else { t87 * t104 }
     };
-    let t108 = t95 * (1.0 - t96 * t107);
+    let t108 = t100 * (1.0 - t87 * t107);
     let t109 = t108 + t108;
-    let t110 = t95 * -(t97 * t107);
-    let t111 = t110 + t110;
-    let t114 = if t103 != 0.0 {
+    let t110 = t92.sqrt();
+    let t111 = 1.0 / t110;
+    let t112 = if t98 != 0.0 { t99 } else { 0.0 };
+    let t113 = p[78] * (t87 * t90 - t89 * t88) / t110;
+    let t114: f64 = if 0.0 < t113 { 1.0 } else { 0.0 };
+    let t115: f64 = if t113 < 0.0 { 1.0 } else { 0.0 };
+    let t116 = t114 - t115;
+    let t117 = t111 * (p[78] * (p[74] - p[76]));
+    let t118 = p[78] * (t111 * (t112 * (t116 * t117) + t116 * (t112 * t117)));
+    let t119 = t100 * -(t89 * t107);
+    let t120 = t119 + t119;
+    let t123 = if t103 != 0.0 {
         0.0
     } else {
-        if t102 != 0.0 { 0.0 } else { t97 * -t111 + t96 * -t109 }
+        if t102 != 0.0 { 0.0 } else { t89 * -t120 + t87 * -t109 }
     };
-    let t115 = t104 * t114;
-    let t116 = if p[57] != 0.0 { p[125] } else { 0.0 };
-    let t117 = p[55] - p[53];
-    let t118 = p[56] - p[54];
-    let t119 = t117 * t117 + t118 * t118;
-    let t120 = if 1e-12 > t119 { 1e-12 } else { t119 };
-    let t121 = (t117 * (x[9] - p[53]) + t118 * (x[10] - p[54])) / t120;
-    let t122 = if 0.0 > t121 { 0.0 } else { t121 };
-    let t123: f64 = if 1.0 < t122 { 1.0 } else { 0.0 };
-    let t124: f64 = if t121 < 0.0 { 1.0 } else { 0.0 };
-    let t125 = 1.0 / t120;
-    let t128 = if t123 != 0.0 {
+    let t124 = t104 * t123;
+    let t125 = p[69] - p[67];
+    let t126 = x[9] - p[67];
+    let t127 = p[70] - p[68];
+    let t128 = x[10] - p[68];
+    let t129 = t125 * t125 + t127 * t127;
+    let t130 = if 1e-12 > t129 { 1e-12 } else { t129 };
+    let t131 = (t125 * t126 + t127 * t128) / t130;
+    let t133 = if 0.0 <= t131 { if t131 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t136 = if t133 != 0.0 {
+        let t134 = p[72] * p[72];
+        if 0.0 < t134 { 1.0 } else { 0.0 }
+    } else {
+        0.0
+    };
+    let t137 = if p[71] != 0.0 { p[135] } else { 0.0 };
+    let t138 = if t136 != 0.0 { 0.0 } else { t137 };
+    let t139 = if 0.0 > t131 { 0.0 } else { t131 };
+    let t140: f64 = if 1.0 < t139 { 1.0 } else { 0.0 };
+    let t141: f64 = if t131 < 0.0 { 1.0 } else { 0.0 };
+    let t142 = 1.0 / t130;
+    let t145 = if t140 != 0.0 {
         0.0
     } else {
-        if t124 != 0.0 { 0.0 } else { t117 * t125 }
+        if t141 != 0.0 { 0.0 } else { t125 * t142 }
     };
-    let t129 = t116 * (1.0 - t117 * t128);
-    let t130 = t129 + t129;
-    let t131 = t73 + t88 + t75 * t94 + t109 + t96 * t115 + t130;
-    let t132 = t116 * -(t118 * t128);
-    let t133 = t132 + t132;
-    let t136 = if t124 != 0.0 {
+    let t146 = t138 * (1.0 - t125 * t145);
+    let t147 = t146 + t146;
+    let t148 = t86 + t109 + (t89 * -t118 + t87 * t124) + t147;
+    let t149 = t130.sqrt();
+    let t150 = 1.0 / t149;
+    let t151 = if t136 != 0.0 { t137 } else { 0.0 };
+    let t152 = p[72] * (t125 * t128 - t127 * t126) / t149;
+    let t153: f64 = if 0.0 < t152 { 1.0 } else { 0.0 };
+    let t154: f64 = if t152 < 0.0 { 1.0 } else { 0.0 };
+    let t155 = t153 - t154;
+    let t156 = t150 * (p[72] * (p[68] - p[70]));
+    let t157 = p[72] * (t150 * (t151 * (t155 * t156) + t155 * (t151 * t156)));
+    let t158 = t138 * -(t127 * t145);
+    let t159 = t158 + t158;
+    let t162 = if t141 != 0.0 {
         0.0
     } else {
-        if t123 != 0.0 { 0.0 } else { t118 * -t133 + t117 * -t130 }
+        if t140 != 0.0 { 0.0 } else { t127 * -t159 + t125 * -t147 }
     };
-    let t137 = t125 * t136;
-    let t138 = if p[52] != 0.0 { p[124] } else { 0.0 };
-    let t139 = p[50] - p[48];
-    let t140 = p[51] - p[49];
-    let t141 = t139 * t139 + t140 * t140;
-    let t142 = if 1e-12 > t141 { 1e-12 } else { t141 };
-    let t143 = (t139 * (x[9] - p[48]) + t140 * (x[10] - p[49])) / t142;
-    let t144 = if 0.0 > t143 { 0.0 } else { t143 };
-    let t145: f64 = if 1.0 < t144 { 1.0 } else { 0.0 };
-    let t146: f64 = if t143 < 0.0 { 1.0 } else { 0.0 };
-    let t147 = 1.0 / t142;
-    let t150 = if t145 != 0.0 {
+    let t163 = t142 * t162;
+    let t164 = p[63] - p[61];
+    let t165 = x[9] - p[61];
+    let t166 = p[64] - p[62];
+    let t167 = x[10] - p[62];
+    let t168 = t164 * t164 + t166 * t166;
+    let t169 = if 1e-12 > t168 { 1e-12 } else { t168 };
+    let t170 = (t164 * t165 + t166 * t167) / t169;
+    let t172 = if 0.0 <= t170 { if t170 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t175 = if t172 != 0.0 {
+        let t173 = p[66] * p[66];
+        if 0.0 < t173 { 1.0 } else { 0.0 }
+    } else {
+        0.0
+    };
+    let t176 = if p[65] != 0.0 { p[134] } else { 0.0 };
+    let t177 = if t175 != 0.0 { 0.0 } else { t176 };
+    let t178 = if 0.0 > t170 { 0.0 } else { t170 };
+    let t179: f64 = if 1.0 < t178 { 1.0 } else { 0.0 };
+    let t180: f64 = if t170 < 0.0 { 1.0 } else { 0.0 };
+    let t181 = 1.0 / t169;
+    let t184 = if t179 != 0.0 {
         0.0
     } else {
-        if t146 != 0.0 { 0.0 } else { t139 * t147 }
+        if t180 != 0.0 { 0.0 } else { t164 * t181 }
     };
-    let t151 = t138 * (1.0 - t139 * t150);
-    let t152 = t151 + t151;
-    let t153 = t138 * -(t140 * t150);
-    let t154 = t153 + t153;
-    let t157 = if t146 != 0.0 {
-        0.0
-    } else {
-        if t145 != 0.0 { 0.0 } else { t140 * -t154 + t139 * -t152 }
-    };
-    let t158 = t147 * t157;
-    let t159 = if p[47] != 0.0 { p[123] } else { 0.0 };
-    let t160 = p[45] - p[43];
-    let t161 = p[46] - p[44];
-    let t162 = t160 * t160 + t161 * t161;
-    let t163 = if 1e-12 > t162 { 1e-12 } else { t162 };
-    let t164 = (t160 * (x[9] - p[43]) + t161 * (x[10] - p[44])) / t163;
-    let t165 = if 0.0 > t164 { 0.0 } else { t164 };
-    let t166: f64 = if 1.0 < t165 { 1.0 } else { 0.0 };
-    let t167: f64 = if t164 < 0.0 { 1.0 } else { 0.0 };
-    let t168 = 1.0 / t163;
-    let t171 = if t166 != 0.0 {
-        0.0
-    } else {
-        if t167 != 0.0 { 0.0 } else { t160 * t168 }
-    };
-    let t172 = t159 * (1.0 - t160 * t171);
-    let t173 = t172 + t172;
-    let t174 = t159 * -(t161 * t171);
-    let t175 = t174 + t174;
-    let t178 = if t167 != 0.0 {
-        0.0
-    } else {
-        if t166 != 0.0 { 0.0 } else { t161 * -t175 + t160 * -t173 }
-    };
-    let t179 = t168 * t178;
-    let t180 = t131 + t117 * t137 + t152 + t139 * t158 + t173 + t160 * t179;
-    let t181 = if p[42] != 0.0 { p[122] } else { 0.0 };
-    let t182 = t181 + t181;
-    let t183 = if p[36] != 0.0 { p[121] } else { 0.0 };
-    let t184 = t183 + t183;
-    let t185 = if p[30] != 0.0 { p[120] } else { 0.0 };
+    let t185 = t177 * (1.0 - t164 * t184);
     let t186 = t185 + t185;
-    let t187 = if p[24] != 0.0 { p[119] } else { 0.0 };
-    let t188 = t187 + t187;
-    let t189 = if p[18] != 0.0 { p[118] } else { 0.0 };
-    let t190 = t189 + t189;
-    let t191 = if p[12] != 0.0 { p[117] } else { 0.0 };
-    let t192 = t191 + t191;
-    let t193 = p[107] * p[109];
-    let t194 = t193 + t193;
-    out[5] = t180 + t182 + t184 + t186 + t188 + t190 + t192 + t194;
-    let t195 = t26 + t12 * t30 + t47 + t33 * t51 + t68 + t54 * t72;
-    let t196 = t195 + t90 + t76 * t94 + t111 + t97 * t115 + t133;
-    out[6] = t196 + t118 * t137 + t154 + t140 * t158 + t175 + t161 * t179;
-    let t199 = if t17 != 0.0 { 0.0 } else { if t18 != 0.0 { 0.0 } else { t12 * t19 } };
-    let t200 = t10 * (1.0 - t12 * t199);
-    let t201 = t200 + t200;
-    let t205 = if t18 != 0.0 {
+    let t187 = t169.sqrt();
+    let t188 = 1.0 / t187;
+    let t189 = if t175 != 0.0 { t176 } else { 0.0 };
+    let t190 = p[66] * (t164 * t167 - t166 * t165) / t187;
+    let t191: f64 = if 0.0 < t190 { 1.0 } else { 0.0 };
+    let t192: f64 = if t190 < 0.0 { 1.0 } else { 0.0 };
+    let t193 = t191 - t192;
+    let t194 = t188 * (p[66] * (p[62] - p[64]));
+    let t195 = p[66] * (t188 * (t189 * (t193 * t194) + t193 * (t189 * t194)));
+    let t196 = t177 * -(t166 * t184);
+    let t197 = t196 + t196;
+    let t200 = if t180 != 0.0 {
         0.0
     } else {
-        if t17 != 0.0 {
+        if t179 != 0.0 { 0.0 } else { t166 * -t197 + t164 * -t186 }
+    };
+    let t201 = t181 * t200;
+    let t202 = t148 + (t127 * -t157 + t125 * t163) + t186 + (t166 * -t195 + t164 * t201);
+    let t203 = p[57] - p[55];
+    let t204 = x[9] - p[55];
+    let t205 = p[58] - p[56];
+    let t206 = x[10] - p[56];
+    let t207 = t203 * t203 + t205 * t205;
+    let t208 = if 1e-12 > t207 { 1e-12 } else { t207 };
+    let t209 = (t203 * t204 + t205 * t206) / t208;
+    let t211 = if 0.0 <= t209 { if t209 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t214 = if t211 != 0.0 {
+        let t212 = p[60] * p[60];
+        if 0.0 < t212 { 1.0 } else { 0.0 }
+    } else {
+        0.0
+    };
+    let t215 = if p[59] != 0.0 { p[133] } else { 0.0 };
+    let t216 = if t214 != 0.0 { 0.0 } else { t215 };
+    let t217 = if 0.0 > t209 { 0.0 } else { t209 };
+    let t218: f64 = if 1.0 < t217 { 1.0 } else { 0.0 };
+    let t219: f64 = if t209 < 0.0 { 1.0 } else { 0.0 };
+    let t220 = 1.0 / t208;
+    let t223 = if t218 != 0.0 {
+        0.0
+    } else {
+        if t219 != 0.0 { 0.0 } else { t203 * t220 }
+    };
+    let t224 = t216 * (1.0 - t203 * t223);
+    let t225 = t224 + t224;
+    let t226 = t208.sqrt();
+    let t227 = 1.0 / t226;
+    let t228 = if t214 != 0.0 { t215 } else { 0.0 };
+    let t229 = p[60] * (t203 * t206 - t205 * t204) / t226;
+    let t230: f64 = if 0.0 < t229 { 1.0 } else { 0.0 };
+    let t231: f64 = if t229 < 0.0 { 1.0 } else { 0.0 };
+    let t232 = t230 - t231;
+    let t233 = t227 * (p[60] * (p[56] - p[58]));
+    let t234 = p[60] * (t227 * (t228 * (t232 * t233) + t232 * (t228 * t233)));
+    let t235 = t216 * -(t205 * t223);
+    let t236 = t235 + t235;
+    let t239 = if t219 != 0.0 {
+        0.0
+    } else {
+        if t218 != 0.0 { 0.0 } else { t205 * -t236 + t203 * -t225 }
+    };
+    let t240 = t220 * t239;
+    let t241 = p[51] - p[49];
+    let t242 = x[9] - p[49];
+    let t243 = p[52] - p[50];
+    let t244 = x[10] - p[50];
+    let t245 = t241 * t241 + t243 * t243;
+    let t246 = if 1e-12 > t245 { 1e-12 } else { t245 };
+    let t247 = (t241 * t242 + t243 * t244) / t246;
+    let t249 = if 0.0 <= t247 { if t247 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t252 = if t249 != 0.0 {
+        let t250 = p[54] * p[54];
+        if 0.0 < t250 { 1.0 } else { 0.0 }
+    } else {
+        0.0
+    };
+    let t253 = if p[53] != 0.0 { p[132] } else { 0.0 };
+    let t254 = if t252 != 0.0 { 0.0 } else { t253 };
+    let t255 = if 0.0 > t247 { 0.0 } else { t247 };
+    let t256: f64 = if 1.0 < t255 { 1.0 } else { 0.0 };
+    let t257: f64 = if t247 < 0.0 { 1.0 } else { 0.0 };
+    let t258 = 1.0 / t246;
+    let t261 = if t256 != 0.0 {
+        0.0
+    } else {
+        if t257 != 0.0 { 0.0 } else { t241 * t258 }
+    };
+    let t262 = t254 * (1.0 - t241 * t261);
+    let t263 = t262 + t262;
+    let t264 = t202 + t225 + (t205 * -t234 + t203 * t240) + t263;
+    let t265 = t246.sqrt();
+    let t266 = 1.0 / t265;
+    let t267 = if t252 != 0.0 { t253 } else { 0.0 };
+    let t268 = p[54] * (t241 * t244 - t243 * t242) / t265;
+    let t269: f64 = if 0.0 < t268 { 1.0 } else { 0.0 };
+    let t270: f64 = if t268 < 0.0 { 1.0 } else { 0.0 };
+    let t271 = t269 - t270;
+    let t272 = t266 * (p[54] * (p[50] - p[52]));
+    let t273 = p[54] * (t266 * (t267 * (t271 * t272) + t271 * (t267 * t272)));
+    let t274 = t254 * -(t243 * t261);
+    let t275 = t274 + t274;
+    let t278 = if t257 != 0.0 {
+        0.0
+    } else {
+        if t256 != 0.0 { 0.0 } else { t243 * -t275 + t241 * -t263 }
+    };
+    let t279 = t258 * t278;
+    let t280 = p[45] - p[43];
+    let t281 = x[9] - p[43];
+    let t282 = p[46] - p[44];
+    let t283 = x[10] - p[44];
+    let t284 = t280 * t280 + t282 * t282;
+    let t285 = if 1e-12 > t284 { 1e-12 } else { t284 };
+    let t286 = (t280 * t281 + t282 * t283) / t285;
+    let t288 = if 0.0 <= t286 { if t286 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t291 = if t288 != 0.0 {
+        let t289 = p[48] * p[48];
+        if 0.0 < t289 { 1.0 } else { 0.0 }
+    } else {
+        0.0
+    };
+    let t292 = if p[47] != 0.0 { p[131] } else { 0.0 };
+    let t293 = if t291 != 0.0 { 0.0 } else { t292 };
+    let t294 = if 0.0 > t286 { 0.0 } else { t286 };
+    let t295: f64 = if 1.0 < t294 { 1.0 } else { 0.0 };
+    let t296: f64 = if t286 < 0.0 { 1.0 } else { 0.0 };
+    let t297 = 1.0 / t285;
+    let t300 = if t295 != 0.0 {
+        0.0
+    } else {
+        if t296 != 0.0 { 0.0 } else { t280 * t297 }
+    };
+    let t301 = t293 * (1.0 - t280 * t300);
+    let t302 = t301 + t301;
+    let t303 = t285.sqrt();
+    let t304 = 1.0 / t303;
+    let t305 = if t291 != 0.0 { t292 } else { 0.0 };
+    let t306 = p[48] * (t280 * t283 - t282 * t281) / t303;
+    let t307: f64 = if 0.0 < t306 { 1.0 } else { 0.0 };
+    let t308: f64 = if t306 < 0.0 { 1.0 } else { 0.0 };
+    let t309 = t307 - t308;
+    let t310 = t304 * (p[48] * (p[44] - p[46]));
+    let t311 = p[48] * (t304 * (t305 * (t309 * t310) + t309 * (t305 * t310)));
+    let t312 = t293 * -(t282 * t300);
+    let t313 = t312 + t312;
+    let t316 = if t296 != 0.0 {
+        0.0
+    } else {
+        if t295 != 0.0 { 0.0 } else { t282 * -t313 + t280 * -t302 }
+    };
+    let t317 = t297 * t316;
+    let t318 = t264 + (t243 * -t273 + t241 * t279) + t302 + (t282 * -t311 + t280 * t317);
+    let t319 = if p[42] != 0.0 { p[130] } else { 0.0 };
+    let t320 = t319 + t319;
+    let t321 = if p[36] != 0.0 { p[129] } else { 0.0 };
+    let t322 = t321 + t321;
+    let t323 = if p[30] != 0.0 { p[128] } else { 0.0 };
+    let t324 = t323 + t323;
+    let t325 = if p[24] != 0.0 { p[127] } else { 0.0 };
+    let t326 = t325 + t325;
+    let t327 = if p[18] != 0.0 { p[126] } else { 0.0 };
+    let t328 = t327 + t327;
+    let t329 = if p[12] != 0.0 { p[125] } else { 0.0 };
+    let t330 = t329 + t329;
+    let t331 = p[115] * p[117];
+    let t332 = t331 + t331;
+    out[5] = t318 + t320 + t322 + t324 + t326 + t328 + t330 + t332;
+    let t333 = t43 + (t10 * t41 + t12 * t47) + t81 + (t48 * t79 + t50 * t85);
+    let t334 = t333 + t120 + (t87 * t118 + t89 * t124) + t159
+        + (t125 * t157 + t127 * t163);
+    let t335 = t334 + t197 + (t164 * t195 + t166 * t201) + t236
+        + (t203 * t234 + t205 * t240);
+    out[6] = t335 + t275 + (t241 * t273 + t243 * t279) + t313
+        + (t280 * t311 + t282 * t317);
+    let t338 = if t25 != 0.0 { 0.0 } else { if t26 != 0.0 { 0.0 } else { t12 * t27 } };
+    let t339 = t23 * (1.0 - t12 * t338);
+    let t340 = t339 + t339;
+    let t341 = t34 * (t10 * p[90]);
+    let t342 = p[90] * (t34 * (t35 * (t39 * t341) + t39 * (t35 * t341)));
+    let t346 = if t26 != 0.0 {
+        0.0
+    } else {
+        if t25 != 0.0 {
             0.0
         } else {
-            let t202 = t10 * -(t11 * t199);
-            t12 * -t201 + t11 * -(t202 + t202)
+            let t343 = t23 * -(t10 * t338);
+            t12 * -t340 + t10 * -(t343 + t343)
         }
     };
-    let t208 = if t38 != 0.0 { 0.0 } else { if t39 != 0.0 { 0.0 } else { t33 * t40 } };
-    let t209 = t31 * (1.0 - t33 * t208);
-    let t210 = t209 + t209;
-    let t214 = if t39 != 0.0 {
+    let t349 = if t63 != 0.0 { 0.0 } else { if t64 != 0.0 { 0.0 } else { t50 * t65 } };
+    let t350 = t61 * (1.0 - t50 * t349);
+    let t351 = t350 + t350;
+    let t352 = t72 * (t48 * p[84]);
+    let t353 = p[84] * (t72 * (t73 * (t77 * t352) + t77 * (t73 * t352)));
+    let t357 = if t64 != 0.0 {
         0.0
     } else {
-        if t38 != 0.0 {
+        if t63 != 0.0 {
             0.0
         } else {
-            let t211 = t31 * -(t32 * t208);
-            t33 * -t210 + t32 * -(t211 + t211)
+            let t354 = t61 * -(t48 * t349);
+            t50 * -t351 + t48 * -(t354 + t354)
         }
     };
-    let t215 = t201 + t12 * (t19 * t205) + t210 + t33 * (t40 * t214);
-    let t218 = if t59 != 0.0 { 0.0 } else { if t60 != 0.0 { 0.0 } else { t54 * t61 } };
-    let t219 = t52 * (1.0 - t54 * t218);
-    let t220 = t219 + t219;
-    let t224 = if t60 != 0.0 {
+    let t358 = t340 + (t10 * t342 + t12 * (t27 * t346)) + t351
+        + (t48 * t353 + t50 * (t65 * t357));
+    let t361 = if t102 != 0.0 {
         0.0
     } else {
-        if t59 != 0.0 {
-            0.0
-        } else {
-            let t221 = t52 * -(t53 * t218);
-            t54 * -t220 + t53 * -(t221 + t221)
-        }
+        if t103 != 0.0 { 0.0 } else { t89 * t104 }
     };
-    let t227 = if t81 != 0.0 { 0.0 } else { if t82 != 0.0 { 0.0 } else { t76 * t83 } };
-    let t228 = t74 * (1.0 - t76 * t227);
-    let t229 = t228 + t228;
-    let t233 = if t82 != 0.0 {
-        0.0
-    } else {
-        if t81 != 0.0 {
-            0.0
-        } else {
-            let t230 = t74 * -(t75 * t227);
-            t76 * -t229 + t75 * -(t230 + t230)
-        }
-    };
-    let t234 = t215 + t220 + t54 * (t61 * t224) + t229 + t76 * (t83 * t233);
-    let t237 = if t102 != 0.0 {
-        0.0
-    } else {
-        if t103 != 0.0 { 0.0 } else { t97 * t104 }
-    };
-    let t238 = t95 * (1.0 - t97 * t237);
-    let t239 = t238 + t238;
-    let t243 = if t103 != 0.0 {
+    let t362 = t100 * (1.0 - t89 * t361);
+    let t363 = t362 + t362;
+    let t364 = t111 * (t87 * p[78]);
+    let t365 = p[78] * (t111 * (t112 * (t116 * t364) + t116 * (t112 * t364)));
+    let t369 = if t103 != 0.0 {
         0.0
     } else {
         if t102 != 0.0 {
             0.0
         } else {
-            let t240 = t95 * -(t96 * t237);
-            t97 * -t239 + t96 * -(t240 + t240)
+            let t366 = t100 * -(t87 * t361);
+            t89 * -t363 + t87 * -(t366 + t366)
         }
     };
-    let t246 = if t123 != 0.0 {
+    let t372 = if t140 != 0.0 {
         0.0
     } else {
-        if t124 != 0.0 { 0.0 } else { t118 * t125 }
+        if t141 != 0.0 { 0.0 } else { t127 * t142 }
     };
-    let t247 = t116 * (1.0 - t118 * t246);
-    let t248 = t247 + t247;
-    let t252 = if t124 != 0.0 {
+    let t373 = t138 * (1.0 - t127 * t372);
+    let t374 = t373 + t373;
+    let t375 = t358 + t363 + (t87 * t365 + t89 * (t104 * t369)) + t374;
+    let t376 = t150 * (t125 * p[72]);
+    let t377 = p[72] * (t150 * (t151 * (t155 * t376) + t155 * (t151 * t376)));
+    let t381 = if t141 != 0.0 {
         0.0
     } else {
-        if t123 != 0.0 {
+        if t140 != 0.0 {
             0.0
         } else {
-            let t249 = t116 * -(t117 * t246);
-            t118 * -t248 + t117 * -(t249 + t249)
+            let t378 = t138 * -(t125 * t372);
+            t127 * -t374 + t125 * -(t378 + t378)
         }
     };
-    let t253 = t234 + t239 + t97 * (t104 * t243) + t248 + t118 * (t125 * t252);
-    let t256 = if t145 != 0.0 {
+    let t384 = if t179 != 0.0 {
         0.0
     } else {
-        if t146 != 0.0 { 0.0 } else { t140 * t147 }
+        if t180 != 0.0 { 0.0 } else { t166 * t181 }
     };
-    let t257 = t138 * (1.0 - t140 * t256);
-    let t258 = t257 + t257;
-    let t262 = if t146 != 0.0 {
+    let t385 = t177 * (1.0 - t166 * t384);
+    let t386 = t385 + t385;
+    let t387 = t188 * (t164 * p[66]);
+    let t388 = p[66] * (t188 * (t189 * (t193 * t387) + t193 * (t189 * t387)));
+    let t392 = if t180 != 0.0 {
         0.0
     } else {
-        if t145 != 0.0 {
+        if t179 != 0.0 {
             0.0
         } else {
-            let t259 = t138 * -(t139 * t256);
-            t140 * -t258 + t139 * -(t259 + t259)
+            let t389 = t177 * -(t164 * t384);
+            t166 * -t386 + t164 * -(t389 + t389)
         }
     };
-    let t265 = if t166 != 0.0 {
+    let t393 = t375 + (t125 * t377 + t127 * (t142 * t381)) + t386
+        + (t164 * t388 + t166 * (t181 * t392));
+    let t396 = if t218 != 0.0 {
         0.0
     } else {
-        if t167 != 0.0 { 0.0 } else { t161 * t168 }
+        if t219 != 0.0 { 0.0 } else { t205 * t220 }
     };
-    let t266 = t159 * (1.0 - t161 * t265);
-    let t267 = t266 + t266;
-    let t271 = if t167 != 0.0 {
+    let t397 = t216 * (1.0 - t205 * t396);
+    let t398 = t397 + t397;
+    let t399 = t227 * (t203 * p[60]);
+    let t400 = p[60] * (t227 * (t228 * (t232 * t399) + t232 * (t228 * t399)));
+    let t404 = if t219 != 0.0 {
         0.0
     } else {
-        if t166 != 0.0 {
+        if t218 != 0.0 {
             0.0
         } else {
-            let t268 = t159 * -(t160 * t265);
-            t161 * -t267 + t160 * -(t268 + t268)
+            let t401 = t216 * -(t203 * t396);
+            t205 * -t398 + t203 * -(t401 + t401)
         }
     };
-    let t272 = t253 + t258 + t140 * (t147 * t262) + t267 + t161 * (t168 * t271);
-    out[7] = t272 + t182 + t184 + t186 + t188 + t190 + t192 + t194;
-    let t273 = p[100] * p[109];
-    out[8] = t273 + t273;
-    let t274 = p[99] * p[109];
-    out[9] = t274 + t274;
-    let t275 = p[101] * p[109];
-    out[10] = t275 + t275;
-    let t276 = p[103] * p[109];
-    let t277 = t276 + t276;
-    out[11] = t277;
-    out[12] = t277;
-    out[13] = t277;
-    out[14] = t277;
-    out[15] = t277;
-    out[16] = t277;
-    out[17] = t277;
-    out[18] = t277;
-    out[19] = t277;
-    out[20] = t277;
-    out[21] = t277;
-    out[22] = t277;
-    out[23] = t277;
-    out[24] = t277;
+    let t407 = if t256 != 0.0 {
+        0.0
+    } else {
+        if t257 != 0.0 { 0.0 } else { t243 * t258 }
+    };
+    let t408 = t254 * (1.0 - t243 * t407);
+    let t409 = t408 + t408;
+    let t410 = t393 + t398 + (t203 * t400 + t205 * (t220 * t404)) + t409;
+    let t411 = t266 * (t241 * p[54]);
+    let t412 = p[54] * (t266 * (t267 * (t271 * t411) + t271 * (t267 * t411)));
+    let t416 = if t257 != 0.0 {
+        0.0
+    } else {
+        if t256 != 0.0 {
+            0.0
+        } else {
+            let t413 = t254 * -(t241 * t407);
+            t243 * -t409 + t241 * -(t413 + t413)
+        }
+    };
+    let t419 = if t295 != 0.0 {
+        0.0
+    } else {
+        if t296 != 0.0 { 0.0 } else { t282 * t297 }
+    };
+    let t420 = t293 * (1.0 - t282 * t419);
+    let t421 = t420 + t420;
+    let t422 = t304 * (t280 * p[48]);
+    let t423 = p[48] * (t304 * (t305 * (t309 * t422) + t309 * (t305 * t422)));
+    let t427 = if t296 != 0.0 {
+        0.0
+    } else {
+        if t295 != 0.0 {
+            0.0
+        } else {
+            let t424 = t293 * -(t280 * t419);
+            t282 * -t421 + t280 * -(t424 + t424)
+        }
+    };
+    let t428 = t410 + (t241 * t412 + t243 * (t258 * t416)) + t421
+        + (t280 * t423 + t282 * (t297 * t427));
+    out[7] = t428 + t320 + t322 + t324 + t326 + t328 + t330 + t332;
+    let t429 = p[108] * p[117];
+    out[8] = t429 + t429;
+    let t430 = p[107] * p[117];
+    out[9] = t430 + t430;
+    let t431 = p[109] * p[117];
+    out[10] = t431 + t431;
+    let t432 = p[111] * p[117];
+    let t433 = t432 + t432;
+    out[11] = t433;
+    out[12] = t433;
+    out[13] = t433;
+    out[14] = t433;
+    out[15] = t433;
+    out[16] = t433;
+    out[17] = t433;
+    out[18] = t433;
+    out[19] = t433;
+    out[20] = t433;
+    out[21] = t433;
+    out[22] = t433;
+    out[23] = t433;
+    out[24] = t433;
 }
 pub static STAGE_GRAD_COLS: [u32; 19usize] = [
     9, 10, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29,
@@ -1220,7 +1742,7 @@ pub static STAGE_ROW_NAMES: [&str; 21usize] = [
     "clearance robot-segment 6",
     "clearance robot-segment 7",
 ];
-/// `bounds_eval`: `x: [f64; 0]`, `p: [f64; 137]` -> `out: [f64; 382]` (12 DAG nodes).
+/// `bounds_eval`: `x: [f64; 0]`, `p: [f64; 145]` -> `out: [f64; 382]` (12 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -1233,7 +1755,7 @@ pub static STAGE_ROW_NAMES: [&str; 21usize] = [
 )]
 pub fn bounds_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.is_empty() && p.len() == 137 && out.len() == 382,
+        x.is_empty() && p.len() == 145 && out.len() == 382,
         "bounds_eval: wrong slice lengths"
     );
     out[0] = -2e19;
@@ -1283,23 +1805,23 @@ pub fn bounds_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[186] = -2e19;
     out[187] = -2e19;
     out[188] = -2e19;
-    out[7] = p[84];
-    out[30] = p[84];
-    out[53] = p[84];
-    out[76] = p[84];
-    out[99] = p[84];
-    out[122] = p[84];
-    out[145] = p[84];
-    out[168] = p[84];
-    out[199] = p[86];
-    out[222] = p[86];
-    out[245] = p[86];
-    out[268] = p[86];
-    out[291] = p[86];
-    out[314] = p[86];
-    out[337] = p[86];
-    out[360] = p[86];
-    let t0 = -p[86];
+    out[7] = p[92];
+    out[30] = p[92];
+    out[53] = p[92];
+    out[76] = p[92];
+    out[99] = p[92];
+    out[122] = p[92];
+    out[145] = p[92];
+    out[168] = p[92];
+    out[199] = p[94];
+    out[222] = p[94];
+    out[245] = p[94];
+    out[268] = p[94];
+    out[291] = p[94];
+    out[314] = p[94];
+    out[337] = p[94];
+    out[360] = p[94];
+    let t0 = -p[94];
     out[8] = t0;
     out[31] = t0;
     out[54] = t0;
@@ -1420,7 +1942,7 @@ pub fn bounds_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[181] = 0.0;
     out[182] = 0.0;
     out[183] = 0.0;
-    let t1 = -p[88];
+    let t1 = -p[96];
     out[28] = t1;
     out[51] = t1;
     out[74] = t1;
@@ -1429,15 +1951,15 @@ pub fn bounds_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[143] = t1;
     out[166] = t1;
     out[189] = t1;
-    out[220] = p[89];
-    out[243] = p[89];
-    out[266] = p[89];
-    out[289] = p[89];
-    out[312] = p[89];
-    out[335] = p[89];
-    out[358] = p[89];
-    out[381] = p[89];
-    let t2 = -p[89];
+    out[220] = p[97];
+    out[243] = p[97];
+    out[266] = p[97];
+    out[289] = p[97];
+    out[312] = p[97];
+    out[335] = p[97];
+    out[358] = p[97];
+    out[381] = p[97];
+    let t2 = -p[97];
     out[29] = t2;
     out[52] = t2;
     out[75] = t2;
@@ -1605,22 +2127,22 @@ pub fn bounds_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[377] = 2e19;
     out[378] = 2e19;
     out[379] = 2e19;
-    out[198] = p[85];
-    out[221] = p[85];
-    out[244] = p[85];
-    out[267] = p[85];
-    out[290] = p[85];
-    out[313] = p[85];
-    out[336] = p[85];
-    out[359] = p[85];
-    out[219] = p[87];
-    out[242] = p[87];
-    out[265] = p[87];
-    out[288] = p[87];
-    out[311] = p[87];
-    out[334] = p[87];
-    out[357] = p[87];
-    out[380] = p[87];
+    out[198] = p[93];
+    out[221] = p[93];
+    out[244] = p[93];
+    out[267] = p[93];
+    out[290] = p[93];
+    out[313] = p[93];
+    out[336] = p[93];
+    out[359] = p[93];
+    out[219] = p[95];
+    out[242] = p[95];
+    out[265] = p[95];
+    out[288] = p[95];
+    out[311] = p[95];
+    out[334] = p[95];
+    out[357] = p[95];
+    out[380] = p[95];
 }
 fn bounds(p: &[f64], xl: &mut [f64], xu: &mut [f64]) {
     let mut out = [0.0; 2 * N_X];
@@ -1629,108 +2151,109 @@ fn bounds(p: &[f64], xl: &mut [f64], xu: &mut [f64]) {
     xu.copy_from_slice(&out[N_X..]);
 }
 pub static VAR_MAP_0: [u32; 7usize] = [0, 1, 2, 3, 4, 5, 6];
-pub static PAR_MAP_0: [u32; 105usize] = [
-    0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
-    24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
-    45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
-    66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
-    87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104,
-];
-pub static VAR_MAP_1: [u32; 30usize] = [
-    0, 1, 2, 3, 4, 5, 6, 7, 8, 23, 24, 25, 26, 27, 28, 29, 9, 10, 11, 12, 13, 14, 15, 16,
-    17, 18, 19, 20, 21, 22,
-];
-pub static PAR_MAP_1: [u32; 109usize] = [
+pub static PAR_MAP_0: [u32; 113usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108,
+    106, 107, 108, 109, 110, 111, 112,
+];
+pub static VAR_MAP_1: [u32; 30usize] = [
+    0, 1, 2, 3, 4, 5, 6, 7, 8, 23, 24, 25, 26, 27, 28, 29, 9, 10, 11, 12, 13, 14, 15, 16,
+    17, 18, 19, 20, 21, 22,
+];
+pub static PAR_MAP_1: [u32; 117usize] = [
+    0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
+    24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
+    45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
+    66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
+    87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116,
 ];
 pub static VAR_MAP_2: [u32; 30usize] = [
     23, 24, 25, 26, 27, 28, 29, 30, 31, 46, 47, 48, 49, 50, 51, 52, 32, 33, 34, 35, 36,
     37, 38, 39, 40, 41, 42, 43, 44, 45,
 ];
-pub static PAR_MAP_2: [u32; 109usize] = [
+pub static PAR_MAP_2: [u32; 117usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
-    87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 109,
-    110, 111, 112,
+    87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
+    106, 107, 108, 109, 110, 111, 112, 117, 118, 119, 120,
 ];
 pub static VAR_MAP_3: [u32; 30usize] = [
     46, 47, 48, 49, 50, 51, 52, 53, 54, 69, 70, 71, 72, 73, 74, 75, 55, 56, 57, 58, 59,
     60, 61, 62, 63, 64, 65, 66, 67, 68,
 ];
-pub static PAR_MAP_3: [u32; 109usize] = [
+pub static PAR_MAP_3: [u32; 117usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
-    87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 113,
-    114, 115, 116,
+    87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
+    106, 107, 108, 109, 110, 111, 112, 121, 122, 123, 124,
 ];
 pub static VAR_MAP_4: [u32; 30usize] = [
     69, 70, 71, 72, 73, 74, 75, 76, 77, 92, 93, 94, 95, 96, 97, 98, 78, 79, 80, 81, 82,
     83, 84, 85, 86, 87, 88, 89, 90, 91,
 ];
-pub static PAR_MAP_4: [u32; 109usize] = [
+pub static PAR_MAP_4: [u32; 117usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
-    87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 117,
-    118, 119, 120,
+    87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
+    106, 107, 108, 109, 110, 111, 112, 125, 126, 127, 128,
 ];
 pub static VAR_MAP_5: [u32; 30usize] = [
     92, 93, 94, 95, 96, 97, 98, 99, 100, 115, 116, 117, 118, 119, 120, 121, 101, 102,
     103, 104, 105, 106, 107, 108, 109, 110, 111, 112, 113, 114,
 ];
-pub static PAR_MAP_5: [u32; 109usize] = [
+pub static PAR_MAP_5: [u32; 117usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
-    87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 121,
-    122, 123, 124,
+    87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
+    106, 107, 108, 109, 110, 111, 112, 129, 130, 131, 132,
 ];
 pub static VAR_MAP_6: [u32; 30usize] = [
     115, 116, 117, 118, 119, 120, 121, 122, 123, 138, 139, 140, 141, 142, 143, 144, 124,
     125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137,
 ];
-pub static PAR_MAP_6: [u32; 109usize] = [
+pub static PAR_MAP_6: [u32; 117usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
-    87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 125,
-    126, 127, 128,
+    87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
+    106, 107, 108, 109, 110, 111, 112, 133, 134, 135, 136,
 ];
 pub static VAR_MAP_7: [u32; 30usize] = [
     138, 139, 140, 141, 142, 143, 144, 145, 146, 161, 162, 163, 164, 165, 166, 167, 147,
     148, 149, 150, 151, 152, 153, 154, 155, 156, 157, 158, 159, 160,
 ];
-pub static PAR_MAP_7: [u32; 109usize] = [
+pub static PAR_MAP_7: [u32; 117usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
-    87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 129,
-    130, 131, 132,
+    87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
+    106, 107, 108, 109, 110, 111, 112, 137, 138, 139, 140,
 ];
 pub static VAR_MAP_8: [u32; 30usize] = [
     161, 162, 163, 164, 165, 166, 167, 168, 169, 184, 185, 186, 187, 188, 189, 190, 170,
     171, 172, 173, 174, 175, 176, 177, 178, 179, 180, 181, 182, 183,
 ];
-pub static PAR_MAP_8: [u32; 109usize] = [
+pub static PAR_MAP_8: [u32; 117usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
-    87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 133,
-    134, 135, 136,
+    87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
+    106, 107, 108, 109, 110, 111, 112, 141, 142, 143, 144,
 ];
 pub static KKT_PERM: [u32; 366usize] = [
     5, 196, 6, 197, 193, 200, 194, 3, 28, 203, 51, 224, 26, 201, 195, 4, 29, 204, 52,
@@ -1955,7 +2478,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
         BlockKind {
             name: "init",
             n_x: 7usize,
-            n_p: 105usize,
+            n_p: 113usize,
             n_g: 7usize,
             eval: init_eval,
             grad: init_grad,
@@ -1972,7 +2495,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
         BlockKind {
             name: "stage",
             n_x: 30usize,
-            n_p: 109usize,
+            n_p: 117usize,
             n_g: 21usize,
             eval: stage_eval,
             grad: stage_grad,

@@ -16,10 +16,10 @@ pub const DT: f64 = 0.25;
 /// Decision variables.
 pub const N_X: usize = 315usize;
 /// Parameters.
-pub const N_P: usize = 342usize;
+pub const N_P: usize = 350usize;
 /// Constraint rows.
 pub const N_G: usize = 411usize;
-/// `init_eval`: `x: [f64; 11]`, `p: [f64; 102]` -> `out: [f64; 12]` (34 DAG nodes).
+/// `init_eval`: `x: [f64; 11]`, `p: [f64; 110]` -> `out: [f64; 12]` (34 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -32,7 +32,7 @@ pub const N_G: usize = 411usize;
 )]
 pub fn init_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 11 && p.len() == 102 && out.len() == 12,
+        x.len() == 11 && p.len() == 110 && out.len() == 12,
         "init_eval: wrong slice lengths"
     );
     out[0] = 0.0;
@@ -48,7 +48,7 @@ pub fn init_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[10] = x[9] - p[9];
     out[11] = x[10] - p[10];
 }
-/// `init_grad`: `x: [f64; 11]`, `p: [f64; 102]` -> `out: [f64; 0]` (0 DAG nodes).
+/// `init_grad`: `x: [f64; 11]`, `p: [f64; 110]` -> `out: [f64; 0]` (0 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -61,11 +61,11 @@ pub fn init_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn init_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 11 && p.len() == 102 && out.is_empty(),
+        x.len() == 11 && p.len() == 110 && out.is_empty(),
         "init_grad: wrong slice lengths"
     );
 }
-/// `init_jac`: `x: [f64; 11]`, `p: [f64; 102]` -> `out: [f64; 11]` (1 DAG nodes).
+/// `init_jac`: `x: [f64; 11]`, `p: [f64; 110]` -> `out: [f64; 11]` (1 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -78,7 +78,7 @@ pub fn init_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn init_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 11 && p.len() == 102 && out.len() == 11,
+        x.len() == 11 && p.len() == 110 && out.len() == 11,
         "init_jac: wrong slice lengths"
     );
     out[0] = 1.0;
@@ -93,7 +93,7 @@ pub fn init_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[9] = 1.0;
     out[10] = 1.0;
 }
-/// `init_hess`: `x: [f64; 11]`, `p: [f64; 114]` -> `out: [f64; 0]` (0 DAG nodes).
+/// `init_hess`: `x: [f64; 11]`, `p: [f64; 122]` -> `out: [f64; 0]` (0 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -106,7 +106,7 @@ pub fn init_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn init_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 11 && p.len() == 114 && out.is_empty(),
+        x.len() == 11 && p.len() == 122 && out.is_empty(),
         "init_hess: wrong slice lengths"
     );
 }
@@ -129,7 +129,7 @@ pub static INIT_ROW_NAMES: [&str; 11usize] = [
     "initial human 0 state 2",
     "initial human 0 state 3",
 ];
-/// `stage_eval`: `x: [f64; 31]`, `p: [f64; 106]` -> `out: [f64; 21]` (493 DAG nodes).
+/// `stage_eval`: `x: [f64; 31]`, `p: [f64; 114]` -> `out: [f64; 21]` (621 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -142,22 +142,22 @@ pub static INIT_ROW_NAMES: [&str; 11usize] = [
 )]
 pub fn stage_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 31 && p.len() == 106 && out.len() == 21,
+        x.len() == 31 && p.len() == 114 && out.len() == 21,
         "stage_eval: wrong slice lengths"
     );
-    let t0 = x[9] - p[102];
-    let t1 = x[10] - p[103];
-    let t2 = p[104] * (t0 * t0 + t1 * t1) + p[96] * (x[14] * x[14]);
-    let t3 = t2 + p[97] * (x[13] * x[13]) + p[98] * (x[15] * x[15]) + x[18] * p[99];
-    let t4 = t3 + p[100] * (x[18] * x[18]) + x[19] * p[99] + p[100] * (x[19] * x[19]);
-    let t5 = t4 + x[20] * p[99] + p[100] * (x[20] * x[20]) + x[21] * p[99];
-    let t6 = t5 + p[100] * (x[21] * x[21]) + x[22] * p[99] + p[100] * (x[22] * x[22]);
-    let t7 = t6 + x[23] * p[99] + p[100] * (x[23] * x[23]) + x[24] * p[99];
-    let t8 = t7 + p[100] * (x[24] * x[24]) + x[25] * p[99] + p[100] * (x[25] * x[25]);
-    let t9 = t8 + x[26] * p[99] + p[100] * (x[26] * x[26]) + x[27] * p[99];
-    let t10 = t9 + p[100] * (x[27] * x[27]) + x[28] * p[99] + p[100] * (x[28] * x[28]);
-    let t11 = t10 + x[29] * p[99] + p[100] * (x[29] * x[29]) + x[30] * p[99];
-    out[0] = t11 + p[100] * (x[30] * x[30]);
+    let t0 = x[9] - p[110];
+    let t1 = x[10] - p[111];
+    let t2 = p[112] * (t0 * t0 + t1 * t1) + p[104] * (x[14] * x[14]);
+    let t3 = t2 + p[105] * (x[13] * x[13]) + p[106] * (x[15] * x[15]) + x[18] * p[107];
+    let t4 = t3 + p[108] * (x[18] * x[18]) + x[19] * p[107] + p[108] * (x[19] * x[19]);
+    let t5 = t4 + x[20] * p[107] + p[108] * (x[20] * x[20]) + x[21] * p[107];
+    let t6 = t5 + p[108] * (x[21] * x[21]) + x[22] * p[107] + p[108] * (x[22] * x[22]);
+    let t7 = t6 + x[23] * p[107] + p[108] * (x[23] * x[23]) + x[24] * p[107];
+    let t8 = t7 + p[108] * (x[24] * x[24]) + x[25] * p[107] + p[108] * (x[25] * x[25]);
+    let t9 = t8 + x[26] * p[107] + p[108] * (x[26] * x[26]) + x[27] * p[107];
+    let t10 = t9 + p[108] * (x[27] * x[27]) + x[28] * p[107] + p[108] * (x[28] * x[28]);
+    let t11 = t10 + x[29] * p[107] + p[108] * (x[29] * x[29]) + x[30] * p[107];
+    out[0] = t11 + p[108] * (x[30] * x[30]);
     let t12 = x[7] * 0.25;
     let t13 = x[2] + x[8] * 0.25;
     out[1] = x[9] - (x[0] + t12 * t13.cos());
@@ -170,172 +170,292 @@ pub fn stage_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t18 = if p[15] != 0.0 {
         let t14 = x[9] - x[16];
         let t15 = x[10] - x[17];
-        let t16 = p[94] + (p[11] + p[80]);
+        let t16 = p[102] + (p[11] + p[88]);
         t14 * t14 + t15 * t15 - t16 * t16
     } else {
         1.0
     };
     out[8] = x[18] + t18;
     let t23 = if p[21] != 0.0 {
-        let t19 = x[9] - (p[16] + p[18] * p[105]);
-        let t20 = x[10] - (p[17] + p[19] * p[105]);
-        let t21 = p[94] + (p[20] + p[80]);
+        let t19 = x[9] - (p[16] + p[18] * p[113]);
+        let t20 = x[10] - (p[17] + p[19] * p[113]);
+        let t21 = p[102] + (p[20] + p[88]);
         t19 * t19 + t20 * t20 - t21 * t21
     } else {
         1.0
     };
     out[9] = x[19] + t23;
     let t28 = if p[27] != 0.0 {
-        let t24 = x[9] - (p[22] + p[24] * p[105]);
-        let t25 = x[10] - (p[23] + p[25] * p[105]);
-        let t26 = p[94] + (p[26] + p[80]);
+        let t24 = x[9] - (p[22] + p[24] * p[113]);
+        let t25 = x[10] - (p[23] + p[25] * p[113]);
+        let t26 = p[102] + (p[26] + p[88]);
         t24 * t24 + t25 * t25 - t26 * t26
     } else {
         1.0
     };
     out[10] = x[20] + t28;
     let t33 = if p[33] != 0.0 {
-        let t29 = x[9] - (p[28] + p[30] * p[105]);
-        let t30 = x[10] - (p[29] + p[31] * p[105]);
-        let t31 = p[94] + (p[32] + p[80]);
+        let t29 = x[9] - (p[28] + p[30] * p[113]);
+        let t30 = x[10] - (p[29] + p[31] * p[113]);
+        let t31 = p[102] + (p[32] + p[88]);
         t29 * t29 + t30 * t30 - t31 * t31
     } else {
         1.0
     };
     out[11] = x[21] + t33;
     let t38 = if p[39] != 0.0 {
-        let t34 = x[9] - (p[34] + p[36] * p[105]);
-        let t35 = x[10] - (p[35] + p[37] * p[105]);
-        let t36 = p[94] + (p[38] + p[80]);
+        let t34 = x[9] - (p[34] + p[36] * p[113]);
+        let t35 = x[10] - (p[35] + p[37] * p[113]);
+        let t36 = p[102] + (p[38] + p[88]);
         t34 * t34 + t35 * t35 - t36 * t36
     } else {
         1.0
     };
     out[12] = x[22] + t38;
-    let t48 = p[80] + p[95];
-    let t49 = t48 * t48;
-    let t51 = if p[44] != 0.0 {
+    let t59 = p[88] + p[103];
+    let t60 = t59 * t59;
+    let t62 = if p[44] != 0.0 {
         let t39 = p[42] - p[40];
-        let t40 = p[43] - p[41];
-        let t41 = t39 * t39 + t40 * t40;
-        let t42 = if 1e-12 > t41 { 1e-12 } else { t41 };
-        let t43 = (t39 * (x[9] - p[40]) + t40 * (x[10] - p[41])) / t42;
-        let t44 = if 0.0 > t43 { 0.0 } else { t43 };
-        let t45 = if 1.0 < t44 { 1.0 } else { t44 };
-        let t46 = x[9] - (p[40] + t39 * t45);
-        let t47 = x[10] - (p[41] + t40 * t45);
-        t46 * t46 + t47 * t47 - t49
+        let t40 = x[9] - p[40];
+        let t41 = p[43] - p[41];
+        let t42 = x[10] - p[41];
+        let t43 = t39 * t39 + t41 * t41;
+        let t44 = if 1e-12 > t43 { 1e-12 } else { t43 };
+        let t45 = (t39 * t40 + t41 * t42) / t44;
+        let t47 = if 0.0 <= t45 { if t45 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+        let t50 = if t47 != 0.0 {
+            let t48 = p[45] * p[45];
+            if 0.0 < t48 { 1.0 } else { 0.0 }
+        } else {
+            0.0
+        };
+        let t58 = if t50 != 0.0 {
+            let t51 = p[45] * (t39 * t42 - t41 * t40) / t44.sqrt();
+            t51 * t51.abs()
+        } else {
+            let t53 = if 0.0 > t45 { 0.0 } else { t45 };
+            let t54 = if 1.0 < t53 { 1.0 } else { t53 };
+            let t55 = x[9] - (p[40] + t39 * t54);
+            let t56 = x[10] - (p[41] + t41 * t54);
+            t55 * t55 + t56 * t56
+        };
+        t58 - t60
     } else {
         1.0
     };
-    out[13] = x[23] + t51;
-    let t62 = if p[49] != 0.0 {
-        let t52 = p[47] - p[45];
-        let t53 = p[48] - p[46];
-        let t54 = t52 * t52 + t53 * t53;
-        let t55 = if 1e-12 > t54 { 1e-12 } else { t54 };
-        let t56 = (t52 * (x[9] - p[45]) + t53 * (x[10] - p[46])) / t55;
-        let t57 = if 0.0 > t56 { 0.0 } else { t56 };
-        let t58 = if 1.0 < t57 { 1.0 } else { t57 };
-        let t59 = x[9] - (p[45] + t52 * t58);
-        let t60 = x[10] - (p[46] + t53 * t58);
-        t59 * t59 + t60 * t60 - t49
+    out[13] = x[23] + t62;
+    let t84 = if p[50] != 0.0 {
+        let t63 = p[48] - p[46];
+        let t64 = x[9] - p[46];
+        let t65 = p[49] - p[47];
+        let t66 = x[10] - p[47];
+        let t67 = t63 * t63 + t65 * t65;
+        let t68 = if 1e-12 > t67 { 1e-12 } else { t67 };
+        let t69 = (t63 * t64 + t65 * t66) / t68;
+        let t71 = if 0.0 <= t69 { if t69 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+        let t74 = if t71 != 0.0 {
+            let t72 = p[51] * p[51];
+            if 0.0 < t72 { 1.0 } else { 0.0 }
+        } else {
+            0.0
+        };
+        let t82 = if t74 != 0.0 {
+            let t75 = p[51] * (t63 * t66 - t65 * t64) / t68.sqrt();
+            t75 * t75.abs()
+        } else {
+            let t77 = if 0.0 > t69 { 0.0 } else { t69 };
+            let t78 = if 1.0 < t77 { 1.0 } else { t77 };
+            let t79 = x[9] - (p[46] + t63 * t78);
+            let t80 = x[10] - (p[47] + t65 * t78);
+            t79 * t79 + t80 * t80
+        };
+        t82 - t60
     } else {
         1.0
     };
-    out[14] = x[24] + t62;
-    let t73 = if p[54] != 0.0 {
-        let t63 = p[52] - p[50];
-        let t64 = p[53] - p[51];
-        let t65 = t63 * t63 + t64 * t64;
-        let t66 = if 1e-12 > t65 { 1e-12 } else { t65 };
-        let t67 = (t63 * (x[9] - p[50]) + t64 * (x[10] - p[51])) / t66;
-        let t68 = if 0.0 > t67 { 0.0 } else { t67 };
-        let t69 = if 1.0 < t68 { 1.0 } else { t68 };
-        let t70 = x[9] - (p[50] + t63 * t69);
-        let t71 = x[10] - (p[51] + t64 * t69);
-        t70 * t70 + t71 * t71 - t49
+    out[14] = x[24] + t84;
+    let t106 = if p[56] != 0.0 {
+        let t85 = p[54] - p[52];
+        let t86 = x[9] - p[52];
+        let t87 = p[55] - p[53];
+        let t88 = x[10] - p[53];
+        let t89 = t85 * t85 + t87 * t87;
+        let t90 = if 1e-12 > t89 { 1e-12 } else { t89 };
+        let t91 = (t85 * t86 + t87 * t88) / t90;
+        let t93 = if 0.0 <= t91 { if t91 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+        let t96 = if t93 != 0.0 {
+            let t94 = p[57] * p[57];
+            if 0.0 < t94 { 1.0 } else { 0.0 }
+        } else {
+            0.0
+        };
+        let t104 = if t96 != 0.0 {
+            let t97 = p[57] * (t85 * t88 - t87 * t86) / t90.sqrt();
+            t97 * t97.abs()
+        } else {
+            let t99 = if 0.0 > t91 { 0.0 } else { t91 };
+            let t100 = if 1.0 < t99 { 1.0 } else { t99 };
+            let t101 = x[9] - (p[52] + t85 * t100);
+            let t102 = x[10] - (p[53] + t87 * t100);
+            t101 * t101 + t102 * t102
+        };
+        t104 - t60
     } else {
         1.0
     };
-    out[15] = x[25] + t73;
-    let t84 = if p[59] != 0.0 {
-        let t74 = p[57] - p[55];
-        let t75 = p[58] - p[56];
-        let t76 = t74 * t74 + t75 * t75;
-        let t77 = if 1e-12 > t76 { 1e-12 } else { t76 };
-        let t78 = (t74 * (x[9] - p[55]) + t75 * (x[10] - p[56])) / t77;
-        let t79 = if 0.0 > t78 { 0.0 } else { t78 };
-        let t80 = if 1.0 < t79 { 1.0 } else { t79 };
-        let t81 = x[9] - (p[55] + t74 * t80);
-        let t82 = x[10] - (p[56] + t75 * t80);
-        t81 * t81 + t82 * t82 - t49
+    out[15] = x[25] + t106;
+    let t128 = if p[62] != 0.0 {
+        let t107 = p[60] - p[58];
+        let t108 = x[9] - p[58];
+        let t109 = p[61] - p[59];
+        let t110 = x[10] - p[59];
+        let t111 = t107 * t107 + t109 * t109;
+        let t112 = if 1e-12 > t111 { 1e-12 } else { t111 };
+        let t113 = (t107 * t108 + t109 * t110) / t112;
+        let t115 = if 0.0 <= t113 { if t113 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+        let t118 = if t115 != 0.0 {
+            let t116 = p[63] * p[63];
+            if 0.0 < t116 { 1.0 } else { 0.0 }
+        } else {
+            0.0
+        };
+        let t126 = if t118 != 0.0 {
+            let t119 = p[63] * (t107 * t110 - t109 * t108) / t112.sqrt();
+            t119 * t119.abs()
+        } else {
+            let t121 = if 0.0 > t113 { 0.0 } else { t113 };
+            let t122 = if 1.0 < t121 { 1.0 } else { t121 };
+            let t123 = x[9] - (p[58] + t107 * t122);
+            let t124 = x[10] - (p[59] + t109 * t122);
+            t123 * t123 + t124 * t124
+        };
+        t126 - t60
     } else {
         1.0
     };
-    out[16] = x[26] + t84;
-    let t95 = if p[64] != 0.0 {
-        let t85 = p[62] - p[60];
-        let t86 = p[63] - p[61];
-        let t87 = t85 * t85 + t86 * t86;
-        let t88 = if 1e-12 > t87 { 1e-12 } else { t87 };
-        let t89 = (t85 * (x[9] - p[60]) + t86 * (x[10] - p[61])) / t88;
-        let t90 = if 0.0 > t89 { 0.0 } else { t89 };
-        let t91 = if 1.0 < t90 { 1.0 } else { t90 };
-        let t92 = x[9] - (p[60] + t85 * t91);
-        let t93 = x[10] - (p[61] + t86 * t91);
-        t92 * t92 + t93 * t93 - t49
+    out[16] = x[26] + t128;
+    let t150 = if p[68] != 0.0 {
+        let t129 = p[66] - p[64];
+        let t130 = x[9] - p[64];
+        let t131 = p[67] - p[65];
+        let t132 = x[10] - p[65];
+        let t133 = t129 * t129 + t131 * t131;
+        let t134 = if 1e-12 > t133 { 1e-12 } else { t133 };
+        let t135 = (t129 * t130 + t131 * t132) / t134;
+        let t137 = if 0.0 <= t135 { if t135 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+        let t140 = if t137 != 0.0 {
+            let t138 = p[69] * p[69];
+            if 0.0 < t138 { 1.0 } else { 0.0 }
+        } else {
+            0.0
+        };
+        let t148 = if t140 != 0.0 {
+            let t141 = p[69] * (t129 * t132 - t131 * t130) / t134.sqrt();
+            t141 * t141.abs()
+        } else {
+            let t143 = if 0.0 > t135 { 0.0 } else { t135 };
+            let t144 = if 1.0 < t143 { 1.0 } else { t143 };
+            let t145 = x[9] - (p[64] + t129 * t144);
+            let t146 = x[10] - (p[65] + t131 * t144);
+            t145 * t145 + t146 * t146
+        };
+        t148 - t60
     } else {
         1.0
     };
-    out[17] = x[27] + t95;
-    let t106 = if p[69] != 0.0 {
-        let t96 = p[67] - p[65];
-        let t97 = p[68] - p[66];
-        let t98 = t96 * t96 + t97 * t97;
-        let t99 = if 1e-12 > t98 { 1e-12 } else { t98 };
-        let t100 = (t96 * (x[9] - p[65]) + t97 * (x[10] - p[66])) / t99;
-        let t101 = if 0.0 > t100 { 0.0 } else { t100 };
-        let t102 = if 1.0 < t101 { 1.0 } else { t101 };
-        let t103 = x[9] - (p[65] + t96 * t102);
-        let t104 = x[10] - (p[66] + t97 * t102);
-        t103 * t103 + t104 * t104 - t49
+    out[17] = x[27] + t150;
+    let t172 = if p[74] != 0.0 {
+        let t151 = p[72] - p[70];
+        let t152 = x[9] - p[70];
+        let t153 = p[73] - p[71];
+        let t154 = x[10] - p[71];
+        let t155 = t151 * t151 + t153 * t153;
+        let t156 = if 1e-12 > t155 { 1e-12 } else { t155 };
+        let t157 = (t151 * t152 + t153 * t154) / t156;
+        let t159 = if 0.0 <= t157 { if t157 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+        let t162 = if t159 != 0.0 {
+            let t160 = p[75] * p[75];
+            if 0.0 < t160 { 1.0 } else { 0.0 }
+        } else {
+            0.0
+        };
+        let t170 = if t162 != 0.0 {
+            let t163 = p[75] * (t151 * t154 - t153 * t152) / t156.sqrt();
+            t163 * t163.abs()
+        } else {
+            let t165 = if 0.0 > t157 { 0.0 } else { t157 };
+            let t166 = if 1.0 < t165 { 1.0 } else { t165 };
+            let t167 = x[9] - (p[70] + t151 * t166);
+            let t168 = x[10] - (p[71] + t153 * t166);
+            t167 * t167 + t168 * t168
+        };
+        t170 - t60
     } else {
         1.0
     };
-    out[18] = x[28] + t106;
-    let t117 = if p[74] != 0.0 {
-        let t107 = p[72] - p[70];
-        let t108 = p[73] - p[71];
-        let t109 = t107 * t107 + t108 * t108;
-        let t110 = if 1e-12 > t109 { 1e-12 } else { t109 };
-        let t111 = (t107 * (x[9] - p[70]) + t108 * (x[10] - p[71])) / t110;
-        let t112 = if 0.0 > t111 { 0.0 } else { t111 };
-        let t113 = if 1.0 < t112 { 1.0 } else { t112 };
-        let t114 = x[9] - (p[70] + t107 * t113);
-        let t115 = x[10] - (p[71] + t108 * t113);
-        t114 * t114 + t115 * t115 - t49
+    out[18] = x[28] + t172;
+    let t194 = if p[80] != 0.0 {
+        let t173 = p[78] - p[76];
+        let t174 = x[9] - p[76];
+        let t175 = p[79] - p[77];
+        let t176 = x[10] - p[77];
+        let t177 = t173 * t173 + t175 * t175;
+        let t178 = if 1e-12 > t177 { 1e-12 } else { t177 };
+        let t179 = (t173 * t174 + t175 * t176) / t178;
+        let t181 = if 0.0 <= t179 { if t179 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+        let t184 = if t181 != 0.0 {
+            let t182 = p[81] * p[81];
+            if 0.0 < t182 { 1.0 } else { 0.0 }
+        } else {
+            0.0
+        };
+        let t192 = if t184 != 0.0 {
+            let t185 = p[81] * (t173 * t176 - t175 * t174) / t178.sqrt();
+            t185 * t185.abs()
+        } else {
+            let t187 = if 0.0 > t179 { 0.0 } else { t179 };
+            let t188 = if 1.0 < t187 { 1.0 } else { t187 };
+            let t189 = x[9] - (p[76] + t173 * t188);
+            let t190 = x[10] - (p[77] + t175 * t188);
+            t189 * t189 + t190 * t190
+        };
+        t192 - t60
     } else {
         1.0
     };
-    out[19] = x[29] + t117;
-    let t128 = if p[79] != 0.0 {
-        let t118 = p[77] - p[75];
-        let t119 = p[78] - p[76];
-        let t120 = t118 * t118 + t119 * t119;
-        let t121 = if 1e-12 > t120 { 1e-12 } else { t120 };
-        let t122 = (t118 * (x[9] - p[75]) + t119 * (x[10] - p[76])) / t121;
-        let t123 = if 0.0 > t122 { 0.0 } else { t122 };
-        let t124 = if 1.0 < t123 { 1.0 } else { t123 };
-        let t125 = x[9] - (p[75] + t118 * t124);
-        let t126 = x[10] - (p[76] + t119 * t124);
-        t125 * t125 + t126 * t126 - t49
+    out[19] = x[29] + t194;
+    let t216 = if p[86] != 0.0 {
+        let t195 = p[84] - p[82];
+        let t196 = x[9] - p[82];
+        let t197 = p[85] - p[83];
+        let t198 = x[10] - p[83];
+        let t199 = t195 * t195 + t197 * t197;
+        let t200 = if 1e-12 > t199 { 1e-12 } else { t199 };
+        let t201 = (t195 * t196 + t197 * t198) / t200;
+        let t203 = if 0.0 <= t201 { if t201 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+        let t206 = if t203 != 0.0 {
+            let t204 = p[87] * p[87];
+            if 0.0 < t204 { 1.0 } else { 0.0 }
+        } else {
+            0.0
+        };
+        let t214 = if t206 != 0.0 {
+            let t207 = p[87] * (t195 * t198 - t197 * t196) / t200.sqrt();
+            t207 * t207.abs()
+        } else {
+            let t209 = if 0.0 > t201 { 0.0 } else { t201 };
+            let t210 = if 1.0 < t209 { 1.0 } else { t209 };
+            let t211 = x[9] - (p[82] + t195 * t210);
+            let t212 = x[10] - (p[83] + t197 * t210);
+            t211 * t211 + t212 * t212
+        };
+        t214 - t60
     } else {
         1.0
     };
-    out[20] = x[30] + t128;
+    out[20] = x[30] + t216;
 }
-/// `stage_grad`: `x: [f64; 31]`, `p: [f64; 106]` -> `out: [f64; 18]` (77 DAG nodes).
+/// `stage_grad`: `x: [f64; 31]`, `p: [f64; 114]` -> `out: [f64; 18]` (77 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -348,31 +468,31 @@ pub fn stage_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn stage_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 31 && p.len() == 106 && out.len() == 18,
+        x.len() == 31 && p.len() == 114 && out.len() == 18,
         "stage_grad: wrong slice lengths"
     );
-    let t0 = x[9] - p[102];
-    out[0] = p[104] * (t0 + t0);
-    let t1 = x[10] - p[103];
-    out[1] = p[104] * (t1 + t1);
-    out[2] = p[97] * (x[13] + x[13]);
-    out[3] = p[96] * (x[14] + x[14]);
-    out[4] = p[98] * (x[15] + x[15]);
-    out[5] = p[99] + p[100] * (x[18] + x[18]);
-    out[6] = p[99] + p[100] * (x[19] + x[19]);
-    out[7] = p[99] + p[100] * (x[20] + x[20]);
-    out[8] = p[99] + p[100] * (x[21] + x[21]);
-    out[9] = p[99] + p[100] * (x[22] + x[22]);
-    out[10] = p[99] + p[100] * (x[23] + x[23]);
-    out[11] = p[99] + p[100] * (x[24] + x[24]);
-    out[12] = p[99] + p[100] * (x[25] + x[25]);
-    out[13] = p[99] + p[100] * (x[26] + x[26]);
-    out[14] = p[99] + p[100] * (x[27] + x[27]);
-    out[15] = p[99] + p[100] * (x[28] + x[28]);
-    out[16] = p[99] + p[100] * (x[29] + x[29]);
-    out[17] = p[99] + p[100] * (x[30] + x[30]);
+    let t0 = x[9] - p[110];
+    out[0] = p[112] * (t0 + t0);
+    let t1 = x[10] - p[111];
+    out[1] = p[112] * (t1 + t1);
+    out[2] = p[105] * (x[13] + x[13]);
+    out[3] = p[104] * (x[14] + x[14]);
+    out[4] = p[106] * (x[15] + x[15]);
+    out[5] = p[107] + p[108] * (x[18] + x[18]);
+    out[6] = p[107] + p[108] * (x[19] + x[19]);
+    out[7] = p[107] + p[108] * (x[20] + x[20]);
+    out[8] = p[107] + p[108] * (x[21] + x[21]);
+    out[9] = p[107] + p[108] * (x[22] + x[22]);
+    out[10] = p[107] + p[108] * (x[23] + x[23]);
+    out[11] = p[107] + p[108] * (x[24] + x[24]);
+    out[12] = p[107] + p[108] * (x[25] + x[25]);
+    out[13] = p[107] + p[108] * (x[26] + x[26]);
+    out[14] = p[107] + p[108] * (x[27] + x[27]);
+    out[15] = p[107] + p[108] * (x[28] + x[28]);
+    out[16] = p[107] + p[108] * (x[29] + x[29]);
+    out[17] = p[107] + p[108] * (x[30] + x[30]);
 }
-/// `stage_jac`: `x: [f64; 31]`, `p: [f64; 106]` -> `out: [f64; 64]` (540 DAG nodes).
+/// `stage_jac`: `x: [f64; 31]`, `p: [f64; 114]` -> `out: [f64; 64]` (804 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -385,7 +505,7 @@ pub fn stage_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn stage_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 31 && p.len() == 106 && out.len() == 64,
+        x.len() == 31 && p.len() == 114 && out.len() == 64,
         "stage_jac: wrong slice lengths"
     );
     out[0] = -1.0;
@@ -455,343 +575,551 @@ pub fn stage_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
         0.0
     };
     out[28] = if p[21] != 0.0 {
-        let t14 = x[9] - (p[16] + p[18] * p[105]);
+        let t14 = x[9] - (p[16] + p[18] * p[113]);
         t14 + t14
     } else {
         0.0
     };
     out[29] = if p[21] != 0.0 {
-        let t16 = x[10] - (p[17] + p[19] * p[105]);
+        let t16 = x[10] - (p[17] + p[19] * p[113]);
         t16 + t16
     } else {
         0.0
     };
     out[31] = if p[27] != 0.0 {
-        let t18 = x[9] - (p[22] + p[24] * p[105]);
+        let t18 = x[9] - (p[22] + p[24] * p[113]);
         t18 + t18
     } else {
         0.0
     };
     out[32] = if p[27] != 0.0 {
-        let t20 = x[10] - (p[23] + p[25] * p[105]);
+        let t20 = x[10] - (p[23] + p[25] * p[113]);
         t20 + t20
     } else {
         0.0
     };
     out[34] = if p[33] != 0.0 {
-        let t22 = x[9] - (p[28] + p[30] * p[105]);
+        let t22 = x[9] - (p[28] + p[30] * p[113]);
         t22 + t22
     } else {
         0.0
     };
     out[35] = if p[33] != 0.0 {
-        let t24 = x[10] - (p[29] + p[31] * p[105]);
+        let t24 = x[10] - (p[29] + p[31] * p[113]);
         t24 + t24
     } else {
         0.0
     };
     out[37] = if p[39] != 0.0 {
-        let t26 = x[9] - (p[34] + p[36] * p[105]);
+        let t26 = x[9] - (p[34] + p[36] * p[113]);
         t26 + t26
     } else {
         0.0
     };
     out[38] = if p[39] != 0.0 {
-        let t28 = x[10] - (p[35] + p[37] * p[105]);
+        let t28 = x[10] - (p[35] + p[37] * p[113]);
         t28 + t28
     } else {
         0.0
     };
     let t30 = p[42] - p[40];
-    let t31 = p[43] - p[41];
-    let t32 = t30 * t30 + t31 * t31;
-    let t33 = if 1e-12 > t32 { 1e-12 } else { t32 };
-    let t34 = (t30 * (x[9] - p[40]) + t31 * (x[10] - p[41])) / t33;
-    let t35 = if 0.0 > t34 { 0.0 } else { t34 };
-    let t36 = if 1.0 < t35 { 1.0 } else { t35 };
-    let t37 = x[9] - (p[40] + t30 * t36);
-    let t38: f64 = if 1.0 < t35 { 1.0 } else { 0.0 };
-    let t39: f64 = if t34 < 0.0 { 1.0 } else { 0.0 };
-    let t40 = 1.0 / t33;
-    let t45 = x[10] - (p[41] + t31 * t36);
+    let t31 = x[9] - p[40];
+    let t32 = p[43] - p[41];
+    let t33 = x[10] - p[41];
+    let t34 = t30 * t30 + t32 * t32;
+    let t35 = if 1e-12 > t34 { 1e-12 } else { t34 };
+    let t36 = (t30 * t31 + t32 * t33) / t35;
+    let t38 = if 0.0 <= t36 { if t36 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t41 = if t38 != 0.0 {
+        let t39 = p[45] * p[45];
+        if 0.0 < t39 { 1.0 } else { 0.0 }
+    } else {
+        0.0
+    };
+    let t42 = t35.sqrt();
+    let t43 = p[45] * (t30 * t33 - t32 * t31) / t42;
+    let t44 = t43.abs();
+    let t45 = 1.0 / t42;
+    let t47: f64 = if 0.0 < t43 { 1.0 } else { 0.0 };
+    let t48: f64 = if t43 < 0.0 { 1.0 } else { 0.0 };
+    let t49 = t47 - t48;
+    let t51 = if 0.0 > t36 { 0.0 } else { t36 };
+    let t52 = if 1.0 < t51 { 1.0 } else { t51 };
+    let t53 = x[9] - (p[40] + t30 * t52);
+    let t54: f64 = if 1.0 < t51 { 1.0 } else { 0.0 };
+    let t55: f64 = if t36 < 0.0 { 1.0 } else { 0.0 };
+    let t56 = 1.0 / t35;
+    let t61 = x[10] - (p[41] + t32 * t52);
     out[40] = if p[44] != 0.0 {
-        let t43 = if t38 != 0.0 {
-            0.0
+        if t41 != 0.0 {
+            let t46 = p[45] * (p[41] - p[43]) * t45;
+            t44 * t46 + t43 * (t46 * t49)
         } else {
-            if t39 != 0.0 { 0.0 } else { t30 * t40 }
-        };
-        let t44 = t37 * (1.0 - t30 * t43);
-        let t46 = t45 * -(t31 * t43);
-        t44 + t44 + (t46 + t46)
+            let t59 = if t54 != 0.0 {
+                0.0
+            } else {
+                if t55 != 0.0 { 0.0 } else { t30 * t56 }
+            };
+            let t60 = t53 * (1.0 - t30 * t59);
+            let t62 = t61 * -(t32 * t59);
+            t60 + t60 + (t62 + t62)
+        }
     } else {
         0.0
     };
     out[41] = if p[44] != 0.0 {
-        let t50 = if t38 != 0.0 {
-            0.0
+        if t41 != 0.0 {
+            let t65 = t30 * p[45] * t45;
+            t44 * t65 + t43 * (t65 * t49)
         } else {
-            if t39 != 0.0 { 0.0 } else { t31 * t40 }
-        };
-        let t51 = t37 * -(t30 * t50);
-        let t52 = t45 * (1.0 - t31 * t50);
-        t51 + t51 + (t52 + t52)
+            let t69 = if t54 != 0.0 {
+                0.0
+            } else {
+                if t55 != 0.0 { 0.0 } else { t32 * t56 }
+            };
+            let t70 = t53 * -(t30 * t69);
+            let t71 = t61 * (1.0 - t32 * t69);
+            t70 + t70 + (t71 + t71)
+        }
     } else {
         0.0
     };
-    let t54 = p[47] - p[45];
-    let t55 = p[48] - p[46];
-    let t56 = t54 * t54 + t55 * t55;
-    let t57 = if 1e-12 > t56 { 1e-12 } else { t56 };
-    let t58 = (t54 * (x[9] - p[45]) + t55 * (x[10] - p[46])) / t57;
-    let t59 = if 0.0 > t58 { 0.0 } else { t58 };
-    let t60 = if 1.0 < t59 { 1.0 } else { t59 };
-    let t61 = x[9] - (p[45] + t54 * t60);
-    let t62: f64 = if 1.0 < t59 { 1.0 } else { 0.0 };
-    let t63: f64 = if t58 < 0.0 { 1.0 } else { 0.0 };
-    let t64 = 1.0 / t57;
-    let t69 = x[10] - (p[46] + t55 * t60);
-    out[43] = if p[49] != 0.0 {
-        let t67 = if t62 != 0.0 {
-            0.0
-        } else {
-            if t63 != 0.0 { 0.0 } else { t54 * t64 }
-        };
-        let t68 = t61 * (1.0 - t54 * t67);
-        let t70 = t69 * -(t55 * t67);
-        t68 + t68 + (t70 + t70)
+    let t74 = p[48] - p[46];
+    let t75 = x[9] - p[46];
+    let t76 = p[49] - p[47];
+    let t77 = x[10] - p[47];
+    let t78 = t74 * t74 + t76 * t76;
+    let t79 = if 1e-12 > t78 { 1e-12 } else { t78 };
+    let t80 = (t74 * t75 + t76 * t77) / t79;
+    let t82 = if 0.0 <= t80 { if t80 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t85 = if t82 != 0.0 {
+        let t83 = p[51] * p[51];
+        if 0.0 < t83 { 1.0 } else { 0.0 }
     } else {
         0.0
     };
-    out[44] = if p[49] != 0.0 {
-        let t74 = if t62 != 0.0 {
-            0.0
+    let t86 = t79.sqrt();
+    let t87 = p[51] * (t74 * t77 - t76 * t75) / t86;
+    let t88 = t87.abs();
+    let t89 = 1.0 / t86;
+    let t91: f64 = if 0.0 < t87 { 1.0 } else { 0.0 };
+    let t92: f64 = if t87 < 0.0 { 1.0 } else { 0.0 };
+    let t93 = t91 - t92;
+    let t95 = if 0.0 > t80 { 0.0 } else { t80 };
+    let t96 = if 1.0 < t95 { 1.0 } else { t95 };
+    let t97 = x[9] - (p[46] + t74 * t96);
+    let t98: f64 = if 1.0 < t95 { 1.0 } else { 0.0 };
+    let t99: f64 = if t80 < 0.0 { 1.0 } else { 0.0 };
+    let t100 = 1.0 / t79;
+    let t105 = x[10] - (p[47] + t76 * t96);
+    out[43] = if p[50] != 0.0 {
+        if t85 != 0.0 {
+            let t90 = p[51] * (p[47] - p[49]) * t89;
+            t88 * t90 + t87 * (t90 * t93)
         } else {
-            if t63 != 0.0 { 0.0 } else { t55 * t64 }
-        };
-        let t75 = t61 * -(t54 * t74);
-        let t76 = t69 * (1.0 - t55 * t74);
-        t75 + t75 + (t76 + t76)
+            let t103 = if t98 != 0.0 {
+                0.0
+            } else {
+                if t99 != 0.0 { 0.0 } else { t74 * t100 }
+            };
+            let t104 = t97 * (1.0 - t74 * t103);
+            let t106 = t105 * -(t76 * t103);
+            t104 + t104 + (t106 + t106)
+        }
     } else {
         0.0
     };
-    let t78 = p[52] - p[50];
-    let t79 = p[53] - p[51];
-    let t80 = t78 * t78 + t79 * t79;
-    let t81 = if 1e-12 > t80 { 1e-12 } else { t80 };
-    let t82 = (t78 * (x[9] - p[50]) + t79 * (x[10] - p[51])) / t81;
-    let t83 = if 0.0 > t82 { 0.0 } else { t82 };
-    let t84 = if 1.0 < t83 { 1.0 } else { t83 };
-    let t85 = x[9] - (p[50] + t78 * t84);
-    let t86: f64 = if 1.0 < t83 { 1.0 } else { 0.0 };
-    let t87: f64 = if t82 < 0.0 { 1.0 } else { 0.0 };
-    let t88 = 1.0 / t81;
-    let t93 = x[10] - (p[51] + t79 * t84);
-    out[46] = if p[54] != 0.0 {
-        let t91 = if t86 != 0.0 {
-            0.0
+    out[44] = if p[50] != 0.0 {
+        if t85 != 0.0 {
+            let t109 = t74 * p[51] * t89;
+            t88 * t109 + t87 * (t109 * t93)
         } else {
-            if t87 != 0.0 { 0.0 } else { t78 * t88 }
-        };
-        let t92 = t85 * (1.0 - t78 * t91);
-        let t94 = t93 * -(t79 * t91);
-        t92 + t92 + (t94 + t94)
+            let t113 = if t98 != 0.0 {
+                0.0
+            } else {
+                if t99 != 0.0 { 0.0 } else { t76 * t100 }
+            };
+            let t114 = t97 * -(t74 * t113);
+            let t115 = t105 * (1.0 - t76 * t113);
+            t114 + t114 + (t115 + t115)
+        }
     } else {
         0.0
     };
-    out[47] = if p[54] != 0.0 {
-        let t98 = if t86 != 0.0 {
-            0.0
-        } else {
-            if t87 != 0.0 { 0.0 } else { t79 * t88 }
-        };
-        let t99 = t85 * -(t78 * t98);
-        let t100 = t93 * (1.0 - t79 * t98);
-        t99 + t99 + (t100 + t100)
+    let t118 = p[54] - p[52];
+    let t119 = x[9] - p[52];
+    let t120 = p[55] - p[53];
+    let t121 = x[10] - p[53];
+    let t122 = t118 * t118 + t120 * t120;
+    let t123 = if 1e-12 > t122 { 1e-12 } else { t122 };
+    let t124 = (t118 * t119 + t120 * t121) / t123;
+    let t126 = if 0.0 <= t124 { if t124 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t129 = if t126 != 0.0 {
+        let t127 = p[57] * p[57];
+        if 0.0 < t127 { 1.0 } else { 0.0 }
     } else {
         0.0
     };
-    let t102 = p[57] - p[55];
-    let t103 = p[58] - p[56];
-    let t104 = t102 * t102 + t103 * t103;
-    let t105 = if 1e-12 > t104 { 1e-12 } else { t104 };
-    let t106 = (t102 * (x[9] - p[55]) + t103 * (x[10] - p[56])) / t105;
-    let t107 = if 0.0 > t106 { 0.0 } else { t106 };
-    let t108 = if 1.0 < t107 { 1.0 } else { t107 };
-    let t109 = x[9] - (p[55] + t102 * t108);
-    let t110: f64 = if 1.0 < t107 { 1.0 } else { 0.0 };
-    let t111: f64 = if t106 < 0.0 { 1.0 } else { 0.0 };
-    let t112 = 1.0 / t105;
-    let t117 = x[10] - (p[56] + t103 * t108);
-    out[49] = if p[59] != 0.0 {
-        let t115 = if t110 != 0.0 {
-            0.0
+    let t130 = t123.sqrt();
+    let t131 = p[57] * (t118 * t121 - t120 * t119) / t130;
+    let t132 = t131.abs();
+    let t133 = 1.0 / t130;
+    let t135: f64 = if 0.0 < t131 { 1.0 } else { 0.0 };
+    let t136: f64 = if t131 < 0.0 { 1.0 } else { 0.0 };
+    let t137 = t135 - t136;
+    let t139 = if 0.0 > t124 { 0.0 } else { t124 };
+    let t140 = if 1.0 < t139 { 1.0 } else { t139 };
+    let t141 = x[9] - (p[52] + t118 * t140);
+    let t142: f64 = if 1.0 < t139 { 1.0 } else { 0.0 };
+    let t143: f64 = if t124 < 0.0 { 1.0 } else { 0.0 };
+    let t144 = 1.0 / t123;
+    let t149 = x[10] - (p[53] + t120 * t140);
+    out[46] = if p[56] != 0.0 {
+        if t129 != 0.0 {
+            let t134 = p[57] * (p[53] - p[55]) * t133;
+            t132 * t134 + t131 * (t134 * t137)
         } else {
-            if t111 != 0.0 { 0.0 } else { t102 * t112 }
-        };
-        let t116 = t109 * (1.0 - t102 * t115);
-        let t118 = t117 * -(t103 * t115);
-        t116 + t116 + (t118 + t118)
+            let t147 = if t142 != 0.0 {
+                0.0
+            } else {
+                if t143 != 0.0 { 0.0 } else { t118 * t144 }
+            };
+            let t148 = t141 * (1.0 - t118 * t147);
+            let t150 = t149 * -(t120 * t147);
+            t148 + t148 + (t150 + t150)
+        }
     } else {
         0.0
     };
-    out[50] = if p[59] != 0.0 {
-        let t122 = if t110 != 0.0 {
-            0.0
+    out[47] = if p[56] != 0.0 {
+        if t129 != 0.0 {
+            let t153 = t118 * p[57] * t133;
+            t132 * t153 + t131 * (t153 * t137)
         } else {
-            if t111 != 0.0 { 0.0 } else { t103 * t112 }
-        };
-        let t123 = t109 * -(t102 * t122);
-        let t124 = t117 * (1.0 - t103 * t122);
-        t123 + t123 + (t124 + t124)
+            let t157 = if t142 != 0.0 {
+                0.0
+            } else {
+                if t143 != 0.0 { 0.0 } else { t120 * t144 }
+            };
+            let t158 = t141 * -(t118 * t157);
+            let t159 = t149 * (1.0 - t120 * t157);
+            t158 + t158 + (t159 + t159)
+        }
     } else {
         0.0
     };
-    let t126 = p[62] - p[60];
-    let t127 = p[63] - p[61];
-    let t128 = t126 * t126 + t127 * t127;
-    let t129 = if 1e-12 > t128 { 1e-12 } else { t128 };
-    let t130 = (t126 * (x[9] - p[60]) + t127 * (x[10] - p[61])) / t129;
-    let t131 = if 0.0 > t130 { 0.0 } else { t130 };
-    let t132 = if 1.0 < t131 { 1.0 } else { t131 };
-    let t133 = x[9] - (p[60] + t126 * t132);
-    let t134: f64 = if 1.0 < t131 { 1.0 } else { 0.0 };
-    let t135: f64 = if t130 < 0.0 { 1.0 } else { 0.0 };
-    let t136 = 1.0 / t129;
-    let t141 = x[10] - (p[61] + t127 * t132);
-    out[52] = if p[64] != 0.0 {
-        let t139 = if t134 != 0.0 {
-            0.0
-        } else {
-            if t135 != 0.0 { 0.0 } else { t126 * t136 }
-        };
-        let t140 = t133 * (1.0 - t126 * t139);
-        let t142 = t141 * -(t127 * t139);
-        t140 + t140 + (t142 + t142)
+    let t162 = p[60] - p[58];
+    let t163 = x[9] - p[58];
+    let t164 = p[61] - p[59];
+    let t165 = x[10] - p[59];
+    let t166 = t162 * t162 + t164 * t164;
+    let t167 = if 1e-12 > t166 { 1e-12 } else { t166 };
+    let t168 = (t162 * t163 + t164 * t165) / t167;
+    let t170 = if 0.0 <= t168 { if t168 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t173 = if t170 != 0.0 {
+        let t171 = p[63] * p[63];
+        if 0.0 < t171 { 1.0 } else { 0.0 }
     } else {
         0.0
     };
-    out[53] = if p[64] != 0.0 {
-        let t146 = if t134 != 0.0 {
-            0.0
+    let t174 = t167.sqrt();
+    let t175 = p[63] * (t162 * t165 - t164 * t163) / t174;
+    let t176 = t175.abs();
+    let t177 = 1.0 / t174;
+    let t179: f64 = if 0.0 < t175 { 1.0 } else { 0.0 };
+    let t180: f64 = if t175 < 0.0 { 1.0 } else { 0.0 };
+    let t181 = t179 - t180;
+    let t183 = if 0.0 > t168 { 0.0 } else { t168 };
+    let t184 = if 1.0 < t183 { 1.0 } else { t183 };
+    let t185 = x[9] - (p[58] + t162 * t184);
+    let t186: f64 = if 1.0 < t183 { 1.0 } else { 0.0 };
+    let t187: f64 = if t168 < 0.0 { 1.0 } else { 0.0 };
+    let t188 = 1.0 / t167;
+    let t193 = x[10] - (p[59] + t164 * t184);
+    out[49] = if p[62] != 0.0 {
+        if t173 != 0.0 {
+            let t178 = p[63] * (p[59] - p[61]) * t177;
+            t176 * t178 + t175 * (t178 * t181)
         } else {
-            if t135 != 0.0 { 0.0 } else { t127 * t136 }
-        };
-        let t147 = t133 * -(t126 * t146);
-        let t148 = t141 * (1.0 - t127 * t146);
-        t147 + t147 + (t148 + t148)
+            let t191 = if t186 != 0.0 {
+                0.0
+            } else {
+                if t187 != 0.0 { 0.0 } else { t162 * t188 }
+            };
+            let t192 = t185 * (1.0 - t162 * t191);
+            let t194 = t193 * -(t164 * t191);
+            t192 + t192 + (t194 + t194)
+        }
     } else {
         0.0
     };
-    let t150 = p[67] - p[65];
-    let t151 = p[68] - p[66];
-    let t152 = t150 * t150 + t151 * t151;
-    let t153 = if 1e-12 > t152 { 1e-12 } else { t152 };
-    let t154 = (t150 * (x[9] - p[65]) + t151 * (x[10] - p[66])) / t153;
-    let t155 = if 0.0 > t154 { 0.0 } else { t154 };
-    let t156 = if 1.0 < t155 { 1.0 } else { t155 };
-    let t157 = x[9] - (p[65] + t150 * t156);
-    let t158: f64 = if 1.0 < t155 { 1.0 } else { 0.0 };
-    let t159: f64 = if t154 < 0.0 { 1.0 } else { 0.0 };
-    let t160 = 1.0 / t153;
-    let t165 = x[10] - (p[66] + t151 * t156);
-    out[55] = if p[69] != 0.0 {
-        let t163 = if t158 != 0.0 {
-            0.0
+    out[50] = if p[62] != 0.0 {
+        if t173 != 0.0 {
+            let t197 = t162 * p[63] * t177;
+            t176 * t197 + t175 * (t197 * t181)
         } else {
-            if t159 != 0.0 { 0.0 } else { t150 * t160 }
-        };
-        let t164 = t157 * (1.0 - t150 * t163);
-        let t166 = t165 * -(t151 * t163);
-        t164 + t164 + (t166 + t166)
+            let t201 = if t186 != 0.0 {
+                0.0
+            } else {
+                if t187 != 0.0 { 0.0 } else { t164 * t188 }
+            };
+            let t202 = t185 * -(t162 * t201);
+            let t203 = t193 * (1.0 - t164 * t201);
+            t202 + t202 + (t203 + t203)
+        }
     } else {
         0.0
     };
-    out[56] = if p[69] != 0.0 {
-        let t170 = if t158 != 0.0 {
-            0.0
-        } else {
-            if t159 != 0.0 { 0.0 } else { t151 * t160 }
-        };
-        let t171 = t157 * -(t150 * t170);
-        let t172 = t165 * (1.0 - t151 * t170);
-        t171 + t171 + (t172 + t172)
+    let t206 = p[66] - p[64];
+    let t207 = x[9] - p[64];
+    let t208 = p[67] - p[65];
+    let t209 = x[10] - p[65];
+    let t210 = t206 * t206 + t208 * t208;
+    let t211 = if 1e-12 > t210 { 1e-12 } else { t210 };
+    let t212 = (t206 * t207 + t208 * t209) / t211;
+    let t214 = if 0.0 <= t212 { if t212 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t217 = if t214 != 0.0 {
+        let t215 = p[69] * p[69];
+        if 0.0 < t215 { 1.0 } else { 0.0 }
     } else {
         0.0
     };
-    let t174 = p[72] - p[70];
-    let t175 = p[73] - p[71];
-    let t176 = t174 * t174 + t175 * t175;
-    let t177 = if 1e-12 > t176 { 1e-12 } else { t176 };
-    let t178 = (t174 * (x[9] - p[70]) + t175 * (x[10] - p[71])) / t177;
-    let t179 = if 0.0 > t178 { 0.0 } else { t178 };
-    let t180 = if 1.0 < t179 { 1.0 } else { t179 };
-    let t181 = x[9] - (p[70] + t174 * t180);
-    let t182: f64 = if 1.0 < t179 { 1.0 } else { 0.0 };
-    let t183: f64 = if t178 < 0.0 { 1.0 } else { 0.0 };
-    let t184 = 1.0 / t177;
-    let t189 = x[10] - (p[71] + t175 * t180);
-    out[58] = if p[74] != 0.0 {
-        let t187 = if t182 != 0.0 {
-            0.0
+    let t218 = t211.sqrt();
+    let t219 = p[69] * (t206 * t209 - t208 * t207) / t218;
+    let t220 = t219.abs();
+    let t221 = 1.0 / t218;
+    let t223: f64 = if 0.0 < t219 { 1.0 } else { 0.0 };
+    let t224: f64 = if t219 < 0.0 { 1.0 } else { 0.0 };
+    let t225 = t223 - t224;
+    let t227 = if 0.0 > t212 { 0.0 } else { t212 };
+    let t228 = if 1.0 < t227 { 1.0 } else { t227 };
+    let t229 = x[9] - (p[64] + t206 * t228);
+    let t230: f64 = if 1.0 < t227 { 1.0 } else { 0.0 };
+    let t231: f64 = if t212 < 0.0 { 1.0 } else { 0.0 };
+    let t232 = 1.0 / t211;
+    let t237 = x[10] - (p[65] + t208 * t228);
+    out[52] = if p[68] != 0.0 {
+        if t217 != 0.0 {
+            let t222 = p[69] * (p[65] - p[67]) * t221;
+            t220 * t222 + t219 * (t222 * t225)
         } else {
-            if t183 != 0.0 { 0.0 } else { t174 * t184 }
-        };
-        let t188 = t181 * (1.0 - t174 * t187);
-        let t190 = t189 * -(t175 * t187);
-        t188 + t188 + (t190 + t190)
+            let t235 = if t230 != 0.0 {
+                0.0
+            } else {
+                if t231 != 0.0 { 0.0 } else { t206 * t232 }
+            };
+            let t236 = t229 * (1.0 - t206 * t235);
+            let t238 = t237 * -(t208 * t235);
+            t236 + t236 + (t238 + t238)
+        }
     } else {
         0.0
     };
-    out[59] = if p[74] != 0.0 {
-        let t194 = if t182 != 0.0 {
-            0.0
+    out[53] = if p[68] != 0.0 {
+        if t217 != 0.0 {
+            let t241 = t206 * p[69] * t221;
+            t220 * t241 + t219 * (t241 * t225)
         } else {
-            if t183 != 0.0 { 0.0 } else { t175 * t184 }
-        };
-        let t195 = t181 * -(t174 * t194);
-        let t196 = t189 * (1.0 - t175 * t194);
-        t195 + t195 + (t196 + t196)
+            let t245 = if t230 != 0.0 {
+                0.0
+            } else {
+                if t231 != 0.0 { 0.0 } else { t208 * t232 }
+            };
+            let t246 = t229 * -(t206 * t245);
+            let t247 = t237 * (1.0 - t208 * t245);
+            t246 + t246 + (t247 + t247)
+        }
     } else {
         0.0
     };
-    let t198 = p[77] - p[75];
-    let t199 = p[78] - p[76];
-    let t200 = t198 * t198 + t199 * t199;
-    let t201 = if 1e-12 > t200 { 1e-12 } else { t200 };
-    let t202 = (t198 * (x[9] - p[75]) + t199 * (x[10] - p[76])) / t201;
-    let t203 = if 0.0 > t202 { 0.0 } else { t202 };
-    let t204 = if 1.0 < t203 { 1.0 } else { t203 };
-    let t205 = x[9] - (p[75] + t198 * t204);
-    let t206: f64 = if 1.0 < t203 { 1.0 } else { 0.0 };
-    let t207: f64 = if t202 < 0.0 { 1.0 } else { 0.0 };
-    let t208 = 1.0 / t201;
-    let t213 = x[10] - (p[76] + t199 * t204);
-    out[61] = if p[79] != 0.0 {
-        let t211 = if t206 != 0.0 {
-            0.0
-        } else {
-            if t207 != 0.0 { 0.0 } else { t198 * t208 }
-        };
-        let t212 = t205 * (1.0 - t198 * t211);
-        let t214 = t213 * -(t199 * t211);
-        t212 + t212 + (t214 + t214)
+    let t250 = p[72] - p[70];
+    let t251 = x[9] - p[70];
+    let t252 = p[73] - p[71];
+    let t253 = x[10] - p[71];
+    let t254 = t250 * t250 + t252 * t252;
+    let t255 = if 1e-12 > t254 { 1e-12 } else { t254 };
+    let t256 = (t250 * t251 + t252 * t253) / t255;
+    let t258 = if 0.0 <= t256 { if t256 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t261 = if t258 != 0.0 {
+        let t259 = p[75] * p[75];
+        if 0.0 < t259 { 1.0 } else { 0.0 }
     } else {
         0.0
     };
-    out[62] = if p[79] != 0.0 {
-        let t218 = if t206 != 0.0 {
-            0.0
+    let t262 = t255.sqrt();
+    let t263 = p[75] * (t250 * t253 - t252 * t251) / t262;
+    let t264 = t263.abs();
+    let t265 = 1.0 / t262;
+    let t267: f64 = if 0.0 < t263 { 1.0 } else { 0.0 };
+    let t268: f64 = if t263 < 0.0 { 1.0 } else { 0.0 };
+    let t269 = t267 - t268;
+    let t271 = if 0.0 > t256 { 0.0 } else { t256 };
+    let t272 = if 1.0 < t271 { 1.0 } else { t271 };
+    let t273 = x[9] - (p[70] + t250 * t272);
+    let t274: f64 = if 1.0 < t271 { 1.0 } else { 0.0 };
+    let t275: f64 = if t256 < 0.0 { 1.0 } else { 0.0 };
+    let t276 = 1.0 / t255;
+    let t281 = x[10] - (p[71] + t252 * t272);
+    out[55] = if p[74] != 0.0 {
+        if t261 != 0.0 {
+            let t266 = p[75] * (p[71] - p[73]) * t265;
+            t264 * t266 + t263 * (t266 * t269)
         } else {
-            if t207 != 0.0 { 0.0 } else { t199 * t208 }
-        };
-        let t219 = t205 * -(t198 * t218);
-        let t220 = t213 * (1.0 - t199 * t218);
-        t219 + t219 + (t220 + t220)
+            let t279 = if t274 != 0.0 {
+                0.0
+            } else {
+                if t275 != 0.0 { 0.0 } else { t250 * t276 }
+            };
+            let t280 = t273 * (1.0 - t250 * t279);
+            let t282 = t281 * -(t252 * t279);
+            t280 + t280 + (t282 + t282)
+        }
+    } else {
+        0.0
+    };
+    out[56] = if p[74] != 0.0 {
+        if t261 != 0.0 {
+            let t285 = t250 * p[75] * t265;
+            t264 * t285 + t263 * (t285 * t269)
+        } else {
+            let t289 = if t274 != 0.0 {
+                0.0
+            } else {
+                if t275 != 0.0 { 0.0 } else { t252 * t276 }
+            };
+            let t290 = t273 * -(t250 * t289);
+            let t291 = t281 * (1.0 - t252 * t289);
+            t290 + t290 + (t291 + t291)
+        }
+    } else {
+        0.0
+    };
+    let t294 = p[78] - p[76];
+    let t295 = x[9] - p[76];
+    let t296 = p[79] - p[77];
+    let t297 = x[10] - p[77];
+    let t298 = t294 * t294 + t296 * t296;
+    let t299 = if 1e-12 > t298 { 1e-12 } else { t298 };
+    let t300 = (t294 * t295 + t296 * t297) / t299;
+    let t302 = if 0.0 <= t300 { if t300 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t305 = if t302 != 0.0 {
+        let t303 = p[81] * p[81];
+        if 0.0 < t303 { 1.0 } else { 0.0 }
+    } else {
+        0.0
+    };
+    let t306 = t299.sqrt();
+    let t307 = p[81] * (t294 * t297 - t296 * t295) / t306;
+    let t308 = t307.abs();
+    let t309 = 1.0 / t306;
+    let t311: f64 = if 0.0 < t307 { 1.0 } else { 0.0 };
+    let t312: f64 = if t307 < 0.0 { 1.0 } else { 0.0 };
+    let t313 = t311 - t312;
+    let t315 = if 0.0 > t300 { 0.0 } else { t300 };
+    let t316 = if 1.0 < t315 { 1.0 } else { t315 };
+    let t317 = x[9] - (p[76] + t294 * t316);
+    let t318: f64 = if 1.0 < t315 { 1.0 } else { 0.0 };
+    let t319: f64 = if t300 < 0.0 { 1.0 } else { 0.0 };
+    let t320 = 1.0 / t299;
+    let t325 = x[10] - (p[77] + t296 * t316);
+    out[58] = if p[80] != 0.0 {
+        if t305 != 0.0 {
+            let t310 = p[81] * (p[77] - p[79]) * t309;
+            t308 * t310 + t307 * (t310 * t313)
+        } else {
+            let t323 = if t318 != 0.0 {
+                0.0
+            } else {
+                if t319 != 0.0 { 0.0 } else { t294 * t320 }
+            };
+            let t324 = t317 * (1.0 - t294 * t323);
+            let t326 = t325 * -(t296 * t323);
+            t324 + t324 + (t326 + t326)
+        }
+    } else {
+        0.0
+    };
+    out[59] = if p[80] != 0.0 {
+        if t305 != 0.0 {
+            let t329 = t294 * p[81] * t309;
+            t308 * t329 + t307 * (t329 * t313)
+        } else {
+            let t333 = if t318 != 0.0 {
+                0.0
+            } else {
+                if t319 != 0.0 { 0.0 } else { t296 * t320 }
+            };
+            let t334 = t317 * -(t294 * t333);
+            let t335 = t325 * (1.0 - t296 * t333);
+            t334 + t334 + (t335 + t335)
+        }
+    } else {
+        0.0
+    };
+    let t338 = p[84] - p[82];
+    let t339 = x[9] - p[82];
+    let t340 = p[85] - p[83];
+    let t341 = x[10] - p[83];
+    let t342 = t338 * t338 + t340 * t340;
+    let t343 = if 1e-12 > t342 { 1e-12 } else { t342 };
+    let t344 = (t338 * t339 + t340 * t341) / t343;
+    let t346 = if 0.0 <= t344 { if t344 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t349 = if t346 != 0.0 {
+        let t347 = p[87] * p[87];
+        if 0.0 < t347 { 1.0 } else { 0.0 }
+    } else {
+        0.0
+    };
+    let t350 = t343.sqrt();
+    let t351 = p[87] * (t338 * t341 - t340 * t339) / t350;
+    let t352 = t351.abs();
+    let t353 = 1.0 / t350;
+    let t355: f64 = if 0.0 < t351 { 1.0 } else { 0.0 };
+    let t356: f64 = if t351 < 0.0 { 1.0 } else { 0.0 };
+    let t357 = t355 - t356;
+    let t359 = if 0.0 > t344 { 0.0 } else { t344 };
+    let t360 = if 1.0 < t359 { 1.0 } else { t359 };
+    let t361 = x[9] - (p[82] + t338 * t360);
+    let t362: f64 = if 1.0 < t359 { 1.0 } else { 0.0 };
+    let t363: f64 = if t344 < 0.0 { 1.0 } else { 0.0 };
+    let t364 = 1.0 / t343;
+    let t369 = x[10] - (p[83] + t340 * t360);
+    out[61] = if p[86] != 0.0 {
+        if t349 != 0.0 {
+            let t354 = p[87] * (p[83] - p[85]) * t353;
+            t352 * t354 + t351 * (t354 * t357)
+        } else {
+            let t367 = if t362 != 0.0 {
+                0.0
+            } else {
+                if t363 != 0.0 { 0.0 } else { t338 * t364 }
+            };
+            let t368 = t361 * (1.0 - t338 * t367);
+            let t370 = t369 * -(t340 * t367);
+            t368 + t368 + (t370 + t370)
+        }
+    } else {
+        0.0
+    };
+    out[62] = if p[86] != 0.0 {
+        if t349 != 0.0 {
+            let t373 = t338 * p[87] * t353;
+            t352 * t373 + t351 * (t373 * t357)
+        } else {
+            let t377 = if t362 != 0.0 {
+                0.0
+            } else {
+                if t363 != 0.0 { 0.0 } else { t340 * t364 }
+            };
+            let t378 = t361 * -(t338 * t377);
+            let t379 = t369 * (1.0 - t340 * t377);
+            t378 + t378 + (t379 + t379)
+        }
     } else {
         0.0
     };
 }
-/// `stage_hess`: `x: [f64; 31]`, `p: [f64; 127]` -> `out: [f64; 28]` (649 DAG nodes).
+/// `stage_hess`: `x: [f64; 31]`, `p: [f64; 135]` -> `out: [f64; 28]` (1009 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -804,378 +1132,572 @@ pub fn stage_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 31 && p.len() == 127 && out.len() == 28,
+        x.len() == 31 && p.len() == 135 && out.len() == 28,
         "stage_hess: wrong slice lengths"
     );
     let t0 = x[7] * 0.25;
-    let t1 = -p[108];
+    let t1 = -p[116];
     let t2 = t0 * t1;
     let t3 = x[2] + x[8] * 0.25;
     let t4 = t3.sin();
     let t5 = -t4;
-    let t6 = -p[107];
+    let t6 = -p[115];
     let t7 = t0 * t6;
     let t8 = t3.cos();
     let t9 = t2 * t5 + t7 * -t8;
     out[0] = t9;
-    out[1] = 0.25 * (t8 * t1 + t4 * p[107]);
+    out[1] = 0.25 * (t8 * t1 + t4 * p[115]);
     out[2] = 0.25 * t9;
     out[3] = 0.25 * (t8 * (0.25 * t1) + t5 * (0.25 * t6));
     out[4] = 0.25 * (t2 * (0.25 * t5) + t7 * -(0.25 * t8));
-    let t10 = if p[79] != 0.0 { p[126] } else { 0.0 };
-    let t11 = p[77] - p[75];
-    let t12 = p[78] - p[76];
-    let t13 = t11 * t11 + t12 * t12;
-    let t14 = if 1e-12 > t13 { 1e-12 } else { t13 };
-    let t15 = (t11 * (x[9] - p[75]) + t12 * (x[10] - p[76])) / t14;
-    let t16 = if 0.0 > t15 { 0.0 } else { t15 };
-    let t17: f64 = if 1.0 < t16 { 1.0 } else { 0.0 };
-    let t18: f64 = if t15 < 0.0 { 1.0 } else { 0.0 };
-    let t19 = 1.0 / t14;
-    let t22 = if t17 != 0.0 { 0.0 } else { if t18 != 0.0 { 0.0 } else { t11 * t19 } };
-    let t23 = t10 * (1.0 - t11 * t22);
-    let t24 = t23 + t23;
-    let t25 = t10 * -(t12 * t22);
-    let t26 = t25 + t25;
-    let t29 = if t18 != 0.0 {
+    let t10 = p[84] - p[82];
+    let t11 = x[9] - p[82];
+    let t12 = p[85] - p[83];
+    let t13 = x[10] - p[83];
+    let t14 = t10 * t10 + t12 * t12;
+    let t15 = if 1e-12 > t14 { 1e-12 } else { t14 };
+    let t16 = (t10 * t11 + t12 * t13) / t15;
+    let t18 = if 0.0 <= t16 { if t16 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t21 = if t18 != 0.0 {
+        let t19 = p[87] * p[87];
+        if 0.0 < t19 { 1.0 } else { 0.0 }
+    } else {
+        0.0
+    };
+    let t22 = if p[86] != 0.0 { p[134] } else { 0.0 };
+    let t23 = if t21 != 0.0 { 0.0 } else { t22 };
+    let t24 = if 0.0 > t16 { 0.0 } else { t16 };
+    let t25: f64 = if 1.0 < t24 { 1.0 } else { 0.0 };
+    let t26: f64 = if t16 < 0.0 { 1.0 } else { 0.0 };
+    let t27 = 1.0 / t15;
+    let t30 = if t25 != 0.0 { 0.0 } else { if t26 != 0.0 { 0.0 } else { t10 * t27 } };
+    let t31 = t23 * (1.0 - t10 * t30);
+    let t32 = t31 + t31;
+    let t33 = t15.sqrt();
+    let t34 = 1.0 / t33;
+    let t35 = if t21 != 0.0 { t22 } else { 0.0 };
+    let t36 = p[87] * (t10 * t13 - t12 * t11) / t33;
+    let t37: f64 = if 0.0 < t36 { 1.0 } else { 0.0 };
+    let t38: f64 = if t36 < 0.0 { 1.0 } else { 0.0 };
+    let t39 = t37 - t38;
+    let t40 = t34 * (p[87] * (p[83] - p[85]));
+    let t41 = p[87] * (t34 * (t35 * (t39 * t40) + t39 * (t35 * t40)));
+    let t42 = t23 * -(t12 * t30);
+    let t43 = t42 + t42;
+    let t46 = if t26 != 0.0 {
         0.0
     } else {
-        if t17 != 0.0 { 0.0 } else { t12 * -t26 + t11 * -t24 }
+        if t25 != 0.0 { 0.0 } else { t12 * -t43 + t10 * -t32 }
     };
-    let t30 = t19 * t29;
-    let t31 = if p[74] != 0.0 { p[125] } else { 0.0 };
-    let t32 = p[72] - p[70];
-    let t33 = p[73] - p[71];
-    let t34 = t32 * t32 + t33 * t33;
-    let t35 = if 1e-12 > t34 { 1e-12 } else { t34 };
-    let t36 = (t32 * (x[9] - p[70]) + t33 * (x[10] - p[71])) / t35;
-    let t37 = if 0.0 > t36 { 0.0 } else { t36 };
-    let t38: f64 = if 1.0 < t37 { 1.0 } else { 0.0 };
-    let t39: f64 = if t36 < 0.0 { 1.0 } else { 0.0 };
-    let t40 = 1.0 / t35;
-    let t43 = if t38 != 0.0 { 0.0 } else { if t39 != 0.0 { 0.0 } else { t32 * t40 } };
-    let t44 = t31 * (1.0 - t32 * t43);
-    let t45 = t44 + t44;
-    let t46 = t31 * -(t33 * t43);
-    let t47 = t46 + t46;
-    let t50 = if t39 != 0.0 {
+    let t47 = t27 * t46;
+    let t48 = p[78] - p[76];
+    let t49 = x[9] - p[76];
+    let t50 = p[79] - p[77];
+    let t51 = x[10] - p[77];
+    let t52 = t48 * t48 + t50 * t50;
+    let t53 = if 1e-12 > t52 { 1e-12 } else { t52 };
+    let t54 = (t48 * t49 + t50 * t51) / t53;
+    let t56 = if 0.0 <= t54 { if t54 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t59 = if t56 != 0.0 {
+        let t57 = p[81] * p[81];
+        if 0.0 < t57 { 1.0 } else { 0.0 }
+    } else {
+        0.0
+    };
+    let t60 = if p[80] != 0.0 { p[133] } else { 0.0 };
+    let t61 = if t59 != 0.0 { 0.0 } else { t60 };
+    let t62 = if 0.0 > t54 { 0.0 } else { t54 };
+    let t63: f64 = if 1.0 < t62 { 1.0 } else { 0.0 };
+    let t64: f64 = if t54 < 0.0 { 1.0 } else { 0.0 };
+    let t65 = 1.0 / t53;
+    let t68 = if t63 != 0.0 { 0.0 } else { if t64 != 0.0 { 0.0 } else { t48 * t65 } };
+    let t69 = t61 * (1.0 - t48 * t68);
+    let t70 = t69 + t69;
+    let t71 = t53.sqrt();
+    let t72 = 1.0 / t71;
+    let t73 = if t59 != 0.0 { t60 } else { 0.0 };
+    let t74 = p[81] * (t48 * t51 - t50 * t49) / t71;
+    let t75: f64 = if 0.0 < t74 { 1.0 } else { 0.0 };
+    let t76: f64 = if t74 < 0.0 { 1.0 } else { 0.0 };
+    let t77 = t75 - t76;
+    let t78 = t72 * (p[81] * (p[77] - p[79]));
+    let t79 = p[81] * (t72 * (t73 * (t77 * t78) + t77 * (t73 * t78)));
+    let t80 = t61 * -(t50 * t68);
+    let t81 = t80 + t80;
+    let t84 = if t64 != 0.0 {
         0.0
     } else {
-        if t38 != 0.0 { 0.0 } else { t33 * -t47 + t32 * -t45 }
+        if t63 != 0.0 { 0.0 } else { t50 * -t81 + t48 * -t70 }
     };
-    let t51 = t40 * t50;
-    let t52 = if p[69] != 0.0 { p[124] } else { 0.0 };
-    let t53 = p[67] - p[65];
-    let t54 = p[68] - p[66];
-    let t55 = t53 * t53 + t54 * t54;
-    let t56 = if 1e-12 > t55 { 1e-12 } else { t55 };
-    let t57 = (t53 * (x[9] - p[65]) + t54 * (x[10] - p[66])) / t56;
-    let t58 = if 0.0 > t57 { 0.0 } else { t57 };
-    let t59: f64 = if 1.0 < t58 { 1.0 } else { 0.0 };
-    let t60: f64 = if t57 < 0.0 { 1.0 } else { 0.0 };
-    let t61 = 1.0 / t56;
-    let t64 = if t59 != 0.0 { 0.0 } else { if t60 != 0.0 { 0.0 } else { t53 * t61 } };
-    let t65 = t52 * (1.0 - t53 * t64);
-    let t66 = t65 + t65;
-    let t67 = t52 * -(t54 * t64);
-    let t68 = t67 + t67;
-    let t71 = if t60 != 0.0 {
-        0.0
+    let t85 = t65 * t84;
+    let t86 = t32 + (t12 * -t41 + t10 * t47) + t70 + (t50 * -t79 + t48 * t85);
+    let t87 = p[72] - p[70];
+    let t88 = x[9] - p[70];
+    let t89 = p[73] - p[71];
+    let t90 = x[10] - p[71];
+    let t91 = t87 * t87 + t89 * t89;
+    let t92 = if 1e-12 > t91 { 1e-12 } else { t91 };
+    let t93 = (t87 * t88 + t89 * t90) / t92;
+    let t95 = if 0.0 <= t93 { if t93 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t98 = if t95 != 0.0 {
+        let t96 = p[75] * p[75];
+        if 0.0 < t96 { 1.0 } else { 0.0 }
     } else {
-        if t59 != 0.0 { 0.0 } else { t54 * -t68 + t53 * -t66 }
-    };
-    let t72 = t61 * t71;
-    let t73 = t24 + t11 * t30 + t45 + t32 * t51 + t66 + t53 * t72;
-    let t74 = if p[64] != 0.0 { p[123] } else { 0.0 };
-    let t75 = p[62] - p[60];
-    let t76 = p[63] - p[61];
-    let t77 = t75 * t75 + t76 * t76;
-    let t78 = if 1e-12 > t77 { 1e-12 } else { t77 };
-    let t79 = (t75 * (x[9] - p[60]) + t76 * (x[10] - p[61])) / t78;
-    let t80 = if 0.0 > t79 { 0.0 } else { t79 };
-    let t81: f64 = if 1.0 < t80 { 1.0 } else { 0.0 };
-    let t82: f64 = if t79 < 0.0 { 1.0 } else { 0.0 };
-    let t83 = 1.0 / t78;
-    let t86 = if t81 != 0.0 { 0.0 } else { if t82 != 0.0 { 0.0 } else { t75 * t83 } };
-    let t87 = t74 * (1.0 - t75 * t86);
-    let t88 = t87 + t87;
-    let t89 = t74 * -(t76 * t86);
-    let t90 = t89 + t89;
-    let t93 = if t82 != 0.0 {
         0.0
-    } else {
-        if t81 != 0.0 { 0.0 } else { t76 * -t90 + t75 * -t88 }
     };
-    let t94 = t83 * t93;
-    let t95 = if p[59] != 0.0 { p[122] } else { 0.0 };
-    let t96 = p[57] - p[55];
-    let t97 = p[58] - p[56];
-    let t98 = t96 * t96 + t97 * t97;
-    let t99 = if 1e-12 > t98 { 1e-12 } else { t98 };
-    let t100 = (t96 * (x[9] - p[55]) + t97 * (x[10] - p[56])) / t99;
-    let t101 = if 0.0 > t100 { 0.0 } else { t100 };
+    let t99 = if p[74] != 0.0 { p[132] } else { 0.0 };
+    let t100 = if t98 != 0.0 { 0.0 } else { t99 };
+    let t101 = if 0.0 > t93 { 0.0 } else { t93 };
     let t102: f64 = if 1.0 < t101 { 1.0 } else { 0.0 };
-    let t103: f64 = if t100 < 0.0 { 1.0 } else { 0.0 };
-    let t104 = 1.0 / t99;
+    let t103: f64 = if t93 < 0.0 { 1.0 } else { 0.0 };
+    let t104 = 1.0 / t92;
     let t107 = if t102 != 0.0 {
         0.0
     } else {
-        if t103 != 0.0 { 0.0 } else { t96 * t104 }
+        if t103 != 0.0 { 0.0 } else { t87 * t104 }
     };
-    let t108 = t95 * (1.0 - t96 * t107);
+    let t108 = t100 * (1.0 - t87 * t107);
     let t109 = t108 + t108;
-    let t110 = t95 * -(t97 * t107);
-    let t111 = t110 + t110;
-    let t114 = if t103 != 0.0 {
+    let t110 = t92.sqrt();
+    let t111 = 1.0 / t110;
+    let t112 = if t98 != 0.0 { t99 } else { 0.0 };
+    let t113 = p[75] * (t87 * t90 - t89 * t88) / t110;
+    let t114: f64 = if 0.0 < t113 { 1.0 } else { 0.0 };
+    let t115: f64 = if t113 < 0.0 { 1.0 } else { 0.0 };
+    let t116 = t114 - t115;
+    let t117 = t111 * (p[75] * (p[71] - p[73]));
+    let t118 = p[75] * (t111 * (t112 * (t116 * t117) + t116 * (t112 * t117)));
+    let t119 = t100 * -(t89 * t107);
+    let t120 = t119 + t119;
+    let t123 = if t103 != 0.0 {
         0.0
     } else {
-        if t102 != 0.0 { 0.0 } else { t97 * -t111 + t96 * -t109 }
+        if t102 != 0.0 { 0.0 } else { t89 * -t120 + t87 * -t109 }
     };
-    let t115 = t104 * t114;
-    let t116 = if p[54] != 0.0 { p[121] } else { 0.0 };
-    let t117 = p[52] - p[50];
-    let t118 = p[53] - p[51];
-    let t119 = t117 * t117 + t118 * t118;
-    let t120 = if 1e-12 > t119 { 1e-12 } else { t119 };
-    let t121 = (t117 * (x[9] - p[50]) + t118 * (x[10] - p[51])) / t120;
-    let t122 = if 0.0 > t121 { 0.0 } else { t121 };
-    let t123: f64 = if 1.0 < t122 { 1.0 } else { 0.0 };
-    let t124: f64 = if t121 < 0.0 { 1.0 } else { 0.0 };
-    let t125 = 1.0 / t120;
-    let t128 = if t123 != 0.0 {
+    let t124 = t104 * t123;
+    let t125 = p[66] - p[64];
+    let t126 = x[9] - p[64];
+    let t127 = p[67] - p[65];
+    let t128 = x[10] - p[65];
+    let t129 = t125 * t125 + t127 * t127;
+    let t130 = if 1e-12 > t129 { 1e-12 } else { t129 };
+    let t131 = (t125 * t126 + t127 * t128) / t130;
+    let t133 = if 0.0 <= t131 { if t131 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t136 = if t133 != 0.0 {
+        let t134 = p[69] * p[69];
+        if 0.0 < t134 { 1.0 } else { 0.0 }
+    } else {
+        0.0
+    };
+    let t137 = if p[68] != 0.0 { p[131] } else { 0.0 };
+    let t138 = if t136 != 0.0 { 0.0 } else { t137 };
+    let t139 = if 0.0 > t131 { 0.0 } else { t131 };
+    let t140: f64 = if 1.0 < t139 { 1.0 } else { 0.0 };
+    let t141: f64 = if t131 < 0.0 { 1.0 } else { 0.0 };
+    let t142 = 1.0 / t130;
+    let t145 = if t140 != 0.0 {
         0.0
     } else {
-        if t124 != 0.0 { 0.0 } else { t117 * t125 }
+        if t141 != 0.0 { 0.0 } else { t125 * t142 }
     };
-    let t129 = t116 * (1.0 - t117 * t128);
-    let t130 = t129 + t129;
-    let t131 = t73 + t88 + t75 * t94 + t109 + t96 * t115 + t130;
-    let t132 = t116 * -(t118 * t128);
-    let t133 = t132 + t132;
-    let t136 = if t124 != 0.0 {
+    let t146 = t138 * (1.0 - t125 * t145);
+    let t147 = t146 + t146;
+    let t148 = t86 + t109 + (t89 * -t118 + t87 * t124) + t147;
+    let t149 = t130.sqrt();
+    let t150 = 1.0 / t149;
+    let t151 = if t136 != 0.0 { t137 } else { 0.0 };
+    let t152 = p[69] * (t125 * t128 - t127 * t126) / t149;
+    let t153: f64 = if 0.0 < t152 { 1.0 } else { 0.0 };
+    let t154: f64 = if t152 < 0.0 { 1.0 } else { 0.0 };
+    let t155 = t153 - t154;
+    let t156 = t150 * (p[69] * (p[65] - p[67]));
+    let t157 = p[69] * (t150 * (t151 * (t155 * t156) + t155 * (t151 * t156)));
+    let t158 = t138 * -(t127 * t145);
+    let t159 = t158 + t158;
+    let t162 = if t141 != 0.0 {
         0.0
     } else {
-        if t123 != 0.0 { 0.0 } else { t118 * -t133 + t117 * -t130 }
+        if t140 != 0.0 { 0.0 } else { t127 * -t159 + t125 * -t147 }
     };
-    let t137 = t125 * t136;
-    let t138 = if p[49] != 0.0 { p[120] } else { 0.0 };
-    let t139 = p[47] - p[45];
-    let t140 = p[48] - p[46];
-    let t141 = t139 * t139 + t140 * t140;
-    let t142 = if 1e-12 > t141 { 1e-12 } else { t141 };
-    let t143 = (t139 * (x[9] - p[45]) + t140 * (x[10] - p[46])) / t142;
-    let t144 = if 0.0 > t143 { 0.0 } else { t143 };
-    let t145: f64 = if 1.0 < t144 { 1.0 } else { 0.0 };
-    let t146: f64 = if t143 < 0.0 { 1.0 } else { 0.0 };
-    let t147 = 1.0 / t142;
-    let t150 = if t145 != 0.0 {
+    let t163 = t142 * t162;
+    let t164 = p[60] - p[58];
+    let t165 = x[9] - p[58];
+    let t166 = p[61] - p[59];
+    let t167 = x[10] - p[59];
+    let t168 = t164 * t164 + t166 * t166;
+    let t169 = if 1e-12 > t168 { 1e-12 } else { t168 };
+    let t170 = (t164 * t165 + t166 * t167) / t169;
+    let t172 = if 0.0 <= t170 { if t170 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t175 = if t172 != 0.0 {
+        let t173 = p[63] * p[63];
+        if 0.0 < t173 { 1.0 } else { 0.0 }
+    } else {
+        0.0
+    };
+    let t176 = if p[62] != 0.0 { p[130] } else { 0.0 };
+    let t177 = if t175 != 0.0 { 0.0 } else { t176 };
+    let t178 = if 0.0 > t170 { 0.0 } else { t170 };
+    let t179: f64 = if 1.0 < t178 { 1.0 } else { 0.0 };
+    let t180: f64 = if t170 < 0.0 { 1.0 } else { 0.0 };
+    let t181 = 1.0 / t169;
+    let t184 = if t179 != 0.0 {
         0.0
     } else {
-        if t146 != 0.0 { 0.0 } else { t139 * t147 }
+        if t180 != 0.0 { 0.0 } else { t164 * t181 }
     };
-    let t151 = t138 * (1.0 - t139 * t150);
-    let t152 = t151 + t151;
-    let t153 = t138 * -(t140 * t150);
-    let t154 = t153 + t153;
-    let t157 = if t146 != 0.0 {
-        0.0
-    } else {
-        if t145 != 0.0 { 0.0 } else { t140 * -t154 + t139 * -t152 }
-    };
-    let t158 = t147 * t157;
-    let t159 = if p[44] != 0.0 { p[119] } else { 0.0 };
-    let t160 = p[42] - p[40];
-    let t161 = p[43] - p[41];
-    let t162 = t160 * t160 + t161 * t161;
-    let t163 = if 1e-12 > t162 { 1e-12 } else { t162 };
-    let t164 = (t160 * (x[9] - p[40]) + t161 * (x[10] - p[41])) / t163;
-    let t165 = if 0.0 > t164 { 0.0 } else { t164 };
-    let t166: f64 = if 1.0 < t165 { 1.0 } else { 0.0 };
-    let t167: f64 = if t164 < 0.0 { 1.0 } else { 0.0 };
-    let t168 = 1.0 / t163;
-    let t171 = if t166 != 0.0 {
-        0.0
-    } else {
-        if t167 != 0.0 { 0.0 } else { t160 * t168 }
-    };
-    let t172 = t159 * (1.0 - t160 * t171);
-    let t173 = t172 + t172;
-    let t174 = t159 * -(t161 * t171);
-    let t175 = t174 + t174;
-    let t178 = if t167 != 0.0 {
-        0.0
-    } else {
-        if t166 != 0.0 { 0.0 } else { t161 * -t175 + t160 * -t173 }
-    };
-    let t179 = t168 * t178;
-    let t180 = t131 + t117 * t137 + t152 + t139 * t158 + t173 + t160 * t179;
-    let t181 = if p[39] != 0.0 { p[118] } else { 0.0 };
-    let t182 = t181 + t181;
-    let t183 = if p[33] != 0.0 { p[117] } else { 0.0 };
-    let t184 = t183 + t183;
-    let t185 = if p[27] != 0.0 { p[116] } else { 0.0 };
+    let t185 = t177 * (1.0 - t164 * t184);
     let t186 = t185 + t185;
-    let t187 = if p[21] != 0.0 { p[115] } else { 0.0 };
-    let t188 = t187 + t187;
-    let t189 = if p[15] != 0.0 { p[114] } else { 0.0 };
-    let t190 = t189 + t189;
-    out[13] = t190;
-    out[14] = t190;
-    let t191 = p[104] * p[106];
-    let t192 = t191 + t191;
-    out[5] = t180 + t182 + t184 + t186 + t188 + t190 + t192;
-    let t193 = t26 + t12 * t30 + t47 + t33 * t51 + t68 + t54 * t72;
-    let t194 = t193 + t90 + t76 * t94 + t111 + t97 * t115 + t133;
-    out[6] = t194 + t118 * t137 + t154 + t140 * t158 + t175 + t161 * t179;
-    let t195 = -t190;
-    out[7] = t195;
-    out[9] = t195;
-    let t198 = if t17 != 0.0 { 0.0 } else { if t18 != 0.0 { 0.0 } else { t12 * t19 } };
-    let t199 = t10 * (1.0 - t12 * t198);
-    let t200 = t199 + t199;
-    let t204 = if t18 != 0.0 {
+    let t187 = t169.sqrt();
+    let t188 = 1.0 / t187;
+    let t189 = if t175 != 0.0 { t176 } else { 0.0 };
+    let t190 = p[63] * (t164 * t167 - t166 * t165) / t187;
+    let t191: f64 = if 0.0 < t190 { 1.0 } else { 0.0 };
+    let t192: f64 = if t190 < 0.0 { 1.0 } else { 0.0 };
+    let t193 = t191 - t192;
+    let t194 = t188 * (p[63] * (p[59] - p[61]));
+    let t195 = p[63] * (t188 * (t189 * (t193 * t194) + t193 * (t189 * t194)));
+    let t196 = t177 * -(t166 * t184);
+    let t197 = t196 + t196;
+    let t200 = if t180 != 0.0 {
         0.0
     } else {
-        if t17 != 0.0 {
+        if t179 != 0.0 { 0.0 } else { t166 * -t197 + t164 * -t186 }
+    };
+    let t201 = t181 * t200;
+    let t202 = t148 + (t127 * -t157 + t125 * t163) + t186 + (t166 * -t195 + t164 * t201);
+    let t203 = p[54] - p[52];
+    let t204 = x[9] - p[52];
+    let t205 = p[55] - p[53];
+    let t206 = x[10] - p[53];
+    let t207 = t203 * t203 + t205 * t205;
+    let t208 = if 1e-12 > t207 { 1e-12 } else { t207 };
+    let t209 = (t203 * t204 + t205 * t206) / t208;
+    let t211 = if 0.0 <= t209 { if t209 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t214 = if t211 != 0.0 {
+        let t212 = p[57] * p[57];
+        if 0.0 < t212 { 1.0 } else { 0.0 }
+    } else {
+        0.0
+    };
+    let t215 = if p[56] != 0.0 { p[129] } else { 0.0 };
+    let t216 = if t214 != 0.0 { 0.0 } else { t215 };
+    let t217 = if 0.0 > t209 { 0.0 } else { t209 };
+    let t218: f64 = if 1.0 < t217 { 1.0 } else { 0.0 };
+    let t219: f64 = if t209 < 0.0 { 1.0 } else { 0.0 };
+    let t220 = 1.0 / t208;
+    let t223 = if t218 != 0.0 {
+        0.0
+    } else {
+        if t219 != 0.0 { 0.0 } else { t203 * t220 }
+    };
+    let t224 = t216 * (1.0 - t203 * t223);
+    let t225 = t224 + t224;
+    let t226 = t208.sqrt();
+    let t227 = 1.0 / t226;
+    let t228 = if t214 != 0.0 { t215 } else { 0.0 };
+    let t229 = p[57] * (t203 * t206 - t205 * t204) / t226;
+    let t230: f64 = if 0.0 < t229 { 1.0 } else { 0.0 };
+    let t231: f64 = if t229 < 0.0 { 1.0 } else { 0.0 };
+    let t232 = t230 - t231;
+    let t233 = t227 * (p[57] * (p[53] - p[55]));
+    let t234 = p[57] * (t227 * (t228 * (t232 * t233) + t232 * (t228 * t233)));
+    let t235 = t216 * -(t205 * t223);
+    let t236 = t235 + t235;
+    let t239 = if t219 != 0.0 {
+        0.0
+    } else {
+        if t218 != 0.0 { 0.0 } else { t205 * -t236 + t203 * -t225 }
+    };
+    let t240 = t220 * t239;
+    let t241 = p[48] - p[46];
+    let t242 = x[9] - p[46];
+    let t243 = p[49] - p[47];
+    let t244 = x[10] - p[47];
+    let t245 = t241 * t241 + t243 * t243;
+    let t246 = if 1e-12 > t245 { 1e-12 } else { t245 };
+    let t247 = (t241 * t242 + t243 * t244) / t246;
+    let t249 = if 0.0 <= t247 { if t247 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t252 = if t249 != 0.0 {
+        let t250 = p[51] * p[51];
+        if 0.0 < t250 { 1.0 } else { 0.0 }
+    } else {
+        0.0
+    };
+    let t253 = if p[50] != 0.0 { p[128] } else { 0.0 };
+    let t254 = if t252 != 0.0 { 0.0 } else { t253 };
+    let t255 = if 0.0 > t247 { 0.0 } else { t247 };
+    let t256: f64 = if 1.0 < t255 { 1.0 } else { 0.0 };
+    let t257: f64 = if t247 < 0.0 { 1.0 } else { 0.0 };
+    let t258 = 1.0 / t246;
+    let t261 = if t256 != 0.0 {
+        0.0
+    } else {
+        if t257 != 0.0 { 0.0 } else { t241 * t258 }
+    };
+    let t262 = t254 * (1.0 - t241 * t261);
+    let t263 = t262 + t262;
+    let t264 = t202 + t225 + (t205 * -t234 + t203 * t240) + t263;
+    let t265 = t246.sqrt();
+    let t266 = 1.0 / t265;
+    let t267 = if t252 != 0.0 { t253 } else { 0.0 };
+    let t268 = p[51] * (t241 * t244 - t243 * t242) / t265;
+    let t269: f64 = if 0.0 < t268 { 1.0 } else { 0.0 };
+    let t270: f64 = if t268 < 0.0 { 1.0 } else { 0.0 };
+    let t271 = t269 - t270;
+    let t272 = t266 * (p[51] * (p[47] - p[49]));
+    let t273 = p[51] * (t266 * (t267 * (t271 * t272) + t271 * (t267 * t272)));
+    let t274 = t254 * -(t243 * t261);
+    let t275 = t274 + t274;
+    let t278 = if t257 != 0.0 {
+        0.0
+    } else {
+        if t256 != 0.0 { 0.0 } else { t243 * -t275 + t241 * -t263 }
+    };
+    let t279 = t258 * t278;
+    let t280 = p[42] - p[40];
+    let t281 = x[9] - p[40];
+    let t282 = p[43] - p[41];
+    let t283 = x[10] - p[41];
+    let t284 = t280 * t280 + t282 * t282;
+    let t285 = if 1e-12 > t284 { 1e-12 } else { t284 };
+    let t286 = (t280 * t281 + t282 * t283) / t285;
+    let t288 = if 0.0 <= t286 { if t286 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t291 = if t288 != 0.0 {
+        let t289 = p[45] * p[45];
+        if 0.0 < t289 { 1.0 } else { 0.0 }
+    } else {
+        0.0
+    };
+    let t292 = if p[44] != 0.0 { p[127] } else { 0.0 };
+    let t293 = if t291 != 0.0 { 0.0 } else { t292 };
+    let t294 = if 0.0 > t286 { 0.0 } else { t286 };
+    let t295: f64 = if 1.0 < t294 { 1.0 } else { 0.0 };
+    let t296: f64 = if t286 < 0.0 { 1.0 } else { 0.0 };
+    let t297 = 1.0 / t285;
+    let t300 = if t295 != 0.0 {
+        0.0
+    } else {
+        if t296 != 0.0 { 0.0 } else { t280 * t297 }
+    };
+    let t301 = t293 * (1.0 - t280 * t300);
+    let t302 = t301 + t301;
+    let t303 = t285.sqrt();
+    let t304 = 1.0 / t303;
+    let t305 = if t291 != 0.0 { t292 } else { 0.0 };
+    let t306 = p[45] * (t280 * t283 - t282 * t281) / t303;
+    let t307: f64 = if 0.0 < t306 { 1.0 } else { 0.0 };
+    let t308: f64 = if t306 < 0.0 { 1.0 } else { 0.0 };
+    let t309 = t307 - t308;
+    let t310 = t304 * (p[45] * (p[41] - p[43]));
+    let t311 = p[45] * (t304 * (t305 * (t309 * t310) + t309 * (t305 * t310)));
+    let t312 = t293 * -(t282 * t300);
+    let t313 = t312 + t312;
+    let t316 = if t296 != 0.0 {
+        0.0
+    } else {
+        if t295 != 0.0 { 0.0 } else { t282 * -t313 + t280 * -t302 }
+    };
+    let t317 = t297 * t316;
+    let t318 = t264 + (t243 * -t273 + t241 * t279) + t302 + (t282 * -t311 + t280 * t317);
+    let t319 = if p[39] != 0.0 { p[126] } else { 0.0 };
+    let t320 = t319 + t319;
+    let t321 = if p[33] != 0.0 { p[125] } else { 0.0 };
+    let t322 = t321 + t321;
+    let t323 = if p[27] != 0.0 { p[124] } else { 0.0 };
+    let t324 = t323 + t323;
+    let t325 = if p[21] != 0.0 { p[123] } else { 0.0 };
+    let t326 = t325 + t325;
+    let t327 = if p[15] != 0.0 { p[122] } else { 0.0 };
+    let t328 = t327 + t327;
+    out[13] = t328;
+    out[14] = t328;
+    let t329 = p[112] * p[114];
+    let t330 = t329 + t329;
+    out[5] = t318 + t320 + t322 + t324 + t326 + t328 + t330;
+    let t331 = t43 + (t10 * t41 + t12 * t47) + t81 + (t48 * t79 + t50 * t85);
+    let t332 = t331 + t120 + (t87 * t118 + t89 * t124) + t159
+        + (t125 * t157 + t127 * t163);
+    let t333 = t332 + t197 + (t164 * t195 + t166 * t201) + t236
+        + (t203 * t234 + t205 * t240);
+    out[6] = t333 + t275 + (t241 * t273 + t243 * t279) + t313
+        + (t280 * t311 + t282 * t317);
+    let t334 = -t328;
+    out[7] = t334;
+    out[9] = t334;
+    let t337 = if t25 != 0.0 { 0.0 } else { if t26 != 0.0 { 0.0 } else { t12 * t27 } };
+    let t338 = t23 * (1.0 - t12 * t337);
+    let t339 = t338 + t338;
+    let t340 = t34 * (t10 * p[87]);
+    let t341 = p[87] * (t34 * (t35 * (t39 * t340) + t39 * (t35 * t340)));
+    let t345 = if t26 != 0.0 {
+        0.0
+    } else {
+        if t25 != 0.0 {
             0.0
         } else {
-            let t201 = t10 * -(t11 * t198);
-            t12 * -t200 + t11 * -(t201 + t201)
+            let t342 = t23 * -(t10 * t337);
+            t12 * -t339 + t10 * -(t342 + t342)
         }
     };
-    let t207 = if t38 != 0.0 { 0.0 } else { if t39 != 0.0 { 0.0 } else { t33 * t40 } };
-    let t208 = t31 * (1.0 - t33 * t207);
-    let t209 = t208 + t208;
-    let t213 = if t39 != 0.0 {
+    let t348 = if t63 != 0.0 { 0.0 } else { if t64 != 0.0 { 0.0 } else { t50 * t65 } };
+    let t349 = t61 * (1.0 - t50 * t348);
+    let t350 = t349 + t349;
+    let t351 = t72 * (t48 * p[81]);
+    let t352 = p[81] * (t72 * (t73 * (t77 * t351) + t77 * (t73 * t351)));
+    let t356 = if t64 != 0.0 {
         0.0
     } else {
-        if t38 != 0.0 {
+        if t63 != 0.0 {
             0.0
         } else {
-            let t210 = t31 * -(t32 * t207);
-            t33 * -t209 + t32 * -(t210 + t210)
+            let t353 = t61 * -(t48 * t348);
+            t50 * -t350 + t48 * -(t353 + t353)
         }
     };
-    let t214 = t200 + t12 * (t19 * t204) + t209 + t33 * (t40 * t213);
-    let t217 = if t59 != 0.0 { 0.0 } else { if t60 != 0.0 { 0.0 } else { t54 * t61 } };
-    let t218 = t52 * (1.0 - t54 * t217);
-    let t219 = t218 + t218;
-    let t223 = if t60 != 0.0 {
+    let t357 = t339 + (t10 * t341 + t12 * (t27 * t345)) + t350
+        + (t48 * t352 + t50 * (t65 * t356));
+    let t360 = if t102 != 0.0 {
         0.0
     } else {
-        if t59 != 0.0 {
-            0.0
-        } else {
-            let t220 = t52 * -(t53 * t217);
-            t54 * -t219 + t53 * -(t220 + t220)
-        }
+        if t103 != 0.0 { 0.0 } else { t89 * t104 }
     };
-    let t226 = if t81 != 0.0 { 0.0 } else { if t82 != 0.0 { 0.0 } else { t76 * t83 } };
-    let t227 = t74 * (1.0 - t76 * t226);
-    let t228 = t227 + t227;
-    let t232 = if t82 != 0.0 {
-        0.0
-    } else {
-        if t81 != 0.0 {
-            0.0
-        } else {
-            let t229 = t74 * -(t75 * t226);
-            t76 * -t228 + t75 * -(t229 + t229)
-        }
-    };
-    let t233 = t214 + t219 + t54 * (t61 * t223) + t228 + t76 * (t83 * t232);
-    let t236 = if t102 != 0.0 {
-        0.0
-    } else {
-        if t103 != 0.0 { 0.0 } else { t97 * t104 }
-    };
-    let t237 = t95 * (1.0 - t97 * t236);
-    let t238 = t237 + t237;
-    let t242 = if t103 != 0.0 {
+    let t361 = t100 * (1.0 - t89 * t360);
+    let t362 = t361 + t361;
+    let t363 = t111 * (t87 * p[75]);
+    let t364 = p[75] * (t111 * (t112 * (t116 * t363) + t116 * (t112 * t363)));
+    let t368 = if t103 != 0.0 {
         0.0
     } else {
         if t102 != 0.0 {
             0.0
         } else {
-            let t239 = t95 * -(t96 * t236);
-            t97 * -t238 + t96 * -(t239 + t239)
+            let t365 = t100 * -(t87 * t360);
+            t89 * -t362 + t87 * -(t365 + t365)
         }
     };
-    let t245 = if t123 != 0.0 {
+    let t371 = if t140 != 0.0 {
         0.0
     } else {
-        if t124 != 0.0 { 0.0 } else { t118 * t125 }
+        if t141 != 0.0 { 0.0 } else { t127 * t142 }
     };
-    let t246 = t116 * (1.0 - t118 * t245);
-    let t247 = t246 + t246;
-    let t251 = if t124 != 0.0 {
+    let t372 = t138 * (1.0 - t127 * t371);
+    let t373 = t372 + t372;
+    let t374 = t357 + t362 + (t87 * t364 + t89 * (t104 * t368)) + t373;
+    let t375 = t150 * (t125 * p[69]);
+    let t376 = p[69] * (t150 * (t151 * (t155 * t375) + t155 * (t151 * t375)));
+    let t380 = if t141 != 0.0 {
         0.0
     } else {
-        if t123 != 0.0 {
+        if t140 != 0.0 {
             0.0
         } else {
-            let t248 = t116 * -(t117 * t245);
-            t118 * -t247 + t117 * -(t248 + t248)
+            let t377 = t138 * -(t125 * t371);
+            t127 * -t373 + t125 * -(t377 + t377)
         }
     };
-    let t252 = t233 + t238 + t97 * (t104 * t242) + t247 + t118 * (t125 * t251);
-    let t255 = if t145 != 0.0 {
+    let t383 = if t179 != 0.0 {
         0.0
     } else {
-        if t146 != 0.0 { 0.0 } else { t140 * t147 }
+        if t180 != 0.0 { 0.0 } else { t166 * t181 }
     };
-    let t256 = t138 * (1.0 - t140 * t255);
-    let t257 = t256 + t256;
-    let t261 = if t146 != 0.0 {
+    let t384 = t177 * (1.0 - t166 * t383);
+    let t385 = t384 + t384;
+    let t386 = t188 * (t164 * p[63]);
+    let t387 = p[63] * (t188 * (t189 * (t193 * t386) + t193 * (t189 * t386)));
+    let t391 = if t180 != 0.0 {
         0.0
     } else {
-        if t145 != 0.0 {
+        if t179 != 0.0 {
             0.0
         } else {
-            let t258 = t138 * -(t139 * t255);
-            t140 * -t257 + t139 * -(t258 + t258)
+            let t388 = t177 * -(t164 * t383);
+            t166 * -t385 + t164 * -(t388 + t388)
         }
     };
-    let t264 = if t166 != 0.0 {
+    let t392 = t374 + (t125 * t376 + t127 * (t142 * t380)) + t385
+        + (t164 * t387 + t166 * (t181 * t391));
+    let t395 = if t218 != 0.0 {
         0.0
     } else {
-        if t167 != 0.0 { 0.0 } else { t161 * t168 }
+        if t219 != 0.0 { 0.0 } else { t205 * t220 }
     };
-    let t265 = t159 * (1.0 - t161 * t264);
-    let t266 = t265 + t265;
-    let t270 = if t167 != 0.0 {
+    let t396 = t216 * (1.0 - t205 * t395);
+    let t397 = t396 + t396;
+    let t398 = t227 * (t203 * p[57]);
+    let t399 = p[57] * (t227 * (t228 * (t232 * t398) + t232 * (t228 * t398)));
+    let t403 = if t219 != 0.0 {
         0.0
     } else {
-        if t166 != 0.0 {
+        if t218 != 0.0 {
             0.0
         } else {
-            let t267 = t159 * -(t160 * t264);
-            t161 * -t266 + t160 * -(t267 + t267)
+            let t400 = t216 * -(t203 * t395);
+            t205 * -t397 + t203 * -(t400 + t400)
         }
     };
-    let t271 = t252 + t257 + t140 * (t147 * t261) + t266 + t161 * (t168 * t270);
-    out[8] = t271 + t182 + t184 + t186 + t188 + t190 + t192;
-    let t272 = p[97] * p[106];
-    out[10] = t272 + t272;
-    let t273 = p[96] * p[106];
-    out[11] = t273 + t273;
-    let t274 = p[98] * p[106];
-    out[12] = t274 + t274;
-    let t275 = p[100] * p[106];
-    let t276 = t275 + t275;
-    out[15] = t276;
-    out[16] = t276;
-    out[17] = t276;
-    out[18] = t276;
-    out[19] = t276;
-    out[20] = t276;
-    out[21] = t276;
-    out[22] = t276;
-    out[23] = t276;
-    out[24] = t276;
-    out[25] = t276;
-    out[26] = t276;
-    out[27] = t276;
+    let t406 = if t256 != 0.0 {
+        0.0
+    } else {
+        if t257 != 0.0 { 0.0 } else { t243 * t258 }
+    };
+    let t407 = t254 * (1.0 - t243 * t406);
+    let t408 = t407 + t407;
+    let t409 = t392 + t397 + (t203 * t399 + t205 * (t220 * t403)) + t408;
+    let t410 = t266 * (t241 * p[51]);
+    let t411 = p[51] * (t266 * (t267 * (t271 * t410) + t271 * (t267 * t410)));
+    let t415 = if t257 != 0.0 {
+        0.0
+    } else {
+        if t256 != 0.0 {
+            0.0
+        } else {
+            let t412 = t254 * -(t241 * t406);
+            t243 * -t408 + t241 * -(t412 + t412)
+        }
+    };
+    let t418 = if t295 != 0.0 {
+        0.0
+    } else {
+        if t296 != 0.0 { 0.0 } else { t282 * t297 }
+    };
+    let t419 = t293 * (1.0 - t282 * t418);
+    let t420 = t419 + t419;
+    let t421 = t304 * (t280 * p[45]);
+    let t422 = p[45] * (t304 * (t305 * (t309 * t421) + t309 * (t305 * t421)));
+    let t426 = if t296 != 0.0 {
+        0.0
+    } else {
+        if t295 != 0.0 {
+            0.0
+        } else {
+            let t423 = t293 * -(t280 * t418);
+            t282 * -t420 + t280 * -(t423 + t423)
+        }
+    };
+    let t427 = t409 + (t241 * t411 + t243 * (t258 * t415)) + t420
+        + (t280 * t422 + t282 * (t297 * t426));
+    out[8] = t427 + t320 + t322 + t324 + t326 + t328 + t330;
+    let t428 = p[105] * p[114];
+    out[10] = t428 + t428;
+    let t429 = p[104] * p[114];
+    out[11] = t429 + t429;
+    let t430 = p[106] * p[114];
+    out[12] = t430 + t430;
+    let t431 = p[108] * p[114];
+    let t432 = t431 + t431;
+    out[15] = t432;
+    out[16] = t432;
+    out[17] = t432;
+    out[18] = t432;
+    out[19] = t432;
+    out[20] = t432;
+    out[21] = t432;
+    out[22] = t432;
+    out[23] = t432;
+    out[24] = t432;
+    out[25] = t432;
+    out[26] = t432;
+    out[27] = t432;
 }
 pub static STAGE_GRAD_COLS: [u32; 18usize] = [
     9, 10, 13, 14, 15, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30,
@@ -1223,7 +1745,7 @@ pub static STAGE_ROW_NAMES: [&str; 20usize] = [
     "clearance robot-segment 6",
     "clearance robot-segment 7",
 ];
-/// `human_eval`: `x: [f64; 27]`, `p: [f64; 128]` -> `out: [f64; 31]` (3341 DAG nodes).
+/// `human_eval`: `x: [f64; 27]`, `p: [f64; 136]` -> `out: [f64; 31]` (3341 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -1236,7 +1758,7 @@ pub static STAGE_ROW_NAMES: [&str; 20usize] = [
 )]
 pub fn human_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 27 && p.len() == 128 && out.len() == 31,
+        x.len() == 27 && p.len() == 136 && out.len() == 31,
         "human_eval: wrong slice lengths"
     );
     let mut w = [0.0f64; 310];
@@ -1262,7 +1784,7 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 310], out: &mut [f64]) 
     out[1] = x[11] - (x[7] + x[13] * 0.25);
     out[2] = x[12] - (x[8] + x[14] * 0.25);
     let t0 = p[12] - x[7];
-    let t1 = if p[92] < p[14] { p[92] } else { p[14] };
+    let t1 = if p[100] < p[14] { p[100] } else { p[14] };
     let t2 = p[13] - x[8];
     w[0] = t2;
     let t3 = (1e-12 + (t0 * t0 + t2 * t2)).sqrt();
@@ -1272,11 +1794,11 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 310], out: &mut [f64]) 
     w[1] = t6;
     let t7 = x[25] * 2.0;
     w[2] = t7;
-    let t8 = p[101] * p[102];
+    let t8 = p[109] * p[110];
     w[3] = t8;
-    let t9 = p[11] + p[91];
+    let t9 = p[11] + p[99];
     w[4] = t9;
-    let t10 = p[80] + p[91] + t9;
+    let t10 = p[88] + p[99] + t9;
     w[5] = t10;
     let t11 = t10 * t10;
     w[6] = t11;
@@ -1286,20 +1808,20 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 310], out: &mut [f64]) 
     w[8] = t13;
     let t14 = t12 * t12 + t13 * t13;
     w[9] = t14;
-    let t16 = if t8 != 0.0 { p[103] } else { if t11 < t14 { 1.0 } else { 0.0 } };
+    let t16 = if t8 != 0.0 { p[111] } else { if t11 < t14 { 1.0 } else { 0.0 } };
     w[10] = t16;
     let t17 = x[9] - x[3] * x[2].cos();
     w[11] = t17;
-    let t18 = t17 - p[87] * t12;
+    let t18 = t17 - p[95] * t12;
     let t19 = x[10] - x[3] * x[2].sin();
     w[12] = t19;
-    let t20 = t19 - p[87] * t13;
+    let t20 = t19 - p[95] * t13;
     w[13] = t20;
     let t21 = t12 * t18 + t13 * t20;
     w[14] = t21;
     let t22 = t18 * t18 + t20 * t20;
     let t27 = if t8 != 0.0 {
-        p[104]
+        p[112]
     } else {
         if t21 < 0.0 {
             let t23 = t11 * t22;
@@ -1324,7 +1846,7 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 310], out: &mut [f64]) 
     w[20] = t35;
     let t36 = t34 - t35;
     w[21] = t36;
-    let t38 = if t8 != 0.0 { p[105] } else { if 0.0 < t36 { 1.0 } else { 0.0 } };
+    let t38 = if t8 != 0.0 { p[113] } else { if 0.0 < t36 { 1.0 } else { 0.0 } };
     w[22] = t38;
     let t39 = if 1e-20 > t14 { 1e-20 } else { t14 };
     let t40 = 1.0 / t39;
@@ -1474,21 +1996,21 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 310], out: &mut [f64]) 
     let t155 = if t154 != 0.0 { 1.0 } else { t93 };
     let t156 = if t150 != 0.0 { t87 } else { t86 };
     let t157 = t156 - x[7];
-    let t158 = p[88] * t157;
+    let t158 = p[96] * t157;
     w[46] = t158;
     let t159 = if t153 != 0.0 { t86 } else { t87 };
     let t160 = t159 - x[7];
-    let t161 = p[88] * t160;
+    let t161 = p[96] * t160;
     w[47] = t161;
     let t162 = t158 - t161;
     let t163 = x[9] - t161;
     let t164 = if t150 != 0.0 { t90 } else { t89 };
     let t165 = t164 - x[8];
-    let t166 = p[88] * t165;
+    let t166 = p[96] * t165;
     w[48] = t166;
     let t167 = if t153 != 0.0 { t89 } else { t90 };
     let t168 = t167 - x[8];
-    let t169 = p[88] * t168;
+    let t169 = p[96] * t168;
     w[49] = t169;
     let t170 = t166 - t169;
     let t171 = x[10] - t169;
@@ -1677,25 +2199,25 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 310], out: &mut [f64]) 
     w[72] = t290;
     let t291 = if t246 != 0.0 { t290 } else { 0.0 };
     w[73] = t291;
-    let t292 = p[47] - p[45];
-    let t293 = p[48] - p[46];
+    let t292 = p[48] - p[46];
+    let t293 = p[49] - p[47];
     let t294 = t292 * t292 + t293 * t293;
     let t295: f64 = if t294 < 1e-20 { 1.0 } else { 0.0 };
-    let t296 = p[46] - x[8];
-    let t297 = t293 * (p[45] - x[7]) - t292 * t296;
+    let t296 = p[47] - x[8];
+    let t297 = t293 * (p[46] - x[7]) - t292 * t296;
     let t298: f64 = if t297 < 0.0 { 1.0 } else { 0.0 };
     let t299 = if t295 != 0.0 { 1.0 } else { t298 };
     let t303 = if t299 != 0.0 {
         1.0
     } else {
-        let t300 = (p[47] - x[7]) * (p[46] - p[48]) - (p[48] - x[8]) * (p[45] - p[47]);
+        let t300 = (p[48] - x[7]) * (p[47] - p[49]) - (p[49] - x[8]) * (p[46] - p[48]);
         if t300 < 0.0 { if t298 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
-    let t304 = if t299 != 0.0 { p[47] } else { p[45] };
-    let t305 = if t299 != 0.0 { p[45] } else { p[47] };
+    let t304 = if t299 != 0.0 { p[48] } else { p[46] };
+    let t305 = if t299 != 0.0 { p[46] } else { p[48] };
     let t306 = t304 - t305;
-    let t307 = if t299 != 0.0 { p[48] } else { p[46] };
-    let t308 = if t299 != 0.0 { p[46] } else { p[48] };
+    let t307 = if t299 != 0.0 { p[49] } else { p[47] };
+    let t308 = if t299 != 0.0 { p[47] } else { p[49] };
     let t309 = t307 - t308;
     let t310 = t306 * t306 + t309 * t309;
     let t311: f64 = if t310 < 1e-20 { 1.0 } else { 0.0 };
@@ -1727,7 +2249,7 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 310], out: &mut [f64]) 
         0.0
     };
     w[75] = t328;
-    let t329 = x[7] - p[45];
+    let t329 = x[7] - p[46];
     let t330 = t296 * t296 + t329 * t329;
     let t331 = if 1e-24 > t330 { 1e-24 } else { t330 };
     let t332 = t331.sqrt();
@@ -1772,21 +2294,21 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 310], out: &mut [f64]) 
     let t372 = if t371 != 0.0 { 1.0 } else { t311 };
     let t373 = if t367 != 0.0 { t305 } else { t304 };
     let t374 = t373 - x[7];
-    let t375 = p[88] * t374;
+    let t375 = p[96] * t374;
     w[81] = t375;
     let t376 = if t370 != 0.0 { t304 } else { t305 };
     let t377 = t376 - x[7];
-    let t378 = p[88] * t377;
+    let t378 = p[96] * t377;
     w[82] = t378;
     let t379 = t375 - t378;
     let t380 = x[9] - t378;
     let t381 = if t367 != 0.0 { t308 } else { t307 };
     let t382 = t381 - x[8];
-    let t383 = p[88] * t382;
+    let t383 = p[96] * t382;
     w[83] = t383;
     let t384 = if t370 != 0.0 { t307 } else { t308 };
     let t385 = t384 - x[8];
-    let t386 = p[88] * t385;
+    let t386 = p[96] * t385;
     w[84] = t386;
     let t387 = t383 - t386;
     let t388 = x[10] - t386;
@@ -1906,7 +2428,7 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 310], out: &mut [f64]) 
     } else {
         0.0
     };
-    let t463 = t462 * (p[15] * p[49]);
+    let t463 = t462 * (p[15] * p[50]);
     w[95] = t463;
     let t464 = t318 + t362 * t362;
     let t465 = if 1e-24 > t464 { 1e-24 } else { t464 };
@@ -1975,25 +2497,25 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 310], out: &mut [f64]) 
     w[107] = t507;
     let t508 = if t463 != 0.0 { t507 } else { 0.0 };
     w[108] = t508;
-    let t509 = p[52] - p[50];
-    let t510 = p[53] - p[51];
+    let t509 = p[54] - p[52];
+    let t510 = p[55] - p[53];
     let t511 = t509 * t509 + t510 * t510;
     let t512: f64 = if t511 < 1e-20 { 1.0 } else { 0.0 };
-    let t513 = p[51] - x[8];
-    let t514 = t510 * (p[50] - x[7]) - t509 * t513;
+    let t513 = p[53] - x[8];
+    let t514 = t510 * (p[52] - x[7]) - t509 * t513;
     let t515: f64 = if t514 < 0.0 { 1.0 } else { 0.0 };
     let t516 = if t512 != 0.0 { 1.0 } else { t515 };
     let t520 = if t516 != 0.0 {
         1.0
     } else {
-        let t517 = (p[52] - x[7]) * (p[51] - p[53]) - (p[53] - x[8]) * (p[50] - p[52]);
+        let t517 = (p[54] - x[7]) * (p[53] - p[55]) - (p[55] - x[8]) * (p[52] - p[54]);
         if t517 < 0.0 { if t515 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
-    let t521 = if t516 != 0.0 { p[52] } else { p[50] };
-    let t522 = if t516 != 0.0 { p[50] } else { p[52] };
+    let t521 = if t516 != 0.0 { p[54] } else { p[52] };
+    let t522 = if t516 != 0.0 { p[52] } else { p[54] };
     let t523 = t521 - t522;
-    let t524 = if t516 != 0.0 { p[53] } else { p[51] };
-    let t525 = if t516 != 0.0 { p[51] } else { p[53] };
+    let t524 = if t516 != 0.0 { p[55] } else { p[53] };
+    let t525 = if t516 != 0.0 { p[53] } else { p[55] };
     let t526 = t524 - t525;
     let t527 = t523 * t523 + t526 * t526;
     let t528: f64 = if t527 < 1e-20 { 1.0 } else { 0.0 };
@@ -2025,7 +2547,7 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 310], out: &mut [f64]) 
         0.0
     };
     w[110] = t545;
-    let t546 = x[7] - p[50];
+    let t546 = x[7] - p[52];
     let t547 = t513 * t513 + t546 * t546;
     let t548 = if 1e-24 > t547 { 1e-24 } else { t547 };
     let t549 = t548.sqrt();
@@ -2070,21 +2592,21 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 310], out: &mut [f64]) 
     let t589 = if t588 != 0.0 { 1.0 } else { t528 };
     let t590 = if t584 != 0.0 { t522 } else { t521 };
     let t591 = t590 - x[7];
-    let t592 = p[88] * t591;
+    let t592 = p[96] * t591;
     w[116] = t592;
     let t593 = if t587 != 0.0 { t521 } else { t522 };
     let t594 = t593 - x[7];
-    let t595 = p[88] * t594;
+    let t595 = p[96] * t594;
     w[117] = t595;
     let t596 = t592 - t595;
     let t597 = x[9] - t595;
     let t598 = if t584 != 0.0 { t525 } else { t524 };
     let t599 = t598 - x[8];
-    let t600 = p[88] * t599;
+    let t600 = p[96] * t599;
     w[118] = t600;
     let t601 = if t587 != 0.0 { t524 } else { t525 };
     let t602 = t601 - x[8];
-    let t603 = p[88] * t602;
+    let t603 = p[96] * t602;
     w[119] = t603;
     let t604 = t600 - t603;
     let t605 = x[10] - t603;
@@ -2204,7 +2726,7 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 310], out: &mut [f64]) 
     } else {
         0.0
     };
-    let t680 = t679 * (p[15] * p[54]);
+    let t680 = t679 * (p[15] * p[56]);
     w[130] = t680;
     let t681 = t535 + t579 * t579;
     let t682 = if 1e-24 > t681 { 1e-24 } else { t681 };
@@ -2273,27 +2795,27 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 310], out: &mut [f64]) 
     w[142] = t724;
     let t725 = if t680 != 0.0 { t724 } else { 0.0 };
     w[143] = t725;
-    let t726 = p[57] - p[55];
-    let t727 = p[58] - p[56];
+    let t726 = p[60] - p[58];
+    let t727 = p[61] - p[59];
     let t728 = t726 * t726 + t727 * t727;
     let t729: f64 = if t728 < 1e-20 { 1.0 } else { 0.0 };
-    let t730 = p[56] - x[8];
-    let t731 = t727 * (p[55] - x[7]) - t726 * t730;
+    let t730 = p[59] - x[8];
+    let t731 = t727 * (p[58] - x[7]) - t726 * t730;
     let t732: f64 = if t731 < 0.0 { 1.0 } else { 0.0 };
     let t733 = if t729 != 0.0 { 1.0 } else { t732 };
     let t737 = if t733 != 0.0 {
         1.0
     } else {
-        let t734 = (p[57] - x[7]) * (p[56] - p[58]) - (p[58] - x[8]) * (p[55] - p[57]);
+        let t734 = (p[60] - x[7]) * (p[59] - p[61]) - (p[61] - x[8]) * (p[58] - p[60]);
         if t734 < 0.0 { if t732 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
     w[144] = t737;
-    let t738 = if t733 != 0.0 { p[57] } else { p[55] };
-    let t739 = if t733 != 0.0 { p[55] } else { p[57] };
+    let t738 = if t733 != 0.0 { p[60] } else { p[58] };
+    let t739 = if t733 != 0.0 { p[58] } else { p[60] };
     let t740 = t738 - t739;
-    let t741 = if t733 != 0.0 { p[58] } else { p[56] };
+    let t741 = if t733 != 0.0 { p[61] } else { p[59] };
     w[145] = t741;
-    let t742 = if t733 != 0.0 { p[56] } else { p[58] };
+    let t742 = if t733 != 0.0 { p[59] } else { p[61] };
     let t743 = t741 - t742;
     let t744 = t740 * t740 + t743 * t743;
     let t745: f64 = if t744 < 1e-20 { 1.0 } else { 0.0 };
@@ -2330,7 +2852,7 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 310], out: &mut [f64]) 
         0.0
     };
     w[152] = t762;
-    let t763 = x[7] - p[55];
+    let t763 = x[7] - p[58];
     let t764 = t730 * t730 + t763 * t763;
     let t765 = if 1e-24 > t764 { 1e-24 } else { t764 };
     let t766 = t765.sqrt();
@@ -2381,12 +2903,12 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 310], out: &mut [f64]) 
     w[162] = t807;
     let t808 = t807 - x[7];
     w[163] = t808;
-    let t809 = p[88] * t808;
+    let t809 = p[96] * t808;
     w[164] = t809;
     let t810 = if t804 != 0.0 { t738 } else { t739 };
     let t811 = t810 - x[7];
     w[165] = t811;
-    let t812 = p[88] * t811;
+    let t812 = p[96] * t811;
     w[166] = t812;
     let t813 = t809 - t812;
     w[167] = t813;
@@ -2395,12 +2917,12 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 310], out: &mut [f64]) 
     let t815 = if t801 != 0.0 { t742 } else { t741 };
     let t816 = t815 - x[8];
     w[169] = t816;
-    let t817 = p[88] * t816;
+    let t817 = p[96] * t816;
     w[170] = t817;
     let t818 = if t804 != 0.0 { t741 } else { t742 };
     let t819 = t818 - x[8];
     w[171] = t819;
-    let t820 = p[88] * t819;
+    let t820 = p[96] * t819;
     w[172] = t820;
     let t821 = t817 - t820;
     w[173] = t821;
@@ -2581,7 +3103,7 @@ fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 310], out: &mut [f64]) 
     } else {
         0.0
     };
-    let t897 = t896 * (p[15] * p[59]);
+    let t897 = t896 * (p[15] * p[62]);
     w[159] = t897;
     let t898 = t752 + t796 * t796;
     let t899 = if 1e-24 > t898 { 1e-24 } else { t898 };
@@ -2652,25 +3174,25 @@ fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 310], out: &mut [f64]) 
     w[177] = t942;
     let t943 = t73 - x[17] * t291 - x[18] * t508 - x[19] * t725 - x[20] * t942;
     w[178] = t943;
-    let t944 = p[62] - p[60];
-    let t945 = p[63] - p[61];
+    let t944 = p[66] - p[64];
+    let t945 = p[67] - p[65];
     let t946 = t944 * t944 + t945 * t945;
     let t947: f64 = if t946 < 1e-20 { 1.0 } else { 0.0 };
-    let t948 = p[61] - x[8];
-    let t949 = t945 * (p[60] - x[7]) - t944 * t948;
+    let t948 = p[65] - x[8];
+    let t949 = t945 * (p[64] - x[7]) - t944 * t948;
     let t950: f64 = if t949 < 0.0 { 1.0 } else { 0.0 };
     let t951 = if t947 != 0.0 { 1.0 } else { t950 };
     let t955 = if t951 != 0.0 {
         1.0
     } else {
-        let t952 = (p[62] - x[7]) * (p[61] - p[63]) - (p[63] - x[8]) * (p[60] - p[62]);
+        let t952 = (p[66] - x[7]) * (p[65] - p[67]) - (p[67] - x[8]) * (p[64] - p[66]);
         if t952 < 0.0 { if t950 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
-    let t956 = if t951 != 0.0 { p[62] } else { p[60] };
-    let t957 = if t951 != 0.0 { p[60] } else { p[62] };
+    let t956 = if t951 != 0.0 { p[66] } else { p[64] };
+    let t957 = if t951 != 0.0 { p[64] } else { p[66] };
     let t958 = t956 - t957;
-    let t959 = if t951 != 0.0 { p[63] } else { p[61] };
-    let t960 = if t951 != 0.0 { p[61] } else { p[63] };
+    let t959 = if t951 != 0.0 { p[67] } else { p[65] };
+    let t960 = if t951 != 0.0 { p[65] } else { p[67] };
     let t961 = t959 - t960;
     let t962 = t958 * t958 + t961 * t961;
     let t963: f64 = if t962 < 1e-20 { 1.0 } else { 0.0 };
@@ -2702,7 +3224,7 @@ fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 310], out: &mut [f64]) 
         0.0
     };
     w[180] = t980;
-    let t981 = x[7] - p[60];
+    let t981 = x[7] - p[64];
     let t982 = t948 * t948 + t981 * t981;
     let t983 = if 1e-24 > t982 { 1e-24 } else { t982 };
     let t984 = t983.sqrt();
@@ -2747,21 +3269,21 @@ fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 310], out: &mut [f64]) 
     let t1024 = if t1023 != 0.0 { 1.0 } else { t963 };
     let t1025 = if t1019 != 0.0 { t957 } else { t956 };
     let t1026 = t1025 - x[7];
-    let t1027 = p[88] * t1026;
+    let t1027 = p[96] * t1026;
     w[186] = t1027;
     let t1028 = if t1022 != 0.0 { t956 } else { t957 };
     let t1029 = t1028 - x[7];
-    let t1030 = p[88] * t1029;
+    let t1030 = p[96] * t1029;
     w[187] = t1030;
     let t1031 = t1027 - t1030;
     let t1032 = x[9] - t1030;
     let t1033 = if t1019 != 0.0 { t960 } else { t959 };
     let t1034 = t1033 - x[8];
-    let t1035 = p[88] * t1034;
+    let t1035 = p[96] * t1034;
     w[188] = t1035;
     let t1036 = if t1022 != 0.0 { t959 } else { t960 };
     let t1037 = t1036 - x[8];
-    let t1038 = p[88] * t1037;
+    let t1038 = p[96] * t1037;
     w[189] = t1038;
     let t1039 = t1035 - t1038;
     let t1040 = x[10] - t1038;
@@ -2885,7 +3407,7 @@ fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 310], out: &mut [f64]) 
     } else {
         0.0
     };
-    let t1115 = t1114 * (p[15] * p[64]);
+    let t1115 = t1114 * (p[15] * p[68]);
     w[200] = t1115;
     let t1116 = t970 + t1014 * t1014;
     let t1117 = if 1e-24 > t1116 { 1e-24 } else { t1116 };
@@ -2954,25 +3476,25 @@ fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 310], out: &mut [f64]) 
     w[212] = t1159;
     let t1160 = if t1115 != 0.0 { t1159 } else { 0.0 };
     w[213] = t1160;
-    let t1161 = p[67] - p[65];
-    let t1162 = p[68] - p[66];
+    let t1161 = p[72] - p[70];
+    let t1162 = p[73] - p[71];
     let t1163 = t1161 * t1161 + t1162 * t1162;
     let t1164: f64 = if t1163 < 1e-20 { 1.0 } else { 0.0 };
-    let t1165 = p[66] - x[8];
-    let t1166 = t1162 * (p[65] - x[7]) - t1161 * t1165;
+    let t1165 = p[71] - x[8];
+    let t1166 = t1162 * (p[70] - x[7]) - t1161 * t1165;
     let t1167: f64 = if t1166 < 0.0 { 1.0 } else { 0.0 };
     let t1168 = if t1164 != 0.0 { 1.0 } else { t1167 };
     let t1172 = if t1168 != 0.0 {
         1.0
     } else {
-        let t1169 = (p[67] - x[7]) * (p[66] - p[68]) - (p[68] - x[8]) * (p[65] - p[67]);
+        let t1169 = (p[72] - x[7]) * (p[71] - p[73]) - (p[73] - x[8]) * (p[70] - p[72]);
         if t1169 < 0.0 { if t1167 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
-    let t1173 = if t1168 != 0.0 { p[67] } else { p[65] };
-    let t1174 = if t1168 != 0.0 { p[65] } else { p[67] };
+    let t1173 = if t1168 != 0.0 { p[72] } else { p[70] };
+    let t1174 = if t1168 != 0.0 { p[70] } else { p[72] };
     let t1175 = t1173 - t1174;
-    let t1176 = if t1168 != 0.0 { p[68] } else { p[66] };
-    let t1177 = if t1168 != 0.0 { p[66] } else { p[68] };
+    let t1176 = if t1168 != 0.0 { p[73] } else { p[71] };
+    let t1177 = if t1168 != 0.0 { p[71] } else { p[73] };
     let t1178 = t1176 - t1177;
     let t1179 = t1175 * t1175 + t1178 * t1178;
     let t1180: f64 = if t1179 < 1e-20 { 1.0 } else { 0.0 };
@@ -3004,7 +3526,7 @@ fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 310], out: &mut [f64]) 
         0.0
     };
     w[215] = t1197;
-    let t1198 = x[7] - p[65];
+    let t1198 = x[7] - p[70];
     let t1199 = t1165 * t1165 + t1198 * t1198;
     let t1200 = if 1e-24 > t1199 { 1e-24 } else { t1199 };
     let t1201 = t1200.sqrt();
@@ -3049,21 +3571,21 @@ fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 310], out: &mut [f64]) 
     let t1241 = if t1240 != 0.0 { 1.0 } else { t1180 };
     let t1242 = if t1236 != 0.0 { t1174 } else { t1173 };
     let t1243 = t1242 - x[7];
-    let t1244 = p[88] * t1243;
+    let t1244 = p[96] * t1243;
     w[221] = t1244;
     let t1245 = if t1239 != 0.0 { t1173 } else { t1174 };
     let t1246 = t1245 - x[7];
-    let t1247 = p[88] * t1246;
+    let t1247 = p[96] * t1246;
     w[222] = t1247;
     let t1248 = t1244 - t1247;
     let t1249 = x[9] - t1247;
     let t1250 = if t1236 != 0.0 { t1177 } else { t1176 };
     let t1251 = t1250 - x[8];
-    let t1252 = p[88] * t1251;
+    let t1252 = p[96] * t1251;
     w[223] = t1252;
     let t1253 = if t1239 != 0.0 { t1176 } else { t1177 };
     let t1254 = t1253 - x[8];
-    let t1255 = p[88] * t1254;
+    let t1255 = p[96] * t1254;
     w[224] = t1255;
     let t1256 = t1252 - t1255;
     let t1257 = x[10] - t1255;
@@ -3187,7 +3709,7 @@ fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 310], out: &mut [f64]) 
     } else {
         0.0
     };
-    let t1332 = t1331 * (p[15] * p[69]);
+    let t1332 = t1331 * (p[15] * p[74]);
     w[235] = t1332;
     let t1333 = t1187 + t1231 * t1231;
     let t1334 = if 1e-24 > t1333 { 1e-24 } else { t1333 };
@@ -3256,25 +3778,25 @@ fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 310], out: &mut [f64]) 
     w[247] = t1376;
     let t1377 = if t1332 != 0.0 { t1376 } else { 0.0 };
     w[248] = t1377;
-    let t1378 = p[72] - p[70];
-    let t1379 = p[73] - p[71];
+    let t1378 = p[78] - p[76];
+    let t1379 = p[79] - p[77];
     let t1380 = t1378 * t1378 + t1379 * t1379;
     let t1381: f64 = if t1380 < 1e-20 { 1.0 } else { 0.0 };
-    let t1382 = p[71] - x[8];
-    let t1383 = t1379 * (p[70] - x[7]) - t1378 * t1382;
+    let t1382 = p[77] - x[8];
+    let t1383 = t1379 * (p[76] - x[7]) - t1378 * t1382;
     let t1384: f64 = if t1383 < 0.0 { 1.0 } else { 0.0 };
     let t1385 = if t1381 != 0.0 { 1.0 } else { t1384 };
     let t1389 = if t1385 != 0.0 {
         1.0
     } else {
-        let t1386 = (p[72] - x[7]) * (p[71] - p[73]) - (p[73] - x[8]) * (p[70] - p[72]);
+        let t1386 = (p[78] - x[7]) * (p[77] - p[79]) - (p[79] - x[8]) * (p[76] - p[78]);
         if t1386 < 0.0 { if t1384 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
-    let t1390 = if t1385 != 0.0 { p[72] } else { p[70] };
-    let t1391 = if t1385 != 0.0 { p[70] } else { p[72] };
+    let t1390 = if t1385 != 0.0 { p[78] } else { p[76] };
+    let t1391 = if t1385 != 0.0 { p[76] } else { p[78] };
     let t1392 = t1390 - t1391;
-    let t1393 = if t1385 != 0.0 { p[73] } else { p[71] };
-    let t1394 = if t1385 != 0.0 { p[71] } else { p[73] };
+    let t1393 = if t1385 != 0.0 { p[79] } else { p[77] };
+    let t1394 = if t1385 != 0.0 { p[77] } else { p[79] };
     let t1395 = t1393 - t1394;
     let t1396 = t1392 * t1392 + t1395 * t1395;
     let t1397: f64 = if t1396 < 1e-20 { 1.0 } else { 0.0 };
@@ -3306,7 +3828,7 @@ fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 310], out: &mut [f64]) 
         0.0
     };
     w[250] = t1414;
-    let t1415 = x[7] - p[70];
+    let t1415 = x[7] - p[76];
     let t1416 = t1382 * t1382 + t1415 * t1415;
     let t1417 = if 1e-24 > t1416 { 1e-24 } else { t1416 };
     let t1418 = t1417.sqrt();
@@ -3351,21 +3873,21 @@ fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 310], out: &mut [f64]) 
     let t1458 = if t1457 != 0.0 { 1.0 } else { t1397 };
     let t1459 = if t1453 != 0.0 { t1391 } else { t1390 };
     let t1460 = t1459 - x[7];
-    let t1461 = p[88] * t1460;
+    let t1461 = p[96] * t1460;
     w[256] = t1461;
     let t1462 = if t1456 != 0.0 { t1390 } else { t1391 };
     let t1463 = t1462 - x[7];
-    let t1464 = p[88] * t1463;
+    let t1464 = p[96] * t1463;
     w[257] = t1464;
     let t1465 = t1461 - t1464;
     let t1466 = x[9] - t1464;
     let t1467 = if t1453 != 0.0 { t1394 } else { t1393 };
     let t1468 = t1467 - x[8];
-    let t1469 = p[88] * t1468;
+    let t1469 = p[96] * t1468;
     w[258] = t1469;
     let t1470 = if t1456 != 0.0 { t1393 } else { t1394 };
     let t1471 = t1470 - x[8];
-    let t1472 = p[88] * t1471;
+    let t1472 = p[96] * t1471;
     w[259] = t1472;
     let t1473 = t1469 - t1472;
     let t1474 = x[10] - t1472;
@@ -3489,7 +4011,7 @@ fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 310], out: &mut [f64]) 
     } else {
         0.0
     };
-    let t1549 = t1548 * (p[15] * p[74]);
+    let t1549 = t1548 * (p[15] * p[80]);
     w[270] = t1549;
     let t1550 = t1404 + t1448 * t1448;
     let t1551 = if 1e-24 > t1550 { 1e-24 } else { t1550 };
@@ -3558,27 +4080,27 @@ fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 310], out: &mut [f64]) 
     w[282] = t1593;
     let t1594 = if t1549 != 0.0 { t1593 } else { 0.0 };
     w[283] = t1594;
-    let t1595 = p[77] - p[75];
-    let t1596 = p[78] - p[76];
+    let t1595 = p[84] - p[82];
+    let t1596 = p[85] - p[83];
     let t1597 = t1595 * t1595 + t1596 * t1596;
     let t1598: f64 = if t1597 < 1e-20 { 1.0 } else { 0.0 };
-    let t1599 = p[76] - x[8];
-    let t1600 = t1596 * (p[75] - x[7]) - t1595 * t1599;
+    let t1599 = p[83] - x[8];
+    let t1600 = t1596 * (p[82] - x[7]) - t1595 * t1599;
     let t1601: f64 = if t1600 < 0.0 { 1.0 } else { 0.0 };
     let t1602 = if t1598 != 0.0 { 1.0 } else { t1601 };
     let t1606 = if t1602 != 0.0 {
         1.0
     } else {
-        let t1603 = (p[77] - x[7]) * (p[76] - p[78]) - (p[78] - x[8]) * (p[75] - p[77]);
+        let t1603 = (p[84] - x[7]) * (p[83] - p[85]) - (p[85] - x[8]) * (p[82] - p[84]);
         if t1603 < 0.0 { if t1601 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
     w[284] = t1606;
-    let t1607 = if t1602 != 0.0 { p[77] } else { p[75] };
-    let t1608 = if t1602 != 0.0 { p[75] } else { p[77] };
+    let t1607 = if t1602 != 0.0 { p[84] } else { p[82] };
+    let t1608 = if t1602 != 0.0 { p[82] } else { p[84] };
     let t1609 = t1607 - t1608;
-    let t1610 = if t1602 != 0.0 { p[78] } else { p[76] };
+    let t1610 = if t1602 != 0.0 { p[85] } else { p[83] };
     w[285] = t1610;
-    let t1611 = if t1602 != 0.0 { p[76] } else { p[78] };
+    let t1611 = if t1602 != 0.0 { p[83] } else { p[85] };
     w[286] = t1611;
     let t1612 = t1610 - t1611;
     let t1613 = t1609 * t1609 + t1612 * t1612;
@@ -3616,7 +4138,7 @@ fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 310], out: &mut [f64]) 
         0.0
     };
     w[293] = t1631;
-    let t1632 = x[7] - p[75];
+    let t1632 = x[7] - p[82];
     let t1633 = t1599 * t1599 + t1632 * t1632;
     let t1634 = if 1e-24 > t1633 { 1e-24 } else { t1633 };
     let t1635 = t1634.sqrt();
@@ -3667,12 +4189,12 @@ fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 310], out: &mut [f64]) 
     w[303] = t1676;
     let t1677 = t1676 - x[7];
     w[304] = t1677;
-    let t1678 = p[88] * t1677;
+    let t1678 = p[96] * t1677;
     w[305] = t1678;
     let t1679 = if t1673 != 0.0 { t1607 } else { t1608 };
     let t1680 = t1679 - x[7];
     w[306] = t1680;
-    let t1681 = p[88] * t1680;
+    let t1681 = p[96] * t1680;
     w[307] = t1681;
     let t1682 = t1678 - t1681;
     w[308] = t1682;
@@ -4005,10 +4527,10 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 310], out: &mut [f64]) 
     let t1683 = w[309];
     let t1684 = if t1670 != 0.0 { t1611 } else { t1610 };
     let t1685 = t1684 - x[8];
-    let t1686 = p[88] * t1685;
+    let t1686 = p[96] * t1685;
     let t1687 = if t1673 != 0.0 { t1610 } else { t1611 };
     let t1688 = t1687 - x[8];
-    let t1689 = p[88] * t1688;
+    let t1689 = p[96] * t1688;
     let t1690 = t1686 - t1689;
     let t1691 = x[10] - t1689;
     let t1695 = if t1675 != 0.0 {
@@ -4121,7 +4643,7 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 310], out: &mut [f64]) 
     } else {
         0.0
     };
-    let t1766 = t1765 * (p[15] * p[79]);
+    let t1766 = t1765 * (p[15] * p[86]);
     let t1767 = t1621 + t1665 * t1665;
     let t1768 = if 1e-24 > t1767 { 1e-24 } else { t1767 };
     let t1769 = t1768.sqrt();
@@ -4424,10 +4946,10 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 310], out: &mut [f64]) 
     let t1962 = if t1766 != 0.0 { t1961 } else { 0.0 };
     out[4] = t1894 - x[21] * t1911 - x[22] * t1928 - x[23] * t1945 - x[24] * t1962;
     let t1963: f64 = if p[15] != 0.0 { 1.0 } else { 0.0 };
-    out[5] = x[15] * (p[90] * 2.0) - x[26] - x[16] * t1963;
-    let t1964 = p[101] * p[106];
+    out[5] = x[15] * (p[98] * 2.0) - x[26] - x[16] * t1963;
+    let t1964 = p[109] * p[114];
     let t1980 = if p[15] != 0.0 {
-        let t1965 = p[87] * t10 - t29;
+        let t1965 = p[95] * t10 - t29;
         let t1967 = t17 * t1817 + t19 * t48;
         let t1970 = 4.0 * t10 - t54;
         let t1972 = if t16 != 0.0 {
@@ -4440,19 +4962,19 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 310], out: &mut [f64]) 
         } else {
             t1822 * t1970
         };
-        let t1978 = (x[9] + p[89] * t1972) * t71 + t1823 * (x[10] + p[89] * t1977);
+        let t1978 = (x[9] + p[97] * t1972) * t71 + t1823 * (x[10] + p[97] * t1977);
         -t1978
     } else {
         1.0
     };
     let t1981 = t1980 + (x[13] * t72 + x[14] * t1824 + x[15] * t1963);
     out[6] = if t1964 != 0.0 {
-        if p[107] != 0.0 { t1981 } else { x[16] }
+        if p[115] != 0.0 { t1981 } else { x[16] }
     } else {
-        x[16] * t1981 - p[93]
+        x[16] * t1981 - p[101]
     };
-    let t1984 = p[101] * p[108];
-    let t1985 = p[88] * t9;
+    let t1984 = p[109] * p[116];
+    let t1985 = p[96] * t9;
     let t2011 = if t246 != 0.0 {
         let t1997 = if t104 != 0.0 {
             0.0
@@ -4518,11 +5040,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 310], out: &mut [f64]) 
     };
     let t2012 = t2011 + (x[13] * t291 + x[14] * t1842);
     out[7] = if t1984 != 0.0 {
-        if p[109] != 0.0 { t2012 } else { x[17] }
+        if p[117] != 0.0 { t2012 } else { x[17] }
     } else {
-        x[17] * t2012 - p[93]
+        x[17] * t2012 - p[101]
     };
-    let t2015 = p[101] * p[110];
+    let t2015 = p[109] * p[118];
     let t2041 = if t463 != 0.0 {
         let t2027 = if t321 != 0.0 {
             0.0
@@ -4588,11 +5110,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 310], out: &mut [f64]) 
     };
     let t2042 = t2041 + (x[13] * t508 + x[14] * t1859);
     out[8] = if t2015 != 0.0 {
-        if p[111] != 0.0 { t2042 } else { x[18] }
+        if p[119] != 0.0 { t2042 } else { x[18] }
     } else {
-        x[18] * t2042 - p[93]
+        x[18] * t2042 - p[101]
     };
-    let t2045 = p[101] * p[112];
+    let t2045 = p[109] * p[120];
     let t2071 = if t680 != 0.0 {
         let t2057 = if t538 != 0.0 {
             0.0
@@ -4658,11 +5180,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 310], out: &mut [f64]) 
     };
     let t2072 = t2071 + (x[13] * t725 + x[14] * t1876);
     out[9] = if t2045 != 0.0 {
-        if p[113] != 0.0 { t2072 } else { x[19] }
+        if p[121] != 0.0 { t2072 } else { x[19] }
     } else {
-        x[19] * t2072 - p[93]
+        x[19] * t2072 - p[101]
     };
-    let t2075 = p[101] * p[114];
+    let t2075 = p[109] * p[122];
     let t2101 = if t897 != 0.0 {
         let t2087 = if t755 != 0.0 {
             0.0
@@ -4728,11 +5250,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 310], out: &mut [f64]) 
     };
     let t2102 = t2101 + (x[13] * t942 + x[14] * t1893);
     out[10] = if t2075 != 0.0 {
-        if p[115] != 0.0 { t2102 } else { x[20] }
+        if p[123] != 0.0 { t2102 } else { x[20] }
     } else {
-        x[20] * t2102 - p[93]
+        x[20] * t2102 - p[101]
     };
-    let t2105 = p[101] * p[116];
+    let t2105 = p[109] * p[124];
     let t2131 = if t1115 != 0.0 {
         let t2117 = if t973 != 0.0 {
             0.0
@@ -4798,11 +5320,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 310], out: &mut [f64]) 
     };
     let t2132 = t2131 + (x[13] * t1160 + x[14] * t1911);
     out[11] = if t2105 != 0.0 {
-        if p[117] != 0.0 { t2132 } else { x[21] }
+        if p[125] != 0.0 { t2132 } else { x[21] }
     } else {
-        x[21] * t2132 - p[93]
+        x[21] * t2132 - p[101]
     };
-    let t2135 = p[101] * p[118];
+    let t2135 = p[109] * p[126];
     let t2161 = if t1332 != 0.0 {
         let t2147 = if t1190 != 0.0 {
             0.0
@@ -4868,11 +5390,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 310], out: &mut [f64]) 
     };
     let t2162 = t2161 + (x[13] * t1377 + x[14] * t1928);
     out[12] = if t2135 != 0.0 {
-        if p[119] != 0.0 { t2162 } else { x[22] }
+        if p[127] != 0.0 { t2162 } else { x[22] }
     } else {
-        x[22] * t2162 - p[93]
+        x[22] * t2162 - p[101]
     };
-    let t2165 = p[101] * p[120];
+    let t2165 = p[109] * p[128];
     let t2191 = if t1549 != 0.0 {
         let t2177 = if t1407 != 0.0 {
             0.0
@@ -4938,11 +5460,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 310], out: &mut [f64]) 
     };
     let t2192 = t2191 + (x[13] * t1594 + x[14] * t1945);
     out[13] = if t2165 != 0.0 {
-        if p[121] != 0.0 { t2192 } else { x[23] }
+        if p[129] != 0.0 { t2192 } else { x[23] }
     } else {
-        x[23] * t2192 - p[93]
+        x[23] * t2192 - p[101]
     };
-    let t2195 = p[101] * p[122];
+    let t2195 = p[109] * p[130];
     let t2221 = if t1766 != 0.0 {
         let t2207 = if t1624 != 0.0 {
             0.0
@@ -5008,66 +5530,66 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 310], out: &mut [f64]) 
     };
     let t2222 = t2221 + (x[13] * t1811 + x[14] * t1962);
     out[14] = if t2195 != 0.0 {
-        if p[123] != 0.0 { t2222 } else { x[24] }
+        if p[131] != 0.0 { t2222 } else { x[24] }
     } else {
-        x[24] * t2222 - p[93]
+        x[24] * t2222 - p[101]
     };
-    let t2225 = p[101] * p[124];
-    let t2226 = p[92] * p[92] - (x[13] * x[13] + x[14] * x[14]);
+    let t2225 = p[109] * p[132];
+    let t2226 = p[100] * p[100] - (x[13] * x[13] + x[14] * x[14]);
     out[15] = if t2225 != 0.0 {
-        if p[125] != 0.0 { t2226 } else { x[25] }
+        if p[133] != 0.0 { t2226 } else { x[25] }
     } else {
-        x[25] * t2226 - p[93]
+        x[25] * t2226 - p[101]
     };
-    let t2229 = p[101] * p[126];
+    let t2229 = p[109] * p[134];
     out[16] = if t2229 != 0.0 {
-        if p[127] != 0.0 { x[15] } else { x[26] }
+        if p[135] != 0.0 { x[15] } else { x[26] }
     } else {
-        x[15] * x[26] - p[93]
+        x[15] * x[26] - p[101]
     };
-    let t2232 = p[107] * t1964;
+    let t2232 = p[115] * t1964;
     out[17] = if t2232 != 0.0 { 1.0 } else { t1981 };
-    let t2233 = p[109] * t1984;
+    let t2233 = p[117] * t1984;
     out[18] = if t2233 != 0.0 { 1.0 } else { t2012 };
-    let t2234 = p[111] * t2015;
+    let t2234 = p[119] * t2015;
     out[19] = if t2234 != 0.0 { 1.0 } else { t2042 };
-    let t2235 = p[113] * t2045;
+    let t2235 = p[121] * t2045;
     out[20] = if t2235 != 0.0 { 1.0 } else { t2072 };
-    let t2236 = p[115] * t2075;
+    let t2236 = p[123] * t2075;
     out[21] = if t2236 != 0.0 { 1.0 } else { t2102 };
-    let t2237 = p[117] * t2105;
+    let t2237 = p[125] * t2105;
     out[22] = if t2237 != 0.0 { 1.0 } else { t2132 };
-    let t2238 = p[119] * t2135;
+    let t2238 = p[127] * t2135;
     out[23] = if t2238 != 0.0 { 1.0 } else { t2162 };
-    let t2239 = p[121] * t2165;
+    let t2239 = p[129] * t2165;
     out[24] = if t2239 != 0.0 { 1.0 } else { t2192 };
-    let t2240 = p[123] * t2195;
+    let t2240 = p[131] * t2195;
     out[25] = if t2240 != 0.0 { 1.0 } else { t2222 };
-    let t2241 = p[125] * t2225;
+    let t2241 = p[133] * t2225;
     out[26] = if t2241 != 0.0 { 1.0 } else { t2226 };
-    let t2242 = p[127] * t2229;
+    let t2242 = p[135] * t2229;
     out[27] = if t2242 != 0.0 { 1.0 } else { x[15] };
     let t2243 = p[15] * t8;
     out[28] = if t2243 != 0.0 {
-        if p[103] != 0.0 { t41 - 1e-6 } else { t11 - t14 - 1e-6 }
+        if p[111] != 0.0 { t41 - 1e-6 } else { t11 - t14 - 1e-6 }
     } else {
         1.0
     };
-    let t2247 = p[103] * t2243;
+    let t2247 = p[111] * t2243;
     out[29] = if t2247 != 0.0 {
         let t2248 = t21 + t10 * t29;
-        if p[104] != 0.0 { -t2248 } else { t2248 }
+        if p[112] != 0.0 { -t2248 } else { t2248 }
     } else {
         1.0
     };
-    let t2251 = t2247 * (1.0 - p[104]);
+    let t2251 = t2247 * (1.0 - p[112]);
     out[30] = if t2251 != 0.0 {
-        if p[105] != 0.0 { t36 - 1e-6 } else { t35 - t34 - 1e-6 }
+        if p[113] != 0.0 { t36 - 1e-6 } else { t35 - t34 - 1e-6 }
     } else {
         1.0
     };
 }
-/// `human_grad`: `x: [f64; 27]`, `p: [f64; 128]` -> `out: [f64; 0]` (0 DAG nodes).
+/// `human_grad`: `x: [f64; 27]`, `p: [f64; 136]` -> `out: [f64; 0]` (0 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -5080,11 +5602,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 310], out: &mut [f64]) 
 )]
 pub fn human_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 27 && p.len() == 128 && out.is_empty(),
+        x.len() == 27 && p.len() == 136 && out.is_empty(),
         "human_grad: wrong slice lengths"
     );
 }
-/// `human_jac`: `x: [f64; 27]`, `p: [f64; 128]` -> `out: [f64; 202]` (8430 DAG nodes).
+/// `human_jac`: `x: [f64; 27]`, `p: [f64; 136]` -> `out: [f64; 202]` (8430 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -5097,7 +5619,7 @@ pub fn human_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn human_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 27 && p.len() == 128 && out.len() == 202,
+        x.len() == 27 && p.len() == 136 && out.len() == 202,
         "human_jac: wrong slice lengths"
     );
     let mut w = [0.0f64; 925];
@@ -5129,11 +5651,11 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     out[4] = 1.0;
     out[2] = -0.25;
     out[5] = -0.25;
-    let t0 = p[101] * p[102];
+    let t0 = p[109] * p[110];
     w[0] = t0;
-    let t1 = p[11] + p[91];
+    let t1 = p[11] + p[99];
     w[1] = t1;
-    let t2 = p[80] + p[91] + t1;
+    let t2 = p[88] + p[99] + t1;
     w[2] = t2;
     let t3 = t2 * t2;
     let t4 = x[0] - x[7];
@@ -5141,7 +5663,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     let t5 = x[1] - x[8];
     w[4] = t5;
     let t6 = t4 * t4 + t5 * t5;
-    let t8 = if t0 != 0.0 { p[103] } else { if t3 < t6 { 1.0 } else { 0.0 } };
+    let t8 = if t0 != 0.0 { p[111] } else { if t3 < t6 { 1.0 } else { 0.0 } };
     w[5] = t8;
     let t9 = x[2].cos();
     w[6] = t9;
@@ -5149,7 +5671,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     w[7] = t10;
     let t11 = x[9] - t10;
     w[8] = t11;
-    let t12 = p[87] * t4;
+    let t12 = p[95] * t4;
     w[9] = t12;
     let t13 = t11 - t12;
     w[10] = t13;
@@ -5157,13 +5679,13 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     w[11] = t14;
     let t15 = x[10] - x[3] * t14;
     w[12] = t15;
-    let t16 = p[87] * t5;
+    let t16 = p[95] * t5;
     w[13] = t16;
     let t17 = t15 - t16;
     w[14] = t17;
     let t19 = t13 * t13 + t17 * t17;
     let t24 = if t0 != 0.0 {
-        p[104]
+        p[112]
     } else {
         let t18 = t4 * t13 + t5 * t17;
         if t18 < 0.0 {
@@ -5181,7 +5703,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     let t27 = if 1e-12 > t26 { 1e-12 } else { t26 };
     let t28 = 1.0 / t27;
     w[17] = t28;
-    let t29 = -p[87];
+    let t29 = -p[95];
     w[18] = t29;
     let t30 = t28 * t29;
     w[19] = t30;
@@ -5207,7 +5729,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     let t41 = t30 + t13 * t40;
     w[26] = t41;
     let t45 = if t0 != 0.0 {
-        p[105]
+        p[113]
     } else {
         let t43 = t4 * t17 - t5 * t13;
         if 0.0 < t43 { 1.0 } else { 0.0 }
@@ -5459,7 +5981,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     let t197 = if p[15] != 0.0 { t196 } else { 0.0 };
     w[97] = t197;
     out[9] = -(x[16] * t197);
-    let t198 = if p[92] < p[14] { p[92] } else { p[14] };
+    let t198 = if p[100] < p[14] { p[100] } else { p[14] };
     let t199 = p[12] - x[7];
     w[98] = t199;
     let t200 = p[13] - x[8];
@@ -5482,12 +6004,12 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     w[104] = t212;
     let t213 = t210 * t211 + t208 * t212;
     w[105] = t213;
-    let t214 = p[87] * t28;
+    let t214 = p[95] * t28;
     w[106] = t214;
     let t217 = if t32 != 0.0 {
         0.0
     } else {
-        let t215 = p[87] * t13;
+        let t215 = p[95] * t13;
         t215 + t215
     };
     let t218 = t217 * t36;
@@ -5653,12 +6175,12 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     let t335 = if t329 != 0.0 { t265 } else { t264 };
     let t336 = t335 - x[7];
     w[139] = t336;
-    let t337 = p[88] * t336;
+    let t337 = p[96] * t336;
     w[140] = t337;
     let t338 = if t332 != 0.0 { t264 } else { t265 };
     let t339 = t338 - x[7];
     w[141] = t339;
-    let t340 = p[88] * t339;
+    let t340 = p[96] * t339;
     w[142] = t340;
     let t341 = t337 - t340;
     let t342 = x[9] - t340;
@@ -5667,13 +6189,13 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     w[144] = t343;
     let t344 = t343 - x[8];
     w[145] = t344;
-    let t345 = p[88] * t344;
+    let t345 = p[96] * t344;
     w[146] = t345;
     let t346 = if t332 != 0.0 { t267 } else { t268 };
     w[147] = t346;
     let t347 = t346 - x[8];
     w[148] = t347;
-    let t348 = p[88] * t347;
+    let t348 = p[96] * t347;
     w[149] = t348;
     let t349 = t345 - t348;
     let t350 = x[10] - t348;
@@ -5897,7 +6419,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     let t484 = if 1e-12 > t482 { 1e-12 } else { t482 };
     let t485 = 1.0 / t484;
     w[194] = t485;
-    let t486 = p[88] * t485;
+    let t486 = p[96] * t485;
     w[195] = t486;
     let t487: f64 = if t482 < 1e-12 { 1.0 } else { 0.0 };
     w[196] = t487;
@@ -5911,7 +6433,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
         let t491 = if t488 != 0.0 {
             0.0
         } else {
-            let t489 = p[88] * t342;
+            let t489 = p[96] * t342;
             t489 + t489
         };
         t491 * t492
@@ -5930,7 +6452,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     let t504 = if 1e-12 > t502 { 1e-12 } else { t502 };
     let t505 = 1.0 / t504;
     w[203] = t505;
-    let t506 = p[88] * t505;
+    let t506 = p[96] * t505;
     w[204] = t506;
     let t507: f64 = if t502 < 1e-12 { 1.0 } else { 0.0 };
     w[205] = t507;
@@ -5944,7 +6466,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
         let t511 = if t508 != 0.0 {
             0.0
         } else {
-            let t509 = p[88] * t394;
+            let t509 = p[96] * t394;
             t509 + t509
         };
         t511 * t512
@@ -6030,27 +6552,27 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     w[226] = t555;
     let t556 = 2.0 * (t204 - t199 * t213) - x[16] * t251 - x[17] * t555;
     w[227] = t556;
-    let t557 = p[47] - p[45];
-    let t558 = p[48] - p[46];
+    let t557 = p[48] - p[46];
+    let t558 = p[49] - p[47];
     let t559 = t557 * t557 + t558 * t558;
     let t560: f64 = if t559 < 1e-20 { 1.0 } else { 0.0 };
     w[228] = t560;
-    let t561 = p[46] - x[8];
+    let t561 = p[47] - x[8];
     w[229] = t561;
-    let t562 = t558 * (p[45] - x[7]) - t557 * t561;
+    let t562 = t558 * (p[46] - x[7]) - t557 * t561;
     let t563: f64 = if t562 < 0.0 { 1.0 } else { 0.0 };
     let t564 = if t560 != 0.0 { 1.0 } else { t563 };
     let t568 = if t564 != 0.0 {
         1.0
     } else {
-        let t565 = (p[47] - x[7]) * (p[46] - p[48]) - (p[48] - x[8]) * (p[45] - p[47]);
+        let t565 = (p[48] - x[7]) * (p[47] - p[49]) - (p[49] - x[8]) * (p[46] - p[48]);
         if t565 < 0.0 { if t563 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
-    let t569 = if t564 != 0.0 { p[47] } else { p[45] };
-    let t570 = if t564 != 0.0 { p[45] } else { p[47] };
+    let t569 = if t564 != 0.0 { p[48] } else { p[46] };
+    let t570 = if t564 != 0.0 { p[46] } else { p[48] };
     let t571 = t569 - t570;
-    let t572 = if t564 != 0.0 { p[48] } else { p[46] };
-    let t573 = if t564 != 0.0 { p[46] } else { p[48] };
+    let t572 = if t564 != 0.0 { p[49] } else { p[47] };
+    let t573 = if t564 != 0.0 { p[47] } else { p[49] };
     let t574 = t572 - t573;
     let t575 = t571 * t571 + t574 * t574;
     let t576: f64 = if t575 < 1e-20 { 1.0 } else { 0.0 };
@@ -6084,7 +6606,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
         0.0
     };
     w[233] = t593;
-    let t594 = x[7] - p[45];
+    let t594 = x[7] - p[46];
     w[234] = t594;
     let t595 = t561 * t561 + t594 * t594;
     let t596 = if 1e-24 > t595 { 1e-24 } else { t595 };
@@ -6137,12 +6659,12 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     let t639 = if t633 != 0.0 { t570 } else { t569 };
     let t640 = t639 - x[7];
     w[245] = t640;
-    let t641 = p[88] * t640;
+    let t641 = p[96] * t640;
     w[246] = t641;
     let t642 = if t636 != 0.0 { t569 } else { t570 };
     let t643 = t642 - x[7];
     w[247] = t643;
-    let t644 = p[88] * t643;
+    let t644 = p[96] * t643;
     w[248] = t644;
     let t645 = t641 - t644;
     let t646 = x[9] - t644;
@@ -6151,13 +6673,13 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     w[250] = t647;
     let t648 = t647 - x[8];
     w[251] = t648;
-    let t649 = p[88] * t648;
+    let t649 = p[96] * t648;
     w[252] = t649;
     let t650 = if t636 != 0.0 { t572 } else { t573 };
     w[253] = t650;
     let t651 = t650 - x[8];
     w[254] = t651;
-    let t652 = p[88] * t651;
+    let t652 = p[96] * t651;
     w[255] = t652;
     let t653 = t649 - t652;
     let t654 = x[10] - t652;
@@ -6299,7 +6821,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     } else {
         0.0
     };
-    let t734 = t733 * (p[15] * p[49]);
+    let t734 = t733 * (p[15] * p[50]);
     w[283] = t734;
     let t735 = t583 + t628 * t628;
     let t736 = if 1e-24 > t735 { 1e-24 } else { t735 };
@@ -6388,7 +6910,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     let t788 = if 1e-12 > t786 { 1e-12 } else { t786 };
     let t789 = 1.0 / t788;
     w[307] = t789;
-    let t790 = p[88] * t789;
+    let t790 = p[96] * t789;
     w[308] = t790;
     let t791: f64 = if t786 < 1e-12 { 1.0 } else { 0.0 };
     w[309] = t791;
@@ -6402,7 +6924,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
         let t795 = if t792 != 0.0 {
             0.0
         } else {
-            let t793 = p[88] * t646;
+            let t793 = p[96] * t646;
             t793 + t793
         };
         t795 * t796
@@ -6421,7 +6943,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     let t808 = if 1e-12 > t806 { 1e-12 } else { t806 };
     let t809 = 1.0 / t808;
     w[316] = t809;
-    let t810 = p[88] * t809;
+    let t810 = p[96] * t809;
     w[317] = t810;
     let t811: f64 = if t806 < 1e-12 { 1.0 } else { 0.0 };
     w[318] = t811;
@@ -6435,7 +6957,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
         let t815 = if t812 != 0.0 {
             0.0
         } else {
-            let t813 = p[88] * t698;
+            let t813 = p[96] * t698;
             t813 + t813
         };
         t815 * t816
@@ -6577,27 +7099,27 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     w[331] = t858;
     let t859 = if t734 != 0.0 { t858 } else { 0.0 };
     w[332] = t859;
-    let t860 = p[52] - p[50];
-    let t861 = p[53] - p[51];
+    let t860 = p[54] - p[52];
+    let t861 = p[55] - p[53];
     let t862 = t860 * t860 + t861 * t861;
     let t863: f64 = if t862 < 1e-20 { 1.0 } else { 0.0 };
     w[333] = t863;
-    let t864 = p[51] - x[8];
+    let t864 = p[53] - x[8];
     w[334] = t864;
-    let t865 = t861 * (p[50] - x[7]) - t860 * t864;
+    let t865 = t861 * (p[52] - x[7]) - t860 * t864;
     let t866: f64 = if t865 < 0.0 { 1.0 } else { 0.0 };
     let t867 = if t863 != 0.0 { 1.0 } else { t866 };
     let t871 = if t867 != 0.0 {
         1.0
     } else {
-        let t868 = (p[52] - x[7]) * (p[51] - p[53]) - (p[53] - x[8]) * (p[50] - p[52]);
+        let t868 = (p[54] - x[7]) * (p[53] - p[55]) - (p[55] - x[8]) * (p[52] - p[54]);
         if t868 < 0.0 { if t866 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
-    let t872 = if t867 != 0.0 { p[52] } else { p[50] };
-    let t873 = if t867 != 0.0 { p[50] } else { p[52] };
+    let t872 = if t867 != 0.0 { p[54] } else { p[52] };
+    let t873 = if t867 != 0.0 { p[52] } else { p[54] };
     let t874 = t872 - t873;
-    let t875 = if t867 != 0.0 { p[53] } else { p[51] };
-    let t876 = if t867 != 0.0 { p[51] } else { p[53] };
+    let t875 = if t867 != 0.0 { p[55] } else { p[53] };
+    let t876 = if t867 != 0.0 { p[53] } else { p[55] };
     let t877 = t875 - t876;
     let t878 = t874 * t874 + t877 * t877;
     let t879: f64 = if t878 < 1e-20 { 1.0 } else { 0.0 };
@@ -6631,7 +7153,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
         0.0
     };
     w[338] = t896;
-    let t897 = x[7] - p[50];
+    let t897 = x[7] - p[52];
     w[339] = t897;
     let t898 = t864 * t864 + t897 * t897;
     let t899 = if 1e-24 > t898 { 1e-24 } else { t898 };
@@ -6684,12 +7206,12 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     let t942 = if t936 != 0.0 { t873 } else { t872 };
     let t943 = t942 - x[7];
     w[350] = t943;
-    let t944 = p[88] * t943;
+    let t944 = p[96] * t943;
     w[351] = t944;
     let t945 = if t939 != 0.0 { t872 } else { t873 };
     let t946 = t945 - x[7];
     w[352] = t946;
-    let t947 = p[88] * t946;
+    let t947 = p[96] * t946;
     w[353] = t947;
     let t948 = t944 - t947;
     let t949 = x[9] - t947;
@@ -6698,13 +7220,13 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     w[355] = t950;
     let t951 = t950 - x[8];
     w[356] = t951;
-    let t952 = p[88] * t951;
+    let t952 = p[96] * t951;
     w[357] = t952;
     let t953 = if t939 != 0.0 { t875 } else { t876 };
     w[358] = t953;
     let t954 = t953 - x[8];
     w[359] = t954;
-    let t955 = p[88] * t954;
+    let t955 = p[96] * t954;
     w[360] = t955;
     let t956 = t952 - t955;
     let t957 = x[10] - t955;
@@ -6844,7 +7366,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     } else {
         0.0
     };
-    let t1037 = t1036 * (p[15] * p[54]);
+    let t1037 = t1036 * (p[15] * p[56]);
     w[382] = t1037;
     let t1038 = t886 + t931 * t931;
     let t1039 = if 1e-24 > t1038 { 1e-24 } else { t1038 };
@@ -6932,7 +7454,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     let t1091 = if 1e-12 > t1089 { 1e-12 } else { t1089 };
     let t1092 = 1.0 / t1091;
     w[405] = t1092;
-    let t1093 = p[88] * t1092;
+    let t1093 = p[96] * t1092;
     w[406] = t1093;
     let t1094: f64 = if t1089 < 1e-12 { 1.0 } else { 0.0 };
     w[407] = t1094;
@@ -6946,7 +7468,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
         let t1098 = if t1095 != 0.0 {
             0.0
         } else {
-            let t1096 = p[88] * t949;
+            let t1096 = p[96] * t949;
             t1096 + t1096
         };
         t1098 * t1099
@@ -6965,7 +7487,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     let t1111 = if 1e-12 > t1109 { 1e-12 } else { t1109 };
     let t1112 = 1.0 / t1111;
     w[414] = t1112;
-    let t1113 = p[88] * t1112;
+    let t1113 = p[96] * t1112;
     w[415] = t1113;
     let t1114: f64 = if t1109 < 1e-12 { 1.0 } else { 0.0 };
     w[416] = t1114;
@@ -6979,7 +7501,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
         let t1118 = if t1115 != 0.0 {
             0.0
         } else {
-            let t1116 = p[88] * t1001;
+            let t1116 = p[96] * t1001;
             t1116 + t1116
         };
         t1118 * t1119
@@ -7063,27 +7585,27 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     w[436] = t1161;
     let t1162 = if t1037 != 0.0 { t1161 } else { 0.0 };
     w[437] = t1162;
-    let t1163 = p[57] - p[55];
-    let t1164 = p[58] - p[56];
+    let t1163 = p[60] - p[58];
+    let t1164 = p[61] - p[59];
     let t1165 = t1163 * t1163 + t1164 * t1164;
     let t1166: f64 = if t1165 < 1e-20 { 1.0 } else { 0.0 };
     w[438] = t1166;
-    let t1167 = p[56] - x[8];
+    let t1167 = p[59] - x[8];
     w[439] = t1167;
-    let t1168 = t1164 * (p[55] - x[7]) - t1163 * t1167;
+    let t1168 = t1164 * (p[58] - x[7]) - t1163 * t1167;
     let t1169: f64 = if t1168 < 0.0 { 1.0 } else { 0.0 };
     let t1170 = if t1166 != 0.0 { 1.0 } else { t1169 };
     let t1174 = if t1170 != 0.0 {
         1.0
     } else {
-        let t1171 = (p[57] - x[7]) * (p[56] - p[58]) - (p[58] - x[8]) * (p[55] - p[57]);
+        let t1171 = (p[60] - x[7]) * (p[59] - p[61]) - (p[61] - x[8]) * (p[58] - p[60]);
         if t1171 < 0.0 { if t1169 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
-    let t1175 = if t1170 != 0.0 { p[57] } else { p[55] };
-    let t1176 = if t1170 != 0.0 { p[55] } else { p[57] };
+    let t1175 = if t1170 != 0.0 { p[60] } else { p[58] };
+    let t1176 = if t1170 != 0.0 { p[58] } else { p[60] };
     let t1177 = t1175 - t1176;
-    let t1178 = if t1170 != 0.0 { p[58] } else { p[56] };
-    let t1179 = if t1170 != 0.0 { p[56] } else { p[58] };
+    let t1178 = if t1170 != 0.0 { p[61] } else { p[59] };
+    let t1179 = if t1170 != 0.0 { p[59] } else { p[61] };
     let t1180 = t1178 - t1179;
     let t1181 = t1177 * t1177 + t1180 * t1180;
     let t1182: f64 = if t1181 < 1e-20 { 1.0 } else { 0.0 };
@@ -7117,7 +7639,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
         0.0
     };
     w[443] = t1199;
-    let t1200 = x[7] - p[55];
+    let t1200 = x[7] - p[58];
     w[444] = t1200;
     let t1201 = t1167 * t1167 + t1200 * t1200;
     let t1202 = if 1e-24 > t1201 { 1e-24 } else { t1201 };
@@ -7170,12 +7692,12 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     let t1245 = if t1239 != 0.0 { t1176 } else { t1175 };
     let t1246 = t1245 - x[7];
     w[455] = t1246;
-    let t1247 = p[88] * t1246;
+    let t1247 = p[96] * t1246;
     w[456] = t1247;
     let t1248 = if t1242 != 0.0 { t1175 } else { t1176 };
     let t1249 = t1248 - x[7];
     w[457] = t1249;
-    let t1250 = p[88] * t1249;
+    let t1250 = p[96] * t1249;
     w[458] = t1250;
     let t1251 = t1247 - t1250;
     let t1252 = x[9] - t1250;
@@ -7184,13 +7706,13 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     w[460] = t1253;
     let t1254 = t1253 - x[8];
     w[461] = t1254;
-    let t1255 = p[88] * t1254;
+    let t1255 = p[96] * t1254;
     w[462] = t1255;
     let t1256 = if t1242 != 0.0 { t1178 } else { t1179 };
     w[463] = t1256;
     let t1257 = t1256 - x[8];
     w[464] = t1257;
-    let t1258 = p[88] * t1257;
+    let t1258 = p[96] * t1257;
     w[465] = t1258;
     let t1259 = t1255 - t1258;
     let t1260 = x[10] - t1258;
@@ -7330,7 +7852,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     } else {
         0.0
     };
-    let t1340 = t1339 * (p[15] * p[59]);
+    let t1340 = t1339 * (p[15] * p[62]);
     w[487] = t1340;
     let t1341 = t1189 + t1234 * t1234;
     let t1342 = if 1e-24 > t1341 { 1e-24 } else { t1341 };
@@ -7418,7 +7940,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     let t1394 = if 1e-12 > t1392 { 1e-12 } else { t1392 };
     let t1395 = 1.0 / t1394;
     w[510] = t1395;
-    let t1396 = p[88] * t1395;
+    let t1396 = p[96] * t1395;
     w[511] = t1396;
     let t1397: f64 = if t1392 < 1e-12 { 1.0 } else { 0.0 };
     w[512] = t1397;
@@ -7432,7 +7954,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
         let t1401 = if t1398 != 0.0 {
             0.0
         } else {
-            let t1399 = p[88] * t1252;
+            let t1399 = p[96] * t1252;
             t1399 + t1399
         };
         t1401 * t1402
@@ -7451,7 +7973,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     let t1414 = if 1e-12 > t1412 { 1e-12 } else { t1412 };
     let t1415 = 1.0 / t1414;
     w[519] = t1415;
-    let t1416 = p[88] * t1415;
+    let t1416 = p[96] * t1415;
     w[520] = t1416;
     let t1417: f64 = if t1412 < 1e-12 { 1.0 } else { 0.0 };
     w[521] = t1417;
@@ -7465,7 +7987,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
         let t1421 = if t1418 != 0.0 {
             0.0
         } else {
-            let t1419 = p[88] * t1304;
+            let t1419 = p[96] * t1304;
             t1419 + t1419
         };
         t1421 * t1422
@@ -7549,28 +8071,28 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     w[541] = t1464;
     let t1465 = if t1340 != 0.0 { t1464 } else { 0.0 };
     w[542] = t1465;
-    let t1466 = p[62] - p[60];
-    let t1467 = p[63] - p[61];
+    let t1466 = p[66] - p[64];
+    let t1467 = p[67] - p[65];
     let t1468 = t1466 * t1466 + t1467 * t1467;
     let t1469: f64 = if t1468 < 1e-20 { 1.0 } else { 0.0 };
     w[543] = t1469;
-    let t1470 = p[61] - x[8];
+    let t1470 = p[65] - x[8];
     w[544] = t1470;
-    let t1471 = t1467 * (p[60] - x[7]) - t1466 * t1470;
+    let t1471 = t1467 * (p[64] - x[7]) - t1466 * t1470;
     let t1472: f64 = if t1471 < 0.0 { 1.0 } else { 0.0 };
     let t1473 = if t1469 != 0.0 { 1.0 } else { t1472 };
     let t1477 = if t1473 != 0.0 {
         1.0
     } else {
-        let t1474 = (p[62] - x[7]) * (p[61] - p[63]) - (p[63] - x[8]) * (p[60] - p[62]);
+        let t1474 = (p[66] - x[7]) * (p[65] - p[67]) - (p[67] - x[8]) * (p[64] - p[66]);
         if t1474 < 0.0 { if t1472 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
-    let t1478 = if t1473 != 0.0 { p[62] } else { p[60] };
+    let t1478 = if t1473 != 0.0 { p[66] } else { p[64] };
     w[545] = t1478;
-    let t1479 = if t1473 != 0.0 { p[60] } else { p[62] };
+    let t1479 = if t1473 != 0.0 { p[64] } else { p[66] };
     let t1480 = t1478 - t1479;
-    let t1481 = if t1473 != 0.0 { p[63] } else { p[61] };
-    let t1482 = if t1473 != 0.0 { p[61] } else { p[63] };
+    let t1481 = if t1473 != 0.0 { p[67] } else { p[65] };
+    let t1482 = if t1473 != 0.0 { p[65] } else { p[67] };
     let t1483 = t1481 - t1482;
     let t1484 = t1480 * t1480 + t1483 * t1483;
     let t1485: f64 = if t1484 < 1e-20 { 1.0 } else { 0.0 };
@@ -7605,7 +8127,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
         0.0
     };
     w[550] = t1502;
-    let t1503 = x[7] - p[60];
+    let t1503 = x[7] - p[64];
     w[551] = t1503;
     let t1504 = t1470 * t1470 + t1503 * t1503;
     let t1505 = if 1e-24 > t1504 { 1e-24 } else { t1504 };
@@ -7658,13 +8180,13 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     let t1548 = if t1542 != 0.0 { t1479 } else { t1478 };
     let t1549 = t1548 - x[7];
     w[562] = t1549;
-    let t1550 = p[88] * t1549;
+    let t1550 = p[96] * t1549;
     w[563] = t1550;
     let t1551 = if t1545 != 0.0 { t1478 } else { t1479 };
     w[564] = t1551;
     let t1552 = t1551 - x[7];
     w[565] = t1552;
-    let t1553 = p[88] * t1552;
+    let t1553 = p[96] * t1552;
     w[566] = t1553;
     let t1554 = t1550 - t1553;
     let t1555 = x[9] - t1553;
@@ -7673,13 +8195,13 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     w[568] = t1556;
     let t1557 = t1556 - x[8];
     w[569] = t1557;
-    let t1558 = p[88] * t1557;
+    let t1558 = p[96] * t1557;
     w[570] = t1558;
     let t1559 = if t1545 != 0.0 { t1481 } else { t1482 };
     w[571] = t1559;
     let t1560 = t1559 - x[8];
     w[572] = t1560;
-    let t1561 = p[88] * t1560;
+    let t1561 = p[96] * t1560;
     w[573] = t1561;
     let t1562 = t1558 - t1561;
     let t1563 = x[10] - t1561;
@@ -7826,7 +8348,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     } else {
         0.0
     };
-    let t1643 = t1642 * (p[15] * p[64]);
+    let t1643 = t1642 * (p[15] * p[68]);
     w[602] = t1643;
     let t1644 = t1492 + t1537 * t1537;
     let t1645 = if 1e-24 > t1644 { 1e-24 } else { t1644 };
@@ -7978,7 +8500,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     let t1697 = if 1e-12 > t1695 { 1e-12 } else { t1695 };
     let t1698 = 1.0 / t1697;
     w[585] = t1698;
-    let t1699 = p[88] * t1698;
+    let t1699 = p[96] * t1698;
     w[586] = t1699;
     let t1700: f64 = if t1695 < 1e-12 { 1.0 } else { 0.0 };
     w[588] = t1700;
@@ -7992,7 +8514,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
         let t1704 = if t1701 != 0.0 {
             0.0
         } else {
-            let t1702 = p[88] * t1555;
+            let t1702 = p[96] * t1555;
             t1702 + t1702
         };
         t1704 * t1705
@@ -8011,7 +8533,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     let t1717 = if 1e-12 > t1715 { 1e-12 } else { t1715 };
     let t1718 = 1.0 / t1717;
     w[622] = t1718;
-    let t1719 = p[88] * t1718;
+    let t1719 = p[96] * t1718;
     w[623] = t1719;
     let t1720: f64 = if t1715 < 1e-12 { 1.0 } else { 0.0 };
     w[624] = t1720;
@@ -8025,7 +8547,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
         let t1724 = if t1721 != 0.0 {
             0.0
         } else {
-            let t1722 = p[88] * t1607;
+            let t1722 = p[96] * t1607;
             t1722 + t1722
         };
         t1724 * t1725
@@ -8111,27 +8633,27 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     w[645] = t1768;
     let t1769 = t556 - x[18] * t859 - x[19] * t1162 - x[20] * t1465 - x[21] * t1768;
     w[646] = t1769;
-    let t1770 = p[67] - p[65];
-    let t1771 = p[68] - p[66];
+    let t1770 = p[72] - p[70];
+    let t1771 = p[73] - p[71];
     let t1772 = t1770 * t1770 + t1771 * t1771;
     let t1773: f64 = if t1772 < 1e-20 { 1.0 } else { 0.0 };
     w[647] = t1773;
-    let t1774 = p[66] - x[8];
+    let t1774 = p[71] - x[8];
     w[648] = t1774;
-    let t1775 = t1771 * (p[65] - x[7]) - t1770 * t1774;
+    let t1775 = t1771 * (p[70] - x[7]) - t1770 * t1774;
     let t1776: f64 = if t1775 < 0.0 { 1.0 } else { 0.0 };
     let t1777 = if t1773 != 0.0 { 1.0 } else { t1776 };
     let t1781 = if t1777 != 0.0 {
         1.0
     } else {
-        let t1778 = (p[67] - x[7]) * (p[66] - p[68]) - (p[68] - x[8]) * (p[65] - p[67]);
+        let t1778 = (p[72] - x[7]) * (p[71] - p[73]) - (p[73] - x[8]) * (p[70] - p[72]);
         if t1778 < 0.0 { if t1776 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
-    let t1782 = if t1777 != 0.0 { p[67] } else { p[65] };
-    let t1783 = if t1777 != 0.0 { p[65] } else { p[67] };
+    let t1782 = if t1777 != 0.0 { p[72] } else { p[70] };
+    let t1783 = if t1777 != 0.0 { p[70] } else { p[72] };
     let t1784 = t1782 - t1783;
-    let t1785 = if t1777 != 0.0 { p[68] } else { p[66] };
-    let t1786 = if t1777 != 0.0 { p[66] } else { p[68] };
+    let t1785 = if t1777 != 0.0 { p[73] } else { p[71] };
+    let t1786 = if t1777 != 0.0 { p[71] } else { p[73] };
     let t1787 = t1785 - t1786;
     let t1788 = t1784 * t1784 + t1787 * t1787;
     let t1789: f64 = if t1788 < 1e-20 { 1.0 } else { 0.0 };
@@ -8165,7 +8687,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
         0.0
     };
     w[652] = t1806;
-    let t1807 = x[7] - p[65];
+    let t1807 = x[7] - p[70];
     w[653] = t1807;
     let t1808 = t1774 * t1774 + t1807 * t1807;
     let t1809 = if 1e-24 > t1808 { 1e-24 } else { t1808 };
@@ -8218,12 +8740,12 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     let t1852 = if t1846 != 0.0 { t1783 } else { t1782 };
     let t1853 = t1852 - x[7];
     w[664] = t1853;
-    let t1854 = p[88] * t1853;
+    let t1854 = p[96] * t1853;
     w[665] = t1854;
     let t1855 = if t1849 != 0.0 { t1782 } else { t1783 };
     let t1856 = t1855 - x[7];
     w[666] = t1856;
-    let t1857 = p[88] * t1856;
+    let t1857 = p[96] * t1856;
     w[667] = t1857;
     let t1858 = t1854 - t1857;
     let t1859 = x[9] - t1857;
@@ -8232,13 +8754,13 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     w[669] = t1860;
     let t1861 = t1860 - x[8];
     w[670] = t1861;
-    let t1862 = p[88] * t1861;
+    let t1862 = p[96] * t1861;
     w[671] = t1862;
     let t1863 = if t1849 != 0.0 { t1785 } else { t1786 };
     w[672] = t1863;
     let t1864 = t1863 - x[8];
     w[673] = t1864;
-    let t1865 = p[88] * t1864;
+    let t1865 = p[96] * t1864;
     w[674] = t1865;
     let t1866 = t1862 - t1865;
     let t1867 = x[10] - t1865;
@@ -8378,7 +8900,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     } else {
         0.0
     };
-    let t1947 = t1946 * (p[15] * p[69]);
+    let t1947 = t1946 * (p[15] * p[74]);
     w[696] = t1947;
     let t1948 = t1796 + t1841 * t1841;
     let t1949 = if 1e-24 > t1948 { 1e-24 } else { t1948 };
@@ -8466,7 +8988,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     let t2001 = if 1e-12 > t1999 { 1e-12 } else { t1999 };
     let t2002 = 1.0 / t2001;
     w[719] = t2002;
-    let t2003 = p[88] * t2002;
+    let t2003 = p[96] * t2002;
     w[720] = t2003;
     let t2004: f64 = if t1999 < 1e-12 { 1.0 } else { 0.0 };
     w[721] = t2004;
@@ -8480,7 +9002,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
         let t2008 = if t2005 != 0.0 {
             0.0
         } else {
-            let t2006 = p[88] * t1859;
+            let t2006 = p[96] * t1859;
             t2006 + t2006
         };
         t2008 * t2009
@@ -8499,7 +9021,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     let t2021 = if 1e-12 > t2019 { 1e-12 } else { t2019 };
     let t2022 = 1.0 / t2021;
     w[728] = t2022;
-    let t2023 = p[88] * t2022;
+    let t2023 = p[96] * t2022;
     w[729] = t2023;
     let t2024: f64 = if t2019 < 1e-12 { 1.0 } else { 0.0 };
     w[730] = t2024;
@@ -8513,7 +9035,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
         let t2028 = if t2025 != 0.0 {
             0.0
         } else {
-            let t2026 = p[88] * t1911;
+            let t2026 = p[96] * t1911;
             t2026 + t2026
         };
         t2028 * t2029
@@ -8597,27 +9119,27 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     w[750] = t2071;
     let t2072 = if t1947 != 0.0 { t2071 } else { 0.0 };
     w[751] = t2072;
-    let t2073 = p[72] - p[70];
-    let t2074 = p[73] - p[71];
+    let t2073 = p[78] - p[76];
+    let t2074 = p[79] - p[77];
     let t2075 = t2073 * t2073 + t2074 * t2074;
     let t2076: f64 = if t2075 < 1e-20 { 1.0 } else { 0.0 };
     w[752] = t2076;
-    let t2077 = p[71] - x[8];
+    let t2077 = p[77] - x[8];
     w[753] = t2077;
-    let t2078 = t2074 * (p[70] - x[7]) - t2073 * t2077;
+    let t2078 = t2074 * (p[76] - x[7]) - t2073 * t2077;
     let t2079: f64 = if t2078 < 0.0 { 1.0 } else { 0.0 };
     let t2080 = if t2076 != 0.0 { 1.0 } else { t2079 };
     let t2084 = if t2080 != 0.0 {
         1.0
     } else {
-        let t2081 = (p[72] - x[7]) * (p[71] - p[73]) - (p[73] - x[8]) * (p[70] - p[72]);
+        let t2081 = (p[78] - x[7]) * (p[77] - p[79]) - (p[79] - x[8]) * (p[76] - p[78]);
         if t2081 < 0.0 { if t2079 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
-    let t2085 = if t2080 != 0.0 { p[72] } else { p[70] };
-    let t2086 = if t2080 != 0.0 { p[70] } else { p[72] };
+    let t2085 = if t2080 != 0.0 { p[78] } else { p[76] };
+    let t2086 = if t2080 != 0.0 { p[76] } else { p[78] };
     let t2087 = t2085 - t2086;
-    let t2088 = if t2080 != 0.0 { p[73] } else { p[71] };
-    let t2089 = if t2080 != 0.0 { p[71] } else { p[73] };
+    let t2088 = if t2080 != 0.0 { p[79] } else { p[77] };
+    let t2089 = if t2080 != 0.0 { p[77] } else { p[79] };
     let t2090 = t2088 - t2089;
     let t2091 = t2087 * t2087 + t2090 * t2090;
     let t2092: f64 = if t2091 < 1e-20 { 1.0 } else { 0.0 };
@@ -8651,7 +9173,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
         0.0
     };
     w[757] = t2109;
-    let t2110 = x[7] - p[70];
+    let t2110 = x[7] - p[76];
     w[758] = t2110;
     let t2111 = t2077 * t2077 + t2110 * t2110;
     let t2112 = if 1e-24 > t2111 { 1e-24 } else { t2111 };
@@ -8704,12 +9226,12 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     let t2155 = if t2149 != 0.0 { t2086 } else { t2085 };
     let t2156 = t2155 - x[7];
     w[769] = t2156;
-    let t2157 = p[88] * t2156;
+    let t2157 = p[96] * t2156;
     w[770] = t2157;
     let t2158 = if t2152 != 0.0 { t2085 } else { t2086 };
     let t2159 = t2158 - x[7];
     w[771] = t2159;
-    let t2160 = p[88] * t2159;
+    let t2160 = p[96] * t2159;
     w[772] = t2160;
     let t2161 = t2157 - t2160;
     let t2162 = x[9] - t2160;
@@ -8718,13 +9240,13 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     w[774] = t2163;
     let t2164 = t2163 - x[8];
     w[775] = t2164;
-    let t2165 = p[88] * t2164;
+    let t2165 = p[96] * t2164;
     w[776] = t2165;
     let t2166 = if t2152 != 0.0 { t2088 } else { t2089 };
     w[777] = t2166;
     let t2167 = t2166 - x[8];
     w[778] = t2167;
-    let t2168 = p[88] * t2167;
+    let t2168 = p[96] * t2167;
     w[779] = t2168;
     let t2169 = t2165 - t2168;
     let t2170 = x[10] - t2168;
@@ -8864,7 +9386,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     } else {
         0.0
     };
-    let t2250 = t2249 * (p[15] * p[74]);
+    let t2250 = t2249 * (p[15] * p[80]);
     w[801] = t2250;
     let t2251 = t2099 + t2144 * t2144;
     let t2252 = if 1e-24 > t2251 { 1e-24 } else { t2251 };
@@ -8952,7 +9474,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     let t2304 = if 1e-12 > t2302 { 1e-12 } else { t2302 };
     let t2305 = 1.0 / t2304;
     w[824] = t2305;
-    let t2306 = p[88] * t2305;
+    let t2306 = p[96] * t2305;
     w[825] = t2306;
     let t2307: f64 = if t2302 < 1e-12 { 1.0 } else { 0.0 };
     w[826] = t2307;
@@ -8966,7 +9488,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
         let t2311 = if t2308 != 0.0 {
             0.0
         } else {
-            let t2309 = p[88] * t2162;
+            let t2309 = p[96] * t2162;
             t2309 + t2309
         };
         t2311 * t2312
@@ -8985,7 +9507,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     let t2324 = if 1e-12 > t2322 { 1e-12 } else { t2322 };
     let t2325 = 1.0 / t2324;
     w[833] = t2325;
-    let t2326 = p[88] * t2325;
+    let t2326 = p[96] * t2325;
     w[834] = t2326;
     let t2327: f64 = if t2322 < 1e-12 { 1.0 } else { 0.0 };
     w[835] = t2327;
@@ -8999,7 +9521,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
         let t2331 = if t2328 != 0.0 {
             0.0
         } else {
-            let t2329 = p[88] * t2214;
+            let t2329 = p[96] * t2214;
             t2329 + t2329
         };
         t2331 * t2332
@@ -9083,30 +9605,30 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     w[855] = t2374;
     let t2375 = if t2250 != 0.0 { t2374 } else { 0.0 };
     w[856] = t2375;
-    let t2376 = p[77] - p[75];
-    let t2377 = p[78] - p[76];
+    let t2376 = p[84] - p[82];
+    let t2377 = p[85] - p[83];
     let t2378 = t2376 * t2376 + t2377 * t2377;
     let t2379: f64 = if t2378 < 1e-20 { 1.0 } else { 0.0 };
     w[857] = t2379;
-    let t2380 = p[76] - x[8];
+    let t2380 = p[83] - x[8];
     w[858] = t2380;
-    let t2381 = t2377 * (p[75] - x[7]) - t2376 * t2380;
+    let t2381 = t2377 * (p[82] - x[7]) - t2376 * t2380;
     let t2382: f64 = if t2381 < 0.0 { 1.0 } else { 0.0 };
     let t2383 = if t2379 != 0.0 { 1.0 } else { t2382 };
     let t2387 = if t2383 != 0.0 {
         1.0
     } else {
-        let t2384 = (p[77] - x[7]) * (p[76] - p[78]) - (p[78] - x[8]) * (p[75] - p[77]);
+        let t2384 = (p[84] - x[7]) * (p[83] - p[85]) - (p[85] - x[8]) * (p[82] - p[84]);
         if t2384 < 0.0 { if t2382 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
     w[859] = t2387;
-    let t2388 = if t2383 != 0.0 { p[77] } else { p[75] };
+    let t2388 = if t2383 != 0.0 { p[84] } else { p[82] };
     w[860] = t2388;
-    let t2389 = if t2383 != 0.0 { p[75] } else { p[77] };
+    let t2389 = if t2383 != 0.0 { p[82] } else { p[84] };
     let t2390 = t2388 - t2389;
-    let t2391 = if t2383 != 0.0 { p[78] } else { p[76] };
+    let t2391 = if t2383 != 0.0 { p[85] } else { p[83] };
     w[861] = t2391;
-    let t2392 = if t2383 != 0.0 { p[76] } else { p[78] };
+    let t2392 = if t2383 != 0.0 { p[83] } else { p[85] };
     let t2393 = t2391 - t2392;
     let t2394 = t2390 * t2390 + t2393 * t2393;
     let t2395: f64 = if t2394 < 1e-20 { 1.0 } else { 0.0 };
@@ -9143,7 +9665,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
         0.0
     };
     w[868] = t2412;
-    let t2413 = x[7] - p[75];
+    let t2413 = x[7] - p[82];
     w[869] = t2413;
     let t2414 = t2380 * t2380 + t2413 * t2413;
     w[870] = t2414;
@@ -9201,13 +9723,13 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     let t2458 = if t2452 != 0.0 { t2389 } else { t2388 };
     let t2459 = t2458 - x[7];
     w[885] = t2459;
-    let t2460 = p[88] * t2459;
+    let t2460 = p[96] * t2459;
     w[886] = t2460;
     let t2461 = if t2455 != 0.0 { t2388 } else { t2389 };
     w[887] = t2461;
     let t2462 = t2461 - x[7];
     w[888] = t2462;
-    let t2463 = p[88] * t2462;
+    let t2463 = p[96] * t2462;
     w[889] = t2463;
     let t2464 = t2460 - t2463;
     w[890] = t2464;
@@ -9217,13 +9739,13 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     w[892] = t2466;
     let t2467 = t2466 - x[8];
     w[893] = t2467;
-    let t2468 = p[88] * t2467;
+    let t2468 = p[96] * t2467;
     w[894] = t2468;
     let t2469 = if t2455 != 0.0 { t2391 } else { t2392 };
     w[895] = t2469;
     let t2470 = t2469 - x[8];
     w[896] = t2470;
-    let t2471 = p[88] * t2470;
+    let t2471 = p[96] * t2470;
     w[897] = t2471;
     let t2472 = t2468 - t2471;
     w[898] = t2472;
@@ -9992,7 +10514,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     } else {
         0.0
     };
-    let t2553 = t2552 * (p[15] * p[79]);
+    let t2553 = t2552 * (p[15] * p[86]);
     w[39] = t2553;
     let t2554 = t2402 + t2447 * t2447;
     let t2555 = if 1e-24 > t2554 { 1e-24 } else { t2554 };
@@ -10068,7 +10590,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     let t2607 = if 1e-12 > t2605 { 1e-12 } else { t2605 };
     let t2608 = 1.0 / t2607;
     w[101] = t2608;
-    let t2609 = p[88] * t2608;
+    let t2609 = p[96] * t2608;
     w[102] = t2609;
     let t2610: f64 = if t2605 < 1e-12 { 1.0 } else { 0.0 };
     let t2611: f64 = if t2603 < 1e-24 { 1.0 } else { 0.0 };
@@ -10079,7 +10601,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
         let t2614 = if t2611 != 0.0 {
             0.0
         } else {
-            let t2612 = p[88] * t2465;
+            let t2612 = p[96] * t2465;
             t2612 + t2612
         };
         t2614 * t2615
@@ -10097,7 +10619,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     let t2627 = if 1e-12 > t2625 { 1e-12 } else { t2625 };
     let t2628 = 1.0 / t2627;
     w[126] = t2628;
-    let t2629 = p[88] * t2628;
+    let t2629 = p[96] * t2628;
     w[128] = t2629;
     let t2630: f64 = if t2625 < 1e-12 { 1.0 } else { 0.0 };
     let t2631: f64 = if t2623 < 1e-24 { 1.0 } else { 0.0 };
@@ -10108,7 +10630,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
         let t2634 = if t2631 != 0.0 {
             0.0
         } else {
-            let t2632 = p[88] * t2517;
+            let t2632 = p[96] * t2517;
             t2632 + t2632
         };
         t2634 * t2635
@@ -10192,7 +10714,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     let t2686 = if t32 != 0.0 {
         0.0
     } else {
-        let t2684 = p[87] * t17;
+        let t2684 = p[95] * t17;
         t2684 + t2684
     };
     let t2687 = t2686 * t36;
@@ -10289,7 +10811,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
         let t2746 = if t488 != 0.0 {
             0.0
         } else {
-            let t2744 = p[88] * t350;
+            let t2744 = p[96] * t350;
             t2744 + t2744
         };
         t2746 * t492
@@ -10304,7 +10826,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
         let t2755 = if t508 != 0.0 {
             0.0
         } else {
-            let t2753 = p[88] * t396;
+            let t2753 = p[96] * t396;
             t2753 + t2753
         };
         t2755 * t512
@@ -10386,7 +10908,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
         let t2800 = if t752 != 0.0 {
             0.0
         } else {
-            let t2798 = x[8] - p[46];
+            let t2798 = x[8] - p[47];
             t2798 + t2798
         };
         t2800 * t755
@@ -10414,7 +10936,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
         let t2818 = if t792 != 0.0 {
             0.0
         } else {
-            let t2816 = p[88] * t654;
+            let t2816 = p[96] * t654;
             t2816 + t2816
         };
         t2818 * t796
@@ -10429,7 +10951,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
         let t2827 = if t812 != 0.0 {
             0.0
         } else {
-            let t2825 = p[88] * t700;
+            let t2825 = p[96] * t700;
             t2825 + t2825
         };
         t2827 * t816
@@ -10510,7 +11032,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
         let t2871 = if t1055 != 0.0 {
             0.0
         } else {
-            let t2869 = x[8] - p[51];
+            let t2869 = x[8] - p[53];
             t2869 + t2869
         };
         t2871 * t1058
@@ -10538,7 +11060,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
         let t2889 = if t1095 != 0.0 {
             0.0
         } else {
-            let t2887 = p[88] * t957;
+            let t2887 = p[96] * t957;
             t2887 + t2887
         };
         t2889 * t1099
@@ -10553,7 +11075,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
         let t2898 = if t1115 != 0.0 {
             0.0
         } else {
-            let t2896 = p[88] * t1003;
+            let t2896 = p[96] * t1003;
             t2896 + t2896
         };
         t2898 * t1119
@@ -10634,7 +11156,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
         let t2942 = if t1358 != 0.0 {
             0.0
         } else {
-            let t2940 = x[8] - p[56];
+            let t2940 = x[8] - p[59];
             t2940 + t2940
         };
         t2942 * t1361
@@ -10662,7 +11184,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
         let t2960 = if t1398 != 0.0 {
             0.0
         } else {
-            let t2958 = p[88] * t1260;
+            let t2958 = p[96] * t1260;
             t2958 + t2958
         };
         t2960 * t1402
@@ -10677,7 +11199,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
         let t2969 = if t1418 != 0.0 {
             0.0
         } else {
-            let t2967 = p[88] * t1306;
+            let t2967 = p[96] * t1306;
             t2967 + t2967
         };
         t2969 * t1422
@@ -10758,7 +11280,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
         let t3013 = if t1661 != 0.0 {
             0.0
         } else {
-            let t3011 = x[8] - p[61];
+            let t3011 = x[8] - p[65];
             t3011 + t3011
         };
         t3013 * t1664
@@ -10786,7 +11308,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
         let t3031 = if t1701 != 0.0 {
             0.0
         } else {
-            let t3029 = p[88] * t1563;
+            let t3029 = p[96] * t1563;
             t3029 + t3029
         };
         t3031 * t1705
@@ -10801,7 +11323,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
         let t3040 = if t1721 != 0.0 {
             0.0
         } else {
-            let t3038 = p[88] * t1609;
+            let t3038 = p[96] * t1609;
             t3038 + t3038
         };
         t3040 * t1725
@@ -10883,7 +11405,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
         let t3085 = if t1965 != 0.0 {
             0.0
         } else {
-            let t3083 = x[8] - p[66];
+            let t3083 = x[8] - p[71];
             t3083 + t3083
         };
         t3085 * t1968
@@ -10911,7 +11433,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
         let t3103 = if t2005 != 0.0 {
             0.0
         } else {
-            let t3101 = p[88] * t1867;
+            let t3101 = p[96] * t1867;
             t3101 + t3101
         };
         t3103 * t2009
@@ -10926,7 +11448,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
         let t3112 = if t2025 != 0.0 {
             0.0
         } else {
-            let t3110 = p[88] * t1913;
+            let t3110 = p[96] * t1913;
             t3110 + t3110
         };
         t3112 * t2029
@@ -11007,7 +11529,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
         let t3156 = if t2268 != 0.0 {
             0.0
         } else {
-            let t3154 = x[8] - p[71];
+            let t3154 = x[8] - p[77];
             t3154 + t3154
         };
         t3156 * t2271
@@ -11035,7 +11557,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
         let t3174 = if t2308 != 0.0 {
             0.0
         } else {
-            let t3172 = p[88] * t2170;
+            let t3172 = p[96] * t2170;
             t3172 + t3172
         };
         t3174 * t2312
@@ -11050,7 +11572,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
         let t3183 = if t2328 != 0.0 {
             0.0
         } else {
-            let t3181 = p[88] * t2216;
+            let t3181 = p[96] * t2216;
             t3181 + t3181
         };
         t3183 * t2332
@@ -11131,7 +11653,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
         let t3227 = if t2571 != 0.0 {
             0.0
         } else {
-            let t3225 = x[8] - p[76];
+            let t3225 = x[8] - p[83];
             t3225 + t3225
         };
         t3227 * t2574
@@ -11159,7 +11681,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
         let t3245 = if t2611 != 0.0 {
             0.0
         } else {
-            let t3243 = p[88] * t2473;
+            let t3243 = p[96] * t2473;
             t3243 + t3243
         };
         t3245 * t2615
@@ -11174,7 +11696,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
         let t3254 = if t2631 != 0.0 {
             0.0
         } else {
-            let t3252 = p[88] * t2519;
+            let t3252 = p[96] * t2519;
             t3252 + t3252
         };
         t3254 * t2635
@@ -14463,11 +14985,11 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     w[5] = t4713;
     out[42] = -t4713;
     out[43] = x[14] * 2.0;
-    out[44] = p[90] * 2.0;
+    out[44] = p[98] * 2.0;
     let t4714: f64 = if p[15] != 0.0 { 1.0 } else { 0.0 };
     out[45] = -t4714;
-    let t4715 = p[101] * p[106];
-    let t4716 = p[87] * t2 - t26;
+    let t4715 = p[109] * p[114];
+    let t4716 = p[95] * t2 - t26;
     let t4719 = t11 * t4570 + t15 * t3705;
     let t4723 = 4.0 * t2 - t73;
     let t4731 = if t8 != 0.0 {
@@ -14475,13 +14997,13 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     } else {
         t3710 * t4723
     };
-    let t4732 = x[9] + p[89] * t4731;
+    let t4732 = x[9] + p[97] * t4731;
     let t4737 = if t8 != 0.0 {
         if t24 != 0.0 { t4567 * t4716 } else { t3705 * t4719 - t15 }
     } else {
         t4575 * t4723
     };
-    let t4738 = x[10] + p[89] * t4737;
+    let t4738 = x[10] + p[97] * t4737;
     let t4746 = if p[15] != 0.0 {
         let t4717 = -t37;
         let t4720 = t11 * t3883 + t15 * t67;
@@ -14504,15 +15026,15 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
         } else {
             t4723 * t3888 + t4575 * t4724
         };
-        let t4744 = t3713 * (p[89] * t4726) + t4732 * t109
-            + (t4738 * t3889 + t4576 * (p[89] * t4743));
+        let t4744 = t3713 * (p[97] * t4726) + t4732 * t109
+            + (t4738 * t3889 + t4576 * (p[97] * t4743));
         -t4744
     } else {
         0.0
     };
     let t4747 = t4746 + (x[13] * t110 + x[14] * t3890);
     out[47] = if t4715 != 0.0 {
-        if p[107] != 0.0 { t4747 } else { 0.0 }
+        if p[115] != 0.0 { t4747 } else { 0.0 }
     } else {
         x[16] * t4747
     };
@@ -14538,15 +15060,15 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
         } else {
             t4723 * t3900 + t4575 * t4755
         };
-        let t4763 = t3713 * (p[89] * t4757) + t4732 * t145
-            + (t4738 * t3901 + t4576 * (p[89] * t4762));
+        let t4763 = t3713 * (p[97] * t4757) + t4732 * t145
+            + (t4738 * t3901 + t4576 * (p[97] * t4762));
         -t4763
     } else {
         0.0
     };
     let t4766 = t4765 + (x[13] * t146 + x[14] * t3902);
     out[48] = if t4715 != 0.0 {
-        if p[107] != 0.0 { t4766 } else { 0.0 }
+        if p[115] != 0.0 { t4766 } else { 0.0 }
     } else {
         x[16] * t4766
     };
@@ -14564,15 +15086,15 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
         } else {
             t4723 * t3906 + t4575 * t4774
         };
-        let t4782 = t3713 * (p[89] * t4776) + t4732 * t172
-            + (t4738 * t3907 + t4576 * (p[89] * t4781));
+        let t4782 = t3713 * (p[97] * t4776) + t4732 * t172
+            + (t4738 * t3907 + t4576 * (p[97] * t4781));
         -t4782
     } else {
         0.0
     };
     let t4785 = t4784 + (x[13] * t173 + x[14] * t3908);
     out[49] = if t4715 != 0.0 {
-        if p[107] != 0.0 { t4785 } else { 0.0 }
+        if p[115] != 0.0 { t4785 } else { 0.0 }
     } else {
         x[16] * t4785
     };
@@ -14590,15 +15112,15 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
         } else {
             t4723 * t3912 + t4575 * t4793
         };
-        let t4801 = t3713 * (p[89] * t4795) + t4732 * t196
-            + (t4738 * t3913 + t4576 * (p[89] * t4800));
+        let t4801 = t3713 * (p[97] * t4795) + t4732 * t196
+            + (t4738 * t3913 + t4576 * (p[97] * t4800));
         -t4801
     } else {
         0.0
     };
     let t4804 = t4803 + (x[13] * t197 + x[14] * t3914);
     out[50] = if t4715 != 0.0 {
-        if p[107] != 0.0 { t4804 } else { 0.0 }
+        if p[115] != 0.0 { t4804 } else { 0.0 }
     } else {
         x[16] * t4804
     };
@@ -14624,15 +15146,15 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
         } else {
             t4723 * t3924 + t4575 * t4812
         };
-        let t4820 = t3713 * (p[89] * t4814) + t4732 * t250
-            + (t4738 * t3925 + t4576 * (p[89] * t4819));
+        let t4820 = t3713 * (p[97] * t4814) + t4732 * t250
+            + (t4738 * t3925 + t4576 * (p[97] * t4819));
         -t4820
     } else {
         0.0
     };
     let t4823 = t4822 + (x[13] * t251 + x[14] * t3926);
     out[51] = if t4715 != 0.0 {
-        if p[107] != 0.0 { t4823 } else { 0.0 }
+        if p[115] != 0.0 { t4823 } else { 0.0 }
     } else {
         x[16] * t4823
     };
@@ -14658,15 +15180,15 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
         } else {
             t4723 * t4162 + t4575 * t4831
         };
-        let t4839 = t3713 * (p[89] * t4833) + t4732 * t2718
-            + (t4738 * t4163 + t4576 * (p[89] * t4838));
+        let t4839 = t3713 * (p[97] * t4833) + t4732 * t2718
+            + (t4738 * t4163 + t4576 * (p[97] * t4838));
         -t4839
     } else {
         0.0
     };
     let t4842 = t4841 + (x[13] * t2719 + x[14] * t4164);
     out[52] = if t4715 != 0.0 {
-        if p[107] != 0.0 { t4842 } else { 0.0 }
+        if p[115] != 0.0 { t4842 } else { 0.0 }
     } else {
         x[16] * t4842
     };
@@ -14684,15 +15206,15 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
         } else {
             t4723 * t4394 + t4575 * t4849
         };
-        let t4857 = t3713 * (1.0 + p[89] * t4851) + t4732 * t3307
-            + (t4738 * t4395 + t4576 * (p[89] * t4856));
+        let t4857 = t3713 * (1.0 + p[97] * t4851) + t4732 * t3307
+            + (t4738 * t4395 + t4576 * (p[97] * t4856));
         -t4857
     } else {
         0.0
     };
     let t4860 = t4859 + (x[13] * t3308 + x[14] * t4396);
     out[53] = if t4715 != 0.0 {
-        if p[107] != 0.0 { t4860 } else { 0.0 }
+        if p[115] != 0.0 { t4860 } else { 0.0 }
     } else {
         x[16] * t4860
     };
@@ -14709,41 +15231,41 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
         } else {
             t4723 * t4482 + t4575 * t4866
         };
-        let t4874 = t3713 * (p[89] * t4868) + t4732 * t3512
-            + (t4738 * t4483 + t4576 * (1.0 + p[89] * t4873));
+        let t4874 = t3713 * (p[97] * t4868) + t4732 * t3512
+            + (t4738 * t4483 + t4576 * (1.0 + p[97] * t4873));
         -t4874
     } else {
         0.0
     };
     let t4877 = t4876 + (x[13] * t3513 + x[14] * t4484);
     out[54] = if t4715 != 0.0 {
-        if p[107] != 0.0 { t4877 } else { 0.0 }
+        if p[115] != 0.0 { t4877 } else { 0.0 }
     } else {
         x[16] * t4877
     };
     out[55] = if t4715 != 0.0 {
-        if p[107] != 0.0 { t3714 } else { 0.0 }
+        if p[115] != 0.0 { t3714 } else { 0.0 }
     } else {
         x[16] * t3714
     };
     out[56] = if t4715 != 0.0 {
-        if p[107] != 0.0 { t4577 } else { 0.0 }
+        if p[115] != 0.0 { t4577 } else { 0.0 }
     } else {
         x[16] * t4577
     };
     out[57] = if t4715 != 0.0 {
-        if p[107] != 0.0 { t4714 } else { 0.0 }
+        if p[115] != 0.0 { t4714 } else { 0.0 }
     } else {
         x[16] * t4714
     };
     out[58] = if t4715 != 0.0 {
-        if p[107] != 0.0 { 0.0 } else { 1.0 }
+        if p[115] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t4888 = if p[15] != 0.0 { -(t4732 * t3713 + t4576 * t4738) } else { 1.0 };
         t4888 + (x[13] * t3714 + x[14] * t4577 + x[15] * t4714)
     };
-    let t4890 = p[101] * p[108];
-    let t4891 = p[88] * t1;
+    let t4890 = p[109] * p[116];
+    let t4891 = p[96] * t1;
     let t4915 = if t282 != 0.0 {
         0.0
     } else {
@@ -14813,18 +15335,18 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
                     0.0
                 } else {
                     if t400 != 0.0 {
-                        t4891 * t498 - p[88]
+                        t4891 * t498 - p[96]
                     } else {
                         if t402 != 0.0 {
-                            t4891 * t518 - p[88]
+                            t4891 * t518 - p[96]
                         } else {
                             if t419 != 0.0 {
-                                t4891 * t458 - p[88]
+                                t4891 * t458 - p[96]
                             } else {
                                 if t421 != 0.0 {
-                                    t4891 * -t533 - p[88]
+                                    t4891 * -t533 - p[96]
                                 } else {
-                                    t4891 * t545 - p[88]
+                                    t4891 * t545 - p[96]
                                 }
                             }
                         }
@@ -14864,7 +15386,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     };
     let t4943 = t4942 + (x[13] * t555 + x[14] * t3954);
     out[59] = if t4890 != 0.0 {
-        if p[109] != 0.0 { t4943 } else { 0.0 }
+        if p[117] != 0.0 { t4943 } else { 0.0 }
     } else {
         x[17] * t4943
     };
@@ -14904,18 +15426,18 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
                     0.0
                 } else {
                     if t400 != 0.0 {
-                        t4891 * t4174 - p[88]
+                        t4891 * t4174 - p[96]
                     } else {
                         if t402 != 0.0 {
-                            t4891 * t4176 - p[88]
+                            t4891 * t4176 - p[96]
                         } else {
                             if t419 != 0.0 {
-                                t4891 * t4169 - p[88]
+                                t4891 * t4169 - p[96]
                             } else {
                                 if t421 != 0.0 {
-                                    t4891 * t4180 - p[88]
+                                    t4891 * t4180 - p[96]
                                 } else {
-                                    t4891 * t4184 - p[88]
+                                    t4891 * t4184 - p[96]
                                 }
                             }
                         }
@@ -14930,7 +15452,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     };
     let t4973 = t4972 + (x[13] * t2790 + x[14] * t4192);
     out[60] = if t4890 != 0.0 {
-        if p[109] != 0.0 { t4973 } else { 0.0 }
+        if p[117] != 0.0 { t4973 } else { 0.0 }
     } else {
         x[17] * t4973
     };
@@ -14976,7 +15498,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     };
     let t4993 = t4992 + (x[13] * t3331 + x[14] * t4406);
     out[61] = if t4890 != 0.0 {
-        if p[109] != 0.0 { t4993 } else { 0.0 }
+        if p[117] != 0.0 { t4993 } else { 0.0 }
     } else {
         x[17] * t4993
     };
@@ -15022,27 +15544,27 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     };
     let t5013 = t5012 + (x[13] * t3536 + x[14] * t4494);
     out[62] = if t4890 != 0.0 {
-        if p[109] != 0.0 { t5013 } else { 0.0 }
+        if p[117] != 0.0 { t5013 } else { 0.0 }
     } else {
         x[17] * t5013
     };
     out[63] = if t4890 != 0.0 {
-        if p[109] != 0.0 { t3734 } else { 0.0 }
+        if p[117] != 0.0 { t3734 } else { 0.0 }
     } else {
         x[17] * t3734
     };
     out[64] = if t4890 != 0.0 {
-        if p[109] != 0.0 { t4594 } else { 0.0 }
+        if p[117] != 0.0 { t4594 } else { 0.0 }
     } else {
         x[17] * t4594
     };
     out[65] = if t4890 != 0.0 {
-        if p[109] != 0.0 { 0.0 } else { 1.0 }
+        if p[117] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t5022 = if t430 != 0.0 { -(t4915 * t3733 + t4939 * t4593) } else { 1.0 };
         t5022 + (x[13] * t3734 + x[14] * t4594)
     };
-    let t5024 = p[101] * p[110];
+    let t5024 = p[109] * p[118];
     let t5048 = if t586 != 0.0 {
         0.0
     } else {
@@ -15112,18 +15634,18 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
                     0.0
                 } else {
                     if t704 != 0.0 {
-                        t4891 * t802 - p[88]
+                        t4891 * t802 - p[96]
                     } else {
                         if t706 != 0.0 {
-                            t4891 * t822 - p[88]
+                            t4891 * t822 - p[96]
                         } else {
                             if t723 != 0.0 {
-                                t4891 * t762 - p[88]
+                                t4891 * t762 - p[96]
                             } else {
                                 if t725 != 0.0 {
-                                    t4891 * -t837 - p[88]
+                                    t4891 * -t837 - p[96]
                                 } else {
-                                    t4891 * t849 - p[88]
+                                    t4891 * t849 - p[96]
                                 }
                             }
                         }
@@ -15163,7 +15685,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     };
     let t5076 = t5075 + (x[13] * t859 + x[14] * t3983);
     out[66] = if t5024 != 0.0 {
-        if p[111] != 0.0 { t5076 } else { 0.0 }
+        if p[119] != 0.0 { t5076 } else { 0.0 }
     } else {
         x[18] * t5076
     };
@@ -15203,18 +15725,18 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
                     0.0
                 } else {
                     if t704 != 0.0 {
-                        t4891 * t4203 - p[88]
+                        t4891 * t4203 - p[96]
                     } else {
                         if t706 != 0.0 {
-                            t4891 * t4205 - p[88]
+                            t4891 * t4205 - p[96]
                         } else {
                             if t723 != 0.0 {
-                                t4891 * t4198 - p[88]
+                                t4891 * t4198 - p[96]
                             } else {
                                 if t725 != 0.0 {
-                                    t4891 * t4209 - p[88]
+                                    t4891 * t4209 - p[96]
                                 } else {
-                                    t4891 * t4213 - p[88]
+                                    t4891 * t4213 - p[96]
                                 }
                             }
                         }
@@ -15229,7 +15751,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     };
     let t5106 = t5105 + (x[13] * t2862 + x[14] * t4221);
     out[67] = if t5024 != 0.0 {
-        if p[111] != 0.0 { t5106 } else { 0.0 }
+        if p[119] != 0.0 { t5106 } else { 0.0 }
     } else {
         x[18] * t5106
     };
@@ -15275,7 +15797,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     };
     let t5126 = t5125 + (x[13] * t3354 + x[14] * t4416);
     out[68] = if t5024 != 0.0 {
-        if p[111] != 0.0 { t5126 } else { 0.0 }
+        if p[119] != 0.0 { t5126 } else { 0.0 }
     } else {
         x[18] * t5126
     };
@@ -15321,27 +15843,27 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     };
     let t5146 = t5145 + (x[13] * t3559 + x[14] * t4504);
     out[69] = if t5024 != 0.0 {
-        if p[111] != 0.0 { t5146 } else { 0.0 }
+        if p[119] != 0.0 { t5146 } else { 0.0 }
     } else {
         x[18] * t5146
     };
     out[70] = if t5024 != 0.0 {
-        if p[111] != 0.0 { t3754 } else { 0.0 }
+        if p[119] != 0.0 { t3754 } else { 0.0 }
     } else {
         x[18] * t3754
     };
     out[71] = if t5024 != 0.0 {
-        if p[111] != 0.0 { t4611 } else { 0.0 }
+        if p[119] != 0.0 { t4611 } else { 0.0 }
     } else {
         x[18] * t4611
     };
     out[72] = if t5024 != 0.0 {
-        if p[111] != 0.0 { 0.0 } else { 1.0 }
+        if p[119] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t5155 = if t734 != 0.0 { -(t5048 * t3753 + t5072 * t4610) } else { 1.0 };
         t5155 + (x[13] * t3754 + x[14] * t4611)
     };
-    let t5157 = p[101] * p[112];
+    let t5157 = p[109] * p[120];
     let t5181 = if t889 != 0.0 {
         0.0
     } else {
@@ -15411,18 +15933,18 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
                     0.0
                 } else {
                     if t1007 != 0.0 {
-                        t4891 * t1105 - p[88]
+                        t4891 * t1105 - p[96]
                     } else {
                         if t1009 != 0.0 {
-                            t4891 * t1125 - p[88]
+                            t4891 * t1125 - p[96]
                         } else {
                             if t1026 != 0.0 {
-                                t4891 * t1065 - p[88]
+                                t4891 * t1065 - p[96]
                             } else {
                                 if t1028 != 0.0 {
-                                    t4891 * -t1140 - p[88]
+                                    t4891 * -t1140 - p[96]
                                 } else {
-                                    t4891 * t1152 - p[88]
+                                    t4891 * t1152 - p[96]
                                 }
                             }
                         }
@@ -15462,7 +15984,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     };
     let t5209 = t5208 + (x[13] * t1162 + x[14] * t4011);
     out[73] = if t5157 != 0.0 {
-        if p[113] != 0.0 { t5209 } else { 0.0 }
+        if p[121] != 0.0 { t5209 } else { 0.0 }
     } else {
         x[19] * t5209
     };
@@ -15502,18 +16024,18 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
                     0.0
                 } else {
                     if t1007 != 0.0 {
-                        t4891 * t4231 - p[88]
+                        t4891 * t4231 - p[96]
                     } else {
                         if t1009 != 0.0 {
-                            t4891 * t4233 - p[88]
+                            t4891 * t4233 - p[96]
                         } else {
                             if t1026 != 0.0 {
-                                t4891 * t4226 - p[88]
+                                t4891 * t4226 - p[96]
                             } else {
                                 if t1028 != 0.0 {
-                                    t4891 * t4237 - p[88]
+                                    t4891 * t4237 - p[96]
                                 } else {
-                                    t4891 * t4241 - p[88]
+                                    t4891 * t4241 - p[96]
                                 }
                             }
                         }
@@ -15528,7 +16050,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     };
     let t5239 = t5238 + (x[13] * t2933 + x[14] * t4249);
     out[74] = if t5157 != 0.0 {
-        if p[113] != 0.0 { t5239 } else { 0.0 }
+        if p[121] != 0.0 { t5239 } else { 0.0 }
     } else {
         x[19] * t5239
     };
@@ -15574,7 +16096,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     };
     let t5259 = t5258 + (x[13] * t3377 + x[14] * t4426);
     out[75] = if t5157 != 0.0 {
-        if p[113] != 0.0 { t5259 } else { 0.0 }
+        if p[121] != 0.0 { t5259 } else { 0.0 }
     } else {
         x[19] * t5259
     };
@@ -15620,27 +16142,27 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     };
     let t5279 = t5278 + (x[13] * t3582 + x[14] * t4514);
     out[76] = if t5157 != 0.0 {
-        if p[113] != 0.0 { t5279 } else { 0.0 }
+        if p[121] != 0.0 { t5279 } else { 0.0 }
     } else {
         x[19] * t5279
     };
     out[77] = if t5157 != 0.0 {
-        if p[113] != 0.0 { t3774 } else { 0.0 }
+        if p[121] != 0.0 { t3774 } else { 0.0 }
     } else {
         x[19] * t3774
     };
     out[78] = if t5157 != 0.0 {
-        if p[113] != 0.0 { t4628 } else { 0.0 }
+        if p[121] != 0.0 { t4628 } else { 0.0 }
     } else {
         x[19] * t4628
     };
     out[79] = if t5157 != 0.0 {
-        if p[113] != 0.0 { 0.0 } else { 1.0 }
+        if p[121] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t5288 = if t1037 != 0.0 { -(t5181 * t3773 + t5205 * t4627) } else { 1.0 };
         t5288 + (x[13] * t3774 + x[14] * t4628)
     };
-    let t5290 = p[101] * p[114];
+    let t5290 = p[109] * p[122];
     let t5314 = if t1192 != 0.0 {
         0.0
     } else {
@@ -15710,18 +16232,18 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
                     0.0
                 } else {
                     if t1310 != 0.0 {
-                        t4891 * t1408 - p[88]
+                        t4891 * t1408 - p[96]
                     } else {
                         if t1312 != 0.0 {
-                            t4891 * t1428 - p[88]
+                            t4891 * t1428 - p[96]
                         } else {
                             if t1329 != 0.0 {
-                                t4891 * t1368 - p[88]
+                                t4891 * t1368 - p[96]
                             } else {
                                 if t1331 != 0.0 {
-                                    t4891 * -t1443 - p[88]
+                                    t4891 * -t1443 - p[96]
                                 } else {
-                                    t4891 * t1455 - p[88]
+                                    t4891 * t1455 - p[96]
                                 }
                             }
                         }
@@ -15761,7 +16283,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     };
     let t5342 = t5341 + (x[13] * t1465 + x[14] * t4039);
     out[80] = if t5290 != 0.0 {
-        if p[115] != 0.0 { t5342 } else { 0.0 }
+        if p[123] != 0.0 { t5342 } else { 0.0 }
     } else {
         x[20] * t5342
     };
@@ -15801,18 +16323,18 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
                     0.0
                 } else {
                     if t1310 != 0.0 {
-                        t4891 * t4259 - p[88]
+                        t4891 * t4259 - p[96]
                     } else {
                         if t1312 != 0.0 {
-                            t4891 * t4261 - p[88]
+                            t4891 * t4261 - p[96]
                         } else {
                             if t1329 != 0.0 {
-                                t4891 * t4254 - p[88]
+                                t4891 * t4254 - p[96]
                             } else {
                                 if t1331 != 0.0 {
-                                    t4891 * t4265 - p[88]
+                                    t4891 * t4265 - p[96]
                                 } else {
-                                    t4891 * t4269 - p[88]
+                                    t4891 * t4269 - p[96]
                                 }
                             }
                         }
@@ -15827,7 +16349,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     };
     let t5372 = t5371 + (x[13] * t3004 + x[14] * t4277);
     out[81] = if t5290 != 0.0 {
-        if p[115] != 0.0 { t5372 } else { 0.0 }
+        if p[123] != 0.0 { t5372 } else { 0.0 }
     } else {
         x[20] * t5372
     };
@@ -15873,7 +16395,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     };
     let t5392 = t5391 + (x[13] * t3401 + x[14] * t4437);
     out[82] = if t5290 != 0.0 {
-        if p[115] != 0.0 { t5392 } else { 0.0 }
+        if p[123] != 0.0 { t5392 } else { 0.0 }
     } else {
         x[20] * t5392
     };
@@ -15919,27 +16441,27 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     };
     let t5412 = t5411 + (x[13] * t3606 + x[14] * t4525);
     out[83] = if t5290 != 0.0 {
-        if p[115] != 0.0 { t5412 } else { 0.0 }
+        if p[123] != 0.0 { t5412 } else { 0.0 }
     } else {
         x[20] * t5412
     };
     out[84] = if t5290 != 0.0 {
-        if p[115] != 0.0 { t3794 } else { 0.0 }
+        if p[123] != 0.0 { t3794 } else { 0.0 }
     } else {
         x[20] * t3794
     };
     out[85] = if t5290 != 0.0 {
-        if p[115] != 0.0 { t4645 } else { 0.0 }
+        if p[123] != 0.0 { t4645 } else { 0.0 }
     } else {
         x[20] * t4645
     };
     out[86] = if t5290 != 0.0 {
-        if p[115] != 0.0 { 0.0 } else { 1.0 }
+        if p[123] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t5421 = if t1340 != 0.0 { -(t5314 * t3793 + t5338 * t4644) } else { 1.0 };
         t5421 + (x[13] * t3794 + x[14] * t4645)
     };
-    let t5423 = p[101] * p[116];
+    let t5423 = p[109] * p[124];
     let t5447 = if t1495 != 0.0 {
         0.0
     } else {
@@ -16009,18 +16531,18 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
                     0.0
                 } else {
                     if t1613 != 0.0 {
-                        t4891 * t1711 - p[88]
+                        t4891 * t1711 - p[96]
                     } else {
                         if t1615 != 0.0 {
-                            t4891 * t1731 - p[88]
+                            t4891 * t1731 - p[96]
                         } else {
                             if t1632 != 0.0 {
-                                t4891 * t1671 - p[88]
+                                t4891 * t1671 - p[96]
                             } else {
                                 if t1634 != 0.0 {
-                                    t4891 * -t1746 - p[88]
+                                    t4891 * -t1746 - p[96]
                                 } else {
-                                    t4891 * t1758 - p[88]
+                                    t4891 * t1758 - p[96]
                                 }
                             }
                         }
@@ -16060,7 +16582,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     };
     let t5475 = t5474 + (x[13] * t1768 + x[14] * t4067);
     out[87] = if t5423 != 0.0 {
-        if p[117] != 0.0 { t5475 } else { 0.0 }
+        if p[125] != 0.0 { t5475 } else { 0.0 }
     } else {
         x[21] * t5475
     };
@@ -16100,18 +16622,18 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
                     0.0
                 } else {
                     if t1613 != 0.0 {
-                        t4891 * t4287 - p[88]
+                        t4891 * t4287 - p[96]
                     } else {
                         if t1615 != 0.0 {
-                            t4891 * t4289 - p[88]
+                            t4891 * t4289 - p[96]
                         } else {
                             if t1632 != 0.0 {
-                                t4891 * t4282 - p[88]
+                                t4891 * t4282 - p[96]
                             } else {
                                 if t1634 != 0.0 {
-                                    t4891 * t4293 - p[88]
+                                    t4891 * t4293 - p[96]
                                 } else {
-                                    t4891 * t4297 - p[88]
+                                    t4891 * t4297 - p[96]
                                 }
                             }
                         }
@@ -16126,7 +16648,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     };
     let t5505 = t5504 + (x[13] * t3075 + x[14] * t4305);
     out[88] = if t5423 != 0.0 {
-        if p[117] != 0.0 { t5505 } else { 0.0 }
+        if p[125] != 0.0 { t5505 } else { 0.0 }
     } else {
         x[21] * t5505
     };
@@ -16172,7 +16694,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     };
     let t5525 = t5524 + (x[13] * t3424 + x[14] * t4447);
     out[89] = if t5423 != 0.0 {
-        if p[117] != 0.0 { t5525 } else { 0.0 }
+        if p[125] != 0.0 { t5525 } else { 0.0 }
     } else {
         x[21] * t5525
     };
@@ -16218,27 +16740,27 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     };
     let t5545 = t5544 + (x[13] * t3629 + x[14] * t4535);
     out[90] = if t5423 != 0.0 {
-        if p[117] != 0.0 { t5545 } else { 0.0 }
+        if p[125] != 0.0 { t5545 } else { 0.0 }
     } else {
         x[21] * t5545
     };
     out[91] = if t5423 != 0.0 {
-        if p[117] != 0.0 { t3814 } else { 0.0 }
+        if p[125] != 0.0 { t3814 } else { 0.0 }
     } else {
         x[21] * t3814
     };
     out[92] = if t5423 != 0.0 {
-        if p[117] != 0.0 { t4662 } else { 0.0 }
+        if p[125] != 0.0 { t4662 } else { 0.0 }
     } else {
         x[21] * t4662
     };
     out[93] = if t5423 != 0.0 {
-        if p[117] != 0.0 { 0.0 } else { 1.0 }
+        if p[125] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t5554 = if t1643 != 0.0 { -(t5447 * t3813 + t5471 * t4661) } else { 1.0 };
         t5554 + (x[13] * t3814 + x[14] * t4662)
     };
-    let t5556 = p[101] * p[118];
+    let t5556 = p[109] * p[126];
     let t5580 = if t1799 != 0.0 {
         0.0
     } else {
@@ -16308,18 +16830,18 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
                     0.0
                 } else {
                     if t1917 != 0.0 {
-                        t4891 * t2015 - p[88]
+                        t4891 * t2015 - p[96]
                     } else {
                         if t1919 != 0.0 {
-                            t4891 * t2035 - p[88]
+                            t4891 * t2035 - p[96]
                         } else {
                             if t1936 != 0.0 {
-                                t4891 * t1975 - p[88]
+                                t4891 * t1975 - p[96]
                             } else {
                                 if t1938 != 0.0 {
-                                    t4891 * -t2050 - p[88]
+                                    t4891 * -t2050 - p[96]
                                 } else {
-                                    t4891 * t2062 - p[88]
+                                    t4891 * t2062 - p[96]
                                 }
                             }
                         }
@@ -16359,7 +16881,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     };
     let t5608 = t5607 + (x[13] * t2072 + x[14] * t4096);
     out[94] = if t5556 != 0.0 {
-        if p[119] != 0.0 { t5608 } else { 0.0 }
+        if p[127] != 0.0 { t5608 } else { 0.0 }
     } else {
         x[22] * t5608
     };
@@ -16399,18 +16921,18 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
                     0.0
                 } else {
                     if t1917 != 0.0 {
-                        t4891 * t4316 - p[88]
+                        t4891 * t4316 - p[96]
                     } else {
                         if t1919 != 0.0 {
-                            t4891 * t4318 - p[88]
+                            t4891 * t4318 - p[96]
                         } else {
                             if t1936 != 0.0 {
-                                t4891 * t4311 - p[88]
+                                t4891 * t4311 - p[96]
                             } else {
                                 if t1938 != 0.0 {
-                                    t4891 * t4322 - p[88]
+                                    t4891 * t4322 - p[96]
                                 } else {
-                                    t4891 * t4326 - p[88]
+                                    t4891 * t4326 - p[96]
                                 }
                             }
                         }
@@ -16425,7 +16947,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     };
     let t5638 = t5637 + (x[13] * t3147 + x[14] * t4334);
     out[95] = if t5556 != 0.0 {
-        if p[119] != 0.0 { t5638 } else { 0.0 }
+        if p[127] != 0.0 { t5638 } else { 0.0 }
     } else {
         x[22] * t5638
     };
@@ -16471,7 +16993,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     };
     let t5658 = t5657 + (x[13] * t3447 + x[14] * t4457);
     out[96] = if t5556 != 0.0 {
-        if p[119] != 0.0 { t5658 } else { 0.0 }
+        if p[127] != 0.0 { t5658 } else { 0.0 }
     } else {
         x[22] * t5658
     };
@@ -16517,27 +17039,27 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     };
     let t5678 = t5677 + (x[13] * t3652 + x[14] * t4545);
     out[97] = if t5556 != 0.0 {
-        if p[119] != 0.0 { t5678 } else { 0.0 }
+        if p[127] != 0.0 { t5678 } else { 0.0 }
     } else {
         x[22] * t5678
     };
     out[98] = if t5556 != 0.0 {
-        if p[119] != 0.0 { t3834 } else { 0.0 }
+        if p[127] != 0.0 { t3834 } else { 0.0 }
     } else {
         x[22] * t3834
     };
     out[99] = if t5556 != 0.0 {
-        if p[119] != 0.0 { t4679 } else { 0.0 }
+        if p[127] != 0.0 { t4679 } else { 0.0 }
     } else {
         x[22] * t4679
     };
     out[100] = if t5556 != 0.0 {
-        if p[119] != 0.0 { 0.0 } else { 1.0 }
+        if p[127] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t5687 = if t1947 != 0.0 { -(t5580 * t3833 + t5604 * t4678) } else { 1.0 };
         t5687 + (x[13] * t3834 + x[14] * t4679)
     };
-    let t5689 = p[101] * p[120];
+    let t5689 = p[109] * p[128];
     let t5713 = if t2102 != 0.0 {
         0.0
     } else {
@@ -16607,18 +17129,18 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
                     0.0
                 } else {
                     if t2220 != 0.0 {
-                        t4891 * t2318 - p[88]
+                        t4891 * t2318 - p[96]
                     } else {
                         if t2222 != 0.0 {
-                            t4891 * t2338 - p[88]
+                            t4891 * t2338 - p[96]
                         } else {
                             if t2239 != 0.0 {
-                                t4891 * t2278 - p[88]
+                                t4891 * t2278 - p[96]
                             } else {
                                 if t2241 != 0.0 {
-                                    t4891 * -t2353 - p[88]
+                                    t4891 * -t2353 - p[96]
                                 } else {
-                                    t4891 * t2365 - p[88]
+                                    t4891 * t2365 - p[96]
                                 }
                             }
                         }
@@ -16658,7 +17180,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     };
     let t5741 = t5740 + (x[13] * t2375 + x[14] * t4124);
     out[101] = if t5689 != 0.0 {
-        if p[121] != 0.0 { t5741 } else { 0.0 }
+        if p[129] != 0.0 { t5741 } else { 0.0 }
     } else {
         x[23] * t5741
     };
@@ -16698,18 +17220,18 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
                     0.0
                 } else {
                     if t2220 != 0.0 {
-                        t4891 * t4344 - p[88]
+                        t4891 * t4344 - p[96]
                     } else {
                         if t2222 != 0.0 {
-                            t4891 * t4346 - p[88]
+                            t4891 * t4346 - p[96]
                         } else {
                             if t2239 != 0.0 {
-                                t4891 * t4339 - p[88]
+                                t4891 * t4339 - p[96]
                             } else {
                                 if t2241 != 0.0 {
-                                    t4891 * t4350 - p[88]
+                                    t4891 * t4350 - p[96]
                                 } else {
-                                    t4891 * t4354 - p[88]
+                                    t4891 * t4354 - p[96]
                                 }
                             }
                         }
@@ -16724,7 +17246,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     };
     let t5771 = t5770 + (x[13] * t3218 + x[14] * t4362);
     out[102] = if t5689 != 0.0 {
-        if p[121] != 0.0 { t5771 } else { 0.0 }
+        if p[129] != 0.0 { t5771 } else { 0.0 }
     } else {
         x[23] * t5771
     };
@@ -16770,7 +17292,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     };
     let t5791 = t5790 + (x[13] * t3470 + x[14] * t4467);
     out[103] = if t5689 != 0.0 {
-        if p[121] != 0.0 { t5791 } else { 0.0 }
+        if p[129] != 0.0 { t5791 } else { 0.0 }
     } else {
         x[23] * t5791
     };
@@ -16816,27 +17338,27 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     };
     let t5811 = t5810 + (x[13] * t3675 + x[14] * t4555);
     out[104] = if t5689 != 0.0 {
-        if p[121] != 0.0 { t5811 } else { 0.0 }
+        if p[129] != 0.0 { t5811 } else { 0.0 }
     } else {
         x[23] * t5811
     };
     out[105] = if t5689 != 0.0 {
-        if p[121] != 0.0 { t3854 } else { 0.0 }
+        if p[129] != 0.0 { t3854 } else { 0.0 }
     } else {
         x[23] * t3854
     };
     out[106] = if t5689 != 0.0 {
-        if p[121] != 0.0 { t4696 } else { 0.0 }
+        if p[129] != 0.0 { t4696 } else { 0.0 }
     } else {
         x[23] * t4696
     };
     out[107] = if t5689 != 0.0 {
-        if p[121] != 0.0 { 0.0 } else { 1.0 }
+        if p[129] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t5820 = if t2250 != 0.0 { -(t5713 * t3853 + t5737 * t4695) } else { 1.0 };
         t5820 + (x[13] * t3854 + x[14] * t4696)
     };
-    let t5822 = p[101] * p[122];
+    let t5822 = p[109] * p[130];
     let t5846 = if t2405 != 0.0 {
         0.0
     } else {
@@ -16906,18 +17428,18 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
                     0.0
                 } else {
                     if t2523 != 0.0 {
-                        t4891 * t2621 - p[88]
+                        t4891 * t2621 - p[96]
                     } else {
                         if t2525 != 0.0 {
-                            t4891 * t2641 - p[88]
+                            t4891 * t2641 - p[96]
                         } else {
                             if t2542 != 0.0 {
-                                t4891 * t2581 - p[88]
+                                t4891 * t2581 - p[96]
                             } else {
                                 if t2544 != 0.0 {
-                                    t4891 * -t2656 - p[88]
+                                    t4891 * -t2656 - p[96]
                                 } else {
-                                    t4891 * t2668 - p[88]
+                                    t4891 * t2668 - p[96]
                                 }
                             }
                         }
@@ -16957,7 +17479,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     };
     let t5874 = t5873 + (x[13] * t2678 + x[14] * t4152);
     out[108] = if t5822 != 0.0 {
-        if p[123] != 0.0 { t5874 } else { 0.0 }
+        if p[131] != 0.0 { t5874 } else { 0.0 }
     } else {
         x[24] * t5874
     };
@@ -16997,18 +17519,18 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
                     0.0
                 } else {
                     if t2523 != 0.0 {
-                        t4891 * t4372 - p[88]
+                        t4891 * t4372 - p[96]
                     } else {
                         if t2525 != 0.0 {
-                            t4891 * t4374 - p[88]
+                            t4891 * t4374 - p[96]
                         } else {
                             if t2542 != 0.0 {
-                                t4891 * t4367 - p[88]
+                                t4891 * t4367 - p[96]
                             } else {
                                 if t2544 != 0.0 {
-                                    t4891 * t4378 - p[88]
+                                    t4891 * t4378 - p[96]
                                 } else {
-                                    t4891 * t4382 - p[88]
+                                    t4891 * t4382 - p[96]
                                 }
                             }
                         }
@@ -17024,7 +17546,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     let t5904 = t5903 + (x[13] * t3289 + x[14] * t4390);
     w[6] = t5904;
     out[109] = if t5822 != 0.0 {
-        if p[123] != 0.0 { t5904 } else { 0.0 }
+        if p[131] != 0.0 { t5904 } else { 0.0 }
     } else {
         x[24] * t5904
     };
@@ -17071,7 +17593,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     let t5924 = t5923 + (x[13] * t3494 + x[14] * t4478);
     w[7] = t5924;
     out[110] = if t5822 != 0.0 {
-        if p[123] != 0.0 { t5924 } else { 0.0 }
+        if p[131] != 0.0 { t5924 } else { 0.0 }
     } else {
         x[24] * t5924
     };
@@ -17118,52 +17640,52 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     let t5944 = t5943 + (x[13] * t3699 + x[14] * t4566);
     w[11] = t5944;
     out[111] = if t5822 != 0.0 {
-        if p[123] != 0.0 { t5944 } else { 0.0 }
+        if p[131] != 0.0 { t5944 } else { 0.0 }
     } else {
         x[24] * t5944
     };
     out[112] = if t5822 != 0.0 {
-        if p[123] != 0.0 { t3874 } else { 0.0 }
+        if p[131] != 0.0 { t3874 } else { 0.0 }
     } else {
         x[24] * t3874
     };
     out[113] = if t5822 != 0.0 {
-        if p[123] != 0.0 { t4713 } else { 0.0 }
+        if p[131] != 0.0 { t4713 } else { 0.0 }
     } else {
         x[24] * t4713
     };
     out[114] = if t5822 != 0.0 {
-        if p[123] != 0.0 { 0.0 } else { 1.0 }
+        if p[131] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t5953 = if t2553 != 0.0 { -(t5846 * t3873 + t5870 * t4712) } else { 1.0 };
         t5953 + (x[13] * t3874 + x[14] * t4713)
     };
-    let t5955 = p[101] * p[124];
+    let t5955 = p[109] * p[132];
     w[15] = t5955;
     let t5956 = -(x[13] + x[13]);
     w[16] = t5956;
     out[115] = if t5955 != 0.0 {
-        if p[125] != 0.0 { t5956 } else { 0.0 }
+        if p[133] != 0.0 { t5956 } else { 0.0 }
     } else {
         x[25] * t5956
     };
     let t5959 = -(x[14] + x[14]);
     w[17] = t5959;
     out[116] = if t5955 != 0.0 {
-        if p[125] != 0.0 { t5959 } else { 0.0 }
+        if p[133] != 0.0 { t5959 } else { 0.0 }
     } else {
         x[25] * t5959
     };
     out[117] = if t5955 != 0.0 {
-        if p[125] != 0.0 { 0.0 } else { 1.0 }
+        if p[133] != 0.0 { 0.0 } else { 1.0 }
     } else {
-        p[92] * p[92] - (x[13] * x[13] + x[14] * x[14])
+        p[100] * p[100] - (x[13] * x[13] + x[14] * x[14])
     };
-    let t5964 = p[101] * p[126];
+    let t5964 = p[109] * p[134];
     w[19] = t5964;
-    out[118] = if t5964 != 0.0 { if p[127] != 0.0 { 1.0 } else { 0.0 } } else { x[26] };
-    out[119] = if t5964 != 0.0 { if p[127] != 0.0 { 0.0 } else { 1.0 } } else { x[15] };
-    let t5967 = p[107] * t4715;
+    out[118] = if t5964 != 0.0 { if p[135] != 0.0 { 1.0 } else { 0.0 } } else { x[26] };
+    out[119] = if t5964 != 0.0 { if p[135] != 0.0 { 0.0 } else { 1.0 } } else { x[15] };
+    let t5967 = p[115] * t4715;
     out[120] = if t5967 != 0.0 { 0.0 } else { t4747 };
     out[121] = if t5967 != 0.0 { 0.0 } else { t4766 };
     out[122] = if t5967 != 0.0 { 0.0 } else { t4785 };
@@ -17175,56 +17697,56 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     out[128] = if t5967 != 0.0 { 0.0 } else { t3714 };
     out[129] = if t5967 != 0.0 { 0.0 } else { t4577 };
     out[130] = if t5967 != 0.0 { 0.0 } else { t4714 };
-    let t5968 = p[109] * t4890;
+    let t5968 = p[117] * t4890;
     out[131] = if t5968 != 0.0 { 0.0 } else { t4943 };
     out[132] = if t5968 != 0.0 { 0.0 } else { t4973 };
     out[133] = if t5968 != 0.0 { 0.0 } else { t4993 };
     out[134] = if t5968 != 0.0 { 0.0 } else { t5013 };
     out[135] = if t5968 != 0.0 { 0.0 } else { t3734 };
     out[136] = if t5968 != 0.0 { 0.0 } else { t4594 };
-    let t5969 = p[111] * t5024;
+    let t5969 = p[119] * t5024;
     out[137] = if t5969 != 0.0 { 0.0 } else { t5076 };
     out[138] = if t5969 != 0.0 { 0.0 } else { t5106 };
     out[139] = if t5969 != 0.0 { 0.0 } else { t5126 };
     out[140] = if t5969 != 0.0 { 0.0 } else { t5146 };
     out[141] = if t5969 != 0.0 { 0.0 } else { t3754 };
     out[142] = if t5969 != 0.0 { 0.0 } else { t4611 };
-    let t5970 = p[113] * t5157;
+    let t5970 = p[121] * t5157;
     out[143] = if t5970 != 0.0 { 0.0 } else { t5209 };
     out[144] = if t5970 != 0.0 { 0.0 } else { t5239 };
     out[145] = if t5970 != 0.0 { 0.0 } else { t5259 };
     out[146] = if t5970 != 0.0 { 0.0 } else { t5279 };
     out[147] = if t5970 != 0.0 { 0.0 } else { t3774 };
     out[148] = if t5970 != 0.0 { 0.0 } else { t4628 };
-    let t5971 = p[115] * t5290;
+    let t5971 = p[123] * t5290;
     out[149] = if t5971 != 0.0 { 0.0 } else { t5342 };
     out[150] = if t5971 != 0.0 { 0.0 } else { t5372 };
     out[151] = if t5971 != 0.0 { 0.0 } else { t5392 };
     out[152] = if t5971 != 0.0 { 0.0 } else { t5412 };
     out[153] = if t5971 != 0.0 { 0.0 } else { t3794 };
     out[154] = if t5971 != 0.0 { 0.0 } else { t4645 };
-    let t5972 = p[117] * t5423;
+    let t5972 = p[125] * t5423;
     out[155] = if t5972 != 0.0 { 0.0 } else { t5475 };
     out[156] = if t5972 != 0.0 { 0.0 } else { t5505 };
     out[157] = if t5972 != 0.0 { 0.0 } else { t5525 };
     out[158] = if t5972 != 0.0 { 0.0 } else { t5545 };
     out[159] = if t5972 != 0.0 { 0.0 } else { t3814 };
     out[160] = if t5972 != 0.0 { 0.0 } else { t4662 };
-    let t5973 = p[119] * t5556;
+    let t5973 = p[127] * t5556;
     out[161] = if t5973 != 0.0 { 0.0 } else { t5608 };
     out[162] = if t5973 != 0.0 { 0.0 } else { t5638 };
     out[163] = if t5973 != 0.0 { 0.0 } else { t5658 };
     out[164] = if t5973 != 0.0 { 0.0 } else { t5678 };
     out[165] = if t5973 != 0.0 { 0.0 } else { t3834 };
     out[166] = if t5973 != 0.0 { 0.0 } else { t4679 };
-    let t5974 = p[121] * t5689;
+    let t5974 = p[129] * t5689;
     out[167] = if t5974 != 0.0 { 0.0 } else { t5741 };
     out[168] = if t5974 != 0.0 { 0.0 } else { t5771 };
     out[169] = if t5974 != 0.0 { 0.0 } else { t5791 };
     out[170] = if t5974 != 0.0 { 0.0 } else { t5811 };
     out[171] = if t5974 != 0.0 { 0.0 } else { t3854 };
     out[172] = if t5974 != 0.0 { 0.0 } else { t4696 };
-    let t5975 = p[123] * t5822;
+    let t5975 = p[131] * t5822;
     w[20] = t5975;
     out[173] = if t5975 != 0.0 { 0.0 } else { t5874 };
 }
@@ -17286,114 +17808,114 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     out[176] = if t5975 != 0.0 { 0.0 } else { t5944 };
     out[177] = if t5975 != 0.0 { 0.0 } else { t3874 };
     out[178] = if t5975 != 0.0 { 0.0 } else { t4713 };
-    let t5976 = p[125] * t5955;
+    let t5976 = p[133] * t5955;
     out[179] = if t5976 != 0.0 { 0.0 } else { t5956 };
     out[180] = if t5976 != 0.0 { 0.0 } else { t5959 };
-    let t5977 = p[127] * t5964;
+    let t5977 = p[135] * t5964;
     out[181] = if t5977 != 0.0 { 0.0 } else { 1.0 };
     let t5978 = p[15] * t0;
-    out[182] = if t5978 != 0.0 { if p[103] != 0.0 { t52 } else { -t52 } } else { 0.0 };
-    out[183] = if t5978 != 0.0 { if p[103] != 0.0 { t119 } else { -t119 } } else { 0.0 };
-    out[184] = if t5978 != 0.0 { if p[103] != 0.0 { t223 } else { -t223 } } else { 0.0 };
+    out[182] = if t5978 != 0.0 { if p[111] != 0.0 { t52 } else { -t52 } } else { 0.0 };
+    out[183] = if t5978 != 0.0 { if p[111] != 0.0 { t119 } else { -t119 } } else { 0.0 };
+    out[184] = if t5978 != 0.0 { if p[111] != 0.0 { t223 } else { -t223 } } else { 0.0 };
     out[185] = if t5978 != 0.0 {
-        if p[103] != 0.0 { t2692 } else { -t2692 }
+        if p[111] != 0.0 { t2692 } else { -t2692 }
     } else {
         0.0
     };
-    let t5987 = p[103] * t5978;
+    let t5987 = p[111] * t5978;
     let t5988 = t4 * t29;
     out[186] = if t5987 != 0.0 {
         let t5989 = t13 + t5988 + t2 * t37;
-        if p[104] != 0.0 { -t5989 } else { t5989 }
+        if p[112] != 0.0 { -t5989 } else { t5989 }
     } else {
         0.0
     };
     let t5992 = t5 * t29;
     out[187] = if t5987 != 0.0 {
         let t5993 = t17 + t5992 + t2 * t114;
-        if p[104] != 0.0 { -t5993 } else { t5993 }
+        if p[112] != 0.0 { -t5993 } else { t5993 }
     } else {
         0.0
     };
     out[188] = if t5987 != 0.0 {
         let t5996 = t4 * t149 + t5 * t151 + t2 * t155;
-        if p[104] != 0.0 { -t5996 } else { t5996 }
+        if p[112] != 0.0 { -t5996 } else { t5996 }
     } else {
         0.0
     };
     out[189] = if t5987 != 0.0 {
         let t5999 = t4 * t174 + t5 * t147 + t2 * t179;
-        if p[104] != 0.0 { -t5999 } else { t5999 }
+        if p[112] != 0.0 { -t5999 } else { t5999 }
     } else {
         0.0
     };
     let t6002 = t12 - t11;
-    let t6003 = t4 * p[87];
+    let t6003 = t4 * p[95];
     out[190] = if t5987 != 0.0 {
         let t6004 = t6002 + t6003 + t2 * t218;
-        if p[104] != 0.0 { -t6004 } else { t6004 }
+        if p[112] != 0.0 { -t6004 } else { t6004 }
     } else {
         0.0
     };
     let t6007 = t16 - t15;
-    let t6008 = t5 * p[87];
+    let t6008 = t5 * p[95];
     out[191] = if t5987 != 0.0 {
         let t6009 = t6007 + t6008 + t2 * t2687;
-        if p[104] != 0.0 { -t6009 } else { t6009 }
+        if p[112] != 0.0 { -t6009 } else { t6009 }
     } else {
         0.0
     };
     out[192] = if t5987 != 0.0 {
         let t6012 = t4 + t2 * t3292;
-        if p[104] != 0.0 { -t6012 } else { t6012 }
+        if p[112] != 0.0 { -t6012 } else { t6012 }
     } else {
         0.0
     };
     out[193] = if t5987 != 0.0 {
         let t6015 = t5 + t2 * t3497;
-        if p[104] != 0.0 { -t6015 } else { t6015 }
+        if p[112] != 0.0 { -t6015 } else { t6015 }
     } else {
         0.0
     };
-    let t6018 = t5987 * (1.0 - p[104]);
+    let t6018 = t5987 * (1.0 - p[112]);
     out[194] = if t6018 != 0.0 {
-        if p[105] != 0.0 { t17 - t5992 } else { t6007 + t5992 }
+        if p[113] != 0.0 { t17 - t5992 } else { t6007 + t5992 }
     } else {
         0.0
     };
     out[195] = if t6018 != 0.0 {
-        if p[105] != 0.0 { t6002 + t5988 } else { t13 - t5988 }
+        if p[113] != 0.0 { t6002 + t5988 } else { t13 - t5988 }
     } else {
         0.0
     };
     out[196] = if t6018 != 0.0 {
         let t6025 = t4 * t151;
         let t6026 = t5 * t149;
-        if p[105] != 0.0 { t6025 - t6026 } else { t6026 - t6025 }
+        if p[113] != 0.0 { t6025 - t6026 } else { t6026 - t6025 }
     } else {
         0.0
     };
     out[197] = if t6018 != 0.0 {
         let t6030 = t4 * t147;
         let t6031 = t5 * t174;
-        if p[105] != 0.0 { t6030 - t6031 } else { t6031 - t6030 }
+        if p[113] != 0.0 { t6030 - t6031 } else { t6031 - t6030 }
     } else {
         0.0
     };
     out[198] = if t6018 != 0.0 {
-        if p[105] != 0.0 { t6007 - t6008 } else { t17 + t6008 }
+        if p[113] != 0.0 { t6007 - t6008 } else { t17 + t6008 }
     } else {
         0.0
     };
     out[199] = if t6018 != 0.0 {
-        if p[105] != 0.0 { t13 + t6003 } else { t6002 - t6003 }
+        if p[113] != 0.0 { t13 + t6003 } else { t6002 - t6003 }
     } else {
         0.0
     };
-    out[200] = if t6018 != 0.0 { if p[105] != 0.0 { t89 } else { t5 } } else { 0.0 };
-    out[201] = if t6018 != 0.0 { if p[105] != 0.0 { t4 } else { t64 } } else { 0.0 };
+    out[200] = if t6018 != 0.0 { if p[113] != 0.0 { t89 } else { t5 } } else { 0.0 };
+    out[201] = if t6018 != 0.0 { if p[113] != 0.0 { t4 } else { t64 } } else { 0.0 };
 }
-/// `human_hess`: `x: [f64; 27]`, `p: [f64; 159]` -> `out: [f64; 116]` (20027 DAG nodes).
+/// `human_hess`: `x: [f64; 27]`, `p: [f64; 167]` -> `out: [f64; 116]` (20027 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -17406,7 +17928,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
 )]
 pub fn human_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 27 && p.len() == 159 && out.len() == 116,
+        x.len() == 27 && p.len() == 167 && out.len() == 116,
         "human_hess: wrong slice lengths"
     );
     let mut w = [0.0f64; 1455];
@@ -17437,18 +17959,18 @@ pub fn human_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64]) {
-    let t0 = p[101] * p[102];
+    let t0 = p[109] * p[110];
     let t1 = p[15] * t0;
-    let t2 = if t1 != 0.0 { p[156] } else { 0.0 };
-    let t3 = if p[103] != 0.0 { t2 } else { 0.0 };
+    let t2 = if t1 != 0.0 { p[164] } else { 0.0 };
+    let t3 = if p[111] != 0.0 { t2 } else { 0.0 };
     let t4 = x[0] - x[7];
     w[0] = t4;
     let t5 = x[1] - x[8];
     w[1] = t5;
     let t6 = t4 * t4 + t5 * t5;
-    let t7 = p[11] + p[91];
+    let t7 = p[11] + p[99];
     w[2] = t7;
-    let t8 = p[80] + p[91] + t7;
+    let t8 = p[88] + p[99] + t7;
     w[3] = t8;
     let t9 = t8 * t8;
     let t10 = t6 - t9;
@@ -17461,17 +17983,17 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     w[6] = t14;
     let t15 = x[10] - x[3] * t14;
     w[7] = t15;
-    let t16 = t15 - p[87] * t5;
+    let t16 = t15 - p[95] * t5;
     w[8] = t16;
     let t17 = x[2].cos();
     w[9] = t17;
     let t18 = x[3] * t17;
     let t19 = x[9] - t18;
     w[10] = t19;
-    let t20 = t19 - p[87] * t4;
+    let t20 = t19 - p[95] * t4;
     w[11] = t20;
     let t23 = if t0 != 0.0 {
-        p[105]
+        p[113]
     } else {
         let t21 = t4 * t16 - t5 * t20;
         if 0.0 < t21 { 1.0 } else { 0.0 }
@@ -17501,7 +18023,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     w[21] = t40;
     let t42 = t20 * t20 + t16 * t16;
     let t47 = if t0 != 0.0 {
-        p[104]
+        p[112]
     } else {
         let t41 = t4 * t20 + t5 * t16;
         if t41 < 0.0 {
@@ -17513,7 +18035,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
         }
     };
     w[22] = t47;
-    let t49 = if t0 != 0.0 { p[103] } else { if t9 < t6 { 1.0 } else { 0.0 } };
+    let t49 = if t0 != 0.0 { p[111] } else { if t9 < t6 { 1.0 } else { 0.0 } };
     w[23] = t49;
     let t50 = if 1e-24 > t42 { 1e-24 } else { t42 };
     let t51 = t50.sqrt();
@@ -17551,17 +18073,17 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     };
     w[33] = t75;
     let t77 = if t49 != 0.0 { if t47 != 0.0 { -t54 } else { t39 } } else { -t75 };
-    let t78 = p[101] * p[106];
-    let t79 = p[107] * t78;
-    let t80 = if t79 != 0.0 { 0.0 } else { p[145] };
-    let t81 = if t78 != 0.0 { 0.0 } else { p[134] };
+    let t78 = p[109] * p[114];
+    let t79 = p[115] * t78;
+    let t80 = if t79 != 0.0 { 0.0 } else { p[153] };
+    let t81 = if t78 != 0.0 { 0.0 } else { p[142] };
     w[34] = t81;
-    let t83 = if p[107] != 0.0 { if t78 != 0.0 { p[134] } else { 0.0 } } else { 0.0 };
+    let t83 = if p[115] != 0.0 { if t78 != 0.0 { p[142] } else { 0.0 } } else { 0.0 };
     let t84 = t80 + x[16] * t81 + t83;
     w[35] = t84;
     let t85 = if p[15] != 0.0 { t84 } else { 0.0 };
     w[36] = t85;
-    let t86 = p[89] * (t77 * t85);
+    let t86 = p[97] * (t77 * t85);
     let t87 = if t49 != 0.0 { t86 } else { 0.0 };
     let t88 = if t47 != 0.0 { 0.0 } else { t87 };
     w[37] = t88;
@@ -17577,13 +18099,13 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     w[40] = t95;
     let t96 = -t85;
     w[41] = t96;
-    let t97 = p[89] * (t95 * t96);
+    let t97 = p[97] * (t95 * t96);
     let t98 = if t49 != 0.0 { t97 } else { 0.0 };
     let t99 = if t47 != 0.0 { 0.0 } else { t98 };
     w[42] = t99;
     let t100 = t39 * t99 + t32 * t88;
     w[43] = t100;
-    let t101 = p[87] * t8 - t51;
+    let t101 = p[95] * t8 - t51;
     w[44] = t101;
     let t105 = 4.0 * t8 - t61;
     w[45] = t105;
@@ -17592,9 +18114,9 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     } else {
         t94 * t105
     };
-    let t108 = x[10] + p[89] * t107;
+    let t108 = x[10] + p[97] * t107;
     w[46] = t108;
-    let t109 = -p[132];
+    let t109 = -p[140];
     w[47] = t109;
     let t111 = if p[15] != 0.0 { x[14] * t84 + x[16] * t109 } else { 0.0 };
     let t112 = t108 * t96 + t111;
@@ -17616,9 +18138,9 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     } else {
         t75 * t105
     };
-    let t126 = x[9] + p[89] * t125;
+    let t126 = x[9] + p[97] * t125;
     w[53] = t126;
-    let t127 = -p[131];
+    let t127 = -p[139];
     w[54] = t127;
     let t129 = if p[15] != 0.0 { x[13] * t84 + x[16] * t127 } else { 0.0 };
     let t130 = -(t126 * t96 + t129);
@@ -17640,7 +18162,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t140 = 0.5 / t25;
     w[61] = t140;
     let t142 = if t11 != 0.0 { 0.0 } else { t139 * t140 };
-    let t143 = if p[103] != 0.0 { 0.0 } else { t2 };
+    let t143 = if p[111] != 0.0 { 0.0 } else { t2 };
     let t144: f64 = if t6 < 1e-20 { 1.0 } else { 0.0 };
     w[62] = t144;
     let t145 = t30 * t118 + t28 * t116 + t37 * t136 + t34 * t134;
@@ -17672,7 +18194,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
         t37 * t153 + t13 * t164
     };
     let t167 = t19 * t160 + t15 * t166;
-    let t168 = -p[87];
+    let t168 = -p[95];
     let t169 = t53 * t168;
     let t170 = t53 / t52;
     let t171 = -t170;
@@ -17732,7 +18254,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     };
     let t210 = if t49 != 0.0 { if t47 != 0.0 { -t181 } else { t166 } } else { -t208 };
     let t211 = t85 * t210;
-    let t212 = p[89] * t211;
+    let t212 = p[97] * t211;
     let t213 = if t49 != 0.0 { t212 } else { 0.0 };
     let t214 = if t47 != 0.0 { 0.0 } else { t213 };
     let t215 = t16 * t180;
@@ -17743,7 +18265,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     };
     let t221 = if t49 != 0.0 { if t47 != 0.0 { t215 } else { t160 } } else { t220 };
     let t222 = t96 * t221;
-    let t223 = p[89] * t222;
+    let t223 = p[97] * t222;
     let t224 = if t49 != 0.0 { t223 } else { 0.0 };
     let t225 = if t47 != 0.0 { 0.0 } else { t224 };
     let t226 = t99 * t166 + t39 * t225 + (t88 * t160 + t32 * t214);
@@ -17754,7 +18276,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     } else {
         t105 * t220 + t94 * t231
     };
-    let t234 = p[89] * t233;
+    let t234 = p[97] * t233;
     let t235 = t96 * t234;
     let t236 = if t49 != 0.0 { t235 } else { 0.0 };
     let t237 = if t47 != 0.0 { 0.0 } else { t236 };
@@ -17769,7 +18291,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     } else {
         t105 * t208 + t75 * t231
     };
-    let t249 = p[89] * t248;
+    let t249 = p[97] * t248;
     let t250 = -(t96 * t249);
     let t251 = if t49 != 0.0 { t250 } else { 0.0 };
     let t252 = if t47 != 0.0 { 0.0 } else { t251 };
@@ -17844,11 +18366,11 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t299 = t283 + t57 * t298;
     let t300 = t299 + (t276 * t195 + t64 * t291 + t299);
     let t301 = t120 * t155 + t25 * t243 + 4.0 * -t300 + t8 * t255;
-    let t302 = p[103] * t1;
-    let t303 = if t302 != 0.0 { p[157] } else { 0.0 };
-    let t304 = if p[104] != 0.0 { 0.0 } else { t303 };
+    let t302 = p[111] * t1;
+    let t303 = if t302 != 0.0 { p[165] } else { 0.0 };
+    let t304 = if p[112] != 0.0 { 0.0 } else { t303 };
     w[89] = t304;
-    let t305 = if p[104] != 0.0 { t303 } else { 0.0 };
+    let t305 = if p[112] != 0.0 { t303 } else { 0.0 };
     w[90] = t305;
     let t306 = t304 - t305;
     w[91] = t306;
@@ -17895,7 +18417,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     };
     let t334 = t320 + t20 * t333;
     let t335 = t306 + (t334 + (t313 * t180 + t53 * t326 + t334));
-    let t336 = t268 + (t301 + t307 + p[87] * -t335 + t268);
+    let t336 = t268 + (t301 + t307 + p[95] * -t335 + t268);
     let t338 = if t70 != 0.0 { if t62 != 0.0 { 0.0 } else { t286 } } else { 0.0 };
     let t340 = if t70 != 0.0 { if t62 != 0.0 { 0.0 } else { t290 } } else { 0.0 };
     let t342 = if t70 != 0.0 { if t62 != 0.0 { 0.0 } else { t275 } } else { 0.0 };
@@ -17930,17 +18452,17 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t359 = t58 * t298;
     let t360 = t359 + (t272 * t195 + t64 * t287 + t359);
     let t361 = t8 * (-t242 - t240) + 4.0 * -t360 + (t138 * t155 + t25 * t258);
-    let t362 = t302 * (1.0 - p[104]);
-    let t363 = if t362 != 0.0 { p[158] } else { 0.0 };
-    let t364 = if p[105] != 0.0 { 0.0 } else { t363 };
-    let t365 = if p[105] != 0.0 { t363 } else { 0.0 };
+    let t362 = t302 * (1.0 - p[112]);
+    let t363 = if t362 != 0.0 { p[166] } else { 0.0 };
+    let t364 = if p[113] != 0.0 { 0.0 } else { t363 };
+    let t365 = if p[113] != 0.0 { t363 } else { 0.0 };
     let t366 = t364 - t365;
     w[108] = t366;
     let t367 = t16 * t333;
     let t368 = t365 - t364;
     w[109] = t368;
     let t369 = t367 + (t368 + (t311 * t180 + t53 * t323) + t367);
-    let t370 = t358 + (t361 + t366 * t168 + p[87] * -t369 + t358);
+    let t370 = t358 + (t361 + t366 * t168 + p[95] * -t369 + t358);
     let t371 = t66 * t353;
     let t372 = t371 + (t344 * t205 + t72 * t338 + t371);
     out[1] = t370 - t372;
@@ -18022,7 +18544,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     };
     let t427 = if t49 != 0.0 { if t47 != 0.0 { -t409 } else { t401 } } else { -t425 };
     let t428 = t85 * t427;
-    let t429 = p[89] * t428;
+    let t429 = p[97] * t428;
     let t430 = if t49 != 0.0 { t429 } else { 0.0 };
     let t431 = if t47 != 0.0 { 0.0 } else { t430 };
     let t432 = t169 + t16 * t408;
@@ -18033,7 +18555,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     };
     let t438 = if t49 != 0.0 { if t47 != 0.0 { t432 } else { t396 } } else { t437 };
     let t439 = t96 * t438;
-    let t440 = p[89] * t439;
+    let t440 = p[97] * t439;
     let t441 = if t49 != 0.0 { t440 } else { 0.0 };
     let t442 = if t47 != 0.0 { 0.0 } else { t441 };
     let t443 = t99 * t401 + t39 * t442 + (t88 * t396 + t32 * t431);
@@ -18044,7 +18566,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     } else {
         t105 * t437 + t94 * t448
     };
-    let t451 = p[89] * t450;
+    let t451 = p[97] * t450;
     let t452 = t96 * t451;
     let t453 = if t49 != 0.0 { t452 } else { 0.0 };
     let t454 = if t47 != 0.0 { 0.0 } else { t453 };
@@ -18059,7 +18581,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     } else {
         t105 * t425 + t75 * t448
     };
-    let t466 = p[89] * t465;
+    let t466 = p[97] * t465;
     let t467 = -(t96 * t466);
     let t468 = if t49 != 0.0 { t467 } else { 0.0 };
     let t469 = if t47 != 0.0 { 0.0 } else { t468 };
@@ -18126,7 +18648,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     };
     let t511 = t320 + t16 * t510;
     let t512 = t306 + (t511 + (t311 * t408 + t53 * t502 + t511));
-    let t513 = t483 + (t499 + t307 + p[87] * -t512 + t483);
+    let t513 = t483 + (t499 + t307 + p[95] * -t512 + t483);
     let t515 = if t70 != 0.0 { if t62 != 0.0 { 0.0 } else { t486 } } else { 0.0 };
     let t517 = if t70 != 0.0 { if t62 != 0.0 { 0.0 } else { t490 } } else { 0.0 };
     let t521 = if t201 != 0.0 {
@@ -18156,7 +18678,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t533 = t532 + (t342 * t422 + t72 * t517 + t532) + t8 * -t474;
     let t534 = t4 * t482;
     let t535 = t120 * t390 + t25 * t460 + 4.0 * -t527 + t8 * t472;
-    let t536 = t534 + (t535 + t368 * t168 + p[87] * -t529 + t534);
+    let t536 = t534 + (t535 + t368 * t168 + p[95] * -t529 + t534);
     out[14] = t533 - t536;
     out[15] = t523 - t513;
     out[16] = t428 + t530;
@@ -18206,14 +18728,14 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t569 = if t62 != 0.0 { t64 * t549 + t58 * t567 } else { 0.0 };
     let t570 = if t49 != 0.0 { if t47 != 0.0 { t559 } else { 0.0 } } else { t569 };
     let t571 = t96 * t570;
-    let t572 = p[89] * t571;
+    let t572 = p[97] * t571;
     let t573 = if t49 != 0.0 { t572 } else { 0.0 };
     let t574 = if t47 != 0.0 { 0.0 } else { t573 };
     let t575 = t53 * t551 + t20 * t558;
     let t579 = if t62 != 0.0 { t64 * t551 + t57 * t567 } else { 0.0 };
     let t581 = if t49 != 0.0 { if t47 != 0.0 { -t575 } else { 0.0 } } else { -t579 };
     let t582 = t85 * t581;
-    let t583 = p[89] * t582;
+    let t583 = p[97] * t582;
     let t584 = if t49 != 0.0 { t583 } else { 0.0 };
     let t585 = if t47 != 0.0 { 0.0 } else { t584 };
     let t586 = t39 * t574 + t32 * t585;
@@ -18226,7 +18748,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     } else {
         t105 * t569 + t94 * t587
     };
-    let t596 = p[89] * t595;
+    let t596 = p[97] * t595;
     let t597 = t96 * t596;
     let t598 = if t49 != 0.0 { 0.0 } else { t597 };
     let t599 = t269 * t587 + t105 * t588 + t598;
@@ -18237,7 +18759,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     } else {
         t105 * t579 + t75 * t587
     };
-    let t607 = p[89] * t606;
+    let t607 = p[97] * t606;
     let t608 = -(t96 * t607);
     let t609 = if t49 != 0.0 { 0.0 } else { t608 };
     let t610 = t273 * t587 + t105 * t601 - t609;
@@ -18330,12 +18852,12 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t679 = t675 + t678;
     let t680 = t4 * t679;
     let t681 = t25 * t670 + 4.0 * -t639 + t8 * t672 + t368 * t549;
-    let t682 = t680 + (t681 + t306 * t551 + p[87] * -t641 + t680);
+    let t682 = t680 + (t681 + t306 * t551 + p[95] * -t641 + t680);
     out[23] = t657 + (t72 * t652 + t657) + t8 * -t662 - t682;
     let t683 = t66 * t656;
     let t684 = t5 * t679;
     let t685 = t8 * (-t669 - t667) + 4.0 * -t619 + t25 * t673;
-    let t686 = t685 + t366 * t551 + t306 * t549 + p[87] * -t635;
+    let t686 = t685 + t366 * t551 + t306 * t549 + p[95] * -t635;
     out[24] = t683 + (t72 * t650 + t683) - (t684 + (t686 + t684));
     out[25] = t582 + t642;
     out[26] = t571 + t636;
@@ -18383,7 +18905,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     w[118] = t712;
     let t713 = t96 * t712;
     w[119] = t713;
-    let t714 = p[89] * t713;
+    let t714 = p[97] * t713;
     let t715 = if t49 != 0.0 { t714 } else { 0.0 };
     let t716 = if t47 != 0.0 { 0.0 } else { t715 };
     w[120] = t716;
@@ -18394,7 +18916,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     w[122] = t723;
     let t724 = t85 * t723;
     w[123] = t724;
-    let t725 = p[89] * t724;
+    let t725 = p[97] * t724;
     let t726 = if t49 != 0.0 { t725 } else { 0.0 };
     let t727 = if t47 != 0.0 { 0.0 } else { t726 };
     w[124] = t727;
@@ -18411,7 +18933,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     } else {
         t105 * t711 + t94 * t729
     };
-    let t738 = p[89] * t737;
+    let t738 = p[97] * t737;
     w[128] = t738;
     let t739 = t96 * t738;
     let t740 = if t49 != 0.0 { 0.0 } else { t739 };
@@ -18424,7 +18946,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     } else {
         t105 * t721 + t75 * t729
     };
-    let t749 = p[89] * t748;
+    let t749 = p[97] * t748;
     w[130] = t749;
     let t750 = -(t96 * t749);
     let t751 = if t49 != 0.0 { 0.0 } else { t750 };
@@ -18630,12 +19152,12 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t814 = t810 + t813;
     let t815 = t4 * t814;
     let t816 = t25 * t805 + 4.0 * -t780 + t8 * t807 + t368 * t375;
-    let t817 = t815 + (t816 + t306 * t648 + p[87] * -t782 + t815);
+    let t817 = t815 + (t816 + t306 * t648 + p[95] * -t782 + t815);
     out[31] = t792 + (t72 * t787 + t792) + t8 * -t797 - t817;
     let t818 = t66 * t791;
     let t819 = t5 * t814;
     let t820 = t8 * (-t804 - t802) + 4.0 * -t761 + t25 * t808;
-    let t821 = t820 + t366 * t648 + t306 * t375 + p[87] * -t777;
+    let t821 = t820 + t366 * t648 + t306 * t375 + p[95] * -t777;
     out[32] = t818 + (t72 * t785 + t818) - (t819 + (t821 + t819));
     out[33] = t724 + t783;
     out[34] = t713 + t778;
@@ -18652,21 +19174,21 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     };
     let t828 = t81 * (t827 + (x[13] * t823 + x[14] * t824)) + t109 * t824;
     out[37] = t828 + t127 * t823;
-    let t829 = p[77] - p[75];
-    let t830 = p[78] - p[76];
+    let t829 = p[84] - p[82];
+    let t830 = p[85] - p[83];
     let t831 = t829 * t829 + t830 * t830;
     let t832: f64 = if t831 < 1e-20 { 1.0 } else { 0.0 };
     w[6] = t832;
-    let t833 = p[76] - x[8];
+    let t833 = p[83] - x[8];
     w[9] = t833;
-    let t834 = t830 * (p[75] - x[7]) - t829 * t833;
+    let t834 = t830 * (p[82] - x[7]) - t829 * t833;
     let t835: f64 = if t834 < 0.0 { 1.0 } else { 0.0 };
     let t836 = if t832 != 0.0 { 1.0 } else { t835 };
-    let t837 = if t836 != 0.0 { p[77] } else { p[75] };
-    let t838 = if t836 != 0.0 { p[75] } else { p[77] };
+    let t837 = if t836 != 0.0 { p[84] } else { p[82] };
+    let t838 = if t836 != 0.0 { p[82] } else { p[84] };
     let t839 = t837 - t838;
-    let t840 = if t836 != 0.0 { p[78] } else { p[76] };
-    let t841 = if t836 != 0.0 { p[76] } else { p[78] };
+    let t840 = if t836 != 0.0 { p[85] } else { p[83] };
+    let t841 = if t836 != 0.0 { p[83] } else { p[85] };
     let t842 = t840 - t841;
     let t843 = t839 * t839 + t842 * t842;
     let t844: f64 = if t843 < 1e-20 { 1.0 } else { 0.0 };
@@ -18691,7 +19213,7 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t857: f64 = if t855 <= t856 { 1.0 } else { 0.0 };
     let t858 = if t850 != 0.0 { t857 } else { 0.0 };
     w[114] = t858;
-    let t859 = x[7] - p[75];
+    let t859 = x[7] - p[82];
     w[115] = t859;
     let t860 = t833 * t833 + t859 * t859;
     let t861 = if 1e-24 > t860 { 1e-24 } else { t860 };
@@ -18747,7 +19269,7 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t904 = t879 * t891 - t900 * t903;
     let t905: f64 = if t904 <= 0.0 { 1.0 } else { 0.0 };
     w[125] = t905;
-    let t906 = p[88] * t7;
+    let t906 = p[96] * t7;
     w[126] = t906;
     let t907: f64 = if 1.0 < t849 { 1.0 } else { 0.0 };
     let t908 = if t907 != 0.0 { t857 } else { 0.0 };
@@ -18782,11 +19304,11 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t930: f64 = if 0.0 <= t929 { 1.0 } else { 0.0 };
     w[135] = t930;
     let t931 = if t930 != 0.0 { t928 } else { t922 };
-    let t932 = p[88] * t912;
+    let t932 = p[96] * t912;
     let t933 = x[9] - t932;
     w[136] = t933;
     let t934 = if t930 != 0.0 { t924 } else { t926 };
-    let t935 = p[88] * t914;
+    let t935 = p[96] * t914;
     let t936 = x[10] - t935;
     w[137] = t936;
     let t937 = t931 * t933 + t934 * t936;
@@ -18799,11 +19321,11 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
         t939 * t939 + t940 * t940
     };
     let t943 = if t905 != 0.0 { t900 } else { t891 };
-    let t944 = p[88] * t881;
+    let t944 = p[96] * t881;
     let t945 = x[9] - t944;
     w[138] = t945;
     let t946 = if t905 != 0.0 { t879 } else { t903 };
-    let t947 = p[88] * t883;
+    let t947 = p[96] * t883;
     let t948 = x[10] - t947;
     w[139] = t948;
     let t949 = t943 * t945 + t946 * t948;
@@ -18938,7 +19460,7 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t1038 = if t836 != 0.0 {
         1.0
     } else {
-        let t1035 = (p[77] - x[7]) * (p[76] - p[78]) - (p[78] - x[8]) * (p[75] - p[77]);
+        let t1035 = (p[84] - x[7]) * (p[83] - p[85]) - (p[85] - x[8]) * (p[82] - p[84]);
         if t1035 < 0.0 { if t835 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
     let t1050 = if t1038 != 0.0 {
@@ -18969,15 +19491,15 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     } else {
         0.0
     };
-    let t1051 = t1050 * (p[15] * p[79]);
+    let t1051 = t1050 * (p[15] * p[86]);
     w[158] = t1051;
-    let t1052 = p[101] * p[122];
-    let t1053 = p[123] * t1052;
-    let t1054 = if t1053 != 0.0 { 0.0 } else { p[153] };
-    let t1055 = if t1052 != 0.0 { 0.0 } else { p[142] };
+    let t1052 = p[109] * p[130];
+    let t1053 = p[131] * t1052;
+    let t1054 = if t1053 != 0.0 { 0.0 } else { p[161] };
+    let t1055 = if t1052 != 0.0 { 0.0 } else { p[150] };
     w[159] = t1055;
-    let t1057 = if p[123] != 0.0 {
-        if t1052 != 0.0 { p[142] } else { 0.0 }
+    let t1057 = if p[131] != 0.0 {
+        if t1052 != 0.0 { p[150] } else { 0.0 }
     } else {
         0.0
     };
@@ -19099,7 +19621,7 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t1134 = if t1127 != 0.0 { 0.0 } else { t1133 };
     let t1135 = t1126 * t1134;
     w[181] = t1135;
-    let t1138 = p[88] * t1014;
+    let t1138 = p[96] * t1014;
     w[182] = t1138;
     let t1139 = t1014 / t1013;
     let t1140 = -t1139;
@@ -19113,7 +19635,7 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t1146 = if t1143 != 0.0 {
         0.0
     } else {
-        let t1144 = p[88] * t933;
+        let t1144 = p[96] * t933;
         t1144 + t1144
     };
     let t1147 = t1142 * t1146;
@@ -19121,7 +19643,7 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t1149 = t1140 * t1148;
     w[187] = t1149;
     let t1151 = if t1012 != 0.0 { t1138 + t933 * t1149 } else { t1123 };
-    let t1153 = p[88] * t1023;
+    let t1153 = p[96] * t1023;
     w[188] = t1153;
     let t1154 = t1023 / t1022;
     let t1155 = -t1154;
@@ -19135,7 +19657,7 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t1161 = if t1158 != 0.0 {
         0.0
     } else {
-        let t1159 = p[88] * t945;
+        let t1159 = p[96] * t945;
         t1159 + t1159
     };
     let t1162 = t1157 * t1161;
@@ -19224,18 +19746,18 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
                 0.0
             } else {
                 if t978 != 0.0 {
-                    t906 * t1151 - p[88]
+                    t906 * t1151 - p[96]
                 } else {
                     if t974 != 0.0 {
-                        t906 * t1166 - p[88]
+                        t906 * t1166 - p[96]
                     } else {
                         if t973 != 0.0 {
-                            t906 * t1122 - p[88]
+                            t906 * t1122 - p[96]
                         } else {
                             if t955 != 0.0 {
-                                t906 * -t1183 - p[88]
+                                t906 * -t1183 - p[96]
                             } else {
-                                t906 * t1191 - p[88]
+                                t906 * t1191 - p[96]
                             }
                         }
                     }
@@ -19491,7 +20013,7 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     w[224] = t1379;
     let t1381 = if t1143 != 0.0 { 0.0 } else { t1379 * t1142 };
     w[225] = t1381;
-    let t1382 = p[88] * t1381;
+    let t1382 = p[96] * t1381;
     w[226] = t1382;
     let t1383 = if t978 != 0.0 { t1320 } else { 0.0 };
     w[227] = t1383;
@@ -19512,7 +20034,7 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
         let t1392 = if t1141 != 0.0 {
             0.0
         } else {
-            t1140 * (t936 * t1386 + (p[88] * t1376 + t933 * t1389))
+            t1140 * (t936 * t1386 + (p[96] * t1376 + t933 * t1389))
                 + t1377 * -(t1014 * t1149 + t1148 * t1390)
         };
         t1142 * t1392 + t1379 * (t1147 * t1393)
@@ -19521,7 +20043,7 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t1396 = t1382 + t933 * t1395;
     let t1397 = t1396 + (t1376 * t1149 + t1014 * t1389 + t1396);
     w[232] = t1397;
-    let t1398 = t7 * t1230 - (t1366 + p[88] * (t1367 + (t1368 + t1236) - t1397));
+    let t1398 = t7 * t1230 - (t1366 + p[96] * (t1367 + (t1368 + t1236) - t1397));
     let t1399 = if t955 != 0.0 { 0.0 } else { t1262 };
     let t1400 = if t955 != 0.0 { 0.0 } else { t1284 };
     let t1401 = -(t906 * t1399 + t1400);
@@ -19580,7 +20102,7 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     w[246] = t1437;
     let t1439 = if t1158 != 0.0 { 0.0 } else { t1437 * t1157 };
     w[247] = t1439;
-    let t1440 = p[88] * t1439;
+    let t1440 = p[96] * t1439;
     w[248] = t1440;
     let t1441 = if t974 != 0.0 { t1321 } else { 0.0 };
     w[249] = t1441;
@@ -19601,7 +20123,7 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
         let t1450 = if t1156 != 0.0 {
             0.0
         } else {
-            t1155 * (t948 * t1444 + (p[88] * t1434 + t945 * t1447))
+            t1155 * (t948 * t1444 + (p[96] * t1434 + t945 * t1447))
                 + t1435 * -(t1023 * t1164 + t1163 * t1448)
         };
         t1157 * t1450 + t1437 * (t1162 * t1451)
@@ -19611,7 +20133,7 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t1455 = t1454 + (t1434 * t1164 + t1023 * t1447 + t1454);
     w[254] = t1455;
     let t1456 = t1425 + (t1408 * t1188 + t889 * t1407 + t1425)
-        + p[88] * (t1426 + t1207 - t1455);
+        + p[96] * (t1426 + t1207 - t1455);
     let t1467 = if t987 != 0.0 { t1279 } else { 0.0 };
     let t1469 = if t991 != 0.0 { t1278 } else { 0.0 };
     let t1476 = if t863 != 0.0 {
@@ -19803,25 +20325,25 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t1581 = t1548 - (t1564 + (t1551 * t1135 + t1006 * t1550 + t1564))
         - (t1580 + (t1567 * t1108 + t997 * t1566 + t1580));
     w[280] = t1581;
-    let t1582 = p[72] - p[70];
-    let t1583 = p[73] - p[71];
+    let t1582 = p[78] - p[76];
+    let t1583 = p[79] - p[77];
     let t1584 = t1582 * t1582 + t1583 * t1583;
     let t1585: f64 = if t1584 < 1e-20 { 1.0 } else { 0.0 };
     w[281] = t1585;
-    let t1586 = p[71] - x[8];
+    let t1586 = p[77] - x[8];
     w[282] = t1586;
-    let t1587 = t1583 * (p[70] - x[7]) - t1582 * t1586;
+    let t1587 = t1583 * (p[76] - x[7]) - t1582 * t1586;
     let t1588: f64 = if t1587 < 0.0 { 1.0 } else { 0.0 };
     w[283] = t1588;
     let t1589 = if t1585 != 0.0 { 1.0 } else { t1588 };
     w[284] = t1589;
-    let t1590 = if t1589 != 0.0 { p[72] } else { p[70] };
+    let t1590 = if t1589 != 0.0 { p[78] } else { p[76] };
     w[285] = t1590;
-    let t1591 = if t1589 != 0.0 { p[70] } else { p[72] };
+    let t1591 = if t1589 != 0.0 { p[76] } else { p[78] };
     let t1592 = t1590 - t1591;
-    let t1593 = if t1589 != 0.0 { p[73] } else { p[71] };
+    let t1593 = if t1589 != 0.0 { p[79] } else { p[77] };
     w[286] = t1593;
-    let t1594 = if t1589 != 0.0 { p[71] } else { p[73] };
+    let t1594 = if t1589 != 0.0 { p[77] } else { p[79] };
     let t1595 = t1593 - t1594;
     let t1596 = t1592 * t1592 + t1595 * t1595;
     let t1597: f64 = if t1596 < 1e-20 { 1.0 } else { 0.0 };
@@ -19850,7 +20372,7 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     w[294] = t1609;
     let t1610 = if t1603 != 0.0 { t1609 } else { 0.0 };
     w[295] = t1610;
-    let t1611 = x[7] - p[70];
+    let t1611 = x[7] - p[76];
     w[296] = t1611;
     let t1612 = t1586 * t1586 + t1611 * t1611;
     w[297] = t1612;
@@ -20035,11 +20557,11 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t1681: f64 = if 0.0 <= t1680 { 1.0 } else { 0.0 };
     w[283] = t1681;
     let t1682 = if t1681 != 0.0 { t1679 } else { t1673 };
-    let t1683 = p[88] * t1663;
+    let t1683 = p[96] * t1663;
     let t1684 = x[9] - t1683;
     w[284] = t1684;
     let t1685 = if t1681 != 0.0 { t1675 } else { t1677 };
-    let t1686 = p[88] * t1665;
+    let t1686 = p[96] * t1665;
     let t1687 = x[10] - t1686;
     w[285] = t1687;
     let t1688 = t1682 * t1684 + t1685 * t1687;
@@ -20052,11 +20574,11 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
         t1690 * t1690 + t1691 * t1691
     };
     let t1694 = if t1657 != 0.0 { t1652 } else { t1643 };
-    let t1695 = p[88] * t1633;
+    let t1695 = p[96] * t1633;
     let t1696 = x[9] - t1695;
     w[286] = t1696;
     let t1697 = if t1657 != 0.0 { t1631 } else { t1655 };
-    let t1698 = p[88] * t1635;
+    let t1698 = p[96] * t1635;
     let t1699 = x[10] - t1698;
     w[287] = t1699;
     let t1700 = t1694 * t1696 + t1697 * t1699;
@@ -20195,7 +20717,7 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t1789 = if t1589 != 0.0 {
         1.0
     } else {
-        let t1786 = (p[72] - x[7]) * (p[71] - p[73]) - (p[73] - x[8]) * (p[70] - p[72]);
+        let t1786 = (p[78] - x[7]) * (p[77] - p[79]) - (p[79] - x[8]) * (p[76] - p[78]);
         if t1786 < 0.0 { if t1588 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
     let t1801 = if t1789 != 0.0 {
@@ -20226,15 +20748,15 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     } else {
         0.0
     };
-    let t1802 = t1801 * (p[15] * p[74]);
+    let t1802 = t1801 * (p[15] * p[80]);
     w[318] = t1802;
-    let t1803 = p[101] * p[120];
-    let t1804 = p[121] * t1803;
-    let t1805 = if t1804 != 0.0 { 0.0 } else { p[152] };
-    let t1806 = if t1803 != 0.0 { 0.0 } else { p[141] };
+    let t1803 = p[109] * p[128];
+    let t1804 = p[129] * t1803;
+    let t1805 = if t1804 != 0.0 { 0.0 } else { p[160] };
+    let t1806 = if t1803 != 0.0 { 0.0 } else { p[149] };
     w[320] = t1806;
-    let t1808 = if p[121] != 0.0 {
-        if t1803 != 0.0 { p[141] } else { 0.0 }
+    let t1808 = if p[129] != 0.0 {
+        if t1803 != 0.0 { p[149] } else { 0.0 }
     } else {
         0.0
     };
@@ -20356,7 +20878,7 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t1885 = if t1878 != 0.0 { 0.0 } else { t1884 };
     let t1886 = t1877 * t1885;
     w[350] = t1886;
-    let t1889 = p[88] * t1765;
+    let t1889 = p[96] * t1765;
     w[351] = t1889;
     let t1890 = t1765 / t1764;
     let t1891 = -t1890;
@@ -20370,7 +20892,7 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t1897 = if t1894 != 0.0 {
         0.0
     } else {
-        let t1895 = p[88] * t1684;
+        let t1895 = p[96] * t1684;
         t1895 + t1895
     };
     let t1898 = t1893 * t1897;
@@ -20378,7 +20900,7 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t1900 = t1891 * t1899;
     w[356] = t1900;
     let t1902 = if t1763 != 0.0 { t1889 + t1684 * t1900 } else { t1874 };
-    let t1904 = p[88] * t1774;
+    let t1904 = p[96] * t1774;
     w[357] = t1904;
     let t1905 = t1774 / t1773;
     let t1906 = -t1905;
@@ -20392,7 +20914,7 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t1912 = if t1909 != 0.0 {
         0.0
     } else {
-        let t1910 = p[88] * t1696;
+        let t1910 = p[96] * t1696;
         t1910 + t1910
     };
     let t1913 = t1908 * t1912;
@@ -20481,18 +21003,18 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
                 0.0
             } else {
                 if t1729 != 0.0 {
-                    t906 * t1902 - p[88]
+                    t906 * t1902 - p[96]
                 } else {
                     if t1725 != 0.0 {
-                        t906 * t1917 - p[88]
+                        t906 * t1917 - p[96]
                     } else {
                         if t1724 != 0.0 {
-                            t906 * t1873 - p[88]
+                            t906 * t1873 - p[96]
                         } else {
                             if t1706 != 0.0 {
-                                t906 * -t1934 - p[88]
+                                t906 * -t1934 - p[96]
                             } else {
-                                t906 * t1942 - p[88]
+                                t906 * t1942 - p[96]
                             }
                         }
                     }
@@ -20748,7 +21270,7 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     w[393] = t2130;
     let t2132 = if t1894 != 0.0 { 0.0 } else { t2130 * t1893 };
     w[394] = t2132;
-    let t2133 = p[88] * t2132;
+    let t2133 = p[96] * t2132;
     w[395] = t2133;
     let t2134 = if t1729 != 0.0 { t2071 } else { 0.0 };
     w[396] = t2134;
@@ -20769,7 +21291,7 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
         let t2143 = if t1892 != 0.0 {
             0.0
         } else {
-            t1891 * (t1687 * t2137 + (p[88] * t2127 + t1684 * t2140))
+            t1891 * (t1687 * t2137 + (p[96] * t2127 + t1684 * t2140))
                 + t2128 * -(t1765 * t1900 + t1899 * t2141)
         };
         t1893 * t2143 + t2130 * (t1898 * t2144)
@@ -20778,7 +21300,7 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t2147 = t2133 + t1684 * t2146;
     let t2148 = t2147 + (t2127 * t1900 + t1765 * t2140 + t2147);
     w[401] = t2148;
-    let t2149 = t1581 + t7 * t1981 - (t2117 + p[88] * (t2118 + (t2119 + t1987) - t2148));
+    let t2149 = t1581 + t7 * t1981 - (t2117 + p[96] * (t2118 + (t2119 + t1987) - t2148));
     let t2150 = if t1706 != 0.0 { 0.0 } else { t2013 };
     let t2151 = if t1706 != 0.0 { 0.0 } else { t2035 };
     let t2152 = -(t906 * t2150 + t2151);
@@ -20837,7 +21359,7 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     w[415] = t2188;
     let t2190 = if t1909 != 0.0 { 0.0 } else { t2188 * t1908 };
     w[416] = t2190;
-    let t2191 = p[88] * t2190;
+    let t2191 = p[96] * t2190;
     w[417] = t2191;
     let t2192 = if t1725 != 0.0 { t2072 } else { 0.0 };
     w[418] = t2192;
@@ -20858,7 +21380,7 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
         let t2201 = if t1907 != 0.0 {
             0.0
         } else {
-            t1906 * (t1699 * t2195 + (p[88] * t2185 + t1696 * t2198))
+            t1906 * (t1699 * t2195 + (p[96] * t2185 + t1696 * t2198))
                 + t2186 * -(t1774 * t1915 + t1914 * t2199)
         };
         t1908 * t2201 + t2188 * (t1913 * t2202)
@@ -20868,7 +21390,7 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t2206 = t2205 + (t2185 * t1915 + t1774 * t2198 + t2205);
     w[423] = t2206;
     let t2207 = t2176 + (t2159 * t1939 + t1641 * t2158 + t2176)
-        + p[88] * (t2177 + t1958 - t2206);
+        + p[96] * (t2177 + t1958 - t2206);
     let t2218 = if t1738 != 0.0 { t2030 } else { 0.0 };
     let t2220 = if t1742 != 0.0 { t2029 } else { 0.0 };
     let t2227 = if t1615 != 0.0 {
@@ -21060,22 +21582,22 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t2332 = t2299 - (t2315 + (t2302 * t1886 + t1757 * t2301 + t2315))
         - (t2331 + (t2318 * t1859 + t1748 * t2317 + t2331));
     w[449] = t2332;
-    let t2333 = p[67] - p[65];
-    let t2334 = p[68] - p[66];
+    let t2333 = p[72] - p[70];
+    let t2334 = p[73] - p[71];
     let t2335 = t2333 * t2333 + t2334 * t2334;
     let t2336: f64 = if t2335 < 1e-20 { 1.0 } else { 0.0 };
     w[450] = t2336;
-    let t2337 = p[66] - x[8];
+    let t2337 = p[71] - x[8];
     w[451] = t2337;
-    let t2338 = t2334 * (p[65] - x[7]) - t2333 * t2337;
+    let t2338 = t2334 * (p[70] - x[7]) - t2333 * t2337;
     let t2339: f64 = if t2338 < 0.0 { 1.0 } else { 0.0 };
     let t2340 = if t2336 != 0.0 { 1.0 } else { t2339 };
-    let t2341 = if t2340 != 0.0 { p[67] } else { p[65] };
+    let t2341 = if t2340 != 0.0 { p[72] } else { p[70] };
     w[452] = t2341;
-    let t2342 = if t2340 != 0.0 { p[65] } else { p[67] };
+    let t2342 = if t2340 != 0.0 { p[70] } else { p[72] };
     let t2343 = t2341 - t2342;
-    let t2344 = if t2340 != 0.0 { p[68] } else { p[66] };
-    let t2345 = if t2340 != 0.0 { p[66] } else { p[68] };
+    let t2344 = if t2340 != 0.0 { p[73] } else { p[71] };
+    let t2345 = if t2340 != 0.0 { p[71] } else { p[73] };
     let t2346 = t2344 - t2345;
     let t2347 = t2343 * t2343 + t2346 * t2346;
     let t2348: f64 = if t2347 < 1e-20 { 1.0 } else { 0.0 };
@@ -21098,7 +21620,7 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t2360: f64 = if t2359 <= t856 { 1.0 } else { 0.0 };
     let t2361 = if t2354 != 0.0 { t2360 } else { 0.0 };
     w[455] = t2361;
-    let t2362 = x[7] - p[65];
+    let t2362 = x[7] - p[70];
     w[456] = t2362;
     let t2363 = t2337 * t2337 + t2362 * t2362;
     let t2364 = if 1e-24 > t2363 { 1e-24 } else { t2363 };
@@ -21198,11 +21720,11 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     w[485] = t2432;
     let t2433 = if t2432 != 0.0 { t2430 } else { t2424 };
     w[486] = t2433;
-    let t2434 = p[88] * t2414;
+    let t2434 = p[96] * t2414;
     let t2435 = x[9] - t2434;
     w[487] = t2435;
     let t2436 = if t2432 != 0.0 { t2426 } else { t2428 };
-    let t2437 = p[88] * t2416;
+    let t2437 = p[96] * t2416;
     w[488] = t2437;
     let t2438 = x[10] - t2437;
     w[489] = t2438;
@@ -21217,11 +21739,11 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     };
     let t2445 = if t2408 != 0.0 { t2403 } else { t2394 };
     w[490] = t2445;
-    let t2446 = p[88] * t2384;
+    let t2446 = p[96] * t2384;
     let t2447 = x[9] - t2446;
     w[491] = t2447;
     let t2448 = if t2408 != 0.0 { t2382 } else { t2406 };
-    let t2449 = p[88] * t2386;
+    let t2449 = p[96] * t2386;
     w[492] = t2449;
     let t2450 = x[10] - t2449;
     w[493] = t2450;
@@ -21372,7 +21894,7 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t2540 = if t2340 != 0.0 {
         1.0
     } else {
-        let t2537 = (p[67] - x[7]) * (p[66] - p[68]) - (p[68] - x[8]) * (p[65] - p[67]);
+        let t2537 = (p[72] - x[7]) * (p[71] - p[73]) - (p[73] - x[8]) * (p[70] - p[72]);
         if t2537 < 0.0 { if t2339 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
     let t2552 = if t2540 != 0.0 {
@@ -21403,15 +21925,15 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     } else {
         0.0
     };
-    let t2553 = t2552 * (p[15] * p[69]);
+    let t2553 = t2552 * (p[15] * p[74]);
     w[523] = t2553;
-    let t2554 = p[101] * p[118];
-    let t2555 = p[119] * t2554;
-    let t2556 = if t2555 != 0.0 { 0.0 } else { p[151] };
-    let t2557 = if t2554 != 0.0 { 0.0 } else { p[140] };
+    let t2554 = p[109] * p[126];
+    let t2555 = p[127] * t2554;
+    let t2556 = if t2555 != 0.0 { 0.0 } else { p[159] };
+    let t2557 = if t2554 != 0.0 { 0.0 } else { p[148] };
     w[524] = t2557;
-    let t2559 = if p[119] != 0.0 {
-        if t2554 != 0.0 { p[140] } else { 0.0 }
+    let t2559 = if p[127] != 0.0 {
+        if t2554 != 0.0 { p[148] } else { 0.0 }
     } else {
         0.0
     };
@@ -21694,7 +22216,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t2636 = if t2629 != 0.0 { 0.0 } else { t2635 };
     let t2637 = t2628 * t2636;
     w[452] = t2637;
-    let t2640 = p[88] * t2516;
+    let t2640 = p[96] * t2516;
     w[457] = t2640;
     let t2641 = t2516 / t2515;
     let t2642 = -t2641;
@@ -21708,7 +22230,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t2648 = if t2645 != 0.0 {
         0.0
     } else {
-        let t2646 = p[88] * t2435;
+        let t2646 = p[96] * t2435;
         t2646 + t2646
     };
     let t2649 = t2644 * t2648;
@@ -21716,7 +22238,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t2651 = t2642 * t2650;
     w[470] = t2651;
     let t2653 = if t2514 != 0.0 { t2640 + t2435 * t2651 } else { t2625 };
-    let t2655 = p[88] * t2525;
+    let t2655 = p[96] * t2525;
     w[474] = t2655;
     let t2656 = t2525 / t2524;
     let t2657 = -t2656;
@@ -21730,7 +22252,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t2663 = if t2660 != 0.0 {
         0.0
     } else {
-        let t2661 = p[88] * t2447;
+        let t2661 = p[96] * t2447;
         t2661 + t2661
     };
     let t2664 = t2659 * t2663;
@@ -21819,18 +22341,18 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
                 0.0
             } else {
                 if t2480 != 0.0 {
-                    t906 * t2653 - p[88]
+                    t906 * t2653 - p[96]
                 } else {
                     if t2476 != 0.0 {
-                        t906 * t2668 - p[88]
+                        t906 * t2668 - p[96]
                     } else {
                         if t2475 != 0.0 {
-                            t906 * t2624 - p[88]
+                            t906 * t2624 - p[96]
                         } else {
                             if t2457 != 0.0 {
-                                t906 * -t2685 - p[88]
+                                t906 * -t2685 - p[96]
                             } else {
-                                t906 * t2693 - p[88]
+                                t906 * t2693 - p[96]
                             }
                         }
                     }
@@ -22086,7 +22608,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     w[553] = t2881;
     let t2883 = if t2645 != 0.0 { 0.0 } else { t2881 * t2644 };
     w[554] = t2883;
-    let t2884 = p[88] * t2883;
+    let t2884 = p[96] * t2883;
     w[556] = t2884;
     let t2885 = if t2480 != 0.0 { t2822 } else { 0.0 };
     w[561] = t2885;
@@ -22107,7 +22629,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
         let t2894 = if t2643 != 0.0 {
             0.0
         } else {
-            t2642 * (t2438 * t2888 + (p[88] * t2878 + t2435 * t2891))
+            t2642 * (t2438 * t2888 + (p[96] * t2878 + t2435 * t2891))
                 + t2879 * -(t2516 * t2651 + t2650 * t2892)
         };
         t2644 * t2894 + t2881 * (t2649 * t2895)
@@ -22116,7 +22638,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t2898 = t2884 + t2435 * t2897;
     let t2899 = t2898 + (t2878 * t2651 + t2516 * t2891 + t2898);
     w[570] = t2899;
-    let t2900 = t2332 + t7 * t2732 - (t2868 + p[88] * (t2869 + (t2870 + t2738) - t2899));
+    let t2900 = t2332 + t7 * t2732 - (t2868 + p[96] * (t2869 + (t2870 + t2738) - t2899));
     let t2901 = if t2457 != 0.0 { 0.0 } else { t2764 };
     let t2902 = if t2457 != 0.0 { 0.0 } else { t2786 };
     let t2903 = -(t906 * t2901 + t2902);
@@ -22175,7 +22697,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     w[584] = t2939;
     let t2941 = if t2660 != 0.0 { 0.0 } else { t2939 * t2659 };
     w[585] = t2941;
-    let t2942 = p[88] * t2941;
+    let t2942 = p[96] * t2941;
     w[586] = t2942;
     let t2943 = if t2476 != 0.0 { t2823 } else { 0.0 };
     w[587] = t2943;
@@ -22196,7 +22718,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
         let t2952 = if t2658 != 0.0 {
             0.0
         } else {
-            t2657 * (t2450 * t2946 + (p[88] * t2936 + t2447 * t2949))
+            t2657 * (t2450 * t2946 + (p[96] * t2936 + t2447 * t2949))
                 + t2937 * -(t2525 * t2666 + t2665 * t2950)
         };
         t2659 * t2952 + t2939 * (t2664 * t2953)
@@ -22206,7 +22728,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t2957 = t2956 + (t2936 * t2666 + t2525 * t2949 + t2956);
     w[592] = t2957;
     let t2958 = t2927 + (t2910 * t2690 + t2392 * t2909 + t2927)
-        + p[88] * (t2928 + t2709 - t2957);
+        + p[96] * (t2928 + t2709 - t2957);
     let t2969 = if t2489 != 0.0 { t2781 } else { 0.0 };
     let t2971 = if t2493 != 0.0 { t2780 } else { 0.0 };
     let t2978 = if t2366 != 0.0 {
@@ -22398,21 +22920,21 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t3083 = t3050 - (t3066 + (t3053 * t2637 + t2508 * t3052 + t3066))
         - (t3082 + (t3069 * t2610 + t2499 * t3068 + t3082));
     w[618] = t3083;
-    let t3084 = p[62] - p[60];
-    let t3085 = p[63] - p[61];
+    let t3084 = p[66] - p[64];
+    let t3085 = p[67] - p[65];
     let t3086 = t3084 * t3084 + t3085 * t3085;
     let t3087: f64 = if t3086 < 1e-20 { 1.0 } else { 0.0 };
     w[619] = t3087;
-    let t3088 = p[61] - x[8];
+    let t3088 = p[65] - x[8];
     w[620] = t3088;
-    let t3089 = t3085 * (p[60] - x[7]) - t3084 * t3088;
+    let t3089 = t3085 * (p[64] - x[7]) - t3084 * t3088;
     let t3090: f64 = if t3089 < 0.0 { 1.0 } else { 0.0 };
     let t3091 = if t3087 != 0.0 { 1.0 } else { t3090 };
-    let t3092 = if t3091 != 0.0 { p[62] } else { p[60] };
-    let t3093 = if t3091 != 0.0 { p[60] } else { p[62] };
+    let t3092 = if t3091 != 0.0 { p[66] } else { p[64] };
+    let t3093 = if t3091 != 0.0 { p[64] } else { p[66] };
     let t3094 = t3092 - t3093;
-    let t3095 = if t3091 != 0.0 { p[63] } else { p[61] };
-    let t3096 = if t3091 != 0.0 { p[61] } else { p[63] };
+    let t3095 = if t3091 != 0.0 { p[67] } else { p[65] };
+    let t3096 = if t3091 != 0.0 { p[65] } else { p[67] };
     let t3097 = t3095 - t3096;
     let t3098 = t3094 * t3094 + t3097 * t3097;
     let t3099: f64 = if t3098 < 1e-20 { 1.0 } else { 0.0 };
@@ -22435,7 +22957,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t3111: f64 = if t3110 <= t856 { 1.0 } else { 0.0 };
     let t3112 = if t3105 != 0.0 { t3111 } else { 0.0 };
     w[623] = t3112;
-    let t3113 = x[7] - p[60];
+    let t3113 = x[7] - p[64];
     w[624] = t3113;
     let t3114 = t3088 * t3088 + t3113 * t3113;
     let t3115 = if 1e-24 > t3114 { 1e-24 } else { t3114 };
@@ -22527,11 +23049,11 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t3183: f64 = if 0.0 <= t3182 { 1.0 } else { 0.0 };
     w[646] = t3183;
     let t3184 = if t3183 != 0.0 { t3181 } else { t3175 };
-    let t3185 = p[88] * t3165;
+    let t3185 = p[96] * t3165;
     let t3186 = x[9] - t3185;
     w[647] = t3186;
     let t3187 = if t3183 != 0.0 { t3177 } else { t3179 };
-    let t3188 = p[88] * t3167;
+    let t3188 = p[96] * t3167;
     let t3189 = x[10] - t3188;
     w[648] = t3189;
     let t3190 = t3184 * t3186 + t3187 * t3189;
@@ -22544,11 +23066,11 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
         t3192 * t3192 + t3193 * t3193
     };
     let t3196 = if t3159 != 0.0 { t3154 } else { t3145 };
-    let t3197 = p[88] * t3135;
+    let t3197 = p[96] * t3135;
     let t3198 = x[9] - t3197;
     w[649] = t3198;
     let t3199 = if t3159 != 0.0 { t3133 } else { t3157 };
-    let t3200 = p[88] * t3137;
+    let t3200 = p[96] * t3137;
     let t3201 = x[10] - t3200;
     w[650] = t3201;
     let t3202 = t3196 * t3198 + t3199 * t3201;
@@ -22695,7 +23217,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t3291 = if t3091 != 0.0 {
         1.0
     } else {
-        let t3288 = (p[62] - x[7]) * (p[61] - p[63]) - (p[63] - x[8]) * (p[60] - p[62]);
+        let t3288 = (p[66] - x[7]) * (p[65] - p[67]) - (p[67] - x[8]) * (p[64] - p[66]);
         if t3288 < 0.0 { if t3090 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
     let t3303 = if t3291 != 0.0 {
@@ -22726,15 +23248,15 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     } else {
         0.0
     };
-    let t3304 = t3303 * (p[15] * p[64]);
+    let t3304 = t3303 * (p[15] * p[68]);
     w[677] = t3304;
-    let t3305 = p[101] * p[116];
-    let t3306 = p[117] * t3305;
-    let t3307 = if t3306 != 0.0 { 0.0 } else { p[150] };
-    let t3308 = if t3305 != 0.0 { 0.0 } else { p[139] };
+    let t3305 = p[109] * p[124];
+    let t3306 = p[125] * t3305;
+    let t3307 = if t3306 != 0.0 { 0.0 } else { p[158] };
+    let t3308 = if t3305 != 0.0 { 0.0 } else { p[147] };
     w[678] = t3308;
-    let t3310 = if p[117] != 0.0 {
-        if t3305 != 0.0 { p[139] } else { 0.0 }
+    let t3310 = if p[125] != 0.0 {
+        if t3305 != 0.0 { p[147] } else { 0.0 }
     } else {
         0.0
     };
@@ -22878,7 +23400,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     w[721] = t3387;
     let t3388 = t3379 * t3387;
     w[722] = t3388;
-    let t3391 = p[88] * t3267;
+    let t3391 = p[96] * t3267;
     w[723] = t3391;
     let t3392 = t3267 / t3266;
     w[724] = t3392;
@@ -22893,7 +23415,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t3399 = if t3396 != 0.0 {
         0.0
     } else {
-        let t3397 = p[88] * t3186;
+        let t3397 = p[96] * t3186;
         t3397 + t3397
     };
     let t3400 = t3395 * t3399;
@@ -22903,7 +23425,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t3402 = t3393 * t3401;
     w[731] = t3402;
     let t3404 = if t3265 != 0.0 { t3391 + t3186 * t3402 } else { t3376 };
-    let t3406 = p[88] * t3276;
+    let t3406 = p[96] * t3276;
     w[732] = t3406;
     let t3407 = t3276 / t3275;
     w[733] = t3407;
@@ -22918,7 +23440,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t3414 = if t3411 != 0.0 {
         0.0
     } else {
-        let t3412 = p[88] * t3198;
+        let t3412 = p[96] * t3198;
         t3412 + t3412
     };
     let t3415 = t3410 * t3414;
@@ -23014,18 +23536,18 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
                 0.0
             } else {
                 if t3231 != 0.0 {
-                    t906 * t3404 - p[88]
+                    t906 * t3404 - p[96]
                 } else {
                     if t3227 != 0.0 {
-                        t906 * t3419 - p[88]
+                        t906 * t3419 - p[96]
                     } else {
                         if t3226 != 0.0 {
-                            t906 * t3375 - p[88]
+                            t906 * t3375 - p[96]
                         } else {
                             if t3208 != 0.0 {
-                                t906 * -t3436 - p[88]
+                                t906 * -t3436 - p[96]
                             } else {
-                                t906 * t3444 - p[88]
+                                t906 * t3444 - p[96]
                             }
                         }
                     }
@@ -23496,7 +24018,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     w[632] = t3632;
     let t3634 = if t3396 != 0.0 { 0.0 } else { t3632 * t3395 };
     w[659] = t3634;
-    let t3635 = p[88] * t3634;
+    let t3635 = p[96] * t3634;
     w[661] = t3635;
     let t3636 = if t3231 != 0.0 { t3573 } else { 0.0 };
     w[664] = t3636;
@@ -23517,7 +24039,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
         let t3645 = if t3394 != 0.0 {
             0.0
         } else {
-            t3393 * (t3189 * t3639 + (p[88] * t3629 + t3186 * t3642))
+            t3393 * (t3189 * t3639 + (p[96] * t3629 + t3186 * t3642))
                 + t3630 * -(t3267 * t3402 + t3401 * t3643)
         };
         t3395 * t3645 + t3632 * (t3400 * t3646)
@@ -23526,7 +24048,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t3649 = t3635 + t3186 * t3648;
     let t3650 = t3649 + (t3629 * t3402 + t3267 * t3642 + t3649);
     w[674] = t3650;
-    let t3651 = t3083 + t7 * t3483 - (t3619 + p[88] * (t3620 + (t3621 + t3489) - t3650));
+    let t3651 = t3083 + t7 * t3483 - (t3619 + p[96] * (t3620 + (t3621 + t3489) - t3650));
     let t3652 = if t3208 != 0.0 { 0.0 } else { t3515 };
     let t3653 = if t3208 != 0.0 { 0.0 } else { t3537 };
     let t3654 = -(t906 * t3652 + t3653);
@@ -23585,7 +24107,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     w[699] = t3690;
     let t3692 = if t3411 != 0.0 { 0.0 } else { t3690 * t3410 };
     w[704] = t3692;
-    let t3693 = p[88] * t3692;
+    let t3693 = p[96] * t3692;
     w[705] = t3693;
     let t3694 = if t3227 != 0.0 { t3574 } else { 0.0 };
     w[707] = t3694;
@@ -23606,7 +24128,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
         let t3703 = if t3409 != 0.0 {
             0.0
         } else {
-            t3408 * (t3201 * t3697 + (p[88] * t3687 + t3198 * t3700))
+            t3408 * (t3201 * t3697 + (p[96] * t3687 + t3198 * t3700))
                 + t3688 * -(t3276 * t3417 + t3416 * t3701)
         };
         t3410 * t3703 + t3690 * (t3415 * t3704)
@@ -23616,7 +24138,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t3708 = t3707 + (t3687 * t3417 + t3276 * t3700 + t3707);
     w[721] = t3708;
     let t3709 = t3678 + (t3661 * t3441 + t3143 * t3660 + t3678)
-        + p[88] * (t3679 + t3460 - t3708);
+        + p[96] * (t3679 + t3460 - t3708);
     let t3720 = if t3240 != 0.0 { t3532 } else { 0.0 };
     let t3722 = if t3244 != 0.0 { t3531 } else { 0.0 };
     let t3729 = if t3117 != 0.0 {
@@ -23807,21 +24329,21 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t3833 = t3100 * t3830 - t3832;
     let t3834 = t3801 - (t3817 + (t3804 * t3388 + t3259 * t3803 + t3817))
         - (t3833 + (t3820 * t3361 + t3250 * t3819 + t3833));
-    let t3835 = p[57] - p[55];
-    let t3836 = p[58] - p[56];
+    let t3835 = p[60] - p[58];
+    let t3836 = p[61] - p[59];
     let t3837 = t3835 * t3835 + t3836 * t3836;
     let t3838: f64 = if t3837 < 1e-20 { 1.0 } else { 0.0 };
     w[774] = t3838;
-    let t3839 = p[56] - x[8];
+    let t3839 = p[59] - x[8];
     w[776] = t3839;
-    let t3840 = t3836 * (p[55] - x[7]) - t3835 * t3839;
+    let t3840 = t3836 * (p[58] - x[7]) - t3835 * t3839;
     let t3841: f64 = if t3840 < 0.0 { 1.0 } else { 0.0 };
     let t3842 = if t3838 != 0.0 { 1.0 } else { t3841 };
-    let t3843 = if t3842 != 0.0 { p[57] } else { p[55] };
-    let t3844 = if t3842 != 0.0 { p[55] } else { p[57] };
+    let t3843 = if t3842 != 0.0 { p[60] } else { p[58] };
+    let t3844 = if t3842 != 0.0 { p[58] } else { p[60] };
     let t3845 = t3843 - t3844;
-    let t3846 = if t3842 != 0.0 { p[58] } else { p[56] };
-    let t3847 = if t3842 != 0.0 { p[56] } else { p[58] };
+    let t3846 = if t3842 != 0.0 { p[61] } else { p[59] };
+    let t3847 = if t3842 != 0.0 { p[59] } else { p[61] };
     let t3848 = t3846 - t3847;
     let t3849 = t3845 * t3845 + t3848 * t3848;
     let t3850: f64 = if t3849 < 1e-20 { 1.0 } else { 0.0 };
@@ -23844,7 +24366,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t3862: f64 = if t3861 <= t856 { 1.0 } else { 0.0 };
     let t3863 = if t3856 != 0.0 { t3862 } else { 0.0 };
     w[779] = t3863;
-    let t3864 = x[7] - p[55];
+    let t3864 = x[7] - p[58];
     w[780] = t3864;
     let t3865 = t3839 * t3839 + t3864 * t3864;
     let t3866 = if 1e-24 > t3865 { 1e-24 } else { t3865 };
@@ -23933,11 +24455,11 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t3934: f64 = if 0.0 <= t3933 { 1.0 } else { 0.0 };
     w[811] = t3934;
     let t3935 = if t3934 != 0.0 { t3932 } else { t3926 };
-    let t3936 = p[88] * t3916;
+    let t3936 = p[96] * t3916;
     let t3937 = x[9] - t3936;
     w[812] = t3937;
     let t3938 = if t3934 != 0.0 { t3928 } else { t3930 };
-    let t3939 = p[88] * t3918;
+    let t3939 = p[96] * t3918;
     let t3940 = x[10] - t3939;
     w[813] = t3940;
     let t3941 = t3935 * t3937 + t3938 * t3940;
@@ -23950,11 +24472,11 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
         t3943 * t3943 + t3944 * t3944
     };
     let t3947 = if t3910 != 0.0 { t3905 } else { t3896 };
-    let t3948 = p[88] * t3886;
+    let t3948 = p[96] * t3886;
     let t3949 = x[9] - t3948;
     w[814] = t3949;
     let t3950 = if t3910 != 0.0 { t3884 } else { t3908 };
-    let t3951 = p[88] * t3888;
+    let t3951 = p[96] * t3888;
     let t3952 = x[10] - t3951;
     w[815] = t3952;
     let t3953 = t3947 * t3949 + t3950 * t3952;
@@ -24093,7 +24615,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t4042 = if t3842 != 0.0 {
         1.0
     } else {
-        let t4039 = (p[57] - x[7]) * (p[56] - p[58]) - (p[58] - x[8]) * (p[55] - p[57]);
+        let t4039 = (p[60] - x[7]) * (p[59] - p[61]) - (p[61] - x[8]) * (p[58] - p[60]);
         if t4039 < 0.0 { if t3841 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
     let t4054 = if t4042 != 0.0 {
@@ -24124,15 +24646,15 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     } else {
         0.0
     };
-    let t4055 = t4054 * (p[15] * p[59]);
+    let t4055 = t4054 * (p[15] * p[62]);
     w[834] = t4055;
-    let t4056 = p[101] * p[114];
-    let t4057 = p[115] * t4056;
-    let t4058 = if t4057 != 0.0 { 0.0 } else { p[149] };
-    let t4059 = if t4056 != 0.0 { 0.0 } else { p[138] };
+    let t4056 = p[109] * p[122];
+    let t4057 = p[123] * t4056;
+    let t4058 = if t4057 != 0.0 { 0.0 } else { p[157] };
+    let t4059 = if t4056 != 0.0 { 0.0 } else { p[146] };
     w[835] = t4059;
-    let t4061 = if p[115] != 0.0 {
-        if t4056 != 0.0 { p[138] } else { 0.0 }
+    let t4061 = if p[123] != 0.0 {
+        if t4056 != 0.0 { p[146] } else { 0.0 }
     } else {
         0.0
     };
@@ -24254,7 +24776,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t4138 = if t4131 != 0.0 { 0.0 } else { t4137 };
     let t4139 = t4130 * t4138;
     w[857] = t4139;
-    let t4142 = p[88] * t4018;
+    let t4142 = p[96] * t4018;
     w[858] = t4142;
     let t4143 = t4018 / t4017;
     let t4144 = -t4143;
@@ -24268,7 +24790,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t4150 = if t4147 != 0.0 {
         0.0
     } else {
-        let t4148 = p[88] * t3937;
+        let t4148 = p[96] * t3937;
         t4148 + t4148
     };
     let t4151 = t4146 * t4150;
@@ -24276,7 +24798,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t4153 = t4144 * t4152;
     w[863] = t4153;
     let t4155 = if t4016 != 0.0 { t4142 + t3937 * t4153 } else { t4127 };
-    let t4157 = p[88] * t4027;
+    let t4157 = p[96] * t4027;
     w[864] = t4157;
     let t4158 = t4027 / t4026;
     let t4159 = -t4158;
@@ -24290,7 +24812,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t4165 = if t4162 != 0.0 {
         0.0
     } else {
-        let t4163 = p[88] * t3949;
+        let t4163 = p[96] * t3949;
         t4163 + t4163
     };
     let t4166 = t4161 * t4165;
@@ -24379,18 +24901,18 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
                 0.0
             } else {
                 if t3982 != 0.0 {
-                    t906 * t4155 - p[88]
+                    t906 * t4155 - p[96]
                 } else {
                     if t3978 != 0.0 {
-                        t906 * t4170 - p[88]
+                        t906 * t4170 - p[96]
                     } else {
                         if t3977 != 0.0 {
-                            t906 * t4126 - p[88]
+                            t906 * t4126 - p[96]
                         } else {
                             if t3959 != 0.0 {
-                                t906 * -t4187 - p[88]
+                                t906 * -t4187 - p[96]
                             } else {
-                                t906 * t4195 - p[88]
+                                t906 * t4195 - p[96]
                             }
                         }
                     }
@@ -24646,7 +25168,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     w[900] = t4383;
     let t4385 = if t4147 != 0.0 { 0.0 } else { t4383 * t4146 };
     w[901] = t4385;
-    let t4386 = p[88] * t4385;
+    let t4386 = p[96] * t4385;
     w[902] = t4386;
     let t4387 = if t3982 != 0.0 { t4324 } else { 0.0 };
     w[903] = t4387;
@@ -24667,7 +25189,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
         let t4396 = if t4145 != 0.0 {
             0.0
         } else {
-            t4144 * (t3940 * t4390 + (p[88] * t4380 + t3937 * t4393))
+            t4144 * (t3940 * t4390 + (p[96] * t4380 + t3937 * t4393))
                 + t4381 * -(t4018 * t4153 + t4152 * t4394)
         };
         t4146 * t4396 + t4383 * (t4151 * t4397)
@@ -24676,7 +25198,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t4400 = t4386 + t3937 * t4399;
     let t4401 = t4400 + (t4380 * t4153 + t4018 * t4393 + t4400);
     w[908] = t4401;
-    let t4402 = t3834 + t7 * t4234 - (t4370 + p[88] * (t4371 + (t4372 + t4240) - t4401));
+    let t4402 = t3834 + t7 * t4234 - (t4370 + p[96] * (t4371 + (t4372 + t4240) - t4401));
     let t4403 = if t3959 != 0.0 { 0.0 } else { t4266 };
     let t4404 = if t3959 != 0.0 { 0.0 } else { t4288 };
     let t4405 = -(t906 * t4403 + t4404);
@@ -24735,7 +25257,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     w[922] = t4441;
     let t4443 = if t4162 != 0.0 { 0.0 } else { t4441 * t4161 };
     w[923] = t4443;
-    let t4444 = p[88] * t4443;
+    let t4444 = p[96] * t4443;
     w[924] = t4444;
     let t4445 = if t3978 != 0.0 { t4325 } else { 0.0 };
     w[925] = t4445;
@@ -24756,7 +25278,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
         let t4454 = if t4160 != 0.0 {
             0.0
         } else {
-            t4159 * (t3952 * t4448 + (p[88] * t4438 + t3949 * t4451))
+            t4159 * (t3952 * t4448 + (p[96] * t4438 + t3949 * t4451))
                 + t4439 * -(t4027 * t4168 + t4167 * t4452)
         };
         t4161 * t4454 + t4441 * (t4166 * t4455)
@@ -24766,7 +25288,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t4459 = t4458 + (t4438 * t4168 + t4027 * t4451 + t4458);
     w[930] = t4459;
     let t4460 = t4429 + (t4412 * t4192 + t3894 * t4411 + t4429)
-        + p[88] * (t4430 + t4211 - t4459);
+        + p[96] * (t4430 + t4211 - t4459);
     let t4471 = if t3991 != 0.0 { t4283 } else { 0.0 };
     let t4473 = if t3995 != 0.0 { t4282 } else { 0.0 };
     let t4480 = if t3868 != 0.0 {
@@ -24958,30 +25480,30 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t4585 = t4552 - (t4568 + (t4555 * t4139 + t4010 * t4554 + t4568))
         - (t4584 + (t4571 * t4112 + t4001 * t4570 + t4584));
     w[956] = t4585;
-    let t4586 = p[52] - p[50];
+    let t4586 = p[54] - p[52];
     w[957] = t4586;
-    let t4587 = p[53] - p[51];
+    let t4587 = p[55] - p[53];
     w[958] = t4587;
     let t4588 = t4586 * t4586 + t4587 * t4587;
     w[959] = t4588;
     let t4589: f64 = if t4588 < 1e-20 { 1.0 } else { 0.0 };
     w[960] = t4589;
-    let t4590 = p[51] - x[8];
+    let t4590 = p[53] - x[8];
     w[961] = t4590;
-    let t4591 = t4587 * (p[50] - x[7]) - t4586 * t4590;
+    let t4591 = t4587 * (p[52] - x[7]) - t4586 * t4590;
     let t4592: f64 = if t4591 < 0.0 { 1.0 } else { 0.0 };
     w[962] = t4592;
     let t4593 = if t4589 != 0.0 { 1.0 } else { t4592 };
     w[963] = t4593;
-    let t4594 = if t4593 != 0.0 { p[52] } else { p[50] };
+    let t4594 = if t4593 != 0.0 { p[54] } else { p[52] };
     w[964] = t4594;
-    let t4595 = if t4593 != 0.0 { p[50] } else { p[52] };
+    let t4595 = if t4593 != 0.0 { p[52] } else { p[54] };
     w[965] = t4595;
     let t4596 = t4594 - t4595;
     w[966] = t4596;
-    let t4597 = if t4593 != 0.0 { p[53] } else { p[51] };
+    let t4597 = if t4593 != 0.0 { p[55] } else { p[53] };
     w[967] = t4597;
-    let t4598 = if t4593 != 0.0 { p[51] } else { p[53] };
+    let t4598 = if t4593 != 0.0 { p[53] } else { p[55] };
     w[968] = t4598;
     let t4599 = t4597 - t4598;
     w[969] = t4599;
@@ -25040,7 +25562,7 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t4613: f64 = if t4612 <= t856 { 1.0 } else { 0.0 };
     let t4614 = if t4607 != 0.0 { t4613 } else { 0.0 };
     w[958] = t4614;
-    let t4615 = x[7] - p[50];
+    let t4615 = x[7] - p[52];
     w[959] = t4615;
     let t4616 = t4590 * t4590 + t4615 * t4615;
     let t4617 = if 1e-24 > t4616 { 1e-24 } else { t4616 };
@@ -25129,11 +25651,11 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t4685: f64 = if 0.0 <= t4684 { 1.0 } else { 0.0 };
     w[980] = t4685;
     let t4686 = if t4685 != 0.0 { t4683 } else { t4677 };
-    let t4687 = p[88] * t4667;
+    let t4687 = p[96] * t4667;
     let t4688 = x[9] - t4687;
     w[981] = t4688;
     let t4689 = if t4685 != 0.0 { t4679 } else { t4681 };
-    let t4690 = p[88] * t4669;
+    let t4690 = p[96] * t4669;
     let t4691 = x[10] - t4690;
     w[982] = t4691;
     let t4692 = t4686 * t4688 + t4689 * t4691;
@@ -25146,11 +25668,11 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
         t4694 * t4694 + t4695 * t4695
     };
     let t4698 = if t4661 != 0.0 { t4656 } else { t4647 };
-    let t4699 = p[88] * t4637;
+    let t4699 = p[96] * t4637;
     let t4700 = x[9] - t4699;
     w[983] = t4700;
     let t4701 = if t4661 != 0.0 { t4635 } else { t4659 };
-    let t4702 = p[88] * t4639;
+    let t4702 = p[96] * t4639;
     let t4703 = x[10] - t4702;
     w[984] = t4703;
     let t4704 = t4698 * t4700 + t4701 * t4703;
@@ -25289,7 +25811,7 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t4793 = if t4593 != 0.0 {
         1.0
     } else {
-        let t4790 = (p[52] - x[7]) * (p[51] - p[53]) - (p[53] - x[8]) * (p[50] - p[52]);
+        let t4790 = (p[54] - x[7]) * (p[53] - p[55]) - (p[55] - x[8]) * (p[52] - p[54]);
         if t4790 < 0.0 { if t4592 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
     let t4805 = if t4793 != 0.0 {
@@ -25320,15 +25842,15 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     } else {
         0.0
     };
-    let t4806 = t4805 * (p[15] * p[54]);
+    let t4806 = t4805 * (p[15] * p[56]);
     w[1003] = t4806;
-    let t4807 = p[101] * p[112];
-    let t4808 = p[113] * t4807;
-    let t4809 = if t4808 != 0.0 { 0.0 } else { p[148] };
-    let t4810 = if t4807 != 0.0 { 0.0 } else { p[137] };
+    let t4807 = p[109] * p[120];
+    let t4808 = p[121] * t4807;
+    let t4809 = if t4808 != 0.0 { 0.0 } else { p[156] };
+    let t4810 = if t4807 != 0.0 { 0.0 } else { p[145] };
     w[1004] = t4810;
-    let t4812 = if p[113] != 0.0 {
-        if t4807 != 0.0 { p[137] } else { 0.0 }
+    let t4812 = if p[121] != 0.0 {
+        if t4807 != 0.0 { p[145] } else { 0.0 }
     } else {
         0.0
     };
@@ -25450,7 +25972,7 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t4889 = if t4882 != 0.0 { 0.0 } else { t4888 };
     let t4890 = t4881 * t4889;
     w[1026] = t4890;
-    let t4893 = p[88] * t4769;
+    let t4893 = p[96] * t4769;
     w[1027] = t4893;
     let t4894 = t4769 / t4768;
     let t4895 = -t4894;
@@ -25464,7 +25986,7 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t4901 = if t4898 != 0.0 {
         0.0
     } else {
-        let t4899 = p[88] * t4688;
+        let t4899 = p[96] * t4688;
         t4899 + t4899
     };
     let t4902 = t4897 * t4901;
@@ -25472,7 +25994,7 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t4904 = t4895 * t4903;
     w[1032] = t4904;
     let t4906 = if t4767 != 0.0 { t4893 + t4688 * t4904 } else { t4878 };
-    let t4908 = p[88] * t4778;
+    let t4908 = p[96] * t4778;
     w[1033] = t4908;
     let t4909 = t4778 / t4777;
     let t4910 = -t4909;
@@ -25486,7 +26008,7 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t4916 = if t4913 != 0.0 {
         0.0
     } else {
-        let t4914 = p[88] * t4700;
+        let t4914 = p[96] * t4700;
         t4914 + t4914
     };
     let t4917 = t4912 * t4916;
@@ -25575,18 +26097,18 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
                 0.0
             } else {
                 if t4733 != 0.0 {
-                    t906 * t4906 - p[88]
+                    t906 * t4906 - p[96]
                 } else {
                     if t4729 != 0.0 {
-                        t906 * t4921 - p[88]
+                        t906 * t4921 - p[96]
                     } else {
                         if t4728 != 0.0 {
-                            t906 * t4877 - p[88]
+                            t906 * t4877 - p[96]
                         } else {
                             if t4710 != 0.0 {
-                                t906 * -t4938 - p[88]
+                                t906 * -t4938 - p[96]
                             } else {
-                                t906 * t4946 - p[88]
+                                t906 * t4946 - p[96]
                             }
                         }
                     }
@@ -25842,7 +26364,7 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     w[1069] = t5134;
     let t5136 = if t4898 != 0.0 { 0.0 } else { t5134 * t4897 };
     w[1070] = t5136;
-    let t5137 = p[88] * t5136;
+    let t5137 = p[96] * t5136;
     w[1071] = t5137;
     let t5138 = if t4733 != 0.0 { t5075 } else { 0.0 };
     w[1072] = t5138;
@@ -25863,7 +26385,7 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
         let t5147 = if t4896 != 0.0 {
             0.0
         } else {
-            t4895 * (t4691 * t5141 + (p[88] * t5131 + t4688 * t5144))
+            t4895 * (t4691 * t5141 + (p[96] * t5131 + t4688 * t5144))
                 + t5132 * -(t4769 * t4904 + t4903 * t5145)
         };
         t4897 * t5147 + t5134 * (t4902 * t5148)
@@ -25872,7 +26394,7 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t5151 = t5137 + t4688 * t5150;
     let t5152 = t5151 + (t5131 * t4904 + t4769 * t5144 + t5151);
     w[1077] = t5152;
-    let t5153 = t4585 + t7 * t4985 - (t5121 + p[88] * (t5122 + (t5123 + t4991) - t5152));
+    let t5153 = t4585 + t7 * t4985 - (t5121 + p[96] * (t5122 + (t5123 + t4991) - t5152));
     let t5154 = if t4710 != 0.0 { 0.0 } else { t5017 };
     let t5155 = if t4710 != 0.0 { 0.0 } else { t5039 };
     let t5156 = -(t906 * t5154 + t5155);
@@ -25931,7 +26453,7 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     w[1091] = t5192;
     let t5194 = if t4913 != 0.0 { 0.0 } else { t5192 * t4912 };
     w[1092] = t5194;
-    let t5195 = p[88] * t5194;
+    let t5195 = p[96] * t5194;
     w[1093] = t5195;
     let t5196 = if t4729 != 0.0 { t5076 } else { 0.0 };
     w[1094] = t5196;
@@ -25952,7 +26474,7 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
         let t5205 = if t4911 != 0.0 {
             0.0
         } else {
-            t4910 * (t4703 * t5199 + (p[88] * t5189 + t4700 * t5202))
+            t4910 * (t4703 * t5199 + (p[96] * t5189 + t4700 * t5202))
                 + t5190 * -(t4778 * t4919 + t4918 * t5203)
         };
         t4912 * t5205 + t5192 * (t4917 * t5206)
@@ -25962,7 +26484,7 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t5210 = t5209 + (t5189 * t4919 + t4778 * t5202 + t5209);
     w[1099] = t5210;
     let t5211 = t5180 + (t5163 * t4943 + t4645 * t5162 + t5180)
-        + p[88] * (t5181 + t4962 - t5210);
+        + p[96] * (t5181 + t4962 - t5210);
     let t5222 = if t4742 != 0.0 { t5034 } else { 0.0 };
     let t5224 = if t4746 != 0.0 { t5033 } else { 0.0 };
     let t5231 = if t4619 != 0.0 {
@@ -26154,24 +26676,24 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t5336 = t5303 - (t5319 + (t5306 * t4890 + t4761 * t5305 + t5319))
         - (t5335 + (t5322 * t4863 + t4752 * t5321 + t5335));
     w[1125] = t5336;
-    let t5337 = p[47] - p[45];
-    let t5338 = p[48] - p[46];
+    let t5337 = p[48] - p[46];
+    let t5338 = p[49] - p[47];
     let t5339 = t5337 * t5337 + t5338 * t5338;
     let t5340: f64 = if t5339 < 1e-20 { 1.0 } else { 0.0 };
     w[1126] = t5340;
-    let t5341 = p[46] - x[8];
+    let t5341 = p[47] - x[8];
     w[1127] = t5341;
-    let t5342 = t5338 * (p[45] - x[7]) - t5337 * t5341;
+    let t5342 = t5338 * (p[46] - x[7]) - t5337 * t5341;
     let t5343: f64 = if t5342 < 0.0 { 1.0 } else { 0.0 };
     w[1128] = t5343;
     let t5344 = if t5340 != 0.0 { 1.0 } else { t5343 };
     w[1129] = t5344;
-    let t5345 = if t5344 != 0.0 { p[47] } else { p[45] };
+    let t5345 = if t5344 != 0.0 { p[48] } else { p[46] };
     w[1130] = t5345;
-    let t5346 = if t5344 != 0.0 { p[45] } else { p[47] };
+    let t5346 = if t5344 != 0.0 { p[46] } else { p[48] };
     let t5347 = t5345 - t5346;
-    let t5348 = if t5344 != 0.0 { p[48] } else { p[46] };
-    let t5349 = if t5344 != 0.0 { p[46] } else { p[48] };
+    let t5348 = if t5344 != 0.0 { p[49] } else { p[47] };
+    let t5349 = if t5344 != 0.0 { p[47] } else { p[49] };
     let t5350 = t5348 - t5349;
     let t5351 = t5347 * t5347 + t5350 * t5350;
     let t5352: f64 = if t5351 < 1e-20 { 1.0 } else { 0.0 };
@@ -26195,7 +26717,7 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t5364: f64 = if t5363 <= t856 { 1.0 } else { 0.0 };
     let t5365 = if t5358 != 0.0 { t5364 } else { 0.0 };
     w[1134] = t5365;
-    let t5366 = x[7] - p[45];
+    let t5366 = x[7] - p[46];
     w[1135] = t5366;
     let t5367 = t5341 * t5341 + t5366 * t5366;
     w[1136] = t5367;
@@ -26300,13 +26822,13 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     w[1169] = t5436;
     let t5437 = if t5436 != 0.0 { t5434 } else { t5428 };
     w[1170] = t5437;
-    let t5438 = p[88] * t5418;
+    let t5438 = p[96] * t5418;
     w[1171] = t5438;
     let t5439 = x[9] - t5438;
     w[1172] = t5439;
     let t5440 = if t5436 != 0.0 { t5430 } else { t5432 };
     w[1173] = t5440;
-    let t5441 = p[88] * t5420;
+    let t5441 = p[96] * t5420;
     w[1174] = t5441;
     let t5442 = x[10] - t5441;
     w[1175] = t5442;
@@ -26321,13 +26843,13 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     };
     let t5449 = if t5412 != 0.0 { t5407 } else { t5398 };
     w[1176] = t5449;
-    let t5450 = p[88] * t5388;
+    let t5450 = p[96] * t5388;
     w[1177] = t5450;
     let t5451 = x[9] - t5450;
     w[1178] = t5451;
     let t5452 = if t5412 != 0.0 { t5386 } else { t5410 };
     w[1179] = t5452;
-    let t5453 = p[88] * t5390;
+    let t5453 = p[96] * t5390;
     w[1180] = t5453;
     let t5454 = x[10] - t5453;
     w[1181] = t5454;
@@ -26583,7 +27105,7 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t5544 = if t5344 != 0.0 {
         1.0
     } else {
-        let t5541 = (p[47] - x[7]) * (p[46] - p[48]) - (p[48] - x[8]) * (p[45] - p[47]);
+        let t5541 = (p[48] - x[7]) * (p[47] - p[49]) - (p[49] - x[8]) * (p[46] - p[48]);
         if t5541 < 0.0 { if t5343 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
     let t5556 = if t5544 != 0.0 {
@@ -26614,15 +27136,15 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     } else {
         0.0
     };
-    let t5557 = t5556 * (p[15] * p[49]);
+    let t5557 = t5556 * (p[15] * p[50]);
     w[1129] = t5557;
-    let t5558 = p[101] * p[110];
-    let t5559 = p[111] * t5558;
-    let t5560 = if t5559 != 0.0 { 0.0 } else { p[147] };
-    let t5561 = if t5558 != 0.0 { 0.0 } else { p[136] };
+    let t5558 = p[109] * p[118];
+    let t5559 = p[119] * t5558;
+    let t5560 = if t5559 != 0.0 { 0.0 } else { p[155] };
+    let t5561 = if t5558 != 0.0 { 0.0 } else { p[144] };
     w[1130] = t5561;
-    let t5563 = if p[111] != 0.0 {
-        if t5558 != 0.0 { p[136] } else { 0.0 }
+    let t5563 = if p[119] != 0.0 {
+        if t5558 != 0.0 { p[144] } else { 0.0 }
     } else {
         0.0
     };
@@ -26744,7 +27266,7 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t5640 = if t5633 != 0.0 { 0.0 } else { t5639 };
     let t5641 = t5632 * t5640;
     w[1177] = t5641;
-    let t5644 = p[88] * t5520;
+    let t5644 = p[96] * t5520;
     w[1179] = t5644;
     let t5645 = t5520 / t5519;
     let t5646 = -t5645;
@@ -26758,7 +27280,7 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t5652 = if t5649 != 0.0 {
         0.0
     } else {
-        let t5650 = p[88] * t5439;
+        let t5650 = p[96] * t5439;
         t5650 + t5650
     };
     let t5653 = t5648 * t5652;
@@ -26766,7 +27288,7 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t5655 = t5646 * t5654;
     w[1194] = t5655;
     let t5657 = if t5518 != 0.0 { t5644 + t5439 * t5655 } else { t5629 };
-    let t5659 = p[88] * t5529;
+    let t5659 = p[96] * t5529;
     w[1197] = t5659;
     let t5660 = t5529 / t5528;
     let t5661 = -t5660;
@@ -26780,7 +27302,7 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t5667 = if t5664 != 0.0 {
         0.0
     } else {
-        let t5665 = p[88] * t5451;
+        let t5665 = p[96] * t5451;
         t5665 + t5665
     };
     let t5668 = t5663 * t5667;
@@ -26869,18 +27391,18 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
                 0.0
             } else {
                 if t5484 != 0.0 {
-                    t906 * t5657 - p[88]
+                    t906 * t5657 - p[96]
                 } else {
                     if t5480 != 0.0 {
-                        t906 * t5672 - p[88]
+                        t906 * t5672 - p[96]
                     } else {
                         if t5479 != 0.0 {
-                            t906 * t5628 - p[88]
+                            t906 * t5628 - p[96]
                         } else {
                             if t5461 != 0.0 {
-                                t906 * -t5689 - p[88]
+                                t906 * -t5689 - p[96]
                             } else {
-                                t906 * t5697 - p[88]
+                                t906 * t5697 - p[96]
                             }
                         }
                     }
@@ -27136,7 +27658,7 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     w[1237] = t5885;
     let t5887 = if t5649 != 0.0 { 0.0 } else { t5885 * t5648 };
     w[1238] = t5887;
-    let t5888 = p[88] * t5887;
+    let t5888 = p[96] * t5887;
     w[1239] = t5888;
     let t5889 = if t5484 != 0.0 { t5826 } else { 0.0 };
     w[1240] = t5889;
@@ -27157,7 +27679,7 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
         let t5898 = if t5647 != 0.0 {
             0.0
         } else {
-            t5646 * (t5442 * t5892 + (p[88] * t5882 + t5439 * t5895))
+            t5646 * (t5442 * t5892 + (p[96] * t5882 + t5439 * t5895))
                 + t5883 * -(t5520 * t5655 + t5654 * t5896)
         };
         t5648 * t5898 + t5885 * (t5653 * t5899)
@@ -27166,7 +27688,7 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t5902 = t5888 + t5439 * t5901;
     let t5903 = t5902 + (t5882 * t5655 + t5520 * t5895 + t5902);
     w[1245] = t5903;
-    let t5904 = t5336 + t7 * t5736 - (t5872 + p[88] * (t5873 + (t5874 + t5742) - t5903));
+    let t5904 = t5336 + t7 * t5736 - (t5872 + p[96] * (t5873 + (t5874 + t5742) - t5903));
     let t5905 = if t5461 != 0.0 { 0.0 } else { t5768 };
     let t5906 = if t5461 != 0.0 { 0.0 } else { t5790 };
     let t5907 = -(t906 * t5905 + t5906);
@@ -27225,7 +27747,7 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     w[1259] = t5943;
     let t5945 = if t5664 != 0.0 { 0.0 } else { t5943 * t5663 };
     w[1260] = t5945;
-    let t5946 = p[88] * t5945;
+    let t5946 = p[96] * t5945;
     w[1261] = t5946;
     let t5947 = if t5480 != 0.0 { t5827 } else { 0.0 };
     w[1262] = t5947;
@@ -27246,7 +27768,7 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
         let t5956 = if t5662 != 0.0 {
             0.0
         } else {
-            t5661 * (t5454 * t5950 + (p[88] * t5940 + t5451 * t5953))
+            t5661 * (t5454 * t5950 + (p[96] * t5940 + t5451 * t5953))
                 + t5941 * -(t5529 * t5670 + t5669 * t5954)
         };
         t5663 * t5956 + t5943 * (t5668 * t5957)
@@ -27256,7 +27778,7 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t5961 = t5960 + (t5940 * t5670 + t5529 * t5953 + t5960);
     w[1267] = t5961;
     let t5962 = t5931 + (t5914 * t5694 + t5396 * t5913 + t5931)
-        + p[88] * (t5932 + t5713 - t5961);
+        + p[96] * (t5932 + t5713 - t5961);
     let t5973 = if t5493 != 0.0 { t5785 } else { 0.0 };
     let t5975 = if t5497 != 0.0 { t5784 } else { 0.0 };
     let t5982 = if t5370 != 0.0 {
@@ -27581,11 +28103,11 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     w[1324] = t6187;
     let t6188 = if t6187 != 0.0 { t6185 } else { t6179 };
     w[1325] = t6188;
-    let t6189 = p[88] * t6169;
+    let t6189 = p[96] * t6169;
     let t6190 = x[9] - t6189;
     w[1326] = t6190;
     let t6191 = if t6187 != 0.0 { t6181 } else { t6183 };
-    let t6192 = p[88] * t6171;
+    let t6192 = p[96] * t6171;
     w[1327] = t6192;
     let t6193 = x[10] - t6192;
     w[1328] = t6193;
@@ -27600,11 +28122,11 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     };
     let t6200 = if t6163 != 0.0 { t6158 } else { t6149 };
     w[1329] = t6200;
-    let t6201 = p[88] * t6139;
+    let t6201 = p[96] * t6139;
     let t6202 = x[9] - t6201;
     w[1330] = t6202;
     let t6203 = if t6163 != 0.0 { t6137 } else { t6161 };
-    let t6204 = p[88] * t6141;
+    let t6204 = p[96] * t6141;
     w[1331] = t6204;
     let t6205 = x[10] - t6204;
     w[1332] = t6205;
@@ -27785,13 +28307,13 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     };
     let t6308 = t6307 * (p[15] * p[44]);
     w[1359] = t6308;
-    let t6309 = p[101] * p[108];
-    let t6310 = p[109] * t6309;
-    let t6311 = if t6310 != 0.0 { 0.0 } else { p[146] };
-    let t6312 = if t6309 != 0.0 { 0.0 } else { p[135] };
+    let t6309 = p[109] * p[116];
+    let t6310 = p[117] * t6309;
+    let t6311 = if t6310 != 0.0 { 0.0 } else { p[154] };
+    let t6312 = if t6309 != 0.0 { 0.0 } else { p[143] };
     w[1360] = t6312;
-    let t6314 = if p[109] != 0.0 {
-        if t6309 != 0.0 { p[135] } else { 0.0 }
+    let t6314 = if p[117] != 0.0 {
+        if t6309 != 0.0 { p[143] } else { 0.0 }
     } else {
         0.0
     };
@@ -27935,7 +28457,7 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     w[1403] = t6391;
     let t6392 = t6383 * t6391;
     w[1404] = t6392;
-    let t6395 = p[88] * t6271;
+    let t6395 = p[96] * t6271;
     w[1405] = t6395;
     let t6396 = t6271 / t6270;
     w[1406] = t6396;
@@ -27950,7 +28472,7 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t6403 = if t6400 != 0.0 {
         0.0
     } else {
-        let t6401 = p[88] * t6190;
+        let t6401 = p[96] * t6190;
         t6401 + t6401
     };
     let t6404 = t6399 * t6403;
@@ -27960,7 +28482,7 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t6406 = t6397 * t6405;
     w[1413] = t6406;
     let t6408 = if t6269 != 0.0 { t6395 + t6190 * t6406 } else { t6380 };
-    let t6410 = p[88] * t6280;
+    let t6410 = p[96] * t6280;
     w[1414] = t6410;
     let t6411 = t6280 / t6279;
     w[1415] = t6411;
@@ -27975,7 +28497,7 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t6418 = if t6415 != 0.0 {
         0.0
     } else {
-        let t6416 = p[88] * t6202;
+        let t6416 = p[96] * t6202;
         t6416 + t6416
     };
     let t6419 = t6414 * t6418;
@@ -28075,18 +28597,18 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
                 0.0
             } else {
                 if t6235 != 0.0 {
-                    t906 * t6408 - p[88]
+                    t906 * t6408 - p[96]
                 } else {
                     if t6231 != 0.0 {
-                        t906 * t6423 - p[88]
+                        t906 * t6423 - p[96]
                     } else {
                         if t6230 != 0.0 {
-                            t906 * t6379 - p[88]
+                            t906 * t6379 - p[96]
                         } else {
                             if t6212 != 0.0 {
-                                t906 * -t6440 - p[88]
+                                t906 * -t6440 - p[96]
                             } else {
-                                t906 * t6448 - p[88]
+                                t906 * t6448 - p[96]
                             }
                         }
                     }
@@ -29102,7 +29624,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     w[187] = t6636;
     let t6638 = if t6400 != 0.0 { 0.0 } else { t6636 * t6399 };
     w[193] = t6638;
-    let t6639 = p[88] * t6638;
+    let t6639 = p[96] * t6638;
     w[198] = t6639;
     let t6640 = if t6235 != 0.0 { t6577 } else { 0.0 };
     let t6641 = if t6235 != 0.0 { t6597 } else { 0.0 };
@@ -29121,14 +29643,14 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
         let t6649 = if t6398 != 0.0 {
             0.0
         } else {
-            t6397 * (t6193 * t6643 + (p[88] * t6633 + t6190 * t6646))
+            t6397 * (t6193 * t6643 + (p[96] * t6633 + t6190 * t6646))
                 + t6634 * -(t6271 * t6406 + t6405 * t6647)
         };
         t6399 * t6649 + t6636 * (t6404 * t6650)
     };
     let t6653 = t6639 + t6190 * t6652;
     let t6654 = t6653 + (t6633 * t6406 + t6271 * t6646 + t6653);
-    let t6655 = t6087 + t7 * t6487 - (t6623 + p[88] * (t6624 + (t6625 + t6493) - t6654));
+    let t6655 = t6087 + t7 * t6487 - (t6623 + p[96] * (t6624 + (t6625 + t6493) - t6654));
     let t6656 = if t6212 != 0.0 { 0.0 } else { t6519 };
     let t6657 = if t6212 != 0.0 { 0.0 } else { t6541 };
     let t6658 = -(t906 * t6656 + t6657);
@@ -29184,7 +29706,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     w[231] = t6694;
     let t6696 = if t6415 != 0.0 { 0.0 } else { t6694 * t6414 };
     w[232] = t6696;
-    let t6697 = p[88] * t6696;
+    let t6697 = p[96] * t6696;
     w[234] = t6697;
     let t6698 = if t6231 != 0.0 { t6578 } else { 0.0 };
     let t6699 = if t6231 != 0.0 { t6598 } else { 0.0 };
@@ -29203,7 +29725,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
         let t6707 = if t6413 != 0.0 {
             0.0
         } else {
-            t6412 * (t6205 * t6701 + (p[88] * t6691 + t6202 * t6704))
+            t6412 * (t6205 * t6701 + (p[96] * t6691 + t6202 * t6704))
                 + t6692 * -(t6280 * t6421 + t6420 * t6705)
         };
         t6414 * t6707 + t6694 * (t6419 * t6708)
@@ -29211,7 +29733,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t6711 = t6697 + t6202 * t6710;
     let t6712 = t6711 + (t6691 * t6421 + t6280 * t6704 + t6711);
     let t6713 = t6682 + (t6665 * t6445 + t6147 * t6664 + t6682)
-        + p[88] * (t6683 + t6464 - t6712);
+        + p[96] * (t6683 + t6464 - t6712);
     let t6724 = if t6244 != 0.0 { t6536 } else { 0.0 };
     let t6726 = if t6248 != 0.0 { t6535 } else { 0.0 };
     let t6733 = if t6121 != 0.0 {
@@ -29401,7 +29923,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t6846 = if t174 != 0.0 {
         0.0
     } else {
-        let t6844 = p[87] * t20;
+        let t6844 = p[95] * t20;
         t6844 + t6844
     };
     let t6847 = t173 * t6846;
@@ -29434,7 +29956,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     };
     let t6873 = if t49 != 0.0 { if t47 != 0.0 { t6850 } else { t6861 } } else { t6872 };
     let t6874 = t96 * t6873;
-    let t6875 = p[89] * t6874;
+    let t6875 = p[97] * t6874;
     let t6876 = if t49 != 0.0 { 0.0 } else { t6875 };
     let t6877 = -t6847;
     let t6879 = t5 * t6855;
@@ -29451,12 +29973,12 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     } else {
         t105 * t6872 + t94 * t6843
     };
-    let t6890 = p[89] * t6889;
+    let t6890 = p[97] * t6889;
     let t6891 = t96 * t6890;
     let t6892 = if t49 != 0.0 { 0.0 } else { t6891 };
     let t6893 = t269 * t6843 + t105 * t6876 + t6892;
     let t6895 = if t70 != 0.0 { if t62 != 0.0 { 0.0 } else { t6893 } } else { 0.0 };
-    let t6896 = p[87] * t53;
+    let t6896 = p[95] * t53;
     w[345] = t6896;
     let t6897 = t6896 + t20 * t6849;
     let t6900 = 4.0 * t64;
@@ -29472,14 +29994,14 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
         -t6904
     };
     let t6907 = t85 * t6906;
-    let t6908 = p[89] * t6907;
+    let t6908 = p[97] * t6907;
     let t6909 = if t49 != 0.0 { 0.0 } else { t6908 };
     let t6914 = if t49 != 0.0 {
         if t47 != 0.0 { t101 * t6897 + t54 * t6877 } else { t40 * t6861 + t32 * t6885 }
     } else {
         t105 * t6904 + t75 * t6843
     };
-    let t6915 = p[89] * t6914;
+    let t6915 = p[97] * t6914;
     let t6916 = -(t96 * t6915);
     let t6917 = if t49 != 0.0 { 0.0 } else { t6916 };
     let t6918 = t273 * t6843 + t105 * t6909 - t6917;
@@ -29551,9 +30073,9 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t6964 = t6956 + t57 * t6963;
     let t6965 = t6964 + (t276 * t6864 + t64 * t6958 + t6964);
     let t6966 = t120 * t6855 + t25 * t6944 + 4.0 * -t6965 + t8 * t6946;
-    let t6967 = p[87] * t306;
+    let t6967 = p[95] * t306;
     w[362] = t6967;
-    let t6968 = p[87] * t319;
+    let t6968 = p[95] * t319;
     w[367] = t6968;
     let t6969 = if t47 != 0.0 { t6926 } else { 0.0 };
     let t6970 = if t47 != 0.0 { t6937 } else { 0.0 };
@@ -29567,7 +30089,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
         let t6976 = if t172 != 0.0 {
             0.0
         } else {
-            t171 * (t16 * t6971 + (p[87] * t313 + t20 * t6974))
+            t171 * (t16 * t6971 + (p[95] * t313 + t20 * t6974))
                 + t314 * -(t53 * t6849 + t6848 * t327)
         };
         let t6977 = t308 * t6850 + t89 * t6969 + (t309 * t6897 + t54 * t6972);
@@ -29577,22 +30099,22 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t6981 = t305 - t304;
     w[370] = t6981;
     let t6982 = t6980 + (t313 * t6849 + t53 * t6974 + t6980) + t6981;
-    let t6983 = t6838 + t6936 - (t6955 + (t6966 + t6967 + p[87] * -t6982 + t6955));
+    let t6983 = t6838 + t6936 - (t6955 + (t6966 + t6967 + p[95] * -t6982 + t6955));
     let t6984 = p[12] - x[7];
     let t6985 = p[13] - x[8];
     w[371] = t6985;
     let t6986 = (1e-12 + (t6984 * t6984 + t6985 * t6985)).sqrt();
     let t6987 = 0.5 / t6986;
     w[372] = t6987;
-    let t6988 = 2.0 * p[131];
+    let t6988 = 2.0 * p[139];
     w[373] = t6988;
-    let t6989 = if p[92] < p[14] { p[92] } else { p[14] };
+    let t6989 = if p[100] < p[14] { p[100] } else { p[14] };
     let t6990 = t6986 / 0.25;
     let t6991 = if t6990 < t6989 { t6990 } else { t6989 };
     let t6992 = t6991 / t6986 / t6986;
     let t6993 = -t6992;
     w[375] = t6993;
-    let t6994 = 2.0 * p[132];
+    let t6994 = 2.0 * p[140];
     w[379] = t6994;
     let t6995 = -t6994;
     w[380] = t6995;
@@ -29637,13 +30159,13 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t7028 = t936 * t1395;
     let t7029 = t7028 + (t1372 * t1149 + t1014 * t1386 + t7028);
     let t7030 = t7025 + (t1552 * t1135 + t1006 * t1549 + t7025)
-        - (t7026 + t7027 + p[88] * (t1383 + (t1509 + t1324) - t7029));
+        - (t7026 + t7027 + p[96] * (t1383 + (t1509 + t1324) - t7029));
     let t7031 = t883 * t1419;
     let t7032 = t7031 + (t1409 * t1188 + t889 * t1230 + t7 * t1407 + t7031);
     let t7033 = t948 * t1453;
     let t7034 = t7033 + (t1430 * t1164 + t1023 * t1444 + t7033);
     let t7035 = t7024 + (t1568 * t1108 + t997 * t1565 + t7024)
-        + (t7030 - (t7032 + p[88] * (t1441 + t1403 - t7034)));
+        + (t7030 - (t7032 + p[96] * (t1441 + t1403 - t7034)));
     let t7036 = t833 * t1546;
     let t7037 = t1751 * t2312;
     let t7038 = t7035 - (t7036 + (t1476 * t1119 + t865 * t1521 + t7036))
@@ -29652,13 +30174,13 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t7040 = t2100 * t1931 + t1671 * t1990 + t7 * -t2098 + t7039;
     let t7041 = t1687 * t2146;
     let t7042 = t7041 + (t2123 * t1900 + t1765 * t2137 + t7041);
-    let t7043 = t7038 - (t7039 + t7040 + p[88] * (t2134 + (t2260 + t2075) - t7042));
+    let t7043 = t7038 - (t7039 + t7040 + p[96] * (t2134 + (t2260 + t2075) - t7042));
     let t7044 = t1635 * t2170;
     let t7045 = t7044 + (t2160 * t1939 + t1641 * t1981 + t7 * t2158 + t7044);
     let t7046 = t1699 * t2204;
     let t7047 = t7046 + (t2181 * t1915 + t1774 * t2195 + t7046);
     let t7048 = t7023 + (t2319 * t1859 + t1748 * t2316 + t7023)
-        + (t7043 - (t7045 + p[88] * (t2192 + t2154 - t7047)));
+        + (t7043 - (t7045 + p[96] * (t2192 + t2154 - t7047)));
     let t7049 = t1586 * t2297;
     let t7050 = t2502 * t3063;
     let t7051 = t7048 - (t7049 + (t2227 * t1870 + t1617 * t2272 + t7049))
@@ -29667,13 +30189,13 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t7053 = t2851 * t2682 + t2422 * t2741 + t7 * -t2849 + t7052;
     let t7054 = t2438 * t2897;
     let t7055 = t7054 + (t2874 * t2651 + t2516 * t2888 + t7054);
-    let t7056 = t7051 - (t7052 + t7053 + p[88] * (t2885 + (t3011 + t2826) - t7055));
+    let t7056 = t7051 - (t7052 + t7053 + p[96] * (t2885 + (t3011 + t2826) - t7055));
     let t7057 = t2386 * t2921;
     let t7058 = t7057 + (t2911 * t2690 + t2392 * t2732 + t7 * t2909 + t7057);
     let t7059 = t2450 * t2955;
     let t7060 = t7059 + (t2932 * t2666 + t2525 * t2946 + t7059);
     let t7061 = t7022 + (t3070 * t2610 + t2499 * t3067 + t7022)
-        + (t7056 - (t7058 + p[88] * (t2943 + t2905 - t7060)));
+        + (t7056 - (t7058 + p[96] * (t2943 + t2905 - t7060)));
     let t7062 = t2337 * t3048;
     let t7063 = t3253 * t3814;
     let t7064 = t7061 - (t7062 + (t2978 * t2621 + t2368 * t3023 + t7062))
@@ -29682,13 +30204,13 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t7066 = t3602 * t3433 + t3173 * t3492 + t7 * -t3600 + t7065;
     let t7067 = t3189 * t3648;
     let t7068 = t7067 + (t3625 * t3402 + t3267 * t3639 + t7067);
-    let t7069 = t7064 - (t7065 + t7066 + p[88] * (t3636 + (t3762 + t3577) - t7068));
+    let t7069 = t7064 - (t7065 + t7066 + p[96] * (t3636 + (t3762 + t3577) - t7068));
     let t7070 = t3137 * t3672;
     let t7071 = t7070 + (t3662 * t3441 + t3143 * t3483 + t7 * t3660 + t7070);
     let t7072 = t3201 * t3706;
     let t7073 = t7072 + (t3683 * t3417 + t3276 * t3697 + t7072);
     let t7074 = t7021 + (t3821 * t3361 + t3250 * t3818 + t7021)
-        + (t7069 - (t7071 + p[88] * (t3694 + t3656 - t7073)));
+        + (t7069 - (t7071 + p[96] * (t3694 + t3656 - t7073)));
     let t7075 = t3088 * t3799;
     let t7076 = t4004 * t4565;
     let t7077 = t7074 - (t7075 + (t3729 * t3372 + t3119 * t3774 + t7075))
@@ -29697,13 +30219,13 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t7079 = t4353 * t4184 + t3924 * t4243 + t7 * -t4351 + t7078;
     let t7080 = t3940 * t4399;
     let t7081 = t7080 + (t4376 * t4153 + t4018 * t4390 + t7080);
-    let t7082 = t7077 - (t7078 + t7079 + p[88] * (t4387 + (t4513 + t4328) - t7081));
+    let t7082 = t7077 - (t7078 + t7079 + p[96] * (t4387 + (t4513 + t4328) - t7081));
     let t7083 = t3888 * t4423;
     let t7084 = t7083 + (t4413 * t4192 + t3894 * t4234 + t7 * t4411 + t7083);
     let t7085 = t3952 * t4457;
     let t7086 = t7085 + (t4434 * t4168 + t4027 * t4448 + t7085);
     let t7087 = t7020 + (t4572 * t4112 + t4001 * t4569 + t7020)
-        + (t7082 - (t7084 + p[88] * (t4445 + t4407 - t7086)));
+        + (t7082 - (t7084 + p[96] * (t4445 + t4407 - t7086)));
     let t7088 = t3839 * t4550;
     let t7089 = t4755 * t5316;
     let t7090 = t7087 - (t7088 + (t4480 * t4123 + t3870 * t4525 + t7088))
@@ -29712,13 +30234,13 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t7092 = t5104 * t4935 + t4675 * t4994 + t7 * -t5102 + t7091;
     let t7093 = t4691 * t5150;
     let t7094 = t7093 + (t5127 * t4904 + t4769 * t5141 + t7093);
-    let t7095 = t7090 - (t7091 + t7092 + p[88] * (t5138 + (t5264 + t5079) - t7094));
+    let t7095 = t7090 - (t7091 + t7092 + p[96] * (t5138 + (t5264 + t5079) - t7094));
     let t7096 = t4639 * t5174;
     let t7097 = t7096 + (t5164 * t4943 + t4645 * t4985 + t7 * t5162 + t7096);
     let t7098 = t4703 * t5208;
     let t7099 = t7098 + (t5185 * t4919 + t4778 * t5199 + t7098);
     let t7100 = t7019 + (t5323 * t4863 + t4752 * t5320 + t7019)
-        + (t7095 - (t7097 + p[88] * (t5196 + t5158 - t7099)));
+        + (t7095 - (t7097 + p[96] * (t5196 + t5158 - t7099)));
     let t7101 = t4590 * t5301;
     let t7102 = t5506 * t6067;
     let t7103 = t7100 - (t7101 + (t5231 * t4874 + t4621 * t5276 + t7101))
@@ -29727,13 +30249,13 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t7105 = t5855 * t5686 + t5426 * t5745 + t7 * -t5853 + t7104;
     let t7106 = t5442 * t5901;
     let t7107 = t7106 + (t5878 * t5655 + t5520 * t5892 + t7106);
-    let t7108 = t7103 - (t7104 + t7105 + p[88] * (t5889 + (t6015 + t5830) - t7107));
+    let t7108 = t7103 - (t7104 + t7105 + p[96] * (t5889 + (t6015 + t5830) - t7107));
     let t7109 = t5390 * t5925;
     let t7110 = t7109 + (t5915 * t5694 + t5396 * t5736 + t7 * t5913 + t7109);
     let t7111 = t5454 * t5959;
     let t7112 = t7111 + (t5936 * t5670 + t5529 * t5950 + t7111);
     let t7113 = t7018 + (t6074 * t5614 + t5503 * t6071 + t7018)
-        + (t7108 - (t7110 + p[88] * (t5947 + t5909 - t7112)));
+        + (t7108 - (t7110 + p[96] * (t5947 + t5909 - t7112)));
     let t7114 = t5341 * t6052;
     let t7115 = t6257 * t6818;
     let t7116 = t7113 - (t7114 + (t5982 * t5625 + t5372 * t6027 + t7114))
@@ -29742,13 +30264,13 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t7118 = t6606 * t6437 + t6177 * t6496 + t7 * -t6604 + t7117;
     let t7119 = t6193 * t6652;
     let t7120 = t7119 + (t6629 * t6406 + t6271 * t6643 + t7119);
-    let t7121 = t7116 - (t7117 + t7118 + p[88] * (t6640 + (t6766 + t6581) - t7120));
+    let t7121 = t7116 - (t7117 + t7118 + p[96] * (t6640 + (t6766 + t6581) - t7120));
     let t7122 = t6141 * t6676;
     let t7123 = t7122 + (t6666 * t6445 + t6147 * t6487 + t7 * t6664 + t7122);
     let t7124 = t6205 * t6710;
     let t7125 = t7124 + (t6687 * t6421 + t6280 * t6701 + t7124);
     let t7126 = t7017 + (t6825 * t6365 + t6254 * t6822 + t7017)
-        + (t7121 - (t7123 + p[88] * (t6698 + t6660 - t7125)));
+        + (t7121 - (t7123 + p[96] * (t6698 + t6660 - t7125)));
     let t7127 = t6092 * t6803;
     let t7128 = t66 * t6924;
     let t7129 = t7126 - (t7127 + (t6733 * t6376 + t6123 * t6778 + t7127))
@@ -29759,7 +30281,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t7133 = t8 * (-t6943 - t6941) + 4.0 * -t7132 + (t138 * t6855 + t25 * t6947);
     let t7134 = t16 * t6979;
     let t7135 = t7134 + (t366 + (t311 * t6849 + t53 * t6971) + t7134);
-    let t7136 = t7130 + (t7133 + p[87] * t366 + p[87] * -t7135 + t7130);
+    let t7136 = t7130 + (t7133 + p[95] * t366 + p[95] * -t7135 + t7130);
     let t7137 = t6985 * t7014;
     out[39] = t7129 - t7136 - (t7137 + (t6995 * t7004 + t7137));
     let t7138 = t2899 + (t2148 + (t1397 + (t6907 + t1455) + t2206) + t2957) + t3708;
@@ -29894,7 +30416,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t7219 = if t6400 != 0.0 {
         0.0
     } else {
-        let t7217 = p[88] * t6193;
+        let t7217 = p[96] * t6193;
         t7217 + t7217
     };
     let t7220 = t6399 * t7219;
@@ -29925,7 +30447,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t7237 = if t6415 != 0.0 {
         0.0
     } else {
-        let t7235 = p[88] * t6205;
+        let t7235 = p[96] * t6205;
         t7235 + t7235
     };
     let t7238 = t6414 * t7237;
@@ -29984,18 +30506,18 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
                 0.0
             } else {
                 if t6235 != 0.0 {
-                    t906 * t7233 - p[88]
+                    t906 * t7233 - p[96]
                 } else {
                     if t6231 != 0.0 {
-                        t906 * t7242 - p[88]
+                        t906 * t7242 - p[96]
                     } else {
                         if t6230 != 0.0 {
-                            t906 * t7244 - p[88]
+                            t906 * t7244 - p[96]
                         } else {
                             if t6212 != 0.0 {
-                                t906 * t7256 - p[88]
+                                t906 * t7256 - p[96]
                             } else {
-                                t906 * t7268 - p[88]
+                                t906 * t7268 - p[96]
                             }
                         }
                     }
@@ -30090,7 +30612,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t7324 = if t5649 != 0.0 {
         0.0
     } else {
-        let t7322 = p[88] * t5442;
+        let t7322 = p[96] * t5442;
         t7322 + t7322
     };
     let t7325 = t5648 * t7324;
@@ -30102,7 +30624,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t7331 = if t5620 != 0.0 {
         0.0
     } else {
-        let t7329 = x[8] - p[46];
+        let t7329 = x[8] - p[47];
         t7329 + t7329
     };
     let t7332 = t5619 * t7331;
@@ -30121,7 +30643,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t7342 = if t5664 != 0.0 {
         0.0
     } else {
-        let t7340 = p[88] * t5454;
+        let t7340 = p[96] * t5454;
         t7340 + t7340
     };
     let t7343 = t5663 * t7342;
@@ -30828,18 +31350,18 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
                 0.0
             } else {
                 if t5484 != 0.0 {
-                    t906 * t7338 - p[88]
+                    t906 * t7338 - p[96]
                 } else {
                     if t5480 != 0.0 {
-                        t906 * t7347 - p[88]
+                        t906 * t7347 - p[96]
                     } else {
                         if t5479 != 0.0 {
-                            t906 * t7349 - p[88]
+                            t906 * t7349 - p[96]
                         } else {
                             if t5461 != 0.0 {
-                                t906 * t7361 - p[88]
+                                t906 * t7361 - p[96]
                             } else {
-                                t906 * t7373 - p[88]
+                                t906 * t7373 - p[96]
                             }
                         }
                     }
@@ -30934,7 +31456,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t7429 = if t4898 != 0.0 {
         0.0
     } else {
-        let t7427 = p[88] * t4691;
+        let t7427 = p[96] * t4691;
         t7427 + t7427
     };
     let t7430 = t4897 * t7429;
@@ -30946,7 +31468,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t7436 = if t4869 != 0.0 {
         0.0
     } else {
-        let t7434 = x[8] - p[51];
+        let t7434 = x[8] - p[53];
         t7434 + t7434
     };
     let t7437 = t4868 * t7436;
@@ -30965,7 +31487,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t7447 = if t4913 != 0.0 {
         0.0
     } else {
-        let t7445 = p[88] * t4703;
+        let t7445 = p[96] * t4703;
         t7445 + t7445
     };
     let t7448 = t4912 * t7447;
@@ -31024,18 +31546,18 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
                 0.0
             } else {
                 if t4733 != 0.0 {
-                    t906 * t7443 - p[88]
+                    t906 * t7443 - p[96]
                 } else {
                     if t4729 != 0.0 {
-                        t906 * t7452 - p[88]
+                        t906 * t7452 - p[96]
                     } else {
                         if t4728 != 0.0 {
-                            t906 * t7454 - p[88]
+                            t906 * t7454 - p[96]
                         } else {
                             if t4710 != 0.0 {
-                                t906 * t7466 - p[88]
+                                t906 * t7466 - p[96]
                             } else {
-                                t906 * t7478 - p[88]
+                                t906 * t7478 - p[96]
                             }
                         }
                     }
@@ -31130,7 +31652,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t7534 = if t4147 != 0.0 {
         0.0
     } else {
-        let t7532 = p[88] * t3940;
+        let t7532 = p[96] * t3940;
         t7532 + t7532
     };
     let t7535 = t4146 * t7534;
@@ -31142,7 +31664,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t7541 = if t4118 != 0.0 {
         0.0
     } else {
-        let t7539 = x[8] - p[56];
+        let t7539 = x[8] - p[59];
         t7539 + t7539
     };
     let t7542 = t4117 * t7541;
@@ -31161,7 +31683,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t7552 = if t4162 != 0.0 {
         0.0
     } else {
-        let t7550 = p[88] * t3952;
+        let t7550 = p[96] * t3952;
         t7550 + t7550
     };
     let t7553 = t4161 * t7552;
@@ -31220,18 +31742,18 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
                 0.0
             } else {
                 if t3982 != 0.0 {
-                    t906 * t7548 - p[88]
+                    t906 * t7548 - p[96]
                 } else {
                     if t3978 != 0.0 {
-                        t906 * t7557 - p[88]
+                        t906 * t7557 - p[96]
                     } else {
                         if t3977 != 0.0 {
-                            t906 * t7559 - p[88]
+                            t906 * t7559 - p[96]
                         } else {
                             if t3959 != 0.0 {
-                                t906 * t7571 - p[88]
+                                t906 * t7571 - p[96]
                             } else {
-                                t906 * t7583 - p[88]
+                                t906 * t7583 - p[96]
                             }
                         }
                     }
@@ -31326,7 +31848,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t7639 = if t3396 != 0.0 {
         0.0
     } else {
-        let t7637 = p[88] * t3189;
+        let t7637 = p[96] * t3189;
         t7637 + t7637
     };
     let t7640 = t3395 * t7639;
@@ -31338,7 +31860,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t7646 = if t3367 != 0.0 {
         0.0
     } else {
-        let t7644 = x[8] - p[61];
+        let t7644 = x[8] - p[65];
         t7644 + t7644
     };
     let t7647 = t3366 * t7646;
@@ -31357,7 +31879,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t7657 = if t3411 != 0.0 {
         0.0
     } else {
-        let t7655 = p[88] * t3201;
+        let t7655 = p[96] * t3201;
         t7655 + t7655
     };
     let t7658 = t3410 * t7657;
@@ -31416,18 +31938,18 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
                 0.0
             } else {
                 if t3231 != 0.0 {
-                    t906 * t7653 - p[88]
+                    t906 * t7653 - p[96]
                 } else {
                     if t3227 != 0.0 {
-                        t906 * t7662 - p[88]
+                        t906 * t7662 - p[96]
                     } else {
                         if t3226 != 0.0 {
-                            t906 * t7664 - p[88]
+                            t906 * t7664 - p[96]
                         } else {
                             if t3208 != 0.0 {
-                                t906 * t7676 - p[88]
+                                t906 * t7676 - p[96]
                             } else {
-                                t906 * t7688 - p[88]
+                                t906 * t7688 - p[96]
                             }
                         }
                     }
@@ -31522,7 +32044,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t7744 = if t2645 != 0.0 {
         0.0
     } else {
-        let t7742 = p[88] * t2438;
+        let t7742 = p[96] * t2438;
         t7742 + t7742
     };
     let t7745 = t2644 * t7744;
@@ -31532,7 +32054,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t7751 = if t2616 != 0.0 {
         0.0
     } else {
-        let t7749 = x[8] - p[66];
+        let t7749 = x[8] - p[71];
         t7749 + t7749
     };
     let t7752 = t2615 * t7751;
@@ -31550,7 +32072,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t7762 = if t2660 != 0.0 {
         0.0
     } else {
-        let t7760 = p[88] * t2450;
+        let t7760 = p[96] * t2450;
         t7760 + t7760
     };
     let t7763 = t2659 * t7762;
@@ -31597,18 +32119,18 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
                 0.0
             } else {
                 if t2480 != 0.0 {
-                    t906 * t7758 - p[88]
+                    t906 * t7758 - p[96]
                 } else {
                     if t2476 != 0.0 {
-                        t906 * t7767 - p[88]
+                        t906 * t7767 - p[96]
                     } else {
                         if t2475 != 0.0 {
-                            t906 * t7769 - p[88]
+                            t906 * t7769 - p[96]
                         } else {
                             if t2457 != 0.0 {
-                                t906 * t7781 - p[88]
+                                t906 * t7781 - p[96]
                             } else {
-                                t906 * t7793 - p[88]
+                                t906 * t7793 - p[96]
                             }
                         }
                     }
@@ -31694,7 +32216,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t7849 = if t1894 != 0.0 {
         0.0
     } else {
-        let t7847 = p[88] * t1687;
+        let t7847 = p[96] * t1687;
         t7847 + t7847
     };
     let t7850 = t1893 * t7849;
@@ -31704,7 +32226,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t7856 = if t1865 != 0.0 {
         0.0
     } else {
-        let t7854 = x[8] - p[71];
+        let t7854 = x[8] - p[77];
         t7854 + t7854
     };
     let t7857 = t1864 * t7856;
@@ -31719,7 +32241,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t7867 = if t1909 != 0.0 {
         0.0
     } else {
-        let t7865 = p[88] * t1699;
+        let t7865 = p[96] * t1699;
         t7865 + t7865
     };
     let t7868 = t1908 * t7867;
@@ -31764,18 +32286,18 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
                 0.0
             } else {
                 if t1729 != 0.0 {
-                    t906 * t7863 - p[88]
+                    t906 * t7863 - p[96]
                 } else {
                     if t1725 != 0.0 {
-                        t906 * t7872 - p[88]
+                        t906 * t7872 - p[96]
                     } else {
                         if t1724 != 0.0 {
-                            t906 * t7874 - p[88]
+                            t906 * t7874 - p[96]
                         } else {
                             if t1706 != 0.0 {
-                                t906 * t7886 - p[88]
+                                t906 * t7886 - p[96]
                             } else {
-                                t906 * t7898 - p[88]
+                                t906 * t7898 - p[96]
                             }
                         }
                     }
@@ -31856,7 +32378,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t7954 = if t1143 != 0.0 {
         0.0
     } else {
-        let t7952 = p[88] * t936;
+        let t7952 = p[96] * t936;
         t7952 + t7952
     };
     let t7955 = t1142 * t7954;
@@ -31866,7 +32388,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t7961 = if t1114 != 0.0 {
         0.0
     } else {
-        let t7959 = x[8] - p[76];
+        let t7959 = x[8] - p[83];
         t7959 + t7959
     };
     let t7962 = t1113 * t7961;
@@ -31881,7 +32403,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t7972 = if t1158 != 0.0 {
         0.0
     } else {
-        let t7970 = p[88] * t948;
+        let t7970 = p[96] * t948;
         t7970 + t7970
     };
     let t7973 = t1157 * t7972;
@@ -31926,18 +32448,18 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
                 0.0
             } else {
                 if t978 != 0.0 {
-                    t906 * t7968 - p[88]
+                    t906 * t7968 - p[96]
                 } else {
                     if t974 != 0.0 {
-                        t906 * t7977 - p[88]
+                        t906 * t7977 - p[96]
                     } else {
                         if t973 != 0.0 {
-                            t906 * t7979 - p[88]
+                            t906 * t7979 - p[96]
                         } else {
                             if t955 != 0.0 {
-                                t906 * t7991 - p[88]
+                                t906 * t7991 - p[96]
                             } else {
-                                t906 * t8003 - p[88]
+                                t906 * t8003 - p[96]
                             }
                         }
                     }
@@ -32154,7 +32676,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
         let t8149 = if t1141 != 0.0 {
             0.0
         } else {
-            t1140 * (p[88] * t1372 + t936 * t8143 + t933 * t8147)
+            t1140 * (p[96] * t1372 + t936 * t8143 + t933 * t8147)
                 + t1377 * -(t1014 * t7957 + t7956 * t1390)
         };
         t1142 * t8149 + t1379 * (t7955 * t1393)
@@ -32164,7 +32686,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t8153 = t8152 + (t1372 * t7957 + t1014 * t8143 + t8152);
     w[402] = t8153;
     let t8154 = t8072 + (t1552 * t8067 + t1006 * t8059 + t8072)
-        - (t8137 + t8138 + p[88] * (t8139 + (t8140 + t8122) - t8153));
+        - (t8137 + t8138 + p[96] * (t8139 + (t8140 + t8122) - t8153));
     let t8155 = if t955 != 0.0 { 0.0 } else { t8099 };
     let t8156 = if t955 != 0.0 { 0.0 } else { t8077 };
     let t8157 = t906 * t8155 - t8156;
@@ -32203,7 +32725,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
         let t8181 = if t1156 != 0.0 {
             0.0
         } else {
-            t1155 * (p[88] * t1430 + t948 * t8175 + t945 * t8179)
+            t1155 * (p[96] * t1430 + t948 * t8175 + t945 * t8179)
                 + t1435 * -(t1023 * t7975 + t7974 * t1448)
         };
         t1157 * t8181 + t1437 * (t7973 * t1451)
@@ -32213,7 +32735,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t8185 = t8184 + (t1430 * t7975 + t1023 * t8175 + t8184);
     w[407] = t8185;
     let t8186 = t8056 + (t1568 * t8051 + t997 * t8014 + t8056)
-        + (t8154 - (t8171 + p[88] * (t8172 + t8160 - t8185)));
+        + (t8154 - (t8171 + p[96] * (t8172 + t8160 - t8185)));
     let t8203 = if t863 != 0.0 {
         if t832 != 0.0 {
             let t8187 = if t1021 != 0.0 { 0.0 } else { t8174 };
@@ -32415,7 +32937,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
         let t8320 = if t1892 != 0.0 {
             0.0
         } else {
-            t1891 * (p[88] * t2123 + t1687 * t8314 + t1684 * t8318)
+            t1891 * (p[96] * t2123 + t1687 * t8314 + t1684 * t8318)
                 + t2128 * -(t1765 * t7852 + t7851 * t2141)
         };
         t1893 * t8320 + t2130 * (t7850 * t2144)
@@ -32424,7 +32946,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t8323 = t2133 + t1687 * t8322;
     let t8324 = t8323 + (t2123 * t7852 + t1765 * t8314 + t8323);
     w[424] = t8324;
-    let t8325 = t8243 - (t8308 + t8309 + p[88] * (t8310 + (t8311 + t8293) - t8324));
+    let t8325 = t8243 - (t8308 + t8309 + p[96] * (t8310 + (t8311 + t8293) - t8324));
     let t8326 = if t1706 != 0.0 { 0.0 } else { t8270 };
     let t8327 = if t1706 != 0.0 { 0.0 } else { t8248 };
     let t8328 = t906 * t8326 - t8327;
@@ -32463,7 +32985,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
         let t8352 = if t1907 != 0.0 {
             0.0
         } else {
-            t1906 * (p[88] * t2181 + t1699 * t8346 + t1696 * t8350)
+            t1906 * (p[96] * t2181 + t1699 * t8346 + t1696 * t8350)
                 + t2186 * -(t1774 * t7870 + t7869 * t2199)
         };
         t1908 * t8352 + t2188 * (t7868 * t2202)
@@ -32473,7 +32995,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t8356 = t8355 + (t2181 * t7870 + t1774 * t8346 + t8355);
     w[427] = t8356;
     let t8357 = t7951 + (t2319 * t7946 + t1748 * t7909 + t7951)
-        + (t8325 - (t8342 + p[88] * (t8343 + t8331 - t8356)));
+        + (t8325 - (t8342 + p[96] * (t8343 + t8331 - t8356)));
     let t8374 = if t1615 != 0.0 {
         if t1585 != 0.0 {
             let t8358 = if t1772 != 0.0 { 0.0 } else { t8345 };
@@ -32687,7 +33209,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
         let t8491 = if t2643 != 0.0 {
             0.0
         } else {
-            t2642 * (p[88] * t2874 + t2438 * t8485 + t2435 * t8489)
+            t2642 * (p[96] * t2874 + t2438 * t8485 + t2435 * t8489)
                 + t2879 * -(t2516 * t7747 + t7746 * t2892)
         };
         t2644 * t8491 + t2881 * (t7745 * t2895)
@@ -32696,7 +33218,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t8494 = t2884 + t2438 * t8493;
     let t8495 = t8494 + (t2874 * t7747 + t2516 * t8485 + t8494);
     w[454] = t8495;
-    let t8496 = t8414 - (t8479 + t8480 + p[88] * (t8481 + (t8482 + t8464) - t8495));
+    let t8496 = t8414 - (t8479 + t8480 + p[96] * (t8481 + (t8482 + t8464) - t8495));
     w[457] = t8496;
     let t8497 = if t2457 != 0.0 { 0.0 } else { t8441 };
     let t8498 = if t2457 != 0.0 { 0.0 } else { t8419 };
@@ -33741,7 +34263,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
         let t8523 = if t2658 != 0.0 {
             0.0
         } else {
-            t2657 * (p[88] * t2932 + t2450 * t8517 + t2447 * t8521)
+            t2657 * (p[96] * t2932 + t2450 * t8517 + t2447 * t8521)
                 + t2937 * -(t2525 * t7765 + t7764 * t2950)
         };
         t2659 * t8523 + t2939 * (t7763 * t2953)
@@ -33749,7 +34271,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t8526 = t2942 + t2450 * t8525;
     let t8527 = t8526 + (t2932 * t7765 + t2525 * t8517 + t8526);
     let t8528 = t7846 + (t3070 * t7841 + t2499 * t7804 + t7846)
-        + (t8496 - (t8513 + p[88] * (t8514 + t8502 - t8527)));
+        + (t8496 - (t8513 + p[96] * (t8514 + t8502 - t8527)));
     let t8545 = if t2366 != 0.0 {
         if t2336 != 0.0 {
             let t8529 = if t2523 != 0.0 { 0.0 } else { t8516 };
@@ -33949,14 +34471,14 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
         let t8662 = if t3394 != 0.0 {
             0.0
         } else {
-            t3393 * (p[88] * t3625 + t3189 * t8656 + t3186 * t8660)
+            t3393 * (p[96] * t3625 + t3189 * t8656 + t3186 * t8660)
                 + t3630 * -(t3267 * t7642 + t7641 * t3643)
         };
         t3395 * t8662 + t3632 * (t7640 * t3646)
     };
     let t8665 = t3635 + t3189 * t8664;
     let t8666 = t8665 + (t3625 * t7642 + t3267 * t8656 + t8665);
-    let t8667 = t8585 - (t8650 + t8651 + p[88] * (t8652 + (t8653 + t8635) - t8666));
+    let t8667 = t8585 - (t8650 + t8651 + p[96] * (t8652 + (t8653 + t8635) - t8666));
     let t8668 = if t3208 != 0.0 { 0.0 } else { t8612 };
     let t8669 = if t3208 != 0.0 { 0.0 } else { t8590 };
     let t8670 = t906 * t8668 - t8669;
@@ -33994,7 +34516,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
         let t8694 = if t3409 != 0.0 {
             0.0
         } else {
-            t3408 * (p[88] * t3683 + t3201 * t8688 + t3198 * t8692)
+            t3408 * (p[96] * t3683 + t3201 * t8688 + t3198 * t8692)
                 + t3688 * -(t3276 * t7660 + t7659 * t3701)
         };
         t3410 * t8694 + t3690 * (t7658 * t3704)
@@ -34002,7 +34524,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t8697 = t3693 + t3201 * t8696;
     let t8698 = t8697 + (t3683 * t7660 + t3276 * t8688 + t8697);
     let t8699 = t7741 + (t3821 * t7736 + t3250 * t7699 + t7741)
-        + (t8667 - (t8684 + p[88] * (t8685 + t8673 - t8698)));
+        + (t8667 - (t8684 + p[96] * (t8685 + t8673 - t8698)));
     let t8716 = if t3117 != 0.0 {
         if t3087 != 0.0 {
             let t8700 = if t3274 != 0.0 { 0.0 } else { t8687 };
@@ -34202,14 +34724,14 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
         let t8833 = if t4145 != 0.0 {
             0.0
         } else {
-            t4144 * (p[88] * t4376 + t3940 * t8827 + t3937 * t8831)
+            t4144 * (p[96] * t4376 + t3940 * t8827 + t3937 * t8831)
                 + t4381 * -(t4018 * t7537 + t7536 * t4394)
         };
         t4146 * t8833 + t4383 * (t7535 * t4397)
     };
     let t8836 = t4386 + t3940 * t8835;
     let t8837 = t8836 + (t4376 * t7537 + t4018 * t8827 + t8836);
-    let t8838 = t8756 - (t8821 + t8822 + p[88] * (t8823 + (t8824 + t8806) - t8837));
+    let t8838 = t8756 - (t8821 + t8822 + p[96] * (t8823 + (t8824 + t8806) - t8837));
     let t8839 = if t3959 != 0.0 { 0.0 } else { t8783 };
     let t8840 = if t3959 != 0.0 { 0.0 } else { t8761 };
     let t8841 = t906 * t8839 - t8840;
@@ -34247,7 +34769,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
         let t8865 = if t4160 != 0.0 {
             0.0
         } else {
-            t4159 * (p[88] * t4434 + t3952 * t8859 + t3949 * t8863)
+            t4159 * (p[96] * t4434 + t3952 * t8859 + t3949 * t8863)
                 + t4439 * -(t4027 * t7555 + t7554 * t4452)
         };
         t4161 * t8865 + t4441 * (t7553 * t4455)
@@ -34255,7 +34777,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t8868 = t4444 + t3952 * t8867;
     let t8869 = t8868 + (t4434 * t7555 + t4027 * t8859 + t8868);
     let t8870 = t7636 + (t4572 * t7631 + t4001 * t7594 + t7636)
-        + (t8838 - (t8855 + p[88] * (t8856 + t8844 - t8869)));
+        + (t8838 - (t8855 + p[96] * (t8856 + t8844 - t8869)));
     let t8887 = if t3868 != 0.0 {
         if t3838 != 0.0 {
             let t8871 = if t4025 != 0.0 { 0.0 } else { t8858 };
@@ -34455,14 +34977,14 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
         let t9004 = if t4896 != 0.0 {
             0.0
         } else {
-            t4895 * (p[88] * t5127 + t4691 * t8998 + t4688 * t9002)
+            t4895 * (p[96] * t5127 + t4691 * t8998 + t4688 * t9002)
                 + t5132 * -(t4769 * t7432 + t7431 * t5145)
         };
         t4897 * t9004 + t5134 * (t7430 * t5148)
     };
     let t9007 = t5137 + t4691 * t9006;
     let t9008 = t9007 + (t5127 * t7432 + t4769 * t8998 + t9007);
-    let t9009 = t8927 - (t8992 + t8993 + p[88] * (t8994 + (t8995 + t8977) - t9008));
+    let t9009 = t8927 - (t8992 + t8993 + p[96] * (t8994 + (t8995 + t8977) - t9008));
     let t9010 = if t4710 != 0.0 { 0.0 } else { t8954 };
     let t9011 = if t4710 != 0.0 { 0.0 } else { t8932 };
     let t9012 = t906 * t9010 - t9011;
@@ -34500,7 +35022,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
         let t9036 = if t4911 != 0.0 {
             0.0
         } else {
-            t4910 * (p[88] * t5185 + t4703 * t9030 + t4700 * t9034)
+            t4910 * (p[96] * t5185 + t4703 * t9030 + t4700 * t9034)
                 + t5190 * -(t4778 * t7450 + t7449 * t5203)
         };
         t4912 * t9036 + t5192 * (t7448 * t5206)
@@ -34508,7 +35030,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t9039 = t5195 + t4703 * t9038;
     let t9040 = t9039 + (t5185 * t7450 + t4778 * t9030 + t9039);
     let t9041 = t7531 + (t5323 * t7526 + t4752 * t7489 + t7531)
-        + (t9009 - (t9026 + p[88] * (t9027 + t9015 - t9040)));
+        + (t9009 - (t9026 + p[96] * (t9027 + t9015 - t9040)));
     let t9058 = if t4619 != 0.0 {
         if t4589 != 0.0 {
             let t9042 = if t4776 != 0.0 { 0.0 } else { t9029 };
@@ -34708,14 +35230,14 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
         let t9175 = if t5647 != 0.0 {
             0.0
         } else {
-            t5646 * (p[88] * t5878 + t5442 * t9169 + t5439 * t9173)
+            t5646 * (p[96] * t5878 + t5442 * t9169 + t5439 * t9173)
                 + t5883 * -(t5520 * t7327 + t7326 * t5896)
         };
         t5648 * t9175 + t5885 * (t7325 * t5899)
     };
     let t9178 = t5888 + t5442 * t9177;
     let t9179 = t9178 + (t5878 * t7327 + t5520 * t9169 + t9178);
-    let t9180 = t9098 - (t9163 + t9164 + p[88] * (t9165 + (t9166 + t9148) - t9179));
+    let t9180 = t9098 - (t9163 + t9164 + p[96] * (t9165 + (t9166 + t9148) - t9179));
     let t9181 = if t5461 != 0.0 { 0.0 } else { t9125 };
     let t9182 = if t5461 != 0.0 { 0.0 } else { t9103 };
     let t9183 = t906 * t9181 - t9182;
@@ -34753,7 +35275,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
         let t9207 = if t5662 != 0.0 {
             0.0
         } else {
-            t5661 * (p[88] * t5936 + t5454 * t9201 + t5451 * t9205)
+            t5661 * (p[96] * t5936 + t5454 * t9201 + t5451 * t9205)
                 + t5941 * -(t5529 * t7345 + t7344 * t5954)
         };
         t5663 * t9207 + t5943 * (t7343 * t5957)
@@ -34761,7 +35283,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t9210 = t5946 + t5454 * t9209;
     let t9211 = t9210 + (t5936 * t7345 + t5529 * t9201 + t9210);
     let t9212 = t7426 + (t6074 * t7421 + t5503 * t7384 + t7426)
-        + (t9180 - (t9197 + p[88] * (t9198 + t9186 - t9211)));
+        + (t9180 - (t9197 + p[96] * (t9198 + t9186 - t9211)));
     let t9229 = if t5370 != 0.0 {
         if t5340 != 0.0 {
             let t9213 = if t5527 != 0.0 { 0.0 } else { t9200 };
@@ -34961,14 +35483,14 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
         let t9346 = if t6398 != 0.0 {
             0.0
         } else {
-            t6397 * (p[88] * t6629 + t6193 * t9340 + t6190 * t9344)
+            t6397 * (p[96] * t6629 + t6193 * t9340 + t6190 * t9344)
                 + t6634 * -(t6271 * t7222 + t7221 * t6647)
         };
         t6399 * t9346 + t6636 * (t7220 * t6650)
     };
     let t9349 = t6639 + t6193 * t9348;
     let t9350 = t9349 + (t6629 * t7222 + t6271 * t9340 + t9349);
-    let t9351 = t9269 - (t9334 + t9335 + p[88] * (t9336 + (t9337 + t9319) - t9350));
+    let t9351 = t9269 - (t9334 + t9335 + p[96] * (t9336 + (t9337 + t9319) - t9350));
     let t9352 = if t6212 != 0.0 { 0.0 } else { t9296 };
     let t9353 = if t6212 != 0.0 { 0.0 } else { t9274 };
     let t9354 = t906 * t9352 - t9353;
@@ -35006,7 +35528,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
         let t9378 = if t6413 != 0.0 {
             0.0
         } else {
-            t6412 * (p[88] * t6687 + t6205 * t9372 + t6202 * t9376)
+            t6412 * (p[96] * t6687 + t6205 * t9372 + t6202 * t9376)
                 + t6692 * -(t6280 * t7240 + t7239 * t6705)
         };
         t6414 * t9378 + t6694 * (t7238 * t6708)
@@ -35014,7 +35536,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t9381 = t6697 + t6205 * t9380;
     let t9382 = t9381 + (t6687 * t7240 + t6280 * t9372 + t9381);
     let t9383 = t7321 + (t6825 * t7316 + t6254 * t7279 + t7321)
-        + (t9351 - (t9368 + p[88] * (t9369 + t9357 - t9382)));
+        + (t9351 - (t9368 + p[96] * (t9369 + t9357 - t9382)));
     let t9400 = if t6121 != 0.0 {
         if t6091 != 0.0 {
             let t9384 = if t6278 != 0.0 { 0.0 } else { t9371 };
@@ -35086,7 +35608,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t9431 = if t174 != 0.0 {
         0.0
     } else {
-        let t9429 = p[87] * t16;
+        let t9429 = p[95] * t16;
         t9429 + t9429
     };
     let t9432 = t173 * t9431;
@@ -35120,7 +35642,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t9458 = if t49 != 0.0 { if t47 != 0.0 { t9435 } else { t9446 } } else { t9457 };
     w[5] = t9458;
     let t9459 = t96 * t9458;
-    let t9460 = p[89] * t9459;
+    let t9460 = p[97] * t9459;
     let t9461 = if t49 != 0.0 { 0.0 } else { t9460 };
     let t9462 = -t9432;
     let t9464 = t5 * t9440;
@@ -35137,7 +35659,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     } else {
         t105 * t9457 + t94 * t9428
     };
-    let t9475 = p[89] * t9474;
+    let t9475 = p[97] * t9474;
     w[7] = t9475;
     let t9476 = t96 * t9475;
     let t9477 = if t49 != 0.0 { 0.0 } else { t9476 };
@@ -35155,14 +35677,14 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
         -t9487
     };
     let t9490 = t85 * t9489;
-    let t9491 = p[89] * t9490;
+    let t9491 = p[97] * t9490;
     let t9492 = if t49 != 0.0 { 0.0 } else { t9491 };
     let t9497 = if t49 != 0.0 {
         if t47 != 0.0 { t101 * t9481 + t54 * t9462 } else { t40 * t9446 + t32 * t9470 }
     } else {
         t105 * t9487 + t75 * t9428
     };
-    let t9498 = p[89] * t9497;
+    let t9498 = p[97] * t9497;
     w[9] = t9498;
     let t9499 = -(t96 * t9498);
     let t9500 = if t49 != 0.0 { 0.0 } else { t9499 };
@@ -35247,7 +35769,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
         let t9553 = if t172 != 0.0 {
             0.0
         } else {
-            t171 * (p[87] * t311 + t16 * t9548 + t20 * t9551)
+            t171 * (p[95] * t311 + t16 * t9548 + t20 * t9551)
                 + t314 * -(t53 * t9434 + t9433 * t327)
         };
         let t9554 = t308 * t9435 + t89 * t9546 + (t309 * t9481 + t54 * t9549);
@@ -35255,7 +35777,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     };
     let t9557 = t6968 + t16 * t9556;
     let t9558 = t9557 + (t311 * t9434 + t53 * t9548 + t9557) + t6981;
-    let t9559 = t9509 - (t9535 + (t9545 + t6967 + p[87] * -t9558 + t9535));
+    let t9559 = t9509 - (t9535 + (t9545 + t6967 + p[95] * -t9558 + t9535));
     let t9560 = x[8] - p[13];
     let t9561 = t6987 * (t9560 + t9560);
     let t9563 = if t6999 != 0.0 { 4.0 * t9561 } else { 0.0 };
@@ -37282,10 +37804,10 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64]
     let t10416 = if t62 != 0.0 { t58 * t10263 } else { 0.0 };
     let t10417 = if t49 != 0.0 { if t47 != 0.0 { t10413 } else { 0.0 } } else { t10416 };
     let t10418 = t96 * t10417;
-    let t10419 = p[89] * t10418;
+    let t10419 = p[97] * t10418;
     let t10420 = if t49 != 0.0 { t10419 } else { 0.0 };
     let t10421 = if t47 != 0.0 { 0.0 } else { t10420 };
-    let t10422 = p[89] * t10268;
+    let t10422 = p[97] * t10268;
     let t10423 = if t49 != 0.0 { t10422 } else { 0.0 };
     let t10424 = if t47 != 0.0 { 0.0 } else { t10423 };
     let t10425 = t39 * t10421 + t32 * t10424;
@@ -37299,7 +37821,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64]
     } else {
         t105 * t10416 + t94 * t10426
     };
-    let t10434 = p[89] * t10433;
+    let t10434 = p[97] * t10433;
     let t10435 = t96 * t10434;
     let t10438 = if t62 != 0.0 {
         let t10436 = if t49 != 0.0 { 0.0 } else { t10435 };
@@ -37313,7 +37835,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64]
     } else {
         t105 * t10265 + t75 * t10426
     };
-    let t10445 = 1.0 + p[89] * t10444;
+    let t10445 = 1.0 + p[97] * t10444;
     let t10446 = -(t96 * t10445);
     let t10449 = if t62 != 0.0 {
         let t10447 = if t49 != 0.0 { 0.0 } else { t10446 };
@@ -39402,7 +39924,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64]
     let t11307 = t6696 + t6205 * t11306;
     let t11308 = t10637 + (t6629 * t10569 + t6271 * t10602 + t10637)
         + (t11290 + (t11307 + (t6687 * t10576 + t6280 * t11296 + t11307)));
-    let t11309 = p[89] * t11164;
+    let t11309 = p[97] * t11164;
     let t11310 = if t49 != 0.0 { t11309 } else { 0.0 };
     let t11311 = if t47 != 0.0 { 0.0 } else { t11310 };
     let t11312 = t20 * t11153;
@@ -39412,7 +39934,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64]
     } else {
         -t11316
     };
-    let t11319 = p[89] * (t85 * t11318);
+    let t11319 = p[97] * (t85 * t11318);
     let t11320 = if t49 != 0.0 { t11319 } else { 0.0 };
     let t11321 = if t47 != 0.0 { 0.0 } else { t11320 };
     let t11322 = -t11158;
@@ -39423,7 +39945,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64]
     } else {
         t105 * t11162 + t94 * t11322
     };
-    let t11330 = 1.0 + p[89] * t11329;
+    let t11330 = 1.0 + p[97] * t11329;
     let t11331 = t96 * t11330;
     let t11334 = if t62 != 0.0 {
         let t11332 = if t49 != 0.0 { 0.0 } else { t11331 };
@@ -39436,7 +39958,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64]
     } else {
         t105 * t11316 + t75 * t11322
     };
-    let t11340 = p[89] * t11339;
+    let t11340 = p[97] * t11339;
     let t11341 = -(t96 * t11340);
     let t11349 = if t189 != 0.0 {
         0.0
@@ -39591,12 +40113,12 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64]
     };
     let t11432 = t1055 * (t11431 + (x[13] * t11367 + x[14] * t11386)) + t109 * t11386;
     out[91] = t11432 + t127 * t11367;
-    let t11433 = p[101] * p[124];
-    let t11434 = p[125] * t11433;
-    let t11435 = if t11434 != 0.0 { 0.0 } else { p[154] };
-    let t11436 = if t11433 != 0.0 { 0.0 } else { p[143] };
-    let t11438 = if p[125] != 0.0 {
-        if t11433 != 0.0 { p[143] } else { 0.0 }
+    let t11433 = p[109] * p[132];
+    let t11434 = p[133] * t11433;
+    let t11435 = if t11434 != 0.0 { 0.0 } else { p[162] };
+    let t11436 = if t11433 != 0.0 { 0.0 } else { p[151] };
+    let t11438 = if p[133] != 0.0 {
+        if t11433 != 0.0 { p[151] } else { 0.0 }
     } else {
         0.0
     };
@@ -39644,8 +40166,8 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64]
     out[113] = t6994 + t11436 * -(x[14] + x[14]);
     let t11459: f64 = if p[15] != 0.0 { 1.0 } else { 0.0 };
     out[114] = t11459 * t81;
-    let t11460 = p[101] * p[126];
-    out[115] = if t11460 != 0.0 { 0.0 } else { p[144] };
+    let t11460 = p[109] * p[134];
+    out[115] = if t11460 != 0.0 { 0.0 } else { p[152] };
 }
 pub static HUMAN_GRAD_COLS: [u32; 0usize] = [];
 pub static HUMAN_JAC_ROWS: [u32; 202usize] = [
@@ -39721,7 +40243,7 @@ pub static HUMAN_ROW_NAMES: [&str; 30usize] = [
     "ORCA vs robot case region (cut-off circle)",
     "ORCA vs robot case region (leg side)",
 ];
-/// `bounds_eval`: `x: [f64; 0]`, `p: [f64; 342]` -> `out: [f64; 630]` (542 DAG nodes).
+/// `bounds_eval`: `x: [f64; 0]`, `p: [f64; 350]` -> `out: [f64; 630]` (542 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -39734,7 +40256,7 @@ pub static HUMAN_ROW_NAMES: [&str; 30usize] = [
 )]
 pub fn bounds_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.is_empty() && p.len() == 342 && out.len() == 630,
+        x.is_empty() && p.len() == 350 && out.len() == 630,
         "bounds_eval: wrong slice lengths"
     );
     let mut w = [0.0f64; 1];
@@ -39846,23 +40368,23 @@ fn bounds_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     out[312] = -2e19;
     out[313] = -2e19;
     out[314] = -2e19;
-    out[11] = p[81];
-    out[49] = p[81];
-    out[87] = p[81];
-    out[125] = p[81];
-    out[163] = p[81];
-    out[201] = p[81];
-    out[239] = p[81];
-    out[277] = p[81];
-    out[327] = p[83];
-    out[365] = p[83];
-    out[403] = p[83];
-    out[441] = p[83];
-    out[479] = p[83];
-    out[517] = p[83];
-    out[555] = p[83];
-    out[593] = p[83];
-    let t0 = -p[83];
+    out[11] = p[89];
+    out[49] = p[89];
+    out[87] = p[89];
+    out[125] = p[89];
+    out[163] = p[89];
+    out[201] = p[89];
+    out[239] = p[89];
+    out[277] = p[89];
+    out[327] = p[91];
+    out[365] = p[91];
+    out[403] = p[91];
+    out[441] = p[91];
+    out[479] = p[91];
+    out[517] = p[91];
+    out[555] = p[91];
+    out[593] = p[91];
+    let t0 = -p[91];
     out[12] = t0;
     out[50] = t0;
     out[88] = t0;
@@ -39871,7 +40393,7 @@ fn bounds_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     out[202] = t0;
     out[240] = t0;
     out[278] = t0;
-    let t1 = p[101] * p[138] * (1.0 - p[139]);
+    let t1 = p[109] * p[146] * (1.0 - p[147]);
     out[25] = 0.0;
     out[26] = 0.0;
     out[27] = 0.0;
@@ -39977,27 +40499,27 @@ fn bounds_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     out[302] = 0.0;
     out[303] = 0.0;
     out[14] = if t1 != 0.0 { -2e19 } else { 0.0 };
-    let t2 = p[101] * p[140] * (1.0 - p[141]);
+    let t2 = p[109] * p[148] * (1.0 - p[149]);
     out[15] = if t2 != 0.0 { -2e19 } else { 0.0 };
-    let t3 = p[101] * p[142] * (1.0 - p[143]);
+    let t3 = p[109] * p[150] * (1.0 - p[151]);
     out[16] = if t3 != 0.0 { -2e19 } else { 0.0 };
-    let t4 = p[101] * p[144] * (1.0 - p[145]);
+    let t4 = p[109] * p[152] * (1.0 - p[153]);
     out[17] = if t4 != 0.0 { -2e19 } else { 0.0 };
-    let t5 = p[101] * p[146] * (1.0 - p[147]);
+    let t5 = p[109] * p[154] * (1.0 - p[155]);
     out[18] = if t5 != 0.0 { -2e19 } else { 0.0 };
-    let t6 = p[101] * p[148] * (1.0 - p[149]);
+    let t6 = p[109] * p[156] * (1.0 - p[157]);
     out[19] = if t6 != 0.0 { -2e19 } else { 0.0 };
-    let t7 = p[101] * p[150] * (1.0 - p[151]);
+    let t7 = p[109] * p[158] * (1.0 - p[159]);
     out[20] = if t7 != 0.0 { -2e19 } else { 0.0 };
-    let t8 = p[101] * p[152] * (1.0 - p[153]);
+    let t8 = p[109] * p[160] * (1.0 - p[161]);
     out[21] = if t8 != 0.0 { -2e19 } else { 0.0 };
-    let t9 = p[101] * p[154] * (1.0 - p[155]);
+    let t9 = p[109] * p[162] * (1.0 - p[163]);
     out[22] = if t9 != 0.0 { -2e19 } else { 0.0 };
-    let t10 = p[101] * p[156] * (1.0 - p[157]);
+    let t10 = p[109] * p[164] * (1.0 - p[165]);
     out[23] = if t10 != 0.0 { -2e19 } else { 0.0 };
-    let t11 = p[101] * p[158] * (1.0 - p[159]);
+    let t11 = p[109] * p[166] * (1.0 - p[167]);
     out[24] = if t11 != 0.0 { -2e19 } else { 0.0 };
-    let t12 = -p[85];
+    let t12 = -p[93];
     out[43] = t12;
     out[81] = t12;
     out[119] = t12;
@@ -40006,15 +40528,15 @@ fn bounds_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     out[233] = t12;
     out[271] = t12;
     out[309] = t12;
-    out[359] = p[86];
-    out[397] = p[86];
-    out[435] = p[86];
-    out[473] = p[86];
-    out[511] = p[86];
-    out[549] = p[86];
-    out[587] = p[86];
-    out[625] = p[86];
-    let t13 = -p[86];
+    out[359] = p[94];
+    out[397] = p[94];
+    out[435] = p[94];
+    out[473] = p[94];
+    out[511] = p[94];
+    out[549] = p[94];
+    out[587] = p[94];
+    out[625] = p[94];
+    let t13 = -p[94];
     out[44] = t13;
     out[82] = t13;
     out[120] = t13;
@@ -40023,159 +40545,159 @@ fn bounds_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     out[234] = t13;
     out[272] = t13;
     out[310] = t13;
-    let t14 = p[101] * p[164] * (1.0 - p[165]);
+    let t14 = p[109] * p[172] * (1.0 - p[173]);
     out[52] = if t14 != 0.0 { -2e19 } else { 0.0 };
-    let t15 = p[101] * p[166] * (1.0 - p[167]);
+    let t15 = p[109] * p[174] * (1.0 - p[175]);
     out[53] = if t15 != 0.0 { -2e19 } else { 0.0 };
-    let t16 = p[101] * p[168] * (1.0 - p[169]);
+    let t16 = p[109] * p[176] * (1.0 - p[177]);
     out[54] = if t16 != 0.0 { -2e19 } else { 0.0 };
-    let t17 = p[101] * p[170] * (1.0 - p[171]);
+    let t17 = p[109] * p[178] * (1.0 - p[179]);
     out[55] = if t17 != 0.0 { -2e19 } else { 0.0 };
-    let t18 = p[101] * p[172] * (1.0 - p[173]);
+    let t18 = p[109] * p[180] * (1.0 - p[181]);
     out[56] = if t18 != 0.0 { -2e19 } else { 0.0 };
-    let t19 = p[101] * p[174] * (1.0 - p[175]);
+    let t19 = p[109] * p[182] * (1.0 - p[183]);
     out[57] = if t19 != 0.0 { -2e19 } else { 0.0 };
-    let t20 = p[101] * p[176] * (1.0 - p[177]);
+    let t20 = p[109] * p[184] * (1.0 - p[185]);
     out[58] = if t20 != 0.0 { -2e19 } else { 0.0 };
-    let t21 = p[101] * p[178] * (1.0 - p[179]);
+    let t21 = p[109] * p[186] * (1.0 - p[187]);
     out[59] = if t21 != 0.0 { -2e19 } else { 0.0 };
-    let t22 = p[101] * p[180] * (1.0 - p[181]);
+    let t22 = p[109] * p[188] * (1.0 - p[189]);
     out[60] = if t22 != 0.0 { -2e19 } else { 0.0 };
-    let t23 = p[101] * p[182] * (1.0 - p[183]);
+    let t23 = p[109] * p[190] * (1.0 - p[191]);
     out[61] = if t23 != 0.0 { -2e19 } else { 0.0 };
-    let t24 = p[101] * p[184] * (1.0 - p[185]);
+    let t24 = p[109] * p[192] * (1.0 - p[193]);
     out[62] = if t24 != 0.0 { -2e19 } else { 0.0 };
-    let t25 = p[101] * p[190] * (1.0 - p[191]);
+    let t25 = p[109] * p[198] * (1.0 - p[199]);
     out[90] = if t25 != 0.0 { -2e19 } else { 0.0 };
-    let t26 = p[101] * p[192] * (1.0 - p[193]);
+    let t26 = p[109] * p[200] * (1.0 - p[201]);
     out[91] = if t26 != 0.0 { -2e19 } else { 0.0 };
-    let t27 = p[101] * p[194] * (1.0 - p[195]);
+    let t27 = p[109] * p[202] * (1.0 - p[203]);
     out[92] = if t27 != 0.0 { -2e19 } else { 0.0 };
-    let t28 = p[101] * p[196] * (1.0 - p[197]);
+    let t28 = p[109] * p[204] * (1.0 - p[205]);
     out[93] = if t28 != 0.0 { -2e19 } else { 0.0 };
-    let t29 = p[101] * p[198] * (1.0 - p[199]);
+    let t29 = p[109] * p[206] * (1.0 - p[207]);
     out[94] = if t29 != 0.0 { -2e19 } else { 0.0 };
-    let t30 = p[101] * p[200] * (1.0 - p[201]);
+    let t30 = p[109] * p[208] * (1.0 - p[209]);
     out[95] = if t30 != 0.0 { -2e19 } else { 0.0 };
-    let t31 = p[101] * p[202] * (1.0 - p[203]);
+    let t31 = p[109] * p[210] * (1.0 - p[211]);
     out[96] = if t31 != 0.0 { -2e19 } else { 0.0 };
-    let t32 = p[101] * p[204] * (1.0 - p[205]);
+    let t32 = p[109] * p[212] * (1.0 - p[213]);
     out[97] = if t32 != 0.0 { -2e19 } else { 0.0 };
-    let t33 = p[101] * p[206] * (1.0 - p[207]);
+    let t33 = p[109] * p[214] * (1.0 - p[215]);
     out[98] = if t33 != 0.0 { -2e19 } else { 0.0 };
-    let t34 = p[101] * p[208] * (1.0 - p[209]);
+    let t34 = p[109] * p[216] * (1.0 - p[217]);
     out[99] = if t34 != 0.0 { -2e19 } else { 0.0 };
-    let t35 = p[101] * p[210] * (1.0 - p[211]);
+    let t35 = p[109] * p[218] * (1.0 - p[219]);
     out[100] = if t35 != 0.0 { -2e19 } else { 0.0 };
-    let t36 = p[101] * p[216] * (1.0 - p[217]);
+    let t36 = p[109] * p[224] * (1.0 - p[225]);
     out[128] = if t36 != 0.0 { -2e19 } else { 0.0 };
-    let t37 = p[101] * p[218] * (1.0 - p[219]);
+    let t37 = p[109] * p[226] * (1.0 - p[227]);
     out[129] = if t37 != 0.0 { -2e19 } else { 0.0 };
-    let t38 = p[101] * p[220] * (1.0 - p[221]);
+    let t38 = p[109] * p[228] * (1.0 - p[229]);
     out[130] = if t38 != 0.0 { -2e19 } else { 0.0 };
-    let t39 = p[101] * p[222] * (1.0 - p[223]);
+    let t39 = p[109] * p[230] * (1.0 - p[231]);
     out[131] = if t39 != 0.0 { -2e19 } else { 0.0 };
-    let t40 = p[101] * p[224] * (1.0 - p[225]);
+    let t40 = p[109] * p[232] * (1.0 - p[233]);
     out[132] = if t40 != 0.0 { -2e19 } else { 0.0 };
-    let t41 = p[101] * p[226] * (1.0 - p[227]);
+    let t41 = p[109] * p[234] * (1.0 - p[235]);
     out[133] = if t41 != 0.0 { -2e19 } else { 0.0 };
-    let t42 = p[101] * p[228] * (1.0 - p[229]);
+    let t42 = p[109] * p[236] * (1.0 - p[237]);
     out[134] = if t42 != 0.0 { -2e19 } else { 0.0 };
-    let t43 = p[101] * p[230] * (1.0 - p[231]);
+    let t43 = p[109] * p[238] * (1.0 - p[239]);
     out[135] = if t43 != 0.0 { -2e19 } else { 0.0 };
-    let t44 = p[101] * p[232] * (1.0 - p[233]);
+    let t44 = p[109] * p[240] * (1.0 - p[241]);
     out[136] = if t44 != 0.0 { -2e19 } else { 0.0 };
-    let t45 = p[101] * p[234] * (1.0 - p[235]);
+    let t45 = p[109] * p[242] * (1.0 - p[243]);
     out[137] = if t45 != 0.0 { -2e19 } else { 0.0 };
-    let t46 = p[101] * p[236] * (1.0 - p[237]);
+    let t46 = p[109] * p[244] * (1.0 - p[245]);
     out[138] = if t46 != 0.0 { -2e19 } else { 0.0 };
-    let t47 = p[101] * p[242] * (1.0 - p[243]);
+    let t47 = p[109] * p[250] * (1.0 - p[251]);
     out[166] = if t47 != 0.0 { -2e19 } else { 0.0 };
-    let t48 = p[101] * p[244] * (1.0 - p[245]);
+    let t48 = p[109] * p[252] * (1.0 - p[253]);
     out[167] = if t48 != 0.0 { -2e19 } else { 0.0 };
-    let t49 = p[101] * p[246] * (1.0 - p[247]);
+    let t49 = p[109] * p[254] * (1.0 - p[255]);
     out[168] = if t49 != 0.0 { -2e19 } else { 0.0 };
-    let t50 = p[101] * p[248] * (1.0 - p[249]);
+    let t50 = p[109] * p[256] * (1.0 - p[257]);
     out[169] = if t50 != 0.0 { -2e19 } else { 0.0 };
-    let t51 = p[101] * p[250] * (1.0 - p[251]);
+    let t51 = p[109] * p[258] * (1.0 - p[259]);
     out[170] = if t51 != 0.0 { -2e19 } else { 0.0 };
-    let t52 = p[101] * p[252] * (1.0 - p[253]);
+    let t52 = p[109] * p[260] * (1.0 - p[261]);
     out[171] = if t52 != 0.0 { -2e19 } else { 0.0 };
-    let t53 = p[101] * p[254] * (1.0 - p[255]);
+    let t53 = p[109] * p[262] * (1.0 - p[263]);
     out[172] = if t53 != 0.0 { -2e19 } else { 0.0 };
-    let t54 = p[101] * p[256] * (1.0 - p[257]);
+    let t54 = p[109] * p[264] * (1.0 - p[265]);
     out[173] = if t54 != 0.0 { -2e19 } else { 0.0 };
-    let t55 = p[101] * p[258] * (1.0 - p[259]);
+    let t55 = p[109] * p[266] * (1.0 - p[267]);
     out[174] = if t55 != 0.0 { -2e19 } else { 0.0 };
-    let t56 = p[101] * p[260] * (1.0 - p[261]);
+    let t56 = p[109] * p[268] * (1.0 - p[269]);
     out[175] = if t56 != 0.0 { -2e19 } else { 0.0 };
-    let t57 = p[101] * p[262] * (1.0 - p[263]);
+    let t57 = p[109] * p[270] * (1.0 - p[271]);
     out[176] = if t57 != 0.0 { -2e19 } else { 0.0 };
-    let t58 = p[101] * p[268] * (1.0 - p[269]);
+    let t58 = p[109] * p[276] * (1.0 - p[277]);
     out[204] = if t58 != 0.0 { -2e19 } else { 0.0 };
-    let t59 = p[101] * p[270] * (1.0 - p[271]);
+    let t59 = p[109] * p[278] * (1.0 - p[279]);
     out[205] = if t59 != 0.0 { -2e19 } else { 0.0 };
-    let t60 = p[101] * p[272] * (1.0 - p[273]);
+    let t60 = p[109] * p[280] * (1.0 - p[281]);
     out[206] = if t60 != 0.0 { -2e19 } else { 0.0 };
-    let t61 = p[101] * p[274] * (1.0 - p[275]);
+    let t61 = p[109] * p[282] * (1.0 - p[283]);
     out[207] = if t61 != 0.0 { -2e19 } else { 0.0 };
-    let t62 = p[101] * p[276] * (1.0 - p[277]);
+    let t62 = p[109] * p[284] * (1.0 - p[285]);
     out[208] = if t62 != 0.0 { -2e19 } else { 0.0 };
-    let t63 = p[101] * p[278] * (1.0 - p[279]);
+    let t63 = p[109] * p[286] * (1.0 - p[287]);
     out[209] = if t63 != 0.0 { -2e19 } else { 0.0 };
-    let t64 = p[101] * p[280] * (1.0 - p[281]);
+    let t64 = p[109] * p[288] * (1.0 - p[289]);
     out[210] = if t64 != 0.0 { -2e19 } else { 0.0 };
-    let t65 = p[101] * p[282] * (1.0 - p[283]);
+    let t65 = p[109] * p[290] * (1.0 - p[291]);
     out[211] = if t65 != 0.0 { -2e19 } else { 0.0 };
-    let t66 = p[101] * p[284] * (1.0 - p[285]);
+    let t66 = p[109] * p[292] * (1.0 - p[293]);
     out[212] = if t66 != 0.0 { -2e19 } else { 0.0 };
-    let t67 = p[101] * p[286] * (1.0 - p[287]);
+    let t67 = p[109] * p[294] * (1.0 - p[295]);
     out[213] = if t67 != 0.0 { -2e19 } else { 0.0 };
-    let t68 = p[101] * p[288] * (1.0 - p[289]);
+    let t68 = p[109] * p[296] * (1.0 - p[297]);
     out[214] = if t68 != 0.0 { -2e19 } else { 0.0 };
-    let t69 = p[101] * p[294] * (1.0 - p[295]);
+    let t69 = p[109] * p[302] * (1.0 - p[303]);
     out[242] = if t69 != 0.0 { -2e19 } else { 0.0 };
-    let t70 = p[101] * p[296] * (1.0 - p[297]);
+    let t70 = p[109] * p[304] * (1.0 - p[305]);
     out[243] = if t70 != 0.0 { -2e19 } else { 0.0 };
-    let t71 = p[101] * p[298] * (1.0 - p[299]);
+    let t71 = p[109] * p[306] * (1.0 - p[307]);
     out[244] = if t71 != 0.0 { -2e19 } else { 0.0 };
-    let t72 = p[101] * p[300] * (1.0 - p[301]);
+    let t72 = p[109] * p[308] * (1.0 - p[309]);
     out[245] = if t72 != 0.0 { -2e19 } else { 0.0 };
-    let t73 = p[101] * p[302] * (1.0 - p[303]);
+    let t73 = p[109] * p[310] * (1.0 - p[311]);
     out[246] = if t73 != 0.0 { -2e19 } else { 0.0 };
-    let t74 = p[101] * p[304] * (1.0 - p[305]);
+    let t74 = p[109] * p[312] * (1.0 - p[313]);
     out[247] = if t74 != 0.0 { -2e19 } else { 0.0 };
-    let t75 = p[101] * p[306] * (1.0 - p[307]);
+    let t75 = p[109] * p[314] * (1.0 - p[315]);
     out[248] = if t75 != 0.0 { -2e19 } else { 0.0 };
-    let t76 = p[101] * p[308] * (1.0 - p[309]);
+    let t76 = p[109] * p[316] * (1.0 - p[317]);
     out[249] = if t76 != 0.0 { -2e19 } else { 0.0 };
-    let t77 = p[101] * p[310] * (1.0 - p[311]);
+    let t77 = p[109] * p[318] * (1.0 - p[319]);
     out[250] = if t77 != 0.0 { -2e19 } else { 0.0 };
-    let t78 = p[101] * p[312] * (1.0 - p[313]);
+    let t78 = p[109] * p[320] * (1.0 - p[321]);
     out[251] = if t78 != 0.0 { -2e19 } else { 0.0 };
-    let t79 = p[101] * p[314] * (1.0 - p[315]);
+    let t79 = p[109] * p[322] * (1.0 - p[323]);
     out[252] = if t79 != 0.0 { -2e19 } else { 0.0 };
-    let t80 = p[101] * p[320] * (1.0 - p[321]);
+    let t80 = p[109] * p[328] * (1.0 - p[329]);
     out[280] = if t80 != 0.0 { -2e19 } else { 0.0 };
-    let t81 = p[101] * p[322] * (1.0 - p[323]);
+    let t81 = p[109] * p[330] * (1.0 - p[331]);
     out[281] = if t81 != 0.0 { -2e19 } else { 0.0 };
-    let t82 = p[101] * p[324] * (1.0 - p[325]);
+    let t82 = p[109] * p[332] * (1.0 - p[333]);
     out[282] = if t82 != 0.0 { -2e19 } else { 0.0 };
-    let t83 = p[101] * p[326] * (1.0 - p[327]);
+    let t83 = p[109] * p[334] * (1.0 - p[335]);
     out[283] = if t83 != 0.0 { -2e19 } else { 0.0 };
-    let t84 = p[101] * p[328] * (1.0 - p[329]);
+    let t84 = p[109] * p[336] * (1.0 - p[337]);
     out[284] = if t84 != 0.0 { -2e19 } else { 0.0 };
-    let t85 = p[101] * p[330] * (1.0 - p[331]);
+    let t85 = p[109] * p[338] * (1.0 - p[339]);
     out[285] = if t85 != 0.0 { -2e19 } else { 0.0 };
-    let t86 = p[101] * p[332] * (1.0 - p[333]);
+    let t86 = p[109] * p[340] * (1.0 - p[341]);
     out[286] = if t86 != 0.0 { -2e19 } else { 0.0 };
-    let t87 = p[101] * p[334] * (1.0 - p[335]);
+    let t87 = p[109] * p[342] * (1.0 - p[343]);
     out[287] = if t87 != 0.0 { -2e19 } else { 0.0 };
-    let t88 = p[101] * p[336] * (1.0 - p[337]);
+    let t88 = p[109] * p[344] * (1.0 - p[345]);
     out[288] = if t88 != 0.0 { -2e19 } else { 0.0 };
-    let t89 = p[101] * p[338] * (1.0 - p[339]);
+    let t89 = p[109] * p[346] * (1.0 - p[347]);
     out[289] = if t89 != 0.0 { -2e19 } else { 0.0 };
-    let t90 = p[101] * p[340] * (1.0 - p[341]);
+    let t90 = p[109] * p[348] * (1.0 - p[349]);
     out[290] = if t90 != 0.0 { -2e19 } else { 0.0 };
     out[315] = 2e19;
     out[316] = 2e19;
@@ -40475,22 +40997,22 @@ fn bounds_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     out[627] = 2e19;
     out[628] = 2e19;
     out[629] = 2e19;
-    out[326] = p[82];
-    out[364] = p[82];
-    out[402] = p[82];
-    out[440] = p[82];
-    out[478] = p[82];
-    out[516] = p[82];
-    out[554] = p[82];
-    out[592] = p[82];
-    out[358] = p[84];
-    out[396] = p[84];
-    out[434] = p[84];
-    out[472] = p[84];
-    out[510] = p[84];
-    out[548] = p[84];
-    out[586] = p[84];
-    out[624] = p[84];
+    out[326] = p[90];
+    out[364] = p[90];
+    out[402] = p[90];
+    out[440] = p[90];
+    out[478] = p[90];
+    out[516] = p[90];
+    out[554] = p[90];
+    out[592] = p[90];
+    out[358] = p[92];
+    out[396] = p[92];
+    out[434] = p[92];
+    out[472] = p[92];
+    out[510] = p[92];
+    out[548] = p[92];
+    out[586] = p[92];
+    out[624] = p[92];
 }
 fn bounds(p: &[f64], xl: &mut [f64], xu: &mut [f64]) {
     let mut out = [0.0; 2 * N_X];
@@ -40499,204 +41021,213 @@ fn bounds(p: &[f64], xl: &mut [f64], xu: &mut [f64]) {
     xu.copy_from_slice(&out[N_X..]);
 }
 pub static VAR_MAP_0: [u32; 11usize] = [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10];
-pub static PAR_MAP_0: [u32; 102usize] = [
-    0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
-    24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
-    45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
-    66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
-    87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101,
-];
-pub static VAR_MAP_1: [u32; 31usize] = [
-    0, 1, 2, 3, 4, 5, 6, 11, 12, 38, 39, 40, 41, 42, 43, 44, 45, 46, 25, 26, 27, 28, 29,
-    30, 31, 32, 33, 34, 35, 36, 37,
-];
-pub static PAR_MAP_1: [u32; 106usize] = [
+pub static PAR_MAP_0: [u32; 110usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
+    106, 107, 108, 109,
+];
+pub static VAR_MAP_1: [u32; 31usize] = [
+    0, 1, 2, 3, 4, 5, 6, 11, 12, 38, 39, 40, 41, 42, 43, 44, 45, 46, 25, 26, 27, 28, 29,
+    30, 31, 32, 33, 34, 35, 36, 37,
+];
+pub static PAR_MAP_1: [u32; 114usize] = [
+    0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
+    24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
+    45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
+    66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
+    87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
+    106, 107, 108, 109, 110, 111, 112, 113,
 ];
 pub static VAR_MAP_2: [u32; 27usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 45, 46, 47, 48, 13, 14, 15, 16, 17, 18, 19, 20, 21,
     22, 23, 24,
 ];
-pub static PAR_MAP_2: [u32; 128usize] = [
+pub static PAR_MAP_2: [u32; 136usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
-    87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 134, 135, 136, 137,
-    138, 139, 140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154,
-    155, 156, 157, 158, 159,
+    87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
+    106, 107, 108, 109, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154,
+    155, 156, 157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167,
 ];
 pub static VAR_MAP_3: [u32; 31usize] = [
     38, 39, 40, 41, 42, 43, 44, 49, 50, 76, 77, 78, 79, 80, 81, 82, 83, 84, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75,
 ];
-pub static PAR_MAP_3: [u32; 106usize] = [
+pub static PAR_MAP_3: [u32; 114usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
-    87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 106, 107, 108, 109,
+    87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
+    106, 107, 108, 109, 114, 115, 116, 117,
 ];
 pub static VAR_MAP_4: [u32; 27usize] = [
     38, 39, 40, 41, 42, 43, 44, 45, 46, 47, 48, 83, 84, 85, 86, 51, 52, 53, 54, 55, 56,
     57, 58, 59, 60, 61, 62,
 ];
-pub static PAR_MAP_4: [u32; 128usize] = [
+pub static PAR_MAP_4: [u32; 136usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
-    87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 160, 161, 162, 163,
-    164, 165, 166, 167, 168, 169, 170, 171, 172, 173, 174, 175, 176, 177, 178, 179, 180,
-    181, 182, 183, 184, 185,
+    87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
+    106, 107, 108, 109, 168, 169, 170, 171, 172, 173, 174, 175, 176, 177, 178, 179, 180,
+    181, 182, 183, 184, 185, 186, 187, 188, 189, 190, 191, 192, 193,
 ];
 pub static VAR_MAP_5: [u32; 31usize] = [
     76, 77, 78, 79, 80, 81, 82, 87, 88, 114, 115, 116, 117, 118, 119, 120, 121, 122, 101,
     102, 103, 104, 105, 106, 107, 108, 109, 110, 111, 112, 113,
 ];
-pub static PAR_MAP_5: [u32; 106usize] = [
+pub static PAR_MAP_5: [u32; 114usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
-    87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 110, 111, 112, 113,
+    87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
+    106, 107, 108, 109, 118, 119, 120, 121,
 ];
 pub static VAR_MAP_6: [u32; 27usize] = [
     76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86, 121, 122, 123, 124, 89, 90, 91, 92, 93,
     94, 95, 96, 97, 98, 99, 100,
 ];
-pub static PAR_MAP_6: [u32; 128usize] = [
+pub static PAR_MAP_6: [u32; 136usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
-    87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 186, 187, 188, 189,
-    190, 191, 192, 193, 194, 195, 196, 197, 198, 199, 200, 201, 202, 203, 204, 205, 206,
-    207, 208, 209, 210, 211,
+    87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
+    106, 107, 108, 109, 194, 195, 196, 197, 198, 199, 200, 201, 202, 203, 204, 205, 206,
+    207, 208, 209, 210, 211, 212, 213, 214, 215, 216, 217, 218, 219,
 ];
 pub static VAR_MAP_7: [u32; 31usize] = [
     114, 115, 116, 117, 118, 119, 120, 125, 126, 152, 153, 154, 155, 156, 157, 158, 159,
     160, 139, 140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151,
 ];
-pub static PAR_MAP_7: [u32; 106usize] = [
+pub static PAR_MAP_7: [u32; 114usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
-    87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 114, 115, 116, 117,
+    87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
+    106, 107, 108, 109, 122, 123, 124, 125,
 ];
 pub static VAR_MAP_8: [u32; 27usize] = [
     114, 115, 116, 117, 118, 119, 120, 121, 122, 123, 124, 159, 160, 161, 162, 127, 128,
     129, 130, 131, 132, 133, 134, 135, 136, 137, 138,
 ];
-pub static PAR_MAP_8: [u32; 128usize] = [
+pub static PAR_MAP_8: [u32; 136usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
-    87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 212, 213, 214, 215,
-    216, 217, 218, 219, 220, 221, 222, 223, 224, 225, 226, 227, 228, 229, 230, 231, 232,
-    233, 234, 235, 236, 237,
+    87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
+    106, 107, 108, 109, 220, 221, 222, 223, 224, 225, 226, 227, 228, 229, 230, 231, 232,
+    233, 234, 235, 236, 237, 238, 239, 240, 241, 242, 243, 244, 245,
 ];
 pub static VAR_MAP_9: [u32; 31usize] = [
     152, 153, 154, 155, 156, 157, 158, 163, 164, 190, 191, 192, 193, 194, 195, 196, 197,
     198, 177, 178, 179, 180, 181, 182, 183, 184, 185, 186, 187, 188, 189,
 ];
-pub static PAR_MAP_9: [u32; 106usize] = [
+pub static PAR_MAP_9: [u32; 114usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
-    87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 118, 119, 120, 121,
+    87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
+    106, 107, 108, 109, 126, 127, 128, 129,
 ];
 pub static VAR_MAP_10: [u32; 27usize] = [
     152, 153, 154, 155, 156, 157, 158, 159, 160, 161, 162, 197, 198, 199, 200, 165, 166,
     167, 168, 169, 170, 171, 172, 173, 174, 175, 176,
 ];
-pub static PAR_MAP_10: [u32; 128usize] = [
+pub static PAR_MAP_10: [u32; 136usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
-    87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 238, 239, 240, 241,
-    242, 243, 244, 245, 246, 247, 248, 249, 250, 251, 252, 253, 254, 255, 256, 257, 258,
-    259, 260, 261, 262, 263,
+    87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
+    106, 107, 108, 109, 246, 247, 248, 249, 250, 251, 252, 253, 254, 255, 256, 257, 258,
+    259, 260, 261, 262, 263, 264, 265, 266, 267, 268, 269, 270, 271,
 ];
 pub static VAR_MAP_11: [u32; 31usize] = [
     190, 191, 192, 193, 194, 195, 196, 201, 202, 228, 229, 230, 231, 232, 233, 234, 235,
     236, 215, 216, 217, 218, 219, 220, 221, 222, 223, 224, 225, 226, 227,
 ];
-pub static PAR_MAP_11: [u32; 106usize] = [
+pub static PAR_MAP_11: [u32; 114usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
-    87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 122, 123, 124, 125,
+    87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
+    106, 107, 108, 109, 130, 131, 132, 133,
 ];
 pub static VAR_MAP_12: [u32; 27usize] = [
     190, 191, 192, 193, 194, 195, 196, 197, 198, 199, 200, 235, 236, 237, 238, 203, 204,
     205, 206, 207, 208, 209, 210, 211, 212, 213, 214,
 ];
-pub static PAR_MAP_12: [u32; 128usize] = [
+pub static PAR_MAP_12: [u32; 136usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
-    87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 264, 265, 266, 267,
-    268, 269, 270, 271, 272, 273, 274, 275, 276, 277, 278, 279, 280, 281, 282, 283, 284,
-    285, 286, 287, 288, 289,
+    87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
+    106, 107, 108, 109, 272, 273, 274, 275, 276, 277, 278, 279, 280, 281, 282, 283, 284,
+    285, 286, 287, 288, 289, 290, 291, 292, 293, 294, 295, 296, 297,
 ];
 pub static VAR_MAP_13: [u32; 31usize] = [
     228, 229, 230, 231, 232, 233, 234, 239, 240, 266, 267, 268, 269, 270, 271, 272, 273,
     274, 253, 254, 255, 256, 257, 258, 259, 260, 261, 262, 263, 264, 265,
 ];
-pub static PAR_MAP_13: [u32; 106usize] = [
+pub static PAR_MAP_13: [u32; 114usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
-    87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 126, 127, 128, 129,
+    87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
+    106, 107, 108, 109, 134, 135, 136, 137,
 ];
 pub static VAR_MAP_14: [u32; 27usize] = [
     228, 229, 230, 231, 232, 233, 234, 235, 236, 237, 238, 273, 274, 275, 276, 241, 242,
     243, 244, 245, 246, 247, 248, 249, 250, 251, 252,
 ];
-pub static PAR_MAP_14: [u32; 128usize] = [
+pub static PAR_MAP_14: [u32; 136usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
-    87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 290, 291, 292, 293,
-    294, 295, 296, 297, 298, 299, 300, 301, 302, 303, 304, 305, 306, 307, 308, 309, 310,
-    311, 312, 313, 314, 315,
+    87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
+    106, 107, 108, 109, 298, 299, 300, 301, 302, 303, 304, 305, 306, 307, 308, 309, 310,
+    311, 312, 313, 314, 315, 316, 317, 318, 319, 320, 321, 322, 323,
 ];
 pub static VAR_MAP_15: [u32; 31usize] = [
     266, 267, 268, 269, 270, 271, 272, 277, 278, 304, 305, 306, 307, 308, 309, 310, 311,
     312, 291, 292, 293, 294, 295, 296, 297, 298, 299, 300, 301, 302, 303,
 ];
-pub static PAR_MAP_15: [u32; 106usize] = [
+pub static PAR_MAP_15: [u32; 114usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
-    87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 130, 131, 132, 133,
+    87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
+    106, 107, 108, 109, 138, 139, 140, 141,
 ];
 pub static VAR_MAP_16: [u32; 27usize] = [
     266, 267, 268, 269, 270, 271, 272, 273, 274, 275, 276, 311, 312, 313, 314, 279, 280,
     281, 282, 283, 284, 285, 286, 287, 288, 289, 290,
 ];
-pub static PAR_MAP_16: [u32; 128usize] = [
+pub static PAR_MAP_16: [u32; 136usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
-    87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 316, 317, 318, 319,
-    320, 321, 322, 323, 324, 325, 326, 327, 328, 329, 330, 331, 332, 333, 334, 335, 336,
-    337, 338, 339, 340, 341,
+    87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
+    106, 107, 108, 109, 324, 325, 326, 327, 328, 329, 330, 331, 332, 333, 334, 335, 336,
+    337, 338, 339, 340, 341, 342, 343, 344, 345, 346, 347, 348, 349,
 ];
 pub static KKT_PERM: [u32; 726usize] = [
     322, 346, 323, 347, 372, 361, 24, 350, 13, 324, 325, 370, 369, 368, 367, 366, 365,
@@ -41377,7 +41908,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
         BlockKind {
             name: "init",
             n_x: 11usize,
-            n_p: 102usize,
+            n_p: 110usize,
             n_g: 11usize,
             eval: init_eval,
             grad: init_grad,
@@ -41394,7 +41925,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
         BlockKind {
             name: "stage",
             n_x: 31usize,
-            n_p: 106usize,
+            n_p: 114usize,
             n_g: 20usize,
             eval: stage_eval,
             grad: stage_grad,
@@ -41411,7 +41942,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
         BlockKind {
             name: "human",
             n_x: 27usize,
-            n_p: 128usize,
+            n_p: 136usize,
             n_g: 30usize,
             eval: human_eval,
             grad: human_grad,

@@ -16,10 +16,10 @@ pub const DT: f64 = 0.25;
 /// Decision variables.
 pub const N_X: usize = 471usize;
 /// Parameters.
-pub const N_P: usize = 655usize;
+pub const N_P: usize = 663usize;
 /// Constraint rows.
 pub const N_G: usize = 743usize;
-/// `init_eval`: `x: [f64; 15]`, `p: [f64; 111]` -> `out: [f64; 16]` (46 DAG nodes).
+/// `init_eval`: `x: [f64; 15]`, `p: [f64; 119]` -> `out: [f64; 16]` (46 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -32,7 +32,7 @@ pub const N_G: usize = 743usize;
 )]
 pub fn init_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 15 && p.len() == 111 && out.len() == 16,
+        x.len() == 15 && p.len() == 119 && out.len() == 16,
         "init_eval: wrong slice lengths"
     );
     out[0] = 0.0;
@@ -52,7 +52,7 @@ pub fn init_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[14] = x[13] - p[18];
     out[15] = x[14] - p[19];
 }
-/// `init_grad`: `x: [f64; 15]`, `p: [f64; 111]` -> `out: [f64; 0]` (0 DAG nodes).
+/// `init_grad`: `x: [f64; 15]`, `p: [f64; 119]` -> `out: [f64; 0]` (0 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -65,11 +65,11 @@ pub fn init_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn init_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 15 && p.len() == 111 && out.is_empty(),
+        x.len() == 15 && p.len() == 119 && out.is_empty(),
         "init_grad: wrong slice lengths"
     );
 }
-/// `init_jac`: `x: [f64; 15]`, `p: [f64; 111]` -> `out: [f64; 15]` (1 DAG nodes).
+/// `init_jac`: `x: [f64; 15]`, `p: [f64; 119]` -> `out: [f64; 15]` (1 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -82,7 +82,7 @@ pub fn init_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn init_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 15 && p.len() == 111 && out.len() == 15,
+        x.len() == 15 && p.len() == 119 && out.len() == 15,
         "init_jac: wrong slice lengths"
     );
     out[0] = 1.0;
@@ -101,7 +101,7 @@ pub fn init_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[13] = 1.0;
     out[14] = 1.0;
 }
-/// `init_hess`: `x: [f64; 15]`, `p: [f64; 127]` -> `out: [f64; 0]` (0 DAG nodes).
+/// `init_hess`: `x: [f64; 15]`, `p: [f64; 135]` -> `out: [f64; 0]` (0 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -114,7 +114,7 @@ pub fn init_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn init_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 15 && p.len() == 127 && out.is_empty(),
+        x.len() == 15 && p.len() == 135 && out.is_empty(),
         "init_hess: wrong slice lengths"
     );
 }
@@ -145,7 +145,7 @@ pub static INIT_ROW_NAMES: [&str; 15usize] = [
     "initial human 1 state 2",
     "initial human 1 state 3",
 ];
-/// `stage_eval`: `x: [f64; 34]`, `p: [f64; 115]` -> `out: [f64; 22]` (514 DAG nodes).
+/// `stage_eval`: `x: [f64; 34]`, `p: [f64; 123]` -> `out: [f64; 22]` (642 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -158,22 +158,22 @@ pub static INIT_ROW_NAMES: [&str; 15usize] = [
 )]
 pub fn stage_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 34 && p.len() == 115 && out.len() == 22,
+        x.len() == 34 && p.len() == 123 && out.len() == 22,
         "stage_eval: wrong slice lengths"
     );
-    let t0 = x[9] - p[111];
-    let t1 = x[10] - p[112];
-    let t2 = p[113] * (t0 * t0 + t1 * t1) + p[105] * (x[14] * x[14]);
-    let t3 = t2 + p[106] * (x[13] * x[13]) + p[107] * (x[15] * x[15]) + x[20] * p[108];
-    let t4 = t3 + p[109] * (x[20] * x[20]) + x[21] * p[108] + p[109] * (x[21] * x[21]);
-    let t5 = t4 + x[22] * p[108] + p[109] * (x[22] * x[22]) + x[23] * p[108];
-    let t6 = t5 + p[109] * (x[23] * x[23]) + x[24] * p[108] + p[109] * (x[24] * x[24]);
-    let t7 = t6 + x[25] * p[108] + p[109] * (x[25] * x[25]) + x[26] * p[108];
-    let t8 = t7 + p[109] * (x[26] * x[26]) + x[27] * p[108] + p[109] * (x[27] * x[27]);
-    let t9 = t8 + x[28] * p[108] + p[109] * (x[28] * x[28]) + x[29] * p[108];
-    let t10 = t9 + p[109] * (x[29] * x[29]) + x[30] * p[108] + p[109] * (x[30] * x[30]);
-    let t11 = t10 + x[31] * p[108] + p[109] * (x[31] * x[31]) + x[32] * p[108];
-    out[0] = t11 + p[109] * (x[32] * x[32]) + x[33] * p[108] + p[109] * (x[33] * x[33]);
+    let t0 = x[9] - p[119];
+    let t1 = x[10] - p[120];
+    let t2 = p[121] * (t0 * t0 + t1 * t1) + p[113] * (x[14] * x[14]);
+    let t3 = t2 + p[114] * (x[13] * x[13]) + p[115] * (x[15] * x[15]) + x[20] * p[116];
+    let t4 = t3 + p[117] * (x[20] * x[20]) + x[21] * p[116] + p[117] * (x[21] * x[21]);
+    let t5 = t4 + x[22] * p[116] + p[117] * (x[22] * x[22]) + x[23] * p[116];
+    let t6 = t5 + p[117] * (x[23] * x[23]) + x[24] * p[116] + p[117] * (x[24] * x[24]);
+    let t7 = t6 + x[25] * p[116] + p[117] * (x[25] * x[25]) + x[26] * p[116];
+    let t8 = t7 + p[117] * (x[26] * x[26]) + x[27] * p[116] + p[117] * (x[27] * x[27]);
+    let t9 = t8 + x[28] * p[116] + p[117] * (x[28] * x[28]) + x[29] * p[116];
+    let t10 = t9 + p[117] * (x[29] * x[29]) + x[30] * p[116] + p[117] * (x[30] * x[30]);
+    let t11 = t10 + x[31] * p[116] + p[117] * (x[31] * x[31]) + x[32] * p[116];
+    out[0] = t11 + p[117] * (x[32] * x[32]) + x[33] * p[116] + p[117] * (x[33] * x[33]);
     let t12 = x[7] * 0.25;
     let t13 = x[2] + x[8] * 0.25;
     out[1] = x[9] - (x[0] + t12 * t13.cos());
@@ -186,7 +186,7 @@ pub fn stage_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t18 = if p[15] != 0.0 {
         let t14 = x[9] - x[16];
         let t15 = x[10] - x[17];
-        let t16 = p[103] + (p[11] + p[89]);
+        let t16 = p[111] + (p[11] + p[97]);
         t14 * t14 + t15 * t15 - t16 * t16
     } else {
         1.0
@@ -195,172 +195,292 @@ pub fn stage_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t23 = if p[24] != 0.0 {
         let t19 = x[9] - x[18];
         let t20 = x[10] - x[19];
-        let t21 = p[103] + (p[20] + p[89]);
+        let t21 = p[111] + (p[20] + p[97]);
         t19 * t19 + t20 * t20 - t21 * t21
     } else {
         1.0
     };
     out[9] = x[21] + t23;
     let t28 = if p[30] != 0.0 {
-        let t24 = x[9] - (p[25] + p[27] * p[114]);
-        let t25 = x[10] - (p[26] + p[28] * p[114]);
-        let t26 = p[103] + (p[29] + p[89]);
+        let t24 = x[9] - (p[25] + p[27] * p[122]);
+        let t25 = x[10] - (p[26] + p[28] * p[122]);
+        let t26 = p[111] + (p[29] + p[97]);
         t24 * t24 + t25 * t25 - t26 * t26
     } else {
         1.0
     };
     out[10] = x[22] + t28;
     let t33 = if p[36] != 0.0 {
-        let t29 = x[9] - (p[31] + p[33] * p[114]);
-        let t30 = x[10] - (p[32] + p[34] * p[114]);
-        let t31 = p[103] + (p[35] + p[89]);
+        let t29 = x[9] - (p[31] + p[33] * p[122]);
+        let t30 = x[10] - (p[32] + p[34] * p[122]);
+        let t31 = p[111] + (p[35] + p[97]);
         t29 * t29 + t30 * t30 - t31 * t31
     } else {
         1.0
     };
     out[11] = x[23] + t33;
     let t38 = if p[42] != 0.0 {
-        let t34 = x[9] - (p[37] + p[39] * p[114]);
-        let t35 = x[10] - (p[38] + p[40] * p[114]);
-        let t36 = p[103] + (p[41] + p[89]);
+        let t34 = x[9] - (p[37] + p[39] * p[122]);
+        let t35 = x[10] - (p[38] + p[40] * p[122]);
+        let t36 = p[111] + (p[41] + p[97]);
         t34 * t34 + t35 * t35 - t36 * t36
     } else {
         1.0
     };
     out[12] = x[24] + t38;
     let t43 = if p[48] != 0.0 {
-        let t39 = x[9] - (p[43] + p[45] * p[114]);
-        let t40 = x[10] - (p[44] + p[46] * p[114]);
-        let t41 = p[103] + (p[47] + p[89]);
+        let t39 = x[9] - (p[43] + p[45] * p[122]);
+        let t40 = x[10] - (p[44] + p[46] * p[122]);
+        let t41 = p[111] + (p[47] + p[97]);
         t39 * t39 + t40 * t40 - t41 * t41
     } else {
         1.0
     };
     out[13] = x[25] + t43;
-    let t53 = p[89] + p[104];
-    let t54 = t53 * t53;
-    let t56 = if p[53] != 0.0 {
+    let t64 = p[97] + p[112];
+    let t65 = t64 * t64;
+    let t67 = if p[53] != 0.0 {
         let t44 = p[51] - p[49];
-        let t45 = p[52] - p[50];
-        let t46 = t44 * t44 + t45 * t45;
-        let t47 = if 1e-12 > t46 { 1e-12 } else { t46 };
-        let t48 = (t44 * (x[9] - p[49]) + t45 * (x[10] - p[50])) / t47;
-        let t49 = if 0.0 > t48 { 0.0 } else { t48 };
-        let t50 = if 1.0 < t49 { 1.0 } else { t49 };
-        let t51 = x[9] - (p[49] + t44 * t50);
-        let t52 = x[10] - (p[50] + t45 * t50);
-        t51 * t51 + t52 * t52 - t54
+        let t45 = x[9] - p[49];
+        let t46 = p[52] - p[50];
+        let t47 = x[10] - p[50];
+        let t48 = t44 * t44 + t46 * t46;
+        let t49 = if 1e-12 > t48 { 1e-12 } else { t48 };
+        let t50 = (t44 * t45 + t46 * t47) / t49;
+        let t52 = if 0.0 <= t50 { if t50 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+        let t55 = if t52 != 0.0 {
+            let t53 = p[54] * p[54];
+            if 0.0 < t53 { 1.0 } else { 0.0 }
+        } else {
+            0.0
+        };
+        let t63 = if t55 != 0.0 {
+            let t56 = p[54] * (t44 * t47 - t46 * t45) / t49.sqrt();
+            t56 * t56.abs()
+        } else {
+            let t58 = if 0.0 > t50 { 0.0 } else { t50 };
+            let t59 = if 1.0 < t58 { 1.0 } else { t58 };
+            let t60 = x[9] - (p[49] + t44 * t59);
+            let t61 = x[10] - (p[50] + t46 * t59);
+            t60 * t60 + t61 * t61
+        };
+        t63 - t65
     } else {
         1.0
     };
-    out[14] = x[26] + t56;
-    let t67 = if p[58] != 0.0 {
-        let t57 = p[56] - p[54];
-        let t58 = p[57] - p[55];
-        let t59 = t57 * t57 + t58 * t58;
-        let t60 = if 1e-12 > t59 { 1e-12 } else { t59 };
-        let t61 = (t57 * (x[9] - p[54]) + t58 * (x[10] - p[55])) / t60;
-        let t62 = if 0.0 > t61 { 0.0 } else { t61 };
-        let t63 = if 1.0 < t62 { 1.0 } else { t62 };
-        let t64 = x[9] - (p[54] + t57 * t63);
-        let t65 = x[10] - (p[55] + t58 * t63);
-        t64 * t64 + t65 * t65 - t54
+    out[14] = x[26] + t67;
+    let t89 = if p[59] != 0.0 {
+        let t68 = p[57] - p[55];
+        let t69 = x[9] - p[55];
+        let t70 = p[58] - p[56];
+        let t71 = x[10] - p[56];
+        let t72 = t68 * t68 + t70 * t70;
+        let t73 = if 1e-12 > t72 { 1e-12 } else { t72 };
+        let t74 = (t68 * t69 + t70 * t71) / t73;
+        let t76 = if 0.0 <= t74 { if t74 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+        let t79 = if t76 != 0.0 {
+            let t77 = p[60] * p[60];
+            if 0.0 < t77 { 1.0 } else { 0.0 }
+        } else {
+            0.0
+        };
+        let t87 = if t79 != 0.0 {
+            let t80 = p[60] * (t68 * t71 - t70 * t69) / t73.sqrt();
+            t80 * t80.abs()
+        } else {
+            let t82 = if 0.0 > t74 { 0.0 } else { t74 };
+            let t83 = if 1.0 < t82 { 1.0 } else { t82 };
+            let t84 = x[9] - (p[55] + t68 * t83);
+            let t85 = x[10] - (p[56] + t70 * t83);
+            t84 * t84 + t85 * t85
+        };
+        t87 - t65
     } else {
         1.0
     };
-    out[15] = x[27] + t67;
-    let t78 = if p[63] != 0.0 {
-        let t68 = p[61] - p[59];
-        let t69 = p[62] - p[60];
-        let t70 = t68 * t68 + t69 * t69;
-        let t71 = if 1e-12 > t70 { 1e-12 } else { t70 };
-        let t72 = (t68 * (x[9] - p[59]) + t69 * (x[10] - p[60])) / t71;
-        let t73 = if 0.0 > t72 { 0.0 } else { t72 };
-        let t74 = if 1.0 < t73 { 1.0 } else { t73 };
-        let t75 = x[9] - (p[59] + t68 * t74);
-        let t76 = x[10] - (p[60] + t69 * t74);
-        t75 * t75 + t76 * t76 - t54
+    out[15] = x[27] + t89;
+    let t111 = if p[65] != 0.0 {
+        let t90 = p[63] - p[61];
+        let t91 = x[9] - p[61];
+        let t92 = p[64] - p[62];
+        let t93 = x[10] - p[62];
+        let t94 = t90 * t90 + t92 * t92;
+        let t95 = if 1e-12 > t94 { 1e-12 } else { t94 };
+        let t96 = (t90 * t91 + t92 * t93) / t95;
+        let t98 = if 0.0 <= t96 { if t96 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+        let t101 = if t98 != 0.0 {
+            let t99 = p[66] * p[66];
+            if 0.0 < t99 { 1.0 } else { 0.0 }
+        } else {
+            0.0
+        };
+        let t109 = if t101 != 0.0 {
+            let t102 = p[66] * (t90 * t93 - t92 * t91) / t95.sqrt();
+            t102 * t102.abs()
+        } else {
+            let t104 = if 0.0 > t96 { 0.0 } else { t96 };
+            let t105 = if 1.0 < t104 { 1.0 } else { t104 };
+            let t106 = x[9] - (p[61] + t90 * t105);
+            let t107 = x[10] - (p[62] + t92 * t105);
+            t106 * t106 + t107 * t107
+        };
+        t109 - t65
     } else {
         1.0
     };
-    out[16] = x[28] + t78;
-    let t89 = if p[68] != 0.0 {
-        let t79 = p[66] - p[64];
-        let t80 = p[67] - p[65];
-        let t81 = t79 * t79 + t80 * t80;
-        let t82 = if 1e-12 > t81 { 1e-12 } else { t81 };
-        let t83 = (t79 * (x[9] - p[64]) + t80 * (x[10] - p[65])) / t82;
-        let t84 = if 0.0 > t83 { 0.0 } else { t83 };
-        let t85 = if 1.0 < t84 { 1.0 } else { t84 };
-        let t86 = x[9] - (p[64] + t79 * t85);
-        let t87 = x[10] - (p[65] + t80 * t85);
-        t86 * t86 + t87 * t87 - t54
+    out[16] = x[28] + t111;
+    let t133 = if p[71] != 0.0 {
+        let t112 = p[69] - p[67];
+        let t113 = x[9] - p[67];
+        let t114 = p[70] - p[68];
+        let t115 = x[10] - p[68];
+        let t116 = t112 * t112 + t114 * t114;
+        let t117 = if 1e-12 > t116 { 1e-12 } else { t116 };
+        let t118 = (t112 * t113 + t114 * t115) / t117;
+        let t120 = if 0.0 <= t118 { if t118 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+        let t123 = if t120 != 0.0 {
+            let t121 = p[72] * p[72];
+            if 0.0 < t121 { 1.0 } else { 0.0 }
+        } else {
+            0.0
+        };
+        let t131 = if t123 != 0.0 {
+            let t124 = p[72] * (t112 * t115 - t114 * t113) / t117.sqrt();
+            t124 * t124.abs()
+        } else {
+            let t126 = if 0.0 > t118 { 0.0 } else { t118 };
+            let t127 = if 1.0 < t126 { 1.0 } else { t126 };
+            let t128 = x[9] - (p[67] + t112 * t127);
+            let t129 = x[10] - (p[68] + t114 * t127);
+            t128 * t128 + t129 * t129
+        };
+        t131 - t65
     } else {
         1.0
     };
-    out[17] = x[29] + t89;
-    let t100 = if p[73] != 0.0 {
-        let t90 = p[71] - p[69];
-        let t91 = p[72] - p[70];
-        let t92 = t90 * t90 + t91 * t91;
-        let t93 = if 1e-12 > t92 { 1e-12 } else { t92 };
-        let t94 = (t90 * (x[9] - p[69]) + t91 * (x[10] - p[70])) / t93;
-        let t95 = if 0.0 > t94 { 0.0 } else { t94 };
-        let t96 = if 1.0 < t95 { 1.0 } else { t95 };
-        let t97 = x[9] - (p[69] + t90 * t96);
-        let t98 = x[10] - (p[70] + t91 * t96);
-        t97 * t97 + t98 * t98 - t54
+    out[17] = x[29] + t133;
+    let t155 = if p[77] != 0.0 {
+        let t134 = p[75] - p[73];
+        let t135 = x[9] - p[73];
+        let t136 = p[76] - p[74];
+        let t137 = x[10] - p[74];
+        let t138 = t134 * t134 + t136 * t136;
+        let t139 = if 1e-12 > t138 { 1e-12 } else { t138 };
+        let t140 = (t134 * t135 + t136 * t137) / t139;
+        let t142 = if 0.0 <= t140 { if t140 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+        let t145 = if t142 != 0.0 {
+            let t143 = p[78] * p[78];
+            if 0.0 < t143 { 1.0 } else { 0.0 }
+        } else {
+            0.0
+        };
+        let t153 = if t145 != 0.0 {
+            let t146 = p[78] * (t134 * t137 - t136 * t135) / t139.sqrt();
+            t146 * t146.abs()
+        } else {
+            let t148 = if 0.0 > t140 { 0.0 } else { t140 };
+            let t149 = if 1.0 < t148 { 1.0 } else { t148 };
+            let t150 = x[9] - (p[73] + t134 * t149);
+            let t151 = x[10] - (p[74] + t136 * t149);
+            t150 * t150 + t151 * t151
+        };
+        t153 - t65
     } else {
         1.0
     };
-    out[18] = x[30] + t100;
-    let t111 = if p[78] != 0.0 {
-        let t101 = p[76] - p[74];
-        let t102 = p[77] - p[75];
-        let t103 = t101 * t101 + t102 * t102;
-        let t104 = if 1e-12 > t103 { 1e-12 } else { t103 };
-        let t105 = (t101 * (x[9] - p[74]) + t102 * (x[10] - p[75])) / t104;
-        let t106 = if 0.0 > t105 { 0.0 } else { t105 };
-        let t107 = if 1.0 < t106 { 1.0 } else { t106 };
-        let t108 = x[9] - (p[74] + t101 * t107);
-        let t109 = x[10] - (p[75] + t102 * t107);
-        t108 * t108 + t109 * t109 - t54
+    out[18] = x[30] + t155;
+    let t177 = if p[83] != 0.0 {
+        let t156 = p[81] - p[79];
+        let t157 = x[9] - p[79];
+        let t158 = p[82] - p[80];
+        let t159 = x[10] - p[80];
+        let t160 = t156 * t156 + t158 * t158;
+        let t161 = if 1e-12 > t160 { 1e-12 } else { t160 };
+        let t162 = (t156 * t157 + t158 * t159) / t161;
+        let t164 = if 0.0 <= t162 { if t162 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+        let t167 = if t164 != 0.0 {
+            let t165 = p[84] * p[84];
+            if 0.0 < t165 { 1.0 } else { 0.0 }
+        } else {
+            0.0
+        };
+        let t175 = if t167 != 0.0 {
+            let t168 = p[84] * (t156 * t159 - t158 * t157) / t161.sqrt();
+            t168 * t168.abs()
+        } else {
+            let t170 = if 0.0 > t162 { 0.0 } else { t162 };
+            let t171 = if 1.0 < t170 { 1.0 } else { t170 };
+            let t172 = x[9] - (p[79] + t156 * t171);
+            let t173 = x[10] - (p[80] + t158 * t171);
+            t172 * t172 + t173 * t173
+        };
+        t175 - t65
     } else {
         1.0
     };
-    out[19] = x[31] + t111;
-    let t122 = if p[83] != 0.0 {
-        let t112 = p[81] - p[79];
-        let t113 = p[82] - p[80];
-        let t114 = t112 * t112 + t113 * t113;
-        let t115 = if 1e-12 > t114 { 1e-12 } else { t114 };
-        let t116 = (t112 * (x[9] - p[79]) + t113 * (x[10] - p[80])) / t115;
-        let t117 = if 0.0 > t116 { 0.0 } else { t116 };
-        let t118 = if 1.0 < t117 { 1.0 } else { t117 };
-        let t119 = x[9] - (p[79] + t112 * t118);
-        let t120 = x[10] - (p[80] + t113 * t118);
-        t119 * t119 + t120 * t120 - t54
+    out[19] = x[31] + t177;
+    let t199 = if p[89] != 0.0 {
+        let t178 = p[87] - p[85];
+        let t179 = x[9] - p[85];
+        let t180 = p[88] - p[86];
+        let t181 = x[10] - p[86];
+        let t182 = t178 * t178 + t180 * t180;
+        let t183 = if 1e-12 > t182 { 1e-12 } else { t182 };
+        let t184 = (t178 * t179 + t180 * t181) / t183;
+        let t186 = if 0.0 <= t184 { if t184 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+        let t189 = if t186 != 0.0 {
+            let t187 = p[90] * p[90];
+            if 0.0 < t187 { 1.0 } else { 0.0 }
+        } else {
+            0.0
+        };
+        let t197 = if t189 != 0.0 {
+            let t190 = p[90] * (t178 * t181 - t180 * t179) / t183.sqrt();
+            t190 * t190.abs()
+        } else {
+            let t192 = if 0.0 > t184 { 0.0 } else { t184 };
+            let t193 = if 1.0 < t192 { 1.0 } else { t192 };
+            let t194 = x[9] - (p[85] + t178 * t193);
+            let t195 = x[10] - (p[86] + t180 * t193);
+            t194 * t194 + t195 * t195
+        };
+        t197 - t65
     } else {
         1.0
     };
-    out[20] = x[32] + t122;
-    let t133 = if p[88] != 0.0 {
-        let t123 = p[86] - p[84];
-        let t124 = p[87] - p[85];
-        let t125 = t123 * t123 + t124 * t124;
-        let t126 = if 1e-12 > t125 { 1e-12 } else { t125 };
-        let t127 = (t123 * (x[9] - p[84]) + t124 * (x[10] - p[85])) / t126;
-        let t128 = if 0.0 > t127 { 0.0 } else { t127 };
-        let t129 = if 1.0 < t128 { 1.0 } else { t128 };
-        let t130 = x[9] - (p[84] + t123 * t129);
-        let t131 = x[10] - (p[85] + t124 * t129);
-        t130 * t130 + t131 * t131 - t54
+    out[20] = x[32] + t199;
+    let t221 = if p[95] != 0.0 {
+        let t200 = p[93] - p[91];
+        let t201 = x[9] - p[91];
+        let t202 = p[94] - p[92];
+        let t203 = x[10] - p[92];
+        let t204 = t200 * t200 + t202 * t202;
+        let t205 = if 1e-12 > t204 { 1e-12 } else { t204 };
+        let t206 = (t200 * t201 + t202 * t203) / t205;
+        let t208 = if 0.0 <= t206 { if t206 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+        let t211 = if t208 != 0.0 {
+            let t209 = p[96] * p[96];
+            if 0.0 < t209 { 1.0 } else { 0.0 }
+        } else {
+            0.0
+        };
+        let t219 = if t211 != 0.0 {
+            let t212 = p[96] * (t200 * t203 - t202 * t201) / t205.sqrt();
+            t212 * t212.abs()
+        } else {
+            let t214 = if 0.0 > t206 { 0.0 } else { t206 };
+            let t215 = if 1.0 < t214 { 1.0 } else { t214 };
+            let t216 = x[9] - (p[91] + t200 * t215);
+            let t217 = x[10] - (p[92] + t202 * t215);
+            t216 * t216 + t217 * t217
+        };
+        t219 - t65
     } else {
         1.0
     };
-    out[21] = x[33] + t133;
+    out[21] = x[33] + t221;
 }
-/// `stage_grad`: `x: [f64; 34]`, `p: [f64; 115]` -> `out: [f64; 19]` (81 DAG nodes).
+/// `stage_grad`: `x: [f64; 34]`, `p: [f64; 123]` -> `out: [f64; 19]` (81 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -373,32 +493,32 @@ pub fn stage_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn stage_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 34 && p.len() == 115 && out.len() == 19,
+        x.len() == 34 && p.len() == 123 && out.len() == 19,
         "stage_grad: wrong slice lengths"
     );
-    let t0 = x[9] - p[111];
-    out[0] = p[113] * (t0 + t0);
-    let t1 = x[10] - p[112];
-    out[1] = p[113] * (t1 + t1);
-    out[2] = p[106] * (x[13] + x[13]);
-    out[3] = p[105] * (x[14] + x[14]);
-    out[4] = p[107] * (x[15] + x[15]);
-    out[5] = p[108] + p[109] * (x[20] + x[20]);
-    out[6] = p[108] + p[109] * (x[21] + x[21]);
-    out[7] = p[108] + p[109] * (x[22] + x[22]);
-    out[8] = p[108] + p[109] * (x[23] + x[23]);
-    out[9] = p[108] + p[109] * (x[24] + x[24]);
-    out[10] = p[108] + p[109] * (x[25] + x[25]);
-    out[11] = p[108] + p[109] * (x[26] + x[26]);
-    out[12] = p[108] + p[109] * (x[27] + x[27]);
-    out[13] = p[108] + p[109] * (x[28] + x[28]);
-    out[14] = p[108] + p[109] * (x[29] + x[29]);
-    out[15] = p[108] + p[109] * (x[30] + x[30]);
-    out[16] = p[108] + p[109] * (x[31] + x[31]);
-    out[17] = p[108] + p[109] * (x[32] + x[32]);
-    out[18] = p[108] + p[109] * (x[33] + x[33]);
+    let t0 = x[9] - p[119];
+    out[0] = p[121] * (t0 + t0);
+    let t1 = x[10] - p[120];
+    out[1] = p[121] * (t1 + t1);
+    out[2] = p[114] * (x[13] + x[13]);
+    out[3] = p[113] * (x[14] + x[14]);
+    out[4] = p[115] * (x[15] + x[15]);
+    out[5] = p[116] + p[117] * (x[20] + x[20]);
+    out[6] = p[116] + p[117] * (x[21] + x[21]);
+    out[7] = p[116] + p[117] * (x[22] + x[22]);
+    out[8] = p[116] + p[117] * (x[23] + x[23]);
+    out[9] = p[116] + p[117] * (x[24] + x[24]);
+    out[10] = p[116] + p[117] * (x[25] + x[25]);
+    out[11] = p[116] + p[117] * (x[26] + x[26]);
+    out[12] = p[116] + p[117] * (x[27] + x[27]);
+    out[13] = p[116] + p[117] * (x[28] + x[28]);
+    out[14] = p[116] + p[117] * (x[29] + x[29]);
+    out[15] = p[116] + p[117] * (x[30] + x[30]);
+    out[16] = p[116] + p[117] * (x[31] + x[31]);
+    out[17] = p[116] + p[117] * (x[32] + x[32]);
+    out[18] = p[116] + p[117] * (x[33] + x[33]);
 }
-/// `stage_jac`: `x: [f64; 34]`, `p: [f64; 115]` -> `out: [f64; 69]` (555 DAG nodes).
+/// `stage_jac`: `x: [f64; 34]`, `p: [f64; 123]` -> `out: [f64; 69]` (819 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -411,7 +531,7 @@ pub fn stage_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn stage_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 34 && p.len() == 115 && out.len() == 69,
+        x.len() == 34 && p.len() == 123 && out.len() == 69,
         "stage_jac: wrong slice lengths"
     );
     out[0] = -1.0;
@@ -506,343 +626,551 @@ pub fn stage_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
         0.0
     };
     out[33] = if p[30] != 0.0 {
-        let t22 = x[9] - (p[25] + p[27] * p[114]);
+        let t22 = x[9] - (p[25] + p[27] * p[122]);
         t22 + t22
     } else {
         0.0
     };
     out[34] = if p[30] != 0.0 {
-        let t24 = x[10] - (p[26] + p[28] * p[114]);
+        let t24 = x[10] - (p[26] + p[28] * p[122]);
         t24 + t24
     } else {
         0.0
     };
     out[36] = if p[36] != 0.0 {
-        let t26 = x[9] - (p[31] + p[33] * p[114]);
+        let t26 = x[9] - (p[31] + p[33] * p[122]);
         t26 + t26
     } else {
         0.0
     };
     out[37] = if p[36] != 0.0 {
-        let t28 = x[10] - (p[32] + p[34] * p[114]);
+        let t28 = x[10] - (p[32] + p[34] * p[122]);
         t28 + t28
     } else {
         0.0
     };
     out[39] = if p[42] != 0.0 {
-        let t30 = x[9] - (p[37] + p[39] * p[114]);
+        let t30 = x[9] - (p[37] + p[39] * p[122]);
         t30 + t30
     } else {
         0.0
     };
     out[40] = if p[42] != 0.0 {
-        let t32 = x[10] - (p[38] + p[40] * p[114]);
+        let t32 = x[10] - (p[38] + p[40] * p[122]);
         t32 + t32
     } else {
         0.0
     };
     out[42] = if p[48] != 0.0 {
-        let t34 = x[9] - (p[43] + p[45] * p[114]);
+        let t34 = x[9] - (p[43] + p[45] * p[122]);
         t34 + t34
     } else {
         0.0
     };
     out[43] = if p[48] != 0.0 {
-        let t36 = x[10] - (p[44] + p[46] * p[114]);
+        let t36 = x[10] - (p[44] + p[46] * p[122]);
         t36 + t36
     } else {
         0.0
     };
     let t38 = p[51] - p[49];
-    let t39 = p[52] - p[50];
-    let t40 = t38 * t38 + t39 * t39;
-    let t41 = if 1e-12 > t40 { 1e-12 } else { t40 };
-    let t42 = (t38 * (x[9] - p[49]) + t39 * (x[10] - p[50])) / t41;
-    let t43 = if 0.0 > t42 { 0.0 } else { t42 };
-    let t44 = if 1.0 < t43 { 1.0 } else { t43 };
-    let t45 = x[9] - (p[49] + t38 * t44);
-    let t46: f64 = if 1.0 < t43 { 1.0 } else { 0.0 };
-    let t47: f64 = if t42 < 0.0 { 1.0 } else { 0.0 };
-    let t48 = 1.0 / t41;
-    let t53 = x[10] - (p[50] + t39 * t44);
+    let t39 = x[9] - p[49];
+    let t40 = p[52] - p[50];
+    let t41 = x[10] - p[50];
+    let t42 = t38 * t38 + t40 * t40;
+    let t43 = if 1e-12 > t42 { 1e-12 } else { t42 };
+    let t44 = (t38 * t39 + t40 * t41) / t43;
+    let t46 = if 0.0 <= t44 { if t44 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t49 = if t46 != 0.0 {
+        let t47 = p[54] * p[54];
+        if 0.0 < t47 { 1.0 } else { 0.0 }
+    } else {
+        0.0
+    };
+    let t50 = t43.sqrt();
+    let t51 = p[54] * (t38 * t41 - t40 * t39) / t50;
+    let t52 = t51.abs();
+    let t53 = 1.0 / t50;
+    let t55: f64 = if 0.0 < t51 { 1.0 } else { 0.0 };
+    let t56: f64 = if t51 < 0.0 { 1.0 } else { 0.0 };
+    let t57 = t55 - t56;
+    let t59 = if 0.0 > t44 { 0.0 } else { t44 };
+    let t60 = if 1.0 < t59 { 1.0 } else { t59 };
+    let t61 = x[9] - (p[49] + t38 * t60);
+    let t62: f64 = if 1.0 < t59 { 1.0 } else { 0.0 };
+    let t63: f64 = if t44 < 0.0 { 1.0 } else { 0.0 };
+    let t64 = 1.0 / t43;
+    let t69 = x[10] - (p[50] + t40 * t60);
     out[45] = if p[53] != 0.0 {
-        let t51 = if t46 != 0.0 {
-            0.0
+        if t49 != 0.0 {
+            let t54 = p[54] * (p[50] - p[52]) * t53;
+            t52 * t54 + t51 * (t54 * t57)
         } else {
-            if t47 != 0.0 { 0.0 } else { t38 * t48 }
-        };
-        let t52 = t45 * (1.0 - t38 * t51);
-        let t54 = t53 * -(t39 * t51);
-        t52 + t52 + (t54 + t54)
+            let t67 = if t62 != 0.0 {
+                0.0
+            } else {
+                if t63 != 0.0 { 0.0 } else { t38 * t64 }
+            };
+            let t68 = t61 * (1.0 - t38 * t67);
+            let t70 = t69 * -(t40 * t67);
+            t68 + t68 + (t70 + t70)
+        }
     } else {
         0.0
     };
     out[46] = if p[53] != 0.0 {
-        let t58 = if t46 != 0.0 {
-            0.0
+        if t49 != 0.0 {
+            let t73 = t38 * p[54] * t53;
+            t52 * t73 + t51 * (t73 * t57)
         } else {
-            if t47 != 0.0 { 0.0 } else { t39 * t48 }
-        };
-        let t59 = t45 * -(t38 * t58);
-        let t60 = t53 * (1.0 - t39 * t58);
-        t59 + t59 + (t60 + t60)
+            let t77 = if t62 != 0.0 {
+                0.0
+            } else {
+                if t63 != 0.0 { 0.0 } else { t40 * t64 }
+            };
+            let t78 = t61 * -(t38 * t77);
+            let t79 = t69 * (1.0 - t40 * t77);
+            t78 + t78 + (t79 + t79)
+        }
     } else {
         0.0
     };
-    let t62 = p[56] - p[54];
-    let t63 = p[57] - p[55];
-    let t64 = t62 * t62 + t63 * t63;
-    let t65 = if 1e-12 > t64 { 1e-12 } else { t64 };
-    let t66 = (t62 * (x[9] - p[54]) + t63 * (x[10] - p[55])) / t65;
-    let t67 = if 0.0 > t66 { 0.0 } else { t66 };
-    let t68 = if 1.0 < t67 { 1.0 } else { t67 };
-    let t69 = x[9] - (p[54] + t62 * t68);
-    let t70: f64 = if 1.0 < t67 { 1.0 } else { 0.0 };
-    let t71: f64 = if t66 < 0.0 { 1.0 } else { 0.0 };
-    let t72 = 1.0 / t65;
-    let t77 = x[10] - (p[55] + t63 * t68);
-    out[48] = if p[58] != 0.0 {
-        let t75 = if t70 != 0.0 {
-            0.0
-        } else {
-            if t71 != 0.0 { 0.0 } else { t62 * t72 }
-        };
-        let t76 = t69 * (1.0 - t62 * t75);
-        let t78 = t77 * -(t63 * t75);
-        t76 + t76 + (t78 + t78)
+    let t82 = p[57] - p[55];
+    let t83 = x[9] - p[55];
+    let t84 = p[58] - p[56];
+    let t85 = x[10] - p[56];
+    let t86 = t82 * t82 + t84 * t84;
+    let t87 = if 1e-12 > t86 { 1e-12 } else { t86 };
+    let t88 = (t82 * t83 + t84 * t85) / t87;
+    let t90 = if 0.0 <= t88 { if t88 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t93 = if t90 != 0.0 {
+        let t91 = p[60] * p[60];
+        if 0.0 < t91 { 1.0 } else { 0.0 }
     } else {
         0.0
     };
-    out[49] = if p[58] != 0.0 {
-        let t82 = if t70 != 0.0 {
-            0.0
+    let t94 = t87.sqrt();
+    let t95 = p[60] * (t82 * t85 - t84 * t83) / t94;
+    let t96 = t95.abs();
+    let t97 = 1.0 / t94;
+    let t99: f64 = if 0.0 < t95 { 1.0 } else { 0.0 };
+    let t100: f64 = if t95 < 0.0 { 1.0 } else { 0.0 };
+    let t101 = t99 - t100;
+    let t103 = if 0.0 > t88 { 0.0 } else { t88 };
+    let t104 = if 1.0 < t103 { 1.0 } else { t103 };
+    let t105 = x[9] - (p[55] + t82 * t104);
+    let t106: f64 = if 1.0 < t103 { 1.0 } else { 0.0 };
+    let t107: f64 = if t88 < 0.0 { 1.0 } else { 0.0 };
+    let t108 = 1.0 / t87;
+    let t113 = x[10] - (p[56] + t84 * t104);
+    out[48] = if p[59] != 0.0 {
+        if t93 != 0.0 {
+            let t98 = p[60] * (p[56] - p[58]) * t97;
+            t96 * t98 + t95 * (t98 * t101)
         } else {
-            if t71 != 0.0 { 0.0 } else { t63 * t72 }
-        };
-        let t83 = t69 * -(t62 * t82);
-        let t84 = t77 * (1.0 - t63 * t82);
-        t83 + t83 + (t84 + t84)
+            let t111 = if t106 != 0.0 {
+                0.0
+            } else {
+                if t107 != 0.0 { 0.0 } else { t82 * t108 }
+            };
+            let t112 = t105 * (1.0 - t82 * t111);
+            let t114 = t113 * -(t84 * t111);
+            t112 + t112 + (t114 + t114)
+        }
     } else {
         0.0
     };
-    let t86 = p[61] - p[59];
-    let t87 = p[62] - p[60];
-    let t88 = t86 * t86 + t87 * t87;
-    let t89 = if 1e-12 > t88 { 1e-12 } else { t88 };
-    let t90 = (t86 * (x[9] - p[59]) + t87 * (x[10] - p[60])) / t89;
-    let t91 = if 0.0 > t90 { 0.0 } else { t90 };
-    let t92 = if 1.0 < t91 { 1.0 } else { t91 };
-    let t93 = x[9] - (p[59] + t86 * t92);
-    let t94: f64 = if 1.0 < t91 { 1.0 } else { 0.0 };
-    let t95: f64 = if t90 < 0.0 { 1.0 } else { 0.0 };
-    let t96 = 1.0 / t89;
-    let t101 = x[10] - (p[60] + t87 * t92);
-    out[51] = if p[63] != 0.0 {
-        let t99 = if t94 != 0.0 {
-            0.0
+    out[49] = if p[59] != 0.0 {
+        if t93 != 0.0 {
+            let t117 = t82 * p[60] * t97;
+            t96 * t117 + t95 * (t117 * t101)
         } else {
-            if t95 != 0.0 { 0.0 } else { t86 * t96 }
-        };
-        let t100 = t93 * (1.0 - t86 * t99);
-        let t102 = t101 * -(t87 * t99);
-        t100 + t100 + (t102 + t102)
+            let t121 = if t106 != 0.0 {
+                0.0
+            } else {
+                if t107 != 0.0 { 0.0 } else { t84 * t108 }
+            };
+            let t122 = t105 * -(t82 * t121);
+            let t123 = t113 * (1.0 - t84 * t121);
+            t122 + t122 + (t123 + t123)
+        }
     } else {
         0.0
     };
-    out[52] = if p[63] != 0.0 {
-        let t106 = if t94 != 0.0 {
-            0.0
-        } else {
-            if t95 != 0.0 { 0.0 } else { t87 * t96 }
-        };
-        let t107 = t93 * -(t86 * t106);
-        let t108 = t101 * (1.0 - t87 * t106);
-        t107 + t107 + (t108 + t108)
+    let t126 = p[63] - p[61];
+    let t127 = x[9] - p[61];
+    let t128 = p[64] - p[62];
+    let t129 = x[10] - p[62];
+    let t130 = t126 * t126 + t128 * t128;
+    let t131 = if 1e-12 > t130 { 1e-12 } else { t130 };
+    let t132 = (t126 * t127 + t128 * t129) / t131;
+    let t134 = if 0.0 <= t132 { if t132 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t137 = if t134 != 0.0 {
+        let t135 = p[66] * p[66];
+        if 0.0 < t135 { 1.0 } else { 0.0 }
     } else {
         0.0
     };
-    let t110 = p[66] - p[64];
-    let t111 = p[67] - p[65];
-    let t112 = t110 * t110 + t111 * t111;
-    let t113 = if 1e-12 > t112 { 1e-12 } else { t112 };
-    let t114 = (t110 * (x[9] - p[64]) + t111 * (x[10] - p[65])) / t113;
-    let t115 = if 0.0 > t114 { 0.0 } else { t114 };
-    let t116 = if 1.0 < t115 { 1.0 } else { t115 };
-    let t117 = x[9] - (p[64] + t110 * t116);
-    let t118: f64 = if 1.0 < t115 { 1.0 } else { 0.0 };
-    let t119: f64 = if t114 < 0.0 { 1.0 } else { 0.0 };
-    let t120 = 1.0 / t113;
-    let t125 = x[10] - (p[65] + t111 * t116);
-    out[54] = if p[68] != 0.0 {
-        let t123 = if t118 != 0.0 {
-            0.0
+    let t138 = t131.sqrt();
+    let t139 = p[66] * (t126 * t129 - t128 * t127) / t138;
+    let t140 = t139.abs();
+    let t141 = 1.0 / t138;
+    let t143: f64 = if 0.0 < t139 { 1.0 } else { 0.0 };
+    let t144: f64 = if t139 < 0.0 { 1.0 } else { 0.0 };
+    let t145 = t143 - t144;
+    let t147 = if 0.0 > t132 { 0.0 } else { t132 };
+    let t148 = if 1.0 < t147 { 1.0 } else { t147 };
+    let t149 = x[9] - (p[61] + t126 * t148);
+    let t150: f64 = if 1.0 < t147 { 1.0 } else { 0.0 };
+    let t151: f64 = if t132 < 0.0 { 1.0 } else { 0.0 };
+    let t152 = 1.0 / t131;
+    let t157 = x[10] - (p[62] + t128 * t148);
+    out[51] = if p[65] != 0.0 {
+        if t137 != 0.0 {
+            let t142 = p[66] * (p[62] - p[64]) * t141;
+            t140 * t142 + t139 * (t142 * t145)
         } else {
-            if t119 != 0.0 { 0.0 } else { t110 * t120 }
-        };
-        let t124 = t117 * (1.0 - t110 * t123);
-        let t126 = t125 * -(t111 * t123);
-        t124 + t124 + (t126 + t126)
+            let t155 = if t150 != 0.0 {
+                0.0
+            } else {
+                if t151 != 0.0 { 0.0 } else { t126 * t152 }
+            };
+            let t156 = t149 * (1.0 - t126 * t155);
+            let t158 = t157 * -(t128 * t155);
+            t156 + t156 + (t158 + t158)
+        }
     } else {
         0.0
     };
-    out[55] = if p[68] != 0.0 {
-        let t130 = if t118 != 0.0 {
-            0.0
+    out[52] = if p[65] != 0.0 {
+        if t137 != 0.0 {
+            let t161 = t126 * p[66] * t141;
+            t140 * t161 + t139 * (t161 * t145)
         } else {
-            if t119 != 0.0 { 0.0 } else { t111 * t120 }
-        };
-        let t131 = t117 * -(t110 * t130);
-        let t132 = t125 * (1.0 - t111 * t130);
-        t131 + t131 + (t132 + t132)
+            let t165 = if t150 != 0.0 {
+                0.0
+            } else {
+                if t151 != 0.0 { 0.0 } else { t128 * t152 }
+            };
+            let t166 = t149 * -(t126 * t165);
+            let t167 = t157 * (1.0 - t128 * t165);
+            t166 + t166 + (t167 + t167)
+        }
     } else {
         0.0
     };
-    let t134 = p[71] - p[69];
-    let t135 = p[72] - p[70];
-    let t136 = t134 * t134 + t135 * t135;
-    let t137 = if 1e-12 > t136 { 1e-12 } else { t136 };
-    let t138 = (t134 * (x[9] - p[69]) + t135 * (x[10] - p[70])) / t137;
-    let t139 = if 0.0 > t138 { 0.0 } else { t138 };
-    let t140 = if 1.0 < t139 { 1.0 } else { t139 };
-    let t141 = x[9] - (p[69] + t134 * t140);
-    let t142: f64 = if 1.0 < t139 { 1.0 } else { 0.0 };
-    let t143: f64 = if t138 < 0.0 { 1.0 } else { 0.0 };
-    let t144 = 1.0 / t137;
-    let t149 = x[10] - (p[70] + t135 * t140);
-    out[57] = if p[73] != 0.0 {
-        let t147 = if t142 != 0.0 {
-            0.0
-        } else {
-            if t143 != 0.0 { 0.0 } else { t134 * t144 }
-        };
-        let t148 = t141 * (1.0 - t134 * t147);
-        let t150 = t149 * -(t135 * t147);
-        t148 + t148 + (t150 + t150)
+    let t170 = p[69] - p[67];
+    let t171 = x[9] - p[67];
+    let t172 = p[70] - p[68];
+    let t173 = x[10] - p[68];
+    let t174 = t170 * t170 + t172 * t172;
+    let t175 = if 1e-12 > t174 { 1e-12 } else { t174 };
+    let t176 = (t170 * t171 + t172 * t173) / t175;
+    let t178 = if 0.0 <= t176 { if t176 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t181 = if t178 != 0.0 {
+        let t179 = p[72] * p[72];
+        if 0.0 < t179 { 1.0 } else { 0.0 }
     } else {
         0.0
     };
-    out[58] = if p[73] != 0.0 {
-        let t154 = if t142 != 0.0 {
-            0.0
+    let t182 = t175.sqrt();
+    let t183 = p[72] * (t170 * t173 - t172 * t171) / t182;
+    let t184 = t183.abs();
+    let t185 = 1.0 / t182;
+    let t187: f64 = if 0.0 < t183 { 1.0 } else { 0.0 };
+    let t188: f64 = if t183 < 0.0 { 1.0 } else { 0.0 };
+    let t189 = t187 - t188;
+    let t191 = if 0.0 > t176 { 0.0 } else { t176 };
+    let t192 = if 1.0 < t191 { 1.0 } else { t191 };
+    let t193 = x[9] - (p[67] + t170 * t192);
+    let t194: f64 = if 1.0 < t191 { 1.0 } else { 0.0 };
+    let t195: f64 = if t176 < 0.0 { 1.0 } else { 0.0 };
+    let t196 = 1.0 / t175;
+    let t201 = x[10] - (p[68] + t172 * t192);
+    out[54] = if p[71] != 0.0 {
+        if t181 != 0.0 {
+            let t186 = p[72] * (p[68] - p[70]) * t185;
+            t184 * t186 + t183 * (t186 * t189)
         } else {
-            if t143 != 0.0 { 0.0 } else { t135 * t144 }
-        };
-        let t155 = t141 * -(t134 * t154);
-        let t156 = t149 * (1.0 - t135 * t154);
-        t155 + t155 + (t156 + t156)
+            let t199 = if t194 != 0.0 {
+                0.0
+            } else {
+                if t195 != 0.0 { 0.0 } else { t170 * t196 }
+            };
+            let t200 = t193 * (1.0 - t170 * t199);
+            let t202 = t201 * -(t172 * t199);
+            t200 + t200 + (t202 + t202)
+        }
     } else {
         0.0
     };
-    let t158 = p[76] - p[74];
-    let t159 = p[77] - p[75];
-    let t160 = t158 * t158 + t159 * t159;
-    let t161 = if 1e-12 > t160 { 1e-12 } else { t160 };
-    let t162 = (t158 * (x[9] - p[74]) + t159 * (x[10] - p[75])) / t161;
-    let t163 = if 0.0 > t162 { 0.0 } else { t162 };
-    let t164 = if 1.0 < t163 { 1.0 } else { t163 };
-    let t165 = x[9] - (p[74] + t158 * t164);
-    let t166: f64 = if 1.0 < t163 { 1.0 } else { 0.0 };
-    let t167: f64 = if t162 < 0.0 { 1.0 } else { 0.0 };
-    let t168 = 1.0 / t161;
-    let t173 = x[10] - (p[75] + t159 * t164);
-    out[60] = if p[78] != 0.0 {
-        let t171 = if t166 != 0.0 {
-            0.0
+    out[55] = if p[71] != 0.0 {
+        if t181 != 0.0 {
+            let t205 = t170 * p[72] * t185;
+            t184 * t205 + t183 * (t205 * t189)
         } else {
-            if t167 != 0.0 { 0.0 } else { t158 * t168 }
-        };
-        let t172 = t165 * (1.0 - t158 * t171);
-        let t174 = t173 * -(t159 * t171);
-        t172 + t172 + (t174 + t174)
+            let t209 = if t194 != 0.0 {
+                0.0
+            } else {
+                if t195 != 0.0 { 0.0 } else { t172 * t196 }
+            };
+            let t210 = t193 * -(t170 * t209);
+            let t211 = t201 * (1.0 - t172 * t209);
+            t210 + t210 + (t211 + t211)
+        }
     } else {
         0.0
     };
-    out[61] = if p[78] != 0.0 {
-        let t178 = if t166 != 0.0 {
-            0.0
-        } else {
-            if t167 != 0.0 { 0.0 } else { t159 * t168 }
-        };
-        let t179 = t165 * -(t158 * t178);
-        let t180 = t173 * (1.0 - t159 * t178);
-        t179 + t179 + (t180 + t180)
+    let t214 = p[75] - p[73];
+    let t215 = x[9] - p[73];
+    let t216 = p[76] - p[74];
+    let t217 = x[10] - p[74];
+    let t218 = t214 * t214 + t216 * t216;
+    let t219 = if 1e-12 > t218 { 1e-12 } else { t218 };
+    let t220 = (t214 * t215 + t216 * t217) / t219;
+    let t222 = if 0.0 <= t220 { if t220 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t225 = if t222 != 0.0 {
+        let t223 = p[78] * p[78];
+        if 0.0 < t223 { 1.0 } else { 0.0 }
     } else {
         0.0
     };
-    let t182 = p[81] - p[79];
-    let t183 = p[82] - p[80];
-    let t184 = t182 * t182 + t183 * t183;
-    let t185 = if 1e-12 > t184 { 1e-12 } else { t184 };
-    let t186 = (t182 * (x[9] - p[79]) + t183 * (x[10] - p[80])) / t185;
-    let t187 = if 0.0 > t186 { 0.0 } else { t186 };
-    let t188 = if 1.0 < t187 { 1.0 } else { t187 };
-    let t189 = x[9] - (p[79] + t182 * t188);
-    let t190: f64 = if 1.0 < t187 { 1.0 } else { 0.0 };
-    let t191: f64 = if t186 < 0.0 { 1.0 } else { 0.0 };
-    let t192 = 1.0 / t185;
-    let t197 = x[10] - (p[80] + t183 * t188);
-    out[63] = if p[83] != 0.0 {
-        let t195 = if t190 != 0.0 {
-            0.0
+    let t226 = t219.sqrt();
+    let t227 = p[78] * (t214 * t217 - t216 * t215) / t226;
+    let t228 = t227.abs();
+    let t229 = 1.0 / t226;
+    let t231: f64 = if 0.0 < t227 { 1.0 } else { 0.0 };
+    let t232: f64 = if t227 < 0.0 { 1.0 } else { 0.0 };
+    let t233 = t231 - t232;
+    let t235 = if 0.0 > t220 { 0.0 } else { t220 };
+    let t236 = if 1.0 < t235 { 1.0 } else { t235 };
+    let t237 = x[9] - (p[73] + t214 * t236);
+    let t238: f64 = if 1.0 < t235 { 1.0 } else { 0.0 };
+    let t239: f64 = if t220 < 0.0 { 1.0 } else { 0.0 };
+    let t240 = 1.0 / t219;
+    let t245 = x[10] - (p[74] + t216 * t236);
+    out[57] = if p[77] != 0.0 {
+        if t225 != 0.0 {
+            let t230 = p[78] * (p[74] - p[76]) * t229;
+            t228 * t230 + t227 * (t230 * t233)
         } else {
-            if t191 != 0.0 { 0.0 } else { t182 * t192 }
-        };
-        let t196 = t189 * (1.0 - t182 * t195);
-        let t198 = t197 * -(t183 * t195);
-        t196 + t196 + (t198 + t198)
+            let t243 = if t238 != 0.0 {
+                0.0
+            } else {
+                if t239 != 0.0 { 0.0 } else { t214 * t240 }
+            };
+            let t244 = t237 * (1.0 - t214 * t243);
+            let t246 = t245 * -(t216 * t243);
+            t244 + t244 + (t246 + t246)
+        }
     } else {
         0.0
     };
-    out[64] = if p[83] != 0.0 {
-        let t202 = if t190 != 0.0 {
-            0.0
+    out[58] = if p[77] != 0.0 {
+        if t225 != 0.0 {
+            let t249 = t214 * p[78] * t229;
+            t228 * t249 + t227 * (t249 * t233)
         } else {
-            if t191 != 0.0 { 0.0 } else { t183 * t192 }
-        };
-        let t203 = t189 * -(t182 * t202);
-        let t204 = t197 * (1.0 - t183 * t202);
-        t203 + t203 + (t204 + t204)
+            let t253 = if t238 != 0.0 {
+                0.0
+            } else {
+                if t239 != 0.0 { 0.0 } else { t216 * t240 }
+            };
+            let t254 = t237 * -(t214 * t253);
+            let t255 = t245 * (1.0 - t216 * t253);
+            t254 + t254 + (t255 + t255)
+        }
     } else {
         0.0
     };
-    let t206 = p[86] - p[84];
-    let t207 = p[87] - p[85];
-    let t208 = t206 * t206 + t207 * t207;
-    let t209 = if 1e-12 > t208 { 1e-12 } else { t208 };
-    let t210 = (t206 * (x[9] - p[84]) + t207 * (x[10] - p[85])) / t209;
-    let t211 = if 0.0 > t210 { 0.0 } else { t210 };
-    let t212 = if 1.0 < t211 { 1.0 } else { t211 };
-    let t213 = x[9] - (p[84] + t206 * t212);
-    let t214: f64 = if 1.0 < t211 { 1.0 } else { 0.0 };
-    let t215: f64 = if t210 < 0.0 { 1.0 } else { 0.0 };
-    let t216 = 1.0 / t209;
-    let t221 = x[10] - (p[85] + t207 * t212);
-    out[66] = if p[88] != 0.0 {
-        let t219 = if t214 != 0.0 {
-            0.0
-        } else {
-            if t215 != 0.0 { 0.0 } else { t206 * t216 }
-        };
-        let t220 = t213 * (1.0 - t206 * t219);
-        let t222 = t221 * -(t207 * t219);
-        t220 + t220 + (t222 + t222)
+    let t258 = p[81] - p[79];
+    let t259 = x[9] - p[79];
+    let t260 = p[82] - p[80];
+    let t261 = x[10] - p[80];
+    let t262 = t258 * t258 + t260 * t260;
+    let t263 = if 1e-12 > t262 { 1e-12 } else { t262 };
+    let t264 = (t258 * t259 + t260 * t261) / t263;
+    let t266 = if 0.0 <= t264 { if t264 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t269 = if t266 != 0.0 {
+        let t267 = p[84] * p[84];
+        if 0.0 < t267 { 1.0 } else { 0.0 }
     } else {
         0.0
     };
-    out[67] = if p[88] != 0.0 {
-        let t226 = if t214 != 0.0 {
-            0.0
+    let t270 = t263.sqrt();
+    let t271 = p[84] * (t258 * t261 - t260 * t259) / t270;
+    let t272 = t271.abs();
+    let t273 = 1.0 / t270;
+    let t275: f64 = if 0.0 < t271 { 1.0 } else { 0.0 };
+    let t276: f64 = if t271 < 0.0 { 1.0 } else { 0.0 };
+    let t277 = t275 - t276;
+    let t279 = if 0.0 > t264 { 0.0 } else { t264 };
+    let t280 = if 1.0 < t279 { 1.0 } else { t279 };
+    let t281 = x[9] - (p[79] + t258 * t280);
+    let t282: f64 = if 1.0 < t279 { 1.0 } else { 0.0 };
+    let t283: f64 = if t264 < 0.0 { 1.0 } else { 0.0 };
+    let t284 = 1.0 / t263;
+    let t289 = x[10] - (p[80] + t260 * t280);
+    out[60] = if p[83] != 0.0 {
+        if t269 != 0.0 {
+            let t274 = p[84] * (p[80] - p[82]) * t273;
+            t272 * t274 + t271 * (t274 * t277)
         } else {
-            if t215 != 0.0 { 0.0 } else { t207 * t216 }
-        };
-        let t227 = t213 * -(t206 * t226);
-        let t228 = t221 * (1.0 - t207 * t226);
-        t227 + t227 + (t228 + t228)
+            let t287 = if t282 != 0.0 {
+                0.0
+            } else {
+                if t283 != 0.0 { 0.0 } else { t258 * t284 }
+            };
+            let t288 = t281 * (1.0 - t258 * t287);
+            let t290 = t289 * -(t260 * t287);
+            t288 + t288 + (t290 + t290)
+        }
+    } else {
+        0.0
+    };
+    out[61] = if p[83] != 0.0 {
+        if t269 != 0.0 {
+            let t293 = t258 * p[84] * t273;
+            t272 * t293 + t271 * (t293 * t277)
+        } else {
+            let t297 = if t282 != 0.0 {
+                0.0
+            } else {
+                if t283 != 0.0 { 0.0 } else { t260 * t284 }
+            };
+            let t298 = t281 * -(t258 * t297);
+            let t299 = t289 * (1.0 - t260 * t297);
+            t298 + t298 + (t299 + t299)
+        }
+    } else {
+        0.0
+    };
+    let t302 = p[87] - p[85];
+    let t303 = x[9] - p[85];
+    let t304 = p[88] - p[86];
+    let t305 = x[10] - p[86];
+    let t306 = t302 * t302 + t304 * t304;
+    let t307 = if 1e-12 > t306 { 1e-12 } else { t306 };
+    let t308 = (t302 * t303 + t304 * t305) / t307;
+    let t310 = if 0.0 <= t308 { if t308 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t313 = if t310 != 0.0 {
+        let t311 = p[90] * p[90];
+        if 0.0 < t311 { 1.0 } else { 0.0 }
+    } else {
+        0.0
+    };
+    let t314 = t307.sqrt();
+    let t315 = p[90] * (t302 * t305 - t304 * t303) / t314;
+    let t316 = t315.abs();
+    let t317 = 1.0 / t314;
+    let t319: f64 = if 0.0 < t315 { 1.0 } else { 0.0 };
+    let t320: f64 = if t315 < 0.0 { 1.0 } else { 0.0 };
+    let t321 = t319 - t320;
+    let t323 = if 0.0 > t308 { 0.0 } else { t308 };
+    let t324 = if 1.0 < t323 { 1.0 } else { t323 };
+    let t325 = x[9] - (p[85] + t302 * t324);
+    let t326: f64 = if 1.0 < t323 { 1.0 } else { 0.0 };
+    let t327: f64 = if t308 < 0.0 { 1.0 } else { 0.0 };
+    let t328 = 1.0 / t307;
+    let t333 = x[10] - (p[86] + t304 * t324);
+    out[63] = if p[89] != 0.0 {
+        if t313 != 0.0 {
+            let t318 = p[90] * (p[86] - p[88]) * t317;
+            t316 * t318 + t315 * (t318 * t321)
+        } else {
+            let t331 = if t326 != 0.0 {
+                0.0
+            } else {
+                if t327 != 0.0 { 0.0 } else { t302 * t328 }
+            };
+            let t332 = t325 * (1.0 - t302 * t331);
+            let t334 = t333 * -(t304 * t331);
+            t332 + t332 + (t334 + t334)
+        }
+    } else {
+        0.0
+    };
+    out[64] = if p[89] != 0.0 {
+        if t313 != 0.0 {
+            let t337 = t302 * p[90] * t317;
+            t316 * t337 + t315 * (t337 * t321)
+        } else {
+            let t341 = if t326 != 0.0 {
+                0.0
+            } else {
+                if t327 != 0.0 { 0.0 } else { t304 * t328 }
+            };
+            let t342 = t325 * -(t302 * t341);
+            let t343 = t333 * (1.0 - t304 * t341);
+            t342 + t342 + (t343 + t343)
+        }
+    } else {
+        0.0
+    };
+    let t346 = p[93] - p[91];
+    let t347 = x[9] - p[91];
+    let t348 = p[94] - p[92];
+    let t349 = x[10] - p[92];
+    let t350 = t346 * t346 + t348 * t348;
+    let t351 = if 1e-12 > t350 { 1e-12 } else { t350 };
+    let t352 = (t346 * t347 + t348 * t349) / t351;
+    let t354 = if 0.0 <= t352 { if t352 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t357 = if t354 != 0.0 {
+        let t355 = p[96] * p[96];
+        if 0.0 < t355 { 1.0 } else { 0.0 }
+    } else {
+        0.0
+    };
+    let t358 = t351.sqrt();
+    let t359 = p[96] * (t346 * t349 - t348 * t347) / t358;
+    let t360 = t359.abs();
+    let t361 = 1.0 / t358;
+    let t363: f64 = if 0.0 < t359 { 1.0 } else { 0.0 };
+    let t364: f64 = if t359 < 0.0 { 1.0 } else { 0.0 };
+    let t365 = t363 - t364;
+    let t367 = if 0.0 > t352 { 0.0 } else { t352 };
+    let t368 = if 1.0 < t367 { 1.0 } else { t367 };
+    let t369 = x[9] - (p[91] + t346 * t368);
+    let t370: f64 = if 1.0 < t367 { 1.0 } else { 0.0 };
+    let t371: f64 = if t352 < 0.0 { 1.0 } else { 0.0 };
+    let t372 = 1.0 / t351;
+    let t377 = x[10] - (p[92] + t348 * t368);
+    out[66] = if p[95] != 0.0 {
+        if t357 != 0.0 {
+            let t362 = p[96] * (p[92] - p[94]) * t361;
+            t360 * t362 + t359 * (t362 * t365)
+        } else {
+            let t375 = if t370 != 0.0 {
+                0.0
+            } else {
+                if t371 != 0.0 { 0.0 } else { t346 * t372 }
+            };
+            let t376 = t369 * (1.0 - t346 * t375);
+            let t378 = t377 * -(t348 * t375);
+            t376 + t376 + (t378 + t378)
+        }
+    } else {
+        0.0
+    };
+    out[67] = if p[95] != 0.0 {
+        if t357 != 0.0 {
+            let t381 = t346 * p[96] * t361;
+            t360 * t381 + t359 * (t381 * t365)
+        } else {
+            let t385 = if t370 != 0.0 {
+                0.0
+            } else {
+                if t371 != 0.0 { 0.0 } else { t348 * t372 }
+            };
+            let t386 = t369 * -(t346 * t385);
+            let t387 = t377 * (1.0 - t348 * t385);
+            t386 + t386 + (t387 + t387)
+        }
     } else {
         0.0
     };
 }
-/// `stage_hess`: `x: [f64; 34]`, `p: [f64; 137]` -> `out: [f64; 33]` (656 DAG nodes).
+/// `stage_hess`: `x: [f64; 34]`, `p: [f64; 145]` -> `out: [f64; 33]` (1016 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -855,386 +1183,580 @@ pub fn stage_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 34 && p.len() == 137 && out.len() == 33,
+        x.len() == 34 && p.len() == 145 && out.len() == 33,
         "stage_hess: wrong slice lengths"
     );
     let t0 = x[7] * 0.25;
-    let t1 = -p[117];
+    let t1 = -p[125];
     let t2 = t0 * t1;
     let t3 = x[2] + x[8] * 0.25;
     let t4 = t3.sin();
     let t5 = -t4;
-    let t6 = -p[116];
+    let t6 = -p[124];
     let t7 = t0 * t6;
     let t8 = t3.cos();
     let t9 = t2 * t5 + t7 * -t8;
     out[0] = t9;
-    out[1] = 0.25 * (t8 * t1 + t4 * p[116]);
+    out[1] = 0.25 * (t8 * t1 + t4 * p[124]);
     out[2] = 0.25 * t9;
     out[3] = 0.25 * (t8 * (0.25 * t1) + t5 * (0.25 * t6));
     out[4] = 0.25 * (t2 * (0.25 * t5) + t7 * -(0.25 * t8));
-    let t10 = if p[88] != 0.0 { p[136] } else { 0.0 };
-    let t11 = p[86] - p[84];
-    let t12 = p[87] - p[85];
-    let t13 = t11 * t11 + t12 * t12;
-    let t14 = if 1e-12 > t13 { 1e-12 } else { t13 };
-    let t15 = (t11 * (x[9] - p[84]) + t12 * (x[10] - p[85])) / t14;
-    let t16 = if 0.0 > t15 { 0.0 } else { t15 };
-    let t17: f64 = if 1.0 < t16 { 1.0 } else { 0.0 };
-    let t18: f64 = if t15 < 0.0 { 1.0 } else { 0.0 };
-    let t19 = 1.0 / t14;
-    let t22 = if t17 != 0.0 { 0.0 } else { if t18 != 0.0 { 0.0 } else { t11 * t19 } };
-    let t23 = t10 * (1.0 - t11 * t22);
-    let t24 = t23 + t23;
-    let t25 = t10 * -(t12 * t22);
-    let t26 = t25 + t25;
-    let t29 = if t18 != 0.0 {
+    let t10 = p[93] - p[91];
+    let t11 = x[9] - p[91];
+    let t12 = p[94] - p[92];
+    let t13 = x[10] - p[92];
+    let t14 = t10 * t10 + t12 * t12;
+    let t15 = if 1e-12 > t14 { 1e-12 } else { t14 };
+    let t16 = (t10 * t11 + t12 * t13) / t15;
+    let t18 = if 0.0 <= t16 { if t16 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t21 = if t18 != 0.0 {
+        let t19 = p[96] * p[96];
+        if 0.0 < t19 { 1.0 } else { 0.0 }
+    } else {
+        0.0
+    };
+    let t22 = if p[95] != 0.0 { p[144] } else { 0.0 };
+    let t23 = if t21 != 0.0 { 0.0 } else { t22 };
+    let t24 = if 0.0 > t16 { 0.0 } else { t16 };
+    let t25: f64 = if 1.0 < t24 { 1.0 } else { 0.0 };
+    let t26: f64 = if t16 < 0.0 { 1.0 } else { 0.0 };
+    let t27 = 1.0 / t15;
+    let t30 = if t25 != 0.0 { 0.0 } else { if t26 != 0.0 { 0.0 } else { t10 * t27 } };
+    let t31 = t23 * (1.0 - t10 * t30);
+    let t32 = t31 + t31;
+    let t33 = t15.sqrt();
+    let t34 = 1.0 / t33;
+    let t35 = if t21 != 0.0 { t22 } else { 0.0 };
+    let t36 = p[96] * (t10 * t13 - t12 * t11) / t33;
+    let t37: f64 = if 0.0 < t36 { 1.0 } else { 0.0 };
+    let t38: f64 = if t36 < 0.0 { 1.0 } else { 0.0 };
+    let t39 = t37 - t38;
+    let t40 = t34 * (p[96] * (p[92] - p[94]));
+    let t41 = p[96] * (t34 * (t35 * (t39 * t40) + t39 * (t35 * t40)));
+    let t42 = t23 * -(t12 * t30);
+    let t43 = t42 + t42;
+    let t46 = if t26 != 0.0 {
         0.0
     } else {
-        if t17 != 0.0 { 0.0 } else { t12 * -t26 + t11 * -t24 }
+        if t25 != 0.0 { 0.0 } else { t12 * -t43 + t10 * -t32 }
     };
-    let t30 = t19 * t29;
-    let t31 = if p[83] != 0.0 { p[135] } else { 0.0 };
-    let t32 = p[81] - p[79];
-    let t33 = p[82] - p[80];
-    let t34 = t32 * t32 + t33 * t33;
-    let t35 = if 1e-12 > t34 { 1e-12 } else { t34 };
-    let t36 = (t32 * (x[9] - p[79]) + t33 * (x[10] - p[80])) / t35;
-    let t37 = if 0.0 > t36 { 0.0 } else { t36 };
-    let t38: f64 = if 1.0 < t37 { 1.0 } else { 0.0 };
-    let t39: f64 = if t36 < 0.0 { 1.0 } else { 0.0 };
-    let t40 = 1.0 / t35;
-    let t43 = if t38 != 0.0 { 0.0 } else { if t39 != 0.0 { 0.0 } else { t32 * t40 } };
-    let t44 = t31 * (1.0 - t32 * t43);
-    let t45 = t44 + t44;
-    let t46 = t31 * -(t33 * t43);
-    let t47 = t46 + t46;
-    let t50 = if t39 != 0.0 {
+    let t47 = t27 * t46;
+    let t48 = p[87] - p[85];
+    let t49 = x[9] - p[85];
+    let t50 = p[88] - p[86];
+    let t51 = x[10] - p[86];
+    let t52 = t48 * t48 + t50 * t50;
+    let t53 = if 1e-12 > t52 { 1e-12 } else { t52 };
+    let t54 = (t48 * t49 + t50 * t51) / t53;
+    let t56 = if 0.0 <= t54 { if t54 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t59 = if t56 != 0.0 {
+        let t57 = p[90] * p[90];
+        if 0.0 < t57 { 1.0 } else { 0.0 }
+    } else {
+        0.0
+    };
+    let t60 = if p[89] != 0.0 { p[143] } else { 0.0 };
+    let t61 = if t59 != 0.0 { 0.0 } else { t60 };
+    let t62 = if 0.0 > t54 { 0.0 } else { t54 };
+    let t63: f64 = if 1.0 < t62 { 1.0 } else { 0.0 };
+    let t64: f64 = if t54 < 0.0 { 1.0 } else { 0.0 };
+    let t65 = 1.0 / t53;
+    let t68 = if t63 != 0.0 { 0.0 } else { if t64 != 0.0 { 0.0 } else { t48 * t65 } };
+    let t69 = t61 * (1.0 - t48 * t68);
+    let t70 = t69 + t69;
+    let t71 = t53.sqrt();
+    let t72 = 1.0 / t71;
+    let t73 = if t59 != 0.0 { t60 } else { 0.0 };
+    let t74 = p[90] * (t48 * t51 - t50 * t49) / t71;
+    let t75: f64 = if 0.0 < t74 { 1.0 } else { 0.0 };
+    let t76: f64 = if t74 < 0.0 { 1.0 } else { 0.0 };
+    let t77 = t75 - t76;
+    let t78 = t72 * (p[90] * (p[86] - p[88]));
+    let t79 = p[90] * (t72 * (t73 * (t77 * t78) + t77 * (t73 * t78)));
+    let t80 = t61 * -(t50 * t68);
+    let t81 = t80 + t80;
+    let t84 = if t64 != 0.0 {
         0.0
     } else {
-        if t38 != 0.0 { 0.0 } else { t33 * -t47 + t32 * -t45 }
+        if t63 != 0.0 { 0.0 } else { t50 * -t81 + t48 * -t70 }
     };
-    let t51 = t40 * t50;
-    let t52 = if p[78] != 0.0 { p[134] } else { 0.0 };
-    let t53 = p[76] - p[74];
-    let t54 = p[77] - p[75];
-    let t55 = t53 * t53 + t54 * t54;
-    let t56 = if 1e-12 > t55 { 1e-12 } else { t55 };
-    let t57 = (t53 * (x[9] - p[74]) + t54 * (x[10] - p[75])) / t56;
-    let t58 = if 0.0 > t57 { 0.0 } else { t57 };
-    let t59: f64 = if 1.0 < t58 { 1.0 } else { 0.0 };
-    let t60: f64 = if t57 < 0.0 { 1.0 } else { 0.0 };
-    let t61 = 1.0 / t56;
-    let t64 = if t59 != 0.0 { 0.0 } else { if t60 != 0.0 { 0.0 } else { t53 * t61 } };
-    let t65 = t52 * (1.0 - t53 * t64);
-    let t66 = t65 + t65;
-    let t67 = t52 * -(t54 * t64);
-    let t68 = t67 + t67;
-    let t71 = if t60 != 0.0 {
-        0.0
+    let t85 = t65 * t84;
+    let t86 = t32 + (t12 * -t41 + t10 * t47) + t70 + (t50 * -t79 + t48 * t85);
+    let t87 = p[81] - p[79];
+    let t88 = x[9] - p[79];
+    let t89 = p[82] - p[80];
+    let t90 = x[10] - p[80];
+    let t91 = t87 * t87 + t89 * t89;
+    let t92 = if 1e-12 > t91 { 1e-12 } else { t91 };
+    let t93 = (t87 * t88 + t89 * t90) / t92;
+    let t95 = if 0.0 <= t93 { if t93 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t98 = if t95 != 0.0 {
+        let t96 = p[84] * p[84];
+        if 0.0 < t96 { 1.0 } else { 0.0 }
     } else {
-        if t59 != 0.0 { 0.0 } else { t54 * -t68 + t53 * -t66 }
-    };
-    let t72 = t61 * t71;
-    let t73 = t24 + t11 * t30 + t45 + t32 * t51 + t66 + t53 * t72;
-    let t74 = if p[73] != 0.0 { p[133] } else { 0.0 };
-    let t75 = p[71] - p[69];
-    let t76 = p[72] - p[70];
-    let t77 = t75 * t75 + t76 * t76;
-    let t78 = if 1e-12 > t77 { 1e-12 } else { t77 };
-    let t79 = (t75 * (x[9] - p[69]) + t76 * (x[10] - p[70])) / t78;
-    let t80 = if 0.0 > t79 { 0.0 } else { t79 };
-    let t81: f64 = if 1.0 < t80 { 1.0 } else { 0.0 };
-    let t82: f64 = if t79 < 0.0 { 1.0 } else { 0.0 };
-    let t83 = 1.0 / t78;
-    let t86 = if t81 != 0.0 { 0.0 } else { if t82 != 0.0 { 0.0 } else { t75 * t83 } };
-    let t87 = t74 * (1.0 - t75 * t86);
-    let t88 = t87 + t87;
-    let t89 = t74 * -(t76 * t86);
-    let t90 = t89 + t89;
-    let t93 = if t82 != 0.0 {
         0.0
-    } else {
-        if t81 != 0.0 { 0.0 } else { t76 * -t90 + t75 * -t88 }
     };
-    let t94 = t83 * t93;
-    let t95 = if p[68] != 0.0 { p[132] } else { 0.0 };
-    let t96 = p[66] - p[64];
-    let t97 = p[67] - p[65];
-    let t98 = t96 * t96 + t97 * t97;
-    let t99 = if 1e-12 > t98 { 1e-12 } else { t98 };
-    let t100 = (t96 * (x[9] - p[64]) + t97 * (x[10] - p[65])) / t99;
-    let t101 = if 0.0 > t100 { 0.0 } else { t100 };
+    let t99 = if p[83] != 0.0 { p[142] } else { 0.0 };
+    let t100 = if t98 != 0.0 { 0.0 } else { t99 };
+    let t101 = if 0.0 > t93 { 0.0 } else { t93 };
     let t102: f64 = if 1.0 < t101 { 1.0 } else { 0.0 };
-    let t103: f64 = if t100 < 0.0 { 1.0 } else { 0.0 };
-    let t104 = 1.0 / t99;
+    let t103: f64 = if t93 < 0.0 { 1.0 } else { 0.0 };
+    let t104 = 1.0 / t92;
     let t107 = if t102 != 0.0 {
         0.0
     } else {
-        if t103 != 0.0 { 0.0 } else { t96 * t104 }
+        if t103 != 0.0 { 0.0 } else { t87 * t104 }
     };
-    let t108 = t95 * (1.0 - t96 * t107);
+    let t108 = t100 * (1.0 - t87 * t107);
     let t109 = t108 + t108;
-    let t110 = t95 * -(t97 * t107);
-    let t111 = t110 + t110;
-    let t114 = if t103 != 0.0 {
+    let t110 = t92.sqrt();
+    let t111 = 1.0 / t110;
+    let t112 = if t98 != 0.0 { t99 } else { 0.0 };
+    let t113 = p[84] * (t87 * t90 - t89 * t88) / t110;
+    let t114: f64 = if 0.0 < t113 { 1.0 } else { 0.0 };
+    let t115: f64 = if t113 < 0.0 { 1.0 } else { 0.0 };
+    let t116 = t114 - t115;
+    let t117 = t111 * (p[84] * (p[80] - p[82]));
+    let t118 = p[84] * (t111 * (t112 * (t116 * t117) + t116 * (t112 * t117)));
+    let t119 = t100 * -(t89 * t107);
+    let t120 = t119 + t119;
+    let t123 = if t103 != 0.0 {
         0.0
     } else {
-        if t102 != 0.0 { 0.0 } else { t97 * -t111 + t96 * -t109 }
+        if t102 != 0.0 { 0.0 } else { t89 * -t120 + t87 * -t109 }
     };
-    let t115 = t104 * t114;
-    let t116 = if p[63] != 0.0 { p[131] } else { 0.0 };
-    let t117 = p[61] - p[59];
-    let t118 = p[62] - p[60];
-    let t119 = t117 * t117 + t118 * t118;
-    let t120 = if 1e-12 > t119 { 1e-12 } else { t119 };
-    let t121 = (t117 * (x[9] - p[59]) + t118 * (x[10] - p[60])) / t120;
-    let t122 = if 0.0 > t121 { 0.0 } else { t121 };
-    let t123: f64 = if 1.0 < t122 { 1.0 } else { 0.0 };
-    let t124: f64 = if t121 < 0.0 { 1.0 } else { 0.0 };
-    let t125 = 1.0 / t120;
-    let t128 = if t123 != 0.0 {
+    let t124 = t104 * t123;
+    let t125 = p[75] - p[73];
+    let t126 = x[9] - p[73];
+    let t127 = p[76] - p[74];
+    let t128 = x[10] - p[74];
+    let t129 = t125 * t125 + t127 * t127;
+    let t130 = if 1e-12 > t129 { 1e-12 } else { t129 };
+    let t131 = (t125 * t126 + t127 * t128) / t130;
+    let t133 = if 0.0 <= t131 { if t131 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t136 = if t133 != 0.0 {
+        let t134 = p[78] * p[78];
+        if 0.0 < t134 { 1.0 } else { 0.0 }
+    } else {
+        0.0
+    };
+    let t137 = if p[77] != 0.0 { p[141] } else { 0.0 };
+    let t138 = if t136 != 0.0 { 0.0 } else { t137 };
+    let t139 = if 0.0 > t131 { 0.0 } else { t131 };
+    let t140: f64 = if 1.0 < t139 { 1.0 } else { 0.0 };
+    let t141: f64 = if t131 < 0.0 { 1.0 } else { 0.0 };
+    let t142 = 1.0 / t130;
+    let t145 = if t140 != 0.0 {
         0.0
     } else {
-        if t124 != 0.0 { 0.0 } else { t117 * t125 }
+        if t141 != 0.0 { 0.0 } else { t125 * t142 }
     };
-    let t129 = t116 * (1.0 - t117 * t128);
-    let t130 = t129 + t129;
-    let t131 = t73 + t88 + t75 * t94 + t109 + t96 * t115 + t130;
-    let t132 = t116 * -(t118 * t128);
-    let t133 = t132 + t132;
-    let t136 = if t124 != 0.0 {
+    let t146 = t138 * (1.0 - t125 * t145);
+    let t147 = t146 + t146;
+    let t148 = t86 + t109 + (t89 * -t118 + t87 * t124) + t147;
+    let t149 = t130.sqrt();
+    let t150 = 1.0 / t149;
+    let t151 = if t136 != 0.0 { t137 } else { 0.0 };
+    let t152 = p[78] * (t125 * t128 - t127 * t126) / t149;
+    let t153: f64 = if 0.0 < t152 { 1.0 } else { 0.0 };
+    let t154: f64 = if t152 < 0.0 { 1.0 } else { 0.0 };
+    let t155 = t153 - t154;
+    let t156 = t150 * (p[78] * (p[74] - p[76]));
+    let t157 = p[78] * (t150 * (t151 * (t155 * t156) + t155 * (t151 * t156)));
+    let t158 = t138 * -(t127 * t145);
+    let t159 = t158 + t158;
+    let t162 = if t141 != 0.0 {
         0.0
     } else {
-        if t123 != 0.0 { 0.0 } else { t118 * -t133 + t117 * -t130 }
+        if t140 != 0.0 { 0.0 } else { t127 * -t159 + t125 * -t147 }
     };
-    let t137 = t125 * t136;
-    let t138 = if p[58] != 0.0 { p[130] } else { 0.0 };
-    let t139 = p[56] - p[54];
-    let t140 = p[57] - p[55];
-    let t141 = t139 * t139 + t140 * t140;
-    let t142 = if 1e-12 > t141 { 1e-12 } else { t141 };
-    let t143 = (t139 * (x[9] - p[54]) + t140 * (x[10] - p[55])) / t142;
-    let t144 = if 0.0 > t143 { 0.0 } else { t143 };
-    let t145: f64 = if 1.0 < t144 { 1.0 } else { 0.0 };
-    let t146: f64 = if t143 < 0.0 { 1.0 } else { 0.0 };
-    let t147 = 1.0 / t142;
-    let t150 = if t145 != 0.0 {
+    let t163 = t142 * t162;
+    let t164 = p[69] - p[67];
+    let t165 = x[9] - p[67];
+    let t166 = p[70] - p[68];
+    let t167 = x[10] - p[68];
+    let t168 = t164 * t164 + t166 * t166;
+    let t169 = if 1e-12 > t168 { 1e-12 } else { t168 };
+    let t170 = (t164 * t165 + t166 * t167) / t169;
+    let t172 = if 0.0 <= t170 { if t170 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t175 = if t172 != 0.0 {
+        let t173 = p[72] * p[72];
+        if 0.0 < t173 { 1.0 } else { 0.0 }
+    } else {
+        0.0
+    };
+    let t176 = if p[71] != 0.0 { p[140] } else { 0.0 };
+    let t177 = if t175 != 0.0 { 0.0 } else { t176 };
+    let t178 = if 0.0 > t170 { 0.0 } else { t170 };
+    let t179: f64 = if 1.0 < t178 { 1.0 } else { 0.0 };
+    let t180: f64 = if t170 < 0.0 { 1.0 } else { 0.0 };
+    let t181 = 1.0 / t169;
+    let t184 = if t179 != 0.0 {
         0.0
     } else {
-        if t146 != 0.0 { 0.0 } else { t139 * t147 }
+        if t180 != 0.0 { 0.0 } else { t164 * t181 }
     };
-    let t151 = t138 * (1.0 - t139 * t150);
-    let t152 = t151 + t151;
-    let t153 = t138 * -(t140 * t150);
-    let t154 = t153 + t153;
-    let t157 = if t146 != 0.0 {
-        0.0
-    } else {
-        if t145 != 0.0 { 0.0 } else { t140 * -t154 + t139 * -t152 }
-    };
-    let t158 = t147 * t157;
-    let t159 = if p[53] != 0.0 { p[129] } else { 0.0 };
-    let t160 = p[51] - p[49];
-    let t161 = p[52] - p[50];
-    let t162 = t160 * t160 + t161 * t161;
-    let t163 = if 1e-12 > t162 { 1e-12 } else { t162 };
-    let t164 = (t160 * (x[9] - p[49]) + t161 * (x[10] - p[50])) / t163;
-    let t165 = if 0.0 > t164 { 0.0 } else { t164 };
-    let t166: f64 = if 1.0 < t165 { 1.0 } else { 0.0 };
-    let t167: f64 = if t164 < 0.0 { 1.0 } else { 0.0 };
-    let t168 = 1.0 / t163;
-    let t171 = if t166 != 0.0 {
-        0.0
-    } else {
-        if t167 != 0.0 { 0.0 } else { t160 * t168 }
-    };
-    let t172 = t159 * (1.0 - t160 * t171);
-    let t173 = t172 + t172;
-    let t174 = t159 * -(t161 * t171);
-    let t175 = t174 + t174;
-    let t178 = if t167 != 0.0 {
-        0.0
-    } else {
-        if t166 != 0.0 { 0.0 } else { t161 * -t175 + t160 * -t173 }
-    };
-    let t179 = t168 * t178;
-    let t180 = t131 + t117 * t137 + t152 + t139 * t158 + t173 + t160 * t179;
-    let t181 = if p[48] != 0.0 { p[128] } else { 0.0 };
-    let t182 = t181 + t181;
-    let t183 = if p[42] != 0.0 { p[127] } else { 0.0 };
-    let t184 = t183 + t183;
-    let t185 = if p[36] != 0.0 { p[126] } else { 0.0 };
+    let t185 = t177 * (1.0 - t164 * t184);
     let t186 = t185 + t185;
-    let t187 = if p[30] != 0.0 { p[125] } else { 0.0 };
-    let t188 = t187 + t187;
-    let t189 = if p[24] != 0.0 { p[124] } else { 0.0 };
-    let t190 = t189 + t189;
-    out[17] = t190;
-    out[18] = t190;
-    let t191 = if p[15] != 0.0 { p[123] } else { 0.0 };
-    let t192 = t191 + t191;
-    out[15] = t192;
-    out[16] = t192;
-    let t193 = p[113] * p[115];
-    let t194 = t193 + t193;
-    out[5] = t180 + t182 + t184 + t186 + t188 + t190 + t192 + t194;
-    let t195 = t26 + t12 * t30 + t47 + t33 * t51 + t68 + t54 * t72;
-    let t196 = t195 + t90 + t76 * t94 + t111 + t97 * t115 + t133;
-    out[6] = t196 + t118 * t137 + t154 + t140 * t158 + t175 + t161 * t179;
-    let t197 = -t192;
-    out[7] = t197;
-    out[10] = t197;
-    let t198 = -t190;
-    out[8] = t198;
-    out[11] = t198;
-    let t201 = if t17 != 0.0 { 0.0 } else { if t18 != 0.0 { 0.0 } else { t12 * t19 } };
-    let t202 = t10 * (1.0 - t12 * t201);
-    let t203 = t202 + t202;
-    let t207 = if t18 != 0.0 {
+    let t187 = t169.sqrt();
+    let t188 = 1.0 / t187;
+    let t189 = if t175 != 0.0 { t176 } else { 0.0 };
+    let t190 = p[72] * (t164 * t167 - t166 * t165) / t187;
+    let t191: f64 = if 0.0 < t190 { 1.0 } else { 0.0 };
+    let t192: f64 = if t190 < 0.0 { 1.0 } else { 0.0 };
+    let t193 = t191 - t192;
+    let t194 = t188 * (p[72] * (p[68] - p[70]));
+    let t195 = p[72] * (t188 * (t189 * (t193 * t194) + t193 * (t189 * t194)));
+    let t196 = t177 * -(t166 * t184);
+    let t197 = t196 + t196;
+    let t200 = if t180 != 0.0 {
         0.0
     } else {
-        if t17 != 0.0 {
+        if t179 != 0.0 { 0.0 } else { t166 * -t197 + t164 * -t186 }
+    };
+    let t201 = t181 * t200;
+    let t202 = t148 + (t127 * -t157 + t125 * t163) + t186 + (t166 * -t195 + t164 * t201);
+    let t203 = p[63] - p[61];
+    let t204 = x[9] - p[61];
+    let t205 = p[64] - p[62];
+    let t206 = x[10] - p[62];
+    let t207 = t203 * t203 + t205 * t205;
+    let t208 = if 1e-12 > t207 { 1e-12 } else { t207 };
+    let t209 = (t203 * t204 + t205 * t206) / t208;
+    let t211 = if 0.0 <= t209 { if t209 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t214 = if t211 != 0.0 {
+        let t212 = p[66] * p[66];
+        if 0.0 < t212 { 1.0 } else { 0.0 }
+    } else {
+        0.0
+    };
+    let t215 = if p[65] != 0.0 { p[139] } else { 0.0 };
+    let t216 = if t214 != 0.0 { 0.0 } else { t215 };
+    let t217 = if 0.0 > t209 { 0.0 } else { t209 };
+    let t218: f64 = if 1.0 < t217 { 1.0 } else { 0.0 };
+    let t219: f64 = if t209 < 0.0 { 1.0 } else { 0.0 };
+    let t220 = 1.0 / t208;
+    let t223 = if t218 != 0.0 {
+        0.0
+    } else {
+        if t219 != 0.0 { 0.0 } else { t203 * t220 }
+    };
+    let t224 = t216 * (1.0 - t203 * t223);
+    let t225 = t224 + t224;
+    let t226 = t208.sqrt();
+    let t227 = 1.0 / t226;
+    let t228 = if t214 != 0.0 { t215 } else { 0.0 };
+    let t229 = p[66] * (t203 * t206 - t205 * t204) / t226;
+    let t230: f64 = if 0.0 < t229 { 1.0 } else { 0.0 };
+    let t231: f64 = if t229 < 0.0 { 1.0 } else { 0.0 };
+    let t232 = t230 - t231;
+    let t233 = t227 * (p[66] * (p[62] - p[64]));
+    let t234 = p[66] * (t227 * (t228 * (t232 * t233) + t232 * (t228 * t233)));
+    let t235 = t216 * -(t205 * t223);
+    let t236 = t235 + t235;
+    let t239 = if t219 != 0.0 {
+        0.0
+    } else {
+        if t218 != 0.0 { 0.0 } else { t205 * -t236 + t203 * -t225 }
+    };
+    let t240 = t220 * t239;
+    let t241 = p[57] - p[55];
+    let t242 = x[9] - p[55];
+    let t243 = p[58] - p[56];
+    let t244 = x[10] - p[56];
+    let t245 = t241 * t241 + t243 * t243;
+    let t246 = if 1e-12 > t245 { 1e-12 } else { t245 };
+    let t247 = (t241 * t242 + t243 * t244) / t246;
+    let t249 = if 0.0 <= t247 { if t247 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t252 = if t249 != 0.0 {
+        let t250 = p[60] * p[60];
+        if 0.0 < t250 { 1.0 } else { 0.0 }
+    } else {
+        0.0
+    };
+    let t253 = if p[59] != 0.0 { p[138] } else { 0.0 };
+    let t254 = if t252 != 0.0 { 0.0 } else { t253 };
+    let t255 = if 0.0 > t247 { 0.0 } else { t247 };
+    let t256: f64 = if 1.0 < t255 { 1.0 } else { 0.0 };
+    let t257: f64 = if t247 < 0.0 { 1.0 } else { 0.0 };
+    let t258 = 1.0 / t246;
+    let t261 = if t256 != 0.0 {
+        0.0
+    } else {
+        if t257 != 0.0 { 0.0 } else { t241 * t258 }
+    };
+    let t262 = t254 * (1.0 - t241 * t261);
+    let t263 = t262 + t262;
+    let t264 = t202 + t225 + (t205 * -t234 + t203 * t240) + t263;
+    let t265 = t246.sqrt();
+    let t266 = 1.0 / t265;
+    let t267 = if t252 != 0.0 { t253 } else { 0.0 };
+    let t268 = p[60] * (t241 * t244 - t243 * t242) / t265;
+    let t269: f64 = if 0.0 < t268 { 1.0 } else { 0.0 };
+    let t270: f64 = if t268 < 0.0 { 1.0 } else { 0.0 };
+    let t271 = t269 - t270;
+    let t272 = t266 * (p[60] * (p[56] - p[58]));
+    let t273 = p[60] * (t266 * (t267 * (t271 * t272) + t271 * (t267 * t272)));
+    let t274 = t254 * -(t243 * t261);
+    let t275 = t274 + t274;
+    let t278 = if t257 != 0.0 {
+        0.0
+    } else {
+        if t256 != 0.0 { 0.0 } else { t243 * -t275 + t241 * -t263 }
+    };
+    let t279 = t258 * t278;
+    let t280 = p[51] - p[49];
+    let t281 = x[9] - p[49];
+    let t282 = p[52] - p[50];
+    let t283 = x[10] - p[50];
+    let t284 = t280 * t280 + t282 * t282;
+    let t285 = if 1e-12 > t284 { 1e-12 } else { t284 };
+    let t286 = (t280 * t281 + t282 * t283) / t285;
+    let t288 = if 0.0 <= t286 { if t286 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t291 = if t288 != 0.0 {
+        let t289 = p[54] * p[54];
+        if 0.0 < t289 { 1.0 } else { 0.0 }
+    } else {
+        0.0
+    };
+    let t292 = if p[53] != 0.0 { p[137] } else { 0.0 };
+    let t293 = if t291 != 0.0 { 0.0 } else { t292 };
+    let t294 = if 0.0 > t286 { 0.0 } else { t286 };
+    let t295: f64 = if 1.0 < t294 { 1.0 } else { 0.0 };
+    let t296: f64 = if t286 < 0.0 { 1.0 } else { 0.0 };
+    let t297 = 1.0 / t285;
+    let t300 = if t295 != 0.0 {
+        0.0
+    } else {
+        if t296 != 0.0 { 0.0 } else { t280 * t297 }
+    };
+    let t301 = t293 * (1.0 - t280 * t300);
+    let t302 = t301 + t301;
+    let t303 = t285.sqrt();
+    let t304 = 1.0 / t303;
+    let t305 = if t291 != 0.0 { t292 } else { 0.0 };
+    let t306 = p[54] * (t280 * t283 - t282 * t281) / t303;
+    let t307: f64 = if 0.0 < t306 { 1.0 } else { 0.0 };
+    let t308: f64 = if t306 < 0.0 { 1.0 } else { 0.0 };
+    let t309 = t307 - t308;
+    let t310 = t304 * (p[54] * (p[50] - p[52]));
+    let t311 = p[54] * (t304 * (t305 * (t309 * t310) + t309 * (t305 * t310)));
+    let t312 = t293 * -(t282 * t300);
+    let t313 = t312 + t312;
+    let t316 = if t296 != 0.0 {
+        0.0
+    } else {
+        if t295 != 0.0 { 0.0 } else { t282 * -t313 + t280 * -t302 }
+    };
+    let t317 = t297 * t316;
+    let t318 = t264 + (t243 * -t273 + t241 * t279) + t302 + (t282 * -t311 + t280 * t317);
+    let t319 = if p[48] != 0.0 { p[136] } else { 0.0 };
+    let t320 = t319 + t319;
+    let t321 = if p[42] != 0.0 { p[135] } else { 0.0 };
+    let t322 = t321 + t321;
+    let t323 = if p[36] != 0.0 { p[134] } else { 0.0 };
+    let t324 = t323 + t323;
+    let t325 = if p[30] != 0.0 { p[133] } else { 0.0 };
+    let t326 = t325 + t325;
+    let t327 = if p[24] != 0.0 { p[132] } else { 0.0 };
+    let t328 = t327 + t327;
+    out[17] = t328;
+    out[18] = t328;
+    let t329 = if p[15] != 0.0 { p[131] } else { 0.0 };
+    let t330 = t329 + t329;
+    out[15] = t330;
+    out[16] = t330;
+    let t331 = p[121] * p[123];
+    let t332 = t331 + t331;
+    out[5] = t318 + t320 + t322 + t324 + t326 + t328 + t330 + t332;
+    let t333 = t43 + (t10 * t41 + t12 * t47) + t81 + (t48 * t79 + t50 * t85);
+    let t334 = t333 + t120 + (t87 * t118 + t89 * t124) + t159
+        + (t125 * t157 + t127 * t163);
+    let t335 = t334 + t197 + (t164 * t195 + t166 * t201) + t236
+        + (t203 * t234 + t205 * t240);
+    out[6] = t335 + t275 + (t241 * t273 + t243 * t279) + t313
+        + (t280 * t311 + t282 * t317);
+    let t336 = -t330;
+    out[7] = t336;
+    out[10] = t336;
+    let t337 = -t328;
+    out[8] = t337;
+    out[11] = t337;
+    let t340 = if t25 != 0.0 { 0.0 } else { if t26 != 0.0 { 0.0 } else { t12 * t27 } };
+    let t341 = t23 * (1.0 - t12 * t340);
+    let t342 = t341 + t341;
+    let t343 = t34 * (t10 * p[96]);
+    let t344 = p[96] * (t34 * (t35 * (t39 * t343) + t39 * (t35 * t343)));
+    let t348 = if t26 != 0.0 {
+        0.0
+    } else {
+        if t25 != 0.0 {
             0.0
         } else {
-            let t204 = t10 * -(t11 * t201);
-            t12 * -t203 + t11 * -(t204 + t204)
+            let t345 = t23 * -(t10 * t340);
+            t12 * -t342 + t10 * -(t345 + t345)
         }
     };
-    let t210 = if t38 != 0.0 { 0.0 } else { if t39 != 0.0 { 0.0 } else { t33 * t40 } };
-    let t211 = t31 * (1.0 - t33 * t210);
-    let t212 = t211 + t211;
-    let t216 = if t39 != 0.0 {
+    let t351 = if t63 != 0.0 { 0.0 } else { if t64 != 0.0 { 0.0 } else { t50 * t65 } };
+    let t352 = t61 * (1.0 - t50 * t351);
+    let t353 = t352 + t352;
+    let t354 = t72 * (t48 * p[90]);
+    let t355 = p[90] * (t72 * (t73 * (t77 * t354) + t77 * (t73 * t354)));
+    let t359 = if t64 != 0.0 {
         0.0
     } else {
-        if t38 != 0.0 {
+        if t63 != 0.0 {
             0.0
         } else {
-            let t213 = t31 * -(t32 * t210);
-            t33 * -t212 + t32 * -(t213 + t213)
+            let t356 = t61 * -(t48 * t351);
+            t50 * -t353 + t48 * -(t356 + t356)
         }
     };
-    let t217 = t203 + t12 * (t19 * t207) + t212 + t33 * (t40 * t216);
-    let t220 = if t59 != 0.0 { 0.0 } else { if t60 != 0.0 { 0.0 } else { t54 * t61 } };
-    let t221 = t52 * (1.0 - t54 * t220);
-    let t222 = t221 + t221;
-    let t226 = if t60 != 0.0 {
+    let t360 = t342 + (t10 * t344 + t12 * (t27 * t348)) + t353
+        + (t48 * t355 + t50 * (t65 * t359));
+    let t363 = if t102 != 0.0 {
         0.0
     } else {
-        if t59 != 0.0 {
-            0.0
-        } else {
-            let t223 = t52 * -(t53 * t220);
-            t54 * -t222 + t53 * -(t223 + t223)
-        }
+        if t103 != 0.0 { 0.0 } else { t89 * t104 }
     };
-    let t229 = if t81 != 0.0 { 0.0 } else { if t82 != 0.0 { 0.0 } else { t76 * t83 } };
-    let t230 = t74 * (1.0 - t76 * t229);
-    let t231 = t230 + t230;
-    let t235 = if t82 != 0.0 {
-        0.0
-    } else {
-        if t81 != 0.0 {
-            0.0
-        } else {
-            let t232 = t74 * -(t75 * t229);
-            t76 * -t231 + t75 * -(t232 + t232)
-        }
-    };
-    let t236 = t217 + t222 + t54 * (t61 * t226) + t231 + t76 * (t83 * t235);
-    let t239 = if t102 != 0.0 {
-        0.0
-    } else {
-        if t103 != 0.0 { 0.0 } else { t97 * t104 }
-    };
-    let t240 = t95 * (1.0 - t97 * t239);
-    let t241 = t240 + t240;
-    let t245 = if t103 != 0.0 {
+    let t364 = t100 * (1.0 - t89 * t363);
+    let t365 = t364 + t364;
+    let t366 = t111 * (t87 * p[84]);
+    let t367 = p[84] * (t111 * (t112 * (t116 * t366) + t116 * (t112 * t366)));
+    let t371 = if t103 != 0.0 {
         0.0
     } else {
         if t102 != 0.0 {
             0.0
         } else {
-            let t242 = t95 * -(t96 * t239);
-            t97 * -t241 + t96 * -(t242 + t242)
+            let t368 = t100 * -(t87 * t363);
+            t89 * -t365 + t87 * -(t368 + t368)
         }
     };
-    let t248 = if t123 != 0.0 {
+    let t374 = if t140 != 0.0 {
         0.0
     } else {
-        if t124 != 0.0 { 0.0 } else { t118 * t125 }
+        if t141 != 0.0 { 0.0 } else { t127 * t142 }
     };
-    let t249 = t116 * (1.0 - t118 * t248);
-    let t250 = t249 + t249;
-    let t254 = if t124 != 0.0 {
+    let t375 = t138 * (1.0 - t127 * t374);
+    let t376 = t375 + t375;
+    let t377 = t360 + t365 + (t87 * t367 + t89 * (t104 * t371)) + t376;
+    let t378 = t150 * (t125 * p[78]);
+    let t379 = p[78] * (t150 * (t151 * (t155 * t378) + t155 * (t151 * t378)));
+    let t383 = if t141 != 0.0 {
         0.0
     } else {
-        if t123 != 0.0 {
+        if t140 != 0.0 {
             0.0
         } else {
-            let t251 = t116 * -(t117 * t248);
-            t118 * -t250 + t117 * -(t251 + t251)
+            let t380 = t138 * -(t125 * t374);
+            t127 * -t376 + t125 * -(t380 + t380)
         }
     };
-    let t255 = t236 + t241 + t97 * (t104 * t245) + t250 + t118 * (t125 * t254);
-    let t258 = if t145 != 0.0 {
+    let t386 = if t179 != 0.0 {
         0.0
     } else {
-        if t146 != 0.0 { 0.0 } else { t140 * t147 }
+        if t180 != 0.0 { 0.0 } else { t166 * t181 }
     };
-    let t259 = t138 * (1.0 - t140 * t258);
-    let t260 = t259 + t259;
-    let t264 = if t146 != 0.0 {
+    let t387 = t177 * (1.0 - t166 * t386);
+    let t388 = t387 + t387;
+    let t389 = t188 * (t164 * p[72]);
+    let t390 = p[72] * (t188 * (t189 * (t193 * t389) + t193 * (t189 * t389)));
+    let t394 = if t180 != 0.0 {
         0.0
     } else {
-        if t145 != 0.0 {
+        if t179 != 0.0 {
             0.0
         } else {
-            let t261 = t138 * -(t139 * t258);
-            t140 * -t260 + t139 * -(t261 + t261)
+            let t391 = t177 * -(t164 * t386);
+            t166 * -t388 + t164 * -(t391 + t391)
         }
     };
-    let t267 = if t166 != 0.0 {
+    let t395 = t377 + (t125 * t379 + t127 * (t142 * t383)) + t388
+        + (t164 * t390 + t166 * (t181 * t394));
+    let t398 = if t218 != 0.0 {
         0.0
     } else {
-        if t167 != 0.0 { 0.0 } else { t161 * t168 }
+        if t219 != 0.0 { 0.0 } else { t205 * t220 }
     };
-    let t268 = t159 * (1.0 - t161 * t267);
-    let t269 = t268 + t268;
-    let t273 = if t167 != 0.0 {
+    let t399 = t216 * (1.0 - t205 * t398);
+    let t400 = t399 + t399;
+    let t401 = t227 * (t203 * p[66]);
+    let t402 = p[66] * (t227 * (t228 * (t232 * t401) + t232 * (t228 * t401)));
+    let t406 = if t219 != 0.0 {
         0.0
     } else {
-        if t166 != 0.0 {
+        if t218 != 0.0 {
             0.0
         } else {
-            let t270 = t159 * -(t160 * t267);
-            t161 * -t269 + t160 * -(t270 + t270)
+            let t403 = t216 * -(t203 * t398);
+            t205 * -t400 + t203 * -(t403 + t403)
         }
     };
-    let t274 = t255 + t260 + t140 * (t147 * t264) + t269 + t161 * (t168 * t273);
-    out[9] = t274 + t182 + t184 + t186 + t188 + t190 + t192 + t194;
-    let t275 = p[106] * p[115];
-    out[12] = t275 + t275;
-    let t276 = p[105] * p[115];
-    out[13] = t276 + t276;
-    let t277 = p[107] * p[115];
-    out[14] = t277 + t277;
-    let t278 = p[109] * p[115];
-    let t279 = t278 + t278;
-    out[19] = t279;
-    out[20] = t279;
-    out[21] = t279;
-    out[22] = t279;
-    out[23] = t279;
-    out[24] = t279;
-    out[25] = t279;
-    out[26] = t279;
-    out[27] = t279;
-    out[28] = t279;
-    out[29] = t279;
-    out[30] = t279;
-    out[31] = t279;
-    out[32] = t279;
+    let t409 = if t256 != 0.0 {
+        0.0
+    } else {
+        if t257 != 0.0 { 0.0 } else { t243 * t258 }
+    };
+    let t410 = t254 * (1.0 - t243 * t409);
+    let t411 = t410 + t410;
+    let t412 = t395 + t400 + (t203 * t402 + t205 * (t220 * t406)) + t411;
+    let t413 = t266 * (t241 * p[60]);
+    let t414 = p[60] * (t266 * (t267 * (t271 * t413) + t271 * (t267 * t413)));
+    let t418 = if t257 != 0.0 {
+        0.0
+    } else {
+        if t256 != 0.0 {
+            0.0
+        } else {
+            let t415 = t254 * -(t241 * t409);
+            t243 * -t411 + t241 * -(t415 + t415)
+        }
+    };
+    let t421 = if t295 != 0.0 {
+        0.0
+    } else {
+        if t296 != 0.0 { 0.0 } else { t282 * t297 }
+    };
+    let t422 = t293 * (1.0 - t282 * t421);
+    let t423 = t422 + t422;
+    let t424 = t304 * (t280 * p[54]);
+    let t425 = p[54] * (t304 * (t305 * (t309 * t424) + t309 * (t305 * t424)));
+    let t429 = if t296 != 0.0 {
+        0.0
+    } else {
+        if t295 != 0.0 {
+            0.0
+        } else {
+            let t426 = t293 * -(t280 * t421);
+            t282 * -t423 + t280 * -(t426 + t426)
+        }
+    };
+    let t430 = t412 + (t241 * t414 + t243 * (t258 * t418)) + t423
+        + (t280 * t425 + t282 * (t297 * t429));
+    out[9] = t430 + t320 + t322 + t324 + t326 + t328 + t330 + t332;
+    let t431 = p[114] * p[123];
+    out[12] = t431 + t431;
+    let t432 = p[113] * p[123];
+    out[13] = t432 + t432;
+    let t433 = p[115] * p[123];
+    out[14] = t433 + t433;
+    let t434 = p[117] * p[123];
+    let t435 = t434 + t434;
+    out[19] = t435;
+    out[20] = t435;
+    out[21] = t435;
+    out[22] = t435;
+    out[23] = t435;
+    out[24] = t435;
+    out[25] = t435;
+    out[26] = t435;
+    out[27] = t435;
+    out[28] = t435;
+    out[29] = t435;
+    out[30] = t435;
+    out[31] = t435;
+    out[32] = t435;
 }
 pub static STAGE_GRAD_COLS: [u32; 19usize] = [
     9, 10, 13, 14, 15, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33,
@@ -1283,7 +1805,7 @@ pub static STAGE_ROW_NAMES: [&str; 21usize] = [
     "clearance robot-segment 6",
     "clearance robot-segment 7",
 ];
-/// `human_eval`: `x: [f64; 32]`, `p: [f64; 143]` -> `out: [f64; 36]` (3523 DAG nodes).
+/// `human_eval`: `x: [f64; 32]`, `p: [f64; 151]` -> `out: [f64; 36]` (3523 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -1296,7 +1818,7 @@ pub static STAGE_ROW_NAMES: [&str; 21usize] = [
 )]
 pub fn human_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 32 && p.len() == 143 && out.len() == 36,
+        x.len() == 32 && p.len() == 151 && out.len() == 36,
         "human_eval: wrong slice lengths"
     );
     let mut w = [0.0f64; 329];
@@ -1322,7 +1844,7 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     out[1] = x[11] - (x[7] + x[13] * 0.25);
     out[2] = x[12] - (x[8] + x[14] * 0.25);
     let t0 = p[12] - x[7];
-    let t1 = if p[101] < p[14] { p[101] } else { p[14] };
+    let t1 = if p[109] < p[14] { p[109] } else { p[14] };
     let t2 = p[13] - x[8];
     w[0] = t2;
     let t3 = (1e-12 + (t0 * t0 + t2 * t2)).sqrt();
@@ -1332,11 +1854,11 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     w[1] = t6;
     let t7 = x[26] * 2.0;
     w[2] = t7;
-    let t8 = p[110] * p[111];
+    let t8 = p[118] * p[119];
     w[3] = t8;
-    let t9 = p[11] + p[100];
+    let t9 = p[11] + p[108];
     w[4] = t9;
-    let t10 = p[89] + p[100] + t9;
+    let t10 = p[97] + p[108] + t9;
     w[5] = t10;
     let t11 = t10 * t10;
     w[6] = t11;
@@ -1346,20 +1868,20 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     w[8] = t13;
     let t14 = t12 * t12 + t13 * t13;
     w[9] = t14;
-    let t16 = if t8 != 0.0 { p[112] } else { if t11 < t14 { 1.0 } else { 0.0 } };
+    let t16 = if t8 != 0.0 { p[120] } else { if t11 < t14 { 1.0 } else { 0.0 } };
     w[10] = t16;
     let t17 = x[9] - x[3] * x[2].cos();
     w[11] = t17;
-    let t18 = t17 - p[96] * t12;
+    let t18 = t17 - p[104] * t12;
     let t19 = x[10] - x[3] * x[2].sin();
     w[12] = t19;
-    let t20 = t19 - p[96] * t13;
+    let t20 = t19 - p[104] * t13;
     w[13] = t20;
     let t21 = t12 * t18 + t13 * t20;
     w[14] = t21;
     let t22 = t18 * t18 + t20 * t20;
     let t27 = if t8 != 0.0 {
-        p[113]
+        p[121]
     } else {
         if t21 < 0.0 {
             let t23 = t11 * t22;
@@ -1384,7 +1906,7 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     w[20] = t35;
     let t36 = t34 - t35;
     w[21] = t36;
-    let t38 = if t8 != 0.0 { p[114] } else { if 0.0 < t36 { 1.0 } else { 0.0 } };
+    let t38 = if t8 != 0.0 { p[122] } else { if 0.0 < t36 { 1.0 } else { 0.0 } };
     w[22] = t38;
     let t39 = if 1e-20 > t14 { 1e-20 } else { t14 };
     let t40 = 1.0 / t39;
@@ -1438,9 +1960,9 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     let t73 = 2.0 * (x[13] - t0 * t6) + x[13] * t7 - x[16] * t72;
     let t74 = p[15] * p[24];
     w[37] = t74;
-    let t75 = p[110] * p[115];
+    let t75 = p[118] * p[123];
     w[38] = t75;
-    let t76 = t9 + (p[20] + p[100]);
+    let t76 = t9 + (p[20] + p[108]);
     w[39] = t76;
     let t77 = t76 * t76;
     w[40] = t77;
@@ -1450,20 +1972,20 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     w[42] = t79;
     let t80 = t78 * t78 + t79 * t79;
     w[43] = t80;
-    let t82 = if t75 != 0.0 { p[116] } else { if t77 < t80 { 1.0 } else { 0.0 } };
+    let t82 = if t75 != 0.0 { p[124] } else { if t77 < t80 { 1.0 } else { 0.0 } };
     w[44] = t82;
     let t83 = x[9] - x[30];
     w[45] = t83;
-    let t84 = t83 - p[96] * t78;
+    let t84 = t83 - p[104] * t78;
     let t85 = x[10] - x[31];
     w[46] = t85;
-    let t86 = t85 - p[96] * t79;
+    let t86 = t85 - p[104] * t79;
     w[47] = t86;
     let t87 = t78 * t84 + t79 * t86;
     w[48] = t87;
     let t88 = t84 * t84 + t86 * t86;
     let t93 = if t75 != 0.0 {
-        p[117]
+        p[125]
     } else {
         if t87 < 0.0 {
             let t89 = t77 * t88;
@@ -1488,7 +2010,7 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     w[54] = t101;
     let t102 = t100 - t101;
     w[55] = t102;
-    let t104 = if t75 != 0.0 { p[118] } else { if 0.0 < t102 { 1.0 } else { 0.0 } };
+    let t104 = if t75 != 0.0 { p[126] } else { if 0.0 < t102 { 1.0 } else { 0.0 } };
     w[56] = t104;
     let t105 = if 1e-20 > t80 { 1e-20 } else { t80 };
     let t106 = 1.0 / t105;
@@ -1636,21 +2158,21 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     let t220 = if t219 != 0.0 { 1.0 } else { t158 };
     let t221 = if t215 != 0.0 { t152 } else { t151 };
     let t222 = t221 - x[7];
-    let t223 = p[97] * t222;
+    let t223 = p[105] * t222;
     w[79] = t223;
     let t224 = if t218 != 0.0 { t151 } else { t152 };
     let t225 = t224 - x[7];
-    let t226 = p[97] * t225;
+    let t226 = p[105] * t225;
     w[80] = t226;
     let t227 = t223 - t226;
     let t228 = x[9] - t226;
     let t229 = if t215 != 0.0 { t155 } else { t154 };
     let t230 = t229 - x[8];
-    let t231 = p[97] * t230;
+    let t231 = p[105] * t230;
     w[81] = t231;
     let t232 = if t218 != 0.0 { t154 } else { t155 };
     let t233 = t232 - x[8];
-    let t234 = p[97] * t233;
+    let t234 = p[105] * t233;
     w[82] = t234;
     let t235 = t231 - t234;
     let t236 = x[10] - t234;
@@ -1839,25 +2361,25 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     w[105] = t355;
     let t356 = if t311 != 0.0 { t355 } else { 0.0 };
     w[106] = t356;
-    let t357 = p[56] - p[54];
-    let t358 = p[57] - p[55];
+    let t357 = p[57] - p[55];
+    let t358 = p[58] - p[56];
     let t359 = t357 * t357 + t358 * t358;
     let t360: f64 = if t359 < 1e-20 { 1.0 } else { 0.0 };
-    let t361 = p[55] - x[8];
-    let t362 = t358 * (p[54] - x[7]) - t357 * t361;
+    let t361 = p[56] - x[8];
+    let t362 = t358 * (p[55] - x[7]) - t357 * t361;
     let t363: f64 = if t362 < 0.0 { 1.0 } else { 0.0 };
     let t364 = if t360 != 0.0 { 1.0 } else { t363 };
     let t368 = if t364 != 0.0 {
         1.0
     } else {
-        let t365 = (p[56] - x[7]) * (p[55] - p[57]) - (p[57] - x[8]) * (p[54] - p[56]);
+        let t365 = (p[57] - x[7]) * (p[56] - p[58]) - (p[58] - x[8]) * (p[55] - p[57]);
         if t365 < 0.0 { if t363 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
-    let t369 = if t364 != 0.0 { p[56] } else { p[54] };
-    let t370 = if t364 != 0.0 { p[54] } else { p[56] };
+    let t369 = if t364 != 0.0 { p[57] } else { p[55] };
+    let t370 = if t364 != 0.0 { p[55] } else { p[57] };
     let t371 = t369 - t370;
-    let t372 = if t364 != 0.0 { p[57] } else { p[55] };
-    let t373 = if t364 != 0.0 { p[55] } else { p[57] };
+    let t372 = if t364 != 0.0 { p[58] } else { p[56] };
+    let t373 = if t364 != 0.0 { p[56] } else { p[58] };
     let t374 = t372 - t373;
     let t375 = t371 * t371 + t374 * t374;
     let t376: f64 = if t375 < 1e-20 { 1.0 } else { 0.0 };
@@ -1889,7 +2411,7 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
         0.0
     };
     w[108] = t393;
-    let t394 = x[7] - p[54];
+    let t394 = x[7] - p[55];
     let t395 = t361 * t361 + t394 * t394;
     let t396 = if 1e-24 > t395 { 1e-24 } else { t395 };
     let t397 = t396.sqrt();
@@ -1934,21 +2456,21 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     let t437 = if t436 != 0.0 { 1.0 } else { t376 };
     let t438 = if t432 != 0.0 { t370 } else { t369 };
     let t439 = t438 - x[7];
-    let t440 = p[97] * t439;
+    let t440 = p[105] * t439;
     w[114] = t440;
     let t441 = if t435 != 0.0 { t369 } else { t370 };
     let t442 = t441 - x[7];
-    let t443 = p[97] * t442;
+    let t443 = p[105] * t442;
     w[115] = t443;
     let t444 = t440 - t443;
     let t445 = x[9] - t443;
     let t446 = if t432 != 0.0 { t373 } else { t372 };
     let t447 = t446 - x[8];
-    let t448 = p[97] * t447;
+    let t448 = p[105] * t447;
     w[116] = t448;
     let t449 = if t435 != 0.0 { t372 } else { t373 };
     let t450 = t449 - x[8];
-    let t451 = p[97] * t450;
+    let t451 = p[105] * t450;
     w[117] = t451;
     let t452 = t448 - t451;
     let t453 = x[10] - t451;
@@ -2068,7 +2590,7 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     } else {
         0.0
     };
-    let t528 = t527 * (p[15] * p[58]);
+    let t528 = t527 * (p[15] * p[59]);
     w[128] = t528;
     let t529 = t383 + t427 * t427;
     let t530 = if 1e-24 > t529 { 1e-24 } else { t529 };
@@ -2137,25 +2659,25 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     w[140] = t572;
     let t573 = if t528 != 0.0 { t572 } else { 0.0 };
     w[141] = t573;
-    let t574 = p[61] - p[59];
-    let t575 = p[62] - p[60];
+    let t574 = p[63] - p[61];
+    let t575 = p[64] - p[62];
     let t576 = t574 * t574 + t575 * t575;
     let t577: f64 = if t576 < 1e-20 { 1.0 } else { 0.0 };
-    let t578 = p[60] - x[8];
-    let t579 = t575 * (p[59] - x[7]) - t574 * t578;
+    let t578 = p[62] - x[8];
+    let t579 = t575 * (p[61] - x[7]) - t574 * t578;
     let t580: f64 = if t579 < 0.0 { 1.0 } else { 0.0 };
     let t581 = if t577 != 0.0 { 1.0 } else { t580 };
     let t585 = if t581 != 0.0 {
         1.0
     } else {
-        let t582 = (p[61] - x[7]) * (p[60] - p[62]) - (p[62] - x[8]) * (p[59] - p[61]);
+        let t582 = (p[63] - x[7]) * (p[62] - p[64]) - (p[64] - x[8]) * (p[61] - p[63]);
         if t582 < 0.0 { if t580 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
-    let t586 = if t581 != 0.0 { p[61] } else { p[59] };
-    let t587 = if t581 != 0.0 { p[59] } else { p[61] };
+    let t586 = if t581 != 0.0 { p[63] } else { p[61] };
+    let t587 = if t581 != 0.0 { p[61] } else { p[63] };
     let t588 = t586 - t587;
-    let t589 = if t581 != 0.0 { p[62] } else { p[60] };
-    let t590 = if t581 != 0.0 { p[60] } else { p[62] };
+    let t589 = if t581 != 0.0 { p[64] } else { p[62] };
+    let t590 = if t581 != 0.0 { p[62] } else { p[64] };
     let t591 = t589 - t590;
     let t592 = t588 * t588 + t591 * t591;
     let t593: f64 = if t592 < 1e-20 { 1.0 } else { 0.0 };
@@ -2187,7 +2709,7 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
         0.0
     };
     w[143] = t610;
-    let t611 = x[7] - p[59];
+    let t611 = x[7] - p[61];
     let t612 = t578 * t578 + t611 * t611;
     let t613 = if 1e-24 > t612 { 1e-24 } else { t612 };
     let t614 = t613.sqrt();
@@ -2232,21 +2754,21 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     let t654 = if t653 != 0.0 { 1.0 } else { t593 };
     let t655 = if t649 != 0.0 { t587 } else { t586 };
     let t656 = t655 - x[7];
-    let t657 = p[97] * t656;
+    let t657 = p[105] * t656;
     w[149] = t657;
     let t658 = if t652 != 0.0 { t586 } else { t587 };
     let t659 = t658 - x[7];
-    let t660 = p[97] * t659;
+    let t660 = p[105] * t659;
     w[150] = t660;
     let t661 = t657 - t660;
     let t662 = x[9] - t660;
     let t663 = if t649 != 0.0 { t590 } else { t589 };
     let t664 = t663 - x[8];
-    let t665 = p[97] * t664;
+    let t665 = p[105] * t664;
     w[151] = t665;
     let t666 = if t652 != 0.0 { t589 } else { t590 };
     let t667 = t666 - x[8];
-    let t668 = p[97] * t667;
+    let t668 = p[105] * t667;
     w[152] = t668;
     let t669 = t665 - t668;
     let t670 = x[10] - t668;
@@ -2366,7 +2888,7 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     } else {
         0.0
     };
-    let t745 = t744 * (p[15] * p[63]);
+    let t745 = t744 * (p[15] * p[65]);
     w[163] = t745;
     let t746 = t600 + t644 * t644;
     let t747 = if 1e-24 > t746 { 1e-24 } else { t746 };
@@ -2437,36 +2959,36 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     w[176] = t790;
     let t791 = t73 - x[17] * t138 - x[18] * t356 - x[19] * t573 - x[20] * t790;
     w[177] = t791;
-    let t792 = p[66] - p[64];
+    let t792 = p[69] - p[67];
     w[178] = t792;
-    let t793 = p[67] - p[65];
+    let t793 = p[70] - p[68];
     w[179] = t793;
     let t794 = t792 * t792 + t793 * t793;
     w[180] = t794;
     let t795: f64 = if t794 < 1e-20 { 1.0 } else { 0.0 };
     w[181] = t795;
-    let t796 = p[65] - x[8];
+    let t796 = p[68] - x[8];
     w[182] = t796;
-    let t797 = t793 * (p[64] - x[7]) - t792 * t796;
+    let t797 = t793 * (p[67] - x[7]) - t792 * t796;
     let t798: f64 = if t797 < 0.0 { 1.0 } else { 0.0 };
     w[183] = t798;
     let t799 = if t795 != 0.0 { 1.0 } else { t798 };
     let t803 = if t799 != 0.0 {
         1.0
     } else {
-        let t800 = (p[66] - x[7]) * (p[65] - p[67]) - (p[67] - x[8]) * (p[64] - p[66]);
+        let t800 = (p[69] - x[7]) * (p[68] - p[70]) - (p[70] - x[8]) * (p[67] - p[69]);
         if t800 < 0.0 { if t798 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
     w[184] = t803;
-    let t804 = if t799 != 0.0 { p[66] } else { p[64] };
+    let t804 = if t799 != 0.0 { p[69] } else { p[67] };
     w[185] = t804;
-    let t805 = if t799 != 0.0 { p[64] } else { p[66] };
+    let t805 = if t799 != 0.0 { p[67] } else { p[69] };
     w[186] = t805;
     let t806 = t804 - t805;
     w[187] = t806;
-    let t807 = if t799 != 0.0 { p[67] } else { p[65] };
+    let t807 = if t799 != 0.0 { p[70] } else { p[68] };
     w[188] = t807;
-    let t808 = if t799 != 0.0 { p[65] } else { p[67] };
+    let t808 = if t799 != 0.0 { p[68] } else { p[70] };
     w[189] = t808;
     let t809 = t807 - t808;
     w[190] = t809;
@@ -2546,7 +3068,7 @@ fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
         0.0
     };
     w[177] = t828;
-    let t829 = x[7] - p[64];
+    let t829 = x[7] - p[67];
     let t830 = t796 * t796 + t829 * t829;
     let t831 = if 1e-24 > t830 { 1e-24 } else { t830 };
     let t832 = t831.sqrt();
@@ -2591,21 +3113,21 @@ fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     let t872 = if t871 != 0.0 { 1.0 } else { t811 };
     let t873 = if t867 != 0.0 { t805 } else { t804 };
     let t874 = t873 - x[7];
-    let t875 = p[97] * t874;
+    let t875 = p[105] * t874;
     w[183] = t875;
     let t876 = if t870 != 0.0 { t804 } else { t805 };
     let t877 = t876 - x[7];
-    let t878 = p[97] * t877;
+    let t878 = p[105] * t877;
     w[184] = t878;
     let t879 = t875 - t878;
     let t880 = x[9] - t878;
     let t881 = if t867 != 0.0 { t808 } else { t807 };
     let t882 = t881 - x[8];
-    let t883 = p[97] * t882;
+    let t883 = p[105] * t882;
     w[185] = t883;
     let t884 = if t870 != 0.0 { t807 } else { t808 };
     let t885 = t884 - x[8];
-    let t886 = p[97] * t885;
+    let t886 = p[105] * t885;
     w[186] = t886;
     let t887 = t883 - t886;
     let t888 = x[10] - t886;
@@ -2725,7 +3247,7 @@ fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     } else {
         0.0
     };
-    let t963 = t962 * (p[15] * p[68]);
+    let t963 = t962 * (p[15] * p[71]);
     w[198] = t963;
     let t964 = t818 + t862 * t862;
     let t965 = if 1e-24 > t964 { 1e-24 } else { t964 };
@@ -2794,25 +3316,25 @@ fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     w[210] = t1007;
     let t1008 = if t963 != 0.0 { t1007 } else { 0.0 };
     w[211] = t1008;
-    let t1009 = p[71] - p[69];
-    let t1010 = p[72] - p[70];
+    let t1009 = p[75] - p[73];
+    let t1010 = p[76] - p[74];
     let t1011 = t1009 * t1009 + t1010 * t1010;
     let t1012: f64 = if t1011 < 1e-20 { 1.0 } else { 0.0 };
-    let t1013 = p[70] - x[8];
-    let t1014 = t1010 * (p[69] - x[7]) - t1009 * t1013;
+    let t1013 = p[74] - x[8];
+    let t1014 = t1010 * (p[73] - x[7]) - t1009 * t1013;
     let t1015: f64 = if t1014 < 0.0 { 1.0 } else { 0.0 };
     let t1016 = if t1012 != 0.0 { 1.0 } else { t1015 };
     let t1020 = if t1016 != 0.0 {
         1.0
     } else {
-        let t1017 = (p[71] - x[7]) * (p[70] - p[72]) - (p[72] - x[8]) * (p[69] - p[71]);
+        let t1017 = (p[75] - x[7]) * (p[74] - p[76]) - (p[76] - x[8]) * (p[73] - p[75]);
         if t1017 < 0.0 { if t1015 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
-    let t1021 = if t1016 != 0.0 { p[71] } else { p[69] };
-    let t1022 = if t1016 != 0.0 { p[69] } else { p[71] };
+    let t1021 = if t1016 != 0.0 { p[75] } else { p[73] };
+    let t1022 = if t1016 != 0.0 { p[73] } else { p[75] };
     let t1023 = t1021 - t1022;
-    let t1024 = if t1016 != 0.0 { p[72] } else { p[70] };
-    let t1025 = if t1016 != 0.0 { p[70] } else { p[72] };
+    let t1024 = if t1016 != 0.0 { p[76] } else { p[74] };
+    let t1025 = if t1016 != 0.0 { p[74] } else { p[76] };
     let t1026 = t1024 - t1025;
     let t1027 = t1023 * t1023 + t1026 * t1026;
     let t1028: f64 = if t1027 < 1e-20 { 1.0 } else { 0.0 };
@@ -2844,7 +3366,7 @@ fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
         0.0
     };
     w[213] = t1045;
-    let t1046 = x[7] - p[69];
+    let t1046 = x[7] - p[73];
     let t1047 = t1013 * t1013 + t1046 * t1046;
     let t1048 = if 1e-24 > t1047 { 1e-24 } else { t1047 };
     let t1049 = t1048.sqrt();
@@ -2889,21 +3411,21 @@ fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     let t1089 = if t1088 != 0.0 { 1.0 } else { t1028 };
     let t1090 = if t1084 != 0.0 { t1022 } else { t1021 };
     let t1091 = t1090 - x[7];
-    let t1092 = p[97] * t1091;
+    let t1092 = p[105] * t1091;
     w[219] = t1092;
     let t1093 = if t1087 != 0.0 { t1021 } else { t1022 };
     let t1094 = t1093 - x[7];
-    let t1095 = p[97] * t1094;
+    let t1095 = p[105] * t1094;
     w[220] = t1095;
     let t1096 = t1092 - t1095;
     let t1097 = x[9] - t1095;
     let t1098 = if t1084 != 0.0 { t1025 } else { t1024 };
     let t1099 = t1098 - x[8];
-    let t1100 = p[97] * t1099;
+    let t1100 = p[105] * t1099;
     w[221] = t1100;
     let t1101 = if t1087 != 0.0 { t1024 } else { t1025 };
     let t1102 = t1101 - x[8];
-    let t1103 = p[97] * t1102;
+    let t1103 = p[105] * t1102;
     w[222] = t1103;
     let t1104 = t1100 - t1103;
     let t1105 = x[10] - t1103;
@@ -3027,7 +3549,7 @@ fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     } else {
         0.0
     };
-    let t1180 = t1179 * (p[15] * p[73]);
+    let t1180 = t1179 * (p[15] * p[77]);
     w[233] = t1180;
     let t1181 = t1035 + t1079 * t1079;
     let t1182 = if 1e-24 > t1181 { 1e-24 } else { t1181 };
@@ -3096,25 +3618,25 @@ fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     w[245] = t1224;
     let t1225 = if t1180 != 0.0 { t1224 } else { 0.0 };
     w[246] = t1225;
-    let t1226 = p[76] - p[74];
-    let t1227 = p[77] - p[75];
+    let t1226 = p[81] - p[79];
+    let t1227 = p[82] - p[80];
     let t1228 = t1226 * t1226 + t1227 * t1227;
     let t1229: f64 = if t1228 < 1e-20 { 1.0 } else { 0.0 };
-    let t1230 = p[75] - x[8];
-    let t1231 = t1227 * (p[74] - x[7]) - t1226 * t1230;
+    let t1230 = p[80] - x[8];
+    let t1231 = t1227 * (p[79] - x[7]) - t1226 * t1230;
     let t1232: f64 = if t1231 < 0.0 { 1.0 } else { 0.0 };
     let t1233 = if t1229 != 0.0 { 1.0 } else { t1232 };
     let t1237 = if t1233 != 0.0 {
         1.0
     } else {
-        let t1234 = (p[76] - x[7]) * (p[75] - p[77]) - (p[77] - x[8]) * (p[74] - p[76]);
+        let t1234 = (p[81] - x[7]) * (p[80] - p[82]) - (p[82] - x[8]) * (p[79] - p[81]);
         if t1234 < 0.0 { if t1232 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
-    let t1238 = if t1233 != 0.0 { p[76] } else { p[74] };
-    let t1239 = if t1233 != 0.0 { p[74] } else { p[76] };
+    let t1238 = if t1233 != 0.0 { p[81] } else { p[79] };
+    let t1239 = if t1233 != 0.0 { p[79] } else { p[81] };
     let t1240 = t1238 - t1239;
-    let t1241 = if t1233 != 0.0 { p[77] } else { p[75] };
-    let t1242 = if t1233 != 0.0 { p[75] } else { p[77] };
+    let t1241 = if t1233 != 0.0 { p[82] } else { p[80] };
+    let t1242 = if t1233 != 0.0 { p[80] } else { p[82] };
     let t1243 = t1241 - t1242;
     let t1244 = t1240 * t1240 + t1243 * t1243;
     let t1245: f64 = if t1244 < 1e-20 { 1.0 } else { 0.0 };
@@ -3146,7 +3668,7 @@ fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
         0.0
     };
     w[248] = t1262;
-    let t1263 = x[7] - p[74];
+    let t1263 = x[7] - p[79];
     let t1264 = t1230 * t1230 + t1263 * t1263;
     let t1265 = if 1e-24 > t1264 { 1e-24 } else { t1264 };
     let t1266 = t1265.sqrt();
@@ -3191,21 +3713,21 @@ fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     let t1306 = if t1305 != 0.0 { 1.0 } else { t1245 };
     let t1307 = if t1301 != 0.0 { t1239 } else { t1238 };
     let t1308 = t1307 - x[7];
-    let t1309 = p[97] * t1308;
+    let t1309 = p[105] * t1308;
     w[254] = t1309;
     let t1310 = if t1304 != 0.0 { t1238 } else { t1239 };
     let t1311 = t1310 - x[7];
-    let t1312 = p[97] * t1311;
+    let t1312 = p[105] * t1311;
     w[255] = t1312;
     let t1313 = t1309 - t1312;
     let t1314 = x[9] - t1312;
     let t1315 = if t1301 != 0.0 { t1242 } else { t1241 };
     let t1316 = t1315 - x[8];
-    let t1317 = p[97] * t1316;
+    let t1317 = p[105] * t1316;
     w[256] = t1317;
     let t1318 = if t1304 != 0.0 { t1241 } else { t1242 };
     let t1319 = t1318 - x[8];
-    let t1320 = p[97] * t1319;
+    let t1320 = p[105] * t1319;
     w[257] = t1320;
     let t1321 = t1317 - t1320;
     let t1322 = x[10] - t1320;
@@ -3329,7 +3851,7 @@ fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     } else {
         0.0
     };
-    let t1397 = t1396 * (p[15] * p[78]);
+    let t1397 = t1396 * (p[15] * p[83]);
     w[268] = t1397;
     let t1398 = t1252 + t1296 * t1296;
     let t1399 = if 1e-24 > t1398 { 1e-24 } else { t1398 };
@@ -3398,25 +3920,25 @@ fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     w[280] = t1441;
     let t1442 = if t1397 != 0.0 { t1441 } else { 0.0 };
     w[281] = t1442;
-    let t1443 = p[81] - p[79];
-    let t1444 = p[82] - p[80];
+    let t1443 = p[87] - p[85];
+    let t1444 = p[88] - p[86];
     let t1445 = t1443 * t1443 + t1444 * t1444;
     let t1446: f64 = if t1445 < 1e-20 { 1.0 } else { 0.0 };
-    let t1447 = p[80] - x[8];
-    let t1448 = t1444 * (p[79] - x[7]) - t1443 * t1447;
+    let t1447 = p[86] - x[8];
+    let t1448 = t1444 * (p[85] - x[7]) - t1443 * t1447;
     let t1449: f64 = if t1448 < 0.0 { 1.0 } else { 0.0 };
     let t1450 = if t1446 != 0.0 { 1.0 } else { t1449 };
     let t1454 = if t1450 != 0.0 {
         1.0
     } else {
-        let t1451 = (p[81] - x[7]) * (p[80] - p[82]) - (p[82] - x[8]) * (p[79] - p[81]);
+        let t1451 = (p[87] - x[7]) * (p[86] - p[88]) - (p[88] - x[8]) * (p[85] - p[87]);
         if t1451 < 0.0 { if t1449 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
-    let t1455 = if t1450 != 0.0 { p[81] } else { p[79] };
-    let t1456 = if t1450 != 0.0 { p[79] } else { p[81] };
+    let t1455 = if t1450 != 0.0 { p[87] } else { p[85] };
+    let t1456 = if t1450 != 0.0 { p[85] } else { p[87] };
     let t1457 = t1455 - t1456;
-    let t1458 = if t1450 != 0.0 { p[82] } else { p[80] };
-    let t1459 = if t1450 != 0.0 { p[80] } else { p[82] };
+    let t1458 = if t1450 != 0.0 { p[88] } else { p[86] };
+    let t1459 = if t1450 != 0.0 { p[86] } else { p[88] };
     let t1460 = t1458 - t1459;
     let t1461 = t1457 * t1457 + t1460 * t1460;
     let t1462: f64 = if t1461 < 1e-20 { 1.0 } else { 0.0 };
@@ -3448,7 +3970,7 @@ fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
         0.0
     };
     w[283] = t1479;
-    let t1480 = x[7] - p[79];
+    let t1480 = x[7] - p[85];
     let t1481 = t1447 * t1447 + t1480 * t1480;
     let t1482 = if 1e-24 > t1481 { 1e-24 } else { t1481 };
     let t1483 = t1482.sqrt();
@@ -3493,21 +4015,21 @@ fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     let t1523 = if t1522 != 0.0 { 1.0 } else { t1462 };
     let t1524 = if t1518 != 0.0 { t1456 } else { t1455 };
     let t1525 = t1524 - x[7];
-    let t1526 = p[97] * t1525;
+    let t1526 = p[105] * t1525;
     w[289] = t1526;
     let t1527 = if t1521 != 0.0 { t1455 } else { t1456 };
     let t1528 = t1527 - x[7];
-    let t1529 = p[97] * t1528;
+    let t1529 = p[105] * t1528;
     w[290] = t1529;
     let t1530 = t1526 - t1529;
     let t1531 = x[9] - t1529;
     let t1532 = if t1518 != 0.0 { t1459 } else { t1458 };
     let t1533 = t1532 - x[8];
-    let t1534 = p[97] * t1533;
+    let t1534 = p[105] * t1533;
     w[291] = t1534;
     let t1535 = if t1521 != 0.0 { t1458 } else { t1459 };
     let t1536 = t1535 - x[8];
-    let t1537 = p[97] * t1536;
+    let t1537 = p[105] * t1536;
     w[292] = t1537;
     let t1538 = t1534 - t1537;
     let t1539 = x[10] - t1537;
@@ -3631,7 +4153,7 @@ fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     } else {
         0.0
     };
-    let t1614 = t1613 * (p[15] * p[83]);
+    let t1614 = t1613 * (p[15] * p[89]);
     w[303] = t1614;
     let t1615 = t1469 + t1513 * t1513;
     let t1616 = if 1e-24 > t1615 { 1e-24 } else { t1615 };
@@ -3702,17 +4224,17 @@ fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     w[316] = t1659;
     let t1660 = t791 - x[21] * t1008 - x[22] * t1225 - x[23] * t1442 - x[24] * t1659;
     w[317] = t1660;
-    let t1661 = p[86] - p[84];
+    let t1661 = p[93] - p[91];
     w[318] = t1661;
-    let t1662 = p[87] - p[85];
+    let t1662 = p[94] - p[92];
     w[319] = t1662;
     let t1663 = t1661 * t1661 + t1662 * t1662;
     w[320] = t1663;
     let t1664: f64 = if t1663 < 1e-20 { 1.0 } else { 0.0 };
     w[321] = t1664;
-    let t1665 = p[85] - x[8];
+    let t1665 = p[92] - x[8];
     w[322] = t1665;
-    let t1666 = t1662 * (p[84] - x[7]) - t1661 * t1665;
+    let t1666 = t1662 * (p[91] - x[7]) - t1661 * t1665;
     let t1667: f64 = if t1666 < 0.0 { 1.0 } else { 0.0 };
     w[323] = t1667;
     let t1668 = if t1664 != 0.0 { 1.0 } else { t1667 };
@@ -3720,13 +4242,13 @@ fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     let t1672 = if t1668 != 0.0 {
         1.0
     } else {
-        let t1669 = (p[86] - x[7]) * (p[85] - p[87]) - (p[87] - x[8]) * (p[84] - p[86]);
+        let t1669 = (p[93] - x[7]) * (p[92] - p[94]) - (p[94] - x[8]) * (p[91] - p[93]);
         if t1669 < 0.0 { if t1667 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
     w[325] = t1672;
-    let t1673 = if t1668 != 0.0 { p[86] } else { p[84] };
+    let t1673 = if t1668 != 0.0 { p[93] } else { p[91] };
     w[326] = t1673;
-    let t1674 = if t1668 != 0.0 { p[84] } else { p[86] };
+    let t1674 = if t1668 != 0.0 { p[91] } else { p[93] };
     w[327] = t1674;
     let t1675 = t1673 - t1674;
     w[328] = t1675;
@@ -4074,8 +4596,8 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     let t1673 = w[326];
     let t1674 = w[327];
     let t1675 = w[328];
-    let t1676 = if t1668 != 0.0 { p[87] } else { p[85] };
-    let t1677 = if t1668 != 0.0 { p[85] } else { p[87] };
+    let t1676 = if t1668 != 0.0 { p[94] } else { p[92] };
+    let t1677 = if t1668 != 0.0 { p[92] } else { p[94] };
     let t1678 = t1676 - t1677;
     let t1679 = t1675 * t1675 + t1678 * t1678;
     let t1680: f64 = if t1679 < 1e-20 { 1.0 } else { 0.0 };
@@ -4105,7 +4627,7 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     } else {
         0.0
     };
-    let t1698 = x[7] - p[84];
+    let t1698 = x[7] - p[91];
     let t1699 = t1665 * t1665 + t1698 * t1698;
     let t1700 = if 1e-24 > t1699 { 1e-24 } else { t1699 };
     let t1701 = t1700.sqrt();
@@ -4145,18 +4667,18 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     let t1741 = if t1740 != 0.0 { 1.0 } else { t1680 };
     let t1742 = if t1736 != 0.0 { t1674 } else { t1673 };
     let t1743 = t1742 - x[7];
-    let t1744 = p[97] * t1743;
+    let t1744 = p[105] * t1743;
     let t1745 = if t1739 != 0.0 { t1673 } else { t1674 };
     let t1746 = t1745 - x[7];
-    let t1747 = p[97] * t1746;
+    let t1747 = p[105] * t1746;
     let t1748 = t1744 - t1747;
     let t1749 = x[9] - t1747;
     let t1750 = if t1736 != 0.0 { t1677 } else { t1676 };
     let t1751 = t1750 - x[8];
-    let t1752 = p[97] * t1751;
+    let t1752 = p[105] * t1751;
     let t1753 = if t1739 != 0.0 { t1676 } else { t1677 };
     let t1754 = t1753 - x[8];
-    let t1755 = p[97] * t1754;
+    let t1755 = p[105] * t1754;
     let t1756 = t1752 - t1755;
     let t1757 = x[10] - t1755;
     let t1761 = if t1741 != 0.0 {
@@ -4269,7 +4791,7 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     } else {
         0.0
     };
-    let t1832 = t1831 * (p[15] * p[88]);
+    let t1832 = t1831 * (p[15] * p[95]);
     let t1833 = t1687 + t1731 * t1731;
     let t1834 = if 1e-24 > t1833 { 1e-24 } else { t1833 };
     let t1835 = t1834.sqrt();
@@ -4589,10 +5111,10 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     out[4] = t2025 - x[25] * t2042;
     let t2043: f64 = if p[15] != 0.0 { 1.0 } else { 0.0 };
     let t2044: f64 = if t74 != 0.0 { 1.0 } else { 0.0 };
-    out[5] = x[15] * (p[99] * 2.0) - x[27] - x[16] * t2043 - x[17] * t2044;
-    let t2045 = p[110] * p[119];
+    out[5] = x[15] * (p[107] * 2.0) - x[27] - x[16] * t2043 - x[17] * t2044;
+    let t2045 = p[118] * p[127];
     let t2061 = if p[15] != 0.0 {
-        let t2046 = p[96] * t10 - t29;
+        let t2046 = p[104] * t10 - t29;
         let t2048 = t17 * t1883 + t19 * t48;
         let t2051 = 4.0 * t10 - t54;
         let t2053 = if t16 != 0.0 {
@@ -4605,20 +5127,20 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
         } else {
             t1888 * t2051
         };
-        let t2059 = (x[9] + p[98] * t2053) * t71 + t1889 * (x[10] + p[98] * t2058);
+        let t2059 = (x[9] + p[106] * t2053) * t71 + t1889 * (x[10] + p[106] * t2058);
         -t2059
     } else {
         1.0
     };
     let t2062 = t2061 + (x[13] * t72 + x[14] * t1890 + x[15] * t2043);
     out[6] = if t2045 != 0.0 {
-        if p[120] != 0.0 { t2062 } else { x[16] }
+        if p[128] != 0.0 { t2062 } else { x[16] }
     } else {
-        x[16] * t2062 - p[102]
+        x[16] * t2062 - p[110]
     };
-    let t2065 = p[110] * p[121];
+    let t2065 = p[118] * p[129];
     let t2081 = if t74 != 0.0 {
-        let t2066 = p[96] * t76 - t95;
+        let t2066 = p[104] * t76 - t95;
         let t2068 = t83 * t1897 + t85 * t114;
         let t2071 = 4.0 * t76 - t120;
         let t2073 = if t82 != 0.0 {
@@ -4631,19 +5153,19 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
         } else {
             t1902 * t2071
         };
-        let t2079 = (x[9] + p[98] * t2073) * t137 + t1903 * (x[10] + p[98] * t2078);
+        let t2079 = (x[9] + p[106] * t2073) * t137 + t1903 * (x[10] + p[106] * t2078);
         -t2079
     } else {
         1.0
     };
     let t2082 = t2081 + (x[13] * t138 + x[14] * t1904 + x[15] * t2044);
     out[7] = if t2065 != 0.0 {
-        if p[122] != 0.0 { t2082 } else { x[17] }
+        if p[130] != 0.0 { t2082 } else { x[17] }
     } else {
-        x[17] * t2082 - p[102]
+        x[17] * t2082 - p[110]
     };
-    let t2085 = p[110] * p[123];
-    let t2086 = p[97] * t9;
+    let t2085 = p[118] * p[131];
+    let t2086 = p[105] * t9;
     let t2112 = if t311 != 0.0 {
         let t2098 = if t169 != 0.0 {
             0.0
@@ -4709,11 +5231,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     };
     let t2113 = t2112 + (x[13] * t356 + x[14] * t1921);
     out[8] = if t2085 != 0.0 {
-        if p[124] != 0.0 { t2113 } else { x[18] }
+        if p[132] != 0.0 { t2113 } else { x[18] }
     } else {
-        x[18] * t2113 - p[102]
+        x[18] * t2113 - p[110]
     };
-    let t2116 = p[110] * p[125];
+    let t2116 = p[118] * p[133];
     let t2142 = if t528 != 0.0 {
         let t2128 = if t386 != 0.0 {
             0.0
@@ -4779,11 +5301,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     };
     let t2143 = t2142 + (x[13] * t573 + x[14] * t1938);
     out[9] = if t2116 != 0.0 {
-        if p[126] != 0.0 { t2143 } else { x[19] }
+        if p[134] != 0.0 { t2143 } else { x[19] }
     } else {
-        x[19] * t2143 - p[102]
+        x[19] * t2143 - p[110]
     };
-    let t2146 = p[110] * p[127];
+    let t2146 = p[118] * p[135];
     let t2172 = if t745 != 0.0 {
         let t2158 = if t603 != 0.0 {
             0.0
@@ -4849,11 +5371,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     };
     let t2173 = t2172 + (x[13] * t790 + x[14] * t1955);
     out[10] = if t2146 != 0.0 {
-        if p[128] != 0.0 { t2173 } else { x[20] }
+        if p[136] != 0.0 { t2173 } else { x[20] }
     } else {
-        x[20] * t2173 - p[102]
+        x[20] * t2173 - p[110]
     };
-    let t2176 = p[110] * p[129];
+    let t2176 = p[118] * p[137];
     let t2202 = if t963 != 0.0 {
         let t2188 = if t821 != 0.0 {
             0.0
@@ -4919,11 +5441,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     };
     let t2203 = t2202 + (x[13] * t1008 + x[14] * t1973);
     out[11] = if t2176 != 0.0 {
-        if p[130] != 0.0 { t2203 } else { x[21] }
+        if p[138] != 0.0 { t2203 } else { x[21] }
     } else {
-        x[21] * t2203 - p[102]
+        x[21] * t2203 - p[110]
     };
-    let t2206 = p[110] * p[131];
+    let t2206 = p[118] * p[139];
     let t2232 = if t1180 != 0.0 {
         let t2218 = if t1038 != 0.0 {
             0.0
@@ -4989,11 +5511,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     };
     let t2233 = t2232 + (x[13] * t1225 + x[14] * t1990);
     out[12] = if t2206 != 0.0 {
-        if p[132] != 0.0 { t2233 } else { x[22] }
+        if p[140] != 0.0 { t2233 } else { x[22] }
     } else {
-        x[22] * t2233 - p[102]
+        x[22] * t2233 - p[110]
     };
-    let t2236 = p[110] * p[133];
+    let t2236 = p[118] * p[141];
     let t2262 = if t1397 != 0.0 {
         let t2248 = if t1255 != 0.0 {
             0.0
@@ -5059,11 +5581,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     };
     let t2263 = t2262 + (x[13] * t1442 + x[14] * t2007);
     out[13] = if t2236 != 0.0 {
-        if p[134] != 0.0 { t2263 } else { x[23] }
+        if p[142] != 0.0 { t2263 } else { x[23] }
     } else {
-        x[23] * t2263 - p[102]
+        x[23] * t2263 - p[110]
     };
-    let t2266 = p[110] * p[135];
+    let t2266 = p[118] * p[143];
     let t2292 = if t1614 != 0.0 {
         let t2278 = if t1472 != 0.0 {
             0.0
@@ -5129,11 +5651,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     };
     let t2293 = t2292 + (x[13] * t1659 + x[14] * t2024);
     out[14] = if t2266 != 0.0 {
-        if p[136] != 0.0 { t2293 } else { x[24] }
+        if p[144] != 0.0 { t2293 } else { x[24] }
     } else {
-        x[24] * t2293 - p[102]
+        x[24] * t2293 - p[110]
     };
-    let t2296 = p[110] * p[137];
+    let t2296 = p[118] * p[145];
     let t2322 = if t1832 != 0.0 {
         let t2308 = if t1690 != 0.0 {
             0.0
@@ -5199,87 +5721,87 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     };
     let t2323 = t2322 + (x[13] * t1877 + x[14] * t2042);
     out[15] = if t2296 != 0.0 {
-        if p[138] != 0.0 { t2323 } else { x[25] }
+        if p[146] != 0.0 { t2323 } else { x[25] }
     } else {
-        x[25] * t2323 - p[102]
+        x[25] * t2323 - p[110]
     };
-    let t2326 = p[110] * p[139];
-    let t2327 = p[101] * p[101] - (x[13] * x[13] + x[14] * x[14]);
+    let t2326 = p[118] * p[147];
+    let t2327 = p[109] * p[109] - (x[13] * x[13] + x[14] * x[14]);
     out[16] = if t2326 != 0.0 {
-        if p[140] != 0.0 { t2327 } else { x[26] }
+        if p[148] != 0.0 { t2327 } else { x[26] }
     } else {
-        x[26] * t2327 - p[102]
+        x[26] * t2327 - p[110]
     };
-    let t2330 = p[110] * p[141];
+    let t2330 = p[118] * p[149];
     out[17] = if t2330 != 0.0 {
-        if p[142] != 0.0 { x[15] } else { x[27] }
+        if p[150] != 0.0 { x[15] } else { x[27] }
     } else {
-        x[15] * x[27] - p[102]
+        x[15] * x[27] - p[110]
     };
-    let t2333 = p[120] * t2045;
+    let t2333 = p[128] * t2045;
     out[18] = if t2333 != 0.0 { 1.0 } else { t2062 };
-    let t2334 = p[122] * t2065;
+    let t2334 = p[130] * t2065;
     out[19] = if t2334 != 0.0 { 1.0 } else { t2082 };
-    let t2335 = p[124] * t2085;
+    let t2335 = p[132] * t2085;
     out[20] = if t2335 != 0.0 { 1.0 } else { t2113 };
-    let t2336 = p[126] * t2116;
+    let t2336 = p[134] * t2116;
     out[21] = if t2336 != 0.0 { 1.0 } else { t2143 };
-    let t2337 = p[128] * t2146;
+    let t2337 = p[136] * t2146;
     out[22] = if t2337 != 0.0 { 1.0 } else { t2173 };
-    let t2338 = p[130] * t2176;
+    let t2338 = p[138] * t2176;
     out[23] = if t2338 != 0.0 { 1.0 } else { t2203 };
-    let t2339 = p[132] * t2206;
+    let t2339 = p[140] * t2206;
     out[24] = if t2339 != 0.0 { 1.0 } else { t2233 };
-    let t2340 = p[134] * t2236;
+    let t2340 = p[142] * t2236;
     out[25] = if t2340 != 0.0 { 1.0 } else { t2263 };
-    let t2341 = p[136] * t2266;
+    let t2341 = p[144] * t2266;
     out[26] = if t2341 != 0.0 { 1.0 } else { t2293 };
-    let t2342 = p[138] * t2296;
+    let t2342 = p[146] * t2296;
     out[27] = if t2342 != 0.0 { 1.0 } else { t2323 };
-    let t2343 = p[140] * t2326;
+    let t2343 = p[148] * t2326;
     out[28] = if t2343 != 0.0 { 1.0 } else { t2327 };
-    let t2344 = p[142] * t2330;
+    let t2344 = p[150] * t2330;
     out[29] = if t2344 != 0.0 { 1.0 } else { x[15] };
     let t2345 = p[15] * t8;
     out[30] = if t2345 != 0.0 {
-        if p[112] != 0.0 { t41 - 1e-6 } else { t11 - t14 - 1e-6 }
+        if p[120] != 0.0 { t41 - 1e-6 } else { t11 - t14 - 1e-6 }
     } else {
         1.0
     };
-    let t2349 = p[112] * t2345;
+    let t2349 = p[120] * t2345;
     out[31] = if t2349 != 0.0 {
         let t2350 = t21 + t10 * t29;
-        if p[113] != 0.0 { -t2350 } else { t2350 }
+        if p[121] != 0.0 { -t2350 } else { t2350 }
     } else {
         1.0
     };
-    let t2353 = t2349 * (1.0 - p[113]);
+    let t2353 = t2349 * (1.0 - p[121]);
     out[32] = if t2353 != 0.0 {
-        if p[114] != 0.0 { t36 - 1e-6 } else { t35 - t34 - 1e-6 }
+        if p[122] != 0.0 { t36 - 1e-6 } else { t35 - t34 - 1e-6 }
     } else {
         1.0
     };
     let t2357 = t74 * t75;
     out[33] = if t2357 != 0.0 {
-        if p[116] != 0.0 { t107 - 1e-6 } else { t77 - t80 - 1e-6 }
+        if p[124] != 0.0 { t107 - 1e-6 } else { t77 - t80 - 1e-6 }
     } else {
         1.0
     };
-    let t2361 = p[116] * t2357;
+    let t2361 = p[124] * t2357;
     out[34] = if t2361 != 0.0 {
         let t2362 = t87 + t76 * t95;
-        if p[117] != 0.0 { -t2362 } else { t2362 }
+        if p[125] != 0.0 { -t2362 } else { t2362 }
     } else {
         1.0
     };
-    let t2365 = t2361 * (1.0 - p[117]);
+    let t2365 = t2361 * (1.0 - p[125]);
     out[35] = if t2365 != 0.0 {
-        if p[118] != 0.0 { t102 - 1e-6 } else { t101 - t100 - 1e-6 }
+        if p[126] != 0.0 { t102 - 1e-6 } else { t101 - t100 - 1e-6 }
     } else {
         1.0
     };
 }
-/// `human_grad`: `x: [f64; 32]`, `p: [f64; 143]` -> `out: [f64; 0]` (0 DAG nodes).
+/// `human_grad`: `x: [f64; 32]`, `p: [f64; 151]` -> `out: [f64; 0]` (0 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -5292,11 +5814,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
 )]
 pub fn human_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 32 && p.len() == 143 && out.is_empty(),
+        x.len() == 32 && p.len() == 151 && out.is_empty(),
         "human_grad: wrong slice lengths"
     );
 }
-/// `human_jac`: `x: [f64; 32]`, `p: [f64; 143]` -> `out: [f64; 256]` (9454 DAG nodes).
+/// `human_jac`: `x: [f64; 32]`, `p: [f64; 151]` -> `out: [f64; 256]` (9454 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -5309,7 +5831,7 @@ pub fn human_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn human_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 32 && p.len() == 143 && out.len() == 256,
+        x.len() == 32 && p.len() == 151 && out.len() == 256,
         "human_jac: wrong slice lengths"
     );
     let mut w = [0.0f64; 1012];
@@ -5341,11 +5863,11 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     out[4] = 1.0;
     out[2] = -0.25;
     out[5] = -0.25;
-    let t0 = p[110] * p[111];
+    let t0 = p[118] * p[119];
     w[0] = t0;
-    let t1 = p[11] + p[100];
+    let t1 = p[11] + p[108];
     w[1] = t1;
-    let t2 = p[89] + p[100] + t1;
+    let t2 = p[97] + p[108] + t1;
     w[2] = t2;
     let t3 = t2 * t2;
     let t4 = x[0] - x[7];
@@ -5353,7 +5875,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     let t5 = x[1] - x[8];
     w[4] = t5;
     let t6 = t4 * t4 + t5 * t5;
-    let t8 = if t0 != 0.0 { p[112] } else { if t3 < t6 { 1.0 } else { 0.0 } };
+    let t8 = if t0 != 0.0 { p[120] } else { if t3 < t6 { 1.0 } else { 0.0 } };
     w[5] = t8;
     let t9 = x[2].cos();
     w[6] = t9;
@@ -5361,7 +5883,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     w[7] = t10;
     let t11 = x[9] - t10;
     w[8] = t11;
-    let t12 = p[96] * t4;
+    let t12 = p[104] * t4;
     w[9] = t12;
     let t13 = t11 - t12;
     w[10] = t13;
@@ -5369,13 +5891,13 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     w[11] = t14;
     let t15 = x[10] - x[3] * t14;
     w[12] = t15;
-    let t16 = p[96] * t5;
+    let t16 = p[104] * t5;
     w[13] = t16;
     let t17 = t15 - t16;
     w[14] = t17;
     let t19 = t13 * t13 + t17 * t17;
     let t24 = if t0 != 0.0 {
-        p[113]
+        p[121]
     } else {
         let t18 = t4 * t13 + t5 * t17;
         if t18 < 0.0 {
@@ -5393,7 +5915,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     let t27 = if 1e-12 > t26 { 1e-12 } else { t26 };
     let t28 = 1.0 / t27;
     w[17] = t28;
-    let t29 = -p[96];
+    let t29 = -p[104];
     w[18] = t29;
     let t30 = t28 * t29;
     w[19] = t30;
@@ -5419,7 +5941,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     let t41 = t30 + t13 * t40;
     w[26] = t41;
     let t45 = if t0 != 0.0 {
-        p[114]
+        p[122]
     } else {
         let t43 = t4 * t17 - t5 * t13;
         if 0.0 < t43 { 1.0 } else { 0.0 }
@@ -5671,7 +6193,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     let t197 = if p[15] != 0.0 { t196 } else { 0.0 };
     w[97] = t197;
     out[9] = -(x[16] * t197);
-    let t198 = if p[101] < p[14] { p[101] } else { p[14] };
+    let t198 = if p[109] < p[14] { p[109] } else { p[14] };
     let t199 = p[12] - x[7];
     w[98] = t199;
     let t200 = p[13] - x[8];
@@ -5694,12 +6216,12 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     w[104] = t212;
     let t213 = t210 * t211 + t208 * t212;
     w[105] = t213;
-    let t214 = p[96] * t28;
+    let t214 = p[104] * t28;
     w[106] = t214;
     let t217 = if t32 != 0.0 {
         0.0
     } else {
-        let t215 = p[96] * t13;
+        let t215 = p[104] * t13;
         t215 + t215
     };
     let t218 = t217 * t36;
@@ -5758,9 +6280,9 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     w[120] = t251;
     let t252 = p[15] * p[24];
     w[121] = t252;
-    let t253 = p[110] * p[115];
+    let t253 = p[118] * p[123];
     w[122] = t253;
-    let t254 = t1 + (p[20] + p[100]);
+    let t254 = t1 + (p[20] + p[108]);
     w[123] = t254;
     let t255 = t254 * t254;
     let t256 = x[28] - x[7];
@@ -5768,23 +6290,23 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     let t257 = x[29] - x[8];
     w[125] = t257;
     let t258 = t256 * t256 + t257 * t257;
-    let t260 = if t253 != 0.0 { p[116] } else { if t255 < t258 { 1.0 } else { 0.0 } };
+    let t260 = if t253 != 0.0 { p[124] } else { if t255 < t258 { 1.0 } else { 0.0 } };
     w[126] = t260;
     let t261 = x[9] - x[30];
     w[127] = t261;
-    let t262 = p[96] * t256;
+    let t262 = p[104] * t256;
     w[128] = t262;
     let t263 = t261 - t262;
     w[129] = t263;
     let t264 = x[10] - x[31];
     w[130] = t264;
-    let t265 = p[96] * t257;
+    let t265 = p[104] * t257;
     w[131] = t265;
     let t266 = t264 - t265;
     w[132] = t266;
     let t268 = t263 * t263 + t266 * t266;
     let t273 = if t253 != 0.0 {
-        p[117]
+        p[125]
     } else {
         let t267 = t256 * t263 + t257 * t266;
         if t267 < 0.0 {
@@ -5802,7 +6324,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     let t276 = if 1e-12 > t275 { 1e-12 } else { t275 };
     let t277 = 1.0 / t276;
     w[135] = t277;
-    let t278 = p[96] * t277;
+    let t278 = p[104] * t277;
     w[136] = t278;
     let t279: f64 = if t275 < 1e-12 { 1.0 } else { 0.0 };
     w[137] = t279;
@@ -5811,7 +6333,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     let t283 = if t280 != 0.0 {
         0.0
     } else {
-        let t281 = p[96] * t263;
+        let t281 = p[104] * t263;
         t281 + t281
     };
     let t284 = 0.5 / t275;
@@ -5826,7 +6348,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     let t289 = t278 + t263 * t288;
     w[143] = t289;
     let t293 = if t253 != 0.0 {
-        p[118]
+        p[126]
     } else {
         let t291 = t256 * t266 - t257 * t263;
         if 0.0 < t291 { 1.0 } else { 0.0 }
@@ -6055,12 +6577,12 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     let t445 = if t439 != 0.0 { t375 } else { t374 };
     let t446 = t445 - x[7];
     w[202] = t446;
-    let t447 = p[97] * t446;
+    let t447 = p[105] * t446;
     w[203] = t447;
     let t448 = if t442 != 0.0 { t374 } else { t375 };
     let t449 = t448 - x[7];
     w[204] = t449;
-    let t450 = p[97] * t449;
+    let t450 = p[105] * t449;
     w[205] = t450;
     let t451 = t447 - t450;
     let t452 = x[9] - t450;
@@ -6069,13 +6591,13 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     w[207] = t453;
     let t454 = t453 - x[8];
     w[208] = t454;
-    let t455 = p[97] * t454;
+    let t455 = p[105] * t454;
     w[209] = t455;
     let t456 = if t442 != 0.0 { t377 } else { t378 };
     w[210] = t456;
     let t457 = t456 - x[8];
     w[211] = t457;
-    let t458 = p[97] * t457;
+    let t458 = p[105] * t457;
     w[212] = t458;
     let t459 = t455 - t458;
     let t460 = x[10] - t458;
@@ -6299,7 +6821,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     let t594 = if 1e-12 > t592 { 1e-12 } else { t592 };
     let t595 = 1.0 / t594;
     w[257] = t595;
-    let t596 = p[97] * t595;
+    let t596 = p[105] * t595;
     w[258] = t596;
     let t597: f64 = if t592 < 1e-12 { 1.0 } else { 0.0 };
     w[259] = t597;
@@ -6313,7 +6835,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
         let t601 = if t598 != 0.0 {
             0.0
         } else {
-            let t599 = p[97] * t452;
+            let t599 = p[105] * t452;
             t599 + t599
         };
         t601 * t602
@@ -6332,7 +6854,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     let t614 = if 1e-12 > t612 { 1e-12 } else { t612 };
     let t615 = 1.0 / t614;
     w[266] = t615;
-    let t616 = p[97] * t615;
+    let t616 = p[105] * t615;
     w[267] = t616;
     let t617: f64 = if t612 < 1e-12 { 1.0 } else { 0.0 };
     w[268] = t617;
@@ -6346,7 +6868,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
         let t621 = if t618 != 0.0 {
             0.0
         } else {
-            let t619 = p[97] * t504;
+            let t619 = p[105] * t504;
             t619 + t619
         };
         t621 * t622
@@ -6430,30 +6952,30 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     w[288] = t664;
     let t665 = if t540 != 0.0 { t664 } else { 0.0 };
     w[289] = t665;
-    let t666 = p[56] - p[54];
-    let t667 = p[57] - p[55];
+    let t666 = p[57] - p[55];
+    let t667 = p[58] - p[56];
     let t668 = t666 * t666 + t667 * t667;
     let t669: f64 = if t668 < 1e-20 { 1.0 } else { 0.0 };
     w[290] = t669;
-    let t670 = p[55] - x[8];
+    let t670 = p[56] - x[8];
     w[291] = t670;
-    let t671 = t667 * (p[54] - x[7]) - t666 * t670;
+    let t671 = t667 * (p[55] - x[7]) - t666 * t670;
     let t672: f64 = if t671 < 0.0 { 1.0 } else { 0.0 };
     let t673 = if t669 != 0.0 { 1.0 } else { t672 };
     let t677 = if t673 != 0.0 {
         1.0
     } else {
-        let t674 = (p[56] - x[7]) * (p[55] - p[57]) - (p[57] - x[8]) * (p[54] - p[56]);
+        let t674 = (p[57] - x[7]) * (p[56] - p[58]) - (p[58] - x[8]) * (p[55] - p[57]);
         if t674 < 0.0 { if t672 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
     w[292] = t677;
-    let t678 = if t673 != 0.0 { p[56] } else { p[54] };
+    let t678 = if t673 != 0.0 { p[57] } else { p[55] };
     w[293] = t678;
-    let t679 = if t673 != 0.0 { p[54] } else { p[56] };
+    let t679 = if t673 != 0.0 { p[55] } else { p[57] };
     let t680 = t678 - t679;
-    let t681 = if t673 != 0.0 { p[57] } else { p[55] };
+    let t681 = if t673 != 0.0 { p[58] } else { p[56] };
     w[294] = t681;
-    let t682 = if t673 != 0.0 { p[55] } else { p[57] };
+    let t682 = if t673 != 0.0 { p[56] } else { p[58] };
     let t683 = t681 - t682;
     let t684 = t680 * t680 + t683 * t683;
     let t685: f64 = if t684 < 1e-20 { 1.0 } else { 0.0 };
@@ -6490,7 +7012,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
         0.0
     };
     w[301] = t702;
-    let t703 = x[7] - p[54];
+    let t703 = x[7] - p[55];
     w[302] = t703;
     let t704 = t670 * t670 + t703 * t703;
     w[303] = t704;
@@ -6549,13 +7071,13 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     w[318] = t748;
     let t749 = t748 - x[7];
     w[319] = t749;
-    let t750 = p[97] * t749;
+    let t750 = p[105] * t749;
     w[320] = t750;
     let t751 = if t745 != 0.0 { t678 } else { t679 };
     w[321] = t751;
     let t752 = t751 - x[7];
     w[322] = t752;
-    let t753 = p[97] * t752;
+    let t753 = p[105] * t752;
     w[323] = t753;
     let t754 = t750 - t753;
     w[324] = t754;
@@ -6565,13 +7087,13 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     w[326] = t756;
     let t757 = t756 - x[8];
     w[327] = t757;
-    let t758 = p[97] * t757;
+    let t758 = p[105] * t757;
     w[328] = t758;
     let t759 = if t745 != 0.0 { t681 } else { t682 };
     w[329] = t759;
     let t760 = t759 - x[8];
     w[330] = t760;
-    let t761 = p[97] * t760;
+    let t761 = p[105] * t760;
     w[331] = t761;
     let t762 = t758 - t761;
     w[332] = t762;
@@ -6799,7 +7321,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     } else {
         0.0
     };
-    let t843 = t842 * (p[15] * p[58]);
+    let t843 = t842 * (p[15] * p[59]);
     w[312] = t843;
     let t844 = t692 + t737 * t737;
     let t845 = if 1e-24 > t844 { 1e-24 } else { t844 };
@@ -6887,7 +7409,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     let t897 = if 1e-12 > t895 { 1e-12 } else { t895 };
     let t898 = 1.0 / t897;
     w[361] = t898;
-    let t899 = p[97] * t898;
+    let t899 = p[105] * t898;
     w[362] = t899;
     let t900: f64 = if t895 < 1e-12 { 1.0 } else { 0.0 };
     w[363] = t900;
@@ -6901,7 +7423,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
         let t904 = if t901 != 0.0 {
             0.0
         } else {
-            let t902 = p[97] * t755;
+            let t902 = p[105] * t755;
             t902 + t902
         };
         t904 * t905
@@ -6920,7 +7442,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     let t917 = if 1e-12 > t915 { 1e-12 } else { t915 };
     let t918 = 1.0 / t917;
     w[370] = t918;
-    let t919 = p[97] * t918;
+    let t919 = p[105] * t918;
     w[371] = t919;
     let t920: f64 = if t915 < 1e-12 { 1.0 } else { 0.0 };
     w[372] = t920;
@@ -6934,7 +7456,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
         let t924 = if t921 != 0.0 {
             0.0
         } else {
-            let t922 = p[97] * t807;
+            let t922 = p[105] * t807;
             t922 + t922
         };
         t924 * t925
@@ -7018,27 +7540,27 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     w[392] = t967;
     let t968 = if t843 != 0.0 { t967 } else { 0.0 };
     w[393] = t968;
-    let t969 = p[61] - p[59];
-    let t970 = p[62] - p[60];
+    let t969 = p[63] - p[61];
+    let t970 = p[64] - p[62];
     let t971 = t969 * t969 + t970 * t970;
     let t972: f64 = if t971 < 1e-20 { 1.0 } else { 0.0 };
     w[394] = t972;
-    let t973 = p[60] - x[8];
+    let t973 = p[62] - x[8];
     w[395] = t973;
-    let t974 = t970 * (p[59] - x[7]) - t969 * t973;
+    let t974 = t970 * (p[61] - x[7]) - t969 * t973;
     let t975: f64 = if t974 < 0.0 { 1.0 } else { 0.0 };
     let t976 = if t972 != 0.0 { 1.0 } else { t975 };
     let t980 = if t976 != 0.0 {
         1.0
     } else {
-        let t977 = (p[61] - x[7]) * (p[60] - p[62]) - (p[62] - x[8]) * (p[59] - p[61]);
+        let t977 = (p[63] - x[7]) * (p[62] - p[64]) - (p[64] - x[8]) * (p[61] - p[63]);
         if t977 < 0.0 { if t975 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
-    let t981 = if t976 != 0.0 { p[61] } else { p[59] };
-    let t982 = if t976 != 0.0 { p[59] } else { p[61] };
+    let t981 = if t976 != 0.0 { p[63] } else { p[61] };
+    let t982 = if t976 != 0.0 { p[61] } else { p[63] };
     let t983 = t981 - t982;
-    let t984 = if t976 != 0.0 { p[62] } else { p[60] };
-    let t985 = if t976 != 0.0 { p[60] } else { p[62] };
+    let t984 = if t976 != 0.0 { p[64] } else { p[62] };
+    let t985 = if t976 != 0.0 { p[62] } else { p[64] };
     let t986 = t984 - t985;
     let t987 = t983 * t983 + t986 * t986;
     let t988: f64 = if t987 < 1e-20 { 1.0 } else { 0.0 };
@@ -7072,7 +7594,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
         0.0
     };
     w[399] = t1005;
-    let t1006 = x[7] - p[59];
+    let t1006 = x[7] - p[61];
     w[400] = t1006;
     let t1007 = t973 * t973 + t1006 * t1006;
     let t1008 = if 1e-24 > t1007 { 1e-24 } else { t1007 };
@@ -7125,12 +7647,12 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     let t1051 = if t1045 != 0.0 { t982 } else { t981 };
     let t1052 = t1051 - x[7];
     w[411] = t1052;
-    let t1053 = p[97] * t1052;
+    let t1053 = p[105] * t1052;
     w[412] = t1053;
     let t1054 = if t1048 != 0.0 { t981 } else { t982 };
     let t1055 = t1054 - x[7];
     w[413] = t1055;
-    let t1056 = p[97] * t1055;
+    let t1056 = p[105] * t1055;
     w[414] = t1056;
     let t1057 = t1053 - t1056;
     let t1058 = x[9] - t1056;
@@ -7139,13 +7661,13 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     w[416] = t1059;
     let t1060 = t1059 - x[8];
     w[417] = t1060;
-    let t1061 = p[97] * t1060;
+    let t1061 = p[105] * t1060;
     w[418] = t1061;
     let t1062 = if t1048 != 0.0 { t984 } else { t985 };
     w[419] = t1062;
     let t1063 = t1062 - x[8];
     w[420] = t1063;
-    let t1064 = p[97] * t1063;
+    let t1064 = p[105] * t1063;
     w[421] = t1064;
     let t1065 = t1061 - t1064;
     let t1066 = x[10] - t1064;
@@ -7285,7 +7807,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     } else {
         0.0
     };
-    let t1146 = t1145 * (p[15] * p[63]);
+    let t1146 = t1145 * (p[15] * p[65]);
     w[443] = t1146;
     let t1147 = t995 + t1040 * t1040;
     let t1148 = if 1e-24 > t1147 { 1e-24 } else { t1147 };
@@ -7373,7 +7895,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     let t1200 = if 1e-12 > t1198 { 1e-12 } else { t1198 };
     let t1201 = 1.0 / t1200;
     w[466] = t1201;
-    let t1202 = p[97] * t1201;
+    let t1202 = p[105] * t1201;
     w[467] = t1202;
     let t1203: f64 = if t1198 < 1e-12 { 1.0 } else { 0.0 };
     w[468] = t1203;
@@ -7387,7 +7909,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
         let t1207 = if t1204 != 0.0 {
             0.0
         } else {
-            let t1205 = p[97] * t1058;
+            let t1205 = p[105] * t1058;
             t1205 + t1205
         };
         t1207 * t1208
@@ -7406,7 +7928,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     let t1220 = if 1e-12 > t1218 { 1e-12 } else { t1218 };
     let t1221 = 1.0 / t1220;
     w[475] = t1221;
-    let t1222 = p[97] * t1221;
+    let t1222 = p[105] * t1221;
     w[476] = t1222;
     let t1223: f64 = if t1218 < 1e-12 { 1.0 } else { 0.0 };
     w[477] = t1223;
@@ -7420,7 +7942,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
         let t1227 = if t1224 != 0.0 {
             0.0
         } else {
-            let t1225 = p[97] * t1110;
+            let t1225 = p[105] * t1110;
             t1225 + t1225
         };
         t1227 * t1228
@@ -7504,27 +8026,27 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     w[497] = t1270;
     let t1271 = if t1146 != 0.0 { t1270 } else { 0.0 };
     w[498] = t1271;
-    let t1272 = p[66] - p[64];
-    let t1273 = p[67] - p[65];
+    let t1272 = p[69] - p[67];
+    let t1273 = p[70] - p[68];
     let t1274 = t1272 * t1272 + t1273 * t1273;
     let t1275: f64 = if t1274 < 1e-20 { 1.0 } else { 0.0 };
     w[499] = t1275;
-    let t1276 = p[65] - x[8];
+    let t1276 = p[68] - x[8];
     w[500] = t1276;
-    let t1277 = t1273 * (p[64] - x[7]) - t1272 * t1276;
+    let t1277 = t1273 * (p[67] - x[7]) - t1272 * t1276;
     let t1278: f64 = if t1277 < 0.0 { 1.0 } else { 0.0 };
     let t1279 = if t1275 != 0.0 { 1.0 } else { t1278 };
     let t1283 = if t1279 != 0.0 {
         1.0
     } else {
-        let t1280 = (p[66] - x[7]) * (p[65] - p[67]) - (p[67] - x[8]) * (p[64] - p[66]);
+        let t1280 = (p[69] - x[7]) * (p[68] - p[70]) - (p[70] - x[8]) * (p[67] - p[69]);
         if t1280 < 0.0 { if t1278 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
-    let t1284 = if t1279 != 0.0 { p[66] } else { p[64] };
-    let t1285 = if t1279 != 0.0 { p[64] } else { p[66] };
+    let t1284 = if t1279 != 0.0 { p[69] } else { p[67] };
+    let t1285 = if t1279 != 0.0 { p[67] } else { p[69] };
     let t1286 = t1284 - t1285;
-    let t1287 = if t1279 != 0.0 { p[67] } else { p[65] };
-    let t1288 = if t1279 != 0.0 { p[65] } else { p[67] };
+    let t1287 = if t1279 != 0.0 { p[70] } else { p[68] };
+    let t1288 = if t1279 != 0.0 { p[68] } else { p[70] };
     let t1289 = t1287 - t1288;
     let t1290 = t1286 * t1286 + t1289 * t1289;
     let t1291: f64 = if t1290 < 1e-20 { 1.0 } else { 0.0 };
@@ -7558,7 +8080,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
         0.0
     };
     w[504] = t1308;
-    let t1309 = x[7] - p[64];
+    let t1309 = x[7] - p[67];
     w[505] = t1309;
     let t1310 = t1276 * t1276 + t1309 * t1309;
     let t1311 = if 1e-24 > t1310 { 1e-24 } else { t1310 };
@@ -7611,12 +8133,12 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     let t1354 = if t1348 != 0.0 { t1285 } else { t1284 };
     let t1355 = t1354 - x[7];
     w[516] = t1355;
-    let t1356 = p[97] * t1355;
+    let t1356 = p[105] * t1355;
     w[517] = t1356;
     let t1357 = if t1351 != 0.0 { t1284 } else { t1285 };
     let t1358 = t1357 - x[7];
     w[518] = t1358;
-    let t1359 = p[97] * t1358;
+    let t1359 = p[105] * t1358;
     w[519] = t1359;
     let t1360 = t1356 - t1359;
     let t1361 = x[9] - t1359;
@@ -7625,13 +8147,13 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     w[521] = t1362;
     let t1363 = t1362 - x[8];
     w[522] = t1363;
-    let t1364 = p[97] * t1363;
+    let t1364 = p[105] * t1363;
     w[523] = t1364;
     let t1365 = if t1351 != 0.0 { t1287 } else { t1288 };
     w[524] = t1365;
     let t1366 = t1365 - x[8];
     w[525] = t1366;
-    let t1367 = p[97] * t1366;
+    let t1367 = p[105] * t1366;
     w[526] = t1367;
     let t1368 = t1364 - t1367;
     let t1369 = x[10] - t1367;
@@ -7771,7 +8293,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     } else {
         0.0
     };
-    let t1449 = t1448 * (p[15] * p[68]);
+    let t1449 = t1448 * (p[15] * p[71]);
     w[548] = t1449;
     let t1450 = t1298 + t1343 * t1343;
     let t1451 = if 1e-24 > t1450 { 1e-24 } else { t1450 };
@@ -7859,7 +8381,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     let t1503 = if 1e-12 > t1501 { 1e-12 } else { t1501 };
     let t1504 = 1.0 / t1503;
     w[571] = t1504;
-    let t1505 = p[97] * t1504;
+    let t1505 = p[105] * t1504;
     w[572] = t1505;
     let t1506: f64 = if t1501 < 1e-12 { 1.0 } else { 0.0 };
     w[573] = t1506;
@@ -7873,7 +8395,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
         let t1510 = if t1507 != 0.0 {
             0.0
         } else {
-            let t1508 = p[97] * t1361;
+            let t1508 = p[105] * t1361;
             t1508 + t1508
         };
         t1510 * t1511
@@ -7892,7 +8414,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     let t1523 = if 1e-12 > t1521 { 1e-12 } else { t1521 };
     let t1524 = 1.0 / t1523;
     w[580] = t1524;
-    let t1525 = p[97] * t1524;
+    let t1525 = p[105] * t1524;
     w[581] = t1525;
     let t1526: f64 = if t1521 < 1e-12 { 1.0 } else { 0.0 };
     w[582] = t1526;
@@ -7906,7 +8428,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
         let t1530 = if t1527 != 0.0 {
             0.0
         } else {
-            let t1528 = p[97] * t1413;
+            let t1528 = p[105] * t1413;
             t1528 + t1528
         };
         t1530 * t1531
@@ -7992,30 +8514,30 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     w[603] = t1574;
     let t1575 = t361 - x[18] * t665 - x[19] * t968 - x[20] * t1271 - x[21] * t1574;
     w[604] = t1575;
-    let t1576 = p[71] - p[69];
-    let t1577 = p[72] - p[70];
+    let t1576 = p[75] - p[73];
+    let t1577 = p[76] - p[74];
     let t1578 = t1576 * t1576 + t1577 * t1577;
     let t1579: f64 = if t1578 < 1e-20 { 1.0 } else { 0.0 };
     w[605] = t1579;
-    let t1580 = p[70] - x[8];
+    let t1580 = p[74] - x[8];
     w[606] = t1580;
-    let t1581 = t1577 * (p[69] - x[7]) - t1576 * t1580;
+    let t1581 = t1577 * (p[73] - x[7]) - t1576 * t1580;
     let t1582: f64 = if t1581 < 0.0 { 1.0 } else { 0.0 };
     let t1583 = if t1579 != 0.0 { 1.0 } else { t1582 };
     let t1587 = if t1583 != 0.0 {
         1.0
     } else {
-        let t1584 = (p[71] - x[7]) * (p[70] - p[72]) - (p[72] - x[8]) * (p[69] - p[71]);
+        let t1584 = (p[75] - x[7]) * (p[74] - p[76]) - (p[76] - x[8]) * (p[73] - p[75]);
         if t1584 < 0.0 { if t1582 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
     w[607] = t1587;
-    let t1588 = if t1583 != 0.0 { p[71] } else { p[69] };
+    let t1588 = if t1583 != 0.0 { p[75] } else { p[73] };
     w[608] = t1588;
-    let t1589 = if t1583 != 0.0 { p[69] } else { p[71] };
+    let t1589 = if t1583 != 0.0 { p[73] } else { p[75] };
     let t1590 = t1588 - t1589;
-    let t1591 = if t1583 != 0.0 { p[72] } else { p[70] };
+    let t1591 = if t1583 != 0.0 { p[76] } else { p[74] };
     w[609] = t1591;
-    let t1592 = if t1583 != 0.0 { p[70] } else { p[72] };
+    let t1592 = if t1583 != 0.0 { p[74] } else { p[76] };
     w[610] = t1592;
     let t1593 = t1591 - t1592;
     let t1594 = t1590 * t1590 + t1593 * t1593;
@@ -8053,7 +8575,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
         0.0
     };
     w[617] = t1612;
-    let t1613 = x[7] - p[69];
+    let t1613 = x[7] - p[73];
     w[618] = t1613;
     let t1614 = t1580 * t1580 + t1613 * t1613;
     w[619] = t1614;
@@ -8112,7 +8634,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     w[634] = t1658;
     let t1659 = t1658 - x[7];
     w[635] = t1659;
-    let t1660 = p[97] * t1659;
+    let t1660 = p[105] * t1659;
     w[636] = t1660;
     let t1661 = if t1655 != 0.0 { t1588 } else { t1589 };
     w[637] = t1661;
@@ -8168,7 +8690,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     let t1660 = w[636];
     let t1661 = w[637];
     let t1662 = w[638];
-    let t1663 = p[97] * t1662;
+    let t1663 = p[105] * t1662;
     w[607] = t1663;
     let t1664 = t1660 - t1663;
     let t1665 = x[9] - t1663;
@@ -8177,13 +8699,13 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     w[609] = t1666;
     let t1667 = t1666 - x[8];
     w[610] = t1667;
-    let t1668 = p[97] * t1667;
+    let t1668 = p[105] * t1667;
     w[612] = t1668;
     let t1669 = if t1655 != 0.0 { t1591 } else { t1592 };
     w[615] = t1669;
     let t1670 = t1669 - x[8];
     w[616] = t1670;
-    let t1671 = p[97] * t1670;
+    let t1671 = p[105] * t1670;
     w[619] = t1671;
     let t1672 = t1668 - t1671;
     let t1673 = x[10] - t1671;
@@ -8323,7 +8845,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     } else {
         0.0
     };
-    let t1753 = t1752 * (p[15] * p[73]);
+    let t1753 = t1752 * (p[15] * p[77]);
     w[654] = t1753;
     let t1754 = t1602 + t1647 * t1647;
     let t1755 = if 1e-24 > t1754 { 1e-24 } else { t1754 };
@@ -8411,7 +8933,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     let t1807 = if 1e-12 > t1805 { 1e-12 } else { t1805 };
     let t1808 = 1.0 / t1807;
     w[677] = t1808;
-    let t1809 = p[97] * t1808;
+    let t1809 = p[105] * t1808;
     w[678] = t1809;
     let t1810: f64 = if t1805 < 1e-12 { 1.0 } else { 0.0 };
     w[679] = t1810;
@@ -8425,7 +8947,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
         let t1814 = if t1811 != 0.0 {
             0.0
         } else {
-            let t1812 = p[97] * t1665;
+            let t1812 = p[105] * t1665;
             t1812 + t1812
         };
         t1814 * t1815
@@ -8444,7 +8966,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     let t1827 = if 1e-12 > t1825 { 1e-12 } else { t1825 };
     let t1828 = 1.0 / t1827;
     w[686] = t1828;
-    let t1829 = p[97] * t1828;
+    let t1829 = p[105] * t1828;
     w[687] = t1829;
     let t1830: f64 = if t1825 < 1e-12 { 1.0 } else { 0.0 };
     w[688] = t1830;
@@ -8458,7 +8980,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
         let t1834 = if t1831 != 0.0 {
             0.0
         } else {
-            let t1832 = p[97] * t1717;
+            let t1832 = p[105] * t1717;
             t1832 + t1832
         };
         t1834 * t1835
@@ -8542,27 +9064,27 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     w[708] = t1877;
     let t1878 = if t1753 != 0.0 { t1877 } else { 0.0 };
     w[709] = t1878;
-    let t1879 = p[76] - p[74];
-    let t1880 = p[77] - p[75];
+    let t1879 = p[81] - p[79];
+    let t1880 = p[82] - p[80];
     let t1881 = t1879 * t1879 + t1880 * t1880;
     let t1882: f64 = if t1881 < 1e-20 { 1.0 } else { 0.0 };
     w[710] = t1882;
-    let t1883 = p[75] - x[8];
+    let t1883 = p[80] - x[8];
     w[711] = t1883;
-    let t1884 = t1880 * (p[74] - x[7]) - t1879 * t1883;
+    let t1884 = t1880 * (p[79] - x[7]) - t1879 * t1883;
     let t1885: f64 = if t1884 < 0.0 { 1.0 } else { 0.0 };
     let t1886 = if t1882 != 0.0 { 1.0 } else { t1885 };
     let t1890 = if t1886 != 0.0 {
         1.0
     } else {
-        let t1887 = (p[76] - x[7]) * (p[75] - p[77]) - (p[77] - x[8]) * (p[74] - p[76]);
+        let t1887 = (p[81] - x[7]) * (p[80] - p[82]) - (p[82] - x[8]) * (p[79] - p[81]);
         if t1887 < 0.0 { if t1885 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
-    let t1891 = if t1886 != 0.0 { p[76] } else { p[74] };
-    let t1892 = if t1886 != 0.0 { p[74] } else { p[76] };
+    let t1891 = if t1886 != 0.0 { p[81] } else { p[79] };
+    let t1892 = if t1886 != 0.0 { p[79] } else { p[81] };
     let t1893 = t1891 - t1892;
-    let t1894 = if t1886 != 0.0 { p[77] } else { p[75] };
-    let t1895 = if t1886 != 0.0 { p[75] } else { p[77] };
+    let t1894 = if t1886 != 0.0 { p[82] } else { p[80] };
+    let t1895 = if t1886 != 0.0 { p[80] } else { p[82] };
     let t1896 = t1894 - t1895;
     let t1897 = t1893 * t1893 + t1896 * t1896;
     let t1898: f64 = if t1897 < 1e-20 { 1.0 } else { 0.0 };
@@ -8596,7 +9118,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
         0.0
     };
     w[715] = t1915;
-    let t1916 = x[7] - p[74];
+    let t1916 = x[7] - p[79];
     w[716] = t1916;
     let t1917 = t1883 * t1883 + t1916 * t1916;
     let t1918 = if 1e-24 > t1917 { 1e-24 } else { t1917 };
@@ -8649,12 +9171,12 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     let t1961 = if t1955 != 0.0 { t1892 } else { t1891 };
     let t1962 = t1961 - x[7];
     w[727] = t1962;
-    let t1963 = p[97] * t1962;
+    let t1963 = p[105] * t1962;
     w[728] = t1963;
     let t1964 = if t1958 != 0.0 { t1891 } else { t1892 };
     let t1965 = t1964 - x[7];
     w[729] = t1965;
-    let t1966 = p[97] * t1965;
+    let t1966 = p[105] * t1965;
     w[730] = t1966;
     let t1967 = t1963 - t1966;
     let t1968 = x[9] - t1966;
@@ -8663,13 +9185,13 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     w[732] = t1969;
     let t1970 = t1969 - x[8];
     w[733] = t1970;
-    let t1971 = p[97] * t1970;
+    let t1971 = p[105] * t1970;
     w[734] = t1971;
     let t1972 = if t1958 != 0.0 { t1894 } else { t1895 };
     w[735] = t1972;
     let t1973 = t1972 - x[8];
     w[736] = t1973;
-    let t1974 = p[97] * t1973;
+    let t1974 = p[105] * t1973;
     w[737] = t1974;
     let t1975 = t1971 - t1974;
     let t1976 = x[10] - t1974;
@@ -8809,7 +9331,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     } else {
         0.0
     };
-    let t2056 = t2055 * (p[15] * p[78]);
+    let t2056 = t2055 * (p[15] * p[83]);
     w[759] = t2056;
     let t2057 = t1905 + t1950 * t1950;
     let t2058 = if 1e-24 > t2057 { 1e-24 } else { t2057 };
@@ -8897,7 +9419,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     let t2110 = if 1e-12 > t2108 { 1e-12 } else { t2108 };
     let t2111 = 1.0 / t2110;
     w[782] = t2111;
-    let t2112 = p[97] * t2111;
+    let t2112 = p[105] * t2111;
     w[783] = t2112;
     let t2113: f64 = if t2108 < 1e-12 { 1.0 } else { 0.0 };
     w[784] = t2113;
@@ -8911,7 +9433,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
         let t2117 = if t2114 != 0.0 {
             0.0
         } else {
-            let t2115 = p[97] * t1968;
+            let t2115 = p[105] * t1968;
             t2115 + t2115
         };
         t2117 * t2118
@@ -8930,7 +9452,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     let t2130 = if 1e-12 > t2128 { 1e-12 } else { t2128 };
     let t2131 = 1.0 / t2130;
     w[791] = t2131;
-    let t2132 = p[97] * t2131;
+    let t2132 = p[105] * t2131;
     w[792] = t2132;
     let t2133: f64 = if t2128 < 1e-12 { 1.0 } else { 0.0 };
     w[793] = t2133;
@@ -8944,7 +9466,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
         let t2137 = if t2134 != 0.0 {
             0.0
         } else {
-            let t2135 = p[97] * t2020;
+            let t2135 = p[105] * t2020;
             t2135 + t2135
         };
         t2137 * t2138
@@ -9028,27 +9550,27 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     w[813] = t2180;
     let t2181 = if t2056 != 0.0 { t2180 } else { 0.0 };
     w[814] = t2181;
-    let t2182 = p[81] - p[79];
-    let t2183 = p[82] - p[80];
+    let t2182 = p[87] - p[85];
+    let t2183 = p[88] - p[86];
     let t2184 = t2182 * t2182 + t2183 * t2183;
     let t2185: f64 = if t2184 < 1e-20 { 1.0 } else { 0.0 };
     w[815] = t2185;
-    let t2186 = p[80] - x[8];
+    let t2186 = p[86] - x[8];
     w[816] = t2186;
-    let t2187 = t2183 * (p[79] - x[7]) - t2182 * t2186;
+    let t2187 = t2183 * (p[85] - x[7]) - t2182 * t2186;
     let t2188: f64 = if t2187 < 0.0 { 1.0 } else { 0.0 };
     let t2189 = if t2185 != 0.0 { 1.0 } else { t2188 };
     let t2193 = if t2189 != 0.0 {
         1.0
     } else {
-        let t2190 = (p[81] - x[7]) * (p[80] - p[82]) - (p[82] - x[8]) * (p[79] - p[81]);
+        let t2190 = (p[87] - x[7]) * (p[86] - p[88]) - (p[88] - x[8]) * (p[85] - p[87]);
         if t2190 < 0.0 { if t2188 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
-    let t2194 = if t2189 != 0.0 { p[81] } else { p[79] };
-    let t2195 = if t2189 != 0.0 { p[79] } else { p[81] };
+    let t2194 = if t2189 != 0.0 { p[87] } else { p[85] };
+    let t2195 = if t2189 != 0.0 { p[85] } else { p[87] };
     let t2196 = t2194 - t2195;
-    let t2197 = if t2189 != 0.0 { p[82] } else { p[80] };
-    let t2198 = if t2189 != 0.0 { p[80] } else { p[82] };
+    let t2197 = if t2189 != 0.0 { p[88] } else { p[86] };
+    let t2198 = if t2189 != 0.0 { p[86] } else { p[88] };
     let t2199 = t2197 - t2198;
     let t2200 = t2196 * t2196 + t2199 * t2199;
     let t2201: f64 = if t2200 < 1e-20 { 1.0 } else { 0.0 };
@@ -9082,7 +9604,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
         0.0
     };
     w[820] = t2218;
-    let t2219 = x[7] - p[79];
+    let t2219 = x[7] - p[85];
     w[821] = t2219;
     let t2220 = t2186 * t2186 + t2219 * t2219;
     let t2221 = if 1e-24 > t2220 { 1e-24 } else { t2220 };
@@ -9135,12 +9657,12 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     let t2264 = if t2258 != 0.0 { t2195 } else { t2194 };
     let t2265 = t2264 - x[7];
     w[832] = t2265;
-    let t2266 = p[97] * t2265;
+    let t2266 = p[105] * t2265;
     w[833] = t2266;
     let t2267 = if t2261 != 0.0 { t2194 } else { t2195 };
     let t2268 = t2267 - x[7];
     w[834] = t2268;
-    let t2269 = p[97] * t2268;
+    let t2269 = p[105] * t2268;
     w[835] = t2269;
     let t2270 = t2266 - t2269;
     let t2271 = x[9] - t2269;
@@ -9149,13 +9671,13 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     w[837] = t2272;
     let t2273 = t2272 - x[8];
     w[838] = t2273;
-    let t2274 = p[97] * t2273;
+    let t2274 = p[105] * t2273;
     w[839] = t2274;
     let t2275 = if t2261 != 0.0 { t2197 } else { t2198 };
     w[840] = t2275;
     let t2276 = t2275 - x[8];
     w[841] = t2276;
-    let t2277 = p[97] * t2276;
+    let t2277 = p[105] * t2276;
     w[842] = t2277;
     let t2278 = t2274 - t2277;
     let t2279 = x[10] - t2277;
@@ -9295,7 +9817,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     } else {
         0.0
     };
-    let t2359 = t2358 * (p[15] * p[83]);
+    let t2359 = t2358 * (p[15] * p[89]);
     w[864] = t2359;
     let t2360 = t2208 + t2253 * t2253;
     let t2361 = if 1e-24 > t2360 { 1e-24 } else { t2360 };
@@ -9383,7 +9905,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     let t2413 = if 1e-12 > t2411 { 1e-12 } else { t2411 };
     let t2414 = 1.0 / t2413;
     w[887] = t2414;
-    let t2415 = p[97] * t2414;
+    let t2415 = p[105] * t2414;
     w[888] = t2415;
     let t2416: f64 = if t2411 < 1e-12 { 1.0 } else { 0.0 };
     w[889] = t2416;
@@ -9397,7 +9919,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
         let t2420 = if t2417 != 0.0 {
             0.0
         } else {
-            let t2418 = p[97] * t2271;
+            let t2418 = p[105] * t2271;
             t2418 + t2418
         };
         t2420 * t2421
@@ -9416,7 +9938,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     let t2433 = if 1e-12 > t2431 { 1e-12 } else { t2431 };
     let t2434 = 1.0 / t2433;
     w[896] = t2434;
-    let t2435 = p[97] * t2434;
+    let t2435 = p[105] * t2434;
     w[897] = t2435;
     let t2436: f64 = if t2431 < 1e-12 { 1.0 } else { 0.0 };
     w[898] = t2436;
@@ -9430,7 +9952,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
         let t2440 = if t2437 != 0.0 {
             0.0
         } else {
-            let t2438 = p[97] * t2323;
+            let t2438 = p[105] * t2323;
             t2438 + t2438
         };
         t2440 * t2441
@@ -9514,36 +10036,36 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     w[918] = t2483;
     let t2484 = if t2359 != 0.0 { t2483 } else { 0.0 };
     w[919] = t2484;
-    let t2485 = p[86] - p[84];
+    let t2485 = p[93] - p[91];
     w[920] = t2485;
-    let t2486 = p[87] - p[85];
+    let t2486 = p[94] - p[92];
     w[921] = t2486;
     let t2487 = t2485 * t2485 + t2486 * t2486;
     w[922] = t2487;
     let t2488: f64 = if t2487 < 1e-20 { 1.0 } else { 0.0 };
     w[923] = t2488;
-    let t2489 = p[85] - x[8];
+    let t2489 = p[92] - x[8];
     w[924] = t2489;
-    let t2490 = t2486 * (p[84] - x[7]) - t2485 * t2489;
+    let t2490 = t2486 * (p[91] - x[7]) - t2485 * t2489;
     let t2491: f64 = if t2490 < 0.0 { 1.0 } else { 0.0 };
     w[925] = t2491;
     let t2492 = if t2488 != 0.0 { 1.0 } else { t2491 };
     let t2496 = if t2492 != 0.0 {
         1.0
     } else {
-        let t2493 = (p[86] - x[7]) * (p[85] - p[87]) - (p[87] - x[8]) * (p[84] - p[86]);
+        let t2493 = (p[93] - x[7]) * (p[92] - p[94]) - (p[94] - x[8]) * (p[91] - p[93]);
         if t2493 < 0.0 { if t2491 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
     w[926] = t2496;
-    let t2497 = if t2492 != 0.0 { p[86] } else { p[84] };
+    let t2497 = if t2492 != 0.0 { p[93] } else { p[91] };
     w[927] = t2497;
-    let t2498 = if t2492 != 0.0 { p[84] } else { p[86] };
+    let t2498 = if t2492 != 0.0 { p[91] } else { p[93] };
     w[928] = t2498;
     let t2499 = t2497 - t2498;
     w[929] = t2499;
-    let t2500 = if t2492 != 0.0 { p[87] } else { p[85] };
+    let t2500 = if t2492 != 0.0 { p[94] } else { p[92] };
     w[930] = t2500;
-    let t2501 = if t2492 != 0.0 { p[85] } else { p[87] };
+    let t2501 = if t2492 != 0.0 { p[92] } else { p[94] };
     w[931] = t2501;
     let t2502 = t2500 - t2501;
     w[932] = t2502;
@@ -10163,7 +10685,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
         0.0
     };
     w[22] = t2521;
-    let t2522 = x[7] - p[84];
+    let t2522 = x[7] - p[91];
     let t2523 = t2489 * t2489 + t2522 * t2522;
     let t2524 = if 1e-24 > t2523 { 1e-24 } else { t2523 };
     let t2525 = t2524.sqrt();
@@ -10215,23 +10737,23 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     let t2567 = if t2561 != 0.0 { t2498 } else { t2497 };
     let t2568 = t2567 - x[7];
     w[101] = t2568;
-    let t2569 = p[97] * t2568;
+    let t2569 = p[105] * t2568;
     w[102] = t2569;
     let t2570 = if t2564 != 0.0 { t2497 } else { t2498 };
     let t2571 = t2570 - x[7];
     w[103] = t2571;
-    let t2572 = p[97] * t2571;
+    let t2572 = p[105] * t2571;
     w[104] = t2572;
     let t2573 = t2569 - t2572;
     let t2574 = x[9] - t2572;
     w[183] = t2574;
     let t2575 = if t2561 != 0.0 { t2501 } else { t2500 };
     let t2576 = t2575 - x[8];
-    let t2577 = p[97] * t2576;
+    let t2577 = p[105] * t2576;
     w[187] = t2577;
     let t2578 = if t2564 != 0.0 { t2500 } else { t2501 };
     let t2579 = t2578 - x[8];
-    let t2580 = p[97] * t2579;
+    let t2580 = p[105] * t2579;
     w[191] = t2580;
     let t2581 = t2577 - t2580;
     let t2582 = x[10] - t2580;
@@ -10369,7 +10891,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     } else {
         0.0
     };
-    let t2662 = t2661 * (p[15] * p[88]);
+    let t2662 = t2661 * (p[15] * p[95]);
     w[275] = t2662;
     let t2663 = t2511 + t2556 * t2556;
     let t2664 = if 1e-24 > t2663 { 1e-24 } else { t2663 };
@@ -10445,7 +10967,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     let t2716 = if 1e-12 > t2714 { 1e-12 } else { t2714 };
     let t2717 = 1.0 / t2716;
     w[326] = t2717;
-    let t2718 = p[97] * t2717;
+    let t2718 = p[105] * t2717;
     w[327] = t2718;
     let t2719: f64 = if t2714 < 1e-12 { 1.0 } else { 0.0 };
     w[329] = t2719;
@@ -10459,7 +10981,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
         let t2723 = if t2720 != 0.0 {
             0.0
         } else {
-            let t2721 = p[97] * t2574;
+            let t2721 = p[105] * t2574;
             t2721 + t2721
         };
         t2723 * t2724
@@ -10478,7 +11000,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     let t2736 = if 1e-12 > t2734 { 1e-12 } else { t2734 };
     let t2737 = 1.0 / t2736;
     w[346] = t2737;
-    let t2738 = p[97] * t2737;
+    let t2738 = p[105] * t2737;
     w[351] = t2738;
     let t2739: f64 = if t2734 < 1e-12 { 1.0 } else { 0.0 };
     w[353] = t2739;
@@ -10492,7 +11014,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
         let t2743 = if t2740 != 0.0 {
             0.0
         } else {
-            let t2741 = p[97] * t2626;
+            let t2741 = p[105] * t2626;
             t2741 + t2741
         };
         t2743 * t2744
@@ -10577,7 +11099,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     let t2795 = if t32 != 0.0 {
         0.0
     } else {
-        let t2793 = p[96] * t17;
+        let t2793 = p[104] * t17;
         t2793 + t2793
     };
     let t2796 = t2795 * t36;
@@ -10635,7 +11157,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     let t2831 = if t280 != 0.0 {
         0.0
     } else {
-        let t2829 = p[96] * t266;
+        let t2829 = p[104] * t266;
         t2829 + t2829
     };
     let t2832 = t2831 * t284;
@@ -10737,7 +11259,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
         let t2892 = if t598 != 0.0 {
             0.0
         } else {
-            let t2890 = p[97] * t460;
+            let t2890 = p[105] * t460;
             t2890 + t2890
         };
         t2892 * t602
@@ -10752,7 +11274,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
         let t2901 = if t618 != 0.0 {
             0.0
         } else {
-            let t2899 = p[97] * t506;
+            let t2899 = p[105] * t506;
             t2899 + t2899
         };
         t2901 * t622
@@ -10833,7 +11355,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
         let t2945 = if t861 != 0.0 {
             0.0
         } else {
-            let t2943 = x[8] - p[55];
+            let t2943 = x[8] - p[56];
             t2943 + t2943
         };
         t2945 * t864
@@ -10861,7 +11383,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
         let t2963 = if t901 != 0.0 {
             0.0
         } else {
-            let t2961 = p[97] * t763;
+            let t2961 = p[105] * t763;
             t2961 + t2961
         };
         t2963 * t905
@@ -10876,7 +11398,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
         let t2972 = if t921 != 0.0 {
             0.0
         } else {
-            let t2970 = p[97] * t809;
+            let t2970 = p[105] * t809;
             t2970 + t2970
         };
         t2972 * t925
@@ -10957,7 +11479,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
         let t3016 = if t1164 != 0.0 {
             0.0
         } else {
-            let t3014 = x[8] - p[60];
+            let t3014 = x[8] - p[62];
             t3014 + t3014
         };
         t3016 * t1167
@@ -10985,7 +11507,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
         let t3034 = if t1204 != 0.0 {
             0.0
         } else {
-            let t3032 = p[97] * t1066;
+            let t3032 = p[105] * t1066;
             t3032 + t3032
         };
         t3034 * t1208
@@ -11000,7 +11522,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
         let t3043 = if t1224 != 0.0 {
             0.0
         } else {
-            let t3041 = p[97] * t1112;
+            let t3041 = p[105] * t1112;
             t3041 + t3041
         };
         t3043 * t1228
@@ -11081,7 +11603,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
         let t3087 = if t1467 != 0.0 {
             0.0
         } else {
-            let t3085 = x[8] - p[65];
+            let t3085 = x[8] - p[68];
             t3085 + t3085
         };
         t3087 * t1470
@@ -11109,7 +11631,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
         let t3105 = if t1507 != 0.0 {
             0.0
         } else {
-            let t3103 = p[97] * t1369;
+            let t3103 = p[105] * t1369;
             t3103 + t3103
         };
         t3105 * t1511
@@ -11124,7 +11646,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
         let t3114 = if t1527 != 0.0 {
             0.0
         } else {
-            let t3112 = p[97] * t1415;
+            let t3112 = p[105] * t1415;
             t3112 + t3112
         };
         t3114 * t1531
@@ -11206,7 +11728,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
         let t3159 = if t1771 != 0.0 {
             0.0
         } else {
-            let t3157 = x[8] - p[70];
+            let t3157 = x[8] - p[74];
             t3157 + t3157
         };
         t3159 * t1774
@@ -11234,7 +11756,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
         let t3177 = if t1811 != 0.0 {
             0.0
         } else {
-            let t3175 = p[97] * t1673;
+            let t3175 = p[105] * t1673;
             t3175 + t3175
         };
         t3177 * t1815
@@ -11249,7 +11771,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
         let t3186 = if t1831 != 0.0 {
             0.0
         } else {
-            let t3184 = p[97] * t1719;
+            let t3184 = p[105] * t1719;
             t3184 + t3184
         };
         t3186 * t1835
@@ -11330,7 +11852,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
         let t3230 = if t2074 != 0.0 {
             0.0
         } else {
-            let t3228 = x[8] - p[75];
+            let t3228 = x[8] - p[80];
             t3228 + t3228
         };
         t3230 * t2077
@@ -11358,7 +11880,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
         let t3248 = if t2114 != 0.0 {
             0.0
         } else {
-            let t3246 = p[97] * t1976;
+            let t3246 = p[105] * t1976;
             t3246 + t3246
         };
         t3248 * t2118
@@ -11373,7 +11895,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
         let t3257 = if t2134 != 0.0 {
             0.0
         } else {
-            let t3255 = p[97] * t2022;
+            let t3255 = p[105] * t2022;
             t3255 + t3255
         };
         t3257 * t2138
@@ -11454,7 +11976,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
         let t3301 = if t2377 != 0.0 {
             0.0
         } else {
-            let t3299 = x[8] - p[80];
+            let t3299 = x[8] - p[86];
             t3299 + t3299
         };
         t3301 * t2380
@@ -11482,7 +12004,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
         let t3319 = if t2417 != 0.0 {
             0.0
         } else {
-            let t3317 = p[97] * t2279;
+            let t3317 = p[105] * t2279;
             t3317 + t3317
         };
         t3319 * t2421
@@ -11497,7 +12019,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
         let t3328 = if t2437 != 0.0 {
             0.0
         } else {
-            let t3326 = p[97] * t2325;
+            let t3326 = p[105] * t2325;
             t3326 + t3326
         };
         t3328 * t2441
@@ -11578,7 +12100,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
         let t3372 = if t2680 != 0.0 {
             0.0
         } else {
-            let t3370 = x[8] - p[85];
+            let t3370 = x[8] - p[92];
             t3370 + t3370
         };
         t3372 * t2683
@@ -11606,7 +12128,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
         let t3390 = if t2720 != 0.0 {
             0.0
         } else {
-            let t3388 = p[97] * t2582;
+            let t3388 = p[105] * t2582;
             t3388 + t3388
         };
         t3390 * t2724
@@ -11621,7 +12143,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
         let t3399 = if t2740 != 0.0 {
             0.0
         } else {
-            let t3397 = p[97] * t2628;
+            let t3397 = p[105] * t2628;
             t3397 + t3397
         };
         t3399 * t2744
@@ -16229,13 +16751,13 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     let t5112 = if t260 != 0.0 { if t273 != 0.0 { t5108 } else { 0.0 } } else { t5111 };
     let t5113 = if t252 != 0.0 { t5112 } else { 0.0 };
     out[53] = -(x[17] * t5113);
-    out[54] = p[99] * 2.0;
+    out[54] = p[107] * 2.0;
     let t5114: f64 = if p[15] != 0.0 { 1.0 } else { 0.0 };
     out[55] = -t5114;
     let t5115: f64 = if t252 != 0.0 { 1.0 } else { 0.0 };
     out[56] = -t5115;
-    let t5116 = p[110] * p[119];
-    let t5117 = p[96] * t2 - t26;
+    let t5116 = p[118] * p[127];
+    let t5117 = p[104] * t2 - t26;
     let t5120 = t11 * t4923 + t15 * t3888;
     let t5124 = 4.0 * t2 - t73;
     let t5132 = if t8 != 0.0 {
@@ -16243,13 +16765,13 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     } else {
         t3893 * t5124
     };
-    let t5133 = x[9] + p[98] * t5132;
+    let t5133 = x[9] + p[106] * t5132;
     let t5138 = if t8 != 0.0 {
         if t24 != 0.0 { t4920 * t5117 } else { t3888 * t5120 - t15 }
     } else {
         t4928 * t5124
     };
-    let t5139 = x[10] + p[98] * t5138;
+    let t5139 = x[10] + p[106] * t5138;
     let t5147 = if p[15] != 0.0 {
         let t5118 = -t37;
         let t5121 = t11 * t4196 + t15 * t67;
@@ -16272,15 +16794,15 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
         } else {
             t5124 * t4201 + t4928 * t5125
         };
-        let t5145 = t3896 * (p[98] * t5127) + t5133 * t109
-            + (t5139 * t4202 + t4929 * (p[98] * t5144));
+        let t5145 = t3896 * (p[106] * t5127) + t5133 * t109
+            + (t5139 * t4202 + t4929 * (p[106] * t5144));
         -t5145
     } else {
         0.0
     };
     let t5148 = t5147 + (x[13] * t110 + x[14] * t4203);
     out[58] = if t5116 != 0.0 {
-        if p[120] != 0.0 { t5148 } else { 0.0 }
+        if p[128] != 0.0 { t5148 } else { 0.0 }
     } else {
         x[16] * t5148
     };
@@ -16306,15 +16828,15 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
         } else {
             t5124 * t4213 + t4928 * t5156
         };
-        let t5164 = t3896 * (p[98] * t5158) + t5133 * t145
-            + (t5139 * t4214 + t4929 * (p[98] * t5163));
+        let t5164 = t3896 * (p[106] * t5158) + t5133 * t145
+            + (t5139 * t4214 + t4929 * (p[106] * t5163));
         -t5164
     } else {
         0.0
     };
     let t5167 = t5166 + (x[13] * t146 + x[14] * t4215);
     out[59] = if t5116 != 0.0 {
-        if p[120] != 0.0 { t5167 } else { 0.0 }
+        if p[128] != 0.0 { t5167 } else { 0.0 }
     } else {
         x[16] * t5167
     };
@@ -16332,15 +16854,15 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
         } else {
             t5124 * t4219 + t4928 * t5175
         };
-        let t5183 = t3896 * (p[98] * t5177) + t5133 * t172
-            + (t5139 * t4220 + t4929 * (p[98] * t5182));
+        let t5183 = t3896 * (p[106] * t5177) + t5133 * t172
+            + (t5139 * t4220 + t4929 * (p[106] * t5182));
         -t5183
     } else {
         0.0
     };
     let t5186 = t5185 + (x[13] * t173 + x[14] * t4221);
     out[60] = if t5116 != 0.0 {
-        if p[120] != 0.0 { t5186 } else { 0.0 }
+        if p[128] != 0.0 { t5186 } else { 0.0 }
     } else {
         x[16] * t5186
     };
@@ -16358,15 +16880,15 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
         } else {
             t5124 * t4225 + t4928 * t5194
         };
-        let t5202 = t3896 * (p[98] * t5196) + t5133 * t196
-            + (t5139 * t4226 + t4929 * (p[98] * t5201));
+        let t5202 = t3896 * (p[106] * t5196) + t5133 * t196
+            + (t5139 * t4226 + t4929 * (p[106] * t5201));
         -t5202
     } else {
         0.0
     };
     let t5205 = t5204 + (x[13] * t197 + x[14] * t4227);
     out[61] = if t5116 != 0.0 {
-        if p[120] != 0.0 { t5205 } else { 0.0 }
+        if p[128] != 0.0 { t5205 } else { 0.0 }
     } else {
         x[16] * t5205
     };
@@ -16392,15 +16914,15 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
         } else {
             t5124 * t4237 + t4928 * t5213
         };
-        let t5221 = t3896 * (p[98] * t5215) + t5133 * t250
-            + (t5139 * t4238 + t4929 * (p[98] * t5220));
+        let t5221 = t3896 * (p[106] * t5215) + t5133 * t250
+            + (t5139 * t4238 + t4929 * (p[106] * t5220));
         -t5221
     } else {
         0.0
     };
     let t5224 = t5223 + (x[13] * t251 + x[14] * t4239);
     out[62] = if t5116 != 0.0 {
-        if p[120] != 0.0 { t5224 } else { 0.0 }
+        if p[128] != 0.0 { t5224 } else { 0.0 }
     } else {
         x[16] * t5224
     };
@@ -16426,15 +16948,15 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
         } else {
             t5124 * t4491 + t4928 * t5232
         };
-        let t5240 = t3896 * (p[98] * t5234) + t5133 * t2827
-            + (t5139 * t4492 + t4929 * (p[98] * t5239));
+        let t5240 = t3896 * (p[106] * t5234) + t5133 * t2827
+            + (t5139 * t4492 + t4929 * (p[106] * t5239));
         -t5240
     } else {
         0.0
     };
     let t5243 = t5242 + (x[13] * t2828 + x[14] * t4493);
     out[63] = if t5116 != 0.0 {
-        if p[120] != 0.0 { t5243 } else { 0.0 }
+        if p[128] != 0.0 { t5243 } else { 0.0 }
     } else {
         x[16] * t5243
     };
@@ -16452,15 +16974,15 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
         } else {
             t5124 * t4735 + t4928 * t5250
         };
-        let t5258 = t3896 * (1.0 + p[98] * t5252) + t5133 * t3452
-            + (t5139 * t4736 + t4929 * (p[98] * t5257));
+        let t5258 = t3896 * (1.0 + p[106] * t5252) + t5133 * t3452
+            + (t5139 * t4736 + t4929 * (p[106] * t5257));
         -t5258
     } else {
         0.0
     };
     let t5261 = t5260 + (x[13] * t3453 + x[14] * t4737);
     out[64] = if t5116 != 0.0 {
-        if p[120] != 0.0 { t5261 } else { 0.0 }
+        if p[128] != 0.0 { t5261 } else { 0.0 }
     } else {
         x[16] * t5261
     };
@@ -16477,41 +16999,41 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
         } else {
             t5124 * t4829 + t4928 * t5267
         };
-        let t5275 = t3896 * (p[98] * t5269) + t5133 * t3676
-            + (t5139 * t4830 + t4929 * (1.0 + p[98] * t5274));
+        let t5275 = t3896 * (p[106] * t5269) + t5133 * t3676
+            + (t5139 * t4830 + t4929 * (1.0 + p[106] * t5274));
         -t5275
     } else {
         0.0
     };
     let t5278 = t5277 + (x[13] * t3677 + x[14] * t4831);
     out[65] = if t5116 != 0.0 {
-        if p[120] != 0.0 { t5278 } else { 0.0 }
+        if p[128] != 0.0 { t5278 } else { 0.0 }
     } else {
         x[16] * t5278
     };
     out[66] = if t5116 != 0.0 {
-        if p[120] != 0.0 { t3897 } else { 0.0 }
+        if p[128] != 0.0 { t3897 } else { 0.0 }
     } else {
         x[16] * t3897
     };
     out[67] = if t5116 != 0.0 {
-        if p[120] != 0.0 { t4930 } else { 0.0 }
+        if p[128] != 0.0 { t4930 } else { 0.0 }
     } else {
         x[16] * t4930
     };
     out[68] = if t5116 != 0.0 {
-        if p[120] != 0.0 { t5114 } else { 0.0 }
+        if p[128] != 0.0 { t5114 } else { 0.0 }
     } else {
         x[16] * t5114
     };
     out[69] = if t5116 != 0.0 {
-        if p[120] != 0.0 { 0.0 } else { 1.0 }
+        if p[128] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t5289 = if p[15] != 0.0 { -(t5133 * t3896 + t4929 * t5139) } else { 1.0 };
         t5289 + (x[13] * t3897 + x[14] * t4930 + x[15] * t5114)
     };
-    let t5291 = p[110] * p[121];
-    let t5292 = p[96] * t254 - t275;
+    let t5291 = p[118] * p[129];
+    let t5292 = p[104] * t254 - t275;
     let t5295 = t261 * t4934 + t264 * t3902;
     let t5299 = 4.0 * t254 - t323;
     let t5307 = if t260 != 0.0 {
@@ -16519,13 +17041,13 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     } else {
         t3907 * t5299
     };
-    let t5308 = x[9] + p[98] * t5307;
+    let t5308 = x[9] + p[106] * t5307;
     let t5313 = if t260 != 0.0 {
         if t273 != 0.0 { t4931 * t5292 } else { t3902 * t5295 - t264 }
     } else {
         t4939 * t5299
     };
-    let t5314 = x[10] + p[98] * t5313;
+    let t5314 = x[10] + p[106] * t5313;
     let t5322 = if t252 != 0.0 {
         let t5293 = -t285;
         let t5296 = t261 * t4248 + t264 * t315;
@@ -16548,15 +17070,15 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
         } else {
             t5299 * t4253 + t4939 * t5300
         };
-        let t5320 = t3910 * (p[98] * t5302) + t5308 * t359
-            + (t5314 * t4254 + t4940 * (p[98] * t5319));
+        let t5320 = t3910 * (p[106] * t5302) + t5308 * t359
+            + (t5314 * t4254 + t4940 * (p[106] * t5319));
         -t5320
     } else {
         0.0
     };
     let t5323 = t5322 + (x[13] * t360 + x[14] * t4255);
     out[70] = if t5291 != 0.0 {
-        if p[122] != 0.0 { t5323 } else { 0.0 }
+        if p[130] != 0.0 { t5323 } else { 0.0 }
     } else {
         x[17] * t5323
     };
@@ -16582,15 +17104,15 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
         } else {
             t5299 * t4503 + t4939 * t5331
         };
-        let t5339 = t3910 * (p[98] * t5333) + t5308 * t2863
-            + (t5314 * t4504 + t4940 * (p[98] * t5338));
+        let t5339 = t3910 * (p[106] * t5333) + t5308 * t2863
+            + (t5314 * t4504 + t4940 * (p[106] * t5338));
         -t5339
     } else {
         0.0
     };
     let t5342 = t5341 + (x[13] * t2864 + x[14] * t4505);
     out[71] = if t5291 != 0.0 {
-        if p[122] != 0.0 { t5342 } else { 0.0 }
+        if p[130] != 0.0 { t5342 } else { 0.0 }
     } else {
         x[17] * t5342
     };
@@ -16608,15 +17130,15 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
         } else {
             t5299 * t4741 + t4939 * t5349
         };
-        let t5357 = t3910 * (1.0 + p[98] * t5351) + t5308 * t3471
-            + (t5314 * t4742 + t4940 * (p[98] * t5356));
+        let t5357 = t3910 * (1.0 + p[106] * t5351) + t5308 * t3471
+            + (t5314 * t4742 + t4940 * (p[106] * t5356));
         -t5357
     } else {
         0.0
     };
     let t5360 = t5359 + (x[13] * t3472 + x[14] * t4743);
     out[72] = if t5291 != 0.0 {
-        if p[122] != 0.0 { t5360 } else { 0.0 }
+        if p[130] != 0.0 { t5360 } else { 0.0 }
     } else {
         x[17] * t5360
     };
@@ -16633,35 +17155,35 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
         } else {
             t5299 * t4835 + t4939 * t5366
         };
-        let t5374 = t3910 * (p[98] * t5368) + t5308 * t3695
-            + (t5314 * t4836 + t4940 * (1.0 + p[98] * t5373));
+        let t5374 = t3910 * (p[106] * t5368) + t5308 * t3695
+            + (t5314 * t4836 + t4940 * (1.0 + p[106] * t5373));
         -t5374
     } else {
         0.0
     };
     let t5377 = t5376 + (x[13] * t3696 + x[14] * t4837);
     out[73] = if t5291 != 0.0 {
-        if p[122] != 0.0 { t5377 } else { 0.0 }
+        if p[130] != 0.0 { t5377 } else { 0.0 }
     } else {
         x[17] * t5377
     };
     out[74] = if t5291 != 0.0 {
-        if p[122] != 0.0 { t3911 } else { 0.0 }
+        if p[130] != 0.0 { t3911 } else { 0.0 }
     } else {
         x[17] * t3911
     };
     out[75] = if t5291 != 0.0 {
-        if p[122] != 0.0 { t4941 } else { 0.0 }
+        if p[130] != 0.0 { t4941 } else { 0.0 }
     } else {
         x[17] * t4941
     };
     out[76] = if t5291 != 0.0 {
-        if p[122] != 0.0 { t5115 } else { 0.0 }
+        if p[130] != 0.0 { t5115 } else { 0.0 }
     } else {
         x[17] * t5115
     };
     out[77] = if t5291 != 0.0 {
-        if p[122] != 0.0 { 0.0 } else { 1.0 }
+        if p[130] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t5388 = if t252 != 0.0 { -(t5308 * t3910 + t4940 * t5314) } else { 1.0 };
         t5388 + (x[13] * t3911 + x[14] * t4941 + x[15] * t5115)
@@ -16688,15 +17210,15 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
         } else {
             t5299 * t5087 + t4939 * t5395
         };
-        let t5403 = t3910 * (p[98] * t5397) + t5308 * t4108
-            + (t5314 * t5088 + t4940 * (p[98] * t5402));
+        let t5403 = t3910 * (p[106] * t5397) + t5308 * t4108
+            + (t5314 * t5088 + t4940 * (p[106] * t5402));
         -t5403
     } else {
         0.0
     };
     let t5406 = t5405 + (x[13] * t4109 + x[14] * t5089);
     out[78] = if t5291 != 0.0 {
-        if p[122] != 0.0 { t5406 } else { 0.0 }
+        if p[130] != 0.0 { t5406 } else { 0.0 }
     } else {
         x[17] * t5406
     };
@@ -16722,15 +17244,15 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
         } else {
             t5299 * t5099 + t4939 * t5414
         };
-        let t5422 = t3910 * (p[98] * t5416) + t5308 * t4144
-            + (t5314 * t5100 + t4940 * (p[98] * t5421));
+        let t5422 = t3910 * (p[106] * t5416) + t5308 * t4144
+            + (t5314 * t5100 + t4940 * (p[106] * t5421));
         -t5422
     } else {
         0.0
     };
     let t5425 = t5424 + (x[13] * t4145 + x[14] * t5101);
     out[79] = if t5291 != 0.0 {
-        if p[122] != 0.0 { t5425 } else { 0.0 }
+        if p[130] != 0.0 { t5425 } else { 0.0 }
     } else {
         x[17] * t5425
     };
@@ -16752,15 +17274,15 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
         } else {
             t5299 * t5105 + t4939 * t5433
         };
-        let t5441 = t3910 * (p[98] * t5435) + t5308 * t4165
-            + (t5314 * t5106 + t4940 * (p[98] * t5440));
+        let t5441 = t3910 * (p[106] * t5435) + t5308 * t4165
+            + (t5314 * t5106 + t4940 * (p[106] * t5440));
         -t5441
     } else {
         0.0
     };
     let t5444 = t5443 + (x[13] * t4166 + x[14] * t5107);
     out[80] = if t5291 != 0.0 {
-        if p[122] != 0.0 { t5444 } else { 0.0 }
+        if p[130] != 0.0 { t5444 } else { 0.0 }
     } else {
         x[17] * t5444
     };
@@ -16778,20 +17300,20 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
         } else {
             t5299 * t5111 + t4939 * t5452
         };
-        let t5460 = t3910 * (p[98] * t5454) + t5308 * t4186
-            + (t5314 * t5112 + t4940 * (p[98] * t5459));
+        let t5460 = t3910 * (p[106] * t5454) + t5308 * t4186
+            + (t5314 * t5112 + t4940 * (p[106] * t5459));
         -t5460
     } else {
         0.0
     };
     let t5463 = t5462 + (x[13] * t4187 + x[14] * t5113);
     out[81] = if t5291 != 0.0 {
-        if p[122] != 0.0 { t5463 } else { 0.0 }
+        if p[130] != 0.0 { t5463 } else { 0.0 }
     } else {
         x[17] * t5463
     };
-    let t5466 = p[110] * p[123];
-    let t5467 = p[97] * t1;
+    let t5466 = p[118] * p[131];
+    let t5467 = p[105] * t1;
     let t5491 = if t392 != 0.0 {
         0.0
     } else {
@@ -16861,18 +17383,18 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
                     0.0
                 } else {
                     if t510 != 0.0 {
-                        t5467 * t608 - p[97]
+                        t5467 * t608 - p[105]
                     } else {
                         if t512 != 0.0 {
-                            t5467 * t628 - p[97]
+                            t5467 * t628 - p[105]
                         } else {
                             if t529 != 0.0 {
-                                t5467 * t568 - p[97]
+                                t5467 * t568 - p[105]
                             } else {
                                 if t531 != 0.0 {
-                                    t5467 * -t643 - p[97]
+                                    t5467 * -t643 - p[105]
                                 } else {
-                                    t5467 * t655 - p[97]
+                                    t5467 * t655 - p[105]
                                 }
                             }
                         }
@@ -16912,7 +17434,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5519 = t5518 + (x[13] * t665 + x[14] * t4284);
     out[82] = if t5466 != 0.0 {
-        if p[124] != 0.0 { t5519 } else { 0.0 }
+        if p[132] != 0.0 { t5519 } else { 0.0 }
     } else {
         x[18] * t5519
     };
@@ -16952,18 +17474,18 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
                     0.0
                 } else {
                     if t510 != 0.0 {
-                        t5467 * t4516 - p[97]
+                        t5467 * t4516 - p[105]
                     } else {
                         if t512 != 0.0 {
-                            t5467 * t4518 - p[97]
+                            t5467 * t4518 - p[105]
                         } else {
                             if t529 != 0.0 {
-                                t5467 * t4511 - p[97]
+                                t5467 * t4511 - p[105]
                             } else {
                                 if t531 != 0.0 {
-                                    t5467 * t4522 - p[97]
+                                    t5467 * t4522 - p[105]
                                 } else {
-                                    t5467 * t4526 - p[97]
+                                    t5467 * t4526 - p[105]
                                 }
                             }
                         }
@@ -16978,7 +17500,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5549 = t5548 + (x[13] * t2936 + x[14] * t4534);
     out[83] = if t5466 != 0.0 {
-        if p[124] != 0.0 { t5549 } else { 0.0 }
+        if p[132] != 0.0 { t5549 } else { 0.0 }
     } else {
         x[18] * t5549
     };
@@ -17024,7 +17546,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5569 = t5568 + (x[13] * t3495 + x[14] * t4753);
     out[84] = if t5466 != 0.0 {
-        if p[124] != 0.0 { t5569 } else { 0.0 }
+        if p[132] != 0.0 { t5569 } else { 0.0 }
     } else {
         x[18] * t5569
     };
@@ -17070,27 +17592,27 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5589 = t5588 + (x[13] * t3719 + x[14] * t4847);
     out[85] = if t5466 != 0.0 {
-        if p[124] != 0.0 { t5589 } else { 0.0 }
+        if p[132] != 0.0 { t5589 } else { 0.0 }
     } else {
         x[18] * t5589
     };
     out[86] = if t5466 != 0.0 {
-        if p[124] != 0.0 { t3931 } else { 0.0 }
+        if p[132] != 0.0 { t3931 } else { 0.0 }
     } else {
         x[18] * t3931
     };
     out[87] = if t5466 != 0.0 {
-        if p[124] != 0.0 { t4958 } else { 0.0 }
+        if p[132] != 0.0 { t4958 } else { 0.0 }
     } else {
         x[18] * t4958
     };
     out[88] = if t5466 != 0.0 {
-        if p[124] != 0.0 { 0.0 } else { 1.0 }
+        if p[132] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t5598 = if t540 != 0.0 { -(t5491 * t3930 + t5515 * t4957) } else { 1.0 };
         t5598 + (x[13] * t3931 + x[14] * t4958)
     };
-    let t5600 = p[110] * p[125];
+    let t5600 = p[118] * p[133];
     let t5624 = if t695 != 0.0 {
         0.0
     } else {
@@ -17160,18 +17682,18 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
                     0.0
                 } else {
                     if t813 != 0.0 {
-                        t5467 * t911 - p[97]
+                        t5467 * t911 - p[105]
                     } else {
                         if t815 != 0.0 {
-                            t5467 * t931 - p[97]
+                            t5467 * t931 - p[105]
                         } else {
                             if t832 != 0.0 {
-                                t5467 * t871 - p[97]
+                                t5467 * t871 - p[105]
                             } else {
                                 if t834 != 0.0 {
-                                    t5467 * -t946 - p[97]
+                                    t5467 * -t946 - p[105]
                                 } else {
-                                    t5467 * t958 - p[97]
+                                    t5467 * t958 - p[105]
                                 }
                             }
                         }
@@ -17211,7 +17733,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5652 = t5651 + (x[13] * t968 + x[14] * t4312);
     out[89] = if t5600 != 0.0 {
-        if p[126] != 0.0 { t5652 } else { 0.0 }
+        if p[134] != 0.0 { t5652 } else { 0.0 }
     } else {
         x[19] * t5652
     };
@@ -17251,18 +17773,18 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
                     0.0
                 } else {
                     if t813 != 0.0 {
-                        t5467 * t4544 - p[97]
+                        t5467 * t4544 - p[105]
                     } else {
                         if t815 != 0.0 {
-                            t5467 * t4546 - p[97]
+                            t5467 * t4546 - p[105]
                         } else {
                             if t832 != 0.0 {
-                                t5467 * t4539 - p[97]
+                                t5467 * t4539 - p[105]
                             } else {
                                 if t834 != 0.0 {
-                                    t5467 * t4550 - p[97]
+                                    t5467 * t4550 - p[105]
                                 } else {
-                                    t5467 * t4554 - p[97]
+                                    t5467 * t4554 - p[105]
                                 }
                             }
                         }
@@ -17277,7 +17799,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5682 = t5681 + (x[13] * t3007 + x[14] * t4562);
     out[90] = if t5600 != 0.0 {
-        if p[126] != 0.0 { t5682 } else { 0.0 }
+        if p[134] != 0.0 { t5682 } else { 0.0 }
     } else {
         x[19] * t5682
     };
@@ -17323,7 +17845,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5702 = t5701 + (x[13] * t3518 + x[14] * t4763);
     out[91] = if t5600 != 0.0 {
-        if p[126] != 0.0 { t5702 } else { 0.0 }
+        if p[134] != 0.0 { t5702 } else { 0.0 }
     } else {
         x[19] * t5702
     };
@@ -17369,27 +17891,27 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5722 = t5721 + (x[13] * t3742 + x[14] * t4857);
     out[92] = if t5600 != 0.0 {
-        if p[126] != 0.0 { t5722 } else { 0.0 }
+        if p[134] != 0.0 { t5722 } else { 0.0 }
     } else {
         x[19] * t5722
     };
     out[93] = if t5600 != 0.0 {
-        if p[126] != 0.0 { t3951 } else { 0.0 }
+        if p[134] != 0.0 { t3951 } else { 0.0 }
     } else {
         x[19] * t3951
     };
     out[94] = if t5600 != 0.0 {
-        if p[126] != 0.0 { t4975 } else { 0.0 }
+        if p[134] != 0.0 { t4975 } else { 0.0 }
     } else {
         x[19] * t4975
     };
     out[95] = if t5600 != 0.0 {
-        if p[126] != 0.0 { 0.0 } else { 1.0 }
+        if p[134] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t5731 = if t843 != 0.0 { -(t5624 * t3950 + t5648 * t4974) } else { 1.0 };
         t5731 + (x[13] * t3951 + x[14] * t4975)
     };
-    let t5733 = p[110] * p[127];
+    let t5733 = p[118] * p[135];
     let t5757 = if t998 != 0.0 {
         0.0
     } else {
@@ -17459,18 +17981,18 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
                     0.0
                 } else {
                     if t1116 != 0.0 {
-                        t5467 * t1214 - p[97]
+                        t5467 * t1214 - p[105]
                     } else {
                         if t1118 != 0.0 {
-                            t5467 * t1234 - p[97]
+                            t5467 * t1234 - p[105]
                         } else {
                             if t1135 != 0.0 {
-                                t5467 * t1174 - p[97]
+                                t5467 * t1174 - p[105]
                             } else {
                                 if t1137 != 0.0 {
-                                    t5467 * -t1249 - p[97]
+                                    t5467 * -t1249 - p[105]
                                 } else {
-                                    t5467 * t1261 - p[97]
+                                    t5467 * t1261 - p[105]
                                 }
                             }
                         }
@@ -17510,7 +18032,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5785 = t5784 + (x[13] * t1271 + x[14] * t4340);
     out[96] = if t5733 != 0.0 {
-        if p[128] != 0.0 { t5785 } else { 0.0 }
+        if p[136] != 0.0 { t5785 } else { 0.0 }
     } else {
         x[20] * t5785
     };
@@ -17550,18 +18072,18 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
                     0.0
                 } else {
                     if t1116 != 0.0 {
-                        t5467 * t4572 - p[97]
+                        t5467 * t4572 - p[105]
                     } else {
                         if t1118 != 0.0 {
-                            t5467 * t4574 - p[97]
+                            t5467 * t4574 - p[105]
                         } else {
                             if t1135 != 0.0 {
-                                t5467 * t4567 - p[97]
+                                t5467 * t4567 - p[105]
                             } else {
                                 if t1137 != 0.0 {
-                                    t5467 * t4578 - p[97]
+                                    t5467 * t4578 - p[105]
                                 } else {
-                                    t5467 * t4582 - p[97]
+                                    t5467 * t4582 - p[105]
                                 }
                             }
                         }
@@ -17576,7 +18098,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5815 = t5814 + (x[13] * t3078 + x[14] * t4590);
     out[97] = if t5733 != 0.0 {
-        if p[128] != 0.0 { t5815 } else { 0.0 }
+        if p[136] != 0.0 { t5815 } else { 0.0 }
     } else {
         x[20] * t5815
     };
@@ -17622,7 +18144,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5835 = t5834 + (x[13] * t3542 + x[14] * t4774);
     out[98] = if t5733 != 0.0 {
-        if p[128] != 0.0 { t5835 } else { 0.0 }
+        if p[136] != 0.0 { t5835 } else { 0.0 }
     } else {
         x[20] * t5835
     };
@@ -17668,27 +18190,27 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5855 = t5854 + (x[13] * t3766 + x[14] * t4868);
     out[99] = if t5733 != 0.0 {
-        if p[128] != 0.0 { t5855 } else { 0.0 }
+        if p[136] != 0.0 { t5855 } else { 0.0 }
     } else {
         x[20] * t5855
     };
     out[100] = if t5733 != 0.0 {
-        if p[128] != 0.0 { t3971 } else { 0.0 }
+        if p[136] != 0.0 { t3971 } else { 0.0 }
     } else {
         x[20] * t3971
     };
     out[101] = if t5733 != 0.0 {
-        if p[128] != 0.0 { t4992 } else { 0.0 }
+        if p[136] != 0.0 { t4992 } else { 0.0 }
     } else {
         x[20] * t4992
     };
     out[102] = if t5733 != 0.0 {
-        if p[128] != 0.0 { 0.0 } else { 1.0 }
+        if p[136] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t5864 = if t1146 != 0.0 { -(t5757 * t3970 + t5781 * t4991) } else { 1.0 };
         t5864 + (x[13] * t3971 + x[14] * t4992)
     };
-    let t5866 = p[110] * p[129];
+    let t5866 = p[118] * p[137];
     let t5890 = if t1301 != 0.0 {
         0.0
     } else {
@@ -17758,18 +18280,18 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
                     0.0
                 } else {
                     if t1419 != 0.0 {
-                        t5467 * t1517 - p[97]
+                        t5467 * t1517 - p[105]
                     } else {
                         if t1421 != 0.0 {
-                            t5467 * t1537 - p[97]
+                            t5467 * t1537 - p[105]
                         } else {
                             if t1438 != 0.0 {
-                                t5467 * t1477 - p[97]
+                                t5467 * t1477 - p[105]
                             } else {
                                 if t1440 != 0.0 {
-                                    t5467 * -t1552 - p[97]
+                                    t5467 * -t1552 - p[105]
                                 } else {
-                                    t5467 * t1564 - p[97]
+                                    t5467 * t1564 - p[105]
                                 }
                             }
                         }
@@ -17809,7 +18331,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5918 = t5917 + (x[13] * t1574 + x[14] * t4368);
     out[103] = if t5866 != 0.0 {
-        if p[130] != 0.0 { t5918 } else { 0.0 }
+        if p[138] != 0.0 { t5918 } else { 0.0 }
     } else {
         x[21] * t5918
     };
@@ -17849,18 +18371,18 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
                     0.0
                 } else {
                     if t1419 != 0.0 {
-                        t5467 * t4600 - p[97]
+                        t5467 * t4600 - p[105]
                     } else {
                         if t1421 != 0.0 {
-                            t5467 * t4602 - p[97]
+                            t5467 * t4602 - p[105]
                         } else {
                             if t1438 != 0.0 {
-                                t5467 * t4595 - p[97]
+                                t5467 * t4595 - p[105]
                             } else {
                                 if t1440 != 0.0 {
-                                    t5467 * t4606 - p[97]
+                                    t5467 * t4606 - p[105]
                                 } else {
-                                    t5467 * t4610 - p[97]
+                                    t5467 * t4610 - p[105]
                                 }
                             }
                         }
@@ -17875,7 +18397,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5948 = t5947 + (x[13] * t3149 + x[14] * t4618);
     out[104] = if t5866 != 0.0 {
-        if p[130] != 0.0 { t5948 } else { 0.0 }
+        if p[138] != 0.0 { t5948 } else { 0.0 }
     } else {
         x[21] * t5948
     };
@@ -17921,7 +18443,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5968 = t5967 + (x[13] * t3565 + x[14] * t4784);
     out[105] = if t5866 != 0.0 {
-        if p[130] != 0.0 { t5968 } else { 0.0 }
+        if p[138] != 0.0 { t5968 } else { 0.0 }
     } else {
         x[21] * t5968
     };
@@ -17967,27 +18489,27 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5988 = t5987 + (x[13] * t3789 + x[14] * t4878);
     out[106] = if t5866 != 0.0 {
-        if p[130] != 0.0 { t5988 } else { 0.0 }
+        if p[138] != 0.0 { t5988 } else { 0.0 }
     } else {
         x[21] * t5988
     };
     out[107] = if t5866 != 0.0 {
-        if p[130] != 0.0 { t3991 } else { 0.0 }
+        if p[138] != 0.0 { t3991 } else { 0.0 }
     } else {
         x[21] * t3991
     };
     out[108] = if t5866 != 0.0 {
-        if p[130] != 0.0 { t5009 } else { 0.0 }
+        if p[138] != 0.0 { t5009 } else { 0.0 }
     } else {
         x[21] * t5009
     };
     out[109] = if t5866 != 0.0 {
-        if p[130] != 0.0 { 0.0 } else { 1.0 }
+        if p[138] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t5997 = if t1449 != 0.0 { -(t5890 * t3990 + t5914 * t5008) } else { 1.0 };
         t5997 + (x[13] * t3991 + x[14] * t5009)
     };
-    let t5999 = p[110] * p[131];
+    let t5999 = p[118] * p[139];
     let t6023 = if t1605 != 0.0 {
         0.0
     } else {
@@ -18057,18 +18579,18 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
                     0.0
                 } else {
                     if t1723 != 0.0 {
-                        t5467 * t1821 - p[97]
+                        t5467 * t1821 - p[105]
                     } else {
                         if t1725 != 0.0 {
-                            t5467 * t1841 - p[97]
+                            t5467 * t1841 - p[105]
                         } else {
                             if t1742 != 0.0 {
-                                t5467 * t1781 - p[97]
+                                t5467 * t1781 - p[105]
                             } else {
                                 if t1744 != 0.0 {
-                                    t5467 * -t1856 - p[97]
+                                    t5467 * -t1856 - p[105]
                                 } else {
-                                    t5467 * t1868 - p[97]
+                                    t5467 * t1868 - p[105]
                                 }
                             }
                         }
@@ -18108,7 +18630,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t6051 = t6050 + (x[13] * t1878 + x[14] * t4397);
     out[110] = if t5999 != 0.0 {
-        if p[132] != 0.0 { t6051 } else { 0.0 }
+        if p[140] != 0.0 { t6051 } else { 0.0 }
     } else {
         x[22] * t6051
     };
@@ -18148,18 +18670,18 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
                     0.0
                 } else {
                     if t1723 != 0.0 {
-                        t5467 * t4629 - p[97]
+                        t5467 * t4629 - p[105]
                     } else {
                         if t1725 != 0.0 {
-                            t5467 * t4631 - p[97]
+                            t5467 * t4631 - p[105]
                         } else {
                             if t1742 != 0.0 {
-                                t5467 * t4624 - p[97]
+                                t5467 * t4624 - p[105]
                             } else {
                                 if t1744 != 0.0 {
-                                    t5467 * t4635 - p[97]
+                                    t5467 * t4635 - p[105]
                                 } else {
-                                    t5467 * t4639 - p[97]
+                                    t5467 * t4639 - p[105]
                                 }
                             }
                         }
@@ -18174,7 +18696,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t6081 = t6080 + (x[13] * t3221 + x[14] * t4647);
     out[111] = if t5999 != 0.0 {
-        if p[132] != 0.0 { t6081 } else { 0.0 }
+        if p[140] != 0.0 { t6081 } else { 0.0 }
     } else {
         x[22] * t6081
     };
@@ -18220,7 +18742,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t6101 = t6100 + (x[13] * t3588 + x[14] * t4794);
     out[112] = if t5999 != 0.0 {
-        if p[132] != 0.0 { t6101 } else { 0.0 }
+        if p[140] != 0.0 { t6101 } else { 0.0 }
     } else {
         x[22] * t6101
     };
@@ -18266,27 +18788,27 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t6121 = t6120 + (x[13] * t3812 + x[14] * t4888);
     out[113] = if t5999 != 0.0 {
-        if p[132] != 0.0 { t6121 } else { 0.0 }
+        if p[140] != 0.0 { t6121 } else { 0.0 }
     } else {
         x[22] * t6121
     };
     out[114] = if t5999 != 0.0 {
-        if p[132] != 0.0 { t4011 } else { 0.0 }
+        if p[140] != 0.0 { t4011 } else { 0.0 }
     } else {
         x[22] * t4011
     };
     out[115] = if t5999 != 0.0 {
-        if p[132] != 0.0 { t5026 } else { 0.0 }
+        if p[140] != 0.0 { t5026 } else { 0.0 }
     } else {
         x[22] * t5026
     };
     out[116] = if t5999 != 0.0 {
-        if p[132] != 0.0 { 0.0 } else { 1.0 }
+        if p[140] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t6130 = if t1753 != 0.0 { -(t6023 * t4010 + t6047 * t5025) } else { 1.0 };
         t6130 + (x[13] * t4011 + x[14] * t5026)
     };
-    let t6132 = p[110] * p[133];
+    let t6132 = p[118] * p[141];
     let t6156 = if t1908 != 0.0 {
         0.0
     } else {
@@ -18356,18 +18878,18 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
                     0.0
                 } else {
                     if t2026 != 0.0 {
-                        t5467 * t2124 - p[97]
+                        t5467 * t2124 - p[105]
                     } else {
                         if t2028 != 0.0 {
-                            t5467 * t2144 - p[97]
+                            t5467 * t2144 - p[105]
                         } else {
                             if t2045 != 0.0 {
-                                t5467 * t2084 - p[97]
+                                t5467 * t2084 - p[105]
                             } else {
                                 if t2047 != 0.0 {
-                                    t5467 * -t2159 - p[97]
+                                    t5467 * -t2159 - p[105]
                                 } else {
-                                    t5467 * t2171 - p[97]
+                                    t5467 * t2171 - p[105]
                                 }
                             }
                         }
@@ -18407,7 +18929,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t6184 = t6183 + (x[13] * t2181 + x[14] * t4425);
     out[117] = if t6132 != 0.0 {
-        if p[134] != 0.0 { t6184 } else { 0.0 }
+        if p[142] != 0.0 { t6184 } else { 0.0 }
     } else {
         x[23] * t6184
     };
@@ -18447,18 +18969,18 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
                     0.0
                 } else {
                     if t2026 != 0.0 {
-                        t5467 * t4657 - p[97]
+                        t5467 * t4657 - p[105]
                     } else {
                         if t2028 != 0.0 {
-                            t5467 * t4659 - p[97]
+                            t5467 * t4659 - p[105]
                         } else {
                             if t2045 != 0.0 {
-                                t5467 * t4652 - p[97]
+                                t5467 * t4652 - p[105]
                             } else {
                                 if t2047 != 0.0 {
-                                    t5467 * t4663 - p[97]
+                                    t5467 * t4663 - p[105]
                                 } else {
-                                    t5467 * t4667 - p[97]
+                                    t5467 * t4667 - p[105]
                                 }
                             }
                         }
@@ -18473,7 +18995,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t6214 = t6213 + (x[13] * t3292 + x[14] * t4675);
     out[118] = if t6132 != 0.0 {
-        if p[134] != 0.0 { t6214 } else { 0.0 }
+        if p[142] != 0.0 { t6214 } else { 0.0 }
     } else {
         x[23] * t6214
     };
@@ -18519,7 +19041,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t6234 = t6233 + (x[13] * t3611 + x[14] * t4804);
     out[119] = if t6132 != 0.0 {
-        if p[134] != 0.0 { t6234 } else { 0.0 }
+        if p[142] != 0.0 { t6234 } else { 0.0 }
     } else {
         x[23] * t6234
     };
@@ -18565,27 +19087,27 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t6254 = t6253 + (x[13] * t3835 + x[14] * t4898);
     out[120] = if t6132 != 0.0 {
-        if p[134] != 0.0 { t6254 } else { 0.0 }
+        if p[142] != 0.0 { t6254 } else { 0.0 }
     } else {
         x[23] * t6254
     };
     out[121] = if t6132 != 0.0 {
-        if p[134] != 0.0 { t4031 } else { 0.0 }
+        if p[142] != 0.0 { t4031 } else { 0.0 }
     } else {
         x[23] * t4031
     };
     out[122] = if t6132 != 0.0 {
-        if p[134] != 0.0 { t5043 } else { 0.0 }
+        if p[142] != 0.0 { t5043 } else { 0.0 }
     } else {
         x[23] * t5043
     };
     out[123] = if t6132 != 0.0 {
-        if p[134] != 0.0 { 0.0 } else { 1.0 }
+        if p[142] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t6263 = if t2056 != 0.0 { -(t6156 * t4030 + t6180 * t5042) } else { 1.0 };
         t6263 + (x[13] * t4031 + x[14] * t5043)
     };
-    let t6265 = p[110] * p[135];
+    let t6265 = p[118] * p[143];
     let t6289 = if t2211 != 0.0 {
         0.0
     } else {
@@ -18655,18 +19177,18 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
                     0.0
                 } else {
                     if t2329 != 0.0 {
-                        t5467 * t2427 - p[97]
+                        t5467 * t2427 - p[105]
                     } else {
                         if t2331 != 0.0 {
-                            t5467 * t2447 - p[97]
+                            t5467 * t2447 - p[105]
                         } else {
                             if t2348 != 0.0 {
-                                t5467 * t2387 - p[97]
+                                t5467 * t2387 - p[105]
                             } else {
                                 if t2350 != 0.0 {
-                                    t5467 * -t2462 - p[97]
+                                    t5467 * -t2462 - p[105]
                                 } else {
-                                    t5467 * t2474 - p[97]
+                                    t5467 * t2474 - p[105]
                                 }
                             }
                         }
@@ -18706,7 +19228,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t6317 = t6316 + (x[13] * t2484 + x[14] * t4453);
     out[124] = if t6265 != 0.0 {
-        if p[136] != 0.0 { t6317 } else { 0.0 }
+        if p[144] != 0.0 { t6317 } else { 0.0 }
     } else {
         x[24] * t6317
     };
@@ -18746,18 +19268,18 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
                     0.0
                 } else {
                     if t2329 != 0.0 {
-                        t5467 * t4685 - p[97]
+                        t5467 * t4685 - p[105]
                     } else {
                         if t2331 != 0.0 {
-                            t5467 * t4687 - p[97]
+                            t5467 * t4687 - p[105]
                         } else {
                             if t2348 != 0.0 {
-                                t5467 * t4680 - p[97]
+                                t5467 * t4680 - p[105]
                             } else {
                                 if t2350 != 0.0 {
-                                    t5467 * t4691 - p[97]
+                                    t5467 * t4691 - p[105]
                                 } else {
-                                    t5467 * t4695 - p[97]
+                                    t5467 * t4695 - p[105]
                                 }
                             }
                         }
@@ -18772,7 +19294,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t6347 = t6346 + (x[13] * t3363 + x[14] * t4703);
     out[125] = if t6265 != 0.0 {
-        if p[136] != 0.0 { t6347 } else { 0.0 }
+        if p[144] != 0.0 { t6347 } else { 0.0 }
     } else {
         x[24] * t6347
     };
@@ -18818,7 +19340,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t6367 = t6366 + (x[13] * t3635 + x[14] * t4815);
     out[126] = if t6265 != 0.0 {
-        if p[136] != 0.0 { t6367 } else { 0.0 }
+        if p[144] != 0.0 { t6367 } else { 0.0 }
     } else {
         x[24] * t6367
     };
@@ -18864,27 +19386,27 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t6387 = t6386 + (x[13] * t3859 + x[14] * t4909);
     out[127] = if t6265 != 0.0 {
-        if p[136] != 0.0 { t6387 } else { 0.0 }
+        if p[144] != 0.0 { t6387 } else { 0.0 }
     } else {
         x[24] * t6387
     };
     out[128] = if t6265 != 0.0 {
-        if p[136] != 0.0 { t4051 } else { 0.0 }
+        if p[144] != 0.0 { t4051 } else { 0.0 }
     } else {
         x[24] * t4051
     };
     out[129] = if t6265 != 0.0 {
-        if p[136] != 0.0 { t5060 } else { 0.0 }
+        if p[144] != 0.0 { t5060 } else { 0.0 }
     } else {
         x[24] * t5060
     };
     out[130] = if t6265 != 0.0 {
-        if p[136] != 0.0 { 0.0 } else { 1.0 }
+        if p[144] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t6396 = if t2359 != 0.0 { -(t6289 * t4050 + t6313 * t5059) } else { 1.0 };
         t6396 + (x[13] * t4051 + x[14] * t5060)
     };
-    let t6398 = p[110] * p[137];
+    let t6398 = p[118] * p[145];
     let t6422 = if t2514 != 0.0 {
         0.0
     } else {
@@ -18954,18 +19476,18 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
                     0.0
                 } else {
                     if t2632 != 0.0 {
-                        t5467 * t2730 - p[97]
+                        t5467 * t2730 - p[105]
                     } else {
                         if t2634 != 0.0 {
-                            t5467 * t2750 - p[97]
+                            t5467 * t2750 - p[105]
                         } else {
                             if t2651 != 0.0 {
-                                t5467 * t2690 - p[97]
+                                t5467 * t2690 - p[105]
                             } else {
                                 if t2653 != 0.0 {
-                                    t5467 * -t2765 - p[97]
+                                    t5467 * -t2765 - p[105]
                                 } else {
-                                    t5467 * t2777 - p[97]
+                                    t5467 * t2777 - p[105]
                                 }
                             }
                         }
@@ -19005,7 +19527,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t6450 = t6449 + (x[13] * t2787 + x[14] * t4481);
     out[131] = if t6398 != 0.0 {
-        if p[138] != 0.0 { t6450 } else { 0.0 }
+        if p[146] != 0.0 { t6450 } else { 0.0 }
     } else {
         x[25] * t6450
     };
@@ -19045,18 +19567,18 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
                     0.0
                 } else {
                     if t2632 != 0.0 {
-                        t5467 * t4713 - p[97]
+                        t5467 * t4713 - p[105]
                     } else {
                         if t2634 != 0.0 {
-                            t5467 * t4715 - p[97]
+                            t5467 * t4715 - p[105]
                         } else {
                             if t2651 != 0.0 {
-                                t5467 * t4708 - p[97]
+                                t5467 * t4708 - p[105]
                             } else {
                                 if t2653 != 0.0 {
-                                    t5467 * t4719 - p[97]
+                                    t5467 * t4719 - p[105]
                                 } else {
-                                    t5467 * t4723 - p[97]
+                                    t5467 * t4723 - p[105]
                                 }
                             }
                         }
@@ -19071,7 +19593,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t6480 = t6479 + (x[13] * t3434 + x[14] * t4731);
     out[132] = if t6398 != 0.0 {
-        if p[138] != 0.0 { t6480 } else { 0.0 }
+        if p[146] != 0.0 { t6480 } else { 0.0 }
     } else {
         x[25] * t6480
     };
@@ -19117,7 +19639,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t6500 = t6499 + (x[13] * t3658 + x[14] * t4825);
     out[133] = if t6398 != 0.0 {
-        if p[138] != 0.0 { t6500 } else { 0.0 }
+        if p[146] != 0.0 { t6500 } else { 0.0 }
     } else {
         x[25] * t6500
     };
@@ -19163,48 +19685,48 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t6520 = t6519 + (x[13] * t3882 + x[14] * t4919);
     out[134] = if t6398 != 0.0 {
-        if p[138] != 0.0 { t6520 } else { 0.0 }
+        if p[146] != 0.0 { t6520 } else { 0.0 }
     } else {
         x[25] * t6520
     };
     out[135] = if t6398 != 0.0 {
-        if p[138] != 0.0 { t4071 } else { 0.0 }
+        if p[146] != 0.0 { t4071 } else { 0.0 }
     } else {
         x[25] * t4071
     };
     out[136] = if t6398 != 0.0 {
-        if p[138] != 0.0 { t5077 } else { 0.0 }
+        if p[146] != 0.0 { t5077 } else { 0.0 }
     } else {
         x[25] * t5077
     };
     out[137] = if t6398 != 0.0 {
-        if p[138] != 0.0 { 0.0 } else { 1.0 }
+        if p[146] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t6529 = if t2662 != 0.0 { -(t6422 * t4070 + t6446 * t5076) } else { 1.0 };
         t6529 + (x[13] * t4071 + x[14] * t5077)
     };
-    let t6531 = p[110] * p[139];
+    let t6531 = p[118] * p[147];
     let t6532 = -(x[13] + x[13]);
     out[138] = if t6531 != 0.0 {
-        if p[140] != 0.0 { t6532 } else { 0.0 }
+        if p[148] != 0.0 { t6532 } else { 0.0 }
     } else {
         x[26] * t6532
     };
     let t6535 = -(x[14] + x[14]);
     out[139] = if t6531 != 0.0 {
-        if p[140] != 0.0 { t6535 } else { 0.0 }
+        if p[148] != 0.0 { t6535 } else { 0.0 }
     } else {
         x[26] * t6535
     };
     out[140] = if t6531 != 0.0 {
-        if p[140] != 0.0 { 0.0 } else { 1.0 }
+        if p[148] != 0.0 { 0.0 } else { 1.0 }
     } else {
-        p[101] * p[101] - (x[13] * x[13] + x[14] * x[14])
+        p[109] * p[109] - (x[13] * x[13] + x[14] * x[14])
     };
-    let t6540 = p[110] * p[141];
-    out[141] = if t6540 != 0.0 { if p[142] != 0.0 { 1.0 } else { 0.0 } } else { x[27] };
-    out[142] = if t6540 != 0.0 { if p[142] != 0.0 { 0.0 } else { 1.0 } } else { x[15] };
-    let t6543 = p[120] * t5116;
+    let t6540 = p[118] * p[149];
+    out[141] = if t6540 != 0.0 { if p[150] != 0.0 { 1.0 } else { 0.0 } } else { x[27] };
+    out[142] = if t6540 != 0.0 { if p[150] != 0.0 { 0.0 } else { 1.0 } } else { x[15] };
+    let t6543 = p[128] * t5116;
     out[143] = if t6543 != 0.0 { 0.0 } else { t5148 };
     out[144] = if t6543 != 0.0 { 0.0 } else { t5167 };
     out[145] = if t6543 != 0.0 { 0.0 } else { t5186 };
@@ -19216,7 +19738,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     out[151] = if t6543 != 0.0 { 0.0 } else { t3897 };
     out[152] = if t6543 != 0.0 { 0.0 } else { t4930 };
     out[153] = if t6543 != 0.0 { 0.0 } else { t5114 };
-    let t6544 = p[122] * t5291;
+    let t6544 = p[130] * t5291;
     out[154] = if t6544 != 0.0 { 0.0 } else { t5323 };
     out[155] = if t6544 != 0.0 { 0.0 } else { t5342 };
     out[156] = if t6544 != 0.0 { 0.0 } else { t5360 };
@@ -19228,263 +19750,263 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     out[162] = if t6544 != 0.0 { 0.0 } else { t5425 };
     out[163] = if t6544 != 0.0 { 0.0 } else { t5444 };
     out[164] = if t6544 != 0.0 { 0.0 } else { t5463 };
-    let t6545 = p[124] * t5466;
+    let t6545 = p[132] * t5466;
     out[165] = if t6545 != 0.0 { 0.0 } else { t5519 };
     out[166] = if t6545 != 0.0 { 0.0 } else { t5549 };
     out[167] = if t6545 != 0.0 { 0.0 } else { t5569 };
     out[168] = if t6545 != 0.0 { 0.0 } else { t5589 };
     out[169] = if t6545 != 0.0 { 0.0 } else { t3931 };
     out[170] = if t6545 != 0.0 { 0.0 } else { t4958 };
-    let t6546 = p[126] * t5600;
+    let t6546 = p[134] * t5600;
     out[171] = if t6546 != 0.0 { 0.0 } else { t5652 };
     out[172] = if t6546 != 0.0 { 0.0 } else { t5682 };
     out[173] = if t6546 != 0.0 { 0.0 } else { t5702 };
     out[174] = if t6546 != 0.0 { 0.0 } else { t5722 };
     out[175] = if t6546 != 0.0 { 0.0 } else { t3951 };
     out[176] = if t6546 != 0.0 { 0.0 } else { t4975 };
-    let t6547 = p[128] * t5733;
+    let t6547 = p[136] * t5733;
     out[177] = if t6547 != 0.0 { 0.0 } else { t5785 };
     out[178] = if t6547 != 0.0 { 0.0 } else { t5815 };
     out[179] = if t6547 != 0.0 { 0.0 } else { t5835 };
     out[180] = if t6547 != 0.0 { 0.0 } else { t5855 };
     out[181] = if t6547 != 0.0 { 0.0 } else { t3971 };
     out[182] = if t6547 != 0.0 { 0.0 } else { t4992 };
-    let t6548 = p[130] * t5866;
+    let t6548 = p[138] * t5866;
     out[183] = if t6548 != 0.0 { 0.0 } else { t5918 };
     out[184] = if t6548 != 0.0 { 0.0 } else { t5948 };
     out[185] = if t6548 != 0.0 { 0.0 } else { t5968 };
     out[186] = if t6548 != 0.0 { 0.0 } else { t5988 };
     out[187] = if t6548 != 0.0 { 0.0 } else { t3991 };
     out[188] = if t6548 != 0.0 { 0.0 } else { t5009 };
-    let t6549 = p[132] * t5999;
+    let t6549 = p[140] * t5999;
     out[189] = if t6549 != 0.0 { 0.0 } else { t6051 };
     out[190] = if t6549 != 0.0 { 0.0 } else { t6081 };
     out[191] = if t6549 != 0.0 { 0.0 } else { t6101 };
     out[192] = if t6549 != 0.0 { 0.0 } else { t6121 };
     out[193] = if t6549 != 0.0 { 0.0 } else { t4011 };
     out[194] = if t6549 != 0.0 { 0.0 } else { t5026 };
-    let t6550 = p[134] * t6132;
+    let t6550 = p[142] * t6132;
     out[195] = if t6550 != 0.0 { 0.0 } else { t6184 };
     out[196] = if t6550 != 0.0 { 0.0 } else { t6214 };
     out[197] = if t6550 != 0.0 { 0.0 } else { t6234 };
     out[198] = if t6550 != 0.0 { 0.0 } else { t6254 };
     out[199] = if t6550 != 0.0 { 0.0 } else { t4031 };
     out[200] = if t6550 != 0.0 { 0.0 } else { t5043 };
-    let t6551 = p[136] * t6265;
+    let t6551 = p[144] * t6265;
     out[201] = if t6551 != 0.0 { 0.0 } else { t6317 };
     out[202] = if t6551 != 0.0 { 0.0 } else { t6347 };
     out[203] = if t6551 != 0.0 { 0.0 } else { t6367 };
     out[204] = if t6551 != 0.0 { 0.0 } else { t6387 };
     out[205] = if t6551 != 0.0 { 0.0 } else { t4051 };
     out[206] = if t6551 != 0.0 { 0.0 } else { t5060 };
-    let t6552 = p[138] * t6398;
+    let t6552 = p[146] * t6398;
     out[207] = if t6552 != 0.0 { 0.0 } else { t6450 };
     out[208] = if t6552 != 0.0 { 0.0 } else { t6480 };
     out[209] = if t6552 != 0.0 { 0.0 } else { t6500 };
     out[210] = if t6552 != 0.0 { 0.0 } else { t6520 };
     out[211] = if t6552 != 0.0 { 0.0 } else { t4071 };
     out[212] = if t6552 != 0.0 { 0.0 } else { t5077 };
-    let t6553 = p[140] * t6531;
+    let t6553 = p[148] * t6531;
     out[213] = if t6553 != 0.0 { 0.0 } else { t6532 };
     out[214] = if t6553 != 0.0 { 0.0 } else { t6535 };
-    let t6554 = p[142] * t6540;
+    let t6554 = p[150] * t6540;
     out[215] = if t6554 != 0.0 { 0.0 } else { 1.0 };
     let t6555 = p[15] * t0;
-    out[216] = if t6555 != 0.0 { if p[112] != 0.0 { t52 } else { -t52 } } else { 0.0 };
-    out[217] = if t6555 != 0.0 { if p[112] != 0.0 { t119 } else { -t119 } } else { 0.0 };
-    out[218] = if t6555 != 0.0 { if p[112] != 0.0 { t223 } else { -t223 } } else { 0.0 };
+    out[216] = if t6555 != 0.0 { if p[120] != 0.0 { t52 } else { -t52 } } else { 0.0 };
+    out[217] = if t6555 != 0.0 { if p[120] != 0.0 { t119 } else { -t119 } } else { 0.0 };
+    out[218] = if t6555 != 0.0 { if p[120] != 0.0 { t223 } else { -t223 } } else { 0.0 };
     out[219] = if t6555 != 0.0 {
-        if p[112] != 0.0 { t2801 } else { -t2801 }
+        if p[120] != 0.0 { t2801 } else { -t2801 }
     } else {
         0.0
     };
-    let t6564 = p[112] * t6555;
+    let t6564 = p[120] * t6555;
     let t6565 = t4 * t29;
     out[220] = if t6564 != 0.0 {
         let t6566 = t13 + t6565 + t2 * t37;
-        if p[113] != 0.0 { -t6566 } else { t6566 }
+        if p[121] != 0.0 { -t6566 } else { t6566 }
     } else {
         0.0
     };
     let t6569 = t5 * t29;
     out[221] = if t6564 != 0.0 {
         let t6570 = t17 + t6569 + t2 * t114;
-        if p[113] != 0.0 { -t6570 } else { t6570 }
+        if p[121] != 0.0 { -t6570 } else { t6570 }
     } else {
         0.0
     };
     out[222] = if t6564 != 0.0 {
         let t6573 = t4 * t149 + t5 * t151 + t2 * t155;
-        if p[113] != 0.0 { -t6573 } else { t6573 }
+        if p[121] != 0.0 { -t6573 } else { t6573 }
     } else {
         0.0
     };
     out[223] = if t6564 != 0.0 {
         let t6576 = t4 * t174 + t5 * t147 + t2 * t179;
-        if p[113] != 0.0 { -t6576 } else { t6576 }
+        if p[121] != 0.0 { -t6576 } else { t6576 }
     } else {
         0.0
     };
     let t6579 = t12 - t11;
-    let t6580 = t4 * p[96];
+    let t6580 = t4 * p[104];
     out[224] = if t6564 != 0.0 {
         let t6581 = t6579 + t6580 + t2 * t218;
-        if p[113] != 0.0 { -t6581 } else { t6581 }
+        if p[121] != 0.0 { -t6581 } else { t6581 }
     } else {
         0.0
     };
     let t6584 = t16 - t15;
-    let t6585 = t5 * p[96];
+    let t6585 = t5 * p[104];
     out[225] = if t6564 != 0.0 {
         let t6586 = t6584 + t6585 + t2 * t2796;
-        if p[113] != 0.0 { -t6586 } else { t6586 }
+        if p[121] != 0.0 { -t6586 } else { t6586 }
     } else {
         0.0
     };
     out[226] = if t6564 != 0.0 {
         let t6589 = t4 + t2 * t3437;
-        if p[113] != 0.0 { -t6589 } else { t6589 }
+        if p[121] != 0.0 { -t6589 } else { t6589 }
     } else {
         0.0
     };
     out[227] = if t6564 != 0.0 {
         let t6592 = t5 + t2 * t3661;
-        if p[113] != 0.0 { -t6592 } else { t6592 }
+        if p[121] != 0.0 { -t6592 } else { t6592 }
     } else {
         0.0
     };
-    let t6595 = t6564 * (1.0 - p[113]);
+    let t6595 = t6564 * (1.0 - p[121]);
     out[228] = if t6595 != 0.0 {
-        if p[114] != 0.0 { t17 - t6569 } else { t6584 + t6569 }
+        if p[122] != 0.0 { t17 - t6569 } else { t6584 + t6569 }
     } else {
         0.0
     };
     out[229] = if t6595 != 0.0 {
-        if p[114] != 0.0 { t6579 + t6565 } else { t13 - t6565 }
+        if p[122] != 0.0 { t6579 + t6565 } else { t13 - t6565 }
     } else {
         0.0
     };
     out[230] = if t6595 != 0.0 {
         let t6602 = t4 * t151;
         let t6603 = t5 * t149;
-        if p[114] != 0.0 { t6602 - t6603 } else { t6603 - t6602 }
+        if p[122] != 0.0 { t6602 - t6603 } else { t6603 - t6602 }
     } else {
         0.0
     };
     out[231] = if t6595 != 0.0 {
         let t6607 = t4 * t147;
         let t6608 = t5 * t174;
-        if p[114] != 0.0 { t6607 - t6608 } else { t6608 - t6607 }
+        if p[122] != 0.0 { t6607 - t6608 } else { t6608 - t6607 }
     } else {
         0.0
     };
     out[232] = if t6595 != 0.0 {
-        if p[114] != 0.0 { t6584 - t6585 } else { t17 + t6585 }
+        if p[122] != 0.0 { t6584 - t6585 } else { t17 + t6585 }
     } else {
         0.0
     };
     out[233] = if t6595 != 0.0 {
-        if p[114] != 0.0 { t13 + t6580 } else { t6579 - t6580 }
+        if p[122] != 0.0 { t13 + t6580 } else { t6579 - t6580 }
     } else {
         0.0
     };
-    out[234] = if t6595 != 0.0 { if p[114] != 0.0 { t89 } else { t5 } } else { 0.0 };
-    out[235] = if t6595 != 0.0 { if p[114] != 0.0 { t4 } else { t64 } } else { 0.0 };
+    out[234] = if t6595 != 0.0 { if p[122] != 0.0 { t89 } else { t5 } } else { 0.0 };
+    out[235] = if t6595 != 0.0 { if p[122] != 0.0 { t4 } else { t64 } } else { 0.0 };
     let t6620 = t252 * t253;
-    out[236] = if t6620 != 0.0 { if p[116] != 0.0 { t301 } else { -t301 } } else { 0.0 };
+    out[236] = if t6620 != 0.0 { if p[124] != 0.0 { t301 } else { -t301 } } else { 0.0 };
     out[237] = if t6620 != 0.0 {
-        if p[116] != 0.0 { t2837 } else { -t2837 }
+        if p[124] != 0.0 { t2837 } else { -t2837 }
     } else {
         0.0
     };
     out[238] = if t6620 != 0.0 {
-        if p[116] != 0.0 { t4081 } else { -t4081 }
+        if p[124] != 0.0 { t4081 } else { -t4081 }
     } else {
         0.0
     };
     out[239] = if t6620 != 0.0 {
-        if p[116] != 0.0 { t4118 } else { -t4118 }
+        if p[124] != 0.0 { t4118 } else { -t4118 }
     } else {
         0.0
     };
-    let t6629 = p[116] * t6620;
+    let t6629 = p[124] * t6620;
     out[240] = if t6629 != 0.0 {
         let t6630 = t262 + t4146 + t254 * t285;
-        if p[117] != 0.0 { -t6630 } else { t6630 }
+        if p[125] != 0.0 { -t6630 } else { t6630 }
     } else {
         0.0
     };
     out[241] = if t6629 != 0.0 {
         let t6633 = t265 + t4167 + t254 * t2832;
-        if p[117] != 0.0 { -t6633 } else { t6633 }
+        if p[125] != 0.0 { -t6633 } else { t6633 }
     } else {
         0.0
     };
     out[242] = if t6629 != 0.0 {
         let t6636 = t256 + t254 * t3456;
-        if p[117] != 0.0 { -t6636 } else { t6636 }
+        if p[125] != 0.0 { -t6636 } else { t6636 }
     } else {
         0.0
     };
     out[243] = if t6629 != 0.0 {
         let t6639 = t257 + t254 * t3680;
-        if p[117] != 0.0 { -t6639 } else { t6639 }
+        if p[125] != 0.0 { -t6639 } else { t6639 }
     } else {
         0.0
     };
     let t6642 = t256 * t29;
     out[244] = if t6629 != 0.0 {
         let t6643 = t263 + t6642 + t254 * t4076;
-        if p[117] != 0.0 { -t6643 } else { t6643 }
+        if p[125] != 0.0 { -t6643 } else { t6643 }
     } else {
         0.0
     };
     let t6646 = t257 * t29;
     out[245] = if t6629 != 0.0 {
         let t6647 = t266 + t6646 + t254 * t4113;
-        if p[117] != 0.0 { -t6647 } else { t6647 }
+        if p[125] != 0.0 { -t6647 } else { t6647 }
     } else {
         0.0
     };
     out[246] = if t6629 != 0.0 {
         let t6650 = t300 + t254 * t4149;
-        if p[117] != 0.0 { -t6650 } else { t6650 }
+        if p[125] != 0.0 { -t6650 } else { t6650 }
     } else {
         0.0
     };
     out[247] = if t6629 != 0.0 {
         let t6653 = t339 + t254 * t4170;
-        if p[117] != 0.0 { -t6653 } else { t6653 }
+        if p[125] != 0.0 { -t6653 } else { t6653 }
     } else {
         0.0
     };
-    let t6656 = t6629 * (1.0 - p[117]);
+    let t6656 = t6629 * (1.0 - p[125]);
     out[248] = if t6656 != 0.0 {
-        if p[118] != 0.0 { t4167 - t265 } else { t265 + t266 }
+        if p[126] != 0.0 { t4167 - t265 } else { t265 + t266 }
     } else {
         0.0
     };
     out[249] = if t6656 != 0.0 {
-        if p[118] != 0.0 { t262 + t263 } else { t4146 - t262 }
+        if p[126] != 0.0 { t262 + t263 } else { t4146 - t262 }
     } else {
         0.0
     };
-    out[250] = if t6656 != 0.0 { if p[118] != 0.0 { t339 } else { t257 } } else { 0.0 };
-    out[251] = if t6656 != 0.0 { if p[118] != 0.0 { t256 } else { t300 } } else { 0.0 };
+    out[250] = if t6656 != 0.0 { if p[126] != 0.0 { t339 } else { t257 } } else { 0.0 };
+    out[251] = if t6656 != 0.0 { if p[126] != 0.0 { t256 } else { t300 } } else { 0.0 };
     out[252] = if t6656 != 0.0 {
-        if p[118] != 0.0 { t266 - t6646 } else { t4167 + t6646 }
+        if p[126] != 0.0 { t266 - t6646 } else { t4167 + t6646 }
     } else {
         0.0
     };
     out[253] = if t6656 != 0.0 {
-        if p[118] != 0.0 { t4146 + t6642 } else { t263 - t6642 }
+        if p[126] != 0.0 { t4146 + t6642 } else { t263 - t6642 }
     } else {
         0.0
     };
-    out[254] = if t6656 != 0.0 { if p[118] != 0.0 { t257 } else { t339 } } else { 0.0 };
-    out[255] = if t6656 != 0.0 { if p[118] != 0.0 { t300 } else { t256 } } else { 0.0 };
+    out[254] = if t6656 != 0.0 { if p[126] != 0.0 { t257 } else { t339 } } else { 0.0 };
+    out[255] = if t6656 != 0.0 { if p[126] != 0.0 { t300 } else { t256 } } else { 0.0 };
 }
-/// `human_hess`: `x: [f64; 32]`, `p: [f64; 179]` -> `out: [f64; 161]` (23147 DAG nodes).
+/// `human_hess`: `x: [f64; 32]`, `p: [f64; 187]` -> `out: [f64; 161]` (23147 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -19497,7 +20019,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
 )]
 pub fn human_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 32 && p.len() == 179 && out.len() == 161,
+        x.len() == 32 && p.len() == 187 && out.len() == 161,
         "human_hess: wrong slice lengths"
     );
     let mut w = [0.0f64; 1650];
@@ -19530,18 +20052,18 @@ pub fn human_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64]) {
-    let t0 = p[110] * p[111];
+    let t0 = p[118] * p[119];
     let t1 = p[15] * t0;
-    let t2 = if t1 != 0.0 { p[173] } else { 0.0 };
-    let t3 = if p[112] != 0.0 { t2 } else { 0.0 };
+    let t2 = if t1 != 0.0 { p[181] } else { 0.0 };
+    let t3 = if p[120] != 0.0 { t2 } else { 0.0 };
     let t4 = x[0] - x[7];
     w[0] = t4;
     let t5 = x[1] - x[8];
     w[1] = t5;
     let t6 = t4 * t4 + t5 * t5;
-    let t7 = p[11] + p[100];
+    let t7 = p[11] + p[108];
     w[2] = t7;
-    let t8 = p[89] + p[100] + t7;
+    let t8 = p[97] + p[108] + t7;
     w[3] = t8;
     let t9 = t8 * t8;
     let t10 = t6 - t9;
@@ -19554,17 +20076,17 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     w[6] = t14;
     let t15 = x[10] - x[3] * t14;
     w[7] = t15;
-    let t16 = t15 - p[96] * t5;
+    let t16 = t15 - p[104] * t5;
     w[8] = t16;
     let t17 = x[2].cos();
     w[9] = t17;
     let t18 = x[3] * t17;
     let t19 = x[9] - t18;
     w[10] = t19;
-    let t20 = t19 - p[96] * t4;
+    let t20 = t19 - p[104] * t4;
     w[11] = t20;
     let t23 = if t0 != 0.0 {
-        p[114]
+        p[122]
     } else {
         let t21 = t4 * t16 - t5 * t20;
         if 0.0 < t21 { 1.0 } else { 0.0 }
@@ -19594,7 +20116,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     w[21] = t40;
     let t42 = t20 * t20 + t16 * t16;
     let t47 = if t0 != 0.0 {
-        p[113]
+        p[121]
     } else {
         let t41 = t4 * t20 + t5 * t16;
         if t41 < 0.0 {
@@ -19606,7 +20128,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
         }
     };
     w[22] = t47;
-    let t49 = if t0 != 0.0 { p[112] } else { if t9 < t6 { 1.0 } else { 0.0 } };
+    let t49 = if t0 != 0.0 { p[120] } else { if t9 < t6 { 1.0 } else { 0.0 } };
     w[23] = t49;
     let t50 = if 1e-24 > t42 { 1e-24 } else { t42 };
     let t51 = t50.sqrt();
@@ -19644,17 +20166,17 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     };
     w[33] = t75;
     let t77 = if t49 != 0.0 { if t47 != 0.0 { -t54 } else { t39 } } else { -t75 };
-    let t78 = p[110] * p[119];
-    let t79 = p[120] * t78;
-    let t80 = if t79 != 0.0 { 0.0 } else { p[161] };
-    let t81 = if t78 != 0.0 { 0.0 } else { p[149] };
+    let t78 = p[118] * p[127];
+    let t79 = p[128] * t78;
+    let t80 = if t79 != 0.0 { 0.0 } else { p[169] };
+    let t81 = if t78 != 0.0 { 0.0 } else { p[157] };
     w[34] = t81;
-    let t83 = if p[120] != 0.0 { if t78 != 0.0 { p[149] } else { 0.0 } } else { 0.0 };
+    let t83 = if p[128] != 0.0 { if t78 != 0.0 { p[157] } else { 0.0 } } else { 0.0 };
     let t84 = t80 + x[16] * t81 + t83;
     w[35] = t84;
     let t85 = if p[15] != 0.0 { t84 } else { 0.0 };
     w[36] = t85;
-    let t86 = p[98] * (t77 * t85);
+    let t86 = p[106] * (t77 * t85);
     let t87 = if t49 != 0.0 { t86 } else { 0.0 };
     let t88 = if t47 != 0.0 { 0.0 } else { t87 };
     w[37] = t88;
@@ -19670,13 +20192,13 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     w[40] = t95;
     let t96 = -t85;
     w[41] = t96;
-    let t97 = p[98] * (t95 * t96);
+    let t97 = p[106] * (t95 * t96);
     let t98 = if t49 != 0.0 { t97 } else { 0.0 };
     let t99 = if t47 != 0.0 { 0.0 } else { t98 };
     w[42] = t99;
     let t100 = t39 * t99 + t32 * t88;
     w[43] = t100;
-    let t101 = p[96] * t8 - t51;
+    let t101 = p[104] * t8 - t51;
     w[44] = t101;
     let t105 = 4.0 * t8 - t61;
     w[45] = t105;
@@ -19685,9 +20207,9 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     } else {
         t94 * t105
     };
-    let t108 = x[10] + p[98] * t107;
+    let t108 = x[10] + p[106] * t107;
     w[46] = t108;
-    let t109 = -p[147];
+    let t109 = -p[155];
     w[47] = t109;
     let t111 = if p[15] != 0.0 { x[14] * t84 + x[16] * t109 } else { 0.0 };
     let t112 = t108 * t96 + t111;
@@ -19709,9 +20231,9 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     } else {
         t75 * t105
     };
-    let t126 = x[9] + p[98] * t125;
+    let t126 = x[9] + p[106] * t125;
     w[53] = t126;
-    let t127 = -p[146];
+    let t127 = -p[154];
     w[54] = t127;
     let t129 = if p[15] != 0.0 { x[13] * t84 + x[16] * t127 } else { 0.0 };
     let t130 = -(t126 * t96 + t129);
@@ -19733,7 +20255,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t140 = 0.5 / t25;
     w[61] = t140;
     let t142 = if t11 != 0.0 { 0.0 } else { t139 * t140 };
-    let t143 = if p[112] != 0.0 { 0.0 } else { t2 };
+    let t143 = if p[120] != 0.0 { 0.0 } else { t2 };
     let t144: f64 = if t6 < 1e-20 { 1.0 } else { 0.0 };
     w[62] = t144;
     let t145 = t30 * t118 + t28 * t116 + t37 * t136 + t34 * t134;
@@ -19765,7 +20287,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
         t37 * t153 + t13 * t164
     };
     let t167 = t19 * t160 + t15 * t166;
-    let t168 = -p[96];
+    let t168 = -p[104];
     w[66] = t168;
     let t169 = t53 * t168;
     let t170 = t53 / t52;
@@ -19826,7 +20348,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     };
     let t210 = if t49 != 0.0 { if t47 != 0.0 { -t181 } else { t166 } } else { -t208 };
     let t211 = t85 * t210;
-    let t212 = p[98] * t211;
+    let t212 = p[106] * t211;
     let t213 = if t49 != 0.0 { t212 } else { 0.0 };
     let t214 = if t47 != 0.0 { 0.0 } else { t213 };
     let t215 = t16 * t180;
@@ -19837,7 +20359,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     };
     let t221 = if t49 != 0.0 { if t47 != 0.0 { t215 } else { t160 } } else { t220 };
     let t222 = t96 * t221;
-    let t223 = p[98] * t222;
+    let t223 = p[106] * t222;
     let t224 = if t49 != 0.0 { t223 } else { 0.0 };
     let t225 = if t47 != 0.0 { 0.0 } else { t224 };
     let t226 = t99 * t166 + t39 * t225 + (t88 * t160 + t32 * t214);
@@ -19848,7 +20370,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     } else {
         t105 * t220 + t94 * t231
     };
-    let t234 = p[98] * t233;
+    let t234 = p[106] * t233;
     let t235 = t96 * t234;
     let t236 = if t49 != 0.0 { t235 } else { 0.0 };
     let t237 = if t47 != 0.0 { 0.0 } else { t236 };
@@ -19863,7 +20385,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     } else {
         t105 * t208 + t75 * t231
     };
-    let t249 = p[98] * t248;
+    let t249 = p[106] * t248;
     let t250 = -(t96 * t249);
     let t251 = if t49 != 0.0 { t250 } else { 0.0 };
     let t252 = if t47 != 0.0 { 0.0 } else { t251 };
@@ -19938,11 +20460,11 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t299 = t283 + t57 * t298;
     let t300 = t299 + (t276 * t195 + t64 * t291 + t299);
     let t301 = t120 * t155 + t25 * t243 + 4.0 * -t300 + t8 * t255;
-    let t302 = p[112] * t1;
-    let t303 = if t302 != 0.0 { p[174] } else { 0.0 };
-    let t304 = if p[113] != 0.0 { 0.0 } else { t303 };
+    let t302 = p[120] * t1;
+    let t303 = if t302 != 0.0 { p[182] } else { 0.0 };
+    let t304 = if p[121] != 0.0 { 0.0 } else { t303 };
     w[90] = t304;
-    let t305 = if p[113] != 0.0 { t303 } else { 0.0 };
+    let t305 = if p[121] != 0.0 { t303 } else { 0.0 };
     w[91] = t305;
     let t306 = t304 - t305;
     w[92] = t306;
@@ -19989,7 +20511,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     };
     let t334 = t320 + t20 * t333;
     let t335 = t306 + (t334 + (t313 * t180 + t53 * t326 + t334));
-    let t336 = t268 + (t301 + t307 + p[96] * -t335 + t268);
+    let t336 = t268 + (t301 + t307 + p[104] * -t335 + t268);
     let t338 = if t70 != 0.0 { if t62 != 0.0 { 0.0 } else { t286 } } else { 0.0 };
     let t340 = if t70 != 0.0 { if t62 != 0.0 { 0.0 } else { t290 } } else { 0.0 };
     let t342 = if t70 != 0.0 { if t62 != 0.0 { 0.0 } else { t275 } } else { 0.0 };
@@ -20024,17 +20546,17 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t359 = t58 * t298;
     let t360 = t359 + (t272 * t195 + t64 * t287 + t359);
     let t361 = t8 * (-t242 - t240) + 4.0 * -t360 + (t138 * t155 + t25 * t258);
-    let t362 = t302 * (1.0 - p[113]);
-    let t363 = if t362 != 0.0 { p[175] } else { 0.0 };
-    let t364 = if p[114] != 0.0 { 0.0 } else { t363 };
-    let t365 = if p[114] != 0.0 { t363 } else { 0.0 };
+    let t362 = t302 * (1.0 - p[121]);
+    let t363 = if t362 != 0.0 { p[183] } else { 0.0 };
+    let t364 = if p[122] != 0.0 { 0.0 } else { t363 };
+    let t365 = if p[122] != 0.0 { t363 } else { 0.0 };
     let t366 = t364 - t365;
     w[109] = t366;
     let t367 = t16 * t333;
     let t368 = t365 - t364;
     w[110] = t368;
     let t369 = t367 + (t368 + (t311 * t180 + t53 * t323) + t367);
-    let t370 = t358 + (t361 + t366 * t168 + p[96] * -t369 + t358);
+    let t370 = t358 + (t361 + t366 * t168 + p[104] * -t369 + t358);
     let t371 = t66 * t353;
     let t372 = t371 + (t344 * t205 + t72 * t338 + t371);
     out[1] = t370 - t372;
@@ -20116,7 +20638,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     };
     let t427 = if t49 != 0.0 { if t47 != 0.0 { -t409 } else { t401 } } else { -t425 };
     let t428 = t85 * t427;
-    let t429 = p[98] * t428;
+    let t429 = p[106] * t428;
     let t430 = if t49 != 0.0 { t429 } else { 0.0 };
     let t431 = if t47 != 0.0 { 0.0 } else { t430 };
     let t432 = t169 + t16 * t408;
@@ -20127,7 +20649,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     };
     let t438 = if t49 != 0.0 { if t47 != 0.0 { t432 } else { t396 } } else { t437 };
     let t439 = t96 * t438;
-    let t440 = p[98] * t439;
+    let t440 = p[106] * t439;
     let t441 = if t49 != 0.0 { t440 } else { 0.0 };
     let t442 = if t47 != 0.0 { 0.0 } else { t441 };
     let t443 = t99 * t401 + t39 * t442 + (t88 * t396 + t32 * t431);
@@ -20138,7 +20660,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     } else {
         t105 * t437 + t94 * t448
     };
-    let t451 = p[98] * t450;
+    let t451 = p[106] * t450;
     let t452 = t96 * t451;
     let t453 = if t49 != 0.0 { t452 } else { 0.0 };
     let t454 = if t47 != 0.0 { 0.0 } else { t453 };
@@ -20153,7 +20675,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     } else {
         t105 * t425 + t75 * t448
     };
-    let t466 = p[98] * t465;
+    let t466 = p[106] * t465;
     let t467 = -(t96 * t466);
     let t468 = if t49 != 0.0 { t467 } else { 0.0 };
     let t469 = if t47 != 0.0 { 0.0 } else { t468 };
@@ -20220,7 +20742,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     };
     let t511 = t320 + t16 * t510;
     let t512 = t306 + (t511 + (t311 * t408 + t53 * t502 + t511));
-    let t513 = t483 + (t499 + t307 + p[96] * -t512 + t483);
+    let t513 = t483 + (t499 + t307 + p[104] * -t512 + t483);
     let t515 = if t70 != 0.0 { if t62 != 0.0 { 0.0 } else { t486 } } else { 0.0 };
     let t517 = if t70 != 0.0 { if t62 != 0.0 { 0.0 } else { t490 } } else { 0.0 };
     let t521 = if t201 != 0.0 {
@@ -20250,7 +20772,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t533 = t532 + (t342 * t422 + t72 * t517 + t532) + t8 * -t474;
     let t534 = t4 * t482;
     let t535 = t120 * t390 + t25 * t460 + 4.0 * -t527 + t8 * t472;
-    let t536 = t534 + (t535 + t368 * t168 + p[96] * -t529 + t534);
+    let t536 = t534 + (t535 + t368 * t168 + p[104] * -t529 + t534);
     out[14] = t533 - t536;
     out[15] = t523 - t513;
     out[16] = t428 + t530;
@@ -20300,14 +20822,14 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t569 = if t62 != 0.0 { t64 * t549 + t58 * t567 } else { 0.0 };
     let t570 = if t49 != 0.0 { if t47 != 0.0 { t559 } else { 0.0 } } else { t569 };
     let t571 = t96 * t570;
-    let t572 = p[98] * t571;
+    let t572 = p[106] * t571;
     let t573 = if t49 != 0.0 { t572 } else { 0.0 };
     let t574 = if t47 != 0.0 { 0.0 } else { t573 };
     let t575 = t53 * t551 + t20 * t558;
     let t579 = if t62 != 0.0 { t64 * t551 + t57 * t567 } else { 0.0 };
     let t581 = if t49 != 0.0 { if t47 != 0.0 { -t575 } else { 0.0 } } else { -t579 };
     let t582 = t85 * t581;
-    let t583 = p[98] * t582;
+    let t583 = p[106] * t582;
     let t584 = if t49 != 0.0 { t583 } else { 0.0 };
     let t585 = if t47 != 0.0 { 0.0 } else { t584 };
     let t586 = t39 * t574 + t32 * t585;
@@ -20320,7 +20842,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     } else {
         t105 * t569 + t94 * t587
     };
-    let t596 = p[98] * t595;
+    let t596 = p[106] * t595;
     let t597 = t96 * t596;
     let t598 = if t49 != 0.0 { 0.0 } else { t597 };
     let t599 = t269 * t587 + t105 * t588 + t598;
@@ -20331,7 +20853,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     } else {
         t105 * t579 + t75 * t587
     };
-    let t607 = p[98] * t606;
+    let t607 = p[106] * t606;
     let t608 = -(t96 * t607);
     let t609 = if t49 != 0.0 { 0.0 } else { t608 };
     let t610 = t273 * t587 + t105 * t601 - t609;
@@ -20424,12 +20946,12 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t679 = t675 + t678;
     let t680 = t4 * t679;
     let t681 = t25 * t670 + 4.0 * -t639 + t8 * t672 + t368 * t549;
-    let t682 = t680 + (t681 + t306 * t551 + p[96] * -t641 + t680);
+    let t682 = t680 + (t681 + t306 * t551 + p[104] * -t641 + t680);
     out[23] = t657 + (t72 * t652 + t657) + t8 * -t662 - t682;
     let t683 = t66 * t656;
     let t684 = t5 * t679;
     let t685 = t8 * (-t669 - t667) + 4.0 * -t619 + t25 * t673;
-    let t686 = t685 + t366 * t551 + t306 * t549 + p[96] * -t635;
+    let t686 = t685 + t366 * t551 + t306 * t549 + p[104] * -t635;
     out[24] = t683 + (t72 * t650 + t683) - (t684 + (t686 + t684));
     out[25] = t582 + t642;
     out[26] = t571 + t636;
@@ -20477,7 +20999,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     w[119] = t712;
     let t713 = t96 * t712;
     w[120] = t713;
-    let t714 = p[98] * t713;
+    let t714 = p[106] * t713;
     let t715 = if t49 != 0.0 { t714 } else { 0.0 };
     let t716 = if t47 != 0.0 { 0.0 } else { t715 };
     w[121] = t716;
@@ -20488,7 +21010,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     w[123] = t723;
     let t724 = t85 * t723;
     w[124] = t724;
-    let t725 = p[98] * t724;
+    let t725 = p[106] * t724;
     let t726 = if t49 != 0.0 { t725 } else { 0.0 };
     let t727 = if t47 != 0.0 { 0.0 } else { t726 };
     w[125] = t727;
@@ -20505,7 +21027,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     } else {
         t105 * t711 + t94 * t729
     };
-    let t738 = p[98] * t737;
+    let t738 = p[106] * t737;
     w[129] = t738;
     let t739 = t96 * t738;
     let t740 = if t49 != 0.0 { 0.0 } else { t739 };
@@ -20518,7 +21040,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     } else {
         t105 * t721 + t75 * t729
     };
-    let t749 = p[98] * t748;
+    let t749 = p[106] * t748;
     w[131] = t749;
     let t750 = -(t96 * t749);
     let t751 = if t49 != 0.0 { 0.0 } else { t750 };
@@ -20724,12 +21246,12 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t814 = t810 + t813;
     let t815 = t4 * t814;
     let t816 = t25 * t805 + 4.0 * -t780 + t8 * t807 + t368 * t375;
-    let t817 = t815 + (t816 + t306 * t648 + p[96] * -t782 + t815);
+    let t817 = t815 + (t816 + t306 * t648 + p[104] * -t782 + t815);
     out[31] = t792 + (t72 * t787 + t792) + t8 * -t797 - t817;
     let t818 = t66 * t791;
     let t819 = t5 * t814;
     let t820 = t8 * (-t804 - t802) + 4.0 * -t761 + t25 * t808;
-    let t821 = t820 + t366 * t648 + t306 * t375 + p[96] * -t777;
+    let t821 = t820 + t366 * t648 + t306 * t375 + p[104] * -t777;
     out[32] = t818 + (t72 * t785 + t818) - (t819 + (t821 + t819));
     out[33] = t724 + t783;
     out[34] = t713 + t778;
@@ -20746,21 +21268,21 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     };
     let t828 = t81 * (t827 + (x[13] * t823 + x[14] * t824)) + t109 * t824;
     out[37] = t828 + t127 * t823;
-    let t829 = p[86] - p[84];
-    let t830 = p[87] - p[85];
+    let t829 = p[93] - p[91];
+    let t830 = p[94] - p[92];
     let t831 = t829 * t829 + t830 * t830;
     let t832: f64 = if t831 < 1e-20 { 1.0 } else { 0.0 };
     w[6] = t832;
-    let t833 = p[85] - x[8];
+    let t833 = p[92] - x[8];
     w[9] = t833;
-    let t834 = t830 * (p[84] - x[7]) - t829 * t833;
+    let t834 = t830 * (p[91] - x[7]) - t829 * t833;
     let t835: f64 = if t834 < 0.0 { 1.0 } else { 0.0 };
     let t836 = if t832 != 0.0 { 1.0 } else { t835 };
-    let t837 = if t836 != 0.0 { p[86] } else { p[84] };
-    let t838 = if t836 != 0.0 { p[84] } else { p[86] };
+    let t837 = if t836 != 0.0 { p[93] } else { p[91] };
+    let t838 = if t836 != 0.0 { p[91] } else { p[93] };
     let t839 = t837 - t838;
-    let t840 = if t836 != 0.0 { p[87] } else { p[85] };
-    let t841 = if t836 != 0.0 { p[85] } else { p[87] };
+    let t840 = if t836 != 0.0 { p[94] } else { p[92] };
+    let t841 = if t836 != 0.0 { p[92] } else { p[94] };
     let t842 = t840 - t841;
     let t843 = t839 * t839 + t842 * t842;
     let t844: f64 = if t843 < 1e-20 { 1.0 } else { 0.0 };
@@ -20785,7 +21307,7 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t857: f64 = if t855 <= t856 { 1.0 } else { 0.0 };
     let t858 = if t850 != 0.0 { t857 } else { 0.0 };
     w[115] = t858;
-    let t859 = x[7] - p[84];
+    let t859 = x[7] - p[91];
     w[116] = t859;
     let t860 = t833 * t833 + t859 * t859;
     let t861 = if 1e-24 > t860 { 1e-24 } else { t860 };
@@ -20841,7 +21363,7 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t904 = t879 * t891 - t900 * t903;
     let t905: f64 = if t904 <= 0.0 { 1.0 } else { 0.0 };
     w[126] = t905;
-    let t906 = p[97] * t7;
+    let t906 = p[105] * t7;
     w[127] = t906;
     let t907: f64 = if 1.0 < t849 { 1.0 } else { 0.0 };
     let t908 = if t907 != 0.0 { t857 } else { 0.0 };
@@ -20876,11 +21398,11 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t930: f64 = if 0.0 <= t929 { 1.0 } else { 0.0 };
     w[136] = t930;
     let t931 = if t930 != 0.0 { t928 } else { t922 };
-    let t932 = p[97] * t912;
+    let t932 = p[105] * t912;
     let t933 = x[9] - t932;
     w[137] = t933;
     let t934 = if t930 != 0.0 { t924 } else { t926 };
-    let t935 = p[97] * t914;
+    let t935 = p[105] * t914;
     let t936 = x[10] - t935;
     w[138] = t936;
     let t937 = t931 * t933 + t934 * t936;
@@ -20893,11 +21415,11 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
         t939 * t939 + t940 * t940
     };
     let t943 = if t905 != 0.0 { t900 } else { t891 };
-    let t944 = p[97] * t881;
+    let t944 = p[105] * t881;
     let t945 = x[9] - t944;
     w[139] = t945;
     let t946 = if t905 != 0.0 { t879 } else { t903 };
-    let t947 = p[97] * t883;
+    let t947 = p[105] * t883;
     let t948 = x[10] - t947;
     w[140] = t948;
     let t949 = t943 * t945 + t946 * t948;
@@ -21032,7 +21554,7 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t1038 = if t836 != 0.0 {
         1.0
     } else {
-        let t1035 = (p[86] - x[7]) * (p[85] - p[87]) - (p[87] - x[8]) * (p[84] - p[86]);
+        let t1035 = (p[93] - x[7]) * (p[92] - p[94]) - (p[94] - x[8]) * (p[91] - p[93]);
         if t1035 < 0.0 { if t835 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
     let t1050 = if t1038 != 0.0 {
@@ -21063,15 +21585,15 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     } else {
         0.0
     };
-    let t1051 = t1050 * (p[15] * p[88]);
+    let t1051 = t1050 * (p[15] * p[95]);
     w[159] = t1051;
-    let t1052 = p[110] * p[137];
-    let t1053 = p[138] * t1052;
-    let t1054 = if t1053 != 0.0 { 0.0 } else { p[170] };
-    let t1055 = if t1052 != 0.0 { 0.0 } else { p[158] };
+    let t1052 = p[118] * p[145];
+    let t1053 = p[146] * t1052;
+    let t1054 = if t1053 != 0.0 { 0.0 } else { p[178] };
+    let t1055 = if t1052 != 0.0 { 0.0 } else { p[166] };
     w[160] = t1055;
-    let t1057 = if p[138] != 0.0 {
-        if t1052 != 0.0 { p[158] } else { 0.0 }
+    let t1057 = if p[146] != 0.0 {
+        if t1052 != 0.0 { p[166] } else { 0.0 }
     } else {
         0.0
     };
@@ -21193,7 +21715,7 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t1134 = if t1127 != 0.0 { 0.0 } else { t1133 };
     let t1135 = t1126 * t1134;
     w[182] = t1135;
-    let t1138 = p[97] * t1014;
+    let t1138 = p[105] * t1014;
     w[183] = t1138;
     let t1139 = t1014 / t1013;
     let t1140 = -t1139;
@@ -21207,7 +21729,7 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t1146 = if t1143 != 0.0 {
         0.0
     } else {
-        let t1144 = p[97] * t933;
+        let t1144 = p[105] * t933;
         t1144 + t1144
     };
     let t1147 = t1142 * t1146;
@@ -21215,7 +21737,7 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t1149 = t1140 * t1148;
     w[188] = t1149;
     let t1151 = if t1012 != 0.0 { t1138 + t933 * t1149 } else { t1123 };
-    let t1153 = p[97] * t1023;
+    let t1153 = p[105] * t1023;
     w[189] = t1153;
     let t1154 = t1023 / t1022;
     let t1155 = -t1154;
@@ -21229,7 +21751,7 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t1161 = if t1158 != 0.0 {
         0.0
     } else {
-        let t1159 = p[97] * t945;
+        let t1159 = p[105] * t945;
         t1159 + t1159
     };
     let t1162 = t1157 * t1161;
@@ -21318,18 +21840,18 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
                 0.0
             } else {
                 if t978 != 0.0 {
-                    t906 * t1151 - p[97]
+                    t906 * t1151 - p[105]
                 } else {
                     if t974 != 0.0 {
-                        t906 * t1166 - p[97]
+                        t906 * t1166 - p[105]
                     } else {
                         if t973 != 0.0 {
-                            t906 * t1122 - p[97]
+                            t906 * t1122 - p[105]
                         } else {
                             if t955 != 0.0 {
-                                t906 * -t1183 - p[97]
+                                t906 * -t1183 - p[105]
                             } else {
-                                t906 * t1191 - p[97]
+                                t906 * t1191 - p[105]
                             }
                         }
                     }
@@ -21585,7 +22107,7 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     w[225] = t1379;
     let t1381 = if t1143 != 0.0 { 0.0 } else { t1379 * t1142 };
     w[226] = t1381;
-    let t1382 = p[97] * t1381;
+    let t1382 = p[105] * t1381;
     w[227] = t1382;
     let t1383 = if t978 != 0.0 { t1320 } else { 0.0 };
     w[228] = t1383;
@@ -21606,7 +22128,7 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
         let t1392 = if t1141 != 0.0 {
             0.0
         } else {
-            t1140 * (t936 * t1386 + (p[97] * t1376 + t933 * t1389))
+            t1140 * (t936 * t1386 + (p[105] * t1376 + t933 * t1389))
                 + t1377 * -(t1014 * t1149 + t1148 * t1390)
         };
         t1142 * t1392 + t1379 * (t1147 * t1393)
@@ -21615,7 +22137,7 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t1396 = t1382 + t933 * t1395;
     let t1397 = t1396 + (t1376 * t1149 + t1014 * t1389 + t1396);
     w[233] = t1397;
-    let t1398 = t7 * t1230 - (t1366 + p[97] * (t1367 + (t1368 + t1236) - t1397));
+    let t1398 = t7 * t1230 - (t1366 + p[105] * (t1367 + (t1368 + t1236) - t1397));
     let t1399 = if t955 != 0.0 { 0.0 } else { t1262 };
     let t1400 = if t955 != 0.0 { 0.0 } else { t1284 };
     let t1401 = -(t906 * t1399 + t1400);
@@ -21674,7 +22196,7 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     w[247] = t1437;
     let t1439 = if t1158 != 0.0 { 0.0 } else { t1437 * t1157 };
     w[248] = t1439;
-    let t1440 = p[97] * t1439;
+    let t1440 = p[105] * t1439;
     w[249] = t1440;
     let t1441 = if t974 != 0.0 { t1321 } else { 0.0 };
     w[250] = t1441;
@@ -21695,7 +22217,7 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
         let t1450 = if t1156 != 0.0 {
             0.0
         } else {
-            t1155 * (t948 * t1444 + (p[97] * t1434 + t945 * t1447))
+            t1155 * (t948 * t1444 + (p[105] * t1434 + t945 * t1447))
                 + t1435 * -(t1023 * t1164 + t1163 * t1448)
         };
         t1157 * t1450 + t1437 * (t1162 * t1451)
@@ -21705,7 +22227,7 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t1455 = t1454 + (t1434 * t1164 + t1023 * t1447 + t1454);
     w[255] = t1455;
     let t1456 = t1425 + (t1408 * t1188 + t889 * t1407 + t1425)
-        + p[97] * (t1426 + t1207 - t1455);
+        + p[105] * (t1426 + t1207 - t1455);
     let t1467 = if t987 != 0.0 { t1279 } else { 0.0 };
     let t1469 = if t991 != 0.0 { t1278 } else { 0.0 };
     let t1476 = if t863 != 0.0 {
@@ -21897,25 +22419,25 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t1581 = t1548 - (t1564 + (t1551 * t1135 + t1006 * t1550 + t1564))
         - (t1580 + (t1567 * t1108 + t997 * t1566 + t1580));
     w[281] = t1581;
-    let t1582 = p[81] - p[79];
-    let t1583 = p[82] - p[80];
+    let t1582 = p[87] - p[85];
+    let t1583 = p[88] - p[86];
     let t1584 = t1582 * t1582 + t1583 * t1583;
     let t1585: f64 = if t1584 < 1e-20 { 1.0 } else { 0.0 };
     w[282] = t1585;
-    let t1586 = p[80] - x[8];
+    let t1586 = p[86] - x[8];
     w[283] = t1586;
-    let t1587 = t1583 * (p[79] - x[7]) - t1582 * t1586;
+    let t1587 = t1583 * (p[85] - x[7]) - t1582 * t1586;
     let t1588: f64 = if t1587 < 0.0 { 1.0 } else { 0.0 };
     w[284] = t1588;
     let t1589 = if t1585 != 0.0 { 1.0 } else { t1588 };
     w[285] = t1589;
-    let t1590 = if t1589 != 0.0 { p[81] } else { p[79] };
+    let t1590 = if t1589 != 0.0 { p[87] } else { p[85] };
     w[286] = t1590;
-    let t1591 = if t1589 != 0.0 { p[79] } else { p[81] };
+    let t1591 = if t1589 != 0.0 { p[85] } else { p[87] };
     let t1592 = t1590 - t1591;
-    let t1593 = if t1589 != 0.0 { p[82] } else { p[80] };
+    let t1593 = if t1589 != 0.0 { p[88] } else { p[86] };
     w[287] = t1593;
-    let t1594 = if t1589 != 0.0 { p[80] } else { p[82] };
+    let t1594 = if t1589 != 0.0 { p[86] } else { p[88] };
     let t1595 = t1593 - t1594;
     let t1596 = t1592 * t1592 + t1595 * t1595;
     let t1597: f64 = if t1596 < 1e-20 { 1.0 } else { 0.0 };
@@ -21944,7 +22466,7 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     w[295] = t1609;
     let t1610 = if t1603 != 0.0 { t1609 } else { 0.0 };
     w[296] = t1610;
-    let t1611 = x[7] - p[79];
+    let t1611 = x[7] - p[85];
     w[297] = t1611;
     let t1612 = t1586 * t1586 + t1611 * t1611;
     w[298] = t1612;
@@ -22129,11 +22651,11 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t1681: f64 = if 0.0 <= t1680 { 1.0 } else { 0.0 };
     w[284] = t1681;
     let t1682 = if t1681 != 0.0 { t1679 } else { t1673 };
-    let t1683 = p[97] * t1663;
+    let t1683 = p[105] * t1663;
     let t1684 = x[9] - t1683;
     w[285] = t1684;
     let t1685 = if t1681 != 0.0 { t1675 } else { t1677 };
-    let t1686 = p[97] * t1665;
+    let t1686 = p[105] * t1665;
     let t1687 = x[10] - t1686;
     w[286] = t1687;
     let t1688 = t1682 * t1684 + t1685 * t1687;
@@ -22146,11 +22668,11 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
         t1690 * t1690 + t1691 * t1691
     };
     let t1694 = if t1657 != 0.0 { t1652 } else { t1643 };
-    let t1695 = p[97] * t1633;
+    let t1695 = p[105] * t1633;
     let t1696 = x[9] - t1695;
     w[287] = t1696;
     let t1697 = if t1657 != 0.0 { t1631 } else { t1655 };
-    let t1698 = p[97] * t1635;
+    let t1698 = p[105] * t1635;
     let t1699 = x[10] - t1698;
     w[288] = t1699;
     let t1700 = t1694 * t1696 + t1697 * t1699;
@@ -22289,7 +22811,7 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t1789 = if t1589 != 0.0 {
         1.0
     } else {
-        let t1786 = (p[81] - x[7]) * (p[80] - p[82]) - (p[82] - x[8]) * (p[79] - p[81]);
+        let t1786 = (p[87] - x[7]) * (p[86] - p[88]) - (p[88] - x[8]) * (p[85] - p[87]);
         if t1786 < 0.0 { if t1588 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
     let t1801 = if t1789 != 0.0 {
@@ -22320,15 +22842,15 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     } else {
         0.0
     };
-    let t1802 = t1801 * (p[15] * p[83]);
+    let t1802 = t1801 * (p[15] * p[89]);
     w[319] = t1802;
-    let t1803 = p[110] * p[135];
-    let t1804 = p[136] * t1803;
-    let t1805 = if t1804 != 0.0 { 0.0 } else { p[169] };
-    let t1806 = if t1803 != 0.0 { 0.0 } else { p[157] };
+    let t1803 = p[118] * p[143];
+    let t1804 = p[144] * t1803;
+    let t1805 = if t1804 != 0.0 { 0.0 } else { p[177] };
+    let t1806 = if t1803 != 0.0 { 0.0 } else { p[165] };
     w[321] = t1806;
-    let t1808 = if p[136] != 0.0 {
-        if t1803 != 0.0 { p[157] } else { 0.0 }
+    let t1808 = if p[144] != 0.0 {
+        if t1803 != 0.0 { p[165] } else { 0.0 }
     } else {
         0.0
     };
@@ -22450,7 +22972,7 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t1885 = if t1878 != 0.0 { 0.0 } else { t1884 };
     let t1886 = t1877 * t1885;
     w[351] = t1886;
-    let t1889 = p[97] * t1765;
+    let t1889 = p[105] * t1765;
     w[352] = t1889;
     let t1890 = t1765 / t1764;
     let t1891 = -t1890;
@@ -22464,7 +22986,7 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t1897 = if t1894 != 0.0 {
         0.0
     } else {
-        let t1895 = p[97] * t1684;
+        let t1895 = p[105] * t1684;
         t1895 + t1895
     };
     let t1898 = t1893 * t1897;
@@ -22472,7 +22994,7 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t1900 = t1891 * t1899;
     w[357] = t1900;
     let t1902 = if t1763 != 0.0 { t1889 + t1684 * t1900 } else { t1874 };
-    let t1904 = p[97] * t1774;
+    let t1904 = p[105] * t1774;
     w[358] = t1904;
     let t1905 = t1774 / t1773;
     let t1906 = -t1905;
@@ -22486,7 +23008,7 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t1912 = if t1909 != 0.0 {
         0.0
     } else {
-        let t1910 = p[97] * t1696;
+        let t1910 = p[105] * t1696;
         t1910 + t1910
     };
     let t1913 = t1908 * t1912;
@@ -22575,18 +23097,18 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
                 0.0
             } else {
                 if t1729 != 0.0 {
-                    t906 * t1902 - p[97]
+                    t906 * t1902 - p[105]
                 } else {
                     if t1725 != 0.0 {
-                        t906 * t1917 - p[97]
+                        t906 * t1917 - p[105]
                     } else {
                         if t1724 != 0.0 {
-                            t906 * t1873 - p[97]
+                            t906 * t1873 - p[105]
                         } else {
                             if t1706 != 0.0 {
-                                t906 * -t1934 - p[97]
+                                t906 * -t1934 - p[105]
                             } else {
-                                t906 * t1942 - p[97]
+                                t906 * t1942 - p[105]
                             }
                         }
                     }
@@ -22842,7 +23364,7 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     w[394] = t2130;
     let t2132 = if t1894 != 0.0 { 0.0 } else { t2130 * t1893 };
     w[395] = t2132;
-    let t2133 = p[97] * t2132;
+    let t2133 = p[105] * t2132;
     w[396] = t2133;
     let t2134 = if t1729 != 0.0 { t2071 } else { 0.0 };
     w[397] = t2134;
@@ -22863,7 +23385,7 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
         let t2143 = if t1892 != 0.0 {
             0.0
         } else {
-            t1891 * (t1687 * t2137 + (p[97] * t2127 + t1684 * t2140))
+            t1891 * (t1687 * t2137 + (p[105] * t2127 + t1684 * t2140))
                 + t2128 * -(t1765 * t1900 + t1899 * t2141)
         };
         t1893 * t2143 + t2130 * (t1898 * t2144)
@@ -22872,7 +23394,8 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t2147 = t2133 + t1684 * t2146;
     let t2148 = t2147 + (t2127 * t1900 + t1765 * t2140 + t2147);
     w[402] = t2148;
-    let t2149 = t1581 + t7 * t1981 - (t2117 + p[97] * (t2118 + (t2119 + t1987) - t2148));
+    let t2149 = t1581 + t7 * t1981
+        - (t2117 + p[105] * (t2118 + (t2119 + t1987) - t2148));
     let t2150 = if t1706 != 0.0 { 0.0 } else { t2013 };
     let t2151 = if t1706 != 0.0 { 0.0 } else { t2035 };
     let t2152 = -(t906 * t2150 + t2151);
@@ -22931,7 +23454,7 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     w[416] = t2188;
     let t2190 = if t1909 != 0.0 { 0.0 } else { t2188 * t1908 };
     w[417] = t2190;
-    let t2191 = p[97] * t2190;
+    let t2191 = p[105] * t2190;
     w[418] = t2191;
     let t2192 = if t1725 != 0.0 { t2072 } else { 0.0 };
     w[419] = t2192;
@@ -22952,7 +23475,7 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
         let t2201 = if t1907 != 0.0 {
             0.0
         } else {
-            t1906 * (t1699 * t2195 + (p[97] * t2185 + t1696 * t2198))
+            t1906 * (t1699 * t2195 + (p[105] * t2185 + t1696 * t2198))
                 + t2186 * -(t1774 * t1915 + t1914 * t2199)
         };
         t1908 * t2201 + t2188 * (t1913 * t2202)
@@ -22962,7 +23485,7 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t2206 = t2205 + (t2185 * t1915 + t1774 * t2198 + t2205);
     w[424] = t2206;
     let t2207 = t2176 + (t2159 * t1939 + t1641 * t2158 + t2176)
-        + p[97] * (t2177 + t1958 - t2206);
+        + p[105] * (t2177 + t1958 - t2206);
     let t2218 = if t1738 != 0.0 { t2030 } else { 0.0 };
     let t2220 = if t1742 != 0.0 { t2029 } else { 0.0 };
     let t2227 = if t1615 != 0.0 {
@@ -23154,22 +23677,22 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t2332 = t2299 - (t2315 + (t2302 * t1886 + t1757 * t2301 + t2315))
         - (t2331 + (t2318 * t1859 + t1748 * t2317 + t2331));
     w[450] = t2332;
-    let t2333 = p[76] - p[74];
-    let t2334 = p[77] - p[75];
+    let t2333 = p[81] - p[79];
+    let t2334 = p[82] - p[80];
     let t2335 = t2333 * t2333 + t2334 * t2334;
     let t2336: f64 = if t2335 < 1e-20 { 1.0 } else { 0.0 };
     w[451] = t2336;
-    let t2337 = p[75] - x[8];
+    let t2337 = p[80] - x[8];
     w[452] = t2337;
-    let t2338 = t2334 * (p[74] - x[7]) - t2333 * t2337;
+    let t2338 = t2334 * (p[79] - x[7]) - t2333 * t2337;
     let t2339: f64 = if t2338 < 0.0 { 1.0 } else { 0.0 };
     let t2340 = if t2336 != 0.0 { 1.0 } else { t2339 };
-    let t2341 = if t2340 != 0.0 { p[76] } else { p[74] };
+    let t2341 = if t2340 != 0.0 { p[81] } else { p[79] };
     w[453] = t2341;
-    let t2342 = if t2340 != 0.0 { p[74] } else { p[76] };
+    let t2342 = if t2340 != 0.0 { p[79] } else { p[81] };
     let t2343 = t2341 - t2342;
-    let t2344 = if t2340 != 0.0 { p[77] } else { p[75] };
-    let t2345 = if t2340 != 0.0 { p[75] } else { p[77] };
+    let t2344 = if t2340 != 0.0 { p[82] } else { p[80] };
+    let t2345 = if t2340 != 0.0 { p[80] } else { p[82] };
     let t2346 = t2344 - t2345;
     let t2347 = t2343 * t2343 + t2346 * t2346;
     let t2348: f64 = if t2347 < 1e-20 { 1.0 } else { 0.0 };
@@ -23192,7 +23715,7 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t2360: f64 = if t2359 <= t856 { 1.0 } else { 0.0 };
     let t2361 = if t2354 != 0.0 { t2360 } else { 0.0 };
     w[456] = t2361;
-    let t2362 = x[7] - p[74];
+    let t2362 = x[7] - p[79];
     w[457] = t2362;
     let t2363 = t2337 * t2337 + t2362 * t2362;
     let t2364 = if 1e-24 > t2363 { 1e-24 } else { t2363 };
@@ -23292,11 +23815,11 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     w[486] = t2432;
     let t2433 = if t2432 != 0.0 { t2430 } else { t2424 };
     w[487] = t2433;
-    let t2434 = p[97] * t2414;
+    let t2434 = p[105] * t2414;
     let t2435 = x[9] - t2434;
     w[488] = t2435;
     let t2436 = if t2432 != 0.0 { t2426 } else { t2428 };
-    let t2437 = p[97] * t2416;
+    let t2437 = p[105] * t2416;
     w[489] = t2437;
     let t2438 = x[10] - t2437;
     w[490] = t2438;
@@ -23311,11 +23834,11 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     };
     let t2445 = if t2408 != 0.0 { t2403 } else { t2394 };
     w[491] = t2445;
-    let t2446 = p[97] * t2384;
+    let t2446 = p[105] * t2384;
     let t2447 = x[9] - t2446;
     w[492] = t2447;
     let t2448 = if t2408 != 0.0 { t2382 } else { t2406 };
-    let t2449 = p[97] * t2386;
+    let t2449 = p[105] * t2386;
     w[493] = t2449;
     let t2450 = x[10] - t2449;
     w[494] = t2450;
@@ -23466,7 +23989,7 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t2540 = if t2340 != 0.0 {
         1.0
     } else {
-        let t2537 = (p[76] - x[7]) * (p[75] - p[77]) - (p[77] - x[8]) * (p[74] - p[76]);
+        let t2537 = (p[81] - x[7]) * (p[80] - p[82]) - (p[82] - x[8]) * (p[79] - p[81]);
         if t2537 < 0.0 { if t2339 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
     let t2552 = if t2540 != 0.0 {
@@ -23497,15 +24020,15 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     } else {
         0.0
     };
-    let t2553 = t2552 * (p[15] * p[78]);
+    let t2553 = t2552 * (p[15] * p[83]);
     w[524] = t2553;
-    let t2554 = p[110] * p[133];
-    let t2555 = p[134] * t2554;
-    let t2556 = if t2555 != 0.0 { 0.0 } else { p[168] };
-    let t2557 = if t2554 != 0.0 { 0.0 } else { p[156] };
+    let t2554 = p[118] * p[141];
+    let t2555 = p[142] * t2554;
+    let t2556 = if t2555 != 0.0 { 0.0 } else { p[176] };
+    let t2557 = if t2554 != 0.0 { 0.0 } else { p[164] };
     w[525] = t2557;
-    let t2559 = if p[134] != 0.0 {
-        if t2554 != 0.0 { p[156] } else { 0.0 }
+    let t2559 = if p[142] != 0.0 {
+        if t2554 != 0.0 { p[164] } else { 0.0 }
     } else {
         0.0
     };
@@ -23788,7 +24311,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t2636 = if t2629 != 0.0 { 0.0 } else { t2635 };
     let t2637 = t2628 * t2636;
     w[453] = t2637;
-    let t2640 = p[97] * t2516;
+    let t2640 = p[105] * t2516;
     w[458] = t2640;
     let t2641 = t2516 / t2515;
     let t2642 = -t2641;
@@ -23802,7 +24325,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t2648 = if t2645 != 0.0 {
         0.0
     } else {
-        let t2646 = p[97] * t2435;
+        let t2646 = p[105] * t2435;
         t2646 + t2646
     };
     let t2649 = t2644 * t2648;
@@ -23810,7 +24333,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t2651 = t2642 * t2650;
     w[471] = t2651;
     let t2653 = if t2514 != 0.0 { t2640 + t2435 * t2651 } else { t2625 };
-    let t2655 = p[97] * t2525;
+    let t2655 = p[105] * t2525;
     w[475] = t2655;
     let t2656 = t2525 / t2524;
     let t2657 = -t2656;
@@ -23824,7 +24347,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t2663 = if t2660 != 0.0 {
         0.0
     } else {
-        let t2661 = p[97] * t2447;
+        let t2661 = p[105] * t2447;
         t2661 + t2661
     };
     let t2664 = t2659 * t2663;
@@ -23913,18 +24436,18 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
                 0.0
             } else {
                 if t2480 != 0.0 {
-                    t906 * t2653 - p[97]
+                    t906 * t2653 - p[105]
                 } else {
                     if t2476 != 0.0 {
-                        t906 * t2668 - p[97]
+                        t906 * t2668 - p[105]
                     } else {
                         if t2475 != 0.0 {
-                            t906 * t2624 - p[97]
+                            t906 * t2624 - p[105]
                         } else {
                             if t2457 != 0.0 {
-                                t906 * -t2685 - p[97]
+                                t906 * -t2685 - p[105]
                             } else {
-                                t906 * t2693 - p[97]
+                                t906 * t2693 - p[105]
                             }
                         }
                     }
@@ -24180,7 +24703,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     w[554] = t2881;
     let t2883 = if t2645 != 0.0 { 0.0 } else { t2881 * t2644 };
     w[555] = t2883;
-    let t2884 = p[97] * t2883;
+    let t2884 = p[105] * t2883;
     w[557] = t2884;
     let t2885 = if t2480 != 0.0 { t2822 } else { 0.0 };
     w[562] = t2885;
@@ -24201,7 +24724,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
         let t2894 = if t2643 != 0.0 {
             0.0
         } else {
-            t2642 * (t2438 * t2888 + (p[97] * t2878 + t2435 * t2891))
+            t2642 * (t2438 * t2888 + (p[105] * t2878 + t2435 * t2891))
                 + t2879 * -(t2516 * t2651 + t2650 * t2892)
         };
         t2644 * t2894 + t2881 * (t2649 * t2895)
@@ -24210,7 +24733,8 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t2898 = t2884 + t2435 * t2897;
     let t2899 = t2898 + (t2878 * t2651 + t2516 * t2891 + t2898);
     w[571] = t2899;
-    let t2900 = t2332 + t7 * t2732 - (t2868 + p[97] * (t2869 + (t2870 + t2738) - t2899));
+    let t2900 = t2332 + t7 * t2732
+        - (t2868 + p[105] * (t2869 + (t2870 + t2738) - t2899));
     let t2901 = if t2457 != 0.0 { 0.0 } else { t2764 };
     let t2902 = if t2457 != 0.0 { 0.0 } else { t2786 };
     let t2903 = -(t906 * t2901 + t2902);
@@ -24269,7 +24793,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     w[585] = t2939;
     let t2941 = if t2660 != 0.0 { 0.0 } else { t2939 * t2659 };
     w[586] = t2941;
-    let t2942 = p[97] * t2941;
+    let t2942 = p[105] * t2941;
     w[587] = t2942;
     let t2943 = if t2476 != 0.0 { t2823 } else { 0.0 };
     w[588] = t2943;
@@ -24290,7 +24814,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
         let t2952 = if t2658 != 0.0 {
             0.0
         } else {
-            t2657 * (t2450 * t2946 + (p[97] * t2936 + t2447 * t2949))
+            t2657 * (t2450 * t2946 + (p[105] * t2936 + t2447 * t2949))
                 + t2937 * -(t2525 * t2666 + t2665 * t2950)
         };
         t2659 * t2952 + t2939 * (t2664 * t2953)
@@ -24300,7 +24824,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t2957 = t2956 + (t2936 * t2666 + t2525 * t2949 + t2956);
     w[593] = t2957;
     let t2958 = t2927 + (t2910 * t2690 + t2392 * t2909 + t2927)
-        + p[97] * (t2928 + t2709 - t2957);
+        + p[105] * (t2928 + t2709 - t2957);
     let t2969 = if t2489 != 0.0 { t2781 } else { 0.0 };
     let t2971 = if t2493 != 0.0 { t2780 } else { 0.0 };
     let t2978 = if t2366 != 0.0 {
@@ -24492,21 +25016,21 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t3083 = t3050 - (t3066 + (t3053 * t2637 + t2508 * t3052 + t3066))
         - (t3082 + (t3069 * t2610 + t2499 * t3068 + t3082));
     w[619] = t3083;
-    let t3084 = p[71] - p[69];
-    let t3085 = p[72] - p[70];
+    let t3084 = p[75] - p[73];
+    let t3085 = p[76] - p[74];
     let t3086 = t3084 * t3084 + t3085 * t3085;
     let t3087: f64 = if t3086 < 1e-20 { 1.0 } else { 0.0 };
     w[620] = t3087;
-    let t3088 = p[70] - x[8];
+    let t3088 = p[74] - x[8];
     w[621] = t3088;
-    let t3089 = t3085 * (p[69] - x[7]) - t3084 * t3088;
+    let t3089 = t3085 * (p[73] - x[7]) - t3084 * t3088;
     let t3090: f64 = if t3089 < 0.0 { 1.0 } else { 0.0 };
     let t3091 = if t3087 != 0.0 { 1.0 } else { t3090 };
-    let t3092 = if t3091 != 0.0 { p[71] } else { p[69] };
-    let t3093 = if t3091 != 0.0 { p[69] } else { p[71] };
+    let t3092 = if t3091 != 0.0 { p[75] } else { p[73] };
+    let t3093 = if t3091 != 0.0 { p[73] } else { p[75] };
     let t3094 = t3092 - t3093;
-    let t3095 = if t3091 != 0.0 { p[72] } else { p[70] };
-    let t3096 = if t3091 != 0.0 { p[70] } else { p[72] };
+    let t3095 = if t3091 != 0.0 { p[76] } else { p[74] };
+    let t3096 = if t3091 != 0.0 { p[74] } else { p[76] };
     let t3097 = t3095 - t3096;
     let t3098 = t3094 * t3094 + t3097 * t3097;
     let t3099: f64 = if t3098 < 1e-20 { 1.0 } else { 0.0 };
@@ -24529,7 +25053,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t3111: f64 = if t3110 <= t856 { 1.0 } else { 0.0 };
     let t3112 = if t3105 != 0.0 { t3111 } else { 0.0 };
     w[624] = t3112;
-    let t3113 = x[7] - p[69];
+    let t3113 = x[7] - p[73];
     w[625] = t3113;
     let t3114 = t3088 * t3088 + t3113 * t3113;
     let t3115 = if 1e-24 > t3114 { 1e-24 } else { t3114 };
@@ -24621,11 +25145,11 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t3183: f64 = if 0.0 <= t3182 { 1.0 } else { 0.0 };
     w[647] = t3183;
     let t3184 = if t3183 != 0.0 { t3181 } else { t3175 };
-    let t3185 = p[97] * t3165;
+    let t3185 = p[105] * t3165;
     let t3186 = x[9] - t3185;
     w[648] = t3186;
     let t3187 = if t3183 != 0.0 { t3177 } else { t3179 };
-    let t3188 = p[97] * t3167;
+    let t3188 = p[105] * t3167;
     let t3189 = x[10] - t3188;
     w[649] = t3189;
     let t3190 = t3184 * t3186 + t3187 * t3189;
@@ -24638,11 +25162,11 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
         t3192 * t3192 + t3193 * t3193
     };
     let t3196 = if t3159 != 0.0 { t3154 } else { t3145 };
-    let t3197 = p[97] * t3135;
+    let t3197 = p[105] * t3135;
     let t3198 = x[9] - t3197;
     w[650] = t3198;
     let t3199 = if t3159 != 0.0 { t3133 } else { t3157 };
-    let t3200 = p[97] * t3137;
+    let t3200 = p[105] * t3137;
     let t3201 = x[10] - t3200;
     w[651] = t3201;
     let t3202 = t3196 * t3198 + t3199 * t3201;
@@ -24789,7 +25313,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t3291 = if t3091 != 0.0 {
         1.0
     } else {
-        let t3288 = (p[71] - x[7]) * (p[70] - p[72]) - (p[72] - x[8]) * (p[69] - p[71]);
+        let t3288 = (p[75] - x[7]) * (p[74] - p[76]) - (p[76] - x[8]) * (p[73] - p[75]);
         if t3288 < 0.0 { if t3090 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
     let t3303 = if t3291 != 0.0 {
@@ -24820,15 +25344,15 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     } else {
         0.0
     };
-    let t3304 = t3303 * (p[15] * p[73]);
+    let t3304 = t3303 * (p[15] * p[77]);
     w[678] = t3304;
-    let t3305 = p[110] * p[131];
-    let t3306 = p[132] * t3305;
-    let t3307 = if t3306 != 0.0 { 0.0 } else { p[167] };
-    let t3308 = if t3305 != 0.0 { 0.0 } else { p[155] };
+    let t3305 = p[118] * p[139];
+    let t3306 = p[140] * t3305;
+    let t3307 = if t3306 != 0.0 { 0.0 } else { p[175] };
+    let t3308 = if t3305 != 0.0 { 0.0 } else { p[163] };
     w[679] = t3308;
-    let t3310 = if p[132] != 0.0 {
-        if t3305 != 0.0 { p[155] } else { 0.0 }
+    let t3310 = if p[140] != 0.0 {
+        if t3305 != 0.0 { p[163] } else { 0.0 }
     } else {
         0.0
     };
@@ -24972,7 +25496,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     w[722] = t3387;
     let t3388 = t3379 * t3387;
     w[723] = t3388;
-    let t3391 = p[97] * t3267;
+    let t3391 = p[105] * t3267;
     w[724] = t3391;
     let t3392 = t3267 / t3266;
     w[725] = t3392;
@@ -24987,7 +25511,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t3399 = if t3396 != 0.0 {
         0.0
     } else {
-        let t3397 = p[97] * t3186;
+        let t3397 = p[105] * t3186;
         t3397 + t3397
     };
     let t3400 = t3395 * t3399;
@@ -24997,7 +25521,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t3402 = t3393 * t3401;
     w[732] = t3402;
     let t3404 = if t3265 != 0.0 { t3391 + t3186 * t3402 } else { t3376 };
-    let t3406 = p[97] * t3276;
+    let t3406 = p[105] * t3276;
     w[733] = t3406;
     let t3407 = t3276 / t3275;
     w[734] = t3407;
@@ -25012,7 +25536,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t3414 = if t3411 != 0.0 {
         0.0
     } else {
-        let t3412 = p[97] * t3198;
+        let t3412 = p[105] * t3198;
         t3412 + t3412
     };
     let t3415 = t3410 * t3414;
@@ -25108,18 +25632,18 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
                 0.0
             } else {
                 if t3231 != 0.0 {
-                    t906 * t3404 - p[97]
+                    t906 * t3404 - p[105]
                 } else {
                     if t3227 != 0.0 {
-                        t906 * t3419 - p[97]
+                        t906 * t3419 - p[105]
                     } else {
                         if t3226 != 0.0 {
-                            t906 * t3375 - p[97]
+                            t906 * t3375 - p[105]
                         } else {
                             if t3208 != 0.0 {
-                                t906 * -t3436 - p[97]
+                                t906 * -t3436 - p[105]
                             } else {
-                                t906 * t3444 - p[97]
+                                t906 * t3444 - p[105]
                             }
                         }
                     }
@@ -25590,7 +26114,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     w[633] = t3632;
     let t3634 = if t3396 != 0.0 { 0.0 } else { t3632 * t3395 };
     w[660] = t3634;
-    let t3635 = p[97] * t3634;
+    let t3635 = p[105] * t3634;
     w[662] = t3635;
     let t3636 = if t3231 != 0.0 { t3573 } else { 0.0 };
     w[665] = t3636;
@@ -25611,7 +26135,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
         let t3645 = if t3394 != 0.0 {
             0.0
         } else {
-            t3393 * (t3189 * t3639 + (p[97] * t3629 + t3186 * t3642))
+            t3393 * (t3189 * t3639 + (p[105] * t3629 + t3186 * t3642))
                 + t3630 * -(t3267 * t3402 + t3401 * t3643)
         };
         t3395 * t3645 + t3632 * (t3400 * t3646)
@@ -25620,7 +26144,8 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t3649 = t3635 + t3186 * t3648;
     let t3650 = t3649 + (t3629 * t3402 + t3267 * t3642 + t3649);
     w[675] = t3650;
-    let t3651 = t3083 + t7 * t3483 - (t3619 + p[97] * (t3620 + (t3621 + t3489) - t3650));
+    let t3651 = t3083 + t7 * t3483
+        - (t3619 + p[105] * (t3620 + (t3621 + t3489) - t3650));
     let t3652 = if t3208 != 0.0 { 0.0 } else { t3515 };
     let t3653 = if t3208 != 0.0 { 0.0 } else { t3537 };
     let t3654 = -(t906 * t3652 + t3653);
@@ -25679,7 +26204,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     w[700] = t3690;
     let t3692 = if t3411 != 0.0 { 0.0 } else { t3690 * t3410 };
     w[705] = t3692;
-    let t3693 = p[97] * t3692;
+    let t3693 = p[105] * t3692;
     w[706] = t3693;
     let t3694 = if t3227 != 0.0 { t3574 } else { 0.0 };
     w[708] = t3694;
@@ -25700,7 +26225,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
         let t3703 = if t3409 != 0.0 {
             0.0
         } else {
-            t3408 * (t3201 * t3697 + (p[97] * t3687 + t3198 * t3700))
+            t3408 * (t3201 * t3697 + (p[105] * t3687 + t3198 * t3700))
                 + t3688 * -(t3276 * t3417 + t3416 * t3701)
         };
         t3410 * t3703 + t3690 * (t3415 * t3704)
@@ -25710,7 +26235,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t3708 = t3707 + (t3687 * t3417 + t3276 * t3700 + t3707);
     w[722] = t3708;
     let t3709 = t3678 + (t3661 * t3441 + t3143 * t3660 + t3678)
-        + p[97] * (t3679 + t3460 - t3708);
+        + p[105] * (t3679 + t3460 - t3708);
     let t3720 = if t3240 != 0.0 { t3532 } else { 0.0 };
     let t3722 = if t3244 != 0.0 { t3531 } else { 0.0 };
     let t3729 = if t3117 != 0.0 {
@@ -25901,21 +26426,21 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t3833 = t3100 * t3830 - t3832;
     let t3834 = t3801 - (t3817 + (t3804 * t3388 + t3259 * t3803 + t3817))
         - (t3833 + (t3820 * t3361 + t3250 * t3819 + t3833));
-    let t3835 = p[66] - p[64];
-    let t3836 = p[67] - p[65];
+    let t3835 = p[69] - p[67];
+    let t3836 = p[70] - p[68];
     let t3837 = t3835 * t3835 + t3836 * t3836;
     let t3838: f64 = if t3837 < 1e-20 { 1.0 } else { 0.0 };
     w[775] = t3838;
-    let t3839 = p[65] - x[8];
+    let t3839 = p[68] - x[8];
     w[777] = t3839;
-    let t3840 = t3836 * (p[64] - x[7]) - t3835 * t3839;
+    let t3840 = t3836 * (p[67] - x[7]) - t3835 * t3839;
     let t3841: f64 = if t3840 < 0.0 { 1.0 } else { 0.0 };
     let t3842 = if t3838 != 0.0 { 1.0 } else { t3841 };
-    let t3843 = if t3842 != 0.0 { p[66] } else { p[64] };
-    let t3844 = if t3842 != 0.0 { p[64] } else { p[66] };
+    let t3843 = if t3842 != 0.0 { p[69] } else { p[67] };
+    let t3844 = if t3842 != 0.0 { p[67] } else { p[69] };
     let t3845 = t3843 - t3844;
-    let t3846 = if t3842 != 0.0 { p[67] } else { p[65] };
-    let t3847 = if t3842 != 0.0 { p[65] } else { p[67] };
+    let t3846 = if t3842 != 0.0 { p[70] } else { p[68] };
+    let t3847 = if t3842 != 0.0 { p[68] } else { p[70] };
     let t3848 = t3846 - t3847;
     let t3849 = t3845 * t3845 + t3848 * t3848;
     let t3850: f64 = if t3849 < 1e-20 { 1.0 } else { 0.0 };
@@ -25938,7 +26463,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t3862: f64 = if t3861 <= t856 { 1.0 } else { 0.0 };
     let t3863 = if t3856 != 0.0 { t3862 } else { 0.0 };
     w[780] = t3863;
-    let t3864 = x[7] - p[64];
+    let t3864 = x[7] - p[67];
     w[781] = t3864;
     let t3865 = t3839 * t3839 + t3864 * t3864;
     let t3866 = if 1e-24 > t3865 { 1e-24 } else { t3865 };
@@ -26027,11 +26552,11 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t3934: f64 = if 0.0 <= t3933 { 1.0 } else { 0.0 };
     w[812] = t3934;
     let t3935 = if t3934 != 0.0 { t3932 } else { t3926 };
-    let t3936 = p[97] * t3916;
+    let t3936 = p[105] * t3916;
     let t3937 = x[9] - t3936;
     w[813] = t3937;
     let t3938 = if t3934 != 0.0 { t3928 } else { t3930 };
-    let t3939 = p[97] * t3918;
+    let t3939 = p[105] * t3918;
     let t3940 = x[10] - t3939;
     w[814] = t3940;
     let t3941 = t3935 * t3937 + t3938 * t3940;
@@ -26044,11 +26569,11 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
         t3943 * t3943 + t3944 * t3944
     };
     let t3947 = if t3910 != 0.0 { t3905 } else { t3896 };
-    let t3948 = p[97] * t3886;
+    let t3948 = p[105] * t3886;
     let t3949 = x[9] - t3948;
     w[815] = t3949;
     let t3950 = if t3910 != 0.0 { t3884 } else { t3908 };
-    let t3951 = p[97] * t3888;
+    let t3951 = p[105] * t3888;
     let t3952 = x[10] - t3951;
     w[816] = t3952;
     let t3953 = t3947 * t3949 + t3950 * t3952;
@@ -26187,7 +26712,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t4042 = if t3842 != 0.0 {
         1.0
     } else {
-        let t4039 = (p[66] - x[7]) * (p[65] - p[67]) - (p[67] - x[8]) * (p[64] - p[66]);
+        let t4039 = (p[69] - x[7]) * (p[68] - p[70]) - (p[70] - x[8]) * (p[67] - p[69]);
         if t4039 < 0.0 { if t3841 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
     let t4054 = if t4042 != 0.0 {
@@ -26218,15 +26743,15 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     } else {
         0.0
     };
-    let t4055 = t4054 * (p[15] * p[68]);
+    let t4055 = t4054 * (p[15] * p[71]);
     w[835] = t4055;
-    let t4056 = p[110] * p[129];
-    let t4057 = p[130] * t4056;
-    let t4058 = if t4057 != 0.0 { 0.0 } else { p[166] };
-    let t4059 = if t4056 != 0.0 { 0.0 } else { p[154] };
+    let t4056 = p[118] * p[137];
+    let t4057 = p[138] * t4056;
+    let t4058 = if t4057 != 0.0 { 0.0 } else { p[174] };
+    let t4059 = if t4056 != 0.0 { 0.0 } else { p[162] };
     w[836] = t4059;
-    let t4061 = if p[130] != 0.0 {
-        if t4056 != 0.0 { p[154] } else { 0.0 }
+    let t4061 = if p[138] != 0.0 {
+        if t4056 != 0.0 { p[162] } else { 0.0 }
     } else {
         0.0
     };
@@ -26348,7 +26873,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t4138 = if t4131 != 0.0 { 0.0 } else { t4137 };
     let t4139 = t4130 * t4138;
     w[858] = t4139;
-    let t4142 = p[97] * t4018;
+    let t4142 = p[105] * t4018;
     w[859] = t4142;
     let t4143 = t4018 / t4017;
     let t4144 = -t4143;
@@ -26362,7 +26887,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t4150 = if t4147 != 0.0 {
         0.0
     } else {
-        let t4148 = p[97] * t3937;
+        let t4148 = p[105] * t3937;
         t4148 + t4148
     };
     let t4151 = t4146 * t4150;
@@ -26370,7 +26895,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t4153 = t4144 * t4152;
     w[864] = t4153;
     let t4155 = if t4016 != 0.0 { t4142 + t3937 * t4153 } else { t4127 };
-    let t4157 = p[97] * t4027;
+    let t4157 = p[105] * t4027;
     w[865] = t4157;
     let t4158 = t4027 / t4026;
     let t4159 = -t4158;
@@ -26384,7 +26909,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t4165 = if t4162 != 0.0 {
         0.0
     } else {
-        let t4163 = p[97] * t3949;
+        let t4163 = p[105] * t3949;
         t4163 + t4163
     };
     let t4166 = t4161 * t4165;
@@ -26473,18 +26998,18 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
                 0.0
             } else {
                 if t3982 != 0.0 {
-                    t906 * t4155 - p[97]
+                    t906 * t4155 - p[105]
                 } else {
                     if t3978 != 0.0 {
-                        t906 * t4170 - p[97]
+                        t906 * t4170 - p[105]
                     } else {
                         if t3977 != 0.0 {
-                            t906 * t4126 - p[97]
+                            t906 * t4126 - p[105]
                         } else {
                             if t3959 != 0.0 {
-                                t906 * -t4187 - p[97]
+                                t906 * -t4187 - p[105]
                             } else {
-                                t906 * t4195 - p[97]
+                                t906 * t4195 - p[105]
                             }
                         }
                     }
@@ -26740,7 +27265,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     w[901] = t4383;
     let t4385 = if t4147 != 0.0 { 0.0 } else { t4383 * t4146 };
     w[902] = t4385;
-    let t4386 = p[97] * t4385;
+    let t4386 = p[105] * t4385;
     w[903] = t4386;
     let t4387 = if t3982 != 0.0 { t4324 } else { 0.0 };
     w[904] = t4387;
@@ -26761,7 +27286,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
         let t4396 = if t4145 != 0.0 {
             0.0
         } else {
-            t4144 * (t3940 * t4390 + (p[97] * t4380 + t3937 * t4393))
+            t4144 * (t3940 * t4390 + (p[105] * t4380 + t3937 * t4393))
                 + t4381 * -(t4018 * t4153 + t4152 * t4394)
         };
         t4146 * t4396 + t4383 * (t4151 * t4397)
@@ -26770,7 +27295,8 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t4400 = t4386 + t3937 * t4399;
     let t4401 = t4400 + (t4380 * t4153 + t4018 * t4393 + t4400);
     w[909] = t4401;
-    let t4402 = t3834 + t7 * t4234 - (t4370 + p[97] * (t4371 + (t4372 + t4240) - t4401));
+    let t4402 = t3834 + t7 * t4234
+        - (t4370 + p[105] * (t4371 + (t4372 + t4240) - t4401));
     let t4403 = if t3959 != 0.0 { 0.0 } else { t4266 };
     let t4404 = if t3959 != 0.0 { 0.0 } else { t4288 };
     let t4405 = -(t906 * t4403 + t4404);
@@ -26829,7 +27355,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     w[923] = t4441;
     let t4443 = if t4162 != 0.0 { 0.0 } else { t4441 * t4161 };
     w[924] = t4443;
-    let t4444 = p[97] * t4443;
+    let t4444 = p[105] * t4443;
     w[925] = t4444;
     let t4445 = if t3978 != 0.0 { t4325 } else { 0.0 };
     w[926] = t4445;
@@ -26850,7 +27376,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
         let t4454 = if t4160 != 0.0 {
             0.0
         } else {
-            t4159 * (t3952 * t4448 + (p[97] * t4438 + t3949 * t4451))
+            t4159 * (t3952 * t4448 + (p[105] * t4438 + t3949 * t4451))
                 + t4439 * -(t4027 * t4168 + t4167 * t4452)
         };
         t4161 * t4454 + t4441 * (t4166 * t4455)
@@ -26860,7 +27386,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t4459 = t4458 + (t4438 * t4168 + t4027 * t4451 + t4458);
     w[931] = t4459;
     let t4460 = t4429 + (t4412 * t4192 + t3894 * t4411 + t4429)
-        + p[97] * (t4430 + t4211 - t4459);
+        + p[105] * (t4430 + t4211 - t4459);
     let t4471 = if t3991 != 0.0 { t4283 } else { 0.0 };
     let t4473 = if t3995 != 0.0 { t4282 } else { 0.0 };
     let t4480 = if t3868 != 0.0 {
@@ -27052,30 +27578,30 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t4585 = t4552 - (t4568 + (t4555 * t4139 + t4010 * t4554 + t4568))
         - (t4584 + (t4571 * t4112 + t4001 * t4570 + t4584));
     w[957] = t4585;
-    let t4586 = p[61] - p[59];
+    let t4586 = p[63] - p[61];
     w[958] = t4586;
-    let t4587 = p[62] - p[60];
+    let t4587 = p[64] - p[62];
     w[959] = t4587;
     let t4588 = t4586 * t4586 + t4587 * t4587;
     w[960] = t4588;
     let t4589: f64 = if t4588 < 1e-20 { 1.0 } else { 0.0 };
     w[961] = t4589;
-    let t4590 = p[60] - x[8];
+    let t4590 = p[62] - x[8];
     w[962] = t4590;
-    let t4591 = t4587 * (p[59] - x[7]) - t4586 * t4590;
+    let t4591 = t4587 * (p[61] - x[7]) - t4586 * t4590;
     let t4592: f64 = if t4591 < 0.0 { 1.0 } else { 0.0 };
     w[963] = t4592;
     let t4593 = if t4589 != 0.0 { 1.0 } else { t4592 };
     w[964] = t4593;
-    let t4594 = if t4593 != 0.0 { p[61] } else { p[59] };
+    let t4594 = if t4593 != 0.0 { p[63] } else { p[61] };
     w[965] = t4594;
-    let t4595 = if t4593 != 0.0 { p[59] } else { p[61] };
+    let t4595 = if t4593 != 0.0 { p[61] } else { p[63] };
     w[966] = t4595;
     let t4596 = t4594 - t4595;
     w[967] = t4596;
-    let t4597 = if t4593 != 0.0 { p[62] } else { p[60] };
+    let t4597 = if t4593 != 0.0 { p[64] } else { p[62] };
     w[968] = t4597;
-    let t4598 = if t4593 != 0.0 { p[60] } else { p[62] };
+    let t4598 = if t4593 != 0.0 { p[62] } else { p[64] };
     w[969] = t4598;
     let t4599 = t4597 - t4598;
     w[970] = t4599;
@@ -27134,7 +27660,7 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t4613: f64 = if t4612 <= t856 { 1.0 } else { 0.0 };
     let t4614 = if t4607 != 0.0 { t4613 } else { 0.0 };
     w[959] = t4614;
-    let t4615 = x[7] - p[59];
+    let t4615 = x[7] - p[61];
     w[960] = t4615;
     let t4616 = t4590 * t4590 + t4615 * t4615;
     let t4617 = if 1e-24 > t4616 { 1e-24 } else { t4616 };
@@ -27223,11 +27749,11 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t4685: f64 = if 0.0 <= t4684 { 1.0 } else { 0.0 };
     w[981] = t4685;
     let t4686 = if t4685 != 0.0 { t4683 } else { t4677 };
-    let t4687 = p[97] * t4667;
+    let t4687 = p[105] * t4667;
     let t4688 = x[9] - t4687;
     w[982] = t4688;
     let t4689 = if t4685 != 0.0 { t4679 } else { t4681 };
-    let t4690 = p[97] * t4669;
+    let t4690 = p[105] * t4669;
     let t4691 = x[10] - t4690;
     w[983] = t4691;
     let t4692 = t4686 * t4688 + t4689 * t4691;
@@ -27240,11 +27766,11 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
         t4694 * t4694 + t4695 * t4695
     };
     let t4698 = if t4661 != 0.0 { t4656 } else { t4647 };
-    let t4699 = p[97] * t4637;
+    let t4699 = p[105] * t4637;
     let t4700 = x[9] - t4699;
     w[984] = t4700;
     let t4701 = if t4661 != 0.0 { t4635 } else { t4659 };
-    let t4702 = p[97] * t4639;
+    let t4702 = p[105] * t4639;
     let t4703 = x[10] - t4702;
     w[985] = t4703;
     let t4704 = t4698 * t4700 + t4701 * t4703;
@@ -27383,7 +27909,7 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t4793 = if t4593 != 0.0 {
         1.0
     } else {
-        let t4790 = (p[61] - x[7]) * (p[60] - p[62]) - (p[62] - x[8]) * (p[59] - p[61]);
+        let t4790 = (p[63] - x[7]) * (p[62] - p[64]) - (p[64] - x[8]) * (p[61] - p[63]);
         if t4790 < 0.0 { if t4592 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
     let t4805 = if t4793 != 0.0 {
@@ -27414,15 +27940,15 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     } else {
         0.0
     };
-    let t4806 = t4805 * (p[15] * p[63]);
+    let t4806 = t4805 * (p[15] * p[65]);
     w[1004] = t4806;
-    let t4807 = p[110] * p[127];
-    let t4808 = p[128] * t4807;
-    let t4809 = if t4808 != 0.0 { 0.0 } else { p[165] };
-    let t4810 = if t4807 != 0.0 { 0.0 } else { p[153] };
+    let t4807 = p[118] * p[135];
+    let t4808 = p[136] * t4807;
+    let t4809 = if t4808 != 0.0 { 0.0 } else { p[173] };
+    let t4810 = if t4807 != 0.0 { 0.0 } else { p[161] };
     w[1005] = t4810;
-    let t4812 = if p[128] != 0.0 {
-        if t4807 != 0.0 { p[153] } else { 0.0 }
+    let t4812 = if p[136] != 0.0 {
+        if t4807 != 0.0 { p[161] } else { 0.0 }
     } else {
         0.0
     };
@@ -27544,7 +28070,7 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t4889 = if t4882 != 0.0 { 0.0 } else { t4888 };
     let t4890 = t4881 * t4889;
     w[1027] = t4890;
-    let t4893 = p[97] * t4769;
+    let t4893 = p[105] * t4769;
     w[1028] = t4893;
     let t4894 = t4769 / t4768;
     let t4895 = -t4894;
@@ -27558,7 +28084,7 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t4901 = if t4898 != 0.0 {
         0.0
     } else {
-        let t4899 = p[97] * t4688;
+        let t4899 = p[105] * t4688;
         t4899 + t4899
     };
     let t4902 = t4897 * t4901;
@@ -27566,7 +28092,7 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t4904 = t4895 * t4903;
     w[1033] = t4904;
     let t4906 = if t4767 != 0.0 { t4893 + t4688 * t4904 } else { t4878 };
-    let t4908 = p[97] * t4778;
+    let t4908 = p[105] * t4778;
     w[1034] = t4908;
     let t4909 = t4778 / t4777;
     let t4910 = -t4909;
@@ -27580,7 +28106,7 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t4916 = if t4913 != 0.0 {
         0.0
     } else {
-        let t4914 = p[97] * t4700;
+        let t4914 = p[105] * t4700;
         t4914 + t4914
     };
     let t4917 = t4912 * t4916;
@@ -27669,18 +28195,18 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
                 0.0
             } else {
                 if t4733 != 0.0 {
-                    t906 * t4906 - p[97]
+                    t906 * t4906 - p[105]
                 } else {
                     if t4729 != 0.0 {
-                        t906 * t4921 - p[97]
+                        t906 * t4921 - p[105]
                     } else {
                         if t4728 != 0.0 {
-                            t906 * t4877 - p[97]
+                            t906 * t4877 - p[105]
                         } else {
                             if t4710 != 0.0 {
-                                t906 * -t4938 - p[97]
+                                t906 * -t4938 - p[105]
                             } else {
-                                t906 * t4946 - p[97]
+                                t906 * t4946 - p[105]
                             }
                         }
                     }
@@ -27936,7 +28462,7 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     w[1070] = t5134;
     let t5136 = if t4898 != 0.0 { 0.0 } else { t5134 * t4897 };
     w[1071] = t5136;
-    let t5137 = p[97] * t5136;
+    let t5137 = p[105] * t5136;
     w[1072] = t5137;
     let t5138 = if t4733 != 0.0 { t5075 } else { 0.0 };
     w[1073] = t5138;
@@ -27957,7 +28483,7 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
         let t5147 = if t4896 != 0.0 {
             0.0
         } else {
-            t4895 * (t4691 * t5141 + (p[97] * t5131 + t4688 * t5144))
+            t4895 * (t4691 * t5141 + (p[105] * t5131 + t4688 * t5144))
                 + t5132 * -(t4769 * t4904 + t4903 * t5145)
         };
         t4897 * t5147 + t5134 * (t4902 * t5148)
@@ -27966,7 +28492,8 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t5151 = t5137 + t4688 * t5150;
     let t5152 = t5151 + (t5131 * t4904 + t4769 * t5144 + t5151);
     w[1078] = t5152;
-    let t5153 = t4585 + t7 * t4985 - (t5121 + p[97] * (t5122 + (t5123 + t4991) - t5152));
+    let t5153 = t4585 + t7 * t4985
+        - (t5121 + p[105] * (t5122 + (t5123 + t4991) - t5152));
     let t5154 = if t4710 != 0.0 { 0.0 } else { t5017 };
     let t5155 = if t4710 != 0.0 { 0.0 } else { t5039 };
     let t5156 = -(t906 * t5154 + t5155);
@@ -28025,7 +28552,7 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     w[1092] = t5192;
     let t5194 = if t4913 != 0.0 { 0.0 } else { t5192 * t4912 };
     w[1093] = t5194;
-    let t5195 = p[97] * t5194;
+    let t5195 = p[105] * t5194;
     w[1094] = t5195;
     let t5196 = if t4729 != 0.0 { t5076 } else { 0.0 };
     w[1095] = t5196;
@@ -28046,7 +28573,7 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
         let t5205 = if t4911 != 0.0 {
             0.0
         } else {
-            t4910 * (t4703 * t5199 + (p[97] * t5189 + t4700 * t5202))
+            t4910 * (t4703 * t5199 + (p[105] * t5189 + t4700 * t5202))
                 + t5190 * -(t4778 * t4919 + t4918 * t5203)
         };
         t4912 * t5205 + t5192 * (t4917 * t5206)
@@ -28056,7 +28583,7 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t5210 = t5209 + (t5189 * t4919 + t4778 * t5202 + t5209);
     w[1100] = t5210;
     let t5211 = t5180 + (t5163 * t4943 + t4645 * t5162 + t5180)
-        + p[97] * (t5181 + t4962 - t5210);
+        + p[105] * (t5181 + t4962 - t5210);
     let t5222 = if t4742 != 0.0 { t5034 } else { 0.0 };
     let t5224 = if t4746 != 0.0 { t5033 } else { 0.0 };
     let t5231 = if t4619 != 0.0 {
@@ -28248,24 +28775,24 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t5336 = t5303 - (t5319 + (t5306 * t4890 + t4761 * t5305 + t5319))
         - (t5335 + (t5322 * t4863 + t4752 * t5321 + t5335));
     w[1126] = t5336;
-    let t5337 = p[56] - p[54];
-    let t5338 = p[57] - p[55];
+    let t5337 = p[57] - p[55];
+    let t5338 = p[58] - p[56];
     let t5339 = t5337 * t5337 + t5338 * t5338;
     let t5340: f64 = if t5339 < 1e-20 { 1.0 } else { 0.0 };
     w[1127] = t5340;
-    let t5341 = p[55] - x[8];
+    let t5341 = p[56] - x[8];
     w[1128] = t5341;
-    let t5342 = t5338 * (p[54] - x[7]) - t5337 * t5341;
+    let t5342 = t5338 * (p[55] - x[7]) - t5337 * t5341;
     let t5343: f64 = if t5342 < 0.0 { 1.0 } else { 0.0 };
     w[1129] = t5343;
     let t5344 = if t5340 != 0.0 { 1.0 } else { t5343 };
     w[1130] = t5344;
-    let t5345 = if t5344 != 0.0 { p[56] } else { p[54] };
+    let t5345 = if t5344 != 0.0 { p[57] } else { p[55] };
     w[1131] = t5345;
-    let t5346 = if t5344 != 0.0 { p[54] } else { p[56] };
+    let t5346 = if t5344 != 0.0 { p[55] } else { p[57] };
     let t5347 = t5345 - t5346;
-    let t5348 = if t5344 != 0.0 { p[57] } else { p[55] };
-    let t5349 = if t5344 != 0.0 { p[55] } else { p[57] };
+    let t5348 = if t5344 != 0.0 { p[58] } else { p[56] };
+    let t5349 = if t5344 != 0.0 { p[56] } else { p[58] };
     let t5350 = t5348 - t5349;
     let t5351 = t5347 * t5347 + t5350 * t5350;
     let t5352: f64 = if t5351 < 1e-20 { 1.0 } else { 0.0 };
@@ -28289,7 +28816,7 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t5364: f64 = if t5363 <= t856 { 1.0 } else { 0.0 };
     let t5365 = if t5358 != 0.0 { t5364 } else { 0.0 };
     w[1135] = t5365;
-    let t5366 = x[7] - p[54];
+    let t5366 = x[7] - p[55];
     w[1136] = t5366;
     let t5367 = t5341 * t5341 + t5366 * t5366;
     w[1137] = t5367;
@@ -28394,13 +28921,13 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     w[1170] = t5436;
     let t5437 = if t5436 != 0.0 { t5434 } else { t5428 };
     w[1171] = t5437;
-    let t5438 = p[97] * t5418;
+    let t5438 = p[105] * t5418;
     w[1172] = t5438;
     let t5439 = x[9] - t5438;
     w[1173] = t5439;
     let t5440 = if t5436 != 0.0 { t5430 } else { t5432 };
     w[1174] = t5440;
-    let t5441 = p[97] * t5420;
+    let t5441 = p[105] * t5420;
     w[1175] = t5441;
     let t5442 = x[10] - t5441;
     w[1176] = t5442;
@@ -28415,13 +28942,13 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     };
     let t5449 = if t5412 != 0.0 { t5407 } else { t5398 };
     w[1177] = t5449;
-    let t5450 = p[97] * t5388;
+    let t5450 = p[105] * t5388;
     w[1178] = t5450;
     let t5451 = x[9] - t5450;
     w[1179] = t5451;
     let t5452 = if t5412 != 0.0 { t5386 } else { t5410 };
     w[1180] = t5452;
-    let t5453 = p[97] * t5390;
+    let t5453 = p[105] * t5390;
     w[1181] = t5453;
     let t5454 = x[10] - t5453;
     w[1182] = t5454;
@@ -28677,7 +29204,7 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t5544 = if t5344 != 0.0 {
         1.0
     } else {
-        let t5541 = (p[56] - x[7]) * (p[55] - p[57]) - (p[57] - x[8]) * (p[54] - p[56]);
+        let t5541 = (p[57] - x[7]) * (p[56] - p[58]) - (p[58] - x[8]) * (p[55] - p[57]);
         if t5541 < 0.0 { if t5343 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
     let t5556 = if t5544 != 0.0 {
@@ -28708,15 +29235,15 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     } else {
         0.0
     };
-    let t5557 = t5556 * (p[15] * p[58]);
+    let t5557 = t5556 * (p[15] * p[59]);
     w[1130] = t5557;
-    let t5558 = p[110] * p[125];
-    let t5559 = p[126] * t5558;
-    let t5560 = if t5559 != 0.0 { 0.0 } else { p[164] };
-    let t5561 = if t5558 != 0.0 { 0.0 } else { p[152] };
+    let t5558 = p[118] * p[133];
+    let t5559 = p[134] * t5558;
+    let t5560 = if t5559 != 0.0 { 0.0 } else { p[172] };
+    let t5561 = if t5558 != 0.0 { 0.0 } else { p[160] };
     w[1131] = t5561;
-    let t5563 = if p[126] != 0.0 {
-        if t5558 != 0.0 { p[152] } else { 0.0 }
+    let t5563 = if p[134] != 0.0 {
+        if t5558 != 0.0 { p[160] } else { 0.0 }
     } else {
         0.0
     };
@@ -28838,7 +29365,7 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t5640 = if t5633 != 0.0 { 0.0 } else { t5639 };
     let t5641 = t5632 * t5640;
     w[1178] = t5641;
-    let t5644 = p[97] * t5520;
+    let t5644 = p[105] * t5520;
     w[1180] = t5644;
     let t5645 = t5520 / t5519;
     let t5646 = -t5645;
@@ -28852,7 +29379,7 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t5652 = if t5649 != 0.0 {
         0.0
     } else {
-        let t5650 = p[97] * t5439;
+        let t5650 = p[105] * t5439;
         t5650 + t5650
     };
     let t5653 = t5648 * t5652;
@@ -28860,7 +29387,7 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t5655 = t5646 * t5654;
     w[1195] = t5655;
     let t5657 = if t5518 != 0.0 { t5644 + t5439 * t5655 } else { t5629 };
-    let t5659 = p[97] * t5529;
+    let t5659 = p[105] * t5529;
     w[1198] = t5659;
     let t5660 = t5529 / t5528;
     let t5661 = -t5660;
@@ -28874,7 +29401,7 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t5667 = if t5664 != 0.0 {
         0.0
     } else {
-        let t5665 = p[97] * t5451;
+        let t5665 = p[105] * t5451;
         t5665 + t5665
     };
     let t5668 = t5663 * t5667;
@@ -28963,18 +29490,18 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
                 0.0
             } else {
                 if t5484 != 0.0 {
-                    t906 * t5657 - p[97]
+                    t906 * t5657 - p[105]
                 } else {
                     if t5480 != 0.0 {
-                        t906 * t5672 - p[97]
+                        t906 * t5672 - p[105]
                     } else {
                         if t5479 != 0.0 {
-                            t906 * t5628 - p[97]
+                            t906 * t5628 - p[105]
                         } else {
                             if t5461 != 0.0 {
-                                t906 * -t5689 - p[97]
+                                t906 * -t5689 - p[105]
                             } else {
-                                t906 * t5697 - p[97]
+                                t906 * t5697 - p[105]
                             }
                         }
                     }
@@ -29230,7 +29757,7 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     w[1238] = t5885;
     let t5887 = if t5649 != 0.0 { 0.0 } else { t5885 * t5648 };
     w[1239] = t5887;
-    let t5888 = p[97] * t5887;
+    let t5888 = p[105] * t5887;
     w[1240] = t5888;
     let t5889 = if t5484 != 0.0 { t5826 } else { 0.0 };
     w[1241] = t5889;
@@ -29251,7 +29778,7 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
         let t5898 = if t5647 != 0.0 {
             0.0
         } else {
-            t5646 * (t5442 * t5892 + (p[97] * t5882 + t5439 * t5895))
+            t5646 * (t5442 * t5892 + (p[105] * t5882 + t5439 * t5895))
                 + t5883 * -(t5520 * t5655 + t5654 * t5896)
         };
         t5648 * t5898 + t5885 * (t5653 * t5899)
@@ -29260,7 +29787,8 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t5902 = t5888 + t5439 * t5901;
     let t5903 = t5902 + (t5882 * t5655 + t5520 * t5895 + t5902);
     w[1246] = t5903;
-    let t5904 = t5336 + t7 * t5736 - (t5872 + p[97] * (t5873 + (t5874 + t5742) - t5903));
+    let t5904 = t5336 + t7 * t5736
+        - (t5872 + p[105] * (t5873 + (t5874 + t5742) - t5903));
     let t5905 = if t5461 != 0.0 { 0.0 } else { t5768 };
     let t5906 = if t5461 != 0.0 { 0.0 } else { t5790 };
     let t5907 = -(t906 * t5905 + t5906);
@@ -29319,7 +29847,7 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     w[1260] = t5943;
     let t5945 = if t5664 != 0.0 { 0.0 } else { t5943 * t5663 };
     w[1261] = t5945;
-    let t5946 = p[97] * t5945;
+    let t5946 = p[105] * t5945;
     w[1262] = t5946;
     let t5947 = if t5480 != 0.0 { t5827 } else { 0.0 };
     w[1263] = t5947;
@@ -29340,7 +29868,7 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
         let t5956 = if t5662 != 0.0 {
             0.0
         } else {
-            t5661 * (t5454 * t5950 + (p[97] * t5940 + t5451 * t5953))
+            t5661 * (t5454 * t5950 + (p[105] * t5940 + t5451 * t5953))
                 + t5941 * -(t5529 * t5670 + t5669 * t5954)
         };
         t5663 * t5956 + t5943 * (t5668 * t5957)
@@ -29350,7 +29878,7 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t5961 = t5960 + (t5940 * t5670 + t5529 * t5953 + t5960);
     w[1268] = t5961;
     let t5962 = t5931 + (t5914 * t5694 + t5396 * t5913 + t5931)
-        + p[97] * (t5932 + t5713 - t5961);
+        + p[105] * (t5932 + t5713 - t5961);
     let t5973 = if t5493 != 0.0 { t5785 } else { 0.0 };
     let t5975 = if t5497 != 0.0 { t5784 } else { 0.0 };
     let t5982 = if t5370 != 0.0 {
@@ -29675,11 +30203,11 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     w[1325] = t6187;
     let t6188 = if t6187 != 0.0 { t6185 } else { t6179 };
     w[1326] = t6188;
-    let t6189 = p[97] * t6169;
+    let t6189 = p[105] * t6169;
     let t6190 = x[9] - t6189;
     w[1327] = t6190;
     let t6191 = if t6187 != 0.0 { t6181 } else { t6183 };
-    let t6192 = p[97] * t6171;
+    let t6192 = p[105] * t6171;
     w[1328] = t6192;
     let t6193 = x[10] - t6192;
     w[1329] = t6193;
@@ -29694,11 +30222,11 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     };
     let t6200 = if t6163 != 0.0 { t6158 } else { t6149 };
     w[1330] = t6200;
-    let t6201 = p[97] * t6139;
+    let t6201 = p[105] * t6139;
     let t6202 = x[9] - t6201;
     w[1331] = t6202;
     let t6203 = if t6163 != 0.0 { t6137 } else { t6161 };
-    let t6204 = p[97] * t6141;
+    let t6204 = p[105] * t6141;
     w[1332] = t6204;
     let t6205 = x[10] - t6204;
     w[1333] = t6205;
@@ -29879,13 +30407,13 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     };
     let t6308 = t6307 * (p[15] * p[53]);
     w[1360] = t6308;
-    let t6309 = p[110] * p[123];
-    let t6310 = p[124] * t6309;
-    let t6311 = if t6310 != 0.0 { 0.0 } else { p[163] };
-    let t6312 = if t6309 != 0.0 { 0.0 } else { p[151] };
+    let t6309 = p[118] * p[131];
+    let t6310 = p[132] * t6309;
+    let t6311 = if t6310 != 0.0 { 0.0 } else { p[171] };
+    let t6312 = if t6309 != 0.0 { 0.0 } else { p[159] };
     w[1361] = t6312;
-    let t6314 = if p[124] != 0.0 {
-        if t6309 != 0.0 { p[151] } else { 0.0 }
+    let t6314 = if p[132] != 0.0 {
+        if t6309 != 0.0 { p[159] } else { 0.0 }
     } else {
         0.0
     };
@@ -30029,7 +30557,7 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     w[1404] = t6391;
     let t6392 = t6383 * t6391;
     w[1405] = t6392;
-    let t6395 = p[97] * t6271;
+    let t6395 = p[105] * t6271;
     w[1406] = t6395;
     let t6396 = t6271 / t6270;
     w[1407] = t6396;
@@ -30044,7 +30572,7 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t6403 = if t6400 != 0.0 {
         0.0
     } else {
-        let t6401 = p[97] * t6190;
+        let t6401 = p[105] * t6190;
         t6401 + t6401
     };
     let t6404 = t6399 * t6403;
@@ -30054,7 +30582,7 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t6406 = t6397 * t6405;
     w[1414] = t6406;
     let t6408 = if t6269 != 0.0 { t6395 + t6190 * t6406 } else { t6380 };
-    let t6410 = p[97] * t6280;
+    let t6410 = p[105] * t6280;
     w[1415] = t6410;
     let t6411 = t6280 / t6279;
     w[1416] = t6411;
@@ -30069,7 +30597,7 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t6418 = if t6415 != 0.0 {
         0.0
     } else {
-        let t6416 = p[97] * t6202;
+        let t6416 = p[105] * t6202;
         t6416 + t6416
     };
     let t6419 = t6414 * t6418;
@@ -30169,18 +30697,18 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
                 0.0
             } else {
                 if t6235 != 0.0 {
-                    t906 * t6408 - p[97]
+                    t906 * t6408 - p[105]
                 } else {
                     if t6231 != 0.0 {
-                        t906 * t6423 - p[97]
+                        t906 * t6423 - p[105]
                     } else {
                         if t6230 != 0.0 {
-                            t906 * t6379 - p[97]
+                            t906 * t6379 - p[105]
                         } else {
                             if t6212 != 0.0 {
-                                t906 * -t6440 - p[97]
+                                t906 * -t6440 - p[105]
                             } else {
-                                t906 * t6448 - p[97]
+                                t906 * t6448 - p[105]
                             }
                         }
                     }
@@ -30723,7 +31251,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     w[1312] = t6636;
     let t6638 = if t6400 != 0.0 { 0.0 } else { t6636 * t6399 };
     w[1313] = t6638;
-    let t6639 = p[97] * t6638;
+    let t6639 = p[105] * t6638;
     w[1320] = t6639;
     let t6640 = if t6235 != 0.0 { t6577 } else { 0.0 };
     w[1326] = t6640;
@@ -30744,7 +31272,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
         let t6649 = if t6398 != 0.0 {
             0.0
         } else {
-            t6397 * (t6193 * t6643 + (p[97] * t6633 + t6190 * t6646))
+            t6397 * (t6193 * t6643 + (p[105] * t6633 + t6190 * t6646))
                 + t6634 * -(t6271 * t6406 + t6405 * t6647)
         };
         t6399 * t6649 + t6636 * (t6404 * t6650)
@@ -30753,7 +31281,8 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t6653 = t6639 + t6190 * t6652;
     let t6654 = t6653 + (t6633 * t6406 + t6271 * t6646 + t6653);
     w[1344] = t6654;
-    let t6655 = t6087 + t7 * t6487 - (t6623 + p[97] * (t6624 + (t6625 + t6493) - t6654));
+    let t6655 = t6087 + t7 * t6487
+        - (t6623 + p[105] * (t6624 + (t6625 + t6493) - t6654));
     let t6656 = if t6212 != 0.0 { 0.0 } else { t6519 };
     let t6657 = if t6212 != 0.0 { 0.0 } else { t6541 };
     let t6658 = -(t906 * t6656 + t6657);
@@ -30812,7 +31341,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     w[1373] = t6694;
     let t6696 = if t6415 != 0.0 { 0.0 } else { t6694 * t6414 };
     w[1374] = t6696;
-    let t6697 = p[97] * t6696;
+    let t6697 = p[105] * t6696;
     w[1375] = t6697;
     let t6698 = if t6231 != 0.0 { t6578 } else { 0.0 };
     w[1377] = t6698;
@@ -30833,7 +31362,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
         let t6707 = if t6413 != 0.0 {
             0.0
         } else {
-            t6412 * (t6205 * t6701 + (p[97] * t6691 + t6202 * t6704))
+            t6412 * (t6205 * t6701 + (p[105] * t6691 + t6202 * t6704))
                 + t6692 * -(t6280 * t6421 + t6420 * t6705)
         };
         t6414 * t6707 + t6694 * (t6419 * t6708)
@@ -30843,7 +31372,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t6712 = t6711 + (t6691 * t6421 + t6280 * t6704 + t6711);
     w[1388] = t6712;
     let t6713 = t6682 + (t6665 * t6445 + t6147 * t6664 + t6682)
-        + p[97] * (t6683 + t6464 - t6712);
+        + p[105] * (t6683 + t6464 - t6712);
     let t6724 = if t6244 != 0.0 { t6536 } else { 0.0 };
     let t6726 = if t6248 != 0.0 { t6535 } else { 0.0 };
     let t6733 = if t6121 != 0.0 {
@@ -31067,30 +31596,30 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t6857 = t6856.sqrt();
     let t6858: f64 = if 1e-12 < t6857 { 1.0 } else { 0.0 };
     w[1461] = t6858;
-    let t6859 = t7 + (p[20] + p[100]);
+    let t6859 = t7 + (p[20] + p[108]);
     w[1462] = t6859;
     let t6860 = 4.0 * t6859 - t6857;
     w[1463] = t6860;
-    let t6861 = p[110] * p[115];
+    let t6861 = p[118] * p[123];
     let t6862 = t6859 * t6859;
     let t6863 = t6848 * t6848 + t6852 * t6852;
     let t6865 = if t6861 != 0.0 {
-        p[116]
+        p[124]
     } else {
         if t6862 < t6863 { 1.0 } else { 0.0 }
     };
     w[1464] = t6865;
-    let t6866 = p[96] * t6848;
+    let t6866 = p[104] * t6848;
     w[1465] = t6866;
     let t6867 = t6847 - t6866;
     w[1466] = t6867;
-    let t6868 = p[96] * t6852;
+    let t6868 = p[104] * t6852;
     w[1467] = t6868;
     let t6869 = t6851 - t6868;
     w[1468] = t6869;
     let t6871 = t6867 * t6867 + t6869 * t6869;
     let t6876 = if t6861 != 0.0 {
-        p[117]
+        p[125]
     } else {
         let t6870 = t6848 * t6867 + t6852 * t6869;
         if t6870 < 0.0 {
@@ -31110,7 +31639,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t6881 = t6869 * t6880;
     w[1471] = t6881;
     let t6884 = if t6861 != 0.0 {
-        p[118]
+        p[126]
     } else {
         let t6882 = t6848 * t6869 - t6852 * t6867;
         if 0.0 < t6882 { 1.0 } else { 0.0 }
@@ -31151,13 +31680,13 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     w[1481] = t6906;
     let t6907 = p[15] * p[24];
     w[1482] = t6907;
-    let t6908 = p[110] * p[121];
-    let t6909 = p[122] * t6908;
-    let t6910 = if t6909 != 0.0 { 0.0 } else { p[162] };
-    let t6911 = if t6908 != 0.0 { 0.0 } else { p[150] };
+    let t6908 = p[118] * p[129];
+    let t6909 = p[130] * t6908;
+    let t6910 = if t6909 != 0.0 { 0.0 } else { p[170] };
+    let t6911 = if t6908 != 0.0 { 0.0 } else { p[158] };
     w[1483] = t6911;
-    let t6913 = if p[122] != 0.0 {
-        if t6908 != 0.0 { p[150] } else { 0.0 }
+    let t6913 = if p[130] != 0.0 {
+        if t6908 != 0.0 { p[158] } else { 0.0 }
     } else {
         0.0
     };
@@ -31167,10 +31696,10 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     w[1485] = t6915;
     let t6916 = -t6915;
     w[1486] = t6916;
-    let t6917 = p[98] * (t6906 * t6916);
+    let t6917 = p[106] * (t6906 * t6916);
     let t6918 = if t6865 != 0.0 { 0.0 } else { t6917 };
     w[1487] = t6918;
-    let t6919 = p[96] * t6859 - t6878;
+    let t6919 = p[104] * t6859 - t6878;
     w[1488] = t6919;
     let t6921 = t6852 * t6889;
     let t6922 = t6848 * t6859 + t6921;
@@ -31186,7 +31715,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     } else {
         t6905 * t6860
     };
-    let t6932 = x[10] + p[98] * t6931;
+    let t6932 = x[10] + p[106] * t6931;
     w[1493] = t6932;
     let t6934 = if t6907 != 0.0 { x[14] * t6914 + x[17] * t109 } else { 0.0 };
     let t6935 = t6932 * t6916 + t6934;
@@ -31208,7 +31737,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
         -t6946
     };
     w[1497] = t6948;
-    let t6949 = p[98] * (t6948 * t6915);
+    let t6949 = p[106] * (t6948 * t6915);
     let t6950 = if t6865 != 0.0 { 0.0 } else { t6949 };
     w[1498] = t6950;
     let t6955 = if t6865 != 0.0 {
@@ -31216,7 +31745,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     } else {
         t6946 * t6860
     };
-    let t6956 = x[9] + p[98] * t6955;
+    let t6956 = x[9] + p[106] * t6955;
     w[1499] = t6956;
     let t6958 = if t6907 != 0.0 { x[13] * t6914 + x[17] * t127 } else { 0.0 };
     let t6959 = -(t6956 * t6916 + t6958);
@@ -31259,7 +31788,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t6986 = if t6983 != 0.0 {
         0.0
     } else {
-        let t6984 = p[96] * t6867;
+        let t6984 = p[104] * t6867;
         t6984 + t6984
     };
     let t6987 = t6982 * t6986;
@@ -31317,7 +31846,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     w[1523] = t7021;
     let t7022 = t6916 * t7021;
     w[1524] = t7022;
-    let t7023 = p[98] * t7022;
+    let t7023 = p[106] * t7022;
     let t7024 = if t6865 != 0.0 { 0.0 } else { t7023 };
     let t7025 = -t6987;
     let t7027 = t6852 * t7000;
@@ -31339,14 +31868,14 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     } else {
         t6860 * t7020 + t6905 * t6978
     };
-    let t7038 = p[98] * t7037;
+    let t7038 = p[106] * t7037;
     w[1526] = t7038;
     let t7039 = t6916 * t7038;
     let t7040 = if t6865 != 0.0 { 0.0 } else { t7039 };
     let t7041 = t6918 * t6978 + t6860 * t7024 + t7040;
     let t7043 = if t6846 != 0.0 { if t6858 != 0.0 { 0.0 } else { t7041 } } else { 0.0 };
     w[1527] = t7043;
-    let t7044 = p[96] * t6880;
+    let t7044 = p[104] * t6880;
     w[1528] = t7044;
     let t7045 = t7044 + t6867 * t6989;
     let t7048 = 4.0 * t6899;
@@ -31364,7 +31893,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     w[1530] = t7054;
     let t7055 = t6915 * t7054;
     w[1531] = t7055;
-    let t7056 = p[98] * t7055;
+    let t7056 = p[106] * t7055;
     let t7057 = if t6865 != 0.0 { 0.0 } else { t7056 };
     let t7062 = if t6865 != 0.0 {
         if t6876 != 0.0 {
@@ -31375,7 +31904,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     } else {
         t6860 * t7052 + t6946 * t6978
     };
-    let t7063 = p[98] * t7062;
+    let t7063 = p[106] * t7062;
     w[1532] = t7063;
     let t7064 = -(t6916 * t7063);
     let t7065 = if t6865 != 0.0 { 0.0 } else { t7064 };
@@ -31487,10 +32016,10 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t7131 = t7124 + t7130;
     w[1560] = t7131;
     let t7132 = t6907 * t6861;
-    let t7133 = if t7132 != 0.0 { p[176] } else { 0.0 };
-    let t7134 = if p[116] != 0.0 { t7133 } else { 0.0 };
+    let t7133 = if t7132 != 0.0 { p[184] } else { 0.0 };
+    let t7134 = if p[124] != 0.0 { t7133 } else { 0.0 };
     let t7136 = if t6998 != 0.0 { 0.0 } else { t7121 * t6997 };
-    let t7137 = if p[116] != 0.0 { 0.0 } else { t7133 };
+    let t7137 = if p[124] != 0.0 { 0.0 } else { t7133 };
     let t7139 = if t6993 != 0.0 { 0.0 } else { t7127 * t6992 };
     let t7140 = t7134 + t7136 - t7137 + t7139;
     w[1561] = t7140;
@@ -31532,14 +32061,14 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t7161 = t7160 + (t7143 * t7012 + t6899 * t7152 + t7160);
     w[1572] = t7161;
     let t7162 = t7117 * t7000 + t6889 * t7112 + 4.0 * -t7161 + t6859 * t7115;
-    let t7163 = p[116] * t7132;
+    let t7163 = p[124] * t7132;
     w[1573] = t7163;
-    let t7164 = if t7163 != 0.0 { p[177] } else { 0.0 };
-    let t7165 = if p[117] != 0.0 { 0.0 } else { t7164 };
-    let t7166 = if p[117] != 0.0 { t7164 } else { 0.0 };
+    let t7164 = if t7163 != 0.0 { p[185] } else { 0.0 };
+    let t7165 = if p[125] != 0.0 { 0.0 } else { t7164 };
+    let t7166 = if p[125] != 0.0 { t7164 } else { 0.0 };
     let t7167 = t7165 - t7166;
     w[1574] = t7167;
-    let t7168 = p[96] * t7167;
+    let t7168 = p[104] * t7167;
     w[1575] = t7168;
     let t7169 = if t6876 != 0.0 { t7076 } else { 0.0 };
     w[1576] = t7169;
@@ -31561,7 +32090,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     w[1583] = t7179;
     let t7181 = if t6983 != 0.0 { 0.0 } else { t7179 * t6982 };
     w[1584] = t7181;
-    let t7182 = p[96] * t7181;
+    let t7182 = p[104] * t7181;
     w[1585] = t7182;
     let t7183 = if t6876 != 0.0 { t7087 } else { 0.0 };
     let t7184 = if t6876 != 0.0 { t7105 } else { 0.0 };
@@ -31580,7 +32109,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
         let t7191 = if t6981 != 0.0 {
             0.0
         } else {
-            t6980 * (t6869 * t7185 + (p[96] * t7175 + t6867 * t7188))
+            t6980 * (t6869 * t7185 + (p[104] * t7175 + t6867 * t7188))
                 + t7176 * -(t6880 * t6989 + t6988 * t7189)
         };
         let t7192 = t7169 * t6990 + t6881 * t7183 + (t7170 * t7045 + t6940 * t7186);
@@ -31592,7 +32121,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     w[1590] = t7197;
     let t7198 = t7196 + (t7175 * t6989 + t6880 * t7188 + t7196) + t7197;
     w[1591] = t7198;
-    let t7199 = t7141 + (t7162 + t7168 + p[96] * -t7198 + t7141);
+    let t7199 = t7141 + (t7162 + t7168 + p[104] * -t7198 + t7141);
     w[1592] = t7199;
     let t7202 = if t189 != 0.0 {
         0.0
@@ -31605,7 +32134,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t7207 = if t174 != 0.0 {
         0.0
     } else {
-        let t7205 = p[96] * t20;
+        let t7205 = p[104] * t20;
         t7205 + t7205
     };
     let t7208 = t173 * t7207;
@@ -31645,7 +32174,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     w[1598] = t7234;
     let t7235 = t96 * t7234;
     w[1599] = t7235;
-    let t7236 = p[98] * t7235;
+    let t7236 = p[106] * t7235;
     let t7237 = if t49 != 0.0 { 0.0 } else { t7236 };
     let t7238 = -t7208;
     let t7240 = t5 * t7216;
@@ -31663,14 +32192,14 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     } else {
         t105 * t7233 + t94 * t7204
     };
-    let t7251 = p[98] * t7250;
+    let t7251 = p[106] * t7250;
     w[1601] = t7251;
     let t7252 = t96 * t7251;
     let t7253 = if t49 != 0.0 { 0.0 } else { t7252 };
     let t7254 = t269 * t7204 + t105 * t7237 + t7253;
     let t7256 = if t70 != 0.0 { if t62 != 0.0 { 0.0 } else { t7254 } } else { 0.0 };
     w[1602] = t7256;
-    let t7257 = p[96] * t53;
+    let t7257 = p[104] * t53;
     w[1603] = t7257;
     let t7258 = t7257 + t20 * t7210;
     let t7261 = 4.0 * t64;
@@ -31688,14 +32217,14 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     w[1605] = t7267;
     let t7268 = t85 * t7267;
     w[1606] = t7268;
-    let t7269 = p[98] * t7268;
+    let t7269 = p[106] * t7268;
     let t7270 = if t49 != 0.0 { 0.0 } else { t7269 };
     let t7275 = if t49 != 0.0 {
         if t47 != 0.0 { t101 * t7258 + t54 * t7238 } else { t40 * t7222 + t32 * t7246 }
     } else {
         t105 * t7265 + t75 * t7204
     };
-    let t7276 = p[98] * t7275;
+    let t7276 = p[106] * t7275;
     w[1607] = t7276;
     let t7277 = -(t96 * t7276);
     let t7278 = if t49 != 0.0 { 0.0 } else { t7277 };
@@ -31779,9 +32308,9 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t7326 = t7325 + (t276 * t7225 + t64 * t7319 + t7325);
     w[1619] = t7326;
     let t7327 = t120 * t7216 + t25 * t7305 + 4.0 * -t7326 + t8 * t7307;
-    let t7328 = p[96] * t306;
+    let t7328 = p[104] * t306;
     w[1620] = t7328;
-    let t7329 = p[96] * t319;
+    let t7329 = p[104] * t319;
     w[1621] = t7329;
     let t7330 = if t47 != 0.0 { t7287 } else { 0.0 };
     let t7331 = if t47 != 0.0 { t7298 } else { 0.0 };
@@ -31796,7 +32325,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
         let t7337 = if t172 != 0.0 {
             0.0
         } else {
-            t171 * (t16 * t7332 + (p[96] * t313 + t20 * t7335))
+            t171 * (t16 * t7332 + (p[104] * t313 + t20 * t7335))
                 + t314 * -(t53 * t7210 + t7209 * t327)
         };
         let t7338 = t308 * t7211 + t89 * t7330 + (t309 * t7258 + t54 * t7333);
@@ -31809,22 +32338,22 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t7343 = t7341 + (t313 * t7210 + t53 * t7335 + t7341) + t7342;
     w[1625] = t7343;
     let t7344 = t6838 + t7097 - t7199 + t7297
-        - (t7316 + (t7327 + t7328 + p[96] * -t7343 + t7316));
+        - (t7316 + (t7327 + t7328 + p[104] * -t7343 + t7316));
     let t7345 = p[12] - x[7];
     let t7346 = p[13] - x[8];
     w[1626] = t7346;
     let t7347 = (1e-12 + (t7345 * t7345 + t7346 * t7346)).sqrt();
     let t7348 = 0.5 / t7347;
     w[1627] = t7348;
-    let t7349 = 2.0 * p[146];
+    let t7349 = 2.0 * p[154];
     w[1628] = t7349;
-    let t7350 = if p[101] < p[14] { p[101] } else { p[14] };
+    let t7350 = if p[109] < p[14] { p[109] } else { p[14] };
     let t7351 = t7347 / 0.25;
     let t7352 = if t7351 < t7350 { t7351 } else { t7350 };
     let t7353 = t7352 / t7347 / t7347;
     let t7354 = -t7353;
     w[1629] = t7354;
-    let t7355 = 2.0 * p[147];
+    let t7355 = 2.0 * p[155];
     w[1630] = t7355;
     let t7356 = -t7355;
     w[1631] = t7356;
@@ -32940,13 +33469,13 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t7389 = t936 * t1395;
     let t7390 = t7389 + (t1372 * t1149 + t1014 * t1386 + t7389);
     let t7391 = t7386 + (t1552 * t1135 + t1006 * t1549 + t7386)
-        - (t7387 + t7388 + p[97] * (t1383 + (t1509 + t1324) - t7390));
+        - (t7387 + t7388 + p[105] * (t1383 + (t1509 + t1324) - t7390));
     let t7392 = t883 * t1419;
     let t7393 = t7392 + (t1409 * t1188 + t889 * t1230 + t7 * t1407 + t7392);
     let t7394 = t948 * t1453;
     let t7395 = t7394 + (t1430 * t1164 + t1023 * t1444 + t7394);
     let t7396 = t7385 + (t1568 * t1108 + t997 * t1565 + t7385)
-        + (t7391 - (t7393 + p[97] * (t1441 + t1403 - t7395)));
+        + (t7391 - (t7393 + p[105] * (t1441 + t1403 - t7395)));
     let t7397 = t833 * t1546;
     let t7398 = t1751 * t2312;
     let t7399 = t7396 - (t7397 + (t1476 * t1119 + t865 * t1521 + t7397))
@@ -32955,13 +33484,13 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t7401 = t2100 * t1931 + t1671 * t1990 + t7 * -t2098 + t7400;
     let t7402 = t1687 * t2146;
     let t7403 = t7402 + (t2123 * t1900 + t1765 * t2137 + t7402);
-    let t7404 = t7399 - (t7400 + t7401 + p[97] * (t2134 + (t2260 + t2075) - t7403));
+    let t7404 = t7399 - (t7400 + t7401 + p[105] * (t2134 + (t2260 + t2075) - t7403));
     let t7405 = t1635 * t2170;
     let t7406 = t7405 + (t2160 * t1939 + t1641 * t1981 + t7 * t2158 + t7405);
     let t7407 = t1699 * t2204;
     let t7408 = t7407 + (t2181 * t1915 + t1774 * t2195 + t7407);
     let t7409 = t7384 + (t2319 * t1859 + t1748 * t2316 + t7384)
-        + (t7404 - (t7406 + p[97] * (t2192 + t2154 - t7408)));
+        + (t7404 - (t7406 + p[105] * (t2192 + t2154 - t7408)));
     let t7410 = t1586 * t2297;
     let t7411 = t2502 * t3063;
     let t7412 = t7409 - (t7410 + (t2227 * t1870 + t1617 * t2272 + t7410))
@@ -32970,13 +33499,13 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t7414 = t2851 * t2682 + t2422 * t2741 + t7 * -t2849 + t7413;
     let t7415 = t2438 * t2897;
     let t7416 = t7415 + (t2874 * t2651 + t2516 * t2888 + t7415);
-    let t7417 = t7412 - (t7413 + t7414 + p[97] * (t2885 + (t3011 + t2826) - t7416));
+    let t7417 = t7412 - (t7413 + t7414 + p[105] * (t2885 + (t3011 + t2826) - t7416));
     let t7418 = t2386 * t2921;
     let t7419 = t7418 + (t2911 * t2690 + t2392 * t2732 + t7 * t2909 + t7418);
     let t7420 = t2450 * t2955;
     let t7421 = t7420 + (t2932 * t2666 + t2525 * t2946 + t7420);
     let t7422 = t7383 + (t3070 * t2610 + t2499 * t3067 + t7383)
-        + (t7417 - (t7419 + p[97] * (t2943 + t2905 - t7421)));
+        + (t7417 - (t7419 + p[105] * (t2943 + t2905 - t7421)));
     let t7423 = t2337 * t3048;
     let t7424 = t3253 * t3814;
     let t7425 = t7422 - (t7423 + (t2978 * t2621 + t2368 * t3023 + t7423))
@@ -32985,13 +33514,13 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t7427 = t3602 * t3433 + t3173 * t3492 + t7 * -t3600 + t7426;
     let t7428 = t3189 * t3648;
     let t7429 = t7428 + (t3625 * t3402 + t3267 * t3639 + t7428);
-    let t7430 = t7425 - (t7426 + t7427 + p[97] * (t3636 + (t3762 + t3577) - t7429));
+    let t7430 = t7425 - (t7426 + t7427 + p[105] * (t3636 + (t3762 + t3577) - t7429));
     let t7431 = t3137 * t3672;
     let t7432 = t7431 + (t3662 * t3441 + t3143 * t3483 + t7 * t3660 + t7431);
     let t7433 = t3201 * t3706;
     let t7434 = t7433 + (t3683 * t3417 + t3276 * t3697 + t7433);
     let t7435 = t7382 + (t3821 * t3361 + t3250 * t3818 + t7382)
-        + (t7430 - (t7432 + p[97] * (t3694 + t3656 - t7434)));
+        + (t7430 - (t7432 + p[105] * (t3694 + t3656 - t7434)));
     let t7436 = t3088 * t3799;
     let t7437 = t4004 * t4565;
     let t7438 = t7435 - (t7436 + (t3729 * t3372 + t3119 * t3774 + t7436))
@@ -33000,13 +33529,13 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t7440 = t4353 * t4184 + t3924 * t4243 + t7 * -t4351 + t7439;
     let t7441 = t3940 * t4399;
     let t7442 = t7441 + (t4376 * t4153 + t4018 * t4390 + t7441);
-    let t7443 = t7438 - (t7439 + t7440 + p[97] * (t4387 + (t4513 + t4328) - t7442));
+    let t7443 = t7438 - (t7439 + t7440 + p[105] * (t4387 + (t4513 + t4328) - t7442));
     let t7444 = t3888 * t4423;
     let t7445 = t7444 + (t4413 * t4192 + t3894 * t4234 + t7 * t4411 + t7444);
     let t7446 = t3952 * t4457;
     let t7447 = t7446 + (t4434 * t4168 + t4027 * t4448 + t7446);
     let t7448 = t7381 + (t4572 * t4112 + t4001 * t4569 + t7381)
-        + (t7443 - (t7445 + p[97] * (t4445 + t4407 - t7447)));
+        + (t7443 - (t7445 + p[105] * (t4445 + t4407 - t7447)));
     let t7449 = t3839 * t4550;
     let t7450 = t4755 * t5316;
     let t7451 = t7448 - (t7449 + (t4480 * t4123 + t3870 * t4525 + t7449))
@@ -33015,13 +33544,13 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t7453 = t5104 * t4935 + t4675 * t4994 + t7 * -t5102 + t7452;
     let t7454 = t4691 * t5150;
     let t7455 = t7454 + (t5127 * t4904 + t4769 * t5141 + t7454);
-    let t7456 = t7451 - (t7452 + t7453 + p[97] * (t5138 + (t5264 + t5079) - t7455));
+    let t7456 = t7451 - (t7452 + t7453 + p[105] * (t5138 + (t5264 + t5079) - t7455));
     let t7457 = t4639 * t5174;
     let t7458 = t7457 + (t5164 * t4943 + t4645 * t4985 + t7 * t5162 + t7457);
     let t7459 = t4703 * t5208;
     let t7460 = t7459 + (t5185 * t4919 + t4778 * t5199 + t7459);
     let t7461 = t7380 + (t5323 * t4863 + t4752 * t5320 + t7380)
-        + (t7456 - (t7458 + p[97] * (t5196 + t5158 - t7460)));
+        + (t7456 - (t7458 + p[105] * (t5196 + t5158 - t7460)));
     let t7462 = t4590 * t5301;
     let t7463 = t5506 * t6067;
     let t7464 = t7461 - (t7462 + (t5231 * t4874 + t4621 * t5276 + t7462))
@@ -33030,13 +33559,13 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t7466 = t5855 * t5686 + t5426 * t5745 + t7 * -t5853 + t7465;
     let t7467 = t5442 * t5901;
     let t7468 = t7467 + (t5878 * t5655 + t5520 * t5892 + t7467);
-    let t7469 = t7464 - (t7465 + t7466 + p[97] * (t5889 + (t6015 + t5830) - t7468));
+    let t7469 = t7464 - (t7465 + t7466 + p[105] * (t5889 + (t6015 + t5830) - t7468));
     let t7470 = t5390 * t5925;
     let t7471 = t7470 + (t5915 * t5694 + t5396 * t5736 + t7 * t5913 + t7470);
     let t7472 = t5454 * t5959;
     let t7473 = t7472 + (t5936 * t5670 + t5529 * t5950 + t7472);
     let t7474 = t7379 + (t6074 * t5614 + t5503 * t6071 + t7379)
-        + (t7469 - (t7471 + p[97] * (t5947 + t5909 - t7473)));
+        + (t7469 - (t7471 + p[105] * (t5947 + t5909 - t7473)));
     let t7475 = t5341 * t6052;
     let t7476 = t6257 * t6818;
     let t7477 = t7474 - (t7475 + (t5982 * t5625 + t5372 * t6027 + t7475))
@@ -33045,13 +33574,13 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t7479 = t6606 * t6437 + t6177 * t6496 + t7 * -t6604 + t7478;
     let t7480 = t6193 * t6652;
     let t7481 = t7480 + (t6629 * t6406 + t6271 * t6643 + t7480);
-    let t7482 = t7477 - (t7478 + t7479 + p[97] * (t6640 + (t6766 + t6581) - t7481));
+    let t7482 = t7477 - (t7478 + t7479 + p[105] * (t6640 + (t6766 + t6581) - t7481));
     let t7483 = t6141 * t6676;
     let t7484 = t7483 + (t6666 * t6445 + t6147 * t6487 + t7 * t6664 + t7483);
     let t7485 = t6205 * t6710;
     let t7486 = t7485 + (t6687 * t6421 + t6280 * t6701 + t7485);
     let t7487 = t7378 + (t6825 * t6365 + t6254 * t6822 + t7378)
-        + (t7482 - (t7484 + p[97] * (t6698 + t6660 - t7486)));
+        + (t7482 - (t7484 + p[105] * (t6698 + t6660 - t7486)));
     let t7488 = t6092 * t6803;
     let t7489 = t6840 * t7074;
     let t7490 = t7489 + (t6939 * t7017 + t6902 * t7043 + t7489);
@@ -33061,17 +33590,17 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t7494 = t7493 + (t7142 * t7012 + t6899 * t7151 + t7493);
     let t7495 = t6859 * (-t7111 - t7109) + 4.0 * -t7494
         + (t7120 * t7000 + t6889 * t7116);
-    let t7496 = t7163 * (1.0 - p[117]);
-    let t7497 = if t7496 != 0.0 { p[178] } else { 0.0 };
-    let t7498 = if p[118] != 0.0 { 0.0 } else { t7497 };
+    let t7496 = t7163 * (1.0 - p[125]);
+    let t7497 = if t7496 != 0.0 { p[186] } else { 0.0 };
+    let t7498 = if p[126] != 0.0 { 0.0 } else { t7497 };
     w[49] = t7498;
-    let t7499 = if p[118] != 0.0 { t7497 } else { 0.0 };
+    let t7499 = if p[126] != 0.0 { t7497 } else { 0.0 };
     w[91] = t7499;
     let t7500 = t7498 - t7499;
     w[92] = t7500;
     let t7501 = t6869 * t7195;
     let t7502 = t7501 + (t7500 + (t7172 * t6989 + t6880 * t7185) + t7501);
-    let t7503 = t7492 + (t7495 + p[96] * t7500 + p[96] * -t7502 + t7492);
+    let t7503 = t7492 + (t7495 + p[104] * t7500 + p[104] * -t7502 + t7492);
     let t7504 = t66 * t7285;
     let t7505 = t7491 - t7503 + (t7504 + (t344 * t7230 + t72 * t7256 + t7504));
     let t7506 = t5 * t7315;
@@ -33080,7 +33609,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t7509 = t8 * (-t7304 - t7302) + 4.0 * -t7508 + (t138 * t7216 + t25 * t7308);
     let t7510 = t16 * t7340;
     let t7511 = t7510 + (t366 + (t311 * t7210 + t53 * t7332) + t7510);
-    let t7512 = t7506 + (t7509 + p[96] * t366 + p[96] * -t7511 + t7506);
+    let t7512 = t7506 + (t7509 + p[104] * t366 + p[104] * -t7511 + t7506);
     let t7513 = t7346 * t7375;
     out[39] = t7505 - t7512 - (t7513 + (t7356 * t7365 + t7513));
     let t7514 = t2899 + (t2148 + (t1397 + (t7055 + t7268 + t1455) + t2206) + t2957);
@@ -33234,7 +33763,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t7605 = if t6400 != 0.0 {
         0.0
     } else {
-        let t7603 = p[97] * t6193;
+        let t7603 = p[105] * t6193;
         t7603 + t7603
     };
     let t7606 = t6399 * t7605;
@@ -33265,7 +33794,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t7623 = if t6415 != 0.0 {
         0.0
     } else {
-        let t7621 = p[97] * t6205;
+        let t7621 = p[105] * t6205;
         t7621 + t7621
     };
     let t7624 = t6414 * t7623;
@@ -33324,18 +33853,18 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
                 0.0
             } else {
                 if t6235 != 0.0 {
-                    t906 * t7619 - p[97]
+                    t906 * t7619 - p[105]
                 } else {
                     if t6231 != 0.0 {
-                        t906 * t7628 - p[97]
+                        t906 * t7628 - p[105]
                     } else {
                         if t6230 != 0.0 {
-                            t906 * t7630 - p[97]
+                            t906 * t7630 - p[105]
                         } else {
                             if t6212 != 0.0 {
-                                t906 * t7642 - p[97]
+                                t906 * t7642 - p[105]
                             } else {
-                                t906 * t7654 - p[97]
+                                t906 * t7654 - p[105]
                             }
                         }
                     }
@@ -33430,7 +33959,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t7710 = if t5649 != 0.0 {
         0.0
     } else {
-        let t7708 = p[97] * t5442;
+        let t7708 = p[105] * t5442;
         t7708 + t7708
     };
     let t7711 = t5648 * t7710;
@@ -33442,7 +33971,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t7717 = if t5620 != 0.0 {
         0.0
     } else {
-        let t7715 = x[8] - p[55];
+        let t7715 = x[8] - p[56];
         t7715 + t7715
     };
     let t7718 = t5619 * t7717;
@@ -33461,7 +33990,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t7728 = if t5664 != 0.0 {
         0.0
     } else {
-        let t7726 = p[97] * t5454;
+        let t7726 = p[105] * t5454;
         t7726 + t7726
     };
     let t7729 = t5663 * t7728;
@@ -33520,18 +34049,18 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
                 0.0
             } else {
                 if t5484 != 0.0 {
-                    t906 * t7724 - p[97]
+                    t906 * t7724 - p[105]
                 } else {
                     if t5480 != 0.0 {
-                        t906 * t7733 - p[97]
+                        t906 * t7733 - p[105]
                     } else {
                         if t5479 != 0.0 {
-                            t906 * t7735 - p[97]
+                            t906 * t7735 - p[105]
                         } else {
                             if t5461 != 0.0 {
-                                t906 * t7747 - p[97]
+                                t906 * t7747 - p[105]
                             } else {
-                                t906 * t7759 - p[97]
+                                t906 * t7759 - p[105]
                             }
                         }
                     }
@@ -33626,7 +34155,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t7815 = if t4898 != 0.0 {
         0.0
     } else {
-        let t7813 = p[97] * t4691;
+        let t7813 = p[105] * t4691;
         t7813 + t7813
     };
     let t7816 = t4897 * t7815;
@@ -33638,7 +34167,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t7822 = if t4869 != 0.0 {
         0.0
     } else {
-        let t7820 = x[8] - p[60];
+        let t7820 = x[8] - p[62];
         t7820 + t7820
     };
     let t7823 = t4868 * t7822;
@@ -33657,7 +34186,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t7833 = if t4913 != 0.0 {
         0.0
     } else {
-        let t7831 = p[97] * t4703;
+        let t7831 = p[105] * t4703;
         t7831 + t7831
     };
     let t7834 = t4912 * t7833;
@@ -33716,18 +34245,18 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
                 0.0
             } else {
                 if t4733 != 0.0 {
-                    t906 * t7829 - p[97]
+                    t906 * t7829 - p[105]
                 } else {
                     if t4729 != 0.0 {
-                        t906 * t7838 - p[97]
+                        t906 * t7838 - p[105]
                     } else {
                         if t4728 != 0.0 {
-                            t906 * t7840 - p[97]
+                            t906 * t7840 - p[105]
                         } else {
                             if t4710 != 0.0 {
-                                t906 * t7852 - p[97]
+                                t906 * t7852 - p[105]
                             } else {
-                                t906 * t7864 - p[97]
+                                t906 * t7864 - p[105]
                             }
                         }
                     }
@@ -33822,7 +34351,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t7920 = if t4147 != 0.0 {
         0.0
     } else {
-        let t7918 = p[97] * t3940;
+        let t7918 = p[105] * t3940;
         t7918 + t7918
     };
     let t7921 = t4146 * t7920;
@@ -33834,7 +34363,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t7927 = if t4118 != 0.0 {
         0.0
     } else {
-        let t7925 = x[8] - p[65];
+        let t7925 = x[8] - p[68];
         t7925 + t7925
     };
     let t7928 = t4117 * t7927;
@@ -33853,7 +34382,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t7938 = if t4162 != 0.0 {
         0.0
     } else {
-        let t7936 = p[97] * t3952;
+        let t7936 = p[105] * t3952;
         t7936 + t7936
     };
     let t7939 = t4161 * t7938;
@@ -33912,18 +34441,18 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
                 0.0
             } else {
                 if t3982 != 0.0 {
-                    t906 * t7934 - p[97]
+                    t906 * t7934 - p[105]
                 } else {
                     if t3978 != 0.0 {
-                        t906 * t7943 - p[97]
+                        t906 * t7943 - p[105]
                     } else {
                         if t3977 != 0.0 {
-                            t906 * t7945 - p[97]
+                            t906 * t7945 - p[105]
                         } else {
                             if t3959 != 0.0 {
-                                t906 * t7957 - p[97]
+                                t906 * t7957 - p[105]
                             } else {
-                                t906 * t7969 - p[97]
+                                t906 * t7969 - p[105]
                             }
                         }
                     }
@@ -34018,7 +34547,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t8025 = if t3396 != 0.0 {
         0.0
     } else {
-        let t8023 = p[97] * t3189;
+        let t8023 = p[105] * t3189;
         t8023 + t8023
     };
     let t8026 = t3395 * t8025;
@@ -34030,7 +34559,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t8032 = if t3367 != 0.0 {
         0.0
     } else {
-        let t8030 = x[8] - p[70];
+        let t8030 = x[8] - p[74];
         t8030 + t8030
     };
     let t8033 = t3366 * t8032;
@@ -34049,7 +34578,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t8043 = if t3411 != 0.0 {
         0.0
     } else {
-        let t8041 = p[97] * t3201;
+        let t8041 = p[105] * t3201;
         t8041 + t8041
     };
     let t8044 = t3410 * t8043;
@@ -34108,18 +34637,18 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
                 0.0
             } else {
                 if t3231 != 0.0 {
-                    t906 * t8039 - p[97]
+                    t906 * t8039 - p[105]
                 } else {
                     if t3227 != 0.0 {
-                        t906 * t8048 - p[97]
+                        t906 * t8048 - p[105]
                     } else {
                         if t3226 != 0.0 {
-                            t906 * t8050 - p[97]
+                            t906 * t8050 - p[105]
                         } else {
                             if t3208 != 0.0 {
-                                t906 * t8062 - p[97]
+                                t906 * t8062 - p[105]
                             } else {
-                                t906 * t8074 - p[97]
+                                t906 * t8074 - p[105]
                             }
                         }
                     }
@@ -34214,7 +34743,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t8130 = if t2645 != 0.0 {
         0.0
     } else {
-        let t8128 = p[97] * t2438;
+        let t8128 = p[105] * t2438;
         t8128 + t8128
     };
     let t8131 = t2644 * t8130;
@@ -34226,7 +34755,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t8137 = if t2616 != 0.0 {
         0.0
     } else {
-        let t8135 = x[8] - p[75];
+        let t8135 = x[8] - p[80];
         t8135 + t8135
     };
     let t8138 = t2615 * t8137;
@@ -34245,7 +34774,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t8148 = if t2660 != 0.0 {
         0.0
     } else {
-        let t8146 = p[97] * t2450;
+        let t8146 = p[105] * t2450;
         t8146 + t8146
     };
     let t8149 = t2659 * t8148;
@@ -34304,18 +34833,18 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
                 0.0
             } else {
                 if t2480 != 0.0 {
-                    t906 * t8144 - p[97]
+                    t906 * t8144 - p[105]
                 } else {
                     if t2476 != 0.0 {
-                        t906 * t8153 - p[97]
+                        t906 * t8153 - p[105]
                     } else {
                         if t2475 != 0.0 {
-                            t906 * t8155 - p[97]
+                            t906 * t8155 - p[105]
                         } else {
                             if t2457 != 0.0 {
-                                t906 * t8167 - p[97]
+                                t906 * t8167 - p[105]
                             } else {
-                                t906 * t8179 - p[97]
+                                t906 * t8179 - p[105]
                             }
                         }
                     }
@@ -34410,7 +34939,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t8235 = if t1894 != 0.0 {
         0.0
     } else {
-        let t8233 = p[97] * t1687;
+        let t8233 = p[105] * t1687;
         t8233 + t8233
     };
     let t8236 = t1893 * t8235;
@@ -34422,7 +34951,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t8242 = if t1865 != 0.0 {
         0.0
     } else {
-        let t8240 = x[8] - p[80];
+        let t8240 = x[8] - p[86];
         t8240 + t8240
     };
     let t8243 = t1864 * t8242;
@@ -34441,7 +34970,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t8253 = if t1909 != 0.0 {
         0.0
     } else {
-        let t8251 = p[97] * t1699;
+        let t8251 = p[105] * t1699;
         t8251 + t8251
     };
     let t8254 = t1908 * t8253;
@@ -34500,18 +35029,18 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
                 0.0
             } else {
                 if t1729 != 0.0 {
-                    t906 * t8249 - p[97]
+                    t906 * t8249 - p[105]
                 } else {
                     if t1725 != 0.0 {
-                        t906 * t8258 - p[97]
+                        t906 * t8258 - p[105]
                     } else {
                         if t1724 != 0.0 {
-                            t906 * t8260 - p[97]
+                            t906 * t8260 - p[105]
                         } else {
                             if t1706 != 0.0 {
-                                t906 * t8272 - p[97]
+                                t906 * t8272 - p[105]
                             } else {
-                                t906 * t8284 - p[97]
+                                t906 * t8284 - p[105]
                             }
                         }
                     }
@@ -34606,7 +35135,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t8340 = if t1143 != 0.0 {
         0.0
     } else {
-        let t8338 = p[97] * t936;
+        let t8338 = p[105] * t936;
         t8338 + t8338
     };
     let t8341 = t1142 * t8340;
@@ -34618,7 +35147,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t8347 = if t1114 != 0.0 {
         0.0
     } else {
-        let t8345 = x[8] - p[85];
+        let t8345 = x[8] - p[92];
         t8345 + t8345
     };
     let t8348 = t1113 * t8347;
@@ -35546,7 +36075,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t8358 = if t1158 != 0.0 {
         0.0
     } else {
-        let t8356 = p[97] * t948;
+        let t8356 = p[105] * t948;
         t8356 + t8356
     };
     let t8359 = t1157 * t8358;
@@ -35591,18 +36120,18 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
                 0.0
             } else {
                 if t978 != 0.0 {
-                    t906 * t8354 - p[97]
+                    t906 * t8354 - p[105]
                 } else {
                     if t974 != 0.0 {
-                        t906 * t8363 - p[97]
+                        t906 * t8363 - p[105]
                     } else {
                         if t973 != 0.0 {
-                            t906 * t8365 - p[97]
+                            t906 * t8365 - p[105]
                         } else {
                             if t955 != 0.0 {
-                                t906 * t8377 - p[97]
+                                t906 * t8377 - p[105]
                             } else {
-                                t906 * t8389 - p[97]
+                                t906 * t8389 - p[105]
                             }
                         }
                     }
@@ -35819,7 +36348,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
         let t8535 = if t1141 != 0.0 {
             0.0
         } else {
-            t1140 * (p[97] * t1372 + t936 * t8529 + t933 * t8533)
+            t1140 * (p[105] * t1372 + t936 * t8529 + t933 * t8533)
                 + t1377 * -(t1014 * t8343 + t8342 * t1390)
         };
         t1142 * t8535 + t1379 * (t8341 * t1393)
@@ -35829,7 +36358,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t8539 = t8538 + (t1372 * t8343 + t1014 * t8529 + t8538);
     w[118] = t8539;
     let t8540 = t8458 + (t1552 * t8453 + t1006 * t8445 + t8458)
-        - (t8523 + t8524 + p[97] * (t8525 + (t8526 + t8508) - t8539));
+        - (t8523 + t8524 + p[105] * (t8525 + (t8526 + t8508) - t8539));
     let t8541 = if t955 != 0.0 { 0.0 } else { t8485 };
     let t8542 = if t955 != 0.0 { 0.0 } else { t8463 };
     let t8543 = t906 * t8541 - t8542;
@@ -35868,7 +36397,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
         let t8567 = if t1156 != 0.0 {
             0.0
         } else {
-            t1155 * (p[97] * t1430 + t948 * t8561 + t945 * t8565)
+            t1155 * (p[105] * t1430 + t948 * t8561 + t945 * t8565)
                 + t1435 * -(t1023 * t8361 + t8360 * t1448)
         };
         t1157 * t8567 + t1437 * (t8359 * t1451)
@@ -35878,7 +36407,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t8571 = t8570 + (t1430 * t8361 + t1023 * t8561 + t8570);
     w[121] = t8571;
     let t8572 = t8442 + (t1568 * t8437 + t997 * t8400 + t8442)
-        + (t8540 - (t8557 + p[97] * (t8558 + t8546 - t8571)));
+        + (t8540 - (t8557 + p[105] * (t8558 + t8546 - t8571)));
     let t8589 = if t863 != 0.0 {
         if t832 != 0.0 {
             let t8573 = if t1021 != 0.0 { 0.0 } else { t8560 };
@@ -36080,7 +36609,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
         let t8706 = if t1892 != 0.0 {
             0.0
         } else {
-            t1891 * (p[97] * t2123 + t1687 * t8700 + t1684 * t8704)
+            t1891 * (p[105] * t2123 + t1687 * t8700 + t1684 * t8704)
                 + t2128 * -(t1765 * t8238 + t8237 * t2141)
         };
         t1893 * t8706 + t2130 * (t8236 * t2144)
@@ -36089,7 +36618,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t8709 = t2133 + t1687 * t8708;
     let t8710 = t8709 + (t2123 * t8238 + t1765 * t8700 + t8709);
     w[126] = t8710;
-    let t8711 = t8629 - (t8694 + t8695 + p[97] * (t8696 + (t8697 + t8679) - t8710));
+    let t8711 = t8629 - (t8694 + t8695 + p[105] * (t8696 + (t8697 + t8679) - t8710));
     let t8712 = if t1706 != 0.0 { 0.0 } else { t8656 };
     let t8713 = if t1706 != 0.0 { 0.0 } else { t8634 };
     let t8714 = t906 * t8712 - t8713;
@@ -36128,7 +36657,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
         let t8738 = if t1907 != 0.0 {
             0.0
         } else {
-            t1906 * (p[97] * t2181 + t1699 * t8732 + t1696 * t8736)
+            t1906 * (p[105] * t2181 + t1699 * t8732 + t1696 * t8736)
                 + t2186 * -(t1774 * t8256 + t8255 * t2199)
         };
         t1908 * t8738 + t2188 * (t8254 * t2202)
@@ -36138,7 +36667,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t8742 = t8741 + (t2181 * t8256 + t1774 * t8732 + t8741);
     w[130] = t8742;
     let t8743 = t8337 + (t2319 * t8332 + t1748 * t8295 + t8337)
-        + (t8711 - (t8728 + p[97] * (t8729 + t8717 - t8742)));
+        + (t8711 - (t8728 + p[105] * (t8729 + t8717 - t8742)));
     let t8760 = if t1615 != 0.0 {
         if t1585 != 0.0 {
             let t8744 = if t1772 != 0.0 { 0.0 } else { t8731 };
@@ -36340,7 +36869,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
         let t8877 = if t2643 != 0.0 {
             0.0
         } else {
-            t2642 * (p[97] * t2874 + t2438 * t8871 + t2435 * t8875)
+            t2642 * (p[105] * t2874 + t2438 * t8871 + t2435 * t8875)
                 + t2879 * -(t2516 * t8133 + t8132 * t2892)
         };
         t2644 * t8877 + t2881 * (t8131 * t2895)
@@ -36349,7 +36878,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t8880 = t2884 + t2438 * t8879;
     let t8881 = t8880 + (t2874 * t8133 + t2516 * t8871 + t8880);
     w[135] = t8881;
-    let t8882 = t8800 - (t8865 + t8866 + p[97] * (t8867 + (t8868 + t8850) - t8881));
+    let t8882 = t8800 - (t8865 + t8866 + p[105] * (t8867 + (t8868 + t8850) - t8881));
     let t8883 = if t2457 != 0.0 { 0.0 } else { t8827 };
     let t8884 = if t2457 != 0.0 { 0.0 } else { t8805 };
     let t8885 = t906 * t8883 - t8884;
@@ -36388,7 +36917,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
         let t8909 = if t2658 != 0.0 {
             0.0
         } else {
-            t2657 * (p[97] * t2932 + t2450 * t8903 + t2447 * t8907)
+            t2657 * (p[105] * t2932 + t2450 * t8903 + t2447 * t8907)
                 + t2937 * -(t2525 * t8151 + t8150 * t2950)
         };
         t2659 * t8909 + t2939 * (t8149 * t2953)
@@ -36398,7 +36927,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t8913 = t8912 + (t2932 * t8151 + t2525 * t8903 + t8912);
     w[142] = t8913;
     let t8914 = t8232 + (t3070 * t8227 + t2499 * t8190 + t8232)
-        + (t8882 - (t8899 + p[97] * (t8900 + t8888 - t8913)));
+        + (t8882 - (t8899 + p[105] * (t8900 + t8888 - t8913)));
     let t8931 = if t2366 != 0.0 {
         if t2336 != 0.0 {
             let t8915 = if t2523 != 0.0 { 0.0 } else { t8902 };
@@ -36600,7 +37129,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
         let t9048 = if t3394 != 0.0 {
             0.0
         } else {
-            t3393 * (p[97] * t3625 + t3189 * t9042 + t3186 * t9046)
+            t3393 * (p[105] * t3625 + t3189 * t9042 + t3186 * t9046)
                 + t3630 * -(t3267 * t8028 + t8027 * t3643)
         };
         t3395 * t9048 + t3632 * (t8026 * t3646)
@@ -36609,7 +37138,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t9051 = t3635 + t3189 * t9050;
     let t9052 = t9051 + (t3625 * t8028 + t3267 * t9042 + t9051);
     w[152] = t9052;
-    let t9053 = t8971 - (t9036 + t9037 + p[97] * (t9038 + (t9039 + t9021) - t9052));
+    let t9053 = t8971 - (t9036 + t9037 + p[105] * (t9038 + (t9039 + t9021) - t9052));
     let t9054 = if t3208 != 0.0 { 0.0 } else { t8998 };
     let t9055 = if t3208 != 0.0 { 0.0 } else { t8976 };
     let t9056 = t906 * t9054 - t9055;
@@ -36648,7 +37177,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
         let t9080 = if t3409 != 0.0 {
             0.0
         } else {
-            t3408 * (p[97] * t3683 + t3201 * t9074 + t3198 * t9078)
+            t3408 * (p[105] * t3683 + t3201 * t9074 + t3198 * t9078)
                 + t3688 * -(t3276 * t8046 + t8045 * t3701)
         };
         t3410 * t9080 + t3690 * (t8044 * t3704)
@@ -36658,7 +37187,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t9084 = t9083 + (t3683 * t8046 + t3276 * t9074 + t9083);
     w[166] = t9084;
     let t9085 = t8127 + (t3821 * t8122 + t3250 * t8085 + t8127)
-        + (t9053 - (t9070 + p[97] * (t9071 + t9059 - t9084)));
+        + (t9053 - (t9070 + p[105] * (t9071 + t9059 - t9084)));
     let t9102 = if t3117 != 0.0 {
         if t3087 != 0.0 {
             let t9086 = if t3274 != 0.0 { 0.0 } else { t9073 };
@@ -36860,7 +37389,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
         let t9219 = if t4145 != 0.0 {
             0.0
         } else {
-            t4144 * (p[97] * t4376 + t3940 * t9213 + t3937 * t9217)
+            t4144 * (p[105] * t4376 + t3940 * t9213 + t3937 * t9217)
                 + t4381 * -(t4018 * t7923 + t7922 * t4394)
         };
         t4146 * t9219 + t4383 * (t7921 * t4397)
@@ -36869,7 +37398,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t9222 = t4386 + t3940 * t9221;
     let t9223 = t9222 + (t4376 * t7923 + t4018 * t9213 + t9222);
     w[171] = t9223;
-    let t9224 = t9142 - (t9207 + t9208 + p[97] * (t9209 + (t9210 + t9192) - t9223));
+    let t9224 = t9142 - (t9207 + t9208 + p[105] * (t9209 + (t9210 + t9192) - t9223));
     let t9225 = if t3959 != 0.0 { 0.0 } else { t9169 };
     let t9226 = if t3959 != 0.0 { 0.0 } else { t9147 };
     let t9227 = t906 * t9225 - t9226;
@@ -36908,7 +37437,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
         let t9251 = if t4160 != 0.0 {
             0.0
         } else {
-            t4159 * (p[97] * t4434 + t3952 * t9245 + t3949 * t9249)
+            t4159 * (p[105] * t4434 + t3952 * t9245 + t3949 * t9249)
                 + t4439 * -(t4027 * t7941 + t7940 * t4452)
         };
         t4161 * t9251 + t4441 * (t7939 * t4455)
@@ -36918,7 +37447,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t9255 = t9254 + (t4434 * t7941 + t4027 * t9245 + t9254);
     w[175] = t9255;
     let t9256 = t8022 + (t4572 * t8017 + t4001 * t7980 + t8022)
-        + (t9224 - (t9241 + p[97] * (t9242 + t9230 - t9255)));
+        + (t9224 - (t9241 + p[105] * (t9242 + t9230 - t9255)));
     let t9273 = if t3868 != 0.0 {
         if t3838 != 0.0 {
             let t9257 = if t4025 != 0.0 { 0.0 } else { t9244 };
@@ -37120,7 +37649,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
         let t9390 = if t4896 != 0.0 {
             0.0
         } else {
-            t4895 * (p[97] * t5127 + t4691 * t9384 + t4688 * t9388)
+            t4895 * (p[105] * t5127 + t4691 * t9384 + t4688 * t9388)
                 + t5132 * -(t4769 * t7818 + t7817 * t5145)
         };
         t4897 * t9390 + t5134 * (t7816 * t5148)
@@ -37129,7 +37658,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t9393 = t5137 + t4691 * t9392;
     let t9394 = t9393 + (t5127 * t7818 + t4769 * t9384 + t9393);
     w[181] = t9394;
-    let t9395 = t9313 - (t9378 + t9379 + p[97] * (t9380 + (t9381 + t9363) - t9394));
+    let t9395 = t9313 - (t9378 + t9379 + p[105] * (t9380 + (t9381 + t9363) - t9394));
     let t9396 = if t4710 != 0.0 { 0.0 } else { t9340 };
     let t9397 = if t4710 != 0.0 { 0.0 } else { t9318 };
     let t9398 = t906 * t9396 - t9397;
@@ -37168,7 +37697,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
         let t9422 = if t4911 != 0.0 {
             0.0
         } else {
-            t4910 * (p[97] * t5185 + t4703 * t9416 + t4700 * t9420)
+            t4910 * (p[105] * t5185 + t4703 * t9416 + t4700 * t9420)
                 + t5190 * -(t4778 * t7836 + t7835 * t5203)
         };
         t4912 * t9422 + t5192 * (t7834 * t5206)
@@ -37178,7 +37707,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t9426 = t9425 + (t5185 * t7836 + t4778 * t9416 + t9425);
     w[195] = t9426;
     let t9427 = t7917 + (t5323 * t7912 + t4752 * t7875 + t7917)
-        + (t9395 - (t9412 + p[97] * (t9413 + t9401 - t9426)));
+        + (t9395 - (t9412 + p[105] * (t9413 + t9401 - t9426)));
     let t9444 = if t4619 != 0.0 {
         if t4589 != 0.0 {
             let t9428 = if t4776 != 0.0 { 0.0 } else { t9415 };
@@ -38188,14 +38717,14 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64]
         let t9561 = if t5647 != 0.0 {
             0.0
         } else {
-            t5646 * (p[97] * t5878 + t5442 * t9555 + t5439 * t9559)
+            t5646 * (p[105] * t5878 + t5442 * t9555 + t5439 * t9559)
                 + t5883 * -(t5520 * t7713 + t7712 * t5896)
         };
         t5648 * t9561 + t5885 * (t7711 * t5899)
     };
     let t9564 = t5888 + t5442 * t9563;
     let t9565 = t9564 + (t5878 * t7713 + t5520 * t9555 + t9564);
-    let t9566 = t9484 - (t9549 + t9550 + p[97] * (t9551 + (t9552 + t9534) - t9565));
+    let t9566 = t9484 - (t9549 + t9550 + p[105] * (t9551 + (t9552 + t9534) - t9565));
     let t9567 = if t5461 != 0.0 { 0.0 } else { t9511 };
     let t9568 = if t5461 != 0.0 { 0.0 } else { t9489 };
     let t9569 = t906 * t9567 - t9568;
@@ -38233,7 +38762,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64]
         let t9593 = if t5662 != 0.0 {
             0.0
         } else {
-            t5661 * (p[97] * t5936 + t5454 * t9587 + t5451 * t9591)
+            t5661 * (p[105] * t5936 + t5454 * t9587 + t5451 * t9591)
                 + t5941 * -(t5529 * t7731 + t7730 * t5954)
         };
         t5663 * t9593 + t5943 * (t7729 * t5957)
@@ -38241,7 +38770,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64]
     let t9596 = t5946 + t5454 * t9595;
     let t9597 = t9596 + (t5936 * t7731 + t5529 * t9587 + t9596);
     let t9598 = t7812 + (t6074 * t7807 + t5503 * t7770 + t7812)
-        + (t9566 - (t9583 + p[97] * (t9584 + t9572 - t9597)));
+        + (t9566 - (t9583 + p[105] * (t9584 + t9572 - t9597)));
     let t9615 = if t5370 != 0.0 {
         if t5340 != 0.0 {
             let t9599 = if t5527 != 0.0 { 0.0 } else { t9586 };
@@ -38440,14 +38969,14 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64]
         let t9732 = if t6398 != 0.0 {
             0.0
         } else {
-            t6397 * (p[97] * t6629 + t6193 * t9726 + t6190 * t9730)
+            t6397 * (p[105] * t6629 + t6193 * t9726 + t6190 * t9730)
                 + t6634 * -(t6271 * t7608 + t7607 * t6647)
         };
         t6399 * t9732 + t6636 * (t7606 * t6650)
     };
     let t9735 = t6639 + t6193 * t9734;
     let t9736 = t9735 + (t6629 * t7608 + t6271 * t9726 + t9735);
-    let t9737 = t9655 - (t9720 + t9721 + p[97] * (t9722 + (t9723 + t9705) - t9736));
+    let t9737 = t9655 - (t9720 + t9721 + p[105] * (t9722 + (t9723 + t9705) - t9736));
     let t9738 = if t6212 != 0.0 { 0.0 } else { t9682 };
     let t9739 = if t6212 != 0.0 { 0.0 } else { t9660 };
     let t9740 = t906 * t9738 - t9739;
@@ -38485,7 +39014,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64]
         let t9764 = if t6413 != 0.0 {
             0.0
         } else {
-            t6412 * (p[97] * t6687 + t6205 * t9758 + t6202 * t9762)
+            t6412 * (p[105] * t6687 + t6205 * t9758 + t6202 * t9762)
                 + t6692 * -(t6280 * t7626 + t7625 * t6705)
         };
         t6414 * t9764 + t6694 * (t7624 * t6708)
@@ -38493,7 +39022,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64]
     let t9767 = t6697 + t6205 * t9766;
     let t9768 = t9767 + (t6687 * t7626 + t6280 * t9758 + t9767);
     let t9769 = t7707 + (t6825 * t7702 + t6254 * t7665 + t7707)
-        + (t9737 - (t9754 + p[97] * (t9755 + t9743 - t9768)));
+        + (t9737 - (t9754 + p[105] * (t9755 + t9743 - t9768)));
     let t9786 = if t6121 != 0.0 {
         if t6091 != 0.0 {
             let t9770 = if t6278 != 0.0 { 0.0 } else { t9757 };
@@ -38565,7 +39094,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64]
     let t9817 = if t6983 != 0.0 {
         0.0
     } else {
-        let t9815 = p[96] * t6869;
+        let t9815 = p[104] * t6869;
         t9815 + t9815
     };
     let t9818 = t6982 * t9817;
@@ -38602,7 +39131,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64]
         t9843
     };
     let t9845 = t6916 * t9844;
-    let t9846 = p[98] * t9845;
+    let t9846 = p[106] * t9845;
     let t9847 = if t6865 != 0.0 { 0.0 } else { t9846 };
     let t9848 = -t9818;
     let t9850 = t6852 * t9826;
@@ -38623,7 +39152,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64]
     } else {
         t6860 * t9843 + t6905 * t9814
     };
-    let t9861 = p[98] * t9860;
+    let t9861 = p[106] * t9860;
     let t9862 = t6916 * t9861;
     let t9863 = if t6865 != 0.0 { 0.0 } else { t9862 };
     let t9864 = t6918 * t9814 + t6860 * t9847 + t9863;
@@ -38640,7 +39169,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64]
         -t9873
     };
     let t9876 = t6915 * t9875;
-    let t9877 = p[98] * t9876;
+    let t9877 = p[106] * t9876;
     let t9878 = if t6865 != 0.0 { 0.0 } else { t9877 };
     let t9883 = if t6865 != 0.0 {
         if t6876 != 0.0 {
@@ -38651,7 +39180,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64]
     } else {
         t6860 * t9873 + t6946 * t9814
     };
-    let t9884 = p[98] * t9883;
+    let t9884 = p[106] * t9883;
     let t9885 = -(t6916 * t9884);
     let t9886 = if t6865 != 0.0 { 0.0 } else { t9885 };
     let t9887 = t6950 * t9814 + t6860 * t9878 - t9886;
@@ -38737,7 +39266,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64]
         let t9943 = if t6981 != 0.0 {
             0.0
         } else {
-            t6980 * (p[96] * t7172 + t6869 * t9938 + t6867 * t9941)
+            t6980 * (p[104] * t7172 + t6869 * t9938 + t6867 * t9941)
                 + t7176 * -(t6880 * t9820 + t9819 * t7189)
         };
         let t9944 = t7169 * t9821 + t6881 * t9936 + (t7170 * t9867 + t6940 * t9939);
@@ -38745,7 +39274,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64]
     };
     let t9947 = t7182 + t6869 * t9946;
     let t9948 = t9947 + (t7172 * t9820 + t6880 * t9938 + t9947) + t7197;
-    let t9949 = t9925 + (t9935 + t7168 + p[96] * -t9948 + t9925);
+    let t9949 = t9925 + (t9935 + t7168 + p[104] * -t9948 + t9925);
     let t9952 = if t189 != 0.0 {
         0.0
     } else {
@@ -38757,7 +39286,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64]
     let t9957 = if t174 != 0.0 {
         0.0
     } else {
-        let t9955 = p[96] * t16;
+        let t9955 = p[104] * t16;
         t9955 + t9955
     };
     let t9958 = t173 * t9957;
@@ -38790,7 +39319,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64]
     };
     let t9984 = if t49 != 0.0 { if t47 != 0.0 { t9961 } else { t9972 } } else { t9983 };
     let t9985 = t96 * t9984;
-    let t9986 = p[98] * t9985;
+    let t9986 = p[106] * t9985;
     let t9987 = if t49 != 0.0 { 0.0 } else { t9986 };
     let t9988 = -t9958;
     let t9990 = t5 * t9966;
@@ -38807,7 +39336,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64]
     } else {
         t105 * t9983 + t94 * t9954
     };
-    let t10001 = p[98] * t10000;
+    let t10001 = p[106] * t10000;
     let t10002 = t96 * t10001;
     let t10003 = if t49 != 0.0 { 0.0 } else { t10002 };
     let t10004 = t269 * t9954 + t105 * t9987 + t10003;
@@ -38824,14 +39353,14 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64]
         -t10013
     };
     let t10016 = t85 * t10015;
-    let t10017 = p[98] * t10016;
+    let t10017 = p[106] * t10016;
     let t10018 = if t49 != 0.0 { 0.0 } else { t10017 };
     let t10023 = if t49 != 0.0 {
         if t47 != 0.0 { t101 * t10007 + t54 * t9988 } else { t40 * t9972 + t32 * t9996 }
     } else {
         t105 * t10013 + t75 * t9954
     };
-    let t10024 = p[98] * t10023;
+    let t10024 = p[106] * t10023;
     let t10025 = -(t96 * t10024);
     let t10026 = if t49 != 0.0 { 0.0 } else { t10025 };
     let t10027 = t273 * t9954 + t105 * t10018 - t10026;
@@ -38915,7 +39444,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64]
         let t10079 = if t172 != 0.0 {
             0.0
         } else {
-            t171 * (p[96] * t311 + t16 * t10074 + t20 * t10077)
+            t171 * (p[104] * t311 + t16 * t10074 + t20 * t10077)
                 + t314 * -(t53 * t9960 + t9959 * t327)
         };
         let t10080 = t308 * t9961 + t89 * t10072 + (t309 * t10007 + t54 * t10075);
@@ -38923,7 +39452,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64]
     };
     let t10083 = t7329 + t16 * t10082;
     let t10084 = t10083 + (t311 * t9960 + t53 * t10074 + t10083) + t7342;
-    let t10085 = t10035 - (t10061 + (t10071 + t7328 + p[96] * -t10084 + t10061));
+    let t10085 = t10035 - (t10061 + (t10071 + t7328 + p[104] * -t10084 + t10061));
     let t10086 = x[8] - p[13];
     let t10087 = t7348 * (t10086 + t10086);
     let t10089 = if t7360 != 0.0 { 4.0 * t10087 } else { 0.0 };
@@ -39107,7 +39636,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64]
     out[72] = t10207 + t127 * t10135;
     let t10208 = t6848 * t9924;
     let t10209 = t7117 * t9826 + t6889 * t9909 + 4.0 * -t10121 + t6859 * t9914;
-    let t10210 = t10208 + (t10209 + p[96] * t10123 + p[96] * -t10124 + t10208);
+    let t10210 = t10208 + (t10209 + p[104] * t10123 + p[104] * -t10124 + t10208);
     let t10211 = t6839 * t9893;
     let t10212 = t10211 + (t6963 * t9840 + t6902 * t9889 + t10211) + t6859 * -t9916;
     out[73] = t10210 - t10212;
@@ -41226,10 +41755,10 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64]
         t10980
     };
     let t10982 = t6916 * t10981;
-    let t10983 = p[98] * t10982;
+    let t10983 = p[106] * t10982;
     let t10984 = if t6865 != 0.0 { t10983 } else { 0.0 };
     let t10985 = if t6876 != 0.0 { 0.0 } else { t10984 };
-    let t10986 = p[98] * t10814;
+    let t10986 = p[106] * t10814;
     let t10987 = if t6865 != 0.0 { t10986 } else { 0.0 };
     let t10988 = if t6876 != 0.0 { 0.0 } else { t10987 };
     let t10989 = t6926 * t10985 + t6896 * t10988;
@@ -41242,7 +41771,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64]
     } else {
         t6860 * t10980 + t6905 * t10990
     };
-    let t10998 = p[98] * t10997;
+    let t10998 = p[106] * t10997;
     let t10999 = t6916 * t10998;
     let t11000 = if t6865 != 0.0 { 0.0 } else { t10999 };
     let t11001 = t6918 * t10990 + t6860 * t10991 + t11000;
@@ -41253,7 +41782,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64]
     } else {
         t6860 * t10811 + t6946 * t10990
     };
-    let t11009 = 1.0 + p[98] * t11008;
+    let t11009 = 1.0 + p[106] * t11008;
     let t11010 = -(t6916 * t11009);
     let t11011 = if t6865 != 0.0 { 0.0 } else { t11010 };
     let t11012 = t6950 * t10990 + t6860 * t11003 - t11011;
@@ -41300,10 +41829,10 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64]
     let t11041 = if t62 != 0.0 { t58 * t10827 } else { 0.0 };
     let t11042 = if t49 != 0.0 { if t47 != 0.0 { t11038 } else { 0.0 } } else { t11041 };
     let t11043 = t96 * t11042;
-    let t11044 = p[98] * t11043;
+    let t11044 = p[106] * t11043;
     let t11045 = if t49 != 0.0 { t11044 } else { 0.0 };
     let t11046 = if t47 != 0.0 { 0.0 } else { t11045 };
-    let t11047 = p[98] * t10832;
+    let t11047 = p[106] * t10832;
     let t11048 = if t49 != 0.0 { t11047 } else { 0.0 };
     let t11049 = if t47 != 0.0 { 0.0 } else { t11048 };
     let t11050 = t39 * t11046 + t32 * t11049;
@@ -41317,7 +41846,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64]
     } else {
         t105 * t11041 + t94 * t11051
     };
-    let t11059 = p[98] * t11058;
+    let t11059 = p[106] * t11058;
     let t11060 = t96 * t11059;
     let t11063 = if t62 != 0.0 {
         let t11061 = if t49 != 0.0 { 0.0 } else { t11060 };
@@ -41331,7 +41860,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64]
     } else {
         t105 * t10829 + t75 * t11051
     };
-    let t11070 = 1.0 + p[98] * t11069;
+    let t11070 = 1.0 + p[106] * t11069;
     let t11071 = -(t96 * t11070);
     let t11074 = if t62 != 0.0 {
         let t11072 = if t49 != 0.0 { 0.0 } else { t11071 };
@@ -41583,12 +42112,12 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64]
         t6969 * t11230
     };
     let t11233 = t6839 * t11232;
-    out[91] = t11223 + (t11224 + p[96] * -t11035 + t11223)
+    out[91] = t11223 + (t11224 + p[104] * -t11035 + t11223)
         - (t11233 + (t6902 * t11228 + t11233) + t6859 * -t11215);
     let t11234 = t6852 * t11222;
     let t11235 = t6859 * (-t11208 - t11206) + 4.0 * -t11121 + t6889 * t11216;
     let t11236 = t6840 * t11232;
-    out[92] = t11234 + (t7500 + t11235 + p[96] * -t11123 + t11234)
+    out[92] = t11234 + (t7500 + t11235 + p[104] * -t11123 + t11234)
         - (t11236 + (t6902 * t11226 + t11236));
     out[93] = -t11036;
     out[94] = -t11124;
@@ -43055,7 +43584,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64]
     let t11996 = t11382 + (t5878 * t11314 + t5520 * t11347 + t11382) + t11978
         + (t11995 + (t6687 * t11248 + t6280 * t11984 + t11995));
     w[108] = t11996;
-    let t11997 = p[98] * t11836;
+    let t11997 = p[106] * t11836;
     let t11998 = if t6865 != 0.0 { t11997 } else { 0.0 };
     let t11999 = if t6876 != 0.0 { 0.0 } else { t11998 };
     w[110] = t11999;
@@ -43068,7 +43597,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64]
         -t12004
     };
     w[113] = t12006;
-    let t12007 = p[98] * (t6915 * t12006);
+    let t12007 = p[106] * (t6915 * t12006);
     let t12008 = if t6865 != 0.0 { t12007 } else { 0.0 };
     w[114] = t12008;
     let t12009 = if t6876 != 0.0 { 0.0 } else { t12008 };
@@ -43084,7 +43613,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64]
     } else {
         t6860 * t11834 + t6905 * t12011
     };
-    let t12019 = 1.0 + p[98] * t12018;
+    let t12019 = 1.0 + p[106] * t12018;
     w[118] = t12019;
     let t12020 = t6916 * t12019;
     let t12021 = if t6865 != 0.0 { 0.0 } else { t12020 };
@@ -43097,7 +43626,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64]
     } else {
         t6860 * t12004 + t6946 * t12011
     };
-    let t12029 = p[98] * t12028;
+    let t12029 = p[106] * t12028;
     w[120] = t12029;
     let t12030 = -(t6916 * t12029);
     w[121] = t12030;
@@ -43454,7 +43983,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64]
     let t12055 = t12054 + (t7172 * t11825 + t6880 * t12044 + t12054);
     let t12056 = t6926 * t12010 - t11999 + t12040 + t12055;
     let t12057 = t11309 + (t6629 * t11241 + t6271 * t11274 + t11309) + t11996 + t12056;
-    let t12058 = p[98] * t11852;
+    let t12058 = p[106] * t11852;
     let t12059 = if t49 != 0.0 { t12058 } else { 0.0 };
     let t12060 = if t47 != 0.0 { 0.0 } else { t12059 };
     let t12061 = t20 * t11841;
@@ -43464,7 +43993,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64]
     } else {
         -t12065
     };
-    let t12068 = p[98] * (t85 * t12067);
+    let t12068 = p[106] * (t85 * t12067);
     let t12069 = if t49 != 0.0 { t12068 } else { 0.0 };
     let t12070 = if t47 != 0.0 { 0.0 } else { t12069 };
     let t12071 = -t11846;
@@ -43475,7 +44004,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64]
     } else {
         t105 * t11850 + t94 * t12071
     };
-    let t12079 = 1.0 + p[98] * t12078;
+    let t12079 = 1.0 + p[106] * t12078;
     let t12080 = t96 * t12079;
     let t12083 = if t62 != 0.0 {
         let t12081 = if t49 != 0.0 { 0.0 } else { t12080 };
@@ -43488,7 +44017,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64]
     } else {
         t105 * t12065 + t75 * t12071
     };
-    let t12089 = p[98] * t12088;
+    let t12089 = p[106] * t12088;
     let t12090 = -(t96 * t12089);
     let t12098 = if t189 != 0.0 {
         0.0
@@ -43707,21 +44236,21 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64]
         t6969 * t12220
     };
     let t12223 = t6839 * t12222;
-    out[108] = t12209 + (t12212 + p[96] * -t12214 + t12209)
+    out[108] = t12209 + (t12212 + p[104] * -t12214 + t12209)
         - (t12223 + (t6902 * t12218 + t12223) + t6859 * -t12201);
     let t12224 = t6852 * t12208;
     let t12225 = t6859 * (-t12194 - t12192) + 4.0 * -t12040 + t6889 * t12202;
     let t12226 = t6840 * t12222;
-    out[109] = t12224 + (t7167 + t12225 + p[96] * -t12055 + t12224)
+    out[109] = t12224 + (t7167 + t12225 + p[104] * -t12055 + t12224)
         - (t12226 + (t6902 * t12216 + t12226));
     out[110] = -(t6896 * t12010 - t12009 + t12211 + t12214);
     out[111] = -t12056;
-    let t12227 = p[110] * p[139];
-    let t12228 = p[140] * t12227;
-    let t12229 = if t12228 != 0.0 { 0.0 } else { p[171] };
-    let t12230 = if t12227 != 0.0 { 0.0 } else { p[159] };
-    let t12232 = if p[140] != 0.0 {
-        if t12227 != 0.0 { p[159] } else { 0.0 }
+    let t12227 = p[118] * p[147];
+    let t12228 = p[148] * t12227;
+    let t12229 = if t12228 != 0.0 { 0.0 } else { p[179] };
+    let t12230 = if t12227 != 0.0 { 0.0 } else { p[167] };
+    let t12232 = if p[148] != 0.0 {
+        if t12227 != 0.0 { p[167] } else { 0.0 }
     } else {
         0.0
     };
@@ -43786,7 +44315,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64]
     };
     let t12273 = t6867 * t12272;
     let t12274 = t12273 + (t6880 * t12268 + t12273);
-    let t12275 = 4.0 * -t12266 + t6859 * t12248 + p[96] * -t12274;
+    let t12275 = 4.0 * -t12266 + t6859 * t12248 + p[104] * -t12274;
     let t12277 = if t6846 != 0.0 {
         if t6858 != 0.0 { 0.0 } else { t12259 }
     } else {
@@ -43806,7 +44335,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64]
     let t12285 = t12284 + t12284;
     let t12286 = t6869 * t12272;
     let t12287 = t12286 + t12286;
-    let t12288 = 4.0 * -t12285 + t6889 * t12251 + p[96] * -t12287;
+    let t12288 = 4.0 * -t12285 + t6889 * t12251 + p[104] * -t12287;
     let t12289 = t6840 * t12281;
     out[125] = t12283 + (t12288 + t12283) - (t12289 + t12289);
     out[126] = -(t12266 + t12274);
@@ -43866,7 +44395,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64]
     };
     let t12326 = t6867 * t12325;
     let t12327 = t12326 + t12326;
-    let t12328 = t6889 * t12306 + 4.0 * -t12320 + p[96] * -t12327;
+    let t12328 = t6889 * t12306 + 4.0 * -t12320 + p[104] * -t12327;
     let t12330 = if t6846 != 0.0 {
         if t6858 != 0.0 { 0.0 } else { t12313 }
     } else {
@@ -43885,7 +44414,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64]
     let t12338 = t12337 + (t6899 * t12314 + t12337);
     let t12339 = t6869 * t12325;
     let t12340 = t12339 + (t6880 * t12321 + t12339);
-    let t12341 = t6859 * (-t12305 - t12303) + 4.0 * -t12338 + p[96] * -t12340;
+    let t12341 = t6859 * (-t12305 - t12303) + 4.0 * -t12338 + p[104] * -t12340;
     let t12342 = t6840 * t12334;
     out[141] = t12336 + (t12341 + t12336) - (t12342 + (t6902 * t12330 + t12342));
     out[142] = -(t12320 + t12327);
@@ -43894,18 +44423,18 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64]
     out[144] = t12343 * t81;
     let t12344: f64 = if t6907 != 0.0 { 1.0 } else { 0.0 };
     out[145] = t12344 * t6911;
-    let t12345 = p[110] * p[141];
-    out[146] = if t12345 != 0.0 { 0.0 } else { p[160] };
+    let t12345 = p[118] * p[149];
+    out[146] = if t12345 != 0.0 { 0.0 } else { p[168] };
     let t12346 = if t6907 != 0.0 { t6911 } else { 0.0 };
-    let t12347 = p[98] * (t6948 * t12346);
+    let t12347 = p[106] * (t6948 * t12346);
     let t12348 = if t6865 != 0.0 { t12347 } else { 0.0 };
     let t12349 = if t6876 != 0.0 { 0.0 } else { t12348 };
     let t12350 = -t12346;
-    let t12351 = p[98] * (t6906 * t12350);
+    let t12351 = p[106] * (t6906 * t12350);
     let t12352 = if t6865 != 0.0 { t12351 } else { 0.0 };
     let t12353 = if t6876 != 0.0 { 0.0 } else { t12352 };
     let t12354 = t6926 * t12353 + t6896 * t12349;
-    let t12356 = if t6907 != 0.0 { x[14] * t6911 - p[147] } else { 0.0 };
+    let t12356 = if t6907 != 0.0 { x[14] * t6911 - p[155] } else { 0.0 };
     let t12357 = t6932 * t12350 + t12356;
     let t12358 = if t6865 != 0.0 { t12357 } else { 0.0 };
     let t12359 = if t6876 != 0.0 { 0.0 } else { t12358 };
@@ -43915,7 +44444,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64]
     let t12363 = if t6884 != 0.0 { 0.0 } else { t12360 };
     let t12364 = t6886 * t12363;
     let t12365 = t12362 - t12364;
-    let t12367 = if t6907 != 0.0 { x[13] * t6911 - p[146] } else { 0.0 };
+    let t12367 = if t6907 != 0.0 { x[13] * t6911 - p[154] } else { 0.0 };
     let t12368 = -(t6956 * t12350 + t12367);
     let t12369 = if t6865 != 0.0 { t12368 } else { 0.0 };
     let t12370 = if t6876 != 0.0 { 0.0 } else { t12369 };
@@ -43976,7 +44505,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64]
     };
     let t12408 = t6867 * t12407;
     let t12409 = t12408 + (t6880 * t12403 + t12408);
-    let t12410 = t6889 * t12365 + 4.0 * -t12397 + t6859 * t12373 + p[96] * -t12409;
+    let t12410 = t6889 * t12365 + 4.0 * -t12397 + t6859 * t12373 + p[104] * -t12409;
     let t12412 = if t6846 != 0.0 {
         if t6858 != 0.0 { 0.0 } else { t12386 }
     } else {
@@ -44007,7 +44536,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64]
     let t12424 = t6869 * t12407;
     let t12425 = t12424 + (t6880 * t12400 + t12424);
     let t12426 = t6840 * t12418;
-    out[148] = t12420 + (t12423 + p[96] * -t12425 + t12420)
+    out[148] = t12420 + (t12423 + p[104] * -t12425 + t12420)
         - (t12426 + (t6902 * t12412 + t12426));
     out[149] = -(t6896 * t12354 - t12349 + t12397 + t12409);
     out[150] = -(t6926 * t12354 - t12353 + t12422 + t12425);
@@ -44067,7 +44596,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64]
     } else {
         -t12468
     };
-    let t12471 = p[98] * (t6915 * t12470);
+    let t12471 = p[106] * (t6915 * t12470);
     let t12472 = if t6865 != 0.0 { t12471 } else { 0.0 };
     let t12473 = if t6876 != 0.0 { 0.0 } else { t12472 };
     let t12474 = t6869 * t12450;
@@ -44081,7 +44610,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64]
     } else {
         t12479
     };
-    let t12481 = p[98] * (t6916 * t12480);
+    let t12481 = p[106] * (t6916 * t12480);
     let t12482 = if t6865 != 0.0 { t12481 } else { 0.0 };
     let t12483 = if t6876 != 0.0 { 0.0 } else { t12482 };
     let t12484 = t7077 * t12442 + t6926 * t12483 + (t7080 * t12436 + t6896 * t12473);
@@ -44096,7 +44625,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64]
     } else {
         t6860 * t12479 + t6905 * t12489
     };
-    let t12492 = t6916 * (p[98] * t12491);
+    let t12492 = t6916 * (p[106] * t12491);
     let t12493 = if t6865 != 0.0 { t12492 } else { 0.0 };
     let t12494 = if t6876 != 0.0 { 0.0 } else { t12493 };
     let t12495 = t7080 * t12443 + t6927 * t12473 + t6847 * t12484 + t12494;
@@ -44114,7 +44643,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64]
     } else {
         t6860 * t12468 + t6946 * t12489
     };
-    let t12506 = -(t6916 * (p[98] * t12505));
+    let t12506 = -(t6916 * (p[106] * t12505));
     let t12507 = if t6865 != 0.0 { t12506 } else { 0.0 };
     let t12508 = if t6876 != 0.0 { 0.0 } else { t12507 };
     let t12509 = t7077 * t12443 + t6927 * t12483 + t6851 * t12484 + t12508;
@@ -44207,7 +44736,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64]
     };
     let t12563 = t6839 * t12562 - t6971;
     let t12564 = t12563 + (t6963 * t12465 + t6902 * t12558 + t12563) + t6859 * -t12513;
-    out[151] = t12522 + (t12539 + t12540 + p[96] * -t12554 + t12522) - t12564;
+    out[151] = t12522 + (t12539 + t12540 + p[104] * -t12554 + t12522) - t12564;
     let t12565 = t6852 * t12521;
     let t12566 = t6854 * t12536;
     let t12567 = t12566 + (t7142 * t12460 + t6899 * t12527 + t12566);
@@ -44215,7 +44744,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64]
         + (t7120 * t12431 + t6889 * t12514);
     let t12569 = t6869 * t12552;
     let t12570 = t12569 + (t10123 + (t7172 * t12450 + t6880 * t12544) + t12569);
-    let t12571 = t12565 + (t12568 + t7500 * t168 + p[96] * -t12570 + t12565);
+    let t12571 = t12565 + (t12568 + t7500 * t168 + p[104] * -t12570 + t12565);
     let t12572 = t6840 * t12562;
     out[152] = t12571 - (t12572 + (t6939 * t12465 + t6902 * t12556 + t12572));
     out[153] = -(t7082 * t12436 + t6896 * t12484 - t12473 + t12538 + t12554);
@@ -44274,7 +44803,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64]
     } else {
         -t12612
     };
-    let t12615 = p[98] * (t6915 * t12614);
+    let t12615 = p[106] * (t6915 * t12614);
     let t12616 = if t6865 != 0.0 { t12615 } else { 0.0 };
     let t12617 = if t6876 != 0.0 { 0.0 } else { t12616 };
     let t12618 = t12444 + t6869 * t12595;
@@ -44288,7 +44817,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64]
     } else {
         t12623
     };
-    let t12625 = p[98] * (t6916 * t12624);
+    let t12625 = p[106] * (t6916 * t12624);
     let t12626 = if t6865 != 0.0 { t12625 } else { 0.0 };
     let t12627 = if t6876 != 0.0 { 0.0 } else { t12626 };
     let t12628 = t7077 * t12588 + t6926 * t12627 + (t7080 * t12583 + t6896 * t12617);
@@ -44303,7 +44832,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64]
     } else {
         t6860 * t12623 + t6905 * t12633
     };
-    let t12636 = t6916 * (p[98] * t12635);
+    let t12636 = t6916 * (p[106] * t12635);
     let t12637 = if t6865 != 0.0 { t12636 } else { 0.0 };
     let t12638 = if t6876 != 0.0 { 0.0 } else { t12637 };
     let t12639 = t7080 * t12589 + t6927 * t12617 + t6847 * t12628 + t12638;
@@ -44320,7 +44849,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64]
     } else {
         t6860 * t12612 + t6946 * t12633
     };
-    let t12649 = -(t6916 * (p[98] * t12648));
+    let t12649 = -(t6916 * (p[106] * t12648));
     let t12650 = if t6865 != 0.0 { t12649 } else { 0.0 };
     let t12651 = if t6876 != 0.0 { 0.0 } else { t12650 };
     let t12652 = t7077 * t12589 + t6927 * t12627 + t6851 * t12628 + t12651;
@@ -44408,7 +44937,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64]
         t6969 * t12697 + t6968 * (t12607 * t7072)
     };
     let t12700 = t6840 * t12699 - t6971;
-    out[155] = t12662 + (t12678 + t12540 + p[96] * -t12691 + t12662)
+    out[155] = t12662 + (t12678 + t12540 + p[104] * -t12691 + t12662)
         - (t12700 + (t6939 * t12609 + t6902 * t12693 + t12700));
     let t12701 = t6850 * t12675;
     let t12702 = t7082 * t12583 + t6896 * t12628 - t12617
@@ -44443,7 +44972,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64]
     } else {
         t12720
     };
-    let t12722 = p[98] * (t6916 * t12721);
+    let t12722 = p[106] * (t6916 * t12721);
     let t12723 = if t6865 != 0.0 { t12722 } else { 0.0 };
     let t12724 = if t6876 != 0.0 { 0.0 } else { t12723 };
     let t12725 = t6867 * t12710;
@@ -44453,7 +44982,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64]
     } else {
         -t12729
     };
-    let t12732 = p[98] * (t6915 * t12731);
+    let t12732 = p[106] * (t6915 * t12731);
     let t12733 = if t6865 != 0.0 { t12732 } else { 0.0 };
     let t12734 = if t6876 != 0.0 { 0.0 } else { t12733 };
     let t12735 = t6926 * t12724 + t6896 * t12734;
@@ -44466,7 +44995,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64]
     } else {
         t6860 * t12720 + t6905 * t12736
     };
-    let t12745 = t6916 * (p[98] * t12744);
+    let t12745 = t6916 * (p[106] * t12744);
     let t12748 = if t6858 != 0.0 {
         let t12746 = if t6865 != 0.0 { 0.0 } else { t12745 };
         t6918 * t12736 + t6860 * t12737 + t12746
@@ -44480,7 +45009,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64]
     } else {
         t6860 * t12729 + t6946 * t12736
     };
-    let t12756 = -(t6916 * (p[98] * t12755));
+    let t12756 = -(t6916 * (p[106] * t12755));
     let t12759 = if t6858 != 0.0 {
         let t12757 = if t6865 != 0.0 { 0.0 } else { t12756 };
         t6950 * t12736 + t6860 * t12749 - t12757
@@ -44568,7 +45097,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64]
     } else {
         t12799
     };
-    let t12801 = p[98] * (t6916 * t12800);
+    let t12801 = p[106] * (t6916 * t12800);
     w[8] = t12801;
     let t12802 = if t6865 != 0.0 { t12801 } else { 0.0 };
     w[9] = t12802;
@@ -44654,7 +45183,7 @@ fn human_hess_part_13(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64]
     } else {
         -t12808
     };
-    let t12811 = p[98] * (t6915 * t12810);
+    let t12811 = p[106] * (t6915 * t12810);
     let t12812 = if t6865 != 0.0 { t12811 } else { 0.0 };
     let t12813 = if t6876 != 0.0 { 0.0 } else { t12812 };
     let t12814 = -t12795;
@@ -44666,7 +45195,7 @@ fn human_hess_part_13(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64]
     } else {
         t6860 * t12799 + t6905 * t12814
     };
-    let t12823 = t6916 * (p[98] * t12822);
+    let t12823 = t6916 * (p[106] * t12822);
     let t12826 = if t6858 != 0.0 {
         let t12824 = if t6865 != 0.0 { 0.0 } else { t12823 };
         t6918 * t12814 + t6860 * t12815 + t12824
@@ -44678,7 +45207,7 @@ fn human_hess_part_13(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64]
     } else {
         t6860 * t12808 + t6946 * t12814
     };
-    let t12833 = -(t6916 * (p[98] * t12832));
+    let t12833 = -(t6916 * (p[106] * t12832));
     let t12841 = if t6973 != 0.0 {
         0.0
     } else {
@@ -44817,7 +45346,7 @@ pub static HUMAN_ROW_NAMES: [&str; 35usize] = [
     "ORCA vs other human 0 case region (cut-off circle)",
     "ORCA vs other human 0 case region (leg side)",
 ];
-/// `bounds_eval`: `x: [f64; 0]`, `p: [f64; 655]` -> `out: [f64; 942]` (1166 DAG nodes).
+/// `bounds_eval`: `x: [f64; 0]`, `p: [f64; 663]` -> `out: [f64; 942]` (1166 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -44830,7 +45359,7 @@ pub static HUMAN_ROW_NAMES: [&str; 35usize] = [
 )]
 pub fn bounds_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.is_empty() && p.len() == 655 && out.len() == 942,
+        x.is_empty() && p.len() == 663 && out.len() == 942,
         "bounds_eval: wrong slice lengths"
     );
     let mut w = [0.0f64; 1];
@@ -44986,23 +45515,23 @@ fn bounds_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     out[468] = -2e19;
     out[469] = -2e19;
     out[470] = -2e19;
-    out[15] = p[90];
-    out[72] = p[90];
-    out[129] = p[90];
-    out[186] = p[90];
-    out[243] = p[90];
-    out[300] = p[90];
-    out[357] = p[90];
-    out[414] = p[90];
-    out[487] = p[92];
-    out[544] = p[92];
-    out[601] = p[92];
-    out[658] = p[92];
-    out[715] = p[92];
-    out[772] = p[92];
-    out[829] = p[92];
-    out[886] = p[92];
-    let t0 = -p[92];
+    out[15] = p[98];
+    out[72] = p[98];
+    out[129] = p[98];
+    out[186] = p[98];
+    out[243] = p[98];
+    out[300] = p[98];
+    out[357] = p[98];
+    out[414] = p[98];
+    out[487] = p[100];
+    out[544] = p[100];
+    out[601] = p[100];
+    out[658] = p[100];
+    out[715] = p[100];
+    out[772] = p[100];
+    out[829] = p[100];
+    out[886] = p[100];
+    let t0 = -p[100];
     out[16] = t0;
     out[73] = t0;
     out[130] = t0;
@@ -45011,7 +45540,7 @@ fn bounds_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     out[301] = t0;
     out[358] = t0;
     out[415] = t0;
-    let t1 = p[110] * p[151] * (1.0 - p[152]);
+    let t1 = p[118] * p[159] * (1.0 - p[160]);
     out[43] = 0.0;
     out[44] = 0.0;
     out[45] = 0.0;
@@ -45125,53 +45654,53 @@ fn bounds_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     out[454] = 0.0;
     out[455] = 0.0;
     out[18] = if t1 != 0.0 { -2e19 } else { 0.0 };
-    let t2 = p[110] * p[153] * (1.0 - p[154]);
+    let t2 = p[118] * p[161] * (1.0 - p[162]);
     out[19] = if t2 != 0.0 { -2e19 } else { 0.0 };
-    let t3 = p[110] * p[155] * (1.0 - p[156]);
+    let t3 = p[118] * p[163] * (1.0 - p[164]);
     out[20] = if t3 != 0.0 { -2e19 } else { 0.0 };
-    let t4 = p[110] * p[157] * (1.0 - p[158]);
+    let t4 = p[118] * p[165] * (1.0 - p[166]);
     out[21] = if t4 != 0.0 { -2e19 } else { 0.0 };
-    let t5 = p[110] * p[159] * (1.0 - p[160]);
+    let t5 = p[118] * p[167] * (1.0 - p[168]);
     out[22] = if t5 != 0.0 { -2e19 } else { 0.0 };
-    let t6 = p[110] * p[161] * (1.0 - p[162]);
+    let t6 = p[118] * p[169] * (1.0 - p[170]);
     out[23] = if t6 != 0.0 { -2e19 } else { 0.0 };
-    let t7 = p[110] * p[163] * (1.0 - p[164]);
+    let t7 = p[118] * p[171] * (1.0 - p[172]);
     out[24] = if t7 != 0.0 { -2e19 } else { 0.0 };
-    let t8 = p[110] * p[165] * (1.0 - p[166]);
+    let t8 = p[118] * p[173] * (1.0 - p[174]);
     out[25] = if t8 != 0.0 { -2e19 } else { 0.0 };
-    let t9 = p[110] * p[167] * (1.0 - p[168]);
+    let t9 = p[118] * p[175] * (1.0 - p[176]);
     out[26] = if t9 != 0.0 { -2e19 } else { 0.0 };
-    let t10 = p[110] * p[169] * (1.0 - p[170]);
+    let t10 = p[118] * p[177] * (1.0 - p[178]);
     out[27] = if t10 != 0.0 { -2e19 } else { 0.0 };
-    let t11 = p[110] * p[171] * (1.0 - p[172]);
+    let t11 = p[118] * p[179] * (1.0 - p[180]);
     out[28] = if t11 != 0.0 { -2e19 } else { 0.0 };
-    let t12 = p[110] * p[173] * (1.0 - p[174]);
+    let t12 = p[118] * p[181] * (1.0 - p[182]);
     out[29] = if t12 != 0.0 { -2e19 } else { 0.0 };
-    let t13 = p[110] * p[183] * (1.0 - p[184]);
+    let t13 = p[118] * p[191] * (1.0 - p[192]);
     out[31] = if t13 != 0.0 { -2e19 } else { 0.0 };
-    let t14 = p[110] * p[185] * (1.0 - p[186]);
+    let t14 = p[118] * p[193] * (1.0 - p[194]);
     out[32] = if t14 != 0.0 { -2e19 } else { 0.0 };
-    let t15 = p[110] * p[187] * (1.0 - p[188]);
+    let t15 = p[118] * p[195] * (1.0 - p[196]);
     out[33] = if t15 != 0.0 { -2e19 } else { 0.0 };
-    let t16 = p[110] * p[189] * (1.0 - p[190]);
+    let t16 = p[118] * p[197] * (1.0 - p[198]);
     out[34] = if t16 != 0.0 { -2e19 } else { 0.0 };
-    let t17 = p[110] * p[191] * (1.0 - p[192]);
+    let t17 = p[118] * p[199] * (1.0 - p[200]);
     out[35] = if t17 != 0.0 { -2e19 } else { 0.0 };
-    let t18 = p[110] * p[193] * (1.0 - p[194]);
+    let t18 = p[118] * p[201] * (1.0 - p[202]);
     out[36] = if t18 != 0.0 { -2e19 } else { 0.0 };
-    let t19 = p[110] * p[195] * (1.0 - p[196]);
+    let t19 = p[118] * p[203] * (1.0 - p[204]);
     out[37] = if t19 != 0.0 { -2e19 } else { 0.0 };
-    let t20 = p[110] * p[197] * (1.0 - p[198]);
+    let t20 = p[118] * p[205] * (1.0 - p[206]);
     out[38] = if t20 != 0.0 { -2e19 } else { 0.0 };
-    let t21 = p[110] * p[199] * (1.0 - p[200]);
+    let t21 = p[118] * p[207] * (1.0 - p[208]);
     out[39] = if t21 != 0.0 { -2e19 } else { 0.0 };
-    let t22 = p[110] * p[201] * (1.0 - p[202]);
+    let t22 = p[118] * p[209] * (1.0 - p[210]);
     out[40] = if t22 != 0.0 { -2e19 } else { 0.0 };
-    let t23 = p[110] * p[203] * (1.0 - p[204]);
+    let t23 = p[118] * p[211] * (1.0 - p[212]);
     out[41] = if t23 != 0.0 { -2e19 } else { 0.0 };
-    let t24 = p[110] * p[205] * (1.0 - p[206]);
+    let t24 = p[118] * p[213] * (1.0 - p[214]);
     out[42] = if t24 != 0.0 { -2e19 } else { 0.0 };
-    let t25 = -p[94];
+    let t25 = -p[102];
     out[62] = t25;
     out[119] = t25;
     out[176] = t25;
@@ -45180,15 +45709,15 @@ fn bounds_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     out[347] = t25;
     out[404] = t25;
     out[461] = t25;
-    out[534] = p[95];
-    out[591] = p[95];
-    out[648] = p[95];
-    out[705] = p[95];
-    out[762] = p[95];
-    out[819] = p[95];
-    out[876] = p[95];
-    out[933] = p[95];
-    let t26 = -p[95];
+    out[534] = p[103];
+    out[591] = p[103];
+    out[648] = p[103];
+    out[705] = p[103];
+    out[762] = p[103];
+    out[819] = p[103];
+    out[876] = p[103];
+    out[933] = p[103];
+    let t26 = -p[103];
     out[63] = t26;
     out[120] = t26;
     out[177] = t26;
@@ -45197,259 +45726,259 @@ fn bounds_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     out[348] = t26;
     out[405] = t26;
     out[462] = t26;
-    let t27 = p[110] * p[215] * (1.0 - p[216]);
+    let t27 = p[118] * p[223] * (1.0 - p[224]);
     out[75] = if t27 != 0.0 { -2e19 } else { 0.0 };
-    let t28 = p[110] * p[217] * (1.0 - p[218]);
+    let t28 = p[118] * p[225] * (1.0 - p[226]);
     out[76] = if t28 != 0.0 { -2e19 } else { 0.0 };
-    let t29 = p[110] * p[219] * (1.0 - p[220]);
+    let t29 = p[118] * p[227] * (1.0 - p[228]);
     out[77] = if t29 != 0.0 { -2e19 } else { 0.0 };
-    let t30 = p[110] * p[221] * (1.0 - p[222]);
+    let t30 = p[118] * p[229] * (1.0 - p[230]);
     out[78] = if t30 != 0.0 { -2e19 } else { 0.0 };
-    let t31 = p[110] * p[223] * (1.0 - p[224]);
+    let t31 = p[118] * p[231] * (1.0 - p[232]);
     out[79] = if t31 != 0.0 { -2e19 } else { 0.0 };
-    let t32 = p[110] * p[225] * (1.0 - p[226]);
+    let t32 = p[118] * p[233] * (1.0 - p[234]);
     out[80] = if t32 != 0.0 { -2e19 } else { 0.0 };
-    let t33 = p[110] * p[227] * (1.0 - p[228]);
+    let t33 = p[118] * p[235] * (1.0 - p[236]);
     out[81] = if t33 != 0.0 { -2e19 } else { 0.0 };
-    let t34 = p[110] * p[229] * (1.0 - p[230]);
+    let t34 = p[118] * p[237] * (1.0 - p[238]);
     out[82] = if t34 != 0.0 { -2e19 } else { 0.0 };
-    let t35 = p[110] * p[231] * (1.0 - p[232]);
+    let t35 = p[118] * p[239] * (1.0 - p[240]);
     out[83] = if t35 != 0.0 { -2e19 } else { 0.0 };
-    let t36 = p[110] * p[233] * (1.0 - p[234]);
+    let t36 = p[118] * p[241] * (1.0 - p[242]);
     out[84] = if t36 != 0.0 { -2e19 } else { 0.0 };
-    let t37 = p[110] * p[235] * (1.0 - p[236]);
+    let t37 = p[118] * p[243] * (1.0 - p[244]);
     out[85] = if t37 != 0.0 { -2e19 } else { 0.0 };
-    let t38 = p[110] * p[237] * (1.0 - p[238]);
+    let t38 = p[118] * p[245] * (1.0 - p[246]);
     out[86] = if t38 != 0.0 { -2e19 } else { 0.0 };
-    let t39 = p[110] * p[247] * (1.0 - p[248]);
+    let t39 = p[118] * p[255] * (1.0 - p[256]);
     out[88] = if t39 != 0.0 { -2e19 } else { 0.0 };
-    let t40 = p[110] * p[249] * (1.0 - p[250]);
+    let t40 = p[118] * p[257] * (1.0 - p[258]);
     out[89] = if t40 != 0.0 { -2e19 } else { 0.0 };
-    let t41 = p[110] * p[251] * (1.0 - p[252]);
+    let t41 = p[118] * p[259] * (1.0 - p[260]);
     out[90] = if t41 != 0.0 { -2e19 } else { 0.0 };
-    let t42 = p[110] * p[253] * (1.0 - p[254]);
+    let t42 = p[118] * p[261] * (1.0 - p[262]);
     out[91] = if t42 != 0.0 { -2e19 } else { 0.0 };
-    let t43 = p[110] * p[255] * (1.0 - p[256]);
+    let t43 = p[118] * p[263] * (1.0 - p[264]);
     out[92] = if t43 != 0.0 { -2e19 } else { 0.0 };
-    let t44 = p[110] * p[257] * (1.0 - p[258]);
+    let t44 = p[118] * p[265] * (1.0 - p[266]);
     out[93] = if t44 != 0.0 { -2e19 } else { 0.0 };
-    let t45 = p[110] * p[259] * (1.0 - p[260]);
+    let t45 = p[118] * p[267] * (1.0 - p[268]);
     out[94] = if t45 != 0.0 { -2e19 } else { 0.0 };
-    let t46 = p[110] * p[261] * (1.0 - p[262]);
+    let t46 = p[118] * p[269] * (1.0 - p[270]);
     out[95] = if t46 != 0.0 { -2e19 } else { 0.0 };
-    let t47 = p[110] * p[263] * (1.0 - p[264]);
+    let t47 = p[118] * p[271] * (1.0 - p[272]);
     out[96] = if t47 != 0.0 { -2e19 } else { 0.0 };
-    let t48 = p[110] * p[265] * (1.0 - p[266]);
+    let t48 = p[118] * p[273] * (1.0 - p[274]);
     out[97] = if t48 != 0.0 { -2e19 } else { 0.0 };
-    let t49 = p[110] * p[267] * (1.0 - p[268]);
+    let t49 = p[118] * p[275] * (1.0 - p[276]);
     out[98] = if t49 != 0.0 { -2e19 } else { 0.0 };
-    let t50 = p[110] * p[269] * (1.0 - p[270]);
+    let t50 = p[118] * p[277] * (1.0 - p[278]);
     out[99] = if t50 != 0.0 { -2e19 } else { 0.0 };
-    let t51 = p[110] * p[279] * (1.0 - p[280]);
+    let t51 = p[118] * p[287] * (1.0 - p[288]);
     out[132] = if t51 != 0.0 { -2e19 } else { 0.0 };
-    let t52 = p[110] * p[281] * (1.0 - p[282]);
+    let t52 = p[118] * p[289] * (1.0 - p[290]);
     out[133] = if t52 != 0.0 { -2e19 } else { 0.0 };
-    let t53 = p[110] * p[283] * (1.0 - p[284]);
+    let t53 = p[118] * p[291] * (1.0 - p[292]);
     out[134] = if t53 != 0.0 { -2e19 } else { 0.0 };
-    let t54 = p[110] * p[285] * (1.0 - p[286]);
+    let t54 = p[118] * p[293] * (1.0 - p[294]);
     out[135] = if t54 != 0.0 { -2e19 } else { 0.0 };
-    let t55 = p[110] * p[287] * (1.0 - p[288]);
+    let t55 = p[118] * p[295] * (1.0 - p[296]);
     out[136] = if t55 != 0.0 { -2e19 } else { 0.0 };
-    let t56 = p[110] * p[289] * (1.0 - p[290]);
+    let t56 = p[118] * p[297] * (1.0 - p[298]);
     out[137] = if t56 != 0.0 { -2e19 } else { 0.0 };
-    let t57 = p[110] * p[291] * (1.0 - p[292]);
+    let t57 = p[118] * p[299] * (1.0 - p[300]);
     out[138] = if t57 != 0.0 { -2e19 } else { 0.0 };
-    let t58 = p[110] * p[293] * (1.0 - p[294]);
+    let t58 = p[118] * p[301] * (1.0 - p[302]);
     out[139] = if t58 != 0.0 { -2e19 } else { 0.0 };
-    let t59 = p[110] * p[295] * (1.0 - p[296]);
+    let t59 = p[118] * p[303] * (1.0 - p[304]);
     out[140] = if t59 != 0.0 { -2e19 } else { 0.0 };
-    let t60 = p[110] * p[297] * (1.0 - p[298]);
+    let t60 = p[118] * p[305] * (1.0 - p[306]);
     out[141] = if t60 != 0.0 { -2e19 } else { 0.0 };
-    let t61 = p[110] * p[299] * (1.0 - p[300]);
+    let t61 = p[118] * p[307] * (1.0 - p[308]);
     out[142] = if t61 != 0.0 { -2e19 } else { 0.0 };
-    let t62 = p[110] * p[301] * (1.0 - p[302]);
+    let t62 = p[118] * p[309] * (1.0 - p[310]);
     out[143] = if t62 != 0.0 { -2e19 } else { 0.0 };
-    let t63 = p[110] * p[311] * (1.0 - p[312]);
+    let t63 = p[118] * p[319] * (1.0 - p[320]);
     out[145] = if t63 != 0.0 { -2e19 } else { 0.0 };
-    let t64 = p[110] * p[313] * (1.0 - p[314]);
+    let t64 = p[118] * p[321] * (1.0 - p[322]);
     out[146] = if t64 != 0.0 { -2e19 } else { 0.0 };
-    let t65 = p[110] * p[315] * (1.0 - p[316]);
+    let t65 = p[118] * p[323] * (1.0 - p[324]);
     out[147] = if t65 != 0.0 { -2e19 } else { 0.0 };
-    let t66 = p[110] * p[317] * (1.0 - p[318]);
+    let t66 = p[118] * p[325] * (1.0 - p[326]);
     out[148] = if t66 != 0.0 { -2e19 } else { 0.0 };
-    let t67 = p[110] * p[319] * (1.0 - p[320]);
+    let t67 = p[118] * p[327] * (1.0 - p[328]);
     out[149] = if t67 != 0.0 { -2e19 } else { 0.0 };
-    let t68 = p[110] * p[321] * (1.0 - p[322]);
+    let t68 = p[118] * p[329] * (1.0 - p[330]);
     out[150] = if t68 != 0.0 { -2e19 } else { 0.0 };
-    let t69 = p[110] * p[323] * (1.0 - p[324]);
+    let t69 = p[118] * p[331] * (1.0 - p[332]);
     out[151] = if t69 != 0.0 { -2e19 } else { 0.0 };
-    let t70 = p[110] * p[325] * (1.0 - p[326]);
+    let t70 = p[118] * p[333] * (1.0 - p[334]);
     out[152] = if t70 != 0.0 { -2e19 } else { 0.0 };
-    let t71 = p[110] * p[327] * (1.0 - p[328]);
+    let t71 = p[118] * p[335] * (1.0 - p[336]);
     out[153] = if t71 != 0.0 { -2e19 } else { 0.0 };
-    let t72 = p[110] * p[329] * (1.0 - p[330]);
+    let t72 = p[118] * p[337] * (1.0 - p[338]);
     out[154] = if t72 != 0.0 { -2e19 } else { 0.0 };
-    let t73 = p[110] * p[331] * (1.0 - p[332]);
+    let t73 = p[118] * p[339] * (1.0 - p[340]);
     out[155] = if t73 != 0.0 { -2e19 } else { 0.0 };
-    let t74 = p[110] * p[333] * (1.0 - p[334]);
+    let t74 = p[118] * p[341] * (1.0 - p[342]);
     out[156] = if t74 != 0.0 { -2e19 } else { 0.0 };
-    let t75 = p[110] * p[343] * (1.0 - p[344]);
+    let t75 = p[118] * p[351] * (1.0 - p[352]);
     out[189] = if t75 != 0.0 { -2e19 } else { 0.0 };
-    let t76 = p[110] * p[345] * (1.0 - p[346]);
+    let t76 = p[118] * p[353] * (1.0 - p[354]);
     out[190] = if t76 != 0.0 { -2e19 } else { 0.0 };
-    let t77 = p[110] * p[347] * (1.0 - p[348]);
+    let t77 = p[118] * p[355] * (1.0 - p[356]);
     out[191] = if t77 != 0.0 { -2e19 } else { 0.0 };
-    let t78 = p[110] * p[349] * (1.0 - p[350]);
+    let t78 = p[118] * p[357] * (1.0 - p[358]);
     out[192] = if t78 != 0.0 { -2e19 } else { 0.0 };
-    let t79 = p[110] * p[351] * (1.0 - p[352]);
+    let t79 = p[118] * p[359] * (1.0 - p[360]);
     out[193] = if t79 != 0.0 { -2e19 } else { 0.0 };
-    let t80 = p[110] * p[353] * (1.0 - p[354]);
+    let t80 = p[118] * p[361] * (1.0 - p[362]);
     out[194] = if t80 != 0.0 { -2e19 } else { 0.0 };
-    let t81 = p[110] * p[355] * (1.0 - p[356]);
+    let t81 = p[118] * p[363] * (1.0 - p[364]);
     out[195] = if t81 != 0.0 { -2e19 } else { 0.0 };
-    let t82 = p[110] * p[357] * (1.0 - p[358]);
+    let t82 = p[118] * p[365] * (1.0 - p[366]);
     out[196] = if t82 != 0.0 { -2e19 } else { 0.0 };
-    let t83 = p[110] * p[359] * (1.0 - p[360]);
+    let t83 = p[118] * p[367] * (1.0 - p[368]);
     out[197] = if t83 != 0.0 { -2e19 } else { 0.0 };
-    let t84 = p[110] * p[361] * (1.0 - p[362]);
+    let t84 = p[118] * p[369] * (1.0 - p[370]);
     out[198] = if t84 != 0.0 { -2e19 } else { 0.0 };
-    let t85 = p[110] * p[363] * (1.0 - p[364]);
+    let t85 = p[118] * p[371] * (1.0 - p[372]);
     out[199] = if t85 != 0.0 { -2e19 } else { 0.0 };
-    let t86 = p[110] * p[365] * (1.0 - p[366]);
+    let t86 = p[118] * p[373] * (1.0 - p[374]);
     out[200] = if t86 != 0.0 { -2e19 } else { 0.0 };
-    let t87 = p[110] * p[375] * (1.0 - p[376]);
+    let t87 = p[118] * p[383] * (1.0 - p[384]);
     out[202] = if t87 != 0.0 { -2e19 } else { 0.0 };
-    let t88 = p[110] * p[377] * (1.0 - p[378]);
+    let t88 = p[118] * p[385] * (1.0 - p[386]);
     out[203] = if t88 != 0.0 { -2e19 } else { 0.0 };
-    let t89 = p[110] * p[379] * (1.0 - p[380]);
+    let t89 = p[118] * p[387] * (1.0 - p[388]);
     out[204] = if t89 != 0.0 { -2e19 } else { 0.0 };
-    let t90 = p[110] * p[381] * (1.0 - p[382]);
+    let t90 = p[118] * p[389] * (1.0 - p[390]);
     out[205] = if t90 != 0.0 { -2e19 } else { 0.0 };
-    let t91 = p[110] * p[383] * (1.0 - p[384]);
+    let t91 = p[118] * p[391] * (1.0 - p[392]);
     out[206] = if t91 != 0.0 { -2e19 } else { 0.0 };
-    let t92 = p[110] * p[385] * (1.0 - p[386]);
+    let t92 = p[118] * p[393] * (1.0 - p[394]);
     out[207] = if t92 != 0.0 { -2e19 } else { 0.0 };
-    let t93 = p[110] * p[387] * (1.0 - p[388]);
+    let t93 = p[118] * p[395] * (1.0 - p[396]);
     out[208] = if t93 != 0.0 { -2e19 } else { 0.0 };
-    let t94 = p[110] * p[389] * (1.0 - p[390]);
+    let t94 = p[118] * p[397] * (1.0 - p[398]);
     out[209] = if t94 != 0.0 { -2e19 } else { 0.0 };
-    let t95 = p[110] * p[391] * (1.0 - p[392]);
+    let t95 = p[118] * p[399] * (1.0 - p[400]);
     out[210] = if t95 != 0.0 { -2e19 } else { 0.0 };
-    let t96 = p[110] * p[393] * (1.0 - p[394]);
+    let t96 = p[118] * p[401] * (1.0 - p[402]);
     out[211] = if t96 != 0.0 { -2e19 } else { 0.0 };
-    let t97 = p[110] * p[395] * (1.0 - p[396]);
+    let t97 = p[118] * p[403] * (1.0 - p[404]);
     out[212] = if t97 != 0.0 { -2e19 } else { 0.0 };
-    let t98 = p[110] * p[397] * (1.0 - p[398]);
+    let t98 = p[118] * p[405] * (1.0 - p[406]);
     out[213] = if t98 != 0.0 { -2e19 } else { 0.0 };
-    let t99 = p[110] * p[407] * (1.0 - p[408]);
+    let t99 = p[118] * p[415] * (1.0 - p[416]);
     out[246] = if t99 != 0.0 { -2e19 } else { 0.0 };
-    let t100 = p[110] * p[409] * (1.0 - p[410]);
+    let t100 = p[118] * p[417] * (1.0 - p[418]);
     out[247] = if t100 != 0.0 { -2e19 } else { 0.0 };
-    let t101 = p[110] * p[411] * (1.0 - p[412]);
+    let t101 = p[118] * p[419] * (1.0 - p[420]);
     out[248] = if t101 != 0.0 { -2e19 } else { 0.0 };
-    let t102 = p[110] * p[413] * (1.0 - p[414]);
+    let t102 = p[118] * p[421] * (1.0 - p[422]);
     out[249] = if t102 != 0.0 { -2e19 } else { 0.0 };
-    let t103 = p[110] * p[415] * (1.0 - p[416]);
+    let t103 = p[118] * p[423] * (1.0 - p[424]);
     out[250] = if t103 != 0.0 { -2e19 } else { 0.0 };
-    let t104 = p[110] * p[417] * (1.0 - p[418]);
+    let t104 = p[118] * p[425] * (1.0 - p[426]);
     out[251] = if t104 != 0.0 { -2e19 } else { 0.0 };
-    let t105 = p[110] * p[419] * (1.0 - p[420]);
+    let t105 = p[118] * p[427] * (1.0 - p[428]);
     out[252] = if t105 != 0.0 { -2e19 } else { 0.0 };
-    let t106 = p[110] * p[421] * (1.0 - p[422]);
+    let t106 = p[118] * p[429] * (1.0 - p[430]);
     out[253] = if t106 != 0.0 { -2e19 } else { 0.0 };
-    let t107 = p[110] * p[423] * (1.0 - p[424]);
+    let t107 = p[118] * p[431] * (1.0 - p[432]);
     out[254] = if t107 != 0.0 { -2e19 } else { 0.0 };
-    let t108 = p[110] * p[425] * (1.0 - p[426]);
+    let t108 = p[118] * p[433] * (1.0 - p[434]);
     out[255] = if t108 != 0.0 { -2e19 } else { 0.0 };
-    let t109 = p[110] * p[427] * (1.0 - p[428]);
+    let t109 = p[118] * p[435] * (1.0 - p[436]);
     out[256] = if t109 != 0.0 { -2e19 } else { 0.0 };
-    let t110 = p[110] * p[429] * (1.0 - p[430]);
+    let t110 = p[118] * p[437] * (1.0 - p[438]);
     out[257] = if t110 != 0.0 { -2e19 } else { 0.0 };
-    let t111 = p[110] * p[439] * (1.0 - p[440]);
+    let t111 = p[118] * p[447] * (1.0 - p[448]);
     out[259] = if t111 != 0.0 { -2e19 } else { 0.0 };
-    let t112 = p[110] * p[441] * (1.0 - p[442]);
+    let t112 = p[118] * p[449] * (1.0 - p[450]);
     out[260] = if t112 != 0.0 { -2e19 } else { 0.0 };
-    let t113 = p[110] * p[443] * (1.0 - p[444]);
+    let t113 = p[118] * p[451] * (1.0 - p[452]);
     out[261] = if t113 != 0.0 { -2e19 } else { 0.0 };
-    let t114 = p[110] * p[445] * (1.0 - p[446]);
+    let t114 = p[118] * p[453] * (1.0 - p[454]);
     out[262] = if t114 != 0.0 { -2e19 } else { 0.0 };
-    let t115 = p[110] * p[447] * (1.0 - p[448]);
+    let t115 = p[118] * p[455] * (1.0 - p[456]);
     out[263] = if t115 != 0.0 { -2e19 } else { 0.0 };
-    let t116 = p[110] * p[449] * (1.0 - p[450]);
+    let t116 = p[118] * p[457] * (1.0 - p[458]);
     out[264] = if t116 != 0.0 { -2e19 } else { 0.0 };
-    let t117 = p[110] * p[451] * (1.0 - p[452]);
+    let t117 = p[118] * p[459] * (1.0 - p[460]);
     out[265] = if t117 != 0.0 { -2e19 } else { 0.0 };
-    let t118 = p[110] * p[453] * (1.0 - p[454]);
+    let t118 = p[118] * p[461] * (1.0 - p[462]);
     out[266] = if t118 != 0.0 { -2e19 } else { 0.0 };
-    let t119 = p[110] * p[455] * (1.0 - p[456]);
+    let t119 = p[118] * p[463] * (1.0 - p[464]);
     out[267] = if t119 != 0.0 { -2e19 } else { 0.0 };
-    let t120 = p[110] * p[457] * (1.0 - p[458]);
+    let t120 = p[118] * p[465] * (1.0 - p[466]);
     out[268] = if t120 != 0.0 { -2e19 } else { 0.0 };
-    let t121 = p[110] * p[459] * (1.0 - p[460]);
+    let t121 = p[118] * p[467] * (1.0 - p[468]);
     out[269] = if t121 != 0.0 { -2e19 } else { 0.0 };
-    let t122 = p[110] * p[461] * (1.0 - p[462]);
+    let t122 = p[118] * p[469] * (1.0 - p[470]);
     out[270] = if t122 != 0.0 { -2e19 } else { 0.0 };
-    let t123 = p[110] * p[471] * (1.0 - p[472]);
+    let t123 = p[118] * p[479] * (1.0 - p[480]);
     out[303] = if t123 != 0.0 { -2e19 } else { 0.0 };
-    let t124 = p[110] * p[473] * (1.0 - p[474]);
+    let t124 = p[118] * p[481] * (1.0 - p[482]);
     out[304] = if t124 != 0.0 { -2e19 } else { 0.0 };
-    let t125 = p[110] * p[475] * (1.0 - p[476]);
+    let t125 = p[118] * p[483] * (1.0 - p[484]);
     out[305] = if t125 != 0.0 { -2e19 } else { 0.0 };
-    let t126 = p[110] * p[477] * (1.0 - p[478]);
+    let t126 = p[118] * p[485] * (1.0 - p[486]);
     out[306] = if t126 != 0.0 { -2e19 } else { 0.0 };
-    let t127 = p[110] * p[479] * (1.0 - p[480]);
+    let t127 = p[118] * p[487] * (1.0 - p[488]);
     out[307] = if t127 != 0.0 { -2e19 } else { 0.0 };
-    let t128 = p[110] * p[481] * (1.0 - p[482]);
+    let t128 = p[118] * p[489] * (1.0 - p[490]);
     out[308] = if t128 != 0.0 { -2e19 } else { 0.0 };
-    let t129 = p[110] * p[483] * (1.0 - p[484]);
+    let t129 = p[118] * p[491] * (1.0 - p[492]);
     out[309] = if t129 != 0.0 { -2e19 } else { 0.0 };
-    let t130 = p[110] * p[485] * (1.0 - p[486]);
+    let t130 = p[118] * p[493] * (1.0 - p[494]);
     out[310] = if t130 != 0.0 { -2e19 } else { 0.0 };
-    let t131 = p[110] * p[487] * (1.0 - p[488]);
+    let t131 = p[118] * p[495] * (1.0 - p[496]);
     out[311] = if t131 != 0.0 { -2e19 } else { 0.0 };
-    let t132 = p[110] * p[489] * (1.0 - p[490]);
+    let t132 = p[118] * p[497] * (1.0 - p[498]);
     out[312] = if t132 != 0.0 { -2e19 } else { 0.0 };
-    let t133 = p[110] * p[491] * (1.0 - p[492]);
+    let t133 = p[118] * p[499] * (1.0 - p[500]);
     out[313] = if t133 != 0.0 { -2e19 } else { 0.0 };
-    let t134 = p[110] * p[493] * (1.0 - p[494]);
+    let t134 = p[118] * p[501] * (1.0 - p[502]);
     out[314] = if t134 != 0.0 { -2e19 } else { 0.0 };
-    let t135 = p[110] * p[503] * (1.0 - p[504]);
+    let t135 = p[118] * p[511] * (1.0 - p[512]);
     out[316] = if t135 != 0.0 { -2e19 } else { 0.0 };
-    let t136 = p[110] * p[505] * (1.0 - p[506]);
+    let t136 = p[118] * p[513] * (1.0 - p[514]);
     out[317] = if t136 != 0.0 { -2e19 } else { 0.0 };
-    let t137 = p[110] * p[507] * (1.0 - p[508]);
+    let t137 = p[118] * p[515] * (1.0 - p[516]);
     out[318] = if t137 != 0.0 { -2e19 } else { 0.0 };
-    let t138 = p[110] * p[509] * (1.0 - p[510]);
+    let t138 = p[118] * p[517] * (1.0 - p[518]);
     out[319] = if t138 != 0.0 { -2e19 } else { 0.0 };
-    let t139 = p[110] * p[511] * (1.0 - p[512]);
+    let t139 = p[118] * p[519] * (1.0 - p[520]);
     out[320] = if t139 != 0.0 { -2e19 } else { 0.0 };
-    let t140 = p[110] * p[513] * (1.0 - p[514]);
+    let t140 = p[118] * p[521] * (1.0 - p[522]);
     out[321] = if t140 != 0.0 { -2e19 } else { 0.0 };
-    let t141 = p[110] * p[515] * (1.0 - p[516]);
+    let t141 = p[118] * p[523] * (1.0 - p[524]);
     out[322] = if t141 != 0.0 { -2e19 } else { 0.0 };
-    let t142 = p[110] * p[517] * (1.0 - p[518]);
+    let t142 = p[118] * p[525] * (1.0 - p[526]);
     out[323] = if t142 != 0.0 { -2e19 } else { 0.0 };
-    let t143 = p[110] * p[519] * (1.0 - p[520]);
+    let t143 = p[118] * p[527] * (1.0 - p[528]);
     out[324] = if t143 != 0.0 { -2e19 } else { 0.0 };
-    let t144 = p[110] * p[521] * (1.0 - p[522]);
+    let t144 = p[118] * p[529] * (1.0 - p[530]);
     out[325] = if t144 != 0.0 { -2e19 } else { 0.0 };
-    let t145 = p[110] * p[523] * (1.0 - p[524]);
+    let t145 = p[118] * p[531] * (1.0 - p[532]);
     out[326] = if t145 != 0.0 { -2e19 } else { 0.0 };
-    let t146 = p[110] * p[525] * (1.0 - p[526]);
+    let t146 = p[118] * p[533] * (1.0 - p[534]);
     out[327] = if t146 != 0.0 { -2e19 } else { 0.0 };
-    let t147 = p[110] * p[535] * (1.0 - p[536]);
+    let t147 = p[118] * p[543] * (1.0 - p[544]);
     out[360] = if t147 != 0.0 { -2e19 } else { 0.0 };
-    let t148 = p[110] * p[537] * (1.0 - p[538]);
+    let t148 = p[118] * p[545] * (1.0 - p[546]);
     out[361] = if t148 != 0.0 { -2e19 } else { 0.0 };
-    let t149 = p[110] * p[539] * (1.0 - p[540]);
+    let t149 = p[118] * p[547] * (1.0 - p[548]);
     out[362] = if t149 != 0.0 { -2e19 } else { 0.0 };
-    let t150 = p[110] * p[541] * (1.0 - p[542]);
+    let t150 = p[118] * p[549] * (1.0 - p[550]);
     out[363] = if t150 != 0.0 { -2e19 } else { 0.0 };
-    let t151 = p[110] * p[543] * (1.0 - p[544]);
+    let t151 = p[118] * p[551] * (1.0 - p[552]);
     out[364] = if t151 != 0.0 { -2e19 } else { 0.0 };
-    let t152 = p[110] * p[545] * (1.0 - p[546]);
+    let t152 = p[118] * p[553] * (1.0 - p[554]);
     out[365] = if t152 != 0.0 { -2e19 } else { 0.0 };
-    let t153 = p[110] * p[547] * (1.0 - p[548]);
+    let t153 = p[118] * p[555] * (1.0 - p[556]);
     out[366] = if t153 != 0.0 { -2e19 } else { 0.0 };
 }
 /// Part 1 of [`bounds_eval`] (its statements 600..1137).
@@ -45466,87 +45995,87 @@ fn bounds_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 fn bounds_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
-    let t154 = p[110] * p[549] * (1.0 - p[550]);
+    let t154 = p[118] * p[557] * (1.0 - p[558]);
     out[367] = if t154 != 0.0 { -2e19 } else { 0.0 };
-    let t155 = p[110] * p[551] * (1.0 - p[552]);
+    let t155 = p[118] * p[559] * (1.0 - p[560]);
     out[368] = if t155 != 0.0 { -2e19 } else { 0.0 };
-    let t156 = p[110] * p[553] * (1.0 - p[554]);
+    let t156 = p[118] * p[561] * (1.0 - p[562]);
     out[369] = if t156 != 0.0 { -2e19 } else { 0.0 };
-    let t157 = p[110] * p[555] * (1.0 - p[556]);
+    let t157 = p[118] * p[563] * (1.0 - p[564]);
     out[370] = if t157 != 0.0 { -2e19 } else { 0.0 };
-    let t158 = p[110] * p[557] * (1.0 - p[558]);
+    let t158 = p[118] * p[565] * (1.0 - p[566]);
     out[371] = if t158 != 0.0 { -2e19 } else { 0.0 };
-    let t159 = p[110] * p[567] * (1.0 - p[568]);
+    let t159 = p[118] * p[575] * (1.0 - p[576]);
     out[373] = if t159 != 0.0 { -2e19 } else { 0.0 };
-    let t160 = p[110] * p[569] * (1.0 - p[570]);
+    let t160 = p[118] * p[577] * (1.0 - p[578]);
     out[374] = if t160 != 0.0 { -2e19 } else { 0.0 };
-    let t161 = p[110] * p[571] * (1.0 - p[572]);
+    let t161 = p[118] * p[579] * (1.0 - p[580]);
     out[375] = if t161 != 0.0 { -2e19 } else { 0.0 };
-    let t162 = p[110] * p[573] * (1.0 - p[574]);
+    let t162 = p[118] * p[581] * (1.0 - p[582]);
     out[376] = if t162 != 0.0 { -2e19 } else { 0.0 };
-    let t163 = p[110] * p[575] * (1.0 - p[576]);
+    let t163 = p[118] * p[583] * (1.0 - p[584]);
     out[377] = if t163 != 0.0 { -2e19 } else { 0.0 };
-    let t164 = p[110] * p[577] * (1.0 - p[578]);
+    let t164 = p[118] * p[585] * (1.0 - p[586]);
     out[378] = if t164 != 0.0 { -2e19 } else { 0.0 };
-    let t165 = p[110] * p[579] * (1.0 - p[580]);
+    let t165 = p[118] * p[587] * (1.0 - p[588]);
     out[379] = if t165 != 0.0 { -2e19 } else { 0.0 };
-    let t166 = p[110] * p[581] * (1.0 - p[582]);
+    let t166 = p[118] * p[589] * (1.0 - p[590]);
     out[380] = if t166 != 0.0 { -2e19 } else { 0.0 };
-    let t167 = p[110] * p[583] * (1.0 - p[584]);
+    let t167 = p[118] * p[591] * (1.0 - p[592]);
     out[381] = if t167 != 0.0 { -2e19 } else { 0.0 };
-    let t168 = p[110] * p[585] * (1.0 - p[586]);
+    let t168 = p[118] * p[593] * (1.0 - p[594]);
     out[382] = if t168 != 0.0 { -2e19 } else { 0.0 };
-    let t169 = p[110] * p[587] * (1.0 - p[588]);
+    let t169 = p[118] * p[595] * (1.0 - p[596]);
     out[383] = if t169 != 0.0 { -2e19 } else { 0.0 };
-    let t170 = p[110] * p[589] * (1.0 - p[590]);
+    let t170 = p[118] * p[597] * (1.0 - p[598]);
     out[384] = if t170 != 0.0 { -2e19 } else { 0.0 };
-    let t171 = p[110] * p[599] * (1.0 - p[600]);
+    let t171 = p[118] * p[607] * (1.0 - p[608]);
     out[417] = if t171 != 0.0 { -2e19 } else { 0.0 };
-    let t172 = p[110] * p[601] * (1.0 - p[602]);
+    let t172 = p[118] * p[609] * (1.0 - p[610]);
     out[418] = if t172 != 0.0 { -2e19 } else { 0.0 };
-    let t173 = p[110] * p[603] * (1.0 - p[604]);
+    let t173 = p[118] * p[611] * (1.0 - p[612]);
     out[419] = if t173 != 0.0 { -2e19 } else { 0.0 };
-    let t174 = p[110] * p[605] * (1.0 - p[606]);
+    let t174 = p[118] * p[613] * (1.0 - p[614]);
     out[420] = if t174 != 0.0 { -2e19 } else { 0.0 };
-    let t175 = p[110] * p[607] * (1.0 - p[608]);
+    let t175 = p[118] * p[615] * (1.0 - p[616]);
     out[421] = if t175 != 0.0 { -2e19 } else { 0.0 };
-    let t176 = p[110] * p[609] * (1.0 - p[610]);
+    let t176 = p[118] * p[617] * (1.0 - p[618]);
     out[422] = if t176 != 0.0 { -2e19 } else { 0.0 };
-    let t177 = p[110] * p[611] * (1.0 - p[612]);
+    let t177 = p[118] * p[619] * (1.0 - p[620]);
     out[423] = if t177 != 0.0 { -2e19 } else { 0.0 };
-    let t178 = p[110] * p[613] * (1.0 - p[614]);
+    let t178 = p[118] * p[621] * (1.0 - p[622]);
     out[424] = if t178 != 0.0 { -2e19 } else { 0.0 };
-    let t179 = p[110] * p[615] * (1.0 - p[616]);
+    let t179 = p[118] * p[623] * (1.0 - p[624]);
     out[425] = if t179 != 0.0 { -2e19 } else { 0.0 };
-    let t180 = p[110] * p[617] * (1.0 - p[618]);
+    let t180 = p[118] * p[625] * (1.0 - p[626]);
     out[426] = if t180 != 0.0 { -2e19 } else { 0.0 };
-    let t181 = p[110] * p[619] * (1.0 - p[620]);
+    let t181 = p[118] * p[627] * (1.0 - p[628]);
     out[427] = if t181 != 0.0 { -2e19 } else { 0.0 };
-    let t182 = p[110] * p[621] * (1.0 - p[622]);
+    let t182 = p[118] * p[629] * (1.0 - p[630]);
     out[428] = if t182 != 0.0 { -2e19 } else { 0.0 };
-    let t183 = p[110] * p[631] * (1.0 - p[632]);
+    let t183 = p[118] * p[639] * (1.0 - p[640]);
     out[430] = if t183 != 0.0 { -2e19 } else { 0.0 };
-    let t184 = p[110] * p[633] * (1.0 - p[634]);
+    let t184 = p[118] * p[641] * (1.0 - p[642]);
     out[431] = if t184 != 0.0 { -2e19 } else { 0.0 };
-    let t185 = p[110] * p[635] * (1.0 - p[636]);
+    let t185 = p[118] * p[643] * (1.0 - p[644]);
     out[432] = if t185 != 0.0 { -2e19 } else { 0.0 };
-    let t186 = p[110] * p[637] * (1.0 - p[638]);
+    let t186 = p[118] * p[645] * (1.0 - p[646]);
     out[433] = if t186 != 0.0 { -2e19 } else { 0.0 };
-    let t187 = p[110] * p[639] * (1.0 - p[640]);
+    let t187 = p[118] * p[647] * (1.0 - p[648]);
     out[434] = if t187 != 0.0 { -2e19 } else { 0.0 };
-    let t188 = p[110] * p[641] * (1.0 - p[642]);
+    let t188 = p[118] * p[649] * (1.0 - p[650]);
     out[435] = if t188 != 0.0 { -2e19 } else { 0.0 };
-    let t189 = p[110] * p[643] * (1.0 - p[644]);
+    let t189 = p[118] * p[651] * (1.0 - p[652]);
     out[436] = if t189 != 0.0 { -2e19 } else { 0.0 };
-    let t190 = p[110] * p[645] * (1.0 - p[646]);
+    let t190 = p[118] * p[653] * (1.0 - p[654]);
     out[437] = if t190 != 0.0 { -2e19 } else { 0.0 };
-    let t191 = p[110] * p[647] * (1.0 - p[648]);
+    let t191 = p[118] * p[655] * (1.0 - p[656]);
     out[438] = if t191 != 0.0 { -2e19 } else { 0.0 };
-    let t192 = p[110] * p[649] * (1.0 - p[650]);
+    let t192 = p[118] * p[657] * (1.0 - p[658]);
     out[439] = if t192 != 0.0 { -2e19 } else { 0.0 };
-    let t193 = p[110] * p[651] * (1.0 - p[652]);
+    let t193 = p[118] * p[659] * (1.0 - p[660]);
     out[440] = if t193 != 0.0 { -2e19 } else { 0.0 };
-    let t194 = p[110] * p[653] * (1.0 - p[654]);
+    let t194 = p[118] * p[661] * (1.0 - p[662]);
     out[441] = if t194 != 0.0 { -2e19 } else { 0.0 };
     out[471] = 2e19;
     out[472] = 2e19;
@@ -45987,22 +46516,22 @@ fn bounds_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     out[939] = 2e19;
     out[940] = 2e19;
     out[941] = 2e19;
-    out[486] = p[91];
-    out[543] = p[91];
-    out[600] = p[91];
-    out[657] = p[91];
-    out[714] = p[91];
-    out[771] = p[91];
-    out[828] = p[91];
-    out[885] = p[91];
-    out[533] = p[93];
-    out[590] = p[93];
-    out[647] = p[93];
-    out[704] = p[93];
-    out[761] = p[93];
-    out[818] = p[93];
-    out[875] = p[93];
-    out[932] = p[93];
+    out[486] = p[99];
+    out[543] = p[99];
+    out[600] = p[99];
+    out[657] = p[99];
+    out[714] = p[99];
+    out[771] = p[99];
+    out[828] = p[99];
+    out[885] = p[99];
+    out[533] = p[101];
+    out[590] = p[101];
+    out[647] = p[101];
+    out[704] = p[101];
+    out[761] = p[101];
+    out[818] = p[101];
+    out[875] = p[101];
+    out[932] = p[101];
 }
 fn bounds(p: &[f64], xl: &mut [f64], xu: &mut [f64]) {
     let mut out = [0.0; 2 * N_X];
@@ -46013,333 +46542,333 @@ fn bounds(p: &[f64], xl: &mut [f64], xu: &mut [f64]) {
 pub static VAR_MAP_0: [u32; 15usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14,
 ];
-pub static PAR_MAP_0: [u32; 111usize] = [
+pub static PAR_MAP_0: [u32; 119usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118,
 ];
 pub static VAR_MAP_1: [u32; 34usize] = [
     0, 1, 2, 3, 4, 5, 6, 15, 16, 57, 58, 59, 60, 61, 62, 63, 64, 65, 68, 69, 43, 44, 45,
     46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56,
 ];
-pub static PAR_MAP_1: [u32; 115usize] = [
+pub static PAR_MAP_1: [u32; 123usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
 ];
 pub static VAR_MAP_2: [u32; 32usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 64, 65, 66, 67, 17, 18, 19, 20, 21, 22, 23, 24, 25,
     26, 27, 28, 29, 11, 12, 13, 14,
 ];
-pub static PAR_MAP_2: [u32; 143usize] = [
+pub static PAR_MAP_2: [u32; 151usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 151, 152, 153, 154,
     155, 156, 157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170, 171,
-    172, 173, 174,
+    172, 173, 174, 175, 176, 177, 178, 179, 180, 181, 182,
 ];
 pub static VAR_MAP_3: [u32; 32usize] = [
     0, 1, 2, 3, 4, 5, 6, 11, 12, 13, 14, 68, 69, 70, 71, 30, 31, 32, 33, 34, 35, 36, 37,
     38, 39, 40, 41, 42, 7, 8, 9, 10,
 ];
-pub static PAR_MAP_3: [u32; 143usize] = [
+pub static PAR_MAP_3: [u32; 151usize] = [
     0, 1, 2, 3, 4, 5, 6, 16, 17, 18, 19, 20, 21, 22, 23, 24, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 175, 176, 177, 178, 179, 180, 181, 182, 183, 184, 185, 186,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 183, 184, 185, 186,
     187, 188, 189, 190, 191, 192, 193, 194, 195, 196, 197, 198, 199, 200, 201, 202, 203,
-    204, 205, 206,
+    204, 205, 206, 207, 208, 209, 210, 211, 212, 213, 214,
 ];
 pub static VAR_MAP_4: [u32; 34usize] = [
     57, 58, 59, 60, 61, 62, 63, 72, 73, 114, 115, 116, 117, 118, 119, 120, 121, 122, 125,
     126, 100, 101, 102, 103, 104, 105, 106, 107, 108, 109, 110, 111, 112, 113,
 ];
-pub static PAR_MAP_4: [u32; 115usize] = [
+pub static PAR_MAP_4: [u32; 123usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 115, 116, 117, 118,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 123, 124, 125, 126,
 ];
 pub static VAR_MAP_5: [u32; 32usize] = [
     57, 58, 59, 60, 61, 62, 63, 64, 65, 66, 67, 121, 122, 123, 124, 74, 75, 76, 77, 78,
     79, 80, 81, 82, 83, 84, 85, 86, 68, 69, 70, 71,
 ];
-pub static PAR_MAP_5: [u32; 143usize] = [
+pub static PAR_MAP_5: [u32; 151usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 207, 208, 209, 210, 211, 212, 213, 214, 215, 216, 217, 218,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 215, 216, 217, 218,
     219, 220, 221, 222, 223, 224, 225, 226, 227, 228, 229, 230, 231, 232, 233, 234, 235,
-    236, 237, 238,
+    236, 237, 238, 239, 240, 241, 242, 243, 244, 245, 246,
 ];
 pub static VAR_MAP_6: [u32; 32usize] = [
     57, 58, 59, 60, 61, 62, 63, 68, 69, 70, 71, 125, 126, 127, 128, 87, 88, 89, 90, 91,
     92, 93, 94, 95, 96, 97, 98, 99, 64, 65, 66, 67,
 ];
-pub static PAR_MAP_6: [u32; 143usize] = [
+pub static PAR_MAP_6: [u32; 151usize] = [
     0, 1, 2, 3, 4, 5, 6, 16, 17, 18, 19, 20, 21, 22, 23, 24, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 239, 240, 241, 242, 243, 244, 245, 246, 247, 248, 249, 250,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 247, 248, 249, 250,
     251, 252, 253, 254, 255, 256, 257, 258, 259, 260, 261, 262, 263, 264, 265, 266, 267,
-    268, 269, 270,
+    268, 269, 270, 271, 272, 273, 274, 275, 276, 277, 278,
 ];
 pub static VAR_MAP_7: [u32; 34usize] = [
     114, 115, 116, 117, 118, 119, 120, 129, 130, 171, 172, 173, 174, 175, 176, 177, 178,
     179, 182, 183, 157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170,
 ];
-pub static PAR_MAP_7: [u32; 115usize] = [
+pub static PAR_MAP_7: [u32; 123usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 119, 120, 121, 122,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 127, 128, 129, 130,
 ];
 pub static VAR_MAP_8: [u32; 32usize] = [
     114, 115, 116, 117, 118, 119, 120, 121, 122, 123, 124, 178, 179, 180, 181, 131, 132,
     133, 134, 135, 136, 137, 138, 139, 140, 141, 142, 143, 125, 126, 127, 128,
 ];
-pub static PAR_MAP_8: [u32; 143usize] = [
+pub static PAR_MAP_8: [u32; 151usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 271, 272, 273, 274, 275, 276, 277, 278, 279, 280, 281, 282,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 279, 280, 281, 282,
     283, 284, 285, 286, 287, 288, 289, 290, 291, 292, 293, 294, 295, 296, 297, 298, 299,
-    300, 301, 302,
+    300, 301, 302, 303, 304, 305, 306, 307, 308, 309, 310,
 ];
 pub static VAR_MAP_9: [u32; 32usize] = [
     114, 115, 116, 117, 118, 119, 120, 125, 126, 127, 128, 182, 183, 184, 185, 144, 145,
     146, 147, 148, 149, 150, 151, 152, 153, 154, 155, 156, 121, 122, 123, 124,
 ];
-pub static PAR_MAP_9: [u32; 143usize] = [
+pub static PAR_MAP_9: [u32; 151usize] = [
     0, 1, 2, 3, 4, 5, 6, 16, 17, 18, 19, 20, 21, 22, 23, 24, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 303, 304, 305, 306, 307, 308, 309, 310, 311, 312, 313, 314,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 311, 312, 313, 314,
     315, 316, 317, 318, 319, 320, 321, 322, 323, 324, 325, 326, 327, 328, 329, 330, 331,
-    332, 333, 334,
+    332, 333, 334, 335, 336, 337, 338, 339, 340, 341, 342,
 ];
 pub static VAR_MAP_10: [u32; 34usize] = [
     171, 172, 173, 174, 175, 176, 177, 186, 187, 228, 229, 230, 231, 232, 233, 234, 235,
     236, 239, 240, 214, 215, 216, 217, 218, 219, 220, 221, 222, 223, 224, 225, 226, 227,
 ];
-pub static PAR_MAP_10: [u32; 115usize] = [
+pub static PAR_MAP_10: [u32; 123usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 123, 124, 125, 126,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 131, 132, 133, 134,
 ];
 pub static VAR_MAP_11: [u32; 32usize] = [
     171, 172, 173, 174, 175, 176, 177, 178, 179, 180, 181, 235, 236, 237, 238, 188, 189,
     190, 191, 192, 193, 194, 195, 196, 197, 198, 199, 200, 182, 183, 184, 185,
 ];
-pub static PAR_MAP_11: [u32; 143usize] = [
+pub static PAR_MAP_11: [u32; 151usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 335, 336, 337, 338, 339, 340, 341, 342, 343, 344, 345, 346,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 343, 344, 345, 346,
     347, 348, 349, 350, 351, 352, 353, 354, 355, 356, 357, 358, 359, 360, 361, 362, 363,
-    364, 365, 366,
+    364, 365, 366, 367, 368, 369, 370, 371, 372, 373, 374,
 ];
 pub static VAR_MAP_12: [u32; 32usize] = [
     171, 172, 173, 174, 175, 176, 177, 182, 183, 184, 185, 239, 240, 241, 242, 201, 202,
     203, 204, 205, 206, 207, 208, 209, 210, 211, 212, 213, 178, 179, 180, 181,
 ];
-pub static PAR_MAP_12: [u32; 143usize] = [
+pub static PAR_MAP_12: [u32; 151usize] = [
     0, 1, 2, 3, 4, 5, 6, 16, 17, 18, 19, 20, 21, 22, 23, 24, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 367, 368, 369, 370, 371, 372, 373, 374, 375, 376, 377, 378,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 375, 376, 377, 378,
     379, 380, 381, 382, 383, 384, 385, 386, 387, 388, 389, 390, 391, 392, 393, 394, 395,
-    396, 397, 398,
+    396, 397, 398, 399, 400, 401, 402, 403, 404, 405, 406,
 ];
 pub static VAR_MAP_13: [u32; 34usize] = [
     228, 229, 230, 231, 232, 233, 234, 243, 244, 285, 286, 287, 288, 289, 290, 291, 292,
     293, 296, 297, 271, 272, 273, 274, 275, 276, 277, 278, 279, 280, 281, 282, 283, 284,
 ];
-pub static PAR_MAP_13: [u32; 115usize] = [
+pub static PAR_MAP_13: [u32; 123usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 127, 128, 129, 130,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 135, 136, 137, 138,
 ];
 pub static VAR_MAP_14: [u32; 32usize] = [
     228, 229, 230, 231, 232, 233, 234, 235, 236, 237, 238, 292, 293, 294, 295, 245, 246,
     247, 248, 249, 250, 251, 252, 253, 254, 255, 256, 257, 239, 240, 241, 242,
 ];
-pub static PAR_MAP_14: [u32; 143usize] = [
+pub static PAR_MAP_14: [u32; 151usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 399, 400, 401, 402, 403, 404, 405, 406, 407, 408, 409, 410,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 407, 408, 409, 410,
     411, 412, 413, 414, 415, 416, 417, 418, 419, 420, 421, 422, 423, 424, 425, 426, 427,
-    428, 429, 430,
+    428, 429, 430, 431, 432, 433, 434, 435, 436, 437, 438,
 ];
 pub static VAR_MAP_15: [u32; 32usize] = [
     228, 229, 230, 231, 232, 233, 234, 239, 240, 241, 242, 296, 297, 298, 299, 258, 259,
     260, 261, 262, 263, 264, 265, 266, 267, 268, 269, 270, 235, 236, 237, 238,
 ];
-pub static PAR_MAP_15: [u32; 143usize] = [
+pub static PAR_MAP_15: [u32; 151usize] = [
     0, 1, 2, 3, 4, 5, 6, 16, 17, 18, 19, 20, 21, 22, 23, 24, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 431, 432, 433, 434, 435, 436, 437, 438, 439, 440, 441, 442,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 439, 440, 441, 442,
     443, 444, 445, 446, 447, 448, 449, 450, 451, 452, 453, 454, 455, 456, 457, 458, 459,
-    460, 461, 462,
+    460, 461, 462, 463, 464, 465, 466, 467, 468, 469, 470,
 ];
 pub static VAR_MAP_16: [u32; 34usize] = [
     285, 286, 287, 288, 289, 290, 291, 300, 301, 342, 343, 344, 345, 346, 347, 348, 349,
     350, 353, 354, 328, 329, 330, 331, 332, 333, 334, 335, 336, 337, 338, 339, 340, 341,
 ];
-pub static PAR_MAP_16: [u32; 115usize] = [
+pub static PAR_MAP_16: [u32; 123usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 131, 132, 133, 134,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 139, 140, 141, 142,
 ];
 pub static VAR_MAP_17: [u32; 32usize] = [
     285, 286, 287, 288, 289, 290, 291, 292, 293, 294, 295, 349, 350, 351, 352, 302, 303,
     304, 305, 306, 307, 308, 309, 310, 311, 312, 313, 314, 296, 297, 298, 299,
 ];
-pub static PAR_MAP_17: [u32; 143usize] = [
+pub static PAR_MAP_17: [u32; 151usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 463, 464, 465, 466, 467, 468, 469, 470, 471, 472, 473, 474,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 471, 472, 473, 474,
     475, 476, 477, 478, 479, 480, 481, 482, 483, 484, 485, 486, 487, 488, 489, 490, 491,
-    492, 493, 494,
+    492, 493, 494, 495, 496, 497, 498, 499, 500, 501, 502,
 ];
 pub static VAR_MAP_18: [u32; 32usize] = [
     285, 286, 287, 288, 289, 290, 291, 296, 297, 298, 299, 353, 354, 355, 356, 315, 316,
     317, 318, 319, 320, 321, 322, 323, 324, 325, 326, 327, 292, 293, 294, 295,
 ];
-pub static PAR_MAP_18: [u32; 143usize] = [
+pub static PAR_MAP_18: [u32; 151usize] = [
     0, 1, 2, 3, 4, 5, 6, 16, 17, 18, 19, 20, 21, 22, 23, 24, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 495, 496, 497, 498, 499, 500, 501, 502, 503, 504, 505, 506,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 503, 504, 505, 506,
     507, 508, 509, 510, 511, 512, 513, 514, 515, 516, 517, 518, 519, 520, 521, 522, 523,
-    524, 525, 526,
+    524, 525, 526, 527, 528, 529, 530, 531, 532, 533, 534,
 ];
 pub static VAR_MAP_19: [u32; 34usize] = [
     342, 343, 344, 345, 346, 347, 348, 357, 358, 399, 400, 401, 402, 403, 404, 405, 406,
     407, 410, 411, 385, 386, 387, 388, 389, 390, 391, 392, 393, 394, 395, 396, 397, 398,
 ];
-pub static PAR_MAP_19: [u32; 115usize] = [
+pub static PAR_MAP_19: [u32; 123usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 135, 136, 137, 138,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 143, 144, 145, 146,
 ];
 pub static VAR_MAP_20: [u32; 32usize] = [
     342, 343, 344, 345, 346, 347, 348, 349, 350, 351, 352, 406, 407, 408, 409, 359, 360,
     361, 362, 363, 364, 365, 366, 367, 368, 369, 370, 371, 353, 354, 355, 356,
 ];
-pub static PAR_MAP_20: [u32; 143usize] = [
+pub static PAR_MAP_20: [u32; 151usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 527, 528, 529, 530, 531, 532, 533, 534, 535, 536, 537, 538,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 535, 536, 537, 538,
     539, 540, 541, 542, 543, 544, 545, 546, 547, 548, 549, 550, 551, 552, 553, 554, 555,
-    556, 557, 558,
+    556, 557, 558, 559, 560, 561, 562, 563, 564, 565, 566,
 ];
 pub static VAR_MAP_21: [u32; 32usize] = [
     342, 343, 344, 345, 346, 347, 348, 353, 354, 355, 356, 410, 411, 412, 413, 372, 373,
     374, 375, 376, 377, 378, 379, 380, 381, 382, 383, 384, 349, 350, 351, 352,
 ];
-pub static PAR_MAP_21: [u32; 143usize] = [
+pub static PAR_MAP_21: [u32; 151usize] = [
     0, 1, 2, 3, 4, 5, 6, 16, 17, 18, 19, 20, 21, 22, 23, 24, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 559, 560, 561, 562, 563, 564, 565, 566, 567, 568, 569, 570,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 567, 568, 569, 570,
     571, 572, 573, 574, 575, 576, 577, 578, 579, 580, 581, 582, 583, 584, 585, 586, 587,
-    588, 589, 590,
+    588, 589, 590, 591, 592, 593, 594, 595, 596, 597, 598,
 ];
 pub static VAR_MAP_22: [u32; 34usize] = [
     399, 400, 401, 402, 403, 404, 405, 414, 415, 456, 457, 458, 459, 460, 461, 462, 463,
     464, 467, 468, 442, 443, 444, 445, 446, 447, 448, 449, 450, 451, 452, 453, 454, 455,
 ];
-pub static PAR_MAP_22: [u32; 115usize] = [
+pub static PAR_MAP_22: [u32; 123usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 139, 140, 141, 142,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 147, 148, 149, 150,
 ];
 pub static VAR_MAP_23: [u32; 32usize] = [
     399, 400, 401, 402, 403, 404, 405, 406, 407, 408, 409, 463, 464, 465, 466, 416, 417,
     418, 419, 420, 421, 422, 423, 424, 425, 426, 427, 428, 410, 411, 412, 413,
 ];
-pub static PAR_MAP_23: [u32; 143usize] = [
+pub static PAR_MAP_23: [u32; 151usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 591, 592, 593, 594, 595, 596, 597, 598, 599, 600, 601, 602,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 599, 600, 601, 602,
     603, 604, 605, 606, 607, 608, 609, 610, 611, 612, 613, 614, 615, 616, 617, 618, 619,
-    620, 621, 622,
+    620, 621, 622, 623, 624, 625, 626, 627, 628, 629, 630,
 ];
 pub static VAR_MAP_24: [u32; 32usize] = [
     399, 400, 401, 402, 403, 404, 405, 410, 411, 412, 413, 467, 468, 469, 470, 429, 430,
     431, 432, 433, 434, 435, 436, 437, 438, 439, 440, 441, 406, 407, 408, 409,
 ];
-pub static PAR_MAP_24: [u32; 143usize] = [
+pub static PAR_MAP_24: [u32; 151usize] = [
     0, 1, 2, 3, 4, 5, 6, 16, 17, 18, 19, 20, 21, 22, 23, 24, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 623, 624, 625, 626, 627, 628, 629, 630, 631, 632, 633, 634,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 631, 632, 633, 634,
     635, 636, 637, 638, 639, 640, 641, 642, 643, 644, 645, 646, 647, 648, 649, 650, 651,
-    652, 653, 654,
+    652, 653, 654, 655, 656, 657, 658, 659, 660, 661, 662,
 ];
 pub static KKT_PERM: [u32; 1214usize] = [
     479, 508, 482, 542, 483, 543, 478, 507, 480, 481, 533, 532, 531, 530, 529, 528, 527,
@@ -47743,7 +48272,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
         BlockKind {
             name: "init",
             n_x: 15usize,
-            n_p: 111usize,
+            n_p: 119usize,
             n_g: 15usize,
             eval: init_eval,
             grad: init_grad,
@@ -47760,7 +48289,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
         BlockKind {
             name: "stage",
             n_x: 34usize,
-            n_p: 115usize,
+            n_p: 123usize,
             n_g: 21usize,
             eval: stage_eval,
             grad: stage_grad,
@@ -47777,7 +48306,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
         BlockKind {
             name: "human",
             n_x: 32usize,
-            n_p: 143usize,
+            n_p: 151usize,
             n_g: 35usize,
             eval: human_eval,
             grad: human_grad,

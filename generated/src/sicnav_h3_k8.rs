@@ -16,10 +16,10 @@ pub const DT: f64 = 0.25;
 /// Decision variables.
 pub const N_X: usize = 643usize;
 /// Parameters.
-pub const N_P: usize = 1064usize;
+pub const N_P: usize = 1072usize;
 /// Constraint rows.
 pub const N_G: usize = 1155usize;
-/// `init_eval`: `x: [f64; 19]`, `p: [f64; 120]` -> `out: [f64; 20]` (58 DAG nodes).
+/// `init_eval`: `x: [f64; 19]`, `p: [f64; 128]` -> `out: [f64; 20]` (58 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -32,7 +32,7 @@ pub const N_G: usize = 1155usize;
 )]
 pub fn init_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 19 && p.len() == 120 && out.len() == 20,
+        x.len() == 19 && p.len() == 128 && out.len() == 20,
         "init_eval: wrong slice lengths"
     );
     out[0] = 0.0;
@@ -56,7 +56,7 @@ pub fn init_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[18] = x[17] - p[27];
     out[19] = x[18] - p[28];
 }
-/// `init_grad`: `x: [f64; 19]`, `p: [f64; 120]` -> `out: [f64; 0]` (0 DAG nodes).
+/// `init_grad`: `x: [f64; 19]`, `p: [f64; 128]` -> `out: [f64; 0]` (0 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -69,11 +69,11 @@ pub fn init_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn init_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 19 && p.len() == 120 && out.is_empty(),
+        x.len() == 19 && p.len() == 128 && out.is_empty(),
         "init_grad: wrong slice lengths"
     );
 }
-/// `init_jac`: `x: [f64; 19]`, `p: [f64; 120]` -> `out: [f64; 19]` (1 DAG nodes).
+/// `init_jac`: `x: [f64; 19]`, `p: [f64; 128]` -> `out: [f64; 19]` (1 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -86,7 +86,7 @@ pub fn init_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn init_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 19 && p.len() == 120 && out.len() == 19,
+        x.len() == 19 && p.len() == 128 && out.len() == 19,
         "init_jac: wrong slice lengths"
     );
     out[0] = 1.0;
@@ -109,7 +109,7 @@ pub fn init_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[17] = 1.0;
     out[18] = 1.0;
 }
-/// `init_hess`: `x: [f64; 19]`, `p: [f64; 140]` -> `out: [f64; 0]` (0 DAG nodes).
+/// `init_hess`: `x: [f64; 19]`, `p: [f64; 148]` -> `out: [f64; 0]` (0 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -122,7 +122,7 @@ pub fn init_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn init_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 19 && p.len() == 140 && out.is_empty(),
+        x.len() == 19 && p.len() == 148 && out.is_empty(),
         "init_hess: wrong slice lengths"
     );
 }
@@ -159,7 +159,7 @@ pub static INIT_ROW_NAMES: [&str; 19usize] = [
     "initial human 2 state 2",
     "initial human 2 state 3",
 ];
-/// `stage_eval`: `x: [f64; 37]`, `p: [f64; 124]` -> `out: [f64; 23]` (535 DAG nodes).
+/// `stage_eval`: `x: [f64; 37]`, `p: [f64; 132]` -> `out: [f64; 23]` (663 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -172,23 +172,23 @@ pub static INIT_ROW_NAMES: [&str; 19usize] = [
 )]
 pub fn stage_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 37 && p.len() == 124 && out.len() == 23,
+        x.len() == 37 && p.len() == 132 && out.len() == 23,
         "stage_eval: wrong slice lengths"
     );
-    let t0 = x[9] - p[120];
-    let t1 = x[10] - p[121];
-    let t2 = p[122] * (t0 * t0 + t1 * t1) + p[114] * (x[14] * x[14]);
-    let t3 = t2 + p[115] * (x[13] * x[13]) + p[116] * (x[15] * x[15]) + x[22] * p[117];
-    let t4 = t3 + p[118] * (x[22] * x[22]) + x[23] * p[117] + p[118] * (x[23] * x[23]);
-    let t5 = t4 + x[24] * p[117] + p[118] * (x[24] * x[24]) + x[25] * p[117];
-    let t6 = t5 + p[118] * (x[25] * x[25]) + x[26] * p[117] + p[118] * (x[26] * x[26]);
-    let t7 = t6 + x[27] * p[117] + p[118] * (x[27] * x[27]) + x[28] * p[117];
-    let t8 = t7 + p[118] * (x[28] * x[28]) + x[29] * p[117] + p[118] * (x[29] * x[29]);
-    let t9 = t8 + x[30] * p[117] + p[118] * (x[30] * x[30]) + x[31] * p[117];
-    let t10 = t9 + p[118] * (x[31] * x[31]) + x[32] * p[117] + p[118] * (x[32] * x[32]);
-    let t11 = t10 + x[33] * p[117] + p[118] * (x[33] * x[33]) + x[34] * p[117];
-    let t12 = t11 + p[118] * (x[34] * x[34]) + x[35] * p[117] + p[118] * (x[35] * x[35]);
-    out[0] = t12 + x[36] * p[117] + p[118] * (x[36] * x[36]);
+    let t0 = x[9] - p[128];
+    let t1 = x[10] - p[129];
+    let t2 = p[130] * (t0 * t0 + t1 * t1) + p[122] * (x[14] * x[14]);
+    let t3 = t2 + p[123] * (x[13] * x[13]) + p[124] * (x[15] * x[15]) + x[22] * p[125];
+    let t4 = t3 + p[126] * (x[22] * x[22]) + x[23] * p[125] + p[126] * (x[23] * x[23]);
+    let t5 = t4 + x[24] * p[125] + p[126] * (x[24] * x[24]) + x[25] * p[125];
+    let t6 = t5 + p[126] * (x[25] * x[25]) + x[26] * p[125] + p[126] * (x[26] * x[26]);
+    let t7 = t6 + x[27] * p[125] + p[126] * (x[27] * x[27]) + x[28] * p[125];
+    let t8 = t7 + p[126] * (x[28] * x[28]) + x[29] * p[125] + p[126] * (x[29] * x[29]);
+    let t9 = t8 + x[30] * p[125] + p[126] * (x[30] * x[30]) + x[31] * p[125];
+    let t10 = t9 + p[126] * (x[31] * x[31]) + x[32] * p[125] + p[126] * (x[32] * x[32]);
+    let t11 = t10 + x[33] * p[125] + p[126] * (x[33] * x[33]) + x[34] * p[125];
+    let t12 = t11 + p[126] * (x[34] * x[34]) + x[35] * p[125] + p[126] * (x[35] * x[35]);
+    out[0] = t12 + x[36] * p[125] + p[126] * (x[36] * x[36]);
     let t13 = x[7] * 0.25;
     let t14 = x[2] + x[8] * 0.25;
     out[1] = x[9] - (x[0] + t13 * t14.cos());
@@ -201,7 +201,7 @@ pub fn stage_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t19 = if p[15] != 0.0 {
         let t15 = x[9] - x[16];
         let t16 = x[10] - x[17];
-        let t17 = p[112] + (p[11] + p[98]);
+        let t17 = p[120] + (p[11] + p[106]);
         t15 * t15 + t16 * t16 - t17 * t17
     } else {
         1.0
@@ -210,7 +210,7 @@ pub fn stage_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t24 = if p[24] != 0.0 {
         let t20 = x[9] - x[18];
         let t21 = x[10] - x[19];
-        let t22 = p[112] + (p[20] + p[98]);
+        let t22 = p[120] + (p[20] + p[106]);
         t20 * t20 + t21 * t21 - t22 * t22
     } else {
         1.0
@@ -219,172 +219,292 @@ pub fn stage_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t29 = if p[33] != 0.0 {
         let t25 = x[9] - x[20];
         let t26 = x[10] - x[21];
-        let t27 = p[112] + (p[29] + p[98]);
+        let t27 = p[120] + (p[29] + p[106]);
         t25 * t25 + t26 * t26 - t27 * t27
     } else {
         1.0
     };
     out[10] = x[24] + t29;
     let t34 = if p[39] != 0.0 {
-        let t30 = x[9] - (p[34] + p[36] * p[123]);
-        let t31 = x[10] - (p[35] + p[37] * p[123]);
-        let t32 = p[112] + (p[38] + p[98]);
+        let t30 = x[9] - (p[34] + p[36] * p[131]);
+        let t31 = x[10] - (p[35] + p[37] * p[131]);
+        let t32 = p[120] + (p[38] + p[106]);
         t30 * t30 + t31 * t31 - t32 * t32
     } else {
         1.0
     };
     out[11] = x[25] + t34;
     let t39 = if p[45] != 0.0 {
-        let t35 = x[9] - (p[40] + p[42] * p[123]);
-        let t36 = x[10] - (p[41] + p[43] * p[123]);
-        let t37 = p[112] + (p[44] + p[98]);
+        let t35 = x[9] - (p[40] + p[42] * p[131]);
+        let t36 = x[10] - (p[41] + p[43] * p[131]);
+        let t37 = p[120] + (p[44] + p[106]);
         t35 * t35 + t36 * t36 - t37 * t37
     } else {
         1.0
     };
     out[12] = x[26] + t39;
     let t44 = if p[51] != 0.0 {
-        let t40 = x[9] - (p[46] + p[48] * p[123]);
-        let t41 = x[10] - (p[47] + p[49] * p[123]);
-        let t42 = p[112] + (p[50] + p[98]);
+        let t40 = x[9] - (p[46] + p[48] * p[131]);
+        let t41 = x[10] - (p[47] + p[49] * p[131]);
+        let t42 = p[120] + (p[50] + p[106]);
         t40 * t40 + t41 * t41 - t42 * t42
     } else {
         1.0
     };
     out[13] = x[27] + t44;
     let t49 = if p[57] != 0.0 {
-        let t45 = x[9] - (p[52] + p[54] * p[123]);
-        let t46 = x[10] - (p[53] + p[55] * p[123]);
-        let t47 = p[112] + (p[56] + p[98]);
+        let t45 = x[9] - (p[52] + p[54] * p[131]);
+        let t46 = x[10] - (p[53] + p[55] * p[131]);
+        let t47 = p[120] + (p[56] + p[106]);
         t45 * t45 + t46 * t46 - t47 * t47
     } else {
         1.0
     };
     out[14] = x[28] + t49;
-    let t59 = p[98] + p[113];
-    let t60 = t59 * t59;
-    let t62 = if p[62] != 0.0 {
+    let t70 = p[106] + p[121];
+    let t71 = t70 * t70;
+    let t73 = if p[62] != 0.0 {
         let t50 = p[60] - p[58];
-        let t51 = p[61] - p[59];
-        let t52 = t50 * t50 + t51 * t51;
-        let t53 = if 1e-12 > t52 { 1e-12 } else { t52 };
-        let t54 = (t50 * (x[9] - p[58]) + t51 * (x[10] - p[59])) / t53;
-        let t55 = if 0.0 > t54 { 0.0 } else { t54 };
-        let t56 = if 1.0 < t55 { 1.0 } else { t55 };
-        let t57 = x[9] - (p[58] + t50 * t56);
-        let t58 = x[10] - (p[59] + t51 * t56);
-        t57 * t57 + t58 * t58 - t60
+        let t51 = x[9] - p[58];
+        let t52 = p[61] - p[59];
+        let t53 = x[10] - p[59];
+        let t54 = t50 * t50 + t52 * t52;
+        let t55 = if 1e-12 > t54 { 1e-12 } else { t54 };
+        let t56 = (t50 * t51 + t52 * t53) / t55;
+        let t58 = if 0.0 <= t56 { if t56 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+        let t61 = if t58 != 0.0 {
+            let t59 = p[63] * p[63];
+            if 0.0 < t59 { 1.0 } else { 0.0 }
+        } else {
+            0.0
+        };
+        let t69 = if t61 != 0.0 {
+            let t62 = p[63] * (t50 * t53 - t52 * t51) / t55.sqrt();
+            t62 * t62.abs()
+        } else {
+            let t64 = if 0.0 > t56 { 0.0 } else { t56 };
+            let t65 = if 1.0 < t64 { 1.0 } else { t64 };
+            let t66 = x[9] - (p[58] + t50 * t65);
+            let t67 = x[10] - (p[59] + t52 * t65);
+            t66 * t66 + t67 * t67
+        };
+        t69 - t71
     } else {
         1.0
     };
-    out[15] = x[29] + t62;
-    let t73 = if p[67] != 0.0 {
-        let t63 = p[65] - p[63];
-        let t64 = p[66] - p[64];
-        let t65 = t63 * t63 + t64 * t64;
-        let t66 = if 1e-12 > t65 { 1e-12 } else { t65 };
-        let t67 = (t63 * (x[9] - p[63]) + t64 * (x[10] - p[64])) / t66;
-        let t68 = if 0.0 > t67 { 0.0 } else { t67 };
-        let t69 = if 1.0 < t68 { 1.0 } else { t68 };
-        let t70 = x[9] - (p[63] + t63 * t69);
-        let t71 = x[10] - (p[64] + t64 * t69);
-        t70 * t70 + t71 * t71 - t60
+    out[15] = x[29] + t73;
+    let t95 = if p[68] != 0.0 {
+        let t74 = p[66] - p[64];
+        let t75 = x[9] - p[64];
+        let t76 = p[67] - p[65];
+        let t77 = x[10] - p[65];
+        let t78 = t74 * t74 + t76 * t76;
+        let t79 = if 1e-12 > t78 { 1e-12 } else { t78 };
+        let t80 = (t74 * t75 + t76 * t77) / t79;
+        let t82 = if 0.0 <= t80 { if t80 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+        let t85 = if t82 != 0.0 {
+            let t83 = p[69] * p[69];
+            if 0.0 < t83 { 1.0 } else { 0.0 }
+        } else {
+            0.0
+        };
+        let t93 = if t85 != 0.0 {
+            let t86 = p[69] * (t74 * t77 - t76 * t75) / t79.sqrt();
+            t86 * t86.abs()
+        } else {
+            let t88 = if 0.0 > t80 { 0.0 } else { t80 };
+            let t89 = if 1.0 < t88 { 1.0 } else { t88 };
+            let t90 = x[9] - (p[64] + t74 * t89);
+            let t91 = x[10] - (p[65] + t76 * t89);
+            t90 * t90 + t91 * t91
+        };
+        t93 - t71
     } else {
         1.0
     };
-    out[16] = x[30] + t73;
-    let t84 = if p[72] != 0.0 {
-        let t74 = p[70] - p[68];
-        let t75 = p[71] - p[69];
-        let t76 = t74 * t74 + t75 * t75;
-        let t77 = if 1e-12 > t76 { 1e-12 } else { t76 };
-        let t78 = (t74 * (x[9] - p[68]) + t75 * (x[10] - p[69])) / t77;
-        let t79 = if 0.0 > t78 { 0.0 } else { t78 };
-        let t80 = if 1.0 < t79 { 1.0 } else { t79 };
-        let t81 = x[9] - (p[68] + t74 * t80);
-        let t82 = x[10] - (p[69] + t75 * t80);
-        t81 * t81 + t82 * t82 - t60
+    out[16] = x[30] + t95;
+    let t117 = if p[74] != 0.0 {
+        let t96 = p[72] - p[70];
+        let t97 = x[9] - p[70];
+        let t98 = p[73] - p[71];
+        let t99 = x[10] - p[71];
+        let t100 = t96 * t96 + t98 * t98;
+        let t101 = if 1e-12 > t100 { 1e-12 } else { t100 };
+        let t102 = (t96 * t97 + t98 * t99) / t101;
+        let t104 = if 0.0 <= t102 { if t102 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+        let t107 = if t104 != 0.0 {
+            let t105 = p[75] * p[75];
+            if 0.0 < t105 { 1.0 } else { 0.0 }
+        } else {
+            0.0
+        };
+        let t115 = if t107 != 0.0 {
+            let t108 = p[75] * (t96 * t99 - t98 * t97) / t101.sqrt();
+            t108 * t108.abs()
+        } else {
+            let t110 = if 0.0 > t102 { 0.0 } else { t102 };
+            let t111 = if 1.0 < t110 { 1.0 } else { t110 };
+            let t112 = x[9] - (p[70] + t96 * t111);
+            let t113 = x[10] - (p[71] + t98 * t111);
+            t112 * t112 + t113 * t113
+        };
+        t115 - t71
     } else {
         1.0
     };
-    out[17] = x[31] + t84;
-    let t95 = if p[77] != 0.0 {
-        let t85 = p[75] - p[73];
-        let t86 = p[76] - p[74];
-        let t87 = t85 * t85 + t86 * t86;
-        let t88 = if 1e-12 > t87 { 1e-12 } else { t87 };
-        let t89 = (t85 * (x[9] - p[73]) + t86 * (x[10] - p[74])) / t88;
-        let t90 = if 0.0 > t89 { 0.0 } else { t89 };
-        let t91 = if 1.0 < t90 { 1.0 } else { t90 };
-        let t92 = x[9] - (p[73] + t85 * t91);
-        let t93 = x[10] - (p[74] + t86 * t91);
-        t92 * t92 + t93 * t93 - t60
+    out[17] = x[31] + t117;
+    let t139 = if p[80] != 0.0 {
+        let t118 = p[78] - p[76];
+        let t119 = x[9] - p[76];
+        let t120 = p[79] - p[77];
+        let t121 = x[10] - p[77];
+        let t122 = t118 * t118 + t120 * t120;
+        let t123 = if 1e-12 > t122 { 1e-12 } else { t122 };
+        let t124 = (t118 * t119 + t120 * t121) / t123;
+        let t126 = if 0.0 <= t124 { if t124 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+        let t129 = if t126 != 0.0 {
+            let t127 = p[81] * p[81];
+            if 0.0 < t127 { 1.0 } else { 0.0 }
+        } else {
+            0.0
+        };
+        let t137 = if t129 != 0.0 {
+            let t130 = p[81] * (t118 * t121 - t120 * t119) / t123.sqrt();
+            t130 * t130.abs()
+        } else {
+            let t132 = if 0.0 > t124 { 0.0 } else { t124 };
+            let t133 = if 1.0 < t132 { 1.0 } else { t132 };
+            let t134 = x[9] - (p[76] + t118 * t133);
+            let t135 = x[10] - (p[77] + t120 * t133);
+            t134 * t134 + t135 * t135
+        };
+        t137 - t71
     } else {
         1.0
     };
-    out[18] = x[32] + t95;
-    let t106 = if p[82] != 0.0 {
-        let t96 = p[80] - p[78];
-        let t97 = p[81] - p[79];
-        let t98 = t96 * t96 + t97 * t97;
-        let t99 = if 1e-12 > t98 { 1e-12 } else { t98 };
-        let t100 = (t96 * (x[9] - p[78]) + t97 * (x[10] - p[79])) / t99;
-        let t101 = if 0.0 > t100 { 0.0 } else { t100 };
-        let t102 = if 1.0 < t101 { 1.0 } else { t101 };
-        let t103 = x[9] - (p[78] + t96 * t102);
-        let t104 = x[10] - (p[79] + t97 * t102);
-        t103 * t103 + t104 * t104 - t60
+    out[18] = x[32] + t139;
+    let t161 = if p[86] != 0.0 {
+        let t140 = p[84] - p[82];
+        let t141 = x[9] - p[82];
+        let t142 = p[85] - p[83];
+        let t143 = x[10] - p[83];
+        let t144 = t140 * t140 + t142 * t142;
+        let t145 = if 1e-12 > t144 { 1e-12 } else { t144 };
+        let t146 = (t140 * t141 + t142 * t143) / t145;
+        let t148 = if 0.0 <= t146 { if t146 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+        let t151 = if t148 != 0.0 {
+            let t149 = p[87] * p[87];
+            if 0.0 < t149 { 1.0 } else { 0.0 }
+        } else {
+            0.0
+        };
+        let t159 = if t151 != 0.0 {
+            let t152 = p[87] * (t140 * t143 - t142 * t141) / t145.sqrt();
+            t152 * t152.abs()
+        } else {
+            let t154 = if 0.0 > t146 { 0.0 } else { t146 };
+            let t155 = if 1.0 < t154 { 1.0 } else { t154 };
+            let t156 = x[9] - (p[82] + t140 * t155);
+            let t157 = x[10] - (p[83] + t142 * t155);
+            t156 * t156 + t157 * t157
+        };
+        t159 - t71
     } else {
         1.0
     };
-    out[19] = x[33] + t106;
-    let t117 = if p[87] != 0.0 {
-        let t107 = p[85] - p[83];
-        let t108 = p[86] - p[84];
-        let t109 = t107 * t107 + t108 * t108;
-        let t110 = if 1e-12 > t109 { 1e-12 } else { t109 };
-        let t111 = (t107 * (x[9] - p[83]) + t108 * (x[10] - p[84])) / t110;
-        let t112 = if 0.0 > t111 { 0.0 } else { t111 };
-        let t113 = if 1.0 < t112 { 1.0 } else { t112 };
-        let t114 = x[9] - (p[83] + t107 * t113);
-        let t115 = x[10] - (p[84] + t108 * t113);
-        t114 * t114 + t115 * t115 - t60
+    out[19] = x[33] + t161;
+    let t183 = if p[92] != 0.0 {
+        let t162 = p[90] - p[88];
+        let t163 = x[9] - p[88];
+        let t164 = p[91] - p[89];
+        let t165 = x[10] - p[89];
+        let t166 = t162 * t162 + t164 * t164;
+        let t167 = if 1e-12 > t166 { 1e-12 } else { t166 };
+        let t168 = (t162 * t163 + t164 * t165) / t167;
+        let t170 = if 0.0 <= t168 { if t168 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+        let t173 = if t170 != 0.0 {
+            let t171 = p[93] * p[93];
+            if 0.0 < t171 { 1.0 } else { 0.0 }
+        } else {
+            0.0
+        };
+        let t181 = if t173 != 0.0 {
+            let t174 = p[93] * (t162 * t165 - t164 * t163) / t167.sqrt();
+            t174 * t174.abs()
+        } else {
+            let t176 = if 0.0 > t168 { 0.0 } else { t168 };
+            let t177 = if 1.0 < t176 { 1.0 } else { t176 };
+            let t178 = x[9] - (p[88] + t162 * t177);
+            let t179 = x[10] - (p[89] + t164 * t177);
+            t178 * t178 + t179 * t179
+        };
+        t181 - t71
     } else {
         1.0
     };
-    out[20] = x[34] + t117;
-    let t128 = if p[92] != 0.0 {
-        let t118 = p[90] - p[88];
-        let t119 = p[91] - p[89];
-        let t120 = t118 * t118 + t119 * t119;
-        let t121 = if 1e-12 > t120 { 1e-12 } else { t120 };
-        let t122 = (t118 * (x[9] - p[88]) + t119 * (x[10] - p[89])) / t121;
-        let t123 = if 0.0 > t122 { 0.0 } else { t122 };
-        let t124 = if 1.0 < t123 { 1.0 } else { t123 };
-        let t125 = x[9] - (p[88] + t118 * t124);
-        let t126 = x[10] - (p[89] + t119 * t124);
-        t125 * t125 + t126 * t126 - t60
+    out[20] = x[34] + t183;
+    let t205 = if p[98] != 0.0 {
+        let t184 = p[96] - p[94];
+        let t185 = x[9] - p[94];
+        let t186 = p[97] - p[95];
+        let t187 = x[10] - p[95];
+        let t188 = t184 * t184 + t186 * t186;
+        let t189 = if 1e-12 > t188 { 1e-12 } else { t188 };
+        let t190 = (t184 * t185 + t186 * t187) / t189;
+        let t192 = if 0.0 <= t190 { if t190 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+        let t195 = if t192 != 0.0 {
+            let t193 = p[99] * p[99];
+            if 0.0 < t193 { 1.0 } else { 0.0 }
+        } else {
+            0.0
+        };
+        let t203 = if t195 != 0.0 {
+            let t196 = p[99] * (t184 * t187 - t186 * t185) / t189.sqrt();
+            t196 * t196.abs()
+        } else {
+            let t198 = if 0.0 > t190 { 0.0 } else { t190 };
+            let t199 = if 1.0 < t198 { 1.0 } else { t198 };
+            let t200 = x[9] - (p[94] + t184 * t199);
+            let t201 = x[10] - (p[95] + t186 * t199);
+            t200 * t200 + t201 * t201
+        };
+        t203 - t71
     } else {
         1.0
     };
-    out[21] = x[35] + t128;
-    let t139 = if p[97] != 0.0 {
-        let t129 = p[95] - p[93];
-        let t130 = p[96] - p[94];
-        let t131 = t129 * t129 + t130 * t130;
-        let t132 = if 1e-12 > t131 { 1e-12 } else { t131 };
-        let t133 = (t129 * (x[9] - p[93]) + t130 * (x[10] - p[94])) / t132;
-        let t134 = if 0.0 > t133 { 0.0 } else { t133 };
-        let t135 = if 1.0 < t134 { 1.0 } else { t134 };
-        let t136 = x[9] - (p[93] + t129 * t135);
-        let t137 = x[10] - (p[94] + t130 * t135);
-        t136 * t136 + t137 * t137 - t60
+    out[21] = x[35] + t205;
+    let t227 = if p[104] != 0.0 {
+        let t206 = p[102] - p[100];
+        let t207 = x[9] - p[100];
+        let t208 = p[103] - p[101];
+        let t209 = x[10] - p[101];
+        let t210 = t206 * t206 + t208 * t208;
+        let t211 = if 1e-12 > t210 { 1e-12 } else { t210 };
+        let t212 = (t206 * t207 + t208 * t209) / t211;
+        let t214 = if 0.0 <= t212 { if t212 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+        let t217 = if t214 != 0.0 {
+            let t215 = p[105] * p[105];
+            if 0.0 < t215 { 1.0 } else { 0.0 }
+        } else {
+            0.0
+        };
+        let t225 = if t217 != 0.0 {
+            let t218 = p[105] * (t206 * t209 - t208 * t207) / t211.sqrt();
+            t218 * t218.abs()
+        } else {
+            let t220 = if 0.0 > t212 { 0.0 } else { t212 };
+            let t221 = if 1.0 < t220 { 1.0 } else { t220 };
+            let t222 = x[9] - (p[100] + t206 * t221);
+            let t223 = x[10] - (p[101] + t208 * t221);
+            t222 * t222 + t223 * t223
+        };
+        t225 - t71
     } else {
         1.0
     };
-    out[22] = x[36] + t139;
+    out[22] = x[36] + t227;
 }
-/// `stage_grad`: `x: [f64; 37]`, `p: [f64; 124]` -> `out: [f64; 20]` (85 DAG nodes).
+/// `stage_grad`: `x: [f64; 37]`, `p: [f64; 132]` -> `out: [f64; 20]` (85 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -397,33 +517,33 @@ pub fn stage_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn stage_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 37 && p.len() == 124 && out.len() == 20,
+        x.len() == 37 && p.len() == 132 && out.len() == 20,
         "stage_grad: wrong slice lengths"
     );
-    let t0 = x[9] - p[120];
-    out[0] = p[122] * (t0 + t0);
-    let t1 = x[10] - p[121];
-    out[1] = p[122] * (t1 + t1);
-    out[2] = p[115] * (x[13] + x[13]);
-    out[3] = p[114] * (x[14] + x[14]);
-    out[4] = p[116] * (x[15] + x[15]);
-    out[5] = p[117] + p[118] * (x[22] + x[22]);
-    out[6] = p[117] + p[118] * (x[23] + x[23]);
-    out[7] = p[117] + p[118] * (x[24] + x[24]);
-    out[8] = p[117] + p[118] * (x[25] + x[25]);
-    out[9] = p[117] + p[118] * (x[26] + x[26]);
-    out[10] = p[117] + p[118] * (x[27] + x[27]);
-    out[11] = p[117] + p[118] * (x[28] + x[28]);
-    out[12] = p[117] + p[118] * (x[29] + x[29]);
-    out[13] = p[117] + p[118] * (x[30] + x[30]);
-    out[14] = p[117] + p[118] * (x[31] + x[31]);
-    out[15] = p[117] + p[118] * (x[32] + x[32]);
-    out[16] = p[117] + p[118] * (x[33] + x[33]);
-    out[17] = p[117] + p[118] * (x[34] + x[34]);
-    out[18] = p[117] + p[118] * (x[35] + x[35]);
-    out[19] = p[117] + p[118] * (x[36] + x[36]);
+    let t0 = x[9] - p[128];
+    out[0] = p[130] * (t0 + t0);
+    let t1 = x[10] - p[129];
+    out[1] = p[130] * (t1 + t1);
+    out[2] = p[123] * (x[13] + x[13]);
+    out[3] = p[122] * (x[14] + x[14]);
+    out[4] = p[124] * (x[15] + x[15]);
+    out[5] = p[125] + p[126] * (x[22] + x[22]);
+    out[6] = p[125] + p[126] * (x[23] + x[23]);
+    out[7] = p[125] + p[126] * (x[24] + x[24]);
+    out[8] = p[125] + p[126] * (x[25] + x[25]);
+    out[9] = p[125] + p[126] * (x[26] + x[26]);
+    out[10] = p[125] + p[126] * (x[27] + x[27]);
+    out[11] = p[125] + p[126] * (x[28] + x[28]);
+    out[12] = p[125] + p[126] * (x[29] + x[29]);
+    out[13] = p[125] + p[126] * (x[30] + x[30]);
+    out[14] = p[125] + p[126] * (x[31] + x[31]);
+    out[15] = p[125] + p[126] * (x[32] + x[32]);
+    out[16] = p[125] + p[126] * (x[33] + x[33]);
+    out[17] = p[125] + p[126] * (x[34] + x[34]);
+    out[18] = p[125] + p[126] * (x[35] + x[35]);
+    out[19] = p[125] + p[126] * (x[36] + x[36]);
 }
-/// `stage_jac`: `x: [f64; 37]`, `p: [f64; 124]` -> `out: [f64; 74]` (570 DAG nodes).
+/// `stage_jac`: `x: [f64; 37]`, `p: [f64; 132]` -> `out: [f64; 74]` (834 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -436,7 +556,7 @@ pub fn stage_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn stage_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 37 && p.len() == 124 && out.len() == 74,
+        x.len() == 37 && p.len() == 132 && out.len() == 74,
         "stage_jac: wrong slice lengths"
     );
     out[0] = -1.0;
@@ -556,343 +676,551 @@ pub fn stage_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
         0.0
     };
     out[38] = if p[39] != 0.0 {
-        let t30 = x[9] - (p[34] + p[36] * p[123]);
+        let t30 = x[9] - (p[34] + p[36] * p[131]);
         t30 + t30
     } else {
         0.0
     };
     out[39] = if p[39] != 0.0 {
-        let t32 = x[10] - (p[35] + p[37] * p[123]);
+        let t32 = x[10] - (p[35] + p[37] * p[131]);
         t32 + t32
     } else {
         0.0
     };
     out[41] = if p[45] != 0.0 {
-        let t34 = x[9] - (p[40] + p[42] * p[123]);
+        let t34 = x[9] - (p[40] + p[42] * p[131]);
         t34 + t34
     } else {
         0.0
     };
     out[42] = if p[45] != 0.0 {
-        let t36 = x[10] - (p[41] + p[43] * p[123]);
+        let t36 = x[10] - (p[41] + p[43] * p[131]);
         t36 + t36
     } else {
         0.0
     };
     out[44] = if p[51] != 0.0 {
-        let t38 = x[9] - (p[46] + p[48] * p[123]);
+        let t38 = x[9] - (p[46] + p[48] * p[131]);
         t38 + t38
     } else {
         0.0
     };
     out[45] = if p[51] != 0.0 {
-        let t40 = x[10] - (p[47] + p[49] * p[123]);
+        let t40 = x[10] - (p[47] + p[49] * p[131]);
         t40 + t40
     } else {
         0.0
     };
     out[47] = if p[57] != 0.0 {
-        let t42 = x[9] - (p[52] + p[54] * p[123]);
+        let t42 = x[9] - (p[52] + p[54] * p[131]);
         t42 + t42
     } else {
         0.0
     };
     out[48] = if p[57] != 0.0 {
-        let t44 = x[10] - (p[53] + p[55] * p[123]);
+        let t44 = x[10] - (p[53] + p[55] * p[131]);
         t44 + t44
     } else {
         0.0
     };
     let t46 = p[60] - p[58];
-    let t47 = p[61] - p[59];
-    let t48 = t46 * t46 + t47 * t47;
-    let t49 = if 1e-12 > t48 { 1e-12 } else { t48 };
-    let t50 = (t46 * (x[9] - p[58]) + t47 * (x[10] - p[59])) / t49;
-    let t51 = if 0.0 > t50 { 0.0 } else { t50 };
-    let t52 = if 1.0 < t51 { 1.0 } else { t51 };
-    let t53 = x[9] - (p[58] + t46 * t52);
-    let t54: f64 = if 1.0 < t51 { 1.0 } else { 0.0 };
-    let t55: f64 = if t50 < 0.0 { 1.0 } else { 0.0 };
-    let t56 = 1.0 / t49;
-    let t61 = x[10] - (p[59] + t47 * t52);
+    let t47 = x[9] - p[58];
+    let t48 = p[61] - p[59];
+    let t49 = x[10] - p[59];
+    let t50 = t46 * t46 + t48 * t48;
+    let t51 = if 1e-12 > t50 { 1e-12 } else { t50 };
+    let t52 = (t46 * t47 + t48 * t49) / t51;
+    let t54 = if 0.0 <= t52 { if t52 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t57 = if t54 != 0.0 {
+        let t55 = p[63] * p[63];
+        if 0.0 < t55 { 1.0 } else { 0.0 }
+    } else {
+        0.0
+    };
+    let t58 = t51.sqrt();
+    let t59 = p[63] * (t46 * t49 - t48 * t47) / t58;
+    let t60 = t59.abs();
+    let t61 = 1.0 / t58;
+    let t63: f64 = if 0.0 < t59 { 1.0 } else { 0.0 };
+    let t64: f64 = if t59 < 0.0 { 1.0 } else { 0.0 };
+    let t65 = t63 - t64;
+    let t67 = if 0.0 > t52 { 0.0 } else { t52 };
+    let t68 = if 1.0 < t67 { 1.0 } else { t67 };
+    let t69 = x[9] - (p[58] + t46 * t68);
+    let t70: f64 = if 1.0 < t67 { 1.0 } else { 0.0 };
+    let t71: f64 = if t52 < 0.0 { 1.0 } else { 0.0 };
+    let t72 = 1.0 / t51;
+    let t77 = x[10] - (p[59] + t48 * t68);
     out[50] = if p[62] != 0.0 {
-        let t59 = if t54 != 0.0 {
-            0.0
+        if t57 != 0.0 {
+            let t62 = p[63] * (p[59] - p[61]) * t61;
+            t60 * t62 + t59 * (t62 * t65)
         } else {
-            if t55 != 0.0 { 0.0 } else { t46 * t56 }
-        };
-        let t60 = t53 * (1.0 - t46 * t59);
-        let t62 = t61 * -(t47 * t59);
-        t60 + t60 + (t62 + t62)
+            let t75 = if t70 != 0.0 {
+                0.0
+            } else {
+                if t71 != 0.0 { 0.0 } else { t46 * t72 }
+            };
+            let t76 = t69 * (1.0 - t46 * t75);
+            let t78 = t77 * -(t48 * t75);
+            t76 + t76 + (t78 + t78)
+        }
     } else {
         0.0
     };
     out[51] = if p[62] != 0.0 {
-        let t66 = if t54 != 0.0 {
-            0.0
+        if t57 != 0.0 {
+            let t81 = t46 * p[63] * t61;
+            t60 * t81 + t59 * (t81 * t65)
         } else {
-            if t55 != 0.0 { 0.0 } else { t47 * t56 }
-        };
-        let t67 = t53 * -(t46 * t66);
-        let t68 = t61 * (1.0 - t47 * t66);
-        t67 + t67 + (t68 + t68)
+            let t85 = if t70 != 0.0 {
+                0.0
+            } else {
+                if t71 != 0.0 { 0.0 } else { t48 * t72 }
+            };
+            let t86 = t69 * -(t46 * t85);
+            let t87 = t77 * (1.0 - t48 * t85);
+            t86 + t86 + (t87 + t87)
+        }
     } else {
         0.0
     };
-    let t70 = p[65] - p[63];
-    let t71 = p[66] - p[64];
-    let t72 = t70 * t70 + t71 * t71;
-    let t73 = if 1e-12 > t72 { 1e-12 } else { t72 };
-    let t74 = (t70 * (x[9] - p[63]) + t71 * (x[10] - p[64])) / t73;
-    let t75 = if 0.0 > t74 { 0.0 } else { t74 };
-    let t76 = if 1.0 < t75 { 1.0 } else { t75 };
-    let t77 = x[9] - (p[63] + t70 * t76);
-    let t78: f64 = if 1.0 < t75 { 1.0 } else { 0.0 };
-    let t79: f64 = if t74 < 0.0 { 1.0 } else { 0.0 };
-    let t80 = 1.0 / t73;
-    let t85 = x[10] - (p[64] + t71 * t76);
-    out[53] = if p[67] != 0.0 {
-        let t83 = if t78 != 0.0 {
-            0.0
-        } else {
-            if t79 != 0.0 { 0.0 } else { t70 * t80 }
-        };
-        let t84 = t77 * (1.0 - t70 * t83);
-        let t86 = t85 * -(t71 * t83);
-        t84 + t84 + (t86 + t86)
+    let t90 = p[66] - p[64];
+    let t91 = x[9] - p[64];
+    let t92 = p[67] - p[65];
+    let t93 = x[10] - p[65];
+    let t94 = t90 * t90 + t92 * t92;
+    let t95 = if 1e-12 > t94 { 1e-12 } else { t94 };
+    let t96 = (t90 * t91 + t92 * t93) / t95;
+    let t98 = if 0.0 <= t96 { if t96 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t101 = if t98 != 0.0 {
+        let t99 = p[69] * p[69];
+        if 0.0 < t99 { 1.0 } else { 0.0 }
     } else {
         0.0
     };
-    out[54] = if p[67] != 0.0 {
-        let t90 = if t78 != 0.0 {
-            0.0
+    let t102 = t95.sqrt();
+    let t103 = p[69] * (t90 * t93 - t92 * t91) / t102;
+    let t104 = t103.abs();
+    let t105 = 1.0 / t102;
+    let t107: f64 = if 0.0 < t103 { 1.0 } else { 0.0 };
+    let t108: f64 = if t103 < 0.0 { 1.0 } else { 0.0 };
+    let t109 = t107 - t108;
+    let t111 = if 0.0 > t96 { 0.0 } else { t96 };
+    let t112 = if 1.0 < t111 { 1.0 } else { t111 };
+    let t113 = x[9] - (p[64] + t90 * t112);
+    let t114: f64 = if 1.0 < t111 { 1.0 } else { 0.0 };
+    let t115: f64 = if t96 < 0.0 { 1.0 } else { 0.0 };
+    let t116 = 1.0 / t95;
+    let t121 = x[10] - (p[65] + t92 * t112);
+    out[53] = if p[68] != 0.0 {
+        if t101 != 0.0 {
+            let t106 = p[69] * (p[65] - p[67]) * t105;
+            t104 * t106 + t103 * (t106 * t109)
         } else {
-            if t79 != 0.0 { 0.0 } else { t71 * t80 }
-        };
-        let t91 = t77 * -(t70 * t90);
-        let t92 = t85 * (1.0 - t71 * t90);
-        t91 + t91 + (t92 + t92)
+            let t119 = if t114 != 0.0 {
+                0.0
+            } else {
+                if t115 != 0.0 { 0.0 } else { t90 * t116 }
+            };
+            let t120 = t113 * (1.0 - t90 * t119);
+            let t122 = t121 * -(t92 * t119);
+            t120 + t120 + (t122 + t122)
+        }
     } else {
         0.0
     };
-    let t94 = p[70] - p[68];
-    let t95 = p[71] - p[69];
-    let t96 = t94 * t94 + t95 * t95;
-    let t97 = if 1e-12 > t96 { 1e-12 } else { t96 };
-    let t98 = (t94 * (x[9] - p[68]) + t95 * (x[10] - p[69])) / t97;
-    let t99 = if 0.0 > t98 { 0.0 } else { t98 };
-    let t100 = if 1.0 < t99 { 1.0 } else { t99 };
-    let t101 = x[9] - (p[68] + t94 * t100);
-    let t102: f64 = if 1.0 < t99 { 1.0 } else { 0.0 };
-    let t103: f64 = if t98 < 0.0 { 1.0 } else { 0.0 };
-    let t104 = 1.0 / t97;
-    let t109 = x[10] - (p[69] + t95 * t100);
-    out[56] = if p[72] != 0.0 {
-        let t107 = if t102 != 0.0 {
-            0.0
+    out[54] = if p[68] != 0.0 {
+        if t101 != 0.0 {
+            let t125 = t90 * p[69] * t105;
+            t104 * t125 + t103 * (t125 * t109)
         } else {
-            if t103 != 0.0 { 0.0 } else { t94 * t104 }
-        };
-        let t108 = t101 * (1.0 - t94 * t107);
-        let t110 = t109 * -(t95 * t107);
-        t108 + t108 + (t110 + t110)
+            let t129 = if t114 != 0.0 {
+                0.0
+            } else {
+                if t115 != 0.0 { 0.0 } else { t92 * t116 }
+            };
+            let t130 = t113 * -(t90 * t129);
+            let t131 = t121 * (1.0 - t92 * t129);
+            t130 + t130 + (t131 + t131)
+        }
     } else {
         0.0
     };
-    out[57] = if p[72] != 0.0 {
-        let t114 = if t102 != 0.0 {
-            0.0
-        } else {
-            if t103 != 0.0 { 0.0 } else { t95 * t104 }
-        };
-        let t115 = t101 * -(t94 * t114);
-        let t116 = t109 * (1.0 - t95 * t114);
-        t115 + t115 + (t116 + t116)
+    let t134 = p[72] - p[70];
+    let t135 = x[9] - p[70];
+    let t136 = p[73] - p[71];
+    let t137 = x[10] - p[71];
+    let t138 = t134 * t134 + t136 * t136;
+    let t139 = if 1e-12 > t138 { 1e-12 } else { t138 };
+    let t140 = (t134 * t135 + t136 * t137) / t139;
+    let t142 = if 0.0 <= t140 { if t140 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t145 = if t142 != 0.0 {
+        let t143 = p[75] * p[75];
+        if 0.0 < t143 { 1.0 } else { 0.0 }
     } else {
         0.0
     };
-    let t118 = p[75] - p[73];
-    let t119 = p[76] - p[74];
-    let t120 = t118 * t118 + t119 * t119;
-    let t121 = if 1e-12 > t120 { 1e-12 } else { t120 };
-    let t122 = (t118 * (x[9] - p[73]) + t119 * (x[10] - p[74])) / t121;
-    let t123 = if 0.0 > t122 { 0.0 } else { t122 };
-    let t124 = if 1.0 < t123 { 1.0 } else { t123 };
-    let t125 = x[9] - (p[73] + t118 * t124);
-    let t126: f64 = if 1.0 < t123 { 1.0 } else { 0.0 };
-    let t127: f64 = if t122 < 0.0 { 1.0 } else { 0.0 };
-    let t128 = 1.0 / t121;
-    let t133 = x[10] - (p[74] + t119 * t124);
-    out[59] = if p[77] != 0.0 {
-        let t131 = if t126 != 0.0 {
-            0.0
+    let t146 = t139.sqrt();
+    let t147 = p[75] * (t134 * t137 - t136 * t135) / t146;
+    let t148 = t147.abs();
+    let t149 = 1.0 / t146;
+    let t151: f64 = if 0.0 < t147 { 1.0 } else { 0.0 };
+    let t152: f64 = if t147 < 0.0 { 1.0 } else { 0.0 };
+    let t153 = t151 - t152;
+    let t155 = if 0.0 > t140 { 0.0 } else { t140 };
+    let t156 = if 1.0 < t155 { 1.0 } else { t155 };
+    let t157 = x[9] - (p[70] + t134 * t156);
+    let t158: f64 = if 1.0 < t155 { 1.0 } else { 0.0 };
+    let t159: f64 = if t140 < 0.0 { 1.0 } else { 0.0 };
+    let t160 = 1.0 / t139;
+    let t165 = x[10] - (p[71] + t136 * t156);
+    out[56] = if p[74] != 0.0 {
+        if t145 != 0.0 {
+            let t150 = p[75] * (p[71] - p[73]) * t149;
+            t148 * t150 + t147 * (t150 * t153)
         } else {
-            if t127 != 0.0 { 0.0 } else { t118 * t128 }
-        };
-        let t132 = t125 * (1.0 - t118 * t131);
-        let t134 = t133 * -(t119 * t131);
-        t132 + t132 + (t134 + t134)
+            let t163 = if t158 != 0.0 {
+                0.0
+            } else {
+                if t159 != 0.0 { 0.0 } else { t134 * t160 }
+            };
+            let t164 = t157 * (1.0 - t134 * t163);
+            let t166 = t165 * -(t136 * t163);
+            t164 + t164 + (t166 + t166)
+        }
     } else {
         0.0
     };
-    out[60] = if p[77] != 0.0 {
-        let t138 = if t126 != 0.0 {
-            0.0
+    out[57] = if p[74] != 0.0 {
+        if t145 != 0.0 {
+            let t169 = t134 * p[75] * t149;
+            t148 * t169 + t147 * (t169 * t153)
         } else {
-            if t127 != 0.0 { 0.0 } else { t119 * t128 }
-        };
-        let t139 = t125 * -(t118 * t138);
-        let t140 = t133 * (1.0 - t119 * t138);
-        t139 + t139 + (t140 + t140)
+            let t173 = if t158 != 0.0 {
+                0.0
+            } else {
+                if t159 != 0.0 { 0.0 } else { t136 * t160 }
+            };
+            let t174 = t157 * -(t134 * t173);
+            let t175 = t165 * (1.0 - t136 * t173);
+            t174 + t174 + (t175 + t175)
+        }
     } else {
         0.0
     };
-    let t142 = p[80] - p[78];
-    let t143 = p[81] - p[79];
-    let t144 = t142 * t142 + t143 * t143;
-    let t145 = if 1e-12 > t144 { 1e-12 } else { t144 };
-    let t146 = (t142 * (x[9] - p[78]) + t143 * (x[10] - p[79])) / t145;
-    let t147 = if 0.0 > t146 { 0.0 } else { t146 };
-    let t148 = if 1.0 < t147 { 1.0 } else { t147 };
-    let t149 = x[9] - (p[78] + t142 * t148);
-    let t150: f64 = if 1.0 < t147 { 1.0 } else { 0.0 };
-    let t151: f64 = if t146 < 0.0 { 1.0 } else { 0.0 };
-    let t152 = 1.0 / t145;
-    let t157 = x[10] - (p[79] + t143 * t148);
-    out[62] = if p[82] != 0.0 {
-        let t155 = if t150 != 0.0 {
-            0.0
-        } else {
-            if t151 != 0.0 { 0.0 } else { t142 * t152 }
-        };
-        let t156 = t149 * (1.0 - t142 * t155);
-        let t158 = t157 * -(t143 * t155);
-        t156 + t156 + (t158 + t158)
+    let t178 = p[78] - p[76];
+    let t179 = x[9] - p[76];
+    let t180 = p[79] - p[77];
+    let t181 = x[10] - p[77];
+    let t182 = t178 * t178 + t180 * t180;
+    let t183 = if 1e-12 > t182 { 1e-12 } else { t182 };
+    let t184 = (t178 * t179 + t180 * t181) / t183;
+    let t186 = if 0.0 <= t184 { if t184 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t189 = if t186 != 0.0 {
+        let t187 = p[81] * p[81];
+        if 0.0 < t187 { 1.0 } else { 0.0 }
     } else {
         0.0
     };
-    out[63] = if p[82] != 0.0 {
-        let t162 = if t150 != 0.0 {
-            0.0
+    let t190 = t183.sqrt();
+    let t191 = p[81] * (t178 * t181 - t180 * t179) / t190;
+    let t192 = t191.abs();
+    let t193 = 1.0 / t190;
+    let t195: f64 = if 0.0 < t191 { 1.0 } else { 0.0 };
+    let t196: f64 = if t191 < 0.0 { 1.0 } else { 0.0 };
+    let t197 = t195 - t196;
+    let t199 = if 0.0 > t184 { 0.0 } else { t184 };
+    let t200 = if 1.0 < t199 { 1.0 } else { t199 };
+    let t201 = x[9] - (p[76] + t178 * t200);
+    let t202: f64 = if 1.0 < t199 { 1.0 } else { 0.0 };
+    let t203: f64 = if t184 < 0.0 { 1.0 } else { 0.0 };
+    let t204 = 1.0 / t183;
+    let t209 = x[10] - (p[77] + t180 * t200);
+    out[59] = if p[80] != 0.0 {
+        if t189 != 0.0 {
+            let t194 = p[81] * (p[77] - p[79]) * t193;
+            t192 * t194 + t191 * (t194 * t197)
         } else {
-            if t151 != 0.0 { 0.0 } else { t143 * t152 }
-        };
-        let t163 = t149 * -(t142 * t162);
-        let t164 = t157 * (1.0 - t143 * t162);
-        t163 + t163 + (t164 + t164)
+            let t207 = if t202 != 0.0 {
+                0.0
+            } else {
+                if t203 != 0.0 { 0.0 } else { t178 * t204 }
+            };
+            let t208 = t201 * (1.0 - t178 * t207);
+            let t210 = t209 * -(t180 * t207);
+            t208 + t208 + (t210 + t210)
+        }
     } else {
         0.0
     };
-    let t166 = p[85] - p[83];
-    let t167 = p[86] - p[84];
-    let t168 = t166 * t166 + t167 * t167;
-    let t169 = if 1e-12 > t168 { 1e-12 } else { t168 };
-    let t170 = (t166 * (x[9] - p[83]) + t167 * (x[10] - p[84])) / t169;
-    let t171 = if 0.0 > t170 { 0.0 } else { t170 };
-    let t172 = if 1.0 < t171 { 1.0 } else { t171 };
-    let t173 = x[9] - (p[83] + t166 * t172);
-    let t174: f64 = if 1.0 < t171 { 1.0 } else { 0.0 };
-    let t175: f64 = if t170 < 0.0 { 1.0 } else { 0.0 };
-    let t176 = 1.0 / t169;
-    let t181 = x[10] - (p[84] + t167 * t172);
-    out[65] = if p[87] != 0.0 {
-        let t179 = if t174 != 0.0 {
-            0.0
+    out[60] = if p[80] != 0.0 {
+        if t189 != 0.0 {
+            let t213 = t178 * p[81] * t193;
+            t192 * t213 + t191 * (t213 * t197)
         } else {
-            if t175 != 0.0 { 0.0 } else { t166 * t176 }
-        };
-        let t180 = t173 * (1.0 - t166 * t179);
-        let t182 = t181 * -(t167 * t179);
-        t180 + t180 + (t182 + t182)
+            let t217 = if t202 != 0.0 {
+                0.0
+            } else {
+                if t203 != 0.0 { 0.0 } else { t180 * t204 }
+            };
+            let t218 = t201 * -(t178 * t217);
+            let t219 = t209 * (1.0 - t180 * t217);
+            t218 + t218 + (t219 + t219)
+        }
     } else {
         0.0
     };
-    out[66] = if p[87] != 0.0 {
-        let t186 = if t174 != 0.0 {
-            0.0
-        } else {
-            if t175 != 0.0 { 0.0 } else { t167 * t176 }
-        };
-        let t187 = t173 * -(t166 * t186);
-        let t188 = t181 * (1.0 - t167 * t186);
-        t187 + t187 + (t188 + t188)
+    let t222 = p[84] - p[82];
+    let t223 = x[9] - p[82];
+    let t224 = p[85] - p[83];
+    let t225 = x[10] - p[83];
+    let t226 = t222 * t222 + t224 * t224;
+    let t227 = if 1e-12 > t226 { 1e-12 } else { t226 };
+    let t228 = (t222 * t223 + t224 * t225) / t227;
+    let t230 = if 0.0 <= t228 { if t228 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t233 = if t230 != 0.0 {
+        let t231 = p[87] * p[87];
+        if 0.0 < t231 { 1.0 } else { 0.0 }
     } else {
         0.0
     };
-    let t190 = p[90] - p[88];
-    let t191 = p[91] - p[89];
-    let t192 = t190 * t190 + t191 * t191;
-    let t193 = if 1e-12 > t192 { 1e-12 } else { t192 };
-    let t194 = (t190 * (x[9] - p[88]) + t191 * (x[10] - p[89])) / t193;
-    let t195 = if 0.0 > t194 { 0.0 } else { t194 };
-    let t196 = if 1.0 < t195 { 1.0 } else { t195 };
-    let t197 = x[9] - (p[88] + t190 * t196);
-    let t198: f64 = if 1.0 < t195 { 1.0 } else { 0.0 };
-    let t199: f64 = if t194 < 0.0 { 1.0 } else { 0.0 };
-    let t200 = 1.0 / t193;
-    let t205 = x[10] - (p[89] + t191 * t196);
-    out[68] = if p[92] != 0.0 {
-        let t203 = if t198 != 0.0 {
-            0.0
+    let t234 = t227.sqrt();
+    let t235 = p[87] * (t222 * t225 - t224 * t223) / t234;
+    let t236 = t235.abs();
+    let t237 = 1.0 / t234;
+    let t239: f64 = if 0.0 < t235 { 1.0 } else { 0.0 };
+    let t240: f64 = if t235 < 0.0 { 1.0 } else { 0.0 };
+    let t241 = t239 - t240;
+    let t243 = if 0.0 > t228 { 0.0 } else { t228 };
+    let t244 = if 1.0 < t243 { 1.0 } else { t243 };
+    let t245 = x[9] - (p[82] + t222 * t244);
+    let t246: f64 = if 1.0 < t243 { 1.0 } else { 0.0 };
+    let t247: f64 = if t228 < 0.0 { 1.0 } else { 0.0 };
+    let t248 = 1.0 / t227;
+    let t253 = x[10] - (p[83] + t224 * t244);
+    out[62] = if p[86] != 0.0 {
+        if t233 != 0.0 {
+            let t238 = p[87] * (p[83] - p[85]) * t237;
+            t236 * t238 + t235 * (t238 * t241)
         } else {
-            if t199 != 0.0 { 0.0 } else { t190 * t200 }
-        };
-        let t204 = t197 * (1.0 - t190 * t203);
-        let t206 = t205 * -(t191 * t203);
-        t204 + t204 + (t206 + t206)
+            let t251 = if t246 != 0.0 {
+                0.0
+            } else {
+                if t247 != 0.0 { 0.0 } else { t222 * t248 }
+            };
+            let t252 = t245 * (1.0 - t222 * t251);
+            let t254 = t253 * -(t224 * t251);
+            t252 + t252 + (t254 + t254)
+        }
     } else {
         0.0
     };
-    out[69] = if p[92] != 0.0 {
-        let t210 = if t198 != 0.0 {
-            0.0
+    out[63] = if p[86] != 0.0 {
+        if t233 != 0.0 {
+            let t257 = t222 * p[87] * t237;
+            t236 * t257 + t235 * (t257 * t241)
         } else {
-            if t199 != 0.0 { 0.0 } else { t191 * t200 }
-        };
-        let t211 = t197 * -(t190 * t210);
-        let t212 = t205 * (1.0 - t191 * t210);
-        t211 + t211 + (t212 + t212)
+            let t261 = if t246 != 0.0 {
+                0.0
+            } else {
+                if t247 != 0.0 { 0.0 } else { t224 * t248 }
+            };
+            let t262 = t245 * -(t222 * t261);
+            let t263 = t253 * (1.0 - t224 * t261);
+            t262 + t262 + (t263 + t263)
+        }
     } else {
         0.0
     };
-    let t214 = p[95] - p[93];
-    let t215 = p[96] - p[94];
-    let t216 = t214 * t214 + t215 * t215;
-    let t217 = if 1e-12 > t216 { 1e-12 } else { t216 };
-    let t218 = (t214 * (x[9] - p[93]) + t215 * (x[10] - p[94])) / t217;
-    let t219 = if 0.0 > t218 { 0.0 } else { t218 };
-    let t220 = if 1.0 < t219 { 1.0 } else { t219 };
-    let t221 = x[9] - (p[93] + t214 * t220);
-    let t222: f64 = if 1.0 < t219 { 1.0 } else { 0.0 };
-    let t223: f64 = if t218 < 0.0 { 1.0 } else { 0.0 };
-    let t224 = 1.0 / t217;
-    let t229 = x[10] - (p[94] + t215 * t220);
-    out[71] = if p[97] != 0.0 {
-        let t227 = if t222 != 0.0 {
-            0.0
-        } else {
-            if t223 != 0.0 { 0.0 } else { t214 * t224 }
-        };
-        let t228 = t221 * (1.0 - t214 * t227);
-        let t230 = t229 * -(t215 * t227);
-        t228 + t228 + (t230 + t230)
+    let t266 = p[90] - p[88];
+    let t267 = x[9] - p[88];
+    let t268 = p[91] - p[89];
+    let t269 = x[10] - p[89];
+    let t270 = t266 * t266 + t268 * t268;
+    let t271 = if 1e-12 > t270 { 1e-12 } else { t270 };
+    let t272 = (t266 * t267 + t268 * t269) / t271;
+    let t274 = if 0.0 <= t272 { if t272 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t277 = if t274 != 0.0 {
+        let t275 = p[93] * p[93];
+        if 0.0 < t275 { 1.0 } else { 0.0 }
     } else {
         0.0
     };
-    out[72] = if p[97] != 0.0 {
-        let t234 = if t222 != 0.0 {
-            0.0
+    let t278 = t271.sqrt();
+    let t279 = p[93] * (t266 * t269 - t268 * t267) / t278;
+    let t280 = t279.abs();
+    let t281 = 1.0 / t278;
+    let t283: f64 = if 0.0 < t279 { 1.0 } else { 0.0 };
+    let t284: f64 = if t279 < 0.0 { 1.0 } else { 0.0 };
+    let t285 = t283 - t284;
+    let t287 = if 0.0 > t272 { 0.0 } else { t272 };
+    let t288 = if 1.0 < t287 { 1.0 } else { t287 };
+    let t289 = x[9] - (p[88] + t266 * t288);
+    let t290: f64 = if 1.0 < t287 { 1.0 } else { 0.0 };
+    let t291: f64 = if t272 < 0.0 { 1.0 } else { 0.0 };
+    let t292 = 1.0 / t271;
+    let t297 = x[10] - (p[89] + t268 * t288);
+    out[65] = if p[92] != 0.0 {
+        if t277 != 0.0 {
+            let t282 = p[93] * (p[89] - p[91]) * t281;
+            t280 * t282 + t279 * (t282 * t285)
         } else {
-            if t223 != 0.0 { 0.0 } else { t215 * t224 }
-        };
-        let t235 = t221 * -(t214 * t234);
-        let t236 = t229 * (1.0 - t215 * t234);
-        t235 + t235 + (t236 + t236)
+            let t295 = if t290 != 0.0 {
+                0.0
+            } else {
+                if t291 != 0.0 { 0.0 } else { t266 * t292 }
+            };
+            let t296 = t289 * (1.0 - t266 * t295);
+            let t298 = t297 * -(t268 * t295);
+            t296 + t296 + (t298 + t298)
+        }
+    } else {
+        0.0
+    };
+    out[66] = if p[92] != 0.0 {
+        if t277 != 0.0 {
+            let t301 = t266 * p[93] * t281;
+            t280 * t301 + t279 * (t301 * t285)
+        } else {
+            let t305 = if t290 != 0.0 {
+                0.0
+            } else {
+                if t291 != 0.0 { 0.0 } else { t268 * t292 }
+            };
+            let t306 = t289 * -(t266 * t305);
+            let t307 = t297 * (1.0 - t268 * t305);
+            t306 + t306 + (t307 + t307)
+        }
+    } else {
+        0.0
+    };
+    let t310 = p[96] - p[94];
+    let t311 = x[9] - p[94];
+    let t312 = p[97] - p[95];
+    let t313 = x[10] - p[95];
+    let t314 = t310 * t310 + t312 * t312;
+    let t315 = if 1e-12 > t314 { 1e-12 } else { t314 };
+    let t316 = (t310 * t311 + t312 * t313) / t315;
+    let t318 = if 0.0 <= t316 { if t316 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t321 = if t318 != 0.0 {
+        let t319 = p[99] * p[99];
+        if 0.0 < t319 { 1.0 } else { 0.0 }
+    } else {
+        0.0
+    };
+    let t322 = t315.sqrt();
+    let t323 = p[99] * (t310 * t313 - t312 * t311) / t322;
+    let t324 = t323.abs();
+    let t325 = 1.0 / t322;
+    let t327: f64 = if 0.0 < t323 { 1.0 } else { 0.0 };
+    let t328: f64 = if t323 < 0.0 { 1.0 } else { 0.0 };
+    let t329 = t327 - t328;
+    let t331 = if 0.0 > t316 { 0.0 } else { t316 };
+    let t332 = if 1.0 < t331 { 1.0 } else { t331 };
+    let t333 = x[9] - (p[94] + t310 * t332);
+    let t334: f64 = if 1.0 < t331 { 1.0 } else { 0.0 };
+    let t335: f64 = if t316 < 0.0 { 1.0 } else { 0.0 };
+    let t336 = 1.0 / t315;
+    let t341 = x[10] - (p[95] + t312 * t332);
+    out[68] = if p[98] != 0.0 {
+        if t321 != 0.0 {
+            let t326 = p[99] * (p[95] - p[97]) * t325;
+            t324 * t326 + t323 * (t326 * t329)
+        } else {
+            let t339 = if t334 != 0.0 {
+                0.0
+            } else {
+                if t335 != 0.0 { 0.0 } else { t310 * t336 }
+            };
+            let t340 = t333 * (1.0 - t310 * t339);
+            let t342 = t341 * -(t312 * t339);
+            t340 + t340 + (t342 + t342)
+        }
+    } else {
+        0.0
+    };
+    out[69] = if p[98] != 0.0 {
+        if t321 != 0.0 {
+            let t345 = t310 * p[99] * t325;
+            t324 * t345 + t323 * (t345 * t329)
+        } else {
+            let t349 = if t334 != 0.0 {
+                0.0
+            } else {
+                if t335 != 0.0 { 0.0 } else { t312 * t336 }
+            };
+            let t350 = t333 * -(t310 * t349);
+            let t351 = t341 * (1.0 - t312 * t349);
+            t350 + t350 + (t351 + t351)
+        }
+    } else {
+        0.0
+    };
+    let t354 = p[102] - p[100];
+    let t355 = x[9] - p[100];
+    let t356 = p[103] - p[101];
+    let t357 = x[10] - p[101];
+    let t358 = t354 * t354 + t356 * t356;
+    let t359 = if 1e-12 > t358 { 1e-12 } else { t358 };
+    let t360 = (t354 * t355 + t356 * t357) / t359;
+    let t362 = if 0.0 <= t360 { if t360 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t365 = if t362 != 0.0 {
+        let t363 = p[105] * p[105];
+        if 0.0 < t363 { 1.0 } else { 0.0 }
+    } else {
+        0.0
+    };
+    let t366 = t359.sqrt();
+    let t367 = p[105] * (t354 * t357 - t356 * t355) / t366;
+    let t368 = t367.abs();
+    let t369 = 1.0 / t366;
+    let t371: f64 = if 0.0 < t367 { 1.0 } else { 0.0 };
+    let t372: f64 = if t367 < 0.0 { 1.0 } else { 0.0 };
+    let t373 = t371 - t372;
+    let t375 = if 0.0 > t360 { 0.0 } else { t360 };
+    let t376 = if 1.0 < t375 { 1.0 } else { t375 };
+    let t377 = x[9] - (p[100] + t354 * t376);
+    let t378: f64 = if 1.0 < t375 { 1.0 } else { 0.0 };
+    let t379: f64 = if t360 < 0.0 { 1.0 } else { 0.0 };
+    let t380 = 1.0 / t359;
+    let t385 = x[10] - (p[101] + t356 * t376);
+    out[71] = if p[104] != 0.0 {
+        if t365 != 0.0 {
+            let t370 = p[105] * (p[101] - p[103]) * t369;
+            t368 * t370 + t367 * (t370 * t373)
+        } else {
+            let t383 = if t378 != 0.0 {
+                0.0
+            } else {
+                if t379 != 0.0 { 0.0 } else { t354 * t380 }
+            };
+            let t384 = t377 * (1.0 - t354 * t383);
+            let t386 = t385 * -(t356 * t383);
+            t384 + t384 + (t386 + t386)
+        }
+    } else {
+        0.0
+    };
+    out[72] = if p[104] != 0.0 {
+        if t365 != 0.0 {
+            let t389 = t354 * p[105] * t369;
+            t368 * t389 + t367 * (t389 * t373)
+        } else {
+            let t393 = if t378 != 0.0 {
+                0.0
+            } else {
+                if t379 != 0.0 { 0.0 } else { t356 * t380 }
+            };
+            let t394 = t377 * -(t354 * t393);
+            let t395 = t385 * (1.0 - t356 * t393);
+            t394 + t394 + (t395 + t395)
+        }
     } else {
         0.0
     };
 }
-/// `stage_hess`: `x: [f64; 37]`, `p: [f64; 147]` -> `out: [f64; 38]` (663 DAG nodes).
+/// `stage_hess`: `x: [f64; 37]`, `p: [f64; 155]` -> `out: [f64; 38]` (1023 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -905,396 +1233,590 @@ pub fn stage_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 37 && p.len() == 147 && out.len() == 38,
+        x.len() == 37 && p.len() == 155 && out.len() == 38,
         "stage_hess: wrong slice lengths"
     );
     let t0 = x[7] * 0.25;
-    let t1 = -p[126];
+    let t1 = -p[134];
     let t2 = t0 * t1;
     let t3 = x[2] + x[8] * 0.25;
     let t4 = t3.sin();
     let t5 = -t4;
-    let t6 = -p[125];
+    let t6 = -p[133];
     let t7 = t0 * t6;
     let t8 = t3.cos();
     let t9 = t2 * t5 + t7 * -t8;
     out[0] = t9;
-    out[1] = 0.25 * (t8 * t1 + t4 * p[125]);
+    out[1] = 0.25 * (t8 * t1 + t4 * p[133]);
     out[2] = 0.25 * t9;
     out[3] = 0.25 * (t8 * (0.25 * t1) + t5 * (0.25 * t6));
     out[4] = 0.25 * (t2 * (0.25 * t5) + t7 * -(0.25 * t8));
-    let t10 = if p[97] != 0.0 { p[146] } else { 0.0 };
-    let t11 = p[95] - p[93];
-    let t12 = p[96] - p[94];
-    let t13 = t11 * t11 + t12 * t12;
-    let t14 = if 1e-12 > t13 { 1e-12 } else { t13 };
-    let t15 = (t11 * (x[9] - p[93]) + t12 * (x[10] - p[94])) / t14;
-    let t16 = if 0.0 > t15 { 0.0 } else { t15 };
-    let t17: f64 = if 1.0 < t16 { 1.0 } else { 0.0 };
-    let t18: f64 = if t15 < 0.0 { 1.0 } else { 0.0 };
-    let t19 = 1.0 / t14;
-    let t22 = if t17 != 0.0 { 0.0 } else { if t18 != 0.0 { 0.0 } else { t11 * t19 } };
-    let t23 = t10 * (1.0 - t11 * t22);
-    let t24 = t23 + t23;
-    let t25 = t10 * -(t12 * t22);
-    let t26 = t25 + t25;
-    let t29 = if t18 != 0.0 {
+    let t10 = p[102] - p[100];
+    let t11 = x[9] - p[100];
+    let t12 = p[103] - p[101];
+    let t13 = x[10] - p[101];
+    let t14 = t10 * t10 + t12 * t12;
+    let t15 = if 1e-12 > t14 { 1e-12 } else { t14 };
+    let t16 = (t10 * t11 + t12 * t13) / t15;
+    let t18 = if 0.0 <= t16 { if t16 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t21 = if t18 != 0.0 {
+        let t19 = p[105] * p[105];
+        if 0.0 < t19 { 1.0 } else { 0.0 }
+    } else {
+        0.0
+    };
+    let t22 = if p[104] != 0.0 { p[154] } else { 0.0 };
+    let t23 = if t21 != 0.0 { 0.0 } else { t22 };
+    let t24 = if 0.0 > t16 { 0.0 } else { t16 };
+    let t25: f64 = if 1.0 < t24 { 1.0 } else { 0.0 };
+    let t26: f64 = if t16 < 0.0 { 1.0 } else { 0.0 };
+    let t27 = 1.0 / t15;
+    let t30 = if t25 != 0.0 { 0.0 } else { if t26 != 0.0 { 0.0 } else { t10 * t27 } };
+    let t31 = t23 * (1.0 - t10 * t30);
+    let t32 = t31 + t31;
+    let t33 = t15.sqrt();
+    let t34 = 1.0 / t33;
+    let t35 = if t21 != 0.0 { t22 } else { 0.0 };
+    let t36 = p[105] * (t10 * t13 - t12 * t11) / t33;
+    let t37: f64 = if 0.0 < t36 { 1.0 } else { 0.0 };
+    let t38: f64 = if t36 < 0.0 { 1.0 } else { 0.0 };
+    let t39 = t37 - t38;
+    let t40 = t34 * (p[105] * (p[101] - p[103]));
+    let t41 = p[105] * (t34 * (t35 * (t39 * t40) + t39 * (t35 * t40)));
+    let t42 = t23 * -(t12 * t30);
+    let t43 = t42 + t42;
+    let t46 = if t26 != 0.0 {
         0.0
     } else {
-        if t17 != 0.0 { 0.0 } else { t12 * -t26 + t11 * -t24 }
+        if t25 != 0.0 { 0.0 } else { t12 * -t43 + t10 * -t32 }
     };
-    let t30 = t19 * t29;
-    let t31 = if p[92] != 0.0 { p[145] } else { 0.0 };
-    let t32 = p[90] - p[88];
-    let t33 = p[91] - p[89];
-    let t34 = t32 * t32 + t33 * t33;
-    let t35 = if 1e-12 > t34 { 1e-12 } else { t34 };
-    let t36 = (t32 * (x[9] - p[88]) + t33 * (x[10] - p[89])) / t35;
-    let t37 = if 0.0 > t36 { 0.0 } else { t36 };
-    let t38: f64 = if 1.0 < t37 { 1.0 } else { 0.0 };
-    let t39: f64 = if t36 < 0.0 { 1.0 } else { 0.0 };
-    let t40 = 1.0 / t35;
-    let t43 = if t38 != 0.0 { 0.0 } else { if t39 != 0.0 { 0.0 } else { t32 * t40 } };
-    let t44 = t31 * (1.0 - t32 * t43);
-    let t45 = t44 + t44;
-    let t46 = t31 * -(t33 * t43);
-    let t47 = t46 + t46;
-    let t50 = if t39 != 0.0 {
+    let t47 = t27 * t46;
+    let t48 = p[96] - p[94];
+    let t49 = x[9] - p[94];
+    let t50 = p[97] - p[95];
+    let t51 = x[10] - p[95];
+    let t52 = t48 * t48 + t50 * t50;
+    let t53 = if 1e-12 > t52 { 1e-12 } else { t52 };
+    let t54 = (t48 * t49 + t50 * t51) / t53;
+    let t56 = if 0.0 <= t54 { if t54 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t59 = if t56 != 0.0 {
+        let t57 = p[99] * p[99];
+        if 0.0 < t57 { 1.0 } else { 0.0 }
+    } else {
+        0.0
+    };
+    let t60 = if p[98] != 0.0 { p[153] } else { 0.0 };
+    let t61 = if t59 != 0.0 { 0.0 } else { t60 };
+    let t62 = if 0.0 > t54 { 0.0 } else { t54 };
+    let t63: f64 = if 1.0 < t62 { 1.0 } else { 0.0 };
+    let t64: f64 = if t54 < 0.0 { 1.0 } else { 0.0 };
+    let t65 = 1.0 / t53;
+    let t68 = if t63 != 0.0 { 0.0 } else { if t64 != 0.0 { 0.0 } else { t48 * t65 } };
+    let t69 = t61 * (1.0 - t48 * t68);
+    let t70 = t69 + t69;
+    let t71 = t53.sqrt();
+    let t72 = 1.0 / t71;
+    let t73 = if t59 != 0.0 { t60 } else { 0.0 };
+    let t74 = p[99] * (t48 * t51 - t50 * t49) / t71;
+    let t75: f64 = if 0.0 < t74 { 1.0 } else { 0.0 };
+    let t76: f64 = if t74 < 0.0 { 1.0 } else { 0.0 };
+    let t77 = t75 - t76;
+    let t78 = t72 * (p[99] * (p[95] - p[97]));
+    let t79 = p[99] * (t72 * (t73 * (t77 * t78) + t77 * (t73 * t78)));
+    let t80 = t61 * -(t50 * t68);
+    let t81 = t80 + t80;
+    let t84 = if t64 != 0.0 {
         0.0
     } else {
-        if t38 != 0.0 { 0.0 } else { t33 * -t47 + t32 * -t45 }
+        if t63 != 0.0 { 0.0 } else { t50 * -t81 + t48 * -t70 }
     };
-    let t51 = t40 * t50;
-    let t52 = if p[87] != 0.0 { p[144] } else { 0.0 };
-    let t53 = p[85] - p[83];
-    let t54 = p[86] - p[84];
-    let t55 = t53 * t53 + t54 * t54;
-    let t56 = if 1e-12 > t55 { 1e-12 } else { t55 };
-    let t57 = (t53 * (x[9] - p[83]) + t54 * (x[10] - p[84])) / t56;
-    let t58 = if 0.0 > t57 { 0.0 } else { t57 };
-    let t59: f64 = if 1.0 < t58 { 1.0 } else { 0.0 };
-    let t60: f64 = if t57 < 0.0 { 1.0 } else { 0.0 };
-    let t61 = 1.0 / t56;
-    let t64 = if t59 != 0.0 { 0.0 } else { if t60 != 0.0 { 0.0 } else { t53 * t61 } };
-    let t65 = t52 * (1.0 - t53 * t64);
-    let t66 = t65 + t65;
-    let t67 = t52 * -(t54 * t64);
-    let t68 = t67 + t67;
-    let t71 = if t60 != 0.0 {
-        0.0
+    let t85 = t65 * t84;
+    let t86 = t32 + (t12 * -t41 + t10 * t47) + t70 + (t50 * -t79 + t48 * t85);
+    let t87 = p[90] - p[88];
+    let t88 = x[9] - p[88];
+    let t89 = p[91] - p[89];
+    let t90 = x[10] - p[89];
+    let t91 = t87 * t87 + t89 * t89;
+    let t92 = if 1e-12 > t91 { 1e-12 } else { t91 };
+    let t93 = (t87 * t88 + t89 * t90) / t92;
+    let t95 = if 0.0 <= t93 { if t93 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t98 = if t95 != 0.0 {
+        let t96 = p[93] * p[93];
+        if 0.0 < t96 { 1.0 } else { 0.0 }
     } else {
-        if t59 != 0.0 { 0.0 } else { t54 * -t68 + t53 * -t66 }
-    };
-    let t72 = t61 * t71;
-    let t73 = t24 + t11 * t30 + t45 + t32 * t51 + t66 + t53 * t72;
-    let t74 = if p[82] != 0.0 { p[143] } else { 0.0 };
-    let t75 = p[80] - p[78];
-    let t76 = p[81] - p[79];
-    let t77 = t75 * t75 + t76 * t76;
-    let t78 = if 1e-12 > t77 { 1e-12 } else { t77 };
-    let t79 = (t75 * (x[9] - p[78]) + t76 * (x[10] - p[79])) / t78;
-    let t80 = if 0.0 > t79 { 0.0 } else { t79 };
-    let t81: f64 = if 1.0 < t80 { 1.0 } else { 0.0 };
-    let t82: f64 = if t79 < 0.0 { 1.0 } else { 0.0 };
-    let t83 = 1.0 / t78;
-    let t86 = if t81 != 0.0 { 0.0 } else { if t82 != 0.0 { 0.0 } else { t75 * t83 } };
-    let t87 = t74 * (1.0 - t75 * t86);
-    let t88 = t87 + t87;
-    let t89 = t74 * -(t76 * t86);
-    let t90 = t89 + t89;
-    let t93 = if t82 != 0.0 {
         0.0
-    } else {
-        if t81 != 0.0 { 0.0 } else { t76 * -t90 + t75 * -t88 }
     };
-    let t94 = t83 * t93;
-    let t95 = if p[77] != 0.0 { p[142] } else { 0.0 };
-    let t96 = p[75] - p[73];
-    let t97 = p[76] - p[74];
-    let t98 = t96 * t96 + t97 * t97;
-    let t99 = if 1e-12 > t98 { 1e-12 } else { t98 };
-    let t100 = (t96 * (x[9] - p[73]) + t97 * (x[10] - p[74])) / t99;
-    let t101 = if 0.0 > t100 { 0.0 } else { t100 };
+    let t99 = if p[92] != 0.0 { p[152] } else { 0.0 };
+    let t100 = if t98 != 0.0 { 0.0 } else { t99 };
+    let t101 = if 0.0 > t93 { 0.0 } else { t93 };
     let t102: f64 = if 1.0 < t101 { 1.0 } else { 0.0 };
-    let t103: f64 = if t100 < 0.0 { 1.0 } else { 0.0 };
-    let t104 = 1.0 / t99;
+    let t103: f64 = if t93 < 0.0 { 1.0 } else { 0.0 };
+    let t104 = 1.0 / t92;
     let t107 = if t102 != 0.0 {
         0.0
     } else {
-        if t103 != 0.0 { 0.0 } else { t96 * t104 }
+        if t103 != 0.0 { 0.0 } else { t87 * t104 }
     };
-    let t108 = t95 * (1.0 - t96 * t107);
+    let t108 = t100 * (1.0 - t87 * t107);
     let t109 = t108 + t108;
-    let t110 = t95 * -(t97 * t107);
-    let t111 = t110 + t110;
-    let t114 = if t103 != 0.0 {
+    let t110 = t92.sqrt();
+    let t111 = 1.0 / t110;
+    let t112 = if t98 != 0.0 { t99 } else { 0.0 };
+    let t113 = p[93] * (t87 * t90 - t89 * t88) / t110;
+    let t114: f64 = if 0.0 < t113 { 1.0 } else { 0.0 };
+    let t115: f64 = if t113 < 0.0 { 1.0 } else { 0.0 };
+    let t116 = t114 - t115;
+    let t117 = t111 * (p[93] * (p[89] - p[91]));
+    let t118 = p[93] * (t111 * (t112 * (t116 * t117) + t116 * (t112 * t117)));
+    let t119 = t100 * -(t89 * t107);
+    let t120 = t119 + t119;
+    let t123 = if t103 != 0.0 {
         0.0
     } else {
-        if t102 != 0.0 { 0.0 } else { t97 * -t111 + t96 * -t109 }
+        if t102 != 0.0 { 0.0 } else { t89 * -t120 + t87 * -t109 }
     };
-    let t115 = t104 * t114;
-    let t116 = if p[72] != 0.0 { p[141] } else { 0.0 };
-    let t117 = p[70] - p[68];
-    let t118 = p[71] - p[69];
-    let t119 = t117 * t117 + t118 * t118;
-    let t120 = if 1e-12 > t119 { 1e-12 } else { t119 };
-    let t121 = (t117 * (x[9] - p[68]) + t118 * (x[10] - p[69])) / t120;
-    let t122 = if 0.0 > t121 { 0.0 } else { t121 };
-    let t123: f64 = if 1.0 < t122 { 1.0 } else { 0.0 };
-    let t124: f64 = if t121 < 0.0 { 1.0 } else { 0.0 };
-    let t125 = 1.0 / t120;
-    let t128 = if t123 != 0.0 {
+    let t124 = t104 * t123;
+    let t125 = p[84] - p[82];
+    let t126 = x[9] - p[82];
+    let t127 = p[85] - p[83];
+    let t128 = x[10] - p[83];
+    let t129 = t125 * t125 + t127 * t127;
+    let t130 = if 1e-12 > t129 { 1e-12 } else { t129 };
+    let t131 = (t125 * t126 + t127 * t128) / t130;
+    let t133 = if 0.0 <= t131 { if t131 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t136 = if t133 != 0.0 {
+        let t134 = p[87] * p[87];
+        if 0.0 < t134 { 1.0 } else { 0.0 }
+    } else {
+        0.0
+    };
+    let t137 = if p[86] != 0.0 { p[151] } else { 0.0 };
+    let t138 = if t136 != 0.0 { 0.0 } else { t137 };
+    let t139 = if 0.0 > t131 { 0.0 } else { t131 };
+    let t140: f64 = if 1.0 < t139 { 1.0 } else { 0.0 };
+    let t141: f64 = if t131 < 0.0 { 1.0 } else { 0.0 };
+    let t142 = 1.0 / t130;
+    let t145 = if t140 != 0.0 {
         0.0
     } else {
-        if t124 != 0.0 { 0.0 } else { t117 * t125 }
+        if t141 != 0.0 { 0.0 } else { t125 * t142 }
     };
-    let t129 = t116 * (1.0 - t117 * t128);
-    let t130 = t129 + t129;
-    let t131 = t73 + t88 + t75 * t94 + t109 + t96 * t115 + t130;
-    let t132 = t116 * -(t118 * t128);
-    let t133 = t132 + t132;
-    let t136 = if t124 != 0.0 {
+    let t146 = t138 * (1.0 - t125 * t145);
+    let t147 = t146 + t146;
+    let t148 = t86 + t109 + (t89 * -t118 + t87 * t124) + t147;
+    let t149 = t130.sqrt();
+    let t150 = 1.0 / t149;
+    let t151 = if t136 != 0.0 { t137 } else { 0.0 };
+    let t152 = p[87] * (t125 * t128 - t127 * t126) / t149;
+    let t153: f64 = if 0.0 < t152 { 1.0 } else { 0.0 };
+    let t154: f64 = if t152 < 0.0 { 1.0 } else { 0.0 };
+    let t155 = t153 - t154;
+    let t156 = t150 * (p[87] * (p[83] - p[85]));
+    let t157 = p[87] * (t150 * (t151 * (t155 * t156) + t155 * (t151 * t156)));
+    let t158 = t138 * -(t127 * t145);
+    let t159 = t158 + t158;
+    let t162 = if t141 != 0.0 {
         0.0
     } else {
-        if t123 != 0.0 { 0.0 } else { t118 * -t133 + t117 * -t130 }
+        if t140 != 0.0 { 0.0 } else { t127 * -t159 + t125 * -t147 }
     };
-    let t137 = t125 * t136;
-    let t138 = if p[67] != 0.0 { p[140] } else { 0.0 };
-    let t139 = p[65] - p[63];
-    let t140 = p[66] - p[64];
-    let t141 = t139 * t139 + t140 * t140;
-    let t142 = if 1e-12 > t141 { 1e-12 } else { t141 };
-    let t143 = (t139 * (x[9] - p[63]) + t140 * (x[10] - p[64])) / t142;
-    let t144 = if 0.0 > t143 { 0.0 } else { t143 };
-    let t145: f64 = if 1.0 < t144 { 1.0 } else { 0.0 };
-    let t146: f64 = if t143 < 0.0 { 1.0 } else { 0.0 };
-    let t147 = 1.0 / t142;
-    let t150 = if t145 != 0.0 {
+    let t163 = t142 * t162;
+    let t164 = p[78] - p[76];
+    let t165 = x[9] - p[76];
+    let t166 = p[79] - p[77];
+    let t167 = x[10] - p[77];
+    let t168 = t164 * t164 + t166 * t166;
+    let t169 = if 1e-12 > t168 { 1e-12 } else { t168 };
+    let t170 = (t164 * t165 + t166 * t167) / t169;
+    let t172 = if 0.0 <= t170 { if t170 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t175 = if t172 != 0.0 {
+        let t173 = p[81] * p[81];
+        if 0.0 < t173 { 1.0 } else { 0.0 }
+    } else {
+        0.0
+    };
+    let t176 = if p[80] != 0.0 { p[150] } else { 0.0 };
+    let t177 = if t175 != 0.0 { 0.0 } else { t176 };
+    let t178 = if 0.0 > t170 { 0.0 } else { t170 };
+    let t179: f64 = if 1.0 < t178 { 1.0 } else { 0.0 };
+    let t180: f64 = if t170 < 0.0 { 1.0 } else { 0.0 };
+    let t181 = 1.0 / t169;
+    let t184 = if t179 != 0.0 {
         0.0
     } else {
-        if t146 != 0.0 { 0.0 } else { t139 * t147 }
+        if t180 != 0.0 { 0.0 } else { t164 * t181 }
     };
-    let t151 = t138 * (1.0 - t139 * t150);
-    let t152 = t151 + t151;
-    let t153 = t138 * -(t140 * t150);
-    let t154 = t153 + t153;
-    let t157 = if t146 != 0.0 {
-        0.0
-    } else {
-        if t145 != 0.0 { 0.0 } else { t140 * -t154 + t139 * -t152 }
-    };
-    let t158 = t147 * t157;
-    let t159 = if p[62] != 0.0 { p[139] } else { 0.0 };
-    let t160 = p[60] - p[58];
-    let t161 = p[61] - p[59];
-    let t162 = t160 * t160 + t161 * t161;
-    let t163 = if 1e-12 > t162 { 1e-12 } else { t162 };
-    let t164 = (t160 * (x[9] - p[58]) + t161 * (x[10] - p[59])) / t163;
-    let t165 = if 0.0 > t164 { 0.0 } else { t164 };
-    let t166: f64 = if 1.0 < t165 { 1.0 } else { 0.0 };
-    let t167: f64 = if t164 < 0.0 { 1.0 } else { 0.0 };
-    let t168 = 1.0 / t163;
-    let t171 = if t166 != 0.0 {
-        0.0
-    } else {
-        if t167 != 0.0 { 0.0 } else { t160 * t168 }
-    };
-    let t172 = t159 * (1.0 - t160 * t171);
-    let t173 = t172 + t172;
-    let t174 = t159 * -(t161 * t171);
-    let t175 = t174 + t174;
-    let t178 = if t167 != 0.0 {
-        0.0
-    } else {
-        if t166 != 0.0 { 0.0 } else { t161 * -t175 + t160 * -t173 }
-    };
-    let t179 = t168 * t178;
-    let t180 = t131 + t117 * t137 + t152 + t139 * t158 + t173 + t160 * t179;
-    let t181 = if p[57] != 0.0 { p[138] } else { 0.0 };
-    let t182 = t181 + t181;
-    let t183 = if p[51] != 0.0 { p[137] } else { 0.0 };
-    let t184 = t183 + t183;
-    let t185 = if p[45] != 0.0 { p[136] } else { 0.0 };
+    let t185 = t177 * (1.0 - t164 * t184);
     let t186 = t185 + t185;
-    let t187 = if p[39] != 0.0 { p[135] } else { 0.0 };
-    let t188 = t187 + t187;
-    let t189 = if p[33] != 0.0 { p[134] } else { 0.0 };
-    let t190 = t189 + t189;
-    out[21] = t190;
-    out[22] = t190;
-    let t191 = if p[24] != 0.0 { p[133] } else { 0.0 };
-    let t192 = t191 + t191;
-    out[19] = t192;
-    out[20] = t192;
-    let t193 = if p[15] != 0.0 { p[132] } else { 0.0 };
-    let t194 = t193 + t193;
-    out[17] = t194;
-    out[18] = t194;
-    let t195 = t180 + t182 + t184 + t186 + t188 + t190 + t192 + t194;
-    let t196 = p[122] * p[124];
+    let t187 = t169.sqrt();
+    let t188 = 1.0 / t187;
+    let t189 = if t175 != 0.0 { t176 } else { 0.0 };
+    let t190 = p[81] * (t164 * t167 - t166 * t165) / t187;
+    let t191: f64 = if 0.0 < t190 { 1.0 } else { 0.0 };
+    let t192: f64 = if t190 < 0.0 { 1.0 } else { 0.0 };
+    let t193 = t191 - t192;
+    let t194 = t188 * (p[81] * (p[77] - p[79]));
+    let t195 = p[81] * (t188 * (t189 * (t193 * t194) + t193 * (t189 * t194)));
+    let t196 = t177 * -(t166 * t184);
     let t197 = t196 + t196;
-    out[5] = t195 + t197;
-    let t198 = t26 + t12 * t30 + t47 + t33 * t51 + t68 + t54 * t72;
-    let t199 = t198 + t90 + t76 * t94 + t111 + t97 * t115 + t133;
-    out[6] = t199 + t118 * t137 + t154 + t140 * t158 + t175 + t161 * t179;
-    let t200 = -t194;
-    out[7] = t200;
-    out[11] = t200;
-    let t201 = -t192;
-    out[8] = t201;
-    out[12] = t201;
-    let t202 = -t190;
-    out[9] = t202;
-    out[13] = t202;
-    let t205 = if t17 != 0.0 { 0.0 } else { if t18 != 0.0 { 0.0 } else { t12 * t19 } };
-    let t206 = t10 * (1.0 - t12 * t205);
-    let t207 = t206 + t206;
-    let t211 = if t18 != 0.0 {
+    let t200 = if t180 != 0.0 {
         0.0
     } else {
-        if t17 != 0.0 {
+        if t179 != 0.0 { 0.0 } else { t166 * -t197 + t164 * -t186 }
+    };
+    let t201 = t181 * t200;
+    let t202 = t148 + (t127 * -t157 + t125 * t163) + t186 + (t166 * -t195 + t164 * t201);
+    let t203 = p[72] - p[70];
+    let t204 = x[9] - p[70];
+    let t205 = p[73] - p[71];
+    let t206 = x[10] - p[71];
+    let t207 = t203 * t203 + t205 * t205;
+    let t208 = if 1e-12 > t207 { 1e-12 } else { t207 };
+    let t209 = (t203 * t204 + t205 * t206) / t208;
+    let t211 = if 0.0 <= t209 { if t209 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t214 = if t211 != 0.0 {
+        let t212 = p[75] * p[75];
+        if 0.0 < t212 { 1.0 } else { 0.0 }
+    } else {
+        0.0
+    };
+    let t215 = if p[74] != 0.0 { p[149] } else { 0.0 };
+    let t216 = if t214 != 0.0 { 0.0 } else { t215 };
+    let t217 = if 0.0 > t209 { 0.0 } else { t209 };
+    let t218: f64 = if 1.0 < t217 { 1.0 } else { 0.0 };
+    let t219: f64 = if t209 < 0.0 { 1.0 } else { 0.0 };
+    let t220 = 1.0 / t208;
+    let t223 = if t218 != 0.0 {
+        0.0
+    } else {
+        if t219 != 0.0 { 0.0 } else { t203 * t220 }
+    };
+    let t224 = t216 * (1.0 - t203 * t223);
+    let t225 = t224 + t224;
+    let t226 = t208.sqrt();
+    let t227 = 1.0 / t226;
+    let t228 = if t214 != 0.0 { t215 } else { 0.0 };
+    let t229 = p[75] * (t203 * t206 - t205 * t204) / t226;
+    let t230: f64 = if 0.0 < t229 { 1.0 } else { 0.0 };
+    let t231: f64 = if t229 < 0.0 { 1.0 } else { 0.0 };
+    let t232 = t230 - t231;
+    let t233 = t227 * (p[75] * (p[71] - p[73]));
+    let t234 = p[75] * (t227 * (t228 * (t232 * t233) + t232 * (t228 * t233)));
+    let t235 = t216 * -(t205 * t223);
+    let t236 = t235 + t235;
+    let t239 = if t219 != 0.0 {
+        0.0
+    } else {
+        if t218 != 0.0 { 0.0 } else { t205 * -t236 + t203 * -t225 }
+    };
+    let t240 = t220 * t239;
+    let t241 = p[66] - p[64];
+    let t242 = x[9] - p[64];
+    let t243 = p[67] - p[65];
+    let t244 = x[10] - p[65];
+    let t245 = t241 * t241 + t243 * t243;
+    let t246 = if 1e-12 > t245 { 1e-12 } else { t245 };
+    let t247 = (t241 * t242 + t243 * t244) / t246;
+    let t249 = if 0.0 <= t247 { if t247 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t252 = if t249 != 0.0 {
+        let t250 = p[69] * p[69];
+        if 0.0 < t250 { 1.0 } else { 0.0 }
+    } else {
+        0.0
+    };
+    let t253 = if p[68] != 0.0 { p[148] } else { 0.0 };
+    let t254 = if t252 != 0.0 { 0.0 } else { t253 };
+    let t255 = if 0.0 > t247 { 0.0 } else { t247 };
+    let t256: f64 = if 1.0 < t255 { 1.0 } else { 0.0 };
+    let t257: f64 = if t247 < 0.0 { 1.0 } else { 0.0 };
+    let t258 = 1.0 / t246;
+    let t261 = if t256 != 0.0 {
+        0.0
+    } else {
+        if t257 != 0.0 { 0.0 } else { t241 * t258 }
+    };
+    let t262 = t254 * (1.0 - t241 * t261);
+    let t263 = t262 + t262;
+    let t264 = t202 + t225 + (t205 * -t234 + t203 * t240) + t263;
+    let t265 = t246.sqrt();
+    let t266 = 1.0 / t265;
+    let t267 = if t252 != 0.0 { t253 } else { 0.0 };
+    let t268 = p[69] * (t241 * t244 - t243 * t242) / t265;
+    let t269: f64 = if 0.0 < t268 { 1.0 } else { 0.0 };
+    let t270: f64 = if t268 < 0.0 { 1.0 } else { 0.0 };
+    let t271 = t269 - t270;
+    let t272 = t266 * (p[69] * (p[65] - p[67]));
+    let t273 = p[69] * (t266 * (t267 * (t271 * t272) + t271 * (t267 * t272)));
+    let t274 = t254 * -(t243 * t261);
+    let t275 = t274 + t274;
+    let t278 = if t257 != 0.0 {
+        0.0
+    } else {
+        if t256 != 0.0 { 0.0 } else { t243 * -t275 + t241 * -t263 }
+    };
+    let t279 = t258 * t278;
+    let t280 = p[60] - p[58];
+    let t281 = x[9] - p[58];
+    let t282 = p[61] - p[59];
+    let t283 = x[10] - p[59];
+    let t284 = t280 * t280 + t282 * t282;
+    let t285 = if 1e-12 > t284 { 1e-12 } else { t284 };
+    let t286 = (t280 * t281 + t282 * t283) / t285;
+    let t288 = if 0.0 <= t286 { if t286 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t291 = if t288 != 0.0 {
+        let t289 = p[63] * p[63];
+        if 0.0 < t289 { 1.0 } else { 0.0 }
+    } else {
+        0.0
+    };
+    let t292 = if p[62] != 0.0 { p[147] } else { 0.0 };
+    let t293 = if t291 != 0.0 { 0.0 } else { t292 };
+    let t294 = if 0.0 > t286 { 0.0 } else { t286 };
+    let t295: f64 = if 1.0 < t294 { 1.0 } else { 0.0 };
+    let t296: f64 = if t286 < 0.0 { 1.0 } else { 0.0 };
+    let t297 = 1.0 / t285;
+    let t300 = if t295 != 0.0 {
+        0.0
+    } else {
+        if t296 != 0.0 { 0.0 } else { t280 * t297 }
+    };
+    let t301 = t293 * (1.0 - t280 * t300);
+    let t302 = t301 + t301;
+    let t303 = t285.sqrt();
+    let t304 = 1.0 / t303;
+    let t305 = if t291 != 0.0 { t292 } else { 0.0 };
+    let t306 = p[63] * (t280 * t283 - t282 * t281) / t303;
+    let t307: f64 = if 0.0 < t306 { 1.0 } else { 0.0 };
+    let t308: f64 = if t306 < 0.0 { 1.0 } else { 0.0 };
+    let t309 = t307 - t308;
+    let t310 = t304 * (p[63] * (p[59] - p[61]));
+    let t311 = p[63] * (t304 * (t305 * (t309 * t310) + t309 * (t305 * t310)));
+    let t312 = t293 * -(t282 * t300);
+    let t313 = t312 + t312;
+    let t316 = if t296 != 0.0 {
+        0.0
+    } else {
+        if t295 != 0.0 { 0.0 } else { t282 * -t313 + t280 * -t302 }
+    };
+    let t317 = t297 * t316;
+    let t318 = t264 + (t243 * -t273 + t241 * t279) + t302 + (t282 * -t311 + t280 * t317);
+    let t319 = if p[57] != 0.0 { p[146] } else { 0.0 };
+    let t320 = t319 + t319;
+    let t321 = if p[51] != 0.0 { p[145] } else { 0.0 };
+    let t322 = t321 + t321;
+    let t323 = if p[45] != 0.0 { p[144] } else { 0.0 };
+    let t324 = t323 + t323;
+    let t325 = if p[39] != 0.0 { p[143] } else { 0.0 };
+    let t326 = t325 + t325;
+    let t327 = if p[33] != 0.0 { p[142] } else { 0.0 };
+    let t328 = t327 + t327;
+    out[21] = t328;
+    out[22] = t328;
+    let t329 = if p[24] != 0.0 { p[141] } else { 0.0 };
+    let t330 = t329 + t329;
+    out[19] = t330;
+    out[20] = t330;
+    let t331 = if p[15] != 0.0 { p[140] } else { 0.0 };
+    let t332 = t331 + t331;
+    out[17] = t332;
+    out[18] = t332;
+    let t333 = t318 + t320 + t322 + t324 + t326 + t328 + t330 + t332;
+    let t334 = p[130] * p[132];
+    let t335 = t334 + t334;
+    out[5] = t333 + t335;
+    let t336 = t43 + (t10 * t41 + t12 * t47) + t81 + (t48 * t79 + t50 * t85);
+    let t337 = t336 + t120 + (t87 * t118 + t89 * t124) + t159
+        + (t125 * t157 + t127 * t163);
+    let t338 = t337 + t197 + (t164 * t195 + t166 * t201) + t236
+        + (t203 * t234 + t205 * t240);
+    out[6] = t338 + t275 + (t241 * t273 + t243 * t279) + t313
+        + (t280 * t311 + t282 * t317);
+    let t339 = -t332;
+    out[7] = t339;
+    out[11] = t339;
+    let t340 = -t330;
+    out[8] = t340;
+    out[12] = t340;
+    let t341 = -t328;
+    out[9] = t341;
+    out[13] = t341;
+    let t344 = if t25 != 0.0 { 0.0 } else { if t26 != 0.0 { 0.0 } else { t12 * t27 } };
+    let t345 = t23 * (1.0 - t12 * t344);
+    let t346 = t345 + t345;
+    let t347 = t34 * (t10 * p[105]);
+    let t348 = p[105] * (t34 * (t35 * (t39 * t347) + t39 * (t35 * t347)));
+    let t352 = if t26 != 0.0 {
+        0.0
+    } else {
+        if t25 != 0.0 {
             0.0
         } else {
-            let t208 = t10 * -(t11 * t205);
-            t12 * -t207 + t11 * -(t208 + t208)
+            let t349 = t23 * -(t10 * t344);
+            t12 * -t346 + t10 * -(t349 + t349)
         }
     };
-    let t214 = if t38 != 0.0 { 0.0 } else { if t39 != 0.0 { 0.0 } else { t33 * t40 } };
-    let t215 = t31 * (1.0 - t33 * t214);
-    let t216 = t215 + t215;
-    let t220 = if t39 != 0.0 {
+    let t355 = if t63 != 0.0 { 0.0 } else { if t64 != 0.0 { 0.0 } else { t50 * t65 } };
+    let t356 = t61 * (1.0 - t50 * t355);
+    let t357 = t356 + t356;
+    let t358 = t72 * (t48 * p[99]);
+    let t359 = p[99] * (t72 * (t73 * (t77 * t358) + t77 * (t73 * t358)));
+    let t363 = if t64 != 0.0 {
         0.0
     } else {
-        if t38 != 0.0 {
+        if t63 != 0.0 {
             0.0
         } else {
-            let t217 = t31 * -(t32 * t214);
-            t33 * -t216 + t32 * -(t217 + t217)
+            let t360 = t61 * -(t48 * t355);
+            t50 * -t357 + t48 * -(t360 + t360)
         }
     };
-    let t221 = t207 + t12 * (t19 * t211) + t216 + t33 * (t40 * t220);
-    let t224 = if t59 != 0.0 { 0.0 } else { if t60 != 0.0 { 0.0 } else { t54 * t61 } };
-    let t225 = t52 * (1.0 - t54 * t224);
-    let t226 = t225 + t225;
-    let t230 = if t60 != 0.0 {
+    let t364 = t346 + (t10 * t348 + t12 * (t27 * t352)) + t357
+        + (t48 * t359 + t50 * (t65 * t363));
+    let t367 = if t102 != 0.0 {
         0.0
     } else {
-        if t59 != 0.0 {
-            0.0
-        } else {
-            let t227 = t52 * -(t53 * t224);
-            t54 * -t226 + t53 * -(t227 + t227)
-        }
+        if t103 != 0.0 { 0.0 } else { t89 * t104 }
     };
-    let t233 = if t81 != 0.0 { 0.0 } else { if t82 != 0.0 { 0.0 } else { t76 * t83 } };
-    let t234 = t74 * (1.0 - t76 * t233);
-    let t235 = t234 + t234;
-    let t239 = if t82 != 0.0 {
-        0.0
-    } else {
-        if t81 != 0.0 {
-            0.0
-        } else {
-            let t236 = t74 * -(t75 * t233);
-            t76 * -t235 + t75 * -(t236 + t236)
-        }
-    };
-    let t240 = t221 + t226 + t54 * (t61 * t230) + t235 + t76 * (t83 * t239);
-    let t243 = if t102 != 0.0 {
-        0.0
-    } else {
-        if t103 != 0.0 { 0.0 } else { t97 * t104 }
-    };
-    let t244 = t95 * (1.0 - t97 * t243);
-    let t245 = t244 + t244;
-    let t249 = if t103 != 0.0 {
+    let t368 = t100 * (1.0 - t89 * t367);
+    let t369 = t368 + t368;
+    let t370 = t111 * (t87 * p[93]);
+    let t371 = p[93] * (t111 * (t112 * (t116 * t370) + t116 * (t112 * t370)));
+    let t375 = if t103 != 0.0 {
         0.0
     } else {
         if t102 != 0.0 {
             0.0
         } else {
-            let t246 = t95 * -(t96 * t243);
-            t97 * -t245 + t96 * -(t246 + t246)
+            let t372 = t100 * -(t87 * t367);
+            t89 * -t369 + t87 * -(t372 + t372)
         }
     };
-    let t252 = if t123 != 0.0 {
+    let t378 = if t140 != 0.0 {
         0.0
     } else {
-        if t124 != 0.0 { 0.0 } else { t118 * t125 }
+        if t141 != 0.0 { 0.0 } else { t127 * t142 }
     };
-    let t253 = t116 * (1.0 - t118 * t252);
-    let t254 = t253 + t253;
-    let t258 = if t124 != 0.0 {
+    let t379 = t138 * (1.0 - t127 * t378);
+    let t380 = t379 + t379;
+    let t381 = t364 + t369 + (t87 * t371 + t89 * (t104 * t375)) + t380;
+    let t382 = t150 * (t125 * p[87]);
+    let t383 = p[87] * (t150 * (t151 * (t155 * t382) + t155 * (t151 * t382)));
+    let t387 = if t141 != 0.0 {
         0.0
     } else {
-        if t123 != 0.0 {
+        if t140 != 0.0 {
             0.0
         } else {
-            let t255 = t116 * -(t117 * t252);
-            t118 * -t254 + t117 * -(t255 + t255)
+            let t384 = t138 * -(t125 * t378);
+            t127 * -t380 + t125 * -(t384 + t384)
         }
     };
-    let t259 = t240 + t245 + t97 * (t104 * t249) + t254 + t118 * (t125 * t258);
-    let t262 = if t145 != 0.0 {
+    let t390 = if t179 != 0.0 {
         0.0
     } else {
-        if t146 != 0.0 { 0.0 } else { t140 * t147 }
+        if t180 != 0.0 { 0.0 } else { t166 * t181 }
     };
-    let t263 = t138 * (1.0 - t140 * t262);
-    let t264 = t263 + t263;
-    let t268 = if t146 != 0.0 {
+    let t391 = t177 * (1.0 - t166 * t390);
+    let t392 = t391 + t391;
+    let t393 = t188 * (t164 * p[81]);
+    let t394 = p[81] * (t188 * (t189 * (t193 * t393) + t193 * (t189 * t393)));
+    let t398 = if t180 != 0.0 {
         0.0
     } else {
-        if t145 != 0.0 {
+        if t179 != 0.0 {
             0.0
         } else {
-            let t265 = t138 * -(t139 * t262);
-            t140 * -t264 + t139 * -(t265 + t265)
+            let t395 = t177 * -(t164 * t390);
+            t166 * -t392 + t164 * -(t395 + t395)
         }
     };
-    let t271 = if t166 != 0.0 {
+    let t399 = t381 + (t125 * t383 + t127 * (t142 * t387)) + t392
+        + (t164 * t394 + t166 * (t181 * t398));
+    let t402 = if t218 != 0.0 {
         0.0
     } else {
-        if t167 != 0.0 { 0.0 } else { t161 * t168 }
+        if t219 != 0.0 { 0.0 } else { t205 * t220 }
     };
-    let t272 = t159 * (1.0 - t161 * t271);
-    let t273 = t272 + t272;
-    let t277 = if t167 != 0.0 {
+    let t403 = t216 * (1.0 - t205 * t402);
+    let t404 = t403 + t403;
+    let t405 = t227 * (t203 * p[75]);
+    let t406 = p[75] * (t227 * (t228 * (t232 * t405) + t232 * (t228 * t405)));
+    let t410 = if t219 != 0.0 {
         0.0
     } else {
-        if t166 != 0.0 {
+        if t218 != 0.0 {
             0.0
         } else {
-            let t274 = t159 * -(t160 * t271);
-            t161 * -t273 + t160 * -(t274 + t274)
+            let t407 = t216 * -(t203 * t402);
+            t205 * -t404 + t203 * -(t407 + t407)
         }
     };
-    let t278 = t259 + t264 + t140 * (t147 * t268) + t273 + t161 * (t168 * t277);
-    let t279 = t278 + t182 + t184 + t186 + t188 + t190 + t192 + t194;
-    out[10] = t279 + t197;
-    let t280 = p[115] * p[124];
-    out[14] = t280 + t280;
-    let t281 = p[114] * p[124];
-    out[15] = t281 + t281;
-    let t282 = p[116] * p[124];
-    out[16] = t282 + t282;
-    let t283 = p[118] * p[124];
-    let t284 = t283 + t283;
-    out[23] = t284;
-    out[24] = t284;
-    out[25] = t284;
-    out[26] = t284;
-    out[27] = t284;
-    out[28] = t284;
-    out[29] = t284;
-    out[30] = t284;
-    out[31] = t284;
-    out[32] = t284;
-    out[33] = t284;
-    out[34] = t284;
-    out[35] = t284;
-    out[36] = t284;
-    out[37] = t284;
+    let t413 = if t256 != 0.0 {
+        0.0
+    } else {
+        if t257 != 0.0 { 0.0 } else { t243 * t258 }
+    };
+    let t414 = t254 * (1.0 - t243 * t413);
+    let t415 = t414 + t414;
+    let t416 = t399 + t404 + (t203 * t406 + t205 * (t220 * t410)) + t415;
+    let t417 = t266 * (t241 * p[69]);
+    let t418 = p[69] * (t266 * (t267 * (t271 * t417) + t271 * (t267 * t417)));
+    let t422 = if t257 != 0.0 {
+        0.0
+    } else {
+        if t256 != 0.0 {
+            0.0
+        } else {
+            let t419 = t254 * -(t241 * t413);
+            t243 * -t415 + t241 * -(t419 + t419)
+        }
+    };
+    let t425 = if t295 != 0.0 {
+        0.0
+    } else {
+        if t296 != 0.0 { 0.0 } else { t282 * t297 }
+    };
+    let t426 = t293 * (1.0 - t282 * t425);
+    let t427 = t426 + t426;
+    let t428 = t304 * (t280 * p[63]);
+    let t429 = p[63] * (t304 * (t305 * (t309 * t428) + t309 * (t305 * t428)));
+    let t433 = if t296 != 0.0 {
+        0.0
+    } else {
+        if t295 != 0.0 {
+            0.0
+        } else {
+            let t430 = t293 * -(t280 * t425);
+            t282 * -t427 + t280 * -(t430 + t430)
+        }
+    };
+    let t434 = t416 + (t241 * t418 + t243 * (t258 * t422)) + t427
+        + (t280 * t429 + t282 * (t297 * t433));
+    let t435 = t434 + t320 + t322 + t324 + t326 + t328 + t330 + t332;
+    out[10] = t435 + t335;
+    let t436 = p[123] * p[132];
+    out[14] = t436 + t436;
+    let t437 = p[122] * p[132];
+    out[15] = t437 + t437;
+    let t438 = p[124] * p[132];
+    out[16] = t438 + t438;
+    let t439 = p[126] * p[132];
+    let t440 = t439 + t439;
+    out[23] = t440;
+    out[24] = t440;
+    out[25] = t440;
+    out[26] = t440;
+    out[27] = t440;
+    out[28] = t440;
+    out[29] = t440;
+    out[30] = t440;
+    out[31] = t440;
+    out[32] = t440;
+    out[33] = t440;
+    out[34] = t440;
+    out[35] = t440;
+    out[36] = t440;
+    out[37] = t440;
 }
 pub static STAGE_GRAD_COLS: [u32; 20usize] = [
     9, 10, 13, 14, 15, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36,
@@ -1346,7 +1868,7 @@ pub static STAGE_ROW_NAMES: [&str; 22usize] = [
     "clearance robot-segment 6",
     "clearance robot-segment 7",
 ];
-/// `human_eval`: `x: [f64; 37]`, `p: [f64; 158]` -> `out: [f64; 41]` (3705 DAG nodes).
+/// `human_eval`: `x: [f64; 37]`, `p: [f64; 166]` -> `out: [f64; 41]` (3705 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -1359,7 +1881,7 @@ pub static STAGE_ROW_NAMES: [&str; 22usize] = [
 )]
 pub fn human_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 37 && p.len() == 158 && out.len() == 41,
+        x.len() == 37 && p.len() == 166 && out.len() == 41,
         "human_eval: wrong slice lengths"
     );
     let mut w = [0.0f64; 358];
@@ -1385,7 +1907,7 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 358], out: &mut [f64]) 
     out[1] = x[11] - (x[7] + x[13] * 0.25);
     out[2] = x[12] - (x[8] + x[14] * 0.25);
     let t0 = p[12] - x[7];
-    let t1 = if p[110] < p[14] { p[110] } else { p[14] };
+    let t1 = if p[118] < p[14] { p[118] } else { p[14] };
     let t2 = p[13] - x[8];
     w[0] = t2;
     let t3 = (1e-12 + (t0 * t0 + t2 * t2)).sqrt();
@@ -1395,11 +1917,11 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 358], out: &mut [f64]) 
     w[1] = t6;
     let t7 = x[27] * 2.0;
     w[2] = t7;
-    let t8 = p[119] * p[120];
+    let t8 = p[127] * p[128];
     w[3] = t8;
-    let t9 = p[11] + p[109];
+    let t9 = p[11] + p[117];
     w[4] = t9;
-    let t10 = p[98] + p[109] + t9;
+    let t10 = p[106] + p[117] + t9;
     w[5] = t10;
     let t11 = t10 * t10;
     w[6] = t11;
@@ -1409,20 +1931,20 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 358], out: &mut [f64]) 
     w[8] = t13;
     let t14 = t12 * t12 + t13 * t13;
     w[9] = t14;
-    let t16 = if t8 != 0.0 { p[121] } else { if t11 < t14 { 1.0 } else { 0.0 } };
+    let t16 = if t8 != 0.0 { p[129] } else { if t11 < t14 { 1.0 } else { 0.0 } };
     w[10] = t16;
     let t17 = x[9] - x[3] * x[2].cos();
     w[11] = t17;
-    let t18 = t17 - p[105] * t12;
+    let t18 = t17 - p[113] * t12;
     let t19 = x[10] - x[3] * x[2].sin();
     w[12] = t19;
-    let t20 = t19 - p[105] * t13;
+    let t20 = t19 - p[113] * t13;
     w[13] = t20;
     let t21 = t12 * t18 + t13 * t20;
     w[14] = t21;
     let t22 = t18 * t18 + t20 * t20;
     let t27 = if t8 != 0.0 {
-        p[122]
+        p[130]
     } else {
         if t21 < 0.0 {
             let t23 = t11 * t22;
@@ -1447,7 +1969,7 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 358], out: &mut [f64]) 
     w[20] = t35;
     let t36 = t34 - t35;
     w[21] = t36;
-    let t38 = if t8 != 0.0 { p[123] } else { if 0.0 < t36 { 1.0 } else { 0.0 } };
+    let t38 = if t8 != 0.0 { p[131] } else { if 0.0 < t36 { 1.0 } else { 0.0 } };
     w[22] = t38;
     let t39 = if 1e-20 > t14 { 1e-20 } else { t14 };
     let t40 = 1.0 / t39;
@@ -1501,9 +2023,9 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 358], out: &mut [f64]) 
     let t73 = 2.0 * (x[13] - t0 * t6) + x[13] * t7 - x[16] * t72;
     let t74 = p[15] * p[24];
     w[37] = t74;
-    let t75 = p[119] * p[124];
+    let t75 = p[127] * p[132];
     w[38] = t75;
-    let t76 = t9 + (p[20] + p[109]);
+    let t76 = t9 + (p[20] + p[117]);
     w[39] = t76;
     let t77 = t76 * t76;
     w[40] = t77;
@@ -1513,20 +2035,20 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 358], out: &mut [f64]) 
     w[42] = t79;
     let t80 = t78 * t78 + t79 * t79;
     w[43] = t80;
-    let t82 = if t75 != 0.0 { p[125] } else { if t77 < t80 { 1.0 } else { 0.0 } };
+    let t82 = if t75 != 0.0 { p[133] } else { if t77 < t80 { 1.0 } else { 0.0 } };
     w[44] = t82;
     let t83 = x[9] - x[31];
     w[45] = t83;
-    let t84 = t83 - p[105] * t78;
+    let t84 = t83 - p[113] * t78;
     let t85 = x[10] - x[32];
     w[46] = t85;
-    let t86 = t85 - p[105] * t79;
+    let t86 = t85 - p[113] * t79;
     w[47] = t86;
     let t87 = t78 * t84 + t79 * t86;
     w[48] = t87;
     let t88 = t84 * t84 + t86 * t86;
     let t93 = if t75 != 0.0 {
-        p[126]
+        p[134]
     } else {
         if t87 < 0.0 {
             let t89 = t77 * t88;
@@ -1551,7 +2073,7 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 358], out: &mut [f64]) 
     w[54] = t101;
     let t102 = t100 - t101;
     w[55] = t102;
-    let t104 = if t75 != 0.0 { p[127] } else { if 0.0 < t102 { 1.0 } else { 0.0 } };
+    let t104 = if t75 != 0.0 { p[135] } else { if 0.0 < t102 { 1.0 } else { 0.0 } };
     w[56] = t104;
     let t105 = if 1e-20 > t80 { 1e-20 } else { t80 };
     let t106 = 1.0 / t105;
@@ -1604,9 +2126,9 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 358], out: &mut [f64]) 
     w[70] = t138;
     let t139 = p[15] * p[33];
     w[71] = t139;
-    let t140 = p[119] * p[128];
+    let t140 = p[127] * p[136];
     w[72] = t140;
-    let t141 = t9 + (p[29] + p[109]);
+    let t141 = t9 + (p[29] + p[117]);
     w[73] = t141;
     let t142 = t141 * t141;
     w[74] = t142;
@@ -1616,20 +2138,20 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 358], out: &mut [f64]) 
     w[76] = t144;
     let t145 = t143 * t143 + t144 * t144;
     w[77] = t145;
-    let t147 = if t140 != 0.0 { p[129] } else { if t142 < t145 { 1.0 } else { 0.0 } };
+    let t147 = if t140 != 0.0 { p[137] } else { if t142 < t145 { 1.0 } else { 0.0 } };
     w[78] = t147;
     let t148 = x[9] - x[35];
     w[79] = t148;
-    let t149 = t148 - p[105] * t143;
+    let t149 = t148 - p[113] * t143;
     let t150 = x[10] - x[36];
     w[80] = t150;
-    let t151 = t150 - p[105] * t144;
+    let t151 = t150 - p[113] * t144;
     w[81] = t151;
     let t152 = t143 * t149 + t144 * t151;
     w[82] = t152;
     let t153 = t149 * t149 + t151 * t151;
     let t158 = if t140 != 0.0 {
-        p[130]
+        p[138]
     } else {
         if t152 < 0.0 {
             let t154 = t142 * t153;
@@ -1654,7 +2176,7 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 358], out: &mut [f64]) 
     w[88] = t166;
     let t167 = t165 - t166;
     w[89] = t167;
-    let t169 = if t140 != 0.0 { p[131] } else { if 0.0 < t167 { 1.0 } else { 0.0 } };
+    let t169 = if t140 != 0.0 { p[139] } else { if 0.0 < t167 { 1.0 } else { 0.0 } };
     w[90] = t169;
     let t170 = if 1e-20 > t145 { 1e-20 } else { t145 };
     let t171 = 1.0 / t170;
@@ -1802,21 +2324,21 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 358], out: &mut [f64]) 
     let t285 = if t284 != 0.0 { 1.0 } else { t223 };
     let t286 = if t280 != 0.0 { t217 } else { t216 };
     let t287 = t286 - x[7];
-    let t288 = p[106] * t287;
+    let t288 = p[114] * t287;
     w[113] = t288;
     let t289 = if t283 != 0.0 { t216 } else { t217 };
     let t290 = t289 - x[7];
-    let t291 = p[106] * t290;
+    let t291 = p[114] * t290;
     w[114] = t291;
     let t292 = t288 - t291;
     let t293 = x[9] - t291;
     let t294 = if t280 != 0.0 { t220 } else { t219 };
     let t295 = t294 - x[8];
-    let t296 = p[106] * t295;
+    let t296 = p[114] * t295;
     w[115] = t296;
     let t297 = if t283 != 0.0 { t219 } else { t220 };
     let t298 = t297 - x[8];
-    let t299 = p[106] * t298;
+    let t299 = p[114] * t298;
     w[116] = t299;
     let t300 = t296 - t299;
     let t301 = x[10] - t299;
@@ -2005,25 +2527,25 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 358], out: &mut [f64]) 
     w[139] = t420;
     let t421 = if t376 != 0.0 { t420 } else { 0.0 };
     w[140] = t421;
-    let t422 = p[65] - p[63];
-    let t423 = p[66] - p[64];
+    let t422 = p[66] - p[64];
+    let t423 = p[67] - p[65];
     let t424 = t422 * t422 + t423 * t423;
     let t425: f64 = if t424 < 1e-20 { 1.0 } else { 0.0 };
-    let t426 = p[64] - x[8];
-    let t427 = t423 * (p[63] - x[7]) - t422 * t426;
+    let t426 = p[65] - x[8];
+    let t427 = t423 * (p[64] - x[7]) - t422 * t426;
     let t428: f64 = if t427 < 0.0 { 1.0 } else { 0.0 };
     let t429 = if t425 != 0.0 { 1.0 } else { t428 };
     let t433 = if t429 != 0.0 {
         1.0
     } else {
-        let t430 = (p[65] - x[7]) * (p[64] - p[66]) - (p[66] - x[8]) * (p[63] - p[65]);
+        let t430 = (p[66] - x[7]) * (p[65] - p[67]) - (p[67] - x[8]) * (p[64] - p[66]);
         if t430 < 0.0 { if t428 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
-    let t434 = if t429 != 0.0 { p[65] } else { p[63] };
-    let t435 = if t429 != 0.0 { p[63] } else { p[65] };
+    let t434 = if t429 != 0.0 { p[66] } else { p[64] };
+    let t435 = if t429 != 0.0 { p[64] } else { p[66] };
     let t436 = t434 - t435;
-    let t437 = if t429 != 0.0 { p[66] } else { p[64] };
-    let t438 = if t429 != 0.0 { p[64] } else { p[66] };
+    let t437 = if t429 != 0.0 { p[67] } else { p[65] };
+    let t438 = if t429 != 0.0 { p[65] } else { p[67] };
     let t439 = t437 - t438;
     let t440 = t436 * t436 + t439 * t439;
     let t441: f64 = if t440 < 1e-20 { 1.0 } else { 0.0 };
@@ -2055,7 +2577,7 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 358], out: &mut [f64]) 
         0.0
     };
     w[142] = t458;
-    let t459 = x[7] - p[63];
+    let t459 = x[7] - p[64];
     let t460 = t426 * t426 + t459 * t459;
     let t461 = if 1e-24 > t460 { 1e-24 } else { t460 };
     let t462 = t461.sqrt();
@@ -2100,21 +2622,21 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 358], out: &mut [f64]) 
     let t502 = if t501 != 0.0 { 1.0 } else { t441 };
     let t503 = if t497 != 0.0 { t435 } else { t434 };
     let t504 = t503 - x[7];
-    let t505 = p[106] * t504;
+    let t505 = p[114] * t504;
     w[148] = t505;
     let t506 = if t500 != 0.0 { t434 } else { t435 };
     let t507 = t506 - x[7];
-    let t508 = p[106] * t507;
+    let t508 = p[114] * t507;
     w[149] = t508;
     let t509 = t505 - t508;
     let t510 = x[9] - t508;
     let t511 = if t497 != 0.0 { t438 } else { t437 };
     let t512 = t511 - x[8];
-    let t513 = p[106] * t512;
+    let t513 = p[114] * t512;
     w[150] = t513;
     let t514 = if t500 != 0.0 { t437 } else { t438 };
     let t515 = t514 - x[8];
-    let t516 = p[106] * t515;
+    let t516 = p[114] * t515;
     w[151] = t516;
     let t517 = t513 - t516;
     let t518 = x[10] - t516;
@@ -2234,7 +2756,7 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 358], out: &mut [f64]) 
     } else {
         0.0
     };
-    let t593 = t592 * (p[15] * p[67]);
+    let t593 = t592 * (p[15] * p[68]);
     w[162] = t593;
     let t594 = t448 + t492 * t492;
     let t595 = if 1e-24 > t594 { 1e-24 } else { t594 };
@@ -2305,26 +2827,26 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 358], out: &mut [f64]) 
     w[175] = t638;
     let t639 = t73 - x[17] * t138 - x[18] * t203 - x[19] * t421 - x[20] * t638;
     w[176] = t639;
-    let t640 = p[70] - p[68];
-    let t641 = p[71] - p[69];
+    let t640 = p[72] - p[70];
+    let t641 = p[73] - p[71];
     let t642 = t640 * t640 + t641 * t641;
     let t643: f64 = if t642 < 1e-20 { 1.0 } else { 0.0 };
-    let t644 = p[69] - x[8];
-    let t645 = t641 * (p[68] - x[7]) - t640 * t644;
+    let t644 = p[71] - x[8];
+    let t645 = t641 * (p[70] - x[7]) - t640 * t644;
     let t646: f64 = if t645 < 0.0 { 1.0 } else { 0.0 };
     let t647 = if t643 != 0.0 { 1.0 } else { t646 };
     let t651 = if t647 != 0.0 {
         1.0
     } else {
-        let t648 = (p[70] - x[7]) * (p[69] - p[71]) - (p[71] - x[8]) * (p[68] - p[70]);
+        let t648 = (p[72] - x[7]) * (p[71] - p[73]) - (p[73] - x[8]) * (p[70] - p[72]);
         if t648 < 0.0 { if t646 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
-    let t652 = if t647 != 0.0 { p[70] } else { p[68] };
-    let t653 = if t647 != 0.0 { p[68] } else { p[70] };
+    let t652 = if t647 != 0.0 { p[72] } else { p[70] };
+    let t653 = if t647 != 0.0 { p[70] } else { p[72] };
     let t654 = t652 - t653;
-    let t655 = if t647 != 0.0 { p[71] } else { p[69] };
+    let t655 = if t647 != 0.0 { p[73] } else { p[71] };
     w[177] = t655;
-    let t656 = if t647 != 0.0 { p[69] } else { p[71] };
+    let t656 = if t647 != 0.0 { p[71] } else { p[73] };
     let t657 = t655 - t656;
     let t658 = t654 * t654 + t657 * t657;
     let t659: f64 = if t658 < 1e-20 { 1.0 } else { 0.0 };
@@ -2359,7 +2881,7 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 358], out: &mut [f64]) 
         0.0
     };
     w[182] = t676;
-    let t677 = x[7] - p[68];
+    let t677 = x[7] - p[70];
     let t678 = t644 * t644 + t677 * t677;
     let t679 = if 1e-24 > t678 { 1e-24 } else { t678 };
     let t680 = t679.sqrt();
@@ -2405,22 +2927,22 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 358], out: &mut [f64]) 
     let t720 = if t719 != 0.0 { 1.0 } else { t659 };
     let t721 = if t715 != 0.0 { t653 } else { t652 };
     let t722 = t721 - x[7];
-    let t723 = p[106] * t722;
+    let t723 = p[114] * t722;
     w[189] = t723;
     let t724 = if t718 != 0.0 { t652 } else { t653 };
     let t725 = t724 - x[7];
-    let t726 = p[106] * t725;
+    let t726 = p[114] * t725;
     w[190] = t726;
     let t727 = t723 - t726;
     let t728 = x[9] - t726;
     w[191] = t728;
     let t729 = if t715 != 0.0 { t656 } else { t655 };
     let t730 = t729 - x[8];
-    let t731 = p[106] * t730;
+    let t731 = p[114] * t730;
     w[192] = t731;
     let t732 = if t718 != 0.0 { t655 } else { t656 };
     let t733 = t732 - x[8];
-    let t734 = p[106] * t733;
+    let t734 = p[114] * t733;
     w[193] = t734;
     let t735 = t731 - t734;
     let t736 = x[10] - t734;
@@ -2541,7 +3063,7 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 358], out: &mut [f64]) 
     } else {
         0.0
     };
-    let t811 = t810 * (p[15] * p[72]);
+    let t811 = t810 * (p[15] * p[74]);
     w[205] = t811;
     let t812 = t666 + t710 * t710;
     let t813 = if 1e-24 > t812 { 1e-24 } else { t812 };
@@ -2650,25 +3172,25 @@ fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 358], out: &mut [f64]) 
     w[209] = t855;
     let t856 = if t811 != 0.0 { t855 } else { 0.0 };
     w[210] = t856;
-    let t857 = p[75] - p[73];
-    let t858 = p[76] - p[74];
+    let t857 = p[78] - p[76];
+    let t858 = p[79] - p[77];
     let t859 = t857 * t857 + t858 * t858;
     let t860: f64 = if t859 < 1e-20 { 1.0 } else { 0.0 };
-    let t861 = p[74] - x[8];
-    let t862 = t858 * (p[73] - x[7]) - t857 * t861;
+    let t861 = p[77] - x[8];
+    let t862 = t858 * (p[76] - x[7]) - t857 * t861;
     let t863: f64 = if t862 < 0.0 { 1.0 } else { 0.0 };
     let t864 = if t860 != 0.0 { 1.0 } else { t863 };
     let t868 = if t864 != 0.0 {
         1.0
     } else {
-        let t865 = (p[75] - x[7]) * (p[74] - p[76]) - (p[76] - x[8]) * (p[73] - p[75]);
+        let t865 = (p[78] - x[7]) * (p[77] - p[79]) - (p[79] - x[8]) * (p[76] - p[78]);
         if t865 < 0.0 { if t863 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
-    let t869 = if t864 != 0.0 { p[75] } else { p[73] };
-    let t870 = if t864 != 0.0 { p[73] } else { p[75] };
+    let t869 = if t864 != 0.0 { p[78] } else { p[76] };
+    let t870 = if t864 != 0.0 { p[76] } else { p[78] };
     let t871 = t869 - t870;
-    let t872 = if t864 != 0.0 { p[76] } else { p[74] };
-    let t873 = if t864 != 0.0 { p[74] } else { p[76] };
+    let t872 = if t864 != 0.0 { p[79] } else { p[77] };
+    let t873 = if t864 != 0.0 { p[77] } else { p[79] };
     let t874 = t872 - t873;
     let t875 = t871 * t871 + t874 * t874;
     let t876: f64 = if t875 < 1e-20 { 1.0 } else { 0.0 };
@@ -2700,7 +3222,7 @@ fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 358], out: &mut [f64]) 
         0.0
     };
     w[212] = t893;
-    let t894 = x[7] - p[73];
+    let t894 = x[7] - p[76];
     let t895 = t861 * t861 + t894 * t894;
     let t896 = if 1e-24 > t895 { 1e-24 } else { t895 };
     let t897 = t896.sqrt();
@@ -2745,21 +3267,21 @@ fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 358], out: &mut [f64]) 
     let t937 = if t936 != 0.0 { 1.0 } else { t876 };
     let t938 = if t932 != 0.0 { t870 } else { t869 };
     let t939 = t938 - x[7];
-    let t940 = p[106] * t939;
+    let t940 = p[114] * t939;
     w[218] = t940;
     let t941 = if t935 != 0.0 { t869 } else { t870 };
     let t942 = t941 - x[7];
-    let t943 = p[106] * t942;
+    let t943 = p[114] * t942;
     w[219] = t943;
     let t944 = t940 - t943;
     let t945 = x[9] - t943;
     let t946 = if t932 != 0.0 { t873 } else { t872 };
     let t947 = t946 - x[8];
-    let t948 = p[106] * t947;
+    let t948 = p[114] * t947;
     w[220] = t948;
     let t949 = if t935 != 0.0 { t872 } else { t873 };
     let t950 = t949 - x[8];
-    let t951 = p[106] * t950;
+    let t951 = p[114] * t950;
     w[221] = t951;
     let t952 = t948 - t951;
     let t953 = x[10] - t951;
@@ -2883,7 +3405,7 @@ fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 358], out: &mut [f64]) 
     } else {
         0.0
     };
-    let t1028 = t1027 * (p[15] * p[77]);
+    let t1028 = t1027 * (p[15] * p[80]);
     w[232] = t1028;
     let t1029 = t883 + t927 * t927;
     let t1030 = if 1e-24 > t1029 { 1e-24 } else { t1029 };
@@ -2952,25 +3474,25 @@ fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 358], out: &mut [f64]) 
     w[244] = t1072;
     let t1073 = if t1028 != 0.0 { t1072 } else { 0.0 };
     w[245] = t1073;
-    let t1074 = p[80] - p[78];
-    let t1075 = p[81] - p[79];
+    let t1074 = p[84] - p[82];
+    let t1075 = p[85] - p[83];
     let t1076 = t1074 * t1074 + t1075 * t1075;
     let t1077: f64 = if t1076 < 1e-20 { 1.0 } else { 0.0 };
-    let t1078 = p[79] - x[8];
-    let t1079 = t1075 * (p[78] - x[7]) - t1074 * t1078;
+    let t1078 = p[83] - x[8];
+    let t1079 = t1075 * (p[82] - x[7]) - t1074 * t1078;
     let t1080: f64 = if t1079 < 0.0 { 1.0 } else { 0.0 };
     let t1081 = if t1077 != 0.0 { 1.0 } else { t1080 };
     let t1085 = if t1081 != 0.0 {
         1.0
     } else {
-        let t1082 = (p[80] - x[7]) * (p[79] - p[81]) - (p[81] - x[8]) * (p[78] - p[80]);
+        let t1082 = (p[84] - x[7]) * (p[83] - p[85]) - (p[85] - x[8]) * (p[82] - p[84]);
         if t1082 < 0.0 { if t1080 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
-    let t1086 = if t1081 != 0.0 { p[80] } else { p[78] };
-    let t1087 = if t1081 != 0.0 { p[78] } else { p[80] };
+    let t1086 = if t1081 != 0.0 { p[84] } else { p[82] };
+    let t1087 = if t1081 != 0.0 { p[82] } else { p[84] };
     let t1088 = t1086 - t1087;
-    let t1089 = if t1081 != 0.0 { p[81] } else { p[79] };
-    let t1090 = if t1081 != 0.0 { p[79] } else { p[81] };
+    let t1089 = if t1081 != 0.0 { p[85] } else { p[83] };
+    let t1090 = if t1081 != 0.0 { p[83] } else { p[85] };
     let t1091 = t1089 - t1090;
     let t1092 = t1088 * t1088 + t1091 * t1091;
     let t1093: f64 = if t1092 < 1e-20 { 1.0 } else { 0.0 };
@@ -3002,7 +3524,7 @@ fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 358], out: &mut [f64]) 
         0.0
     };
     w[247] = t1110;
-    let t1111 = x[7] - p[78];
+    let t1111 = x[7] - p[82];
     let t1112 = t1078 * t1078 + t1111 * t1111;
     let t1113 = if 1e-24 > t1112 { 1e-24 } else { t1112 };
     let t1114 = t1113.sqrt();
@@ -3047,21 +3569,21 @@ fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 358], out: &mut [f64]) 
     let t1154 = if t1153 != 0.0 { 1.0 } else { t1093 };
     let t1155 = if t1149 != 0.0 { t1087 } else { t1086 };
     let t1156 = t1155 - x[7];
-    let t1157 = p[106] * t1156;
+    let t1157 = p[114] * t1156;
     w[253] = t1157;
     let t1158 = if t1152 != 0.0 { t1086 } else { t1087 };
     let t1159 = t1158 - x[7];
-    let t1160 = p[106] * t1159;
+    let t1160 = p[114] * t1159;
     w[254] = t1160;
     let t1161 = t1157 - t1160;
     let t1162 = x[9] - t1160;
     let t1163 = if t1149 != 0.0 { t1090 } else { t1089 };
     let t1164 = t1163 - x[8];
-    let t1165 = p[106] * t1164;
+    let t1165 = p[114] * t1164;
     w[255] = t1165;
     let t1166 = if t1152 != 0.0 { t1089 } else { t1090 };
     let t1167 = t1166 - x[8];
-    let t1168 = p[106] * t1167;
+    let t1168 = p[114] * t1167;
     w[256] = t1168;
     let t1169 = t1165 - t1168;
     let t1170 = x[10] - t1168;
@@ -3185,7 +3707,7 @@ fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 358], out: &mut [f64]) 
     } else {
         0.0
     };
-    let t1245 = t1244 * (p[15] * p[82]);
+    let t1245 = t1244 * (p[15] * p[86]);
     w[267] = t1245;
     let t1246 = t1100 + t1144 * t1144;
     let t1247 = if 1e-24 > t1246 { 1e-24 } else { t1246 };
@@ -3254,25 +3776,25 @@ fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 358], out: &mut [f64]) 
     w[279] = t1289;
     let t1290 = if t1245 != 0.0 { t1289 } else { 0.0 };
     w[280] = t1290;
-    let t1291 = p[85] - p[83];
-    let t1292 = p[86] - p[84];
+    let t1291 = p[90] - p[88];
+    let t1292 = p[91] - p[89];
     let t1293 = t1291 * t1291 + t1292 * t1292;
     let t1294: f64 = if t1293 < 1e-20 { 1.0 } else { 0.0 };
-    let t1295 = p[84] - x[8];
-    let t1296 = t1292 * (p[83] - x[7]) - t1291 * t1295;
+    let t1295 = p[89] - x[8];
+    let t1296 = t1292 * (p[88] - x[7]) - t1291 * t1295;
     let t1297: f64 = if t1296 < 0.0 { 1.0 } else { 0.0 };
     let t1298 = if t1294 != 0.0 { 1.0 } else { t1297 };
     let t1302 = if t1298 != 0.0 {
         1.0
     } else {
-        let t1299 = (p[85] - x[7]) * (p[84] - p[86]) - (p[86] - x[8]) * (p[83] - p[85]);
+        let t1299 = (p[90] - x[7]) * (p[89] - p[91]) - (p[91] - x[8]) * (p[88] - p[90]);
         if t1299 < 0.0 { if t1297 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
-    let t1303 = if t1298 != 0.0 { p[85] } else { p[83] };
-    let t1304 = if t1298 != 0.0 { p[83] } else { p[85] };
+    let t1303 = if t1298 != 0.0 { p[90] } else { p[88] };
+    let t1304 = if t1298 != 0.0 { p[88] } else { p[90] };
     let t1305 = t1303 - t1304;
-    let t1306 = if t1298 != 0.0 { p[86] } else { p[84] };
-    let t1307 = if t1298 != 0.0 { p[84] } else { p[86] };
+    let t1306 = if t1298 != 0.0 { p[91] } else { p[89] };
+    let t1307 = if t1298 != 0.0 { p[89] } else { p[91] };
     let t1308 = t1306 - t1307;
     let t1309 = t1305 * t1305 + t1308 * t1308;
     let t1310: f64 = if t1309 < 1e-20 { 1.0 } else { 0.0 };
@@ -3304,7 +3826,7 @@ fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 358], out: &mut [f64]) 
         0.0
     };
     w[282] = t1327;
-    let t1328 = x[7] - p[83];
+    let t1328 = x[7] - p[88];
     let t1329 = t1295 * t1295 + t1328 * t1328;
     let t1330 = if 1e-24 > t1329 { 1e-24 } else { t1329 };
     let t1331 = t1330.sqrt();
@@ -3349,21 +3871,21 @@ fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 358], out: &mut [f64]) 
     let t1371 = if t1370 != 0.0 { 1.0 } else { t1310 };
     let t1372 = if t1366 != 0.0 { t1304 } else { t1303 };
     let t1373 = t1372 - x[7];
-    let t1374 = p[106] * t1373;
+    let t1374 = p[114] * t1373;
     w[288] = t1374;
     let t1375 = if t1369 != 0.0 { t1303 } else { t1304 };
     let t1376 = t1375 - x[7];
-    let t1377 = p[106] * t1376;
+    let t1377 = p[114] * t1376;
     w[289] = t1377;
     let t1378 = t1374 - t1377;
     let t1379 = x[9] - t1377;
     let t1380 = if t1366 != 0.0 { t1307 } else { t1306 };
     let t1381 = t1380 - x[8];
-    let t1382 = p[106] * t1381;
+    let t1382 = p[114] * t1381;
     w[290] = t1382;
     let t1383 = if t1369 != 0.0 { t1306 } else { t1307 };
     let t1384 = t1383 - x[8];
-    let t1385 = p[106] * t1384;
+    let t1385 = p[114] * t1384;
     w[291] = t1385;
     let t1386 = t1382 - t1385;
     let t1387 = x[10] - t1385;
@@ -3487,7 +4009,7 @@ fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 358], out: &mut [f64]) 
     } else {
         0.0
     };
-    let t1462 = t1461 * (p[15] * p[87]);
+    let t1462 = t1461 * (p[15] * p[92]);
     w[302] = t1462;
     let t1463 = t1317 + t1361 * t1361;
     let t1464 = if 1e-24 > t1463 { 1e-24 } else { t1463 };
@@ -3558,27 +4080,27 @@ fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 358], out: &mut [f64]) 
     w[315] = t1507;
     let t1508 = t639 - x[21] * t856 - x[22] * t1073 - x[23] * t1290 - x[24] * t1507;
     w[316] = t1508;
-    let t1509 = p[90] - p[88];
-    let t1510 = p[91] - p[89];
+    let t1509 = p[96] - p[94];
+    let t1510 = p[97] - p[95];
     let t1511 = t1509 * t1509 + t1510 * t1510;
     let t1512: f64 = if t1511 < 1e-20 { 1.0 } else { 0.0 };
-    let t1513 = p[89] - x[8];
-    let t1514 = t1510 * (p[88] - x[7]) - t1509 * t1513;
+    let t1513 = p[95] - x[8];
+    let t1514 = t1510 * (p[94] - x[7]) - t1509 * t1513;
     let t1515: f64 = if t1514 < 0.0 { 1.0 } else { 0.0 };
     let t1516 = if t1512 != 0.0 { 1.0 } else { t1515 };
     let t1520 = if t1516 != 0.0 {
         1.0
     } else {
-        let t1517 = (p[90] - x[7]) * (p[89] - p[91]) - (p[91] - x[8]) * (p[88] - p[90]);
+        let t1517 = (p[96] - x[7]) * (p[95] - p[97]) - (p[97] - x[8]) * (p[94] - p[96]);
         if t1517 < 0.0 { if t1515 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
     w[317] = t1520;
-    let t1521 = if t1516 != 0.0 { p[90] } else { p[88] };
-    let t1522 = if t1516 != 0.0 { p[88] } else { p[90] };
+    let t1521 = if t1516 != 0.0 { p[96] } else { p[94] };
+    let t1522 = if t1516 != 0.0 { p[94] } else { p[96] };
     let t1523 = t1521 - t1522;
-    let t1524 = if t1516 != 0.0 { p[91] } else { p[89] };
+    let t1524 = if t1516 != 0.0 { p[97] } else { p[95] };
     w[318] = t1524;
-    let t1525 = if t1516 != 0.0 { p[89] } else { p[91] };
+    let t1525 = if t1516 != 0.0 { p[95] } else { p[97] };
     let t1526 = t1524 - t1525;
     let t1527 = t1523 * t1523 + t1526 * t1526;
     let t1528: f64 = if t1527 < 1e-20 { 1.0 } else { 0.0 };
@@ -3615,7 +4137,7 @@ fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 358], out: &mut [f64]) 
         0.0
     };
     w[325] = t1545;
-    let t1546 = x[7] - p[88];
+    let t1546 = x[7] - p[94];
     let t1547 = t1513 * t1513 + t1546 * t1546;
     let t1548 = if 1e-24 > t1547 { 1e-24 } else { t1547 };
     let t1549 = t1548.sqrt();
@@ -3662,11 +4184,11 @@ fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 358], out: &mut [f64]) 
     w[332] = t1589;
     let t1590 = if t1584 != 0.0 { t1522 } else { t1521 };
     let t1591 = t1590 - x[7];
-    let t1592 = p[106] * t1591;
+    let t1592 = p[114] * t1591;
     w[333] = t1592;
     let t1593 = if t1587 != 0.0 { t1521 } else { t1522 };
     let t1594 = t1593 - x[7];
-    let t1595 = p[106] * t1594;
+    let t1595 = p[114] * t1594;
     w[334] = t1595;
     let t1596 = t1592 - t1595;
     w[335] = t1596;
@@ -3674,11 +4196,11 @@ fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 358], out: &mut [f64]) 
     w[336] = t1597;
     let t1598 = if t1584 != 0.0 { t1525 } else { t1524 };
     let t1599 = t1598 - x[8];
-    let t1600 = p[106] * t1599;
+    let t1600 = p[114] * t1599;
     w[337] = t1600;
     let t1601 = if t1587 != 0.0 { t1524 } else { t1525 };
     let t1602 = t1601 - x[8];
-    let t1603 = p[106] * t1602;
+    let t1603 = p[114] * t1602;
     w[338] = t1603;
     let t1604 = t1600 - t1603;
     w[339] = t1604;
@@ -4184,7 +4706,7 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 358], out: &mut [f64]) 
     } else {
         0.0
     };
-    let t1680 = t1679 * (p[15] * p[92]);
+    let t1680 = t1679 * (p[15] * p[98]);
     let t1681 = t1535 + t1579 * t1579;
     let t1682 = if 1e-24 > t1681 { 1e-24 } else { t1681 };
     let t1683 = t1682.sqrt();
@@ -4239,25 +4761,26 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 358], out: &mut [f64]) 
     };
     let t1724 = -t1723;
     let t1725 = if t1680 != 0.0 { t1724 } else { 0.0 };
-    let t1726 = p[95] - p[93];
-    let t1727 = p[96] - p[94];
+    let t1726 = p[102] - p[100];
+    let t1727 = p[103] - p[101];
     let t1728 = t1726 * t1726 + t1727 * t1727;
     let t1729: f64 = if t1728 < 1e-20 { 1.0 } else { 0.0 };
-    let t1730 = p[94] - x[8];
-    let t1731 = t1727 * (p[93] - x[7]) - t1726 * t1730;
+    let t1730 = p[101] - x[8];
+    let t1731 = t1727 * (p[100] - x[7]) - t1726 * t1730;
     let t1732: f64 = if t1731 < 0.0 { 1.0 } else { 0.0 };
     let t1733 = if t1729 != 0.0 { 1.0 } else { t1732 };
     let t1737 = if t1733 != 0.0 {
         1.0
     } else {
-        let t1734 = (p[95] - x[7]) * (p[94] - p[96]) - (p[96] - x[8]) * (p[93] - p[95]);
+        let t1734 = (p[102] - x[7]) * (p[101] - p[103])
+            - (p[103] - x[8]) * (p[100] - p[102]);
         if t1734 < 0.0 { if t1732 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
-    let t1738 = if t1733 != 0.0 { p[95] } else { p[93] };
-    let t1739 = if t1733 != 0.0 { p[93] } else { p[95] };
+    let t1738 = if t1733 != 0.0 { p[102] } else { p[100] };
+    let t1739 = if t1733 != 0.0 { p[100] } else { p[102] };
     let t1740 = t1738 - t1739;
-    let t1741 = if t1733 != 0.0 { p[96] } else { p[94] };
-    let t1742 = if t1733 != 0.0 { p[94] } else { p[96] };
+    let t1741 = if t1733 != 0.0 { p[103] } else { p[101] };
+    let t1742 = if t1733 != 0.0 { p[101] } else { p[103] };
     let t1743 = t1741 - t1742;
     let t1744 = t1740 * t1740 + t1743 * t1743;
     let t1745: f64 = if t1744 < 1e-20 { 1.0 } else { 0.0 };
@@ -4287,7 +4810,7 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 358], out: &mut [f64]) 
     } else {
         0.0
     };
-    let t1763 = x[7] - p[93];
+    let t1763 = x[7] - p[100];
     let t1764 = t1730 * t1730 + t1763 * t1763;
     let t1765 = if 1e-24 > t1764 { 1e-24 } else { t1764 };
     let t1766 = t1765.sqrt();
@@ -4327,18 +4850,18 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 358], out: &mut [f64]) 
     let t1806 = if t1805 != 0.0 { 1.0 } else { t1745 };
     let t1807 = if t1801 != 0.0 { t1739 } else { t1738 };
     let t1808 = t1807 - x[7];
-    let t1809 = p[106] * t1808;
+    let t1809 = p[114] * t1808;
     let t1810 = if t1804 != 0.0 { t1738 } else { t1739 };
     let t1811 = t1810 - x[7];
-    let t1812 = p[106] * t1811;
+    let t1812 = p[114] * t1811;
     let t1813 = t1809 - t1812;
     let t1814 = x[9] - t1812;
     let t1815 = if t1801 != 0.0 { t1742 } else { t1741 };
     let t1816 = t1815 - x[8];
-    let t1817 = p[106] * t1816;
+    let t1817 = p[114] * t1816;
     let t1818 = if t1804 != 0.0 { t1741 } else { t1742 };
     let t1819 = t1818 - x[8];
-    let t1820 = p[106] * t1819;
+    let t1820 = p[114] * t1819;
     let t1821 = t1817 - t1820;
     let t1822 = x[10] - t1820;
     let t1826 = if t1806 != 0.0 {
@@ -4451,7 +4974,7 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 358], out: &mut [f64]) 
     } else {
         0.0
     };
-    let t1897 = t1896 * (p[15] * p[97]);
+    let t1897 = t1896 * (p[15] * p[104]);
     let t1898 = t1752 + t1796 * t1796;
     let t1899 = if 1e-24 > t1898 { 1e-24 } else { t1898 };
     let t1900 = t1899.sqrt();
@@ -4790,12 +5313,12 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 358], out: &mut [f64]) 
     out[4] = t2086 - x[25] * t2103 - x[26] * t2120;
     let t2121: f64 = if p[15] != 0.0 { 1.0 } else { 0.0 };
     let t2122: f64 = if t74 != 0.0 { 1.0 } else { 0.0 };
-    let t2123 = x[15] * (p[108] * 2.0) - x[28] - x[16] * t2121 - x[17] * t2122;
+    let t2123 = x[15] * (p[116] * 2.0) - x[28] - x[16] * t2121 - x[17] * t2122;
     let t2124: f64 = if t139 != 0.0 { 1.0 } else { 0.0 };
     out[5] = t2123 - x[18] * t2124;
-    let t2125 = p[119] * p[132];
+    let t2125 = p[127] * p[140];
     let t2141 = if p[15] != 0.0 {
-        let t2126 = p[105] * t10 - t29;
+        let t2126 = p[113] * t10 - t29;
         let t2128 = t17 * t1948 + t19 * t48;
         let t2131 = 4.0 * t10 - t54;
         let t2133 = if t16 != 0.0 {
@@ -4808,20 +5331,20 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 358], out: &mut [f64]) 
         } else {
             t1953 * t2131
         };
-        let t2139 = (x[9] + p[107] * t2133) * t71 + t1954 * (x[10] + p[107] * t2138);
+        let t2139 = (x[9] + p[115] * t2133) * t71 + t1954 * (x[10] + p[115] * t2138);
         -t2139
     } else {
         1.0
     };
     let t2142 = t2141 + (x[13] * t72 + x[14] * t1955 + x[15] * t2121);
     out[6] = if t2125 != 0.0 {
-        if p[133] != 0.0 { t2142 } else { x[16] }
+        if p[141] != 0.0 { t2142 } else { x[16] }
     } else {
-        x[16] * t2142 - p[111]
+        x[16] * t2142 - p[119]
     };
-    let t2145 = p[119] * p[134];
+    let t2145 = p[127] * p[142];
     let t2161 = if t74 != 0.0 {
-        let t2146 = p[105] * t76 - t95;
+        let t2146 = p[113] * t76 - t95;
         let t2148 = t83 * t1962 + t85 * t114;
         let t2151 = 4.0 * t76 - t120;
         let t2153 = if t82 != 0.0 {
@@ -4834,20 +5357,20 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 358], out: &mut [f64]) 
         } else {
             t1967 * t2151
         };
-        let t2159 = (x[9] + p[107] * t2153) * t137 + t1968 * (x[10] + p[107] * t2158);
+        let t2159 = (x[9] + p[115] * t2153) * t137 + t1968 * (x[10] + p[115] * t2158);
         -t2159
     } else {
         1.0
     };
     let t2162 = t2161 + (x[13] * t138 + x[14] * t1969 + x[15] * t2122);
     out[7] = if t2145 != 0.0 {
-        if p[135] != 0.0 { t2162 } else { x[17] }
+        if p[143] != 0.0 { t2162 } else { x[17] }
     } else {
-        x[17] * t2162 - p[111]
+        x[17] * t2162 - p[119]
     };
-    let t2165 = p[119] * p[136];
+    let t2165 = p[127] * p[144];
     let t2181 = if t139 != 0.0 {
-        let t2166 = p[105] * t141 - t160;
+        let t2166 = p[113] * t141 - t160;
         let t2168 = t148 * t1975 + t150 * t179;
         let t2171 = 4.0 * t141 - t185;
         let t2173 = if t147 != 0.0 {
@@ -4860,19 +5383,19 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 358], out: &mut [f64]) 
         } else {
             t1980 * t2171
         };
-        let t2179 = (x[9] + p[107] * t2173) * t202 + t1981 * (x[10] + p[107] * t2178);
+        let t2179 = (x[9] + p[115] * t2173) * t202 + t1981 * (x[10] + p[115] * t2178);
         -t2179
     } else {
         1.0
     };
     let t2182 = t2181 + (x[13] * t203 + x[14] * t1982 + x[15] * t2124);
     out[8] = if t2165 != 0.0 {
-        if p[137] != 0.0 { t2182 } else { x[18] }
+        if p[145] != 0.0 { t2182 } else { x[18] }
     } else {
-        x[18] * t2182 - p[111]
+        x[18] * t2182 - p[119]
     };
-    let t2185 = p[119] * p[138];
-    let t2186 = p[106] * t9;
+    let t2185 = p[127] * p[146];
+    let t2186 = p[114] * t9;
     let t2212 = if t376 != 0.0 {
         let t2198 = if t234 != 0.0 {
             0.0
@@ -4938,11 +5461,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 358], out: &mut [f64]) 
     };
     let t2213 = t2212 + (x[13] * t421 + x[14] * t1999);
     out[9] = if t2185 != 0.0 {
-        if p[139] != 0.0 { t2213 } else { x[19] }
+        if p[147] != 0.0 { t2213 } else { x[19] }
     } else {
-        x[19] * t2213 - p[111]
+        x[19] * t2213 - p[119]
     };
-    let t2216 = p[119] * p[140];
+    let t2216 = p[127] * p[148];
     let t2242 = if t593 != 0.0 {
         let t2228 = if t451 != 0.0 {
             0.0
@@ -5008,11 +5531,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 358], out: &mut [f64]) 
     };
     let t2243 = t2242 + (x[13] * t638 + x[14] * t2016);
     out[10] = if t2216 != 0.0 {
-        if p[141] != 0.0 { t2243 } else { x[20] }
+        if p[149] != 0.0 { t2243 } else { x[20] }
     } else {
-        x[20] * t2243 - p[111]
+        x[20] * t2243 - p[119]
     };
-    let t2246 = p[119] * p[142];
+    let t2246 = p[127] * p[150];
     let t2272 = if t811 != 0.0 {
         let t2258 = if t669 != 0.0 {
             0.0
@@ -5078,11 +5601,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 358], out: &mut [f64]) 
     };
     let t2273 = t2272 + (x[13] * t856 + x[14] * t2034);
     out[11] = if t2246 != 0.0 {
-        if p[143] != 0.0 { t2273 } else { x[21] }
+        if p[151] != 0.0 { t2273 } else { x[21] }
     } else {
-        x[21] * t2273 - p[111]
+        x[21] * t2273 - p[119]
     };
-    let t2276 = p[119] * p[144];
+    let t2276 = p[127] * p[152];
     let t2302 = if t1028 != 0.0 {
         let t2288 = if t886 != 0.0 {
             0.0
@@ -5148,11 +5671,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 358], out: &mut [f64]) 
     };
     let t2303 = t2302 + (x[13] * t1073 + x[14] * t2051);
     out[12] = if t2276 != 0.0 {
-        if p[145] != 0.0 { t2303 } else { x[22] }
+        if p[153] != 0.0 { t2303 } else { x[22] }
     } else {
-        x[22] * t2303 - p[111]
+        x[22] * t2303 - p[119]
     };
-    let t2306 = p[119] * p[146];
+    let t2306 = p[127] * p[154];
     let t2332 = if t1245 != 0.0 {
         let t2318 = if t1103 != 0.0 {
             0.0
@@ -5218,11 +5741,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 358], out: &mut [f64]) 
     };
     let t2333 = t2332 + (x[13] * t1290 + x[14] * t2068);
     out[13] = if t2306 != 0.0 {
-        if p[147] != 0.0 { t2333 } else { x[23] }
+        if p[155] != 0.0 { t2333 } else { x[23] }
     } else {
-        x[23] * t2333 - p[111]
+        x[23] * t2333 - p[119]
     };
-    let t2336 = p[119] * p[148];
+    let t2336 = p[127] * p[156];
     let t2362 = if t1462 != 0.0 {
         let t2348 = if t1320 != 0.0 {
             0.0
@@ -5288,11 +5811,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 358], out: &mut [f64]) 
     };
     let t2363 = t2362 + (x[13] * t1507 + x[14] * t2085);
     out[14] = if t2336 != 0.0 {
-        if p[149] != 0.0 { t2363 } else { x[24] }
+        if p[157] != 0.0 { t2363 } else { x[24] }
     } else {
-        x[24] * t2363 - p[111]
+        x[24] * t2363 - p[119]
     };
-    let t2366 = p[119] * p[150];
+    let t2366 = p[127] * p[158];
     let t2392 = if t1680 != 0.0 {
         let t2378 = if t1538 != 0.0 {
             0.0
@@ -5358,11 +5881,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 358], out: &mut [f64]) 
     };
     let t2393 = t2392 + (x[13] * t1725 + x[14] * t2103);
     out[15] = if t2366 != 0.0 {
-        if p[151] != 0.0 { t2393 } else { x[25] }
+        if p[159] != 0.0 { t2393 } else { x[25] }
     } else {
-        x[25] * t2393 - p[111]
+        x[25] * t2393 - p[119]
     };
-    let t2396 = p[119] * p[152];
+    let t2396 = p[127] * p[160];
     let t2422 = if t1897 != 0.0 {
         let t2408 = if t1755 != 0.0 {
             0.0
@@ -5428,108 +5951,108 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 358], out: &mut [f64]) 
     };
     let t2423 = t2422 + (x[13] * t1942 + x[14] * t2120);
     out[16] = if t2396 != 0.0 {
-        if p[153] != 0.0 { t2423 } else { x[26] }
+        if p[161] != 0.0 { t2423 } else { x[26] }
     } else {
-        x[26] * t2423 - p[111]
+        x[26] * t2423 - p[119]
     };
-    let t2426 = p[119] * p[154];
-    let t2427 = p[110] * p[110] - (x[13] * x[13] + x[14] * x[14]);
+    let t2426 = p[127] * p[162];
+    let t2427 = p[118] * p[118] - (x[13] * x[13] + x[14] * x[14]);
     out[17] = if t2426 != 0.0 {
-        if p[155] != 0.0 { t2427 } else { x[27] }
+        if p[163] != 0.0 { t2427 } else { x[27] }
     } else {
-        x[27] * t2427 - p[111]
+        x[27] * t2427 - p[119]
     };
-    let t2430 = p[119] * p[156];
+    let t2430 = p[127] * p[164];
     out[18] = if t2430 != 0.0 {
-        if p[157] != 0.0 { x[15] } else { x[28] }
+        if p[165] != 0.0 { x[15] } else { x[28] }
     } else {
-        x[15] * x[28] - p[111]
+        x[15] * x[28] - p[119]
     };
-    let t2433 = p[133] * t2125;
+    let t2433 = p[141] * t2125;
     out[19] = if t2433 != 0.0 { 1.0 } else { t2142 };
-    let t2434 = p[135] * t2145;
+    let t2434 = p[143] * t2145;
     out[20] = if t2434 != 0.0 { 1.0 } else { t2162 };
-    let t2435 = p[137] * t2165;
+    let t2435 = p[145] * t2165;
     out[21] = if t2435 != 0.0 { 1.0 } else { t2182 };
-    let t2436 = p[139] * t2185;
+    let t2436 = p[147] * t2185;
     out[22] = if t2436 != 0.0 { 1.0 } else { t2213 };
-    let t2437 = p[141] * t2216;
+    let t2437 = p[149] * t2216;
     out[23] = if t2437 != 0.0 { 1.0 } else { t2243 };
-    let t2438 = p[143] * t2246;
+    let t2438 = p[151] * t2246;
     out[24] = if t2438 != 0.0 { 1.0 } else { t2273 };
-    let t2439 = p[145] * t2276;
+    let t2439 = p[153] * t2276;
     out[25] = if t2439 != 0.0 { 1.0 } else { t2303 };
-    let t2440 = p[147] * t2306;
+    let t2440 = p[155] * t2306;
     out[26] = if t2440 != 0.0 { 1.0 } else { t2333 };
-    let t2441 = p[149] * t2336;
+    let t2441 = p[157] * t2336;
     out[27] = if t2441 != 0.0 { 1.0 } else { t2363 };
-    let t2442 = p[151] * t2366;
+    let t2442 = p[159] * t2366;
     out[28] = if t2442 != 0.0 { 1.0 } else { t2393 };
-    let t2443 = p[153] * t2396;
+    let t2443 = p[161] * t2396;
     out[29] = if t2443 != 0.0 { 1.0 } else { t2423 };
-    let t2444 = p[155] * t2426;
+    let t2444 = p[163] * t2426;
     out[30] = if t2444 != 0.0 { 1.0 } else { t2427 };
-    let t2445 = p[157] * t2430;
+    let t2445 = p[165] * t2430;
     out[31] = if t2445 != 0.0 { 1.0 } else { x[15] };
     let t2446 = p[15] * t8;
     out[32] = if t2446 != 0.0 {
-        if p[121] != 0.0 { t41 - 1e-6 } else { t11 - t14 - 1e-6 }
+        if p[129] != 0.0 { t41 - 1e-6 } else { t11 - t14 - 1e-6 }
     } else {
         1.0
     };
-    let t2450 = p[121] * t2446;
+    let t2450 = p[129] * t2446;
     out[33] = if t2450 != 0.0 {
         let t2451 = t21 + t10 * t29;
-        if p[122] != 0.0 { -t2451 } else { t2451 }
+        if p[130] != 0.0 { -t2451 } else { t2451 }
     } else {
         1.0
     };
-    let t2454 = t2450 * (1.0 - p[122]);
+    let t2454 = t2450 * (1.0 - p[130]);
     out[34] = if t2454 != 0.0 {
-        if p[123] != 0.0 { t36 - 1e-6 } else { t35 - t34 - 1e-6 }
+        if p[131] != 0.0 { t36 - 1e-6 } else { t35 - t34 - 1e-6 }
     } else {
         1.0
     };
     let t2458 = t74 * t75;
     out[35] = if t2458 != 0.0 {
-        if p[125] != 0.0 { t107 - 1e-6 } else { t77 - t80 - 1e-6 }
+        if p[133] != 0.0 { t107 - 1e-6 } else { t77 - t80 - 1e-6 }
     } else {
         1.0
     };
-    let t2462 = p[125] * t2458;
+    let t2462 = p[133] * t2458;
     out[36] = if t2462 != 0.0 {
         let t2463 = t87 + t76 * t95;
-        if p[126] != 0.0 { -t2463 } else { t2463 }
+        if p[134] != 0.0 { -t2463 } else { t2463 }
     } else {
         1.0
     };
-    let t2466 = t2462 * (1.0 - p[126]);
+    let t2466 = t2462 * (1.0 - p[134]);
     out[37] = if t2466 != 0.0 {
-        if p[127] != 0.0 { t102 - 1e-6 } else { t101 - t100 - 1e-6 }
+        if p[135] != 0.0 { t102 - 1e-6 } else { t101 - t100 - 1e-6 }
     } else {
         1.0
     };
     let t2470 = t139 * t140;
     out[38] = if t2470 != 0.0 {
-        if p[129] != 0.0 { t172 - 1e-6 } else { t142 - t145 - 1e-6 }
+        if p[137] != 0.0 { t172 - 1e-6 } else { t142 - t145 - 1e-6 }
     } else {
         1.0
     };
-    let t2474 = p[129] * t2470;
+    let t2474 = p[137] * t2470;
     out[39] = if t2474 != 0.0 {
         let t2475 = t152 + t141 * t160;
-        if p[130] != 0.0 { -t2475 } else { t2475 }
+        if p[138] != 0.0 { -t2475 } else { t2475 }
     } else {
         1.0
     };
-    let t2478 = t2474 * (1.0 - p[130]);
+    let t2478 = t2474 * (1.0 - p[138]);
     out[40] = if t2478 != 0.0 {
-        if p[131] != 0.0 { t167 - 1e-6 } else { t166 - t165 - 1e-6 }
+        if p[139] != 0.0 { t167 - 1e-6 } else { t166 - t165 - 1e-6 }
     } else {
         1.0
     };
 }
-/// `human_grad`: `x: [f64; 37]`, `p: [f64; 158]` -> `out: [f64; 0]` (0 DAG nodes).
+/// `human_grad`: `x: [f64; 37]`, `p: [f64; 166]` -> `out: [f64; 0]` (0 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -5542,11 +6065,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 358], out: &mut [f64]) 
 )]
 pub fn human_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 37 && p.len() == 158 && out.is_empty(),
+        x.len() == 37 && p.len() == 166 && out.is_empty(),
         "human_grad: wrong slice lengths"
     );
 }
-/// `human_jac`: `x: [f64; 37]`, `p: [f64; 158]` -> `out: [f64; 310]` (10478 DAG nodes).
+/// `human_jac`: `x: [f64; 37]`, `p: [f64; 166]` -> `out: [f64; 310]` (10478 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -5559,7 +6082,7 @@ pub fn human_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn human_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 37 && p.len() == 158 && out.len() == 310,
+        x.len() == 37 && p.len() == 166 && out.len() == 310,
         "human_jac: wrong slice lengths"
     );
     let mut w = [0.0f64; 1121];
@@ -5592,11 +6115,11 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     out[4] = 1.0;
     out[2] = -0.25;
     out[5] = -0.25;
-    let t0 = p[119] * p[120];
+    let t0 = p[127] * p[128];
     w[0] = t0;
-    let t1 = p[11] + p[109];
+    let t1 = p[11] + p[117];
     w[1] = t1;
-    let t2 = p[98] + p[109] + t1;
+    let t2 = p[106] + p[117] + t1;
     w[2] = t2;
     let t3 = t2 * t2;
     let t4 = x[0] - x[7];
@@ -5604,7 +6127,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t5 = x[1] - x[8];
     w[4] = t5;
     let t6 = t4 * t4 + t5 * t5;
-    let t8 = if t0 != 0.0 { p[121] } else { if t3 < t6 { 1.0 } else { 0.0 } };
+    let t8 = if t0 != 0.0 { p[129] } else { if t3 < t6 { 1.0 } else { 0.0 } };
     w[5] = t8;
     let t9 = x[2].cos();
     w[6] = t9;
@@ -5612,7 +6135,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     w[7] = t10;
     let t11 = x[9] - t10;
     w[8] = t11;
-    let t12 = p[105] * t4;
+    let t12 = p[113] * t4;
     w[9] = t12;
     let t13 = t11 - t12;
     w[10] = t13;
@@ -5620,13 +6143,13 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     w[11] = t14;
     let t15 = x[10] - x[3] * t14;
     w[12] = t15;
-    let t16 = p[105] * t5;
+    let t16 = p[113] * t5;
     w[13] = t16;
     let t17 = t15 - t16;
     w[14] = t17;
     let t19 = t13 * t13 + t17 * t17;
     let t24 = if t0 != 0.0 {
-        p[122]
+        p[130]
     } else {
         let t18 = t4 * t13 + t5 * t17;
         if t18 < 0.0 {
@@ -5644,7 +6167,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t27 = if 1e-12 > t26 { 1e-12 } else { t26 };
     let t28 = 1.0 / t27;
     w[17] = t28;
-    let t29 = -p[105];
+    let t29 = -p[113];
     w[18] = t29;
     let t30 = t28 * t29;
     w[19] = t30;
@@ -5670,7 +6193,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t41 = t30 + t13 * t40;
     w[26] = t41;
     let t45 = if t0 != 0.0 {
-        p[123]
+        p[131]
     } else {
         let t43 = t4 * t17 - t5 * t13;
         if 0.0 < t43 { 1.0 } else { 0.0 }
@@ -5922,7 +6445,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t197 = if p[15] != 0.0 { t196 } else { 0.0 };
     w[97] = t197;
     out[9] = -(x[16] * t197);
-    let t198 = if p[110] < p[14] { p[110] } else { p[14] };
+    let t198 = if p[118] < p[14] { p[118] } else { p[14] };
     let t199 = p[12] - x[7];
     w[98] = t199;
     let t200 = p[13] - x[8];
@@ -5945,12 +6468,12 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     w[104] = t212;
     let t213 = t210 * t211 + t208 * t212;
     w[105] = t213;
-    let t214 = p[105] * t28;
+    let t214 = p[113] * t28;
     w[106] = t214;
     let t217 = if t32 != 0.0 {
         0.0
     } else {
-        let t215 = p[105] * t13;
+        let t215 = p[113] * t13;
         t215 + t215
     };
     let t218 = t217 * t36;
@@ -6009,9 +6532,9 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     w[120] = t251;
     let t252 = p[15] * p[24];
     w[121] = t252;
-    let t253 = p[119] * p[124];
+    let t253 = p[127] * p[132];
     w[122] = t253;
-    let t254 = t1 + (p[20] + p[109]);
+    let t254 = t1 + (p[20] + p[117]);
     w[123] = t254;
     let t255 = t254 * t254;
     let t256 = x[29] - x[7];
@@ -6019,23 +6542,23 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t257 = x[30] - x[8];
     w[125] = t257;
     let t258 = t256 * t256 + t257 * t257;
-    let t260 = if t253 != 0.0 { p[125] } else { if t255 < t258 { 1.0 } else { 0.0 } };
+    let t260 = if t253 != 0.0 { p[133] } else { if t255 < t258 { 1.0 } else { 0.0 } };
     w[126] = t260;
     let t261 = x[9] - x[31];
     w[127] = t261;
-    let t262 = p[105] * t256;
+    let t262 = p[113] * t256;
     w[128] = t262;
     let t263 = t261 - t262;
     w[129] = t263;
     let t264 = x[10] - x[32];
     w[130] = t264;
-    let t265 = p[105] * t257;
+    let t265 = p[113] * t257;
     w[131] = t265;
     let t266 = t264 - t265;
     w[132] = t266;
     let t268 = t263 * t263 + t266 * t266;
     let t273 = if t253 != 0.0 {
-        p[126]
+        p[134]
     } else {
         let t267 = t256 * t263 + t257 * t266;
         if t267 < 0.0 {
@@ -6053,7 +6576,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t276 = if 1e-12 > t275 { 1e-12 } else { t275 };
     let t277 = 1.0 / t276;
     w[135] = t277;
-    let t278 = p[105] * t277;
+    let t278 = p[113] * t277;
     w[136] = t278;
     let t279: f64 = if t275 < 1e-12 { 1.0 } else { 0.0 };
     w[137] = t279;
@@ -6062,7 +6585,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t283 = if t280 != 0.0 {
         0.0
     } else {
-        let t281 = p[105] * t263;
+        let t281 = p[113] * t263;
         t281 + t281
     };
     let t284 = 0.5 / t275;
@@ -6077,7 +6600,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t289 = t278 + t263 * t288;
     w[143] = t289;
     let t293 = if t253 != 0.0 {
-        p[127]
+        p[135]
     } else {
         let t291 = t256 * t266 - t257 * t263;
         if 0.0 < t291 { 1.0 } else { 0.0 }
@@ -6199,9 +6722,9 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     w[183] = t361;
     let t362 = p[15] * p[33];
     w[184] = t362;
-    let t363 = p[119] * p[128];
+    let t363 = p[127] * p[136];
     w[185] = t363;
-    let t364 = t1 + (p[29] + p[109]);
+    let t364 = t1 + (p[29] + p[117]);
     w[186] = t364;
     let t365 = t364 * t364;
     let t366 = x[33] - x[7];
@@ -6209,23 +6732,23 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t367 = x[34] - x[8];
     w[188] = t367;
     let t368 = t366 * t366 + t367 * t367;
-    let t370 = if t363 != 0.0 { p[129] } else { if t365 < t368 { 1.0 } else { 0.0 } };
+    let t370 = if t363 != 0.0 { p[137] } else { if t365 < t368 { 1.0 } else { 0.0 } };
     w[189] = t370;
     let t371 = x[9] - x[35];
     w[190] = t371;
-    let t372 = p[105] * t366;
+    let t372 = p[113] * t366;
     w[191] = t372;
     let t373 = t371 - t372;
     w[192] = t373;
     let t374 = x[10] - x[36];
     w[193] = t374;
-    let t375 = p[105] * t367;
+    let t375 = p[113] * t367;
     w[194] = t375;
     let t376 = t374 - t375;
     w[195] = t376;
     let t378 = t373 * t373 + t376 * t376;
     let t383 = if t363 != 0.0 {
-        p[130]
+        p[138]
     } else {
         let t377 = t366 * t373 + t367 * t376;
         if t377 < 0.0 {
@@ -6243,7 +6766,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t386 = if 1e-12 > t385 { 1e-12 } else { t385 };
     let t387 = 1.0 / t386;
     w[198] = t387;
-    let t388 = p[105] * t387;
+    let t388 = p[113] * t387;
     w[199] = t388;
     let t389: f64 = if t385 < 1e-12 { 1.0 } else { 0.0 };
     w[200] = t389;
@@ -6252,7 +6775,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t393 = if t390 != 0.0 {
         0.0
     } else {
-        let t391 = p[105] * t373;
+        let t391 = p[113] * t373;
         t391 + t391
     };
     let t394 = 0.5 / t385;
@@ -6267,7 +6790,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t399 = t388 + t373 * t398;
     w[206] = t399;
     let t403 = if t363 != 0.0 {
-        p[131]
+        p[139]
     } else {
         let t401 = t366 * t376 - t367 * t373;
         if 0.0 < t401 { 1.0 } else { 0.0 }
@@ -6494,12 +7017,12 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t554 = if t548 != 0.0 { t484 } else { t483 };
     let t555 = t554 - x[7];
     w[264] = t555;
-    let t556 = p[106] * t555;
+    let t556 = p[114] * t555;
     w[265] = t556;
     let t557 = if t551 != 0.0 { t483 } else { t484 };
     let t558 = t557 - x[7];
     w[266] = t558;
-    let t559 = p[106] * t558;
+    let t559 = p[114] * t558;
     w[267] = t559;
     let t560 = t556 - t559;
     let t561 = x[9] - t559;
@@ -6508,13 +7031,13 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     w[269] = t562;
     let t563 = t562 - x[8];
     w[270] = t563;
-    let t564 = p[106] * t563;
+    let t564 = p[114] * t563;
     w[271] = t564;
     let t565 = if t551 != 0.0 { t486 } else { t487 };
     w[272] = t565;
     let t566 = t565 - x[8];
     w[273] = t566;
-    let t567 = p[106] * t566;
+    let t567 = p[114] * t566;
     w[274] = t567;
     let t568 = t564 - t567;
     let t569 = x[10] - t567;
@@ -6738,7 +7261,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t703 = if 1e-12 > t701 { 1e-12 } else { t701 };
     let t704 = 1.0 / t703;
     w[319] = t704;
-    let t705 = p[106] * t704;
+    let t705 = p[114] * t704;
     w[320] = t705;
     let t706: f64 = if t701 < 1e-12 { 1.0 } else { 0.0 };
     w[321] = t706;
@@ -6752,7 +7275,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
         let t710 = if t707 != 0.0 {
             0.0
         } else {
-            let t708 = p[106] * t561;
+            let t708 = p[114] * t561;
             t708 + t708
         };
         t710 * t711
@@ -6771,7 +7294,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t723 = if 1e-12 > t721 { 1e-12 } else { t721 };
     let t724 = 1.0 / t723;
     w[328] = t724;
-    let t725 = p[106] * t724;
+    let t725 = p[114] * t724;
     w[329] = t725;
     let t726: f64 = if t721 < 1e-12 { 1.0 } else { 0.0 };
     w[330] = t726;
@@ -6785,7 +7308,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
         let t730 = if t727 != 0.0 {
             0.0
         } else {
-            let t728 = p[106] * t613;
+            let t728 = p[114] * t613;
             t728 + t728
         };
         t730 * t731
@@ -6869,36 +7392,36 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     w[350] = t773;
     let t774 = if t649 != 0.0 { t773 } else { 0.0 };
     w[351] = t774;
-    let t775 = p[65] - p[63];
+    let t775 = p[66] - p[64];
     w[352] = t775;
-    let t776 = p[66] - p[64];
+    let t776 = p[67] - p[65];
     w[353] = t776;
     let t777 = t775 * t775 + t776 * t776;
     w[354] = t777;
     let t778: f64 = if t777 < 1e-20 { 1.0 } else { 0.0 };
     w[355] = t778;
-    let t779 = p[64] - x[8];
+    let t779 = p[65] - x[8];
     w[356] = t779;
-    let t780 = t776 * (p[63] - x[7]) - t775 * t779;
+    let t780 = t776 * (p[64] - x[7]) - t775 * t779;
     let t781: f64 = if t780 < 0.0 { 1.0 } else { 0.0 };
     w[357] = t781;
     let t782 = if t778 != 0.0 { 1.0 } else { t781 };
     let t786 = if t782 != 0.0 {
         1.0
     } else {
-        let t783 = (p[65] - x[7]) * (p[64] - p[66]) - (p[66] - x[8]) * (p[63] - p[65]);
+        let t783 = (p[66] - x[7]) * (p[65] - p[67]) - (p[67] - x[8]) * (p[64] - p[66]);
         if t783 < 0.0 { if t781 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
     w[358] = t786;
-    let t787 = if t782 != 0.0 { p[65] } else { p[63] };
+    let t787 = if t782 != 0.0 { p[66] } else { p[64] };
     w[359] = t787;
-    let t788 = if t782 != 0.0 { p[63] } else { p[65] };
+    let t788 = if t782 != 0.0 { p[64] } else { p[66] };
     w[360] = t788;
     let t789 = t787 - t788;
     w[361] = t789;
-    let t790 = if t782 != 0.0 { p[66] } else { p[64] };
+    let t790 = if t782 != 0.0 { p[67] } else { p[65] };
     w[362] = t790;
-    let t791 = if t782 != 0.0 { p[64] } else { p[66] };
+    let t791 = if t782 != 0.0 { p[65] } else { p[67] };
     w[363] = t791;
     let t792 = t790 - t791;
     w[364] = t792;
@@ -6972,7 +7495,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
         0.0
     };
     w[353] = t811;
-    let t812 = x[7] - p[63];
+    let t812 = x[7] - p[64];
     w[354] = t812;
     let t813 = t779 * t779 + t812 * t812;
     let t814 = if 1e-24 > t813 { 1e-24 } else { t813 };
@@ -7025,12 +7548,12 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t857 = if t851 != 0.0 { t788 } else { t787 };
     let t858 = t857 - x[7];
     w[368] = t858;
-    let t859 = p[106] * t858;
+    let t859 = p[114] * t858;
     w[369] = t859;
     let t860 = if t854 != 0.0 { t787 } else { t788 };
     let t861 = t860 - x[7];
     w[370] = t861;
-    let t862 = p[106] * t861;
+    let t862 = p[114] * t861;
     w[371] = t862;
     let t863 = t859 - t862;
     let t864 = x[9] - t862;
@@ -7039,13 +7562,13 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     w[373] = t865;
     let t866 = t865 - x[8];
     w[374] = t866;
-    let t867 = p[106] * t866;
+    let t867 = p[114] * t866;
     w[375] = t867;
     let t868 = if t854 != 0.0 { t790 } else { t791 };
     w[376] = t868;
     let t869 = t868 - x[8];
     w[377] = t869;
-    let t870 = p[106] * t869;
+    let t870 = p[114] * t869;
     w[378] = t870;
     let t871 = t867 - t870;
     let t872 = x[10] - t870;
@@ -7181,7 +7704,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     } else {
         0.0
     };
-    let t952 = t951 * (p[15] * p[67]);
+    let t952 = t951 * (p[15] * p[68]);
     w[400] = t952;
     let t953 = t801 + t846 * t846;
     let t954 = if 1e-24 > t953 { 1e-24 } else { t953 };
@@ -7269,7 +7792,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t1006 = if 1e-12 > t1004 { 1e-12 } else { t1004 };
     let t1007 = 1.0 / t1006;
     w[423] = t1007;
-    let t1008 = p[106] * t1007;
+    let t1008 = p[114] * t1007;
     w[424] = t1008;
     let t1009: f64 = if t1004 < 1e-12 { 1.0 } else { 0.0 };
     w[425] = t1009;
@@ -7283,7 +7806,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
         let t1013 = if t1010 != 0.0 {
             0.0
         } else {
-            let t1011 = p[106] * t864;
+            let t1011 = p[114] * t864;
             t1011 + t1011
         };
         t1013 * t1014
@@ -7302,7 +7825,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t1026 = if 1e-12 > t1024 { 1e-12 } else { t1024 };
     let t1027 = 1.0 / t1026;
     w[432] = t1027;
-    let t1028 = p[106] * t1027;
+    let t1028 = p[114] * t1027;
     w[433] = t1028;
     let t1029: f64 = if t1024 < 1e-12 { 1.0 } else { 0.0 };
     w[434] = t1029;
@@ -7316,7 +7839,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
         let t1033 = if t1030 != 0.0 {
             0.0
         } else {
-            let t1031 = p[106] * t916;
+            let t1031 = p[114] * t916;
             t1031 + t1031
         };
         t1033 * t1034
@@ -7400,27 +7923,27 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     w[454] = t1076;
     let t1077 = if t952 != 0.0 { t1076 } else { 0.0 };
     w[455] = t1077;
-    let t1078 = p[70] - p[68];
-    let t1079 = p[71] - p[69];
+    let t1078 = p[72] - p[70];
+    let t1079 = p[73] - p[71];
     let t1080 = t1078 * t1078 + t1079 * t1079;
     let t1081: f64 = if t1080 < 1e-20 { 1.0 } else { 0.0 };
     w[456] = t1081;
-    let t1082 = p[69] - x[8];
+    let t1082 = p[71] - x[8];
     w[457] = t1082;
-    let t1083 = t1079 * (p[68] - x[7]) - t1078 * t1082;
+    let t1083 = t1079 * (p[70] - x[7]) - t1078 * t1082;
     let t1084: f64 = if t1083 < 0.0 { 1.0 } else { 0.0 };
     let t1085 = if t1081 != 0.0 { 1.0 } else { t1084 };
     let t1089 = if t1085 != 0.0 {
         1.0
     } else {
-        let t1086 = (p[70] - x[7]) * (p[69] - p[71]) - (p[71] - x[8]) * (p[68] - p[70]);
+        let t1086 = (p[72] - x[7]) * (p[71] - p[73]) - (p[73] - x[8]) * (p[70] - p[72]);
         if t1086 < 0.0 { if t1084 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
-    let t1090 = if t1085 != 0.0 { p[70] } else { p[68] };
-    let t1091 = if t1085 != 0.0 { p[68] } else { p[70] };
+    let t1090 = if t1085 != 0.0 { p[72] } else { p[70] };
+    let t1091 = if t1085 != 0.0 { p[70] } else { p[72] };
     let t1092 = t1090 - t1091;
-    let t1093 = if t1085 != 0.0 { p[71] } else { p[69] };
-    let t1094 = if t1085 != 0.0 { p[69] } else { p[71] };
+    let t1093 = if t1085 != 0.0 { p[73] } else { p[71] };
+    let t1094 = if t1085 != 0.0 { p[71] } else { p[73] };
     let t1095 = t1093 - t1094;
     let t1096 = t1092 * t1092 + t1095 * t1095;
     let t1097: f64 = if t1096 < 1e-20 { 1.0 } else { 0.0 };
@@ -7454,7 +7977,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
         0.0
     };
     w[461] = t1114;
-    let t1115 = x[7] - p[68];
+    let t1115 = x[7] - p[70];
     w[462] = t1115;
     let t1116 = t1082 * t1082 + t1115 * t1115;
     let t1117 = if 1e-24 > t1116 { 1e-24 } else { t1116 };
@@ -7507,12 +8030,12 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t1160 = if t1154 != 0.0 { t1091 } else { t1090 };
     let t1161 = t1160 - x[7];
     w[473] = t1161;
-    let t1162 = p[106] * t1161;
+    let t1162 = p[114] * t1161;
     w[474] = t1162;
     let t1163 = if t1157 != 0.0 { t1090 } else { t1091 };
     let t1164 = t1163 - x[7];
     w[475] = t1164;
-    let t1165 = p[106] * t1164;
+    let t1165 = p[114] * t1164;
     w[476] = t1165;
     let t1166 = t1162 - t1165;
     let t1167 = x[9] - t1165;
@@ -7521,13 +8044,13 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     w[478] = t1168;
     let t1169 = t1168 - x[8];
     w[479] = t1169;
-    let t1170 = p[106] * t1169;
+    let t1170 = p[114] * t1169;
     w[480] = t1170;
     let t1171 = if t1157 != 0.0 { t1093 } else { t1094 };
     w[481] = t1171;
     let t1172 = t1171 - x[8];
     w[482] = t1172;
-    let t1173 = p[106] * t1172;
+    let t1173 = p[114] * t1172;
     w[483] = t1173;
     let t1174 = t1170 - t1173;
     let t1175 = x[10] - t1173;
@@ -7667,7 +8190,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     } else {
         0.0
     };
-    let t1255 = t1254 * (p[15] * p[72]);
+    let t1255 = t1254 * (p[15] * p[74]);
     w[505] = t1255;
     let t1256 = t1104 + t1149 * t1149;
     let t1257 = if 1e-24 > t1256 { 1e-24 } else { t1256 };
@@ -7755,7 +8278,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t1309 = if 1e-12 > t1307 { 1e-12 } else { t1307 };
     let t1310 = 1.0 / t1309;
     w[528] = t1310;
-    let t1311 = p[106] * t1310;
+    let t1311 = p[114] * t1310;
     w[529] = t1311;
     let t1312: f64 = if t1307 < 1e-12 { 1.0 } else { 0.0 };
     w[530] = t1312;
@@ -7769,7 +8292,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
         let t1316 = if t1313 != 0.0 {
             0.0
         } else {
-            let t1314 = p[106] * t1167;
+            let t1314 = p[114] * t1167;
             t1314 + t1314
         };
         t1316 * t1317
@@ -7788,7 +8311,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t1329 = if 1e-12 > t1327 { 1e-12 } else { t1327 };
     let t1330 = 1.0 / t1329;
     w[537] = t1330;
-    let t1331 = p[106] * t1330;
+    let t1331 = p[114] * t1330;
     w[538] = t1331;
     let t1332: f64 = if t1327 < 1e-12 { 1.0 } else { 0.0 };
     w[539] = t1332;
@@ -7802,7 +8325,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
         let t1336 = if t1333 != 0.0 {
             0.0
         } else {
-            let t1334 = p[106] * t1219;
+            let t1334 = p[114] * t1219;
             t1334 + t1334
         };
         t1336 * t1337
@@ -7888,27 +8411,27 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     w[560] = t1380;
     let t1381 = t361 - x[18] * t470 - x[19] * t774 - x[20] * t1077 - x[21] * t1380;
     w[561] = t1381;
-    let t1382 = p[75] - p[73];
-    let t1383 = p[76] - p[74];
+    let t1382 = p[78] - p[76];
+    let t1383 = p[79] - p[77];
     let t1384 = t1382 * t1382 + t1383 * t1383;
     let t1385: f64 = if t1384 < 1e-20 { 1.0 } else { 0.0 };
     w[562] = t1385;
-    let t1386 = p[74] - x[8];
+    let t1386 = p[77] - x[8];
     w[563] = t1386;
-    let t1387 = t1383 * (p[73] - x[7]) - t1382 * t1386;
+    let t1387 = t1383 * (p[76] - x[7]) - t1382 * t1386;
     let t1388: f64 = if t1387 < 0.0 { 1.0 } else { 0.0 };
     let t1389 = if t1385 != 0.0 { 1.0 } else { t1388 };
     let t1393 = if t1389 != 0.0 {
         1.0
     } else {
-        let t1390 = (p[75] - x[7]) * (p[74] - p[76]) - (p[76] - x[8]) * (p[73] - p[75]);
+        let t1390 = (p[78] - x[7]) * (p[77] - p[79]) - (p[79] - x[8]) * (p[76] - p[78]);
         if t1390 < 0.0 { if t1388 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
-    let t1394 = if t1389 != 0.0 { p[75] } else { p[73] };
-    let t1395 = if t1389 != 0.0 { p[73] } else { p[75] };
+    let t1394 = if t1389 != 0.0 { p[78] } else { p[76] };
+    let t1395 = if t1389 != 0.0 { p[76] } else { p[78] };
     let t1396 = t1394 - t1395;
-    let t1397 = if t1389 != 0.0 { p[76] } else { p[74] };
-    let t1398 = if t1389 != 0.0 { p[74] } else { p[76] };
+    let t1397 = if t1389 != 0.0 { p[79] } else { p[77] };
+    let t1398 = if t1389 != 0.0 { p[77] } else { p[79] };
     let t1399 = t1397 - t1398;
     let t1400 = t1396 * t1396 + t1399 * t1399;
     let t1401: f64 = if t1400 < 1e-20 { 1.0 } else { 0.0 };
@@ -7942,7 +8465,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
         0.0
     };
     w[567] = t1418;
-    let t1419 = x[7] - p[73];
+    let t1419 = x[7] - p[76];
     w[568] = t1419;
     let t1420 = t1386 * t1386 + t1419 * t1419;
     let t1421 = if 1e-24 > t1420 { 1e-24 } else { t1420 };
@@ -7995,13 +8518,13 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t1464 = if t1458 != 0.0 { t1395 } else { t1394 };
     let t1465 = t1464 - x[7];
     w[579] = t1465;
-    let t1466 = p[106] * t1465;
+    let t1466 = p[114] * t1465;
     w[580] = t1466;
     let t1467 = if t1461 != 0.0 { t1394 } else { t1395 };
     w[581] = t1467;
     let t1468 = t1467 - x[7];
     w[582] = t1468;
-    let t1469 = p[106] * t1468;
+    let t1469 = p[114] * t1468;
     w[583] = t1469;
     let t1470 = t1466 - t1469;
     let t1471 = x[9] - t1469;
@@ -8010,13 +8533,13 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     w[585] = t1472;
     let t1473 = t1472 - x[8];
     w[586] = t1473;
-    let t1474 = p[106] * t1473;
+    let t1474 = p[114] * t1473;
     w[587] = t1474;
     let t1475 = if t1461 != 0.0 { t1397 } else { t1398 };
     w[588] = t1475;
     let t1476 = t1475 - x[8];
     w[589] = t1476;
-    let t1477 = p[106] * t1476;
+    let t1477 = p[114] * t1476;
     w[590] = t1477;
     let t1478 = t1474 - t1477;
     let t1479 = x[10] - t1477;
@@ -8163,7 +8686,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     } else {
         0.0
     };
-    let t1559 = t1558 * (p[15] * p[77]);
+    let t1559 = t1558 * (p[15] * p[80]);
     w[619] = t1559;
     let t1560 = t1408 + t1453 * t1453;
     let t1561 = if 1e-24 > t1560 { 1e-24 } else { t1560 };
@@ -8252,7 +8775,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t1613 = if 1e-12 > t1611 { 1e-12 } else { t1611 };
     let t1614 = 1.0 / t1613;
     w[643] = t1614;
-    let t1615 = p[106] * t1614;
+    let t1615 = p[114] * t1614;
     w[644] = t1615;
     let t1616: f64 = if t1611 < 1e-12 { 1.0 } else { 0.0 };
     w[645] = t1616;
@@ -8266,7 +8789,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
         let t1620 = if t1617 != 0.0 {
             0.0
         } else {
-            let t1618 = p[106] * t1471;
+            let t1618 = p[114] * t1471;
             t1618 + t1618
         };
         t1620 * t1621
@@ -8285,7 +8808,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t1633 = if 1e-12 > t1631 { 1e-12 } else { t1631 };
     let t1634 = 1.0 / t1633;
     w[652] = t1634;
-    let t1635 = p[106] * t1634;
+    let t1635 = p[114] * t1634;
     w[653] = t1635;
     let t1636: f64 = if t1631 < 1e-12 { 1.0 } else { 0.0 };
     w[654] = t1636;
@@ -8299,7 +8822,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
         let t1640 = if t1637 != 0.0 {
             0.0
         } else {
-            let t1638 = p[106] * t1523;
+            let t1638 = p[114] * t1523;
             t1638 + t1638
         };
         t1640 * t1641
@@ -8443,27 +8966,27 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     w[665] = t1683;
     let t1684 = if t1559 != 0.0 { t1683 } else { 0.0 };
     w[666] = t1684;
-    let t1685 = p[80] - p[78];
-    let t1686 = p[81] - p[79];
+    let t1685 = p[84] - p[82];
+    let t1686 = p[85] - p[83];
     let t1687 = t1685 * t1685 + t1686 * t1686;
     let t1688: f64 = if t1687 < 1e-20 { 1.0 } else { 0.0 };
     w[667] = t1688;
-    let t1689 = p[79] - x[8];
+    let t1689 = p[83] - x[8];
     w[668] = t1689;
-    let t1690 = t1686 * (p[78] - x[7]) - t1685 * t1689;
+    let t1690 = t1686 * (p[82] - x[7]) - t1685 * t1689;
     let t1691: f64 = if t1690 < 0.0 { 1.0 } else { 0.0 };
     let t1692 = if t1688 != 0.0 { 1.0 } else { t1691 };
     let t1696 = if t1692 != 0.0 {
         1.0
     } else {
-        let t1693 = (p[80] - x[7]) * (p[79] - p[81]) - (p[81] - x[8]) * (p[78] - p[80]);
+        let t1693 = (p[84] - x[7]) * (p[83] - p[85]) - (p[85] - x[8]) * (p[82] - p[84]);
         if t1693 < 0.0 { if t1691 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
-    let t1697 = if t1692 != 0.0 { p[80] } else { p[78] };
-    let t1698 = if t1692 != 0.0 { p[78] } else { p[80] };
+    let t1697 = if t1692 != 0.0 { p[84] } else { p[82] };
+    let t1698 = if t1692 != 0.0 { p[82] } else { p[84] };
     let t1699 = t1697 - t1698;
-    let t1700 = if t1692 != 0.0 { p[81] } else { p[79] };
-    let t1701 = if t1692 != 0.0 { p[79] } else { p[81] };
+    let t1700 = if t1692 != 0.0 { p[85] } else { p[83] };
+    let t1701 = if t1692 != 0.0 { p[83] } else { p[85] };
     let t1702 = t1700 - t1701;
     let t1703 = t1699 * t1699 + t1702 * t1702;
     let t1704: f64 = if t1703 < 1e-20 { 1.0 } else { 0.0 };
@@ -8497,7 +9020,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
         0.0
     };
     w[672] = t1721;
-    let t1722 = x[7] - p[78];
+    let t1722 = x[7] - p[82];
     w[673] = t1722;
     let t1723 = t1689 * t1689 + t1722 * t1722;
     let t1724 = if 1e-24 > t1723 { 1e-24 } else { t1723 };
@@ -8550,12 +9073,12 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t1767 = if t1761 != 0.0 { t1698 } else { t1697 };
     let t1768 = t1767 - x[7];
     w[684] = t1768;
-    let t1769 = p[106] * t1768;
+    let t1769 = p[114] * t1768;
     w[685] = t1769;
     let t1770 = if t1764 != 0.0 { t1697 } else { t1698 };
     let t1771 = t1770 - x[7];
     w[686] = t1771;
-    let t1772 = p[106] * t1771;
+    let t1772 = p[114] * t1771;
     w[687] = t1772;
     let t1773 = t1769 - t1772;
     let t1774 = x[9] - t1772;
@@ -8564,13 +9087,13 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     w[689] = t1775;
     let t1776 = t1775 - x[8];
     w[690] = t1776;
-    let t1777 = p[106] * t1776;
+    let t1777 = p[114] * t1776;
     w[691] = t1777;
     let t1778 = if t1764 != 0.0 { t1700 } else { t1701 };
     w[692] = t1778;
     let t1779 = t1778 - x[8];
     w[693] = t1779;
-    let t1780 = p[106] * t1779;
+    let t1780 = p[114] * t1779;
     w[694] = t1780;
     let t1781 = t1777 - t1780;
     let t1782 = x[10] - t1780;
@@ -8710,7 +9233,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     } else {
         0.0
     };
-    let t1862 = t1861 * (p[15] * p[82]);
+    let t1862 = t1861 * (p[15] * p[86]);
     w[716] = t1862;
     let t1863 = t1711 + t1756 * t1756;
     let t1864 = if 1e-24 > t1863 { 1e-24 } else { t1863 };
@@ -8798,7 +9321,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t1916 = if 1e-12 > t1914 { 1e-12 } else { t1914 };
     let t1917 = 1.0 / t1916;
     w[739] = t1917;
-    let t1918 = p[106] * t1917;
+    let t1918 = p[114] * t1917;
     w[740] = t1918;
     let t1919: f64 = if t1914 < 1e-12 { 1.0 } else { 0.0 };
     w[741] = t1919;
@@ -8812,7 +9335,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
         let t1923 = if t1920 != 0.0 {
             0.0
         } else {
-            let t1921 = p[106] * t1774;
+            let t1921 = p[114] * t1774;
             t1921 + t1921
         };
         t1923 * t1924
@@ -8831,7 +9354,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t1936 = if 1e-12 > t1934 { 1e-12 } else { t1934 };
     let t1937 = 1.0 / t1936;
     w[748] = t1937;
-    let t1938 = p[106] * t1937;
+    let t1938 = p[114] * t1937;
     w[749] = t1938;
     let t1939: f64 = if t1934 < 1e-12 { 1.0 } else { 0.0 };
     w[750] = t1939;
@@ -8845,7 +9368,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
         let t1943 = if t1940 != 0.0 {
             0.0
         } else {
-            let t1941 = p[106] * t1826;
+            let t1941 = p[114] * t1826;
             t1941 + t1941
         };
         t1943 * t1944
@@ -8929,27 +9452,27 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     w[770] = t1986;
     let t1987 = if t1862 != 0.0 { t1986 } else { 0.0 };
     w[771] = t1987;
-    let t1988 = p[85] - p[83];
-    let t1989 = p[86] - p[84];
+    let t1988 = p[90] - p[88];
+    let t1989 = p[91] - p[89];
     let t1990 = t1988 * t1988 + t1989 * t1989;
     let t1991: f64 = if t1990 < 1e-20 { 1.0 } else { 0.0 };
     w[772] = t1991;
-    let t1992 = p[84] - x[8];
+    let t1992 = p[89] - x[8];
     w[773] = t1992;
-    let t1993 = t1989 * (p[83] - x[7]) - t1988 * t1992;
+    let t1993 = t1989 * (p[88] - x[7]) - t1988 * t1992;
     let t1994: f64 = if t1993 < 0.0 { 1.0 } else { 0.0 };
     let t1995 = if t1991 != 0.0 { 1.0 } else { t1994 };
     let t1999 = if t1995 != 0.0 {
         1.0
     } else {
-        let t1996 = (p[85] - x[7]) * (p[84] - p[86]) - (p[86] - x[8]) * (p[83] - p[85]);
+        let t1996 = (p[90] - x[7]) * (p[89] - p[91]) - (p[91] - x[8]) * (p[88] - p[90]);
         if t1996 < 0.0 { if t1994 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
-    let t2000 = if t1995 != 0.0 { p[85] } else { p[83] };
-    let t2001 = if t1995 != 0.0 { p[83] } else { p[85] };
+    let t2000 = if t1995 != 0.0 { p[90] } else { p[88] };
+    let t2001 = if t1995 != 0.0 { p[88] } else { p[90] };
     let t2002 = t2000 - t2001;
-    let t2003 = if t1995 != 0.0 { p[86] } else { p[84] };
-    let t2004 = if t1995 != 0.0 { p[84] } else { p[86] };
+    let t2003 = if t1995 != 0.0 { p[91] } else { p[89] };
+    let t2004 = if t1995 != 0.0 { p[89] } else { p[91] };
     let t2005 = t2003 - t2004;
     let t2006 = t2002 * t2002 + t2005 * t2005;
     let t2007: f64 = if t2006 < 1e-20 { 1.0 } else { 0.0 };
@@ -8983,7 +9506,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
         0.0
     };
     w[777] = t2024;
-    let t2025 = x[7] - p[83];
+    let t2025 = x[7] - p[88];
     w[778] = t2025;
     let t2026 = t1992 * t1992 + t2025 * t2025;
     let t2027 = if 1e-24 > t2026 { 1e-24 } else { t2026 };
@@ -9036,12 +9559,12 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t2070 = if t2064 != 0.0 { t2001 } else { t2000 };
     let t2071 = t2070 - x[7];
     w[789] = t2071;
-    let t2072 = p[106] * t2071;
+    let t2072 = p[114] * t2071;
     w[790] = t2072;
     let t2073 = if t2067 != 0.0 { t2000 } else { t2001 };
     let t2074 = t2073 - x[7];
     w[791] = t2074;
-    let t2075 = p[106] * t2074;
+    let t2075 = p[114] * t2074;
     w[792] = t2075;
     let t2076 = t2072 - t2075;
     let t2077 = x[9] - t2075;
@@ -9050,13 +9573,13 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     w[794] = t2078;
     let t2079 = t2078 - x[8];
     w[795] = t2079;
-    let t2080 = p[106] * t2079;
+    let t2080 = p[114] * t2079;
     w[796] = t2080;
     let t2081 = if t2067 != 0.0 { t2003 } else { t2004 };
     w[797] = t2081;
     let t2082 = t2081 - x[8];
     w[798] = t2082;
-    let t2083 = p[106] * t2082;
+    let t2083 = p[114] * t2082;
     w[799] = t2083;
     let t2084 = t2080 - t2083;
     let t2085 = x[10] - t2083;
@@ -9196,7 +9719,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     } else {
         0.0
     };
-    let t2165 = t2164 * (p[15] * p[87]);
+    let t2165 = t2164 * (p[15] * p[92]);
     w[821] = t2165;
     let t2166 = t2014 + t2059 * t2059;
     let t2167 = if 1e-24 > t2166 { 1e-24 } else { t2166 };
@@ -9284,7 +9807,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t2219 = if 1e-12 > t2217 { 1e-12 } else { t2217 };
     let t2220 = 1.0 / t2219;
     w[844] = t2220;
-    let t2221 = p[106] * t2220;
+    let t2221 = p[114] * t2220;
     w[845] = t2221;
     let t2222: f64 = if t2217 < 1e-12 { 1.0 } else { 0.0 };
     w[846] = t2222;
@@ -9298,7 +9821,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
         let t2226 = if t2223 != 0.0 {
             0.0
         } else {
-            let t2224 = p[106] * t2077;
+            let t2224 = p[114] * t2077;
             t2224 + t2224
         };
         t2226 * t2227
@@ -9317,7 +9840,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t2239 = if 1e-12 > t2237 { 1e-12 } else { t2237 };
     let t2240 = 1.0 / t2239;
     w[853] = t2240;
-    let t2241 = p[106] * t2240;
+    let t2241 = p[114] * t2240;
     w[854] = t2241;
     let t2242: f64 = if t2237 < 1e-12 { 1.0 } else { 0.0 };
     w[855] = t2242;
@@ -9331,7 +9854,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
         let t2246 = if t2243 != 0.0 {
             0.0
         } else {
-            let t2244 = p[106] * t2129;
+            let t2244 = p[114] * t2129;
             t2244 + t2244
         };
         t2246 * t2247
@@ -9415,29 +9938,29 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     w[875] = t2289;
     let t2290 = if t2165 != 0.0 { t2289 } else { 0.0 };
     w[876] = t2290;
-    let t2291 = p[90] - p[88];
-    let t2292 = p[91] - p[89];
+    let t2291 = p[96] - p[94];
+    let t2292 = p[97] - p[95];
     let t2293 = t2291 * t2291 + t2292 * t2292;
     let t2294: f64 = if t2293 < 1e-20 { 1.0 } else { 0.0 };
     w[877] = t2294;
-    let t2295 = p[89] - x[8];
+    let t2295 = p[95] - x[8];
     w[878] = t2295;
-    let t2296 = t2292 * (p[88] - x[7]) - t2291 * t2295;
+    let t2296 = t2292 * (p[94] - x[7]) - t2291 * t2295;
     let t2297: f64 = if t2296 < 0.0 { 1.0 } else { 0.0 };
     let t2298 = if t2294 != 0.0 { 1.0 } else { t2297 };
     let t2302 = if t2298 != 0.0 {
         1.0
     } else {
-        let t2299 = (p[90] - x[7]) * (p[89] - p[91]) - (p[91] - x[8]) * (p[88] - p[90]);
+        let t2299 = (p[96] - x[7]) * (p[95] - p[97]) - (p[97] - x[8]) * (p[94] - p[96]);
         if t2299 < 0.0 { if t2297 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
-    let t2303 = if t2298 != 0.0 { p[90] } else { p[88] };
+    let t2303 = if t2298 != 0.0 { p[96] } else { p[94] };
     w[879] = t2303;
-    let t2304 = if t2298 != 0.0 { p[88] } else { p[90] };
+    let t2304 = if t2298 != 0.0 { p[94] } else { p[96] };
     let t2305 = t2303 - t2304;
-    let t2306 = if t2298 != 0.0 { p[91] } else { p[89] };
+    let t2306 = if t2298 != 0.0 { p[97] } else { p[95] };
     w[880] = t2306;
-    let t2307 = if t2298 != 0.0 { p[89] } else { p[91] };
+    let t2307 = if t2298 != 0.0 { p[95] } else { p[97] };
     let t2308 = t2306 - t2307;
     let t2309 = t2305 * t2305 + t2308 * t2308;
     let t2310: f64 = if t2309 < 1e-20 { 1.0 } else { 0.0 };
@@ -9472,7 +9995,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
         0.0
     };
     w[885] = t2327;
-    let t2328 = x[7] - p[88];
+    let t2328 = x[7] - p[94];
     w[886] = t2328;
     let t2329 = t2295 * t2295 + t2328 * t2328;
     let t2330 = if 1e-24 > t2329 { 1e-24 } else { t2329 };
@@ -9525,13 +10048,13 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t2373 = if t2367 != 0.0 { t2304 } else { t2303 };
     let t2374 = t2373 - x[7];
     w[897] = t2374;
-    let t2375 = p[106] * t2374;
+    let t2375 = p[114] * t2374;
     w[898] = t2375;
     let t2376 = if t2370 != 0.0 { t2303 } else { t2304 };
     w[899] = t2376;
     let t2377 = t2376 - x[7];
     w[900] = t2377;
-    let t2378 = p[106] * t2377;
+    let t2378 = p[114] * t2377;
     w[901] = t2378;
     let t2379 = t2375 - t2378;
     let t2380 = x[9] - t2378;
@@ -9540,13 +10063,13 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     w[903] = t2381;
     let t2382 = t2381 - x[8];
     w[904] = t2382;
-    let t2383 = p[106] * t2382;
+    let t2383 = p[114] * t2382;
     w[905] = t2383;
     let t2384 = if t2370 != 0.0 { t2306 } else { t2307 };
     w[906] = t2384;
     let t2385 = t2384 - x[8];
     w[907] = t2385;
-    let t2386 = p[106] * t2385;
+    let t2386 = p[114] * t2385;
     w[908] = t2386;
     let t2387 = t2383 - t2386;
     let t2388 = x[10] - t2386;
@@ -9693,7 +10216,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     } else {
         0.0
     };
-    let t2468 = t2467 * (p[15] * p[92]);
+    let t2468 = t2467 * (p[15] * p[98]);
     w[937] = t2468;
     let t2469 = t2317 + t2362 * t2362;
     let t2470 = if 1e-24 > t2469 { 1e-24 } else { t2469 };
@@ -10347,7 +10870,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t2522 = if 1e-12 > t2520 { 1e-12 } else { t2520 };
     let t2523 = 1.0 / t2522;
     w[57] = t2523;
-    let t2524 = p[106] * t2523;
+    let t2524 = p[114] * t2523;
     w[59] = t2524;
     let t2525: f64 = if t2520 < 1e-12 { 1.0 } else { 0.0 };
     w[98] = t2525;
@@ -10361,7 +10884,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
         let t2529 = if t2526 != 0.0 {
             0.0
         } else {
-            let t2527 = p[106] * t2380;
+            let t2527 = p[114] * t2380;
             t2527 + t2527
         };
         t2529 * t2530
@@ -10380,7 +10903,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t2542 = if 1e-12 > t2540 { 1e-12 } else { t2540 };
     let t2543 = 1.0 / t2542;
     w[269] = t2543;
-    let t2544 = p[106] * t2543;
+    let t2544 = p[114] * t2543;
     w[270] = t2544;
     let t2545: f64 = if t2540 < 1e-12 { 1.0 } else { 0.0 };
     w[272] = t2545;
@@ -10394,7 +10917,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
         let t2549 = if t2546 != 0.0 {
             0.0
         } else {
-            let t2547 = p[106] * t2432;
+            let t2547 = p[114] * t2432;
             t2547 + t2547
         };
         t2549 * t2550
@@ -10471,27 +10994,28 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t2593 = if t2468 != 0.0 { t2592 } else { 0.0 };
     w[313] = t2593;
     let t2594 = t1381 - x[22] * t1684 - x[23] * t1987 - x[24] * t2290 - x[25] * t2593;
-    let t2595 = p[95] - p[93];
-    let t2596 = p[96] - p[94];
+    let t2595 = p[102] - p[100];
+    let t2596 = p[103] - p[101];
     let t2597 = t2595 * t2595 + t2596 * t2596;
     let t2598: f64 = if t2597 < 1e-20 { 1.0 } else { 0.0 };
     w[314] = t2598;
-    let t2599 = p[94] - x[8];
+    let t2599 = p[101] - x[8];
     w[316] = t2599;
-    let t2600 = t2596 * (p[93] - x[7]) - t2595 * t2599;
+    let t2600 = t2596 * (p[100] - x[7]) - t2595 * t2599;
     let t2601: f64 = if t2600 < 0.0 { 1.0 } else { 0.0 };
     let t2602 = if t2598 != 0.0 { 1.0 } else { t2601 };
     let t2606 = if t2602 != 0.0 {
         1.0
     } else {
-        let t2603 = (p[95] - x[7]) * (p[94] - p[96]) - (p[96] - x[8]) * (p[93] - p[95]);
+        let t2603 = (p[102] - x[7]) * (p[101] - p[103])
+            - (p[103] - x[8]) * (p[100] - p[102]);
         if t2603 < 0.0 { if t2601 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
-    let t2607 = if t2602 != 0.0 { p[95] } else { p[93] };
-    let t2608 = if t2602 != 0.0 { p[93] } else { p[95] };
+    let t2607 = if t2602 != 0.0 { p[102] } else { p[100] };
+    let t2608 = if t2602 != 0.0 { p[100] } else { p[102] };
     let t2609 = t2607 - t2608;
-    let t2610 = if t2602 != 0.0 { p[96] } else { p[94] };
-    let t2611 = if t2602 != 0.0 { p[94] } else { p[96] };
+    let t2610 = if t2602 != 0.0 { p[103] } else { p[101] };
+    let t2611 = if t2602 != 0.0 { p[101] } else { p[103] };
     let t2612 = t2610 - t2611;
     let t2613 = t2609 * t2609 + t2612 * t2612;
     let t2614: f64 = if t2613 < 1e-20 { 1.0 } else { 0.0 };
@@ -10525,7 +11049,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
         0.0
     };
     w[340] = t2631;
-    let t2632 = x[7] - p[93];
+    let t2632 = x[7] - p[100];
     let t2633 = t2599 * t2599 + t2632 * t2632;
     let t2634 = if 1e-24 > t2633 { 1e-24 } else { t2633 };
     let t2635 = t2634.sqrt();
@@ -10577,12 +11101,12 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t2677 = if t2671 != 0.0 { t2608 } else { t2607 };
     let t2678 = t2677 - x[7];
     w[390] = t2678;
-    let t2679 = p[106] * t2678;
+    let t2679 = p[114] * t2678;
     w[402] = t2679;
     let t2680 = if t2674 != 0.0 { t2607 } else { t2608 };
     let t2681 = t2680 - x[7];
     w[403] = t2681;
-    let t2682 = p[106] * t2681;
+    let t2682 = p[114] * t2681;
     w[404] = t2682;
     let t2683 = t2679 - t2682;
     let t2684 = x[9] - t2682;
@@ -10590,11 +11114,11 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t2685 = if t2671 != 0.0 { t2611 } else { t2610 };
     let t2686 = t2685 - x[8];
     w[408] = t2686;
-    let t2687 = p[106] * t2686;
+    let t2687 = p[114] * t2686;
     w[409] = t2687;
     let t2688 = if t2674 != 0.0 { t2610 } else { t2611 };
     let t2689 = t2688 - x[8];
-    let t2690 = p[106] * t2689;
+    let t2690 = p[114] * t2689;
     w[410] = t2690;
     let t2691 = t2687 - t2690;
     let t2692 = x[10] - t2690;
@@ -10733,7 +11257,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     } else {
         0.0
     };
-    let t2772 = t2771 * (p[15] * p[97]);
+    let t2772 = t2771 * (p[15] * p[104]);
     w[507] = t2772;
     let t2773 = t2621 + t2666 * t2666;
     let t2774 = if 1e-24 > t2773 { 1e-24 } else { t2773 };
@@ -10809,7 +11333,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t2826 = if 1e-12 > t2824 { 1e-12 } else { t2824 };
     let t2827 = 1.0 / t2826;
     w[525] = t2827;
-    let t2828 = p[106] * t2827;
+    let t2828 = p[114] * t2827;
     w[545] = t2828;
     let t2829: f64 = if t2824 < 1e-12 { 1.0 } else { 0.0 };
     w[546] = t2829;
@@ -10823,7 +11347,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
         let t2833 = if t2830 != 0.0 {
             0.0
         } else {
-            let t2831 = p[106] * t2684;
+            let t2831 = p[114] * t2684;
             t2831 + t2831
         };
         t2833 * t2834
@@ -10842,7 +11366,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t2846 = if 1e-12 > t2844 { 1e-12 } else { t2844 };
     let t2847 = 1.0 / t2846;
     w[561] = t2847;
-    let t2848 = p[106] * t2847;
+    let t2848 = p[114] * t2847;
     w[568] = t2848;
     let t2849: f64 = if t2844 < 1e-12 { 1.0 } else { 0.0 };
     w[585] = t2849;
@@ -10856,7 +11380,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
         let t2853 = if t2850 != 0.0 {
             0.0
         } else {
-            let t2851 = p[106] * t2736;
+            let t2851 = p[114] * t2736;
             t2851 + t2851
         };
         t2853 * t2854
@@ -10941,7 +11465,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t2905 = if t32 != 0.0 {
         0.0
     } else {
-        let t2903 = p[105] * t17;
+        let t2903 = p[113] * t17;
         t2903 + t2903
     };
     let t2906 = t2905 * t36;
@@ -10999,7 +11523,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t2941 = if t280 != 0.0 {
         0.0
     } else {
-        let t2939 = p[105] * t266;
+        let t2939 = p[113] * t266;
         t2939 + t2939
     };
     let t2942 = t2941 * t284;
@@ -11062,7 +11586,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t2978 = if t390 != 0.0 {
         0.0
     } else {
-        let t2976 = p[105] * t376;
+        let t2976 = p[113] * t376;
         t2976 + t2976
     };
     let t2979 = t2978 * t394;
@@ -11163,7 +11687,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
         let t3038 = if t707 != 0.0 {
             0.0
         } else {
-            let t3036 = p[106] * t569;
+            let t3036 = p[114] * t569;
             t3036 + t3036
         };
         t3038 * t711
@@ -11178,7 +11702,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
         let t3047 = if t727 != 0.0 {
             0.0
         } else {
-            let t3045 = p[106] * t615;
+            let t3045 = p[114] * t615;
             t3045 + t3045
         };
         t3047 * t731
@@ -11259,7 +11783,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
         let t3091 = if t970 != 0.0 {
             0.0
         } else {
-            let t3089 = x[8] - p[64];
+            let t3089 = x[8] - p[65];
             t3089 + t3089
         };
         t3091 * t973
@@ -11287,7 +11811,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
         let t3109 = if t1010 != 0.0 {
             0.0
         } else {
-            let t3107 = p[106] * t872;
+            let t3107 = p[114] * t872;
             t3107 + t3107
         };
         t3109 * t1014
@@ -11302,7 +11826,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
         let t3118 = if t1030 != 0.0 {
             0.0
         } else {
-            let t3116 = p[106] * t918;
+            let t3116 = p[114] * t918;
             t3116 + t3116
         };
         t3118 * t1034
@@ -11383,7 +11907,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
         let t3162 = if t1273 != 0.0 {
             0.0
         } else {
-            let t3160 = x[8] - p[69];
+            let t3160 = x[8] - p[71];
             t3160 + t3160
         };
         t3162 * t1276
@@ -11411,7 +11935,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
         let t3180 = if t1313 != 0.0 {
             0.0
         } else {
-            let t3178 = p[106] * t1175;
+            let t3178 = p[114] * t1175;
             t3178 + t3178
         };
         t3180 * t1317
@@ -11426,7 +11950,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
         let t3189 = if t1333 != 0.0 {
             0.0
         } else {
-            let t3187 = p[106] * t1221;
+            let t3187 = p[114] * t1221;
             t3187 + t3187
         };
         t3189 * t1337
@@ -11508,7 +12032,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
         let t3234 = if t1577 != 0.0 {
             0.0
         } else {
-            let t3232 = x[8] - p[74];
+            let t3232 = x[8] - p[77];
             t3232 + t3232
         };
         t3234 * t1580
@@ -11536,7 +12060,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
         let t3252 = if t1617 != 0.0 {
             0.0
         } else {
-            let t3250 = p[106] * t1479;
+            let t3250 = p[114] * t1479;
             t3250 + t3250
         };
         t3252 * t1621
@@ -11551,7 +12075,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
         let t3261 = if t1637 != 0.0 {
             0.0
         } else {
-            let t3259 = p[106] * t1525;
+            let t3259 = p[114] * t1525;
             t3259 + t3259
         };
         t3261 * t1641
@@ -11632,7 +12156,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
         let t3305 = if t1880 != 0.0 {
             0.0
         } else {
-            let t3303 = x[8] - p[79];
+            let t3303 = x[8] - p[83];
             t3303 + t3303
         };
         t3305 * t1883
@@ -11660,7 +12184,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
         let t3323 = if t1920 != 0.0 {
             0.0
         } else {
-            let t3321 = p[106] * t1782;
+            let t3321 = p[114] * t1782;
             t3321 + t3321
         };
         t3323 * t1924
@@ -11675,7 +12199,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
         let t3332 = if t1940 != 0.0 {
             0.0
         } else {
-            let t3330 = p[106] * t1828;
+            let t3330 = p[114] * t1828;
             t3330 + t3330
         };
         t3332 * t1944
@@ -11756,7 +12280,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
         let t3376 = if t2183 != 0.0 {
             0.0
         } else {
-            let t3374 = x[8] - p[84];
+            let t3374 = x[8] - p[89];
             t3374 + t3374
         };
         t3376 * t2186
@@ -11784,7 +12308,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
         let t3394 = if t2223 != 0.0 {
             0.0
         } else {
-            let t3392 = p[106] * t2085;
+            let t3392 = p[114] * t2085;
             t3392 + t3392
         };
         t3394 * t2227
@@ -11799,7 +12323,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
         let t3403 = if t2243 != 0.0 {
             0.0
         } else {
-            let t3401 = p[106] * t2131;
+            let t3401 = p[114] * t2131;
             t3401 + t3401
         };
         t3403 * t2247
@@ -11880,7 +12404,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
         let t3447 = if t2486 != 0.0 {
             0.0
         } else {
-            let t3445 = x[8] - p[89];
+            let t3445 = x[8] - p[95];
             t3445 + t3445
         };
         t3447 * t2489
@@ -11908,7 +12432,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
         let t3465 = if t2526 != 0.0 {
             0.0
         } else {
-            let t3463 = p[106] * t2388;
+            let t3463 = p[114] * t2388;
             t3463 + t3463
         };
         t3465 * t2530
@@ -11923,7 +12447,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
         let t3474 = if t2546 != 0.0 {
             0.0
         } else {
-            let t3472 = p[106] * t2434;
+            let t3472 = p[114] * t2434;
             t3472 + t3472
         };
         t3474 * t2550
@@ -12006,7 +12530,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
         let t3519 = if t2790 != 0.0 {
             0.0
         } else {
-            let t3517 = x[8] - p[94];
+            let t3517 = x[8] - p[101];
             t3517 + t3517
         };
         t3519 * t2793
@@ -12035,7 +12559,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
         let t3537 = if t2830 != 0.0 {
             0.0
         } else {
-            let t3535 = p[106] * t2692;
+            let t3535 = p[114] * t2692;
             t3535 + t3535
         };
         t3537 * t2834
@@ -12050,7 +12574,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
         let t3546 = if t2850 != 0.0 {
             0.0
         } else {
-            let t3544 = p[106] * t2738;
+            let t3544 = p[114] * t2738;
             t3544 + t3544
         };
         t3546 * t2854
@@ -17059,15 +17583,15 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t5516 = if t370 != 0.0 { if t383 != 0.0 { t5512 } else { 0.0 } } else { t5515 };
     let t5517 = if t362 != 0.0 { t5516 } else { 0.0 };
     out[63] = -(x[18] * t5517);
-    out[64] = p[108] * 2.0;
+    out[64] = p[116] * 2.0;
     let t5518: f64 = if p[15] != 0.0 { 1.0 } else { 0.0 };
     out[65] = -t5518;
     let t5519: f64 = if t252 != 0.0 { 1.0 } else { 0.0 };
     out[66] = -t5519;
     let t5520: f64 = if t362 != 0.0 { 1.0 } else { 0.0 };
     out[67] = -t5520;
-    let t5521 = p[119] * p[132];
-    let t5522 = p[105] * t2 - t26;
+    let t5521 = p[127] * p[140];
+    let t5522 = p[113] * t2 - t26;
     let t5525 = t11 * t5280 + t15 * t4073;
     let t5529 = 4.0 * t2 - t73;
     let t5537 = if t8 != 0.0 {
@@ -17075,13 +17599,13 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     } else {
         t4078 * t5529
     };
-    let t5538 = x[9] + p[107] * t5537;
+    let t5538 = x[9] + p[115] * t5537;
     let t5543 = if t8 != 0.0 {
         if t24 != 0.0 { t5277 * t5522 } else { t4073 * t5525 - t15 }
     } else {
         t5285 * t5529
     };
-    let t5544 = x[10] + p[107] * t5543;
+    let t5544 = x[10] + p[115] * t5543;
     let t5552 = if p[15] != 0.0 {
         let t5523 = -t37;
         let t5526 = t11 * t4511 + t15 * t67;
@@ -17104,15 +17628,15 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
         } else {
             t5529 * t4516 + t5285 * t5530
         };
-        let t5550 = t4081 * (p[107] * t5532) + t5538 * t109
-            + (t5544 * t4517 + t5286 * (p[107] * t5549));
+        let t5550 = t4081 * (p[115] * t5532) + t5538 * t109
+            + (t5544 * t4517 + t5286 * (p[115] * t5549));
         -t5550
     } else {
         0.0
     };
     let t5553 = t5552 + (x[13] * t110 + x[14] * t4518);
     out[69] = if t5521 != 0.0 {
-        if p[133] != 0.0 { t5553 } else { 0.0 }
+        if p[141] != 0.0 { t5553 } else { 0.0 }
     } else {
         x[16] * t5553
     };
@@ -17138,15 +17662,15 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
         } else {
             t5529 * t4528 + t5285 * t5561
         };
-        let t5569 = t4081 * (p[107] * t5563) + t5538 * t145
-            + (t5544 * t4529 + t5286 * (p[107] * t5568));
+        let t5569 = t4081 * (p[115] * t5563) + t5538 * t145
+            + (t5544 * t4529 + t5286 * (p[115] * t5568));
         -t5569
     } else {
         0.0
     };
     let t5572 = t5571 + (x[13] * t146 + x[14] * t4530);
     out[70] = if t5521 != 0.0 {
-        if p[133] != 0.0 { t5572 } else { 0.0 }
+        if p[141] != 0.0 { t5572 } else { 0.0 }
     } else {
         x[16] * t5572
     };
@@ -17164,15 +17688,15 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
         } else {
             t5529 * t4534 + t5285 * t5580
         };
-        let t5588 = t4081 * (p[107] * t5582) + t5538 * t172
-            + (t5544 * t4535 + t5286 * (p[107] * t5587));
+        let t5588 = t4081 * (p[115] * t5582) + t5538 * t172
+            + (t5544 * t4535 + t5286 * (p[115] * t5587));
         -t5588
     } else {
         0.0
     };
     let t5591 = t5590 + (x[13] * t173 + x[14] * t4536);
     out[71] = if t5521 != 0.0 {
-        if p[133] != 0.0 { t5591 } else { 0.0 }
+        if p[141] != 0.0 { t5591 } else { 0.0 }
     } else {
         x[16] * t5591
     };
@@ -17190,15 +17714,15 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
         } else {
             t5529 * t4540 + t5285 * t5599
         };
-        let t5607 = t4081 * (p[107] * t5601) + t5538 * t196
-            + (t5544 * t4541 + t5286 * (p[107] * t5606));
+        let t5607 = t4081 * (p[115] * t5601) + t5538 * t196
+            + (t5544 * t4541 + t5286 * (p[115] * t5606));
         -t5607
     } else {
         0.0
     };
     let t5610 = t5609 + (x[13] * t197 + x[14] * t4542);
     out[72] = if t5521 != 0.0 {
-        if p[133] != 0.0 { t5610 } else { 0.0 }
+        if p[141] != 0.0 { t5610 } else { 0.0 }
     } else {
         x[16] * t5610
     };
@@ -17224,15 +17748,15 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
         } else {
             t5529 * t4552 + t5285 * t5618
         };
-        let t5626 = t4081 * (p[107] * t5620) + t5538 * t250
-            + (t5544 * t4553 + t5286 * (p[107] * t5625));
+        let t5626 = t4081 * (p[115] * t5620) + t5538 * t250
+            + (t5544 * t4553 + t5286 * (p[115] * t5625));
         -t5626
     } else {
         0.0
     };
     let t5629 = t5628 + (x[13] * t251 + x[14] * t4554);
     out[73] = if t5521 != 0.0 {
-        if p[133] != 0.0 { t5629 } else { 0.0 }
+        if p[141] != 0.0 { t5629 } else { 0.0 }
     } else {
         x[16] * t5629
     };
@@ -17258,15 +17782,15 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
         } else {
             t5529 * t4823 + t5285 * t5637
         };
-        let t5645 = t4081 * (p[107] * t5639) + t5538 * t2937
-            + (t5544 * t4824 + t5286 * (p[107] * t5644));
+        let t5645 = t4081 * (p[115] * t5639) + t5538 * t2937
+            + (t5544 * t4824 + t5286 * (p[115] * t5644));
         -t5645
     } else {
         0.0
     };
     let t5648 = t5647 + (x[13] * t2938 + x[14] * t4825);
     out[74] = if t5521 != 0.0 {
-        if p[133] != 0.0 { t5648 } else { 0.0 }
+        if p[141] != 0.0 { t5648 } else { 0.0 }
     } else {
         x[16] * t5648
     };
@@ -17284,15 +17808,15 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
         } else {
             t5529 * t5080 + t5285 * t5655
         };
-        let t5663 = t4081 * (1.0 + p[107] * t5657) + t5538 * t3599
-            + (t5544 * t5081 + t5286 * (p[107] * t5662));
+        let t5663 = t4081 * (1.0 + p[115] * t5657) + t5538 * t3599
+            + (t5544 * t5081 + t5286 * (p[115] * t5662));
         -t5663
     } else {
         0.0
     };
     let t5666 = t5665 + (x[13] * t3600 + x[14] * t5082);
     out[75] = if t5521 != 0.0 {
-        if p[133] != 0.0 { t5666 } else { 0.0 }
+        if p[141] != 0.0 { t5666 } else { 0.0 }
     } else {
         x[16] * t5666
     };
@@ -17309,41 +17833,41 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
         } else {
             t5529 * t5180 + t5285 * t5672
         };
-        let t5680 = t4081 * (p[107] * t5674) + t5538 * t3842
-            + (t5544 * t5181 + t5286 * (1.0 + p[107] * t5679));
+        let t5680 = t4081 * (p[115] * t5674) + t5538 * t3842
+            + (t5544 * t5181 + t5286 * (1.0 + p[115] * t5679));
         -t5680
     } else {
         0.0
     };
     let t5683 = t5682 + (x[13] * t3843 + x[14] * t5182);
     out[76] = if t5521 != 0.0 {
-        if p[133] != 0.0 { t5683 } else { 0.0 }
+        if p[141] != 0.0 { t5683 } else { 0.0 }
     } else {
         x[16] * t5683
     };
     out[77] = if t5521 != 0.0 {
-        if p[133] != 0.0 { t4082 } else { 0.0 }
+        if p[141] != 0.0 { t4082 } else { 0.0 }
     } else {
         x[16] * t4082
     };
     out[78] = if t5521 != 0.0 {
-        if p[133] != 0.0 { t5287 } else { 0.0 }
+        if p[141] != 0.0 { t5287 } else { 0.0 }
     } else {
         x[16] * t5287
     };
     out[79] = if t5521 != 0.0 {
-        if p[133] != 0.0 { t5518 } else { 0.0 }
+        if p[141] != 0.0 { t5518 } else { 0.0 }
     } else {
         x[16] * t5518
     };
     out[80] = if t5521 != 0.0 {
-        if p[133] != 0.0 { 0.0 } else { 1.0 }
+        if p[141] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t5694 = if p[15] != 0.0 { -(t5538 * t4081 + t5286 * t5544) } else { 1.0 };
         t5694 + (x[13] * t4082 + x[14] * t5287 + x[15] * t5518)
     };
-    let t5696 = p[119] * p[134];
-    let t5697 = p[105] * t254 - t275;
+    let t5696 = p[127] * p[142];
+    let t5697 = p[113] * t254 - t275;
     let t5700 = t261 * t5291 + t264 * t4087;
     let t5704 = 4.0 * t254 - t323;
     let t5712 = if t260 != 0.0 {
@@ -17351,13 +17875,13 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     } else {
         t4092 * t5704
     };
-    let t5713 = x[9] + p[107] * t5712;
+    let t5713 = x[9] + p[115] * t5712;
     let t5718 = if t260 != 0.0 {
         if t273 != 0.0 { t5288 * t5697 } else { t4087 * t5700 - t264 }
     } else {
         t5296 * t5704
     };
-    let t5719 = x[10] + p[107] * t5718;
+    let t5719 = x[10] + p[115] * t5718;
     let t5727 = if t252 != 0.0 {
         let t5698 = -t285;
         let t5701 = t261 * t4563 + t264 * t315;
@@ -17380,15 +17904,15 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
         } else {
             t5704 * t4568 + t5296 * t5705
         };
-        let t5725 = t4095 * (p[107] * t5707) + t5713 * t359
-            + (t5719 * t4569 + t5297 * (p[107] * t5724));
+        let t5725 = t4095 * (p[115] * t5707) + t5713 * t359
+            + (t5719 * t4569 + t5297 * (p[115] * t5724));
         -t5725
     } else {
         0.0
     };
     let t5728 = t5727 + (x[13] * t360 + x[14] * t4570);
     out[81] = if t5696 != 0.0 {
-        if p[135] != 0.0 { t5728 } else { 0.0 }
+        if p[143] != 0.0 { t5728 } else { 0.0 }
     } else {
         x[17] * t5728
     };
@@ -17414,15 +17938,15 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
         } else {
             t5704 * t4835 + t5296 * t5736
         };
-        let t5744 = t4095 * (p[107] * t5738) + t5713 * t2973
-            + (t5719 * t4836 + t5297 * (p[107] * t5743));
+        let t5744 = t4095 * (p[115] * t5738) + t5713 * t2973
+            + (t5719 * t4836 + t5297 * (p[115] * t5743));
         -t5744
     } else {
         0.0
     };
     let t5747 = t5746 + (x[13] * t2974 + x[14] * t4837);
     out[82] = if t5696 != 0.0 {
-        if p[135] != 0.0 { t5747 } else { 0.0 }
+        if p[143] != 0.0 { t5747 } else { 0.0 }
     } else {
         x[17] * t5747
     };
@@ -17440,15 +17964,15 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
         } else {
             t5704 * t5086 + t5296 * t5754
         };
-        let t5762 = t4095 * (1.0 + p[107] * t5756) + t5713 * t3618
-            + (t5719 * t5087 + t5297 * (p[107] * t5761));
+        let t5762 = t4095 * (1.0 + p[115] * t5756) + t5713 * t3618
+            + (t5719 * t5087 + t5297 * (p[115] * t5761));
         -t5762
     } else {
         0.0
     };
     let t5765 = t5764 + (x[13] * t3619 + x[14] * t5088);
     out[83] = if t5696 != 0.0 {
-        if p[135] != 0.0 { t5765 } else { 0.0 }
+        if p[143] != 0.0 { t5765 } else { 0.0 }
     } else {
         x[17] * t5765
     };
@@ -17465,35 +17989,35 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
         } else {
             t5704 * t5186 + t5296 * t5771
         };
-        let t5779 = t4095 * (p[107] * t5773) + t5713 * t3861
-            + (t5719 * t5187 + t5297 * (1.0 + p[107] * t5778));
+        let t5779 = t4095 * (p[115] * t5773) + t5713 * t3861
+            + (t5719 * t5187 + t5297 * (1.0 + p[115] * t5778));
         -t5779
     } else {
         0.0
     };
     let t5782 = t5781 + (x[13] * t3862 + x[14] * t5188);
     out[84] = if t5696 != 0.0 {
-        if p[135] != 0.0 { t5782 } else { 0.0 }
+        if p[143] != 0.0 { t5782 } else { 0.0 }
     } else {
         x[17] * t5782
     };
     out[85] = if t5696 != 0.0 {
-        if p[135] != 0.0 { t4096 } else { 0.0 }
+        if p[143] != 0.0 { t4096 } else { 0.0 }
     } else {
         x[17] * t4096
     };
     out[86] = if t5696 != 0.0 {
-        if p[135] != 0.0 { t5298 } else { 0.0 }
+        if p[143] != 0.0 { t5298 } else { 0.0 }
     } else {
         x[17] * t5298
     };
     out[87] = if t5696 != 0.0 {
-        if p[135] != 0.0 { t5519 } else { 0.0 }
+        if p[143] != 0.0 { t5519 } else { 0.0 }
     } else {
         x[17] * t5519
     };
     out[88] = if t5696 != 0.0 {
-        if p[135] != 0.0 { 0.0 } else { 1.0 }
+        if p[143] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t5793 = if t252 != 0.0 { -(t5713 * t4095 + t5297 * t5719) } else { 1.0 };
         t5793 + (x[13] * t4096 + x[14] * t5298 + x[15] * t5519)
@@ -17520,15 +18044,15 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
         } else {
             t5704 * t5455 + t5296 * t5800
         };
-        let t5808 = t4095 * (p[107] * t5802) + t5713 * t4307
-            + (t5719 * t5456 + t5297 * (p[107] * t5807));
+        let t5808 = t4095 * (p[115] * t5802) + t5713 * t4307
+            + (t5719 * t5456 + t5297 * (p[115] * t5807));
         -t5808
     } else {
         0.0
     };
     let t5811 = t5810 + (x[13] * t4308 + x[14] * t5457);
     out[89] = if t5696 != 0.0 {
-        if p[135] != 0.0 { t5811 } else { 0.0 }
+        if p[143] != 0.0 { t5811 } else { 0.0 }
     } else {
         x[17] * t5811
     };
@@ -17554,15 +18078,15 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
         } else {
             t5704 * t5467 + t5296 * t5819
         };
-        let t5827 = t4095 * (p[107] * t5821) + t5713 * t4343
-            + (t5719 * t5468 + t5297 * (p[107] * t5826));
+        let t5827 = t4095 * (p[115] * t5821) + t5713 * t4343
+            + (t5719 * t5468 + t5297 * (p[115] * t5826));
         -t5827
     } else {
         0.0
     };
     let t5830 = t5829 + (x[13] * t4344 + x[14] * t5469);
     out[90] = if t5696 != 0.0 {
-        if p[135] != 0.0 { t5830 } else { 0.0 }
+        if p[143] != 0.0 { t5830 } else { 0.0 }
     } else {
         x[17] * t5830
     };
@@ -17584,15 +18108,15 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
         } else {
             t5704 * t5473 + t5296 * t5838
         };
-        let t5846 = t4095 * (p[107] * t5840) + t5713 * t4364
-            + (t5719 * t5474 + t5297 * (p[107] * t5845));
+        let t5846 = t4095 * (p[115] * t5840) + t5713 * t4364
+            + (t5719 * t5474 + t5297 * (p[115] * t5845));
         -t5846
     } else {
         0.0
     };
     let t5849 = t5848 + (x[13] * t4365 + x[14] * t5475);
     out[91] = if t5696 != 0.0 {
-        if p[135] != 0.0 { t5849 } else { 0.0 }
+        if p[143] != 0.0 { t5849 } else { 0.0 }
     } else {
         x[17] * t5849
     };
@@ -17610,20 +18134,20 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
         } else {
             t5704 * t5479 + t5296 * t5857
         };
-        let t5865 = t4095 * (p[107] * t5859) + t5713 * t4385
-            + (t5719 * t5480 + t5297 * (p[107] * t5864));
+        let t5865 = t4095 * (p[115] * t5859) + t5713 * t4385
+            + (t5719 * t5480 + t5297 * (p[115] * t5864));
         -t5865
     } else {
         0.0
     };
     let t5868 = t5867 + (x[13] * t4386 + x[14] * t5481);
     out[92] = if t5696 != 0.0 {
-        if p[135] != 0.0 { t5868 } else { 0.0 }
+        if p[143] != 0.0 { t5868 } else { 0.0 }
     } else {
         x[17] * t5868
     };
-    let t5871 = p[119] * p[136];
-    let t5872 = p[105] * t364 - t385;
+    let t5871 = p[127] * p[144];
+    let t5872 = p[113] * t364 - t385;
     let t5875 = t371 * t5302 + t374 * t4101;
     let t5879 = 4.0 * t364 - t433;
     let t5887 = if t370 != 0.0 {
@@ -17631,13 +18155,13 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     } else {
         t4106 * t5879
     };
-    let t5888 = x[9] + p[107] * t5887;
+    let t5888 = x[9] + p[115] * t5887;
     let t5893 = if t370 != 0.0 {
         if t383 != 0.0 { t5299 * t5872 } else { t4101 * t5875 - t374 }
     } else {
         t5307 * t5879
     };
-    let t5894 = x[10] + p[107] * t5893;
+    let t5894 = x[10] + p[115] * t5893;
     let t5902 = if t362 != 0.0 {
         let t5873 = -t395;
         let t5876 = t371 * t4580 + t374 * t425;
@@ -17660,15 +18184,15 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
         } else {
             t5879 * t4585 + t5307 * t5880
         };
-        let t5900 = t4109 * (p[107] * t5882) + t5888 * t469
-            + (t5894 * t4586 + t5308 * (p[107] * t5899));
+        let t5900 = t4109 * (p[115] * t5882) + t5888 * t469
+            + (t5894 * t4586 + t5308 * (p[115] * t5899));
         -t5900
     } else {
         0.0
     };
     let t5903 = t5902 + (x[13] * t470 + x[14] * t4587);
     out[93] = if t5871 != 0.0 {
-        if p[137] != 0.0 { t5903 } else { 0.0 }
+        if p[145] != 0.0 { t5903 } else { 0.0 }
     } else {
         x[18] * t5903
     };
@@ -17694,15 +18218,15 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
         } else {
             t5879 * t4848 + t5307 * t5911
         };
-        let t5919 = t4109 * (p[107] * t5913) + t5888 * t3010
-            + (t5894 * t4849 + t5308 * (p[107] * t5918));
+        let t5919 = t4109 * (p[115] * t5913) + t5888 * t3010
+            + (t5894 * t4849 + t5308 * (p[115] * t5918));
         -t5919
     } else {
         0.0
     };
     let t5922 = t5921 + (x[13] * t3011 + x[14] * t4850);
     out[94] = if t5871 != 0.0 {
-        if p[137] != 0.0 { t5922 } else { 0.0 }
+        if p[145] != 0.0 { t5922 } else { 0.0 }
     } else {
         x[18] * t5922
     };
@@ -17720,15 +18244,15 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
         } else {
             t5879 * t5092 + t5307 * t5929
         };
-        let t5937 = t4109 * (1.0 + p[107] * t5931) + t5888 * t3637
-            + (t5894 * t5093 + t5308 * (p[107] * t5936));
+        let t5937 = t4109 * (1.0 + p[115] * t5931) + t5888 * t3637
+            + (t5894 * t5093 + t5308 * (p[115] * t5936));
         -t5937
     } else {
         0.0
     };
     let t5940 = t5939 + (x[13] * t3638 + x[14] * t5094);
     out[95] = if t5871 != 0.0 {
-        if p[137] != 0.0 { t5940 } else { 0.0 }
+        if p[145] != 0.0 { t5940 } else { 0.0 }
     } else {
         x[18] * t5940
     };
@@ -17745,35 +18269,35 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
         } else {
             t5879 * t5192 + t5307 * t5946
         };
-        let t5954 = t4109 * (p[107] * t5948) + t5888 * t3880
-            + (t5894 * t5193 + t5308 * (1.0 + p[107] * t5953));
+        let t5954 = t4109 * (p[115] * t5948) + t5888 * t3880
+            + (t5894 * t5193 + t5308 * (1.0 + p[115] * t5953));
         -t5954
     } else {
         0.0
     };
     let t5957 = t5956 + (x[13] * t3881 + x[14] * t5194);
     out[96] = if t5871 != 0.0 {
-        if p[137] != 0.0 { t5957 } else { 0.0 }
+        if p[145] != 0.0 { t5957 } else { 0.0 }
     } else {
         x[18] * t5957
     };
     out[97] = if t5871 != 0.0 {
-        if p[137] != 0.0 { t4110 } else { 0.0 }
+        if p[145] != 0.0 { t4110 } else { 0.0 }
     } else {
         x[18] * t4110
     };
     out[98] = if t5871 != 0.0 {
-        if p[137] != 0.0 { t5309 } else { 0.0 }
+        if p[145] != 0.0 { t5309 } else { 0.0 }
     } else {
         x[18] * t5309
     };
     out[99] = if t5871 != 0.0 {
-        if p[137] != 0.0 { t5520 } else { 0.0 }
+        if p[145] != 0.0 { t5520 } else { 0.0 }
     } else {
         x[18] * t5520
     };
     out[100] = if t5871 != 0.0 {
-        if p[137] != 0.0 { 0.0 } else { 1.0 }
+        if p[145] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t5968 = if t362 != 0.0 { -(t5888 * t4109 + t5308 * t5894) } else { 1.0 };
         t5968 + (x[13] * t4110 + x[14] * t5309 + x[15] * t5520)
@@ -17800,15 +18324,15 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
         } else {
             t5879 * t5491 + t5307 * t5975
         };
-        let t5983 = t4109 * (p[107] * t5977) + t5888 * t4423
-            + (t5894 * t5492 + t5308 * (p[107] * t5982));
+        let t5983 = t4109 * (p[115] * t5977) + t5888 * t4423
+            + (t5894 * t5492 + t5308 * (p[115] * t5982));
         -t5983
     } else {
         0.0
     };
     let t5986 = t5985 + (x[13] * t4424 + x[14] * t5493);
     out[101] = if t5871 != 0.0 {
-        if p[137] != 0.0 { t5986 } else { 0.0 }
+        if p[145] != 0.0 { t5986 } else { 0.0 }
     } else {
         x[18] * t5986
     };
@@ -17834,8 +18358,8 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
         } else {
             t5879 * t5503 + t5307 * t5994
         };
-        let t6002 = t4109 * (p[107] * t5996) + t5888 * t4459
-            + (t5894 * t5504 + t5308 * (p[107] * t6001));
+        let t6002 = t4109 * (p[115] * t5996) + t5888 * t4459
+            + (t5894 * t5504 + t5308 * (p[115] * t6001));
         -t6002
     } else {
         0.0
@@ -17843,7 +18367,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t6005 = t6004 + (x[13] * t4460 + x[14] * t5505);
     w[19] = t6005;
     out[102] = if t5871 != 0.0 {
-        if p[137] != 0.0 { t6005 } else { 0.0 }
+        if p[145] != 0.0 { t6005 } else { 0.0 }
     } else {
         x[18] * t6005
     };
@@ -17865,8 +18389,8 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
         } else {
             t5879 * t5509 + t5307 * t6013
         };
-        let t6021 = t4109 * (p[107] * t6015) + t5888 * t4480
-            + (t5894 * t5510 + t5308 * (p[107] * t6020));
+        let t6021 = t4109 * (p[115] * t6015) + t5888 * t4480
+            + (t5894 * t5510 + t5308 * (p[115] * t6020));
         -t6021
     } else {
         0.0
@@ -17874,7 +18398,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t6024 = t6023 + (x[13] * t4481 + x[14] * t5511);
     w[20] = t6024;
     out[103] = if t5871 != 0.0 {
-        if p[137] != 0.0 { t6024 } else { 0.0 }
+        if p[145] != 0.0 { t6024 } else { 0.0 }
     } else {
         x[18] * t6024
     };
@@ -17892,8 +18416,8 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
         } else {
             t5879 * t5515 + t5307 * t6032
         };
-        let t6040 = t4109 * (p[107] * t6034) + t5888 * t4501
-            + (t5894 * t5516 + t5308 * (p[107] * t6039));
+        let t6040 = t4109 * (p[115] * t6034) + t5888 * t4501
+            + (t5894 * t5516 + t5308 * (p[115] * t6039));
         -t6040
     } else {
         0.0
@@ -17901,13 +18425,13 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t6043 = t6042 + (x[13] * t4502 + x[14] * t5517);
     w[21] = t6043;
     out[104] = if t5871 != 0.0 {
-        if p[137] != 0.0 { t6043 } else { 0.0 }
+        if p[145] != 0.0 { t6043 } else { 0.0 }
     } else {
         x[18] * t6043
     };
-    let t6046 = p[119] * p[138];
+    let t6046 = p[127] * p[146];
     w[24] = t6046;
-    let t6047 = p[106] * t1;
+    let t6047 = p[114] * t1;
     let t6071 = if t501 != 0.0 {
         0.0
     } else {
@@ -17977,18 +18501,18 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
                     0.0
                 } else {
                     if t619 != 0.0 {
-                        t6047 * t717 - p[106]
+                        t6047 * t717 - p[114]
                     } else {
                         if t621 != 0.0 {
-                            t6047 * t737 - p[106]
+                            t6047 * t737 - p[114]
                         } else {
                             if t638 != 0.0 {
-                                t6047 * t677 - p[106]
+                                t6047 * t677 - p[114]
                             } else {
                                 if t640 != 0.0 {
-                                    t6047 * -t752 - p[106]
+                                    t6047 * -t752 - p[114]
                                 } else {
-                                    t6047 * t764 - p[106]
+                                    t6047 * t764 - p[114]
                                 }
                             }
                         }
@@ -18029,7 +18553,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t6099 = t6098 + (x[13] * t774 + x[14] * t4615);
     w[25] = t6099;
     out[105] = if t6046 != 0.0 {
-        if p[139] != 0.0 { t6099 } else { 0.0 }
+        if p[147] != 0.0 { t6099 } else { 0.0 }
     } else {
         x[19] * t6099
     };
@@ -18069,18 +18593,18 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
                     0.0
                 } else {
                     if t619 != 0.0 {
-                        t6047 * t4860 - p[106]
+                        t6047 * t4860 - p[114]
                     } else {
                         if t621 != 0.0 {
-                            t6047 * t4862 - p[106]
+                            t6047 * t4862 - p[114]
                         } else {
                             if t638 != 0.0 {
-                                t6047 * t4855 - p[106]
+                                t6047 * t4855 - p[114]
                             } else {
                                 if t640 != 0.0 {
-                                    t6047 * t4866 - p[106]
+                                    t6047 * t4866 - p[114]
                                 } else {
-                                    t6047 * t4870 - p[106]
+                                    t6047 * t4870 - p[114]
                                 }
                             }
                         }
@@ -18096,7 +18620,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t6129 = t6128 + (x[13] * t3082 + x[14] * t4878);
     w[26] = t6129;
     out[106] = if t6046 != 0.0 {
-        if p[139] != 0.0 { t6129 } else { 0.0 }
+        if p[147] != 0.0 { t6129 } else { 0.0 }
     } else {
         x[19] * t6129
     };
@@ -18143,7 +18667,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t6149 = t6148 + (x[13] * t3661 + x[14] * t5104);
     w[27] = t6149;
     out[107] = if t6046 != 0.0 {
-        if p[139] != 0.0 { t6149 } else { 0.0 }
+        if p[147] != 0.0 { t6149 } else { 0.0 }
     } else {
         x[19] * t6149
     };
@@ -18190,27 +18714,27 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t6169 = t6168 + (x[13] * t3904 + x[14] * t5204);
     w[28] = t6169;
     out[108] = if t6046 != 0.0 {
-        if p[139] != 0.0 { t6169 } else { 0.0 }
+        if p[147] != 0.0 { t6169 } else { 0.0 }
     } else {
         x[19] * t6169
     };
     out[109] = if t6046 != 0.0 {
-        if p[139] != 0.0 { t4130 } else { 0.0 }
+        if p[147] != 0.0 { t4130 } else { 0.0 }
     } else {
         x[19] * t4130
     };
     out[110] = if t6046 != 0.0 {
-        if p[139] != 0.0 { t5326 } else { 0.0 }
+        if p[147] != 0.0 { t5326 } else { 0.0 }
     } else {
         x[19] * t5326
     };
     out[111] = if t6046 != 0.0 {
-        if p[139] != 0.0 { 0.0 } else { 1.0 }
+        if p[147] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t6178 = if t649 != 0.0 { -(t6071 * t4129 + t6095 * t5325) } else { 1.0 };
         t6178 + (x[13] * t4130 + x[14] * t5326)
     };
-    let t6180 = p[119] * p[140];
+    let t6180 = p[127] * p[148];
     w[29] = t6180;
     let t6204 = if t804 != 0.0 {
         0.0
@@ -18281,18 +18805,18 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
                     0.0
                 } else {
                     if t922 != 0.0 {
-                        t6047 * t1020 - p[106]
+                        t6047 * t1020 - p[114]
                     } else {
                         if t924 != 0.0 {
-                            t6047 * t1040 - p[106]
+                            t6047 * t1040 - p[114]
                         } else {
                             if t941 != 0.0 {
-                                t6047 * t980 - p[106]
+                                t6047 * t980 - p[114]
                             } else {
                                 if t943 != 0.0 {
-                                    t6047 * -t1055 - p[106]
+                                    t6047 * -t1055 - p[114]
                                 } else {
-                                    t6047 * t1067 - p[106]
+                                    t6047 * t1067 - p[114]
                                 }
                             }
                         }
@@ -18333,7 +18857,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t6232 = t6231 + (x[13] * t1077 + x[14] * t4643);
     w[30] = t6232;
     out[112] = if t6180 != 0.0 {
-        if p[141] != 0.0 { t6232 } else { 0.0 }
+        if p[149] != 0.0 { t6232 } else { 0.0 }
     } else {
         x[20] * t6232
     };
@@ -18373,18 +18897,18 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
                     0.0
                 } else {
                     if t922 != 0.0 {
-                        t6047 * t4888 - p[106]
+                        t6047 * t4888 - p[114]
                     } else {
                         if t924 != 0.0 {
-                            t6047 * t4890 - p[106]
+                            t6047 * t4890 - p[114]
                         } else {
                             if t941 != 0.0 {
-                                t6047 * t4883 - p[106]
+                                t6047 * t4883 - p[114]
                             } else {
                                 if t943 != 0.0 {
-                                    t6047 * t4894 - p[106]
+                                    t6047 * t4894 - p[114]
                                 } else {
-                                    t6047 * t4898 - p[106]
+                                    t6047 * t4898 - p[114]
                                 }
                             }
                         }
@@ -18400,7 +18924,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t6262 = t6261 + (x[13] * t3153 + x[14] * t4906);
     w[32] = t6262;
     out[113] = if t6180 != 0.0 {
-        if p[141] != 0.0 { t6262 } else { 0.0 }
+        if p[149] != 0.0 { t6262 } else { 0.0 }
     } else {
         x[20] * t6262
     };
@@ -18447,7 +18971,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t6282 = t6281 + (x[13] * t3685 + x[14] * t5115);
     w[33] = t6282;
     out[114] = if t6180 != 0.0 {
-        if p[141] != 0.0 { t6282 } else { 0.0 }
+        if p[149] != 0.0 { t6282 } else { 0.0 }
     } else {
         x[20] * t6282
     };
@@ -18494,27 +19018,27 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t6302 = t6301 + (x[13] * t3928 + x[14] * t5215);
     w[34] = t6302;
     out[115] = if t6180 != 0.0 {
-        if p[141] != 0.0 { t6302 } else { 0.0 }
+        if p[149] != 0.0 { t6302 } else { 0.0 }
     } else {
         x[20] * t6302
     };
     out[116] = if t6180 != 0.0 {
-        if p[141] != 0.0 { t4150 } else { 0.0 }
+        if p[149] != 0.0 { t4150 } else { 0.0 }
     } else {
         x[20] * t4150
     };
     out[117] = if t6180 != 0.0 {
-        if p[141] != 0.0 { t5343 } else { 0.0 }
+        if p[149] != 0.0 { t5343 } else { 0.0 }
     } else {
         x[20] * t5343
     };
     out[118] = if t6180 != 0.0 {
-        if p[141] != 0.0 { 0.0 } else { 1.0 }
+        if p[149] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t6311 = if t952 != 0.0 { -(t6204 * t4149 + t6228 * t5342) } else { 1.0 };
         t6311 + (x[13] * t4150 + x[14] * t5343)
     };
-    let t6313 = p[119] * p[142];
+    let t6313 = p[127] * p[150];
     w[35] = t6313;
     let t6337 = if t1107 != 0.0 {
         0.0
@@ -18585,18 +19109,18 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
                     0.0
                 } else {
                     if t1225 != 0.0 {
-                        t6047 * t1323 - p[106]
+                        t6047 * t1323 - p[114]
                     } else {
                         if t1227 != 0.0 {
-                            t6047 * t1343 - p[106]
+                            t6047 * t1343 - p[114]
                         } else {
                             if t1244 != 0.0 {
-                                t6047 * t1283 - p[106]
+                                t6047 * t1283 - p[114]
                             } else {
                                 if t1246 != 0.0 {
-                                    t6047 * -t1358 - p[106]
+                                    t6047 * -t1358 - p[114]
                                 } else {
-                                    t6047 * t1370 - p[106]
+                                    t6047 * t1370 - p[114]
                                 }
                             }
                         }
@@ -18637,7 +19161,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t6365 = t6364 + (x[13] * t1380 + x[14] * t4671);
     w[36] = t6365;
     out[119] = if t6313 != 0.0 {
-        if p[143] != 0.0 { t6365 } else { 0.0 }
+        if p[151] != 0.0 { t6365 } else { 0.0 }
     } else {
         x[21] * t6365
     };
@@ -18677,18 +19201,18 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
                     0.0
                 } else {
                     if t1225 != 0.0 {
-                        t6047 * t4916 - p[106]
+                        t6047 * t4916 - p[114]
                     } else {
                         if t1227 != 0.0 {
-                            t6047 * t4918 - p[106]
+                            t6047 * t4918 - p[114]
                         } else {
                             if t1244 != 0.0 {
-                                t6047 * t4911 - p[106]
+                                t6047 * t4911 - p[114]
                             } else {
                                 if t1246 != 0.0 {
-                                    t6047 * t4922 - p[106]
+                                    t6047 * t4922 - p[114]
                                 } else {
-                                    t6047 * t4926 - p[106]
+                                    t6047 * t4926 - p[114]
                                 }
                             }
                         }
@@ -18704,7 +19228,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t6395 = t6394 + (x[13] * t3224 + x[14] * t4934);
     w[37] = t6395;
     out[120] = if t6313 != 0.0 {
-        if p[143] != 0.0 { t6395 } else { 0.0 }
+        if p[151] != 0.0 { t6395 } else { 0.0 }
     } else {
         x[21] * t6395
     };
@@ -18751,7 +19275,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t6415 = t6414 + (x[13] * t3708 + x[14] * t5125);
     w[39] = t6415;
     out[121] = if t6313 != 0.0 {
-        if p[143] != 0.0 { t6415 } else { 0.0 }
+        if p[151] != 0.0 { t6415 } else { 0.0 }
     } else {
         x[21] * t6415
     };
@@ -18798,27 +19322,27 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t6435 = t6434 + (x[13] * t3951 + x[14] * t5225);
     w[40] = t6435;
     out[122] = if t6313 != 0.0 {
-        if p[143] != 0.0 { t6435 } else { 0.0 }
+        if p[151] != 0.0 { t6435 } else { 0.0 }
     } else {
         x[21] * t6435
     };
     out[123] = if t6313 != 0.0 {
-        if p[143] != 0.0 { t4170 } else { 0.0 }
+        if p[151] != 0.0 { t4170 } else { 0.0 }
     } else {
         x[21] * t4170
     };
     out[124] = if t6313 != 0.0 {
-        if p[143] != 0.0 { t5360 } else { 0.0 }
+        if p[151] != 0.0 { t5360 } else { 0.0 }
     } else {
         x[21] * t5360
     };
     out[125] = if t6313 != 0.0 {
-        if p[143] != 0.0 { 0.0 } else { 1.0 }
+        if p[151] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t6444 = if t1255 != 0.0 { -(t6337 * t4169 + t6361 * t5359) } else { 1.0 };
         t6444 + (x[13] * t4170 + x[14] * t5360)
     };
-    let t6446 = p[119] * p[144];
+    let t6446 = p[127] * p[152];
     w[42] = t6446;
     let t6470 = if t1411 != 0.0 {
         0.0
@@ -18889,18 +19413,18 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
                     0.0
                 } else {
                     if t1529 != 0.0 {
-                        t6047 * t1627 - p[106]
+                        t6047 * t1627 - p[114]
                     } else {
                         if t1531 != 0.0 {
-                            t6047 * t1647 - p[106]
+                            t6047 * t1647 - p[114]
                         } else {
                             if t1548 != 0.0 {
-                                t6047 * t1587 - p[106]
+                                t6047 * t1587 - p[114]
                             } else {
                                 if t1550 != 0.0 {
-                                    t6047 * -t1662 - p[106]
+                                    t6047 * -t1662 - p[114]
                                 } else {
-                                    t6047 * t1674 - p[106]
+                                    t6047 * t1674 - p[114]
                                 }
                             }
                         }
@@ -18941,7 +19465,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t6498 = t6497 + (x[13] * t1684 + x[14] * t4700);
     w[43] = t6498;
     out[126] = if t6446 != 0.0 {
-        if p[145] != 0.0 { t6498 } else { 0.0 }
+        if p[153] != 0.0 { t6498 } else { 0.0 }
     } else {
         x[22] * t6498
     };
@@ -18981,18 +19505,18 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
                     0.0
                 } else {
                     if t1529 != 0.0 {
-                        t6047 * t4945 - p[106]
+                        t6047 * t4945 - p[114]
                     } else {
                         if t1531 != 0.0 {
-                            t6047 * t4947 - p[106]
+                            t6047 * t4947 - p[114]
                         } else {
                             if t1548 != 0.0 {
-                                t6047 * t4940 - p[106]
+                                t6047 * t4940 - p[114]
                             } else {
                                 if t1550 != 0.0 {
-                                    t6047 * t4951 - p[106]
+                                    t6047 * t4951 - p[114]
                                 } else {
-                                    t6047 * t4955 - p[106]
+                                    t6047 * t4955 - p[114]
                                 }
                             }
                         }
@@ -19008,7 +19532,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t6528 = t6527 + (x[13] * t3296 + x[14] * t4963);
     w[44] = t6528;
     out[127] = if t6446 != 0.0 {
-        if p[145] != 0.0 { t6528 } else { 0.0 }
+        if p[153] != 0.0 { t6528 } else { 0.0 }
     } else {
         x[22] * t6528
     };
@@ -19055,7 +19579,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t6548 = t6547 + (x[13] * t3731 + x[14] * t5135);
     w[45] = t6548;
     out[128] = if t6446 != 0.0 {
-        if p[145] != 0.0 { t6548 } else { 0.0 }
+        if p[153] != 0.0 { t6548 } else { 0.0 }
     } else {
         x[22] * t6548
     };
@@ -19102,27 +19626,27 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t6568 = t6567 + (x[13] * t3974 + x[14] * t5235);
     w[46] = t6568;
     out[129] = if t6446 != 0.0 {
-        if p[145] != 0.0 { t6568 } else { 0.0 }
+        if p[153] != 0.0 { t6568 } else { 0.0 }
     } else {
         x[22] * t6568
     };
     out[130] = if t6446 != 0.0 {
-        if p[145] != 0.0 { t4190 } else { 0.0 }
+        if p[153] != 0.0 { t4190 } else { 0.0 }
     } else {
         x[22] * t4190
     };
     out[131] = if t6446 != 0.0 {
-        if p[145] != 0.0 { t5377 } else { 0.0 }
+        if p[153] != 0.0 { t5377 } else { 0.0 }
     } else {
         x[22] * t5377
     };
     out[132] = if t6446 != 0.0 {
-        if p[145] != 0.0 { 0.0 } else { 1.0 }
+        if p[153] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t6577 = if t1559 != 0.0 { -(t6470 * t4189 + t6494 * t5376) } else { 1.0 };
         t6577 + (x[13] * t4190 + x[14] * t5377)
     };
-    let t6579 = p[119] * p[146];
+    let t6579 = p[127] * p[154];
     w[47] = t6579;
     let t6603 = if t1714 != 0.0 {
         0.0
@@ -19193,18 +19717,18 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
                     0.0
                 } else {
                     if t1832 != 0.0 {
-                        t6047 * t1930 - p[106]
+                        t6047 * t1930 - p[114]
                     } else {
                         if t1834 != 0.0 {
-                            t6047 * t1950 - p[106]
+                            t6047 * t1950 - p[114]
                         } else {
                             if t1851 != 0.0 {
-                                t6047 * t1890 - p[106]
+                                t6047 * t1890 - p[114]
                             } else {
                                 if t1853 != 0.0 {
-                                    t6047 * -t1965 - p[106]
+                                    t6047 * -t1965 - p[114]
                                 } else {
-                                    t6047 * t1977 - p[106]
+                                    t6047 * t1977 - p[114]
                                 }
                             }
                         }
@@ -19245,7 +19769,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t6631 = t6630 + (x[13] * t1987 + x[14] * t4728);
     w[48] = t6631;
     out[133] = if t6579 != 0.0 {
-        if p[147] != 0.0 { t6631 } else { 0.0 }
+        if p[155] != 0.0 { t6631 } else { 0.0 }
     } else {
         x[23] * t6631
     };
@@ -19285,18 +19809,18 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
                     0.0
                 } else {
                     if t1832 != 0.0 {
-                        t6047 * t4973 - p[106]
+                        t6047 * t4973 - p[114]
                     } else {
                         if t1834 != 0.0 {
-                            t6047 * t4975 - p[106]
+                            t6047 * t4975 - p[114]
                         } else {
                             if t1851 != 0.0 {
-                                t6047 * t4968 - p[106]
+                                t6047 * t4968 - p[114]
                             } else {
                                 if t1853 != 0.0 {
-                                    t6047 * t4979 - p[106]
+                                    t6047 * t4979 - p[114]
                                 } else {
-                                    t6047 * t4983 - p[106]
+                                    t6047 * t4983 - p[114]
                                 }
                             }
                         }
@@ -19312,7 +19836,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t6661 = t6660 + (x[13] * t3367 + x[14] * t4991);
     w[49] = t6661;
     out[134] = if t6579 != 0.0 {
-        if p[147] != 0.0 { t6661 } else { 0.0 }
+        if p[155] != 0.0 { t6661 } else { 0.0 }
     } else {
         x[23] * t6661
     };
@@ -19359,7 +19883,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t6681 = t6680 + (x[13] * t3754 + x[14] * t5145);
     w[50] = t6681;
     out[135] = if t6579 != 0.0 {
-        if p[147] != 0.0 { t6681 } else { 0.0 }
+        if p[155] != 0.0 { t6681 } else { 0.0 }
     } else {
         x[23] * t6681
     };
@@ -19406,27 +19930,27 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t6701 = t6700 + (x[13] * t3997 + x[14] * t5245);
     w[51] = t6701;
     out[136] = if t6579 != 0.0 {
-        if p[147] != 0.0 { t6701 } else { 0.0 }
+        if p[155] != 0.0 { t6701 } else { 0.0 }
     } else {
         x[23] * t6701
     };
     out[137] = if t6579 != 0.0 {
-        if p[147] != 0.0 { t4210 } else { 0.0 }
+        if p[155] != 0.0 { t4210 } else { 0.0 }
     } else {
         x[23] * t4210
     };
     out[138] = if t6579 != 0.0 {
-        if p[147] != 0.0 { t5394 } else { 0.0 }
+        if p[155] != 0.0 { t5394 } else { 0.0 }
     } else {
         x[23] * t5394
     };
     out[139] = if t6579 != 0.0 {
-        if p[147] != 0.0 { 0.0 } else { 1.0 }
+        if p[155] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t6710 = if t1862 != 0.0 { -(t6603 * t4209 + t6627 * t5393) } else { 1.0 };
         t6710 + (x[13] * t4210 + x[14] * t5394)
     };
-    let t6712 = p[119] * p[148];
+    let t6712 = p[127] * p[156];
     w[52] = t6712;
     let t6736 = if t2017 != 0.0 {
         0.0
@@ -19497,18 +20021,18 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
                     0.0
                 } else {
                     if t2135 != 0.0 {
-                        t6047 * t2233 - p[106]
+                        t6047 * t2233 - p[114]
                     } else {
                         if t2137 != 0.0 {
-                            t6047 * t2253 - p[106]
+                            t6047 * t2253 - p[114]
                         } else {
                             if t2154 != 0.0 {
-                                t6047 * t2193 - p[106]
+                                t6047 * t2193 - p[114]
                             } else {
                                 if t2156 != 0.0 {
-                                    t6047 * -t2268 - p[106]
+                                    t6047 * -t2268 - p[114]
                                 } else {
-                                    t6047 * t2280 - p[106]
+                                    t6047 * t2280 - p[114]
                                 }
                             }
                         }
@@ -19549,7 +20073,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t6764 = t6763 + (x[13] * t2290 + x[14] * t4756);
     w[54] = t6764;
     out[140] = if t6712 != 0.0 {
-        if p[149] != 0.0 { t6764 } else { 0.0 }
+        if p[157] != 0.0 { t6764 } else { 0.0 }
     } else {
         x[24] * t6764
     };
@@ -19589,18 +20113,18 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
                     0.0
                 } else {
                     if t2135 != 0.0 {
-                        t6047 * t5001 - p[106]
+                        t6047 * t5001 - p[114]
                     } else {
                         if t2137 != 0.0 {
-                            t6047 * t5003 - p[106]
+                            t6047 * t5003 - p[114]
                         } else {
                             if t2154 != 0.0 {
-                                t6047 * t4996 - p[106]
+                                t6047 * t4996 - p[114]
                             } else {
                                 if t2156 != 0.0 {
-                                    t6047 * t5007 - p[106]
+                                    t6047 * t5007 - p[114]
                                 } else {
-                                    t6047 * t5011 - p[106]
+                                    t6047 * t5011 - p[114]
                                 }
                             }
                         }
@@ -19616,7 +20140,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t6794 = t6793 + (x[13] * t3438 + x[14] * t5019);
     w[55] = t6794;
     out[141] = if t6712 != 0.0 {
-        if p[149] != 0.0 { t6794 } else { 0.0 }
+        if p[157] != 0.0 { t6794 } else { 0.0 }
     } else {
         x[24] * t6794
     };
@@ -19663,7 +20187,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t6814 = t6813 + (x[13] * t3778 + x[14] * t5156);
     w[56] = t6814;
     out[142] = if t6712 != 0.0 {
-        if p[149] != 0.0 { t6814 } else { 0.0 }
+        if p[157] != 0.0 { t6814 } else { 0.0 }
     } else {
         x[24] * t6814
     };
@@ -19710,27 +20234,27 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t6834 = t6833 + (x[13] * t4021 + x[14] * t5256);
     w[57] = t6834;
     out[143] = if t6712 != 0.0 {
-        if p[149] != 0.0 { t6834 } else { 0.0 }
+        if p[157] != 0.0 { t6834 } else { 0.0 }
     } else {
         x[24] * t6834
     };
     out[144] = if t6712 != 0.0 {
-        if p[149] != 0.0 { t4230 } else { 0.0 }
+        if p[157] != 0.0 { t4230 } else { 0.0 }
     } else {
         x[24] * t4230
     };
     out[145] = if t6712 != 0.0 {
-        if p[149] != 0.0 { t5411 } else { 0.0 }
+        if p[157] != 0.0 { t5411 } else { 0.0 }
     } else {
         x[24] * t5411
     };
     out[146] = if t6712 != 0.0 {
-        if p[149] != 0.0 { 0.0 } else { 1.0 }
+        if p[157] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t6843 = if t2165 != 0.0 { -(t6736 * t4229 + t6760 * t5410) } else { 1.0 };
         t6843 + (x[13] * t4230 + x[14] * t5411)
     };
-    let t6845 = p[119] * p[150];
+    let t6845 = p[127] * p[158];
     w[58] = t6845;
     let t6869 = if t2320 != 0.0 {
         0.0
@@ -19801,18 +20325,18 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
                     0.0
                 } else {
                     if t2438 != 0.0 {
-                        t6047 * t2536 - p[106]
+                        t6047 * t2536 - p[114]
                     } else {
                         if t2440 != 0.0 {
-                            t6047 * t2556 - p[106]
+                            t6047 * t2556 - p[114]
                         } else {
                             if t2457 != 0.0 {
-                                t6047 * t2496 - p[106]
+                                t6047 * t2496 - p[114]
                             } else {
                                 if t2459 != 0.0 {
-                                    t6047 * -t2571 - p[106]
+                                    t6047 * -t2571 - p[114]
                                 } else {
-                                    t6047 * t2583 - p[106]
+                                    t6047 * t2583 - p[114]
                                 }
                             }
                         }
@@ -19853,7 +20377,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t6897 = t6896 + (x[13] * t2593 + x[14] * t4784);
     w[59] = t6897;
     out[147] = if t6845 != 0.0 {
-        if p[151] != 0.0 { t6897 } else { 0.0 }
+        if p[159] != 0.0 { t6897 } else { 0.0 }
     } else {
         x[25] * t6897
     };
@@ -19893,18 +20417,18 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
                     0.0
                 } else {
                     if t2438 != 0.0 {
-                        t6047 * t5029 - p[106]
+                        t6047 * t5029 - p[114]
                     } else {
                         if t2440 != 0.0 {
-                            t6047 * t5031 - p[106]
+                            t6047 * t5031 - p[114]
                         } else {
                             if t2457 != 0.0 {
-                                t6047 * t5024 - p[106]
+                                t6047 * t5024 - p[114]
                             } else {
                                 if t2459 != 0.0 {
-                                    t6047 * t5035 - p[106]
+                                    t6047 * t5035 - p[114]
                                 } else {
-                                    t6047 * t5039 - p[106]
+                                    t6047 * t5039 - p[114]
                                 }
                             }
                         }
@@ -19920,7 +20444,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t6927 = t6926 + (x[13] * t3509 + x[14] * t5047);
     w[61] = t6927;
     out[148] = if t6845 != 0.0 {
-        if p[151] != 0.0 { t6927 } else { 0.0 }
+        if p[159] != 0.0 { t6927 } else { 0.0 }
     } else {
         x[25] * t6927
     };
@@ -19967,7 +20491,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t6947 = t6946 + (x[13] * t3801 + x[14] * t5166);
     w[62] = t6947;
     out[149] = if t6845 != 0.0 {
-        if p[151] != 0.0 { t6947 } else { 0.0 }
+        if p[159] != 0.0 { t6947 } else { 0.0 }
     } else {
         x[25] * t6947
     };
@@ -20014,27 +20538,27 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t6967 = t6966 + (x[13] * t4044 + x[14] * t5266);
     w[63] = t6967;
     out[150] = if t6845 != 0.0 {
-        if p[151] != 0.0 { t6967 } else { 0.0 }
+        if p[159] != 0.0 { t6967 } else { 0.0 }
     } else {
         x[25] * t6967
     };
     out[151] = if t6845 != 0.0 {
-        if p[151] != 0.0 { t4250 } else { 0.0 }
+        if p[159] != 0.0 { t4250 } else { 0.0 }
     } else {
         x[25] * t4250
     };
     out[152] = if t6845 != 0.0 {
-        if p[151] != 0.0 { t5428 } else { 0.0 }
+        if p[159] != 0.0 { t5428 } else { 0.0 }
     } else {
         x[25] * t5428
     };
     out[153] = if t6845 != 0.0 {
-        if p[151] != 0.0 { 0.0 } else { 1.0 }
+        if p[159] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t6976 = if t2468 != 0.0 { -(t6869 * t4249 + t6893 * t5427) } else { 1.0 };
         t6976 + (x[13] * t4250 + x[14] * t5428)
     };
-    let t6978 = p[119] * p[152];
+    let t6978 = p[127] * p[160];
     w[65] = t6978;
     let t7002 = if t2624 != 0.0 {
         0.0
@@ -20105,18 +20629,18 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
                     0.0
                 } else {
                     if t2742 != 0.0 {
-                        t6047 * t2840 - p[106]
+                        t6047 * t2840 - p[114]
                     } else {
                         if t2744 != 0.0 {
-                            t6047 * t2860 - p[106]
+                            t6047 * t2860 - p[114]
                         } else {
                             if t2761 != 0.0 {
-                                t6047 * t2800 - p[106]
+                                t6047 * t2800 - p[114]
                             } else {
                                 if t2763 != 0.0 {
-                                    t6047 * -t2875 - p[106]
+                                    t6047 * -t2875 - p[114]
                                 } else {
-                                    t6047 * t2887 - p[106]
+                                    t6047 * t2887 - p[114]
                                 }
                             }
                         }
@@ -20157,7 +20681,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t7030 = t7029 + (x[13] * t2897 + x[14] * t4813);
     w[66] = t7030;
     out[154] = if t6978 != 0.0 {
-        if p[153] != 0.0 { t7030 } else { 0.0 }
+        if p[161] != 0.0 { t7030 } else { 0.0 }
     } else {
         x[26] * t7030
     };
@@ -20197,18 +20721,18 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
                     0.0
                 } else {
                     if t2742 != 0.0 {
-                        t6047 * t5058 - p[106]
+                        t6047 * t5058 - p[114]
                     } else {
                         if t2744 != 0.0 {
-                            t6047 * t5060 - p[106]
+                            t6047 * t5060 - p[114]
                         } else {
                             if t2761 != 0.0 {
-                                t6047 * t5053 - p[106]
+                                t6047 * t5053 - p[114]
                             } else {
                                 if t2763 != 0.0 {
-                                    t6047 * t5064 - p[106]
+                                    t6047 * t5064 - p[114]
                                 } else {
-                                    t6047 * t5068 - p[106]
+                                    t6047 * t5068 - p[114]
                                 }
                             }
                         }
@@ -20224,7 +20748,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t7060 = t7059 + (x[13] * t3581 + x[14] * t5076);
     w[68] = t7060;
     out[155] = if t6978 != 0.0 {
-        if p[153] != 0.0 { t7060 } else { 0.0 }
+        if p[161] != 0.0 { t7060 } else { 0.0 }
     } else {
         x[26] * t7060
     };
@@ -20271,7 +20795,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t7080 = t7079 + (x[13] * t3824 + x[14] * t5176);
     w[69] = t7080;
     out[156] = if t6978 != 0.0 {
-        if p[153] != 0.0 { t7080 } else { 0.0 }
+        if p[161] != 0.0 { t7080 } else { 0.0 }
     } else {
         x[26] * t7080
     };
@@ -20318,52 +20842,52 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t7100 = t7099 + (x[13] * t4067 + x[14] * t5276);
     w[70] = t7100;
     out[157] = if t6978 != 0.0 {
-        if p[153] != 0.0 { t7100 } else { 0.0 }
+        if p[161] != 0.0 { t7100 } else { 0.0 }
     } else {
         x[26] * t7100
     };
     out[158] = if t6978 != 0.0 {
-        if p[153] != 0.0 { t4270 } else { 0.0 }
+        if p[161] != 0.0 { t4270 } else { 0.0 }
     } else {
         x[26] * t4270
     };
     out[159] = if t6978 != 0.0 {
-        if p[153] != 0.0 { t5445 } else { 0.0 }
+        if p[161] != 0.0 { t5445 } else { 0.0 }
     } else {
         x[26] * t5445
     };
     out[160] = if t6978 != 0.0 {
-        if p[153] != 0.0 { 0.0 } else { 1.0 }
+        if p[161] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t7109 = if t2772 != 0.0 { -(t7002 * t4269 + t7026 * t5444) } else { 1.0 };
         t7109 + (x[13] * t4270 + x[14] * t5445)
     };
-    let t7111 = p[119] * p[154];
+    let t7111 = p[127] * p[162];
     w[71] = t7111;
     let t7112 = -(x[13] + x[13]);
     w[72] = t7112;
     out[161] = if t7111 != 0.0 {
-        if p[155] != 0.0 { t7112 } else { 0.0 }
+        if p[163] != 0.0 { t7112 } else { 0.0 }
     } else {
         x[27] * t7112
     };
     let t7115 = -(x[14] + x[14]);
     w[73] = t7115;
     out[162] = if t7111 != 0.0 {
-        if p[155] != 0.0 { t7115 } else { 0.0 }
+        if p[163] != 0.0 { t7115 } else { 0.0 }
     } else {
         x[27] * t7115
     };
     out[163] = if t7111 != 0.0 {
-        if p[155] != 0.0 { 0.0 } else { 1.0 }
+        if p[163] != 0.0 { 0.0 } else { 1.0 }
     } else {
-        p[110] * p[110] - (x[13] * x[13] + x[14] * x[14])
+        p[118] * p[118] - (x[13] * x[13] + x[14] * x[14])
     };
-    let t7120 = p[119] * p[156];
+    let t7120 = p[127] * p[164];
     w[74] = t7120;
-    out[164] = if t7120 != 0.0 { if p[157] != 0.0 { 1.0 } else { 0.0 } } else { x[28] };
-    out[165] = if t7120 != 0.0 { if p[157] != 0.0 { 0.0 } else { 1.0 } } else { x[15] };
-    let t7123 = p[133] * t5521;
+    out[164] = if t7120 != 0.0 { if p[165] != 0.0 { 1.0 } else { 0.0 } } else { x[28] };
+    out[165] = if t7120 != 0.0 { if p[165] != 0.0 { 0.0 } else { 1.0 } } else { x[15] };
+    let t7123 = p[141] * t5521;
     out[166] = if t7123 != 0.0 { 0.0 } else { t5553 };
     out[167] = if t7123 != 0.0 { 0.0 } else { t5572 };
     out[168] = if t7123 != 0.0 { 0.0 } else { t5591 };
@@ -20375,7 +20899,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     out[174] = if t7123 != 0.0 { 0.0 } else { t4082 };
     out[175] = if t7123 != 0.0 { 0.0 } else { t5287 };
     out[176] = if t7123 != 0.0 { 0.0 } else { t5518 };
-    let t7124 = p[135] * t5696;
+    let t7124 = p[143] * t5696;
     out[177] = if t7124 != 0.0 { 0.0 } else { t5728 };
     out[178] = if t7124 != 0.0 { 0.0 } else { t5747 };
     out[179] = if t7124 != 0.0 { 0.0 } else { t5765 };
@@ -20387,7 +20911,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     out[185] = if t7124 != 0.0 { 0.0 } else { t5830 };
     out[186] = if t7124 != 0.0 { 0.0 } else { t5849 };
     out[187] = if t7124 != 0.0 { 0.0 } else { t5868 };
-    let t7125 = p[137] * t5871;
+    let t7125 = p[145] * t5871;
     w[75] = t7125;
     out[188] = if t7125 != 0.0 { 0.0 } else { t5903 };
     out[189] = if t7125 != 0.0 { 0.0 } else { t5922 };
@@ -20558,356 +21082,356 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     out[196] = if t7125 != 0.0 { 0.0 } else { t6005 };
     out[197] = if t7125 != 0.0 { 0.0 } else { t6024 };
     out[198] = if t7125 != 0.0 { 0.0 } else { t6043 };
-    let t7126 = p[139] * t6046;
+    let t7126 = p[147] * t6046;
     out[199] = if t7126 != 0.0 { 0.0 } else { t6099 };
     out[200] = if t7126 != 0.0 { 0.0 } else { t6129 };
     out[201] = if t7126 != 0.0 { 0.0 } else { t6149 };
     out[202] = if t7126 != 0.0 { 0.0 } else { t6169 };
     out[203] = if t7126 != 0.0 { 0.0 } else { t4130 };
     out[204] = if t7126 != 0.0 { 0.0 } else { t5326 };
-    let t7127 = p[141] * t6180;
+    let t7127 = p[149] * t6180;
     out[205] = if t7127 != 0.0 { 0.0 } else { t6232 };
     out[206] = if t7127 != 0.0 { 0.0 } else { t6262 };
     out[207] = if t7127 != 0.0 { 0.0 } else { t6282 };
     out[208] = if t7127 != 0.0 { 0.0 } else { t6302 };
     out[209] = if t7127 != 0.0 { 0.0 } else { t4150 };
     out[210] = if t7127 != 0.0 { 0.0 } else { t5343 };
-    let t7128 = p[143] * t6313;
+    let t7128 = p[151] * t6313;
     out[211] = if t7128 != 0.0 { 0.0 } else { t6365 };
     out[212] = if t7128 != 0.0 { 0.0 } else { t6395 };
     out[213] = if t7128 != 0.0 { 0.0 } else { t6415 };
     out[214] = if t7128 != 0.0 { 0.0 } else { t6435 };
     out[215] = if t7128 != 0.0 { 0.0 } else { t4170 };
     out[216] = if t7128 != 0.0 { 0.0 } else { t5360 };
-    let t7129 = p[145] * t6446;
+    let t7129 = p[153] * t6446;
     out[217] = if t7129 != 0.0 { 0.0 } else { t6498 };
     out[218] = if t7129 != 0.0 { 0.0 } else { t6528 };
     out[219] = if t7129 != 0.0 { 0.0 } else { t6548 };
     out[220] = if t7129 != 0.0 { 0.0 } else { t6568 };
     out[221] = if t7129 != 0.0 { 0.0 } else { t4190 };
     out[222] = if t7129 != 0.0 { 0.0 } else { t5377 };
-    let t7130 = p[147] * t6579;
+    let t7130 = p[155] * t6579;
     out[223] = if t7130 != 0.0 { 0.0 } else { t6631 };
     out[224] = if t7130 != 0.0 { 0.0 } else { t6661 };
     out[225] = if t7130 != 0.0 { 0.0 } else { t6681 };
     out[226] = if t7130 != 0.0 { 0.0 } else { t6701 };
     out[227] = if t7130 != 0.0 { 0.0 } else { t4210 };
     out[228] = if t7130 != 0.0 { 0.0 } else { t5394 };
-    let t7131 = p[149] * t6712;
+    let t7131 = p[157] * t6712;
     out[229] = if t7131 != 0.0 { 0.0 } else { t6764 };
     out[230] = if t7131 != 0.0 { 0.0 } else { t6794 };
     out[231] = if t7131 != 0.0 { 0.0 } else { t6814 };
     out[232] = if t7131 != 0.0 { 0.0 } else { t6834 };
     out[233] = if t7131 != 0.0 { 0.0 } else { t4230 };
     out[234] = if t7131 != 0.0 { 0.0 } else { t5411 };
-    let t7132 = p[151] * t6845;
+    let t7132 = p[159] * t6845;
     out[235] = if t7132 != 0.0 { 0.0 } else { t6897 };
     out[236] = if t7132 != 0.0 { 0.0 } else { t6927 };
     out[237] = if t7132 != 0.0 { 0.0 } else { t6947 };
     out[238] = if t7132 != 0.0 { 0.0 } else { t6967 };
     out[239] = if t7132 != 0.0 { 0.0 } else { t4250 };
     out[240] = if t7132 != 0.0 { 0.0 } else { t5428 };
-    let t7133 = p[153] * t6978;
+    let t7133 = p[161] * t6978;
     out[241] = if t7133 != 0.0 { 0.0 } else { t7030 };
     out[242] = if t7133 != 0.0 { 0.0 } else { t7060 };
     out[243] = if t7133 != 0.0 { 0.0 } else { t7080 };
     out[244] = if t7133 != 0.0 { 0.0 } else { t7100 };
     out[245] = if t7133 != 0.0 { 0.0 } else { t4270 };
     out[246] = if t7133 != 0.0 { 0.0 } else { t5445 };
-    let t7134 = p[155] * t7111;
+    let t7134 = p[163] * t7111;
     out[247] = if t7134 != 0.0 { 0.0 } else { t7112 };
     out[248] = if t7134 != 0.0 { 0.0 } else { t7115 };
-    let t7135 = p[157] * t7120;
+    let t7135 = p[165] * t7120;
     out[249] = if t7135 != 0.0 { 0.0 } else { 1.0 };
     let t7136 = p[15] * t0;
-    out[250] = if t7136 != 0.0 { if p[121] != 0.0 { t52 } else { -t52 } } else { 0.0 };
-    out[251] = if t7136 != 0.0 { if p[121] != 0.0 { t119 } else { -t119 } } else { 0.0 };
-    out[252] = if t7136 != 0.0 { if p[121] != 0.0 { t223 } else { -t223 } } else { 0.0 };
+    out[250] = if t7136 != 0.0 { if p[129] != 0.0 { t52 } else { -t52 } } else { 0.0 };
+    out[251] = if t7136 != 0.0 { if p[129] != 0.0 { t119 } else { -t119 } } else { 0.0 };
+    out[252] = if t7136 != 0.0 { if p[129] != 0.0 { t223 } else { -t223 } } else { 0.0 };
     out[253] = if t7136 != 0.0 {
-        if p[121] != 0.0 { t2911 } else { -t2911 }
+        if p[129] != 0.0 { t2911 } else { -t2911 }
     } else {
         0.0
     };
-    let t7145 = p[121] * t7136;
+    let t7145 = p[129] * t7136;
     let t7146 = t4 * t29;
     out[254] = if t7145 != 0.0 {
         let t7147 = t13 + t7146 + t2 * t37;
-        if p[122] != 0.0 { -t7147 } else { t7147 }
+        if p[130] != 0.0 { -t7147 } else { t7147 }
     } else {
         0.0
     };
     let t7150 = t5 * t29;
     out[255] = if t7145 != 0.0 {
         let t7151 = t17 + t7150 + t2 * t114;
-        if p[122] != 0.0 { -t7151 } else { t7151 }
+        if p[130] != 0.0 { -t7151 } else { t7151 }
     } else {
         0.0
     };
     out[256] = if t7145 != 0.0 {
         let t7154 = t4 * t149 + t5 * t151 + t2 * t155;
-        if p[122] != 0.0 { -t7154 } else { t7154 }
+        if p[130] != 0.0 { -t7154 } else { t7154 }
     } else {
         0.0
     };
     out[257] = if t7145 != 0.0 {
         let t7157 = t4 * t174 + t5 * t147 + t2 * t179;
-        if p[122] != 0.0 { -t7157 } else { t7157 }
+        if p[130] != 0.0 { -t7157 } else { t7157 }
     } else {
         0.0
     };
     let t7160 = t12 - t11;
-    let t7161 = t4 * p[105];
+    let t7161 = t4 * p[113];
     out[258] = if t7145 != 0.0 {
         let t7162 = t7160 + t7161 + t2 * t218;
-        if p[122] != 0.0 { -t7162 } else { t7162 }
+        if p[130] != 0.0 { -t7162 } else { t7162 }
     } else {
         0.0
     };
     let t7165 = t16 - t15;
-    let t7166 = t5 * p[105];
+    let t7166 = t5 * p[113];
     out[259] = if t7145 != 0.0 {
         let t7167 = t7165 + t7166 + t2 * t2906;
-        if p[122] != 0.0 { -t7167 } else { t7167 }
+        if p[130] != 0.0 { -t7167 } else { t7167 }
     } else {
         0.0
     };
     out[260] = if t7145 != 0.0 {
         let t7170 = t4 + t2 * t3584;
-        if p[122] != 0.0 { -t7170 } else { t7170 }
+        if p[130] != 0.0 { -t7170 } else { t7170 }
     } else {
         0.0
     };
     out[261] = if t7145 != 0.0 {
         let t7173 = t5 + t2 * t3827;
-        if p[122] != 0.0 { -t7173 } else { t7173 }
+        if p[130] != 0.0 { -t7173 } else { t7173 }
     } else {
         0.0
     };
-    let t7176 = t7145 * (1.0 - p[122]);
+    let t7176 = t7145 * (1.0 - p[130]);
     out[262] = if t7176 != 0.0 {
-        if p[123] != 0.0 { t17 - t7150 } else { t7165 + t7150 }
+        if p[131] != 0.0 { t17 - t7150 } else { t7165 + t7150 }
     } else {
         0.0
     };
     out[263] = if t7176 != 0.0 {
-        if p[123] != 0.0 { t7160 + t7146 } else { t13 - t7146 }
+        if p[131] != 0.0 { t7160 + t7146 } else { t13 - t7146 }
     } else {
         0.0
     };
     out[264] = if t7176 != 0.0 {
         let t7183 = t4 * t151;
         let t7184 = t5 * t149;
-        if p[123] != 0.0 { t7183 - t7184 } else { t7184 - t7183 }
+        if p[131] != 0.0 { t7183 - t7184 } else { t7184 - t7183 }
     } else {
         0.0
     };
     out[265] = if t7176 != 0.0 {
         let t7188 = t4 * t147;
         let t7189 = t5 * t174;
-        if p[123] != 0.0 { t7188 - t7189 } else { t7189 - t7188 }
+        if p[131] != 0.0 { t7188 - t7189 } else { t7189 - t7188 }
     } else {
         0.0
     };
     out[266] = if t7176 != 0.0 {
-        if p[123] != 0.0 { t7165 - t7166 } else { t17 + t7166 }
+        if p[131] != 0.0 { t7165 - t7166 } else { t17 + t7166 }
     } else {
         0.0
     };
     out[267] = if t7176 != 0.0 {
-        if p[123] != 0.0 { t13 + t7161 } else { t7160 - t7161 }
+        if p[131] != 0.0 { t13 + t7161 } else { t7160 - t7161 }
     } else {
         0.0
     };
-    out[268] = if t7176 != 0.0 { if p[123] != 0.0 { t89 } else { t5 } } else { 0.0 };
-    out[269] = if t7176 != 0.0 { if p[123] != 0.0 { t4 } else { t64 } } else { 0.0 };
+    out[268] = if t7176 != 0.0 { if p[131] != 0.0 { t89 } else { t5 } } else { 0.0 };
+    out[269] = if t7176 != 0.0 { if p[131] != 0.0 { t4 } else { t64 } } else { 0.0 };
     let t7201 = t252 * t253;
-    out[270] = if t7201 != 0.0 { if p[125] != 0.0 { t301 } else { -t301 } } else { 0.0 };
+    out[270] = if t7201 != 0.0 { if p[133] != 0.0 { t301 } else { -t301 } } else { 0.0 };
     out[271] = if t7201 != 0.0 {
-        if p[125] != 0.0 { t2947 } else { -t2947 }
+        if p[133] != 0.0 { t2947 } else { -t2947 }
     } else {
         0.0
     };
     out[272] = if t7201 != 0.0 {
-        if p[125] != 0.0 { t4280 } else { -t4280 }
+        if p[133] != 0.0 { t4280 } else { -t4280 }
     } else {
         0.0
     };
     out[273] = if t7201 != 0.0 {
-        if p[125] != 0.0 { t4317 } else { -t4317 }
+        if p[133] != 0.0 { t4317 } else { -t4317 }
     } else {
         0.0
     };
-    let t7210 = p[125] * t7201;
+    let t7210 = p[133] * t7201;
     out[274] = if t7210 != 0.0 {
         let t7211 = t262 + t4345 + t254 * t285;
-        if p[126] != 0.0 { -t7211 } else { t7211 }
+        if p[134] != 0.0 { -t7211 } else { t7211 }
     } else {
         0.0
     };
     out[275] = if t7210 != 0.0 {
         let t7214 = t265 + t4366 + t254 * t2942;
-        if p[126] != 0.0 { -t7214 } else { t7214 }
+        if p[134] != 0.0 { -t7214 } else { t7214 }
     } else {
         0.0
     };
     out[276] = if t7210 != 0.0 {
         let t7217 = t256 + t254 * t3603;
-        if p[126] != 0.0 { -t7217 } else { t7217 }
+        if p[134] != 0.0 { -t7217 } else { t7217 }
     } else {
         0.0
     };
     out[277] = if t7210 != 0.0 {
         let t7220 = t257 + t254 * t3846;
-        if p[126] != 0.0 { -t7220 } else { t7220 }
+        if p[134] != 0.0 { -t7220 } else { t7220 }
     } else {
         0.0
     };
     let t7223 = t256 * t29;
     out[278] = if t7210 != 0.0 {
         let t7224 = t263 + t7223 + t254 * t4275;
-        if p[126] != 0.0 { -t7224 } else { t7224 }
+        if p[134] != 0.0 { -t7224 } else { t7224 }
     } else {
         0.0
     };
     let t7227 = t257 * t29;
     out[279] = if t7210 != 0.0 {
         let t7228 = t266 + t7227 + t254 * t4312;
-        if p[126] != 0.0 { -t7228 } else { t7228 }
+        if p[134] != 0.0 { -t7228 } else { t7228 }
     } else {
         0.0
     };
     out[280] = if t7210 != 0.0 {
         let t7231 = t300 + t254 * t4348;
-        if p[126] != 0.0 { -t7231 } else { t7231 }
+        if p[134] != 0.0 { -t7231 } else { t7231 }
     } else {
         0.0
     };
     out[281] = if t7210 != 0.0 {
         let t7234 = t339 + t254 * t4369;
-        if p[126] != 0.0 { -t7234 } else { t7234 }
+        if p[134] != 0.0 { -t7234 } else { t7234 }
     } else {
         0.0
     };
-    let t7237 = t7210 * (1.0 - p[126]);
+    let t7237 = t7210 * (1.0 - p[134]);
     out[282] = if t7237 != 0.0 {
-        if p[127] != 0.0 { t4366 - t265 } else { t265 + t266 }
+        if p[135] != 0.0 { t4366 - t265 } else { t265 + t266 }
     } else {
         0.0
     };
     out[283] = if t7237 != 0.0 {
-        if p[127] != 0.0 { t262 + t263 } else { t4345 - t262 }
+        if p[135] != 0.0 { t262 + t263 } else { t4345 - t262 }
     } else {
         0.0
     };
-    out[284] = if t7237 != 0.0 { if p[127] != 0.0 { t339 } else { t257 } } else { 0.0 };
-    out[285] = if t7237 != 0.0 { if p[127] != 0.0 { t256 } else { t300 } } else { 0.0 };
+    out[284] = if t7237 != 0.0 { if p[135] != 0.0 { t339 } else { t257 } } else { 0.0 };
+    out[285] = if t7237 != 0.0 { if p[135] != 0.0 { t256 } else { t300 } } else { 0.0 };
     out[286] = if t7237 != 0.0 {
-        if p[127] != 0.0 { t266 - t7227 } else { t4366 + t7227 }
+        if p[135] != 0.0 { t266 - t7227 } else { t4366 + t7227 }
     } else {
         0.0
     };
     out[287] = if t7237 != 0.0 {
-        if p[127] != 0.0 { t4345 + t7223 } else { t263 - t7223 }
+        if p[135] != 0.0 { t4345 + t7223 } else { t263 - t7223 }
     } else {
         0.0
     };
-    out[288] = if t7237 != 0.0 { if p[127] != 0.0 { t257 } else { t339 } } else { 0.0 };
-    out[289] = if t7237 != 0.0 { if p[127] != 0.0 { t300 } else { t256 } } else { 0.0 };
+    out[288] = if t7237 != 0.0 { if p[135] != 0.0 { t257 } else { t339 } } else { 0.0 };
+    out[289] = if t7237 != 0.0 { if p[135] != 0.0 { t300 } else { t256 } } else { 0.0 };
     let t7254 = t362 * t363;
-    out[290] = if t7254 != 0.0 { if p[129] != 0.0 { t411 } else { -t411 } } else { 0.0 };
+    out[290] = if t7254 != 0.0 { if p[137] != 0.0 { t411 } else { -t411 } } else { 0.0 };
     out[291] = if t7254 != 0.0 {
-        if p[129] != 0.0 { t2984 } else { -t2984 }
+        if p[137] != 0.0 { t2984 } else { -t2984 }
     } else {
         0.0
     };
     out[292] = if t7254 != 0.0 {
-        if p[129] != 0.0 { t4396 } else { -t4396 }
+        if p[137] != 0.0 { t4396 } else { -t4396 }
     } else {
         0.0
     };
     out[293] = if t7254 != 0.0 {
-        if p[129] != 0.0 { t4433 } else { -t4433 }
+        if p[137] != 0.0 { t4433 } else { -t4433 }
     } else {
         0.0
     };
-    let t7263 = p[129] * t7254;
+    let t7263 = p[137] * t7254;
     out[294] = if t7263 != 0.0 {
         let t7264 = t372 + t4461 + t364 * t395;
-        if p[130] != 0.0 { -t7264 } else { t7264 }
+        if p[138] != 0.0 { -t7264 } else { t7264 }
     } else {
         0.0
     };
     out[295] = if t7263 != 0.0 {
         let t7267 = t375 + t4482 + t364 * t2979;
-        if p[130] != 0.0 { -t7267 } else { t7267 }
+        if p[138] != 0.0 { -t7267 } else { t7267 }
     } else {
         0.0
     };
     out[296] = if t7263 != 0.0 {
         let t7270 = t366 + t364 * t3622;
-        if p[130] != 0.0 { -t7270 } else { t7270 }
+        if p[138] != 0.0 { -t7270 } else { t7270 }
     } else {
         0.0
     };
     out[297] = if t7263 != 0.0 {
         let t7273 = t367 + t364 * t3865;
-        if p[130] != 0.0 { -t7273 } else { t7273 }
+        if p[138] != 0.0 { -t7273 } else { t7273 }
     } else {
         0.0
     };
     let t7276 = t366 * t29;
     out[298] = if t7263 != 0.0 {
         let t7277 = t373 + t7276 + t364 * t4391;
-        if p[130] != 0.0 { -t7277 } else { t7277 }
+        if p[138] != 0.0 { -t7277 } else { t7277 }
     } else {
         0.0
     };
     let t7280 = t367 * t29;
     out[299] = if t7263 != 0.0 {
         let t7281 = t376 + t7280 + t364 * t4428;
-        if p[130] != 0.0 { -t7281 } else { t7281 }
+        if p[138] != 0.0 { -t7281 } else { t7281 }
     } else {
         0.0
     };
     out[300] = if t7263 != 0.0 {
         let t7284 = t410 + t364 * t4464;
-        if p[130] != 0.0 { -t7284 } else { t7284 }
+        if p[138] != 0.0 { -t7284 } else { t7284 }
     } else {
         0.0
     };
     out[301] = if t7263 != 0.0 {
         let t7287 = t449 + t364 * t4485;
-        if p[130] != 0.0 { -t7287 } else { t7287 }
+        if p[138] != 0.0 { -t7287 } else { t7287 }
     } else {
         0.0
     };
-    let t7290 = t7263 * (1.0 - p[130]);
+    let t7290 = t7263 * (1.0 - p[138]);
     out[302] = if t7290 != 0.0 {
-        if p[131] != 0.0 { t4482 - t375 } else { t375 + t376 }
+        if p[139] != 0.0 { t4482 - t375 } else { t375 + t376 }
     } else {
         0.0
     };
     out[303] = if t7290 != 0.0 {
-        if p[131] != 0.0 { t372 + t373 } else { t4461 - t372 }
+        if p[139] != 0.0 { t372 + t373 } else { t4461 - t372 }
     } else {
         0.0
     };
-    out[304] = if t7290 != 0.0 { if p[131] != 0.0 { t449 } else { t367 } } else { 0.0 };
-    out[305] = if t7290 != 0.0 { if p[131] != 0.0 { t366 } else { t410 } } else { 0.0 };
+    out[304] = if t7290 != 0.0 { if p[139] != 0.0 { t449 } else { t367 } } else { 0.0 };
+    out[305] = if t7290 != 0.0 { if p[139] != 0.0 { t366 } else { t410 } } else { 0.0 };
     out[306] = if t7290 != 0.0 {
-        if p[131] != 0.0 { t376 - t7280 } else { t4482 + t7280 }
+        if p[139] != 0.0 { t376 - t7280 } else { t4482 + t7280 }
     } else {
         0.0
     };
     out[307] = if t7290 != 0.0 {
-        if p[131] != 0.0 { t4461 + t7276 } else { t373 - t7276 }
+        if p[139] != 0.0 { t4461 + t7276 } else { t373 - t7276 }
     } else {
         0.0
     };
-    out[308] = if t7290 != 0.0 { if p[131] != 0.0 { t367 } else { t449 } } else { 0.0 };
-    out[309] = if t7290 != 0.0 { if p[131] != 0.0 { t410 } else { t366 } } else { 0.0 };
+    out[308] = if t7290 != 0.0 { if p[139] != 0.0 { t367 } else { t449 } } else { 0.0 };
+    out[309] = if t7290 != 0.0 { if p[139] != 0.0 { t410 } else { t366 } } else { 0.0 };
 }
-/// `human_hess`: `x: [f64; 37]`, `p: [f64; 199]` -> `out: [f64; 206]` (26267 DAG nodes).
+/// `human_hess`: `x: [f64; 37]`, `p: [f64; 207]` -> `out: [f64; 206]` (26267 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -20920,7 +21444,7 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
 )]
 pub fn human_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 37 && p.len() == 199 && out.len() == 206,
+        x.len() == 37 && p.len() == 207 && out.len() == 206,
         "human_hess: wrong slice lengths"
     );
     let mut w = [0.0f64; 1721];
@@ -20954,18 +21478,18 @@ pub fn human_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]) {
-    let t0 = p[119] * p[120];
+    let t0 = p[127] * p[128];
     let t1 = p[15] * t0;
-    let t2 = if t1 != 0.0 { p[190] } else { 0.0 };
-    let t3 = if p[121] != 0.0 { t2 } else { 0.0 };
+    let t2 = if t1 != 0.0 { p[198] } else { 0.0 };
+    let t3 = if p[129] != 0.0 { t2 } else { 0.0 };
     let t4 = x[0] - x[7];
     w[0] = t4;
     let t5 = x[1] - x[8];
     w[1] = t5;
     let t6 = t4 * t4 + t5 * t5;
-    let t7 = p[11] + p[109];
+    let t7 = p[11] + p[117];
     w[2] = t7;
-    let t8 = p[98] + p[109] + t7;
+    let t8 = p[106] + p[117] + t7;
     w[3] = t8;
     let t9 = t8 * t8;
     let t10 = t6 - t9;
@@ -20978,17 +21502,17 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     w[6] = t14;
     let t15 = x[10] - x[3] * t14;
     w[7] = t15;
-    let t16 = t15 - p[105] * t5;
+    let t16 = t15 - p[113] * t5;
     w[8] = t16;
     let t17 = x[2].cos();
     w[9] = t17;
     let t18 = x[3] * t17;
     let t19 = x[9] - t18;
     w[10] = t19;
-    let t20 = t19 - p[105] * t4;
+    let t20 = t19 - p[113] * t4;
     w[11] = t20;
     let t23 = if t0 != 0.0 {
-        p[123]
+        p[131]
     } else {
         let t21 = t4 * t16 - t5 * t20;
         if 0.0 < t21 { 1.0 } else { 0.0 }
@@ -21018,7 +21542,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     w[21] = t40;
     let t42 = t20 * t20 + t16 * t16;
     let t47 = if t0 != 0.0 {
-        p[122]
+        p[130]
     } else {
         let t41 = t4 * t20 + t5 * t16;
         if t41 < 0.0 {
@@ -21030,7 +21554,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
         }
     };
     w[22] = t47;
-    let t49 = if t0 != 0.0 { p[121] } else { if t9 < t6 { 1.0 } else { 0.0 } };
+    let t49 = if t0 != 0.0 { p[129] } else { if t9 < t6 { 1.0 } else { 0.0 } };
     w[23] = t49;
     let t50 = if 1e-24 > t42 { 1e-24 } else { t42 };
     let t51 = t50.sqrt();
@@ -21068,17 +21592,17 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     };
     w[33] = t75;
     let t77 = if t49 != 0.0 { if t47 != 0.0 { -t54 } else { t39 } } else { -t75 };
-    let t78 = p[119] * p[132];
-    let t79 = p[133] * t78;
-    let t80 = if t79 != 0.0 { 0.0 } else { p[177] };
-    let t81 = if t78 != 0.0 { 0.0 } else { p[164] };
+    let t78 = p[127] * p[140];
+    let t79 = p[141] * t78;
+    let t80 = if t79 != 0.0 { 0.0 } else { p[185] };
+    let t81 = if t78 != 0.0 { 0.0 } else { p[172] };
     w[34] = t81;
-    let t83 = if p[133] != 0.0 { if t78 != 0.0 { p[164] } else { 0.0 } } else { 0.0 };
+    let t83 = if p[141] != 0.0 { if t78 != 0.0 { p[172] } else { 0.0 } } else { 0.0 };
     let t84 = t80 + x[16] * t81 + t83;
     w[35] = t84;
     let t85 = if p[15] != 0.0 { t84 } else { 0.0 };
     w[36] = t85;
-    let t86 = p[107] * (t77 * t85);
+    let t86 = p[115] * (t77 * t85);
     let t87 = if t49 != 0.0 { t86 } else { 0.0 };
     let t88 = if t47 != 0.0 { 0.0 } else { t87 };
     w[37] = t88;
@@ -21094,13 +21618,13 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     w[40] = t95;
     let t96 = -t85;
     w[41] = t96;
-    let t97 = p[107] * (t95 * t96);
+    let t97 = p[115] * (t95 * t96);
     let t98 = if t49 != 0.0 { t97 } else { 0.0 };
     let t99 = if t47 != 0.0 { 0.0 } else { t98 };
     w[42] = t99;
     let t100 = t39 * t99 + t32 * t88;
     w[43] = t100;
-    let t101 = p[105] * t8 - t51;
+    let t101 = p[113] * t8 - t51;
     w[44] = t101;
     let t105 = 4.0 * t8 - t61;
     w[45] = t105;
@@ -21109,9 +21633,9 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     } else {
         t94 * t105
     };
-    let t108 = x[10] + p[107] * t107;
+    let t108 = x[10] + p[115] * t107;
     w[46] = t108;
-    let t109 = -p[162];
+    let t109 = -p[170];
     w[47] = t109;
     let t111 = if p[15] != 0.0 { x[14] * t84 + x[16] * t109 } else { 0.0 };
     let t112 = t108 * t96 + t111;
@@ -21133,9 +21657,9 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     } else {
         t75 * t105
     };
-    let t126 = x[9] + p[107] * t125;
+    let t126 = x[9] + p[115] * t125;
     w[53] = t126;
-    let t127 = -p[161];
+    let t127 = -p[169];
     w[54] = t127;
     let t129 = if p[15] != 0.0 { x[13] * t84 + x[16] * t127 } else { 0.0 };
     let t130 = -(t126 * t96 + t129);
@@ -21157,7 +21681,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t140 = 0.5 / t25;
     w[61] = t140;
     let t142 = if t11 != 0.0 { 0.0 } else { t139 * t140 };
-    let t143 = if p[121] != 0.0 { 0.0 } else { t2 };
+    let t143 = if p[129] != 0.0 { 0.0 } else { t2 };
     let t144: f64 = if t6 < 1e-20 { 1.0 } else { 0.0 };
     w[62] = t144;
     let t145 = t30 * t118 + t28 * t116 + t37 * t136 + t34 * t134;
@@ -21189,7 +21713,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
         t37 * t153 + t13 * t164
     };
     let t167 = t19 * t160 + t15 * t166;
-    let t168 = -p[105];
+    let t168 = -p[113];
     w[66] = t168;
     let t169 = t53 * t168;
     let t170 = t53 / t52;
@@ -21250,7 +21774,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     };
     let t210 = if t49 != 0.0 { if t47 != 0.0 { -t181 } else { t166 } } else { -t208 };
     let t211 = t85 * t210;
-    let t212 = p[107] * t211;
+    let t212 = p[115] * t211;
     let t213 = if t49 != 0.0 { t212 } else { 0.0 };
     let t214 = if t47 != 0.0 { 0.0 } else { t213 };
     let t215 = t16 * t180;
@@ -21261,7 +21785,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     };
     let t221 = if t49 != 0.0 { if t47 != 0.0 { t215 } else { t160 } } else { t220 };
     let t222 = t96 * t221;
-    let t223 = p[107] * t222;
+    let t223 = p[115] * t222;
     let t224 = if t49 != 0.0 { t223 } else { 0.0 };
     let t225 = if t47 != 0.0 { 0.0 } else { t224 };
     let t226 = t99 * t166 + t39 * t225 + (t88 * t160 + t32 * t214);
@@ -21272,7 +21796,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     } else {
         t105 * t220 + t94 * t231
     };
-    let t234 = p[107] * t233;
+    let t234 = p[115] * t233;
     let t235 = t96 * t234;
     let t236 = if t49 != 0.0 { t235 } else { 0.0 };
     let t237 = if t47 != 0.0 { 0.0 } else { t236 };
@@ -21287,7 +21811,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     } else {
         t105 * t208 + t75 * t231
     };
-    let t249 = p[107] * t248;
+    let t249 = p[115] * t248;
     let t250 = -(t96 * t249);
     let t251 = if t49 != 0.0 { t250 } else { 0.0 };
     let t252 = if t47 != 0.0 { 0.0 } else { t251 };
@@ -21362,11 +21886,11 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t299 = t283 + t57 * t298;
     let t300 = t299 + (t276 * t195 + t64 * t291 + t299);
     let t301 = t120 * t155 + t25 * t243 + 4.0 * -t300 + t8 * t255;
-    let t302 = p[121] * t1;
-    let t303 = if t302 != 0.0 { p[191] } else { 0.0 };
-    let t304 = if p[122] != 0.0 { 0.0 } else { t303 };
+    let t302 = p[129] * t1;
+    let t303 = if t302 != 0.0 { p[199] } else { 0.0 };
+    let t304 = if p[130] != 0.0 { 0.0 } else { t303 };
     w[90] = t304;
-    let t305 = if p[122] != 0.0 { t303 } else { 0.0 };
+    let t305 = if p[130] != 0.0 { t303 } else { 0.0 };
     w[91] = t305;
     let t306 = t304 - t305;
     w[92] = t306;
@@ -21413,7 +21937,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     };
     let t334 = t320 + t20 * t333;
     let t335 = t306 + (t334 + (t313 * t180 + t53 * t326 + t334));
-    let t336 = t268 + (t301 + t307 + p[105] * -t335 + t268);
+    let t336 = t268 + (t301 + t307 + p[113] * -t335 + t268);
     let t338 = if t70 != 0.0 { if t62 != 0.0 { 0.0 } else { t286 } } else { 0.0 };
     let t340 = if t70 != 0.0 { if t62 != 0.0 { 0.0 } else { t290 } } else { 0.0 };
     let t342 = if t70 != 0.0 { if t62 != 0.0 { 0.0 } else { t275 } } else { 0.0 };
@@ -21448,17 +21972,17 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t359 = t58 * t298;
     let t360 = t359 + (t272 * t195 + t64 * t287 + t359);
     let t361 = t8 * (-t242 - t240) + 4.0 * -t360 + (t138 * t155 + t25 * t258);
-    let t362 = t302 * (1.0 - p[122]);
-    let t363 = if t362 != 0.0 { p[192] } else { 0.0 };
-    let t364 = if p[123] != 0.0 { 0.0 } else { t363 };
-    let t365 = if p[123] != 0.0 { t363 } else { 0.0 };
+    let t362 = t302 * (1.0 - p[130]);
+    let t363 = if t362 != 0.0 { p[200] } else { 0.0 };
+    let t364 = if p[131] != 0.0 { 0.0 } else { t363 };
+    let t365 = if p[131] != 0.0 { t363 } else { 0.0 };
     let t366 = t364 - t365;
     w[109] = t366;
     let t367 = t16 * t333;
     let t368 = t365 - t364;
     w[110] = t368;
     let t369 = t367 + (t368 + (t311 * t180 + t53 * t323) + t367);
-    let t370 = t358 + (t361 + t366 * t168 + p[105] * -t369 + t358);
+    let t370 = t358 + (t361 + t366 * t168 + p[113] * -t369 + t358);
     let t371 = t66 * t353;
     let t372 = t371 + (t344 * t205 + t72 * t338 + t371);
     out[1] = t370 - t372;
@@ -21540,7 +22064,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     };
     let t427 = if t49 != 0.0 { if t47 != 0.0 { -t409 } else { t401 } } else { -t425 };
     let t428 = t85 * t427;
-    let t429 = p[107] * t428;
+    let t429 = p[115] * t428;
     let t430 = if t49 != 0.0 { t429 } else { 0.0 };
     let t431 = if t47 != 0.0 { 0.0 } else { t430 };
     let t432 = t169 + t16 * t408;
@@ -21551,7 +22075,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     };
     let t438 = if t49 != 0.0 { if t47 != 0.0 { t432 } else { t396 } } else { t437 };
     let t439 = t96 * t438;
-    let t440 = p[107] * t439;
+    let t440 = p[115] * t439;
     let t441 = if t49 != 0.0 { t440 } else { 0.0 };
     let t442 = if t47 != 0.0 { 0.0 } else { t441 };
     let t443 = t99 * t401 + t39 * t442 + (t88 * t396 + t32 * t431);
@@ -21562,7 +22086,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     } else {
         t105 * t437 + t94 * t448
     };
-    let t451 = p[107] * t450;
+    let t451 = p[115] * t450;
     let t452 = t96 * t451;
     let t453 = if t49 != 0.0 { t452 } else { 0.0 };
     let t454 = if t47 != 0.0 { 0.0 } else { t453 };
@@ -21577,7 +22101,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     } else {
         t105 * t425 + t75 * t448
     };
-    let t466 = p[107] * t465;
+    let t466 = p[115] * t465;
     let t467 = -(t96 * t466);
     let t468 = if t49 != 0.0 { t467 } else { 0.0 };
     let t469 = if t47 != 0.0 { 0.0 } else { t468 };
@@ -21644,7 +22168,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     };
     let t511 = t320 + t16 * t510;
     let t512 = t306 + (t511 + (t311 * t408 + t53 * t502 + t511));
-    let t513 = t483 + (t499 + t307 + p[105] * -t512 + t483);
+    let t513 = t483 + (t499 + t307 + p[113] * -t512 + t483);
     let t515 = if t70 != 0.0 { if t62 != 0.0 { 0.0 } else { t486 } } else { 0.0 };
     let t517 = if t70 != 0.0 { if t62 != 0.0 { 0.0 } else { t490 } } else { 0.0 };
     let t521 = if t201 != 0.0 {
@@ -21674,7 +22198,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t533 = t532 + (t342 * t422 + t72 * t517 + t532) + t8 * -t474;
     let t534 = t4 * t482;
     let t535 = t120 * t390 + t25 * t460 + 4.0 * -t527 + t8 * t472;
-    let t536 = t534 + (t535 + t368 * t168 + p[105] * -t529 + t534);
+    let t536 = t534 + (t535 + t368 * t168 + p[113] * -t529 + t534);
     out[14] = t533 - t536;
     out[15] = t523 - t513;
     out[16] = t428 + t530;
@@ -21724,14 +22248,14 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t569 = if t62 != 0.0 { t64 * t549 + t58 * t567 } else { 0.0 };
     let t570 = if t49 != 0.0 { if t47 != 0.0 { t559 } else { 0.0 } } else { t569 };
     let t571 = t96 * t570;
-    let t572 = p[107] * t571;
+    let t572 = p[115] * t571;
     let t573 = if t49 != 0.0 { t572 } else { 0.0 };
     let t574 = if t47 != 0.0 { 0.0 } else { t573 };
     let t575 = t53 * t551 + t20 * t558;
     let t579 = if t62 != 0.0 { t64 * t551 + t57 * t567 } else { 0.0 };
     let t581 = if t49 != 0.0 { if t47 != 0.0 { -t575 } else { 0.0 } } else { -t579 };
     let t582 = t85 * t581;
-    let t583 = p[107] * t582;
+    let t583 = p[115] * t582;
     let t584 = if t49 != 0.0 { t583 } else { 0.0 };
     let t585 = if t47 != 0.0 { 0.0 } else { t584 };
     let t586 = t39 * t574 + t32 * t585;
@@ -21744,7 +22268,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     } else {
         t105 * t569 + t94 * t587
     };
-    let t596 = p[107] * t595;
+    let t596 = p[115] * t595;
     let t597 = t96 * t596;
     let t598 = if t49 != 0.0 { 0.0 } else { t597 };
     let t599 = t269 * t587 + t105 * t588 + t598;
@@ -21755,7 +22279,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     } else {
         t105 * t579 + t75 * t587
     };
-    let t607 = p[107] * t606;
+    let t607 = p[115] * t606;
     let t608 = -(t96 * t607);
     let t609 = if t49 != 0.0 { 0.0 } else { t608 };
     let t610 = t273 * t587 + t105 * t601 - t609;
@@ -21848,12 +22372,12 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t679 = t675 + t678;
     let t680 = t4 * t679;
     let t681 = t25 * t670 + 4.0 * -t639 + t8 * t672 + t368 * t549;
-    let t682 = t680 + (t681 + t306 * t551 + p[105] * -t641 + t680);
+    let t682 = t680 + (t681 + t306 * t551 + p[113] * -t641 + t680);
     out[23] = t657 + (t72 * t652 + t657) + t8 * -t662 - t682;
     let t683 = t66 * t656;
     let t684 = t5 * t679;
     let t685 = t8 * (-t669 - t667) + 4.0 * -t619 + t25 * t673;
-    let t686 = t685 + t366 * t551 + t306 * t549 + p[105] * -t635;
+    let t686 = t685 + t366 * t551 + t306 * t549 + p[113] * -t635;
     out[24] = t683 + (t72 * t650 + t683) - (t684 + (t686 + t684));
     out[25] = t582 + t642;
     out[26] = t571 + t636;
@@ -21901,7 +22425,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     w[119] = t712;
     let t713 = t96 * t712;
     w[120] = t713;
-    let t714 = p[107] * t713;
+    let t714 = p[115] * t713;
     let t715 = if t49 != 0.0 { t714 } else { 0.0 };
     let t716 = if t47 != 0.0 { 0.0 } else { t715 };
     w[121] = t716;
@@ -21912,7 +22436,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     w[123] = t723;
     let t724 = t85 * t723;
     w[124] = t724;
-    let t725 = p[107] * t724;
+    let t725 = p[115] * t724;
     let t726 = if t49 != 0.0 { t725 } else { 0.0 };
     let t727 = if t47 != 0.0 { 0.0 } else { t726 };
     w[125] = t727;
@@ -21929,7 +22453,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     } else {
         t105 * t711 + t94 * t729
     };
-    let t738 = p[107] * t737;
+    let t738 = p[115] * t737;
     w[129] = t738;
     let t739 = t96 * t738;
     let t740 = if t49 != 0.0 { 0.0 } else { t739 };
@@ -21942,7 +22466,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     } else {
         t105 * t721 + t75 * t729
     };
-    let t749 = p[107] * t748;
+    let t749 = p[115] * t748;
     w[131] = t749;
     let t750 = -(t96 * t749);
     let t751 = if t49 != 0.0 { 0.0 } else { t750 };
@@ -22148,12 +22672,12 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t814 = t810 + t813;
     let t815 = t4 * t814;
     let t816 = t25 * t805 + 4.0 * -t780 + t8 * t807 + t368 * t375;
-    let t817 = t815 + (t816 + t306 * t648 + p[105] * -t782 + t815);
+    let t817 = t815 + (t816 + t306 * t648 + p[113] * -t782 + t815);
     out[31] = t792 + (t72 * t787 + t792) + t8 * -t797 - t817;
     let t818 = t66 * t791;
     let t819 = t5 * t814;
     let t820 = t8 * (-t804 - t802) + 4.0 * -t761 + t25 * t808;
-    let t821 = t820 + t366 * t648 + t306 * t375 + p[105] * -t777;
+    let t821 = t820 + t366 * t648 + t306 * t375 + p[113] * -t777;
     out[32] = t818 + (t72 * t785 + t818) - (t819 + (t821 + t819));
     out[33] = t724 + t783;
     out[34] = t713 + t778;
@@ -22170,21 +22694,21 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     };
     let t828 = t81 * (t827 + (x[13] * t823 + x[14] * t824)) + t109 * t824;
     out[37] = t828 + t127 * t823;
-    let t829 = p[95] - p[93];
-    let t830 = p[96] - p[94];
+    let t829 = p[102] - p[100];
+    let t830 = p[103] - p[101];
     let t831 = t829 * t829 + t830 * t830;
     let t832: f64 = if t831 < 1e-20 { 1.0 } else { 0.0 };
     w[6] = t832;
-    let t833 = p[94] - x[8];
+    let t833 = p[101] - x[8];
     w[9] = t833;
-    let t834 = t830 * (p[93] - x[7]) - t829 * t833;
+    let t834 = t830 * (p[100] - x[7]) - t829 * t833;
     let t835: f64 = if t834 < 0.0 { 1.0 } else { 0.0 };
     let t836 = if t832 != 0.0 { 1.0 } else { t835 };
-    let t837 = if t836 != 0.0 { p[95] } else { p[93] };
-    let t838 = if t836 != 0.0 { p[93] } else { p[95] };
+    let t837 = if t836 != 0.0 { p[102] } else { p[100] };
+    let t838 = if t836 != 0.0 { p[100] } else { p[102] };
     let t839 = t837 - t838;
-    let t840 = if t836 != 0.0 { p[96] } else { p[94] };
-    let t841 = if t836 != 0.0 { p[94] } else { p[96] };
+    let t840 = if t836 != 0.0 { p[103] } else { p[101] };
+    let t841 = if t836 != 0.0 { p[101] } else { p[103] };
     let t842 = t840 - t841;
     let t843 = t839 * t839 + t842 * t842;
     let t844: f64 = if t843 < 1e-20 { 1.0 } else { 0.0 };
@@ -22209,7 +22733,7 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t857: f64 = if t855 <= t856 { 1.0 } else { 0.0 };
     let t858 = if t850 != 0.0 { t857 } else { 0.0 };
     w[115] = t858;
-    let t859 = x[7] - p[93];
+    let t859 = x[7] - p[100];
     w[116] = t859;
     let t860 = t833 * t833 + t859 * t859;
     let t861 = if 1e-24 > t860 { 1e-24 } else { t860 };
@@ -22265,7 +22789,7 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t904 = t879 * t891 - t900 * t903;
     let t905: f64 = if t904 <= 0.0 { 1.0 } else { 0.0 };
     w[126] = t905;
-    let t906 = p[106] * t7;
+    let t906 = p[114] * t7;
     w[127] = t906;
     let t907: f64 = if 1.0 < t849 { 1.0 } else { 0.0 };
     let t908 = if t907 != 0.0 { t857 } else { 0.0 };
@@ -22300,11 +22824,11 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t930: f64 = if 0.0 <= t929 { 1.0 } else { 0.0 };
     w[136] = t930;
     let t931 = if t930 != 0.0 { t928 } else { t922 };
-    let t932 = p[106] * t912;
+    let t932 = p[114] * t912;
     let t933 = x[9] - t932;
     w[137] = t933;
     let t934 = if t930 != 0.0 { t924 } else { t926 };
-    let t935 = p[106] * t914;
+    let t935 = p[114] * t914;
     let t936 = x[10] - t935;
     w[138] = t936;
     let t937 = t931 * t933 + t934 * t936;
@@ -22317,11 +22841,11 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
         t939 * t939 + t940 * t940
     };
     let t943 = if t905 != 0.0 { t900 } else { t891 };
-    let t944 = p[106] * t881;
+    let t944 = p[114] * t881;
     let t945 = x[9] - t944;
     w[139] = t945;
     let t946 = if t905 != 0.0 { t879 } else { t903 };
-    let t947 = p[106] * t883;
+    let t947 = p[114] * t883;
     let t948 = x[10] - t947;
     w[140] = t948;
     let t949 = t943 * t945 + t946 * t948;
@@ -22456,7 +22980,8 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t1038 = if t836 != 0.0 {
         1.0
     } else {
-        let t1035 = (p[95] - x[7]) * (p[94] - p[96]) - (p[96] - x[8]) * (p[93] - p[95]);
+        let t1035 = (p[102] - x[7]) * (p[101] - p[103])
+            - (p[103] - x[8]) * (p[100] - p[102]);
         if t1035 < 0.0 { if t835 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
     let t1050 = if t1038 != 0.0 {
@@ -22487,15 +23012,15 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     } else {
         0.0
     };
-    let t1051 = t1050 * (p[15] * p[97]);
+    let t1051 = t1050 * (p[15] * p[104]);
     w[159] = t1051;
-    let t1052 = p[119] * p[152];
-    let t1053 = p[153] * t1052;
-    let t1054 = if t1053 != 0.0 { 0.0 } else { p[187] };
-    let t1055 = if t1052 != 0.0 { 0.0 } else { p[174] };
+    let t1052 = p[127] * p[160];
+    let t1053 = p[161] * t1052;
+    let t1054 = if t1053 != 0.0 { 0.0 } else { p[195] };
+    let t1055 = if t1052 != 0.0 { 0.0 } else { p[182] };
     w[160] = t1055;
-    let t1057 = if p[153] != 0.0 {
-        if t1052 != 0.0 { p[174] } else { 0.0 }
+    let t1057 = if p[161] != 0.0 {
+        if t1052 != 0.0 { p[182] } else { 0.0 }
     } else {
         0.0
     };
@@ -22617,7 +23142,7 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t1134 = if t1127 != 0.0 { 0.0 } else { t1133 };
     let t1135 = t1126 * t1134;
     w[182] = t1135;
-    let t1138 = p[106] * t1014;
+    let t1138 = p[114] * t1014;
     w[183] = t1138;
     let t1139 = t1014 / t1013;
     let t1140 = -t1139;
@@ -22631,7 +23156,7 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t1146 = if t1143 != 0.0 {
         0.0
     } else {
-        let t1144 = p[106] * t933;
+        let t1144 = p[114] * t933;
         t1144 + t1144
     };
     let t1147 = t1142 * t1146;
@@ -22639,7 +23164,7 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t1149 = t1140 * t1148;
     w[188] = t1149;
     let t1151 = if t1012 != 0.0 { t1138 + t933 * t1149 } else { t1123 };
-    let t1153 = p[106] * t1023;
+    let t1153 = p[114] * t1023;
     w[189] = t1153;
     let t1154 = t1023 / t1022;
     let t1155 = -t1154;
@@ -22653,7 +23178,7 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t1161 = if t1158 != 0.0 {
         0.0
     } else {
-        let t1159 = p[106] * t945;
+        let t1159 = p[114] * t945;
         t1159 + t1159
     };
     let t1162 = t1157 * t1161;
@@ -22742,18 +23267,18 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
                 0.0
             } else {
                 if t978 != 0.0 {
-                    t906 * t1151 - p[106]
+                    t906 * t1151 - p[114]
                 } else {
                     if t974 != 0.0 {
-                        t906 * t1166 - p[106]
+                        t906 * t1166 - p[114]
                     } else {
                         if t973 != 0.0 {
-                            t906 * t1122 - p[106]
+                            t906 * t1122 - p[114]
                         } else {
                             if t955 != 0.0 {
-                                t906 * -t1183 - p[106]
+                                t906 * -t1183 - p[114]
                             } else {
-                                t906 * t1191 - p[106]
+                                t906 * t1191 - p[114]
                             }
                         }
                     }
@@ -23009,7 +23534,7 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     w[225] = t1379;
     let t1381 = if t1143 != 0.0 { 0.0 } else { t1379 * t1142 };
     w[226] = t1381;
-    let t1382 = p[106] * t1381;
+    let t1382 = p[114] * t1381;
     w[227] = t1382;
     let t1383 = if t978 != 0.0 { t1320 } else { 0.0 };
     w[228] = t1383;
@@ -23030,7 +23555,7 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
         let t1392 = if t1141 != 0.0 {
             0.0
         } else {
-            t1140 * (t936 * t1386 + (p[106] * t1376 + t933 * t1389))
+            t1140 * (t936 * t1386 + (p[114] * t1376 + t933 * t1389))
                 + t1377 * -(t1014 * t1149 + t1148 * t1390)
         };
         t1142 * t1392 + t1379 * (t1147 * t1393)
@@ -23039,7 +23564,7 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t1396 = t1382 + t933 * t1395;
     let t1397 = t1396 + (t1376 * t1149 + t1014 * t1389 + t1396);
     w[233] = t1397;
-    let t1398 = t7 * t1230 - (t1366 + p[106] * (t1367 + (t1368 + t1236) - t1397));
+    let t1398 = t7 * t1230 - (t1366 + p[114] * (t1367 + (t1368 + t1236) - t1397));
     let t1399 = if t955 != 0.0 { 0.0 } else { t1262 };
     let t1400 = if t955 != 0.0 { 0.0 } else { t1284 };
     let t1401 = -(t906 * t1399 + t1400);
@@ -23098,7 +23623,7 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     w[247] = t1437;
     let t1439 = if t1158 != 0.0 { 0.0 } else { t1437 * t1157 };
     w[248] = t1439;
-    let t1440 = p[106] * t1439;
+    let t1440 = p[114] * t1439;
     w[249] = t1440;
     let t1441 = if t974 != 0.0 { t1321 } else { 0.0 };
     w[250] = t1441;
@@ -23119,7 +23644,7 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
         let t1450 = if t1156 != 0.0 {
             0.0
         } else {
-            t1155 * (t948 * t1444 + (p[106] * t1434 + t945 * t1447))
+            t1155 * (t948 * t1444 + (p[114] * t1434 + t945 * t1447))
                 + t1435 * -(t1023 * t1164 + t1163 * t1448)
         };
         t1157 * t1450 + t1437 * (t1162 * t1451)
@@ -23129,7 +23654,7 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t1455 = t1454 + (t1434 * t1164 + t1023 * t1447 + t1454);
     w[255] = t1455;
     let t1456 = t1425 + (t1408 * t1188 + t889 * t1407 + t1425)
-        + p[106] * (t1426 + t1207 - t1455);
+        + p[114] * (t1426 + t1207 - t1455);
     let t1467 = if t987 != 0.0 { t1279 } else { 0.0 };
     let t1469 = if t991 != 0.0 { t1278 } else { 0.0 };
     let t1476 = if t863 != 0.0 {
@@ -23321,25 +23846,25 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t1581 = t1548 - (t1564 + (t1551 * t1135 + t1006 * t1550 + t1564))
         - (t1580 + (t1567 * t1108 + t997 * t1566 + t1580));
     w[281] = t1581;
-    let t1582 = p[90] - p[88];
-    let t1583 = p[91] - p[89];
+    let t1582 = p[96] - p[94];
+    let t1583 = p[97] - p[95];
     let t1584 = t1582 * t1582 + t1583 * t1583;
     let t1585: f64 = if t1584 < 1e-20 { 1.0 } else { 0.0 };
     w[282] = t1585;
-    let t1586 = p[89] - x[8];
+    let t1586 = p[95] - x[8];
     w[283] = t1586;
-    let t1587 = t1583 * (p[88] - x[7]) - t1582 * t1586;
+    let t1587 = t1583 * (p[94] - x[7]) - t1582 * t1586;
     let t1588: f64 = if t1587 < 0.0 { 1.0 } else { 0.0 };
     w[284] = t1588;
     let t1589 = if t1585 != 0.0 { 1.0 } else { t1588 };
     w[285] = t1589;
-    let t1590 = if t1589 != 0.0 { p[90] } else { p[88] };
+    let t1590 = if t1589 != 0.0 { p[96] } else { p[94] };
     w[286] = t1590;
-    let t1591 = if t1589 != 0.0 { p[88] } else { p[90] };
+    let t1591 = if t1589 != 0.0 { p[94] } else { p[96] };
     let t1592 = t1590 - t1591;
-    let t1593 = if t1589 != 0.0 { p[91] } else { p[89] };
+    let t1593 = if t1589 != 0.0 { p[97] } else { p[95] };
     w[287] = t1593;
-    let t1594 = if t1589 != 0.0 { p[89] } else { p[91] };
+    let t1594 = if t1589 != 0.0 { p[95] } else { p[97] };
     let t1595 = t1593 - t1594;
     let t1596 = t1592 * t1592 + t1595 * t1595;
     let t1597: f64 = if t1596 < 1e-20 { 1.0 } else { 0.0 };
@@ -23368,7 +23893,7 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     w[295] = t1609;
     let t1610 = if t1603 != 0.0 { t1609 } else { 0.0 };
     w[296] = t1610;
-    let t1611 = x[7] - p[88];
+    let t1611 = x[7] - p[94];
     w[297] = t1611;
     let t1612 = t1586 * t1586 + t1611 * t1611;
     w[298] = t1612;
@@ -23553,11 +24078,11 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t1681: f64 = if 0.0 <= t1680 { 1.0 } else { 0.0 };
     w[284] = t1681;
     let t1682 = if t1681 != 0.0 { t1679 } else { t1673 };
-    let t1683 = p[106] * t1663;
+    let t1683 = p[114] * t1663;
     let t1684 = x[9] - t1683;
     w[285] = t1684;
     let t1685 = if t1681 != 0.0 { t1675 } else { t1677 };
-    let t1686 = p[106] * t1665;
+    let t1686 = p[114] * t1665;
     let t1687 = x[10] - t1686;
     w[286] = t1687;
     let t1688 = t1682 * t1684 + t1685 * t1687;
@@ -23570,11 +24095,11 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
         t1690 * t1690 + t1691 * t1691
     };
     let t1694 = if t1657 != 0.0 { t1652 } else { t1643 };
-    let t1695 = p[106] * t1633;
+    let t1695 = p[114] * t1633;
     let t1696 = x[9] - t1695;
     w[287] = t1696;
     let t1697 = if t1657 != 0.0 { t1631 } else { t1655 };
-    let t1698 = p[106] * t1635;
+    let t1698 = p[114] * t1635;
     let t1699 = x[10] - t1698;
     w[288] = t1699;
     let t1700 = t1694 * t1696 + t1697 * t1699;
@@ -23713,7 +24238,7 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t1789 = if t1589 != 0.0 {
         1.0
     } else {
-        let t1786 = (p[90] - x[7]) * (p[89] - p[91]) - (p[91] - x[8]) * (p[88] - p[90]);
+        let t1786 = (p[96] - x[7]) * (p[95] - p[97]) - (p[97] - x[8]) * (p[94] - p[96]);
         if t1786 < 0.0 { if t1588 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
     let t1801 = if t1789 != 0.0 {
@@ -23744,15 +24269,15 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     } else {
         0.0
     };
-    let t1802 = t1801 * (p[15] * p[92]);
+    let t1802 = t1801 * (p[15] * p[98]);
     w[319] = t1802;
-    let t1803 = p[119] * p[150];
-    let t1804 = p[151] * t1803;
-    let t1805 = if t1804 != 0.0 { 0.0 } else { p[186] };
-    let t1806 = if t1803 != 0.0 { 0.0 } else { p[173] };
+    let t1803 = p[127] * p[158];
+    let t1804 = p[159] * t1803;
+    let t1805 = if t1804 != 0.0 { 0.0 } else { p[194] };
+    let t1806 = if t1803 != 0.0 { 0.0 } else { p[181] };
     w[321] = t1806;
-    let t1808 = if p[151] != 0.0 {
-        if t1803 != 0.0 { p[173] } else { 0.0 }
+    let t1808 = if p[159] != 0.0 {
+        if t1803 != 0.0 { p[181] } else { 0.0 }
     } else {
         0.0
     };
@@ -23874,7 +24399,7 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t1885 = if t1878 != 0.0 { 0.0 } else { t1884 };
     let t1886 = t1877 * t1885;
     w[351] = t1886;
-    let t1889 = p[106] * t1765;
+    let t1889 = p[114] * t1765;
     w[352] = t1889;
     let t1890 = t1765 / t1764;
     let t1891 = -t1890;
@@ -23888,7 +24413,7 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t1897 = if t1894 != 0.0 {
         0.0
     } else {
-        let t1895 = p[106] * t1684;
+        let t1895 = p[114] * t1684;
         t1895 + t1895
     };
     let t1898 = t1893 * t1897;
@@ -23896,7 +24421,7 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t1900 = t1891 * t1899;
     w[357] = t1900;
     let t1902 = if t1763 != 0.0 { t1889 + t1684 * t1900 } else { t1874 };
-    let t1904 = p[106] * t1774;
+    let t1904 = p[114] * t1774;
     w[358] = t1904;
     let t1905 = t1774 / t1773;
     let t1906 = -t1905;
@@ -23910,7 +24435,7 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t1912 = if t1909 != 0.0 {
         0.0
     } else {
-        let t1910 = p[106] * t1696;
+        let t1910 = p[114] * t1696;
         t1910 + t1910
     };
     let t1913 = t1908 * t1912;
@@ -23999,18 +24524,18 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
                 0.0
             } else {
                 if t1729 != 0.0 {
-                    t906 * t1902 - p[106]
+                    t906 * t1902 - p[114]
                 } else {
                     if t1725 != 0.0 {
-                        t906 * t1917 - p[106]
+                        t906 * t1917 - p[114]
                     } else {
                         if t1724 != 0.0 {
-                            t906 * t1873 - p[106]
+                            t906 * t1873 - p[114]
                         } else {
                             if t1706 != 0.0 {
-                                t906 * -t1934 - p[106]
+                                t906 * -t1934 - p[114]
                             } else {
-                                t906 * t1942 - p[106]
+                                t906 * t1942 - p[114]
                             }
                         }
                     }
@@ -24266,7 +24791,7 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     w[394] = t2130;
     let t2132 = if t1894 != 0.0 { 0.0 } else { t2130 * t1893 };
     w[395] = t2132;
-    let t2133 = p[106] * t2132;
+    let t2133 = p[114] * t2132;
     w[396] = t2133;
     let t2134 = if t1729 != 0.0 { t2071 } else { 0.0 };
     w[397] = t2134;
@@ -24287,7 +24812,7 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
         let t2143 = if t1892 != 0.0 {
             0.0
         } else {
-            t1891 * (t1687 * t2137 + (p[106] * t2127 + t1684 * t2140))
+            t1891 * (t1687 * t2137 + (p[114] * t2127 + t1684 * t2140))
                 + t2128 * -(t1765 * t1900 + t1899 * t2141)
         };
         t1893 * t2143 + t2130 * (t1898 * t2144)
@@ -24297,7 +24822,7 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t2148 = t2147 + (t2127 * t1900 + t1765 * t2140 + t2147);
     w[402] = t2148;
     let t2149 = t1581 + t7 * t1981
-        - (t2117 + p[106] * (t2118 + (t2119 + t1987) - t2148));
+        - (t2117 + p[114] * (t2118 + (t2119 + t1987) - t2148));
     let t2150 = if t1706 != 0.0 { 0.0 } else { t2013 };
     let t2151 = if t1706 != 0.0 { 0.0 } else { t2035 };
     let t2152 = -(t906 * t2150 + t2151);
@@ -24356,7 +24881,7 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     w[416] = t2188;
     let t2190 = if t1909 != 0.0 { 0.0 } else { t2188 * t1908 };
     w[417] = t2190;
-    let t2191 = p[106] * t2190;
+    let t2191 = p[114] * t2190;
     w[418] = t2191;
     let t2192 = if t1725 != 0.0 { t2072 } else { 0.0 };
     w[419] = t2192;
@@ -24377,7 +24902,7 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
         let t2201 = if t1907 != 0.0 {
             0.0
         } else {
-            t1906 * (t1699 * t2195 + (p[106] * t2185 + t1696 * t2198))
+            t1906 * (t1699 * t2195 + (p[114] * t2185 + t1696 * t2198))
                 + t2186 * -(t1774 * t1915 + t1914 * t2199)
         };
         t1908 * t2201 + t2188 * (t1913 * t2202)
@@ -24387,7 +24912,7 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t2206 = t2205 + (t2185 * t1915 + t1774 * t2198 + t2205);
     w[424] = t2206;
     let t2207 = t2176 + (t2159 * t1939 + t1641 * t2158 + t2176)
-        + p[106] * (t2177 + t1958 - t2206);
+        + p[114] * (t2177 + t1958 - t2206);
     let t2218 = if t1738 != 0.0 { t2030 } else { 0.0 };
     let t2220 = if t1742 != 0.0 { t2029 } else { 0.0 };
     let t2227 = if t1615 != 0.0 {
@@ -24579,22 +25104,22 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t2332 = t2299 - (t2315 + (t2302 * t1886 + t1757 * t2301 + t2315))
         - (t2331 + (t2318 * t1859 + t1748 * t2317 + t2331));
     w[450] = t2332;
-    let t2333 = p[85] - p[83];
-    let t2334 = p[86] - p[84];
+    let t2333 = p[90] - p[88];
+    let t2334 = p[91] - p[89];
     let t2335 = t2333 * t2333 + t2334 * t2334;
     let t2336: f64 = if t2335 < 1e-20 { 1.0 } else { 0.0 };
     w[451] = t2336;
-    let t2337 = p[84] - x[8];
+    let t2337 = p[89] - x[8];
     w[452] = t2337;
-    let t2338 = t2334 * (p[83] - x[7]) - t2333 * t2337;
+    let t2338 = t2334 * (p[88] - x[7]) - t2333 * t2337;
     let t2339: f64 = if t2338 < 0.0 { 1.0 } else { 0.0 };
     let t2340 = if t2336 != 0.0 { 1.0 } else { t2339 };
-    let t2341 = if t2340 != 0.0 { p[85] } else { p[83] };
+    let t2341 = if t2340 != 0.0 { p[90] } else { p[88] };
     w[453] = t2341;
-    let t2342 = if t2340 != 0.0 { p[83] } else { p[85] };
+    let t2342 = if t2340 != 0.0 { p[88] } else { p[90] };
     let t2343 = t2341 - t2342;
-    let t2344 = if t2340 != 0.0 { p[86] } else { p[84] };
-    let t2345 = if t2340 != 0.0 { p[84] } else { p[86] };
+    let t2344 = if t2340 != 0.0 { p[91] } else { p[89] };
+    let t2345 = if t2340 != 0.0 { p[89] } else { p[91] };
     let t2346 = t2344 - t2345;
     let t2347 = t2343 * t2343 + t2346 * t2346;
     let t2348: f64 = if t2347 < 1e-20 { 1.0 } else { 0.0 };
@@ -24617,7 +25142,7 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t2360: f64 = if t2359 <= t856 { 1.0 } else { 0.0 };
     let t2361 = if t2354 != 0.0 { t2360 } else { 0.0 };
     w[456] = t2361;
-    let t2362 = x[7] - p[83];
+    let t2362 = x[7] - p[88];
     w[457] = t2362;
     let t2363 = t2337 * t2337 + t2362 * t2362;
     let t2364 = if 1e-24 > t2363 { 1e-24 } else { t2363 };
@@ -24717,11 +25242,11 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     w[486] = t2432;
     let t2433 = if t2432 != 0.0 { t2430 } else { t2424 };
     w[487] = t2433;
-    let t2434 = p[106] * t2414;
+    let t2434 = p[114] * t2414;
     let t2435 = x[9] - t2434;
     w[488] = t2435;
     let t2436 = if t2432 != 0.0 { t2426 } else { t2428 };
-    let t2437 = p[106] * t2416;
+    let t2437 = p[114] * t2416;
     w[489] = t2437;
     let t2438 = x[10] - t2437;
     w[490] = t2438;
@@ -24736,11 +25261,11 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     };
     let t2445 = if t2408 != 0.0 { t2403 } else { t2394 };
     w[491] = t2445;
-    let t2446 = p[106] * t2384;
+    let t2446 = p[114] * t2384;
     let t2447 = x[9] - t2446;
     w[492] = t2447;
     let t2448 = if t2408 != 0.0 { t2382 } else { t2406 };
-    let t2449 = p[106] * t2386;
+    let t2449 = p[114] * t2386;
     w[493] = t2449;
     let t2450 = x[10] - t2449;
     w[494] = t2450;
@@ -24891,7 +25416,7 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t2540 = if t2340 != 0.0 {
         1.0
     } else {
-        let t2537 = (p[85] - x[7]) * (p[84] - p[86]) - (p[86] - x[8]) * (p[83] - p[85]);
+        let t2537 = (p[90] - x[7]) * (p[89] - p[91]) - (p[91] - x[8]) * (p[88] - p[90]);
         if t2537 < 0.0 { if t2339 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
     let t2552 = if t2540 != 0.0 {
@@ -24922,15 +25447,15 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     } else {
         0.0
     };
-    let t2553 = t2552 * (p[15] * p[87]);
+    let t2553 = t2552 * (p[15] * p[92]);
     w[524] = t2553;
-    let t2554 = p[119] * p[148];
-    let t2555 = p[149] * t2554;
-    let t2556 = if t2555 != 0.0 { 0.0 } else { p[185] };
-    let t2557 = if t2554 != 0.0 { 0.0 } else { p[172] };
+    let t2554 = p[127] * p[156];
+    let t2555 = p[157] * t2554;
+    let t2556 = if t2555 != 0.0 { 0.0 } else { p[193] };
+    let t2557 = if t2554 != 0.0 { 0.0 } else { p[180] };
     w[525] = t2557;
-    let t2559 = if p[149] != 0.0 {
-        if t2554 != 0.0 { p[172] } else { 0.0 }
+    let t2559 = if p[157] != 0.0 {
+        if t2554 != 0.0 { p[180] } else { 0.0 }
     } else {
         0.0
     };
@@ -25213,7 +25738,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t2636 = if t2629 != 0.0 { 0.0 } else { t2635 };
     let t2637 = t2628 * t2636;
     w[453] = t2637;
-    let t2640 = p[106] * t2516;
+    let t2640 = p[114] * t2516;
     w[458] = t2640;
     let t2641 = t2516 / t2515;
     let t2642 = -t2641;
@@ -25227,7 +25752,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t2648 = if t2645 != 0.0 {
         0.0
     } else {
-        let t2646 = p[106] * t2435;
+        let t2646 = p[114] * t2435;
         t2646 + t2646
     };
     let t2649 = t2644 * t2648;
@@ -25235,7 +25760,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t2651 = t2642 * t2650;
     w[471] = t2651;
     let t2653 = if t2514 != 0.0 { t2640 + t2435 * t2651 } else { t2625 };
-    let t2655 = p[106] * t2525;
+    let t2655 = p[114] * t2525;
     w[475] = t2655;
     let t2656 = t2525 / t2524;
     let t2657 = -t2656;
@@ -25249,7 +25774,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t2663 = if t2660 != 0.0 {
         0.0
     } else {
-        let t2661 = p[106] * t2447;
+        let t2661 = p[114] * t2447;
         t2661 + t2661
     };
     let t2664 = t2659 * t2663;
@@ -25338,18 +25863,18 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
                 0.0
             } else {
                 if t2480 != 0.0 {
-                    t906 * t2653 - p[106]
+                    t906 * t2653 - p[114]
                 } else {
                     if t2476 != 0.0 {
-                        t906 * t2668 - p[106]
+                        t906 * t2668 - p[114]
                     } else {
                         if t2475 != 0.0 {
-                            t906 * t2624 - p[106]
+                            t906 * t2624 - p[114]
                         } else {
                             if t2457 != 0.0 {
-                                t906 * -t2685 - p[106]
+                                t906 * -t2685 - p[114]
                             } else {
-                                t906 * t2693 - p[106]
+                                t906 * t2693 - p[114]
                             }
                         }
                     }
@@ -25605,7 +26130,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     w[554] = t2881;
     let t2883 = if t2645 != 0.0 { 0.0 } else { t2881 * t2644 };
     w[555] = t2883;
-    let t2884 = p[106] * t2883;
+    let t2884 = p[114] * t2883;
     w[557] = t2884;
     let t2885 = if t2480 != 0.0 { t2822 } else { 0.0 };
     w[562] = t2885;
@@ -25626,7 +26151,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
         let t2894 = if t2643 != 0.0 {
             0.0
         } else {
-            t2642 * (t2438 * t2888 + (p[106] * t2878 + t2435 * t2891))
+            t2642 * (t2438 * t2888 + (p[114] * t2878 + t2435 * t2891))
                 + t2879 * -(t2516 * t2651 + t2650 * t2892)
         };
         t2644 * t2894 + t2881 * (t2649 * t2895)
@@ -25636,7 +26161,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t2899 = t2898 + (t2878 * t2651 + t2516 * t2891 + t2898);
     w[571] = t2899;
     let t2900 = t2332 + t7 * t2732
-        - (t2868 + p[106] * (t2869 + (t2870 + t2738) - t2899));
+        - (t2868 + p[114] * (t2869 + (t2870 + t2738) - t2899));
     let t2901 = if t2457 != 0.0 { 0.0 } else { t2764 };
     let t2902 = if t2457 != 0.0 { 0.0 } else { t2786 };
     let t2903 = -(t906 * t2901 + t2902);
@@ -25695,7 +26220,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     w[585] = t2939;
     let t2941 = if t2660 != 0.0 { 0.0 } else { t2939 * t2659 };
     w[586] = t2941;
-    let t2942 = p[106] * t2941;
+    let t2942 = p[114] * t2941;
     w[587] = t2942;
     let t2943 = if t2476 != 0.0 { t2823 } else { 0.0 };
     w[588] = t2943;
@@ -25716,7 +26241,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
         let t2952 = if t2658 != 0.0 {
             0.0
         } else {
-            t2657 * (t2450 * t2946 + (p[106] * t2936 + t2447 * t2949))
+            t2657 * (t2450 * t2946 + (p[114] * t2936 + t2447 * t2949))
                 + t2937 * -(t2525 * t2666 + t2665 * t2950)
         };
         t2659 * t2952 + t2939 * (t2664 * t2953)
@@ -25726,7 +26251,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t2957 = t2956 + (t2936 * t2666 + t2525 * t2949 + t2956);
     w[593] = t2957;
     let t2958 = t2927 + (t2910 * t2690 + t2392 * t2909 + t2927)
-        + p[106] * (t2928 + t2709 - t2957);
+        + p[114] * (t2928 + t2709 - t2957);
     let t2969 = if t2489 != 0.0 { t2781 } else { 0.0 };
     let t2971 = if t2493 != 0.0 { t2780 } else { 0.0 };
     let t2978 = if t2366 != 0.0 {
@@ -25918,21 +26443,21 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t3083 = t3050 - (t3066 + (t3053 * t2637 + t2508 * t3052 + t3066))
         - (t3082 + (t3069 * t2610 + t2499 * t3068 + t3082));
     w[619] = t3083;
-    let t3084 = p[80] - p[78];
-    let t3085 = p[81] - p[79];
+    let t3084 = p[84] - p[82];
+    let t3085 = p[85] - p[83];
     let t3086 = t3084 * t3084 + t3085 * t3085;
     let t3087: f64 = if t3086 < 1e-20 { 1.0 } else { 0.0 };
     w[620] = t3087;
-    let t3088 = p[79] - x[8];
+    let t3088 = p[83] - x[8];
     w[621] = t3088;
-    let t3089 = t3085 * (p[78] - x[7]) - t3084 * t3088;
+    let t3089 = t3085 * (p[82] - x[7]) - t3084 * t3088;
     let t3090: f64 = if t3089 < 0.0 { 1.0 } else { 0.0 };
     let t3091 = if t3087 != 0.0 { 1.0 } else { t3090 };
-    let t3092 = if t3091 != 0.0 { p[80] } else { p[78] };
-    let t3093 = if t3091 != 0.0 { p[78] } else { p[80] };
+    let t3092 = if t3091 != 0.0 { p[84] } else { p[82] };
+    let t3093 = if t3091 != 0.0 { p[82] } else { p[84] };
     let t3094 = t3092 - t3093;
-    let t3095 = if t3091 != 0.0 { p[81] } else { p[79] };
-    let t3096 = if t3091 != 0.0 { p[79] } else { p[81] };
+    let t3095 = if t3091 != 0.0 { p[85] } else { p[83] };
+    let t3096 = if t3091 != 0.0 { p[83] } else { p[85] };
     let t3097 = t3095 - t3096;
     let t3098 = t3094 * t3094 + t3097 * t3097;
     let t3099: f64 = if t3098 < 1e-20 { 1.0 } else { 0.0 };
@@ -25955,7 +26480,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t3111: f64 = if t3110 <= t856 { 1.0 } else { 0.0 };
     let t3112 = if t3105 != 0.0 { t3111 } else { 0.0 };
     w[624] = t3112;
-    let t3113 = x[7] - p[78];
+    let t3113 = x[7] - p[82];
     w[625] = t3113;
     let t3114 = t3088 * t3088 + t3113 * t3113;
     let t3115 = if 1e-24 > t3114 { 1e-24 } else { t3114 };
@@ -26047,11 +26572,11 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t3183: f64 = if 0.0 <= t3182 { 1.0 } else { 0.0 };
     w[647] = t3183;
     let t3184 = if t3183 != 0.0 { t3181 } else { t3175 };
-    let t3185 = p[106] * t3165;
+    let t3185 = p[114] * t3165;
     let t3186 = x[9] - t3185;
     w[648] = t3186;
     let t3187 = if t3183 != 0.0 { t3177 } else { t3179 };
-    let t3188 = p[106] * t3167;
+    let t3188 = p[114] * t3167;
     let t3189 = x[10] - t3188;
     w[649] = t3189;
     let t3190 = t3184 * t3186 + t3187 * t3189;
@@ -26064,11 +26589,11 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
         t3192 * t3192 + t3193 * t3193
     };
     let t3196 = if t3159 != 0.0 { t3154 } else { t3145 };
-    let t3197 = p[106] * t3135;
+    let t3197 = p[114] * t3135;
     let t3198 = x[9] - t3197;
     w[650] = t3198;
     let t3199 = if t3159 != 0.0 { t3133 } else { t3157 };
-    let t3200 = p[106] * t3137;
+    let t3200 = p[114] * t3137;
     let t3201 = x[10] - t3200;
     w[651] = t3201;
     let t3202 = t3196 * t3198 + t3199 * t3201;
@@ -26215,7 +26740,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t3291 = if t3091 != 0.0 {
         1.0
     } else {
-        let t3288 = (p[80] - x[7]) * (p[79] - p[81]) - (p[81] - x[8]) * (p[78] - p[80]);
+        let t3288 = (p[84] - x[7]) * (p[83] - p[85]) - (p[85] - x[8]) * (p[82] - p[84]);
         if t3288 < 0.0 { if t3090 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
     let t3303 = if t3291 != 0.0 {
@@ -26246,15 +26771,15 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     } else {
         0.0
     };
-    let t3304 = t3303 * (p[15] * p[82]);
+    let t3304 = t3303 * (p[15] * p[86]);
     w[678] = t3304;
-    let t3305 = p[119] * p[146];
-    let t3306 = p[147] * t3305;
-    let t3307 = if t3306 != 0.0 { 0.0 } else { p[184] };
-    let t3308 = if t3305 != 0.0 { 0.0 } else { p[171] };
+    let t3305 = p[127] * p[154];
+    let t3306 = p[155] * t3305;
+    let t3307 = if t3306 != 0.0 { 0.0 } else { p[192] };
+    let t3308 = if t3305 != 0.0 { 0.0 } else { p[179] };
     w[679] = t3308;
-    let t3310 = if p[147] != 0.0 {
-        if t3305 != 0.0 { p[171] } else { 0.0 }
+    let t3310 = if p[155] != 0.0 {
+        if t3305 != 0.0 { p[179] } else { 0.0 }
     } else {
         0.0
     };
@@ -26398,7 +26923,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     w[722] = t3387;
     let t3388 = t3379 * t3387;
     w[723] = t3388;
-    let t3391 = p[106] * t3267;
+    let t3391 = p[114] * t3267;
     w[724] = t3391;
     let t3392 = t3267 / t3266;
     w[725] = t3392;
@@ -26413,7 +26938,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t3399 = if t3396 != 0.0 {
         0.0
     } else {
-        let t3397 = p[106] * t3186;
+        let t3397 = p[114] * t3186;
         t3397 + t3397
     };
     let t3400 = t3395 * t3399;
@@ -26423,7 +26948,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t3402 = t3393 * t3401;
     w[732] = t3402;
     let t3404 = if t3265 != 0.0 { t3391 + t3186 * t3402 } else { t3376 };
-    let t3406 = p[106] * t3276;
+    let t3406 = p[114] * t3276;
     w[733] = t3406;
     let t3407 = t3276 / t3275;
     w[734] = t3407;
@@ -26438,7 +26963,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t3414 = if t3411 != 0.0 {
         0.0
     } else {
-        let t3412 = p[106] * t3198;
+        let t3412 = p[114] * t3198;
         t3412 + t3412
     };
     let t3415 = t3410 * t3414;
@@ -26534,18 +27059,18 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
                 0.0
             } else {
                 if t3231 != 0.0 {
-                    t906 * t3404 - p[106]
+                    t906 * t3404 - p[114]
                 } else {
                     if t3227 != 0.0 {
-                        t906 * t3419 - p[106]
+                        t906 * t3419 - p[114]
                     } else {
                         if t3226 != 0.0 {
-                            t906 * t3375 - p[106]
+                            t906 * t3375 - p[114]
                         } else {
                             if t3208 != 0.0 {
-                                t906 * -t3436 - p[106]
+                                t906 * -t3436 - p[114]
                             } else {
-                                t906 * t3444 - p[106]
+                                t906 * t3444 - p[114]
                             }
                         }
                     }
@@ -27016,7 +27541,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     w[633] = t3632;
     let t3634 = if t3396 != 0.0 { 0.0 } else { t3632 * t3395 };
     w[660] = t3634;
-    let t3635 = p[106] * t3634;
+    let t3635 = p[114] * t3634;
     w[662] = t3635;
     let t3636 = if t3231 != 0.0 { t3573 } else { 0.0 };
     w[665] = t3636;
@@ -27037,7 +27562,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
         let t3645 = if t3394 != 0.0 {
             0.0
         } else {
-            t3393 * (t3189 * t3639 + (p[106] * t3629 + t3186 * t3642))
+            t3393 * (t3189 * t3639 + (p[114] * t3629 + t3186 * t3642))
                 + t3630 * -(t3267 * t3402 + t3401 * t3643)
         };
         t3395 * t3645 + t3632 * (t3400 * t3646)
@@ -27047,7 +27572,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t3650 = t3649 + (t3629 * t3402 + t3267 * t3642 + t3649);
     w[675] = t3650;
     let t3651 = t3083 + t7 * t3483
-        - (t3619 + p[106] * (t3620 + (t3621 + t3489) - t3650));
+        - (t3619 + p[114] * (t3620 + (t3621 + t3489) - t3650));
     let t3652 = if t3208 != 0.0 { 0.0 } else { t3515 };
     let t3653 = if t3208 != 0.0 { 0.0 } else { t3537 };
     let t3654 = -(t906 * t3652 + t3653);
@@ -27106,7 +27631,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     w[700] = t3690;
     let t3692 = if t3411 != 0.0 { 0.0 } else { t3690 * t3410 };
     w[705] = t3692;
-    let t3693 = p[106] * t3692;
+    let t3693 = p[114] * t3692;
     w[706] = t3693;
     let t3694 = if t3227 != 0.0 { t3574 } else { 0.0 };
     w[708] = t3694;
@@ -27127,7 +27652,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
         let t3703 = if t3409 != 0.0 {
             0.0
         } else {
-            t3408 * (t3201 * t3697 + (p[106] * t3687 + t3198 * t3700))
+            t3408 * (t3201 * t3697 + (p[114] * t3687 + t3198 * t3700))
                 + t3688 * -(t3276 * t3417 + t3416 * t3701)
         };
         t3410 * t3703 + t3690 * (t3415 * t3704)
@@ -27137,7 +27662,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t3708 = t3707 + (t3687 * t3417 + t3276 * t3700 + t3707);
     w[722] = t3708;
     let t3709 = t3678 + (t3661 * t3441 + t3143 * t3660 + t3678)
-        + p[106] * (t3679 + t3460 - t3708);
+        + p[114] * (t3679 + t3460 - t3708);
     let t3720 = if t3240 != 0.0 { t3532 } else { 0.0 };
     let t3722 = if t3244 != 0.0 { t3531 } else { 0.0 };
     let t3729 = if t3117 != 0.0 {
@@ -27328,21 +27853,21 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t3833 = t3100 * t3830 - t3832;
     let t3834 = t3801 - (t3817 + (t3804 * t3388 + t3259 * t3803 + t3817))
         - (t3833 + (t3820 * t3361 + t3250 * t3819 + t3833));
-    let t3835 = p[75] - p[73];
-    let t3836 = p[76] - p[74];
+    let t3835 = p[78] - p[76];
+    let t3836 = p[79] - p[77];
     let t3837 = t3835 * t3835 + t3836 * t3836;
     let t3838: f64 = if t3837 < 1e-20 { 1.0 } else { 0.0 };
     w[775] = t3838;
-    let t3839 = p[74] - x[8];
+    let t3839 = p[77] - x[8];
     w[777] = t3839;
-    let t3840 = t3836 * (p[73] - x[7]) - t3835 * t3839;
+    let t3840 = t3836 * (p[76] - x[7]) - t3835 * t3839;
     let t3841: f64 = if t3840 < 0.0 { 1.0 } else { 0.0 };
     let t3842 = if t3838 != 0.0 { 1.0 } else { t3841 };
-    let t3843 = if t3842 != 0.0 { p[75] } else { p[73] };
-    let t3844 = if t3842 != 0.0 { p[73] } else { p[75] };
+    let t3843 = if t3842 != 0.0 { p[78] } else { p[76] };
+    let t3844 = if t3842 != 0.0 { p[76] } else { p[78] };
     let t3845 = t3843 - t3844;
-    let t3846 = if t3842 != 0.0 { p[76] } else { p[74] };
-    let t3847 = if t3842 != 0.0 { p[74] } else { p[76] };
+    let t3846 = if t3842 != 0.0 { p[79] } else { p[77] };
+    let t3847 = if t3842 != 0.0 { p[77] } else { p[79] };
     let t3848 = t3846 - t3847;
     let t3849 = t3845 * t3845 + t3848 * t3848;
     let t3850: f64 = if t3849 < 1e-20 { 1.0 } else { 0.0 };
@@ -27365,7 +27890,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t3862: f64 = if t3861 <= t856 { 1.0 } else { 0.0 };
     let t3863 = if t3856 != 0.0 { t3862 } else { 0.0 };
     w[780] = t3863;
-    let t3864 = x[7] - p[73];
+    let t3864 = x[7] - p[76];
     w[781] = t3864;
     let t3865 = t3839 * t3839 + t3864 * t3864;
     let t3866 = if 1e-24 > t3865 { 1e-24 } else { t3865 };
@@ -27454,11 +27979,11 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t3934: f64 = if 0.0 <= t3933 { 1.0 } else { 0.0 };
     w[812] = t3934;
     let t3935 = if t3934 != 0.0 { t3932 } else { t3926 };
-    let t3936 = p[106] * t3916;
+    let t3936 = p[114] * t3916;
     let t3937 = x[9] - t3936;
     w[813] = t3937;
     let t3938 = if t3934 != 0.0 { t3928 } else { t3930 };
-    let t3939 = p[106] * t3918;
+    let t3939 = p[114] * t3918;
     let t3940 = x[10] - t3939;
     w[814] = t3940;
     let t3941 = t3935 * t3937 + t3938 * t3940;
@@ -27471,11 +27996,11 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
         t3943 * t3943 + t3944 * t3944
     };
     let t3947 = if t3910 != 0.0 { t3905 } else { t3896 };
-    let t3948 = p[106] * t3886;
+    let t3948 = p[114] * t3886;
     let t3949 = x[9] - t3948;
     w[815] = t3949;
     let t3950 = if t3910 != 0.0 { t3884 } else { t3908 };
-    let t3951 = p[106] * t3888;
+    let t3951 = p[114] * t3888;
     let t3952 = x[10] - t3951;
     w[816] = t3952;
     let t3953 = t3947 * t3949 + t3950 * t3952;
@@ -27614,7 +28139,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t4042 = if t3842 != 0.0 {
         1.0
     } else {
-        let t4039 = (p[75] - x[7]) * (p[74] - p[76]) - (p[76] - x[8]) * (p[73] - p[75]);
+        let t4039 = (p[78] - x[7]) * (p[77] - p[79]) - (p[79] - x[8]) * (p[76] - p[78]);
         if t4039 < 0.0 { if t3841 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
     let t4054 = if t4042 != 0.0 {
@@ -27645,15 +28170,15 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     } else {
         0.0
     };
-    let t4055 = t4054 * (p[15] * p[77]);
+    let t4055 = t4054 * (p[15] * p[80]);
     w[835] = t4055;
-    let t4056 = p[119] * p[144];
-    let t4057 = p[145] * t4056;
-    let t4058 = if t4057 != 0.0 { 0.0 } else { p[183] };
-    let t4059 = if t4056 != 0.0 { 0.0 } else { p[170] };
+    let t4056 = p[127] * p[152];
+    let t4057 = p[153] * t4056;
+    let t4058 = if t4057 != 0.0 { 0.0 } else { p[191] };
+    let t4059 = if t4056 != 0.0 { 0.0 } else { p[178] };
     w[836] = t4059;
-    let t4061 = if p[145] != 0.0 {
-        if t4056 != 0.0 { p[170] } else { 0.0 }
+    let t4061 = if p[153] != 0.0 {
+        if t4056 != 0.0 { p[178] } else { 0.0 }
     } else {
         0.0
     };
@@ -27775,7 +28300,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t4138 = if t4131 != 0.0 { 0.0 } else { t4137 };
     let t4139 = t4130 * t4138;
     w[858] = t4139;
-    let t4142 = p[106] * t4018;
+    let t4142 = p[114] * t4018;
     w[859] = t4142;
     let t4143 = t4018 / t4017;
     let t4144 = -t4143;
@@ -27789,7 +28314,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t4150 = if t4147 != 0.0 {
         0.0
     } else {
-        let t4148 = p[106] * t3937;
+        let t4148 = p[114] * t3937;
         t4148 + t4148
     };
     let t4151 = t4146 * t4150;
@@ -27797,7 +28322,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t4153 = t4144 * t4152;
     w[864] = t4153;
     let t4155 = if t4016 != 0.0 { t4142 + t3937 * t4153 } else { t4127 };
-    let t4157 = p[106] * t4027;
+    let t4157 = p[114] * t4027;
     w[865] = t4157;
     let t4158 = t4027 / t4026;
     let t4159 = -t4158;
@@ -27811,7 +28336,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t4165 = if t4162 != 0.0 {
         0.0
     } else {
-        let t4163 = p[106] * t3949;
+        let t4163 = p[114] * t3949;
         t4163 + t4163
     };
     let t4166 = t4161 * t4165;
@@ -27900,18 +28425,18 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
                 0.0
             } else {
                 if t3982 != 0.0 {
-                    t906 * t4155 - p[106]
+                    t906 * t4155 - p[114]
                 } else {
                     if t3978 != 0.0 {
-                        t906 * t4170 - p[106]
+                        t906 * t4170 - p[114]
                     } else {
                         if t3977 != 0.0 {
-                            t906 * t4126 - p[106]
+                            t906 * t4126 - p[114]
                         } else {
                             if t3959 != 0.0 {
-                                t906 * -t4187 - p[106]
+                                t906 * -t4187 - p[114]
                             } else {
-                                t906 * t4195 - p[106]
+                                t906 * t4195 - p[114]
                             }
                         }
                     }
@@ -28167,7 +28692,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     w[901] = t4383;
     let t4385 = if t4147 != 0.0 { 0.0 } else { t4383 * t4146 };
     w[902] = t4385;
-    let t4386 = p[106] * t4385;
+    let t4386 = p[114] * t4385;
     w[903] = t4386;
     let t4387 = if t3982 != 0.0 { t4324 } else { 0.0 };
     w[904] = t4387;
@@ -28188,7 +28713,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
         let t4396 = if t4145 != 0.0 {
             0.0
         } else {
-            t4144 * (t3940 * t4390 + (p[106] * t4380 + t3937 * t4393))
+            t4144 * (t3940 * t4390 + (p[114] * t4380 + t3937 * t4393))
                 + t4381 * -(t4018 * t4153 + t4152 * t4394)
         };
         t4146 * t4396 + t4383 * (t4151 * t4397)
@@ -28198,7 +28723,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t4401 = t4400 + (t4380 * t4153 + t4018 * t4393 + t4400);
     w[909] = t4401;
     let t4402 = t3834 + t7 * t4234
-        - (t4370 + p[106] * (t4371 + (t4372 + t4240) - t4401));
+        - (t4370 + p[114] * (t4371 + (t4372 + t4240) - t4401));
     let t4403 = if t3959 != 0.0 { 0.0 } else { t4266 };
     let t4404 = if t3959 != 0.0 { 0.0 } else { t4288 };
     let t4405 = -(t906 * t4403 + t4404);
@@ -28257,7 +28782,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     w[923] = t4441;
     let t4443 = if t4162 != 0.0 { 0.0 } else { t4441 * t4161 };
     w[924] = t4443;
-    let t4444 = p[106] * t4443;
+    let t4444 = p[114] * t4443;
     w[925] = t4444;
     let t4445 = if t3978 != 0.0 { t4325 } else { 0.0 };
     w[926] = t4445;
@@ -28278,7 +28803,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
         let t4454 = if t4160 != 0.0 {
             0.0
         } else {
-            t4159 * (t3952 * t4448 + (p[106] * t4438 + t3949 * t4451))
+            t4159 * (t3952 * t4448 + (p[114] * t4438 + t3949 * t4451))
                 + t4439 * -(t4027 * t4168 + t4167 * t4452)
         };
         t4161 * t4454 + t4441 * (t4166 * t4455)
@@ -28288,7 +28813,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t4459 = t4458 + (t4438 * t4168 + t4027 * t4451 + t4458);
     w[931] = t4459;
     let t4460 = t4429 + (t4412 * t4192 + t3894 * t4411 + t4429)
-        + p[106] * (t4430 + t4211 - t4459);
+        + p[114] * (t4430 + t4211 - t4459);
     let t4471 = if t3991 != 0.0 { t4283 } else { 0.0 };
     let t4473 = if t3995 != 0.0 { t4282 } else { 0.0 };
     let t4480 = if t3868 != 0.0 {
@@ -28480,30 +29005,30 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t4585 = t4552 - (t4568 + (t4555 * t4139 + t4010 * t4554 + t4568))
         - (t4584 + (t4571 * t4112 + t4001 * t4570 + t4584));
     w[957] = t4585;
-    let t4586 = p[70] - p[68];
+    let t4586 = p[72] - p[70];
     w[958] = t4586;
-    let t4587 = p[71] - p[69];
+    let t4587 = p[73] - p[71];
     w[959] = t4587;
     let t4588 = t4586 * t4586 + t4587 * t4587;
     w[960] = t4588;
     let t4589: f64 = if t4588 < 1e-20 { 1.0 } else { 0.0 };
     w[961] = t4589;
-    let t4590 = p[69] - x[8];
+    let t4590 = p[71] - x[8];
     w[962] = t4590;
-    let t4591 = t4587 * (p[68] - x[7]) - t4586 * t4590;
+    let t4591 = t4587 * (p[70] - x[7]) - t4586 * t4590;
     let t4592: f64 = if t4591 < 0.0 { 1.0 } else { 0.0 };
     w[963] = t4592;
     let t4593 = if t4589 != 0.0 { 1.0 } else { t4592 };
     w[964] = t4593;
-    let t4594 = if t4593 != 0.0 { p[70] } else { p[68] };
+    let t4594 = if t4593 != 0.0 { p[72] } else { p[70] };
     w[965] = t4594;
-    let t4595 = if t4593 != 0.0 { p[68] } else { p[70] };
+    let t4595 = if t4593 != 0.0 { p[70] } else { p[72] };
     w[966] = t4595;
     let t4596 = t4594 - t4595;
     w[967] = t4596;
-    let t4597 = if t4593 != 0.0 { p[71] } else { p[69] };
+    let t4597 = if t4593 != 0.0 { p[73] } else { p[71] };
     w[968] = t4597;
-    let t4598 = if t4593 != 0.0 { p[69] } else { p[71] };
+    let t4598 = if t4593 != 0.0 { p[71] } else { p[73] };
     w[969] = t4598;
     let t4599 = t4597 - t4598;
     w[970] = t4599;
@@ -28562,7 +29087,7 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t4613: f64 = if t4612 <= t856 { 1.0 } else { 0.0 };
     let t4614 = if t4607 != 0.0 { t4613 } else { 0.0 };
     w[959] = t4614;
-    let t4615 = x[7] - p[68];
+    let t4615 = x[7] - p[70];
     w[960] = t4615;
     let t4616 = t4590 * t4590 + t4615 * t4615;
     let t4617 = if 1e-24 > t4616 { 1e-24 } else { t4616 };
@@ -28651,11 +29176,11 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t4685: f64 = if 0.0 <= t4684 { 1.0 } else { 0.0 };
     w[981] = t4685;
     let t4686 = if t4685 != 0.0 { t4683 } else { t4677 };
-    let t4687 = p[106] * t4667;
+    let t4687 = p[114] * t4667;
     let t4688 = x[9] - t4687;
     w[982] = t4688;
     let t4689 = if t4685 != 0.0 { t4679 } else { t4681 };
-    let t4690 = p[106] * t4669;
+    let t4690 = p[114] * t4669;
     let t4691 = x[10] - t4690;
     w[983] = t4691;
     let t4692 = t4686 * t4688 + t4689 * t4691;
@@ -28668,11 +29193,11 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
         t4694 * t4694 + t4695 * t4695
     };
     let t4698 = if t4661 != 0.0 { t4656 } else { t4647 };
-    let t4699 = p[106] * t4637;
+    let t4699 = p[114] * t4637;
     let t4700 = x[9] - t4699;
     w[984] = t4700;
     let t4701 = if t4661 != 0.0 { t4635 } else { t4659 };
-    let t4702 = p[106] * t4639;
+    let t4702 = p[114] * t4639;
     let t4703 = x[10] - t4702;
     w[985] = t4703;
     let t4704 = t4698 * t4700 + t4701 * t4703;
@@ -28811,7 +29336,7 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t4793 = if t4593 != 0.0 {
         1.0
     } else {
-        let t4790 = (p[70] - x[7]) * (p[69] - p[71]) - (p[71] - x[8]) * (p[68] - p[70]);
+        let t4790 = (p[72] - x[7]) * (p[71] - p[73]) - (p[73] - x[8]) * (p[70] - p[72]);
         if t4790 < 0.0 { if t4592 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
     let t4805 = if t4793 != 0.0 {
@@ -28842,15 +29367,15 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     } else {
         0.0
     };
-    let t4806 = t4805 * (p[15] * p[72]);
+    let t4806 = t4805 * (p[15] * p[74]);
     w[1004] = t4806;
-    let t4807 = p[119] * p[142];
-    let t4808 = p[143] * t4807;
-    let t4809 = if t4808 != 0.0 { 0.0 } else { p[182] };
-    let t4810 = if t4807 != 0.0 { 0.0 } else { p[169] };
+    let t4807 = p[127] * p[150];
+    let t4808 = p[151] * t4807;
+    let t4809 = if t4808 != 0.0 { 0.0 } else { p[190] };
+    let t4810 = if t4807 != 0.0 { 0.0 } else { p[177] };
     w[1005] = t4810;
-    let t4812 = if p[143] != 0.0 {
-        if t4807 != 0.0 { p[169] } else { 0.0 }
+    let t4812 = if p[151] != 0.0 {
+        if t4807 != 0.0 { p[177] } else { 0.0 }
     } else {
         0.0
     };
@@ -28972,7 +29497,7 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t4889 = if t4882 != 0.0 { 0.0 } else { t4888 };
     let t4890 = t4881 * t4889;
     w[1027] = t4890;
-    let t4893 = p[106] * t4769;
+    let t4893 = p[114] * t4769;
     w[1028] = t4893;
     let t4894 = t4769 / t4768;
     let t4895 = -t4894;
@@ -28986,7 +29511,7 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t4901 = if t4898 != 0.0 {
         0.0
     } else {
-        let t4899 = p[106] * t4688;
+        let t4899 = p[114] * t4688;
         t4899 + t4899
     };
     let t4902 = t4897 * t4901;
@@ -28994,7 +29519,7 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t4904 = t4895 * t4903;
     w[1033] = t4904;
     let t4906 = if t4767 != 0.0 { t4893 + t4688 * t4904 } else { t4878 };
-    let t4908 = p[106] * t4778;
+    let t4908 = p[114] * t4778;
     w[1034] = t4908;
     let t4909 = t4778 / t4777;
     let t4910 = -t4909;
@@ -29008,7 +29533,7 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t4916 = if t4913 != 0.0 {
         0.0
     } else {
-        let t4914 = p[106] * t4700;
+        let t4914 = p[114] * t4700;
         t4914 + t4914
     };
     let t4917 = t4912 * t4916;
@@ -29097,18 +29622,18 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
                 0.0
             } else {
                 if t4733 != 0.0 {
-                    t906 * t4906 - p[106]
+                    t906 * t4906 - p[114]
                 } else {
                     if t4729 != 0.0 {
-                        t906 * t4921 - p[106]
+                        t906 * t4921 - p[114]
                     } else {
                         if t4728 != 0.0 {
-                            t906 * t4877 - p[106]
+                            t906 * t4877 - p[114]
                         } else {
                             if t4710 != 0.0 {
-                                t906 * -t4938 - p[106]
+                                t906 * -t4938 - p[114]
                             } else {
-                                t906 * t4946 - p[106]
+                                t906 * t4946 - p[114]
                             }
                         }
                     }
@@ -29364,7 +29889,7 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     w[1070] = t5134;
     let t5136 = if t4898 != 0.0 { 0.0 } else { t5134 * t4897 };
     w[1071] = t5136;
-    let t5137 = p[106] * t5136;
+    let t5137 = p[114] * t5136;
     w[1072] = t5137;
     let t5138 = if t4733 != 0.0 { t5075 } else { 0.0 };
     w[1073] = t5138;
@@ -29385,7 +29910,7 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
         let t5147 = if t4896 != 0.0 {
             0.0
         } else {
-            t4895 * (t4691 * t5141 + (p[106] * t5131 + t4688 * t5144))
+            t4895 * (t4691 * t5141 + (p[114] * t5131 + t4688 * t5144))
                 + t5132 * -(t4769 * t4904 + t4903 * t5145)
         };
         t4897 * t5147 + t5134 * (t4902 * t5148)
@@ -29395,7 +29920,7 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t5152 = t5151 + (t5131 * t4904 + t4769 * t5144 + t5151);
     w[1078] = t5152;
     let t5153 = t4585 + t7 * t4985
-        - (t5121 + p[106] * (t5122 + (t5123 + t4991) - t5152));
+        - (t5121 + p[114] * (t5122 + (t5123 + t4991) - t5152));
     let t5154 = if t4710 != 0.0 { 0.0 } else { t5017 };
     let t5155 = if t4710 != 0.0 { 0.0 } else { t5039 };
     let t5156 = -(t906 * t5154 + t5155);
@@ -29454,7 +29979,7 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     w[1092] = t5192;
     let t5194 = if t4913 != 0.0 { 0.0 } else { t5192 * t4912 };
     w[1093] = t5194;
-    let t5195 = p[106] * t5194;
+    let t5195 = p[114] * t5194;
     w[1094] = t5195;
     let t5196 = if t4729 != 0.0 { t5076 } else { 0.0 };
     w[1095] = t5196;
@@ -29475,7 +30000,7 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
         let t5205 = if t4911 != 0.0 {
             0.0
         } else {
-            t4910 * (t4703 * t5199 + (p[106] * t5189 + t4700 * t5202))
+            t4910 * (t4703 * t5199 + (p[114] * t5189 + t4700 * t5202))
                 + t5190 * -(t4778 * t4919 + t4918 * t5203)
         };
         t4912 * t5205 + t5192 * (t4917 * t5206)
@@ -29485,7 +30010,7 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t5210 = t5209 + (t5189 * t4919 + t4778 * t5202 + t5209);
     w[1100] = t5210;
     let t5211 = t5180 + (t5163 * t4943 + t4645 * t5162 + t5180)
-        + p[106] * (t5181 + t4962 - t5210);
+        + p[114] * (t5181 + t4962 - t5210);
     let t5222 = if t4742 != 0.0 { t5034 } else { 0.0 };
     let t5224 = if t4746 != 0.0 { t5033 } else { 0.0 };
     let t5231 = if t4619 != 0.0 {
@@ -29677,24 +30202,24 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t5336 = t5303 - (t5319 + (t5306 * t4890 + t4761 * t5305 + t5319))
         - (t5335 + (t5322 * t4863 + t4752 * t5321 + t5335));
     w[1126] = t5336;
-    let t5337 = p[65] - p[63];
-    let t5338 = p[66] - p[64];
+    let t5337 = p[66] - p[64];
+    let t5338 = p[67] - p[65];
     let t5339 = t5337 * t5337 + t5338 * t5338;
     let t5340: f64 = if t5339 < 1e-20 { 1.0 } else { 0.0 };
     w[1127] = t5340;
-    let t5341 = p[64] - x[8];
+    let t5341 = p[65] - x[8];
     w[1128] = t5341;
-    let t5342 = t5338 * (p[63] - x[7]) - t5337 * t5341;
+    let t5342 = t5338 * (p[64] - x[7]) - t5337 * t5341;
     let t5343: f64 = if t5342 < 0.0 { 1.0 } else { 0.0 };
     w[1129] = t5343;
     let t5344 = if t5340 != 0.0 { 1.0 } else { t5343 };
     w[1130] = t5344;
-    let t5345 = if t5344 != 0.0 { p[65] } else { p[63] };
+    let t5345 = if t5344 != 0.0 { p[66] } else { p[64] };
     w[1131] = t5345;
-    let t5346 = if t5344 != 0.0 { p[63] } else { p[65] };
+    let t5346 = if t5344 != 0.0 { p[64] } else { p[66] };
     let t5347 = t5345 - t5346;
-    let t5348 = if t5344 != 0.0 { p[66] } else { p[64] };
-    let t5349 = if t5344 != 0.0 { p[64] } else { p[66] };
+    let t5348 = if t5344 != 0.0 { p[67] } else { p[65] };
+    let t5349 = if t5344 != 0.0 { p[65] } else { p[67] };
     let t5350 = t5348 - t5349;
     let t5351 = t5347 * t5347 + t5350 * t5350;
     let t5352: f64 = if t5351 < 1e-20 { 1.0 } else { 0.0 };
@@ -29718,7 +30243,7 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t5364: f64 = if t5363 <= t856 { 1.0 } else { 0.0 };
     let t5365 = if t5358 != 0.0 { t5364 } else { 0.0 };
     w[1135] = t5365;
-    let t5366 = x[7] - p[63];
+    let t5366 = x[7] - p[64];
     w[1136] = t5366;
     let t5367 = t5341 * t5341 + t5366 * t5366;
     w[1137] = t5367;
@@ -29823,13 +30348,13 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     w[1170] = t5436;
     let t5437 = if t5436 != 0.0 { t5434 } else { t5428 };
     w[1171] = t5437;
-    let t5438 = p[106] * t5418;
+    let t5438 = p[114] * t5418;
     w[1172] = t5438;
     let t5439 = x[9] - t5438;
     w[1173] = t5439;
     let t5440 = if t5436 != 0.0 { t5430 } else { t5432 };
     w[1174] = t5440;
-    let t5441 = p[106] * t5420;
+    let t5441 = p[114] * t5420;
     w[1175] = t5441;
     let t5442 = x[10] - t5441;
     w[1176] = t5442;
@@ -29844,13 +30369,13 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     };
     let t5449 = if t5412 != 0.0 { t5407 } else { t5398 };
     w[1177] = t5449;
-    let t5450 = p[106] * t5388;
+    let t5450 = p[114] * t5388;
     w[1178] = t5450;
     let t5451 = x[9] - t5450;
     w[1179] = t5451;
     let t5452 = if t5412 != 0.0 { t5386 } else { t5410 };
     w[1180] = t5452;
-    let t5453 = p[106] * t5390;
+    let t5453 = p[114] * t5390;
     w[1181] = t5453;
     let t5454 = x[10] - t5453;
     w[1182] = t5454;
@@ -30106,7 +30631,7 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t5544 = if t5344 != 0.0 {
         1.0
     } else {
-        let t5541 = (p[65] - x[7]) * (p[64] - p[66]) - (p[66] - x[8]) * (p[63] - p[65]);
+        let t5541 = (p[66] - x[7]) * (p[65] - p[67]) - (p[67] - x[8]) * (p[64] - p[66]);
         if t5541 < 0.0 { if t5343 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
     let t5556 = if t5544 != 0.0 {
@@ -30137,15 +30662,15 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     } else {
         0.0
     };
-    let t5557 = t5556 * (p[15] * p[67]);
+    let t5557 = t5556 * (p[15] * p[68]);
     w[1130] = t5557;
-    let t5558 = p[119] * p[140];
-    let t5559 = p[141] * t5558;
-    let t5560 = if t5559 != 0.0 { 0.0 } else { p[181] };
-    let t5561 = if t5558 != 0.0 { 0.0 } else { p[168] };
+    let t5558 = p[127] * p[148];
+    let t5559 = p[149] * t5558;
+    let t5560 = if t5559 != 0.0 { 0.0 } else { p[189] };
+    let t5561 = if t5558 != 0.0 { 0.0 } else { p[176] };
     w[1131] = t5561;
-    let t5563 = if p[141] != 0.0 {
-        if t5558 != 0.0 { p[168] } else { 0.0 }
+    let t5563 = if p[149] != 0.0 {
+        if t5558 != 0.0 { p[176] } else { 0.0 }
     } else {
         0.0
     };
@@ -30267,7 +30792,7 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t5640 = if t5633 != 0.0 { 0.0 } else { t5639 };
     let t5641 = t5632 * t5640;
     w[1178] = t5641;
-    let t5644 = p[106] * t5520;
+    let t5644 = p[114] * t5520;
     w[1180] = t5644;
     let t5645 = t5520 / t5519;
     let t5646 = -t5645;
@@ -30281,7 +30806,7 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t5652 = if t5649 != 0.0 {
         0.0
     } else {
-        let t5650 = p[106] * t5439;
+        let t5650 = p[114] * t5439;
         t5650 + t5650
     };
     let t5653 = t5648 * t5652;
@@ -30289,7 +30814,7 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t5655 = t5646 * t5654;
     w[1195] = t5655;
     let t5657 = if t5518 != 0.0 { t5644 + t5439 * t5655 } else { t5629 };
-    let t5659 = p[106] * t5529;
+    let t5659 = p[114] * t5529;
     w[1198] = t5659;
     let t5660 = t5529 / t5528;
     let t5661 = -t5660;
@@ -30303,7 +30828,7 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t5667 = if t5664 != 0.0 {
         0.0
     } else {
-        let t5665 = p[106] * t5451;
+        let t5665 = p[114] * t5451;
         t5665 + t5665
     };
     let t5668 = t5663 * t5667;
@@ -30392,18 +30917,18 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
                 0.0
             } else {
                 if t5484 != 0.0 {
-                    t906 * t5657 - p[106]
+                    t906 * t5657 - p[114]
                 } else {
                     if t5480 != 0.0 {
-                        t906 * t5672 - p[106]
+                        t906 * t5672 - p[114]
                     } else {
                         if t5479 != 0.0 {
-                            t906 * t5628 - p[106]
+                            t906 * t5628 - p[114]
                         } else {
                             if t5461 != 0.0 {
-                                t906 * -t5689 - p[106]
+                                t906 * -t5689 - p[114]
                             } else {
-                                t906 * t5697 - p[106]
+                                t906 * t5697 - p[114]
                             }
                         }
                     }
@@ -30659,7 +31184,7 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     w[1238] = t5885;
     let t5887 = if t5649 != 0.0 { 0.0 } else { t5885 * t5648 };
     w[1239] = t5887;
-    let t5888 = p[106] * t5887;
+    let t5888 = p[114] * t5887;
     w[1240] = t5888;
     let t5889 = if t5484 != 0.0 { t5826 } else { 0.0 };
     w[1241] = t5889;
@@ -30680,7 +31205,7 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
         let t5898 = if t5647 != 0.0 {
             0.0
         } else {
-            t5646 * (t5442 * t5892 + (p[106] * t5882 + t5439 * t5895))
+            t5646 * (t5442 * t5892 + (p[114] * t5882 + t5439 * t5895))
                 + t5883 * -(t5520 * t5655 + t5654 * t5896)
         };
         t5648 * t5898 + t5885 * (t5653 * t5899)
@@ -30690,7 +31215,7 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t5903 = t5902 + (t5882 * t5655 + t5520 * t5895 + t5902);
     w[1246] = t5903;
     let t5904 = t5336 + t7 * t5736
-        - (t5872 + p[106] * (t5873 + (t5874 + t5742) - t5903));
+        - (t5872 + p[114] * (t5873 + (t5874 + t5742) - t5903));
     let t5905 = if t5461 != 0.0 { 0.0 } else { t5768 };
     let t5906 = if t5461 != 0.0 { 0.0 } else { t5790 };
     let t5907 = -(t906 * t5905 + t5906);
@@ -30749,7 +31274,7 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     w[1260] = t5943;
     let t5945 = if t5664 != 0.0 { 0.0 } else { t5943 * t5663 };
     w[1261] = t5945;
-    let t5946 = p[106] * t5945;
+    let t5946 = p[114] * t5945;
     w[1262] = t5946;
     let t5947 = if t5480 != 0.0 { t5827 } else { 0.0 };
     w[1263] = t5947;
@@ -30770,7 +31295,7 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
         let t5956 = if t5662 != 0.0 {
             0.0
         } else {
-            t5661 * (t5454 * t5950 + (p[106] * t5940 + t5451 * t5953))
+            t5661 * (t5454 * t5950 + (p[114] * t5940 + t5451 * t5953))
                 + t5941 * -(t5529 * t5670 + t5669 * t5954)
         };
         t5663 * t5956 + t5943 * (t5668 * t5957)
@@ -30780,7 +31305,7 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t5961 = t5960 + (t5940 * t5670 + t5529 * t5953 + t5960);
     w[1268] = t5961;
     let t5962 = t5931 + (t5914 * t5694 + t5396 * t5913 + t5931)
-        + p[106] * (t5932 + t5713 - t5961);
+        + p[114] * (t5932 + t5713 - t5961);
     let t5973 = if t5493 != 0.0 { t5785 } else { 0.0 };
     let t5975 = if t5497 != 0.0 { t5784 } else { 0.0 };
     let t5982 = if t5370 != 0.0 {
@@ -31105,11 +31630,11 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     w[1325] = t6187;
     let t6188 = if t6187 != 0.0 { t6185 } else { t6179 };
     w[1326] = t6188;
-    let t6189 = p[106] * t6169;
+    let t6189 = p[114] * t6169;
     let t6190 = x[9] - t6189;
     w[1327] = t6190;
     let t6191 = if t6187 != 0.0 { t6181 } else { t6183 };
-    let t6192 = p[106] * t6171;
+    let t6192 = p[114] * t6171;
     w[1328] = t6192;
     let t6193 = x[10] - t6192;
     w[1329] = t6193;
@@ -31124,11 +31649,11 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     };
     let t6200 = if t6163 != 0.0 { t6158 } else { t6149 };
     w[1330] = t6200;
-    let t6201 = p[106] * t6139;
+    let t6201 = p[114] * t6139;
     let t6202 = x[9] - t6201;
     w[1331] = t6202;
     let t6203 = if t6163 != 0.0 { t6137 } else { t6161 };
-    let t6204 = p[106] * t6141;
+    let t6204 = p[114] * t6141;
     w[1332] = t6204;
     let t6205 = x[10] - t6204;
     w[1333] = t6205;
@@ -31309,13 +31834,13 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     };
     let t6308 = t6307 * (p[15] * p[62]);
     w[1360] = t6308;
-    let t6309 = p[119] * p[138];
-    let t6310 = p[139] * t6309;
-    let t6311 = if t6310 != 0.0 { 0.0 } else { p[180] };
-    let t6312 = if t6309 != 0.0 { 0.0 } else { p[167] };
+    let t6309 = p[127] * p[146];
+    let t6310 = p[147] * t6309;
+    let t6311 = if t6310 != 0.0 { 0.0 } else { p[188] };
+    let t6312 = if t6309 != 0.0 { 0.0 } else { p[175] };
     w[1361] = t6312;
-    let t6314 = if p[139] != 0.0 {
-        if t6309 != 0.0 { p[167] } else { 0.0 }
+    let t6314 = if p[147] != 0.0 {
+        if t6309 != 0.0 { p[175] } else { 0.0 }
     } else {
         0.0
     };
@@ -31459,7 +31984,7 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     w[1404] = t6391;
     let t6392 = t6383 * t6391;
     w[1405] = t6392;
-    let t6395 = p[106] * t6271;
+    let t6395 = p[114] * t6271;
     w[1406] = t6395;
     let t6396 = t6271 / t6270;
     w[1407] = t6396;
@@ -31474,7 +31999,7 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t6403 = if t6400 != 0.0 {
         0.0
     } else {
-        let t6401 = p[106] * t6190;
+        let t6401 = p[114] * t6190;
         t6401 + t6401
     };
     let t6404 = t6399 * t6403;
@@ -31484,7 +32009,7 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t6406 = t6397 * t6405;
     w[1414] = t6406;
     let t6408 = if t6269 != 0.0 { t6395 + t6190 * t6406 } else { t6380 };
-    let t6410 = p[106] * t6280;
+    let t6410 = p[114] * t6280;
     w[1415] = t6410;
     let t6411 = t6280 / t6279;
     w[1416] = t6411;
@@ -31499,7 +32024,7 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t6418 = if t6415 != 0.0 {
         0.0
     } else {
-        let t6416 = p[106] * t6202;
+        let t6416 = p[114] * t6202;
         t6416 + t6416
     };
     let t6419 = t6414 * t6418;
@@ -31599,18 +32124,18 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
                 0.0
             } else {
                 if t6235 != 0.0 {
-                    t906 * t6408 - p[106]
+                    t906 * t6408 - p[114]
                 } else {
                     if t6231 != 0.0 {
-                        t906 * t6423 - p[106]
+                        t906 * t6423 - p[114]
                     } else {
                         if t6230 != 0.0 {
-                            t906 * t6379 - p[106]
+                            t906 * t6379 - p[114]
                         } else {
                             if t6212 != 0.0 {
-                                t906 * -t6440 - p[106]
+                                t906 * -t6440 - p[114]
                             } else {
-                                t906 * t6448 - p[106]
+                                t906 * t6448 - p[114]
                             }
                         }
                     }
@@ -32048,7 +32573,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     w[1357] = t6636;
     let t6638 = if t6400 != 0.0 { 0.0 } else { t6636 * t6399 };
     w[1364] = t6638;
-    let t6639 = p[106] * t6638;
+    let t6639 = p[114] * t6638;
     w[1365] = t6639;
     let t6640 = if t6235 != 0.0 { t6577 } else { 0.0 };
     w[1366] = t6640;
@@ -32069,7 +32594,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
         let t6649 = if t6398 != 0.0 {
             0.0
         } else {
-            t6397 * (t6193 * t6643 + (p[106] * t6633 + t6190 * t6646))
+            t6397 * (t6193 * t6643 + (p[114] * t6633 + t6190 * t6646))
                 + t6634 * -(t6271 * t6406 + t6405 * t6647)
         };
         t6399 * t6649 + t6636 * (t6404 * t6650)
@@ -32079,7 +32604,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t6654 = t6653 + (t6633 * t6406 + t6271 * t6646 + t6653);
     w[1373] = t6654;
     let t6655 = t6087 + t7 * t6487
-        - (t6623 + p[106] * (t6624 + (t6625 + t6493) - t6654));
+        - (t6623 + p[114] * (t6624 + (t6625 + t6493) - t6654));
     let t6656 = if t6212 != 0.0 { 0.0 } else { t6519 };
     let t6657 = if t6212 != 0.0 { 0.0 } else { t6541 };
     let t6658 = -(t906 * t6656 + t6657);
@@ -32138,7 +32663,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     w[1404] = t6694;
     let t6696 = if t6415 != 0.0 { 0.0 } else { t6694 * t6414 };
     w[1407] = t6696;
-    let t6697 = p[106] * t6696;
+    let t6697 = p[114] * t6696;
     w[1412] = t6697;
     let t6698 = if t6231 != 0.0 { t6578 } else { 0.0 };
     w[1413] = t6698;
@@ -32159,7 +32684,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
         let t6707 = if t6413 != 0.0 {
             0.0
         } else {
-            t6412 * (t6205 * t6701 + (p[106] * t6691 + t6202 * t6704))
+            t6412 * (t6205 * t6701 + (p[114] * t6691 + t6202 * t6704))
                 + t6692 * -(t6280 * t6421 + t6420 * t6705)
         };
         t6414 * t6707 + t6694 * (t6419 * t6708)
@@ -32169,7 +32694,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t6712 = t6711 + (t6691 * t6421 + t6280 * t6704 + t6711);
     w[1427] = t6712;
     let t6713 = t6682 + (t6665 * t6445 + t6147 * t6664 + t6682)
-        + p[106] * (t6683 + t6464 - t6712);
+        + p[114] * (t6683 + t6464 - t6712);
     let t6724 = if t6244 != 0.0 { t6536 } else { 0.0 };
     let t6726 = if t6248 != 0.0 { t6535 } else { 0.0 };
     let t6733 = if t6121 != 0.0 {
@@ -32395,30 +32920,30 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t6857 = t6856.sqrt();
     let t6858: f64 = if 1e-12 < t6857 { 1.0 } else { 0.0 };
     w[1477] = t6858;
-    let t6859 = t7 + (p[29] + p[109]);
+    let t6859 = t7 + (p[29] + p[117]);
     w[1478] = t6859;
     let t6860 = 4.0 * t6859 - t6857;
     w[1479] = t6860;
-    let t6861 = p[119] * p[128];
+    let t6861 = p[127] * p[136];
     let t6862 = t6859 * t6859;
     let t6863 = t6848 * t6848 + t6852 * t6852;
     let t6865 = if t6861 != 0.0 {
-        p[129]
+        p[137]
     } else {
         if t6862 < t6863 { 1.0 } else { 0.0 }
     };
     w[1480] = t6865;
-    let t6866 = p[105] * t6848;
+    let t6866 = p[113] * t6848;
     w[1481] = t6866;
     let t6867 = t6847 - t6866;
     w[1482] = t6867;
-    let t6868 = p[105] * t6852;
+    let t6868 = p[113] * t6852;
     w[1483] = t6868;
     let t6869 = t6851 - t6868;
     w[1484] = t6869;
     let t6871 = t6867 * t6867 + t6869 * t6869;
     let t6876 = if t6861 != 0.0 {
-        p[130]
+        p[138]
     } else {
         let t6870 = t6848 * t6867 + t6852 * t6869;
         if t6870 < 0.0 {
@@ -32438,7 +32963,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t6881 = t6869 * t6880;
     w[1487] = t6881;
     let t6884 = if t6861 != 0.0 {
-        p[131]
+        p[139]
     } else {
         let t6882 = t6848 * t6869 - t6852 * t6867;
         if 0.0 < t6882 { 1.0 } else { 0.0 }
@@ -32479,13 +33004,13 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     w[1497] = t6906;
     let t6907 = p[15] * p[33];
     w[1498] = t6907;
-    let t6908 = p[119] * p[136];
-    let t6909 = p[137] * t6908;
-    let t6910 = if t6909 != 0.0 { 0.0 } else { p[179] };
-    let t6911 = if t6908 != 0.0 { 0.0 } else { p[166] };
+    let t6908 = p[127] * p[144];
+    let t6909 = p[145] * t6908;
+    let t6910 = if t6909 != 0.0 { 0.0 } else { p[187] };
+    let t6911 = if t6908 != 0.0 { 0.0 } else { p[174] };
     w[1499] = t6911;
-    let t6913 = if p[137] != 0.0 {
-        if t6908 != 0.0 { p[166] } else { 0.0 }
+    let t6913 = if p[145] != 0.0 {
+        if t6908 != 0.0 { p[174] } else { 0.0 }
     } else {
         0.0
     };
@@ -32495,10 +33020,10 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     w[1501] = t6915;
     let t6916 = -t6915;
     w[1502] = t6916;
-    let t6917 = p[107] * (t6906 * t6916);
+    let t6917 = p[115] * (t6906 * t6916);
     let t6918 = if t6865 != 0.0 { 0.0 } else { t6917 };
     w[1503] = t6918;
-    let t6919 = p[105] * t6859 - t6878;
+    let t6919 = p[113] * t6859 - t6878;
     w[1504] = t6919;
     let t6921 = t6852 * t6889;
     let t6922 = t6848 * t6859 + t6921;
@@ -32514,7 +33039,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     } else {
         t6905 * t6860
     };
-    let t6932 = x[10] + p[107] * t6931;
+    let t6932 = x[10] + p[115] * t6931;
     w[1509] = t6932;
     let t6934 = if t6907 != 0.0 { x[14] * t6914 + x[18] * t109 } else { 0.0 };
     let t6935 = t6932 * t6916 + t6934;
@@ -32536,7 +33061,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
         -t6946
     };
     w[1513] = t6948;
-    let t6949 = p[107] * (t6948 * t6915);
+    let t6949 = p[115] * (t6948 * t6915);
     let t6950 = if t6865 != 0.0 { 0.0 } else { t6949 };
     w[1514] = t6950;
     let t6955 = if t6865 != 0.0 {
@@ -32544,7 +33069,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     } else {
         t6946 * t6860
     };
-    let t6956 = x[9] + p[107] * t6955;
+    let t6956 = x[9] + p[115] * t6955;
     w[1515] = t6956;
     let t6958 = if t6907 != 0.0 { x[13] * t6914 + x[18] * t127 } else { 0.0 };
     let t6959 = -(t6956 * t6916 + t6958);
@@ -32587,7 +33112,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t6986 = if t6983 != 0.0 {
         0.0
     } else {
-        let t6984 = p[105] * t6867;
+        let t6984 = p[113] * t6867;
         t6984 + t6984
     };
     let t6987 = t6982 * t6986;
@@ -32645,7 +33170,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     w[1539] = t7021;
     let t7022 = t6916 * t7021;
     w[1540] = t7022;
-    let t7023 = p[107] * t7022;
+    let t7023 = p[115] * t7022;
     let t7024 = if t6865 != 0.0 { 0.0 } else { t7023 };
     let t7025 = -t6987;
     let t7027 = t6852 * t7000;
@@ -32667,14 +33192,14 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     } else {
         t6860 * t7020 + t6905 * t6978
     };
-    let t7038 = p[107] * t7037;
+    let t7038 = p[115] * t7037;
     w[1542] = t7038;
     let t7039 = t6916 * t7038;
     let t7040 = if t6865 != 0.0 { 0.0 } else { t7039 };
     let t7041 = t6918 * t6978 + t6860 * t7024 + t7040;
     let t7043 = if t6846 != 0.0 { if t6858 != 0.0 { 0.0 } else { t7041 } } else { 0.0 };
     w[1543] = t7043;
-    let t7044 = p[105] * t6880;
+    let t7044 = p[113] * t6880;
     w[1544] = t7044;
     let t7045 = t7044 + t6867 * t6989;
     let t7048 = 4.0 * t6899;
@@ -32692,7 +33217,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     w[1546] = t7054;
     let t7055 = t6915 * t7054;
     w[1547] = t7055;
-    let t7056 = p[107] * t7055;
+    let t7056 = p[115] * t7055;
     let t7057 = if t6865 != 0.0 { 0.0 } else { t7056 };
     let t7062 = if t6865 != 0.0 {
         if t6876 != 0.0 {
@@ -32703,7 +33228,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     } else {
         t6860 * t7052 + t6946 * t6978
     };
-    let t7063 = p[107] * t7062;
+    let t7063 = p[115] * t7062;
     w[1548] = t7063;
     let t7064 = -(t6916 * t7063);
     let t7065 = if t6865 != 0.0 { 0.0 } else { t7064 };
@@ -32815,10 +33340,10 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t7131 = t7124 + t7130;
     w[1576] = t7131;
     let t7132 = t6907 * t6861;
-    let t7133 = if t7132 != 0.0 { p[196] } else { 0.0 };
-    let t7134 = if p[129] != 0.0 { t7133 } else { 0.0 };
+    let t7133 = if t7132 != 0.0 { p[204] } else { 0.0 };
+    let t7134 = if p[137] != 0.0 { t7133 } else { 0.0 };
     let t7136 = if t6998 != 0.0 { 0.0 } else { t7121 * t6997 };
-    let t7137 = if p[129] != 0.0 { 0.0 } else { t7133 };
+    let t7137 = if p[137] != 0.0 { 0.0 } else { t7133 };
     let t7139 = if t6993 != 0.0 { 0.0 } else { t7127 * t6992 };
     let t7140 = t7134 + t7136 - t7137 + t7139;
     w[1577] = t7140;
@@ -32860,14 +33385,14 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t7161 = t7160 + (t7143 * t7012 + t6899 * t7152 + t7160);
     w[1588] = t7161;
     let t7162 = t7117 * t7000 + t6889 * t7112 + 4.0 * -t7161 + t6859 * t7115;
-    let t7163 = p[129] * t7132;
+    let t7163 = p[137] * t7132;
     w[1589] = t7163;
-    let t7164 = if t7163 != 0.0 { p[197] } else { 0.0 };
-    let t7165 = if p[130] != 0.0 { 0.0 } else { t7164 };
-    let t7166 = if p[130] != 0.0 { t7164 } else { 0.0 };
+    let t7164 = if t7163 != 0.0 { p[205] } else { 0.0 };
+    let t7165 = if p[138] != 0.0 { 0.0 } else { t7164 };
+    let t7166 = if p[138] != 0.0 { t7164 } else { 0.0 };
     let t7167 = t7165 - t7166;
     w[1590] = t7167;
-    let t7168 = p[105] * t7167;
+    let t7168 = p[113] * t7167;
     w[1591] = t7168;
     let t7169 = if t6876 != 0.0 { t7076 } else { 0.0 };
     w[1592] = t7169;
@@ -32889,7 +33414,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     w[1599] = t7179;
     let t7181 = if t6983 != 0.0 { 0.0 } else { t7179 * t6982 };
     w[1600] = t7181;
-    let t7182 = p[105] * t7181;
+    let t7182 = p[113] * t7181;
     w[1601] = t7182;
     let t7183 = if t6876 != 0.0 { t7087 } else { 0.0 };
     let t7184 = if t6876 != 0.0 { t7105 } else { 0.0 };
@@ -32908,7 +33433,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
         let t7191 = if t6981 != 0.0 {
             0.0
         } else {
-            t6980 * (t6869 * t7185 + (p[105] * t7175 + t6867 * t7188))
+            t6980 * (t6869 * t7185 + (p[113] * t7175 + t6867 * t7188))
                 + t7176 * -(t6880 * t6989 + t6988 * t7189)
         };
         let t7192 = t7169 * t6990 + t6881 * t7183 + (t7170 * t7045 + t6940 * t7186);
@@ -32920,7 +33445,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     w[1606] = t7197;
     let t7198 = t7196 + (t7175 * t6989 + t6880 * t7188 + t7196) + t7197;
     w[1607] = t7198;
-    let t7199 = t7141 + (t7162 + t7168 + p[105] * -t7198 + t7141);
+    let t7199 = t7141 + (t7162 + t7168 + p[113] * -t7198 + t7141);
     w[1608] = t7199;
     let t7200 = x[7] - x[29];
     w[1609] = t7200;
@@ -32958,31 +33483,31 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     w[1623] = t7218;
     let t7219: f64 = if 1e-12 < t7218 { 1.0 } else { 0.0 };
     w[1624] = t7219;
-    let t7220 = t7 + (p[20] + p[109]);
+    let t7220 = t7 + (p[20] + p[117]);
     w[1625] = t7220;
     let t7221 = 4.0 * t7220 - t7218;
     w[1626] = t7221;
-    let t7222 = p[119] * p[124];
+    let t7222 = p[127] * p[132];
     w[1627] = t7222;
     let t7223 = t7220 * t7220;
     let t7224 = t7209 * t7209 + t7213 * t7213;
     let t7226 = if t7222 != 0.0 {
-        p[125]
+        p[133]
     } else {
         if t7223 < t7224 { 1.0 } else { 0.0 }
     };
     w[1628] = t7226;
-    let t7227 = p[105] * t7209;
+    let t7227 = p[113] * t7209;
     w[1629] = t7227;
     let t7228 = t7208 - t7227;
     w[1630] = t7228;
-    let t7229 = p[105] * t7213;
+    let t7229 = p[113] * t7213;
     w[1631] = t7229;
     let t7230 = t7212 - t7229;
     w[1632] = t7230;
     let t7232 = t7228 * t7228 + t7230 * t7230;
     let t7237 = if t7222 != 0.0 {
-        p[126]
+        p[134]
     } else {
         let t7231 = t7209 * t7228 + t7213 * t7230;
         if t7231 < 0.0 {
@@ -33004,7 +33529,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t7242 = t7230 * t7241;
     w[1637] = t7242;
     let t7245 = if t7222 != 0.0 {
-        p[127]
+        p[135]
     } else {
         let t7243 = t7209 * t7230 - t7213 * t7228;
         if 0.0 < t7243 { 1.0 } else { 0.0 }
@@ -33048,13 +33573,13 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     w[1650] = t7267;
     let t7268 = p[15] * p[24];
     w[1651] = t7268;
-    let t7269 = p[119] * p[134];
-    let t7270 = p[135] * t7269;
-    let t7271 = if t7270 != 0.0 { 0.0 } else { p[178] };
-    let t7272 = if t7269 != 0.0 { 0.0 } else { p[165] };
+    let t7269 = p[127] * p[142];
+    let t7270 = p[143] * t7269;
+    let t7271 = if t7270 != 0.0 { 0.0 } else { p[186] };
+    let t7272 = if t7269 != 0.0 { 0.0 } else { p[173] };
     w[1652] = t7272;
-    let t7274 = if p[135] != 0.0 {
-        if t7269 != 0.0 { p[165] } else { 0.0 }
+    let t7274 = if p[143] != 0.0 {
+        if t7269 != 0.0 { p[173] } else { 0.0 }
     } else {
         0.0
     };
@@ -33064,11 +33589,11 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     w[1654] = t7276;
     let t7277 = -t7276;
     w[1655] = t7277;
-    let t7278 = p[107] * (t7267 * t7277);
+    let t7278 = p[115] * (t7267 * t7277);
     w[1656] = t7278;
     let t7279 = if t7226 != 0.0 { 0.0 } else { t7278 };
     w[1657] = t7279;
-    let t7280 = p[105] * t7220 - t7239;
+    let t7280 = p[113] * t7220 - t7239;
     w[1658] = t7280;
     let t7282 = t7213 * t7250;
     let t7283 = t7209 * t7220 + t7282;
@@ -33084,7 +33609,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     } else {
         t7266 * t7221
     };
-    let t7293 = x[10] + p[107] * t7292;
+    let t7293 = x[10] + p[115] * t7292;
     w[1663] = t7293;
     let t7295 = if t7268 != 0.0 { x[14] * t7275 + x[17] * t109 } else { 0.0 };
     let t7296 = t7293 * t7277 + t7295;
@@ -33108,7 +33633,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
         -t7307
     };
     w[1669] = t7309;
-    let t7310 = p[107] * (t7309 * t7276);
+    let t7310 = p[115] * (t7309 * t7276);
     w[1670] = t7310;
     let t7311 = if t7226 != 0.0 { 0.0 } else { t7310 };
     w[1671] = t7311;
@@ -33117,7 +33642,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     } else {
         t7307 * t7221
     };
-    let t7317 = x[9] + p[107] * t7316;
+    let t7317 = x[9] + p[115] * t7316;
     w[1672] = t7317;
     let t7319 = if t7268 != 0.0 { x[13] * t7275 + x[17] * t127 } else { 0.0 };
     let t7320 = -(t7317 * t7277 + t7319);
@@ -33166,7 +33691,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t7347 = if t7344 != 0.0 {
         0.0
     } else {
-        let t7345 = p[105] * t7228;
+        let t7345 = p[113] * t7228;
         t7345 + t7345
     };
     let t7348 = t7343 * t7347;
@@ -33237,7 +33762,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     w[1715] = t7382;
     let t7383 = t7277 * t7382;
     w[1716] = t7383;
-    let t7384 = p[107] * t7383;
+    let t7384 = p[115] * t7383;
     w[1717] = t7384;
     let t7385 = if t7226 != 0.0 { 0.0 } else { t7384 };
     w[1718] = t7385;
@@ -34135,12 +34660,12 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     } else {
         t7221 * t7381 + t7266 * t7339
     };
-    let t7399 = p[107] * t7398;
+    let t7399 = p[115] * t7398;
     let t7400 = t7277 * t7399;
     let t7401 = if t7226 != 0.0 { 0.0 } else { t7400 };
     let t7402 = t7279 * t7339 + t7221 * t7385 + t7401;
     let t7404 = if t7207 != 0.0 { if t7219 != 0.0 { 0.0 } else { t7402 } } else { 0.0 };
-    let t7405 = p[105] * t7241;
+    let t7405 = p[113] * t7241;
     w[49] = t7405;
     let t7406 = t7405 + t7228 * t7350;
     let t7409 = 4.0 * t7260;
@@ -34156,7 +34681,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
         -t7413
     };
     let t7416 = t7276 * t7415;
-    let t7417 = p[107] * t7416;
+    let t7417 = p[115] * t7416;
     let t7418 = if t7226 != 0.0 { 0.0 } else { t7417 };
     let t7423 = if t7226 != 0.0 {
         if t7237 != 0.0 {
@@ -34167,7 +34692,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     } else {
         t7221 * t7413 + t7307 * t7339
     };
-    let t7424 = p[107] * t7423;
+    let t7424 = p[115] * t7423;
     let t7425 = -(t7277 * t7424);
     let t7426 = if t7226 != 0.0 { 0.0 } else { t7425 };
     let t7427 = t7311 * t7339 + t7221 * t7418 - t7426;
@@ -34269,10 +34794,10 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     };
     let t7492 = t7485 + t7491;
     let t7493 = t7268 * t7222;
-    let t7494 = if t7493 != 0.0 { p[193] } else { 0.0 };
-    let t7495 = if p[125] != 0.0 { t7494 } else { 0.0 };
+    let t7494 = if t7493 != 0.0 { p[201] } else { 0.0 };
+    let t7495 = if p[133] != 0.0 { t7494 } else { 0.0 };
     let t7497 = if t7359 != 0.0 { 0.0 } else { t7482 * t7358 };
-    let t7498 = if p[125] != 0.0 { 0.0 } else { t7494 };
+    let t7498 = if p[133] != 0.0 { 0.0 } else { t7494 };
     let t7500 = if t7354 != 0.0 { 0.0 } else { t7488 * t7353 };
     let t7501 = t7495 + t7497 - t7498 + t7500;
     w[212] = t7501;
@@ -34311,13 +34836,13 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t7521 = t7511 + t7211 * t7520;
     let t7522 = t7521 + (t7504 * t7373 + t7260 * t7513 + t7521);
     let t7523 = t7478 * t7361 + t7250 * t7473 + 4.0 * -t7522 + t7220 * t7476;
-    let t7524 = p[125] * t7493;
-    let t7525 = if t7524 != 0.0 { p[194] } else { 0.0 };
-    let t7526 = if p[126] != 0.0 { 0.0 } else { t7525 };
-    let t7527 = if p[126] != 0.0 { t7525 } else { 0.0 };
+    let t7524 = p[133] * t7493;
+    let t7525 = if t7524 != 0.0 { p[202] } else { 0.0 };
+    let t7526 = if p[134] != 0.0 { 0.0 } else { t7525 };
+    let t7527 = if p[134] != 0.0 { t7525 } else { 0.0 };
     let t7528 = t7526 - t7527;
     w[236] = t7528;
-    let t7529 = p[105] * t7528;
+    let t7529 = p[113] * t7528;
     w[242] = t7529;
     let t7530 = if t7237 != 0.0 { t7437 } else { 0.0 };
     w[250] = t7530;
@@ -34339,7 +34864,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     w[265] = t7540;
     let t7542 = if t7344 != 0.0 { 0.0 } else { t7540 * t7343 };
     w[271] = t7542;
-    let t7543 = p[105] * t7542;
+    let t7543 = p[113] * t7542;
     w[273] = t7543;
     let t7544 = if t7237 != 0.0 { t7448 } else { 0.0 };
     let t7545 = if t7237 != 0.0 { t7466 } else { 0.0 };
@@ -34357,7 +34882,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
         let t7552 = if t7342 != 0.0 {
             0.0
         } else {
-            t7341 * (t7230 * t7546 + (p[105] * t7536 + t7228 * t7549))
+            t7341 * (t7230 * t7546 + (p[113] * t7536 + t7228 * t7549))
                 + t7537 * -(t7241 * t7350 + t7349 * t7550)
         };
         let t7553 = t7530 * t7351 + t7242 * t7544 + (t7531 * t7406 + t7301 * t7547);
@@ -34367,7 +34892,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t7558 = t7527 - t7526;
     w[341] = t7558;
     let t7559 = t7557 + (t7536 * t7350 + t7241 * t7549 + t7557) + t7558;
-    let t7560 = t7502 + (t7523 + t7529 + p[105] * -t7559 + t7502);
+    let t7560 = t7502 + (t7523 + t7529 + p[113] * -t7559 + t7502);
     let t7563 = if t189 != 0.0 {
         0.0
     } else {
@@ -34379,7 +34904,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t7568 = if t174 != 0.0 {
         0.0
     } else {
-        let t7566 = p[105] * t20;
+        let t7566 = p[113] * t20;
         t7566 + t7566
     };
     let t7569 = t173 * t7568;
@@ -34412,7 +34937,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     };
     let t7595 = if t49 != 0.0 { if t47 != 0.0 { t7572 } else { t7583 } } else { t7594 };
     let t7596 = t96 * t7595;
-    let t7597 = p[107] * t7596;
+    let t7597 = p[115] * t7596;
     let t7598 = if t49 != 0.0 { 0.0 } else { t7597 };
     let t7599 = -t7569;
     let t7601 = t5 * t7577;
@@ -34429,12 +34954,12 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     } else {
         t105 * t7594 + t94 * t7565
     };
-    let t7612 = p[107] * t7611;
+    let t7612 = p[115] * t7611;
     let t7613 = t96 * t7612;
     let t7614 = if t49 != 0.0 { 0.0 } else { t7613 };
     let t7615 = t269 * t7565 + t105 * t7598 + t7614;
     let t7617 = if t70 != 0.0 { if t62 != 0.0 { 0.0 } else { t7615 } } else { 0.0 };
-    let t7618 = p[105] * t53;
+    let t7618 = p[113] * t53;
     w[346] = t7618;
     let t7619 = t7618 + t20 * t7571;
     let t7622 = 4.0 * t64;
@@ -34450,14 +34975,14 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
         -t7626
     };
     let t7629 = t85 * t7628;
-    let t7630 = p[107] * t7629;
+    let t7630 = p[115] * t7629;
     let t7631 = if t49 != 0.0 { 0.0 } else { t7630 };
     let t7636 = if t49 != 0.0 {
         if t47 != 0.0 { t101 * t7619 + t54 * t7599 } else { t40 * t7583 + t32 * t7607 }
     } else {
         t105 * t7626 + t75 * t7565
     };
-    let t7637 = p[107] * t7636;
+    let t7637 = p[115] * t7636;
     let t7638 = -(t96 * t7637);
     let t7639 = if t49 != 0.0 { 0.0 } else { t7638 };
     let t7640 = t273 * t7565 + t105 * t7631 - t7639;
@@ -34529,9 +35054,9 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t7686 = t7678 + t57 * t7685;
     let t7687 = t7686 + (t276 * t7586 + t64 * t7680 + t7686);
     let t7688 = t120 * t7577 + t25 * t7666 + 4.0 * -t7687 + t8 * t7668;
-    let t7689 = p[105] * t306;
+    let t7689 = p[113] * t306;
     w[363] = t7689;
-    let t7690 = p[105] * t319;
+    let t7690 = p[113] * t319;
     w[368] = t7690;
     let t7691 = if t47 != 0.0 { t7648 } else { 0.0 };
     let t7692 = if t47 != 0.0 { t7659 } else { 0.0 };
@@ -34545,7 +35070,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
         let t7698 = if t172 != 0.0 {
             0.0
         } else {
-            t171 * (t16 * t7693 + (p[105] * t313 + t20 * t7696))
+            t171 * (t16 * t7693 + (p[113] * t313 + t20 * t7696))
                 + t314 * -(t53 * t7571 + t7570 * t327)
         };
         let t7699 = t308 * t7572 + t89 * t7691 + (t309 * t7619 + t54 * t7694);
@@ -34556,22 +35081,22 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     w[371] = t7703;
     let t7704 = t7702 + (t313 * t7571 + t53 * t7696 + t7702) + t7703;
     let t7705 = t6838 + t7097 - t7199 + t7458 - t7560 + t7658
-        - (t7677 + (t7688 + t7689 + p[105] * -t7704 + t7677));
+        - (t7677 + (t7688 + t7689 + p[113] * -t7704 + t7677));
     let t7706 = p[12] - x[7];
     let t7707 = p[13] - x[8];
     w[372] = t7707;
     let t7708 = (1e-12 + (t7706 * t7706 + t7707 * t7707)).sqrt();
     let t7709 = 0.5 / t7708;
     w[373] = t7709;
-    let t7710 = 2.0 * p[161];
+    let t7710 = 2.0 * p[169];
     w[374] = t7710;
-    let t7711 = if p[110] < p[14] { p[110] } else { p[14] };
+    let t7711 = if p[118] < p[14] { p[118] } else { p[14] };
     let t7712 = t7708 / 0.25;
     let t7713 = if t7712 < t7711 { t7712 } else { t7711 };
     let t7714 = t7713 / t7708 / t7708;
     let t7715 = -t7714;
     w[376] = t7715;
-    let t7716 = 2.0 * p[162];
+    let t7716 = 2.0 * p[170];
     w[380] = t7716;
     let t7717 = -t7716;
     w[381] = t7717;
@@ -34616,13 +35141,13 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t7750 = t936 * t1395;
     let t7751 = t7750 + (t1372 * t1149 + t1014 * t1386 + t7750);
     let t7752 = t7747 + (t1552 * t1135 + t1006 * t1549 + t7747)
-        - (t7748 + t7749 + p[106] * (t1383 + (t1509 + t1324) - t7751));
+        - (t7748 + t7749 + p[114] * (t1383 + (t1509 + t1324) - t7751));
     let t7753 = t883 * t1419;
     let t7754 = t7753 + (t1409 * t1188 + t889 * t1230 + t7 * t1407 + t7753);
     let t7755 = t948 * t1453;
     let t7756 = t7755 + (t1430 * t1164 + t1023 * t1444 + t7755);
     let t7757 = t7746 + (t1568 * t1108 + t997 * t1565 + t7746)
-        + (t7752 - (t7754 + p[106] * (t1441 + t1403 - t7756)));
+        + (t7752 - (t7754 + p[114] * (t1441 + t1403 - t7756)));
     let t7758 = t833 * t1546;
     let t7759 = t1751 * t2312;
     let t7760 = t7757 - (t7758 + (t1476 * t1119 + t865 * t1521 + t7758))
@@ -34631,13 +35156,13 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t7762 = t2100 * t1931 + t1671 * t1990 + t7 * -t2098 + t7761;
     let t7763 = t1687 * t2146;
     let t7764 = t7763 + (t2123 * t1900 + t1765 * t2137 + t7763);
-    let t7765 = t7760 - (t7761 + t7762 + p[106] * (t2134 + (t2260 + t2075) - t7764));
+    let t7765 = t7760 - (t7761 + t7762 + p[114] * (t2134 + (t2260 + t2075) - t7764));
     let t7766 = t1635 * t2170;
     let t7767 = t7766 + (t2160 * t1939 + t1641 * t1981 + t7 * t2158 + t7766);
     let t7768 = t1699 * t2204;
     let t7769 = t7768 + (t2181 * t1915 + t1774 * t2195 + t7768);
     let t7770 = t7745 + (t2319 * t1859 + t1748 * t2316 + t7745)
-        + (t7765 - (t7767 + p[106] * (t2192 + t2154 - t7769)));
+        + (t7765 - (t7767 + p[114] * (t2192 + t2154 - t7769)));
     let t7771 = t1586 * t2297;
     let t7772 = t2502 * t3063;
     let t7773 = t7770 - (t7771 + (t2227 * t1870 + t1617 * t2272 + t7771))
@@ -34646,13 +35171,13 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t7775 = t2851 * t2682 + t2422 * t2741 + t7 * -t2849 + t7774;
     let t7776 = t2438 * t2897;
     let t7777 = t7776 + (t2874 * t2651 + t2516 * t2888 + t7776);
-    let t7778 = t7773 - (t7774 + t7775 + p[106] * (t2885 + (t3011 + t2826) - t7777));
+    let t7778 = t7773 - (t7774 + t7775 + p[114] * (t2885 + (t3011 + t2826) - t7777));
     let t7779 = t2386 * t2921;
     let t7780 = t7779 + (t2911 * t2690 + t2392 * t2732 + t7 * t2909 + t7779);
     let t7781 = t2450 * t2955;
     let t7782 = t7781 + (t2932 * t2666 + t2525 * t2946 + t7781);
     let t7783 = t7744 + (t3070 * t2610 + t2499 * t3067 + t7744)
-        + (t7778 - (t7780 + p[106] * (t2943 + t2905 - t7782)));
+        + (t7778 - (t7780 + p[114] * (t2943 + t2905 - t7782)));
     let t7784 = t2337 * t3048;
     let t7785 = t3253 * t3814;
     let t7786 = t7783 - (t7784 + (t2978 * t2621 + t2368 * t3023 + t7784))
@@ -34661,13 +35186,13 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t7788 = t3602 * t3433 + t3173 * t3492 + t7 * -t3600 + t7787;
     let t7789 = t3189 * t3648;
     let t7790 = t7789 + (t3625 * t3402 + t3267 * t3639 + t7789);
-    let t7791 = t7786 - (t7787 + t7788 + p[106] * (t3636 + (t3762 + t3577) - t7790));
+    let t7791 = t7786 - (t7787 + t7788 + p[114] * (t3636 + (t3762 + t3577) - t7790));
     let t7792 = t3137 * t3672;
     let t7793 = t7792 + (t3662 * t3441 + t3143 * t3483 + t7 * t3660 + t7792);
     let t7794 = t3201 * t3706;
     let t7795 = t7794 + (t3683 * t3417 + t3276 * t3697 + t7794);
     let t7796 = t7743 + (t3821 * t3361 + t3250 * t3818 + t7743)
-        + (t7791 - (t7793 + p[106] * (t3694 + t3656 - t7795)));
+        + (t7791 - (t7793 + p[114] * (t3694 + t3656 - t7795)));
     let t7797 = t3088 * t3799;
     let t7798 = t4004 * t4565;
     let t7799 = t7796 - (t7797 + (t3729 * t3372 + t3119 * t3774 + t7797))
@@ -34676,13 +35201,13 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t7801 = t4353 * t4184 + t3924 * t4243 + t7 * -t4351 + t7800;
     let t7802 = t3940 * t4399;
     let t7803 = t7802 + (t4376 * t4153 + t4018 * t4390 + t7802);
-    let t7804 = t7799 - (t7800 + t7801 + p[106] * (t4387 + (t4513 + t4328) - t7803));
+    let t7804 = t7799 - (t7800 + t7801 + p[114] * (t4387 + (t4513 + t4328) - t7803));
     let t7805 = t3888 * t4423;
     let t7806 = t7805 + (t4413 * t4192 + t3894 * t4234 + t7 * t4411 + t7805);
     let t7807 = t3952 * t4457;
     let t7808 = t7807 + (t4434 * t4168 + t4027 * t4448 + t7807);
     let t7809 = t7742 + (t4572 * t4112 + t4001 * t4569 + t7742)
-        + (t7804 - (t7806 + p[106] * (t4445 + t4407 - t7808)));
+        + (t7804 - (t7806 + p[114] * (t4445 + t4407 - t7808)));
     let t7810 = t3839 * t4550;
     let t7811 = t4755 * t5316;
     let t7812 = t7809 - (t7810 + (t4480 * t4123 + t3870 * t4525 + t7810))
@@ -34691,13 +35216,13 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t7814 = t5104 * t4935 + t4675 * t4994 + t7 * -t5102 + t7813;
     let t7815 = t4691 * t5150;
     let t7816 = t7815 + (t5127 * t4904 + t4769 * t5141 + t7815);
-    let t7817 = t7812 - (t7813 + t7814 + p[106] * (t5138 + (t5264 + t5079) - t7816));
+    let t7817 = t7812 - (t7813 + t7814 + p[114] * (t5138 + (t5264 + t5079) - t7816));
     let t7818 = t4639 * t5174;
     let t7819 = t7818 + (t5164 * t4943 + t4645 * t4985 + t7 * t5162 + t7818);
     let t7820 = t4703 * t5208;
     let t7821 = t7820 + (t5185 * t4919 + t4778 * t5199 + t7820);
     let t7822 = t7741 + (t5323 * t4863 + t4752 * t5320 + t7741)
-        + (t7817 - (t7819 + p[106] * (t5196 + t5158 - t7821)));
+        + (t7817 - (t7819 + p[114] * (t5196 + t5158 - t7821)));
     let t7823 = t4590 * t5301;
     let t7824 = t5506 * t6067;
     let t7825 = t7822 - (t7823 + (t5231 * t4874 + t4621 * t5276 + t7823))
@@ -34706,13 +35231,13 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t7827 = t5855 * t5686 + t5426 * t5745 + t7 * -t5853 + t7826;
     let t7828 = t5442 * t5901;
     let t7829 = t7828 + (t5878 * t5655 + t5520 * t5892 + t7828);
-    let t7830 = t7825 - (t7826 + t7827 + p[106] * (t5889 + (t6015 + t5830) - t7829));
+    let t7830 = t7825 - (t7826 + t7827 + p[114] * (t5889 + (t6015 + t5830) - t7829));
     let t7831 = t5390 * t5925;
     let t7832 = t7831 + (t5915 * t5694 + t5396 * t5736 + t7 * t5913 + t7831);
     let t7833 = t5454 * t5959;
     let t7834 = t7833 + (t5936 * t5670 + t5529 * t5950 + t7833);
     let t7835 = t7740 + (t6074 * t5614 + t5503 * t6071 + t7740)
-        + (t7830 - (t7832 + p[106] * (t5947 + t5909 - t7834)));
+        + (t7830 - (t7832 + p[114] * (t5947 + t5909 - t7834)));
     let t7836 = t5341 * t6052;
     let t7837 = t6257 * t6818;
     let t7838 = t7835 - (t7836 + (t5982 * t5625 + t5372 * t6027 + t7836))
@@ -34721,13 +35246,13 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t7840 = t6606 * t6437 + t6177 * t6496 + t7 * -t6604 + t7839;
     let t7841 = t6193 * t6652;
     let t7842 = t7841 + (t6629 * t6406 + t6271 * t6643 + t7841);
-    let t7843 = t7838 - (t7839 + t7840 + p[106] * (t6640 + (t6766 + t6581) - t7842));
+    let t7843 = t7838 - (t7839 + t7840 + p[114] * (t6640 + (t6766 + t6581) - t7842));
     let t7844 = t6141 * t6676;
     let t7845 = t7844 + (t6666 * t6445 + t6147 * t6487 + t7 * t6664 + t7844);
     let t7846 = t6205 * t6710;
     let t7847 = t7846 + (t6687 * t6421 + t6280 * t6701 + t7846);
     let t7848 = t7739 + (t6825 * t6365 + t6254 * t6822 + t7739)
-        + (t7843 - (t7845 + p[106] * (t6698 + t6660 - t7847)));
+        + (t7843 - (t7845 + p[114] * (t6698 + t6660 - t7847)));
     let t7849 = t6092 * t6803;
     let t7850 = t6840 * t7074;
     let t7851 = t7850 + (t6939 * t7017 + t6902 * t7043 + t7850);
@@ -34737,17 +35262,17 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t7855 = t7854 + (t7142 * t7012 + t6899 * t7151 + t7854);
     let t7856 = t6859 * (-t7111 - t7109) + 4.0 * -t7855
         + (t7120 * t7000 + t6889 * t7116);
-    let t7857 = t7163 * (1.0 - p[130]);
-    let t7858 = if t7857 != 0.0 { p[198] } else { 0.0 };
-    let t7859 = if p[131] != 0.0 { 0.0 } else { t7858 };
+    let t7857 = t7163 * (1.0 - p[138]);
+    let t7858 = if t7857 != 0.0 { p[206] } else { 0.0 };
+    let t7859 = if p[139] != 0.0 { 0.0 } else { t7858 };
     w[405] = t7859;
-    let t7860 = if p[131] != 0.0 { t7858 } else { 0.0 };
+    let t7860 = if p[139] != 0.0 { t7858 } else { 0.0 };
     w[411] = t7860;
     let t7861 = t7859 - t7860;
     w[419] = t7861;
     let t7862 = t6869 * t7195;
     let t7863 = t7862 + (t7861 + (t7172 * t6989 + t6880 * t7185) + t7862);
-    let t7864 = t7853 + (t7856 + p[105] * t7861 + p[105] * -t7863 + t7853);
+    let t7864 = t7853 + (t7856 + p[113] * t7861 + p[113] * -t7863 + t7853);
     let t7865 = t7201 * t7435;
     let t7866 = t7865 + (t7300 * t7378 + t7263 * t7404 + t7865);
     let t7867 = t7213 * t7492;
@@ -34755,17 +35280,17 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t7869 = t7868 + (t7503 * t7373 + t7260 * t7512 + t7868);
     let t7870 = t7220 * (-t7472 - t7470) + 4.0 * -t7869
         + (t7481 * t7361 + t7250 * t7477);
-    let t7871 = t7524 * (1.0 - p[126]);
-    let t7872 = if t7871 != 0.0 { p[195] } else { 0.0 };
-    let t7873 = if p[127] != 0.0 { 0.0 } else { t7872 };
+    let t7871 = t7524 * (1.0 - p[134]);
+    let t7872 = if t7871 != 0.0 { p[203] } else { 0.0 };
+    let t7873 = if p[135] != 0.0 { 0.0 } else { t7872 };
     w[420] = t7873;
-    let t7874 = if p[127] != 0.0 { t7872 } else { 0.0 };
+    let t7874 = if p[135] != 0.0 { t7872 } else { 0.0 };
     w[423] = t7874;
     let t7875 = t7873 - t7874;
     w[424] = t7875;
     let t7876 = t7230 * t7556;
     let t7877 = t7876 + (t7875 + (t7533 * t7350 + t7241 * t7546) + t7876);
-    let t7878 = t7867 + (t7870 + p[105] * t7875 + p[105] * -t7877 + t7867);
+    let t7878 = t7867 + (t7870 + p[113] * t7875 + p[113] * -t7877 + t7867);
     let t7879 = t66 * t7646;
     let t7880 = t7852 - t7864 + t7866 - t7878
         + (t7879 + (t344 * t7591 + t72 * t7617 + t7879));
@@ -34775,7 +35300,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t7884 = t8 * (-t7665 - t7663) + 4.0 * -t7883 + (t138 * t7577 + t25 * t7669);
     let t7885 = t16 * t7701;
     let t7886 = t7885 + (t366 + (t311 * t7571 + t53 * t7693) + t7885);
-    let t7887 = t7881 + (t7884 + p[105] * t366 + p[105] * -t7886 + t7881);
+    let t7887 = t7881 + (t7884 + p[113] * t366 + p[113] * -t7886 + t7881);
     let t7888 = t7707 * t7736;
     out[39] = t7880 - t7887 - (t7888 + (t7717 * t7726 + t7888));
     let t7889 = t2148 + (t1397 + (t7055 + t7416 + t7629 + t1455) + t2206) + t2957;
@@ -34948,7 +35473,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t7990 = if t6400 != 0.0 {
         0.0
     } else {
-        let t7988 = p[106] * t6193;
+        let t7988 = p[114] * t6193;
         t7988 + t7988
     };
     let t7991 = t6399 * t7990;
@@ -34979,7 +35504,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t8008 = if t6415 != 0.0 {
         0.0
     } else {
-        let t8006 = p[106] * t6205;
+        let t8006 = p[114] * t6205;
         t8006 + t8006
     };
     let t8009 = t6414 * t8008;
@@ -35038,18 +35563,18 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
                 0.0
             } else {
                 if t6235 != 0.0 {
-                    t906 * t8004 - p[106]
+                    t906 * t8004 - p[114]
                 } else {
                     if t6231 != 0.0 {
-                        t906 * t8013 - p[106]
+                        t906 * t8013 - p[114]
                     } else {
                         if t6230 != 0.0 {
-                            t906 * t8015 - p[106]
+                            t906 * t8015 - p[114]
                         } else {
                             if t6212 != 0.0 {
-                                t906 * t8027 - p[106]
+                                t906 * t8027 - p[114]
                             } else {
-                                t906 * t8039 - p[106]
+                                t906 * t8039 - p[114]
                             }
                         }
                     }
@@ -35144,7 +35669,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t8095 = if t5649 != 0.0 {
         0.0
     } else {
-        let t8093 = p[106] * t5442;
+        let t8093 = p[114] * t5442;
         t8093 + t8093
     };
     let t8096 = t5648 * t8095;
@@ -35156,7 +35681,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t8102 = if t5620 != 0.0 {
         0.0
     } else {
-        let t8100 = x[8] - p[64];
+        let t8100 = x[8] - p[65];
         t8100 + t8100
     };
     let t8103 = t5619 * t8102;
@@ -35176,7 +35701,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t8113 = if t5664 != 0.0 {
         0.0
     } else {
-        let t8111 = p[106] * t5454;
+        let t8111 = p[114] * t5454;
         t8111 + t8111
     };
     let t8114 = t5663 * t8113;
@@ -35888,18 +36413,18 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
                 0.0
             } else {
                 if t5484 != 0.0 {
-                    t906 * t8109 - p[106]
+                    t906 * t8109 - p[114]
                 } else {
                     if t5480 != 0.0 {
-                        t906 * t8118 - p[106]
+                        t906 * t8118 - p[114]
                     } else {
                         if t5479 != 0.0 {
-                            t906 * t8120 - p[106]
+                            t906 * t8120 - p[114]
                         } else {
                             if t5461 != 0.0 {
-                                t906 * t8132 - p[106]
+                                t906 * t8132 - p[114]
                             } else {
-                                t906 * t8144 - p[106]
+                                t906 * t8144 - p[114]
                             }
                         }
                     }
@@ -35994,7 +36519,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t8200 = if t4898 != 0.0 {
         0.0
     } else {
-        let t8198 = p[106] * t4691;
+        let t8198 = p[114] * t4691;
         t8198 + t8198
     };
     let t8201 = t4897 * t8200;
@@ -36006,7 +36531,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t8207 = if t4869 != 0.0 {
         0.0
     } else {
-        let t8205 = x[8] - p[69];
+        let t8205 = x[8] - p[71];
         t8205 + t8205
     };
     let t8208 = t4868 * t8207;
@@ -36025,7 +36550,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t8218 = if t4913 != 0.0 {
         0.0
     } else {
-        let t8216 = p[106] * t4703;
+        let t8216 = p[114] * t4703;
         t8216 + t8216
     };
     let t8219 = t4912 * t8218;
@@ -36084,18 +36609,18 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
                 0.0
             } else {
                 if t4733 != 0.0 {
-                    t906 * t8214 - p[106]
+                    t906 * t8214 - p[114]
                 } else {
                     if t4729 != 0.0 {
-                        t906 * t8223 - p[106]
+                        t906 * t8223 - p[114]
                     } else {
                         if t4728 != 0.0 {
-                            t906 * t8225 - p[106]
+                            t906 * t8225 - p[114]
                         } else {
                             if t4710 != 0.0 {
-                                t906 * t8237 - p[106]
+                                t906 * t8237 - p[114]
                             } else {
-                                t906 * t8249 - p[106]
+                                t906 * t8249 - p[114]
                             }
                         }
                     }
@@ -36190,7 +36715,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t8305 = if t4147 != 0.0 {
         0.0
     } else {
-        let t8303 = p[106] * t3940;
+        let t8303 = p[114] * t3940;
         t8303 + t8303
     };
     let t8306 = t4146 * t8305;
@@ -36202,7 +36727,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t8312 = if t4118 != 0.0 {
         0.0
     } else {
-        let t8310 = x[8] - p[74];
+        let t8310 = x[8] - p[77];
         t8310 + t8310
     };
     let t8313 = t4117 * t8312;
@@ -36221,7 +36746,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t8323 = if t4162 != 0.0 {
         0.0
     } else {
-        let t8321 = p[106] * t3952;
+        let t8321 = p[114] * t3952;
         t8321 + t8321
     };
     let t8324 = t4161 * t8323;
@@ -36280,18 +36805,18 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
                 0.0
             } else {
                 if t3982 != 0.0 {
-                    t906 * t8319 - p[106]
+                    t906 * t8319 - p[114]
                 } else {
                     if t3978 != 0.0 {
-                        t906 * t8328 - p[106]
+                        t906 * t8328 - p[114]
                     } else {
                         if t3977 != 0.0 {
-                            t906 * t8330 - p[106]
+                            t906 * t8330 - p[114]
                         } else {
                             if t3959 != 0.0 {
-                                t906 * t8342 - p[106]
+                                t906 * t8342 - p[114]
                             } else {
-                                t906 * t8354 - p[106]
+                                t906 * t8354 - p[114]
                             }
                         }
                     }
@@ -36386,7 +36911,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t8410 = if t3396 != 0.0 {
         0.0
     } else {
-        let t8408 = p[106] * t3189;
+        let t8408 = p[114] * t3189;
         t8408 + t8408
     };
     let t8411 = t3395 * t8410;
@@ -36398,7 +36923,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t8417 = if t3367 != 0.0 {
         0.0
     } else {
-        let t8415 = x[8] - p[79];
+        let t8415 = x[8] - p[83];
         t8415 + t8415
     };
     let t8418 = t3366 * t8417;
@@ -36417,7 +36942,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t8428 = if t3411 != 0.0 {
         0.0
     } else {
-        let t8426 = p[106] * t3201;
+        let t8426 = p[114] * t3201;
         t8426 + t8426
     };
     let t8429 = t3410 * t8428;
@@ -36476,18 +37001,18 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
                 0.0
             } else {
                 if t3231 != 0.0 {
-                    t906 * t8424 - p[106]
+                    t906 * t8424 - p[114]
                 } else {
                     if t3227 != 0.0 {
-                        t906 * t8433 - p[106]
+                        t906 * t8433 - p[114]
                     } else {
                         if t3226 != 0.0 {
-                            t906 * t8435 - p[106]
+                            t906 * t8435 - p[114]
                         } else {
                             if t3208 != 0.0 {
-                                t906 * t8447 - p[106]
+                                t906 * t8447 - p[114]
                             } else {
-                                t906 * t8459 - p[106]
+                                t906 * t8459 - p[114]
                             }
                         }
                     }
@@ -36582,7 +37107,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t8515 = if t2645 != 0.0 {
         0.0
     } else {
-        let t8513 = p[106] * t2438;
+        let t8513 = p[114] * t2438;
         t8513 + t8513
     };
     let t8516 = t2644 * t8515;
@@ -36592,7 +37117,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t8522 = if t2616 != 0.0 {
         0.0
     } else {
-        let t8520 = x[8] - p[84];
+        let t8520 = x[8] - p[89];
         t8520 + t8520
     };
     let t8523 = t2615 * t8522;
@@ -36610,7 +37135,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t8533 = if t2660 != 0.0 {
         0.0
     } else {
-        let t8531 = p[106] * t2450;
+        let t8531 = p[114] * t2450;
         t8531 + t8531
     };
     let t8534 = t2659 * t8533;
@@ -36657,18 +37182,18 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
                 0.0
             } else {
                 if t2480 != 0.0 {
-                    t906 * t8529 - p[106]
+                    t906 * t8529 - p[114]
                 } else {
                     if t2476 != 0.0 {
-                        t906 * t8538 - p[106]
+                        t906 * t8538 - p[114]
                     } else {
                         if t2475 != 0.0 {
-                            t906 * t8540 - p[106]
+                            t906 * t8540 - p[114]
                         } else {
                             if t2457 != 0.0 {
-                                t906 * t8552 - p[106]
+                                t906 * t8552 - p[114]
                             } else {
-                                t906 * t8564 - p[106]
+                                t906 * t8564 - p[114]
                             }
                         }
                     }
@@ -36754,7 +37279,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t8620 = if t1894 != 0.0 {
         0.0
     } else {
-        let t8618 = p[106] * t1687;
+        let t8618 = p[114] * t1687;
         t8618 + t8618
     };
     let t8621 = t1893 * t8620;
@@ -36764,7 +37289,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t8627 = if t1865 != 0.0 {
         0.0
     } else {
-        let t8625 = x[8] - p[89];
+        let t8625 = x[8] - p[95];
         t8625 + t8625
     };
     let t8628 = t1864 * t8627;
@@ -36779,7 +37304,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t8638 = if t1909 != 0.0 {
         0.0
     } else {
-        let t8636 = p[106] * t1699;
+        let t8636 = p[114] * t1699;
         t8636 + t8636
     };
     let t8639 = t1908 * t8638;
@@ -36824,18 +37349,18 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
                 0.0
             } else {
                 if t1729 != 0.0 {
-                    t906 * t8634 - p[106]
+                    t906 * t8634 - p[114]
                 } else {
                     if t1725 != 0.0 {
-                        t906 * t8643 - p[106]
+                        t906 * t8643 - p[114]
                     } else {
                         if t1724 != 0.0 {
-                            t906 * t8645 - p[106]
+                            t906 * t8645 - p[114]
                         } else {
                             if t1706 != 0.0 {
-                                t906 * t8657 - p[106]
+                                t906 * t8657 - p[114]
                             } else {
-                                t906 * t8669 - p[106]
+                                t906 * t8669 - p[114]
                             }
                         }
                     }
@@ -36916,7 +37441,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t8725 = if t1143 != 0.0 {
         0.0
     } else {
-        let t8723 = p[106] * t936;
+        let t8723 = p[114] * t936;
         t8723 + t8723
     };
     let t8726 = t1142 * t8725;
@@ -36926,7 +37451,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t8732 = if t1114 != 0.0 {
         0.0
     } else {
-        let t8730 = x[8] - p[94];
+        let t8730 = x[8] - p[101];
         t8730 + t8730
     };
     let t8733 = t1113 * t8732;
@@ -36941,7 +37466,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t8743 = if t1158 != 0.0 {
         0.0
     } else {
-        let t8741 = p[106] * t948;
+        let t8741 = p[114] * t948;
         t8741 + t8741
     };
     let t8744 = t1157 * t8743;
@@ -36986,18 +37511,18 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
                 0.0
             } else {
                 if t978 != 0.0 {
-                    t906 * t8739 - p[106]
+                    t906 * t8739 - p[114]
                 } else {
                     if t974 != 0.0 {
-                        t906 * t8748 - p[106]
+                        t906 * t8748 - p[114]
                     } else {
                         if t973 != 0.0 {
-                            t906 * t8750 - p[106]
+                            t906 * t8750 - p[114]
                         } else {
                             if t955 != 0.0 {
-                                t906 * t8762 - p[106]
+                                t906 * t8762 - p[114]
                             } else {
-                                t906 * t8774 - p[106]
+                                t906 * t8774 - p[114]
                             }
                         }
                     }
@@ -37214,7 +37739,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
         let t8920 = if t1141 != 0.0 {
             0.0
         } else {
-            t1140 * (p[106] * t1372 + t936 * t8914 + t933 * t8918)
+            t1140 * (p[114] * t1372 + t936 * t8914 + t933 * t8918)
                 + t1377 * -(t1014 * t8728 + t8727 * t1390)
         };
         t1142 * t8920 + t1379 * (t8726 * t1393)
@@ -37224,7 +37749,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t8924 = t8923 + (t1372 * t8728 + t1014 * t8914 + t8923);
     w[408] = t8924;
     let t8925 = t8843 + (t1552 * t8838 + t1006 * t8830 + t8843)
-        - (t8908 + t8909 + p[106] * (t8910 + (t8911 + t8893) - t8924));
+        - (t8908 + t8909 + p[114] * (t8910 + (t8911 + t8893) - t8924));
     let t8926 = if t955 != 0.0 { 0.0 } else { t8870 };
     let t8927 = if t955 != 0.0 { 0.0 } else { t8848 };
     let t8928 = t906 * t8926 - t8927;
@@ -37263,7 +37788,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
         let t8952 = if t1156 != 0.0 {
             0.0
         } else {
-            t1155 * (p[106] * t1430 + t948 * t8946 + t945 * t8950)
+            t1155 * (p[114] * t1430 + t948 * t8946 + t945 * t8950)
                 + t1435 * -(t1023 * t8746 + t8745 * t1448)
         };
         t1157 * t8952 + t1437 * (t8744 * t1451)
@@ -37273,7 +37798,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t8956 = t8955 + (t1430 * t8746 + t1023 * t8946 + t8955);
     w[412] = t8956;
     let t8957 = t8827 + (t1568 * t8822 + t997 * t8785 + t8827)
-        + (t8925 - (t8942 + p[106] * (t8943 + t8931 - t8956)));
+        + (t8925 - (t8942 + p[114] * (t8943 + t8931 - t8956)));
     let t8974 = if t863 != 0.0 {
         if t832 != 0.0 {
             let t8958 = if t1021 != 0.0 { 0.0 } else { t8945 };
@@ -37475,7 +38000,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
         let t9091 = if t1892 != 0.0 {
             0.0
         } else {
-            t1891 * (p[106] * t2123 + t1687 * t9085 + t1684 * t9089)
+            t1891 * (p[114] * t2123 + t1687 * t9085 + t1684 * t9089)
                 + t2128 * -(t1765 * t8623 + t8622 * t2141)
         };
         t1893 * t9091 + t2130 * (t8621 * t2144)
@@ -37484,7 +38009,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t9094 = t2133 + t1687 * t9093;
     let t9095 = t9094 + (t2123 * t8623 + t1765 * t9085 + t9094);
     w[428] = t9095;
-    let t9096 = t9014 - (t9079 + t9080 + p[106] * (t9081 + (t9082 + t9064) - t9095));
+    let t9096 = t9014 - (t9079 + t9080 + p[114] * (t9081 + (t9082 + t9064) - t9095));
     let t9097 = if t1706 != 0.0 { 0.0 } else { t9041 };
     let t9098 = if t1706 != 0.0 { 0.0 } else { t9019 };
     let t9099 = t906 * t9097 - t9098;
@@ -37523,7 +38048,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
         let t9123 = if t1907 != 0.0 {
             0.0
         } else {
-            t1906 * (p[106] * t2181 + t1699 * t9117 + t1696 * t9121)
+            t1906 * (p[114] * t2181 + t1699 * t9117 + t1696 * t9121)
                 + t2186 * -(t1774 * t8641 + t8640 * t2199)
         };
         t1908 * t9123 + t2188 * (t8639 * t2202)
@@ -37533,7 +38058,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t9127 = t9126 + (t2181 * t8641 + t1774 * t9117 + t9126);
     w[435] = t9127;
     let t9128 = t8722 + (t2319 * t8717 + t1748 * t8680 + t8722)
-        + (t9096 - (t9113 + p[106] * (t9114 + t9102 - t9127)));
+        + (t9096 - (t9113 + p[114] * (t9114 + t9102 - t9127)));
     let t9145 = if t1615 != 0.0 {
         if t1585 != 0.0 {
             let t9129 = if t1772 != 0.0 { 0.0 } else { t9116 };
@@ -37749,7 +38274,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
         let t9262 = if t2643 != 0.0 {
             0.0
         } else {
-            t2642 * (p[106] * t2874 + t2438 * t9256 + t2435 * t9260)
+            t2642 * (p[114] * t2874 + t2438 * t9256 + t2435 * t9260)
                 + t2879 * -(t2516 * t8518 + t8517 * t2892)
         };
         t2644 * t9262 + t2881 * (t8516 * t2895)
@@ -37758,7 +38283,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t9265 = t2884 + t2438 * t9264;
     let t9266 = t9265 + (t2874 * t8518 + t2516 * t9256 + t9265);
     w[466] = t9266;
-    let t9267 = t9185 - (t9250 + t9251 + p[106] * (t9252 + (t9253 + t9235) - t9266));
+    let t9267 = t9185 - (t9250 + t9251 + p[114] * (t9252 + (t9253 + t9235) - t9266));
     w[468] = t9267;
     let t9268 = if t2457 != 0.0 { 0.0 } else { t9212 };
     let t9269 = if t2457 != 0.0 { 0.0 } else { t9190 };
@@ -38774,7 +39299,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
         let t9294 = if t2658 != 0.0 {
             0.0
         } else {
-            t2657 * (p[106] * t2932 + t2450 * t9288 + t2447 * t9292)
+            t2657 * (p[114] * t2932 + t2450 * t9288 + t2447 * t9292)
                 + t2937 * -(t2525 * t8536 + t8535 * t2950)
         };
         t2659 * t9294 + t2939 * (t8534 * t2953)
@@ -38784,7 +39309,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     let t9298 = t9297 + (t2932 * t8536 + t2525 * t9288 + t9297);
     w[9] = t9298;
     let t9299 = t8617 + (t3070 * t8612 + t2499 * t8575 + t8617)
-        + (t9267 - (t9284 + p[106] * (t9285 + t9273 - t9298)));
+        + (t9267 - (t9284 + p[114] * (t9285 + t9273 - t9298)));
     let t9316 = if t2366 != 0.0 {
         if t2336 != 0.0 {
             let t9300 = if t2523 != 0.0 { 0.0 } else { t9287 };
@@ -38986,7 +39511,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
         let t9433 = if t3394 != 0.0 {
             0.0
         } else {
-            t3393 * (p[106] * t3625 + t3189 * t9427 + t3186 * t9431)
+            t3393 * (p[114] * t3625 + t3189 * t9427 + t3186 * t9431)
                 + t3630 * -(t3267 * t8413 + t8412 * t3643)
         };
         t3395 * t9433 + t3632 * (t8411 * t3646)
@@ -38995,7 +39520,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     let t9436 = t3635 + t3189 * t9435;
     let t9437 = t9436 + (t3625 * t8413 + t3267 * t9427 + t9436);
     w[116] = t9437;
-    let t9438 = t9356 - (t9421 + t9422 + p[106] * (t9423 + (t9424 + t9406) - t9437));
+    let t9438 = t9356 - (t9421 + t9422 + p[114] * (t9423 + (t9424 + t9406) - t9437));
     let t9439 = if t3208 != 0.0 { 0.0 } else { t9383 };
     let t9440 = if t3208 != 0.0 { 0.0 } else { t9361 };
     let t9441 = t906 * t9439 - t9440;
@@ -39034,7 +39559,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
         let t9465 = if t3409 != 0.0 {
             0.0
         } else {
-            t3408 * (p[106] * t3683 + t3201 * t9459 + t3198 * t9463)
+            t3408 * (p[114] * t3683 + t3201 * t9459 + t3198 * t9463)
                 + t3688 * -(t3276 * t8431 + t8430 * t3701)
         };
         t3410 * t9465 + t3690 * (t8429 * t3704)
@@ -39044,7 +39569,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     let t9469 = t9468 + (t3683 * t8431 + t3276 * t9459 + t9468);
     w[119] = t9469;
     let t9470 = t8512 + (t3821 * t8507 + t3250 * t8470 + t8512)
-        + (t9438 - (t9455 + p[106] * (t9456 + t9444 - t9469)));
+        + (t9438 - (t9455 + p[114] * (t9456 + t9444 - t9469)));
     let t9487 = if t3117 != 0.0 {
         if t3087 != 0.0 {
             let t9471 = if t3274 != 0.0 { 0.0 } else { t9458 };
@@ -39246,7 +39771,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
         let t9604 = if t4145 != 0.0 {
             0.0
         } else {
-            t4144 * (p[106] * t4376 + t3940 * t9598 + t3937 * t9602)
+            t4144 * (p[114] * t4376 + t3940 * t9598 + t3937 * t9602)
                 + t4381 * -(t4018 * t8308 + t8307 * t4394)
         };
         t4146 * t9604 + t4383 * (t8306 * t4397)
@@ -39255,7 +39780,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     let t9607 = t4386 + t3940 * t9606;
     let t9608 = t9607 + (t4376 * t8308 + t4018 * t9598 + t9607);
     w[124] = t9608;
-    let t9609 = t9527 - (t9592 + t9593 + p[106] * (t9594 + (t9595 + t9577) - t9608));
+    let t9609 = t9527 - (t9592 + t9593 + p[114] * (t9594 + (t9595 + t9577) - t9608));
     let t9610 = if t3959 != 0.0 { 0.0 } else { t9554 };
     let t9611 = if t3959 != 0.0 { 0.0 } else { t9532 };
     let t9612 = t906 * t9610 - t9611;
@@ -39294,7 +39819,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
         let t9636 = if t4160 != 0.0 {
             0.0
         } else {
-            t4159 * (p[106] * t4434 + t3952 * t9630 + t3949 * t9634)
+            t4159 * (p[114] * t4434 + t3952 * t9630 + t3949 * t9634)
                 + t4439 * -(t4027 * t8326 + t8325 * t4452)
         };
         t4161 * t9636 + t4441 * (t8324 * t4455)
@@ -39304,7 +39829,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     let t9640 = t9639 + (t4434 * t8326 + t4027 * t9630 + t9639);
     w[129] = t9640;
     let t9641 = t8407 + (t4572 * t8402 + t4001 * t8365 + t8407)
-        + (t9609 - (t9626 + p[106] * (t9627 + t9615 - t9640)));
+        + (t9609 - (t9626 + p[114] * (t9627 + t9615 - t9640)));
     let t9658 = if t3868 != 0.0 {
         if t3838 != 0.0 {
             let t9642 = if t4025 != 0.0 { 0.0 } else { t9629 };
@@ -39506,7 +40031,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
         let t9775 = if t4896 != 0.0 {
             0.0
         } else {
-            t4895 * (p[106] * t5127 + t4691 * t9769 + t4688 * t9773)
+            t4895 * (p[114] * t5127 + t4691 * t9769 + t4688 * t9773)
                 + t5132 * -(t4769 * t8203 + t8202 * t5145)
         };
         t4897 * t9775 + t5134 * (t8201 * t5148)
@@ -39515,7 +40040,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     let t9778 = t5137 + t4691 * t9777;
     let t9779 = t9778 + (t5127 * t8203 + t4769 * t9769 + t9778);
     w[135] = t9779;
-    let t9780 = t9698 - (t9763 + t9764 + p[106] * (t9765 + (t9766 + t9748) - t9779));
+    let t9780 = t9698 - (t9763 + t9764 + p[114] * (t9765 + (t9766 + t9748) - t9779));
     let t9781 = if t4710 != 0.0 { 0.0 } else { t9725 };
     let t9782 = if t4710 != 0.0 { 0.0 } else { t9703 };
     let t9783 = t906 * t9781 - t9782;
@@ -39554,7 +40079,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
         let t9807 = if t4911 != 0.0 {
             0.0
         } else {
-            t4910 * (p[106] * t5185 + t4703 * t9801 + t4700 * t9805)
+            t4910 * (p[114] * t5185 + t4703 * t9801 + t4700 * t9805)
                 + t5190 * -(t4778 * t8221 + t8220 * t5203)
         };
         t4912 * t9807 + t5192 * (t8219 * t5206)
@@ -39564,7 +40089,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     let t9811 = t9810 + (t5185 * t8221 + t4778 * t9801 + t9810);
     w[142] = t9811;
     let t9812 = t8302 + (t5323 * t8297 + t4752 * t8260 + t8302)
-        + (t9780 - (t9797 + p[106] * (t9798 + t9786 - t9811)));
+        + (t9780 - (t9797 + p[114] * (t9798 + t9786 - t9811)));
     let t9829 = if t4619 != 0.0 {
         if t4589 != 0.0 {
             let t9813 = if t4776 != 0.0 { 0.0 } else { t9800 };
@@ -39766,7 +40291,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
         let t9946 = if t5647 != 0.0 {
             0.0
         } else {
-            t5646 * (p[106] * t5878 + t5442 * t9940 + t5439 * t9944)
+            t5646 * (p[114] * t5878 + t5442 * t9940 + t5439 * t9944)
                 + t5883 * -(t5520 * t8098 + t8097 * t5896)
         };
         t5648 * t9946 + t5885 * (t8096 * t5899)
@@ -39775,7 +40300,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     let t9949 = t5888 + t5442 * t9948;
     let t9950 = t9949 + (t5878 * t8098 + t5520 * t9940 + t9949);
     w[153] = t9950;
-    let t9951 = t9869 - (t9934 + t9935 + p[106] * (t9936 + (t9937 + t9919) - t9950));
+    let t9951 = t9869 - (t9934 + t9935 + p[114] * (t9936 + (t9937 + t9919) - t9950));
     let t9952 = if t5461 != 0.0 { 0.0 } else { t9896 };
     let t9953 = if t5461 != 0.0 { 0.0 } else { t9874 };
     let t9954 = t906 * t9952 - t9953;
@@ -39814,7 +40339,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
         let t9978 = if t5662 != 0.0 {
             0.0
         } else {
-            t5661 * (p[106] * t5936 + t5454 * t9972 + t5451 * t9976)
+            t5661 * (p[114] * t5936 + t5454 * t9972 + t5451 * t9976)
                 + t5941 * -(t5529 * t8116 + t8115 * t5954)
         };
         t5663 * t9978 + t5943 * (t8114 * t5957)
@@ -39824,7 +40349,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     let t9982 = t9981 + (t5936 * t8116 + t5529 * t9972 + t9981);
     w[167] = t9982;
     let t9983 = t8197 + (t6074 * t8192 + t5503 * t8155 + t8197)
-        + (t9951 - (t9968 + p[106] * (t9969 + t9957 - t9982)));
+        + (t9951 - (t9968 + p[114] * (t9969 + t9957 - t9982)));
     let t10000 = if t5370 != 0.0 {
         if t5340 != 0.0 {
             let t9984 = if t5527 != 0.0 { 0.0 } else { t9971 };
@@ -40026,7 +40551,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
         let t10117 = if t6398 != 0.0 {
             0.0
         } else {
-            t6397 * (p[106] * t6629 + t6193 * t10111 + t6190 * t10115)
+            t6397 * (p[114] * t6629 + t6193 * t10111 + t6190 * t10115)
                 + t6634 * -(t6271 * t7993 + t7992 * t6647)
         };
         t6399 * t10117 + t6636 * (t7991 * t6650)
@@ -40036,7 +40561,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     let t10121 = t10120 + (t6629 * t7993 + t6271 * t10111 + t10120);
     w[173] = t10121;
     let t10122 = t10040
-        - (t10105 + t10106 + p[106] * (t10107 + (t10108 + t10090) - t10121));
+        - (t10105 + t10106 + p[114] * (t10107 + (t10108 + t10090) - t10121));
     let t10123 = if t6212 != 0.0 { 0.0 } else { t10067 };
     let t10124 = if t6212 != 0.0 { 0.0 } else { t10045 };
     let t10125 = t906 * t10123 - t10124;
@@ -40075,7 +40600,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
         let t10149 = if t6413 != 0.0 {
             0.0
         } else {
-            t6412 * (p[106] * t6687 + t6205 * t10143 + t6202 * t10147)
+            t6412 * (p[114] * t6687 + t6205 * t10143 + t6202 * t10147)
                 + t6692 * -(t6280 * t8011 + t8010 * t6705)
         };
         t6414 * t10149 + t6694 * (t8009 * t6708)
@@ -40085,7 +40610,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     let t10153 = t10152 + (t6687 * t8011 + t6280 * t10143 + t10152);
     w[178] = t10153;
     let t10154 = t8092 + (t6825 * t8087 + t6254 * t8050 + t8092)
-        + (t10122 - (t10139 + p[106] * (t10140 + t10128 - t10153)));
+        + (t10122 - (t10139 + p[114] * (t10140 + t10128 - t10153)));
     let t10171 = if t6121 != 0.0 {
         if t6091 != 0.0 {
             let t10155 = if t6278 != 0.0 { 0.0 } else { t10142 };
@@ -40158,7 +40683,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     let t10202 = if t6983 != 0.0 {
         0.0
     } else {
-        let t10200 = p[105] * t6869;
+        let t10200 = p[113] * t6869;
         t10200 + t10200
     };
     let t10203 = t6982 * t10202;
@@ -40202,7 +40727,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     w[195] = t10229;
     let t10230 = t6916 * t10229;
     w[196] = t10230;
-    let t10231 = p[107] * t10230;
+    let t10231 = p[115] * t10230;
     let t10232 = if t6865 != 0.0 { 0.0 } else { t10231 };
     let t10233 = -t10203;
     let t10235 = t6852 * t10211;
@@ -40224,7 +40749,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     } else {
         t6860 * t10228 + t6905 * t10199
     };
-    let t10246 = p[107] * t10245;
+    let t10246 = p[115] * t10245;
     w[200] = t10246;
     let t10247 = t6916 * t10246;
     let t10248 = if t6865 != 0.0 { 0.0 } else { t10247 };
@@ -40248,7 +40773,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     w[201] = t10260;
     let t10261 = t6915 * t10260;
     w[206] = t10261;
-    let t10262 = p[107] * t10261;
+    let t10262 = p[115] * t10261;
     let t10263 = if t6865 != 0.0 { 0.0 } else { t10262 };
     let t10268 = if t6865 != 0.0 {
         if t6876 != 0.0 {
@@ -40259,7 +40784,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     } else {
         t6860 * t10258 + t6946 * t10199
     };
-    let t10269 = p[107] * t10268;
+    let t10269 = p[115] * t10268;
     w[210] = t10269;
     let t10270 = -(t6916 * t10269);
     let t10271 = if t6865 != 0.0 { 0.0 } else { t10270 };
@@ -40365,7 +40890,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
         let t10328 = if t6981 != 0.0 {
             0.0
         } else {
-            t6980 * (p[105] * t7172 + t6869 * t10323 + t6867 * t10326)
+            t6980 * (p[113] * t7172 + t6869 * t10323 + t6867 * t10326)
                 + t7176 * -(t6880 * t10205 + t10204 * t7189)
         };
         let t10329 = t7169 * t10206 + t6881 * t10321 + (t7170 * t10252 + t6940 * t10324);
@@ -40375,7 +40900,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     let t10332 = t7182 + t6869 * t10331;
     let t10333 = t10332 + (t7172 * t10205 + t6880 * t10323 + t10332) + t7197;
     w[259] = t10333;
-    let t10334 = t10310 + (t10320 + t7168 + p[105] * -t10333 + t10310);
+    let t10334 = t10310 + (t10320 + t7168 + p[113] * -t10333 + t10310);
     w[262] = t10334;
     let t10337 = if t7334 != 0.0 {
         0.0
@@ -40390,7 +40915,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     let t10342 = if t7344 != 0.0 {
         0.0
     } else {
-        let t10340 = p[105] * t7230;
+        let t10340 = p[113] * t7230;
         t10340 + t10340
     };
     let t10343 = t7343 * t10342;
@@ -40445,7 +40970,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     w[296] = t10369;
     let t10370 = t7277 * t10369;
     w[297] = t10370;
-    let t10371 = p[107] * t10370;
+    let t10371 = p[115] * t10370;
     w[298] = t10371;
     let t10372 = if t7226 != 0.0 { 0.0 } else { t10371 };
     w[300] = t10372;
@@ -40473,7 +40998,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     } else {
         t7221 * t10368 + t7266 * t10339
     };
-    let t10386 = p[107] * t10385;
+    let t10386 = p[115] * t10385;
     w[308] = t10386;
     let t10387 = t7277 * t10386;
     w[309] = t10387;
@@ -40502,7 +41027,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     w[320] = t10400;
     let t10401 = t7276 * t10400;
     w[322] = t10401;
-    let t10402 = p[107] * t10401;
+    let t10402 = p[115] * t10401;
     w[326] = t10402;
     let t10403 = if t7226 != 0.0 { 0.0 } else { t10402 };
     w[327] = t10403;
@@ -40515,7 +41040,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     } else {
         t7221 * t10398 + t7307 * t10339
     };
-    let t10409 = p[107] * t10408;
+    let t10409 = p[115] * t10408;
     w[328] = t10409;
     let t10410 = -(t7277 * t10409);
     w[331] = t10410;
@@ -41406,7 +41931,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
         let t10467 = if t7342 != 0.0 {
             0.0
         } else {
-            t7341 * (p[105] * t7533 + t7230 * t10462 + t7228 * t10465)
+            t7341 * (p[113] * t7533 + t7230 * t10462 + t7228 * t10465)
                 + t7537 * -(t7241 * t10345 + t10344 * t7550)
         };
         let t10468 = t7530 * t10346 + t7242 * t10460 + (t7531 * t10392 + t7301 * t10463);
@@ -41414,7 +41939,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     };
     let t10471 = t7543 + t7230 * t10470;
     let t10472 = t10471 + (t7533 * t10345 + t7241 * t10462 + t10471) + t7558;
-    let t10473 = t10449 + (t10459 + t7529 + p[105] * -t10472 + t10449);
+    let t10473 = t10449 + (t10459 + t7529 + p[113] * -t10472 + t10449);
     let t10476 = if t189 != 0.0 {
         0.0
     } else {
@@ -41426,7 +41951,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     let t10481 = if t174 != 0.0 {
         0.0
     } else {
-        let t10479 = p[105] * t16;
+        let t10479 = p[113] * t16;
         t10479 + t10479
     };
     let t10482 = t173 * t10481;
@@ -41463,7 +41988,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
         t10507
     };
     let t10509 = t96 * t10508;
-    let t10510 = p[107] * t10509;
+    let t10510 = p[115] * t10509;
     let t10511 = if t49 != 0.0 { 0.0 } else { t10510 };
     let t10512 = -t10482;
     let t10514 = t5 * t10490;
@@ -41484,7 +42009,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     } else {
         t105 * t10507 + t94 * t10478
     };
-    let t10525 = p[107] * t10524;
+    let t10525 = p[115] * t10524;
     let t10526 = t96 * t10525;
     let t10527 = if t49 != 0.0 { 0.0 } else { t10526 };
     let t10528 = t269 * t10478 + t105 * t10511 + t10527;
@@ -41501,7 +42026,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
         -t10537
     };
     let t10540 = t85 * t10539;
-    let t10541 = p[107] * t10540;
+    let t10541 = p[115] * t10540;
     let t10542 = if t49 != 0.0 { 0.0 } else { t10541 };
     let t10547 = if t49 != 0.0 {
         if t47 != 0.0 {
@@ -41512,7 +42037,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     } else {
         t105 * t10537 + t75 * t10478
     };
-    let t10548 = p[107] * t10547;
+    let t10548 = p[115] * t10547;
     let t10549 = -(t96 * t10548);
     let t10550 = if t49 != 0.0 { 0.0 } else { t10549 };
     let t10551 = t273 * t10478 + t105 * t10542 - t10550;
@@ -41598,7 +42123,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
         let t10603 = if t172 != 0.0 {
             0.0
         } else {
-            t171 * (p[105] * t311 + t16 * t10598 + t20 * t10601)
+            t171 * (p[113] * t311 + t16 * t10598 + t20 * t10601)
                 + t314 * -(t53 * t10484 + t10483 * t327)
         };
         let t10604 = t308 * t10485 + t89 * t10596 + (t309 * t10531 + t54 * t10599);
@@ -41606,7 +42131,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     };
     let t10607 = t7690 + t16 * t10606;
     let t10608 = t10607 + (t311 * t10484 + t53 * t10598 + t10607) + t7703;
-    let t10609 = t10559 - (t10585 + (t10595 + t7689 + p[105] * -t10608 + t10585));
+    let t10609 = t10559 - (t10585 + (t10595 + t7689 + p[113] * -t10608 + t10585));
     let t10610 = x[8] - p[13];
     let t10611 = t7709 * (t10610 + t10610);
     let t10613 = if t7721 != 0.0 { 4.0 * t10611 } else { 0.0 };
@@ -41810,7 +42335,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     out[78] = t10745 + t127 * t10666;
     let t10746 = t7209 * t10448;
     let t10747 = t7478 * t10351 + t7250 * t10433 + 4.0 * -t10652 + t7220 * t10438;
-    let t10748 = t10746 + (t10747 + p[105] * t10654 + p[105] * -t10655 + t10746);
+    let t10748 = t10746 + (t10747 + p[113] * t10654 + p[113] * -t10655 + t10746);
     let t10749 = t7200 * t10418;
     let t10750 = t10749 + (t7324 * t10365 + t7263 * t10414 + t10749) + t7220 * -t10440;
     out[79] = t10748 - t10750;
@@ -41819,7 +42344,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     out[82] = -t10664;
     let t10751 = t6848 * t10309;
     let t10752 = t7117 * t10211 + t6889 * t10294 + 4.0 * -t10645 + t6859 * t10299;
-    let t10753 = t10751 + (t10752 + p[105] * t10647 + p[105] * -t10648 + t10751);
+    let t10753 = t10751 + (t10752 + p[113] * t10647 + p[113] * -t10648 + t10751);
     let t10754 = t6839 * t10278;
     let t10755 = t10754 + (t6963 * t10225 + t6902 * t10274 + t10754) + t6859 * -t10301;
     out[83] = t10753 - t10755;
@@ -43371,11 +43896,11 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     w[200] = t11542;
     let t11543 = t6916 * t11542;
     w[201] = t11543;
-    let t11544 = p[107] * t11543;
+    let t11544 = p[115] * t11543;
     let t11545 = if t6865 != 0.0 { t11544 } else { 0.0 };
     let t11546 = if t6876 != 0.0 { 0.0 } else { t11545 };
     w[202] = t11546;
-    let t11547 = p[107] * t11357;
+    let t11547 = p[115] * t11357;
     let t11548 = if t6865 != 0.0 { t11547 } else { 0.0 };
     let t11549 = if t6876 != 0.0 { 0.0 } else { t11548 };
     w[206] = t11549;
@@ -43391,7 +43916,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     } else {
         t6860 * t11541 + t6905 * t11551
     };
-    let t11559 = p[107] * t11558;
+    let t11559 = p[115] * t11558;
     w[216] = t11559;
     let t11560 = t6916 * t11559;
     let t11561 = if t6865 != 0.0 { 0.0 } else { t11560 };
@@ -43405,7 +43930,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     } else {
         t6860 * t11354 + t6946 * t11551
     };
-    let t11570 = 1.0 + p[107] * t11569;
+    let t11570 = 1.0 + p[115] * t11569;
     w[219] = t11570;
     let t11571 = -(t6916 * t11570);
     let t11572 = if t6865 != 0.0 { 0.0 } else { t11571 };
@@ -43471,7 +43996,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     w[245] = t11603;
     let t11604 = t7277 * t11603;
     w[249] = t11604;
-    let t11605 = p[107] * t11604;
+    let t11605 = p[115] * t11604;
     w[256] = t11605;
 }
 /// Part 12 of [`human_hess`] (its statements 7200..7800).
@@ -44170,7 +44695,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     let t11605 = w[256];
     let t11606 = if t7226 != 0.0 { t11605 } else { 0.0 };
     let t11607 = if t7237 != 0.0 { 0.0 } else { t11606 };
-    let t11608 = p[107] * t11375;
+    let t11608 = p[115] * t11375;
     let t11609 = if t7226 != 0.0 { t11608 } else { 0.0 };
     let t11610 = if t7237 != 0.0 { 0.0 } else { t11609 };
     let t11611 = t7287 * t11607 + t7257 * t11610;
@@ -44183,7 +44708,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     } else {
         t7221 * t11602 + t7266 * t11612
     };
-    let t11620 = p[107] * t11619;
+    let t11620 = p[115] * t11619;
     let t11621 = t7277 * t11620;
     let t11622 = if t7226 != 0.0 { 0.0 } else { t11621 };
     let t11623 = t7279 * t11612 + t7221 * t11613 + t11622;
@@ -44194,7 +44719,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     } else {
         t7221 * t11372 + t7307 * t11612
     };
-    let t11631 = 1.0 + p[107] * t11630;
+    let t11631 = 1.0 + p[115] * t11630;
     let t11632 = -(t7277 * t11631);
     let t11633 = if t7226 != 0.0 { 0.0 } else { t11632 };
     let t11634 = t7311 * t11612 + t7221 * t11625 - t11633;
@@ -44240,10 +44765,10 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     let t11662 = if t62 != 0.0 { t58 * t11388 } else { 0.0 };
     let t11663 = if t49 != 0.0 { if t47 != 0.0 { t11659 } else { 0.0 } } else { t11662 };
     let t11664 = t96 * t11663;
-    let t11665 = p[107] * t11664;
+    let t11665 = p[115] * t11664;
     let t11666 = if t49 != 0.0 { t11665 } else { 0.0 };
     let t11667 = if t47 != 0.0 { 0.0 } else { t11666 };
-    let t11668 = p[107] * t11393;
+    let t11668 = p[115] * t11393;
     let t11669 = if t49 != 0.0 { t11668 } else { 0.0 };
     let t11670 = if t47 != 0.0 { 0.0 } else { t11669 };
     let t11671 = t39 * t11667 + t32 * t11670;
@@ -44256,7 +44781,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     } else {
         t105 * t11662 + t94 * t11672
     };
-    let t11680 = p[107] * t11679;
+    let t11680 = p[115] * t11679;
     let t11681 = t96 * t11680;
     let t11684 = if t62 != 0.0 {
         let t11682 = if t49 != 0.0 { 0.0 } else { t11681 };
@@ -44270,7 +44795,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     } else {
         t105 * t11390 + t75 * t11672
     };
-    let t11691 = 1.0 + p[107] * t11690;
+    let t11691 = 1.0 + p[115] * t11690;
     let t11692 = -(t96 * t11691);
     let t11695 = if t62 != 0.0 {
         let t11693 = if t49 != 0.0 { 0.0 } else { t11692 };
@@ -44541,12 +45066,12 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
         t7330 * t11863
     };
     let t11866 = t7200 * t11865;
-    out[102] = t11856 + (t11857 + p[105] * -t11657 + t11856)
+    out[102] = t11856 + (t11857 + p[113] * -t11657 + t11856)
         - (t11866 + (t7263 * t11861 + t11866) + t7220 * -t11848);
     let t11867 = t7213 * t11855;
     let t11868 = t7220 * (-t11841 - t11839) + 4.0 * -t11748 + t7250 * t11849;
     let t11869 = t7201 * t11865;
-    out[103] = t11867 + (t7875 + t11868 + p[105] * -t11750 + t11867)
+    out[103] = t11867 + (t7875 + t11868 + p[113] * -t11750 + t11867)
         - (t11869 + (t7263 * t11859 + t11869));
     out[104] = -t11658;
     out[105] = -t11751;
@@ -44599,12 +45124,12 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
         t6969 * t11897
     };
     let t11900 = t6839 * t11899;
-    out[106] = t11890 + (t11891 + p[105] * -t11596 + t11890)
+    out[106] = t11890 + (t11891 + p[113] * -t11596 + t11890)
         - (t11900 + (t6902 * t11895 + t11900) + t6859 * -t11882);
     let t11901 = t6852 * t11889;
     let t11902 = t6859 * (-t11875 - t11873) + 4.0 * -t11742 + t6889 * t11883;
     let t11903 = t6840 * t11899;
-    out[107] = t11901 + (t7861 + t11902 + p[105] * -t11744 + t11901)
+    out[107] = t11901 + (t7861 + t11902 + p[113] * -t11744 + t11901)
         - (t11903 + (t6902 * t11893 + t11903));
     out[108] = -t11597;
     out[109] = -t11745;
@@ -46080,7 +46605,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     let t12678 = t6696 + t6205 * t12677;
     let t12679 = t12049 + (t5878 * t11981 + t5520 * t12014 + t12049) + t12661
         + (t12678 + (t6687 * t11915 + t6280 * t12667 + t12678));
-    let t12680 = p[107] * t12503;
+    let t12680 = p[115] * t12503;
     let t12681 = if t6865 != 0.0 { t12680 } else { 0.0 };
     let t12682 = if t6876 != 0.0 { 0.0 } else { t12681 };
     w[71] = t12682;
@@ -46092,7 +46617,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
         -t12687
     };
     w[72] = t12689;
-    let t12690 = p[107] * (t6915 * t12689);
+    let t12690 = p[115] * (t6915 * t12689);
     let t12691 = if t6865 != 0.0 { t12690 } else { 0.0 };
     let t12692 = if t6876 != 0.0 { 0.0 } else { t12691 };
     w[73] = t12692;
@@ -46106,7 +46631,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     } else {
         t6860 * t12501 + t6905 * t12694
     };
-    let t12702 = 1.0 + p[107] * t12701;
+    let t12702 = 1.0 + p[115] * t12701;
     w[75] = t12702;
     let t12703 = t6916 * t12702;
     let t12704 = if t6865 != 0.0 { 0.0 } else { t12703 };
@@ -46119,7 +46644,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     } else {
         t6860 * t12687 + t6946 * t12694
     };
-    let t12712 = p[107] * t12711;
+    let t12712 = p[115] * t12711;
     w[77] = t12712;
     let t12713 = -(t6916 * t12712);
     let t12714 = if t6865 != 0.0 { 0.0 } else { t12713 };
@@ -46174,7 +46699,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     w[89] = t12739;
     let t12740 = t11976 + (t6629 * t11908 + t6271 * t11941 + t11976) + t12679 + t12739;
     w[96] = t12740;
-    let t12741 = p[107] * t12519;
+    let t12741 = p[115] * t12519;
     let t12742 = if t7226 != 0.0 { t12741 } else { 0.0 };
     let t12743 = if t7237 != 0.0 { 0.0 } else { t12742 };
     w[103] = t12743;
@@ -46186,7 +46711,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
         -t12748
     };
     w[104] = t12750;
-    let t12751 = p[107] * (t7276 * t12750);
+    let t12751 = p[115] * (t7276 * t12750);
     let t12752 = if t7226 != 0.0 { t12751 } else { 0.0 };
     let t12753 = if t7237 != 0.0 { 0.0 } else { t12752 };
     w[105] = t12753;
@@ -46200,7 +46725,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     } else {
         t7221 * t12517 + t7266 * t12755
     };
-    let t12763 = 1.0 + p[107] * t12762;
+    let t12763 = 1.0 + p[115] * t12762;
     w[107] = t12763;
     let t12764 = t7277 * t12763;
     let t12765 = if t7226 != 0.0 { 0.0 } else { t12764 };
@@ -46213,7 +46738,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     } else {
         t7221 * t12748 + t7307 * t12755
     };
-    let t12773 = p[107] * t12772;
+    let t12773 = p[115] * t12772;
     w[109] = t12773;
     let t12774 = -(t7277 * t12773);
     let t12775 = if t7226 != 0.0 { 0.0 } else { t12774 };
@@ -46266,7 +46791,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     w[119] = t12799;
     let t12800 = t7287 * t12754 - t12743 + t12784 + t12799;
     w[120] = t12800;
-    let t12801 = p[107] * t12535;
+    let t12801 = p[115] * t12535;
     let t12802 = if t49 != 0.0 { t12801 } else { 0.0 };
     w[121] = t12802;
     let t12803 = if t47 != 0.0 { 0.0 } else { t12802 };
@@ -46280,7 +46805,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
         -t12808
     };
     w[124] = t12810;
-    let t12811 = p[107] * (t85 * t12810);
+    let t12811 = p[115] * (t85 * t12810);
     let t12812 = if t49 != 0.0 { t12811 } else { 0.0 };
     w[125] = t12812;
     let t12813 = if t47 != 0.0 { 0.0 } else { t12812 };
@@ -46294,7 +46819,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     } else {
         t105 * t12533 + t94 * t12814
     };
-    let t12822 = 1.0 + p[107] * t12821;
+    let t12822 = 1.0 + p[115] * t12821;
     w[128] = t12822;
     let t12823 = t96 * t12822;
     w[129] = t12823;
@@ -46310,7 +46835,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     } else {
         t105 * t12808 + t75 * t12814
     };
-    let t12832 = p[107] * t12831;
+    let t12832 = p[115] * t12831;
     w[131] = t12832;
     let t12833 = -(t96 * t12832);
     w[132] = t12833;
@@ -46914,12 +47439,12 @@ fn human_hess_part_13(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
         t7330 * t12970
     };
     let t12973 = t7200 * t12972;
-    out[124] = t12959 + (t12962 + p[105] * -t12964 + t12959)
+    out[124] = t12959 + (t12962 + p[113] * -t12964 + t12959)
         - (t12973 + (t7263 * t12968 + t12973) + t7220 * -t12951);
     let t12974 = t7213 * t12958;
     let t12975 = t7220 * (-t12944 - t12942) + 4.0 * -t12784 + t7250 * t12952;
     let t12976 = t7201 * t12972;
-    out[125] = t12974 + (t7528 + t12975 + p[105] * -t12799 + t12974)
+    out[125] = t12974 + (t7528 + t12975 + p[113] * -t12799 + t12974)
         - (t12976 + (t7263 * t12966 + t12976));
     out[126] = -(t7257 * t12754 - t12753 + t12961 + t12964);
     out[127] = -t12800;
@@ -46976,21 +47501,21 @@ fn human_hess_part_13(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
         t6969 * t13008
     };
     let t13011 = t6839 * t13010;
-    out[128] = t12997 + (t13000 + p[105] * -t13002 + t12997)
+    out[128] = t12997 + (t13000 + p[113] * -t13002 + t12997)
         - (t13011 + (t6902 * t13006 + t13011) + t6859 * -t12989);
     let t13012 = t6852 * t12996;
     let t13013 = t6859 * (-t12982 - t12980) + 4.0 * -t12723 + t6889 * t12990;
     let t13014 = t6840 * t13010;
-    out[129] = t13012 + (t7167 + t13013 + p[105] * -t12738 + t13012)
+    out[129] = t13012 + (t7167 + t13013 + p[113] * -t12738 + t13012)
         - (t13014 + (t6902 * t13004 + t13014));
     out[130] = -(t6896 * t12693 - t12692 + t12999 + t13002);
     out[131] = -t12739;
-    let t13015 = p[119] * p[154];
-    let t13016 = p[155] * t13015;
-    let t13017 = if t13016 != 0.0 { 0.0 } else { p[188] };
-    let t13018 = if t13015 != 0.0 { 0.0 } else { p[175] };
-    let t13020 = if p[155] != 0.0 {
-        if t13015 != 0.0 { p[175] } else { 0.0 }
+    let t13015 = p[127] * p[162];
+    let t13016 = p[163] * t13015;
+    let t13017 = if t13016 != 0.0 { 0.0 } else { p[196] };
+    let t13018 = if t13015 != 0.0 { 0.0 } else { p[183] };
+    let t13020 = if p[163] != 0.0 {
+        if t13015 != 0.0 { p[183] } else { 0.0 }
     } else {
         0.0
     };
@@ -47057,7 +47582,7 @@ fn human_hess_part_13(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     };
     let t13062 = t7228 * t13061;
     let t13063 = t13062 + (t7241 * t13057 + t13062);
-    let t13064 = 4.0 * -t13055 + t7220 * t13037 + p[105] * -t13063;
+    let t13064 = 4.0 * -t13055 + t7220 * t13037 + p[113] * -t13063;
     let t13066 = if t7207 != 0.0 {
         if t7219 != 0.0 { 0.0 } else { t13048 }
     } else {
@@ -47077,7 +47602,7 @@ fn human_hess_part_13(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     let t13074 = t13073 + t13073;
     let t13075 = t7230 * t13061;
     let t13076 = t13075 + t13075;
-    let t13077 = 4.0 * -t13074 + t7250 * t13040 + p[105] * -t13076;
+    let t13077 = 4.0 * -t13074 + t7250 * t13040 + p[113] * -t13076;
     let t13078 = t7201 * t13070;
     out[146] = t13072 + (t13077 + t13072) - (t13078 + t13078);
     out[147] = -(t13055 + t13063);
@@ -47118,7 +47643,7 @@ fn human_hess_part_13(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     };
     let t13107 = t6867 * t13106;
     let t13108 = t13107 + (t6880 * t13102 + t13107);
-    let t13109 = 4.0 * -t13100 + t6859 * t13082 + p[105] * -t13108;
+    let t13109 = 4.0 * -t13100 + t6859 * t13082 + p[113] * -t13108;
     let t13111 = if t6846 != 0.0 {
         if t6858 != 0.0 { 0.0 } else { t13093 }
     } else {
@@ -47138,7 +47663,7 @@ fn human_hess_part_13(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     let t13119 = t13118 + t13118;
     let t13120 = t6869 * t13106;
     let t13121 = t13120 + t13120;
-    let t13122 = 4.0 * -t13119 + t6889 * t13085 + p[105] * -t13121;
+    let t13122 = 4.0 * -t13119 + t6889 * t13085 + p[113] * -t13121;
     let t13123 = t6840 * t13115;
     out[150] = t13117 + (t13122 + t13117) - (t13123 + t13123);
     out[151] = -(t13100 + t13108);
@@ -47200,7 +47725,7 @@ fn human_hess_part_13(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     };
     let t13161 = t7228 * t13160;
     let t13162 = t13161 + t13161;
-    let t13163 = t7250 * t13141 + 4.0 * -t13155 + p[105] * -t13162;
+    let t13163 = t7250 * t13141 + 4.0 * -t13155 + p[113] * -t13162;
     let t13165 = if t7207 != 0.0 {
         if t7219 != 0.0 { 0.0 } else { t13148 }
     } else {
@@ -47219,7 +47744,7 @@ fn human_hess_part_13(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     let t13173 = t13172 + (t7260 * t13149 + t13172);
     let t13174 = t7230 * t13160;
     let t13175 = t13174 + (t7241 * t13156 + t13174);
-    let t13176 = t7220 * (-t13140 - t13138) + 4.0 * -t13173 + p[105] * -t13175;
+    let t13176 = t7220 * (-t13140 - t13138) + 4.0 * -t13173 + p[113] * -t13175;
     let t13177 = t7201 * t13169;
     out[167] = t13171 + (t13176 + t13171) - (t13177 + (t7263 * t13165 + t13177));
     out[168] = -(t13155 + t13162);
@@ -47258,7 +47783,7 @@ fn human_hess_part_13(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     };
     let t13204 = t6867 * t13203;
     let t13205 = t13204 + t13204;
-    let t13206 = t6889 * t13184 + 4.0 * -t13198 + p[105] * -t13205;
+    let t13206 = t6889 * t13184 + 4.0 * -t13198 + p[113] * -t13205;
     let t13208 = if t6846 != 0.0 {
         if t6858 != 0.0 { 0.0 } else { t13191 }
     } else {
@@ -47277,7 +47802,7 @@ fn human_hess_part_13(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     let t13216 = t13215 + (t6899 * t13192 + t13215);
     let t13217 = t6869 * t13203;
     let t13218 = t13217 + (t6880 * t13199 + t13217);
-    let t13219 = t6859 * (-t13183 - t13181) + 4.0 * -t13216 + p[105] * -t13218;
+    let t13219 = t6859 * (-t13183 - t13181) + 4.0 * -t13216 + p[113] * -t13218;
     let t13220 = t6840 * t13212;
     out[171] = t13214 + (t13219 + t13214) - (t13220 + (t6902 * t13208 + t13220));
     out[172] = -(t13198 + t13205);
@@ -47288,18 +47813,18 @@ fn human_hess_part_13(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     out[175] = t13222 * t7272;
     let t13223: f64 = if t6907 != 0.0 { 1.0 } else { 0.0 };
     out[176] = t13223 * t6911;
-    let t13224 = p[119] * p[156];
-    out[177] = if t13224 != 0.0 { 0.0 } else { p[176] };
+    let t13224 = p[127] * p[164];
+    out[177] = if t13224 != 0.0 { 0.0 } else { p[184] };
     let t13225 = if t7268 != 0.0 { t7272 } else { 0.0 };
-    let t13226 = p[107] * (t7309 * t13225);
+    let t13226 = p[115] * (t7309 * t13225);
     let t13227 = if t7226 != 0.0 { t13226 } else { 0.0 };
     let t13228 = if t7237 != 0.0 { 0.0 } else { t13227 };
     let t13229 = -t13225;
-    let t13230 = p[107] * (t7267 * t13229);
+    let t13230 = p[115] * (t7267 * t13229);
     let t13231 = if t7226 != 0.0 { t13230 } else { 0.0 };
     let t13232 = if t7237 != 0.0 { 0.0 } else { t13231 };
     let t13233 = t7287 * t13232 + t7257 * t13228;
-    let t13235 = if t7268 != 0.0 { x[14] * t7272 - p[162] } else { 0.0 };
+    let t13235 = if t7268 != 0.0 { x[14] * t7272 - p[170] } else { 0.0 };
     let t13236 = t7293 * t13229 + t13235;
     let t13237 = if t7226 != 0.0 { t13236 } else { 0.0 };
     let t13238 = if t7237 != 0.0 { 0.0 } else { t13237 };
@@ -47309,7 +47834,7 @@ fn human_hess_part_13(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     let t13242 = if t7245 != 0.0 { 0.0 } else { t13239 };
     let t13243 = t7247 * t13242;
     let t13244 = t13241 - t13243;
-    let t13246 = if t7268 != 0.0 { x[13] * t7272 - p[161] } else { 0.0 };
+    let t13246 = if t7268 != 0.0 { x[13] * t7272 - p[169] } else { 0.0 };
     let t13247 = -(t7317 * t13229 + t13246);
     let t13248 = if t7226 != 0.0 { t13247 } else { 0.0 };
     let t13249 = if t7237 != 0.0 { 0.0 } else { t13248 };
@@ -47370,7 +47895,7 @@ fn human_hess_part_13(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     };
     let t13287 = t7228 * t13286;
     let t13288 = t13287 + (t7241 * t13282 + t13287);
-    let t13289 = t7250 * t13244 + 4.0 * -t13276 + t7220 * t13252 + p[105] * -t13288;
+    let t13289 = t7250 * t13244 + 4.0 * -t13276 + t7220 * t13252 + p[113] * -t13288;
     let t13291 = if t7207 != 0.0 {
         if t7219 != 0.0 { 0.0 } else { t13265 }
     } else {
@@ -47401,20 +47926,20 @@ fn human_hess_part_13(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     let t13303 = t7230 * t13286;
     let t13304 = t13303 + (t7241 * t13279 + t13303);
     let t13305 = t7201 * t13297;
-    out[179] = t13299 + (t13302 + p[105] * -t13304 + t13299)
+    out[179] = t13299 + (t13302 + p[113] * -t13304 + t13299)
         - (t13305 + (t7263 * t13291 + t13305));
     out[180] = -(t7257 * t13233 - t13228 + t13276 + t13288);
     out[181] = -(t7287 * t13233 - t13232 + t13301 + t13304);
     let t13306 = if t6907 != 0.0 { t6911 } else { 0.0 };
-    let t13307 = p[107] * (t6948 * t13306);
+    let t13307 = p[115] * (t6948 * t13306);
     let t13308 = if t6865 != 0.0 { t13307 } else { 0.0 };
     let t13309 = if t6876 != 0.0 { 0.0 } else { t13308 };
     let t13310 = -t13306;
-    let t13311 = p[107] * (t6906 * t13310);
+    let t13311 = p[115] * (t6906 * t13310);
     let t13312 = if t6865 != 0.0 { t13311 } else { 0.0 };
     let t13313 = if t6876 != 0.0 { 0.0 } else { t13312 };
     let t13314 = t6926 * t13313 + t6896 * t13309;
-    let t13316 = if t6907 != 0.0 { x[14] * t6911 - p[162] } else { 0.0 };
+    let t13316 = if t6907 != 0.0 { x[14] * t6911 - p[170] } else { 0.0 };
     let t13317 = t6932 * t13310 + t13316;
     let t13318 = if t6865 != 0.0 { t13317 } else { 0.0 };
     let t13319 = if t6876 != 0.0 { 0.0 } else { t13318 };
@@ -47424,7 +47949,7 @@ fn human_hess_part_13(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     let t13323 = if t6884 != 0.0 { 0.0 } else { t13320 };
     let t13324 = t6886 * t13323;
     let t13325 = t13322 - t13324;
-    let t13327 = if t6907 != 0.0 { x[13] * t6911 - p[161] } else { 0.0 };
+    let t13327 = if t6907 != 0.0 { x[13] * t6911 - p[169] } else { 0.0 };
     let t13328 = -(t6956 * t13310 + t13327);
     let t13329 = if t6865 != 0.0 { t13328 } else { 0.0 };
     let t13330 = if t6876 != 0.0 { 0.0 } else { t13329 };
@@ -47485,7 +48010,7 @@ fn human_hess_part_13(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     };
     let t13368 = t6867 * t13367;
     let t13369 = t13368 + (t6880 * t13363 + t13368);
-    let t13370 = t6889 * t13325 + 4.0 * -t13357 + t6859 * t13333 + p[105] * -t13369;
+    let t13370 = t6889 * t13325 + 4.0 * -t13357 + t6859 * t13333 + p[113] * -t13369;
     let t13372 = if t6846 != 0.0 {
         if t6858 != 0.0 { 0.0 } else { t13346 }
     } else {
@@ -47516,7 +48041,7 @@ fn human_hess_part_13(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     let t13384 = t6869 * t13367;
     let t13385 = t13384 + (t6880 * t13360 + t13384);
     let t13386 = t6840 * t13378;
-    out[183] = t13380 + (t13383 + p[105] * -t13385 + t13380)
+    out[183] = t13380 + (t13383 + p[113] * -t13385 + t13380)
         - (t13386 + (t6902 * t13372 + t13386));
     out[184] = -(t6896 * t13314 - t13309 + t13357 + t13369);
     out[185] = -(t6926 * t13314 - t13313 + t13382 + t13385);
@@ -47578,7 +48103,7 @@ fn human_hess_part_13(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     } else {
         -t13428
     };
-    let t13431 = p[107] * (t7276 * t13430);
+    let t13431 = p[115] * (t7276 * t13430);
     let t13432 = if t7226 != 0.0 { t13431 } else { 0.0 };
     let t13433 = if t7237 != 0.0 { 0.0 } else { t13432 };
     let t13434 = t7230 * t13410;
@@ -47592,7 +48117,7 @@ fn human_hess_part_13(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     } else {
         t13439
     };
-    let t13441 = p[107] * (t7277 * t13440);
+    let t13441 = p[115] * (t7277 * t13440);
     let t13442 = if t7226 != 0.0 { t13441 } else { 0.0 };
     let t13443 = if t7237 != 0.0 { 0.0 } else { t13442 };
     let t13444 = t7438 * t13402 + t7287 * t13443 + (t7441 * t13396 + t7257 * t13433);
@@ -47607,7 +48132,7 @@ fn human_hess_part_13(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     } else {
         t7221 * t13439 + t7266 * t13449
     };
-    let t13452 = t7277 * (p[107] * t13451);
+    let t13452 = t7277 * (p[115] * t13451);
     let t13453 = if t7226 != 0.0 { t13452 } else { 0.0 };
     let t13454 = if t7237 != 0.0 { 0.0 } else { t13453 };
     let t13455 = t7441 * t13403 + t7288 * t13433 + t7208 * t13444 + t13454;
@@ -47625,7 +48150,7 @@ fn human_hess_part_13(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     } else {
         t7221 * t13428 + t7307 * t13449
     };
-    let t13466 = -(t7277 * (p[107] * t13465));
+    let t13466 = -(t7277 * (p[115] * t13465));
     let t13467 = if t7226 != 0.0 { t13466 } else { 0.0 };
     let t13468 = if t7237 != 0.0 { 0.0 } else { t13467 };
     let t13469 = t7438 * t13403 + t7288 * t13443 + t7212 * t13444 + t13468;
@@ -47721,7 +48246,7 @@ fn human_hess_part_13(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     };
     let t13523 = t7200 * t13522 - t7332;
     let t13524 = t13523 + (t7324 * t13425 + t7263 * t13518 + t13523) + t7220 * -t13473;
-    out[186] = t13482 + (t13499 + t13500 + p[105] * -t13514 + t13482) - t13524;
+    out[186] = t13482 + (t13499 + t13500 + p[113] * -t13514 + t13482) - t13524;
     let t13525 = t7213 * t13481;
     let t13526 = t7215 * t13496;
     let t13527 = t13526 + (t7503 * t13420 + t7260 * t13487 + t13526);
@@ -47729,7 +48254,7 @@ fn human_hess_part_13(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
         + (t7481 * t13391 + t7250 * t13474);
     let t13529 = t7230 * t13512;
     let t13530 = t13529 + (t10654 + (t7533 * t13410 + t7241 * t13504) + t13529);
-    let t13531 = t13525 + (t13528 + t7875 * t168 + p[105] * -t13530 + t13525);
+    let t13531 = t13525 + (t13528 + t7875 * t168 + p[113] * -t13530 + t13525);
     let t13532 = t7201 * t13522;
     out[187] = t13531 - (t13532 + (t7300 * t13425 + t7263 * t13516 + t13532));
     out[188] = -(t7443 * t13396 + t7257 * t13444 - t13433 + t13498 + t13514);
@@ -48006,7 +48531,7 @@ fn human_hess_part_14(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     } else {
         -t13572
     };
-    let t13575 = p[107] * (t7276 * t13574);
+    let t13575 = p[115] * (t7276 * t13574);
     let t13576 = if t7226 != 0.0 { t13575 } else { 0.0 };
     let t13577 = if t7237 != 0.0 { 0.0 } else { t13576 };
     let t13578 = t13404 + t7230 * t13555;
@@ -48020,7 +48545,7 @@ fn human_hess_part_14(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     } else {
         t13583
     };
-    let t13585 = p[107] * (t7277 * t13584);
+    let t13585 = p[115] * (t7277 * t13584);
     let t13586 = if t7226 != 0.0 { t13585 } else { 0.0 };
     let t13587 = if t7237 != 0.0 { 0.0 } else { t13586 };
     let t13588 = t7438 * t13548 + t7287 * t13587 + (t7441 * t13543 + t7257 * t13577);
@@ -48035,7 +48560,7 @@ fn human_hess_part_14(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     } else {
         t7221 * t13583 + t7266 * t13593
     };
-    let t13596 = t7277 * (p[107] * t13595);
+    let t13596 = t7277 * (p[115] * t13595);
     let t13597 = if t7226 != 0.0 { t13596 } else { 0.0 };
     let t13598 = if t7237 != 0.0 { 0.0 } else { t13597 };
     let t13599 = t7441 * t13549 + t7288 * t13577 + t7208 * t13588 + t13598;
@@ -48052,7 +48577,7 @@ fn human_hess_part_14(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     } else {
         t7221 * t13572 + t7307 * t13593
     };
-    let t13609 = -(t7277 * (p[107] * t13608));
+    let t13609 = -(t7277 * (p[115] * t13608));
     let t13610 = if t7226 != 0.0 { t13609 } else { 0.0 };
     let t13611 = if t7237 != 0.0 { 0.0 } else { t13610 };
     let t13612 = t7438 * t13549 + t7288 * t13587 + t7212 * t13588 + t13611;
@@ -48140,7 +48665,7 @@ fn human_hess_part_14(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
         t7330 * t13657 + t7329 * (t13567 * t7433)
     };
     let t13660 = t7201 * t13659 - t7332;
-    out[190] = t13622 + (t13638 + t13500 + p[105] * -t13651 + t13622)
+    out[190] = t13622 + (t13638 + t13500 + p[113] * -t13651 + t13622)
         - (t13660 + (t7300 * t13569 + t7263 * t13653 + t13660));
     let t13661 = t7211 * t13635;
     let t13662 = t7443 * t13543 + t7257 * t13588 - t13577
@@ -48175,7 +48700,7 @@ fn human_hess_part_14(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     } else {
         t13680
     };
-    let t13682 = p[107] * (t7277 * t13681);
+    let t13682 = p[115] * (t7277 * t13681);
     let t13683 = if t7226 != 0.0 { t13682 } else { 0.0 };
     let t13684 = if t7237 != 0.0 { 0.0 } else { t13683 };
     let t13685 = t7228 * t13670;
@@ -48185,7 +48710,7 @@ fn human_hess_part_14(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     } else {
         -t13689
     };
-    let t13692 = p[107] * (t7276 * t13691);
+    let t13692 = p[115] * (t7276 * t13691);
     let t13693 = if t7226 != 0.0 { t13692 } else { 0.0 };
     let t13694 = if t7237 != 0.0 { 0.0 } else { t13693 };
     let t13695 = t7287 * t13684 + t7257 * t13694;
@@ -48198,7 +48723,7 @@ fn human_hess_part_14(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     } else {
         t7221 * t13680 + t7266 * t13696
     };
-    let t13705 = t7277 * (p[107] * t13704);
+    let t13705 = t7277 * (p[115] * t13704);
     let t13708 = if t7219 != 0.0 {
         let t13706 = if t7226 != 0.0 { 0.0 } else { t13705 };
         t7279 * t13696 + t7221 * t13697 + t13706
@@ -48212,7 +48737,7 @@ fn human_hess_part_14(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     } else {
         t7221 * t13689 + t7307 * t13696
     };
-    let t13716 = -(t7277 * (p[107] * t13715));
+    let t13716 = -(t7277 * (p[115] * t13715));
     let t13719 = if t7219 != 0.0 {
         let t13717 = if t7226 != 0.0 { 0.0 } else { t13716 };
         t7311 * t13696 + t7221 * t13709 - t13717
@@ -48292,7 +48817,7 @@ fn human_hess_part_14(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     } else {
         t13759
     };
-    let t13761 = p[107] * (t7277 * t13760);
+    let t13761 = p[115] * (t7277 * t13760);
     let t13762 = if t7226 != 0.0 { t13761 } else { 0.0 };
     let t13763 = if t7237 != 0.0 { 0.0 } else { t13762 };
     let t13764 = t7228 * t13749;
@@ -48302,7 +48827,7 @@ fn human_hess_part_14(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     } else {
         -t13768
     };
-    let t13771 = p[107] * (t7276 * t13770);
+    let t13771 = p[115] * (t7276 * t13770);
     let t13772 = if t7226 != 0.0 { t13771 } else { 0.0 };
     let t13773 = if t7237 != 0.0 { 0.0 } else { t13772 };
     let t13774 = -t13755;
@@ -48314,7 +48839,7 @@ fn human_hess_part_14(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     } else {
         t7221 * t13759 + t7266 * t13774
     };
-    let t13783 = t7277 * (p[107] * t13782);
+    let t13783 = t7277 * (p[115] * t13782);
     let t13786 = if t7219 != 0.0 {
         let t13784 = if t7226 != 0.0 { 0.0 } else { t13783 };
         t7279 * t13774 + t7221 * t13775 + t13784
@@ -48326,7 +48851,7 @@ fn human_hess_part_14(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     } else {
         t7221 * t13768 + t7307 * t13774
     };
-    let t13793 = -(t7277 * (p[107] * t13792));
+    let t13793 = -(t7277 * (p[115] * t13792));
     let t13801 = if t7334 != 0.0 {
         0.0
     } else {
@@ -48433,7 +48958,7 @@ fn human_hess_part_14(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     } else {
         -t13859
     };
-    let t13862 = p[107] * (t6915 * t13861);
+    let t13862 = p[115] * (t6915 * t13861);
     let t13863 = if t6865 != 0.0 { t13862 } else { 0.0 };
     let t13864 = if t6876 != 0.0 { 0.0 } else { t13863 };
     let t13865 = t6869 * t13841;
@@ -48447,7 +48972,7 @@ fn human_hess_part_14(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     } else {
         t13870
     };
-    let t13872 = p[107] * (t6916 * t13871);
+    let t13872 = p[115] * (t6916 * t13871);
     let t13873 = if t6865 != 0.0 { t13872 } else { 0.0 };
     let t13874 = if t6876 != 0.0 { 0.0 } else { t13873 };
     let t13875 = t7077 * t13833 + t6926 * t13874 + (t7080 * t13827 + t6896 * t13864);
@@ -48462,7 +48987,7 @@ fn human_hess_part_14(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     } else {
         t6860 * t13870 + t6905 * t13880
     };
-    let t13883 = t6916 * (p[107] * t13882);
+    let t13883 = t6916 * (p[115] * t13882);
     let t13884 = if t6865 != 0.0 { t13883 } else { 0.0 };
     let t13885 = if t6876 != 0.0 { 0.0 } else { t13884 };
     let t13886 = t7080 * t13834 + t6927 * t13864 + t6847 * t13875 + t13885;
@@ -48480,7 +49005,7 @@ fn human_hess_part_14(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     } else {
         t6860 * t13859 + t6946 * t13880
     };
-    let t13897 = -(t6916 * (p[107] * t13896));
+    let t13897 = -(t6916 * (p[115] * t13896));
     let t13898 = if t6865 != 0.0 { t13897 } else { 0.0 };
     let t13899 = if t6876 != 0.0 { 0.0 } else { t13898 };
     let t13900 = t7077 * t13834 + t6927 * t13874 + t6851 * t13875 + t13899;
@@ -48573,7 +49098,7 @@ fn human_hess_part_14(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     };
     let t13954 = t6839 * t13953 - t6971;
     let t13955 = t13954 + (t6963 * t13856 + t6902 * t13949 + t13954) + t6859 * -t13904;
-    out[196] = t13913 + (t13930 + t13931 + p[105] * -t13945 + t13913) - t13955;
+    out[196] = t13913 + (t13930 + t13931 + p[113] * -t13945 + t13913) - t13955;
     let t13956 = t6852 * t13912;
     let t13957 = t6854 * t13927;
     let t13958 = t13957 + (t7142 * t13851 + t6899 * t13918 + t13957);
@@ -48581,7 +49106,7 @@ fn human_hess_part_14(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
         + (t7120 * t13822 + t6889 * t13905);
     let t13960 = t6869 * t13943;
     let t13961 = t13960 + (t10647 + (t7172 * t13841 + t6880 * t13935) + t13960);
-    let t13962 = t13956 + (t13959 + t7861 * t168 + p[105] * -t13961 + t13956);
+    let t13962 = t13956 + (t13959 + t7861 * t168 + p[113] * -t13961 + t13956);
     let t13963 = t6840 * t13953;
     out[197] = t13962 - (t13963 + (t6939 * t13856 + t6902 * t13947 + t13963));
     out[198] = -(t7082 * t13827 + t6896 * t13875 - t13864 + t13929 + t13945);
@@ -48640,7 +49165,7 @@ fn human_hess_part_14(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     } else {
         -t14003
     };
-    let t14006 = p[107] * (t6915 * t14005);
+    let t14006 = p[115] * (t6915 * t14005);
     let t14007 = if t6865 != 0.0 { t14006 } else { 0.0 };
     let t14008 = if t6876 != 0.0 { 0.0 } else { t14007 };
     let t14009 = t13835 + t6869 * t13986;
@@ -48654,7 +49179,7 @@ fn human_hess_part_14(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     } else {
         t14014
     };
-    let t14016 = p[107] * (t6916 * t14015);
+    let t14016 = p[115] * (t6916 * t14015);
     let t14017 = if t6865 != 0.0 { t14016 } else { 0.0 };
     let t14018 = if t6876 != 0.0 { 0.0 } else { t14017 };
     let t14019 = t7077 * t13979 + t6926 * t14018 + (t7080 * t13974 + t6896 * t14008);
@@ -48669,7 +49194,7 @@ fn human_hess_part_14(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     } else {
         t6860 * t14014 + t6905 * t14024
     };
-    let t14027 = t6916 * (p[107] * t14026);
+    let t14027 = t6916 * (p[115] * t14026);
     let t14028 = if t6865 != 0.0 { t14027 } else { 0.0 };
     let t14029 = if t6876 != 0.0 { 0.0 } else { t14028 };
     let t14030 = t7080 * t13980 + t6927 * t14008 + t6847 * t14019 + t14029;
@@ -48686,7 +49211,7 @@ fn human_hess_part_14(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     } else {
         t6860 * t14003 + t6946 * t14024
     };
-    let t14040 = -(t6916 * (p[107] * t14039));
+    let t14040 = -(t6916 * (p[115] * t14039));
     let t14041 = if t6865 != 0.0 { t14040 } else { 0.0 };
     let t14042 = if t6876 != 0.0 { 0.0 } else { t14041 };
     let t14043 = t7077 * t13980 + t6927 * t14018 + t6851 * t14019 + t14042;
@@ -48774,7 +49299,7 @@ fn human_hess_part_14(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
         t6969 * t14088 + t6968 * (t13998 * t7072)
     };
     let t14091 = t6840 * t14090 - t6971;
-    out[200] = t14053 + (t14069 + t13931 + p[105] * -t14082 + t14053)
+    out[200] = t14053 + (t14069 + t13931 + p[113] * -t14082 + t14053)
         - (t14091 + (t6939 * t14000 + t6902 * t14084 + t14091));
     let t14092 = t6850 * t14066;
     let t14093 = t7082 * t13974 + t6896 * t14019 - t14008
@@ -48809,7 +49334,7 @@ fn human_hess_part_14(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     } else {
         t14111
     };
-    let t14113 = p[107] * (t6916 * t14112);
+    let t14113 = p[115] * (t6916 * t14112);
     let t14114 = if t6865 != 0.0 { t14113 } else { 0.0 };
     let t14115 = if t6876 != 0.0 { 0.0 } else { t14114 };
     let t14116 = t6867 * t14101;
@@ -48819,7 +49344,7 @@ fn human_hess_part_14(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     } else {
         -t14120
     };
-    let t14123 = p[107] * (t6915 * t14122);
+    let t14123 = p[115] * (t6915 * t14122);
     let t14124 = if t6865 != 0.0 { t14123 } else { 0.0 };
     let t14125 = if t6876 != 0.0 { 0.0 } else { t14124 };
     let t14126 = t6926 * t14115 + t6896 * t14125;
@@ -48832,7 +49357,7 @@ fn human_hess_part_14(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     } else {
         t6860 * t14111 + t6905 * t14127
     };
-    let t14136 = t6916 * (p[107] * t14135);
+    let t14136 = t6916 * (p[115] * t14135);
     let t14139 = if t6858 != 0.0 {
         let t14137 = if t6865 != 0.0 { 0.0 } else { t14136 };
         t6918 * t14127 + t6860 * t14128 + t14137
@@ -48846,7 +49371,7 @@ fn human_hess_part_14(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     } else {
         t6860 * t14120 + t6946 * t14127
     };
-    let t14147 = -(t6916 * (p[107] * t14146));
+    let t14147 = -(t6916 * (p[115] * t14146));
     let t14150 = if t6858 != 0.0 {
         let t14148 = if t6865 != 0.0 { 0.0 } else { t14147 };
         t6950 * t14127 + t6860 * t14140 - t14148
@@ -48926,7 +49451,7 @@ fn human_hess_part_14(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     } else {
         t14190
     };
-    let t14192 = p[107] * (t6916 * t14191);
+    let t14192 = p[115] * (t6916 * t14191);
     let t14193 = if t6865 != 0.0 { t14192 } else { 0.0 };
     let t14194 = if t6876 != 0.0 { 0.0 } else { t14193 };
     let t14195 = t6867 * t14180;
@@ -48936,7 +49461,7 @@ fn human_hess_part_14(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     } else {
         -t14199
     };
-    let t14202 = p[107] * (t6915 * t14201);
+    let t14202 = p[115] * (t6915 * t14201);
     let t14203 = if t6865 != 0.0 { t14202 } else { 0.0 };
     let t14204 = if t6876 != 0.0 { 0.0 } else { t14203 };
     let t14205 = -t14186;
@@ -48948,7 +49473,7 @@ fn human_hess_part_14(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     } else {
         t6860 * t14190 + t6905 * t14205
     };
-    let t14214 = t6916 * (p[107] * t14213);
+    let t14214 = t6916 * (p[115] * t14213);
     let t14217 = if t6858 != 0.0 {
         let t14215 = if t6865 != 0.0 { 0.0 } else { t14214 };
         t6918 * t14205 + t6860 * t14206 + t14215
@@ -48960,7 +49485,7 @@ fn human_hess_part_14(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     } else {
         t6860 * t14199 + t6946 * t14205
     };
-    let t14224 = -(t6916 * (p[107] * t14223));
+    let t14224 = -(t6916 * (p[115] * t14223));
     let t14232 = if t6973 != 0.0 {
         0.0
     } else {
@@ -49114,7 +49639,7 @@ pub static HUMAN_ROW_NAMES: [&str; 40usize] = [
     "ORCA vs other human 1 case region (cut-off circle)",
     "ORCA vs other human 1 case region (leg side)",
 ];
-/// `bounds_eval`: `x: [f64; 0]`, `p: [f64; 1064]` -> `out: [f64; 1286]` (1886 DAG nodes).
+/// `bounds_eval`: `x: [f64; 0]`, `p: [f64; 1072]` -> `out: [f64; 1286]` (1886 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -49127,7 +49652,7 @@ pub static HUMAN_ROW_NAMES: [&str; 40usize] = [
 )]
 pub fn bounds_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.is_empty() && p.len() == 1064 && out.len() == 1286,
+        x.is_empty() && p.len() == 1072 && out.len() == 1286,
         "bounds_eval: wrong slice lengths"
     );
     let mut w = [0.0f64; 1];
@@ -49328,23 +49853,23 @@ fn bounds_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     out[640] = -2e19;
     out[641] = -2e19;
     out[642] = -2e19;
-    out[19] = p[99];
-    out[97] = p[99];
-    out[175] = p[99];
-    out[253] = p[99];
-    out[331] = p[99];
-    out[409] = p[99];
-    out[487] = p[99];
-    out[565] = p[99];
-    out[663] = p[101];
-    out[741] = p[101];
-    out[819] = p[101];
-    out[897] = p[101];
-    out[975] = p[101];
-    out[1053] = p[101];
-    out[1131] = p[101];
-    out[1209] = p[101];
-    let t0 = -p[101];
+    out[19] = p[107];
+    out[97] = p[107];
+    out[175] = p[107];
+    out[253] = p[107];
+    out[331] = p[107];
+    out[409] = p[107];
+    out[487] = p[107];
+    out[565] = p[107];
+    out[663] = p[109];
+    out[741] = p[109];
+    out[819] = p[109];
+    out[897] = p[109];
+    out[975] = p[109];
+    out[1053] = p[109];
+    out[1131] = p[109];
+    out[1209] = p[109];
+    let t0 = -p[109];
     out[20] = t0;
     out[98] = t0;
     out[176] = t0;
@@ -49353,7 +49878,7 @@ fn bounds_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     out[410] = t0;
     out[488] = t0;
     out[566] = t0;
-    let t1 = p[119] * p[164] * (1.0 - p[165]);
+    let t1 = p[127] * p[172] * (1.0 - p[173]);
     out[63] = 0.0;
     out[64] = 0.0;
     out[65] = 0.0;
@@ -49475,83 +50000,83 @@ fn bounds_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     out[622] = 0.0;
     out[623] = 0.0;
     out[22] = if t1 != 0.0 { -2e19 } else { 0.0 };
-    let t2 = p[119] * p[166] * (1.0 - p[167]);
+    let t2 = p[127] * p[174] * (1.0 - p[175]);
     out[23] = if t2 != 0.0 { -2e19 } else { 0.0 };
-    let t3 = p[119] * p[168] * (1.0 - p[169]);
+    let t3 = p[127] * p[176] * (1.0 - p[177]);
     out[24] = if t3 != 0.0 { -2e19 } else { 0.0 };
-    let t4 = p[119] * p[170] * (1.0 - p[171]);
+    let t4 = p[127] * p[178] * (1.0 - p[179]);
     out[25] = if t4 != 0.0 { -2e19 } else { 0.0 };
-    let t5 = p[119] * p[172] * (1.0 - p[173]);
+    let t5 = p[127] * p[180] * (1.0 - p[181]);
     out[26] = if t5 != 0.0 { -2e19 } else { 0.0 };
-    let t6 = p[119] * p[174] * (1.0 - p[175]);
+    let t6 = p[127] * p[182] * (1.0 - p[183]);
     out[27] = if t6 != 0.0 { -2e19 } else { 0.0 };
-    let t7 = p[119] * p[176] * (1.0 - p[177]);
+    let t7 = p[127] * p[184] * (1.0 - p[185]);
     out[28] = if t7 != 0.0 { -2e19 } else { 0.0 };
-    let t8 = p[119] * p[178] * (1.0 - p[179]);
+    let t8 = p[127] * p[186] * (1.0 - p[187]);
     out[29] = if t8 != 0.0 { -2e19 } else { 0.0 };
-    let t9 = p[119] * p[180] * (1.0 - p[181]);
+    let t9 = p[127] * p[188] * (1.0 - p[189]);
     out[30] = if t9 != 0.0 { -2e19 } else { 0.0 };
-    let t10 = p[119] * p[182] * (1.0 - p[183]);
+    let t10 = p[127] * p[190] * (1.0 - p[191]);
     out[31] = if t10 != 0.0 { -2e19 } else { 0.0 };
-    let t11 = p[119] * p[184] * (1.0 - p[185]);
+    let t11 = p[127] * p[192] * (1.0 - p[193]);
     out[32] = if t11 != 0.0 { -2e19 } else { 0.0 };
-    let t12 = p[119] * p[186] * (1.0 - p[187]);
+    let t12 = p[127] * p[194] * (1.0 - p[195]);
     out[33] = if t12 != 0.0 { -2e19 } else { 0.0 };
-    let t13 = p[119] * p[188] * (1.0 - p[189]);
+    let t13 = p[127] * p[196] * (1.0 - p[197]);
     out[34] = if t13 != 0.0 { -2e19 } else { 0.0 };
-    let t14 = p[119] * p[202] * (1.0 - p[203]);
+    let t14 = p[127] * p[210] * (1.0 - p[211]);
     out[36] = if t14 != 0.0 { -2e19 } else { 0.0 };
-    let t15 = p[119] * p[204] * (1.0 - p[205]);
+    let t15 = p[127] * p[212] * (1.0 - p[213]);
     out[37] = if t15 != 0.0 { -2e19 } else { 0.0 };
-    let t16 = p[119] * p[206] * (1.0 - p[207]);
+    let t16 = p[127] * p[214] * (1.0 - p[215]);
     out[38] = if t16 != 0.0 { -2e19 } else { 0.0 };
-    let t17 = p[119] * p[208] * (1.0 - p[209]);
+    let t17 = p[127] * p[216] * (1.0 - p[217]);
     out[39] = if t17 != 0.0 { -2e19 } else { 0.0 };
-    let t18 = p[119] * p[210] * (1.0 - p[211]);
+    let t18 = p[127] * p[218] * (1.0 - p[219]);
     out[40] = if t18 != 0.0 { -2e19 } else { 0.0 };
-    let t19 = p[119] * p[212] * (1.0 - p[213]);
+    let t19 = p[127] * p[220] * (1.0 - p[221]);
     out[41] = if t19 != 0.0 { -2e19 } else { 0.0 };
-    let t20 = p[119] * p[214] * (1.0 - p[215]);
+    let t20 = p[127] * p[222] * (1.0 - p[223]);
     out[42] = if t20 != 0.0 { -2e19 } else { 0.0 };
-    let t21 = p[119] * p[216] * (1.0 - p[217]);
+    let t21 = p[127] * p[224] * (1.0 - p[225]);
     out[43] = if t21 != 0.0 { -2e19 } else { 0.0 };
-    let t22 = p[119] * p[218] * (1.0 - p[219]);
+    let t22 = p[127] * p[226] * (1.0 - p[227]);
     out[44] = if t22 != 0.0 { -2e19 } else { 0.0 };
-    let t23 = p[119] * p[220] * (1.0 - p[221]);
+    let t23 = p[127] * p[228] * (1.0 - p[229]);
     out[45] = if t23 != 0.0 { -2e19 } else { 0.0 };
-    let t24 = p[119] * p[222] * (1.0 - p[223]);
+    let t24 = p[127] * p[230] * (1.0 - p[231]);
     out[46] = if t24 != 0.0 { -2e19 } else { 0.0 };
-    let t25 = p[119] * p[224] * (1.0 - p[225]);
+    let t25 = p[127] * p[232] * (1.0 - p[233]);
     out[47] = if t25 != 0.0 { -2e19 } else { 0.0 };
-    let t26 = p[119] * p[226] * (1.0 - p[227]);
+    let t26 = p[127] * p[234] * (1.0 - p[235]);
     out[48] = if t26 != 0.0 { -2e19 } else { 0.0 };
-    let t27 = p[119] * p[240] * (1.0 - p[241]);
+    let t27 = p[127] * p[248] * (1.0 - p[249]);
     out[50] = if t27 != 0.0 { -2e19 } else { 0.0 };
-    let t28 = p[119] * p[242] * (1.0 - p[243]);
+    let t28 = p[127] * p[250] * (1.0 - p[251]);
     out[51] = if t28 != 0.0 { -2e19 } else { 0.0 };
-    let t29 = p[119] * p[244] * (1.0 - p[245]);
+    let t29 = p[127] * p[252] * (1.0 - p[253]);
     out[52] = if t29 != 0.0 { -2e19 } else { 0.0 };
-    let t30 = p[119] * p[246] * (1.0 - p[247]);
+    let t30 = p[127] * p[254] * (1.0 - p[255]);
     out[53] = if t30 != 0.0 { -2e19 } else { 0.0 };
-    let t31 = p[119] * p[248] * (1.0 - p[249]);
+    let t31 = p[127] * p[256] * (1.0 - p[257]);
     out[54] = if t31 != 0.0 { -2e19 } else { 0.0 };
-    let t32 = p[119] * p[250] * (1.0 - p[251]);
+    let t32 = p[127] * p[258] * (1.0 - p[259]);
     out[55] = if t32 != 0.0 { -2e19 } else { 0.0 };
-    let t33 = p[119] * p[252] * (1.0 - p[253]);
+    let t33 = p[127] * p[260] * (1.0 - p[261]);
     out[56] = if t33 != 0.0 { -2e19 } else { 0.0 };
-    let t34 = p[119] * p[254] * (1.0 - p[255]);
+    let t34 = p[127] * p[262] * (1.0 - p[263]);
     out[57] = if t34 != 0.0 { -2e19 } else { 0.0 };
-    let t35 = p[119] * p[256] * (1.0 - p[257]);
+    let t35 = p[127] * p[264] * (1.0 - p[265]);
     out[58] = if t35 != 0.0 { -2e19 } else { 0.0 };
-    let t36 = p[119] * p[258] * (1.0 - p[259]);
+    let t36 = p[127] * p[266] * (1.0 - p[267]);
     out[59] = if t36 != 0.0 { -2e19 } else { 0.0 };
-    let t37 = p[119] * p[260] * (1.0 - p[261]);
+    let t37 = p[127] * p[268] * (1.0 - p[269]);
     out[60] = if t37 != 0.0 { -2e19 } else { 0.0 };
-    let t38 = p[119] * p[262] * (1.0 - p[263]);
+    let t38 = p[127] * p[270] * (1.0 - p[271]);
     out[61] = if t38 != 0.0 { -2e19 } else { 0.0 };
-    let t39 = p[119] * p[264] * (1.0 - p[265]);
+    let t39 = p[127] * p[272] * (1.0 - p[273]);
     out[62] = if t39 != 0.0 { -2e19 } else { 0.0 };
-    let t40 = -p[103];
+    let t40 = -p[111];
     out[83] = t40;
     out[161] = t40;
     out[239] = t40;
@@ -49560,15 +50085,15 @@ fn bounds_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     out[473] = t40;
     out[551] = t40;
     out[629] = t40;
-    out[727] = p[104];
-    out[805] = p[104];
-    out[883] = p[104];
-    out[961] = p[104];
-    out[1039] = p[104];
-    out[1117] = p[104];
-    out[1195] = p[104];
-    out[1273] = p[104];
-    let t41 = -p[104];
+    out[727] = p[112];
+    out[805] = p[112];
+    out[883] = p[112];
+    out[961] = p[112];
+    out[1039] = p[112];
+    out[1117] = p[112];
+    out[1195] = p[112];
+    out[1273] = p[112];
+    let t41 = -p[112];
     out[84] = t41;
     out[162] = t41;
     out[240] = t41;
@@ -49577,177 +50102,177 @@ fn bounds_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     out[474] = t41;
     out[552] = t41;
     out[630] = t41;
-    let t42 = p[119] * p[278] * (1.0 - p[279]);
+    let t42 = p[127] * p[286] * (1.0 - p[287]);
     out[100] = if t42 != 0.0 { -2e19 } else { 0.0 };
-    let t43 = p[119] * p[280] * (1.0 - p[281]);
+    let t43 = p[127] * p[288] * (1.0 - p[289]);
     out[101] = if t43 != 0.0 { -2e19 } else { 0.0 };
-    let t44 = p[119] * p[282] * (1.0 - p[283]);
+    let t44 = p[127] * p[290] * (1.0 - p[291]);
     out[102] = if t44 != 0.0 { -2e19 } else { 0.0 };
-    let t45 = p[119] * p[284] * (1.0 - p[285]);
+    let t45 = p[127] * p[292] * (1.0 - p[293]);
     out[103] = if t45 != 0.0 { -2e19 } else { 0.0 };
-    let t46 = p[119] * p[286] * (1.0 - p[287]);
+    let t46 = p[127] * p[294] * (1.0 - p[295]);
     out[104] = if t46 != 0.0 { -2e19 } else { 0.0 };
-    let t47 = p[119] * p[288] * (1.0 - p[289]);
+    let t47 = p[127] * p[296] * (1.0 - p[297]);
     out[105] = if t47 != 0.0 { -2e19 } else { 0.0 };
-    let t48 = p[119] * p[290] * (1.0 - p[291]);
+    let t48 = p[127] * p[298] * (1.0 - p[299]);
     out[106] = if t48 != 0.0 { -2e19 } else { 0.0 };
-    let t49 = p[119] * p[292] * (1.0 - p[293]);
+    let t49 = p[127] * p[300] * (1.0 - p[301]);
     out[107] = if t49 != 0.0 { -2e19 } else { 0.0 };
-    let t50 = p[119] * p[294] * (1.0 - p[295]);
+    let t50 = p[127] * p[302] * (1.0 - p[303]);
     out[108] = if t50 != 0.0 { -2e19 } else { 0.0 };
-    let t51 = p[119] * p[296] * (1.0 - p[297]);
+    let t51 = p[127] * p[304] * (1.0 - p[305]);
     out[109] = if t51 != 0.0 { -2e19 } else { 0.0 };
-    let t52 = p[119] * p[298] * (1.0 - p[299]);
+    let t52 = p[127] * p[306] * (1.0 - p[307]);
     out[110] = if t52 != 0.0 { -2e19 } else { 0.0 };
-    let t53 = p[119] * p[300] * (1.0 - p[301]);
+    let t53 = p[127] * p[308] * (1.0 - p[309]);
     out[111] = if t53 != 0.0 { -2e19 } else { 0.0 };
-    let t54 = p[119] * p[302] * (1.0 - p[303]);
+    let t54 = p[127] * p[310] * (1.0 - p[311]);
     out[112] = if t54 != 0.0 { -2e19 } else { 0.0 };
-    let t55 = p[119] * p[316] * (1.0 - p[317]);
+    let t55 = p[127] * p[324] * (1.0 - p[325]);
     out[114] = if t55 != 0.0 { -2e19 } else { 0.0 };
-    let t56 = p[119] * p[318] * (1.0 - p[319]);
+    let t56 = p[127] * p[326] * (1.0 - p[327]);
     out[115] = if t56 != 0.0 { -2e19 } else { 0.0 };
-    let t57 = p[119] * p[320] * (1.0 - p[321]);
+    let t57 = p[127] * p[328] * (1.0 - p[329]);
     out[116] = if t57 != 0.0 { -2e19 } else { 0.0 };
-    let t58 = p[119] * p[322] * (1.0 - p[323]);
+    let t58 = p[127] * p[330] * (1.0 - p[331]);
     out[117] = if t58 != 0.0 { -2e19 } else { 0.0 };
-    let t59 = p[119] * p[324] * (1.0 - p[325]);
+    let t59 = p[127] * p[332] * (1.0 - p[333]);
     out[118] = if t59 != 0.0 { -2e19 } else { 0.0 };
-    let t60 = p[119] * p[326] * (1.0 - p[327]);
+    let t60 = p[127] * p[334] * (1.0 - p[335]);
     out[119] = if t60 != 0.0 { -2e19 } else { 0.0 };
-    let t61 = p[119] * p[328] * (1.0 - p[329]);
+    let t61 = p[127] * p[336] * (1.0 - p[337]);
     out[120] = if t61 != 0.0 { -2e19 } else { 0.0 };
-    let t62 = p[119] * p[330] * (1.0 - p[331]);
+    let t62 = p[127] * p[338] * (1.0 - p[339]);
     out[121] = if t62 != 0.0 { -2e19 } else { 0.0 };
-    let t63 = p[119] * p[332] * (1.0 - p[333]);
+    let t63 = p[127] * p[340] * (1.0 - p[341]);
     out[122] = if t63 != 0.0 { -2e19 } else { 0.0 };
-    let t64 = p[119] * p[334] * (1.0 - p[335]);
+    let t64 = p[127] * p[342] * (1.0 - p[343]);
     out[123] = if t64 != 0.0 { -2e19 } else { 0.0 };
-    let t65 = p[119] * p[336] * (1.0 - p[337]);
+    let t65 = p[127] * p[344] * (1.0 - p[345]);
     out[124] = if t65 != 0.0 { -2e19 } else { 0.0 };
-    let t66 = p[119] * p[338] * (1.0 - p[339]);
+    let t66 = p[127] * p[346] * (1.0 - p[347]);
     out[125] = if t66 != 0.0 { -2e19 } else { 0.0 };
-    let t67 = p[119] * p[340] * (1.0 - p[341]);
+    let t67 = p[127] * p[348] * (1.0 - p[349]);
     out[126] = if t67 != 0.0 { -2e19 } else { 0.0 };
-    let t68 = p[119] * p[354] * (1.0 - p[355]);
+    let t68 = p[127] * p[362] * (1.0 - p[363]);
     out[128] = if t68 != 0.0 { -2e19 } else { 0.0 };
-    let t69 = p[119] * p[356] * (1.0 - p[357]);
+    let t69 = p[127] * p[364] * (1.0 - p[365]);
     out[129] = if t69 != 0.0 { -2e19 } else { 0.0 };
-    let t70 = p[119] * p[358] * (1.0 - p[359]);
+    let t70 = p[127] * p[366] * (1.0 - p[367]);
     out[130] = if t70 != 0.0 { -2e19 } else { 0.0 };
-    let t71 = p[119] * p[360] * (1.0 - p[361]);
+    let t71 = p[127] * p[368] * (1.0 - p[369]);
     out[131] = if t71 != 0.0 { -2e19 } else { 0.0 };
-    let t72 = p[119] * p[362] * (1.0 - p[363]);
+    let t72 = p[127] * p[370] * (1.0 - p[371]);
     out[132] = if t72 != 0.0 { -2e19 } else { 0.0 };
-    let t73 = p[119] * p[364] * (1.0 - p[365]);
+    let t73 = p[127] * p[372] * (1.0 - p[373]);
     out[133] = if t73 != 0.0 { -2e19 } else { 0.0 };
-    let t74 = p[119] * p[366] * (1.0 - p[367]);
+    let t74 = p[127] * p[374] * (1.0 - p[375]);
     out[134] = if t74 != 0.0 { -2e19 } else { 0.0 };
-    let t75 = p[119] * p[368] * (1.0 - p[369]);
+    let t75 = p[127] * p[376] * (1.0 - p[377]);
     out[135] = if t75 != 0.0 { -2e19 } else { 0.0 };
-    let t76 = p[119] * p[370] * (1.0 - p[371]);
+    let t76 = p[127] * p[378] * (1.0 - p[379]);
     out[136] = if t76 != 0.0 { -2e19 } else { 0.0 };
-    let t77 = p[119] * p[372] * (1.0 - p[373]);
+    let t77 = p[127] * p[380] * (1.0 - p[381]);
     out[137] = if t77 != 0.0 { -2e19 } else { 0.0 };
-    let t78 = p[119] * p[374] * (1.0 - p[375]);
+    let t78 = p[127] * p[382] * (1.0 - p[383]);
     out[138] = if t78 != 0.0 { -2e19 } else { 0.0 };
-    let t79 = p[119] * p[376] * (1.0 - p[377]);
+    let t79 = p[127] * p[384] * (1.0 - p[385]);
     out[139] = if t79 != 0.0 { -2e19 } else { 0.0 };
-    let t80 = p[119] * p[378] * (1.0 - p[379]);
+    let t80 = p[127] * p[386] * (1.0 - p[387]);
     out[140] = if t80 != 0.0 { -2e19 } else { 0.0 };
-    let t81 = p[119] * p[392] * (1.0 - p[393]);
+    let t81 = p[127] * p[400] * (1.0 - p[401]);
     out[178] = if t81 != 0.0 { -2e19 } else { 0.0 };
-    let t82 = p[119] * p[394] * (1.0 - p[395]);
+    let t82 = p[127] * p[402] * (1.0 - p[403]);
     out[179] = if t82 != 0.0 { -2e19 } else { 0.0 };
-    let t83 = p[119] * p[396] * (1.0 - p[397]);
+    let t83 = p[127] * p[404] * (1.0 - p[405]);
     out[180] = if t83 != 0.0 { -2e19 } else { 0.0 };
-    let t84 = p[119] * p[398] * (1.0 - p[399]);
+    let t84 = p[127] * p[406] * (1.0 - p[407]);
     out[181] = if t84 != 0.0 { -2e19 } else { 0.0 };
-    let t85 = p[119] * p[400] * (1.0 - p[401]);
+    let t85 = p[127] * p[408] * (1.0 - p[409]);
     out[182] = if t85 != 0.0 { -2e19 } else { 0.0 };
-    let t86 = p[119] * p[402] * (1.0 - p[403]);
+    let t86 = p[127] * p[410] * (1.0 - p[411]);
     out[183] = if t86 != 0.0 { -2e19 } else { 0.0 };
-    let t87 = p[119] * p[404] * (1.0 - p[405]);
+    let t87 = p[127] * p[412] * (1.0 - p[413]);
     out[184] = if t87 != 0.0 { -2e19 } else { 0.0 };
-    let t88 = p[119] * p[406] * (1.0 - p[407]);
+    let t88 = p[127] * p[414] * (1.0 - p[415]);
     out[185] = if t88 != 0.0 { -2e19 } else { 0.0 };
-    let t89 = p[119] * p[408] * (1.0 - p[409]);
+    let t89 = p[127] * p[416] * (1.0 - p[417]);
     out[186] = if t89 != 0.0 { -2e19 } else { 0.0 };
-    let t90 = p[119] * p[410] * (1.0 - p[411]);
+    let t90 = p[127] * p[418] * (1.0 - p[419]);
     out[187] = if t90 != 0.0 { -2e19 } else { 0.0 };
-    let t91 = p[119] * p[412] * (1.0 - p[413]);
+    let t91 = p[127] * p[420] * (1.0 - p[421]);
     out[188] = if t91 != 0.0 { -2e19 } else { 0.0 };
-    let t92 = p[119] * p[414] * (1.0 - p[415]);
+    let t92 = p[127] * p[422] * (1.0 - p[423]);
     out[189] = if t92 != 0.0 { -2e19 } else { 0.0 };
-    let t93 = p[119] * p[416] * (1.0 - p[417]);
+    let t93 = p[127] * p[424] * (1.0 - p[425]);
     out[190] = if t93 != 0.0 { -2e19 } else { 0.0 };
-    let t94 = p[119] * p[430] * (1.0 - p[431]);
+    let t94 = p[127] * p[438] * (1.0 - p[439]);
     out[192] = if t94 != 0.0 { -2e19 } else { 0.0 };
-    let t95 = p[119] * p[432] * (1.0 - p[433]);
+    let t95 = p[127] * p[440] * (1.0 - p[441]);
     out[193] = if t95 != 0.0 { -2e19 } else { 0.0 };
-    let t96 = p[119] * p[434] * (1.0 - p[435]);
+    let t96 = p[127] * p[442] * (1.0 - p[443]);
     out[194] = if t96 != 0.0 { -2e19 } else { 0.0 };
-    let t97 = p[119] * p[436] * (1.0 - p[437]);
+    let t97 = p[127] * p[444] * (1.0 - p[445]);
     out[195] = if t97 != 0.0 { -2e19 } else { 0.0 };
-    let t98 = p[119] * p[438] * (1.0 - p[439]);
+    let t98 = p[127] * p[446] * (1.0 - p[447]);
     out[196] = if t98 != 0.0 { -2e19 } else { 0.0 };
-    let t99 = p[119] * p[440] * (1.0 - p[441]);
+    let t99 = p[127] * p[448] * (1.0 - p[449]);
     out[197] = if t99 != 0.0 { -2e19 } else { 0.0 };
-    let t100 = p[119] * p[442] * (1.0 - p[443]);
+    let t100 = p[127] * p[450] * (1.0 - p[451]);
     out[198] = if t100 != 0.0 { -2e19 } else { 0.0 };
-    let t101 = p[119] * p[444] * (1.0 - p[445]);
+    let t101 = p[127] * p[452] * (1.0 - p[453]);
     out[199] = if t101 != 0.0 { -2e19 } else { 0.0 };
-    let t102 = p[119] * p[446] * (1.0 - p[447]);
+    let t102 = p[127] * p[454] * (1.0 - p[455]);
     out[200] = if t102 != 0.0 { -2e19 } else { 0.0 };
-    let t103 = p[119] * p[448] * (1.0 - p[449]);
+    let t103 = p[127] * p[456] * (1.0 - p[457]);
     out[201] = if t103 != 0.0 { -2e19 } else { 0.0 };
-    let t104 = p[119] * p[450] * (1.0 - p[451]);
+    let t104 = p[127] * p[458] * (1.0 - p[459]);
     out[202] = if t104 != 0.0 { -2e19 } else { 0.0 };
-    let t105 = p[119] * p[452] * (1.0 - p[453]);
+    let t105 = p[127] * p[460] * (1.0 - p[461]);
     out[203] = if t105 != 0.0 { -2e19 } else { 0.0 };
-    let t106 = p[119] * p[454] * (1.0 - p[455]);
+    let t106 = p[127] * p[462] * (1.0 - p[463]);
     out[204] = if t106 != 0.0 { -2e19 } else { 0.0 };
-    let t107 = p[119] * p[468] * (1.0 - p[469]);
+    let t107 = p[127] * p[476] * (1.0 - p[477]);
     out[206] = if t107 != 0.0 { -2e19 } else { 0.0 };
-    let t108 = p[119] * p[470] * (1.0 - p[471]);
+    let t108 = p[127] * p[478] * (1.0 - p[479]);
     out[207] = if t108 != 0.0 { -2e19 } else { 0.0 };
-    let t109 = p[119] * p[472] * (1.0 - p[473]);
+    let t109 = p[127] * p[480] * (1.0 - p[481]);
     out[208] = if t109 != 0.0 { -2e19 } else { 0.0 };
-    let t110 = p[119] * p[474] * (1.0 - p[475]);
+    let t110 = p[127] * p[482] * (1.0 - p[483]);
     out[209] = if t110 != 0.0 { -2e19 } else { 0.0 };
-    let t111 = p[119] * p[476] * (1.0 - p[477]);
+    let t111 = p[127] * p[484] * (1.0 - p[485]);
     out[210] = if t111 != 0.0 { -2e19 } else { 0.0 };
-    let t112 = p[119] * p[478] * (1.0 - p[479]);
+    let t112 = p[127] * p[486] * (1.0 - p[487]);
     out[211] = if t112 != 0.0 { -2e19 } else { 0.0 };
-    let t113 = p[119] * p[480] * (1.0 - p[481]);
+    let t113 = p[127] * p[488] * (1.0 - p[489]);
     out[212] = if t113 != 0.0 { -2e19 } else { 0.0 };
-    let t114 = p[119] * p[482] * (1.0 - p[483]);
+    let t114 = p[127] * p[490] * (1.0 - p[491]);
     out[213] = if t114 != 0.0 { -2e19 } else { 0.0 };
-    let t115 = p[119] * p[484] * (1.0 - p[485]);
+    let t115 = p[127] * p[492] * (1.0 - p[493]);
     out[214] = if t115 != 0.0 { -2e19 } else { 0.0 };
-    let t116 = p[119] * p[486] * (1.0 - p[487]);
+    let t116 = p[127] * p[494] * (1.0 - p[495]);
     out[215] = if t116 != 0.0 { -2e19 } else { 0.0 };
-    let t117 = p[119] * p[488] * (1.0 - p[489]);
+    let t117 = p[127] * p[496] * (1.0 - p[497]);
     out[216] = if t117 != 0.0 { -2e19 } else { 0.0 };
-    let t118 = p[119] * p[490] * (1.0 - p[491]);
+    let t118 = p[127] * p[498] * (1.0 - p[499]);
     out[217] = if t118 != 0.0 { -2e19 } else { 0.0 };
-    let t119 = p[119] * p[492] * (1.0 - p[493]);
+    let t119 = p[127] * p[500] * (1.0 - p[501]);
     out[218] = if t119 != 0.0 { -2e19 } else { 0.0 };
-    let t120 = p[119] * p[506] * (1.0 - p[507]);
+    let t120 = p[127] * p[514] * (1.0 - p[515]);
     out[256] = if t120 != 0.0 { -2e19 } else { 0.0 };
-    let t121 = p[119] * p[508] * (1.0 - p[509]);
+    let t121 = p[127] * p[516] * (1.0 - p[517]);
     out[257] = if t121 != 0.0 { -2e19 } else { 0.0 };
-    let t122 = p[119] * p[510] * (1.0 - p[511]);
+    let t122 = p[127] * p[518] * (1.0 - p[519]);
     out[258] = if t122 != 0.0 { -2e19 } else { 0.0 };
-    let t123 = p[119] * p[512] * (1.0 - p[513]);
+    let t123 = p[127] * p[520] * (1.0 - p[521]);
     out[259] = if t123 != 0.0 { -2e19 } else { 0.0 };
-    let t124 = p[119] * p[514] * (1.0 - p[515]);
+    let t124 = p[127] * p[522] * (1.0 - p[523]);
     out[260] = if t124 != 0.0 { -2e19 } else { 0.0 };
-    let t125 = p[119] * p[516] * (1.0 - p[517]);
+    let t125 = p[127] * p[524] * (1.0 - p[525]);
     out[261] = if t125 != 0.0 { -2e19 } else { 0.0 };
-    let t126 = p[119] * p[518] * (1.0 - p[519]);
+    let t126 = p[127] * p[526] * (1.0 - p[527]);
     out[262] = if t126 != 0.0 { -2e19 } else { 0.0 };
-    let t127 = p[119] * p[520] * (1.0 - p[521]);
+    let t127 = p[127] * p[528] * (1.0 - p[529]);
     out[263] = if t127 != 0.0 { -2e19 } else { 0.0 };
 }
 /// Part 1 of [`bounds_eval`] (its statements 600..1200).
@@ -49764,379 +50289,379 @@ fn bounds_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 fn bounds_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
-    let t128 = p[119] * p[522] * (1.0 - p[523]);
+    let t128 = p[127] * p[530] * (1.0 - p[531]);
     out[264] = if t128 != 0.0 { -2e19 } else { 0.0 };
-    let t129 = p[119] * p[524] * (1.0 - p[525]);
+    let t129 = p[127] * p[532] * (1.0 - p[533]);
     out[265] = if t129 != 0.0 { -2e19 } else { 0.0 };
-    let t130 = p[119] * p[526] * (1.0 - p[527]);
+    let t130 = p[127] * p[534] * (1.0 - p[535]);
     out[266] = if t130 != 0.0 { -2e19 } else { 0.0 };
-    let t131 = p[119] * p[528] * (1.0 - p[529]);
+    let t131 = p[127] * p[536] * (1.0 - p[537]);
     out[267] = if t131 != 0.0 { -2e19 } else { 0.0 };
-    let t132 = p[119] * p[530] * (1.0 - p[531]);
+    let t132 = p[127] * p[538] * (1.0 - p[539]);
     out[268] = if t132 != 0.0 { -2e19 } else { 0.0 };
-    let t133 = p[119] * p[544] * (1.0 - p[545]);
+    let t133 = p[127] * p[552] * (1.0 - p[553]);
     out[270] = if t133 != 0.0 { -2e19 } else { 0.0 };
-    let t134 = p[119] * p[546] * (1.0 - p[547]);
+    let t134 = p[127] * p[554] * (1.0 - p[555]);
     out[271] = if t134 != 0.0 { -2e19 } else { 0.0 };
-    let t135 = p[119] * p[548] * (1.0 - p[549]);
+    let t135 = p[127] * p[556] * (1.0 - p[557]);
     out[272] = if t135 != 0.0 { -2e19 } else { 0.0 };
-    let t136 = p[119] * p[550] * (1.0 - p[551]);
+    let t136 = p[127] * p[558] * (1.0 - p[559]);
     out[273] = if t136 != 0.0 { -2e19 } else { 0.0 };
-    let t137 = p[119] * p[552] * (1.0 - p[553]);
+    let t137 = p[127] * p[560] * (1.0 - p[561]);
     out[274] = if t137 != 0.0 { -2e19 } else { 0.0 };
-    let t138 = p[119] * p[554] * (1.0 - p[555]);
+    let t138 = p[127] * p[562] * (1.0 - p[563]);
     out[275] = if t138 != 0.0 { -2e19 } else { 0.0 };
-    let t139 = p[119] * p[556] * (1.0 - p[557]);
+    let t139 = p[127] * p[564] * (1.0 - p[565]);
     out[276] = if t139 != 0.0 { -2e19 } else { 0.0 };
-    let t140 = p[119] * p[558] * (1.0 - p[559]);
+    let t140 = p[127] * p[566] * (1.0 - p[567]);
     out[277] = if t140 != 0.0 { -2e19 } else { 0.0 };
-    let t141 = p[119] * p[560] * (1.0 - p[561]);
+    let t141 = p[127] * p[568] * (1.0 - p[569]);
     out[278] = if t141 != 0.0 { -2e19 } else { 0.0 };
-    let t142 = p[119] * p[562] * (1.0 - p[563]);
+    let t142 = p[127] * p[570] * (1.0 - p[571]);
     out[279] = if t142 != 0.0 { -2e19 } else { 0.0 };
-    let t143 = p[119] * p[564] * (1.0 - p[565]);
+    let t143 = p[127] * p[572] * (1.0 - p[573]);
     out[280] = if t143 != 0.0 { -2e19 } else { 0.0 };
-    let t144 = p[119] * p[566] * (1.0 - p[567]);
+    let t144 = p[127] * p[574] * (1.0 - p[575]);
     out[281] = if t144 != 0.0 { -2e19 } else { 0.0 };
-    let t145 = p[119] * p[568] * (1.0 - p[569]);
+    let t145 = p[127] * p[576] * (1.0 - p[577]);
     out[282] = if t145 != 0.0 { -2e19 } else { 0.0 };
-    let t146 = p[119] * p[582] * (1.0 - p[583]);
+    let t146 = p[127] * p[590] * (1.0 - p[591]);
     out[284] = if t146 != 0.0 { -2e19 } else { 0.0 };
-    let t147 = p[119] * p[584] * (1.0 - p[585]);
+    let t147 = p[127] * p[592] * (1.0 - p[593]);
     out[285] = if t147 != 0.0 { -2e19 } else { 0.0 };
-    let t148 = p[119] * p[586] * (1.0 - p[587]);
+    let t148 = p[127] * p[594] * (1.0 - p[595]);
     out[286] = if t148 != 0.0 { -2e19 } else { 0.0 };
-    let t149 = p[119] * p[588] * (1.0 - p[589]);
+    let t149 = p[127] * p[596] * (1.0 - p[597]);
     out[287] = if t149 != 0.0 { -2e19 } else { 0.0 };
-    let t150 = p[119] * p[590] * (1.0 - p[591]);
+    let t150 = p[127] * p[598] * (1.0 - p[599]);
     out[288] = if t150 != 0.0 { -2e19 } else { 0.0 };
-    let t151 = p[119] * p[592] * (1.0 - p[593]);
+    let t151 = p[127] * p[600] * (1.0 - p[601]);
     out[289] = if t151 != 0.0 { -2e19 } else { 0.0 };
-    let t152 = p[119] * p[594] * (1.0 - p[595]);
+    let t152 = p[127] * p[602] * (1.0 - p[603]);
     out[290] = if t152 != 0.0 { -2e19 } else { 0.0 };
-    let t153 = p[119] * p[596] * (1.0 - p[597]);
+    let t153 = p[127] * p[604] * (1.0 - p[605]);
     out[291] = if t153 != 0.0 { -2e19 } else { 0.0 };
-    let t154 = p[119] * p[598] * (1.0 - p[599]);
+    let t154 = p[127] * p[606] * (1.0 - p[607]);
     out[292] = if t154 != 0.0 { -2e19 } else { 0.0 };
-    let t155 = p[119] * p[600] * (1.0 - p[601]);
+    let t155 = p[127] * p[608] * (1.0 - p[609]);
     out[293] = if t155 != 0.0 { -2e19 } else { 0.0 };
-    let t156 = p[119] * p[602] * (1.0 - p[603]);
+    let t156 = p[127] * p[610] * (1.0 - p[611]);
     out[294] = if t156 != 0.0 { -2e19 } else { 0.0 };
-    let t157 = p[119] * p[604] * (1.0 - p[605]);
+    let t157 = p[127] * p[612] * (1.0 - p[613]);
     out[295] = if t157 != 0.0 { -2e19 } else { 0.0 };
-    let t158 = p[119] * p[606] * (1.0 - p[607]);
+    let t158 = p[127] * p[614] * (1.0 - p[615]);
     out[296] = if t158 != 0.0 { -2e19 } else { 0.0 };
-    let t159 = p[119] * p[620] * (1.0 - p[621]);
+    let t159 = p[127] * p[628] * (1.0 - p[629]);
     out[334] = if t159 != 0.0 { -2e19 } else { 0.0 };
-    let t160 = p[119] * p[622] * (1.0 - p[623]);
+    let t160 = p[127] * p[630] * (1.0 - p[631]);
     out[335] = if t160 != 0.0 { -2e19 } else { 0.0 };
-    let t161 = p[119] * p[624] * (1.0 - p[625]);
+    let t161 = p[127] * p[632] * (1.0 - p[633]);
     out[336] = if t161 != 0.0 { -2e19 } else { 0.0 };
-    let t162 = p[119] * p[626] * (1.0 - p[627]);
+    let t162 = p[127] * p[634] * (1.0 - p[635]);
     out[337] = if t162 != 0.0 { -2e19 } else { 0.0 };
-    let t163 = p[119] * p[628] * (1.0 - p[629]);
+    let t163 = p[127] * p[636] * (1.0 - p[637]);
     out[338] = if t163 != 0.0 { -2e19 } else { 0.0 };
-    let t164 = p[119] * p[630] * (1.0 - p[631]);
+    let t164 = p[127] * p[638] * (1.0 - p[639]);
     out[339] = if t164 != 0.0 { -2e19 } else { 0.0 };
-    let t165 = p[119] * p[632] * (1.0 - p[633]);
+    let t165 = p[127] * p[640] * (1.0 - p[641]);
     out[340] = if t165 != 0.0 { -2e19 } else { 0.0 };
-    let t166 = p[119] * p[634] * (1.0 - p[635]);
+    let t166 = p[127] * p[642] * (1.0 - p[643]);
     out[341] = if t166 != 0.0 { -2e19 } else { 0.0 };
-    let t167 = p[119] * p[636] * (1.0 - p[637]);
+    let t167 = p[127] * p[644] * (1.0 - p[645]);
     out[342] = if t167 != 0.0 { -2e19 } else { 0.0 };
-    let t168 = p[119] * p[638] * (1.0 - p[639]);
+    let t168 = p[127] * p[646] * (1.0 - p[647]);
     out[343] = if t168 != 0.0 { -2e19 } else { 0.0 };
-    let t169 = p[119] * p[640] * (1.0 - p[641]);
+    let t169 = p[127] * p[648] * (1.0 - p[649]);
     out[344] = if t169 != 0.0 { -2e19 } else { 0.0 };
-    let t170 = p[119] * p[642] * (1.0 - p[643]);
+    let t170 = p[127] * p[650] * (1.0 - p[651]);
     out[345] = if t170 != 0.0 { -2e19 } else { 0.0 };
-    let t171 = p[119] * p[644] * (1.0 - p[645]);
+    let t171 = p[127] * p[652] * (1.0 - p[653]);
     out[346] = if t171 != 0.0 { -2e19 } else { 0.0 };
-    let t172 = p[119] * p[658] * (1.0 - p[659]);
+    let t172 = p[127] * p[666] * (1.0 - p[667]);
     out[348] = if t172 != 0.0 { -2e19 } else { 0.0 };
-    let t173 = p[119] * p[660] * (1.0 - p[661]);
+    let t173 = p[127] * p[668] * (1.0 - p[669]);
     out[349] = if t173 != 0.0 { -2e19 } else { 0.0 };
-    let t174 = p[119] * p[662] * (1.0 - p[663]);
+    let t174 = p[127] * p[670] * (1.0 - p[671]);
     out[350] = if t174 != 0.0 { -2e19 } else { 0.0 };
-    let t175 = p[119] * p[664] * (1.0 - p[665]);
+    let t175 = p[127] * p[672] * (1.0 - p[673]);
     out[351] = if t175 != 0.0 { -2e19 } else { 0.0 };
-    let t176 = p[119] * p[666] * (1.0 - p[667]);
+    let t176 = p[127] * p[674] * (1.0 - p[675]);
     out[352] = if t176 != 0.0 { -2e19 } else { 0.0 };
-    let t177 = p[119] * p[668] * (1.0 - p[669]);
+    let t177 = p[127] * p[676] * (1.0 - p[677]);
     out[353] = if t177 != 0.0 { -2e19 } else { 0.0 };
-    let t178 = p[119] * p[670] * (1.0 - p[671]);
+    let t178 = p[127] * p[678] * (1.0 - p[679]);
     out[354] = if t178 != 0.0 { -2e19 } else { 0.0 };
-    let t179 = p[119] * p[672] * (1.0 - p[673]);
+    let t179 = p[127] * p[680] * (1.0 - p[681]);
     out[355] = if t179 != 0.0 { -2e19 } else { 0.0 };
-    let t180 = p[119] * p[674] * (1.0 - p[675]);
+    let t180 = p[127] * p[682] * (1.0 - p[683]);
     out[356] = if t180 != 0.0 { -2e19 } else { 0.0 };
-    let t181 = p[119] * p[676] * (1.0 - p[677]);
+    let t181 = p[127] * p[684] * (1.0 - p[685]);
     out[357] = if t181 != 0.0 { -2e19 } else { 0.0 };
-    let t182 = p[119] * p[678] * (1.0 - p[679]);
+    let t182 = p[127] * p[686] * (1.0 - p[687]);
     out[358] = if t182 != 0.0 { -2e19 } else { 0.0 };
-    let t183 = p[119] * p[680] * (1.0 - p[681]);
+    let t183 = p[127] * p[688] * (1.0 - p[689]);
     out[359] = if t183 != 0.0 { -2e19 } else { 0.0 };
-    let t184 = p[119] * p[682] * (1.0 - p[683]);
+    let t184 = p[127] * p[690] * (1.0 - p[691]);
     out[360] = if t184 != 0.0 { -2e19 } else { 0.0 };
-    let t185 = p[119] * p[696] * (1.0 - p[697]);
+    let t185 = p[127] * p[704] * (1.0 - p[705]);
     out[362] = if t185 != 0.0 { -2e19 } else { 0.0 };
-    let t186 = p[119] * p[698] * (1.0 - p[699]);
+    let t186 = p[127] * p[706] * (1.0 - p[707]);
     out[363] = if t186 != 0.0 { -2e19 } else { 0.0 };
-    let t187 = p[119] * p[700] * (1.0 - p[701]);
+    let t187 = p[127] * p[708] * (1.0 - p[709]);
     out[364] = if t187 != 0.0 { -2e19 } else { 0.0 };
-    let t188 = p[119] * p[702] * (1.0 - p[703]);
+    let t188 = p[127] * p[710] * (1.0 - p[711]);
     out[365] = if t188 != 0.0 { -2e19 } else { 0.0 };
-    let t189 = p[119] * p[704] * (1.0 - p[705]);
+    let t189 = p[127] * p[712] * (1.0 - p[713]);
     out[366] = if t189 != 0.0 { -2e19 } else { 0.0 };
-    let t190 = p[119] * p[706] * (1.0 - p[707]);
+    let t190 = p[127] * p[714] * (1.0 - p[715]);
     out[367] = if t190 != 0.0 { -2e19 } else { 0.0 };
-    let t191 = p[119] * p[708] * (1.0 - p[709]);
+    let t191 = p[127] * p[716] * (1.0 - p[717]);
     out[368] = if t191 != 0.0 { -2e19 } else { 0.0 };
-    let t192 = p[119] * p[710] * (1.0 - p[711]);
+    let t192 = p[127] * p[718] * (1.0 - p[719]);
     out[369] = if t192 != 0.0 { -2e19 } else { 0.0 };
-    let t193 = p[119] * p[712] * (1.0 - p[713]);
+    let t193 = p[127] * p[720] * (1.0 - p[721]);
     out[370] = if t193 != 0.0 { -2e19 } else { 0.0 };
-    let t194 = p[119] * p[714] * (1.0 - p[715]);
+    let t194 = p[127] * p[722] * (1.0 - p[723]);
     out[371] = if t194 != 0.0 { -2e19 } else { 0.0 };
-    let t195 = p[119] * p[716] * (1.0 - p[717]);
+    let t195 = p[127] * p[724] * (1.0 - p[725]);
     out[372] = if t195 != 0.0 { -2e19 } else { 0.0 };
-    let t196 = p[119] * p[718] * (1.0 - p[719]);
+    let t196 = p[127] * p[726] * (1.0 - p[727]);
     out[373] = if t196 != 0.0 { -2e19 } else { 0.0 };
-    let t197 = p[119] * p[720] * (1.0 - p[721]);
+    let t197 = p[127] * p[728] * (1.0 - p[729]);
     out[374] = if t197 != 0.0 { -2e19 } else { 0.0 };
-    let t198 = p[119] * p[734] * (1.0 - p[735]);
+    let t198 = p[127] * p[742] * (1.0 - p[743]);
     out[412] = if t198 != 0.0 { -2e19 } else { 0.0 };
-    let t199 = p[119] * p[736] * (1.0 - p[737]);
+    let t199 = p[127] * p[744] * (1.0 - p[745]);
     out[413] = if t199 != 0.0 { -2e19 } else { 0.0 };
-    let t200 = p[119] * p[738] * (1.0 - p[739]);
+    let t200 = p[127] * p[746] * (1.0 - p[747]);
     out[414] = if t200 != 0.0 { -2e19 } else { 0.0 };
-    let t201 = p[119] * p[740] * (1.0 - p[741]);
+    let t201 = p[127] * p[748] * (1.0 - p[749]);
     out[415] = if t201 != 0.0 { -2e19 } else { 0.0 };
-    let t202 = p[119] * p[742] * (1.0 - p[743]);
+    let t202 = p[127] * p[750] * (1.0 - p[751]);
     out[416] = if t202 != 0.0 { -2e19 } else { 0.0 };
-    let t203 = p[119] * p[744] * (1.0 - p[745]);
+    let t203 = p[127] * p[752] * (1.0 - p[753]);
     out[417] = if t203 != 0.0 { -2e19 } else { 0.0 };
-    let t204 = p[119] * p[746] * (1.0 - p[747]);
+    let t204 = p[127] * p[754] * (1.0 - p[755]);
     out[418] = if t204 != 0.0 { -2e19 } else { 0.0 };
-    let t205 = p[119] * p[748] * (1.0 - p[749]);
+    let t205 = p[127] * p[756] * (1.0 - p[757]);
     out[419] = if t205 != 0.0 { -2e19 } else { 0.0 };
-    let t206 = p[119] * p[750] * (1.0 - p[751]);
+    let t206 = p[127] * p[758] * (1.0 - p[759]);
     out[420] = if t206 != 0.0 { -2e19 } else { 0.0 };
-    let t207 = p[119] * p[752] * (1.0 - p[753]);
+    let t207 = p[127] * p[760] * (1.0 - p[761]);
     out[421] = if t207 != 0.0 { -2e19 } else { 0.0 };
-    let t208 = p[119] * p[754] * (1.0 - p[755]);
+    let t208 = p[127] * p[762] * (1.0 - p[763]);
     out[422] = if t208 != 0.0 { -2e19 } else { 0.0 };
-    let t209 = p[119] * p[756] * (1.0 - p[757]);
+    let t209 = p[127] * p[764] * (1.0 - p[765]);
     out[423] = if t209 != 0.0 { -2e19 } else { 0.0 };
-    let t210 = p[119] * p[758] * (1.0 - p[759]);
+    let t210 = p[127] * p[766] * (1.0 - p[767]);
     out[424] = if t210 != 0.0 { -2e19 } else { 0.0 };
-    let t211 = p[119] * p[772] * (1.0 - p[773]);
+    let t211 = p[127] * p[780] * (1.0 - p[781]);
     out[426] = if t211 != 0.0 { -2e19 } else { 0.0 };
-    let t212 = p[119] * p[774] * (1.0 - p[775]);
+    let t212 = p[127] * p[782] * (1.0 - p[783]);
     out[427] = if t212 != 0.0 { -2e19 } else { 0.0 };
-    let t213 = p[119] * p[776] * (1.0 - p[777]);
+    let t213 = p[127] * p[784] * (1.0 - p[785]);
     out[428] = if t213 != 0.0 { -2e19 } else { 0.0 };
-    let t214 = p[119] * p[778] * (1.0 - p[779]);
+    let t214 = p[127] * p[786] * (1.0 - p[787]);
     out[429] = if t214 != 0.0 { -2e19 } else { 0.0 };
-    let t215 = p[119] * p[780] * (1.0 - p[781]);
+    let t215 = p[127] * p[788] * (1.0 - p[789]);
     out[430] = if t215 != 0.0 { -2e19 } else { 0.0 };
-    let t216 = p[119] * p[782] * (1.0 - p[783]);
+    let t216 = p[127] * p[790] * (1.0 - p[791]);
     out[431] = if t216 != 0.0 { -2e19 } else { 0.0 };
-    let t217 = p[119] * p[784] * (1.0 - p[785]);
+    let t217 = p[127] * p[792] * (1.0 - p[793]);
     out[432] = if t217 != 0.0 { -2e19 } else { 0.0 };
-    let t218 = p[119] * p[786] * (1.0 - p[787]);
+    let t218 = p[127] * p[794] * (1.0 - p[795]);
     out[433] = if t218 != 0.0 { -2e19 } else { 0.0 };
-    let t219 = p[119] * p[788] * (1.0 - p[789]);
+    let t219 = p[127] * p[796] * (1.0 - p[797]);
     out[434] = if t219 != 0.0 { -2e19 } else { 0.0 };
-    let t220 = p[119] * p[790] * (1.0 - p[791]);
+    let t220 = p[127] * p[798] * (1.0 - p[799]);
     out[435] = if t220 != 0.0 { -2e19 } else { 0.0 };
-    let t221 = p[119] * p[792] * (1.0 - p[793]);
+    let t221 = p[127] * p[800] * (1.0 - p[801]);
     out[436] = if t221 != 0.0 { -2e19 } else { 0.0 };
-    let t222 = p[119] * p[794] * (1.0 - p[795]);
+    let t222 = p[127] * p[802] * (1.0 - p[803]);
     out[437] = if t222 != 0.0 { -2e19 } else { 0.0 };
-    let t223 = p[119] * p[796] * (1.0 - p[797]);
+    let t223 = p[127] * p[804] * (1.0 - p[805]);
     out[438] = if t223 != 0.0 { -2e19 } else { 0.0 };
-    let t224 = p[119] * p[810] * (1.0 - p[811]);
+    let t224 = p[127] * p[818] * (1.0 - p[819]);
     out[440] = if t224 != 0.0 { -2e19 } else { 0.0 };
-    let t225 = p[119] * p[812] * (1.0 - p[813]);
+    let t225 = p[127] * p[820] * (1.0 - p[821]);
     out[441] = if t225 != 0.0 { -2e19 } else { 0.0 };
-    let t226 = p[119] * p[814] * (1.0 - p[815]);
+    let t226 = p[127] * p[822] * (1.0 - p[823]);
     out[442] = if t226 != 0.0 { -2e19 } else { 0.0 };
-    let t227 = p[119] * p[816] * (1.0 - p[817]);
+    let t227 = p[127] * p[824] * (1.0 - p[825]);
     out[443] = if t227 != 0.0 { -2e19 } else { 0.0 };
-    let t228 = p[119] * p[818] * (1.0 - p[819]);
+    let t228 = p[127] * p[826] * (1.0 - p[827]);
     out[444] = if t228 != 0.0 { -2e19 } else { 0.0 };
-    let t229 = p[119] * p[820] * (1.0 - p[821]);
+    let t229 = p[127] * p[828] * (1.0 - p[829]);
     out[445] = if t229 != 0.0 { -2e19 } else { 0.0 };
-    let t230 = p[119] * p[822] * (1.0 - p[823]);
+    let t230 = p[127] * p[830] * (1.0 - p[831]);
     out[446] = if t230 != 0.0 { -2e19 } else { 0.0 };
-    let t231 = p[119] * p[824] * (1.0 - p[825]);
+    let t231 = p[127] * p[832] * (1.0 - p[833]);
     out[447] = if t231 != 0.0 { -2e19 } else { 0.0 };
-    let t232 = p[119] * p[826] * (1.0 - p[827]);
+    let t232 = p[127] * p[834] * (1.0 - p[835]);
     out[448] = if t232 != 0.0 { -2e19 } else { 0.0 };
-    let t233 = p[119] * p[828] * (1.0 - p[829]);
+    let t233 = p[127] * p[836] * (1.0 - p[837]);
     out[449] = if t233 != 0.0 { -2e19 } else { 0.0 };
-    let t234 = p[119] * p[830] * (1.0 - p[831]);
+    let t234 = p[127] * p[838] * (1.0 - p[839]);
     out[450] = if t234 != 0.0 { -2e19 } else { 0.0 };
-    let t235 = p[119] * p[832] * (1.0 - p[833]);
+    let t235 = p[127] * p[840] * (1.0 - p[841]);
     out[451] = if t235 != 0.0 { -2e19 } else { 0.0 };
-    let t236 = p[119] * p[834] * (1.0 - p[835]);
+    let t236 = p[127] * p[842] * (1.0 - p[843]);
     out[452] = if t236 != 0.0 { -2e19 } else { 0.0 };
-    let t237 = p[119] * p[848] * (1.0 - p[849]);
+    let t237 = p[127] * p[856] * (1.0 - p[857]);
     out[490] = if t237 != 0.0 { -2e19 } else { 0.0 };
-    let t238 = p[119] * p[850] * (1.0 - p[851]);
+    let t238 = p[127] * p[858] * (1.0 - p[859]);
     out[491] = if t238 != 0.0 { -2e19 } else { 0.0 };
-    let t239 = p[119] * p[852] * (1.0 - p[853]);
+    let t239 = p[127] * p[860] * (1.0 - p[861]);
     out[492] = if t239 != 0.0 { -2e19 } else { 0.0 };
-    let t240 = p[119] * p[854] * (1.0 - p[855]);
+    let t240 = p[127] * p[862] * (1.0 - p[863]);
     out[493] = if t240 != 0.0 { -2e19 } else { 0.0 };
-    let t241 = p[119] * p[856] * (1.0 - p[857]);
+    let t241 = p[127] * p[864] * (1.0 - p[865]);
     out[494] = if t241 != 0.0 { -2e19 } else { 0.0 };
-    let t242 = p[119] * p[858] * (1.0 - p[859]);
+    let t242 = p[127] * p[866] * (1.0 - p[867]);
     out[495] = if t242 != 0.0 { -2e19 } else { 0.0 };
-    let t243 = p[119] * p[860] * (1.0 - p[861]);
+    let t243 = p[127] * p[868] * (1.0 - p[869]);
     out[496] = if t243 != 0.0 { -2e19 } else { 0.0 };
-    let t244 = p[119] * p[862] * (1.0 - p[863]);
+    let t244 = p[127] * p[870] * (1.0 - p[871]);
     out[497] = if t244 != 0.0 { -2e19 } else { 0.0 };
-    let t245 = p[119] * p[864] * (1.0 - p[865]);
+    let t245 = p[127] * p[872] * (1.0 - p[873]);
     out[498] = if t245 != 0.0 { -2e19 } else { 0.0 };
-    let t246 = p[119] * p[866] * (1.0 - p[867]);
+    let t246 = p[127] * p[874] * (1.0 - p[875]);
     out[499] = if t246 != 0.0 { -2e19 } else { 0.0 };
-    let t247 = p[119] * p[868] * (1.0 - p[869]);
+    let t247 = p[127] * p[876] * (1.0 - p[877]);
     out[500] = if t247 != 0.0 { -2e19 } else { 0.0 };
-    let t248 = p[119] * p[870] * (1.0 - p[871]);
+    let t248 = p[127] * p[878] * (1.0 - p[879]);
     out[501] = if t248 != 0.0 { -2e19 } else { 0.0 };
-    let t249 = p[119] * p[872] * (1.0 - p[873]);
+    let t249 = p[127] * p[880] * (1.0 - p[881]);
     out[502] = if t249 != 0.0 { -2e19 } else { 0.0 };
-    let t250 = p[119] * p[886] * (1.0 - p[887]);
+    let t250 = p[127] * p[894] * (1.0 - p[895]);
     out[504] = if t250 != 0.0 { -2e19 } else { 0.0 };
-    let t251 = p[119] * p[888] * (1.0 - p[889]);
+    let t251 = p[127] * p[896] * (1.0 - p[897]);
     out[505] = if t251 != 0.0 { -2e19 } else { 0.0 };
-    let t252 = p[119] * p[890] * (1.0 - p[891]);
+    let t252 = p[127] * p[898] * (1.0 - p[899]);
     out[506] = if t252 != 0.0 { -2e19 } else { 0.0 };
-    let t253 = p[119] * p[892] * (1.0 - p[893]);
+    let t253 = p[127] * p[900] * (1.0 - p[901]);
     out[507] = if t253 != 0.0 { -2e19 } else { 0.0 };
-    let t254 = p[119] * p[894] * (1.0 - p[895]);
+    let t254 = p[127] * p[902] * (1.0 - p[903]);
     out[508] = if t254 != 0.0 { -2e19 } else { 0.0 };
-    let t255 = p[119] * p[896] * (1.0 - p[897]);
+    let t255 = p[127] * p[904] * (1.0 - p[905]);
     out[509] = if t255 != 0.0 { -2e19 } else { 0.0 };
-    let t256 = p[119] * p[898] * (1.0 - p[899]);
+    let t256 = p[127] * p[906] * (1.0 - p[907]);
     out[510] = if t256 != 0.0 { -2e19 } else { 0.0 };
-    let t257 = p[119] * p[900] * (1.0 - p[901]);
+    let t257 = p[127] * p[908] * (1.0 - p[909]);
     out[511] = if t257 != 0.0 { -2e19 } else { 0.0 };
-    let t258 = p[119] * p[902] * (1.0 - p[903]);
+    let t258 = p[127] * p[910] * (1.0 - p[911]);
     out[512] = if t258 != 0.0 { -2e19 } else { 0.0 };
-    let t259 = p[119] * p[904] * (1.0 - p[905]);
+    let t259 = p[127] * p[912] * (1.0 - p[913]);
     out[513] = if t259 != 0.0 { -2e19 } else { 0.0 };
-    let t260 = p[119] * p[906] * (1.0 - p[907]);
+    let t260 = p[127] * p[914] * (1.0 - p[915]);
     out[514] = if t260 != 0.0 { -2e19 } else { 0.0 };
-    let t261 = p[119] * p[908] * (1.0 - p[909]);
+    let t261 = p[127] * p[916] * (1.0 - p[917]);
     out[515] = if t261 != 0.0 { -2e19 } else { 0.0 };
-    let t262 = p[119] * p[910] * (1.0 - p[911]);
+    let t262 = p[127] * p[918] * (1.0 - p[919]);
     out[516] = if t262 != 0.0 { -2e19 } else { 0.0 };
-    let t263 = p[119] * p[924] * (1.0 - p[925]);
+    let t263 = p[127] * p[932] * (1.0 - p[933]);
     out[518] = if t263 != 0.0 { -2e19 } else { 0.0 };
-    let t264 = p[119] * p[926] * (1.0 - p[927]);
+    let t264 = p[127] * p[934] * (1.0 - p[935]);
     out[519] = if t264 != 0.0 { -2e19 } else { 0.0 };
-    let t265 = p[119] * p[928] * (1.0 - p[929]);
+    let t265 = p[127] * p[936] * (1.0 - p[937]);
     out[520] = if t265 != 0.0 { -2e19 } else { 0.0 };
-    let t266 = p[119] * p[930] * (1.0 - p[931]);
+    let t266 = p[127] * p[938] * (1.0 - p[939]);
     out[521] = if t266 != 0.0 { -2e19 } else { 0.0 };
-    let t267 = p[119] * p[932] * (1.0 - p[933]);
+    let t267 = p[127] * p[940] * (1.0 - p[941]);
     out[522] = if t267 != 0.0 { -2e19 } else { 0.0 };
-    let t268 = p[119] * p[934] * (1.0 - p[935]);
+    let t268 = p[127] * p[942] * (1.0 - p[943]);
     out[523] = if t268 != 0.0 { -2e19 } else { 0.0 };
-    let t269 = p[119] * p[936] * (1.0 - p[937]);
+    let t269 = p[127] * p[944] * (1.0 - p[945]);
     out[524] = if t269 != 0.0 { -2e19 } else { 0.0 };
-    let t270 = p[119] * p[938] * (1.0 - p[939]);
+    let t270 = p[127] * p[946] * (1.0 - p[947]);
     out[525] = if t270 != 0.0 { -2e19 } else { 0.0 };
-    let t271 = p[119] * p[940] * (1.0 - p[941]);
+    let t271 = p[127] * p[948] * (1.0 - p[949]);
     out[526] = if t271 != 0.0 { -2e19 } else { 0.0 };
-    let t272 = p[119] * p[942] * (1.0 - p[943]);
+    let t272 = p[127] * p[950] * (1.0 - p[951]);
     out[527] = if t272 != 0.0 { -2e19 } else { 0.0 };
-    let t273 = p[119] * p[944] * (1.0 - p[945]);
+    let t273 = p[127] * p[952] * (1.0 - p[953]);
     out[528] = if t273 != 0.0 { -2e19 } else { 0.0 };
-    let t274 = p[119] * p[946] * (1.0 - p[947]);
+    let t274 = p[127] * p[954] * (1.0 - p[955]);
     out[529] = if t274 != 0.0 { -2e19 } else { 0.0 };
-    let t275 = p[119] * p[948] * (1.0 - p[949]);
+    let t275 = p[127] * p[956] * (1.0 - p[957]);
     out[530] = if t275 != 0.0 { -2e19 } else { 0.0 };
-    let t276 = p[119] * p[962] * (1.0 - p[963]);
+    let t276 = p[127] * p[970] * (1.0 - p[971]);
     out[568] = if t276 != 0.0 { -2e19 } else { 0.0 };
-    let t277 = p[119] * p[964] * (1.0 - p[965]);
+    let t277 = p[127] * p[972] * (1.0 - p[973]);
     out[569] = if t277 != 0.0 { -2e19 } else { 0.0 };
-    let t278 = p[119] * p[966] * (1.0 - p[967]);
+    let t278 = p[127] * p[974] * (1.0 - p[975]);
     out[570] = if t278 != 0.0 { -2e19 } else { 0.0 };
-    let t279 = p[119] * p[968] * (1.0 - p[969]);
+    let t279 = p[127] * p[976] * (1.0 - p[977]);
     out[571] = if t279 != 0.0 { -2e19 } else { 0.0 };
-    let t280 = p[119] * p[970] * (1.0 - p[971]);
+    let t280 = p[127] * p[978] * (1.0 - p[979]);
     out[572] = if t280 != 0.0 { -2e19 } else { 0.0 };
-    let t281 = p[119] * p[972] * (1.0 - p[973]);
+    let t281 = p[127] * p[980] * (1.0 - p[981]);
     out[573] = if t281 != 0.0 { -2e19 } else { 0.0 };
-    let t282 = p[119] * p[974] * (1.0 - p[975]);
+    let t282 = p[127] * p[982] * (1.0 - p[983]);
     out[574] = if t282 != 0.0 { -2e19 } else { 0.0 };
-    let t283 = p[119] * p[976] * (1.0 - p[977]);
+    let t283 = p[127] * p[984] * (1.0 - p[985]);
     out[575] = if t283 != 0.0 { -2e19 } else { 0.0 };
-    let t284 = p[119] * p[978] * (1.0 - p[979]);
+    let t284 = p[127] * p[986] * (1.0 - p[987]);
     out[576] = if t284 != 0.0 { -2e19 } else { 0.0 };
-    let t285 = p[119] * p[980] * (1.0 - p[981]);
+    let t285 = p[127] * p[988] * (1.0 - p[989]);
     out[577] = if t285 != 0.0 { -2e19 } else { 0.0 };
-    let t286 = p[119] * p[982] * (1.0 - p[983]);
+    let t286 = p[127] * p[990] * (1.0 - p[991]);
     out[578] = if t286 != 0.0 { -2e19 } else { 0.0 };
-    let t287 = p[119] * p[984] * (1.0 - p[985]);
+    let t287 = p[127] * p[992] * (1.0 - p[993]);
     out[579] = if t287 != 0.0 { -2e19 } else { 0.0 };
-    let t288 = p[119] * p[986] * (1.0 - p[987]);
+    let t288 = p[127] * p[994] * (1.0 - p[995]);
     out[580] = if t288 != 0.0 { -2e19 } else { 0.0 };
-    let t289 = p[119] * p[1000] * (1.0 - p[1001]);
+    let t289 = p[127] * p[1008] * (1.0 - p[1009]);
     out[582] = if t289 != 0.0 { -2e19 } else { 0.0 };
-    let t290 = p[119] * p[1002] * (1.0 - p[1003]);
+    let t290 = p[127] * p[1010] * (1.0 - p[1011]);
     out[583] = if t290 != 0.0 { -2e19 } else { 0.0 };
-    let t291 = p[119] * p[1004] * (1.0 - p[1005]);
+    let t291 = p[127] * p[1012] * (1.0 - p[1013]);
     out[584] = if t291 != 0.0 { -2e19 } else { 0.0 };
-    let t292 = p[119] * p[1006] * (1.0 - p[1007]);
+    let t292 = p[127] * p[1014] * (1.0 - p[1015]);
     out[585] = if t292 != 0.0 { -2e19 } else { 0.0 };
-    let t293 = p[119] * p[1008] * (1.0 - p[1009]);
+    let t293 = p[127] * p[1016] * (1.0 - p[1017]);
     out[586] = if t293 != 0.0 { -2e19 } else { 0.0 };
-    let t294 = p[119] * p[1010] * (1.0 - p[1011]);
+    let t294 = p[127] * p[1018] * (1.0 - p[1019]);
     out[587] = if t294 != 0.0 { -2e19 } else { 0.0 };
-    let t295 = p[119] * p[1012] * (1.0 - p[1013]);
+    let t295 = p[127] * p[1020] * (1.0 - p[1021]);
     out[588] = if t295 != 0.0 { -2e19 } else { 0.0 };
-    let t296 = p[119] * p[1014] * (1.0 - p[1015]);
+    let t296 = p[127] * p[1022] * (1.0 - p[1023]);
     out[589] = if t296 != 0.0 { -2e19 } else { 0.0 };
-    let t297 = p[119] * p[1016] * (1.0 - p[1017]);
+    let t297 = p[127] * p[1024] * (1.0 - p[1025]);
     out[590] = if t297 != 0.0 { -2e19 } else { 0.0 };
-    let t298 = p[119] * p[1018] * (1.0 - p[1019]);
+    let t298 = p[127] * p[1026] * (1.0 - p[1027]);
     out[591] = if t298 != 0.0 { -2e19 } else { 0.0 };
-    let t299 = p[119] * p[1020] * (1.0 - p[1021]);
+    let t299 = p[127] * p[1028] * (1.0 - p[1029]);
     out[592] = if t299 != 0.0 { -2e19 } else { 0.0 };
-    let t300 = p[119] * p[1022] * (1.0 - p[1023]);
+    let t300 = p[127] * p[1030] * (1.0 - p[1031]);
     out[593] = if t300 != 0.0 { -2e19 } else { 0.0 };
-    let t301 = p[119] * p[1024] * (1.0 - p[1025]);
+    let t301 = p[127] * p[1032] * (1.0 - p[1033]);
     out[594] = if t301 != 0.0 { -2e19 } else { 0.0 };
-    let t302 = p[119] * p[1038] * (1.0 - p[1039]);
+    let t302 = p[127] * p[1046] * (1.0 - p[1047]);
     out[596] = if t302 != 0.0 { -2e19 } else { 0.0 };
-    let t303 = p[119] * p[1040] * (1.0 - p[1041]);
+    let t303 = p[127] * p[1048] * (1.0 - p[1049]);
     out[597] = if t303 != 0.0 { -2e19 } else { 0.0 };
-    let t304 = p[119] * p[1042] * (1.0 - p[1043]);
+    let t304 = p[127] * p[1050] * (1.0 - p[1051]);
     out[598] = if t304 != 0.0 { -2e19 } else { 0.0 };
-    let t305 = p[119] * p[1044] * (1.0 - p[1045]);
+    let t305 = p[127] * p[1052] * (1.0 - p[1053]);
     out[599] = if t305 != 0.0 { -2e19 } else { 0.0 };
-    let t306 = p[119] * p[1046] * (1.0 - p[1047]);
+    let t306 = p[127] * p[1054] * (1.0 - p[1055]);
     out[600] = if t306 != 0.0 { -2e19 } else { 0.0 };
-    let t307 = p[119] * p[1048] * (1.0 - p[1049]);
+    let t307 = p[127] * p[1056] * (1.0 - p[1057]);
     out[601] = if t307 != 0.0 { -2e19 } else { 0.0 };
-    let t308 = p[119] * p[1050] * (1.0 - p[1051]);
+    let t308 = p[127] * p[1058] * (1.0 - p[1059]);
     out[602] = if t308 != 0.0 { -2e19 } else { 0.0 };
-    let t309 = p[119] * p[1052] * (1.0 - p[1053]);
+    let t309 = p[127] * p[1060] * (1.0 - p[1061]);
     out[603] = if t309 != 0.0 { -2e19 } else { 0.0 };
-    let t310 = p[119] * p[1054] * (1.0 - p[1055]);
+    let t310 = p[127] * p[1062] * (1.0 - p[1063]);
     out[604] = if t310 != 0.0 { -2e19 } else { 0.0 };
-    let t311 = p[119] * p[1056] * (1.0 - p[1057]);
+    let t311 = p[127] * p[1064] * (1.0 - p[1065]);
     out[605] = if t311 != 0.0 { -2e19 } else { 0.0 };
-    let t312 = p[119] * p[1058] * (1.0 - p[1059]);
+    let t312 = p[127] * p[1066] * (1.0 - p[1067]);
     out[606] = if t312 != 0.0 { -2e19 } else { 0.0 };
-    let t313 = p[119] * p[1060] * (1.0 - p[1061]);
+    let t313 = p[127] * p[1068] * (1.0 - p[1069]);
     out[607] = if t313 != 0.0 { -2e19 } else { 0.0 };
-    let t314 = p[119] * p[1062] * (1.0 - p[1063]);
+    let t314 = p[127] * p[1070] * (1.0 - p[1071]);
     out[608] = if t314 != 0.0 { -2e19 } else { 0.0 };
     out[643] = 2e19;
     out[644] = 2e19;
@@ -50764,22 +51289,22 @@ fn bounds_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     out[1283] = 2e19;
     out[1284] = 2e19;
     out[1285] = 2e19;
-    out[662] = p[100];
-    out[740] = p[100];
-    out[818] = p[100];
-    out[896] = p[100];
-    out[974] = p[100];
-    out[1052] = p[100];
-    out[1130] = p[100];
-    out[1208] = p[100];
-    out[726] = p[102];
-    out[804] = p[102];
-    out[882] = p[102];
-    out[960] = p[102];
-    out[1038] = p[102];
-    out[1116] = p[102];
-    out[1194] = p[102];
-    out[1272] = p[102];
+    out[662] = p[108];
+    out[740] = p[108];
+    out[818] = p[108];
+    out[896] = p[108];
+    out[974] = p[108];
+    out[1052] = p[108];
+    out[1130] = p[108];
+    out[1208] = p[108];
+    out[726] = p[110];
+    out[804] = p[110];
+    out[882] = p[110];
+    out[960] = p[110];
+    out[1038] = p[110];
+    out[1116] = p[110];
+    out[1194] = p[110];
+    out[1272] = p[110];
 }
 fn bounds(p: &[f64], xl: &mut [f64], xu: &mut [f64]) {
     let mut out = [0.0; 2 * N_X];
@@ -50790,502 +51315,503 @@ fn bounds(p: &[f64], xl: &mut [f64], xu: &mut [f64]) {
 pub static VAR_MAP_0: [u32; 19usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18,
 ];
-pub static PAR_MAP_0: [u32; 120usize] = [
-    0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
-    24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
-    45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
-    66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
-    87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119,
-];
-pub static VAR_MAP_1: [u32; 37usize] = [
-    0, 1, 2, 3, 4, 5, 6, 19, 20, 78, 79, 80, 81, 82, 83, 84, 85, 86, 89, 90, 93, 94, 63,
-    64, 65, 66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77,
-];
-pub static PAR_MAP_1: [u32; 124usize] = [
+pub static PAR_MAP_0: [u32; 128usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123,
+    123, 124, 125, 126, 127,
 ];
-pub static VAR_MAP_2: [u32; 37usize] = [
-    0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 85, 86, 87, 88, 21, 22, 23, 24, 25, 26, 27, 28, 29,
-    30, 31, 32, 33, 34, 11, 12, 13, 14, 15, 16, 17, 18,
+pub static VAR_MAP_1: [u32; 37usize] = [
+    0, 1, 2, 3, 4, 5, 6, 19, 20, 78, 79, 80, 81, 82, 83, 84, 85, 86, 89, 90, 93, 94, 63,
+    64, 65, 66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77,
 ];
-pub static PAR_MAP_2: [u32; 158usize] = [
+pub static PAR_MAP_1: [u32; 132usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 152, 153, 154,
-    155, 156, 157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170, 171,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
+    123, 124, 125, 126, 127, 128, 129, 130, 131,
+];
+pub static VAR_MAP_2: [u32; 37usize] = [
+    0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 85, 86, 87, 88, 21, 22, 23, 24, 25, 26, 27, 28, 29,
+    30, 31, 32, 33, 34, 11, 12, 13, 14, 15, 16, 17, 18,
+];
+pub static PAR_MAP_2: [u32; 166usize] = [
+    0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
+    24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
+    45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
+    66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
+    87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
+    123, 124, 125, 126, 127, 160, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170, 171,
     172, 173, 174, 175, 176, 177, 178, 179, 180, 181, 182, 183, 184, 185, 186, 187, 188,
-    189,
+    189, 190, 191, 192, 193, 194, 195, 196, 197,
 ];
 pub static VAR_MAP_3: [u32; 37usize] = [
     0, 1, 2, 3, 4, 5, 6, 11, 12, 13, 14, 89, 90, 91, 92, 35, 36, 37, 38, 39, 40, 41, 42,
     43, 44, 45, 46, 47, 48, 7, 8, 9, 10, 15, 16, 17, 18,
 ];
-pub static PAR_MAP_3: [u32; 158usize] = [
+pub static PAR_MAP_3: [u32; 166usize] = [
     0, 1, 2, 3, 4, 5, 6, 16, 17, 18, 19, 20, 21, 22, 23, 24, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 190, 191, 192,
-    193, 194, 195, 196, 197, 198, 199, 200, 201, 202, 203, 204, 205, 206, 207, 208, 209,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
+    123, 124, 125, 126, 127, 198, 199, 200, 201, 202, 203, 204, 205, 206, 207, 208, 209,
     210, 211, 212, 213, 214, 215, 216, 217, 218, 219, 220, 221, 222, 223, 224, 225, 226,
-    227,
+    227, 228, 229, 230, 231, 232, 233, 234, 235,
 ];
 pub static VAR_MAP_4: [u32; 37usize] = [
     0, 1, 2, 3, 4, 5, 6, 15, 16, 17, 18, 93, 94, 95, 96, 49, 50, 51, 52, 53, 54, 55, 56,
     57, 58, 59, 60, 61, 62, 7, 8, 9, 10, 11, 12, 13, 14,
 ];
-pub static PAR_MAP_4: [u32; 158usize] = [
+pub static PAR_MAP_4: [u32; 166usize] = [
     0, 1, 2, 3, 4, 5, 6, 25, 26, 27, 28, 29, 30, 31, 32, 33, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 228, 229, 230,
-    231, 232, 233, 234, 235, 236, 237, 238, 239, 240, 241, 242, 243, 244, 245, 246, 247,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
+    123, 124, 125, 126, 127, 236, 237, 238, 239, 240, 241, 242, 243, 244, 245, 246, 247,
     248, 249, 250, 251, 252, 253, 254, 255, 256, 257, 258, 259, 260, 261, 262, 263, 264,
-    265,
+    265, 266, 267, 268, 269, 270, 271, 272, 273,
 ];
 pub static VAR_MAP_5: [u32; 37usize] = [
     78, 79, 80, 81, 82, 83, 84, 97, 98, 156, 157, 158, 159, 160, 161, 162, 163, 164, 167,
     168, 171, 172, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154,
     155,
 ];
-pub static PAR_MAP_5: [u32; 124usize] = [
+pub static PAR_MAP_5: [u32; 132usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 124, 125, 126,
-    127,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
+    123, 124, 125, 126, 127, 132, 133, 134, 135,
 ];
 pub static VAR_MAP_6: [u32; 37usize] = [
     78, 79, 80, 81, 82, 83, 84, 85, 86, 87, 88, 163, 164, 165, 166, 99, 100, 101, 102,
     103, 104, 105, 106, 107, 108, 109, 110, 111, 112, 89, 90, 91, 92, 93, 94, 95, 96,
 ];
-pub static PAR_MAP_6: [u32; 158usize] = [
+pub static PAR_MAP_6: [u32; 166usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 266, 267, 268,
-    269, 270, 271, 272, 273, 274, 275, 276, 277, 278, 279, 280, 281, 282, 283, 284, 285,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
+    123, 124, 125, 126, 127, 274, 275, 276, 277, 278, 279, 280, 281, 282, 283, 284, 285,
     286, 287, 288, 289, 290, 291, 292, 293, 294, 295, 296, 297, 298, 299, 300, 301, 302,
-    303,
+    303, 304, 305, 306, 307, 308, 309, 310, 311,
 ];
 pub static VAR_MAP_7: [u32; 37usize] = [
     78, 79, 80, 81, 82, 83, 84, 89, 90, 91, 92, 167, 168, 169, 170, 113, 114, 115, 116,
     117, 118, 119, 120, 121, 122, 123, 124, 125, 126, 85, 86, 87, 88, 93, 94, 95, 96,
 ];
-pub static PAR_MAP_7: [u32; 158usize] = [
+pub static PAR_MAP_7: [u32; 166usize] = [
     0, 1, 2, 3, 4, 5, 6, 16, 17, 18, 19, 20, 21, 22, 23, 24, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 304, 305, 306,
-    307, 308, 309, 310, 311, 312, 313, 314, 315, 316, 317, 318, 319, 320, 321, 322, 323,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
+    123, 124, 125, 126, 127, 312, 313, 314, 315, 316, 317, 318, 319, 320, 321, 322, 323,
     324, 325, 326, 327, 328, 329, 330, 331, 332, 333, 334, 335, 336, 337, 338, 339, 340,
-    341,
+    341, 342, 343, 344, 345, 346, 347, 348, 349,
 ];
 pub static VAR_MAP_8: [u32; 37usize] = [
     78, 79, 80, 81, 82, 83, 84, 93, 94, 95, 96, 171, 172, 173, 174, 127, 128, 129, 130,
     131, 132, 133, 134, 135, 136, 137, 138, 139, 140, 85, 86, 87, 88, 89, 90, 91, 92,
 ];
-pub static PAR_MAP_8: [u32; 158usize] = [
+pub static PAR_MAP_8: [u32; 166usize] = [
     0, 1, 2, 3, 4, 5, 6, 25, 26, 27, 28, 29, 30, 31, 32, 33, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 342, 343, 344,
-    345, 346, 347, 348, 349, 350, 351, 352, 353, 354, 355, 356, 357, 358, 359, 360, 361,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
+    123, 124, 125, 126, 127, 350, 351, 352, 353, 354, 355, 356, 357, 358, 359, 360, 361,
     362, 363, 364, 365, 366, 367, 368, 369, 370, 371, 372, 373, 374, 375, 376, 377, 378,
-    379,
+    379, 380, 381, 382, 383, 384, 385, 386, 387,
 ];
 pub static VAR_MAP_9: [u32; 37usize] = [
     156, 157, 158, 159, 160, 161, 162, 175, 176, 234, 235, 236, 237, 238, 239, 240, 241,
     242, 245, 246, 249, 250, 219, 220, 221, 222, 223, 224, 225, 226, 227, 228, 229, 230,
     231, 232, 233,
 ];
-pub static PAR_MAP_9: [u32; 124usize] = [
+pub static PAR_MAP_9: [u32; 132usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 128, 129, 130,
-    131,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
+    123, 124, 125, 126, 127, 136, 137, 138, 139,
 ];
 pub static VAR_MAP_10: [u32; 37usize] = [
     156, 157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 241, 242, 243, 244, 177, 178,
     179, 180, 181, 182, 183, 184, 185, 186, 187, 188, 189, 190, 167, 168, 169, 170, 171,
     172, 173, 174,
 ];
-pub static PAR_MAP_10: [u32; 158usize] = [
+pub static PAR_MAP_10: [u32; 166usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 380, 381, 382,
-    383, 384, 385, 386, 387, 388, 389, 390, 391, 392, 393, 394, 395, 396, 397, 398, 399,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
+    123, 124, 125, 126, 127, 388, 389, 390, 391, 392, 393, 394, 395, 396, 397, 398, 399,
     400, 401, 402, 403, 404, 405, 406, 407, 408, 409, 410, 411, 412, 413, 414, 415, 416,
-    417,
+    417, 418, 419, 420, 421, 422, 423, 424, 425,
 ];
 pub static VAR_MAP_11: [u32; 37usize] = [
     156, 157, 158, 159, 160, 161, 162, 167, 168, 169, 170, 245, 246, 247, 248, 191, 192,
     193, 194, 195, 196, 197, 198, 199, 200, 201, 202, 203, 204, 163, 164, 165, 166, 171,
     172, 173, 174,
 ];
-pub static PAR_MAP_11: [u32; 158usize] = [
+pub static PAR_MAP_11: [u32; 166usize] = [
     0, 1, 2, 3, 4, 5, 6, 16, 17, 18, 19, 20, 21, 22, 23, 24, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 418, 419, 420,
-    421, 422, 423, 424, 425, 426, 427, 428, 429, 430, 431, 432, 433, 434, 435, 436, 437,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
+    123, 124, 125, 126, 127, 426, 427, 428, 429, 430, 431, 432, 433, 434, 435, 436, 437,
     438, 439, 440, 441, 442, 443, 444, 445, 446, 447, 448, 449, 450, 451, 452, 453, 454,
-    455,
+    455, 456, 457, 458, 459, 460, 461, 462, 463,
 ];
 pub static VAR_MAP_12: [u32; 37usize] = [
     156, 157, 158, 159, 160, 161, 162, 171, 172, 173, 174, 249, 250, 251, 252, 205, 206,
     207, 208, 209, 210, 211, 212, 213, 214, 215, 216, 217, 218, 163, 164, 165, 166, 167,
     168, 169, 170,
 ];
-pub static PAR_MAP_12: [u32; 158usize] = [
+pub static PAR_MAP_12: [u32; 166usize] = [
     0, 1, 2, 3, 4, 5, 6, 25, 26, 27, 28, 29, 30, 31, 32, 33, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 456, 457, 458,
-    459, 460, 461, 462, 463, 464, 465, 466, 467, 468, 469, 470, 471, 472, 473, 474, 475,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
+    123, 124, 125, 126, 127, 464, 465, 466, 467, 468, 469, 470, 471, 472, 473, 474, 475,
     476, 477, 478, 479, 480, 481, 482, 483, 484, 485, 486, 487, 488, 489, 490, 491, 492,
-    493,
+    493, 494, 495, 496, 497, 498, 499, 500, 501,
 ];
 pub static VAR_MAP_13: [u32; 37usize] = [
     234, 235, 236, 237, 238, 239, 240, 253, 254, 312, 313, 314, 315, 316, 317, 318, 319,
     320, 323, 324, 327, 328, 297, 298, 299, 300, 301, 302, 303, 304, 305, 306, 307, 308,
     309, 310, 311,
 ];
-pub static PAR_MAP_13: [u32; 124usize] = [
+pub static PAR_MAP_13: [u32; 132usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 132, 133, 134,
-    135,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
+    123, 124, 125, 126, 127, 140, 141, 142, 143,
 ];
 pub static VAR_MAP_14: [u32; 37usize] = [
     234, 235, 236, 237, 238, 239, 240, 241, 242, 243, 244, 319, 320, 321, 322, 255, 256,
     257, 258, 259, 260, 261, 262, 263, 264, 265, 266, 267, 268, 245, 246, 247, 248, 249,
     250, 251, 252,
 ];
-pub static PAR_MAP_14: [u32; 158usize] = [
+pub static PAR_MAP_14: [u32; 166usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 494, 495, 496,
-    497, 498, 499, 500, 501, 502, 503, 504, 505, 506, 507, 508, 509, 510, 511, 512, 513,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
+    123, 124, 125, 126, 127, 502, 503, 504, 505, 506, 507, 508, 509, 510, 511, 512, 513,
     514, 515, 516, 517, 518, 519, 520, 521, 522, 523, 524, 525, 526, 527, 528, 529, 530,
-    531,
+    531, 532, 533, 534, 535, 536, 537, 538, 539,
 ];
 pub static VAR_MAP_15: [u32; 37usize] = [
     234, 235, 236, 237, 238, 239, 240, 245, 246, 247, 248, 323, 324, 325, 326, 269, 270,
     271, 272, 273, 274, 275, 276, 277, 278, 279, 280, 281, 282, 241, 242, 243, 244, 249,
     250, 251, 252,
 ];
-pub static PAR_MAP_15: [u32; 158usize] = [
+pub static PAR_MAP_15: [u32; 166usize] = [
     0, 1, 2, 3, 4, 5, 6, 16, 17, 18, 19, 20, 21, 22, 23, 24, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 532, 533, 534,
-    535, 536, 537, 538, 539, 540, 541, 542, 543, 544, 545, 546, 547, 548, 549, 550, 551,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
+    123, 124, 125, 126, 127, 540, 541, 542, 543, 544, 545, 546, 547, 548, 549, 550, 551,
     552, 553, 554, 555, 556, 557, 558, 559, 560, 561, 562, 563, 564, 565, 566, 567, 568,
-    569,
+    569, 570, 571, 572, 573, 574, 575, 576, 577,
 ];
 pub static VAR_MAP_16: [u32; 37usize] = [
     234, 235, 236, 237, 238, 239, 240, 249, 250, 251, 252, 327, 328, 329, 330, 283, 284,
     285, 286, 287, 288, 289, 290, 291, 292, 293, 294, 295, 296, 241, 242, 243, 244, 245,
     246, 247, 248,
 ];
-pub static PAR_MAP_16: [u32; 158usize] = [
+pub static PAR_MAP_16: [u32; 166usize] = [
     0, 1, 2, 3, 4, 5, 6, 25, 26, 27, 28, 29, 30, 31, 32, 33, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 570, 571, 572,
-    573, 574, 575, 576, 577, 578, 579, 580, 581, 582, 583, 584, 585, 586, 587, 588, 589,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
+    123, 124, 125, 126, 127, 578, 579, 580, 581, 582, 583, 584, 585, 586, 587, 588, 589,
     590, 591, 592, 593, 594, 595, 596, 597, 598, 599, 600, 601, 602, 603, 604, 605, 606,
-    607,
+    607, 608, 609, 610, 611, 612, 613, 614, 615,
 ];
 pub static VAR_MAP_17: [u32; 37usize] = [
     312, 313, 314, 315, 316, 317, 318, 331, 332, 390, 391, 392, 393, 394, 395, 396, 397,
     398, 401, 402, 405, 406, 375, 376, 377, 378, 379, 380, 381, 382, 383, 384, 385, 386,
     387, 388, 389,
 ];
-pub static PAR_MAP_17: [u32; 124usize] = [
+pub static PAR_MAP_17: [u32; 132usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 136, 137, 138,
-    139,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
+    123, 124, 125, 126, 127, 144, 145, 146, 147,
 ];
 pub static VAR_MAP_18: [u32; 37usize] = [
     312, 313, 314, 315, 316, 317, 318, 319, 320, 321, 322, 397, 398, 399, 400, 333, 334,
     335, 336, 337, 338, 339, 340, 341, 342, 343, 344, 345, 346, 323, 324, 325, 326, 327,
     328, 329, 330,
 ];
-pub static PAR_MAP_18: [u32; 158usize] = [
+pub static PAR_MAP_18: [u32; 166usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 608, 609, 610,
-    611, 612, 613, 614, 615, 616, 617, 618, 619, 620, 621, 622, 623, 624, 625, 626, 627,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
+    123, 124, 125, 126, 127, 616, 617, 618, 619, 620, 621, 622, 623, 624, 625, 626, 627,
     628, 629, 630, 631, 632, 633, 634, 635, 636, 637, 638, 639, 640, 641, 642, 643, 644,
-    645,
+    645, 646, 647, 648, 649, 650, 651, 652, 653,
 ];
 pub static VAR_MAP_19: [u32; 37usize] = [
     312, 313, 314, 315, 316, 317, 318, 323, 324, 325, 326, 401, 402, 403, 404, 347, 348,
     349, 350, 351, 352, 353, 354, 355, 356, 357, 358, 359, 360, 319, 320, 321, 322, 327,
     328, 329, 330,
 ];
-pub static PAR_MAP_19: [u32; 158usize] = [
+pub static PAR_MAP_19: [u32; 166usize] = [
     0, 1, 2, 3, 4, 5, 6, 16, 17, 18, 19, 20, 21, 22, 23, 24, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 646, 647, 648,
-    649, 650, 651, 652, 653, 654, 655, 656, 657, 658, 659, 660, 661, 662, 663, 664, 665,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
+    123, 124, 125, 126, 127, 654, 655, 656, 657, 658, 659, 660, 661, 662, 663, 664, 665,
     666, 667, 668, 669, 670, 671, 672, 673, 674, 675, 676, 677, 678, 679, 680, 681, 682,
-    683,
+    683, 684, 685, 686, 687, 688, 689, 690, 691,
 ];
 pub static VAR_MAP_20: [u32; 37usize] = [
     312, 313, 314, 315, 316, 317, 318, 327, 328, 329, 330, 405, 406, 407, 408, 361, 362,
     363, 364, 365, 366, 367, 368, 369, 370, 371, 372, 373, 374, 319, 320, 321, 322, 323,
     324, 325, 326,
 ];
-pub static PAR_MAP_20: [u32; 158usize] = [
+pub static PAR_MAP_20: [u32; 166usize] = [
     0, 1, 2, 3, 4, 5, 6, 25, 26, 27, 28, 29, 30, 31, 32, 33, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 684, 685, 686,
-    687, 688, 689, 690, 691, 692, 693, 694, 695, 696, 697, 698, 699, 700, 701, 702, 703,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
+    123, 124, 125, 126, 127, 692, 693, 694, 695, 696, 697, 698, 699, 700, 701, 702, 703,
     704, 705, 706, 707, 708, 709, 710, 711, 712, 713, 714, 715, 716, 717, 718, 719, 720,
-    721,
+    721, 722, 723, 724, 725, 726, 727, 728, 729,
 ];
 pub static VAR_MAP_21: [u32; 37usize] = [
     390, 391, 392, 393, 394, 395, 396, 409, 410, 468, 469, 470, 471, 472, 473, 474, 475,
     476, 479, 480, 483, 484, 453, 454, 455, 456, 457, 458, 459, 460, 461, 462, 463, 464,
     465, 466, 467,
 ];
-pub static PAR_MAP_21: [u32; 124usize] = [
+pub static PAR_MAP_21: [u32; 132usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 140, 141, 142,
-    143,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
+    123, 124, 125, 126, 127, 148, 149, 150, 151,
 ];
 pub static VAR_MAP_22: [u32; 37usize] = [
     390, 391, 392, 393, 394, 395, 396, 397, 398, 399, 400, 475, 476, 477, 478, 411, 412,
     413, 414, 415, 416, 417, 418, 419, 420, 421, 422, 423, 424, 401, 402, 403, 404, 405,
     406, 407, 408,
 ];
-pub static PAR_MAP_22: [u32; 158usize] = [
+pub static PAR_MAP_22: [u32; 166usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 722, 723, 724,
-    725, 726, 727, 728, 729, 730, 731, 732, 733, 734, 735, 736, 737, 738, 739, 740, 741,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
+    123, 124, 125, 126, 127, 730, 731, 732, 733, 734, 735, 736, 737, 738, 739, 740, 741,
     742, 743, 744, 745, 746, 747, 748, 749, 750, 751, 752, 753, 754, 755, 756, 757, 758,
-    759,
+    759, 760, 761, 762, 763, 764, 765, 766, 767,
 ];
 pub static VAR_MAP_23: [u32; 37usize] = [
     390, 391, 392, 393, 394, 395, 396, 401, 402, 403, 404, 479, 480, 481, 482, 425, 426,
     427, 428, 429, 430, 431, 432, 433, 434, 435, 436, 437, 438, 397, 398, 399, 400, 405,
     406, 407, 408,
 ];
-pub static PAR_MAP_23: [u32; 158usize] = [
+pub static PAR_MAP_23: [u32; 166usize] = [
     0, 1, 2, 3, 4, 5, 6, 16, 17, 18, 19, 20, 21, 22, 23, 24, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 760, 761, 762,
-    763, 764, 765, 766, 767, 768, 769, 770, 771, 772, 773, 774, 775, 776, 777, 778, 779,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
+    123, 124, 125, 126, 127, 768, 769, 770, 771, 772, 773, 774, 775, 776, 777, 778, 779,
     780, 781, 782, 783, 784, 785, 786, 787, 788, 789, 790, 791, 792, 793, 794, 795, 796,
-    797,
+    797, 798, 799, 800, 801, 802, 803, 804, 805,
 ];
 pub static VAR_MAP_24: [u32; 37usize] = [
     390, 391, 392, 393, 394, 395, 396, 405, 406, 407, 408, 483, 484, 485, 486, 439, 440,
     441, 442, 443, 444, 445, 446, 447, 448, 449, 450, 451, 452, 397, 398, 399, 400, 401,
     402, 403, 404,
 ];
-pub static PAR_MAP_24: [u32; 158usize] = [
+pub static PAR_MAP_24: [u32; 166usize] = [
     0, 1, 2, 3, 4, 5, 6, 25, 26, 27, 28, 29, 30, 31, 32, 33, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 798, 799, 800,
-    801, 802, 803, 804, 805, 806, 807, 808, 809, 810, 811, 812, 813, 814, 815, 816, 817,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
+    123, 124, 125, 126, 127, 806, 807, 808, 809, 810, 811, 812, 813, 814, 815, 816, 817,
     818, 819, 820, 821, 822, 823, 824, 825, 826, 827, 828, 829, 830, 831, 832, 833, 834,
-    835,
+    835, 836, 837, 838, 839, 840, 841, 842, 843,
 ];
 pub static VAR_MAP_25: [u32; 37usize] = [
     468, 469, 470, 471, 472, 473, 474, 487, 488, 546, 547, 548, 549, 550, 551, 552, 553,
     554, 557, 558, 561, 562, 531, 532, 533, 534, 535, 536, 537, 538, 539, 540, 541, 542,
     543, 544, 545,
 ];
-pub static PAR_MAP_25: [u32; 124usize] = [
+pub static PAR_MAP_25: [u32; 132usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 144, 145, 146,
-    147,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
+    123, 124, 125, 126, 127, 152, 153, 154, 155,
 ];
 pub static VAR_MAP_26: [u32; 37usize] = [
     468, 469, 470, 471, 472, 473, 474, 475, 476, 477, 478, 553, 554, 555, 556, 489, 490,
     491, 492, 493, 494, 495, 496, 497, 498, 499, 500, 501, 502, 479, 480, 481, 482, 483,
     484, 485, 486,
 ];
-pub static PAR_MAP_26: [u32; 158usize] = [
+pub static PAR_MAP_26: [u32; 166usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 836, 837, 838,
-    839, 840, 841, 842, 843, 844, 845, 846, 847, 848, 849, 850, 851, 852, 853, 854, 855,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
+    123, 124, 125, 126, 127, 844, 845, 846, 847, 848, 849, 850, 851, 852, 853, 854, 855,
     856, 857, 858, 859, 860, 861, 862, 863, 864, 865, 866, 867, 868, 869, 870, 871, 872,
-    873,
+    873, 874, 875, 876, 877, 878, 879, 880, 881,
 ];
 pub static VAR_MAP_27: [u32; 37usize] = [
     468, 469, 470, 471, 472, 473, 474, 479, 480, 481, 482, 557, 558, 559, 560, 503, 504,
     505, 506, 507, 508, 509, 510, 511, 512, 513, 514, 515, 516, 475, 476, 477, 478, 483,
     484, 485, 486,
 ];
-pub static PAR_MAP_27: [u32; 158usize] = [
+pub static PAR_MAP_27: [u32; 166usize] = [
     0, 1, 2, 3, 4, 5, 6, 16, 17, 18, 19, 20, 21, 22, 23, 24, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 874, 875, 876,
-    877, 878, 879, 880, 881, 882, 883, 884, 885, 886, 887, 888, 889, 890, 891, 892, 893,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
+    123, 124, 125, 126, 127, 882, 883, 884, 885, 886, 887, 888, 889, 890, 891, 892, 893,
     894, 895, 896, 897, 898, 899, 900, 901, 902, 903, 904, 905, 906, 907, 908, 909, 910,
-    911,
+    911, 912, 913, 914, 915, 916, 917, 918, 919,
 ];
 pub static VAR_MAP_28: [u32; 37usize] = [
     468, 469, 470, 471, 472, 473, 474, 483, 484, 485, 486, 561, 562, 563, 564, 517, 518,
     519, 520, 521, 522, 523, 524, 525, 526, 527, 528, 529, 530, 475, 476, 477, 478, 479,
     480, 481, 482,
 ];
-pub static PAR_MAP_28: [u32; 158usize] = [
+pub static PAR_MAP_28: [u32; 166usize] = [
     0, 1, 2, 3, 4, 5, 6, 25, 26, 27, 28, 29, 30, 31, 32, 33, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 912, 913, 914,
-    915, 916, 917, 918, 919, 920, 921, 922, 923, 924, 925, 926, 927, 928, 929, 930, 931,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
+    123, 124, 125, 126, 127, 920, 921, 922, 923, 924, 925, 926, 927, 928, 929, 930, 931,
     932, 933, 934, 935, 936, 937, 938, 939, 940, 941, 942, 943, 944, 945, 946, 947, 948,
-    949,
+    949, 950, 951, 952, 953, 954, 955, 956, 957,
 ];
 pub static VAR_MAP_29: [u32; 37usize] = [
     546, 547, 548, 549, 550, 551, 552, 565, 566, 624, 625, 626, 627, 628, 629, 630, 631,
     632, 635, 636, 639, 640, 609, 610, 611, 612, 613, 614, 615, 616, 617, 618, 619, 620,
     621, 622, 623,
 ];
-pub static PAR_MAP_29: [u32; 124usize] = [
+pub static PAR_MAP_29: [u32; 132usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 148, 149, 150,
-    151,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
+    123, 124, 125, 126, 127, 156, 157, 158, 159,
 ];
 pub static VAR_MAP_30: [u32; 37usize] = [
     546, 547, 548, 549, 550, 551, 552, 553, 554, 555, 556, 631, 632, 633, 634, 567, 568,
     569, 570, 571, 572, 573, 574, 575, 576, 577, 578, 579, 580, 557, 558, 559, 560, 561,
     562, 563, 564,
 ];
-pub static PAR_MAP_30: [u32; 158usize] = [
+pub static PAR_MAP_30: [u32; 166usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 950, 951, 952,
-    953, 954, 955, 956, 957, 958, 959, 960, 961, 962, 963, 964, 965, 966, 967, 968, 969,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
+    123, 124, 125, 126, 127, 958, 959, 960, 961, 962, 963, 964, 965, 966, 967, 968, 969,
     970, 971, 972, 973, 974, 975, 976, 977, 978, 979, 980, 981, 982, 983, 984, 985, 986,
-    987,
+    987, 988, 989, 990, 991, 992, 993, 994, 995,
 ];
 pub static VAR_MAP_31: [u32; 37usize] = [
     546, 547, 548, 549, 550, 551, 552, 557, 558, 559, 560, 635, 636, 637, 638, 581, 582,
     583, 584, 585, 586, 587, 588, 589, 590, 591, 592, 593, 594, 553, 554, 555, 556, 561,
     562, 563, 564,
 ];
-pub static PAR_MAP_31: [u32; 158usize] = [
+pub static PAR_MAP_31: [u32; 166usize] = [
     0, 1, 2, 3, 4, 5, 6, 16, 17, 18, 19, 20, 21, 22, 23, 24, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 988, 989, 990,
-    991, 992, 993, 994, 995, 996, 997, 998, 999, 1000, 1001, 1002, 1003, 1004, 1005,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
+    123, 124, 125, 126, 127, 996, 997, 998, 999, 1000, 1001, 1002, 1003, 1004, 1005,
     1006, 1007, 1008, 1009, 1010, 1011, 1012, 1013, 1014, 1015, 1016, 1017, 1018, 1019,
-    1020, 1021, 1022, 1023, 1024, 1025,
+    1020, 1021, 1022, 1023, 1024, 1025, 1026, 1027, 1028, 1029, 1030, 1031, 1032, 1033,
 ];
 pub static VAR_MAP_32: [u32; 37usize] = [
     546, 547, 548, 549, 550, 551, 552, 561, 562, 563, 564, 639, 640, 641, 642, 595, 596,
     597, 598, 599, 600, 601, 602, 603, 604, 605, 606, 607, 608, 553, 554, 555, 556, 557,
     558, 559, 560,
 ];
-pub static PAR_MAP_32: [u32; 158usize] = [
+pub static PAR_MAP_32: [u32; 166usize] = [
     0, 1, 2, 3, 4, 5, 6, 25, 26, 27, 28, 29, 30, 31, 32, 33, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 1026, 1027,
-    1028, 1029, 1030, 1031, 1032, 1033, 1034, 1035, 1036, 1037, 1038, 1039, 1040, 1041,
-    1042, 1043, 1044, 1045, 1046, 1047, 1048, 1049, 1050, 1051, 1052, 1053, 1054, 1055,
-    1056, 1057, 1058, 1059, 1060, 1061, 1062, 1063,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
+    123, 124, 125, 126, 127, 1034, 1035, 1036, 1037, 1038, 1039, 1040, 1041, 1042, 1043,
+    1044, 1045, 1046, 1047, 1048, 1049, 1050, 1051, 1052, 1053, 1054, 1055, 1056, 1057,
+    1058, 1059, 1060, 1061, 1062, 1063, 1064, 1065, 1066, 1067, 1068, 1069, 1070, 1071,
 ];
 pub static KKT_PERM: [u32; 1798usize] = [
     1514, 1517, 551, 1519, 1515, 487, 1536, 1537, 1577, 1576, 1617, 1616, 1474, 1475,
@@ -53739,7 +54265,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
         BlockKind {
             name: "init",
             n_x: 19usize,
-            n_p: 120usize,
+            n_p: 128usize,
             n_g: 19usize,
             eval: init_eval,
             grad: init_grad,
@@ -53756,7 +54282,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
         BlockKind {
             name: "stage",
             n_x: 37usize,
-            n_p: 124usize,
+            n_p: 132usize,
             n_g: 22usize,
             eval: stage_eval,
             grad: stage_grad,
@@ -53773,7 +54299,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
         BlockKind {
             name: "human",
             n_x: 37usize,
-            n_p: 158usize,
+            n_p: 166usize,
             n_g: 40usize,
             eval: human_eval,
             grad: human_grad,

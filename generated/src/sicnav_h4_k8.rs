@@ -16,10 +16,10 @@ pub const DT: f64 = 0.25;
 /// Decision variables.
 pub const N_X: usize = 831usize;
 /// Parameters.
-pub const N_P: usize = 1569usize;
+pub const N_P: usize = 1577usize;
 /// Constraint rows.
 pub const N_G: usize = 1647usize;
-/// `init_eval`: `x: [f64; 23]`, `p: [f64; 129]` -> `out: [f64; 24]` (70 DAG nodes).
+/// `init_eval`: `x: [f64; 23]`, `p: [f64; 137]` -> `out: [f64; 24]` (70 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -32,7 +32,7 @@ pub const N_G: usize = 1647usize;
 )]
 pub fn init_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 23 && p.len() == 129 && out.len() == 24,
+        x.len() == 23 && p.len() == 137 && out.len() == 24,
         "init_eval: wrong slice lengths"
     );
     out[0] = 0.0;
@@ -60,7 +60,7 @@ pub fn init_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[22] = x[21] - p[36];
     out[23] = x[22] - p[37];
 }
-/// `init_grad`: `x: [f64; 23]`, `p: [f64; 129]` -> `out: [f64; 0]` (0 DAG nodes).
+/// `init_grad`: `x: [f64; 23]`, `p: [f64; 137]` -> `out: [f64; 0]` (0 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -73,11 +73,11 @@ pub fn init_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn init_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 23 && p.len() == 129 && out.is_empty(),
+        x.len() == 23 && p.len() == 137 && out.is_empty(),
         "init_grad: wrong slice lengths"
     );
 }
-/// `init_jac`: `x: [f64; 23]`, `p: [f64; 129]` -> `out: [f64; 23]` (1 DAG nodes).
+/// `init_jac`: `x: [f64; 23]`, `p: [f64; 137]` -> `out: [f64; 23]` (1 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -90,7 +90,7 @@ pub fn init_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn init_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 23 && p.len() == 129 && out.len() == 23,
+        x.len() == 23 && p.len() == 137 && out.len() == 23,
         "init_jac: wrong slice lengths"
     );
     out[0] = 1.0;
@@ -117,7 +117,7 @@ pub fn init_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[21] = 1.0;
     out[22] = 1.0;
 }
-/// `init_hess`: `x: [f64; 23]`, `p: [f64; 153]` -> `out: [f64; 0]` (0 DAG nodes).
+/// `init_hess`: `x: [f64; 23]`, `p: [f64; 161]` -> `out: [f64; 0]` (0 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -130,7 +130,7 @@ pub fn init_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn init_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 23 && p.len() == 153 && out.is_empty(),
+        x.len() == 23 && p.len() == 161 && out.is_empty(),
         "init_hess: wrong slice lengths"
     );
 }
@@ -171,7 +171,7 @@ pub static INIT_ROW_NAMES: [&str; 23usize] = [
     "initial human 3 state 2",
     "initial human 3 state 3",
 ];
-/// `stage_eval`: `x: [f64; 40]`, `p: [f64; 133]` -> `out: [f64; 24]` (556 DAG nodes).
+/// `stage_eval`: `x: [f64; 40]`, `p: [f64; 141]` -> `out: [f64; 24]` (684 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -184,24 +184,24 @@ pub static INIT_ROW_NAMES: [&str; 23usize] = [
 )]
 pub fn stage_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 40 && p.len() == 133 && out.len() == 24,
+        x.len() == 40 && p.len() == 141 && out.len() == 24,
         "stage_eval: wrong slice lengths"
     );
-    let t0 = x[9] - p[129];
-    let t1 = x[10] - p[130];
-    let t2 = p[131] * (t0 * t0 + t1 * t1) + p[123] * (x[14] * x[14]);
-    let t3 = t2 + p[124] * (x[13] * x[13]) + p[125] * (x[15] * x[15]) + x[24] * p[126];
-    let t4 = t3 + p[127] * (x[24] * x[24]) + x[25] * p[126] + p[127] * (x[25] * x[25]);
-    let t5 = t4 + x[26] * p[126] + p[127] * (x[26] * x[26]) + x[27] * p[126];
-    let t6 = t5 + p[127] * (x[27] * x[27]) + x[28] * p[126] + p[127] * (x[28] * x[28]);
-    let t7 = t6 + x[29] * p[126] + p[127] * (x[29] * x[29]) + x[30] * p[126];
-    let t8 = t7 + p[127] * (x[30] * x[30]) + x[31] * p[126] + p[127] * (x[31] * x[31]);
-    let t9 = t8 + x[32] * p[126] + p[127] * (x[32] * x[32]) + x[33] * p[126];
-    let t10 = t9 + p[127] * (x[33] * x[33]) + x[34] * p[126] + p[127] * (x[34] * x[34]);
-    let t11 = t10 + x[35] * p[126] + p[127] * (x[35] * x[35]) + x[36] * p[126];
-    let t12 = t11 + p[127] * (x[36] * x[36]) + x[37] * p[126] + p[127] * (x[37] * x[37]);
-    let t13 = t12 + x[38] * p[126] + p[127] * (x[38] * x[38]) + x[39] * p[126];
-    out[0] = t13 + p[127] * (x[39] * x[39]);
+    let t0 = x[9] - p[137];
+    let t1 = x[10] - p[138];
+    let t2 = p[139] * (t0 * t0 + t1 * t1) + p[131] * (x[14] * x[14]);
+    let t3 = t2 + p[132] * (x[13] * x[13]) + p[133] * (x[15] * x[15]) + x[24] * p[134];
+    let t4 = t3 + p[135] * (x[24] * x[24]) + x[25] * p[134] + p[135] * (x[25] * x[25]);
+    let t5 = t4 + x[26] * p[134] + p[135] * (x[26] * x[26]) + x[27] * p[134];
+    let t6 = t5 + p[135] * (x[27] * x[27]) + x[28] * p[134] + p[135] * (x[28] * x[28]);
+    let t7 = t6 + x[29] * p[134] + p[135] * (x[29] * x[29]) + x[30] * p[134];
+    let t8 = t7 + p[135] * (x[30] * x[30]) + x[31] * p[134] + p[135] * (x[31] * x[31]);
+    let t9 = t8 + x[32] * p[134] + p[135] * (x[32] * x[32]) + x[33] * p[134];
+    let t10 = t9 + p[135] * (x[33] * x[33]) + x[34] * p[134] + p[135] * (x[34] * x[34]);
+    let t11 = t10 + x[35] * p[134] + p[135] * (x[35] * x[35]) + x[36] * p[134];
+    let t12 = t11 + p[135] * (x[36] * x[36]) + x[37] * p[134] + p[135] * (x[37] * x[37]);
+    let t13 = t12 + x[38] * p[134] + p[135] * (x[38] * x[38]) + x[39] * p[134];
+    out[0] = t13 + p[135] * (x[39] * x[39]);
     let t14 = x[7] * 0.25;
     let t15 = x[2] + x[8] * 0.25;
     out[1] = x[9] - (x[0] + t14 * t15.cos());
@@ -214,7 +214,7 @@ pub fn stage_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t20 = if p[15] != 0.0 {
         let t16 = x[9] - x[16];
         let t17 = x[10] - x[17];
-        let t18 = p[121] + (p[11] + p[107]);
+        let t18 = p[129] + (p[11] + p[115]);
         t16 * t16 + t17 * t17 - t18 * t18
     } else {
         1.0
@@ -223,7 +223,7 @@ pub fn stage_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t25 = if p[24] != 0.0 {
         let t21 = x[9] - x[18];
         let t22 = x[10] - x[19];
-        let t23 = p[121] + (p[20] + p[107]);
+        let t23 = p[129] + (p[20] + p[115]);
         t21 * t21 + t22 * t22 - t23 * t23
     } else {
         1.0
@@ -232,7 +232,7 @@ pub fn stage_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t30 = if p[33] != 0.0 {
         let t26 = x[9] - x[20];
         let t27 = x[10] - x[21];
-        let t28 = p[121] + (p[29] + p[107]);
+        let t28 = p[129] + (p[29] + p[115]);
         t26 * t26 + t27 * t27 - t28 * t28
     } else {
         1.0
@@ -241,172 +241,292 @@ pub fn stage_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t35 = if p[42] != 0.0 {
         let t31 = x[9] - x[22];
         let t32 = x[10] - x[23];
-        let t33 = p[121] + (p[38] + p[107]);
+        let t33 = p[129] + (p[38] + p[115]);
         t31 * t31 + t32 * t32 - t33 * t33
     } else {
         1.0
     };
     out[11] = x[27] + t35;
     let t40 = if p[48] != 0.0 {
-        let t36 = x[9] - (p[43] + p[45] * p[132]);
-        let t37 = x[10] - (p[44] + p[46] * p[132]);
-        let t38 = p[121] + (p[47] + p[107]);
+        let t36 = x[9] - (p[43] + p[45] * p[140]);
+        let t37 = x[10] - (p[44] + p[46] * p[140]);
+        let t38 = p[129] + (p[47] + p[115]);
         t36 * t36 + t37 * t37 - t38 * t38
     } else {
         1.0
     };
     out[12] = x[28] + t40;
     let t45 = if p[54] != 0.0 {
-        let t41 = x[9] - (p[49] + p[51] * p[132]);
-        let t42 = x[10] - (p[50] + p[52] * p[132]);
-        let t43 = p[121] + (p[53] + p[107]);
+        let t41 = x[9] - (p[49] + p[51] * p[140]);
+        let t42 = x[10] - (p[50] + p[52] * p[140]);
+        let t43 = p[129] + (p[53] + p[115]);
         t41 * t41 + t42 * t42 - t43 * t43
     } else {
         1.0
     };
     out[13] = x[29] + t45;
     let t50 = if p[60] != 0.0 {
-        let t46 = x[9] - (p[55] + p[57] * p[132]);
-        let t47 = x[10] - (p[56] + p[58] * p[132]);
-        let t48 = p[121] + (p[59] + p[107]);
+        let t46 = x[9] - (p[55] + p[57] * p[140]);
+        let t47 = x[10] - (p[56] + p[58] * p[140]);
+        let t48 = p[129] + (p[59] + p[115]);
         t46 * t46 + t47 * t47 - t48 * t48
     } else {
         1.0
     };
     out[14] = x[30] + t50;
     let t55 = if p[66] != 0.0 {
-        let t51 = x[9] - (p[61] + p[63] * p[132]);
-        let t52 = x[10] - (p[62] + p[64] * p[132]);
-        let t53 = p[121] + (p[65] + p[107]);
+        let t51 = x[9] - (p[61] + p[63] * p[140]);
+        let t52 = x[10] - (p[62] + p[64] * p[140]);
+        let t53 = p[129] + (p[65] + p[115]);
         t51 * t51 + t52 * t52 - t53 * t53
     } else {
         1.0
     };
     out[15] = x[31] + t55;
-    let t65 = p[107] + p[122];
-    let t66 = t65 * t65;
-    let t68 = if p[71] != 0.0 {
+    let t76 = p[115] + p[130];
+    let t77 = t76 * t76;
+    let t79 = if p[71] != 0.0 {
         let t56 = p[69] - p[67];
-        let t57 = p[70] - p[68];
-        let t58 = t56 * t56 + t57 * t57;
-        let t59 = if 1e-12 > t58 { 1e-12 } else { t58 };
-        let t60 = (t56 * (x[9] - p[67]) + t57 * (x[10] - p[68])) / t59;
-        let t61 = if 0.0 > t60 { 0.0 } else { t60 };
-        let t62 = if 1.0 < t61 { 1.0 } else { t61 };
-        let t63 = x[9] - (p[67] + t56 * t62);
-        let t64 = x[10] - (p[68] + t57 * t62);
-        t63 * t63 + t64 * t64 - t66
+        let t57 = x[9] - p[67];
+        let t58 = p[70] - p[68];
+        let t59 = x[10] - p[68];
+        let t60 = t56 * t56 + t58 * t58;
+        let t61 = if 1e-12 > t60 { 1e-12 } else { t60 };
+        let t62 = (t56 * t57 + t58 * t59) / t61;
+        let t64 = if 0.0 <= t62 { if t62 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+        let t67 = if t64 != 0.0 {
+            let t65 = p[72] * p[72];
+            if 0.0 < t65 { 1.0 } else { 0.0 }
+        } else {
+            0.0
+        };
+        let t75 = if t67 != 0.0 {
+            let t68 = p[72] * (t56 * t59 - t58 * t57) / t61.sqrt();
+            t68 * t68.abs()
+        } else {
+            let t70 = if 0.0 > t62 { 0.0 } else { t62 };
+            let t71 = if 1.0 < t70 { 1.0 } else { t70 };
+            let t72 = x[9] - (p[67] + t56 * t71);
+            let t73 = x[10] - (p[68] + t58 * t71);
+            t72 * t72 + t73 * t73
+        };
+        t75 - t77
     } else {
         1.0
     };
-    out[16] = x[32] + t68;
-    let t79 = if p[76] != 0.0 {
-        let t69 = p[74] - p[72];
-        let t70 = p[75] - p[73];
-        let t71 = t69 * t69 + t70 * t70;
-        let t72 = if 1e-12 > t71 { 1e-12 } else { t71 };
-        let t73 = (t69 * (x[9] - p[72]) + t70 * (x[10] - p[73])) / t72;
-        let t74 = if 0.0 > t73 { 0.0 } else { t73 };
-        let t75 = if 1.0 < t74 { 1.0 } else { t74 };
-        let t76 = x[9] - (p[72] + t69 * t75);
-        let t77 = x[10] - (p[73] + t70 * t75);
-        t76 * t76 + t77 * t77 - t66
+    out[16] = x[32] + t79;
+    let t101 = if p[77] != 0.0 {
+        let t80 = p[75] - p[73];
+        let t81 = x[9] - p[73];
+        let t82 = p[76] - p[74];
+        let t83 = x[10] - p[74];
+        let t84 = t80 * t80 + t82 * t82;
+        let t85 = if 1e-12 > t84 { 1e-12 } else { t84 };
+        let t86 = (t80 * t81 + t82 * t83) / t85;
+        let t88 = if 0.0 <= t86 { if t86 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+        let t91 = if t88 != 0.0 {
+            let t89 = p[78] * p[78];
+            if 0.0 < t89 { 1.0 } else { 0.0 }
+        } else {
+            0.0
+        };
+        let t99 = if t91 != 0.0 {
+            let t92 = p[78] * (t80 * t83 - t82 * t81) / t85.sqrt();
+            t92 * t92.abs()
+        } else {
+            let t94 = if 0.0 > t86 { 0.0 } else { t86 };
+            let t95 = if 1.0 < t94 { 1.0 } else { t94 };
+            let t96 = x[9] - (p[73] + t80 * t95);
+            let t97 = x[10] - (p[74] + t82 * t95);
+            t96 * t96 + t97 * t97
+        };
+        t99 - t77
     } else {
         1.0
     };
-    out[17] = x[33] + t79;
-    let t90 = if p[81] != 0.0 {
-        let t80 = p[79] - p[77];
-        let t81 = p[80] - p[78];
-        let t82 = t80 * t80 + t81 * t81;
-        let t83 = if 1e-12 > t82 { 1e-12 } else { t82 };
-        let t84 = (t80 * (x[9] - p[77]) + t81 * (x[10] - p[78])) / t83;
-        let t85 = if 0.0 > t84 { 0.0 } else { t84 };
-        let t86 = if 1.0 < t85 { 1.0 } else { t85 };
-        let t87 = x[9] - (p[77] + t80 * t86);
-        let t88 = x[10] - (p[78] + t81 * t86);
-        t87 * t87 + t88 * t88 - t66
+    out[17] = x[33] + t101;
+    let t123 = if p[83] != 0.0 {
+        let t102 = p[81] - p[79];
+        let t103 = x[9] - p[79];
+        let t104 = p[82] - p[80];
+        let t105 = x[10] - p[80];
+        let t106 = t102 * t102 + t104 * t104;
+        let t107 = if 1e-12 > t106 { 1e-12 } else { t106 };
+        let t108 = (t102 * t103 + t104 * t105) / t107;
+        let t110 = if 0.0 <= t108 { if t108 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+        let t113 = if t110 != 0.0 {
+            let t111 = p[84] * p[84];
+            if 0.0 < t111 { 1.0 } else { 0.0 }
+        } else {
+            0.0
+        };
+        let t121 = if t113 != 0.0 {
+            let t114 = p[84] * (t102 * t105 - t104 * t103) / t107.sqrt();
+            t114 * t114.abs()
+        } else {
+            let t116 = if 0.0 > t108 { 0.0 } else { t108 };
+            let t117 = if 1.0 < t116 { 1.0 } else { t116 };
+            let t118 = x[9] - (p[79] + t102 * t117);
+            let t119 = x[10] - (p[80] + t104 * t117);
+            t118 * t118 + t119 * t119
+        };
+        t121 - t77
     } else {
         1.0
     };
-    out[18] = x[34] + t90;
-    let t101 = if p[86] != 0.0 {
-        let t91 = p[84] - p[82];
-        let t92 = p[85] - p[83];
-        let t93 = t91 * t91 + t92 * t92;
-        let t94 = if 1e-12 > t93 { 1e-12 } else { t93 };
-        let t95 = (t91 * (x[9] - p[82]) + t92 * (x[10] - p[83])) / t94;
-        let t96 = if 0.0 > t95 { 0.0 } else { t95 };
-        let t97 = if 1.0 < t96 { 1.0 } else { t96 };
-        let t98 = x[9] - (p[82] + t91 * t97);
-        let t99 = x[10] - (p[83] + t92 * t97);
-        t98 * t98 + t99 * t99 - t66
+    out[18] = x[34] + t123;
+    let t145 = if p[89] != 0.0 {
+        let t124 = p[87] - p[85];
+        let t125 = x[9] - p[85];
+        let t126 = p[88] - p[86];
+        let t127 = x[10] - p[86];
+        let t128 = t124 * t124 + t126 * t126;
+        let t129 = if 1e-12 > t128 { 1e-12 } else { t128 };
+        let t130 = (t124 * t125 + t126 * t127) / t129;
+        let t132 = if 0.0 <= t130 { if t130 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+        let t135 = if t132 != 0.0 {
+            let t133 = p[90] * p[90];
+            if 0.0 < t133 { 1.0 } else { 0.0 }
+        } else {
+            0.0
+        };
+        let t143 = if t135 != 0.0 {
+            let t136 = p[90] * (t124 * t127 - t126 * t125) / t129.sqrt();
+            t136 * t136.abs()
+        } else {
+            let t138 = if 0.0 > t130 { 0.0 } else { t130 };
+            let t139 = if 1.0 < t138 { 1.0 } else { t138 };
+            let t140 = x[9] - (p[85] + t124 * t139);
+            let t141 = x[10] - (p[86] + t126 * t139);
+            t140 * t140 + t141 * t141
+        };
+        t143 - t77
     } else {
         1.0
     };
-    out[19] = x[35] + t101;
-    let t112 = if p[91] != 0.0 {
-        let t102 = p[89] - p[87];
-        let t103 = p[90] - p[88];
-        let t104 = t102 * t102 + t103 * t103;
-        let t105 = if 1e-12 > t104 { 1e-12 } else { t104 };
-        let t106 = (t102 * (x[9] - p[87]) + t103 * (x[10] - p[88])) / t105;
-        let t107 = if 0.0 > t106 { 0.0 } else { t106 };
-        let t108 = if 1.0 < t107 { 1.0 } else { t107 };
-        let t109 = x[9] - (p[87] + t102 * t108);
-        let t110 = x[10] - (p[88] + t103 * t108);
-        t109 * t109 + t110 * t110 - t66
+    out[19] = x[35] + t145;
+    let t167 = if p[95] != 0.0 {
+        let t146 = p[93] - p[91];
+        let t147 = x[9] - p[91];
+        let t148 = p[94] - p[92];
+        let t149 = x[10] - p[92];
+        let t150 = t146 * t146 + t148 * t148;
+        let t151 = if 1e-12 > t150 { 1e-12 } else { t150 };
+        let t152 = (t146 * t147 + t148 * t149) / t151;
+        let t154 = if 0.0 <= t152 { if t152 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+        let t157 = if t154 != 0.0 {
+            let t155 = p[96] * p[96];
+            if 0.0 < t155 { 1.0 } else { 0.0 }
+        } else {
+            0.0
+        };
+        let t165 = if t157 != 0.0 {
+            let t158 = p[96] * (t146 * t149 - t148 * t147) / t151.sqrt();
+            t158 * t158.abs()
+        } else {
+            let t160 = if 0.0 > t152 { 0.0 } else { t152 };
+            let t161 = if 1.0 < t160 { 1.0 } else { t160 };
+            let t162 = x[9] - (p[91] + t146 * t161);
+            let t163 = x[10] - (p[92] + t148 * t161);
+            t162 * t162 + t163 * t163
+        };
+        t165 - t77
     } else {
         1.0
     };
-    out[20] = x[36] + t112;
-    let t123 = if p[96] != 0.0 {
-        let t113 = p[94] - p[92];
-        let t114 = p[95] - p[93];
-        let t115 = t113 * t113 + t114 * t114;
-        let t116 = if 1e-12 > t115 { 1e-12 } else { t115 };
-        let t117 = (t113 * (x[9] - p[92]) + t114 * (x[10] - p[93])) / t116;
-        let t118 = if 0.0 > t117 { 0.0 } else { t117 };
-        let t119 = if 1.0 < t118 { 1.0 } else { t118 };
-        let t120 = x[9] - (p[92] + t113 * t119);
-        let t121 = x[10] - (p[93] + t114 * t119);
-        t120 * t120 + t121 * t121 - t66
+    out[20] = x[36] + t167;
+    let t189 = if p[101] != 0.0 {
+        let t168 = p[99] - p[97];
+        let t169 = x[9] - p[97];
+        let t170 = p[100] - p[98];
+        let t171 = x[10] - p[98];
+        let t172 = t168 * t168 + t170 * t170;
+        let t173 = if 1e-12 > t172 { 1e-12 } else { t172 };
+        let t174 = (t168 * t169 + t170 * t171) / t173;
+        let t176 = if 0.0 <= t174 { if t174 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+        let t179 = if t176 != 0.0 {
+            let t177 = p[102] * p[102];
+            if 0.0 < t177 { 1.0 } else { 0.0 }
+        } else {
+            0.0
+        };
+        let t187 = if t179 != 0.0 {
+            let t180 = p[102] * (t168 * t171 - t170 * t169) / t173.sqrt();
+            t180 * t180.abs()
+        } else {
+            let t182 = if 0.0 > t174 { 0.0 } else { t174 };
+            let t183 = if 1.0 < t182 { 1.0 } else { t182 };
+            let t184 = x[9] - (p[97] + t168 * t183);
+            let t185 = x[10] - (p[98] + t170 * t183);
+            t184 * t184 + t185 * t185
+        };
+        t187 - t77
     } else {
         1.0
     };
-    out[21] = x[37] + t123;
-    let t134 = if p[101] != 0.0 {
-        let t124 = p[99] - p[97];
-        let t125 = p[100] - p[98];
-        let t126 = t124 * t124 + t125 * t125;
-        let t127 = if 1e-12 > t126 { 1e-12 } else { t126 };
-        let t128 = (t124 * (x[9] - p[97]) + t125 * (x[10] - p[98])) / t127;
-        let t129 = if 0.0 > t128 { 0.0 } else { t128 };
-        let t130 = if 1.0 < t129 { 1.0 } else { t129 };
-        let t131 = x[9] - (p[97] + t124 * t130);
-        let t132 = x[10] - (p[98] + t125 * t130);
-        t131 * t131 + t132 * t132 - t66
+    out[21] = x[37] + t189;
+    let t211 = if p[107] != 0.0 {
+        let t190 = p[105] - p[103];
+        let t191 = x[9] - p[103];
+        let t192 = p[106] - p[104];
+        let t193 = x[10] - p[104];
+        let t194 = t190 * t190 + t192 * t192;
+        let t195 = if 1e-12 > t194 { 1e-12 } else { t194 };
+        let t196 = (t190 * t191 + t192 * t193) / t195;
+        let t198 = if 0.0 <= t196 { if t196 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+        let t201 = if t198 != 0.0 {
+            let t199 = p[108] * p[108];
+            if 0.0 < t199 { 1.0 } else { 0.0 }
+        } else {
+            0.0
+        };
+        let t209 = if t201 != 0.0 {
+            let t202 = p[108] * (t190 * t193 - t192 * t191) / t195.sqrt();
+            t202 * t202.abs()
+        } else {
+            let t204 = if 0.0 > t196 { 0.0 } else { t196 };
+            let t205 = if 1.0 < t204 { 1.0 } else { t204 };
+            let t206 = x[9] - (p[103] + t190 * t205);
+            let t207 = x[10] - (p[104] + t192 * t205);
+            t206 * t206 + t207 * t207
+        };
+        t209 - t77
     } else {
         1.0
     };
-    out[22] = x[38] + t134;
-    let t145 = if p[106] != 0.0 {
-        let t135 = p[104] - p[102];
-        let t136 = p[105] - p[103];
-        let t137 = t135 * t135 + t136 * t136;
-        let t138 = if 1e-12 > t137 { 1e-12 } else { t137 };
-        let t139 = (t135 * (x[9] - p[102]) + t136 * (x[10] - p[103])) / t138;
-        let t140 = if 0.0 > t139 { 0.0 } else { t139 };
-        let t141 = if 1.0 < t140 { 1.0 } else { t140 };
-        let t142 = x[9] - (p[102] + t135 * t141);
-        let t143 = x[10] - (p[103] + t136 * t141);
-        t142 * t142 + t143 * t143 - t66
+    out[22] = x[38] + t211;
+    let t233 = if p[113] != 0.0 {
+        let t212 = p[111] - p[109];
+        let t213 = x[9] - p[109];
+        let t214 = p[112] - p[110];
+        let t215 = x[10] - p[110];
+        let t216 = t212 * t212 + t214 * t214;
+        let t217 = if 1e-12 > t216 { 1e-12 } else { t216 };
+        let t218 = (t212 * t213 + t214 * t215) / t217;
+        let t220 = if 0.0 <= t218 { if t218 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+        let t223 = if t220 != 0.0 {
+            let t221 = p[114] * p[114];
+            if 0.0 < t221 { 1.0 } else { 0.0 }
+        } else {
+            0.0
+        };
+        let t231 = if t223 != 0.0 {
+            let t224 = p[114] * (t212 * t215 - t214 * t213) / t217.sqrt();
+            t224 * t224.abs()
+        } else {
+            let t226 = if 0.0 > t218 { 0.0 } else { t218 };
+            let t227 = if 1.0 < t226 { 1.0 } else { t226 };
+            let t228 = x[9] - (p[109] + t212 * t227);
+            let t229 = x[10] - (p[110] + t214 * t227);
+            t228 * t228 + t229 * t229
+        };
+        t231 - t77
     } else {
         1.0
     };
-    out[23] = x[39] + t145;
+    out[23] = x[39] + t233;
 }
-/// `stage_grad`: `x: [f64; 40]`, `p: [f64; 133]` -> `out: [f64; 21]` (89 DAG nodes).
+/// `stage_grad`: `x: [f64; 40]`, `p: [f64; 141]` -> `out: [f64; 21]` (89 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -419,34 +539,34 @@ pub fn stage_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn stage_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 40 && p.len() == 133 && out.len() == 21,
+        x.len() == 40 && p.len() == 141 && out.len() == 21,
         "stage_grad: wrong slice lengths"
     );
-    let t0 = x[9] - p[129];
-    out[0] = p[131] * (t0 + t0);
-    let t1 = x[10] - p[130];
-    out[1] = p[131] * (t1 + t1);
-    out[2] = p[124] * (x[13] + x[13]);
-    out[3] = p[123] * (x[14] + x[14]);
-    out[4] = p[125] * (x[15] + x[15]);
-    out[5] = p[126] + p[127] * (x[24] + x[24]);
-    out[6] = p[126] + p[127] * (x[25] + x[25]);
-    out[7] = p[126] + p[127] * (x[26] + x[26]);
-    out[8] = p[126] + p[127] * (x[27] + x[27]);
-    out[9] = p[126] + p[127] * (x[28] + x[28]);
-    out[10] = p[126] + p[127] * (x[29] + x[29]);
-    out[11] = p[126] + p[127] * (x[30] + x[30]);
-    out[12] = p[126] + p[127] * (x[31] + x[31]);
-    out[13] = p[126] + p[127] * (x[32] + x[32]);
-    out[14] = p[126] + p[127] * (x[33] + x[33]);
-    out[15] = p[126] + p[127] * (x[34] + x[34]);
-    out[16] = p[126] + p[127] * (x[35] + x[35]);
-    out[17] = p[126] + p[127] * (x[36] + x[36]);
-    out[18] = p[126] + p[127] * (x[37] + x[37]);
-    out[19] = p[126] + p[127] * (x[38] + x[38]);
-    out[20] = p[126] + p[127] * (x[39] + x[39]);
+    let t0 = x[9] - p[137];
+    out[0] = p[139] * (t0 + t0);
+    let t1 = x[10] - p[138];
+    out[1] = p[139] * (t1 + t1);
+    out[2] = p[132] * (x[13] + x[13]);
+    out[3] = p[131] * (x[14] + x[14]);
+    out[4] = p[133] * (x[15] + x[15]);
+    out[5] = p[134] + p[135] * (x[24] + x[24]);
+    out[6] = p[134] + p[135] * (x[25] + x[25]);
+    out[7] = p[134] + p[135] * (x[26] + x[26]);
+    out[8] = p[134] + p[135] * (x[27] + x[27]);
+    out[9] = p[134] + p[135] * (x[28] + x[28]);
+    out[10] = p[134] + p[135] * (x[29] + x[29]);
+    out[11] = p[134] + p[135] * (x[30] + x[30]);
+    out[12] = p[134] + p[135] * (x[31] + x[31]);
+    out[13] = p[134] + p[135] * (x[32] + x[32]);
+    out[14] = p[134] + p[135] * (x[33] + x[33]);
+    out[15] = p[134] + p[135] * (x[34] + x[34]);
+    out[16] = p[134] + p[135] * (x[35] + x[35]);
+    out[17] = p[134] + p[135] * (x[36] + x[36]);
+    out[18] = p[134] + p[135] * (x[37] + x[37]);
+    out[19] = p[134] + p[135] * (x[38] + x[38]);
+    out[20] = p[134] + p[135] * (x[39] + x[39]);
 }
-/// `stage_jac`: `x: [f64; 40]`, `p: [f64; 133]` -> `out: [f64; 79]` (585 DAG nodes).
+/// `stage_jac`: `x: [f64; 40]`, `p: [f64; 141]` -> `out: [f64; 79]` (849 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -459,7 +579,7 @@ pub fn stage_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn stage_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 40 && p.len() == 133 && out.len() == 79,
+        x.len() == 40 && p.len() == 141 && out.len() == 79,
         "stage_jac: wrong slice lengths"
     );
     out[0] = -1.0;
@@ -604,343 +724,551 @@ pub fn stage_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
         0.0
     };
     out[43] = if p[48] != 0.0 {
-        let t38 = x[9] - (p[43] + p[45] * p[132]);
+        let t38 = x[9] - (p[43] + p[45] * p[140]);
         t38 + t38
     } else {
         0.0
     };
     out[44] = if p[48] != 0.0 {
-        let t40 = x[10] - (p[44] + p[46] * p[132]);
+        let t40 = x[10] - (p[44] + p[46] * p[140]);
         t40 + t40
     } else {
         0.0
     };
     out[46] = if p[54] != 0.0 {
-        let t42 = x[9] - (p[49] + p[51] * p[132]);
+        let t42 = x[9] - (p[49] + p[51] * p[140]);
         t42 + t42
     } else {
         0.0
     };
     out[47] = if p[54] != 0.0 {
-        let t44 = x[10] - (p[50] + p[52] * p[132]);
+        let t44 = x[10] - (p[50] + p[52] * p[140]);
         t44 + t44
     } else {
         0.0
     };
     out[49] = if p[60] != 0.0 {
-        let t46 = x[9] - (p[55] + p[57] * p[132]);
+        let t46 = x[9] - (p[55] + p[57] * p[140]);
         t46 + t46
     } else {
         0.0
     };
     out[50] = if p[60] != 0.0 {
-        let t48 = x[10] - (p[56] + p[58] * p[132]);
+        let t48 = x[10] - (p[56] + p[58] * p[140]);
         t48 + t48
     } else {
         0.0
     };
     out[52] = if p[66] != 0.0 {
-        let t50 = x[9] - (p[61] + p[63] * p[132]);
+        let t50 = x[9] - (p[61] + p[63] * p[140]);
         t50 + t50
     } else {
         0.0
     };
     out[53] = if p[66] != 0.0 {
-        let t52 = x[10] - (p[62] + p[64] * p[132]);
+        let t52 = x[10] - (p[62] + p[64] * p[140]);
         t52 + t52
     } else {
         0.0
     };
     let t54 = p[69] - p[67];
-    let t55 = p[70] - p[68];
-    let t56 = t54 * t54 + t55 * t55;
-    let t57 = if 1e-12 > t56 { 1e-12 } else { t56 };
-    let t58 = (t54 * (x[9] - p[67]) + t55 * (x[10] - p[68])) / t57;
-    let t59 = if 0.0 > t58 { 0.0 } else { t58 };
-    let t60 = if 1.0 < t59 { 1.0 } else { t59 };
-    let t61 = x[9] - (p[67] + t54 * t60);
-    let t62: f64 = if 1.0 < t59 { 1.0 } else { 0.0 };
-    let t63: f64 = if t58 < 0.0 { 1.0 } else { 0.0 };
-    let t64 = 1.0 / t57;
-    let t69 = x[10] - (p[68] + t55 * t60);
+    let t55 = x[9] - p[67];
+    let t56 = p[70] - p[68];
+    let t57 = x[10] - p[68];
+    let t58 = t54 * t54 + t56 * t56;
+    let t59 = if 1e-12 > t58 { 1e-12 } else { t58 };
+    let t60 = (t54 * t55 + t56 * t57) / t59;
+    let t62 = if 0.0 <= t60 { if t60 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t65 = if t62 != 0.0 {
+        let t63 = p[72] * p[72];
+        if 0.0 < t63 { 1.0 } else { 0.0 }
+    } else {
+        0.0
+    };
+    let t66 = t59.sqrt();
+    let t67 = p[72] * (t54 * t57 - t56 * t55) / t66;
+    let t68 = t67.abs();
+    let t69 = 1.0 / t66;
+    let t71: f64 = if 0.0 < t67 { 1.0 } else { 0.0 };
+    let t72: f64 = if t67 < 0.0 { 1.0 } else { 0.0 };
+    let t73 = t71 - t72;
+    let t75 = if 0.0 > t60 { 0.0 } else { t60 };
+    let t76 = if 1.0 < t75 { 1.0 } else { t75 };
+    let t77 = x[9] - (p[67] + t54 * t76);
+    let t78: f64 = if 1.0 < t75 { 1.0 } else { 0.0 };
+    let t79: f64 = if t60 < 0.0 { 1.0 } else { 0.0 };
+    let t80 = 1.0 / t59;
+    let t85 = x[10] - (p[68] + t56 * t76);
     out[55] = if p[71] != 0.0 {
-        let t67 = if t62 != 0.0 {
-            0.0
+        if t65 != 0.0 {
+            let t70 = p[72] * (p[68] - p[70]) * t69;
+            t68 * t70 + t67 * (t70 * t73)
         } else {
-            if t63 != 0.0 { 0.0 } else { t54 * t64 }
-        };
-        let t68 = t61 * (1.0 - t54 * t67);
-        let t70 = t69 * -(t55 * t67);
-        t68 + t68 + (t70 + t70)
+            let t83 = if t78 != 0.0 {
+                0.0
+            } else {
+                if t79 != 0.0 { 0.0 } else { t54 * t80 }
+            };
+            let t84 = t77 * (1.0 - t54 * t83);
+            let t86 = t85 * -(t56 * t83);
+            t84 + t84 + (t86 + t86)
+        }
     } else {
         0.0
     };
     out[56] = if p[71] != 0.0 {
-        let t74 = if t62 != 0.0 {
-            0.0
+        if t65 != 0.0 {
+            let t89 = t54 * p[72] * t69;
+            t68 * t89 + t67 * (t89 * t73)
         } else {
-            if t63 != 0.0 { 0.0 } else { t55 * t64 }
-        };
-        let t75 = t61 * -(t54 * t74);
-        let t76 = t69 * (1.0 - t55 * t74);
-        t75 + t75 + (t76 + t76)
+            let t93 = if t78 != 0.0 {
+                0.0
+            } else {
+                if t79 != 0.0 { 0.0 } else { t56 * t80 }
+            };
+            let t94 = t77 * -(t54 * t93);
+            let t95 = t85 * (1.0 - t56 * t93);
+            t94 + t94 + (t95 + t95)
+        }
     } else {
         0.0
     };
-    let t78 = p[74] - p[72];
-    let t79 = p[75] - p[73];
-    let t80 = t78 * t78 + t79 * t79;
-    let t81 = if 1e-12 > t80 { 1e-12 } else { t80 };
-    let t82 = (t78 * (x[9] - p[72]) + t79 * (x[10] - p[73])) / t81;
-    let t83 = if 0.0 > t82 { 0.0 } else { t82 };
-    let t84 = if 1.0 < t83 { 1.0 } else { t83 };
-    let t85 = x[9] - (p[72] + t78 * t84);
-    let t86: f64 = if 1.0 < t83 { 1.0 } else { 0.0 };
-    let t87: f64 = if t82 < 0.0 { 1.0 } else { 0.0 };
-    let t88 = 1.0 / t81;
-    let t93 = x[10] - (p[73] + t79 * t84);
-    out[58] = if p[76] != 0.0 {
-        let t91 = if t86 != 0.0 {
-            0.0
-        } else {
-            if t87 != 0.0 { 0.0 } else { t78 * t88 }
-        };
-        let t92 = t85 * (1.0 - t78 * t91);
-        let t94 = t93 * -(t79 * t91);
-        t92 + t92 + (t94 + t94)
+    let t98 = p[75] - p[73];
+    let t99 = x[9] - p[73];
+    let t100 = p[76] - p[74];
+    let t101 = x[10] - p[74];
+    let t102 = t98 * t98 + t100 * t100;
+    let t103 = if 1e-12 > t102 { 1e-12 } else { t102 };
+    let t104 = (t98 * t99 + t100 * t101) / t103;
+    let t106 = if 0.0 <= t104 { if t104 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t109 = if t106 != 0.0 {
+        let t107 = p[78] * p[78];
+        if 0.0 < t107 { 1.0 } else { 0.0 }
     } else {
         0.0
     };
-    out[59] = if p[76] != 0.0 {
-        let t98 = if t86 != 0.0 {
-            0.0
+    let t110 = t103.sqrt();
+    let t111 = p[78] * (t98 * t101 - t100 * t99) / t110;
+    let t112 = t111.abs();
+    let t113 = 1.0 / t110;
+    let t115: f64 = if 0.0 < t111 { 1.0 } else { 0.0 };
+    let t116: f64 = if t111 < 0.0 { 1.0 } else { 0.0 };
+    let t117 = t115 - t116;
+    let t119 = if 0.0 > t104 { 0.0 } else { t104 };
+    let t120 = if 1.0 < t119 { 1.0 } else { t119 };
+    let t121 = x[9] - (p[73] + t98 * t120);
+    let t122: f64 = if 1.0 < t119 { 1.0 } else { 0.0 };
+    let t123: f64 = if t104 < 0.0 { 1.0 } else { 0.0 };
+    let t124 = 1.0 / t103;
+    let t129 = x[10] - (p[74] + t100 * t120);
+    out[58] = if p[77] != 0.0 {
+        if t109 != 0.0 {
+            let t114 = p[78] * (p[74] - p[76]) * t113;
+            t112 * t114 + t111 * (t114 * t117)
         } else {
-            if t87 != 0.0 { 0.0 } else { t79 * t88 }
-        };
-        let t99 = t85 * -(t78 * t98);
-        let t100 = t93 * (1.0 - t79 * t98);
-        t99 + t99 + (t100 + t100)
+            let t127 = if t122 != 0.0 {
+                0.0
+            } else {
+                if t123 != 0.0 { 0.0 } else { t98 * t124 }
+            };
+            let t128 = t121 * (1.0 - t98 * t127);
+            let t130 = t129 * -(t100 * t127);
+            t128 + t128 + (t130 + t130)
+        }
     } else {
         0.0
     };
-    let t102 = p[79] - p[77];
-    let t103 = p[80] - p[78];
-    let t104 = t102 * t102 + t103 * t103;
-    let t105 = if 1e-12 > t104 { 1e-12 } else { t104 };
-    let t106 = (t102 * (x[9] - p[77]) + t103 * (x[10] - p[78])) / t105;
-    let t107 = if 0.0 > t106 { 0.0 } else { t106 };
-    let t108 = if 1.0 < t107 { 1.0 } else { t107 };
-    let t109 = x[9] - (p[77] + t102 * t108);
-    let t110: f64 = if 1.0 < t107 { 1.0 } else { 0.0 };
-    let t111: f64 = if t106 < 0.0 { 1.0 } else { 0.0 };
-    let t112 = 1.0 / t105;
-    let t117 = x[10] - (p[78] + t103 * t108);
-    out[61] = if p[81] != 0.0 {
-        let t115 = if t110 != 0.0 {
-            0.0
+    out[59] = if p[77] != 0.0 {
+        if t109 != 0.0 {
+            let t133 = t98 * p[78] * t113;
+            t112 * t133 + t111 * (t133 * t117)
         } else {
-            if t111 != 0.0 { 0.0 } else { t102 * t112 }
-        };
-        let t116 = t109 * (1.0 - t102 * t115);
-        let t118 = t117 * -(t103 * t115);
-        t116 + t116 + (t118 + t118)
+            let t137 = if t122 != 0.0 {
+                0.0
+            } else {
+                if t123 != 0.0 { 0.0 } else { t100 * t124 }
+            };
+            let t138 = t121 * -(t98 * t137);
+            let t139 = t129 * (1.0 - t100 * t137);
+            t138 + t138 + (t139 + t139)
+        }
     } else {
         0.0
     };
-    out[62] = if p[81] != 0.0 {
-        let t122 = if t110 != 0.0 {
-            0.0
-        } else {
-            if t111 != 0.0 { 0.0 } else { t103 * t112 }
-        };
-        let t123 = t109 * -(t102 * t122);
-        let t124 = t117 * (1.0 - t103 * t122);
-        t123 + t123 + (t124 + t124)
+    let t142 = p[81] - p[79];
+    let t143 = x[9] - p[79];
+    let t144 = p[82] - p[80];
+    let t145 = x[10] - p[80];
+    let t146 = t142 * t142 + t144 * t144;
+    let t147 = if 1e-12 > t146 { 1e-12 } else { t146 };
+    let t148 = (t142 * t143 + t144 * t145) / t147;
+    let t150 = if 0.0 <= t148 { if t148 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t153 = if t150 != 0.0 {
+        let t151 = p[84] * p[84];
+        if 0.0 < t151 { 1.0 } else { 0.0 }
     } else {
         0.0
     };
-    let t126 = p[84] - p[82];
-    let t127 = p[85] - p[83];
-    let t128 = t126 * t126 + t127 * t127;
-    let t129 = if 1e-12 > t128 { 1e-12 } else { t128 };
-    let t130 = (t126 * (x[9] - p[82]) + t127 * (x[10] - p[83])) / t129;
-    let t131 = if 0.0 > t130 { 0.0 } else { t130 };
-    let t132 = if 1.0 < t131 { 1.0 } else { t131 };
-    let t133 = x[9] - (p[82] + t126 * t132);
-    let t134: f64 = if 1.0 < t131 { 1.0 } else { 0.0 };
-    let t135: f64 = if t130 < 0.0 { 1.0 } else { 0.0 };
-    let t136 = 1.0 / t129;
-    let t141 = x[10] - (p[83] + t127 * t132);
-    out[64] = if p[86] != 0.0 {
-        let t139 = if t134 != 0.0 {
-            0.0
+    let t154 = t147.sqrt();
+    let t155 = p[84] * (t142 * t145 - t144 * t143) / t154;
+    let t156 = t155.abs();
+    let t157 = 1.0 / t154;
+    let t159: f64 = if 0.0 < t155 { 1.0 } else { 0.0 };
+    let t160: f64 = if t155 < 0.0 { 1.0 } else { 0.0 };
+    let t161 = t159 - t160;
+    let t163 = if 0.0 > t148 { 0.0 } else { t148 };
+    let t164 = if 1.0 < t163 { 1.0 } else { t163 };
+    let t165 = x[9] - (p[79] + t142 * t164);
+    let t166: f64 = if 1.0 < t163 { 1.0 } else { 0.0 };
+    let t167: f64 = if t148 < 0.0 { 1.0 } else { 0.0 };
+    let t168 = 1.0 / t147;
+    let t173 = x[10] - (p[80] + t144 * t164);
+    out[61] = if p[83] != 0.0 {
+        if t153 != 0.0 {
+            let t158 = p[84] * (p[80] - p[82]) * t157;
+            t156 * t158 + t155 * (t158 * t161)
         } else {
-            if t135 != 0.0 { 0.0 } else { t126 * t136 }
-        };
-        let t140 = t133 * (1.0 - t126 * t139);
-        let t142 = t141 * -(t127 * t139);
-        t140 + t140 + (t142 + t142)
+            let t171 = if t166 != 0.0 {
+                0.0
+            } else {
+                if t167 != 0.0 { 0.0 } else { t142 * t168 }
+            };
+            let t172 = t165 * (1.0 - t142 * t171);
+            let t174 = t173 * -(t144 * t171);
+            t172 + t172 + (t174 + t174)
+        }
     } else {
         0.0
     };
-    out[65] = if p[86] != 0.0 {
-        let t146 = if t134 != 0.0 {
-            0.0
+    out[62] = if p[83] != 0.0 {
+        if t153 != 0.0 {
+            let t177 = t142 * p[84] * t157;
+            t156 * t177 + t155 * (t177 * t161)
         } else {
-            if t135 != 0.0 { 0.0 } else { t127 * t136 }
-        };
-        let t147 = t133 * -(t126 * t146);
-        let t148 = t141 * (1.0 - t127 * t146);
-        t147 + t147 + (t148 + t148)
+            let t181 = if t166 != 0.0 {
+                0.0
+            } else {
+                if t167 != 0.0 { 0.0 } else { t144 * t168 }
+            };
+            let t182 = t165 * -(t142 * t181);
+            let t183 = t173 * (1.0 - t144 * t181);
+            t182 + t182 + (t183 + t183)
+        }
     } else {
         0.0
     };
-    let t150 = p[89] - p[87];
-    let t151 = p[90] - p[88];
-    let t152 = t150 * t150 + t151 * t151;
-    let t153 = if 1e-12 > t152 { 1e-12 } else { t152 };
-    let t154 = (t150 * (x[9] - p[87]) + t151 * (x[10] - p[88])) / t153;
-    let t155 = if 0.0 > t154 { 0.0 } else { t154 };
-    let t156 = if 1.0 < t155 { 1.0 } else { t155 };
-    let t157 = x[9] - (p[87] + t150 * t156);
-    let t158: f64 = if 1.0 < t155 { 1.0 } else { 0.0 };
-    let t159: f64 = if t154 < 0.0 { 1.0 } else { 0.0 };
-    let t160 = 1.0 / t153;
-    let t165 = x[10] - (p[88] + t151 * t156);
-    out[67] = if p[91] != 0.0 {
-        let t163 = if t158 != 0.0 {
-            0.0
-        } else {
-            if t159 != 0.0 { 0.0 } else { t150 * t160 }
-        };
-        let t164 = t157 * (1.0 - t150 * t163);
-        let t166 = t165 * -(t151 * t163);
-        t164 + t164 + (t166 + t166)
+    let t186 = p[87] - p[85];
+    let t187 = x[9] - p[85];
+    let t188 = p[88] - p[86];
+    let t189 = x[10] - p[86];
+    let t190 = t186 * t186 + t188 * t188;
+    let t191 = if 1e-12 > t190 { 1e-12 } else { t190 };
+    let t192 = (t186 * t187 + t188 * t189) / t191;
+    let t194 = if 0.0 <= t192 { if t192 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t197 = if t194 != 0.0 {
+        let t195 = p[90] * p[90];
+        if 0.0 < t195 { 1.0 } else { 0.0 }
     } else {
         0.0
     };
-    out[68] = if p[91] != 0.0 {
-        let t170 = if t158 != 0.0 {
-            0.0
+    let t198 = t191.sqrt();
+    let t199 = p[90] * (t186 * t189 - t188 * t187) / t198;
+    let t200 = t199.abs();
+    let t201 = 1.0 / t198;
+    let t203: f64 = if 0.0 < t199 { 1.0 } else { 0.0 };
+    let t204: f64 = if t199 < 0.0 { 1.0 } else { 0.0 };
+    let t205 = t203 - t204;
+    let t207 = if 0.0 > t192 { 0.0 } else { t192 };
+    let t208 = if 1.0 < t207 { 1.0 } else { t207 };
+    let t209 = x[9] - (p[85] + t186 * t208);
+    let t210: f64 = if 1.0 < t207 { 1.0 } else { 0.0 };
+    let t211: f64 = if t192 < 0.0 { 1.0 } else { 0.0 };
+    let t212 = 1.0 / t191;
+    let t217 = x[10] - (p[86] + t188 * t208);
+    out[64] = if p[89] != 0.0 {
+        if t197 != 0.0 {
+            let t202 = p[90] * (p[86] - p[88]) * t201;
+            t200 * t202 + t199 * (t202 * t205)
         } else {
-            if t159 != 0.0 { 0.0 } else { t151 * t160 }
-        };
-        let t171 = t157 * -(t150 * t170);
-        let t172 = t165 * (1.0 - t151 * t170);
-        t171 + t171 + (t172 + t172)
+            let t215 = if t210 != 0.0 {
+                0.0
+            } else {
+                if t211 != 0.0 { 0.0 } else { t186 * t212 }
+            };
+            let t216 = t209 * (1.0 - t186 * t215);
+            let t218 = t217 * -(t188 * t215);
+            t216 + t216 + (t218 + t218)
+        }
     } else {
         0.0
     };
-    let t174 = p[94] - p[92];
-    let t175 = p[95] - p[93];
-    let t176 = t174 * t174 + t175 * t175;
-    let t177 = if 1e-12 > t176 { 1e-12 } else { t176 };
-    let t178 = (t174 * (x[9] - p[92]) + t175 * (x[10] - p[93])) / t177;
-    let t179 = if 0.0 > t178 { 0.0 } else { t178 };
-    let t180 = if 1.0 < t179 { 1.0 } else { t179 };
-    let t181 = x[9] - (p[92] + t174 * t180);
-    let t182: f64 = if 1.0 < t179 { 1.0 } else { 0.0 };
-    let t183: f64 = if t178 < 0.0 { 1.0 } else { 0.0 };
-    let t184 = 1.0 / t177;
-    let t189 = x[10] - (p[93] + t175 * t180);
-    out[70] = if p[96] != 0.0 {
-        let t187 = if t182 != 0.0 {
-            0.0
+    out[65] = if p[89] != 0.0 {
+        if t197 != 0.0 {
+            let t221 = t186 * p[90] * t201;
+            t200 * t221 + t199 * (t221 * t205)
         } else {
-            if t183 != 0.0 { 0.0 } else { t174 * t184 }
-        };
-        let t188 = t181 * (1.0 - t174 * t187);
-        let t190 = t189 * -(t175 * t187);
-        t188 + t188 + (t190 + t190)
+            let t225 = if t210 != 0.0 {
+                0.0
+            } else {
+                if t211 != 0.0 { 0.0 } else { t188 * t212 }
+            };
+            let t226 = t209 * -(t186 * t225);
+            let t227 = t217 * (1.0 - t188 * t225);
+            t226 + t226 + (t227 + t227)
+        }
     } else {
         0.0
     };
-    out[71] = if p[96] != 0.0 {
-        let t194 = if t182 != 0.0 {
-            0.0
-        } else {
-            if t183 != 0.0 { 0.0 } else { t175 * t184 }
-        };
-        let t195 = t181 * -(t174 * t194);
-        let t196 = t189 * (1.0 - t175 * t194);
-        t195 + t195 + (t196 + t196)
+    let t230 = p[93] - p[91];
+    let t231 = x[9] - p[91];
+    let t232 = p[94] - p[92];
+    let t233 = x[10] - p[92];
+    let t234 = t230 * t230 + t232 * t232;
+    let t235 = if 1e-12 > t234 { 1e-12 } else { t234 };
+    let t236 = (t230 * t231 + t232 * t233) / t235;
+    let t238 = if 0.0 <= t236 { if t236 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t241 = if t238 != 0.0 {
+        let t239 = p[96] * p[96];
+        if 0.0 < t239 { 1.0 } else { 0.0 }
     } else {
         0.0
     };
-    let t198 = p[99] - p[97];
-    let t199 = p[100] - p[98];
-    let t200 = t198 * t198 + t199 * t199;
-    let t201 = if 1e-12 > t200 { 1e-12 } else { t200 };
-    let t202 = (t198 * (x[9] - p[97]) + t199 * (x[10] - p[98])) / t201;
-    let t203 = if 0.0 > t202 { 0.0 } else { t202 };
-    let t204 = if 1.0 < t203 { 1.0 } else { t203 };
-    let t205 = x[9] - (p[97] + t198 * t204);
-    let t206: f64 = if 1.0 < t203 { 1.0 } else { 0.0 };
-    let t207: f64 = if t202 < 0.0 { 1.0 } else { 0.0 };
-    let t208 = 1.0 / t201;
-    let t213 = x[10] - (p[98] + t199 * t204);
-    out[73] = if p[101] != 0.0 {
-        let t211 = if t206 != 0.0 {
-            0.0
+    let t242 = t235.sqrt();
+    let t243 = p[96] * (t230 * t233 - t232 * t231) / t242;
+    let t244 = t243.abs();
+    let t245 = 1.0 / t242;
+    let t247: f64 = if 0.0 < t243 { 1.0 } else { 0.0 };
+    let t248: f64 = if t243 < 0.0 { 1.0 } else { 0.0 };
+    let t249 = t247 - t248;
+    let t251 = if 0.0 > t236 { 0.0 } else { t236 };
+    let t252 = if 1.0 < t251 { 1.0 } else { t251 };
+    let t253 = x[9] - (p[91] + t230 * t252);
+    let t254: f64 = if 1.0 < t251 { 1.0 } else { 0.0 };
+    let t255: f64 = if t236 < 0.0 { 1.0 } else { 0.0 };
+    let t256 = 1.0 / t235;
+    let t261 = x[10] - (p[92] + t232 * t252);
+    out[67] = if p[95] != 0.0 {
+        if t241 != 0.0 {
+            let t246 = p[96] * (p[92] - p[94]) * t245;
+            t244 * t246 + t243 * (t246 * t249)
         } else {
-            if t207 != 0.0 { 0.0 } else { t198 * t208 }
-        };
-        let t212 = t205 * (1.0 - t198 * t211);
-        let t214 = t213 * -(t199 * t211);
-        t212 + t212 + (t214 + t214)
+            let t259 = if t254 != 0.0 {
+                0.0
+            } else {
+                if t255 != 0.0 { 0.0 } else { t230 * t256 }
+            };
+            let t260 = t253 * (1.0 - t230 * t259);
+            let t262 = t261 * -(t232 * t259);
+            t260 + t260 + (t262 + t262)
+        }
     } else {
         0.0
     };
-    out[74] = if p[101] != 0.0 {
-        let t218 = if t206 != 0.0 {
-            0.0
+    out[68] = if p[95] != 0.0 {
+        if t241 != 0.0 {
+            let t265 = t230 * p[96] * t245;
+            t244 * t265 + t243 * (t265 * t249)
         } else {
-            if t207 != 0.0 { 0.0 } else { t199 * t208 }
-        };
-        let t219 = t205 * -(t198 * t218);
-        let t220 = t213 * (1.0 - t199 * t218);
-        t219 + t219 + (t220 + t220)
+            let t269 = if t254 != 0.0 {
+                0.0
+            } else {
+                if t255 != 0.0 { 0.0 } else { t232 * t256 }
+            };
+            let t270 = t253 * -(t230 * t269);
+            let t271 = t261 * (1.0 - t232 * t269);
+            t270 + t270 + (t271 + t271)
+        }
     } else {
         0.0
     };
-    let t222 = p[104] - p[102];
-    let t223 = p[105] - p[103];
-    let t224 = t222 * t222 + t223 * t223;
-    let t225 = if 1e-12 > t224 { 1e-12 } else { t224 };
-    let t226 = (t222 * (x[9] - p[102]) + t223 * (x[10] - p[103])) / t225;
-    let t227 = if 0.0 > t226 { 0.0 } else { t226 };
-    let t228 = if 1.0 < t227 { 1.0 } else { t227 };
-    let t229 = x[9] - (p[102] + t222 * t228);
-    let t230: f64 = if 1.0 < t227 { 1.0 } else { 0.0 };
-    let t231: f64 = if t226 < 0.0 { 1.0 } else { 0.0 };
-    let t232 = 1.0 / t225;
-    let t237 = x[10] - (p[103] + t223 * t228);
-    out[76] = if p[106] != 0.0 {
-        let t235 = if t230 != 0.0 {
-            0.0
-        } else {
-            if t231 != 0.0 { 0.0 } else { t222 * t232 }
-        };
-        let t236 = t229 * (1.0 - t222 * t235);
-        let t238 = t237 * -(t223 * t235);
-        t236 + t236 + (t238 + t238)
+    let t274 = p[99] - p[97];
+    let t275 = x[9] - p[97];
+    let t276 = p[100] - p[98];
+    let t277 = x[10] - p[98];
+    let t278 = t274 * t274 + t276 * t276;
+    let t279 = if 1e-12 > t278 { 1e-12 } else { t278 };
+    let t280 = (t274 * t275 + t276 * t277) / t279;
+    let t282 = if 0.0 <= t280 { if t280 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t285 = if t282 != 0.0 {
+        let t283 = p[102] * p[102];
+        if 0.0 < t283 { 1.0 } else { 0.0 }
     } else {
         0.0
     };
-    out[77] = if p[106] != 0.0 {
-        let t242 = if t230 != 0.0 {
-            0.0
+    let t286 = t279.sqrt();
+    let t287 = p[102] * (t274 * t277 - t276 * t275) / t286;
+    let t288 = t287.abs();
+    let t289 = 1.0 / t286;
+    let t291: f64 = if 0.0 < t287 { 1.0 } else { 0.0 };
+    let t292: f64 = if t287 < 0.0 { 1.0 } else { 0.0 };
+    let t293 = t291 - t292;
+    let t295 = if 0.0 > t280 { 0.0 } else { t280 };
+    let t296 = if 1.0 < t295 { 1.0 } else { t295 };
+    let t297 = x[9] - (p[97] + t274 * t296);
+    let t298: f64 = if 1.0 < t295 { 1.0 } else { 0.0 };
+    let t299: f64 = if t280 < 0.0 { 1.0 } else { 0.0 };
+    let t300 = 1.0 / t279;
+    let t305 = x[10] - (p[98] + t276 * t296);
+    out[70] = if p[101] != 0.0 {
+        if t285 != 0.0 {
+            let t290 = p[102] * (p[98] - p[100]) * t289;
+            t288 * t290 + t287 * (t290 * t293)
         } else {
-            if t231 != 0.0 { 0.0 } else { t223 * t232 }
-        };
-        let t243 = t229 * -(t222 * t242);
-        let t244 = t237 * (1.0 - t223 * t242);
-        t243 + t243 + (t244 + t244)
+            let t303 = if t298 != 0.0 {
+                0.0
+            } else {
+                if t299 != 0.0 { 0.0 } else { t274 * t300 }
+            };
+            let t304 = t297 * (1.0 - t274 * t303);
+            let t306 = t305 * -(t276 * t303);
+            t304 + t304 + (t306 + t306)
+        }
+    } else {
+        0.0
+    };
+    out[71] = if p[101] != 0.0 {
+        if t285 != 0.0 {
+            let t309 = t274 * p[102] * t289;
+            t288 * t309 + t287 * (t309 * t293)
+        } else {
+            let t313 = if t298 != 0.0 {
+                0.0
+            } else {
+                if t299 != 0.0 { 0.0 } else { t276 * t300 }
+            };
+            let t314 = t297 * -(t274 * t313);
+            let t315 = t305 * (1.0 - t276 * t313);
+            t314 + t314 + (t315 + t315)
+        }
+    } else {
+        0.0
+    };
+    let t318 = p[105] - p[103];
+    let t319 = x[9] - p[103];
+    let t320 = p[106] - p[104];
+    let t321 = x[10] - p[104];
+    let t322 = t318 * t318 + t320 * t320;
+    let t323 = if 1e-12 > t322 { 1e-12 } else { t322 };
+    let t324 = (t318 * t319 + t320 * t321) / t323;
+    let t326 = if 0.0 <= t324 { if t324 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t329 = if t326 != 0.0 {
+        let t327 = p[108] * p[108];
+        if 0.0 < t327 { 1.0 } else { 0.0 }
+    } else {
+        0.0
+    };
+    let t330 = t323.sqrt();
+    let t331 = p[108] * (t318 * t321 - t320 * t319) / t330;
+    let t332 = t331.abs();
+    let t333 = 1.0 / t330;
+    let t335: f64 = if 0.0 < t331 { 1.0 } else { 0.0 };
+    let t336: f64 = if t331 < 0.0 { 1.0 } else { 0.0 };
+    let t337 = t335 - t336;
+    let t339 = if 0.0 > t324 { 0.0 } else { t324 };
+    let t340 = if 1.0 < t339 { 1.0 } else { t339 };
+    let t341 = x[9] - (p[103] + t318 * t340);
+    let t342: f64 = if 1.0 < t339 { 1.0 } else { 0.0 };
+    let t343: f64 = if t324 < 0.0 { 1.0 } else { 0.0 };
+    let t344 = 1.0 / t323;
+    let t349 = x[10] - (p[104] + t320 * t340);
+    out[73] = if p[107] != 0.0 {
+        if t329 != 0.0 {
+            let t334 = p[108] * (p[104] - p[106]) * t333;
+            t332 * t334 + t331 * (t334 * t337)
+        } else {
+            let t347 = if t342 != 0.0 {
+                0.0
+            } else {
+                if t343 != 0.0 { 0.0 } else { t318 * t344 }
+            };
+            let t348 = t341 * (1.0 - t318 * t347);
+            let t350 = t349 * -(t320 * t347);
+            t348 + t348 + (t350 + t350)
+        }
+    } else {
+        0.0
+    };
+    out[74] = if p[107] != 0.0 {
+        if t329 != 0.0 {
+            let t353 = t318 * p[108] * t333;
+            t332 * t353 + t331 * (t353 * t337)
+        } else {
+            let t357 = if t342 != 0.0 {
+                0.0
+            } else {
+                if t343 != 0.0 { 0.0 } else { t320 * t344 }
+            };
+            let t358 = t341 * -(t318 * t357);
+            let t359 = t349 * (1.0 - t320 * t357);
+            t358 + t358 + (t359 + t359)
+        }
+    } else {
+        0.0
+    };
+    let t362 = p[111] - p[109];
+    let t363 = x[9] - p[109];
+    let t364 = p[112] - p[110];
+    let t365 = x[10] - p[110];
+    let t366 = t362 * t362 + t364 * t364;
+    let t367 = if 1e-12 > t366 { 1e-12 } else { t366 };
+    let t368 = (t362 * t363 + t364 * t365) / t367;
+    let t370 = if 0.0 <= t368 { if t368 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t373 = if t370 != 0.0 {
+        let t371 = p[114] * p[114];
+        if 0.0 < t371 { 1.0 } else { 0.0 }
+    } else {
+        0.0
+    };
+    let t374 = t367.sqrt();
+    let t375 = p[114] * (t362 * t365 - t364 * t363) / t374;
+    let t376 = t375.abs();
+    let t377 = 1.0 / t374;
+    let t379: f64 = if 0.0 < t375 { 1.0 } else { 0.0 };
+    let t380: f64 = if t375 < 0.0 { 1.0 } else { 0.0 };
+    let t381 = t379 - t380;
+    let t383 = if 0.0 > t368 { 0.0 } else { t368 };
+    let t384 = if 1.0 < t383 { 1.0 } else { t383 };
+    let t385 = x[9] - (p[109] + t362 * t384);
+    let t386: f64 = if 1.0 < t383 { 1.0 } else { 0.0 };
+    let t387: f64 = if t368 < 0.0 { 1.0 } else { 0.0 };
+    let t388 = 1.0 / t367;
+    let t393 = x[10] - (p[110] + t364 * t384);
+    out[76] = if p[113] != 0.0 {
+        if t373 != 0.0 {
+            let t378 = p[114] * (p[110] - p[112]) * t377;
+            t376 * t378 + t375 * (t378 * t381)
+        } else {
+            let t391 = if t386 != 0.0 {
+                0.0
+            } else {
+                if t387 != 0.0 { 0.0 } else { t362 * t388 }
+            };
+            let t392 = t385 * (1.0 - t362 * t391);
+            let t394 = t393 * -(t364 * t391);
+            t392 + t392 + (t394 + t394)
+        }
+    } else {
+        0.0
+    };
+    out[77] = if p[113] != 0.0 {
+        if t373 != 0.0 {
+            let t397 = t362 * p[114] * t377;
+            t376 * t397 + t375 * (t397 * t381)
+        } else {
+            let t401 = if t386 != 0.0 {
+                0.0
+            } else {
+                if t387 != 0.0 { 0.0 } else { t364 * t388 }
+            };
+            let t402 = t385 * -(t362 * t401);
+            let t403 = t393 * (1.0 - t364 * t401);
+            t402 + t402 + (t403 + t403)
+        }
     } else {
         0.0
     };
 }
-/// `stage_hess`: `x: [f64; 40]`, `p: [f64; 157]` -> `out: [f64; 43]` (670 DAG nodes).
+/// `stage_hess`: `x: [f64; 40]`, `p: [f64; 165]` -> `out: [f64; 43]` (1030 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -953,404 +1281,598 @@ pub fn stage_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 40 && p.len() == 157 && out.len() == 43,
+        x.len() == 40 && p.len() == 165 && out.len() == 43,
         "stage_hess: wrong slice lengths"
     );
     let t0 = x[7] * 0.25;
-    let t1 = -p[135];
+    let t1 = -p[143];
     let t2 = t0 * t1;
     let t3 = x[2] + x[8] * 0.25;
     let t4 = t3.sin();
     let t5 = -t4;
-    let t6 = -p[134];
+    let t6 = -p[142];
     let t7 = t0 * t6;
     let t8 = t3.cos();
     let t9 = t2 * t5 + t7 * -t8;
     out[0] = t9;
-    out[1] = 0.25 * (t8 * t1 + t4 * p[134]);
+    out[1] = 0.25 * (t8 * t1 + t4 * p[142]);
     out[2] = 0.25 * t9;
     out[3] = 0.25 * (t8 * (0.25 * t1) + t5 * (0.25 * t6));
     out[4] = 0.25 * (t2 * (0.25 * t5) + t7 * -(0.25 * t8));
-    let t10 = if p[106] != 0.0 { p[156] } else { 0.0 };
-    let t11 = p[104] - p[102];
-    let t12 = p[105] - p[103];
-    let t13 = t11 * t11 + t12 * t12;
-    let t14 = if 1e-12 > t13 { 1e-12 } else { t13 };
-    let t15 = (t11 * (x[9] - p[102]) + t12 * (x[10] - p[103])) / t14;
-    let t16 = if 0.0 > t15 { 0.0 } else { t15 };
-    let t17: f64 = if 1.0 < t16 { 1.0 } else { 0.0 };
-    let t18: f64 = if t15 < 0.0 { 1.0 } else { 0.0 };
-    let t19 = 1.0 / t14;
-    let t22 = if t17 != 0.0 { 0.0 } else { if t18 != 0.0 { 0.0 } else { t11 * t19 } };
-    let t23 = t10 * (1.0 - t11 * t22);
-    let t24 = t23 + t23;
-    let t25 = t10 * -(t12 * t22);
-    let t26 = t25 + t25;
-    let t29 = if t18 != 0.0 {
+    let t10 = p[111] - p[109];
+    let t11 = x[9] - p[109];
+    let t12 = p[112] - p[110];
+    let t13 = x[10] - p[110];
+    let t14 = t10 * t10 + t12 * t12;
+    let t15 = if 1e-12 > t14 { 1e-12 } else { t14 };
+    let t16 = (t10 * t11 + t12 * t13) / t15;
+    let t18 = if 0.0 <= t16 { if t16 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t21 = if t18 != 0.0 {
+        let t19 = p[114] * p[114];
+        if 0.0 < t19 { 1.0 } else { 0.0 }
+    } else {
+        0.0
+    };
+    let t22 = if p[113] != 0.0 { p[164] } else { 0.0 };
+    let t23 = if t21 != 0.0 { 0.0 } else { t22 };
+    let t24 = if 0.0 > t16 { 0.0 } else { t16 };
+    let t25: f64 = if 1.0 < t24 { 1.0 } else { 0.0 };
+    let t26: f64 = if t16 < 0.0 { 1.0 } else { 0.0 };
+    let t27 = 1.0 / t15;
+    let t30 = if t25 != 0.0 { 0.0 } else { if t26 != 0.0 { 0.0 } else { t10 * t27 } };
+    let t31 = t23 * (1.0 - t10 * t30);
+    let t32 = t31 + t31;
+    let t33 = t15.sqrt();
+    let t34 = 1.0 / t33;
+    let t35 = if t21 != 0.0 { t22 } else { 0.0 };
+    let t36 = p[114] * (t10 * t13 - t12 * t11) / t33;
+    let t37: f64 = if 0.0 < t36 { 1.0 } else { 0.0 };
+    let t38: f64 = if t36 < 0.0 { 1.0 } else { 0.0 };
+    let t39 = t37 - t38;
+    let t40 = t34 * (p[114] * (p[110] - p[112]));
+    let t41 = p[114] * (t34 * (t35 * (t39 * t40) + t39 * (t35 * t40)));
+    let t42 = t23 * -(t12 * t30);
+    let t43 = t42 + t42;
+    let t46 = if t26 != 0.0 {
         0.0
     } else {
-        if t17 != 0.0 { 0.0 } else { t12 * -t26 + t11 * -t24 }
+        if t25 != 0.0 { 0.0 } else { t12 * -t43 + t10 * -t32 }
     };
-    let t30 = t19 * t29;
-    let t31 = if p[101] != 0.0 { p[155] } else { 0.0 };
-    let t32 = p[99] - p[97];
-    let t33 = p[100] - p[98];
-    let t34 = t32 * t32 + t33 * t33;
-    let t35 = if 1e-12 > t34 { 1e-12 } else { t34 };
-    let t36 = (t32 * (x[9] - p[97]) + t33 * (x[10] - p[98])) / t35;
-    let t37 = if 0.0 > t36 { 0.0 } else { t36 };
-    let t38: f64 = if 1.0 < t37 { 1.0 } else { 0.0 };
-    let t39: f64 = if t36 < 0.0 { 1.0 } else { 0.0 };
-    let t40 = 1.0 / t35;
-    let t43 = if t38 != 0.0 { 0.0 } else { if t39 != 0.0 { 0.0 } else { t32 * t40 } };
-    let t44 = t31 * (1.0 - t32 * t43);
-    let t45 = t44 + t44;
-    let t46 = t31 * -(t33 * t43);
-    let t47 = t46 + t46;
-    let t50 = if t39 != 0.0 {
+    let t47 = t27 * t46;
+    let t48 = p[105] - p[103];
+    let t49 = x[9] - p[103];
+    let t50 = p[106] - p[104];
+    let t51 = x[10] - p[104];
+    let t52 = t48 * t48 + t50 * t50;
+    let t53 = if 1e-12 > t52 { 1e-12 } else { t52 };
+    let t54 = (t48 * t49 + t50 * t51) / t53;
+    let t56 = if 0.0 <= t54 { if t54 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t59 = if t56 != 0.0 {
+        let t57 = p[108] * p[108];
+        if 0.0 < t57 { 1.0 } else { 0.0 }
+    } else {
+        0.0
+    };
+    let t60 = if p[107] != 0.0 { p[163] } else { 0.0 };
+    let t61 = if t59 != 0.0 { 0.0 } else { t60 };
+    let t62 = if 0.0 > t54 { 0.0 } else { t54 };
+    let t63: f64 = if 1.0 < t62 { 1.0 } else { 0.0 };
+    let t64: f64 = if t54 < 0.0 { 1.0 } else { 0.0 };
+    let t65 = 1.0 / t53;
+    let t68 = if t63 != 0.0 { 0.0 } else { if t64 != 0.0 { 0.0 } else { t48 * t65 } };
+    let t69 = t61 * (1.0 - t48 * t68);
+    let t70 = t69 + t69;
+    let t71 = t53.sqrt();
+    let t72 = 1.0 / t71;
+    let t73 = if t59 != 0.0 { t60 } else { 0.0 };
+    let t74 = p[108] * (t48 * t51 - t50 * t49) / t71;
+    let t75: f64 = if 0.0 < t74 { 1.0 } else { 0.0 };
+    let t76: f64 = if t74 < 0.0 { 1.0 } else { 0.0 };
+    let t77 = t75 - t76;
+    let t78 = t72 * (p[108] * (p[104] - p[106]));
+    let t79 = p[108] * (t72 * (t73 * (t77 * t78) + t77 * (t73 * t78)));
+    let t80 = t61 * -(t50 * t68);
+    let t81 = t80 + t80;
+    let t84 = if t64 != 0.0 {
         0.0
     } else {
-        if t38 != 0.0 { 0.0 } else { t33 * -t47 + t32 * -t45 }
+        if t63 != 0.0 { 0.0 } else { t50 * -t81 + t48 * -t70 }
     };
-    let t51 = t40 * t50;
-    let t52 = if p[96] != 0.0 { p[154] } else { 0.0 };
-    let t53 = p[94] - p[92];
-    let t54 = p[95] - p[93];
-    let t55 = t53 * t53 + t54 * t54;
-    let t56 = if 1e-12 > t55 { 1e-12 } else { t55 };
-    let t57 = (t53 * (x[9] - p[92]) + t54 * (x[10] - p[93])) / t56;
-    let t58 = if 0.0 > t57 { 0.0 } else { t57 };
-    let t59: f64 = if 1.0 < t58 { 1.0 } else { 0.0 };
-    let t60: f64 = if t57 < 0.0 { 1.0 } else { 0.0 };
-    let t61 = 1.0 / t56;
-    let t64 = if t59 != 0.0 { 0.0 } else { if t60 != 0.0 { 0.0 } else { t53 * t61 } };
-    let t65 = t52 * (1.0 - t53 * t64);
-    let t66 = t65 + t65;
-    let t67 = t52 * -(t54 * t64);
-    let t68 = t67 + t67;
-    let t71 = if t60 != 0.0 {
-        0.0
+    let t85 = t65 * t84;
+    let t86 = t32 + (t12 * -t41 + t10 * t47) + t70 + (t50 * -t79 + t48 * t85);
+    let t87 = p[99] - p[97];
+    let t88 = x[9] - p[97];
+    let t89 = p[100] - p[98];
+    let t90 = x[10] - p[98];
+    let t91 = t87 * t87 + t89 * t89;
+    let t92 = if 1e-12 > t91 { 1e-12 } else { t91 };
+    let t93 = (t87 * t88 + t89 * t90) / t92;
+    let t95 = if 0.0 <= t93 { if t93 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t98 = if t95 != 0.0 {
+        let t96 = p[102] * p[102];
+        if 0.0 < t96 { 1.0 } else { 0.0 }
     } else {
-        if t59 != 0.0 { 0.0 } else { t54 * -t68 + t53 * -t66 }
-    };
-    let t72 = t61 * t71;
-    let t73 = t24 + t11 * t30 + t45 + t32 * t51 + t66 + t53 * t72;
-    let t74 = if p[91] != 0.0 { p[153] } else { 0.0 };
-    let t75 = p[89] - p[87];
-    let t76 = p[90] - p[88];
-    let t77 = t75 * t75 + t76 * t76;
-    let t78 = if 1e-12 > t77 { 1e-12 } else { t77 };
-    let t79 = (t75 * (x[9] - p[87]) + t76 * (x[10] - p[88])) / t78;
-    let t80 = if 0.0 > t79 { 0.0 } else { t79 };
-    let t81: f64 = if 1.0 < t80 { 1.0 } else { 0.0 };
-    let t82: f64 = if t79 < 0.0 { 1.0 } else { 0.0 };
-    let t83 = 1.0 / t78;
-    let t86 = if t81 != 0.0 { 0.0 } else { if t82 != 0.0 { 0.0 } else { t75 * t83 } };
-    let t87 = t74 * (1.0 - t75 * t86);
-    let t88 = t87 + t87;
-    let t89 = t74 * -(t76 * t86);
-    let t90 = t89 + t89;
-    let t93 = if t82 != 0.0 {
         0.0
-    } else {
-        if t81 != 0.0 { 0.0 } else { t76 * -t90 + t75 * -t88 }
     };
-    let t94 = t83 * t93;
-    let t95 = if p[86] != 0.0 { p[152] } else { 0.0 };
-    let t96 = p[84] - p[82];
-    let t97 = p[85] - p[83];
-    let t98 = t96 * t96 + t97 * t97;
-    let t99 = if 1e-12 > t98 { 1e-12 } else { t98 };
-    let t100 = (t96 * (x[9] - p[82]) + t97 * (x[10] - p[83])) / t99;
-    let t101 = if 0.0 > t100 { 0.0 } else { t100 };
+    let t99 = if p[101] != 0.0 { p[162] } else { 0.0 };
+    let t100 = if t98 != 0.0 { 0.0 } else { t99 };
+    let t101 = if 0.0 > t93 { 0.0 } else { t93 };
     let t102: f64 = if 1.0 < t101 { 1.0 } else { 0.0 };
-    let t103: f64 = if t100 < 0.0 { 1.0 } else { 0.0 };
-    let t104 = 1.0 / t99;
+    let t103: f64 = if t93 < 0.0 { 1.0 } else { 0.0 };
+    let t104 = 1.0 / t92;
     let t107 = if t102 != 0.0 {
         0.0
     } else {
-        if t103 != 0.0 { 0.0 } else { t96 * t104 }
+        if t103 != 0.0 { 0.0 } else { t87 * t104 }
     };
-    let t108 = t95 * (1.0 - t96 * t107);
+    let t108 = t100 * (1.0 - t87 * t107);
     let t109 = t108 + t108;
-    let t110 = t95 * -(t97 * t107);
-    let t111 = t110 + t110;
-    let t114 = if t103 != 0.0 {
+    let t110 = t92.sqrt();
+    let t111 = 1.0 / t110;
+    let t112 = if t98 != 0.0 { t99 } else { 0.0 };
+    let t113 = p[102] * (t87 * t90 - t89 * t88) / t110;
+    let t114: f64 = if 0.0 < t113 { 1.0 } else { 0.0 };
+    let t115: f64 = if t113 < 0.0 { 1.0 } else { 0.0 };
+    let t116 = t114 - t115;
+    let t117 = t111 * (p[102] * (p[98] - p[100]));
+    let t118 = p[102] * (t111 * (t112 * (t116 * t117) + t116 * (t112 * t117)));
+    let t119 = t100 * -(t89 * t107);
+    let t120 = t119 + t119;
+    let t123 = if t103 != 0.0 {
         0.0
     } else {
-        if t102 != 0.0 { 0.0 } else { t97 * -t111 + t96 * -t109 }
+        if t102 != 0.0 { 0.0 } else { t89 * -t120 + t87 * -t109 }
     };
-    let t115 = t104 * t114;
-    let t116 = if p[81] != 0.0 { p[151] } else { 0.0 };
-    let t117 = p[79] - p[77];
-    let t118 = p[80] - p[78];
-    let t119 = t117 * t117 + t118 * t118;
-    let t120 = if 1e-12 > t119 { 1e-12 } else { t119 };
-    let t121 = (t117 * (x[9] - p[77]) + t118 * (x[10] - p[78])) / t120;
-    let t122 = if 0.0 > t121 { 0.0 } else { t121 };
-    let t123: f64 = if 1.0 < t122 { 1.0 } else { 0.0 };
-    let t124: f64 = if t121 < 0.0 { 1.0 } else { 0.0 };
-    let t125 = 1.0 / t120;
-    let t128 = if t123 != 0.0 {
+    let t124 = t104 * t123;
+    let t125 = p[93] - p[91];
+    let t126 = x[9] - p[91];
+    let t127 = p[94] - p[92];
+    let t128 = x[10] - p[92];
+    let t129 = t125 * t125 + t127 * t127;
+    let t130 = if 1e-12 > t129 { 1e-12 } else { t129 };
+    let t131 = (t125 * t126 + t127 * t128) / t130;
+    let t133 = if 0.0 <= t131 { if t131 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t136 = if t133 != 0.0 {
+        let t134 = p[96] * p[96];
+        if 0.0 < t134 { 1.0 } else { 0.0 }
+    } else {
+        0.0
+    };
+    let t137 = if p[95] != 0.0 { p[161] } else { 0.0 };
+    let t138 = if t136 != 0.0 { 0.0 } else { t137 };
+    let t139 = if 0.0 > t131 { 0.0 } else { t131 };
+    let t140: f64 = if 1.0 < t139 { 1.0 } else { 0.0 };
+    let t141: f64 = if t131 < 0.0 { 1.0 } else { 0.0 };
+    let t142 = 1.0 / t130;
+    let t145 = if t140 != 0.0 {
         0.0
     } else {
-        if t124 != 0.0 { 0.0 } else { t117 * t125 }
+        if t141 != 0.0 { 0.0 } else { t125 * t142 }
     };
-    let t129 = t116 * (1.0 - t117 * t128);
-    let t130 = t129 + t129;
-    let t131 = t73 + t88 + t75 * t94 + t109 + t96 * t115 + t130;
-    let t132 = t116 * -(t118 * t128);
-    let t133 = t132 + t132;
-    let t136 = if t124 != 0.0 {
+    let t146 = t138 * (1.0 - t125 * t145);
+    let t147 = t146 + t146;
+    let t148 = t86 + t109 + (t89 * -t118 + t87 * t124) + t147;
+    let t149 = t130.sqrt();
+    let t150 = 1.0 / t149;
+    let t151 = if t136 != 0.0 { t137 } else { 0.0 };
+    let t152 = p[96] * (t125 * t128 - t127 * t126) / t149;
+    let t153: f64 = if 0.0 < t152 { 1.0 } else { 0.0 };
+    let t154: f64 = if t152 < 0.0 { 1.0 } else { 0.0 };
+    let t155 = t153 - t154;
+    let t156 = t150 * (p[96] * (p[92] - p[94]));
+    let t157 = p[96] * (t150 * (t151 * (t155 * t156) + t155 * (t151 * t156)));
+    let t158 = t138 * -(t127 * t145);
+    let t159 = t158 + t158;
+    let t162 = if t141 != 0.0 {
         0.0
     } else {
-        if t123 != 0.0 { 0.0 } else { t118 * -t133 + t117 * -t130 }
+        if t140 != 0.0 { 0.0 } else { t127 * -t159 + t125 * -t147 }
     };
-    let t137 = t125 * t136;
-    let t138 = if p[76] != 0.0 { p[150] } else { 0.0 };
-    let t139 = p[74] - p[72];
-    let t140 = p[75] - p[73];
-    let t141 = t139 * t139 + t140 * t140;
-    let t142 = if 1e-12 > t141 { 1e-12 } else { t141 };
-    let t143 = (t139 * (x[9] - p[72]) + t140 * (x[10] - p[73])) / t142;
-    let t144 = if 0.0 > t143 { 0.0 } else { t143 };
-    let t145: f64 = if 1.0 < t144 { 1.0 } else { 0.0 };
-    let t146: f64 = if t143 < 0.0 { 1.0 } else { 0.0 };
-    let t147 = 1.0 / t142;
-    let t150 = if t145 != 0.0 {
+    let t163 = t142 * t162;
+    let t164 = p[87] - p[85];
+    let t165 = x[9] - p[85];
+    let t166 = p[88] - p[86];
+    let t167 = x[10] - p[86];
+    let t168 = t164 * t164 + t166 * t166;
+    let t169 = if 1e-12 > t168 { 1e-12 } else { t168 };
+    let t170 = (t164 * t165 + t166 * t167) / t169;
+    let t172 = if 0.0 <= t170 { if t170 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t175 = if t172 != 0.0 {
+        let t173 = p[90] * p[90];
+        if 0.0 < t173 { 1.0 } else { 0.0 }
+    } else {
+        0.0
+    };
+    let t176 = if p[89] != 0.0 { p[160] } else { 0.0 };
+    let t177 = if t175 != 0.0 { 0.0 } else { t176 };
+    let t178 = if 0.0 > t170 { 0.0 } else { t170 };
+    let t179: f64 = if 1.0 < t178 { 1.0 } else { 0.0 };
+    let t180: f64 = if t170 < 0.0 { 1.0 } else { 0.0 };
+    let t181 = 1.0 / t169;
+    let t184 = if t179 != 0.0 {
         0.0
     } else {
-        if t146 != 0.0 { 0.0 } else { t139 * t147 }
+        if t180 != 0.0 { 0.0 } else { t164 * t181 }
     };
-    let t151 = t138 * (1.0 - t139 * t150);
-    let t152 = t151 + t151;
-    let t153 = t138 * -(t140 * t150);
-    let t154 = t153 + t153;
-    let t157 = if t146 != 0.0 {
-        0.0
-    } else {
-        if t145 != 0.0 { 0.0 } else { t140 * -t154 + t139 * -t152 }
-    };
-    let t158 = t147 * t157;
-    let t159 = if p[71] != 0.0 { p[149] } else { 0.0 };
-    let t160 = p[69] - p[67];
-    let t161 = p[70] - p[68];
-    let t162 = t160 * t160 + t161 * t161;
-    let t163 = if 1e-12 > t162 { 1e-12 } else { t162 };
-    let t164 = (t160 * (x[9] - p[67]) + t161 * (x[10] - p[68])) / t163;
-    let t165 = if 0.0 > t164 { 0.0 } else { t164 };
-    let t166: f64 = if 1.0 < t165 { 1.0 } else { 0.0 };
-    let t167: f64 = if t164 < 0.0 { 1.0 } else { 0.0 };
-    let t168 = 1.0 / t163;
-    let t171 = if t166 != 0.0 {
-        0.0
-    } else {
-        if t167 != 0.0 { 0.0 } else { t160 * t168 }
-    };
-    let t172 = t159 * (1.0 - t160 * t171);
-    let t173 = t172 + t172;
-    let t174 = t159 * -(t161 * t171);
-    let t175 = t174 + t174;
-    let t178 = if t167 != 0.0 {
-        0.0
-    } else {
-        if t166 != 0.0 { 0.0 } else { t161 * -t175 + t160 * -t173 }
-    };
-    let t179 = t168 * t178;
-    let t180 = t131 + t117 * t137 + t152 + t139 * t158 + t173 + t160 * t179;
-    let t181 = if p[66] != 0.0 { p[148] } else { 0.0 };
-    let t182 = t181 + t181;
-    let t183 = if p[60] != 0.0 { p[147] } else { 0.0 };
-    let t184 = t183 + t183;
-    let t185 = if p[54] != 0.0 { p[146] } else { 0.0 };
+    let t185 = t177 * (1.0 - t164 * t184);
     let t186 = t185 + t185;
-    let t187 = if p[48] != 0.0 { p[145] } else { 0.0 };
-    let t188 = t187 + t187;
-    let t189 = if p[42] != 0.0 { p[144] } else { 0.0 };
-    let t190 = t189 + t189;
-    out[25] = t190;
-    out[26] = t190;
-    let t191 = if p[33] != 0.0 { p[143] } else { 0.0 };
-    let t192 = t191 + t191;
-    out[23] = t192;
-    out[24] = t192;
-    let t193 = if p[24] != 0.0 { p[142] } else { 0.0 };
-    let t194 = t193 + t193;
-    out[21] = t194;
-    out[22] = t194;
-    let t195 = t180 + t182 + t184 + t186 + t188 + t190 + t192 + t194;
-    let t196 = if p[15] != 0.0 { p[141] } else { 0.0 };
+    let t187 = t169.sqrt();
+    let t188 = 1.0 / t187;
+    let t189 = if t175 != 0.0 { t176 } else { 0.0 };
+    let t190 = p[90] * (t164 * t167 - t166 * t165) / t187;
+    let t191: f64 = if 0.0 < t190 { 1.0 } else { 0.0 };
+    let t192: f64 = if t190 < 0.0 { 1.0 } else { 0.0 };
+    let t193 = t191 - t192;
+    let t194 = t188 * (p[90] * (p[86] - p[88]));
+    let t195 = p[90] * (t188 * (t189 * (t193 * t194) + t193 * (t189 * t194)));
+    let t196 = t177 * -(t166 * t184);
     let t197 = t196 + t196;
-    out[19] = t197;
-    out[20] = t197;
-    let t198 = p[131] * p[133];
-    let t199 = t198 + t198;
-    out[5] = t195 + t197 + t199;
-    let t200 = t26 + t12 * t30 + t47 + t33 * t51 + t68 + t54 * t72;
-    let t201 = t200 + t90 + t76 * t94 + t111 + t97 * t115 + t133;
-    out[6] = t201 + t118 * t137 + t154 + t140 * t158 + t175 + t161 * t179;
-    let t202 = -t197;
-    out[7] = t202;
-    out[12] = t202;
-    let t203 = -t194;
-    out[8] = t203;
-    out[13] = t203;
-    let t204 = -t192;
-    out[9] = t204;
-    out[14] = t204;
-    let t205 = -t190;
-    out[10] = t205;
-    out[15] = t205;
-    let t208 = if t17 != 0.0 { 0.0 } else { if t18 != 0.0 { 0.0 } else { t12 * t19 } };
-    let t209 = t10 * (1.0 - t12 * t208);
-    let t210 = t209 + t209;
-    let t214 = if t18 != 0.0 {
+    let t200 = if t180 != 0.0 {
         0.0
     } else {
-        if t17 != 0.0 {
+        if t179 != 0.0 { 0.0 } else { t166 * -t197 + t164 * -t186 }
+    };
+    let t201 = t181 * t200;
+    let t202 = t148 + (t127 * -t157 + t125 * t163) + t186 + (t166 * -t195 + t164 * t201);
+    let t203 = p[81] - p[79];
+    let t204 = x[9] - p[79];
+    let t205 = p[82] - p[80];
+    let t206 = x[10] - p[80];
+    let t207 = t203 * t203 + t205 * t205;
+    let t208 = if 1e-12 > t207 { 1e-12 } else { t207 };
+    let t209 = (t203 * t204 + t205 * t206) / t208;
+    let t211 = if 0.0 <= t209 { if t209 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t214 = if t211 != 0.0 {
+        let t212 = p[84] * p[84];
+        if 0.0 < t212 { 1.0 } else { 0.0 }
+    } else {
+        0.0
+    };
+    let t215 = if p[83] != 0.0 { p[159] } else { 0.0 };
+    let t216 = if t214 != 0.0 { 0.0 } else { t215 };
+    let t217 = if 0.0 > t209 { 0.0 } else { t209 };
+    let t218: f64 = if 1.0 < t217 { 1.0 } else { 0.0 };
+    let t219: f64 = if t209 < 0.0 { 1.0 } else { 0.0 };
+    let t220 = 1.0 / t208;
+    let t223 = if t218 != 0.0 {
+        0.0
+    } else {
+        if t219 != 0.0 { 0.0 } else { t203 * t220 }
+    };
+    let t224 = t216 * (1.0 - t203 * t223);
+    let t225 = t224 + t224;
+    let t226 = t208.sqrt();
+    let t227 = 1.0 / t226;
+    let t228 = if t214 != 0.0 { t215 } else { 0.0 };
+    let t229 = p[84] * (t203 * t206 - t205 * t204) / t226;
+    let t230: f64 = if 0.0 < t229 { 1.0 } else { 0.0 };
+    let t231: f64 = if t229 < 0.0 { 1.0 } else { 0.0 };
+    let t232 = t230 - t231;
+    let t233 = t227 * (p[84] * (p[80] - p[82]));
+    let t234 = p[84] * (t227 * (t228 * (t232 * t233) + t232 * (t228 * t233)));
+    let t235 = t216 * -(t205 * t223);
+    let t236 = t235 + t235;
+    let t239 = if t219 != 0.0 {
+        0.0
+    } else {
+        if t218 != 0.0 { 0.0 } else { t205 * -t236 + t203 * -t225 }
+    };
+    let t240 = t220 * t239;
+    let t241 = p[75] - p[73];
+    let t242 = x[9] - p[73];
+    let t243 = p[76] - p[74];
+    let t244 = x[10] - p[74];
+    let t245 = t241 * t241 + t243 * t243;
+    let t246 = if 1e-12 > t245 { 1e-12 } else { t245 };
+    let t247 = (t241 * t242 + t243 * t244) / t246;
+    let t249 = if 0.0 <= t247 { if t247 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t252 = if t249 != 0.0 {
+        let t250 = p[78] * p[78];
+        if 0.0 < t250 { 1.0 } else { 0.0 }
+    } else {
+        0.0
+    };
+    let t253 = if p[77] != 0.0 { p[158] } else { 0.0 };
+    let t254 = if t252 != 0.0 { 0.0 } else { t253 };
+    let t255 = if 0.0 > t247 { 0.0 } else { t247 };
+    let t256: f64 = if 1.0 < t255 { 1.0 } else { 0.0 };
+    let t257: f64 = if t247 < 0.0 { 1.0 } else { 0.0 };
+    let t258 = 1.0 / t246;
+    let t261 = if t256 != 0.0 {
+        0.0
+    } else {
+        if t257 != 0.0 { 0.0 } else { t241 * t258 }
+    };
+    let t262 = t254 * (1.0 - t241 * t261);
+    let t263 = t262 + t262;
+    let t264 = t202 + t225 + (t205 * -t234 + t203 * t240) + t263;
+    let t265 = t246.sqrt();
+    let t266 = 1.0 / t265;
+    let t267 = if t252 != 0.0 { t253 } else { 0.0 };
+    let t268 = p[78] * (t241 * t244 - t243 * t242) / t265;
+    let t269: f64 = if 0.0 < t268 { 1.0 } else { 0.0 };
+    let t270: f64 = if t268 < 0.0 { 1.0 } else { 0.0 };
+    let t271 = t269 - t270;
+    let t272 = t266 * (p[78] * (p[74] - p[76]));
+    let t273 = p[78] * (t266 * (t267 * (t271 * t272) + t271 * (t267 * t272)));
+    let t274 = t254 * -(t243 * t261);
+    let t275 = t274 + t274;
+    let t278 = if t257 != 0.0 {
+        0.0
+    } else {
+        if t256 != 0.0 { 0.0 } else { t243 * -t275 + t241 * -t263 }
+    };
+    let t279 = t258 * t278;
+    let t280 = p[69] - p[67];
+    let t281 = x[9] - p[67];
+    let t282 = p[70] - p[68];
+    let t283 = x[10] - p[68];
+    let t284 = t280 * t280 + t282 * t282;
+    let t285 = if 1e-12 > t284 { 1e-12 } else { t284 };
+    let t286 = (t280 * t281 + t282 * t283) / t285;
+    let t288 = if 0.0 <= t286 { if t286 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t291 = if t288 != 0.0 {
+        let t289 = p[72] * p[72];
+        if 0.0 < t289 { 1.0 } else { 0.0 }
+    } else {
+        0.0
+    };
+    let t292 = if p[71] != 0.0 { p[157] } else { 0.0 };
+    let t293 = if t291 != 0.0 { 0.0 } else { t292 };
+    let t294 = if 0.0 > t286 { 0.0 } else { t286 };
+    let t295: f64 = if 1.0 < t294 { 1.0 } else { 0.0 };
+    let t296: f64 = if t286 < 0.0 { 1.0 } else { 0.0 };
+    let t297 = 1.0 / t285;
+    let t300 = if t295 != 0.0 {
+        0.0
+    } else {
+        if t296 != 0.0 { 0.0 } else { t280 * t297 }
+    };
+    let t301 = t293 * (1.0 - t280 * t300);
+    let t302 = t301 + t301;
+    let t303 = t285.sqrt();
+    let t304 = 1.0 / t303;
+    let t305 = if t291 != 0.0 { t292 } else { 0.0 };
+    let t306 = p[72] * (t280 * t283 - t282 * t281) / t303;
+    let t307: f64 = if 0.0 < t306 { 1.0 } else { 0.0 };
+    let t308: f64 = if t306 < 0.0 { 1.0 } else { 0.0 };
+    let t309 = t307 - t308;
+    let t310 = t304 * (p[72] * (p[68] - p[70]));
+    let t311 = p[72] * (t304 * (t305 * (t309 * t310) + t309 * (t305 * t310)));
+    let t312 = t293 * -(t282 * t300);
+    let t313 = t312 + t312;
+    let t316 = if t296 != 0.0 {
+        0.0
+    } else {
+        if t295 != 0.0 { 0.0 } else { t282 * -t313 + t280 * -t302 }
+    };
+    let t317 = t297 * t316;
+    let t318 = t264 + (t243 * -t273 + t241 * t279) + t302 + (t282 * -t311 + t280 * t317);
+    let t319 = if p[66] != 0.0 { p[156] } else { 0.0 };
+    let t320 = t319 + t319;
+    let t321 = if p[60] != 0.0 { p[155] } else { 0.0 };
+    let t322 = t321 + t321;
+    let t323 = if p[54] != 0.0 { p[154] } else { 0.0 };
+    let t324 = t323 + t323;
+    let t325 = if p[48] != 0.0 { p[153] } else { 0.0 };
+    let t326 = t325 + t325;
+    let t327 = if p[42] != 0.0 { p[152] } else { 0.0 };
+    let t328 = t327 + t327;
+    out[25] = t328;
+    out[26] = t328;
+    let t329 = if p[33] != 0.0 { p[151] } else { 0.0 };
+    let t330 = t329 + t329;
+    out[23] = t330;
+    out[24] = t330;
+    let t331 = if p[24] != 0.0 { p[150] } else { 0.0 };
+    let t332 = t331 + t331;
+    out[21] = t332;
+    out[22] = t332;
+    let t333 = t318 + t320 + t322 + t324 + t326 + t328 + t330 + t332;
+    let t334 = if p[15] != 0.0 { p[149] } else { 0.0 };
+    let t335 = t334 + t334;
+    out[19] = t335;
+    out[20] = t335;
+    let t336 = p[139] * p[141];
+    let t337 = t336 + t336;
+    out[5] = t333 + t335 + t337;
+    let t338 = t43 + (t10 * t41 + t12 * t47) + t81 + (t48 * t79 + t50 * t85);
+    let t339 = t338 + t120 + (t87 * t118 + t89 * t124) + t159
+        + (t125 * t157 + t127 * t163);
+    let t340 = t339 + t197 + (t164 * t195 + t166 * t201) + t236
+        + (t203 * t234 + t205 * t240);
+    out[6] = t340 + t275 + (t241 * t273 + t243 * t279) + t313
+        + (t280 * t311 + t282 * t317);
+    let t341 = -t335;
+    out[7] = t341;
+    out[12] = t341;
+    let t342 = -t332;
+    out[8] = t342;
+    out[13] = t342;
+    let t343 = -t330;
+    out[9] = t343;
+    out[14] = t343;
+    let t344 = -t328;
+    out[10] = t344;
+    out[15] = t344;
+    let t347 = if t25 != 0.0 { 0.0 } else { if t26 != 0.0 { 0.0 } else { t12 * t27 } };
+    let t348 = t23 * (1.0 - t12 * t347);
+    let t349 = t348 + t348;
+    let t350 = t34 * (t10 * p[114]);
+    let t351 = p[114] * (t34 * (t35 * (t39 * t350) + t39 * (t35 * t350)));
+    let t355 = if t26 != 0.0 {
+        0.0
+    } else {
+        if t25 != 0.0 {
             0.0
         } else {
-            let t211 = t10 * -(t11 * t208);
-            t12 * -t210 + t11 * -(t211 + t211)
+            let t352 = t23 * -(t10 * t347);
+            t12 * -t349 + t10 * -(t352 + t352)
         }
     };
-    let t217 = if t38 != 0.0 { 0.0 } else { if t39 != 0.0 { 0.0 } else { t33 * t40 } };
-    let t218 = t31 * (1.0 - t33 * t217);
-    let t219 = t218 + t218;
-    let t223 = if t39 != 0.0 {
+    let t358 = if t63 != 0.0 { 0.0 } else { if t64 != 0.0 { 0.0 } else { t50 * t65 } };
+    let t359 = t61 * (1.0 - t50 * t358);
+    let t360 = t359 + t359;
+    let t361 = t72 * (t48 * p[108]);
+    let t362 = p[108] * (t72 * (t73 * (t77 * t361) + t77 * (t73 * t361)));
+    let t366 = if t64 != 0.0 {
         0.0
     } else {
-        if t38 != 0.0 {
+        if t63 != 0.0 {
             0.0
         } else {
-            let t220 = t31 * -(t32 * t217);
-            t33 * -t219 + t32 * -(t220 + t220)
+            let t363 = t61 * -(t48 * t358);
+            t50 * -t360 + t48 * -(t363 + t363)
         }
     };
-    let t224 = t210 + t12 * (t19 * t214) + t219 + t33 * (t40 * t223);
-    let t227 = if t59 != 0.0 { 0.0 } else { if t60 != 0.0 { 0.0 } else { t54 * t61 } };
-    let t228 = t52 * (1.0 - t54 * t227);
-    let t229 = t228 + t228;
-    let t233 = if t60 != 0.0 {
+    let t367 = t349 + (t10 * t351 + t12 * (t27 * t355)) + t360
+        + (t48 * t362 + t50 * (t65 * t366));
+    let t370 = if t102 != 0.0 {
         0.0
     } else {
-        if t59 != 0.0 {
-            0.0
-        } else {
-            let t230 = t52 * -(t53 * t227);
-            t54 * -t229 + t53 * -(t230 + t230)
-        }
+        if t103 != 0.0 { 0.0 } else { t89 * t104 }
     };
-    let t236 = if t81 != 0.0 { 0.0 } else { if t82 != 0.0 { 0.0 } else { t76 * t83 } };
-    let t237 = t74 * (1.0 - t76 * t236);
-    let t238 = t237 + t237;
-    let t242 = if t82 != 0.0 {
-        0.0
-    } else {
-        if t81 != 0.0 {
-            0.0
-        } else {
-            let t239 = t74 * -(t75 * t236);
-            t76 * -t238 + t75 * -(t239 + t239)
-        }
-    };
-    let t243 = t224 + t229 + t54 * (t61 * t233) + t238 + t76 * (t83 * t242);
-    let t246 = if t102 != 0.0 {
-        0.0
-    } else {
-        if t103 != 0.0 { 0.0 } else { t97 * t104 }
-    };
-    let t247 = t95 * (1.0 - t97 * t246);
-    let t248 = t247 + t247;
-    let t252 = if t103 != 0.0 {
+    let t371 = t100 * (1.0 - t89 * t370);
+    let t372 = t371 + t371;
+    let t373 = t111 * (t87 * p[102]);
+    let t374 = p[102] * (t111 * (t112 * (t116 * t373) + t116 * (t112 * t373)));
+    let t378 = if t103 != 0.0 {
         0.0
     } else {
         if t102 != 0.0 {
             0.0
         } else {
-            let t249 = t95 * -(t96 * t246);
-            t97 * -t248 + t96 * -(t249 + t249)
+            let t375 = t100 * -(t87 * t370);
+            t89 * -t372 + t87 * -(t375 + t375)
         }
     };
-    let t255 = if t123 != 0.0 {
+    let t381 = if t140 != 0.0 {
         0.0
     } else {
-        if t124 != 0.0 { 0.0 } else { t118 * t125 }
+        if t141 != 0.0 { 0.0 } else { t127 * t142 }
     };
-    let t256 = t116 * (1.0 - t118 * t255);
-    let t257 = t256 + t256;
-    let t261 = if t124 != 0.0 {
+    let t382 = t138 * (1.0 - t127 * t381);
+    let t383 = t382 + t382;
+    let t384 = t367 + t372 + (t87 * t374 + t89 * (t104 * t378)) + t383;
+    let t385 = t150 * (t125 * p[96]);
+    let t386 = p[96] * (t150 * (t151 * (t155 * t385) + t155 * (t151 * t385)));
+    let t390 = if t141 != 0.0 {
         0.0
     } else {
-        if t123 != 0.0 {
+        if t140 != 0.0 {
             0.0
         } else {
-            let t258 = t116 * -(t117 * t255);
-            t118 * -t257 + t117 * -(t258 + t258)
+            let t387 = t138 * -(t125 * t381);
+            t127 * -t383 + t125 * -(t387 + t387)
         }
     };
-    let t262 = t243 + t248 + t97 * (t104 * t252) + t257 + t118 * (t125 * t261);
-    let t265 = if t145 != 0.0 {
+    let t393 = if t179 != 0.0 {
         0.0
     } else {
-        if t146 != 0.0 { 0.0 } else { t140 * t147 }
+        if t180 != 0.0 { 0.0 } else { t166 * t181 }
     };
-    let t266 = t138 * (1.0 - t140 * t265);
-    let t267 = t266 + t266;
-    let t271 = if t146 != 0.0 {
+    let t394 = t177 * (1.0 - t166 * t393);
+    let t395 = t394 + t394;
+    let t396 = t188 * (t164 * p[90]);
+    let t397 = p[90] * (t188 * (t189 * (t193 * t396) + t193 * (t189 * t396)));
+    let t401 = if t180 != 0.0 {
         0.0
     } else {
-        if t145 != 0.0 {
+        if t179 != 0.0 {
             0.0
         } else {
-            let t268 = t138 * -(t139 * t265);
-            t140 * -t267 + t139 * -(t268 + t268)
+            let t398 = t177 * -(t164 * t393);
+            t166 * -t395 + t164 * -(t398 + t398)
         }
     };
-    let t274 = if t166 != 0.0 {
+    let t402 = t384 + (t125 * t386 + t127 * (t142 * t390)) + t395
+        + (t164 * t397 + t166 * (t181 * t401));
+    let t405 = if t218 != 0.0 {
         0.0
     } else {
-        if t167 != 0.0 { 0.0 } else { t161 * t168 }
+        if t219 != 0.0 { 0.0 } else { t205 * t220 }
     };
-    let t275 = t159 * (1.0 - t161 * t274);
-    let t276 = t275 + t275;
-    let t280 = if t167 != 0.0 {
+    let t406 = t216 * (1.0 - t205 * t405);
+    let t407 = t406 + t406;
+    let t408 = t227 * (t203 * p[84]);
+    let t409 = p[84] * (t227 * (t228 * (t232 * t408) + t232 * (t228 * t408)));
+    let t413 = if t219 != 0.0 {
         0.0
     } else {
-        if t166 != 0.0 {
+        if t218 != 0.0 {
             0.0
         } else {
-            let t277 = t159 * -(t160 * t274);
-            t161 * -t276 + t160 * -(t277 + t277)
+            let t410 = t216 * -(t203 * t405);
+            t205 * -t407 + t203 * -(t410 + t410)
         }
     };
-    let t281 = t262 + t267 + t140 * (t147 * t271) + t276 + t161 * (t168 * t280);
-    let t282 = t281 + t182 + t184 + t186 + t188 + t190 + t192 + t194;
-    out[11] = t282 + t197 + t199;
-    let t283 = p[124] * p[133];
-    out[16] = t283 + t283;
-    let t284 = p[123] * p[133];
-    out[17] = t284 + t284;
-    let t285 = p[125] * p[133];
-    out[18] = t285 + t285;
-    let t286 = p[127] * p[133];
-    let t287 = t286 + t286;
-    out[27] = t287;
-    out[28] = t287;
-    out[29] = t287;
-    out[30] = t287;
-    out[31] = t287;
-    out[32] = t287;
-    out[33] = t287;
-    out[34] = t287;
-    out[35] = t287;
-    out[36] = t287;
-    out[37] = t287;
-    out[38] = t287;
-    out[39] = t287;
-    out[40] = t287;
-    out[41] = t287;
-    out[42] = t287;
+    let t416 = if t256 != 0.0 {
+        0.0
+    } else {
+        if t257 != 0.0 { 0.0 } else { t243 * t258 }
+    };
+    let t417 = t254 * (1.0 - t243 * t416);
+    let t418 = t417 + t417;
+    let t419 = t402 + t407 + (t203 * t409 + t205 * (t220 * t413)) + t418;
+    let t420 = t266 * (t241 * p[78]);
+    let t421 = p[78] * (t266 * (t267 * (t271 * t420) + t271 * (t267 * t420)));
+    let t425 = if t257 != 0.0 {
+        0.0
+    } else {
+        if t256 != 0.0 {
+            0.0
+        } else {
+            let t422 = t254 * -(t241 * t416);
+            t243 * -t418 + t241 * -(t422 + t422)
+        }
+    };
+    let t428 = if t295 != 0.0 {
+        0.0
+    } else {
+        if t296 != 0.0 { 0.0 } else { t282 * t297 }
+    };
+    let t429 = t293 * (1.0 - t282 * t428);
+    let t430 = t429 + t429;
+    let t431 = t304 * (t280 * p[72]);
+    let t432 = p[72] * (t304 * (t305 * (t309 * t431) + t309 * (t305 * t431)));
+    let t436 = if t296 != 0.0 {
+        0.0
+    } else {
+        if t295 != 0.0 {
+            0.0
+        } else {
+            let t433 = t293 * -(t280 * t428);
+            t282 * -t430 + t280 * -(t433 + t433)
+        }
+    };
+    let t437 = t419 + (t241 * t421 + t243 * (t258 * t425)) + t430
+        + (t280 * t432 + t282 * (t297 * t436));
+    let t438 = t437 + t320 + t322 + t324 + t326 + t328 + t330 + t332;
+    out[11] = t438 + t335 + t337;
+    let t439 = p[132] * p[141];
+    out[16] = t439 + t439;
+    let t440 = p[131] * p[141];
+    out[17] = t440 + t440;
+    let t441 = p[133] * p[141];
+    out[18] = t441 + t441;
+    let t442 = p[135] * p[141];
+    let t443 = t442 + t442;
+    out[27] = t443;
+    out[28] = t443;
+    out[29] = t443;
+    out[30] = t443;
+    out[31] = t443;
+    out[32] = t443;
+    out[33] = t443;
+    out[34] = t443;
+    out[35] = t443;
+    out[36] = t443;
+    out[37] = t443;
+    out[38] = t443;
+    out[39] = t443;
+    out[40] = t443;
+    out[41] = t443;
+    out[42] = t443;
 }
 pub static STAGE_GRAD_COLS: [u32; 21usize] = [
     9, 10, 13, 14, 15, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39,
@@ -1403,7 +1925,7 @@ pub static STAGE_ROW_NAMES: [&str; 23usize] = [
     "clearance robot-segment 6",
     "clearance robot-segment 7",
 ];
-/// `human_eval`: `x: [f64; 42]`, `p: [f64; 173]` -> `out: [f64; 46]` (3887 DAG nodes).
+/// `human_eval`: `x: [f64; 42]`, `p: [f64; 181]` -> `out: [f64; 46]` (3887 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -1416,7 +1938,7 @@ pub static STAGE_ROW_NAMES: [&str; 23usize] = [
 )]
 pub fn human_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 42 && p.len() == 173 && out.len() == 46,
+        x.len() == 42 && p.len() == 181 && out.len() == 46,
         "human_eval: wrong slice lengths"
     );
     let mut w = [0.0f64; 376];
@@ -1442,7 +1964,7 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 376], out: &mut [f64]) 
     out[1] = x[11] - (x[7] + x[13] * 0.25);
     out[2] = x[12] - (x[8] + x[14] * 0.25);
     let t0 = p[12] - x[7];
-    let t1 = if p[119] < p[14] { p[119] } else { p[14] };
+    let t1 = if p[127] < p[14] { p[127] } else { p[14] };
     let t2 = p[13] - x[8];
     w[0] = t2;
     let t3 = (1e-12 + (t0 * t0 + t2 * t2)).sqrt();
@@ -1452,11 +1974,11 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 376], out: &mut [f64]) 
     w[1] = t6;
     let t7 = x[28] * 2.0;
     w[2] = t7;
-    let t8 = p[128] * p[129];
+    let t8 = p[136] * p[137];
     w[3] = t8;
-    let t9 = p[11] + p[118];
+    let t9 = p[11] + p[126];
     w[4] = t9;
-    let t10 = p[107] + p[118] + t9;
+    let t10 = p[115] + p[126] + t9;
     w[5] = t10;
     let t11 = t10 * t10;
     w[6] = t11;
@@ -1466,20 +1988,20 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 376], out: &mut [f64]) 
     w[8] = t13;
     let t14 = t12 * t12 + t13 * t13;
     w[9] = t14;
-    let t16 = if t8 != 0.0 { p[130] } else { if t11 < t14 { 1.0 } else { 0.0 } };
+    let t16 = if t8 != 0.0 { p[138] } else { if t11 < t14 { 1.0 } else { 0.0 } };
     w[10] = t16;
     let t17 = x[9] - x[3] * x[2].cos();
     w[11] = t17;
-    let t18 = t17 - p[114] * t12;
+    let t18 = t17 - p[122] * t12;
     let t19 = x[10] - x[3] * x[2].sin();
     w[12] = t19;
-    let t20 = t19 - p[114] * t13;
+    let t20 = t19 - p[122] * t13;
     w[13] = t20;
     let t21 = t12 * t18 + t13 * t20;
     w[14] = t21;
     let t22 = t18 * t18 + t20 * t20;
     let t27 = if t8 != 0.0 {
-        p[131]
+        p[139]
     } else {
         if t21 < 0.0 {
             let t23 = t11 * t22;
@@ -1504,7 +2026,7 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 376], out: &mut [f64]) 
     w[20] = t35;
     let t36 = t34 - t35;
     w[21] = t36;
-    let t38 = if t8 != 0.0 { p[132] } else { if 0.0 < t36 { 1.0 } else { 0.0 } };
+    let t38 = if t8 != 0.0 { p[140] } else { if 0.0 < t36 { 1.0 } else { 0.0 } };
     w[22] = t38;
     let t39 = if 1e-20 > t14 { 1e-20 } else { t14 };
     let t40 = 1.0 / t39;
@@ -1558,9 +2080,9 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 376], out: &mut [f64]) 
     let t73 = 2.0 * (x[13] - t0 * t6) + x[13] * t7 - x[16] * t72;
     let t74 = p[15] * p[24];
     w[37] = t74;
-    let t75 = p[128] * p[133];
+    let t75 = p[136] * p[141];
     w[38] = t75;
-    let t76 = t9 + (p[20] + p[118]);
+    let t76 = t9 + (p[20] + p[126]);
     w[39] = t76;
     let t77 = t76 * t76;
     w[40] = t77;
@@ -1570,20 +2092,20 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 376], out: &mut [f64]) 
     w[42] = t79;
     let t80 = t78 * t78 + t79 * t79;
     w[43] = t80;
-    let t82 = if t75 != 0.0 { p[134] } else { if t77 < t80 { 1.0 } else { 0.0 } };
+    let t82 = if t75 != 0.0 { p[142] } else { if t77 < t80 { 1.0 } else { 0.0 } };
     w[44] = t82;
     let t83 = x[9] - x[32];
     w[45] = t83;
-    let t84 = t83 - p[114] * t78;
+    let t84 = t83 - p[122] * t78;
     let t85 = x[10] - x[33];
     w[46] = t85;
-    let t86 = t85 - p[114] * t79;
+    let t86 = t85 - p[122] * t79;
     w[47] = t86;
     let t87 = t78 * t84 + t79 * t86;
     w[48] = t87;
     let t88 = t84 * t84 + t86 * t86;
     let t93 = if t75 != 0.0 {
-        p[135]
+        p[143]
     } else {
         if t87 < 0.0 {
             let t89 = t77 * t88;
@@ -1608,7 +2130,7 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 376], out: &mut [f64]) 
     w[54] = t101;
     let t102 = t100 - t101;
     w[55] = t102;
-    let t104 = if t75 != 0.0 { p[136] } else { if 0.0 < t102 { 1.0 } else { 0.0 } };
+    let t104 = if t75 != 0.0 { p[144] } else { if 0.0 < t102 { 1.0 } else { 0.0 } };
     w[56] = t104;
     let t105 = if 1e-20 > t80 { 1e-20 } else { t80 };
     let t106 = 1.0 / t105;
@@ -1661,9 +2183,9 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 376], out: &mut [f64]) 
     w[70] = t138;
     let t139 = p[15] * p[33];
     w[71] = t139;
-    let t140 = p[128] * p[137];
+    let t140 = p[136] * p[145];
     w[72] = t140;
-    let t141 = t9 + (p[29] + p[118]);
+    let t141 = t9 + (p[29] + p[126]);
     w[73] = t141;
     let t142 = t141 * t141;
     w[74] = t142;
@@ -1673,20 +2195,20 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 376], out: &mut [f64]) 
     w[76] = t144;
     let t145 = t143 * t143 + t144 * t144;
     w[77] = t145;
-    let t147 = if t140 != 0.0 { p[138] } else { if t142 < t145 { 1.0 } else { 0.0 } };
+    let t147 = if t140 != 0.0 { p[146] } else { if t142 < t145 { 1.0 } else { 0.0 } };
     w[78] = t147;
     let t148 = x[9] - x[36];
     w[79] = t148;
-    let t149 = t148 - p[114] * t143;
+    let t149 = t148 - p[122] * t143;
     let t150 = x[10] - x[37];
     w[80] = t150;
-    let t151 = t150 - p[114] * t144;
+    let t151 = t150 - p[122] * t144;
     w[81] = t151;
     let t152 = t143 * t149 + t144 * t151;
     w[82] = t152;
     let t153 = t149 * t149 + t151 * t151;
     let t158 = if t140 != 0.0 {
-        p[139]
+        p[147]
     } else {
         if t152 < 0.0 {
             let t154 = t142 * t153;
@@ -1711,7 +2233,7 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 376], out: &mut [f64]) 
     w[88] = t166;
     let t167 = t165 - t166;
     w[89] = t167;
-    let t169 = if t140 != 0.0 { p[140] } else { if 0.0 < t167 { 1.0 } else { 0.0 } };
+    let t169 = if t140 != 0.0 { p[148] } else { if 0.0 < t167 { 1.0 } else { 0.0 } };
     w[90] = t169;
     let t170 = if 1e-20 > t145 { 1e-20 } else { t145 };
     let t171 = 1.0 / t170;
@@ -1764,9 +2286,9 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 376], out: &mut [f64]) 
     w[104] = t203;
     let t204 = p[15] * p[42];
     w[105] = t204;
-    let t205 = p[128] * p[141];
+    let t205 = p[136] * p[149];
     w[106] = t205;
-    let t206 = t9 + (p[38] + p[118]);
+    let t206 = t9 + (p[38] + p[126]);
     w[107] = t206;
     let t207 = t206 * t206;
     w[108] = t207;
@@ -1776,20 +2298,20 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 376], out: &mut [f64]) 
     w[110] = t209;
     let t210 = t208 * t208 + t209 * t209;
     w[111] = t210;
-    let t212 = if t205 != 0.0 { p[142] } else { if t207 < t210 { 1.0 } else { 0.0 } };
+    let t212 = if t205 != 0.0 { p[150] } else { if t207 < t210 { 1.0 } else { 0.0 } };
     w[112] = t212;
     let t213 = x[9] - x[40];
     w[113] = t213;
-    let t214 = t213 - p[114] * t208;
+    let t214 = t213 - p[122] * t208;
     let t215 = x[10] - x[41];
     w[114] = t215;
-    let t216 = t215 - p[114] * t209;
+    let t216 = t215 - p[122] * t209;
     w[115] = t216;
     let t217 = t208 * t214 + t209 * t216;
     w[116] = t217;
     let t218 = t214 * t214 + t216 * t216;
     let t223 = if t205 != 0.0 {
-        p[143]
+        p[151]
     } else {
         if t217 < 0.0 {
             let t219 = t207 * t218;
@@ -1814,7 +2336,7 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 376], out: &mut [f64]) 
     w[122] = t231;
     let t232 = t230 - t231;
     w[123] = t232;
-    let t234 = if t205 != 0.0 { p[144] } else { if 0.0 < t232 { 1.0 } else { 0.0 } };
+    let t234 = if t205 != 0.0 { p[152] } else { if 0.0 < t232 { 1.0 } else { 0.0 } };
     w[124] = t234;
     let t235 = if 1e-20 > t210 { 1e-20 } else { t210 };
     let t236 = 1.0 / t235;
@@ -1962,21 +2484,21 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 376], out: &mut [f64]) 
     let t350 = if t349 != 0.0 { 1.0 } else { t288 };
     let t351 = if t345 != 0.0 { t282 } else { t281 };
     let t352 = t351 - x[7];
-    let t353 = p[115] * t352;
+    let t353 = p[123] * t352;
     w[147] = t353;
     let t354 = if t348 != 0.0 { t281 } else { t282 };
     let t355 = t354 - x[7];
-    let t356 = p[115] * t355;
+    let t356 = p[123] * t355;
     w[148] = t356;
     let t357 = t353 - t356;
     let t358 = x[9] - t356;
     let t359 = if t345 != 0.0 { t285 } else { t284 };
     let t360 = t359 - x[8];
-    let t361 = p[115] * t360;
+    let t361 = p[123] * t360;
     w[149] = t361;
     let t362 = if t348 != 0.0 { t284 } else { t285 };
     let t363 = t362 - x[8];
-    let t364 = p[115] * t363;
+    let t364 = p[123] * t363;
     w[150] = t364;
     let t365 = t361 - t364;
     let t366 = x[10] - t364;
@@ -2167,25 +2689,25 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 376], out: &mut [f64]) 
     w[174] = t486;
     let t487 = t73 - x[17] * t138 - x[18] * t203 - x[19] * t268 - x[20] * t486;
     w[175] = t487;
-    let t488 = p[74] - p[72];
-    let t489 = p[75] - p[73];
+    let t488 = p[75] - p[73];
+    let t489 = p[76] - p[74];
     let t490 = t488 * t488 + t489 * t489;
     let t491: f64 = if t490 < 1e-20 { 1.0 } else { 0.0 };
-    let t492 = p[73] - x[8];
-    let t493 = t489 * (p[72] - x[7]) - t488 * t492;
+    let t492 = p[74] - x[8];
+    let t493 = t489 * (p[73] - x[7]) - t488 * t492;
     let t494: f64 = if t493 < 0.0 { 1.0 } else { 0.0 };
     let t495 = if t491 != 0.0 { 1.0 } else { t494 };
     let t499 = if t495 != 0.0 {
         1.0
     } else {
-        let t496 = (p[74] - x[7]) * (p[73] - p[75]) - (p[75] - x[8]) * (p[72] - p[74]);
+        let t496 = (p[75] - x[7]) * (p[74] - p[76]) - (p[76] - x[8]) * (p[73] - p[75]);
         if t496 < 0.0 { if t494 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
-    let t500 = if t495 != 0.0 { p[74] } else { p[72] };
-    let t501 = if t495 != 0.0 { p[72] } else { p[74] };
+    let t500 = if t495 != 0.0 { p[75] } else { p[73] };
+    let t501 = if t495 != 0.0 { p[73] } else { p[75] };
     let t502 = t500 - t501;
-    let t503 = if t495 != 0.0 { p[75] } else { p[73] };
-    let t504 = if t495 != 0.0 { p[73] } else { p[75] };
+    let t503 = if t495 != 0.0 { p[76] } else { p[74] };
+    let t504 = if t495 != 0.0 { p[74] } else { p[76] };
     let t505 = t503 - t504;
     let t506 = t502 * t502 + t505 * t505;
     let t507: f64 = if t506 < 1e-20 { 1.0 } else { 0.0 };
@@ -2217,7 +2739,7 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 376], out: &mut [f64]) 
         0.0
     };
     w[177] = t524;
-    let t525 = x[7] - p[72];
+    let t525 = x[7] - p[73];
     let t526 = t492 * t492 + t525 * t525;
     let t527 = if 1e-24 > t526 { 1e-24 } else { t526 };
     let t528 = t527.sqrt();
@@ -2262,21 +2784,21 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 376], out: &mut [f64]) 
     let t568 = if t567 != 0.0 { 1.0 } else { t507 };
     let t569 = if t563 != 0.0 { t501 } else { t500 };
     let t570 = t569 - x[7];
-    let t571 = p[115] * t570;
+    let t571 = p[123] * t570;
     w[183] = t571;
     let t572 = if t566 != 0.0 { t500 } else { t501 };
     let t573 = t572 - x[7];
-    let t574 = p[115] * t573;
+    let t574 = p[123] * t573;
     w[184] = t574;
     let t575 = t571 - t574;
     let t576 = x[9] - t574;
     let t577 = if t563 != 0.0 { t504 } else { t503 };
     let t578 = t577 - x[8];
-    let t579 = p[115] * t578;
+    let t579 = p[123] * t578;
     w[185] = t579;
     let t580 = if t566 != 0.0 { t503 } else { t504 };
     let t581 = t580 - x[8];
-    let t582 = p[115] * t581;
+    let t582 = p[123] * t581;
     w[186] = t582;
     let t583 = t579 - t582;
     let t584 = x[10] - t582;
@@ -2396,7 +2918,7 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 376], out: &mut [f64]) 
     } else {
         0.0
     };
-    let t659 = t658 * (p[15] * p[76]);
+    let t659 = t658 * (p[15] * p[77]);
     w[197] = t659;
     let t660 = t514 + t558 * t558;
     let t661 = if 1e-24 > t660 { 1e-24 } else { t660 };
@@ -2465,27 +2987,27 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 376], out: &mut [f64]) 
     w[209] = t703;
     let t704 = if t659 != 0.0 { t703 } else { 0.0 };
     w[210] = t704;
-    let t705 = p[79] - p[77];
-    let t706 = p[80] - p[78];
+    let t705 = p[81] - p[79];
+    let t706 = p[82] - p[80];
     let t707 = t705 * t705 + t706 * t706;
     let t708: f64 = if t707 < 1e-20 { 1.0 } else { 0.0 };
-    let t709 = p[78] - x[8];
-    let t710 = t706 * (p[77] - x[7]) - t705 * t709;
+    let t709 = p[80] - x[8];
+    let t710 = t706 * (p[79] - x[7]) - t705 * t709;
     let t711: f64 = if t710 < 0.0 { 1.0 } else { 0.0 };
     let t712 = if t708 != 0.0 { 1.0 } else { t711 };
     let t716 = if t712 != 0.0 {
         1.0
     } else {
-        let t713 = (p[79] - x[7]) * (p[78] - p[80]) - (p[80] - x[8]) * (p[77] - p[79]);
+        let t713 = (p[81] - x[7]) * (p[80] - p[82]) - (p[82] - x[8]) * (p[79] - p[81]);
         if t713 < 0.0 { if t711 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
     w[211] = t716;
-    let t717 = if t712 != 0.0 { p[79] } else { p[77] };
-    let t718 = if t712 != 0.0 { p[77] } else { p[79] };
+    let t717 = if t712 != 0.0 { p[81] } else { p[79] };
+    let t718 = if t712 != 0.0 { p[79] } else { p[81] };
     let t719 = t717 - t718;
-    let t720 = if t712 != 0.0 { p[80] } else { p[78] };
+    let t720 = if t712 != 0.0 { p[82] } else { p[80] };
     w[212] = t720;
-    let t721 = if t712 != 0.0 { p[78] } else { p[80] };
+    let t721 = if t712 != 0.0 { p[80] } else { p[82] };
     let t722 = t720 - t721;
     let t723 = t719 * t719 + t722 * t722;
     let t724: f64 = if t723 < 1e-20 { 1.0 } else { 0.0 };
@@ -2522,7 +3044,7 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 376], out: &mut [f64]) 
         0.0
     };
     w[219] = t741;
-    let t742 = x[7] - p[77];
+    let t742 = x[7] - p[79];
     let t743 = t709 * t709 + t742 * t742;
     let t744 = if 1e-24 > t743 { 1e-24 } else { t743 };
     let t745 = t744.sqrt();
@@ -2573,12 +3095,12 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 376], out: &mut [f64]) 
     w[229] = t786;
     let t787 = t786 - x[7];
     w[230] = t787;
-    let t788 = p[115] * t787;
+    let t788 = p[123] * t787;
     w[231] = t788;
     let t789 = if t783 != 0.0 { t717 } else { t718 };
     let t790 = t789 - x[7];
     w[232] = t790;
-    let t791 = p[115] * t790;
+    let t791 = p[123] * t790;
     w[233] = t791;
     let t792 = t788 - t791;
     w[234] = t792;
@@ -2587,12 +3109,12 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 376], out: &mut [f64]) 
     let t794 = if t780 != 0.0 { t721 } else { t720 };
     let t795 = t794 - x[8];
     w[236] = t795;
-    let t796 = p[115] * t795;
+    let t796 = p[123] * t795;
     w[237] = t796;
     let t797 = if t783 != 0.0 { t720 } else { t721 };
     let t798 = t797 - x[8];
     w[238] = t798;
-    let t799 = p[115] * t798;
+    let t799 = p[123] * t798;
     w[239] = t799;
     let t800 = t796 - t799;
     w[240] = t800;
@@ -2771,7 +3293,7 @@ fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 376], out: &mut [f64]) 
     } else {
         0.0
     };
-    let t876 = t875 * (p[15] * p[81]);
+    let t876 = t875 * (p[15] * p[83]);
     w[226] = t876;
     let t877 = t731 + t775 * t775;
     let t878 = if 1e-24 > t877 { 1e-24 } else { t877 };
@@ -2840,25 +3362,25 @@ fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 376], out: &mut [f64]) 
     w[243] = t920;
     let t921 = if t876 != 0.0 { t920 } else { 0.0 };
     w[244] = t921;
-    let t922 = p[84] - p[82];
-    let t923 = p[85] - p[83];
+    let t922 = p[87] - p[85];
+    let t923 = p[88] - p[86];
     let t924 = t922 * t922 + t923 * t923;
     let t925: f64 = if t924 < 1e-20 { 1.0 } else { 0.0 };
-    let t926 = p[83] - x[8];
-    let t927 = t923 * (p[82] - x[7]) - t922 * t926;
+    let t926 = p[86] - x[8];
+    let t927 = t923 * (p[85] - x[7]) - t922 * t926;
     let t928: f64 = if t927 < 0.0 { 1.0 } else { 0.0 };
     let t929 = if t925 != 0.0 { 1.0 } else { t928 };
     let t933 = if t929 != 0.0 {
         1.0
     } else {
-        let t930 = (p[84] - x[7]) * (p[83] - p[85]) - (p[85] - x[8]) * (p[82] - p[84]);
+        let t930 = (p[87] - x[7]) * (p[86] - p[88]) - (p[88] - x[8]) * (p[85] - p[87]);
         if t930 < 0.0 { if t928 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
-    let t934 = if t929 != 0.0 { p[84] } else { p[82] };
-    let t935 = if t929 != 0.0 { p[82] } else { p[84] };
+    let t934 = if t929 != 0.0 { p[87] } else { p[85] };
+    let t935 = if t929 != 0.0 { p[85] } else { p[87] };
     let t936 = t934 - t935;
-    let t937 = if t929 != 0.0 { p[85] } else { p[83] };
-    let t938 = if t929 != 0.0 { p[83] } else { p[85] };
+    let t937 = if t929 != 0.0 { p[88] } else { p[86] };
+    let t938 = if t929 != 0.0 { p[86] } else { p[88] };
     let t939 = t937 - t938;
     let t940 = t936 * t936 + t939 * t939;
     let t941: f64 = if t940 < 1e-20 { 1.0 } else { 0.0 };
@@ -2890,7 +3412,7 @@ fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 376], out: &mut [f64]) 
         0.0
     };
     w[246] = t958;
-    let t959 = x[7] - p[82];
+    let t959 = x[7] - p[85];
     let t960 = t926 * t926 + t959 * t959;
     let t961 = if 1e-24 > t960 { 1e-24 } else { t960 };
     let t962 = t961.sqrt();
@@ -2935,21 +3457,21 @@ fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 376], out: &mut [f64]) 
     let t1002 = if t1001 != 0.0 { 1.0 } else { t941 };
     let t1003 = if t997 != 0.0 { t935 } else { t934 };
     let t1004 = t1003 - x[7];
-    let t1005 = p[115] * t1004;
+    let t1005 = p[123] * t1004;
     w[252] = t1005;
     let t1006 = if t1000 != 0.0 { t934 } else { t935 };
     let t1007 = t1006 - x[7];
-    let t1008 = p[115] * t1007;
+    let t1008 = p[123] * t1007;
     w[253] = t1008;
     let t1009 = t1005 - t1008;
     let t1010 = x[9] - t1008;
     let t1011 = if t997 != 0.0 { t938 } else { t937 };
     let t1012 = t1011 - x[8];
-    let t1013 = p[115] * t1012;
+    let t1013 = p[123] * t1012;
     w[254] = t1013;
     let t1014 = if t1000 != 0.0 { t937 } else { t938 };
     let t1015 = t1014 - x[8];
-    let t1016 = p[115] * t1015;
+    let t1016 = p[123] * t1015;
     w[255] = t1016;
     let t1017 = t1013 - t1016;
     let t1018 = x[10] - t1016;
@@ -3073,7 +3595,7 @@ fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 376], out: &mut [f64]) 
     } else {
         0.0
     };
-    let t1093 = t1092 * (p[15] * p[86]);
+    let t1093 = t1092 * (p[15] * p[89]);
     w[266] = t1093;
     let t1094 = t948 + t992 * t992;
     let t1095 = if 1e-24 > t1094 { 1e-24 } else { t1094 };
@@ -3142,25 +3664,25 @@ fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 376], out: &mut [f64]) 
     w[278] = t1137;
     let t1138 = if t1093 != 0.0 { t1137 } else { 0.0 };
     w[279] = t1138;
-    let t1139 = p[89] - p[87];
-    let t1140 = p[90] - p[88];
+    let t1139 = p[93] - p[91];
+    let t1140 = p[94] - p[92];
     let t1141 = t1139 * t1139 + t1140 * t1140;
     let t1142: f64 = if t1141 < 1e-20 { 1.0 } else { 0.0 };
-    let t1143 = p[88] - x[8];
-    let t1144 = t1140 * (p[87] - x[7]) - t1139 * t1143;
+    let t1143 = p[92] - x[8];
+    let t1144 = t1140 * (p[91] - x[7]) - t1139 * t1143;
     let t1145: f64 = if t1144 < 0.0 { 1.0 } else { 0.0 };
     let t1146 = if t1142 != 0.0 { 1.0 } else { t1145 };
     let t1150 = if t1146 != 0.0 {
         1.0
     } else {
-        let t1147 = (p[89] - x[7]) * (p[88] - p[90]) - (p[90] - x[8]) * (p[87] - p[89]);
+        let t1147 = (p[93] - x[7]) * (p[92] - p[94]) - (p[94] - x[8]) * (p[91] - p[93]);
         if t1147 < 0.0 { if t1145 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
-    let t1151 = if t1146 != 0.0 { p[89] } else { p[87] };
-    let t1152 = if t1146 != 0.0 { p[87] } else { p[89] };
+    let t1151 = if t1146 != 0.0 { p[93] } else { p[91] };
+    let t1152 = if t1146 != 0.0 { p[91] } else { p[93] };
     let t1153 = t1151 - t1152;
-    let t1154 = if t1146 != 0.0 { p[90] } else { p[88] };
-    let t1155 = if t1146 != 0.0 { p[88] } else { p[90] };
+    let t1154 = if t1146 != 0.0 { p[94] } else { p[92] };
+    let t1155 = if t1146 != 0.0 { p[92] } else { p[94] };
     let t1156 = t1154 - t1155;
     let t1157 = t1153 * t1153 + t1156 * t1156;
     let t1158: f64 = if t1157 < 1e-20 { 1.0 } else { 0.0 };
@@ -3192,7 +3714,7 @@ fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 376], out: &mut [f64]) 
         0.0
     };
     w[281] = t1175;
-    let t1176 = x[7] - p[87];
+    let t1176 = x[7] - p[91];
     let t1177 = t1143 * t1143 + t1176 * t1176;
     let t1178 = if 1e-24 > t1177 { 1e-24 } else { t1177 };
     let t1179 = t1178.sqrt();
@@ -3237,21 +3759,21 @@ fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 376], out: &mut [f64]) 
     let t1219 = if t1218 != 0.0 { 1.0 } else { t1158 };
     let t1220 = if t1214 != 0.0 { t1152 } else { t1151 };
     let t1221 = t1220 - x[7];
-    let t1222 = p[115] * t1221;
+    let t1222 = p[123] * t1221;
     w[287] = t1222;
     let t1223 = if t1217 != 0.0 { t1151 } else { t1152 };
     let t1224 = t1223 - x[7];
-    let t1225 = p[115] * t1224;
+    let t1225 = p[123] * t1224;
     w[288] = t1225;
     let t1226 = t1222 - t1225;
     let t1227 = x[9] - t1225;
     let t1228 = if t1214 != 0.0 { t1155 } else { t1154 };
     let t1229 = t1228 - x[8];
-    let t1230 = p[115] * t1229;
+    let t1230 = p[123] * t1229;
     w[289] = t1230;
     let t1231 = if t1217 != 0.0 { t1154 } else { t1155 };
     let t1232 = t1231 - x[8];
-    let t1233 = p[115] * t1232;
+    let t1233 = p[123] * t1232;
     w[290] = t1233;
     let t1234 = t1230 - t1233;
     let t1235 = x[10] - t1233;
@@ -3375,7 +3897,7 @@ fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 376], out: &mut [f64]) 
     } else {
         0.0
     };
-    let t1310 = t1309 * (p[15] * p[91]);
+    let t1310 = t1309 * (p[15] * p[95]);
     w[301] = t1310;
     let t1311 = t1165 + t1209 * t1209;
     let t1312 = if 1e-24 > t1311 { 1e-24 } else { t1311 };
@@ -3446,25 +3968,26 @@ fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 376], out: &mut [f64]) 
     w[314] = t1355;
     let t1356 = t487 - x[21] * t704 - x[22] * t921 - x[23] * t1138 - x[24] * t1355;
     w[315] = t1356;
-    let t1357 = p[94] - p[92];
-    let t1358 = p[95] - p[93];
+    let t1357 = p[99] - p[97];
+    let t1358 = p[100] - p[98];
     let t1359 = t1357 * t1357 + t1358 * t1358;
     let t1360: f64 = if t1359 < 1e-20 { 1.0 } else { 0.0 };
-    let t1361 = p[93] - x[8];
-    let t1362 = t1358 * (p[92] - x[7]) - t1357 * t1361;
+    let t1361 = p[98] - x[8];
+    let t1362 = t1358 * (p[97] - x[7]) - t1357 * t1361;
     let t1363: f64 = if t1362 < 0.0 { 1.0 } else { 0.0 };
     let t1364 = if t1360 != 0.0 { 1.0 } else { t1363 };
     let t1368 = if t1364 != 0.0 {
         1.0
     } else {
-        let t1365 = (p[94] - x[7]) * (p[93] - p[95]) - (p[95] - x[8]) * (p[92] - p[94]);
+        let t1365 = (p[99] - x[7]) * (p[98] - p[100])
+            - (p[100] - x[8]) * (p[97] - p[99]);
         if t1365 < 0.0 { if t1363 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
-    let t1369 = if t1364 != 0.0 { p[94] } else { p[92] };
-    let t1370 = if t1364 != 0.0 { p[92] } else { p[94] };
+    let t1369 = if t1364 != 0.0 { p[99] } else { p[97] };
+    let t1370 = if t1364 != 0.0 { p[97] } else { p[99] };
     let t1371 = t1369 - t1370;
-    let t1372 = if t1364 != 0.0 { p[95] } else { p[93] };
-    let t1373 = if t1364 != 0.0 { p[93] } else { p[95] };
+    let t1372 = if t1364 != 0.0 { p[100] } else { p[98] };
+    let t1373 = if t1364 != 0.0 { p[98] } else { p[100] };
     let t1374 = t1372 - t1373;
     let t1375 = t1371 * t1371 + t1374 * t1374;
     let t1376: f64 = if t1375 < 1e-20 { 1.0 } else { 0.0 };
@@ -3496,7 +4019,7 @@ fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 376], out: &mut [f64]) 
         0.0
     };
     w[317] = t1393;
-    let t1394 = x[7] - p[92];
+    let t1394 = x[7] - p[97];
     let t1395 = t1361 * t1361 + t1394 * t1394;
     let t1396 = if 1e-24 > t1395 { 1e-24 } else { t1395 };
     let t1397 = t1396.sqrt();
@@ -3541,21 +4064,21 @@ fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 376], out: &mut [f64]) 
     let t1437 = if t1436 != 0.0 { 1.0 } else { t1376 };
     let t1438 = if t1432 != 0.0 { t1370 } else { t1369 };
     let t1439 = t1438 - x[7];
-    let t1440 = p[115] * t1439;
+    let t1440 = p[123] * t1439;
     w[323] = t1440;
     let t1441 = if t1435 != 0.0 { t1369 } else { t1370 };
     let t1442 = t1441 - x[7];
-    let t1443 = p[115] * t1442;
+    let t1443 = p[123] * t1442;
     w[324] = t1443;
     let t1444 = t1440 - t1443;
     let t1445 = x[9] - t1443;
     let t1446 = if t1432 != 0.0 { t1373 } else { t1372 };
     let t1447 = t1446 - x[8];
-    let t1448 = p[115] * t1447;
+    let t1448 = p[123] * t1447;
     w[325] = t1448;
     let t1449 = if t1435 != 0.0 { t1372 } else { t1373 };
     let t1450 = t1449 - x[8];
-    let t1451 = p[115] * t1450;
+    let t1451 = p[123] * t1450;
     w[326] = t1451;
     let t1452 = t1448 - t1451;
     let t1453 = x[10] - t1451;
@@ -3679,7 +4202,7 @@ fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 376], out: &mut [f64]) 
     } else {
         0.0
     };
-    let t1528 = t1527 * (p[15] * p[96]);
+    let t1528 = t1527 * (p[15] * p[101]);
     w[337] = t1528;
     let t1529 = t1383 + t1427 * t1427;
     let t1530 = if 1e-24 > t1529 { 1e-24 } else { t1529 };
@@ -3748,28 +4271,28 @@ fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 376], out: &mut [f64]) 
     w[349] = t1572;
     let t1573 = if t1528 != 0.0 { t1572 } else { 0.0 };
     w[350] = t1573;
-    let t1574 = p[99] - p[97];
-    let t1575 = p[100] - p[98];
+    let t1574 = p[105] - p[103];
+    let t1575 = p[106] - p[104];
     let t1576 = t1574 * t1574 + t1575 * t1575;
     let t1577: f64 = if t1576 < 1e-20 { 1.0 } else { 0.0 };
-    let t1578 = p[98] - x[8];
-    let t1579 = t1575 * (p[97] - x[7]) - t1574 * t1578;
+    let t1578 = p[104] - x[8];
+    let t1579 = t1575 * (p[103] - x[7]) - t1574 * t1578;
     let t1580: f64 = if t1579 < 0.0 { 1.0 } else { 0.0 };
     let t1581 = if t1577 != 0.0 { 1.0 } else { t1580 };
     let t1585 = if t1581 != 0.0 {
         1.0
     } else {
-        let t1582 = (p[99] - x[7]) * (p[98] - p[100])
-            - (p[100] - x[8]) * (p[97] - p[99]);
+        let t1582 = (p[105] - x[7]) * (p[104] - p[106])
+            - (p[106] - x[8]) * (p[103] - p[105]);
         if t1582 < 0.0 { if t1580 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
     w[351] = t1585;
-    let t1586 = if t1581 != 0.0 { p[99] } else { p[97] };
-    let t1587 = if t1581 != 0.0 { p[97] } else { p[99] };
+    let t1586 = if t1581 != 0.0 { p[105] } else { p[103] };
+    let t1587 = if t1581 != 0.0 { p[103] } else { p[105] };
     let t1588 = t1586 - t1587;
-    let t1589 = if t1581 != 0.0 { p[100] } else { p[98] };
+    let t1589 = if t1581 != 0.0 { p[106] } else { p[104] };
     w[352] = t1589;
-    let t1590 = if t1581 != 0.0 { p[98] } else { p[100] };
+    let t1590 = if t1581 != 0.0 { p[104] } else { p[106] };
     w[353] = t1590;
     let t1591 = t1589 - t1590;
     let t1592 = t1588 * t1588 + t1591 * t1591;
@@ -3807,7 +4330,7 @@ fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 376], out: &mut [f64]) 
         0.0
     };
     w[360] = t1610;
-    let t1611 = x[7] - p[97];
+    let t1611 = x[7] - p[103];
     let t1612 = t1578 * t1578 + t1611 * t1611;
     let t1613 = if 1e-24 > t1612 { 1e-24 } else { t1612 };
     let t1614 = t1613.sqrt();
@@ -3858,12 +4381,12 @@ fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 376], out: &mut [f64]) 
     w[370] = t1655;
     let t1656 = t1655 - x[7];
     w[371] = t1656;
-    let t1657 = p[115] * t1656;
+    let t1657 = p[123] * t1656;
     w[372] = t1657;
     let t1658 = if t1652 != 0.0 { t1586 } else { t1587 };
     let t1659 = t1658 - x[7];
     w[373] = t1659;
-    let t1660 = p[115] * t1659;
+    let t1660 = p[123] * t1659;
     w[374] = t1660;
     let t1661 = t1657 - t1660;
     w[375] = t1661;
@@ -4261,10 +4784,10 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 376], out: &mut [f64]) 
     let t1662 = x[9] - t1660;
     let t1663 = if t1649 != 0.0 { t1590 } else { t1589 };
     let t1664 = t1663 - x[8];
-    let t1665 = p[115] * t1664;
+    let t1665 = p[123] * t1664;
     let t1666 = if t1652 != 0.0 { t1589 } else { t1590 };
     let t1667 = t1666 - x[8];
-    let t1668 = p[115] * t1667;
+    let t1668 = p[123] * t1667;
     let t1669 = t1665 - t1668;
     let t1670 = x[10] - t1668;
     let t1674 = if t1654 != 0.0 {
@@ -4377,7 +4900,7 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 376], out: &mut [f64]) 
     } else {
         0.0
     };
-    let t1745 = t1744 * (p[15] * p[101]);
+    let t1745 = t1744 * (p[15] * p[107]);
     let t1746 = t1600 + t1644 * t1644;
     let t1747 = if 1e-24 > t1746 { 1e-24 } else { t1746 };
     let t1748 = t1747.sqrt();
@@ -4432,26 +4955,26 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 376], out: &mut [f64]) 
     };
     let t1789 = -t1788;
     let t1790 = if t1745 != 0.0 { t1789 } else { 0.0 };
-    let t1791 = p[104] - p[102];
-    let t1792 = p[105] - p[103];
+    let t1791 = p[111] - p[109];
+    let t1792 = p[112] - p[110];
     let t1793 = t1791 * t1791 + t1792 * t1792;
     let t1794: f64 = if t1793 < 1e-20 { 1.0 } else { 0.0 };
-    let t1795 = p[103] - x[8];
-    let t1796 = t1792 * (p[102] - x[7]) - t1791 * t1795;
+    let t1795 = p[110] - x[8];
+    let t1796 = t1792 * (p[109] - x[7]) - t1791 * t1795;
     let t1797: f64 = if t1796 < 0.0 { 1.0 } else { 0.0 };
     let t1798 = if t1794 != 0.0 { 1.0 } else { t1797 };
     let t1802 = if t1798 != 0.0 {
         1.0
     } else {
-        let t1799 = (p[104] - x[7]) * (p[103] - p[105])
-            - (p[105] - x[8]) * (p[102] - p[104]);
+        let t1799 = (p[111] - x[7]) * (p[110] - p[112])
+            - (p[112] - x[8]) * (p[109] - p[111]);
         if t1799 < 0.0 { if t1797 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
-    let t1803 = if t1798 != 0.0 { p[104] } else { p[102] };
-    let t1804 = if t1798 != 0.0 { p[102] } else { p[104] };
+    let t1803 = if t1798 != 0.0 { p[111] } else { p[109] };
+    let t1804 = if t1798 != 0.0 { p[109] } else { p[111] };
     let t1805 = t1803 - t1804;
-    let t1806 = if t1798 != 0.0 { p[105] } else { p[103] };
-    let t1807 = if t1798 != 0.0 { p[103] } else { p[105] };
+    let t1806 = if t1798 != 0.0 { p[112] } else { p[110] };
+    let t1807 = if t1798 != 0.0 { p[110] } else { p[112] };
     let t1808 = t1806 - t1807;
     let t1809 = t1805 * t1805 + t1808 * t1808;
     let t1810: f64 = if t1809 < 1e-20 { 1.0 } else { 0.0 };
@@ -4481,7 +5004,7 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 376], out: &mut [f64]) 
     } else {
         0.0
     };
-    let t1828 = x[7] - p[102];
+    let t1828 = x[7] - p[109];
     let t1829 = t1795 * t1795 + t1828 * t1828;
     let t1830 = if 1e-24 > t1829 { 1e-24 } else { t1829 };
     let t1831 = t1830.sqrt();
@@ -4521,18 +5044,18 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 376], out: &mut [f64]) 
     let t1871 = if t1870 != 0.0 { 1.0 } else { t1810 };
     let t1872 = if t1866 != 0.0 { t1804 } else { t1803 };
     let t1873 = t1872 - x[7];
-    let t1874 = p[115] * t1873;
+    let t1874 = p[123] * t1873;
     let t1875 = if t1869 != 0.0 { t1803 } else { t1804 };
     let t1876 = t1875 - x[7];
-    let t1877 = p[115] * t1876;
+    let t1877 = p[123] * t1876;
     let t1878 = t1874 - t1877;
     let t1879 = x[9] - t1877;
     let t1880 = if t1866 != 0.0 { t1807 } else { t1806 };
     let t1881 = t1880 - x[8];
-    let t1882 = p[115] * t1881;
+    let t1882 = p[123] * t1881;
     let t1883 = if t1869 != 0.0 { t1806 } else { t1807 };
     let t1884 = t1883 - x[8];
-    let t1885 = p[115] * t1884;
+    let t1885 = p[123] * t1884;
     let t1886 = t1882 - t1885;
     let t1887 = x[10] - t1885;
     let t1891 = if t1871 != 0.0 {
@@ -4645,7 +5168,7 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 376], out: &mut [f64]) 
     } else {
         0.0
     };
-    let t1962 = t1961 * (p[15] * p[106]);
+    let t1962 = t1961 * (p[15] * p[113]);
     let t1963 = t1817 + t1861 * t1861;
     let t1964 = if 1e-24 > t1963 { 1e-24 } else { t1963 };
     let t1965 = t1964.sqrt();
@@ -5003,13 +5526,13 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 376], out: &mut [f64]) 
     out[4] = t2147 - x[25] * t2164 - x[26] * t2181 - x[27] * t2198;
     let t2199: f64 = if p[15] != 0.0 { 1.0 } else { 0.0 };
     let t2200: f64 = if t74 != 0.0 { 1.0 } else { 0.0 };
-    let t2201 = x[15] * (p[117] * 2.0) - x[29] - x[16] * t2199 - x[17] * t2200;
+    let t2201 = x[15] * (p[125] * 2.0) - x[29] - x[16] * t2199 - x[17] * t2200;
     let t2202: f64 = if t139 != 0.0 { 1.0 } else { 0.0 };
     let t2203: f64 = if t204 != 0.0 { 1.0 } else { 0.0 };
     out[5] = t2201 - x[18] * t2202 - x[19] * t2203;
-    let t2204 = p[128] * p[145];
+    let t2204 = p[136] * p[153];
     let t2220 = if p[15] != 0.0 {
-        let t2205 = p[114] * t10 - t29;
+        let t2205 = p[122] * t10 - t29;
         let t2207 = t17 * t2013 + t19 * t48;
         let t2210 = 4.0 * t10 - t54;
         let t2212 = if t16 != 0.0 {
@@ -5022,20 +5545,20 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 376], out: &mut [f64]) 
         } else {
             t2018 * t2210
         };
-        let t2218 = (x[9] + p[116] * t2212) * t71 + t2019 * (x[10] + p[116] * t2217);
+        let t2218 = (x[9] + p[124] * t2212) * t71 + t2019 * (x[10] + p[124] * t2217);
         -t2218
     } else {
         1.0
     };
     let t2221 = t2220 + (x[13] * t72 + x[14] * t2020 + x[15] * t2199);
     out[6] = if t2204 != 0.0 {
-        if p[146] != 0.0 { t2221 } else { x[16] }
+        if p[154] != 0.0 { t2221 } else { x[16] }
     } else {
-        x[16] * t2221 - p[120]
+        x[16] * t2221 - p[128]
     };
-    let t2224 = p[128] * p[147];
+    let t2224 = p[136] * p[155];
     let t2240 = if t74 != 0.0 {
-        let t2225 = p[114] * t76 - t95;
+        let t2225 = p[122] * t76 - t95;
         let t2227 = t83 * t2027 + t85 * t114;
         let t2230 = 4.0 * t76 - t120;
         let t2232 = if t82 != 0.0 {
@@ -5048,20 +5571,20 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 376], out: &mut [f64]) 
         } else {
             t2032 * t2230
         };
-        let t2238 = (x[9] + p[116] * t2232) * t137 + t2033 * (x[10] + p[116] * t2237);
+        let t2238 = (x[9] + p[124] * t2232) * t137 + t2033 * (x[10] + p[124] * t2237);
         -t2238
     } else {
         1.0
     };
     let t2241 = t2240 + (x[13] * t138 + x[14] * t2034 + x[15] * t2200);
     out[7] = if t2224 != 0.0 {
-        if p[148] != 0.0 { t2241 } else { x[17] }
+        if p[156] != 0.0 { t2241 } else { x[17] }
     } else {
-        x[17] * t2241 - p[120]
+        x[17] * t2241 - p[128]
     };
-    let t2244 = p[128] * p[149];
+    let t2244 = p[136] * p[157];
     let t2260 = if t139 != 0.0 {
-        let t2245 = p[114] * t141 - t160;
+        let t2245 = p[122] * t141 - t160;
         let t2247 = t148 * t2040 + t150 * t179;
         let t2250 = 4.0 * t141 - t185;
         let t2252 = if t147 != 0.0 {
@@ -5074,20 +5597,20 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 376], out: &mut [f64]) 
         } else {
             t2045 * t2250
         };
-        let t2258 = (x[9] + p[116] * t2252) * t202 + t2046 * (x[10] + p[116] * t2257);
+        let t2258 = (x[9] + p[124] * t2252) * t202 + t2046 * (x[10] + p[124] * t2257);
         -t2258
     } else {
         1.0
     };
     let t2261 = t2260 + (x[13] * t203 + x[14] * t2047 + x[15] * t2202);
     out[8] = if t2244 != 0.0 {
-        if p[150] != 0.0 { t2261 } else { x[18] }
+        if p[158] != 0.0 { t2261 } else { x[18] }
     } else {
-        x[18] * t2261 - p[120]
+        x[18] * t2261 - p[128]
     };
-    let t2264 = p[128] * p[151];
+    let t2264 = p[136] * p[159];
     let t2280 = if t204 != 0.0 {
-        let t2265 = p[114] * t206 - t225;
+        let t2265 = p[122] * t206 - t225;
         let t2267 = t213 * t2053 + t215 * t244;
         let t2270 = 4.0 * t206 - t250;
         let t2272 = if t212 != 0.0 {
@@ -5100,19 +5623,19 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 376], out: &mut [f64]) 
         } else {
             t2058 * t2270
         };
-        let t2278 = (x[9] + p[116] * t2272) * t267 + t2059 * (x[10] + p[116] * t2277);
+        let t2278 = (x[9] + p[124] * t2272) * t267 + t2059 * (x[10] + p[124] * t2277);
         -t2278
     } else {
         1.0
     };
     let t2281 = t2280 + (x[13] * t268 + x[14] * t2060 + x[15] * t2203);
     out[9] = if t2264 != 0.0 {
-        if p[152] != 0.0 { t2281 } else { x[19] }
+        if p[160] != 0.0 { t2281 } else { x[19] }
     } else {
-        x[19] * t2281 - p[120]
+        x[19] * t2281 - p[128]
     };
-    let t2284 = p[128] * p[153];
-    let t2285 = p[115] * t9;
+    let t2284 = p[136] * p[161];
+    let t2285 = p[123] * t9;
     let t2311 = if t441 != 0.0 {
         let t2297 = if t299 != 0.0 {
             0.0
@@ -5178,11 +5701,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 376], out: &mut [f64]) 
     };
     let t2312 = t2311 + (x[13] * t486 + x[14] * t2077);
     out[10] = if t2284 != 0.0 {
-        if p[154] != 0.0 { t2312 } else { x[20] }
+        if p[162] != 0.0 { t2312 } else { x[20] }
     } else {
-        x[20] * t2312 - p[120]
+        x[20] * t2312 - p[128]
     };
-    let t2315 = p[128] * p[155];
+    let t2315 = p[136] * p[163];
     let t2341 = if t659 != 0.0 {
         let t2327 = if t517 != 0.0 {
             0.0
@@ -5248,11 +5771,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 376], out: &mut [f64]) 
     };
     let t2342 = t2341 + (x[13] * t704 + x[14] * t2095);
     out[11] = if t2315 != 0.0 {
-        if p[156] != 0.0 { t2342 } else { x[21] }
+        if p[164] != 0.0 { t2342 } else { x[21] }
     } else {
-        x[21] * t2342 - p[120]
+        x[21] * t2342 - p[128]
     };
-    let t2345 = p[128] * p[157];
+    let t2345 = p[136] * p[165];
     let t2371 = if t876 != 0.0 {
         let t2357 = if t734 != 0.0 {
             0.0
@@ -5318,11 +5841,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 376], out: &mut [f64]) 
     };
     let t2372 = t2371 + (x[13] * t921 + x[14] * t2112);
     out[12] = if t2345 != 0.0 {
-        if p[158] != 0.0 { t2372 } else { x[22] }
+        if p[166] != 0.0 { t2372 } else { x[22] }
     } else {
-        x[22] * t2372 - p[120]
+        x[22] * t2372 - p[128]
     };
-    let t2375 = p[128] * p[159];
+    let t2375 = p[136] * p[167];
     let t2401 = if t1093 != 0.0 {
         let t2387 = if t951 != 0.0 {
             0.0
@@ -5388,11 +5911,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 376], out: &mut [f64]) 
     };
     let t2402 = t2401 + (x[13] * t1138 + x[14] * t2129);
     out[13] = if t2375 != 0.0 {
-        if p[160] != 0.0 { t2402 } else { x[23] }
+        if p[168] != 0.0 { t2402 } else { x[23] }
     } else {
-        x[23] * t2402 - p[120]
+        x[23] * t2402 - p[128]
     };
-    let t2405 = p[128] * p[161];
+    let t2405 = p[136] * p[169];
     let t2431 = if t1310 != 0.0 {
         let t2417 = if t1168 != 0.0 {
             0.0
@@ -5458,11 +5981,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 376], out: &mut [f64]) 
     };
     let t2432 = t2431 + (x[13] * t1355 + x[14] * t2146);
     out[14] = if t2405 != 0.0 {
-        if p[162] != 0.0 { t2432 } else { x[24] }
+        if p[170] != 0.0 { t2432 } else { x[24] }
     } else {
-        x[24] * t2432 - p[120]
+        x[24] * t2432 - p[128]
     };
-    let t2435 = p[128] * p[163];
+    let t2435 = p[136] * p[171];
     let t2461 = if t1528 != 0.0 {
         let t2447 = if t1386 != 0.0 {
             0.0
@@ -5528,11 +6051,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 376], out: &mut [f64]) 
     };
     let t2462 = t2461 + (x[13] * t1573 + x[14] * t2164);
     out[15] = if t2435 != 0.0 {
-        if p[164] != 0.0 { t2462 } else { x[25] }
+        if p[172] != 0.0 { t2462 } else { x[25] }
     } else {
-        x[25] * t2462 - p[120]
+        x[25] * t2462 - p[128]
     };
-    let t2465 = p[128] * p[165];
+    let t2465 = p[136] * p[173];
     let t2491 = if t1745 != 0.0 {
         let t2477 = if t1603 != 0.0 {
             0.0
@@ -5598,11 +6121,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 376], out: &mut [f64]) 
     };
     let t2492 = t2491 + (x[13] * t1790 + x[14] * t2181);
     out[16] = if t2465 != 0.0 {
-        if p[166] != 0.0 { t2492 } else { x[26] }
+        if p[174] != 0.0 { t2492 } else { x[26] }
     } else {
-        x[26] * t2492 - p[120]
+        x[26] * t2492 - p[128]
     };
-    let t2495 = p[128] * p[167];
+    let t2495 = p[136] * p[175];
     let t2521 = if t1962 != 0.0 {
         let t2507 = if t1820 != 0.0 {
             0.0
@@ -5668,129 +6191,129 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 376], out: &mut [f64]) 
     };
     let t2522 = t2521 + (x[13] * t2007 + x[14] * t2198);
     out[17] = if t2495 != 0.0 {
-        if p[168] != 0.0 { t2522 } else { x[27] }
+        if p[176] != 0.0 { t2522 } else { x[27] }
     } else {
-        x[27] * t2522 - p[120]
+        x[27] * t2522 - p[128]
     };
-    let t2525 = p[128] * p[169];
-    let t2526 = p[119] * p[119] - (x[13] * x[13] + x[14] * x[14]);
+    let t2525 = p[136] * p[177];
+    let t2526 = p[127] * p[127] - (x[13] * x[13] + x[14] * x[14]);
     out[18] = if t2525 != 0.0 {
-        if p[170] != 0.0 { t2526 } else { x[28] }
+        if p[178] != 0.0 { t2526 } else { x[28] }
     } else {
-        x[28] * t2526 - p[120]
+        x[28] * t2526 - p[128]
     };
-    let t2529 = p[128] * p[171];
+    let t2529 = p[136] * p[179];
     out[19] = if t2529 != 0.0 {
-        if p[172] != 0.0 { x[15] } else { x[29] }
+        if p[180] != 0.0 { x[15] } else { x[29] }
     } else {
-        x[15] * x[29] - p[120]
+        x[15] * x[29] - p[128]
     };
-    let t2532 = p[146] * t2204;
+    let t2532 = p[154] * t2204;
     out[20] = if t2532 != 0.0 { 1.0 } else { t2221 };
-    let t2533 = p[148] * t2224;
+    let t2533 = p[156] * t2224;
     out[21] = if t2533 != 0.0 { 1.0 } else { t2241 };
-    let t2534 = p[150] * t2244;
+    let t2534 = p[158] * t2244;
     out[22] = if t2534 != 0.0 { 1.0 } else { t2261 };
-    let t2535 = p[152] * t2264;
+    let t2535 = p[160] * t2264;
     out[23] = if t2535 != 0.0 { 1.0 } else { t2281 };
-    let t2536 = p[154] * t2284;
+    let t2536 = p[162] * t2284;
     out[24] = if t2536 != 0.0 { 1.0 } else { t2312 };
-    let t2537 = p[156] * t2315;
+    let t2537 = p[164] * t2315;
     out[25] = if t2537 != 0.0 { 1.0 } else { t2342 };
-    let t2538 = p[158] * t2345;
+    let t2538 = p[166] * t2345;
     out[26] = if t2538 != 0.0 { 1.0 } else { t2372 };
-    let t2539 = p[160] * t2375;
+    let t2539 = p[168] * t2375;
     out[27] = if t2539 != 0.0 { 1.0 } else { t2402 };
-    let t2540 = p[162] * t2405;
+    let t2540 = p[170] * t2405;
     out[28] = if t2540 != 0.0 { 1.0 } else { t2432 };
-    let t2541 = p[164] * t2435;
+    let t2541 = p[172] * t2435;
     out[29] = if t2541 != 0.0 { 1.0 } else { t2462 };
-    let t2542 = p[166] * t2465;
+    let t2542 = p[174] * t2465;
     out[30] = if t2542 != 0.0 { 1.0 } else { t2492 };
-    let t2543 = p[168] * t2495;
+    let t2543 = p[176] * t2495;
     out[31] = if t2543 != 0.0 { 1.0 } else { t2522 };
-    let t2544 = p[170] * t2525;
+    let t2544 = p[178] * t2525;
     out[32] = if t2544 != 0.0 { 1.0 } else { t2526 };
-    let t2545 = p[172] * t2529;
+    let t2545 = p[180] * t2529;
     out[33] = if t2545 != 0.0 { 1.0 } else { x[15] };
     let t2546 = p[15] * t8;
     out[34] = if t2546 != 0.0 {
-        if p[130] != 0.0 { t41 - 1e-6 } else { t11 - t14 - 1e-6 }
+        if p[138] != 0.0 { t41 - 1e-6 } else { t11 - t14 - 1e-6 }
     } else {
         1.0
     };
-    let t2550 = p[130] * t2546;
+    let t2550 = p[138] * t2546;
     out[35] = if t2550 != 0.0 {
         let t2551 = t21 + t10 * t29;
-        if p[131] != 0.0 { -t2551 } else { t2551 }
+        if p[139] != 0.0 { -t2551 } else { t2551 }
     } else {
         1.0
     };
-    let t2554 = t2550 * (1.0 - p[131]);
+    let t2554 = t2550 * (1.0 - p[139]);
     out[36] = if t2554 != 0.0 {
-        if p[132] != 0.0 { t36 - 1e-6 } else { t35 - t34 - 1e-6 }
+        if p[140] != 0.0 { t36 - 1e-6 } else { t35 - t34 - 1e-6 }
     } else {
         1.0
     };
     let t2558 = t74 * t75;
     out[37] = if t2558 != 0.0 {
-        if p[134] != 0.0 { t107 - 1e-6 } else { t77 - t80 - 1e-6 }
+        if p[142] != 0.0 { t107 - 1e-6 } else { t77 - t80 - 1e-6 }
     } else {
         1.0
     };
-    let t2562 = p[134] * t2558;
+    let t2562 = p[142] * t2558;
     out[38] = if t2562 != 0.0 {
         let t2563 = t87 + t76 * t95;
-        if p[135] != 0.0 { -t2563 } else { t2563 }
+        if p[143] != 0.0 { -t2563 } else { t2563 }
     } else {
         1.0
     };
-    let t2566 = t2562 * (1.0 - p[135]);
+    let t2566 = t2562 * (1.0 - p[143]);
     out[39] = if t2566 != 0.0 {
-        if p[136] != 0.0 { t102 - 1e-6 } else { t101 - t100 - 1e-6 }
+        if p[144] != 0.0 { t102 - 1e-6 } else { t101 - t100 - 1e-6 }
     } else {
         1.0
     };
     let t2570 = t139 * t140;
     out[40] = if t2570 != 0.0 {
-        if p[138] != 0.0 { t172 - 1e-6 } else { t142 - t145 - 1e-6 }
+        if p[146] != 0.0 { t172 - 1e-6 } else { t142 - t145 - 1e-6 }
     } else {
         1.0
     };
-    let t2574 = p[138] * t2570;
+    let t2574 = p[146] * t2570;
     out[41] = if t2574 != 0.0 {
         let t2575 = t152 + t141 * t160;
-        if p[139] != 0.0 { -t2575 } else { t2575 }
+        if p[147] != 0.0 { -t2575 } else { t2575 }
     } else {
         1.0
     };
-    let t2578 = t2574 * (1.0 - p[139]);
+    let t2578 = t2574 * (1.0 - p[147]);
     out[42] = if t2578 != 0.0 {
-        if p[140] != 0.0 { t167 - 1e-6 } else { t166 - t165 - 1e-6 }
+        if p[148] != 0.0 { t167 - 1e-6 } else { t166 - t165 - 1e-6 }
     } else {
         1.0
     };
     let t2582 = t204 * t205;
     out[43] = if t2582 != 0.0 {
-        if p[142] != 0.0 { t237 - 1e-6 } else { t207 - t210 - 1e-6 }
+        if p[150] != 0.0 { t237 - 1e-6 } else { t207 - t210 - 1e-6 }
     } else {
         1.0
     };
-    let t2586 = p[142] * t2582;
+    let t2586 = p[150] * t2582;
     out[44] = if t2586 != 0.0 {
         let t2587 = t217 + t206 * t225;
-        if p[143] != 0.0 { -t2587 } else { t2587 }
+        if p[151] != 0.0 { -t2587 } else { t2587 }
     } else {
         1.0
     };
-    let t2590 = t2586 * (1.0 - p[143]);
+    let t2590 = t2586 * (1.0 - p[151]);
     out[45] = if t2590 != 0.0 {
-        if p[144] != 0.0 { t232 - 1e-6 } else { t231 - t230 - 1e-6 }
+        if p[152] != 0.0 { t232 - 1e-6 } else { t231 - t230 - 1e-6 }
     } else {
         1.0
     };
 }
-/// `human_grad`: `x: [f64; 42]`, `p: [f64; 173]` -> `out: [f64; 0]` (0 DAG nodes).
+/// `human_grad`: `x: [f64; 42]`, `p: [f64; 181]` -> `out: [f64; 0]` (0 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -5803,11 +6326,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 376], out: &mut [f64]) 
 )]
 pub fn human_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 42 && p.len() == 173 && out.is_empty(),
+        x.len() == 42 && p.len() == 181 && out.is_empty(),
         "human_grad: wrong slice lengths"
     );
 }
-/// `human_jac`: `x: [f64; 42]`, `p: [f64; 173]` -> `out: [f64; 364]` (11502 DAG nodes).
+/// `human_jac`: `x: [f64; 42]`, `p: [f64; 181]` -> `out: [f64; 364]` (11502 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -5820,7 +6343,7 @@ pub fn human_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn human_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 42 && p.len() == 173 && out.len() == 364,
+        x.len() == 42 && p.len() == 181 && out.len() == 364,
         "human_jac: wrong slice lengths"
     );
     let mut w = [0.0f64; 1244];
@@ -5853,11 +6376,11 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     out[4] = 1.0;
     out[2] = -0.25;
     out[5] = -0.25;
-    let t0 = p[128] * p[129];
+    let t0 = p[136] * p[137];
     w[0] = t0;
-    let t1 = p[11] + p[118];
+    let t1 = p[11] + p[126];
     w[1] = t1;
-    let t2 = p[107] + p[118] + t1;
+    let t2 = p[115] + p[126] + t1;
     w[2] = t2;
     let t3 = t2 * t2;
     let t4 = x[0] - x[7];
@@ -5865,7 +6388,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     let t5 = x[1] - x[8];
     w[4] = t5;
     let t6 = t4 * t4 + t5 * t5;
-    let t8 = if t0 != 0.0 { p[130] } else { if t3 < t6 { 1.0 } else { 0.0 } };
+    let t8 = if t0 != 0.0 { p[138] } else { if t3 < t6 { 1.0 } else { 0.0 } };
     w[5] = t8;
     let t9 = x[2].cos();
     w[6] = t9;
@@ -5873,7 +6396,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     w[7] = t10;
     let t11 = x[9] - t10;
     w[8] = t11;
-    let t12 = p[114] * t4;
+    let t12 = p[122] * t4;
     w[9] = t12;
     let t13 = t11 - t12;
     w[10] = t13;
@@ -5881,13 +6404,13 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     w[11] = t14;
     let t15 = x[10] - x[3] * t14;
     w[12] = t15;
-    let t16 = p[114] * t5;
+    let t16 = p[122] * t5;
     w[13] = t16;
     let t17 = t15 - t16;
     w[14] = t17;
     let t19 = t13 * t13 + t17 * t17;
     let t24 = if t0 != 0.0 {
-        p[131]
+        p[139]
     } else {
         let t18 = t4 * t13 + t5 * t17;
         if t18 < 0.0 {
@@ -5905,7 +6428,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     let t27 = if 1e-12 > t26 { 1e-12 } else { t26 };
     let t28 = 1.0 / t27;
     w[17] = t28;
-    let t29 = -p[114];
+    let t29 = -p[122];
     w[18] = t29;
     let t30 = t28 * t29;
     w[19] = t30;
@@ -5931,7 +6454,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     let t41 = t30 + t13 * t40;
     w[26] = t41;
     let t45 = if t0 != 0.0 {
-        p[132]
+        p[140]
     } else {
         let t43 = t4 * t17 - t5 * t13;
         if 0.0 < t43 { 1.0 } else { 0.0 }
@@ -6183,7 +6706,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     let t197 = if p[15] != 0.0 { t196 } else { 0.0 };
     w[97] = t197;
     out[9] = -(x[16] * t197);
-    let t198 = if p[119] < p[14] { p[119] } else { p[14] };
+    let t198 = if p[127] < p[14] { p[127] } else { p[14] };
     let t199 = p[12] - x[7];
     w[98] = t199;
     let t200 = p[13] - x[8];
@@ -6206,12 +6729,12 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     w[104] = t212;
     let t213 = t210 * t211 + t208 * t212;
     w[105] = t213;
-    let t214 = p[114] * t28;
+    let t214 = p[122] * t28;
     w[106] = t214;
     let t217 = if t32 != 0.0 {
         0.0
     } else {
-        let t215 = p[114] * t13;
+        let t215 = p[122] * t13;
         t215 + t215
     };
     let t218 = t217 * t36;
@@ -6270,9 +6793,9 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     w[120] = t251;
     let t252 = p[15] * p[24];
     w[121] = t252;
-    let t253 = p[128] * p[133];
+    let t253 = p[136] * p[141];
     w[122] = t253;
-    let t254 = t1 + (p[20] + p[118]);
+    let t254 = t1 + (p[20] + p[126]);
     w[123] = t254;
     let t255 = t254 * t254;
     let t256 = x[30] - x[7];
@@ -6280,23 +6803,23 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     let t257 = x[31] - x[8];
     w[125] = t257;
     let t258 = t256 * t256 + t257 * t257;
-    let t260 = if t253 != 0.0 { p[134] } else { if t255 < t258 { 1.0 } else { 0.0 } };
+    let t260 = if t253 != 0.0 { p[142] } else { if t255 < t258 { 1.0 } else { 0.0 } };
     w[126] = t260;
     let t261 = x[9] - x[32];
     w[127] = t261;
-    let t262 = p[114] * t256;
+    let t262 = p[122] * t256;
     w[128] = t262;
     let t263 = t261 - t262;
     w[129] = t263;
     let t264 = x[10] - x[33];
     w[130] = t264;
-    let t265 = p[114] * t257;
+    let t265 = p[122] * t257;
     w[131] = t265;
     let t266 = t264 - t265;
     w[132] = t266;
     let t268 = t263 * t263 + t266 * t266;
     let t273 = if t253 != 0.0 {
-        p[135]
+        p[143]
     } else {
         let t267 = t256 * t263 + t257 * t266;
         if t267 < 0.0 {
@@ -6314,7 +6837,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     let t276 = if 1e-12 > t275 { 1e-12 } else { t275 };
     let t277 = 1.0 / t276;
     w[135] = t277;
-    let t278 = p[114] * t277;
+    let t278 = p[122] * t277;
     w[136] = t278;
     let t279: f64 = if t275 < 1e-12 { 1.0 } else { 0.0 };
     w[137] = t279;
@@ -6323,7 +6846,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     let t283 = if t280 != 0.0 {
         0.0
     } else {
-        let t281 = p[114] * t263;
+        let t281 = p[122] * t263;
         t281 + t281
     };
     let t284 = 0.5 / t275;
@@ -6338,7 +6861,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     let t289 = t278 + t263 * t288;
     w[143] = t289;
     let t293 = if t253 != 0.0 {
-        p[136]
+        p[144]
     } else {
         let t291 = t256 * t266 - t257 * t263;
         if 0.0 < t291 { 1.0 } else { 0.0 }
@@ -6460,9 +6983,9 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     w[183] = t361;
     let t362 = p[15] * p[33];
     w[184] = t362;
-    let t363 = p[128] * p[137];
+    let t363 = p[136] * p[145];
     w[185] = t363;
-    let t364 = t1 + (p[29] + p[118]);
+    let t364 = t1 + (p[29] + p[126]);
     w[186] = t364;
     let t365 = t364 * t364;
     let t366 = x[34] - x[7];
@@ -6470,23 +6993,23 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     let t367 = x[35] - x[8];
     w[188] = t367;
     let t368 = t366 * t366 + t367 * t367;
-    let t370 = if t363 != 0.0 { p[138] } else { if t365 < t368 { 1.0 } else { 0.0 } };
+    let t370 = if t363 != 0.0 { p[146] } else { if t365 < t368 { 1.0 } else { 0.0 } };
     w[189] = t370;
     let t371 = x[9] - x[36];
     w[190] = t371;
-    let t372 = p[114] * t366;
+    let t372 = p[122] * t366;
     w[191] = t372;
     let t373 = t371 - t372;
     w[192] = t373;
     let t374 = x[10] - x[37];
     w[193] = t374;
-    let t375 = p[114] * t367;
+    let t375 = p[122] * t367;
     w[194] = t375;
     let t376 = t374 - t375;
     w[195] = t376;
     let t378 = t373 * t373 + t376 * t376;
     let t383 = if t363 != 0.0 {
-        p[139]
+        p[147]
     } else {
         let t377 = t366 * t373 + t367 * t376;
         if t377 < 0.0 {
@@ -6504,7 +7027,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     let t386 = if 1e-12 > t385 { 1e-12 } else { t385 };
     let t387 = 1.0 / t386;
     w[198] = t387;
-    let t388 = p[114] * t387;
+    let t388 = p[122] * t387;
     w[199] = t388;
     let t389: f64 = if t385 < 1e-12 { 1.0 } else { 0.0 };
     w[200] = t389;
@@ -6513,7 +7036,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     let t393 = if t390 != 0.0 {
         0.0
     } else {
-        let t391 = p[114] * t373;
+        let t391 = p[122] * t373;
         t391 + t391
     };
     let t394 = 0.5 / t385;
@@ -6528,7 +7051,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     let t399 = t388 + t373 * t398;
     w[206] = t399;
     let t403 = if t363 != 0.0 {
-        p[140]
+        p[148]
     } else {
         let t401 = t366 * t376 - t367 * t373;
         if 0.0 < t401 { 1.0 } else { 0.0 }
@@ -6648,9 +7171,9 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     w[245] = t470;
     let t471 = p[15] * p[42];
     w[246] = t471;
-    let t472 = p[128] * p[141];
+    let t472 = p[136] * p[149];
     w[247] = t472;
-    let t473 = t1 + (p[38] + p[118]);
+    let t473 = t1 + (p[38] + p[126]);
     w[248] = t473;
     let t474 = t473 * t473;
     let t475 = x[38] - x[7];
@@ -6658,23 +7181,23 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     let t476 = x[39] - x[8];
     w[250] = t476;
     let t477 = t475 * t475 + t476 * t476;
-    let t479 = if t472 != 0.0 { p[142] } else { if t474 < t477 { 1.0 } else { 0.0 } };
+    let t479 = if t472 != 0.0 { p[150] } else { if t474 < t477 { 1.0 } else { 0.0 } };
     w[251] = t479;
     let t480 = x[9] - x[40];
     w[252] = t480;
-    let t481 = p[114] * t475;
+    let t481 = p[122] * t475;
     w[253] = t481;
     let t482 = t480 - t481;
     w[254] = t482;
     let t483 = x[10] - x[41];
     w[255] = t483;
-    let t484 = p[114] * t476;
+    let t484 = p[122] * t476;
     w[256] = t484;
     let t485 = t483 - t484;
     w[257] = t485;
     let t487 = t482 * t482 + t485 * t485;
     let t492 = if t472 != 0.0 {
-        p[143]
+        p[151]
     } else {
         let t486 = t475 * t482 + t476 * t485;
         if t486 < 0.0 {
@@ -6692,7 +7215,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     let t495 = if 1e-12 > t494 { 1e-12 } else { t494 };
     let t496 = 1.0 / t495;
     w[260] = t496;
-    let t497 = p[114] * t496;
+    let t497 = p[122] * t496;
     w[261] = t497;
     let t498: f64 = if t494 < 1e-12 { 1.0 } else { 0.0 };
     w[262] = t498;
@@ -6701,7 +7224,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     let t502 = if t499 != 0.0 {
         0.0
     } else {
-        let t500 = p[114] * t482;
+        let t500 = p[122] * t482;
         t500 + t500
     };
     let t503 = 0.5 / t494;
@@ -6716,7 +7239,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     let t508 = t497 + t482 * t507;
     w[268] = t508;
     let t512 = if t472 != 0.0 {
-        p[144]
+        p[152]
     } else {
         let t510 = t475 * t485 - t476 * t482;
         if 0.0 < t510 { 1.0 } else { 0.0 }
@@ -6947,13 +7470,13 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     let t663 = if t657 != 0.0 { t593 } else { t592 };
     let t664 = t663 - x[7];
     w[330] = t664;
-    let t665 = p[115] * t664;
+    let t665 = p[123] * t664;
     w[331] = t665;
     let t666 = if t660 != 0.0 { t592 } else { t593 };
     w[332] = t666;
     let t667 = t666 - x[7];
     w[333] = t667;
-    let t668 = p[115] * t667;
+    let t668 = p[123] * t667;
     w[334] = t668;
     let t669 = t665 - t668;
     let t670 = x[9] - t668;
@@ -6962,13 +7485,13 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     w[336] = t671;
     let t672 = t671 - x[8];
     w[337] = t672;
-    let t673 = p[115] * t672;
+    let t673 = p[123] * t672;
     w[338] = t673;
     let t674 = if t660 != 0.0 { t595 } else { t596 };
     w[339] = t674;
     let t675 = t674 - x[8];
     w[340] = t675;
-    let t676 = p[115] * t675;
+    let t676 = p[123] * t675;
     w[341] = t676;
     let t677 = t673 - t676;
     let t678 = x[10] - t676;
@@ -7266,7 +7789,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     let t812 = if 1e-12 > t810 { 1e-12 } else { t810 };
     let t813 = 1.0 / t812;
     w[359] = t813;
-    let t814 = p[115] * t813;
+    let t814 = p[123] * t813;
     w[381] = t814;
     let t815: f64 = if t810 < 1e-12 { 1.0 } else { 0.0 };
     w[382] = t815;
@@ -7280,7 +7803,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
         let t819 = if t816 != 0.0 {
             0.0
         } else {
-            let t817 = p[115] * t670;
+            let t817 = p[123] * t670;
             t817 + t817
         };
         t819 * t820
@@ -7299,7 +7822,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     let t832 = if 1e-12 > t830 { 1e-12 } else { t830 };
     let t833 = 1.0 / t832;
     w[389] = t833;
-    let t834 = p[115] * t833;
+    let t834 = p[123] * t833;
     w[390] = t834;
     let t835: f64 = if t830 < 1e-12 { 1.0 } else { 0.0 };
     w[391] = t835;
@@ -7313,7 +7836,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
         let t839 = if t836 != 0.0 {
             0.0
         } else {
-            let t837 = p[115] * t722;
+            let t837 = p[123] * t722;
             t837 + t837
         };
         t839 * t840
@@ -7397,27 +7920,27 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     w[411] = t882;
     let t883 = if t758 != 0.0 { t882 } else { 0.0 };
     w[412] = t883;
-    let t884 = p[74] - p[72];
-    let t885 = p[75] - p[73];
+    let t884 = p[75] - p[73];
+    let t885 = p[76] - p[74];
     let t886 = t884 * t884 + t885 * t885;
     let t887: f64 = if t886 < 1e-20 { 1.0 } else { 0.0 };
     w[413] = t887;
-    let t888 = p[73] - x[8];
+    let t888 = p[74] - x[8];
     w[414] = t888;
-    let t889 = t885 * (p[72] - x[7]) - t884 * t888;
+    let t889 = t885 * (p[73] - x[7]) - t884 * t888;
     let t890: f64 = if t889 < 0.0 { 1.0 } else { 0.0 };
     let t891 = if t887 != 0.0 { 1.0 } else { t890 };
     let t895 = if t891 != 0.0 {
         1.0
     } else {
-        let t892 = (p[74] - x[7]) * (p[73] - p[75]) - (p[75] - x[8]) * (p[72] - p[74]);
+        let t892 = (p[75] - x[7]) * (p[74] - p[76]) - (p[76] - x[8]) * (p[73] - p[75]);
         if t892 < 0.0 { if t890 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
-    let t896 = if t891 != 0.0 { p[74] } else { p[72] };
-    let t897 = if t891 != 0.0 { p[72] } else { p[74] };
+    let t896 = if t891 != 0.0 { p[75] } else { p[73] };
+    let t897 = if t891 != 0.0 { p[73] } else { p[75] };
     let t898 = t896 - t897;
-    let t899 = if t891 != 0.0 { p[75] } else { p[73] };
-    let t900 = if t891 != 0.0 { p[73] } else { p[75] };
+    let t899 = if t891 != 0.0 { p[76] } else { p[74] };
+    let t900 = if t891 != 0.0 { p[74] } else { p[76] };
     let t901 = t899 - t900;
     let t902 = t898 * t898 + t901 * t901;
     let t903: f64 = if t902 < 1e-20 { 1.0 } else { 0.0 };
@@ -7451,7 +7974,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
         0.0
     };
     w[418] = t920;
-    let t921 = x[7] - p[72];
+    let t921 = x[7] - p[73];
     w[419] = t921;
     let t922 = t888 * t888 + t921 * t921;
     let t923 = if 1e-24 > t922 { 1e-24 } else { t922 };
@@ -7504,12 +8027,12 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     let t966 = if t960 != 0.0 { t897 } else { t896 };
     let t967 = t966 - x[7];
     w[430] = t967;
-    let t968 = p[115] * t967;
+    let t968 = p[123] * t967;
     w[431] = t968;
     let t969 = if t963 != 0.0 { t896 } else { t897 };
     let t970 = t969 - x[7];
     w[432] = t970;
-    let t971 = p[115] * t970;
+    let t971 = p[123] * t970;
     w[433] = t971;
     let t972 = t968 - t971;
     let t973 = x[9] - t971;
@@ -7518,13 +8041,13 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     w[435] = t974;
     let t975 = t974 - x[8];
     w[436] = t975;
-    let t976 = p[115] * t975;
+    let t976 = p[123] * t975;
     w[437] = t976;
     let t977 = if t963 != 0.0 { t899 } else { t900 };
     w[438] = t977;
     let t978 = t977 - x[8];
     w[439] = t978;
-    let t979 = p[115] * t978;
+    let t979 = p[123] * t978;
     w[440] = t979;
     let t980 = t976 - t979;
     let t981 = x[10] - t979;
@@ -7664,7 +8187,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     } else {
         0.0
     };
-    let t1061 = t1060 * (p[15] * p[76]);
+    let t1061 = t1060 * (p[15] * p[77]);
     w[462] = t1061;
     let t1062 = t910 + t955 * t955;
     let t1063 = if 1e-24 > t1062 { 1e-24 } else { t1062 };
@@ -7752,7 +8275,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     let t1115 = if 1e-12 > t1113 { 1e-12 } else { t1113 };
     let t1116 = 1.0 / t1115;
     w[485] = t1116;
-    let t1117 = p[115] * t1116;
+    let t1117 = p[123] * t1116;
     w[486] = t1117;
     let t1118: f64 = if t1113 < 1e-12 { 1.0 } else { 0.0 };
     w[487] = t1118;
@@ -7766,7 +8289,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
         let t1122 = if t1119 != 0.0 {
             0.0
         } else {
-            let t1120 = p[115] * t973;
+            let t1120 = p[123] * t973;
             t1120 + t1120
         };
         t1122 * t1123
@@ -7785,7 +8308,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     let t1135 = if 1e-12 > t1133 { 1e-12 } else { t1133 };
     let t1136 = 1.0 / t1135;
     w[494] = t1136;
-    let t1137 = p[115] * t1136;
+    let t1137 = p[123] * t1136;
     w[495] = t1137;
     let t1138: f64 = if t1133 < 1e-12 { 1.0 } else { 0.0 };
     w[496] = t1138;
@@ -7799,7 +8322,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
         let t1142 = if t1139 != 0.0 {
             0.0
         } else {
-            let t1140 = p[115] * t1025;
+            let t1140 = p[123] * t1025;
             t1140 + t1140
         };
         t1142 * t1143
@@ -7885,27 +8408,27 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     w[517] = t1186;
     let t1187 = t361 - x[18] * t470 - x[19] * t579 - x[20] * t883 - x[21] * t1186;
     w[518] = t1187;
-    let t1188 = p[79] - p[77];
-    let t1189 = p[80] - p[78];
+    let t1188 = p[81] - p[79];
+    let t1189 = p[82] - p[80];
     let t1190 = t1188 * t1188 + t1189 * t1189;
     let t1191: f64 = if t1190 < 1e-20 { 1.0 } else { 0.0 };
     w[519] = t1191;
-    let t1192 = p[78] - x[8];
+    let t1192 = p[80] - x[8];
     w[520] = t1192;
-    let t1193 = t1189 * (p[77] - x[7]) - t1188 * t1192;
+    let t1193 = t1189 * (p[79] - x[7]) - t1188 * t1192;
     let t1194: f64 = if t1193 < 0.0 { 1.0 } else { 0.0 };
     let t1195 = if t1191 != 0.0 { 1.0 } else { t1194 };
     let t1199 = if t1195 != 0.0 {
         1.0
     } else {
-        let t1196 = (p[79] - x[7]) * (p[78] - p[80]) - (p[80] - x[8]) * (p[77] - p[79]);
+        let t1196 = (p[81] - x[7]) * (p[80] - p[82]) - (p[82] - x[8]) * (p[79] - p[81]);
         if t1196 < 0.0 { if t1194 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
-    let t1200 = if t1195 != 0.0 { p[79] } else { p[77] };
-    let t1201 = if t1195 != 0.0 { p[77] } else { p[79] };
+    let t1200 = if t1195 != 0.0 { p[81] } else { p[79] };
+    let t1201 = if t1195 != 0.0 { p[79] } else { p[81] };
     let t1202 = t1200 - t1201;
-    let t1203 = if t1195 != 0.0 { p[80] } else { p[78] };
-    let t1204 = if t1195 != 0.0 { p[78] } else { p[80] };
+    let t1203 = if t1195 != 0.0 { p[82] } else { p[80] };
+    let t1204 = if t1195 != 0.0 { p[80] } else { p[82] };
     let t1205 = t1203 - t1204;
     let t1206 = t1202 * t1202 + t1205 * t1205;
     let t1207: f64 = if t1206 < 1e-20 { 1.0 } else { 0.0 };
@@ -7939,7 +8462,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
         0.0
     };
     w[524] = t1224;
-    let t1225 = x[7] - p[77];
+    let t1225 = x[7] - p[79];
     w[525] = t1225;
     let t1226 = t1192 * t1192 + t1225 * t1225;
     let t1227 = if 1e-24 > t1226 { 1e-24 } else { t1226 };
@@ -7992,12 +8515,12 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     let t1270 = if t1264 != 0.0 { t1201 } else { t1200 };
     let t1271 = t1270 - x[7];
     w[536] = t1271;
-    let t1272 = p[115] * t1271;
+    let t1272 = p[123] * t1271;
     w[537] = t1272;
     let t1273 = if t1267 != 0.0 { t1200 } else { t1201 };
     let t1274 = t1273 - x[7];
     w[538] = t1274;
-    let t1275 = p[115] * t1274;
+    let t1275 = p[123] * t1274;
     w[539] = t1275;
     let t1276 = t1272 - t1275;
     let t1277 = x[9] - t1275;
@@ -8006,13 +8529,13 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     w[541] = t1278;
     let t1279 = t1278 - x[8];
     w[542] = t1279;
-    let t1280 = p[115] * t1279;
+    let t1280 = p[123] * t1279;
     w[543] = t1280;
     let t1281 = if t1267 != 0.0 { t1203 } else { t1204 };
     w[544] = t1281;
     let t1282 = t1281 - x[8];
     w[545] = t1282;
-    let t1283 = p[115] * t1282;
+    let t1283 = p[123] * t1282;
     w[546] = t1283;
     let t1284 = t1280 - t1283;
     let t1285 = x[10] - t1283;
@@ -8152,7 +8675,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     } else {
         0.0
     };
-    let t1365 = t1364 * (p[15] * p[81]);
+    let t1365 = t1364 * (p[15] * p[83]);
     w[568] = t1365;
     let t1366 = t1214 + t1259 * t1259;
     let t1367 = if 1e-24 > t1366 { 1e-24 } else { t1366 };
@@ -8240,7 +8763,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     let t1419 = if 1e-12 > t1417 { 1e-12 } else { t1417 };
     let t1420 = 1.0 / t1419;
     w[591] = t1420;
-    let t1421 = p[115] * t1420;
+    let t1421 = p[123] * t1420;
     w[592] = t1421;
     let t1422: f64 = if t1417 < 1e-12 { 1.0 } else { 0.0 };
     w[593] = t1422;
@@ -8254,7 +8777,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
         let t1426 = if t1423 != 0.0 {
             0.0
         } else {
-            let t1424 = p[115] * t1277;
+            let t1424 = p[123] * t1277;
             t1424 + t1424
         };
         t1426 * t1427
@@ -8273,7 +8796,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     let t1439 = if 1e-12 > t1437 { 1e-12 } else { t1437 };
     let t1440 = 1.0 / t1439;
     w[600] = t1440;
-    let t1441 = p[115] * t1440;
+    let t1441 = p[123] * t1440;
     w[601] = t1441;
     let t1442: f64 = if t1437 < 1e-12 { 1.0 } else { 0.0 };
     w[602] = t1442;
@@ -8287,7 +8810,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
         let t1446 = if t1443 != 0.0 {
             0.0
         } else {
-            let t1444 = p[115] * t1329;
+            let t1444 = p[123] * t1329;
             t1444 + t1444
         };
         t1446 * t1447
@@ -8371,30 +8894,30 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     w[622] = t1489;
     let t1490 = if t1365 != 0.0 { t1489 } else { 0.0 };
     w[623] = t1490;
-    let t1491 = p[84] - p[82];
-    let t1492 = p[85] - p[83];
+    let t1491 = p[87] - p[85];
+    let t1492 = p[88] - p[86];
     let t1493 = t1491 * t1491 + t1492 * t1492;
     let t1494: f64 = if t1493 < 1e-20 { 1.0 } else { 0.0 };
     w[624] = t1494;
-    let t1495 = p[83] - x[8];
+    let t1495 = p[86] - x[8];
     w[625] = t1495;
-    let t1496 = t1492 * (p[82] - x[7]) - t1491 * t1495;
+    let t1496 = t1492 * (p[85] - x[7]) - t1491 * t1495;
     let t1497: f64 = if t1496 < 0.0 { 1.0 } else { 0.0 };
     let t1498 = if t1494 != 0.0 { 1.0 } else { t1497 };
     let t1502 = if t1498 != 0.0 {
         1.0
     } else {
-        let t1499 = (p[84] - x[7]) * (p[83] - p[85]) - (p[85] - x[8]) * (p[82] - p[84]);
+        let t1499 = (p[87] - x[7]) * (p[86] - p[88]) - (p[88] - x[8]) * (p[85] - p[87]);
         if t1499 < 0.0 { if t1497 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
     w[626] = t1502;
-    let t1503 = if t1498 != 0.0 { p[84] } else { p[82] };
+    let t1503 = if t1498 != 0.0 { p[87] } else { p[85] };
     w[627] = t1503;
-    let t1504 = if t1498 != 0.0 { p[82] } else { p[84] };
+    let t1504 = if t1498 != 0.0 { p[85] } else { p[87] };
     let t1505 = t1503 - t1504;
-    let t1506 = if t1498 != 0.0 { p[85] } else { p[83] };
+    let t1506 = if t1498 != 0.0 { p[88] } else { p[86] };
     w[628] = t1506;
-    let t1507 = if t1498 != 0.0 { p[83] } else { p[85] };
+    let t1507 = if t1498 != 0.0 { p[86] } else { p[88] };
     let t1508 = t1506 - t1507;
     let t1509 = t1505 * t1505 + t1508 * t1508;
     let t1510: f64 = if t1509 < 1e-20 { 1.0 } else { 0.0 };
@@ -8431,7 +8954,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
         0.0
     };
     w[635] = t1527;
-    let t1528 = x[7] - p[82];
+    let t1528 = x[7] - p[85];
     w[636] = t1528;
     let t1529 = t1495 * t1495 + t1528 * t1528;
     w[637] = t1529;
@@ -8490,13 +9013,13 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     w[652] = t1573;
     let t1574 = t1573 - x[7];
     w[653] = t1574;
-    let t1575 = p[115] * t1574;
+    let t1575 = p[123] * t1574;
     w[654] = t1575;
     let t1576 = if t1570 != 0.0 { t1503 } else { t1504 };
     w[655] = t1576;
     let t1577 = t1576 - x[7];
     w[656] = t1577;
-    let t1578 = p[115] * t1577;
+    let t1578 = p[123] * t1577;
     w[657] = t1578;
     let t1579 = t1575 - t1578;
     w[658] = t1579;
@@ -8506,13 +9029,13 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     w[660] = t1581;
     let t1582 = t1581 - x[8];
     w[661] = t1582;
-    let t1583 = p[115] * t1582;
+    let t1583 = p[123] * t1582;
     w[662] = t1583;
     let t1584 = if t1570 != 0.0 { t1506 } else { t1507 };
     w[663] = t1584;
     let t1585 = t1584 - x[8];
     w[664] = t1585;
-    let t1586 = p[115] * t1585;
+    let t1586 = p[123] * t1585;
     w[665] = t1586;
     let t1587 = t1583 - t1586;
     w[666] = t1587;
@@ -8744,7 +9267,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     } else {
         0.0
     };
-    let t1668 = t1667 * (p[15] * p[86]);
+    let t1668 = t1667 * (p[15] * p[89]);
     w[652] = t1668;
     let t1669 = t1517 + t1562 * t1562;
     let t1670 = if 1e-24 > t1669 { 1e-24 } else { t1669 };
@@ -8832,7 +9355,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     let t1722 = if 1e-12 > t1720 { 1e-12 } else { t1720 };
     let t1723 = 1.0 / t1722;
     w[695] = t1723;
-    let t1724 = p[115] * t1723;
+    let t1724 = p[123] * t1723;
     w[696] = t1724;
     let t1725: f64 = if t1720 < 1e-12 { 1.0 } else { 0.0 };
     w[697] = t1725;
@@ -8846,7 +9369,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
         let t1729 = if t1726 != 0.0 {
             0.0
         } else {
-            let t1727 = p[115] * t1580;
+            let t1727 = p[123] * t1580;
             t1727 + t1727
         };
         t1729 * t1730
@@ -8865,7 +9388,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     let t1742 = if 1e-12 > t1740 { 1e-12 } else { t1740 };
     let t1743 = 1.0 / t1742;
     w[704] = t1743;
-    let t1744 = p[115] * t1743;
+    let t1744 = p[123] * t1743;
     w[705] = t1744;
     let t1745: f64 = if t1740 < 1e-12 { 1.0 } else { 0.0 };
     w[706] = t1745;
@@ -8879,7 +9402,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
         let t1749 = if t1746 != 0.0 {
             0.0
         } else {
-            let t1747 = p[115] * t1632;
+            let t1747 = p[123] * t1632;
             t1747 + t1747
         };
         t1749 * t1750
@@ -8963,27 +9486,27 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     w[726] = t1792;
     let t1793 = if t1668 != 0.0 { t1792 } else { 0.0 };
     w[727] = t1793;
-    let t1794 = p[89] - p[87];
-    let t1795 = p[90] - p[88];
+    let t1794 = p[93] - p[91];
+    let t1795 = p[94] - p[92];
     let t1796 = t1794 * t1794 + t1795 * t1795;
     let t1797: f64 = if t1796 < 1e-20 { 1.0 } else { 0.0 };
     w[728] = t1797;
-    let t1798 = p[88] - x[8];
+    let t1798 = p[92] - x[8];
     w[729] = t1798;
-    let t1799 = t1795 * (p[87] - x[7]) - t1794 * t1798;
+    let t1799 = t1795 * (p[91] - x[7]) - t1794 * t1798;
     let t1800: f64 = if t1799 < 0.0 { 1.0 } else { 0.0 };
     let t1801 = if t1797 != 0.0 { 1.0 } else { t1800 };
     let t1805 = if t1801 != 0.0 {
         1.0
     } else {
-        let t1802 = (p[89] - x[7]) * (p[88] - p[90]) - (p[90] - x[8]) * (p[87] - p[89]);
+        let t1802 = (p[93] - x[7]) * (p[92] - p[94]) - (p[94] - x[8]) * (p[91] - p[93]);
         if t1802 < 0.0 { if t1800 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
-    let t1806 = if t1801 != 0.0 { p[89] } else { p[87] };
-    let t1807 = if t1801 != 0.0 { p[87] } else { p[89] };
+    let t1806 = if t1801 != 0.0 { p[93] } else { p[91] };
+    let t1807 = if t1801 != 0.0 { p[91] } else { p[93] };
     let t1808 = t1806 - t1807;
-    let t1809 = if t1801 != 0.0 { p[90] } else { p[88] };
-    let t1810 = if t1801 != 0.0 { p[88] } else { p[90] };
+    let t1809 = if t1801 != 0.0 { p[94] } else { p[92] };
+    let t1810 = if t1801 != 0.0 { p[92] } else { p[94] };
     let t1811 = t1809 - t1810;
     let t1812 = t1808 * t1808 + t1811 * t1811;
     let t1813: f64 = if t1812 < 1e-20 { 1.0 } else { 0.0 };
@@ -9017,7 +9540,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
         0.0
     };
     w[733] = t1830;
-    let t1831 = x[7] - p[87];
+    let t1831 = x[7] - p[91];
     w[734] = t1831;
     let t1832 = t1798 * t1798 + t1831 * t1831;
     let t1833 = if 1e-24 > t1832 { 1e-24 } else { t1832 };
@@ -9070,12 +9593,12 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     let t1876 = if t1870 != 0.0 { t1807 } else { t1806 };
     let t1877 = t1876 - x[7];
     w[745] = t1877;
-    let t1878 = p[115] * t1877;
+    let t1878 = p[123] * t1877;
     w[746] = t1878;
     let t1879 = if t1873 != 0.0 { t1806 } else { t1807 };
     let t1880 = t1879 - x[7];
     w[747] = t1880;
-    let t1881 = p[115] * t1880;
+    let t1881 = p[123] * t1880;
     w[748] = t1881;
     let t1882 = t1878 - t1881;
     let t1883 = x[9] - t1881;
@@ -9084,13 +9607,13 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     w[750] = t1884;
     let t1885 = t1884 - x[8];
     w[751] = t1885;
-    let t1886 = p[115] * t1885;
+    let t1886 = p[123] * t1885;
     w[752] = t1886;
     let t1887 = if t1873 != 0.0 { t1809 } else { t1810 };
     w[753] = t1887;
     let t1888 = t1887 - x[8];
     w[754] = t1888;
-    let t1889 = p[115] * t1888;
+    let t1889 = p[123] * t1888;
     w[755] = t1889;
     let t1890 = t1886 - t1889;
     let t1891 = x[10] - t1889;
@@ -9230,7 +9753,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     } else {
         0.0
     };
-    let t1971 = t1970 * (p[15] * p[91]);
+    let t1971 = t1970 * (p[15] * p[95]);
     w[777] = t1971;
     let t1972 = t1820 + t1865 * t1865;
     let t1973 = if 1e-24 > t1972 { 1e-24 } else { t1972 };
@@ -9318,7 +9841,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     let t2025 = if 1e-12 > t2023 { 1e-12 } else { t2023 };
     let t2026 = 1.0 / t2025;
     w[800] = t2026;
-    let t2027 = p[115] * t2026;
+    let t2027 = p[123] * t2026;
     w[801] = t2027;
     let t2028: f64 = if t2023 < 1e-12 { 1.0 } else { 0.0 };
     w[802] = t2028;
@@ -9332,7 +9855,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
         let t2032 = if t2029 != 0.0 {
             0.0
         } else {
-            let t2030 = p[115] * t1883;
+            let t2030 = p[123] * t1883;
             t2030 + t2030
         };
         t2032 * t2033
@@ -9351,7 +9874,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     let t2045 = if 1e-12 > t2043 { 1e-12 } else { t2043 };
     let t2046 = 1.0 / t2045;
     w[809] = t2046;
-    let t2047 = p[115] * t2046;
+    let t2047 = p[123] * t2046;
     w[810] = t2047;
     let t2048: f64 = if t2043 < 1e-12 { 1.0 } else { 0.0 };
     w[811] = t2048;
@@ -9365,7 +9888,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
         let t2052 = if t2049 != 0.0 {
             0.0
         } else {
-            let t2050 = p[115] * t1935;
+            let t2050 = p[123] * t1935;
             t2050 + t2050
         };
         t2052 * t2053
@@ -9449,27 +9972,28 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     w[831] = t2095;
     let t2096 = if t1971 != 0.0 { t2095 } else { 0.0 };
     w[832] = t2096;
-    let t2097 = p[94] - p[92];
-    let t2098 = p[95] - p[93];
+    let t2097 = p[99] - p[97];
+    let t2098 = p[100] - p[98];
     let t2099 = t2097 * t2097 + t2098 * t2098;
     let t2100: f64 = if t2099 < 1e-20 { 1.0 } else { 0.0 };
     w[833] = t2100;
-    let t2101 = p[93] - x[8];
+    let t2101 = p[98] - x[8];
     w[834] = t2101;
-    let t2102 = t2098 * (p[92] - x[7]) - t2097 * t2101;
+    let t2102 = t2098 * (p[97] - x[7]) - t2097 * t2101;
     let t2103: f64 = if t2102 < 0.0 { 1.0 } else { 0.0 };
     let t2104 = if t2100 != 0.0 { 1.0 } else { t2103 };
     let t2108 = if t2104 != 0.0 {
         1.0
     } else {
-        let t2105 = (p[94] - x[7]) * (p[93] - p[95]) - (p[95] - x[8]) * (p[92] - p[94]);
+        let t2105 = (p[99] - x[7]) * (p[98] - p[100])
+            - (p[100] - x[8]) * (p[97] - p[99]);
         if t2105 < 0.0 { if t2103 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
-    let t2109 = if t2104 != 0.0 { p[94] } else { p[92] };
-    let t2110 = if t2104 != 0.0 { p[92] } else { p[94] };
+    let t2109 = if t2104 != 0.0 { p[99] } else { p[97] };
+    let t2110 = if t2104 != 0.0 { p[97] } else { p[99] };
     let t2111 = t2109 - t2110;
-    let t2112 = if t2104 != 0.0 { p[95] } else { p[93] };
-    let t2113 = if t2104 != 0.0 { p[93] } else { p[95] };
+    let t2112 = if t2104 != 0.0 { p[100] } else { p[98] };
+    let t2113 = if t2104 != 0.0 { p[98] } else { p[100] };
     let t2114 = t2112 - t2113;
     let t2115 = t2111 * t2111 + t2114 * t2114;
     let t2116: f64 = if t2115 < 1e-20 { 1.0 } else { 0.0 };
@@ -9503,7 +10027,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
         0.0
     };
     w[838] = t2133;
-    let t2134 = x[7] - p[92];
+    let t2134 = x[7] - p[97];
     w[839] = t2134;
     let t2135 = t2101 * t2101 + t2134 * t2134;
     let t2136 = if 1e-24 > t2135 { 1e-24 } else { t2135 };
@@ -9556,12 +10080,12 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     let t2179 = if t2173 != 0.0 { t2110 } else { t2109 };
     let t2180 = t2179 - x[7];
     w[850] = t2180;
-    let t2181 = p[115] * t2180;
+    let t2181 = p[123] * t2180;
     w[851] = t2181;
     let t2182 = if t2176 != 0.0 { t2109 } else { t2110 };
     let t2183 = t2182 - x[7];
     w[852] = t2183;
-    let t2184 = p[115] * t2183;
+    let t2184 = p[123] * t2183;
     w[853] = t2184;
     let t2185 = t2181 - t2184;
     let t2186 = x[9] - t2184;
@@ -9570,13 +10094,13 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     w[855] = t2187;
     let t2188 = t2187 - x[8];
     w[856] = t2188;
-    let t2189 = p[115] * t2188;
+    let t2189 = p[123] * t2188;
     w[857] = t2189;
     let t2190 = if t2176 != 0.0 { t2112 } else { t2113 };
     w[858] = t2190;
     let t2191 = t2190 - x[8];
     w[859] = t2191;
-    let t2192 = p[115] * t2191;
+    let t2192 = p[123] * t2191;
     w[860] = t2192;
     let t2193 = t2189 - t2192;
     let t2194 = x[10] - t2192;
@@ -9716,7 +10240,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     } else {
         0.0
     };
-    let t2274 = t2273 * (p[15] * p[96]);
+    let t2274 = t2273 * (p[15] * p[101]);
     w[882] = t2274;
     let t2275 = t2123 + t2168 * t2168;
     let t2276 = if 1e-24 > t2275 { 1e-24 } else { t2275 };
@@ -9804,7 +10328,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     let t2328 = if 1e-12 > t2326 { 1e-12 } else { t2326 };
     let t2329 = 1.0 / t2328;
     w[905] = t2329;
-    let t2330 = p[115] * t2329;
+    let t2330 = p[123] * t2329;
     w[906] = t2330;
     let t2331: f64 = if t2326 < 1e-12 { 1.0 } else { 0.0 };
     w[907] = t2331;
@@ -9818,7 +10342,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
         let t2335 = if t2332 != 0.0 {
             0.0
         } else {
-            let t2333 = p[115] * t2186;
+            let t2333 = p[123] * t2186;
             t2333 + t2333
         };
         t2335 * t2336
@@ -9837,7 +10361,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     let t2348 = if 1e-12 > t2346 { 1e-12 } else { t2346 };
     let t2349 = 1.0 / t2348;
     w[914] = t2349;
-    let t2350 = p[115] * t2349;
+    let t2350 = p[123] * t2349;
     w[915] = t2350;
     let t2351: f64 = if t2346 < 1e-12 { 1.0 } else { 0.0 };
     w[916] = t2351;
@@ -9851,7 +10375,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
         let t2355 = if t2352 != 0.0 {
             0.0
         } else {
-            let t2353 = p[115] * t2238;
+            let t2353 = p[123] * t2238;
             t2353 + t2353
         };
         t2355 * t2356
@@ -9937,32 +10461,32 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     w[937] = t2399;
     let t2400 = t1187 - x[22] * t1490 - x[23] * t1793 - x[24] * t2096 - x[25] * t2399;
     w[938] = t2400;
-    let t2401 = p[99] - p[97];
-    let t2402 = p[100] - p[98];
+    let t2401 = p[105] - p[103];
+    let t2402 = p[106] - p[104];
     let t2403 = t2401 * t2401 + t2402 * t2402;
     let t2404: f64 = if t2403 < 1e-20 { 1.0 } else { 0.0 };
     w[939] = t2404;
-    let t2405 = p[98] - x[8];
+    let t2405 = p[104] - x[8];
     w[940] = t2405;
-    let t2406 = t2402 * (p[97] - x[7]) - t2401 * t2405;
+    let t2406 = t2402 * (p[103] - x[7]) - t2401 * t2405;
     let t2407: f64 = if t2406 < 0.0 { 1.0 } else { 0.0 };
     let t2408 = if t2404 != 0.0 { 1.0 } else { t2407 };
     let t2412 = if t2408 != 0.0 {
         1.0
     } else {
-        let t2409 = (p[99] - x[7]) * (p[98] - p[100])
-            - (p[100] - x[8]) * (p[97] - p[99]);
+        let t2409 = (p[105] - x[7]) * (p[104] - p[106])
+            - (p[106] - x[8]) * (p[103] - p[105]);
         if t2409 < 0.0 { if t2407 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
     w[941] = t2412;
-    let t2413 = if t2408 != 0.0 { p[99] } else { p[97] };
+    let t2413 = if t2408 != 0.0 { p[105] } else { p[103] };
     w[942] = t2413;
-    let t2414 = if t2408 != 0.0 { p[97] } else { p[99] };
+    let t2414 = if t2408 != 0.0 { p[103] } else { p[105] };
     w[943] = t2414;
     let t2415 = t2413 - t2414;
-    let t2416 = if t2408 != 0.0 { p[100] } else { p[98] };
+    let t2416 = if t2408 != 0.0 { p[106] } else { p[104] };
     w[944] = t2416;
-    let t2417 = if t2408 != 0.0 { p[98] } else { p[100] };
+    let t2417 = if t2408 != 0.0 { p[104] } else { p[106] };
     w[945] = t2417;
     let t2418 = t2416 - t2417;
     let t2419 = t2415 * t2415 + t2418 * t2418;
@@ -10000,7 +10524,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
         0.0
     };
     w[952] = t2437;
-    let t2438 = x[7] - p[97];
+    let t2438 = x[7] - p[103];
     w[953] = t2438;
     let t2439 = t2405 * t2405 + t2438 * t2438;
     w[954] = t2439;
@@ -10532,12 +11056,12 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     let t2482 = w[968];
     let t2483 = w[969];
     let t2484 = w[970];
-    let t2485 = p[115] * t2484;
+    let t2485 = p[123] * t2484;
     w[30] = t2485;
     let t2486 = if t2480 != 0.0 { t2413 } else { t2414 };
     let t2487 = t2486 - x[7];
     w[33] = t2487;
-    let t2488 = p[115] * t2487;
+    let t2488 = p[123] * t2487;
     w[35] = t2488;
     let t2489 = t2485 - t2488;
     let t2490 = x[9] - t2488;
@@ -10546,13 +11070,13 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     w[55] = t2491;
     let t2492 = t2491 - x[8];
     w[56] = t2492;
-    let t2493 = p[115] * t2492;
+    let t2493 = p[123] * t2492;
     w[57] = t2493;
     let t2494 = if t2480 != 0.0 { t2416 } else { t2417 };
     w[59] = t2494;
     let t2495 = t2494 - x[8];
     w[98] = t2495;
-    let t2496 = p[115] * t2495;
+    let t2496 = p[123] * t2495;
     w[101] = t2496;
     let t2497 = t2493 - t2496;
     let t2498 = x[10] - t2496;
@@ -10692,7 +11216,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     } else {
         0.0
     };
-    let t2578 = t2577 * (p[15] * p[101]);
+    let t2578 = t2577 * (p[15] * p[107]);
     w[379] = t2578;
     let t2579 = t2427 + t2472 * t2472;
     let t2580 = if 1e-24 > t2579 { 1e-24 } else { t2579 };
@@ -10780,7 +11304,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     let t2632 = if 1e-12 > t2630 { 1e-12 } else { t2630 };
     let t2633 = 1.0 / t2632;
     w[472] = t2633;
-    let t2634 = p[115] * t2633;
+    let t2634 = p[123] * t2633;
     w[473] = t2634;
     let t2635: f64 = if t2630 < 1e-12 { 1.0 } else { 0.0 };
     w[478] = t2635;
@@ -10794,7 +11318,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
         let t2639 = if t2636 != 0.0 {
             0.0
         } else {
-            let t2637 = p[115] * t2490;
+            let t2637 = p[123] * t2490;
             t2637 + t2637
         };
         t2639 * t2640
@@ -10813,7 +11337,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     let t2652 = if 1e-12 > t2650 { 1e-12 } else { t2650 };
     let t2653 = 1.0 / t2652;
     w[506] = t2653;
-    let t2654 = p[115] * t2653;
+    let t2654 = p[123] * t2653;
     w[509] = t2654;
     let t2655: f64 = if t2650 < 1e-12 { 1.0 } else { 0.0 };
     w[510] = t2655;
@@ -10827,7 +11351,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
         let t2659 = if t2656 != 0.0 {
             0.0
         } else {
-            let t2657 = p[115] * t2542;
+            let t2657 = p[123] * t2542;
             t2657 + t2657
         };
         t2659 * t2660
@@ -10911,28 +11435,28 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     w[586] = t2702;
     let t2703 = if t2578 != 0.0 { t2702 } else { 0.0 };
     w[588] = t2703;
-    let t2704 = p[104] - p[102];
-    let t2705 = p[105] - p[103];
+    let t2704 = p[111] - p[109];
+    let t2705 = p[112] - p[110];
     let t2706 = t2704 * t2704 + t2705 * t2705;
     let t2707: f64 = if t2706 < 1e-20 { 1.0 } else { 0.0 };
     w[608] = t2707;
-    let t2708 = p[103] - x[8];
+    let t2708 = p[110] - x[8];
     w[609] = t2708;
-    let t2709 = t2705 * (p[102] - x[7]) - t2704 * t2708;
+    let t2709 = t2705 * (p[109] - x[7]) - t2704 * t2708;
     let t2710: f64 = if t2709 < 0.0 { 1.0 } else { 0.0 };
     let t2711 = if t2707 != 0.0 { 1.0 } else { t2710 };
     let t2715 = if t2711 != 0.0 {
         1.0
     } else {
-        let t2712 = (p[104] - x[7]) * (p[103] - p[105])
-            - (p[105] - x[8]) * (p[102] - p[104]);
+        let t2712 = (p[111] - x[7]) * (p[110] - p[112])
+            - (p[112] - x[8]) * (p[109] - p[111]);
         if t2712 < 0.0 { if t2710 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
-    let t2716 = if t2711 != 0.0 { p[104] } else { p[102] };
-    let t2717 = if t2711 != 0.0 { p[102] } else { p[104] };
+    let t2716 = if t2711 != 0.0 { p[111] } else { p[109] };
+    let t2717 = if t2711 != 0.0 { p[109] } else { p[111] };
     let t2718 = t2716 - t2717;
-    let t2719 = if t2711 != 0.0 { p[105] } else { p[103] };
-    let t2720 = if t2711 != 0.0 { p[103] } else { p[105] };
+    let t2719 = if t2711 != 0.0 { p[112] } else { p[110] };
+    let t2720 = if t2711 != 0.0 { p[110] } else { p[112] };
     let t2721 = t2719 - t2720;
     let t2722 = t2718 * t2718 + t2721 * t2721;
     let t2723: f64 = if t2722 < 1e-20 { 1.0 } else { 0.0 };
@@ -10966,7 +11490,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
         0.0
     };
     w[616] = t2740;
-    let t2741 = x[7] - p[102];
+    let t2741 = x[7] - p[109];
     w[618] = t2741;
     let t2742 = t2708 * t2708 + t2741 * t2741;
     let t2743 = if 1e-24 > t2742 { 1e-24 } else { t2742 };
@@ -11019,12 +11543,12 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     let t2786 = if t2780 != 0.0 { t2717 } else { t2716 };
     let t2787 = t2786 - x[7];
     w[670] = t2787;
-    let t2788 = p[115] * t2787;
+    let t2788 = p[123] * t2787;
     w[673] = t2788;
     let t2789 = if t2783 != 0.0 { t2716 } else { t2717 };
     let t2790 = t2789 - x[7];
     w[676] = t2790;
-    let t2791 = p[115] * t2790;
+    let t2791 = p[123] * t2790;
     w[680] = t2791;
     let t2792 = t2788 - t2791;
     let t2793 = x[9] - t2791;
@@ -11033,13 +11557,13 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     w[682] = t2794;
     let t2795 = t2794 - x[8];
     w[688] = t2795;
-    let t2796 = p[115] * t2795;
+    let t2796 = p[123] * t2795;
     w[689] = t2796;
     let t2797 = if t2783 != 0.0 { t2719 } else { t2720 };
     w[690] = t2797;
     let t2798 = t2797 - x[8];
     w[692] = t2798;
-    let t2799 = p[115] * t2798;
+    let t2799 = p[123] * t2798;
     w[712] = t2799;
     let t2800 = t2796 - t2799;
     let t2801 = x[10] - t2799;
@@ -11179,7 +11703,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     } else {
         0.0
     };
-    let t2881 = t2880 * (p[15] * p[106]);
+    let t2881 = t2880 * (p[15] * p[113]);
     w[941] = t2881;
     let t2882 = t2730 + t2775 * t2775;
     let t2883 = if 1e-24 > t2882 { 1e-24 } else { t2882 };
@@ -11267,7 +11791,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     let t2935 = if 1e-12 > t2933 { 1e-12 } else { t2933 };
     let t2936 = 1.0 / t2935;
     w[980] = t2936;
-    let t2937 = p[115] * t2936;
+    let t2937 = p[123] * t2936;
     w[981] = t2937;
     let t2938: f64 = if t2933 < 1e-12 { 1.0 } else { 0.0 };
     w[982] = t2938;
@@ -11281,7 +11805,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
         let t2942 = if t2939 != 0.0 {
             0.0
         } else {
-            let t2940 = p[115] * t2793;
+            let t2940 = p[123] * t2793;
             t2940 + t2940
         };
         t2942 * t2943
@@ -11300,7 +11824,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     let t2955 = if 1e-12 > t2953 { 1e-12 } else { t2953 };
     let t2956 = 1.0 / t2955;
     w[989] = t2956;
-    let t2957 = p[115] * t2956;
+    let t2957 = p[123] * t2956;
     w[990] = t2957;
     let t2958: f64 = if t2953 < 1e-12 { 1.0 } else { 0.0 };
     w[991] = t2958;
@@ -11314,7 +11838,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
         let t2962 = if t2959 != 0.0 {
             0.0
         } else {
-            let t2960 = p[115] * t2845;
+            let t2960 = p[123] * t2845;
             t2960 + t2960
         };
         t2962 * t2963
@@ -11407,7 +11931,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     let t3014 = if t32 != 0.0 {
         0.0
     } else {
-        let t3012 = p[114] * t17;
+        let t3012 = p[122] * t17;
         t3012 + t3012
     };
     let t3015 = t3014 * t36;
@@ -11465,7 +11989,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     let t3050 = if t280 != 0.0 {
         0.0
     } else {
-        let t3048 = p[114] * t266;
+        let t3048 = p[122] * t266;
         t3048 + t3048
     };
     let t3051 = t3050 * t284;
@@ -11528,7 +12052,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     let t3087 = if t390 != 0.0 {
         0.0
     } else {
-        let t3085 = p[114] * t376;
+        let t3085 = p[122] * t376;
         t3085 + t3085
     };
     let t3088 = t3087 * t394;
@@ -11590,7 +12114,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     let t3123 = if t499 != 0.0 {
         0.0
     } else {
-        let t3121 = p[114] * t485;
+        let t3121 = p[122] * t485;
         t3121 + t3121
     };
     let t3124 = t3123 * t503;
@@ -11691,7 +12215,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
         let t3183 = if t816 != 0.0 {
             0.0
         } else {
-            let t3181 = p[115] * t678;
+            let t3181 = p[123] * t678;
             t3181 + t3181
         };
         t3183 * t820
@@ -11706,7 +12230,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
         let t3192 = if t836 != 0.0 {
             0.0
         } else {
-            let t3190 = p[115] * t724;
+            let t3190 = p[123] * t724;
             t3190 + t3190
         };
         t3192 * t840
@@ -11787,7 +12311,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
         let t3236 = if t1079 != 0.0 {
             0.0
         } else {
-            let t3234 = x[8] - p[73];
+            let t3234 = x[8] - p[74];
             t3234 + t3234
         };
         t3236 * t1082
@@ -11815,7 +12339,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
         let t3254 = if t1119 != 0.0 {
             0.0
         } else {
-            let t3252 = p[115] * t981;
+            let t3252 = p[123] * t981;
             t3252 + t3252
         };
         t3254 * t1123
@@ -11830,7 +12354,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
         let t3263 = if t1139 != 0.0 {
             0.0
         } else {
-            let t3261 = p[115] * t1027;
+            let t3261 = p[123] * t1027;
             t3261 + t3261
         };
         t3263 * t1143
@@ -11913,7 +12437,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
         let t3308 = if t1383 != 0.0 {
             0.0
         } else {
-            let t3306 = x[8] - p[78];
+            let t3306 = x[8] - p[80];
             t3306 + t3306
         };
         t3308 * t1386
@@ -11941,7 +12465,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
         let t3326 = if t1423 != 0.0 {
             0.0
         } else {
-            let t3324 = p[115] * t1285;
+            let t3324 = p[123] * t1285;
             t3324 + t3324
         };
         t3326 * t1427
@@ -11956,7 +12480,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
         let t3335 = if t1443 != 0.0 {
             0.0
         } else {
-            let t3333 = p[115] * t1331;
+            let t3333 = p[123] * t1331;
             t3333 + t3333
         };
         t3335 * t1447
@@ -12037,7 +12561,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
         let t3379 = if t1686 != 0.0 {
             0.0
         } else {
-            let t3377 = x[8] - p[83];
+            let t3377 = x[8] - p[86];
             t3377 + t3377
         };
         t3379 * t1689
@@ -12065,7 +12589,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
         let t3397 = if t1726 != 0.0 {
             0.0
         } else {
-            let t3395 = p[115] * t1588;
+            let t3395 = p[123] * t1588;
             t3395 + t3395
         };
         t3397 * t1730
@@ -12080,7 +12604,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
         let t3406 = if t1746 != 0.0 {
             0.0
         } else {
-            let t3404 = p[115] * t1634;
+            let t3404 = p[123] * t1634;
             t3404 + t3404
         };
         t3406 * t1750
@@ -12161,7 +12685,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
         let t3450 = if t1989 != 0.0 {
             0.0
         } else {
-            let t3448 = x[8] - p[88];
+            let t3448 = x[8] - p[92];
             t3448 + t3448
         };
         t3450 * t1992
@@ -12190,7 +12714,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
         let t3468 = if t2029 != 0.0 {
             0.0
         } else {
-            let t3466 = p[115] * t1891;
+            let t3466 = p[123] * t1891;
             t3466 + t3466
         };
         t3468 * t2033
@@ -12205,7 +12729,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
         let t3477 = if t2049 != 0.0 {
             0.0
         } else {
-            let t3475 = p[115] * t1937;
+            let t3475 = p[123] * t1937;
             t3475 + t3475
         };
         t3477 * t2053
@@ -12850,7 +13374,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
         let t3521 = if t2292 != 0.0 {
             0.0
         } else {
-            let t3519 = x[8] - p[93];
+            let t3519 = x[8] - p[98];
             t3519 + t3519
         };
         t3521 * t2295
@@ -12878,7 +13402,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
         let t3539 = if t2332 != 0.0 {
             0.0
         } else {
-            let t3537 = p[115] * t2194;
+            let t3537 = p[123] * t2194;
             t3537 + t3537
         };
         t3539 * t2336
@@ -12893,7 +13417,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
         let t3548 = if t2352 != 0.0 {
             0.0
         } else {
-            let t3546 = p[115] * t2240;
+            let t3546 = p[123] * t2240;
             t3546 + t3546
         };
         t3548 * t2356
@@ -12975,7 +13499,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
         let t3593 = if t2596 != 0.0 {
             0.0
         } else {
-            let t3591 = x[8] - p[98];
+            let t3591 = x[8] - p[104];
             t3591 + t3591
         };
         t3593 * t2599
@@ -13003,7 +13527,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
         let t3611 = if t2636 != 0.0 {
             0.0
         } else {
-            let t3609 = p[115] * t2498;
+            let t3609 = p[123] * t2498;
             t3609 + t3609
         };
         t3611 * t2640
@@ -13018,7 +13542,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
         let t3620 = if t2656 != 0.0 {
             0.0
         } else {
-            let t3618 = p[115] * t2544;
+            let t3618 = p[123] * t2544;
             t3618 + t3618
         };
         t3620 * t2660
@@ -13099,7 +13623,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
         let t3664 = if t2899 != 0.0 {
             0.0
         } else {
-            let t3662 = x[8] - p[103];
+            let t3662 = x[8] - p[110];
             t3662 + t3662
         };
         t3664 * t2902
@@ -13127,7 +13651,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
         let t3682 = if t2939 != 0.0 {
             0.0
         } else {
-            let t3680 = p[115] * t2801;
+            let t3680 = p[123] * t2801;
             t3680 + t3680
         };
         t3682 * t2943
@@ -13142,7 +13666,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
         let t3691 = if t2959 != 0.0 {
             0.0
         } else {
-            let t3689 = p[115] * t2847;
+            let t3689 = p[123] * t2847;
             t3689 + t3689
         };
         t3691 * t2963
@@ -17794,7 +18318,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     let t5917 = if t471 != 0.0 { t5916 } else { 0.0 };
     w[696] = t5917;
     out[73] = -(x[19] * t5917);
-    out[74] = p[117] * 2.0;
+    out[74] = p[125] * 2.0;
     let t5918: f64 = if p[15] != 0.0 { 1.0 } else { 0.0 };
     w[697] = t5918;
     out[75] = -t5918;
@@ -17807,9 +18331,9 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     let t5921: f64 = if t471 != 0.0 { 1.0 } else { 0.0 };
     w[704] = t5921;
     out[78] = -t5921;
-    let t5922 = p[128] * p[145];
+    let t5922 = p[136] * p[153];
     w[705] = t5922;
-    let t5923 = p[114] * t2 - t26;
+    let t5923 = p[122] * t2 - t26;
     w[707] = t5923;
     let t5926 = t11 * t5633 + t15 * t4256;
     w[710] = t5926;
@@ -17820,14 +18344,14 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     } else {
         t4261 * t5930
     };
-    let t5939 = x[9] + p[116] * t5938;
+    let t5939 = x[9] + p[124] * t5938;
     w[714] = t5939;
     let t5944 = if t8 != 0.0 {
         if t24 != 0.0 { t5630 * t5923 } else { t4256 * t5926 - t15 }
     } else {
         t5638 * t5930
     };
-    let t5945 = x[10] + p[116] * t5944;
+    let t5945 = x[10] + p[124] * t5944;
     w[715] = t5945;
     let t5953 = if p[15] != 0.0 {
         let t5924 = -t37;
@@ -17851,8 +18375,8 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
         } else {
             t5930 * t4829 + t5638 * t5931
         };
-        let t5951 = t4264 * (p[116] * t5933) + t5939 * t109
-            + (t5945 * t4830 + t5639 * (p[116] * t5950));
+        let t5951 = t4264 * (p[124] * t5933) + t5939 * t109
+            + (t5945 * t4830 + t5639 * (p[124] * t5950));
         -t5951
     } else {
         0.0
@@ -17860,7 +18384,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     let t5954 = t5953 + (x[13] * t110 + x[14] * t4831);
     w[716] = t5954;
     out[80] = if t5922 != 0.0 {
-        if p[146] != 0.0 { t5954 } else { 0.0 }
+        if p[154] != 0.0 { t5954 } else { 0.0 }
     } else {
         x[16] * t5954
     };
@@ -17886,8 +18410,8 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
         } else {
             t5930 * t4841 + t5638 * t5962
         };
-        let t5970 = t4264 * (p[116] * t5964) + t5939 * t145
-            + (t5945 * t4842 + t5639 * (p[116] * t5969));
+        let t5970 = t4264 * (p[124] * t5964) + t5939 * t145
+            + (t5945 * t4842 + t5639 * (p[124] * t5969));
         -t5970
     } else {
         0.0
@@ -17895,7 +18419,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     let t5973 = t5972 + (x[13] * t146 + x[14] * t4843);
     w[717] = t5973;
     out[81] = if t5922 != 0.0 {
-        if p[146] != 0.0 { t5973 } else { 0.0 }
+        if p[154] != 0.0 { t5973 } else { 0.0 }
     } else {
         x[16] * t5973
     };
@@ -17913,8 +18437,8 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
         } else {
             t5930 * t4847 + t5638 * t5981
         };
-        let t5989 = t4264 * (p[116] * t5983) + t5939 * t172
-            + (t5945 * t4848 + t5639 * (p[116] * t5988));
+        let t5989 = t4264 * (p[124] * t5983) + t5939 * t172
+            + (t5945 * t4848 + t5639 * (p[124] * t5988));
         -t5989
     } else {
         0.0
@@ -17922,7 +18446,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     let t5992 = t5991 + (x[13] * t173 + x[14] * t4849);
     w[719] = t5992;
     out[82] = if t5922 != 0.0 {
-        if p[146] != 0.0 { t5992 } else { 0.0 }
+        if p[154] != 0.0 { t5992 } else { 0.0 }
     } else {
         x[16] * t5992
     };
@@ -17940,8 +18464,8 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
         } else {
             t5930 * t4853 + t5638 * t6000
         };
-        let t6008 = t4264 * (p[116] * t6002) + t5939 * t196
-            + (t5945 * t4854 + t5639 * (p[116] * t6007));
+        let t6008 = t4264 * (p[124] * t6002) + t5939 * t196
+            + (t5945 * t4854 + t5639 * (p[124] * t6007));
         -t6008
     } else {
         0.0
@@ -17949,7 +18473,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     let t6011 = t6010 + (x[13] * t197 + x[14] * t4855);
     w[720] = t6011;
     out[83] = if t5922 != 0.0 {
-        if p[146] != 0.0 { t6011 } else { 0.0 }
+        if p[154] != 0.0 { t6011 } else { 0.0 }
     } else {
         x[16] * t6011
     };
@@ -17975,8 +18499,8 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
         } else {
             t5930 * t4865 + t5638 * t6019
         };
-        let t6027 = t4264 * (p[116] * t6021) + t5939 * t250
-            + (t5945 * t4866 + t5639 * (p[116] * t6026));
+        let t6027 = t4264 * (p[124] * t6021) + t5939 * t250
+            + (t5945 * t4866 + t5639 * (p[124] * t6026));
         -t6027
     } else {
         0.0
@@ -19011,7 +19535,7 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     let t6011 = w[720];
     let t6030 = w[721];
     out[84] = if t5922 != 0.0 {
-        if p[146] != 0.0 { t6030 } else { 0.0 }
+        if p[154] != 0.0 { t6030 } else { 0.0 }
     } else {
         x[16] * t6030
     };
@@ -19037,15 +19561,15 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
         } else {
             t5930 * t5152 + t5638 * t6038
         };
-        let t6046 = t4264 * (p[116] * t6040) + t5939 * t3046
-            + (t5945 * t5153 + t5639 * (p[116] * t6045));
+        let t6046 = t4264 * (p[124] * t6040) + t5939 * t3046
+            + (t5945 * t5153 + t5639 * (p[124] * t6045));
         -t6046
     } else {
         0.0
     };
     let t6049 = t6048 + (x[13] * t3047 + x[14] * t5154);
     out[85] = if t5922 != 0.0 {
-        if p[146] != 0.0 { t6049 } else { 0.0 }
+        if p[154] != 0.0 { t6049 } else { 0.0 }
     } else {
         x[16] * t6049
     };
@@ -19063,15 +19587,15 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
         } else {
             t5930 * t5421 + t5638 * t6056
         };
-        let t6064 = t4264 * (1.0 + p[116] * t6058) + t5939 * t3744
-            + (t5945 * t5422 + t5639 * (p[116] * t6063));
+        let t6064 = t4264 * (1.0 + p[124] * t6058) + t5939 * t3744
+            + (t5945 * t5422 + t5639 * (p[124] * t6063));
         -t6064
     } else {
         0.0
     };
     let t6067 = t6066 + (x[13] * t3745 + x[14] * t5423);
     out[86] = if t5922 != 0.0 {
-        if p[146] != 0.0 { t6067 } else { 0.0 }
+        if p[154] != 0.0 { t6067 } else { 0.0 }
     } else {
         x[16] * t6067
     };
@@ -19088,41 +19612,41 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
         } else {
             t5930 * t5527 + t5638 * t6073
         };
-        let t6081 = t4264 * (p[116] * t6075) + t5939 * t4006
-            + (t5945 * t5528 + t5639 * (1.0 + p[116] * t6080));
+        let t6081 = t4264 * (p[124] * t6075) + t5939 * t4006
+            + (t5945 * t5528 + t5639 * (1.0 + p[124] * t6080));
         -t6081
     } else {
         0.0
     };
     let t6084 = t6083 + (x[13] * t4007 + x[14] * t5529);
     out[87] = if t5922 != 0.0 {
-        if p[146] != 0.0 { t6084 } else { 0.0 }
+        if p[154] != 0.0 { t6084 } else { 0.0 }
     } else {
         x[16] * t6084
     };
     out[88] = if t5922 != 0.0 {
-        if p[146] != 0.0 { t4265 } else { 0.0 }
+        if p[154] != 0.0 { t4265 } else { 0.0 }
     } else {
         x[16] * t4265
     };
     out[89] = if t5922 != 0.0 {
-        if p[146] != 0.0 { t5640 } else { 0.0 }
+        if p[154] != 0.0 { t5640 } else { 0.0 }
     } else {
         x[16] * t5640
     };
     out[90] = if t5922 != 0.0 {
-        if p[146] != 0.0 { t5918 } else { 0.0 }
+        if p[154] != 0.0 { t5918 } else { 0.0 }
     } else {
         x[16] * t5918
     };
     out[91] = if t5922 != 0.0 {
-        if p[146] != 0.0 { 0.0 } else { 1.0 }
+        if p[154] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t6095 = if p[15] != 0.0 { -(t5939 * t4264 + t5639 * t5945) } else { 1.0 };
         t6095 + (x[13] * t4265 + x[14] * t5640 + x[15] * t5918)
     };
-    let t6097 = p[128] * p[147];
-    let t6098 = p[114] * t254 - t275;
+    let t6097 = p[136] * p[155];
+    let t6098 = p[122] * t254 - t275;
     let t6101 = t261 * t5644 + t264 * t4270;
     let t6105 = 4.0 * t254 - t323;
     let t6113 = if t260 != 0.0 {
@@ -19130,13 +19654,13 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     } else {
         t4275 * t6105
     };
-    let t6114 = x[9] + p[116] * t6113;
+    let t6114 = x[9] + p[124] * t6113;
     let t6119 = if t260 != 0.0 {
         if t273 != 0.0 { t5641 * t6098 } else { t4270 * t6101 - t264 }
     } else {
         t5649 * t6105
     };
-    let t6120 = x[10] + p[116] * t6119;
+    let t6120 = x[10] + p[124] * t6119;
     let t6128 = if t252 != 0.0 {
         let t6099 = -t285;
         let t6102 = t261 * t4876 + t264 * t315;
@@ -19159,15 +19683,15 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
         } else {
             t6105 * t4881 + t5649 * t6106
         };
-        let t6126 = t4278 * (p[116] * t6108) + t6114 * t359
-            + (t6120 * t4882 + t5650 * (p[116] * t6125));
+        let t6126 = t4278 * (p[124] * t6108) + t6114 * t359
+            + (t6120 * t4882 + t5650 * (p[124] * t6125));
         -t6126
     } else {
         0.0
     };
     let t6129 = t6128 + (x[13] * t360 + x[14] * t4883);
     out[92] = if t6097 != 0.0 {
-        if p[148] != 0.0 { t6129 } else { 0.0 }
+        if p[156] != 0.0 { t6129 } else { 0.0 }
     } else {
         x[17] * t6129
     };
@@ -19193,15 +19717,15 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
         } else {
             t6105 * t5164 + t5649 * t6137
         };
-        let t6145 = t4278 * (p[116] * t6139) + t6114 * t3082
-            + (t6120 * t5165 + t5650 * (p[116] * t6144));
+        let t6145 = t4278 * (p[124] * t6139) + t6114 * t3082
+            + (t6120 * t5165 + t5650 * (p[124] * t6144));
         -t6145
     } else {
         0.0
     };
     let t6148 = t6147 + (x[13] * t3083 + x[14] * t5166);
     out[93] = if t6097 != 0.0 {
-        if p[148] != 0.0 { t6148 } else { 0.0 }
+        if p[156] != 0.0 { t6148 } else { 0.0 }
     } else {
         x[17] * t6148
     };
@@ -19219,15 +19743,15 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
         } else {
             t6105 * t5427 + t5649 * t6155
         };
-        let t6163 = t4278 * (1.0 + p[116] * t6157) + t6114 * t3763
-            + (t6120 * t5428 + t5650 * (p[116] * t6162));
+        let t6163 = t4278 * (1.0 + p[124] * t6157) + t6114 * t3763
+            + (t6120 * t5428 + t5650 * (p[124] * t6162));
         -t6163
     } else {
         0.0
     };
     let t6166 = t6165 + (x[13] * t3764 + x[14] * t5429);
     out[94] = if t6097 != 0.0 {
-        if p[148] != 0.0 { t6166 } else { 0.0 }
+        if p[156] != 0.0 { t6166 } else { 0.0 }
     } else {
         x[17] * t6166
     };
@@ -19244,35 +19768,35 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
         } else {
             t6105 * t5533 + t5649 * t6172
         };
-        let t6180 = t4278 * (p[116] * t6174) + t6114 * t4025
-            + (t6120 * t5534 + t5650 * (1.0 + p[116] * t6179));
+        let t6180 = t4278 * (p[124] * t6174) + t6114 * t4025
+            + (t6120 * t5534 + t5650 * (1.0 + p[124] * t6179));
         -t6180
     } else {
         0.0
     };
     let t6183 = t6182 + (x[13] * t4026 + x[14] * t5535);
     out[95] = if t6097 != 0.0 {
-        if p[148] != 0.0 { t6183 } else { 0.0 }
+        if p[156] != 0.0 { t6183 } else { 0.0 }
     } else {
         x[17] * t6183
     };
     out[96] = if t6097 != 0.0 {
-        if p[148] != 0.0 { t4279 } else { 0.0 }
+        if p[156] != 0.0 { t4279 } else { 0.0 }
     } else {
         x[17] * t4279
     };
     out[97] = if t6097 != 0.0 {
-        if p[148] != 0.0 { t5651 } else { 0.0 }
+        if p[156] != 0.0 { t5651 } else { 0.0 }
     } else {
         x[17] * t5651
     };
     out[98] = if t6097 != 0.0 {
-        if p[148] != 0.0 { t5919 } else { 0.0 }
+        if p[156] != 0.0 { t5919 } else { 0.0 }
     } else {
         x[17] * t5919
     };
     out[99] = if t6097 != 0.0 {
-        if p[148] != 0.0 { 0.0 } else { 1.0 }
+        if p[156] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t6194 = if t252 != 0.0 { -(t6114 * t4278 + t5650 * t6120) } else { 1.0 };
         t6194 + (x[13] * t4279 + x[14] * t5651 + x[15] * t5919)
@@ -19299,15 +19823,15 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
         } else {
             t6105 * t5819 + t5649 * t6201
         };
-        let t6209 = t4278 * (p[116] * t6203) + t6114 * t4504
-            + (t6120 * t5820 + t5650 * (p[116] * t6208));
+        let t6209 = t4278 * (p[124] * t6203) + t6114 * t4504
+            + (t6120 * t5820 + t5650 * (p[124] * t6208));
         -t6209
     } else {
         0.0
     };
     let t6212 = t6211 + (x[13] * t4505 + x[14] * t5821);
     out[100] = if t6097 != 0.0 {
-        if p[148] != 0.0 { t6212 } else { 0.0 }
+        if p[156] != 0.0 { t6212 } else { 0.0 }
     } else {
         x[17] * t6212
     };
@@ -19333,15 +19857,15 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
         } else {
             t6105 * t5831 + t5649 * t6220
         };
-        let t6228 = t4278 * (p[116] * t6222) + t6114 * t4540
-            + (t6120 * t5832 + t5650 * (p[116] * t6227));
+        let t6228 = t4278 * (p[124] * t6222) + t6114 * t4540
+            + (t6120 * t5832 + t5650 * (p[124] * t6227));
         -t6228
     } else {
         0.0
     };
     let t6231 = t6230 + (x[13] * t4541 + x[14] * t5833);
     out[101] = if t6097 != 0.0 {
-        if p[148] != 0.0 { t6231 } else { 0.0 }
+        if p[156] != 0.0 { t6231 } else { 0.0 }
     } else {
         x[17] * t6231
     };
@@ -19363,15 +19887,15 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
         } else {
             t6105 * t5837 + t5649 * t6239
         };
-        let t6247 = t4278 * (p[116] * t6241) + t6114 * t4561
-            + (t6120 * t5838 + t5650 * (p[116] * t6246));
+        let t6247 = t4278 * (p[124] * t6241) + t6114 * t4561
+            + (t6120 * t5838 + t5650 * (p[124] * t6246));
         -t6247
     } else {
         0.0
     };
     let t6250 = t6249 + (x[13] * t4562 + x[14] * t5839);
     out[102] = if t6097 != 0.0 {
-        if p[148] != 0.0 { t6250 } else { 0.0 }
+        if p[156] != 0.0 { t6250 } else { 0.0 }
     } else {
         x[17] * t6250
     };
@@ -19389,20 +19913,20 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
         } else {
             t6105 * t5843 + t5649 * t6258
         };
-        let t6266 = t4278 * (p[116] * t6260) + t6114 * t4582
-            + (t6120 * t5844 + t5650 * (p[116] * t6265));
+        let t6266 = t4278 * (p[124] * t6260) + t6114 * t4582
+            + (t6120 * t5844 + t5650 * (p[124] * t6265));
         -t6266
     } else {
         0.0
     };
     let t6269 = t6268 + (x[13] * t4583 + x[14] * t5845);
     out[103] = if t6097 != 0.0 {
-        if p[148] != 0.0 { t6269 } else { 0.0 }
+        if p[156] != 0.0 { t6269 } else { 0.0 }
     } else {
         x[17] * t6269
     };
-    let t6272 = p[128] * p[149];
-    let t6273 = p[114] * t364 - t385;
+    let t6272 = p[136] * p[157];
+    let t6273 = p[122] * t364 - t385;
     let t6276 = t371 * t5655 + t374 * t4284;
     let t6280 = 4.0 * t364 - t433;
     let t6288 = if t370 != 0.0 {
@@ -19410,13 +19934,13 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     } else {
         t4289 * t6280
     };
-    let t6289 = x[9] + p[116] * t6288;
+    let t6289 = x[9] + p[124] * t6288;
     let t6294 = if t370 != 0.0 {
         if t383 != 0.0 { t5652 * t6273 } else { t4284 * t6276 - t374 }
     } else {
         t5660 * t6280
     };
-    let t6295 = x[10] + p[116] * t6294;
+    let t6295 = x[10] + p[124] * t6294;
     let t6303 = if t362 != 0.0 {
         let t6274 = -t395;
         let t6277 = t371 * t4893 + t374 * t425;
@@ -19439,15 +19963,15 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
         } else {
             t6280 * t4898 + t5660 * t6281
         };
-        let t6301 = t4292 * (p[116] * t6283) + t6289 * t469
-            + (t6295 * t4899 + t5661 * (p[116] * t6300));
+        let t6301 = t4292 * (p[124] * t6283) + t6289 * t469
+            + (t6295 * t4899 + t5661 * (p[124] * t6300));
         -t6301
     } else {
         0.0
     };
     let t6304 = t6303 + (x[13] * t470 + x[14] * t4900);
     out[104] = if t6272 != 0.0 {
-        if p[150] != 0.0 { t6304 } else { 0.0 }
+        if p[158] != 0.0 { t6304 } else { 0.0 }
     } else {
         x[18] * t6304
     };
@@ -19473,15 +19997,15 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
         } else {
             t6280 * t5177 + t5660 * t6312
         };
-        let t6320 = t4292 * (p[116] * t6314) + t6289 * t3119
-            + (t6295 * t5178 + t5661 * (p[116] * t6319));
+        let t6320 = t4292 * (p[124] * t6314) + t6289 * t3119
+            + (t6295 * t5178 + t5661 * (p[124] * t6319));
         -t6320
     } else {
         0.0
     };
     let t6323 = t6322 + (x[13] * t3120 + x[14] * t5179);
     out[105] = if t6272 != 0.0 {
-        if p[150] != 0.0 { t6323 } else { 0.0 }
+        if p[158] != 0.0 { t6323 } else { 0.0 }
     } else {
         x[18] * t6323
     };
@@ -19499,15 +20023,15 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
         } else {
             t6280 * t5433 + t5660 * t6330
         };
-        let t6338 = t4292 * (1.0 + p[116] * t6332) + t6289 * t3782
-            + (t6295 * t5434 + t5661 * (p[116] * t6337));
+        let t6338 = t4292 * (1.0 + p[124] * t6332) + t6289 * t3782
+            + (t6295 * t5434 + t5661 * (p[124] * t6337));
         -t6338
     } else {
         0.0
     };
     let t6341 = t6340 + (x[13] * t3783 + x[14] * t5435);
     out[106] = if t6272 != 0.0 {
-        if p[150] != 0.0 { t6341 } else { 0.0 }
+        if p[158] != 0.0 { t6341 } else { 0.0 }
     } else {
         x[18] * t6341
     };
@@ -19524,35 +20048,35 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
         } else {
             t6280 * t5539 + t5660 * t6347
         };
-        let t6355 = t4292 * (p[116] * t6349) + t6289 * t4044
-            + (t6295 * t5540 + t5661 * (1.0 + p[116] * t6354));
+        let t6355 = t4292 * (p[124] * t6349) + t6289 * t4044
+            + (t6295 * t5540 + t5661 * (1.0 + p[124] * t6354));
         -t6355
     } else {
         0.0
     };
     let t6358 = t6357 + (x[13] * t4045 + x[14] * t5541);
     out[107] = if t6272 != 0.0 {
-        if p[150] != 0.0 { t6358 } else { 0.0 }
+        if p[158] != 0.0 { t6358 } else { 0.0 }
     } else {
         x[18] * t6358
     };
     out[108] = if t6272 != 0.0 {
-        if p[150] != 0.0 { t4293 } else { 0.0 }
+        if p[158] != 0.0 { t4293 } else { 0.0 }
     } else {
         x[18] * t4293
     };
     out[109] = if t6272 != 0.0 {
-        if p[150] != 0.0 { t5662 } else { 0.0 }
+        if p[158] != 0.0 { t5662 } else { 0.0 }
     } else {
         x[18] * t5662
     };
     out[110] = if t6272 != 0.0 {
-        if p[150] != 0.0 { t5920 } else { 0.0 }
+        if p[158] != 0.0 { t5920 } else { 0.0 }
     } else {
         x[18] * t5920
     };
     out[111] = if t6272 != 0.0 {
-        if p[150] != 0.0 { 0.0 } else { 1.0 }
+        if p[158] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t6369 = if t362 != 0.0 { -(t6289 * t4292 + t5661 * t6295) } else { 1.0 };
         t6369 + (x[13] * t4293 + x[14] * t5662 + x[15] * t5920)
@@ -19579,15 +20103,15 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
         } else {
             t6280 * t5855 + t5660 * t6376
         };
-        let t6384 = t4292 * (p[116] * t6378) + t6289 * t4620
-            + (t6295 * t5856 + t5661 * (p[116] * t6383));
+        let t6384 = t4292 * (p[124] * t6378) + t6289 * t4620
+            + (t6295 * t5856 + t5661 * (p[124] * t6383));
         -t6384
     } else {
         0.0
     };
     let t6387 = t6386 + (x[13] * t4621 + x[14] * t5857);
     out[112] = if t6272 != 0.0 {
-        if p[150] != 0.0 { t6387 } else { 0.0 }
+        if p[158] != 0.0 { t6387 } else { 0.0 }
     } else {
         x[18] * t6387
     };
@@ -19613,15 +20137,15 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
         } else {
             t6280 * t5867 + t5660 * t6395
         };
-        let t6403 = t4292 * (p[116] * t6397) + t6289 * t4656
-            + (t6295 * t5868 + t5661 * (p[116] * t6402));
+        let t6403 = t4292 * (p[124] * t6397) + t6289 * t4656
+            + (t6295 * t5868 + t5661 * (p[124] * t6402));
         -t6403
     } else {
         0.0
     };
     let t6406 = t6405 + (x[13] * t4657 + x[14] * t5869);
     out[113] = if t6272 != 0.0 {
-        if p[150] != 0.0 { t6406 } else { 0.0 }
+        if p[158] != 0.0 { t6406 } else { 0.0 }
     } else {
         x[18] * t6406
     };
@@ -19643,15 +20167,15 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
         } else {
             t6280 * t5873 + t5660 * t6414
         };
-        let t6422 = t4292 * (p[116] * t6416) + t6289 * t4677
-            + (t6295 * t5874 + t5661 * (p[116] * t6421));
+        let t6422 = t4292 * (p[124] * t6416) + t6289 * t4677
+            + (t6295 * t5874 + t5661 * (p[124] * t6421));
         -t6422
     } else {
         0.0
     };
     let t6425 = t6424 + (x[13] * t4678 + x[14] * t5875);
     out[114] = if t6272 != 0.0 {
-        if p[150] != 0.0 { t6425 } else { 0.0 }
+        if p[158] != 0.0 { t6425 } else { 0.0 }
     } else {
         x[18] * t6425
     };
@@ -19669,20 +20193,20 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
         } else {
             t6280 * t5879 + t5660 * t6433
         };
-        let t6441 = t4292 * (p[116] * t6435) + t6289 * t4698
-            + (t6295 * t5880 + t5661 * (p[116] * t6440));
+        let t6441 = t4292 * (p[124] * t6435) + t6289 * t4698
+            + (t6295 * t5880 + t5661 * (p[124] * t6440));
         -t6441
     } else {
         0.0
     };
     let t6444 = t6443 + (x[13] * t4699 + x[14] * t5881);
     out[115] = if t6272 != 0.0 {
-        if p[150] != 0.0 { t6444 } else { 0.0 }
+        if p[158] != 0.0 { t6444 } else { 0.0 }
     } else {
         x[18] * t6444
     };
-    let t6447 = p[128] * p[151];
-    let t6448 = p[114] * t473 - t494;
+    let t6447 = p[136] * p[159];
+    let t6448 = p[122] * t473 - t494;
     let t6451 = t480 * t5666 + t483 * t4298;
     let t6455 = 4.0 * t473 - t542;
     let t6463 = if t479 != 0.0 {
@@ -19690,13 +20214,13 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     } else {
         t4303 * t6455
     };
-    let t6464 = x[9] + p[116] * t6463;
+    let t6464 = x[9] + p[124] * t6463;
     let t6469 = if t479 != 0.0 {
         if t492 != 0.0 { t5663 * t6448 } else { t4298 * t6451 - t483 }
     } else {
         t5671 * t6455
     };
-    let t6470 = x[10] + p[116] * t6469;
+    let t6470 = x[10] + p[124] * t6469;
     let t6478 = if t471 != 0.0 {
         let t6449 = -t504;
         let t6452 = t480 * t4909 + t483 * t534;
@@ -19719,15 +20243,15 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
         } else {
             t6455 * t4914 + t5671 * t6456
         };
-        let t6476 = t4306 * (p[116] * t6458) + t6464 * t578
-            + (t6470 * t4915 + t5672 * (p[116] * t6475));
+        let t6476 = t4306 * (p[124] * t6458) + t6464 * t578
+            + (t6470 * t4915 + t5672 * (p[124] * t6475));
         -t6476
     } else {
         0.0
     };
     let t6479 = t6478 + (x[13] * t579 + x[14] * t4916);
     out[116] = if t6447 != 0.0 {
-        if p[152] != 0.0 { t6479 } else { 0.0 }
+        if p[160] != 0.0 { t6479 } else { 0.0 }
     } else {
         x[19] * t6479
     };
@@ -19753,15 +20277,15 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
         } else {
             t6455 * t5189 + t5671 * t6487
         };
-        let t6495 = t4306 * (p[116] * t6489) + t6464 * t3155
-            + (t6470 * t5190 + t5672 * (p[116] * t6494));
+        let t6495 = t4306 * (p[124] * t6489) + t6464 * t3155
+            + (t6470 * t5190 + t5672 * (p[124] * t6494));
         -t6495
     } else {
         0.0
     };
     let t6498 = t6497 + (x[13] * t3156 + x[14] * t5191);
     out[117] = if t6447 != 0.0 {
-        if p[152] != 0.0 { t6498 } else { 0.0 }
+        if p[160] != 0.0 { t6498 } else { 0.0 }
     } else {
         x[19] * t6498
     };
@@ -19779,15 +20303,15 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
         } else {
             t6455 * t5439 + t5671 * t6505
         };
-        let t6513 = t4306 * (1.0 + p[116] * t6507) + t6464 * t3801
-            + (t6470 * t5440 + t5672 * (p[116] * t6512));
+        let t6513 = t4306 * (1.0 + p[124] * t6507) + t6464 * t3801
+            + (t6470 * t5440 + t5672 * (p[124] * t6512));
         -t6513
     } else {
         0.0
     };
     let t6516 = t6515 + (x[13] * t3802 + x[14] * t5441);
     out[118] = if t6447 != 0.0 {
-        if p[152] != 0.0 { t6516 } else { 0.0 }
+        if p[160] != 0.0 { t6516 } else { 0.0 }
     } else {
         x[19] * t6516
     };
@@ -19804,35 +20328,35 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
         } else {
             t6455 * t5545 + t5671 * t6522
         };
-        let t6530 = t4306 * (p[116] * t6524) + t6464 * t4063
-            + (t6470 * t5546 + t5672 * (1.0 + p[116] * t6529));
+        let t6530 = t4306 * (p[124] * t6524) + t6464 * t4063
+            + (t6470 * t5546 + t5672 * (1.0 + p[124] * t6529));
         -t6530
     } else {
         0.0
     };
     let t6533 = t6532 + (x[13] * t4064 + x[14] * t5547);
     out[119] = if t6447 != 0.0 {
-        if p[152] != 0.0 { t6533 } else { 0.0 }
+        if p[160] != 0.0 { t6533 } else { 0.0 }
     } else {
         x[19] * t6533
     };
     out[120] = if t6447 != 0.0 {
-        if p[152] != 0.0 { t4307 } else { 0.0 }
+        if p[160] != 0.0 { t4307 } else { 0.0 }
     } else {
         x[19] * t4307
     };
     out[121] = if t6447 != 0.0 {
-        if p[152] != 0.0 { t5673 } else { 0.0 }
+        if p[160] != 0.0 { t5673 } else { 0.0 }
     } else {
         x[19] * t5673
     };
     out[122] = if t6447 != 0.0 {
-        if p[152] != 0.0 { t5921 } else { 0.0 }
+        if p[160] != 0.0 { t5921 } else { 0.0 }
     } else {
         x[19] * t5921
     };
     out[123] = if t6447 != 0.0 {
-        if p[152] != 0.0 { 0.0 } else { 1.0 }
+        if p[160] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t6544 = if t471 != 0.0 { -(t6464 * t4306 + t5672 * t6470) } else { 1.0 };
         t6544 + (x[13] * t4307 + x[14] * t5673 + x[15] * t5921)
@@ -19859,15 +20383,15 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
         } else {
             t6455 * t5891 + t5671 * t6551
         };
-        let t6559 = t4306 * (p[116] * t6553) + t6464 * t4736
-            + (t6470 * t5892 + t5672 * (p[116] * t6558));
+        let t6559 = t4306 * (p[124] * t6553) + t6464 * t4736
+            + (t6470 * t5892 + t5672 * (p[124] * t6558));
         -t6559
     } else {
         0.0
     };
     let t6562 = t6561 + (x[13] * t4737 + x[14] * t5893);
     out[124] = if t6447 != 0.0 {
-        if p[152] != 0.0 { t6562 } else { 0.0 }
+        if p[160] != 0.0 { t6562 } else { 0.0 }
     } else {
         x[19] * t6562
     };
@@ -19893,15 +20417,15 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
         } else {
             t6455 * t5903 + t5671 * t6570
         };
-        let t6578 = t4306 * (p[116] * t6572) + t6464 * t4772
-            + (t6470 * t5904 + t5672 * (p[116] * t6577));
+        let t6578 = t4306 * (p[124] * t6572) + t6464 * t4772
+            + (t6470 * t5904 + t5672 * (p[124] * t6577));
         -t6578
     } else {
         0.0
     };
     let t6581 = t6580 + (x[13] * t4773 + x[14] * t5905);
     out[125] = if t6447 != 0.0 {
-        if p[152] != 0.0 { t6581 } else { 0.0 }
+        if p[160] != 0.0 { t6581 } else { 0.0 }
     } else {
         x[19] * t6581
     };
@@ -19923,15 +20447,15 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
         } else {
             t6455 * t5909 + t5671 * t6589
         };
-        let t6597 = t4306 * (p[116] * t6591) + t6464 * t4793
-            + (t6470 * t5910 + t5672 * (p[116] * t6596));
+        let t6597 = t4306 * (p[124] * t6591) + t6464 * t4793
+            + (t6470 * t5910 + t5672 * (p[124] * t6596));
         -t6597
     } else {
         0.0
     };
     let t6600 = t6599 + (x[13] * t4794 + x[14] * t5911);
     out[126] = if t6447 != 0.0 {
-        if p[152] != 0.0 { t6600 } else { 0.0 }
+        if p[160] != 0.0 { t6600 } else { 0.0 }
     } else {
         x[19] * t6600
     };
@@ -19949,20 +20473,20 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
         } else {
             t6455 * t5915 + t5671 * t6608
         };
-        let t6616 = t4306 * (p[116] * t6610) + t6464 * t4814
-            + (t6470 * t5916 + t5672 * (p[116] * t6615));
+        let t6616 = t4306 * (p[124] * t6610) + t6464 * t4814
+            + (t6470 * t5916 + t5672 * (p[124] * t6615));
         -t6616
     } else {
         0.0
     };
     let t6619 = t6618 + (x[13] * t4815 + x[14] * t5917);
     out[127] = if t6447 != 0.0 {
-        if p[152] != 0.0 { t6619 } else { 0.0 }
+        if p[160] != 0.0 { t6619 } else { 0.0 }
     } else {
         x[19] * t6619
     };
-    let t6622 = p[128] * p[153];
-    let t6623 = p[115] * t1;
+    let t6622 = p[136] * p[161];
+    let t6623 = p[123] * t1;
     let t6647 = if t610 != 0.0 {
         0.0
     } else {
@@ -20032,18 +20556,18 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
                     0.0
                 } else {
                     if t728 != 0.0 {
-                        t6623 * t826 - p[115]
+                        t6623 * t826 - p[123]
                     } else {
                         if t730 != 0.0 {
-                            t6623 * t846 - p[115]
+                            t6623 * t846 - p[123]
                         } else {
                             if t747 != 0.0 {
-                                t6623 * t786 - p[115]
+                                t6623 * t786 - p[123]
                             } else {
                                 if t749 != 0.0 {
-                                    t6623 * -t861 - p[115]
+                                    t6623 * -t861 - p[123]
                                 } else {
-                                    t6623 * t873 - p[115]
+                                    t6623 * t873 - p[123]
                                 }
                             }
                         }
@@ -20083,7 +20607,7 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     };
     let t6675 = t6674 + (x[13] * t883 + x[14] * t4944);
     out[128] = if t6622 != 0.0 {
-        if p[154] != 0.0 { t6675 } else { 0.0 }
+        if p[162] != 0.0 { t6675 } else { 0.0 }
     } else {
         x[20] * t6675
     };
@@ -20123,18 +20647,18 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
                     0.0
                 } else {
                     if t728 != 0.0 {
-                        t6623 * t5201 - p[115]
+                        t6623 * t5201 - p[123]
                     } else {
                         if t730 != 0.0 {
-                            t6623 * t5203 - p[115]
+                            t6623 * t5203 - p[123]
                         } else {
                             if t747 != 0.0 {
-                                t6623 * t5196 - p[115]
+                                t6623 * t5196 - p[123]
                             } else {
                                 if t749 != 0.0 {
-                                    t6623 * t5207 - p[115]
+                                    t6623 * t5207 - p[123]
                                 } else {
-                                    t6623 * t5211 - p[115]
+                                    t6623 * t5211 - p[123]
                                 }
                             }
                         }
@@ -20149,7 +20673,7 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     };
     let t6705 = t6704 + (x[13] * t3227 + x[14] * t5219);
     out[129] = if t6622 != 0.0 {
-        if p[154] != 0.0 { t6705 } else { 0.0 }
+        if p[162] != 0.0 { t6705 } else { 0.0 }
     } else {
         x[20] * t6705
     };
@@ -20195,7 +20719,7 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     };
     let t6725 = t6724 + (x[13] * t3826 + x[14] * t5452);
     out[130] = if t6622 != 0.0 {
-        if p[154] != 0.0 { t6725 } else { 0.0 }
+        if p[162] != 0.0 { t6725 } else { 0.0 }
     } else {
         x[20] * t6725
     };
@@ -20241,27 +20765,27 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     };
     let t6745 = t6744 + (x[13] * t4088 + x[14] * t5558);
     out[131] = if t6622 != 0.0 {
-        if p[154] != 0.0 { t6745 } else { 0.0 }
+        if p[162] != 0.0 { t6745 } else { 0.0 }
     } else {
         x[20] * t6745
     };
     out[132] = if t6622 != 0.0 {
-        if p[154] != 0.0 { t4327 } else { 0.0 }
+        if p[162] != 0.0 { t4327 } else { 0.0 }
     } else {
         x[20] * t4327
     };
     out[133] = if t6622 != 0.0 {
-        if p[154] != 0.0 { t5690 } else { 0.0 }
+        if p[162] != 0.0 { t5690 } else { 0.0 }
     } else {
         x[20] * t5690
     };
     out[134] = if t6622 != 0.0 {
-        if p[154] != 0.0 { 0.0 } else { 1.0 }
+        if p[162] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t6754 = if t758 != 0.0 { -(t6647 * t4326 + t6671 * t5689) } else { 1.0 };
         t6754 + (x[13] * t4327 + x[14] * t5690)
     };
-    let t6756 = p[128] * p[155];
+    let t6756 = p[136] * p[163];
     let t6780 = if t913 != 0.0 {
         0.0
     } else {
@@ -20331,18 +20855,18 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
                     0.0
                 } else {
                     if t1031 != 0.0 {
-                        t6623 * t1129 - p[115]
+                        t6623 * t1129 - p[123]
                     } else {
                         if t1033 != 0.0 {
-                            t6623 * t1149 - p[115]
+                            t6623 * t1149 - p[123]
                         } else {
                             if t1050 != 0.0 {
-                                t6623 * t1089 - p[115]
+                                t6623 * t1089 - p[123]
                             } else {
                                 if t1052 != 0.0 {
-                                    t6623 * -t1164 - p[115]
+                                    t6623 * -t1164 - p[123]
                                 } else {
-                                    t6623 * t1176 - p[115]
+                                    t6623 * t1176 - p[123]
                                 }
                             }
                         }
@@ -20382,7 +20906,7 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     };
     let t6808 = t6807 + (x[13] * t1186 + x[14] * t4972);
     out[135] = if t6756 != 0.0 {
-        if p[156] != 0.0 { t6808 } else { 0.0 }
+        if p[164] != 0.0 { t6808 } else { 0.0 }
     } else {
         x[21] * t6808
     };
@@ -20422,18 +20946,18 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
                     0.0
                 } else {
                     if t1031 != 0.0 {
-                        t6623 * t5229 - p[115]
+                        t6623 * t5229 - p[123]
                     } else {
                         if t1033 != 0.0 {
-                            t6623 * t5231 - p[115]
+                            t6623 * t5231 - p[123]
                         } else {
                             if t1050 != 0.0 {
-                                t6623 * t5224 - p[115]
+                                t6623 * t5224 - p[123]
                             } else {
                                 if t1052 != 0.0 {
-                                    t6623 * t5235 - p[115]
+                                    t6623 * t5235 - p[123]
                                 } else {
-                                    t6623 * t5239 - p[115]
+                                    t6623 * t5239 - p[123]
                                 }
                             }
                         }
@@ -20448,7 +20972,7 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     };
     let t6838 = t6837 + (x[13] * t3298 + x[14] * t5247);
     out[136] = if t6756 != 0.0 {
-        if p[156] != 0.0 { t6838 } else { 0.0 }
+        if p[164] != 0.0 { t6838 } else { 0.0 }
     } else {
         x[21] * t6838
     };
@@ -20494,7 +21018,7 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     };
     let t6858 = t6857 + (x[13] * t3849 + x[14] * t5462);
     out[137] = if t6756 != 0.0 {
-        if p[156] != 0.0 { t6858 } else { 0.0 }
+        if p[164] != 0.0 { t6858 } else { 0.0 }
     } else {
         x[21] * t6858
     };
@@ -20540,27 +21064,27 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     };
     let t6878 = t6877 + (x[13] * t4111 + x[14] * t5568);
     out[138] = if t6756 != 0.0 {
-        if p[156] != 0.0 { t6878 } else { 0.0 }
+        if p[164] != 0.0 { t6878 } else { 0.0 }
     } else {
         x[21] * t6878
     };
     out[139] = if t6756 != 0.0 {
-        if p[156] != 0.0 { t4347 } else { 0.0 }
+        if p[164] != 0.0 { t4347 } else { 0.0 }
     } else {
         x[21] * t4347
     };
     out[140] = if t6756 != 0.0 {
-        if p[156] != 0.0 { t5707 } else { 0.0 }
+        if p[164] != 0.0 { t5707 } else { 0.0 }
     } else {
         x[21] * t5707
     };
     out[141] = if t6756 != 0.0 {
-        if p[156] != 0.0 { 0.0 } else { 1.0 }
+        if p[164] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t6887 = if t1061 != 0.0 { -(t6780 * t4346 + t6804 * t5706) } else { 1.0 };
         t6887 + (x[13] * t4347 + x[14] * t5707)
     };
-    let t6889 = p[128] * p[157];
+    let t6889 = p[136] * p[165];
     let t6913 = if t1217 != 0.0 {
         0.0
     } else {
@@ -20630,18 +21154,18 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
                     0.0
                 } else {
                     if t1335 != 0.0 {
-                        t6623 * t1433 - p[115]
+                        t6623 * t1433 - p[123]
                     } else {
                         if t1337 != 0.0 {
-                            t6623 * t1453 - p[115]
+                            t6623 * t1453 - p[123]
                         } else {
                             if t1354 != 0.0 {
-                                t6623 * t1393 - p[115]
+                                t6623 * t1393 - p[123]
                             } else {
                                 if t1356 != 0.0 {
-                                    t6623 * -t1468 - p[115]
+                                    t6623 * -t1468 - p[123]
                                 } else {
-                                    t6623 * t1480 - p[115]
+                                    t6623 * t1480 - p[123]
                                 }
                             }
                         }
@@ -20681,7 +21205,7 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     };
     let t6941 = t6940 + (x[13] * t1490 + x[14] * t5001);
     out[142] = if t6889 != 0.0 {
-        if p[158] != 0.0 { t6941 } else { 0.0 }
+        if p[166] != 0.0 { t6941 } else { 0.0 }
     } else {
         x[22] * t6941
     };
@@ -20721,18 +21245,18 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
                     0.0
                 } else {
                     if t1335 != 0.0 {
-                        t6623 * t5258 - p[115]
+                        t6623 * t5258 - p[123]
                     } else {
                         if t1337 != 0.0 {
-                            t6623 * t5260 - p[115]
+                            t6623 * t5260 - p[123]
                         } else {
                             if t1354 != 0.0 {
-                                t6623 * t5253 - p[115]
+                                t6623 * t5253 - p[123]
                             } else {
                                 if t1356 != 0.0 {
-                                    t6623 * t5264 - p[115]
+                                    t6623 * t5264 - p[123]
                                 } else {
-                                    t6623 * t5268 - p[115]
+                                    t6623 * t5268 - p[123]
                                 }
                             }
                         }
@@ -20747,7 +21271,7 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     };
     let t6971 = t6970 + (x[13] * t3370 + x[14] * t5276);
     out[143] = if t6889 != 0.0 {
-        if p[158] != 0.0 { t6971 } else { 0.0 }
+        if p[166] != 0.0 { t6971 } else { 0.0 }
     } else {
         x[22] * t6971
     };
@@ -20793,7 +21317,7 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     };
     let t6991 = t6990 + (x[13] * t3872 + x[14] * t5472);
     out[144] = if t6889 != 0.0 {
-        if p[158] != 0.0 { t6991 } else { 0.0 }
+        if p[166] != 0.0 { t6991 } else { 0.0 }
     } else {
         x[22] * t6991
     };
@@ -20839,27 +21363,27 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     };
     let t7011 = t7010 + (x[13] * t4134 + x[14] * t5578);
     out[145] = if t6889 != 0.0 {
-        if p[158] != 0.0 { t7011 } else { 0.0 }
+        if p[166] != 0.0 { t7011 } else { 0.0 }
     } else {
         x[22] * t7011
     };
     out[146] = if t6889 != 0.0 {
-        if p[158] != 0.0 { t4367 } else { 0.0 }
+        if p[166] != 0.0 { t4367 } else { 0.0 }
     } else {
         x[22] * t4367
     };
     out[147] = if t6889 != 0.0 {
-        if p[158] != 0.0 { t5724 } else { 0.0 }
+        if p[166] != 0.0 { t5724 } else { 0.0 }
     } else {
         x[22] * t5724
     };
     out[148] = if t6889 != 0.0 {
-        if p[158] != 0.0 { 0.0 } else { 1.0 }
+        if p[166] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t7020 = if t1365 != 0.0 { -(t6913 * t4366 + t6937 * t5723) } else { 1.0 };
         t7020 + (x[13] * t4367 + x[14] * t5724)
     };
-    let t7022 = p[128] * p[159];
+    let t7022 = p[136] * p[167];
     let t7046 = if t1520 != 0.0 {
         0.0
     } else {
@@ -20929,18 +21453,18 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
                     0.0
                 } else {
                     if t1638 != 0.0 {
-                        t6623 * t1736 - p[115]
+                        t6623 * t1736 - p[123]
                     } else {
                         if t1640 != 0.0 {
-                            t6623 * t1756 - p[115]
+                            t6623 * t1756 - p[123]
                         } else {
                             if t1657 != 0.0 {
-                                t6623 * t1696 - p[115]
+                                t6623 * t1696 - p[123]
                             } else {
                                 if t1659 != 0.0 {
-                                    t6623 * -t1771 - p[115]
+                                    t6623 * -t1771 - p[123]
                                 } else {
-                                    t6623 * t1783 - p[115]
+                                    t6623 * t1783 - p[123]
                                 }
                             }
                         }
@@ -20980,7 +21504,7 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     };
     let t7074 = t7073 + (x[13] * t1793 + x[14] * t5029);
     out[149] = if t7022 != 0.0 {
-        if p[160] != 0.0 { t7074 } else { 0.0 }
+        if p[168] != 0.0 { t7074 } else { 0.0 }
     } else {
         x[23] * t7074
     };
@@ -21020,18 +21544,18 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
                     0.0
                 } else {
                     if t1638 != 0.0 {
-                        t6623 * t5286 - p[115]
+                        t6623 * t5286 - p[123]
                     } else {
                         if t1640 != 0.0 {
-                            t6623 * t5288 - p[115]
+                            t6623 * t5288 - p[123]
                         } else {
                             if t1657 != 0.0 {
-                                t6623 * t5281 - p[115]
+                                t6623 * t5281 - p[123]
                             } else {
                                 if t1659 != 0.0 {
-                                    t6623 * t5292 - p[115]
+                                    t6623 * t5292 - p[123]
                                 } else {
-                                    t6623 * t5296 - p[115]
+                                    t6623 * t5296 - p[123]
                                 }
                             }
                         }
@@ -21046,7 +21570,7 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     };
     let t7104 = t7103 + (x[13] * t3441 + x[14] * t5304);
     out[150] = if t7022 != 0.0 {
-        if p[160] != 0.0 { t7104 } else { 0.0 }
+        if p[168] != 0.0 { t7104 } else { 0.0 }
     } else {
         x[23] * t7104
     };
@@ -21092,7 +21616,7 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     };
     let t7124 = t7123 + (x[13] * t3895 + x[14] * t5482);
     out[151] = if t7022 != 0.0 {
-        if p[160] != 0.0 { t7124 } else { 0.0 }
+        if p[168] != 0.0 { t7124 } else { 0.0 }
     } else {
         x[23] * t7124
     };
@@ -21138,27 +21662,27 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     };
     let t7144 = t7143 + (x[13] * t4157 + x[14] * t5588);
     out[152] = if t7022 != 0.0 {
-        if p[160] != 0.0 { t7144 } else { 0.0 }
+        if p[168] != 0.0 { t7144 } else { 0.0 }
     } else {
         x[23] * t7144
     };
     out[153] = if t7022 != 0.0 {
-        if p[160] != 0.0 { t4387 } else { 0.0 }
+        if p[168] != 0.0 { t4387 } else { 0.0 }
     } else {
         x[23] * t4387
     };
     out[154] = if t7022 != 0.0 {
-        if p[160] != 0.0 { t5741 } else { 0.0 }
+        if p[168] != 0.0 { t5741 } else { 0.0 }
     } else {
         x[23] * t5741
     };
     out[155] = if t7022 != 0.0 {
-        if p[160] != 0.0 { 0.0 } else { 1.0 }
+        if p[168] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t7153 = if t1668 != 0.0 { -(t7046 * t4386 + t7070 * t5740) } else { 1.0 };
         t7153 + (x[13] * t4387 + x[14] * t5741)
     };
-    let t7155 = p[128] * p[161];
+    let t7155 = p[136] * p[169];
     let t7179 = if t1823 != 0.0 {
         0.0
     } else {
@@ -21228,18 +21752,18 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
                     0.0
                 } else {
                     if t1941 != 0.0 {
-                        t6623 * t2039 - p[115]
+                        t6623 * t2039 - p[123]
                     } else {
                         if t1943 != 0.0 {
-                            t6623 * t2059 - p[115]
+                            t6623 * t2059 - p[123]
                         } else {
                             if t1960 != 0.0 {
-                                t6623 * t1999 - p[115]
+                                t6623 * t1999 - p[123]
                             } else {
                                 if t1962 != 0.0 {
-                                    t6623 * -t2074 - p[115]
+                                    t6623 * -t2074 - p[123]
                                 } else {
-                                    t6623 * t2086 - p[115]
+                                    t6623 * t2086 - p[123]
                                 }
                             }
                         }
@@ -21279,7 +21803,7 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     };
     let t7207 = t7206 + (x[13] * t2096 + x[14] * t5057);
     out[156] = if t7155 != 0.0 {
-        if p[162] != 0.0 { t7207 } else { 0.0 }
+        if p[170] != 0.0 { t7207 } else { 0.0 }
     } else {
         x[24] * t7207
     };
@@ -21319,18 +21843,18 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
                     0.0
                 } else {
                     if t1941 != 0.0 {
-                        t6623 * t5314 - p[115]
+                        t6623 * t5314 - p[123]
                     } else {
                         if t1943 != 0.0 {
-                            t6623 * t5316 - p[115]
+                            t6623 * t5316 - p[123]
                         } else {
                             if t1960 != 0.0 {
-                                t6623 * t5309 - p[115]
+                                t6623 * t5309 - p[123]
                             } else {
                                 if t1962 != 0.0 {
-                                    t6623 * t5320 - p[115]
+                                    t6623 * t5320 - p[123]
                                 } else {
-                                    t6623 * t5324 - p[115]
+                                    t6623 * t5324 - p[123]
                                 }
                             }
                         }
@@ -21345,7 +21869,7 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     };
     let t7237 = t7236 + (x[13] * t3512 + x[14] * t5332);
     out[157] = if t7155 != 0.0 {
-        if p[162] != 0.0 { t7237 } else { 0.0 }
+        if p[170] != 0.0 { t7237 } else { 0.0 }
     } else {
         x[24] * t7237
     };
@@ -21391,7 +21915,7 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     };
     let t7257 = t7256 + (x[13] * t3919 + x[14] * t5493);
     out[158] = if t7155 != 0.0 {
-        if p[162] != 0.0 { t7257 } else { 0.0 }
+        if p[170] != 0.0 { t7257 } else { 0.0 }
     } else {
         x[24] * t7257
     };
@@ -21437,27 +21961,27 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     };
     let t7277 = t7276 + (x[13] * t4181 + x[14] * t5599);
     out[159] = if t7155 != 0.0 {
-        if p[162] != 0.0 { t7277 } else { 0.0 }
+        if p[170] != 0.0 { t7277 } else { 0.0 }
     } else {
         x[24] * t7277
     };
     out[160] = if t7155 != 0.0 {
-        if p[162] != 0.0 { t4407 } else { 0.0 }
+        if p[170] != 0.0 { t4407 } else { 0.0 }
     } else {
         x[24] * t4407
     };
     out[161] = if t7155 != 0.0 {
-        if p[162] != 0.0 { t5758 } else { 0.0 }
+        if p[170] != 0.0 { t5758 } else { 0.0 }
     } else {
         x[24] * t5758
     };
     out[162] = if t7155 != 0.0 {
-        if p[162] != 0.0 { 0.0 } else { 1.0 }
+        if p[170] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t7286 = if t1971 != 0.0 { -(t7179 * t4406 + t7203 * t5757) } else { 1.0 };
         t7286 + (x[13] * t4407 + x[14] * t5758)
     };
-    let t7288 = p[128] * p[163];
+    let t7288 = p[136] * p[171];
     let t7312 = if t2126 != 0.0 {
         0.0
     } else {
@@ -21527,18 +22051,18 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
                     0.0
                 } else {
                     if t2244 != 0.0 {
-                        t6623 * t2342 - p[115]
+                        t6623 * t2342 - p[123]
                     } else {
                         if t2246 != 0.0 {
-                            t6623 * t2362 - p[115]
+                            t6623 * t2362 - p[123]
                         } else {
                             if t2263 != 0.0 {
-                                t6623 * t2302 - p[115]
+                                t6623 * t2302 - p[123]
                             } else {
                                 if t2265 != 0.0 {
-                                    t6623 * -t2377 - p[115]
+                                    t6623 * -t2377 - p[123]
                                 } else {
-                                    t6623 * t2389 - p[115]
+                                    t6623 * t2389 - p[123]
                                 }
                             }
                         }
@@ -21578,7 +22102,7 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     };
     let t7340 = t7339 + (x[13] * t2399 + x[14] * t5085);
     out[163] = if t7288 != 0.0 {
-        if p[164] != 0.0 { t7340 } else { 0.0 }
+        if p[172] != 0.0 { t7340 } else { 0.0 }
     } else {
         x[25] * t7340
     };
@@ -21618,18 +22142,18 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
                     0.0
                 } else {
                     if t2244 != 0.0 {
-                        t6623 * t5342 - p[115]
+                        t6623 * t5342 - p[123]
                     } else {
                         if t2246 != 0.0 {
-                            t6623 * t5344 - p[115]
+                            t6623 * t5344 - p[123]
                         } else {
                             if t2263 != 0.0 {
-                                t6623 * t5337 - p[115]
+                                t6623 * t5337 - p[123]
                             } else {
                                 if t2265 != 0.0 {
-                                    t6623 * t5348 - p[115]
+                                    t6623 * t5348 - p[123]
                                 } else {
-                                    t6623 * t5352 - p[115]
+                                    t6623 * t5352 - p[123]
                                 }
                             }
                         }
@@ -21644,7 +22168,7 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     };
     let t7370 = t7369 + (x[13] * t3583 + x[14] * t5360);
     out[164] = if t7288 != 0.0 {
-        if p[164] != 0.0 { t7370 } else { 0.0 }
+        if p[172] != 0.0 { t7370 } else { 0.0 }
     } else {
         x[25] * t7370
     };
@@ -21690,7 +22214,7 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     };
     let t7390 = t7389 + (x[13] * t3942 + x[14] * t5503);
     out[165] = if t7288 != 0.0 {
-        if p[164] != 0.0 { t7390 } else { 0.0 }
+        if p[172] != 0.0 { t7390 } else { 0.0 }
     } else {
         x[25] * t7390
     };
@@ -21736,27 +22260,27 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     };
     let t7410 = t7409 + (x[13] * t4204 + x[14] * t5609);
     out[166] = if t7288 != 0.0 {
-        if p[164] != 0.0 { t7410 } else { 0.0 }
+        if p[172] != 0.0 { t7410 } else { 0.0 }
     } else {
         x[25] * t7410
     };
     out[167] = if t7288 != 0.0 {
-        if p[164] != 0.0 { t4427 } else { 0.0 }
+        if p[172] != 0.0 { t4427 } else { 0.0 }
     } else {
         x[25] * t4427
     };
     out[168] = if t7288 != 0.0 {
-        if p[164] != 0.0 { t5775 } else { 0.0 }
+        if p[172] != 0.0 { t5775 } else { 0.0 }
     } else {
         x[25] * t5775
     };
     out[169] = if t7288 != 0.0 {
-        if p[164] != 0.0 { 0.0 } else { 1.0 }
+        if p[172] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t7419 = if t2274 != 0.0 { -(t7312 * t4426 + t7336 * t5774) } else { 1.0 };
         t7419 + (x[13] * t4427 + x[14] * t5775)
     };
-    let t7421 = p[128] * p[165];
+    let t7421 = p[136] * p[173];
     let t7445 = if t2430 != 0.0 {
         0.0
     } else {
@@ -21826,18 +22350,18 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
                     0.0
                 } else {
                     if t2548 != 0.0 {
-                        t6623 * t2646 - p[115]
+                        t6623 * t2646 - p[123]
                     } else {
                         if t2550 != 0.0 {
-                            t6623 * t2666 - p[115]
+                            t6623 * t2666 - p[123]
                         } else {
                             if t2567 != 0.0 {
-                                t6623 * t2606 - p[115]
+                                t6623 * t2606 - p[123]
                             } else {
                                 if t2569 != 0.0 {
-                                    t6623 * -t2681 - p[115]
+                                    t6623 * -t2681 - p[123]
                                 } else {
-                                    t6623 * t2693 - p[115]
+                                    t6623 * t2693 - p[123]
                                 }
                             }
                         }
@@ -21877,7 +22401,7 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     };
     let t7473 = t7472 + (x[13] * t2703 + x[14] * t5114);
     out[170] = if t7421 != 0.0 {
-        if p[166] != 0.0 { t7473 } else { 0.0 }
+        if p[174] != 0.0 { t7473 } else { 0.0 }
     } else {
         x[26] * t7473
     };
@@ -21917,18 +22441,18 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
                     0.0
                 } else {
                     if t2548 != 0.0 {
-                        t6623 * t5371 - p[115]
+                        t6623 * t5371 - p[123]
                     } else {
                         if t2550 != 0.0 {
-                            t6623 * t5373 - p[115]
+                            t6623 * t5373 - p[123]
                         } else {
                             if t2567 != 0.0 {
-                                t6623 * t5366 - p[115]
+                                t6623 * t5366 - p[123]
                             } else {
                                 if t2569 != 0.0 {
-                                    t6623 * t5377 - p[115]
+                                    t6623 * t5377 - p[123]
                                 } else {
-                                    t6623 * t5381 - p[115]
+                                    t6623 * t5381 - p[123]
                                 }
                             }
                         }
@@ -21943,7 +22467,7 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     };
     let t7503 = t7502 + (x[13] * t3655 + x[14] * t5389);
     out[171] = if t7421 != 0.0 {
-        if p[166] != 0.0 { t7503 } else { 0.0 }
+        if p[174] != 0.0 { t7503 } else { 0.0 }
     } else {
         x[26] * t7503
     };
@@ -21989,7 +22513,7 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     };
     let t7523 = t7522 + (x[13] * t3965 + x[14] * t5513);
     out[172] = if t7421 != 0.0 {
-        if p[166] != 0.0 { t7523 } else { 0.0 }
+        if p[174] != 0.0 { t7523 } else { 0.0 }
     } else {
         x[26] * t7523
     };
@@ -22035,27 +22559,27 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     };
     let t7543 = t7542 + (x[13] * t4227 + x[14] * t5619);
     out[173] = if t7421 != 0.0 {
-        if p[166] != 0.0 { t7543 } else { 0.0 }
+        if p[174] != 0.0 { t7543 } else { 0.0 }
     } else {
         x[26] * t7543
     };
     out[174] = if t7421 != 0.0 {
-        if p[166] != 0.0 { t4447 } else { 0.0 }
+        if p[174] != 0.0 { t4447 } else { 0.0 }
     } else {
         x[26] * t4447
     };
     out[175] = if t7421 != 0.0 {
-        if p[166] != 0.0 { t5792 } else { 0.0 }
+        if p[174] != 0.0 { t5792 } else { 0.0 }
     } else {
         x[26] * t5792
     };
     out[176] = if t7421 != 0.0 {
-        if p[166] != 0.0 { 0.0 } else { 1.0 }
+        if p[174] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t7552 = if t2578 != 0.0 { -(t7445 * t4446 + t7469 * t5791) } else { 1.0 };
         t7552 + (x[13] * t4447 + x[14] * t5792)
     };
-    let t7554 = p[128] * p[167];
+    let t7554 = p[136] * p[175];
     let t7578 = if t2733 != 0.0 {
         0.0
     } else {
@@ -22125,18 +22649,18 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
                     0.0
                 } else {
                     if t2851 != 0.0 {
-                        t6623 * t2949 - p[115]
+                        t6623 * t2949 - p[123]
                     } else {
                         if t2853 != 0.0 {
-                            t6623 * t2969 - p[115]
+                            t6623 * t2969 - p[123]
                         } else {
                             if t2870 != 0.0 {
-                                t6623 * t2909 - p[115]
+                                t6623 * t2909 - p[123]
                             } else {
                                 if t2872 != 0.0 {
-                                    t6623 * -t2984 - p[115]
+                                    t6623 * -t2984 - p[123]
                                 } else {
-                                    t6623 * t2996 - p[115]
+                                    t6623 * t2996 - p[123]
                                 }
                             }
                         }
@@ -22176,7 +22700,7 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     };
     let t7606 = t7605 + (x[13] * t3006 + x[14] * t5142);
     out[177] = if t7554 != 0.0 {
-        if p[168] != 0.0 { t7606 } else { 0.0 }
+        if p[176] != 0.0 { t7606 } else { 0.0 }
     } else {
         x[27] * t7606
     };
@@ -22216,18 +22740,18 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
                     0.0
                 } else {
                     if t2851 != 0.0 {
-                        t6623 * t5399 - p[115]
+                        t6623 * t5399 - p[123]
                     } else {
                         if t2853 != 0.0 {
-                            t6623 * t5401 - p[115]
+                            t6623 * t5401 - p[123]
                         } else {
                             if t2870 != 0.0 {
-                                t6623 * t5394 - p[115]
+                                t6623 * t5394 - p[123]
                             } else {
                                 if t2872 != 0.0 {
-                                    t6623 * t5405 - p[115]
+                                    t6623 * t5405 - p[123]
                                 } else {
-                                    t6623 * t5409 - p[115]
+                                    t6623 * t5409 - p[123]
                                 }
                             }
                         }
@@ -22242,7 +22766,7 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     };
     let t7636 = t7635 + (x[13] * t3726 + x[14] * t5417);
     out[178] = if t7554 != 0.0 {
-        if p[168] != 0.0 { t7636 } else { 0.0 }
+        if p[176] != 0.0 { t7636 } else { 0.0 }
     } else {
         x[27] * t7636
     };
@@ -22288,7 +22812,7 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     };
     let t7656 = t7655 + (x[13] * t3988 + x[14] * t5523);
     out[179] = if t7554 != 0.0 {
-        if p[168] != 0.0 { t7656 } else { 0.0 }
+        if p[176] != 0.0 { t7656 } else { 0.0 }
     } else {
         x[27] * t7656
     };
@@ -22334,48 +22858,48 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     };
     let t7676 = t7675 + (x[13] * t4250 + x[14] * t5629);
     out[180] = if t7554 != 0.0 {
-        if p[168] != 0.0 { t7676 } else { 0.0 }
+        if p[176] != 0.0 { t7676 } else { 0.0 }
     } else {
         x[27] * t7676
     };
     out[181] = if t7554 != 0.0 {
-        if p[168] != 0.0 { t4467 } else { 0.0 }
+        if p[176] != 0.0 { t4467 } else { 0.0 }
     } else {
         x[27] * t4467
     };
     out[182] = if t7554 != 0.0 {
-        if p[168] != 0.0 { t5809 } else { 0.0 }
+        if p[176] != 0.0 { t5809 } else { 0.0 }
     } else {
         x[27] * t5809
     };
     out[183] = if t7554 != 0.0 {
-        if p[168] != 0.0 { 0.0 } else { 1.0 }
+        if p[176] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t7685 = if t2881 != 0.0 { -(t7578 * t4466 + t7602 * t5808) } else { 1.0 };
         t7685 + (x[13] * t4467 + x[14] * t5809)
     };
-    let t7687 = p[128] * p[169];
+    let t7687 = p[136] * p[177];
     let t7688 = -(x[13] + x[13]);
     out[184] = if t7687 != 0.0 {
-        if p[170] != 0.0 { t7688 } else { 0.0 }
+        if p[178] != 0.0 { t7688 } else { 0.0 }
     } else {
         x[28] * t7688
     };
     let t7691 = -(x[14] + x[14]);
     out[185] = if t7687 != 0.0 {
-        if p[170] != 0.0 { t7691 } else { 0.0 }
+        if p[178] != 0.0 { t7691 } else { 0.0 }
     } else {
         x[28] * t7691
     };
     out[186] = if t7687 != 0.0 {
-        if p[170] != 0.0 { 0.0 } else { 1.0 }
+        if p[178] != 0.0 { 0.0 } else { 1.0 }
     } else {
-        p[119] * p[119] - (x[13] * x[13] + x[14] * x[14])
+        p[127] * p[127] - (x[13] * x[13] + x[14] * x[14])
     };
-    let t7696 = p[128] * p[171];
-    out[187] = if t7696 != 0.0 { if p[172] != 0.0 { 1.0 } else { 0.0 } } else { x[29] };
-    out[188] = if t7696 != 0.0 { if p[172] != 0.0 { 0.0 } else { 1.0 } } else { x[15] };
-    let t7699 = p[146] * t5922;
+    let t7696 = p[136] * p[179];
+    out[187] = if t7696 != 0.0 { if p[180] != 0.0 { 1.0 } else { 0.0 } } else { x[29] };
+    out[188] = if t7696 != 0.0 { if p[180] != 0.0 { 0.0 } else { 1.0 } } else { x[15] };
+    let t7699 = p[154] * t5922;
     out[189] = if t7699 != 0.0 { 0.0 } else { t5954 };
     out[190] = if t7699 != 0.0 { 0.0 } else { t5973 };
     out[191] = if t7699 != 0.0 { 0.0 } else { t5992 };
@@ -22387,7 +22911,7 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     out[197] = if t7699 != 0.0 { 0.0 } else { t4265 };
     out[198] = if t7699 != 0.0 { 0.0 } else { t5640 };
     out[199] = if t7699 != 0.0 { 0.0 } else { t5918 };
-    let t7700 = p[148] * t6097;
+    let t7700 = p[156] * t6097;
     out[200] = if t7700 != 0.0 { 0.0 } else { t6129 };
     out[201] = if t7700 != 0.0 { 0.0 } else { t6148 };
     out[202] = if t7700 != 0.0 { 0.0 } else { t6166 };
@@ -22399,7 +22923,7 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     out[208] = if t7700 != 0.0 { 0.0 } else { t6231 };
     out[209] = if t7700 != 0.0 { 0.0 } else { t6250 };
     out[210] = if t7700 != 0.0 { 0.0 } else { t6269 };
-    let t7701 = p[150] * t6272;
+    let t7701 = p[158] * t6272;
     out[211] = if t7701 != 0.0 { 0.0 } else { t6304 };
     out[212] = if t7701 != 0.0 { 0.0 } else { t6323 };
     out[213] = if t7701 != 0.0 { 0.0 } else { t6341 };
@@ -22411,7 +22935,7 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     out[219] = if t7701 != 0.0 { 0.0 } else { t6406 };
     out[220] = if t7701 != 0.0 { 0.0 } else { t6425 };
     out[221] = if t7701 != 0.0 { 0.0 } else { t6444 };
-    let t7702 = p[152] * t6447;
+    let t7702 = p[160] * t6447;
     out[222] = if t7702 != 0.0 { 0.0 } else { t6479 };
     out[223] = if t7702 != 0.0 { 0.0 } else { t6498 };
     out[224] = if t7702 != 0.0 { 0.0 } else { t6516 };
@@ -22423,449 +22947,449 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
     out[230] = if t7702 != 0.0 { 0.0 } else { t6581 };
     out[231] = if t7702 != 0.0 { 0.0 } else { t6600 };
     out[232] = if t7702 != 0.0 { 0.0 } else { t6619 };
-    let t7703 = p[154] * t6622;
+    let t7703 = p[162] * t6622;
     out[233] = if t7703 != 0.0 { 0.0 } else { t6675 };
     out[234] = if t7703 != 0.0 { 0.0 } else { t6705 };
     out[235] = if t7703 != 0.0 { 0.0 } else { t6725 };
     out[236] = if t7703 != 0.0 { 0.0 } else { t6745 };
     out[237] = if t7703 != 0.0 { 0.0 } else { t4327 };
     out[238] = if t7703 != 0.0 { 0.0 } else { t5690 };
-    let t7704 = p[156] * t6756;
+    let t7704 = p[164] * t6756;
     out[239] = if t7704 != 0.0 { 0.0 } else { t6808 };
     out[240] = if t7704 != 0.0 { 0.0 } else { t6838 };
     out[241] = if t7704 != 0.0 { 0.0 } else { t6858 };
     out[242] = if t7704 != 0.0 { 0.0 } else { t6878 };
     out[243] = if t7704 != 0.0 { 0.0 } else { t4347 };
     out[244] = if t7704 != 0.0 { 0.0 } else { t5707 };
-    let t7705 = p[158] * t6889;
+    let t7705 = p[166] * t6889;
     out[245] = if t7705 != 0.0 { 0.0 } else { t6941 };
     out[246] = if t7705 != 0.0 { 0.0 } else { t6971 };
     out[247] = if t7705 != 0.0 { 0.0 } else { t6991 };
     out[248] = if t7705 != 0.0 { 0.0 } else { t7011 };
     out[249] = if t7705 != 0.0 { 0.0 } else { t4367 };
     out[250] = if t7705 != 0.0 { 0.0 } else { t5724 };
-    let t7706 = p[160] * t7022;
+    let t7706 = p[168] * t7022;
     out[251] = if t7706 != 0.0 { 0.0 } else { t7074 };
     out[252] = if t7706 != 0.0 { 0.0 } else { t7104 };
     out[253] = if t7706 != 0.0 { 0.0 } else { t7124 };
     out[254] = if t7706 != 0.0 { 0.0 } else { t7144 };
     out[255] = if t7706 != 0.0 { 0.0 } else { t4387 };
     out[256] = if t7706 != 0.0 { 0.0 } else { t5741 };
-    let t7707 = p[162] * t7155;
+    let t7707 = p[170] * t7155;
     out[257] = if t7707 != 0.0 { 0.0 } else { t7207 };
     out[258] = if t7707 != 0.0 { 0.0 } else { t7237 };
     out[259] = if t7707 != 0.0 { 0.0 } else { t7257 };
     out[260] = if t7707 != 0.0 { 0.0 } else { t7277 };
     out[261] = if t7707 != 0.0 { 0.0 } else { t4407 };
     out[262] = if t7707 != 0.0 { 0.0 } else { t5758 };
-    let t7708 = p[164] * t7288;
+    let t7708 = p[172] * t7288;
     out[263] = if t7708 != 0.0 { 0.0 } else { t7340 };
     out[264] = if t7708 != 0.0 { 0.0 } else { t7370 };
     out[265] = if t7708 != 0.0 { 0.0 } else { t7390 };
     out[266] = if t7708 != 0.0 { 0.0 } else { t7410 };
     out[267] = if t7708 != 0.0 { 0.0 } else { t4427 };
     out[268] = if t7708 != 0.0 { 0.0 } else { t5775 };
-    let t7709 = p[166] * t7421;
+    let t7709 = p[174] * t7421;
     out[269] = if t7709 != 0.0 { 0.0 } else { t7473 };
     out[270] = if t7709 != 0.0 { 0.0 } else { t7503 };
     out[271] = if t7709 != 0.0 { 0.0 } else { t7523 };
     out[272] = if t7709 != 0.0 { 0.0 } else { t7543 };
     out[273] = if t7709 != 0.0 { 0.0 } else { t4447 };
     out[274] = if t7709 != 0.0 { 0.0 } else { t5792 };
-    let t7710 = p[168] * t7554;
+    let t7710 = p[176] * t7554;
     out[275] = if t7710 != 0.0 { 0.0 } else { t7606 };
     out[276] = if t7710 != 0.0 { 0.0 } else { t7636 };
     out[277] = if t7710 != 0.0 { 0.0 } else { t7656 };
     out[278] = if t7710 != 0.0 { 0.0 } else { t7676 };
     out[279] = if t7710 != 0.0 { 0.0 } else { t4467 };
     out[280] = if t7710 != 0.0 { 0.0 } else { t5809 };
-    let t7711 = p[170] * t7687;
+    let t7711 = p[178] * t7687;
     out[281] = if t7711 != 0.0 { 0.0 } else { t7688 };
     out[282] = if t7711 != 0.0 { 0.0 } else { t7691 };
-    let t7712 = p[172] * t7696;
+    let t7712 = p[180] * t7696;
     out[283] = if t7712 != 0.0 { 0.0 } else { 1.0 };
     let t7713 = p[15] * t0;
-    out[284] = if t7713 != 0.0 { if p[130] != 0.0 { t52 } else { -t52 } } else { 0.0 };
-    out[285] = if t7713 != 0.0 { if p[130] != 0.0 { t119 } else { -t119 } } else { 0.0 };
-    out[286] = if t7713 != 0.0 { if p[130] != 0.0 { t223 } else { -t223 } } else { 0.0 };
+    out[284] = if t7713 != 0.0 { if p[138] != 0.0 { t52 } else { -t52 } } else { 0.0 };
+    out[285] = if t7713 != 0.0 { if p[138] != 0.0 { t119 } else { -t119 } } else { 0.0 };
+    out[286] = if t7713 != 0.0 { if p[138] != 0.0 { t223 } else { -t223 } } else { 0.0 };
     out[287] = if t7713 != 0.0 {
-        if p[130] != 0.0 { t3020 } else { -t3020 }
+        if p[138] != 0.0 { t3020 } else { -t3020 }
     } else {
         0.0
     };
-    let t7722 = p[130] * t7713;
+    let t7722 = p[138] * t7713;
     let t7723 = t4 * t29;
     out[288] = if t7722 != 0.0 {
         let t7724 = t13 + t7723 + t2 * t37;
-        if p[131] != 0.0 { -t7724 } else { t7724 }
+        if p[139] != 0.0 { -t7724 } else { t7724 }
     } else {
         0.0
     };
     let t7727 = t5 * t29;
     out[289] = if t7722 != 0.0 {
         let t7728 = t17 + t7727 + t2 * t114;
-        if p[131] != 0.0 { -t7728 } else { t7728 }
+        if p[139] != 0.0 { -t7728 } else { t7728 }
     } else {
         0.0
     };
     out[290] = if t7722 != 0.0 {
         let t7731 = t4 * t149 + t5 * t151 + t2 * t155;
-        if p[131] != 0.0 { -t7731 } else { t7731 }
+        if p[139] != 0.0 { -t7731 } else { t7731 }
     } else {
         0.0
     };
     out[291] = if t7722 != 0.0 {
         let t7734 = t4 * t174 + t5 * t147 + t2 * t179;
-        if p[131] != 0.0 { -t7734 } else { t7734 }
+        if p[139] != 0.0 { -t7734 } else { t7734 }
     } else {
         0.0
     };
     let t7737 = t12 - t11;
-    let t7738 = t4 * p[114];
+    let t7738 = t4 * p[122];
     out[292] = if t7722 != 0.0 {
         let t7739 = t7737 + t7738 + t2 * t218;
-        if p[131] != 0.0 { -t7739 } else { t7739 }
+        if p[139] != 0.0 { -t7739 } else { t7739 }
     } else {
         0.0
     };
     let t7742 = t16 - t15;
-    let t7743 = t5 * p[114];
+    let t7743 = t5 * p[122];
     out[293] = if t7722 != 0.0 {
         let t7744 = t7742 + t7743 + t2 * t3015;
-        if p[131] != 0.0 { -t7744 } else { t7744 }
+        if p[139] != 0.0 { -t7744 } else { t7744 }
     } else {
         0.0
     };
     out[294] = if t7722 != 0.0 {
         let t7747 = t4 + t2 * t3729;
-        if p[131] != 0.0 { -t7747 } else { t7747 }
+        if p[139] != 0.0 { -t7747 } else { t7747 }
     } else {
         0.0
     };
     out[295] = if t7722 != 0.0 {
         let t7750 = t5 + t2 * t3991;
-        if p[131] != 0.0 { -t7750 } else { t7750 }
+        if p[139] != 0.0 { -t7750 } else { t7750 }
     } else {
         0.0
     };
-    let t7753 = t7722 * (1.0 - p[131]);
+    let t7753 = t7722 * (1.0 - p[139]);
     out[296] = if t7753 != 0.0 {
-        if p[132] != 0.0 { t17 - t7727 } else { t7742 + t7727 }
+        if p[140] != 0.0 { t17 - t7727 } else { t7742 + t7727 }
     } else {
         0.0
     };
     out[297] = if t7753 != 0.0 {
-        if p[132] != 0.0 { t7737 + t7723 } else { t13 - t7723 }
+        if p[140] != 0.0 { t7737 + t7723 } else { t13 - t7723 }
     } else {
         0.0
     };
     out[298] = if t7753 != 0.0 {
         let t7760 = t4 * t151;
         let t7761 = t5 * t149;
-        if p[132] != 0.0 { t7760 - t7761 } else { t7761 - t7760 }
+        if p[140] != 0.0 { t7760 - t7761 } else { t7761 - t7760 }
     } else {
         0.0
     };
     out[299] = if t7753 != 0.0 {
         let t7765 = t4 * t147;
         let t7766 = t5 * t174;
-        if p[132] != 0.0 { t7765 - t7766 } else { t7766 - t7765 }
+        if p[140] != 0.0 { t7765 - t7766 } else { t7766 - t7765 }
     } else {
         0.0
     };
     out[300] = if t7753 != 0.0 {
-        if p[132] != 0.0 { t7742 - t7743 } else { t17 + t7743 }
+        if p[140] != 0.0 { t7742 - t7743 } else { t17 + t7743 }
     } else {
         0.0
     };
     out[301] = if t7753 != 0.0 {
-        if p[132] != 0.0 { t13 + t7738 } else { t7737 - t7738 }
+        if p[140] != 0.0 { t13 + t7738 } else { t7737 - t7738 }
     } else {
         0.0
     };
-    out[302] = if t7753 != 0.0 { if p[132] != 0.0 { t89 } else { t5 } } else { 0.0 };
-    out[303] = if t7753 != 0.0 { if p[132] != 0.0 { t4 } else { t64 } } else { 0.0 };
+    out[302] = if t7753 != 0.0 { if p[140] != 0.0 { t89 } else { t5 } } else { 0.0 };
+    out[303] = if t7753 != 0.0 { if p[140] != 0.0 { t4 } else { t64 } } else { 0.0 };
     let t7778 = t252 * t253;
-    out[304] = if t7778 != 0.0 { if p[134] != 0.0 { t301 } else { -t301 } } else { 0.0 };
+    out[304] = if t7778 != 0.0 { if p[142] != 0.0 { t301 } else { -t301 } } else { 0.0 };
     out[305] = if t7778 != 0.0 {
-        if p[134] != 0.0 { t3056 } else { -t3056 }
+        if p[142] != 0.0 { t3056 } else { -t3056 }
     } else {
         0.0
     };
     out[306] = if t7778 != 0.0 {
-        if p[134] != 0.0 { t4477 } else { -t4477 }
+        if p[142] != 0.0 { t4477 } else { -t4477 }
     } else {
         0.0
     };
     out[307] = if t7778 != 0.0 {
-        if p[134] != 0.0 { t4514 } else { -t4514 }
+        if p[142] != 0.0 { t4514 } else { -t4514 }
     } else {
         0.0
     };
-    let t7787 = p[134] * t7778;
+    let t7787 = p[142] * t7778;
     out[308] = if t7787 != 0.0 {
         let t7788 = t262 + t4542 + t254 * t285;
-        if p[135] != 0.0 { -t7788 } else { t7788 }
+        if p[143] != 0.0 { -t7788 } else { t7788 }
     } else {
         0.0
     };
     out[309] = if t7787 != 0.0 {
         let t7791 = t265 + t4563 + t254 * t3051;
-        if p[135] != 0.0 { -t7791 } else { t7791 }
+        if p[143] != 0.0 { -t7791 } else { t7791 }
     } else {
         0.0
     };
     out[310] = if t7787 != 0.0 {
         let t7794 = t256 + t254 * t3748;
-        if p[135] != 0.0 { -t7794 } else { t7794 }
+        if p[143] != 0.0 { -t7794 } else { t7794 }
     } else {
         0.0
     };
     out[311] = if t7787 != 0.0 {
         let t7797 = t257 + t254 * t4010;
-        if p[135] != 0.0 { -t7797 } else { t7797 }
+        if p[143] != 0.0 { -t7797 } else { t7797 }
     } else {
         0.0
     };
     let t7800 = t256 * t29;
     out[312] = if t7787 != 0.0 {
         let t7801 = t263 + t7800 + t254 * t4472;
-        if p[135] != 0.0 { -t7801 } else { t7801 }
+        if p[143] != 0.0 { -t7801 } else { t7801 }
     } else {
         0.0
     };
     let t7804 = t257 * t29;
     out[313] = if t7787 != 0.0 {
         let t7805 = t266 + t7804 + t254 * t4509;
-        if p[135] != 0.0 { -t7805 } else { t7805 }
+        if p[143] != 0.0 { -t7805 } else { t7805 }
     } else {
         0.0
     };
     out[314] = if t7787 != 0.0 {
         let t7808 = t300 + t254 * t4545;
-        if p[135] != 0.0 { -t7808 } else { t7808 }
+        if p[143] != 0.0 { -t7808 } else { t7808 }
     } else {
         0.0
     };
     out[315] = if t7787 != 0.0 {
         let t7811 = t339 + t254 * t4566;
-        if p[135] != 0.0 { -t7811 } else { t7811 }
+        if p[143] != 0.0 { -t7811 } else { t7811 }
     } else {
         0.0
     };
-    let t7814 = t7787 * (1.0 - p[135]);
+    let t7814 = t7787 * (1.0 - p[143]);
     out[316] = if t7814 != 0.0 {
-        if p[136] != 0.0 { t4563 - t265 } else { t265 + t266 }
+        if p[144] != 0.0 { t4563 - t265 } else { t265 + t266 }
     } else {
         0.0
     };
     out[317] = if t7814 != 0.0 {
-        if p[136] != 0.0 { t262 + t263 } else { t4542 - t262 }
+        if p[144] != 0.0 { t262 + t263 } else { t4542 - t262 }
     } else {
         0.0
     };
-    out[318] = if t7814 != 0.0 { if p[136] != 0.0 { t339 } else { t257 } } else { 0.0 };
-    out[319] = if t7814 != 0.0 { if p[136] != 0.0 { t256 } else { t300 } } else { 0.0 };
+    out[318] = if t7814 != 0.0 { if p[144] != 0.0 { t339 } else { t257 } } else { 0.0 };
+    out[319] = if t7814 != 0.0 { if p[144] != 0.0 { t256 } else { t300 } } else { 0.0 };
     out[320] = if t7814 != 0.0 {
-        if p[136] != 0.0 { t266 - t7804 } else { t4563 + t7804 }
+        if p[144] != 0.0 { t266 - t7804 } else { t4563 + t7804 }
     } else {
         0.0
     };
     out[321] = if t7814 != 0.0 {
-        if p[136] != 0.0 { t4542 + t7800 } else { t263 - t7800 }
+        if p[144] != 0.0 { t4542 + t7800 } else { t263 - t7800 }
     } else {
         0.0
     };
-    out[322] = if t7814 != 0.0 { if p[136] != 0.0 { t257 } else { t339 } } else { 0.0 };
-    out[323] = if t7814 != 0.0 { if p[136] != 0.0 { t300 } else { t256 } } else { 0.0 };
+    out[322] = if t7814 != 0.0 { if p[144] != 0.0 { t257 } else { t339 } } else { 0.0 };
+    out[323] = if t7814 != 0.0 { if p[144] != 0.0 { t300 } else { t256 } } else { 0.0 };
     let t7831 = t362 * t363;
-    out[324] = if t7831 != 0.0 { if p[138] != 0.0 { t411 } else { -t411 } } else { 0.0 };
+    out[324] = if t7831 != 0.0 { if p[146] != 0.0 { t411 } else { -t411 } } else { 0.0 };
     out[325] = if t7831 != 0.0 {
-        if p[138] != 0.0 { t3093 } else { -t3093 }
+        if p[146] != 0.0 { t3093 } else { -t3093 }
     } else {
         0.0
     };
     out[326] = if t7831 != 0.0 {
-        if p[138] != 0.0 { t4593 } else { -t4593 }
+        if p[146] != 0.0 { t4593 } else { -t4593 }
     } else {
         0.0
     };
     out[327] = if t7831 != 0.0 {
-        if p[138] != 0.0 { t4630 } else { -t4630 }
+        if p[146] != 0.0 { t4630 } else { -t4630 }
     } else {
         0.0
     };
-    let t7840 = p[138] * t7831;
+    let t7840 = p[146] * t7831;
     out[328] = if t7840 != 0.0 {
         let t7841 = t372 + t4658 + t364 * t395;
-        if p[139] != 0.0 { -t7841 } else { t7841 }
+        if p[147] != 0.0 { -t7841 } else { t7841 }
     } else {
         0.0
     };
     out[329] = if t7840 != 0.0 {
         let t7844 = t375 + t4679 + t364 * t3088;
-        if p[139] != 0.0 { -t7844 } else { t7844 }
+        if p[147] != 0.0 { -t7844 } else { t7844 }
     } else {
         0.0
     };
     out[330] = if t7840 != 0.0 {
         let t7847 = t366 + t364 * t3767;
-        if p[139] != 0.0 { -t7847 } else { t7847 }
+        if p[147] != 0.0 { -t7847 } else { t7847 }
     } else {
         0.0
     };
     out[331] = if t7840 != 0.0 {
         let t7850 = t367 + t364 * t4029;
-        if p[139] != 0.0 { -t7850 } else { t7850 }
+        if p[147] != 0.0 { -t7850 } else { t7850 }
     } else {
         0.0
     };
     let t7853 = t366 * t29;
     out[332] = if t7840 != 0.0 {
         let t7854 = t373 + t7853 + t364 * t4588;
-        if p[139] != 0.0 { -t7854 } else { t7854 }
+        if p[147] != 0.0 { -t7854 } else { t7854 }
     } else {
         0.0
     };
     let t7857 = t367 * t29;
     out[333] = if t7840 != 0.0 {
         let t7858 = t376 + t7857 + t364 * t4625;
-        if p[139] != 0.0 { -t7858 } else { t7858 }
+        if p[147] != 0.0 { -t7858 } else { t7858 }
     } else {
         0.0
     };
     out[334] = if t7840 != 0.0 {
         let t7861 = t410 + t364 * t4661;
-        if p[139] != 0.0 { -t7861 } else { t7861 }
+        if p[147] != 0.0 { -t7861 } else { t7861 }
     } else {
         0.0
     };
     out[335] = if t7840 != 0.0 {
         let t7864 = t449 + t364 * t4682;
-        if p[139] != 0.0 { -t7864 } else { t7864 }
+        if p[147] != 0.0 { -t7864 } else { t7864 }
     } else {
         0.0
     };
-    let t7867 = t7840 * (1.0 - p[139]);
+    let t7867 = t7840 * (1.0 - p[147]);
     out[336] = if t7867 != 0.0 {
-        if p[140] != 0.0 { t4679 - t375 } else { t375 + t376 }
+        if p[148] != 0.0 { t4679 - t375 } else { t375 + t376 }
     } else {
         0.0
     };
     out[337] = if t7867 != 0.0 {
-        if p[140] != 0.0 { t372 + t373 } else { t4658 - t372 }
+        if p[148] != 0.0 { t372 + t373 } else { t4658 - t372 }
     } else {
         0.0
     };
-    out[338] = if t7867 != 0.0 { if p[140] != 0.0 { t449 } else { t367 } } else { 0.0 };
-    out[339] = if t7867 != 0.0 { if p[140] != 0.0 { t366 } else { t410 } } else { 0.0 };
+    out[338] = if t7867 != 0.0 { if p[148] != 0.0 { t449 } else { t367 } } else { 0.0 };
+    out[339] = if t7867 != 0.0 { if p[148] != 0.0 { t366 } else { t410 } } else { 0.0 };
     out[340] = if t7867 != 0.0 {
-        if p[140] != 0.0 { t376 - t7857 } else { t4679 + t7857 }
+        if p[148] != 0.0 { t376 - t7857 } else { t4679 + t7857 }
     } else {
         0.0
     };
     out[341] = if t7867 != 0.0 {
-        if p[140] != 0.0 { t4658 + t7853 } else { t373 - t7853 }
+        if p[148] != 0.0 { t4658 + t7853 } else { t373 - t7853 }
     } else {
         0.0
     };
-    out[342] = if t7867 != 0.0 { if p[140] != 0.0 { t367 } else { t449 } } else { 0.0 };
-    out[343] = if t7867 != 0.0 { if p[140] != 0.0 { t410 } else { t366 } } else { 0.0 };
+    out[342] = if t7867 != 0.0 { if p[148] != 0.0 { t367 } else { t449 } } else { 0.0 };
+    out[343] = if t7867 != 0.0 { if p[148] != 0.0 { t410 } else { t366 } } else { 0.0 };
     let t7884 = t471 * t472;
-    out[344] = if t7884 != 0.0 { if p[142] != 0.0 { t520 } else { -t520 } } else { 0.0 };
+    out[344] = if t7884 != 0.0 { if p[150] != 0.0 { t520 } else { -t520 } } else { 0.0 };
     out[345] = if t7884 != 0.0 {
-        if p[142] != 0.0 { t3129 } else { -t3129 }
+        if p[150] != 0.0 { t3129 } else { -t3129 }
     } else {
         0.0
     };
     out[346] = if t7884 != 0.0 {
-        if p[142] != 0.0 { t4709 } else { -t4709 }
+        if p[150] != 0.0 { t4709 } else { -t4709 }
     } else {
         0.0
     };
     out[347] = if t7884 != 0.0 {
-        if p[142] != 0.0 { t4746 } else { -t4746 }
+        if p[150] != 0.0 { t4746 } else { -t4746 }
     } else {
         0.0
     };
-    let t7893 = p[142] * t7884;
+    let t7893 = p[150] * t7884;
     out[348] = if t7893 != 0.0 {
         let t7894 = t481 + t4774 + t473 * t504;
-        if p[143] != 0.0 { -t7894 } else { t7894 }
+        if p[151] != 0.0 { -t7894 } else { t7894 }
     } else {
         0.0
     };
     out[349] = if t7893 != 0.0 {
         let t7897 = t484 + t4795 + t473 * t3124;
-        if p[143] != 0.0 { -t7897 } else { t7897 }
+        if p[151] != 0.0 { -t7897 } else { t7897 }
     } else {
         0.0
     };
     out[350] = if t7893 != 0.0 {
         let t7900 = t475 + t473 * t3786;
-        if p[143] != 0.0 { -t7900 } else { t7900 }
+        if p[151] != 0.0 { -t7900 } else { t7900 }
     } else {
         0.0
     };
     out[351] = if t7893 != 0.0 {
         let t7903 = t476 + t473 * t4048;
-        if p[143] != 0.0 { -t7903 } else { t7903 }
+        if p[151] != 0.0 { -t7903 } else { t7903 }
     } else {
         0.0
     };
     let t7906 = t475 * t29;
     out[352] = if t7893 != 0.0 {
         let t7907 = t482 + t7906 + t473 * t4704;
-        if p[143] != 0.0 { -t7907 } else { t7907 }
+        if p[151] != 0.0 { -t7907 } else { t7907 }
     } else {
         0.0
     };
     let t7910 = t476 * t29;
     out[353] = if t7893 != 0.0 {
         let t7911 = t485 + t7910 + t473 * t4741;
-        if p[143] != 0.0 { -t7911 } else { t7911 }
+        if p[151] != 0.0 { -t7911 } else { t7911 }
     } else {
         0.0
     };
     out[354] = if t7893 != 0.0 {
         let t7914 = t519 + t473 * t4777;
-        if p[143] != 0.0 { -t7914 } else { t7914 }
+        if p[151] != 0.0 { -t7914 } else { t7914 }
     } else {
         0.0
     };
     out[355] = if t7893 != 0.0 {
         let t7917 = t558 + t473 * t4798;
-        if p[143] != 0.0 { -t7917 } else { t7917 }
+        if p[151] != 0.0 { -t7917 } else { t7917 }
     } else {
         0.0
     };
-    let t7920 = t7893 * (1.0 - p[143]);
+    let t7920 = t7893 * (1.0 - p[151]);
     out[356] = if t7920 != 0.0 {
-        if p[144] != 0.0 { t4795 - t484 } else { t484 + t485 }
+        if p[152] != 0.0 { t4795 - t484 } else { t484 + t485 }
     } else {
         0.0
     };
     out[357] = if t7920 != 0.0 {
-        if p[144] != 0.0 { t481 + t482 } else { t4774 - t481 }
+        if p[152] != 0.0 { t481 + t482 } else { t4774 - t481 }
     } else {
         0.0
     };
-    out[358] = if t7920 != 0.0 { if p[144] != 0.0 { t558 } else { t476 } } else { 0.0 };
-    out[359] = if t7920 != 0.0 { if p[144] != 0.0 { t475 } else { t519 } } else { 0.0 };
+    out[358] = if t7920 != 0.0 { if p[152] != 0.0 { t558 } else { t476 } } else { 0.0 };
+    out[359] = if t7920 != 0.0 { if p[152] != 0.0 { t475 } else { t519 } } else { 0.0 };
     out[360] = if t7920 != 0.0 {
-        if p[144] != 0.0 { t485 - t7910 } else { t4795 + t7910 }
+        if p[152] != 0.0 { t485 - t7910 } else { t4795 + t7910 }
     } else {
         0.0
     };
     out[361] = if t7920 != 0.0 {
-        if p[144] != 0.0 { t4774 + t7906 } else { t482 - t7906 }
+        if p[152] != 0.0 { t4774 + t7906 } else { t482 - t7906 }
     } else {
         0.0
     };
-    out[362] = if t7920 != 0.0 { if p[144] != 0.0 { t476 } else { t558 } } else { 0.0 };
-    out[363] = if t7920 != 0.0 { if p[144] != 0.0 { t519 } else { t475 } } else { 0.0 };
+    out[362] = if t7920 != 0.0 { if p[152] != 0.0 { t476 } else { t558 } } else { 0.0 };
+    out[363] = if t7920 != 0.0 { if p[152] != 0.0 { t519 } else { t475 } } else { 0.0 };
 }
-/// `human_hess`: `x: [f64; 42]`, `p: [f64; 219]` -> `out: [f64; 251]` (29387 DAG nodes).
+/// `human_hess`: `x: [f64; 42]`, `p: [f64; 227]` -> `out: [f64; 251]` (29387 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -22878,7 +23402,7 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1244], out: &mut [f64]) 
 )]
 pub fn human_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 42 && p.len() == 219 && out.len() == 251,
+        x.len() == 42 && p.len() == 227 && out.len() == 251,
         "human_hess: wrong slice lengths"
     );
     let mut w = [0.0f64; 1846];
@@ -22914,18 +23438,18 @@ pub fn human_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]) {
-    let t0 = p[128] * p[129];
+    let t0 = p[136] * p[137];
     let t1 = p[15] * t0;
-    let t2 = if t1 != 0.0 { p[207] } else { 0.0 };
-    let t3 = if p[130] != 0.0 { t2 } else { 0.0 };
+    let t2 = if t1 != 0.0 { p[215] } else { 0.0 };
+    let t3 = if p[138] != 0.0 { t2 } else { 0.0 };
     let t4 = x[0] - x[7];
     w[0] = t4;
     let t5 = x[1] - x[8];
     w[1] = t5;
     let t6 = t4 * t4 + t5 * t5;
-    let t7 = p[11] + p[118];
+    let t7 = p[11] + p[126];
     w[2] = t7;
-    let t8 = p[107] + p[118] + t7;
+    let t8 = p[115] + p[126] + t7;
     w[3] = t8;
     let t9 = t8 * t8;
     let t10 = t6 - t9;
@@ -22938,17 +23462,17 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     w[6] = t14;
     let t15 = x[10] - x[3] * t14;
     w[7] = t15;
-    let t16 = t15 - p[114] * t5;
+    let t16 = t15 - p[122] * t5;
     w[8] = t16;
     let t17 = x[2].cos();
     w[9] = t17;
     let t18 = x[3] * t17;
     let t19 = x[9] - t18;
     w[10] = t19;
-    let t20 = t19 - p[114] * t4;
+    let t20 = t19 - p[122] * t4;
     w[11] = t20;
     let t23 = if t0 != 0.0 {
-        p[132]
+        p[140]
     } else {
         let t21 = t4 * t16 - t5 * t20;
         if 0.0 < t21 { 1.0 } else { 0.0 }
@@ -22978,7 +23502,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     w[21] = t40;
     let t42 = t20 * t20 + t16 * t16;
     let t47 = if t0 != 0.0 {
-        p[131]
+        p[139]
     } else {
         let t41 = t4 * t20 + t5 * t16;
         if t41 < 0.0 {
@@ -22990,7 +23514,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
         }
     };
     w[22] = t47;
-    let t49 = if t0 != 0.0 { p[130] } else { if t9 < t6 { 1.0 } else { 0.0 } };
+    let t49 = if t0 != 0.0 { p[138] } else { if t9 < t6 { 1.0 } else { 0.0 } };
     w[23] = t49;
     let t50 = if 1e-24 > t42 { 1e-24 } else { t42 };
     let t51 = t50.sqrt();
@@ -23028,17 +23552,17 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     };
     w[33] = t75;
     let t77 = if t49 != 0.0 { if t47 != 0.0 { -t54 } else { t39 } } else { -t75 };
-    let t78 = p[128] * p[145];
-    let t79 = p[146] * t78;
-    let t80 = if t79 != 0.0 { 0.0 } else { p[193] };
-    let t81 = if t78 != 0.0 { 0.0 } else { p[179] };
+    let t78 = p[136] * p[153];
+    let t79 = p[154] * t78;
+    let t80 = if t79 != 0.0 { 0.0 } else { p[201] };
+    let t81 = if t78 != 0.0 { 0.0 } else { p[187] };
     w[34] = t81;
-    let t83 = if p[146] != 0.0 { if t78 != 0.0 { p[179] } else { 0.0 } } else { 0.0 };
+    let t83 = if p[154] != 0.0 { if t78 != 0.0 { p[187] } else { 0.0 } } else { 0.0 };
     let t84 = t80 + x[16] * t81 + t83;
     w[35] = t84;
     let t85 = if p[15] != 0.0 { t84 } else { 0.0 };
     w[36] = t85;
-    let t86 = p[116] * (t77 * t85);
+    let t86 = p[124] * (t77 * t85);
     let t87 = if t49 != 0.0 { t86 } else { 0.0 };
     let t88 = if t47 != 0.0 { 0.0 } else { t87 };
     w[37] = t88;
@@ -23054,13 +23578,13 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     w[40] = t95;
     let t96 = -t85;
     w[41] = t96;
-    let t97 = p[116] * (t95 * t96);
+    let t97 = p[124] * (t95 * t96);
     let t98 = if t49 != 0.0 { t97 } else { 0.0 };
     let t99 = if t47 != 0.0 { 0.0 } else { t98 };
     w[42] = t99;
     let t100 = t39 * t99 + t32 * t88;
     w[43] = t100;
-    let t101 = p[114] * t8 - t51;
+    let t101 = p[122] * t8 - t51;
     w[44] = t101;
     let t105 = 4.0 * t8 - t61;
     w[45] = t105;
@@ -23069,9 +23593,9 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     } else {
         t94 * t105
     };
-    let t108 = x[10] + p[116] * t107;
+    let t108 = x[10] + p[124] * t107;
     w[46] = t108;
-    let t109 = -p[177];
+    let t109 = -p[185];
     w[47] = t109;
     let t111 = if p[15] != 0.0 { x[14] * t84 + x[16] * t109 } else { 0.0 };
     let t112 = t108 * t96 + t111;
@@ -23093,9 +23617,9 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     } else {
         t75 * t105
     };
-    let t126 = x[9] + p[116] * t125;
+    let t126 = x[9] + p[124] * t125;
     w[53] = t126;
-    let t127 = -p[176];
+    let t127 = -p[184];
     w[54] = t127;
     let t129 = if p[15] != 0.0 { x[13] * t84 + x[16] * t127 } else { 0.0 };
     let t130 = -(t126 * t96 + t129);
@@ -23117,7 +23641,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t140 = 0.5 / t25;
     w[61] = t140;
     let t142 = if t11 != 0.0 { 0.0 } else { t139 * t140 };
-    let t143 = if p[130] != 0.0 { 0.0 } else { t2 };
+    let t143 = if p[138] != 0.0 { 0.0 } else { t2 };
     let t144: f64 = if t6 < 1e-20 { 1.0 } else { 0.0 };
     w[62] = t144;
     let t145 = t30 * t118 + t28 * t116 + t37 * t136 + t34 * t134;
@@ -23149,7 +23673,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
         t37 * t153 + t13 * t164
     };
     let t167 = t19 * t160 + t15 * t166;
-    let t168 = -p[114];
+    let t168 = -p[122];
     w[66] = t168;
     let t169 = t53 * t168;
     let t170 = t53 / t52;
@@ -23210,7 +23734,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     };
     let t210 = if t49 != 0.0 { if t47 != 0.0 { -t181 } else { t166 } } else { -t208 };
     let t211 = t85 * t210;
-    let t212 = p[116] * t211;
+    let t212 = p[124] * t211;
     let t213 = if t49 != 0.0 { t212 } else { 0.0 };
     let t214 = if t47 != 0.0 { 0.0 } else { t213 };
     let t215 = t16 * t180;
@@ -23221,7 +23745,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     };
     let t221 = if t49 != 0.0 { if t47 != 0.0 { t215 } else { t160 } } else { t220 };
     let t222 = t96 * t221;
-    let t223 = p[116] * t222;
+    let t223 = p[124] * t222;
     let t224 = if t49 != 0.0 { t223 } else { 0.0 };
     let t225 = if t47 != 0.0 { 0.0 } else { t224 };
     let t226 = t99 * t166 + t39 * t225 + (t88 * t160 + t32 * t214);
@@ -23232,7 +23756,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     } else {
         t105 * t220 + t94 * t231
     };
-    let t234 = p[116] * t233;
+    let t234 = p[124] * t233;
     let t235 = t96 * t234;
     let t236 = if t49 != 0.0 { t235 } else { 0.0 };
     let t237 = if t47 != 0.0 { 0.0 } else { t236 };
@@ -23247,7 +23771,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     } else {
         t105 * t208 + t75 * t231
     };
-    let t249 = p[116] * t248;
+    let t249 = p[124] * t248;
     let t250 = -(t96 * t249);
     let t251 = if t49 != 0.0 { t250 } else { 0.0 };
     let t252 = if t47 != 0.0 { 0.0 } else { t251 };
@@ -23322,11 +23846,11 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t299 = t283 + t57 * t298;
     let t300 = t299 + (t276 * t195 + t64 * t291 + t299);
     let t301 = t120 * t155 + t25 * t243 + 4.0 * -t300 + t8 * t255;
-    let t302 = p[130] * t1;
-    let t303 = if t302 != 0.0 { p[208] } else { 0.0 };
-    let t304 = if p[131] != 0.0 { 0.0 } else { t303 };
+    let t302 = p[138] * t1;
+    let t303 = if t302 != 0.0 { p[216] } else { 0.0 };
+    let t304 = if p[139] != 0.0 { 0.0 } else { t303 };
     w[90] = t304;
-    let t305 = if p[131] != 0.0 { t303 } else { 0.0 };
+    let t305 = if p[139] != 0.0 { t303 } else { 0.0 };
     w[91] = t305;
     let t306 = t304 - t305;
     w[92] = t306;
@@ -23373,7 +23897,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     };
     let t334 = t320 + t20 * t333;
     let t335 = t306 + (t334 + (t313 * t180 + t53 * t326 + t334));
-    let t336 = t268 + (t301 + t307 + p[114] * -t335 + t268);
+    let t336 = t268 + (t301 + t307 + p[122] * -t335 + t268);
     let t338 = if t70 != 0.0 { if t62 != 0.0 { 0.0 } else { t286 } } else { 0.0 };
     let t340 = if t70 != 0.0 { if t62 != 0.0 { 0.0 } else { t290 } } else { 0.0 };
     let t342 = if t70 != 0.0 { if t62 != 0.0 { 0.0 } else { t275 } } else { 0.0 };
@@ -23408,17 +23932,17 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t359 = t58 * t298;
     let t360 = t359 + (t272 * t195 + t64 * t287 + t359);
     let t361 = t8 * (-t242 - t240) + 4.0 * -t360 + (t138 * t155 + t25 * t258);
-    let t362 = t302 * (1.0 - p[131]);
-    let t363 = if t362 != 0.0 { p[209] } else { 0.0 };
-    let t364 = if p[132] != 0.0 { 0.0 } else { t363 };
-    let t365 = if p[132] != 0.0 { t363 } else { 0.0 };
+    let t362 = t302 * (1.0 - p[139]);
+    let t363 = if t362 != 0.0 { p[217] } else { 0.0 };
+    let t364 = if p[140] != 0.0 { 0.0 } else { t363 };
+    let t365 = if p[140] != 0.0 { t363 } else { 0.0 };
     let t366 = t364 - t365;
     w[109] = t366;
     let t367 = t16 * t333;
     let t368 = t365 - t364;
     w[110] = t368;
     let t369 = t367 + (t368 + (t311 * t180 + t53 * t323) + t367);
-    let t370 = t358 + (t361 + t366 * t168 + p[114] * -t369 + t358);
+    let t370 = t358 + (t361 + t366 * t168 + p[122] * -t369 + t358);
     let t371 = t66 * t353;
     let t372 = t371 + (t344 * t205 + t72 * t338 + t371);
     out[1] = t370 - t372;
@@ -23500,7 +24024,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     };
     let t427 = if t49 != 0.0 { if t47 != 0.0 { -t409 } else { t401 } } else { -t425 };
     let t428 = t85 * t427;
-    let t429 = p[116] * t428;
+    let t429 = p[124] * t428;
     let t430 = if t49 != 0.0 { t429 } else { 0.0 };
     let t431 = if t47 != 0.0 { 0.0 } else { t430 };
     let t432 = t169 + t16 * t408;
@@ -23511,7 +24035,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     };
     let t438 = if t49 != 0.0 { if t47 != 0.0 { t432 } else { t396 } } else { t437 };
     let t439 = t96 * t438;
-    let t440 = p[116] * t439;
+    let t440 = p[124] * t439;
     let t441 = if t49 != 0.0 { t440 } else { 0.0 };
     let t442 = if t47 != 0.0 { 0.0 } else { t441 };
     let t443 = t99 * t401 + t39 * t442 + (t88 * t396 + t32 * t431);
@@ -23522,7 +24046,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     } else {
         t105 * t437 + t94 * t448
     };
-    let t451 = p[116] * t450;
+    let t451 = p[124] * t450;
     let t452 = t96 * t451;
     let t453 = if t49 != 0.0 { t452 } else { 0.0 };
     let t454 = if t47 != 0.0 { 0.0 } else { t453 };
@@ -23537,7 +24061,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     } else {
         t105 * t425 + t75 * t448
     };
-    let t466 = p[116] * t465;
+    let t466 = p[124] * t465;
     let t467 = -(t96 * t466);
     let t468 = if t49 != 0.0 { t467 } else { 0.0 };
     let t469 = if t47 != 0.0 { 0.0 } else { t468 };
@@ -23604,7 +24128,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     };
     let t511 = t320 + t16 * t510;
     let t512 = t306 + (t511 + (t311 * t408 + t53 * t502 + t511));
-    let t513 = t483 + (t499 + t307 + p[114] * -t512 + t483);
+    let t513 = t483 + (t499 + t307 + p[122] * -t512 + t483);
     let t515 = if t70 != 0.0 { if t62 != 0.0 { 0.0 } else { t486 } } else { 0.0 };
     let t517 = if t70 != 0.0 { if t62 != 0.0 { 0.0 } else { t490 } } else { 0.0 };
     let t521 = if t201 != 0.0 {
@@ -23634,7 +24158,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t533 = t532 + (t342 * t422 + t72 * t517 + t532) + t8 * -t474;
     let t534 = t4 * t482;
     let t535 = t120 * t390 + t25 * t460 + 4.0 * -t527 + t8 * t472;
-    let t536 = t534 + (t535 + t368 * t168 + p[114] * -t529 + t534);
+    let t536 = t534 + (t535 + t368 * t168 + p[122] * -t529 + t534);
     out[14] = t533 - t536;
     out[15] = t523 - t513;
     out[16] = t428 + t530;
@@ -23684,14 +24208,14 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t569 = if t62 != 0.0 { t64 * t549 + t58 * t567 } else { 0.0 };
     let t570 = if t49 != 0.0 { if t47 != 0.0 { t559 } else { 0.0 } } else { t569 };
     let t571 = t96 * t570;
-    let t572 = p[116] * t571;
+    let t572 = p[124] * t571;
     let t573 = if t49 != 0.0 { t572 } else { 0.0 };
     let t574 = if t47 != 0.0 { 0.0 } else { t573 };
     let t575 = t53 * t551 + t20 * t558;
     let t579 = if t62 != 0.0 { t64 * t551 + t57 * t567 } else { 0.0 };
     let t581 = if t49 != 0.0 { if t47 != 0.0 { -t575 } else { 0.0 } } else { -t579 };
     let t582 = t85 * t581;
-    let t583 = p[116] * t582;
+    let t583 = p[124] * t582;
     let t584 = if t49 != 0.0 { t583 } else { 0.0 };
     let t585 = if t47 != 0.0 { 0.0 } else { t584 };
     let t586 = t39 * t574 + t32 * t585;
@@ -23704,7 +24228,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     } else {
         t105 * t569 + t94 * t587
     };
-    let t596 = p[116] * t595;
+    let t596 = p[124] * t595;
     let t597 = t96 * t596;
     let t598 = if t49 != 0.0 { 0.0 } else { t597 };
     let t599 = t269 * t587 + t105 * t588 + t598;
@@ -23715,7 +24239,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     } else {
         t105 * t579 + t75 * t587
     };
-    let t607 = p[116] * t606;
+    let t607 = p[124] * t606;
     let t608 = -(t96 * t607);
     let t609 = if t49 != 0.0 { 0.0 } else { t608 };
     let t610 = t273 * t587 + t105 * t601 - t609;
@@ -23808,12 +24332,12 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t679 = t675 + t678;
     let t680 = t4 * t679;
     let t681 = t25 * t670 + 4.0 * -t639 + t8 * t672 + t368 * t549;
-    let t682 = t680 + (t681 + t306 * t551 + p[114] * -t641 + t680);
+    let t682 = t680 + (t681 + t306 * t551 + p[122] * -t641 + t680);
     out[23] = t657 + (t72 * t652 + t657) + t8 * -t662 - t682;
     let t683 = t66 * t656;
     let t684 = t5 * t679;
     let t685 = t8 * (-t669 - t667) + 4.0 * -t619 + t25 * t673;
-    let t686 = t685 + t366 * t551 + t306 * t549 + p[114] * -t635;
+    let t686 = t685 + t366 * t551 + t306 * t549 + p[122] * -t635;
     out[24] = t683 + (t72 * t650 + t683) - (t684 + (t686 + t684));
     out[25] = t582 + t642;
     out[26] = t571 + t636;
@@ -23861,7 +24385,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     w[119] = t712;
     let t713 = t96 * t712;
     w[120] = t713;
-    let t714 = p[116] * t713;
+    let t714 = p[124] * t713;
     let t715 = if t49 != 0.0 { t714 } else { 0.0 };
     let t716 = if t47 != 0.0 { 0.0 } else { t715 };
     w[121] = t716;
@@ -23872,7 +24396,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     w[123] = t723;
     let t724 = t85 * t723;
     w[124] = t724;
-    let t725 = p[116] * t724;
+    let t725 = p[124] * t724;
     let t726 = if t49 != 0.0 { t725 } else { 0.0 };
     let t727 = if t47 != 0.0 { 0.0 } else { t726 };
     w[125] = t727;
@@ -23889,7 +24413,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     } else {
         t105 * t711 + t94 * t729
     };
-    let t738 = p[116] * t737;
+    let t738 = p[124] * t737;
     w[129] = t738;
     let t739 = t96 * t738;
     let t740 = if t49 != 0.0 { 0.0 } else { t739 };
@@ -23902,7 +24426,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     } else {
         t105 * t721 + t75 * t729
     };
-    let t749 = p[116] * t748;
+    let t749 = p[124] * t748;
     w[131] = t749;
     let t750 = -(t96 * t749);
     let t751 = if t49 != 0.0 { 0.0 } else { t750 };
@@ -24108,12 +24632,12 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t814 = t810 + t813;
     let t815 = t4 * t814;
     let t816 = t25 * t805 + 4.0 * -t780 + t8 * t807 + t368 * t375;
-    let t817 = t815 + (t816 + t306 * t648 + p[114] * -t782 + t815);
+    let t817 = t815 + (t816 + t306 * t648 + p[122] * -t782 + t815);
     out[31] = t792 + (t72 * t787 + t792) + t8 * -t797 - t817;
     let t818 = t66 * t791;
     let t819 = t5 * t814;
     let t820 = t8 * (-t804 - t802) + 4.0 * -t761 + t25 * t808;
-    let t821 = t820 + t366 * t648 + t306 * t375 + p[114] * -t777;
+    let t821 = t820 + t366 * t648 + t306 * t375 + p[122] * -t777;
     out[32] = t818 + (t72 * t785 + t818) - (t819 + (t821 + t819));
     out[33] = t724 + t783;
     out[34] = t713 + t778;
@@ -24130,21 +24654,21 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     };
     let t828 = t81 * (t827 + (x[13] * t823 + x[14] * t824)) + t109 * t824;
     out[37] = t828 + t127 * t823;
-    let t829 = p[104] - p[102];
-    let t830 = p[105] - p[103];
+    let t829 = p[111] - p[109];
+    let t830 = p[112] - p[110];
     let t831 = t829 * t829 + t830 * t830;
     let t832: f64 = if t831 < 1e-20 { 1.0 } else { 0.0 };
     w[6] = t832;
-    let t833 = p[103] - x[8];
+    let t833 = p[110] - x[8];
     w[9] = t833;
-    let t834 = t830 * (p[102] - x[7]) - t829 * t833;
+    let t834 = t830 * (p[109] - x[7]) - t829 * t833;
     let t835: f64 = if t834 < 0.0 { 1.0 } else { 0.0 };
     let t836 = if t832 != 0.0 { 1.0 } else { t835 };
-    let t837 = if t836 != 0.0 { p[104] } else { p[102] };
-    let t838 = if t836 != 0.0 { p[102] } else { p[104] };
+    let t837 = if t836 != 0.0 { p[111] } else { p[109] };
+    let t838 = if t836 != 0.0 { p[109] } else { p[111] };
     let t839 = t837 - t838;
-    let t840 = if t836 != 0.0 { p[105] } else { p[103] };
-    let t841 = if t836 != 0.0 { p[103] } else { p[105] };
+    let t840 = if t836 != 0.0 { p[112] } else { p[110] };
+    let t841 = if t836 != 0.0 { p[110] } else { p[112] };
     let t842 = t840 - t841;
     let t843 = t839 * t839 + t842 * t842;
     let t844: f64 = if t843 < 1e-20 { 1.0 } else { 0.0 };
@@ -24169,7 +24693,7 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t857: f64 = if t855 <= t856 { 1.0 } else { 0.0 };
     let t858 = if t850 != 0.0 { t857 } else { 0.0 };
     w[115] = t858;
-    let t859 = x[7] - p[102];
+    let t859 = x[7] - p[109];
     w[116] = t859;
     let t860 = t833 * t833 + t859 * t859;
     let t861 = if 1e-24 > t860 { 1e-24 } else { t860 };
@@ -24225,7 +24749,7 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t904 = t879 * t891 - t900 * t903;
     let t905: f64 = if t904 <= 0.0 { 1.0 } else { 0.0 };
     w[126] = t905;
-    let t906 = p[115] * t7;
+    let t906 = p[123] * t7;
     w[127] = t906;
     let t907: f64 = if 1.0 < t849 { 1.0 } else { 0.0 };
     let t908 = if t907 != 0.0 { t857 } else { 0.0 };
@@ -24260,11 +24784,11 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t930: f64 = if 0.0 <= t929 { 1.0 } else { 0.0 };
     w[136] = t930;
     let t931 = if t930 != 0.0 { t928 } else { t922 };
-    let t932 = p[115] * t912;
+    let t932 = p[123] * t912;
     let t933 = x[9] - t932;
     w[137] = t933;
     let t934 = if t930 != 0.0 { t924 } else { t926 };
-    let t935 = p[115] * t914;
+    let t935 = p[123] * t914;
     let t936 = x[10] - t935;
     w[138] = t936;
     let t937 = t931 * t933 + t934 * t936;
@@ -24277,11 +24801,11 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
         t939 * t939 + t940 * t940
     };
     let t943 = if t905 != 0.0 { t900 } else { t891 };
-    let t944 = p[115] * t881;
+    let t944 = p[123] * t881;
     let t945 = x[9] - t944;
     w[139] = t945;
     let t946 = if t905 != 0.0 { t879 } else { t903 };
-    let t947 = p[115] * t883;
+    let t947 = p[123] * t883;
     let t948 = x[10] - t947;
     w[140] = t948;
     let t949 = t943 * t945 + t946 * t948;
@@ -24416,8 +24940,8 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t1038 = if t836 != 0.0 {
         1.0
     } else {
-        let t1035 = (p[104] - x[7]) * (p[103] - p[105])
-            - (p[105] - x[8]) * (p[102] - p[104]);
+        let t1035 = (p[111] - x[7]) * (p[110] - p[112])
+            - (p[112] - x[8]) * (p[109] - p[111]);
         if t1035 < 0.0 { if t835 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
     let t1050 = if t1038 != 0.0 {
@@ -24448,15 +24972,15 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     } else {
         0.0
     };
-    let t1051 = t1050 * (p[15] * p[106]);
+    let t1051 = t1050 * (p[15] * p[113]);
     w[159] = t1051;
-    let t1052 = p[128] * p[167];
-    let t1053 = p[168] * t1052;
-    let t1054 = if t1053 != 0.0 { 0.0 } else { p[204] };
-    let t1055 = if t1052 != 0.0 { 0.0 } else { p[190] };
+    let t1052 = p[136] * p[175];
+    let t1053 = p[176] * t1052;
+    let t1054 = if t1053 != 0.0 { 0.0 } else { p[212] };
+    let t1055 = if t1052 != 0.0 { 0.0 } else { p[198] };
     w[160] = t1055;
-    let t1057 = if p[168] != 0.0 {
-        if t1052 != 0.0 { p[190] } else { 0.0 }
+    let t1057 = if p[176] != 0.0 {
+        if t1052 != 0.0 { p[198] } else { 0.0 }
     } else {
         0.0
     };
@@ -24578,7 +25102,7 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t1134 = if t1127 != 0.0 { 0.0 } else { t1133 };
     let t1135 = t1126 * t1134;
     w[182] = t1135;
-    let t1138 = p[115] * t1014;
+    let t1138 = p[123] * t1014;
     w[183] = t1138;
     let t1139 = t1014 / t1013;
     let t1140 = -t1139;
@@ -24592,7 +25116,7 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t1146 = if t1143 != 0.0 {
         0.0
     } else {
-        let t1144 = p[115] * t933;
+        let t1144 = p[123] * t933;
         t1144 + t1144
     };
     let t1147 = t1142 * t1146;
@@ -24600,7 +25124,7 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t1149 = t1140 * t1148;
     w[188] = t1149;
     let t1151 = if t1012 != 0.0 { t1138 + t933 * t1149 } else { t1123 };
-    let t1153 = p[115] * t1023;
+    let t1153 = p[123] * t1023;
     w[189] = t1153;
     let t1154 = t1023 / t1022;
     let t1155 = -t1154;
@@ -24614,7 +25138,7 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t1161 = if t1158 != 0.0 {
         0.0
     } else {
-        let t1159 = p[115] * t945;
+        let t1159 = p[123] * t945;
         t1159 + t1159
     };
     let t1162 = t1157 * t1161;
@@ -24703,18 +25227,18 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
                 0.0
             } else {
                 if t978 != 0.0 {
-                    t906 * t1151 - p[115]
+                    t906 * t1151 - p[123]
                 } else {
                     if t974 != 0.0 {
-                        t906 * t1166 - p[115]
+                        t906 * t1166 - p[123]
                     } else {
                         if t973 != 0.0 {
-                            t906 * t1122 - p[115]
+                            t906 * t1122 - p[123]
                         } else {
                             if t955 != 0.0 {
-                                t906 * -t1183 - p[115]
+                                t906 * -t1183 - p[123]
                             } else {
-                                t906 * t1191 - p[115]
+                                t906 * t1191 - p[123]
                             }
                         }
                     }
@@ -24970,7 +25494,7 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     w[225] = t1379;
     let t1381 = if t1143 != 0.0 { 0.0 } else { t1379 * t1142 };
     w[226] = t1381;
-    let t1382 = p[115] * t1381;
+    let t1382 = p[123] * t1381;
     w[227] = t1382;
     let t1383 = if t978 != 0.0 { t1320 } else { 0.0 };
     w[228] = t1383;
@@ -24991,7 +25515,7 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
         let t1392 = if t1141 != 0.0 {
             0.0
         } else {
-            t1140 * (t936 * t1386 + (p[115] * t1376 + t933 * t1389))
+            t1140 * (t936 * t1386 + (p[123] * t1376 + t933 * t1389))
                 + t1377 * -(t1014 * t1149 + t1148 * t1390)
         };
         t1142 * t1392 + t1379 * (t1147 * t1393)
@@ -25000,7 +25524,7 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t1396 = t1382 + t933 * t1395;
     let t1397 = t1396 + (t1376 * t1149 + t1014 * t1389 + t1396);
     w[233] = t1397;
-    let t1398 = t7 * t1230 - (t1366 + p[115] * (t1367 + (t1368 + t1236) - t1397));
+    let t1398 = t7 * t1230 - (t1366 + p[123] * (t1367 + (t1368 + t1236) - t1397));
     let t1399 = if t955 != 0.0 { 0.0 } else { t1262 };
     let t1400 = if t955 != 0.0 { 0.0 } else { t1284 };
     let t1401 = -(t906 * t1399 + t1400);
@@ -25059,7 +25583,7 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     w[247] = t1437;
     let t1439 = if t1158 != 0.0 { 0.0 } else { t1437 * t1157 };
     w[248] = t1439;
-    let t1440 = p[115] * t1439;
+    let t1440 = p[123] * t1439;
     w[249] = t1440;
     let t1441 = if t974 != 0.0 { t1321 } else { 0.0 };
     w[250] = t1441;
@@ -25080,7 +25604,7 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
         let t1450 = if t1156 != 0.0 {
             0.0
         } else {
-            t1155 * (t948 * t1444 + (p[115] * t1434 + t945 * t1447))
+            t1155 * (t948 * t1444 + (p[123] * t1434 + t945 * t1447))
                 + t1435 * -(t1023 * t1164 + t1163 * t1448)
         };
         t1157 * t1450 + t1437 * (t1162 * t1451)
@@ -25090,7 +25614,7 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t1455 = t1454 + (t1434 * t1164 + t1023 * t1447 + t1454);
     w[255] = t1455;
     let t1456 = t1425 + (t1408 * t1188 + t889 * t1407 + t1425)
-        + p[115] * (t1426 + t1207 - t1455);
+        + p[123] * (t1426 + t1207 - t1455);
     let t1467 = if t987 != 0.0 { t1279 } else { 0.0 };
     let t1469 = if t991 != 0.0 { t1278 } else { 0.0 };
     let t1476 = if t863 != 0.0 {
@@ -25282,25 +25806,25 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t1581 = t1548 - (t1564 + (t1551 * t1135 + t1006 * t1550 + t1564))
         - (t1580 + (t1567 * t1108 + t997 * t1566 + t1580));
     w[281] = t1581;
-    let t1582 = p[99] - p[97];
-    let t1583 = p[100] - p[98];
+    let t1582 = p[105] - p[103];
+    let t1583 = p[106] - p[104];
     let t1584 = t1582 * t1582 + t1583 * t1583;
     let t1585: f64 = if t1584 < 1e-20 { 1.0 } else { 0.0 };
     w[282] = t1585;
-    let t1586 = p[98] - x[8];
+    let t1586 = p[104] - x[8];
     w[283] = t1586;
-    let t1587 = t1583 * (p[97] - x[7]) - t1582 * t1586;
+    let t1587 = t1583 * (p[103] - x[7]) - t1582 * t1586;
     let t1588: f64 = if t1587 < 0.0 { 1.0 } else { 0.0 };
     w[284] = t1588;
     let t1589 = if t1585 != 0.0 { 1.0 } else { t1588 };
     w[285] = t1589;
-    let t1590 = if t1589 != 0.0 { p[99] } else { p[97] };
+    let t1590 = if t1589 != 0.0 { p[105] } else { p[103] };
     w[286] = t1590;
-    let t1591 = if t1589 != 0.0 { p[97] } else { p[99] };
+    let t1591 = if t1589 != 0.0 { p[103] } else { p[105] };
     let t1592 = t1590 - t1591;
-    let t1593 = if t1589 != 0.0 { p[100] } else { p[98] };
+    let t1593 = if t1589 != 0.0 { p[106] } else { p[104] };
     w[287] = t1593;
-    let t1594 = if t1589 != 0.0 { p[98] } else { p[100] };
+    let t1594 = if t1589 != 0.0 { p[104] } else { p[106] };
     let t1595 = t1593 - t1594;
     let t1596 = t1592 * t1592 + t1595 * t1595;
     let t1597: f64 = if t1596 < 1e-20 { 1.0 } else { 0.0 };
@@ -25329,7 +25853,7 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     w[295] = t1609;
     let t1610 = if t1603 != 0.0 { t1609 } else { 0.0 };
     w[296] = t1610;
-    let t1611 = x[7] - p[97];
+    let t1611 = x[7] - p[103];
     w[297] = t1611;
     let t1612 = t1586 * t1586 + t1611 * t1611;
     w[298] = t1612;
@@ -25514,11 +26038,11 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t1681: f64 = if 0.0 <= t1680 { 1.0 } else { 0.0 };
     w[284] = t1681;
     let t1682 = if t1681 != 0.0 { t1679 } else { t1673 };
-    let t1683 = p[115] * t1663;
+    let t1683 = p[123] * t1663;
     let t1684 = x[9] - t1683;
     w[285] = t1684;
     let t1685 = if t1681 != 0.0 { t1675 } else { t1677 };
-    let t1686 = p[115] * t1665;
+    let t1686 = p[123] * t1665;
     let t1687 = x[10] - t1686;
     w[286] = t1687;
     let t1688 = t1682 * t1684 + t1685 * t1687;
@@ -25531,11 +26055,11 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
         t1690 * t1690 + t1691 * t1691
     };
     let t1694 = if t1657 != 0.0 { t1652 } else { t1643 };
-    let t1695 = p[115] * t1633;
+    let t1695 = p[123] * t1633;
     let t1696 = x[9] - t1695;
     w[287] = t1696;
     let t1697 = if t1657 != 0.0 { t1631 } else { t1655 };
-    let t1698 = p[115] * t1635;
+    let t1698 = p[123] * t1635;
     let t1699 = x[10] - t1698;
     w[288] = t1699;
     let t1700 = t1694 * t1696 + t1697 * t1699;
@@ -25674,8 +26198,8 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t1789 = if t1589 != 0.0 {
         1.0
     } else {
-        let t1786 = (p[99] - x[7]) * (p[98] - p[100])
-            - (p[100] - x[8]) * (p[97] - p[99]);
+        let t1786 = (p[105] - x[7]) * (p[104] - p[106])
+            - (p[106] - x[8]) * (p[103] - p[105]);
         if t1786 < 0.0 { if t1588 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
     let t1801 = if t1789 != 0.0 {
@@ -25706,15 +26230,15 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     } else {
         0.0
     };
-    let t1802 = t1801 * (p[15] * p[101]);
+    let t1802 = t1801 * (p[15] * p[107]);
     w[319] = t1802;
-    let t1803 = p[128] * p[165];
-    let t1804 = p[166] * t1803;
-    let t1805 = if t1804 != 0.0 { 0.0 } else { p[203] };
-    let t1806 = if t1803 != 0.0 { 0.0 } else { p[189] };
+    let t1803 = p[136] * p[173];
+    let t1804 = p[174] * t1803;
+    let t1805 = if t1804 != 0.0 { 0.0 } else { p[211] };
+    let t1806 = if t1803 != 0.0 { 0.0 } else { p[197] };
     w[321] = t1806;
-    let t1808 = if p[166] != 0.0 {
-        if t1803 != 0.0 { p[189] } else { 0.0 }
+    let t1808 = if p[174] != 0.0 {
+        if t1803 != 0.0 { p[197] } else { 0.0 }
     } else {
         0.0
     };
@@ -25836,7 +26360,7 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t1885 = if t1878 != 0.0 { 0.0 } else { t1884 };
     let t1886 = t1877 * t1885;
     w[351] = t1886;
-    let t1889 = p[115] * t1765;
+    let t1889 = p[123] * t1765;
     w[352] = t1889;
     let t1890 = t1765 / t1764;
     let t1891 = -t1890;
@@ -25850,7 +26374,7 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t1897 = if t1894 != 0.0 {
         0.0
     } else {
-        let t1895 = p[115] * t1684;
+        let t1895 = p[123] * t1684;
         t1895 + t1895
     };
     let t1898 = t1893 * t1897;
@@ -25858,7 +26382,7 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t1900 = t1891 * t1899;
     w[357] = t1900;
     let t1902 = if t1763 != 0.0 { t1889 + t1684 * t1900 } else { t1874 };
-    let t1904 = p[115] * t1774;
+    let t1904 = p[123] * t1774;
     w[358] = t1904;
     let t1905 = t1774 / t1773;
     let t1906 = -t1905;
@@ -25872,7 +26396,7 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t1912 = if t1909 != 0.0 {
         0.0
     } else {
-        let t1910 = p[115] * t1696;
+        let t1910 = p[123] * t1696;
         t1910 + t1910
     };
     let t1913 = t1908 * t1912;
@@ -25961,18 +26485,18 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
                 0.0
             } else {
                 if t1729 != 0.0 {
-                    t906 * t1902 - p[115]
+                    t906 * t1902 - p[123]
                 } else {
                     if t1725 != 0.0 {
-                        t906 * t1917 - p[115]
+                        t906 * t1917 - p[123]
                     } else {
                         if t1724 != 0.0 {
-                            t906 * t1873 - p[115]
+                            t906 * t1873 - p[123]
                         } else {
                             if t1706 != 0.0 {
-                                t906 * -t1934 - p[115]
+                                t906 * -t1934 - p[123]
                             } else {
-                                t906 * t1942 - p[115]
+                                t906 * t1942 - p[123]
                             }
                         }
                     }
@@ -26228,7 +26752,7 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     w[394] = t2130;
     let t2132 = if t1894 != 0.0 { 0.0 } else { t2130 * t1893 };
     w[395] = t2132;
-    let t2133 = p[115] * t2132;
+    let t2133 = p[123] * t2132;
     w[396] = t2133;
     let t2134 = if t1729 != 0.0 { t2071 } else { 0.0 };
     w[397] = t2134;
@@ -26249,7 +26773,7 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
         let t2143 = if t1892 != 0.0 {
             0.0
         } else {
-            t1891 * (t1687 * t2137 + (p[115] * t2127 + t1684 * t2140))
+            t1891 * (t1687 * t2137 + (p[123] * t2127 + t1684 * t2140))
                 + t2128 * -(t1765 * t1900 + t1899 * t2141)
         };
         t1893 * t2143 + t2130 * (t1898 * t2144)
@@ -26259,7 +26783,7 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t2148 = t2147 + (t2127 * t1900 + t1765 * t2140 + t2147);
     w[402] = t2148;
     let t2149 = t1581 + t7 * t1981
-        - (t2117 + p[115] * (t2118 + (t2119 + t1987) - t2148));
+        - (t2117 + p[123] * (t2118 + (t2119 + t1987) - t2148));
     let t2150 = if t1706 != 0.0 { 0.0 } else { t2013 };
     let t2151 = if t1706 != 0.0 { 0.0 } else { t2035 };
     let t2152 = -(t906 * t2150 + t2151);
@@ -26318,7 +26842,7 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     w[416] = t2188;
     let t2190 = if t1909 != 0.0 { 0.0 } else { t2188 * t1908 };
     w[417] = t2190;
-    let t2191 = p[115] * t2190;
+    let t2191 = p[123] * t2190;
     w[418] = t2191;
     let t2192 = if t1725 != 0.0 { t2072 } else { 0.0 };
     w[419] = t2192;
@@ -26339,7 +26863,7 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
         let t2201 = if t1907 != 0.0 {
             0.0
         } else {
-            t1906 * (t1699 * t2195 + (p[115] * t2185 + t1696 * t2198))
+            t1906 * (t1699 * t2195 + (p[123] * t2185 + t1696 * t2198))
                 + t2186 * -(t1774 * t1915 + t1914 * t2199)
         };
         t1908 * t2201 + t2188 * (t1913 * t2202)
@@ -26349,7 +26873,7 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t2206 = t2205 + (t2185 * t1915 + t1774 * t2198 + t2205);
     w[424] = t2206;
     let t2207 = t2176 + (t2159 * t1939 + t1641 * t2158 + t2176)
-        + p[115] * (t2177 + t1958 - t2206);
+        + p[123] * (t2177 + t1958 - t2206);
     let t2218 = if t1738 != 0.0 { t2030 } else { 0.0 };
     let t2220 = if t1742 != 0.0 { t2029 } else { 0.0 };
     let t2227 = if t1615 != 0.0 {
@@ -26541,22 +27065,22 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t2332 = t2299 - (t2315 + (t2302 * t1886 + t1757 * t2301 + t2315))
         - (t2331 + (t2318 * t1859 + t1748 * t2317 + t2331));
     w[450] = t2332;
-    let t2333 = p[94] - p[92];
-    let t2334 = p[95] - p[93];
+    let t2333 = p[99] - p[97];
+    let t2334 = p[100] - p[98];
     let t2335 = t2333 * t2333 + t2334 * t2334;
     let t2336: f64 = if t2335 < 1e-20 { 1.0 } else { 0.0 };
     w[451] = t2336;
-    let t2337 = p[93] - x[8];
+    let t2337 = p[98] - x[8];
     w[452] = t2337;
-    let t2338 = t2334 * (p[92] - x[7]) - t2333 * t2337;
+    let t2338 = t2334 * (p[97] - x[7]) - t2333 * t2337;
     let t2339: f64 = if t2338 < 0.0 { 1.0 } else { 0.0 };
     let t2340 = if t2336 != 0.0 { 1.0 } else { t2339 };
-    let t2341 = if t2340 != 0.0 { p[94] } else { p[92] };
+    let t2341 = if t2340 != 0.0 { p[99] } else { p[97] };
     w[453] = t2341;
-    let t2342 = if t2340 != 0.0 { p[92] } else { p[94] };
+    let t2342 = if t2340 != 0.0 { p[97] } else { p[99] };
     let t2343 = t2341 - t2342;
-    let t2344 = if t2340 != 0.0 { p[95] } else { p[93] };
-    let t2345 = if t2340 != 0.0 { p[93] } else { p[95] };
+    let t2344 = if t2340 != 0.0 { p[100] } else { p[98] };
+    let t2345 = if t2340 != 0.0 { p[98] } else { p[100] };
     let t2346 = t2344 - t2345;
     let t2347 = t2343 * t2343 + t2346 * t2346;
     let t2348: f64 = if t2347 < 1e-20 { 1.0 } else { 0.0 };
@@ -26579,7 +27103,7 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t2360: f64 = if t2359 <= t856 { 1.0 } else { 0.0 };
     let t2361 = if t2354 != 0.0 { t2360 } else { 0.0 };
     w[456] = t2361;
-    let t2362 = x[7] - p[92];
+    let t2362 = x[7] - p[97];
     w[457] = t2362;
     let t2363 = t2337 * t2337 + t2362 * t2362;
     let t2364 = if 1e-24 > t2363 { 1e-24 } else { t2363 };
@@ -26679,11 +27203,11 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     w[486] = t2432;
     let t2433 = if t2432 != 0.0 { t2430 } else { t2424 };
     w[487] = t2433;
-    let t2434 = p[115] * t2414;
+    let t2434 = p[123] * t2414;
     let t2435 = x[9] - t2434;
     w[488] = t2435;
     let t2436 = if t2432 != 0.0 { t2426 } else { t2428 };
-    let t2437 = p[115] * t2416;
+    let t2437 = p[123] * t2416;
     w[489] = t2437;
     let t2438 = x[10] - t2437;
     w[490] = t2438;
@@ -26698,11 +27222,11 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     };
     let t2445 = if t2408 != 0.0 { t2403 } else { t2394 };
     w[491] = t2445;
-    let t2446 = p[115] * t2384;
+    let t2446 = p[123] * t2384;
     let t2447 = x[9] - t2446;
     w[492] = t2447;
     let t2448 = if t2408 != 0.0 { t2382 } else { t2406 };
-    let t2449 = p[115] * t2386;
+    let t2449 = p[123] * t2386;
     w[493] = t2449;
     let t2450 = x[10] - t2449;
     w[494] = t2450;
@@ -26853,7 +27377,8 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t2540 = if t2340 != 0.0 {
         1.0
     } else {
-        let t2537 = (p[94] - x[7]) * (p[93] - p[95]) - (p[95] - x[8]) * (p[92] - p[94]);
+        let t2537 = (p[99] - x[7]) * (p[98] - p[100])
+            - (p[100] - x[8]) * (p[97] - p[99]);
         if t2537 < 0.0 { if t2339 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
     let t2552 = if t2540 != 0.0 {
@@ -26884,15 +27409,15 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     } else {
         0.0
     };
-    let t2553 = t2552 * (p[15] * p[96]);
+    let t2553 = t2552 * (p[15] * p[101]);
     w[524] = t2553;
-    let t2554 = p[128] * p[163];
-    let t2555 = p[164] * t2554;
-    let t2556 = if t2555 != 0.0 { 0.0 } else { p[202] };
-    let t2557 = if t2554 != 0.0 { 0.0 } else { p[188] };
+    let t2554 = p[136] * p[171];
+    let t2555 = p[172] * t2554;
+    let t2556 = if t2555 != 0.0 { 0.0 } else { p[210] };
+    let t2557 = if t2554 != 0.0 { 0.0 } else { p[196] };
     w[525] = t2557;
-    let t2559 = if p[164] != 0.0 {
-        if t2554 != 0.0 { p[188] } else { 0.0 }
+    let t2559 = if p[172] != 0.0 {
+        if t2554 != 0.0 { p[196] } else { 0.0 }
     } else {
         0.0
     };
@@ -27175,7 +27700,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t2636 = if t2629 != 0.0 { 0.0 } else { t2635 };
     let t2637 = t2628 * t2636;
     w[453] = t2637;
-    let t2640 = p[115] * t2516;
+    let t2640 = p[123] * t2516;
     w[458] = t2640;
     let t2641 = t2516 / t2515;
     let t2642 = -t2641;
@@ -27189,7 +27714,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t2648 = if t2645 != 0.0 {
         0.0
     } else {
-        let t2646 = p[115] * t2435;
+        let t2646 = p[123] * t2435;
         t2646 + t2646
     };
     let t2649 = t2644 * t2648;
@@ -27197,7 +27722,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t2651 = t2642 * t2650;
     w[471] = t2651;
     let t2653 = if t2514 != 0.0 { t2640 + t2435 * t2651 } else { t2625 };
-    let t2655 = p[115] * t2525;
+    let t2655 = p[123] * t2525;
     w[475] = t2655;
     let t2656 = t2525 / t2524;
     let t2657 = -t2656;
@@ -27211,7 +27736,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t2663 = if t2660 != 0.0 {
         0.0
     } else {
-        let t2661 = p[115] * t2447;
+        let t2661 = p[123] * t2447;
         t2661 + t2661
     };
     let t2664 = t2659 * t2663;
@@ -27300,18 +27825,18 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
                 0.0
             } else {
                 if t2480 != 0.0 {
-                    t906 * t2653 - p[115]
+                    t906 * t2653 - p[123]
                 } else {
                     if t2476 != 0.0 {
-                        t906 * t2668 - p[115]
+                        t906 * t2668 - p[123]
                     } else {
                         if t2475 != 0.0 {
-                            t906 * t2624 - p[115]
+                            t906 * t2624 - p[123]
                         } else {
                             if t2457 != 0.0 {
-                                t906 * -t2685 - p[115]
+                                t906 * -t2685 - p[123]
                             } else {
-                                t906 * t2693 - p[115]
+                                t906 * t2693 - p[123]
                             }
                         }
                     }
@@ -27567,7 +28092,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     w[554] = t2881;
     let t2883 = if t2645 != 0.0 { 0.0 } else { t2881 * t2644 };
     w[555] = t2883;
-    let t2884 = p[115] * t2883;
+    let t2884 = p[123] * t2883;
     w[557] = t2884;
     let t2885 = if t2480 != 0.0 { t2822 } else { 0.0 };
     w[562] = t2885;
@@ -27588,7 +28113,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
         let t2894 = if t2643 != 0.0 {
             0.0
         } else {
-            t2642 * (t2438 * t2888 + (p[115] * t2878 + t2435 * t2891))
+            t2642 * (t2438 * t2888 + (p[123] * t2878 + t2435 * t2891))
                 + t2879 * -(t2516 * t2651 + t2650 * t2892)
         };
         t2644 * t2894 + t2881 * (t2649 * t2895)
@@ -27598,7 +28123,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t2899 = t2898 + (t2878 * t2651 + t2516 * t2891 + t2898);
     w[571] = t2899;
     let t2900 = t2332 + t7 * t2732
-        - (t2868 + p[115] * (t2869 + (t2870 + t2738) - t2899));
+        - (t2868 + p[123] * (t2869 + (t2870 + t2738) - t2899));
     let t2901 = if t2457 != 0.0 { 0.0 } else { t2764 };
     let t2902 = if t2457 != 0.0 { 0.0 } else { t2786 };
     let t2903 = -(t906 * t2901 + t2902);
@@ -27657,7 +28182,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     w[585] = t2939;
     let t2941 = if t2660 != 0.0 { 0.0 } else { t2939 * t2659 };
     w[586] = t2941;
-    let t2942 = p[115] * t2941;
+    let t2942 = p[123] * t2941;
     w[587] = t2942;
     let t2943 = if t2476 != 0.0 { t2823 } else { 0.0 };
     w[588] = t2943;
@@ -27678,7 +28203,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
         let t2952 = if t2658 != 0.0 {
             0.0
         } else {
-            t2657 * (t2450 * t2946 + (p[115] * t2936 + t2447 * t2949))
+            t2657 * (t2450 * t2946 + (p[123] * t2936 + t2447 * t2949))
                 + t2937 * -(t2525 * t2666 + t2665 * t2950)
         };
         t2659 * t2952 + t2939 * (t2664 * t2953)
@@ -27688,7 +28213,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t2957 = t2956 + (t2936 * t2666 + t2525 * t2949 + t2956);
     w[593] = t2957;
     let t2958 = t2927 + (t2910 * t2690 + t2392 * t2909 + t2927)
-        + p[115] * (t2928 + t2709 - t2957);
+        + p[123] * (t2928 + t2709 - t2957);
     let t2969 = if t2489 != 0.0 { t2781 } else { 0.0 };
     let t2971 = if t2493 != 0.0 { t2780 } else { 0.0 };
     let t2978 = if t2366 != 0.0 {
@@ -27880,21 +28405,21 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t3083 = t3050 - (t3066 + (t3053 * t2637 + t2508 * t3052 + t3066))
         - (t3082 + (t3069 * t2610 + t2499 * t3068 + t3082));
     w[619] = t3083;
-    let t3084 = p[89] - p[87];
-    let t3085 = p[90] - p[88];
+    let t3084 = p[93] - p[91];
+    let t3085 = p[94] - p[92];
     let t3086 = t3084 * t3084 + t3085 * t3085;
     let t3087: f64 = if t3086 < 1e-20 { 1.0 } else { 0.0 };
     w[620] = t3087;
-    let t3088 = p[88] - x[8];
+    let t3088 = p[92] - x[8];
     w[621] = t3088;
-    let t3089 = t3085 * (p[87] - x[7]) - t3084 * t3088;
+    let t3089 = t3085 * (p[91] - x[7]) - t3084 * t3088;
     let t3090: f64 = if t3089 < 0.0 { 1.0 } else { 0.0 };
     let t3091 = if t3087 != 0.0 { 1.0 } else { t3090 };
-    let t3092 = if t3091 != 0.0 { p[89] } else { p[87] };
-    let t3093 = if t3091 != 0.0 { p[87] } else { p[89] };
+    let t3092 = if t3091 != 0.0 { p[93] } else { p[91] };
+    let t3093 = if t3091 != 0.0 { p[91] } else { p[93] };
     let t3094 = t3092 - t3093;
-    let t3095 = if t3091 != 0.0 { p[90] } else { p[88] };
-    let t3096 = if t3091 != 0.0 { p[88] } else { p[90] };
+    let t3095 = if t3091 != 0.0 { p[94] } else { p[92] };
+    let t3096 = if t3091 != 0.0 { p[92] } else { p[94] };
     let t3097 = t3095 - t3096;
     let t3098 = t3094 * t3094 + t3097 * t3097;
     let t3099: f64 = if t3098 < 1e-20 { 1.0 } else { 0.0 };
@@ -27917,7 +28442,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t3111: f64 = if t3110 <= t856 { 1.0 } else { 0.0 };
     let t3112 = if t3105 != 0.0 { t3111 } else { 0.0 };
     w[624] = t3112;
-    let t3113 = x[7] - p[87];
+    let t3113 = x[7] - p[91];
     w[625] = t3113;
     let t3114 = t3088 * t3088 + t3113 * t3113;
     let t3115 = if 1e-24 > t3114 { 1e-24 } else { t3114 };
@@ -28009,11 +28534,11 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t3183: f64 = if 0.0 <= t3182 { 1.0 } else { 0.0 };
     w[647] = t3183;
     let t3184 = if t3183 != 0.0 { t3181 } else { t3175 };
-    let t3185 = p[115] * t3165;
+    let t3185 = p[123] * t3165;
     let t3186 = x[9] - t3185;
     w[648] = t3186;
     let t3187 = if t3183 != 0.0 { t3177 } else { t3179 };
-    let t3188 = p[115] * t3167;
+    let t3188 = p[123] * t3167;
     let t3189 = x[10] - t3188;
     w[649] = t3189;
     let t3190 = t3184 * t3186 + t3187 * t3189;
@@ -28026,11 +28551,11 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
         t3192 * t3192 + t3193 * t3193
     };
     let t3196 = if t3159 != 0.0 { t3154 } else { t3145 };
-    let t3197 = p[115] * t3135;
+    let t3197 = p[123] * t3135;
     let t3198 = x[9] - t3197;
     w[650] = t3198;
     let t3199 = if t3159 != 0.0 { t3133 } else { t3157 };
-    let t3200 = p[115] * t3137;
+    let t3200 = p[123] * t3137;
     let t3201 = x[10] - t3200;
     w[651] = t3201;
     let t3202 = t3196 * t3198 + t3199 * t3201;
@@ -28177,7 +28702,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t3291 = if t3091 != 0.0 {
         1.0
     } else {
-        let t3288 = (p[89] - x[7]) * (p[88] - p[90]) - (p[90] - x[8]) * (p[87] - p[89]);
+        let t3288 = (p[93] - x[7]) * (p[92] - p[94]) - (p[94] - x[8]) * (p[91] - p[93]);
         if t3288 < 0.0 { if t3090 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
     let t3303 = if t3291 != 0.0 {
@@ -28208,15 +28733,15 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     } else {
         0.0
     };
-    let t3304 = t3303 * (p[15] * p[91]);
+    let t3304 = t3303 * (p[15] * p[95]);
     w[678] = t3304;
-    let t3305 = p[128] * p[161];
-    let t3306 = p[162] * t3305;
-    let t3307 = if t3306 != 0.0 { 0.0 } else { p[201] };
-    let t3308 = if t3305 != 0.0 { 0.0 } else { p[187] };
+    let t3305 = p[136] * p[169];
+    let t3306 = p[170] * t3305;
+    let t3307 = if t3306 != 0.0 { 0.0 } else { p[209] };
+    let t3308 = if t3305 != 0.0 { 0.0 } else { p[195] };
     w[679] = t3308;
-    let t3310 = if p[162] != 0.0 {
-        if t3305 != 0.0 { p[187] } else { 0.0 }
+    let t3310 = if p[170] != 0.0 {
+        if t3305 != 0.0 { p[195] } else { 0.0 }
     } else {
         0.0
     };
@@ -28360,7 +28885,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     w[722] = t3387;
     let t3388 = t3379 * t3387;
     w[723] = t3388;
-    let t3391 = p[115] * t3267;
+    let t3391 = p[123] * t3267;
     w[724] = t3391;
     let t3392 = t3267 / t3266;
     w[725] = t3392;
@@ -28375,7 +28900,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t3399 = if t3396 != 0.0 {
         0.0
     } else {
-        let t3397 = p[115] * t3186;
+        let t3397 = p[123] * t3186;
         t3397 + t3397
     };
     let t3400 = t3395 * t3399;
@@ -28385,7 +28910,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t3402 = t3393 * t3401;
     w[732] = t3402;
     let t3404 = if t3265 != 0.0 { t3391 + t3186 * t3402 } else { t3376 };
-    let t3406 = p[115] * t3276;
+    let t3406 = p[123] * t3276;
     w[733] = t3406;
     let t3407 = t3276 / t3275;
     w[734] = t3407;
@@ -28400,7 +28925,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t3414 = if t3411 != 0.0 {
         0.0
     } else {
-        let t3412 = p[115] * t3198;
+        let t3412 = p[123] * t3198;
         t3412 + t3412
     };
     let t3415 = t3410 * t3414;
@@ -28496,18 +29021,18 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
                 0.0
             } else {
                 if t3231 != 0.0 {
-                    t906 * t3404 - p[115]
+                    t906 * t3404 - p[123]
                 } else {
                     if t3227 != 0.0 {
-                        t906 * t3419 - p[115]
+                        t906 * t3419 - p[123]
                     } else {
                         if t3226 != 0.0 {
-                            t906 * t3375 - p[115]
+                            t906 * t3375 - p[123]
                         } else {
                             if t3208 != 0.0 {
-                                t906 * -t3436 - p[115]
+                                t906 * -t3436 - p[123]
                             } else {
-                                t906 * t3444 - p[115]
+                                t906 * t3444 - p[123]
                             }
                         }
                     }
@@ -28978,7 +29503,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     w[633] = t3632;
     let t3634 = if t3396 != 0.0 { 0.0 } else { t3632 * t3395 };
     w[660] = t3634;
-    let t3635 = p[115] * t3634;
+    let t3635 = p[123] * t3634;
     w[662] = t3635;
     let t3636 = if t3231 != 0.0 { t3573 } else { 0.0 };
     w[665] = t3636;
@@ -28999,7 +29524,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
         let t3645 = if t3394 != 0.0 {
             0.0
         } else {
-            t3393 * (t3189 * t3639 + (p[115] * t3629 + t3186 * t3642))
+            t3393 * (t3189 * t3639 + (p[123] * t3629 + t3186 * t3642))
                 + t3630 * -(t3267 * t3402 + t3401 * t3643)
         };
         t3395 * t3645 + t3632 * (t3400 * t3646)
@@ -29009,7 +29534,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t3650 = t3649 + (t3629 * t3402 + t3267 * t3642 + t3649);
     w[675] = t3650;
     let t3651 = t3083 + t7 * t3483
-        - (t3619 + p[115] * (t3620 + (t3621 + t3489) - t3650));
+        - (t3619 + p[123] * (t3620 + (t3621 + t3489) - t3650));
     let t3652 = if t3208 != 0.0 { 0.0 } else { t3515 };
     let t3653 = if t3208 != 0.0 { 0.0 } else { t3537 };
     let t3654 = -(t906 * t3652 + t3653);
@@ -29068,7 +29593,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     w[700] = t3690;
     let t3692 = if t3411 != 0.0 { 0.0 } else { t3690 * t3410 };
     w[705] = t3692;
-    let t3693 = p[115] * t3692;
+    let t3693 = p[123] * t3692;
     w[706] = t3693;
     let t3694 = if t3227 != 0.0 { t3574 } else { 0.0 };
     w[708] = t3694;
@@ -29089,7 +29614,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
         let t3703 = if t3409 != 0.0 {
             0.0
         } else {
-            t3408 * (t3201 * t3697 + (p[115] * t3687 + t3198 * t3700))
+            t3408 * (t3201 * t3697 + (p[123] * t3687 + t3198 * t3700))
                 + t3688 * -(t3276 * t3417 + t3416 * t3701)
         };
         t3410 * t3703 + t3690 * (t3415 * t3704)
@@ -29099,7 +29624,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t3708 = t3707 + (t3687 * t3417 + t3276 * t3700 + t3707);
     w[722] = t3708;
     let t3709 = t3678 + (t3661 * t3441 + t3143 * t3660 + t3678)
-        + p[115] * (t3679 + t3460 - t3708);
+        + p[123] * (t3679 + t3460 - t3708);
     let t3720 = if t3240 != 0.0 { t3532 } else { 0.0 };
     let t3722 = if t3244 != 0.0 { t3531 } else { 0.0 };
     let t3729 = if t3117 != 0.0 {
@@ -29290,21 +29815,21 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t3833 = t3100 * t3830 - t3832;
     let t3834 = t3801 - (t3817 + (t3804 * t3388 + t3259 * t3803 + t3817))
         - (t3833 + (t3820 * t3361 + t3250 * t3819 + t3833));
-    let t3835 = p[84] - p[82];
-    let t3836 = p[85] - p[83];
+    let t3835 = p[87] - p[85];
+    let t3836 = p[88] - p[86];
     let t3837 = t3835 * t3835 + t3836 * t3836;
     let t3838: f64 = if t3837 < 1e-20 { 1.0 } else { 0.0 };
     w[775] = t3838;
-    let t3839 = p[83] - x[8];
+    let t3839 = p[86] - x[8];
     w[777] = t3839;
-    let t3840 = t3836 * (p[82] - x[7]) - t3835 * t3839;
+    let t3840 = t3836 * (p[85] - x[7]) - t3835 * t3839;
     let t3841: f64 = if t3840 < 0.0 { 1.0 } else { 0.0 };
     let t3842 = if t3838 != 0.0 { 1.0 } else { t3841 };
-    let t3843 = if t3842 != 0.0 { p[84] } else { p[82] };
-    let t3844 = if t3842 != 0.0 { p[82] } else { p[84] };
+    let t3843 = if t3842 != 0.0 { p[87] } else { p[85] };
+    let t3844 = if t3842 != 0.0 { p[85] } else { p[87] };
     let t3845 = t3843 - t3844;
-    let t3846 = if t3842 != 0.0 { p[85] } else { p[83] };
-    let t3847 = if t3842 != 0.0 { p[83] } else { p[85] };
+    let t3846 = if t3842 != 0.0 { p[88] } else { p[86] };
+    let t3847 = if t3842 != 0.0 { p[86] } else { p[88] };
     let t3848 = t3846 - t3847;
     let t3849 = t3845 * t3845 + t3848 * t3848;
     let t3850: f64 = if t3849 < 1e-20 { 1.0 } else { 0.0 };
@@ -29327,7 +29852,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t3862: f64 = if t3861 <= t856 { 1.0 } else { 0.0 };
     let t3863 = if t3856 != 0.0 { t3862 } else { 0.0 };
     w[780] = t3863;
-    let t3864 = x[7] - p[82];
+    let t3864 = x[7] - p[85];
     w[781] = t3864;
     let t3865 = t3839 * t3839 + t3864 * t3864;
     let t3866 = if 1e-24 > t3865 { 1e-24 } else { t3865 };
@@ -29416,11 +29941,11 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t3934: f64 = if 0.0 <= t3933 { 1.0 } else { 0.0 };
     w[812] = t3934;
     let t3935 = if t3934 != 0.0 { t3932 } else { t3926 };
-    let t3936 = p[115] * t3916;
+    let t3936 = p[123] * t3916;
     let t3937 = x[9] - t3936;
     w[813] = t3937;
     let t3938 = if t3934 != 0.0 { t3928 } else { t3930 };
-    let t3939 = p[115] * t3918;
+    let t3939 = p[123] * t3918;
     let t3940 = x[10] - t3939;
     w[814] = t3940;
     let t3941 = t3935 * t3937 + t3938 * t3940;
@@ -29433,11 +29958,11 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
         t3943 * t3943 + t3944 * t3944
     };
     let t3947 = if t3910 != 0.0 { t3905 } else { t3896 };
-    let t3948 = p[115] * t3886;
+    let t3948 = p[123] * t3886;
     let t3949 = x[9] - t3948;
     w[815] = t3949;
     let t3950 = if t3910 != 0.0 { t3884 } else { t3908 };
-    let t3951 = p[115] * t3888;
+    let t3951 = p[123] * t3888;
     let t3952 = x[10] - t3951;
     w[816] = t3952;
     let t3953 = t3947 * t3949 + t3950 * t3952;
@@ -29576,7 +30101,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t4042 = if t3842 != 0.0 {
         1.0
     } else {
-        let t4039 = (p[84] - x[7]) * (p[83] - p[85]) - (p[85] - x[8]) * (p[82] - p[84]);
+        let t4039 = (p[87] - x[7]) * (p[86] - p[88]) - (p[88] - x[8]) * (p[85] - p[87]);
         if t4039 < 0.0 { if t3841 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
     let t4054 = if t4042 != 0.0 {
@@ -29607,15 +30132,15 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     } else {
         0.0
     };
-    let t4055 = t4054 * (p[15] * p[86]);
+    let t4055 = t4054 * (p[15] * p[89]);
     w[835] = t4055;
-    let t4056 = p[128] * p[159];
-    let t4057 = p[160] * t4056;
-    let t4058 = if t4057 != 0.0 { 0.0 } else { p[200] };
-    let t4059 = if t4056 != 0.0 { 0.0 } else { p[186] };
+    let t4056 = p[136] * p[167];
+    let t4057 = p[168] * t4056;
+    let t4058 = if t4057 != 0.0 { 0.0 } else { p[208] };
+    let t4059 = if t4056 != 0.0 { 0.0 } else { p[194] };
     w[836] = t4059;
-    let t4061 = if p[160] != 0.0 {
-        if t4056 != 0.0 { p[186] } else { 0.0 }
+    let t4061 = if p[168] != 0.0 {
+        if t4056 != 0.0 { p[194] } else { 0.0 }
     } else {
         0.0
     };
@@ -29737,7 +30262,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t4138 = if t4131 != 0.0 { 0.0 } else { t4137 };
     let t4139 = t4130 * t4138;
     w[858] = t4139;
-    let t4142 = p[115] * t4018;
+    let t4142 = p[123] * t4018;
     w[859] = t4142;
     let t4143 = t4018 / t4017;
     let t4144 = -t4143;
@@ -29751,7 +30276,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t4150 = if t4147 != 0.0 {
         0.0
     } else {
-        let t4148 = p[115] * t3937;
+        let t4148 = p[123] * t3937;
         t4148 + t4148
     };
     let t4151 = t4146 * t4150;
@@ -29759,7 +30284,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t4153 = t4144 * t4152;
     w[864] = t4153;
     let t4155 = if t4016 != 0.0 { t4142 + t3937 * t4153 } else { t4127 };
-    let t4157 = p[115] * t4027;
+    let t4157 = p[123] * t4027;
     w[865] = t4157;
     let t4158 = t4027 / t4026;
     let t4159 = -t4158;
@@ -29773,7 +30298,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t4165 = if t4162 != 0.0 {
         0.0
     } else {
-        let t4163 = p[115] * t3949;
+        let t4163 = p[123] * t3949;
         t4163 + t4163
     };
     let t4166 = t4161 * t4165;
@@ -29862,18 +30387,18 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
                 0.0
             } else {
                 if t3982 != 0.0 {
-                    t906 * t4155 - p[115]
+                    t906 * t4155 - p[123]
                 } else {
                     if t3978 != 0.0 {
-                        t906 * t4170 - p[115]
+                        t906 * t4170 - p[123]
                     } else {
                         if t3977 != 0.0 {
-                            t906 * t4126 - p[115]
+                            t906 * t4126 - p[123]
                         } else {
                             if t3959 != 0.0 {
-                                t906 * -t4187 - p[115]
+                                t906 * -t4187 - p[123]
                             } else {
-                                t906 * t4195 - p[115]
+                                t906 * t4195 - p[123]
                             }
                         }
                     }
@@ -30129,7 +30654,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     w[901] = t4383;
     let t4385 = if t4147 != 0.0 { 0.0 } else { t4383 * t4146 };
     w[902] = t4385;
-    let t4386 = p[115] * t4385;
+    let t4386 = p[123] * t4385;
     w[903] = t4386;
     let t4387 = if t3982 != 0.0 { t4324 } else { 0.0 };
     w[904] = t4387;
@@ -30150,7 +30675,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
         let t4396 = if t4145 != 0.0 {
             0.0
         } else {
-            t4144 * (t3940 * t4390 + (p[115] * t4380 + t3937 * t4393))
+            t4144 * (t3940 * t4390 + (p[123] * t4380 + t3937 * t4393))
                 + t4381 * -(t4018 * t4153 + t4152 * t4394)
         };
         t4146 * t4396 + t4383 * (t4151 * t4397)
@@ -30160,7 +30685,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t4401 = t4400 + (t4380 * t4153 + t4018 * t4393 + t4400);
     w[909] = t4401;
     let t4402 = t3834 + t7 * t4234
-        - (t4370 + p[115] * (t4371 + (t4372 + t4240) - t4401));
+        - (t4370 + p[123] * (t4371 + (t4372 + t4240) - t4401));
     let t4403 = if t3959 != 0.0 { 0.0 } else { t4266 };
     let t4404 = if t3959 != 0.0 { 0.0 } else { t4288 };
     let t4405 = -(t906 * t4403 + t4404);
@@ -30219,7 +30744,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     w[923] = t4441;
     let t4443 = if t4162 != 0.0 { 0.0 } else { t4441 * t4161 };
     w[924] = t4443;
-    let t4444 = p[115] * t4443;
+    let t4444 = p[123] * t4443;
     w[925] = t4444;
     let t4445 = if t3978 != 0.0 { t4325 } else { 0.0 };
     w[926] = t4445;
@@ -30240,7 +30765,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
         let t4454 = if t4160 != 0.0 {
             0.0
         } else {
-            t4159 * (t3952 * t4448 + (p[115] * t4438 + t3949 * t4451))
+            t4159 * (t3952 * t4448 + (p[123] * t4438 + t3949 * t4451))
                 + t4439 * -(t4027 * t4168 + t4167 * t4452)
         };
         t4161 * t4454 + t4441 * (t4166 * t4455)
@@ -30250,7 +30775,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t4459 = t4458 + (t4438 * t4168 + t4027 * t4451 + t4458);
     w[931] = t4459;
     let t4460 = t4429 + (t4412 * t4192 + t3894 * t4411 + t4429)
-        + p[115] * (t4430 + t4211 - t4459);
+        + p[123] * (t4430 + t4211 - t4459);
     let t4471 = if t3991 != 0.0 { t4283 } else { 0.0 };
     let t4473 = if t3995 != 0.0 { t4282 } else { 0.0 };
     let t4480 = if t3868 != 0.0 {
@@ -30442,30 +30967,30 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t4585 = t4552 - (t4568 + (t4555 * t4139 + t4010 * t4554 + t4568))
         - (t4584 + (t4571 * t4112 + t4001 * t4570 + t4584));
     w[957] = t4585;
-    let t4586 = p[79] - p[77];
+    let t4586 = p[81] - p[79];
     w[958] = t4586;
-    let t4587 = p[80] - p[78];
+    let t4587 = p[82] - p[80];
     w[959] = t4587;
     let t4588 = t4586 * t4586 + t4587 * t4587;
     w[960] = t4588;
     let t4589: f64 = if t4588 < 1e-20 { 1.0 } else { 0.0 };
     w[961] = t4589;
-    let t4590 = p[78] - x[8];
+    let t4590 = p[80] - x[8];
     w[962] = t4590;
-    let t4591 = t4587 * (p[77] - x[7]) - t4586 * t4590;
+    let t4591 = t4587 * (p[79] - x[7]) - t4586 * t4590;
     let t4592: f64 = if t4591 < 0.0 { 1.0 } else { 0.0 };
     w[963] = t4592;
     let t4593 = if t4589 != 0.0 { 1.0 } else { t4592 };
     w[964] = t4593;
-    let t4594 = if t4593 != 0.0 { p[79] } else { p[77] };
+    let t4594 = if t4593 != 0.0 { p[81] } else { p[79] };
     w[965] = t4594;
-    let t4595 = if t4593 != 0.0 { p[77] } else { p[79] };
+    let t4595 = if t4593 != 0.0 { p[79] } else { p[81] };
     w[966] = t4595;
     let t4596 = t4594 - t4595;
     w[967] = t4596;
-    let t4597 = if t4593 != 0.0 { p[80] } else { p[78] };
+    let t4597 = if t4593 != 0.0 { p[82] } else { p[80] };
     w[968] = t4597;
-    let t4598 = if t4593 != 0.0 { p[78] } else { p[80] };
+    let t4598 = if t4593 != 0.0 { p[80] } else { p[82] };
     w[969] = t4598;
     let t4599 = t4597 - t4598;
     w[970] = t4599;
@@ -30524,7 +31049,7 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t4613: f64 = if t4612 <= t856 { 1.0 } else { 0.0 };
     let t4614 = if t4607 != 0.0 { t4613 } else { 0.0 };
     w[959] = t4614;
-    let t4615 = x[7] - p[77];
+    let t4615 = x[7] - p[79];
     w[960] = t4615;
     let t4616 = t4590 * t4590 + t4615 * t4615;
     let t4617 = if 1e-24 > t4616 { 1e-24 } else { t4616 };
@@ -30613,11 +31138,11 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t4685: f64 = if 0.0 <= t4684 { 1.0 } else { 0.0 };
     w[981] = t4685;
     let t4686 = if t4685 != 0.0 { t4683 } else { t4677 };
-    let t4687 = p[115] * t4667;
+    let t4687 = p[123] * t4667;
     let t4688 = x[9] - t4687;
     w[982] = t4688;
     let t4689 = if t4685 != 0.0 { t4679 } else { t4681 };
-    let t4690 = p[115] * t4669;
+    let t4690 = p[123] * t4669;
     let t4691 = x[10] - t4690;
     w[983] = t4691;
     let t4692 = t4686 * t4688 + t4689 * t4691;
@@ -30630,11 +31155,11 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
         t4694 * t4694 + t4695 * t4695
     };
     let t4698 = if t4661 != 0.0 { t4656 } else { t4647 };
-    let t4699 = p[115] * t4637;
+    let t4699 = p[123] * t4637;
     let t4700 = x[9] - t4699;
     w[984] = t4700;
     let t4701 = if t4661 != 0.0 { t4635 } else { t4659 };
-    let t4702 = p[115] * t4639;
+    let t4702 = p[123] * t4639;
     let t4703 = x[10] - t4702;
     w[985] = t4703;
     let t4704 = t4698 * t4700 + t4701 * t4703;
@@ -30773,7 +31298,7 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t4793 = if t4593 != 0.0 {
         1.0
     } else {
-        let t4790 = (p[79] - x[7]) * (p[78] - p[80]) - (p[80] - x[8]) * (p[77] - p[79]);
+        let t4790 = (p[81] - x[7]) * (p[80] - p[82]) - (p[82] - x[8]) * (p[79] - p[81]);
         if t4790 < 0.0 { if t4592 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
     let t4805 = if t4793 != 0.0 {
@@ -30804,15 +31329,15 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     } else {
         0.0
     };
-    let t4806 = t4805 * (p[15] * p[81]);
+    let t4806 = t4805 * (p[15] * p[83]);
     w[1004] = t4806;
-    let t4807 = p[128] * p[157];
-    let t4808 = p[158] * t4807;
-    let t4809 = if t4808 != 0.0 { 0.0 } else { p[199] };
-    let t4810 = if t4807 != 0.0 { 0.0 } else { p[185] };
+    let t4807 = p[136] * p[165];
+    let t4808 = p[166] * t4807;
+    let t4809 = if t4808 != 0.0 { 0.0 } else { p[207] };
+    let t4810 = if t4807 != 0.0 { 0.0 } else { p[193] };
     w[1005] = t4810;
-    let t4812 = if p[158] != 0.0 {
-        if t4807 != 0.0 { p[185] } else { 0.0 }
+    let t4812 = if p[166] != 0.0 {
+        if t4807 != 0.0 { p[193] } else { 0.0 }
     } else {
         0.0
     };
@@ -30934,7 +31459,7 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t4889 = if t4882 != 0.0 { 0.0 } else { t4888 };
     let t4890 = t4881 * t4889;
     w[1027] = t4890;
-    let t4893 = p[115] * t4769;
+    let t4893 = p[123] * t4769;
     w[1028] = t4893;
     let t4894 = t4769 / t4768;
     let t4895 = -t4894;
@@ -30948,7 +31473,7 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t4901 = if t4898 != 0.0 {
         0.0
     } else {
-        let t4899 = p[115] * t4688;
+        let t4899 = p[123] * t4688;
         t4899 + t4899
     };
     let t4902 = t4897 * t4901;
@@ -30956,7 +31481,7 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t4904 = t4895 * t4903;
     w[1033] = t4904;
     let t4906 = if t4767 != 0.0 { t4893 + t4688 * t4904 } else { t4878 };
-    let t4908 = p[115] * t4778;
+    let t4908 = p[123] * t4778;
     w[1034] = t4908;
     let t4909 = t4778 / t4777;
     let t4910 = -t4909;
@@ -30970,7 +31495,7 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t4916 = if t4913 != 0.0 {
         0.0
     } else {
-        let t4914 = p[115] * t4700;
+        let t4914 = p[123] * t4700;
         t4914 + t4914
     };
     let t4917 = t4912 * t4916;
@@ -31059,18 +31584,18 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
                 0.0
             } else {
                 if t4733 != 0.0 {
-                    t906 * t4906 - p[115]
+                    t906 * t4906 - p[123]
                 } else {
                     if t4729 != 0.0 {
-                        t906 * t4921 - p[115]
+                        t906 * t4921 - p[123]
                     } else {
                         if t4728 != 0.0 {
-                            t906 * t4877 - p[115]
+                            t906 * t4877 - p[123]
                         } else {
                             if t4710 != 0.0 {
-                                t906 * -t4938 - p[115]
+                                t906 * -t4938 - p[123]
                             } else {
-                                t906 * t4946 - p[115]
+                                t906 * t4946 - p[123]
                             }
                         }
                     }
@@ -31326,7 +31851,7 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     w[1070] = t5134;
     let t5136 = if t4898 != 0.0 { 0.0 } else { t5134 * t4897 };
     w[1071] = t5136;
-    let t5137 = p[115] * t5136;
+    let t5137 = p[123] * t5136;
     w[1072] = t5137;
     let t5138 = if t4733 != 0.0 { t5075 } else { 0.0 };
     w[1073] = t5138;
@@ -31347,7 +31872,7 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
         let t5147 = if t4896 != 0.0 {
             0.0
         } else {
-            t4895 * (t4691 * t5141 + (p[115] * t5131 + t4688 * t5144))
+            t4895 * (t4691 * t5141 + (p[123] * t5131 + t4688 * t5144))
                 + t5132 * -(t4769 * t4904 + t4903 * t5145)
         };
         t4897 * t5147 + t5134 * (t4902 * t5148)
@@ -31357,7 +31882,7 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t5152 = t5151 + (t5131 * t4904 + t4769 * t5144 + t5151);
     w[1078] = t5152;
     let t5153 = t4585 + t7 * t4985
-        - (t5121 + p[115] * (t5122 + (t5123 + t4991) - t5152));
+        - (t5121 + p[123] * (t5122 + (t5123 + t4991) - t5152));
     let t5154 = if t4710 != 0.0 { 0.0 } else { t5017 };
     let t5155 = if t4710 != 0.0 { 0.0 } else { t5039 };
     let t5156 = -(t906 * t5154 + t5155);
@@ -31416,7 +31941,7 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     w[1092] = t5192;
     let t5194 = if t4913 != 0.0 { 0.0 } else { t5192 * t4912 };
     w[1093] = t5194;
-    let t5195 = p[115] * t5194;
+    let t5195 = p[123] * t5194;
     w[1094] = t5195;
     let t5196 = if t4729 != 0.0 { t5076 } else { 0.0 };
     w[1095] = t5196;
@@ -31437,7 +31962,7 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
         let t5205 = if t4911 != 0.0 {
             0.0
         } else {
-            t4910 * (t4703 * t5199 + (p[115] * t5189 + t4700 * t5202))
+            t4910 * (t4703 * t5199 + (p[123] * t5189 + t4700 * t5202))
                 + t5190 * -(t4778 * t4919 + t4918 * t5203)
         };
         t4912 * t5205 + t5192 * (t4917 * t5206)
@@ -31447,7 +31972,7 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t5210 = t5209 + (t5189 * t4919 + t4778 * t5202 + t5209);
     w[1100] = t5210;
     let t5211 = t5180 + (t5163 * t4943 + t4645 * t5162 + t5180)
-        + p[115] * (t5181 + t4962 - t5210);
+        + p[123] * (t5181 + t4962 - t5210);
     let t5222 = if t4742 != 0.0 { t5034 } else { 0.0 };
     let t5224 = if t4746 != 0.0 { t5033 } else { 0.0 };
     let t5231 = if t4619 != 0.0 {
@@ -31639,24 +32164,24 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t5336 = t5303 - (t5319 + (t5306 * t4890 + t4761 * t5305 + t5319))
         - (t5335 + (t5322 * t4863 + t4752 * t5321 + t5335));
     w[1126] = t5336;
-    let t5337 = p[74] - p[72];
-    let t5338 = p[75] - p[73];
+    let t5337 = p[75] - p[73];
+    let t5338 = p[76] - p[74];
     let t5339 = t5337 * t5337 + t5338 * t5338;
     let t5340: f64 = if t5339 < 1e-20 { 1.0 } else { 0.0 };
     w[1127] = t5340;
-    let t5341 = p[73] - x[8];
+    let t5341 = p[74] - x[8];
     w[1128] = t5341;
-    let t5342 = t5338 * (p[72] - x[7]) - t5337 * t5341;
+    let t5342 = t5338 * (p[73] - x[7]) - t5337 * t5341;
     let t5343: f64 = if t5342 < 0.0 { 1.0 } else { 0.0 };
     w[1129] = t5343;
     let t5344 = if t5340 != 0.0 { 1.0 } else { t5343 };
     w[1130] = t5344;
-    let t5345 = if t5344 != 0.0 { p[74] } else { p[72] };
+    let t5345 = if t5344 != 0.0 { p[75] } else { p[73] };
     w[1131] = t5345;
-    let t5346 = if t5344 != 0.0 { p[72] } else { p[74] };
+    let t5346 = if t5344 != 0.0 { p[73] } else { p[75] };
     let t5347 = t5345 - t5346;
-    let t5348 = if t5344 != 0.0 { p[75] } else { p[73] };
-    let t5349 = if t5344 != 0.0 { p[73] } else { p[75] };
+    let t5348 = if t5344 != 0.0 { p[76] } else { p[74] };
+    let t5349 = if t5344 != 0.0 { p[74] } else { p[76] };
     let t5350 = t5348 - t5349;
     let t5351 = t5347 * t5347 + t5350 * t5350;
     let t5352: f64 = if t5351 < 1e-20 { 1.0 } else { 0.0 };
@@ -31680,7 +32205,7 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t5364: f64 = if t5363 <= t856 { 1.0 } else { 0.0 };
     let t5365 = if t5358 != 0.0 { t5364 } else { 0.0 };
     w[1135] = t5365;
-    let t5366 = x[7] - p[72];
+    let t5366 = x[7] - p[73];
     w[1136] = t5366;
     let t5367 = t5341 * t5341 + t5366 * t5366;
     w[1137] = t5367;
@@ -31785,13 +32310,13 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     w[1170] = t5436;
     let t5437 = if t5436 != 0.0 { t5434 } else { t5428 };
     w[1171] = t5437;
-    let t5438 = p[115] * t5418;
+    let t5438 = p[123] * t5418;
     w[1172] = t5438;
     let t5439 = x[9] - t5438;
     w[1173] = t5439;
     let t5440 = if t5436 != 0.0 { t5430 } else { t5432 };
     w[1174] = t5440;
-    let t5441 = p[115] * t5420;
+    let t5441 = p[123] * t5420;
     w[1175] = t5441;
     let t5442 = x[10] - t5441;
     w[1176] = t5442;
@@ -31806,13 +32331,13 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     };
     let t5449 = if t5412 != 0.0 { t5407 } else { t5398 };
     w[1177] = t5449;
-    let t5450 = p[115] * t5388;
+    let t5450 = p[123] * t5388;
     w[1178] = t5450;
     let t5451 = x[9] - t5450;
     w[1179] = t5451;
     let t5452 = if t5412 != 0.0 { t5386 } else { t5410 };
     w[1180] = t5452;
-    let t5453 = p[115] * t5390;
+    let t5453 = p[123] * t5390;
     w[1181] = t5453;
     let t5454 = x[10] - t5453;
     w[1182] = t5454;
@@ -32068,7 +32593,7 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t5544 = if t5344 != 0.0 {
         1.0
     } else {
-        let t5541 = (p[74] - x[7]) * (p[73] - p[75]) - (p[75] - x[8]) * (p[72] - p[74]);
+        let t5541 = (p[75] - x[7]) * (p[74] - p[76]) - (p[76] - x[8]) * (p[73] - p[75]);
         if t5541 < 0.0 { if t5343 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
     let t5556 = if t5544 != 0.0 {
@@ -32099,15 +32624,15 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     } else {
         0.0
     };
-    let t5557 = t5556 * (p[15] * p[76]);
+    let t5557 = t5556 * (p[15] * p[77]);
     w[1130] = t5557;
-    let t5558 = p[128] * p[155];
-    let t5559 = p[156] * t5558;
-    let t5560 = if t5559 != 0.0 { 0.0 } else { p[198] };
-    let t5561 = if t5558 != 0.0 { 0.0 } else { p[184] };
+    let t5558 = p[136] * p[163];
+    let t5559 = p[164] * t5558;
+    let t5560 = if t5559 != 0.0 { 0.0 } else { p[206] };
+    let t5561 = if t5558 != 0.0 { 0.0 } else { p[192] };
     w[1131] = t5561;
-    let t5563 = if p[156] != 0.0 {
-        if t5558 != 0.0 { p[184] } else { 0.0 }
+    let t5563 = if p[164] != 0.0 {
+        if t5558 != 0.0 { p[192] } else { 0.0 }
     } else {
         0.0
     };
@@ -32229,7 +32754,7 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t5640 = if t5633 != 0.0 { 0.0 } else { t5639 };
     let t5641 = t5632 * t5640;
     w[1178] = t5641;
-    let t5644 = p[115] * t5520;
+    let t5644 = p[123] * t5520;
     w[1180] = t5644;
     let t5645 = t5520 / t5519;
     let t5646 = -t5645;
@@ -32243,7 +32768,7 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t5652 = if t5649 != 0.0 {
         0.0
     } else {
-        let t5650 = p[115] * t5439;
+        let t5650 = p[123] * t5439;
         t5650 + t5650
     };
     let t5653 = t5648 * t5652;
@@ -32251,7 +32776,7 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t5655 = t5646 * t5654;
     w[1195] = t5655;
     let t5657 = if t5518 != 0.0 { t5644 + t5439 * t5655 } else { t5629 };
-    let t5659 = p[115] * t5529;
+    let t5659 = p[123] * t5529;
     w[1198] = t5659;
     let t5660 = t5529 / t5528;
     let t5661 = -t5660;
@@ -32265,7 +32790,7 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t5667 = if t5664 != 0.0 {
         0.0
     } else {
-        let t5665 = p[115] * t5451;
+        let t5665 = p[123] * t5451;
         t5665 + t5665
     };
     let t5668 = t5663 * t5667;
@@ -32354,18 +32879,18 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
                 0.0
             } else {
                 if t5484 != 0.0 {
-                    t906 * t5657 - p[115]
+                    t906 * t5657 - p[123]
                 } else {
                     if t5480 != 0.0 {
-                        t906 * t5672 - p[115]
+                        t906 * t5672 - p[123]
                     } else {
                         if t5479 != 0.0 {
-                            t906 * t5628 - p[115]
+                            t906 * t5628 - p[123]
                         } else {
                             if t5461 != 0.0 {
-                                t906 * -t5689 - p[115]
+                                t906 * -t5689 - p[123]
                             } else {
-                                t906 * t5697 - p[115]
+                                t906 * t5697 - p[123]
                             }
                         }
                     }
@@ -32621,7 +33146,7 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     w[1238] = t5885;
     let t5887 = if t5649 != 0.0 { 0.0 } else { t5885 * t5648 };
     w[1239] = t5887;
-    let t5888 = p[115] * t5887;
+    let t5888 = p[123] * t5887;
     w[1240] = t5888;
     let t5889 = if t5484 != 0.0 { t5826 } else { 0.0 };
     w[1241] = t5889;
@@ -32642,7 +33167,7 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
         let t5898 = if t5647 != 0.0 {
             0.0
         } else {
-            t5646 * (t5442 * t5892 + (p[115] * t5882 + t5439 * t5895))
+            t5646 * (t5442 * t5892 + (p[123] * t5882 + t5439 * t5895))
                 + t5883 * -(t5520 * t5655 + t5654 * t5896)
         };
         t5648 * t5898 + t5885 * (t5653 * t5899)
@@ -32652,7 +33177,7 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t5903 = t5902 + (t5882 * t5655 + t5520 * t5895 + t5902);
     w[1246] = t5903;
     let t5904 = t5336 + t7 * t5736
-        - (t5872 + p[115] * (t5873 + (t5874 + t5742) - t5903));
+        - (t5872 + p[123] * (t5873 + (t5874 + t5742) - t5903));
     let t5905 = if t5461 != 0.0 { 0.0 } else { t5768 };
     let t5906 = if t5461 != 0.0 { 0.0 } else { t5790 };
     let t5907 = -(t906 * t5905 + t5906);
@@ -32711,7 +33236,7 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     w[1260] = t5943;
     let t5945 = if t5664 != 0.0 { 0.0 } else { t5943 * t5663 };
     w[1261] = t5945;
-    let t5946 = p[115] * t5945;
+    let t5946 = p[123] * t5945;
     w[1262] = t5946;
     let t5947 = if t5480 != 0.0 { t5827 } else { 0.0 };
     w[1263] = t5947;
@@ -32732,7 +33257,7 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
         let t5956 = if t5662 != 0.0 {
             0.0
         } else {
-            t5661 * (t5454 * t5950 + (p[115] * t5940 + t5451 * t5953))
+            t5661 * (t5454 * t5950 + (p[123] * t5940 + t5451 * t5953))
                 + t5941 * -(t5529 * t5670 + t5669 * t5954)
         };
         t5663 * t5956 + t5943 * (t5668 * t5957)
@@ -32742,7 +33267,7 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t5961 = t5960 + (t5940 * t5670 + t5529 * t5953 + t5960);
     w[1268] = t5961;
     let t5962 = t5931 + (t5914 * t5694 + t5396 * t5913 + t5931)
-        + p[115] * (t5932 + t5713 - t5961);
+        + p[123] * (t5932 + t5713 - t5961);
     let t5973 = if t5493 != 0.0 { t5785 } else { 0.0 };
     let t5975 = if t5497 != 0.0 { t5784 } else { 0.0 };
     let t5982 = if t5370 != 0.0 {
@@ -33067,11 +33592,11 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     w[1325] = t6187;
     let t6188 = if t6187 != 0.0 { t6185 } else { t6179 };
     w[1326] = t6188;
-    let t6189 = p[115] * t6169;
+    let t6189 = p[123] * t6169;
     let t6190 = x[9] - t6189;
     w[1327] = t6190;
     let t6191 = if t6187 != 0.0 { t6181 } else { t6183 };
-    let t6192 = p[115] * t6171;
+    let t6192 = p[123] * t6171;
     w[1328] = t6192;
     let t6193 = x[10] - t6192;
     w[1329] = t6193;
@@ -33086,11 +33611,11 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     };
     let t6200 = if t6163 != 0.0 { t6158 } else { t6149 };
     w[1330] = t6200;
-    let t6201 = p[115] * t6139;
+    let t6201 = p[123] * t6139;
     let t6202 = x[9] - t6201;
     w[1331] = t6202;
     let t6203 = if t6163 != 0.0 { t6137 } else { t6161 };
-    let t6204 = p[115] * t6141;
+    let t6204 = p[123] * t6141;
     w[1332] = t6204;
     let t6205 = x[10] - t6204;
     w[1333] = t6205;
@@ -33271,13 +33796,13 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     };
     let t6308 = t6307 * (p[15] * p[71]);
     w[1360] = t6308;
-    let t6309 = p[128] * p[153];
-    let t6310 = p[154] * t6309;
-    let t6311 = if t6310 != 0.0 { 0.0 } else { p[197] };
-    let t6312 = if t6309 != 0.0 { 0.0 } else { p[183] };
+    let t6309 = p[136] * p[161];
+    let t6310 = p[162] * t6309;
+    let t6311 = if t6310 != 0.0 { 0.0 } else { p[205] };
+    let t6312 = if t6309 != 0.0 { 0.0 } else { p[191] };
     w[1361] = t6312;
-    let t6314 = if p[154] != 0.0 {
-        if t6309 != 0.0 { p[183] } else { 0.0 }
+    let t6314 = if p[162] != 0.0 {
+        if t6309 != 0.0 { p[191] } else { 0.0 }
     } else {
         0.0
     };
@@ -33421,7 +33946,7 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     w[1404] = t6391;
     let t6392 = t6383 * t6391;
     w[1405] = t6392;
-    let t6395 = p[115] * t6271;
+    let t6395 = p[123] * t6271;
     w[1406] = t6395;
     let t6396 = t6271 / t6270;
     w[1407] = t6396;
@@ -33436,7 +33961,7 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t6403 = if t6400 != 0.0 {
         0.0
     } else {
-        let t6401 = p[115] * t6190;
+        let t6401 = p[123] * t6190;
         t6401 + t6401
     };
     let t6404 = t6399 * t6403;
@@ -33446,7 +33971,7 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t6406 = t6397 * t6405;
     w[1414] = t6406;
     let t6408 = if t6269 != 0.0 { t6395 + t6190 * t6406 } else { t6380 };
-    let t6410 = p[115] * t6280;
+    let t6410 = p[123] * t6280;
     w[1415] = t6410;
     let t6411 = t6280 / t6279;
     w[1416] = t6411;
@@ -33461,7 +33986,7 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t6418 = if t6415 != 0.0 {
         0.0
     } else {
-        let t6416 = p[115] * t6202;
+        let t6416 = p[123] * t6202;
         t6416 + t6416
     };
     let t6419 = t6414 * t6418;
@@ -33561,18 +34086,18 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
                 0.0
             } else {
                 if t6235 != 0.0 {
-                    t906 * t6408 - p[115]
+                    t906 * t6408 - p[123]
                 } else {
                     if t6231 != 0.0 {
-                        t906 * t6423 - p[115]
+                        t906 * t6423 - p[123]
                     } else {
                         if t6230 != 0.0 {
-                            t906 * t6379 - p[115]
+                            t906 * t6379 - p[123]
                         } else {
                             if t6212 != 0.0 {
-                                t906 * -t6440 - p[115]
+                                t906 * -t6440 - p[123]
                             } else {
-                                t906 * t6448 - p[115]
+                                t906 * t6448 - p[123]
                             }
                         }
                     }
@@ -34010,7 +34535,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     w[1357] = t6636;
     let t6638 = if t6400 != 0.0 { 0.0 } else { t6636 * t6399 };
     w[1364] = t6638;
-    let t6639 = p[115] * t6638;
+    let t6639 = p[123] * t6638;
     w[1365] = t6639;
     let t6640 = if t6235 != 0.0 { t6577 } else { 0.0 };
     w[1366] = t6640;
@@ -34031,7 +34556,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
         let t6649 = if t6398 != 0.0 {
             0.0
         } else {
-            t6397 * (t6193 * t6643 + (p[115] * t6633 + t6190 * t6646))
+            t6397 * (t6193 * t6643 + (p[123] * t6633 + t6190 * t6646))
                 + t6634 * -(t6271 * t6406 + t6405 * t6647)
         };
         t6399 * t6649 + t6636 * (t6404 * t6650)
@@ -34041,7 +34566,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t6654 = t6653 + (t6633 * t6406 + t6271 * t6646 + t6653);
     w[1373] = t6654;
     let t6655 = t6087 + t7 * t6487
-        - (t6623 + p[115] * (t6624 + (t6625 + t6493) - t6654));
+        - (t6623 + p[123] * (t6624 + (t6625 + t6493) - t6654));
     let t6656 = if t6212 != 0.0 { 0.0 } else { t6519 };
     let t6657 = if t6212 != 0.0 { 0.0 } else { t6541 };
     let t6658 = -(t906 * t6656 + t6657);
@@ -34100,7 +34625,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     w[1404] = t6694;
     let t6696 = if t6415 != 0.0 { 0.0 } else { t6694 * t6414 };
     w[1407] = t6696;
-    let t6697 = p[115] * t6696;
+    let t6697 = p[123] * t6696;
     w[1412] = t6697;
     let t6698 = if t6231 != 0.0 { t6578 } else { 0.0 };
     w[1413] = t6698;
@@ -34121,7 +34646,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
         let t6707 = if t6413 != 0.0 {
             0.0
         } else {
-            t6412 * (t6205 * t6701 + (p[115] * t6691 + t6202 * t6704))
+            t6412 * (t6205 * t6701 + (p[123] * t6691 + t6202 * t6704))
                 + t6692 * -(t6280 * t6421 + t6420 * t6705)
         };
         t6414 * t6707 + t6694 * (t6419 * t6708)
@@ -34131,7 +34656,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t6712 = t6711 + (t6691 * t6421 + t6280 * t6704 + t6711);
     w[1427] = t6712;
     let t6713 = t6682 + (t6665 * t6445 + t6147 * t6664 + t6682)
-        + p[115] * (t6683 + t6464 - t6712);
+        + p[123] * (t6683 + t6464 - t6712);
     let t6724 = if t6244 != 0.0 { t6536 } else { 0.0 };
     let t6726 = if t6248 != 0.0 { t6535 } else { 0.0 };
     let t6733 = if t6121 != 0.0 {
@@ -34357,30 +34882,30 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t6857 = t6856.sqrt();
     let t6858: f64 = if 1e-12 < t6857 { 1.0 } else { 0.0 };
     w[1477] = t6858;
-    let t6859 = t7 + (p[38] + p[118]);
+    let t6859 = t7 + (p[38] + p[126]);
     w[1478] = t6859;
     let t6860 = 4.0 * t6859 - t6857;
     w[1479] = t6860;
-    let t6861 = p[128] * p[141];
+    let t6861 = p[136] * p[149];
     let t6862 = t6859 * t6859;
     let t6863 = t6848 * t6848 + t6852 * t6852;
     let t6865 = if t6861 != 0.0 {
-        p[142]
+        p[150]
     } else {
         if t6862 < t6863 { 1.0 } else { 0.0 }
     };
     w[1480] = t6865;
-    let t6866 = p[114] * t6848;
+    let t6866 = p[122] * t6848;
     w[1481] = t6866;
     let t6867 = t6847 - t6866;
     w[1482] = t6867;
-    let t6868 = p[114] * t6852;
+    let t6868 = p[122] * t6852;
     w[1483] = t6868;
     let t6869 = t6851 - t6868;
     w[1484] = t6869;
     let t6871 = t6867 * t6867 + t6869 * t6869;
     let t6876 = if t6861 != 0.0 {
-        p[143]
+        p[151]
     } else {
         let t6870 = t6848 * t6867 + t6852 * t6869;
         if t6870 < 0.0 {
@@ -34400,7 +34925,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t6881 = t6869 * t6880;
     w[1487] = t6881;
     let t6884 = if t6861 != 0.0 {
-        p[144]
+        p[152]
     } else {
         let t6882 = t6848 * t6869 - t6852 * t6867;
         if 0.0 < t6882 { 1.0 } else { 0.0 }
@@ -34441,13 +34966,13 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     w[1497] = t6906;
     let t6907 = p[15] * p[42];
     w[1498] = t6907;
-    let t6908 = p[128] * p[151];
-    let t6909 = p[152] * t6908;
-    let t6910 = if t6909 != 0.0 { 0.0 } else { p[196] };
-    let t6911 = if t6908 != 0.0 { 0.0 } else { p[182] };
+    let t6908 = p[136] * p[159];
+    let t6909 = p[160] * t6908;
+    let t6910 = if t6909 != 0.0 { 0.0 } else { p[204] };
+    let t6911 = if t6908 != 0.0 { 0.0 } else { p[190] };
     w[1499] = t6911;
-    let t6913 = if p[152] != 0.0 {
-        if t6908 != 0.0 { p[182] } else { 0.0 }
+    let t6913 = if p[160] != 0.0 {
+        if t6908 != 0.0 { p[190] } else { 0.0 }
     } else {
         0.0
     };
@@ -34457,10 +34982,10 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     w[1501] = t6915;
     let t6916 = -t6915;
     w[1502] = t6916;
-    let t6917 = p[116] * (t6906 * t6916);
+    let t6917 = p[124] * (t6906 * t6916);
     let t6918 = if t6865 != 0.0 { 0.0 } else { t6917 };
     w[1503] = t6918;
-    let t6919 = p[114] * t6859 - t6878;
+    let t6919 = p[122] * t6859 - t6878;
     w[1504] = t6919;
     let t6921 = t6852 * t6889;
     let t6922 = t6848 * t6859 + t6921;
@@ -34476,7 +35001,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     } else {
         t6905 * t6860
     };
-    let t6932 = x[10] + p[116] * t6931;
+    let t6932 = x[10] + p[124] * t6931;
     w[1509] = t6932;
     let t6934 = if t6907 != 0.0 { x[14] * t6914 + x[19] * t109 } else { 0.0 };
     let t6935 = t6932 * t6916 + t6934;
@@ -34498,7 +35023,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
         -t6946
     };
     w[1513] = t6948;
-    let t6949 = p[116] * (t6948 * t6915);
+    let t6949 = p[124] * (t6948 * t6915);
     let t6950 = if t6865 != 0.0 { 0.0 } else { t6949 };
     w[1514] = t6950;
     let t6955 = if t6865 != 0.0 {
@@ -34506,7 +35031,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     } else {
         t6946 * t6860
     };
-    let t6956 = x[9] + p[116] * t6955;
+    let t6956 = x[9] + p[124] * t6955;
     w[1515] = t6956;
     let t6958 = if t6907 != 0.0 { x[13] * t6914 + x[19] * t127 } else { 0.0 };
     let t6959 = -(t6956 * t6916 + t6958);
@@ -34549,7 +35074,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t6986 = if t6983 != 0.0 {
         0.0
     } else {
-        let t6984 = p[114] * t6867;
+        let t6984 = p[122] * t6867;
         t6984 + t6984
     };
     let t6987 = t6982 * t6986;
@@ -34607,7 +35132,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     w[1539] = t7021;
     let t7022 = t6916 * t7021;
     w[1540] = t7022;
-    let t7023 = p[116] * t7022;
+    let t7023 = p[124] * t7022;
     let t7024 = if t6865 != 0.0 { 0.0 } else { t7023 };
     let t7025 = -t6987;
     let t7027 = t6852 * t7000;
@@ -34629,14 +35154,14 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     } else {
         t6860 * t7020 + t6905 * t6978
     };
-    let t7038 = p[116] * t7037;
+    let t7038 = p[124] * t7037;
     w[1542] = t7038;
     let t7039 = t6916 * t7038;
     let t7040 = if t6865 != 0.0 { 0.0 } else { t7039 };
     let t7041 = t6918 * t6978 + t6860 * t7024 + t7040;
     let t7043 = if t6846 != 0.0 { if t6858 != 0.0 { 0.0 } else { t7041 } } else { 0.0 };
     w[1543] = t7043;
-    let t7044 = p[114] * t6880;
+    let t7044 = p[122] * t6880;
     w[1544] = t7044;
     let t7045 = t7044 + t6867 * t6989;
     let t7048 = 4.0 * t6899;
@@ -34654,7 +35179,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     w[1546] = t7054;
     let t7055 = t6915 * t7054;
     w[1547] = t7055;
-    let t7056 = p[116] * t7055;
+    let t7056 = p[124] * t7055;
     let t7057 = if t6865 != 0.0 { 0.0 } else { t7056 };
     let t7062 = if t6865 != 0.0 {
         if t6876 != 0.0 {
@@ -34665,7 +35190,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     } else {
         t6860 * t7052 + t6946 * t6978
     };
-    let t7063 = p[116] * t7062;
+    let t7063 = p[124] * t7062;
     w[1548] = t7063;
     let t7064 = -(t6916 * t7063);
     let t7065 = if t6865 != 0.0 { 0.0 } else { t7064 };
@@ -34777,10 +35302,10 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t7131 = t7124 + t7130;
     w[1576] = t7131;
     let t7132 = t6907 * t6861;
-    let t7133 = if t7132 != 0.0 { p[216] } else { 0.0 };
-    let t7134 = if p[142] != 0.0 { t7133 } else { 0.0 };
+    let t7133 = if t7132 != 0.0 { p[224] } else { 0.0 };
+    let t7134 = if p[150] != 0.0 { t7133 } else { 0.0 };
     let t7136 = if t6998 != 0.0 { 0.0 } else { t7121 * t6997 };
-    let t7137 = if p[142] != 0.0 { 0.0 } else { t7133 };
+    let t7137 = if p[150] != 0.0 { 0.0 } else { t7133 };
     let t7139 = if t6993 != 0.0 { 0.0 } else { t7127 * t6992 };
     let t7140 = t7134 + t7136 - t7137 + t7139;
     w[1577] = t7140;
@@ -34822,14 +35347,14 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t7161 = t7160 + (t7143 * t7012 + t6899 * t7152 + t7160);
     w[1588] = t7161;
     let t7162 = t7117 * t7000 + t6889 * t7112 + 4.0 * -t7161 + t6859 * t7115;
-    let t7163 = p[142] * t7132;
+    let t7163 = p[150] * t7132;
     w[1589] = t7163;
-    let t7164 = if t7163 != 0.0 { p[217] } else { 0.0 };
-    let t7165 = if p[143] != 0.0 { 0.0 } else { t7164 };
-    let t7166 = if p[143] != 0.0 { t7164 } else { 0.0 };
+    let t7164 = if t7163 != 0.0 { p[225] } else { 0.0 };
+    let t7165 = if p[151] != 0.0 { 0.0 } else { t7164 };
+    let t7166 = if p[151] != 0.0 { t7164 } else { 0.0 };
     let t7167 = t7165 - t7166;
     w[1590] = t7167;
-    let t7168 = p[114] * t7167;
+    let t7168 = p[122] * t7167;
     w[1591] = t7168;
     let t7169 = if t6876 != 0.0 { t7076 } else { 0.0 };
     w[1592] = t7169;
@@ -34851,7 +35376,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     w[1599] = t7179;
     let t7181 = if t6983 != 0.0 { 0.0 } else { t7179 * t6982 };
     w[1600] = t7181;
-    let t7182 = p[114] * t7181;
+    let t7182 = p[122] * t7181;
     w[1601] = t7182;
     let t7183 = if t6876 != 0.0 { t7087 } else { 0.0 };
     let t7184 = if t6876 != 0.0 { t7105 } else { 0.0 };
@@ -34870,7 +35395,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
         let t7191 = if t6981 != 0.0 {
             0.0
         } else {
-            t6980 * (t6869 * t7185 + (p[114] * t7175 + t6867 * t7188))
+            t6980 * (t6869 * t7185 + (p[122] * t7175 + t6867 * t7188))
                 + t7176 * -(t6880 * t6989 + t6988 * t7189)
         };
         let t7192 = t7169 * t6990 + t6881 * t7183 + (t7170 * t7045 + t6940 * t7186);
@@ -34882,7 +35407,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     w[1606] = t7197;
     let t7198 = t7196 + (t7175 * t6989 + t6880 * t7188 + t7196) + t7197;
     w[1607] = t7198;
-    let t7199 = t7141 + (t7162 + t7168 + p[114] * -t7198 + t7141);
+    let t7199 = t7141 + (t7162 + t7168 + p[122] * -t7198 + t7141);
     w[1608] = t7199;
     let t7200 = x[7] - x[34];
     w[1609] = t7200;
@@ -34920,31 +35445,31 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     w[1623] = t7218;
     let t7219: f64 = if 1e-12 < t7218 { 1.0 } else { 0.0 };
     w[1624] = t7219;
-    let t7220 = t7 + (p[29] + p[118]);
+    let t7220 = t7 + (p[29] + p[126]);
     w[1625] = t7220;
     let t7221 = 4.0 * t7220 - t7218;
     w[1626] = t7221;
-    let t7222 = p[128] * p[137];
+    let t7222 = p[136] * p[145];
     w[1627] = t7222;
     let t7223 = t7220 * t7220;
     let t7224 = t7209 * t7209 + t7213 * t7213;
     let t7226 = if t7222 != 0.0 {
-        p[138]
+        p[146]
     } else {
         if t7223 < t7224 { 1.0 } else { 0.0 }
     };
     w[1628] = t7226;
-    let t7227 = p[114] * t7209;
+    let t7227 = p[122] * t7209;
     w[1629] = t7227;
     let t7228 = t7208 - t7227;
     w[1630] = t7228;
-    let t7229 = p[114] * t7213;
+    let t7229 = p[122] * t7213;
     w[1631] = t7229;
     let t7230 = t7212 - t7229;
     w[1632] = t7230;
     let t7232 = t7228 * t7228 + t7230 * t7230;
     let t7237 = if t7222 != 0.0 {
-        p[139]
+        p[147]
     } else {
         let t7231 = t7209 * t7228 + t7213 * t7230;
         if t7231 < 0.0 {
@@ -34966,7 +35491,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t7242 = t7230 * t7241;
     w[1637] = t7242;
     let t7245 = if t7222 != 0.0 {
-        p[140]
+        p[148]
     } else {
         let t7243 = t7209 * t7230 - t7213 * t7228;
         if 0.0 < t7243 { 1.0 } else { 0.0 }
@@ -35010,13 +35535,13 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     w[1650] = t7267;
     let t7268 = p[15] * p[33];
     w[1651] = t7268;
-    let t7269 = p[128] * p[149];
-    let t7270 = p[150] * t7269;
-    let t7271 = if t7270 != 0.0 { 0.0 } else { p[195] };
-    let t7272 = if t7269 != 0.0 { 0.0 } else { p[181] };
+    let t7269 = p[136] * p[157];
+    let t7270 = p[158] * t7269;
+    let t7271 = if t7270 != 0.0 { 0.0 } else { p[203] };
+    let t7272 = if t7269 != 0.0 { 0.0 } else { p[189] };
     w[1652] = t7272;
-    let t7274 = if p[150] != 0.0 {
-        if t7269 != 0.0 { p[181] } else { 0.0 }
+    let t7274 = if p[158] != 0.0 {
+        if t7269 != 0.0 { p[189] } else { 0.0 }
     } else {
         0.0
     };
@@ -35026,11 +35551,11 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     w[1654] = t7276;
     let t7277 = -t7276;
     w[1655] = t7277;
-    let t7278 = p[116] * (t7267 * t7277);
+    let t7278 = p[124] * (t7267 * t7277);
     w[1656] = t7278;
     let t7279 = if t7226 != 0.0 { 0.0 } else { t7278 };
     w[1657] = t7279;
-    let t7280 = p[114] * t7220 - t7239;
+    let t7280 = p[122] * t7220 - t7239;
     w[1658] = t7280;
     let t7282 = t7213 * t7250;
     let t7283 = t7209 * t7220 + t7282;
@@ -35046,7 +35571,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     } else {
         t7266 * t7221
     };
-    let t7293 = x[10] + p[116] * t7292;
+    let t7293 = x[10] + p[124] * t7292;
     w[1663] = t7293;
     let t7295 = if t7268 != 0.0 { x[14] * t7275 + x[18] * t109 } else { 0.0 };
     let t7296 = t7293 * t7277 + t7295;
@@ -35070,7 +35595,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
         -t7307
     };
     w[1669] = t7309;
-    let t7310 = p[116] * (t7309 * t7276);
+    let t7310 = p[124] * (t7309 * t7276);
     w[1670] = t7310;
     let t7311 = if t7226 != 0.0 { 0.0 } else { t7310 };
     w[1671] = t7311;
@@ -35079,7 +35604,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     } else {
         t7307 * t7221
     };
-    let t7317 = x[9] + p[116] * t7316;
+    let t7317 = x[9] + p[124] * t7316;
     w[1672] = t7317;
     let t7319 = if t7268 != 0.0 { x[13] * t7275 + x[18] * t127 } else { 0.0 };
     let t7320 = -(t7317 * t7277 + t7319);
@@ -35128,7 +35653,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t7347 = if t7344 != 0.0 {
         0.0
     } else {
-        let t7345 = p[114] * t7228;
+        let t7345 = p[122] * t7228;
         t7345 + t7345
     };
     let t7348 = t7343 * t7347;
@@ -35199,7 +35724,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     w[1715] = t7382;
     let t7383 = t7277 * t7382;
     w[1716] = t7383;
-    let t7384 = p[116] * t7383;
+    let t7384 = p[124] * t7383;
     w[1717] = t7384;
     let t7385 = if t7226 != 0.0 { 0.0 } else { t7384 };
     w[1718] = t7385;
@@ -35628,14 +36153,14 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     } else {
         t7221 * t7381 + t7266 * t7339
     };
-    let t7399 = p[116] * t7398;
+    let t7399 = p[124] * t7398;
     w[51] = t7399;
     let t7400 = t7277 * t7399;
     let t7401 = if t7226 != 0.0 { 0.0 } else { t7400 };
     let t7402 = t7279 * t7339 + t7221 * t7385 + t7401;
     let t7404 = if t7207 != 0.0 { if t7219 != 0.0 { 0.0 } else { t7402 } } else { 0.0 };
     w[52] = t7404;
-    let t7405 = p[114] * t7241;
+    let t7405 = p[122] * t7241;
     w[90] = t7405;
     let t7406 = t7405 + t7228 * t7350;
     let t7409 = 4.0 * t7260;
@@ -35653,7 +36178,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     w[92] = t7415;
     let t7416 = t7276 * t7415;
     w[102] = t7416;
-    let t7417 = p[116] * t7416;
+    let t7417 = p[124] * t7416;
     let t7418 = if t7226 != 0.0 { 0.0 } else { t7417 };
     let t7423 = if t7226 != 0.0 {
         if t7237 != 0.0 {
@@ -35664,7 +36189,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     } else {
         t7221 * t7413 + t7307 * t7339
     };
-    let t7424 = p[116] * t7423;
+    let t7424 = p[124] * t7423;
     w[172] = t7424;
     let t7425 = -(t7277 * t7424);
     let t7426 = if t7226 != 0.0 { 0.0 } else { t7425 };
@@ -35776,10 +36301,10 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t7492 = t7485 + t7491;
     w[341] = t7492;
     let t7493 = t7268 * t7222;
-    let t7494 = if t7493 != 0.0 { p[213] } else { 0.0 };
-    let t7495 = if p[138] != 0.0 { t7494 } else { 0.0 };
+    let t7494 = if t7493 != 0.0 { p[221] } else { 0.0 };
+    let t7495 = if p[146] != 0.0 { t7494 } else { 0.0 };
     let t7497 = if t7359 != 0.0 { 0.0 } else { t7482 * t7358 };
-    let t7498 = if p[138] != 0.0 { 0.0 } else { t7494 };
+    let t7498 = if p[146] != 0.0 { 0.0 } else { t7494 };
     let t7500 = if t7354 != 0.0 { 0.0 } else { t7488 * t7353 };
     let t7501 = t7495 + t7497 - t7498 + t7500;
     w[346] = t7501;
@@ -35821,14 +36346,14 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t7522 = t7521 + (t7504 * t7373 + t7260 * t7513 + t7521);
     w[397] = t7522;
     let t7523 = t7478 * t7361 + t7250 * t7473 + 4.0 * -t7522 + t7220 * t7476;
-    let t7524 = p[138] * t7493;
+    let t7524 = p[146] * t7493;
     w[398] = t7524;
-    let t7525 = if t7524 != 0.0 { p[214] } else { 0.0 };
-    let t7526 = if p[139] != 0.0 { 0.0 } else { t7525 };
-    let t7527 = if p[139] != 0.0 { t7525 } else { 0.0 };
+    let t7525 = if t7524 != 0.0 { p[222] } else { 0.0 };
+    let t7526 = if p[147] != 0.0 { 0.0 } else { t7525 };
+    let t7527 = if p[147] != 0.0 { t7525 } else { 0.0 };
     let t7528 = t7526 - t7527;
     w[401] = t7528;
-    let t7529 = p[114] * t7528;
+    let t7529 = p[122] * t7528;
     w[404] = t7529;
     let t7530 = if t7237 != 0.0 { t7437 } else { 0.0 };
     w[405] = t7530;
@@ -35850,7 +36375,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     w[433] = t7540;
     let t7542 = if t7344 != 0.0 { 0.0 } else { t7540 * t7343 };
     w[434] = t7542;
-    let t7543 = p[114] * t7542;
+    let t7543 = p[122] * t7542;
     w[440] = t7543;
     let t7544 = if t7237 != 0.0 { t7448 } else { 0.0 };
     let t7545 = if t7237 != 0.0 { t7466 } else { 0.0 };
@@ -35869,7 +36394,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
         let t7552 = if t7342 != 0.0 {
             0.0
         } else {
-            t7341 * (t7230 * t7546 + (p[114] * t7536 + t7228 * t7549))
+            t7341 * (t7230 * t7546 + (p[122] * t7536 + t7228 * t7549))
                 + t7537 * -(t7241 * t7350 + t7349 * t7550)
         };
         let t7553 = t7530 * t7351 + t7242 * t7544 + (t7531 * t7406 + t7301 * t7547);
@@ -35881,7 +36406,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     w[489] = t7558;
     let t7559 = t7557 + (t7536 * t7350 + t7241 * t7549 + t7557) + t7558;
     w[508] = t7559;
-    let t7560 = t7502 + (t7523 + t7529 + p[114] * -t7559 + t7502);
+    let t7560 = t7502 + (t7523 + t7529 + p[122] * -t7559 + t7502);
     w[513] = t7560;
     let t7561 = x[7] - x[30];
     w[518] = t7561;
@@ -35917,30 +36442,30 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t7579 = t7578.sqrt();
     let t7580: f64 = if 1e-12 < t7579 { 1.0 } else { 0.0 };
     w[588] = t7580;
-    let t7581 = t7 + (p[20] + p[118]);
+    let t7581 = t7 + (p[20] + p[126]);
     w[589] = t7581;
     let t7582 = 4.0 * t7581 - t7579;
     w[592] = t7582;
-    let t7583 = p[128] * p[133];
+    let t7583 = p[136] * p[141];
     let t7584 = t7581 * t7581;
     let t7585 = t7570 * t7570 + t7574 * t7574;
     let t7587 = if t7583 != 0.0 {
-        p[134]
+        p[142]
     } else {
         if t7584 < t7585 { 1.0 } else { 0.0 }
     };
     w[598] = t7587;
-    let t7588 = p[114] * t7570;
+    let t7588 = p[122] * t7570;
     w[599] = t7588;
     let t7589 = t7569 - t7588;
     w[602] = t7589;
-    let t7590 = p[114] * t7574;
+    let t7590 = p[122] * t7574;
     w[603] = t7590;
     let t7591 = t7573 - t7590;
     w[609] = t7591;
     let t7593 = t7589 * t7589 + t7591 * t7591;
     let t7598 = if t7583 != 0.0 {
-        p[135]
+        p[143]
     } else {
         let t7592 = t7570 * t7589 + t7574 * t7591;
         if t7592 < 0.0 {
@@ -35960,7 +36485,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t7603 = t7591 * t7602;
     w[665] = t7603;
     let t7606 = if t7583 != 0.0 {
-        p[136]
+        p[144]
     } else {
         let t7604 = t7570 * t7591 - t7574 * t7589;
         if 0.0 < t7604 { 1.0 } else { 0.0 }
@@ -36001,13 +36526,13 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     w[741] = t7628;
     let t7629 = p[15] * p[24];
     w[746] = t7629;
-    let t7630 = p[128] * p[147];
-    let t7631 = p[148] * t7630;
-    let t7632 = if t7631 != 0.0 { 0.0 } else { p[194] };
-    let t7633 = if t7630 != 0.0 { 0.0 } else { p[180] };
+    let t7630 = p[136] * p[155];
+    let t7631 = p[156] * t7630;
+    let t7632 = if t7631 != 0.0 { 0.0 } else { p[202] };
+    let t7633 = if t7630 != 0.0 { 0.0 } else { p[188] };
     w[749] = t7633;
-    let t7635 = if p[148] != 0.0 {
-        if t7630 != 0.0 { p[180] } else { 0.0 }
+    let t7635 = if p[156] != 0.0 {
+        if t7630 != 0.0 { p[188] } else { 0.0 }
     } else {
         0.0
     };
@@ -36017,10 +36542,10 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     w[761] = t7637;
     let t7638 = -t7637;
     w[765] = t7638;
-    let t7639 = p[116] * (t7628 * t7638);
+    let t7639 = p[124] * (t7628 * t7638);
     let t7640 = if t7587 != 0.0 { 0.0 } else { t7639 };
     w[770] = t7640;
-    let t7641 = p[114] * t7581 - t7600;
+    let t7641 = p[122] * t7581 - t7600;
     w[773] = t7641;
     let t7643 = t7574 * t7611;
     let t7644 = t7570 * t7581 + t7643;
@@ -36036,7 +36561,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     } else {
         t7627 * t7582
     };
-    let t7654 = x[10] + p[116] * t7653;
+    let t7654 = x[10] + p[124] * t7653;
     w[1124] = t7654;
     let t7656 = if t7629 != 0.0 { x[14] * t7636 + x[17] * t109 } else { 0.0 };
     let t7657 = t7654 * t7638 + t7656;
@@ -36058,7 +36583,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
         -t7668
     };
     w[1612] = t7670;
-    let t7671 = p[116] * (t7670 * t7637);
+    let t7671 = p[124] * (t7670 * t7637);
     let t7672 = if t7587 != 0.0 { 0.0 } else { t7671 };
     w[1623] = t7672;
     let t7677 = if t7587 != 0.0 {
@@ -36066,7 +36591,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     } else {
         t7668 * t7582
     };
-    let t7678 = x[9] + p[116] * t7677;
+    let t7678 = x[9] + p[124] * t7677;
     w[1627] = t7678;
     let t7680 = if t7629 != 0.0 { x[13] * t7636 + x[17] * t127 } else { 0.0 };
     let t7681 = -(t7678 * t7638 + t7680);
@@ -36109,7 +36634,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t7708 = if t7705 != 0.0 {
         0.0
     } else {
-        let t7706 = p[114] * t7589;
+        let t7706 = p[122] * t7589;
         t7706 + t7706
     };
     let t7709 = t7704 * t7708;
@@ -36167,7 +36692,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     w[1706] = t7743;
     let t7744 = t7638 * t7743;
     w[1709] = t7744;
-    let t7745 = p[116] * t7744;
+    let t7745 = p[124] * t7744;
     let t7746 = if t7587 != 0.0 { 0.0 } else { t7745 };
     let t7747 = -t7709;
     let t7749 = t7574 * t7722;
@@ -36189,14 +36714,14 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     } else {
         t7582 * t7742 + t7627 * t7700
     };
-    let t7760 = p[116] * t7759;
+    let t7760 = p[124] * t7759;
     w[1712] = t7760;
     let t7761 = t7638 * t7760;
     let t7762 = if t7587 != 0.0 { 0.0 } else { t7761 };
     let t7763 = t7640 * t7700 + t7582 * t7746 + t7762;
     let t7765 = if t7568 != 0.0 { if t7580 != 0.0 { 0.0 } else { t7763 } } else { 0.0 };
     w[1714] = t7765;
-    let t7766 = p[114] * t7602;
+    let t7766 = p[122] * t7602;
     w[1717] = t7766;
     let t7767 = t7766 + t7589 * t7711;
     let t7770 = 4.0 * t7621;
@@ -36214,7 +36739,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     w[1719] = t7776;
     let t7777 = t7637 * t7776;
     w[1720] = t7777;
-    let t7778 = p[116] * t7777;
+    let t7778 = p[124] * t7777;
     let t7779 = if t7587 != 0.0 { 0.0 } else { t7778 };
     let t7784 = if t7587 != 0.0 {
         if t7598 != 0.0 {
@@ -36225,7 +36750,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     } else {
         t7582 * t7774 + t7668 * t7700
     };
-    let t7785 = p[116] * t7784;
+    let t7785 = p[124] * t7784;
     w[1721] = t7785;
     let t7786 = -(t7638 * t7785);
     let t7787 = if t7587 != 0.0 { 0.0 } else { t7786 };
@@ -36337,10 +36862,10 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t7853 = t7846 + t7852;
     w[1749] = t7853;
     let t7854 = t7629 * t7583;
-    let t7855 = if t7854 != 0.0 { p[210] } else { 0.0 };
-    let t7856 = if p[134] != 0.0 { t7855 } else { 0.0 };
+    let t7855 = if t7854 != 0.0 { p[218] } else { 0.0 };
+    let t7856 = if p[142] != 0.0 { t7855 } else { 0.0 };
     let t7858 = if t7720 != 0.0 { 0.0 } else { t7843 * t7719 };
-    let t7859 = if p[134] != 0.0 { 0.0 } else { t7855 };
+    let t7859 = if p[142] != 0.0 { 0.0 } else { t7855 };
     let t7861 = if t7715 != 0.0 { 0.0 } else { t7849 * t7714 };
     let t7862 = t7856 + t7858 - t7859 + t7861;
     w[1750] = t7862;
@@ -36382,14 +36907,14 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t7883 = t7882 + (t7865 * t7734 + t7621 * t7874 + t7882);
     w[1761] = t7883;
     let t7884 = t7839 * t7722 + t7611 * t7834 + 4.0 * -t7883 + t7581 * t7837;
-    let t7885 = p[134] * t7854;
+    let t7885 = p[142] * t7854;
     w[1762] = t7885;
-    let t7886 = if t7885 != 0.0 { p[211] } else { 0.0 };
-    let t7887 = if p[135] != 0.0 { 0.0 } else { t7886 };
-    let t7888 = if p[135] != 0.0 { t7886 } else { 0.0 };
+    let t7886 = if t7885 != 0.0 { p[219] } else { 0.0 };
+    let t7887 = if p[143] != 0.0 { 0.0 } else { t7886 };
+    let t7888 = if p[143] != 0.0 { t7886 } else { 0.0 };
     let t7889 = t7887 - t7888;
     w[1763] = t7889;
-    let t7890 = p[114] * t7889;
+    let t7890 = p[122] * t7889;
     w[1764] = t7890;
     let t7891 = if t7598 != 0.0 { t7798 } else { 0.0 };
     w[1765] = t7891;
@@ -36411,7 +36936,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     w[1772] = t7901;
     let t7903 = if t7705 != 0.0 { 0.0 } else { t7901 * t7704 };
     w[1773] = t7903;
-    let t7904 = p[114] * t7903;
+    let t7904 = p[122] * t7903;
     w[1774] = t7904;
     let t7905 = if t7598 != 0.0 { t7809 } else { 0.0 };
     let t7906 = if t7598 != 0.0 { t7827 } else { 0.0 };
@@ -36430,7 +36955,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
         let t7913 = if t7703 != 0.0 {
             0.0
         } else {
-            t7702 * (t7591 * t7907 + (p[114] * t7897 + t7589 * t7910))
+            t7702 * (t7591 * t7907 + (p[122] * t7897 + t7589 * t7910))
                 + t7898 * -(t7602 * t7711 + t7710 * t7911)
         };
         let t7914 = t7891 * t7712 + t7603 * t7905 + (t7892 * t7767 + t7662 * t7908);
@@ -36442,7 +36967,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     w[1779] = t7919;
     let t7920 = t7918 + (t7897 * t7711 + t7602 * t7910 + t7918) + t7919;
     w[1780] = t7920;
-    let t7921 = t7863 + (t7884 + t7890 + p[114] * -t7920 + t7863);
+    let t7921 = t7863 + (t7884 + t7890 + p[122] * -t7920 + t7863);
     w[1781] = t7921;
     let t7924 = if t189 != 0.0 {
         0.0
@@ -36455,7 +36980,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t7929 = if t174 != 0.0 {
         0.0
     } else {
-        let t7927 = p[114] * t20;
+        let t7927 = p[122] * t20;
         t7927 + t7927
     };
     let t7930 = t173 * t7929;
@@ -36495,7 +37020,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     w[1787] = t7956;
     let t7957 = t96 * t7956;
     w[1788] = t7957;
-    let t7958 = p[116] * t7957;
+    let t7958 = p[124] * t7957;
     let t7959 = if t49 != 0.0 { 0.0 } else { t7958 };
     let t7960 = -t7930;
     let t7962 = t5 * t7938;
@@ -36513,14 +37038,14 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     } else {
         t105 * t7955 + t94 * t7926
     };
-    let t7973 = p[116] * t7972;
+    let t7973 = p[124] * t7972;
     w[1790] = t7973;
     let t7974 = t96 * t7973;
     let t7975 = if t49 != 0.0 { 0.0 } else { t7974 };
     let t7976 = t269 * t7926 + t105 * t7959 + t7975;
     let t7978 = if t70 != 0.0 { if t62 != 0.0 { 0.0 } else { t7976 } } else { 0.0 };
     w[1791] = t7978;
-    let t7979 = p[114] * t53;
+    let t7979 = p[122] * t53;
     w[1792] = t7979;
     let t7980 = t7979 + t20 * t7932;
     let t7983 = 4.0 * t64;
@@ -36538,14 +37063,14 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     w[1794] = t7989;
     let t7990 = t85 * t7989;
     w[1795] = t7990;
-    let t7991 = p[116] * t7990;
+    let t7991 = p[124] * t7990;
     let t7992 = if t49 != 0.0 { 0.0 } else { t7991 };
     let t7997 = if t49 != 0.0 {
         if t47 != 0.0 { t101 * t7980 + t54 * t7960 } else { t40 * t7944 + t32 * t7968 }
     } else {
         t105 * t7987 + t75 * t7926
     };
-    let t7998 = p[116] * t7997;
+    let t7998 = p[124] * t7997;
     w[1796] = t7998;
     let t7999 = -(t96 * t7998);
     let t8000 = if t49 != 0.0 { 0.0 } else { t7999 };
@@ -36630,9 +37155,9 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t8049 = t8048 + (t276 * t7947 + t64 * t8042 + t8048);
     w[1808] = t8049;
     let t8050 = t120 * t7938 + t25 * t8028 + 4.0 * -t8049 + t8 * t8030;
-    let t8051 = p[114] * t306;
+    let t8051 = p[122] * t306;
     w[1809] = t8051;
-    let t8052 = p[114] * t319;
+    let t8052 = p[122] * t319;
     w[1810] = t8052;
     let t8053 = if t47 != 0.0 { t8009 } else { 0.0 };
     let t8054 = if t47 != 0.0 { t8021 } else { 0.0 };
@@ -36647,7 +37172,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
         let t8060 = if t172 != 0.0 {
             0.0
         } else {
-            t171 * (t16 * t8055 + (p[114] * t313 + t20 * t8058))
+            t171 * (t16 * t8055 + (p[122] * t313 + t20 * t8058))
                 + t314 * -(t53 * t7932 + t7931 * t327)
         };
         let t8061 = t308 * t7933 + t89 * t8053 + (t309 * t7980 + t54 * t8056);
@@ -36659,22 +37184,22 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     w[1813] = t8065;
     let t8066 = t8064 + (t313 * t7932 + t53 * t8058 + t8064) + t8065;
     w[1814] = t8066;
-    let t8067 = t8020 - (t8039 + (t8050 + t8051 + p[114] * -t8066 + t8039));
+    let t8067 = t8020 - (t8039 + (t8050 + t8051 + p[122] * -t8066 + t8039));
     let t8068 = p[12] - x[7];
     let t8069 = p[13] - x[8];
     w[1815] = t8069;
     let t8070 = (1e-12 + (t8068 * t8068 + t8069 * t8069)).sqrt();
     let t8071 = 0.5 / t8070;
     w[1816] = t8071;
-    let t8072 = 2.0 * p[176];
+    let t8072 = 2.0 * p[184];
     w[1817] = t8072;
-    let t8073 = if p[119] < p[14] { p[119] } else { p[14] };
+    let t8073 = if p[127] < p[14] { p[127] } else { p[14] };
     let t8074 = t8070 / 0.25;
     let t8075 = if t8074 < t8073 { t8074 } else { t8073 };
     let t8076 = t8075 / t8070 / t8070;
     let t8077 = -t8076;
     w[1818] = t8077;
-    let t8078 = 2.0 * p[177];
+    let t8078 = 2.0 * p[185];
     w[1819] = t8078;
     let t8079 = -t8078;
     w[1820] = t8079;
@@ -36727,14 +37252,14 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t8113 = t8112 + (t1372 * t1149 + t1014 * t1386 + t8112);
     w[1836] = t8113;
     let t8114 = t8109 + (t1552 * t1135 + t1006 * t1549 + t8109)
-        - (t8110 + t8111 + p[115] * (t1383 + (t1509 + t1324) - t8113));
+        - (t8110 + t8111 + p[123] * (t1383 + (t1509 + t1324) - t8113));
     let t8115 = t883 * t1419;
     let t8116 = t8115 + (t1409 * t1188 + t889 * t1230 + t7 * t1407 + t8115);
     let t8117 = t948 * t1453;
     let t8118 = t8117 + (t1430 * t1164 + t1023 * t1444 + t8117);
     w[1837] = t8118;
     let t8119 = t8108 + (t1568 * t1108 + t997 * t1565 + t8108)
-        + (t8114 - (t8116 + p[115] * (t1441 + t1403 - t8118)));
+        + (t8114 - (t8116 + p[123] * (t1441 + t1403 - t8118)));
     let t8120 = t833 * t1546;
     let t8121 = t1751 * t2312;
     let t8122 = t8119 - (t8120 + (t1476 * t1119 + t865 * t1521 + t8120))
@@ -36744,14 +37269,14 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t8125 = t1687 * t2146;
     let t8126 = t8125 + (t2123 * t1900 + t1765 * t2137 + t8125);
     w[1838] = t8126;
-    let t8127 = t8122 - (t8123 + t8124 + p[115] * (t2134 + (t2260 + t2075) - t8126));
+    let t8127 = t8122 - (t8123 + t8124 + p[123] * (t2134 + (t2260 + t2075) - t8126));
     let t8128 = t1635 * t2170;
     let t8129 = t8128 + (t2160 * t1939 + t1641 * t1981 + t7 * t2158 + t8128);
     let t8130 = t1699 * t2204;
     let t8131 = t8130 + (t2181 * t1915 + t1774 * t2195 + t8130);
     w[1839] = t8131;
     let t8132 = t8107 + (t2319 * t1859 + t1748 * t2316 + t8107)
-        + (t8127 - (t8129 + p[115] * (t2192 + t2154 - t8131)));
+        + (t8127 - (t8129 + p[123] * (t2192 + t2154 - t8131)));
     let t8133 = t1586 * t2297;
     let t8134 = t2502 * t3063;
     let t8135 = t8132 - (t8133 + (t2227 * t1870 + t1617 * t2272 + t8133))
@@ -36761,14 +37286,14 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t8138 = t2438 * t2897;
     let t8139 = t8138 + (t2874 * t2651 + t2516 * t2888 + t8138);
     w[1840] = t8139;
-    let t8140 = t8135 - (t8136 + t8137 + p[115] * (t2885 + (t3011 + t2826) - t8139));
+    let t8140 = t8135 - (t8136 + t8137 + p[123] * (t2885 + (t3011 + t2826) - t8139));
     let t8141 = t2386 * t2921;
     let t8142 = t8141 + (t2911 * t2690 + t2392 * t2732 + t7 * t2909 + t8141);
     let t8143 = t2450 * t2955;
     let t8144 = t8143 + (t2932 * t2666 + t2525 * t2946 + t8143);
     w[1841] = t8144;
     let t8145 = t8106 + (t3070 * t2610 + t2499 * t3067 + t8106)
-        + (t8140 - (t8142 + p[115] * (t2943 + t2905 - t8144)));
+        + (t8140 - (t8142 + p[123] * (t2943 + t2905 - t8144)));
     let t8146 = t2337 * t3048;
     let t8147 = t3253 * t3814;
     let t8148 = t8145 - (t8146 + (t2978 * t2621 + t2368 * t3023 + t8146))
@@ -36778,7 +37303,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t8151 = t3189 * t3648;
     let t8152 = t8151 + (t3625 * t3402 + t3267 * t3639 + t8151);
     w[1842] = t8152;
-    let t8153 = t8148 - (t8149 + t8150 + p[115] * (t3636 + (t3762 + t3577) - t8152));
+    let t8153 = t8148 - (t8149 + t8150 + p[123] * (t3636 + (t3762 + t3577) - t8152));
     w[1843] = t8153;
     let t8154 = t3137 * t3672;
     let t8155 = t8154 + (t3662 * t3441 + t3143 * t3483 + t7 * t3660 + t8154);
@@ -37804,7 +38329,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t8155 = w[1844];
     let t8157 = w[1845];
     let t8158 = t8105 + (t3821 * t3361 + t3250 * t3818 + t8105)
-        + (t8153 - (t8155 + p[115] * (t3694 + t3656 - t8157)));
+        + (t8153 - (t8155 + p[123] * (t3694 + t3656 - t8157)));
     let t8159 = t3088 * t3799;
     let t8160 = t4004 * t4565;
     let t8161 = t8158 - (t8159 + (t3729 * t3372 + t3119 * t3774 + t8159))
@@ -37813,13 +38338,13 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t8163 = t4353 * t4184 + t3924 * t4243 + t7 * -t4351 + t8162;
     let t8164 = t3940 * t4399;
     let t8165 = t8164 + (t4376 * t4153 + t4018 * t4390 + t8164);
-    let t8166 = t8161 - (t8162 + t8163 + p[115] * (t4387 + (t4513 + t4328) - t8165));
+    let t8166 = t8161 - (t8162 + t8163 + p[123] * (t4387 + (t4513 + t4328) - t8165));
     let t8167 = t3888 * t4423;
     let t8168 = t8167 + (t4413 * t4192 + t3894 * t4234 + t7 * t4411 + t8167);
     let t8169 = t3952 * t4457;
     let t8170 = t8169 + (t4434 * t4168 + t4027 * t4448 + t8169);
     let t8171 = t8104 + (t4572 * t4112 + t4001 * t4569 + t8104)
-        + (t8166 - (t8168 + p[115] * (t4445 + t4407 - t8170)));
+        + (t8166 - (t8168 + p[123] * (t4445 + t4407 - t8170)));
     let t8172 = t3839 * t4550;
     let t8173 = t4755 * t5316;
     let t8174 = t8171 - (t8172 + (t4480 * t4123 + t3870 * t4525 + t8172))
@@ -37828,13 +38353,13 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t8176 = t5104 * t4935 + t4675 * t4994 + t7 * -t5102 + t8175;
     let t8177 = t4691 * t5150;
     let t8178 = t8177 + (t5127 * t4904 + t4769 * t5141 + t8177);
-    let t8179 = t8174 - (t8175 + t8176 + p[115] * (t5138 + (t5264 + t5079) - t8178));
+    let t8179 = t8174 - (t8175 + t8176 + p[123] * (t5138 + (t5264 + t5079) - t8178));
     let t8180 = t4639 * t5174;
     let t8181 = t8180 + (t5164 * t4943 + t4645 * t4985 + t7 * t5162 + t8180);
     let t8182 = t4703 * t5208;
     let t8183 = t8182 + (t5185 * t4919 + t4778 * t5199 + t8182);
     let t8184 = t8103 + (t5323 * t4863 + t4752 * t5320 + t8103)
-        + (t8179 - (t8181 + p[115] * (t5196 + t5158 - t8183)));
+        + (t8179 - (t8181 + p[123] * (t5196 + t5158 - t8183)));
     let t8185 = t4590 * t5301;
     let t8186 = t5506 * t6067;
     let t8187 = t8184 - (t8185 + (t5231 * t4874 + t4621 * t5276 + t8185))
@@ -37843,13 +38368,13 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t8189 = t5855 * t5686 + t5426 * t5745 + t7 * -t5853 + t8188;
     let t8190 = t5442 * t5901;
     let t8191 = t8190 + (t5878 * t5655 + t5520 * t5892 + t8190);
-    let t8192 = t8187 - (t8188 + t8189 + p[115] * (t5889 + (t6015 + t5830) - t8191));
+    let t8192 = t8187 - (t8188 + t8189 + p[123] * (t5889 + (t6015 + t5830) - t8191));
     let t8193 = t5390 * t5925;
     let t8194 = t8193 + (t5915 * t5694 + t5396 * t5736 + t7 * t5913 + t8193);
     let t8195 = t5454 * t5959;
     let t8196 = t8195 + (t5936 * t5670 + t5529 * t5950 + t8195);
     let t8197 = t8102 + (t6074 * t5614 + t5503 * t6071 + t8102)
-        + (t8192 - (t8194 + p[115] * (t5947 + t5909 - t8196)));
+        + (t8192 - (t8194 + p[123] * (t5947 + t5909 - t8196)));
     let t8198 = t5341 * t6052;
     let t8199 = t6257 * t6818;
     let t8200 = t8197 - (t8198 + (t5982 * t5625 + t5372 * t6027 + t8198))
@@ -37858,13 +38383,13 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t8202 = t6606 * t6437 + t6177 * t6496 + t7 * -t6604 + t8201;
     let t8203 = t6193 * t6652;
     let t8204 = t8203 + (t6629 * t6406 + t6271 * t6643 + t8203);
-    let t8205 = t8200 - (t8201 + t8202 + p[115] * (t6640 + (t6766 + t6581) - t8204));
+    let t8205 = t8200 - (t8201 + t8202 + p[123] * (t6640 + (t6766 + t6581) - t8204));
     let t8206 = t6141 * t6676;
     let t8207 = t8206 + (t6666 * t6445 + t6147 * t6487 + t7 * t6664 + t8206);
     let t8208 = t6205 * t6710;
     let t8209 = t8208 + (t6687 * t6421 + t6280 * t6701 + t8208);
     let t8210 = t8101 + (t6825 * t6365 + t6254 * t6822 + t8101)
-        + (t8205 - (t8207 + p[115] * (t6698 + t6660 - t8209)));
+        + (t8205 - (t8207 + p[123] * (t6698 + t6660 - t8209)));
     let t8211 = t6092 * t6803;
     let t8212 = t6840 * t7074;
     let t8213 = t8212 + (t6939 * t7017 + t6902 * t7043 + t8212);
@@ -37874,17 +38399,17 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t8217 = t8216 + (t7142 * t7012 + t6899 * t7151 + t8216);
     let t8218 = t6859 * (-t7111 - t7109) + 4.0 * -t8217
         + (t7120 * t7000 + t6889 * t7116);
-    let t8219 = t7163 * (1.0 - p[143]);
-    let t8220 = if t8219 != 0.0 { p[218] } else { 0.0 };
-    let t8221 = if p[144] != 0.0 { 0.0 } else { t8220 };
+    let t8219 = t7163 * (1.0 - p[151]);
+    let t8220 = if t8219 != 0.0 { p[226] } else { 0.0 };
+    let t8221 = if p[152] != 0.0 { 0.0 } else { t8220 };
     w[49] = t8221;
-    let t8222 = if p[144] != 0.0 { t8220 } else { 0.0 };
+    let t8222 = if p[152] != 0.0 { t8220 } else { 0.0 };
     w[51] = t8222;
     let t8223 = t8221 - t8222;
     w[52] = t8223;
     let t8224 = t6869 * t7195;
     let t8225 = t8224 + (t8223 + (t7172 * t6989 + t6880 * t7185) + t8224);
-    let t8226 = t8215 + (t8218 + p[114] * t8223 + p[114] * -t8225 + t8215);
+    let t8226 = t8215 + (t8218 + p[122] * t8223 + p[122] * -t8225 + t8215);
     let t8227 = t7201 * t7435;
     let t8228 = t8227 + (t7300 * t7378 + t7263 * t7404 + t8227);
     let t8229 = t7213 * t7492;
@@ -37892,17 +38417,17 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t8231 = t8230 + (t7503 * t7373 + t7260 * t7512 + t8230);
     let t8232 = t7220 * (-t7472 - t7470) + 4.0 * -t8231
         + (t7481 * t7361 + t7250 * t7477);
-    let t8233 = t7524 * (1.0 - p[139]);
-    let t8234 = if t8233 != 0.0 { p[215] } else { 0.0 };
-    let t8235 = if p[140] != 0.0 { 0.0 } else { t8234 };
+    let t8233 = t7524 * (1.0 - p[147]);
+    let t8234 = if t8233 != 0.0 { p[223] } else { 0.0 };
+    let t8235 = if p[148] != 0.0 { 0.0 } else { t8234 };
     w[92] = t8235;
-    let t8236 = if p[140] != 0.0 { t8234 } else { 0.0 };
+    let t8236 = if p[148] != 0.0 { t8234 } else { 0.0 };
     w[102] = t8236;
     let t8237 = t8235 - t8236;
     w[109] = t8237;
     let t8238 = t7230 * t7556;
     let t8239 = t8238 + (t8237 + (t7533 * t7350 + t7241 * t7546) + t8238);
-    let t8240 = t8229 + (t8232 + p[114] * t8237 + p[114] * -t8239 + t8229);
+    let t8240 = t8229 + (t8232 + p[122] * t8237 + p[122] * -t8239 + t8229);
     let t8241 = t7562 * t7796;
     let t8242 = t8241 + (t7661 * t7739 + t7624 * t7765 + t8241);
     let t8243 = t7574 * t7853;
@@ -37910,17 +38435,17 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t8245 = t8244 + (t7864 * t7734 + t7621 * t7873 + t8244);
     let t8246 = t7581 * (-t7833 - t7831) + 4.0 * -t8245
         + (t7842 * t7722 + t7611 * t7838);
-    let t8247 = t7885 * (1.0 - p[135]);
-    let t8248 = if t8247 != 0.0 { p[212] } else { 0.0 };
-    let t8249 = if p[136] != 0.0 { 0.0 } else { t8248 };
+    let t8247 = t7885 * (1.0 - p[143]);
+    let t8248 = if t8247 != 0.0 { p[220] } else { 0.0 };
+    let t8249 = if p[144] != 0.0 { 0.0 } else { t8248 };
     w[158] = t8249;
-    let t8250 = if p[136] != 0.0 { t8248 } else { 0.0 };
+    let t8250 = if p[144] != 0.0 { t8248 } else { 0.0 };
     w[172] = t8250;
     let t8251 = t8249 - t8250;
     w[188] = t8251;
     let t8252 = t7591 * t7917;
     let t8253 = t8252 + (t8251 + (t7894 * t7711 + t7602 * t7907) + t8252);
-    let t8254 = t8243 + (t8246 + p[114] * t8251 + p[114] * -t8253 + t8243);
+    let t8254 = t8243 + (t8246 + p[122] * t8251 + p[122] * -t8253 + t8243);
     let t8255 = t66 * t8007;
     let t8256 = t8214 - t8226 + t8228 - t8240 + t8242 - t8254
         + (t8255 + (t344 * t7952 + t72 * t7978 + t8255));
@@ -37930,7 +38455,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t8260 = t8 * (-t8027 - t8025) + 4.0 * -t8259 + (t138 * t7938 + t25 * t8031);
     let t8261 = t16 * t8063;
     let t8262 = t8261 + (t366 + (t311 * t7932 + t53 * t8055) + t8261);
-    let t8263 = t8257 + (t8260 + p[114] * t366 + p[114] * -t8262 + t8257);
+    let t8263 = t8257 + (t8260 + p[122] * t366 + p[122] * -t8262 + t8257);
     let t8264 = t8069 * t8098;
     out[39] = t8256 - t8263 - (t8264 + (t8079 * t8088 + t8264));
     let t8265 = t2148 + (t1397 + (t7055 + t7416 + t7777 + t7990 + t1455) + t2206);
@@ -38122,7 +38647,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t8378 = if t6400 != 0.0 {
         0.0
     } else {
-        let t8376 = p[115] * t6193;
+        let t8376 = p[123] * t6193;
         t8376 + t8376
     };
     let t8379 = t6399 * t8378;
@@ -38153,7 +38678,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t8396 = if t6415 != 0.0 {
         0.0
     } else {
-        let t8394 = p[115] * t6205;
+        let t8394 = p[123] * t6205;
         t8394 + t8394
     };
     let t8397 = t6414 * t8396;
@@ -38212,18 +38737,18 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
                 0.0
             } else {
                 if t6235 != 0.0 {
-                    t906 * t8392 - p[115]
+                    t906 * t8392 - p[123]
                 } else {
                     if t6231 != 0.0 {
-                        t906 * t8401 - p[115]
+                        t906 * t8401 - p[123]
                     } else {
                         if t6230 != 0.0 {
-                            t906 * t8403 - p[115]
+                            t906 * t8403 - p[123]
                         } else {
                             if t6212 != 0.0 {
-                                t906 * t8415 - p[115]
+                                t906 * t8415 - p[123]
                             } else {
-                                t906 * t8427 - p[115]
+                                t906 * t8427 - p[123]
                             }
                         }
                     }
@@ -38318,7 +38843,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t8483 = if t5649 != 0.0 {
         0.0
     } else {
-        let t8481 = p[115] * t5442;
+        let t8481 = p[123] * t5442;
         t8481 + t8481
     };
     let t8484 = t5648 * t8483;
@@ -38330,7 +38855,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t8490 = if t5620 != 0.0 {
         0.0
     } else {
-        let t8488 = x[8] - p[73];
+        let t8488 = x[8] - p[74];
         t8488 + t8488
     };
     let t8491 = t5619 * t8490;
@@ -38349,7 +38874,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t8501 = if t5664 != 0.0 {
         0.0
     } else {
-        let t8499 = p[115] * t5454;
+        let t8499 = p[123] * t5454;
         t8499 + t8499
     };
     let t8502 = t5663 * t8501;
@@ -38408,18 +38933,18 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
                 0.0
             } else {
                 if t5484 != 0.0 {
-                    t906 * t8497 - p[115]
+                    t906 * t8497 - p[123]
                 } else {
                     if t5480 != 0.0 {
-                        t906 * t8506 - p[115]
+                        t906 * t8506 - p[123]
                     } else {
                         if t5479 != 0.0 {
-                            t906 * t8508 - p[115]
+                            t906 * t8508 - p[123]
                         } else {
                             if t5461 != 0.0 {
-                                t906 * t8520 - p[115]
+                                t906 * t8520 - p[123]
                             } else {
-                                t906 * t8532 - p[115]
+                                t906 * t8532 - p[123]
                             }
                         }
                     }
@@ -38514,7 +39039,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t8588 = if t4898 != 0.0 {
         0.0
     } else {
-        let t8586 = p[115] * t4691;
+        let t8586 = p[123] * t4691;
         t8586 + t8586
     };
     let t8589 = t4897 * t8588;
@@ -38526,7 +39051,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t8595 = if t4869 != 0.0 {
         0.0
     } else {
-        let t8593 = x[8] - p[78];
+        let t8593 = x[8] - p[80];
         t8593 + t8593
     };
     let t8596 = t4868 * t8595;
@@ -38545,7 +39070,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t8606 = if t4913 != 0.0 {
         0.0
     } else {
-        let t8604 = p[115] * t4703;
+        let t8604 = p[123] * t4703;
         t8604 + t8604
     };
     let t8607 = t4912 * t8606;
@@ -38604,18 +39129,18 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
                 0.0
             } else {
                 if t4733 != 0.0 {
-                    t906 * t8602 - p[115]
+                    t906 * t8602 - p[123]
                 } else {
                     if t4729 != 0.0 {
-                        t906 * t8611 - p[115]
+                        t906 * t8611 - p[123]
                     } else {
                         if t4728 != 0.0 {
-                            t906 * t8613 - p[115]
+                            t906 * t8613 - p[123]
                         } else {
                             if t4710 != 0.0 {
-                                t906 * t8625 - p[115]
+                                t906 * t8625 - p[123]
                             } else {
-                                t906 * t8637 - p[115]
+                                t906 * t8637 - p[123]
                             }
                         }
                     }
@@ -38710,7 +39235,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t8693 = if t4147 != 0.0 {
         0.0
     } else {
-        let t8691 = p[115] * t3940;
+        let t8691 = p[123] * t3940;
         t8691 + t8691
     };
     let t8694 = t4146 * t8693;
@@ -38722,7 +39247,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t8700 = if t4118 != 0.0 {
         0.0
     } else {
-        let t8698 = x[8] - p[83];
+        let t8698 = x[8] - p[86];
         t8698 + t8698
     };
     let t8701 = t4117 * t8700;
@@ -38741,7 +39266,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t8711 = if t4162 != 0.0 {
         0.0
     } else {
-        let t8709 = p[115] * t3952;
+        let t8709 = p[123] * t3952;
         t8709 + t8709
     };
     let t8712 = t4161 * t8711;
@@ -38800,18 +39325,18 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
                 0.0
             } else {
                 if t3982 != 0.0 {
-                    t906 * t8707 - p[115]
+                    t906 * t8707 - p[123]
                 } else {
                     if t3978 != 0.0 {
-                        t906 * t8716 - p[115]
+                        t906 * t8716 - p[123]
                     } else {
                         if t3977 != 0.0 {
-                            t906 * t8718 - p[115]
+                            t906 * t8718 - p[123]
                         } else {
                             if t3959 != 0.0 {
-                                t906 * t8730 - p[115]
+                                t906 * t8730 - p[123]
                             } else {
-                                t906 * t8742 - p[115]
+                                t906 * t8742 - p[123]
                             }
                         }
                     }
@@ -38906,7 +39431,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t8798 = if t3396 != 0.0 {
         0.0
     } else {
-        let t8796 = p[115] * t3189;
+        let t8796 = p[123] * t3189;
         t8796 + t8796
     };
     let t8799 = t3395 * t8798;
@@ -38918,7 +39443,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t8805 = if t3367 != 0.0 {
         0.0
     } else {
-        let t8803 = x[8] - p[88];
+        let t8803 = x[8] - p[92];
         t8803 + t8803
     };
     let t8806 = t3366 * t8805;
@@ -38937,7 +39462,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t8816 = if t3411 != 0.0 {
         0.0
     } else {
-        let t8814 = p[115] * t3201;
+        let t8814 = p[123] * t3201;
         t8814 + t8814
     };
     let t8817 = t3410 * t8816;
@@ -38996,18 +39521,18 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
                 0.0
             } else {
                 if t3231 != 0.0 {
-                    t906 * t8812 - p[115]
+                    t906 * t8812 - p[123]
                 } else {
                     if t3227 != 0.0 {
-                        t906 * t8821 - p[115]
+                        t906 * t8821 - p[123]
                     } else {
                         if t3226 != 0.0 {
-                            t906 * t8823 - p[115]
+                            t906 * t8823 - p[123]
                         } else {
                             if t3208 != 0.0 {
-                                t906 * t8835 - p[115]
+                                t906 * t8835 - p[123]
                             } else {
-                                t906 * t8847 - p[115]
+                                t906 * t8847 - p[123]
                             }
                         }
                     }
@@ -39102,7 +39627,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t8903 = if t2645 != 0.0 {
         0.0
     } else {
-        let t8901 = p[115] * t2438;
+        let t8901 = p[123] * t2438;
         t8901 + t8901
     };
     let t8904 = t2644 * t8903;
@@ -39114,7 +39639,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t8910 = if t2616 != 0.0 {
         0.0
     } else {
-        let t8908 = x[8] - p[93];
+        let t8908 = x[8] - p[98];
         t8908 + t8908
     };
     let t8911 = t2615 * t8910;
@@ -39133,7 +39658,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t8921 = if t2660 != 0.0 {
         0.0
     } else {
-        let t8919 = p[115] * t2450;
+        let t8919 = p[123] * t2450;
         t8919 + t8919
     };
     let t8922 = t2659 * t8921;
@@ -39192,18 +39717,18 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
                 0.0
             } else {
                 if t2480 != 0.0 {
-                    t906 * t8917 - p[115]
+                    t906 * t8917 - p[123]
                 } else {
                     if t2476 != 0.0 {
-                        t906 * t8926 - p[115]
+                        t906 * t8926 - p[123]
                     } else {
                         if t2475 != 0.0 {
-                            t906 * t8928 - p[115]
+                            t906 * t8928 - p[123]
                         } else {
                             if t2457 != 0.0 {
-                                t906 * t8940 - p[115]
+                                t906 * t8940 - p[123]
                             } else {
-                                t906 * t8952 - p[115]
+                                t906 * t8952 - p[123]
                             }
                         }
                     }
@@ -39298,7 +39823,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t9008 = if t1894 != 0.0 {
         0.0
     } else {
-        let t9006 = p[115] * t1687;
+        let t9006 = p[123] * t1687;
         t9006 + t9006
     };
     let t9009 = t1893 * t9008;
@@ -39310,7 +39835,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t9015 = if t1865 != 0.0 {
         0.0
     } else {
-        let t9013 = x[8] - p[98];
+        let t9013 = x[8] - p[104];
         t9013 + t9013
     };
     let t9016 = t1864 * t9015;
@@ -39329,7 +39854,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
     let t9026 = if t1909 != 0.0 {
         0.0
     } else {
-        let t9024 = p[115] * t1699;
+        let t9024 = p[123] * t1699;
         t9024 + t9024
     };
     let t9027 = t1908 * t9026;
@@ -39388,18 +39913,18 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64])
                 0.0
             } else {
                 if t1729 != 0.0 {
-                    t906 * t9022 - p[115]
+                    t906 * t9022 - p[123]
                 } else {
                     if t1725 != 0.0 {
-                        t906 * t9031 - p[115]
+                        t906 * t9031 - p[123]
                     } else {
                         if t1724 != 0.0 {
-                            t906 * t9033 - p[115]
+                            t906 * t9033 - p[123]
                         } else {
                             if t1706 != 0.0 {
-                                t906 * t9045 - p[115]
+                                t906 * t9045 - p[123]
                             } else {
-                                t906 * t9057 - p[115]
+                                t906 * t9057 - p[123]
                             }
                         }
                     }
@@ -40394,7 +40919,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     let t9113 = if t1143 != 0.0 {
         0.0
     } else {
-        let t9111 = p[115] * t936;
+        let t9111 = p[123] * t936;
         t9111 + t9111
     };
     let t9114 = t1142 * t9113;
@@ -40404,7 +40929,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     let t9120 = if t1114 != 0.0 {
         0.0
     } else {
-        let t9118 = x[8] - p[103];
+        let t9118 = x[8] - p[110];
         t9118 + t9118
     };
     let t9121 = t1113 * t9120;
@@ -40419,7 +40944,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     let t9131 = if t1158 != 0.0 {
         0.0
     } else {
-        let t9129 = p[115] * t948;
+        let t9129 = p[123] * t948;
         t9129 + t9129
     };
     let t9132 = t1157 * t9131;
@@ -40464,18 +40989,18 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
                 0.0
             } else {
                 if t978 != 0.0 {
-                    t906 * t9127 - p[115]
+                    t906 * t9127 - p[123]
                 } else {
                     if t974 != 0.0 {
-                        t906 * t9136 - p[115]
+                        t906 * t9136 - p[123]
                     } else {
                         if t973 != 0.0 {
-                            t906 * t9138 - p[115]
+                            t906 * t9138 - p[123]
                         } else {
                             if t955 != 0.0 {
-                                t906 * t9150 - p[115]
+                                t906 * t9150 - p[123]
                             } else {
-                                t906 * t9162 - p[115]
+                                t906 * t9162 - p[123]
                             }
                         }
                     }
@@ -40692,7 +41217,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
         let t9308 = if t1141 != 0.0 {
             0.0
         } else {
-            t1140 * (p[115] * t1372 + t936 * t9302 + t933 * t9306)
+            t1140 * (p[123] * t1372 + t936 * t9302 + t933 * t9306)
                 + t1377 * -(t1014 * t9116 + t9115 * t1390)
         };
         t1142 * t9308 + t1379 * (t9114 * t1393)
@@ -40702,7 +41227,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     let t9312 = t9311 + (t1372 * t9116 + t1014 * t9302 + t9311);
     w[119] = t9312;
     let t9313 = t9231 + (t1552 * t9226 + t1006 * t9218 + t9231)
-        - (t9296 + t9297 + p[115] * (t9298 + (t9299 + t9281) - t9312));
+        - (t9296 + t9297 + p[123] * (t9298 + (t9299 + t9281) - t9312));
     let t9314 = if t955 != 0.0 { 0.0 } else { t9258 };
     let t9315 = if t955 != 0.0 { 0.0 } else { t9236 };
     let t9316 = t906 * t9314 - t9315;
@@ -40741,7 +41266,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
         let t9340 = if t1156 != 0.0 {
             0.0
         } else {
-            t1155 * (p[115] * t1430 + t948 * t9334 + t945 * t9338)
+            t1155 * (p[123] * t1430 + t948 * t9334 + t945 * t9338)
                 + t1435 * -(t1023 * t9134 + t9133 * t1448)
         };
         t1157 * t9340 + t1437 * (t9132 * t1451)
@@ -40751,7 +41276,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     let t9344 = t9343 + (t1430 * t9134 + t1023 * t9334 + t9343);
     w[122] = t9344;
     let t9345 = t9215 + (t1568 * t9210 + t997 * t9173 + t9215)
-        + (t9313 - (t9330 + p[115] * (t9331 + t9319 - t9344)));
+        + (t9313 - (t9330 + p[123] * (t9331 + t9319 - t9344)));
     let t9362 = if t863 != 0.0 {
         if t832 != 0.0 {
             let t9346 = if t1021 != 0.0 { 0.0 } else { t9333 };
@@ -40953,7 +41478,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
         let t9479 = if t1892 != 0.0 {
             0.0
         } else {
-            t1891 * (p[115] * t2123 + t1687 * t9473 + t1684 * t9477)
+            t1891 * (p[123] * t2123 + t1687 * t9473 + t1684 * t9477)
                 + t2128 * -(t1765 * t9011 + t9010 * t2141)
         };
         t1893 * t9479 + t2130 * (t9009 * t2144)
@@ -40962,7 +41487,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     let t9482 = t2133 + t1687 * t9481;
     let t9483 = t9482 + (t2123 * t9011 + t1765 * t9473 + t9482);
     w[128] = t9483;
-    let t9484 = t9402 - (t9467 + t9468 + p[115] * (t9469 + (t9470 + t9452) - t9483));
+    let t9484 = t9402 - (t9467 + t9468 + p[123] * (t9469 + (t9470 + t9452) - t9483));
     let t9485 = if t1706 != 0.0 { 0.0 } else { t9429 };
     let t9486 = if t1706 != 0.0 { 0.0 } else { t9407 };
     let t9487 = t906 * t9485 - t9486;
@@ -41001,7 +41526,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
         let t9511 = if t1907 != 0.0 {
             0.0
         } else {
-            t1906 * (p[115] * t2181 + t1699 * t9505 + t1696 * t9509)
+            t1906 * (p[123] * t2181 + t1699 * t9505 + t1696 * t9509)
                 + t2186 * -(t1774 * t9029 + t9028 * t2199)
         };
         t1908 * t9511 + t2188 * (t9027 * t2202)
@@ -41011,7 +41536,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     let t9515 = t9514 + (t2181 * t9029 + t1774 * t9505 + t9514);
     w[131] = t9515;
     let t9516 = t9110 + (t2319 * t9105 + t1748 * t9068 + t9110)
-        + (t9484 - (t9501 + p[115] * (t9502 + t9490 - t9515)));
+        + (t9484 - (t9501 + p[123] * (t9502 + t9490 - t9515)));
     let t9533 = if t1615 != 0.0 {
         if t1585 != 0.0 {
             let t9517 = if t1772 != 0.0 { 0.0 } else { t9504 };
@@ -41213,7 +41738,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
         let t9650 = if t2643 != 0.0 {
             0.0
         } else {
-            t2642 * (p[115] * t2874 + t2438 * t9644 + t2435 * t9648)
+            t2642 * (p[123] * t2874 + t2438 * t9644 + t2435 * t9648)
                 + t2879 * -(t2516 * t8906 + t8905 * t2892)
         };
         t2644 * t9650 + t2881 * (t8904 * t2895)
@@ -41222,7 +41747,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     let t9653 = t2884 + t2438 * t9652;
     let t9654 = t9653 + (t2874 * t8906 + t2516 * t9644 + t9653);
     w[136] = t9654;
-    let t9655 = t9573 - (t9638 + t9639 + p[115] * (t9640 + (t9641 + t9623) - t9654));
+    let t9655 = t9573 - (t9638 + t9639 + p[123] * (t9640 + (t9641 + t9623) - t9654));
     let t9656 = if t2457 != 0.0 { 0.0 } else { t9600 };
     let t9657 = if t2457 != 0.0 { 0.0 } else { t9578 };
     let t9658 = t906 * t9656 - t9657;
@@ -41261,7 +41786,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
         let t9682 = if t2658 != 0.0 {
             0.0
         } else {
-            t2657 * (p[115] * t2932 + t2450 * t9676 + t2447 * t9680)
+            t2657 * (p[123] * t2932 + t2450 * t9676 + t2447 * t9680)
                 + t2937 * -(t2525 * t8924 + t8923 * t2950)
         };
         t2659 * t9682 + t2939 * (t8922 * t2953)
@@ -41271,7 +41796,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     let t9686 = t9685 + (t2932 * t8924 + t2525 * t9676 + t9685);
     w[146] = t9686;
     let t9687 = t9005 + (t3070 * t9000 + t2499 * t8963 + t9005)
-        + (t9655 - (t9672 + p[115] * (t9673 + t9661 - t9686)));
+        + (t9655 - (t9672 + p[123] * (t9673 + t9661 - t9686)));
     let t9704 = if t2366 != 0.0 {
         if t2336 != 0.0 {
             let t9688 = if t2523 != 0.0 { 0.0 } else { t9675 };
@@ -41473,7 +41998,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
         let t9821 = if t3394 != 0.0 {
             0.0
         } else {
-            t3393 * (p[115] * t3625 + t3189 * t9815 + t3186 * t9819)
+            t3393 * (p[123] * t3625 + t3189 * t9815 + t3186 * t9819)
                 + t3630 * -(t3267 * t8801 + t8800 * t3643)
         };
         t3395 * t9821 + t3632 * (t8799 * t3646)
@@ -41482,7 +42007,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     let t9824 = t3635 + t3189 * t9823;
     let t9825 = t9824 + (t3625 * t8801 + t3267 * t9815 + t9824);
     w[153] = t9825;
-    let t9826 = t9744 - (t9809 + t9810 + p[115] * (t9811 + (t9812 + t9794) - t9825));
+    let t9826 = t9744 - (t9809 + t9810 + p[123] * (t9811 + (t9812 + t9794) - t9825));
     let t9827 = if t3208 != 0.0 { 0.0 } else { t9771 };
     let t9828 = if t3208 != 0.0 { 0.0 } else { t9749 };
     let t9829 = t906 * t9827 - t9828;
@@ -41521,7 +42046,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
         let t9853 = if t3409 != 0.0 {
             0.0
         } else {
-            t3408 * (p[115] * t3683 + t3201 * t9847 + t3198 * t9851)
+            t3408 * (p[123] * t3683 + t3201 * t9847 + t3198 * t9851)
                 + t3688 * -(t3276 * t8819 + t8818 * t3701)
         };
         t3410 * t9853 + t3690 * (t8817 * t3704)
@@ -41531,7 +42056,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     let t9857 = t9856 + (t3683 * t8819 + t3276 * t9847 + t9856);
     w[167] = t9857;
     let t9858 = t8900 + (t3821 * t8895 + t3250 * t8858 + t8900)
-        + (t9826 - (t9843 + p[115] * (t9844 + t9832 - t9857)));
+        + (t9826 - (t9843 + p[123] * (t9844 + t9832 - t9857)));
     let t9875 = if t3117 != 0.0 {
         if t3087 != 0.0 {
             let t9859 = if t3274 != 0.0 { 0.0 } else { t9846 };
@@ -41733,7 +42258,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
         let t9992 = if t4145 != 0.0 {
             0.0
         } else {
-            t4144 * (p[115] * t4376 + t3940 * t9986 + t3937 * t9990)
+            t4144 * (p[123] * t4376 + t3940 * t9986 + t3937 * t9990)
                 + t4381 * -(t4018 * t8696 + t8695 * t4394)
         };
         t4146 * t9992 + t4383 * (t8694 * t4397)
@@ -41742,7 +42267,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     let t9995 = t4386 + t3940 * t9994;
     let t9996 = t9995 + (t4376 * t8696 + t4018 * t9986 + t9995);
     w[173] = t9996;
-    let t9997 = t9915 - (t9980 + t9981 + p[115] * (t9982 + (t9983 + t9965) - t9996));
+    let t9997 = t9915 - (t9980 + t9981 + p[123] * (t9982 + (t9983 + t9965) - t9996));
     let t9998 = if t3959 != 0.0 { 0.0 } else { t9942 };
     let t9999 = if t3959 != 0.0 { 0.0 } else { t9920 };
     let t10000 = t906 * t9998 - t9999;
@@ -41781,7 +42306,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
         let t10024 = if t4160 != 0.0 {
             0.0
         } else {
-            t4159 * (p[115] * t4434 + t3952 * t10018 + t3949 * t10022)
+            t4159 * (p[123] * t4434 + t3952 * t10018 + t3949 * t10022)
                 + t4439 * -(t4027 * t8714 + t8713 * t4452)
         };
         t4161 * t10024 + t4441 * (t8712 * t4455)
@@ -41791,7 +42316,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     let t10028 = t10027 + (t4434 * t8714 + t4027 * t10018 + t10027);
     w[176] = t10028;
     let t10029 = t8795 + (t4572 * t8790 + t4001 * t8753 + t8795)
-        + (t9997 - (t10014 + p[115] * (t10015 + t10003 - t10028)));
+        + (t9997 - (t10014 + p[123] * (t10015 + t10003 - t10028)));
     let t10046 = if t3868 != 0.0 {
         if t3838 != 0.0 {
             let t10030 = if t4025 != 0.0 { 0.0 } else { t10017 };
@@ -41994,7 +42519,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
         let t10163 = if t4896 != 0.0 {
             0.0
         } else {
-            t4895 * (p[115] * t5127 + t4691 * t10157 + t4688 * t10161)
+            t4895 * (p[123] * t5127 + t4691 * t10157 + t4688 * t10161)
                 + t5132 * -(t4769 * t8591 + t8590 * t5145)
         };
         t4897 * t10163 + t5134 * (t8589 * t5148)
@@ -42004,7 +42529,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     let t10167 = t10166 + (t5127 * t8591 + t4769 * t10157 + t10166);
     w[183] = t10167;
     let t10168 = t10086
-        - (t10151 + t10152 + p[115] * (t10153 + (t10154 + t10136) - t10167));
+        - (t10151 + t10152 + p[123] * (t10153 + (t10154 + t10136) - t10167));
     let t10169 = if t4710 != 0.0 { 0.0 } else { t10113 };
     let t10170 = if t4710 != 0.0 { 0.0 } else { t10091 };
     let t10171 = t906 * t10169 - t10170;
@@ -42043,7 +42568,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
         let t10195 = if t4911 != 0.0 {
             0.0
         } else {
-            t4910 * (p[115] * t5185 + t4703 * t10189 + t4700 * t10193)
+            t4910 * (p[123] * t5185 + t4703 * t10189 + t4700 * t10193)
                 + t5190 * -(t4778 * t8609 + t8608 * t5203)
         };
         t4912 * t10195 + t5192 * (t8607 * t5206)
@@ -42053,7 +42578,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     let t10199 = t10198 + (t5185 * t8609 + t4778 * t10189 + t10198);
     w[196] = t10199;
     let t10200 = t8690 + (t5323 * t8685 + t4752 * t8648 + t8690)
-        + (t10168 - (t10185 + p[115] * (t10186 + t10174 - t10199)));
+        + (t10168 - (t10185 + p[123] * (t10186 + t10174 - t10199)));
     let t10217 = if t4619 != 0.0 {
         if t4589 != 0.0 {
             let t10201 = if t4776 != 0.0 { 0.0 } else { t10188 };
@@ -43064,7 +43589,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
         let t10334 = if t5647 != 0.0 {
             0.0
         } else {
-            t5646 * (p[115] * t5878 + t5442 * t10328 + t5439 * t10332)
+            t5646 * (p[123] * t5878 + t5442 * t10328 + t5439 * t10332)
                 + t5883 * -(t5520 * t8486 + t8485 * t5896)
         };
         t5648 * t10334 + t5885 * (t8484 * t5899)
@@ -43072,7 +43597,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     let t10337 = t5888 + t5442 * t10336;
     let t10338 = t10337 + (t5878 * t8486 + t5520 * t10328 + t10337);
     let t10339 = t10257
-        - (t10322 + t10323 + p[115] * (t10324 + (t10325 + t10307) - t10338));
+        - (t10322 + t10323 + p[123] * (t10324 + (t10325 + t10307) - t10338));
     let t10340 = if t5461 != 0.0 { 0.0 } else { t10284 };
     let t10341 = if t5461 != 0.0 { 0.0 } else { t10262 };
     let t10342 = t906 * t10340 - t10341;
@@ -43110,7 +43635,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
         let t10366 = if t5662 != 0.0 {
             0.0
         } else {
-            t5661 * (p[115] * t5936 + t5454 * t10360 + t5451 * t10364)
+            t5661 * (p[123] * t5936 + t5454 * t10360 + t5451 * t10364)
                 + t5941 * -(t5529 * t8504 + t8503 * t5954)
         };
         t5663 * t10366 + t5943 * (t8502 * t5957)
@@ -43118,7 +43643,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     let t10369 = t5946 + t5454 * t10368;
     let t10370 = t10369 + (t5936 * t8504 + t5529 * t10360 + t10369);
     let t10371 = t8585 + (t6074 * t8580 + t5503 * t8543 + t8585)
-        + (t10339 - (t10356 + p[115] * (t10357 + t10345 - t10370)));
+        + (t10339 - (t10356 + p[123] * (t10357 + t10345 - t10370)));
     let t10388 = if t5370 != 0.0 {
         if t5340 != 0.0 {
             let t10372 = if t5527 != 0.0 { 0.0 } else { t10359 };
@@ -43320,7 +43845,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
         let t10505 = if t6398 != 0.0 {
             0.0
         } else {
-            t6397 * (p[115] * t6629 + t6193 * t10499 + t6190 * t10503)
+            t6397 * (p[123] * t6629 + t6193 * t10499 + t6190 * t10503)
                 + t6634 * -(t6271 * t8381 + t8380 * t6647)
         };
         t6399 * t10505 + t6636 * (t8379 * t6650)
@@ -43328,7 +43853,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     let t10508 = t6639 + t6193 * t10507;
     let t10509 = t10508 + (t6629 * t8381 + t6271 * t10499 + t10508);
     let t10510 = t10428
-        - (t10493 + t10494 + p[115] * (t10495 + (t10496 + t10478) - t10509));
+        - (t10493 + t10494 + p[123] * (t10495 + (t10496 + t10478) - t10509));
     let t10511 = if t6212 != 0.0 { 0.0 } else { t10455 };
     let t10512 = if t6212 != 0.0 { 0.0 } else { t10433 };
     let t10513 = t906 * t10511 - t10512;
@@ -43366,7 +43891,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
         let t10537 = if t6413 != 0.0 {
             0.0
         } else {
-            t6412 * (p[115] * t6687 + t6205 * t10531 + t6202 * t10535)
+            t6412 * (p[123] * t6687 + t6205 * t10531 + t6202 * t10535)
                 + t6692 * -(t6280 * t8399 + t8398 * t6705)
         };
         t6414 * t10537 + t6694 * (t8397 * t6708)
@@ -43374,7 +43899,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     let t10540 = t6697 + t6205 * t10539;
     let t10541 = t10540 + (t6687 * t8399 + t6280 * t10531 + t10540);
     let t10542 = t8480 + (t6825 * t8475 + t6254 * t8438 + t8480)
-        + (t10510 - (t10527 + p[115] * (t10528 + t10516 - t10541)));
+        + (t10510 - (t10527 + p[123] * (t10528 + t10516 - t10541)));
     let t10559 = if t6121 != 0.0 {
         if t6091 != 0.0 {
             let t10543 = if t6278 != 0.0 { 0.0 } else { t10530 };
@@ -43447,7 +43972,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     let t10590 = if t6983 != 0.0 {
         0.0
     } else {
-        let t10588 = p[114] * t6869;
+        let t10588 = p[122] * t6869;
         t10588 + t10588
     };
     let t10591 = t6982 * t10590;
@@ -43487,7 +44012,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     };
     w[6] = t10617;
     let t10618 = t6916 * t10617;
-    let t10619 = p[116] * t10618;
+    let t10619 = p[124] * t10618;
     let t10620 = if t6865 != 0.0 { 0.0 } else { t10619 };
     let t10621 = -t10591;
     let t10623 = t6852 * t10599;
@@ -43508,7 +44033,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     } else {
         t6860 * t10616 + t6905 * t10587
     };
-    let t10634 = p[116] * t10633;
+    let t10634 = p[124] * t10633;
     w[7] = t10634;
     let t10635 = t6916 * t10634;
     let t10636 = if t6865 != 0.0 { 0.0 } else { t10635 };
@@ -43531,7 +44056,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     };
     w[9] = t10648;
     let t10649 = t6915 * t10648;
-    let t10650 = p[116] * t10649;
+    let t10650 = p[124] * t10649;
     let t10651 = if t6865 != 0.0 { 0.0 } else { t10650 };
     let t10656 = if t6865 != 0.0 {
         if t6876 != 0.0 {
@@ -43542,7 +44067,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     } else {
         t6860 * t10646 + t6946 * t10587
     };
-    let t10657 = p[116] * t10656;
+    let t10657 = p[124] * t10656;
     w[10] = t10657;
     let t10658 = -(t6916 * t10657);
     let t10659 = if t6865 != 0.0 { 0.0 } else { t10658 };
@@ -43640,7 +44165,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
         let t10716 = if t6981 != 0.0 {
             0.0
         } else {
-            t6980 * (p[114] * t7172 + t6869 * t10711 + t6867 * t10714)
+            t6980 * (p[122] * t7172 + t6869 * t10711 + t6867 * t10714)
                 + t7176 * -(t6880 * t10593 + t10592 * t7189)
         };
         let t10717 = t7169 * t10594 + t6881 * t10709 + (t7170 * t10640 + t6940 * t10712);
@@ -43648,7 +44173,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     };
     let t10720 = t7182 + t6869 * t10719;
     let t10721 = t10720 + (t7172 * t10593 + t6880 * t10711 + t10720) + t7197;
-    let t10722 = t10698 + (t10708 + t7168 + p[114] * -t10721 + t10698);
+    let t10722 = t10698 + (t10708 + t7168 + p[122] * -t10721 + t10698);
     w[21] = t10722;
     let t10725 = if t7334 != 0.0 {
         0.0
@@ -43661,7 +44186,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     let t10730 = if t7344 != 0.0 {
         0.0
     } else {
-        let t10728 = p[114] * t7230;
+        let t10728 = p[122] * t7230;
         t10728 + t10728
     };
     let t10731 = t7343 * t10730;
@@ -43701,7 +44226,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     };
     w[32] = t10757;
     let t10758 = t7277 * t10757;
-    let t10759 = p[116] * t10758;
+    let t10759 = p[124] * t10758;
     let t10760 = if t7226 != 0.0 { 0.0 } else { t10759 };
     let t10761 = -t10731;
     let t10763 = t7213 * t10739;
@@ -43722,7 +44247,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     } else {
         t7221 * t10756 + t7266 * t10727
     };
-    let t10774 = p[116] * t10773;
+    let t10774 = p[124] * t10773;
     w[37] = t10774;
     let t10775 = t7277 * t10774;
     let t10776 = if t7226 != 0.0 { 0.0 } else { t10775 };
@@ -43745,7 +44270,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     };
     w[42] = t10788;
     let t10789 = t7276 * t10788;
-    let t10790 = p[116] * t10789;
+    let t10790 = p[124] * t10789;
     let t10791 = if t7226 != 0.0 { 0.0 } else { t10790 };
     let t10796 = if t7226 != 0.0 {
         if t7237 != 0.0 {
@@ -43756,7 +44281,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     } else {
         t7221 * t10786 + t7307 * t10727
     };
-    let t10797 = p[116] * t10796;
+    let t10797 = p[124] * t10796;
     w[48] = t10797;
     let t10798 = -(t7277 * t10797);
     let t10799 = if t7226 != 0.0 { 0.0 } else { t10798 };
@@ -43853,7 +44378,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
         let t10855 = if t7342 != 0.0 {
             0.0
         } else {
-            t7341 * (p[114] * t7533 + t7230 * t10850 + t7228 * t10853)
+            t7341 * (p[122] * t7533 + t7230 * t10850 + t7228 * t10853)
                 + t7537 * -(t7241 * t10733 + t10732 * t7550)
         };
         let t10856 = t7530 * t10734 + t7242 * t10848 + (t7531 * t10780 + t7301 * t10851);
@@ -43861,7 +44386,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     };
     let t10859 = t7543 + t7230 * t10858;
     let t10860 = t10859 + (t7533 * t10733 + t7241 * t10850 + t10859) + t7558;
-    let t10861 = t10837 + (t10847 + t7529 + p[114] * -t10860 + t10837);
+    let t10861 = t10837 + (t10847 + t7529 + p[122] * -t10860 + t10837);
     w[59] = t10861;
     let t10864 = if t7695 != 0.0 {
         0.0
@@ -43874,7 +44399,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     let t10869 = if t7705 != 0.0 {
         0.0
     } else {
-        let t10867 = p[114] * t7591;
+        let t10867 = p[122] * t7591;
         t10867 + t10867
     };
     let t10870 = t7704 * t10869;
@@ -43914,7 +44439,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     };
     w[62] = t10896;
     let t10897 = t7638 * t10896;
-    let t10898 = p[116] * t10897;
+    let t10898 = p[124] * t10897;
     let t10899 = if t7587 != 0.0 { 0.0 } else { t10898 };
     let t10900 = -t10870;
     let t10902 = t7574 * t10878;
@@ -43936,7 +44461,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     } else {
         t7582 * t10895 + t7627 * t10866
     };
-    let t10913 = p[116] * t10912;
+    let t10913 = p[124] * t10912;
     w[64] = t10913;
     let t10914 = t7638 * t10913;
     let t10915 = if t7587 != 0.0 { 0.0 } else { t10914 };
@@ -43959,7 +44484,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     };
     w[65] = t10927;
     let t10928 = t7637 * t10927;
-    let t10929 = p[116] * t10928;
+    let t10929 = p[124] * t10928;
     let t10930 = if t7587 != 0.0 { 0.0 } else { t10929 };
     let t10935 = if t7587 != 0.0 {
         if t7598 != 0.0 {
@@ -43970,7 +44495,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     } else {
         t7582 * t10925 + t7668 * t10866
     };
-    let t10936 = p[116] * t10935;
+    let t10936 = p[124] * t10935;
     w[75] = t10936;
     let t10937 = -(t7638 * t10936);
     let t10938 = if t7587 != 0.0 { 0.0 } else { t10937 };
@@ -44070,7 +44595,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
         let t10994 = if t7703 != 0.0 {
             0.0
         } else {
-            t7702 * (p[114] * t7894 + t7591 * t10989 + t7589 * t10992)
+            t7702 * (p[122] * t7894 + t7591 * t10989 + t7589 * t10992)
                 + t7898 * -(t7602 * t10872 + t10871 * t7911)
         };
         let t10995 = t7891 * t10873 + t7603 * t10987 + (t7892 * t10919 + t7662 * t10990);
@@ -44079,7 +44604,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     let t10998 = t7904 + t7591 * t10997;
     let t10999 = t10998 + (t7894 * t10872 + t7602 * t10989 + t10998) + t7919;
     w[104] = t10999;
-    let t11000 = t10976 + (t10986 + t7890 + p[114] * -t10999 + t10976);
+    let t11000 = t10976 + (t10986 + t7890 + p[122] * -t10999 + t10976);
     w[105] = t11000;
     let t11003 = if t189 != 0.0 {
         0.0
@@ -44092,7 +44617,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     let t11008 = if t174 != 0.0 {
         0.0
     } else {
-        let t11006 = p[114] * t16;
+        let t11006 = p[122] * t16;
         t11006 + t11006
     };
     let t11009 = t173 * t11008;
@@ -44130,7 +44655,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     };
     w[106] = t11035;
     let t11036 = t96 * t11035;
-    let t11037 = p[116] * t11036;
+    let t11037 = p[124] * t11036;
     let t11038 = if t49 != 0.0 { 0.0 } else { t11037 };
     let t11039 = -t11009;
     let t11041 = t5 * t11017;
@@ -44152,7 +44677,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     } else {
         t105 * t11034 + t94 * t11005
     };
-    let t11052 = p[116] * t11051;
+    let t11052 = p[124] * t11051;
     w[108] = t11052;
     let t11053 = t96 * t11052;
     let t11054 = if t49 != 0.0 { 0.0 } else { t11053 };
@@ -44171,7 +44696,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     };
     w[110] = t11066;
     let t11067 = t85 * t11066;
-    let t11068 = p[116] * t11067;
+    let t11068 = p[124] * t11067;
     let t11069 = if t49 != 0.0 { 0.0 } else { t11068 };
     let t11074 = if t49 != 0.0 {
         if t47 != 0.0 {
@@ -44182,7 +44707,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     } else {
         t105 * t11064 + t75 * t11005
     };
-    let t11075 = p[116] * t11074;
+    let t11075 = p[124] * t11074;
     w[117] = t11075;
     let t11076 = -(t96 * t11075);
     let t11077 = if t49 != 0.0 { 0.0 } else { t11076 };
@@ -44272,7 +44797,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
         let t11130 = if t172 != 0.0 {
             0.0
         } else {
-            t171 * (p[114] * t311 + t16 * t11125 + t20 * t11128)
+            t171 * (p[122] * t311 + t16 * t11125 + t20 * t11128)
                 + t314 * -(t53 * t11011 + t11010 * t327)
         };
         let t11131 = t308 * t11012 + t89 * t11123 + (t309 * t11058 + t54 * t11126);
@@ -44281,7 +44806,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     let t11134 = t8052 + t16 * t11133;
     let t11135 = t11134 + (t311 * t11011 + t53 * t11125 + t11134) + t8065;
     w[121] = t11135;
-    let t11136 = t11086 - (t11112 + (t11122 + t8051 + p[114] * -t11135 + t11112));
+    let t11136 = t11086 - (t11112 + (t11122 + t8051 + p[122] * -t11135 + t11112));
     let t11137 = x[8] - p[13];
     let t11138 = t8071 * (t11137 + t11137);
     let t11140 = if t8083 != 0.0 { 4.0 * t11138 } else { 0.0 };
@@ -45221,7 +45746,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     out[84] = t11287 + t127 * t11201;
     let t11288 = t7570 * t10975;
     let t11289 = t7839 * t10878 + t7611 * t10960 + 4.0 * -t11185 + t7581 * t10965;
-    let t11290 = t11288 + (t11289 + p[114] * t11187 + p[114] * -t11188 + t11288);
+    let t11290 = t11288 + (t11289 + p[122] * t11187 + p[122] * -t11188 + t11288);
     let t11291 = t7561 * t10945;
     let t11292 = t11291 + (t7685 * t10892 + t7624 * t10941 + t11291) + t7581 * -t10967;
     out[85] = t11290 - t11292;
@@ -45230,7 +45755,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     out[88] = -t11199;
     let t11293 = t7209 * t10836;
     let t11294 = t7478 * t10739 + t7250 * t10821 + 4.0 * -t11179 + t7220 * t10826;
-    let t11295 = t11293 + (t11294 + p[114] * t11181 + p[114] * -t11182 + t11293);
+    let t11295 = t11293 + (t11294 + p[122] * t11181 + p[122] * -t11182 + t11293);
     let t11296 = t7200 * t10806;
     let t11297 = t11296 + (t7324 * t10753 + t7263 * t10802 + t11296) + t7220 * -t10828;
     out[89] = t11295 - t11297;
@@ -45239,7 +45764,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     out[92] = -t11197;
     let t11298 = t6848 * t10697;
     let t11299 = t7117 * t10599 + t6889 * t10682 + 4.0 * -t11172 + t6859 * t10687;
-    let t11300 = t11298 + (t11299 + p[114] * t11174 + p[114] * -t11175 + t11298);
+    let t11300 = t11298 + (t11299 + p[122] * t11174 + p[122] * -t11175 + t11298);
     let t11301 = t6839 * t10666;
     let t11302 = t11301 + (t6963 * t10613 + t6902 * t10662 + t11301) + t6859 * -t10689;
     out[93] = t11300 - t11302;
@@ -46737,11 +47262,11 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     };
     w[61] = t12107;
     let t12108 = t6916 * t12107;
-    let t12109 = p[116] * t12108;
+    let t12109 = p[124] * t12108;
     let t12110 = if t6865 != 0.0 { t12109 } else { 0.0 };
     let t12111 = if t6876 != 0.0 { 0.0 } else { t12110 };
     w[62] = t12111;
-    let t12112 = p[116] * t11904;
+    let t12112 = p[124] * t11904;
     let t12113 = if t6865 != 0.0 { t12112 } else { 0.0 };
     let t12114 = if t6876 != 0.0 { 0.0 } else { t12113 };
     w[63] = t12114;
@@ -46757,7 +47282,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     } else {
         t6860 * t12106 + t6905 * t12116
     };
-    let t12124 = p[116] * t12123;
+    let t12124 = p[124] * t12123;
     w[75] = t12124;
     let t12125 = t6916 * t12124;
     let t12126 = if t6865 != 0.0 { 0.0 } else { t12125 };
@@ -46770,7 +47295,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     } else {
         t6860 * t11901 + t6946 * t12116
     };
-    let t12135 = 1.0 + p[116] * t12134;
+    let t12135 = 1.0 + p[124] * t12134;
     w[77] = t12135;
     let t12136 = -(t6916 * t12135);
     let t12137 = if t6865 != 0.0 { 0.0 } else { t12136 };
@@ -46829,11 +47354,11 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     };
     w[92] = t12168;
     let t12169 = t7277 * t12168;
-    let t12170 = p[116] * t12169;
+    let t12170 = p[124] * t12169;
     let t12171 = if t7226 != 0.0 { t12170 } else { 0.0 };
     let t12172 = if t7237 != 0.0 { 0.0 } else { t12171 };
     w[96] = t12172;
-    let t12173 = p[116] * t11922;
+    let t12173 = p[124] * t11922;
     let t12174 = if t7226 != 0.0 { t12173 } else { 0.0 };
     let t12175 = if t7237 != 0.0 { 0.0 } else { t12174 };
     w[102] = t12175;
@@ -46849,7 +47374,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     } else {
         t7221 * t12167 + t7266 * t12177
     };
-    let t12185 = p[116] * t12184;
+    let t12185 = p[124] * t12184;
     w[105] = t12185;
     let t12186 = t7277 * t12185;
     let t12187 = if t7226 != 0.0 { 0.0 } else { t12186 };
@@ -46862,7 +47387,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     } else {
         t7221 * t11919 + t7307 * t12177
     };
-    let t12196 = 1.0 + p[116] * t12195;
+    let t12196 = 1.0 + p[124] * t12195;
     w[107] = t12196;
     let t12197 = -(t7277 * t12196);
     let t12198 = if t7226 != 0.0 { 0.0 } else { t12197 };
@@ -46920,11 +47445,11 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     };
     w[117] = t12228;
     let t12229 = t7638 * t12228;
-    let t12230 = p[116] * t12229;
+    let t12230 = p[124] * t12229;
     let t12231 = if t7587 != 0.0 { t12230 } else { 0.0 };
     let t12232 = if t7598 != 0.0 { 0.0 } else { t12231 };
     w[118] = t12232;
-    let t12233 = p[116] * t11940;
+    let t12233 = p[124] * t11940;
     let t12234 = if t7587 != 0.0 { t12233 } else { 0.0 };
     let t12235 = if t7598 != 0.0 { 0.0 } else { t12234 };
     w[119] = t12235;
@@ -46940,7 +47465,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     } else {
         t7582 * t12227 + t7627 * t12237
     };
-    let t12245 = p[116] * t12244;
+    let t12245 = p[124] * t12244;
     w[122] = t12245;
     let t12246 = t7638 * t12245;
     let t12247 = if t7587 != 0.0 { 0.0 } else { t12246 };
@@ -46953,7 +47478,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     } else {
         t7582 * t11937 + t7668 * t12237
     };
-    let t12256 = 1.0 + p[116] * t12255;
+    let t12256 = 1.0 + p[124] * t12255;
     w[124] = t12256;
     let t12257 = -(t7638 * t12256);
     let t12258 = if t7587 != 0.0 { 0.0 } else { t12257 };
@@ -47007,10 +47532,10 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     let t12288 = if t49 != 0.0 { if t47 != 0.0 { t12284 } else { 0.0 } } else { t12287 };
     w[134] = t12288;
     let t12289 = t96 * t12288;
-    let t12290 = p[116] * t12289;
+    let t12290 = p[124] * t12289;
     let t12291 = if t49 != 0.0 { t12290 } else { 0.0 };
     let t12292 = if t47 != 0.0 { 0.0 } else { t12291 };
-    let t12293 = p[116] * t11958;
+    let t12293 = p[124] * t11958;
     let t12294 = if t49 != 0.0 { t12293 } else { 0.0 };
     let t12295 = if t47 != 0.0 { 0.0 } else { t12294 };
     let t12296 = t39 * t12292 + t32 * t12295;
@@ -47024,7 +47549,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     } else {
         t105 * t12287 + t94 * t12297
     };
-    let t12305 = p[116] * t12304;
+    let t12305 = p[124] * t12304;
     w[141] = t12305;
     let t12306 = t96 * t12305;
     let t12309 = if t62 != 0.0 {
@@ -47039,7 +47564,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     } else {
         t105 * t11955 + t75 * t12297
     };
-    let t12316 = 1.0 + p[116] * t12315;
+    let t12316 = 1.0 + p[124] * t12315;
     w[142] = t12316;
     let t12317 = -(t96 * t12316);
     let t12320 = if t62 != 0.0 {
@@ -48074,12 +48599,12 @@ fn human_hess_part_13(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
         t7691 * t12500
     };
     let t12503 = t7561 * t12502;
-    out[113] = t12493 + (t12494 + p[114] * -t12282 + t12493)
+    out[113] = t12493 + (t12494 + p[122] * -t12282 + t12493)
         - (t12503 + (t7624 * t12498 + t12503) + t7581 * -t12485);
     let t12504 = t7574 * t12492;
     let t12505 = t7581 * (-t12478 - t12476) + 4.0 * -t12378 + t7611 * t12486;
     let t12506 = t7562 * t12502;
-    out[114] = t12504 + (t8251 + t12505 + p[114] * -t12380 + t12504)
+    out[114] = t12504 + (t8251 + t12505 + p[122] * -t12380 + t12504)
         - (t12506 + (t7624 * t12496 + t12506));
     out[115] = -t12283;
     out[116] = -t12381;
@@ -48132,12 +48657,12 @@ fn human_hess_part_13(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
         t7330 * t12534
     };
     let t12537 = t7200 * t12536;
-    out[117] = t12527 + (t12528 + p[114] * -t12222 + t12527)
+    out[117] = t12527 + (t12528 + p[122] * -t12222 + t12527)
         - (t12537 + (t7263 * t12532 + t12537) + t7220 * -t12519);
     let t12538 = t7213 * t12526;
     let t12539 = t7220 * (-t12512 - t12510) + 4.0 * -t12373 + t7250 * t12520;
     let t12540 = t7201 * t12536;
-    out[118] = t12538 + (t8237 + t12539 + p[114] * -t12375 + t12538)
+    out[118] = t12538 + (t8237 + t12539 + p[122] * -t12375 + t12538)
         - (t12540 + (t7263 * t12530 + t12540));
     out[119] = -t12223;
     out[120] = -t12376;
@@ -48190,12 +48715,12 @@ fn human_hess_part_13(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
         t6969 * t12568
     };
     let t12571 = t6839 * t12570;
-    out[121] = t12561 + (t12562 + p[114] * -t12161 + t12561)
+    out[121] = t12561 + (t12562 + p[122] * -t12161 + t12561)
         - (t12571 + (t6902 * t12566 + t12571) + t6859 * -t12553);
     let t12572 = t6852 * t12560;
     let t12573 = t6859 * (-t12546 - t12544) + 4.0 * -t12367 + t6889 * t12554;
     let t12574 = t6840 * t12570;
-    out[122] = t12572 + (t8223 + t12573 + p[114] * -t12369 + t12572)
+    out[122] = t12572 + (t8223 + t12573 + p[122] * -t12369 + t12572)
         - (t12574 + (t6902 * t12564 + t12574));
     out[123] = -t12162;
     out[124] = -t12370;
@@ -49677,7 +50202,7 @@ fn human_hess_part_13(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     let t13365 = t6696 + t6205 * t13364;
     let t13366 = t12720 + (t5878 * t12652 + t5520 * t12685 + t12720) + t13348
         + (t13365 + (t6687 * t12586 + t6280 * t13354 + t13365));
-    let t13367 = p[116] * t13174;
+    let t13367 = p[124] * t13174;
     let t13368 = if t6865 != 0.0 { t13367 } else { 0.0 };
     let t13369 = if t6876 != 0.0 { 0.0 } else { t13368 };
     w[36] = t13369;
@@ -49688,7 +50213,7 @@ fn human_hess_part_13(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     } else {
         -t13374
     };
-    let t13377 = p[116] * (t6915 * t13376);
+    let t13377 = p[124] * (t6915 * t13376);
     let t13378 = if t6865 != 0.0 { t13377 } else { 0.0 };
     let t13379 = if t6876 != 0.0 { 0.0 } else { t13378 };
     w[37] = t13379;
@@ -49702,7 +50227,7 @@ fn human_hess_part_13(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     } else {
         t6860 * t13172 + t6905 * t13381
     };
-    let t13389 = 1.0 + p[116] * t13388;
+    let t13389 = 1.0 + p[124] * t13388;
     w[39] = t13389;
     let t13390 = t6916 * t13389;
     let t13391 = if t6865 != 0.0 { 0.0 } else { t13390 };
@@ -49715,7 +50240,7 @@ fn human_hess_part_13(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     } else {
         t6860 * t13374 + t6946 * t13381
     };
-    let t13399 = p[116] * t13398;
+    let t13399 = p[124] * t13398;
     w[42] = t13399;
     let t13400 = -(t6916 * t13399);
     let t13401 = if t6865 != 0.0 { 0.0 } else { t13400 };
@@ -49769,7 +50294,7 @@ fn human_hess_part_13(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     let t13426 = t6926 * t13380 - t13369 + t13410 + t13425;
     w[57] = t13426;
     let t13427 = t12647 + (t6629 * t12579 + t6271 * t12612 + t12647) + t13366 + t13426;
-    let t13428 = p[116] * t13190;
+    let t13428 = p[124] * t13190;
     let t13429 = if t7226 != 0.0 { t13428 } else { 0.0 };
     let t13430 = if t7237 != 0.0 { 0.0 } else { t13429 };
     w[58] = t13430;
@@ -49781,7 +50306,7 @@ fn human_hess_part_13(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
         -t13435
     };
     w[59] = t13437;
-    let t13438 = p[116] * (t7276 * t13437);
+    let t13438 = p[124] * (t7276 * t13437);
     let t13439 = if t7226 != 0.0 { t13438 } else { 0.0 };
     let t13440 = if t7237 != 0.0 { 0.0 } else { t13439 };
     w[60] = t13440;
@@ -49795,7 +50320,7 @@ fn human_hess_part_13(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     } else {
         t7221 * t13188 + t7266 * t13442
     };
-    let t13450 = 1.0 + p[116] * t13449;
+    let t13450 = 1.0 + p[124] * t13449;
     w[62] = t13450;
     let t13451 = t7277 * t13450;
     let t13452 = if t7226 != 0.0 { 0.0 } else { t13451 };
@@ -49808,7 +50333,7 @@ fn human_hess_part_13(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     } else {
         t7221 * t13435 + t7307 * t13442
     };
-    let t13460 = p[116] * t13459;
+    let t13460 = p[124] * t13459;
     w[64] = t13460;
     let t13461 = -(t7277 * t13460);
     let t13462 = if t7226 != 0.0 { 0.0 } else { t13461 };
@@ -49861,7 +50386,7 @@ fn human_hess_part_13(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     w[74] = t13486;
     let t13487 = t7287 * t13441 - t13430 + t13471 + t13486;
     w[75] = t13487;
-    let t13488 = p[116] * t13206;
+    let t13488 = p[124] * t13206;
     let t13489 = if t7587 != 0.0 { t13488 } else { 0.0 };
     let t13490 = if t7598 != 0.0 { 0.0 } else { t13489 };
     w[76] = t13490;
@@ -49873,7 +50398,7 @@ fn human_hess_part_13(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
         -t13495
     };
     w[77] = t13497;
-    let t13498 = p[116] * (t7637 * t13497);
+    let t13498 = p[124] * (t7637 * t13497);
     let t13499 = if t7587 != 0.0 { t13498 } else { 0.0 };
     let t13500 = if t7598 != 0.0 { 0.0 } else { t13499 };
     w[78] = t13500;
@@ -49887,7 +50412,7 @@ fn human_hess_part_13(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     } else {
         t7582 * t13204 + t7627 * t13502
     };
-    let t13510 = 1.0 + p[116] * t13509;
+    let t13510 = 1.0 + p[124] * t13509;
     w[80] = t13510;
     let t13511 = t7638 * t13510;
     let t13512 = if t7587 != 0.0 { 0.0 } else { t13511 };
@@ -49900,7 +50425,7 @@ fn human_hess_part_13(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     } else {
         t7582 * t13495 + t7668 * t13502
     };
-    let t13520 = p[116] * t13519;
+    let t13520 = p[124] * t13519;
     w[82] = t13520;
     let t13521 = -(t7638 * t13520);
     let t13522 = if t7587 != 0.0 { 0.0 } else { t13521 };
@@ -49953,7 +50478,7 @@ fn human_hess_part_13(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     w[91] = t13546;
     let t13547 = t7648 * t13501 - t13490 + t13531 + t13546;
     w[92] = t13547;
-    let t13548 = p[116] * t13222;
+    let t13548 = p[124] * t13222;
     let t13549 = if t49 != 0.0 { t13548 } else { 0.0 };
     let t13550 = if t47 != 0.0 { 0.0 } else { t13549 };
     let t13551 = t20 * t13211;
@@ -49964,7 +50489,7 @@ fn human_hess_part_13(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
         -t13555
     };
     w[93] = t13557;
-    let t13558 = p[116] * (t85 * t13557);
+    let t13558 = p[124] * (t85 * t13557);
     let t13559 = if t49 != 0.0 { t13558 } else { 0.0 };
     let t13560 = if t47 != 0.0 { 0.0 } else { t13559 };
     let t13561 = -t13216;
@@ -49975,7 +50500,7 @@ fn human_hess_part_13(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     } else {
         t105 * t13220 + t94 * t13561
     };
-    let t13569 = 1.0 + p[116] * t13568;
+    let t13569 = 1.0 + p[124] * t13568;
     w[94] = t13569;
     let t13570 = t96 * t13569;
     let t13573 = if t62 != 0.0 {
@@ -49989,7 +50514,7 @@ fn human_hess_part_13(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     } else {
         t105 * t13555 + t75 * t13561
     };
-    let t13579 = p[116] * t13578;
+    let t13579 = p[124] * t13578;
     w[95] = t13579;
     let t13580 = -(t96 * t13579);
     let t13588 = if t189 != 0.0 {
@@ -50631,12 +51156,12 @@ fn human_hess_part_14(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
         t7691 * t13724
     };
     let t13727 = t7561 * t13726;
-    out[140] = t13713 + (t13716 + p[114] * -t13718 + t13713)
+    out[140] = t13713 + (t13716 + p[122] * -t13718 + t13713)
         - (t13727 + (t7624 * t13722 + t13727) + t7581 * -t13705);
     let t13728 = t7574 * t13712;
     let t13729 = t7581 * (-t13698 - t13696) + 4.0 * -t13531 + t7611 * t13706;
     let t13730 = t7562 * t13726;
-    out[141] = t13728 + (t7889 + t13729 + p[114] * -t13546 + t13728)
+    out[141] = t13728 + (t7889 + t13729 + p[122] * -t13546 + t13728)
         - (t13730 + (t7624 * t13720 + t13730));
     out[142] = -(t7618 * t13501 - t13500 + t13715 + t13718);
     out[143] = -t13547;
@@ -50693,12 +51218,12 @@ fn human_hess_part_14(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
         t7330 * t13762
     };
     let t13765 = t7200 * t13764;
-    out[144] = t13751 + (t13754 + p[114] * -t13756 + t13751)
+    out[144] = t13751 + (t13754 + p[122] * -t13756 + t13751)
         - (t13765 + (t7263 * t13760 + t13765) + t7220 * -t13743);
     let t13766 = t7213 * t13750;
     let t13767 = t7220 * (-t13736 - t13734) + 4.0 * -t13471 + t7250 * t13744;
     let t13768 = t7201 * t13764;
-    out[145] = t13766 + (t7528 + t13767 + p[114] * -t13486 + t13766)
+    out[145] = t13766 + (t7528 + t13767 + p[122] * -t13486 + t13766)
         - (t13768 + (t7263 * t13758 + t13768));
     out[146] = -(t7257 * t13441 - t13440 + t13753 + t13756);
     out[147] = -t13487;
@@ -50755,21 +51280,21 @@ fn human_hess_part_14(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
         t6969 * t13800
     };
     let t13803 = t6839 * t13802;
-    out[148] = t13789 + (t13792 + p[114] * -t13794 + t13789)
+    out[148] = t13789 + (t13792 + p[122] * -t13794 + t13789)
         - (t13803 + (t6902 * t13798 + t13803) + t6859 * -t13781);
     let t13804 = t6852 * t13788;
     let t13805 = t6859 * (-t13774 - t13772) + 4.0 * -t13410 + t6889 * t13782;
     let t13806 = t6840 * t13802;
-    out[149] = t13804 + (t7167 + t13805 + p[114] * -t13425 + t13804)
+    out[149] = t13804 + (t7167 + t13805 + p[122] * -t13425 + t13804)
         - (t13806 + (t6902 * t13796 + t13806));
     out[150] = -(t6896 * t13380 - t13379 + t13791 + t13794);
     out[151] = -t13426;
-    let t13807 = p[128] * p[169];
-    let t13808 = p[170] * t13807;
-    let t13809 = if t13808 != 0.0 { 0.0 } else { p[205] };
-    let t13810 = if t13807 != 0.0 { 0.0 } else { p[191] };
-    let t13812 = if p[170] != 0.0 {
-        if t13807 != 0.0 { p[191] } else { 0.0 }
+    let t13807 = p[136] * p[177];
+    let t13808 = p[178] * t13807;
+    let t13809 = if t13808 != 0.0 { 0.0 } else { p[213] };
+    let t13810 = if t13807 != 0.0 { 0.0 } else { p[199] };
+    let t13812 = if p[178] != 0.0 {
+        if t13807 != 0.0 { p[199] } else { 0.0 }
     } else {
         0.0
     };
@@ -50838,7 +51363,7 @@ fn human_hess_part_14(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     };
     let t13855 = t7589 * t13854;
     let t13856 = t13855 + (t7602 * t13850 + t13855);
-    let t13857 = 4.0 * -t13848 + t7581 * t13830 + p[114] * -t13856;
+    let t13857 = 4.0 * -t13848 + t7581 * t13830 + p[122] * -t13856;
     let t13859 = if t7568 != 0.0 {
         if t7580 != 0.0 { 0.0 } else { t13841 }
     } else {
@@ -50858,7 +51383,7 @@ fn human_hess_part_14(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     let t13867 = t13866 + t13866;
     let t13868 = t7591 * t13854;
     let t13869 = t13868 + t13868;
-    let t13870 = 4.0 * -t13867 + t7611 * t13833 + p[114] * -t13869;
+    let t13870 = 4.0 * -t13867 + t7611 * t13833 + p[122] * -t13869;
     let t13871 = t7562 * t13863;
     out[167] = t13865 + (t13870 + t13865) - (t13871 + t13871);
     out[168] = -(t13848 + t13856);
@@ -50899,7 +51424,7 @@ fn human_hess_part_14(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     };
     let t13900 = t7228 * t13899;
     let t13901 = t13900 + (t7241 * t13895 + t13900);
-    let t13902 = 4.0 * -t13893 + t7220 * t13875 + p[114] * -t13901;
+    let t13902 = 4.0 * -t13893 + t7220 * t13875 + p[122] * -t13901;
     let t13904 = if t7207 != 0.0 {
         if t7219 != 0.0 { 0.0 } else { t13886 }
     } else {
@@ -50919,7 +51444,7 @@ fn human_hess_part_14(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     let t13912 = t13911 + t13911;
     let t13913 = t7230 * t13899;
     let t13914 = t13913 + t13913;
-    let t13915 = 4.0 * -t13912 + t7250 * t13878 + p[114] * -t13914;
+    let t13915 = 4.0 * -t13912 + t7250 * t13878 + p[122] * -t13914;
     let t13916 = t7201 * t13908;
     out[171] = t13910 + (t13915 + t13910) - (t13916 + t13916);
     out[172] = -(t13893 + t13901);
@@ -50960,7 +51485,7 @@ fn human_hess_part_14(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     };
     let t13945 = t6867 * t13944;
     let t13946 = t13945 + (t6880 * t13940 + t13945);
-    let t13947 = 4.0 * -t13938 + t6859 * t13920 + p[114] * -t13946;
+    let t13947 = 4.0 * -t13938 + t6859 * t13920 + p[122] * -t13946;
     let t13949 = if t6846 != 0.0 {
         if t6858 != 0.0 { 0.0 } else { t13931 }
     } else {
@@ -50980,7 +51505,7 @@ fn human_hess_part_14(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     let t13957 = t13956 + t13956;
     let t13958 = t6869 * t13944;
     let t13959 = t13958 + t13958;
-    let t13960 = 4.0 * -t13957 + t6889 * t13923 + p[114] * -t13959;
+    let t13960 = 4.0 * -t13957 + t6889 * t13923 + p[122] * -t13959;
     let t13961 = t6840 * t13953;
     out[175] = t13955 + (t13960 + t13955) - (t13961 + t13961);
     out[176] = -(t13938 + t13946);
@@ -51044,7 +51569,7 @@ fn human_hess_part_14(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     };
     let t14000 = t7589 * t13999;
     let t14001 = t14000 + t14000;
-    let t14002 = t7611 * t13980 + 4.0 * -t13994 + p[114] * -t14001;
+    let t14002 = t7611 * t13980 + 4.0 * -t13994 + p[122] * -t14001;
     let t14004 = if t7568 != 0.0 {
         if t7580 != 0.0 { 0.0 } else { t13987 }
     } else {
@@ -51063,7 +51588,7 @@ fn human_hess_part_14(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     let t14012 = t14011 + (t7621 * t13988 + t14011);
     let t14013 = t7591 * t13999;
     let t14014 = t14013 + (t7602 * t13995 + t14013);
-    let t14015 = t7581 * (-t13979 - t13977) + 4.0 * -t14012 + p[114] * -t14014;
+    let t14015 = t7581 * (-t13979 - t13977) + 4.0 * -t14012 + p[122] * -t14014;
     let t14016 = t7562 * t14008;
     out[193] = t14010 + (t14015 + t14010) - (t14016 + (t7624 * t14004 + t14016));
     out[194] = -(t13994 + t14001);
@@ -51102,7 +51627,7 @@ fn human_hess_part_14(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     };
     let t14043 = t7228 * t14042;
     let t14044 = t14043 + t14043;
-    let t14045 = t7250 * t14023 + 4.0 * -t14037 + p[114] * -t14044;
+    let t14045 = t7250 * t14023 + 4.0 * -t14037 + p[122] * -t14044;
     let t14047 = if t7207 != 0.0 {
         if t7219 != 0.0 { 0.0 } else { t14030 }
     } else {
@@ -51121,7 +51646,7 @@ fn human_hess_part_14(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     let t14055 = t14054 + (t7260 * t14031 + t14054);
     let t14056 = t7230 * t14042;
     let t14057 = t14056 + (t7241 * t14038 + t14056);
-    let t14058 = t7220 * (-t14022 - t14020) + 4.0 * -t14055 + p[114] * -t14057;
+    let t14058 = t7220 * (-t14022 - t14020) + 4.0 * -t14055 + p[122] * -t14057;
     let t14059 = t7201 * t14051;
     out[197] = t14053 + (t14058 + t14053) - (t14059 + (t7263 * t14047 + t14059));
     out[198] = -(t14037 + t14044);
@@ -51160,7 +51685,7 @@ fn human_hess_part_14(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     };
     let t14086 = t6867 * t14085;
     let t14087 = t14086 + t14086;
-    let t14088 = t6889 * t14066 + 4.0 * -t14080 + p[114] * -t14087;
+    let t14088 = t6889 * t14066 + 4.0 * -t14080 + p[122] * -t14087;
     let t14090 = if t6846 != 0.0 {
         if t6858 != 0.0 { 0.0 } else { t14073 }
     } else {
@@ -51179,7 +51704,7 @@ fn human_hess_part_14(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     let t14098 = t14097 + (t6899 * t14074 + t14097);
     let t14099 = t6869 * t14085;
     let t14100 = t14099 + (t6880 * t14081 + t14099);
-    let t14101 = t6859 * (-t14065 - t14063) + 4.0 * -t14098 + p[114] * -t14100;
+    let t14101 = t6859 * (-t14065 - t14063) + 4.0 * -t14098 + p[122] * -t14100;
     let t14102 = t6840 * t14094;
     out[201] = t14096 + (t14101 + t14096) - (t14102 + (t6902 * t14090 + t14102));
     out[202] = -(t14080 + t14087);
@@ -51192,18 +51717,18 @@ fn human_hess_part_14(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     out[206] = t14105 * t7272;
     let t14106: f64 = if t6907 != 0.0 { 1.0 } else { 0.0 };
     out[207] = t14106 * t6911;
-    let t14107 = p[128] * p[171];
-    out[208] = if t14107 != 0.0 { 0.0 } else { p[192] };
+    let t14107 = p[136] * p[179];
+    out[208] = if t14107 != 0.0 { 0.0 } else { p[200] };
     let t14108 = if t7629 != 0.0 { t7633 } else { 0.0 };
-    let t14109 = p[116] * (t7670 * t14108);
+    let t14109 = p[124] * (t7670 * t14108);
     let t14110 = if t7587 != 0.0 { t14109 } else { 0.0 };
     let t14111 = if t7598 != 0.0 { 0.0 } else { t14110 };
     let t14112 = -t14108;
-    let t14113 = p[116] * (t7628 * t14112);
+    let t14113 = p[124] * (t7628 * t14112);
     let t14114 = if t7587 != 0.0 { t14113 } else { 0.0 };
     let t14115 = if t7598 != 0.0 { 0.0 } else { t14114 };
     let t14116 = t7648 * t14115 + t7618 * t14111;
-    let t14118 = if t7629 != 0.0 { x[14] * t7633 - p[177] } else { 0.0 };
+    let t14118 = if t7629 != 0.0 { x[14] * t7633 - p[185] } else { 0.0 };
     let t14119 = t7654 * t14112 + t14118;
     let t14120 = if t7587 != 0.0 { t14119 } else { 0.0 };
     let t14121 = if t7598 != 0.0 { 0.0 } else { t14120 };
@@ -51213,7 +51738,7 @@ fn human_hess_part_14(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     let t14125 = if t7606 != 0.0 { 0.0 } else { t14122 };
     let t14126 = t7608 * t14125;
     let t14127 = t14124 - t14126;
-    let t14129 = if t7629 != 0.0 { x[13] * t7633 - p[176] } else { 0.0 };
+    let t14129 = if t7629 != 0.0 { x[13] * t7633 - p[184] } else { 0.0 };
     let t14130 = -(t7678 * t14112 + t14129);
     let t14131 = if t7587 != 0.0 { t14130 } else { 0.0 };
     let t14132 = if t7598 != 0.0 { 0.0 } else { t14131 };
@@ -51274,7 +51799,7 @@ fn human_hess_part_14(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     };
     let t14170 = t7589 * t14169;
     let t14171 = t14170 + (t7602 * t14165 + t14170);
-    let t14172 = t7611 * t14127 + 4.0 * -t14159 + t7581 * t14135 + p[114] * -t14171;
+    let t14172 = t7611 * t14127 + 4.0 * -t14159 + t7581 * t14135 + p[122] * -t14171;
     let t14174 = if t7568 != 0.0 {
         if t7580 != 0.0 { 0.0 } else { t14148 }
     } else {
@@ -51305,20 +51830,20 @@ fn human_hess_part_14(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     let t14186 = t7591 * t14169;
     let t14187 = t14186 + (t7602 * t14162 + t14186);
     let t14188 = t7562 * t14180;
-    out[210] = t14182 + (t14185 + p[114] * -t14187 + t14182)
+    out[210] = t14182 + (t14185 + p[122] * -t14187 + t14182)
         - (t14188 + (t7624 * t14174 + t14188));
     out[211] = -(t7618 * t14116 - t14111 + t14159 + t14171);
     out[212] = -(t7648 * t14116 - t14115 + t14184 + t14187);
     let t14189 = if t7268 != 0.0 { t7272 } else { 0.0 };
-    let t14190 = p[116] * (t7309 * t14189);
+    let t14190 = p[124] * (t7309 * t14189);
     let t14191 = if t7226 != 0.0 { t14190 } else { 0.0 };
     let t14192 = if t7237 != 0.0 { 0.0 } else { t14191 };
     let t14193 = -t14189;
-    let t14194 = p[116] * (t7267 * t14193);
+    let t14194 = p[124] * (t7267 * t14193);
     let t14195 = if t7226 != 0.0 { t14194 } else { 0.0 };
     let t14196 = if t7237 != 0.0 { 0.0 } else { t14195 };
     let t14197 = t7287 * t14196 + t7257 * t14192;
-    let t14199 = if t7268 != 0.0 { x[14] * t7272 - p[177] } else { 0.0 };
+    let t14199 = if t7268 != 0.0 { x[14] * t7272 - p[185] } else { 0.0 };
     let t14200 = t7293 * t14193 + t14199;
     let t14201 = if t7226 != 0.0 { t14200 } else { 0.0 };
     let t14202 = if t7237 != 0.0 { 0.0 } else { t14201 };
@@ -51328,7 +51853,7 @@ fn human_hess_part_14(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     let t14206 = if t7245 != 0.0 { 0.0 } else { t14203 };
     let t14207 = t7247 * t14206;
     let t14208 = t14205 - t14207;
-    let t14210 = if t7268 != 0.0 { x[13] * t7272 - p[176] } else { 0.0 };
+    let t14210 = if t7268 != 0.0 { x[13] * t7272 - p[184] } else { 0.0 };
     let t14211 = -(t7317 * t14193 + t14210);
     let t14212 = if t7226 != 0.0 { t14211 } else { 0.0 };
     let t14213 = if t7237 != 0.0 { 0.0 } else { t14212 };
@@ -51389,7 +51914,7 @@ fn human_hess_part_14(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     };
     let t14251 = t7228 * t14250;
     let t14252 = t14251 + (t7241 * t14246 + t14251);
-    let t14253 = t7250 * t14208 + 4.0 * -t14240 + t7220 * t14216 + p[114] * -t14252;
+    let t14253 = t7250 * t14208 + 4.0 * -t14240 + t7220 * t14216 + p[122] * -t14252;
     let t14255 = if t7207 != 0.0 {
         if t7219 != 0.0 { 0.0 } else { t14229 }
     } else {
@@ -51420,12 +51945,12 @@ fn human_hess_part_14(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     let t14267 = t7230 * t14250;
     let t14268 = t14267 + (t7241 * t14243 + t14267);
     let t14269 = t7201 * t14261;
-    out[214] = t14263 + (t14266 + p[114] * -t14268 + t14263)
+    out[214] = t14263 + (t14266 + p[122] * -t14268 + t14263)
         - (t14269 + (t7263 * t14255 + t14269));
     out[215] = -(t7257 * t14197 - t14192 + t14240 + t14252);
     out[216] = -(t7287 * t14197 - t14196 + t14265 + t14268);
     let t14270 = if t6907 != 0.0 { t6911 } else { 0.0 };
-    let t14271 = p[116] * (t6948 * t14270);
+    let t14271 = p[124] * (t6948 * t14270);
     w[0] = t14271;
     let t14272 = if t6865 != 0.0 { t14271 } else { 0.0 };
     w[1] = t14272;
@@ -51433,7 +51958,7 @@ fn human_hess_part_14(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     w[2] = t14273;
     let t14274 = -t14270;
     w[3] = t14274;
-    let t14275 = p[116] * (t6906 * t14274);
+    let t14275 = p[124] * (t6906 * t14274);
     w[4] = t14275;
     let t14276 = if t6865 != 0.0 { t14275 } else { 0.0 };
     w[5] = t14276;
@@ -51441,7 +51966,7 @@ fn human_hess_part_14(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     w[6] = t14277;
     let t14278 = t6926 * t14277 + t6896 * t14273;
     w[7] = t14278;
-    let t14280 = if t6907 != 0.0 { x[14] * t6911 - p[177] } else { 0.0 };
+    let t14280 = if t6907 != 0.0 { x[14] * t6911 - p[185] } else { 0.0 };
     let t14281 = t6932 * t14274 + t14280;
     w[8] = t14281;
     let t14282 = if t6865 != 0.0 { t14281 } else { 0.0 };
@@ -51737,7 +52262,7 @@ fn human_hess_part_15(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     let t14287 = if t6884 != 0.0 { 0.0 } else { t14284 };
     let t14288 = t6886 * t14287;
     let t14289 = t14286 - t14288;
-    let t14291 = if t6907 != 0.0 { x[13] * t6911 - p[176] } else { 0.0 };
+    let t14291 = if t6907 != 0.0 { x[13] * t6911 - p[184] } else { 0.0 };
     let t14292 = -(t6956 * t14274 + t14291);
     let t14293 = if t6865 != 0.0 { t14292 } else { 0.0 };
     let t14294 = if t6876 != 0.0 { 0.0 } else { t14293 };
@@ -51798,7 +52323,7 @@ fn human_hess_part_15(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     };
     let t14332 = t6867 * t14331;
     let t14333 = t14332 + (t6880 * t14327 + t14332);
-    let t14334 = t6889 * t14289 + 4.0 * -t14321 + t6859 * t14297 + p[114] * -t14333;
+    let t14334 = t6889 * t14289 + 4.0 * -t14321 + t6859 * t14297 + p[122] * -t14333;
     let t14336 = if t6846 != 0.0 {
         if t6858 != 0.0 { 0.0 } else { t14310 }
     } else {
@@ -51829,7 +52354,7 @@ fn human_hess_part_15(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     let t14348 = t6869 * t14331;
     let t14349 = t14348 + (t6880 * t14324 + t14348);
     let t14350 = t6840 * t14342;
-    out[218] = t14344 + (t14347 + p[114] * -t14349 + t14344)
+    out[218] = t14344 + (t14347 + p[122] * -t14349 + t14344)
         - (t14350 + (t6902 * t14336 + t14350));
     out[219] = -(t6896 * t14278 - t14273 + t14321 + t14333);
     out[220] = -(t6926 * t14278 - t14277 + t14346 + t14349);
@@ -51889,7 +52414,7 @@ fn human_hess_part_15(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     } else {
         -t14392
     };
-    let t14395 = p[116] * (t7637 * t14394);
+    let t14395 = p[124] * (t7637 * t14394);
     let t14396 = if t7587 != 0.0 { t14395 } else { 0.0 };
     let t14397 = if t7598 != 0.0 { 0.0 } else { t14396 };
     let t14398 = t7591 * t14374;
@@ -51903,7 +52428,7 @@ fn human_hess_part_15(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     } else {
         t14403
     };
-    let t14405 = p[116] * (t7638 * t14404);
+    let t14405 = p[124] * (t7638 * t14404);
     let t14406 = if t7587 != 0.0 { t14405 } else { 0.0 };
     let t14407 = if t7598 != 0.0 { 0.0 } else { t14406 };
     let t14408 = t7799 * t14366 + t7648 * t14407 + (t7802 * t14360 + t7618 * t14397);
@@ -51918,7 +52443,7 @@ fn human_hess_part_15(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     } else {
         t7582 * t14403 + t7627 * t14413
     };
-    let t14416 = t7638 * (p[116] * t14415);
+    let t14416 = t7638 * (p[124] * t14415);
     let t14417 = if t7587 != 0.0 { t14416 } else { 0.0 };
     let t14418 = if t7598 != 0.0 { 0.0 } else { t14417 };
     let t14419 = t7802 * t14367 + t7649 * t14397 + t7569 * t14408 + t14418;
@@ -51936,7 +52461,7 @@ fn human_hess_part_15(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     } else {
         t7582 * t14392 + t7668 * t14413
     };
-    let t14430 = -(t7638 * (p[116] * t14429));
+    let t14430 = -(t7638 * (p[124] * t14429));
     let t14431 = if t7587 != 0.0 { t14430 } else { 0.0 };
     let t14432 = if t7598 != 0.0 { 0.0 } else { t14431 };
     let t14433 = t7799 * t14367 + t7649 * t14407 + t7573 * t14408 + t14432;
@@ -52029,7 +52554,7 @@ fn human_hess_part_15(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     };
     let t14487 = t7561 * t14486 - t7693;
     let t14488 = t14487 + (t7685 * t14389 + t7624 * t14482 + t14487) + t7581 * -t14437;
-    out[221] = t14446 + (t14463 + t14464 + p[114] * -t14478 + t14446) - t14488;
+    out[221] = t14446 + (t14463 + t14464 + p[122] * -t14478 + t14446) - t14488;
     let t14489 = t7574 * t14445;
     let t14490 = t7576 * t14460;
     let t14491 = t14490 + (t7864 * t14384 + t7621 * t14451 + t14490);
@@ -52037,7 +52562,7 @@ fn human_hess_part_15(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
         + (t7842 * t14355 + t7611 * t14438);
     let t14493 = t7591 * t14476;
     let t14494 = t14493 + (t11187 + (t7894 * t14374 + t7602 * t14468) + t14493);
-    let t14495 = t14489 + (t14492 + t8251 * t168 + p[114] * -t14494 + t14489);
+    let t14495 = t14489 + (t14492 + t8251 * t168 + p[122] * -t14494 + t14489);
     let t14496 = t7562 * t14486;
     out[222] = t14495 - (t14496 + (t7661 * t14389 + t7624 * t14480 + t14496));
     out[223] = -(t7804 * t14360 + t7618 * t14408 - t14397 + t14462 + t14478);
@@ -52096,7 +52621,7 @@ fn human_hess_part_15(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     } else {
         -t14536
     };
-    let t14539 = p[116] * (t7637 * t14538);
+    let t14539 = p[124] * (t7637 * t14538);
     let t14540 = if t7587 != 0.0 { t14539 } else { 0.0 };
     let t14541 = if t7598 != 0.0 { 0.0 } else { t14540 };
     let t14542 = t14368 + t7591 * t14519;
@@ -52110,7 +52635,7 @@ fn human_hess_part_15(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     } else {
         t14547
     };
-    let t14549 = p[116] * (t7638 * t14548);
+    let t14549 = p[124] * (t7638 * t14548);
     let t14550 = if t7587 != 0.0 { t14549 } else { 0.0 };
     let t14551 = if t7598 != 0.0 { 0.0 } else { t14550 };
     let t14552 = t7799 * t14512 + t7648 * t14551 + (t7802 * t14507 + t7618 * t14541);
@@ -52125,7 +52650,7 @@ fn human_hess_part_15(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     } else {
         t7582 * t14547 + t7627 * t14557
     };
-    let t14560 = t7638 * (p[116] * t14559);
+    let t14560 = t7638 * (p[124] * t14559);
     let t14561 = if t7587 != 0.0 { t14560 } else { 0.0 };
     let t14562 = if t7598 != 0.0 { 0.0 } else { t14561 };
     let t14563 = t7802 * t14513 + t7649 * t14541 + t7569 * t14552 + t14562;
@@ -52142,7 +52667,7 @@ fn human_hess_part_15(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     } else {
         t7582 * t14536 + t7668 * t14557
     };
-    let t14573 = -(t7638 * (p[116] * t14572));
+    let t14573 = -(t7638 * (p[124] * t14572));
     let t14574 = if t7587 != 0.0 { t14573 } else { 0.0 };
     let t14575 = if t7598 != 0.0 { 0.0 } else { t14574 };
     let t14576 = t7799 * t14513 + t7649 * t14551 + t7573 * t14552 + t14575;
@@ -52230,7 +52755,7 @@ fn human_hess_part_15(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
         t7691 * t14621 + t7690 * (t14531 * t7794)
     };
     let t14624 = t7562 * t14623 - t7693;
-    out[225] = t14586 + (t14602 + t14464 + p[114] * -t14615 + t14586)
+    out[225] = t14586 + (t14602 + t14464 + p[122] * -t14615 + t14586)
         - (t14624 + (t7661 * t14533 + t7624 * t14617 + t14624));
     let t14625 = t7572 * t14599;
     let t14626 = t7804 * t14507 + t7618 * t14552 - t14541
@@ -52265,7 +52790,7 @@ fn human_hess_part_15(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     } else {
         t14644
     };
-    let t14646 = p[116] * (t7638 * t14645);
+    let t14646 = p[124] * (t7638 * t14645);
     let t14647 = if t7587 != 0.0 { t14646 } else { 0.0 };
     let t14648 = if t7598 != 0.0 { 0.0 } else { t14647 };
     let t14649 = t7589 * t14634;
@@ -52275,7 +52800,7 @@ fn human_hess_part_15(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     } else {
         -t14653
     };
-    let t14656 = p[116] * (t7637 * t14655);
+    let t14656 = p[124] * (t7637 * t14655);
     let t14657 = if t7587 != 0.0 { t14656 } else { 0.0 };
     let t14658 = if t7598 != 0.0 { 0.0 } else { t14657 };
     let t14659 = t7648 * t14648 + t7618 * t14658;
@@ -52288,7 +52813,7 @@ fn human_hess_part_15(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     } else {
         t7582 * t14644 + t7627 * t14660
     };
-    let t14669 = t7638 * (p[116] * t14668);
+    let t14669 = t7638 * (p[124] * t14668);
     let t14672 = if t7580 != 0.0 {
         let t14670 = if t7587 != 0.0 { 0.0 } else { t14669 };
         t7640 * t14660 + t7582 * t14661 + t14670
@@ -52302,7 +52827,7 @@ fn human_hess_part_15(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     } else {
         t7582 * t14653 + t7668 * t14660
     };
-    let t14680 = -(t7638 * (p[116] * t14679));
+    let t14680 = -(t7638 * (p[124] * t14679));
     let t14683 = if t7580 != 0.0 {
         let t14681 = if t7587 != 0.0 { 0.0 } else { t14680 };
         t7672 * t14660 + t7582 * t14673 - t14681
@@ -52382,7 +52907,7 @@ fn human_hess_part_15(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     } else {
         t14723
     };
-    let t14725 = p[116] * (t7638 * t14724);
+    let t14725 = p[124] * (t7638 * t14724);
     let t14726 = if t7587 != 0.0 { t14725 } else { 0.0 };
     let t14727 = if t7598 != 0.0 { 0.0 } else { t14726 };
     let t14728 = t7589 * t14713;
@@ -52392,7 +52917,7 @@ fn human_hess_part_15(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     } else {
         -t14732
     };
-    let t14735 = p[116] * (t7637 * t14734);
+    let t14735 = p[124] * (t7637 * t14734);
     let t14736 = if t7587 != 0.0 { t14735 } else { 0.0 };
     let t14737 = if t7598 != 0.0 { 0.0 } else { t14736 };
     let t14738 = -t14719;
@@ -52404,7 +52929,7 @@ fn human_hess_part_15(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     } else {
         t7582 * t14723 + t7627 * t14738
     };
-    let t14747 = t7638 * (p[116] * t14746);
+    let t14747 = t7638 * (p[124] * t14746);
     let t14750 = if t7580 != 0.0 {
         let t14748 = if t7587 != 0.0 { 0.0 } else { t14747 };
         t7640 * t14738 + t7582 * t14739 + t14748
@@ -52416,7 +52941,7 @@ fn human_hess_part_15(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     } else {
         t7582 * t14732 + t7668 * t14738
     };
-    let t14757 = -(t7638 * (p[116] * t14756));
+    let t14757 = -(t7638 * (p[124] * t14756));
     let t14765 = if t7695 != 0.0 {
         0.0
     } else {
@@ -52523,7 +53048,7 @@ fn human_hess_part_15(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     } else {
         -t14823
     };
-    let t14826 = p[116] * (t7276 * t14825);
+    let t14826 = p[124] * (t7276 * t14825);
     let t14827 = if t7226 != 0.0 { t14826 } else { 0.0 };
     let t14828 = if t7237 != 0.0 { 0.0 } else { t14827 };
     let t14829 = t7230 * t14805;
@@ -52537,7 +53062,7 @@ fn human_hess_part_15(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     } else {
         t14834
     };
-    let t14836 = p[116] * (t7277 * t14835);
+    let t14836 = p[124] * (t7277 * t14835);
     let t14837 = if t7226 != 0.0 { t14836 } else { 0.0 };
     let t14838 = if t7237 != 0.0 { 0.0 } else { t14837 };
     let t14839 = t7438 * t14797 + t7287 * t14838 + (t7441 * t14791 + t7257 * t14828);
@@ -52552,7 +53077,7 @@ fn human_hess_part_15(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     } else {
         t7221 * t14834 + t7266 * t14844
     };
-    let t14847 = t7277 * (p[116] * t14846);
+    let t14847 = t7277 * (p[124] * t14846);
     let t14848 = if t7226 != 0.0 { t14847 } else { 0.0 };
     let t14849 = if t7237 != 0.0 { 0.0 } else { t14848 };
     let t14850 = t7441 * t14798 + t7288 * t14828 + t7208 * t14839 + t14849;
@@ -52570,7 +53095,7 @@ fn human_hess_part_15(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     } else {
         t7221 * t14823 + t7307 * t14844
     };
-    let t14861 = -(t7277 * (p[116] * t14860));
+    let t14861 = -(t7277 * (p[124] * t14860));
     let t14862 = if t7226 != 0.0 { t14861 } else { 0.0 };
     let t14863 = if t7237 != 0.0 { 0.0 } else { t14862 };
     let t14864 = t7438 * t14798 + t7288 * t14838 + t7212 * t14839 + t14863;
@@ -52663,7 +53188,7 @@ fn human_hess_part_15(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     };
     let t14918 = t7200 * t14917 - t7332;
     let t14919 = t14918 + (t7324 * t14820 + t7263 * t14913 + t14918) + t7220 * -t14868;
-    out[231] = t14877 + (t14894 + t14895 + p[114] * -t14909 + t14877) - t14919;
+    out[231] = t14877 + (t14894 + t14895 + p[122] * -t14909 + t14877) - t14919;
     let t14920 = t7213 * t14876;
     let t14921 = t7215 * t14891;
     let t14922 = t14921 + (t7503 * t14815 + t7260 * t14882 + t14921);
@@ -52671,7 +53196,7 @@ fn human_hess_part_15(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
         + (t7481 * t14786 + t7250 * t14869);
     let t14924 = t7230 * t14907;
     let t14925 = t14924 + (t11181 + (t7533 * t14805 + t7241 * t14899) + t14924);
-    let t14926 = t14920 + (t14923 + t8237 * t168 + p[114] * -t14925 + t14920);
+    let t14926 = t14920 + (t14923 + t8237 * t168 + p[122] * -t14925 + t14920);
     let t14927 = t7201 * t14917;
     out[232] = t14926 - (t14927 + (t7300 * t14820 + t7263 * t14911 + t14927));
     out[233] = -(t7443 * t14791 + t7257 * t14839 - t14828 + t14893 + t14909);
@@ -52730,7 +53255,7 @@ fn human_hess_part_15(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     } else {
         -t14967
     };
-    let t14970 = p[116] * (t7276 * t14969);
+    let t14970 = p[124] * (t7276 * t14969);
     let t14971 = if t7226 != 0.0 { t14970 } else { 0.0 };
     let t14972 = if t7237 != 0.0 { 0.0 } else { t14971 };
     let t14973 = t14799 + t7230 * t14950;
@@ -52744,7 +53269,7 @@ fn human_hess_part_15(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     } else {
         t14978
     };
-    let t14980 = p[116] * (t7277 * t14979);
+    let t14980 = p[124] * (t7277 * t14979);
     let t14981 = if t7226 != 0.0 { t14980 } else { 0.0 };
     let t14982 = if t7237 != 0.0 { 0.0 } else { t14981 };
     let t14983 = t7438 * t14943 + t7287 * t14982 + (t7441 * t14938 + t7257 * t14972);
@@ -52759,7 +53284,7 @@ fn human_hess_part_15(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     } else {
         t7221 * t14978 + t7266 * t14988
     };
-    let t14991 = t7277 * (p[116] * t14990);
+    let t14991 = t7277 * (p[124] * t14990);
     let t14992 = if t7226 != 0.0 { t14991 } else { 0.0 };
     let t14993 = if t7237 != 0.0 { 0.0 } else { t14992 };
     let t14994 = t7441 * t14944 + t7288 * t14972 + t7208 * t14983 + t14993;
@@ -52776,7 +53301,7 @@ fn human_hess_part_15(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     } else {
         t7221 * t14967 + t7307 * t14988
     };
-    let t15004 = -(t7277 * (p[116] * t15003));
+    let t15004 = -(t7277 * (p[124] * t15003));
     let t15005 = if t7226 != 0.0 { t15004 } else { 0.0 };
     let t15006 = if t7237 != 0.0 { 0.0 } else { t15005 };
     let t15007 = t7438 * t14944 + t7288 * t14982 + t7212 * t14983 + t15006;
@@ -52864,7 +53389,7 @@ fn human_hess_part_15(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
         t7330 * t15052 + t7329 * (t14962 * t7433)
     };
     let t15055 = t7201 * t15054 - t7332;
-    out[235] = t15017 + (t15033 + t14895 + p[114] * -t15046 + t15017)
+    out[235] = t15017 + (t15033 + t14895 + p[122] * -t15046 + t15017)
         - (t15055 + (t7300 * t14964 + t7263 * t15048 + t15055));
     let t15056 = t7211 * t15030;
     let t15057 = t7443 * t14938 + t7257 * t14983 - t14972
@@ -52899,7 +53424,7 @@ fn human_hess_part_15(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     } else {
         t15075
     };
-    let t15077 = p[116] * (t7277 * t15076);
+    let t15077 = p[124] * (t7277 * t15076);
     let t15078 = if t7226 != 0.0 { t15077 } else { 0.0 };
     let t15079 = if t7237 != 0.0 { 0.0 } else { t15078 };
     let t15080 = t7228 * t15065;
@@ -52909,7 +53434,7 @@ fn human_hess_part_15(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     } else {
         -t15084
     };
-    let t15087 = p[116] * (t7276 * t15086);
+    let t15087 = p[124] * (t7276 * t15086);
     let t15088 = if t7226 != 0.0 { t15087 } else { 0.0 };
     let t15089 = if t7237 != 0.0 { 0.0 } else { t15088 };
     let t15090 = t7287 * t15079 + t7257 * t15089;
@@ -52922,7 +53447,7 @@ fn human_hess_part_15(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     } else {
         t7221 * t15075 + t7266 * t15091
     };
-    let t15100 = t7277 * (p[116] * t15099);
+    let t15100 = t7277 * (p[124] * t15099);
     let t15103 = if t7219 != 0.0 {
         let t15101 = if t7226 != 0.0 { 0.0 } else { t15100 };
         t7279 * t15091 + t7221 * t15092 + t15101
@@ -52936,7 +53461,7 @@ fn human_hess_part_15(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     } else {
         t7221 * t15084 + t7307 * t15091
     };
-    let t15111 = -(t7277 * (p[116] * t15110));
+    let t15111 = -(t7277 * (p[124] * t15110));
     let t15114 = if t7219 != 0.0 {
         let t15112 = if t7226 != 0.0 { 0.0 } else { t15111 };
         t7311 * t15091 + t7221 * t15104 - t15112
@@ -53024,7 +53549,7 @@ fn human_hess_part_15(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     } else {
         t15154
     };
-    let t15156 = p[116] * (t7277 * t15155);
+    let t15156 = p[124] * (t7277 * t15155);
     w[8] = t15156;
     let t15157 = if t7226 != 0.0 { t15156 } else { 0.0 };
     w[9] = t15157;
@@ -53209,7 +53734,7 @@ fn human_hess_part_16(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     } else {
         -t15163
     };
-    let t15166 = p[116] * (t7276 * t15165);
+    let t15166 = p[124] * (t7276 * t15165);
     let t15167 = if t7226 != 0.0 { t15166 } else { 0.0 };
     let t15168 = if t7237 != 0.0 { 0.0 } else { t15167 };
     let t15169 = -t15150;
@@ -53221,7 +53746,7 @@ fn human_hess_part_16(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     } else {
         t7221 * t15154 + t7266 * t15169
     };
-    let t15178 = t7277 * (p[116] * t15177);
+    let t15178 = t7277 * (p[124] * t15177);
     let t15181 = if t7219 != 0.0 {
         let t15179 = if t7226 != 0.0 { 0.0 } else { t15178 };
         t7279 * t15169 + t7221 * t15170 + t15179
@@ -53233,7 +53758,7 @@ fn human_hess_part_16(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     } else {
         t7221 * t15163 + t7307 * t15169
     };
-    let t15188 = -(t7277 * (p[116] * t15187));
+    let t15188 = -(t7277 * (p[124] * t15187));
     let t15196 = if t7334 != 0.0 {
         0.0
     } else {
@@ -53340,7 +53865,7 @@ fn human_hess_part_16(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     } else {
         -t15254
     };
-    let t15257 = p[116] * (t6915 * t15256);
+    let t15257 = p[124] * (t6915 * t15256);
     let t15258 = if t6865 != 0.0 { t15257 } else { 0.0 };
     let t15259 = if t6876 != 0.0 { 0.0 } else { t15258 };
     let t15260 = t6869 * t15236;
@@ -53354,7 +53879,7 @@ fn human_hess_part_16(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     } else {
         t15265
     };
-    let t15267 = p[116] * (t6916 * t15266);
+    let t15267 = p[124] * (t6916 * t15266);
     let t15268 = if t6865 != 0.0 { t15267 } else { 0.0 };
     let t15269 = if t6876 != 0.0 { 0.0 } else { t15268 };
     let t15270 = t7077 * t15228 + t6926 * t15269 + (t7080 * t15222 + t6896 * t15259);
@@ -53369,7 +53894,7 @@ fn human_hess_part_16(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     } else {
         t6860 * t15265 + t6905 * t15275
     };
-    let t15278 = t6916 * (p[116] * t15277);
+    let t15278 = t6916 * (p[124] * t15277);
     let t15279 = if t6865 != 0.0 { t15278 } else { 0.0 };
     let t15280 = if t6876 != 0.0 { 0.0 } else { t15279 };
     let t15281 = t7080 * t15229 + t6927 * t15259 + t6847 * t15270 + t15280;
@@ -53387,7 +53912,7 @@ fn human_hess_part_16(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     } else {
         t6860 * t15254 + t6946 * t15275
     };
-    let t15292 = -(t6916 * (p[116] * t15291));
+    let t15292 = -(t6916 * (p[124] * t15291));
     let t15293 = if t6865 != 0.0 { t15292 } else { 0.0 };
     let t15294 = if t6876 != 0.0 { 0.0 } else { t15293 };
     let t15295 = t7077 * t15229 + t6927 * t15269 + t6851 * t15270 + t15294;
@@ -53480,7 +54005,7 @@ fn human_hess_part_16(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     };
     let t15349 = t6839 * t15348 - t6971;
     let t15350 = t15349 + (t6963 * t15251 + t6902 * t15344 + t15349) + t6859 * -t15299;
-    out[241] = t15308 + (t15325 + t15326 + p[114] * -t15340 + t15308) - t15350;
+    out[241] = t15308 + (t15325 + t15326 + p[122] * -t15340 + t15308) - t15350;
     let t15351 = t6852 * t15307;
     let t15352 = t6854 * t15322;
     let t15353 = t15352 + (t7142 * t15246 + t6899 * t15313 + t15352);
@@ -53488,7 +54013,7 @@ fn human_hess_part_16(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
         + (t7120 * t15217 + t6889 * t15300);
     let t15355 = t6869 * t15338;
     let t15356 = t15355 + (t11174 + (t7172 * t15236 + t6880 * t15330) + t15355);
-    let t15357 = t15351 + (t15354 + t8223 * t168 + p[114] * -t15356 + t15351);
+    let t15357 = t15351 + (t15354 + t8223 * t168 + p[122] * -t15356 + t15351);
     let t15358 = t6840 * t15348;
     out[242] = t15357 - (t15358 + (t6939 * t15251 + t6902 * t15342 + t15358));
     out[243] = -(t7082 * t15222 + t6896 * t15270 - t15259 + t15324 + t15340);
@@ -53547,7 +54072,7 @@ fn human_hess_part_16(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     } else {
         -t15398
     };
-    let t15401 = p[116] * (t6915 * t15400);
+    let t15401 = p[124] * (t6915 * t15400);
     let t15402 = if t6865 != 0.0 { t15401 } else { 0.0 };
     let t15403 = if t6876 != 0.0 { 0.0 } else { t15402 };
     let t15404 = t15230 + t6869 * t15381;
@@ -53561,7 +54086,7 @@ fn human_hess_part_16(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     } else {
         t15409
     };
-    let t15411 = p[116] * (t6916 * t15410);
+    let t15411 = p[124] * (t6916 * t15410);
     let t15412 = if t6865 != 0.0 { t15411 } else { 0.0 };
     let t15413 = if t6876 != 0.0 { 0.0 } else { t15412 };
     let t15414 = t7077 * t15374 + t6926 * t15413 + (t7080 * t15369 + t6896 * t15403);
@@ -53576,7 +54101,7 @@ fn human_hess_part_16(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     } else {
         t6860 * t15409 + t6905 * t15419
     };
-    let t15422 = t6916 * (p[116] * t15421);
+    let t15422 = t6916 * (p[124] * t15421);
     let t15423 = if t6865 != 0.0 { t15422 } else { 0.0 };
     let t15424 = if t6876 != 0.0 { 0.0 } else { t15423 };
     let t15425 = t7080 * t15375 + t6927 * t15403 + t6847 * t15414 + t15424;
@@ -53593,7 +54118,7 @@ fn human_hess_part_16(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     } else {
         t6860 * t15398 + t6946 * t15419
     };
-    let t15435 = -(t6916 * (p[116] * t15434));
+    let t15435 = -(t6916 * (p[124] * t15434));
     let t15436 = if t6865 != 0.0 { t15435 } else { 0.0 };
     let t15437 = if t6876 != 0.0 { 0.0 } else { t15436 };
     let t15438 = t7077 * t15375 + t6927 * t15413 + t6851 * t15414 + t15437;
@@ -53681,7 +54206,7 @@ fn human_hess_part_16(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
         t6969 * t15483 + t6968 * (t15393 * t7072)
     };
     let t15486 = t6840 * t15485 - t6971;
-    out[245] = t15448 + (t15464 + t15326 + p[114] * -t15477 + t15448)
+    out[245] = t15448 + (t15464 + t15326 + p[122] * -t15477 + t15448)
         - (t15486 + (t6939 * t15395 + t6902 * t15479 + t15486));
     let t15487 = t6850 * t15461;
     let t15488 = t7082 * t15369 + t6896 * t15414 - t15403
@@ -53716,7 +54241,7 @@ fn human_hess_part_16(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     } else {
         t15506
     };
-    let t15508 = p[116] * (t6916 * t15507);
+    let t15508 = p[124] * (t6916 * t15507);
     let t15509 = if t6865 != 0.0 { t15508 } else { 0.0 };
     let t15510 = if t6876 != 0.0 { 0.0 } else { t15509 };
     let t15511 = t6867 * t15496;
@@ -53726,7 +54251,7 @@ fn human_hess_part_16(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     } else {
         -t15515
     };
-    let t15518 = p[116] * (t6915 * t15517);
+    let t15518 = p[124] * (t6915 * t15517);
     let t15519 = if t6865 != 0.0 { t15518 } else { 0.0 };
     let t15520 = if t6876 != 0.0 { 0.0 } else { t15519 };
     let t15521 = t6926 * t15510 + t6896 * t15520;
@@ -53739,7 +54264,7 @@ fn human_hess_part_16(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     } else {
         t6860 * t15506 + t6905 * t15522
     };
-    let t15531 = t6916 * (p[116] * t15530);
+    let t15531 = t6916 * (p[124] * t15530);
     let t15534 = if t6858 != 0.0 {
         let t15532 = if t6865 != 0.0 { 0.0 } else { t15531 };
         t6918 * t15522 + t6860 * t15523 + t15532
@@ -53753,7 +54278,7 @@ fn human_hess_part_16(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     } else {
         t6860 * t15515 + t6946 * t15522
     };
-    let t15542 = -(t6916 * (p[116] * t15541));
+    let t15542 = -(t6916 * (p[124] * t15541));
     let t15545 = if t6858 != 0.0 {
         let t15543 = if t6865 != 0.0 { 0.0 } else { t15542 };
         t6950 * t15522 + t6860 * t15535 - t15543
@@ -53833,7 +54358,7 @@ fn human_hess_part_16(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     } else {
         t15585
     };
-    let t15587 = p[116] * (t6916 * t15586);
+    let t15587 = p[124] * (t6916 * t15586);
     let t15588 = if t6865 != 0.0 { t15587 } else { 0.0 };
     let t15589 = if t6876 != 0.0 { 0.0 } else { t15588 };
     let t15590 = t6867 * t15575;
@@ -53843,7 +54368,7 @@ fn human_hess_part_16(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     } else {
         -t15594
     };
-    let t15597 = p[116] * (t6915 * t15596);
+    let t15597 = p[124] * (t6915 * t15596);
     let t15598 = if t6865 != 0.0 { t15597 } else { 0.0 };
     let t15599 = if t6876 != 0.0 { 0.0 } else { t15598 };
     let t15600 = -t15581;
@@ -53855,7 +54380,7 @@ fn human_hess_part_16(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     } else {
         t6860 * t15585 + t6905 * t15600
     };
-    let t15609 = t6916 * (p[116] * t15608);
+    let t15609 = t6916 * (p[124] * t15608);
     let t15612 = if t6858 != 0.0 {
         let t15610 = if t6865 != 0.0 { 0.0 } else { t15609 };
         t6918 * t15600 + t6860 * t15601 + t15610
@@ -53867,7 +54392,7 @@ fn human_hess_part_16(x: &[f64], p: &[f64], w: &mut [f64; 1846], out: &mut [f64]
     } else {
         t6860 * t15594 + t6946 * t15600
     };
-    let t15619 = -(t6916 * (p[116] * t15618));
+    let t15619 = -(t6916 * (p[124] * t15618));
     let t15627 = if t6973 != 0.0 {
         0.0
     } else {
@@ -54034,7 +54559,7 @@ pub static HUMAN_ROW_NAMES: [&str; 45usize] = [
     "ORCA vs other human 2 case region (cut-off circle)",
     "ORCA vs other human 2 case region (leg side)",
 ];
-/// `bounds_eval`: `x: [f64; 0]`, `p: [f64; 1569]` -> `out: [f64; 1662]` (2702 DAG nodes).
+/// `bounds_eval`: `x: [f64; 0]`, `p: [f64; 1577]` -> `out: [f64; 1662]` (2702 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -54047,7 +54572,7 @@ pub static HUMAN_ROW_NAMES: [&str; 45usize] = [
 )]
 pub fn bounds_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.is_empty() && p.len() == 1569 && out.len() == 1662,
+        x.is_empty() && p.len() == 1577 && out.len() == 1662,
         "bounds_eval: wrong slice lengths"
     );
     let mut w = [0.0f64; 1];
@@ -54293,23 +54818,23 @@ fn bounds_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     out[828] = -2e19;
     out[829] = -2e19;
     out[830] = -2e19;
-    out[23] = p[108];
-    out[124] = p[108];
-    out[225] = p[108];
-    out[326] = p[108];
-    out[427] = p[108];
-    out[528] = p[108];
-    out[629] = p[108];
-    out[730] = p[108];
-    out[855] = p[110];
-    out[956] = p[110];
-    out[1057] = p[110];
-    out[1158] = p[110];
-    out[1259] = p[110];
-    out[1360] = p[110];
-    out[1461] = p[110];
-    out[1562] = p[110];
-    let t0 = -p[110];
+    out[23] = p[116];
+    out[124] = p[116];
+    out[225] = p[116];
+    out[326] = p[116];
+    out[427] = p[116];
+    out[528] = p[116];
+    out[629] = p[116];
+    out[730] = p[116];
+    out[855] = p[118];
+    out[956] = p[118];
+    out[1057] = p[118];
+    out[1158] = p[118];
+    out[1259] = p[118];
+    out[1360] = p[118];
+    out[1461] = p[118];
+    out[1562] = p[118];
+    let t0 = -p[118];
     out[24] = t0;
     out[125] = t0;
     out[226] = t0;
@@ -54318,7 +54843,7 @@ fn bounds_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     out[529] = t0;
     out[630] = t0;
     out[731] = t0;
-    let t1 = p[128] * p[177] * (1.0 - p[178]);
+    let t1 = p[136] * p[185] * (1.0 - p[186]);
     out[85] = 0.0;
     out[86] = 0.0;
     out[87] = 0.0;
@@ -54448,117 +54973,117 @@ fn bounds_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     out[806] = 0.0;
     out[807] = 0.0;
     out[26] = if t1 != 0.0 { -2e19 } else { 0.0 };
-    let t2 = p[128] * p[179] * (1.0 - p[180]);
+    let t2 = p[136] * p[187] * (1.0 - p[188]);
     out[27] = if t2 != 0.0 { -2e19 } else { 0.0 };
-    let t3 = p[128] * p[181] * (1.0 - p[182]);
+    let t3 = p[136] * p[189] * (1.0 - p[190]);
     out[28] = if t3 != 0.0 { -2e19 } else { 0.0 };
-    let t4 = p[128] * p[183] * (1.0 - p[184]);
+    let t4 = p[136] * p[191] * (1.0 - p[192]);
     out[29] = if t4 != 0.0 { -2e19 } else { 0.0 };
-    let t5 = p[128] * p[185] * (1.0 - p[186]);
+    let t5 = p[136] * p[193] * (1.0 - p[194]);
     out[30] = if t5 != 0.0 { -2e19 } else { 0.0 };
-    let t6 = p[128] * p[187] * (1.0 - p[188]);
+    let t6 = p[136] * p[195] * (1.0 - p[196]);
     out[31] = if t6 != 0.0 { -2e19 } else { 0.0 };
-    let t7 = p[128] * p[189] * (1.0 - p[190]);
+    let t7 = p[136] * p[197] * (1.0 - p[198]);
     out[32] = if t7 != 0.0 { -2e19 } else { 0.0 };
-    let t8 = p[128] * p[191] * (1.0 - p[192]);
+    let t8 = p[136] * p[199] * (1.0 - p[200]);
     out[33] = if t8 != 0.0 { -2e19 } else { 0.0 };
-    let t9 = p[128] * p[193] * (1.0 - p[194]);
+    let t9 = p[136] * p[201] * (1.0 - p[202]);
     out[34] = if t9 != 0.0 { -2e19 } else { 0.0 };
-    let t10 = p[128] * p[195] * (1.0 - p[196]);
+    let t10 = p[136] * p[203] * (1.0 - p[204]);
     out[35] = if t10 != 0.0 { -2e19 } else { 0.0 };
-    let t11 = p[128] * p[197] * (1.0 - p[198]);
+    let t11 = p[136] * p[205] * (1.0 - p[206]);
     out[36] = if t11 != 0.0 { -2e19 } else { 0.0 };
-    let t12 = p[128] * p[199] * (1.0 - p[200]);
+    let t12 = p[136] * p[207] * (1.0 - p[208]);
     out[37] = if t12 != 0.0 { -2e19 } else { 0.0 };
-    let t13 = p[128] * p[201] * (1.0 - p[202]);
+    let t13 = p[136] * p[209] * (1.0 - p[210]);
     out[38] = if t13 != 0.0 { -2e19 } else { 0.0 };
-    let t14 = p[128] * p[203] * (1.0 - p[204]);
+    let t14 = p[136] * p[211] * (1.0 - p[212]);
     out[39] = if t14 != 0.0 { -2e19 } else { 0.0 };
-    let t15 = p[128] * p[221] * (1.0 - p[222]);
+    let t15 = p[136] * p[229] * (1.0 - p[230]);
     out[41] = if t15 != 0.0 { -2e19 } else { 0.0 };
-    let t16 = p[128] * p[223] * (1.0 - p[224]);
+    let t16 = p[136] * p[231] * (1.0 - p[232]);
     out[42] = if t16 != 0.0 { -2e19 } else { 0.0 };
-    let t17 = p[128] * p[225] * (1.0 - p[226]);
+    let t17 = p[136] * p[233] * (1.0 - p[234]);
     out[43] = if t17 != 0.0 { -2e19 } else { 0.0 };
-    let t18 = p[128] * p[227] * (1.0 - p[228]);
+    let t18 = p[136] * p[235] * (1.0 - p[236]);
     out[44] = if t18 != 0.0 { -2e19 } else { 0.0 };
-    let t19 = p[128] * p[229] * (1.0 - p[230]);
+    let t19 = p[136] * p[237] * (1.0 - p[238]);
     out[45] = if t19 != 0.0 { -2e19 } else { 0.0 };
-    let t20 = p[128] * p[231] * (1.0 - p[232]);
+    let t20 = p[136] * p[239] * (1.0 - p[240]);
     out[46] = if t20 != 0.0 { -2e19 } else { 0.0 };
-    let t21 = p[128] * p[233] * (1.0 - p[234]);
+    let t21 = p[136] * p[241] * (1.0 - p[242]);
     out[47] = if t21 != 0.0 { -2e19 } else { 0.0 };
-    let t22 = p[128] * p[235] * (1.0 - p[236]);
+    let t22 = p[136] * p[243] * (1.0 - p[244]);
     out[48] = if t22 != 0.0 { -2e19 } else { 0.0 };
-    let t23 = p[128] * p[237] * (1.0 - p[238]);
+    let t23 = p[136] * p[245] * (1.0 - p[246]);
     out[49] = if t23 != 0.0 { -2e19 } else { 0.0 };
-    let t24 = p[128] * p[239] * (1.0 - p[240]);
+    let t24 = p[136] * p[247] * (1.0 - p[248]);
     out[50] = if t24 != 0.0 { -2e19 } else { 0.0 };
-    let t25 = p[128] * p[241] * (1.0 - p[242]);
+    let t25 = p[136] * p[249] * (1.0 - p[250]);
     out[51] = if t25 != 0.0 { -2e19 } else { 0.0 };
-    let t26 = p[128] * p[243] * (1.0 - p[244]);
+    let t26 = p[136] * p[251] * (1.0 - p[252]);
     out[52] = if t26 != 0.0 { -2e19 } else { 0.0 };
-    let t27 = p[128] * p[245] * (1.0 - p[246]);
+    let t27 = p[136] * p[253] * (1.0 - p[254]);
     out[53] = if t27 != 0.0 { -2e19 } else { 0.0 };
-    let t28 = p[128] * p[247] * (1.0 - p[248]);
+    let t28 = p[136] * p[255] * (1.0 - p[256]);
     out[54] = if t28 != 0.0 { -2e19 } else { 0.0 };
-    let t29 = p[128] * p[265] * (1.0 - p[266]);
+    let t29 = p[136] * p[273] * (1.0 - p[274]);
     out[56] = if t29 != 0.0 { -2e19 } else { 0.0 };
-    let t30 = p[128] * p[267] * (1.0 - p[268]);
+    let t30 = p[136] * p[275] * (1.0 - p[276]);
     out[57] = if t30 != 0.0 { -2e19 } else { 0.0 };
-    let t31 = p[128] * p[269] * (1.0 - p[270]);
+    let t31 = p[136] * p[277] * (1.0 - p[278]);
     out[58] = if t31 != 0.0 { -2e19 } else { 0.0 };
-    let t32 = p[128] * p[271] * (1.0 - p[272]);
+    let t32 = p[136] * p[279] * (1.0 - p[280]);
     out[59] = if t32 != 0.0 { -2e19 } else { 0.0 };
-    let t33 = p[128] * p[273] * (1.0 - p[274]);
+    let t33 = p[136] * p[281] * (1.0 - p[282]);
     out[60] = if t33 != 0.0 { -2e19 } else { 0.0 };
-    let t34 = p[128] * p[275] * (1.0 - p[276]);
+    let t34 = p[136] * p[283] * (1.0 - p[284]);
     out[61] = if t34 != 0.0 { -2e19 } else { 0.0 };
-    let t35 = p[128] * p[277] * (1.0 - p[278]);
+    let t35 = p[136] * p[285] * (1.0 - p[286]);
     out[62] = if t35 != 0.0 { -2e19 } else { 0.0 };
-    let t36 = p[128] * p[279] * (1.0 - p[280]);
+    let t36 = p[136] * p[287] * (1.0 - p[288]);
     out[63] = if t36 != 0.0 { -2e19 } else { 0.0 };
-    let t37 = p[128] * p[281] * (1.0 - p[282]);
+    let t37 = p[136] * p[289] * (1.0 - p[290]);
     out[64] = if t37 != 0.0 { -2e19 } else { 0.0 };
-    let t38 = p[128] * p[283] * (1.0 - p[284]);
+    let t38 = p[136] * p[291] * (1.0 - p[292]);
     out[65] = if t38 != 0.0 { -2e19 } else { 0.0 };
-    let t39 = p[128] * p[285] * (1.0 - p[286]);
+    let t39 = p[136] * p[293] * (1.0 - p[294]);
     out[66] = if t39 != 0.0 { -2e19 } else { 0.0 };
-    let t40 = p[128] * p[287] * (1.0 - p[288]);
+    let t40 = p[136] * p[295] * (1.0 - p[296]);
     out[67] = if t40 != 0.0 { -2e19 } else { 0.0 };
-    let t41 = p[128] * p[289] * (1.0 - p[290]);
+    let t41 = p[136] * p[297] * (1.0 - p[298]);
     out[68] = if t41 != 0.0 { -2e19 } else { 0.0 };
-    let t42 = p[128] * p[291] * (1.0 - p[292]);
+    let t42 = p[136] * p[299] * (1.0 - p[300]);
     out[69] = if t42 != 0.0 { -2e19 } else { 0.0 };
-    let t43 = p[128] * p[309] * (1.0 - p[310]);
+    let t43 = p[136] * p[317] * (1.0 - p[318]);
     out[71] = if t43 != 0.0 { -2e19 } else { 0.0 };
-    let t44 = p[128] * p[311] * (1.0 - p[312]);
+    let t44 = p[136] * p[319] * (1.0 - p[320]);
     out[72] = if t44 != 0.0 { -2e19 } else { 0.0 };
-    let t45 = p[128] * p[313] * (1.0 - p[314]);
+    let t45 = p[136] * p[321] * (1.0 - p[322]);
     out[73] = if t45 != 0.0 { -2e19 } else { 0.0 };
-    let t46 = p[128] * p[315] * (1.0 - p[316]);
+    let t46 = p[136] * p[323] * (1.0 - p[324]);
     out[74] = if t46 != 0.0 { -2e19 } else { 0.0 };
-    let t47 = p[128] * p[317] * (1.0 - p[318]);
+    let t47 = p[136] * p[325] * (1.0 - p[326]);
     out[75] = if t47 != 0.0 { -2e19 } else { 0.0 };
-    let t48 = p[128] * p[319] * (1.0 - p[320]);
+    let t48 = p[136] * p[327] * (1.0 - p[328]);
     out[76] = if t48 != 0.0 { -2e19 } else { 0.0 };
-    let t49 = p[128] * p[321] * (1.0 - p[322]);
+    let t49 = p[136] * p[329] * (1.0 - p[330]);
     out[77] = if t49 != 0.0 { -2e19 } else { 0.0 };
-    let t50 = p[128] * p[323] * (1.0 - p[324]);
+    let t50 = p[136] * p[331] * (1.0 - p[332]);
     out[78] = if t50 != 0.0 { -2e19 } else { 0.0 };
-    let t51 = p[128] * p[325] * (1.0 - p[326]);
+    let t51 = p[136] * p[333] * (1.0 - p[334]);
     out[79] = if t51 != 0.0 { -2e19 } else { 0.0 };
-    let t52 = p[128] * p[327] * (1.0 - p[328]);
+    let t52 = p[136] * p[335] * (1.0 - p[336]);
     out[80] = if t52 != 0.0 { -2e19 } else { 0.0 };
-    let t53 = p[128] * p[329] * (1.0 - p[330]);
+    let t53 = p[136] * p[337] * (1.0 - p[338]);
     out[81] = if t53 != 0.0 { -2e19 } else { 0.0 };
-    let t54 = p[128] * p[331] * (1.0 - p[332]);
+    let t54 = p[136] * p[339] * (1.0 - p[340]);
     out[82] = if t54 != 0.0 { -2e19 } else { 0.0 };
-    let t55 = p[128] * p[333] * (1.0 - p[334]);
+    let t55 = p[136] * p[341] * (1.0 - p[342]);
     out[83] = if t55 != 0.0 { -2e19 } else { 0.0 };
-    let t56 = p[128] * p[335] * (1.0 - p[336]);
+    let t56 = p[136] * p[343] * (1.0 - p[344]);
     out[84] = if t56 != 0.0 { -2e19 } else { 0.0 };
-    let t57 = -p[112];
+    let t57 = -p[120];
     out[106] = t57;
     out[207] = t57;
     out[308] = t57;
@@ -54567,15 +55092,15 @@ fn bounds_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     out[611] = t57;
     out[712] = t57;
     out[813] = t57;
-    out[938] = p[113];
-    out[1039] = p[113];
-    out[1140] = p[113];
-    out[1241] = p[113];
-    out[1342] = p[113];
-    out[1443] = p[113];
-    out[1544] = p[113];
-    out[1645] = p[113];
-    let t58 = -p[113];
+    out[938] = p[121];
+    out[1039] = p[121];
+    out[1140] = p[121];
+    out[1241] = p[121];
+    out[1342] = p[121];
+    out[1443] = p[121];
+    out[1544] = p[121];
+    out[1645] = p[121];
+    let t58 = -p[121];
     out[107] = t58;
     out[208] = t58;
     out[309] = t58;
@@ -54584,91 +55109,91 @@ fn bounds_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     out[612] = t58;
     out[713] = t58;
     out[814] = t58;
-    let t59 = p[128] * p[353] * (1.0 - p[354]);
+    let t59 = p[136] * p[361] * (1.0 - p[362]);
     out[127] = if t59 != 0.0 { -2e19 } else { 0.0 };
-    let t60 = p[128] * p[355] * (1.0 - p[356]);
+    let t60 = p[136] * p[363] * (1.0 - p[364]);
     out[128] = if t60 != 0.0 { -2e19 } else { 0.0 };
-    let t61 = p[128] * p[357] * (1.0 - p[358]);
+    let t61 = p[136] * p[365] * (1.0 - p[366]);
     out[129] = if t61 != 0.0 { -2e19 } else { 0.0 };
-    let t62 = p[128] * p[359] * (1.0 - p[360]);
+    let t62 = p[136] * p[367] * (1.0 - p[368]);
     out[130] = if t62 != 0.0 { -2e19 } else { 0.0 };
-    let t63 = p[128] * p[361] * (1.0 - p[362]);
+    let t63 = p[136] * p[369] * (1.0 - p[370]);
     out[131] = if t63 != 0.0 { -2e19 } else { 0.0 };
-    let t64 = p[128] * p[363] * (1.0 - p[364]);
+    let t64 = p[136] * p[371] * (1.0 - p[372]);
     out[132] = if t64 != 0.0 { -2e19 } else { 0.0 };
-    let t65 = p[128] * p[365] * (1.0 - p[366]);
+    let t65 = p[136] * p[373] * (1.0 - p[374]);
     out[133] = if t65 != 0.0 { -2e19 } else { 0.0 };
-    let t66 = p[128] * p[367] * (1.0 - p[368]);
+    let t66 = p[136] * p[375] * (1.0 - p[376]);
     out[134] = if t66 != 0.0 { -2e19 } else { 0.0 };
-    let t67 = p[128] * p[369] * (1.0 - p[370]);
+    let t67 = p[136] * p[377] * (1.0 - p[378]);
     out[135] = if t67 != 0.0 { -2e19 } else { 0.0 };
-    let t68 = p[128] * p[371] * (1.0 - p[372]);
+    let t68 = p[136] * p[379] * (1.0 - p[380]);
     out[136] = if t68 != 0.0 { -2e19 } else { 0.0 };
-    let t69 = p[128] * p[373] * (1.0 - p[374]);
+    let t69 = p[136] * p[381] * (1.0 - p[382]);
     out[137] = if t69 != 0.0 { -2e19 } else { 0.0 };
-    let t70 = p[128] * p[375] * (1.0 - p[376]);
+    let t70 = p[136] * p[383] * (1.0 - p[384]);
     out[138] = if t70 != 0.0 { -2e19 } else { 0.0 };
-    let t71 = p[128] * p[377] * (1.0 - p[378]);
+    let t71 = p[136] * p[385] * (1.0 - p[386]);
     out[139] = if t71 != 0.0 { -2e19 } else { 0.0 };
-    let t72 = p[128] * p[379] * (1.0 - p[380]);
+    let t72 = p[136] * p[387] * (1.0 - p[388]);
     out[140] = if t72 != 0.0 { -2e19 } else { 0.0 };
-    let t73 = p[128] * p[397] * (1.0 - p[398]);
+    let t73 = p[136] * p[405] * (1.0 - p[406]);
     out[142] = if t73 != 0.0 { -2e19 } else { 0.0 };
-    let t74 = p[128] * p[399] * (1.0 - p[400]);
+    let t74 = p[136] * p[407] * (1.0 - p[408]);
     out[143] = if t74 != 0.0 { -2e19 } else { 0.0 };
-    let t75 = p[128] * p[401] * (1.0 - p[402]);
+    let t75 = p[136] * p[409] * (1.0 - p[410]);
     out[144] = if t75 != 0.0 { -2e19 } else { 0.0 };
-    let t76 = p[128] * p[403] * (1.0 - p[404]);
+    let t76 = p[136] * p[411] * (1.0 - p[412]);
     out[145] = if t76 != 0.0 { -2e19 } else { 0.0 };
-    let t77 = p[128] * p[405] * (1.0 - p[406]);
+    let t77 = p[136] * p[413] * (1.0 - p[414]);
     out[146] = if t77 != 0.0 { -2e19 } else { 0.0 };
-    let t78 = p[128] * p[407] * (1.0 - p[408]);
+    let t78 = p[136] * p[415] * (1.0 - p[416]);
     out[147] = if t78 != 0.0 { -2e19 } else { 0.0 };
-    let t79 = p[128] * p[409] * (1.0 - p[410]);
+    let t79 = p[136] * p[417] * (1.0 - p[418]);
     out[148] = if t79 != 0.0 { -2e19 } else { 0.0 };
-    let t80 = p[128] * p[411] * (1.0 - p[412]);
+    let t80 = p[136] * p[419] * (1.0 - p[420]);
     out[149] = if t80 != 0.0 { -2e19 } else { 0.0 };
-    let t81 = p[128] * p[413] * (1.0 - p[414]);
+    let t81 = p[136] * p[421] * (1.0 - p[422]);
     out[150] = if t81 != 0.0 { -2e19 } else { 0.0 };
-    let t82 = p[128] * p[415] * (1.0 - p[416]);
+    let t82 = p[136] * p[423] * (1.0 - p[424]);
     out[151] = if t82 != 0.0 { -2e19 } else { 0.0 };
-    let t83 = p[128] * p[417] * (1.0 - p[418]);
+    let t83 = p[136] * p[425] * (1.0 - p[426]);
     out[152] = if t83 != 0.0 { -2e19 } else { 0.0 };
-    let t84 = p[128] * p[419] * (1.0 - p[420]);
+    let t84 = p[136] * p[427] * (1.0 - p[428]);
     out[153] = if t84 != 0.0 { -2e19 } else { 0.0 };
-    let t85 = p[128] * p[421] * (1.0 - p[422]);
+    let t85 = p[136] * p[429] * (1.0 - p[430]);
     out[154] = if t85 != 0.0 { -2e19 } else { 0.0 };
-    let t86 = p[128] * p[423] * (1.0 - p[424]);
+    let t86 = p[136] * p[431] * (1.0 - p[432]);
     out[155] = if t86 != 0.0 { -2e19 } else { 0.0 };
-    let t87 = p[128] * p[441] * (1.0 - p[442]);
+    let t87 = p[136] * p[449] * (1.0 - p[450]);
     out[157] = if t87 != 0.0 { -2e19 } else { 0.0 };
-    let t88 = p[128] * p[443] * (1.0 - p[444]);
+    let t88 = p[136] * p[451] * (1.0 - p[452]);
     out[158] = if t88 != 0.0 { -2e19 } else { 0.0 };
-    let t89 = p[128] * p[445] * (1.0 - p[446]);
+    let t89 = p[136] * p[453] * (1.0 - p[454]);
     out[159] = if t89 != 0.0 { -2e19 } else { 0.0 };
-    let t90 = p[128] * p[447] * (1.0 - p[448]);
+    let t90 = p[136] * p[455] * (1.0 - p[456]);
     out[160] = if t90 != 0.0 { -2e19 } else { 0.0 };
-    let t91 = p[128] * p[449] * (1.0 - p[450]);
+    let t91 = p[136] * p[457] * (1.0 - p[458]);
     out[161] = if t91 != 0.0 { -2e19 } else { 0.0 };
-    let t92 = p[128] * p[451] * (1.0 - p[452]);
+    let t92 = p[136] * p[459] * (1.0 - p[460]);
     out[162] = if t92 != 0.0 { -2e19 } else { 0.0 };
-    let t93 = p[128] * p[453] * (1.0 - p[454]);
+    let t93 = p[136] * p[461] * (1.0 - p[462]);
     out[163] = if t93 != 0.0 { -2e19 } else { 0.0 };
-    let t94 = p[128] * p[455] * (1.0 - p[456]);
+    let t94 = p[136] * p[463] * (1.0 - p[464]);
     out[164] = if t94 != 0.0 { -2e19 } else { 0.0 };
-    let t95 = p[128] * p[457] * (1.0 - p[458]);
+    let t95 = p[136] * p[465] * (1.0 - p[466]);
     out[165] = if t95 != 0.0 { -2e19 } else { 0.0 };
-    let t96 = p[128] * p[459] * (1.0 - p[460]);
+    let t96 = p[136] * p[467] * (1.0 - p[468]);
     out[166] = if t96 != 0.0 { -2e19 } else { 0.0 };
-    let t97 = p[128] * p[461] * (1.0 - p[462]);
+    let t97 = p[136] * p[469] * (1.0 - p[470]);
     out[167] = if t97 != 0.0 { -2e19 } else { 0.0 };
-    let t98 = p[128] * p[463] * (1.0 - p[464]);
+    let t98 = p[136] * p[471] * (1.0 - p[472]);
     out[168] = if t98 != 0.0 { -2e19 } else { 0.0 };
-    let t99 = p[128] * p[465] * (1.0 - p[466]);
+    let t99 = p[136] * p[473] * (1.0 - p[474]);
     out[169] = if t99 != 0.0 { -2e19 } else { 0.0 };
-    let t100 = p[128] * p[467] * (1.0 - p[468]);
+    let t100 = p[136] * p[475] * (1.0 - p[476]);
     out[170] = if t100 != 0.0 { -2e19 } else { 0.0 };
-    let t101 = p[128] * p[485] * (1.0 - p[486]);
+    let t101 = p[136] * p[493] * (1.0 - p[494]);
     out[172] = if t101 != 0.0 { -2e19 } else { 0.0 };
 }
 /// Part 1 of [`bounds_eval`] (its statements 600..1200).
@@ -54685,605 +55210,605 @@ fn bounds_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 fn bounds_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
-    let t102 = p[128] * p[487] * (1.0 - p[488]);
+    let t102 = p[136] * p[495] * (1.0 - p[496]);
     out[173] = if t102 != 0.0 { -2e19 } else { 0.0 };
-    let t103 = p[128] * p[489] * (1.0 - p[490]);
+    let t103 = p[136] * p[497] * (1.0 - p[498]);
     out[174] = if t103 != 0.0 { -2e19 } else { 0.0 };
-    let t104 = p[128] * p[491] * (1.0 - p[492]);
+    let t104 = p[136] * p[499] * (1.0 - p[500]);
     out[175] = if t104 != 0.0 { -2e19 } else { 0.0 };
-    let t105 = p[128] * p[493] * (1.0 - p[494]);
+    let t105 = p[136] * p[501] * (1.0 - p[502]);
     out[176] = if t105 != 0.0 { -2e19 } else { 0.0 };
-    let t106 = p[128] * p[495] * (1.0 - p[496]);
+    let t106 = p[136] * p[503] * (1.0 - p[504]);
     out[177] = if t106 != 0.0 { -2e19 } else { 0.0 };
-    let t107 = p[128] * p[497] * (1.0 - p[498]);
+    let t107 = p[136] * p[505] * (1.0 - p[506]);
     out[178] = if t107 != 0.0 { -2e19 } else { 0.0 };
-    let t108 = p[128] * p[499] * (1.0 - p[500]);
+    let t108 = p[136] * p[507] * (1.0 - p[508]);
     out[179] = if t108 != 0.0 { -2e19 } else { 0.0 };
-    let t109 = p[128] * p[501] * (1.0 - p[502]);
+    let t109 = p[136] * p[509] * (1.0 - p[510]);
     out[180] = if t109 != 0.0 { -2e19 } else { 0.0 };
-    let t110 = p[128] * p[503] * (1.0 - p[504]);
+    let t110 = p[136] * p[511] * (1.0 - p[512]);
     out[181] = if t110 != 0.0 { -2e19 } else { 0.0 };
-    let t111 = p[128] * p[505] * (1.0 - p[506]);
+    let t111 = p[136] * p[513] * (1.0 - p[514]);
     out[182] = if t111 != 0.0 { -2e19 } else { 0.0 };
-    let t112 = p[128] * p[507] * (1.0 - p[508]);
+    let t112 = p[136] * p[515] * (1.0 - p[516]);
     out[183] = if t112 != 0.0 { -2e19 } else { 0.0 };
-    let t113 = p[128] * p[509] * (1.0 - p[510]);
+    let t113 = p[136] * p[517] * (1.0 - p[518]);
     out[184] = if t113 != 0.0 { -2e19 } else { 0.0 };
-    let t114 = p[128] * p[511] * (1.0 - p[512]);
+    let t114 = p[136] * p[519] * (1.0 - p[520]);
     out[185] = if t114 != 0.0 { -2e19 } else { 0.0 };
-    let t115 = p[128] * p[529] * (1.0 - p[530]);
+    let t115 = p[136] * p[537] * (1.0 - p[538]);
     out[228] = if t115 != 0.0 { -2e19 } else { 0.0 };
-    let t116 = p[128] * p[531] * (1.0 - p[532]);
+    let t116 = p[136] * p[539] * (1.0 - p[540]);
     out[229] = if t116 != 0.0 { -2e19 } else { 0.0 };
-    let t117 = p[128] * p[533] * (1.0 - p[534]);
+    let t117 = p[136] * p[541] * (1.0 - p[542]);
     out[230] = if t117 != 0.0 { -2e19 } else { 0.0 };
-    let t118 = p[128] * p[535] * (1.0 - p[536]);
+    let t118 = p[136] * p[543] * (1.0 - p[544]);
     out[231] = if t118 != 0.0 { -2e19 } else { 0.0 };
-    let t119 = p[128] * p[537] * (1.0 - p[538]);
+    let t119 = p[136] * p[545] * (1.0 - p[546]);
     out[232] = if t119 != 0.0 { -2e19 } else { 0.0 };
-    let t120 = p[128] * p[539] * (1.0 - p[540]);
+    let t120 = p[136] * p[547] * (1.0 - p[548]);
     out[233] = if t120 != 0.0 { -2e19 } else { 0.0 };
-    let t121 = p[128] * p[541] * (1.0 - p[542]);
+    let t121 = p[136] * p[549] * (1.0 - p[550]);
     out[234] = if t121 != 0.0 { -2e19 } else { 0.0 };
-    let t122 = p[128] * p[543] * (1.0 - p[544]);
+    let t122 = p[136] * p[551] * (1.0 - p[552]);
     out[235] = if t122 != 0.0 { -2e19 } else { 0.0 };
-    let t123 = p[128] * p[545] * (1.0 - p[546]);
+    let t123 = p[136] * p[553] * (1.0 - p[554]);
     out[236] = if t123 != 0.0 { -2e19 } else { 0.0 };
-    let t124 = p[128] * p[547] * (1.0 - p[548]);
+    let t124 = p[136] * p[555] * (1.0 - p[556]);
     out[237] = if t124 != 0.0 { -2e19 } else { 0.0 };
-    let t125 = p[128] * p[549] * (1.0 - p[550]);
+    let t125 = p[136] * p[557] * (1.0 - p[558]);
     out[238] = if t125 != 0.0 { -2e19 } else { 0.0 };
-    let t126 = p[128] * p[551] * (1.0 - p[552]);
+    let t126 = p[136] * p[559] * (1.0 - p[560]);
     out[239] = if t126 != 0.0 { -2e19 } else { 0.0 };
-    let t127 = p[128] * p[553] * (1.0 - p[554]);
+    let t127 = p[136] * p[561] * (1.0 - p[562]);
     out[240] = if t127 != 0.0 { -2e19 } else { 0.0 };
-    let t128 = p[128] * p[555] * (1.0 - p[556]);
+    let t128 = p[136] * p[563] * (1.0 - p[564]);
     out[241] = if t128 != 0.0 { -2e19 } else { 0.0 };
-    let t129 = p[128] * p[573] * (1.0 - p[574]);
+    let t129 = p[136] * p[581] * (1.0 - p[582]);
     out[243] = if t129 != 0.0 { -2e19 } else { 0.0 };
-    let t130 = p[128] * p[575] * (1.0 - p[576]);
+    let t130 = p[136] * p[583] * (1.0 - p[584]);
     out[244] = if t130 != 0.0 { -2e19 } else { 0.0 };
-    let t131 = p[128] * p[577] * (1.0 - p[578]);
+    let t131 = p[136] * p[585] * (1.0 - p[586]);
     out[245] = if t131 != 0.0 { -2e19 } else { 0.0 };
-    let t132 = p[128] * p[579] * (1.0 - p[580]);
+    let t132 = p[136] * p[587] * (1.0 - p[588]);
     out[246] = if t132 != 0.0 { -2e19 } else { 0.0 };
-    let t133 = p[128] * p[581] * (1.0 - p[582]);
+    let t133 = p[136] * p[589] * (1.0 - p[590]);
     out[247] = if t133 != 0.0 { -2e19 } else { 0.0 };
-    let t134 = p[128] * p[583] * (1.0 - p[584]);
+    let t134 = p[136] * p[591] * (1.0 - p[592]);
     out[248] = if t134 != 0.0 { -2e19 } else { 0.0 };
-    let t135 = p[128] * p[585] * (1.0 - p[586]);
+    let t135 = p[136] * p[593] * (1.0 - p[594]);
     out[249] = if t135 != 0.0 { -2e19 } else { 0.0 };
-    let t136 = p[128] * p[587] * (1.0 - p[588]);
+    let t136 = p[136] * p[595] * (1.0 - p[596]);
     out[250] = if t136 != 0.0 { -2e19 } else { 0.0 };
-    let t137 = p[128] * p[589] * (1.0 - p[590]);
+    let t137 = p[136] * p[597] * (1.0 - p[598]);
     out[251] = if t137 != 0.0 { -2e19 } else { 0.0 };
-    let t138 = p[128] * p[591] * (1.0 - p[592]);
+    let t138 = p[136] * p[599] * (1.0 - p[600]);
     out[252] = if t138 != 0.0 { -2e19 } else { 0.0 };
-    let t139 = p[128] * p[593] * (1.0 - p[594]);
+    let t139 = p[136] * p[601] * (1.0 - p[602]);
     out[253] = if t139 != 0.0 { -2e19 } else { 0.0 };
-    let t140 = p[128] * p[595] * (1.0 - p[596]);
+    let t140 = p[136] * p[603] * (1.0 - p[604]);
     out[254] = if t140 != 0.0 { -2e19 } else { 0.0 };
-    let t141 = p[128] * p[597] * (1.0 - p[598]);
+    let t141 = p[136] * p[605] * (1.0 - p[606]);
     out[255] = if t141 != 0.0 { -2e19 } else { 0.0 };
-    let t142 = p[128] * p[599] * (1.0 - p[600]);
+    let t142 = p[136] * p[607] * (1.0 - p[608]);
     out[256] = if t142 != 0.0 { -2e19 } else { 0.0 };
-    let t143 = p[128] * p[617] * (1.0 - p[618]);
+    let t143 = p[136] * p[625] * (1.0 - p[626]);
     out[258] = if t143 != 0.0 { -2e19 } else { 0.0 };
-    let t144 = p[128] * p[619] * (1.0 - p[620]);
+    let t144 = p[136] * p[627] * (1.0 - p[628]);
     out[259] = if t144 != 0.0 { -2e19 } else { 0.0 };
-    let t145 = p[128] * p[621] * (1.0 - p[622]);
+    let t145 = p[136] * p[629] * (1.0 - p[630]);
     out[260] = if t145 != 0.0 { -2e19 } else { 0.0 };
-    let t146 = p[128] * p[623] * (1.0 - p[624]);
+    let t146 = p[136] * p[631] * (1.0 - p[632]);
     out[261] = if t146 != 0.0 { -2e19 } else { 0.0 };
-    let t147 = p[128] * p[625] * (1.0 - p[626]);
+    let t147 = p[136] * p[633] * (1.0 - p[634]);
     out[262] = if t147 != 0.0 { -2e19 } else { 0.0 };
-    let t148 = p[128] * p[627] * (1.0 - p[628]);
+    let t148 = p[136] * p[635] * (1.0 - p[636]);
     out[263] = if t148 != 0.0 { -2e19 } else { 0.0 };
-    let t149 = p[128] * p[629] * (1.0 - p[630]);
+    let t149 = p[136] * p[637] * (1.0 - p[638]);
     out[264] = if t149 != 0.0 { -2e19 } else { 0.0 };
-    let t150 = p[128] * p[631] * (1.0 - p[632]);
+    let t150 = p[136] * p[639] * (1.0 - p[640]);
     out[265] = if t150 != 0.0 { -2e19 } else { 0.0 };
-    let t151 = p[128] * p[633] * (1.0 - p[634]);
+    let t151 = p[136] * p[641] * (1.0 - p[642]);
     out[266] = if t151 != 0.0 { -2e19 } else { 0.0 };
-    let t152 = p[128] * p[635] * (1.0 - p[636]);
+    let t152 = p[136] * p[643] * (1.0 - p[644]);
     out[267] = if t152 != 0.0 { -2e19 } else { 0.0 };
-    let t153 = p[128] * p[637] * (1.0 - p[638]);
+    let t153 = p[136] * p[645] * (1.0 - p[646]);
     out[268] = if t153 != 0.0 { -2e19 } else { 0.0 };
-    let t154 = p[128] * p[639] * (1.0 - p[640]);
+    let t154 = p[136] * p[647] * (1.0 - p[648]);
     out[269] = if t154 != 0.0 { -2e19 } else { 0.0 };
-    let t155 = p[128] * p[641] * (1.0 - p[642]);
+    let t155 = p[136] * p[649] * (1.0 - p[650]);
     out[270] = if t155 != 0.0 { -2e19 } else { 0.0 };
-    let t156 = p[128] * p[643] * (1.0 - p[644]);
+    let t156 = p[136] * p[651] * (1.0 - p[652]);
     out[271] = if t156 != 0.0 { -2e19 } else { 0.0 };
-    let t157 = p[128] * p[661] * (1.0 - p[662]);
+    let t157 = p[136] * p[669] * (1.0 - p[670]);
     out[273] = if t157 != 0.0 { -2e19 } else { 0.0 };
-    let t158 = p[128] * p[663] * (1.0 - p[664]);
+    let t158 = p[136] * p[671] * (1.0 - p[672]);
     out[274] = if t158 != 0.0 { -2e19 } else { 0.0 };
-    let t159 = p[128] * p[665] * (1.0 - p[666]);
+    let t159 = p[136] * p[673] * (1.0 - p[674]);
     out[275] = if t159 != 0.0 { -2e19 } else { 0.0 };
-    let t160 = p[128] * p[667] * (1.0 - p[668]);
+    let t160 = p[136] * p[675] * (1.0 - p[676]);
     out[276] = if t160 != 0.0 { -2e19 } else { 0.0 };
-    let t161 = p[128] * p[669] * (1.0 - p[670]);
+    let t161 = p[136] * p[677] * (1.0 - p[678]);
     out[277] = if t161 != 0.0 { -2e19 } else { 0.0 };
-    let t162 = p[128] * p[671] * (1.0 - p[672]);
+    let t162 = p[136] * p[679] * (1.0 - p[680]);
     out[278] = if t162 != 0.0 { -2e19 } else { 0.0 };
-    let t163 = p[128] * p[673] * (1.0 - p[674]);
+    let t163 = p[136] * p[681] * (1.0 - p[682]);
     out[279] = if t163 != 0.0 { -2e19 } else { 0.0 };
-    let t164 = p[128] * p[675] * (1.0 - p[676]);
+    let t164 = p[136] * p[683] * (1.0 - p[684]);
     out[280] = if t164 != 0.0 { -2e19 } else { 0.0 };
-    let t165 = p[128] * p[677] * (1.0 - p[678]);
+    let t165 = p[136] * p[685] * (1.0 - p[686]);
     out[281] = if t165 != 0.0 { -2e19 } else { 0.0 };
-    let t166 = p[128] * p[679] * (1.0 - p[680]);
+    let t166 = p[136] * p[687] * (1.0 - p[688]);
     out[282] = if t166 != 0.0 { -2e19 } else { 0.0 };
-    let t167 = p[128] * p[681] * (1.0 - p[682]);
+    let t167 = p[136] * p[689] * (1.0 - p[690]);
     out[283] = if t167 != 0.0 { -2e19 } else { 0.0 };
-    let t168 = p[128] * p[683] * (1.0 - p[684]);
+    let t168 = p[136] * p[691] * (1.0 - p[692]);
     out[284] = if t168 != 0.0 { -2e19 } else { 0.0 };
-    let t169 = p[128] * p[685] * (1.0 - p[686]);
+    let t169 = p[136] * p[693] * (1.0 - p[694]);
     out[285] = if t169 != 0.0 { -2e19 } else { 0.0 };
-    let t170 = p[128] * p[687] * (1.0 - p[688]);
+    let t170 = p[136] * p[695] * (1.0 - p[696]);
     out[286] = if t170 != 0.0 { -2e19 } else { 0.0 };
-    let t171 = p[128] * p[705] * (1.0 - p[706]);
+    let t171 = p[136] * p[713] * (1.0 - p[714]);
     out[329] = if t171 != 0.0 { -2e19 } else { 0.0 };
-    let t172 = p[128] * p[707] * (1.0 - p[708]);
+    let t172 = p[136] * p[715] * (1.0 - p[716]);
     out[330] = if t172 != 0.0 { -2e19 } else { 0.0 };
-    let t173 = p[128] * p[709] * (1.0 - p[710]);
+    let t173 = p[136] * p[717] * (1.0 - p[718]);
     out[331] = if t173 != 0.0 { -2e19 } else { 0.0 };
-    let t174 = p[128] * p[711] * (1.0 - p[712]);
+    let t174 = p[136] * p[719] * (1.0 - p[720]);
     out[332] = if t174 != 0.0 { -2e19 } else { 0.0 };
-    let t175 = p[128] * p[713] * (1.0 - p[714]);
+    let t175 = p[136] * p[721] * (1.0 - p[722]);
     out[333] = if t175 != 0.0 { -2e19 } else { 0.0 };
-    let t176 = p[128] * p[715] * (1.0 - p[716]);
+    let t176 = p[136] * p[723] * (1.0 - p[724]);
     out[334] = if t176 != 0.0 { -2e19 } else { 0.0 };
-    let t177 = p[128] * p[717] * (1.0 - p[718]);
+    let t177 = p[136] * p[725] * (1.0 - p[726]);
     out[335] = if t177 != 0.0 { -2e19 } else { 0.0 };
-    let t178 = p[128] * p[719] * (1.0 - p[720]);
+    let t178 = p[136] * p[727] * (1.0 - p[728]);
     out[336] = if t178 != 0.0 { -2e19 } else { 0.0 };
-    let t179 = p[128] * p[721] * (1.0 - p[722]);
+    let t179 = p[136] * p[729] * (1.0 - p[730]);
     out[337] = if t179 != 0.0 { -2e19 } else { 0.0 };
-    let t180 = p[128] * p[723] * (1.0 - p[724]);
+    let t180 = p[136] * p[731] * (1.0 - p[732]);
     out[338] = if t180 != 0.0 { -2e19 } else { 0.0 };
-    let t181 = p[128] * p[725] * (1.0 - p[726]);
+    let t181 = p[136] * p[733] * (1.0 - p[734]);
     out[339] = if t181 != 0.0 { -2e19 } else { 0.0 };
-    let t182 = p[128] * p[727] * (1.0 - p[728]);
+    let t182 = p[136] * p[735] * (1.0 - p[736]);
     out[340] = if t182 != 0.0 { -2e19 } else { 0.0 };
-    let t183 = p[128] * p[729] * (1.0 - p[730]);
+    let t183 = p[136] * p[737] * (1.0 - p[738]);
     out[341] = if t183 != 0.0 { -2e19 } else { 0.0 };
-    let t184 = p[128] * p[731] * (1.0 - p[732]);
+    let t184 = p[136] * p[739] * (1.0 - p[740]);
     out[342] = if t184 != 0.0 { -2e19 } else { 0.0 };
-    let t185 = p[128] * p[749] * (1.0 - p[750]);
+    let t185 = p[136] * p[757] * (1.0 - p[758]);
     out[344] = if t185 != 0.0 { -2e19 } else { 0.0 };
-    let t186 = p[128] * p[751] * (1.0 - p[752]);
+    let t186 = p[136] * p[759] * (1.0 - p[760]);
     out[345] = if t186 != 0.0 { -2e19 } else { 0.0 };
-    let t187 = p[128] * p[753] * (1.0 - p[754]);
+    let t187 = p[136] * p[761] * (1.0 - p[762]);
     out[346] = if t187 != 0.0 { -2e19 } else { 0.0 };
-    let t188 = p[128] * p[755] * (1.0 - p[756]);
+    let t188 = p[136] * p[763] * (1.0 - p[764]);
     out[347] = if t188 != 0.0 { -2e19 } else { 0.0 };
-    let t189 = p[128] * p[757] * (1.0 - p[758]);
+    let t189 = p[136] * p[765] * (1.0 - p[766]);
     out[348] = if t189 != 0.0 { -2e19 } else { 0.0 };
-    let t190 = p[128] * p[759] * (1.0 - p[760]);
+    let t190 = p[136] * p[767] * (1.0 - p[768]);
     out[349] = if t190 != 0.0 { -2e19 } else { 0.0 };
-    let t191 = p[128] * p[761] * (1.0 - p[762]);
+    let t191 = p[136] * p[769] * (1.0 - p[770]);
     out[350] = if t191 != 0.0 { -2e19 } else { 0.0 };
-    let t192 = p[128] * p[763] * (1.0 - p[764]);
+    let t192 = p[136] * p[771] * (1.0 - p[772]);
     out[351] = if t192 != 0.0 { -2e19 } else { 0.0 };
-    let t193 = p[128] * p[765] * (1.0 - p[766]);
+    let t193 = p[136] * p[773] * (1.0 - p[774]);
     out[352] = if t193 != 0.0 { -2e19 } else { 0.0 };
-    let t194 = p[128] * p[767] * (1.0 - p[768]);
+    let t194 = p[136] * p[775] * (1.0 - p[776]);
     out[353] = if t194 != 0.0 { -2e19 } else { 0.0 };
-    let t195 = p[128] * p[769] * (1.0 - p[770]);
+    let t195 = p[136] * p[777] * (1.0 - p[778]);
     out[354] = if t195 != 0.0 { -2e19 } else { 0.0 };
-    let t196 = p[128] * p[771] * (1.0 - p[772]);
+    let t196 = p[136] * p[779] * (1.0 - p[780]);
     out[355] = if t196 != 0.0 { -2e19 } else { 0.0 };
-    let t197 = p[128] * p[773] * (1.0 - p[774]);
+    let t197 = p[136] * p[781] * (1.0 - p[782]);
     out[356] = if t197 != 0.0 { -2e19 } else { 0.0 };
-    let t198 = p[128] * p[775] * (1.0 - p[776]);
+    let t198 = p[136] * p[783] * (1.0 - p[784]);
     out[357] = if t198 != 0.0 { -2e19 } else { 0.0 };
-    let t199 = p[128] * p[793] * (1.0 - p[794]);
+    let t199 = p[136] * p[801] * (1.0 - p[802]);
     out[359] = if t199 != 0.0 { -2e19 } else { 0.0 };
-    let t200 = p[128] * p[795] * (1.0 - p[796]);
+    let t200 = p[136] * p[803] * (1.0 - p[804]);
     out[360] = if t200 != 0.0 { -2e19 } else { 0.0 };
-    let t201 = p[128] * p[797] * (1.0 - p[798]);
+    let t201 = p[136] * p[805] * (1.0 - p[806]);
     out[361] = if t201 != 0.0 { -2e19 } else { 0.0 };
-    let t202 = p[128] * p[799] * (1.0 - p[800]);
+    let t202 = p[136] * p[807] * (1.0 - p[808]);
     out[362] = if t202 != 0.0 { -2e19 } else { 0.0 };
-    let t203 = p[128] * p[801] * (1.0 - p[802]);
+    let t203 = p[136] * p[809] * (1.0 - p[810]);
     out[363] = if t203 != 0.0 { -2e19 } else { 0.0 };
-    let t204 = p[128] * p[803] * (1.0 - p[804]);
+    let t204 = p[136] * p[811] * (1.0 - p[812]);
     out[364] = if t204 != 0.0 { -2e19 } else { 0.0 };
-    let t205 = p[128] * p[805] * (1.0 - p[806]);
+    let t205 = p[136] * p[813] * (1.0 - p[814]);
     out[365] = if t205 != 0.0 { -2e19 } else { 0.0 };
-    let t206 = p[128] * p[807] * (1.0 - p[808]);
+    let t206 = p[136] * p[815] * (1.0 - p[816]);
     out[366] = if t206 != 0.0 { -2e19 } else { 0.0 };
-    let t207 = p[128] * p[809] * (1.0 - p[810]);
+    let t207 = p[136] * p[817] * (1.0 - p[818]);
     out[367] = if t207 != 0.0 { -2e19 } else { 0.0 };
-    let t208 = p[128] * p[811] * (1.0 - p[812]);
+    let t208 = p[136] * p[819] * (1.0 - p[820]);
     out[368] = if t208 != 0.0 { -2e19 } else { 0.0 };
-    let t209 = p[128] * p[813] * (1.0 - p[814]);
+    let t209 = p[136] * p[821] * (1.0 - p[822]);
     out[369] = if t209 != 0.0 { -2e19 } else { 0.0 };
-    let t210 = p[128] * p[815] * (1.0 - p[816]);
+    let t210 = p[136] * p[823] * (1.0 - p[824]);
     out[370] = if t210 != 0.0 { -2e19 } else { 0.0 };
-    let t211 = p[128] * p[817] * (1.0 - p[818]);
+    let t211 = p[136] * p[825] * (1.0 - p[826]);
     out[371] = if t211 != 0.0 { -2e19 } else { 0.0 };
-    let t212 = p[128] * p[819] * (1.0 - p[820]);
+    let t212 = p[136] * p[827] * (1.0 - p[828]);
     out[372] = if t212 != 0.0 { -2e19 } else { 0.0 };
-    let t213 = p[128] * p[837] * (1.0 - p[838]);
+    let t213 = p[136] * p[845] * (1.0 - p[846]);
     out[374] = if t213 != 0.0 { -2e19 } else { 0.0 };
-    let t214 = p[128] * p[839] * (1.0 - p[840]);
+    let t214 = p[136] * p[847] * (1.0 - p[848]);
     out[375] = if t214 != 0.0 { -2e19 } else { 0.0 };
-    let t215 = p[128] * p[841] * (1.0 - p[842]);
+    let t215 = p[136] * p[849] * (1.0 - p[850]);
     out[376] = if t215 != 0.0 { -2e19 } else { 0.0 };
-    let t216 = p[128] * p[843] * (1.0 - p[844]);
+    let t216 = p[136] * p[851] * (1.0 - p[852]);
     out[377] = if t216 != 0.0 { -2e19 } else { 0.0 };
-    let t217 = p[128] * p[845] * (1.0 - p[846]);
+    let t217 = p[136] * p[853] * (1.0 - p[854]);
     out[378] = if t217 != 0.0 { -2e19 } else { 0.0 };
-    let t218 = p[128] * p[847] * (1.0 - p[848]);
+    let t218 = p[136] * p[855] * (1.0 - p[856]);
     out[379] = if t218 != 0.0 { -2e19 } else { 0.0 };
-    let t219 = p[128] * p[849] * (1.0 - p[850]);
+    let t219 = p[136] * p[857] * (1.0 - p[858]);
     out[380] = if t219 != 0.0 { -2e19 } else { 0.0 };
-    let t220 = p[128] * p[851] * (1.0 - p[852]);
+    let t220 = p[136] * p[859] * (1.0 - p[860]);
     out[381] = if t220 != 0.0 { -2e19 } else { 0.0 };
-    let t221 = p[128] * p[853] * (1.0 - p[854]);
+    let t221 = p[136] * p[861] * (1.0 - p[862]);
     out[382] = if t221 != 0.0 { -2e19 } else { 0.0 };
-    let t222 = p[128] * p[855] * (1.0 - p[856]);
+    let t222 = p[136] * p[863] * (1.0 - p[864]);
     out[383] = if t222 != 0.0 { -2e19 } else { 0.0 };
-    let t223 = p[128] * p[857] * (1.0 - p[858]);
+    let t223 = p[136] * p[865] * (1.0 - p[866]);
     out[384] = if t223 != 0.0 { -2e19 } else { 0.0 };
-    let t224 = p[128] * p[859] * (1.0 - p[860]);
+    let t224 = p[136] * p[867] * (1.0 - p[868]);
     out[385] = if t224 != 0.0 { -2e19 } else { 0.0 };
-    let t225 = p[128] * p[861] * (1.0 - p[862]);
+    let t225 = p[136] * p[869] * (1.0 - p[870]);
     out[386] = if t225 != 0.0 { -2e19 } else { 0.0 };
-    let t226 = p[128] * p[863] * (1.0 - p[864]);
+    let t226 = p[136] * p[871] * (1.0 - p[872]);
     out[387] = if t226 != 0.0 { -2e19 } else { 0.0 };
-    let t227 = p[128] * p[881] * (1.0 - p[882]);
+    let t227 = p[136] * p[889] * (1.0 - p[890]);
     out[430] = if t227 != 0.0 { -2e19 } else { 0.0 };
-    let t228 = p[128] * p[883] * (1.0 - p[884]);
+    let t228 = p[136] * p[891] * (1.0 - p[892]);
     out[431] = if t228 != 0.0 { -2e19 } else { 0.0 };
-    let t229 = p[128] * p[885] * (1.0 - p[886]);
+    let t229 = p[136] * p[893] * (1.0 - p[894]);
     out[432] = if t229 != 0.0 { -2e19 } else { 0.0 };
-    let t230 = p[128] * p[887] * (1.0 - p[888]);
+    let t230 = p[136] * p[895] * (1.0 - p[896]);
     out[433] = if t230 != 0.0 { -2e19 } else { 0.0 };
-    let t231 = p[128] * p[889] * (1.0 - p[890]);
+    let t231 = p[136] * p[897] * (1.0 - p[898]);
     out[434] = if t231 != 0.0 { -2e19 } else { 0.0 };
-    let t232 = p[128] * p[891] * (1.0 - p[892]);
+    let t232 = p[136] * p[899] * (1.0 - p[900]);
     out[435] = if t232 != 0.0 { -2e19 } else { 0.0 };
-    let t233 = p[128] * p[893] * (1.0 - p[894]);
+    let t233 = p[136] * p[901] * (1.0 - p[902]);
     out[436] = if t233 != 0.0 { -2e19 } else { 0.0 };
-    let t234 = p[128] * p[895] * (1.0 - p[896]);
+    let t234 = p[136] * p[903] * (1.0 - p[904]);
     out[437] = if t234 != 0.0 { -2e19 } else { 0.0 };
-    let t235 = p[128] * p[897] * (1.0 - p[898]);
+    let t235 = p[136] * p[905] * (1.0 - p[906]);
     out[438] = if t235 != 0.0 { -2e19 } else { 0.0 };
-    let t236 = p[128] * p[899] * (1.0 - p[900]);
+    let t236 = p[136] * p[907] * (1.0 - p[908]);
     out[439] = if t236 != 0.0 { -2e19 } else { 0.0 };
-    let t237 = p[128] * p[901] * (1.0 - p[902]);
+    let t237 = p[136] * p[909] * (1.0 - p[910]);
     out[440] = if t237 != 0.0 { -2e19 } else { 0.0 };
-    let t238 = p[128] * p[903] * (1.0 - p[904]);
+    let t238 = p[136] * p[911] * (1.0 - p[912]);
     out[441] = if t238 != 0.0 { -2e19 } else { 0.0 };
-    let t239 = p[128] * p[905] * (1.0 - p[906]);
+    let t239 = p[136] * p[913] * (1.0 - p[914]);
     out[442] = if t239 != 0.0 { -2e19 } else { 0.0 };
-    let t240 = p[128] * p[907] * (1.0 - p[908]);
+    let t240 = p[136] * p[915] * (1.0 - p[916]);
     out[443] = if t240 != 0.0 { -2e19 } else { 0.0 };
-    let t241 = p[128] * p[925] * (1.0 - p[926]);
+    let t241 = p[136] * p[933] * (1.0 - p[934]);
     out[445] = if t241 != 0.0 { -2e19 } else { 0.0 };
-    let t242 = p[128] * p[927] * (1.0 - p[928]);
+    let t242 = p[136] * p[935] * (1.0 - p[936]);
     out[446] = if t242 != 0.0 { -2e19 } else { 0.0 };
-    let t243 = p[128] * p[929] * (1.0 - p[930]);
+    let t243 = p[136] * p[937] * (1.0 - p[938]);
     out[447] = if t243 != 0.0 { -2e19 } else { 0.0 };
-    let t244 = p[128] * p[931] * (1.0 - p[932]);
+    let t244 = p[136] * p[939] * (1.0 - p[940]);
     out[448] = if t244 != 0.0 { -2e19 } else { 0.0 };
-    let t245 = p[128] * p[933] * (1.0 - p[934]);
+    let t245 = p[136] * p[941] * (1.0 - p[942]);
     out[449] = if t245 != 0.0 { -2e19 } else { 0.0 };
-    let t246 = p[128] * p[935] * (1.0 - p[936]);
+    let t246 = p[136] * p[943] * (1.0 - p[944]);
     out[450] = if t246 != 0.0 { -2e19 } else { 0.0 };
-    let t247 = p[128] * p[937] * (1.0 - p[938]);
+    let t247 = p[136] * p[945] * (1.0 - p[946]);
     out[451] = if t247 != 0.0 { -2e19 } else { 0.0 };
-    let t248 = p[128] * p[939] * (1.0 - p[940]);
+    let t248 = p[136] * p[947] * (1.0 - p[948]);
     out[452] = if t248 != 0.0 { -2e19 } else { 0.0 };
-    let t249 = p[128] * p[941] * (1.0 - p[942]);
+    let t249 = p[136] * p[949] * (1.0 - p[950]);
     out[453] = if t249 != 0.0 { -2e19 } else { 0.0 };
-    let t250 = p[128] * p[943] * (1.0 - p[944]);
+    let t250 = p[136] * p[951] * (1.0 - p[952]);
     out[454] = if t250 != 0.0 { -2e19 } else { 0.0 };
-    let t251 = p[128] * p[945] * (1.0 - p[946]);
+    let t251 = p[136] * p[953] * (1.0 - p[954]);
     out[455] = if t251 != 0.0 { -2e19 } else { 0.0 };
-    let t252 = p[128] * p[947] * (1.0 - p[948]);
+    let t252 = p[136] * p[955] * (1.0 - p[956]);
     out[456] = if t252 != 0.0 { -2e19 } else { 0.0 };
-    let t253 = p[128] * p[949] * (1.0 - p[950]);
+    let t253 = p[136] * p[957] * (1.0 - p[958]);
     out[457] = if t253 != 0.0 { -2e19 } else { 0.0 };
-    let t254 = p[128] * p[951] * (1.0 - p[952]);
+    let t254 = p[136] * p[959] * (1.0 - p[960]);
     out[458] = if t254 != 0.0 { -2e19 } else { 0.0 };
-    let t255 = p[128] * p[969] * (1.0 - p[970]);
+    let t255 = p[136] * p[977] * (1.0 - p[978]);
     out[460] = if t255 != 0.0 { -2e19 } else { 0.0 };
-    let t256 = p[128] * p[971] * (1.0 - p[972]);
+    let t256 = p[136] * p[979] * (1.0 - p[980]);
     out[461] = if t256 != 0.0 { -2e19 } else { 0.0 };
-    let t257 = p[128] * p[973] * (1.0 - p[974]);
+    let t257 = p[136] * p[981] * (1.0 - p[982]);
     out[462] = if t257 != 0.0 { -2e19 } else { 0.0 };
-    let t258 = p[128] * p[975] * (1.0 - p[976]);
+    let t258 = p[136] * p[983] * (1.0 - p[984]);
     out[463] = if t258 != 0.0 { -2e19 } else { 0.0 };
-    let t259 = p[128] * p[977] * (1.0 - p[978]);
+    let t259 = p[136] * p[985] * (1.0 - p[986]);
     out[464] = if t259 != 0.0 { -2e19 } else { 0.0 };
-    let t260 = p[128] * p[979] * (1.0 - p[980]);
+    let t260 = p[136] * p[987] * (1.0 - p[988]);
     out[465] = if t260 != 0.0 { -2e19 } else { 0.0 };
-    let t261 = p[128] * p[981] * (1.0 - p[982]);
+    let t261 = p[136] * p[989] * (1.0 - p[990]);
     out[466] = if t261 != 0.0 { -2e19 } else { 0.0 };
-    let t262 = p[128] * p[983] * (1.0 - p[984]);
+    let t262 = p[136] * p[991] * (1.0 - p[992]);
     out[467] = if t262 != 0.0 { -2e19 } else { 0.0 };
-    let t263 = p[128] * p[985] * (1.0 - p[986]);
+    let t263 = p[136] * p[993] * (1.0 - p[994]);
     out[468] = if t263 != 0.0 { -2e19 } else { 0.0 };
-    let t264 = p[128] * p[987] * (1.0 - p[988]);
+    let t264 = p[136] * p[995] * (1.0 - p[996]);
     out[469] = if t264 != 0.0 { -2e19 } else { 0.0 };
-    let t265 = p[128] * p[989] * (1.0 - p[990]);
+    let t265 = p[136] * p[997] * (1.0 - p[998]);
     out[470] = if t265 != 0.0 { -2e19 } else { 0.0 };
-    let t266 = p[128] * p[991] * (1.0 - p[992]);
+    let t266 = p[136] * p[999] * (1.0 - p[1000]);
     out[471] = if t266 != 0.0 { -2e19 } else { 0.0 };
-    let t267 = p[128] * p[993] * (1.0 - p[994]);
+    let t267 = p[136] * p[1001] * (1.0 - p[1002]);
     out[472] = if t267 != 0.0 { -2e19 } else { 0.0 };
-    let t268 = p[128] * p[995] * (1.0 - p[996]);
+    let t268 = p[136] * p[1003] * (1.0 - p[1004]);
     out[473] = if t268 != 0.0 { -2e19 } else { 0.0 };
-    let t269 = p[128] * p[1013] * (1.0 - p[1014]);
+    let t269 = p[136] * p[1021] * (1.0 - p[1022]);
     out[475] = if t269 != 0.0 { -2e19 } else { 0.0 };
-    let t270 = p[128] * p[1015] * (1.0 - p[1016]);
+    let t270 = p[136] * p[1023] * (1.0 - p[1024]);
     out[476] = if t270 != 0.0 { -2e19 } else { 0.0 };
-    let t271 = p[128] * p[1017] * (1.0 - p[1018]);
+    let t271 = p[136] * p[1025] * (1.0 - p[1026]);
     out[477] = if t271 != 0.0 { -2e19 } else { 0.0 };
-    let t272 = p[128] * p[1019] * (1.0 - p[1020]);
+    let t272 = p[136] * p[1027] * (1.0 - p[1028]);
     out[478] = if t272 != 0.0 { -2e19 } else { 0.0 };
-    let t273 = p[128] * p[1021] * (1.0 - p[1022]);
+    let t273 = p[136] * p[1029] * (1.0 - p[1030]);
     out[479] = if t273 != 0.0 { -2e19 } else { 0.0 };
-    let t274 = p[128] * p[1023] * (1.0 - p[1024]);
+    let t274 = p[136] * p[1031] * (1.0 - p[1032]);
     out[480] = if t274 != 0.0 { -2e19 } else { 0.0 };
-    let t275 = p[128] * p[1025] * (1.0 - p[1026]);
+    let t275 = p[136] * p[1033] * (1.0 - p[1034]);
     out[481] = if t275 != 0.0 { -2e19 } else { 0.0 };
-    let t276 = p[128] * p[1027] * (1.0 - p[1028]);
+    let t276 = p[136] * p[1035] * (1.0 - p[1036]);
     out[482] = if t276 != 0.0 { -2e19 } else { 0.0 };
-    let t277 = p[128] * p[1029] * (1.0 - p[1030]);
+    let t277 = p[136] * p[1037] * (1.0 - p[1038]);
     out[483] = if t277 != 0.0 { -2e19 } else { 0.0 };
-    let t278 = p[128] * p[1031] * (1.0 - p[1032]);
+    let t278 = p[136] * p[1039] * (1.0 - p[1040]);
     out[484] = if t278 != 0.0 { -2e19 } else { 0.0 };
-    let t279 = p[128] * p[1033] * (1.0 - p[1034]);
+    let t279 = p[136] * p[1041] * (1.0 - p[1042]);
     out[485] = if t279 != 0.0 { -2e19 } else { 0.0 };
-    let t280 = p[128] * p[1035] * (1.0 - p[1036]);
+    let t280 = p[136] * p[1043] * (1.0 - p[1044]);
     out[486] = if t280 != 0.0 { -2e19 } else { 0.0 };
-    let t281 = p[128] * p[1037] * (1.0 - p[1038]);
+    let t281 = p[136] * p[1045] * (1.0 - p[1046]);
     out[487] = if t281 != 0.0 { -2e19 } else { 0.0 };
-    let t282 = p[128] * p[1039] * (1.0 - p[1040]);
+    let t282 = p[136] * p[1047] * (1.0 - p[1048]);
     out[488] = if t282 != 0.0 { -2e19 } else { 0.0 };
-    let t283 = p[128] * p[1057] * (1.0 - p[1058]);
+    let t283 = p[136] * p[1065] * (1.0 - p[1066]);
     out[531] = if t283 != 0.0 { -2e19 } else { 0.0 };
-    let t284 = p[128] * p[1059] * (1.0 - p[1060]);
+    let t284 = p[136] * p[1067] * (1.0 - p[1068]);
     out[532] = if t284 != 0.0 { -2e19 } else { 0.0 };
-    let t285 = p[128] * p[1061] * (1.0 - p[1062]);
+    let t285 = p[136] * p[1069] * (1.0 - p[1070]);
     out[533] = if t285 != 0.0 { -2e19 } else { 0.0 };
-    let t286 = p[128] * p[1063] * (1.0 - p[1064]);
+    let t286 = p[136] * p[1071] * (1.0 - p[1072]);
     out[534] = if t286 != 0.0 { -2e19 } else { 0.0 };
-    let t287 = p[128] * p[1065] * (1.0 - p[1066]);
+    let t287 = p[136] * p[1073] * (1.0 - p[1074]);
     out[535] = if t287 != 0.0 { -2e19 } else { 0.0 };
-    let t288 = p[128] * p[1067] * (1.0 - p[1068]);
+    let t288 = p[136] * p[1075] * (1.0 - p[1076]);
     out[536] = if t288 != 0.0 { -2e19 } else { 0.0 };
-    let t289 = p[128] * p[1069] * (1.0 - p[1070]);
+    let t289 = p[136] * p[1077] * (1.0 - p[1078]);
     out[537] = if t289 != 0.0 { -2e19 } else { 0.0 };
-    let t290 = p[128] * p[1071] * (1.0 - p[1072]);
+    let t290 = p[136] * p[1079] * (1.0 - p[1080]);
     out[538] = if t290 != 0.0 { -2e19 } else { 0.0 };
-    let t291 = p[128] * p[1073] * (1.0 - p[1074]);
+    let t291 = p[136] * p[1081] * (1.0 - p[1082]);
     out[539] = if t291 != 0.0 { -2e19 } else { 0.0 };
-    let t292 = p[128] * p[1075] * (1.0 - p[1076]);
+    let t292 = p[136] * p[1083] * (1.0 - p[1084]);
     out[540] = if t292 != 0.0 { -2e19 } else { 0.0 };
-    let t293 = p[128] * p[1077] * (1.0 - p[1078]);
+    let t293 = p[136] * p[1085] * (1.0 - p[1086]);
     out[541] = if t293 != 0.0 { -2e19 } else { 0.0 };
-    let t294 = p[128] * p[1079] * (1.0 - p[1080]);
+    let t294 = p[136] * p[1087] * (1.0 - p[1088]);
     out[542] = if t294 != 0.0 { -2e19 } else { 0.0 };
-    let t295 = p[128] * p[1081] * (1.0 - p[1082]);
+    let t295 = p[136] * p[1089] * (1.0 - p[1090]);
     out[543] = if t295 != 0.0 { -2e19 } else { 0.0 };
-    let t296 = p[128] * p[1083] * (1.0 - p[1084]);
+    let t296 = p[136] * p[1091] * (1.0 - p[1092]);
     out[544] = if t296 != 0.0 { -2e19 } else { 0.0 };
-    let t297 = p[128] * p[1101] * (1.0 - p[1102]);
+    let t297 = p[136] * p[1109] * (1.0 - p[1110]);
     out[546] = if t297 != 0.0 { -2e19 } else { 0.0 };
-    let t298 = p[128] * p[1103] * (1.0 - p[1104]);
+    let t298 = p[136] * p[1111] * (1.0 - p[1112]);
     out[547] = if t298 != 0.0 { -2e19 } else { 0.0 };
-    let t299 = p[128] * p[1105] * (1.0 - p[1106]);
+    let t299 = p[136] * p[1113] * (1.0 - p[1114]);
     out[548] = if t299 != 0.0 { -2e19 } else { 0.0 };
-    let t300 = p[128] * p[1107] * (1.0 - p[1108]);
+    let t300 = p[136] * p[1115] * (1.0 - p[1116]);
     out[549] = if t300 != 0.0 { -2e19 } else { 0.0 };
-    let t301 = p[128] * p[1109] * (1.0 - p[1110]);
+    let t301 = p[136] * p[1117] * (1.0 - p[1118]);
     out[550] = if t301 != 0.0 { -2e19 } else { 0.0 };
-    let t302 = p[128] * p[1111] * (1.0 - p[1112]);
+    let t302 = p[136] * p[1119] * (1.0 - p[1120]);
     out[551] = if t302 != 0.0 { -2e19 } else { 0.0 };
-    let t303 = p[128] * p[1113] * (1.0 - p[1114]);
+    let t303 = p[136] * p[1121] * (1.0 - p[1122]);
     out[552] = if t303 != 0.0 { -2e19 } else { 0.0 };
-    let t304 = p[128] * p[1115] * (1.0 - p[1116]);
+    let t304 = p[136] * p[1123] * (1.0 - p[1124]);
     out[553] = if t304 != 0.0 { -2e19 } else { 0.0 };
-    let t305 = p[128] * p[1117] * (1.0 - p[1118]);
+    let t305 = p[136] * p[1125] * (1.0 - p[1126]);
     out[554] = if t305 != 0.0 { -2e19 } else { 0.0 };
-    let t306 = p[128] * p[1119] * (1.0 - p[1120]);
+    let t306 = p[136] * p[1127] * (1.0 - p[1128]);
     out[555] = if t306 != 0.0 { -2e19 } else { 0.0 };
-    let t307 = p[128] * p[1121] * (1.0 - p[1122]);
+    let t307 = p[136] * p[1129] * (1.0 - p[1130]);
     out[556] = if t307 != 0.0 { -2e19 } else { 0.0 };
-    let t308 = p[128] * p[1123] * (1.0 - p[1124]);
+    let t308 = p[136] * p[1131] * (1.0 - p[1132]);
     out[557] = if t308 != 0.0 { -2e19 } else { 0.0 };
-    let t309 = p[128] * p[1125] * (1.0 - p[1126]);
+    let t309 = p[136] * p[1133] * (1.0 - p[1134]);
     out[558] = if t309 != 0.0 { -2e19 } else { 0.0 };
-    let t310 = p[128] * p[1127] * (1.0 - p[1128]);
+    let t310 = p[136] * p[1135] * (1.0 - p[1136]);
     out[559] = if t310 != 0.0 { -2e19 } else { 0.0 };
-    let t311 = p[128] * p[1145] * (1.0 - p[1146]);
+    let t311 = p[136] * p[1153] * (1.0 - p[1154]);
     out[561] = if t311 != 0.0 { -2e19 } else { 0.0 };
-    let t312 = p[128] * p[1147] * (1.0 - p[1148]);
+    let t312 = p[136] * p[1155] * (1.0 - p[1156]);
     out[562] = if t312 != 0.0 { -2e19 } else { 0.0 };
-    let t313 = p[128] * p[1149] * (1.0 - p[1150]);
+    let t313 = p[136] * p[1157] * (1.0 - p[1158]);
     out[563] = if t313 != 0.0 { -2e19 } else { 0.0 };
-    let t314 = p[128] * p[1151] * (1.0 - p[1152]);
+    let t314 = p[136] * p[1159] * (1.0 - p[1160]);
     out[564] = if t314 != 0.0 { -2e19 } else { 0.0 };
-    let t315 = p[128] * p[1153] * (1.0 - p[1154]);
+    let t315 = p[136] * p[1161] * (1.0 - p[1162]);
     out[565] = if t315 != 0.0 { -2e19 } else { 0.0 };
-    let t316 = p[128] * p[1155] * (1.0 - p[1156]);
+    let t316 = p[136] * p[1163] * (1.0 - p[1164]);
     out[566] = if t316 != 0.0 { -2e19 } else { 0.0 };
-    let t317 = p[128] * p[1157] * (1.0 - p[1158]);
+    let t317 = p[136] * p[1165] * (1.0 - p[1166]);
     out[567] = if t317 != 0.0 { -2e19 } else { 0.0 };
-    let t318 = p[128] * p[1159] * (1.0 - p[1160]);
+    let t318 = p[136] * p[1167] * (1.0 - p[1168]);
     out[568] = if t318 != 0.0 { -2e19 } else { 0.0 };
-    let t319 = p[128] * p[1161] * (1.0 - p[1162]);
+    let t319 = p[136] * p[1169] * (1.0 - p[1170]);
     out[569] = if t319 != 0.0 { -2e19 } else { 0.0 };
-    let t320 = p[128] * p[1163] * (1.0 - p[1164]);
+    let t320 = p[136] * p[1171] * (1.0 - p[1172]);
     out[570] = if t320 != 0.0 { -2e19 } else { 0.0 };
-    let t321 = p[128] * p[1165] * (1.0 - p[1166]);
+    let t321 = p[136] * p[1173] * (1.0 - p[1174]);
     out[571] = if t321 != 0.0 { -2e19 } else { 0.0 };
-    let t322 = p[128] * p[1167] * (1.0 - p[1168]);
+    let t322 = p[136] * p[1175] * (1.0 - p[1176]);
     out[572] = if t322 != 0.0 { -2e19 } else { 0.0 };
-    let t323 = p[128] * p[1169] * (1.0 - p[1170]);
+    let t323 = p[136] * p[1177] * (1.0 - p[1178]);
     out[573] = if t323 != 0.0 { -2e19 } else { 0.0 };
-    let t324 = p[128] * p[1171] * (1.0 - p[1172]);
+    let t324 = p[136] * p[1179] * (1.0 - p[1180]);
     out[574] = if t324 != 0.0 { -2e19 } else { 0.0 };
-    let t325 = p[128] * p[1189] * (1.0 - p[1190]);
+    let t325 = p[136] * p[1197] * (1.0 - p[1198]);
     out[576] = if t325 != 0.0 { -2e19 } else { 0.0 };
-    let t326 = p[128] * p[1191] * (1.0 - p[1192]);
+    let t326 = p[136] * p[1199] * (1.0 - p[1200]);
     out[577] = if t326 != 0.0 { -2e19 } else { 0.0 };
-    let t327 = p[128] * p[1193] * (1.0 - p[1194]);
+    let t327 = p[136] * p[1201] * (1.0 - p[1202]);
     out[578] = if t327 != 0.0 { -2e19 } else { 0.0 };
-    let t328 = p[128] * p[1195] * (1.0 - p[1196]);
+    let t328 = p[136] * p[1203] * (1.0 - p[1204]);
     out[579] = if t328 != 0.0 { -2e19 } else { 0.0 };
-    let t329 = p[128] * p[1197] * (1.0 - p[1198]);
+    let t329 = p[136] * p[1205] * (1.0 - p[1206]);
     out[580] = if t329 != 0.0 { -2e19 } else { 0.0 };
-    let t330 = p[128] * p[1199] * (1.0 - p[1200]);
+    let t330 = p[136] * p[1207] * (1.0 - p[1208]);
     out[581] = if t330 != 0.0 { -2e19 } else { 0.0 };
-    let t331 = p[128] * p[1201] * (1.0 - p[1202]);
+    let t331 = p[136] * p[1209] * (1.0 - p[1210]);
     out[582] = if t331 != 0.0 { -2e19 } else { 0.0 };
-    let t332 = p[128] * p[1203] * (1.0 - p[1204]);
+    let t332 = p[136] * p[1211] * (1.0 - p[1212]);
     out[583] = if t332 != 0.0 { -2e19 } else { 0.0 };
-    let t333 = p[128] * p[1205] * (1.0 - p[1206]);
+    let t333 = p[136] * p[1213] * (1.0 - p[1214]);
     out[584] = if t333 != 0.0 { -2e19 } else { 0.0 };
-    let t334 = p[128] * p[1207] * (1.0 - p[1208]);
+    let t334 = p[136] * p[1215] * (1.0 - p[1216]);
     out[585] = if t334 != 0.0 { -2e19 } else { 0.0 };
-    let t335 = p[128] * p[1209] * (1.0 - p[1210]);
+    let t335 = p[136] * p[1217] * (1.0 - p[1218]);
     out[586] = if t335 != 0.0 { -2e19 } else { 0.0 };
-    let t336 = p[128] * p[1211] * (1.0 - p[1212]);
+    let t336 = p[136] * p[1219] * (1.0 - p[1220]);
     out[587] = if t336 != 0.0 { -2e19 } else { 0.0 };
-    let t337 = p[128] * p[1213] * (1.0 - p[1214]);
+    let t337 = p[136] * p[1221] * (1.0 - p[1222]);
     out[588] = if t337 != 0.0 { -2e19 } else { 0.0 };
-    let t338 = p[128] * p[1215] * (1.0 - p[1216]);
+    let t338 = p[136] * p[1223] * (1.0 - p[1224]);
     out[589] = if t338 != 0.0 { -2e19 } else { 0.0 };
-    let t339 = p[128] * p[1233] * (1.0 - p[1234]);
+    let t339 = p[136] * p[1241] * (1.0 - p[1242]);
     out[632] = if t339 != 0.0 { -2e19 } else { 0.0 };
-    let t340 = p[128] * p[1235] * (1.0 - p[1236]);
+    let t340 = p[136] * p[1243] * (1.0 - p[1244]);
     out[633] = if t340 != 0.0 { -2e19 } else { 0.0 };
-    let t341 = p[128] * p[1237] * (1.0 - p[1238]);
+    let t341 = p[136] * p[1245] * (1.0 - p[1246]);
     out[634] = if t341 != 0.0 { -2e19 } else { 0.0 };
-    let t342 = p[128] * p[1239] * (1.0 - p[1240]);
+    let t342 = p[136] * p[1247] * (1.0 - p[1248]);
     out[635] = if t342 != 0.0 { -2e19 } else { 0.0 };
-    let t343 = p[128] * p[1241] * (1.0 - p[1242]);
+    let t343 = p[136] * p[1249] * (1.0 - p[1250]);
     out[636] = if t343 != 0.0 { -2e19 } else { 0.0 };
-    let t344 = p[128] * p[1243] * (1.0 - p[1244]);
+    let t344 = p[136] * p[1251] * (1.0 - p[1252]);
     out[637] = if t344 != 0.0 { -2e19 } else { 0.0 };
-    let t345 = p[128] * p[1245] * (1.0 - p[1246]);
+    let t345 = p[136] * p[1253] * (1.0 - p[1254]);
     out[638] = if t345 != 0.0 { -2e19 } else { 0.0 };
-    let t346 = p[128] * p[1247] * (1.0 - p[1248]);
+    let t346 = p[136] * p[1255] * (1.0 - p[1256]);
     out[639] = if t346 != 0.0 { -2e19 } else { 0.0 };
-    let t347 = p[128] * p[1249] * (1.0 - p[1250]);
+    let t347 = p[136] * p[1257] * (1.0 - p[1258]);
     out[640] = if t347 != 0.0 { -2e19 } else { 0.0 };
-    let t348 = p[128] * p[1251] * (1.0 - p[1252]);
+    let t348 = p[136] * p[1259] * (1.0 - p[1260]);
     out[641] = if t348 != 0.0 { -2e19 } else { 0.0 };
-    let t349 = p[128] * p[1253] * (1.0 - p[1254]);
+    let t349 = p[136] * p[1261] * (1.0 - p[1262]);
     out[642] = if t349 != 0.0 { -2e19 } else { 0.0 };
-    let t350 = p[128] * p[1255] * (1.0 - p[1256]);
+    let t350 = p[136] * p[1263] * (1.0 - p[1264]);
     out[643] = if t350 != 0.0 { -2e19 } else { 0.0 };
-    let t351 = p[128] * p[1257] * (1.0 - p[1258]);
+    let t351 = p[136] * p[1265] * (1.0 - p[1266]);
     out[644] = if t351 != 0.0 { -2e19 } else { 0.0 };
-    let t352 = p[128] * p[1259] * (1.0 - p[1260]);
+    let t352 = p[136] * p[1267] * (1.0 - p[1268]);
     out[645] = if t352 != 0.0 { -2e19 } else { 0.0 };
-    let t353 = p[128] * p[1277] * (1.0 - p[1278]);
+    let t353 = p[136] * p[1285] * (1.0 - p[1286]);
     out[647] = if t353 != 0.0 { -2e19 } else { 0.0 };
-    let t354 = p[128] * p[1279] * (1.0 - p[1280]);
+    let t354 = p[136] * p[1287] * (1.0 - p[1288]);
     out[648] = if t354 != 0.0 { -2e19 } else { 0.0 };
-    let t355 = p[128] * p[1281] * (1.0 - p[1282]);
+    let t355 = p[136] * p[1289] * (1.0 - p[1290]);
     out[649] = if t355 != 0.0 { -2e19 } else { 0.0 };
-    let t356 = p[128] * p[1283] * (1.0 - p[1284]);
+    let t356 = p[136] * p[1291] * (1.0 - p[1292]);
     out[650] = if t356 != 0.0 { -2e19 } else { 0.0 };
-    let t357 = p[128] * p[1285] * (1.0 - p[1286]);
+    let t357 = p[136] * p[1293] * (1.0 - p[1294]);
     out[651] = if t357 != 0.0 { -2e19 } else { 0.0 };
-    let t358 = p[128] * p[1287] * (1.0 - p[1288]);
+    let t358 = p[136] * p[1295] * (1.0 - p[1296]);
     out[652] = if t358 != 0.0 { -2e19 } else { 0.0 };
-    let t359 = p[128] * p[1289] * (1.0 - p[1290]);
+    let t359 = p[136] * p[1297] * (1.0 - p[1298]);
     out[653] = if t359 != 0.0 { -2e19 } else { 0.0 };
-    let t360 = p[128] * p[1291] * (1.0 - p[1292]);
+    let t360 = p[136] * p[1299] * (1.0 - p[1300]);
     out[654] = if t360 != 0.0 { -2e19 } else { 0.0 };
-    let t361 = p[128] * p[1293] * (1.0 - p[1294]);
+    let t361 = p[136] * p[1301] * (1.0 - p[1302]);
     out[655] = if t361 != 0.0 { -2e19 } else { 0.0 };
-    let t362 = p[128] * p[1295] * (1.0 - p[1296]);
+    let t362 = p[136] * p[1303] * (1.0 - p[1304]);
     out[656] = if t362 != 0.0 { -2e19 } else { 0.0 };
-    let t363 = p[128] * p[1297] * (1.0 - p[1298]);
+    let t363 = p[136] * p[1305] * (1.0 - p[1306]);
     out[657] = if t363 != 0.0 { -2e19 } else { 0.0 };
-    let t364 = p[128] * p[1299] * (1.0 - p[1300]);
+    let t364 = p[136] * p[1307] * (1.0 - p[1308]);
     out[658] = if t364 != 0.0 { -2e19 } else { 0.0 };
-    let t365 = p[128] * p[1301] * (1.0 - p[1302]);
+    let t365 = p[136] * p[1309] * (1.0 - p[1310]);
     out[659] = if t365 != 0.0 { -2e19 } else { 0.0 };
-    let t366 = p[128] * p[1303] * (1.0 - p[1304]);
+    let t366 = p[136] * p[1311] * (1.0 - p[1312]);
     out[660] = if t366 != 0.0 { -2e19 } else { 0.0 };
-    let t367 = p[128] * p[1321] * (1.0 - p[1322]);
+    let t367 = p[136] * p[1329] * (1.0 - p[1330]);
     out[662] = if t367 != 0.0 { -2e19 } else { 0.0 };
-    let t368 = p[128] * p[1323] * (1.0 - p[1324]);
+    let t368 = p[136] * p[1331] * (1.0 - p[1332]);
     out[663] = if t368 != 0.0 { -2e19 } else { 0.0 };
-    let t369 = p[128] * p[1325] * (1.0 - p[1326]);
+    let t369 = p[136] * p[1333] * (1.0 - p[1334]);
     out[664] = if t369 != 0.0 { -2e19 } else { 0.0 };
-    let t370 = p[128] * p[1327] * (1.0 - p[1328]);
+    let t370 = p[136] * p[1335] * (1.0 - p[1336]);
     out[665] = if t370 != 0.0 { -2e19 } else { 0.0 };
-    let t371 = p[128] * p[1329] * (1.0 - p[1330]);
+    let t371 = p[136] * p[1337] * (1.0 - p[1338]);
     out[666] = if t371 != 0.0 { -2e19 } else { 0.0 };
-    let t372 = p[128] * p[1331] * (1.0 - p[1332]);
+    let t372 = p[136] * p[1339] * (1.0 - p[1340]);
     out[667] = if t372 != 0.0 { -2e19 } else { 0.0 };
-    let t373 = p[128] * p[1333] * (1.0 - p[1334]);
+    let t373 = p[136] * p[1341] * (1.0 - p[1342]);
     out[668] = if t373 != 0.0 { -2e19 } else { 0.0 };
-    let t374 = p[128] * p[1335] * (1.0 - p[1336]);
+    let t374 = p[136] * p[1343] * (1.0 - p[1344]);
     out[669] = if t374 != 0.0 { -2e19 } else { 0.0 };
-    let t375 = p[128] * p[1337] * (1.0 - p[1338]);
+    let t375 = p[136] * p[1345] * (1.0 - p[1346]);
     out[670] = if t375 != 0.0 { -2e19 } else { 0.0 };
-    let t376 = p[128] * p[1339] * (1.0 - p[1340]);
+    let t376 = p[136] * p[1347] * (1.0 - p[1348]);
     out[671] = if t376 != 0.0 { -2e19 } else { 0.0 };
-    let t377 = p[128] * p[1341] * (1.0 - p[1342]);
+    let t377 = p[136] * p[1349] * (1.0 - p[1350]);
     out[672] = if t377 != 0.0 { -2e19 } else { 0.0 };
-    let t378 = p[128] * p[1343] * (1.0 - p[1344]);
+    let t378 = p[136] * p[1351] * (1.0 - p[1352]);
     out[673] = if t378 != 0.0 { -2e19 } else { 0.0 };
-    let t379 = p[128] * p[1345] * (1.0 - p[1346]);
+    let t379 = p[136] * p[1353] * (1.0 - p[1354]);
     out[674] = if t379 != 0.0 { -2e19 } else { 0.0 };
-    let t380 = p[128] * p[1347] * (1.0 - p[1348]);
+    let t380 = p[136] * p[1355] * (1.0 - p[1356]);
     out[675] = if t380 != 0.0 { -2e19 } else { 0.0 };
-    let t381 = p[128] * p[1365] * (1.0 - p[1366]);
+    let t381 = p[136] * p[1373] * (1.0 - p[1374]);
     out[677] = if t381 != 0.0 { -2e19 } else { 0.0 };
-    let t382 = p[128] * p[1367] * (1.0 - p[1368]);
+    let t382 = p[136] * p[1375] * (1.0 - p[1376]);
     out[678] = if t382 != 0.0 { -2e19 } else { 0.0 };
-    let t383 = p[128] * p[1369] * (1.0 - p[1370]);
+    let t383 = p[136] * p[1377] * (1.0 - p[1378]);
     out[679] = if t383 != 0.0 { -2e19 } else { 0.0 };
-    let t384 = p[128] * p[1371] * (1.0 - p[1372]);
+    let t384 = p[136] * p[1379] * (1.0 - p[1380]);
     out[680] = if t384 != 0.0 { -2e19 } else { 0.0 };
-    let t385 = p[128] * p[1373] * (1.0 - p[1374]);
+    let t385 = p[136] * p[1381] * (1.0 - p[1382]);
     out[681] = if t385 != 0.0 { -2e19 } else { 0.0 };
-    let t386 = p[128] * p[1375] * (1.0 - p[1376]);
+    let t386 = p[136] * p[1383] * (1.0 - p[1384]);
     out[682] = if t386 != 0.0 { -2e19 } else { 0.0 };
-    let t387 = p[128] * p[1377] * (1.0 - p[1378]);
+    let t387 = p[136] * p[1385] * (1.0 - p[1386]);
     out[683] = if t387 != 0.0 { -2e19 } else { 0.0 };
-    let t388 = p[128] * p[1379] * (1.0 - p[1380]);
+    let t388 = p[136] * p[1387] * (1.0 - p[1388]);
     out[684] = if t388 != 0.0 { -2e19 } else { 0.0 };
-    let t389 = p[128] * p[1381] * (1.0 - p[1382]);
+    let t389 = p[136] * p[1389] * (1.0 - p[1390]);
     out[685] = if t389 != 0.0 { -2e19 } else { 0.0 };
-    let t390 = p[128] * p[1383] * (1.0 - p[1384]);
+    let t390 = p[136] * p[1391] * (1.0 - p[1392]);
     out[686] = if t390 != 0.0 { -2e19 } else { 0.0 };
-    let t391 = p[128] * p[1385] * (1.0 - p[1386]);
+    let t391 = p[136] * p[1393] * (1.0 - p[1394]);
     out[687] = if t391 != 0.0 { -2e19 } else { 0.0 };
-    let t392 = p[128] * p[1387] * (1.0 - p[1388]);
+    let t392 = p[136] * p[1395] * (1.0 - p[1396]);
     out[688] = if t392 != 0.0 { -2e19 } else { 0.0 };
-    let t393 = p[128] * p[1389] * (1.0 - p[1390]);
+    let t393 = p[136] * p[1397] * (1.0 - p[1398]);
     out[689] = if t393 != 0.0 { -2e19 } else { 0.0 };
-    let t394 = p[128] * p[1391] * (1.0 - p[1392]);
+    let t394 = p[136] * p[1399] * (1.0 - p[1400]);
     out[690] = if t394 != 0.0 { -2e19 } else { 0.0 };
-    let t395 = p[128] * p[1409] * (1.0 - p[1410]);
+    let t395 = p[136] * p[1417] * (1.0 - p[1418]);
     out[733] = if t395 != 0.0 { -2e19 } else { 0.0 };
-    let t396 = p[128] * p[1411] * (1.0 - p[1412]);
+    let t396 = p[136] * p[1419] * (1.0 - p[1420]);
     out[734] = if t396 != 0.0 { -2e19 } else { 0.0 };
-    let t397 = p[128] * p[1413] * (1.0 - p[1414]);
+    let t397 = p[136] * p[1421] * (1.0 - p[1422]);
     out[735] = if t397 != 0.0 { -2e19 } else { 0.0 };
-    let t398 = p[128] * p[1415] * (1.0 - p[1416]);
+    let t398 = p[136] * p[1423] * (1.0 - p[1424]);
     out[736] = if t398 != 0.0 { -2e19 } else { 0.0 };
-    let t399 = p[128] * p[1417] * (1.0 - p[1418]);
+    let t399 = p[136] * p[1425] * (1.0 - p[1426]);
     out[737] = if t399 != 0.0 { -2e19 } else { 0.0 };
-    let t400 = p[128] * p[1419] * (1.0 - p[1420]);
+    let t400 = p[136] * p[1427] * (1.0 - p[1428]);
     out[738] = if t400 != 0.0 { -2e19 } else { 0.0 };
-    let t401 = p[128] * p[1421] * (1.0 - p[1422]);
+    let t401 = p[136] * p[1429] * (1.0 - p[1430]);
     out[739] = if t401 != 0.0 { -2e19 } else { 0.0 };
 }
 /// Part 2 of [`bounds_eval`] (its statements 1200..1800).
@@ -55300,103 +55825,103 @@ fn bounds_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 fn bounds_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
-    let t402 = p[128] * p[1423] * (1.0 - p[1424]);
+    let t402 = p[136] * p[1431] * (1.0 - p[1432]);
     out[740] = if t402 != 0.0 { -2e19 } else { 0.0 };
-    let t403 = p[128] * p[1425] * (1.0 - p[1426]);
+    let t403 = p[136] * p[1433] * (1.0 - p[1434]);
     out[741] = if t403 != 0.0 { -2e19 } else { 0.0 };
-    let t404 = p[128] * p[1427] * (1.0 - p[1428]);
+    let t404 = p[136] * p[1435] * (1.0 - p[1436]);
     out[742] = if t404 != 0.0 { -2e19 } else { 0.0 };
-    let t405 = p[128] * p[1429] * (1.0 - p[1430]);
+    let t405 = p[136] * p[1437] * (1.0 - p[1438]);
     out[743] = if t405 != 0.0 { -2e19 } else { 0.0 };
-    let t406 = p[128] * p[1431] * (1.0 - p[1432]);
+    let t406 = p[136] * p[1439] * (1.0 - p[1440]);
     out[744] = if t406 != 0.0 { -2e19 } else { 0.0 };
-    let t407 = p[128] * p[1433] * (1.0 - p[1434]);
+    let t407 = p[136] * p[1441] * (1.0 - p[1442]);
     out[745] = if t407 != 0.0 { -2e19 } else { 0.0 };
-    let t408 = p[128] * p[1435] * (1.0 - p[1436]);
+    let t408 = p[136] * p[1443] * (1.0 - p[1444]);
     out[746] = if t408 != 0.0 { -2e19 } else { 0.0 };
-    let t409 = p[128] * p[1453] * (1.0 - p[1454]);
+    let t409 = p[136] * p[1461] * (1.0 - p[1462]);
     out[748] = if t409 != 0.0 { -2e19 } else { 0.0 };
-    let t410 = p[128] * p[1455] * (1.0 - p[1456]);
+    let t410 = p[136] * p[1463] * (1.0 - p[1464]);
     out[749] = if t410 != 0.0 { -2e19 } else { 0.0 };
-    let t411 = p[128] * p[1457] * (1.0 - p[1458]);
+    let t411 = p[136] * p[1465] * (1.0 - p[1466]);
     out[750] = if t411 != 0.0 { -2e19 } else { 0.0 };
-    let t412 = p[128] * p[1459] * (1.0 - p[1460]);
+    let t412 = p[136] * p[1467] * (1.0 - p[1468]);
     out[751] = if t412 != 0.0 { -2e19 } else { 0.0 };
-    let t413 = p[128] * p[1461] * (1.0 - p[1462]);
+    let t413 = p[136] * p[1469] * (1.0 - p[1470]);
     out[752] = if t413 != 0.0 { -2e19 } else { 0.0 };
-    let t414 = p[128] * p[1463] * (1.0 - p[1464]);
+    let t414 = p[136] * p[1471] * (1.0 - p[1472]);
     out[753] = if t414 != 0.0 { -2e19 } else { 0.0 };
-    let t415 = p[128] * p[1465] * (1.0 - p[1466]);
+    let t415 = p[136] * p[1473] * (1.0 - p[1474]);
     out[754] = if t415 != 0.0 { -2e19 } else { 0.0 };
-    let t416 = p[128] * p[1467] * (1.0 - p[1468]);
+    let t416 = p[136] * p[1475] * (1.0 - p[1476]);
     out[755] = if t416 != 0.0 { -2e19 } else { 0.0 };
-    let t417 = p[128] * p[1469] * (1.0 - p[1470]);
+    let t417 = p[136] * p[1477] * (1.0 - p[1478]);
     out[756] = if t417 != 0.0 { -2e19 } else { 0.0 };
-    let t418 = p[128] * p[1471] * (1.0 - p[1472]);
+    let t418 = p[136] * p[1479] * (1.0 - p[1480]);
     out[757] = if t418 != 0.0 { -2e19 } else { 0.0 };
-    let t419 = p[128] * p[1473] * (1.0 - p[1474]);
+    let t419 = p[136] * p[1481] * (1.0 - p[1482]);
     out[758] = if t419 != 0.0 { -2e19 } else { 0.0 };
-    let t420 = p[128] * p[1475] * (1.0 - p[1476]);
+    let t420 = p[136] * p[1483] * (1.0 - p[1484]);
     out[759] = if t420 != 0.0 { -2e19 } else { 0.0 };
-    let t421 = p[128] * p[1477] * (1.0 - p[1478]);
+    let t421 = p[136] * p[1485] * (1.0 - p[1486]);
     out[760] = if t421 != 0.0 { -2e19 } else { 0.0 };
-    let t422 = p[128] * p[1479] * (1.0 - p[1480]);
+    let t422 = p[136] * p[1487] * (1.0 - p[1488]);
     out[761] = if t422 != 0.0 { -2e19 } else { 0.0 };
-    let t423 = p[128] * p[1497] * (1.0 - p[1498]);
+    let t423 = p[136] * p[1505] * (1.0 - p[1506]);
     out[763] = if t423 != 0.0 { -2e19 } else { 0.0 };
-    let t424 = p[128] * p[1499] * (1.0 - p[1500]);
+    let t424 = p[136] * p[1507] * (1.0 - p[1508]);
     out[764] = if t424 != 0.0 { -2e19 } else { 0.0 };
-    let t425 = p[128] * p[1501] * (1.0 - p[1502]);
+    let t425 = p[136] * p[1509] * (1.0 - p[1510]);
     out[765] = if t425 != 0.0 { -2e19 } else { 0.0 };
-    let t426 = p[128] * p[1503] * (1.0 - p[1504]);
+    let t426 = p[136] * p[1511] * (1.0 - p[1512]);
     out[766] = if t426 != 0.0 { -2e19 } else { 0.0 };
-    let t427 = p[128] * p[1505] * (1.0 - p[1506]);
+    let t427 = p[136] * p[1513] * (1.0 - p[1514]);
     out[767] = if t427 != 0.0 { -2e19 } else { 0.0 };
-    let t428 = p[128] * p[1507] * (1.0 - p[1508]);
+    let t428 = p[136] * p[1515] * (1.0 - p[1516]);
     out[768] = if t428 != 0.0 { -2e19 } else { 0.0 };
-    let t429 = p[128] * p[1509] * (1.0 - p[1510]);
+    let t429 = p[136] * p[1517] * (1.0 - p[1518]);
     out[769] = if t429 != 0.0 { -2e19 } else { 0.0 };
-    let t430 = p[128] * p[1511] * (1.0 - p[1512]);
+    let t430 = p[136] * p[1519] * (1.0 - p[1520]);
     out[770] = if t430 != 0.0 { -2e19 } else { 0.0 };
-    let t431 = p[128] * p[1513] * (1.0 - p[1514]);
+    let t431 = p[136] * p[1521] * (1.0 - p[1522]);
     out[771] = if t431 != 0.0 { -2e19 } else { 0.0 };
-    let t432 = p[128] * p[1515] * (1.0 - p[1516]);
+    let t432 = p[136] * p[1523] * (1.0 - p[1524]);
     out[772] = if t432 != 0.0 { -2e19 } else { 0.0 };
-    let t433 = p[128] * p[1517] * (1.0 - p[1518]);
+    let t433 = p[136] * p[1525] * (1.0 - p[1526]);
     out[773] = if t433 != 0.0 { -2e19 } else { 0.0 };
-    let t434 = p[128] * p[1519] * (1.0 - p[1520]);
+    let t434 = p[136] * p[1527] * (1.0 - p[1528]);
     out[774] = if t434 != 0.0 { -2e19 } else { 0.0 };
-    let t435 = p[128] * p[1521] * (1.0 - p[1522]);
+    let t435 = p[136] * p[1529] * (1.0 - p[1530]);
     out[775] = if t435 != 0.0 { -2e19 } else { 0.0 };
-    let t436 = p[128] * p[1523] * (1.0 - p[1524]);
+    let t436 = p[136] * p[1531] * (1.0 - p[1532]);
     out[776] = if t436 != 0.0 { -2e19 } else { 0.0 };
-    let t437 = p[128] * p[1541] * (1.0 - p[1542]);
+    let t437 = p[136] * p[1549] * (1.0 - p[1550]);
     out[778] = if t437 != 0.0 { -2e19 } else { 0.0 };
-    let t438 = p[128] * p[1543] * (1.0 - p[1544]);
+    let t438 = p[136] * p[1551] * (1.0 - p[1552]);
     out[779] = if t438 != 0.0 { -2e19 } else { 0.0 };
-    let t439 = p[128] * p[1545] * (1.0 - p[1546]);
+    let t439 = p[136] * p[1553] * (1.0 - p[1554]);
     out[780] = if t439 != 0.0 { -2e19 } else { 0.0 };
-    let t440 = p[128] * p[1547] * (1.0 - p[1548]);
+    let t440 = p[136] * p[1555] * (1.0 - p[1556]);
     out[781] = if t440 != 0.0 { -2e19 } else { 0.0 };
-    let t441 = p[128] * p[1549] * (1.0 - p[1550]);
+    let t441 = p[136] * p[1557] * (1.0 - p[1558]);
     out[782] = if t441 != 0.0 { -2e19 } else { 0.0 };
-    let t442 = p[128] * p[1551] * (1.0 - p[1552]);
+    let t442 = p[136] * p[1559] * (1.0 - p[1560]);
     out[783] = if t442 != 0.0 { -2e19 } else { 0.0 };
-    let t443 = p[128] * p[1553] * (1.0 - p[1554]);
+    let t443 = p[136] * p[1561] * (1.0 - p[1562]);
     out[784] = if t443 != 0.0 { -2e19 } else { 0.0 };
-    let t444 = p[128] * p[1555] * (1.0 - p[1556]);
+    let t444 = p[136] * p[1563] * (1.0 - p[1564]);
     out[785] = if t444 != 0.0 { -2e19 } else { 0.0 };
-    let t445 = p[128] * p[1557] * (1.0 - p[1558]);
+    let t445 = p[136] * p[1565] * (1.0 - p[1566]);
     out[786] = if t445 != 0.0 { -2e19 } else { 0.0 };
-    let t446 = p[128] * p[1559] * (1.0 - p[1560]);
+    let t446 = p[136] * p[1567] * (1.0 - p[1568]);
     out[787] = if t446 != 0.0 { -2e19 } else { 0.0 };
-    let t447 = p[128] * p[1561] * (1.0 - p[1562]);
+    let t447 = p[136] * p[1569] * (1.0 - p[1570]);
     out[788] = if t447 != 0.0 { -2e19 } else { 0.0 };
-    let t448 = p[128] * p[1563] * (1.0 - p[1564]);
+    let t448 = p[136] * p[1571] * (1.0 - p[1572]);
     out[789] = if t448 != 0.0 { -2e19 } else { 0.0 };
-    let t449 = p[128] * p[1565] * (1.0 - p[1566]);
+    let t449 = p[136] * p[1573] * (1.0 - p[1574]);
     out[790] = if t449 != 0.0 { -2e19 } else { 0.0 };
-    let t450 = p[128] * p[1567] * (1.0 - p[1568]);
+    let t450 = p[136] * p[1575] * (1.0 - p[1576]);
     out[791] = if t450 != 0.0 { -2e19 } else { 0.0 };
     out[831] = 2e19;
     out[832] = 2e19;
@@ -56212,22 +56737,22 @@ fn bounds_eval_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     out[1659] = 2e19;
     out[1660] = 2e19;
     out[1661] = 2e19;
-    out[854] = p[109];
-    out[955] = p[109];
-    out[1056] = p[109];
-    out[1157] = p[109];
-    out[1258] = p[109];
-    out[1359] = p[109];
-    out[1460] = p[109];
-    out[1561] = p[109];
-    out[937] = p[111];
-    out[1038] = p[111];
-    out[1139] = p[111];
-    out[1240] = p[111];
-    out[1341] = p[111];
-    out[1442] = p[111];
-    out[1543] = p[111];
-    out[1644] = p[111];
+    out[854] = p[117];
+    out[955] = p[117];
+    out[1056] = p[117];
+    out[1157] = p[117];
+    out[1258] = p[117];
+    out[1359] = p[117];
+    out[1460] = p[117];
+    out[1561] = p[117];
+    out[937] = p[119];
+    out[1038] = p[119];
+    out[1139] = p[119];
+    out[1240] = p[119];
+    out[1341] = p[119];
+    out[1442] = p[119];
+    out[1543] = p[119];
+    out[1644] = p[119];
 }
 fn bounds(p: &[f64], xl: &mut [f64], xu: &mut [f64]) {
     let mut out = [0.0; 2 * N_X];
@@ -56238,646 +56763,673 @@ fn bounds(p: &[f64], xl: &mut [f64], xu: &mut [f64]) {
 pub static VAR_MAP_0: [u32; 23usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22,
 ];
-pub static PAR_MAP_0: [u32; 129usize] = [
+pub static PAR_MAP_0: [u32; 137usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 126, 127, 128,
+    123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136,
 ];
 pub static VAR_MAP_1: [u32; 40usize] = [
     0, 1, 2, 3, 4, 5, 6, 23, 24, 101, 102, 103, 104, 105, 106, 107, 108, 109, 112, 113,
     116, 117, 120, 121, 85, 86, 87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100,
 ];
-pub static PAR_MAP_1: [u32; 133usize] = [
+pub static PAR_MAP_1: [u32; 141usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 126, 127, 128, 129, 130, 131, 132,
+    123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
+    140,
 ];
 pub static VAR_MAP_2: [u32; 42usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 108, 109, 110, 111, 25, 26, 27, 28, 29, 30, 31, 32,
     33, 34, 35, 36, 37, 38, 39, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22,
 ];
-pub static PAR_MAP_2: [u32; 173usize] = [
+pub static PAR_MAP_2: [u32; 181usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 126, 127, 128, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170, 171,
+    123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 169, 170, 171,
     172, 173, 174, 175, 176, 177, 178, 179, 180, 181, 182, 183, 184, 185, 186, 187, 188,
-    189, 190, 191, 192, 193, 194, 195, 196, 197, 198, 199, 200, 201, 202, 203, 204,
+    189, 190, 191, 192, 193, 194, 195, 196, 197, 198, 199, 200, 201, 202, 203, 204, 205,
+    206, 207, 208, 209, 210, 211, 212,
 ];
 pub static VAR_MAP_3: [u32; 42usize] = [
     0, 1, 2, 3, 4, 5, 6, 11, 12, 13, 14, 112, 113, 114, 115, 40, 41, 42, 43, 44, 45, 46,
     47, 48, 49, 50, 51, 52, 53, 54, 7, 8, 9, 10, 15, 16, 17, 18, 19, 20, 21, 22,
 ];
-pub static PAR_MAP_3: [u32; 173usize] = [
+pub static PAR_MAP_3: [u32; 181usize] = [
     0, 1, 2, 3, 4, 5, 6, 16, 17, 18, 19, 20, 21, 22, 23, 24, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 126, 127, 128, 205, 206, 207, 208, 209, 210, 211, 212, 213, 214, 215,
+    123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 213, 214, 215,
     216, 217, 218, 219, 220, 221, 222, 223, 224, 225, 226, 227, 228, 229, 230, 231, 232,
-    233, 234, 235, 236, 237, 238, 239, 240, 241, 242, 243, 244, 245, 246, 247, 248,
+    233, 234, 235, 236, 237, 238, 239, 240, 241, 242, 243, 244, 245, 246, 247, 248, 249,
+    250, 251, 252, 253, 254, 255, 256,
 ];
 pub static VAR_MAP_4: [u32; 42usize] = [
     0, 1, 2, 3, 4, 5, 6, 15, 16, 17, 18, 116, 117, 118, 119, 55, 56, 57, 58, 59, 60, 61,
     62, 63, 64, 65, 66, 67, 68, 69, 7, 8, 9, 10, 11, 12, 13, 14, 19, 20, 21, 22,
 ];
-pub static PAR_MAP_4: [u32; 173usize] = [
+pub static PAR_MAP_4: [u32; 181usize] = [
     0, 1, 2, 3, 4, 5, 6, 25, 26, 27, 28, 29, 30, 31, 32, 33, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 126, 127, 128, 249, 250, 251, 252, 253, 254, 255, 256, 257, 258, 259,
+    123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 257, 258, 259,
     260, 261, 262, 263, 264, 265, 266, 267, 268, 269, 270, 271, 272, 273, 274, 275, 276,
-    277, 278, 279, 280, 281, 282, 283, 284, 285, 286, 287, 288, 289, 290, 291, 292,
+    277, 278, 279, 280, 281, 282, 283, 284, 285, 286, 287, 288, 289, 290, 291, 292, 293,
+    294, 295, 296, 297, 298, 299, 300,
 ];
 pub static VAR_MAP_5: [u32; 42usize] = [
     0, 1, 2, 3, 4, 5, 6, 19, 20, 21, 22, 120, 121, 122, 123, 70, 71, 72, 73, 74, 75, 76,
     77, 78, 79, 80, 81, 82, 83, 84, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18,
 ];
-pub static PAR_MAP_5: [u32; 173usize] = [
+pub static PAR_MAP_5: [u32; 181usize] = [
     0, 1, 2, 3, 4, 5, 6, 34, 35, 36, 37, 38, 39, 40, 41, 42, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 126, 127, 128, 293, 294, 295, 296, 297, 298, 299, 300, 301, 302, 303,
+    123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 301, 302, 303,
     304, 305, 306, 307, 308, 309, 310, 311, 312, 313, 314, 315, 316, 317, 318, 319, 320,
-    321, 322, 323, 324, 325, 326, 327, 328, 329, 330, 331, 332, 333, 334, 335, 336,
+    321, 322, 323, 324, 325, 326, 327, 328, 329, 330, 331, 332, 333, 334, 335, 336, 337,
+    338, 339, 340, 341, 342, 343, 344,
 ];
 pub static VAR_MAP_6: [u32; 40usize] = [
     101, 102, 103, 104, 105, 106, 107, 124, 125, 202, 203, 204, 205, 206, 207, 208, 209,
     210, 213, 214, 217, 218, 221, 222, 186, 187, 188, 189, 190, 191, 192, 193, 194, 195,
     196, 197, 198, 199, 200, 201,
 ];
-pub static PAR_MAP_6: [u32; 133usize] = [
+pub static PAR_MAP_6: [u32; 141usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 126, 127, 128, 133, 134, 135, 136,
+    123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 141, 142, 143,
+    144,
 ];
 pub static VAR_MAP_7: [u32; 42usize] = [
     101, 102, 103, 104, 105, 106, 107, 108, 109, 110, 111, 209, 210, 211, 212, 126, 127,
     128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139, 140, 112, 113, 114, 115,
     116, 117, 118, 119, 120, 121, 122, 123,
 ];
-pub static PAR_MAP_7: [u32; 173usize] = [
+pub static PAR_MAP_7: [u32; 181usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 126, 127, 128, 337, 338, 339, 340, 341, 342, 343, 344, 345, 346, 347,
+    123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 345, 346, 347,
     348, 349, 350, 351, 352, 353, 354, 355, 356, 357, 358, 359, 360, 361, 362, 363, 364,
-    365, 366, 367, 368, 369, 370, 371, 372, 373, 374, 375, 376, 377, 378, 379, 380,
+    365, 366, 367, 368, 369, 370, 371, 372, 373, 374, 375, 376, 377, 378, 379, 380, 381,
+    382, 383, 384, 385, 386, 387, 388,
 ];
 pub static VAR_MAP_8: [u32; 42usize] = [
     101, 102, 103, 104, 105, 106, 107, 112, 113, 114, 115, 213, 214, 215, 216, 141, 142,
     143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 155, 108, 109, 110, 111,
     116, 117, 118, 119, 120, 121, 122, 123,
 ];
-pub static PAR_MAP_8: [u32; 173usize] = [
+pub static PAR_MAP_8: [u32; 181usize] = [
     0, 1, 2, 3, 4, 5, 6, 16, 17, 18, 19, 20, 21, 22, 23, 24, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 126, 127, 128, 381, 382, 383, 384, 385, 386, 387, 388, 389, 390, 391,
+    123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 389, 390, 391,
     392, 393, 394, 395, 396, 397, 398, 399, 400, 401, 402, 403, 404, 405, 406, 407, 408,
-    409, 410, 411, 412, 413, 414, 415, 416, 417, 418, 419, 420, 421, 422, 423, 424,
+    409, 410, 411, 412, 413, 414, 415, 416, 417, 418, 419, 420, 421, 422, 423, 424, 425,
+    426, 427, 428, 429, 430, 431, 432,
 ];
 pub static VAR_MAP_9: [u32; 42usize] = [
     101, 102, 103, 104, 105, 106, 107, 116, 117, 118, 119, 217, 218, 219, 220, 156, 157,
     158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170, 108, 109, 110, 111,
     112, 113, 114, 115, 120, 121, 122, 123,
 ];
-pub static PAR_MAP_9: [u32; 173usize] = [
+pub static PAR_MAP_9: [u32; 181usize] = [
     0, 1, 2, 3, 4, 5, 6, 25, 26, 27, 28, 29, 30, 31, 32, 33, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 126, 127, 128, 425, 426, 427, 428, 429, 430, 431, 432, 433, 434, 435,
+    123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 433, 434, 435,
     436, 437, 438, 439, 440, 441, 442, 443, 444, 445, 446, 447, 448, 449, 450, 451, 452,
-    453, 454, 455, 456, 457, 458, 459, 460, 461, 462, 463, 464, 465, 466, 467, 468,
+    453, 454, 455, 456, 457, 458, 459, 460, 461, 462, 463, 464, 465, 466, 467, 468, 469,
+    470, 471, 472, 473, 474, 475, 476,
 ];
 pub static VAR_MAP_10: [u32; 42usize] = [
     101, 102, 103, 104, 105, 106, 107, 120, 121, 122, 123, 221, 222, 223, 224, 171, 172,
     173, 174, 175, 176, 177, 178, 179, 180, 181, 182, 183, 184, 185, 108, 109, 110, 111,
     112, 113, 114, 115, 116, 117, 118, 119,
 ];
-pub static PAR_MAP_10: [u32; 173usize] = [
+pub static PAR_MAP_10: [u32; 181usize] = [
     0, 1, 2, 3, 4, 5, 6, 34, 35, 36, 37, 38, 39, 40, 41, 42, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 126, 127, 128, 469, 470, 471, 472, 473, 474, 475, 476, 477, 478, 479,
+    123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 477, 478, 479,
     480, 481, 482, 483, 484, 485, 486, 487, 488, 489, 490, 491, 492, 493, 494, 495, 496,
-    497, 498, 499, 500, 501, 502, 503, 504, 505, 506, 507, 508, 509, 510, 511, 512,
+    497, 498, 499, 500, 501, 502, 503, 504, 505, 506, 507, 508, 509, 510, 511, 512, 513,
+    514, 515, 516, 517, 518, 519, 520,
 ];
 pub static VAR_MAP_11: [u32; 40usize] = [
     202, 203, 204, 205, 206, 207, 208, 225, 226, 303, 304, 305, 306, 307, 308, 309, 310,
     311, 314, 315, 318, 319, 322, 323, 287, 288, 289, 290, 291, 292, 293, 294, 295, 296,
     297, 298, 299, 300, 301, 302,
 ];
-pub static PAR_MAP_11: [u32; 133usize] = [
+pub static PAR_MAP_11: [u32; 141usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 126, 127, 128, 137, 138, 139, 140,
+    123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 145, 146, 147,
+    148,
 ];
 pub static VAR_MAP_12: [u32; 42usize] = [
     202, 203, 204, 205, 206, 207, 208, 209, 210, 211, 212, 310, 311, 312, 313, 227, 228,
     229, 230, 231, 232, 233, 234, 235, 236, 237, 238, 239, 240, 241, 213, 214, 215, 216,
     217, 218, 219, 220, 221, 222, 223, 224,
 ];
-pub static PAR_MAP_12: [u32; 173usize] = [
+pub static PAR_MAP_12: [u32; 181usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 126, 127, 128, 513, 514, 515, 516, 517, 518, 519, 520, 521, 522, 523,
+    123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 521, 522, 523,
     524, 525, 526, 527, 528, 529, 530, 531, 532, 533, 534, 535, 536, 537, 538, 539, 540,
-    541, 542, 543, 544, 545, 546, 547, 548, 549, 550, 551, 552, 553, 554, 555, 556,
+    541, 542, 543, 544, 545, 546, 547, 548, 549, 550, 551, 552, 553, 554, 555, 556, 557,
+    558, 559, 560, 561, 562, 563, 564,
 ];
 pub static VAR_MAP_13: [u32; 42usize] = [
     202, 203, 204, 205, 206, 207, 208, 213, 214, 215, 216, 314, 315, 316, 317, 242, 243,
     244, 245, 246, 247, 248, 249, 250, 251, 252, 253, 254, 255, 256, 209, 210, 211, 212,
     217, 218, 219, 220, 221, 222, 223, 224,
 ];
-pub static PAR_MAP_13: [u32; 173usize] = [
+pub static PAR_MAP_13: [u32; 181usize] = [
     0, 1, 2, 3, 4, 5, 6, 16, 17, 18, 19, 20, 21, 22, 23, 24, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 126, 127, 128, 557, 558, 559, 560, 561, 562, 563, 564, 565, 566, 567,
+    123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 565, 566, 567,
     568, 569, 570, 571, 572, 573, 574, 575, 576, 577, 578, 579, 580, 581, 582, 583, 584,
-    585, 586, 587, 588, 589, 590, 591, 592, 593, 594, 595, 596, 597, 598, 599, 600,
+    585, 586, 587, 588, 589, 590, 591, 592, 593, 594, 595, 596, 597, 598, 599, 600, 601,
+    602, 603, 604, 605, 606, 607, 608,
 ];
 pub static VAR_MAP_14: [u32; 42usize] = [
     202, 203, 204, 205, 206, 207, 208, 217, 218, 219, 220, 318, 319, 320, 321, 257, 258,
     259, 260, 261, 262, 263, 264, 265, 266, 267, 268, 269, 270, 271, 209, 210, 211, 212,
     213, 214, 215, 216, 221, 222, 223, 224,
 ];
-pub static PAR_MAP_14: [u32; 173usize] = [
+pub static PAR_MAP_14: [u32; 181usize] = [
     0, 1, 2, 3, 4, 5, 6, 25, 26, 27, 28, 29, 30, 31, 32, 33, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 126, 127, 128, 601, 602, 603, 604, 605, 606, 607, 608, 609, 610, 611,
+    123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 609, 610, 611,
     612, 613, 614, 615, 616, 617, 618, 619, 620, 621, 622, 623, 624, 625, 626, 627, 628,
-    629, 630, 631, 632, 633, 634, 635, 636, 637, 638, 639, 640, 641, 642, 643, 644,
+    629, 630, 631, 632, 633, 634, 635, 636, 637, 638, 639, 640, 641, 642, 643, 644, 645,
+    646, 647, 648, 649, 650, 651, 652,
 ];
 pub static VAR_MAP_15: [u32; 42usize] = [
     202, 203, 204, 205, 206, 207, 208, 221, 222, 223, 224, 322, 323, 324, 325, 272, 273,
     274, 275, 276, 277, 278, 279, 280, 281, 282, 283, 284, 285, 286, 209, 210, 211, 212,
     213, 214, 215, 216, 217, 218, 219, 220,
 ];
-pub static PAR_MAP_15: [u32; 173usize] = [
+pub static PAR_MAP_15: [u32; 181usize] = [
     0, 1, 2, 3, 4, 5, 6, 34, 35, 36, 37, 38, 39, 40, 41, 42, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 126, 127, 128, 645, 646, 647, 648, 649, 650, 651, 652, 653, 654, 655,
+    123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 653, 654, 655,
     656, 657, 658, 659, 660, 661, 662, 663, 664, 665, 666, 667, 668, 669, 670, 671, 672,
-    673, 674, 675, 676, 677, 678, 679, 680, 681, 682, 683, 684, 685, 686, 687, 688,
+    673, 674, 675, 676, 677, 678, 679, 680, 681, 682, 683, 684, 685, 686, 687, 688, 689,
+    690, 691, 692, 693, 694, 695, 696,
 ];
 pub static VAR_MAP_16: [u32; 40usize] = [
     303, 304, 305, 306, 307, 308, 309, 326, 327, 404, 405, 406, 407, 408, 409, 410, 411,
     412, 415, 416, 419, 420, 423, 424, 388, 389, 390, 391, 392, 393, 394, 395, 396, 397,
     398, 399, 400, 401, 402, 403,
 ];
-pub static PAR_MAP_16: [u32; 133usize] = [
+pub static PAR_MAP_16: [u32; 141usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 126, 127, 128, 141, 142, 143, 144,
+    123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 149, 150, 151,
+    152,
 ];
 pub static VAR_MAP_17: [u32; 42usize] = [
     303, 304, 305, 306, 307, 308, 309, 310, 311, 312, 313, 411, 412, 413, 414, 328, 329,
     330, 331, 332, 333, 334, 335, 336, 337, 338, 339, 340, 341, 342, 314, 315, 316, 317,
     318, 319, 320, 321, 322, 323, 324, 325,
 ];
-pub static PAR_MAP_17: [u32; 173usize] = [
+pub static PAR_MAP_17: [u32; 181usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 126, 127, 128, 689, 690, 691, 692, 693, 694, 695, 696, 697, 698, 699,
+    123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 697, 698, 699,
     700, 701, 702, 703, 704, 705, 706, 707, 708, 709, 710, 711, 712, 713, 714, 715, 716,
-    717, 718, 719, 720, 721, 722, 723, 724, 725, 726, 727, 728, 729, 730, 731, 732,
+    717, 718, 719, 720, 721, 722, 723, 724, 725, 726, 727, 728, 729, 730, 731, 732, 733,
+    734, 735, 736, 737, 738, 739, 740,
 ];
 pub static VAR_MAP_18: [u32; 42usize] = [
     303, 304, 305, 306, 307, 308, 309, 314, 315, 316, 317, 415, 416, 417, 418, 343, 344,
     345, 346, 347, 348, 349, 350, 351, 352, 353, 354, 355, 356, 357, 310, 311, 312, 313,
     318, 319, 320, 321, 322, 323, 324, 325,
 ];
-pub static PAR_MAP_18: [u32; 173usize] = [
+pub static PAR_MAP_18: [u32; 181usize] = [
     0, 1, 2, 3, 4, 5, 6, 16, 17, 18, 19, 20, 21, 22, 23, 24, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 126, 127, 128, 733, 734, 735, 736, 737, 738, 739, 740, 741, 742, 743,
+    123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 741, 742, 743,
     744, 745, 746, 747, 748, 749, 750, 751, 752, 753, 754, 755, 756, 757, 758, 759, 760,
-    761, 762, 763, 764, 765, 766, 767, 768, 769, 770, 771, 772, 773, 774, 775, 776,
+    761, 762, 763, 764, 765, 766, 767, 768, 769, 770, 771, 772, 773, 774, 775, 776, 777,
+    778, 779, 780, 781, 782, 783, 784,
 ];
 pub static VAR_MAP_19: [u32; 42usize] = [
     303, 304, 305, 306, 307, 308, 309, 318, 319, 320, 321, 419, 420, 421, 422, 358, 359,
     360, 361, 362, 363, 364, 365, 366, 367, 368, 369, 370, 371, 372, 310, 311, 312, 313,
     314, 315, 316, 317, 322, 323, 324, 325,
 ];
-pub static PAR_MAP_19: [u32; 173usize] = [
+pub static PAR_MAP_19: [u32; 181usize] = [
     0, 1, 2, 3, 4, 5, 6, 25, 26, 27, 28, 29, 30, 31, 32, 33, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 126, 127, 128, 777, 778, 779, 780, 781, 782, 783, 784, 785, 786, 787,
+    123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 785, 786, 787,
     788, 789, 790, 791, 792, 793, 794, 795, 796, 797, 798, 799, 800, 801, 802, 803, 804,
-    805, 806, 807, 808, 809, 810, 811, 812, 813, 814, 815, 816, 817, 818, 819, 820,
+    805, 806, 807, 808, 809, 810, 811, 812, 813, 814, 815, 816, 817, 818, 819, 820, 821,
+    822, 823, 824, 825, 826, 827, 828,
 ];
 pub static VAR_MAP_20: [u32; 42usize] = [
     303, 304, 305, 306, 307, 308, 309, 322, 323, 324, 325, 423, 424, 425, 426, 373, 374,
     375, 376, 377, 378, 379, 380, 381, 382, 383, 384, 385, 386, 387, 310, 311, 312, 313,
     314, 315, 316, 317, 318, 319, 320, 321,
 ];
-pub static PAR_MAP_20: [u32; 173usize] = [
+pub static PAR_MAP_20: [u32; 181usize] = [
     0, 1, 2, 3, 4, 5, 6, 34, 35, 36, 37, 38, 39, 40, 41, 42, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 126, 127, 128, 821, 822, 823, 824, 825, 826, 827, 828, 829, 830, 831,
+    123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 829, 830, 831,
     832, 833, 834, 835, 836, 837, 838, 839, 840, 841, 842, 843, 844, 845, 846, 847, 848,
-    849, 850, 851, 852, 853, 854, 855, 856, 857, 858, 859, 860, 861, 862, 863, 864,
+    849, 850, 851, 852, 853, 854, 855, 856, 857, 858, 859, 860, 861, 862, 863, 864, 865,
+    866, 867, 868, 869, 870, 871, 872,
 ];
 pub static VAR_MAP_21: [u32; 40usize] = [
     404, 405, 406, 407, 408, 409, 410, 427, 428, 505, 506, 507, 508, 509, 510, 511, 512,
     513, 516, 517, 520, 521, 524, 525, 489, 490, 491, 492, 493, 494, 495, 496, 497, 498,
     499, 500, 501, 502, 503, 504,
 ];
-pub static PAR_MAP_21: [u32; 133usize] = [
+pub static PAR_MAP_21: [u32; 141usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 126, 127, 128, 145, 146, 147, 148,
+    123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 153, 154, 155,
+    156,
 ];
 pub static VAR_MAP_22: [u32; 42usize] = [
     404, 405, 406, 407, 408, 409, 410, 411, 412, 413, 414, 512, 513, 514, 515, 429, 430,
     431, 432, 433, 434, 435, 436, 437, 438, 439, 440, 441, 442, 443, 415, 416, 417, 418,
     419, 420, 421, 422, 423, 424, 425, 426,
 ];
-pub static PAR_MAP_22: [u32; 173usize] = [
+pub static PAR_MAP_22: [u32; 181usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 126, 127, 128, 865, 866, 867, 868, 869, 870, 871, 872, 873, 874, 875,
+    123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 873, 874, 875,
     876, 877, 878, 879, 880, 881, 882, 883, 884, 885, 886, 887, 888, 889, 890, 891, 892,
-    893, 894, 895, 896, 897, 898, 899, 900, 901, 902, 903, 904, 905, 906, 907, 908,
+    893, 894, 895, 896, 897, 898, 899, 900, 901, 902, 903, 904, 905, 906, 907, 908, 909,
+    910, 911, 912, 913, 914, 915, 916,
 ];
 pub static VAR_MAP_23: [u32; 42usize] = [
     404, 405, 406, 407, 408, 409, 410, 415, 416, 417, 418, 516, 517, 518, 519, 444, 445,
     446, 447, 448, 449, 450, 451, 452, 453, 454, 455, 456, 457, 458, 411, 412, 413, 414,
     419, 420, 421, 422, 423, 424, 425, 426,
 ];
-pub static PAR_MAP_23: [u32; 173usize] = [
+pub static PAR_MAP_23: [u32; 181usize] = [
     0, 1, 2, 3, 4, 5, 6, 16, 17, 18, 19, 20, 21, 22, 23, 24, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 126, 127, 128, 909, 910, 911, 912, 913, 914, 915, 916, 917, 918, 919,
+    123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 917, 918, 919,
     920, 921, 922, 923, 924, 925, 926, 927, 928, 929, 930, 931, 932, 933, 934, 935, 936,
-    937, 938, 939, 940, 941, 942, 943, 944, 945, 946, 947, 948, 949, 950, 951, 952,
+    937, 938, 939, 940, 941, 942, 943, 944, 945, 946, 947, 948, 949, 950, 951, 952, 953,
+    954, 955, 956, 957, 958, 959, 960,
 ];
 pub static VAR_MAP_24: [u32; 42usize] = [
     404, 405, 406, 407, 408, 409, 410, 419, 420, 421, 422, 520, 521, 522, 523, 459, 460,
     461, 462, 463, 464, 465, 466, 467, 468, 469, 470, 471, 472, 473, 411, 412, 413, 414,
     415, 416, 417, 418, 423, 424, 425, 426,
 ];
-pub static PAR_MAP_24: [u32; 173usize] = [
+pub static PAR_MAP_24: [u32; 181usize] = [
     0, 1, 2, 3, 4, 5, 6, 25, 26, 27, 28, 29, 30, 31, 32, 33, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 126, 127, 128, 953, 954, 955, 956, 957, 958, 959, 960, 961, 962, 963,
+    123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 961, 962, 963,
     964, 965, 966, 967, 968, 969, 970, 971, 972, 973, 974, 975, 976, 977, 978, 979, 980,
-    981, 982, 983, 984, 985, 986, 987, 988, 989, 990, 991, 992, 993, 994, 995, 996,
+    981, 982, 983, 984, 985, 986, 987, 988, 989, 990, 991, 992, 993, 994, 995, 996, 997,
+    998, 999, 1000, 1001, 1002, 1003, 1004,
 ];
 pub static VAR_MAP_25: [u32; 42usize] = [
     404, 405, 406, 407, 408, 409, 410, 423, 424, 425, 426, 524, 525, 526, 527, 474, 475,
     476, 477, 478, 479, 480, 481, 482, 483, 484, 485, 486, 487, 488, 411, 412, 413, 414,
     415, 416, 417, 418, 419, 420, 421, 422,
 ];
-pub static PAR_MAP_25: [u32; 173usize] = [
+pub static PAR_MAP_25: [u32; 181usize] = [
     0, 1, 2, 3, 4, 5, 6, 34, 35, 36, 37, 38, 39, 40, 41, 42, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 126, 127, 128, 997, 998, 999, 1000, 1001, 1002, 1003, 1004, 1005,
-    1006, 1007, 1008, 1009, 1010, 1011, 1012, 1013, 1014, 1015, 1016, 1017, 1018, 1019,
-    1020, 1021, 1022, 1023, 1024, 1025, 1026, 1027, 1028, 1029, 1030, 1031, 1032, 1033,
-    1034, 1035, 1036, 1037, 1038, 1039, 1040,
+    123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 1005, 1006,
+    1007, 1008, 1009, 1010, 1011, 1012, 1013, 1014, 1015, 1016, 1017, 1018, 1019, 1020,
+    1021, 1022, 1023, 1024, 1025, 1026, 1027, 1028, 1029, 1030, 1031, 1032, 1033, 1034,
+    1035, 1036, 1037, 1038, 1039, 1040, 1041, 1042, 1043, 1044, 1045, 1046, 1047, 1048,
 ];
 pub static VAR_MAP_26: [u32; 40usize] = [
     505, 506, 507, 508, 509, 510, 511, 528, 529, 606, 607, 608, 609, 610, 611, 612, 613,
     614, 617, 618, 621, 622, 625, 626, 590, 591, 592, 593, 594, 595, 596, 597, 598, 599,
     600, 601, 602, 603, 604, 605,
 ];
-pub static PAR_MAP_26: [u32; 133usize] = [
+pub static PAR_MAP_26: [u32; 141usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 126, 127, 128, 149, 150, 151, 152,
+    123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 157, 158, 159,
+    160,
 ];
 pub static VAR_MAP_27: [u32; 42usize] = [
     505, 506, 507, 508, 509, 510, 511, 512, 513, 514, 515, 613, 614, 615, 616, 530, 531,
     532, 533, 534, 535, 536, 537, 538, 539, 540, 541, 542, 543, 544, 516, 517, 518, 519,
     520, 521, 522, 523, 524, 525, 526, 527,
 ];
-pub static PAR_MAP_27: [u32; 173usize] = [
+pub static PAR_MAP_27: [u32; 181usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 126, 127, 128, 1041, 1042, 1043, 1044, 1045, 1046, 1047, 1048, 1049,
-    1050, 1051, 1052, 1053, 1054, 1055, 1056, 1057, 1058, 1059, 1060, 1061, 1062, 1063,
-    1064, 1065, 1066, 1067, 1068, 1069, 1070, 1071, 1072, 1073, 1074, 1075, 1076, 1077,
-    1078, 1079, 1080, 1081, 1082, 1083, 1084,
+    123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 1049, 1050,
+    1051, 1052, 1053, 1054, 1055, 1056, 1057, 1058, 1059, 1060, 1061, 1062, 1063, 1064,
+    1065, 1066, 1067, 1068, 1069, 1070, 1071, 1072, 1073, 1074, 1075, 1076, 1077, 1078,
+    1079, 1080, 1081, 1082, 1083, 1084, 1085, 1086, 1087, 1088, 1089, 1090, 1091, 1092,
 ];
 pub static VAR_MAP_28: [u32; 42usize] = [
     505, 506, 507, 508, 509, 510, 511, 516, 517, 518, 519, 617, 618, 619, 620, 545, 546,
     547, 548, 549, 550, 551, 552, 553, 554, 555, 556, 557, 558, 559, 512, 513, 514, 515,
     520, 521, 522, 523, 524, 525, 526, 527,
 ];
-pub static PAR_MAP_28: [u32; 173usize] = [
+pub static PAR_MAP_28: [u32; 181usize] = [
     0, 1, 2, 3, 4, 5, 6, 16, 17, 18, 19, 20, 21, 22, 23, 24, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 126, 127, 128, 1085, 1086, 1087, 1088, 1089, 1090, 1091, 1092, 1093,
-    1094, 1095, 1096, 1097, 1098, 1099, 1100, 1101, 1102, 1103, 1104, 1105, 1106, 1107,
-    1108, 1109, 1110, 1111, 1112, 1113, 1114, 1115, 1116, 1117, 1118, 1119, 1120, 1121,
-    1122, 1123, 1124, 1125, 1126, 1127, 1128,
+    123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 1093, 1094,
+    1095, 1096, 1097, 1098, 1099, 1100, 1101, 1102, 1103, 1104, 1105, 1106, 1107, 1108,
+    1109, 1110, 1111, 1112, 1113, 1114, 1115, 1116, 1117, 1118, 1119, 1120, 1121, 1122,
+    1123, 1124, 1125, 1126, 1127, 1128, 1129, 1130, 1131, 1132, 1133, 1134, 1135, 1136,
 ];
 pub static VAR_MAP_29: [u32; 42usize] = [
     505, 506, 507, 508, 509, 510, 511, 520, 521, 522, 523, 621, 622, 623, 624, 560, 561,
     562, 563, 564, 565, 566, 567, 568, 569, 570, 571, 572, 573, 574, 512, 513, 514, 515,
     516, 517, 518, 519, 524, 525, 526, 527,
 ];
-pub static PAR_MAP_29: [u32; 173usize] = [
+pub static PAR_MAP_29: [u32; 181usize] = [
     0, 1, 2, 3, 4, 5, 6, 25, 26, 27, 28, 29, 30, 31, 32, 33, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 126, 127, 128, 1129, 1130, 1131, 1132, 1133, 1134, 1135, 1136, 1137,
-    1138, 1139, 1140, 1141, 1142, 1143, 1144, 1145, 1146, 1147, 1148, 1149, 1150, 1151,
-    1152, 1153, 1154, 1155, 1156, 1157, 1158, 1159, 1160, 1161, 1162, 1163, 1164, 1165,
-    1166, 1167, 1168, 1169, 1170, 1171, 1172,
+    123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 1137, 1138,
+    1139, 1140, 1141, 1142, 1143, 1144, 1145, 1146, 1147, 1148, 1149, 1150, 1151, 1152,
+    1153, 1154, 1155, 1156, 1157, 1158, 1159, 1160, 1161, 1162, 1163, 1164, 1165, 1166,
+    1167, 1168, 1169, 1170, 1171, 1172, 1173, 1174, 1175, 1176, 1177, 1178, 1179, 1180,
 ];
 pub static VAR_MAP_30: [u32; 42usize] = [
     505, 506, 507, 508, 509, 510, 511, 524, 525, 526, 527, 625, 626, 627, 628, 575, 576,
     577, 578, 579, 580, 581, 582, 583, 584, 585, 586, 587, 588, 589, 512, 513, 514, 515,
     516, 517, 518, 519, 520, 521, 522, 523,
 ];
-pub static PAR_MAP_30: [u32; 173usize] = [
+pub static PAR_MAP_30: [u32; 181usize] = [
     0, 1, 2, 3, 4, 5, 6, 34, 35, 36, 37, 38, 39, 40, 41, 42, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 126, 127, 128, 1173, 1174, 1175, 1176, 1177, 1178, 1179, 1180, 1181,
-    1182, 1183, 1184, 1185, 1186, 1187, 1188, 1189, 1190, 1191, 1192, 1193, 1194, 1195,
-    1196, 1197, 1198, 1199, 1200, 1201, 1202, 1203, 1204, 1205, 1206, 1207, 1208, 1209,
-    1210, 1211, 1212, 1213, 1214, 1215, 1216,
+    123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 1181, 1182,
+    1183, 1184, 1185, 1186, 1187, 1188, 1189, 1190, 1191, 1192, 1193, 1194, 1195, 1196,
+    1197, 1198, 1199, 1200, 1201, 1202, 1203, 1204, 1205, 1206, 1207, 1208, 1209, 1210,
+    1211, 1212, 1213, 1214, 1215, 1216, 1217, 1218, 1219, 1220, 1221, 1222, 1223, 1224,
 ];
 pub static VAR_MAP_31: [u32; 40usize] = [
     606, 607, 608, 609, 610, 611, 612, 629, 630, 707, 708, 709, 710, 711, 712, 713, 714,
     715, 718, 719, 722, 723, 726, 727, 691, 692, 693, 694, 695, 696, 697, 698, 699, 700,
     701, 702, 703, 704, 705, 706,
 ];
-pub static PAR_MAP_31: [u32; 133usize] = [
+pub static PAR_MAP_31: [u32; 141usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 126, 127, 128, 153, 154, 155, 156,
+    123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 161, 162, 163,
+    164,
 ];
 pub static VAR_MAP_32: [u32; 42usize] = [
     606, 607, 608, 609, 610, 611, 612, 613, 614, 615, 616, 714, 715, 716, 717, 631, 632,
     633, 634, 635, 636, 637, 638, 639, 640, 641, 642, 643, 644, 645, 617, 618, 619, 620,
     621, 622, 623, 624, 625, 626, 627, 628,
 ];
-pub static PAR_MAP_32: [u32; 173usize] = [
+pub static PAR_MAP_32: [u32; 181usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 126, 127, 128, 1217, 1218, 1219, 1220, 1221, 1222, 1223, 1224, 1225,
-    1226, 1227, 1228, 1229, 1230, 1231, 1232, 1233, 1234, 1235, 1236, 1237, 1238, 1239,
-    1240, 1241, 1242, 1243, 1244, 1245, 1246, 1247, 1248, 1249, 1250, 1251, 1252, 1253,
-    1254, 1255, 1256, 1257, 1258, 1259, 1260,
+    123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 1225, 1226,
+    1227, 1228, 1229, 1230, 1231, 1232, 1233, 1234, 1235, 1236, 1237, 1238, 1239, 1240,
+    1241, 1242, 1243, 1244, 1245, 1246, 1247, 1248, 1249, 1250, 1251, 1252, 1253, 1254,
+    1255, 1256, 1257, 1258, 1259, 1260, 1261, 1262, 1263, 1264, 1265, 1266, 1267, 1268,
 ];
 pub static VAR_MAP_33: [u32; 42usize] = [
     606, 607, 608, 609, 610, 611, 612, 617, 618, 619, 620, 718, 719, 720, 721, 646, 647,
     648, 649, 650, 651, 652, 653, 654, 655, 656, 657, 658, 659, 660, 613, 614, 615, 616,
     621, 622, 623, 624, 625, 626, 627, 628,
 ];
-pub static PAR_MAP_33: [u32; 173usize] = [
+pub static PAR_MAP_33: [u32; 181usize] = [
     0, 1, 2, 3, 4, 5, 6, 16, 17, 18, 19, 20, 21, 22, 23, 24, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 126, 127, 128, 1261, 1262, 1263, 1264, 1265, 1266, 1267, 1268, 1269,
-    1270, 1271, 1272, 1273, 1274, 1275, 1276, 1277, 1278, 1279, 1280, 1281, 1282, 1283,
-    1284, 1285, 1286, 1287, 1288, 1289, 1290, 1291, 1292, 1293, 1294, 1295, 1296, 1297,
-    1298, 1299, 1300, 1301, 1302, 1303, 1304,
+    123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 1269, 1270,
+    1271, 1272, 1273, 1274, 1275, 1276, 1277, 1278, 1279, 1280, 1281, 1282, 1283, 1284,
+    1285, 1286, 1287, 1288, 1289, 1290, 1291, 1292, 1293, 1294, 1295, 1296, 1297, 1298,
+    1299, 1300, 1301, 1302, 1303, 1304, 1305, 1306, 1307, 1308, 1309, 1310, 1311, 1312,
 ];
 pub static VAR_MAP_34: [u32; 42usize] = [
     606, 607, 608, 609, 610, 611, 612, 621, 622, 623, 624, 722, 723, 724, 725, 661, 662,
     663, 664, 665, 666, 667, 668, 669, 670, 671, 672, 673, 674, 675, 613, 614, 615, 616,
     617, 618, 619, 620, 625, 626, 627, 628,
 ];
-pub static PAR_MAP_34: [u32; 173usize] = [
+pub static PAR_MAP_34: [u32; 181usize] = [
     0, 1, 2, 3, 4, 5, 6, 25, 26, 27, 28, 29, 30, 31, 32, 33, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 126, 127, 128, 1305, 1306, 1307, 1308, 1309, 1310, 1311, 1312, 1313,
-    1314, 1315, 1316, 1317, 1318, 1319, 1320, 1321, 1322, 1323, 1324, 1325, 1326, 1327,
-    1328, 1329, 1330, 1331, 1332, 1333, 1334, 1335, 1336, 1337, 1338, 1339, 1340, 1341,
-    1342, 1343, 1344, 1345, 1346, 1347, 1348,
+    123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 1313, 1314,
+    1315, 1316, 1317, 1318, 1319, 1320, 1321, 1322, 1323, 1324, 1325, 1326, 1327, 1328,
+    1329, 1330, 1331, 1332, 1333, 1334, 1335, 1336, 1337, 1338, 1339, 1340, 1341, 1342,
+    1343, 1344, 1345, 1346, 1347, 1348, 1349, 1350, 1351, 1352, 1353, 1354, 1355, 1356,
 ];
 pub static VAR_MAP_35: [u32; 42usize] = [
     606, 607, 608, 609, 610, 611, 612, 625, 626, 627, 628, 726, 727, 728, 729, 676, 677,
     678, 679, 680, 681, 682, 683, 684, 685, 686, 687, 688, 689, 690, 613, 614, 615, 616,
     617, 618, 619, 620, 621, 622, 623, 624,
 ];
-pub static PAR_MAP_35: [u32; 173usize] = [
+pub static PAR_MAP_35: [u32; 181usize] = [
     0, 1, 2, 3, 4, 5, 6, 34, 35, 36, 37, 38, 39, 40, 41, 42, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 126, 127, 128, 1349, 1350, 1351, 1352, 1353, 1354, 1355, 1356, 1357,
-    1358, 1359, 1360, 1361, 1362, 1363, 1364, 1365, 1366, 1367, 1368, 1369, 1370, 1371,
-    1372, 1373, 1374, 1375, 1376, 1377, 1378, 1379, 1380, 1381, 1382, 1383, 1384, 1385,
-    1386, 1387, 1388, 1389, 1390, 1391, 1392,
+    123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 1357, 1358,
+    1359, 1360, 1361, 1362, 1363, 1364, 1365, 1366, 1367, 1368, 1369, 1370, 1371, 1372,
+    1373, 1374, 1375, 1376, 1377, 1378, 1379, 1380, 1381, 1382, 1383, 1384, 1385, 1386,
+    1387, 1388, 1389, 1390, 1391, 1392, 1393, 1394, 1395, 1396, 1397, 1398, 1399, 1400,
 ];
 pub static VAR_MAP_36: [u32; 40usize] = [
     707, 708, 709, 710, 711, 712, 713, 730, 731, 808, 809, 810, 811, 812, 813, 814, 815,
     816, 819, 820, 823, 824, 827, 828, 792, 793, 794, 795, 796, 797, 798, 799, 800, 801,
     802, 803, 804, 805, 806, 807,
 ];
-pub static PAR_MAP_36: [u32; 133usize] = [
+pub static PAR_MAP_36: [u32; 141usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 126, 127, 128, 157, 158, 159, 160,
+    123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 165, 166, 167,
+    168,
 ];
 pub static VAR_MAP_37: [u32; 42usize] = [
     707, 708, 709, 710, 711, 712, 713, 714, 715, 716, 717, 815, 816, 817, 818, 732, 733,
     734, 735, 736, 737, 738, 739, 740, 741, 742, 743, 744, 745, 746, 718, 719, 720, 721,
     722, 723, 724, 725, 726, 727, 728, 729,
 ];
-pub static PAR_MAP_37: [u32; 173usize] = [
+pub static PAR_MAP_37: [u32; 181usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 126, 127, 128, 1393, 1394, 1395, 1396, 1397, 1398, 1399, 1400, 1401,
-    1402, 1403, 1404, 1405, 1406, 1407, 1408, 1409, 1410, 1411, 1412, 1413, 1414, 1415,
-    1416, 1417, 1418, 1419, 1420, 1421, 1422, 1423, 1424, 1425, 1426, 1427, 1428, 1429,
-    1430, 1431, 1432, 1433, 1434, 1435, 1436,
+    123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 1401, 1402,
+    1403, 1404, 1405, 1406, 1407, 1408, 1409, 1410, 1411, 1412, 1413, 1414, 1415, 1416,
+    1417, 1418, 1419, 1420, 1421, 1422, 1423, 1424, 1425, 1426, 1427, 1428, 1429, 1430,
+    1431, 1432, 1433, 1434, 1435, 1436, 1437, 1438, 1439, 1440, 1441, 1442, 1443, 1444,
 ];
 pub static VAR_MAP_38: [u32; 42usize] = [
     707, 708, 709, 710, 711, 712, 713, 718, 719, 720, 721, 819, 820, 821, 822, 747, 748,
     749, 750, 751, 752, 753, 754, 755, 756, 757, 758, 759, 760, 761, 714, 715, 716, 717,
     722, 723, 724, 725, 726, 727, 728, 729,
 ];
-pub static PAR_MAP_38: [u32; 173usize] = [
+pub static PAR_MAP_38: [u32; 181usize] = [
     0, 1, 2, 3, 4, 5, 6, 16, 17, 18, 19, 20, 21, 22, 23, 24, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 126, 127, 128, 1437, 1438, 1439, 1440, 1441, 1442, 1443, 1444, 1445,
-    1446, 1447, 1448, 1449, 1450, 1451, 1452, 1453, 1454, 1455, 1456, 1457, 1458, 1459,
-    1460, 1461, 1462, 1463, 1464, 1465, 1466, 1467, 1468, 1469, 1470, 1471, 1472, 1473,
-    1474, 1475, 1476, 1477, 1478, 1479, 1480,
+    123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 1445, 1446,
+    1447, 1448, 1449, 1450, 1451, 1452, 1453, 1454, 1455, 1456, 1457, 1458, 1459, 1460,
+    1461, 1462, 1463, 1464, 1465, 1466, 1467, 1468, 1469, 1470, 1471, 1472, 1473, 1474,
+    1475, 1476, 1477, 1478, 1479, 1480, 1481, 1482, 1483, 1484, 1485, 1486, 1487, 1488,
 ];
 pub static VAR_MAP_39: [u32; 42usize] = [
     707, 708, 709, 710, 711, 712, 713, 722, 723, 724, 725, 823, 824, 825, 826, 762, 763,
     764, 765, 766, 767, 768, 769, 770, 771, 772, 773, 774, 775, 776, 714, 715, 716, 717,
     718, 719, 720, 721, 726, 727, 728, 729,
 ];
-pub static PAR_MAP_39: [u32; 173usize] = [
+pub static PAR_MAP_39: [u32; 181usize] = [
     0, 1, 2, 3, 4, 5, 6, 25, 26, 27, 28, 29, 30, 31, 32, 33, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 126, 127, 128, 1481, 1482, 1483, 1484, 1485, 1486, 1487, 1488, 1489,
-    1490, 1491, 1492, 1493, 1494, 1495, 1496, 1497, 1498, 1499, 1500, 1501, 1502, 1503,
-    1504, 1505, 1506, 1507, 1508, 1509, 1510, 1511, 1512, 1513, 1514, 1515, 1516, 1517,
-    1518, 1519, 1520, 1521, 1522, 1523, 1524,
+    123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 1489, 1490,
+    1491, 1492, 1493, 1494, 1495, 1496, 1497, 1498, 1499, 1500, 1501, 1502, 1503, 1504,
+    1505, 1506, 1507, 1508, 1509, 1510, 1511, 1512, 1513, 1514, 1515, 1516, 1517, 1518,
+    1519, 1520, 1521, 1522, 1523, 1524, 1525, 1526, 1527, 1528, 1529, 1530, 1531, 1532,
 ];
 pub static VAR_MAP_40: [u32; 42usize] = [
     707, 708, 709, 710, 711, 712, 713, 726, 727, 728, 729, 827, 828, 829, 830, 777, 778,
     779, 780, 781, 782, 783, 784, 785, 786, 787, 788, 789, 790, 791, 714, 715, 716, 717,
     718, 719, 720, 721, 722, 723, 724, 725,
 ];
-pub static PAR_MAP_40: [u32; 173usize] = [
+pub static PAR_MAP_40: [u32; 181usize] = [
     0, 1, 2, 3, 4, 5, 6, 34, 35, 36, 37, 38, 39, 40, 41, 42, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 126, 127, 128, 1525, 1526, 1527, 1528, 1529, 1530, 1531, 1532, 1533,
-    1534, 1535, 1536, 1537, 1538, 1539, 1540, 1541, 1542, 1543, 1544, 1545, 1546, 1547,
-    1548, 1549, 1550, 1551, 1552, 1553, 1554, 1555, 1556, 1557, 1558, 1559, 1560, 1561,
-    1562, 1563, 1564, 1565, 1566, 1567, 1568,
+    123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 1533, 1534,
+    1535, 1536, 1537, 1538, 1539, 1540, 1541, 1542, 1543, 1544, 1545, 1546, 1547, 1548,
+    1549, 1550, 1551, 1552, 1553, 1554, 1555, 1556, 1557, 1558, 1559, 1560, 1561, 1562,
+    1563, 1564, 1565, 1566, 1567, 1568, 1569, 1570, 1571, 1572, 1573, 1574, 1575, 1576,
 ];
 pub static KKT_PERM: [u32; 2478usize] = [
     1938, 1937, 1983, 1982, 2028, 2027, 1893, 1892, 1668, 1666, 1669, 510, 1671, 1667,
@@ -60673,7 +61225,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
         BlockKind {
             name: "init",
             n_x: 23usize,
-            n_p: 129usize,
+            n_p: 137usize,
             n_g: 23usize,
             eval: init_eval,
             grad: init_grad,
@@ -60690,7 +61242,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
         BlockKind {
             name: "stage",
             n_x: 40usize,
-            n_p: 133usize,
+            n_p: 141usize,
             n_g: 23usize,
             eval: stage_eval,
             grad: stage_grad,
@@ -60707,7 +61259,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
         BlockKind {
             name: "human",
             n_x: 42usize,
-            n_p: 173usize,
+            n_p: 181usize,
             n_g: 45usize,
             eval: human_eval,
             grad: human_grad,

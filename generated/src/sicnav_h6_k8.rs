@@ -16,10 +16,10 @@ pub const DT: f64 = 0.25;
 /// Decision variables.
 pub const N_X: usize = 1255usize;
 /// Parameters.
-pub const N_P: usize = 2867usize;
+pub const N_P: usize = 2875usize;
 /// Constraint rows.
 pub const N_G: usize = 2871usize;
-/// `init_eval`: `x: [f64; 31]`, `p: [f64; 147]` -> `out: [f64; 32]` (94 DAG nodes).
+/// `init_eval`: `x: [f64; 31]`, `p: [f64; 155]` -> `out: [f64; 32]` (94 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -32,7 +32,7 @@ pub const N_G: usize = 2871usize;
 )]
 pub fn init_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 31 && p.len() == 147 && out.len() == 32,
+        x.len() == 31 && p.len() == 155 && out.len() == 32,
         "init_eval: wrong slice lengths"
     );
     out[0] = 0.0;
@@ -68,7 +68,7 @@ pub fn init_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[30] = x[29] - p[54];
     out[31] = x[30] - p[55];
 }
-/// `init_grad`: `x: [f64; 31]`, `p: [f64; 147]` -> `out: [f64; 0]` (0 DAG nodes).
+/// `init_grad`: `x: [f64; 31]`, `p: [f64; 155]` -> `out: [f64; 0]` (0 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -81,11 +81,11 @@ pub fn init_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn init_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 31 && p.len() == 147 && out.is_empty(),
+        x.len() == 31 && p.len() == 155 && out.is_empty(),
         "init_grad: wrong slice lengths"
     );
 }
-/// `init_jac`: `x: [f64; 31]`, `p: [f64; 147]` -> `out: [f64; 31]` (1 DAG nodes).
+/// `init_jac`: `x: [f64; 31]`, `p: [f64; 155]` -> `out: [f64; 31]` (1 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -98,7 +98,7 @@ pub fn init_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn init_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 31 && p.len() == 147 && out.len() == 31,
+        x.len() == 31 && p.len() == 155 && out.len() == 31,
         "init_jac: wrong slice lengths"
     );
     out[0] = 1.0;
@@ -133,7 +133,7 @@ pub fn init_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[29] = 1.0;
     out[30] = 1.0;
 }
-/// `init_hess`: `x: [f64; 31]`, `p: [f64; 179]` -> `out: [f64; 0]` (0 DAG nodes).
+/// `init_hess`: `x: [f64; 31]`, `p: [f64; 187]` -> `out: [f64; 0]` (0 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -146,7 +146,7 @@ pub fn init_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn init_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 31 && p.len() == 179 && out.is_empty(),
+        x.len() == 31 && p.len() == 187 && out.is_empty(),
         "init_hess: wrong slice lengths"
     );
 }
@@ -198,7 +198,7 @@ pub static INIT_ROW_NAMES: [&str; 31usize] = [
     "initial human 5 state 2",
     "initial human 5 state 3",
 ];
-/// `stage_eval`: `x: [f64; 46]`, `p: [f64; 151]` -> `out: [f64; 26]` (598 DAG nodes).
+/// `stage_eval`: `x: [f64; 46]`, `p: [f64; 159]` -> `out: [f64; 26]` (726 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -211,25 +211,25 @@ pub static INIT_ROW_NAMES: [&str; 31usize] = [
 )]
 pub fn stage_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 46 && p.len() == 151 && out.len() == 26,
+        x.len() == 46 && p.len() == 159 && out.len() == 26,
         "stage_eval: wrong slice lengths"
     );
-    let t0 = x[9] - p[147];
-    let t1 = x[10] - p[148];
-    let t2 = p[149] * (t0 * t0 + t1 * t1) + p[141] * (x[14] * x[14]);
-    let t3 = t2 + p[142] * (x[13] * x[13]) + p[143] * (x[15] * x[15]) + x[28] * p[144];
-    let t4 = t3 + p[145] * (x[28] * x[28]) + x[29] * p[144] + p[145] * (x[29] * x[29]);
-    let t5 = t4 + x[30] * p[144] + p[145] * (x[30] * x[30]) + x[31] * p[144];
-    let t6 = t5 + p[145] * (x[31] * x[31]) + x[32] * p[144] + p[145] * (x[32] * x[32]);
-    let t7 = t6 + x[33] * p[144] + p[145] * (x[33] * x[33]) + x[34] * p[144];
-    let t8 = t7 + p[145] * (x[34] * x[34]) + x[35] * p[144] + p[145] * (x[35] * x[35]);
-    let t9 = t8 + x[36] * p[144] + p[145] * (x[36] * x[36]) + x[37] * p[144];
-    let t10 = t9 + p[145] * (x[37] * x[37]) + x[38] * p[144] + p[145] * (x[38] * x[38]);
-    let t11 = t10 + x[39] * p[144] + p[145] * (x[39] * x[39]) + x[40] * p[144];
-    let t12 = t11 + p[145] * (x[40] * x[40]) + x[41] * p[144] + p[145] * (x[41] * x[41]);
-    let t13 = t12 + x[42] * p[144] + p[145] * (x[42] * x[42]) + x[43] * p[144];
-    let t14 = t13 + p[145] * (x[43] * x[43]) + x[44] * p[144] + p[145] * (x[44] * x[44]);
-    out[0] = t14 + x[45] * p[144] + p[145] * (x[45] * x[45]);
+    let t0 = x[9] - p[155];
+    let t1 = x[10] - p[156];
+    let t2 = p[157] * (t0 * t0 + t1 * t1) + p[149] * (x[14] * x[14]);
+    let t3 = t2 + p[150] * (x[13] * x[13]) + p[151] * (x[15] * x[15]) + x[28] * p[152];
+    let t4 = t3 + p[153] * (x[28] * x[28]) + x[29] * p[152] + p[153] * (x[29] * x[29]);
+    let t5 = t4 + x[30] * p[152] + p[153] * (x[30] * x[30]) + x[31] * p[152];
+    let t6 = t5 + p[153] * (x[31] * x[31]) + x[32] * p[152] + p[153] * (x[32] * x[32]);
+    let t7 = t6 + x[33] * p[152] + p[153] * (x[33] * x[33]) + x[34] * p[152];
+    let t8 = t7 + p[153] * (x[34] * x[34]) + x[35] * p[152] + p[153] * (x[35] * x[35]);
+    let t9 = t8 + x[36] * p[152] + p[153] * (x[36] * x[36]) + x[37] * p[152];
+    let t10 = t9 + p[153] * (x[37] * x[37]) + x[38] * p[152] + p[153] * (x[38] * x[38]);
+    let t11 = t10 + x[39] * p[152] + p[153] * (x[39] * x[39]) + x[40] * p[152];
+    let t12 = t11 + p[153] * (x[40] * x[40]) + x[41] * p[152] + p[153] * (x[41] * x[41]);
+    let t13 = t12 + x[42] * p[152] + p[153] * (x[42] * x[42]) + x[43] * p[152];
+    let t14 = t13 + p[153] * (x[43] * x[43]) + x[44] * p[152] + p[153] * (x[44] * x[44]);
+    out[0] = t14 + x[45] * p[152] + p[153] * (x[45] * x[45]);
     let t15 = x[7] * 0.25;
     let t16 = x[2] + x[8] * 0.25;
     out[1] = x[9] - (x[0] + t15 * t16.cos());
@@ -242,7 +242,7 @@ pub fn stage_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t21 = if p[15] != 0.0 {
         let t17 = x[9] - x[16];
         let t18 = x[10] - x[17];
-        let t19 = p[139] + (p[11] + p[125]);
+        let t19 = p[147] + (p[11] + p[133]);
         t17 * t17 + t18 * t18 - t19 * t19
     } else {
         1.0
@@ -251,7 +251,7 @@ pub fn stage_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t26 = if p[24] != 0.0 {
         let t22 = x[9] - x[18];
         let t23 = x[10] - x[19];
-        let t24 = p[139] + (p[20] + p[125]);
+        let t24 = p[147] + (p[20] + p[133]);
         t22 * t22 + t23 * t23 - t24 * t24
     } else {
         1.0
@@ -260,7 +260,7 @@ pub fn stage_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t31 = if p[33] != 0.0 {
         let t27 = x[9] - x[20];
         let t28 = x[10] - x[21];
-        let t29 = p[139] + (p[29] + p[125]);
+        let t29 = p[147] + (p[29] + p[133]);
         t27 * t27 + t28 * t28 - t29 * t29
     } else {
         1.0
@@ -269,7 +269,7 @@ pub fn stage_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t36 = if p[42] != 0.0 {
         let t32 = x[9] - x[22];
         let t33 = x[10] - x[23];
-        let t34 = p[139] + (p[38] + p[125]);
+        let t34 = p[147] + (p[38] + p[133]);
         t32 * t32 + t33 * t33 - t34 * t34
     } else {
         1.0
@@ -278,7 +278,7 @@ pub fn stage_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t41 = if p[51] != 0.0 {
         let t37 = x[9] - x[24];
         let t38 = x[10] - x[25];
-        let t39 = p[139] + (p[47] + p[125]);
+        let t39 = p[147] + (p[47] + p[133]);
         t37 * t37 + t38 * t38 - t39 * t39
     } else {
         1.0
@@ -287,172 +287,292 @@ pub fn stage_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t46 = if p[60] != 0.0 {
         let t42 = x[9] - x[26];
         let t43 = x[10] - x[27];
-        let t44 = p[139] + (p[56] + p[125]);
+        let t44 = p[147] + (p[56] + p[133]);
         t42 * t42 + t43 * t43 - t44 * t44
     } else {
         1.0
     };
     out[13] = x[33] + t46;
     let t51 = if p[66] != 0.0 {
-        let t47 = x[9] - (p[61] + p[63] * p[150]);
-        let t48 = x[10] - (p[62] + p[64] * p[150]);
-        let t49 = p[139] + (p[65] + p[125]);
+        let t47 = x[9] - (p[61] + p[63] * p[158]);
+        let t48 = x[10] - (p[62] + p[64] * p[158]);
+        let t49 = p[147] + (p[65] + p[133]);
         t47 * t47 + t48 * t48 - t49 * t49
     } else {
         1.0
     };
     out[14] = x[34] + t51;
     let t56 = if p[72] != 0.0 {
-        let t52 = x[9] - (p[67] + p[69] * p[150]);
-        let t53 = x[10] - (p[68] + p[70] * p[150]);
-        let t54 = p[139] + (p[71] + p[125]);
+        let t52 = x[9] - (p[67] + p[69] * p[158]);
+        let t53 = x[10] - (p[68] + p[70] * p[158]);
+        let t54 = p[147] + (p[71] + p[133]);
         t52 * t52 + t53 * t53 - t54 * t54
     } else {
         1.0
     };
     out[15] = x[35] + t56;
     let t61 = if p[78] != 0.0 {
-        let t57 = x[9] - (p[73] + p[75] * p[150]);
-        let t58 = x[10] - (p[74] + p[76] * p[150]);
-        let t59 = p[139] + (p[77] + p[125]);
+        let t57 = x[9] - (p[73] + p[75] * p[158]);
+        let t58 = x[10] - (p[74] + p[76] * p[158]);
+        let t59 = p[147] + (p[77] + p[133]);
         t57 * t57 + t58 * t58 - t59 * t59
     } else {
         1.0
     };
     out[16] = x[36] + t61;
     let t66 = if p[84] != 0.0 {
-        let t62 = x[9] - (p[79] + p[81] * p[150]);
-        let t63 = x[10] - (p[80] + p[82] * p[150]);
-        let t64 = p[139] + (p[83] + p[125]);
+        let t62 = x[9] - (p[79] + p[81] * p[158]);
+        let t63 = x[10] - (p[80] + p[82] * p[158]);
+        let t64 = p[147] + (p[83] + p[133]);
         t62 * t62 + t63 * t63 - t64 * t64
     } else {
         1.0
     };
     out[17] = x[37] + t66;
-    let t76 = p[125] + p[140];
-    let t77 = t76 * t76;
-    let t79 = if p[89] != 0.0 {
+    let t87 = p[133] + p[148];
+    let t88 = t87 * t87;
+    let t90 = if p[89] != 0.0 {
         let t67 = p[87] - p[85];
-        let t68 = p[88] - p[86];
-        let t69 = t67 * t67 + t68 * t68;
-        let t70 = if 1e-12 > t69 { 1e-12 } else { t69 };
-        let t71 = (t67 * (x[9] - p[85]) + t68 * (x[10] - p[86])) / t70;
-        let t72 = if 0.0 > t71 { 0.0 } else { t71 };
-        let t73 = if 1.0 < t72 { 1.0 } else { t72 };
-        let t74 = x[9] - (p[85] + t67 * t73);
-        let t75 = x[10] - (p[86] + t68 * t73);
-        t74 * t74 + t75 * t75 - t77
+        let t68 = x[9] - p[85];
+        let t69 = p[88] - p[86];
+        let t70 = x[10] - p[86];
+        let t71 = t67 * t67 + t69 * t69;
+        let t72 = if 1e-12 > t71 { 1e-12 } else { t71 };
+        let t73 = (t67 * t68 + t69 * t70) / t72;
+        let t75 = if 0.0 <= t73 { if t73 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+        let t78 = if t75 != 0.0 {
+            let t76 = p[90] * p[90];
+            if 0.0 < t76 { 1.0 } else { 0.0 }
+        } else {
+            0.0
+        };
+        let t86 = if t78 != 0.0 {
+            let t79 = p[90] * (t67 * t70 - t69 * t68) / t72.sqrt();
+            t79 * t79.abs()
+        } else {
+            let t81 = if 0.0 > t73 { 0.0 } else { t73 };
+            let t82 = if 1.0 < t81 { 1.0 } else { t81 };
+            let t83 = x[9] - (p[85] + t67 * t82);
+            let t84 = x[10] - (p[86] + t69 * t82);
+            t83 * t83 + t84 * t84
+        };
+        t86 - t88
     } else {
         1.0
     };
-    out[18] = x[38] + t79;
-    let t90 = if p[94] != 0.0 {
-        let t80 = p[92] - p[90];
-        let t81 = p[93] - p[91];
-        let t82 = t80 * t80 + t81 * t81;
-        let t83 = if 1e-12 > t82 { 1e-12 } else { t82 };
-        let t84 = (t80 * (x[9] - p[90]) + t81 * (x[10] - p[91])) / t83;
-        let t85 = if 0.0 > t84 { 0.0 } else { t84 };
-        let t86 = if 1.0 < t85 { 1.0 } else { t85 };
-        let t87 = x[9] - (p[90] + t80 * t86);
-        let t88 = x[10] - (p[91] + t81 * t86);
-        t87 * t87 + t88 * t88 - t77
+    out[18] = x[38] + t90;
+    let t112 = if p[95] != 0.0 {
+        let t91 = p[93] - p[91];
+        let t92 = x[9] - p[91];
+        let t93 = p[94] - p[92];
+        let t94 = x[10] - p[92];
+        let t95 = t91 * t91 + t93 * t93;
+        let t96 = if 1e-12 > t95 { 1e-12 } else { t95 };
+        let t97 = (t91 * t92 + t93 * t94) / t96;
+        let t99 = if 0.0 <= t97 { if t97 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+        let t102 = if t99 != 0.0 {
+            let t100 = p[96] * p[96];
+            if 0.0 < t100 { 1.0 } else { 0.0 }
+        } else {
+            0.0
+        };
+        let t110 = if t102 != 0.0 {
+            let t103 = p[96] * (t91 * t94 - t93 * t92) / t96.sqrt();
+            t103 * t103.abs()
+        } else {
+            let t105 = if 0.0 > t97 { 0.0 } else { t97 };
+            let t106 = if 1.0 < t105 { 1.0 } else { t105 };
+            let t107 = x[9] - (p[91] + t91 * t106);
+            let t108 = x[10] - (p[92] + t93 * t106);
+            t107 * t107 + t108 * t108
+        };
+        t110 - t88
     } else {
         1.0
     };
-    out[19] = x[39] + t90;
-    let t101 = if p[99] != 0.0 {
-        let t91 = p[97] - p[95];
-        let t92 = p[98] - p[96];
-        let t93 = t91 * t91 + t92 * t92;
-        let t94 = if 1e-12 > t93 { 1e-12 } else { t93 };
-        let t95 = (t91 * (x[9] - p[95]) + t92 * (x[10] - p[96])) / t94;
-        let t96 = if 0.0 > t95 { 0.0 } else { t95 };
-        let t97 = if 1.0 < t96 { 1.0 } else { t96 };
-        let t98 = x[9] - (p[95] + t91 * t97);
-        let t99 = x[10] - (p[96] + t92 * t97);
-        t98 * t98 + t99 * t99 - t77
+    out[19] = x[39] + t112;
+    let t134 = if p[101] != 0.0 {
+        let t113 = p[99] - p[97];
+        let t114 = x[9] - p[97];
+        let t115 = p[100] - p[98];
+        let t116 = x[10] - p[98];
+        let t117 = t113 * t113 + t115 * t115;
+        let t118 = if 1e-12 > t117 { 1e-12 } else { t117 };
+        let t119 = (t113 * t114 + t115 * t116) / t118;
+        let t121 = if 0.0 <= t119 { if t119 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+        let t124 = if t121 != 0.0 {
+            let t122 = p[102] * p[102];
+            if 0.0 < t122 { 1.0 } else { 0.0 }
+        } else {
+            0.0
+        };
+        let t132 = if t124 != 0.0 {
+            let t125 = p[102] * (t113 * t116 - t115 * t114) / t118.sqrt();
+            t125 * t125.abs()
+        } else {
+            let t127 = if 0.0 > t119 { 0.0 } else { t119 };
+            let t128 = if 1.0 < t127 { 1.0 } else { t127 };
+            let t129 = x[9] - (p[97] + t113 * t128);
+            let t130 = x[10] - (p[98] + t115 * t128);
+            t129 * t129 + t130 * t130
+        };
+        t132 - t88
     } else {
         1.0
     };
-    out[20] = x[40] + t101;
-    let t112 = if p[104] != 0.0 {
-        let t102 = p[102] - p[100];
-        let t103 = p[103] - p[101];
-        let t104 = t102 * t102 + t103 * t103;
-        let t105 = if 1e-12 > t104 { 1e-12 } else { t104 };
-        let t106 = (t102 * (x[9] - p[100]) + t103 * (x[10] - p[101])) / t105;
-        let t107 = if 0.0 > t106 { 0.0 } else { t106 };
-        let t108 = if 1.0 < t107 { 1.0 } else { t107 };
-        let t109 = x[9] - (p[100] + t102 * t108);
-        let t110 = x[10] - (p[101] + t103 * t108);
-        t109 * t109 + t110 * t110 - t77
+    out[20] = x[40] + t134;
+    let t156 = if p[107] != 0.0 {
+        let t135 = p[105] - p[103];
+        let t136 = x[9] - p[103];
+        let t137 = p[106] - p[104];
+        let t138 = x[10] - p[104];
+        let t139 = t135 * t135 + t137 * t137;
+        let t140 = if 1e-12 > t139 { 1e-12 } else { t139 };
+        let t141 = (t135 * t136 + t137 * t138) / t140;
+        let t143 = if 0.0 <= t141 { if t141 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+        let t146 = if t143 != 0.0 {
+            let t144 = p[108] * p[108];
+            if 0.0 < t144 { 1.0 } else { 0.0 }
+        } else {
+            0.0
+        };
+        let t154 = if t146 != 0.0 {
+            let t147 = p[108] * (t135 * t138 - t137 * t136) / t140.sqrt();
+            t147 * t147.abs()
+        } else {
+            let t149 = if 0.0 > t141 { 0.0 } else { t141 };
+            let t150 = if 1.0 < t149 { 1.0 } else { t149 };
+            let t151 = x[9] - (p[103] + t135 * t150);
+            let t152 = x[10] - (p[104] + t137 * t150);
+            t151 * t151 + t152 * t152
+        };
+        t154 - t88
     } else {
         1.0
     };
-    out[21] = x[41] + t112;
-    let t123 = if p[109] != 0.0 {
-        let t113 = p[107] - p[105];
-        let t114 = p[108] - p[106];
-        let t115 = t113 * t113 + t114 * t114;
-        let t116 = if 1e-12 > t115 { 1e-12 } else { t115 };
-        let t117 = (t113 * (x[9] - p[105]) + t114 * (x[10] - p[106])) / t116;
-        let t118 = if 0.0 > t117 { 0.0 } else { t117 };
-        let t119 = if 1.0 < t118 { 1.0 } else { t118 };
-        let t120 = x[9] - (p[105] + t113 * t119);
-        let t121 = x[10] - (p[106] + t114 * t119);
-        t120 * t120 + t121 * t121 - t77
+    out[21] = x[41] + t156;
+    let t178 = if p[113] != 0.0 {
+        let t157 = p[111] - p[109];
+        let t158 = x[9] - p[109];
+        let t159 = p[112] - p[110];
+        let t160 = x[10] - p[110];
+        let t161 = t157 * t157 + t159 * t159;
+        let t162 = if 1e-12 > t161 { 1e-12 } else { t161 };
+        let t163 = (t157 * t158 + t159 * t160) / t162;
+        let t165 = if 0.0 <= t163 { if t163 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+        let t168 = if t165 != 0.0 {
+            let t166 = p[114] * p[114];
+            if 0.0 < t166 { 1.0 } else { 0.0 }
+        } else {
+            0.0
+        };
+        let t176 = if t168 != 0.0 {
+            let t169 = p[114] * (t157 * t160 - t159 * t158) / t162.sqrt();
+            t169 * t169.abs()
+        } else {
+            let t171 = if 0.0 > t163 { 0.0 } else { t163 };
+            let t172 = if 1.0 < t171 { 1.0 } else { t171 };
+            let t173 = x[9] - (p[109] + t157 * t172);
+            let t174 = x[10] - (p[110] + t159 * t172);
+            t173 * t173 + t174 * t174
+        };
+        t176 - t88
     } else {
         1.0
     };
-    out[22] = x[42] + t123;
-    let t134 = if p[114] != 0.0 {
-        let t124 = p[112] - p[110];
-        let t125 = p[113] - p[111];
-        let t126 = t124 * t124 + t125 * t125;
-        let t127 = if 1e-12 > t126 { 1e-12 } else { t126 };
-        let t128 = (t124 * (x[9] - p[110]) + t125 * (x[10] - p[111])) / t127;
-        let t129 = if 0.0 > t128 { 0.0 } else { t128 };
-        let t130 = if 1.0 < t129 { 1.0 } else { t129 };
-        let t131 = x[9] - (p[110] + t124 * t130);
-        let t132 = x[10] - (p[111] + t125 * t130);
-        t131 * t131 + t132 * t132 - t77
+    out[22] = x[42] + t178;
+    let t200 = if p[119] != 0.0 {
+        let t179 = p[117] - p[115];
+        let t180 = x[9] - p[115];
+        let t181 = p[118] - p[116];
+        let t182 = x[10] - p[116];
+        let t183 = t179 * t179 + t181 * t181;
+        let t184 = if 1e-12 > t183 { 1e-12 } else { t183 };
+        let t185 = (t179 * t180 + t181 * t182) / t184;
+        let t187 = if 0.0 <= t185 { if t185 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+        let t190 = if t187 != 0.0 {
+            let t188 = p[120] * p[120];
+            if 0.0 < t188 { 1.0 } else { 0.0 }
+        } else {
+            0.0
+        };
+        let t198 = if t190 != 0.0 {
+            let t191 = p[120] * (t179 * t182 - t181 * t180) / t184.sqrt();
+            t191 * t191.abs()
+        } else {
+            let t193 = if 0.0 > t185 { 0.0 } else { t185 };
+            let t194 = if 1.0 < t193 { 1.0 } else { t193 };
+            let t195 = x[9] - (p[115] + t179 * t194);
+            let t196 = x[10] - (p[116] + t181 * t194);
+            t195 * t195 + t196 * t196
+        };
+        t198 - t88
     } else {
         1.0
     };
-    out[23] = x[43] + t134;
-    let t145 = if p[119] != 0.0 {
-        let t135 = p[117] - p[115];
-        let t136 = p[118] - p[116];
-        let t137 = t135 * t135 + t136 * t136;
-        let t138 = if 1e-12 > t137 { 1e-12 } else { t137 };
-        let t139 = (t135 * (x[9] - p[115]) + t136 * (x[10] - p[116])) / t138;
-        let t140 = if 0.0 > t139 { 0.0 } else { t139 };
-        let t141 = if 1.0 < t140 { 1.0 } else { t140 };
-        let t142 = x[9] - (p[115] + t135 * t141);
-        let t143 = x[10] - (p[116] + t136 * t141);
-        t142 * t142 + t143 * t143 - t77
+    out[23] = x[43] + t200;
+    let t222 = if p[125] != 0.0 {
+        let t201 = p[123] - p[121];
+        let t202 = x[9] - p[121];
+        let t203 = p[124] - p[122];
+        let t204 = x[10] - p[122];
+        let t205 = t201 * t201 + t203 * t203;
+        let t206 = if 1e-12 > t205 { 1e-12 } else { t205 };
+        let t207 = (t201 * t202 + t203 * t204) / t206;
+        let t209 = if 0.0 <= t207 { if t207 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+        let t212 = if t209 != 0.0 {
+            let t210 = p[126] * p[126];
+            if 0.0 < t210 { 1.0 } else { 0.0 }
+        } else {
+            0.0
+        };
+        let t220 = if t212 != 0.0 {
+            let t213 = p[126] * (t201 * t204 - t203 * t202) / t206.sqrt();
+            t213 * t213.abs()
+        } else {
+            let t215 = if 0.0 > t207 { 0.0 } else { t207 };
+            let t216 = if 1.0 < t215 { 1.0 } else { t215 };
+            let t217 = x[9] - (p[121] + t201 * t216);
+            let t218 = x[10] - (p[122] + t203 * t216);
+            t217 * t217 + t218 * t218
+        };
+        t220 - t88
     } else {
         1.0
     };
-    out[24] = x[44] + t145;
-    let t156 = if p[124] != 0.0 {
-        let t146 = p[122] - p[120];
-        let t147 = p[123] - p[121];
-        let t148 = t146 * t146 + t147 * t147;
-        let t149 = if 1e-12 > t148 { 1e-12 } else { t148 };
-        let t150 = (t146 * (x[9] - p[120]) + t147 * (x[10] - p[121])) / t149;
-        let t151 = if 0.0 > t150 { 0.0 } else { t150 };
-        let t152 = if 1.0 < t151 { 1.0 } else { t151 };
-        let t153 = x[9] - (p[120] + t146 * t152);
-        let t154 = x[10] - (p[121] + t147 * t152);
-        t153 * t153 + t154 * t154 - t77
+    out[24] = x[44] + t222;
+    let t244 = if p[131] != 0.0 {
+        let t223 = p[129] - p[127];
+        let t224 = x[9] - p[127];
+        let t225 = p[130] - p[128];
+        let t226 = x[10] - p[128];
+        let t227 = t223 * t223 + t225 * t225;
+        let t228 = if 1e-12 > t227 { 1e-12 } else { t227 };
+        let t229 = (t223 * t224 + t225 * t226) / t228;
+        let t231 = if 0.0 <= t229 { if t229 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+        let t234 = if t231 != 0.0 {
+            let t232 = p[132] * p[132];
+            if 0.0 < t232 { 1.0 } else { 0.0 }
+        } else {
+            0.0
+        };
+        let t242 = if t234 != 0.0 {
+            let t235 = p[132] * (t223 * t226 - t225 * t224) / t228.sqrt();
+            t235 * t235.abs()
+        } else {
+            let t237 = if 0.0 > t229 { 0.0 } else { t229 };
+            let t238 = if 1.0 < t237 { 1.0 } else { t237 };
+            let t239 = x[9] - (p[127] + t223 * t238);
+            let t240 = x[10] - (p[128] + t225 * t238);
+            t239 * t239 + t240 * t240
+        };
+        t242 - t88
     } else {
         1.0
     };
-    out[25] = x[45] + t156;
+    out[25] = x[45] + t244;
 }
-/// `stage_grad`: `x: [f64; 46]`, `p: [f64; 151]` -> `out: [f64; 23]` (97 DAG nodes).
+/// `stage_grad`: `x: [f64; 46]`, `p: [f64; 159]` -> `out: [f64; 23]` (97 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -465,36 +585,36 @@ pub fn stage_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn stage_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 46 && p.len() == 151 && out.len() == 23,
+        x.len() == 46 && p.len() == 159 && out.len() == 23,
         "stage_grad: wrong slice lengths"
     );
-    let t0 = x[9] - p[147];
-    out[0] = p[149] * (t0 + t0);
-    let t1 = x[10] - p[148];
-    out[1] = p[149] * (t1 + t1);
-    out[2] = p[142] * (x[13] + x[13]);
-    out[3] = p[141] * (x[14] + x[14]);
-    out[4] = p[143] * (x[15] + x[15]);
-    out[5] = p[144] + p[145] * (x[28] + x[28]);
-    out[6] = p[144] + p[145] * (x[29] + x[29]);
-    out[7] = p[144] + p[145] * (x[30] + x[30]);
-    out[8] = p[144] + p[145] * (x[31] + x[31]);
-    out[9] = p[144] + p[145] * (x[32] + x[32]);
-    out[10] = p[144] + p[145] * (x[33] + x[33]);
-    out[11] = p[144] + p[145] * (x[34] + x[34]);
-    out[12] = p[144] + p[145] * (x[35] + x[35]);
-    out[13] = p[144] + p[145] * (x[36] + x[36]);
-    out[14] = p[144] + p[145] * (x[37] + x[37]);
-    out[15] = p[144] + p[145] * (x[38] + x[38]);
-    out[16] = p[144] + p[145] * (x[39] + x[39]);
-    out[17] = p[144] + p[145] * (x[40] + x[40]);
-    out[18] = p[144] + p[145] * (x[41] + x[41]);
-    out[19] = p[144] + p[145] * (x[42] + x[42]);
-    out[20] = p[144] + p[145] * (x[43] + x[43]);
-    out[21] = p[144] + p[145] * (x[44] + x[44]);
-    out[22] = p[144] + p[145] * (x[45] + x[45]);
+    let t0 = x[9] - p[155];
+    out[0] = p[157] * (t0 + t0);
+    let t1 = x[10] - p[156];
+    out[1] = p[157] * (t1 + t1);
+    out[2] = p[150] * (x[13] + x[13]);
+    out[3] = p[149] * (x[14] + x[14]);
+    out[4] = p[151] * (x[15] + x[15]);
+    out[5] = p[152] + p[153] * (x[28] + x[28]);
+    out[6] = p[152] + p[153] * (x[29] + x[29]);
+    out[7] = p[152] + p[153] * (x[30] + x[30]);
+    out[8] = p[152] + p[153] * (x[31] + x[31]);
+    out[9] = p[152] + p[153] * (x[32] + x[32]);
+    out[10] = p[152] + p[153] * (x[33] + x[33]);
+    out[11] = p[152] + p[153] * (x[34] + x[34]);
+    out[12] = p[152] + p[153] * (x[35] + x[35]);
+    out[13] = p[152] + p[153] * (x[36] + x[36]);
+    out[14] = p[152] + p[153] * (x[37] + x[37]);
+    out[15] = p[152] + p[153] * (x[38] + x[38]);
+    out[16] = p[152] + p[153] * (x[39] + x[39]);
+    out[17] = p[152] + p[153] * (x[40] + x[40]);
+    out[18] = p[152] + p[153] * (x[41] + x[41]);
+    out[19] = p[152] + p[153] * (x[42] + x[42]);
+    out[20] = p[152] + p[153] * (x[43] + x[43]);
+    out[21] = p[152] + p[153] * (x[44] + x[44]);
+    out[22] = p[152] + p[153] * (x[45] + x[45]);
 }
-/// `stage_jac`: `x: [f64; 46]`, `p: [f64; 151]` -> `out: [f64; 89]` (615 DAG nodes).
+/// `stage_jac`: `x: [f64; 46]`, `p: [f64; 159]` -> `out: [f64; 89]` (879 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -507,7 +627,7 @@ pub fn stage_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn stage_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 46 && p.len() == 151 && out.len() == 89,
+        x.len() == 46 && p.len() == 159 && out.len() == 89,
         "stage_jac: wrong slice lengths"
     );
     out[0] = -1.0;
@@ -702,343 +822,551 @@ pub fn stage_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
         0.0
     };
     out[53] = if p[66] != 0.0 {
-        let t54 = x[9] - (p[61] + p[63] * p[150]);
+        let t54 = x[9] - (p[61] + p[63] * p[158]);
         t54 + t54
     } else {
         0.0
     };
     out[54] = if p[66] != 0.0 {
-        let t56 = x[10] - (p[62] + p[64] * p[150]);
+        let t56 = x[10] - (p[62] + p[64] * p[158]);
         t56 + t56
     } else {
         0.0
     };
     out[56] = if p[72] != 0.0 {
-        let t58 = x[9] - (p[67] + p[69] * p[150]);
+        let t58 = x[9] - (p[67] + p[69] * p[158]);
         t58 + t58
     } else {
         0.0
     };
     out[57] = if p[72] != 0.0 {
-        let t60 = x[10] - (p[68] + p[70] * p[150]);
+        let t60 = x[10] - (p[68] + p[70] * p[158]);
         t60 + t60
     } else {
         0.0
     };
     out[59] = if p[78] != 0.0 {
-        let t62 = x[9] - (p[73] + p[75] * p[150]);
+        let t62 = x[9] - (p[73] + p[75] * p[158]);
         t62 + t62
     } else {
         0.0
     };
     out[60] = if p[78] != 0.0 {
-        let t64 = x[10] - (p[74] + p[76] * p[150]);
+        let t64 = x[10] - (p[74] + p[76] * p[158]);
         t64 + t64
     } else {
         0.0
     };
     out[62] = if p[84] != 0.0 {
-        let t66 = x[9] - (p[79] + p[81] * p[150]);
+        let t66 = x[9] - (p[79] + p[81] * p[158]);
         t66 + t66
     } else {
         0.0
     };
     out[63] = if p[84] != 0.0 {
-        let t68 = x[10] - (p[80] + p[82] * p[150]);
+        let t68 = x[10] - (p[80] + p[82] * p[158]);
         t68 + t68
     } else {
         0.0
     };
     let t70 = p[87] - p[85];
-    let t71 = p[88] - p[86];
-    let t72 = t70 * t70 + t71 * t71;
-    let t73 = if 1e-12 > t72 { 1e-12 } else { t72 };
-    let t74 = (t70 * (x[9] - p[85]) + t71 * (x[10] - p[86])) / t73;
-    let t75 = if 0.0 > t74 { 0.0 } else { t74 };
-    let t76 = if 1.0 < t75 { 1.0 } else { t75 };
-    let t77 = x[9] - (p[85] + t70 * t76);
-    let t78: f64 = if 1.0 < t75 { 1.0 } else { 0.0 };
-    let t79: f64 = if t74 < 0.0 { 1.0 } else { 0.0 };
-    let t80 = 1.0 / t73;
-    let t85 = x[10] - (p[86] + t71 * t76);
+    let t71 = x[9] - p[85];
+    let t72 = p[88] - p[86];
+    let t73 = x[10] - p[86];
+    let t74 = t70 * t70 + t72 * t72;
+    let t75 = if 1e-12 > t74 { 1e-12 } else { t74 };
+    let t76 = (t70 * t71 + t72 * t73) / t75;
+    let t78 = if 0.0 <= t76 { if t76 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t81 = if t78 != 0.0 {
+        let t79 = p[90] * p[90];
+        if 0.0 < t79 { 1.0 } else { 0.0 }
+    } else {
+        0.0
+    };
+    let t82 = t75.sqrt();
+    let t83 = p[90] * (t70 * t73 - t72 * t71) / t82;
+    let t84 = t83.abs();
+    let t85 = 1.0 / t82;
+    let t87: f64 = if 0.0 < t83 { 1.0 } else { 0.0 };
+    let t88: f64 = if t83 < 0.0 { 1.0 } else { 0.0 };
+    let t89 = t87 - t88;
+    let t91 = if 0.0 > t76 { 0.0 } else { t76 };
+    let t92 = if 1.0 < t91 { 1.0 } else { t91 };
+    let t93 = x[9] - (p[85] + t70 * t92);
+    let t94: f64 = if 1.0 < t91 { 1.0 } else { 0.0 };
+    let t95: f64 = if t76 < 0.0 { 1.0 } else { 0.0 };
+    let t96 = 1.0 / t75;
+    let t101 = x[10] - (p[86] + t72 * t92);
     out[65] = if p[89] != 0.0 {
-        let t83 = if t78 != 0.0 {
-            0.0
+        if t81 != 0.0 {
+            let t86 = p[90] * (p[86] - p[88]) * t85;
+            t84 * t86 + t83 * (t86 * t89)
         } else {
-            if t79 != 0.0 { 0.0 } else { t70 * t80 }
-        };
-        let t84 = t77 * (1.0 - t70 * t83);
-        let t86 = t85 * -(t71 * t83);
-        t84 + t84 + (t86 + t86)
+            let t99 = if t94 != 0.0 {
+                0.0
+            } else {
+                if t95 != 0.0 { 0.0 } else { t70 * t96 }
+            };
+            let t100 = t93 * (1.0 - t70 * t99);
+            let t102 = t101 * -(t72 * t99);
+            t100 + t100 + (t102 + t102)
+        }
     } else {
         0.0
     };
     out[66] = if p[89] != 0.0 {
-        let t90 = if t78 != 0.0 {
-            0.0
+        if t81 != 0.0 {
+            let t105 = t70 * p[90] * t85;
+            t84 * t105 + t83 * (t105 * t89)
         } else {
-            if t79 != 0.0 { 0.0 } else { t71 * t80 }
-        };
-        let t91 = t77 * -(t70 * t90);
-        let t92 = t85 * (1.0 - t71 * t90);
-        t91 + t91 + (t92 + t92)
+            let t109 = if t94 != 0.0 {
+                0.0
+            } else {
+                if t95 != 0.0 { 0.0 } else { t72 * t96 }
+            };
+            let t110 = t93 * -(t70 * t109);
+            let t111 = t101 * (1.0 - t72 * t109);
+            t110 + t110 + (t111 + t111)
+        }
     } else {
         0.0
     };
-    let t94 = p[92] - p[90];
-    let t95 = p[93] - p[91];
-    let t96 = t94 * t94 + t95 * t95;
-    let t97 = if 1e-12 > t96 { 1e-12 } else { t96 };
-    let t98 = (t94 * (x[9] - p[90]) + t95 * (x[10] - p[91])) / t97;
-    let t99 = if 0.0 > t98 { 0.0 } else { t98 };
-    let t100 = if 1.0 < t99 { 1.0 } else { t99 };
-    let t101 = x[9] - (p[90] + t94 * t100);
-    let t102: f64 = if 1.0 < t99 { 1.0 } else { 0.0 };
-    let t103: f64 = if t98 < 0.0 { 1.0 } else { 0.0 };
-    let t104 = 1.0 / t97;
-    let t109 = x[10] - (p[91] + t95 * t100);
-    out[68] = if p[94] != 0.0 {
-        let t107 = if t102 != 0.0 {
-            0.0
-        } else {
-            if t103 != 0.0 { 0.0 } else { t94 * t104 }
-        };
-        let t108 = t101 * (1.0 - t94 * t107);
-        let t110 = t109 * -(t95 * t107);
-        t108 + t108 + (t110 + t110)
+    let t114 = p[93] - p[91];
+    let t115 = x[9] - p[91];
+    let t116 = p[94] - p[92];
+    let t117 = x[10] - p[92];
+    let t118 = t114 * t114 + t116 * t116;
+    let t119 = if 1e-12 > t118 { 1e-12 } else { t118 };
+    let t120 = (t114 * t115 + t116 * t117) / t119;
+    let t122 = if 0.0 <= t120 { if t120 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t125 = if t122 != 0.0 {
+        let t123 = p[96] * p[96];
+        if 0.0 < t123 { 1.0 } else { 0.0 }
     } else {
         0.0
     };
-    out[69] = if p[94] != 0.0 {
-        let t114 = if t102 != 0.0 {
-            0.0
+    let t126 = t119.sqrt();
+    let t127 = p[96] * (t114 * t117 - t116 * t115) / t126;
+    let t128 = t127.abs();
+    let t129 = 1.0 / t126;
+    let t131: f64 = if 0.0 < t127 { 1.0 } else { 0.0 };
+    let t132: f64 = if t127 < 0.0 { 1.0 } else { 0.0 };
+    let t133 = t131 - t132;
+    let t135 = if 0.0 > t120 { 0.0 } else { t120 };
+    let t136 = if 1.0 < t135 { 1.0 } else { t135 };
+    let t137 = x[9] - (p[91] + t114 * t136);
+    let t138: f64 = if 1.0 < t135 { 1.0 } else { 0.0 };
+    let t139: f64 = if t120 < 0.0 { 1.0 } else { 0.0 };
+    let t140 = 1.0 / t119;
+    let t145 = x[10] - (p[92] + t116 * t136);
+    out[68] = if p[95] != 0.0 {
+        if t125 != 0.0 {
+            let t130 = p[96] * (p[92] - p[94]) * t129;
+            t128 * t130 + t127 * (t130 * t133)
         } else {
-            if t103 != 0.0 { 0.0 } else { t95 * t104 }
-        };
-        let t115 = t101 * -(t94 * t114);
-        let t116 = t109 * (1.0 - t95 * t114);
-        t115 + t115 + (t116 + t116)
+            let t143 = if t138 != 0.0 {
+                0.0
+            } else {
+                if t139 != 0.0 { 0.0 } else { t114 * t140 }
+            };
+            let t144 = t137 * (1.0 - t114 * t143);
+            let t146 = t145 * -(t116 * t143);
+            t144 + t144 + (t146 + t146)
+        }
     } else {
         0.0
     };
-    let t118 = p[97] - p[95];
-    let t119 = p[98] - p[96];
-    let t120 = t118 * t118 + t119 * t119;
-    let t121 = if 1e-12 > t120 { 1e-12 } else { t120 };
-    let t122 = (t118 * (x[9] - p[95]) + t119 * (x[10] - p[96])) / t121;
-    let t123 = if 0.0 > t122 { 0.0 } else { t122 };
-    let t124 = if 1.0 < t123 { 1.0 } else { t123 };
-    let t125 = x[9] - (p[95] + t118 * t124);
-    let t126: f64 = if 1.0 < t123 { 1.0 } else { 0.0 };
-    let t127: f64 = if t122 < 0.0 { 1.0 } else { 0.0 };
-    let t128 = 1.0 / t121;
-    let t133 = x[10] - (p[96] + t119 * t124);
-    out[71] = if p[99] != 0.0 {
-        let t131 = if t126 != 0.0 {
-            0.0
+    out[69] = if p[95] != 0.0 {
+        if t125 != 0.0 {
+            let t149 = t114 * p[96] * t129;
+            t128 * t149 + t127 * (t149 * t133)
         } else {
-            if t127 != 0.0 { 0.0 } else { t118 * t128 }
-        };
-        let t132 = t125 * (1.0 - t118 * t131);
-        let t134 = t133 * -(t119 * t131);
-        t132 + t132 + (t134 + t134)
+            let t153 = if t138 != 0.0 {
+                0.0
+            } else {
+                if t139 != 0.0 { 0.0 } else { t116 * t140 }
+            };
+            let t154 = t137 * -(t114 * t153);
+            let t155 = t145 * (1.0 - t116 * t153);
+            t154 + t154 + (t155 + t155)
+        }
     } else {
         0.0
     };
-    out[72] = if p[99] != 0.0 {
-        let t138 = if t126 != 0.0 {
-            0.0
-        } else {
-            if t127 != 0.0 { 0.0 } else { t119 * t128 }
-        };
-        let t139 = t125 * -(t118 * t138);
-        let t140 = t133 * (1.0 - t119 * t138);
-        t139 + t139 + (t140 + t140)
+    let t158 = p[99] - p[97];
+    let t159 = x[9] - p[97];
+    let t160 = p[100] - p[98];
+    let t161 = x[10] - p[98];
+    let t162 = t158 * t158 + t160 * t160;
+    let t163 = if 1e-12 > t162 { 1e-12 } else { t162 };
+    let t164 = (t158 * t159 + t160 * t161) / t163;
+    let t166 = if 0.0 <= t164 { if t164 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t169 = if t166 != 0.0 {
+        let t167 = p[102] * p[102];
+        if 0.0 < t167 { 1.0 } else { 0.0 }
     } else {
         0.0
     };
-    let t142 = p[102] - p[100];
-    let t143 = p[103] - p[101];
-    let t144 = t142 * t142 + t143 * t143;
-    let t145 = if 1e-12 > t144 { 1e-12 } else { t144 };
-    let t146 = (t142 * (x[9] - p[100]) + t143 * (x[10] - p[101])) / t145;
-    let t147 = if 0.0 > t146 { 0.0 } else { t146 };
-    let t148 = if 1.0 < t147 { 1.0 } else { t147 };
-    let t149 = x[9] - (p[100] + t142 * t148);
-    let t150: f64 = if 1.0 < t147 { 1.0 } else { 0.0 };
-    let t151: f64 = if t146 < 0.0 { 1.0 } else { 0.0 };
-    let t152 = 1.0 / t145;
-    let t157 = x[10] - (p[101] + t143 * t148);
-    out[74] = if p[104] != 0.0 {
-        let t155 = if t150 != 0.0 {
-            0.0
+    let t170 = t163.sqrt();
+    let t171 = p[102] * (t158 * t161 - t160 * t159) / t170;
+    let t172 = t171.abs();
+    let t173 = 1.0 / t170;
+    let t175: f64 = if 0.0 < t171 { 1.0 } else { 0.0 };
+    let t176: f64 = if t171 < 0.0 { 1.0 } else { 0.0 };
+    let t177 = t175 - t176;
+    let t179 = if 0.0 > t164 { 0.0 } else { t164 };
+    let t180 = if 1.0 < t179 { 1.0 } else { t179 };
+    let t181 = x[9] - (p[97] + t158 * t180);
+    let t182: f64 = if 1.0 < t179 { 1.0 } else { 0.0 };
+    let t183: f64 = if t164 < 0.0 { 1.0 } else { 0.0 };
+    let t184 = 1.0 / t163;
+    let t189 = x[10] - (p[98] + t160 * t180);
+    out[71] = if p[101] != 0.0 {
+        if t169 != 0.0 {
+            let t174 = p[102] * (p[98] - p[100]) * t173;
+            t172 * t174 + t171 * (t174 * t177)
         } else {
-            if t151 != 0.0 { 0.0 } else { t142 * t152 }
-        };
-        let t156 = t149 * (1.0 - t142 * t155);
-        let t158 = t157 * -(t143 * t155);
-        t156 + t156 + (t158 + t158)
+            let t187 = if t182 != 0.0 {
+                0.0
+            } else {
+                if t183 != 0.0 { 0.0 } else { t158 * t184 }
+            };
+            let t188 = t181 * (1.0 - t158 * t187);
+            let t190 = t189 * -(t160 * t187);
+            t188 + t188 + (t190 + t190)
+        }
     } else {
         0.0
     };
-    out[75] = if p[104] != 0.0 {
-        let t162 = if t150 != 0.0 {
-            0.0
+    out[72] = if p[101] != 0.0 {
+        if t169 != 0.0 {
+            let t193 = t158 * p[102] * t173;
+            t172 * t193 + t171 * (t193 * t177)
         } else {
-            if t151 != 0.0 { 0.0 } else { t143 * t152 }
-        };
-        let t163 = t149 * -(t142 * t162);
-        let t164 = t157 * (1.0 - t143 * t162);
-        t163 + t163 + (t164 + t164)
+            let t197 = if t182 != 0.0 {
+                0.0
+            } else {
+                if t183 != 0.0 { 0.0 } else { t160 * t184 }
+            };
+            let t198 = t181 * -(t158 * t197);
+            let t199 = t189 * (1.0 - t160 * t197);
+            t198 + t198 + (t199 + t199)
+        }
     } else {
         0.0
     };
-    let t166 = p[107] - p[105];
-    let t167 = p[108] - p[106];
-    let t168 = t166 * t166 + t167 * t167;
-    let t169 = if 1e-12 > t168 { 1e-12 } else { t168 };
-    let t170 = (t166 * (x[9] - p[105]) + t167 * (x[10] - p[106])) / t169;
-    let t171 = if 0.0 > t170 { 0.0 } else { t170 };
-    let t172 = if 1.0 < t171 { 1.0 } else { t171 };
-    let t173 = x[9] - (p[105] + t166 * t172);
-    let t174: f64 = if 1.0 < t171 { 1.0 } else { 0.0 };
-    let t175: f64 = if t170 < 0.0 { 1.0 } else { 0.0 };
-    let t176 = 1.0 / t169;
-    let t181 = x[10] - (p[106] + t167 * t172);
-    out[77] = if p[109] != 0.0 {
-        let t179 = if t174 != 0.0 {
-            0.0
-        } else {
-            if t175 != 0.0 { 0.0 } else { t166 * t176 }
-        };
-        let t180 = t173 * (1.0 - t166 * t179);
-        let t182 = t181 * -(t167 * t179);
-        t180 + t180 + (t182 + t182)
+    let t202 = p[105] - p[103];
+    let t203 = x[9] - p[103];
+    let t204 = p[106] - p[104];
+    let t205 = x[10] - p[104];
+    let t206 = t202 * t202 + t204 * t204;
+    let t207 = if 1e-12 > t206 { 1e-12 } else { t206 };
+    let t208 = (t202 * t203 + t204 * t205) / t207;
+    let t210 = if 0.0 <= t208 { if t208 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t213 = if t210 != 0.0 {
+        let t211 = p[108] * p[108];
+        if 0.0 < t211 { 1.0 } else { 0.0 }
     } else {
         0.0
     };
-    out[78] = if p[109] != 0.0 {
-        let t186 = if t174 != 0.0 {
-            0.0
+    let t214 = t207.sqrt();
+    let t215 = p[108] * (t202 * t205 - t204 * t203) / t214;
+    let t216 = t215.abs();
+    let t217 = 1.0 / t214;
+    let t219: f64 = if 0.0 < t215 { 1.0 } else { 0.0 };
+    let t220: f64 = if t215 < 0.0 { 1.0 } else { 0.0 };
+    let t221 = t219 - t220;
+    let t223 = if 0.0 > t208 { 0.0 } else { t208 };
+    let t224 = if 1.0 < t223 { 1.0 } else { t223 };
+    let t225 = x[9] - (p[103] + t202 * t224);
+    let t226: f64 = if 1.0 < t223 { 1.0 } else { 0.0 };
+    let t227: f64 = if t208 < 0.0 { 1.0 } else { 0.0 };
+    let t228 = 1.0 / t207;
+    let t233 = x[10] - (p[104] + t204 * t224);
+    out[74] = if p[107] != 0.0 {
+        if t213 != 0.0 {
+            let t218 = p[108] * (p[104] - p[106]) * t217;
+            t216 * t218 + t215 * (t218 * t221)
         } else {
-            if t175 != 0.0 { 0.0 } else { t167 * t176 }
-        };
-        let t187 = t173 * -(t166 * t186);
-        let t188 = t181 * (1.0 - t167 * t186);
-        t187 + t187 + (t188 + t188)
+            let t231 = if t226 != 0.0 {
+                0.0
+            } else {
+                if t227 != 0.0 { 0.0 } else { t202 * t228 }
+            };
+            let t232 = t225 * (1.0 - t202 * t231);
+            let t234 = t233 * -(t204 * t231);
+            t232 + t232 + (t234 + t234)
+        }
     } else {
         0.0
     };
-    let t190 = p[112] - p[110];
-    let t191 = p[113] - p[111];
-    let t192 = t190 * t190 + t191 * t191;
-    let t193 = if 1e-12 > t192 { 1e-12 } else { t192 };
-    let t194 = (t190 * (x[9] - p[110]) + t191 * (x[10] - p[111])) / t193;
-    let t195 = if 0.0 > t194 { 0.0 } else { t194 };
-    let t196 = if 1.0 < t195 { 1.0 } else { t195 };
-    let t197 = x[9] - (p[110] + t190 * t196);
-    let t198: f64 = if 1.0 < t195 { 1.0 } else { 0.0 };
-    let t199: f64 = if t194 < 0.0 { 1.0 } else { 0.0 };
-    let t200 = 1.0 / t193;
-    let t205 = x[10] - (p[111] + t191 * t196);
-    out[80] = if p[114] != 0.0 {
-        let t203 = if t198 != 0.0 {
-            0.0
+    out[75] = if p[107] != 0.0 {
+        if t213 != 0.0 {
+            let t237 = t202 * p[108] * t217;
+            t216 * t237 + t215 * (t237 * t221)
         } else {
-            if t199 != 0.0 { 0.0 } else { t190 * t200 }
-        };
-        let t204 = t197 * (1.0 - t190 * t203);
-        let t206 = t205 * -(t191 * t203);
-        t204 + t204 + (t206 + t206)
+            let t241 = if t226 != 0.0 {
+                0.0
+            } else {
+                if t227 != 0.0 { 0.0 } else { t204 * t228 }
+            };
+            let t242 = t225 * -(t202 * t241);
+            let t243 = t233 * (1.0 - t204 * t241);
+            t242 + t242 + (t243 + t243)
+        }
     } else {
         0.0
     };
-    out[81] = if p[114] != 0.0 {
-        let t210 = if t198 != 0.0 {
-            0.0
-        } else {
-            if t199 != 0.0 { 0.0 } else { t191 * t200 }
-        };
-        let t211 = t197 * -(t190 * t210);
-        let t212 = t205 * (1.0 - t191 * t210);
-        t211 + t211 + (t212 + t212)
+    let t246 = p[111] - p[109];
+    let t247 = x[9] - p[109];
+    let t248 = p[112] - p[110];
+    let t249 = x[10] - p[110];
+    let t250 = t246 * t246 + t248 * t248;
+    let t251 = if 1e-12 > t250 { 1e-12 } else { t250 };
+    let t252 = (t246 * t247 + t248 * t249) / t251;
+    let t254 = if 0.0 <= t252 { if t252 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t257 = if t254 != 0.0 {
+        let t255 = p[114] * p[114];
+        if 0.0 < t255 { 1.0 } else { 0.0 }
     } else {
         0.0
     };
-    let t214 = p[117] - p[115];
-    let t215 = p[118] - p[116];
-    let t216 = t214 * t214 + t215 * t215;
-    let t217 = if 1e-12 > t216 { 1e-12 } else { t216 };
-    let t218 = (t214 * (x[9] - p[115]) + t215 * (x[10] - p[116])) / t217;
-    let t219 = if 0.0 > t218 { 0.0 } else { t218 };
-    let t220 = if 1.0 < t219 { 1.0 } else { t219 };
-    let t221 = x[9] - (p[115] + t214 * t220);
-    let t222: f64 = if 1.0 < t219 { 1.0 } else { 0.0 };
-    let t223: f64 = if t218 < 0.0 { 1.0 } else { 0.0 };
-    let t224 = 1.0 / t217;
-    let t229 = x[10] - (p[116] + t215 * t220);
-    out[83] = if p[119] != 0.0 {
-        let t227 = if t222 != 0.0 {
-            0.0
+    let t258 = t251.sqrt();
+    let t259 = p[114] * (t246 * t249 - t248 * t247) / t258;
+    let t260 = t259.abs();
+    let t261 = 1.0 / t258;
+    let t263: f64 = if 0.0 < t259 { 1.0 } else { 0.0 };
+    let t264: f64 = if t259 < 0.0 { 1.0 } else { 0.0 };
+    let t265 = t263 - t264;
+    let t267 = if 0.0 > t252 { 0.0 } else { t252 };
+    let t268 = if 1.0 < t267 { 1.0 } else { t267 };
+    let t269 = x[9] - (p[109] + t246 * t268);
+    let t270: f64 = if 1.0 < t267 { 1.0 } else { 0.0 };
+    let t271: f64 = if t252 < 0.0 { 1.0 } else { 0.0 };
+    let t272 = 1.0 / t251;
+    let t277 = x[10] - (p[110] + t248 * t268);
+    out[77] = if p[113] != 0.0 {
+        if t257 != 0.0 {
+            let t262 = p[114] * (p[110] - p[112]) * t261;
+            t260 * t262 + t259 * (t262 * t265)
         } else {
-            if t223 != 0.0 { 0.0 } else { t214 * t224 }
-        };
-        let t228 = t221 * (1.0 - t214 * t227);
-        let t230 = t229 * -(t215 * t227);
-        t228 + t228 + (t230 + t230)
+            let t275 = if t270 != 0.0 {
+                0.0
+            } else {
+                if t271 != 0.0 { 0.0 } else { t246 * t272 }
+            };
+            let t276 = t269 * (1.0 - t246 * t275);
+            let t278 = t277 * -(t248 * t275);
+            t276 + t276 + (t278 + t278)
+        }
     } else {
         0.0
     };
-    out[84] = if p[119] != 0.0 {
-        let t234 = if t222 != 0.0 {
-            0.0
+    out[78] = if p[113] != 0.0 {
+        if t257 != 0.0 {
+            let t281 = t246 * p[114] * t261;
+            t260 * t281 + t259 * (t281 * t265)
         } else {
-            if t223 != 0.0 { 0.0 } else { t215 * t224 }
-        };
-        let t235 = t221 * -(t214 * t234);
-        let t236 = t229 * (1.0 - t215 * t234);
-        t235 + t235 + (t236 + t236)
+            let t285 = if t270 != 0.0 {
+                0.0
+            } else {
+                if t271 != 0.0 { 0.0 } else { t248 * t272 }
+            };
+            let t286 = t269 * -(t246 * t285);
+            let t287 = t277 * (1.0 - t248 * t285);
+            t286 + t286 + (t287 + t287)
+        }
     } else {
         0.0
     };
-    let t238 = p[122] - p[120];
-    let t239 = p[123] - p[121];
-    let t240 = t238 * t238 + t239 * t239;
-    let t241 = if 1e-12 > t240 { 1e-12 } else { t240 };
-    let t242 = (t238 * (x[9] - p[120]) + t239 * (x[10] - p[121])) / t241;
-    let t243 = if 0.0 > t242 { 0.0 } else { t242 };
-    let t244 = if 1.0 < t243 { 1.0 } else { t243 };
-    let t245 = x[9] - (p[120] + t238 * t244);
-    let t246: f64 = if 1.0 < t243 { 1.0 } else { 0.0 };
-    let t247: f64 = if t242 < 0.0 { 1.0 } else { 0.0 };
-    let t248 = 1.0 / t241;
-    let t253 = x[10] - (p[121] + t239 * t244);
-    out[86] = if p[124] != 0.0 {
-        let t251 = if t246 != 0.0 {
-            0.0
-        } else {
-            if t247 != 0.0 { 0.0 } else { t238 * t248 }
-        };
-        let t252 = t245 * (1.0 - t238 * t251);
-        let t254 = t253 * -(t239 * t251);
-        t252 + t252 + (t254 + t254)
+    let t290 = p[117] - p[115];
+    let t291 = x[9] - p[115];
+    let t292 = p[118] - p[116];
+    let t293 = x[10] - p[116];
+    let t294 = t290 * t290 + t292 * t292;
+    let t295 = if 1e-12 > t294 { 1e-12 } else { t294 };
+    let t296 = (t290 * t291 + t292 * t293) / t295;
+    let t298 = if 0.0 <= t296 { if t296 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t301 = if t298 != 0.0 {
+        let t299 = p[120] * p[120];
+        if 0.0 < t299 { 1.0 } else { 0.0 }
     } else {
         0.0
     };
-    out[87] = if p[124] != 0.0 {
-        let t258 = if t246 != 0.0 {
-            0.0
+    let t302 = t295.sqrt();
+    let t303 = p[120] * (t290 * t293 - t292 * t291) / t302;
+    let t304 = t303.abs();
+    let t305 = 1.0 / t302;
+    let t307: f64 = if 0.0 < t303 { 1.0 } else { 0.0 };
+    let t308: f64 = if t303 < 0.0 { 1.0 } else { 0.0 };
+    let t309 = t307 - t308;
+    let t311 = if 0.0 > t296 { 0.0 } else { t296 };
+    let t312 = if 1.0 < t311 { 1.0 } else { t311 };
+    let t313 = x[9] - (p[115] + t290 * t312);
+    let t314: f64 = if 1.0 < t311 { 1.0 } else { 0.0 };
+    let t315: f64 = if t296 < 0.0 { 1.0 } else { 0.0 };
+    let t316 = 1.0 / t295;
+    let t321 = x[10] - (p[116] + t292 * t312);
+    out[80] = if p[119] != 0.0 {
+        if t301 != 0.0 {
+            let t306 = p[120] * (p[116] - p[118]) * t305;
+            t304 * t306 + t303 * (t306 * t309)
         } else {
-            if t247 != 0.0 { 0.0 } else { t239 * t248 }
-        };
-        let t259 = t245 * -(t238 * t258);
-        let t260 = t253 * (1.0 - t239 * t258);
-        t259 + t259 + (t260 + t260)
+            let t319 = if t314 != 0.0 {
+                0.0
+            } else {
+                if t315 != 0.0 { 0.0 } else { t290 * t316 }
+            };
+            let t320 = t313 * (1.0 - t290 * t319);
+            let t322 = t321 * -(t292 * t319);
+            t320 + t320 + (t322 + t322)
+        }
+    } else {
+        0.0
+    };
+    out[81] = if p[119] != 0.0 {
+        if t301 != 0.0 {
+            let t325 = t290 * p[120] * t305;
+            t304 * t325 + t303 * (t325 * t309)
+        } else {
+            let t329 = if t314 != 0.0 {
+                0.0
+            } else {
+                if t315 != 0.0 { 0.0 } else { t292 * t316 }
+            };
+            let t330 = t313 * -(t290 * t329);
+            let t331 = t321 * (1.0 - t292 * t329);
+            t330 + t330 + (t331 + t331)
+        }
+    } else {
+        0.0
+    };
+    let t334 = p[123] - p[121];
+    let t335 = x[9] - p[121];
+    let t336 = p[124] - p[122];
+    let t337 = x[10] - p[122];
+    let t338 = t334 * t334 + t336 * t336;
+    let t339 = if 1e-12 > t338 { 1e-12 } else { t338 };
+    let t340 = (t334 * t335 + t336 * t337) / t339;
+    let t342 = if 0.0 <= t340 { if t340 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t345 = if t342 != 0.0 {
+        let t343 = p[126] * p[126];
+        if 0.0 < t343 { 1.0 } else { 0.0 }
+    } else {
+        0.0
+    };
+    let t346 = t339.sqrt();
+    let t347 = p[126] * (t334 * t337 - t336 * t335) / t346;
+    let t348 = t347.abs();
+    let t349 = 1.0 / t346;
+    let t351: f64 = if 0.0 < t347 { 1.0 } else { 0.0 };
+    let t352: f64 = if t347 < 0.0 { 1.0 } else { 0.0 };
+    let t353 = t351 - t352;
+    let t355 = if 0.0 > t340 { 0.0 } else { t340 };
+    let t356 = if 1.0 < t355 { 1.0 } else { t355 };
+    let t357 = x[9] - (p[121] + t334 * t356);
+    let t358: f64 = if 1.0 < t355 { 1.0 } else { 0.0 };
+    let t359: f64 = if t340 < 0.0 { 1.0 } else { 0.0 };
+    let t360 = 1.0 / t339;
+    let t365 = x[10] - (p[122] + t336 * t356);
+    out[83] = if p[125] != 0.0 {
+        if t345 != 0.0 {
+            let t350 = p[126] * (p[122] - p[124]) * t349;
+            t348 * t350 + t347 * (t350 * t353)
+        } else {
+            let t363 = if t358 != 0.0 {
+                0.0
+            } else {
+                if t359 != 0.0 { 0.0 } else { t334 * t360 }
+            };
+            let t364 = t357 * (1.0 - t334 * t363);
+            let t366 = t365 * -(t336 * t363);
+            t364 + t364 + (t366 + t366)
+        }
+    } else {
+        0.0
+    };
+    out[84] = if p[125] != 0.0 {
+        if t345 != 0.0 {
+            let t369 = t334 * p[126] * t349;
+            t348 * t369 + t347 * (t369 * t353)
+        } else {
+            let t373 = if t358 != 0.0 {
+                0.0
+            } else {
+                if t359 != 0.0 { 0.0 } else { t336 * t360 }
+            };
+            let t374 = t357 * -(t334 * t373);
+            let t375 = t365 * (1.0 - t336 * t373);
+            t374 + t374 + (t375 + t375)
+        }
+    } else {
+        0.0
+    };
+    let t378 = p[129] - p[127];
+    let t379 = x[9] - p[127];
+    let t380 = p[130] - p[128];
+    let t381 = x[10] - p[128];
+    let t382 = t378 * t378 + t380 * t380;
+    let t383 = if 1e-12 > t382 { 1e-12 } else { t382 };
+    let t384 = (t378 * t379 + t380 * t381) / t383;
+    let t386 = if 0.0 <= t384 { if t384 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t389 = if t386 != 0.0 {
+        let t387 = p[132] * p[132];
+        if 0.0 < t387 { 1.0 } else { 0.0 }
+    } else {
+        0.0
+    };
+    let t390 = t383.sqrt();
+    let t391 = p[132] * (t378 * t381 - t380 * t379) / t390;
+    let t392 = t391.abs();
+    let t393 = 1.0 / t390;
+    let t395: f64 = if 0.0 < t391 { 1.0 } else { 0.0 };
+    let t396: f64 = if t391 < 0.0 { 1.0 } else { 0.0 };
+    let t397 = t395 - t396;
+    let t399 = if 0.0 > t384 { 0.0 } else { t384 };
+    let t400 = if 1.0 < t399 { 1.0 } else { t399 };
+    let t401 = x[9] - (p[127] + t378 * t400);
+    let t402: f64 = if 1.0 < t399 { 1.0 } else { 0.0 };
+    let t403: f64 = if t384 < 0.0 { 1.0 } else { 0.0 };
+    let t404 = 1.0 / t383;
+    let t409 = x[10] - (p[128] + t380 * t400);
+    out[86] = if p[131] != 0.0 {
+        if t389 != 0.0 {
+            let t394 = p[132] * (p[128] - p[130]) * t393;
+            t392 * t394 + t391 * (t394 * t397)
+        } else {
+            let t407 = if t402 != 0.0 {
+                0.0
+            } else {
+                if t403 != 0.0 { 0.0 } else { t378 * t404 }
+            };
+            let t408 = t401 * (1.0 - t378 * t407);
+            let t410 = t409 * -(t380 * t407);
+            t408 + t408 + (t410 + t410)
+        }
+    } else {
+        0.0
+    };
+    out[87] = if p[131] != 0.0 {
+        if t389 != 0.0 {
+            let t413 = t378 * p[132] * t393;
+            t392 * t413 + t391 * (t413 * t397)
+        } else {
+            let t417 = if t402 != 0.0 {
+                0.0
+            } else {
+                if t403 != 0.0 { 0.0 } else { t380 * t404 }
+            };
+            let t418 = t401 * -(t378 * t417);
+            let t419 = t409 * (1.0 - t380 * t417);
+            t418 + t418 + (t419 + t419)
+        }
     } else {
         0.0
     };
 }
-/// `stage_hess`: `x: [f64; 46]`, `p: [f64; 177]` -> `out: [f64; 53]` (684 DAG nodes).
+/// `stage_hess`: `x: [f64; 46]`, `p: [f64; 185]` -> `out: [f64; 53]` (1044 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -1051,420 +1379,614 @@ pub fn stage_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 46 && p.len() == 177 && out.len() == 53,
+        x.len() == 46 && p.len() == 185 && out.len() == 53,
         "stage_hess: wrong slice lengths"
     );
     let t0 = x[7] * 0.25;
-    let t1 = -p[153];
+    let t1 = -p[161];
     let t2 = t0 * t1;
     let t3 = x[2] + x[8] * 0.25;
     let t4 = t3.sin();
     let t5 = -t4;
-    let t6 = -p[152];
+    let t6 = -p[160];
     let t7 = t0 * t6;
     let t8 = t3.cos();
     let t9 = t2 * t5 + t7 * -t8;
     out[0] = t9;
-    out[1] = 0.25 * (t8 * t1 + t4 * p[152]);
+    out[1] = 0.25 * (t8 * t1 + t4 * p[160]);
     out[2] = 0.25 * t9;
     out[3] = 0.25 * (t8 * (0.25 * t1) + t5 * (0.25 * t6));
     out[4] = 0.25 * (t2 * (0.25 * t5) + t7 * -(0.25 * t8));
-    let t10 = if p[124] != 0.0 { p[176] } else { 0.0 };
-    let t11 = p[122] - p[120];
-    let t12 = p[123] - p[121];
-    let t13 = t11 * t11 + t12 * t12;
-    let t14 = if 1e-12 > t13 { 1e-12 } else { t13 };
-    let t15 = (t11 * (x[9] - p[120]) + t12 * (x[10] - p[121])) / t14;
-    let t16 = if 0.0 > t15 { 0.0 } else { t15 };
-    let t17: f64 = if 1.0 < t16 { 1.0 } else { 0.0 };
-    let t18: f64 = if t15 < 0.0 { 1.0 } else { 0.0 };
-    let t19 = 1.0 / t14;
-    let t22 = if t17 != 0.0 { 0.0 } else { if t18 != 0.0 { 0.0 } else { t11 * t19 } };
-    let t23 = t10 * (1.0 - t11 * t22);
-    let t24 = t23 + t23;
-    let t25 = t10 * -(t12 * t22);
-    let t26 = t25 + t25;
-    let t29 = if t18 != 0.0 {
+    let t10 = p[129] - p[127];
+    let t11 = x[9] - p[127];
+    let t12 = p[130] - p[128];
+    let t13 = x[10] - p[128];
+    let t14 = t10 * t10 + t12 * t12;
+    let t15 = if 1e-12 > t14 { 1e-12 } else { t14 };
+    let t16 = (t10 * t11 + t12 * t13) / t15;
+    let t18 = if 0.0 <= t16 { if t16 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t21 = if t18 != 0.0 {
+        let t19 = p[132] * p[132];
+        if 0.0 < t19 { 1.0 } else { 0.0 }
+    } else {
+        0.0
+    };
+    let t22 = if p[131] != 0.0 { p[184] } else { 0.0 };
+    let t23 = if t21 != 0.0 { 0.0 } else { t22 };
+    let t24 = if 0.0 > t16 { 0.0 } else { t16 };
+    let t25: f64 = if 1.0 < t24 { 1.0 } else { 0.0 };
+    let t26: f64 = if t16 < 0.0 { 1.0 } else { 0.0 };
+    let t27 = 1.0 / t15;
+    let t30 = if t25 != 0.0 { 0.0 } else { if t26 != 0.0 { 0.0 } else { t10 * t27 } };
+    let t31 = t23 * (1.0 - t10 * t30);
+    let t32 = t31 + t31;
+    let t33 = t15.sqrt();
+    let t34 = 1.0 / t33;
+    let t35 = if t21 != 0.0 { t22 } else { 0.0 };
+    let t36 = p[132] * (t10 * t13 - t12 * t11) / t33;
+    let t37: f64 = if 0.0 < t36 { 1.0 } else { 0.0 };
+    let t38: f64 = if t36 < 0.0 { 1.0 } else { 0.0 };
+    let t39 = t37 - t38;
+    let t40 = t34 * (p[132] * (p[128] - p[130]));
+    let t41 = p[132] * (t34 * (t35 * (t39 * t40) + t39 * (t35 * t40)));
+    let t42 = t23 * -(t12 * t30);
+    let t43 = t42 + t42;
+    let t46 = if t26 != 0.0 {
         0.0
     } else {
-        if t17 != 0.0 { 0.0 } else { t12 * -t26 + t11 * -t24 }
+        if t25 != 0.0 { 0.0 } else { t12 * -t43 + t10 * -t32 }
     };
-    let t30 = t19 * t29;
-    let t31 = if p[119] != 0.0 { p[175] } else { 0.0 };
-    let t32 = p[117] - p[115];
-    let t33 = p[118] - p[116];
-    let t34 = t32 * t32 + t33 * t33;
-    let t35 = if 1e-12 > t34 { 1e-12 } else { t34 };
-    let t36 = (t32 * (x[9] - p[115]) + t33 * (x[10] - p[116])) / t35;
-    let t37 = if 0.0 > t36 { 0.0 } else { t36 };
-    let t38: f64 = if 1.0 < t37 { 1.0 } else { 0.0 };
-    let t39: f64 = if t36 < 0.0 { 1.0 } else { 0.0 };
-    let t40 = 1.0 / t35;
-    let t43 = if t38 != 0.0 { 0.0 } else { if t39 != 0.0 { 0.0 } else { t32 * t40 } };
-    let t44 = t31 * (1.0 - t32 * t43);
-    let t45 = t44 + t44;
-    let t46 = t31 * -(t33 * t43);
-    let t47 = t46 + t46;
-    let t50 = if t39 != 0.0 {
+    let t47 = t27 * t46;
+    let t48 = p[123] - p[121];
+    let t49 = x[9] - p[121];
+    let t50 = p[124] - p[122];
+    let t51 = x[10] - p[122];
+    let t52 = t48 * t48 + t50 * t50;
+    let t53 = if 1e-12 > t52 { 1e-12 } else { t52 };
+    let t54 = (t48 * t49 + t50 * t51) / t53;
+    let t56 = if 0.0 <= t54 { if t54 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t59 = if t56 != 0.0 {
+        let t57 = p[126] * p[126];
+        if 0.0 < t57 { 1.0 } else { 0.0 }
+    } else {
+        0.0
+    };
+    let t60 = if p[125] != 0.0 { p[183] } else { 0.0 };
+    let t61 = if t59 != 0.0 { 0.0 } else { t60 };
+    let t62 = if 0.0 > t54 { 0.0 } else { t54 };
+    let t63: f64 = if 1.0 < t62 { 1.0 } else { 0.0 };
+    let t64: f64 = if t54 < 0.0 { 1.0 } else { 0.0 };
+    let t65 = 1.0 / t53;
+    let t68 = if t63 != 0.0 { 0.0 } else { if t64 != 0.0 { 0.0 } else { t48 * t65 } };
+    let t69 = t61 * (1.0 - t48 * t68);
+    let t70 = t69 + t69;
+    let t71 = t53.sqrt();
+    let t72 = 1.0 / t71;
+    let t73 = if t59 != 0.0 { t60 } else { 0.0 };
+    let t74 = p[126] * (t48 * t51 - t50 * t49) / t71;
+    let t75: f64 = if 0.0 < t74 { 1.0 } else { 0.0 };
+    let t76: f64 = if t74 < 0.0 { 1.0 } else { 0.0 };
+    let t77 = t75 - t76;
+    let t78 = t72 * (p[126] * (p[122] - p[124]));
+    let t79 = p[126] * (t72 * (t73 * (t77 * t78) + t77 * (t73 * t78)));
+    let t80 = t61 * -(t50 * t68);
+    let t81 = t80 + t80;
+    let t84 = if t64 != 0.0 {
         0.0
     } else {
-        if t38 != 0.0 { 0.0 } else { t33 * -t47 + t32 * -t45 }
+        if t63 != 0.0 { 0.0 } else { t50 * -t81 + t48 * -t70 }
     };
-    let t51 = t40 * t50;
-    let t52 = if p[114] != 0.0 { p[174] } else { 0.0 };
-    let t53 = p[112] - p[110];
-    let t54 = p[113] - p[111];
-    let t55 = t53 * t53 + t54 * t54;
-    let t56 = if 1e-12 > t55 { 1e-12 } else { t55 };
-    let t57 = (t53 * (x[9] - p[110]) + t54 * (x[10] - p[111])) / t56;
-    let t58 = if 0.0 > t57 { 0.0 } else { t57 };
-    let t59: f64 = if 1.0 < t58 { 1.0 } else { 0.0 };
-    let t60: f64 = if t57 < 0.0 { 1.0 } else { 0.0 };
-    let t61 = 1.0 / t56;
-    let t64 = if t59 != 0.0 { 0.0 } else { if t60 != 0.0 { 0.0 } else { t53 * t61 } };
-    let t65 = t52 * (1.0 - t53 * t64);
-    let t66 = t65 + t65;
-    let t67 = t52 * -(t54 * t64);
-    let t68 = t67 + t67;
-    let t71 = if t60 != 0.0 {
-        0.0
+    let t85 = t65 * t84;
+    let t86 = t32 + (t12 * -t41 + t10 * t47) + t70 + (t50 * -t79 + t48 * t85);
+    let t87 = p[117] - p[115];
+    let t88 = x[9] - p[115];
+    let t89 = p[118] - p[116];
+    let t90 = x[10] - p[116];
+    let t91 = t87 * t87 + t89 * t89;
+    let t92 = if 1e-12 > t91 { 1e-12 } else { t91 };
+    let t93 = (t87 * t88 + t89 * t90) / t92;
+    let t95 = if 0.0 <= t93 { if t93 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t98 = if t95 != 0.0 {
+        let t96 = p[120] * p[120];
+        if 0.0 < t96 { 1.0 } else { 0.0 }
     } else {
-        if t59 != 0.0 { 0.0 } else { t54 * -t68 + t53 * -t66 }
-    };
-    let t72 = t61 * t71;
-    let t73 = t24 + t11 * t30 + t45 + t32 * t51 + t66 + t53 * t72;
-    let t74 = if p[109] != 0.0 { p[173] } else { 0.0 };
-    let t75 = p[107] - p[105];
-    let t76 = p[108] - p[106];
-    let t77 = t75 * t75 + t76 * t76;
-    let t78 = if 1e-12 > t77 { 1e-12 } else { t77 };
-    let t79 = (t75 * (x[9] - p[105]) + t76 * (x[10] - p[106])) / t78;
-    let t80 = if 0.0 > t79 { 0.0 } else { t79 };
-    let t81: f64 = if 1.0 < t80 { 1.0 } else { 0.0 };
-    let t82: f64 = if t79 < 0.0 { 1.0 } else { 0.0 };
-    let t83 = 1.0 / t78;
-    let t86 = if t81 != 0.0 { 0.0 } else { if t82 != 0.0 { 0.0 } else { t75 * t83 } };
-    let t87 = t74 * (1.0 - t75 * t86);
-    let t88 = t87 + t87;
-    let t89 = t74 * -(t76 * t86);
-    let t90 = t89 + t89;
-    let t93 = if t82 != 0.0 {
         0.0
-    } else {
-        if t81 != 0.0 { 0.0 } else { t76 * -t90 + t75 * -t88 }
     };
-    let t94 = t83 * t93;
-    let t95 = if p[104] != 0.0 { p[172] } else { 0.0 };
-    let t96 = p[102] - p[100];
-    let t97 = p[103] - p[101];
-    let t98 = t96 * t96 + t97 * t97;
-    let t99 = if 1e-12 > t98 { 1e-12 } else { t98 };
-    let t100 = (t96 * (x[9] - p[100]) + t97 * (x[10] - p[101])) / t99;
-    let t101 = if 0.0 > t100 { 0.0 } else { t100 };
+    let t99 = if p[119] != 0.0 { p[182] } else { 0.0 };
+    let t100 = if t98 != 0.0 { 0.0 } else { t99 };
+    let t101 = if 0.0 > t93 { 0.0 } else { t93 };
     let t102: f64 = if 1.0 < t101 { 1.0 } else { 0.0 };
-    let t103: f64 = if t100 < 0.0 { 1.0 } else { 0.0 };
-    let t104 = 1.0 / t99;
+    let t103: f64 = if t93 < 0.0 { 1.0 } else { 0.0 };
+    let t104 = 1.0 / t92;
     let t107 = if t102 != 0.0 {
         0.0
     } else {
-        if t103 != 0.0 { 0.0 } else { t96 * t104 }
+        if t103 != 0.0 { 0.0 } else { t87 * t104 }
     };
-    let t108 = t95 * (1.0 - t96 * t107);
+    let t108 = t100 * (1.0 - t87 * t107);
     let t109 = t108 + t108;
-    let t110 = t95 * -(t97 * t107);
-    let t111 = t110 + t110;
-    let t114 = if t103 != 0.0 {
+    let t110 = t92.sqrt();
+    let t111 = 1.0 / t110;
+    let t112 = if t98 != 0.0 { t99 } else { 0.0 };
+    let t113 = p[120] * (t87 * t90 - t89 * t88) / t110;
+    let t114: f64 = if 0.0 < t113 { 1.0 } else { 0.0 };
+    let t115: f64 = if t113 < 0.0 { 1.0 } else { 0.0 };
+    let t116 = t114 - t115;
+    let t117 = t111 * (p[120] * (p[116] - p[118]));
+    let t118 = p[120] * (t111 * (t112 * (t116 * t117) + t116 * (t112 * t117)));
+    let t119 = t100 * -(t89 * t107);
+    let t120 = t119 + t119;
+    let t123 = if t103 != 0.0 {
         0.0
     } else {
-        if t102 != 0.0 { 0.0 } else { t97 * -t111 + t96 * -t109 }
+        if t102 != 0.0 { 0.0 } else { t89 * -t120 + t87 * -t109 }
     };
-    let t115 = t104 * t114;
-    let t116 = if p[99] != 0.0 { p[171] } else { 0.0 };
-    let t117 = p[97] - p[95];
-    let t118 = p[98] - p[96];
-    let t119 = t117 * t117 + t118 * t118;
-    let t120 = if 1e-12 > t119 { 1e-12 } else { t119 };
-    let t121 = (t117 * (x[9] - p[95]) + t118 * (x[10] - p[96])) / t120;
-    let t122 = if 0.0 > t121 { 0.0 } else { t121 };
-    let t123: f64 = if 1.0 < t122 { 1.0 } else { 0.0 };
-    let t124: f64 = if t121 < 0.0 { 1.0 } else { 0.0 };
-    let t125 = 1.0 / t120;
-    let t128 = if t123 != 0.0 {
+    let t124 = t104 * t123;
+    let t125 = p[111] - p[109];
+    let t126 = x[9] - p[109];
+    let t127 = p[112] - p[110];
+    let t128 = x[10] - p[110];
+    let t129 = t125 * t125 + t127 * t127;
+    let t130 = if 1e-12 > t129 { 1e-12 } else { t129 };
+    let t131 = (t125 * t126 + t127 * t128) / t130;
+    let t133 = if 0.0 <= t131 { if t131 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t136 = if t133 != 0.0 {
+        let t134 = p[114] * p[114];
+        if 0.0 < t134 { 1.0 } else { 0.0 }
+    } else {
+        0.0
+    };
+    let t137 = if p[113] != 0.0 { p[181] } else { 0.0 };
+    let t138 = if t136 != 0.0 { 0.0 } else { t137 };
+    let t139 = if 0.0 > t131 { 0.0 } else { t131 };
+    let t140: f64 = if 1.0 < t139 { 1.0 } else { 0.0 };
+    let t141: f64 = if t131 < 0.0 { 1.0 } else { 0.0 };
+    let t142 = 1.0 / t130;
+    let t145 = if t140 != 0.0 {
         0.0
     } else {
-        if t124 != 0.0 { 0.0 } else { t117 * t125 }
+        if t141 != 0.0 { 0.0 } else { t125 * t142 }
     };
-    let t129 = t116 * (1.0 - t117 * t128);
-    let t130 = t129 + t129;
-    let t131 = t73 + t88 + t75 * t94 + t109 + t96 * t115 + t130;
-    let t132 = t116 * -(t118 * t128);
-    let t133 = t132 + t132;
-    let t136 = if t124 != 0.0 {
+    let t146 = t138 * (1.0 - t125 * t145);
+    let t147 = t146 + t146;
+    let t148 = t86 + t109 + (t89 * -t118 + t87 * t124) + t147;
+    let t149 = t130.sqrt();
+    let t150 = 1.0 / t149;
+    let t151 = if t136 != 0.0 { t137 } else { 0.0 };
+    let t152 = p[114] * (t125 * t128 - t127 * t126) / t149;
+    let t153: f64 = if 0.0 < t152 { 1.0 } else { 0.0 };
+    let t154: f64 = if t152 < 0.0 { 1.0 } else { 0.0 };
+    let t155 = t153 - t154;
+    let t156 = t150 * (p[114] * (p[110] - p[112]));
+    let t157 = p[114] * (t150 * (t151 * (t155 * t156) + t155 * (t151 * t156)));
+    let t158 = t138 * -(t127 * t145);
+    let t159 = t158 + t158;
+    let t162 = if t141 != 0.0 {
         0.0
     } else {
-        if t123 != 0.0 { 0.0 } else { t118 * -t133 + t117 * -t130 }
+        if t140 != 0.0 { 0.0 } else { t127 * -t159 + t125 * -t147 }
     };
-    let t137 = t125 * t136;
-    let t138 = if p[94] != 0.0 { p[170] } else { 0.0 };
-    let t139 = p[92] - p[90];
-    let t140 = p[93] - p[91];
-    let t141 = t139 * t139 + t140 * t140;
-    let t142 = if 1e-12 > t141 { 1e-12 } else { t141 };
-    let t143 = (t139 * (x[9] - p[90]) + t140 * (x[10] - p[91])) / t142;
-    let t144 = if 0.0 > t143 { 0.0 } else { t143 };
-    let t145: f64 = if 1.0 < t144 { 1.0 } else { 0.0 };
-    let t146: f64 = if t143 < 0.0 { 1.0 } else { 0.0 };
-    let t147 = 1.0 / t142;
-    let t150 = if t145 != 0.0 {
+    let t163 = t142 * t162;
+    let t164 = p[105] - p[103];
+    let t165 = x[9] - p[103];
+    let t166 = p[106] - p[104];
+    let t167 = x[10] - p[104];
+    let t168 = t164 * t164 + t166 * t166;
+    let t169 = if 1e-12 > t168 { 1e-12 } else { t168 };
+    let t170 = (t164 * t165 + t166 * t167) / t169;
+    let t172 = if 0.0 <= t170 { if t170 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t175 = if t172 != 0.0 {
+        let t173 = p[108] * p[108];
+        if 0.0 < t173 { 1.0 } else { 0.0 }
+    } else {
+        0.0
+    };
+    let t176 = if p[107] != 0.0 { p[180] } else { 0.0 };
+    let t177 = if t175 != 0.0 { 0.0 } else { t176 };
+    let t178 = if 0.0 > t170 { 0.0 } else { t170 };
+    let t179: f64 = if 1.0 < t178 { 1.0 } else { 0.0 };
+    let t180: f64 = if t170 < 0.0 { 1.0 } else { 0.0 };
+    let t181 = 1.0 / t169;
+    let t184 = if t179 != 0.0 {
         0.0
     } else {
-        if t146 != 0.0 { 0.0 } else { t139 * t147 }
+        if t180 != 0.0 { 0.0 } else { t164 * t181 }
     };
-    let t151 = t138 * (1.0 - t139 * t150);
-    let t152 = t151 + t151;
-    let t153 = t138 * -(t140 * t150);
-    let t154 = t153 + t153;
-    let t157 = if t146 != 0.0 {
-        0.0
-    } else {
-        if t145 != 0.0 { 0.0 } else { t140 * -t154 + t139 * -t152 }
-    };
-    let t158 = t147 * t157;
-    let t159 = if p[89] != 0.0 { p[169] } else { 0.0 };
-    let t160 = p[87] - p[85];
-    let t161 = p[88] - p[86];
-    let t162 = t160 * t160 + t161 * t161;
-    let t163 = if 1e-12 > t162 { 1e-12 } else { t162 };
-    let t164 = (t160 * (x[9] - p[85]) + t161 * (x[10] - p[86])) / t163;
-    let t165 = if 0.0 > t164 { 0.0 } else { t164 };
-    let t166: f64 = if 1.0 < t165 { 1.0 } else { 0.0 };
-    let t167: f64 = if t164 < 0.0 { 1.0 } else { 0.0 };
-    let t168 = 1.0 / t163;
-    let t171 = if t166 != 0.0 {
-        0.0
-    } else {
-        if t167 != 0.0 { 0.0 } else { t160 * t168 }
-    };
-    let t172 = t159 * (1.0 - t160 * t171);
-    let t173 = t172 + t172;
-    let t174 = t159 * -(t161 * t171);
-    let t175 = t174 + t174;
-    let t178 = if t167 != 0.0 {
-        0.0
-    } else {
-        if t166 != 0.0 { 0.0 } else { t161 * -t175 + t160 * -t173 }
-    };
-    let t179 = t168 * t178;
-    let t180 = t131 + t117 * t137 + t152 + t139 * t158 + t173 + t160 * t179;
-    let t181 = if p[84] != 0.0 { p[168] } else { 0.0 };
-    let t182 = t181 + t181;
-    let t183 = if p[78] != 0.0 { p[167] } else { 0.0 };
-    let t184 = t183 + t183;
-    let t185 = if p[72] != 0.0 { p[166] } else { 0.0 };
+    let t185 = t177 * (1.0 - t164 * t184);
     let t186 = t185 + t185;
-    let t187 = if p[66] != 0.0 { p[165] } else { 0.0 };
-    let t188 = t187 + t187;
-    let t189 = if p[60] != 0.0 { p[164] } else { 0.0 };
-    let t190 = t189 + t189;
-    out[33] = t190;
-    out[34] = t190;
-    let t191 = if p[51] != 0.0 { p[163] } else { 0.0 };
-    let t192 = t191 + t191;
-    out[31] = t192;
-    out[32] = t192;
-    let t193 = if p[42] != 0.0 { p[162] } else { 0.0 };
-    let t194 = t193 + t193;
-    out[29] = t194;
-    out[30] = t194;
-    let t195 = t180 + t182 + t184 + t186 + t188 + t190 + t192 + t194;
-    let t196 = if p[33] != 0.0 { p[161] } else { 0.0 };
+    let t187 = t169.sqrt();
+    let t188 = 1.0 / t187;
+    let t189 = if t175 != 0.0 { t176 } else { 0.0 };
+    let t190 = p[108] * (t164 * t167 - t166 * t165) / t187;
+    let t191: f64 = if 0.0 < t190 { 1.0 } else { 0.0 };
+    let t192: f64 = if t190 < 0.0 { 1.0 } else { 0.0 };
+    let t193 = t191 - t192;
+    let t194 = t188 * (p[108] * (p[104] - p[106]));
+    let t195 = p[108] * (t188 * (t189 * (t193 * t194) + t193 * (t189 * t194)));
+    let t196 = t177 * -(t166 * t184);
     let t197 = t196 + t196;
-    out[27] = t197;
-    out[28] = t197;
-    let t198 = if p[24] != 0.0 { p[160] } else { 0.0 };
-    let t199 = t198 + t198;
-    out[25] = t199;
-    out[26] = t199;
-    let t200 = if p[15] != 0.0 { p[159] } else { 0.0 };
-    let t201 = t200 + t200;
-    out[23] = t201;
-    out[24] = t201;
-    let t202 = p[149] * p[151];
-    let t203 = t202 + t202;
-    out[5] = t195 + t197 + t199 + t201 + t203;
-    let t204 = t26 + t12 * t30 + t47 + t33 * t51 + t68 + t54 * t72;
-    let t205 = t204 + t90 + t76 * t94 + t111 + t97 * t115 + t133;
-    out[6] = t205 + t118 * t137 + t154 + t140 * t158 + t175 + t161 * t179;
-    let t206 = -t201;
-    out[7] = t206;
-    out[14] = t206;
-    let t207 = -t199;
-    out[8] = t207;
-    out[15] = t207;
-    let t208 = -t197;
-    out[9] = t208;
-    out[16] = t208;
-    let t209 = -t194;
-    out[10] = t209;
-    out[17] = t209;
-    let t210 = -t192;
-    out[11] = t210;
-    out[18] = t210;
-    let t211 = -t190;
-    out[12] = t211;
-    out[19] = t211;
-    let t214 = if t17 != 0.0 { 0.0 } else { if t18 != 0.0 { 0.0 } else { t12 * t19 } };
-    let t215 = t10 * (1.0 - t12 * t214);
-    let t216 = t215 + t215;
-    let t220 = if t18 != 0.0 {
+    let t200 = if t180 != 0.0 {
         0.0
     } else {
-        if t17 != 0.0 {
-            0.0
-        } else {
-            let t217 = t10 * -(t11 * t214);
-            t12 * -t216 + t11 * -(t217 + t217)
-        }
+        if t179 != 0.0 { 0.0 } else { t166 * -t197 + t164 * -t186 }
     };
-    let t223 = if t38 != 0.0 { 0.0 } else { if t39 != 0.0 { 0.0 } else { t33 * t40 } };
-    let t224 = t31 * (1.0 - t33 * t223);
+    let t201 = t181 * t200;
+    let t202 = t148 + (t127 * -t157 + t125 * t163) + t186 + (t166 * -t195 + t164 * t201);
+    let t203 = p[99] - p[97];
+    let t204 = x[9] - p[97];
+    let t205 = p[100] - p[98];
+    let t206 = x[10] - p[98];
+    let t207 = t203 * t203 + t205 * t205;
+    let t208 = if 1e-12 > t207 { 1e-12 } else { t207 };
+    let t209 = (t203 * t204 + t205 * t206) / t208;
+    let t211 = if 0.0 <= t209 { if t209 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t214 = if t211 != 0.0 {
+        let t212 = p[102] * p[102];
+        if 0.0 < t212 { 1.0 } else { 0.0 }
+    } else {
+        0.0
+    };
+    let t215 = if p[101] != 0.0 { p[179] } else { 0.0 };
+    let t216 = if t214 != 0.0 { 0.0 } else { t215 };
+    let t217 = if 0.0 > t209 { 0.0 } else { t209 };
+    let t218: f64 = if 1.0 < t217 { 1.0 } else { 0.0 };
+    let t219: f64 = if t209 < 0.0 { 1.0 } else { 0.0 };
+    let t220 = 1.0 / t208;
+    let t223 = if t218 != 0.0 {
+        0.0
+    } else {
+        if t219 != 0.0 { 0.0 } else { t203 * t220 }
+    };
+    let t224 = t216 * (1.0 - t203 * t223);
     let t225 = t224 + t224;
-    let t229 = if t39 != 0.0 {
+    let t226 = t208.sqrt();
+    let t227 = 1.0 / t226;
+    let t228 = if t214 != 0.0 { t215 } else { 0.0 };
+    let t229 = p[102] * (t203 * t206 - t205 * t204) / t226;
+    let t230: f64 = if 0.0 < t229 { 1.0 } else { 0.0 };
+    let t231: f64 = if t229 < 0.0 { 1.0 } else { 0.0 };
+    let t232 = t230 - t231;
+    let t233 = t227 * (p[102] * (p[98] - p[100]));
+    let t234 = p[102] * (t227 * (t228 * (t232 * t233) + t232 * (t228 * t233)));
+    let t235 = t216 * -(t205 * t223);
+    let t236 = t235 + t235;
+    let t239 = if t219 != 0.0 {
         0.0
     } else {
-        if t38 != 0.0 {
+        if t218 != 0.0 { 0.0 } else { t205 * -t236 + t203 * -t225 }
+    };
+    let t240 = t220 * t239;
+    let t241 = p[93] - p[91];
+    let t242 = x[9] - p[91];
+    let t243 = p[94] - p[92];
+    let t244 = x[10] - p[92];
+    let t245 = t241 * t241 + t243 * t243;
+    let t246 = if 1e-12 > t245 { 1e-12 } else { t245 };
+    let t247 = (t241 * t242 + t243 * t244) / t246;
+    let t249 = if 0.0 <= t247 { if t247 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t252 = if t249 != 0.0 {
+        let t250 = p[96] * p[96];
+        if 0.0 < t250 { 1.0 } else { 0.0 }
+    } else {
+        0.0
+    };
+    let t253 = if p[95] != 0.0 { p[178] } else { 0.0 };
+    let t254 = if t252 != 0.0 { 0.0 } else { t253 };
+    let t255 = if 0.0 > t247 { 0.0 } else { t247 };
+    let t256: f64 = if 1.0 < t255 { 1.0 } else { 0.0 };
+    let t257: f64 = if t247 < 0.0 { 1.0 } else { 0.0 };
+    let t258 = 1.0 / t246;
+    let t261 = if t256 != 0.0 {
+        0.0
+    } else {
+        if t257 != 0.0 { 0.0 } else { t241 * t258 }
+    };
+    let t262 = t254 * (1.0 - t241 * t261);
+    let t263 = t262 + t262;
+    let t264 = t202 + t225 + (t205 * -t234 + t203 * t240) + t263;
+    let t265 = t246.sqrt();
+    let t266 = 1.0 / t265;
+    let t267 = if t252 != 0.0 { t253 } else { 0.0 };
+    let t268 = p[96] * (t241 * t244 - t243 * t242) / t265;
+    let t269: f64 = if 0.0 < t268 { 1.0 } else { 0.0 };
+    let t270: f64 = if t268 < 0.0 { 1.0 } else { 0.0 };
+    let t271 = t269 - t270;
+    let t272 = t266 * (p[96] * (p[92] - p[94]));
+    let t273 = p[96] * (t266 * (t267 * (t271 * t272) + t271 * (t267 * t272)));
+    let t274 = t254 * -(t243 * t261);
+    let t275 = t274 + t274;
+    let t278 = if t257 != 0.0 {
+        0.0
+    } else {
+        if t256 != 0.0 { 0.0 } else { t243 * -t275 + t241 * -t263 }
+    };
+    let t279 = t258 * t278;
+    let t280 = p[87] - p[85];
+    let t281 = x[9] - p[85];
+    let t282 = p[88] - p[86];
+    let t283 = x[10] - p[86];
+    let t284 = t280 * t280 + t282 * t282;
+    let t285 = if 1e-12 > t284 { 1e-12 } else { t284 };
+    let t286 = (t280 * t281 + t282 * t283) / t285;
+    let t288 = if 0.0 <= t286 { if t286 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t291 = if t288 != 0.0 {
+        let t289 = p[90] * p[90];
+        if 0.0 < t289 { 1.0 } else { 0.0 }
+    } else {
+        0.0
+    };
+    let t292 = if p[89] != 0.0 { p[177] } else { 0.0 };
+    let t293 = if t291 != 0.0 { 0.0 } else { t292 };
+    let t294 = if 0.0 > t286 { 0.0 } else { t286 };
+    let t295: f64 = if 1.0 < t294 { 1.0 } else { 0.0 };
+    let t296: f64 = if t286 < 0.0 { 1.0 } else { 0.0 };
+    let t297 = 1.0 / t285;
+    let t300 = if t295 != 0.0 {
+        0.0
+    } else {
+        if t296 != 0.0 { 0.0 } else { t280 * t297 }
+    };
+    let t301 = t293 * (1.0 - t280 * t300);
+    let t302 = t301 + t301;
+    let t303 = t285.sqrt();
+    let t304 = 1.0 / t303;
+    let t305 = if t291 != 0.0 { t292 } else { 0.0 };
+    let t306 = p[90] * (t280 * t283 - t282 * t281) / t303;
+    let t307: f64 = if 0.0 < t306 { 1.0 } else { 0.0 };
+    let t308: f64 = if t306 < 0.0 { 1.0 } else { 0.0 };
+    let t309 = t307 - t308;
+    let t310 = t304 * (p[90] * (p[86] - p[88]));
+    let t311 = p[90] * (t304 * (t305 * (t309 * t310) + t309 * (t305 * t310)));
+    let t312 = t293 * -(t282 * t300);
+    let t313 = t312 + t312;
+    let t316 = if t296 != 0.0 {
+        0.0
+    } else {
+        if t295 != 0.0 { 0.0 } else { t282 * -t313 + t280 * -t302 }
+    };
+    let t317 = t297 * t316;
+    let t318 = t264 + (t243 * -t273 + t241 * t279) + t302 + (t282 * -t311 + t280 * t317);
+    let t319 = if p[84] != 0.0 { p[176] } else { 0.0 };
+    let t320 = t319 + t319;
+    let t321 = if p[78] != 0.0 { p[175] } else { 0.0 };
+    let t322 = t321 + t321;
+    let t323 = if p[72] != 0.0 { p[174] } else { 0.0 };
+    let t324 = t323 + t323;
+    let t325 = if p[66] != 0.0 { p[173] } else { 0.0 };
+    let t326 = t325 + t325;
+    let t327 = if p[60] != 0.0 { p[172] } else { 0.0 };
+    let t328 = t327 + t327;
+    out[33] = t328;
+    out[34] = t328;
+    let t329 = if p[51] != 0.0 { p[171] } else { 0.0 };
+    let t330 = t329 + t329;
+    out[31] = t330;
+    out[32] = t330;
+    let t331 = if p[42] != 0.0 { p[170] } else { 0.0 };
+    let t332 = t331 + t331;
+    out[29] = t332;
+    out[30] = t332;
+    let t333 = t318 + t320 + t322 + t324 + t326 + t328 + t330 + t332;
+    let t334 = if p[33] != 0.0 { p[169] } else { 0.0 };
+    let t335 = t334 + t334;
+    out[27] = t335;
+    out[28] = t335;
+    let t336 = if p[24] != 0.0 { p[168] } else { 0.0 };
+    let t337 = t336 + t336;
+    out[25] = t337;
+    out[26] = t337;
+    let t338 = if p[15] != 0.0 { p[167] } else { 0.0 };
+    let t339 = t338 + t338;
+    out[23] = t339;
+    out[24] = t339;
+    let t340 = p[157] * p[159];
+    let t341 = t340 + t340;
+    out[5] = t333 + t335 + t337 + t339 + t341;
+    let t342 = t43 + (t10 * t41 + t12 * t47) + t81 + (t48 * t79 + t50 * t85);
+    let t343 = t342 + t120 + (t87 * t118 + t89 * t124) + t159
+        + (t125 * t157 + t127 * t163);
+    let t344 = t343 + t197 + (t164 * t195 + t166 * t201) + t236
+        + (t203 * t234 + t205 * t240);
+    out[6] = t344 + t275 + (t241 * t273 + t243 * t279) + t313
+        + (t280 * t311 + t282 * t317);
+    let t345 = -t339;
+    out[7] = t345;
+    out[14] = t345;
+    let t346 = -t337;
+    out[8] = t346;
+    out[15] = t346;
+    let t347 = -t335;
+    out[9] = t347;
+    out[16] = t347;
+    let t348 = -t332;
+    out[10] = t348;
+    out[17] = t348;
+    let t349 = -t330;
+    out[11] = t349;
+    out[18] = t349;
+    let t350 = -t328;
+    out[12] = t350;
+    out[19] = t350;
+    let t353 = if t25 != 0.0 { 0.0 } else { if t26 != 0.0 { 0.0 } else { t12 * t27 } };
+    let t354 = t23 * (1.0 - t12 * t353);
+    let t355 = t354 + t354;
+    let t356 = t34 * (t10 * p[132]);
+    let t357 = p[132] * (t34 * (t35 * (t39 * t356) + t39 * (t35 * t356)));
+    let t361 = if t26 != 0.0 {
+        0.0
+    } else {
+        if t25 != 0.0 {
             0.0
         } else {
-            let t226 = t31 * -(t32 * t223);
-            t33 * -t225 + t32 * -(t226 + t226)
+            let t358 = t23 * -(t10 * t353);
+            t12 * -t355 + t10 * -(t358 + t358)
         }
     };
-    let t230 = t216 + t12 * (t19 * t220) + t225 + t33 * (t40 * t229);
-    let t233 = if t59 != 0.0 { 0.0 } else { if t60 != 0.0 { 0.0 } else { t54 * t61 } };
-    let t234 = t52 * (1.0 - t54 * t233);
-    let t235 = t234 + t234;
-    let t239 = if t60 != 0.0 {
+    let t364 = if t63 != 0.0 { 0.0 } else { if t64 != 0.0 { 0.0 } else { t50 * t65 } };
+    let t365 = t61 * (1.0 - t50 * t364);
+    let t366 = t365 + t365;
+    let t367 = t72 * (t48 * p[126]);
+    let t368 = p[126] * (t72 * (t73 * (t77 * t367) + t77 * (t73 * t367)));
+    let t372 = if t64 != 0.0 {
         0.0
     } else {
-        if t59 != 0.0 {
+        if t63 != 0.0 {
             0.0
         } else {
-            let t236 = t52 * -(t53 * t233);
-            t54 * -t235 + t53 * -(t236 + t236)
+            let t369 = t61 * -(t48 * t364);
+            t50 * -t366 + t48 * -(t369 + t369)
         }
     };
-    let t242 = if t81 != 0.0 { 0.0 } else { if t82 != 0.0 { 0.0 } else { t76 * t83 } };
-    let t243 = t74 * (1.0 - t76 * t242);
-    let t244 = t243 + t243;
-    let t248 = if t82 != 0.0 {
+    let t373 = t355 + (t10 * t357 + t12 * (t27 * t361)) + t366
+        + (t48 * t368 + t50 * (t65 * t372));
+    let t376 = if t102 != 0.0 {
         0.0
     } else {
-        if t81 != 0.0 {
-            0.0
-        } else {
-            let t245 = t74 * -(t75 * t242);
-            t76 * -t244 + t75 * -(t245 + t245)
-        }
+        if t103 != 0.0 { 0.0 } else { t89 * t104 }
     };
-    let t249 = t230 + t235 + t54 * (t61 * t239) + t244 + t76 * (t83 * t248);
-    let t252 = if t102 != 0.0 {
-        0.0
-    } else {
-        if t103 != 0.0 { 0.0 } else { t97 * t104 }
-    };
-    let t253 = t95 * (1.0 - t97 * t252);
-    let t254 = t253 + t253;
-    let t258 = if t103 != 0.0 {
+    let t377 = t100 * (1.0 - t89 * t376);
+    let t378 = t377 + t377;
+    let t379 = t111 * (t87 * p[120]);
+    let t380 = p[120] * (t111 * (t112 * (t116 * t379) + t116 * (t112 * t379)));
+    let t384 = if t103 != 0.0 {
         0.0
     } else {
         if t102 != 0.0 {
             0.0
         } else {
-            let t255 = t95 * -(t96 * t252);
-            t97 * -t254 + t96 * -(t255 + t255)
+            let t381 = t100 * -(t87 * t376);
+            t89 * -t378 + t87 * -(t381 + t381)
         }
     };
-    let t261 = if t123 != 0.0 {
+    let t387 = if t140 != 0.0 {
         0.0
     } else {
-        if t124 != 0.0 { 0.0 } else { t118 * t125 }
+        if t141 != 0.0 { 0.0 } else { t127 * t142 }
     };
-    let t262 = t116 * (1.0 - t118 * t261);
-    let t263 = t262 + t262;
-    let t267 = if t124 != 0.0 {
+    let t388 = t138 * (1.0 - t127 * t387);
+    let t389 = t388 + t388;
+    let t390 = t373 + t378 + (t87 * t380 + t89 * (t104 * t384)) + t389;
+    let t391 = t150 * (t125 * p[114]);
+    let t392 = p[114] * (t150 * (t151 * (t155 * t391) + t155 * (t151 * t391)));
+    let t396 = if t141 != 0.0 {
         0.0
     } else {
-        if t123 != 0.0 {
+        if t140 != 0.0 {
             0.0
         } else {
-            let t264 = t116 * -(t117 * t261);
-            t118 * -t263 + t117 * -(t264 + t264)
+            let t393 = t138 * -(t125 * t387);
+            t127 * -t389 + t125 * -(t393 + t393)
         }
     };
-    let t268 = t249 + t254 + t97 * (t104 * t258) + t263 + t118 * (t125 * t267);
-    let t271 = if t145 != 0.0 {
+    let t399 = if t179 != 0.0 {
         0.0
     } else {
-        if t146 != 0.0 { 0.0 } else { t140 * t147 }
+        if t180 != 0.0 { 0.0 } else { t166 * t181 }
     };
-    let t272 = t138 * (1.0 - t140 * t271);
-    let t273 = t272 + t272;
-    let t277 = if t146 != 0.0 {
+    let t400 = t177 * (1.0 - t166 * t399);
+    let t401 = t400 + t400;
+    let t402 = t188 * (t164 * p[108]);
+    let t403 = p[108] * (t188 * (t189 * (t193 * t402) + t193 * (t189 * t402)));
+    let t407 = if t180 != 0.0 {
         0.0
     } else {
-        if t145 != 0.0 {
+        if t179 != 0.0 {
             0.0
         } else {
-            let t274 = t138 * -(t139 * t271);
-            t140 * -t273 + t139 * -(t274 + t274)
+            let t404 = t177 * -(t164 * t399);
+            t166 * -t401 + t164 * -(t404 + t404)
         }
     };
-    let t280 = if t166 != 0.0 {
+    let t408 = t390 + (t125 * t392 + t127 * (t142 * t396)) + t401
+        + (t164 * t403 + t166 * (t181 * t407));
+    let t411 = if t218 != 0.0 {
         0.0
     } else {
-        if t167 != 0.0 { 0.0 } else { t161 * t168 }
+        if t219 != 0.0 { 0.0 } else { t205 * t220 }
     };
-    let t281 = t159 * (1.0 - t161 * t280);
-    let t282 = t281 + t281;
-    let t286 = if t167 != 0.0 {
+    let t412 = t216 * (1.0 - t205 * t411);
+    let t413 = t412 + t412;
+    let t414 = t227 * (t203 * p[102]);
+    let t415 = p[102] * (t227 * (t228 * (t232 * t414) + t232 * (t228 * t414)));
+    let t419 = if t219 != 0.0 {
         0.0
     } else {
-        if t166 != 0.0 {
+        if t218 != 0.0 {
             0.0
         } else {
-            let t283 = t159 * -(t160 * t280);
-            t161 * -t282 + t160 * -(t283 + t283)
+            let t416 = t216 * -(t203 * t411);
+            t205 * -t413 + t203 * -(t416 + t416)
         }
     };
-    let t287 = t268 + t273 + t140 * (t147 * t277) + t282 + t161 * (t168 * t286);
-    let t288 = t287 + t182 + t184 + t186 + t188 + t190 + t192 + t194;
-    out[13] = t288 + t197 + t199 + t201 + t203;
-    let t289 = p[142] * p[151];
-    out[20] = t289 + t289;
-    let t290 = p[141] * p[151];
-    out[21] = t290 + t290;
-    let t291 = p[143] * p[151];
-    out[22] = t291 + t291;
-    let t292 = p[145] * p[151];
-    let t293 = t292 + t292;
-    out[35] = t293;
-    out[36] = t293;
-    out[37] = t293;
-    out[38] = t293;
-    out[39] = t293;
-    out[40] = t293;
-    out[41] = t293;
-    out[42] = t293;
-    out[43] = t293;
-    out[44] = t293;
-    out[45] = t293;
-    out[46] = t293;
-    out[47] = t293;
-    out[48] = t293;
-    out[49] = t293;
-    out[50] = t293;
-    out[51] = t293;
-    out[52] = t293;
+    let t422 = if t256 != 0.0 {
+        0.0
+    } else {
+        if t257 != 0.0 { 0.0 } else { t243 * t258 }
+    };
+    let t423 = t254 * (1.0 - t243 * t422);
+    let t424 = t423 + t423;
+    let t425 = t408 + t413 + (t203 * t415 + t205 * (t220 * t419)) + t424;
+    let t426 = t266 * (t241 * p[96]);
+    let t427 = p[96] * (t266 * (t267 * (t271 * t426) + t271 * (t267 * t426)));
+    let t431 = if t257 != 0.0 {
+        0.0
+    } else {
+        if t256 != 0.0 {
+            0.0
+        } else {
+            let t428 = t254 * -(t241 * t422);
+            t243 * -t424 + t241 * -(t428 + t428)
+        }
+    };
+    let t434 = if t295 != 0.0 {
+        0.0
+    } else {
+        if t296 != 0.0 { 0.0 } else { t282 * t297 }
+    };
+    let t435 = t293 * (1.0 - t282 * t434);
+    let t436 = t435 + t435;
+    let t437 = t304 * (t280 * p[90]);
+    let t438 = p[90] * (t304 * (t305 * (t309 * t437) + t309 * (t305 * t437)));
+    let t442 = if t296 != 0.0 {
+        0.0
+    } else {
+        if t295 != 0.0 {
+            0.0
+        } else {
+            let t439 = t293 * -(t280 * t434);
+            t282 * -t436 + t280 * -(t439 + t439)
+        }
+    };
+    let t443 = t425 + (t241 * t427 + t243 * (t258 * t431)) + t436
+        + (t280 * t438 + t282 * (t297 * t442));
+    let t444 = t443 + t320 + t322 + t324 + t326 + t328 + t330 + t332;
+    out[13] = t444 + t335 + t337 + t339 + t341;
+    let t445 = p[150] * p[159];
+    out[20] = t445 + t445;
+    let t446 = p[149] * p[159];
+    out[21] = t446 + t446;
+    let t447 = p[151] * p[159];
+    out[22] = t447 + t447;
+    let t448 = p[153] * p[159];
+    let t449 = t448 + t448;
+    out[35] = t449;
+    out[36] = t449;
+    out[37] = t449;
+    out[38] = t449;
+    out[39] = t449;
+    out[40] = t449;
+    out[41] = t449;
+    out[42] = t449;
+    out[43] = t449;
+    out[44] = t449;
+    out[45] = t449;
+    out[46] = t449;
+    out[47] = t449;
+    out[48] = t449;
+    out[49] = t449;
+    out[50] = t449;
+    out[51] = t449;
+    out[52] = t449;
 }
 pub static STAGE_GRAD_COLS: [u32; 23usize] = [
     9, 10, 13, 14, 15, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43,
@@ -1522,7 +2044,7 @@ pub static STAGE_ROW_NAMES: [&str; 25usize] = [
     "clearance robot-segment 6",
     "clearance robot-segment 7",
 ];
-/// `human_eval`: `x: [f64; 52]`, `p: [f64; 203]` -> `out: [f64; 56]` (4251 DAG nodes).
+/// `human_eval`: `x: [f64; 52]`, `p: [f64; 211]` -> `out: [f64; 56]` (4251 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -1535,7 +2057,7 @@ pub static STAGE_ROW_NAMES: [&str; 25usize] = [
 )]
 pub fn human_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 52 && p.len() == 203 && out.len() == 56,
+        x.len() == 52 && p.len() == 211 && out.len() == 56,
         "human_eval: wrong slice lengths"
     );
     let mut w = [0.0f64; 425];
@@ -1561,7 +2083,7 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 425], out: &mut [f64]) 
     out[1] = x[11] - (x[7] + x[13] * 0.25);
     out[2] = x[12] - (x[8] + x[14] * 0.25);
     let t0 = p[12] - x[7];
-    let t1 = if p[137] < p[14] { p[137] } else { p[14] };
+    let t1 = if p[145] < p[14] { p[145] } else { p[14] };
     let t2 = p[13] - x[8];
     w[0] = t2;
     let t3 = (1e-12 + (t0 * t0 + t2 * t2)).sqrt();
@@ -1571,11 +2093,11 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 425], out: &mut [f64]) 
     w[1] = t6;
     let t7 = x[30] * 2.0;
     w[2] = t7;
-    let t8 = p[146] * p[147];
+    let t8 = p[154] * p[155];
     w[3] = t8;
-    let t9 = p[11] + p[136];
+    let t9 = p[11] + p[144];
     w[4] = t9;
-    let t10 = p[125] + p[136] + t9;
+    let t10 = p[133] + p[144] + t9;
     w[5] = t10;
     let t11 = t10 * t10;
     w[6] = t11;
@@ -1585,20 +2107,20 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 425], out: &mut [f64]) 
     w[8] = t13;
     let t14 = t12 * t12 + t13 * t13;
     w[9] = t14;
-    let t16 = if t8 != 0.0 { p[148] } else { if t11 < t14 { 1.0 } else { 0.0 } };
+    let t16 = if t8 != 0.0 { p[156] } else { if t11 < t14 { 1.0 } else { 0.0 } };
     w[10] = t16;
     let t17 = x[9] - x[3] * x[2].cos();
     w[11] = t17;
-    let t18 = t17 - p[132] * t12;
+    let t18 = t17 - p[140] * t12;
     let t19 = x[10] - x[3] * x[2].sin();
     w[12] = t19;
-    let t20 = t19 - p[132] * t13;
+    let t20 = t19 - p[140] * t13;
     w[13] = t20;
     let t21 = t12 * t18 + t13 * t20;
     w[14] = t21;
     let t22 = t18 * t18 + t20 * t20;
     let t27 = if t8 != 0.0 {
-        p[149]
+        p[157]
     } else {
         if t21 < 0.0 {
             let t23 = t11 * t22;
@@ -1623,7 +2145,7 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 425], out: &mut [f64]) 
     w[20] = t35;
     let t36 = t34 - t35;
     w[21] = t36;
-    let t38 = if t8 != 0.0 { p[150] } else { if 0.0 < t36 { 1.0 } else { 0.0 } };
+    let t38 = if t8 != 0.0 { p[158] } else { if 0.0 < t36 { 1.0 } else { 0.0 } };
     w[22] = t38;
     let t39 = if 1e-20 > t14 { 1e-20 } else { t14 };
     let t40 = 1.0 / t39;
@@ -1677,9 +2199,9 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 425], out: &mut [f64]) 
     let t73 = 2.0 * (x[13] - t0 * t6) + x[13] * t7 - x[16] * t72;
     let t74 = p[15] * p[24];
     w[37] = t74;
-    let t75 = p[146] * p[151];
+    let t75 = p[154] * p[159];
     w[38] = t75;
-    let t76 = t9 + (p[20] + p[136]);
+    let t76 = t9 + (p[20] + p[144]);
     w[39] = t76;
     let t77 = t76 * t76;
     w[40] = t77;
@@ -1689,20 +2211,20 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 425], out: &mut [f64]) 
     w[42] = t79;
     let t80 = t78 * t78 + t79 * t79;
     w[43] = t80;
-    let t82 = if t75 != 0.0 { p[152] } else { if t77 < t80 { 1.0 } else { 0.0 } };
+    let t82 = if t75 != 0.0 { p[160] } else { if t77 < t80 { 1.0 } else { 0.0 } };
     w[44] = t82;
     let t83 = x[9] - x[34];
     w[45] = t83;
-    let t84 = t83 - p[132] * t78;
+    let t84 = t83 - p[140] * t78;
     let t85 = x[10] - x[35];
     w[46] = t85;
-    let t86 = t85 - p[132] * t79;
+    let t86 = t85 - p[140] * t79;
     w[47] = t86;
     let t87 = t78 * t84 + t79 * t86;
     w[48] = t87;
     let t88 = t84 * t84 + t86 * t86;
     let t93 = if t75 != 0.0 {
-        p[153]
+        p[161]
     } else {
         if t87 < 0.0 {
             let t89 = t77 * t88;
@@ -1727,7 +2249,7 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 425], out: &mut [f64]) 
     w[54] = t101;
     let t102 = t100 - t101;
     w[55] = t102;
-    let t104 = if t75 != 0.0 { p[154] } else { if 0.0 < t102 { 1.0 } else { 0.0 } };
+    let t104 = if t75 != 0.0 { p[162] } else { if 0.0 < t102 { 1.0 } else { 0.0 } };
     w[56] = t104;
     let t105 = if 1e-20 > t80 { 1e-20 } else { t80 };
     let t106 = 1.0 / t105;
@@ -1780,9 +2302,9 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 425], out: &mut [f64]) 
     w[70] = t138;
     let t139 = p[15] * p[33];
     w[71] = t139;
-    let t140 = p[146] * p[155];
+    let t140 = p[154] * p[163];
     w[72] = t140;
-    let t141 = t9 + (p[29] + p[136]);
+    let t141 = t9 + (p[29] + p[144]);
     w[73] = t141;
     let t142 = t141 * t141;
     w[74] = t142;
@@ -1792,20 +2314,20 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 425], out: &mut [f64]) 
     w[76] = t144;
     let t145 = t143 * t143 + t144 * t144;
     w[77] = t145;
-    let t147 = if t140 != 0.0 { p[156] } else { if t142 < t145 { 1.0 } else { 0.0 } };
+    let t147 = if t140 != 0.0 { p[164] } else { if t142 < t145 { 1.0 } else { 0.0 } };
     w[78] = t147;
     let t148 = x[9] - x[38];
     w[79] = t148;
-    let t149 = t148 - p[132] * t143;
+    let t149 = t148 - p[140] * t143;
     let t150 = x[10] - x[39];
     w[80] = t150;
-    let t151 = t150 - p[132] * t144;
+    let t151 = t150 - p[140] * t144;
     w[81] = t151;
     let t152 = t143 * t149 + t144 * t151;
     w[82] = t152;
     let t153 = t149 * t149 + t151 * t151;
     let t158 = if t140 != 0.0 {
-        p[157]
+        p[165]
     } else {
         if t152 < 0.0 {
             let t154 = t142 * t153;
@@ -1830,7 +2352,7 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 425], out: &mut [f64]) 
     w[88] = t166;
     let t167 = t165 - t166;
     w[89] = t167;
-    let t169 = if t140 != 0.0 { p[158] } else { if 0.0 < t167 { 1.0 } else { 0.0 } };
+    let t169 = if t140 != 0.0 { p[166] } else { if 0.0 < t167 { 1.0 } else { 0.0 } };
     w[90] = t169;
     let t170 = if 1e-20 > t145 { 1e-20 } else { t145 };
     let t171 = 1.0 / t170;
@@ -1883,9 +2405,9 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 425], out: &mut [f64]) 
     w[104] = t203;
     let t204 = p[15] * p[42];
     w[105] = t204;
-    let t205 = p[146] * p[159];
+    let t205 = p[154] * p[167];
     w[106] = t205;
-    let t206 = t9 + (p[38] + p[136]);
+    let t206 = t9 + (p[38] + p[144]);
     w[107] = t206;
     let t207 = t206 * t206;
     w[108] = t207;
@@ -1895,20 +2417,20 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 425], out: &mut [f64]) 
     w[110] = t209;
     let t210 = t208 * t208 + t209 * t209;
     w[111] = t210;
-    let t212 = if t205 != 0.0 { p[160] } else { if t207 < t210 { 1.0 } else { 0.0 } };
+    let t212 = if t205 != 0.0 { p[168] } else { if t207 < t210 { 1.0 } else { 0.0 } };
     w[112] = t212;
     let t213 = x[9] - x[42];
     w[113] = t213;
-    let t214 = t213 - p[132] * t208;
+    let t214 = t213 - p[140] * t208;
     let t215 = x[10] - x[43];
     w[114] = t215;
-    let t216 = t215 - p[132] * t209;
+    let t216 = t215 - p[140] * t209;
     w[115] = t216;
     let t217 = t208 * t214 + t209 * t216;
     w[116] = t217;
     let t218 = t214 * t214 + t216 * t216;
     let t223 = if t205 != 0.0 {
-        p[161]
+        p[169]
     } else {
         if t217 < 0.0 {
             let t219 = t207 * t218;
@@ -1933,7 +2455,7 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 425], out: &mut [f64]) 
     w[122] = t231;
     let t232 = t230 - t231;
     w[123] = t232;
-    let t234 = if t205 != 0.0 { p[162] } else { if 0.0 < t232 { 1.0 } else { 0.0 } };
+    let t234 = if t205 != 0.0 { p[170] } else { if 0.0 < t232 { 1.0 } else { 0.0 } };
     w[124] = t234;
     let t235 = if 1e-20 > t210 { 1e-20 } else { t210 };
     let t236 = 1.0 / t235;
@@ -1986,9 +2508,9 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 425], out: &mut [f64]) 
     w[138] = t268;
     let t269 = p[15] * p[51];
     w[139] = t269;
-    let t270 = p[146] * p[163];
+    let t270 = p[154] * p[171];
     w[140] = t270;
-    let t271 = t9 + (p[47] + p[136]);
+    let t271 = t9 + (p[47] + p[144]);
     w[141] = t271;
     let t272 = t271 * t271;
     w[142] = t272;
@@ -1998,20 +2520,20 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 425], out: &mut [f64]) 
     w[144] = t274;
     let t275 = t273 * t273 + t274 * t274;
     w[145] = t275;
-    let t277 = if t270 != 0.0 { p[164] } else { if t272 < t275 { 1.0 } else { 0.0 } };
+    let t277 = if t270 != 0.0 { p[172] } else { if t272 < t275 { 1.0 } else { 0.0 } };
     w[146] = t277;
     let t278 = x[9] - x[46];
     w[147] = t278;
-    let t279 = t278 - p[132] * t273;
+    let t279 = t278 - p[140] * t273;
     let t280 = x[10] - x[47];
     w[148] = t280;
-    let t281 = t280 - p[132] * t274;
+    let t281 = t280 - p[140] * t274;
     w[149] = t281;
     let t282 = t273 * t279 + t274 * t281;
     w[150] = t282;
     let t283 = t279 * t279 + t281 * t281;
     let t288 = if t270 != 0.0 {
-        p[165]
+        p[173]
     } else {
         if t282 < 0.0 {
             let t284 = t272 * t283;
@@ -2036,7 +2558,7 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 425], out: &mut [f64]) 
     w[156] = t296;
     let t297 = t295 - t296;
     w[157] = t297;
-    let t299 = if t270 != 0.0 { p[166] } else { if 0.0 < t297 { 1.0 } else { 0.0 } };
+    let t299 = if t270 != 0.0 { p[174] } else { if 0.0 < t297 { 1.0 } else { 0.0 } };
     w[158] = t299;
     let t300 = if 1e-20 > t275 { 1e-20 } else { t275 };
     let t301 = 1.0 / t300;
@@ -2091,9 +2613,9 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 425], out: &mut [f64]) 
     w[173] = t334;
     let t335 = p[15] * p[60];
     w[174] = t335;
-    let t336 = p[146] * p[167];
+    let t336 = p[154] * p[175];
     w[175] = t336;
-    let t337 = t9 + (p[56] + p[136]);
+    let t337 = t9 + (p[56] + p[144]);
     w[176] = t337;
     let t338 = t337 * t337;
     w[177] = t338;
@@ -2103,20 +2625,20 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 425], out: &mut [f64]) 
     w[179] = t340;
     let t341 = t339 * t339 + t340 * t340;
     w[180] = t341;
-    let t343 = if t336 != 0.0 { p[168] } else { if t338 < t341 { 1.0 } else { 0.0 } };
+    let t343 = if t336 != 0.0 { p[176] } else { if t338 < t341 { 1.0 } else { 0.0 } };
     w[181] = t343;
     let t344 = x[9] - x[50];
     w[182] = t344;
-    let t345 = t344 - p[132] * t339;
+    let t345 = t344 - p[140] * t339;
     let t346 = x[10] - x[51];
     w[183] = t346;
-    let t347 = t346 - p[132] * t340;
+    let t347 = t346 - p[140] * t340;
     w[184] = t347;
     let t348 = t339 * t345 + t340 * t347;
     w[185] = t348;
     let t349 = t345 * t345 + t347 * t347;
     let t354 = if t336 != 0.0 {
-        p[169]
+        p[177]
     } else {
         if t348 < 0.0 {
             let t350 = t338 * t349;
@@ -2141,7 +2663,7 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 425], out: &mut [f64]) 
     w[191] = t362;
     let t363 = t361 - t362;
     w[192] = t363;
-    let t365 = if t336 != 0.0 { p[170] } else { if 0.0 < t363 { 1.0 } else { 0.0 } };
+    let t365 = if t336 != 0.0 { p[178] } else { if 0.0 < t363 { 1.0 } else { 0.0 } };
     w[193] = t365;
     let t366 = if 1e-20 > t341 { 1e-20 } else { t341 };
     let t367 = 1.0 / t366;
@@ -2289,21 +2811,21 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 425], out: &mut [f64]) 
     let t481 = if t480 != 0.0 { 1.0 } else { t419 };
     let t482 = if t476 != 0.0 { t413 } else { t412 };
     let t483 = t482 - x[7];
-    let t484 = p[133] * t483;
+    let t484 = p[141] * t483;
     w[216] = t484;
     let t485 = if t479 != 0.0 { t412 } else { t413 };
     let t486 = t485 - x[7];
-    let t487 = p[133] * t486;
+    let t487 = p[141] * t486;
     w[217] = t487;
     let t488 = t484 - t487;
     let t489 = x[9] - t487;
     let t490 = if t476 != 0.0 { t416 } else { t415 };
     let t491 = t490 - x[8];
-    let t492 = p[133] * t491;
+    let t492 = p[141] * t491;
     w[218] = t492;
     let t493 = if t479 != 0.0 { t415 } else { t416 };
     let t494 = t493 - x[8];
-    let t495 = p[133] * t494;
+    let t495 = p[141] * t494;
     w[219] = t495;
     let t496 = t492 - t495;
     let t497 = x[10] - t495;
@@ -2492,26 +3014,26 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 425], out: &mut [f64]) 
     w[242] = t616;
     let t617 = if t572 != 0.0 { t616 } else { 0.0 };
     w[243] = t617;
-    let t618 = p[92] - p[90];
-    let t619 = p[93] - p[91];
+    let t618 = p[93] - p[91];
+    let t619 = p[94] - p[92];
     let t620 = t618 * t618 + t619 * t619;
     let t621: f64 = if t620 < 1e-20 { 1.0 } else { 0.0 };
-    let t622 = p[91] - x[8];
-    let t623 = t619 * (p[90] - x[7]) - t618 * t622;
+    let t622 = p[92] - x[8];
+    let t623 = t619 * (p[91] - x[7]) - t618 * t622;
     let t624: f64 = if t623 < 0.0 { 1.0 } else { 0.0 };
     let t625 = if t621 != 0.0 { 1.0 } else { t624 };
     let t629 = if t625 != 0.0 {
         1.0
     } else {
-        let t626 = (p[92] - x[7]) * (p[91] - p[93]) - (p[93] - x[8]) * (p[90] - p[92]);
+        let t626 = (p[93] - x[7]) * (p[92] - p[94]) - (p[94] - x[8]) * (p[91] - p[93]);
         if t626 < 0.0 { if t624 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
-    let t630 = if t625 != 0.0 { p[92] } else { p[90] };
-    let t631 = if t625 != 0.0 { p[90] } else { p[92] };
+    let t630 = if t625 != 0.0 { p[93] } else { p[91] };
+    let t631 = if t625 != 0.0 { p[91] } else { p[93] };
     let t632 = t630 - t631;
-    let t633 = if t625 != 0.0 { p[93] } else { p[91] };
+    let t633 = if t625 != 0.0 { p[94] } else { p[92] };
     w[244] = t633;
-    let t634 = if t625 != 0.0 { p[91] } else { p[93] };
+    let t634 = if t625 != 0.0 { p[92] } else { p[94] };
     let t635 = t633 - t634;
     let t636 = t632 * t632 + t635 * t635;
     let t637: f64 = if t636 < 1e-20 { 1.0 } else { 0.0 };
@@ -2546,7 +3068,7 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 425], out: &mut [f64]) 
         0.0
     };
     w[249] = t654;
-    let t655 = x[7] - p[90];
+    let t655 = x[7] - p[91];
     let t656 = t622 * t622 + t655 * t655;
     let t657 = if 1e-24 > t656 { 1e-24 } else { t656 };
     let t658 = t657.sqrt();
@@ -2592,22 +3114,22 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 425], out: &mut [f64]) 
     let t698 = if t697 != 0.0 { 1.0 } else { t637 };
     let t699 = if t693 != 0.0 { t631 } else { t630 };
     let t700 = t699 - x[7];
-    let t701 = p[133] * t700;
+    let t701 = p[141] * t700;
     w[256] = t701;
     let t702 = if t696 != 0.0 { t630 } else { t631 };
     let t703 = t702 - x[7];
-    let t704 = p[133] * t703;
+    let t704 = p[141] * t703;
     w[257] = t704;
     let t705 = t701 - t704;
     let t706 = x[9] - t704;
     w[258] = t706;
     let t707 = if t693 != 0.0 { t634 } else { t633 };
     let t708 = t707 - x[8];
-    let t709 = p[133] * t708;
+    let t709 = p[141] * t708;
     w[259] = t709;
     let t710 = if t696 != 0.0 { t633 } else { t634 };
     let t711 = t710 - x[8];
-    let t712 = p[133] * t711;
+    let t712 = p[141] * t711;
     w[260] = t712;
     let t713 = t709 - t712;
     let t714 = x[10] - t712;
@@ -2728,7 +3250,7 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 425], out: &mut [f64]) 
     } else {
         0.0
     };
-    let t789 = t788 * (p[15] * p[94]);
+    let t789 = t788 * (p[15] * p[95]);
     w[272] = t789;
     let t790 = t644 + t688 * t688;
     let t791 = if 1e-24 > t790 { 1e-24 } else { t790 };
@@ -2839,25 +3361,25 @@ fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 425], out: &mut [f64]) 
     w[276] = t833;
     let t834 = if t789 != 0.0 { t833 } else { 0.0 };
     w[277] = t834;
-    let t835 = p[97] - p[95];
-    let t836 = p[98] - p[96];
+    let t835 = p[99] - p[97];
+    let t836 = p[100] - p[98];
     let t837 = t835 * t835 + t836 * t836;
     let t838: f64 = if t837 < 1e-20 { 1.0 } else { 0.0 };
-    let t839 = p[96] - x[8];
-    let t840 = t836 * (p[95] - x[7]) - t835 * t839;
+    let t839 = p[98] - x[8];
+    let t840 = t836 * (p[97] - x[7]) - t835 * t839;
     let t841: f64 = if t840 < 0.0 { 1.0 } else { 0.0 };
     let t842 = if t838 != 0.0 { 1.0 } else { t841 };
     let t846 = if t842 != 0.0 {
         1.0
     } else {
-        let t843 = (p[97] - x[7]) * (p[96] - p[98]) - (p[98] - x[8]) * (p[95] - p[97]);
+        let t843 = (p[99] - x[7]) * (p[98] - p[100]) - (p[100] - x[8]) * (p[97] - p[99]);
         if t843 < 0.0 { if t841 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
-    let t847 = if t842 != 0.0 { p[97] } else { p[95] };
-    let t848 = if t842 != 0.0 { p[95] } else { p[97] };
+    let t847 = if t842 != 0.0 { p[99] } else { p[97] };
+    let t848 = if t842 != 0.0 { p[97] } else { p[99] };
     let t849 = t847 - t848;
-    let t850 = if t842 != 0.0 { p[98] } else { p[96] };
-    let t851 = if t842 != 0.0 { p[96] } else { p[98] };
+    let t850 = if t842 != 0.0 { p[100] } else { p[98] };
+    let t851 = if t842 != 0.0 { p[98] } else { p[100] };
     let t852 = t850 - t851;
     let t853 = t849 * t849 + t852 * t852;
     let t854: f64 = if t853 < 1e-20 { 1.0 } else { 0.0 };
@@ -2889,7 +3411,7 @@ fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 425], out: &mut [f64]) 
         0.0
     };
     w[279] = t871;
-    let t872 = x[7] - p[95];
+    let t872 = x[7] - p[97];
     let t873 = t839 * t839 + t872 * t872;
     let t874 = if 1e-24 > t873 { 1e-24 } else { t873 };
     let t875 = t874.sqrt();
@@ -2934,21 +3456,21 @@ fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 425], out: &mut [f64]) 
     let t915 = if t914 != 0.0 { 1.0 } else { t854 };
     let t916 = if t910 != 0.0 { t848 } else { t847 };
     let t917 = t916 - x[7];
-    let t918 = p[133] * t917;
+    let t918 = p[141] * t917;
     w[285] = t918;
     let t919 = if t913 != 0.0 { t847 } else { t848 };
     let t920 = t919 - x[7];
-    let t921 = p[133] * t920;
+    let t921 = p[141] * t920;
     w[286] = t921;
     let t922 = t918 - t921;
     let t923 = x[9] - t921;
     let t924 = if t910 != 0.0 { t851 } else { t850 };
     let t925 = t924 - x[8];
-    let t926 = p[133] * t925;
+    let t926 = p[141] * t925;
     w[287] = t926;
     let t927 = if t913 != 0.0 { t850 } else { t851 };
     let t928 = t927 - x[8];
-    let t929 = p[133] * t928;
+    let t929 = p[141] * t928;
     w[288] = t929;
     let t930 = t926 - t929;
     let t931 = x[10] - t929;
@@ -3068,7 +3590,7 @@ fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 425], out: &mut [f64]) 
     } else {
         0.0
     };
-    let t1006 = t1005 * (p[15] * p[99]);
+    let t1006 = t1005 * (p[15] * p[101]);
     w[299] = t1006;
     let t1007 = t861 + t905 * t905;
     let t1008 = if 1e-24 > t1007 { 1e-24 } else { t1007 };
@@ -3139,26 +3661,26 @@ fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 425], out: &mut [f64]) 
     w[312] = t1051;
     let t1052 = t334 - x[21] * t399 - x[22] * t617 - x[23] * t834 - x[24] * t1051;
     w[313] = t1052;
-    let t1053 = p[102] - p[100];
-    let t1054 = p[103] - p[101];
+    let t1053 = p[105] - p[103];
+    let t1054 = p[106] - p[104];
     let t1055 = t1053 * t1053 + t1054 * t1054;
     let t1056: f64 = if t1055 < 1e-20 { 1.0 } else { 0.0 };
-    let t1057 = p[101] - x[8];
-    let t1058 = t1054 * (p[100] - x[7]) - t1053 * t1057;
+    let t1057 = p[104] - x[8];
+    let t1058 = t1054 * (p[103] - x[7]) - t1053 * t1057;
     let t1059: f64 = if t1058 < 0.0 { 1.0 } else { 0.0 };
     let t1060 = if t1056 != 0.0 { 1.0 } else { t1059 };
     let t1064 = if t1060 != 0.0 {
         1.0
     } else {
-        let t1061 = (p[102] - x[7]) * (p[101] - p[103])
-            - (p[103] - x[8]) * (p[100] - p[102]);
+        let t1061 = (p[105] - x[7]) * (p[104] - p[106])
+            - (p[106] - x[8]) * (p[103] - p[105]);
         if t1061 < 0.0 { if t1059 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
-    let t1065 = if t1060 != 0.0 { p[102] } else { p[100] };
-    let t1066 = if t1060 != 0.0 { p[100] } else { p[102] };
+    let t1065 = if t1060 != 0.0 { p[105] } else { p[103] };
+    let t1066 = if t1060 != 0.0 { p[103] } else { p[105] };
     let t1067 = t1065 - t1066;
-    let t1068 = if t1060 != 0.0 { p[103] } else { p[101] };
-    let t1069 = if t1060 != 0.0 { p[101] } else { p[103] };
+    let t1068 = if t1060 != 0.0 { p[106] } else { p[104] };
+    let t1069 = if t1060 != 0.0 { p[104] } else { p[106] };
     let t1070 = t1068 - t1069;
     let t1071 = t1067 * t1067 + t1070 * t1070;
     let t1072: f64 = if t1071 < 1e-20 { 1.0 } else { 0.0 };
@@ -3190,7 +3712,7 @@ fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 425], out: &mut [f64]) 
         0.0
     };
     w[315] = t1089;
-    let t1090 = x[7] - p[100];
+    let t1090 = x[7] - p[103];
     let t1091 = t1057 * t1057 + t1090 * t1090;
     let t1092 = if 1e-24 > t1091 { 1e-24 } else { t1091 };
     let t1093 = t1092.sqrt();
@@ -3235,21 +3757,21 @@ fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 425], out: &mut [f64]) 
     let t1133 = if t1132 != 0.0 { 1.0 } else { t1072 };
     let t1134 = if t1128 != 0.0 { t1066 } else { t1065 };
     let t1135 = t1134 - x[7];
-    let t1136 = p[133] * t1135;
+    let t1136 = p[141] * t1135;
     w[321] = t1136;
     let t1137 = if t1131 != 0.0 { t1065 } else { t1066 };
     let t1138 = t1137 - x[7];
-    let t1139 = p[133] * t1138;
+    let t1139 = p[141] * t1138;
     w[322] = t1139;
     let t1140 = t1136 - t1139;
     let t1141 = x[9] - t1139;
     let t1142 = if t1128 != 0.0 { t1069 } else { t1068 };
     let t1143 = t1142 - x[8];
-    let t1144 = p[133] * t1143;
+    let t1144 = p[141] * t1143;
     w[323] = t1144;
     let t1145 = if t1131 != 0.0 { t1068 } else { t1069 };
     let t1146 = t1145 - x[8];
-    let t1147 = p[133] * t1146;
+    let t1147 = p[141] * t1146;
     w[324] = t1147;
     let t1148 = t1144 - t1147;
     let t1149 = x[10] - t1147;
@@ -3373,7 +3895,7 @@ fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 425], out: &mut [f64]) 
     } else {
         0.0
     };
-    let t1224 = t1223 * (p[15] * p[104]);
+    let t1224 = t1223 * (p[15] * p[107]);
     w[335] = t1224;
     let t1225 = t1079 + t1123 * t1123;
     let t1226 = if 1e-24 > t1225 { 1e-24 } else { t1225 };
@@ -3442,26 +3964,26 @@ fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 425], out: &mut [f64]) 
     w[347] = t1268;
     let t1269 = if t1224 != 0.0 { t1268 } else { 0.0 };
     w[348] = t1269;
-    let t1270 = p[107] - p[105];
-    let t1271 = p[108] - p[106];
+    let t1270 = p[111] - p[109];
+    let t1271 = p[112] - p[110];
     let t1272 = t1270 * t1270 + t1271 * t1271;
     let t1273: f64 = if t1272 < 1e-20 { 1.0 } else { 0.0 };
-    let t1274 = p[106] - x[8];
-    let t1275 = t1271 * (p[105] - x[7]) - t1270 * t1274;
+    let t1274 = p[110] - x[8];
+    let t1275 = t1271 * (p[109] - x[7]) - t1270 * t1274;
     let t1276: f64 = if t1275 < 0.0 { 1.0 } else { 0.0 };
     let t1277 = if t1273 != 0.0 { 1.0 } else { t1276 };
     let t1281 = if t1277 != 0.0 {
         1.0
     } else {
-        let t1278 = (p[107] - x[7]) * (p[106] - p[108])
-            - (p[108] - x[8]) * (p[105] - p[107]);
+        let t1278 = (p[111] - x[7]) * (p[110] - p[112])
+            - (p[112] - x[8]) * (p[109] - p[111]);
         if t1278 < 0.0 { if t1276 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
-    let t1282 = if t1277 != 0.0 { p[107] } else { p[105] };
-    let t1283 = if t1277 != 0.0 { p[105] } else { p[107] };
+    let t1282 = if t1277 != 0.0 { p[111] } else { p[109] };
+    let t1283 = if t1277 != 0.0 { p[109] } else { p[111] };
     let t1284 = t1282 - t1283;
-    let t1285 = if t1277 != 0.0 { p[108] } else { p[106] };
-    let t1286 = if t1277 != 0.0 { p[106] } else { p[108] };
+    let t1285 = if t1277 != 0.0 { p[112] } else { p[110] };
+    let t1286 = if t1277 != 0.0 { p[110] } else { p[112] };
     let t1287 = t1285 - t1286;
     let t1288 = t1284 * t1284 + t1287 * t1287;
     let t1289: f64 = if t1288 < 1e-20 { 1.0 } else { 0.0 };
@@ -3493,7 +4015,7 @@ fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 425], out: &mut [f64]) 
         0.0
     };
     w[350] = t1306;
-    let t1307 = x[7] - p[105];
+    let t1307 = x[7] - p[109];
     let t1308 = t1274 * t1274 + t1307 * t1307;
     let t1309 = if 1e-24 > t1308 { 1e-24 } else { t1308 };
     let t1310 = t1309.sqrt();
@@ -3538,21 +4060,21 @@ fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 425], out: &mut [f64]) 
     let t1350 = if t1349 != 0.0 { 1.0 } else { t1289 };
     let t1351 = if t1345 != 0.0 { t1283 } else { t1282 };
     let t1352 = t1351 - x[7];
-    let t1353 = p[133] * t1352;
+    let t1353 = p[141] * t1352;
     w[356] = t1353;
     let t1354 = if t1348 != 0.0 { t1282 } else { t1283 };
     let t1355 = t1354 - x[7];
-    let t1356 = p[133] * t1355;
+    let t1356 = p[141] * t1355;
     w[357] = t1356;
     let t1357 = t1353 - t1356;
     let t1358 = x[9] - t1356;
     let t1359 = if t1345 != 0.0 { t1286 } else { t1285 };
     let t1360 = t1359 - x[8];
-    let t1361 = p[133] * t1360;
+    let t1361 = p[141] * t1360;
     w[358] = t1361;
     let t1362 = if t1348 != 0.0 { t1285 } else { t1286 };
     let t1363 = t1362 - x[8];
-    let t1364 = p[133] * t1363;
+    let t1364 = p[141] * t1363;
     w[359] = t1364;
     let t1365 = t1361 - t1364;
     let t1366 = x[10] - t1364;
@@ -3676,7 +4198,7 @@ fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 425], out: &mut [f64]) 
     } else {
         0.0
     };
-    let t1441 = t1440 * (p[15] * p[109]);
+    let t1441 = t1440 * (p[15] * p[113]);
     w[370] = t1441;
     let t1442 = t1296 + t1340 * t1340;
     let t1443 = if 1e-24 > t1442 { 1e-24 } else { t1442 };
@@ -3745,28 +4267,28 @@ fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 425], out: &mut [f64]) 
     w[382] = t1485;
     let t1486 = if t1441 != 0.0 { t1485 } else { 0.0 };
     w[383] = t1486;
-    let t1487 = p[112] - p[110];
-    let t1488 = p[113] - p[111];
+    let t1487 = p[117] - p[115];
+    let t1488 = p[118] - p[116];
     let t1489 = t1487 * t1487 + t1488 * t1488;
     let t1490: f64 = if t1489 < 1e-20 { 1.0 } else { 0.0 };
-    let t1491 = p[111] - x[8];
-    let t1492 = t1488 * (p[110] - x[7]) - t1487 * t1491;
+    let t1491 = p[116] - x[8];
+    let t1492 = t1488 * (p[115] - x[7]) - t1487 * t1491;
     let t1493: f64 = if t1492 < 0.0 { 1.0 } else { 0.0 };
     let t1494 = if t1490 != 0.0 { 1.0 } else { t1493 };
     let t1498 = if t1494 != 0.0 {
         1.0
     } else {
-        let t1495 = (p[112] - x[7]) * (p[111] - p[113])
-            - (p[113] - x[8]) * (p[110] - p[112]);
+        let t1495 = (p[117] - x[7]) * (p[116] - p[118])
+            - (p[118] - x[8]) * (p[115] - p[117]);
         if t1495 < 0.0 { if t1493 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
     w[384] = t1498;
-    let t1499 = if t1494 != 0.0 { p[112] } else { p[110] };
-    let t1500 = if t1494 != 0.0 { p[110] } else { p[112] };
+    let t1499 = if t1494 != 0.0 { p[117] } else { p[115] };
+    let t1500 = if t1494 != 0.0 { p[115] } else { p[117] };
     let t1501 = t1499 - t1500;
-    let t1502 = if t1494 != 0.0 { p[113] } else { p[111] };
+    let t1502 = if t1494 != 0.0 { p[118] } else { p[116] };
     w[385] = t1502;
-    let t1503 = if t1494 != 0.0 { p[111] } else { p[113] };
+    let t1503 = if t1494 != 0.0 { p[116] } else { p[118] };
     let t1504 = t1502 - t1503;
     let t1505 = t1501 * t1501 + t1504 * t1504;
     let t1506: f64 = if t1505 < 1e-20 { 1.0 } else { 0.0 };
@@ -3803,7 +4325,7 @@ fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 425], out: &mut [f64]) 
         0.0
     };
     w[392] = t1523;
-    let t1524 = x[7] - p[110];
+    let t1524 = x[7] - p[115];
     let t1525 = t1491 * t1491 + t1524 * t1524;
     let t1526 = if 1e-24 > t1525 { 1e-24 } else { t1525 };
     let t1527 = t1526.sqrt();
@@ -3850,11 +4372,11 @@ fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 425], out: &mut [f64]) 
     w[399] = t1567;
     let t1568 = if t1562 != 0.0 { t1500 } else { t1499 };
     let t1569 = t1568 - x[7];
-    let t1570 = p[133] * t1569;
+    let t1570 = p[141] * t1569;
     w[400] = t1570;
     let t1571 = if t1565 != 0.0 { t1499 } else { t1500 };
     let t1572 = t1571 - x[7];
-    let t1573 = p[133] * t1572;
+    let t1573 = p[141] * t1572;
     w[401] = t1573;
     let t1574 = t1570 - t1573;
     w[402] = t1574;
@@ -3862,11 +4384,11 @@ fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 425], out: &mut [f64]) 
     w[403] = t1575;
     let t1576 = if t1562 != 0.0 { t1503 } else { t1502 };
     let t1577 = t1576 - x[8];
-    let t1578 = p[133] * t1577;
+    let t1578 = p[141] * t1577;
     w[404] = t1578;
     let t1579 = if t1565 != 0.0 { t1502 } else { t1503 };
     let t1580 = t1579 - x[8];
-    let t1581 = p[133] * t1580;
+    let t1581 = p[141] * t1580;
     w[405] = t1581;
     let t1582 = t1578 - t1581;
     w[406] = t1582;
@@ -4439,7 +4961,7 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 425], out: &mut [f64]) 
     } else {
         0.0
     };
-    let t1658 = t1657 * (p[15] * p[114]);
+    let t1658 = t1657 * (p[15] * p[119]);
     let t1659 = t1513 + t1557 * t1557;
     let t1660 = if 1e-24 > t1659 { 1e-24 } else { t1659 };
     let t1661 = t1660.sqrt();
@@ -4494,26 +5016,26 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 425], out: &mut [f64]) 
     };
     let t1702 = -t1701;
     let t1703 = if t1658 != 0.0 { t1702 } else { 0.0 };
-    let t1704 = p[117] - p[115];
-    let t1705 = p[118] - p[116];
+    let t1704 = p[123] - p[121];
+    let t1705 = p[124] - p[122];
     let t1706 = t1704 * t1704 + t1705 * t1705;
     let t1707: f64 = if t1706 < 1e-20 { 1.0 } else { 0.0 };
-    let t1708 = p[116] - x[8];
-    let t1709 = t1705 * (p[115] - x[7]) - t1704 * t1708;
+    let t1708 = p[122] - x[8];
+    let t1709 = t1705 * (p[121] - x[7]) - t1704 * t1708;
     let t1710: f64 = if t1709 < 0.0 { 1.0 } else { 0.0 };
     let t1711 = if t1707 != 0.0 { 1.0 } else { t1710 };
     let t1715 = if t1711 != 0.0 {
         1.0
     } else {
-        let t1712 = (p[117] - x[7]) * (p[116] - p[118])
-            - (p[118] - x[8]) * (p[115] - p[117]);
+        let t1712 = (p[123] - x[7]) * (p[122] - p[124])
+            - (p[124] - x[8]) * (p[121] - p[123]);
         if t1712 < 0.0 { if t1710 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
-    let t1716 = if t1711 != 0.0 { p[117] } else { p[115] };
-    let t1717 = if t1711 != 0.0 { p[115] } else { p[117] };
+    let t1716 = if t1711 != 0.0 { p[123] } else { p[121] };
+    let t1717 = if t1711 != 0.0 { p[121] } else { p[123] };
     let t1718 = t1716 - t1717;
-    let t1719 = if t1711 != 0.0 { p[118] } else { p[116] };
-    let t1720 = if t1711 != 0.0 { p[116] } else { p[118] };
+    let t1719 = if t1711 != 0.0 { p[124] } else { p[122] };
+    let t1720 = if t1711 != 0.0 { p[122] } else { p[124] };
     let t1721 = t1719 - t1720;
     let t1722 = t1718 * t1718 + t1721 * t1721;
     let t1723: f64 = if t1722 < 1e-20 { 1.0 } else { 0.0 };
@@ -4543,7 +5065,7 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 425], out: &mut [f64]) 
     } else {
         0.0
     };
-    let t1741 = x[7] - p[115];
+    let t1741 = x[7] - p[121];
     let t1742 = t1708 * t1708 + t1741 * t1741;
     let t1743 = if 1e-24 > t1742 { 1e-24 } else { t1742 };
     let t1744 = t1743.sqrt();
@@ -4583,18 +5105,18 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 425], out: &mut [f64]) 
     let t1784 = if t1783 != 0.0 { 1.0 } else { t1723 };
     let t1785 = if t1779 != 0.0 { t1717 } else { t1716 };
     let t1786 = t1785 - x[7];
-    let t1787 = p[133] * t1786;
+    let t1787 = p[141] * t1786;
     let t1788 = if t1782 != 0.0 { t1716 } else { t1717 };
     let t1789 = t1788 - x[7];
-    let t1790 = p[133] * t1789;
+    let t1790 = p[141] * t1789;
     let t1791 = t1787 - t1790;
     let t1792 = x[9] - t1790;
     let t1793 = if t1779 != 0.0 { t1720 } else { t1719 };
     let t1794 = t1793 - x[8];
-    let t1795 = p[133] * t1794;
+    let t1795 = p[141] * t1794;
     let t1796 = if t1782 != 0.0 { t1719 } else { t1720 };
     let t1797 = t1796 - x[8];
-    let t1798 = p[133] * t1797;
+    let t1798 = p[141] * t1797;
     let t1799 = t1795 - t1798;
     let t1800 = x[10] - t1798;
     let t1804 = if t1784 != 0.0 {
@@ -4707,7 +5229,7 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 425], out: &mut [f64]) 
     } else {
         0.0
     };
-    let t1875 = t1874 * (p[15] * p[119]);
+    let t1875 = t1874 * (p[15] * p[125]);
     let t1876 = t1730 + t1774 * t1774;
     let t1877 = if 1e-24 > t1876 { 1e-24 } else { t1876 };
     let t1878 = t1877.sqrt();
@@ -4763,26 +5285,26 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 425], out: &mut [f64]) 
     let t1919 = -t1918;
     let t1920 = if t1875 != 0.0 { t1919 } else { 0.0 };
     let t1921 = t1052 - x[25] * t1269 - x[26] * t1486 - x[27] * t1703 - x[28] * t1920;
-    let t1922 = p[122] - p[120];
-    let t1923 = p[123] - p[121];
+    let t1922 = p[129] - p[127];
+    let t1923 = p[130] - p[128];
     let t1924 = t1922 * t1922 + t1923 * t1923;
     let t1925: f64 = if t1924 < 1e-20 { 1.0 } else { 0.0 };
-    let t1926 = p[121] - x[8];
-    let t1927 = t1923 * (p[120] - x[7]) - t1922 * t1926;
+    let t1926 = p[128] - x[8];
+    let t1927 = t1923 * (p[127] - x[7]) - t1922 * t1926;
     let t1928: f64 = if t1927 < 0.0 { 1.0 } else { 0.0 };
     let t1929 = if t1925 != 0.0 { 1.0 } else { t1928 };
     let t1933 = if t1929 != 0.0 {
         1.0
     } else {
-        let t1930 = (p[122] - x[7]) * (p[121] - p[123])
-            - (p[123] - x[8]) * (p[120] - p[122]);
+        let t1930 = (p[129] - x[7]) * (p[128] - p[130])
+            - (p[130] - x[8]) * (p[127] - p[129]);
         if t1930 < 0.0 { if t1928 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
-    let t1934 = if t1929 != 0.0 { p[122] } else { p[120] };
-    let t1935 = if t1929 != 0.0 { p[120] } else { p[122] };
+    let t1934 = if t1929 != 0.0 { p[129] } else { p[127] };
+    let t1935 = if t1929 != 0.0 { p[127] } else { p[129] };
     let t1936 = t1934 - t1935;
-    let t1937 = if t1929 != 0.0 { p[123] } else { p[121] };
-    let t1938 = if t1929 != 0.0 { p[121] } else { p[123] };
+    let t1937 = if t1929 != 0.0 { p[130] } else { p[128] };
+    let t1938 = if t1929 != 0.0 { p[128] } else { p[130] };
     let t1939 = t1937 - t1938;
     let t1940 = t1936 * t1936 + t1939 * t1939;
     let t1941: f64 = if t1940 < 1e-20 { 1.0 } else { 0.0 };
@@ -4812,7 +5334,7 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 425], out: &mut [f64]) 
     } else {
         0.0
     };
-    let t1959 = x[7] - p[120];
+    let t1959 = x[7] - p[127];
     let t1960 = t1926 * t1926 + t1959 * t1959;
     let t1961 = if 1e-24 > t1960 { 1e-24 } else { t1960 };
     let t1962 = t1961.sqrt();
@@ -4852,18 +5374,18 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 425], out: &mut [f64]) 
     let t2002 = if t2001 != 0.0 { 1.0 } else { t1941 };
     let t2003 = if t1997 != 0.0 { t1935 } else { t1934 };
     let t2004 = t2003 - x[7];
-    let t2005 = p[133] * t2004;
+    let t2005 = p[141] * t2004;
     let t2006 = if t2000 != 0.0 { t1934 } else { t1935 };
     let t2007 = t2006 - x[7];
-    let t2008 = p[133] * t2007;
+    let t2008 = p[141] * t2007;
     let t2009 = t2005 - t2008;
     let t2010 = x[9] - t2008;
     let t2011 = if t1997 != 0.0 { t1938 } else { t1937 };
     let t2012 = t2011 - x[8];
-    let t2013 = p[133] * t2012;
+    let t2013 = p[141] * t2012;
     let t2014 = if t2000 != 0.0 { t1937 } else { t1938 };
     let t2015 = t2014 - x[8];
-    let t2016 = p[133] * t2015;
+    let t2016 = p[141] * t2015;
     let t2017 = t2013 - t2016;
     let t2018 = x[10] - t2016;
     let t2022 = if t2002 != 0.0 {
@@ -4976,7 +5498,7 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 425], out: &mut [f64]) 
     } else {
         0.0
     };
-    let t2093 = t2092 * (p[15] * p[124]);
+    let t2093 = t2092 * (p[15] * p[131]);
     let t2094 = t1948 + t1992 * t1992;
     let t2095 = if 1e-24 > t2094 { 1e-24 } else { t2094 };
     let t2096 = t2095.sqrt();
@@ -5373,15 +5895,15 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 425], out: &mut [f64]) 
     out[4] = t2339 - x[29] * t2356;
     let t2357: f64 = if p[15] != 0.0 { 1.0 } else { 0.0 };
     let t2358: f64 = if t74 != 0.0 { 1.0 } else { 0.0 };
-    let t2359 = x[15] * (p[135] * 2.0) - x[31] - x[16] * t2357 - x[17] * t2358;
+    let t2359 = x[15] * (p[143] * 2.0) - x[31] - x[16] * t2357 - x[17] * t2358;
     let t2360: f64 = if t139 != 0.0 { 1.0 } else { 0.0 };
     let t2361: f64 = if t204 != 0.0 { 1.0 } else { 0.0 };
     let t2362: f64 = if t269 != 0.0 { 1.0 } else { 0.0 };
     let t2363: f64 = if t335 != 0.0 { 1.0 } else { 0.0 };
     out[5] = t2359 - x[18] * t2360 - x[19] * t2361 - x[20] * t2362 - x[21] * t2363;
-    let t2364 = p[146] * p[171];
+    let t2364 = p[154] * p[179];
     let t2380 = if p[15] != 0.0 {
-        let t2365 = p[132] * t10 - t29;
+        let t2365 = p[140] * t10 - t29;
         let t2367 = t17 * t2144 + t19 * t48;
         let t2370 = 4.0 * t10 - t54;
         let t2372 = if t16 != 0.0 {
@@ -5394,20 +5916,20 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 425], out: &mut [f64]) 
         } else {
             t2149 * t2370
         };
-        let t2378 = (x[9] + p[134] * t2372) * t71 + t2150 * (x[10] + p[134] * t2377);
+        let t2378 = (x[9] + p[142] * t2372) * t71 + t2150 * (x[10] + p[142] * t2377);
         -t2378
     } else {
         1.0
     };
     let t2381 = t2380 + (x[13] * t72 + x[14] * t2151 + x[15] * t2357);
     out[6] = if t2364 != 0.0 {
-        if p[172] != 0.0 { t2381 } else { x[16] }
+        if p[180] != 0.0 { t2381 } else { x[16] }
     } else {
-        x[16] * t2381 - p[138]
+        x[16] * t2381 - p[146]
     };
-    let t2384 = p[146] * p[173];
+    let t2384 = p[154] * p[181];
     let t2400 = if t74 != 0.0 {
-        let t2385 = p[132] * t76 - t95;
+        let t2385 = p[140] * t76 - t95;
         let t2387 = t83 * t2158 + t85 * t114;
         let t2390 = 4.0 * t76 - t120;
         let t2392 = if t82 != 0.0 {
@@ -5420,20 +5942,20 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 425], out: &mut [f64]) 
         } else {
             t2163 * t2390
         };
-        let t2398 = (x[9] + p[134] * t2392) * t137 + t2164 * (x[10] + p[134] * t2397);
+        let t2398 = (x[9] + p[142] * t2392) * t137 + t2164 * (x[10] + p[142] * t2397);
         -t2398
     } else {
         1.0
     };
     let t2401 = t2400 + (x[13] * t138 + x[14] * t2165 + x[15] * t2358);
     out[7] = if t2384 != 0.0 {
-        if p[174] != 0.0 { t2401 } else { x[17] }
+        if p[182] != 0.0 { t2401 } else { x[17] }
     } else {
-        x[17] * t2401 - p[138]
+        x[17] * t2401 - p[146]
     };
-    let t2404 = p[146] * p[175];
+    let t2404 = p[154] * p[183];
     let t2420 = if t139 != 0.0 {
-        let t2405 = p[132] * t141 - t160;
+        let t2405 = p[140] * t141 - t160;
         let t2407 = t148 * t2171 + t150 * t179;
         let t2410 = 4.0 * t141 - t185;
         let t2412 = if t147 != 0.0 {
@@ -5446,20 +5968,20 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 425], out: &mut [f64]) 
         } else {
             t2176 * t2410
         };
-        let t2418 = (x[9] + p[134] * t2412) * t202 + t2177 * (x[10] + p[134] * t2417);
+        let t2418 = (x[9] + p[142] * t2412) * t202 + t2177 * (x[10] + p[142] * t2417);
         -t2418
     } else {
         1.0
     };
     let t2421 = t2420 + (x[13] * t203 + x[14] * t2178 + x[15] * t2360);
     out[8] = if t2404 != 0.0 {
-        if p[176] != 0.0 { t2421 } else { x[18] }
+        if p[184] != 0.0 { t2421 } else { x[18] }
     } else {
-        x[18] * t2421 - p[138]
+        x[18] * t2421 - p[146]
     };
-    let t2424 = p[146] * p[177];
+    let t2424 = p[154] * p[185];
     let t2440 = if t204 != 0.0 {
-        let t2425 = p[132] * t206 - t225;
+        let t2425 = p[140] * t206 - t225;
         let t2427 = t213 * t2184 + t215 * t244;
         let t2430 = 4.0 * t206 - t250;
         let t2432 = if t212 != 0.0 {
@@ -5472,20 +5994,20 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 425], out: &mut [f64]) 
         } else {
             t2189 * t2430
         };
-        let t2438 = (x[9] + p[134] * t2432) * t267 + t2190 * (x[10] + p[134] * t2437);
+        let t2438 = (x[9] + p[142] * t2432) * t267 + t2190 * (x[10] + p[142] * t2437);
         -t2438
     } else {
         1.0
     };
     let t2441 = t2440 + (x[13] * t268 + x[14] * t2191 + x[15] * t2361);
     out[9] = if t2424 != 0.0 {
-        if p[178] != 0.0 { t2441 } else { x[19] }
+        if p[186] != 0.0 { t2441 } else { x[19] }
     } else {
-        x[19] * t2441 - p[138]
+        x[19] * t2441 - p[146]
     };
-    let t2444 = p[146] * p[179];
+    let t2444 = p[154] * p[187];
     let t2460 = if t269 != 0.0 {
-        let t2445 = p[132] * t271 - t290;
+        let t2445 = p[140] * t271 - t290;
         let t2447 = t278 * t2197 + t280 * t309;
         let t2450 = 4.0 * t271 - t315;
         let t2452 = if t277 != 0.0 {
@@ -5498,20 +6020,20 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 425], out: &mut [f64]) 
         } else {
             t2202 * t2450
         };
-        let t2458 = (x[9] + p[134] * t2452) * t332 + t2203 * (x[10] + p[134] * t2457);
+        let t2458 = (x[9] + p[142] * t2452) * t332 + t2203 * (x[10] + p[142] * t2457);
         -t2458
     } else {
         1.0
     };
     let t2461 = t2460 + (x[13] * t333 + x[14] * t2204 + x[15] * t2362);
     out[10] = if t2444 != 0.0 {
-        if p[180] != 0.0 { t2461 } else { x[20] }
+        if p[188] != 0.0 { t2461 } else { x[20] }
     } else {
-        x[20] * t2461 - p[138]
+        x[20] * t2461 - p[146]
     };
-    let t2464 = p[146] * p[181];
+    let t2464 = p[154] * p[189];
     let t2480 = if t335 != 0.0 {
-        let t2465 = p[132] * t337 - t356;
+        let t2465 = p[140] * t337 - t356;
         let t2467 = t344 * t2211 + t346 * t375;
         let t2470 = 4.0 * t337 - t381;
         let t2472 = if t343 != 0.0 {
@@ -5524,19 +6046,19 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 425], out: &mut [f64]) 
         } else {
             t2216 * t2470
         };
-        let t2478 = (x[9] + p[134] * t2472) * t398 + t2217 * (x[10] + p[134] * t2477);
+        let t2478 = (x[9] + p[142] * t2472) * t398 + t2217 * (x[10] + p[142] * t2477);
         -t2478
     } else {
         1.0
     };
     let t2481 = t2480 + (x[13] * t399 + x[14] * t2218 + x[15] * t2363);
     out[11] = if t2464 != 0.0 {
-        if p[182] != 0.0 { t2481 } else { x[21] }
+        if p[190] != 0.0 { t2481 } else { x[21] }
     } else {
-        x[21] * t2481 - p[138]
+        x[21] * t2481 - p[146]
     };
-    let t2484 = p[146] * p[183];
-    let t2485 = p[133] * t9;
+    let t2484 = p[154] * p[191];
+    let t2485 = p[141] * t9;
     let t2511 = if t572 != 0.0 {
         let t2497 = if t430 != 0.0 {
             0.0
@@ -5602,11 +6124,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 425], out: &mut [f64]) 
     };
     let t2512 = t2511 + (x[13] * t617 + x[14] * t2235);
     out[12] = if t2484 != 0.0 {
-        if p[184] != 0.0 { t2512 } else { x[22] }
+        if p[192] != 0.0 { t2512 } else { x[22] }
     } else {
-        x[22] * t2512 - p[138]
+        x[22] * t2512 - p[146]
     };
-    let t2515 = p[146] * p[185];
+    let t2515 = p[154] * p[193];
     let t2541 = if t789 != 0.0 {
         let t2527 = if t647 != 0.0 {
             0.0
@@ -5672,11 +6194,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 425], out: &mut [f64]) 
     };
     let t2542 = t2541 + (x[13] * t834 + x[14] * t2252);
     out[13] = if t2515 != 0.0 {
-        if p[186] != 0.0 { t2542 } else { x[23] }
+        if p[194] != 0.0 { t2542 } else { x[23] }
     } else {
-        x[23] * t2542 - p[138]
+        x[23] * t2542 - p[146]
     };
-    let t2545 = p[146] * p[187];
+    let t2545 = p[154] * p[195];
     let t2571 = if t1006 != 0.0 {
         let t2557 = if t864 != 0.0 {
             0.0
@@ -5742,11 +6264,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 425], out: &mut [f64]) 
     };
     let t2572 = t2571 + (x[13] * t1051 + x[14] * t2269);
     out[14] = if t2545 != 0.0 {
-        if p[188] != 0.0 { t2572 } else { x[24] }
+        if p[196] != 0.0 { t2572 } else { x[24] }
     } else {
-        x[24] * t2572 - p[138]
+        x[24] * t2572 - p[146]
     };
-    let t2575 = p[146] * p[189];
+    let t2575 = p[154] * p[197];
     let t2601 = if t1224 != 0.0 {
         let t2587 = if t1082 != 0.0 {
             0.0
@@ -5812,11 +6334,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 425], out: &mut [f64]) 
     };
     let t2602 = t2601 + (x[13] * t1269 + x[14] * t2287);
     out[15] = if t2575 != 0.0 {
-        if p[190] != 0.0 { t2602 } else { x[25] }
+        if p[198] != 0.0 { t2602 } else { x[25] }
     } else {
-        x[25] * t2602 - p[138]
+        x[25] * t2602 - p[146]
     };
-    let t2605 = p[146] * p[191];
+    let t2605 = p[154] * p[199];
     let t2631 = if t1441 != 0.0 {
         let t2617 = if t1299 != 0.0 {
             0.0
@@ -5882,11 +6404,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 425], out: &mut [f64]) 
     };
     let t2632 = t2631 + (x[13] * t1486 + x[14] * t2304);
     out[16] = if t2605 != 0.0 {
-        if p[192] != 0.0 { t2632 } else { x[26] }
+        if p[200] != 0.0 { t2632 } else { x[26] }
     } else {
-        x[26] * t2632 - p[138]
+        x[26] * t2632 - p[146]
     };
-    let t2635 = p[146] * p[193];
+    let t2635 = p[154] * p[201];
     let t2661 = if t1658 != 0.0 {
         let t2647 = if t1516 != 0.0 {
             0.0
@@ -5952,11 +6474,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 425], out: &mut [f64]) 
     };
     let t2662 = t2661 + (x[13] * t1703 + x[14] * t2321);
     out[17] = if t2635 != 0.0 {
-        if p[194] != 0.0 { t2662 } else { x[27] }
+        if p[202] != 0.0 { t2662 } else { x[27] }
     } else {
-        x[27] * t2662 - p[138]
+        x[27] * t2662 - p[146]
     };
-    let t2665 = p[146] * p[195];
+    let t2665 = p[154] * p[203];
     let t2691 = if t1875 != 0.0 {
         let t2677 = if t1733 != 0.0 {
             0.0
@@ -6022,11 +6544,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 425], out: &mut [f64]) 
     };
     let t2692 = t2691 + (x[13] * t1920 + x[14] * t2338);
     out[18] = if t2665 != 0.0 {
-        if p[196] != 0.0 { t2692 } else { x[28] }
+        if p[204] != 0.0 { t2692 } else { x[28] }
     } else {
-        x[28] * t2692 - p[138]
+        x[28] * t2692 - p[146]
     };
-    let t2695 = p[146] * p[197];
+    let t2695 = p[154] * p[205];
     let t2721 = if t2093 != 0.0 {
         let t2707 = if t1951 != 0.0 {
             0.0
@@ -6092,171 +6614,171 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 425], out: &mut [f64]) 
     };
     let t2722 = t2721 + (x[13] * t2138 + x[14] * t2356);
     out[19] = if t2695 != 0.0 {
-        if p[198] != 0.0 { t2722 } else { x[29] }
+        if p[206] != 0.0 { t2722 } else { x[29] }
     } else {
-        x[29] * t2722 - p[138]
+        x[29] * t2722 - p[146]
     };
-    let t2725 = p[146] * p[199];
-    let t2726 = p[137] * p[137] - (x[13] * x[13] + x[14] * x[14]);
+    let t2725 = p[154] * p[207];
+    let t2726 = p[145] * p[145] - (x[13] * x[13] + x[14] * x[14]);
     out[20] = if t2725 != 0.0 {
-        if p[200] != 0.0 { t2726 } else { x[30] }
+        if p[208] != 0.0 { t2726 } else { x[30] }
     } else {
-        x[30] * t2726 - p[138]
+        x[30] * t2726 - p[146]
     };
-    let t2729 = p[146] * p[201];
+    let t2729 = p[154] * p[209];
     out[21] = if t2729 != 0.0 {
-        if p[202] != 0.0 { x[15] } else { x[31] }
+        if p[210] != 0.0 { x[15] } else { x[31] }
     } else {
-        x[15] * x[31] - p[138]
+        x[15] * x[31] - p[146]
     };
-    let t2732 = p[172] * t2364;
+    let t2732 = p[180] * t2364;
     out[22] = if t2732 != 0.0 { 1.0 } else { t2381 };
-    let t2733 = p[174] * t2384;
+    let t2733 = p[182] * t2384;
     out[23] = if t2733 != 0.0 { 1.0 } else { t2401 };
-    let t2734 = p[176] * t2404;
+    let t2734 = p[184] * t2404;
     out[24] = if t2734 != 0.0 { 1.0 } else { t2421 };
-    let t2735 = p[178] * t2424;
+    let t2735 = p[186] * t2424;
     out[25] = if t2735 != 0.0 { 1.0 } else { t2441 };
-    let t2736 = p[180] * t2444;
+    let t2736 = p[188] * t2444;
     out[26] = if t2736 != 0.0 { 1.0 } else { t2461 };
-    let t2737 = p[182] * t2464;
+    let t2737 = p[190] * t2464;
     out[27] = if t2737 != 0.0 { 1.0 } else { t2481 };
-    let t2738 = p[184] * t2484;
+    let t2738 = p[192] * t2484;
     out[28] = if t2738 != 0.0 { 1.0 } else { t2512 };
-    let t2739 = p[186] * t2515;
+    let t2739 = p[194] * t2515;
     out[29] = if t2739 != 0.0 { 1.0 } else { t2542 };
-    let t2740 = p[188] * t2545;
+    let t2740 = p[196] * t2545;
     out[30] = if t2740 != 0.0 { 1.0 } else { t2572 };
-    let t2741 = p[190] * t2575;
+    let t2741 = p[198] * t2575;
     out[31] = if t2741 != 0.0 { 1.0 } else { t2602 };
-    let t2742 = p[192] * t2605;
+    let t2742 = p[200] * t2605;
     out[32] = if t2742 != 0.0 { 1.0 } else { t2632 };
-    let t2743 = p[194] * t2635;
+    let t2743 = p[202] * t2635;
     out[33] = if t2743 != 0.0 { 1.0 } else { t2662 };
-    let t2744 = p[196] * t2665;
+    let t2744 = p[204] * t2665;
     out[34] = if t2744 != 0.0 { 1.0 } else { t2692 };
-    let t2745 = p[198] * t2695;
+    let t2745 = p[206] * t2695;
     out[35] = if t2745 != 0.0 { 1.0 } else { t2722 };
-    let t2746 = p[200] * t2725;
+    let t2746 = p[208] * t2725;
     out[36] = if t2746 != 0.0 { 1.0 } else { t2726 };
-    let t2747 = p[202] * t2729;
+    let t2747 = p[210] * t2729;
     out[37] = if t2747 != 0.0 { 1.0 } else { x[15] };
     let t2748 = p[15] * t8;
     out[38] = if t2748 != 0.0 {
-        if p[148] != 0.0 { t41 - 1e-6 } else { t11 - t14 - 1e-6 }
+        if p[156] != 0.0 { t41 - 1e-6 } else { t11 - t14 - 1e-6 }
     } else {
         1.0
     };
-    let t2752 = p[148] * t2748;
+    let t2752 = p[156] * t2748;
     out[39] = if t2752 != 0.0 {
         let t2753 = t21 + t10 * t29;
-        if p[149] != 0.0 { -t2753 } else { t2753 }
+        if p[157] != 0.0 { -t2753 } else { t2753 }
     } else {
         1.0
     };
-    let t2756 = t2752 * (1.0 - p[149]);
+    let t2756 = t2752 * (1.0 - p[157]);
     out[40] = if t2756 != 0.0 {
-        if p[150] != 0.0 { t36 - 1e-6 } else { t35 - t34 - 1e-6 }
+        if p[158] != 0.0 { t36 - 1e-6 } else { t35 - t34 - 1e-6 }
     } else {
         1.0
     };
     let t2760 = t74 * t75;
     out[41] = if t2760 != 0.0 {
-        if p[152] != 0.0 { t107 - 1e-6 } else { t77 - t80 - 1e-6 }
+        if p[160] != 0.0 { t107 - 1e-6 } else { t77 - t80 - 1e-6 }
     } else {
         1.0
     };
-    let t2764 = p[152] * t2760;
+    let t2764 = p[160] * t2760;
     out[42] = if t2764 != 0.0 {
         let t2765 = t87 + t76 * t95;
-        if p[153] != 0.0 { -t2765 } else { t2765 }
+        if p[161] != 0.0 { -t2765 } else { t2765 }
     } else {
         1.0
     };
-    let t2768 = t2764 * (1.0 - p[153]);
+    let t2768 = t2764 * (1.0 - p[161]);
     out[43] = if t2768 != 0.0 {
-        if p[154] != 0.0 { t102 - 1e-6 } else { t101 - t100 - 1e-6 }
+        if p[162] != 0.0 { t102 - 1e-6 } else { t101 - t100 - 1e-6 }
     } else {
         1.0
     };
     let t2772 = t139 * t140;
     out[44] = if t2772 != 0.0 {
-        if p[156] != 0.0 { t172 - 1e-6 } else { t142 - t145 - 1e-6 }
+        if p[164] != 0.0 { t172 - 1e-6 } else { t142 - t145 - 1e-6 }
     } else {
         1.0
     };
-    let t2776 = p[156] * t2772;
+    let t2776 = p[164] * t2772;
     out[45] = if t2776 != 0.0 {
         let t2777 = t152 + t141 * t160;
-        if p[157] != 0.0 { -t2777 } else { t2777 }
+        if p[165] != 0.0 { -t2777 } else { t2777 }
     } else {
         1.0
     };
-    let t2780 = t2776 * (1.0 - p[157]);
+    let t2780 = t2776 * (1.0 - p[165]);
     out[46] = if t2780 != 0.0 {
-        if p[158] != 0.0 { t167 - 1e-6 } else { t166 - t165 - 1e-6 }
+        if p[166] != 0.0 { t167 - 1e-6 } else { t166 - t165 - 1e-6 }
     } else {
         1.0
     };
     let t2784 = t204 * t205;
     out[47] = if t2784 != 0.0 {
-        if p[160] != 0.0 { t237 - 1e-6 } else { t207 - t210 - 1e-6 }
+        if p[168] != 0.0 { t237 - 1e-6 } else { t207 - t210 - 1e-6 }
     } else {
         1.0
     };
-    let t2788 = p[160] * t2784;
+    let t2788 = p[168] * t2784;
     out[48] = if t2788 != 0.0 {
         let t2789 = t217 + t206 * t225;
-        if p[161] != 0.0 { -t2789 } else { t2789 }
+        if p[169] != 0.0 { -t2789 } else { t2789 }
     } else {
         1.0
     };
-    let t2792 = t2788 * (1.0 - p[161]);
+    let t2792 = t2788 * (1.0 - p[169]);
     out[49] = if t2792 != 0.0 {
-        if p[162] != 0.0 { t232 - 1e-6 } else { t231 - t230 - 1e-6 }
+        if p[170] != 0.0 { t232 - 1e-6 } else { t231 - t230 - 1e-6 }
     } else {
         1.0
     };
     let t2796 = t269 * t270;
     out[50] = if t2796 != 0.0 {
-        if p[164] != 0.0 { t302 - 1e-6 } else { t272 - t275 - 1e-6 }
+        if p[172] != 0.0 { t302 - 1e-6 } else { t272 - t275 - 1e-6 }
     } else {
         1.0
     };
-    let t2800 = p[164] * t2796;
+    let t2800 = p[172] * t2796;
     out[51] = if t2800 != 0.0 {
         let t2801 = t282 + t271 * t290;
-        if p[165] != 0.0 { -t2801 } else { t2801 }
+        if p[173] != 0.0 { -t2801 } else { t2801 }
     } else {
         1.0
     };
-    let t2804 = t2800 * (1.0 - p[165]);
+    let t2804 = t2800 * (1.0 - p[173]);
     out[52] = if t2804 != 0.0 {
-        if p[166] != 0.0 { t297 - 1e-6 } else { t296 - t295 - 1e-6 }
+        if p[174] != 0.0 { t297 - 1e-6 } else { t296 - t295 - 1e-6 }
     } else {
         1.0
     };
     let t2808 = t335 * t336;
     out[53] = if t2808 != 0.0 {
-        if p[168] != 0.0 { t368 - 1e-6 } else { t338 - t341 - 1e-6 }
+        if p[176] != 0.0 { t368 - 1e-6 } else { t338 - t341 - 1e-6 }
     } else {
         1.0
     };
-    let t2812 = p[168] * t2808;
+    let t2812 = p[176] * t2808;
     out[54] = if t2812 != 0.0 {
         let t2813 = t348 + t337 * t356;
-        if p[169] != 0.0 { -t2813 } else { t2813 }
+        if p[177] != 0.0 { -t2813 } else { t2813 }
     } else {
         1.0
     };
-    let t2816 = t2812 * (1.0 - p[169]);
+    let t2816 = t2812 * (1.0 - p[177]);
     out[55] = if t2816 != 0.0 {
-        if p[170] != 0.0 { t363 - 1e-6 } else { t362 - t361 - 1e-6 }
+        if p[178] != 0.0 { t363 - 1e-6 } else { t362 - t361 - 1e-6 }
     } else {
         1.0
     };
 }
-/// `human_grad`: `x: [f64; 52]`, `p: [f64; 203]` -> `out: [f64; 0]` (0 DAG nodes).
+/// `human_grad`: `x: [f64; 52]`, `p: [f64; 211]` -> `out: [f64; 0]` (0 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -6269,11 +6791,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 425], out: &mut [f64]) 
 )]
 pub fn human_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 52 && p.len() == 203 && out.is_empty(),
+        x.len() == 52 && p.len() == 211 && out.is_empty(),
         "human_grad: wrong slice lengths"
     );
 }
-/// `human_jac`: `x: [f64; 52]`, `p: [f64; 203]` -> `out: [f64; 472]` (13550 DAG nodes).
+/// `human_jac`: `x: [f64; 52]`, `p: [f64; 211]` -> `out: [f64; 472]` (13550 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -6286,7 +6808,7 @@ pub fn human_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn human_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 52 && p.len() == 203 && out.len() == 472,
+        x.len() == 52 && p.len() == 211 && out.len() == 472,
         "human_jac: wrong slice lengths"
     );
     let mut w = [0.0f64; 1524];
@@ -6320,11 +6842,11 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     out[4] = 1.0;
     out[2] = -0.25;
     out[5] = -0.25;
-    let t0 = p[146] * p[147];
+    let t0 = p[154] * p[155];
     w[0] = t0;
-    let t1 = p[11] + p[136];
+    let t1 = p[11] + p[144];
     w[1] = t1;
-    let t2 = p[125] + p[136] + t1;
+    let t2 = p[133] + p[144] + t1;
     w[2] = t2;
     let t3 = t2 * t2;
     let t4 = x[0] - x[7];
@@ -6332,7 +6854,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     let t5 = x[1] - x[8];
     w[4] = t5;
     let t6 = t4 * t4 + t5 * t5;
-    let t8 = if t0 != 0.0 { p[148] } else { if t3 < t6 { 1.0 } else { 0.0 } };
+    let t8 = if t0 != 0.0 { p[156] } else { if t3 < t6 { 1.0 } else { 0.0 } };
     w[5] = t8;
     let t9 = x[2].cos();
     w[6] = t9;
@@ -6340,7 +6862,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     w[7] = t10;
     let t11 = x[9] - t10;
     w[8] = t11;
-    let t12 = p[132] * t4;
+    let t12 = p[140] * t4;
     w[9] = t12;
     let t13 = t11 - t12;
     w[10] = t13;
@@ -6348,13 +6870,13 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     w[11] = t14;
     let t15 = x[10] - x[3] * t14;
     w[12] = t15;
-    let t16 = p[132] * t5;
+    let t16 = p[140] * t5;
     w[13] = t16;
     let t17 = t15 - t16;
     w[14] = t17;
     let t19 = t13 * t13 + t17 * t17;
     let t24 = if t0 != 0.0 {
-        p[149]
+        p[157]
     } else {
         let t18 = t4 * t13 + t5 * t17;
         if t18 < 0.0 {
@@ -6372,7 +6894,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     let t27 = if 1e-12 > t26 { 1e-12 } else { t26 };
     let t28 = 1.0 / t27;
     w[17] = t28;
-    let t29 = -p[132];
+    let t29 = -p[140];
     w[18] = t29;
     let t30 = t28 * t29;
     w[19] = t30;
@@ -6398,7 +6920,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     let t41 = t30 + t13 * t40;
     w[26] = t41;
     let t45 = if t0 != 0.0 {
-        p[150]
+        p[158]
     } else {
         let t43 = t4 * t17 - t5 * t13;
         if 0.0 < t43 { 1.0 } else { 0.0 }
@@ -6650,7 +7172,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     let t197 = if p[15] != 0.0 { t196 } else { 0.0 };
     w[97] = t197;
     out[9] = -(x[16] * t197);
-    let t198 = if p[137] < p[14] { p[137] } else { p[14] };
+    let t198 = if p[145] < p[14] { p[145] } else { p[14] };
     let t199 = p[12] - x[7];
     w[98] = t199;
     let t200 = p[13] - x[8];
@@ -6673,12 +7195,12 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     w[104] = t212;
     let t213 = t210 * t211 + t208 * t212;
     w[105] = t213;
-    let t214 = p[132] * t28;
+    let t214 = p[140] * t28;
     w[106] = t214;
     let t217 = if t32 != 0.0 {
         0.0
     } else {
-        let t215 = p[132] * t13;
+        let t215 = p[140] * t13;
         t215 + t215
     };
     let t218 = t217 * t36;
@@ -6737,9 +7259,9 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     w[120] = t251;
     let t252 = p[15] * p[24];
     w[121] = t252;
-    let t253 = p[146] * p[151];
+    let t253 = p[154] * p[159];
     w[122] = t253;
-    let t254 = t1 + (p[20] + p[136]);
+    let t254 = t1 + (p[20] + p[144]);
     w[123] = t254;
     let t255 = t254 * t254;
     let t256 = x[32] - x[7];
@@ -6747,23 +7269,23 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     let t257 = x[33] - x[8];
     w[125] = t257;
     let t258 = t256 * t256 + t257 * t257;
-    let t260 = if t253 != 0.0 { p[152] } else { if t255 < t258 { 1.0 } else { 0.0 } };
+    let t260 = if t253 != 0.0 { p[160] } else { if t255 < t258 { 1.0 } else { 0.0 } };
     w[126] = t260;
     let t261 = x[9] - x[34];
     w[127] = t261;
-    let t262 = p[132] * t256;
+    let t262 = p[140] * t256;
     w[128] = t262;
     let t263 = t261 - t262;
     w[129] = t263;
     let t264 = x[10] - x[35];
     w[130] = t264;
-    let t265 = p[132] * t257;
+    let t265 = p[140] * t257;
     w[131] = t265;
     let t266 = t264 - t265;
     w[132] = t266;
     let t268 = t263 * t263 + t266 * t266;
     let t273 = if t253 != 0.0 {
-        p[153]
+        p[161]
     } else {
         let t267 = t256 * t263 + t257 * t266;
         if t267 < 0.0 {
@@ -6781,7 +7303,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     let t276 = if 1e-12 > t275 { 1e-12 } else { t275 };
     let t277 = 1.0 / t276;
     w[135] = t277;
-    let t278 = p[132] * t277;
+    let t278 = p[140] * t277;
     w[136] = t278;
     let t279: f64 = if t275 < 1e-12 { 1.0 } else { 0.0 };
     w[137] = t279;
@@ -6790,7 +7312,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     let t283 = if t280 != 0.0 {
         0.0
     } else {
-        let t281 = p[132] * t263;
+        let t281 = p[140] * t263;
         t281 + t281
     };
     let t284 = 0.5 / t275;
@@ -6805,7 +7327,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     let t289 = t278 + t263 * t288;
     w[143] = t289;
     let t293 = if t253 != 0.0 {
-        p[154]
+        p[162]
     } else {
         let t291 = t256 * t266 - t257 * t263;
         if 0.0 < t291 { 1.0 } else { 0.0 }
@@ -6927,9 +7449,9 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     w[183] = t361;
     let t362 = p[15] * p[33];
     w[184] = t362;
-    let t363 = p[146] * p[155];
+    let t363 = p[154] * p[163];
     w[185] = t363;
-    let t364 = t1 + (p[29] + p[136]);
+    let t364 = t1 + (p[29] + p[144]);
     w[186] = t364;
     let t365 = t364 * t364;
     let t366 = x[36] - x[7];
@@ -6937,23 +7459,23 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     let t367 = x[37] - x[8];
     w[188] = t367;
     let t368 = t366 * t366 + t367 * t367;
-    let t370 = if t363 != 0.0 { p[156] } else { if t365 < t368 { 1.0 } else { 0.0 } };
+    let t370 = if t363 != 0.0 { p[164] } else { if t365 < t368 { 1.0 } else { 0.0 } };
     w[189] = t370;
     let t371 = x[9] - x[38];
     w[190] = t371;
-    let t372 = p[132] * t366;
+    let t372 = p[140] * t366;
     w[191] = t372;
     let t373 = t371 - t372;
     w[192] = t373;
     let t374 = x[10] - x[39];
     w[193] = t374;
-    let t375 = p[132] * t367;
+    let t375 = p[140] * t367;
     w[194] = t375;
     let t376 = t374 - t375;
     w[195] = t376;
     let t378 = t373 * t373 + t376 * t376;
     let t383 = if t363 != 0.0 {
-        p[157]
+        p[165]
     } else {
         let t377 = t366 * t373 + t367 * t376;
         if t377 < 0.0 {
@@ -6971,7 +7493,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     let t386 = if 1e-12 > t385 { 1e-12 } else { t385 };
     let t387 = 1.0 / t386;
     w[198] = t387;
-    let t388 = p[132] * t387;
+    let t388 = p[140] * t387;
     w[199] = t388;
     let t389: f64 = if t385 < 1e-12 { 1.0 } else { 0.0 };
     w[200] = t389;
@@ -6980,7 +7502,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     let t393 = if t390 != 0.0 {
         0.0
     } else {
-        let t391 = p[132] * t373;
+        let t391 = p[140] * t373;
         t391 + t391
     };
     let t394 = 0.5 / t385;
@@ -6995,7 +7517,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     let t399 = t388 + t373 * t398;
     w[206] = t399;
     let t403 = if t363 != 0.0 {
-        p[158]
+        p[166]
     } else {
         let t401 = t366 * t376 - t367 * t373;
         if 0.0 < t401 { 1.0 } else { 0.0 }
@@ -7115,9 +7637,9 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     w[245] = t470;
     let t471 = p[15] * p[42];
     w[246] = t471;
-    let t472 = p[146] * p[159];
+    let t472 = p[154] * p[167];
     w[247] = t472;
-    let t473 = t1 + (p[38] + p[136]);
+    let t473 = t1 + (p[38] + p[144]);
     w[248] = t473;
     let t474 = t473 * t473;
     let t475 = x[40] - x[7];
@@ -7125,23 +7647,23 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     let t476 = x[41] - x[8];
     w[250] = t476;
     let t477 = t475 * t475 + t476 * t476;
-    let t479 = if t472 != 0.0 { p[160] } else { if t474 < t477 { 1.0 } else { 0.0 } };
+    let t479 = if t472 != 0.0 { p[168] } else { if t474 < t477 { 1.0 } else { 0.0 } };
     w[251] = t479;
     let t480 = x[9] - x[42];
     w[252] = t480;
-    let t481 = p[132] * t475;
+    let t481 = p[140] * t475;
     w[253] = t481;
     let t482 = t480 - t481;
     w[254] = t482;
     let t483 = x[10] - x[43];
     w[255] = t483;
-    let t484 = p[132] * t476;
+    let t484 = p[140] * t476;
     w[256] = t484;
     let t485 = t483 - t484;
     w[257] = t485;
     let t487 = t482 * t482 + t485 * t485;
     let t492 = if t472 != 0.0 {
-        p[161]
+        p[169]
     } else {
         let t486 = t475 * t482 + t476 * t485;
         if t486 < 0.0 {
@@ -7159,7 +7681,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     let t495 = if 1e-12 > t494 { 1e-12 } else { t494 };
     let t496 = 1.0 / t495;
     w[260] = t496;
-    let t497 = p[132] * t496;
+    let t497 = p[140] * t496;
     w[261] = t497;
     let t498: f64 = if t494 < 1e-12 { 1.0 } else { 0.0 };
     w[262] = t498;
@@ -7168,7 +7690,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     let t502 = if t499 != 0.0 {
         0.0
     } else {
-        let t500 = p[132] * t482;
+        let t500 = p[140] * t482;
         t500 + t500
     };
     let t503 = 0.5 / t494;
@@ -7183,7 +7705,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     let t508 = t497 + t482 * t507;
     w[268] = t508;
     let t512 = if t472 != 0.0 {
-        p[162]
+        p[170]
     } else {
         let t510 = t475 * t485 - t476 * t482;
         if 0.0 < t510 { 1.0 } else { 0.0 }
@@ -7303,9 +7825,9 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     w[307] = t579;
     let t580 = p[15] * p[51];
     w[308] = t580;
-    let t581 = p[146] * p[163];
+    let t581 = p[154] * p[171];
     w[309] = t581;
-    let t582 = t1 + (p[47] + p[136]);
+    let t582 = t1 + (p[47] + p[144]);
     w[310] = t582;
     let t583 = t582 * t582;
     let t584 = x[44] - x[7];
@@ -7313,23 +7835,23 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     let t585 = x[45] - x[8];
     w[312] = t585;
     let t586 = t584 * t584 + t585 * t585;
-    let t588 = if t581 != 0.0 { p[164] } else { if t583 < t586 { 1.0 } else { 0.0 } };
+    let t588 = if t581 != 0.0 { p[172] } else { if t583 < t586 { 1.0 } else { 0.0 } };
     w[313] = t588;
     let t589 = x[9] - x[46];
     w[314] = t589;
-    let t590 = p[132] * t584;
+    let t590 = p[140] * t584;
     w[315] = t590;
     let t591 = t589 - t590;
     w[316] = t591;
     let t592 = x[10] - x[47];
     w[317] = t592;
-    let t593 = p[132] * t585;
+    let t593 = p[140] * t585;
     w[318] = t593;
     let t594 = t592 - t593;
     w[319] = t594;
     let t596 = t591 * t591 + t594 * t594;
     let t601 = if t581 != 0.0 {
-        p[165]
+        p[173]
     } else {
         let t595 = t584 * t591 + t585 * t594;
         if t595 < 0.0 {
@@ -7347,7 +7869,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     let t604 = if 1e-12 > t603 { 1e-12 } else { t603 };
     let t605 = 1.0 / t604;
     w[322] = t605;
-    let t606 = p[132] * t605;
+    let t606 = p[140] * t605;
     w[323] = t606;
     let t607: f64 = if t603 < 1e-12 { 1.0 } else { 0.0 };
     w[324] = t607;
@@ -7356,7 +7878,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     let t611 = if t608 != 0.0 {
         0.0
     } else {
-        let t609 = p[132] * t591;
+        let t609 = p[140] * t591;
         t609 + t609
     };
     let t612 = 0.5 / t603;
@@ -7371,7 +7893,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     let t617 = t606 + t591 * t616;
     w[330] = t617;
     let t621 = if t581 != 0.0 {
-        p[166]
+        p[174]
     } else {
         let t619 = t584 * t594 - t585 * t591;
         if 0.0 < t619 { 1.0 } else { 0.0 }
@@ -7491,9 +8013,9 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     w[369] = t688;
     let t689 = p[15] * p[60];
     w[370] = t689;
-    let t690 = p[146] * p[167];
+    let t690 = p[154] * p[175];
     w[371] = t690;
-    let t691 = t1 + (p[56] + p[136]);
+    let t691 = t1 + (p[56] + p[144]);
     w[372] = t691;
     let t692 = t691 * t691;
     let t693 = x[48] - x[7];
@@ -7501,23 +8023,23 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     let t694 = x[49] - x[8];
     w[374] = t694;
     let t695 = t693 * t693 + t694 * t694;
-    let t697 = if t690 != 0.0 { p[168] } else { if t692 < t695 { 1.0 } else { 0.0 } };
+    let t697 = if t690 != 0.0 { p[176] } else { if t692 < t695 { 1.0 } else { 0.0 } };
     w[375] = t697;
     let t698 = x[9] - x[50];
     w[376] = t698;
-    let t699 = p[132] * t693;
+    let t699 = p[140] * t693;
     w[377] = t699;
     let t700 = t698 - t699;
     w[378] = t700;
     let t701 = x[10] - x[51];
     w[379] = t701;
-    let t702 = p[132] * t694;
+    let t702 = p[140] * t694;
     w[380] = t702;
     let t703 = t701 - t702;
     w[381] = t703;
     let t705 = t700 * t700 + t703 * t703;
     let t710 = if t690 != 0.0 {
-        p[169]
+        p[177]
     } else {
         let t704 = t693 * t700 + t694 * t703;
         if t704 < 0.0 {
@@ -7535,7 +8057,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     let t713 = if 1e-12 > t712 { 1e-12 } else { t712 };
     let t714 = 1.0 / t713;
     w[384] = t714;
-    let t715 = p[132] * t714;
+    let t715 = p[140] * t714;
     w[385] = t715;
     let t716: f64 = if t712 < 1e-12 { 1.0 } else { 0.0 };
     w[386] = t716;
@@ -7544,7 +8066,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     let t720 = if t717 != 0.0 {
         0.0
     } else {
-        let t718 = p[132] * t700;
+        let t718 = p[140] * t700;
         t718 + t718
     };
     let t721 = 0.5 / t712;
@@ -7559,7 +8081,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     let t726 = t715 + t700 * t725;
     w[392] = t726;
     let t730 = if t690 != 0.0 {
-        p[170]
+        p[178]
     } else {
         let t728 = t693 * t703 - t694 * t700;
         if 0.0 < t728 { 1.0 } else { 0.0 }
@@ -7820,12 +8342,12 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     let t882 = if t876 != 0.0 { t812 } else { t811 };
     let t883 = t882 - x[7];
     w[450] = t883;
-    let t884 = p[133] * t883;
+    let t884 = p[141] * t883;
     w[451] = t884;
     let t885 = if t879 != 0.0 { t811 } else { t812 };
     let t886 = t885 - x[7];
     w[452] = t886;
-    let t887 = p[133] * t886;
+    let t887 = p[141] * t886;
     w[453] = t887;
     let t888 = t884 - t887;
     let t889 = x[9] - t887;
@@ -7834,13 +8356,13 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     w[455] = t890;
     let t891 = t890 - x[8];
     w[456] = t891;
-    let t892 = p[133] * t891;
+    let t892 = p[141] * t891;
     w[457] = t892;
     let t893 = if t879 != 0.0 { t814 } else { t815 };
     w[458] = t893;
     let t894 = t893 - x[8];
     w[459] = t894;
-    let t895 = p[133] * t894;
+    let t895 = p[141] * t894;
     w[460] = t895;
     let t896 = t892 - t895;
     let t897 = x[10] - t895;
@@ -8064,7 +8586,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     let t1031 = if 1e-12 > t1029 { 1e-12 } else { t1029 };
     let t1032 = 1.0 / t1031;
     w[505] = t1032;
-    let t1033 = p[133] * t1032;
+    let t1033 = p[141] * t1032;
     w[506] = t1033;
     let t1034: f64 = if t1029 < 1e-12 { 1.0 } else { 0.0 };
     w[507] = t1034;
@@ -8078,7 +8600,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         let t1038 = if t1035 != 0.0 {
             0.0
         } else {
-            let t1036 = p[133] * t889;
+            let t1036 = p[141] * t889;
             t1036 + t1036
         };
         t1038 * t1039
@@ -8097,7 +8619,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     let t1051 = if 1e-12 > t1049 { 1e-12 } else { t1049 };
     let t1052 = 1.0 / t1051;
     w[514] = t1052;
-    let t1053 = p[133] * t1052;
+    let t1053 = p[141] * t1052;
     w[515] = t1053;
     let t1054: f64 = if t1049 < 1e-12 { 1.0 } else { 0.0 };
     w[516] = t1054;
@@ -8111,7 +8633,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         let t1058 = if t1055 != 0.0 {
             0.0
         } else {
-            let t1056 = p[133] * t941;
+            let t1056 = p[141] * t941;
             t1056 + t1056
         };
         t1058 * t1059
@@ -8195,27 +8717,27 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     w[536] = t1101;
     let t1102 = if t977 != 0.0 { t1101 } else { 0.0 };
     w[537] = t1102;
-    let t1103 = p[92] - p[90];
-    let t1104 = p[93] - p[91];
+    let t1103 = p[93] - p[91];
+    let t1104 = p[94] - p[92];
     let t1105 = t1103 * t1103 + t1104 * t1104;
     let t1106: f64 = if t1105 < 1e-20 { 1.0 } else { 0.0 };
     w[538] = t1106;
-    let t1107 = p[91] - x[8];
+    let t1107 = p[92] - x[8];
     w[539] = t1107;
-    let t1108 = t1104 * (p[90] - x[7]) - t1103 * t1107;
+    let t1108 = t1104 * (p[91] - x[7]) - t1103 * t1107;
     let t1109: f64 = if t1108 < 0.0 { 1.0 } else { 0.0 };
     let t1110 = if t1106 != 0.0 { 1.0 } else { t1109 };
     let t1114 = if t1110 != 0.0 {
         1.0
     } else {
-        let t1111 = (p[92] - x[7]) * (p[91] - p[93]) - (p[93] - x[8]) * (p[90] - p[92]);
+        let t1111 = (p[93] - x[7]) * (p[92] - p[94]) - (p[94] - x[8]) * (p[91] - p[93]);
         if t1111 < 0.0 { if t1109 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
-    let t1115 = if t1110 != 0.0 { p[92] } else { p[90] };
-    let t1116 = if t1110 != 0.0 { p[90] } else { p[92] };
+    let t1115 = if t1110 != 0.0 { p[93] } else { p[91] };
+    let t1116 = if t1110 != 0.0 { p[91] } else { p[93] };
     let t1117 = t1115 - t1116;
-    let t1118 = if t1110 != 0.0 { p[93] } else { p[91] };
-    let t1119 = if t1110 != 0.0 { p[91] } else { p[93] };
+    let t1118 = if t1110 != 0.0 { p[94] } else { p[92] };
+    let t1119 = if t1110 != 0.0 { p[92] } else { p[94] };
     let t1120 = t1118 - t1119;
     let t1121 = t1117 * t1117 + t1120 * t1120;
     let t1122: f64 = if t1121 < 1e-20 { 1.0 } else { 0.0 };
@@ -8249,7 +8771,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         0.0
     };
     w[543] = t1139;
-    let t1140 = x[7] - p[90];
+    let t1140 = x[7] - p[91];
     w[544] = t1140;
     let t1141 = t1107 * t1107 + t1140 * t1140;
     let t1142 = if 1e-24 > t1141 { 1e-24 } else { t1141 };
@@ -8302,12 +8824,12 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     let t1185 = if t1179 != 0.0 { t1116 } else { t1115 };
     let t1186 = t1185 - x[7];
     w[555] = t1186;
-    let t1187 = p[133] * t1186;
+    let t1187 = p[141] * t1186;
     w[556] = t1187;
     let t1188 = if t1182 != 0.0 { t1115 } else { t1116 };
     let t1189 = t1188 - x[7];
     w[557] = t1189;
-    let t1190 = p[133] * t1189;
+    let t1190 = p[141] * t1189;
     w[558] = t1190;
     let t1191 = t1187 - t1190;
     let t1192 = x[9] - t1190;
@@ -8316,13 +8838,13 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     w[560] = t1193;
     let t1194 = t1193 - x[8];
     w[561] = t1194;
-    let t1195 = p[133] * t1194;
+    let t1195 = p[141] * t1194;
     w[562] = t1195;
     let t1196 = if t1182 != 0.0 { t1118 } else { t1119 };
     w[563] = t1196;
     let t1197 = t1196 - x[8];
     w[564] = t1197;
-    let t1198 = p[133] * t1197;
+    let t1198 = p[141] * t1197;
     w[565] = t1198;
     let t1199 = t1195 - t1198;
     let t1200 = x[10] - t1198;
@@ -8462,7 +8984,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     } else {
         0.0
     };
-    let t1280 = t1279 * (p[15] * p[94]);
+    let t1280 = t1279 * (p[15] * p[95]);
     w[587] = t1280;
     let t1281 = t1129 + t1174 * t1174;
     let t1282 = if 1e-24 > t1281 { 1e-24 } else { t1281 };
@@ -8550,7 +9072,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     let t1334 = if 1e-12 > t1332 { 1e-12 } else { t1332 };
     let t1335 = 1.0 / t1334;
     w[610] = t1335;
-    let t1336 = p[133] * t1335;
+    let t1336 = p[141] * t1335;
     w[611] = t1336;
     let t1337: f64 = if t1332 < 1e-12 { 1.0 } else { 0.0 };
     w[612] = t1337;
@@ -8564,7 +9086,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         let t1341 = if t1338 != 0.0 {
             0.0
         } else {
-            let t1339 = p[133] * t1192;
+            let t1339 = p[141] * t1192;
             t1339 + t1339
         };
         t1341 * t1342
@@ -8583,7 +9105,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     let t1354 = if 1e-12 > t1352 { 1e-12 } else { t1352 };
     let t1355 = 1.0 / t1354;
     w[619] = t1355;
-    let t1356 = p[133] * t1355;
+    let t1356 = p[141] * t1355;
     w[620] = t1356;
     let t1357: f64 = if t1352 < 1e-12 { 1.0 } else { 0.0 };
     w[621] = t1357;
@@ -8597,7 +9119,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         let t1361 = if t1358 != 0.0 {
             0.0
         } else {
-            let t1359 = p[133] * t1244;
+            let t1359 = p[141] * t1244;
             t1359 + t1359
         };
         t1361 * t1362
@@ -8681,29 +9203,30 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     w[641] = t1404;
     let t1405 = if t1280 != 0.0 { t1404 } else { 0.0 };
     w[642] = t1405;
-    let t1406 = p[97] - p[95];
-    let t1407 = p[98] - p[96];
+    let t1406 = p[99] - p[97];
+    let t1407 = p[100] - p[98];
     let t1408 = t1406 * t1406 + t1407 * t1407;
     let t1409: f64 = if t1408 < 1e-20 { 1.0 } else { 0.0 };
     w[643] = t1409;
-    let t1410 = p[96] - x[8];
+    let t1410 = p[98] - x[8];
     w[644] = t1410;
-    let t1411 = t1407 * (p[95] - x[7]) - t1406 * t1410;
+    let t1411 = t1407 * (p[97] - x[7]) - t1406 * t1410;
     let t1412: f64 = if t1411 < 0.0 { 1.0 } else { 0.0 };
     let t1413 = if t1409 != 0.0 { 1.0 } else { t1412 };
     let t1417 = if t1413 != 0.0 {
         1.0
     } else {
-        let t1414 = (p[97] - x[7]) * (p[96] - p[98]) - (p[98] - x[8]) * (p[95] - p[97]);
+        let t1414 = (p[99] - x[7]) * (p[98] - p[100])
+            - (p[100] - x[8]) * (p[97] - p[99]);
         if t1414 < 0.0 { if t1412 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
-    let t1418 = if t1413 != 0.0 { p[97] } else { p[95] };
+    let t1418 = if t1413 != 0.0 { p[99] } else { p[97] };
     w[645] = t1418;
-    let t1419 = if t1413 != 0.0 { p[95] } else { p[97] };
+    let t1419 = if t1413 != 0.0 { p[97] } else { p[99] };
     let t1420 = t1418 - t1419;
-    let t1421 = if t1413 != 0.0 { p[98] } else { p[96] };
+    let t1421 = if t1413 != 0.0 { p[100] } else { p[98] };
     w[646] = t1421;
-    let t1422 = if t1413 != 0.0 { p[96] } else { p[98] };
+    let t1422 = if t1413 != 0.0 { p[98] } else { p[100] };
     let t1423 = t1421 - t1422;
     let t1424 = t1420 * t1420 + t1423 * t1423;
     let t1425: f64 = if t1424 < 1e-20 { 1.0 } else { 0.0 };
@@ -8738,7 +9261,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         0.0
     };
     w[651] = t1442;
-    let t1443 = x[7] - p[95];
+    let t1443 = x[7] - p[97];
     w[652] = t1443;
     let t1444 = t1410 * t1410 + t1443 * t1443;
     w[653] = t1444;
@@ -8794,13 +9317,13 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     let t1488 = if t1482 != 0.0 { t1419 } else { t1418 };
     let t1489 = t1488 - x[7];
     w[666] = t1489;
-    let t1490 = p[133] * t1489;
+    let t1490 = p[141] * t1489;
     w[667] = t1490;
     let t1491 = if t1485 != 0.0 { t1418 } else { t1419 };
     w[668] = t1491;
     let t1492 = t1491 - x[7];
     w[669] = t1492;
-    let t1493 = p[133] * t1492;
+    let t1493 = p[141] * t1492;
     w[670] = t1493;
     let t1494 = t1490 - t1493;
     let t1495 = x[9] - t1493;
@@ -8809,13 +9332,13 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     w[672] = t1496;
     let t1497 = t1496 - x[8];
     w[673] = t1497;
-    let t1498 = p[133] * t1497;
+    let t1498 = p[141] * t1497;
     w[674] = t1498;
     let t1499 = if t1485 != 0.0 { t1421 } else { t1422 };
     w[675] = t1499;
     let t1500 = t1499 - x[8];
     w[676] = t1500;
-    let t1501 = p[133] * t1500;
+    let t1501 = p[141] * t1500;
     w[677] = t1501;
     let t1502 = t1498 - t1501;
     let t1503 = x[10] - t1501;
@@ -8962,7 +9485,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     } else {
         0.0
     };
-    let t1583 = t1582 * (p[15] * p[99]);
+    let t1583 = t1582 * (p[15] * p[101]);
     w[706] = t1583;
     let t1584 = t1432 + t1477 * t1477;
     let t1585 = if 1e-24 > t1584 { 1e-24 } else { t1584 };
@@ -9118,7 +9641,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     let t1637 = if 1e-12 > t1635 { 1e-12 } else { t1635 };
     let t1638 = 1.0 / t1637;
     w[695] = t1638;
-    let t1639 = p[133] * t1638;
+    let t1639 = p[141] * t1638;
     w[715] = t1639;
     let t1640: f64 = if t1635 < 1e-12 { 1.0 } else { 0.0 };
     w[716] = t1640;
@@ -9132,7 +9655,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         let t1644 = if t1641 != 0.0 {
             0.0
         } else {
-            let t1642 = p[133] * t1495;
+            let t1642 = p[141] * t1495;
             t1642 + t1642
         };
         t1644 * t1645
@@ -9151,7 +9674,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     let t1657 = if 1e-12 > t1655 { 1e-12 } else { t1655 };
     let t1658 = 1.0 / t1657;
     w[723] = t1658;
-    let t1659 = p[133] * t1658;
+    let t1659 = p[141] * t1658;
     w[724] = t1659;
     let t1660: f64 = if t1655 < 1e-12 { 1.0 } else { 0.0 };
     w[725] = t1660;
@@ -9165,7 +9688,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         let t1664 = if t1661 != 0.0 {
             0.0
         } else {
-            let t1662 = p[133] * t1547;
+            let t1662 = p[141] * t1547;
             t1662 + t1662
         };
         t1664 * t1665
@@ -9249,28 +9772,28 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     w[745] = t1707;
     let t1708 = if t1583 != 0.0 { t1707 } else { 0.0 };
     w[746] = t1708;
-    let t1709 = p[102] - p[100];
-    let t1710 = p[103] - p[101];
+    let t1709 = p[105] - p[103];
+    let t1710 = p[106] - p[104];
     let t1711 = t1709 * t1709 + t1710 * t1710;
     let t1712: f64 = if t1711 < 1e-20 { 1.0 } else { 0.0 };
     w[747] = t1712;
-    let t1713 = p[101] - x[8];
+    let t1713 = p[104] - x[8];
     w[748] = t1713;
-    let t1714 = t1710 * (p[100] - x[7]) - t1709 * t1713;
+    let t1714 = t1710 * (p[103] - x[7]) - t1709 * t1713;
     let t1715: f64 = if t1714 < 0.0 { 1.0 } else { 0.0 };
     let t1716 = if t1712 != 0.0 { 1.0 } else { t1715 };
     let t1720 = if t1716 != 0.0 {
         1.0
     } else {
-        let t1717 = (p[102] - x[7]) * (p[101] - p[103])
-            - (p[103] - x[8]) * (p[100] - p[102]);
+        let t1717 = (p[105] - x[7]) * (p[104] - p[106])
+            - (p[106] - x[8]) * (p[103] - p[105]);
         if t1717 < 0.0 { if t1715 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
-    let t1721 = if t1716 != 0.0 { p[102] } else { p[100] };
-    let t1722 = if t1716 != 0.0 { p[100] } else { p[102] };
+    let t1721 = if t1716 != 0.0 { p[105] } else { p[103] };
+    let t1722 = if t1716 != 0.0 { p[103] } else { p[105] };
     let t1723 = t1721 - t1722;
-    let t1724 = if t1716 != 0.0 { p[103] } else { p[101] };
-    let t1725 = if t1716 != 0.0 { p[101] } else { p[103] };
+    let t1724 = if t1716 != 0.0 { p[106] } else { p[104] };
+    let t1725 = if t1716 != 0.0 { p[104] } else { p[106] };
     let t1726 = t1724 - t1725;
     let t1727 = t1723 * t1723 + t1726 * t1726;
     let t1728: f64 = if t1727 < 1e-20 { 1.0 } else { 0.0 };
@@ -9304,7 +9827,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         0.0
     };
     w[752] = t1745;
-    let t1746 = x[7] - p[100];
+    let t1746 = x[7] - p[103];
     w[753] = t1746;
     let t1747 = t1713 * t1713 + t1746 * t1746;
     let t1748 = if 1e-24 > t1747 { 1e-24 } else { t1747 };
@@ -9357,12 +9880,12 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     let t1791 = if t1785 != 0.0 { t1722 } else { t1721 };
     let t1792 = t1791 - x[7];
     w[764] = t1792;
-    let t1793 = p[133] * t1792;
+    let t1793 = p[141] * t1792;
     w[765] = t1793;
     let t1794 = if t1788 != 0.0 { t1721 } else { t1722 };
     let t1795 = t1794 - x[7];
     w[766] = t1795;
-    let t1796 = p[133] * t1795;
+    let t1796 = p[141] * t1795;
     w[767] = t1796;
     let t1797 = t1793 - t1796;
     let t1798 = x[9] - t1796;
@@ -9371,13 +9894,13 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     w[769] = t1799;
     let t1800 = t1799 - x[8];
     w[770] = t1800;
-    let t1801 = p[133] * t1800;
+    let t1801 = p[141] * t1800;
     w[771] = t1801;
     let t1802 = if t1788 != 0.0 { t1724 } else { t1725 };
     w[772] = t1802;
     let t1803 = t1802 - x[8];
     w[773] = t1803;
-    let t1804 = p[133] * t1803;
+    let t1804 = p[141] * t1803;
     w[774] = t1804;
     let t1805 = t1801 - t1804;
     let t1806 = x[10] - t1804;
@@ -9517,7 +10040,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     } else {
         0.0
     };
-    let t1886 = t1885 * (p[15] * p[104]);
+    let t1886 = t1885 * (p[15] * p[107]);
     w[796] = t1886;
     let t1887 = t1735 + t1780 * t1780;
     let t1888 = if 1e-24 > t1887 { 1e-24 } else { t1887 };
@@ -9605,7 +10128,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     let t1940 = if 1e-12 > t1938 { 1e-12 } else { t1938 };
     let t1941 = 1.0 / t1940;
     w[819] = t1941;
-    let t1942 = p[133] * t1941;
+    let t1942 = p[141] * t1941;
     w[820] = t1942;
     let t1943: f64 = if t1938 < 1e-12 { 1.0 } else { 0.0 };
     w[821] = t1943;
@@ -9619,7 +10142,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         let t1947 = if t1944 != 0.0 {
             0.0
         } else {
-            let t1945 = p[133] * t1798;
+            let t1945 = p[141] * t1798;
             t1945 + t1945
         };
         t1947 * t1948
@@ -9638,7 +10161,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     let t1960 = if 1e-12 > t1958 { 1e-12 } else { t1958 };
     let t1961 = 1.0 / t1960;
     w[828] = t1961;
-    let t1962 = p[133] * t1961;
+    let t1962 = p[141] * t1961;
     w[829] = t1962;
     let t1963: f64 = if t1958 < 1e-12 { 1.0 } else { 0.0 };
     w[830] = t1963;
@@ -9652,7 +10175,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         let t1967 = if t1964 != 0.0 {
             0.0
         } else {
-            let t1965 = p[133] * t1850;
+            let t1965 = p[141] * t1850;
             t1965 + t1965
         };
         t1967 * t1968
@@ -9738,28 +10261,28 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     w[851] = t2011;
     let t2012 = t798 - x[22] * t1102 - x[23] * t1405 - x[24] * t1708 - x[25] * t2011;
     w[852] = t2012;
-    let t2013 = p[107] - p[105];
-    let t2014 = p[108] - p[106];
+    let t2013 = p[111] - p[109];
+    let t2014 = p[112] - p[110];
     let t2015 = t2013 * t2013 + t2014 * t2014;
     let t2016: f64 = if t2015 < 1e-20 { 1.0 } else { 0.0 };
     w[853] = t2016;
-    let t2017 = p[106] - x[8];
+    let t2017 = p[110] - x[8];
     w[854] = t2017;
-    let t2018 = t2014 * (p[105] - x[7]) - t2013 * t2017;
+    let t2018 = t2014 * (p[109] - x[7]) - t2013 * t2017;
     let t2019: f64 = if t2018 < 0.0 { 1.0 } else { 0.0 };
     let t2020 = if t2016 != 0.0 { 1.0 } else { t2019 };
     let t2024 = if t2020 != 0.0 {
         1.0
     } else {
-        let t2021 = (p[107] - x[7]) * (p[106] - p[108])
-            - (p[108] - x[8]) * (p[105] - p[107]);
+        let t2021 = (p[111] - x[7]) * (p[110] - p[112])
+            - (p[112] - x[8]) * (p[109] - p[111]);
         if t2021 < 0.0 { if t2019 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
-    let t2025 = if t2020 != 0.0 { p[107] } else { p[105] };
-    let t2026 = if t2020 != 0.0 { p[105] } else { p[107] };
+    let t2025 = if t2020 != 0.0 { p[111] } else { p[109] };
+    let t2026 = if t2020 != 0.0 { p[109] } else { p[111] };
     let t2027 = t2025 - t2026;
-    let t2028 = if t2020 != 0.0 { p[108] } else { p[106] };
-    let t2029 = if t2020 != 0.0 { p[106] } else { p[108] };
+    let t2028 = if t2020 != 0.0 { p[112] } else { p[110] };
+    let t2029 = if t2020 != 0.0 { p[110] } else { p[112] };
     let t2030 = t2028 - t2029;
     let t2031 = t2027 * t2027 + t2030 * t2030;
     let t2032: f64 = if t2031 < 1e-20 { 1.0 } else { 0.0 };
@@ -9793,7 +10316,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         0.0
     };
     w[858] = t2049;
-    let t2050 = x[7] - p[105];
+    let t2050 = x[7] - p[109];
     w[859] = t2050;
     let t2051 = t2017 * t2017 + t2050 * t2050;
     let t2052 = if 1e-24 > t2051 { 1e-24 } else { t2051 };
@@ -9846,12 +10369,12 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     let t2095 = if t2089 != 0.0 { t2026 } else { t2025 };
     let t2096 = t2095 - x[7];
     w[870] = t2096;
-    let t2097 = p[133] * t2096;
+    let t2097 = p[141] * t2096;
     w[871] = t2097;
     let t2098 = if t2092 != 0.0 { t2025 } else { t2026 };
     let t2099 = t2098 - x[7];
     w[872] = t2099;
-    let t2100 = p[133] * t2099;
+    let t2100 = p[141] * t2099;
     w[873] = t2100;
     let t2101 = t2097 - t2100;
     let t2102 = x[9] - t2100;
@@ -9860,13 +10383,13 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     w[875] = t2103;
     let t2104 = t2103 - x[8];
     w[876] = t2104;
-    let t2105 = p[133] * t2104;
+    let t2105 = p[141] * t2104;
     w[877] = t2105;
     let t2106 = if t2092 != 0.0 { t2028 } else { t2029 };
     w[878] = t2106;
     let t2107 = t2106 - x[8];
     w[879] = t2107;
-    let t2108 = p[133] * t2107;
+    let t2108 = p[141] * t2107;
     w[880] = t2108;
     let t2109 = t2105 - t2108;
     let t2110 = x[10] - t2108;
@@ -10006,7 +10529,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     } else {
         0.0
     };
-    let t2190 = t2189 * (p[15] * p[109]);
+    let t2190 = t2189 * (p[15] * p[113]);
     w[902] = t2190;
     let t2191 = t2039 + t2084 * t2084;
     let t2192 = if 1e-24 > t2191 { 1e-24 } else { t2191 };
@@ -10094,7 +10617,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     let t2244 = if 1e-12 > t2242 { 1e-12 } else { t2242 };
     let t2245 = 1.0 / t2244;
     w[925] = t2245;
-    let t2246 = p[133] * t2245;
+    let t2246 = p[141] * t2245;
     w[926] = t2246;
     let t2247: f64 = if t2242 < 1e-12 { 1.0 } else { 0.0 };
     w[927] = t2247;
@@ -10108,7 +10631,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         let t2251 = if t2248 != 0.0 {
             0.0
         } else {
-            let t2249 = p[133] * t2102;
+            let t2249 = p[141] * t2102;
             t2249 + t2249
         };
         t2251 * t2252
@@ -10127,7 +10650,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     let t2264 = if 1e-12 > t2262 { 1e-12 } else { t2262 };
     let t2265 = 1.0 / t2264;
     w[934] = t2265;
-    let t2266 = p[133] * t2265;
+    let t2266 = p[141] * t2265;
     w[935] = t2266;
     let t2267: f64 = if t2262 < 1e-12 { 1.0 } else { 0.0 };
     w[936] = t2267;
@@ -10141,7 +10664,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         let t2271 = if t2268 != 0.0 {
             0.0
         } else {
-            let t2269 = p[133] * t2154;
+            let t2269 = p[141] * t2154;
             t2269 + t2269
         };
         t2271 * t2272
@@ -10225,31 +10748,31 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     w[956] = t2314;
     let t2315 = if t2190 != 0.0 { t2314 } else { 0.0 };
     w[957] = t2315;
-    let t2316 = p[112] - p[110];
-    let t2317 = p[113] - p[111];
+    let t2316 = p[117] - p[115];
+    let t2317 = p[118] - p[116];
     let t2318 = t2316 * t2316 + t2317 * t2317;
     let t2319: f64 = if t2318 < 1e-20 { 1.0 } else { 0.0 };
     w[958] = t2319;
-    let t2320 = p[111] - x[8];
+    let t2320 = p[116] - x[8];
     w[959] = t2320;
-    let t2321 = t2317 * (p[110] - x[7]) - t2316 * t2320;
+    let t2321 = t2317 * (p[115] - x[7]) - t2316 * t2320;
     let t2322: f64 = if t2321 < 0.0 { 1.0 } else { 0.0 };
     let t2323 = if t2319 != 0.0 { 1.0 } else { t2322 };
     let t2327 = if t2323 != 0.0 {
         1.0
     } else {
-        let t2324 = (p[112] - x[7]) * (p[111] - p[113])
-            - (p[113] - x[8]) * (p[110] - p[112]);
+        let t2324 = (p[117] - x[7]) * (p[116] - p[118])
+            - (p[118] - x[8]) * (p[115] - p[117]);
         if t2324 < 0.0 { if t2322 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
     w[960] = t2327;
-    let t2328 = if t2323 != 0.0 { p[112] } else { p[110] };
+    let t2328 = if t2323 != 0.0 { p[117] } else { p[115] };
     w[961] = t2328;
-    let t2329 = if t2323 != 0.0 { p[110] } else { p[112] };
+    let t2329 = if t2323 != 0.0 { p[115] } else { p[117] };
     let t2330 = t2328 - t2329;
-    let t2331 = if t2323 != 0.0 { p[113] } else { p[111] };
+    let t2331 = if t2323 != 0.0 { p[118] } else { p[116] };
     w[962] = t2331;
-    let t2332 = if t2323 != 0.0 { p[111] } else { p[113] };
+    let t2332 = if t2323 != 0.0 { p[116] } else { p[118] };
     let t2333 = t2331 - t2332;
     let t2334 = t2330 * t2330 + t2333 * t2333;
     let t2335: f64 = if t2334 < 1e-20 { 1.0 } else { 0.0 };
@@ -10286,7 +10809,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         0.0
     };
     w[969] = t2352;
-    let t2353 = x[7] - p[110];
+    let t2353 = x[7] - p[115];
     w[970] = t2353;
     let t2354 = t2320 * t2320 + t2353 * t2353;
     w[971] = t2354;
@@ -10345,13 +10868,13 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     w[986] = t2398;
     let t2399 = t2398 - x[7];
     w[987] = t2399;
-    let t2400 = p[133] * t2399;
+    let t2400 = p[141] * t2399;
     w[988] = t2400;
     let t2401 = if t2395 != 0.0 { t2328 } else { t2329 };
     w[989] = t2401;
     let t2402 = t2401 - x[7];
     w[990] = t2402;
-    let t2403 = p[133] * t2402;
+    let t2403 = p[141] * t2402;
     w[991] = t2403;
     let t2404 = t2400 - t2403;
     w[992] = t2404;
@@ -10361,13 +10884,13 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     w[994] = t2406;
     let t2407 = t2406 - x[8];
     w[995] = t2407;
-    let t2408 = p[133] * t2407;
+    let t2408 = p[141] * t2407;
     w[996] = t2408;
     let t2409 = if t2395 != 0.0 { t2331 } else { t2332 };
     w[997] = t2409;
     let t2410 = t2409 - x[8];
     w[998] = t2410;
-    let t2411 = p[133] * t2410;
+    let t2411 = p[141] * t2410;
     w[999] = t2411;
     let t2412 = t2408 - t2411;
     w[1000] = t2412;
@@ -10672,7 +11195,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     } else {
         0.0
     };
-    let t2493 = t2492 * (p[15] * p[114]);
+    let t2493 = t2492 * (p[15] * p[119]);
     w[435] = t2493;
     let t2494 = t2342 + t2387 * t2387;
     let t2495 = if 1e-24 > t2494 { 1e-24 } else { t2494 };
@@ -10760,7 +11283,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     let t2547 = if 1e-12 > t2545 { 1e-12 } else { t2545 };
     let t2548 = 1.0 / t2547;
     w[1015] = t2548;
-    let t2549 = p[133] * t2548;
+    let t2549 = p[141] * t2548;
     w[1016] = t2549;
     let t2550: f64 = if t2545 < 1e-12 { 1.0 } else { 0.0 };
     w[1017] = t2550;
@@ -10774,7 +11297,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         let t2554 = if t2551 != 0.0 {
             0.0
         } else {
-            let t2552 = p[133] * t2405;
+            let t2552 = p[141] * t2405;
             t2552 + t2552
         };
         t2554 * t2555
@@ -10793,7 +11316,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     let t2567 = if 1e-12 > t2565 { 1e-12 } else { t2565 };
     let t2568 = 1.0 / t2567;
     w[1024] = t2568;
-    let t2569 = p[133] * t2568;
+    let t2569 = p[141] * t2568;
     w[1025] = t2569;
     let t2570: f64 = if t2565 < 1e-12 { 1.0 } else { 0.0 };
     w[1026] = t2570;
@@ -10807,7 +11330,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         let t2574 = if t2571 != 0.0 {
             0.0
         } else {
-            let t2572 = p[133] * t2457;
+            let t2572 = p[141] * t2457;
             t2572 + t2572
         };
         t2574 * t2575
@@ -10891,28 +11414,28 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     w[1046] = t2617;
     let t2618 = if t2493 != 0.0 { t2617 } else { 0.0 };
     w[1047] = t2618;
-    let t2619 = p[117] - p[115];
-    let t2620 = p[118] - p[116];
+    let t2619 = p[123] - p[121];
+    let t2620 = p[124] - p[122];
     let t2621 = t2619 * t2619 + t2620 * t2620;
     let t2622: f64 = if t2621 < 1e-20 { 1.0 } else { 0.0 };
     w[1048] = t2622;
-    let t2623 = p[116] - x[8];
+    let t2623 = p[122] - x[8];
     w[1049] = t2623;
-    let t2624 = t2620 * (p[115] - x[7]) - t2619 * t2623;
+    let t2624 = t2620 * (p[121] - x[7]) - t2619 * t2623;
     let t2625: f64 = if t2624 < 0.0 { 1.0 } else { 0.0 };
     let t2626 = if t2622 != 0.0 { 1.0 } else { t2625 };
     let t2630 = if t2626 != 0.0 {
         1.0
     } else {
-        let t2627 = (p[117] - x[7]) * (p[116] - p[118])
-            - (p[118] - x[8]) * (p[115] - p[117]);
+        let t2627 = (p[123] - x[7]) * (p[122] - p[124])
+            - (p[124] - x[8]) * (p[121] - p[123]);
         if t2627 < 0.0 { if t2625 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
-    let t2631 = if t2626 != 0.0 { p[117] } else { p[115] };
-    let t2632 = if t2626 != 0.0 { p[115] } else { p[117] };
+    let t2631 = if t2626 != 0.0 { p[123] } else { p[121] };
+    let t2632 = if t2626 != 0.0 { p[121] } else { p[123] };
     let t2633 = t2631 - t2632;
-    let t2634 = if t2626 != 0.0 { p[118] } else { p[116] };
-    let t2635 = if t2626 != 0.0 { p[116] } else { p[118] };
+    let t2634 = if t2626 != 0.0 { p[124] } else { p[122] };
+    let t2635 = if t2626 != 0.0 { p[122] } else { p[124] };
     let t2636 = t2634 - t2635;
     let t2637 = t2633 * t2633 + t2636 * t2636;
     let t2638: f64 = if t2637 < 1e-20 { 1.0 } else { 0.0 };
@@ -10946,7 +11469,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         0.0
     };
     w[1053] = t2655;
-    let t2656 = x[7] - p[115];
+    let t2656 = x[7] - p[121];
     w[1054] = t2656;
     let t2657 = t2623 * t2623 + t2656 * t2656;
     let t2658 = if 1e-24 > t2657 { 1e-24 } else { t2657 };
@@ -10999,12 +11522,12 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     let t2701 = if t2695 != 0.0 { t2632 } else { t2631 };
     let t2702 = t2701 - x[7];
     w[1065] = t2702;
-    let t2703 = p[133] * t2702;
+    let t2703 = p[141] * t2702;
     w[1066] = t2703;
     let t2704 = if t2698 != 0.0 { t2631 } else { t2632 };
     let t2705 = t2704 - x[7];
     w[1067] = t2705;
-    let t2706 = p[133] * t2705;
+    let t2706 = p[141] * t2705;
     w[1068] = t2706;
     let t2707 = t2703 - t2706;
     let t2708 = x[9] - t2706;
@@ -11013,13 +11536,13 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     w[1070] = t2709;
     let t2710 = t2709 - x[8];
     w[1071] = t2710;
-    let t2711 = p[133] * t2710;
+    let t2711 = p[141] * t2710;
     w[1072] = t2711;
     let t2712 = if t2698 != 0.0 { t2634 } else { t2635 };
     w[1073] = t2712;
     let t2713 = t2712 - x[8];
     w[1074] = t2713;
-    let t2714 = p[133] * t2713;
+    let t2714 = p[141] * t2713;
     w[1075] = t2714;
     let t2715 = t2711 - t2714;
     let t2716 = x[10] - t2714;
@@ -11159,7 +11682,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     } else {
         0.0
     };
-    let t2796 = t2795 * (p[15] * p[119]);
+    let t2796 = t2795 * (p[15] * p[125]);
     w[1097] = t2796;
     let t2797 = t2645 + t2690 * t2690;
     let t2798 = if 1e-24 > t2797 { 1e-24 } else { t2797 };
@@ -11247,7 +11770,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     let t2850 = if 1e-12 > t2848 { 1e-12 } else { t2848 };
     let t2851 = 1.0 / t2850;
     w[1120] = t2851;
-    let t2852 = p[133] * t2851;
+    let t2852 = p[141] * t2851;
     w[1121] = t2852;
     let t2853: f64 = if t2848 < 1e-12 { 1.0 } else { 0.0 };
     w[1122] = t2853;
@@ -11261,7 +11784,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         let t2857 = if t2854 != 0.0 {
             0.0
         } else {
-            let t2855 = p[133] * t2708;
+            let t2855 = p[141] * t2708;
             t2855 + t2855
         };
         t2857 * t2858
@@ -11280,7 +11803,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     let t2870 = if 1e-12 > t2868 { 1e-12 } else { t2868 };
     let t2871 = 1.0 / t2870;
     w[1129] = t2871;
-    let t2872 = p[133] * t2871;
+    let t2872 = p[141] * t2871;
     w[1130] = t2872;
     let t2873: f64 = if t2868 < 1e-12 { 1.0 } else { 0.0 };
     w[1131] = t2873;
@@ -11294,7 +11817,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         let t2877 = if t2874 != 0.0 {
             0.0
         } else {
-            let t2875 = p[133] * t2760;
+            let t2875 = p[141] * t2760;
             t2875 + t2875
         };
         t2877 * t2878
@@ -11378,28 +11901,28 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     w[1151] = t2920;
     let t2921 = if t2796 != 0.0 { t2920 } else { 0.0 };
     w[1152] = t2921;
-    let t2922 = p[122] - p[120];
-    let t2923 = p[123] - p[121];
+    let t2922 = p[129] - p[127];
+    let t2923 = p[130] - p[128];
     let t2924 = t2922 * t2922 + t2923 * t2923;
     let t2925: f64 = if t2924 < 1e-20 { 1.0 } else { 0.0 };
     w[1153] = t2925;
-    let t2926 = p[121] - x[8];
+    let t2926 = p[128] - x[8];
     w[1154] = t2926;
-    let t2927 = t2923 * (p[120] - x[7]) - t2922 * t2926;
+    let t2927 = t2923 * (p[127] - x[7]) - t2922 * t2926;
     let t2928: f64 = if t2927 < 0.0 { 1.0 } else { 0.0 };
     let t2929 = if t2925 != 0.0 { 1.0 } else { t2928 };
     let t2933 = if t2929 != 0.0 {
         1.0
     } else {
-        let t2930 = (p[122] - x[7]) * (p[121] - p[123])
-            - (p[123] - x[8]) * (p[120] - p[122]);
+        let t2930 = (p[129] - x[7]) * (p[128] - p[130])
+            - (p[130] - x[8]) * (p[127] - p[129]);
         if t2930 < 0.0 { if t2928 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
-    let t2934 = if t2929 != 0.0 { p[122] } else { p[120] };
-    let t2935 = if t2929 != 0.0 { p[120] } else { p[122] };
+    let t2934 = if t2929 != 0.0 { p[129] } else { p[127] };
+    let t2935 = if t2929 != 0.0 { p[127] } else { p[129] };
     let t2936 = t2934 - t2935;
-    let t2937 = if t2929 != 0.0 { p[123] } else { p[121] };
-    let t2938 = if t2929 != 0.0 { p[121] } else { p[123] };
+    let t2937 = if t2929 != 0.0 { p[130] } else { p[128] };
+    let t2938 = if t2929 != 0.0 { p[128] } else { p[130] };
     let t2939 = t2937 - t2938;
     let t2940 = t2936 * t2936 + t2939 * t2939;
     let t2941: f64 = if t2940 < 1e-20 { 1.0 } else { 0.0 };
@@ -11433,7 +11956,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         0.0
     };
     w[1158] = t2958;
-    let t2959 = x[7] - p[120];
+    let t2959 = x[7] - p[127];
     w[1159] = t2959;
     let t2960 = t2926 * t2926 + t2959 * t2959;
     let t2961 = if 1e-24 > t2960 { 1e-24 } else { t2960 };
@@ -11486,12 +12009,12 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     let t3004 = if t2998 != 0.0 { t2935 } else { t2934 };
     let t3005 = t3004 - x[7];
     w[1170] = t3005;
-    let t3006 = p[133] * t3005;
+    let t3006 = p[141] * t3005;
     w[1171] = t3006;
     let t3007 = if t3001 != 0.0 { t2934 } else { t2935 };
     let t3008 = t3007 - x[7];
     w[1172] = t3008;
-    let t3009 = p[133] * t3008;
+    let t3009 = p[141] * t3008;
     w[1173] = t3009;
     let t3010 = t3006 - t3009;
     let t3011 = x[9] - t3009;
@@ -11500,13 +12023,13 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     w[1175] = t3012;
     let t3013 = t3012 - x[8];
     w[1176] = t3013;
-    let t3014 = p[133] * t3013;
+    let t3014 = p[141] * t3013;
     w[1177] = t3014;
     let t3015 = if t3001 != 0.0 { t2937 } else { t2938 };
     w[1178] = t3015;
     let t3016 = t3015 - x[8];
     w[1179] = t3016;
-    let t3017 = p[133] * t3016;
+    let t3017 = p[141] * t3016;
     w[1180] = t3017;
     let t3018 = t3014 - t3017;
     let t3019 = x[10] - t3017;
@@ -11646,7 +12169,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     } else {
         0.0
     };
-    let t3099 = t3098 * (p[15] * p[124]);
+    let t3099 = t3098 * (p[15] * p[131]);
     w[1202] = t3099;
     let t3100 = t2948 + t2993 * t2993;
     let t3101 = if 1e-24 > t3100 { 1e-24 } else { t3100 };
@@ -11734,7 +12257,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     let t3153 = if 1e-12 > t3151 { 1e-12 } else { t3151 };
     let t3154 = 1.0 / t3153;
     w[1225] = t3154;
-    let t3155 = p[133] * t3154;
+    let t3155 = p[141] * t3154;
     w[1226] = t3155;
     let t3156: f64 = if t3151 < 1e-12 { 1.0 } else { 0.0 };
     w[1227] = t3156;
@@ -11748,7 +12271,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         let t3160 = if t3157 != 0.0 {
             0.0
         } else {
-            let t3158 = p[133] * t3011;
+            let t3158 = p[141] * t3011;
             t3158 + t3158
         };
         t3160 * t3161
@@ -11767,7 +12290,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     let t3173 = if 1e-12 > t3171 { 1e-12 } else { t3171 };
     let t3174 = 1.0 / t3173;
     w[1234] = t3174;
-    let t3175 = p[133] * t3174;
+    let t3175 = p[141] * t3174;
     w[1235] = t3175;
     let t3176: f64 = if t3171 < 1e-12 { 1.0 } else { 0.0 };
     w[1236] = t3176;
@@ -11781,7 +12304,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         let t3180 = if t3177 != 0.0 {
             0.0
         } else {
-            let t3178 = p[133] * t3063;
+            let t3178 = p[141] * t3063;
             t3178 + t3178
         };
         t3180 * t3181
@@ -11874,7 +12397,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     let t3232 = if t32 != 0.0 {
         0.0
     } else {
-        let t3230 = p[132] * t17;
+        let t3230 = p[140] * t17;
         t3230 + t3230
     };
     let t3233 = t3232 * t36;
@@ -11932,7 +12455,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     let t3268 = if t280 != 0.0 {
         0.0
     } else {
-        let t3266 = p[132] * t266;
+        let t3266 = p[140] * t266;
         t3266 + t3266
     };
     let t3269 = t3268 * t284;
@@ -11996,7 +12519,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     let t3305 = if t390 != 0.0 {
         0.0
     } else {
-        let t3303 = p[132] * t376;
+        let t3303 = p[140] * t376;
         t3303 + t3303
     };
     let t3306 = t3305 * t394;
@@ -12787,7 +13310,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     let t3341 = if t499 != 0.0 {
         0.0
     } else {
-        let t3339 = p[132] * t485;
+        let t3339 = p[140] * t485;
         t3339 + t3339
     };
     let t3342 = t3341 * t503;
@@ -12849,7 +13372,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     let t3377 = if t608 != 0.0 {
         0.0
     } else {
-        let t3375 = p[132] * t594;
+        let t3375 = p[140] * t594;
         t3375 + t3375
     };
     let t3378 = t3377 * t612;
@@ -12911,7 +13434,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     let t3413 = if t717 != 0.0 {
         0.0
     } else {
-        let t3411 = p[132] * t703;
+        let t3411 = p[140] * t703;
         t3411 + t3411
     };
     let t3414 = t3413 * t721;
@@ -13013,7 +13536,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         let t3474 = if t1035 != 0.0 {
             0.0
         } else {
-            let t3472 = p[133] * t897;
+            let t3472 = p[141] * t897;
             t3472 + t3472
         };
         t3474 * t1039
@@ -13028,7 +13551,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         let t3483 = if t1055 != 0.0 {
             0.0
         } else {
-            let t3481 = p[133] * t943;
+            let t3481 = p[141] * t943;
             t3481 + t3481
         };
         t3483 * t1059
@@ -13109,7 +13632,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         let t3527 = if t1298 != 0.0 {
             0.0
         } else {
-            let t3525 = x[8] - p[91];
+            let t3525 = x[8] - p[92];
             t3525 + t3525
         };
         t3527 * t1301
@@ -13137,7 +13660,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         let t3545 = if t1338 != 0.0 {
             0.0
         } else {
-            let t3543 = p[133] * t1200;
+            let t3543 = p[141] * t1200;
             t3543 + t3543
         };
         t3545 * t1342
@@ -13152,7 +13675,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         let t3554 = if t1358 != 0.0 {
             0.0
         } else {
-            let t3552 = p[133] * t1246;
+            let t3552 = p[141] * t1246;
             t3552 + t3552
         };
         t3554 * t1362
@@ -13233,7 +13756,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         let t3598 = if t1601 != 0.0 {
             0.0
         } else {
-            let t3596 = x[8] - p[96];
+            let t3596 = x[8] - p[98];
             t3596 + t3596
         };
         t3598 * t1604
@@ -13261,7 +13784,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         let t3616 = if t1641 != 0.0 {
             0.0
         } else {
-            let t3614 = p[133] * t1503;
+            let t3614 = p[141] * t1503;
             t3614 + t3614
         };
         t3616 * t1645
@@ -13276,7 +13799,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         let t3625 = if t1661 != 0.0 {
             0.0
         } else {
-            let t3623 = p[133] * t1549;
+            let t3623 = p[141] * t1549;
             t3623 + t3623
         };
         t3625 * t1665
@@ -13357,7 +13880,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         let t3669 = if t1904 != 0.0 {
             0.0
         } else {
-            let t3667 = x[8] - p[101];
+            let t3667 = x[8] - p[104];
             t3667 + t3667
         };
         t3669 * t1907
@@ -13385,7 +13908,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         let t3687 = if t1944 != 0.0 {
             0.0
         } else {
-            let t3685 = p[133] * t1806;
+            let t3685 = p[141] * t1806;
             t3685 + t3685
         };
         t3687 * t1948
@@ -13400,7 +13923,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         let t3696 = if t1964 != 0.0 {
             0.0
         } else {
-            let t3694 = p[133] * t1852;
+            let t3694 = p[141] * t1852;
             t3694 + t3694
         };
         t3696 * t1968
@@ -13482,7 +14005,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         let t3741 = if t2208 != 0.0 {
             0.0
         } else {
-            let t3739 = x[8] - p[106];
+            let t3739 = x[8] - p[110];
             t3739 + t3739
         };
         t3741 * t2211
@@ -13510,7 +14033,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         let t3759 = if t2248 != 0.0 {
             0.0
         } else {
-            let t3757 = p[133] * t2110;
+            let t3757 = p[141] * t2110;
             t3757 + t3757
         };
         t3759 * t2252
@@ -13525,7 +14048,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         let t3768 = if t2268 != 0.0 {
             0.0
         } else {
-            let t3766 = p[133] * t2156;
+            let t3766 = p[141] * t2156;
             t3766 + t3766
         };
         t3768 * t2272
@@ -13606,7 +14129,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         let t3812 = if t2511 != 0.0 {
             0.0
         } else {
-            let t3810 = x[8] - p[111];
+            let t3810 = x[8] - p[116];
             t3810 + t3810
         };
         t3812 * t2514
@@ -13634,7 +14157,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         let t3830 = if t2551 != 0.0 {
             0.0
         } else {
-            let t3828 = p[133] * t2413;
+            let t3828 = p[141] * t2413;
             t3828 + t3828
         };
         t3830 * t2555
@@ -13649,7 +14172,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         let t3839 = if t2571 != 0.0 {
             0.0
         } else {
-            let t3837 = p[133] * t2459;
+            let t3837 = p[141] * t2459;
             t3837 + t3837
         };
         t3839 * t2575
@@ -13730,7 +14253,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         let t3883 = if t2814 != 0.0 {
             0.0
         } else {
-            let t3881 = x[8] - p[116];
+            let t3881 = x[8] - p[122];
             t3881 + t3881
         };
         t3883 * t2817
@@ -13758,7 +14281,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         let t3901 = if t2854 != 0.0 {
             0.0
         } else {
-            let t3899 = p[133] * t2716;
+            let t3899 = p[141] * t2716;
             t3899 + t3899
         };
         t3901 * t2858
@@ -13773,7 +14296,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         let t3910 = if t2874 != 0.0 {
             0.0
         } else {
-            let t3908 = p[133] * t2762;
+            let t3908 = p[141] * t2762;
             t3908 + t3908
         };
         t3910 * t2878
@@ -13854,7 +14377,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         let t3954 = if t3117 != 0.0 {
             0.0
         } else {
-            let t3952 = x[8] - p[121];
+            let t3952 = x[8] - p[128];
             t3952 + t3952
         };
         t3954 * t3120
@@ -13882,7 +14405,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         let t3972 = if t3157 != 0.0 {
             0.0
         } else {
-            let t3970 = p[133] * t3019;
+            let t3970 = p[141] * t3019;
             t3970 + t3970
         };
         t3972 * t3161
@@ -13897,7 +14420,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         let t3981 = if t3177 != 0.0 {
             0.0
         } else {
-            let t3979 = p[133] * t3065;
+            let t3979 = p[141] * t3065;
             t3979 + t3979
         };
         t3981 * t3181
@@ -20075,7 +20598,7 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     let t6721 = if t689 != 0.0 { t6720 } else { 0.0 };
     w[800] = t6721;
     out[93] = -(x[21] * t6721);
-    out[94] = p[135] * 2.0;
+    out[94] = p[143] * 2.0;
     let t6722: f64 = if p[15] != 0.0 { 1.0 } else { 0.0 };
     w[801] = t6722;
     out[95] = -t6722;
@@ -20094,9 +20617,9 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     let t6727: f64 = if t689 != 0.0 { 1.0 } else { 0.0 };
     w[810] = t6727;
     out[100] = -t6727;
-    let t6728 = p[146] * p[171];
+    let t6728 = p[154] * p[179];
     w[811] = t6728;
-    let t6729 = p[132] * t2 - t26;
+    let t6729 = p[140] * t2 - t26;
     let t6732 = t11 * t6343 + t15 * t4624;
     let t6736 = 4.0 * t2 - t73;
     let t6744 = if t8 != 0.0 {
@@ -20104,13 +20627,13 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     } else {
         t4629 * t6736
     };
-    let t6745 = x[9] + p[134] * t6744;
+    let t6745 = x[9] + p[142] * t6744;
     let t6750 = if t8 != 0.0 {
         if t24 != 0.0 { t6340 * t6729 } else { t4624 * t6732 - t15 }
     } else {
         t6348 * t6736
     };
-    let t6751 = x[10] + p[134] * t6750;
+    let t6751 = x[10] + p[142] * t6750;
     let t6759 = if p[15] != 0.0 {
         let t6730 = -t37;
         let t6733 = t11 * t5452 + t15 * t67;
@@ -20133,8 +20656,8 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         } else {
             t6736 * t5457 + t6348 * t6737
         };
-        let t6757 = t4632 * (p[134] * t6739) + t6745 * t109
-            + (t6751 * t5458 + t6349 * (p[134] * t6756));
+        let t6757 = t4632 * (p[142] * t6739) + t6745 * t109
+            + (t6751 * t5458 + t6349 * (p[142] * t6756));
         -t6757
     } else {
         0.0
@@ -20142,7 +20665,7 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     let t6760 = t6759 + (x[13] * t110 + x[14] * t5459);
     w[812] = t6760;
     out[102] = if t6728 != 0.0 {
-        if p[172] != 0.0 { t6760 } else { 0.0 }
+        if p[180] != 0.0 { t6760 } else { 0.0 }
     } else {
         x[16] * t6760
     };
@@ -20168,8 +20691,8 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         } else {
             t6736 * t5469 + t6348 * t6768
         };
-        let t6776 = t4632 * (p[134] * t6770) + t6745 * t145
-            + (t6751 * t5470 + t6349 * (p[134] * t6775));
+        let t6776 = t4632 * (p[142] * t6770) + t6745 * t145
+            + (t6751 * t5470 + t6349 * (p[142] * t6775));
         -t6776
     } else {
         0.0
@@ -20177,7 +20700,7 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     let t6779 = t6778 + (x[13] * t146 + x[14] * t5471);
     w[814] = t6779;
     out[103] = if t6728 != 0.0 {
-        if p[172] != 0.0 { t6779 } else { 0.0 }
+        if p[180] != 0.0 { t6779 } else { 0.0 }
     } else {
         x[16] * t6779
     };
@@ -20195,8 +20718,8 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         } else {
             t6736 * t5475 + t6348 * t6787
         };
-        let t6795 = t4632 * (p[134] * t6789) + t6745 * t172
-            + (t6751 * t5476 + t6349 * (p[134] * t6794));
+        let t6795 = t4632 * (p[142] * t6789) + t6745 * t172
+            + (t6751 * t5476 + t6349 * (p[142] * t6794));
         -t6795
     } else {
         0.0
@@ -20204,7 +20727,7 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     let t6798 = t6797 + (x[13] * t173 + x[14] * t5477);
     w[815] = t6798;
     out[104] = if t6728 != 0.0 {
-        if p[172] != 0.0 { t6798 } else { 0.0 }
+        if p[180] != 0.0 { t6798 } else { 0.0 }
     } else {
         x[16] * t6798
     };
@@ -20222,8 +20745,8 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         } else {
             t6736 * t5481 + t6348 * t6806
         };
-        let t6814 = t4632 * (p[134] * t6808) + t6745 * t196
-            + (t6751 * t5482 + t6349 * (p[134] * t6813));
+        let t6814 = t4632 * (p[142] * t6808) + t6745 * t196
+            + (t6751 * t5482 + t6349 * (p[142] * t6813));
         -t6814
     } else {
         0.0
@@ -20231,7 +20754,7 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     let t6817 = t6816 + (x[13] * t197 + x[14] * t5483);
     w[816] = t6817;
     out[105] = if t6728 != 0.0 {
-        if p[172] != 0.0 { t6817 } else { 0.0 }
+        if p[180] != 0.0 { t6817 } else { 0.0 }
     } else {
         x[16] * t6817
     };
@@ -20257,8 +20780,8 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         } else {
             t6736 * t5493 + t6348 * t6825
         };
-        let t6833 = t4632 * (p[134] * t6827) + t6745 * t250
-            + (t6751 * t5494 + t6349 * (p[134] * t6832));
+        let t6833 = t4632 * (p[142] * t6827) + t6745 * t250
+            + (t6751 * t5494 + t6349 * (p[142] * t6832));
         -t6833
     } else {
         0.0
@@ -20266,7 +20789,7 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     let t6836 = t6835 + (x[13] * t251 + x[14] * t5495);
     w[817] = t6836;
     out[106] = if t6728 != 0.0 {
-        if p[172] != 0.0 { t6836 } else { 0.0 }
+        if p[180] != 0.0 { t6836 } else { 0.0 }
     } else {
         x[16] * t6836
     };
@@ -20292,8 +20815,8 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         } else {
             t6736 * t5812 + t6348 * t6844
         };
-        let t6852 = t4632 * (p[134] * t6846) + t6745 * t3264
-            + (t6751 * t5813 + t6349 * (p[134] * t6851));
+        let t6852 = t4632 * (p[142] * t6846) + t6745 * t3264
+            + (t6751 * t5813 + t6349 * (p[142] * t6851));
         -t6852
     } else {
         0.0
@@ -20301,7 +20824,7 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     let t6855 = t6854 + (x[13] * t3265 + x[14] * t5814);
     w[818] = t6855;
     out[107] = if t6728 != 0.0 {
-        if p[172] != 0.0 { t6855 } else { 0.0 }
+        if p[180] != 0.0 { t6855 } else { 0.0 }
     } else {
         x[16] * t6855
     };
@@ -20319,8 +20842,8 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         } else {
             t6736 * t6105 + t6348 * t6862
         };
-        let t6870 = t4632 * (1.0 + p[134] * t6864) + t6745 * t4034
-            + (t6751 * t6106 + t6349 * (p[134] * t6869));
+        let t6870 = t4632 * (1.0 + p[142] * t6864) + t6745 * t4034
+            + (t6751 * t6106 + t6349 * (p[142] * t6869));
         -t6870
     } else {
         0.0
@@ -20328,7 +20851,7 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     let t6873 = t6872 + (x[13] * t4035 + x[14] * t6107);
     w[819] = t6873;
     out[108] = if t6728 != 0.0 {
-        if p[172] != 0.0 { t6873 } else { 0.0 }
+        if p[180] != 0.0 { t6873 } else { 0.0 }
     } else {
         x[16] * t6873
     };
@@ -20345,8 +20868,8 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         } else {
             t6736 * t6224 + t6348 * t6879
         };
-        let t6887 = t4632 * (p[134] * t6881) + t6745 * t4335
-            + (t6751 * t6225 + t6349 * (1.0 + p[134] * t6886));
+        let t6887 = t4632 * (p[142] * t6881) + t6745 * t4335
+            + (t6751 * t6225 + t6349 * (1.0 + p[142] * t6886));
         -t6887
     } else {
         0.0
@@ -20354,34 +20877,34 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     let t6890 = t6889 + (x[13] * t4336 + x[14] * t6226);
     w[820] = t6890;
     out[109] = if t6728 != 0.0 {
-        if p[172] != 0.0 { t6890 } else { 0.0 }
+        if p[180] != 0.0 { t6890 } else { 0.0 }
     } else {
         x[16] * t6890
     };
     out[110] = if t6728 != 0.0 {
-        if p[172] != 0.0 { t4633 } else { 0.0 }
+        if p[180] != 0.0 { t4633 } else { 0.0 }
     } else {
         x[16] * t4633
     };
     out[111] = if t6728 != 0.0 {
-        if p[172] != 0.0 { t6350 } else { 0.0 }
+        if p[180] != 0.0 { t6350 } else { 0.0 }
     } else {
         x[16] * t6350
     };
     out[112] = if t6728 != 0.0 {
-        if p[172] != 0.0 { t6722 } else { 0.0 }
+        if p[180] != 0.0 { t6722 } else { 0.0 }
     } else {
         x[16] * t6722
     };
     out[113] = if t6728 != 0.0 {
-        if p[172] != 0.0 { 0.0 } else { 1.0 }
+        if p[180] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t6901 = if p[15] != 0.0 { -(t6745 * t4632 + t6349 * t6751) } else { 1.0 };
         t6901 + (x[13] * t4633 + x[14] * t6350 + x[15] * t6722)
     };
-    let t6903 = p[146] * p[173];
+    let t6903 = p[154] * p[181];
     w[822] = t6903;
-    let t6904 = p[132] * t254 - t275;
+    let t6904 = p[140] * t254 - t275;
     w[824] = t6904;
     let t6907 = t261 * t6354 + t264 * t4638;
     let t6911 = 4.0 * t254 - t323;
@@ -20391,14 +20914,14 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     } else {
         t4643 * t6911
     };
-    let t6920 = x[9] + p[134] * t6919;
+    let t6920 = x[9] + p[142] * t6919;
     w[827] = t6920;
     let t6925 = if t260 != 0.0 {
         if t273 != 0.0 { t6351 * t6904 } else { t4638 * t6907 - t264 }
     } else {
         t6359 * t6911
     };
-    let t6926 = x[10] + p[134] * t6925;
+    let t6926 = x[10] + p[142] * t6925;
     w[828] = t6926;
     let t6934 = if t252 != 0.0 {
         let t6905 = -t285;
@@ -20422,8 +20945,8 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         } else {
             t6911 * t5509 + t6359 * t6912
         };
-        let t6932 = t4646 * (p[134] * t6914) + t6920 * t359
-            + (t6926 * t5510 + t6360 * (p[134] * t6931));
+        let t6932 = t4646 * (p[142] * t6914) + t6920 * t359
+            + (t6926 * t5510 + t6360 * (p[142] * t6931));
         -t6932
     } else {
         0.0
@@ -20431,7 +20954,7 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     let t6935 = t6934 + (x[13] * t360 + x[14] * t5511);
     w[829] = t6935;
     out[114] = if t6903 != 0.0 {
-        if p[174] != 0.0 { t6935 } else { 0.0 }
+        if p[182] != 0.0 { t6935 } else { 0.0 }
     } else {
         x[17] * t6935
     };
@@ -20457,8 +20980,8 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         } else {
             t6911 * t5824 + t6359 * t6943
         };
-        let t6951 = t4646 * (p[134] * t6945) + t6920 * t3300
-            + (t6926 * t5825 + t6360 * (p[134] * t6950));
+        let t6951 = t4646 * (p[142] * t6945) + t6920 * t3300
+            + (t6926 * t5825 + t6360 * (p[142] * t6950));
         -t6951
     } else {
         0.0
@@ -20466,7 +20989,7 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     let t6954 = t6953 + (x[13] * t3301 + x[14] * t5826);
     w[830] = t6954;
     out[115] = if t6903 != 0.0 {
-        if p[174] != 0.0 { t6954 } else { 0.0 }
+        if p[182] != 0.0 { t6954 } else { 0.0 }
     } else {
         x[17] * t6954
     };
@@ -20484,8 +21007,8 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         } else {
             t6911 * t6111 + t6359 * t6961
         };
-        let t6969 = t4646 * (1.0 + p[134] * t6963) + t6920 * t4053
-            + (t6926 * t6112 + t6360 * (p[134] * t6968));
+        let t6969 = t4646 * (1.0 + p[142] * t6963) + t6920 * t4053
+            + (t6926 * t6112 + t6360 * (p[142] * t6968));
         -t6969
     } else {
         0.0
@@ -20493,7 +21016,7 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     let t6972 = t6971 + (x[13] * t4054 + x[14] * t6113);
     w[832] = t6972;
     out[116] = if t6903 != 0.0 {
-        if p[174] != 0.0 { t6972 } else { 0.0 }
+        if p[182] != 0.0 { t6972 } else { 0.0 }
     } else {
         x[17] * t6972
     };
@@ -20510,8 +21033,8 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         } else {
             t6911 * t6230 + t6359 * t6978
         };
-        let t6986 = t4646 * (p[134] * t6980) + t6920 * t4354
-            + (t6926 * t6231 + t6360 * (1.0 + p[134] * t6985));
+        let t6986 = t4646 * (p[142] * t6980) + t6920 * t4354
+            + (t6926 * t6231 + t6360 * (1.0 + p[142] * t6985));
         -t6986
     } else {
         0.0
@@ -20519,27 +21042,27 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     let t6989 = t6988 + (x[13] * t4355 + x[14] * t6232);
     w[833] = t6989;
     out[117] = if t6903 != 0.0 {
-        if p[174] != 0.0 { t6989 } else { 0.0 }
+        if p[182] != 0.0 { t6989 } else { 0.0 }
     } else {
         x[17] * t6989
     };
     out[118] = if t6903 != 0.0 {
-        if p[174] != 0.0 { t4647 } else { 0.0 }
+        if p[182] != 0.0 { t4647 } else { 0.0 }
     } else {
         x[17] * t4647
     };
     out[119] = if t6903 != 0.0 {
-        if p[174] != 0.0 { t6361 } else { 0.0 }
+        if p[182] != 0.0 { t6361 } else { 0.0 }
     } else {
         x[17] * t6361
     };
     out[120] = if t6903 != 0.0 {
-        if p[174] != 0.0 { t6723 } else { 0.0 }
+        if p[182] != 0.0 { t6723 } else { 0.0 }
     } else {
         x[17] * t6723
     };
     out[121] = if t6903 != 0.0 {
-        if p[174] != 0.0 { 0.0 } else { 1.0 }
+        if p[182] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t7000 = if t252 != 0.0 { -(t6920 * t4646 + t6360 * t6926) } else { 1.0 };
         t7000 + (x[13] * t4647 + x[14] * t6361 + x[15] * t6723)
@@ -20566,8 +21089,8 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         } else {
             t6911 * t6551 + t6359 * t7007
         };
-        let t7015 = t4646 * (p[134] * t7009) + t6920 * t4900
-            + (t6926 * t6552 + t6360 * (p[134] * t7014));
+        let t7015 = t4646 * (p[142] * t7009) + t6920 * t4900
+            + (t6926 * t6552 + t6360 * (p[142] * t7014));
         -t7015
     } else {
         0.0
@@ -20575,7 +21098,7 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     let t7018 = t7017 + (x[13] * t4901 + x[14] * t6553);
     w[834] = t7018;
     out[122] = if t6903 != 0.0 {
-        if p[174] != 0.0 { t7018 } else { 0.0 }
+        if p[182] != 0.0 { t7018 } else { 0.0 }
     } else {
         x[17] * t7018
     };
@@ -20601,8 +21124,8 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         } else {
             t6911 * t6563 + t6359 * t7026
         };
-        let t7034 = t4646 * (p[134] * t7028) + t6920 * t4936
-            + (t6926 * t6564 + t6360 * (p[134] * t7033));
+        let t7034 = t4646 * (p[142] * t7028) + t6920 * t4936
+            + (t6926 * t6564 + t6360 * (p[142] * t7033));
         -t7034
     } else {
         0.0
@@ -21789,7 +22312,7 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     let t7036 = w[838];
     let t7037 = t7036 + (x[13] * t4937 + x[14] * t6565);
     out[123] = if t6903 != 0.0 {
-        if p[174] != 0.0 { t7037 } else { 0.0 }
+        if p[182] != 0.0 { t7037 } else { 0.0 }
     } else {
         x[17] * t7037
     };
@@ -21811,15 +22334,15 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         } else {
             t6911 * t6569 + t6359 * t7045
         };
-        let t7053 = t4646 * (p[134] * t7047) + t6920 * t4957
-            + (t6926 * t6570 + t6360 * (p[134] * t7052));
+        let t7053 = t4646 * (p[142] * t7047) + t6920 * t4957
+            + (t6926 * t6570 + t6360 * (p[142] * t7052));
         -t7053
     } else {
         0.0
     };
     let t7056 = t7055 + (x[13] * t4958 + x[14] * t6571);
     out[124] = if t6903 != 0.0 {
-        if p[174] != 0.0 { t7056 } else { 0.0 }
+        if p[182] != 0.0 { t7056 } else { 0.0 }
     } else {
         x[17] * t7056
     };
@@ -21837,20 +22360,20 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         } else {
             t6911 * t6575 + t6359 * t7064
         };
-        let t7072 = t4646 * (p[134] * t7066) + t6920 * t4978
-            + (t6926 * t6576 + t6360 * (p[134] * t7071));
+        let t7072 = t4646 * (p[142] * t7066) + t6920 * t4978
+            + (t6926 * t6576 + t6360 * (p[142] * t7071));
         -t7072
     } else {
         0.0
     };
     let t7075 = t7074 + (x[13] * t4979 + x[14] * t6577);
     out[125] = if t6903 != 0.0 {
-        if p[174] != 0.0 { t7075 } else { 0.0 }
+        if p[182] != 0.0 { t7075 } else { 0.0 }
     } else {
         x[17] * t7075
     };
-    let t7078 = p[146] * p[175];
-    let t7079 = p[132] * t364 - t385;
+    let t7078 = p[154] * p[183];
+    let t7079 = p[140] * t364 - t385;
     let t7082 = t371 * t6365 + t374 * t4652;
     let t7086 = 4.0 * t364 - t433;
     let t7094 = if t370 != 0.0 {
@@ -21858,13 +22381,13 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     } else {
         t4657 * t7086
     };
-    let t7095 = x[9] + p[134] * t7094;
+    let t7095 = x[9] + p[142] * t7094;
     let t7100 = if t370 != 0.0 {
         if t383 != 0.0 { t6362 * t7079 } else { t4652 * t7082 - t374 }
     } else {
         t6370 * t7086
     };
-    let t7101 = x[10] + p[134] * t7100;
+    let t7101 = x[10] + p[142] * t7100;
     let t7109 = if t362 != 0.0 {
         let t7080 = -t395;
         let t7083 = t371 * t5521 + t374 * t425;
@@ -21887,15 +22410,15 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         } else {
             t7086 * t5526 + t6370 * t7087
         };
-        let t7107 = t4660 * (p[134] * t7089) + t7095 * t469
-            + (t7101 * t5527 + t6371 * (p[134] * t7106));
+        let t7107 = t4660 * (p[142] * t7089) + t7095 * t469
+            + (t7101 * t5527 + t6371 * (p[142] * t7106));
         -t7107
     } else {
         0.0
     };
     let t7110 = t7109 + (x[13] * t470 + x[14] * t5528);
     out[126] = if t7078 != 0.0 {
-        if p[176] != 0.0 { t7110 } else { 0.0 }
+        if p[184] != 0.0 { t7110 } else { 0.0 }
     } else {
         x[18] * t7110
     };
@@ -21921,15 +22444,15 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         } else {
             t7086 * t5837 + t6370 * t7118
         };
-        let t7126 = t4660 * (p[134] * t7120) + t7095 * t3337
-            + (t7101 * t5838 + t6371 * (p[134] * t7125));
+        let t7126 = t4660 * (p[142] * t7120) + t7095 * t3337
+            + (t7101 * t5838 + t6371 * (p[142] * t7125));
         -t7126
     } else {
         0.0
     };
     let t7129 = t7128 + (x[13] * t3338 + x[14] * t5839);
     out[127] = if t7078 != 0.0 {
-        if p[176] != 0.0 { t7129 } else { 0.0 }
+        if p[184] != 0.0 { t7129 } else { 0.0 }
     } else {
         x[18] * t7129
     };
@@ -21947,15 +22470,15 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         } else {
             t7086 * t6117 + t6370 * t7136
         };
-        let t7144 = t4660 * (1.0 + p[134] * t7138) + t7095 * t4072
-            + (t7101 * t6118 + t6371 * (p[134] * t7143));
+        let t7144 = t4660 * (1.0 + p[142] * t7138) + t7095 * t4072
+            + (t7101 * t6118 + t6371 * (p[142] * t7143));
         -t7144
     } else {
         0.0
     };
     let t7147 = t7146 + (x[13] * t4073 + x[14] * t6119);
     out[128] = if t7078 != 0.0 {
-        if p[176] != 0.0 { t7147 } else { 0.0 }
+        if p[184] != 0.0 { t7147 } else { 0.0 }
     } else {
         x[18] * t7147
     };
@@ -21972,35 +22495,35 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         } else {
             t7086 * t6236 + t6370 * t7153
         };
-        let t7161 = t4660 * (p[134] * t7155) + t7095 * t4373
-            + (t7101 * t6237 + t6371 * (1.0 + p[134] * t7160));
+        let t7161 = t4660 * (p[142] * t7155) + t7095 * t4373
+            + (t7101 * t6237 + t6371 * (1.0 + p[142] * t7160));
         -t7161
     } else {
         0.0
     };
     let t7164 = t7163 + (x[13] * t4374 + x[14] * t6238);
     out[129] = if t7078 != 0.0 {
-        if p[176] != 0.0 { t7164 } else { 0.0 }
+        if p[184] != 0.0 { t7164 } else { 0.0 }
     } else {
         x[18] * t7164
     };
     out[130] = if t7078 != 0.0 {
-        if p[176] != 0.0 { t4661 } else { 0.0 }
+        if p[184] != 0.0 { t4661 } else { 0.0 }
     } else {
         x[18] * t4661
     };
     out[131] = if t7078 != 0.0 {
-        if p[176] != 0.0 { t6372 } else { 0.0 }
+        if p[184] != 0.0 { t6372 } else { 0.0 }
     } else {
         x[18] * t6372
     };
     out[132] = if t7078 != 0.0 {
-        if p[176] != 0.0 { t6724 } else { 0.0 }
+        if p[184] != 0.0 { t6724 } else { 0.0 }
     } else {
         x[18] * t6724
     };
     out[133] = if t7078 != 0.0 {
-        if p[176] != 0.0 { 0.0 } else { 1.0 }
+        if p[184] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t7175 = if t362 != 0.0 { -(t7095 * t4660 + t6371 * t7101) } else { 1.0 };
         t7175 + (x[13] * t4661 + x[14] * t6372 + x[15] * t6724)
@@ -22027,15 +22550,15 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         } else {
             t7086 * t6587 + t6370 * t7182
         };
-        let t7190 = t4660 * (p[134] * t7184) + t7095 * t5016
-            + (t7101 * t6588 + t6371 * (p[134] * t7189));
+        let t7190 = t4660 * (p[142] * t7184) + t7095 * t5016
+            + (t7101 * t6588 + t6371 * (p[142] * t7189));
         -t7190
     } else {
         0.0
     };
     let t7193 = t7192 + (x[13] * t5017 + x[14] * t6589);
     out[134] = if t7078 != 0.0 {
-        if p[176] != 0.0 { t7193 } else { 0.0 }
+        if p[184] != 0.0 { t7193 } else { 0.0 }
     } else {
         x[18] * t7193
     };
@@ -22061,15 +22584,15 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         } else {
             t7086 * t6599 + t6370 * t7201
         };
-        let t7209 = t4660 * (p[134] * t7203) + t7095 * t5052
-            + (t7101 * t6600 + t6371 * (p[134] * t7208));
+        let t7209 = t4660 * (p[142] * t7203) + t7095 * t5052
+            + (t7101 * t6600 + t6371 * (p[142] * t7208));
         -t7209
     } else {
         0.0
     };
     let t7212 = t7211 + (x[13] * t5053 + x[14] * t6601);
     out[135] = if t7078 != 0.0 {
-        if p[176] != 0.0 { t7212 } else { 0.0 }
+        if p[184] != 0.0 { t7212 } else { 0.0 }
     } else {
         x[18] * t7212
     };
@@ -22091,15 +22614,15 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         } else {
             t7086 * t6605 + t6370 * t7220
         };
-        let t7228 = t4660 * (p[134] * t7222) + t7095 * t5073
-            + (t7101 * t6606 + t6371 * (p[134] * t7227));
+        let t7228 = t4660 * (p[142] * t7222) + t7095 * t5073
+            + (t7101 * t6606 + t6371 * (p[142] * t7227));
         -t7228
     } else {
         0.0
     };
     let t7231 = t7230 + (x[13] * t5074 + x[14] * t6607);
     out[136] = if t7078 != 0.0 {
-        if p[176] != 0.0 { t7231 } else { 0.0 }
+        if p[184] != 0.0 { t7231 } else { 0.0 }
     } else {
         x[18] * t7231
     };
@@ -22117,20 +22640,20 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         } else {
             t7086 * t6611 + t6370 * t7239
         };
-        let t7247 = t4660 * (p[134] * t7241) + t7095 * t5094
-            + (t7101 * t6612 + t6371 * (p[134] * t7246));
+        let t7247 = t4660 * (p[142] * t7241) + t7095 * t5094
+            + (t7101 * t6612 + t6371 * (p[142] * t7246));
         -t7247
     } else {
         0.0
     };
     let t7250 = t7249 + (x[13] * t5095 + x[14] * t6613);
     out[137] = if t7078 != 0.0 {
-        if p[176] != 0.0 { t7250 } else { 0.0 }
+        if p[184] != 0.0 { t7250 } else { 0.0 }
     } else {
         x[18] * t7250
     };
-    let t7253 = p[146] * p[177];
-    let t7254 = p[132] * t473 - t494;
+    let t7253 = p[154] * p[185];
+    let t7254 = p[140] * t473 - t494;
     let t7257 = t480 * t6376 + t483 * t4666;
     let t7261 = 4.0 * t473 - t542;
     let t7269 = if t479 != 0.0 {
@@ -22138,13 +22661,13 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     } else {
         t4671 * t7261
     };
-    let t7270 = x[9] + p[134] * t7269;
+    let t7270 = x[9] + p[142] * t7269;
     let t7275 = if t479 != 0.0 {
         if t492 != 0.0 { t6373 * t7254 } else { t4666 * t7257 - t483 }
     } else {
         t6381 * t7261
     };
-    let t7276 = x[10] + p[134] * t7275;
+    let t7276 = x[10] + p[142] * t7275;
     let t7284 = if t471 != 0.0 {
         let t7255 = -t504;
         let t7258 = t480 * t5537 + t483 * t534;
@@ -22167,15 +22690,15 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         } else {
             t7261 * t5542 + t6381 * t7262
         };
-        let t7282 = t4674 * (p[134] * t7264) + t7270 * t578
-            + (t7276 * t5543 + t6382 * (p[134] * t7281));
+        let t7282 = t4674 * (p[142] * t7264) + t7270 * t578
+            + (t7276 * t5543 + t6382 * (p[142] * t7281));
         -t7282
     } else {
         0.0
     };
     let t7285 = t7284 + (x[13] * t579 + x[14] * t5544);
     out[138] = if t7253 != 0.0 {
-        if p[178] != 0.0 { t7285 } else { 0.0 }
+        if p[186] != 0.0 { t7285 } else { 0.0 }
     } else {
         x[19] * t7285
     };
@@ -22201,15 +22724,15 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         } else {
             t7261 * t5849 + t6381 * t7293
         };
-        let t7301 = t4674 * (p[134] * t7295) + t7270 * t3373
-            + (t7276 * t5850 + t6382 * (p[134] * t7300));
+        let t7301 = t4674 * (p[142] * t7295) + t7270 * t3373
+            + (t7276 * t5850 + t6382 * (p[142] * t7300));
         -t7301
     } else {
         0.0
     };
     let t7304 = t7303 + (x[13] * t3374 + x[14] * t5851);
     out[139] = if t7253 != 0.0 {
-        if p[178] != 0.0 { t7304 } else { 0.0 }
+        if p[186] != 0.0 { t7304 } else { 0.0 }
     } else {
         x[19] * t7304
     };
@@ -22227,15 +22750,15 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         } else {
             t7261 * t6123 + t6381 * t7311
         };
-        let t7319 = t4674 * (1.0 + p[134] * t7313) + t7270 * t4091
-            + (t7276 * t6124 + t6382 * (p[134] * t7318));
+        let t7319 = t4674 * (1.0 + p[142] * t7313) + t7270 * t4091
+            + (t7276 * t6124 + t6382 * (p[142] * t7318));
         -t7319
     } else {
         0.0
     };
     let t7322 = t7321 + (x[13] * t4092 + x[14] * t6125);
     out[140] = if t7253 != 0.0 {
-        if p[178] != 0.0 { t7322 } else { 0.0 }
+        if p[186] != 0.0 { t7322 } else { 0.0 }
     } else {
         x[19] * t7322
     };
@@ -22252,35 +22775,35 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         } else {
             t7261 * t6242 + t6381 * t7328
         };
-        let t7336 = t4674 * (p[134] * t7330) + t7270 * t4392
-            + (t7276 * t6243 + t6382 * (1.0 + p[134] * t7335));
+        let t7336 = t4674 * (p[142] * t7330) + t7270 * t4392
+            + (t7276 * t6243 + t6382 * (1.0 + p[142] * t7335));
         -t7336
     } else {
         0.0
     };
     let t7339 = t7338 + (x[13] * t4393 + x[14] * t6244);
     out[141] = if t7253 != 0.0 {
-        if p[178] != 0.0 { t7339 } else { 0.0 }
+        if p[186] != 0.0 { t7339 } else { 0.0 }
     } else {
         x[19] * t7339
     };
     out[142] = if t7253 != 0.0 {
-        if p[178] != 0.0 { t4675 } else { 0.0 }
+        if p[186] != 0.0 { t4675 } else { 0.0 }
     } else {
         x[19] * t4675
     };
     out[143] = if t7253 != 0.0 {
-        if p[178] != 0.0 { t6383 } else { 0.0 }
+        if p[186] != 0.0 { t6383 } else { 0.0 }
     } else {
         x[19] * t6383
     };
     out[144] = if t7253 != 0.0 {
-        if p[178] != 0.0 { t6725 } else { 0.0 }
+        if p[186] != 0.0 { t6725 } else { 0.0 }
     } else {
         x[19] * t6725
     };
     out[145] = if t7253 != 0.0 {
-        if p[178] != 0.0 { 0.0 } else { 1.0 }
+        if p[186] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t7350 = if t471 != 0.0 { -(t7270 * t4674 + t6382 * t7276) } else { 1.0 };
         t7350 + (x[13] * t4675 + x[14] * t6383 + x[15] * t6725)
@@ -22307,15 +22830,15 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         } else {
             t7261 * t6623 + t6381 * t7357
         };
-        let t7365 = t4674 * (p[134] * t7359) + t7270 * t5132
-            + (t7276 * t6624 + t6382 * (p[134] * t7364));
+        let t7365 = t4674 * (p[142] * t7359) + t7270 * t5132
+            + (t7276 * t6624 + t6382 * (p[142] * t7364));
         -t7365
     } else {
         0.0
     };
     let t7368 = t7367 + (x[13] * t5133 + x[14] * t6625);
     out[146] = if t7253 != 0.0 {
-        if p[178] != 0.0 { t7368 } else { 0.0 }
+        if p[186] != 0.0 { t7368 } else { 0.0 }
     } else {
         x[19] * t7368
     };
@@ -22341,15 +22864,15 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         } else {
             t7261 * t6635 + t6381 * t7376
         };
-        let t7384 = t4674 * (p[134] * t7378) + t7270 * t5168
-            + (t7276 * t6636 + t6382 * (p[134] * t7383));
+        let t7384 = t4674 * (p[142] * t7378) + t7270 * t5168
+            + (t7276 * t6636 + t6382 * (p[142] * t7383));
         -t7384
     } else {
         0.0
     };
     let t7387 = t7386 + (x[13] * t5169 + x[14] * t6637);
     out[147] = if t7253 != 0.0 {
-        if p[178] != 0.0 { t7387 } else { 0.0 }
+        if p[186] != 0.0 { t7387 } else { 0.0 }
     } else {
         x[19] * t7387
     };
@@ -22371,15 +22894,15 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         } else {
             t7261 * t6641 + t6381 * t7395
         };
-        let t7403 = t4674 * (p[134] * t7397) + t7270 * t5189
-            + (t7276 * t6642 + t6382 * (p[134] * t7402));
+        let t7403 = t4674 * (p[142] * t7397) + t7270 * t5189
+            + (t7276 * t6642 + t6382 * (p[142] * t7402));
         -t7403
     } else {
         0.0
     };
     let t7406 = t7405 + (x[13] * t5190 + x[14] * t6643);
     out[148] = if t7253 != 0.0 {
-        if p[178] != 0.0 { t7406 } else { 0.0 }
+        if p[186] != 0.0 { t7406 } else { 0.0 }
     } else {
         x[19] * t7406
     };
@@ -22397,20 +22920,20 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         } else {
             t7261 * t6647 + t6381 * t7414
         };
-        let t7422 = t4674 * (p[134] * t7416) + t7270 * t5210
-            + (t7276 * t6648 + t6382 * (p[134] * t7421));
+        let t7422 = t4674 * (p[142] * t7416) + t7270 * t5210
+            + (t7276 * t6648 + t6382 * (p[142] * t7421));
         -t7422
     } else {
         0.0
     };
     let t7425 = t7424 + (x[13] * t5211 + x[14] * t6649);
     out[149] = if t7253 != 0.0 {
-        if p[178] != 0.0 { t7425 } else { 0.0 }
+        if p[186] != 0.0 { t7425 } else { 0.0 }
     } else {
         x[19] * t7425
     };
-    let t7428 = p[146] * p[179];
-    let t7429 = p[132] * t582 - t603;
+    let t7428 = p[154] * p[187];
+    let t7429 = p[140] * t582 - t603;
     let t7432 = t589 * t6387 + t592 * t4680;
     let t7436 = 4.0 * t582 - t651;
     let t7444 = if t588 != 0.0 {
@@ -22418,13 +22941,13 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     } else {
         t4685 * t7436
     };
-    let t7445 = x[9] + p[134] * t7444;
+    let t7445 = x[9] + p[142] * t7444;
     let t7450 = if t588 != 0.0 {
         if t601 != 0.0 { t6384 * t7429 } else { t4680 * t7432 - t592 }
     } else {
         t6392 * t7436
     };
-    let t7451 = x[10] + p[134] * t7450;
+    let t7451 = x[10] + p[142] * t7450;
     let t7459 = if t580 != 0.0 {
         let t7430 = -t613;
         let t7433 = t589 * t5553 + t592 * t643;
@@ -22447,15 +22970,15 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         } else {
             t7436 * t5558 + t6392 * t7437
         };
-        let t7457 = t4688 * (p[134] * t7439) + t7445 * t687
-            + (t7451 * t5559 + t6393 * (p[134] * t7456));
+        let t7457 = t4688 * (p[142] * t7439) + t7445 * t687
+            + (t7451 * t5559 + t6393 * (p[142] * t7456));
         -t7457
     } else {
         0.0
     };
     let t7460 = t7459 + (x[13] * t688 + x[14] * t5560);
     out[150] = if t7428 != 0.0 {
-        if p[180] != 0.0 { t7460 } else { 0.0 }
+        if p[188] != 0.0 { t7460 } else { 0.0 }
     } else {
         x[20] * t7460
     };
@@ -22481,15 +23004,15 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         } else {
             t7436 * t5861 + t6392 * t7468
         };
-        let t7476 = t4688 * (p[134] * t7470) + t7445 * t3409
-            + (t7451 * t5862 + t6393 * (p[134] * t7475));
+        let t7476 = t4688 * (p[142] * t7470) + t7445 * t3409
+            + (t7451 * t5862 + t6393 * (p[142] * t7475));
         -t7476
     } else {
         0.0
     };
     let t7479 = t7478 + (x[13] * t3410 + x[14] * t5863);
     out[151] = if t7428 != 0.0 {
-        if p[180] != 0.0 { t7479 } else { 0.0 }
+        if p[188] != 0.0 { t7479 } else { 0.0 }
     } else {
         x[20] * t7479
     };
@@ -22507,15 +23030,15 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         } else {
             t7436 * t6130 + t6392 * t7486
         };
-        let t7494 = t4688 * (1.0 + p[134] * t7488) + t7445 * t4111
-            + (t7451 * t6131 + t6393 * (p[134] * t7493));
+        let t7494 = t4688 * (1.0 + p[142] * t7488) + t7445 * t4111
+            + (t7451 * t6131 + t6393 * (p[142] * t7493));
         -t7494
     } else {
         0.0
     };
     let t7497 = t7496 + (x[13] * t4112 + x[14] * t6132);
     out[152] = if t7428 != 0.0 {
-        if p[180] != 0.0 { t7497 } else { 0.0 }
+        if p[188] != 0.0 { t7497 } else { 0.0 }
     } else {
         x[20] * t7497
     };
@@ -22532,35 +23055,35 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         } else {
             t7436 * t6249 + t6392 * t7503
         };
-        let t7511 = t4688 * (p[134] * t7505) + t7445 * t4412
-            + (t7451 * t6250 + t6393 * (1.0 + p[134] * t7510));
+        let t7511 = t4688 * (p[142] * t7505) + t7445 * t4412
+            + (t7451 * t6250 + t6393 * (1.0 + p[142] * t7510));
         -t7511
     } else {
         0.0
     };
     let t7514 = t7513 + (x[13] * t4413 + x[14] * t6251);
     out[153] = if t7428 != 0.0 {
-        if p[180] != 0.0 { t7514 } else { 0.0 }
+        if p[188] != 0.0 { t7514 } else { 0.0 }
     } else {
         x[20] * t7514
     };
     out[154] = if t7428 != 0.0 {
-        if p[180] != 0.0 { t4689 } else { 0.0 }
+        if p[188] != 0.0 { t4689 } else { 0.0 }
     } else {
         x[20] * t4689
     };
     out[155] = if t7428 != 0.0 {
-        if p[180] != 0.0 { t6394 } else { 0.0 }
+        if p[188] != 0.0 { t6394 } else { 0.0 }
     } else {
         x[20] * t6394
     };
     out[156] = if t7428 != 0.0 {
-        if p[180] != 0.0 { t6726 } else { 0.0 }
+        if p[188] != 0.0 { t6726 } else { 0.0 }
     } else {
         x[20] * t6726
     };
     out[157] = if t7428 != 0.0 {
-        if p[180] != 0.0 { 0.0 } else { 1.0 }
+        if p[188] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t7525 = if t580 != 0.0 { -(t7445 * t4688 + t6393 * t7451) } else { 1.0 };
         t7525 + (x[13] * t4689 + x[14] * t6394 + x[15] * t6726)
@@ -22587,15 +23110,15 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         } else {
             t7436 * t6659 + t6392 * t7532
         };
-        let t7540 = t4688 * (p[134] * t7534) + t7445 * t5248
-            + (t7451 * t6660 + t6393 * (p[134] * t7539));
+        let t7540 = t4688 * (p[142] * t7534) + t7445 * t5248
+            + (t7451 * t6660 + t6393 * (p[142] * t7539));
         -t7540
     } else {
         0.0
     };
     let t7543 = t7542 + (x[13] * t5249 + x[14] * t6661);
     out[158] = if t7428 != 0.0 {
-        if p[180] != 0.0 { t7543 } else { 0.0 }
+        if p[188] != 0.0 { t7543 } else { 0.0 }
     } else {
         x[20] * t7543
     };
@@ -22621,15 +23144,15 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         } else {
             t7436 * t6671 + t6392 * t7551
         };
-        let t7559 = t4688 * (p[134] * t7553) + t7445 * t5284
-            + (t7451 * t6672 + t6393 * (p[134] * t7558));
+        let t7559 = t4688 * (p[142] * t7553) + t7445 * t5284
+            + (t7451 * t6672 + t6393 * (p[142] * t7558));
         -t7559
     } else {
         0.0
     };
     let t7562 = t7561 + (x[13] * t5285 + x[14] * t6673);
     out[159] = if t7428 != 0.0 {
-        if p[180] != 0.0 { t7562 } else { 0.0 }
+        if p[188] != 0.0 { t7562 } else { 0.0 }
     } else {
         x[20] * t7562
     };
@@ -22651,15 +23174,15 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         } else {
             t7436 * t6677 + t6392 * t7570
         };
-        let t7578 = t4688 * (p[134] * t7572) + t7445 * t5305
-            + (t7451 * t6678 + t6393 * (p[134] * t7577));
+        let t7578 = t4688 * (p[142] * t7572) + t7445 * t5305
+            + (t7451 * t6678 + t6393 * (p[142] * t7577));
         -t7578
     } else {
         0.0
     };
     let t7581 = t7580 + (x[13] * t5306 + x[14] * t6679);
     out[160] = if t7428 != 0.0 {
-        if p[180] != 0.0 { t7581 } else { 0.0 }
+        if p[188] != 0.0 { t7581 } else { 0.0 }
     } else {
         x[20] * t7581
     };
@@ -22677,20 +23200,20 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         } else {
             t7436 * t6683 + t6392 * t7589
         };
-        let t7597 = t4688 * (p[134] * t7591) + t7445 * t5326
-            + (t7451 * t6684 + t6393 * (p[134] * t7596));
+        let t7597 = t4688 * (p[142] * t7591) + t7445 * t5326
+            + (t7451 * t6684 + t6393 * (p[142] * t7596));
         -t7597
     } else {
         0.0
     };
     let t7600 = t7599 + (x[13] * t5327 + x[14] * t6685);
     out[161] = if t7428 != 0.0 {
-        if p[180] != 0.0 { t7600 } else { 0.0 }
+        if p[188] != 0.0 { t7600 } else { 0.0 }
     } else {
         x[20] * t7600
     };
-    let t7603 = p[146] * p[181];
-    let t7604 = p[132] * t691 - t712;
+    let t7603 = p[154] * p[189];
+    let t7604 = p[140] * t691 - t712;
     let t7607 = t698 * t6398 + t701 * t4694;
     let t7611 = 4.0 * t691 - t760;
     let t7619 = if t697 != 0.0 {
@@ -22698,13 +23221,13 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     } else {
         t4699 * t7611
     };
-    let t7620 = x[9] + p[134] * t7619;
+    let t7620 = x[9] + p[142] * t7619;
     let t7625 = if t697 != 0.0 {
         if t710 != 0.0 { t6395 * t7604 } else { t4694 * t7607 - t701 }
     } else {
         t6403 * t7611
     };
-    let t7626 = x[10] + p[134] * t7625;
+    let t7626 = x[10] + p[142] * t7625;
     let t7634 = if t689 != 0.0 {
         let t7605 = -t722;
         let t7608 = t698 * t5569 + t701 * t752;
@@ -22727,15 +23250,15 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         } else {
             t7611 * t5574 + t6403 * t7612
         };
-        let t7632 = t4702 * (p[134] * t7614) + t7620 * t796
-            + (t7626 * t5575 + t6404 * (p[134] * t7631));
+        let t7632 = t4702 * (p[142] * t7614) + t7620 * t796
+            + (t7626 * t5575 + t6404 * (p[142] * t7631));
         -t7632
     } else {
         0.0
     };
     let t7635 = t7634 + (x[13] * t797 + x[14] * t5576);
     out[162] = if t7603 != 0.0 {
-        if p[182] != 0.0 { t7635 } else { 0.0 }
+        if p[190] != 0.0 { t7635 } else { 0.0 }
     } else {
         x[21] * t7635
     };
@@ -22761,15 +23284,15 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         } else {
             t7611 * t5873 + t6403 * t7643
         };
-        let t7651 = t4702 * (p[134] * t7645) + t7620 * t3445
-            + (t7626 * t5874 + t6404 * (p[134] * t7650));
+        let t7651 = t4702 * (p[142] * t7645) + t7620 * t3445
+            + (t7626 * t5874 + t6404 * (p[142] * t7650));
         -t7651
     } else {
         0.0
     };
     let t7654 = t7653 + (x[13] * t3446 + x[14] * t5875);
     out[163] = if t7603 != 0.0 {
-        if p[182] != 0.0 { t7654 } else { 0.0 }
+        if p[190] != 0.0 { t7654 } else { 0.0 }
     } else {
         x[21] * t7654
     };
@@ -22787,15 +23310,15 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         } else {
             t7611 * t6136 + t6403 * t7661
         };
-        let t7669 = t4702 * (1.0 + p[134] * t7663) + t7620 * t4130
-            + (t7626 * t6137 + t6404 * (p[134] * t7668));
+        let t7669 = t4702 * (1.0 + p[142] * t7663) + t7620 * t4130
+            + (t7626 * t6137 + t6404 * (p[142] * t7668));
         -t7669
     } else {
         0.0
     };
     let t7672 = t7671 + (x[13] * t4131 + x[14] * t6138);
     out[164] = if t7603 != 0.0 {
-        if p[182] != 0.0 { t7672 } else { 0.0 }
+        if p[190] != 0.0 { t7672 } else { 0.0 }
     } else {
         x[21] * t7672
     };
@@ -22812,35 +23335,35 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         } else {
             t7611 * t6255 + t6403 * t7678
         };
-        let t7686 = t4702 * (p[134] * t7680) + t7620 * t4431
-            + (t7626 * t6256 + t6404 * (1.0 + p[134] * t7685));
+        let t7686 = t4702 * (p[142] * t7680) + t7620 * t4431
+            + (t7626 * t6256 + t6404 * (1.0 + p[142] * t7685));
         -t7686
     } else {
         0.0
     };
     let t7689 = t7688 + (x[13] * t4432 + x[14] * t6257);
     out[165] = if t7603 != 0.0 {
-        if p[182] != 0.0 { t7689 } else { 0.0 }
+        if p[190] != 0.0 { t7689 } else { 0.0 }
     } else {
         x[21] * t7689
     };
     out[166] = if t7603 != 0.0 {
-        if p[182] != 0.0 { t4703 } else { 0.0 }
+        if p[190] != 0.0 { t4703 } else { 0.0 }
     } else {
         x[21] * t4703
     };
     out[167] = if t7603 != 0.0 {
-        if p[182] != 0.0 { t6405 } else { 0.0 }
+        if p[190] != 0.0 { t6405 } else { 0.0 }
     } else {
         x[21] * t6405
     };
     out[168] = if t7603 != 0.0 {
-        if p[182] != 0.0 { t6727 } else { 0.0 }
+        if p[190] != 0.0 { t6727 } else { 0.0 }
     } else {
         x[21] * t6727
     };
     out[169] = if t7603 != 0.0 {
-        if p[182] != 0.0 { 0.0 } else { 1.0 }
+        if p[190] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t7700 = if t689 != 0.0 { -(t7620 * t4702 + t6404 * t7626) } else { 1.0 };
         t7700 + (x[13] * t4703 + x[14] * t6405 + x[15] * t6727)
@@ -22867,15 +23390,15 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         } else {
             t7611 * t6695 + t6403 * t7707
         };
-        let t7715 = t4702 * (p[134] * t7709) + t7620 * t5364
-            + (t7626 * t6696 + t6404 * (p[134] * t7714));
+        let t7715 = t4702 * (p[142] * t7709) + t7620 * t5364
+            + (t7626 * t6696 + t6404 * (p[142] * t7714));
         -t7715
     } else {
         0.0
     };
     let t7718 = t7717 + (x[13] * t5365 + x[14] * t6697);
     out[170] = if t7603 != 0.0 {
-        if p[182] != 0.0 { t7718 } else { 0.0 }
+        if p[190] != 0.0 { t7718 } else { 0.0 }
     } else {
         x[21] * t7718
     };
@@ -22901,15 +23424,15 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         } else {
             t7611 * t6707 + t6403 * t7726
         };
-        let t7734 = t4702 * (p[134] * t7728) + t7620 * t5400
-            + (t7626 * t6708 + t6404 * (p[134] * t7733));
+        let t7734 = t4702 * (p[142] * t7728) + t7620 * t5400
+            + (t7626 * t6708 + t6404 * (p[142] * t7733));
         -t7734
     } else {
         0.0
     };
     let t7737 = t7736 + (x[13] * t5401 + x[14] * t6709);
     out[171] = if t7603 != 0.0 {
-        if p[182] != 0.0 { t7737 } else { 0.0 }
+        if p[190] != 0.0 { t7737 } else { 0.0 }
     } else {
         x[21] * t7737
     };
@@ -22931,15 +23454,15 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         } else {
             t7611 * t6713 + t6403 * t7745
         };
-        let t7753 = t4702 * (p[134] * t7747) + t7620 * t5421
-            + (t7626 * t6714 + t6404 * (p[134] * t7752));
+        let t7753 = t4702 * (p[142] * t7747) + t7620 * t5421
+            + (t7626 * t6714 + t6404 * (p[142] * t7752));
         -t7753
     } else {
         0.0
     };
     let t7756 = t7755 + (x[13] * t5422 + x[14] * t6715);
     out[172] = if t7603 != 0.0 {
-        if p[182] != 0.0 { t7756 } else { 0.0 }
+        if p[190] != 0.0 { t7756 } else { 0.0 }
     } else {
         x[21] * t7756
     };
@@ -22957,20 +23480,20 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
         } else {
             t7611 * t6719 + t6403 * t7764
         };
-        let t7772 = t4702 * (p[134] * t7766) + t7620 * t5442
-            + (t7626 * t6720 + t6404 * (p[134] * t7771));
+        let t7772 = t4702 * (p[142] * t7766) + t7620 * t5442
+            + (t7626 * t6720 + t6404 * (p[142] * t7771));
         -t7772
     } else {
         0.0
     };
     let t7775 = t7774 + (x[13] * t5443 + x[14] * t6721);
     out[173] = if t7603 != 0.0 {
-        if p[182] != 0.0 { t7775 } else { 0.0 }
+        if p[190] != 0.0 { t7775 } else { 0.0 }
     } else {
         x[21] * t7775
     };
-    let t7778 = p[146] * p[183];
-    let t7779 = p[133] * t1;
+    let t7778 = p[154] * p[191];
+    let t7779 = p[141] * t1;
     let t7803 = if t829 != 0.0 {
         0.0
     } else {
@@ -23040,18 +23563,18 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
                     0.0
                 } else {
                     if t947 != 0.0 {
-                        t7779 * t1045 - p[133]
+                        t7779 * t1045 - p[141]
                     } else {
                         if t949 != 0.0 {
-                            t7779 * t1065 - p[133]
+                            t7779 * t1065 - p[141]
                         } else {
                             if t966 != 0.0 {
-                                t7779 * t1005 - p[133]
+                                t7779 * t1005 - p[141]
                             } else {
                                 if t968 != 0.0 {
-                                    t7779 * -t1080 - p[133]
+                                    t7779 * -t1080 - p[141]
                                 } else {
-                                    t7779 * t1092 - p[133]
+                                    t7779 * t1092 - p[141]
                                 }
                             }
                         }
@@ -23091,7 +23614,7 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     };
     let t7831 = t7830 + (x[13] * t1102 + x[14] * t5605);
     out[174] = if t7778 != 0.0 {
-        if p[184] != 0.0 { t7831 } else { 0.0 }
+        if p[192] != 0.0 { t7831 } else { 0.0 }
     } else {
         x[22] * t7831
     };
@@ -23131,18 +23654,18 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
                     0.0
                 } else {
                     if t947 != 0.0 {
-                        t7779 * t5886 - p[133]
+                        t7779 * t5886 - p[141]
                     } else {
                         if t949 != 0.0 {
-                            t7779 * t5888 - p[133]
+                            t7779 * t5888 - p[141]
                         } else {
                             if t966 != 0.0 {
-                                t7779 * t5881 - p[133]
+                                t7779 * t5881 - p[141]
                             } else {
                                 if t968 != 0.0 {
-                                    t7779 * t5892 - p[133]
+                                    t7779 * t5892 - p[141]
                                 } else {
-                                    t7779 * t5896 - p[133]
+                                    t7779 * t5896 - p[141]
                                 }
                             }
                         }
@@ -23157,7 +23680,7 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     };
     let t7861 = t7860 + (x[13] * t3518 + x[14] * t5904);
     out[175] = if t7778 != 0.0 {
-        if p[184] != 0.0 { t7861 } else { 0.0 }
+        if p[192] != 0.0 { t7861 } else { 0.0 }
     } else {
         x[22] * t7861
     };
@@ -23203,7 +23726,7 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     };
     let t7881 = t7880 + (x[13] * t4154 + x[14] * t6148);
     out[176] = if t7778 != 0.0 {
-        if p[184] != 0.0 { t7881 } else { 0.0 }
+        if p[192] != 0.0 { t7881 } else { 0.0 }
     } else {
         x[22] * t7881
     };
@@ -23249,27 +23772,27 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     };
     let t7901 = t7900 + (x[13] * t4455 + x[14] * t6267);
     out[177] = if t7778 != 0.0 {
-        if p[184] != 0.0 { t7901 } else { 0.0 }
+        if p[192] != 0.0 { t7901 } else { 0.0 }
     } else {
         x[22] * t7901
     };
     out[178] = if t7778 != 0.0 {
-        if p[184] != 0.0 { t4723 } else { 0.0 }
+        if p[192] != 0.0 { t4723 } else { 0.0 }
     } else {
         x[22] * t4723
     };
     out[179] = if t7778 != 0.0 {
-        if p[184] != 0.0 { t6422 } else { 0.0 }
+        if p[192] != 0.0 { t6422 } else { 0.0 }
     } else {
         x[22] * t6422
     };
     out[180] = if t7778 != 0.0 {
-        if p[184] != 0.0 { 0.0 } else { 1.0 }
+        if p[192] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t7910 = if t977 != 0.0 { -(t7803 * t4722 + t7827 * t6421) } else { 1.0 };
         t7910 + (x[13] * t4723 + x[14] * t6422)
     };
-    let t7912 = p[146] * p[185];
+    let t7912 = p[154] * p[193];
     let t7936 = if t1132 != 0.0 {
         0.0
     } else {
@@ -23339,18 +23862,18 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
                     0.0
                 } else {
                     if t1250 != 0.0 {
-                        t7779 * t1348 - p[133]
+                        t7779 * t1348 - p[141]
                     } else {
                         if t1252 != 0.0 {
-                            t7779 * t1368 - p[133]
+                            t7779 * t1368 - p[141]
                         } else {
                             if t1269 != 0.0 {
-                                t7779 * t1308 - p[133]
+                                t7779 * t1308 - p[141]
                             } else {
                                 if t1271 != 0.0 {
-                                    t7779 * -t1383 - p[133]
+                                    t7779 * -t1383 - p[141]
                                 } else {
-                                    t7779 * t1395 - p[133]
+                                    t7779 * t1395 - p[141]
                                 }
                             }
                         }
@@ -23390,7 +23913,7 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     };
     let t7964 = t7963 + (x[13] * t1405 + x[14] * t5633);
     out[181] = if t7912 != 0.0 {
-        if p[186] != 0.0 { t7964 } else { 0.0 }
+        if p[194] != 0.0 { t7964 } else { 0.0 }
     } else {
         x[23] * t7964
     };
@@ -23430,18 +23953,18 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
                     0.0
                 } else {
                     if t1250 != 0.0 {
-                        t7779 * t5914 - p[133]
+                        t7779 * t5914 - p[141]
                     } else {
                         if t1252 != 0.0 {
-                            t7779 * t5916 - p[133]
+                            t7779 * t5916 - p[141]
                         } else {
                             if t1269 != 0.0 {
-                                t7779 * t5909 - p[133]
+                                t7779 * t5909 - p[141]
                             } else {
                                 if t1271 != 0.0 {
-                                    t7779 * t5920 - p[133]
+                                    t7779 * t5920 - p[141]
                                 } else {
-                                    t7779 * t5924 - p[133]
+                                    t7779 * t5924 - p[141]
                                 }
                             }
                         }
@@ -23456,7 +23979,7 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     };
     let t7994 = t7993 + (x[13] * t3589 + x[14] * t5932);
     out[182] = if t7912 != 0.0 {
-        if p[186] != 0.0 { t7994 } else { 0.0 }
+        if p[194] != 0.0 { t7994 } else { 0.0 }
     } else {
         x[23] * t7994
     };
@@ -23502,7 +24025,7 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     };
     let t8014 = t8013 + (x[13] * t4177 + x[14] * t6158);
     out[183] = if t7912 != 0.0 {
-        if p[186] != 0.0 { t8014 } else { 0.0 }
+        if p[194] != 0.0 { t8014 } else { 0.0 }
     } else {
         x[23] * t8014
     };
@@ -23548,27 +24071,27 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     };
     let t8034 = t8033 + (x[13] * t4478 + x[14] * t6277);
     out[184] = if t7912 != 0.0 {
-        if p[186] != 0.0 { t8034 } else { 0.0 }
+        if p[194] != 0.0 { t8034 } else { 0.0 }
     } else {
         x[23] * t8034
     };
     out[185] = if t7912 != 0.0 {
-        if p[186] != 0.0 { t4743 } else { 0.0 }
+        if p[194] != 0.0 { t4743 } else { 0.0 }
     } else {
         x[23] * t4743
     };
     out[186] = if t7912 != 0.0 {
-        if p[186] != 0.0 { t6439 } else { 0.0 }
+        if p[194] != 0.0 { t6439 } else { 0.0 }
     } else {
         x[23] * t6439
     };
     out[187] = if t7912 != 0.0 {
-        if p[186] != 0.0 { 0.0 } else { 1.0 }
+        if p[194] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t8043 = if t1280 != 0.0 { -(t7936 * t4742 + t7960 * t6438) } else { 1.0 };
         t8043 + (x[13] * t4743 + x[14] * t6439)
     };
-    let t8045 = p[146] * p[187];
+    let t8045 = p[154] * p[195];
     let t8069 = if t1435 != 0.0 {
         0.0
     } else {
@@ -23638,18 +24161,18 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
                     0.0
                 } else {
                     if t1553 != 0.0 {
-                        t7779 * t1651 - p[133]
+                        t7779 * t1651 - p[141]
                     } else {
                         if t1555 != 0.0 {
-                            t7779 * t1671 - p[133]
+                            t7779 * t1671 - p[141]
                         } else {
                             if t1572 != 0.0 {
-                                t7779 * t1611 - p[133]
+                                t7779 * t1611 - p[141]
                             } else {
                                 if t1574 != 0.0 {
-                                    t7779 * -t1686 - p[133]
+                                    t7779 * -t1686 - p[141]
                                 } else {
-                                    t7779 * t1698 - p[133]
+                                    t7779 * t1698 - p[141]
                                 }
                             }
                         }
@@ -23689,7 +24212,7 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     };
     let t8097 = t8096 + (x[13] * t1708 + x[14] * t5661);
     out[188] = if t8045 != 0.0 {
-        if p[188] != 0.0 { t8097 } else { 0.0 }
+        if p[196] != 0.0 { t8097 } else { 0.0 }
     } else {
         x[24] * t8097
     };
@@ -23729,18 +24252,18 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
                     0.0
                 } else {
                     if t1553 != 0.0 {
-                        t7779 * t5942 - p[133]
+                        t7779 * t5942 - p[141]
                     } else {
                         if t1555 != 0.0 {
-                            t7779 * t5944 - p[133]
+                            t7779 * t5944 - p[141]
                         } else {
                             if t1572 != 0.0 {
-                                t7779 * t5937 - p[133]
+                                t7779 * t5937 - p[141]
                             } else {
                                 if t1574 != 0.0 {
-                                    t7779 * t5948 - p[133]
+                                    t7779 * t5948 - p[141]
                                 } else {
-                                    t7779 * t5952 - p[133]
+                                    t7779 * t5952 - p[141]
                                 }
                             }
                         }
@@ -23755,7 +24278,7 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     };
     let t8127 = t8126 + (x[13] * t3660 + x[14] * t5960);
     out[189] = if t8045 != 0.0 {
-        if p[188] != 0.0 { t8127 } else { 0.0 }
+        if p[196] != 0.0 { t8127 } else { 0.0 }
     } else {
         x[24] * t8127
     };
@@ -23801,7 +24324,7 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     };
     let t8147 = t8146 + (x[13] * t4201 + x[14] * t6169);
     out[190] = if t8045 != 0.0 {
-        if p[188] != 0.0 { t8147 } else { 0.0 }
+        if p[196] != 0.0 { t8147 } else { 0.0 }
     } else {
         x[24] * t8147
     };
@@ -23847,27 +24370,27 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     };
     let t8167 = t8166 + (x[13] * t4502 + x[14] * t6288);
     out[191] = if t8045 != 0.0 {
-        if p[188] != 0.0 { t8167 } else { 0.0 }
+        if p[196] != 0.0 { t8167 } else { 0.0 }
     } else {
         x[24] * t8167
     };
     out[192] = if t8045 != 0.0 {
-        if p[188] != 0.0 { t4763 } else { 0.0 }
+        if p[196] != 0.0 { t4763 } else { 0.0 }
     } else {
         x[24] * t4763
     };
     out[193] = if t8045 != 0.0 {
-        if p[188] != 0.0 { t6456 } else { 0.0 }
+        if p[196] != 0.0 { t6456 } else { 0.0 }
     } else {
         x[24] * t6456
     };
     out[194] = if t8045 != 0.0 {
-        if p[188] != 0.0 { 0.0 } else { 1.0 }
+        if p[196] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t8176 = if t1583 != 0.0 { -(t8069 * t4762 + t8093 * t6455) } else { 1.0 };
         t8176 + (x[13] * t4763 + x[14] * t6456)
     };
-    let t8178 = p[146] * p[189];
+    let t8178 = p[154] * p[197];
     let t8202 = if t1738 != 0.0 {
         0.0
     } else {
@@ -23937,18 +24460,18 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
                     0.0
                 } else {
                     if t1856 != 0.0 {
-                        t7779 * t1954 - p[133]
+                        t7779 * t1954 - p[141]
                     } else {
                         if t1858 != 0.0 {
-                            t7779 * t1974 - p[133]
+                            t7779 * t1974 - p[141]
                         } else {
                             if t1875 != 0.0 {
-                                t7779 * t1914 - p[133]
+                                t7779 * t1914 - p[141]
                             } else {
                                 if t1877 != 0.0 {
-                                    t7779 * -t1989 - p[133]
+                                    t7779 * -t1989 - p[141]
                                 } else {
-                                    t7779 * t2001 - p[133]
+                                    t7779 * t2001 - p[141]
                                 }
                             }
                         }
@@ -23988,7 +24511,7 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     };
     let t8230 = t8229 + (x[13] * t2011 + x[14] * t5689);
     out[195] = if t8178 != 0.0 {
-        if p[190] != 0.0 { t8230 } else { 0.0 }
+        if p[198] != 0.0 { t8230 } else { 0.0 }
     } else {
         x[25] * t8230
     };
@@ -24028,18 +24551,18 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
                     0.0
                 } else {
                     if t1856 != 0.0 {
-                        t7779 * t5970 - p[133]
+                        t7779 * t5970 - p[141]
                     } else {
                         if t1858 != 0.0 {
-                            t7779 * t5972 - p[133]
+                            t7779 * t5972 - p[141]
                         } else {
                             if t1875 != 0.0 {
-                                t7779 * t5965 - p[133]
+                                t7779 * t5965 - p[141]
                             } else {
                                 if t1877 != 0.0 {
-                                    t7779 * t5976 - p[133]
+                                    t7779 * t5976 - p[141]
                                 } else {
-                                    t7779 * t5980 - p[133]
+                                    t7779 * t5980 - p[141]
                                 }
                             }
                         }
@@ -24054,7 +24577,7 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     };
     let t8260 = t8259 + (x[13] * t3731 + x[14] * t5988);
     out[196] = if t8178 != 0.0 {
-        if p[190] != 0.0 { t8260 } else { 0.0 }
+        if p[198] != 0.0 { t8260 } else { 0.0 }
     } else {
         x[25] * t8260
     };
@@ -24100,7 +24623,7 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     };
     let t8280 = t8279 + (x[13] * t4224 + x[14] * t6179);
     out[197] = if t8178 != 0.0 {
-        if p[190] != 0.0 { t8280 } else { 0.0 }
+        if p[198] != 0.0 { t8280 } else { 0.0 }
     } else {
         x[25] * t8280
     };
@@ -24146,27 +24669,27 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     };
     let t8300 = t8299 + (x[13] * t4525 + x[14] * t6298);
     out[198] = if t8178 != 0.0 {
-        if p[190] != 0.0 { t8300 } else { 0.0 }
+        if p[198] != 0.0 { t8300 } else { 0.0 }
     } else {
         x[25] * t8300
     };
     out[199] = if t8178 != 0.0 {
-        if p[190] != 0.0 { t4783 } else { 0.0 }
+        if p[198] != 0.0 { t4783 } else { 0.0 }
     } else {
         x[25] * t4783
     };
     out[200] = if t8178 != 0.0 {
-        if p[190] != 0.0 { t6473 } else { 0.0 }
+        if p[198] != 0.0 { t6473 } else { 0.0 }
     } else {
         x[25] * t6473
     };
     out[201] = if t8178 != 0.0 {
-        if p[190] != 0.0 { 0.0 } else { 1.0 }
+        if p[198] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t8309 = if t1886 != 0.0 { -(t8202 * t4782 + t8226 * t6472) } else { 1.0 };
         t8309 + (x[13] * t4783 + x[14] * t6473)
     };
-    let t8311 = p[146] * p[191];
+    let t8311 = p[154] * p[199];
     let t8335 = if t2042 != 0.0 {
         0.0
     } else {
@@ -24236,18 +24759,18 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
                     0.0
                 } else {
                     if t2160 != 0.0 {
-                        t7779 * t2258 - p[133]
+                        t7779 * t2258 - p[141]
                     } else {
                         if t2162 != 0.0 {
-                            t7779 * t2278 - p[133]
+                            t7779 * t2278 - p[141]
                         } else {
                             if t2179 != 0.0 {
-                                t7779 * t2218 - p[133]
+                                t7779 * t2218 - p[141]
                             } else {
                                 if t2181 != 0.0 {
-                                    t7779 * -t2293 - p[133]
+                                    t7779 * -t2293 - p[141]
                                 } else {
-                                    t7779 * t2305 - p[133]
+                                    t7779 * t2305 - p[141]
                                 }
                             }
                         }
@@ -24287,7 +24810,7 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     };
     let t8363 = t8362 + (x[13] * t2315 + x[14] * t5718);
     out[202] = if t8311 != 0.0 {
-        if p[192] != 0.0 { t8363 } else { 0.0 }
+        if p[200] != 0.0 { t8363 } else { 0.0 }
     } else {
         x[26] * t8363
     };
@@ -24327,18 +24850,18 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
                     0.0
                 } else {
                     if t2160 != 0.0 {
-                        t7779 * t5999 - p[133]
+                        t7779 * t5999 - p[141]
                     } else {
                         if t2162 != 0.0 {
-                            t7779 * t6001 - p[133]
+                            t7779 * t6001 - p[141]
                         } else {
                             if t2179 != 0.0 {
-                                t7779 * t5994 - p[133]
+                                t7779 * t5994 - p[141]
                             } else {
                                 if t2181 != 0.0 {
-                                    t7779 * t6005 - p[133]
+                                    t7779 * t6005 - p[141]
                                 } else {
-                                    t7779 * t6009 - p[133]
+                                    t7779 * t6009 - p[141]
                                 }
                             }
                         }
@@ -24353,7 +24876,7 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     };
     let t8393 = t8392 + (x[13] * t3803 + x[14] * t6017);
     out[203] = if t8311 != 0.0 {
-        if p[192] != 0.0 { t8393 } else { 0.0 }
+        if p[200] != 0.0 { t8393 } else { 0.0 }
     } else {
         x[26] * t8393
     };
@@ -24399,7 +24922,7 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     };
     let t8413 = t8412 + (x[13] * t4247 + x[14] * t6189);
     out[204] = if t8311 != 0.0 {
-        if p[192] != 0.0 { t8413 } else { 0.0 }
+        if p[200] != 0.0 { t8413 } else { 0.0 }
     } else {
         x[26] * t8413
     };
@@ -24445,27 +24968,27 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     };
     let t8433 = t8432 + (x[13] * t4548 + x[14] * t6308);
     out[205] = if t8311 != 0.0 {
-        if p[192] != 0.0 { t8433 } else { 0.0 }
+        if p[200] != 0.0 { t8433 } else { 0.0 }
     } else {
         x[26] * t8433
     };
     out[206] = if t8311 != 0.0 {
-        if p[192] != 0.0 { t4803 } else { 0.0 }
+        if p[200] != 0.0 { t4803 } else { 0.0 }
     } else {
         x[26] * t4803
     };
     out[207] = if t8311 != 0.0 {
-        if p[192] != 0.0 { t6490 } else { 0.0 }
+        if p[200] != 0.0 { t6490 } else { 0.0 }
     } else {
         x[26] * t6490
     };
     out[208] = if t8311 != 0.0 {
-        if p[192] != 0.0 { 0.0 } else { 1.0 }
+        if p[200] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t8442 = if t2190 != 0.0 { -(t8335 * t4802 + t8359 * t6489) } else { 1.0 };
         t8442 + (x[13] * t4803 + x[14] * t6490)
     };
-    let t8444 = p[146] * p[193];
+    let t8444 = p[154] * p[201];
     let t8468 = if t2345 != 0.0 {
         0.0
     } else {
@@ -24535,18 +25058,18 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
                     0.0
                 } else {
                     if t2463 != 0.0 {
-                        t7779 * t2561 - p[133]
+                        t7779 * t2561 - p[141]
                     } else {
                         if t2465 != 0.0 {
-                            t7779 * t2581 - p[133]
+                            t7779 * t2581 - p[141]
                         } else {
                             if t2482 != 0.0 {
-                                t7779 * t2521 - p[133]
+                                t7779 * t2521 - p[141]
                             } else {
                                 if t2484 != 0.0 {
-                                    t7779 * -t2596 - p[133]
+                                    t7779 * -t2596 - p[141]
                                 } else {
-                                    t7779 * t2608 - p[133]
+                                    t7779 * t2608 - p[141]
                                 }
                             }
                         }
@@ -24586,7 +25109,7 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     };
     let t8496 = t8495 + (x[13] * t2618 + x[14] * t5746);
     out[209] = if t8444 != 0.0 {
-        if p[194] != 0.0 { t8496 } else { 0.0 }
+        if p[202] != 0.0 { t8496 } else { 0.0 }
     } else {
         x[27] * t8496
     };
@@ -24626,18 +25149,18 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
                     0.0
                 } else {
                     if t2463 != 0.0 {
-                        t7779 * t6027 - p[133]
+                        t7779 * t6027 - p[141]
                     } else {
                         if t2465 != 0.0 {
-                            t7779 * t6029 - p[133]
+                            t7779 * t6029 - p[141]
                         } else {
                             if t2482 != 0.0 {
-                                t7779 * t6022 - p[133]
+                                t7779 * t6022 - p[141]
                             } else {
                                 if t2484 != 0.0 {
-                                    t7779 * t6033 - p[133]
+                                    t7779 * t6033 - p[141]
                                 } else {
-                                    t7779 * t6037 - p[133]
+                                    t7779 * t6037 - p[141]
                                 }
                             }
                         }
@@ -24652,7 +25175,7 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     };
     let t8526 = t8525 + (x[13] * t3874 + x[14] * t6045);
     out[210] = if t8444 != 0.0 {
-        if p[194] != 0.0 { t8526 } else { 0.0 }
+        if p[202] != 0.0 { t8526 } else { 0.0 }
     } else {
         x[27] * t8526
     };
@@ -24698,7 +25221,7 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     };
     let t8546 = t8545 + (x[13] * t4270 + x[14] * t6199);
     out[211] = if t8444 != 0.0 {
-        if p[194] != 0.0 { t8546 } else { 0.0 }
+        if p[202] != 0.0 { t8546 } else { 0.0 }
     } else {
         x[27] * t8546
     };
@@ -24744,27 +25267,27 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     };
     let t8566 = t8565 + (x[13] * t4571 + x[14] * t6318);
     out[212] = if t8444 != 0.0 {
-        if p[194] != 0.0 { t8566 } else { 0.0 }
+        if p[202] != 0.0 { t8566 } else { 0.0 }
     } else {
         x[27] * t8566
     };
     out[213] = if t8444 != 0.0 {
-        if p[194] != 0.0 { t4823 } else { 0.0 }
+        if p[202] != 0.0 { t4823 } else { 0.0 }
     } else {
         x[27] * t4823
     };
     out[214] = if t8444 != 0.0 {
-        if p[194] != 0.0 { t6507 } else { 0.0 }
+        if p[202] != 0.0 { t6507 } else { 0.0 }
     } else {
         x[27] * t6507
     };
     out[215] = if t8444 != 0.0 {
-        if p[194] != 0.0 { 0.0 } else { 1.0 }
+        if p[202] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t8575 = if t2493 != 0.0 { -(t8468 * t4822 + t8492 * t6506) } else { 1.0 };
         t8575 + (x[13] * t4823 + x[14] * t6507)
     };
-    let t8577 = p[146] * p[195];
+    let t8577 = p[154] * p[203];
     let t8601 = if t2648 != 0.0 {
         0.0
     } else {
@@ -24834,18 +25357,18 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
                     0.0
                 } else {
                     if t2766 != 0.0 {
-                        t7779 * t2864 - p[133]
+                        t7779 * t2864 - p[141]
                     } else {
                         if t2768 != 0.0 {
-                            t7779 * t2884 - p[133]
+                            t7779 * t2884 - p[141]
                         } else {
                             if t2785 != 0.0 {
-                                t7779 * t2824 - p[133]
+                                t7779 * t2824 - p[141]
                             } else {
                                 if t2787 != 0.0 {
-                                    t7779 * -t2899 - p[133]
+                                    t7779 * -t2899 - p[141]
                                 } else {
-                                    t7779 * t2911 - p[133]
+                                    t7779 * t2911 - p[141]
                                 }
                             }
                         }
@@ -24885,7 +25408,7 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     };
     let t8629 = t8628 + (x[13] * t2921 + x[14] * t5774);
     out[216] = if t8577 != 0.0 {
-        if p[196] != 0.0 { t8629 } else { 0.0 }
+        if p[204] != 0.0 { t8629 } else { 0.0 }
     } else {
         x[28] * t8629
     };
@@ -24925,18 +25448,18 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
                     0.0
                 } else {
                     if t2766 != 0.0 {
-                        t7779 * t6055 - p[133]
+                        t7779 * t6055 - p[141]
                     } else {
                         if t2768 != 0.0 {
-                            t7779 * t6057 - p[133]
+                            t7779 * t6057 - p[141]
                         } else {
                             if t2785 != 0.0 {
-                                t7779 * t6050 - p[133]
+                                t7779 * t6050 - p[141]
                             } else {
                                 if t2787 != 0.0 {
-                                    t7779 * t6061 - p[133]
+                                    t7779 * t6061 - p[141]
                                 } else {
-                                    t7779 * t6065 - p[133]
+                                    t7779 * t6065 - p[141]
                                 }
                             }
                         }
@@ -24951,7 +25474,7 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     };
     let t8659 = t8658 + (x[13] * t3945 + x[14] * t6073);
     out[217] = if t8577 != 0.0 {
-        if p[196] != 0.0 { t8659 } else { 0.0 }
+        if p[204] != 0.0 { t8659 } else { 0.0 }
     } else {
         x[28] * t8659
     };
@@ -24997,7 +25520,7 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     };
     let t8679 = t8678 + (x[13] * t4294 + x[14] * t6210);
     out[218] = if t8577 != 0.0 {
-        if p[196] != 0.0 { t8679 } else { 0.0 }
+        if p[204] != 0.0 { t8679 } else { 0.0 }
     } else {
         x[28] * t8679
     };
@@ -25043,27 +25566,27 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     };
     let t8699 = t8698 + (x[13] * t4595 + x[14] * t6329);
     out[219] = if t8577 != 0.0 {
-        if p[196] != 0.0 { t8699 } else { 0.0 }
+        if p[204] != 0.0 { t8699 } else { 0.0 }
     } else {
         x[28] * t8699
     };
     out[220] = if t8577 != 0.0 {
-        if p[196] != 0.0 { t4843 } else { 0.0 }
+        if p[204] != 0.0 { t4843 } else { 0.0 }
     } else {
         x[28] * t4843
     };
     out[221] = if t8577 != 0.0 {
-        if p[196] != 0.0 { t6524 } else { 0.0 }
+        if p[204] != 0.0 { t6524 } else { 0.0 }
     } else {
         x[28] * t6524
     };
     out[222] = if t8577 != 0.0 {
-        if p[196] != 0.0 { 0.0 } else { 1.0 }
+        if p[204] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t8708 = if t2796 != 0.0 { -(t8601 * t4842 + t8625 * t6523) } else { 1.0 };
         t8708 + (x[13] * t4843 + x[14] * t6524)
     };
-    let t8710 = p[146] * p[197];
+    let t8710 = p[154] * p[205];
     let t8734 = if t2951 != 0.0 {
         0.0
     } else {
@@ -25133,18 +25656,18 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
                     0.0
                 } else {
                     if t3069 != 0.0 {
-                        t7779 * t3167 - p[133]
+                        t7779 * t3167 - p[141]
                     } else {
                         if t3071 != 0.0 {
-                            t7779 * t3187 - p[133]
+                            t7779 * t3187 - p[141]
                         } else {
                             if t3088 != 0.0 {
-                                t7779 * t3127 - p[133]
+                                t7779 * t3127 - p[141]
                             } else {
                                 if t3090 != 0.0 {
-                                    t7779 * -t3202 - p[133]
+                                    t7779 * -t3202 - p[141]
                                 } else {
-                                    t7779 * t3214 - p[133]
+                                    t7779 * t3214 - p[141]
                                 }
                             }
                         }
@@ -25184,7 +25707,7 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     };
     let t8762 = t8761 + (x[13] * t3224 + x[14] * t5802);
     out[223] = if t8710 != 0.0 {
-        if p[198] != 0.0 { t8762 } else { 0.0 }
+        if p[206] != 0.0 { t8762 } else { 0.0 }
     } else {
         x[29] * t8762
     };
@@ -25224,18 +25747,18 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
                     0.0
                 } else {
                     if t3069 != 0.0 {
-                        t7779 * t6083 - p[133]
+                        t7779 * t6083 - p[141]
                     } else {
                         if t3071 != 0.0 {
-                            t7779 * t6085 - p[133]
+                            t7779 * t6085 - p[141]
                         } else {
                             if t3088 != 0.0 {
-                                t7779 * t6078 - p[133]
+                                t7779 * t6078 - p[141]
                             } else {
                                 if t3090 != 0.0 {
-                                    t7779 * t6089 - p[133]
+                                    t7779 * t6089 - p[141]
                                 } else {
-                                    t7779 * t6093 - p[133]
+                                    t7779 * t6093 - p[141]
                                 }
                             }
                         }
@@ -25250,7 +25773,7 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     };
     let t8792 = t8791 + (x[13] * t4016 + x[14] * t6101);
     out[224] = if t8710 != 0.0 {
-        if p[198] != 0.0 { t8792 } else { 0.0 }
+        if p[206] != 0.0 { t8792 } else { 0.0 }
     } else {
         x[29] * t8792
     };
@@ -25296,7 +25819,7 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     };
     let t8812 = t8811 + (x[13] * t4317 + x[14] * t6220);
     out[225] = if t8710 != 0.0 {
-        if p[198] != 0.0 { t8812 } else { 0.0 }
+        if p[206] != 0.0 { t8812 } else { 0.0 }
     } else {
         x[29] * t8812
     };
@@ -25342,48 +25865,48 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     };
     let t8832 = t8831 + (x[13] * t4618 + x[14] * t6339);
     out[226] = if t8710 != 0.0 {
-        if p[198] != 0.0 { t8832 } else { 0.0 }
+        if p[206] != 0.0 { t8832 } else { 0.0 }
     } else {
         x[29] * t8832
     };
     out[227] = if t8710 != 0.0 {
-        if p[198] != 0.0 { t4863 } else { 0.0 }
+        if p[206] != 0.0 { t4863 } else { 0.0 }
     } else {
         x[29] * t4863
     };
     out[228] = if t8710 != 0.0 {
-        if p[198] != 0.0 { t6541 } else { 0.0 }
+        if p[206] != 0.0 { t6541 } else { 0.0 }
     } else {
         x[29] * t6541
     };
     out[229] = if t8710 != 0.0 {
-        if p[198] != 0.0 { 0.0 } else { 1.0 }
+        if p[206] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t8841 = if t3099 != 0.0 { -(t8734 * t4862 + t8758 * t6540) } else { 1.0 };
         t8841 + (x[13] * t4863 + x[14] * t6541)
     };
-    let t8843 = p[146] * p[199];
+    let t8843 = p[154] * p[207];
     let t8844 = -(x[13] + x[13]);
     out[230] = if t8843 != 0.0 {
-        if p[200] != 0.0 { t8844 } else { 0.0 }
+        if p[208] != 0.0 { t8844 } else { 0.0 }
     } else {
         x[30] * t8844
     };
     let t8847 = -(x[14] + x[14]);
     out[231] = if t8843 != 0.0 {
-        if p[200] != 0.0 { t8847 } else { 0.0 }
+        if p[208] != 0.0 { t8847 } else { 0.0 }
     } else {
         x[30] * t8847
     };
     out[232] = if t8843 != 0.0 {
-        if p[200] != 0.0 { 0.0 } else { 1.0 }
+        if p[208] != 0.0 { 0.0 } else { 1.0 }
     } else {
-        p[137] * p[137] - (x[13] * x[13] + x[14] * x[14])
+        p[145] * p[145] - (x[13] * x[13] + x[14] * x[14])
     };
-    let t8852 = p[146] * p[201];
-    out[233] = if t8852 != 0.0 { if p[202] != 0.0 { 1.0 } else { 0.0 } } else { x[31] };
-    out[234] = if t8852 != 0.0 { if p[202] != 0.0 { 0.0 } else { 1.0 } } else { x[15] };
-    let t8855 = p[172] * t6728;
+    let t8852 = p[154] * p[209];
+    out[233] = if t8852 != 0.0 { if p[210] != 0.0 { 1.0 } else { 0.0 } } else { x[31] };
+    out[234] = if t8852 != 0.0 { if p[210] != 0.0 { 0.0 } else { 1.0 } } else { x[15] };
+    let t8855 = p[180] * t6728;
     out[235] = if t8855 != 0.0 { 0.0 } else { t6760 };
     out[236] = if t8855 != 0.0 { 0.0 } else { t6779 };
     out[237] = if t8855 != 0.0 { 0.0 } else { t6798 };
@@ -25395,7 +25918,7 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     out[243] = if t8855 != 0.0 { 0.0 } else { t4633 };
     out[244] = if t8855 != 0.0 { 0.0 } else { t6350 };
     out[245] = if t8855 != 0.0 { 0.0 } else { t6722 };
-    let t8856 = p[174] * t6903;
+    let t8856 = p[182] * t6903;
     out[246] = if t8856 != 0.0 { 0.0 } else { t6935 };
     out[247] = if t8856 != 0.0 { 0.0 } else { t6954 };
     out[248] = if t8856 != 0.0 { 0.0 } else { t6972 };
@@ -25407,7 +25930,7 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     out[254] = if t8856 != 0.0 { 0.0 } else { t7037 };
     out[255] = if t8856 != 0.0 { 0.0 } else { t7056 };
     out[256] = if t8856 != 0.0 { 0.0 } else { t7075 };
-    let t8857 = p[176] * t7078;
+    let t8857 = p[184] * t7078;
     out[257] = if t8857 != 0.0 { 0.0 } else { t7110 };
     out[258] = if t8857 != 0.0 { 0.0 } else { t7129 };
     out[259] = if t8857 != 0.0 { 0.0 } else { t7147 };
@@ -25419,7 +25942,7 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     out[265] = if t8857 != 0.0 { 0.0 } else { t7212 };
     out[266] = if t8857 != 0.0 { 0.0 } else { t7231 };
     out[267] = if t8857 != 0.0 { 0.0 } else { t7250 };
-    let t8858 = p[178] * t7253;
+    let t8858 = p[186] * t7253;
     out[268] = if t8858 != 0.0 { 0.0 } else { t7285 };
     out[269] = if t8858 != 0.0 { 0.0 } else { t7304 };
     out[270] = if t8858 != 0.0 { 0.0 } else { t7322 };
@@ -25431,7 +25954,7 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     out[276] = if t8858 != 0.0 { 0.0 } else { t7387 };
     out[277] = if t8858 != 0.0 { 0.0 } else { t7406 };
     out[278] = if t8858 != 0.0 { 0.0 } else { t7425 };
-    let t8859 = p[180] * t7428;
+    let t8859 = p[188] * t7428;
     out[279] = if t8859 != 0.0 { 0.0 } else { t7460 };
     out[280] = if t8859 != 0.0 { 0.0 } else { t7479 };
     out[281] = if t8859 != 0.0 { 0.0 } else { t7497 };
@@ -25443,7 +25966,7 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     out[287] = if t8859 != 0.0 { 0.0 } else { t7562 };
     out[288] = if t8859 != 0.0 { 0.0 } else { t7581 };
     out[289] = if t8859 != 0.0 { 0.0 } else { t7600 };
-    let t8860 = p[182] * t7603;
+    let t8860 = p[190] * t7603;
     out[290] = if t8860 != 0.0 { 0.0 } else { t7635 };
     out[291] = if t8860 != 0.0 { 0.0 } else { t7654 };
     out[292] = if t8860 != 0.0 { 0.0 } else { t7672 };
@@ -25455,635 +25978,635 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
     out[298] = if t8860 != 0.0 { 0.0 } else { t7737 };
     out[299] = if t8860 != 0.0 { 0.0 } else { t7756 };
     out[300] = if t8860 != 0.0 { 0.0 } else { t7775 };
-    let t8861 = p[184] * t7778;
+    let t8861 = p[192] * t7778;
     out[301] = if t8861 != 0.0 { 0.0 } else { t7831 };
     out[302] = if t8861 != 0.0 { 0.0 } else { t7861 };
     out[303] = if t8861 != 0.0 { 0.0 } else { t7881 };
     out[304] = if t8861 != 0.0 { 0.0 } else { t7901 };
     out[305] = if t8861 != 0.0 { 0.0 } else { t4723 };
     out[306] = if t8861 != 0.0 { 0.0 } else { t6422 };
-    let t8862 = p[186] * t7912;
+    let t8862 = p[194] * t7912;
     out[307] = if t8862 != 0.0 { 0.0 } else { t7964 };
     out[308] = if t8862 != 0.0 { 0.0 } else { t7994 };
     out[309] = if t8862 != 0.0 { 0.0 } else { t8014 };
     out[310] = if t8862 != 0.0 { 0.0 } else { t8034 };
     out[311] = if t8862 != 0.0 { 0.0 } else { t4743 };
     out[312] = if t8862 != 0.0 { 0.0 } else { t6439 };
-    let t8863 = p[188] * t8045;
+    let t8863 = p[196] * t8045;
     out[313] = if t8863 != 0.0 { 0.0 } else { t8097 };
     out[314] = if t8863 != 0.0 { 0.0 } else { t8127 };
     out[315] = if t8863 != 0.0 { 0.0 } else { t8147 };
     out[316] = if t8863 != 0.0 { 0.0 } else { t8167 };
     out[317] = if t8863 != 0.0 { 0.0 } else { t4763 };
     out[318] = if t8863 != 0.0 { 0.0 } else { t6456 };
-    let t8864 = p[190] * t8178;
+    let t8864 = p[198] * t8178;
     out[319] = if t8864 != 0.0 { 0.0 } else { t8230 };
     out[320] = if t8864 != 0.0 { 0.0 } else { t8260 };
     out[321] = if t8864 != 0.0 { 0.0 } else { t8280 };
     out[322] = if t8864 != 0.0 { 0.0 } else { t8300 };
     out[323] = if t8864 != 0.0 { 0.0 } else { t4783 };
     out[324] = if t8864 != 0.0 { 0.0 } else { t6473 };
-    let t8865 = p[192] * t8311;
+    let t8865 = p[200] * t8311;
     out[325] = if t8865 != 0.0 { 0.0 } else { t8363 };
     out[326] = if t8865 != 0.0 { 0.0 } else { t8393 };
     out[327] = if t8865 != 0.0 { 0.0 } else { t8413 };
     out[328] = if t8865 != 0.0 { 0.0 } else { t8433 };
     out[329] = if t8865 != 0.0 { 0.0 } else { t4803 };
     out[330] = if t8865 != 0.0 { 0.0 } else { t6490 };
-    let t8866 = p[194] * t8444;
+    let t8866 = p[202] * t8444;
     out[331] = if t8866 != 0.0 { 0.0 } else { t8496 };
     out[332] = if t8866 != 0.0 { 0.0 } else { t8526 };
     out[333] = if t8866 != 0.0 { 0.0 } else { t8546 };
     out[334] = if t8866 != 0.0 { 0.0 } else { t8566 };
     out[335] = if t8866 != 0.0 { 0.0 } else { t4823 };
     out[336] = if t8866 != 0.0 { 0.0 } else { t6507 };
-    let t8867 = p[196] * t8577;
+    let t8867 = p[204] * t8577;
     out[337] = if t8867 != 0.0 { 0.0 } else { t8629 };
     out[338] = if t8867 != 0.0 { 0.0 } else { t8659 };
     out[339] = if t8867 != 0.0 { 0.0 } else { t8679 };
     out[340] = if t8867 != 0.0 { 0.0 } else { t8699 };
     out[341] = if t8867 != 0.0 { 0.0 } else { t4843 };
     out[342] = if t8867 != 0.0 { 0.0 } else { t6524 };
-    let t8868 = p[198] * t8710;
+    let t8868 = p[206] * t8710;
     out[343] = if t8868 != 0.0 { 0.0 } else { t8762 };
     out[344] = if t8868 != 0.0 { 0.0 } else { t8792 };
     out[345] = if t8868 != 0.0 { 0.0 } else { t8812 };
     out[346] = if t8868 != 0.0 { 0.0 } else { t8832 };
     out[347] = if t8868 != 0.0 { 0.0 } else { t4863 };
     out[348] = if t8868 != 0.0 { 0.0 } else { t6541 };
-    let t8869 = p[200] * t8843;
+    let t8869 = p[208] * t8843;
     out[349] = if t8869 != 0.0 { 0.0 } else { t8844 };
     out[350] = if t8869 != 0.0 { 0.0 } else { t8847 };
-    let t8870 = p[202] * t8852;
+    let t8870 = p[210] * t8852;
     out[351] = if t8870 != 0.0 { 0.0 } else { 1.0 };
     let t8871 = p[15] * t0;
-    out[352] = if t8871 != 0.0 { if p[148] != 0.0 { t52 } else { -t52 } } else { 0.0 };
-    out[353] = if t8871 != 0.0 { if p[148] != 0.0 { t119 } else { -t119 } } else { 0.0 };
-    out[354] = if t8871 != 0.0 { if p[148] != 0.0 { t223 } else { -t223 } } else { 0.0 };
+    out[352] = if t8871 != 0.0 { if p[156] != 0.0 { t52 } else { -t52 } } else { 0.0 };
+    out[353] = if t8871 != 0.0 { if p[156] != 0.0 { t119 } else { -t119 } } else { 0.0 };
+    out[354] = if t8871 != 0.0 { if p[156] != 0.0 { t223 } else { -t223 } } else { 0.0 };
     out[355] = if t8871 != 0.0 {
-        if p[148] != 0.0 { t3238 } else { -t3238 }
+        if p[156] != 0.0 { t3238 } else { -t3238 }
     } else {
         0.0
     };
-    let t8880 = p[148] * t8871;
+    let t8880 = p[156] * t8871;
     let t8881 = t4 * t29;
     out[356] = if t8880 != 0.0 {
         let t8882 = t13 + t8881 + t2 * t37;
-        if p[149] != 0.0 { -t8882 } else { t8882 }
+        if p[157] != 0.0 { -t8882 } else { t8882 }
     } else {
         0.0
     };
     let t8885 = t5 * t29;
     out[357] = if t8880 != 0.0 {
         let t8886 = t17 + t8885 + t2 * t114;
-        if p[149] != 0.0 { -t8886 } else { t8886 }
+        if p[157] != 0.0 { -t8886 } else { t8886 }
     } else {
         0.0
     };
     out[358] = if t8880 != 0.0 {
         let t8889 = t4 * t149 + t5 * t151 + t2 * t155;
-        if p[149] != 0.0 { -t8889 } else { t8889 }
+        if p[157] != 0.0 { -t8889 } else { t8889 }
     } else {
         0.0
     };
     out[359] = if t8880 != 0.0 {
         let t8892 = t4 * t174 + t5 * t147 + t2 * t179;
-        if p[149] != 0.0 { -t8892 } else { t8892 }
+        if p[157] != 0.0 { -t8892 } else { t8892 }
     } else {
         0.0
     };
     let t8895 = t12 - t11;
-    let t8896 = t4 * p[132];
+    let t8896 = t4 * p[140];
     out[360] = if t8880 != 0.0 {
         let t8897 = t8895 + t8896 + t2 * t218;
-        if p[149] != 0.0 { -t8897 } else { t8897 }
+        if p[157] != 0.0 { -t8897 } else { t8897 }
     } else {
         0.0
     };
     let t8900 = t16 - t15;
-    let t8901 = t5 * p[132];
+    let t8901 = t5 * p[140];
     out[361] = if t8880 != 0.0 {
         let t8902 = t8900 + t8901 + t2 * t3233;
-        if p[149] != 0.0 { -t8902 } else { t8902 }
+        if p[157] != 0.0 { -t8902 } else { t8902 }
     } else {
         0.0
     };
     out[362] = if t8880 != 0.0 {
         let t8905 = t4 + t2 * t4019;
-        if p[149] != 0.0 { -t8905 } else { t8905 }
+        if p[157] != 0.0 { -t8905 } else { t8905 }
     } else {
         0.0
     };
     out[363] = if t8880 != 0.0 {
         let t8908 = t5 + t2 * t4320;
-        if p[149] != 0.0 { -t8908 } else { t8908 }
+        if p[157] != 0.0 { -t8908 } else { t8908 }
     } else {
         0.0
     };
-    let t8911 = t8880 * (1.0 - p[149]);
+    let t8911 = t8880 * (1.0 - p[157]);
     out[364] = if t8911 != 0.0 {
-        if p[150] != 0.0 { t17 - t8885 } else { t8900 + t8885 }
+        if p[158] != 0.0 { t17 - t8885 } else { t8900 + t8885 }
     } else {
         0.0
     };
     out[365] = if t8911 != 0.0 {
-        if p[150] != 0.0 { t8895 + t8881 } else { t13 - t8881 }
+        if p[158] != 0.0 { t8895 + t8881 } else { t13 - t8881 }
     } else {
         0.0
     };
     out[366] = if t8911 != 0.0 {
         let t8918 = t4 * t151;
         let t8919 = t5 * t149;
-        if p[150] != 0.0 { t8918 - t8919 } else { t8919 - t8918 }
+        if p[158] != 0.0 { t8918 - t8919 } else { t8919 - t8918 }
     } else {
         0.0
     };
     out[367] = if t8911 != 0.0 {
         let t8923 = t4 * t147;
         let t8924 = t5 * t174;
-        if p[150] != 0.0 { t8923 - t8924 } else { t8924 - t8923 }
+        if p[158] != 0.0 { t8923 - t8924 } else { t8924 - t8923 }
     } else {
         0.0
     };
     out[368] = if t8911 != 0.0 {
-        if p[150] != 0.0 { t8900 - t8901 } else { t17 + t8901 }
+        if p[158] != 0.0 { t8900 - t8901 } else { t17 + t8901 }
     } else {
         0.0
     };
     out[369] = if t8911 != 0.0 {
-        if p[150] != 0.0 { t13 + t8896 } else { t8895 - t8896 }
+        if p[158] != 0.0 { t13 + t8896 } else { t8895 - t8896 }
     } else {
         0.0
     };
-    out[370] = if t8911 != 0.0 { if p[150] != 0.0 { t89 } else { t5 } } else { 0.0 };
-    out[371] = if t8911 != 0.0 { if p[150] != 0.0 { t4 } else { t64 } } else { 0.0 };
+    out[370] = if t8911 != 0.0 { if p[158] != 0.0 { t89 } else { t5 } } else { 0.0 };
+    out[371] = if t8911 != 0.0 { if p[158] != 0.0 { t4 } else { t64 } } else { 0.0 };
     let t8936 = t252 * t253;
-    out[372] = if t8936 != 0.0 { if p[152] != 0.0 { t301 } else { -t301 } } else { 0.0 };
+    out[372] = if t8936 != 0.0 { if p[160] != 0.0 { t301 } else { -t301 } } else { 0.0 };
     out[373] = if t8936 != 0.0 {
-        if p[152] != 0.0 { t3274 } else { -t3274 }
+        if p[160] != 0.0 { t3274 } else { -t3274 }
     } else {
         0.0
     };
     out[374] = if t8936 != 0.0 {
-        if p[152] != 0.0 { t4873 } else { -t4873 }
+        if p[160] != 0.0 { t4873 } else { -t4873 }
     } else {
         0.0
     };
     out[375] = if t8936 != 0.0 {
-        if p[152] != 0.0 { t4910 } else { -t4910 }
+        if p[160] != 0.0 { t4910 } else { -t4910 }
     } else {
         0.0
     };
-    let t8945 = p[152] * t8936;
+    let t8945 = p[160] * t8936;
     out[376] = if t8945 != 0.0 {
         let t8946 = t262 + t4938 + t254 * t285;
-        if p[153] != 0.0 { -t8946 } else { t8946 }
+        if p[161] != 0.0 { -t8946 } else { t8946 }
     } else {
         0.0
     };
     out[377] = if t8945 != 0.0 {
         let t8949 = t265 + t4959 + t254 * t3269;
-        if p[153] != 0.0 { -t8949 } else { t8949 }
+        if p[161] != 0.0 { -t8949 } else { t8949 }
     } else {
         0.0
     };
     out[378] = if t8945 != 0.0 {
         let t8952 = t256 + t254 * t4038;
-        if p[153] != 0.0 { -t8952 } else { t8952 }
+        if p[161] != 0.0 { -t8952 } else { t8952 }
     } else {
         0.0
     };
     out[379] = if t8945 != 0.0 {
         let t8955 = t257 + t254 * t4339;
-        if p[153] != 0.0 { -t8955 } else { t8955 }
+        if p[161] != 0.0 { -t8955 } else { t8955 }
     } else {
         0.0
     };
     let t8958 = t256 * t29;
     out[380] = if t8945 != 0.0 {
         let t8959 = t263 + t8958 + t254 * t4868;
-        if p[153] != 0.0 { -t8959 } else { t8959 }
+        if p[161] != 0.0 { -t8959 } else { t8959 }
     } else {
         0.0
     };
     let t8962 = t257 * t29;
     out[381] = if t8945 != 0.0 {
         let t8963 = t266 + t8962 + t254 * t4905;
-        if p[153] != 0.0 { -t8963 } else { t8963 }
+        if p[161] != 0.0 { -t8963 } else { t8963 }
     } else {
         0.0
     };
     out[382] = if t8945 != 0.0 {
         let t8966 = t300 + t254 * t4941;
-        if p[153] != 0.0 { -t8966 } else { t8966 }
+        if p[161] != 0.0 { -t8966 } else { t8966 }
     } else {
         0.0
     };
     out[383] = if t8945 != 0.0 {
         let t8969 = t339 + t254 * t4962;
-        if p[153] != 0.0 { -t8969 } else { t8969 }
+        if p[161] != 0.0 { -t8969 } else { t8969 }
     } else {
         0.0
     };
-    let t8972 = t8945 * (1.0 - p[153]);
+    let t8972 = t8945 * (1.0 - p[161]);
     out[384] = if t8972 != 0.0 {
-        if p[154] != 0.0 { t4959 - t265 } else { t265 + t266 }
+        if p[162] != 0.0 { t4959 - t265 } else { t265 + t266 }
     } else {
         0.0
     };
     out[385] = if t8972 != 0.0 {
-        if p[154] != 0.0 { t262 + t263 } else { t4938 - t262 }
+        if p[162] != 0.0 { t262 + t263 } else { t4938 - t262 }
     } else {
         0.0
     };
-    out[386] = if t8972 != 0.0 { if p[154] != 0.0 { t339 } else { t257 } } else { 0.0 };
-    out[387] = if t8972 != 0.0 { if p[154] != 0.0 { t256 } else { t300 } } else { 0.0 };
+    out[386] = if t8972 != 0.0 { if p[162] != 0.0 { t339 } else { t257 } } else { 0.0 };
+    out[387] = if t8972 != 0.0 { if p[162] != 0.0 { t256 } else { t300 } } else { 0.0 };
     out[388] = if t8972 != 0.0 {
-        if p[154] != 0.0 { t266 - t8962 } else { t4959 + t8962 }
+        if p[162] != 0.0 { t266 - t8962 } else { t4959 + t8962 }
     } else {
         0.0
     };
     out[389] = if t8972 != 0.0 {
-        if p[154] != 0.0 { t4938 + t8958 } else { t263 - t8958 }
+        if p[162] != 0.0 { t4938 + t8958 } else { t263 - t8958 }
     } else {
         0.0
     };
-    out[390] = if t8972 != 0.0 { if p[154] != 0.0 { t257 } else { t339 } } else { 0.0 };
-    out[391] = if t8972 != 0.0 { if p[154] != 0.0 { t300 } else { t256 } } else { 0.0 };
+    out[390] = if t8972 != 0.0 { if p[162] != 0.0 { t257 } else { t339 } } else { 0.0 };
+    out[391] = if t8972 != 0.0 { if p[162] != 0.0 { t300 } else { t256 } } else { 0.0 };
     let t8989 = t362 * t363;
-    out[392] = if t8989 != 0.0 { if p[156] != 0.0 { t411 } else { -t411 } } else { 0.0 };
+    out[392] = if t8989 != 0.0 { if p[164] != 0.0 { t411 } else { -t411 } } else { 0.0 };
     out[393] = if t8989 != 0.0 {
-        if p[156] != 0.0 { t3311 } else { -t3311 }
+        if p[164] != 0.0 { t3311 } else { -t3311 }
     } else {
         0.0
     };
     out[394] = if t8989 != 0.0 {
-        if p[156] != 0.0 { t4989 } else { -t4989 }
+        if p[164] != 0.0 { t4989 } else { -t4989 }
     } else {
         0.0
     };
     out[395] = if t8989 != 0.0 {
-        if p[156] != 0.0 { t5026 } else { -t5026 }
+        if p[164] != 0.0 { t5026 } else { -t5026 }
     } else {
         0.0
     };
-    let t8998 = p[156] * t8989;
+    let t8998 = p[164] * t8989;
     out[396] = if t8998 != 0.0 {
         let t8999 = t372 + t5054 + t364 * t395;
-        if p[157] != 0.0 { -t8999 } else { t8999 }
+        if p[165] != 0.0 { -t8999 } else { t8999 }
     } else {
         0.0
     };
     out[397] = if t8998 != 0.0 {
         let t9002 = t375 + t5075 + t364 * t3306;
-        if p[157] != 0.0 { -t9002 } else { t9002 }
+        if p[165] != 0.0 { -t9002 } else { t9002 }
     } else {
         0.0
     };
     out[398] = if t8998 != 0.0 {
         let t9005 = t366 + t364 * t4057;
-        if p[157] != 0.0 { -t9005 } else { t9005 }
+        if p[165] != 0.0 { -t9005 } else { t9005 }
     } else {
         0.0
     };
     out[399] = if t8998 != 0.0 {
         let t9008 = t367 + t364 * t4358;
-        if p[157] != 0.0 { -t9008 } else { t9008 }
+        if p[165] != 0.0 { -t9008 } else { t9008 }
     } else {
         0.0
     };
     let t9011 = t366 * t29;
     out[400] = if t8998 != 0.0 {
         let t9012 = t373 + t9011 + t364 * t4984;
-        if p[157] != 0.0 { -t9012 } else { t9012 }
+        if p[165] != 0.0 { -t9012 } else { t9012 }
     } else {
         0.0
     };
     let t9015 = t367 * t29;
     out[401] = if t8998 != 0.0 {
         let t9016 = t376 + t9015 + t364 * t5021;
-        if p[157] != 0.0 { -t9016 } else { t9016 }
+        if p[165] != 0.0 { -t9016 } else { t9016 }
     } else {
         0.0
     };
     out[402] = if t8998 != 0.0 {
         let t9019 = t410 + t364 * t5057;
-        if p[157] != 0.0 { -t9019 } else { t9019 }
+        if p[165] != 0.0 { -t9019 } else { t9019 }
     } else {
         0.0
     };
     out[403] = if t8998 != 0.0 {
         let t9022 = t449 + t364 * t5078;
-        if p[157] != 0.0 { -t9022 } else { t9022 }
+        if p[165] != 0.0 { -t9022 } else { t9022 }
     } else {
         0.0
     };
-    let t9025 = t8998 * (1.0 - p[157]);
+    let t9025 = t8998 * (1.0 - p[165]);
     out[404] = if t9025 != 0.0 {
-        if p[158] != 0.0 { t5075 - t375 } else { t375 + t376 }
+        if p[166] != 0.0 { t5075 - t375 } else { t375 + t376 }
     } else {
         0.0
     };
     out[405] = if t9025 != 0.0 {
-        if p[158] != 0.0 { t372 + t373 } else { t5054 - t372 }
+        if p[166] != 0.0 { t372 + t373 } else { t5054 - t372 }
     } else {
         0.0
     };
-    out[406] = if t9025 != 0.0 { if p[158] != 0.0 { t449 } else { t367 } } else { 0.0 };
-    out[407] = if t9025 != 0.0 { if p[158] != 0.0 { t366 } else { t410 } } else { 0.0 };
+    out[406] = if t9025 != 0.0 { if p[166] != 0.0 { t449 } else { t367 } } else { 0.0 };
+    out[407] = if t9025 != 0.0 { if p[166] != 0.0 { t366 } else { t410 } } else { 0.0 };
     out[408] = if t9025 != 0.0 {
-        if p[158] != 0.0 { t376 - t9015 } else { t5075 + t9015 }
+        if p[166] != 0.0 { t376 - t9015 } else { t5075 + t9015 }
     } else {
         0.0
     };
     out[409] = if t9025 != 0.0 {
-        if p[158] != 0.0 { t5054 + t9011 } else { t373 - t9011 }
+        if p[166] != 0.0 { t5054 + t9011 } else { t373 - t9011 }
     } else {
         0.0
     };
-    out[410] = if t9025 != 0.0 { if p[158] != 0.0 { t367 } else { t449 } } else { 0.0 };
-    out[411] = if t9025 != 0.0 { if p[158] != 0.0 { t410 } else { t366 } } else { 0.0 };
+    out[410] = if t9025 != 0.0 { if p[166] != 0.0 { t367 } else { t449 } } else { 0.0 };
+    out[411] = if t9025 != 0.0 { if p[166] != 0.0 { t410 } else { t366 } } else { 0.0 };
     let t9042 = t471 * t472;
-    out[412] = if t9042 != 0.0 { if p[160] != 0.0 { t520 } else { -t520 } } else { 0.0 };
+    out[412] = if t9042 != 0.0 { if p[168] != 0.0 { t520 } else { -t520 } } else { 0.0 };
     out[413] = if t9042 != 0.0 {
-        if p[160] != 0.0 { t3347 } else { -t3347 }
+        if p[168] != 0.0 { t3347 } else { -t3347 }
     } else {
         0.0
     };
     out[414] = if t9042 != 0.0 {
-        if p[160] != 0.0 { t5105 } else { -t5105 }
+        if p[168] != 0.0 { t5105 } else { -t5105 }
     } else {
         0.0
     };
     out[415] = if t9042 != 0.0 {
-        if p[160] != 0.0 { t5142 } else { -t5142 }
+        if p[168] != 0.0 { t5142 } else { -t5142 }
     } else {
         0.0
     };
-    let t9051 = p[160] * t9042;
+    let t9051 = p[168] * t9042;
     out[416] = if t9051 != 0.0 {
         let t9052 = t481 + t5170 + t473 * t504;
-        if p[161] != 0.0 { -t9052 } else { t9052 }
+        if p[169] != 0.0 { -t9052 } else { t9052 }
     } else {
         0.0
     };
     out[417] = if t9051 != 0.0 {
         let t9055 = t484 + t5191 + t473 * t3342;
-        if p[161] != 0.0 { -t9055 } else { t9055 }
+        if p[169] != 0.0 { -t9055 } else { t9055 }
     } else {
         0.0
     };
     out[418] = if t9051 != 0.0 {
         let t9058 = t475 + t473 * t4076;
-        if p[161] != 0.0 { -t9058 } else { t9058 }
+        if p[169] != 0.0 { -t9058 } else { t9058 }
     } else {
         0.0
     };
     out[419] = if t9051 != 0.0 {
         let t9061 = t476 + t473 * t4377;
-        if p[161] != 0.0 { -t9061 } else { t9061 }
+        if p[169] != 0.0 { -t9061 } else { t9061 }
     } else {
         0.0
     };
     let t9064 = t475 * t29;
     out[420] = if t9051 != 0.0 {
         let t9065 = t482 + t9064 + t473 * t5100;
-        if p[161] != 0.0 { -t9065 } else { t9065 }
+        if p[169] != 0.0 { -t9065 } else { t9065 }
     } else {
         0.0
     };
     let t9068 = t476 * t29;
     out[421] = if t9051 != 0.0 {
         let t9069 = t485 + t9068 + t473 * t5137;
-        if p[161] != 0.0 { -t9069 } else { t9069 }
+        if p[169] != 0.0 { -t9069 } else { t9069 }
     } else {
         0.0
     };
     out[422] = if t9051 != 0.0 {
         let t9072 = t519 + t473 * t5173;
-        if p[161] != 0.0 { -t9072 } else { t9072 }
+        if p[169] != 0.0 { -t9072 } else { t9072 }
     } else {
         0.0
     };
     out[423] = if t9051 != 0.0 {
         let t9075 = t558 + t473 * t5194;
-        if p[161] != 0.0 { -t9075 } else { t9075 }
+        if p[169] != 0.0 { -t9075 } else { t9075 }
     } else {
         0.0
     };
-    let t9078 = t9051 * (1.0 - p[161]);
+    let t9078 = t9051 * (1.0 - p[169]);
     out[424] = if t9078 != 0.0 {
-        if p[162] != 0.0 { t5191 - t484 } else { t484 + t485 }
+        if p[170] != 0.0 { t5191 - t484 } else { t484 + t485 }
     } else {
         0.0
     };
     out[425] = if t9078 != 0.0 {
-        if p[162] != 0.0 { t481 + t482 } else { t5170 - t481 }
+        if p[170] != 0.0 { t481 + t482 } else { t5170 - t481 }
     } else {
         0.0
     };
-    out[426] = if t9078 != 0.0 { if p[162] != 0.0 { t558 } else { t476 } } else { 0.0 };
-    out[427] = if t9078 != 0.0 { if p[162] != 0.0 { t475 } else { t519 } } else { 0.0 };
+    out[426] = if t9078 != 0.0 { if p[170] != 0.0 { t558 } else { t476 } } else { 0.0 };
+    out[427] = if t9078 != 0.0 { if p[170] != 0.0 { t475 } else { t519 } } else { 0.0 };
     out[428] = if t9078 != 0.0 {
-        if p[162] != 0.0 { t485 - t9068 } else { t5191 + t9068 }
+        if p[170] != 0.0 { t485 - t9068 } else { t5191 + t9068 }
     } else {
         0.0
     };
     out[429] = if t9078 != 0.0 {
-        if p[162] != 0.0 { t5170 + t9064 } else { t482 - t9064 }
+        if p[170] != 0.0 { t5170 + t9064 } else { t482 - t9064 }
     } else {
         0.0
     };
-    out[430] = if t9078 != 0.0 { if p[162] != 0.0 { t476 } else { t558 } } else { 0.0 };
-    out[431] = if t9078 != 0.0 { if p[162] != 0.0 { t519 } else { t475 } } else { 0.0 };
+    out[430] = if t9078 != 0.0 { if p[170] != 0.0 { t476 } else { t558 } } else { 0.0 };
+    out[431] = if t9078 != 0.0 { if p[170] != 0.0 { t519 } else { t475 } } else { 0.0 };
     let t9095 = t580 * t581;
-    out[432] = if t9095 != 0.0 { if p[164] != 0.0 { t629 } else { -t629 } } else { 0.0 };
+    out[432] = if t9095 != 0.0 { if p[172] != 0.0 { t629 } else { -t629 } } else { 0.0 };
     out[433] = if t9095 != 0.0 {
-        if p[164] != 0.0 { t3383 } else { -t3383 }
+        if p[172] != 0.0 { t3383 } else { -t3383 }
     } else {
         0.0
     };
     out[434] = if t9095 != 0.0 {
-        if p[164] != 0.0 { t5221 } else { -t5221 }
+        if p[172] != 0.0 { t5221 } else { -t5221 }
     } else {
         0.0
     };
     out[435] = if t9095 != 0.0 {
-        if p[164] != 0.0 { t5258 } else { -t5258 }
+        if p[172] != 0.0 { t5258 } else { -t5258 }
     } else {
         0.0
     };
-    let t9104 = p[164] * t9095;
+    let t9104 = p[172] * t9095;
     out[436] = if t9104 != 0.0 {
         let t9105 = t590 + t5286 + t582 * t613;
-        if p[165] != 0.0 { -t9105 } else { t9105 }
+        if p[173] != 0.0 { -t9105 } else { t9105 }
     } else {
         0.0
     };
     out[437] = if t9104 != 0.0 {
         let t9108 = t593 + t5307 + t582 * t3378;
-        if p[165] != 0.0 { -t9108 } else { t9108 }
+        if p[173] != 0.0 { -t9108 } else { t9108 }
     } else {
         0.0
     };
     out[438] = if t9104 != 0.0 {
         let t9111 = t584 + t582 * t4096;
-        if p[165] != 0.0 { -t9111 } else { t9111 }
+        if p[173] != 0.0 { -t9111 } else { t9111 }
     } else {
         0.0
     };
     out[439] = if t9104 != 0.0 {
         let t9114 = t585 + t582 * t4397;
-        if p[165] != 0.0 { -t9114 } else { t9114 }
+        if p[173] != 0.0 { -t9114 } else { t9114 }
     } else {
         0.0
     };
     let t9117 = t584 * t29;
     out[440] = if t9104 != 0.0 {
         let t9118 = t591 + t9117 + t582 * t5216;
-        if p[165] != 0.0 { -t9118 } else { t9118 }
+        if p[173] != 0.0 { -t9118 } else { t9118 }
     } else {
         0.0
     };
     let t9121 = t585 * t29;
     out[441] = if t9104 != 0.0 {
         let t9122 = t594 + t9121 + t582 * t5253;
-        if p[165] != 0.0 { -t9122 } else { t9122 }
+        if p[173] != 0.0 { -t9122 } else { t9122 }
     } else {
         0.0
     };
     out[442] = if t9104 != 0.0 {
         let t9125 = t628 + t582 * t5289;
-        if p[165] != 0.0 { -t9125 } else { t9125 }
+        if p[173] != 0.0 { -t9125 } else { t9125 }
     } else {
         0.0
     };
     out[443] = if t9104 != 0.0 {
         let t9128 = t667 + t582 * t5310;
-        if p[165] != 0.0 { -t9128 } else { t9128 }
+        if p[173] != 0.0 { -t9128 } else { t9128 }
     } else {
         0.0
     };
-    let t9131 = t9104 * (1.0 - p[165]);
+    let t9131 = t9104 * (1.0 - p[173]);
     out[444] = if t9131 != 0.0 {
-        if p[166] != 0.0 { t5307 - t593 } else { t593 + t594 }
+        if p[174] != 0.0 { t5307 - t593 } else { t593 + t594 }
     } else {
         0.0
     };
     out[445] = if t9131 != 0.0 {
-        if p[166] != 0.0 { t590 + t591 } else { t5286 - t590 }
+        if p[174] != 0.0 { t590 + t591 } else { t5286 - t590 }
     } else {
         0.0
     };
-    out[446] = if t9131 != 0.0 { if p[166] != 0.0 { t667 } else { t585 } } else { 0.0 };
-    out[447] = if t9131 != 0.0 { if p[166] != 0.0 { t584 } else { t628 } } else { 0.0 };
+    out[446] = if t9131 != 0.0 { if p[174] != 0.0 { t667 } else { t585 } } else { 0.0 };
+    out[447] = if t9131 != 0.0 { if p[174] != 0.0 { t584 } else { t628 } } else { 0.0 };
     out[448] = if t9131 != 0.0 {
-        if p[166] != 0.0 { t594 - t9121 } else { t5307 + t9121 }
+        if p[174] != 0.0 { t594 - t9121 } else { t5307 + t9121 }
     } else {
         0.0
     };
     out[449] = if t9131 != 0.0 {
-        if p[166] != 0.0 { t5286 + t9117 } else { t591 - t9117 }
+        if p[174] != 0.0 { t5286 + t9117 } else { t591 - t9117 }
     } else {
         0.0
     };
-    out[450] = if t9131 != 0.0 { if p[166] != 0.0 { t585 } else { t667 } } else { 0.0 };
-    out[451] = if t9131 != 0.0 { if p[166] != 0.0 { t628 } else { t584 } } else { 0.0 };
+    out[450] = if t9131 != 0.0 { if p[174] != 0.0 { t585 } else { t667 } } else { 0.0 };
+    out[451] = if t9131 != 0.0 { if p[174] != 0.0 { t628 } else { t584 } } else { 0.0 };
     let t9148 = t689 * t690;
-    out[452] = if t9148 != 0.0 { if p[168] != 0.0 { t738 } else { -t738 } } else { 0.0 };
+    out[452] = if t9148 != 0.0 { if p[176] != 0.0 { t738 } else { -t738 } } else { 0.0 };
     out[453] = if t9148 != 0.0 {
-        if p[168] != 0.0 { t3419 } else { -t3419 }
+        if p[176] != 0.0 { t3419 } else { -t3419 }
     } else {
         0.0
     };
     out[454] = if t9148 != 0.0 {
-        if p[168] != 0.0 { t5337 } else { -t5337 }
+        if p[176] != 0.0 { t5337 } else { -t5337 }
     } else {
         0.0
     };
     out[455] = if t9148 != 0.0 {
-        if p[168] != 0.0 { t5374 } else { -t5374 }
+        if p[176] != 0.0 { t5374 } else { -t5374 }
     } else {
         0.0
     };
-    let t9157 = p[168] * t9148;
+    let t9157 = p[176] * t9148;
     out[456] = if t9157 != 0.0 {
         let t9158 = t699 + t5402 + t691 * t722;
-        if p[169] != 0.0 { -t9158 } else { t9158 }
+        if p[177] != 0.0 { -t9158 } else { t9158 }
     } else {
         0.0
     };
     out[457] = if t9157 != 0.0 {
         let t9161 = t702 + t5423 + t691 * t3414;
-        if p[169] != 0.0 { -t9161 } else { t9161 }
+        if p[177] != 0.0 { -t9161 } else { t9161 }
     } else {
         0.0
     };
     out[458] = if t9157 != 0.0 {
         let t9164 = t693 + t691 * t4115;
-        if p[169] != 0.0 { -t9164 } else { t9164 }
+        if p[177] != 0.0 { -t9164 } else { t9164 }
     } else {
         0.0
     };
     out[459] = if t9157 != 0.0 {
         let t9167 = t694 + t691 * t4416;
-        if p[169] != 0.0 { -t9167 } else { t9167 }
+        if p[177] != 0.0 { -t9167 } else { t9167 }
     } else {
         0.0
     };
     let t9170 = t693 * t29;
     out[460] = if t9157 != 0.0 {
         let t9171 = t700 + t9170 + t691 * t5332;
-        if p[169] != 0.0 { -t9171 } else { t9171 }
+        if p[177] != 0.0 { -t9171 } else { t9171 }
     } else {
         0.0
     };
     let t9174 = t694 * t29;
     out[461] = if t9157 != 0.0 {
         let t9175 = t703 + t9174 + t691 * t5369;
-        if p[169] != 0.0 { -t9175 } else { t9175 }
+        if p[177] != 0.0 { -t9175 } else { t9175 }
     } else {
         0.0
     };
     out[462] = if t9157 != 0.0 {
         let t9178 = t737 + t691 * t5405;
-        if p[169] != 0.0 { -t9178 } else { t9178 }
+        if p[177] != 0.0 { -t9178 } else { t9178 }
     } else {
         0.0
     };
     out[463] = if t9157 != 0.0 {
         let t9181 = t776 + t691 * t5426;
-        if p[169] != 0.0 { -t9181 } else { t9181 }
+        if p[177] != 0.0 { -t9181 } else { t9181 }
     } else {
         0.0
     };
-    let t9184 = t9157 * (1.0 - p[169]);
+    let t9184 = t9157 * (1.0 - p[177]);
     out[464] = if t9184 != 0.0 {
-        if p[170] != 0.0 { t5423 - t702 } else { t702 + t703 }
+        if p[178] != 0.0 { t5423 - t702 } else { t702 + t703 }
     } else {
         0.0
     };
     out[465] = if t9184 != 0.0 {
-        if p[170] != 0.0 { t699 + t700 } else { t5402 - t699 }
+        if p[178] != 0.0 { t699 + t700 } else { t5402 - t699 }
     } else {
         0.0
     };
-    out[466] = if t9184 != 0.0 { if p[170] != 0.0 { t776 } else { t694 } } else { 0.0 };
-    out[467] = if t9184 != 0.0 { if p[170] != 0.0 { t693 } else { t737 } } else { 0.0 };
+    out[466] = if t9184 != 0.0 { if p[178] != 0.0 { t776 } else { t694 } } else { 0.0 };
+    out[467] = if t9184 != 0.0 { if p[178] != 0.0 { t693 } else { t737 } } else { 0.0 };
     out[468] = if t9184 != 0.0 {
-        if p[170] != 0.0 { t703 - t9174 } else { t5423 + t9174 }
+        if p[178] != 0.0 { t703 - t9174 } else { t5423 + t9174 }
     } else {
         0.0
     };
     out[469] = if t9184 != 0.0 {
-        if p[170] != 0.0 { t5402 + t9170 } else { t700 - t9170 }
+        if p[178] != 0.0 { t5402 + t9170 } else { t700 - t9170 }
     } else {
         0.0
     };
-    out[470] = if t9184 != 0.0 { if p[170] != 0.0 { t694 } else { t776 } } else { 0.0 };
-    out[471] = if t9184 != 0.0 { if p[170] != 0.0 { t737 } else { t693 } } else { 0.0 };
+    out[470] = if t9184 != 0.0 { if p[178] != 0.0 { t694 } else { t776 } } else { 0.0 };
+    out[471] = if t9184 != 0.0 { if p[178] != 0.0 { t737 } else { t693 } } else { 0.0 };
 }
-/// `human_hess`: `x: [f64; 52]`, `p: [f64; 259]` -> `out: [f64; 341]` (35627 DAG nodes).
+/// `human_hess`: `x: [f64; 52]`, `p: [f64; 267]` -> `out: [f64; 341]` (35627 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -26096,7 +26619,7 @@ fn human_jac_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1524], out: &mut [f64]) 
 )]
 pub fn human_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 52 && p.len() == 259 && out.len() == 341,
+        x.len() == 52 && p.len() == 267 && out.len() == 341,
         "human_hess: wrong slice lengths"
     );
     let mut w = [0.0f64; 2040];
@@ -26135,18 +26658,18 @@ pub fn human_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]) {
-    let t0 = p[146] * p[147];
+    let t0 = p[154] * p[155];
     let t1 = p[15] * t0;
-    let t2 = if t1 != 0.0 { p[241] } else { 0.0 };
-    let t3 = if p[148] != 0.0 { t2 } else { 0.0 };
+    let t2 = if t1 != 0.0 { p[249] } else { 0.0 };
+    let t3 = if p[156] != 0.0 { t2 } else { 0.0 };
     let t4 = x[0] - x[7];
     w[0] = t4;
     let t5 = x[1] - x[8];
     w[1] = t5;
     let t6 = t4 * t4 + t5 * t5;
-    let t7 = p[11] + p[136];
+    let t7 = p[11] + p[144];
     w[2] = t7;
-    let t8 = p[125] + p[136] + t7;
+    let t8 = p[133] + p[144] + t7;
     w[3] = t8;
     let t9 = t8 * t8;
     let t10 = t6 - t9;
@@ -26159,17 +26682,17 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     w[6] = t14;
     let t15 = x[10] - x[3] * t14;
     w[7] = t15;
-    let t16 = t15 - p[132] * t5;
+    let t16 = t15 - p[140] * t5;
     w[8] = t16;
     let t17 = x[2].cos();
     w[9] = t17;
     let t18 = x[3] * t17;
     let t19 = x[9] - t18;
     w[10] = t19;
-    let t20 = t19 - p[132] * t4;
+    let t20 = t19 - p[140] * t4;
     w[11] = t20;
     let t23 = if t0 != 0.0 {
-        p[150]
+        p[158]
     } else {
         let t21 = t4 * t16 - t5 * t20;
         if 0.0 < t21 { 1.0 } else { 0.0 }
@@ -26199,7 +26722,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     w[21] = t40;
     let t42 = t20 * t20 + t16 * t16;
     let t47 = if t0 != 0.0 {
-        p[149]
+        p[157]
     } else {
         let t41 = t4 * t20 + t5 * t16;
         if t41 < 0.0 {
@@ -26211,7 +26734,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
         }
     };
     w[22] = t47;
-    let t49 = if t0 != 0.0 { p[148] } else { if t9 < t6 { 1.0 } else { 0.0 } };
+    let t49 = if t0 != 0.0 { p[156] } else { if t9 < t6 { 1.0 } else { 0.0 } };
     w[23] = t49;
     let t50 = if 1e-24 > t42 { 1e-24 } else { t42 };
     let t51 = t50.sqrt();
@@ -26249,17 +26772,17 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     };
     w[33] = t75;
     let t77 = if t49 != 0.0 { if t47 != 0.0 { -t54 } else { t39 } } else { -t75 };
-    let t78 = p[146] * p[171];
-    let t79 = p[172] * t78;
-    let t80 = if t79 != 0.0 { 0.0 } else { p[225] };
-    let t81 = if t78 != 0.0 { 0.0 } else { p[209] };
+    let t78 = p[154] * p[179];
+    let t79 = p[180] * t78;
+    let t80 = if t79 != 0.0 { 0.0 } else { p[233] };
+    let t81 = if t78 != 0.0 { 0.0 } else { p[217] };
     w[34] = t81;
-    let t83 = if p[172] != 0.0 { if t78 != 0.0 { p[209] } else { 0.0 } } else { 0.0 };
+    let t83 = if p[180] != 0.0 { if t78 != 0.0 { p[217] } else { 0.0 } } else { 0.0 };
     let t84 = t80 + x[16] * t81 + t83;
     w[35] = t84;
     let t85 = if p[15] != 0.0 { t84 } else { 0.0 };
     w[36] = t85;
-    let t86 = p[134] * (t77 * t85);
+    let t86 = p[142] * (t77 * t85);
     let t87 = if t49 != 0.0 { t86 } else { 0.0 };
     let t88 = if t47 != 0.0 { 0.0 } else { t87 };
     w[37] = t88;
@@ -26275,13 +26798,13 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     w[40] = t95;
     let t96 = -t85;
     w[41] = t96;
-    let t97 = p[134] * (t95 * t96);
+    let t97 = p[142] * (t95 * t96);
     let t98 = if t49 != 0.0 { t97 } else { 0.0 };
     let t99 = if t47 != 0.0 { 0.0 } else { t98 };
     w[42] = t99;
     let t100 = t39 * t99 + t32 * t88;
     w[43] = t100;
-    let t101 = p[132] * t8 - t51;
+    let t101 = p[140] * t8 - t51;
     w[44] = t101;
     let t105 = 4.0 * t8 - t61;
     w[45] = t105;
@@ -26290,9 +26813,9 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     } else {
         t94 * t105
     };
-    let t108 = x[10] + p[134] * t107;
+    let t108 = x[10] + p[142] * t107;
     w[46] = t108;
-    let t109 = -p[207];
+    let t109 = -p[215];
     w[47] = t109;
     let t111 = if p[15] != 0.0 { x[14] * t84 + x[16] * t109 } else { 0.0 };
     let t112 = t108 * t96 + t111;
@@ -26314,9 +26837,9 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     } else {
         t75 * t105
     };
-    let t126 = x[9] + p[134] * t125;
+    let t126 = x[9] + p[142] * t125;
     w[53] = t126;
-    let t127 = -p[206];
+    let t127 = -p[214];
     w[54] = t127;
     let t129 = if p[15] != 0.0 { x[13] * t84 + x[16] * t127 } else { 0.0 };
     let t130 = -(t126 * t96 + t129);
@@ -26338,7 +26861,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t140 = 0.5 / t25;
     w[61] = t140;
     let t142 = if t11 != 0.0 { 0.0 } else { t139 * t140 };
-    let t143 = if p[148] != 0.0 { 0.0 } else { t2 };
+    let t143 = if p[156] != 0.0 { 0.0 } else { t2 };
     let t144: f64 = if t6 < 1e-20 { 1.0 } else { 0.0 };
     w[62] = t144;
     let t145 = t30 * t118 + t28 * t116 + t37 * t136 + t34 * t134;
@@ -26370,7 +26893,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
         t37 * t153 + t13 * t164
     };
     let t167 = t19 * t160 + t15 * t166;
-    let t168 = -p[132];
+    let t168 = -p[140];
     w[66] = t168;
     let t169 = t53 * t168;
     let t170 = t53 / t52;
@@ -26431,7 +26954,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     };
     let t210 = if t49 != 0.0 { if t47 != 0.0 { -t181 } else { t166 } } else { -t208 };
     let t211 = t85 * t210;
-    let t212 = p[134] * t211;
+    let t212 = p[142] * t211;
     let t213 = if t49 != 0.0 { t212 } else { 0.0 };
     let t214 = if t47 != 0.0 { 0.0 } else { t213 };
     let t215 = t16 * t180;
@@ -26442,7 +26965,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     };
     let t221 = if t49 != 0.0 { if t47 != 0.0 { t215 } else { t160 } } else { t220 };
     let t222 = t96 * t221;
-    let t223 = p[134] * t222;
+    let t223 = p[142] * t222;
     let t224 = if t49 != 0.0 { t223 } else { 0.0 };
     let t225 = if t47 != 0.0 { 0.0 } else { t224 };
     let t226 = t99 * t166 + t39 * t225 + (t88 * t160 + t32 * t214);
@@ -26453,7 +26976,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     } else {
         t105 * t220 + t94 * t231
     };
-    let t234 = p[134] * t233;
+    let t234 = p[142] * t233;
     let t235 = t96 * t234;
     let t236 = if t49 != 0.0 { t235 } else { 0.0 };
     let t237 = if t47 != 0.0 { 0.0 } else { t236 };
@@ -26468,7 +26991,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     } else {
         t105 * t208 + t75 * t231
     };
-    let t249 = p[134] * t248;
+    let t249 = p[142] * t248;
     let t250 = -(t96 * t249);
     let t251 = if t49 != 0.0 { t250 } else { 0.0 };
     let t252 = if t47 != 0.0 { 0.0 } else { t251 };
@@ -26543,11 +27066,11 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t299 = t283 + t57 * t298;
     let t300 = t299 + (t276 * t195 + t64 * t291 + t299);
     let t301 = t120 * t155 + t25 * t243 + 4.0 * -t300 + t8 * t255;
-    let t302 = p[148] * t1;
-    let t303 = if t302 != 0.0 { p[242] } else { 0.0 };
-    let t304 = if p[149] != 0.0 { 0.0 } else { t303 };
+    let t302 = p[156] * t1;
+    let t303 = if t302 != 0.0 { p[250] } else { 0.0 };
+    let t304 = if p[157] != 0.0 { 0.0 } else { t303 };
     w[90] = t304;
-    let t305 = if p[149] != 0.0 { t303 } else { 0.0 };
+    let t305 = if p[157] != 0.0 { t303 } else { 0.0 };
     w[91] = t305;
     let t306 = t304 - t305;
     w[92] = t306;
@@ -26594,7 +27117,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     };
     let t334 = t320 + t20 * t333;
     let t335 = t306 + (t334 + (t313 * t180 + t53 * t326 + t334));
-    let t336 = t268 + (t301 + t307 + p[132] * -t335 + t268);
+    let t336 = t268 + (t301 + t307 + p[140] * -t335 + t268);
     let t338 = if t70 != 0.0 { if t62 != 0.0 { 0.0 } else { t286 } } else { 0.0 };
     let t340 = if t70 != 0.0 { if t62 != 0.0 { 0.0 } else { t290 } } else { 0.0 };
     let t342 = if t70 != 0.0 { if t62 != 0.0 { 0.0 } else { t275 } } else { 0.0 };
@@ -26629,17 +27152,17 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t359 = t58 * t298;
     let t360 = t359 + (t272 * t195 + t64 * t287 + t359);
     let t361 = t8 * (-t242 - t240) + 4.0 * -t360 + (t138 * t155 + t25 * t258);
-    let t362 = t302 * (1.0 - p[149]);
-    let t363 = if t362 != 0.0 { p[243] } else { 0.0 };
-    let t364 = if p[150] != 0.0 { 0.0 } else { t363 };
-    let t365 = if p[150] != 0.0 { t363 } else { 0.0 };
+    let t362 = t302 * (1.0 - p[157]);
+    let t363 = if t362 != 0.0 { p[251] } else { 0.0 };
+    let t364 = if p[158] != 0.0 { 0.0 } else { t363 };
+    let t365 = if p[158] != 0.0 { t363 } else { 0.0 };
     let t366 = t364 - t365;
     w[109] = t366;
     let t367 = t16 * t333;
     let t368 = t365 - t364;
     w[110] = t368;
     let t369 = t367 + (t368 + (t311 * t180 + t53 * t323) + t367);
-    let t370 = t358 + (t361 + t366 * t168 + p[132] * -t369 + t358);
+    let t370 = t358 + (t361 + t366 * t168 + p[140] * -t369 + t358);
     let t371 = t66 * t353;
     let t372 = t371 + (t344 * t205 + t72 * t338 + t371);
     out[1] = t370 - t372;
@@ -26721,7 +27244,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     };
     let t427 = if t49 != 0.0 { if t47 != 0.0 { -t409 } else { t401 } } else { -t425 };
     let t428 = t85 * t427;
-    let t429 = p[134] * t428;
+    let t429 = p[142] * t428;
     let t430 = if t49 != 0.0 { t429 } else { 0.0 };
     let t431 = if t47 != 0.0 { 0.0 } else { t430 };
     let t432 = t169 + t16 * t408;
@@ -26732,7 +27255,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     };
     let t438 = if t49 != 0.0 { if t47 != 0.0 { t432 } else { t396 } } else { t437 };
     let t439 = t96 * t438;
-    let t440 = p[134] * t439;
+    let t440 = p[142] * t439;
     let t441 = if t49 != 0.0 { t440 } else { 0.0 };
     let t442 = if t47 != 0.0 { 0.0 } else { t441 };
     let t443 = t99 * t401 + t39 * t442 + (t88 * t396 + t32 * t431);
@@ -26743,7 +27266,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     } else {
         t105 * t437 + t94 * t448
     };
-    let t451 = p[134] * t450;
+    let t451 = p[142] * t450;
     let t452 = t96 * t451;
     let t453 = if t49 != 0.0 { t452 } else { 0.0 };
     let t454 = if t47 != 0.0 { 0.0 } else { t453 };
@@ -26758,7 +27281,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     } else {
         t105 * t425 + t75 * t448
     };
-    let t466 = p[134] * t465;
+    let t466 = p[142] * t465;
     let t467 = -(t96 * t466);
     let t468 = if t49 != 0.0 { t467 } else { 0.0 };
     let t469 = if t47 != 0.0 { 0.0 } else { t468 };
@@ -26825,7 +27348,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     };
     let t511 = t320 + t16 * t510;
     let t512 = t306 + (t511 + (t311 * t408 + t53 * t502 + t511));
-    let t513 = t483 + (t499 + t307 + p[132] * -t512 + t483);
+    let t513 = t483 + (t499 + t307 + p[140] * -t512 + t483);
     let t515 = if t70 != 0.0 { if t62 != 0.0 { 0.0 } else { t486 } } else { 0.0 };
     let t517 = if t70 != 0.0 { if t62 != 0.0 { 0.0 } else { t490 } } else { 0.0 };
     let t521 = if t201 != 0.0 {
@@ -26855,7 +27378,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t533 = t532 + (t342 * t422 + t72 * t517 + t532) + t8 * -t474;
     let t534 = t4 * t482;
     let t535 = t120 * t390 + t25 * t460 + 4.0 * -t527 + t8 * t472;
-    let t536 = t534 + (t535 + t368 * t168 + p[132] * -t529 + t534);
+    let t536 = t534 + (t535 + t368 * t168 + p[140] * -t529 + t534);
     out[14] = t533 - t536;
     out[15] = t523 - t513;
     out[16] = t428 + t530;
@@ -26905,14 +27428,14 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t569 = if t62 != 0.0 { t64 * t549 + t58 * t567 } else { 0.0 };
     let t570 = if t49 != 0.0 { if t47 != 0.0 { t559 } else { 0.0 } } else { t569 };
     let t571 = t96 * t570;
-    let t572 = p[134] * t571;
+    let t572 = p[142] * t571;
     let t573 = if t49 != 0.0 { t572 } else { 0.0 };
     let t574 = if t47 != 0.0 { 0.0 } else { t573 };
     let t575 = t53 * t551 + t20 * t558;
     let t579 = if t62 != 0.0 { t64 * t551 + t57 * t567 } else { 0.0 };
     let t581 = if t49 != 0.0 { if t47 != 0.0 { -t575 } else { 0.0 } } else { -t579 };
     let t582 = t85 * t581;
-    let t583 = p[134] * t582;
+    let t583 = p[142] * t582;
     let t584 = if t49 != 0.0 { t583 } else { 0.0 };
     let t585 = if t47 != 0.0 { 0.0 } else { t584 };
     let t586 = t39 * t574 + t32 * t585;
@@ -26925,7 +27448,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     } else {
         t105 * t569 + t94 * t587
     };
-    let t596 = p[134] * t595;
+    let t596 = p[142] * t595;
     let t597 = t96 * t596;
     let t598 = if t49 != 0.0 { 0.0 } else { t597 };
     let t599 = t269 * t587 + t105 * t588 + t598;
@@ -26936,7 +27459,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     } else {
         t105 * t579 + t75 * t587
     };
-    let t607 = p[134] * t606;
+    let t607 = p[142] * t606;
     let t608 = -(t96 * t607);
     let t609 = if t49 != 0.0 { 0.0 } else { t608 };
     let t610 = t273 * t587 + t105 * t601 - t609;
@@ -27029,12 +27552,12 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t679 = t675 + t678;
     let t680 = t4 * t679;
     let t681 = t25 * t670 + 4.0 * -t639 + t8 * t672 + t368 * t549;
-    let t682 = t680 + (t681 + t306 * t551 + p[132] * -t641 + t680);
+    let t682 = t680 + (t681 + t306 * t551 + p[140] * -t641 + t680);
     out[23] = t657 + (t72 * t652 + t657) + t8 * -t662 - t682;
     let t683 = t66 * t656;
     let t684 = t5 * t679;
     let t685 = t8 * (-t669 - t667) + 4.0 * -t619 + t25 * t673;
-    let t686 = t685 + t366 * t551 + t306 * t549 + p[132] * -t635;
+    let t686 = t685 + t366 * t551 + t306 * t549 + p[140] * -t635;
     out[24] = t683 + (t72 * t650 + t683) - (t684 + (t686 + t684));
     out[25] = t582 + t642;
     out[26] = t571 + t636;
@@ -27082,7 +27605,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     w[119] = t712;
     let t713 = t96 * t712;
     w[120] = t713;
-    let t714 = p[134] * t713;
+    let t714 = p[142] * t713;
     let t715 = if t49 != 0.0 { t714 } else { 0.0 };
     let t716 = if t47 != 0.0 { 0.0 } else { t715 };
     w[121] = t716;
@@ -27093,7 +27616,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     w[123] = t723;
     let t724 = t85 * t723;
     w[124] = t724;
-    let t725 = p[134] * t724;
+    let t725 = p[142] * t724;
     let t726 = if t49 != 0.0 { t725 } else { 0.0 };
     let t727 = if t47 != 0.0 { 0.0 } else { t726 };
     w[125] = t727;
@@ -27110,7 +27633,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     } else {
         t105 * t711 + t94 * t729
     };
-    let t738 = p[134] * t737;
+    let t738 = p[142] * t737;
     w[129] = t738;
     let t739 = t96 * t738;
     let t740 = if t49 != 0.0 { 0.0 } else { t739 };
@@ -27123,7 +27646,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     } else {
         t105 * t721 + t75 * t729
     };
-    let t749 = p[134] * t748;
+    let t749 = p[142] * t748;
     w[131] = t749;
     let t750 = -(t96 * t749);
     let t751 = if t49 != 0.0 { 0.0 } else { t750 };
@@ -27329,12 +27852,12 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t814 = t810 + t813;
     let t815 = t4 * t814;
     let t816 = t25 * t805 + 4.0 * -t780 + t8 * t807 + t368 * t375;
-    let t817 = t815 + (t816 + t306 * t648 + p[132] * -t782 + t815);
+    let t817 = t815 + (t816 + t306 * t648 + p[140] * -t782 + t815);
     out[31] = t792 + (t72 * t787 + t792) + t8 * -t797 - t817;
     let t818 = t66 * t791;
     let t819 = t5 * t814;
     let t820 = t8 * (-t804 - t802) + 4.0 * -t761 + t25 * t808;
-    let t821 = t820 + t366 * t648 + t306 * t375 + p[132] * -t777;
+    let t821 = t820 + t366 * t648 + t306 * t375 + p[140] * -t777;
     out[32] = t818 + (t72 * t785 + t818) - (t819 + (t821 + t819));
     out[33] = t724 + t783;
     out[34] = t713 + t778;
@@ -27351,21 +27874,21 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     };
     let t828 = t81 * (t827 + (x[13] * t823 + x[14] * t824)) + t109 * t824;
     out[37] = t828 + t127 * t823;
-    let t829 = p[122] - p[120];
-    let t830 = p[123] - p[121];
+    let t829 = p[129] - p[127];
+    let t830 = p[130] - p[128];
     let t831 = t829 * t829 + t830 * t830;
     let t832: f64 = if t831 < 1e-20 { 1.0 } else { 0.0 };
     w[6] = t832;
-    let t833 = p[121] - x[8];
+    let t833 = p[128] - x[8];
     w[9] = t833;
-    let t834 = t830 * (p[120] - x[7]) - t829 * t833;
+    let t834 = t830 * (p[127] - x[7]) - t829 * t833;
     let t835: f64 = if t834 < 0.0 { 1.0 } else { 0.0 };
     let t836 = if t832 != 0.0 { 1.0 } else { t835 };
-    let t837 = if t836 != 0.0 { p[122] } else { p[120] };
-    let t838 = if t836 != 0.0 { p[120] } else { p[122] };
+    let t837 = if t836 != 0.0 { p[129] } else { p[127] };
+    let t838 = if t836 != 0.0 { p[127] } else { p[129] };
     let t839 = t837 - t838;
-    let t840 = if t836 != 0.0 { p[123] } else { p[121] };
-    let t841 = if t836 != 0.0 { p[121] } else { p[123] };
+    let t840 = if t836 != 0.0 { p[130] } else { p[128] };
+    let t841 = if t836 != 0.0 { p[128] } else { p[130] };
     let t842 = t840 - t841;
     let t843 = t839 * t839 + t842 * t842;
     let t844: f64 = if t843 < 1e-20 { 1.0 } else { 0.0 };
@@ -27390,7 +27913,7 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t857: f64 = if t855 <= t856 { 1.0 } else { 0.0 };
     let t858 = if t850 != 0.0 { t857 } else { 0.0 };
     w[115] = t858;
-    let t859 = x[7] - p[120];
+    let t859 = x[7] - p[127];
     w[116] = t859;
     let t860 = t833 * t833 + t859 * t859;
     let t861 = if 1e-24 > t860 { 1e-24 } else { t860 };
@@ -27446,7 +27969,7 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t904 = t879 * t891 - t900 * t903;
     let t905: f64 = if t904 <= 0.0 { 1.0 } else { 0.0 };
     w[126] = t905;
-    let t906 = p[133] * t7;
+    let t906 = p[141] * t7;
     w[127] = t906;
     let t907: f64 = if 1.0 < t849 { 1.0 } else { 0.0 };
     let t908 = if t907 != 0.0 { t857 } else { 0.0 };
@@ -27481,11 +28004,11 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t930: f64 = if 0.0 <= t929 { 1.0 } else { 0.0 };
     w[136] = t930;
     let t931 = if t930 != 0.0 { t928 } else { t922 };
-    let t932 = p[133] * t912;
+    let t932 = p[141] * t912;
     let t933 = x[9] - t932;
     w[137] = t933;
     let t934 = if t930 != 0.0 { t924 } else { t926 };
-    let t935 = p[133] * t914;
+    let t935 = p[141] * t914;
     let t936 = x[10] - t935;
     w[138] = t936;
     let t937 = t931 * t933 + t934 * t936;
@@ -27498,11 +28021,11 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
         t939 * t939 + t940 * t940
     };
     let t943 = if t905 != 0.0 { t900 } else { t891 };
-    let t944 = p[133] * t881;
+    let t944 = p[141] * t881;
     let t945 = x[9] - t944;
     w[139] = t945;
     let t946 = if t905 != 0.0 { t879 } else { t903 };
-    let t947 = p[133] * t883;
+    let t947 = p[141] * t883;
     let t948 = x[10] - t947;
     w[140] = t948;
     let t949 = t943 * t945 + t946 * t948;
@@ -27637,8 +28160,8 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t1038 = if t836 != 0.0 {
         1.0
     } else {
-        let t1035 = (p[122] - x[7]) * (p[121] - p[123])
-            - (p[123] - x[8]) * (p[120] - p[122]);
+        let t1035 = (p[129] - x[7]) * (p[128] - p[130])
+            - (p[130] - x[8]) * (p[127] - p[129]);
         if t1035 < 0.0 { if t835 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
     let t1050 = if t1038 != 0.0 {
@@ -27669,15 +28192,15 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     } else {
         0.0
     };
-    let t1051 = t1050 * (p[15] * p[124]);
+    let t1051 = t1050 * (p[15] * p[131]);
     w[159] = t1051;
-    let t1052 = p[146] * p[197];
-    let t1053 = p[198] * t1052;
-    let t1054 = if t1053 != 0.0 { 0.0 } else { p[238] };
-    let t1055 = if t1052 != 0.0 { 0.0 } else { p[222] };
+    let t1052 = p[154] * p[205];
+    let t1053 = p[206] * t1052;
+    let t1054 = if t1053 != 0.0 { 0.0 } else { p[246] };
+    let t1055 = if t1052 != 0.0 { 0.0 } else { p[230] };
     w[160] = t1055;
-    let t1057 = if p[198] != 0.0 {
-        if t1052 != 0.0 { p[222] } else { 0.0 }
+    let t1057 = if p[206] != 0.0 {
+        if t1052 != 0.0 { p[230] } else { 0.0 }
     } else {
         0.0
     };
@@ -27799,7 +28322,7 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t1134 = if t1127 != 0.0 { 0.0 } else { t1133 };
     let t1135 = t1126 * t1134;
     w[182] = t1135;
-    let t1138 = p[133] * t1014;
+    let t1138 = p[141] * t1014;
     w[183] = t1138;
     let t1139 = t1014 / t1013;
     let t1140 = -t1139;
@@ -27813,7 +28336,7 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t1146 = if t1143 != 0.0 {
         0.0
     } else {
-        let t1144 = p[133] * t933;
+        let t1144 = p[141] * t933;
         t1144 + t1144
     };
     let t1147 = t1142 * t1146;
@@ -27821,7 +28344,7 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t1149 = t1140 * t1148;
     w[188] = t1149;
     let t1151 = if t1012 != 0.0 { t1138 + t933 * t1149 } else { t1123 };
-    let t1153 = p[133] * t1023;
+    let t1153 = p[141] * t1023;
     w[189] = t1153;
     let t1154 = t1023 / t1022;
     let t1155 = -t1154;
@@ -27835,7 +28358,7 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t1161 = if t1158 != 0.0 {
         0.0
     } else {
-        let t1159 = p[133] * t945;
+        let t1159 = p[141] * t945;
         t1159 + t1159
     };
     let t1162 = t1157 * t1161;
@@ -27924,18 +28447,18 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
                 0.0
             } else {
                 if t978 != 0.0 {
-                    t906 * t1151 - p[133]
+                    t906 * t1151 - p[141]
                 } else {
                     if t974 != 0.0 {
-                        t906 * t1166 - p[133]
+                        t906 * t1166 - p[141]
                     } else {
                         if t973 != 0.0 {
-                            t906 * t1122 - p[133]
+                            t906 * t1122 - p[141]
                         } else {
                             if t955 != 0.0 {
-                                t906 * -t1183 - p[133]
+                                t906 * -t1183 - p[141]
                             } else {
-                                t906 * t1191 - p[133]
+                                t906 * t1191 - p[141]
                             }
                         }
                     }
@@ -28191,7 +28714,7 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     w[225] = t1379;
     let t1381 = if t1143 != 0.0 { 0.0 } else { t1379 * t1142 };
     w[226] = t1381;
-    let t1382 = p[133] * t1381;
+    let t1382 = p[141] * t1381;
     w[227] = t1382;
     let t1383 = if t978 != 0.0 { t1320 } else { 0.0 };
     w[228] = t1383;
@@ -28212,7 +28735,7 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
         let t1392 = if t1141 != 0.0 {
             0.0
         } else {
-            t1140 * (t936 * t1386 + (p[133] * t1376 + t933 * t1389))
+            t1140 * (t936 * t1386 + (p[141] * t1376 + t933 * t1389))
                 + t1377 * -(t1014 * t1149 + t1148 * t1390)
         };
         t1142 * t1392 + t1379 * (t1147 * t1393)
@@ -28221,7 +28744,7 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t1396 = t1382 + t933 * t1395;
     let t1397 = t1396 + (t1376 * t1149 + t1014 * t1389 + t1396);
     w[233] = t1397;
-    let t1398 = t7 * t1230 - (t1366 + p[133] * (t1367 + (t1368 + t1236) - t1397));
+    let t1398 = t7 * t1230 - (t1366 + p[141] * (t1367 + (t1368 + t1236) - t1397));
     let t1399 = if t955 != 0.0 { 0.0 } else { t1262 };
     let t1400 = if t955 != 0.0 { 0.0 } else { t1284 };
     let t1401 = -(t906 * t1399 + t1400);
@@ -28280,7 +28803,7 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     w[247] = t1437;
     let t1439 = if t1158 != 0.0 { 0.0 } else { t1437 * t1157 };
     w[248] = t1439;
-    let t1440 = p[133] * t1439;
+    let t1440 = p[141] * t1439;
     w[249] = t1440;
     let t1441 = if t974 != 0.0 { t1321 } else { 0.0 };
     w[250] = t1441;
@@ -28301,7 +28824,7 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
         let t1450 = if t1156 != 0.0 {
             0.0
         } else {
-            t1155 * (t948 * t1444 + (p[133] * t1434 + t945 * t1447))
+            t1155 * (t948 * t1444 + (p[141] * t1434 + t945 * t1447))
                 + t1435 * -(t1023 * t1164 + t1163 * t1448)
         };
         t1157 * t1450 + t1437 * (t1162 * t1451)
@@ -28311,7 +28834,7 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t1455 = t1454 + (t1434 * t1164 + t1023 * t1447 + t1454);
     w[255] = t1455;
     let t1456 = t1425 + (t1408 * t1188 + t889 * t1407 + t1425)
-        + p[133] * (t1426 + t1207 - t1455);
+        + p[141] * (t1426 + t1207 - t1455);
     let t1467 = if t987 != 0.0 { t1279 } else { 0.0 };
     let t1469 = if t991 != 0.0 { t1278 } else { 0.0 };
     let t1476 = if t863 != 0.0 {
@@ -28503,25 +29026,25 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t1581 = t1548 - (t1564 + (t1551 * t1135 + t1006 * t1550 + t1564))
         - (t1580 + (t1567 * t1108 + t997 * t1566 + t1580));
     w[281] = t1581;
-    let t1582 = p[117] - p[115];
-    let t1583 = p[118] - p[116];
+    let t1582 = p[123] - p[121];
+    let t1583 = p[124] - p[122];
     let t1584 = t1582 * t1582 + t1583 * t1583;
     let t1585: f64 = if t1584 < 1e-20 { 1.0 } else { 0.0 };
     w[282] = t1585;
-    let t1586 = p[116] - x[8];
+    let t1586 = p[122] - x[8];
     w[283] = t1586;
-    let t1587 = t1583 * (p[115] - x[7]) - t1582 * t1586;
+    let t1587 = t1583 * (p[121] - x[7]) - t1582 * t1586;
     let t1588: f64 = if t1587 < 0.0 { 1.0 } else { 0.0 };
     w[284] = t1588;
     let t1589 = if t1585 != 0.0 { 1.0 } else { t1588 };
     w[285] = t1589;
-    let t1590 = if t1589 != 0.0 { p[117] } else { p[115] };
+    let t1590 = if t1589 != 0.0 { p[123] } else { p[121] };
     w[286] = t1590;
-    let t1591 = if t1589 != 0.0 { p[115] } else { p[117] };
+    let t1591 = if t1589 != 0.0 { p[121] } else { p[123] };
     let t1592 = t1590 - t1591;
-    let t1593 = if t1589 != 0.0 { p[118] } else { p[116] };
+    let t1593 = if t1589 != 0.0 { p[124] } else { p[122] };
     w[287] = t1593;
-    let t1594 = if t1589 != 0.0 { p[116] } else { p[118] };
+    let t1594 = if t1589 != 0.0 { p[122] } else { p[124] };
     let t1595 = t1593 - t1594;
     let t1596 = t1592 * t1592 + t1595 * t1595;
     let t1597: f64 = if t1596 < 1e-20 { 1.0 } else { 0.0 };
@@ -28550,7 +29073,7 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     w[295] = t1609;
     let t1610 = if t1603 != 0.0 { t1609 } else { 0.0 };
     w[296] = t1610;
-    let t1611 = x[7] - p[115];
+    let t1611 = x[7] - p[121];
     w[297] = t1611;
     let t1612 = t1586 * t1586 + t1611 * t1611;
     w[298] = t1612;
@@ -28735,11 +29258,11 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t1681: f64 = if 0.0 <= t1680 { 1.0 } else { 0.0 };
     w[284] = t1681;
     let t1682 = if t1681 != 0.0 { t1679 } else { t1673 };
-    let t1683 = p[133] * t1663;
+    let t1683 = p[141] * t1663;
     let t1684 = x[9] - t1683;
     w[285] = t1684;
     let t1685 = if t1681 != 0.0 { t1675 } else { t1677 };
-    let t1686 = p[133] * t1665;
+    let t1686 = p[141] * t1665;
     let t1687 = x[10] - t1686;
     w[286] = t1687;
     let t1688 = t1682 * t1684 + t1685 * t1687;
@@ -28752,11 +29275,11 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
         t1690 * t1690 + t1691 * t1691
     };
     let t1694 = if t1657 != 0.0 { t1652 } else { t1643 };
-    let t1695 = p[133] * t1633;
+    let t1695 = p[141] * t1633;
     let t1696 = x[9] - t1695;
     w[287] = t1696;
     let t1697 = if t1657 != 0.0 { t1631 } else { t1655 };
-    let t1698 = p[133] * t1635;
+    let t1698 = p[141] * t1635;
     let t1699 = x[10] - t1698;
     w[288] = t1699;
     let t1700 = t1694 * t1696 + t1697 * t1699;
@@ -28895,8 +29418,8 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t1789 = if t1589 != 0.0 {
         1.0
     } else {
-        let t1786 = (p[117] - x[7]) * (p[116] - p[118])
-            - (p[118] - x[8]) * (p[115] - p[117]);
+        let t1786 = (p[123] - x[7]) * (p[122] - p[124])
+            - (p[124] - x[8]) * (p[121] - p[123]);
         if t1786 < 0.0 { if t1588 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
     let t1801 = if t1789 != 0.0 {
@@ -28927,15 +29450,15 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     } else {
         0.0
     };
-    let t1802 = t1801 * (p[15] * p[119]);
+    let t1802 = t1801 * (p[15] * p[125]);
     w[319] = t1802;
-    let t1803 = p[146] * p[195];
-    let t1804 = p[196] * t1803;
-    let t1805 = if t1804 != 0.0 { 0.0 } else { p[237] };
-    let t1806 = if t1803 != 0.0 { 0.0 } else { p[221] };
+    let t1803 = p[154] * p[203];
+    let t1804 = p[204] * t1803;
+    let t1805 = if t1804 != 0.0 { 0.0 } else { p[245] };
+    let t1806 = if t1803 != 0.0 { 0.0 } else { p[229] };
     w[321] = t1806;
-    let t1808 = if p[196] != 0.0 {
-        if t1803 != 0.0 { p[221] } else { 0.0 }
+    let t1808 = if p[204] != 0.0 {
+        if t1803 != 0.0 { p[229] } else { 0.0 }
     } else {
         0.0
     };
@@ -29057,7 +29580,7 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t1885 = if t1878 != 0.0 { 0.0 } else { t1884 };
     let t1886 = t1877 * t1885;
     w[351] = t1886;
-    let t1889 = p[133] * t1765;
+    let t1889 = p[141] * t1765;
     w[352] = t1889;
     let t1890 = t1765 / t1764;
     let t1891 = -t1890;
@@ -29071,7 +29594,7 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t1897 = if t1894 != 0.0 {
         0.0
     } else {
-        let t1895 = p[133] * t1684;
+        let t1895 = p[141] * t1684;
         t1895 + t1895
     };
     let t1898 = t1893 * t1897;
@@ -29079,7 +29602,7 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t1900 = t1891 * t1899;
     w[357] = t1900;
     let t1902 = if t1763 != 0.0 { t1889 + t1684 * t1900 } else { t1874 };
-    let t1904 = p[133] * t1774;
+    let t1904 = p[141] * t1774;
     w[358] = t1904;
     let t1905 = t1774 / t1773;
     let t1906 = -t1905;
@@ -29093,7 +29616,7 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t1912 = if t1909 != 0.0 {
         0.0
     } else {
-        let t1910 = p[133] * t1696;
+        let t1910 = p[141] * t1696;
         t1910 + t1910
     };
     let t1913 = t1908 * t1912;
@@ -29182,18 +29705,18 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
                 0.0
             } else {
                 if t1729 != 0.0 {
-                    t906 * t1902 - p[133]
+                    t906 * t1902 - p[141]
                 } else {
                     if t1725 != 0.0 {
-                        t906 * t1917 - p[133]
+                        t906 * t1917 - p[141]
                     } else {
                         if t1724 != 0.0 {
-                            t906 * t1873 - p[133]
+                            t906 * t1873 - p[141]
                         } else {
                             if t1706 != 0.0 {
-                                t906 * -t1934 - p[133]
+                                t906 * -t1934 - p[141]
                             } else {
-                                t906 * t1942 - p[133]
+                                t906 * t1942 - p[141]
                             }
                         }
                     }
@@ -29449,7 +29972,7 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     w[394] = t2130;
     let t2132 = if t1894 != 0.0 { 0.0 } else { t2130 * t1893 };
     w[395] = t2132;
-    let t2133 = p[133] * t2132;
+    let t2133 = p[141] * t2132;
     w[396] = t2133;
     let t2134 = if t1729 != 0.0 { t2071 } else { 0.0 };
     w[397] = t2134;
@@ -29470,7 +29993,7 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
         let t2143 = if t1892 != 0.0 {
             0.0
         } else {
-            t1891 * (t1687 * t2137 + (p[133] * t2127 + t1684 * t2140))
+            t1891 * (t1687 * t2137 + (p[141] * t2127 + t1684 * t2140))
                 + t2128 * -(t1765 * t1900 + t1899 * t2141)
         };
         t1893 * t2143 + t2130 * (t1898 * t2144)
@@ -29480,7 +30003,7 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t2148 = t2147 + (t2127 * t1900 + t1765 * t2140 + t2147);
     w[402] = t2148;
     let t2149 = t1581 + t7 * t1981
-        - (t2117 + p[133] * (t2118 + (t2119 + t1987) - t2148));
+        - (t2117 + p[141] * (t2118 + (t2119 + t1987) - t2148));
     let t2150 = if t1706 != 0.0 { 0.0 } else { t2013 };
     let t2151 = if t1706 != 0.0 { 0.0 } else { t2035 };
     let t2152 = -(t906 * t2150 + t2151);
@@ -29539,7 +30062,7 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     w[416] = t2188;
     let t2190 = if t1909 != 0.0 { 0.0 } else { t2188 * t1908 };
     w[417] = t2190;
-    let t2191 = p[133] * t2190;
+    let t2191 = p[141] * t2190;
     w[418] = t2191;
     let t2192 = if t1725 != 0.0 { t2072 } else { 0.0 };
     w[419] = t2192;
@@ -29560,7 +30083,7 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
         let t2201 = if t1907 != 0.0 {
             0.0
         } else {
-            t1906 * (t1699 * t2195 + (p[133] * t2185 + t1696 * t2198))
+            t1906 * (t1699 * t2195 + (p[141] * t2185 + t1696 * t2198))
                 + t2186 * -(t1774 * t1915 + t1914 * t2199)
         };
         t1908 * t2201 + t2188 * (t1913 * t2202)
@@ -29570,7 +30093,7 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t2206 = t2205 + (t2185 * t1915 + t1774 * t2198 + t2205);
     w[424] = t2206;
     let t2207 = t2176 + (t2159 * t1939 + t1641 * t2158 + t2176)
-        + p[133] * (t2177 + t1958 - t2206);
+        + p[141] * (t2177 + t1958 - t2206);
     let t2218 = if t1738 != 0.0 { t2030 } else { 0.0 };
     let t2220 = if t1742 != 0.0 { t2029 } else { 0.0 };
     let t2227 = if t1615 != 0.0 {
@@ -29762,22 +30285,22 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t2332 = t2299 - (t2315 + (t2302 * t1886 + t1757 * t2301 + t2315))
         - (t2331 + (t2318 * t1859 + t1748 * t2317 + t2331));
     w[450] = t2332;
-    let t2333 = p[112] - p[110];
-    let t2334 = p[113] - p[111];
+    let t2333 = p[117] - p[115];
+    let t2334 = p[118] - p[116];
     let t2335 = t2333 * t2333 + t2334 * t2334;
     let t2336: f64 = if t2335 < 1e-20 { 1.0 } else { 0.0 };
     w[451] = t2336;
-    let t2337 = p[111] - x[8];
+    let t2337 = p[116] - x[8];
     w[452] = t2337;
-    let t2338 = t2334 * (p[110] - x[7]) - t2333 * t2337;
+    let t2338 = t2334 * (p[115] - x[7]) - t2333 * t2337;
     let t2339: f64 = if t2338 < 0.0 { 1.0 } else { 0.0 };
     let t2340 = if t2336 != 0.0 { 1.0 } else { t2339 };
-    let t2341 = if t2340 != 0.0 { p[112] } else { p[110] };
+    let t2341 = if t2340 != 0.0 { p[117] } else { p[115] };
     w[453] = t2341;
-    let t2342 = if t2340 != 0.0 { p[110] } else { p[112] };
+    let t2342 = if t2340 != 0.0 { p[115] } else { p[117] };
     let t2343 = t2341 - t2342;
-    let t2344 = if t2340 != 0.0 { p[113] } else { p[111] };
-    let t2345 = if t2340 != 0.0 { p[111] } else { p[113] };
+    let t2344 = if t2340 != 0.0 { p[118] } else { p[116] };
+    let t2345 = if t2340 != 0.0 { p[116] } else { p[118] };
     let t2346 = t2344 - t2345;
     let t2347 = t2343 * t2343 + t2346 * t2346;
     let t2348: f64 = if t2347 < 1e-20 { 1.0 } else { 0.0 };
@@ -29800,7 +30323,7 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t2360: f64 = if t2359 <= t856 { 1.0 } else { 0.0 };
     let t2361 = if t2354 != 0.0 { t2360 } else { 0.0 };
     w[456] = t2361;
-    let t2362 = x[7] - p[110];
+    let t2362 = x[7] - p[115];
     w[457] = t2362;
     let t2363 = t2337 * t2337 + t2362 * t2362;
     let t2364 = if 1e-24 > t2363 { 1e-24 } else { t2363 };
@@ -29900,11 +30423,11 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     w[486] = t2432;
     let t2433 = if t2432 != 0.0 { t2430 } else { t2424 };
     w[487] = t2433;
-    let t2434 = p[133] * t2414;
+    let t2434 = p[141] * t2414;
     let t2435 = x[9] - t2434;
     w[488] = t2435;
     let t2436 = if t2432 != 0.0 { t2426 } else { t2428 };
-    let t2437 = p[133] * t2416;
+    let t2437 = p[141] * t2416;
     w[489] = t2437;
     let t2438 = x[10] - t2437;
     w[490] = t2438;
@@ -29919,11 +30442,11 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     };
     let t2445 = if t2408 != 0.0 { t2403 } else { t2394 };
     w[491] = t2445;
-    let t2446 = p[133] * t2384;
+    let t2446 = p[141] * t2384;
     let t2447 = x[9] - t2446;
     w[492] = t2447;
     let t2448 = if t2408 != 0.0 { t2382 } else { t2406 };
-    let t2449 = p[133] * t2386;
+    let t2449 = p[141] * t2386;
     w[493] = t2449;
     let t2450 = x[10] - t2449;
     w[494] = t2450;
@@ -30074,8 +30597,8 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t2540 = if t2340 != 0.0 {
         1.0
     } else {
-        let t2537 = (p[112] - x[7]) * (p[111] - p[113])
-            - (p[113] - x[8]) * (p[110] - p[112]);
+        let t2537 = (p[117] - x[7]) * (p[116] - p[118])
+            - (p[118] - x[8]) * (p[115] - p[117]);
         if t2537 < 0.0 { if t2339 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
     let t2552 = if t2540 != 0.0 {
@@ -30106,15 +30629,15 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     } else {
         0.0
     };
-    let t2553 = t2552 * (p[15] * p[114]);
+    let t2553 = t2552 * (p[15] * p[119]);
     w[524] = t2553;
-    let t2554 = p[146] * p[193];
-    let t2555 = p[194] * t2554;
-    let t2556 = if t2555 != 0.0 { 0.0 } else { p[236] };
-    let t2557 = if t2554 != 0.0 { 0.0 } else { p[220] };
+    let t2554 = p[154] * p[201];
+    let t2555 = p[202] * t2554;
+    let t2556 = if t2555 != 0.0 { 0.0 } else { p[244] };
+    let t2557 = if t2554 != 0.0 { 0.0 } else { p[228] };
     w[525] = t2557;
-    let t2559 = if p[194] != 0.0 {
-        if t2554 != 0.0 { p[220] } else { 0.0 }
+    let t2559 = if p[202] != 0.0 {
+        if t2554 != 0.0 { p[228] } else { 0.0 }
     } else {
         0.0
     };
@@ -30397,7 +30920,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t2636 = if t2629 != 0.0 { 0.0 } else { t2635 };
     let t2637 = t2628 * t2636;
     w[453] = t2637;
-    let t2640 = p[133] * t2516;
+    let t2640 = p[141] * t2516;
     w[458] = t2640;
     let t2641 = t2516 / t2515;
     let t2642 = -t2641;
@@ -30411,7 +30934,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t2648 = if t2645 != 0.0 {
         0.0
     } else {
-        let t2646 = p[133] * t2435;
+        let t2646 = p[141] * t2435;
         t2646 + t2646
     };
     let t2649 = t2644 * t2648;
@@ -30419,7 +30942,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t2651 = t2642 * t2650;
     w[471] = t2651;
     let t2653 = if t2514 != 0.0 { t2640 + t2435 * t2651 } else { t2625 };
-    let t2655 = p[133] * t2525;
+    let t2655 = p[141] * t2525;
     w[475] = t2655;
     let t2656 = t2525 / t2524;
     let t2657 = -t2656;
@@ -30433,7 +30956,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t2663 = if t2660 != 0.0 {
         0.0
     } else {
-        let t2661 = p[133] * t2447;
+        let t2661 = p[141] * t2447;
         t2661 + t2661
     };
     let t2664 = t2659 * t2663;
@@ -30522,18 +31045,18 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
                 0.0
             } else {
                 if t2480 != 0.0 {
-                    t906 * t2653 - p[133]
+                    t906 * t2653 - p[141]
                 } else {
                     if t2476 != 0.0 {
-                        t906 * t2668 - p[133]
+                        t906 * t2668 - p[141]
                     } else {
                         if t2475 != 0.0 {
-                            t906 * t2624 - p[133]
+                            t906 * t2624 - p[141]
                         } else {
                             if t2457 != 0.0 {
-                                t906 * -t2685 - p[133]
+                                t906 * -t2685 - p[141]
                             } else {
-                                t906 * t2693 - p[133]
+                                t906 * t2693 - p[141]
                             }
                         }
                     }
@@ -30789,7 +31312,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     w[554] = t2881;
     let t2883 = if t2645 != 0.0 { 0.0 } else { t2881 * t2644 };
     w[555] = t2883;
-    let t2884 = p[133] * t2883;
+    let t2884 = p[141] * t2883;
     w[557] = t2884;
     let t2885 = if t2480 != 0.0 { t2822 } else { 0.0 };
     w[562] = t2885;
@@ -30810,7 +31333,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
         let t2894 = if t2643 != 0.0 {
             0.0
         } else {
-            t2642 * (t2438 * t2888 + (p[133] * t2878 + t2435 * t2891))
+            t2642 * (t2438 * t2888 + (p[141] * t2878 + t2435 * t2891))
                 + t2879 * -(t2516 * t2651 + t2650 * t2892)
         };
         t2644 * t2894 + t2881 * (t2649 * t2895)
@@ -30820,7 +31343,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t2899 = t2898 + (t2878 * t2651 + t2516 * t2891 + t2898);
     w[571] = t2899;
     let t2900 = t2332 + t7 * t2732
-        - (t2868 + p[133] * (t2869 + (t2870 + t2738) - t2899));
+        - (t2868 + p[141] * (t2869 + (t2870 + t2738) - t2899));
     let t2901 = if t2457 != 0.0 { 0.0 } else { t2764 };
     let t2902 = if t2457 != 0.0 { 0.0 } else { t2786 };
     let t2903 = -(t906 * t2901 + t2902);
@@ -30879,7 +31402,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     w[585] = t2939;
     let t2941 = if t2660 != 0.0 { 0.0 } else { t2939 * t2659 };
     w[586] = t2941;
-    let t2942 = p[133] * t2941;
+    let t2942 = p[141] * t2941;
     w[587] = t2942;
     let t2943 = if t2476 != 0.0 { t2823 } else { 0.0 };
     w[588] = t2943;
@@ -30900,7 +31423,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
         let t2952 = if t2658 != 0.0 {
             0.0
         } else {
-            t2657 * (t2450 * t2946 + (p[133] * t2936 + t2447 * t2949))
+            t2657 * (t2450 * t2946 + (p[141] * t2936 + t2447 * t2949))
                 + t2937 * -(t2525 * t2666 + t2665 * t2950)
         };
         t2659 * t2952 + t2939 * (t2664 * t2953)
@@ -30910,7 +31433,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t2957 = t2956 + (t2936 * t2666 + t2525 * t2949 + t2956);
     w[593] = t2957;
     let t2958 = t2927 + (t2910 * t2690 + t2392 * t2909 + t2927)
-        + p[133] * (t2928 + t2709 - t2957);
+        + p[141] * (t2928 + t2709 - t2957);
     let t2969 = if t2489 != 0.0 { t2781 } else { 0.0 };
     let t2971 = if t2493 != 0.0 { t2780 } else { 0.0 };
     let t2978 = if t2366 != 0.0 {
@@ -31102,21 +31625,21 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t3083 = t3050 - (t3066 + (t3053 * t2637 + t2508 * t3052 + t3066))
         - (t3082 + (t3069 * t2610 + t2499 * t3068 + t3082));
     w[619] = t3083;
-    let t3084 = p[107] - p[105];
-    let t3085 = p[108] - p[106];
+    let t3084 = p[111] - p[109];
+    let t3085 = p[112] - p[110];
     let t3086 = t3084 * t3084 + t3085 * t3085;
     let t3087: f64 = if t3086 < 1e-20 { 1.0 } else { 0.0 };
     w[620] = t3087;
-    let t3088 = p[106] - x[8];
+    let t3088 = p[110] - x[8];
     w[621] = t3088;
-    let t3089 = t3085 * (p[105] - x[7]) - t3084 * t3088;
+    let t3089 = t3085 * (p[109] - x[7]) - t3084 * t3088;
     let t3090: f64 = if t3089 < 0.0 { 1.0 } else { 0.0 };
     let t3091 = if t3087 != 0.0 { 1.0 } else { t3090 };
-    let t3092 = if t3091 != 0.0 { p[107] } else { p[105] };
-    let t3093 = if t3091 != 0.0 { p[105] } else { p[107] };
+    let t3092 = if t3091 != 0.0 { p[111] } else { p[109] };
+    let t3093 = if t3091 != 0.0 { p[109] } else { p[111] };
     let t3094 = t3092 - t3093;
-    let t3095 = if t3091 != 0.0 { p[108] } else { p[106] };
-    let t3096 = if t3091 != 0.0 { p[106] } else { p[108] };
+    let t3095 = if t3091 != 0.0 { p[112] } else { p[110] };
+    let t3096 = if t3091 != 0.0 { p[110] } else { p[112] };
     let t3097 = t3095 - t3096;
     let t3098 = t3094 * t3094 + t3097 * t3097;
     let t3099: f64 = if t3098 < 1e-20 { 1.0 } else { 0.0 };
@@ -31139,7 +31662,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t3111: f64 = if t3110 <= t856 { 1.0 } else { 0.0 };
     let t3112 = if t3105 != 0.0 { t3111 } else { 0.0 };
     w[624] = t3112;
-    let t3113 = x[7] - p[105];
+    let t3113 = x[7] - p[109];
     w[625] = t3113;
     let t3114 = t3088 * t3088 + t3113 * t3113;
     let t3115 = if 1e-24 > t3114 { 1e-24 } else { t3114 };
@@ -31231,11 +31754,11 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t3183: f64 = if 0.0 <= t3182 { 1.0 } else { 0.0 };
     w[647] = t3183;
     let t3184 = if t3183 != 0.0 { t3181 } else { t3175 };
-    let t3185 = p[133] * t3165;
+    let t3185 = p[141] * t3165;
     let t3186 = x[9] - t3185;
     w[648] = t3186;
     let t3187 = if t3183 != 0.0 { t3177 } else { t3179 };
-    let t3188 = p[133] * t3167;
+    let t3188 = p[141] * t3167;
     let t3189 = x[10] - t3188;
     w[649] = t3189;
     let t3190 = t3184 * t3186 + t3187 * t3189;
@@ -31248,11 +31771,11 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
         t3192 * t3192 + t3193 * t3193
     };
     let t3196 = if t3159 != 0.0 { t3154 } else { t3145 };
-    let t3197 = p[133] * t3135;
+    let t3197 = p[141] * t3135;
     let t3198 = x[9] - t3197;
     w[650] = t3198;
     let t3199 = if t3159 != 0.0 { t3133 } else { t3157 };
-    let t3200 = p[133] * t3137;
+    let t3200 = p[141] * t3137;
     let t3201 = x[10] - t3200;
     w[651] = t3201;
     let t3202 = t3196 * t3198 + t3199 * t3201;
@@ -31399,8 +31922,8 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t3291 = if t3091 != 0.0 {
         1.0
     } else {
-        let t3288 = (p[107] - x[7]) * (p[106] - p[108])
-            - (p[108] - x[8]) * (p[105] - p[107]);
+        let t3288 = (p[111] - x[7]) * (p[110] - p[112])
+            - (p[112] - x[8]) * (p[109] - p[111]);
         if t3288 < 0.0 { if t3090 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
     let t3303 = if t3291 != 0.0 {
@@ -31431,15 +31954,15 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     } else {
         0.0
     };
-    let t3304 = t3303 * (p[15] * p[109]);
+    let t3304 = t3303 * (p[15] * p[113]);
     w[678] = t3304;
-    let t3305 = p[146] * p[191];
-    let t3306 = p[192] * t3305;
-    let t3307 = if t3306 != 0.0 { 0.0 } else { p[235] };
-    let t3308 = if t3305 != 0.0 { 0.0 } else { p[219] };
+    let t3305 = p[154] * p[199];
+    let t3306 = p[200] * t3305;
+    let t3307 = if t3306 != 0.0 { 0.0 } else { p[243] };
+    let t3308 = if t3305 != 0.0 { 0.0 } else { p[227] };
     w[679] = t3308;
-    let t3310 = if p[192] != 0.0 {
-        if t3305 != 0.0 { p[219] } else { 0.0 }
+    let t3310 = if p[200] != 0.0 {
+        if t3305 != 0.0 { p[227] } else { 0.0 }
     } else {
         0.0
     };
@@ -31583,7 +32106,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     w[722] = t3387;
     let t3388 = t3379 * t3387;
     w[723] = t3388;
-    let t3391 = p[133] * t3267;
+    let t3391 = p[141] * t3267;
     w[724] = t3391;
     let t3392 = t3267 / t3266;
     w[725] = t3392;
@@ -31598,7 +32121,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t3399 = if t3396 != 0.0 {
         0.0
     } else {
-        let t3397 = p[133] * t3186;
+        let t3397 = p[141] * t3186;
         t3397 + t3397
     };
     let t3400 = t3395 * t3399;
@@ -31608,7 +32131,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t3402 = t3393 * t3401;
     w[732] = t3402;
     let t3404 = if t3265 != 0.0 { t3391 + t3186 * t3402 } else { t3376 };
-    let t3406 = p[133] * t3276;
+    let t3406 = p[141] * t3276;
     w[733] = t3406;
     let t3407 = t3276 / t3275;
     w[734] = t3407;
@@ -31623,7 +32146,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t3414 = if t3411 != 0.0 {
         0.0
     } else {
-        let t3412 = p[133] * t3198;
+        let t3412 = p[141] * t3198;
         t3412 + t3412
     };
     let t3415 = t3410 * t3414;
@@ -31719,18 +32242,18 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
                 0.0
             } else {
                 if t3231 != 0.0 {
-                    t906 * t3404 - p[133]
+                    t906 * t3404 - p[141]
                 } else {
                     if t3227 != 0.0 {
-                        t906 * t3419 - p[133]
+                        t906 * t3419 - p[141]
                     } else {
                         if t3226 != 0.0 {
-                            t906 * t3375 - p[133]
+                            t906 * t3375 - p[141]
                         } else {
                             if t3208 != 0.0 {
-                                t906 * -t3436 - p[133]
+                                t906 * -t3436 - p[141]
                             } else {
-                                t906 * t3444 - p[133]
+                                t906 * t3444 - p[141]
                             }
                         }
                     }
@@ -32201,7 +32724,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     w[633] = t3632;
     let t3634 = if t3396 != 0.0 { 0.0 } else { t3632 * t3395 };
     w[660] = t3634;
-    let t3635 = p[133] * t3634;
+    let t3635 = p[141] * t3634;
     w[662] = t3635;
     let t3636 = if t3231 != 0.0 { t3573 } else { 0.0 };
     w[665] = t3636;
@@ -32222,7 +32745,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
         let t3645 = if t3394 != 0.0 {
             0.0
         } else {
-            t3393 * (t3189 * t3639 + (p[133] * t3629 + t3186 * t3642))
+            t3393 * (t3189 * t3639 + (p[141] * t3629 + t3186 * t3642))
                 + t3630 * -(t3267 * t3402 + t3401 * t3643)
         };
         t3395 * t3645 + t3632 * (t3400 * t3646)
@@ -32232,7 +32755,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t3650 = t3649 + (t3629 * t3402 + t3267 * t3642 + t3649);
     w[675] = t3650;
     let t3651 = t3083 + t7 * t3483
-        - (t3619 + p[133] * (t3620 + (t3621 + t3489) - t3650));
+        - (t3619 + p[141] * (t3620 + (t3621 + t3489) - t3650));
     let t3652 = if t3208 != 0.0 { 0.0 } else { t3515 };
     let t3653 = if t3208 != 0.0 { 0.0 } else { t3537 };
     let t3654 = -(t906 * t3652 + t3653);
@@ -32291,7 +32814,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     w[700] = t3690;
     let t3692 = if t3411 != 0.0 { 0.0 } else { t3690 * t3410 };
     w[705] = t3692;
-    let t3693 = p[133] * t3692;
+    let t3693 = p[141] * t3692;
     w[706] = t3693;
     let t3694 = if t3227 != 0.0 { t3574 } else { 0.0 };
     w[708] = t3694;
@@ -32312,7 +32835,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
         let t3703 = if t3409 != 0.0 {
             0.0
         } else {
-            t3408 * (t3201 * t3697 + (p[133] * t3687 + t3198 * t3700))
+            t3408 * (t3201 * t3697 + (p[141] * t3687 + t3198 * t3700))
                 + t3688 * -(t3276 * t3417 + t3416 * t3701)
         };
         t3410 * t3703 + t3690 * (t3415 * t3704)
@@ -32322,7 +32845,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t3708 = t3707 + (t3687 * t3417 + t3276 * t3700 + t3707);
     w[722] = t3708;
     let t3709 = t3678 + (t3661 * t3441 + t3143 * t3660 + t3678)
-        + p[133] * (t3679 + t3460 - t3708);
+        + p[141] * (t3679 + t3460 - t3708);
     let t3720 = if t3240 != 0.0 { t3532 } else { 0.0 };
     let t3722 = if t3244 != 0.0 { t3531 } else { 0.0 };
     let t3729 = if t3117 != 0.0 {
@@ -32513,21 +33036,21 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t3833 = t3100 * t3830 - t3832;
     let t3834 = t3801 - (t3817 + (t3804 * t3388 + t3259 * t3803 + t3817))
         - (t3833 + (t3820 * t3361 + t3250 * t3819 + t3833));
-    let t3835 = p[102] - p[100];
-    let t3836 = p[103] - p[101];
+    let t3835 = p[105] - p[103];
+    let t3836 = p[106] - p[104];
     let t3837 = t3835 * t3835 + t3836 * t3836;
     let t3838: f64 = if t3837 < 1e-20 { 1.0 } else { 0.0 };
     w[775] = t3838;
-    let t3839 = p[101] - x[8];
+    let t3839 = p[104] - x[8];
     w[777] = t3839;
-    let t3840 = t3836 * (p[100] - x[7]) - t3835 * t3839;
+    let t3840 = t3836 * (p[103] - x[7]) - t3835 * t3839;
     let t3841: f64 = if t3840 < 0.0 { 1.0 } else { 0.0 };
     let t3842 = if t3838 != 0.0 { 1.0 } else { t3841 };
-    let t3843 = if t3842 != 0.0 { p[102] } else { p[100] };
-    let t3844 = if t3842 != 0.0 { p[100] } else { p[102] };
+    let t3843 = if t3842 != 0.0 { p[105] } else { p[103] };
+    let t3844 = if t3842 != 0.0 { p[103] } else { p[105] };
     let t3845 = t3843 - t3844;
-    let t3846 = if t3842 != 0.0 { p[103] } else { p[101] };
-    let t3847 = if t3842 != 0.0 { p[101] } else { p[103] };
+    let t3846 = if t3842 != 0.0 { p[106] } else { p[104] };
+    let t3847 = if t3842 != 0.0 { p[104] } else { p[106] };
     let t3848 = t3846 - t3847;
     let t3849 = t3845 * t3845 + t3848 * t3848;
     let t3850: f64 = if t3849 < 1e-20 { 1.0 } else { 0.0 };
@@ -32550,7 +33073,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t3862: f64 = if t3861 <= t856 { 1.0 } else { 0.0 };
     let t3863 = if t3856 != 0.0 { t3862 } else { 0.0 };
     w[780] = t3863;
-    let t3864 = x[7] - p[100];
+    let t3864 = x[7] - p[103];
     w[781] = t3864;
     let t3865 = t3839 * t3839 + t3864 * t3864;
     let t3866 = if 1e-24 > t3865 { 1e-24 } else { t3865 };
@@ -32639,11 +33162,11 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t3934: f64 = if 0.0 <= t3933 { 1.0 } else { 0.0 };
     w[812] = t3934;
     let t3935 = if t3934 != 0.0 { t3932 } else { t3926 };
-    let t3936 = p[133] * t3916;
+    let t3936 = p[141] * t3916;
     let t3937 = x[9] - t3936;
     w[813] = t3937;
     let t3938 = if t3934 != 0.0 { t3928 } else { t3930 };
-    let t3939 = p[133] * t3918;
+    let t3939 = p[141] * t3918;
     let t3940 = x[10] - t3939;
     w[814] = t3940;
     let t3941 = t3935 * t3937 + t3938 * t3940;
@@ -32656,11 +33179,11 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
         t3943 * t3943 + t3944 * t3944
     };
     let t3947 = if t3910 != 0.0 { t3905 } else { t3896 };
-    let t3948 = p[133] * t3886;
+    let t3948 = p[141] * t3886;
     let t3949 = x[9] - t3948;
     w[815] = t3949;
     let t3950 = if t3910 != 0.0 { t3884 } else { t3908 };
-    let t3951 = p[133] * t3888;
+    let t3951 = p[141] * t3888;
     let t3952 = x[10] - t3951;
     w[816] = t3952;
     let t3953 = t3947 * t3949 + t3950 * t3952;
@@ -32799,8 +33322,8 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t4042 = if t3842 != 0.0 {
         1.0
     } else {
-        let t4039 = (p[102] - x[7]) * (p[101] - p[103])
-            - (p[103] - x[8]) * (p[100] - p[102]);
+        let t4039 = (p[105] - x[7]) * (p[104] - p[106])
+            - (p[106] - x[8]) * (p[103] - p[105]);
         if t4039 < 0.0 { if t3841 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
     let t4054 = if t4042 != 0.0 {
@@ -32831,15 +33354,15 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     } else {
         0.0
     };
-    let t4055 = t4054 * (p[15] * p[104]);
+    let t4055 = t4054 * (p[15] * p[107]);
     w[835] = t4055;
-    let t4056 = p[146] * p[189];
-    let t4057 = p[190] * t4056;
-    let t4058 = if t4057 != 0.0 { 0.0 } else { p[234] };
-    let t4059 = if t4056 != 0.0 { 0.0 } else { p[218] };
+    let t4056 = p[154] * p[197];
+    let t4057 = p[198] * t4056;
+    let t4058 = if t4057 != 0.0 { 0.0 } else { p[242] };
+    let t4059 = if t4056 != 0.0 { 0.0 } else { p[226] };
     w[836] = t4059;
-    let t4061 = if p[190] != 0.0 {
-        if t4056 != 0.0 { p[218] } else { 0.0 }
+    let t4061 = if p[198] != 0.0 {
+        if t4056 != 0.0 { p[226] } else { 0.0 }
     } else {
         0.0
     };
@@ -32961,7 +33484,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t4138 = if t4131 != 0.0 { 0.0 } else { t4137 };
     let t4139 = t4130 * t4138;
     w[858] = t4139;
-    let t4142 = p[133] * t4018;
+    let t4142 = p[141] * t4018;
     w[859] = t4142;
     let t4143 = t4018 / t4017;
     let t4144 = -t4143;
@@ -32975,7 +33498,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t4150 = if t4147 != 0.0 {
         0.0
     } else {
-        let t4148 = p[133] * t3937;
+        let t4148 = p[141] * t3937;
         t4148 + t4148
     };
     let t4151 = t4146 * t4150;
@@ -32983,7 +33506,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t4153 = t4144 * t4152;
     w[864] = t4153;
     let t4155 = if t4016 != 0.0 { t4142 + t3937 * t4153 } else { t4127 };
-    let t4157 = p[133] * t4027;
+    let t4157 = p[141] * t4027;
     w[865] = t4157;
     let t4158 = t4027 / t4026;
     let t4159 = -t4158;
@@ -32997,7 +33520,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t4165 = if t4162 != 0.0 {
         0.0
     } else {
-        let t4163 = p[133] * t3949;
+        let t4163 = p[141] * t3949;
         t4163 + t4163
     };
     let t4166 = t4161 * t4165;
@@ -33086,18 +33609,18 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
                 0.0
             } else {
                 if t3982 != 0.0 {
-                    t906 * t4155 - p[133]
+                    t906 * t4155 - p[141]
                 } else {
                     if t3978 != 0.0 {
-                        t906 * t4170 - p[133]
+                        t906 * t4170 - p[141]
                     } else {
                         if t3977 != 0.0 {
-                            t906 * t4126 - p[133]
+                            t906 * t4126 - p[141]
                         } else {
                             if t3959 != 0.0 {
-                                t906 * -t4187 - p[133]
+                                t906 * -t4187 - p[141]
                             } else {
-                                t906 * t4195 - p[133]
+                                t906 * t4195 - p[141]
                             }
                         }
                     }
@@ -33353,7 +33876,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     w[901] = t4383;
     let t4385 = if t4147 != 0.0 { 0.0 } else { t4383 * t4146 };
     w[902] = t4385;
-    let t4386 = p[133] * t4385;
+    let t4386 = p[141] * t4385;
     w[903] = t4386;
     let t4387 = if t3982 != 0.0 { t4324 } else { 0.0 };
     w[904] = t4387;
@@ -33374,7 +33897,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
         let t4396 = if t4145 != 0.0 {
             0.0
         } else {
-            t4144 * (t3940 * t4390 + (p[133] * t4380 + t3937 * t4393))
+            t4144 * (t3940 * t4390 + (p[141] * t4380 + t3937 * t4393))
                 + t4381 * -(t4018 * t4153 + t4152 * t4394)
         };
         t4146 * t4396 + t4383 * (t4151 * t4397)
@@ -33384,7 +33907,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t4401 = t4400 + (t4380 * t4153 + t4018 * t4393 + t4400);
     w[909] = t4401;
     let t4402 = t3834 + t7 * t4234
-        - (t4370 + p[133] * (t4371 + (t4372 + t4240) - t4401));
+        - (t4370 + p[141] * (t4371 + (t4372 + t4240) - t4401));
     let t4403 = if t3959 != 0.0 { 0.0 } else { t4266 };
     let t4404 = if t3959 != 0.0 { 0.0 } else { t4288 };
     let t4405 = -(t906 * t4403 + t4404);
@@ -33443,7 +33966,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     w[923] = t4441;
     let t4443 = if t4162 != 0.0 { 0.0 } else { t4441 * t4161 };
     w[924] = t4443;
-    let t4444 = p[133] * t4443;
+    let t4444 = p[141] * t4443;
     w[925] = t4444;
     let t4445 = if t3978 != 0.0 { t4325 } else { 0.0 };
     w[926] = t4445;
@@ -33464,7 +33987,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
         let t4454 = if t4160 != 0.0 {
             0.0
         } else {
-            t4159 * (t3952 * t4448 + (p[133] * t4438 + t3949 * t4451))
+            t4159 * (t3952 * t4448 + (p[141] * t4438 + t3949 * t4451))
                 + t4439 * -(t4027 * t4168 + t4167 * t4452)
         };
         t4161 * t4454 + t4441 * (t4166 * t4455)
@@ -33474,7 +33997,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t4459 = t4458 + (t4438 * t4168 + t4027 * t4451 + t4458);
     w[931] = t4459;
     let t4460 = t4429 + (t4412 * t4192 + t3894 * t4411 + t4429)
-        + p[133] * (t4430 + t4211 - t4459);
+        + p[141] * (t4430 + t4211 - t4459);
     let t4471 = if t3991 != 0.0 { t4283 } else { 0.0 };
     let t4473 = if t3995 != 0.0 { t4282 } else { 0.0 };
     let t4480 = if t3868 != 0.0 {
@@ -33666,30 +34189,30 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t4585 = t4552 - (t4568 + (t4555 * t4139 + t4010 * t4554 + t4568))
         - (t4584 + (t4571 * t4112 + t4001 * t4570 + t4584));
     w[957] = t4585;
-    let t4586 = p[97] - p[95];
+    let t4586 = p[99] - p[97];
     w[958] = t4586;
-    let t4587 = p[98] - p[96];
+    let t4587 = p[100] - p[98];
     w[959] = t4587;
     let t4588 = t4586 * t4586 + t4587 * t4587;
     w[960] = t4588;
     let t4589: f64 = if t4588 < 1e-20 { 1.0 } else { 0.0 };
     w[961] = t4589;
-    let t4590 = p[96] - x[8];
+    let t4590 = p[98] - x[8];
     w[962] = t4590;
-    let t4591 = t4587 * (p[95] - x[7]) - t4586 * t4590;
+    let t4591 = t4587 * (p[97] - x[7]) - t4586 * t4590;
     let t4592: f64 = if t4591 < 0.0 { 1.0 } else { 0.0 };
     w[963] = t4592;
     let t4593 = if t4589 != 0.0 { 1.0 } else { t4592 };
     w[964] = t4593;
-    let t4594 = if t4593 != 0.0 { p[97] } else { p[95] };
+    let t4594 = if t4593 != 0.0 { p[99] } else { p[97] };
     w[965] = t4594;
-    let t4595 = if t4593 != 0.0 { p[95] } else { p[97] };
+    let t4595 = if t4593 != 0.0 { p[97] } else { p[99] };
     w[966] = t4595;
     let t4596 = t4594 - t4595;
     w[967] = t4596;
-    let t4597 = if t4593 != 0.0 { p[98] } else { p[96] };
+    let t4597 = if t4593 != 0.0 { p[100] } else { p[98] };
     w[968] = t4597;
-    let t4598 = if t4593 != 0.0 { p[96] } else { p[98] };
+    let t4598 = if t4593 != 0.0 { p[98] } else { p[100] };
     w[969] = t4598;
     let t4599 = t4597 - t4598;
     w[970] = t4599;
@@ -33748,7 +34271,7 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t4613: f64 = if t4612 <= t856 { 1.0 } else { 0.0 };
     let t4614 = if t4607 != 0.0 { t4613 } else { 0.0 };
     w[959] = t4614;
-    let t4615 = x[7] - p[95];
+    let t4615 = x[7] - p[97];
     w[960] = t4615;
     let t4616 = t4590 * t4590 + t4615 * t4615;
     let t4617 = if 1e-24 > t4616 { 1e-24 } else { t4616 };
@@ -33837,11 +34360,11 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t4685: f64 = if 0.0 <= t4684 { 1.0 } else { 0.0 };
     w[981] = t4685;
     let t4686 = if t4685 != 0.0 { t4683 } else { t4677 };
-    let t4687 = p[133] * t4667;
+    let t4687 = p[141] * t4667;
     let t4688 = x[9] - t4687;
     w[982] = t4688;
     let t4689 = if t4685 != 0.0 { t4679 } else { t4681 };
-    let t4690 = p[133] * t4669;
+    let t4690 = p[141] * t4669;
     let t4691 = x[10] - t4690;
     w[983] = t4691;
     let t4692 = t4686 * t4688 + t4689 * t4691;
@@ -33854,11 +34377,11 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
         t4694 * t4694 + t4695 * t4695
     };
     let t4698 = if t4661 != 0.0 { t4656 } else { t4647 };
-    let t4699 = p[133] * t4637;
+    let t4699 = p[141] * t4637;
     let t4700 = x[9] - t4699;
     w[984] = t4700;
     let t4701 = if t4661 != 0.0 { t4635 } else { t4659 };
-    let t4702 = p[133] * t4639;
+    let t4702 = p[141] * t4639;
     let t4703 = x[10] - t4702;
     w[985] = t4703;
     let t4704 = t4698 * t4700 + t4701 * t4703;
@@ -33997,7 +34520,8 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t4793 = if t4593 != 0.0 {
         1.0
     } else {
-        let t4790 = (p[97] - x[7]) * (p[96] - p[98]) - (p[98] - x[8]) * (p[95] - p[97]);
+        let t4790 = (p[99] - x[7]) * (p[98] - p[100])
+            - (p[100] - x[8]) * (p[97] - p[99]);
         if t4790 < 0.0 { if t4592 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
     let t4805 = if t4793 != 0.0 {
@@ -34028,15 +34552,15 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     } else {
         0.0
     };
-    let t4806 = t4805 * (p[15] * p[99]);
+    let t4806 = t4805 * (p[15] * p[101]);
     w[1004] = t4806;
-    let t4807 = p[146] * p[187];
-    let t4808 = p[188] * t4807;
-    let t4809 = if t4808 != 0.0 { 0.0 } else { p[233] };
-    let t4810 = if t4807 != 0.0 { 0.0 } else { p[217] };
+    let t4807 = p[154] * p[195];
+    let t4808 = p[196] * t4807;
+    let t4809 = if t4808 != 0.0 { 0.0 } else { p[241] };
+    let t4810 = if t4807 != 0.0 { 0.0 } else { p[225] };
     w[1005] = t4810;
-    let t4812 = if p[188] != 0.0 {
-        if t4807 != 0.0 { p[217] } else { 0.0 }
+    let t4812 = if p[196] != 0.0 {
+        if t4807 != 0.0 { p[225] } else { 0.0 }
     } else {
         0.0
     };
@@ -34158,7 +34682,7 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t4889 = if t4882 != 0.0 { 0.0 } else { t4888 };
     let t4890 = t4881 * t4889;
     w[1027] = t4890;
-    let t4893 = p[133] * t4769;
+    let t4893 = p[141] * t4769;
     w[1028] = t4893;
     let t4894 = t4769 / t4768;
     let t4895 = -t4894;
@@ -34172,7 +34696,7 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t4901 = if t4898 != 0.0 {
         0.0
     } else {
-        let t4899 = p[133] * t4688;
+        let t4899 = p[141] * t4688;
         t4899 + t4899
     };
     let t4902 = t4897 * t4901;
@@ -34180,7 +34704,7 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t4904 = t4895 * t4903;
     w[1033] = t4904;
     let t4906 = if t4767 != 0.0 { t4893 + t4688 * t4904 } else { t4878 };
-    let t4908 = p[133] * t4778;
+    let t4908 = p[141] * t4778;
     w[1034] = t4908;
     let t4909 = t4778 / t4777;
     let t4910 = -t4909;
@@ -34194,7 +34718,7 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t4916 = if t4913 != 0.0 {
         0.0
     } else {
-        let t4914 = p[133] * t4700;
+        let t4914 = p[141] * t4700;
         t4914 + t4914
     };
     let t4917 = t4912 * t4916;
@@ -34283,18 +34807,18 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
                 0.0
             } else {
                 if t4733 != 0.0 {
-                    t906 * t4906 - p[133]
+                    t906 * t4906 - p[141]
                 } else {
                     if t4729 != 0.0 {
-                        t906 * t4921 - p[133]
+                        t906 * t4921 - p[141]
                     } else {
                         if t4728 != 0.0 {
-                            t906 * t4877 - p[133]
+                            t906 * t4877 - p[141]
                         } else {
                             if t4710 != 0.0 {
-                                t906 * -t4938 - p[133]
+                                t906 * -t4938 - p[141]
                             } else {
-                                t906 * t4946 - p[133]
+                                t906 * t4946 - p[141]
                             }
                         }
                     }
@@ -34550,7 +35074,7 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     w[1070] = t5134;
     let t5136 = if t4898 != 0.0 { 0.0 } else { t5134 * t4897 };
     w[1071] = t5136;
-    let t5137 = p[133] * t5136;
+    let t5137 = p[141] * t5136;
     w[1072] = t5137;
     let t5138 = if t4733 != 0.0 { t5075 } else { 0.0 };
     w[1073] = t5138;
@@ -34571,7 +35095,7 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
         let t5147 = if t4896 != 0.0 {
             0.0
         } else {
-            t4895 * (t4691 * t5141 + (p[133] * t5131 + t4688 * t5144))
+            t4895 * (t4691 * t5141 + (p[141] * t5131 + t4688 * t5144))
                 + t5132 * -(t4769 * t4904 + t4903 * t5145)
         };
         t4897 * t5147 + t5134 * (t4902 * t5148)
@@ -34581,7 +35105,7 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t5152 = t5151 + (t5131 * t4904 + t4769 * t5144 + t5151);
     w[1078] = t5152;
     let t5153 = t4585 + t7 * t4985
-        - (t5121 + p[133] * (t5122 + (t5123 + t4991) - t5152));
+        - (t5121 + p[141] * (t5122 + (t5123 + t4991) - t5152));
     let t5154 = if t4710 != 0.0 { 0.0 } else { t5017 };
     let t5155 = if t4710 != 0.0 { 0.0 } else { t5039 };
     let t5156 = -(t906 * t5154 + t5155);
@@ -34640,7 +35164,7 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     w[1092] = t5192;
     let t5194 = if t4913 != 0.0 { 0.0 } else { t5192 * t4912 };
     w[1093] = t5194;
-    let t5195 = p[133] * t5194;
+    let t5195 = p[141] * t5194;
     w[1094] = t5195;
     let t5196 = if t4729 != 0.0 { t5076 } else { 0.0 };
     w[1095] = t5196;
@@ -34661,7 +35185,7 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
         let t5205 = if t4911 != 0.0 {
             0.0
         } else {
-            t4910 * (t4703 * t5199 + (p[133] * t5189 + t4700 * t5202))
+            t4910 * (t4703 * t5199 + (p[141] * t5189 + t4700 * t5202))
                 + t5190 * -(t4778 * t4919 + t4918 * t5203)
         };
         t4912 * t5205 + t5192 * (t4917 * t5206)
@@ -34671,7 +35195,7 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t5210 = t5209 + (t5189 * t4919 + t4778 * t5202 + t5209);
     w[1100] = t5210;
     let t5211 = t5180 + (t5163 * t4943 + t4645 * t5162 + t5180)
-        + p[133] * (t5181 + t4962 - t5210);
+        + p[141] * (t5181 + t4962 - t5210);
     let t5222 = if t4742 != 0.0 { t5034 } else { 0.0 };
     let t5224 = if t4746 != 0.0 { t5033 } else { 0.0 };
     let t5231 = if t4619 != 0.0 {
@@ -34863,24 +35387,24 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t5336 = t5303 - (t5319 + (t5306 * t4890 + t4761 * t5305 + t5319))
         - (t5335 + (t5322 * t4863 + t4752 * t5321 + t5335));
     w[1126] = t5336;
-    let t5337 = p[92] - p[90];
-    let t5338 = p[93] - p[91];
+    let t5337 = p[93] - p[91];
+    let t5338 = p[94] - p[92];
     let t5339 = t5337 * t5337 + t5338 * t5338;
     let t5340: f64 = if t5339 < 1e-20 { 1.0 } else { 0.0 };
     w[1127] = t5340;
-    let t5341 = p[91] - x[8];
+    let t5341 = p[92] - x[8];
     w[1128] = t5341;
-    let t5342 = t5338 * (p[90] - x[7]) - t5337 * t5341;
+    let t5342 = t5338 * (p[91] - x[7]) - t5337 * t5341;
     let t5343: f64 = if t5342 < 0.0 { 1.0 } else { 0.0 };
     w[1129] = t5343;
     let t5344 = if t5340 != 0.0 { 1.0 } else { t5343 };
     w[1130] = t5344;
-    let t5345 = if t5344 != 0.0 { p[92] } else { p[90] };
+    let t5345 = if t5344 != 0.0 { p[93] } else { p[91] };
     w[1131] = t5345;
-    let t5346 = if t5344 != 0.0 { p[90] } else { p[92] };
+    let t5346 = if t5344 != 0.0 { p[91] } else { p[93] };
     let t5347 = t5345 - t5346;
-    let t5348 = if t5344 != 0.0 { p[93] } else { p[91] };
-    let t5349 = if t5344 != 0.0 { p[91] } else { p[93] };
+    let t5348 = if t5344 != 0.0 { p[94] } else { p[92] };
+    let t5349 = if t5344 != 0.0 { p[92] } else { p[94] };
     let t5350 = t5348 - t5349;
     let t5351 = t5347 * t5347 + t5350 * t5350;
     let t5352: f64 = if t5351 < 1e-20 { 1.0 } else { 0.0 };
@@ -34904,7 +35428,7 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t5364: f64 = if t5363 <= t856 { 1.0 } else { 0.0 };
     let t5365 = if t5358 != 0.0 { t5364 } else { 0.0 };
     w[1135] = t5365;
-    let t5366 = x[7] - p[90];
+    let t5366 = x[7] - p[91];
     w[1136] = t5366;
     let t5367 = t5341 * t5341 + t5366 * t5366;
     w[1137] = t5367;
@@ -35009,13 +35533,13 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     w[1170] = t5436;
     let t5437 = if t5436 != 0.0 { t5434 } else { t5428 };
     w[1171] = t5437;
-    let t5438 = p[133] * t5418;
+    let t5438 = p[141] * t5418;
     w[1172] = t5438;
     let t5439 = x[9] - t5438;
     w[1173] = t5439;
     let t5440 = if t5436 != 0.0 { t5430 } else { t5432 };
     w[1174] = t5440;
-    let t5441 = p[133] * t5420;
+    let t5441 = p[141] * t5420;
     w[1175] = t5441;
     let t5442 = x[10] - t5441;
     w[1176] = t5442;
@@ -35030,13 +35554,13 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     };
     let t5449 = if t5412 != 0.0 { t5407 } else { t5398 };
     w[1177] = t5449;
-    let t5450 = p[133] * t5388;
+    let t5450 = p[141] * t5388;
     w[1178] = t5450;
     let t5451 = x[9] - t5450;
     w[1179] = t5451;
     let t5452 = if t5412 != 0.0 { t5386 } else { t5410 };
     w[1180] = t5452;
-    let t5453 = p[133] * t5390;
+    let t5453 = p[141] * t5390;
     w[1181] = t5453;
     let t5454 = x[10] - t5453;
     w[1182] = t5454;
@@ -35292,7 +35816,7 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t5544 = if t5344 != 0.0 {
         1.0
     } else {
-        let t5541 = (p[92] - x[7]) * (p[91] - p[93]) - (p[93] - x[8]) * (p[90] - p[92]);
+        let t5541 = (p[93] - x[7]) * (p[92] - p[94]) - (p[94] - x[8]) * (p[91] - p[93]);
         if t5541 < 0.0 { if t5343 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
     let t5556 = if t5544 != 0.0 {
@@ -35323,15 +35847,15 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     } else {
         0.0
     };
-    let t5557 = t5556 * (p[15] * p[94]);
+    let t5557 = t5556 * (p[15] * p[95]);
     w[1130] = t5557;
-    let t5558 = p[146] * p[185];
-    let t5559 = p[186] * t5558;
-    let t5560 = if t5559 != 0.0 { 0.0 } else { p[232] };
-    let t5561 = if t5558 != 0.0 { 0.0 } else { p[216] };
+    let t5558 = p[154] * p[193];
+    let t5559 = p[194] * t5558;
+    let t5560 = if t5559 != 0.0 { 0.0 } else { p[240] };
+    let t5561 = if t5558 != 0.0 { 0.0 } else { p[224] };
     w[1131] = t5561;
-    let t5563 = if p[186] != 0.0 {
-        if t5558 != 0.0 { p[216] } else { 0.0 }
+    let t5563 = if p[194] != 0.0 {
+        if t5558 != 0.0 { p[224] } else { 0.0 }
     } else {
         0.0
     };
@@ -35453,7 +35977,7 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t5640 = if t5633 != 0.0 { 0.0 } else { t5639 };
     let t5641 = t5632 * t5640;
     w[1178] = t5641;
-    let t5644 = p[133] * t5520;
+    let t5644 = p[141] * t5520;
     w[1180] = t5644;
     let t5645 = t5520 / t5519;
     let t5646 = -t5645;
@@ -35467,7 +35991,7 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t5652 = if t5649 != 0.0 {
         0.0
     } else {
-        let t5650 = p[133] * t5439;
+        let t5650 = p[141] * t5439;
         t5650 + t5650
     };
     let t5653 = t5648 * t5652;
@@ -35475,7 +35999,7 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t5655 = t5646 * t5654;
     w[1195] = t5655;
     let t5657 = if t5518 != 0.0 { t5644 + t5439 * t5655 } else { t5629 };
-    let t5659 = p[133] * t5529;
+    let t5659 = p[141] * t5529;
     w[1198] = t5659;
     let t5660 = t5529 / t5528;
     let t5661 = -t5660;
@@ -35489,7 +36013,7 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t5667 = if t5664 != 0.0 {
         0.0
     } else {
-        let t5665 = p[133] * t5451;
+        let t5665 = p[141] * t5451;
         t5665 + t5665
     };
     let t5668 = t5663 * t5667;
@@ -35578,18 +36102,18 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
                 0.0
             } else {
                 if t5484 != 0.0 {
-                    t906 * t5657 - p[133]
+                    t906 * t5657 - p[141]
                 } else {
                     if t5480 != 0.0 {
-                        t906 * t5672 - p[133]
+                        t906 * t5672 - p[141]
                     } else {
                         if t5479 != 0.0 {
-                            t906 * t5628 - p[133]
+                            t906 * t5628 - p[141]
                         } else {
                             if t5461 != 0.0 {
-                                t906 * -t5689 - p[133]
+                                t906 * -t5689 - p[141]
                             } else {
-                                t906 * t5697 - p[133]
+                                t906 * t5697 - p[141]
                             }
                         }
                     }
@@ -35845,7 +36369,7 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     w[1238] = t5885;
     let t5887 = if t5649 != 0.0 { 0.0 } else { t5885 * t5648 };
     w[1239] = t5887;
-    let t5888 = p[133] * t5887;
+    let t5888 = p[141] * t5887;
     w[1240] = t5888;
     let t5889 = if t5484 != 0.0 { t5826 } else { 0.0 };
     w[1241] = t5889;
@@ -35866,7 +36390,7 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
         let t5898 = if t5647 != 0.0 {
             0.0
         } else {
-            t5646 * (t5442 * t5892 + (p[133] * t5882 + t5439 * t5895))
+            t5646 * (t5442 * t5892 + (p[141] * t5882 + t5439 * t5895))
                 + t5883 * -(t5520 * t5655 + t5654 * t5896)
         };
         t5648 * t5898 + t5885 * (t5653 * t5899)
@@ -35876,7 +36400,7 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t5903 = t5902 + (t5882 * t5655 + t5520 * t5895 + t5902);
     w[1246] = t5903;
     let t5904 = t5336 + t7 * t5736
-        - (t5872 + p[133] * (t5873 + (t5874 + t5742) - t5903));
+        - (t5872 + p[141] * (t5873 + (t5874 + t5742) - t5903));
     let t5905 = if t5461 != 0.0 { 0.0 } else { t5768 };
     let t5906 = if t5461 != 0.0 { 0.0 } else { t5790 };
     let t5907 = -(t906 * t5905 + t5906);
@@ -35935,7 +36459,7 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     w[1260] = t5943;
     let t5945 = if t5664 != 0.0 { 0.0 } else { t5943 * t5663 };
     w[1261] = t5945;
-    let t5946 = p[133] * t5945;
+    let t5946 = p[141] * t5945;
     w[1262] = t5946;
     let t5947 = if t5480 != 0.0 { t5827 } else { 0.0 };
     w[1263] = t5947;
@@ -35956,7 +36480,7 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
         let t5956 = if t5662 != 0.0 {
             0.0
         } else {
-            t5661 * (t5454 * t5950 + (p[133] * t5940 + t5451 * t5953))
+            t5661 * (t5454 * t5950 + (p[141] * t5940 + t5451 * t5953))
                 + t5941 * -(t5529 * t5670 + t5669 * t5954)
         };
         t5663 * t5956 + t5943 * (t5668 * t5957)
@@ -35966,7 +36490,7 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t5961 = t5960 + (t5940 * t5670 + t5529 * t5953 + t5960);
     w[1268] = t5961;
     let t5962 = t5931 + (t5914 * t5694 + t5396 * t5913 + t5931)
-        + p[133] * (t5932 + t5713 - t5961);
+        + p[141] * (t5932 + t5713 - t5961);
     let t5973 = if t5493 != 0.0 { t5785 } else { 0.0 };
     let t5975 = if t5497 != 0.0 { t5784 } else { 0.0 };
     let t5982 = if t5370 != 0.0 {
@@ -36291,11 +36815,11 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     w[1325] = t6187;
     let t6188 = if t6187 != 0.0 { t6185 } else { t6179 };
     w[1326] = t6188;
-    let t6189 = p[133] * t6169;
+    let t6189 = p[141] * t6169;
     let t6190 = x[9] - t6189;
     w[1327] = t6190;
     let t6191 = if t6187 != 0.0 { t6181 } else { t6183 };
-    let t6192 = p[133] * t6171;
+    let t6192 = p[141] * t6171;
     w[1328] = t6192;
     let t6193 = x[10] - t6192;
     w[1329] = t6193;
@@ -36310,11 +36834,11 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     };
     let t6200 = if t6163 != 0.0 { t6158 } else { t6149 };
     w[1330] = t6200;
-    let t6201 = p[133] * t6139;
+    let t6201 = p[141] * t6139;
     let t6202 = x[9] - t6201;
     w[1331] = t6202;
     let t6203 = if t6163 != 0.0 { t6137 } else { t6161 };
-    let t6204 = p[133] * t6141;
+    let t6204 = p[141] * t6141;
     w[1332] = t6204;
     let t6205 = x[10] - t6204;
     w[1333] = t6205;
@@ -36495,13 +37019,13 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     };
     let t6308 = t6307 * (p[15] * p[89]);
     w[1360] = t6308;
-    let t6309 = p[146] * p[183];
-    let t6310 = p[184] * t6309;
-    let t6311 = if t6310 != 0.0 { 0.0 } else { p[231] };
-    let t6312 = if t6309 != 0.0 { 0.0 } else { p[215] };
+    let t6309 = p[154] * p[191];
+    let t6310 = p[192] * t6309;
+    let t6311 = if t6310 != 0.0 { 0.0 } else { p[239] };
+    let t6312 = if t6309 != 0.0 { 0.0 } else { p[223] };
     w[1361] = t6312;
-    let t6314 = if p[184] != 0.0 {
-        if t6309 != 0.0 { p[215] } else { 0.0 }
+    let t6314 = if p[192] != 0.0 {
+        if t6309 != 0.0 { p[223] } else { 0.0 }
     } else {
         0.0
     };
@@ -36645,7 +37169,7 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     w[1404] = t6391;
     let t6392 = t6383 * t6391;
     w[1405] = t6392;
-    let t6395 = p[133] * t6271;
+    let t6395 = p[141] * t6271;
     w[1406] = t6395;
     let t6396 = t6271 / t6270;
     w[1407] = t6396;
@@ -36660,7 +37184,7 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t6403 = if t6400 != 0.0 {
         0.0
     } else {
-        let t6401 = p[133] * t6190;
+        let t6401 = p[141] * t6190;
         t6401 + t6401
     };
     let t6404 = t6399 * t6403;
@@ -36670,7 +37194,7 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t6406 = t6397 * t6405;
     w[1414] = t6406;
     let t6408 = if t6269 != 0.0 { t6395 + t6190 * t6406 } else { t6380 };
-    let t6410 = p[133] * t6280;
+    let t6410 = p[141] * t6280;
     w[1415] = t6410;
     let t6411 = t6280 / t6279;
     w[1416] = t6411;
@@ -36685,7 +37209,7 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t6418 = if t6415 != 0.0 {
         0.0
     } else {
-        let t6416 = p[133] * t6202;
+        let t6416 = p[141] * t6202;
         t6416 + t6416
     };
     let t6419 = t6414 * t6418;
@@ -36785,18 +37309,18 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
                 0.0
             } else {
                 if t6235 != 0.0 {
-                    t906 * t6408 - p[133]
+                    t906 * t6408 - p[141]
                 } else {
                     if t6231 != 0.0 {
-                        t906 * t6423 - p[133]
+                        t906 * t6423 - p[141]
                     } else {
                         if t6230 != 0.0 {
-                            t906 * t6379 - p[133]
+                            t906 * t6379 - p[141]
                         } else {
                             if t6212 != 0.0 {
-                                t906 * -t6440 - p[133]
+                                t906 * -t6440 - p[141]
                             } else {
-                                t906 * t6448 - p[133]
+                                t906 * t6448 - p[141]
                             }
                         }
                     }
@@ -37234,7 +37758,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     w[1357] = t6636;
     let t6638 = if t6400 != 0.0 { 0.0 } else { t6636 * t6399 };
     w[1364] = t6638;
-    let t6639 = p[133] * t6638;
+    let t6639 = p[141] * t6638;
     w[1365] = t6639;
     let t6640 = if t6235 != 0.0 { t6577 } else { 0.0 };
     w[1366] = t6640;
@@ -37255,7 +37779,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
         let t6649 = if t6398 != 0.0 {
             0.0
         } else {
-            t6397 * (t6193 * t6643 + (p[133] * t6633 + t6190 * t6646))
+            t6397 * (t6193 * t6643 + (p[141] * t6633 + t6190 * t6646))
                 + t6634 * -(t6271 * t6406 + t6405 * t6647)
         };
         t6399 * t6649 + t6636 * (t6404 * t6650)
@@ -37265,7 +37789,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t6654 = t6653 + (t6633 * t6406 + t6271 * t6646 + t6653);
     w[1373] = t6654;
     let t6655 = t6087 + t7 * t6487
-        - (t6623 + p[133] * (t6624 + (t6625 + t6493) - t6654));
+        - (t6623 + p[141] * (t6624 + (t6625 + t6493) - t6654));
     let t6656 = if t6212 != 0.0 { 0.0 } else { t6519 };
     let t6657 = if t6212 != 0.0 { 0.0 } else { t6541 };
     let t6658 = -(t906 * t6656 + t6657);
@@ -37324,7 +37848,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     w[1404] = t6694;
     let t6696 = if t6415 != 0.0 { 0.0 } else { t6694 * t6414 };
     w[1407] = t6696;
-    let t6697 = p[133] * t6696;
+    let t6697 = p[141] * t6696;
     w[1412] = t6697;
     let t6698 = if t6231 != 0.0 { t6578 } else { 0.0 };
     w[1413] = t6698;
@@ -37345,7 +37869,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
         let t6707 = if t6413 != 0.0 {
             0.0
         } else {
-            t6412 * (t6205 * t6701 + (p[133] * t6691 + t6202 * t6704))
+            t6412 * (t6205 * t6701 + (p[141] * t6691 + t6202 * t6704))
                 + t6692 * -(t6280 * t6421 + t6420 * t6705)
         };
         t6414 * t6707 + t6694 * (t6419 * t6708)
@@ -37355,7 +37879,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t6712 = t6711 + (t6691 * t6421 + t6280 * t6704 + t6711);
     w[1427] = t6712;
     let t6713 = t6682 + (t6665 * t6445 + t6147 * t6664 + t6682)
-        + p[133] * (t6683 + t6464 - t6712);
+        + p[141] * (t6683 + t6464 - t6712);
     let t6724 = if t6244 != 0.0 { t6536 } else { 0.0 };
     let t6726 = if t6248 != 0.0 { t6535 } else { 0.0 };
     let t6733 = if t6121 != 0.0 {
@@ -37581,30 +38105,30 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t6857 = t6856.sqrt();
     let t6858: f64 = if 1e-12 < t6857 { 1.0 } else { 0.0 };
     w[1477] = t6858;
-    let t6859 = t7 + (p[56] + p[136]);
+    let t6859 = t7 + (p[56] + p[144]);
     w[1478] = t6859;
     let t6860 = 4.0 * t6859 - t6857;
     w[1479] = t6860;
-    let t6861 = p[146] * p[167];
+    let t6861 = p[154] * p[175];
     let t6862 = t6859 * t6859;
     let t6863 = t6848 * t6848 + t6852 * t6852;
     let t6865 = if t6861 != 0.0 {
-        p[168]
+        p[176]
     } else {
         if t6862 < t6863 { 1.0 } else { 0.0 }
     };
     w[1480] = t6865;
-    let t6866 = p[132] * t6848;
+    let t6866 = p[140] * t6848;
     w[1481] = t6866;
     let t6867 = t6847 - t6866;
     w[1482] = t6867;
-    let t6868 = p[132] * t6852;
+    let t6868 = p[140] * t6852;
     w[1483] = t6868;
     let t6869 = t6851 - t6868;
     w[1484] = t6869;
     let t6871 = t6867 * t6867 + t6869 * t6869;
     let t6876 = if t6861 != 0.0 {
-        p[169]
+        p[177]
     } else {
         let t6870 = t6848 * t6867 + t6852 * t6869;
         if t6870 < 0.0 {
@@ -37624,7 +38148,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t6881 = t6869 * t6880;
     w[1487] = t6881;
     let t6884 = if t6861 != 0.0 {
-        p[170]
+        p[178]
     } else {
         let t6882 = t6848 * t6869 - t6852 * t6867;
         if 0.0 < t6882 { 1.0 } else { 0.0 }
@@ -37665,13 +38189,13 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     w[1497] = t6906;
     let t6907 = p[15] * p[60];
     w[1498] = t6907;
-    let t6908 = p[146] * p[181];
-    let t6909 = p[182] * t6908;
-    let t6910 = if t6909 != 0.0 { 0.0 } else { p[230] };
-    let t6911 = if t6908 != 0.0 { 0.0 } else { p[214] };
+    let t6908 = p[154] * p[189];
+    let t6909 = p[190] * t6908;
+    let t6910 = if t6909 != 0.0 { 0.0 } else { p[238] };
+    let t6911 = if t6908 != 0.0 { 0.0 } else { p[222] };
     w[1499] = t6911;
-    let t6913 = if p[182] != 0.0 {
-        if t6908 != 0.0 { p[214] } else { 0.0 }
+    let t6913 = if p[190] != 0.0 {
+        if t6908 != 0.0 { p[222] } else { 0.0 }
     } else {
         0.0
     };
@@ -37681,10 +38205,10 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     w[1501] = t6915;
     let t6916 = -t6915;
     w[1502] = t6916;
-    let t6917 = p[134] * (t6906 * t6916);
+    let t6917 = p[142] * (t6906 * t6916);
     let t6918 = if t6865 != 0.0 { 0.0 } else { t6917 };
     w[1503] = t6918;
-    let t6919 = p[132] * t6859 - t6878;
+    let t6919 = p[140] * t6859 - t6878;
     w[1504] = t6919;
     let t6921 = t6852 * t6889;
     let t6922 = t6848 * t6859 + t6921;
@@ -37700,7 +38224,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     } else {
         t6905 * t6860
     };
-    let t6932 = x[10] + p[134] * t6931;
+    let t6932 = x[10] + p[142] * t6931;
     w[1509] = t6932;
     let t6934 = if t6907 != 0.0 { x[14] * t6914 + x[21] * t109 } else { 0.0 };
     let t6935 = t6932 * t6916 + t6934;
@@ -37722,7 +38246,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
         -t6946
     };
     w[1513] = t6948;
-    let t6949 = p[134] * (t6948 * t6915);
+    let t6949 = p[142] * (t6948 * t6915);
     let t6950 = if t6865 != 0.0 { 0.0 } else { t6949 };
     w[1514] = t6950;
     let t6955 = if t6865 != 0.0 {
@@ -37730,7 +38254,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     } else {
         t6946 * t6860
     };
-    let t6956 = x[9] + p[134] * t6955;
+    let t6956 = x[9] + p[142] * t6955;
     w[1515] = t6956;
     let t6958 = if t6907 != 0.0 { x[13] * t6914 + x[21] * t127 } else { 0.0 };
     let t6959 = -(t6956 * t6916 + t6958);
@@ -37773,7 +38297,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t6986 = if t6983 != 0.0 {
         0.0
     } else {
-        let t6984 = p[132] * t6867;
+        let t6984 = p[140] * t6867;
         t6984 + t6984
     };
     let t6987 = t6982 * t6986;
@@ -37831,7 +38355,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     w[1539] = t7021;
     let t7022 = t6916 * t7021;
     w[1540] = t7022;
-    let t7023 = p[134] * t7022;
+    let t7023 = p[142] * t7022;
     let t7024 = if t6865 != 0.0 { 0.0 } else { t7023 };
     let t7025 = -t6987;
     let t7027 = t6852 * t7000;
@@ -37853,14 +38377,14 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     } else {
         t6860 * t7020 + t6905 * t6978
     };
-    let t7038 = p[134] * t7037;
+    let t7038 = p[142] * t7037;
     w[1542] = t7038;
     let t7039 = t6916 * t7038;
     let t7040 = if t6865 != 0.0 { 0.0 } else { t7039 };
     let t7041 = t6918 * t6978 + t6860 * t7024 + t7040;
     let t7043 = if t6846 != 0.0 { if t6858 != 0.0 { 0.0 } else { t7041 } } else { 0.0 };
     w[1543] = t7043;
-    let t7044 = p[132] * t6880;
+    let t7044 = p[140] * t6880;
     w[1544] = t7044;
     let t7045 = t7044 + t6867 * t6989;
     let t7048 = 4.0 * t6899;
@@ -37878,7 +38402,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     w[1546] = t7054;
     let t7055 = t6915 * t7054;
     w[1547] = t7055;
-    let t7056 = p[134] * t7055;
+    let t7056 = p[142] * t7055;
     let t7057 = if t6865 != 0.0 { 0.0 } else { t7056 };
     let t7062 = if t6865 != 0.0 {
         if t6876 != 0.0 {
@@ -37889,7 +38413,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     } else {
         t6860 * t7052 + t6946 * t6978
     };
-    let t7063 = p[134] * t7062;
+    let t7063 = p[142] * t7062;
     w[1548] = t7063;
     let t7064 = -(t6916 * t7063);
     let t7065 = if t6865 != 0.0 { 0.0 } else { t7064 };
@@ -38001,10 +38525,10 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t7131 = t7124 + t7130;
     w[1576] = t7131;
     let t7132 = t6907 * t6861;
-    let t7133 = if t7132 != 0.0 { p[256] } else { 0.0 };
-    let t7134 = if p[168] != 0.0 { t7133 } else { 0.0 };
+    let t7133 = if t7132 != 0.0 { p[264] } else { 0.0 };
+    let t7134 = if p[176] != 0.0 { t7133 } else { 0.0 };
     let t7136 = if t6998 != 0.0 { 0.0 } else { t7121 * t6997 };
-    let t7137 = if p[168] != 0.0 { 0.0 } else { t7133 };
+    let t7137 = if p[176] != 0.0 { 0.0 } else { t7133 };
     let t7139 = if t6993 != 0.0 { 0.0 } else { t7127 * t6992 };
     let t7140 = t7134 + t7136 - t7137 + t7139;
     w[1577] = t7140;
@@ -38046,14 +38570,14 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t7161 = t7160 + (t7143 * t7012 + t6899 * t7152 + t7160);
     w[1588] = t7161;
     let t7162 = t7117 * t7000 + t6889 * t7112 + 4.0 * -t7161 + t6859 * t7115;
-    let t7163 = p[168] * t7132;
+    let t7163 = p[176] * t7132;
     w[1589] = t7163;
-    let t7164 = if t7163 != 0.0 { p[257] } else { 0.0 };
-    let t7165 = if p[169] != 0.0 { 0.0 } else { t7164 };
-    let t7166 = if p[169] != 0.0 { t7164 } else { 0.0 };
+    let t7164 = if t7163 != 0.0 { p[265] } else { 0.0 };
+    let t7165 = if p[177] != 0.0 { 0.0 } else { t7164 };
+    let t7166 = if p[177] != 0.0 { t7164 } else { 0.0 };
     let t7167 = t7165 - t7166;
     w[1590] = t7167;
-    let t7168 = p[132] * t7167;
+    let t7168 = p[140] * t7167;
     w[1591] = t7168;
     let t7169 = if t6876 != 0.0 { t7076 } else { 0.0 };
     w[1592] = t7169;
@@ -38075,7 +38599,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     w[1599] = t7179;
     let t7181 = if t6983 != 0.0 { 0.0 } else { t7179 * t6982 };
     w[1600] = t7181;
-    let t7182 = p[132] * t7181;
+    let t7182 = p[140] * t7181;
     w[1601] = t7182;
     let t7183 = if t6876 != 0.0 { t7087 } else { 0.0 };
     let t7184 = if t6876 != 0.0 { t7105 } else { 0.0 };
@@ -38094,7 +38618,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
         let t7191 = if t6981 != 0.0 {
             0.0
         } else {
-            t6980 * (t6869 * t7185 + (p[132] * t7175 + t6867 * t7188))
+            t6980 * (t6869 * t7185 + (p[140] * t7175 + t6867 * t7188))
                 + t7176 * -(t6880 * t6989 + t6988 * t7189)
         };
         let t7192 = t7169 * t6990 + t6881 * t7183 + (t7170 * t7045 + t6940 * t7186);
@@ -38106,7 +38630,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     w[1606] = t7197;
     let t7198 = t7196 + (t7175 * t6989 + t6880 * t7188 + t7196) + t7197;
     w[1607] = t7198;
-    let t7199 = t7141 + (t7162 + t7168 + p[132] * -t7198 + t7141);
+    let t7199 = t7141 + (t7162 + t7168 + p[140] * -t7198 + t7141);
     w[1608] = t7199;
     let t7200 = x[7] - x[44];
     w[1609] = t7200;
@@ -38144,31 +38668,31 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     w[1623] = t7218;
     let t7219: f64 = if 1e-12 < t7218 { 1.0 } else { 0.0 };
     w[1624] = t7219;
-    let t7220 = t7 + (p[47] + p[136]);
+    let t7220 = t7 + (p[47] + p[144]);
     w[1625] = t7220;
     let t7221 = 4.0 * t7220 - t7218;
     w[1626] = t7221;
-    let t7222 = p[146] * p[163];
+    let t7222 = p[154] * p[171];
     w[1627] = t7222;
     let t7223 = t7220 * t7220;
     let t7224 = t7209 * t7209 + t7213 * t7213;
     let t7226 = if t7222 != 0.0 {
-        p[164]
+        p[172]
     } else {
         if t7223 < t7224 { 1.0 } else { 0.0 }
     };
     w[1628] = t7226;
-    let t7227 = p[132] * t7209;
+    let t7227 = p[140] * t7209;
     w[1629] = t7227;
     let t7228 = t7208 - t7227;
     w[1630] = t7228;
-    let t7229 = p[132] * t7213;
+    let t7229 = p[140] * t7213;
     w[1631] = t7229;
     let t7230 = t7212 - t7229;
     w[1632] = t7230;
     let t7232 = t7228 * t7228 + t7230 * t7230;
     let t7237 = if t7222 != 0.0 {
-        p[165]
+        p[173]
     } else {
         let t7231 = t7209 * t7228 + t7213 * t7230;
         if t7231 < 0.0 {
@@ -38190,7 +38714,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t7242 = t7230 * t7241;
     w[1637] = t7242;
     let t7245 = if t7222 != 0.0 {
-        p[166]
+        p[174]
     } else {
         let t7243 = t7209 * t7230 - t7213 * t7228;
         if 0.0 < t7243 { 1.0 } else { 0.0 }
@@ -38234,13 +38758,13 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     w[1650] = t7267;
     let t7268 = p[15] * p[51];
     w[1651] = t7268;
-    let t7269 = p[146] * p[179];
-    let t7270 = p[180] * t7269;
-    let t7271 = if t7270 != 0.0 { 0.0 } else { p[229] };
-    let t7272 = if t7269 != 0.0 { 0.0 } else { p[213] };
+    let t7269 = p[154] * p[187];
+    let t7270 = p[188] * t7269;
+    let t7271 = if t7270 != 0.0 { 0.0 } else { p[237] };
+    let t7272 = if t7269 != 0.0 { 0.0 } else { p[221] };
     w[1652] = t7272;
-    let t7274 = if p[180] != 0.0 {
-        if t7269 != 0.0 { p[213] } else { 0.0 }
+    let t7274 = if p[188] != 0.0 {
+        if t7269 != 0.0 { p[221] } else { 0.0 }
     } else {
         0.0
     };
@@ -38250,11 +38774,11 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     w[1654] = t7276;
     let t7277 = -t7276;
     w[1655] = t7277;
-    let t7278 = p[134] * (t7267 * t7277);
+    let t7278 = p[142] * (t7267 * t7277);
     w[1656] = t7278;
     let t7279 = if t7226 != 0.0 { 0.0 } else { t7278 };
     w[1657] = t7279;
-    let t7280 = p[132] * t7220 - t7239;
+    let t7280 = p[140] * t7220 - t7239;
     w[1658] = t7280;
     let t7282 = t7213 * t7250;
     let t7283 = t7209 * t7220 + t7282;
@@ -38270,7 +38794,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     } else {
         t7266 * t7221
     };
-    let t7293 = x[10] + p[134] * t7292;
+    let t7293 = x[10] + p[142] * t7292;
     w[1663] = t7293;
     let t7295 = if t7268 != 0.0 { x[14] * t7275 + x[20] * t109 } else { 0.0 };
     let t7296 = t7293 * t7277 + t7295;
@@ -38294,7 +38818,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
         -t7307
     };
     w[1669] = t7309;
-    let t7310 = p[134] * (t7309 * t7276);
+    let t7310 = p[142] * (t7309 * t7276);
     w[1670] = t7310;
     let t7311 = if t7226 != 0.0 { 0.0 } else { t7310 };
     w[1671] = t7311;
@@ -38303,7 +38827,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     } else {
         t7307 * t7221
     };
-    let t7317 = x[9] + p[134] * t7316;
+    let t7317 = x[9] + p[142] * t7316;
     w[1672] = t7317;
     let t7319 = if t7268 != 0.0 { x[13] * t7275 + x[20] * t127 } else { 0.0 };
     let t7320 = -(t7317 * t7277 + t7319);
@@ -38352,7 +38876,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t7347 = if t7344 != 0.0 {
         0.0
     } else {
-        let t7345 = p[132] * t7228;
+        let t7345 = p[140] * t7228;
         t7345 + t7345
     };
     let t7348 = t7343 * t7347;
@@ -38423,7 +38947,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     w[1715] = t7382;
     let t7383 = t7277 * t7382;
     w[1716] = t7383;
-    let t7384 = p[134] * t7383;
+    let t7384 = p[142] * t7383;
     w[1717] = t7384;
     let t7385 = if t7226 != 0.0 { 0.0 } else { t7384 };
     w[1718] = t7385;
@@ -38566,14 +39090,14 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     } else {
         t7221 * t7381 + t7266 * t7339
     };
-    let t7399 = p[134] * t7398;
+    let t7399 = p[142] * t7398;
     w[1623] = t7399;
     let t7400 = t7277 * t7399;
     let t7401 = if t7226 != 0.0 { 0.0 } else { t7400 };
     let t7402 = t7279 * t7339 + t7221 * t7385 + t7401;
     let t7404 = if t7207 != 0.0 { if t7219 != 0.0 { 0.0 } else { t7402 } } else { 0.0 };
     w[1627] = t7404;
-    let t7405 = p[132] * t7241;
+    let t7405 = p[140] * t7241;
     w[1634] = t7405;
     let t7406 = t7405 + t7228 * t7350;
     let t7409 = 4.0 * t7260;
@@ -38591,7 +39115,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     w[1639] = t7415;
     let t7416 = t7276 * t7415;
     w[1645] = t7416;
-    let t7417 = p[134] * t7416;
+    let t7417 = p[142] * t7416;
     let t7418 = if t7226 != 0.0 { 0.0 } else { t7417 };
     let t7423 = if t7226 != 0.0 {
         if t7237 != 0.0 {
@@ -38602,7 +39126,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     } else {
         t7221 * t7413 + t7307 * t7339
     };
-    let t7424 = p[134] * t7423;
+    let t7424 = p[142] * t7423;
     w[1647] = t7424;
     let t7425 = -(t7277 * t7424);
     let t7426 = if t7226 != 0.0 { 0.0 } else { t7425 };
@@ -38714,10 +39238,10 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t7492 = t7485 + t7491;
     w[1721] = t7492;
     let t7493 = t7268 * t7222;
-    let t7494 = if t7493 != 0.0 { p[253] } else { 0.0 };
-    let t7495 = if p[164] != 0.0 { t7494 } else { 0.0 };
+    let t7494 = if t7493 != 0.0 { p[261] } else { 0.0 };
+    let t7495 = if p[172] != 0.0 { t7494 } else { 0.0 };
     let t7497 = if t7359 != 0.0 { 0.0 } else { t7482 * t7358 };
-    let t7498 = if p[164] != 0.0 { 0.0 } else { t7494 };
+    let t7498 = if p[172] != 0.0 { 0.0 } else { t7494 };
     let t7500 = if t7354 != 0.0 { 0.0 } else { t7488 * t7353 };
     let t7501 = t7495 + t7497 - t7498 + t7500;
     w[1722] = t7501;
@@ -38759,14 +39283,14 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t7522 = t7521 + (t7504 * t7373 + t7260 * t7513 + t7521);
     w[1733] = t7522;
     let t7523 = t7478 * t7361 + t7250 * t7473 + 4.0 * -t7522 + t7220 * t7476;
-    let t7524 = p[164] * t7493;
+    let t7524 = p[172] * t7493;
     w[1734] = t7524;
-    let t7525 = if t7524 != 0.0 { p[254] } else { 0.0 };
-    let t7526 = if p[165] != 0.0 { 0.0 } else { t7525 };
-    let t7527 = if p[165] != 0.0 { t7525 } else { 0.0 };
+    let t7525 = if t7524 != 0.0 { p[262] } else { 0.0 };
+    let t7526 = if p[173] != 0.0 { 0.0 } else { t7525 };
+    let t7527 = if p[173] != 0.0 { t7525 } else { 0.0 };
     let t7528 = t7526 - t7527;
     w[1735] = t7528;
-    let t7529 = p[132] * t7528;
+    let t7529 = p[140] * t7528;
     w[1736] = t7529;
     let t7530 = if t7237 != 0.0 { t7437 } else { 0.0 };
     w[1737] = t7530;
@@ -38788,7 +39312,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     w[1744] = t7540;
     let t7542 = if t7344 != 0.0 { 0.0 } else { t7540 * t7343 };
     w[1745] = t7542;
-    let t7543 = p[132] * t7542;
+    let t7543 = p[140] * t7542;
     w[1746] = t7543;
     let t7544 = if t7237 != 0.0 { t7448 } else { 0.0 };
     let t7545 = if t7237 != 0.0 { t7466 } else { 0.0 };
@@ -38807,7 +39331,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
         let t7552 = if t7342 != 0.0 {
             0.0
         } else {
-            t7341 * (t7230 * t7546 + (p[132] * t7536 + t7228 * t7549))
+            t7341 * (t7230 * t7546 + (p[140] * t7536 + t7228 * t7549))
                 + t7537 * -(t7241 * t7350 + t7349 * t7550)
         };
         let t7553 = t7530 * t7351 + t7242 * t7544 + (t7531 * t7406 + t7301 * t7547);
@@ -38819,7 +39343,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     w[1751] = t7558;
     let t7559 = t7557 + (t7536 * t7350 + t7241 * t7549 + t7557) + t7558;
     w[1752] = t7559;
-    let t7560 = t7502 + (t7523 + t7529 + p[132] * -t7559 + t7502);
+    let t7560 = t7502 + (t7523 + t7529 + p[140] * -t7559 + t7502);
     w[1753] = t7560;
     let t7561 = x[7] - x[40];
     w[1754] = t7561;
@@ -38855,30 +39379,30 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t7579 = t7578.sqrt();
     let t7580: f64 = if 1e-12 < t7579 { 1.0 } else { 0.0 };
     w[1767] = t7580;
-    let t7581 = t7 + (p[38] + p[136]);
+    let t7581 = t7 + (p[38] + p[144]);
     w[1768] = t7581;
     let t7582 = 4.0 * t7581 - t7579;
     w[1769] = t7582;
-    let t7583 = p[146] * p[159];
+    let t7583 = p[154] * p[167];
     let t7584 = t7581 * t7581;
     let t7585 = t7570 * t7570 + t7574 * t7574;
     let t7587 = if t7583 != 0.0 {
-        p[160]
+        p[168]
     } else {
         if t7584 < t7585 { 1.0 } else { 0.0 }
     };
     w[1770] = t7587;
-    let t7588 = p[132] * t7570;
+    let t7588 = p[140] * t7570;
     w[1771] = t7588;
     let t7589 = t7569 - t7588;
     w[1772] = t7589;
-    let t7590 = p[132] * t7574;
+    let t7590 = p[140] * t7574;
     w[1773] = t7590;
     let t7591 = t7573 - t7590;
     w[1774] = t7591;
     let t7593 = t7589 * t7589 + t7591 * t7591;
     let t7598 = if t7583 != 0.0 {
-        p[161]
+        p[169]
     } else {
         let t7592 = t7570 * t7589 + t7574 * t7591;
         if t7592 < 0.0 {
@@ -38898,7 +39422,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t7603 = t7591 * t7602;
     w[1777] = t7603;
     let t7606 = if t7583 != 0.0 {
-        p[162]
+        p[170]
     } else {
         let t7604 = t7570 * t7591 - t7574 * t7589;
         if 0.0 < t7604 { 1.0 } else { 0.0 }
@@ -38939,13 +39463,13 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     w[1787] = t7628;
     let t7629 = p[15] * p[42];
     w[1788] = t7629;
-    let t7630 = p[146] * p[177];
-    let t7631 = p[178] * t7630;
-    let t7632 = if t7631 != 0.0 { 0.0 } else { p[228] };
-    let t7633 = if t7630 != 0.0 { 0.0 } else { p[212] };
+    let t7630 = p[154] * p[185];
+    let t7631 = p[186] * t7630;
+    let t7632 = if t7631 != 0.0 { 0.0 } else { p[236] };
+    let t7633 = if t7630 != 0.0 { 0.0 } else { p[220] };
     w[1789] = t7633;
-    let t7635 = if p[178] != 0.0 {
-        if t7630 != 0.0 { p[212] } else { 0.0 }
+    let t7635 = if p[186] != 0.0 {
+        if t7630 != 0.0 { p[220] } else { 0.0 }
     } else {
         0.0
     };
@@ -38955,10 +39479,10 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     w[1791] = t7637;
     let t7638 = -t7637;
     w[1792] = t7638;
-    let t7639 = p[134] * (t7628 * t7638);
+    let t7639 = p[142] * (t7628 * t7638);
     let t7640 = if t7587 != 0.0 { 0.0 } else { t7639 };
     w[1793] = t7640;
-    let t7641 = p[132] * t7581 - t7600;
+    let t7641 = p[140] * t7581 - t7600;
     w[1794] = t7641;
     let t7643 = t7574 * t7611;
     let t7644 = t7570 * t7581 + t7643;
@@ -38974,7 +39498,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     } else {
         t7627 * t7582
     };
-    let t7654 = x[10] + p[134] * t7653;
+    let t7654 = x[10] + p[142] * t7653;
     w[1799] = t7654;
     let t7656 = if t7629 != 0.0 { x[14] * t7636 + x[19] * t109 } else { 0.0 };
     let t7657 = t7654 * t7638 + t7656;
@@ -38996,7 +39520,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
         -t7668
     };
     w[1803] = t7670;
-    let t7671 = p[134] * (t7670 * t7637);
+    let t7671 = p[142] * (t7670 * t7637);
     let t7672 = if t7587 != 0.0 { 0.0 } else { t7671 };
     w[1804] = t7672;
     let t7677 = if t7587 != 0.0 {
@@ -39004,7 +39528,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     } else {
         t7668 * t7582
     };
-    let t7678 = x[9] + p[134] * t7677;
+    let t7678 = x[9] + p[142] * t7677;
     w[1805] = t7678;
     let t7680 = if t7629 != 0.0 { x[13] * t7636 + x[19] * t127 } else { 0.0 };
     let t7681 = -(t7678 * t7638 + t7680);
@@ -39047,7 +39571,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t7708 = if t7705 != 0.0 {
         0.0
     } else {
-        let t7706 = p[132] * t7589;
+        let t7706 = p[140] * t7589;
         t7706 + t7706
     };
     let t7709 = t7704 * t7708;
@@ -39105,7 +39629,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     w[1829] = t7743;
     let t7744 = t7638 * t7743;
     w[1830] = t7744;
-    let t7745 = p[134] * t7744;
+    let t7745 = p[142] * t7744;
     let t7746 = if t7587 != 0.0 { 0.0 } else { t7745 };
     let t7747 = -t7709;
     let t7749 = t7574 * t7722;
@@ -39127,14 +39651,14 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     } else {
         t7582 * t7742 + t7627 * t7700
     };
-    let t7760 = p[134] * t7759;
+    let t7760 = p[142] * t7759;
     w[1832] = t7760;
     let t7761 = t7638 * t7760;
     let t7762 = if t7587 != 0.0 { 0.0 } else { t7761 };
     let t7763 = t7640 * t7700 + t7582 * t7746 + t7762;
     let t7765 = if t7568 != 0.0 { if t7580 != 0.0 { 0.0 } else { t7763 } } else { 0.0 };
     w[1833] = t7765;
-    let t7766 = p[132] * t7602;
+    let t7766 = p[140] * t7602;
     w[1834] = t7766;
     let t7767 = t7766 + t7589 * t7711;
     let t7770 = 4.0 * t7621;
@@ -39152,7 +39676,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     w[1836] = t7776;
     let t7777 = t7637 * t7776;
     w[1837] = t7777;
-    let t7778 = p[134] * t7777;
+    let t7778 = p[142] * t7777;
     let t7779 = if t7587 != 0.0 { 0.0 } else { t7778 };
     let t7784 = if t7587 != 0.0 {
         if t7598 != 0.0 {
@@ -39163,7 +39687,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     } else {
         t7582 * t7774 + t7668 * t7700
     };
-    let t7785 = p[134] * t7784;
+    let t7785 = p[142] * t7784;
     w[1838] = t7785;
     let t7786 = -(t7638 * t7785);
     let t7787 = if t7587 != 0.0 { 0.0 } else { t7786 };
@@ -39275,10 +39799,10 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t7853 = t7846 + t7852;
     w[1866] = t7853;
     let t7854 = t7629 * t7583;
-    let t7855 = if t7854 != 0.0 { p[250] } else { 0.0 };
-    let t7856 = if p[160] != 0.0 { t7855 } else { 0.0 };
+    let t7855 = if t7854 != 0.0 { p[258] } else { 0.0 };
+    let t7856 = if p[168] != 0.0 { t7855 } else { 0.0 };
     let t7858 = if t7720 != 0.0 { 0.0 } else { t7843 * t7719 };
-    let t7859 = if p[160] != 0.0 { 0.0 } else { t7855 };
+    let t7859 = if p[168] != 0.0 { 0.0 } else { t7855 };
     let t7861 = if t7715 != 0.0 { 0.0 } else { t7849 * t7714 };
     let t7862 = t7856 + t7858 - t7859 + t7861;
     w[1867] = t7862;
@@ -39320,14 +39844,14 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t7883 = t7882 + (t7865 * t7734 + t7621 * t7874 + t7882);
     w[1878] = t7883;
     let t7884 = t7839 * t7722 + t7611 * t7834 + 4.0 * -t7883 + t7581 * t7837;
-    let t7885 = p[160] * t7854;
+    let t7885 = p[168] * t7854;
     w[1879] = t7885;
-    let t7886 = if t7885 != 0.0 { p[251] } else { 0.0 };
-    let t7887 = if p[161] != 0.0 { 0.0 } else { t7886 };
-    let t7888 = if p[161] != 0.0 { t7886 } else { 0.0 };
+    let t7886 = if t7885 != 0.0 { p[259] } else { 0.0 };
+    let t7887 = if p[169] != 0.0 { 0.0 } else { t7886 };
+    let t7888 = if p[169] != 0.0 { t7886 } else { 0.0 };
     let t7889 = t7887 - t7888;
     w[1880] = t7889;
-    let t7890 = p[132] * t7889;
+    let t7890 = p[140] * t7889;
     w[1881] = t7890;
     let t7891 = if t7598 != 0.0 { t7798 } else { 0.0 };
     w[1882] = t7891;
@@ -39349,7 +39873,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     w[1889] = t7901;
     let t7903 = if t7705 != 0.0 { 0.0 } else { t7901 * t7704 };
     w[1890] = t7903;
-    let t7904 = p[132] * t7903;
+    let t7904 = p[140] * t7903;
     w[1891] = t7904;
     let t7905 = if t7598 != 0.0 { t7809 } else { 0.0 };
     let t7906 = if t7598 != 0.0 { t7827 } else { 0.0 };
@@ -39368,7 +39892,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
         let t7913 = if t7703 != 0.0 {
             0.0
         } else {
-            t7702 * (t7591 * t7907 + (p[132] * t7897 + t7589 * t7910))
+            t7702 * (t7591 * t7907 + (p[140] * t7897 + t7589 * t7910))
                 + t7898 * -(t7602 * t7711 + t7710 * t7911)
         };
         let t7914 = t7891 * t7712 + t7603 * t7905 + (t7892 * t7767 + t7662 * t7908);
@@ -39380,7 +39904,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     w[1896] = t7919;
     let t7920 = t7918 + (t7897 * t7711 + t7602 * t7910 + t7918) + t7919;
     w[1897] = t7920;
-    let t7921 = t7863 + (t7884 + t7890 + p[132] * -t7920 + t7863);
+    let t7921 = t7863 + (t7884 + t7890 + p[140] * -t7920 + t7863);
     w[1898] = t7921;
     let t7922 = x[7] - x[36];
     w[1899] = t7922;
@@ -39417,31 +39941,31 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     w[1912] = t7940;
     let t7941: f64 = if 1e-12 < t7940 { 1.0 } else { 0.0 };
     w[1913] = t7941;
-    let t7942 = t7 + (p[29] + p[136]);
+    let t7942 = t7 + (p[29] + p[144]);
     w[1914] = t7942;
     let t7943 = 4.0 * t7942 - t7940;
     w[1915] = t7943;
-    let t7944 = p[146] * p[155];
+    let t7944 = p[154] * p[163];
     w[1916] = t7944;
     let t7945 = t7942 * t7942;
     let t7946 = t7931 * t7931 + t7935 * t7935;
     let t7948 = if t7944 != 0.0 {
-        p[156]
+        p[164]
     } else {
         if t7945 < t7946 { 1.0 } else { 0.0 }
     };
     w[1917] = t7948;
-    let t7949 = p[132] * t7931;
+    let t7949 = p[140] * t7931;
     w[1918] = t7949;
     let t7950 = t7930 - t7949;
     w[1919] = t7950;
-    let t7951 = p[132] * t7935;
+    let t7951 = p[140] * t7935;
     w[1920] = t7951;
     let t7952 = t7934 - t7951;
     w[1921] = t7952;
     let t7954 = t7950 * t7950 + t7952 * t7952;
     let t7959 = if t7944 != 0.0 {
-        p[157]
+        p[165]
     } else {
         let t7953 = t7931 * t7950 + t7935 * t7952;
         if t7953 < 0.0 {
@@ -39463,7 +39987,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t7964 = t7952 * t7963;
     w[1926] = t7964;
     let t7967 = if t7944 != 0.0 {
-        p[158]
+        p[166]
     } else {
         let t7965 = t7931 * t7952 - t7935 * t7950;
         if 0.0 < t7965 { 1.0 } else { 0.0 }
@@ -39506,13 +40030,13 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     w[1938] = t7989;
     let t7990 = p[15] * p[33];
     w[1939] = t7990;
-    let t7991 = p[146] * p[175];
-    let t7992 = p[176] * t7991;
-    let t7993 = if t7992 != 0.0 { 0.0 } else { p[227] };
-    let t7994 = if t7991 != 0.0 { 0.0 } else { p[211] };
+    let t7991 = p[154] * p[183];
+    let t7992 = p[184] * t7991;
+    let t7993 = if t7992 != 0.0 { 0.0 } else { p[235] };
+    let t7994 = if t7991 != 0.0 { 0.0 } else { p[219] };
     w[1940] = t7994;
-    let t7996 = if p[176] != 0.0 {
-        if t7991 != 0.0 { p[211] } else { 0.0 }
+    let t7996 = if p[184] != 0.0 {
+        if t7991 != 0.0 { p[219] } else { 0.0 }
     } else {
         0.0
     };
@@ -39522,10 +40046,10 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     w[1942] = t7998;
     let t7999 = -t7998;
     w[1943] = t7999;
-    let t8000 = p[134] * (t7989 * t7999);
+    let t8000 = p[142] * (t7989 * t7999);
     let t8001 = if t7948 != 0.0 { 0.0 } else { t8000 };
     w[1944] = t8001;
-    let t8002 = p[132] * t7942 - t7961;
+    let t8002 = p[140] * t7942 - t7961;
     w[1945] = t8002;
     let t8004 = t7935 * t7972;
     let t8005 = t7931 * t7942 + t8004;
@@ -39541,7 +40065,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     } else {
         t7988 * t7943
     };
-    let t8015 = x[10] + p[134] * t8014;
+    let t8015 = x[10] + p[142] * t8014;
     w[1950] = t8015;
     let t8017 = if t7990 != 0.0 { x[14] * t7997 + x[18] * t109 } else { 0.0 };
     let t8018 = t8015 * t7999 + t8017;
@@ -39565,7 +40089,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
         -t8029
     };
     w[1956] = t8031;
-    let t8032 = p[134] * (t8031 * t7998);
+    let t8032 = p[142] * (t8031 * t7998);
     let t8033 = if t7948 != 0.0 { 0.0 } else { t8032 };
     w[1957] = t8033;
     let t8038 = if t7948 != 0.0 {
@@ -39573,7 +40097,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     } else {
         t8029 * t7943
     };
-    let t8039 = x[9] + p[134] * t8038;
+    let t8039 = x[9] + p[142] * t8038;
     w[1958] = t8039;
     let t8041 = if t7990 != 0.0 { x[13] * t7997 + x[18] * t127 } else { 0.0 };
     let t8042 = -(t8039 * t7999 + t8041);
@@ -39619,7 +40143,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t8069 = if t8066 != 0.0 {
         0.0
     } else {
-        let t8067 = p[132] * t7950;
+        let t8067 = p[140] * t7950;
         t8067 + t8067
     };
     let t8070 = t8065 * t8069;
@@ -39688,7 +40212,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     w[1996] = t8104;
     let t8105 = t7999 * t8104;
     w[1997] = t8105;
-    let t8106 = p[134] * t8105;
+    let t8106 = p[142] * t8105;
     let t8107 = if t7948 != 0.0 { 0.0 } else { t8106 };
     w[1998] = t8107;
     let t8108 = -t8070;
@@ -39715,7 +40239,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     } else {
         t7943 * t8103 + t7988 * t8061
     };
-    let t8121 = p[134] * t8120;
+    let t8121 = p[142] * t8120;
     w[2004] = t8121;
     let t8122 = t7999 * t8121;
     w[2005] = t8122;
@@ -39724,7 +40248,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     w[2006] = t8124;
     let t8126 = if t7929 != 0.0 { if t7941 != 0.0 { 0.0 } else { t8124 } } else { 0.0 };
     w[2007] = t8126;
-    let t8127 = p[132] * t7963;
+    let t8127 = p[140] * t7963;
     w[2008] = t8127;
     let t8128 = t8127 + t7950 * t8072;
     w[2009] = t8128;
@@ -39744,7 +40268,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     w[2012] = t8137;
     let t8138 = t7998 * t8137;
     w[2013] = t8138;
-    let t8139 = p[134] * t8138;
+    let t8139 = p[142] * t8138;
     let t8140 = if t7948 != 0.0 { 0.0 } else { t8139 };
     w[2014] = t8140;
     let t8145 = if t7948 != 0.0 {
@@ -39756,7 +40280,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     } else {
         t7943 * t8135 + t8029 * t8061
     };
-    let t8146 = p[134] * t8145;
+    let t8146 = p[142] * t8145;
     w[2015] = t8146;
     let t8147 = -(t7999 * t8146);
     let t8148 = if t7948 != 0.0 { 0.0 } else { t8147 };
@@ -40463,10 +40987,10 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t8215 = t8208 + t8214;
     w[205] = t8215;
     let t8216 = t7990 * t7944;
-    let t8217 = if t8216 != 0.0 { p[247] } else { 0.0 };
-    let t8218 = if p[156] != 0.0 { t8217 } else { 0.0 };
+    let t8217 = if t8216 != 0.0 { p[255] } else { 0.0 };
+    let t8218 = if p[164] != 0.0 { t8217 } else { 0.0 };
     let t8220 = if t8081 != 0.0 { 0.0 } else { t8205 * t8080 };
-    let t8221 = if p[156] != 0.0 { 0.0 } else { t8217 };
+    let t8221 = if p[164] != 0.0 { 0.0 } else { t8217 };
     let t8223 = if t8076 != 0.0 { 0.0 } else { t8211 * t8075 };
     let t8224 = t8218 + t8220 - t8221 + t8223;
     w[207] = t8224;
@@ -40508,14 +41032,14 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t8245 = t8244 + (t8227 * t8095 + t7982 * t8236 + t8244);
     w[251] = t8245;
     let t8246 = t8201 * t8083 + t7972 * t8196 + 4.0 * -t8245 + t7942 * t8199;
-    let t8247 = p[156] * t8216;
+    let t8247 = p[164] * t8216;
     w[254] = t8247;
-    let t8248 = if t8247 != 0.0 { p[248] } else { 0.0 };
-    let t8249 = if p[157] != 0.0 { 0.0 } else { t8248 };
-    let t8250 = if p[157] != 0.0 { t8248 } else { 0.0 };
+    let t8248 = if t8247 != 0.0 { p[256] } else { 0.0 };
+    let t8249 = if p[165] != 0.0 { 0.0 } else { t8248 };
+    let t8250 = if p[165] != 0.0 { t8248 } else { 0.0 };
     let t8251 = t8249 - t8250;
     w[260] = t8251;
-    let t8252 = p[132] * t8251;
+    let t8252 = p[140] * t8251;
     w[261] = t8252;
     let t8253 = if t7959 != 0.0 { t8159 } else { 0.0 };
     w[264] = t8253;
@@ -40537,7 +41061,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     w[351] = t8263;
     let t8265 = if t8066 != 0.0 { 0.0 } else { t8263 * t8065 };
     w[357] = t8265;
-    let t8266 = p[132] * t8265;
+    let t8266 = p[140] * t8265;
     w[363] = t8266;
     let t8267 = if t7959 != 0.0 { t8170 } else { 0.0 };
     let t8268 = if t7959 != 0.0 { t8189 } else { 0.0 };
@@ -40556,7 +41080,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
         let t8275 = if t8064 != 0.0 {
             0.0
         } else {
-            t8063 * (t7952 * t8269 + (p[132] * t8259 + t7950 * t8272))
+            t8063 * (t7952 * t8269 + (p[140] * t8259 + t7950 * t8272))
                 + t8260 * -(t7963 * t8072 + t8071 * t8273)
         };
         let t8276 = t8253 * t8073 + t7964 * t8267 + (t8254 * t8128 + t8023 * t8270);
@@ -40568,7 +41092,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     w[381] = t8281;
     let t8282 = t8280 + (t8259 * t8072 + t7963 * t8272 + t8280) + t8281;
     w[383] = t8282;
-    let t8283 = t8225 + (t8246 + t8252 + p[132] * -t8282 + t8225);
+    let t8283 = t8225 + (t8246 + t8252 + p[140] * -t8282 + t8225);
     w[389] = t8283;
     let t8284 = x[7] - x[32];
     w[397] = t8284;
@@ -40604,30 +41128,30 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t8302 = t8301.sqrt();
     let t8303: f64 = if 1e-12 < t8302 { 1.0 } else { 0.0 };
     w[440] = t8303;
-    let t8304 = t7 + (p[20] + p[136]);
+    let t8304 = t7 + (p[20] + p[144]);
     w[442] = t8304;
     let t8305 = 4.0 * t8304 - t8302;
     w[448] = t8305;
-    let t8306 = p[146] * p[151];
+    let t8306 = p[154] * p[159];
     let t8307 = t8304 * t8304;
     let t8308 = t8293 * t8293 + t8297 * t8297;
     let t8310 = if t8306 != 0.0 {
-        p[152]
+        p[160]
     } else {
         if t8307 < t8308 { 1.0 } else { 0.0 }
     };
     w[453] = t8310;
-    let t8311 = p[132] * t8293;
+    let t8311 = p[140] * t8293;
     w[471] = t8311;
     let t8312 = t8292 - t8311;
     w[489] = t8312;
-    let t8313 = p[132] * t8297;
+    let t8313 = p[140] * t8297;
     w[508] = t8313;
     let t8314 = t8296 - t8313;
     w[513] = t8314;
     let t8316 = t8312 * t8312 + t8314 * t8314;
     let t8321 = if t8306 != 0.0 {
-        p[153]
+        p[161]
     } else {
         let t8315 = t8293 * t8312 + t8297 * t8314;
         if t8315 < 0.0 {
@@ -40647,7 +41171,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t8326 = t8314 * t8325;
     w[534] = t8326;
     let t8329 = if t8306 != 0.0 {
-        p[154]
+        p[162]
     } else {
         let t8327 = t8293 * t8314 - t8297 * t8312;
         if 0.0 < t8327 { 1.0 } else { 0.0 }
@@ -40688,13 +41212,13 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     w[580] = t8351;
     let t8352 = p[15] * p[24];
     w[588] = t8352;
-    let t8353 = p[146] * p[173];
-    let t8354 = p[174] * t8353;
-    let t8355 = if t8354 != 0.0 { 0.0 } else { p[226] };
-    let t8356 = if t8353 != 0.0 { 0.0 } else { p[210] };
+    let t8353 = p[154] * p[181];
+    let t8354 = p[182] * t8353;
+    let t8355 = if t8354 != 0.0 { 0.0 } else { p[234] };
+    let t8356 = if t8353 != 0.0 { 0.0 } else { p[218] };
     w[589] = t8356;
-    let t8358 = if p[174] != 0.0 {
-        if t8353 != 0.0 { p[210] } else { 0.0 }
+    let t8358 = if p[182] != 0.0 {
+        if t8353 != 0.0 { p[218] } else { 0.0 }
     } else {
         0.0
     };
@@ -40704,10 +41228,10 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     w[598] = t8360;
     let t8361 = -t8360;
     w[599] = t8361;
-    let t8362 = p[134] * (t8351 * t8361);
+    let t8362 = p[142] * (t8351 * t8361);
     let t8363 = if t8310 != 0.0 { 0.0 } else { t8362 };
     w[602] = t8363;
-    let t8364 = p[132] * t8304 - t8323;
+    let t8364 = p[140] * t8304 - t8323;
     w[603] = t8364;
     let t8366 = t8297 * t8334;
     let t8367 = t8293 * t8304 + t8366;
@@ -40723,7 +41247,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     } else {
         t8350 * t8305
     };
-    let t8377 = x[10] + p[134] * t8376;
+    let t8377 = x[10] + p[142] * t8376;
     w[667] = t8377;
     let t8379 = if t8352 != 0.0 { x[14] * t8359 + x[17] * t109 } else { 0.0 };
     let t8380 = t8377 * t8361 + t8379;
@@ -40745,7 +41269,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
         -t8391
     };
     w[692] = t8393;
-    let t8394 = p[134] * (t8393 * t8360);
+    let t8394 = p[142] * (t8393 * t8360);
     let t8395 = if t8310 != 0.0 { 0.0 } else { t8394 };
     w[707] = t8395;
     let t8400 = if t8310 != 0.0 {
@@ -40753,7 +41277,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     } else {
         t8391 * t8305
     };
-    let t8401 = x[9] + p[134] * t8400;
+    let t8401 = x[9] + p[142] * t8400;
     w[708] = t8401;
     let t8403 = if t8352 != 0.0 { x[13] * t8359 + x[17] * t127 } else { 0.0 };
     let t8404 = -(t8401 * t8361 + t8403);
@@ -40796,7 +41320,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t8431 = if t8428 != 0.0 {
         0.0
     } else {
-        let t8429 = p[132] * t8312;
+        let t8429 = p[140] * t8312;
         t8429 + t8429
     };
     let t8432 = t8427 * t8431;
@@ -40854,7 +41378,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     w[864] = t8466;
     let t8467 = t8361 * t8466;
     w[870] = t8467;
-    let t8468 = p[134] * t8467;
+    let t8468 = p[142] * t8467;
     let t8469 = if t8310 != 0.0 { 0.0 } else { t8468 };
     let t8470 = -t8432;
     let t8472 = t8297 * t8445;
@@ -40876,14 +41400,14 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     } else {
         t8305 * t8465 + t8350 * t8423
     };
-    let t8483 = p[134] * t8482;
+    let t8483 = p[142] * t8482;
     w[878] = t8483;
     let t8484 = t8361 * t8483;
     let t8485 = if t8310 != 0.0 { 0.0 } else { t8484 };
     let t8486 = t8363 * t8423 + t8305 * t8469 + t8485;
     let t8488 = if t8291 != 0.0 { if t8303 != 0.0 { 0.0 } else { t8486 } } else { 0.0 };
     w[881] = t8488;
-    let t8489 = p[132] * t8325;
+    let t8489 = p[140] * t8325;
     w[883] = t8489;
     let t8490 = t8489 + t8312 * t8434;
     let t8493 = 4.0 * t8344;
@@ -40901,7 +41425,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     w[890] = t8499;
     let t8500 = t8360 * t8499;
     w[896] = t8500;
-    let t8501 = p[134] * t8500;
+    let t8501 = p[142] * t8500;
     let t8502 = if t8310 != 0.0 { 0.0 } else { t8501 };
     let t8507 = if t8310 != 0.0 {
         if t8321 != 0.0 {
@@ -40912,7 +41436,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     } else {
         t8305 * t8497 + t8391 * t8423
     };
-    let t8508 = p[134] * t8507;
+    let t8508 = p[142] * t8507;
     w[904] = t8508;
     let t8509 = -(t8361 * t8508);
     let t8510 = if t8310 != 0.0 { 0.0 } else { t8509 };
@@ -41024,10 +41548,10 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t8576 = t8569 + t8575;
     w[1073] = t8576;
     let t8577 = t8352 * t8306;
-    let t8578 = if t8577 != 0.0 { p[244] } else { 0.0 };
-    let t8579 = if p[152] != 0.0 { t8578 } else { 0.0 };
+    let t8578 = if t8577 != 0.0 { p[252] } else { 0.0 };
+    let t8579 = if p[160] != 0.0 { t8578 } else { 0.0 };
     let t8581 = if t8443 != 0.0 { 0.0 } else { t8566 * t8442 };
-    let t8582 = if p[152] != 0.0 { 0.0 } else { t8578 };
+    let t8582 = if p[160] != 0.0 { 0.0 } else { t8578 };
     let t8584 = if t8438 != 0.0 { 0.0 } else { t8572 * t8437 };
     let t8585 = t8579 + t8581 - t8582 + t8584;
     w[1074] = t8585;
@@ -41069,14 +41593,14 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t8606 = t8605 + (t8588 * t8457 + t8344 * t8597 + t8605);
     w[1110] = t8606;
     let t8607 = t8562 * t8445 + t8334 * t8557 + 4.0 * -t8606 + t8304 * t8560;
-    let t8608 = p[152] * t8577;
+    let t8608 = p[160] * t8577;
     w[1116] = t8608;
-    let t8609 = if t8608 != 0.0 { p[245] } else { 0.0 };
-    let t8610 = if p[153] != 0.0 { 0.0 } else { t8609 };
-    let t8611 = if p[153] != 0.0 { t8609 } else { 0.0 };
+    let t8609 = if t8608 != 0.0 { p[253] } else { 0.0 };
+    let t8610 = if p[161] != 0.0 { 0.0 } else { t8609 };
+    let t8611 = if p[161] != 0.0 { t8609 } else { 0.0 };
     let t8612 = t8610 - t8611;
     w[1118] = t8612;
-    let t8613 = p[132] * t8612;
+    let t8613 = p[140] * t8612;
     w[1124] = t8613;
     let t8614 = if t8321 != 0.0 { t8521 } else { 0.0 };
     w[1155] = t8614;
@@ -41098,7 +41622,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     w[1218] = t8624;
     let t8626 = if t8428 != 0.0 { 0.0 } else { t8624 * t8427 };
     w[1220] = t8626;
-    let t8627 = p[132] * t8626;
+    let t8627 = p[140] * t8626;
     w[1225] = t8627;
     let t8628 = if t8321 != 0.0 { t8532 } else { 0.0 };
     let t8629 = if t8321 != 0.0 { t8550 } else { 0.0 };
@@ -41117,7 +41641,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
         let t8636 = if t8426 != 0.0 {
             0.0
         } else {
-            t8425 * (t8314 * t8630 + (p[132] * t8620 + t8312 * t8633))
+            t8425 * (t8314 * t8630 + (p[140] * t8620 + t8312 * t8633))
                 + t8621 * -(t8325 * t8434 + t8433 * t8634)
         };
         let t8637 = t8614 * t8435 + t8326 * t8628 + (t8615 * t8490 + t8385 * t8631);
@@ -41129,7 +41653,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     w[1245] = t8642;
     let t8643 = t8641 + (t8620 * t8434 + t8325 * t8633 + t8641) + t8642;
     w[1248] = t8643;
-    let t8644 = t8586 + (t8607 + t8613 + p[132] * -t8643 + t8586);
+    let t8644 = t8586 + (t8607 + t8613 + p[140] * -t8643 + t8586);
     w[1249] = t8644;
     let t8647 = if t189 != 0.0 {
         0.0
@@ -41142,7 +41666,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t8652 = if t174 != 0.0 {
         0.0
     } else {
-        let t8650 = p[132] * t20;
+        let t8650 = p[140] * t20;
         t8650 + t8650
     };
     let t8653 = t173 * t8652;
@@ -41182,7 +41706,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     w[1274] = t8679;
     let t8680 = t96 * t8679;
     w[1277] = t8680;
-    let t8681 = p[134] * t8680;
+    let t8681 = p[142] * t8680;
     let t8682 = if t49 != 0.0 { 0.0 } else { t8681 };
     let t8683 = -t8653;
     let t8685 = t5 * t8661;
@@ -41200,14 +41724,14 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     } else {
         t105 * t8678 + t94 * t8649
     };
-    let t8696 = p[134] * t8695;
+    let t8696 = p[142] * t8695;
     w[1284] = t8696;
     let t8697 = t96 * t8696;
     let t8698 = if t49 != 0.0 { 0.0 } else { t8697 };
     let t8699 = t269 * t8649 + t105 * t8682 + t8698;
     let t8701 = if t70 != 0.0 { if t62 != 0.0 { 0.0 } else { t8699 } } else { 0.0 };
     w[1286] = t8701;
-    let t8702 = p[132] * t53;
+    let t8702 = p[140] * t53;
     w[1292] = t8702;
     let t8703 = t8702 + t20 * t8655;
     let t8706 = 4.0 * t64;
@@ -41225,14 +41749,14 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     w[1313] = t8712;
     let t8713 = t85 * t8712;
     w[1326] = t8713;
-    let t8714 = p[134] * t8713;
+    let t8714 = p[142] * t8713;
     let t8715 = if t49 != 0.0 { 0.0 } else { t8714 };
     let t8720 = if t49 != 0.0 {
         if t47 != 0.0 { t101 * t8703 + t54 * t8683 } else { t40 * t8667 + t32 * t8691 }
     } else {
         t105 * t8710 + t75 * t8649
     };
-    let t8721 = p[134] * t8720;
+    let t8721 = p[142] * t8720;
     w[1347] = t8721;
     let t8722 = -(t96 * t8721);
     let t8723 = if t49 != 0.0 { 0.0 } else { t8722 };
@@ -41316,9 +41840,9 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t8771 = t8770 + (t276 * t8670 + t64 * t8764 + t8770);
     w[1451] = t8771;
     let t8772 = t120 * t8661 + t25 * t8750 + 4.0 * -t8771 + t8 * t8752;
-    let t8773 = p[132] * t306;
+    let t8773 = p[140] * t306;
     w[1452] = t8773;
-    let t8774 = p[132] * t319;
+    let t8774 = p[140] * t319;
     w[1461] = t8774;
     let t8775 = if t47 != 0.0 { t8732 } else { 0.0 };
     let t8776 = if t47 != 0.0 { t8743 } else { 0.0 };
@@ -41333,7 +41857,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
         let t8782 = if t172 != 0.0 {
             0.0
         } else {
-            t171 * (t16 * t8777 + (p[132] * t313 + t20 * t8780))
+            t171 * (t16 * t8777 + (p[140] * t313 + t20 * t8780))
                 + t314 * -(t53 * t8655 + t8654 * t327)
         };
         let t8783 = t308 * t8656 + t89 * t8775 + (t309 * t8703 + t54 * t8778);
@@ -41346,22 +41870,22 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t8788 = t8786 + (t313 * t8655 + t53 * t8780 + t8786) + t8787;
     w[1923] = t8788;
     let t8789 = t8181 - t8283 + t8542 - t8644 + t8742
-        - (t8761 + (t8772 + t8773 + p[132] * -t8788 + t8761));
+        - (t8761 + (t8772 + t8773 + p[140] * -t8788 + t8761));
     let t8790 = p[12] - x[7];
     let t8791 = p[13] - x[8];
     w[1924] = t8791;
     let t8792 = (1e-12 + (t8790 * t8790 + t8791 * t8791)).sqrt();
     let t8793 = 0.5 / t8792;
     w[1928] = t8793;
-    let t8794 = 2.0 * p[206];
+    let t8794 = 2.0 * p[214];
     w[1934] = t8794;
-    let t8795 = if p[137] < p[14] { p[137] } else { p[14] };
+    let t8795 = if p[145] < p[14] { p[145] } else { p[14] };
     let t8796 = t8792 / 0.25;
     let t8797 = if t8796 < t8795 { t8796 } else { t8795 };
     let t8798 = t8797 / t8792 / t8792;
     let t8799 = -t8798;
     w[1951] = t8799;
-    let t8800 = 2.0 * p[207];
+    let t8800 = 2.0 * p[215];
     w[1952] = t8800;
     let t8801 = -t8800;
     w[1959] = t8801;
@@ -41410,14 +41934,14 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t8835 = t8834 + (t1372 * t1149 + t1014 * t1386 + t8834);
     w[1992] = t8835;
     let t8836 = t8831 + (t1552 * t1135 + t1006 * t1549 + t8831)
-        - (t8832 + t8833 + p[133] * (t1383 + (t1509 + t1324) - t8835));
+        - (t8832 + t8833 + p[141] * (t1383 + (t1509 + t1324) - t8835));
     let t8837 = t883 * t1419;
     let t8838 = t8837 + (t1409 * t1188 + t889 * t1230 + t7 * t1407 + t8837);
     let t8839 = t948 * t1453;
     let t8840 = t8839 + (t1430 * t1164 + t1023 * t1444 + t8839);
     w[1995] = t8840;
     let t8841 = t8830 + (t1568 * t1108 + t997 * t1565 + t8830)
-        + (t8836 - (t8838 + p[133] * (t1441 + t1403 - t8840)));
+        + (t8836 - (t8838 + p[141] * (t1441 + t1403 - t8840)));
     let t8842 = t833 * t1546;
     let t8843 = t1751 * t2312;
     let t8844 = t8841 - (t8842 + (t1476 * t1119 + t865 * t1521 + t8842))
@@ -41427,14 +41951,14 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t8847 = t1687 * t2146;
     let t8848 = t8847 + (t2123 * t1900 + t1765 * t2137 + t8847);
     w[1998] = t8848;
-    let t8849 = t8844 - (t8845 + t8846 + p[133] * (t2134 + (t2260 + t2075) - t8848));
+    let t8849 = t8844 - (t8845 + t8846 + p[141] * (t2134 + (t2260 + t2075) - t8848));
     let t8850 = t1635 * t2170;
     let t8851 = t8850 + (t2160 * t1939 + t1641 * t1981 + t7 * t2158 + t8850);
     let t8852 = t1699 * t2204;
     let t8853 = t8852 + (t2181 * t1915 + t1774 * t2195 + t8852);
     w[1999] = t8853;
     let t8854 = t8829 + (t2319 * t1859 + t1748 * t2316 + t8829)
-        + (t8849 - (t8851 + p[133] * (t2192 + t2154 - t8853)));
+        + (t8849 - (t8851 + p[141] * (t2192 + t2154 - t8853)));
     let t8855 = t1586 * t2297;
     let t8856 = t2502 * t3063;
     let t8857 = t8854 - (t8855 + (t2227 * t1870 + t1617 * t2272 + t8855))
@@ -41444,14 +41968,14 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t8860 = t2438 * t2897;
     let t8861 = t8860 + (t2874 * t2651 + t2516 * t2888 + t8860);
     w[2000] = t8861;
-    let t8862 = t8857 - (t8858 + t8859 + p[133] * (t2885 + (t3011 + t2826) - t8861));
+    let t8862 = t8857 - (t8858 + t8859 + p[141] * (t2885 + (t3011 + t2826) - t8861));
     let t8863 = t2386 * t2921;
     let t8864 = t8863 + (t2911 * t2690 + t2392 * t2732 + t7 * t2909 + t8863);
     let t8865 = t2450 * t2955;
     let t8866 = t8865 + (t2932 * t2666 + t2525 * t2946 + t8865);
     w[2001] = t8866;
     let t8867 = t8828 + (t3070 * t2610 + t2499 * t3067 + t8828)
-        + (t8862 - (t8864 + p[133] * (t2943 + t2905 - t8866)));
+        + (t8862 - (t8864 + p[141] * (t2943 + t2905 - t8866)));
     let t8868 = t2337 * t3048;
     let t8869 = t3253 * t3814;
     let t8870 = t8867 - (t8868 + (t2978 * t2621 + t2368 * t3023 + t8868))
@@ -41461,14 +41985,14 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t8873 = t3189 * t3648;
     let t8874 = t8873 + (t3625 * t3402 + t3267 * t3639 + t8873);
     w[2003] = t8874;
-    let t8875 = t8870 - (t8871 + t8872 + p[133] * (t3636 + (t3762 + t3577) - t8874));
+    let t8875 = t8870 - (t8871 + t8872 + p[141] * (t3636 + (t3762 + t3577) - t8874));
     let t8876 = t3137 * t3672;
     let t8877 = t8876 + (t3662 * t3441 + t3143 * t3483 + t7 * t3660 + t8876);
     let t8878 = t3201 * t3706;
     let t8879 = t8878 + (t3683 * t3417 + t3276 * t3697 + t8878);
     w[2005] = t8879;
     let t8880 = t8827 + (t3821 * t3361 + t3250 * t3818 + t8827)
-        + (t8875 - (t8877 + p[133] * (t3694 + t3656 - t8879)));
+        + (t8875 - (t8877 + p[141] * (t3694 + t3656 - t8879)));
     let t8881 = t3088 * t3799;
     let t8882 = t4004 * t4565;
     let t8883 = t8880 - (t8881 + (t3729 * t3372 + t3119 * t3774 + t8881))
@@ -41478,14 +42002,14 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t8886 = t3940 * t4399;
     let t8887 = t8886 + (t4376 * t4153 + t4018 * t4390 + t8886);
     w[2006] = t8887;
-    let t8888 = t8883 - (t8884 + t8885 + p[133] * (t4387 + (t4513 + t4328) - t8887));
+    let t8888 = t8883 - (t8884 + t8885 + p[141] * (t4387 + (t4513 + t4328) - t8887));
     let t8889 = t3888 * t4423;
     let t8890 = t8889 + (t4413 * t4192 + t3894 * t4234 + t7 * t4411 + t8889);
     let t8891 = t3952 * t4457;
     let t8892 = t8891 + (t4434 * t4168 + t4027 * t4448 + t8891);
     w[2009] = t8892;
     let t8893 = t8826 + (t4572 * t4112 + t4001 * t4569 + t8826)
-        + (t8888 - (t8890 + p[133] * (t4445 + t4407 - t8892)));
+        + (t8888 - (t8890 + p[141] * (t4445 + t4407 - t8892)));
     let t8894 = t3839 * t4550;
     let t8895 = t4755 * t5316;
     let t8896 = t8893 - (t8894 + (t4480 * t4123 + t3870 * t4525 + t8894))
@@ -41495,14 +42019,14 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t8899 = t4691 * t5150;
     let t8900 = t8899 + (t5127 * t4904 + t4769 * t5141 + t8899);
     w[2011] = t8900;
-    let t8901 = t8896 - (t8897 + t8898 + p[133] * (t5138 + (t5264 + t5079) - t8900));
+    let t8901 = t8896 - (t8897 + t8898 + p[141] * (t5138 + (t5264 + t5079) - t8900));
     let t8902 = t4639 * t5174;
     let t8903 = t8902 + (t5164 * t4943 + t4645 * t4985 + t7 * t5162 + t8902);
     let t8904 = t4703 * t5208;
     let t8905 = t8904 + (t5185 * t4919 + t4778 * t5199 + t8904);
     w[2014] = t8905;
     let t8906 = t8825 + (t5323 * t4863 + t4752 * t5320 + t8825)
-        + (t8901 - (t8903 + p[133] * (t5196 + t5158 - t8905)));
+        + (t8901 - (t8903 + p[141] * (t5196 + t5158 - t8905)));
     let t8907 = t4590 * t5301;
     let t8908 = t5506 * t6067;
     let t8909 = t8906 - (t8907 + (t5231 * t4874 + t4621 * t5276 + t8907))
@@ -41512,14 +42036,14 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t8912 = t5442 * t5901;
     let t8913 = t8912 + (t5878 * t5655 + t5520 * t5892 + t8912);
     w[2016] = t8913;
-    let t8914 = t8909 - (t8910 + t8911 + p[133] * (t5889 + (t6015 + t5830) - t8913));
+    let t8914 = t8909 - (t8910 + t8911 + p[141] * (t5889 + (t6015 + t5830) - t8913));
     let t8915 = t5390 * t5925;
     let t8916 = t8915 + (t5915 * t5694 + t5396 * t5736 + t7 * t5913 + t8915);
     let t8917 = t5454 * t5959;
     let t8918 = t8917 + (t5936 * t5670 + t5529 * t5950 + t8917);
     w[2020] = t8918;
     let t8919 = t8824 + (t6074 * t5614 + t5503 * t6071 + t8824)
-        + (t8914 - (t8916 + p[133] * (t5947 + t5909 - t8918)));
+        + (t8914 - (t8916 + p[141] * (t5947 + t5909 - t8918)));
     let t8920 = t5341 * t6052;
     let t8921 = t6257 * t6818;
     let t8922 = t8919 - (t8920 + (t5982 * t5625 + t5372 * t6027 + t8920))
@@ -41529,7 +42053,7 @@ fn human_hess_part_9(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64])
     let t8925 = t6193 * t6652;
     let t8926 = t8925 + (t6629 * t6406 + t6271 * t6643 + t8925);
     w[2023] = t8926;
-    let t8927 = t8922 - (t8923 + t8924 + p[133] * (t6640 + (t6766 + t6581) - t8926));
+    let t8927 = t8922 - (t8923 + t8924 + p[141] * (t6640 + (t6766 + t6581) - t8926));
     w[2027] = t8927;
     let t8928 = t6141 * t6676;
     let t8929 = t8928 + (t6666 * t6445 + t6147 * t6487 + t7 * t6664 + t8928);
@@ -42508,7 +43032,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     let t8930 = t6205 * t6710;
     let t8931 = t8930 + (t6687 * t6421 + t6280 * t6701 + t8930);
     let t8932 = t8823 + (t6825 * t6365 + t6254 * t6822 + t8823)
-        + (t8927 - (t8929 + p[133] * (t6698 + t6660 - t8931)));
+        + (t8927 - (t8929 + p[141] * (t6698 + t6660 - t8931)));
     let t8933 = t6092 * t6803;
     let t8934 = t6840 * t7074;
     let t8935 = t8934 + (t6939 * t7017 + t6902 * t7043 + t8934);
@@ -42518,17 +43042,17 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     let t8939 = t8938 + (t7142 * t7012 + t6899 * t7151 + t8938);
     let t8940 = t6859 * (-t7111 - t7109) + 4.0 * -t8939
         + (t7120 * t7000 + t6889 * t7116);
-    let t8941 = t7163 * (1.0 - p[169]);
-    let t8942 = if t8941 != 0.0 { p[258] } else { 0.0 };
-    let t8943 = if p[170] != 0.0 { 0.0 } else { t8942 };
+    let t8941 = t7163 * (1.0 - p[177]);
+    let t8942 = if t8941 != 0.0 { p[266] } else { 0.0 };
+    let t8943 = if p[178] != 0.0 { 0.0 } else { t8942 };
     w[52] = t8943;
-    let t8944 = if p[170] != 0.0 { t8942 } else { 0.0 };
+    let t8944 = if p[178] != 0.0 { t8942 } else { 0.0 };
     w[90] = t8944;
     let t8945 = t8943 - t8944;
     w[92] = t8945;
     let t8946 = t6869 * t7195;
     let t8947 = t8946 + (t8945 + (t7172 * t6989 + t6880 * t7185) + t8946);
-    let t8948 = t8937 + (t8940 + p[132] * t8945 + p[132] * -t8947 + t8937);
+    let t8948 = t8937 + (t8940 + p[140] * t8945 + p[140] * -t8947 + t8937);
     let t8949 = t7201 * t7435;
     let t8950 = t8949 + (t7300 * t7378 + t7263 * t7404 + t8949);
     let t8951 = t7213 * t7492;
@@ -42536,17 +43060,17 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     let t8953 = t8952 + (t7503 * t7373 + t7260 * t7512 + t8952);
     let t8954 = t7220 * (-t7472 - t7470) + 4.0 * -t8953
         + (t7481 * t7361 + t7250 * t7477);
-    let t8955 = t7524 * (1.0 - p[165]);
-    let t8956 = if t8955 != 0.0 { p[255] } else { 0.0 };
-    let t8957 = if p[166] != 0.0 { 0.0 } else { t8956 };
+    let t8955 = t7524 * (1.0 - p[173]);
+    let t8956 = if t8955 != 0.0 { p[263] } else { 0.0 };
+    let t8957 = if p[174] != 0.0 { 0.0 } else { t8956 };
     w[109] = t8957;
-    let t8958 = if p[166] != 0.0 { t8956 } else { 0.0 };
+    let t8958 = if p[174] != 0.0 { t8956 } else { 0.0 };
     w[158] = t8958;
     let t8959 = t8957 - t8958;
     w[203] = t8959;
     let t8960 = t7230 * t7556;
     let t8961 = t8960 + (t8959 + (t7533 * t7350 + t7241 * t7546) + t8960);
-    let t8962 = t8951 + (t8954 + p[132] * t8959 + p[132] * -t8961 + t8951);
+    let t8962 = t8951 + (t8954 + p[140] * t8959 + p[140] * -t8961 + t8951);
     let t8963 = t7562 * t7796;
     let t8964 = t8963 + (t7661 * t7739 + t7624 * t7765 + t8963);
     let t8965 = t7574 * t7853;
@@ -42554,17 +43078,17 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     let t8967 = t8966 + (t7864 * t7734 + t7621 * t7873 + t8966);
     let t8968 = t7581 * (-t7833 - t7831) + 4.0 * -t8967
         + (t7842 * t7722 + t7611 * t7838);
-    let t8969 = t7885 * (1.0 - p[161]);
-    let t8970 = if t8969 != 0.0 { p[252] } else { 0.0 };
-    let t8971 = if p[162] != 0.0 { 0.0 } else { t8970 };
+    let t8969 = t7885 * (1.0 - p[169]);
+    let t8970 = if t8969 != 0.0 { p[260] } else { 0.0 };
+    let t8971 = if p[170] != 0.0 { 0.0 } else { t8970 };
     w[204] = t8971;
-    let t8972 = if p[162] != 0.0 { t8970 } else { 0.0 };
+    let t8972 = if p[170] != 0.0 { t8970 } else { 0.0 };
     w[205] = t8972;
     let t8973 = t8971 - t8972;
     w[211] = t8973;
     let t8974 = t7591 * t7917;
     let t8975 = t8974 + (t8973 + (t7894 * t7711 + t7602 * t7907) + t8974);
-    let t8976 = t8965 + (t8968 + p[132] * t8973 + p[132] * -t8975 + t8965);
+    let t8976 = t8965 + (t8968 + p[140] * t8973 + p[140] * -t8975 + t8965);
     let t8977 = t7923 * t8157;
     let t8978 = t8977 + (t8022 * t8100 + t7985 * t8126 + t8977);
     let t8979 = t7935 * t8215;
@@ -42572,17 +43096,17 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     let t8981 = t8980 + (t8226 * t8095 + t7982 * t8235 + t8980);
     let t8982 = t7942 * (-t8195 - t8193) + 4.0 * -t8981
         + (t8204 * t8083 + t7972 * t8200);
-    let t8983 = t8247 * (1.0 - p[157]);
-    let t8984 = if t8983 != 0.0 { p[249] } else { 0.0 };
-    let t8985 = if p[158] != 0.0 { 0.0 } else { t8984 };
+    let t8983 = t8247 * (1.0 - p[165]);
+    let t8984 = if t8983 != 0.0 { p[257] } else { 0.0 };
+    let t8985 = if p[166] != 0.0 { 0.0 } else { t8984 };
     w[213] = t8985;
-    let t8986 = if p[158] != 0.0 { t8984 } else { 0.0 };
+    let t8986 = if p[166] != 0.0 { t8984 } else { 0.0 };
     w[233] = t8986;
     let t8987 = t8985 - t8986;
     w[235] = t8987;
     let t8988 = t7952 * t8279;
     let t8989 = t8988 + (t8987 + (t8256 * t8072 + t7963 * t8269) + t8988);
-    let t8990 = t8979 + (t8982 + p[132] * t8987 + p[132] * -t8989 + t8979);
+    let t8990 = t8979 + (t8982 + p[140] * t8987 + p[140] * -t8989 + t8979);
     let t8991 = t8936 - t8948 + t8950 - t8962 + t8964 - t8976 + t8978 - t8990;
     let t8992 = t8285 * t8519;
     let t8993 = t8992 + (t8384 * t8462 + t8347 * t8488 + t8992);
@@ -42591,17 +43115,17 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     let t8996 = t8995 + (t8587 * t8457 + t8344 * t8596 + t8995);
     let t8997 = t8304 * (-t8556 - t8554) + 4.0 * -t8996
         + (t8565 * t8445 + t8334 * t8561);
-    let t8998 = t8608 * (1.0 - p[153]);
-    let t8999 = if t8998 != 0.0 { p[246] } else { 0.0 };
-    let t9000 = if p[154] != 0.0 { 0.0 } else { t8999 };
+    let t8998 = t8608 * (1.0 - p[161]);
+    let t8999 = if t8998 != 0.0 { p[254] } else { 0.0 };
+    let t9000 = if p[162] != 0.0 { 0.0 } else { t8999 };
     w[250] = t9000;
-    let t9001 = if p[154] != 0.0 { t8999 } else { 0.0 };
+    let t9001 = if p[162] != 0.0 { t8999 } else { 0.0 };
     w[251] = t9001;
     let t9002 = t9000 - t9001;
     w[254] = t9002;
     let t9003 = t8314 * t8640;
     let t9004 = t9003 + (t9002 + (t8617 * t8434 + t8325 * t8630) + t9003);
-    let t9005 = t8994 + (t8997 + p[132] * t9002 + p[132] * -t9004 + t8994);
+    let t9005 = t8994 + (t8997 + p[140] * t9002 + p[140] * -t9004 + t8994);
     let t9006 = t66 * t8730;
     let t9007 = t8991 + t8993 - t9005 + (t9006 + (t344 * t8675 + t72 * t8701 + t9006));
     let t9008 = t5 * t8760;
@@ -42610,7 +43134,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     let t9011 = t8 * (-t8749 - t8747) + 4.0 * -t9010 + (t138 * t8661 + t25 * t8753);
     let t9012 = t16 * t8785;
     let t9013 = t9012 + (t366 + (t311 * t8655 + t53 * t8777) + t9012);
-    let t9014 = t9008 + (t9011 + p[132] * t366 + p[132] * -t9013 + t9008);
+    let t9014 = t9008 + (t9011 + p[140] * t366 + p[140] * -t9013 + t9008);
     let t9015 = t8791 * t8820;
     out[39] = t9007 - t9014 - (t9015 + (t8801 * t8810 + t9015));
     let t9016 = t1397 + (t7055 + t7416 + t7777 + t8138 + t8500 + t8713 + t1455);
@@ -42844,7 +43368,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     let t9151 = if t6400 != 0.0 {
         0.0
     } else {
-        let t9149 = p[133] * t6193;
+        let t9149 = p[141] * t6193;
         t9149 + t9149
     };
     let t9152 = t6399 * t9151;
@@ -42875,7 +43399,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     let t9169 = if t6415 != 0.0 {
         0.0
     } else {
-        let t9167 = p[133] * t6205;
+        let t9167 = p[141] * t6205;
         t9167 + t9167
     };
     let t9170 = t6414 * t9169;
@@ -42934,18 +43458,18 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
                 0.0
             } else {
                 if t6235 != 0.0 {
-                    t906 * t9165 - p[133]
+                    t906 * t9165 - p[141]
                 } else {
                     if t6231 != 0.0 {
-                        t906 * t9174 - p[133]
+                        t906 * t9174 - p[141]
                     } else {
                         if t6230 != 0.0 {
-                            t906 * t9176 - p[133]
+                            t906 * t9176 - p[141]
                         } else {
                             if t6212 != 0.0 {
-                                t906 * t9188 - p[133]
+                                t906 * t9188 - p[141]
                             } else {
-                                t906 * t9200 - p[133]
+                                t906 * t9200 - p[141]
                             }
                         }
                     }
@@ -43040,7 +43564,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     let t9256 = if t5649 != 0.0 {
         0.0
     } else {
-        let t9254 = p[133] * t5442;
+        let t9254 = p[141] * t5442;
         t9254 + t9254
     };
     let t9257 = t5648 * t9256;
@@ -43052,7 +43576,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     let t9263 = if t5620 != 0.0 {
         0.0
     } else {
-        let t9261 = x[8] - p[91];
+        let t9261 = x[8] - p[92];
         t9261 + t9261
     };
     let t9264 = t5619 * t9263;
@@ -43071,7 +43595,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     let t9274 = if t5664 != 0.0 {
         0.0
     } else {
-        let t9272 = p[133] * t5454;
+        let t9272 = p[141] * t5454;
         t9272 + t9272
     };
     let t9275 = t5663 * t9274;
@@ -43130,18 +43654,18 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
                 0.0
             } else {
                 if t5484 != 0.0 {
-                    t906 * t9270 - p[133]
+                    t906 * t9270 - p[141]
                 } else {
                     if t5480 != 0.0 {
-                        t906 * t9279 - p[133]
+                        t906 * t9279 - p[141]
                     } else {
                         if t5479 != 0.0 {
-                            t906 * t9281 - p[133]
+                            t906 * t9281 - p[141]
                         } else {
                             if t5461 != 0.0 {
-                                t906 * t9293 - p[133]
+                                t906 * t9293 - p[141]
                             } else {
-                                t906 * t9305 - p[133]
+                                t906 * t9305 - p[141]
                             }
                         }
                     }
@@ -43236,7 +43760,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     let t9361 = if t4898 != 0.0 {
         0.0
     } else {
-        let t9359 = p[133] * t4691;
+        let t9359 = p[141] * t4691;
         t9359 + t9359
     };
     let t9362 = t4897 * t9361;
@@ -43248,7 +43772,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     let t9368 = if t4869 != 0.0 {
         0.0
     } else {
-        let t9366 = x[8] - p[96];
+        let t9366 = x[8] - p[98];
         t9366 + t9366
     };
     let t9369 = t4868 * t9368;
@@ -43267,7 +43791,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     let t9379 = if t4913 != 0.0 {
         0.0
     } else {
-        let t9377 = p[133] * t4703;
+        let t9377 = p[141] * t4703;
         t9377 + t9377
     };
     let t9380 = t4912 * t9379;
@@ -43326,18 +43850,18 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
                 0.0
             } else {
                 if t4733 != 0.0 {
-                    t906 * t9375 - p[133]
+                    t906 * t9375 - p[141]
                 } else {
                     if t4729 != 0.0 {
-                        t906 * t9384 - p[133]
+                        t906 * t9384 - p[141]
                     } else {
                         if t4728 != 0.0 {
-                            t906 * t9386 - p[133]
+                            t906 * t9386 - p[141]
                         } else {
                             if t4710 != 0.0 {
-                                t906 * t9398 - p[133]
+                                t906 * t9398 - p[141]
                             } else {
-                                t906 * t9410 - p[133]
+                                t906 * t9410 - p[141]
                             }
                         }
                     }
@@ -43432,7 +43956,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     let t9466 = if t4147 != 0.0 {
         0.0
     } else {
-        let t9464 = p[133] * t3940;
+        let t9464 = p[141] * t3940;
         t9464 + t9464
     };
     let t9467 = t4146 * t9466;
@@ -43444,7 +43968,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     let t9473 = if t4118 != 0.0 {
         0.0
     } else {
-        let t9471 = x[8] - p[101];
+        let t9471 = x[8] - p[104];
         t9471 + t9471
     };
     let t9474 = t4117 * t9473;
@@ -43463,7 +43987,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     let t9484 = if t4162 != 0.0 {
         0.0
     } else {
-        let t9482 = p[133] * t3952;
+        let t9482 = p[141] * t3952;
         t9482 + t9482
     };
     let t9485 = t4161 * t9484;
@@ -43522,18 +44046,18 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
                 0.0
             } else {
                 if t3982 != 0.0 {
-                    t906 * t9480 - p[133]
+                    t906 * t9480 - p[141]
                 } else {
                     if t3978 != 0.0 {
-                        t906 * t9489 - p[133]
+                        t906 * t9489 - p[141]
                     } else {
                         if t3977 != 0.0 {
-                            t906 * t9491 - p[133]
+                            t906 * t9491 - p[141]
                         } else {
                             if t3959 != 0.0 {
-                                t906 * t9503 - p[133]
+                                t906 * t9503 - p[141]
                             } else {
-                                t906 * t9515 - p[133]
+                                t906 * t9515 - p[141]
                             }
                         }
                     }
@@ -43628,7 +44152,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     let t9571 = if t3396 != 0.0 {
         0.0
     } else {
-        let t9569 = p[133] * t3189;
+        let t9569 = p[141] * t3189;
         t9569 + t9569
     };
     let t9572 = t3395 * t9571;
@@ -43640,7 +44164,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     let t9578 = if t3367 != 0.0 {
         0.0
     } else {
-        let t9576 = x[8] - p[106];
+        let t9576 = x[8] - p[110];
         t9576 + t9576
     };
     let t9579 = t3366 * t9578;
@@ -43659,7 +44183,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     let t9589 = if t3411 != 0.0 {
         0.0
     } else {
-        let t9587 = p[133] * t3201;
+        let t9587 = p[141] * t3201;
         t9587 + t9587
     };
     let t9590 = t3410 * t9589;
@@ -43718,18 +44242,18 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
                 0.0
             } else {
                 if t3231 != 0.0 {
-                    t906 * t9585 - p[133]
+                    t906 * t9585 - p[141]
                 } else {
                     if t3227 != 0.0 {
-                        t906 * t9594 - p[133]
+                        t906 * t9594 - p[141]
                     } else {
                         if t3226 != 0.0 {
-                            t906 * t9596 - p[133]
+                            t906 * t9596 - p[141]
                         } else {
                             if t3208 != 0.0 {
-                                t906 * t9608 - p[133]
+                                t906 * t9608 - p[141]
                             } else {
-                                t906 * t9620 - p[133]
+                                t906 * t9620 - p[141]
                             }
                         }
                     }
@@ -43824,7 +44348,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     let t9676 = if t2645 != 0.0 {
         0.0
     } else {
-        let t9674 = p[133] * t2438;
+        let t9674 = p[141] * t2438;
         t9674 + t9674
     };
     let t9677 = t2644 * t9676;
@@ -43836,7 +44360,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     let t9683 = if t2616 != 0.0 {
         0.0
     } else {
-        let t9681 = x[8] - p[111];
+        let t9681 = x[8] - p[116];
         t9681 + t9681
     };
     let t9684 = t2615 * t9683;
@@ -43855,7 +44379,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     let t9694 = if t2660 != 0.0 {
         0.0
     } else {
-        let t9692 = p[133] * t2450;
+        let t9692 = p[141] * t2450;
         t9692 + t9692
     };
     let t9695 = t2659 * t9694;
@@ -43914,18 +44438,18 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
                 0.0
             } else {
                 if t2480 != 0.0 {
-                    t906 * t9690 - p[133]
+                    t906 * t9690 - p[141]
                 } else {
                     if t2476 != 0.0 {
-                        t906 * t9699 - p[133]
+                        t906 * t9699 - p[141]
                     } else {
                         if t2475 != 0.0 {
-                            t906 * t9701 - p[133]
+                            t906 * t9701 - p[141]
                         } else {
                             if t2457 != 0.0 {
-                                t906 * t9713 - p[133]
+                                t906 * t9713 - p[141]
                             } else {
-                                t906 * t9725 - p[133]
+                                t906 * t9725 - p[141]
                             }
                         }
                     }
@@ -44020,7 +44544,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     let t9781 = if t1894 != 0.0 {
         0.0
     } else {
-        let t9779 = p[133] * t1687;
+        let t9779 = p[141] * t1687;
         t9779 + t9779
     };
     let t9782 = t1893 * t9781;
@@ -44032,7 +44556,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     let t9788 = if t1865 != 0.0 {
         0.0
     } else {
-        let t9786 = x[8] - p[116];
+        let t9786 = x[8] - p[122];
         t9786 + t9786
     };
     let t9789 = t1864 * t9788;
@@ -44051,7 +44575,7 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     let t9799 = if t1909 != 0.0 {
         0.0
     } else {
-        let t9797 = p[133] * t1699;
+        let t9797 = p[141] * t1699;
         t9797 + t9797
     };
     let t9800 = t1908 * t9799;
@@ -44110,18 +44634,18 @@ fn human_hess_part_10(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
                 0.0
             } else {
                 if t1729 != 0.0 {
-                    t906 * t9795 - p[133]
+                    t906 * t9795 - p[141]
                 } else {
                     if t1725 != 0.0 {
-                        t906 * t9804 - p[133]
+                        t906 * t9804 - p[141]
                     } else {
                         if t1724 != 0.0 {
-                            t906 * t9806 - p[133]
+                            t906 * t9806 - p[141]
                         } else {
                             if t1706 != 0.0 {
-                                t906 * t9818 - p[133]
+                                t906 * t9818 - p[141]
                             } else {
-                                t906 * t9830 - p[133]
+                                t906 * t9830 - p[141]
                             }
                         }
                     }
@@ -45112,7 +45636,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     let t9886 = if t1143 != 0.0 {
         0.0
     } else {
-        let t9884 = p[133] * t936;
+        let t9884 = p[141] * t936;
         t9884 + t9884
     };
     let t9887 = t1142 * t9886;
@@ -45122,7 +45646,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     let t9893 = if t1114 != 0.0 {
         0.0
     } else {
-        let t9891 = x[8] - p[121];
+        let t9891 = x[8] - p[128];
         t9891 + t9891
     };
     let t9894 = t1113 * t9893;
@@ -45137,7 +45661,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     let t9904 = if t1158 != 0.0 {
         0.0
     } else {
-        let t9902 = p[133] * t948;
+        let t9902 = p[141] * t948;
         t9902 + t9902
     };
     let t9905 = t1157 * t9904;
@@ -45182,18 +45706,18 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
                 0.0
             } else {
                 if t978 != 0.0 {
-                    t906 * t9900 - p[133]
+                    t906 * t9900 - p[141]
                 } else {
                     if t974 != 0.0 {
-                        t906 * t9909 - p[133]
+                        t906 * t9909 - p[141]
                     } else {
                         if t973 != 0.0 {
-                            t906 * t9911 - p[133]
+                            t906 * t9911 - p[141]
                         } else {
                             if t955 != 0.0 {
-                                t906 * t9923 - p[133]
+                                t906 * t9923 - p[141]
                             } else {
-                                t906 * t9935 - p[133]
+                                t906 * t9935 - p[141]
                             }
                         }
                     }
@@ -45410,7 +45934,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
         let t10081 = if t1141 != 0.0 {
             0.0
         } else {
-            t1140 * (p[133] * t1372 + t936 * t10075 + t933 * t10079)
+            t1140 * (p[141] * t1372 + t936 * t10075 + t933 * t10079)
                 + t1377 * -(t1014 * t9889 + t9888 * t1390)
         };
         t1142 * t10081 + t1379 * (t9887 * t1393)
@@ -45420,7 +45944,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     let t10085 = t10084 + (t1372 * t9889 + t1014 * t10075 + t10084);
     w[119] = t10085;
     let t10086 = t10004 + (t1552 * t9999 + t1006 * t9991 + t10004)
-        - (t10069 + t10070 + p[133] * (t10071 + (t10072 + t10054) - t10085));
+        - (t10069 + t10070 + p[141] * (t10071 + (t10072 + t10054) - t10085));
     let t10087 = if t955 != 0.0 { 0.0 } else { t10031 };
     let t10088 = if t955 != 0.0 { 0.0 } else { t10009 };
     let t10089 = t906 * t10087 - t10088;
@@ -45459,7 +45983,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
         let t10113 = if t1156 != 0.0 {
             0.0
         } else {
-            t1155 * (p[133] * t1430 + t948 * t10107 + t945 * t10111)
+            t1155 * (p[141] * t1430 + t948 * t10107 + t945 * t10111)
                 + t1435 * -(t1023 * t9907 + t9906 * t1448)
         };
         t1157 * t10113 + t1437 * (t9905 * t1451)
@@ -45469,7 +45993,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     let t10117 = t10116 + (t1430 * t9907 + t1023 * t10107 + t10116);
     w[122] = t10117;
     let t10118 = t9988 + (t1568 * t9983 + t997 * t9946 + t9988)
-        + (t10086 - (t10103 + p[133] * (t10104 + t10092 - t10117)));
+        + (t10086 - (t10103 + p[141] * (t10104 + t10092 - t10117)));
     let t10135 = if t863 != 0.0 {
         if t832 != 0.0 {
             let t10119 = if t1021 != 0.0 { 0.0 } else { t10106 };
@@ -45672,7 +46196,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
         let t10252 = if t1892 != 0.0 {
             0.0
         } else {
-            t1891 * (p[133] * t2123 + t1687 * t10246 + t1684 * t10250)
+            t1891 * (p[141] * t2123 + t1687 * t10246 + t1684 * t10250)
                 + t2128 * -(t1765 * t9784 + t9783 * t2141)
         };
         t1893 * t10252 + t2130 * (t9782 * t2144)
@@ -45682,7 +46206,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     let t10256 = t10255 + (t2123 * t9784 + t1765 * t10246 + t10255);
     w[128] = t10256;
     let t10257 = t10175
-        - (t10240 + t10241 + p[133] * (t10242 + (t10243 + t10225) - t10256));
+        - (t10240 + t10241 + p[141] * (t10242 + (t10243 + t10225) - t10256));
     let t10258 = if t1706 != 0.0 { 0.0 } else { t10202 };
     let t10259 = if t1706 != 0.0 { 0.0 } else { t10180 };
     let t10260 = t906 * t10258 - t10259;
@@ -45721,7 +46245,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
         let t10284 = if t1907 != 0.0 {
             0.0
         } else {
-            t1906 * (p[133] * t2181 + t1699 * t10278 + t1696 * t10282)
+            t1906 * (p[141] * t2181 + t1699 * t10278 + t1696 * t10282)
                 + t2186 * -(t1774 * t9802 + t9801 * t2199)
         };
         t1908 * t10284 + t2188 * (t9800 * t2202)
@@ -45731,7 +46255,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     let t10288 = t10287 + (t2181 * t9802 + t1774 * t10278 + t10287);
     w[131] = t10288;
     let t10289 = t9883 + (t2319 * t9878 + t1748 * t9841 + t9883)
-        + (t10257 - (t10274 + p[133] * (t10275 + t10263 - t10288)));
+        + (t10257 - (t10274 + p[141] * (t10275 + t10263 - t10288)));
     let t10306 = if t1615 != 0.0 {
         if t1585 != 0.0 {
             let t10290 = if t1772 != 0.0 { 0.0 } else { t10277 };
@@ -45934,7 +46458,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
         let t10423 = if t2643 != 0.0 {
             0.0
         } else {
-            t2642 * (p[133] * t2874 + t2438 * t10417 + t2435 * t10421)
+            t2642 * (p[141] * t2874 + t2438 * t10417 + t2435 * t10421)
                 + t2879 * -(t2516 * t9679 + t9678 * t2892)
         };
         t2644 * t10423 + t2881 * (t9677 * t2895)
@@ -45944,7 +46468,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     let t10427 = t10426 + (t2874 * t9679 + t2516 * t10417 + t10426);
     w[136] = t10427;
     let t10428 = t10346
-        - (t10411 + t10412 + p[133] * (t10413 + (t10414 + t10396) - t10427));
+        - (t10411 + t10412 + p[141] * (t10413 + (t10414 + t10396) - t10427));
     let t10429 = if t2457 != 0.0 { 0.0 } else { t10373 };
     let t10430 = if t2457 != 0.0 { 0.0 } else { t10351 };
     let t10431 = t906 * t10429 - t10430;
@@ -45983,7 +46507,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
         let t10455 = if t2658 != 0.0 {
             0.0
         } else {
-            t2657 * (p[133] * t2932 + t2450 * t10449 + t2447 * t10453)
+            t2657 * (p[141] * t2932 + t2450 * t10449 + t2447 * t10453)
                 + t2937 * -(t2525 * t9697 + t9696 * t2950)
         };
         t2659 * t10455 + t2939 * (t9695 * t2953)
@@ -45993,7 +46517,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     let t10459 = t10458 + (t2932 * t9697 + t2525 * t10449 + t10458);
     w[146] = t10459;
     let t10460 = t9778 + (t3070 * t9773 + t2499 * t9736 + t9778)
-        + (t10428 - (t10445 + p[133] * (t10446 + t10434 - t10459)));
+        + (t10428 - (t10445 + p[141] * (t10446 + t10434 - t10459)));
     let t10477 = if t2366 != 0.0 {
         if t2336 != 0.0 {
             let t10461 = if t2523 != 0.0 { 0.0 } else { t10448 };
@@ -46196,7 +46720,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
         let t10594 = if t3394 != 0.0 {
             0.0
         } else {
-            t3393 * (p[133] * t3625 + t3189 * t10588 + t3186 * t10592)
+            t3393 * (p[141] * t3625 + t3189 * t10588 + t3186 * t10592)
                 + t3630 * -(t3267 * t9574 + t9573 * t3643)
         };
         t3395 * t10594 + t3632 * (t9572 * t3646)
@@ -46206,7 +46730,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     let t10598 = t10597 + (t3625 * t9574 + t3267 * t10588 + t10597);
     w[153] = t10598;
     let t10599 = t10517
-        - (t10582 + t10583 + p[133] * (t10584 + (t10585 + t10567) - t10598));
+        - (t10582 + t10583 + p[141] * (t10584 + (t10585 + t10567) - t10598));
     let t10600 = if t3208 != 0.0 { 0.0 } else { t10544 };
     let t10601 = if t3208 != 0.0 { 0.0 } else { t10522 };
     let t10602 = t906 * t10600 - t10601;
@@ -46245,7 +46769,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
         let t10626 = if t3409 != 0.0 {
             0.0
         } else {
-            t3408 * (p[133] * t3683 + t3201 * t10620 + t3198 * t10624)
+            t3408 * (p[141] * t3683 + t3201 * t10620 + t3198 * t10624)
                 + t3688 * -(t3276 * t9592 + t9591 * t3701)
         };
         t3410 * t10626 + t3690 * (t9590 * t3704)
@@ -46255,7 +46779,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     let t10630 = t10629 + (t3683 * t9592 + t3276 * t10620 + t10629);
     w[167] = t10630;
     let t10631 = t9673 + (t3821 * t9668 + t3250 * t9631 + t9673)
-        + (t10599 - (t10616 + p[133] * (t10617 + t10605 - t10630)));
+        + (t10599 - (t10616 + p[141] * (t10617 + t10605 - t10630)));
     let t10648 = if t3117 != 0.0 {
         if t3087 != 0.0 {
             let t10632 = if t3274 != 0.0 { 0.0 } else { t10619 };
@@ -46458,7 +46982,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
         let t10765 = if t4145 != 0.0 {
             0.0
         } else {
-            t4144 * (p[133] * t4376 + t3940 * t10759 + t3937 * t10763)
+            t4144 * (p[141] * t4376 + t3940 * t10759 + t3937 * t10763)
                 + t4381 * -(t4018 * t9469 + t9468 * t4394)
         };
         t4146 * t10765 + t4383 * (t9467 * t4397)
@@ -46468,7 +46992,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     let t10769 = t10768 + (t4376 * t9469 + t4018 * t10759 + t10768);
     w[173] = t10769;
     let t10770 = t10688
-        - (t10753 + t10754 + p[133] * (t10755 + (t10756 + t10738) - t10769));
+        - (t10753 + t10754 + p[141] * (t10755 + (t10756 + t10738) - t10769));
     let t10771 = if t3959 != 0.0 { 0.0 } else { t10715 };
     let t10772 = if t3959 != 0.0 { 0.0 } else { t10693 };
     let t10773 = t906 * t10771 - t10772;
@@ -46507,7 +47031,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
         let t10797 = if t4160 != 0.0 {
             0.0
         } else {
-            t4159 * (p[133] * t4434 + t3952 * t10791 + t3949 * t10795)
+            t4159 * (p[141] * t4434 + t3952 * t10791 + t3949 * t10795)
                 + t4439 * -(t4027 * t9487 + t9486 * t4452)
         };
         t4161 * t10797 + t4441 * (t9485 * t4455)
@@ -46517,7 +47041,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     let t10801 = t10800 + (t4434 * t9487 + t4027 * t10791 + t10800);
     w[176] = t10801;
     let t10802 = t9568 + (t4572 * t9563 + t4001 * t9526 + t9568)
-        + (t10770 - (t10787 + p[133] * (t10788 + t10776 - t10801)));
+        + (t10770 - (t10787 + p[141] * (t10788 + t10776 - t10801)));
     let t10819 = if t3868 != 0.0 {
         if t3838 != 0.0 {
             let t10803 = if t4025 != 0.0 { 0.0 } else { t10790 };
@@ -46720,7 +47244,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
         let t10936 = if t4896 != 0.0 {
             0.0
         } else {
-            t4895 * (p[133] * t5127 + t4691 * t10930 + t4688 * t10934)
+            t4895 * (p[141] * t5127 + t4691 * t10930 + t4688 * t10934)
                 + t5132 * -(t4769 * t9364 + t9363 * t5145)
         };
         t4897 * t10936 + t5134 * (t9362 * t5148)
@@ -46730,7 +47254,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     let t10940 = t10939 + (t5127 * t9364 + t4769 * t10930 + t10939);
     w[183] = t10940;
     let t10941 = t10859
-        - (t10924 + t10925 + p[133] * (t10926 + (t10927 + t10909) - t10940));
+        - (t10924 + t10925 + p[141] * (t10926 + (t10927 + t10909) - t10940));
     let t10942 = if t4710 != 0.0 { 0.0 } else { t10886 };
     let t10943 = if t4710 != 0.0 { 0.0 } else { t10864 };
     let t10944 = t906 * t10942 - t10943;
@@ -46769,7 +47293,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
         let t10968 = if t4911 != 0.0 {
             0.0
         } else {
-            t4910 * (p[133] * t5185 + t4703 * t10962 + t4700 * t10966)
+            t4910 * (p[141] * t5185 + t4703 * t10962 + t4700 * t10966)
                 + t5190 * -(t4778 * t9382 + t9381 * t5203)
         };
         t4912 * t10968 + t5192 * (t9380 * t5206)
@@ -46779,7 +47303,7 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     let t10972 = t10971 + (t5185 * t9382 + t4778 * t10962 + t10971);
     w[196] = t10972;
     let t10973 = t9463 + (t5323 * t9458 + t4752 * t9421 + t9463)
-        + (t10941 - (t10958 + p[133] * (t10959 + t10947 - t10972)));
+        + (t10941 - (t10958 + p[141] * (t10959 + t10947 - t10972)));
     w[197] = t10973;
     let t10990 = if t4619 != 0.0 {
         if t4589 != 0.0 {
@@ -47726,7 +48250,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
         let t11107 = if t5647 != 0.0 {
             0.0
         } else {
-            t5646 * (p[133] * t5878 + t5442 * t11101 + t5439 * t11105)
+            t5646 * (p[141] * t5878 + t5442 * t11101 + t5439 * t11105)
                 + t5883 * -(t5520 * t9259 + t9258 * t5896)
         };
         t5648 * t11107 + t5885 * (t9257 * t5899)
@@ -47736,7 +48260,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     let t11111 = t11110 + (t5878 * t9259 + t5520 * t11101 + t11110);
     w[198] = t11111;
     let t11112 = t11030
-        - (t11095 + t11096 + p[133] * (t11097 + (t11098 + t11080) - t11111));
+        - (t11095 + t11096 + p[141] * (t11097 + (t11098 + t11080) - t11111));
     let t11113 = if t5461 != 0.0 { 0.0 } else { t11057 };
     let t11114 = if t5461 != 0.0 { 0.0 } else { t11035 };
     let t11115 = t906 * t11113 - t11114;
@@ -47775,7 +48299,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
         let t11139 = if t5662 != 0.0 {
             0.0
         } else {
-            t5661 * (p[133] * t5936 + t5454 * t11133 + t5451 * t11137)
+            t5661 * (p[141] * t5936 + t5454 * t11133 + t5451 * t11137)
                 + t5941 * -(t5529 * t9277 + t9276 * t5954)
         };
         t5663 * t11139 + t5943 * (t9275 * t5957)
@@ -47785,7 +48309,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     let t11143 = t11142 + (t5936 * t9277 + t5529 * t11133 + t11142);
     w[206] = t11143;
     let t11144 = t9358 + (t6074 * t9353 + t5503 * t9316 + t9358)
-        + (t11112 - (t11129 + p[133] * (t11130 + t11118 - t11143)));
+        + (t11112 - (t11129 + p[141] * (t11130 + t11118 - t11143)));
     let t11161 = if t5370 != 0.0 {
         if t5340 != 0.0 {
             let t11145 = if t5527 != 0.0 { 0.0 } else { t11132 };
@@ -47988,7 +48512,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
         let t11278 = if t6398 != 0.0 {
             0.0
         } else {
-            t6397 * (p[133] * t6629 + t6193 * t11272 + t6190 * t11276)
+            t6397 * (p[141] * t6629 + t6193 * t11272 + t6190 * t11276)
                 + t6634 * -(t6271 * t9154 + t9153 * t6647)
         };
         t6399 * t11278 + t6636 * (t9152 * t6650)
@@ -47998,7 +48522,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     let t11282 = t11281 + (t6629 * t9154 + t6271 * t11272 + t11281);
     w[218] = t11282;
     let t11283 = t11201
-        - (t11266 + t11267 + p[133] * (t11268 + (t11269 + t11251) - t11282));
+        - (t11266 + t11267 + p[141] * (t11268 + (t11269 + t11251) - t11282));
     let t11284 = if t6212 != 0.0 { 0.0 } else { t11228 };
     let t11285 = if t6212 != 0.0 { 0.0 } else { t11206 };
     let t11286 = t906 * t11284 - t11285;
@@ -48037,7 +48561,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
         let t11310 = if t6413 != 0.0 {
             0.0
         } else {
-            t6412 * (p[133] * t6687 + t6205 * t11304 + t6202 * t11308)
+            t6412 * (p[141] * t6687 + t6205 * t11304 + t6202 * t11308)
                 + t6692 * -(t6280 * t9172 + t9171 * t6705)
         };
         t6414 * t11310 + t6694 * (t9170 * t6708)
@@ -48047,7 +48571,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     let t11314 = t11313 + (t6687 * t9172 + t6280 * t11304 + t11313);
     w[227] = t11314;
     let t11315 = t9253 + (t6825 * t9248 + t6254 * t9211 + t9253)
-        + (t11283 - (t11300 + p[133] * (t11301 + t11289 - t11314)));
+        + (t11283 - (t11300 + p[141] * (t11301 + t11289 - t11314)));
     let t11332 = if t6121 != 0.0 {
         if t6091 != 0.0 {
             let t11316 = if t6278 != 0.0 { 0.0 } else { t11303 };
@@ -48120,7 +48644,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     let t11363 = if t6983 != 0.0 {
         0.0
     } else {
-        let t11361 = p[132] * t6869;
+        let t11361 = p[140] * t6869;
         t11361 + t11361
     };
     let t11364 = t6982 * t11363;
@@ -48164,7 +48688,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     w[240] = t11390;
     let t11391 = t6916 * t11390;
     w[241] = t11391;
-    let t11392 = p[134] * t11391;
+    let t11392 = p[142] * t11391;
     let t11393 = if t6865 != 0.0 { 0.0 } else { t11392 };
     let t11394 = -t11364;
     let t11396 = t6852 * t11372;
@@ -48186,7 +48710,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t6860 * t11389 + t6905 * t11360
     };
-    let t11407 = p[134] * t11406;
+    let t11407 = p[142] * t11406;
     w[249] = t11407;
     let t11408 = t6916 * t11407;
     let t11409 = if t6865 != 0.0 { 0.0 } else { t11408 };
@@ -48210,7 +48734,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     w[256] = t11421;
     let t11422 = t6915 * t11421;
     w[257] = t11422;
-    let t11423 = p[134] * t11422;
+    let t11423 = p[142] * t11422;
     let t11424 = if t6865 != 0.0 { 0.0 } else { t11423 };
     let t11429 = if t6865 != 0.0 {
         if t6876 != 0.0 {
@@ -48221,7 +48745,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t6860 * t11419 + t6946 * t11360
     };
-    let t11430 = p[134] * t11429;
+    let t11430 = p[142] * t11429;
     w[258] = t11430;
     let t11431 = -(t6916 * t11430);
     let t11432 = if t6865 != 0.0 { 0.0 } else { t11431 };
@@ -48326,7 +48850,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
         let t11489 = if t6981 != 0.0 {
             0.0
         } else {
-            t6980 * (p[132] * t7172 + t6869 * t11484 + t6867 * t11487)
+            t6980 * (p[140] * t7172 + t6869 * t11484 + t6867 * t11487)
                 + t7176 * -(t6880 * t11366 + t11365 * t7189)
         };
         let t11490 = t7169 * t11367 + t6881 * t11482 + (t7170 * t11413 + t6940 * t11485);
@@ -48336,7 +48860,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     let t11493 = t7182 + t6869 * t11492;
     let t11494 = t11493 + (t7172 * t11366 + t6880 * t11484 + t11493) + t7197;
     w[280] = t11494;
-    let t11495 = t11471 + (t11481 + t7168 + p[132] * -t11494 + t11471);
+    let t11495 = t11471 + (t11481 + t7168 + p[140] * -t11494 + t11471);
     w[281] = t11495;
     let t11498 = if t7334 != 0.0 {
         0.0
@@ -48349,7 +48873,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     let t11503 = if t7344 != 0.0 {
         0.0
     } else {
-        let t11501 = p[132] * t7230;
+        let t11501 = p[140] * t7230;
         t11501 + t11501
     };
     let t11504 = t7343 * t11503;
@@ -48393,7 +48917,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     w[291] = t11530;
     let t11531 = t7277 * t11530;
     w[294] = t11531;
-    let t11532 = p[134] * t11531;
+    let t11532 = p[142] * t11531;
     let t11533 = if t7226 != 0.0 { 0.0 } else { t11532 };
     let t11534 = -t11504;
     let t11536 = t7213 * t11512;
@@ -48415,7 +48939,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t7221 * t11529 + t7266 * t11500
     };
-    let t11547 = p[134] * t11546;
+    let t11547 = p[142] * t11546;
     w[297] = t11547;
     let t11548 = t7277 * t11547;
     let t11549 = if t7226 != 0.0 { 0.0 } else { t11548 };
@@ -48439,7 +48963,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     w[298] = t11561;
     let t11562 = t7276 * t11561;
     w[300] = t11562;
-    let t11563 = p[134] * t11562;
+    let t11563 = p[142] * t11562;
     let t11564 = if t7226 != 0.0 { 0.0 } else { t11563 };
     let t11569 = if t7226 != 0.0 {
         if t7237 != 0.0 {
@@ -48450,7 +48974,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t7221 * t11559 + t7307 * t11500
     };
-    let t11570 = p[134] * t11569;
+    let t11570 = p[142] * t11569;
     w[302] = t11570;
     let t11571 = -(t7277 * t11570);
     let t11572 = if t7226 != 0.0 { 0.0 } else { t11571 };
@@ -48554,7 +49078,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
         let t11628 = if t7342 != 0.0 {
             0.0
         } else {
-            t7341 * (p[132] * t7533 + t7230 * t11623 + t7228 * t11626)
+            t7341 * (p[140] * t7533 + t7230 * t11623 + t7228 * t11626)
                 + t7537 * -(t7241 * t11506 + t11505 * t7550)
         };
         let t11629 = t7530 * t11507 + t7242 * t11621 + (t7531 * t11553 + t7301 * t11624);
@@ -48564,7 +49088,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     let t11632 = t7543 + t7230 * t11631;
     let t11633 = t11632 + (t7533 * t11506 + t7241 * t11623 + t11632) + t7558;
     w[331] = t11633;
-    let t11634 = t11610 + (t11620 + t7529 + p[132] * -t11633 + t11610);
+    let t11634 = t11610 + (t11620 + t7529 + p[140] * -t11633 + t11610);
     w[332] = t11634;
     let t11637 = if t7695 != 0.0 {
         0.0
@@ -48577,7 +49101,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     let t11642 = if t7705 != 0.0 {
         0.0
     } else {
-        let t11640 = p[132] * t7591;
+        let t11640 = p[140] * t7591;
         t11640 + t11640
     };
     let t11643 = t7704 * t11642;
@@ -48621,7 +49145,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     w[338] = t11669;
     let t11670 = t7638 * t11669;
     w[339] = t11670;
-    let t11671 = p[134] * t11670;
+    let t11671 = p[142] * t11670;
     let t11672 = if t7587 != 0.0 { 0.0 } else { t11671 };
     let t11673 = -t11643;
     let t11675 = t7574 * t11651;
@@ -48643,7 +49167,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t7582 * t11668 + t7627 * t11639
     };
-    let t11686 = p[134] * t11685;
+    let t11686 = p[142] * t11685;
     w[342] = t11686;
     let t11687 = t7638 * t11686;
     let t11688 = if t7587 != 0.0 { 0.0 } else { t11687 };
@@ -48667,7 +49191,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     w[343] = t11700;
     let t11701 = t7637 * t11700;
     w[344] = t11701;
-    let t11702 = p[134] * t11701;
+    let t11702 = p[142] * t11701;
     let t11703 = if t7587 != 0.0 { 0.0 } else { t11702 };
     let t11708 = if t7587 != 0.0 {
         if t7598 != 0.0 {
@@ -48678,7 +49202,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t7582 * t11698 + t7668 * t11639
     };
-    let t11709 = p[134] * t11708;
+    let t11709 = p[142] * t11708;
     w[345] = t11709;
     let t11710 = -(t7638 * t11709);
     let t11711 = if t7587 != 0.0 { 0.0 } else { t11710 };
@@ -48782,7 +49306,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
         let t11767 = if t7703 != 0.0 {
             0.0
         } else {
-            t7702 * (p[132] * t7894 + t7591 * t11762 + t7589 * t11765)
+            t7702 * (p[140] * t7894 + t7591 * t11762 + t7589 * t11765)
                 + t7898 * -(t7602 * t11645 + t11644 * t7911)
         };
         let t11768 = t7891 * t11646 + t7603 * t11760 + (t7892 * t11692 + t7662 * t11763);
@@ -48792,7 +49316,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     let t11771 = t7904 + t7591 * t11770;
     let t11772 = t11771 + (t7894 * t11645 + t7602 * t11762 + t11771) + t7919;
     w[385] = t11772;
-    let t11773 = t11749 + (t11759 + t7890 + p[132] * -t11772 + t11749);
+    let t11773 = t11749 + (t11759 + t7890 + p[140] * -t11772 + t11749);
     w[386] = t11773;
     let t11776 = if t8056 != 0.0 {
         0.0
@@ -48805,7 +49329,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     let t11781 = if t8066 != 0.0 {
         0.0
     } else {
-        let t11779 = p[132] * t7952;
+        let t11779 = p[140] * t7952;
         t11779 + t11779
     };
     let t11782 = t8065 * t11781;
@@ -48849,7 +49373,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     w[402] = t11808;
     let t11809 = t7999 * t11808;
     w[403] = t11809;
-    let t11810 = p[134] * t11809;
+    let t11810 = p[142] * t11809;
     let t11811 = if t7948 != 0.0 { 0.0 } else { t11810 };
     let t11812 = -t11782;
     let t11814 = t7935 * t11790;
@@ -48871,7 +49395,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t7943 * t11807 + t7988 * t11778
     };
-    let t11825 = p[134] * t11824;
+    let t11825 = p[142] * t11824;
     w[407] = t11825;
     let t11826 = t7999 * t11825;
     let t11827 = if t7948 != 0.0 { 0.0 } else { t11826 };
@@ -48895,7 +49419,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     w[408] = t11839;
     let t11840 = t7998 * t11839;
     w[409] = t11840;
-    let t11841 = p[134] * t11840;
+    let t11841 = p[142] * t11840;
     let t11842 = if t7948 != 0.0 { 0.0 } else { t11841 };
     let t11847 = if t7948 != 0.0 {
         if t7959 != 0.0 {
@@ -48906,7 +49430,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t7943 * t11837 + t8029 * t11778
     };
-    let t11848 = p[134] * t11847;
+    let t11848 = p[142] * t11847;
     w[410] = t11848;
     let t11849 = -(t7999 * t11848);
     let t11850 = if t7948 != 0.0 { 0.0 } else { t11849 };
@@ -49010,7 +49534,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
         let t11906 = if t8064 != 0.0 {
             0.0
         } else {
-            t8063 * (p[132] * t8256 + t7952 * t11901 + t7950 * t11904)
+            t8063 * (p[140] * t8256 + t7952 * t11901 + t7950 * t11904)
                 + t8260 * -(t7963 * t11784 + t11783 * t8273)
         };
         let t11907 = t8253 * t11785 + t7964 * t11899 + (t8254 * t11831 + t8023 * t11902);
@@ -49020,7 +49544,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     let t11910 = t8266 + t7952 * t11909;
     let t11911 = t11910 + (t8256 * t11784 + t7963 * t11901 + t11910) + t8281;
     w[444] = t11911;
-    let t11912 = t11888 + (t11898 + t8252 + p[132] * -t11911 + t11888);
+    let t11912 = t11888 + (t11898 + t8252 + p[140] * -t11911 + t11888);
     w[445] = t11912;
     let t11913 = t11442 - t11495 + t11581 - t11634 + t11720 - t11773 + t11859 - t11912;
     w[446] = t11913;
@@ -49037,7 +49561,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     let t11921 = if t8428 != 0.0 {
         0.0
     } else {
-        let t11919 = p[132] * t8314;
+        let t11919 = p[140] * t8314;
         t11919 + t11919
     };
     let t11922 = t8427 * t11921;
@@ -49092,7 +49616,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     w[472] = t11948;
     let t11949 = t8361 * t11948;
     w[473] = t11949;
-    let t11950 = p[134] * t11949;
+    let t11950 = p[142] * t11949;
     w[474] = t11950;
     let t11951 = if t8310 != 0.0 { 0.0 } else { t11950 };
     w[475] = t11951;
@@ -49120,7 +49644,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t8305 * t11947 + t8350 * t11918
     };
-    let t11965 = p[134] * t11964;
+    let t11965 = p[142] * t11964;
     w[484] = t11965;
     let t11966 = t8361 * t11965;
     w[485] = t11966;
@@ -49149,7 +49673,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     w[496] = t11979;
     let t11980 = t8360 * t11979;
     w[500] = t11980;
-    let t11981 = p[134] * t11980;
+    let t11981 = p[142] * t11980;
     w[503] = t11981;
     let t11982 = if t8310 != 0.0 { 0.0 } else { t11981 };
     w[504] = t11982;
@@ -49162,7 +49686,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t8305 * t11977 + t8391 * t11918
     };
-    let t11988 = p[134] * t11987;
+    let t11988 = p[142] * t11987;
     w[505] = t11988;
     let t11989 = -(t8361 * t11988);
     w[506] = t11989;
@@ -50184,7 +50708,7 @@ fn human_hess_part_13(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
         let t12046 = if t8426 != 0.0 {
             0.0
         } else {
-            t8425 * (p[132] * t8617 + t8314 * t12041 + t8312 * t12044)
+            t8425 * (p[140] * t8617 + t8314 * t12041 + t8312 * t12044)
                 + t8621 * -(t8325 * t11924 + t11923 * t8634)
         };
         let t12047 = t8614 * t11925 + t8326 * t12039 + (t8615 * t11971 + t8385 * t12042);
@@ -50192,7 +50716,7 @@ fn human_hess_part_13(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     };
     let t12050 = t8627 + t8314 * t12049;
     let t12051 = t12050 + (t8617 * t11924 + t8325 * t12041 + t12050) + t8642;
-    let t12052 = t12028 + (t12038 + t8613 + p[132] * -t12051 + t12028);
+    let t12052 = t12028 + (t12038 + t8613 + p[140] * -t12051 + t12028);
     let t12055 = if t189 != 0.0 {
         0.0
     } else {
@@ -50204,7 +50728,7 @@ fn human_hess_part_13(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     let t12060 = if t174 != 0.0 {
         0.0
     } else {
-        let t12058 = p[132] * t16;
+        let t12058 = p[140] * t16;
         t12058 + t12058
     };
     let t12061 = t173 * t12060;
@@ -50241,7 +50765,7 @@ fn human_hess_part_13(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
         t12086
     };
     let t12088 = t96 * t12087;
-    let t12089 = p[134] * t12088;
+    let t12089 = p[142] * t12088;
     let t12090 = if t49 != 0.0 { 0.0 } else { t12089 };
     let t12091 = -t12061;
     let t12093 = t5 * t12069;
@@ -50262,7 +50786,7 @@ fn human_hess_part_13(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t105 * t12086 + t94 * t12057
     };
-    let t12104 = p[134] * t12103;
+    let t12104 = p[142] * t12103;
     let t12105 = t96 * t12104;
     let t12106 = if t49 != 0.0 { 0.0 } else { t12105 };
     let t12107 = t269 * t12057 + t105 * t12090 + t12106;
@@ -50279,7 +50803,7 @@ fn human_hess_part_13(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
         -t12116
     };
     let t12119 = t85 * t12118;
-    let t12120 = p[134] * t12119;
+    let t12120 = p[142] * t12119;
     let t12121 = if t49 != 0.0 { 0.0 } else { t12120 };
     let t12126 = if t49 != 0.0 {
         if t47 != 0.0 {
@@ -50290,7 +50814,7 @@ fn human_hess_part_13(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t105 * t12116 + t75 * t12057
     };
-    let t12127 = p[134] * t12126;
+    let t12127 = p[142] * t12126;
     let t12128 = -(t96 * t12127);
     let t12129 = if t49 != 0.0 { 0.0 } else { t12128 };
     let t12130 = t273 * t12057 + t105 * t12121 - t12129;
@@ -50376,7 +50900,7 @@ fn human_hess_part_13(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
         let t12182 = if t172 != 0.0 {
             0.0
         } else {
-            t171 * (p[132] * t311 + t16 * t12177 + t20 * t12180)
+            t171 * (p[140] * t311 + t16 * t12177 + t20 * t12180)
                 + t314 * -(t53 * t12063 + t12062 * t327)
         };
         let t12183 = t308 * t12064 + t89 * t12175 + (t309 * t12110 + t54 * t12178);
@@ -50384,7 +50908,7 @@ fn human_hess_part_13(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     };
     let t12186 = t8774 + t16 * t12185;
     let t12187 = t12186 + (t311 * t12063 + t53 * t12177 + t12186) + t8787;
-    let t12188 = t12138 - (t12164 + (t12174 + t8773 + p[132] * -t12187 + t12164));
+    let t12188 = t12138 - (t12164 + (t12174 + t8773 + p[140] * -t12187 + t12164));
     let t12189 = x[8] - p[13];
     let t12190 = t8793 * (t12189 + t12189);
     let t12192 = if t8805 != 0.0 { 4.0 * t12190 } else { 0.0 };
@@ -50652,7 +51176,7 @@ fn human_hess_part_13(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     out[96] = t12369 + t127 * t12267;
     let t12370 = t8293 * t12027;
     let t12371 = t8562 * t11930 + t8334 * t12012 + 4.0 * -t12249 + t8304 * t12017;
-    let t12372 = t12370 + (t12371 + p[132] * t12251 + p[132] * -t12252 + t12370);
+    let t12372 = t12370 + (t12371 + p[140] * t12251 + p[140] * -t12252 + t12370);
     let t12373 = t8284 * t11997;
     let t12374 = t12373 + (t8408 * t11944 + t8347 * t11993 + t12373) + t8304 * -t12019;
     out[97] = t12372 - t12374;
@@ -50661,7 +51185,7 @@ fn human_hess_part_13(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     out[100] = -t12265;
     let t12375 = t7931 * t11887;
     let t12376 = t8201 * t11790 + t7972 * t11872 + 4.0 * -t12243 + t7942 * t11877;
-    let t12377 = t12375 + (t12376 + p[132] * t12245 + p[132] * -t12246 + t12375);
+    let t12377 = t12375 + (t12376 + p[140] * t12245 + p[140] * -t12246 + t12375);
     let t12378 = t7922 * t11857;
     let t12379 = t12378 + (t8046 * t11804 + t7985 * t11853 + t12378) + t7942 * -t11879;
     out[101] = t12377 - t12379;
@@ -50670,7 +51194,7 @@ fn human_hess_part_13(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     out[104] = -t12264;
     let t12380 = t7570 * t11748;
     let t12381 = t7839 * t11651 + t7611 * t11733 + 4.0 * -t12237 + t7581 * t11738;
-    let t12382 = t12380 + (t12381 + p[132] * t12239 + p[132] * -t12240 + t12380);
+    let t12382 = t12380 + (t12381 + p[140] * t12239 + p[140] * -t12240 + t12380);
     let t12383 = t7561 * t11718;
     let t12384 = t12383 + (t7685 * t11665 + t7624 * t11714 + t12383) + t7581 * -t11740;
     out[105] = t12382 - t12384;
@@ -50679,7 +51203,7 @@ fn human_hess_part_13(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     out[108] = -t12263;
     let t12385 = t7209 * t11609;
     let t12386 = t7478 * t11512 + t7250 * t11594 + 4.0 * -t12231 + t7220 * t11599;
-    let t12387 = t12385 + (t12386 + p[132] * t12233 + p[132] * -t12234 + t12385);
+    let t12387 = t12385 + (t12386 + p[140] * t12233 + p[140] * -t12234 + t12385);
     let t12388 = t7200 * t11579;
     let t12389 = t12388 + (t7324 * t11526 + t7263 * t11575 + t12388) + t7220 * -t11601;
     out[109] = t12387 - t12389;
@@ -50688,7 +51212,7 @@ fn human_hess_part_13(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     out[112] = -t12262;
     let t12390 = t6848 * t11470;
     let t12391 = t7117 * t11372 + t6889 * t11455 + 4.0 * -t12224 + t6859 * t11460;
-    let t12392 = t12390 + (t12391 + p[132] * t12226 + p[132] * -t12227 + t12390);
+    let t12392 = t12390 + (t12391 + p[140] * t12226 + p[140] * -t12227 + t12390);
     let t12393 = t6839 * t11439;
     let t12394 = t12393 + (t6963 * t11386 + t6902 * t11435 + t12393) + t6859 * -t11462;
     out[113] = t12392 - t12394;
@@ -53227,10 +53751,10 @@ fn human_hess_part_14(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
         t13234
     };
     let t13236 = t6916 * t13235;
-    let t13237 = p[134] * t13236;
+    let t13237 = p[142] * t13236;
     let t13238 = if t6865 != 0.0 { t13237 } else { 0.0 };
     let t13239 = if t6876 != 0.0 { 0.0 } else { t13238 };
-    let t13240 = p[134] * t12996;
+    let t13240 = p[142] * t12996;
     let t13241 = if t6865 != 0.0 { t13240 } else { 0.0 };
     let t13242 = if t6876 != 0.0 { 0.0 } else { t13241 };
     let t13243 = t6926 * t13239 + t6896 * t13242;
@@ -53244,7 +53768,7 @@ fn human_hess_part_14(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t6860 * t13234 + t6905 * t13244
     };
-    let t13252 = p[134] * t13251;
+    let t13252 = p[142] * t13251;
     let t13253 = t6916 * t13252;
     let t13254 = if t6865 != 0.0 { 0.0 } else { t13253 };
     let t13255 = t6918 * t13244 + t6860 * t13245 + t13254;
@@ -53255,7 +53779,7 @@ fn human_hess_part_14(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t6860 * t12993 + t6946 * t13244
     };
-    let t13263 = 1.0 + p[134] * t13262;
+    let t13263 = 1.0 + p[142] * t13262;
     let t13264 = -(t6916 * t13263);
     let t13265 = if t6865 != 0.0 { 0.0 } else { t13264 };
     let t13266 = t6950 * t13244 + t6860 * t13257 - t13265;
@@ -53307,10 +53831,10 @@ fn human_hess_part_14(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
         t13295
     };
     let t13297 = t7277 * t13296;
-    let t13298 = p[134] * t13297;
+    let t13298 = p[142] * t13297;
     let t13299 = if t7226 != 0.0 { t13298 } else { 0.0 };
     let t13300 = if t7237 != 0.0 { 0.0 } else { t13299 };
-    let t13301 = p[134] * t13014;
+    let t13301 = p[142] * t13014;
     let t13302 = if t7226 != 0.0 { t13301 } else { 0.0 };
     let t13303 = if t7237 != 0.0 { 0.0 } else { t13302 };
     let t13304 = t7287 * t13300 + t7257 * t13303;
@@ -53324,7 +53848,7 @@ fn human_hess_part_14(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t7221 * t13295 + t7266 * t13305
     };
-    let t13313 = p[134] * t13312;
+    let t13313 = p[142] * t13312;
     let t13314 = t7277 * t13313;
     let t13315 = if t7226 != 0.0 { 0.0 } else { t13314 };
     let t13316 = t7279 * t13305 + t7221 * t13306 + t13315;
@@ -53335,7 +53859,7 @@ fn human_hess_part_14(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t7221 * t13011 + t7307 * t13305
     };
-    let t13324 = 1.0 + p[134] * t13323;
+    let t13324 = 1.0 + p[142] * t13323;
     let t13325 = -(t7277 * t13324);
     let t13326 = if t7226 != 0.0 { 0.0 } else { t13325 };
     let t13327 = t7311 * t13305 + t7221 * t13318 - t13326;
@@ -53385,10 +53909,10 @@ fn human_hess_part_14(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
         t13355
     };
     let t13357 = t7638 * t13356;
-    let t13358 = p[134] * t13357;
+    let t13358 = p[142] * t13357;
     let t13359 = if t7587 != 0.0 { t13358 } else { 0.0 };
     let t13360 = if t7598 != 0.0 { 0.0 } else { t13359 };
-    let t13361 = p[134] * t13032;
+    let t13361 = p[142] * t13032;
     let t13362 = if t7587 != 0.0 { t13361 } else { 0.0 };
     let t13363 = if t7598 != 0.0 { 0.0 } else { t13362 };
     let t13364 = t7648 * t13360 + t7618 * t13363;
@@ -53402,7 +53926,7 @@ fn human_hess_part_14(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t7582 * t13355 + t7627 * t13365
     };
-    let t13373 = p[134] * t13372;
+    let t13373 = p[142] * t13372;
     let t13374 = t7638 * t13373;
     let t13375 = if t7587 != 0.0 { 0.0 } else { t13374 };
     let t13376 = t7640 * t13365 + t7582 * t13366 + t13375;
@@ -53413,7 +53937,7 @@ fn human_hess_part_14(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t7582 * t13029 + t7668 * t13365
     };
-    let t13384 = 1.0 + p[134] * t13383;
+    let t13384 = 1.0 + p[142] * t13383;
     let t13385 = -(t7638 * t13384);
     let t13386 = if t7587 != 0.0 { 0.0 } else { t13385 };
     let t13387 = t7672 * t13365 + t7582 * t13378 - t13386;
@@ -53463,10 +53987,10 @@ fn human_hess_part_14(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
         t13415
     };
     let t13417 = t7999 * t13416;
-    let t13418 = p[134] * t13417;
+    let t13418 = p[142] * t13417;
     let t13419 = if t7948 != 0.0 { t13418 } else { 0.0 };
     let t13420 = if t7959 != 0.0 { 0.0 } else { t13419 };
-    let t13421 = p[134] * t13050;
+    let t13421 = p[142] * t13050;
     let t13422 = if t7948 != 0.0 { t13421 } else { 0.0 };
     let t13423 = if t7959 != 0.0 { 0.0 } else { t13422 };
     let t13424 = t8009 * t13420 + t7979 * t13423;
@@ -53480,7 +54004,7 @@ fn human_hess_part_14(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t7943 * t13415 + t7988 * t13425
     };
-    let t13433 = p[134] * t13432;
+    let t13433 = p[142] * t13432;
     let t13434 = t7999 * t13433;
     let t13435 = if t7948 != 0.0 { 0.0 } else { t13434 };
     let t13436 = t8001 * t13425 + t7943 * t13426 + t13435;
@@ -53491,7 +54015,7 @@ fn human_hess_part_14(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t7943 * t13047 + t8029 * t13425
     };
-    let t13444 = 1.0 + p[134] * t13443;
+    let t13444 = 1.0 + p[142] * t13443;
     let t13445 = -(t7999 * t13444);
     let t13446 = if t7948 != 0.0 { 0.0 } else { t13445 };
     let t13447 = t8033 * t13425 + t7943 * t13438 - t13446;
@@ -53541,10 +54065,10 @@ fn human_hess_part_14(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
         t13475
     };
     let t13477 = t8361 * t13476;
-    let t13478 = p[134] * t13477;
+    let t13478 = p[142] * t13477;
     let t13479 = if t8310 != 0.0 { t13478 } else { 0.0 };
     let t13480 = if t8321 != 0.0 { 0.0 } else { t13479 };
-    let t13481 = p[134] * t13068;
+    let t13481 = p[142] * t13068;
     let t13482 = if t8310 != 0.0 { t13481 } else { 0.0 };
     let t13483 = if t8321 != 0.0 { 0.0 } else { t13482 };
     let t13484 = t8371 * t13480 + t8341 * t13483;
@@ -53558,7 +54082,7 @@ fn human_hess_part_14(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t8305 * t13475 + t8350 * t13485
     };
-    let t13493 = p[134] * t13492;
+    let t13493 = p[142] * t13492;
     let t13494 = t8361 * t13493;
     let t13495 = if t8310 != 0.0 { 0.0 } else { t13494 };
     let t13496 = t8363 * t13485 + t8305 * t13486 + t13495;
@@ -53569,7 +54093,7 @@ fn human_hess_part_14(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t8305 * t13065 + t8391 * t13485
     };
-    let t13504 = 1.0 + p[134] * t13503;
+    let t13504 = 1.0 + p[142] * t13503;
     let t13505 = -(t8361 * t13504);
     let t13506 = if t8310 != 0.0 { 0.0 } else { t13505 };
     let t13507 = t8395 * t13485 + t8305 * t13498 - t13506;
@@ -53615,10 +54139,10 @@ fn human_hess_part_14(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     let t13535 = if t62 != 0.0 { t58 * t13081 } else { 0.0 };
     let t13536 = if t49 != 0.0 { if t47 != 0.0 { t13532 } else { 0.0 } } else { t13535 };
     let t13537 = t96 * t13536;
-    let t13538 = p[134] * t13537;
+    let t13538 = p[142] * t13537;
     let t13539 = if t49 != 0.0 { t13538 } else { 0.0 };
     let t13540 = if t47 != 0.0 { 0.0 } else { t13539 };
-    let t13541 = p[134] * t13086;
+    let t13541 = p[142] * t13086;
     let t13542 = if t49 != 0.0 { t13541 } else { 0.0 };
     let t13543 = if t47 != 0.0 { 0.0 } else { t13542 };
     let t13544 = t39 * t13540 + t32 * t13543;
@@ -53632,7 +54156,7 @@ fn human_hess_part_14(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t105 * t13535 + t94 * t13545
     };
-    let t13553 = p[134] * t13552;
+    let t13553 = p[142] * t13552;
     let t13554 = t96 * t13553;
     let t13557 = if t62 != 0.0 {
         let t13555 = if t49 != 0.0 { 0.0 } else { t13554 };
@@ -53646,7 +54170,7 @@ fn human_hess_part_14(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t105 * t13083 + t75 * t13545
     };
-    let t13564 = 1.0 + p[134] * t13563;
+    let t13564 = 1.0 + p[142] * t13563;
     let t13565 = -(t96 * t13564);
     let t13568 = if t62 != 0.0 {
         let t13566 = if t49 != 0.0 { 0.0 } else { t13565 };
@@ -53972,12 +54496,12 @@ fn human_hess_part_14(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
         t8414 * t13774
     };
     let t13777 = t8284 * t13776;
-    out[135] = t13767 + (t13768 + p[132] * -t13530 + t13767)
+    out[135] = t13767 + (t13768 + p[140] * -t13530 + t13767)
         - (t13777 + (t8347 * t13772 + t13777) + t8304 * -t13759);
     let t13778 = t8297 * t13766;
     let t13779 = t8304 * (-t13752 - t13750) + 4.0 * -t13636 + t8334 * t13760;
     let t13780 = t8285 * t13776;
-    out[136] = t13778 + (t9002 + t13779 + p[132] * -t13638 + t13778)
+    out[136] = t13778 + (t9002 + t13779 + p[140] * -t13638 + t13778)
         - (t13780 + (t8347 * t13770 + t13780));
     out[137] = -t13531;
     out[138] = -t13639;
@@ -54030,12 +54554,12 @@ fn human_hess_part_14(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
         t8052 * t13808
     };
     let t13811 = t7922 * t13810;
-    out[139] = t13801 + (t13802 + p[132] * -t13470 + t13801)
+    out[139] = t13801 + (t13802 + p[140] * -t13470 + t13801)
         - (t13811 + (t7985 * t13806 + t13811) + t7942 * -t13793);
     let t13812 = t7935 * t13800;
     let t13813 = t7942 * (-t13786 - t13784) + 4.0 * -t13631 + t7972 * t13794;
     let t13814 = t7923 * t13810;
-    out[140] = t13812 + (t8987 + t13813 + p[132] * -t13633 + t13812)
+    out[140] = t13812 + (t8987 + t13813 + p[140] * -t13633 + t13812)
         - (t13814 + (t7985 * t13804 + t13814));
     out[141] = -t13471;
     out[142] = -t13634;
@@ -54088,12 +54612,12 @@ fn human_hess_part_14(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
         t7691 * t13842
     };
     let t13845 = t7561 * t13844;
-    out[143] = t13835 + (t13836 + p[132] * -t13410 + t13835)
+    out[143] = t13835 + (t13836 + p[140] * -t13410 + t13835)
         - (t13845 + (t7624 * t13840 + t13845) + t7581 * -t13827);
     let t13846 = t7574 * t13834;
     let t13847 = t7581 * (-t13820 - t13818) + 4.0 * -t13626 + t7611 * t13828;
     let t13848 = t7562 * t13844;
-    out[144] = t13846 + (t8973 + t13847 + p[132] * -t13628 + t13846)
+    out[144] = t13846 + (t8973 + t13847 + p[140] * -t13628 + t13846)
         - (t13848 + (t7624 * t13838 + t13848));
     out[145] = -t13411;
     out[146] = -t13629;
@@ -54146,12 +54670,12 @@ fn human_hess_part_14(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
         t7330 * t13876
     };
     let t13879 = t7200 * t13878;
-    out[147] = t13869 + (t13870 + p[132] * -t13350 + t13869)
+    out[147] = t13869 + (t13870 + p[140] * -t13350 + t13869)
         - (t13879 + (t7263 * t13874 + t13879) + t7220 * -t13861);
     let t13880 = t7213 * t13868;
     let t13881 = t7220 * (-t13854 - t13852) + 4.0 * -t13621 + t7250 * t13862;
     let t13882 = t7201 * t13878;
-    out[148] = t13880 + (t8959 + t13881 + p[132] * -t13623 + t13880)
+    out[148] = t13880 + (t8959 + t13881 + p[140] * -t13623 + t13880)
         - (t13882 + (t7263 * t13872 + t13882));
     out[149] = -t13351;
     out[150] = -t13624;
@@ -54209,7 +54733,7 @@ fn human_hess_part_14(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     };
     w[31] = t13912;
     let t13913 = t6839 * t13912;
-    out[151] = t13903 + (t13904 + p[132] * -t13289 + t13903)
+    out[151] = t13903 + (t13904 + p[140] * -t13289 + t13903)
         - (t13913 + (t6902 * t13908 + t13913) + t6859 * -t13895);
     let t13914 = t6852 * t13902;
     w[32] = t13914;
@@ -54859,7 +55383,7 @@ fn human_hess_part_15(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     let t13914 = w[32];
     let t13915 = t6859 * (-t13888 - t13886) + 4.0 * -t13615 + t6889 * t13896;
     let t13916 = t6840 * t13912;
-    out[152] = t13914 + (t8945 + t13915 + p[132] * -t13617 + t13914)
+    out[152] = t13914 + (t8945 + t13915 + p[140] * -t13617 + t13914)
         - (t13916 + (t6902 * t13906 + t13916));
     out[153] = -t13290;
     out[154] = -t13618;
@@ -56367,7 +56891,7 @@ fn human_hess_part_15(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     let t14739 = t6696 + t6205 * t14738;
     let t14740 = t14062 + (t5878 * t13994 + t5520 * t14027 + t14062) + t14722
         + (t14739 + (t6687 * t13928 + t6280 * t14728 + t14739));
-    let t14741 = p[134] * t14516;
+    let t14741 = p[142] * t14516;
     let t14742 = if t6865 != 0.0 { t14741 } else { 0.0 };
     let t14743 = if t6876 != 0.0 { 0.0 } else { t14742 };
     w[33] = t14743;
@@ -56378,7 +56902,7 @@ fn human_hess_part_15(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         -t14748
     };
-    let t14751 = p[134] * (t6915 * t14750);
+    let t14751 = p[142] * (t6915 * t14750);
     let t14752 = if t6865 != 0.0 { t14751 } else { 0.0 };
     let t14753 = if t6876 != 0.0 { 0.0 } else { t14752 };
     w[35] = t14753;
@@ -56392,7 +56916,7 @@ fn human_hess_part_15(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t6860 * t14514 + t6905 * t14755
     };
-    let t14763 = 1.0 + p[134] * t14762;
+    let t14763 = 1.0 + p[142] * t14762;
     let t14764 = t6916 * t14763;
     let t14765 = if t6865 != 0.0 { 0.0 } else { t14764 };
     let t14766 = t6918 * t14755 + t6860 * t14756 + t14765;
@@ -56404,7 +56928,7 @@ fn human_hess_part_15(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t6860 * t14748 + t6946 * t14755
     };
-    let t14773 = p[134] * t14772;
+    let t14773 = p[142] * t14772;
     let t14774 = -(t6916 * t14773);
     let t14775 = if t6865 != 0.0 { 0.0 } else { t14774 };
     let t14776 = t6950 * t14755 + t6860 * t14768 - t14775;
@@ -56457,7 +56981,7 @@ fn human_hess_part_15(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     let t14800 = t6926 * t14754 - t14743 + t14784 + t14799;
     w[50] = t14800;
     let t14801 = t13989 + (t6629 * t13921 + t6271 * t13954 + t13989) + t14740 + t14800;
-    let t14802 = p[134] * t14532;
+    let t14802 = p[142] * t14532;
     let t14803 = if t7226 != 0.0 { t14802 } else { 0.0 };
     let t14804 = if t7237 != 0.0 { 0.0 } else { t14803 };
     w[52] = t14804;
@@ -56468,7 +56992,7 @@ fn human_hess_part_15(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         -t14809
     };
-    let t14812 = p[134] * (t7276 * t14811);
+    let t14812 = p[142] * (t7276 * t14811);
     let t14813 = if t7226 != 0.0 { t14812 } else { 0.0 };
     let t14814 = if t7237 != 0.0 { 0.0 } else { t14813 };
     w[53] = t14814;
@@ -56482,7 +57006,7 @@ fn human_hess_part_15(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t7221 * t14530 + t7266 * t14816
     };
-    let t14824 = 1.0 + p[134] * t14823;
+    let t14824 = 1.0 + p[142] * t14823;
     let t14825 = t7277 * t14824;
     let t14826 = if t7226 != 0.0 { 0.0 } else { t14825 };
     let t14827 = t7279 * t14816 + t7221 * t14817 + t14826;
@@ -56494,7 +57018,7 @@ fn human_hess_part_15(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t7221 * t14809 + t7307 * t14816
     };
-    let t14834 = p[134] * t14833;
+    let t14834 = p[142] * t14833;
     let t14835 = -(t7277 * t14834);
     let t14836 = if t7226 != 0.0 { 0.0 } else { t14835 };
     let t14837 = t7311 * t14816 + t7221 * t14829 - t14836;
@@ -56546,7 +57070,7 @@ fn human_hess_part_15(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     w[65] = t14860;
     let t14861 = t7287 * t14815 - t14804 + t14845 + t14860;
     w[67] = t14861;
-    let t14862 = p[134] * t14548;
+    let t14862 = p[142] * t14548;
     let t14863 = if t7587 != 0.0 { t14862 } else { 0.0 };
     let t14864 = if t7598 != 0.0 { 0.0 } else { t14863 };
     w[68] = t14864;
@@ -56557,7 +57081,7 @@ fn human_hess_part_15(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         -t14869
     };
-    let t14872 = p[134] * (t7637 * t14871);
+    let t14872 = p[142] * (t7637 * t14871);
     let t14873 = if t7587 != 0.0 { t14872 } else { 0.0 };
     let t14874 = if t7598 != 0.0 { 0.0 } else { t14873 };
     w[69] = t14874;
@@ -56571,7 +57095,7 @@ fn human_hess_part_15(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t7582 * t14546 + t7627 * t14876
     };
-    let t14884 = 1.0 + p[134] * t14883;
+    let t14884 = 1.0 + p[142] * t14883;
     let t14885 = t7638 * t14884;
     let t14886 = if t7587 != 0.0 { 0.0 } else { t14885 };
     let t14887 = t7640 * t14876 + t7582 * t14877 + t14886;
@@ -56583,7 +57107,7 @@ fn human_hess_part_15(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t7582 * t14869 + t7668 * t14876
     };
-    let t14894 = p[134] * t14893;
+    let t14894 = p[142] * t14893;
     let t14895 = -(t7638 * t14894);
     let t14896 = if t7587 != 0.0 { 0.0 } else { t14895 };
     let t14897 = t7672 * t14876 + t7582 * t14889 - t14896;
@@ -56635,7 +57159,7 @@ fn human_hess_part_15(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     w[80] = t14920;
     let t14921 = t7648 * t14875 - t14864 + t14905 + t14920;
     w[81] = t14921;
-    let t14922 = p[134] * t14564;
+    let t14922 = p[142] * t14564;
     let t14923 = if t7948 != 0.0 { t14922 } else { 0.0 };
     let t14924 = if t7959 != 0.0 { 0.0 } else { t14923 };
     w[82] = t14924;
@@ -56646,7 +57170,7 @@ fn human_hess_part_15(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         -t14929
     };
-    let t14932 = p[134] * (t7998 * t14931);
+    let t14932 = p[142] * (t7998 * t14931);
     let t14933 = if t7948 != 0.0 { t14932 } else { 0.0 };
     let t14934 = if t7959 != 0.0 { 0.0 } else { t14933 };
     w[83] = t14934;
@@ -56660,7 +57184,7 @@ fn human_hess_part_15(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t7943 * t14562 + t7988 * t14936
     };
-    let t14944 = 1.0 + p[134] * t14943;
+    let t14944 = 1.0 + p[142] * t14943;
     let t14945 = t7999 * t14944;
     let t14946 = if t7948 != 0.0 { 0.0 } else { t14945 };
     let t14947 = t8001 * t14936 + t7943 * t14937 + t14946;
@@ -56672,7 +57196,7 @@ fn human_hess_part_15(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t7943 * t14929 + t8029 * t14936
     };
-    let t14954 = p[134] * t14953;
+    let t14954 = p[142] * t14953;
     let t14955 = -(t7999 * t14954);
     let t14956 = if t7948 != 0.0 { 0.0 } else { t14955 };
     let t14957 = t8033 * t14936 + t7943 * t14949 - t14956;
@@ -56724,7 +57248,7 @@ fn human_hess_part_15(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     w[96] = t14980;
     let t14981 = t8009 * t14935 - t14924 + t14965 + t14980;
     w[97] = t14981;
-    let t14982 = p[134] * t14580;
+    let t14982 = p[142] * t14580;
     let t14983 = if t8310 != 0.0 { t14982 } else { 0.0 };
     let t14984 = if t8321 != 0.0 { 0.0 } else { t14983 };
     w[98] = t14984;
@@ -56735,7 +57259,7 @@ fn human_hess_part_15(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         -t14989
     };
-    let t14992 = p[134] * (t8360 * t14991);
+    let t14992 = p[142] * (t8360 * t14991);
     let t14993 = if t8310 != 0.0 { t14992 } else { 0.0 };
     let t14994 = if t8321 != 0.0 { 0.0 } else { t14993 };
     w[99] = t14994;
@@ -56749,7 +57273,7 @@ fn human_hess_part_15(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t8305 * t14578 + t8350 * t14996
     };
-    let t15004 = 1.0 + p[134] * t15003;
+    let t15004 = 1.0 + p[142] * t15003;
     let t15005 = t8361 * t15004;
     let t15006 = if t8310 != 0.0 { 0.0 } else { t15005 };
     let t15007 = t8363 * t14996 + t8305 * t14997 + t15006;
@@ -56761,7 +57285,7 @@ fn human_hess_part_15(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t8305 * t14989 + t8391 * t14996
     };
-    let t15014 = p[134] * t15013;
+    let t15014 = p[142] * t15013;
     let t15015 = -(t8361 * t15014);
     let t15016 = if t8310 != 0.0 { 0.0 } else { t15015 };
     let t15017 = t8395 * t14996 + t8305 * t15009 - t15016;
@@ -56813,7 +57337,7 @@ fn human_hess_part_15(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     w[111] = t15040;
     let t15041 = t8371 * t14995 - t14984 + t15025 + t15040;
     w[113] = t15041;
-    let t15042 = p[134] * t14596;
+    let t15042 = p[142] * t14596;
     let t15043 = if t49 != 0.0 { t15042 } else { 0.0 };
     let t15044 = if t47 != 0.0 { 0.0 } else { t15043 };
     let t15045 = t20 * t14585;
@@ -56823,7 +57347,7 @@ fn human_hess_part_15(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         -t15049
     };
-    let t15052 = p[134] * (t85 * t15051);
+    let t15052 = p[142] * (t85 * t15051);
     let t15053 = if t49 != 0.0 { t15052 } else { 0.0 };
     let t15054 = if t47 != 0.0 { 0.0 } else { t15053 };
     let t15055 = -t14590;
@@ -56834,7 +57358,7 @@ fn human_hess_part_15(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t105 * t14594 + t94 * t15055
     };
-    let t15063 = 1.0 + p[134] * t15062;
+    let t15063 = 1.0 + p[142] * t15062;
     let t15064 = t96 * t15063;
     let t15067 = if t62 != 0.0 {
         let t15065 = if t49 != 0.0 { 0.0 } else { t15064 };
@@ -56847,7 +57371,7 @@ fn human_hess_part_15(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t105 * t15049 + t75 * t15055
     };
-    let t15073 = p[134] * t15072;
+    let t15073 = p[142] * t15072;
     let t15074 = -(t96 * t15073);
     let t15082 = if t189 != 0.0 {
         0.0
@@ -57604,12 +58128,12 @@ fn human_hess_part_16(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
         t8414 * t15234
     };
     let t15237 = t8284 * t15236;
-    out[172] = t15223 + (t15226 + p[132] * -t15228 + t15223)
+    out[172] = t15223 + (t15226 + p[140] * -t15228 + t15223)
         - (t15237 + (t8347 * t15232 + t15237) + t8304 * -t15215);
     let t15238 = t8297 * t15222;
     let t15239 = t8304 * (-t15208 - t15206) + 4.0 * -t15025 + t8334 * t15216;
     let t15240 = t8285 * t15236;
-    out[173] = t15238 + (t8612 + t15239 + p[132] * -t15040 + t15238)
+    out[173] = t15238 + (t8612 + t15239 + p[140] * -t15040 + t15238)
         - (t15240 + (t8347 * t15230 + t15240));
     out[174] = -(t8341 * t14995 - t14994 + t15225 + t15228);
     out[175] = -t15041;
@@ -57666,12 +58190,12 @@ fn human_hess_part_16(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
         t8052 * t15272
     };
     let t15275 = t7922 * t15274;
-    out[176] = t15261 + (t15264 + p[132] * -t15266 + t15261)
+    out[176] = t15261 + (t15264 + p[140] * -t15266 + t15261)
         - (t15275 + (t7985 * t15270 + t15275) + t7942 * -t15253);
     let t15276 = t7935 * t15260;
     let t15277 = t7942 * (-t15246 - t15244) + 4.0 * -t14965 + t7972 * t15254;
     let t15278 = t7923 * t15274;
-    out[177] = t15276 + (t8251 + t15277 + p[132] * -t14980 + t15276)
+    out[177] = t15276 + (t8251 + t15277 + p[140] * -t14980 + t15276)
         - (t15278 + (t7985 * t15268 + t15278));
     out[178] = -(t7979 * t14935 - t14934 + t15263 + t15266);
     out[179] = -t14981;
@@ -57728,12 +58252,12 @@ fn human_hess_part_16(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
         t7691 * t15310
     };
     let t15313 = t7561 * t15312;
-    out[180] = t15299 + (t15302 + p[132] * -t15304 + t15299)
+    out[180] = t15299 + (t15302 + p[140] * -t15304 + t15299)
         - (t15313 + (t7624 * t15308 + t15313) + t7581 * -t15291);
     let t15314 = t7574 * t15298;
     let t15315 = t7581 * (-t15284 - t15282) + 4.0 * -t14905 + t7611 * t15292;
     let t15316 = t7562 * t15312;
-    out[181] = t15314 + (t7889 + t15315 + p[132] * -t14920 + t15314)
+    out[181] = t15314 + (t7889 + t15315 + p[140] * -t14920 + t15314)
         - (t15316 + (t7624 * t15306 + t15316));
     out[182] = -(t7618 * t14875 - t14874 + t15301 + t15304);
     out[183] = -t14921;
@@ -57790,12 +58314,12 @@ fn human_hess_part_16(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
         t7330 * t15348
     };
     let t15351 = t7200 * t15350;
-    out[184] = t15337 + (t15340 + p[132] * -t15342 + t15337)
+    out[184] = t15337 + (t15340 + p[140] * -t15342 + t15337)
         - (t15351 + (t7263 * t15346 + t15351) + t7220 * -t15329);
     let t15352 = t7213 * t15336;
     let t15353 = t7220 * (-t15322 - t15320) + 4.0 * -t14845 + t7250 * t15330;
     let t15354 = t7201 * t15350;
-    out[185] = t15352 + (t7528 + t15353 + p[132] * -t14860 + t15352)
+    out[185] = t15352 + (t7528 + t15353 + p[140] * -t14860 + t15352)
         - (t15354 + (t7263 * t15344 + t15354));
     out[186] = -(t7257 * t14815 - t14814 + t15339 + t15342);
     out[187] = -t14861;
@@ -57852,21 +58376,21 @@ fn human_hess_part_16(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
         t6969 * t15386
     };
     let t15389 = t6839 * t15388;
-    out[188] = t15375 + (t15378 + p[132] * -t15380 + t15375)
+    out[188] = t15375 + (t15378 + p[140] * -t15380 + t15375)
         - (t15389 + (t6902 * t15384 + t15389) + t6859 * -t15367);
     let t15390 = t6852 * t15374;
     let t15391 = t6859 * (-t15360 - t15358) + 4.0 * -t14784 + t6889 * t15368;
     let t15392 = t6840 * t15388;
-    out[189] = t15390 + (t7167 + t15391 + p[132] * -t14799 + t15390)
+    out[189] = t15390 + (t7167 + t15391 + p[140] * -t14799 + t15390)
         - (t15392 + (t6902 * t15382 + t15392));
     out[190] = -(t6896 * t14754 - t14753 + t15377 + t15380);
     out[191] = -t14800;
-    let t15393 = p[146] * p[199];
-    let t15394 = p[200] * t15393;
-    let t15395 = if t15394 != 0.0 { 0.0 } else { p[239] };
-    let t15396 = if t15393 != 0.0 { 0.0 } else { p[223] };
-    let t15398 = if p[200] != 0.0 {
-        if t15393 != 0.0 { p[223] } else { 0.0 }
+    let t15393 = p[154] * p[207];
+    let t15394 = p[208] * t15393;
+    let t15395 = if t15394 != 0.0 { 0.0 } else { p[247] };
+    let t15396 = if t15393 != 0.0 { 0.0 } else { p[231] };
+    let t15398 = if p[208] != 0.0 {
+        if t15393 != 0.0 { p[231] } else { 0.0 }
     } else {
         0.0
     };
@@ -57939,7 +58463,7 @@ fn human_hess_part_16(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     };
     let t15443 = t8312 * t15442;
     let t15444 = t15443 + (t8325 * t15438 + t15443);
-    let t15445 = 4.0 * -t15436 + t8304 * t15418 + p[132] * -t15444;
+    let t15445 = 4.0 * -t15436 + t8304 * t15418 + p[140] * -t15444;
     let t15447 = if t8291 != 0.0 {
         if t8303 != 0.0 { 0.0 } else { t15429 }
     } else {
@@ -57959,7 +58483,7 @@ fn human_hess_part_16(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     let t15455 = t15454 + t15454;
     let t15456 = t8314 * t15442;
     let t15457 = t15456 + t15456;
-    let t15458 = 4.0 * -t15455 + t8334 * t15421 + p[132] * -t15457;
+    let t15458 = 4.0 * -t15455 + t8334 * t15421 + p[140] * -t15457;
     let t15459 = t8285 * t15451;
     out[209] = t15453 + (t15458 + t15453) - (t15459 + t15459);
     out[210] = -(t15436 + t15444);
@@ -58000,7 +58524,7 @@ fn human_hess_part_16(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     };
     let t15488 = t7950 * t15487;
     let t15489 = t15488 + (t7963 * t15483 + t15488);
-    let t15490 = 4.0 * -t15481 + t7942 * t15463 + p[132] * -t15489;
+    let t15490 = 4.0 * -t15481 + t7942 * t15463 + p[140] * -t15489;
     let t15492 = if t7929 != 0.0 {
         if t7941 != 0.0 { 0.0 } else { t15474 }
     } else {
@@ -58020,7 +58544,7 @@ fn human_hess_part_16(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     let t15500 = t15499 + t15499;
     let t15501 = t7952 * t15487;
     let t15502 = t15501 + t15501;
-    let t15503 = 4.0 * -t15500 + t7972 * t15466 + p[132] * -t15502;
+    let t15503 = 4.0 * -t15500 + t7972 * t15466 + p[140] * -t15502;
     let t15504 = t7923 * t15496;
     out[213] = t15498 + (t15503 + t15498) - (t15504 + t15504);
     out[214] = -(t15481 + t15489);
@@ -58061,7 +58585,7 @@ fn human_hess_part_16(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     };
     let t15533 = t7589 * t15532;
     let t15534 = t15533 + (t7602 * t15528 + t15533);
-    let t15535 = 4.0 * -t15526 + t7581 * t15508 + p[132] * -t15534;
+    let t15535 = 4.0 * -t15526 + t7581 * t15508 + p[140] * -t15534;
     let t15537 = if t7568 != 0.0 {
         if t7580 != 0.0 { 0.0 } else { t15519 }
     } else {
@@ -58081,7 +58605,7 @@ fn human_hess_part_16(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     let t15545 = t15544 + t15544;
     let t15546 = t7591 * t15532;
     let t15547 = t15546 + t15546;
-    let t15548 = 4.0 * -t15545 + t7611 * t15511 + p[132] * -t15547;
+    let t15548 = 4.0 * -t15545 + t7611 * t15511 + p[140] * -t15547;
     let t15549 = t7562 * t15541;
     out[217] = t15543 + (t15548 + t15543) - (t15549 + t15549);
     out[218] = -(t15526 + t15534);
@@ -58122,7 +58646,7 @@ fn human_hess_part_16(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     };
     let t15578 = t7228 * t15577;
     let t15579 = t15578 + (t7241 * t15573 + t15578);
-    let t15580 = 4.0 * -t15571 + t7220 * t15553 + p[132] * -t15579;
+    let t15580 = 4.0 * -t15571 + t7220 * t15553 + p[140] * -t15579;
     let t15582 = if t7207 != 0.0 {
         if t7219 != 0.0 { 0.0 } else { t15564 }
     } else {
@@ -58142,7 +58666,7 @@ fn human_hess_part_16(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     let t15590 = t15589 + t15589;
     let t15591 = t7230 * t15577;
     let t15592 = t15591 + t15591;
-    let t15593 = 4.0 * -t15590 + t7250 * t15556 + p[132] * -t15592;
+    let t15593 = 4.0 * -t15590 + t7250 * t15556 + p[140] * -t15592;
     let t15594 = t7201 * t15586;
     out[221] = t15588 + (t15593 + t15588) - (t15594 + t15594);
     out[222] = -(t15571 + t15579);
@@ -58183,7 +58707,7 @@ fn human_hess_part_16(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     };
     let t15623 = t6867 * t15622;
     let t15624 = t15623 + (t6880 * t15618 + t15623);
-    let t15625 = 4.0 * -t15616 + t6859 * t15598 + p[132] * -t15624;
+    let t15625 = 4.0 * -t15616 + t6859 * t15598 + p[140] * -t15624;
     let t15627 = if t6846 != 0.0 {
         if t6858 != 0.0 { 0.0 } else { t15609 }
     } else {
@@ -58203,7 +58727,7 @@ fn human_hess_part_16(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     let t15635 = t15634 + t15634;
     let t15636 = t6869 * t15622;
     let t15637 = t15636 + t15636;
-    let t15638 = 4.0 * -t15635 + t6889 * t15601 + p[132] * -t15637;
+    let t15638 = 4.0 * -t15635 + t6889 * t15601 + p[140] * -t15637;
     let t15639 = t6840 * t15631;
     out[225] = t15633 + (t15638 + t15633) - (t15639 + t15639);
     out[226] = -(t15616 + t15624);
@@ -58271,7 +58795,7 @@ fn human_hess_part_16(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     };
     let t15680 = t8312 * t15679;
     let t15681 = t15680 + t15680;
-    let t15682 = t8334 * t15660 + 4.0 * -t15674 + p[132] * -t15681;
+    let t15682 = t8334 * t15660 + 4.0 * -t15674 + p[140] * -t15681;
     let t15684 = if t8291 != 0.0 {
         if t8303 != 0.0 { 0.0 } else { t15667 }
     } else {
@@ -58290,7 +58814,7 @@ fn human_hess_part_16(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     let t15692 = t15691 + (t8344 * t15668 + t15691);
     let t15693 = t8314 * t15679;
     let t15694 = t15693 + (t8325 * t15675 + t15693);
-    let t15695 = t8304 * (-t15659 - t15657) + 4.0 * -t15692 + p[132] * -t15694;
+    let t15695 = t8304 * (-t15659 - t15657) + 4.0 * -t15692 + p[140] * -t15694;
     let t15696 = t8285 * t15688;
     out[245] = t15690 + (t15695 + t15690) - (t15696 + (t8347 * t15684 + t15696));
     out[246] = -(t15674 + t15681);
@@ -58329,7 +58853,7 @@ fn human_hess_part_16(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     };
     let t15723 = t7950 * t15722;
     let t15724 = t15723 + t15723;
-    let t15725 = t7972 * t15703 + 4.0 * -t15717 + p[132] * -t15724;
+    let t15725 = t7972 * t15703 + 4.0 * -t15717 + p[140] * -t15724;
     let t15727 = if t7929 != 0.0 {
         if t7941 != 0.0 { 0.0 } else { t15710 }
     } else {
@@ -58348,7 +58872,7 @@ fn human_hess_part_16(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     let t15735 = t15734 + (t7982 * t15711 + t15734);
     let t15736 = t7952 * t15722;
     let t15737 = t15736 + (t7963 * t15718 + t15736);
-    let t15738 = t7942 * (-t15702 - t15700) + 4.0 * -t15735 + p[132] * -t15737;
+    let t15738 = t7942 * (-t15702 - t15700) + 4.0 * -t15735 + p[140] * -t15737;
     let t15739 = t7923 * t15731;
     out[249] = t15733 + (t15738 + t15733) - (t15739 + (t7985 * t15727 + t15739));
     out[250] = -(t15717 + t15724);
@@ -58387,7 +58911,7 @@ fn human_hess_part_16(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     };
     let t15766 = t7589 * t15765;
     let t15767 = t15766 + t15766;
-    let t15768 = t7611 * t15746 + 4.0 * -t15760 + p[132] * -t15767;
+    let t15768 = t7611 * t15746 + 4.0 * -t15760 + p[140] * -t15767;
     let t15770 = if t7568 != 0.0 {
         if t7580 != 0.0 { 0.0 } else { t15753 }
     } else {
@@ -58406,7 +58930,7 @@ fn human_hess_part_16(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     let t15778 = t15777 + (t7621 * t15754 + t15777);
     let t15779 = t7591 * t15765;
     let t15780 = t15779 + (t7602 * t15761 + t15779);
-    let t15781 = t7581 * (-t15745 - t15743) + 4.0 * -t15778 + p[132] * -t15780;
+    let t15781 = t7581 * (-t15745 - t15743) + 4.0 * -t15778 + p[140] * -t15780;
     let t15782 = t7562 * t15774;
     out[253] = t15776 + (t15781 + t15776) - (t15782 + (t7624 * t15770 + t15782));
     out[254] = -(t15760 + t15767);
@@ -58445,7 +58969,7 @@ fn human_hess_part_16(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     };
     let t15809 = t7228 * t15808;
     let t15810 = t15809 + t15809;
-    let t15811 = t7250 * t15789 + 4.0 * -t15803 + p[132] * -t15810;
+    let t15811 = t7250 * t15789 + 4.0 * -t15803 + p[140] * -t15810;
     let t15813 = if t7207 != 0.0 {
         if t7219 != 0.0 { 0.0 } else { t15796 }
     } else {
@@ -58464,7 +58988,7 @@ fn human_hess_part_16(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     let t15821 = t15820 + (t7260 * t15797 + t15820);
     let t15822 = t7230 * t15808;
     let t15823 = t15822 + (t7241 * t15804 + t15822);
-    let t15824 = t7220 * (-t15788 - t15786) + 4.0 * -t15821 + p[132] * -t15823;
+    let t15824 = t7220 * (-t15788 - t15786) + 4.0 * -t15821 + p[140] * -t15823;
     let t15825 = t7201 * t15817;
     out[257] = t15819 + (t15824 + t15819) - (t15825 + (t7263 * t15813 + t15825));
     out[258] = -(t15803 + t15810);
@@ -58870,7 +59394,7 @@ fn human_hess_part_17(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     let t15851 = w[15];
     let t15852 = w[16];
     let t15853 = t15852 + t15852;
-    let t15854 = t6889 * t15832 + 4.0 * -t15846 + p[132] * -t15853;
+    let t15854 = t6889 * t15832 + 4.0 * -t15846 + p[140] * -t15853;
     let t15856 = if t6846 != 0.0 {
         if t6858 != 0.0 { 0.0 } else { t15839 }
     } else {
@@ -58889,7 +59413,7 @@ fn human_hess_part_17(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     let t15864 = t15863 + (t6899 * t15840 + t15863);
     let t15865 = t6869 * t15851;
     let t15866 = t15865 + (t6880 * t15847 + t15865);
-    let t15867 = t6859 * (-t15831 - t15829) + 4.0 * -t15864 + p[132] * -t15866;
+    let t15867 = t6859 * (-t15831 - t15829) + 4.0 * -t15864 + p[140] * -t15866;
     let t15868 = t6840 * t15860;
     out[261] = t15862 + (t15867 + t15862) - (t15868 + (t6902 * t15856 + t15868));
     out[262] = -(t15846 + t15853);
@@ -58906,18 +59430,18 @@ fn human_hess_part_17(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     out[268] = t15873 * t7272;
     let t15874: f64 = if t6907 != 0.0 { 1.0 } else { 0.0 };
     out[269] = t15874 * t6911;
-    let t15875 = p[146] * p[201];
-    out[270] = if t15875 != 0.0 { 0.0 } else { p[224] };
+    let t15875 = p[154] * p[209];
+    out[270] = if t15875 != 0.0 { 0.0 } else { p[232] };
     let t15876 = if t8352 != 0.0 { t8356 } else { 0.0 };
-    let t15877 = p[134] * (t8393 * t15876);
+    let t15877 = p[142] * (t8393 * t15876);
     let t15878 = if t8310 != 0.0 { t15877 } else { 0.0 };
     let t15879 = if t8321 != 0.0 { 0.0 } else { t15878 };
     let t15880 = -t15876;
-    let t15881 = p[134] * (t8351 * t15880);
+    let t15881 = p[142] * (t8351 * t15880);
     let t15882 = if t8310 != 0.0 { t15881 } else { 0.0 };
     let t15883 = if t8321 != 0.0 { 0.0 } else { t15882 };
     let t15884 = t8371 * t15883 + t8341 * t15879;
-    let t15886 = if t8352 != 0.0 { x[14] * t8356 - p[207] } else { 0.0 };
+    let t15886 = if t8352 != 0.0 { x[14] * t8356 - p[215] } else { 0.0 };
     let t15887 = t8377 * t15880 + t15886;
     let t15888 = if t8310 != 0.0 { t15887 } else { 0.0 };
     let t15889 = if t8321 != 0.0 { 0.0 } else { t15888 };
@@ -58927,7 +59451,7 @@ fn human_hess_part_17(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     let t15893 = if t8329 != 0.0 { 0.0 } else { t15890 };
     let t15894 = t8331 * t15893;
     let t15895 = t15892 - t15894;
-    let t15897 = if t8352 != 0.0 { x[13] * t8356 - p[206] } else { 0.0 };
+    let t15897 = if t8352 != 0.0 { x[13] * t8356 - p[214] } else { 0.0 };
     let t15898 = -(t8401 * t15880 + t15897);
     let t15899 = if t8310 != 0.0 { t15898 } else { 0.0 };
     let t15900 = if t8321 != 0.0 { 0.0 } else { t15899 };
@@ -58988,7 +59512,7 @@ fn human_hess_part_17(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     };
     let t15938 = t8312 * t15937;
     let t15939 = t15938 + (t8325 * t15933 + t15938);
-    let t15940 = t8334 * t15895 + 4.0 * -t15927 + t8304 * t15903 + p[132] * -t15939;
+    let t15940 = t8334 * t15895 + 4.0 * -t15927 + t8304 * t15903 + p[140] * -t15939;
     let t15942 = if t8291 != 0.0 {
         if t8303 != 0.0 { 0.0 } else { t15916 }
     } else {
@@ -59019,20 +59543,20 @@ fn human_hess_part_17(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     let t15954 = t8314 * t15937;
     let t15955 = t15954 + (t8325 * t15930 + t15954);
     let t15956 = t8285 * t15948;
-    out[272] = t15950 + (t15953 + p[132] * -t15955 + t15950)
+    out[272] = t15950 + (t15953 + p[140] * -t15955 + t15950)
         - (t15956 + (t8347 * t15942 + t15956));
     out[273] = -(t8341 * t15884 - t15879 + t15927 + t15939);
     out[274] = -(t8371 * t15884 - t15883 + t15952 + t15955);
     let t15957 = if t7990 != 0.0 { t7994 } else { 0.0 };
-    let t15958 = p[134] * (t8031 * t15957);
+    let t15958 = p[142] * (t8031 * t15957);
     let t15959 = if t7948 != 0.0 { t15958 } else { 0.0 };
     let t15960 = if t7959 != 0.0 { 0.0 } else { t15959 };
     let t15961 = -t15957;
-    let t15962 = p[134] * (t7989 * t15961);
+    let t15962 = p[142] * (t7989 * t15961);
     let t15963 = if t7948 != 0.0 { t15962 } else { 0.0 };
     let t15964 = if t7959 != 0.0 { 0.0 } else { t15963 };
     let t15965 = t8009 * t15964 + t7979 * t15960;
-    let t15967 = if t7990 != 0.0 { x[14] * t7994 - p[207] } else { 0.0 };
+    let t15967 = if t7990 != 0.0 { x[14] * t7994 - p[215] } else { 0.0 };
     let t15968 = t8015 * t15961 + t15967;
     let t15969 = if t7948 != 0.0 { t15968 } else { 0.0 };
     let t15970 = if t7959 != 0.0 { 0.0 } else { t15969 };
@@ -59042,7 +59566,7 @@ fn human_hess_part_17(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     let t15974 = if t7967 != 0.0 { 0.0 } else { t15971 };
     let t15975 = t7969 * t15974;
     let t15976 = t15973 - t15975;
-    let t15978 = if t7990 != 0.0 { x[13] * t7994 - p[206] } else { 0.0 };
+    let t15978 = if t7990 != 0.0 { x[13] * t7994 - p[214] } else { 0.0 };
     let t15979 = -(t8039 * t15961 + t15978);
     let t15980 = if t7948 != 0.0 { t15979 } else { 0.0 };
     let t15981 = if t7959 != 0.0 { 0.0 } else { t15980 };
@@ -59103,7 +59627,7 @@ fn human_hess_part_17(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     };
     let t16019 = t7950 * t16018;
     let t16020 = t16019 + (t7963 * t16014 + t16019);
-    let t16021 = t7972 * t15976 + 4.0 * -t16008 + t7942 * t15984 + p[132] * -t16020;
+    let t16021 = t7972 * t15976 + 4.0 * -t16008 + t7942 * t15984 + p[140] * -t16020;
     let t16023 = if t7929 != 0.0 {
         if t7941 != 0.0 { 0.0 } else { t15997 }
     } else {
@@ -59134,20 +59658,20 @@ fn human_hess_part_17(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     let t16035 = t7952 * t16018;
     let t16036 = t16035 + (t7963 * t16011 + t16035);
     let t16037 = t7923 * t16029;
-    out[276] = t16031 + (t16034 + p[132] * -t16036 + t16031)
+    out[276] = t16031 + (t16034 + p[140] * -t16036 + t16031)
         - (t16037 + (t7985 * t16023 + t16037));
     out[277] = -(t7979 * t15965 - t15960 + t16008 + t16020);
     out[278] = -(t8009 * t15965 - t15964 + t16033 + t16036);
     let t16038 = if t7629 != 0.0 { t7633 } else { 0.0 };
-    let t16039 = p[134] * (t7670 * t16038);
+    let t16039 = p[142] * (t7670 * t16038);
     let t16040 = if t7587 != 0.0 { t16039 } else { 0.0 };
     let t16041 = if t7598 != 0.0 { 0.0 } else { t16040 };
     let t16042 = -t16038;
-    let t16043 = p[134] * (t7628 * t16042);
+    let t16043 = p[142] * (t7628 * t16042);
     let t16044 = if t7587 != 0.0 { t16043 } else { 0.0 };
     let t16045 = if t7598 != 0.0 { 0.0 } else { t16044 };
     let t16046 = t7648 * t16045 + t7618 * t16041;
-    let t16048 = if t7629 != 0.0 { x[14] * t7633 - p[207] } else { 0.0 };
+    let t16048 = if t7629 != 0.0 { x[14] * t7633 - p[215] } else { 0.0 };
     let t16049 = t7654 * t16042 + t16048;
     let t16050 = if t7587 != 0.0 { t16049 } else { 0.0 };
     let t16051 = if t7598 != 0.0 { 0.0 } else { t16050 };
@@ -59157,7 +59681,7 @@ fn human_hess_part_17(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     let t16055 = if t7606 != 0.0 { 0.0 } else { t16052 };
     let t16056 = t7608 * t16055;
     let t16057 = t16054 - t16056;
-    let t16059 = if t7629 != 0.0 { x[13] * t7633 - p[206] } else { 0.0 };
+    let t16059 = if t7629 != 0.0 { x[13] * t7633 - p[214] } else { 0.0 };
     let t16060 = -(t7678 * t16042 + t16059);
     let t16061 = if t7587 != 0.0 { t16060 } else { 0.0 };
     let t16062 = if t7598 != 0.0 { 0.0 } else { t16061 };
@@ -59218,7 +59742,7 @@ fn human_hess_part_17(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     };
     let t16100 = t7589 * t16099;
     let t16101 = t16100 + (t7602 * t16095 + t16100);
-    let t16102 = t7611 * t16057 + 4.0 * -t16089 + t7581 * t16065 + p[132] * -t16101;
+    let t16102 = t7611 * t16057 + 4.0 * -t16089 + t7581 * t16065 + p[140] * -t16101;
     let t16104 = if t7568 != 0.0 {
         if t7580 != 0.0 { 0.0 } else { t16078 }
     } else {
@@ -59249,20 +59773,20 @@ fn human_hess_part_17(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     let t16116 = t7591 * t16099;
     let t16117 = t16116 + (t7602 * t16092 + t16116);
     let t16118 = t7562 * t16110;
-    out[280] = t16112 + (t16115 + p[132] * -t16117 + t16112)
+    out[280] = t16112 + (t16115 + p[140] * -t16117 + t16112)
         - (t16118 + (t7624 * t16104 + t16118));
     out[281] = -(t7618 * t16046 - t16041 + t16089 + t16101);
     out[282] = -(t7648 * t16046 - t16045 + t16114 + t16117);
     let t16119 = if t7268 != 0.0 { t7272 } else { 0.0 };
-    let t16120 = p[134] * (t7309 * t16119);
+    let t16120 = p[142] * (t7309 * t16119);
     let t16121 = if t7226 != 0.0 { t16120 } else { 0.0 };
     let t16122 = if t7237 != 0.0 { 0.0 } else { t16121 };
     let t16123 = -t16119;
-    let t16124 = p[134] * (t7267 * t16123);
+    let t16124 = p[142] * (t7267 * t16123);
     let t16125 = if t7226 != 0.0 { t16124 } else { 0.0 };
     let t16126 = if t7237 != 0.0 { 0.0 } else { t16125 };
     let t16127 = t7287 * t16126 + t7257 * t16122;
-    let t16129 = if t7268 != 0.0 { x[14] * t7272 - p[207] } else { 0.0 };
+    let t16129 = if t7268 != 0.0 { x[14] * t7272 - p[215] } else { 0.0 };
     let t16130 = t7293 * t16123 + t16129;
     let t16131 = if t7226 != 0.0 { t16130 } else { 0.0 };
     let t16132 = if t7237 != 0.0 { 0.0 } else { t16131 };
@@ -59272,7 +59796,7 @@ fn human_hess_part_17(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     let t16136 = if t7245 != 0.0 { 0.0 } else { t16133 };
     let t16137 = t7247 * t16136;
     let t16138 = t16135 - t16137;
-    let t16140 = if t7268 != 0.0 { x[13] * t7272 - p[206] } else { 0.0 };
+    let t16140 = if t7268 != 0.0 { x[13] * t7272 - p[214] } else { 0.0 };
     let t16141 = -(t7317 * t16123 + t16140);
     let t16142 = if t7226 != 0.0 { t16141 } else { 0.0 };
     let t16143 = if t7237 != 0.0 { 0.0 } else { t16142 };
@@ -59333,7 +59857,7 @@ fn human_hess_part_17(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     };
     let t16181 = t7228 * t16180;
     let t16182 = t16181 + (t7241 * t16176 + t16181);
-    let t16183 = t7250 * t16138 + 4.0 * -t16170 + t7220 * t16146 + p[132] * -t16182;
+    let t16183 = t7250 * t16138 + 4.0 * -t16170 + t7220 * t16146 + p[140] * -t16182;
     let t16185 = if t7207 != 0.0 {
         if t7219 != 0.0 { 0.0 } else { t16159 }
     } else {
@@ -59364,20 +59888,20 @@ fn human_hess_part_17(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     let t16197 = t7230 * t16180;
     let t16198 = t16197 + (t7241 * t16173 + t16197);
     let t16199 = t7201 * t16191;
-    out[284] = t16193 + (t16196 + p[132] * -t16198 + t16193)
+    out[284] = t16193 + (t16196 + p[140] * -t16198 + t16193)
         - (t16199 + (t7263 * t16185 + t16199));
     out[285] = -(t7257 * t16127 - t16122 + t16170 + t16182);
     out[286] = -(t7287 * t16127 - t16126 + t16195 + t16198);
     let t16200 = if t6907 != 0.0 { t6911 } else { 0.0 };
-    let t16201 = p[134] * (t6948 * t16200);
+    let t16201 = p[142] * (t6948 * t16200);
     let t16202 = if t6865 != 0.0 { t16201 } else { 0.0 };
     let t16203 = if t6876 != 0.0 { 0.0 } else { t16202 };
     let t16204 = -t16200;
-    let t16205 = p[134] * (t6906 * t16204);
+    let t16205 = p[142] * (t6906 * t16204);
     let t16206 = if t6865 != 0.0 { t16205 } else { 0.0 };
     let t16207 = if t6876 != 0.0 { 0.0 } else { t16206 };
     let t16208 = t6926 * t16207 + t6896 * t16203;
-    let t16210 = if t6907 != 0.0 { x[14] * t6911 - p[207] } else { 0.0 };
+    let t16210 = if t6907 != 0.0 { x[14] * t6911 - p[215] } else { 0.0 };
     let t16211 = t6932 * t16204 + t16210;
     let t16212 = if t6865 != 0.0 { t16211 } else { 0.0 };
     let t16213 = if t6876 != 0.0 { 0.0 } else { t16212 };
@@ -59387,7 +59911,7 @@ fn human_hess_part_17(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     let t16217 = if t6884 != 0.0 { 0.0 } else { t16214 };
     let t16218 = t6886 * t16217;
     let t16219 = t16216 - t16218;
-    let t16221 = if t6907 != 0.0 { x[13] * t6911 - p[206] } else { 0.0 };
+    let t16221 = if t6907 != 0.0 { x[13] * t6911 - p[214] } else { 0.0 };
     let t16222 = -(t6956 * t16204 + t16221);
     let t16223 = if t6865 != 0.0 { t16222 } else { 0.0 };
     let t16224 = if t6876 != 0.0 { 0.0 } else { t16223 };
@@ -59448,7 +59972,7 @@ fn human_hess_part_17(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     };
     let t16262 = t6867 * t16261;
     let t16263 = t16262 + (t6880 * t16257 + t16262);
-    let t16264 = t6889 * t16219 + 4.0 * -t16251 + t6859 * t16227 + p[132] * -t16263;
+    let t16264 = t6889 * t16219 + 4.0 * -t16251 + t6859 * t16227 + p[140] * -t16263;
     let t16266 = if t6846 != 0.0 {
         if t6858 != 0.0 { 0.0 } else { t16240 }
     } else {
@@ -59479,7 +60003,7 @@ fn human_hess_part_17(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     let t16278 = t6869 * t16261;
     let t16279 = t16278 + (t6880 * t16254 + t16278);
     let t16280 = t6840 * t16272;
-    out[288] = t16274 + (t16277 + p[132] * -t16279 + t16274)
+    out[288] = t16274 + (t16277 + p[140] * -t16279 + t16274)
         - (t16280 + (t6902 * t16266 + t16280));
     out[289] = -(t6896 * t16208 - t16203 + t16251 + t16263);
     out[290] = -(t6926 * t16208 - t16207 + t16276 + t16279);
@@ -59539,7 +60063,7 @@ fn human_hess_part_17(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         -t16322
     };
-    let t16325 = p[134] * (t8360 * t16324);
+    let t16325 = p[142] * (t8360 * t16324);
     let t16326 = if t8310 != 0.0 { t16325 } else { 0.0 };
     let t16327 = if t8321 != 0.0 { 0.0 } else { t16326 };
     let t16328 = t8314 * t16304;
@@ -59553,7 +60077,7 @@ fn human_hess_part_17(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t16333
     };
-    let t16335 = p[134] * (t8361 * t16334);
+    let t16335 = p[142] * (t8361 * t16334);
     let t16336 = if t8310 != 0.0 { t16335 } else { 0.0 };
     let t16337 = if t8321 != 0.0 { 0.0 } else { t16336 };
     let t16338 = t8522 * t16296 + t8371 * t16337 + (t8525 * t16290 + t8341 * t16327);
@@ -59568,7 +60092,7 @@ fn human_hess_part_17(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t8305 * t16333 + t8350 * t16343
     };
-    let t16346 = t8361 * (p[134] * t16345);
+    let t16346 = t8361 * (p[142] * t16345);
     let t16347 = if t8310 != 0.0 { t16346 } else { 0.0 };
     let t16348 = if t8321 != 0.0 { 0.0 } else { t16347 };
     let t16349 = t8525 * t16297 + t8372 * t16327 + t8292 * t16338 + t16348;
@@ -59586,7 +60110,7 @@ fn human_hess_part_17(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t8305 * t16322 + t8391 * t16343
     };
-    let t16360 = -(t8361 * (p[134] * t16359));
+    let t16360 = -(t8361 * (p[142] * t16359));
     let t16361 = if t8310 != 0.0 { t16360 } else { 0.0 };
     let t16362 = if t8321 != 0.0 { 0.0 } else { t16361 };
     let t16363 = t8522 * t16297 + t8372 * t16337 + t8296 * t16338 + t16362;
@@ -59679,7 +60203,7 @@ fn human_hess_part_17(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     };
     let t16417 = t8284 * t16416 - t8416;
     let t16418 = t16417 + (t8408 * t16319 + t8347 * t16412 + t16417) + t8304 * -t16367;
-    out[291] = t16376 + (t16393 + t16394 + p[132] * -t16408 + t16376) - t16418;
+    out[291] = t16376 + (t16393 + t16394 + p[140] * -t16408 + t16376) - t16418;
     let t16419 = t8297 * t16375;
     let t16420 = t8299 * t16390;
     let t16421 = t16420 + (t8587 * t16314 + t8344 * t16381 + t16420);
@@ -59687,7 +60211,7 @@ fn human_hess_part_17(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
         + (t8565 * t16285 + t8334 * t16368);
     let t16423 = t8314 * t16406;
     let t16424 = t16423 + (t12251 + (t8617 * t16304 + t8325 * t16398) + t16423);
-    let t16425 = t16419 + (t16422 + t9002 * t168 + p[132] * -t16424 + t16419);
+    let t16425 = t16419 + (t16422 + t9002 * t168 + p[140] * -t16424 + t16419);
     let t16426 = t8285 * t16416;
     out[292] = t16425 - (t16426 + (t8384 * t16319 + t8347 * t16410 + t16426));
     out[293] = -(t8527 * t16290 + t8341 * t16338 - t16327 + t16392 + t16408);
@@ -59746,7 +60270,7 @@ fn human_hess_part_17(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         -t16466
     };
-    let t16469 = p[134] * (t8360 * t16468);
+    let t16469 = p[142] * (t8360 * t16468);
     let t16470 = if t8310 != 0.0 { t16469 } else { 0.0 };
     let t16471 = if t8321 != 0.0 { 0.0 } else { t16470 };
     let t16472 = t16298 + t8314 * t16449;
@@ -59760,7 +60284,7 @@ fn human_hess_part_17(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t16477
     };
-    let t16479 = p[134] * (t8361 * t16478);
+    let t16479 = p[142] * (t8361 * t16478);
     let t16480 = if t8310 != 0.0 { t16479 } else { 0.0 };
     let t16481 = if t8321 != 0.0 { 0.0 } else { t16480 };
     let t16482 = t8522 * t16442 + t8371 * t16481 + (t8525 * t16437 + t8341 * t16471);
@@ -59775,7 +60299,7 @@ fn human_hess_part_17(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t8305 * t16477 + t8350 * t16487
     };
-    let t16490 = t8361 * (p[134] * t16489);
+    let t16490 = t8361 * (p[142] * t16489);
     let t16491 = if t8310 != 0.0 { t16490 } else { 0.0 };
     let t16492 = if t8321 != 0.0 { 0.0 } else { t16491 };
     let t16493 = t8525 * t16443 + t8372 * t16471 + t8292 * t16482 + t16492;
@@ -59792,7 +60316,7 @@ fn human_hess_part_17(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t8305 * t16466 + t8391 * t16487
     };
-    let t16503 = -(t8361 * (p[134] * t16502));
+    let t16503 = -(t8361 * (p[142] * t16502));
     let t16504 = if t8310 != 0.0 { t16503 } else { 0.0 };
     let t16505 = if t8321 != 0.0 { 0.0 } else { t16504 };
     let t16506 = t8522 * t16443 + t8372 * t16481 + t8296 * t16482 + t16505;
@@ -59880,7 +60404,7 @@ fn human_hess_part_17(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
         t8414 * t16551 + t8413 * (t16461 * t8517)
     };
     let t16554 = t8285 * t16553 - t8416;
-    out[295] = t16516 + (t16532 + t16394 + p[132] * -t16545 + t16516)
+    out[295] = t16516 + (t16532 + t16394 + p[140] * -t16545 + t16516)
         - (t16554 + (t8384 * t16463 + t8347 * t16547 + t16554));
     let t16555 = t8295 * t16529;
     let t16556 = t8527 * t16437 + t8341 * t16482 - t16471
@@ -59923,7 +60447,7 @@ fn human_hess_part_17(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t16574
     };
-    let t16576 = p[134] * (t8361 * t16575);
+    let t16576 = p[142] * (t8361 * t16575);
     let t16577 = if t8310 != 0.0 { t16576 } else { 0.0 };
     w[12] = t16577;
     let t16578 = if t8321 != 0.0 { 0.0 } else { t16577 };
@@ -59937,7 +60461,7 @@ fn human_hess_part_17(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         -t16583
     };
-    let t16586 = p[134] * (t8360 * t16585);
+    let t16586 = p[142] * (t8360 * t16585);
     w[16] = t16586;
     let t16587 = if t8310 != 0.0 { t16586 } else { 0.0 };
     w[17] = t16587;
@@ -59958,7 +60482,7 @@ fn human_hess_part_17(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t8305 * t16574 + t8350 * t16590
     };
-    let t16599 = t8361 * (p[134] * t16598);
+    let t16599 = t8361 * (p[142] * t16598);
     w[24] = t16599;
 }
 /// Part 18 of [`human_hess`] (its statements 10800..11400).
@@ -60260,7 +60784,7 @@ fn human_hess_part_18(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t8305 * t16583 + t8391 * t16590
     };
-    let t16610 = -(t8361 * (p[134] * t16609));
+    let t16610 = -(t8361 * (p[142] * t16609));
     let t16613 = if t8303 != 0.0 {
         let t16611 = if t8310 != 0.0 { 0.0 } else { t16610 };
         t8395 * t16590 + t8305 * t16603 - t16611
@@ -60340,7 +60864,7 @@ fn human_hess_part_18(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t16653
     };
-    let t16655 = p[134] * (t8361 * t16654);
+    let t16655 = p[142] * (t8361 * t16654);
     let t16656 = if t8310 != 0.0 { t16655 } else { 0.0 };
     let t16657 = if t8321 != 0.0 { 0.0 } else { t16656 };
     let t16658 = t8312 * t16643;
@@ -60350,7 +60874,7 @@ fn human_hess_part_18(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         -t16662
     };
-    let t16665 = p[134] * (t8360 * t16664);
+    let t16665 = p[142] * (t8360 * t16664);
     let t16666 = if t8310 != 0.0 { t16665 } else { 0.0 };
     let t16667 = if t8321 != 0.0 { 0.0 } else { t16666 };
     let t16668 = -t16649;
@@ -60362,7 +60886,7 @@ fn human_hess_part_18(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t8305 * t16653 + t8350 * t16668
     };
-    let t16677 = t8361 * (p[134] * t16676);
+    let t16677 = t8361 * (p[142] * t16676);
     let t16680 = if t8303 != 0.0 {
         let t16678 = if t8310 != 0.0 { 0.0 } else { t16677 };
         t8363 * t16668 + t8305 * t16669 + t16678
@@ -60374,7 +60898,7 @@ fn human_hess_part_18(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t8305 * t16662 + t8391 * t16668
     };
-    let t16687 = -(t8361 * (p[134] * t16686));
+    let t16687 = -(t8361 * (p[142] * t16686));
     let t16695 = if t8418 != 0.0 {
         0.0
     } else {
@@ -60481,7 +61005,7 @@ fn human_hess_part_18(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         -t16753
     };
-    let t16756 = p[134] * (t7998 * t16755);
+    let t16756 = p[142] * (t7998 * t16755);
     let t16757 = if t7948 != 0.0 { t16756 } else { 0.0 };
     let t16758 = if t7959 != 0.0 { 0.0 } else { t16757 };
     let t16759 = t7952 * t16735;
@@ -60495,7 +61019,7 @@ fn human_hess_part_18(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t16764
     };
-    let t16766 = p[134] * (t7999 * t16765);
+    let t16766 = p[142] * (t7999 * t16765);
     let t16767 = if t7948 != 0.0 { t16766 } else { 0.0 };
     let t16768 = if t7959 != 0.0 { 0.0 } else { t16767 };
     let t16769 = t8160 * t16727 + t8009 * t16768 + (t8163 * t16721 + t7979 * t16758);
@@ -60510,7 +61034,7 @@ fn human_hess_part_18(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t7943 * t16764 + t7988 * t16774
     };
-    let t16777 = t7999 * (p[134] * t16776);
+    let t16777 = t7999 * (p[142] * t16776);
     let t16778 = if t7948 != 0.0 { t16777 } else { 0.0 };
     let t16779 = if t7959 != 0.0 { 0.0 } else { t16778 };
     let t16780 = t8163 * t16728 + t8010 * t16758 + t7930 * t16769 + t16779;
@@ -60528,7 +61052,7 @@ fn human_hess_part_18(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t7943 * t16753 + t8029 * t16774
     };
-    let t16791 = -(t7999 * (p[134] * t16790));
+    let t16791 = -(t7999 * (p[142] * t16790));
     let t16792 = if t7948 != 0.0 { t16791 } else { 0.0 };
     let t16793 = if t7959 != 0.0 { 0.0 } else { t16792 };
     let t16794 = t8160 * t16728 + t8010 * t16768 + t7934 * t16769 + t16793;
@@ -60621,7 +61145,7 @@ fn human_hess_part_18(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     };
     let t16848 = t7922 * t16847 - t8054;
     let t16849 = t16848 + (t8046 * t16750 + t7985 * t16843 + t16848) + t7942 * -t16798;
-    out[301] = t16807 + (t16824 + t16825 + p[132] * -t16839 + t16807) - t16849;
+    out[301] = t16807 + (t16824 + t16825 + p[140] * -t16839 + t16807) - t16849;
     let t16850 = t7935 * t16806;
     let t16851 = t7937 * t16821;
     let t16852 = t16851 + (t8226 * t16745 + t7982 * t16812 + t16851);
@@ -60629,7 +61153,7 @@ fn human_hess_part_18(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
         + (t8204 * t16716 + t7972 * t16799);
     let t16854 = t7952 * t16837;
     let t16855 = t16854 + (t12245 + (t8256 * t16735 + t7963 * t16829) + t16854);
-    let t16856 = t16850 + (t16853 + t8987 * t168 + p[132] * -t16855 + t16850);
+    let t16856 = t16850 + (t16853 + t8987 * t168 + p[140] * -t16855 + t16850);
     let t16857 = t7923 * t16847;
     out[302] = t16856 - (t16857 + (t8022 * t16750 + t7985 * t16841 + t16857));
     out[303] = -(t8165 * t16721 + t7979 * t16769 - t16758 + t16823 + t16839);
@@ -60688,7 +61212,7 @@ fn human_hess_part_18(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         -t16897
     };
-    let t16900 = p[134] * (t7998 * t16899);
+    let t16900 = p[142] * (t7998 * t16899);
     let t16901 = if t7948 != 0.0 { t16900 } else { 0.0 };
     let t16902 = if t7959 != 0.0 { 0.0 } else { t16901 };
     let t16903 = t16729 + t7952 * t16880;
@@ -60702,7 +61226,7 @@ fn human_hess_part_18(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t16908
     };
-    let t16910 = p[134] * (t7999 * t16909);
+    let t16910 = p[142] * (t7999 * t16909);
     let t16911 = if t7948 != 0.0 { t16910 } else { 0.0 };
     let t16912 = if t7959 != 0.0 { 0.0 } else { t16911 };
     let t16913 = t8160 * t16873 + t8009 * t16912 + (t8163 * t16868 + t7979 * t16902);
@@ -60717,7 +61241,7 @@ fn human_hess_part_18(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t7943 * t16908 + t7988 * t16918
     };
-    let t16921 = t7999 * (p[134] * t16920);
+    let t16921 = t7999 * (p[142] * t16920);
     let t16922 = if t7948 != 0.0 { t16921 } else { 0.0 };
     let t16923 = if t7959 != 0.0 { 0.0 } else { t16922 };
     let t16924 = t8163 * t16874 + t8010 * t16902 + t7930 * t16913 + t16923;
@@ -60734,7 +61258,7 @@ fn human_hess_part_18(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t7943 * t16897 + t8029 * t16918
     };
-    let t16934 = -(t7999 * (p[134] * t16933));
+    let t16934 = -(t7999 * (p[142] * t16933));
     let t16935 = if t7948 != 0.0 { t16934 } else { 0.0 };
     let t16936 = if t7959 != 0.0 { 0.0 } else { t16935 };
     let t16937 = t8160 * t16874 + t8010 * t16912 + t7934 * t16913 + t16936;
@@ -60822,7 +61346,7 @@ fn human_hess_part_18(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
         t8052 * t16982 + t8051 * (t16892 * t8155)
     };
     let t16985 = t7923 * t16984 - t8054;
-    out[305] = t16947 + (t16963 + t16825 + p[132] * -t16976 + t16947)
+    out[305] = t16947 + (t16963 + t16825 + p[140] * -t16976 + t16947)
         - (t16985 + (t8022 * t16894 + t7985 * t16978 + t16985));
     let t16986 = t7933 * t16960;
     let t16987 = t8165 * t16868 + t7979 * t16913 - t16902
@@ -60857,7 +61381,7 @@ fn human_hess_part_18(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t17005
     };
-    let t17007 = p[134] * (t7999 * t17006);
+    let t17007 = p[142] * (t7999 * t17006);
     let t17008 = if t7948 != 0.0 { t17007 } else { 0.0 };
     let t17009 = if t7959 != 0.0 { 0.0 } else { t17008 };
     let t17010 = t7950 * t16995;
@@ -60867,7 +61391,7 @@ fn human_hess_part_18(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         -t17014
     };
-    let t17017 = p[134] * (t7998 * t17016);
+    let t17017 = p[142] * (t7998 * t17016);
     let t17018 = if t7948 != 0.0 { t17017 } else { 0.0 };
     let t17019 = if t7959 != 0.0 { 0.0 } else { t17018 };
     let t17020 = t8009 * t17009 + t7979 * t17019;
@@ -60880,7 +61404,7 @@ fn human_hess_part_18(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t7943 * t17005 + t7988 * t17021
     };
-    let t17030 = t7999 * (p[134] * t17029);
+    let t17030 = t7999 * (p[142] * t17029);
     let t17033 = if t7941 != 0.0 {
         let t17031 = if t7948 != 0.0 { 0.0 } else { t17030 };
         t8001 * t17021 + t7943 * t17022 + t17031
@@ -60894,7 +61418,7 @@ fn human_hess_part_18(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t7943 * t17014 + t8029 * t17021
     };
-    let t17041 = -(t7999 * (p[134] * t17040));
+    let t17041 = -(t7999 * (p[142] * t17040));
     let t17044 = if t7941 != 0.0 {
         let t17042 = if t7948 != 0.0 { 0.0 } else { t17041 };
         t8033 * t17021 + t7943 * t17034 - t17042
@@ -60974,7 +61498,7 @@ fn human_hess_part_18(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t17084
     };
-    let t17086 = p[134] * (t7999 * t17085);
+    let t17086 = p[142] * (t7999 * t17085);
     let t17087 = if t7948 != 0.0 { t17086 } else { 0.0 };
     let t17088 = if t7959 != 0.0 { 0.0 } else { t17087 };
     let t17089 = t7950 * t17074;
@@ -60984,7 +61508,7 @@ fn human_hess_part_18(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         -t17093
     };
-    let t17096 = p[134] * (t7998 * t17095);
+    let t17096 = p[142] * (t7998 * t17095);
     let t17097 = if t7948 != 0.0 { t17096 } else { 0.0 };
     let t17098 = if t7959 != 0.0 { 0.0 } else { t17097 };
     let t17099 = -t17080;
@@ -60996,7 +61520,7 @@ fn human_hess_part_18(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t7943 * t17084 + t7988 * t17099
     };
-    let t17108 = t7999 * (p[134] * t17107);
+    let t17108 = t7999 * (p[142] * t17107);
     let t17111 = if t7941 != 0.0 {
         let t17109 = if t7948 != 0.0 { 0.0 } else { t17108 };
         t8001 * t17099 + t7943 * t17100 + t17109
@@ -61008,7 +61532,7 @@ fn human_hess_part_18(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t7943 * t17093 + t8029 * t17099
     };
-    let t17118 = -(t7999 * (p[134] * t17117));
+    let t17118 = -(t7999 * (p[142] * t17117));
     let t17126 = if t8056 != 0.0 {
         0.0
     } else {
@@ -61115,7 +61639,7 @@ fn human_hess_part_18(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         -t17184
     };
-    let t17187 = p[134] * (t7637 * t17186);
+    let t17187 = p[142] * (t7637 * t17186);
     let t17188 = if t7587 != 0.0 { t17187 } else { 0.0 };
     let t17189 = if t7598 != 0.0 { 0.0 } else { t17188 };
     let t17190 = t7591 * t17166;
@@ -61129,7 +61653,7 @@ fn human_hess_part_18(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t17195
     };
-    let t17197 = p[134] * (t7638 * t17196);
+    let t17197 = p[142] * (t7638 * t17196);
     let t17198 = if t7587 != 0.0 { t17197 } else { 0.0 };
     let t17199 = if t7598 != 0.0 { 0.0 } else { t17198 };
     let t17200 = t7799 * t17158 + t7648 * t17199 + (t7802 * t17152 + t7618 * t17189);
@@ -61144,7 +61668,7 @@ fn human_hess_part_18(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t7582 * t17195 + t7627 * t17205
     };
-    let t17208 = t7638 * (p[134] * t17207);
+    let t17208 = t7638 * (p[142] * t17207);
     let t17209 = if t7587 != 0.0 { t17208 } else { 0.0 };
     let t17210 = if t7598 != 0.0 { 0.0 } else { t17209 };
     let t17211 = t7802 * t17159 + t7649 * t17189 + t7569 * t17200 + t17210;
@@ -61162,7 +61686,7 @@ fn human_hess_part_18(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t7582 * t17184 + t7668 * t17205
     };
-    let t17222 = -(t7638 * (p[134] * t17221));
+    let t17222 = -(t7638 * (p[142] * t17221));
     let t17223 = if t7587 != 0.0 { t17222 } else { 0.0 };
     let t17224 = if t7598 != 0.0 { 0.0 } else { t17223 };
     let t17225 = t7799 * t17159 + t7649 * t17199 + t7573 * t17200 + t17224;
@@ -61255,7 +61779,7 @@ fn human_hess_part_18(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     };
     let t17279 = t7561 * t17278 - t7693;
     let t17280 = t17279 + (t7685 * t17181 + t7624 * t17274 + t17279) + t7581 * -t17229;
-    out[311] = t17238 + (t17255 + t17256 + p[132] * -t17270 + t17238) - t17280;
+    out[311] = t17238 + (t17255 + t17256 + p[140] * -t17270 + t17238) - t17280;
     let t17281 = t7574 * t17237;
     let t17282 = t7576 * t17252;
     let t17283 = t17282 + (t7864 * t17176 + t7621 * t17243 + t17282);
@@ -61263,7 +61787,7 @@ fn human_hess_part_18(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
         + (t7842 * t17147 + t7611 * t17230);
     let t17285 = t7591 * t17268;
     let t17286 = t17285 + (t12239 + (t7894 * t17166 + t7602 * t17260) + t17285);
-    let t17287 = t17281 + (t17284 + t8973 * t168 + p[132] * -t17286 + t17281);
+    let t17287 = t17281 + (t17284 + t8973 * t168 + p[140] * -t17286 + t17281);
     let t17288 = t7562 * t17278;
     out[312] = t17287 - (t17288 + (t7661 * t17181 + t7624 * t17272 + t17288));
     out[313] = -(t7804 * t17152 + t7618 * t17200 - t17189 + t17254 + t17270);
@@ -61322,7 +61846,7 @@ fn human_hess_part_18(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         -t17328
     };
-    let t17331 = p[134] * (t7637 * t17330);
+    let t17331 = p[142] * (t7637 * t17330);
     let t17332 = if t7587 != 0.0 { t17331 } else { 0.0 };
     let t17333 = if t7598 != 0.0 { 0.0 } else { t17332 };
     let t17334 = t17160 + t7591 * t17311;
@@ -61336,7 +61860,7 @@ fn human_hess_part_18(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t17339
     };
-    let t17341 = p[134] * (t7638 * t17340);
+    let t17341 = p[142] * (t7638 * t17340);
     let t17342 = if t7587 != 0.0 { t17341 } else { 0.0 };
     let t17343 = if t7598 != 0.0 { 0.0 } else { t17342 };
     let t17344 = t7799 * t17304 + t7648 * t17343 + (t7802 * t17299 + t7618 * t17333);
@@ -61351,7 +61875,7 @@ fn human_hess_part_18(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t7582 * t17339 + t7627 * t17349
     };
-    let t17352 = t7638 * (p[134] * t17351);
+    let t17352 = t7638 * (p[142] * t17351);
     let t17353 = if t7587 != 0.0 { t17352 } else { 0.0 };
     let t17354 = if t7598 != 0.0 { 0.0 } else { t17353 };
     let t17355 = t7802 * t17305 + t7649 * t17333 + t7569 * t17344 + t17354;
@@ -61368,7 +61892,7 @@ fn human_hess_part_18(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t7582 * t17328 + t7668 * t17349
     };
-    let t17365 = -(t7638 * (p[134] * t17364));
+    let t17365 = -(t7638 * (p[142] * t17364));
     let t17366 = if t7587 != 0.0 { t17365 } else { 0.0 };
     let t17367 = if t7598 != 0.0 { 0.0 } else { t17366 };
     let t17368 = t7799 * t17305 + t7649 * t17343 + t7573 * t17344 + t17367;
@@ -61456,7 +61980,7 @@ fn human_hess_part_18(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
         t7691 * t17413 + t7690 * (t17323 * t7794)
     };
     let t17416 = t7562 * t17415 - t7693;
-    out[315] = t17378 + (t17394 + t17256 + p[132] * -t17407 + t17378)
+    out[315] = t17378 + (t17394 + t17256 + p[140] * -t17407 + t17378)
         - (t17416 + (t7661 * t17325 + t7624 * t17409 + t17416));
     let t17417 = t7572 * t17391;
     let t17418 = t7804 * t17299 + t7618 * t17344 - t17333
@@ -61491,7 +62015,7 @@ fn human_hess_part_18(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t17436
     };
-    let t17438 = p[134] * (t7638 * t17437);
+    let t17438 = p[142] * (t7638 * t17437);
     let t17439 = if t7587 != 0.0 { t17438 } else { 0.0 };
     let t17440 = if t7598 != 0.0 { 0.0 } else { t17439 };
     let t17441 = t7589 * t17426;
@@ -61501,7 +62025,7 @@ fn human_hess_part_18(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         -t17445
     };
-    let t17448 = p[134] * (t7637 * t17447);
+    let t17448 = p[142] * (t7637 * t17447);
     let t17449 = if t7587 != 0.0 { t17448 } else { 0.0 };
     let t17450 = if t7598 != 0.0 { 0.0 } else { t17449 };
     let t17451 = t7648 * t17440 + t7618 * t17450;
@@ -61514,7 +62038,7 @@ fn human_hess_part_18(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t7582 * t17436 + t7627 * t17452
     };
-    let t17461 = t7638 * (p[134] * t17460);
+    let t17461 = t7638 * (p[142] * t17460);
     let t17464 = if t7580 != 0.0 {
         let t17462 = if t7587 != 0.0 { 0.0 } else { t17461 };
         t7640 * t17452 + t7582 * t17453 + t17462
@@ -61528,7 +62052,7 @@ fn human_hess_part_18(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t7582 * t17445 + t7668 * t17452
     };
-    let t17472 = -(t7638 * (p[134] * t17471));
+    let t17472 = -(t7638 * (p[142] * t17471));
     let t17475 = if t7580 != 0.0 {
         let t17473 = if t7587 != 0.0 { 0.0 } else { t17472 };
         t7672 * t17452 + t7582 * t17465 - t17473
@@ -61879,7 +62403,7 @@ fn human_hess_part_19(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t17515
     };
-    let t17517 = p[134] * (t7638 * t17516);
+    let t17517 = p[142] * (t7638 * t17516);
     let t17518 = if t7587 != 0.0 { t17517 } else { 0.0 };
     let t17519 = if t7598 != 0.0 { 0.0 } else { t17518 };
     let t17520 = t7589 * t17505;
@@ -61889,7 +62413,7 @@ fn human_hess_part_19(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         -t17524
     };
-    let t17527 = p[134] * (t7637 * t17526);
+    let t17527 = p[142] * (t7637 * t17526);
     let t17528 = if t7587 != 0.0 { t17527 } else { 0.0 };
     let t17529 = if t7598 != 0.0 { 0.0 } else { t17528 };
     let t17530 = -t17511;
@@ -61901,7 +62425,7 @@ fn human_hess_part_19(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t7582 * t17515 + t7627 * t17530
     };
-    let t17539 = t7638 * (p[134] * t17538);
+    let t17539 = t7638 * (p[142] * t17538);
     let t17542 = if t7580 != 0.0 {
         let t17540 = if t7587 != 0.0 { 0.0 } else { t17539 };
         t7640 * t17530 + t7582 * t17531 + t17540
@@ -61913,7 +62437,7 @@ fn human_hess_part_19(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t7582 * t17524 + t7668 * t17530
     };
-    let t17549 = -(t7638 * (p[134] * t17548));
+    let t17549 = -(t7638 * (p[142] * t17548));
     let t17557 = if t7695 != 0.0 {
         0.0
     } else {
@@ -62020,7 +62544,7 @@ fn human_hess_part_19(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         -t17615
     };
-    let t17618 = p[134] * (t7276 * t17617);
+    let t17618 = p[142] * (t7276 * t17617);
     let t17619 = if t7226 != 0.0 { t17618 } else { 0.0 };
     let t17620 = if t7237 != 0.0 { 0.0 } else { t17619 };
     let t17621 = t7230 * t17597;
@@ -62034,7 +62558,7 @@ fn human_hess_part_19(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t17626
     };
-    let t17628 = p[134] * (t7277 * t17627);
+    let t17628 = p[142] * (t7277 * t17627);
     let t17629 = if t7226 != 0.0 { t17628 } else { 0.0 };
     let t17630 = if t7237 != 0.0 { 0.0 } else { t17629 };
     let t17631 = t7438 * t17589 + t7287 * t17630 + (t7441 * t17583 + t7257 * t17620);
@@ -62049,7 +62573,7 @@ fn human_hess_part_19(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t7221 * t17626 + t7266 * t17636
     };
-    let t17639 = t7277 * (p[134] * t17638);
+    let t17639 = t7277 * (p[142] * t17638);
     let t17640 = if t7226 != 0.0 { t17639 } else { 0.0 };
     let t17641 = if t7237 != 0.0 { 0.0 } else { t17640 };
     let t17642 = t7441 * t17590 + t7288 * t17620 + t7208 * t17631 + t17641;
@@ -62067,7 +62591,7 @@ fn human_hess_part_19(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t7221 * t17615 + t7307 * t17636
     };
-    let t17653 = -(t7277 * (p[134] * t17652));
+    let t17653 = -(t7277 * (p[142] * t17652));
     let t17654 = if t7226 != 0.0 { t17653 } else { 0.0 };
     let t17655 = if t7237 != 0.0 { 0.0 } else { t17654 };
     let t17656 = t7438 * t17590 + t7288 * t17630 + t7212 * t17631 + t17655;
@@ -62160,7 +62684,7 @@ fn human_hess_part_19(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     };
     let t17710 = t7200 * t17709 - t7332;
     let t17711 = t17710 + (t7324 * t17612 + t7263 * t17705 + t17710) + t7220 * -t17660;
-    out[321] = t17669 + (t17686 + t17687 + p[132] * -t17701 + t17669) - t17711;
+    out[321] = t17669 + (t17686 + t17687 + p[140] * -t17701 + t17669) - t17711;
     let t17712 = t7213 * t17668;
     let t17713 = t7215 * t17683;
     let t17714 = t17713 + (t7503 * t17607 + t7260 * t17674 + t17713);
@@ -62168,7 +62692,7 @@ fn human_hess_part_19(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
         + (t7481 * t17578 + t7250 * t17661);
     let t17716 = t7230 * t17699;
     let t17717 = t17716 + (t12233 + (t7533 * t17597 + t7241 * t17691) + t17716);
-    let t17718 = t17712 + (t17715 + t8959 * t168 + p[132] * -t17717 + t17712);
+    let t17718 = t17712 + (t17715 + t8959 * t168 + p[140] * -t17717 + t17712);
     let t17719 = t7201 * t17709;
     out[322] = t17718 - (t17719 + (t7300 * t17612 + t7263 * t17703 + t17719));
     out[323] = -(t7443 * t17583 + t7257 * t17631 - t17620 + t17685 + t17701);
@@ -62227,7 +62751,7 @@ fn human_hess_part_19(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         -t17759
     };
-    let t17762 = p[134] * (t7276 * t17761);
+    let t17762 = p[142] * (t7276 * t17761);
     let t17763 = if t7226 != 0.0 { t17762 } else { 0.0 };
     let t17764 = if t7237 != 0.0 { 0.0 } else { t17763 };
     let t17765 = t17591 + t7230 * t17742;
@@ -62241,7 +62765,7 @@ fn human_hess_part_19(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t17770
     };
-    let t17772 = p[134] * (t7277 * t17771);
+    let t17772 = p[142] * (t7277 * t17771);
     let t17773 = if t7226 != 0.0 { t17772 } else { 0.0 };
     let t17774 = if t7237 != 0.0 { 0.0 } else { t17773 };
     let t17775 = t7438 * t17735 + t7287 * t17774 + (t7441 * t17730 + t7257 * t17764);
@@ -62256,7 +62780,7 @@ fn human_hess_part_19(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t7221 * t17770 + t7266 * t17780
     };
-    let t17783 = t7277 * (p[134] * t17782);
+    let t17783 = t7277 * (p[142] * t17782);
     let t17784 = if t7226 != 0.0 { t17783 } else { 0.0 };
     let t17785 = if t7237 != 0.0 { 0.0 } else { t17784 };
     let t17786 = t7441 * t17736 + t7288 * t17764 + t7208 * t17775 + t17785;
@@ -62273,7 +62797,7 @@ fn human_hess_part_19(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t7221 * t17759 + t7307 * t17780
     };
-    let t17796 = -(t7277 * (p[134] * t17795));
+    let t17796 = -(t7277 * (p[142] * t17795));
     let t17797 = if t7226 != 0.0 { t17796 } else { 0.0 };
     let t17798 = if t7237 != 0.0 { 0.0 } else { t17797 };
     let t17799 = t7438 * t17736 + t7288 * t17774 + t7212 * t17775 + t17798;
@@ -62361,7 +62885,7 @@ fn human_hess_part_19(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
         t7330 * t17844 + t7329 * (t17754 * t7433)
     };
     let t17847 = t7201 * t17846 - t7332;
-    out[325] = t17809 + (t17825 + t17687 + p[132] * -t17838 + t17809)
+    out[325] = t17809 + (t17825 + t17687 + p[140] * -t17838 + t17809)
         - (t17847 + (t7300 * t17756 + t7263 * t17840 + t17847));
     let t17848 = t7211 * t17822;
     let t17849 = t7443 * t17730 + t7257 * t17775 - t17764
@@ -62396,7 +62920,7 @@ fn human_hess_part_19(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t17867
     };
-    let t17869 = p[134] * (t7277 * t17868);
+    let t17869 = p[142] * (t7277 * t17868);
     let t17870 = if t7226 != 0.0 { t17869 } else { 0.0 };
     let t17871 = if t7237 != 0.0 { 0.0 } else { t17870 };
     let t17872 = t7228 * t17857;
@@ -62406,7 +62930,7 @@ fn human_hess_part_19(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         -t17876
     };
-    let t17879 = p[134] * (t7276 * t17878);
+    let t17879 = p[142] * (t7276 * t17878);
     let t17880 = if t7226 != 0.0 { t17879 } else { 0.0 };
     let t17881 = if t7237 != 0.0 { 0.0 } else { t17880 };
     let t17882 = t7287 * t17871 + t7257 * t17881;
@@ -62419,7 +62943,7 @@ fn human_hess_part_19(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t7221 * t17867 + t7266 * t17883
     };
-    let t17892 = t7277 * (p[134] * t17891);
+    let t17892 = t7277 * (p[142] * t17891);
     let t17895 = if t7219 != 0.0 {
         let t17893 = if t7226 != 0.0 { 0.0 } else { t17892 };
         t7279 * t17883 + t7221 * t17884 + t17893
@@ -62433,7 +62957,7 @@ fn human_hess_part_19(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t7221 * t17876 + t7307 * t17883
     };
-    let t17903 = -(t7277 * (p[134] * t17902));
+    let t17903 = -(t7277 * (p[142] * t17902));
     let t17906 = if t7219 != 0.0 {
         let t17904 = if t7226 != 0.0 { 0.0 } else { t17903 };
         t7311 * t17883 + t7221 * t17896 - t17904
@@ -62513,7 +63037,7 @@ fn human_hess_part_19(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t17946
     };
-    let t17948 = p[134] * (t7277 * t17947);
+    let t17948 = p[142] * (t7277 * t17947);
     let t17949 = if t7226 != 0.0 { t17948 } else { 0.0 };
     let t17950 = if t7237 != 0.0 { 0.0 } else { t17949 };
     let t17951 = t7228 * t17936;
@@ -62523,7 +63047,7 @@ fn human_hess_part_19(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         -t17955
     };
-    let t17958 = p[134] * (t7276 * t17957);
+    let t17958 = p[142] * (t7276 * t17957);
     let t17959 = if t7226 != 0.0 { t17958 } else { 0.0 };
     let t17960 = if t7237 != 0.0 { 0.0 } else { t17959 };
     let t17961 = -t17942;
@@ -62535,7 +63059,7 @@ fn human_hess_part_19(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t7221 * t17946 + t7266 * t17961
     };
-    let t17970 = t7277 * (p[134] * t17969);
+    let t17970 = t7277 * (p[142] * t17969);
     let t17973 = if t7219 != 0.0 {
         let t17971 = if t7226 != 0.0 { 0.0 } else { t17970 };
         t7279 * t17961 + t7221 * t17962 + t17971
@@ -62547,7 +63071,7 @@ fn human_hess_part_19(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t7221 * t17955 + t7307 * t17961
     };
-    let t17980 = -(t7277 * (p[134] * t17979));
+    let t17980 = -(t7277 * (p[142] * t17979));
     let t17988 = if t7334 != 0.0 {
         0.0
     } else {
@@ -62654,7 +63178,7 @@ fn human_hess_part_19(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         -t18046
     };
-    let t18049 = p[134] * (t6915 * t18048);
+    let t18049 = p[142] * (t6915 * t18048);
     let t18050 = if t6865 != 0.0 { t18049 } else { 0.0 };
     let t18051 = if t6876 != 0.0 { 0.0 } else { t18050 };
     let t18052 = t6869 * t18028;
@@ -62668,7 +63192,7 @@ fn human_hess_part_19(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t18057
     };
-    let t18059 = p[134] * (t6916 * t18058);
+    let t18059 = p[142] * (t6916 * t18058);
     let t18060 = if t6865 != 0.0 { t18059 } else { 0.0 };
     let t18061 = if t6876 != 0.0 { 0.0 } else { t18060 };
     let t18062 = t7077 * t18020 + t6926 * t18061 + (t7080 * t18014 + t6896 * t18051);
@@ -62683,7 +63207,7 @@ fn human_hess_part_19(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t6860 * t18057 + t6905 * t18067
     };
-    let t18070 = t6916 * (p[134] * t18069);
+    let t18070 = t6916 * (p[142] * t18069);
     let t18071 = if t6865 != 0.0 { t18070 } else { 0.0 };
     let t18072 = if t6876 != 0.0 { 0.0 } else { t18071 };
     let t18073 = t7080 * t18021 + t6927 * t18051 + t6847 * t18062 + t18072;
@@ -62701,7 +63225,7 @@ fn human_hess_part_19(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t6860 * t18046 + t6946 * t18067
     };
-    let t18084 = -(t6916 * (p[134] * t18083));
+    let t18084 = -(t6916 * (p[142] * t18083));
     let t18085 = if t6865 != 0.0 { t18084 } else { 0.0 };
     let t18086 = if t6876 != 0.0 { 0.0 } else { t18085 };
     let t18087 = t7077 * t18021 + t6927 * t18061 + t6851 * t18062 + t18086;
@@ -62794,7 +63318,7 @@ fn human_hess_part_19(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     };
     let t18141 = t6839 * t18140 - t6971;
     let t18142 = t18141 + (t6963 * t18043 + t6902 * t18136 + t18141) + t6859 * -t18091;
-    out[331] = t18100 + (t18117 + t18118 + p[132] * -t18132 + t18100) - t18142;
+    out[331] = t18100 + (t18117 + t18118 + p[140] * -t18132 + t18100) - t18142;
     let t18143 = t6852 * t18099;
     let t18144 = t6854 * t18114;
     let t18145 = t18144 + (t7142 * t18038 + t6899 * t18105 + t18144);
@@ -62802,7 +63326,7 @@ fn human_hess_part_19(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
         + (t7120 * t18009 + t6889 * t18092);
     let t18147 = t6869 * t18130;
     let t18148 = t18147 + (t12226 + (t7172 * t18028 + t6880 * t18122) + t18147);
-    let t18149 = t18143 + (t18146 + t8945 * t168 + p[132] * -t18148 + t18143);
+    let t18149 = t18143 + (t18146 + t8945 * t168 + p[140] * -t18148 + t18143);
     let t18150 = t6840 * t18140;
     out[332] = t18149 - (t18150 + (t6939 * t18043 + t6902 * t18134 + t18150));
     out[333] = -(t7082 * t18014 + t6896 * t18062 - t18051 + t18116 + t18132);
@@ -62861,7 +63385,7 @@ fn human_hess_part_19(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         -t18190
     };
-    let t18193 = p[134] * (t6915 * t18192);
+    let t18193 = p[142] * (t6915 * t18192);
     let t18194 = if t6865 != 0.0 { t18193 } else { 0.0 };
     let t18195 = if t6876 != 0.0 { 0.0 } else { t18194 };
     let t18196 = t18022 + t6869 * t18173;
@@ -62875,7 +63399,7 @@ fn human_hess_part_19(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t18201
     };
-    let t18203 = p[134] * (t6916 * t18202);
+    let t18203 = p[142] * (t6916 * t18202);
     let t18204 = if t6865 != 0.0 { t18203 } else { 0.0 };
     let t18205 = if t6876 != 0.0 { 0.0 } else { t18204 };
     let t18206 = t7077 * t18166 + t6926 * t18205 + (t7080 * t18161 + t6896 * t18195);
@@ -62890,7 +63414,7 @@ fn human_hess_part_19(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t6860 * t18201 + t6905 * t18211
     };
-    let t18214 = t6916 * (p[134] * t18213);
+    let t18214 = t6916 * (p[142] * t18213);
     let t18215 = if t6865 != 0.0 { t18214 } else { 0.0 };
     let t18216 = if t6876 != 0.0 { 0.0 } else { t18215 };
     let t18217 = t7080 * t18167 + t6927 * t18195 + t6847 * t18206 + t18216;
@@ -62907,7 +63431,7 @@ fn human_hess_part_19(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t6860 * t18190 + t6946 * t18211
     };
-    let t18227 = -(t6916 * (p[134] * t18226));
+    let t18227 = -(t6916 * (p[142] * t18226));
     let t18228 = if t6865 != 0.0 { t18227 } else { 0.0 };
     let t18229 = if t6876 != 0.0 { 0.0 } else { t18228 };
     let t18230 = t7077 * t18167 + t6927 * t18205 + t6851 * t18206 + t18229;
@@ -62995,7 +63519,7 @@ fn human_hess_part_19(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
         t6969 * t18275 + t6968 * (t18185 * t7072)
     };
     let t18278 = t6840 * t18277 - t6971;
-    out[335] = t18240 + (t18256 + t18118 + p[132] * -t18269 + t18240)
+    out[335] = t18240 + (t18256 + t18118 + p[140] * -t18269 + t18240)
         - (t18278 + (t6939 * t18187 + t6902 * t18271 + t18278));
     let t18279 = t6850 * t18253;
     let t18280 = t7082 * t18161 + t6896 * t18206 - t18195
@@ -63030,7 +63554,7 @@ fn human_hess_part_19(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t18298
     };
-    let t18300 = p[134] * (t6916 * t18299);
+    let t18300 = p[142] * (t6916 * t18299);
     let t18301 = if t6865 != 0.0 { t18300 } else { 0.0 };
     let t18302 = if t6876 != 0.0 { 0.0 } else { t18301 };
     let t18303 = t6867 * t18288;
@@ -63040,7 +63564,7 @@ fn human_hess_part_19(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         -t18307
     };
-    let t18310 = p[134] * (t6915 * t18309);
+    let t18310 = p[142] * (t6915 * t18309);
     let t18311 = if t6865 != 0.0 { t18310 } else { 0.0 };
     let t18312 = if t6876 != 0.0 { 0.0 } else { t18311 };
     let t18313 = t6926 * t18302 + t6896 * t18312;
@@ -63053,7 +63577,7 @@ fn human_hess_part_19(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t6860 * t18298 + t6905 * t18314
     };
-    let t18323 = t6916 * (p[134] * t18322);
+    let t18323 = t6916 * (p[142] * t18322);
     let t18326 = if t6858 != 0.0 {
         let t18324 = if t6865 != 0.0 { 0.0 } else { t18323 };
         t6918 * t18314 + t6860 * t18315 + t18324
@@ -63067,7 +63591,7 @@ fn human_hess_part_19(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t6860 * t18307 + t6946 * t18314
     };
-    let t18334 = -(t6916 * (p[134] * t18333));
+    let t18334 = -(t6916 * (p[142] * t18333));
     let t18337 = if t6858 != 0.0 {
         let t18335 = if t6865 != 0.0 { 0.0 } else { t18334 };
         t6950 * t18314 + t6860 * t18327 - t18335
@@ -63147,7 +63671,7 @@ fn human_hess_part_19(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t18377
     };
-    let t18379 = p[134] * (t6916 * t18378);
+    let t18379 = p[142] * (t6916 * t18378);
     let t18380 = if t6865 != 0.0 { t18379 } else { 0.0 };
     let t18381 = if t6876 != 0.0 { 0.0 } else { t18380 };
     let t18382 = t6867 * t18367;
@@ -63157,7 +63681,7 @@ fn human_hess_part_19(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         -t18386
     };
-    let t18389 = p[134] * (t6915 * t18388);
+    let t18389 = p[142] * (t6915 * t18388);
     let t18390 = if t6865 != 0.0 { t18389 } else { 0.0 };
     let t18391 = if t6876 != 0.0 { 0.0 } else { t18390 };
     let t18392 = -t18373;
@@ -63169,7 +63693,7 @@ fn human_hess_part_19(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t6860 * t18377 + t6905 * t18392
     };
-    let t18401 = t6916 * (p[134] * t18400);
+    let t18401 = t6916 * (p[142] * t18400);
     let t18404 = if t6858 != 0.0 {
         let t18402 = if t6865 != 0.0 { 0.0 } else { t18401 };
         t6918 * t18392 + t6860 * t18393 + t18402
@@ -63181,7 +63705,7 @@ fn human_hess_part_19(x: &[f64], p: &[f64], w: &mut [f64; 2040], out: &mut [f64]
     } else {
         t6860 * t18386 + t6946 * t18392
     };
-    let t18411 = -(t6916 * (p[134] * t18410));
+    let t18411 = -(t6916 * (p[142] * t18410));
     let t18419 = if t6973 != 0.0 {
         0.0
     } else {
@@ -63376,7 +63900,7 @@ pub static HUMAN_ROW_NAMES: [&str; 55usize] = [
     "ORCA vs other human 4 case region (cut-off circle)",
     "ORCA vs other human 4 case region (leg side)",
 ];
-/// `bounds_eval`: `x: [f64; 0]`, `p: [f64; 2867]` -> `out: [f64; 2510]` (4622 DAG nodes).
+/// `bounds_eval`: `x: [f64; 0]`, `p: [f64; 2875]` -> `out: [f64; 2510]` (4622 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -63389,7 +63913,7 @@ pub static HUMAN_ROW_NAMES: [&str; 55usize] = [
 )]
 pub fn bounds_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.is_empty() && p.len() == 2867 && out.len() == 2510,
+        x.is_empty() && p.len() == 2875 && out.len() == 2510,
         "bounds_eval: wrong slice lengths"
     );
     let mut w = [0.0f64; 1];
@@ -63725,23 +64249,23 @@ fn bounds_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     out[1252] = -2e19;
     out[1253] = -2e19;
     out[1254] = -2e19;
-    out[31] = p[126];
-    out[184] = p[126];
-    out[337] = p[126];
-    out[490] = p[126];
-    out[643] = p[126];
-    out[796] = p[126];
-    out[949] = p[126];
-    out[1102] = p[126];
-    out[1287] = p[128];
-    out[1440] = p[128];
-    out[1593] = p[128];
-    out[1746] = p[128];
-    out[1899] = p[128];
-    out[2052] = p[128];
-    out[2205] = p[128];
-    out[2358] = p[128];
-    let t0 = -p[128];
+    out[31] = p[134];
+    out[184] = p[134];
+    out[337] = p[134];
+    out[490] = p[134];
+    out[643] = p[134];
+    out[796] = p[134];
+    out[949] = p[134];
+    out[1102] = p[134];
+    out[1287] = p[136];
+    out[1440] = p[136];
+    out[1593] = p[136];
+    out[1746] = p[136];
+    out[1899] = p[136];
+    out[2052] = p[136];
+    out[2205] = p[136];
+    out[2358] = p[136];
+    let t0 = -p[136];
     out[32] = t0;
     out[185] = t0;
     out[338] = t0;
@@ -63750,7 +64274,7 @@ fn bounds_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     out[797] = t0;
     out[950] = t0;
     out[1103] = t0;
-    let t1 = p[146] * p[203] * (1.0 - p[204]);
+    let t1 = p[154] * p[211] * (1.0 - p[212]);
     out[135] = 0.0;
     out[136] = 0.0;
     out[137] = 0.0;
@@ -63896,123 +64420,123 @@ fn bounds_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     out[1222] = 0.0;
     out[1223] = 0.0;
     out[34] = if t1 != 0.0 { -2e19 } else { 0.0 };
-    let t2 = p[146] * p[205] * (1.0 - p[206]);
+    let t2 = p[154] * p[213] * (1.0 - p[214]);
     out[35] = if t2 != 0.0 { -2e19 } else { 0.0 };
-    let t3 = p[146] * p[207] * (1.0 - p[208]);
+    let t3 = p[154] * p[215] * (1.0 - p[216]);
     out[36] = if t3 != 0.0 { -2e19 } else { 0.0 };
-    let t4 = p[146] * p[209] * (1.0 - p[210]);
+    let t4 = p[154] * p[217] * (1.0 - p[218]);
     out[37] = if t4 != 0.0 { -2e19 } else { 0.0 };
-    let t5 = p[146] * p[211] * (1.0 - p[212]);
+    let t5 = p[154] * p[219] * (1.0 - p[220]);
     out[38] = if t5 != 0.0 { -2e19 } else { 0.0 };
-    let t6 = p[146] * p[213] * (1.0 - p[214]);
+    let t6 = p[154] * p[221] * (1.0 - p[222]);
     out[39] = if t6 != 0.0 { -2e19 } else { 0.0 };
-    let t7 = p[146] * p[215] * (1.0 - p[216]);
+    let t7 = p[154] * p[223] * (1.0 - p[224]);
     out[40] = if t7 != 0.0 { -2e19 } else { 0.0 };
-    let t8 = p[146] * p[217] * (1.0 - p[218]);
+    let t8 = p[154] * p[225] * (1.0 - p[226]);
     out[41] = if t8 != 0.0 { -2e19 } else { 0.0 };
-    let t9 = p[146] * p[219] * (1.0 - p[220]);
+    let t9 = p[154] * p[227] * (1.0 - p[228]);
     out[42] = if t9 != 0.0 { -2e19 } else { 0.0 };
-    let t10 = p[146] * p[221] * (1.0 - p[222]);
+    let t10 = p[154] * p[229] * (1.0 - p[230]);
     out[43] = if t10 != 0.0 { -2e19 } else { 0.0 };
-    let t11 = p[146] * p[223] * (1.0 - p[224]);
+    let t11 = p[154] * p[231] * (1.0 - p[232]);
     out[44] = if t11 != 0.0 { -2e19 } else { 0.0 };
-    let t12 = p[146] * p[225] * (1.0 - p[226]);
+    let t12 = p[154] * p[233] * (1.0 - p[234]);
     out[45] = if t12 != 0.0 { -2e19 } else { 0.0 };
-    let t13 = p[146] * p[227] * (1.0 - p[228]);
+    let t13 = p[154] * p[235] * (1.0 - p[236]);
     out[46] = if t13 != 0.0 { -2e19 } else { 0.0 };
-    let t14 = p[146] * p[229] * (1.0 - p[230]);
+    let t14 = p[154] * p[237] * (1.0 - p[238]);
     out[47] = if t14 != 0.0 { -2e19 } else { 0.0 };
-    let t15 = p[146] * p[231] * (1.0 - p[232]);
+    let t15 = p[154] * p[239] * (1.0 - p[240]);
     out[48] = if t15 != 0.0 { -2e19 } else { 0.0 };
-    let t16 = p[146] * p[233] * (1.0 - p[234]);
+    let t16 = p[154] * p[241] * (1.0 - p[242]);
     out[49] = if t16 != 0.0 { -2e19 } else { 0.0 };
-    let t17 = p[146] * p[259] * (1.0 - p[260]);
+    let t17 = p[154] * p[267] * (1.0 - p[268]);
     out[51] = if t17 != 0.0 { -2e19 } else { 0.0 };
-    let t18 = p[146] * p[261] * (1.0 - p[262]);
+    let t18 = p[154] * p[269] * (1.0 - p[270]);
     out[52] = if t18 != 0.0 { -2e19 } else { 0.0 };
-    let t19 = p[146] * p[263] * (1.0 - p[264]);
+    let t19 = p[154] * p[271] * (1.0 - p[272]);
     out[53] = if t19 != 0.0 { -2e19 } else { 0.0 };
-    let t20 = p[146] * p[265] * (1.0 - p[266]);
+    let t20 = p[154] * p[273] * (1.0 - p[274]);
     out[54] = if t20 != 0.0 { -2e19 } else { 0.0 };
-    let t21 = p[146] * p[267] * (1.0 - p[268]);
+    let t21 = p[154] * p[275] * (1.0 - p[276]);
     out[55] = if t21 != 0.0 { -2e19 } else { 0.0 };
-    let t22 = p[146] * p[269] * (1.0 - p[270]);
+    let t22 = p[154] * p[277] * (1.0 - p[278]);
     out[56] = if t22 != 0.0 { -2e19 } else { 0.0 };
-    let t23 = p[146] * p[271] * (1.0 - p[272]);
+    let t23 = p[154] * p[279] * (1.0 - p[280]);
     out[57] = if t23 != 0.0 { -2e19 } else { 0.0 };
-    let t24 = p[146] * p[273] * (1.0 - p[274]);
+    let t24 = p[154] * p[281] * (1.0 - p[282]);
     out[58] = if t24 != 0.0 { -2e19 } else { 0.0 };
-    let t25 = p[146] * p[275] * (1.0 - p[276]);
+    let t25 = p[154] * p[283] * (1.0 - p[284]);
     out[59] = if t25 != 0.0 { -2e19 } else { 0.0 };
-    let t26 = p[146] * p[277] * (1.0 - p[278]);
+    let t26 = p[154] * p[285] * (1.0 - p[286]);
     out[60] = if t26 != 0.0 { -2e19 } else { 0.0 };
-    let t27 = p[146] * p[279] * (1.0 - p[280]);
+    let t27 = p[154] * p[287] * (1.0 - p[288]);
     out[61] = if t27 != 0.0 { -2e19 } else { 0.0 };
-    let t28 = p[146] * p[281] * (1.0 - p[282]);
+    let t28 = p[154] * p[289] * (1.0 - p[290]);
     out[62] = if t28 != 0.0 { -2e19 } else { 0.0 };
-    let t29 = p[146] * p[283] * (1.0 - p[284]);
+    let t29 = p[154] * p[291] * (1.0 - p[292]);
     out[63] = if t29 != 0.0 { -2e19 } else { 0.0 };
-    let t30 = p[146] * p[285] * (1.0 - p[286]);
+    let t30 = p[154] * p[293] * (1.0 - p[294]);
     out[64] = if t30 != 0.0 { -2e19 } else { 0.0 };
-    let t31 = p[146] * p[287] * (1.0 - p[288]);
+    let t31 = p[154] * p[295] * (1.0 - p[296]);
     out[65] = if t31 != 0.0 { -2e19 } else { 0.0 };
-    let t32 = p[146] * p[289] * (1.0 - p[290]);
+    let t32 = p[154] * p[297] * (1.0 - p[298]);
     out[66] = if t32 != 0.0 { -2e19 } else { 0.0 };
-    let t33 = p[146] * p[315] * (1.0 - p[316]);
+    let t33 = p[154] * p[323] * (1.0 - p[324]);
     out[68] = if t33 != 0.0 { -2e19 } else { 0.0 };
-    let t34 = p[146] * p[317] * (1.0 - p[318]);
+    let t34 = p[154] * p[325] * (1.0 - p[326]);
     out[69] = if t34 != 0.0 { -2e19 } else { 0.0 };
-    let t35 = p[146] * p[319] * (1.0 - p[320]);
+    let t35 = p[154] * p[327] * (1.0 - p[328]);
     out[70] = if t35 != 0.0 { -2e19 } else { 0.0 };
-    let t36 = p[146] * p[321] * (1.0 - p[322]);
+    let t36 = p[154] * p[329] * (1.0 - p[330]);
     out[71] = if t36 != 0.0 { -2e19 } else { 0.0 };
-    let t37 = p[146] * p[323] * (1.0 - p[324]);
+    let t37 = p[154] * p[331] * (1.0 - p[332]);
     out[72] = if t37 != 0.0 { -2e19 } else { 0.0 };
-    let t38 = p[146] * p[325] * (1.0 - p[326]);
+    let t38 = p[154] * p[333] * (1.0 - p[334]);
     out[73] = if t38 != 0.0 { -2e19 } else { 0.0 };
-    let t39 = p[146] * p[327] * (1.0 - p[328]);
+    let t39 = p[154] * p[335] * (1.0 - p[336]);
     out[74] = if t39 != 0.0 { -2e19 } else { 0.0 };
-    let t40 = p[146] * p[329] * (1.0 - p[330]);
+    let t40 = p[154] * p[337] * (1.0 - p[338]);
     out[75] = if t40 != 0.0 { -2e19 } else { 0.0 };
-    let t41 = p[146] * p[331] * (1.0 - p[332]);
+    let t41 = p[154] * p[339] * (1.0 - p[340]);
     out[76] = if t41 != 0.0 { -2e19 } else { 0.0 };
-    let t42 = p[146] * p[333] * (1.0 - p[334]);
+    let t42 = p[154] * p[341] * (1.0 - p[342]);
     out[77] = if t42 != 0.0 { -2e19 } else { 0.0 };
-    let t43 = p[146] * p[335] * (1.0 - p[336]);
+    let t43 = p[154] * p[343] * (1.0 - p[344]);
     out[78] = if t43 != 0.0 { -2e19 } else { 0.0 };
-    let t44 = p[146] * p[337] * (1.0 - p[338]);
+    let t44 = p[154] * p[345] * (1.0 - p[346]);
     out[79] = if t44 != 0.0 { -2e19 } else { 0.0 };
-    let t45 = p[146] * p[339] * (1.0 - p[340]);
+    let t45 = p[154] * p[347] * (1.0 - p[348]);
     out[80] = if t45 != 0.0 { -2e19 } else { 0.0 };
-    let t46 = p[146] * p[341] * (1.0 - p[342]);
+    let t46 = p[154] * p[349] * (1.0 - p[350]);
     out[81] = if t46 != 0.0 { -2e19 } else { 0.0 };
-    let t47 = p[146] * p[343] * (1.0 - p[344]);
+    let t47 = p[154] * p[351] * (1.0 - p[352]);
     out[82] = if t47 != 0.0 { -2e19 } else { 0.0 };
-    let t48 = p[146] * p[345] * (1.0 - p[346]);
+    let t48 = p[154] * p[353] * (1.0 - p[354]);
     out[83] = if t48 != 0.0 { -2e19 } else { 0.0 };
-    let t49 = p[146] * p[371] * (1.0 - p[372]);
+    let t49 = p[154] * p[379] * (1.0 - p[380]);
     out[85] = if t49 != 0.0 { -2e19 } else { 0.0 };
-    let t50 = p[146] * p[373] * (1.0 - p[374]);
+    let t50 = p[154] * p[381] * (1.0 - p[382]);
     out[86] = if t50 != 0.0 { -2e19 } else { 0.0 };
-    let t51 = p[146] * p[375] * (1.0 - p[376]);
+    let t51 = p[154] * p[383] * (1.0 - p[384]);
     out[87] = if t51 != 0.0 { -2e19 } else { 0.0 };
-    let t52 = p[146] * p[377] * (1.0 - p[378]);
+    let t52 = p[154] * p[385] * (1.0 - p[386]);
     out[88] = if t52 != 0.0 { -2e19 } else { 0.0 };
-    let t53 = p[146] * p[379] * (1.0 - p[380]);
+    let t53 = p[154] * p[387] * (1.0 - p[388]);
     out[89] = if t53 != 0.0 { -2e19 } else { 0.0 };
-    let t54 = p[146] * p[381] * (1.0 - p[382]);
+    let t54 = p[154] * p[389] * (1.0 - p[390]);
     out[90] = if t54 != 0.0 { -2e19 } else { 0.0 };
-    let t55 = p[146] * p[383] * (1.0 - p[384]);
+    let t55 = p[154] * p[391] * (1.0 - p[392]);
     out[91] = if t55 != 0.0 { -2e19 } else { 0.0 };
-    let t56 = p[146] * p[385] * (1.0 - p[386]);
+    let t56 = p[154] * p[393] * (1.0 - p[394]);
     out[92] = if t56 != 0.0 { -2e19 } else { 0.0 };
-    let t57 = p[146] * p[387] * (1.0 - p[388]);
+    let t57 = p[154] * p[395] * (1.0 - p[396]);
     out[93] = if t57 != 0.0 { -2e19 } else { 0.0 };
-    let t58 = p[146] * p[389] * (1.0 - p[390]);
+    let t58 = p[154] * p[397] * (1.0 - p[398]);
     out[94] = if t58 != 0.0 { -2e19 } else { 0.0 };
-    let t59 = p[146] * p[391] * (1.0 - p[392]);
+    let t59 = p[154] * p[399] * (1.0 - p[400]);
     out[95] = if t59 != 0.0 { -2e19 } else { 0.0 };
-    let t60 = p[146] * p[393] * (1.0 - p[394]);
+    let t60 = p[154] * p[401] * (1.0 - p[402]);
     out[96] = if t60 != 0.0 { -2e19 } else { 0.0 };
 }
 /// Part 1 of [`bounds_eval`] (its statements 600..1200).
@@ -64029,79 +64553,79 @@ fn bounds_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 fn bounds_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
-    let t61 = p[146] * p[395] * (1.0 - p[396]);
+    let t61 = p[154] * p[403] * (1.0 - p[404]);
     out[97] = if t61 != 0.0 { -2e19 } else { 0.0 };
-    let t62 = p[146] * p[397] * (1.0 - p[398]);
+    let t62 = p[154] * p[405] * (1.0 - p[406]);
     out[98] = if t62 != 0.0 { -2e19 } else { 0.0 };
-    let t63 = p[146] * p[399] * (1.0 - p[400]);
+    let t63 = p[154] * p[407] * (1.0 - p[408]);
     out[99] = if t63 != 0.0 { -2e19 } else { 0.0 };
-    let t64 = p[146] * p[401] * (1.0 - p[402]);
+    let t64 = p[154] * p[409] * (1.0 - p[410]);
     out[100] = if t64 != 0.0 { -2e19 } else { 0.0 };
-    let t65 = p[146] * p[427] * (1.0 - p[428]);
+    let t65 = p[154] * p[435] * (1.0 - p[436]);
     out[102] = if t65 != 0.0 { -2e19 } else { 0.0 };
-    let t66 = p[146] * p[429] * (1.0 - p[430]);
+    let t66 = p[154] * p[437] * (1.0 - p[438]);
     out[103] = if t66 != 0.0 { -2e19 } else { 0.0 };
-    let t67 = p[146] * p[431] * (1.0 - p[432]);
+    let t67 = p[154] * p[439] * (1.0 - p[440]);
     out[104] = if t67 != 0.0 { -2e19 } else { 0.0 };
-    let t68 = p[146] * p[433] * (1.0 - p[434]);
+    let t68 = p[154] * p[441] * (1.0 - p[442]);
     out[105] = if t68 != 0.0 { -2e19 } else { 0.0 };
-    let t69 = p[146] * p[435] * (1.0 - p[436]);
+    let t69 = p[154] * p[443] * (1.0 - p[444]);
     out[106] = if t69 != 0.0 { -2e19 } else { 0.0 };
-    let t70 = p[146] * p[437] * (1.0 - p[438]);
+    let t70 = p[154] * p[445] * (1.0 - p[446]);
     out[107] = if t70 != 0.0 { -2e19 } else { 0.0 };
-    let t71 = p[146] * p[439] * (1.0 - p[440]);
+    let t71 = p[154] * p[447] * (1.0 - p[448]);
     out[108] = if t71 != 0.0 { -2e19 } else { 0.0 };
-    let t72 = p[146] * p[441] * (1.0 - p[442]);
+    let t72 = p[154] * p[449] * (1.0 - p[450]);
     out[109] = if t72 != 0.0 { -2e19 } else { 0.0 };
-    let t73 = p[146] * p[443] * (1.0 - p[444]);
+    let t73 = p[154] * p[451] * (1.0 - p[452]);
     out[110] = if t73 != 0.0 { -2e19 } else { 0.0 };
-    let t74 = p[146] * p[445] * (1.0 - p[446]);
+    let t74 = p[154] * p[453] * (1.0 - p[454]);
     out[111] = if t74 != 0.0 { -2e19 } else { 0.0 };
-    let t75 = p[146] * p[447] * (1.0 - p[448]);
+    let t75 = p[154] * p[455] * (1.0 - p[456]);
     out[112] = if t75 != 0.0 { -2e19 } else { 0.0 };
-    let t76 = p[146] * p[449] * (1.0 - p[450]);
+    let t76 = p[154] * p[457] * (1.0 - p[458]);
     out[113] = if t76 != 0.0 { -2e19 } else { 0.0 };
-    let t77 = p[146] * p[451] * (1.0 - p[452]);
+    let t77 = p[154] * p[459] * (1.0 - p[460]);
     out[114] = if t77 != 0.0 { -2e19 } else { 0.0 };
-    let t78 = p[146] * p[453] * (1.0 - p[454]);
+    let t78 = p[154] * p[461] * (1.0 - p[462]);
     out[115] = if t78 != 0.0 { -2e19 } else { 0.0 };
-    let t79 = p[146] * p[455] * (1.0 - p[456]);
+    let t79 = p[154] * p[463] * (1.0 - p[464]);
     out[116] = if t79 != 0.0 { -2e19 } else { 0.0 };
-    let t80 = p[146] * p[457] * (1.0 - p[458]);
+    let t80 = p[154] * p[465] * (1.0 - p[466]);
     out[117] = if t80 != 0.0 { -2e19 } else { 0.0 };
-    let t81 = p[146] * p[483] * (1.0 - p[484]);
+    let t81 = p[154] * p[491] * (1.0 - p[492]);
     out[119] = if t81 != 0.0 { -2e19 } else { 0.0 };
-    let t82 = p[146] * p[485] * (1.0 - p[486]);
+    let t82 = p[154] * p[493] * (1.0 - p[494]);
     out[120] = if t82 != 0.0 { -2e19 } else { 0.0 };
-    let t83 = p[146] * p[487] * (1.0 - p[488]);
+    let t83 = p[154] * p[495] * (1.0 - p[496]);
     out[121] = if t83 != 0.0 { -2e19 } else { 0.0 };
-    let t84 = p[146] * p[489] * (1.0 - p[490]);
+    let t84 = p[154] * p[497] * (1.0 - p[498]);
     out[122] = if t84 != 0.0 { -2e19 } else { 0.0 };
-    let t85 = p[146] * p[491] * (1.0 - p[492]);
+    let t85 = p[154] * p[499] * (1.0 - p[500]);
     out[123] = if t85 != 0.0 { -2e19 } else { 0.0 };
-    let t86 = p[146] * p[493] * (1.0 - p[494]);
+    let t86 = p[154] * p[501] * (1.0 - p[502]);
     out[124] = if t86 != 0.0 { -2e19 } else { 0.0 };
-    let t87 = p[146] * p[495] * (1.0 - p[496]);
+    let t87 = p[154] * p[503] * (1.0 - p[504]);
     out[125] = if t87 != 0.0 { -2e19 } else { 0.0 };
-    let t88 = p[146] * p[497] * (1.0 - p[498]);
+    let t88 = p[154] * p[505] * (1.0 - p[506]);
     out[126] = if t88 != 0.0 { -2e19 } else { 0.0 };
-    let t89 = p[146] * p[499] * (1.0 - p[500]);
+    let t89 = p[154] * p[507] * (1.0 - p[508]);
     out[127] = if t89 != 0.0 { -2e19 } else { 0.0 };
-    let t90 = p[146] * p[501] * (1.0 - p[502]);
+    let t90 = p[154] * p[509] * (1.0 - p[510]);
     out[128] = if t90 != 0.0 { -2e19 } else { 0.0 };
-    let t91 = p[146] * p[503] * (1.0 - p[504]);
+    let t91 = p[154] * p[511] * (1.0 - p[512]);
     out[129] = if t91 != 0.0 { -2e19 } else { 0.0 };
-    let t92 = p[146] * p[505] * (1.0 - p[506]);
+    let t92 = p[154] * p[513] * (1.0 - p[514]);
     out[130] = if t92 != 0.0 { -2e19 } else { 0.0 };
-    let t93 = p[146] * p[507] * (1.0 - p[508]);
+    let t93 = p[154] * p[515] * (1.0 - p[516]);
     out[131] = if t93 != 0.0 { -2e19 } else { 0.0 };
-    let t94 = p[146] * p[509] * (1.0 - p[510]);
+    let t94 = p[154] * p[517] * (1.0 - p[518]);
     out[132] = if t94 != 0.0 { -2e19 } else { 0.0 };
-    let t95 = p[146] * p[511] * (1.0 - p[512]);
+    let t95 = p[154] * p[519] * (1.0 - p[520]);
     out[133] = if t95 != 0.0 { -2e19 } else { 0.0 };
-    let t96 = p[146] * p[513] * (1.0 - p[514]);
+    let t96 = p[154] * p[521] * (1.0 - p[522]);
     out[134] = if t96 != 0.0 { -2e19 } else { 0.0 };
-    let t97 = -p[130];
+    let t97 = -p[138];
     out[158] = t97;
     out[311] = t97;
     out[464] = t97;
@@ -64110,15 +64634,15 @@ fn bounds_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     out[923] = t97;
     out[1076] = t97;
     out[1229] = t97;
-    out[1414] = p[131];
-    out[1567] = p[131];
-    out[1720] = p[131];
-    out[1873] = p[131];
-    out[2026] = p[131];
-    out[2179] = p[131];
-    out[2332] = p[131];
-    out[2485] = p[131];
-    let t98 = -p[131];
+    out[1414] = p[139];
+    out[1567] = p[139];
+    out[1720] = p[139];
+    out[1873] = p[139];
+    out[2026] = p[139];
+    out[2179] = p[139];
+    out[2332] = p[139];
+    out[2485] = p[139];
+    let t98 = -p[139];
     out[159] = t98;
     out[312] = t98;
     out[465] = t98;
@@ -64127,507 +64651,507 @@ fn bounds_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     out[924] = t98;
     out[1077] = t98;
     out[1230] = t98;
-    let t99 = p[146] * p[539] * (1.0 - p[540]);
+    let t99 = p[154] * p[547] * (1.0 - p[548]);
     out[187] = if t99 != 0.0 { -2e19 } else { 0.0 };
-    let t100 = p[146] * p[541] * (1.0 - p[542]);
+    let t100 = p[154] * p[549] * (1.0 - p[550]);
     out[188] = if t100 != 0.0 { -2e19 } else { 0.0 };
-    let t101 = p[146] * p[543] * (1.0 - p[544]);
+    let t101 = p[154] * p[551] * (1.0 - p[552]);
     out[189] = if t101 != 0.0 { -2e19 } else { 0.0 };
-    let t102 = p[146] * p[545] * (1.0 - p[546]);
+    let t102 = p[154] * p[553] * (1.0 - p[554]);
     out[190] = if t102 != 0.0 { -2e19 } else { 0.0 };
-    let t103 = p[146] * p[547] * (1.0 - p[548]);
+    let t103 = p[154] * p[555] * (1.0 - p[556]);
     out[191] = if t103 != 0.0 { -2e19 } else { 0.0 };
-    let t104 = p[146] * p[549] * (1.0 - p[550]);
+    let t104 = p[154] * p[557] * (1.0 - p[558]);
     out[192] = if t104 != 0.0 { -2e19 } else { 0.0 };
-    let t105 = p[146] * p[551] * (1.0 - p[552]);
+    let t105 = p[154] * p[559] * (1.0 - p[560]);
     out[193] = if t105 != 0.0 { -2e19 } else { 0.0 };
-    let t106 = p[146] * p[553] * (1.0 - p[554]);
+    let t106 = p[154] * p[561] * (1.0 - p[562]);
     out[194] = if t106 != 0.0 { -2e19 } else { 0.0 };
-    let t107 = p[146] * p[555] * (1.0 - p[556]);
+    let t107 = p[154] * p[563] * (1.0 - p[564]);
     out[195] = if t107 != 0.0 { -2e19 } else { 0.0 };
-    let t108 = p[146] * p[557] * (1.0 - p[558]);
+    let t108 = p[154] * p[565] * (1.0 - p[566]);
     out[196] = if t108 != 0.0 { -2e19 } else { 0.0 };
-    let t109 = p[146] * p[559] * (1.0 - p[560]);
+    let t109 = p[154] * p[567] * (1.0 - p[568]);
     out[197] = if t109 != 0.0 { -2e19 } else { 0.0 };
-    let t110 = p[146] * p[561] * (1.0 - p[562]);
+    let t110 = p[154] * p[569] * (1.0 - p[570]);
     out[198] = if t110 != 0.0 { -2e19 } else { 0.0 };
-    let t111 = p[146] * p[563] * (1.0 - p[564]);
+    let t111 = p[154] * p[571] * (1.0 - p[572]);
     out[199] = if t111 != 0.0 { -2e19 } else { 0.0 };
-    let t112 = p[146] * p[565] * (1.0 - p[566]);
+    let t112 = p[154] * p[573] * (1.0 - p[574]);
     out[200] = if t112 != 0.0 { -2e19 } else { 0.0 };
-    let t113 = p[146] * p[567] * (1.0 - p[568]);
+    let t113 = p[154] * p[575] * (1.0 - p[576]);
     out[201] = if t113 != 0.0 { -2e19 } else { 0.0 };
-    let t114 = p[146] * p[569] * (1.0 - p[570]);
+    let t114 = p[154] * p[577] * (1.0 - p[578]);
     out[202] = if t114 != 0.0 { -2e19 } else { 0.0 };
-    let t115 = p[146] * p[595] * (1.0 - p[596]);
+    let t115 = p[154] * p[603] * (1.0 - p[604]);
     out[204] = if t115 != 0.0 { -2e19 } else { 0.0 };
-    let t116 = p[146] * p[597] * (1.0 - p[598]);
+    let t116 = p[154] * p[605] * (1.0 - p[606]);
     out[205] = if t116 != 0.0 { -2e19 } else { 0.0 };
-    let t117 = p[146] * p[599] * (1.0 - p[600]);
+    let t117 = p[154] * p[607] * (1.0 - p[608]);
     out[206] = if t117 != 0.0 { -2e19 } else { 0.0 };
-    let t118 = p[146] * p[601] * (1.0 - p[602]);
+    let t118 = p[154] * p[609] * (1.0 - p[610]);
     out[207] = if t118 != 0.0 { -2e19 } else { 0.0 };
-    let t119 = p[146] * p[603] * (1.0 - p[604]);
+    let t119 = p[154] * p[611] * (1.0 - p[612]);
     out[208] = if t119 != 0.0 { -2e19 } else { 0.0 };
-    let t120 = p[146] * p[605] * (1.0 - p[606]);
+    let t120 = p[154] * p[613] * (1.0 - p[614]);
     out[209] = if t120 != 0.0 { -2e19 } else { 0.0 };
-    let t121 = p[146] * p[607] * (1.0 - p[608]);
+    let t121 = p[154] * p[615] * (1.0 - p[616]);
     out[210] = if t121 != 0.0 { -2e19 } else { 0.0 };
-    let t122 = p[146] * p[609] * (1.0 - p[610]);
+    let t122 = p[154] * p[617] * (1.0 - p[618]);
     out[211] = if t122 != 0.0 { -2e19 } else { 0.0 };
-    let t123 = p[146] * p[611] * (1.0 - p[612]);
+    let t123 = p[154] * p[619] * (1.0 - p[620]);
     out[212] = if t123 != 0.0 { -2e19 } else { 0.0 };
-    let t124 = p[146] * p[613] * (1.0 - p[614]);
+    let t124 = p[154] * p[621] * (1.0 - p[622]);
     out[213] = if t124 != 0.0 { -2e19 } else { 0.0 };
-    let t125 = p[146] * p[615] * (1.0 - p[616]);
+    let t125 = p[154] * p[623] * (1.0 - p[624]);
     out[214] = if t125 != 0.0 { -2e19 } else { 0.0 };
-    let t126 = p[146] * p[617] * (1.0 - p[618]);
+    let t126 = p[154] * p[625] * (1.0 - p[626]);
     out[215] = if t126 != 0.0 { -2e19 } else { 0.0 };
-    let t127 = p[146] * p[619] * (1.0 - p[620]);
+    let t127 = p[154] * p[627] * (1.0 - p[628]);
     out[216] = if t127 != 0.0 { -2e19 } else { 0.0 };
-    let t128 = p[146] * p[621] * (1.0 - p[622]);
+    let t128 = p[154] * p[629] * (1.0 - p[630]);
     out[217] = if t128 != 0.0 { -2e19 } else { 0.0 };
-    let t129 = p[146] * p[623] * (1.0 - p[624]);
+    let t129 = p[154] * p[631] * (1.0 - p[632]);
     out[218] = if t129 != 0.0 { -2e19 } else { 0.0 };
-    let t130 = p[146] * p[625] * (1.0 - p[626]);
+    let t130 = p[154] * p[633] * (1.0 - p[634]);
     out[219] = if t130 != 0.0 { -2e19 } else { 0.0 };
-    let t131 = p[146] * p[651] * (1.0 - p[652]);
+    let t131 = p[154] * p[659] * (1.0 - p[660]);
     out[221] = if t131 != 0.0 { -2e19 } else { 0.0 };
-    let t132 = p[146] * p[653] * (1.0 - p[654]);
+    let t132 = p[154] * p[661] * (1.0 - p[662]);
     out[222] = if t132 != 0.0 { -2e19 } else { 0.0 };
-    let t133 = p[146] * p[655] * (1.0 - p[656]);
+    let t133 = p[154] * p[663] * (1.0 - p[664]);
     out[223] = if t133 != 0.0 { -2e19 } else { 0.0 };
-    let t134 = p[146] * p[657] * (1.0 - p[658]);
+    let t134 = p[154] * p[665] * (1.0 - p[666]);
     out[224] = if t134 != 0.0 { -2e19 } else { 0.0 };
-    let t135 = p[146] * p[659] * (1.0 - p[660]);
+    let t135 = p[154] * p[667] * (1.0 - p[668]);
     out[225] = if t135 != 0.0 { -2e19 } else { 0.0 };
-    let t136 = p[146] * p[661] * (1.0 - p[662]);
+    let t136 = p[154] * p[669] * (1.0 - p[670]);
     out[226] = if t136 != 0.0 { -2e19 } else { 0.0 };
-    let t137 = p[146] * p[663] * (1.0 - p[664]);
+    let t137 = p[154] * p[671] * (1.0 - p[672]);
     out[227] = if t137 != 0.0 { -2e19 } else { 0.0 };
-    let t138 = p[146] * p[665] * (1.0 - p[666]);
+    let t138 = p[154] * p[673] * (1.0 - p[674]);
     out[228] = if t138 != 0.0 { -2e19 } else { 0.0 };
-    let t139 = p[146] * p[667] * (1.0 - p[668]);
+    let t139 = p[154] * p[675] * (1.0 - p[676]);
     out[229] = if t139 != 0.0 { -2e19 } else { 0.0 };
-    let t140 = p[146] * p[669] * (1.0 - p[670]);
+    let t140 = p[154] * p[677] * (1.0 - p[678]);
     out[230] = if t140 != 0.0 { -2e19 } else { 0.0 };
-    let t141 = p[146] * p[671] * (1.0 - p[672]);
+    let t141 = p[154] * p[679] * (1.0 - p[680]);
     out[231] = if t141 != 0.0 { -2e19 } else { 0.0 };
-    let t142 = p[146] * p[673] * (1.0 - p[674]);
+    let t142 = p[154] * p[681] * (1.0 - p[682]);
     out[232] = if t142 != 0.0 { -2e19 } else { 0.0 };
-    let t143 = p[146] * p[675] * (1.0 - p[676]);
+    let t143 = p[154] * p[683] * (1.0 - p[684]);
     out[233] = if t143 != 0.0 { -2e19 } else { 0.0 };
-    let t144 = p[146] * p[677] * (1.0 - p[678]);
+    let t144 = p[154] * p[685] * (1.0 - p[686]);
     out[234] = if t144 != 0.0 { -2e19 } else { 0.0 };
-    let t145 = p[146] * p[679] * (1.0 - p[680]);
+    let t145 = p[154] * p[687] * (1.0 - p[688]);
     out[235] = if t145 != 0.0 { -2e19 } else { 0.0 };
-    let t146 = p[146] * p[681] * (1.0 - p[682]);
+    let t146 = p[154] * p[689] * (1.0 - p[690]);
     out[236] = if t146 != 0.0 { -2e19 } else { 0.0 };
-    let t147 = p[146] * p[707] * (1.0 - p[708]);
+    let t147 = p[154] * p[715] * (1.0 - p[716]);
     out[238] = if t147 != 0.0 { -2e19 } else { 0.0 };
-    let t148 = p[146] * p[709] * (1.0 - p[710]);
+    let t148 = p[154] * p[717] * (1.0 - p[718]);
     out[239] = if t148 != 0.0 { -2e19 } else { 0.0 };
-    let t149 = p[146] * p[711] * (1.0 - p[712]);
+    let t149 = p[154] * p[719] * (1.0 - p[720]);
     out[240] = if t149 != 0.0 { -2e19 } else { 0.0 };
-    let t150 = p[146] * p[713] * (1.0 - p[714]);
+    let t150 = p[154] * p[721] * (1.0 - p[722]);
     out[241] = if t150 != 0.0 { -2e19 } else { 0.0 };
-    let t151 = p[146] * p[715] * (1.0 - p[716]);
+    let t151 = p[154] * p[723] * (1.0 - p[724]);
     out[242] = if t151 != 0.0 { -2e19 } else { 0.0 };
-    let t152 = p[146] * p[717] * (1.0 - p[718]);
+    let t152 = p[154] * p[725] * (1.0 - p[726]);
     out[243] = if t152 != 0.0 { -2e19 } else { 0.0 };
-    let t153 = p[146] * p[719] * (1.0 - p[720]);
+    let t153 = p[154] * p[727] * (1.0 - p[728]);
     out[244] = if t153 != 0.0 { -2e19 } else { 0.0 };
-    let t154 = p[146] * p[721] * (1.0 - p[722]);
+    let t154 = p[154] * p[729] * (1.0 - p[730]);
     out[245] = if t154 != 0.0 { -2e19 } else { 0.0 };
-    let t155 = p[146] * p[723] * (1.0 - p[724]);
+    let t155 = p[154] * p[731] * (1.0 - p[732]);
     out[246] = if t155 != 0.0 { -2e19 } else { 0.0 };
-    let t156 = p[146] * p[725] * (1.0 - p[726]);
+    let t156 = p[154] * p[733] * (1.0 - p[734]);
     out[247] = if t156 != 0.0 { -2e19 } else { 0.0 };
-    let t157 = p[146] * p[727] * (1.0 - p[728]);
+    let t157 = p[154] * p[735] * (1.0 - p[736]);
     out[248] = if t157 != 0.0 { -2e19 } else { 0.0 };
-    let t158 = p[146] * p[729] * (1.0 - p[730]);
+    let t158 = p[154] * p[737] * (1.0 - p[738]);
     out[249] = if t158 != 0.0 { -2e19 } else { 0.0 };
-    let t159 = p[146] * p[731] * (1.0 - p[732]);
+    let t159 = p[154] * p[739] * (1.0 - p[740]);
     out[250] = if t159 != 0.0 { -2e19 } else { 0.0 };
-    let t160 = p[146] * p[733] * (1.0 - p[734]);
+    let t160 = p[154] * p[741] * (1.0 - p[742]);
     out[251] = if t160 != 0.0 { -2e19 } else { 0.0 };
-    let t161 = p[146] * p[735] * (1.0 - p[736]);
+    let t161 = p[154] * p[743] * (1.0 - p[744]);
     out[252] = if t161 != 0.0 { -2e19 } else { 0.0 };
-    let t162 = p[146] * p[737] * (1.0 - p[738]);
+    let t162 = p[154] * p[745] * (1.0 - p[746]);
     out[253] = if t162 != 0.0 { -2e19 } else { 0.0 };
-    let t163 = p[146] * p[763] * (1.0 - p[764]);
+    let t163 = p[154] * p[771] * (1.0 - p[772]);
     out[255] = if t163 != 0.0 { -2e19 } else { 0.0 };
-    let t164 = p[146] * p[765] * (1.0 - p[766]);
+    let t164 = p[154] * p[773] * (1.0 - p[774]);
     out[256] = if t164 != 0.0 { -2e19 } else { 0.0 };
-    let t165 = p[146] * p[767] * (1.0 - p[768]);
+    let t165 = p[154] * p[775] * (1.0 - p[776]);
     out[257] = if t165 != 0.0 { -2e19 } else { 0.0 };
-    let t166 = p[146] * p[769] * (1.0 - p[770]);
+    let t166 = p[154] * p[777] * (1.0 - p[778]);
     out[258] = if t166 != 0.0 { -2e19 } else { 0.0 };
-    let t167 = p[146] * p[771] * (1.0 - p[772]);
+    let t167 = p[154] * p[779] * (1.0 - p[780]);
     out[259] = if t167 != 0.0 { -2e19 } else { 0.0 };
-    let t168 = p[146] * p[773] * (1.0 - p[774]);
+    let t168 = p[154] * p[781] * (1.0 - p[782]);
     out[260] = if t168 != 0.0 { -2e19 } else { 0.0 };
-    let t169 = p[146] * p[775] * (1.0 - p[776]);
+    let t169 = p[154] * p[783] * (1.0 - p[784]);
     out[261] = if t169 != 0.0 { -2e19 } else { 0.0 };
-    let t170 = p[146] * p[777] * (1.0 - p[778]);
+    let t170 = p[154] * p[785] * (1.0 - p[786]);
     out[262] = if t170 != 0.0 { -2e19 } else { 0.0 };
-    let t171 = p[146] * p[779] * (1.0 - p[780]);
+    let t171 = p[154] * p[787] * (1.0 - p[788]);
     out[263] = if t171 != 0.0 { -2e19 } else { 0.0 };
-    let t172 = p[146] * p[781] * (1.0 - p[782]);
+    let t172 = p[154] * p[789] * (1.0 - p[790]);
     out[264] = if t172 != 0.0 { -2e19 } else { 0.0 };
-    let t173 = p[146] * p[783] * (1.0 - p[784]);
+    let t173 = p[154] * p[791] * (1.0 - p[792]);
     out[265] = if t173 != 0.0 { -2e19 } else { 0.0 };
-    let t174 = p[146] * p[785] * (1.0 - p[786]);
+    let t174 = p[154] * p[793] * (1.0 - p[794]);
     out[266] = if t174 != 0.0 { -2e19 } else { 0.0 };
-    let t175 = p[146] * p[787] * (1.0 - p[788]);
+    let t175 = p[154] * p[795] * (1.0 - p[796]);
     out[267] = if t175 != 0.0 { -2e19 } else { 0.0 };
-    let t176 = p[146] * p[789] * (1.0 - p[790]);
+    let t176 = p[154] * p[797] * (1.0 - p[798]);
     out[268] = if t176 != 0.0 { -2e19 } else { 0.0 };
-    let t177 = p[146] * p[791] * (1.0 - p[792]);
+    let t177 = p[154] * p[799] * (1.0 - p[800]);
     out[269] = if t177 != 0.0 { -2e19 } else { 0.0 };
-    let t178 = p[146] * p[793] * (1.0 - p[794]);
+    let t178 = p[154] * p[801] * (1.0 - p[802]);
     out[270] = if t178 != 0.0 { -2e19 } else { 0.0 };
-    let t179 = p[146] * p[819] * (1.0 - p[820]);
+    let t179 = p[154] * p[827] * (1.0 - p[828]);
     out[272] = if t179 != 0.0 { -2e19 } else { 0.0 };
-    let t180 = p[146] * p[821] * (1.0 - p[822]);
+    let t180 = p[154] * p[829] * (1.0 - p[830]);
     out[273] = if t180 != 0.0 { -2e19 } else { 0.0 };
-    let t181 = p[146] * p[823] * (1.0 - p[824]);
+    let t181 = p[154] * p[831] * (1.0 - p[832]);
     out[274] = if t181 != 0.0 { -2e19 } else { 0.0 };
-    let t182 = p[146] * p[825] * (1.0 - p[826]);
+    let t182 = p[154] * p[833] * (1.0 - p[834]);
     out[275] = if t182 != 0.0 { -2e19 } else { 0.0 };
-    let t183 = p[146] * p[827] * (1.0 - p[828]);
+    let t183 = p[154] * p[835] * (1.0 - p[836]);
     out[276] = if t183 != 0.0 { -2e19 } else { 0.0 };
-    let t184 = p[146] * p[829] * (1.0 - p[830]);
+    let t184 = p[154] * p[837] * (1.0 - p[838]);
     out[277] = if t184 != 0.0 { -2e19 } else { 0.0 };
-    let t185 = p[146] * p[831] * (1.0 - p[832]);
+    let t185 = p[154] * p[839] * (1.0 - p[840]);
     out[278] = if t185 != 0.0 { -2e19 } else { 0.0 };
-    let t186 = p[146] * p[833] * (1.0 - p[834]);
+    let t186 = p[154] * p[841] * (1.0 - p[842]);
     out[279] = if t186 != 0.0 { -2e19 } else { 0.0 };
-    let t187 = p[146] * p[835] * (1.0 - p[836]);
+    let t187 = p[154] * p[843] * (1.0 - p[844]);
     out[280] = if t187 != 0.0 { -2e19 } else { 0.0 };
-    let t188 = p[146] * p[837] * (1.0 - p[838]);
+    let t188 = p[154] * p[845] * (1.0 - p[846]);
     out[281] = if t188 != 0.0 { -2e19 } else { 0.0 };
-    let t189 = p[146] * p[839] * (1.0 - p[840]);
+    let t189 = p[154] * p[847] * (1.0 - p[848]);
     out[282] = if t189 != 0.0 { -2e19 } else { 0.0 };
-    let t190 = p[146] * p[841] * (1.0 - p[842]);
+    let t190 = p[154] * p[849] * (1.0 - p[850]);
     out[283] = if t190 != 0.0 { -2e19 } else { 0.0 };
-    let t191 = p[146] * p[843] * (1.0 - p[844]);
+    let t191 = p[154] * p[851] * (1.0 - p[852]);
     out[284] = if t191 != 0.0 { -2e19 } else { 0.0 };
-    let t192 = p[146] * p[845] * (1.0 - p[846]);
+    let t192 = p[154] * p[853] * (1.0 - p[854]);
     out[285] = if t192 != 0.0 { -2e19 } else { 0.0 };
-    let t193 = p[146] * p[847] * (1.0 - p[848]);
+    let t193 = p[154] * p[855] * (1.0 - p[856]);
     out[286] = if t193 != 0.0 { -2e19 } else { 0.0 };
-    let t194 = p[146] * p[849] * (1.0 - p[850]);
+    let t194 = p[154] * p[857] * (1.0 - p[858]);
     out[287] = if t194 != 0.0 { -2e19 } else { 0.0 };
-    let t195 = p[146] * p[875] * (1.0 - p[876]);
+    let t195 = p[154] * p[883] * (1.0 - p[884]);
     out[340] = if t195 != 0.0 { -2e19 } else { 0.0 };
-    let t196 = p[146] * p[877] * (1.0 - p[878]);
+    let t196 = p[154] * p[885] * (1.0 - p[886]);
     out[341] = if t196 != 0.0 { -2e19 } else { 0.0 };
-    let t197 = p[146] * p[879] * (1.0 - p[880]);
+    let t197 = p[154] * p[887] * (1.0 - p[888]);
     out[342] = if t197 != 0.0 { -2e19 } else { 0.0 };
-    let t198 = p[146] * p[881] * (1.0 - p[882]);
+    let t198 = p[154] * p[889] * (1.0 - p[890]);
     out[343] = if t198 != 0.0 { -2e19 } else { 0.0 };
-    let t199 = p[146] * p[883] * (1.0 - p[884]);
+    let t199 = p[154] * p[891] * (1.0 - p[892]);
     out[344] = if t199 != 0.0 { -2e19 } else { 0.0 };
-    let t200 = p[146] * p[885] * (1.0 - p[886]);
+    let t200 = p[154] * p[893] * (1.0 - p[894]);
     out[345] = if t200 != 0.0 { -2e19 } else { 0.0 };
-    let t201 = p[146] * p[887] * (1.0 - p[888]);
+    let t201 = p[154] * p[895] * (1.0 - p[896]);
     out[346] = if t201 != 0.0 { -2e19 } else { 0.0 };
-    let t202 = p[146] * p[889] * (1.0 - p[890]);
+    let t202 = p[154] * p[897] * (1.0 - p[898]);
     out[347] = if t202 != 0.0 { -2e19 } else { 0.0 };
-    let t203 = p[146] * p[891] * (1.0 - p[892]);
+    let t203 = p[154] * p[899] * (1.0 - p[900]);
     out[348] = if t203 != 0.0 { -2e19 } else { 0.0 };
-    let t204 = p[146] * p[893] * (1.0 - p[894]);
+    let t204 = p[154] * p[901] * (1.0 - p[902]);
     out[349] = if t204 != 0.0 { -2e19 } else { 0.0 };
-    let t205 = p[146] * p[895] * (1.0 - p[896]);
+    let t205 = p[154] * p[903] * (1.0 - p[904]);
     out[350] = if t205 != 0.0 { -2e19 } else { 0.0 };
-    let t206 = p[146] * p[897] * (1.0 - p[898]);
+    let t206 = p[154] * p[905] * (1.0 - p[906]);
     out[351] = if t206 != 0.0 { -2e19 } else { 0.0 };
-    let t207 = p[146] * p[899] * (1.0 - p[900]);
+    let t207 = p[154] * p[907] * (1.0 - p[908]);
     out[352] = if t207 != 0.0 { -2e19 } else { 0.0 };
-    let t208 = p[146] * p[901] * (1.0 - p[902]);
+    let t208 = p[154] * p[909] * (1.0 - p[910]);
     out[353] = if t208 != 0.0 { -2e19 } else { 0.0 };
-    let t209 = p[146] * p[903] * (1.0 - p[904]);
+    let t209 = p[154] * p[911] * (1.0 - p[912]);
     out[354] = if t209 != 0.0 { -2e19 } else { 0.0 };
-    let t210 = p[146] * p[905] * (1.0 - p[906]);
+    let t210 = p[154] * p[913] * (1.0 - p[914]);
     out[355] = if t210 != 0.0 { -2e19 } else { 0.0 };
-    let t211 = p[146] * p[931] * (1.0 - p[932]);
+    let t211 = p[154] * p[939] * (1.0 - p[940]);
     out[357] = if t211 != 0.0 { -2e19 } else { 0.0 };
-    let t212 = p[146] * p[933] * (1.0 - p[934]);
+    let t212 = p[154] * p[941] * (1.0 - p[942]);
     out[358] = if t212 != 0.0 { -2e19 } else { 0.0 };
-    let t213 = p[146] * p[935] * (1.0 - p[936]);
+    let t213 = p[154] * p[943] * (1.0 - p[944]);
     out[359] = if t213 != 0.0 { -2e19 } else { 0.0 };
-    let t214 = p[146] * p[937] * (1.0 - p[938]);
+    let t214 = p[154] * p[945] * (1.0 - p[946]);
     out[360] = if t214 != 0.0 { -2e19 } else { 0.0 };
-    let t215 = p[146] * p[939] * (1.0 - p[940]);
+    let t215 = p[154] * p[947] * (1.0 - p[948]);
     out[361] = if t215 != 0.0 { -2e19 } else { 0.0 };
-    let t216 = p[146] * p[941] * (1.0 - p[942]);
+    let t216 = p[154] * p[949] * (1.0 - p[950]);
     out[362] = if t216 != 0.0 { -2e19 } else { 0.0 };
-    let t217 = p[146] * p[943] * (1.0 - p[944]);
+    let t217 = p[154] * p[951] * (1.0 - p[952]);
     out[363] = if t217 != 0.0 { -2e19 } else { 0.0 };
-    let t218 = p[146] * p[945] * (1.0 - p[946]);
+    let t218 = p[154] * p[953] * (1.0 - p[954]);
     out[364] = if t218 != 0.0 { -2e19 } else { 0.0 };
-    let t219 = p[146] * p[947] * (1.0 - p[948]);
+    let t219 = p[154] * p[955] * (1.0 - p[956]);
     out[365] = if t219 != 0.0 { -2e19 } else { 0.0 };
-    let t220 = p[146] * p[949] * (1.0 - p[950]);
+    let t220 = p[154] * p[957] * (1.0 - p[958]);
     out[366] = if t220 != 0.0 { -2e19 } else { 0.0 };
-    let t221 = p[146] * p[951] * (1.0 - p[952]);
+    let t221 = p[154] * p[959] * (1.0 - p[960]);
     out[367] = if t221 != 0.0 { -2e19 } else { 0.0 };
-    let t222 = p[146] * p[953] * (1.0 - p[954]);
+    let t222 = p[154] * p[961] * (1.0 - p[962]);
     out[368] = if t222 != 0.0 { -2e19 } else { 0.0 };
-    let t223 = p[146] * p[955] * (1.0 - p[956]);
+    let t223 = p[154] * p[963] * (1.0 - p[964]);
     out[369] = if t223 != 0.0 { -2e19 } else { 0.0 };
-    let t224 = p[146] * p[957] * (1.0 - p[958]);
+    let t224 = p[154] * p[965] * (1.0 - p[966]);
     out[370] = if t224 != 0.0 { -2e19 } else { 0.0 };
-    let t225 = p[146] * p[959] * (1.0 - p[960]);
+    let t225 = p[154] * p[967] * (1.0 - p[968]);
     out[371] = if t225 != 0.0 { -2e19 } else { 0.0 };
-    let t226 = p[146] * p[961] * (1.0 - p[962]);
+    let t226 = p[154] * p[969] * (1.0 - p[970]);
     out[372] = if t226 != 0.0 { -2e19 } else { 0.0 };
-    let t227 = p[146] * p[987] * (1.0 - p[988]);
+    let t227 = p[154] * p[995] * (1.0 - p[996]);
     out[374] = if t227 != 0.0 { -2e19 } else { 0.0 };
-    let t228 = p[146] * p[989] * (1.0 - p[990]);
+    let t228 = p[154] * p[997] * (1.0 - p[998]);
     out[375] = if t228 != 0.0 { -2e19 } else { 0.0 };
-    let t229 = p[146] * p[991] * (1.0 - p[992]);
+    let t229 = p[154] * p[999] * (1.0 - p[1000]);
     out[376] = if t229 != 0.0 { -2e19 } else { 0.0 };
-    let t230 = p[146] * p[993] * (1.0 - p[994]);
+    let t230 = p[154] * p[1001] * (1.0 - p[1002]);
     out[377] = if t230 != 0.0 { -2e19 } else { 0.0 };
-    let t231 = p[146] * p[995] * (1.0 - p[996]);
+    let t231 = p[154] * p[1003] * (1.0 - p[1004]);
     out[378] = if t231 != 0.0 { -2e19 } else { 0.0 };
-    let t232 = p[146] * p[997] * (1.0 - p[998]);
+    let t232 = p[154] * p[1005] * (1.0 - p[1006]);
     out[379] = if t232 != 0.0 { -2e19 } else { 0.0 };
-    let t233 = p[146] * p[999] * (1.0 - p[1000]);
+    let t233 = p[154] * p[1007] * (1.0 - p[1008]);
     out[380] = if t233 != 0.0 { -2e19 } else { 0.0 };
-    let t234 = p[146] * p[1001] * (1.0 - p[1002]);
+    let t234 = p[154] * p[1009] * (1.0 - p[1010]);
     out[381] = if t234 != 0.0 { -2e19 } else { 0.0 };
-    let t235 = p[146] * p[1003] * (1.0 - p[1004]);
+    let t235 = p[154] * p[1011] * (1.0 - p[1012]);
     out[382] = if t235 != 0.0 { -2e19 } else { 0.0 };
-    let t236 = p[146] * p[1005] * (1.0 - p[1006]);
+    let t236 = p[154] * p[1013] * (1.0 - p[1014]);
     out[383] = if t236 != 0.0 { -2e19 } else { 0.0 };
-    let t237 = p[146] * p[1007] * (1.0 - p[1008]);
+    let t237 = p[154] * p[1015] * (1.0 - p[1016]);
     out[384] = if t237 != 0.0 { -2e19 } else { 0.0 };
-    let t238 = p[146] * p[1009] * (1.0 - p[1010]);
+    let t238 = p[154] * p[1017] * (1.0 - p[1018]);
     out[385] = if t238 != 0.0 { -2e19 } else { 0.0 };
-    let t239 = p[146] * p[1011] * (1.0 - p[1012]);
+    let t239 = p[154] * p[1019] * (1.0 - p[1020]);
     out[386] = if t239 != 0.0 { -2e19 } else { 0.0 };
-    let t240 = p[146] * p[1013] * (1.0 - p[1014]);
+    let t240 = p[154] * p[1021] * (1.0 - p[1022]);
     out[387] = if t240 != 0.0 { -2e19 } else { 0.0 };
-    let t241 = p[146] * p[1015] * (1.0 - p[1016]);
+    let t241 = p[154] * p[1023] * (1.0 - p[1024]);
     out[388] = if t241 != 0.0 { -2e19 } else { 0.0 };
-    let t242 = p[146] * p[1017] * (1.0 - p[1018]);
+    let t242 = p[154] * p[1025] * (1.0 - p[1026]);
     out[389] = if t242 != 0.0 { -2e19 } else { 0.0 };
-    let t243 = p[146] * p[1043] * (1.0 - p[1044]);
+    let t243 = p[154] * p[1051] * (1.0 - p[1052]);
     out[391] = if t243 != 0.0 { -2e19 } else { 0.0 };
-    let t244 = p[146] * p[1045] * (1.0 - p[1046]);
+    let t244 = p[154] * p[1053] * (1.0 - p[1054]);
     out[392] = if t244 != 0.0 { -2e19 } else { 0.0 };
-    let t245 = p[146] * p[1047] * (1.0 - p[1048]);
+    let t245 = p[154] * p[1055] * (1.0 - p[1056]);
     out[393] = if t245 != 0.0 { -2e19 } else { 0.0 };
-    let t246 = p[146] * p[1049] * (1.0 - p[1050]);
+    let t246 = p[154] * p[1057] * (1.0 - p[1058]);
     out[394] = if t246 != 0.0 { -2e19 } else { 0.0 };
-    let t247 = p[146] * p[1051] * (1.0 - p[1052]);
+    let t247 = p[154] * p[1059] * (1.0 - p[1060]);
     out[395] = if t247 != 0.0 { -2e19 } else { 0.0 };
-    let t248 = p[146] * p[1053] * (1.0 - p[1054]);
+    let t248 = p[154] * p[1061] * (1.0 - p[1062]);
     out[396] = if t248 != 0.0 { -2e19 } else { 0.0 };
-    let t249 = p[146] * p[1055] * (1.0 - p[1056]);
+    let t249 = p[154] * p[1063] * (1.0 - p[1064]);
     out[397] = if t249 != 0.0 { -2e19 } else { 0.0 };
-    let t250 = p[146] * p[1057] * (1.0 - p[1058]);
+    let t250 = p[154] * p[1065] * (1.0 - p[1066]);
     out[398] = if t250 != 0.0 { -2e19 } else { 0.0 };
-    let t251 = p[146] * p[1059] * (1.0 - p[1060]);
+    let t251 = p[154] * p[1067] * (1.0 - p[1068]);
     out[399] = if t251 != 0.0 { -2e19 } else { 0.0 };
-    let t252 = p[146] * p[1061] * (1.0 - p[1062]);
+    let t252 = p[154] * p[1069] * (1.0 - p[1070]);
     out[400] = if t252 != 0.0 { -2e19 } else { 0.0 };
-    let t253 = p[146] * p[1063] * (1.0 - p[1064]);
+    let t253 = p[154] * p[1071] * (1.0 - p[1072]);
     out[401] = if t253 != 0.0 { -2e19 } else { 0.0 };
-    let t254 = p[146] * p[1065] * (1.0 - p[1066]);
+    let t254 = p[154] * p[1073] * (1.0 - p[1074]);
     out[402] = if t254 != 0.0 { -2e19 } else { 0.0 };
-    let t255 = p[146] * p[1067] * (1.0 - p[1068]);
+    let t255 = p[154] * p[1075] * (1.0 - p[1076]);
     out[403] = if t255 != 0.0 { -2e19 } else { 0.0 };
-    let t256 = p[146] * p[1069] * (1.0 - p[1070]);
+    let t256 = p[154] * p[1077] * (1.0 - p[1078]);
     out[404] = if t256 != 0.0 { -2e19 } else { 0.0 };
-    let t257 = p[146] * p[1071] * (1.0 - p[1072]);
+    let t257 = p[154] * p[1079] * (1.0 - p[1080]);
     out[405] = if t257 != 0.0 { -2e19 } else { 0.0 };
-    let t258 = p[146] * p[1073] * (1.0 - p[1074]);
+    let t258 = p[154] * p[1081] * (1.0 - p[1082]);
     out[406] = if t258 != 0.0 { -2e19 } else { 0.0 };
-    let t259 = p[146] * p[1099] * (1.0 - p[1100]);
+    let t259 = p[154] * p[1107] * (1.0 - p[1108]);
     out[408] = if t259 != 0.0 { -2e19 } else { 0.0 };
-    let t260 = p[146] * p[1101] * (1.0 - p[1102]);
+    let t260 = p[154] * p[1109] * (1.0 - p[1110]);
     out[409] = if t260 != 0.0 { -2e19 } else { 0.0 };
-    let t261 = p[146] * p[1103] * (1.0 - p[1104]);
+    let t261 = p[154] * p[1111] * (1.0 - p[1112]);
     out[410] = if t261 != 0.0 { -2e19 } else { 0.0 };
-    let t262 = p[146] * p[1105] * (1.0 - p[1106]);
+    let t262 = p[154] * p[1113] * (1.0 - p[1114]);
     out[411] = if t262 != 0.0 { -2e19 } else { 0.0 };
-    let t263 = p[146] * p[1107] * (1.0 - p[1108]);
+    let t263 = p[154] * p[1115] * (1.0 - p[1116]);
     out[412] = if t263 != 0.0 { -2e19 } else { 0.0 };
-    let t264 = p[146] * p[1109] * (1.0 - p[1110]);
+    let t264 = p[154] * p[1117] * (1.0 - p[1118]);
     out[413] = if t264 != 0.0 { -2e19 } else { 0.0 };
-    let t265 = p[146] * p[1111] * (1.0 - p[1112]);
+    let t265 = p[154] * p[1119] * (1.0 - p[1120]);
     out[414] = if t265 != 0.0 { -2e19 } else { 0.0 };
-    let t266 = p[146] * p[1113] * (1.0 - p[1114]);
+    let t266 = p[154] * p[1121] * (1.0 - p[1122]);
     out[415] = if t266 != 0.0 { -2e19 } else { 0.0 };
-    let t267 = p[146] * p[1115] * (1.0 - p[1116]);
+    let t267 = p[154] * p[1123] * (1.0 - p[1124]);
     out[416] = if t267 != 0.0 { -2e19 } else { 0.0 };
-    let t268 = p[146] * p[1117] * (1.0 - p[1118]);
+    let t268 = p[154] * p[1125] * (1.0 - p[1126]);
     out[417] = if t268 != 0.0 { -2e19 } else { 0.0 };
-    let t269 = p[146] * p[1119] * (1.0 - p[1120]);
+    let t269 = p[154] * p[1127] * (1.0 - p[1128]);
     out[418] = if t269 != 0.0 { -2e19 } else { 0.0 };
-    let t270 = p[146] * p[1121] * (1.0 - p[1122]);
+    let t270 = p[154] * p[1129] * (1.0 - p[1130]);
     out[419] = if t270 != 0.0 { -2e19 } else { 0.0 };
-    let t271 = p[146] * p[1123] * (1.0 - p[1124]);
+    let t271 = p[154] * p[1131] * (1.0 - p[1132]);
     out[420] = if t271 != 0.0 { -2e19 } else { 0.0 };
-    let t272 = p[146] * p[1125] * (1.0 - p[1126]);
+    let t272 = p[154] * p[1133] * (1.0 - p[1134]);
     out[421] = if t272 != 0.0 { -2e19 } else { 0.0 };
-    let t273 = p[146] * p[1127] * (1.0 - p[1128]);
+    let t273 = p[154] * p[1135] * (1.0 - p[1136]);
     out[422] = if t273 != 0.0 { -2e19 } else { 0.0 };
-    let t274 = p[146] * p[1129] * (1.0 - p[1130]);
+    let t274 = p[154] * p[1137] * (1.0 - p[1138]);
     out[423] = if t274 != 0.0 { -2e19 } else { 0.0 };
-    let t275 = p[146] * p[1155] * (1.0 - p[1156]);
+    let t275 = p[154] * p[1163] * (1.0 - p[1164]);
     out[425] = if t275 != 0.0 { -2e19 } else { 0.0 };
-    let t276 = p[146] * p[1157] * (1.0 - p[1158]);
+    let t276 = p[154] * p[1165] * (1.0 - p[1166]);
     out[426] = if t276 != 0.0 { -2e19 } else { 0.0 };
-    let t277 = p[146] * p[1159] * (1.0 - p[1160]);
+    let t277 = p[154] * p[1167] * (1.0 - p[1168]);
     out[427] = if t277 != 0.0 { -2e19 } else { 0.0 };
-    let t278 = p[146] * p[1161] * (1.0 - p[1162]);
+    let t278 = p[154] * p[1169] * (1.0 - p[1170]);
     out[428] = if t278 != 0.0 { -2e19 } else { 0.0 };
-    let t279 = p[146] * p[1163] * (1.0 - p[1164]);
+    let t279 = p[154] * p[1171] * (1.0 - p[1172]);
     out[429] = if t279 != 0.0 { -2e19 } else { 0.0 };
-    let t280 = p[146] * p[1165] * (1.0 - p[1166]);
+    let t280 = p[154] * p[1173] * (1.0 - p[1174]);
     out[430] = if t280 != 0.0 { -2e19 } else { 0.0 };
-    let t281 = p[146] * p[1167] * (1.0 - p[1168]);
+    let t281 = p[154] * p[1175] * (1.0 - p[1176]);
     out[431] = if t281 != 0.0 { -2e19 } else { 0.0 };
-    let t282 = p[146] * p[1169] * (1.0 - p[1170]);
+    let t282 = p[154] * p[1177] * (1.0 - p[1178]);
     out[432] = if t282 != 0.0 { -2e19 } else { 0.0 };
-    let t283 = p[146] * p[1171] * (1.0 - p[1172]);
+    let t283 = p[154] * p[1179] * (1.0 - p[1180]);
     out[433] = if t283 != 0.0 { -2e19 } else { 0.0 };
-    let t284 = p[146] * p[1173] * (1.0 - p[1174]);
+    let t284 = p[154] * p[1181] * (1.0 - p[1182]);
     out[434] = if t284 != 0.0 { -2e19 } else { 0.0 };
-    let t285 = p[146] * p[1175] * (1.0 - p[1176]);
+    let t285 = p[154] * p[1183] * (1.0 - p[1184]);
     out[435] = if t285 != 0.0 { -2e19 } else { 0.0 };
-    let t286 = p[146] * p[1177] * (1.0 - p[1178]);
+    let t286 = p[154] * p[1185] * (1.0 - p[1186]);
     out[436] = if t286 != 0.0 { -2e19 } else { 0.0 };
-    let t287 = p[146] * p[1179] * (1.0 - p[1180]);
+    let t287 = p[154] * p[1187] * (1.0 - p[1188]);
     out[437] = if t287 != 0.0 { -2e19 } else { 0.0 };
-    let t288 = p[146] * p[1181] * (1.0 - p[1182]);
+    let t288 = p[154] * p[1189] * (1.0 - p[1190]);
     out[438] = if t288 != 0.0 { -2e19 } else { 0.0 };
-    let t289 = p[146] * p[1183] * (1.0 - p[1184]);
+    let t289 = p[154] * p[1191] * (1.0 - p[1192]);
     out[439] = if t289 != 0.0 { -2e19 } else { 0.0 };
-    let t290 = p[146] * p[1185] * (1.0 - p[1186]);
+    let t290 = p[154] * p[1193] * (1.0 - p[1194]);
     out[440] = if t290 != 0.0 { -2e19 } else { 0.0 };
-    let t291 = p[146] * p[1211] * (1.0 - p[1212]);
+    let t291 = p[154] * p[1219] * (1.0 - p[1220]);
     out[493] = if t291 != 0.0 { -2e19 } else { 0.0 };
-    let t292 = p[146] * p[1213] * (1.0 - p[1214]);
+    let t292 = p[154] * p[1221] * (1.0 - p[1222]);
     out[494] = if t292 != 0.0 { -2e19 } else { 0.0 };
-    let t293 = p[146] * p[1215] * (1.0 - p[1216]);
+    let t293 = p[154] * p[1223] * (1.0 - p[1224]);
     out[495] = if t293 != 0.0 { -2e19 } else { 0.0 };
-    let t294 = p[146] * p[1217] * (1.0 - p[1218]);
+    let t294 = p[154] * p[1225] * (1.0 - p[1226]);
     out[496] = if t294 != 0.0 { -2e19 } else { 0.0 };
-    let t295 = p[146] * p[1219] * (1.0 - p[1220]);
+    let t295 = p[154] * p[1227] * (1.0 - p[1228]);
     out[497] = if t295 != 0.0 { -2e19 } else { 0.0 };
-    let t296 = p[146] * p[1221] * (1.0 - p[1222]);
+    let t296 = p[154] * p[1229] * (1.0 - p[1230]);
     out[498] = if t296 != 0.0 { -2e19 } else { 0.0 };
-    let t297 = p[146] * p[1223] * (1.0 - p[1224]);
+    let t297 = p[154] * p[1231] * (1.0 - p[1232]);
     out[499] = if t297 != 0.0 { -2e19 } else { 0.0 };
-    let t298 = p[146] * p[1225] * (1.0 - p[1226]);
+    let t298 = p[154] * p[1233] * (1.0 - p[1234]);
     out[500] = if t298 != 0.0 { -2e19 } else { 0.0 };
-    let t299 = p[146] * p[1227] * (1.0 - p[1228]);
+    let t299 = p[154] * p[1235] * (1.0 - p[1236]);
     out[501] = if t299 != 0.0 { -2e19 } else { 0.0 };
-    let t300 = p[146] * p[1229] * (1.0 - p[1230]);
+    let t300 = p[154] * p[1237] * (1.0 - p[1238]);
     out[502] = if t300 != 0.0 { -2e19 } else { 0.0 };
-    let t301 = p[146] * p[1231] * (1.0 - p[1232]);
+    let t301 = p[154] * p[1239] * (1.0 - p[1240]);
     out[503] = if t301 != 0.0 { -2e19 } else { 0.0 };
-    let t302 = p[146] * p[1233] * (1.0 - p[1234]);
+    let t302 = p[154] * p[1241] * (1.0 - p[1242]);
     out[504] = if t302 != 0.0 { -2e19 } else { 0.0 };
-    let t303 = p[146] * p[1235] * (1.0 - p[1236]);
+    let t303 = p[154] * p[1243] * (1.0 - p[1244]);
     out[505] = if t303 != 0.0 { -2e19 } else { 0.0 };
-    let t304 = p[146] * p[1237] * (1.0 - p[1238]);
+    let t304 = p[154] * p[1245] * (1.0 - p[1246]);
     out[506] = if t304 != 0.0 { -2e19 } else { 0.0 };
-    let t305 = p[146] * p[1239] * (1.0 - p[1240]);
+    let t305 = p[154] * p[1247] * (1.0 - p[1248]);
     out[507] = if t305 != 0.0 { -2e19 } else { 0.0 };
-    let t306 = p[146] * p[1241] * (1.0 - p[1242]);
+    let t306 = p[154] * p[1249] * (1.0 - p[1250]);
     out[508] = if t306 != 0.0 { -2e19 } else { 0.0 };
-    let t307 = p[146] * p[1267] * (1.0 - p[1268]);
+    let t307 = p[154] * p[1275] * (1.0 - p[1276]);
     out[510] = if t307 != 0.0 { -2e19 } else { 0.0 };
-    let t308 = p[146] * p[1269] * (1.0 - p[1270]);
+    let t308 = p[154] * p[1277] * (1.0 - p[1278]);
     out[511] = if t308 != 0.0 { -2e19 } else { 0.0 };
-    let t309 = p[146] * p[1271] * (1.0 - p[1272]);
+    let t309 = p[154] * p[1279] * (1.0 - p[1280]);
     out[512] = if t309 != 0.0 { -2e19 } else { 0.0 };
-    let t310 = p[146] * p[1273] * (1.0 - p[1274]);
+    let t310 = p[154] * p[1281] * (1.0 - p[1282]);
     out[513] = if t310 != 0.0 { -2e19 } else { 0.0 };
-    let t311 = p[146] * p[1275] * (1.0 - p[1276]);
+    let t311 = p[154] * p[1283] * (1.0 - p[1284]);
     out[514] = if t311 != 0.0 { -2e19 } else { 0.0 };
-    let t312 = p[146] * p[1277] * (1.0 - p[1278]);
+    let t312 = p[154] * p[1285] * (1.0 - p[1286]);
     out[515] = if t312 != 0.0 { -2e19 } else { 0.0 };
-    let t313 = p[146] * p[1279] * (1.0 - p[1280]);
+    let t313 = p[154] * p[1287] * (1.0 - p[1288]);
     out[516] = if t313 != 0.0 { -2e19 } else { 0.0 };
-    let t314 = p[146] * p[1281] * (1.0 - p[1282]);
+    let t314 = p[154] * p[1289] * (1.0 - p[1290]);
     out[517] = if t314 != 0.0 { -2e19 } else { 0.0 };
-    let t315 = p[146] * p[1283] * (1.0 - p[1284]);
+    let t315 = p[154] * p[1291] * (1.0 - p[1292]);
     out[518] = if t315 != 0.0 { -2e19 } else { 0.0 };
-    let t316 = p[146] * p[1285] * (1.0 - p[1286]);
+    let t316 = p[154] * p[1293] * (1.0 - p[1294]);
     out[519] = if t316 != 0.0 { -2e19 } else { 0.0 };
-    let t317 = p[146] * p[1287] * (1.0 - p[1288]);
+    let t317 = p[154] * p[1295] * (1.0 - p[1296]);
     out[520] = if t317 != 0.0 { -2e19 } else { 0.0 };
-    let t318 = p[146] * p[1289] * (1.0 - p[1290]);
+    let t318 = p[154] * p[1297] * (1.0 - p[1298]);
     out[521] = if t318 != 0.0 { -2e19 } else { 0.0 };
-    let t319 = p[146] * p[1291] * (1.0 - p[1292]);
+    let t319 = p[154] * p[1299] * (1.0 - p[1300]);
     out[522] = if t319 != 0.0 { -2e19 } else { 0.0 };
-    let t320 = p[146] * p[1293] * (1.0 - p[1294]);
+    let t320 = p[154] * p[1301] * (1.0 - p[1302]);
     out[523] = if t320 != 0.0 { -2e19 } else { 0.0 };
-    let t321 = p[146] * p[1295] * (1.0 - p[1296]);
+    let t321 = p[154] * p[1303] * (1.0 - p[1304]);
     out[524] = if t321 != 0.0 { -2e19 } else { 0.0 };
-    let t322 = p[146] * p[1297] * (1.0 - p[1298]);
+    let t322 = p[154] * p[1305] * (1.0 - p[1306]);
     out[525] = if t322 != 0.0 { -2e19 } else { 0.0 };
-    let t323 = p[146] * p[1323] * (1.0 - p[1324]);
+    let t323 = p[154] * p[1331] * (1.0 - p[1332]);
     out[527] = if t323 != 0.0 { -2e19 } else { 0.0 };
-    let t324 = p[146] * p[1325] * (1.0 - p[1326]);
+    let t324 = p[154] * p[1333] * (1.0 - p[1334]);
     out[528] = if t324 != 0.0 { -2e19 } else { 0.0 };
-    let t325 = p[146] * p[1327] * (1.0 - p[1328]);
+    let t325 = p[154] * p[1335] * (1.0 - p[1336]);
     out[529] = if t325 != 0.0 { -2e19 } else { 0.0 };
-    let t326 = p[146] * p[1329] * (1.0 - p[1330]);
+    let t326 = p[154] * p[1337] * (1.0 - p[1338]);
     out[530] = if t326 != 0.0 { -2e19 } else { 0.0 };
-    let t327 = p[146] * p[1331] * (1.0 - p[1332]);
+    let t327 = p[154] * p[1339] * (1.0 - p[1340]);
     out[531] = if t327 != 0.0 { -2e19 } else { 0.0 };
-    let t328 = p[146] * p[1333] * (1.0 - p[1334]);
+    let t328 = p[154] * p[1341] * (1.0 - p[1342]);
     out[532] = if t328 != 0.0 { -2e19 } else { 0.0 };
-    let t329 = p[146] * p[1335] * (1.0 - p[1336]);
+    let t329 = p[154] * p[1343] * (1.0 - p[1344]);
     out[533] = if t329 != 0.0 { -2e19 } else { 0.0 };
-    let t330 = p[146] * p[1337] * (1.0 - p[1338]);
+    let t330 = p[154] * p[1345] * (1.0 - p[1346]);
     out[534] = if t330 != 0.0 { -2e19 } else { 0.0 };
-    let t331 = p[146] * p[1339] * (1.0 - p[1340]);
+    let t331 = p[154] * p[1347] * (1.0 - p[1348]);
     out[535] = if t331 != 0.0 { -2e19 } else { 0.0 };
-    let t332 = p[146] * p[1341] * (1.0 - p[1342]);
+    let t332 = p[154] * p[1349] * (1.0 - p[1350]);
     out[536] = if t332 != 0.0 { -2e19 } else { 0.0 };
-    let t333 = p[146] * p[1343] * (1.0 - p[1344]);
+    let t333 = p[154] * p[1351] * (1.0 - p[1352]);
     out[537] = if t333 != 0.0 { -2e19 } else { 0.0 };
-    let t334 = p[146] * p[1345] * (1.0 - p[1346]);
+    let t334 = p[154] * p[1353] * (1.0 - p[1354]);
     out[538] = if t334 != 0.0 { -2e19 } else { 0.0 };
-    let t335 = p[146] * p[1347] * (1.0 - p[1348]);
+    let t335 = p[154] * p[1355] * (1.0 - p[1356]);
     out[539] = if t335 != 0.0 { -2e19 } else { 0.0 };
-    let t336 = p[146] * p[1349] * (1.0 - p[1350]);
+    let t336 = p[154] * p[1357] * (1.0 - p[1358]);
     out[540] = if t336 != 0.0 { -2e19 } else { 0.0 };
-    let t337 = p[146] * p[1351] * (1.0 - p[1352]);
+    let t337 = p[154] * p[1359] * (1.0 - p[1360]);
     out[541] = if t337 != 0.0 { -2e19 } else { 0.0 };
-    let t338 = p[146] * p[1353] * (1.0 - p[1354]);
+    let t338 = p[154] * p[1361] * (1.0 - p[1362]);
     out[542] = if t338 != 0.0 { -2e19 } else { 0.0 };
-    let t339 = p[146] * p[1379] * (1.0 - p[1380]);
+    let t339 = p[154] * p[1387] * (1.0 - p[1388]);
     out[544] = if t339 != 0.0 { -2e19 } else { 0.0 };
-    let t340 = p[146] * p[1381] * (1.0 - p[1382]);
+    let t340 = p[154] * p[1389] * (1.0 - p[1390]);
     out[545] = if t340 != 0.0 { -2e19 } else { 0.0 };
-    let t341 = p[146] * p[1383] * (1.0 - p[1384]);
+    let t341 = p[154] * p[1391] * (1.0 - p[1392]);
     out[546] = if t341 != 0.0 { -2e19 } else { 0.0 };
-    let t342 = p[146] * p[1385] * (1.0 - p[1386]);
+    let t342 = p[154] * p[1393] * (1.0 - p[1394]);
     out[547] = if t342 != 0.0 { -2e19 } else { 0.0 };
-    let t343 = p[146] * p[1387] * (1.0 - p[1388]);
+    let t343 = p[154] * p[1395] * (1.0 - p[1396]);
     out[548] = if t343 != 0.0 { -2e19 } else { 0.0 };
-    let t344 = p[146] * p[1389] * (1.0 - p[1390]);
+    let t344 = p[154] * p[1397] * (1.0 - p[1398]);
     out[549] = if t344 != 0.0 { -2e19 } else { 0.0 };
-    let t345 = p[146] * p[1391] * (1.0 - p[1392]);
+    let t345 = p[154] * p[1399] * (1.0 - p[1400]);
     out[550] = if t345 != 0.0 { -2e19 } else { 0.0 };
-    let t346 = p[146] * p[1393] * (1.0 - p[1394]);
+    let t346 = p[154] * p[1401] * (1.0 - p[1402]);
     out[551] = if t346 != 0.0 { -2e19 } else { 0.0 };
-    let t347 = p[146] * p[1395] * (1.0 - p[1396]);
+    let t347 = p[154] * p[1403] * (1.0 - p[1404]);
     out[552] = if t347 != 0.0 { -2e19 } else { 0.0 };
-    let t348 = p[146] * p[1397] * (1.0 - p[1398]);
+    let t348 = p[154] * p[1405] * (1.0 - p[1406]);
     out[553] = if t348 != 0.0 { -2e19 } else { 0.0 };
-    let t349 = p[146] * p[1399] * (1.0 - p[1400]);
+    let t349 = p[154] * p[1407] * (1.0 - p[1408]);
     out[554] = if t349 != 0.0 { -2e19 } else { 0.0 };
 }
 /// Part 2 of [`bounds_eval`] (its statements 1200..1800).
@@ -64644,605 +65168,605 @@ fn bounds_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 fn bounds_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
-    let t350 = p[146] * p[1401] * (1.0 - p[1402]);
+    let t350 = p[154] * p[1409] * (1.0 - p[1410]);
     out[555] = if t350 != 0.0 { -2e19 } else { 0.0 };
-    let t351 = p[146] * p[1403] * (1.0 - p[1404]);
+    let t351 = p[154] * p[1411] * (1.0 - p[1412]);
     out[556] = if t351 != 0.0 { -2e19 } else { 0.0 };
-    let t352 = p[146] * p[1405] * (1.0 - p[1406]);
+    let t352 = p[154] * p[1413] * (1.0 - p[1414]);
     out[557] = if t352 != 0.0 { -2e19 } else { 0.0 };
-    let t353 = p[146] * p[1407] * (1.0 - p[1408]);
+    let t353 = p[154] * p[1415] * (1.0 - p[1416]);
     out[558] = if t353 != 0.0 { -2e19 } else { 0.0 };
-    let t354 = p[146] * p[1409] * (1.0 - p[1410]);
+    let t354 = p[154] * p[1417] * (1.0 - p[1418]);
     out[559] = if t354 != 0.0 { -2e19 } else { 0.0 };
-    let t355 = p[146] * p[1435] * (1.0 - p[1436]);
+    let t355 = p[154] * p[1443] * (1.0 - p[1444]);
     out[561] = if t355 != 0.0 { -2e19 } else { 0.0 };
-    let t356 = p[146] * p[1437] * (1.0 - p[1438]);
+    let t356 = p[154] * p[1445] * (1.0 - p[1446]);
     out[562] = if t356 != 0.0 { -2e19 } else { 0.0 };
-    let t357 = p[146] * p[1439] * (1.0 - p[1440]);
+    let t357 = p[154] * p[1447] * (1.0 - p[1448]);
     out[563] = if t357 != 0.0 { -2e19 } else { 0.0 };
-    let t358 = p[146] * p[1441] * (1.0 - p[1442]);
+    let t358 = p[154] * p[1449] * (1.0 - p[1450]);
     out[564] = if t358 != 0.0 { -2e19 } else { 0.0 };
-    let t359 = p[146] * p[1443] * (1.0 - p[1444]);
+    let t359 = p[154] * p[1451] * (1.0 - p[1452]);
     out[565] = if t359 != 0.0 { -2e19 } else { 0.0 };
-    let t360 = p[146] * p[1445] * (1.0 - p[1446]);
+    let t360 = p[154] * p[1453] * (1.0 - p[1454]);
     out[566] = if t360 != 0.0 { -2e19 } else { 0.0 };
-    let t361 = p[146] * p[1447] * (1.0 - p[1448]);
+    let t361 = p[154] * p[1455] * (1.0 - p[1456]);
     out[567] = if t361 != 0.0 { -2e19 } else { 0.0 };
-    let t362 = p[146] * p[1449] * (1.0 - p[1450]);
+    let t362 = p[154] * p[1457] * (1.0 - p[1458]);
     out[568] = if t362 != 0.0 { -2e19 } else { 0.0 };
-    let t363 = p[146] * p[1451] * (1.0 - p[1452]);
+    let t363 = p[154] * p[1459] * (1.0 - p[1460]);
     out[569] = if t363 != 0.0 { -2e19 } else { 0.0 };
-    let t364 = p[146] * p[1453] * (1.0 - p[1454]);
+    let t364 = p[154] * p[1461] * (1.0 - p[1462]);
     out[570] = if t364 != 0.0 { -2e19 } else { 0.0 };
-    let t365 = p[146] * p[1455] * (1.0 - p[1456]);
+    let t365 = p[154] * p[1463] * (1.0 - p[1464]);
     out[571] = if t365 != 0.0 { -2e19 } else { 0.0 };
-    let t366 = p[146] * p[1457] * (1.0 - p[1458]);
+    let t366 = p[154] * p[1465] * (1.0 - p[1466]);
     out[572] = if t366 != 0.0 { -2e19 } else { 0.0 };
-    let t367 = p[146] * p[1459] * (1.0 - p[1460]);
+    let t367 = p[154] * p[1467] * (1.0 - p[1468]);
     out[573] = if t367 != 0.0 { -2e19 } else { 0.0 };
-    let t368 = p[146] * p[1461] * (1.0 - p[1462]);
+    let t368 = p[154] * p[1469] * (1.0 - p[1470]);
     out[574] = if t368 != 0.0 { -2e19 } else { 0.0 };
-    let t369 = p[146] * p[1463] * (1.0 - p[1464]);
+    let t369 = p[154] * p[1471] * (1.0 - p[1472]);
     out[575] = if t369 != 0.0 { -2e19 } else { 0.0 };
-    let t370 = p[146] * p[1465] * (1.0 - p[1466]);
+    let t370 = p[154] * p[1473] * (1.0 - p[1474]);
     out[576] = if t370 != 0.0 { -2e19 } else { 0.0 };
-    let t371 = p[146] * p[1491] * (1.0 - p[1492]);
+    let t371 = p[154] * p[1499] * (1.0 - p[1500]);
     out[578] = if t371 != 0.0 { -2e19 } else { 0.0 };
-    let t372 = p[146] * p[1493] * (1.0 - p[1494]);
+    let t372 = p[154] * p[1501] * (1.0 - p[1502]);
     out[579] = if t372 != 0.0 { -2e19 } else { 0.0 };
-    let t373 = p[146] * p[1495] * (1.0 - p[1496]);
+    let t373 = p[154] * p[1503] * (1.0 - p[1504]);
     out[580] = if t373 != 0.0 { -2e19 } else { 0.0 };
-    let t374 = p[146] * p[1497] * (1.0 - p[1498]);
+    let t374 = p[154] * p[1505] * (1.0 - p[1506]);
     out[581] = if t374 != 0.0 { -2e19 } else { 0.0 };
-    let t375 = p[146] * p[1499] * (1.0 - p[1500]);
+    let t375 = p[154] * p[1507] * (1.0 - p[1508]);
     out[582] = if t375 != 0.0 { -2e19 } else { 0.0 };
-    let t376 = p[146] * p[1501] * (1.0 - p[1502]);
+    let t376 = p[154] * p[1509] * (1.0 - p[1510]);
     out[583] = if t376 != 0.0 { -2e19 } else { 0.0 };
-    let t377 = p[146] * p[1503] * (1.0 - p[1504]);
+    let t377 = p[154] * p[1511] * (1.0 - p[1512]);
     out[584] = if t377 != 0.0 { -2e19 } else { 0.0 };
-    let t378 = p[146] * p[1505] * (1.0 - p[1506]);
+    let t378 = p[154] * p[1513] * (1.0 - p[1514]);
     out[585] = if t378 != 0.0 { -2e19 } else { 0.0 };
-    let t379 = p[146] * p[1507] * (1.0 - p[1508]);
+    let t379 = p[154] * p[1515] * (1.0 - p[1516]);
     out[586] = if t379 != 0.0 { -2e19 } else { 0.0 };
-    let t380 = p[146] * p[1509] * (1.0 - p[1510]);
+    let t380 = p[154] * p[1517] * (1.0 - p[1518]);
     out[587] = if t380 != 0.0 { -2e19 } else { 0.0 };
-    let t381 = p[146] * p[1511] * (1.0 - p[1512]);
+    let t381 = p[154] * p[1519] * (1.0 - p[1520]);
     out[588] = if t381 != 0.0 { -2e19 } else { 0.0 };
-    let t382 = p[146] * p[1513] * (1.0 - p[1514]);
+    let t382 = p[154] * p[1521] * (1.0 - p[1522]);
     out[589] = if t382 != 0.0 { -2e19 } else { 0.0 };
-    let t383 = p[146] * p[1515] * (1.0 - p[1516]);
+    let t383 = p[154] * p[1523] * (1.0 - p[1524]);
     out[590] = if t383 != 0.0 { -2e19 } else { 0.0 };
-    let t384 = p[146] * p[1517] * (1.0 - p[1518]);
+    let t384 = p[154] * p[1525] * (1.0 - p[1526]);
     out[591] = if t384 != 0.0 { -2e19 } else { 0.0 };
-    let t385 = p[146] * p[1519] * (1.0 - p[1520]);
+    let t385 = p[154] * p[1527] * (1.0 - p[1528]);
     out[592] = if t385 != 0.0 { -2e19 } else { 0.0 };
-    let t386 = p[146] * p[1521] * (1.0 - p[1522]);
+    let t386 = p[154] * p[1529] * (1.0 - p[1530]);
     out[593] = if t386 != 0.0 { -2e19 } else { 0.0 };
-    let t387 = p[146] * p[1547] * (1.0 - p[1548]);
+    let t387 = p[154] * p[1555] * (1.0 - p[1556]);
     out[646] = if t387 != 0.0 { -2e19 } else { 0.0 };
-    let t388 = p[146] * p[1549] * (1.0 - p[1550]);
+    let t388 = p[154] * p[1557] * (1.0 - p[1558]);
     out[647] = if t388 != 0.0 { -2e19 } else { 0.0 };
-    let t389 = p[146] * p[1551] * (1.0 - p[1552]);
+    let t389 = p[154] * p[1559] * (1.0 - p[1560]);
     out[648] = if t389 != 0.0 { -2e19 } else { 0.0 };
-    let t390 = p[146] * p[1553] * (1.0 - p[1554]);
+    let t390 = p[154] * p[1561] * (1.0 - p[1562]);
     out[649] = if t390 != 0.0 { -2e19 } else { 0.0 };
-    let t391 = p[146] * p[1555] * (1.0 - p[1556]);
+    let t391 = p[154] * p[1563] * (1.0 - p[1564]);
     out[650] = if t391 != 0.0 { -2e19 } else { 0.0 };
-    let t392 = p[146] * p[1557] * (1.0 - p[1558]);
+    let t392 = p[154] * p[1565] * (1.0 - p[1566]);
     out[651] = if t392 != 0.0 { -2e19 } else { 0.0 };
-    let t393 = p[146] * p[1559] * (1.0 - p[1560]);
+    let t393 = p[154] * p[1567] * (1.0 - p[1568]);
     out[652] = if t393 != 0.0 { -2e19 } else { 0.0 };
-    let t394 = p[146] * p[1561] * (1.0 - p[1562]);
+    let t394 = p[154] * p[1569] * (1.0 - p[1570]);
     out[653] = if t394 != 0.0 { -2e19 } else { 0.0 };
-    let t395 = p[146] * p[1563] * (1.0 - p[1564]);
+    let t395 = p[154] * p[1571] * (1.0 - p[1572]);
     out[654] = if t395 != 0.0 { -2e19 } else { 0.0 };
-    let t396 = p[146] * p[1565] * (1.0 - p[1566]);
+    let t396 = p[154] * p[1573] * (1.0 - p[1574]);
     out[655] = if t396 != 0.0 { -2e19 } else { 0.0 };
-    let t397 = p[146] * p[1567] * (1.0 - p[1568]);
+    let t397 = p[154] * p[1575] * (1.0 - p[1576]);
     out[656] = if t397 != 0.0 { -2e19 } else { 0.0 };
-    let t398 = p[146] * p[1569] * (1.0 - p[1570]);
+    let t398 = p[154] * p[1577] * (1.0 - p[1578]);
     out[657] = if t398 != 0.0 { -2e19 } else { 0.0 };
-    let t399 = p[146] * p[1571] * (1.0 - p[1572]);
+    let t399 = p[154] * p[1579] * (1.0 - p[1580]);
     out[658] = if t399 != 0.0 { -2e19 } else { 0.0 };
-    let t400 = p[146] * p[1573] * (1.0 - p[1574]);
+    let t400 = p[154] * p[1581] * (1.0 - p[1582]);
     out[659] = if t400 != 0.0 { -2e19 } else { 0.0 };
-    let t401 = p[146] * p[1575] * (1.0 - p[1576]);
+    let t401 = p[154] * p[1583] * (1.0 - p[1584]);
     out[660] = if t401 != 0.0 { -2e19 } else { 0.0 };
-    let t402 = p[146] * p[1577] * (1.0 - p[1578]);
+    let t402 = p[154] * p[1585] * (1.0 - p[1586]);
     out[661] = if t402 != 0.0 { -2e19 } else { 0.0 };
-    let t403 = p[146] * p[1603] * (1.0 - p[1604]);
+    let t403 = p[154] * p[1611] * (1.0 - p[1612]);
     out[663] = if t403 != 0.0 { -2e19 } else { 0.0 };
-    let t404 = p[146] * p[1605] * (1.0 - p[1606]);
+    let t404 = p[154] * p[1613] * (1.0 - p[1614]);
     out[664] = if t404 != 0.0 { -2e19 } else { 0.0 };
-    let t405 = p[146] * p[1607] * (1.0 - p[1608]);
+    let t405 = p[154] * p[1615] * (1.0 - p[1616]);
     out[665] = if t405 != 0.0 { -2e19 } else { 0.0 };
-    let t406 = p[146] * p[1609] * (1.0 - p[1610]);
+    let t406 = p[154] * p[1617] * (1.0 - p[1618]);
     out[666] = if t406 != 0.0 { -2e19 } else { 0.0 };
-    let t407 = p[146] * p[1611] * (1.0 - p[1612]);
+    let t407 = p[154] * p[1619] * (1.0 - p[1620]);
     out[667] = if t407 != 0.0 { -2e19 } else { 0.0 };
-    let t408 = p[146] * p[1613] * (1.0 - p[1614]);
+    let t408 = p[154] * p[1621] * (1.0 - p[1622]);
     out[668] = if t408 != 0.0 { -2e19 } else { 0.0 };
-    let t409 = p[146] * p[1615] * (1.0 - p[1616]);
+    let t409 = p[154] * p[1623] * (1.0 - p[1624]);
     out[669] = if t409 != 0.0 { -2e19 } else { 0.0 };
-    let t410 = p[146] * p[1617] * (1.0 - p[1618]);
+    let t410 = p[154] * p[1625] * (1.0 - p[1626]);
     out[670] = if t410 != 0.0 { -2e19 } else { 0.0 };
-    let t411 = p[146] * p[1619] * (1.0 - p[1620]);
+    let t411 = p[154] * p[1627] * (1.0 - p[1628]);
     out[671] = if t411 != 0.0 { -2e19 } else { 0.0 };
-    let t412 = p[146] * p[1621] * (1.0 - p[1622]);
+    let t412 = p[154] * p[1629] * (1.0 - p[1630]);
     out[672] = if t412 != 0.0 { -2e19 } else { 0.0 };
-    let t413 = p[146] * p[1623] * (1.0 - p[1624]);
+    let t413 = p[154] * p[1631] * (1.0 - p[1632]);
     out[673] = if t413 != 0.0 { -2e19 } else { 0.0 };
-    let t414 = p[146] * p[1625] * (1.0 - p[1626]);
+    let t414 = p[154] * p[1633] * (1.0 - p[1634]);
     out[674] = if t414 != 0.0 { -2e19 } else { 0.0 };
-    let t415 = p[146] * p[1627] * (1.0 - p[1628]);
+    let t415 = p[154] * p[1635] * (1.0 - p[1636]);
     out[675] = if t415 != 0.0 { -2e19 } else { 0.0 };
-    let t416 = p[146] * p[1629] * (1.0 - p[1630]);
+    let t416 = p[154] * p[1637] * (1.0 - p[1638]);
     out[676] = if t416 != 0.0 { -2e19 } else { 0.0 };
-    let t417 = p[146] * p[1631] * (1.0 - p[1632]);
+    let t417 = p[154] * p[1639] * (1.0 - p[1640]);
     out[677] = if t417 != 0.0 { -2e19 } else { 0.0 };
-    let t418 = p[146] * p[1633] * (1.0 - p[1634]);
+    let t418 = p[154] * p[1641] * (1.0 - p[1642]);
     out[678] = if t418 != 0.0 { -2e19 } else { 0.0 };
-    let t419 = p[146] * p[1659] * (1.0 - p[1660]);
+    let t419 = p[154] * p[1667] * (1.0 - p[1668]);
     out[680] = if t419 != 0.0 { -2e19 } else { 0.0 };
-    let t420 = p[146] * p[1661] * (1.0 - p[1662]);
+    let t420 = p[154] * p[1669] * (1.0 - p[1670]);
     out[681] = if t420 != 0.0 { -2e19 } else { 0.0 };
-    let t421 = p[146] * p[1663] * (1.0 - p[1664]);
+    let t421 = p[154] * p[1671] * (1.0 - p[1672]);
     out[682] = if t421 != 0.0 { -2e19 } else { 0.0 };
-    let t422 = p[146] * p[1665] * (1.0 - p[1666]);
+    let t422 = p[154] * p[1673] * (1.0 - p[1674]);
     out[683] = if t422 != 0.0 { -2e19 } else { 0.0 };
-    let t423 = p[146] * p[1667] * (1.0 - p[1668]);
+    let t423 = p[154] * p[1675] * (1.0 - p[1676]);
     out[684] = if t423 != 0.0 { -2e19 } else { 0.0 };
-    let t424 = p[146] * p[1669] * (1.0 - p[1670]);
+    let t424 = p[154] * p[1677] * (1.0 - p[1678]);
     out[685] = if t424 != 0.0 { -2e19 } else { 0.0 };
-    let t425 = p[146] * p[1671] * (1.0 - p[1672]);
+    let t425 = p[154] * p[1679] * (1.0 - p[1680]);
     out[686] = if t425 != 0.0 { -2e19 } else { 0.0 };
-    let t426 = p[146] * p[1673] * (1.0 - p[1674]);
+    let t426 = p[154] * p[1681] * (1.0 - p[1682]);
     out[687] = if t426 != 0.0 { -2e19 } else { 0.0 };
-    let t427 = p[146] * p[1675] * (1.0 - p[1676]);
+    let t427 = p[154] * p[1683] * (1.0 - p[1684]);
     out[688] = if t427 != 0.0 { -2e19 } else { 0.0 };
-    let t428 = p[146] * p[1677] * (1.0 - p[1678]);
+    let t428 = p[154] * p[1685] * (1.0 - p[1686]);
     out[689] = if t428 != 0.0 { -2e19 } else { 0.0 };
-    let t429 = p[146] * p[1679] * (1.0 - p[1680]);
+    let t429 = p[154] * p[1687] * (1.0 - p[1688]);
     out[690] = if t429 != 0.0 { -2e19 } else { 0.0 };
-    let t430 = p[146] * p[1681] * (1.0 - p[1682]);
+    let t430 = p[154] * p[1689] * (1.0 - p[1690]);
     out[691] = if t430 != 0.0 { -2e19 } else { 0.0 };
-    let t431 = p[146] * p[1683] * (1.0 - p[1684]);
+    let t431 = p[154] * p[1691] * (1.0 - p[1692]);
     out[692] = if t431 != 0.0 { -2e19 } else { 0.0 };
-    let t432 = p[146] * p[1685] * (1.0 - p[1686]);
+    let t432 = p[154] * p[1693] * (1.0 - p[1694]);
     out[693] = if t432 != 0.0 { -2e19 } else { 0.0 };
-    let t433 = p[146] * p[1687] * (1.0 - p[1688]);
+    let t433 = p[154] * p[1695] * (1.0 - p[1696]);
     out[694] = if t433 != 0.0 { -2e19 } else { 0.0 };
-    let t434 = p[146] * p[1689] * (1.0 - p[1690]);
+    let t434 = p[154] * p[1697] * (1.0 - p[1698]);
     out[695] = if t434 != 0.0 { -2e19 } else { 0.0 };
-    let t435 = p[146] * p[1715] * (1.0 - p[1716]);
+    let t435 = p[154] * p[1723] * (1.0 - p[1724]);
     out[697] = if t435 != 0.0 { -2e19 } else { 0.0 };
-    let t436 = p[146] * p[1717] * (1.0 - p[1718]);
+    let t436 = p[154] * p[1725] * (1.0 - p[1726]);
     out[698] = if t436 != 0.0 { -2e19 } else { 0.0 };
-    let t437 = p[146] * p[1719] * (1.0 - p[1720]);
+    let t437 = p[154] * p[1727] * (1.0 - p[1728]);
     out[699] = if t437 != 0.0 { -2e19 } else { 0.0 };
-    let t438 = p[146] * p[1721] * (1.0 - p[1722]);
+    let t438 = p[154] * p[1729] * (1.0 - p[1730]);
     out[700] = if t438 != 0.0 { -2e19 } else { 0.0 };
-    let t439 = p[146] * p[1723] * (1.0 - p[1724]);
+    let t439 = p[154] * p[1731] * (1.0 - p[1732]);
     out[701] = if t439 != 0.0 { -2e19 } else { 0.0 };
-    let t440 = p[146] * p[1725] * (1.0 - p[1726]);
+    let t440 = p[154] * p[1733] * (1.0 - p[1734]);
     out[702] = if t440 != 0.0 { -2e19 } else { 0.0 };
-    let t441 = p[146] * p[1727] * (1.0 - p[1728]);
+    let t441 = p[154] * p[1735] * (1.0 - p[1736]);
     out[703] = if t441 != 0.0 { -2e19 } else { 0.0 };
-    let t442 = p[146] * p[1729] * (1.0 - p[1730]);
+    let t442 = p[154] * p[1737] * (1.0 - p[1738]);
     out[704] = if t442 != 0.0 { -2e19 } else { 0.0 };
-    let t443 = p[146] * p[1731] * (1.0 - p[1732]);
+    let t443 = p[154] * p[1739] * (1.0 - p[1740]);
     out[705] = if t443 != 0.0 { -2e19 } else { 0.0 };
-    let t444 = p[146] * p[1733] * (1.0 - p[1734]);
+    let t444 = p[154] * p[1741] * (1.0 - p[1742]);
     out[706] = if t444 != 0.0 { -2e19 } else { 0.0 };
-    let t445 = p[146] * p[1735] * (1.0 - p[1736]);
+    let t445 = p[154] * p[1743] * (1.0 - p[1744]);
     out[707] = if t445 != 0.0 { -2e19 } else { 0.0 };
-    let t446 = p[146] * p[1737] * (1.0 - p[1738]);
+    let t446 = p[154] * p[1745] * (1.0 - p[1746]);
     out[708] = if t446 != 0.0 { -2e19 } else { 0.0 };
-    let t447 = p[146] * p[1739] * (1.0 - p[1740]);
+    let t447 = p[154] * p[1747] * (1.0 - p[1748]);
     out[709] = if t447 != 0.0 { -2e19 } else { 0.0 };
-    let t448 = p[146] * p[1741] * (1.0 - p[1742]);
+    let t448 = p[154] * p[1749] * (1.0 - p[1750]);
     out[710] = if t448 != 0.0 { -2e19 } else { 0.0 };
-    let t449 = p[146] * p[1743] * (1.0 - p[1744]);
+    let t449 = p[154] * p[1751] * (1.0 - p[1752]);
     out[711] = if t449 != 0.0 { -2e19 } else { 0.0 };
-    let t450 = p[146] * p[1745] * (1.0 - p[1746]);
+    let t450 = p[154] * p[1753] * (1.0 - p[1754]);
     out[712] = if t450 != 0.0 { -2e19 } else { 0.0 };
-    let t451 = p[146] * p[1771] * (1.0 - p[1772]);
+    let t451 = p[154] * p[1779] * (1.0 - p[1780]);
     out[714] = if t451 != 0.0 { -2e19 } else { 0.0 };
-    let t452 = p[146] * p[1773] * (1.0 - p[1774]);
+    let t452 = p[154] * p[1781] * (1.0 - p[1782]);
     out[715] = if t452 != 0.0 { -2e19 } else { 0.0 };
-    let t453 = p[146] * p[1775] * (1.0 - p[1776]);
+    let t453 = p[154] * p[1783] * (1.0 - p[1784]);
     out[716] = if t453 != 0.0 { -2e19 } else { 0.0 };
-    let t454 = p[146] * p[1777] * (1.0 - p[1778]);
+    let t454 = p[154] * p[1785] * (1.0 - p[1786]);
     out[717] = if t454 != 0.0 { -2e19 } else { 0.0 };
-    let t455 = p[146] * p[1779] * (1.0 - p[1780]);
+    let t455 = p[154] * p[1787] * (1.0 - p[1788]);
     out[718] = if t455 != 0.0 { -2e19 } else { 0.0 };
-    let t456 = p[146] * p[1781] * (1.0 - p[1782]);
+    let t456 = p[154] * p[1789] * (1.0 - p[1790]);
     out[719] = if t456 != 0.0 { -2e19 } else { 0.0 };
-    let t457 = p[146] * p[1783] * (1.0 - p[1784]);
+    let t457 = p[154] * p[1791] * (1.0 - p[1792]);
     out[720] = if t457 != 0.0 { -2e19 } else { 0.0 };
-    let t458 = p[146] * p[1785] * (1.0 - p[1786]);
+    let t458 = p[154] * p[1793] * (1.0 - p[1794]);
     out[721] = if t458 != 0.0 { -2e19 } else { 0.0 };
-    let t459 = p[146] * p[1787] * (1.0 - p[1788]);
+    let t459 = p[154] * p[1795] * (1.0 - p[1796]);
     out[722] = if t459 != 0.0 { -2e19 } else { 0.0 };
-    let t460 = p[146] * p[1789] * (1.0 - p[1790]);
+    let t460 = p[154] * p[1797] * (1.0 - p[1798]);
     out[723] = if t460 != 0.0 { -2e19 } else { 0.0 };
-    let t461 = p[146] * p[1791] * (1.0 - p[1792]);
+    let t461 = p[154] * p[1799] * (1.0 - p[1800]);
     out[724] = if t461 != 0.0 { -2e19 } else { 0.0 };
-    let t462 = p[146] * p[1793] * (1.0 - p[1794]);
+    let t462 = p[154] * p[1801] * (1.0 - p[1802]);
     out[725] = if t462 != 0.0 { -2e19 } else { 0.0 };
-    let t463 = p[146] * p[1795] * (1.0 - p[1796]);
+    let t463 = p[154] * p[1803] * (1.0 - p[1804]);
     out[726] = if t463 != 0.0 { -2e19 } else { 0.0 };
-    let t464 = p[146] * p[1797] * (1.0 - p[1798]);
+    let t464 = p[154] * p[1805] * (1.0 - p[1806]);
     out[727] = if t464 != 0.0 { -2e19 } else { 0.0 };
-    let t465 = p[146] * p[1799] * (1.0 - p[1800]);
+    let t465 = p[154] * p[1807] * (1.0 - p[1808]);
     out[728] = if t465 != 0.0 { -2e19 } else { 0.0 };
-    let t466 = p[146] * p[1801] * (1.0 - p[1802]);
+    let t466 = p[154] * p[1809] * (1.0 - p[1810]);
     out[729] = if t466 != 0.0 { -2e19 } else { 0.0 };
-    let t467 = p[146] * p[1827] * (1.0 - p[1828]);
+    let t467 = p[154] * p[1835] * (1.0 - p[1836]);
     out[731] = if t467 != 0.0 { -2e19 } else { 0.0 };
-    let t468 = p[146] * p[1829] * (1.0 - p[1830]);
+    let t468 = p[154] * p[1837] * (1.0 - p[1838]);
     out[732] = if t468 != 0.0 { -2e19 } else { 0.0 };
-    let t469 = p[146] * p[1831] * (1.0 - p[1832]);
+    let t469 = p[154] * p[1839] * (1.0 - p[1840]);
     out[733] = if t469 != 0.0 { -2e19 } else { 0.0 };
-    let t470 = p[146] * p[1833] * (1.0 - p[1834]);
+    let t470 = p[154] * p[1841] * (1.0 - p[1842]);
     out[734] = if t470 != 0.0 { -2e19 } else { 0.0 };
-    let t471 = p[146] * p[1835] * (1.0 - p[1836]);
+    let t471 = p[154] * p[1843] * (1.0 - p[1844]);
     out[735] = if t471 != 0.0 { -2e19 } else { 0.0 };
-    let t472 = p[146] * p[1837] * (1.0 - p[1838]);
+    let t472 = p[154] * p[1845] * (1.0 - p[1846]);
     out[736] = if t472 != 0.0 { -2e19 } else { 0.0 };
-    let t473 = p[146] * p[1839] * (1.0 - p[1840]);
+    let t473 = p[154] * p[1847] * (1.0 - p[1848]);
     out[737] = if t473 != 0.0 { -2e19 } else { 0.0 };
-    let t474 = p[146] * p[1841] * (1.0 - p[1842]);
+    let t474 = p[154] * p[1849] * (1.0 - p[1850]);
     out[738] = if t474 != 0.0 { -2e19 } else { 0.0 };
-    let t475 = p[146] * p[1843] * (1.0 - p[1844]);
+    let t475 = p[154] * p[1851] * (1.0 - p[1852]);
     out[739] = if t475 != 0.0 { -2e19 } else { 0.0 };
-    let t476 = p[146] * p[1845] * (1.0 - p[1846]);
+    let t476 = p[154] * p[1853] * (1.0 - p[1854]);
     out[740] = if t476 != 0.0 { -2e19 } else { 0.0 };
-    let t477 = p[146] * p[1847] * (1.0 - p[1848]);
+    let t477 = p[154] * p[1855] * (1.0 - p[1856]);
     out[741] = if t477 != 0.0 { -2e19 } else { 0.0 };
-    let t478 = p[146] * p[1849] * (1.0 - p[1850]);
+    let t478 = p[154] * p[1857] * (1.0 - p[1858]);
     out[742] = if t478 != 0.0 { -2e19 } else { 0.0 };
-    let t479 = p[146] * p[1851] * (1.0 - p[1852]);
+    let t479 = p[154] * p[1859] * (1.0 - p[1860]);
     out[743] = if t479 != 0.0 { -2e19 } else { 0.0 };
-    let t480 = p[146] * p[1853] * (1.0 - p[1854]);
+    let t480 = p[154] * p[1861] * (1.0 - p[1862]);
     out[744] = if t480 != 0.0 { -2e19 } else { 0.0 };
-    let t481 = p[146] * p[1855] * (1.0 - p[1856]);
+    let t481 = p[154] * p[1863] * (1.0 - p[1864]);
     out[745] = if t481 != 0.0 { -2e19 } else { 0.0 };
-    let t482 = p[146] * p[1857] * (1.0 - p[1858]);
+    let t482 = p[154] * p[1865] * (1.0 - p[1866]);
     out[746] = if t482 != 0.0 { -2e19 } else { 0.0 };
-    let t483 = p[146] * p[1883] * (1.0 - p[1884]);
+    let t483 = p[154] * p[1891] * (1.0 - p[1892]);
     out[799] = if t483 != 0.0 { -2e19 } else { 0.0 };
-    let t484 = p[146] * p[1885] * (1.0 - p[1886]);
+    let t484 = p[154] * p[1893] * (1.0 - p[1894]);
     out[800] = if t484 != 0.0 { -2e19 } else { 0.0 };
-    let t485 = p[146] * p[1887] * (1.0 - p[1888]);
+    let t485 = p[154] * p[1895] * (1.0 - p[1896]);
     out[801] = if t485 != 0.0 { -2e19 } else { 0.0 };
-    let t486 = p[146] * p[1889] * (1.0 - p[1890]);
+    let t486 = p[154] * p[1897] * (1.0 - p[1898]);
     out[802] = if t486 != 0.0 { -2e19 } else { 0.0 };
-    let t487 = p[146] * p[1891] * (1.0 - p[1892]);
+    let t487 = p[154] * p[1899] * (1.0 - p[1900]);
     out[803] = if t487 != 0.0 { -2e19 } else { 0.0 };
-    let t488 = p[146] * p[1893] * (1.0 - p[1894]);
+    let t488 = p[154] * p[1901] * (1.0 - p[1902]);
     out[804] = if t488 != 0.0 { -2e19 } else { 0.0 };
-    let t489 = p[146] * p[1895] * (1.0 - p[1896]);
+    let t489 = p[154] * p[1903] * (1.0 - p[1904]);
     out[805] = if t489 != 0.0 { -2e19 } else { 0.0 };
-    let t490 = p[146] * p[1897] * (1.0 - p[1898]);
+    let t490 = p[154] * p[1905] * (1.0 - p[1906]);
     out[806] = if t490 != 0.0 { -2e19 } else { 0.0 };
-    let t491 = p[146] * p[1899] * (1.0 - p[1900]);
+    let t491 = p[154] * p[1907] * (1.0 - p[1908]);
     out[807] = if t491 != 0.0 { -2e19 } else { 0.0 };
-    let t492 = p[146] * p[1901] * (1.0 - p[1902]);
+    let t492 = p[154] * p[1909] * (1.0 - p[1910]);
     out[808] = if t492 != 0.0 { -2e19 } else { 0.0 };
-    let t493 = p[146] * p[1903] * (1.0 - p[1904]);
+    let t493 = p[154] * p[1911] * (1.0 - p[1912]);
     out[809] = if t493 != 0.0 { -2e19 } else { 0.0 };
-    let t494 = p[146] * p[1905] * (1.0 - p[1906]);
+    let t494 = p[154] * p[1913] * (1.0 - p[1914]);
     out[810] = if t494 != 0.0 { -2e19 } else { 0.0 };
-    let t495 = p[146] * p[1907] * (1.0 - p[1908]);
+    let t495 = p[154] * p[1915] * (1.0 - p[1916]);
     out[811] = if t495 != 0.0 { -2e19 } else { 0.0 };
-    let t496 = p[146] * p[1909] * (1.0 - p[1910]);
+    let t496 = p[154] * p[1917] * (1.0 - p[1918]);
     out[812] = if t496 != 0.0 { -2e19 } else { 0.0 };
-    let t497 = p[146] * p[1911] * (1.0 - p[1912]);
+    let t497 = p[154] * p[1919] * (1.0 - p[1920]);
     out[813] = if t497 != 0.0 { -2e19 } else { 0.0 };
-    let t498 = p[146] * p[1913] * (1.0 - p[1914]);
+    let t498 = p[154] * p[1921] * (1.0 - p[1922]);
     out[814] = if t498 != 0.0 { -2e19 } else { 0.0 };
-    let t499 = p[146] * p[1939] * (1.0 - p[1940]);
+    let t499 = p[154] * p[1947] * (1.0 - p[1948]);
     out[816] = if t499 != 0.0 { -2e19 } else { 0.0 };
-    let t500 = p[146] * p[1941] * (1.0 - p[1942]);
+    let t500 = p[154] * p[1949] * (1.0 - p[1950]);
     out[817] = if t500 != 0.0 { -2e19 } else { 0.0 };
-    let t501 = p[146] * p[1943] * (1.0 - p[1944]);
+    let t501 = p[154] * p[1951] * (1.0 - p[1952]);
     out[818] = if t501 != 0.0 { -2e19 } else { 0.0 };
-    let t502 = p[146] * p[1945] * (1.0 - p[1946]);
+    let t502 = p[154] * p[1953] * (1.0 - p[1954]);
     out[819] = if t502 != 0.0 { -2e19 } else { 0.0 };
-    let t503 = p[146] * p[1947] * (1.0 - p[1948]);
+    let t503 = p[154] * p[1955] * (1.0 - p[1956]);
     out[820] = if t503 != 0.0 { -2e19 } else { 0.0 };
-    let t504 = p[146] * p[1949] * (1.0 - p[1950]);
+    let t504 = p[154] * p[1957] * (1.0 - p[1958]);
     out[821] = if t504 != 0.0 { -2e19 } else { 0.0 };
-    let t505 = p[146] * p[1951] * (1.0 - p[1952]);
+    let t505 = p[154] * p[1959] * (1.0 - p[1960]);
     out[822] = if t505 != 0.0 { -2e19 } else { 0.0 };
-    let t506 = p[146] * p[1953] * (1.0 - p[1954]);
+    let t506 = p[154] * p[1961] * (1.0 - p[1962]);
     out[823] = if t506 != 0.0 { -2e19 } else { 0.0 };
-    let t507 = p[146] * p[1955] * (1.0 - p[1956]);
+    let t507 = p[154] * p[1963] * (1.0 - p[1964]);
     out[824] = if t507 != 0.0 { -2e19 } else { 0.0 };
-    let t508 = p[146] * p[1957] * (1.0 - p[1958]);
+    let t508 = p[154] * p[1965] * (1.0 - p[1966]);
     out[825] = if t508 != 0.0 { -2e19 } else { 0.0 };
-    let t509 = p[146] * p[1959] * (1.0 - p[1960]);
+    let t509 = p[154] * p[1967] * (1.0 - p[1968]);
     out[826] = if t509 != 0.0 { -2e19 } else { 0.0 };
-    let t510 = p[146] * p[1961] * (1.0 - p[1962]);
+    let t510 = p[154] * p[1969] * (1.0 - p[1970]);
     out[827] = if t510 != 0.0 { -2e19 } else { 0.0 };
-    let t511 = p[146] * p[1963] * (1.0 - p[1964]);
+    let t511 = p[154] * p[1971] * (1.0 - p[1972]);
     out[828] = if t511 != 0.0 { -2e19 } else { 0.0 };
-    let t512 = p[146] * p[1965] * (1.0 - p[1966]);
+    let t512 = p[154] * p[1973] * (1.0 - p[1974]);
     out[829] = if t512 != 0.0 { -2e19 } else { 0.0 };
-    let t513 = p[146] * p[1967] * (1.0 - p[1968]);
+    let t513 = p[154] * p[1975] * (1.0 - p[1976]);
     out[830] = if t513 != 0.0 { -2e19 } else { 0.0 };
-    let t514 = p[146] * p[1969] * (1.0 - p[1970]);
+    let t514 = p[154] * p[1977] * (1.0 - p[1978]);
     out[831] = if t514 != 0.0 { -2e19 } else { 0.0 };
-    let t515 = p[146] * p[1995] * (1.0 - p[1996]);
+    let t515 = p[154] * p[2003] * (1.0 - p[2004]);
     out[833] = if t515 != 0.0 { -2e19 } else { 0.0 };
-    let t516 = p[146] * p[1997] * (1.0 - p[1998]);
+    let t516 = p[154] * p[2005] * (1.0 - p[2006]);
     out[834] = if t516 != 0.0 { -2e19 } else { 0.0 };
-    let t517 = p[146] * p[1999] * (1.0 - p[2000]);
+    let t517 = p[154] * p[2007] * (1.0 - p[2008]);
     out[835] = if t517 != 0.0 { -2e19 } else { 0.0 };
-    let t518 = p[146] * p[2001] * (1.0 - p[2002]);
+    let t518 = p[154] * p[2009] * (1.0 - p[2010]);
     out[836] = if t518 != 0.0 { -2e19 } else { 0.0 };
-    let t519 = p[146] * p[2003] * (1.0 - p[2004]);
+    let t519 = p[154] * p[2011] * (1.0 - p[2012]);
     out[837] = if t519 != 0.0 { -2e19 } else { 0.0 };
-    let t520 = p[146] * p[2005] * (1.0 - p[2006]);
+    let t520 = p[154] * p[2013] * (1.0 - p[2014]);
     out[838] = if t520 != 0.0 { -2e19 } else { 0.0 };
-    let t521 = p[146] * p[2007] * (1.0 - p[2008]);
+    let t521 = p[154] * p[2015] * (1.0 - p[2016]);
     out[839] = if t521 != 0.0 { -2e19 } else { 0.0 };
-    let t522 = p[146] * p[2009] * (1.0 - p[2010]);
+    let t522 = p[154] * p[2017] * (1.0 - p[2018]);
     out[840] = if t522 != 0.0 { -2e19 } else { 0.0 };
-    let t523 = p[146] * p[2011] * (1.0 - p[2012]);
+    let t523 = p[154] * p[2019] * (1.0 - p[2020]);
     out[841] = if t523 != 0.0 { -2e19 } else { 0.0 };
-    let t524 = p[146] * p[2013] * (1.0 - p[2014]);
+    let t524 = p[154] * p[2021] * (1.0 - p[2022]);
     out[842] = if t524 != 0.0 { -2e19 } else { 0.0 };
-    let t525 = p[146] * p[2015] * (1.0 - p[2016]);
+    let t525 = p[154] * p[2023] * (1.0 - p[2024]);
     out[843] = if t525 != 0.0 { -2e19 } else { 0.0 };
-    let t526 = p[146] * p[2017] * (1.0 - p[2018]);
+    let t526 = p[154] * p[2025] * (1.0 - p[2026]);
     out[844] = if t526 != 0.0 { -2e19 } else { 0.0 };
-    let t527 = p[146] * p[2019] * (1.0 - p[2020]);
+    let t527 = p[154] * p[2027] * (1.0 - p[2028]);
     out[845] = if t527 != 0.0 { -2e19 } else { 0.0 };
-    let t528 = p[146] * p[2021] * (1.0 - p[2022]);
+    let t528 = p[154] * p[2029] * (1.0 - p[2030]);
     out[846] = if t528 != 0.0 { -2e19 } else { 0.0 };
-    let t529 = p[146] * p[2023] * (1.0 - p[2024]);
+    let t529 = p[154] * p[2031] * (1.0 - p[2032]);
     out[847] = if t529 != 0.0 { -2e19 } else { 0.0 };
-    let t530 = p[146] * p[2025] * (1.0 - p[2026]);
+    let t530 = p[154] * p[2033] * (1.0 - p[2034]);
     out[848] = if t530 != 0.0 { -2e19 } else { 0.0 };
-    let t531 = p[146] * p[2051] * (1.0 - p[2052]);
+    let t531 = p[154] * p[2059] * (1.0 - p[2060]);
     out[850] = if t531 != 0.0 { -2e19 } else { 0.0 };
-    let t532 = p[146] * p[2053] * (1.0 - p[2054]);
+    let t532 = p[154] * p[2061] * (1.0 - p[2062]);
     out[851] = if t532 != 0.0 { -2e19 } else { 0.0 };
-    let t533 = p[146] * p[2055] * (1.0 - p[2056]);
+    let t533 = p[154] * p[2063] * (1.0 - p[2064]);
     out[852] = if t533 != 0.0 { -2e19 } else { 0.0 };
-    let t534 = p[146] * p[2057] * (1.0 - p[2058]);
+    let t534 = p[154] * p[2065] * (1.0 - p[2066]);
     out[853] = if t534 != 0.0 { -2e19 } else { 0.0 };
-    let t535 = p[146] * p[2059] * (1.0 - p[2060]);
+    let t535 = p[154] * p[2067] * (1.0 - p[2068]);
     out[854] = if t535 != 0.0 { -2e19 } else { 0.0 };
-    let t536 = p[146] * p[2061] * (1.0 - p[2062]);
+    let t536 = p[154] * p[2069] * (1.0 - p[2070]);
     out[855] = if t536 != 0.0 { -2e19 } else { 0.0 };
-    let t537 = p[146] * p[2063] * (1.0 - p[2064]);
+    let t537 = p[154] * p[2071] * (1.0 - p[2072]);
     out[856] = if t537 != 0.0 { -2e19 } else { 0.0 };
-    let t538 = p[146] * p[2065] * (1.0 - p[2066]);
+    let t538 = p[154] * p[2073] * (1.0 - p[2074]);
     out[857] = if t538 != 0.0 { -2e19 } else { 0.0 };
-    let t539 = p[146] * p[2067] * (1.0 - p[2068]);
+    let t539 = p[154] * p[2075] * (1.0 - p[2076]);
     out[858] = if t539 != 0.0 { -2e19 } else { 0.0 };
-    let t540 = p[146] * p[2069] * (1.0 - p[2070]);
+    let t540 = p[154] * p[2077] * (1.0 - p[2078]);
     out[859] = if t540 != 0.0 { -2e19 } else { 0.0 };
-    let t541 = p[146] * p[2071] * (1.0 - p[2072]);
+    let t541 = p[154] * p[2079] * (1.0 - p[2080]);
     out[860] = if t541 != 0.0 { -2e19 } else { 0.0 };
-    let t542 = p[146] * p[2073] * (1.0 - p[2074]);
+    let t542 = p[154] * p[2081] * (1.0 - p[2082]);
     out[861] = if t542 != 0.0 { -2e19 } else { 0.0 };
-    let t543 = p[146] * p[2075] * (1.0 - p[2076]);
+    let t543 = p[154] * p[2083] * (1.0 - p[2084]);
     out[862] = if t543 != 0.0 { -2e19 } else { 0.0 };
-    let t544 = p[146] * p[2077] * (1.0 - p[2078]);
+    let t544 = p[154] * p[2085] * (1.0 - p[2086]);
     out[863] = if t544 != 0.0 { -2e19 } else { 0.0 };
-    let t545 = p[146] * p[2079] * (1.0 - p[2080]);
+    let t545 = p[154] * p[2087] * (1.0 - p[2088]);
     out[864] = if t545 != 0.0 { -2e19 } else { 0.0 };
-    let t546 = p[146] * p[2081] * (1.0 - p[2082]);
+    let t546 = p[154] * p[2089] * (1.0 - p[2090]);
     out[865] = if t546 != 0.0 { -2e19 } else { 0.0 };
-    let t547 = p[146] * p[2107] * (1.0 - p[2108]);
+    let t547 = p[154] * p[2115] * (1.0 - p[2116]);
     out[867] = if t547 != 0.0 { -2e19 } else { 0.0 };
-    let t548 = p[146] * p[2109] * (1.0 - p[2110]);
+    let t548 = p[154] * p[2117] * (1.0 - p[2118]);
     out[868] = if t548 != 0.0 { -2e19 } else { 0.0 };
-    let t549 = p[146] * p[2111] * (1.0 - p[2112]);
+    let t549 = p[154] * p[2119] * (1.0 - p[2120]);
     out[869] = if t549 != 0.0 { -2e19 } else { 0.0 };
-    let t550 = p[146] * p[2113] * (1.0 - p[2114]);
+    let t550 = p[154] * p[2121] * (1.0 - p[2122]);
     out[870] = if t550 != 0.0 { -2e19 } else { 0.0 };
-    let t551 = p[146] * p[2115] * (1.0 - p[2116]);
+    let t551 = p[154] * p[2123] * (1.0 - p[2124]);
     out[871] = if t551 != 0.0 { -2e19 } else { 0.0 };
-    let t552 = p[146] * p[2117] * (1.0 - p[2118]);
+    let t552 = p[154] * p[2125] * (1.0 - p[2126]);
     out[872] = if t552 != 0.0 { -2e19 } else { 0.0 };
-    let t553 = p[146] * p[2119] * (1.0 - p[2120]);
+    let t553 = p[154] * p[2127] * (1.0 - p[2128]);
     out[873] = if t553 != 0.0 { -2e19 } else { 0.0 };
-    let t554 = p[146] * p[2121] * (1.0 - p[2122]);
+    let t554 = p[154] * p[2129] * (1.0 - p[2130]);
     out[874] = if t554 != 0.0 { -2e19 } else { 0.0 };
-    let t555 = p[146] * p[2123] * (1.0 - p[2124]);
+    let t555 = p[154] * p[2131] * (1.0 - p[2132]);
     out[875] = if t555 != 0.0 { -2e19 } else { 0.0 };
-    let t556 = p[146] * p[2125] * (1.0 - p[2126]);
+    let t556 = p[154] * p[2133] * (1.0 - p[2134]);
     out[876] = if t556 != 0.0 { -2e19 } else { 0.0 };
-    let t557 = p[146] * p[2127] * (1.0 - p[2128]);
+    let t557 = p[154] * p[2135] * (1.0 - p[2136]);
     out[877] = if t557 != 0.0 { -2e19 } else { 0.0 };
-    let t558 = p[146] * p[2129] * (1.0 - p[2130]);
+    let t558 = p[154] * p[2137] * (1.0 - p[2138]);
     out[878] = if t558 != 0.0 { -2e19 } else { 0.0 };
-    let t559 = p[146] * p[2131] * (1.0 - p[2132]);
+    let t559 = p[154] * p[2139] * (1.0 - p[2140]);
     out[879] = if t559 != 0.0 { -2e19 } else { 0.0 };
-    let t560 = p[146] * p[2133] * (1.0 - p[2134]);
+    let t560 = p[154] * p[2141] * (1.0 - p[2142]);
     out[880] = if t560 != 0.0 { -2e19 } else { 0.0 };
-    let t561 = p[146] * p[2135] * (1.0 - p[2136]);
+    let t561 = p[154] * p[2143] * (1.0 - p[2144]);
     out[881] = if t561 != 0.0 { -2e19 } else { 0.0 };
-    let t562 = p[146] * p[2137] * (1.0 - p[2138]);
+    let t562 = p[154] * p[2145] * (1.0 - p[2146]);
     out[882] = if t562 != 0.0 { -2e19 } else { 0.0 };
-    let t563 = p[146] * p[2163] * (1.0 - p[2164]);
+    let t563 = p[154] * p[2171] * (1.0 - p[2172]);
     out[884] = if t563 != 0.0 { -2e19 } else { 0.0 };
-    let t564 = p[146] * p[2165] * (1.0 - p[2166]);
+    let t564 = p[154] * p[2173] * (1.0 - p[2174]);
     out[885] = if t564 != 0.0 { -2e19 } else { 0.0 };
-    let t565 = p[146] * p[2167] * (1.0 - p[2168]);
+    let t565 = p[154] * p[2175] * (1.0 - p[2176]);
     out[886] = if t565 != 0.0 { -2e19 } else { 0.0 };
-    let t566 = p[146] * p[2169] * (1.0 - p[2170]);
+    let t566 = p[154] * p[2177] * (1.0 - p[2178]);
     out[887] = if t566 != 0.0 { -2e19 } else { 0.0 };
-    let t567 = p[146] * p[2171] * (1.0 - p[2172]);
+    let t567 = p[154] * p[2179] * (1.0 - p[2180]);
     out[888] = if t567 != 0.0 { -2e19 } else { 0.0 };
-    let t568 = p[146] * p[2173] * (1.0 - p[2174]);
+    let t568 = p[154] * p[2181] * (1.0 - p[2182]);
     out[889] = if t568 != 0.0 { -2e19 } else { 0.0 };
-    let t569 = p[146] * p[2175] * (1.0 - p[2176]);
+    let t569 = p[154] * p[2183] * (1.0 - p[2184]);
     out[890] = if t569 != 0.0 { -2e19 } else { 0.0 };
-    let t570 = p[146] * p[2177] * (1.0 - p[2178]);
+    let t570 = p[154] * p[2185] * (1.0 - p[2186]);
     out[891] = if t570 != 0.0 { -2e19 } else { 0.0 };
-    let t571 = p[146] * p[2179] * (1.0 - p[2180]);
+    let t571 = p[154] * p[2187] * (1.0 - p[2188]);
     out[892] = if t571 != 0.0 { -2e19 } else { 0.0 };
-    let t572 = p[146] * p[2181] * (1.0 - p[2182]);
+    let t572 = p[154] * p[2189] * (1.0 - p[2190]);
     out[893] = if t572 != 0.0 { -2e19 } else { 0.0 };
-    let t573 = p[146] * p[2183] * (1.0 - p[2184]);
+    let t573 = p[154] * p[2191] * (1.0 - p[2192]);
     out[894] = if t573 != 0.0 { -2e19 } else { 0.0 };
-    let t574 = p[146] * p[2185] * (1.0 - p[2186]);
+    let t574 = p[154] * p[2193] * (1.0 - p[2194]);
     out[895] = if t574 != 0.0 { -2e19 } else { 0.0 };
-    let t575 = p[146] * p[2187] * (1.0 - p[2188]);
+    let t575 = p[154] * p[2195] * (1.0 - p[2196]);
     out[896] = if t575 != 0.0 { -2e19 } else { 0.0 };
-    let t576 = p[146] * p[2189] * (1.0 - p[2190]);
+    let t576 = p[154] * p[2197] * (1.0 - p[2198]);
     out[897] = if t576 != 0.0 { -2e19 } else { 0.0 };
-    let t577 = p[146] * p[2191] * (1.0 - p[2192]);
+    let t577 = p[154] * p[2199] * (1.0 - p[2200]);
     out[898] = if t577 != 0.0 { -2e19 } else { 0.0 };
-    let t578 = p[146] * p[2193] * (1.0 - p[2194]);
+    let t578 = p[154] * p[2201] * (1.0 - p[2202]);
     out[899] = if t578 != 0.0 { -2e19 } else { 0.0 };
-    let t579 = p[146] * p[2219] * (1.0 - p[2220]);
+    let t579 = p[154] * p[2227] * (1.0 - p[2228]);
     out[952] = if t579 != 0.0 { -2e19 } else { 0.0 };
-    let t580 = p[146] * p[2221] * (1.0 - p[2222]);
+    let t580 = p[154] * p[2229] * (1.0 - p[2230]);
     out[953] = if t580 != 0.0 { -2e19 } else { 0.0 };
-    let t581 = p[146] * p[2223] * (1.0 - p[2224]);
+    let t581 = p[154] * p[2231] * (1.0 - p[2232]);
     out[954] = if t581 != 0.0 { -2e19 } else { 0.0 };
-    let t582 = p[146] * p[2225] * (1.0 - p[2226]);
+    let t582 = p[154] * p[2233] * (1.0 - p[2234]);
     out[955] = if t582 != 0.0 { -2e19 } else { 0.0 };
-    let t583 = p[146] * p[2227] * (1.0 - p[2228]);
+    let t583 = p[154] * p[2235] * (1.0 - p[2236]);
     out[956] = if t583 != 0.0 { -2e19 } else { 0.0 };
-    let t584 = p[146] * p[2229] * (1.0 - p[2230]);
+    let t584 = p[154] * p[2237] * (1.0 - p[2238]);
     out[957] = if t584 != 0.0 { -2e19 } else { 0.0 };
-    let t585 = p[146] * p[2231] * (1.0 - p[2232]);
+    let t585 = p[154] * p[2239] * (1.0 - p[2240]);
     out[958] = if t585 != 0.0 { -2e19 } else { 0.0 };
-    let t586 = p[146] * p[2233] * (1.0 - p[2234]);
+    let t586 = p[154] * p[2241] * (1.0 - p[2242]);
     out[959] = if t586 != 0.0 { -2e19 } else { 0.0 };
-    let t587 = p[146] * p[2235] * (1.0 - p[2236]);
+    let t587 = p[154] * p[2243] * (1.0 - p[2244]);
     out[960] = if t587 != 0.0 { -2e19 } else { 0.0 };
-    let t588 = p[146] * p[2237] * (1.0 - p[2238]);
+    let t588 = p[154] * p[2245] * (1.0 - p[2246]);
     out[961] = if t588 != 0.0 { -2e19 } else { 0.0 };
-    let t589 = p[146] * p[2239] * (1.0 - p[2240]);
+    let t589 = p[154] * p[2247] * (1.0 - p[2248]);
     out[962] = if t589 != 0.0 { -2e19 } else { 0.0 };
-    let t590 = p[146] * p[2241] * (1.0 - p[2242]);
+    let t590 = p[154] * p[2249] * (1.0 - p[2250]);
     out[963] = if t590 != 0.0 { -2e19 } else { 0.0 };
-    let t591 = p[146] * p[2243] * (1.0 - p[2244]);
+    let t591 = p[154] * p[2251] * (1.0 - p[2252]);
     out[964] = if t591 != 0.0 { -2e19 } else { 0.0 };
-    let t592 = p[146] * p[2245] * (1.0 - p[2246]);
+    let t592 = p[154] * p[2253] * (1.0 - p[2254]);
     out[965] = if t592 != 0.0 { -2e19 } else { 0.0 };
-    let t593 = p[146] * p[2247] * (1.0 - p[2248]);
+    let t593 = p[154] * p[2255] * (1.0 - p[2256]);
     out[966] = if t593 != 0.0 { -2e19 } else { 0.0 };
-    let t594 = p[146] * p[2249] * (1.0 - p[2250]);
+    let t594 = p[154] * p[2257] * (1.0 - p[2258]);
     out[967] = if t594 != 0.0 { -2e19 } else { 0.0 };
-    let t595 = p[146] * p[2275] * (1.0 - p[2276]);
+    let t595 = p[154] * p[2283] * (1.0 - p[2284]);
     out[969] = if t595 != 0.0 { -2e19 } else { 0.0 };
-    let t596 = p[146] * p[2277] * (1.0 - p[2278]);
+    let t596 = p[154] * p[2285] * (1.0 - p[2286]);
     out[970] = if t596 != 0.0 { -2e19 } else { 0.0 };
-    let t597 = p[146] * p[2279] * (1.0 - p[2280]);
+    let t597 = p[154] * p[2287] * (1.0 - p[2288]);
     out[971] = if t597 != 0.0 { -2e19 } else { 0.0 };
-    let t598 = p[146] * p[2281] * (1.0 - p[2282]);
+    let t598 = p[154] * p[2289] * (1.0 - p[2290]);
     out[972] = if t598 != 0.0 { -2e19 } else { 0.0 };
-    let t599 = p[146] * p[2283] * (1.0 - p[2284]);
+    let t599 = p[154] * p[2291] * (1.0 - p[2292]);
     out[973] = if t599 != 0.0 { -2e19 } else { 0.0 };
-    let t600 = p[146] * p[2285] * (1.0 - p[2286]);
+    let t600 = p[154] * p[2293] * (1.0 - p[2294]);
     out[974] = if t600 != 0.0 { -2e19 } else { 0.0 };
-    let t601 = p[146] * p[2287] * (1.0 - p[2288]);
+    let t601 = p[154] * p[2295] * (1.0 - p[2296]);
     out[975] = if t601 != 0.0 { -2e19 } else { 0.0 };
-    let t602 = p[146] * p[2289] * (1.0 - p[2290]);
+    let t602 = p[154] * p[2297] * (1.0 - p[2298]);
     out[976] = if t602 != 0.0 { -2e19 } else { 0.0 };
-    let t603 = p[146] * p[2291] * (1.0 - p[2292]);
+    let t603 = p[154] * p[2299] * (1.0 - p[2300]);
     out[977] = if t603 != 0.0 { -2e19 } else { 0.0 };
-    let t604 = p[146] * p[2293] * (1.0 - p[2294]);
+    let t604 = p[154] * p[2301] * (1.0 - p[2302]);
     out[978] = if t604 != 0.0 { -2e19 } else { 0.0 };
-    let t605 = p[146] * p[2295] * (1.0 - p[2296]);
+    let t605 = p[154] * p[2303] * (1.0 - p[2304]);
     out[979] = if t605 != 0.0 { -2e19 } else { 0.0 };
-    let t606 = p[146] * p[2297] * (1.0 - p[2298]);
+    let t606 = p[154] * p[2305] * (1.0 - p[2306]);
     out[980] = if t606 != 0.0 { -2e19 } else { 0.0 };
-    let t607 = p[146] * p[2299] * (1.0 - p[2300]);
+    let t607 = p[154] * p[2307] * (1.0 - p[2308]);
     out[981] = if t607 != 0.0 { -2e19 } else { 0.0 };
-    let t608 = p[146] * p[2301] * (1.0 - p[2302]);
+    let t608 = p[154] * p[2309] * (1.0 - p[2310]);
     out[982] = if t608 != 0.0 { -2e19 } else { 0.0 };
-    let t609 = p[146] * p[2303] * (1.0 - p[2304]);
+    let t609 = p[154] * p[2311] * (1.0 - p[2312]);
     out[983] = if t609 != 0.0 { -2e19 } else { 0.0 };
-    let t610 = p[146] * p[2305] * (1.0 - p[2306]);
+    let t610 = p[154] * p[2313] * (1.0 - p[2314]);
     out[984] = if t610 != 0.0 { -2e19 } else { 0.0 };
-    let t611 = p[146] * p[2331] * (1.0 - p[2332]);
+    let t611 = p[154] * p[2339] * (1.0 - p[2340]);
     out[986] = if t611 != 0.0 { -2e19 } else { 0.0 };
-    let t612 = p[146] * p[2333] * (1.0 - p[2334]);
+    let t612 = p[154] * p[2341] * (1.0 - p[2342]);
     out[987] = if t612 != 0.0 { -2e19 } else { 0.0 };
-    let t613 = p[146] * p[2335] * (1.0 - p[2336]);
+    let t613 = p[154] * p[2343] * (1.0 - p[2344]);
     out[988] = if t613 != 0.0 { -2e19 } else { 0.0 };
-    let t614 = p[146] * p[2337] * (1.0 - p[2338]);
+    let t614 = p[154] * p[2345] * (1.0 - p[2346]);
     out[989] = if t614 != 0.0 { -2e19 } else { 0.0 };
-    let t615 = p[146] * p[2339] * (1.0 - p[2340]);
+    let t615 = p[154] * p[2347] * (1.0 - p[2348]);
     out[990] = if t615 != 0.0 { -2e19 } else { 0.0 };
-    let t616 = p[146] * p[2341] * (1.0 - p[2342]);
+    let t616 = p[154] * p[2349] * (1.0 - p[2350]);
     out[991] = if t616 != 0.0 { -2e19 } else { 0.0 };
-    let t617 = p[146] * p[2343] * (1.0 - p[2344]);
+    let t617 = p[154] * p[2351] * (1.0 - p[2352]);
     out[992] = if t617 != 0.0 { -2e19 } else { 0.0 };
-    let t618 = p[146] * p[2345] * (1.0 - p[2346]);
+    let t618 = p[154] * p[2353] * (1.0 - p[2354]);
     out[993] = if t618 != 0.0 { -2e19 } else { 0.0 };
-    let t619 = p[146] * p[2347] * (1.0 - p[2348]);
+    let t619 = p[154] * p[2355] * (1.0 - p[2356]);
     out[994] = if t619 != 0.0 { -2e19 } else { 0.0 };
-    let t620 = p[146] * p[2349] * (1.0 - p[2350]);
+    let t620 = p[154] * p[2357] * (1.0 - p[2358]);
     out[995] = if t620 != 0.0 { -2e19 } else { 0.0 };
-    let t621 = p[146] * p[2351] * (1.0 - p[2352]);
+    let t621 = p[154] * p[2359] * (1.0 - p[2360]);
     out[996] = if t621 != 0.0 { -2e19 } else { 0.0 };
-    let t622 = p[146] * p[2353] * (1.0 - p[2354]);
+    let t622 = p[154] * p[2361] * (1.0 - p[2362]);
     out[997] = if t622 != 0.0 { -2e19 } else { 0.0 };
-    let t623 = p[146] * p[2355] * (1.0 - p[2356]);
+    let t623 = p[154] * p[2363] * (1.0 - p[2364]);
     out[998] = if t623 != 0.0 { -2e19 } else { 0.0 };
-    let t624 = p[146] * p[2357] * (1.0 - p[2358]);
+    let t624 = p[154] * p[2365] * (1.0 - p[2366]);
     out[999] = if t624 != 0.0 { -2e19 } else { 0.0 };
-    let t625 = p[146] * p[2359] * (1.0 - p[2360]);
+    let t625 = p[154] * p[2367] * (1.0 - p[2368]);
     out[1000] = if t625 != 0.0 { -2e19 } else { 0.0 };
-    let t626 = p[146] * p[2361] * (1.0 - p[2362]);
+    let t626 = p[154] * p[2369] * (1.0 - p[2370]);
     out[1001] = if t626 != 0.0 { -2e19 } else { 0.0 };
-    let t627 = p[146] * p[2387] * (1.0 - p[2388]);
+    let t627 = p[154] * p[2395] * (1.0 - p[2396]);
     out[1003] = if t627 != 0.0 { -2e19 } else { 0.0 };
-    let t628 = p[146] * p[2389] * (1.0 - p[2390]);
+    let t628 = p[154] * p[2397] * (1.0 - p[2398]);
     out[1004] = if t628 != 0.0 { -2e19 } else { 0.0 };
-    let t629 = p[146] * p[2391] * (1.0 - p[2392]);
+    let t629 = p[154] * p[2399] * (1.0 - p[2400]);
     out[1005] = if t629 != 0.0 { -2e19 } else { 0.0 };
-    let t630 = p[146] * p[2393] * (1.0 - p[2394]);
+    let t630 = p[154] * p[2401] * (1.0 - p[2402]);
     out[1006] = if t630 != 0.0 { -2e19 } else { 0.0 };
-    let t631 = p[146] * p[2395] * (1.0 - p[2396]);
+    let t631 = p[154] * p[2403] * (1.0 - p[2404]);
     out[1007] = if t631 != 0.0 { -2e19 } else { 0.0 };
-    let t632 = p[146] * p[2397] * (1.0 - p[2398]);
+    let t632 = p[154] * p[2405] * (1.0 - p[2406]);
     out[1008] = if t632 != 0.0 { -2e19 } else { 0.0 };
-    let t633 = p[146] * p[2399] * (1.0 - p[2400]);
+    let t633 = p[154] * p[2407] * (1.0 - p[2408]);
     out[1009] = if t633 != 0.0 { -2e19 } else { 0.0 };
-    let t634 = p[146] * p[2401] * (1.0 - p[2402]);
+    let t634 = p[154] * p[2409] * (1.0 - p[2410]);
     out[1010] = if t634 != 0.0 { -2e19 } else { 0.0 };
-    let t635 = p[146] * p[2403] * (1.0 - p[2404]);
+    let t635 = p[154] * p[2411] * (1.0 - p[2412]);
     out[1011] = if t635 != 0.0 { -2e19 } else { 0.0 };
-    let t636 = p[146] * p[2405] * (1.0 - p[2406]);
+    let t636 = p[154] * p[2413] * (1.0 - p[2414]);
     out[1012] = if t636 != 0.0 { -2e19 } else { 0.0 };
-    let t637 = p[146] * p[2407] * (1.0 - p[2408]);
+    let t637 = p[154] * p[2415] * (1.0 - p[2416]);
     out[1013] = if t637 != 0.0 { -2e19 } else { 0.0 };
-    let t638 = p[146] * p[2409] * (1.0 - p[2410]);
+    let t638 = p[154] * p[2417] * (1.0 - p[2418]);
     out[1014] = if t638 != 0.0 { -2e19 } else { 0.0 };
-    let t639 = p[146] * p[2411] * (1.0 - p[2412]);
+    let t639 = p[154] * p[2419] * (1.0 - p[2420]);
     out[1015] = if t639 != 0.0 { -2e19 } else { 0.0 };
-    let t640 = p[146] * p[2413] * (1.0 - p[2414]);
+    let t640 = p[154] * p[2421] * (1.0 - p[2422]);
     out[1016] = if t640 != 0.0 { -2e19 } else { 0.0 };
-    let t641 = p[146] * p[2415] * (1.0 - p[2416]);
+    let t641 = p[154] * p[2423] * (1.0 - p[2424]);
     out[1017] = if t641 != 0.0 { -2e19 } else { 0.0 };
-    let t642 = p[146] * p[2417] * (1.0 - p[2418]);
+    let t642 = p[154] * p[2425] * (1.0 - p[2426]);
     out[1018] = if t642 != 0.0 { -2e19 } else { 0.0 };
-    let t643 = p[146] * p[2443] * (1.0 - p[2444]);
+    let t643 = p[154] * p[2451] * (1.0 - p[2452]);
     out[1020] = if t643 != 0.0 { -2e19 } else { 0.0 };
-    let t644 = p[146] * p[2445] * (1.0 - p[2446]);
+    let t644 = p[154] * p[2453] * (1.0 - p[2454]);
     out[1021] = if t644 != 0.0 { -2e19 } else { 0.0 };
-    let t645 = p[146] * p[2447] * (1.0 - p[2448]);
+    let t645 = p[154] * p[2455] * (1.0 - p[2456]);
     out[1022] = if t645 != 0.0 { -2e19 } else { 0.0 };
-    let t646 = p[146] * p[2449] * (1.0 - p[2450]);
+    let t646 = p[154] * p[2457] * (1.0 - p[2458]);
     out[1023] = if t646 != 0.0 { -2e19 } else { 0.0 };
-    let t647 = p[146] * p[2451] * (1.0 - p[2452]);
+    let t647 = p[154] * p[2459] * (1.0 - p[2460]);
     out[1024] = if t647 != 0.0 { -2e19 } else { 0.0 };
-    let t648 = p[146] * p[2453] * (1.0 - p[2454]);
+    let t648 = p[154] * p[2461] * (1.0 - p[2462]);
     out[1025] = if t648 != 0.0 { -2e19 } else { 0.0 };
-    let t649 = p[146] * p[2455] * (1.0 - p[2456]);
+    let t649 = p[154] * p[2463] * (1.0 - p[2464]);
     out[1026] = if t649 != 0.0 { -2e19 } else { 0.0 };
 }
 /// Part 3 of [`bounds_eval`] (its statements 1800..2400).
@@ -65259,247 +65783,247 @@ fn bounds_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 fn bounds_eval_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
-    let t650 = p[146] * p[2457] * (1.0 - p[2458]);
+    let t650 = p[154] * p[2465] * (1.0 - p[2466]);
     out[1027] = if t650 != 0.0 { -2e19 } else { 0.0 };
-    let t651 = p[146] * p[2459] * (1.0 - p[2460]);
+    let t651 = p[154] * p[2467] * (1.0 - p[2468]);
     out[1028] = if t651 != 0.0 { -2e19 } else { 0.0 };
-    let t652 = p[146] * p[2461] * (1.0 - p[2462]);
+    let t652 = p[154] * p[2469] * (1.0 - p[2470]);
     out[1029] = if t652 != 0.0 { -2e19 } else { 0.0 };
-    let t653 = p[146] * p[2463] * (1.0 - p[2464]);
+    let t653 = p[154] * p[2471] * (1.0 - p[2472]);
     out[1030] = if t653 != 0.0 { -2e19 } else { 0.0 };
-    let t654 = p[146] * p[2465] * (1.0 - p[2466]);
+    let t654 = p[154] * p[2473] * (1.0 - p[2474]);
     out[1031] = if t654 != 0.0 { -2e19 } else { 0.0 };
-    let t655 = p[146] * p[2467] * (1.0 - p[2468]);
+    let t655 = p[154] * p[2475] * (1.0 - p[2476]);
     out[1032] = if t655 != 0.0 { -2e19 } else { 0.0 };
-    let t656 = p[146] * p[2469] * (1.0 - p[2470]);
+    let t656 = p[154] * p[2477] * (1.0 - p[2478]);
     out[1033] = if t656 != 0.0 { -2e19 } else { 0.0 };
-    let t657 = p[146] * p[2471] * (1.0 - p[2472]);
+    let t657 = p[154] * p[2479] * (1.0 - p[2480]);
     out[1034] = if t657 != 0.0 { -2e19 } else { 0.0 };
-    let t658 = p[146] * p[2473] * (1.0 - p[2474]);
+    let t658 = p[154] * p[2481] * (1.0 - p[2482]);
     out[1035] = if t658 != 0.0 { -2e19 } else { 0.0 };
-    let t659 = p[146] * p[2499] * (1.0 - p[2500]);
+    let t659 = p[154] * p[2507] * (1.0 - p[2508]);
     out[1037] = if t659 != 0.0 { -2e19 } else { 0.0 };
-    let t660 = p[146] * p[2501] * (1.0 - p[2502]);
+    let t660 = p[154] * p[2509] * (1.0 - p[2510]);
     out[1038] = if t660 != 0.0 { -2e19 } else { 0.0 };
-    let t661 = p[146] * p[2503] * (1.0 - p[2504]);
+    let t661 = p[154] * p[2511] * (1.0 - p[2512]);
     out[1039] = if t661 != 0.0 { -2e19 } else { 0.0 };
-    let t662 = p[146] * p[2505] * (1.0 - p[2506]);
+    let t662 = p[154] * p[2513] * (1.0 - p[2514]);
     out[1040] = if t662 != 0.0 { -2e19 } else { 0.0 };
-    let t663 = p[146] * p[2507] * (1.0 - p[2508]);
+    let t663 = p[154] * p[2515] * (1.0 - p[2516]);
     out[1041] = if t663 != 0.0 { -2e19 } else { 0.0 };
-    let t664 = p[146] * p[2509] * (1.0 - p[2510]);
+    let t664 = p[154] * p[2517] * (1.0 - p[2518]);
     out[1042] = if t664 != 0.0 { -2e19 } else { 0.0 };
-    let t665 = p[146] * p[2511] * (1.0 - p[2512]);
+    let t665 = p[154] * p[2519] * (1.0 - p[2520]);
     out[1043] = if t665 != 0.0 { -2e19 } else { 0.0 };
-    let t666 = p[146] * p[2513] * (1.0 - p[2514]);
+    let t666 = p[154] * p[2521] * (1.0 - p[2522]);
     out[1044] = if t666 != 0.0 { -2e19 } else { 0.0 };
-    let t667 = p[146] * p[2515] * (1.0 - p[2516]);
+    let t667 = p[154] * p[2523] * (1.0 - p[2524]);
     out[1045] = if t667 != 0.0 { -2e19 } else { 0.0 };
-    let t668 = p[146] * p[2517] * (1.0 - p[2518]);
+    let t668 = p[154] * p[2525] * (1.0 - p[2526]);
     out[1046] = if t668 != 0.0 { -2e19 } else { 0.0 };
-    let t669 = p[146] * p[2519] * (1.0 - p[2520]);
+    let t669 = p[154] * p[2527] * (1.0 - p[2528]);
     out[1047] = if t669 != 0.0 { -2e19 } else { 0.0 };
-    let t670 = p[146] * p[2521] * (1.0 - p[2522]);
+    let t670 = p[154] * p[2529] * (1.0 - p[2530]);
     out[1048] = if t670 != 0.0 { -2e19 } else { 0.0 };
-    let t671 = p[146] * p[2523] * (1.0 - p[2524]);
+    let t671 = p[154] * p[2531] * (1.0 - p[2532]);
     out[1049] = if t671 != 0.0 { -2e19 } else { 0.0 };
-    let t672 = p[146] * p[2525] * (1.0 - p[2526]);
+    let t672 = p[154] * p[2533] * (1.0 - p[2534]);
     out[1050] = if t672 != 0.0 { -2e19 } else { 0.0 };
-    let t673 = p[146] * p[2527] * (1.0 - p[2528]);
+    let t673 = p[154] * p[2535] * (1.0 - p[2536]);
     out[1051] = if t673 != 0.0 { -2e19 } else { 0.0 };
-    let t674 = p[146] * p[2529] * (1.0 - p[2530]);
+    let t674 = p[154] * p[2537] * (1.0 - p[2538]);
     out[1052] = if t674 != 0.0 { -2e19 } else { 0.0 };
-    let t675 = p[146] * p[2555] * (1.0 - p[2556]);
+    let t675 = p[154] * p[2563] * (1.0 - p[2564]);
     out[1105] = if t675 != 0.0 { -2e19 } else { 0.0 };
-    let t676 = p[146] * p[2557] * (1.0 - p[2558]);
+    let t676 = p[154] * p[2565] * (1.0 - p[2566]);
     out[1106] = if t676 != 0.0 { -2e19 } else { 0.0 };
-    let t677 = p[146] * p[2559] * (1.0 - p[2560]);
+    let t677 = p[154] * p[2567] * (1.0 - p[2568]);
     out[1107] = if t677 != 0.0 { -2e19 } else { 0.0 };
-    let t678 = p[146] * p[2561] * (1.0 - p[2562]);
+    let t678 = p[154] * p[2569] * (1.0 - p[2570]);
     out[1108] = if t678 != 0.0 { -2e19 } else { 0.0 };
-    let t679 = p[146] * p[2563] * (1.0 - p[2564]);
+    let t679 = p[154] * p[2571] * (1.0 - p[2572]);
     out[1109] = if t679 != 0.0 { -2e19 } else { 0.0 };
-    let t680 = p[146] * p[2565] * (1.0 - p[2566]);
+    let t680 = p[154] * p[2573] * (1.0 - p[2574]);
     out[1110] = if t680 != 0.0 { -2e19 } else { 0.0 };
-    let t681 = p[146] * p[2567] * (1.0 - p[2568]);
+    let t681 = p[154] * p[2575] * (1.0 - p[2576]);
     out[1111] = if t681 != 0.0 { -2e19 } else { 0.0 };
-    let t682 = p[146] * p[2569] * (1.0 - p[2570]);
+    let t682 = p[154] * p[2577] * (1.0 - p[2578]);
     out[1112] = if t682 != 0.0 { -2e19 } else { 0.0 };
-    let t683 = p[146] * p[2571] * (1.0 - p[2572]);
+    let t683 = p[154] * p[2579] * (1.0 - p[2580]);
     out[1113] = if t683 != 0.0 { -2e19 } else { 0.0 };
-    let t684 = p[146] * p[2573] * (1.0 - p[2574]);
+    let t684 = p[154] * p[2581] * (1.0 - p[2582]);
     out[1114] = if t684 != 0.0 { -2e19 } else { 0.0 };
-    let t685 = p[146] * p[2575] * (1.0 - p[2576]);
+    let t685 = p[154] * p[2583] * (1.0 - p[2584]);
     out[1115] = if t685 != 0.0 { -2e19 } else { 0.0 };
-    let t686 = p[146] * p[2577] * (1.0 - p[2578]);
+    let t686 = p[154] * p[2585] * (1.0 - p[2586]);
     out[1116] = if t686 != 0.0 { -2e19 } else { 0.0 };
-    let t687 = p[146] * p[2579] * (1.0 - p[2580]);
+    let t687 = p[154] * p[2587] * (1.0 - p[2588]);
     out[1117] = if t687 != 0.0 { -2e19 } else { 0.0 };
-    let t688 = p[146] * p[2581] * (1.0 - p[2582]);
+    let t688 = p[154] * p[2589] * (1.0 - p[2590]);
     out[1118] = if t688 != 0.0 { -2e19 } else { 0.0 };
-    let t689 = p[146] * p[2583] * (1.0 - p[2584]);
+    let t689 = p[154] * p[2591] * (1.0 - p[2592]);
     out[1119] = if t689 != 0.0 { -2e19 } else { 0.0 };
-    let t690 = p[146] * p[2585] * (1.0 - p[2586]);
+    let t690 = p[154] * p[2593] * (1.0 - p[2594]);
     out[1120] = if t690 != 0.0 { -2e19 } else { 0.0 };
-    let t691 = p[146] * p[2611] * (1.0 - p[2612]);
+    let t691 = p[154] * p[2619] * (1.0 - p[2620]);
     out[1122] = if t691 != 0.0 { -2e19 } else { 0.0 };
-    let t692 = p[146] * p[2613] * (1.0 - p[2614]);
+    let t692 = p[154] * p[2621] * (1.0 - p[2622]);
     out[1123] = if t692 != 0.0 { -2e19 } else { 0.0 };
-    let t693 = p[146] * p[2615] * (1.0 - p[2616]);
+    let t693 = p[154] * p[2623] * (1.0 - p[2624]);
     out[1124] = if t693 != 0.0 { -2e19 } else { 0.0 };
-    let t694 = p[146] * p[2617] * (1.0 - p[2618]);
+    let t694 = p[154] * p[2625] * (1.0 - p[2626]);
     out[1125] = if t694 != 0.0 { -2e19 } else { 0.0 };
-    let t695 = p[146] * p[2619] * (1.0 - p[2620]);
+    let t695 = p[154] * p[2627] * (1.0 - p[2628]);
     out[1126] = if t695 != 0.0 { -2e19 } else { 0.0 };
-    let t696 = p[146] * p[2621] * (1.0 - p[2622]);
+    let t696 = p[154] * p[2629] * (1.0 - p[2630]);
     out[1127] = if t696 != 0.0 { -2e19 } else { 0.0 };
-    let t697 = p[146] * p[2623] * (1.0 - p[2624]);
+    let t697 = p[154] * p[2631] * (1.0 - p[2632]);
     out[1128] = if t697 != 0.0 { -2e19 } else { 0.0 };
-    let t698 = p[146] * p[2625] * (1.0 - p[2626]);
+    let t698 = p[154] * p[2633] * (1.0 - p[2634]);
     out[1129] = if t698 != 0.0 { -2e19 } else { 0.0 };
-    let t699 = p[146] * p[2627] * (1.0 - p[2628]);
+    let t699 = p[154] * p[2635] * (1.0 - p[2636]);
     out[1130] = if t699 != 0.0 { -2e19 } else { 0.0 };
-    let t700 = p[146] * p[2629] * (1.0 - p[2630]);
+    let t700 = p[154] * p[2637] * (1.0 - p[2638]);
     out[1131] = if t700 != 0.0 { -2e19 } else { 0.0 };
-    let t701 = p[146] * p[2631] * (1.0 - p[2632]);
+    let t701 = p[154] * p[2639] * (1.0 - p[2640]);
     out[1132] = if t701 != 0.0 { -2e19 } else { 0.0 };
-    let t702 = p[146] * p[2633] * (1.0 - p[2634]);
+    let t702 = p[154] * p[2641] * (1.0 - p[2642]);
     out[1133] = if t702 != 0.0 { -2e19 } else { 0.0 };
-    let t703 = p[146] * p[2635] * (1.0 - p[2636]);
+    let t703 = p[154] * p[2643] * (1.0 - p[2644]);
     out[1134] = if t703 != 0.0 { -2e19 } else { 0.0 };
-    let t704 = p[146] * p[2637] * (1.0 - p[2638]);
+    let t704 = p[154] * p[2645] * (1.0 - p[2646]);
     out[1135] = if t704 != 0.0 { -2e19 } else { 0.0 };
-    let t705 = p[146] * p[2639] * (1.0 - p[2640]);
+    let t705 = p[154] * p[2647] * (1.0 - p[2648]);
     out[1136] = if t705 != 0.0 { -2e19 } else { 0.0 };
-    let t706 = p[146] * p[2641] * (1.0 - p[2642]);
+    let t706 = p[154] * p[2649] * (1.0 - p[2650]);
     out[1137] = if t706 != 0.0 { -2e19 } else { 0.0 };
-    let t707 = p[146] * p[2667] * (1.0 - p[2668]);
+    let t707 = p[154] * p[2675] * (1.0 - p[2676]);
     out[1139] = if t707 != 0.0 { -2e19 } else { 0.0 };
-    let t708 = p[146] * p[2669] * (1.0 - p[2670]);
+    let t708 = p[154] * p[2677] * (1.0 - p[2678]);
     out[1140] = if t708 != 0.0 { -2e19 } else { 0.0 };
-    let t709 = p[146] * p[2671] * (1.0 - p[2672]);
+    let t709 = p[154] * p[2679] * (1.0 - p[2680]);
     out[1141] = if t709 != 0.0 { -2e19 } else { 0.0 };
-    let t710 = p[146] * p[2673] * (1.0 - p[2674]);
+    let t710 = p[154] * p[2681] * (1.0 - p[2682]);
     out[1142] = if t710 != 0.0 { -2e19 } else { 0.0 };
-    let t711 = p[146] * p[2675] * (1.0 - p[2676]);
+    let t711 = p[154] * p[2683] * (1.0 - p[2684]);
     out[1143] = if t711 != 0.0 { -2e19 } else { 0.0 };
-    let t712 = p[146] * p[2677] * (1.0 - p[2678]);
+    let t712 = p[154] * p[2685] * (1.0 - p[2686]);
     out[1144] = if t712 != 0.0 { -2e19 } else { 0.0 };
-    let t713 = p[146] * p[2679] * (1.0 - p[2680]);
+    let t713 = p[154] * p[2687] * (1.0 - p[2688]);
     out[1145] = if t713 != 0.0 { -2e19 } else { 0.0 };
-    let t714 = p[146] * p[2681] * (1.0 - p[2682]);
+    let t714 = p[154] * p[2689] * (1.0 - p[2690]);
     out[1146] = if t714 != 0.0 { -2e19 } else { 0.0 };
-    let t715 = p[146] * p[2683] * (1.0 - p[2684]);
+    let t715 = p[154] * p[2691] * (1.0 - p[2692]);
     out[1147] = if t715 != 0.0 { -2e19 } else { 0.0 };
-    let t716 = p[146] * p[2685] * (1.0 - p[2686]);
+    let t716 = p[154] * p[2693] * (1.0 - p[2694]);
     out[1148] = if t716 != 0.0 { -2e19 } else { 0.0 };
-    let t717 = p[146] * p[2687] * (1.0 - p[2688]);
+    let t717 = p[154] * p[2695] * (1.0 - p[2696]);
     out[1149] = if t717 != 0.0 { -2e19 } else { 0.0 };
-    let t718 = p[146] * p[2689] * (1.0 - p[2690]);
+    let t718 = p[154] * p[2697] * (1.0 - p[2698]);
     out[1150] = if t718 != 0.0 { -2e19 } else { 0.0 };
-    let t719 = p[146] * p[2691] * (1.0 - p[2692]);
+    let t719 = p[154] * p[2699] * (1.0 - p[2700]);
     out[1151] = if t719 != 0.0 { -2e19 } else { 0.0 };
-    let t720 = p[146] * p[2693] * (1.0 - p[2694]);
+    let t720 = p[154] * p[2701] * (1.0 - p[2702]);
     out[1152] = if t720 != 0.0 { -2e19 } else { 0.0 };
-    let t721 = p[146] * p[2695] * (1.0 - p[2696]);
+    let t721 = p[154] * p[2703] * (1.0 - p[2704]);
     out[1153] = if t721 != 0.0 { -2e19 } else { 0.0 };
-    let t722 = p[146] * p[2697] * (1.0 - p[2698]);
+    let t722 = p[154] * p[2705] * (1.0 - p[2706]);
     out[1154] = if t722 != 0.0 { -2e19 } else { 0.0 };
-    let t723 = p[146] * p[2723] * (1.0 - p[2724]);
+    let t723 = p[154] * p[2731] * (1.0 - p[2732]);
     out[1156] = if t723 != 0.0 { -2e19 } else { 0.0 };
-    let t724 = p[146] * p[2725] * (1.0 - p[2726]);
+    let t724 = p[154] * p[2733] * (1.0 - p[2734]);
     out[1157] = if t724 != 0.0 { -2e19 } else { 0.0 };
-    let t725 = p[146] * p[2727] * (1.0 - p[2728]);
+    let t725 = p[154] * p[2735] * (1.0 - p[2736]);
     out[1158] = if t725 != 0.0 { -2e19 } else { 0.0 };
-    let t726 = p[146] * p[2729] * (1.0 - p[2730]);
+    let t726 = p[154] * p[2737] * (1.0 - p[2738]);
     out[1159] = if t726 != 0.0 { -2e19 } else { 0.0 };
-    let t727 = p[146] * p[2731] * (1.0 - p[2732]);
+    let t727 = p[154] * p[2739] * (1.0 - p[2740]);
     out[1160] = if t727 != 0.0 { -2e19 } else { 0.0 };
-    let t728 = p[146] * p[2733] * (1.0 - p[2734]);
+    let t728 = p[154] * p[2741] * (1.0 - p[2742]);
     out[1161] = if t728 != 0.0 { -2e19 } else { 0.0 };
-    let t729 = p[146] * p[2735] * (1.0 - p[2736]);
+    let t729 = p[154] * p[2743] * (1.0 - p[2744]);
     out[1162] = if t729 != 0.0 { -2e19 } else { 0.0 };
-    let t730 = p[146] * p[2737] * (1.0 - p[2738]);
+    let t730 = p[154] * p[2745] * (1.0 - p[2746]);
     out[1163] = if t730 != 0.0 { -2e19 } else { 0.0 };
-    let t731 = p[146] * p[2739] * (1.0 - p[2740]);
+    let t731 = p[154] * p[2747] * (1.0 - p[2748]);
     out[1164] = if t731 != 0.0 { -2e19 } else { 0.0 };
-    let t732 = p[146] * p[2741] * (1.0 - p[2742]);
+    let t732 = p[154] * p[2749] * (1.0 - p[2750]);
     out[1165] = if t732 != 0.0 { -2e19 } else { 0.0 };
-    let t733 = p[146] * p[2743] * (1.0 - p[2744]);
+    let t733 = p[154] * p[2751] * (1.0 - p[2752]);
     out[1166] = if t733 != 0.0 { -2e19 } else { 0.0 };
-    let t734 = p[146] * p[2745] * (1.0 - p[2746]);
+    let t734 = p[154] * p[2753] * (1.0 - p[2754]);
     out[1167] = if t734 != 0.0 { -2e19 } else { 0.0 };
-    let t735 = p[146] * p[2747] * (1.0 - p[2748]);
+    let t735 = p[154] * p[2755] * (1.0 - p[2756]);
     out[1168] = if t735 != 0.0 { -2e19 } else { 0.0 };
-    let t736 = p[146] * p[2749] * (1.0 - p[2750]);
+    let t736 = p[154] * p[2757] * (1.0 - p[2758]);
     out[1169] = if t736 != 0.0 { -2e19 } else { 0.0 };
-    let t737 = p[146] * p[2751] * (1.0 - p[2752]);
+    let t737 = p[154] * p[2759] * (1.0 - p[2760]);
     out[1170] = if t737 != 0.0 { -2e19 } else { 0.0 };
-    let t738 = p[146] * p[2753] * (1.0 - p[2754]);
+    let t738 = p[154] * p[2761] * (1.0 - p[2762]);
     out[1171] = if t738 != 0.0 { -2e19 } else { 0.0 };
-    let t739 = p[146] * p[2779] * (1.0 - p[2780]);
+    let t739 = p[154] * p[2787] * (1.0 - p[2788]);
     out[1173] = if t739 != 0.0 { -2e19 } else { 0.0 };
-    let t740 = p[146] * p[2781] * (1.0 - p[2782]);
+    let t740 = p[154] * p[2789] * (1.0 - p[2790]);
     out[1174] = if t740 != 0.0 { -2e19 } else { 0.0 };
-    let t741 = p[146] * p[2783] * (1.0 - p[2784]);
+    let t741 = p[154] * p[2791] * (1.0 - p[2792]);
     out[1175] = if t741 != 0.0 { -2e19 } else { 0.0 };
-    let t742 = p[146] * p[2785] * (1.0 - p[2786]);
+    let t742 = p[154] * p[2793] * (1.0 - p[2794]);
     out[1176] = if t742 != 0.0 { -2e19 } else { 0.0 };
-    let t743 = p[146] * p[2787] * (1.0 - p[2788]);
+    let t743 = p[154] * p[2795] * (1.0 - p[2796]);
     out[1177] = if t743 != 0.0 { -2e19 } else { 0.0 };
-    let t744 = p[146] * p[2789] * (1.0 - p[2790]);
+    let t744 = p[154] * p[2797] * (1.0 - p[2798]);
     out[1178] = if t744 != 0.0 { -2e19 } else { 0.0 };
-    let t745 = p[146] * p[2791] * (1.0 - p[2792]);
+    let t745 = p[154] * p[2799] * (1.0 - p[2800]);
     out[1179] = if t745 != 0.0 { -2e19 } else { 0.0 };
-    let t746 = p[146] * p[2793] * (1.0 - p[2794]);
+    let t746 = p[154] * p[2801] * (1.0 - p[2802]);
     out[1180] = if t746 != 0.0 { -2e19 } else { 0.0 };
-    let t747 = p[146] * p[2795] * (1.0 - p[2796]);
+    let t747 = p[154] * p[2803] * (1.0 - p[2804]);
     out[1181] = if t747 != 0.0 { -2e19 } else { 0.0 };
-    let t748 = p[146] * p[2797] * (1.0 - p[2798]);
+    let t748 = p[154] * p[2805] * (1.0 - p[2806]);
     out[1182] = if t748 != 0.0 { -2e19 } else { 0.0 };
-    let t749 = p[146] * p[2799] * (1.0 - p[2800]);
+    let t749 = p[154] * p[2807] * (1.0 - p[2808]);
     out[1183] = if t749 != 0.0 { -2e19 } else { 0.0 };
-    let t750 = p[146] * p[2801] * (1.0 - p[2802]);
+    let t750 = p[154] * p[2809] * (1.0 - p[2810]);
     out[1184] = if t750 != 0.0 { -2e19 } else { 0.0 };
-    let t751 = p[146] * p[2803] * (1.0 - p[2804]);
+    let t751 = p[154] * p[2811] * (1.0 - p[2812]);
     out[1185] = if t751 != 0.0 { -2e19 } else { 0.0 };
-    let t752 = p[146] * p[2805] * (1.0 - p[2806]);
+    let t752 = p[154] * p[2813] * (1.0 - p[2814]);
     out[1186] = if t752 != 0.0 { -2e19 } else { 0.0 };
-    let t753 = p[146] * p[2807] * (1.0 - p[2808]);
+    let t753 = p[154] * p[2815] * (1.0 - p[2816]);
     out[1187] = if t753 != 0.0 { -2e19 } else { 0.0 };
-    let t754 = p[146] * p[2809] * (1.0 - p[2810]);
+    let t754 = p[154] * p[2817] * (1.0 - p[2818]);
     out[1188] = if t754 != 0.0 { -2e19 } else { 0.0 };
-    let t755 = p[146] * p[2835] * (1.0 - p[2836]);
+    let t755 = p[154] * p[2843] * (1.0 - p[2844]);
     out[1190] = if t755 != 0.0 { -2e19 } else { 0.0 };
-    let t756 = p[146] * p[2837] * (1.0 - p[2838]);
+    let t756 = p[154] * p[2845] * (1.0 - p[2846]);
     out[1191] = if t756 != 0.0 { -2e19 } else { 0.0 };
-    let t757 = p[146] * p[2839] * (1.0 - p[2840]);
+    let t757 = p[154] * p[2847] * (1.0 - p[2848]);
     out[1192] = if t757 != 0.0 { -2e19 } else { 0.0 };
-    let t758 = p[146] * p[2841] * (1.0 - p[2842]);
+    let t758 = p[154] * p[2849] * (1.0 - p[2850]);
     out[1193] = if t758 != 0.0 { -2e19 } else { 0.0 };
-    let t759 = p[146] * p[2843] * (1.0 - p[2844]);
+    let t759 = p[154] * p[2851] * (1.0 - p[2852]);
     out[1194] = if t759 != 0.0 { -2e19 } else { 0.0 };
-    let t760 = p[146] * p[2845] * (1.0 - p[2846]);
+    let t760 = p[154] * p[2853] * (1.0 - p[2854]);
     out[1195] = if t760 != 0.0 { -2e19 } else { 0.0 };
-    let t761 = p[146] * p[2847] * (1.0 - p[2848]);
+    let t761 = p[154] * p[2855] * (1.0 - p[2856]);
     out[1196] = if t761 != 0.0 { -2e19 } else { 0.0 };
-    let t762 = p[146] * p[2849] * (1.0 - p[2850]);
+    let t762 = p[154] * p[2857] * (1.0 - p[2858]);
     out[1197] = if t762 != 0.0 { -2e19 } else { 0.0 };
-    let t763 = p[146] * p[2851] * (1.0 - p[2852]);
+    let t763 = p[154] * p[2859] * (1.0 - p[2860]);
     out[1198] = if t763 != 0.0 { -2e19 } else { 0.0 };
-    let t764 = p[146] * p[2853] * (1.0 - p[2854]);
+    let t764 = p[154] * p[2861] * (1.0 - p[2862]);
     out[1199] = if t764 != 0.0 { -2e19 } else { 0.0 };
-    let t765 = p[146] * p[2855] * (1.0 - p[2856]);
+    let t765 = p[154] * p[2863] * (1.0 - p[2864]);
     out[1200] = if t765 != 0.0 { -2e19 } else { 0.0 };
-    let t766 = p[146] * p[2857] * (1.0 - p[2858]);
+    let t766 = p[154] * p[2865] * (1.0 - p[2866]);
     out[1201] = if t766 != 0.0 { -2e19 } else { 0.0 };
-    let t767 = p[146] * p[2859] * (1.0 - p[2860]);
+    let t767 = p[154] * p[2867] * (1.0 - p[2868]);
     out[1202] = if t767 != 0.0 { -2e19 } else { 0.0 };
-    let t768 = p[146] * p[2861] * (1.0 - p[2862]);
+    let t768 = p[154] * p[2869] * (1.0 - p[2870]);
     out[1203] = if t768 != 0.0 { -2e19 } else { 0.0 };
-    let t769 = p[146] * p[2863] * (1.0 - p[2864]);
+    let t769 = p[154] * p[2871] * (1.0 - p[2872]);
     out[1204] = if t769 != 0.0 { -2e19 } else { 0.0 };
-    let t770 = p[146] * p[2865] * (1.0 - p[2866]);
+    let t770 = p[154] * p[2873] * (1.0 - p[2874]);
     out[1205] = if t770 != 0.0 { -2e19 } else { 0.0 };
     out[1255] = 2e19;
     out[1256] = 2e19;
@@ -66754,22 +67278,22 @@ fn bounds_eval_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     out[2507] = 2e19;
     out[2508] = 2e19;
     out[2509] = 2e19;
-    out[1286] = p[127];
-    out[1439] = p[127];
-    out[1592] = p[127];
-    out[1745] = p[127];
-    out[1898] = p[127];
-    out[2051] = p[127];
-    out[2204] = p[127];
-    out[2357] = p[127];
-    out[1413] = p[129];
-    out[1566] = p[129];
-    out[1719] = p[129];
-    out[1872] = p[129];
-    out[2025] = p[129];
-    out[2178] = p[129];
-    out[2331] = p[129];
-    out[2484] = p[129];
+    out[1286] = p[135];
+    out[1439] = p[135];
+    out[1592] = p[135];
+    out[1745] = p[135];
+    out[1898] = p[135];
+    out[2051] = p[135];
+    out[2204] = p[135];
+    out[2357] = p[135];
+    out[1413] = p[137];
+    out[1566] = p[137];
+    out[1719] = p[137];
+    out[1872] = p[137];
+    out[2025] = p[137];
+    out[2178] = p[137];
+    out[2331] = p[137];
+    out[2484] = p[137];
 }
 fn bounds(p: &[f64], xl: &mut [f64], xu: &mut [f64]) {
     let mut out = [0.0; 2 * N_X];
@@ -66781,7 +67305,7 @@ pub static VAR_MAP_0: [u32; 31usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30,
 ];
-pub static PAR_MAP_0: [u32; 147usize] = [
+pub static PAR_MAP_0: [u32; 155usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -66789,14 +67313,14 @@ pub static PAR_MAP_0: [u32; 147usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154,
 ];
 pub static VAR_MAP_1: [u32; 46usize] = [
     0, 1, 2, 3, 4, 5, 6, 31, 32, 153, 154, 155, 156, 157, 158, 159, 160, 161, 164, 165,
     168, 169, 172, 173, 176, 177, 180, 181, 135, 136, 137, 138, 139, 140, 141, 142, 143,
     144, 145, 146, 147, 148, 149, 150, 151, 152,
 ];
-pub static PAR_MAP_1: [u32; 151usize] = [
+pub static PAR_MAP_1: [u32; 159usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -66804,14 +67328,15 @@ pub static PAR_MAP_1: [u32; 151usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 155, 156,
+    157, 158,
 ];
 pub static VAR_MAP_2: [u32; 52usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 160, 161, 162, 163, 33, 34, 35, 36, 37, 38, 39, 40,
     41, 42, 43, 44, 45, 46, 47, 48, 49, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22,
     23, 24, 25, 26, 27, 28, 29, 30,
 ];
-pub static PAR_MAP_2: [u32; 203usize] = [
+pub static PAR_MAP_2: [u32; 211usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -66819,17 +67344,18 @@ pub static PAR_MAP_2: [u32; 203usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 179, 180, 181, 182, 183, 184, 185, 186, 187, 188,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 187, 188,
     189, 190, 191, 192, 193, 194, 195, 196, 197, 198, 199, 200, 201, 202, 203, 204, 205,
     206, 207, 208, 209, 210, 211, 212, 213, 214, 215, 216, 217, 218, 219, 220, 221, 222,
-    223, 224, 225, 226, 227, 228, 229, 230, 231, 232, 233, 234,
+    223, 224, 225, 226, 227, 228, 229, 230, 231, 232, 233, 234, 235, 236, 237, 238, 239,
+    240, 241, 242,
 ];
 pub static VAR_MAP_3: [u32; 52usize] = [
     0, 1, 2, 3, 4, 5, 6, 11, 12, 13, 14, 164, 165, 166, 167, 50, 51, 52, 53, 54, 55, 56,
     57, 58, 59, 60, 61, 62, 63, 64, 65, 66, 7, 8, 9, 10, 15, 16, 17, 18, 19, 20, 21, 22,
     23, 24, 25, 26, 27, 28, 29, 30,
 ];
-pub static PAR_MAP_3: [u32; 203usize] = [
+pub static PAR_MAP_3: [u32; 211usize] = [
     0, 1, 2, 3, 4, 5, 6, 16, 17, 18, 19, 20, 21, 22, 23, 24, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -66837,17 +67363,18 @@ pub static PAR_MAP_3: [u32; 203usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 235, 236, 237, 238, 239, 240, 241, 242, 243, 244,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 243, 244,
     245, 246, 247, 248, 249, 250, 251, 252, 253, 254, 255, 256, 257, 258, 259, 260, 261,
     262, 263, 264, 265, 266, 267, 268, 269, 270, 271, 272, 273, 274, 275, 276, 277, 278,
-    279, 280, 281, 282, 283, 284, 285, 286, 287, 288, 289, 290,
+    279, 280, 281, 282, 283, 284, 285, 286, 287, 288, 289, 290, 291, 292, 293, 294, 295,
+    296, 297, 298,
 ];
 pub static VAR_MAP_4: [u32; 52usize] = [
     0, 1, 2, 3, 4, 5, 6, 15, 16, 17, 18, 168, 169, 170, 171, 67, 68, 69, 70, 71, 72, 73,
     74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 7, 8, 9, 10, 11, 12, 13, 14, 19, 20, 21, 22,
     23, 24, 25, 26, 27, 28, 29, 30,
 ];
-pub static PAR_MAP_4: [u32; 203usize] = [
+pub static PAR_MAP_4: [u32; 211usize] = [
     0, 1, 2, 3, 4, 5, 6, 25, 26, 27, 28, 29, 30, 31, 32, 33, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -66855,17 +67382,18 @@ pub static PAR_MAP_4: [u32; 203usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 291, 292, 293, 294, 295, 296, 297, 298, 299, 300,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 299, 300,
     301, 302, 303, 304, 305, 306, 307, 308, 309, 310, 311, 312, 313, 314, 315, 316, 317,
     318, 319, 320, 321, 322, 323, 324, 325, 326, 327, 328, 329, 330, 331, 332, 333, 334,
-    335, 336, 337, 338, 339, 340, 341, 342, 343, 344, 345, 346,
+    335, 336, 337, 338, 339, 340, 341, 342, 343, 344, 345, 346, 347, 348, 349, 350, 351,
+    352, 353, 354,
 ];
 pub static VAR_MAP_5: [u32; 52usize] = [
     0, 1, 2, 3, 4, 5, 6, 19, 20, 21, 22, 172, 173, 174, 175, 84, 85, 86, 87, 88, 89, 90,
     91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18,
     23, 24, 25, 26, 27, 28, 29, 30,
 ];
-pub static PAR_MAP_5: [u32; 203usize] = [
+pub static PAR_MAP_5: [u32; 211usize] = [
     0, 1, 2, 3, 4, 5, 6, 34, 35, 36, 37, 38, 39, 40, 41, 42, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -66873,17 +67401,18 @@ pub static PAR_MAP_5: [u32; 203usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 347, 348, 349, 350, 351, 352, 353, 354, 355, 356,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 355, 356,
     357, 358, 359, 360, 361, 362, 363, 364, 365, 366, 367, 368, 369, 370, 371, 372, 373,
     374, 375, 376, 377, 378, 379, 380, 381, 382, 383, 384, 385, 386, 387, 388, 389, 390,
-    391, 392, 393, 394, 395, 396, 397, 398, 399, 400, 401, 402,
+    391, 392, 393, 394, 395, 396, 397, 398, 399, 400, 401, 402, 403, 404, 405, 406, 407,
+    408, 409, 410,
 ];
 pub static VAR_MAP_6: [u32; 52usize] = [
     0, 1, 2, 3, 4, 5, 6, 23, 24, 25, 26, 176, 177, 178, 179, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 7, 8, 9, 10, 11, 12, 13,
     14, 15, 16, 17, 18, 19, 20, 21, 22, 27, 28, 29, 30,
 ];
-pub static PAR_MAP_6: [u32; 203usize] = [
+pub static PAR_MAP_6: [u32; 211usize] = [
     0, 1, 2, 3, 4, 5, 6, 43, 44, 45, 46, 47, 48, 49, 50, 51, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35,
     36, 37, 38, 39, 40, 41, 42, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -66891,17 +67420,18 @@ pub static PAR_MAP_6: [u32; 203usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 403, 404, 405, 406, 407, 408, 409, 410, 411, 412,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 411, 412,
     413, 414, 415, 416, 417, 418, 419, 420, 421, 422, 423, 424, 425, 426, 427, 428, 429,
     430, 431, 432, 433, 434, 435, 436, 437, 438, 439, 440, 441, 442, 443, 444, 445, 446,
-    447, 448, 449, 450, 451, 452, 453, 454, 455, 456, 457, 458,
+    447, 448, 449, 450, 451, 452, 453, 454, 455, 456, 457, 458, 459, 460, 461, 462, 463,
+    464, 465, 466,
 ];
 pub static VAR_MAP_7: [u32; 52usize] = [
     0, 1, 2, 3, 4, 5, 6, 27, 28, 29, 30, 180, 181, 182, 183, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 7, 8, 9, 10, 11, 12, 13,
     14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26,
 ];
-pub static PAR_MAP_7: [u32; 203usize] = [
+pub static PAR_MAP_7: [u32; 211usize] = [
     0, 1, 2, 3, 4, 5, 6, 52, 53, 54, 55, 56, 57, 58, 59, 60, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35,
     36, 37, 38, 39, 40, 41, 42, 43, 44, 45, 46, 47, 48, 49, 50, 51, 61, 62, 63, 64, 65,
@@ -66909,17 +67439,18 @@ pub static PAR_MAP_7: [u32; 203usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 459, 460, 461, 462, 463, 464, 465, 466, 467, 468,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 467, 468,
     469, 470, 471, 472, 473, 474, 475, 476, 477, 478, 479, 480, 481, 482, 483, 484, 485,
     486, 487, 488, 489, 490, 491, 492, 493, 494, 495, 496, 497, 498, 499, 500, 501, 502,
-    503, 504, 505, 506, 507, 508, 509, 510, 511, 512, 513, 514,
+    503, 504, 505, 506, 507, 508, 509, 510, 511, 512, 513, 514, 515, 516, 517, 518, 519,
+    520, 521, 522,
 ];
 pub static VAR_MAP_8: [u32; 46usize] = [
     153, 154, 155, 156, 157, 158, 159, 184, 185, 306, 307, 308, 309, 310, 311, 312, 313,
     314, 317, 318, 321, 322, 325, 326, 329, 330, 333, 334, 288, 289, 290, 291, 292, 293,
     294, 295, 296, 297, 298, 299, 300, 301, 302, 303, 304, 305,
 ];
-pub static PAR_MAP_8: [u32; 151usize] = [
+pub static PAR_MAP_8: [u32; 159usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -66927,7 +67458,8 @@ pub static PAR_MAP_8: [u32; 151usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 151, 152, 153, 154,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 159, 160,
+    161, 162,
 ];
 pub static VAR_MAP_9: [u32; 52usize] = [
     153, 154, 155, 156, 157, 158, 159, 160, 161, 162, 163, 313, 314, 315, 316, 186, 187,
@@ -66935,7 +67467,7 @@ pub static VAR_MAP_9: [u32; 52usize] = [
     166, 167, 168, 169, 170, 171, 172, 173, 174, 175, 176, 177, 178, 179, 180, 181, 182,
     183,
 ];
-pub static PAR_MAP_9: [u32; 203usize] = [
+pub static PAR_MAP_9: [u32; 211usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -66943,10 +67475,11 @@ pub static PAR_MAP_9: [u32; 203usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 515, 516, 517, 518, 519, 520, 521, 522, 523, 524,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 523, 524,
     525, 526, 527, 528, 529, 530, 531, 532, 533, 534, 535, 536, 537, 538, 539, 540, 541,
     542, 543, 544, 545, 546, 547, 548, 549, 550, 551, 552, 553, 554, 555, 556, 557, 558,
-    559, 560, 561, 562, 563, 564, 565, 566, 567, 568, 569, 570,
+    559, 560, 561, 562, 563, 564, 565, 566, 567, 568, 569, 570, 571, 572, 573, 574, 575,
+    576, 577, 578,
 ];
 pub static VAR_MAP_10: [u32; 52usize] = [
     153, 154, 155, 156, 157, 158, 159, 164, 165, 166, 167, 317, 318, 319, 320, 203, 204,
@@ -66954,7 +67487,7 @@ pub static VAR_MAP_10: [u32; 52usize] = [
     162, 163, 168, 169, 170, 171, 172, 173, 174, 175, 176, 177, 178, 179, 180, 181, 182,
     183,
 ];
-pub static PAR_MAP_10: [u32; 203usize] = [
+pub static PAR_MAP_10: [u32; 211usize] = [
     0, 1, 2, 3, 4, 5, 6, 16, 17, 18, 19, 20, 21, 22, 23, 24, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -66962,10 +67495,11 @@ pub static PAR_MAP_10: [u32; 203usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 571, 572, 573, 574, 575, 576, 577, 578, 579, 580,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 579, 580,
     581, 582, 583, 584, 585, 586, 587, 588, 589, 590, 591, 592, 593, 594, 595, 596, 597,
     598, 599, 600, 601, 602, 603, 604, 605, 606, 607, 608, 609, 610, 611, 612, 613, 614,
-    615, 616, 617, 618, 619, 620, 621, 622, 623, 624, 625, 626,
+    615, 616, 617, 618, 619, 620, 621, 622, 623, 624, 625, 626, 627, 628, 629, 630, 631,
+    632, 633, 634,
 ];
 pub static VAR_MAP_11: [u32; 52usize] = [
     153, 154, 155, 156, 157, 158, 159, 168, 169, 170, 171, 321, 322, 323, 324, 220, 221,
@@ -66973,7 +67507,7 @@ pub static VAR_MAP_11: [u32; 52usize] = [
     162, 163, 164, 165, 166, 167, 172, 173, 174, 175, 176, 177, 178, 179, 180, 181, 182,
     183,
 ];
-pub static PAR_MAP_11: [u32; 203usize] = [
+pub static PAR_MAP_11: [u32; 211usize] = [
     0, 1, 2, 3, 4, 5, 6, 25, 26, 27, 28, 29, 30, 31, 32, 33, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -66981,10 +67515,11 @@ pub static PAR_MAP_11: [u32; 203usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 627, 628, 629, 630, 631, 632, 633, 634, 635, 636,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 635, 636,
     637, 638, 639, 640, 641, 642, 643, 644, 645, 646, 647, 648, 649, 650, 651, 652, 653,
     654, 655, 656, 657, 658, 659, 660, 661, 662, 663, 664, 665, 666, 667, 668, 669, 670,
-    671, 672, 673, 674, 675, 676, 677, 678, 679, 680, 681, 682,
+    671, 672, 673, 674, 675, 676, 677, 678, 679, 680, 681, 682, 683, 684, 685, 686, 687,
+    688, 689, 690,
 ];
 pub static VAR_MAP_12: [u32; 52usize] = [
     153, 154, 155, 156, 157, 158, 159, 172, 173, 174, 175, 325, 326, 327, 328, 237, 238,
@@ -66992,7 +67527,7 @@ pub static VAR_MAP_12: [u32; 52usize] = [
     162, 163, 164, 165, 166, 167, 168, 169, 170, 171, 176, 177, 178, 179, 180, 181, 182,
     183,
 ];
-pub static PAR_MAP_12: [u32; 203usize] = [
+pub static PAR_MAP_12: [u32; 211usize] = [
     0, 1, 2, 3, 4, 5, 6, 34, 35, 36, 37, 38, 39, 40, 41, 42, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -67000,10 +67535,11 @@ pub static PAR_MAP_12: [u32; 203usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 683, 684, 685, 686, 687, 688, 689, 690, 691, 692,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 691, 692,
     693, 694, 695, 696, 697, 698, 699, 700, 701, 702, 703, 704, 705, 706, 707, 708, 709,
     710, 711, 712, 713, 714, 715, 716, 717, 718, 719, 720, 721, 722, 723, 724, 725, 726,
-    727, 728, 729, 730, 731, 732, 733, 734, 735, 736, 737, 738,
+    727, 728, 729, 730, 731, 732, 733, 734, 735, 736, 737, 738, 739, 740, 741, 742, 743,
+    744, 745, 746,
 ];
 pub static VAR_MAP_13: [u32; 52usize] = [
     153, 154, 155, 156, 157, 158, 159, 176, 177, 178, 179, 329, 330, 331, 332, 254, 255,
@@ -67011,7 +67547,7 @@ pub static VAR_MAP_13: [u32; 52usize] = [
     162, 163, 164, 165, 166, 167, 168, 169, 170, 171, 172, 173, 174, 175, 180, 181, 182,
     183,
 ];
-pub static PAR_MAP_13: [u32; 203usize] = [
+pub static PAR_MAP_13: [u32; 211usize] = [
     0, 1, 2, 3, 4, 5, 6, 43, 44, 45, 46, 47, 48, 49, 50, 51, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35,
     36, 37, 38, 39, 40, 41, 42, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -67019,10 +67555,11 @@ pub static PAR_MAP_13: [u32; 203usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 739, 740, 741, 742, 743, 744, 745, 746, 747, 748,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 747, 748,
     749, 750, 751, 752, 753, 754, 755, 756, 757, 758, 759, 760, 761, 762, 763, 764, 765,
     766, 767, 768, 769, 770, 771, 772, 773, 774, 775, 776, 777, 778, 779, 780, 781, 782,
-    783, 784, 785, 786, 787, 788, 789, 790, 791, 792, 793, 794,
+    783, 784, 785, 786, 787, 788, 789, 790, 791, 792, 793, 794, 795, 796, 797, 798, 799,
+    800, 801, 802,
 ];
 pub static VAR_MAP_14: [u32; 52usize] = [
     153, 154, 155, 156, 157, 158, 159, 180, 181, 182, 183, 333, 334, 335, 336, 271, 272,
@@ -67030,7 +67567,7 @@ pub static VAR_MAP_14: [u32; 52usize] = [
     162, 163, 164, 165, 166, 167, 168, 169, 170, 171, 172, 173, 174, 175, 176, 177, 178,
     179,
 ];
-pub static PAR_MAP_14: [u32; 203usize] = [
+pub static PAR_MAP_14: [u32; 211usize] = [
     0, 1, 2, 3, 4, 5, 6, 52, 53, 54, 55, 56, 57, 58, 59, 60, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35,
     36, 37, 38, 39, 40, 41, 42, 43, 44, 45, 46, 47, 48, 49, 50, 51, 61, 62, 63, 64, 65,
@@ -67038,17 +67575,18 @@ pub static PAR_MAP_14: [u32; 203usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 795, 796, 797, 798, 799, 800, 801, 802, 803, 804,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 803, 804,
     805, 806, 807, 808, 809, 810, 811, 812, 813, 814, 815, 816, 817, 818, 819, 820, 821,
     822, 823, 824, 825, 826, 827, 828, 829, 830, 831, 832, 833, 834, 835, 836, 837, 838,
-    839, 840, 841, 842, 843, 844, 845, 846, 847, 848, 849, 850,
+    839, 840, 841, 842, 843, 844, 845, 846, 847, 848, 849, 850, 851, 852, 853, 854, 855,
+    856, 857, 858,
 ];
 pub static VAR_MAP_15: [u32; 46usize] = [
     306, 307, 308, 309, 310, 311, 312, 337, 338, 459, 460, 461, 462, 463, 464, 465, 466,
     467, 470, 471, 474, 475, 478, 479, 482, 483, 486, 487, 441, 442, 443, 444, 445, 446,
     447, 448, 449, 450, 451, 452, 453, 454, 455, 456, 457, 458,
 ];
-pub static PAR_MAP_15: [u32; 151usize] = [
+pub static PAR_MAP_15: [u32; 159usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -67056,7 +67594,8 @@ pub static PAR_MAP_15: [u32; 151usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 155, 156, 157, 158,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 163, 164,
+    165, 166,
 ];
 pub static VAR_MAP_16: [u32; 52usize] = [
     306, 307, 308, 309, 310, 311, 312, 313, 314, 315, 316, 466, 467, 468, 469, 339, 340,
@@ -67064,7 +67603,7 @@ pub static VAR_MAP_16: [u32; 52usize] = [
     319, 320, 321, 322, 323, 324, 325, 326, 327, 328, 329, 330, 331, 332, 333, 334, 335,
     336,
 ];
-pub static PAR_MAP_16: [u32; 203usize] = [
+pub static PAR_MAP_16: [u32; 211usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -67072,10 +67611,11 @@ pub static PAR_MAP_16: [u32; 203usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 851, 852, 853, 854, 855, 856, 857, 858, 859, 860,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 859, 860,
     861, 862, 863, 864, 865, 866, 867, 868, 869, 870, 871, 872, 873, 874, 875, 876, 877,
     878, 879, 880, 881, 882, 883, 884, 885, 886, 887, 888, 889, 890, 891, 892, 893, 894,
-    895, 896, 897, 898, 899, 900, 901, 902, 903, 904, 905, 906,
+    895, 896, 897, 898, 899, 900, 901, 902, 903, 904, 905, 906, 907, 908, 909, 910, 911,
+    912, 913, 914,
 ];
 pub static VAR_MAP_17: [u32; 52usize] = [
     306, 307, 308, 309, 310, 311, 312, 317, 318, 319, 320, 470, 471, 472, 473, 356, 357,
@@ -67083,7 +67623,7 @@ pub static VAR_MAP_17: [u32; 52usize] = [
     315, 316, 321, 322, 323, 324, 325, 326, 327, 328, 329, 330, 331, 332, 333, 334, 335,
     336,
 ];
-pub static PAR_MAP_17: [u32; 203usize] = [
+pub static PAR_MAP_17: [u32; 211usize] = [
     0, 1, 2, 3, 4, 5, 6, 16, 17, 18, 19, 20, 21, 22, 23, 24, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -67091,10 +67631,11 @@ pub static PAR_MAP_17: [u32; 203usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 907, 908, 909, 910, 911, 912, 913, 914, 915, 916,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 915, 916,
     917, 918, 919, 920, 921, 922, 923, 924, 925, 926, 927, 928, 929, 930, 931, 932, 933,
     934, 935, 936, 937, 938, 939, 940, 941, 942, 943, 944, 945, 946, 947, 948, 949, 950,
-    951, 952, 953, 954, 955, 956, 957, 958, 959, 960, 961, 962,
+    951, 952, 953, 954, 955, 956, 957, 958, 959, 960, 961, 962, 963, 964, 965, 966, 967,
+    968, 969, 970,
 ];
 pub static VAR_MAP_18: [u32; 52usize] = [
     306, 307, 308, 309, 310, 311, 312, 321, 322, 323, 324, 474, 475, 476, 477, 373, 374,
@@ -67102,7 +67643,7 @@ pub static VAR_MAP_18: [u32; 52usize] = [
     315, 316, 317, 318, 319, 320, 325, 326, 327, 328, 329, 330, 331, 332, 333, 334, 335,
     336,
 ];
-pub static PAR_MAP_18: [u32; 203usize] = [
+pub static PAR_MAP_18: [u32; 211usize] = [
     0, 1, 2, 3, 4, 5, 6, 25, 26, 27, 28, 29, 30, 31, 32, 33, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -67110,10 +67651,11 @@ pub static PAR_MAP_18: [u32; 203usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 963, 964, 965, 966, 967, 968, 969, 970, 971, 972,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 971, 972,
     973, 974, 975, 976, 977, 978, 979, 980, 981, 982, 983, 984, 985, 986, 987, 988, 989,
     990, 991, 992, 993, 994, 995, 996, 997, 998, 999, 1000, 1001, 1002, 1003, 1004, 1005,
-    1006, 1007, 1008, 1009, 1010, 1011, 1012, 1013, 1014, 1015, 1016, 1017, 1018,
+    1006, 1007, 1008, 1009, 1010, 1011, 1012, 1013, 1014, 1015, 1016, 1017, 1018, 1019,
+    1020, 1021, 1022, 1023, 1024, 1025, 1026,
 ];
 pub static VAR_MAP_19: [u32; 52usize] = [
     306, 307, 308, 309, 310, 311, 312, 325, 326, 327, 328, 478, 479, 480, 481, 390, 391,
@@ -67121,7 +67663,7 @@ pub static VAR_MAP_19: [u32; 52usize] = [
     315, 316, 317, 318, 319, 320, 321, 322, 323, 324, 329, 330, 331, 332, 333, 334, 335,
     336,
 ];
-pub static PAR_MAP_19: [u32; 203usize] = [
+pub static PAR_MAP_19: [u32; 211usize] = [
     0, 1, 2, 3, 4, 5, 6, 34, 35, 36, 37, 38, 39, 40, 41, 42, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -67129,11 +67671,11 @@ pub static PAR_MAP_19: [u32; 203usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 1019, 1020, 1021, 1022, 1023, 1024, 1025, 1026,
-    1027, 1028, 1029, 1030, 1031, 1032, 1033, 1034, 1035, 1036, 1037, 1038, 1039, 1040,
-    1041, 1042, 1043, 1044, 1045, 1046, 1047, 1048, 1049, 1050, 1051, 1052, 1053, 1054,
-    1055, 1056, 1057, 1058, 1059, 1060, 1061, 1062, 1063, 1064, 1065, 1066, 1067, 1068,
-    1069, 1070, 1071, 1072, 1073, 1074,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 1027,
+    1028, 1029, 1030, 1031, 1032, 1033, 1034, 1035, 1036, 1037, 1038, 1039, 1040, 1041,
+    1042, 1043, 1044, 1045, 1046, 1047, 1048, 1049, 1050, 1051, 1052, 1053, 1054, 1055,
+    1056, 1057, 1058, 1059, 1060, 1061, 1062, 1063, 1064, 1065, 1066, 1067, 1068, 1069,
+    1070, 1071, 1072, 1073, 1074, 1075, 1076, 1077, 1078, 1079, 1080, 1081, 1082,
 ];
 pub static VAR_MAP_20: [u32; 52usize] = [
     306, 307, 308, 309, 310, 311, 312, 329, 330, 331, 332, 482, 483, 484, 485, 407, 408,
@@ -67141,7 +67683,7 @@ pub static VAR_MAP_20: [u32; 52usize] = [
     315, 316, 317, 318, 319, 320, 321, 322, 323, 324, 325, 326, 327, 328, 333, 334, 335,
     336,
 ];
-pub static PAR_MAP_20: [u32; 203usize] = [
+pub static PAR_MAP_20: [u32; 211usize] = [
     0, 1, 2, 3, 4, 5, 6, 43, 44, 45, 46, 47, 48, 49, 50, 51, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35,
     36, 37, 38, 39, 40, 41, 42, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -67149,11 +67691,11 @@ pub static PAR_MAP_20: [u32; 203usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 1075, 1076, 1077, 1078, 1079, 1080, 1081, 1082,
-    1083, 1084, 1085, 1086, 1087, 1088, 1089, 1090, 1091, 1092, 1093, 1094, 1095, 1096,
-    1097, 1098, 1099, 1100, 1101, 1102, 1103, 1104, 1105, 1106, 1107, 1108, 1109, 1110,
-    1111, 1112, 1113, 1114, 1115, 1116, 1117, 1118, 1119, 1120, 1121, 1122, 1123, 1124,
-    1125, 1126, 1127, 1128, 1129, 1130,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 1083,
+    1084, 1085, 1086, 1087, 1088, 1089, 1090, 1091, 1092, 1093, 1094, 1095, 1096, 1097,
+    1098, 1099, 1100, 1101, 1102, 1103, 1104, 1105, 1106, 1107, 1108, 1109, 1110, 1111,
+    1112, 1113, 1114, 1115, 1116, 1117, 1118, 1119, 1120, 1121, 1122, 1123, 1124, 1125,
+    1126, 1127, 1128, 1129, 1130, 1131, 1132, 1133, 1134, 1135, 1136, 1137, 1138,
 ];
 pub static VAR_MAP_21: [u32; 52usize] = [
     306, 307, 308, 309, 310, 311, 312, 333, 334, 335, 336, 486, 487, 488, 489, 424, 425,
@@ -67161,7 +67703,7 @@ pub static VAR_MAP_21: [u32; 52usize] = [
     315, 316, 317, 318, 319, 320, 321, 322, 323, 324, 325, 326, 327, 328, 329, 330, 331,
     332,
 ];
-pub static PAR_MAP_21: [u32; 203usize] = [
+pub static PAR_MAP_21: [u32; 211usize] = [
     0, 1, 2, 3, 4, 5, 6, 52, 53, 54, 55, 56, 57, 58, 59, 60, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35,
     36, 37, 38, 39, 40, 41, 42, 43, 44, 45, 46, 47, 48, 49, 50, 51, 61, 62, 63, 64, 65,
@@ -67169,18 +67711,18 @@ pub static PAR_MAP_21: [u32; 203usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 1131, 1132, 1133, 1134, 1135, 1136, 1137, 1138,
-    1139, 1140, 1141, 1142, 1143, 1144, 1145, 1146, 1147, 1148, 1149, 1150, 1151, 1152,
-    1153, 1154, 1155, 1156, 1157, 1158, 1159, 1160, 1161, 1162, 1163, 1164, 1165, 1166,
-    1167, 1168, 1169, 1170, 1171, 1172, 1173, 1174, 1175, 1176, 1177, 1178, 1179, 1180,
-    1181, 1182, 1183, 1184, 1185, 1186,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 1139,
+    1140, 1141, 1142, 1143, 1144, 1145, 1146, 1147, 1148, 1149, 1150, 1151, 1152, 1153,
+    1154, 1155, 1156, 1157, 1158, 1159, 1160, 1161, 1162, 1163, 1164, 1165, 1166, 1167,
+    1168, 1169, 1170, 1171, 1172, 1173, 1174, 1175, 1176, 1177, 1178, 1179, 1180, 1181,
+    1182, 1183, 1184, 1185, 1186, 1187, 1188, 1189, 1190, 1191, 1192, 1193, 1194,
 ];
 pub static VAR_MAP_22: [u32; 46usize] = [
     459, 460, 461, 462, 463, 464, 465, 490, 491, 612, 613, 614, 615, 616, 617, 618, 619,
     620, 623, 624, 627, 628, 631, 632, 635, 636, 639, 640, 594, 595, 596, 597, 598, 599,
     600, 601, 602, 603, 604, 605, 606, 607, 608, 609, 610, 611,
 ];
-pub static PAR_MAP_22: [u32; 151usize] = [
+pub static PAR_MAP_22: [u32; 159usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -67188,7 +67730,8 @@ pub static PAR_MAP_22: [u32; 151usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 159, 160, 161, 162,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 167, 168,
+    169, 170,
 ];
 pub static VAR_MAP_23: [u32; 52usize] = [
     459, 460, 461, 462, 463, 464, 465, 466, 467, 468, 469, 619, 620, 621, 622, 492, 493,
@@ -67196,7 +67739,7 @@ pub static VAR_MAP_23: [u32; 52usize] = [
     472, 473, 474, 475, 476, 477, 478, 479, 480, 481, 482, 483, 484, 485, 486, 487, 488,
     489,
 ];
-pub static PAR_MAP_23: [u32; 203usize] = [
+pub static PAR_MAP_23: [u32; 211usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -67204,11 +67747,11 @@ pub static PAR_MAP_23: [u32; 203usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 1187, 1188, 1189, 1190, 1191, 1192, 1193, 1194,
-    1195, 1196, 1197, 1198, 1199, 1200, 1201, 1202, 1203, 1204, 1205, 1206, 1207, 1208,
-    1209, 1210, 1211, 1212, 1213, 1214, 1215, 1216, 1217, 1218, 1219, 1220, 1221, 1222,
-    1223, 1224, 1225, 1226, 1227, 1228, 1229, 1230, 1231, 1232, 1233, 1234, 1235, 1236,
-    1237, 1238, 1239, 1240, 1241, 1242,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 1195,
+    1196, 1197, 1198, 1199, 1200, 1201, 1202, 1203, 1204, 1205, 1206, 1207, 1208, 1209,
+    1210, 1211, 1212, 1213, 1214, 1215, 1216, 1217, 1218, 1219, 1220, 1221, 1222, 1223,
+    1224, 1225, 1226, 1227, 1228, 1229, 1230, 1231, 1232, 1233, 1234, 1235, 1236, 1237,
+    1238, 1239, 1240, 1241, 1242, 1243, 1244, 1245, 1246, 1247, 1248, 1249, 1250,
 ];
 pub static VAR_MAP_24: [u32; 52usize] = [
     459, 460, 461, 462, 463, 464, 465, 470, 471, 472, 473, 623, 624, 625, 626, 509, 510,
@@ -67216,7 +67759,7 @@ pub static VAR_MAP_24: [u32; 52usize] = [
     468, 469, 474, 475, 476, 477, 478, 479, 480, 481, 482, 483, 484, 485, 486, 487, 488,
     489,
 ];
-pub static PAR_MAP_24: [u32; 203usize] = [
+pub static PAR_MAP_24: [u32; 211usize] = [
     0, 1, 2, 3, 4, 5, 6, 16, 17, 18, 19, 20, 21, 22, 23, 24, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -67224,11 +67767,11 @@ pub static PAR_MAP_24: [u32; 203usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 1243, 1244, 1245, 1246, 1247, 1248, 1249, 1250,
-    1251, 1252, 1253, 1254, 1255, 1256, 1257, 1258, 1259, 1260, 1261, 1262, 1263, 1264,
-    1265, 1266, 1267, 1268, 1269, 1270, 1271, 1272, 1273, 1274, 1275, 1276, 1277, 1278,
-    1279, 1280, 1281, 1282, 1283, 1284, 1285, 1286, 1287, 1288, 1289, 1290, 1291, 1292,
-    1293, 1294, 1295, 1296, 1297, 1298,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 1251,
+    1252, 1253, 1254, 1255, 1256, 1257, 1258, 1259, 1260, 1261, 1262, 1263, 1264, 1265,
+    1266, 1267, 1268, 1269, 1270, 1271, 1272, 1273, 1274, 1275, 1276, 1277, 1278, 1279,
+    1280, 1281, 1282, 1283, 1284, 1285, 1286, 1287, 1288, 1289, 1290, 1291, 1292, 1293,
+    1294, 1295, 1296, 1297, 1298, 1299, 1300, 1301, 1302, 1303, 1304, 1305, 1306,
 ];
 pub static VAR_MAP_25: [u32; 52usize] = [
     459, 460, 461, 462, 463, 464, 465, 474, 475, 476, 477, 627, 628, 629, 630, 526, 527,
@@ -67236,7 +67779,7 @@ pub static VAR_MAP_25: [u32; 52usize] = [
     468, 469, 470, 471, 472, 473, 478, 479, 480, 481, 482, 483, 484, 485, 486, 487, 488,
     489,
 ];
-pub static PAR_MAP_25: [u32; 203usize] = [
+pub static PAR_MAP_25: [u32; 211usize] = [
     0, 1, 2, 3, 4, 5, 6, 25, 26, 27, 28, 29, 30, 31, 32, 33, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -67244,11 +67787,11 @@ pub static PAR_MAP_25: [u32; 203usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 1299, 1300, 1301, 1302, 1303, 1304, 1305, 1306,
-    1307, 1308, 1309, 1310, 1311, 1312, 1313, 1314, 1315, 1316, 1317, 1318, 1319, 1320,
-    1321, 1322, 1323, 1324, 1325, 1326, 1327, 1328, 1329, 1330, 1331, 1332, 1333, 1334,
-    1335, 1336, 1337, 1338, 1339, 1340, 1341, 1342, 1343, 1344, 1345, 1346, 1347, 1348,
-    1349, 1350, 1351, 1352, 1353, 1354,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 1307,
+    1308, 1309, 1310, 1311, 1312, 1313, 1314, 1315, 1316, 1317, 1318, 1319, 1320, 1321,
+    1322, 1323, 1324, 1325, 1326, 1327, 1328, 1329, 1330, 1331, 1332, 1333, 1334, 1335,
+    1336, 1337, 1338, 1339, 1340, 1341, 1342, 1343, 1344, 1345, 1346, 1347, 1348, 1349,
+    1350, 1351, 1352, 1353, 1354, 1355, 1356, 1357, 1358, 1359, 1360, 1361, 1362,
 ];
 pub static VAR_MAP_26: [u32; 52usize] = [
     459, 460, 461, 462, 463, 464, 465, 478, 479, 480, 481, 631, 632, 633, 634, 543, 544,
@@ -67256,7 +67799,7 @@ pub static VAR_MAP_26: [u32; 52usize] = [
     468, 469, 470, 471, 472, 473, 474, 475, 476, 477, 482, 483, 484, 485, 486, 487, 488,
     489,
 ];
-pub static PAR_MAP_26: [u32; 203usize] = [
+pub static PAR_MAP_26: [u32; 211usize] = [
     0, 1, 2, 3, 4, 5, 6, 34, 35, 36, 37, 38, 39, 40, 41, 42, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -67264,11 +67807,11 @@ pub static PAR_MAP_26: [u32; 203usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 1355, 1356, 1357, 1358, 1359, 1360, 1361, 1362,
-    1363, 1364, 1365, 1366, 1367, 1368, 1369, 1370, 1371, 1372, 1373, 1374, 1375, 1376,
-    1377, 1378, 1379, 1380, 1381, 1382, 1383, 1384, 1385, 1386, 1387, 1388, 1389, 1390,
-    1391, 1392, 1393, 1394, 1395, 1396, 1397, 1398, 1399, 1400, 1401, 1402, 1403, 1404,
-    1405, 1406, 1407, 1408, 1409, 1410,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 1363,
+    1364, 1365, 1366, 1367, 1368, 1369, 1370, 1371, 1372, 1373, 1374, 1375, 1376, 1377,
+    1378, 1379, 1380, 1381, 1382, 1383, 1384, 1385, 1386, 1387, 1388, 1389, 1390, 1391,
+    1392, 1393, 1394, 1395, 1396, 1397, 1398, 1399, 1400, 1401, 1402, 1403, 1404, 1405,
+    1406, 1407, 1408, 1409, 1410, 1411, 1412, 1413, 1414, 1415, 1416, 1417, 1418,
 ];
 pub static VAR_MAP_27: [u32; 52usize] = [
     459, 460, 461, 462, 463, 464, 465, 482, 483, 484, 485, 635, 636, 637, 638, 560, 561,
@@ -67276,7 +67819,7 @@ pub static VAR_MAP_27: [u32; 52usize] = [
     468, 469, 470, 471, 472, 473, 474, 475, 476, 477, 478, 479, 480, 481, 486, 487, 488,
     489,
 ];
-pub static PAR_MAP_27: [u32; 203usize] = [
+pub static PAR_MAP_27: [u32; 211usize] = [
     0, 1, 2, 3, 4, 5, 6, 43, 44, 45, 46, 47, 48, 49, 50, 51, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35,
     36, 37, 38, 39, 40, 41, 42, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -67284,11 +67827,11 @@ pub static PAR_MAP_27: [u32; 203usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 1411, 1412, 1413, 1414, 1415, 1416, 1417, 1418,
-    1419, 1420, 1421, 1422, 1423, 1424, 1425, 1426, 1427, 1428, 1429, 1430, 1431, 1432,
-    1433, 1434, 1435, 1436, 1437, 1438, 1439, 1440, 1441, 1442, 1443, 1444, 1445, 1446,
-    1447, 1448, 1449, 1450, 1451, 1452, 1453, 1454, 1455, 1456, 1457, 1458, 1459, 1460,
-    1461, 1462, 1463, 1464, 1465, 1466,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 1419,
+    1420, 1421, 1422, 1423, 1424, 1425, 1426, 1427, 1428, 1429, 1430, 1431, 1432, 1433,
+    1434, 1435, 1436, 1437, 1438, 1439, 1440, 1441, 1442, 1443, 1444, 1445, 1446, 1447,
+    1448, 1449, 1450, 1451, 1452, 1453, 1454, 1455, 1456, 1457, 1458, 1459, 1460, 1461,
+    1462, 1463, 1464, 1465, 1466, 1467, 1468, 1469, 1470, 1471, 1472, 1473, 1474,
 ];
 pub static VAR_MAP_28: [u32; 52usize] = [
     459, 460, 461, 462, 463, 464, 465, 486, 487, 488, 489, 639, 640, 641, 642, 577, 578,
@@ -67296,7 +67839,7 @@ pub static VAR_MAP_28: [u32; 52usize] = [
     468, 469, 470, 471, 472, 473, 474, 475, 476, 477, 478, 479, 480, 481, 482, 483, 484,
     485,
 ];
-pub static PAR_MAP_28: [u32; 203usize] = [
+pub static PAR_MAP_28: [u32; 211usize] = [
     0, 1, 2, 3, 4, 5, 6, 52, 53, 54, 55, 56, 57, 58, 59, 60, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35,
     36, 37, 38, 39, 40, 41, 42, 43, 44, 45, 46, 47, 48, 49, 50, 51, 61, 62, 63, 64, 65,
@@ -67304,18 +67847,18 @@ pub static PAR_MAP_28: [u32; 203usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 1467, 1468, 1469, 1470, 1471, 1472, 1473, 1474,
-    1475, 1476, 1477, 1478, 1479, 1480, 1481, 1482, 1483, 1484, 1485, 1486, 1487, 1488,
-    1489, 1490, 1491, 1492, 1493, 1494, 1495, 1496, 1497, 1498, 1499, 1500, 1501, 1502,
-    1503, 1504, 1505, 1506, 1507, 1508, 1509, 1510, 1511, 1512, 1513, 1514, 1515, 1516,
-    1517, 1518, 1519, 1520, 1521, 1522,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 1475,
+    1476, 1477, 1478, 1479, 1480, 1481, 1482, 1483, 1484, 1485, 1486, 1487, 1488, 1489,
+    1490, 1491, 1492, 1493, 1494, 1495, 1496, 1497, 1498, 1499, 1500, 1501, 1502, 1503,
+    1504, 1505, 1506, 1507, 1508, 1509, 1510, 1511, 1512, 1513, 1514, 1515, 1516, 1517,
+    1518, 1519, 1520, 1521, 1522, 1523, 1524, 1525, 1526, 1527, 1528, 1529, 1530,
 ];
 pub static VAR_MAP_29: [u32; 46usize] = [
     612, 613, 614, 615, 616, 617, 618, 643, 644, 765, 766, 767, 768, 769, 770, 771, 772,
     773, 776, 777, 780, 781, 784, 785, 788, 789, 792, 793, 747, 748, 749, 750, 751, 752,
     753, 754, 755, 756, 757, 758, 759, 760, 761, 762, 763, 764,
 ];
-pub static PAR_MAP_29: [u32; 151usize] = [
+pub static PAR_MAP_29: [u32; 159usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -67323,7 +67866,8 @@ pub static PAR_MAP_29: [u32; 151usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 163, 164, 165, 166,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 171, 172,
+    173, 174,
 ];
 pub static VAR_MAP_30: [u32; 52usize] = [
     612, 613, 614, 615, 616, 617, 618, 619, 620, 621, 622, 772, 773, 774, 775, 645, 646,
@@ -67331,7 +67875,7 @@ pub static VAR_MAP_30: [u32; 52usize] = [
     625, 626, 627, 628, 629, 630, 631, 632, 633, 634, 635, 636, 637, 638, 639, 640, 641,
     642,
 ];
-pub static PAR_MAP_30: [u32; 203usize] = [
+pub static PAR_MAP_30: [u32; 211usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -67339,11 +67883,11 @@ pub static PAR_MAP_30: [u32; 203usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 1523, 1524, 1525, 1526, 1527, 1528, 1529, 1530,
-    1531, 1532, 1533, 1534, 1535, 1536, 1537, 1538, 1539, 1540, 1541, 1542, 1543, 1544,
-    1545, 1546, 1547, 1548, 1549, 1550, 1551, 1552, 1553, 1554, 1555, 1556, 1557, 1558,
-    1559, 1560, 1561, 1562, 1563, 1564, 1565, 1566, 1567, 1568, 1569, 1570, 1571, 1572,
-    1573, 1574, 1575, 1576, 1577, 1578,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 1531,
+    1532, 1533, 1534, 1535, 1536, 1537, 1538, 1539, 1540, 1541, 1542, 1543, 1544, 1545,
+    1546, 1547, 1548, 1549, 1550, 1551, 1552, 1553, 1554, 1555, 1556, 1557, 1558, 1559,
+    1560, 1561, 1562, 1563, 1564, 1565, 1566, 1567, 1568, 1569, 1570, 1571, 1572, 1573,
+    1574, 1575, 1576, 1577, 1578, 1579, 1580, 1581, 1582, 1583, 1584, 1585, 1586,
 ];
 pub static VAR_MAP_31: [u32; 52usize] = [
     612, 613, 614, 615, 616, 617, 618, 623, 624, 625, 626, 776, 777, 778, 779, 662, 663,
@@ -67351,7 +67895,7 @@ pub static VAR_MAP_31: [u32; 52usize] = [
     621, 622, 627, 628, 629, 630, 631, 632, 633, 634, 635, 636, 637, 638, 639, 640, 641,
     642,
 ];
-pub static PAR_MAP_31: [u32; 203usize] = [
+pub static PAR_MAP_31: [u32; 211usize] = [
     0, 1, 2, 3, 4, 5, 6, 16, 17, 18, 19, 20, 21, 22, 23, 24, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -67359,11 +67903,11 @@ pub static PAR_MAP_31: [u32; 203usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 1579, 1580, 1581, 1582, 1583, 1584, 1585, 1586,
-    1587, 1588, 1589, 1590, 1591, 1592, 1593, 1594, 1595, 1596, 1597, 1598, 1599, 1600,
-    1601, 1602, 1603, 1604, 1605, 1606, 1607, 1608, 1609, 1610, 1611, 1612, 1613, 1614,
-    1615, 1616, 1617, 1618, 1619, 1620, 1621, 1622, 1623, 1624, 1625, 1626, 1627, 1628,
-    1629, 1630, 1631, 1632, 1633, 1634,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 1587,
+    1588, 1589, 1590, 1591, 1592, 1593, 1594, 1595, 1596, 1597, 1598, 1599, 1600, 1601,
+    1602, 1603, 1604, 1605, 1606, 1607, 1608, 1609, 1610, 1611, 1612, 1613, 1614, 1615,
+    1616, 1617, 1618, 1619, 1620, 1621, 1622, 1623, 1624, 1625, 1626, 1627, 1628, 1629,
+    1630, 1631, 1632, 1633, 1634, 1635, 1636, 1637, 1638, 1639, 1640, 1641, 1642,
 ];
 pub static VAR_MAP_32: [u32; 52usize] = [
     612, 613, 614, 615, 616, 617, 618, 627, 628, 629, 630, 780, 781, 782, 783, 679, 680,
@@ -67371,7 +67915,7 @@ pub static VAR_MAP_32: [u32; 52usize] = [
     621, 622, 623, 624, 625, 626, 631, 632, 633, 634, 635, 636, 637, 638, 639, 640, 641,
     642,
 ];
-pub static PAR_MAP_32: [u32; 203usize] = [
+pub static PAR_MAP_32: [u32; 211usize] = [
     0, 1, 2, 3, 4, 5, 6, 25, 26, 27, 28, 29, 30, 31, 32, 33, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -67379,11 +67923,11 @@ pub static PAR_MAP_32: [u32; 203usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 1635, 1636, 1637, 1638, 1639, 1640, 1641, 1642,
-    1643, 1644, 1645, 1646, 1647, 1648, 1649, 1650, 1651, 1652, 1653, 1654, 1655, 1656,
-    1657, 1658, 1659, 1660, 1661, 1662, 1663, 1664, 1665, 1666, 1667, 1668, 1669, 1670,
-    1671, 1672, 1673, 1674, 1675, 1676, 1677, 1678, 1679, 1680, 1681, 1682, 1683, 1684,
-    1685, 1686, 1687, 1688, 1689, 1690,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 1643,
+    1644, 1645, 1646, 1647, 1648, 1649, 1650, 1651, 1652, 1653, 1654, 1655, 1656, 1657,
+    1658, 1659, 1660, 1661, 1662, 1663, 1664, 1665, 1666, 1667, 1668, 1669, 1670, 1671,
+    1672, 1673, 1674, 1675, 1676, 1677, 1678, 1679, 1680, 1681, 1682, 1683, 1684, 1685,
+    1686, 1687, 1688, 1689, 1690, 1691, 1692, 1693, 1694, 1695, 1696, 1697, 1698,
 ];
 pub static VAR_MAP_33: [u32; 52usize] = [
     612, 613, 614, 615, 616, 617, 618, 631, 632, 633, 634, 784, 785, 786, 787, 696, 697,
@@ -67391,7 +67935,7 @@ pub static VAR_MAP_33: [u32; 52usize] = [
     621, 622, 623, 624, 625, 626, 627, 628, 629, 630, 635, 636, 637, 638, 639, 640, 641,
     642,
 ];
-pub static PAR_MAP_33: [u32; 203usize] = [
+pub static PAR_MAP_33: [u32; 211usize] = [
     0, 1, 2, 3, 4, 5, 6, 34, 35, 36, 37, 38, 39, 40, 41, 42, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -67399,11 +67943,11 @@ pub static PAR_MAP_33: [u32; 203usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 1691, 1692, 1693, 1694, 1695, 1696, 1697, 1698,
-    1699, 1700, 1701, 1702, 1703, 1704, 1705, 1706, 1707, 1708, 1709, 1710, 1711, 1712,
-    1713, 1714, 1715, 1716, 1717, 1718, 1719, 1720, 1721, 1722, 1723, 1724, 1725, 1726,
-    1727, 1728, 1729, 1730, 1731, 1732, 1733, 1734, 1735, 1736, 1737, 1738, 1739, 1740,
-    1741, 1742, 1743, 1744, 1745, 1746,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 1699,
+    1700, 1701, 1702, 1703, 1704, 1705, 1706, 1707, 1708, 1709, 1710, 1711, 1712, 1713,
+    1714, 1715, 1716, 1717, 1718, 1719, 1720, 1721, 1722, 1723, 1724, 1725, 1726, 1727,
+    1728, 1729, 1730, 1731, 1732, 1733, 1734, 1735, 1736, 1737, 1738, 1739, 1740, 1741,
+    1742, 1743, 1744, 1745, 1746, 1747, 1748, 1749, 1750, 1751, 1752, 1753, 1754,
 ];
 pub static VAR_MAP_34: [u32; 52usize] = [
     612, 613, 614, 615, 616, 617, 618, 635, 636, 637, 638, 788, 789, 790, 791, 713, 714,
@@ -67411,7 +67955,7 @@ pub static VAR_MAP_34: [u32; 52usize] = [
     621, 622, 623, 624, 625, 626, 627, 628, 629, 630, 631, 632, 633, 634, 639, 640, 641,
     642,
 ];
-pub static PAR_MAP_34: [u32; 203usize] = [
+pub static PAR_MAP_34: [u32; 211usize] = [
     0, 1, 2, 3, 4, 5, 6, 43, 44, 45, 46, 47, 48, 49, 50, 51, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35,
     36, 37, 38, 39, 40, 41, 42, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -67419,11 +67963,11 @@ pub static PAR_MAP_34: [u32; 203usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 1747, 1748, 1749, 1750, 1751, 1752, 1753, 1754,
-    1755, 1756, 1757, 1758, 1759, 1760, 1761, 1762, 1763, 1764, 1765, 1766, 1767, 1768,
-    1769, 1770, 1771, 1772, 1773, 1774, 1775, 1776, 1777, 1778, 1779, 1780, 1781, 1782,
-    1783, 1784, 1785, 1786, 1787, 1788, 1789, 1790, 1791, 1792, 1793, 1794, 1795, 1796,
-    1797, 1798, 1799, 1800, 1801, 1802,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 1755,
+    1756, 1757, 1758, 1759, 1760, 1761, 1762, 1763, 1764, 1765, 1766, 1767, 1768, 1769,
+    1770, 1771, 1772, 1773, 1774, 1775, 1776, 1777, 1778, 1779, 1780, 1781, 1782, 1783,
+    1784, 1785, 1786, 1787, 1788, 1789, 1790, 1791, 1792, 1793, 1794, 1795, 1796, 1797,
+    1798, 1799, 1800, 1801, 1802, 1803, 1804, 1805, 1806, 1807, 1808, 1809, 1810,
 ];
 pub static VAR_MAP_35: [u32; 52usize] = [
     612, 613, 614, 615, 616, 617, 618, 639, 640, 641, 642, 792, 793, 794, 795, 730, 731,
@@ -67431,7 +67975,7 @@ pub static VAR_MAP_35: [u32; 52usize] = [
     621, 622, 623, 624, 625, 626, 627, 628, 629, 630, 631, 632, 633, 634, 635, 636, 637,
     638,
 ];
-pub static PAR_MAP_35: [u32; 203usize] = [
+pub static PAR_MAP_35: [u32; 211usize] = [
     0, 1, 2, 3, 4, 5, 6, 52, 53, 54, 55, 56, 57, 58, 59, 60, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35,
     36, 37, 38, 39, 40, 41, 42, 43, 44, 45, 46, 47, 48, 49, 50, 51, 61, 62, 63, 64, 65,
@@ -67439,18 +67983,18 @@ pub static PAR_MAP_35: [u32; 203usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 1803, 1804, 1805, 1806, 1807, 1808, 1809, 1810,
-    1811, 1812, 1813, 1814, 1815, 1816, 1817, 1818, 1819, 1820, 1821, 1822, 1823, 1824,
-    1825, 1826, 1827, 1828, 1829, 1830, 1831, 1832, 1833, 1834, 1835, 1836, 1837, 1838,
-    1839, 1840, 1841, 1842, 1843, 1844, 1845, 1846, 1847, 1848, 1849, 1850, 1851, 1852,
-    1853, 1854, 1855, 1856, 1857, 1858,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 1811,
+    1812, 1813, 1814, 1815, 1816, 1817, 1818, 1819, 1820, 1821, 1822, 1823, 1824, 1825,
+    1826, 1827, 1828, 1829, 1830, 1831, 1832, 1833, 1834, 1835, 1836, 1837, 1838, 1839,
+    1840, 1841, 1842, 1843, 1844, 1845, 1846, 1847, 1848, 1849, 1850, 1851, 1852, 1853,
+    1854, 1855, 1856, 1857, 1858, 1859, 1860, 1861, 1862, 1863, 1864, 1865, 1866,
 ];
 pub static VAR_MAP_36: [u32; 46usize] = [
     765, 766, 767, 768, 769, 770, 771, 796, 797, 918, 919, 920, 921, 922, 923, 924, 925,
     926, 929, 930, 933, 934, 937, 938, 941, 942, 945, 946, 900, 901, 902, 903, 904, 905,
     906, 907, 908, 909, 910, 911, 912, 913, 914, 915, 916, 917,
 ];
-pub static PAR_MAP_36: [u32; 151usize] = [
+pub static PAR_MAP_36: [u32; 159usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -67458,7 +68002,8 @@ pub static PAR_MAP_36: [u32; 151usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 167, 168, 169, 170,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 175, 176,
+    177, 178,
 ];
 pub static VAR_MAP_37: [u32; 52usize] = [
     765, 766, 767, 768, 769, 770, 771, 772, 773, 774, 775, 925, 926, 927, 928, 798, 799,
@@ -67466,7 +68011,7 @@ pub static VAR_MAP_37: [u32; 52usize] = [
     778, 779, 780, 781, 782, 783, 784, 785, 786, 787, 788, 789, 790, 791, 792, 793, 794,
     795,
 ];
-pub static PAR_MAP_37: [u32; 203usize] = [
+pub static PAR_MAP_37: [u32; 211usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -67474,11 +68019,11 @@ pub static PAR_MAP_37: [u32; 203usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 1859, 1860, 1861, 1862, 1863, 1864, 1865, 1866,
-    1867, 1868, 1869, 1870, 1871, 1872, 1873, 1874, 1875, 1876, 1877, 1878, 1879, 1880,
-    1881, 1882, 1883, 1884, 1885, 1886, 1887, 1888, 1889, 1890, 1891, 1892, 1893, 1894,
-    1895, 1896, 1897, 1898, 1899, 1900, 1901, 1902, 1903, 1904, 1905, 1906, 1907, 1908,
-    1909, 1910, 1911, 1912, 1913, 1914,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 1867,
+    1868, 1869, 1870, 1871, 1872, 1873, 1874, 1875, 1876, 1877, 1878, 1879, 1880, 1881,
+    1882, 1883, 1884, 1885, 1886, 1887, 1888, 1889, 1890, 1891, 1892, 1893, 1894, 1895,
+    1896, 1897, 1898, 1899, 1900, 1901, 1902, 1903, 1904, 1905, 1906, 1907, 1908, 1909,
+    1910, 1911, 1912, 1913, 1914, 1915, 1916, 1917, 1918, 1919, 1920, 1921, 1922,
 ];
 pub static VAR_MAP_38: [u32; 52usize] = [
     765, 766, 767, 768, 769, 770, 771, 776, 777, 778, 779, 929, 930, 931, 932, 815, 816,
@@ -67486,7 +68031,7 @@ pub static VAR_MAP_38: [u32; 52usize] = [
     774, 775, 780, 781, 782, 783, 784, 785, 786, 787, 788, 789, 790, 791, 792, 793, 794,
     795,
 ];
-pub static PAR_MAP_38: [u32; 203usize] = [
+pub static PAR_MAP_38: [u32; 211usize] = [
     0, 1, 2, 3, 4, 5, 6, 16, 17, 18, 19, 20, 21, 22, 23, 24, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -67494,11 +68039,11 @@ pub static PAR_MAP_38: [u32; 203usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 1915, 1916, 1917, 1918, 1919, 1920, 1921, 1922,
-    1923, 1924, 1925, 1926, 1927, 1928, 1929, 1930, 1931, 1932, 1933, 1934, 1935, 1936,
-    1937, 1938, 1939, 1940, 1941, 1942, 1943, 1944, 1945, 1946, 1947, 1948, 1949, 1950,
-    1951, 1952, 1953, 1954, 1955, 1956, 1957, 1958, 1959, 1960, 1961, 1962, 1963, 1964,
-    1965, 1966, 1967, 1968, 1969, 1970,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 1923,
+    1924, 1925, 1926, 1927, 1928, 1929, 1930, 1931, 1932, 1933, 1934, 1935, 1936, 1937,
+    1938, 1939, 1940, 1941, 1942, 1943, 1944, 1945, 1946, 1947, 1948, 1949, 1950, 1951,
+    1952, 1953, 1954, 1955, 1956, 1957, 1958, 1959, 1960, 1961, 1962, 1963, 1964, 1965,
+    1966, 1967, 1968, 1969, 1970, 1971, 1972, 1973, 1974, 1975, 1976, 1977, 1978,
 ];
 pub static VAR_MAP_39: [u32; 52usize] = [
     765, 766, 767, 768, 769, 770, 771, 780, 781, 782, 783, 933, 934, 935, 936, 832, 833,
@@ -67506,7 +68051,7 @@ pub static VAR_MAP_39: [u32; 52usize] = [
     774, 775, 776, 777, 778, 779, 784, 785, 786, 787, 788, 789, 790, 791, 792, 793, 794,
     795,
 ];
-pub static PAR_MAP_39: [u32; 203usize] = [
+pub static PAR_MAP_39: [u32; 211usize] = [
     0, 1, 2, 3, 4, 5, 6, 25, 26, 27, 28, 29, 30, 31, 32, 33, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -67514,11 +68059,11 @@ pub static PAR_MAP_39: [u32; 203usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 1971, 1972, 1973, 1974, 1975, 1976, 1977, 1978,
-    1979, 1980, 1981, 1982, 1983, 1984, 1985, 1986, 1987, 1988, 1989, 1990, 1991, 1992,
-    1993, 1994, 1995, 1996, 1997, 1998, 1999, 2000, 2001, 2002, 2003, 2004, 2005, 2006,
-    2007, 2008, 2009, 2010, 2011, 2012, 2013, 2014, 2015, 2016, 2017, 2018, 2019, 2020,
-    2021, 2022, 2023, 2024, 2025, 2026,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 1979,
+    1980, 1981, 1982, 1983, 1984, 1985, 1986, 1987, 1988, 1989, 1990, 1991, 1992, 1993,
+    1994, 1995, 1996, 1997, 1998, 1999, 2000, 2001, 2002, 2003, 2004, 2005, 2006, 2007,
+    2008, 2009, 2010, 2011, 2012, 2013, 2014, 2015, 2016, 2017, 2018, 2019, 2020, 2021,
+    2022, 2023, 2024, 2025, 2026, 2027, 2028, 2029, 2030, 2031, 2032, 2033, 2034,
 ];
 pub static VAR_MAP_40: [u32; 52usize] = [
     765, 766, 767, 768, 769, 770, 771, 784, 785, 786, 787, 937, 938, 939, 940, 849, 850,
@@ -67526,7 +68071,7 @@ pub static VAR_MAP_40: [u32; 52usize] = [
     774, 775, 776, 777, 778, 779, 780, 781, 782, 783, 788, 789, 790, 791, 792, 793, 794,
     795,
 ];
-pub static PAR_MAP_40: [u32; 203usize] = [
+pub static PAR_MAP_40: [u32; 211usize] = [
     0, 1, 2, 3, 4, 5, 6, 34, 35, 36, 37, 38, 39, 40, 41, 42, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -67534,11 +68079,11 @@ pub static PAR_MAP_40: [u32; 203usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 2027, 2028, 2029, 2030, 2031, 2032, 2033, 2034,
-    2035, 2036, 2037, 2038, 2039, 2040, 2041, 2042, 2043, 2044, 2045, 2046, 2047, 2048,
-    2049, 2050, 2051, 2052, 2053, 2054, 2055, 2056, 2057, 2058, 2059, 2060, 2061, 2062,
-    2063, 2064, 2065, 2066, 2067, 2068, 2069, 2070, 2071, 2072, 2073, 2074, 2075, 2076,
-    2077, 2078, 2079, 2080, 2081, 2082,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 2035,
+    2036, 2037, 2038, 2039, 2040, 2041, 2042, 2043, 2044, 2045, 2046, 2047, 2048, 2049,
+    2050, 2051, 2052, 2053, 2054, 2055, 2056, 2057, 2058, 2059, 2060, 2061, 2062, 2063,
+    2064, 2065, 2066, 2067, 2068, 2069, 2070, 2071, 2072, 2073, 2074, 2075, 2076, 2077,
+    2078, 2079, 2080, 2081, 2082, 2083, 2084, 2085, 2086, 2087, 2088, 2089, 2090,
 ];
 pub static VAR_MAP_41: [u32; 52usize] = [
     765, 766, 767, 768, 769, 770, 771, 788, 789, 790, 791, 941, 942, 943, 944, 866, 867,
@@ -67546,7 +68091,7 @@ pub static VAR_MAP_41: [u32; 52usize] = [
     774, 775, 776, 777, 778, 779, 780, 781, 782, 783, 784, 785, 786, 787, 792, 793, 794,
     795,
 ];
-pub static PAR_MAP_41: [u32; 203usize] = [
+pub static PAR_MAP_41: [u32; 211usize] = [
     0, 1, 2, 3, 4, 5, 6, 43, 44, 45, 46, 47, 48, 49, 50, 51, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35,
     36, 37, 38, 39, 40, 41, 42, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -67554,11 +68099,11 @@ pub static PAR_MAP_41: [u32; 203usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 2083, 2084, 2085, 2086, 2087, 2088, 2089, 2090,
-    2091, 2092, 2093, 2094, 2095, 2096, 2097, 2098, 2099, 2100, 2101, 2102, 2103, 2104,
-    2105, 2106, 2107, 2108, 2109, 2110, 2111, 2112, 2113, 2114, 2115, 2116, 2117, 2118,
-    2119, 2120, 2121, 2122, 2123, 2124, 2125, 2126, 2127, 2128, 2129, 2130, 2131, 2132,
-    2133, 2134, 2135, 2136, 2137, 2138,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 2091,
+    2092, 2093, 2094, 2095, 2096, 2097, 2098, 2099, 2100, 2101, 2102, 2103, 2104, 2105,
+    2106, 2107, 2108, 2109, 2110, 2111, 2112, 2113, 2114, 2115, 2116, 2117, 2118, 2119,
+    2120, 2121, 2122, 2123, 2124, 2125, 2126, 2127, 2128, 2129, 2130, 2131, 2132, 2133,
+    2134, 2135, 2136, 2137, 2138, 2139, 2140, 2141, 2142, 2143, 2144, 2145, 2146,
 ];
 pub static VAR_MAP_42: [u32; 52usize] = [
     765, 766, 767, 768, 769, 770, 771, 792, 793, 794, 795, 945, 946, 947, 948, 883, 884,
@@ -67566,7 +68111,7 @@ pub static VAR_MAP_42: [u32; 52usize] = [
     774, 775, 776, 777, 778, 779, 780, 781, 782, 783, 784, 785, 786, 787, 788, 789, 790,
     791,
 ];
-pub static PAR_MAP_42: [u32; 203usize] = [
+pub static PAR_MAP_42: [u32; 211usize] = [
     0, 1, 2, 3, 4, 5, 6, 52, 53, 54, 55, 56, 57, 58, 59, 60, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35,
     36, 37, 38, 39, 40, 41, 42, 43, 44, 45, 46, 47, 48, 49, 50, 51, 61, 62, 63, 64, 65,
@@ -67574,11 +68119,11 @@ pub static PAR_MAP_42: [u32; 203usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 2139, 2140, 2141, 2142, 2143, 2144, 2145, 2146,
-    2147, 2148, 2149, 2150, 2151, 2152, 2153, 2154, 2155, 2156, 2157, 2158, 2159, 2160,
-    2161, 2162, 2163, 2164, 2165, 2166, 2167, 2168, 2169, 2170, 2171, 2172, 2173, 2174,
-    2175, 2176, 2177, 2178, 2179, 2180, 2181, 2182, 2183, 2184, 2185, 2186, 2187, 2188,
-    2189, 2190, 2191, 2192, 2193, 2194,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 2147,
+    2148, 2149, 2150, 2151, 2152, 2153, 2154, 2155, 2156, 2157, 2158, 2159, 2160, 2161,
+    2162, 2163, 2164, 2165, 2166, 2167, 2168, 2169, 2170, 2171, 2172, 2173, 2174, 2175,
+    2176, 2177, 2178, 2179, 2180, 2181, 2182, 2183, 2184, 2185, 2186, 2187, 2188, 2189,
+    2190, 2191, 2192, 2193, 2194, 2195, 2196, 2197, 2198, 2199, 2200, 2201, 2202,
 ];
 pub static VAR_MAP_43: [u32; 46usize] = [
     918, 919, 920, 921, 922, 923, 924, 949, 950, 1071, 1072, 1073, 1074, 1075, 1076,
@@ -67586,7 +68131,7 @@ pub static VAR_MAP_43: [u32; 46usize] = [
     1054, 1055, 1056, 1057, 1058, 1059, 1060, 1061, 1062, 1063, 1064, 1065, 1066, 1067,
     1068, 1069, 1070,
 ];
-pub static PAR_MAP_43: [u32; 151usize] = [
+pub static PAR_MAP_43: [u32; 159usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -67594,7 +68139,8 @@ pub static PAR_MAP_43: [u32; 151usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 171, 172, 173, 174,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 179, 180,
+    181, 182,
 ];
 pub static VAR_MAP_44: [u32; 52usize] = [
     918, 919, 920, 921, 922, 923, 924, 925, 926, 927, 928, 1078, 1079, 1080, 1081, 951,
@@ -67602,7 +68148,7 @@ pub static VAR_MAP_44: [u32; 52usize] = [
     930, 931, 932, 933, 934, 935, 936, 937, 938, 939, 940, 941, 942, 943, 944, 945, 946,
     947, 948,
 ];
-pub static PAR_MAP_44: [u32; 203usize] = [
+pub static PAR_MAP_44: [u32; 211usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -67610,11 +68156,11 @@ pub static PAR_MAP_44: [u32; 203usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 2195, 2196, 2197, 2198, 2199, 2200, 2201, 2202,
-    2203, 2204, 2205, 2206, 2207, 2208, 2209, 2210, 2211, 2212, 2213, 2214, 2215, 2216,
-    2217, 2218, 2219, 2220, 2221, 2222, 2223, 2224, 2225, 2226, 2227, 2228, 2229, 2230,
-    2231, 2232, 2233, 2234, 2235, 2236, 2237, 2238, 2239, 2240, 2241, 2242, 2243, 2244,
-    2245, 2246, 2247, 2248, 2249, 2250,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 2203,
+    2204, 2205, 2206, 2207, 2208, 2209, 2210, 2211, 2212, 2213, 2214, 2215, 2216, 2217,
+    2218, 2219, 2220, 2221, 2222, 2223, 2224, 2225, 2226, 2227, 2228, 2229, 2230, 2231,
+    2232, 2233, 2234, 2235, 2236, 2237, 2238, 2239, 2240, 2241, 2242, 2243, 2244, 2245,
+    2246, 2247, 2248, 2249, 2250, 2251, 2252, 2253, 2254, 2255, 2256, 2257, 2258,
 ];
 pub static VAR_MAP_45: [u32; 52usize] = [
     918, 919, 920, 921, 922, 923, 924, 929, 930, 931, 932, 1082, 1083, 1084, 1085, 968,
@@ -67622,7 +68168,7 @@ pub static VAR_MAP_45: [u32; 52usize] = [
     926, 927, 928, 933, 934, 935, 936, 937, 938, 939, 940, 941, 942, 943, 944, 945, 946,
     947, 948,
 ];
-pub static PAR_MAP_45: [u32; 203usize] = [
+pub static PAR_MAP_45: [u32; 211usize] = [
     0, 1, 2, 3, 4, 5, 6, 16, 17, 18, 19, 20, 21, 22, 23, 24, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -67630,11 +68176,11 @@ pub static PAR_MAP_45: [u32; 203usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 2251, 2252, 2253, 2254, 2255, 2256, 2257, 2258,
-    2259, 2260, 2261, 2262, 2263, 2264, 2265, 2266, 2267, 2268, 2269, 2270, 2271, 2272,
-    2273, 2274, 2275, 2276, 2277, 2278, 2279, 2280, 2281, 2282, 2283, 2284, 2285, 2286,
-    2287, 2288, 2289, 2290, 2291, 2292, 2293, 2294, 2295, 2296, 2297, 2298, 2299, 2300,
-    2301, 2302, 2303, 2304, 2305, 2306,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 2259,
+    2260, 2261, 2262, 2263, 2264, 2265, 2266, 2267, 2268, 2269, 2270, 2271, 2272, 2273,
+    2274, 2275, 2276, 2277, 2278, 2279, 2280, 2281, 2282, 2283, 2284, 2285, 2286, 2287,
+    2288, 2289, 2290, 2291, 2292, 2293, 2294, 2295, 2296, 2297, 2298, 2299, 2300, 2301,
+    2302, 2303, 2304, 2305, 2306, 2307, 2308, 2309, 2310, 2311, 2312, 2313, 2314,
 ];
 pub static VAR_MAP_46: [u32; 52usize] = [
     918, 919, 920, 921, 922, 923, 924, 933, 934, 935, 936, 1086, 1087, 1088, 1089, 985,
@@ -67642,7 +68188,7 @@ pub static VAR_MAP_46: [u32; 52usize] = [
     925, 926, 927, 928, 929, 930, 931, 932, 937, 938, 939, 940, 941, 942, 943, 944, 945,
     946, 947, 948,
 ];
-pub static PAR_MAP_46: [u32; 203usize] = [
+pub static PAR_MAP_46: [u32; 211usize] = [
     0, 1, 2, 3, 4, 5, 6, 25, 26, 27, 28, 29, 30, 31, 32, 33, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -67650,11 +68196,11 @@ pub static PAR_MAP_46: [u32; 203usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 2307, 2308, 2309, 2310, 2311, 2312, 2313, 2314,
-    2315, 2316, 2317, 2318, 2319, 2320, 2321, 2322, 2323, 2324, 2325, 2326, 2327, 2328,
-    2329, 2330, 2331, 2332, 2333, 2334, 2335, 2336, 2337, 2338, 2339, 2340, 2341, 2342,
-    2343, 2344, 2345, 2346, 2347, 2348, 2349, 2350, 2351, 2352, 2353, 2354, 2355, 2356,
-    2357, 2358, 2359, 2360, 2361, 2362,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 2315,
+    2316, 2317, 2318, 2319, 2320, 2321, 2322, 2323, 2324, 2325, 2326, 2327, 2328, 2329,
+    2330, 2331, 2332, 2333, 2334, 2335, 2336, 2337, 2338, 2339, 2340, 2341, 2342, 2343,
+    2344, 2345, 2346, 2347, 2348, 2349, 2350, 2351, 2352, 2353, 2354, 2355, 2356, 2357,
+    2358, 2359, 2360, 2361, 2362, 2363, 2364, 2365, 2366, 2367, 2368, 2369, 2370,
 ];
 pub static VAR_MAP_47: [u32; 52usize] = [
     918, 919, 920, 921, 922, 923, 924, 937, 938, 939, 940, 1090, 1091, 1092, 1093, 1002,
@@ -67662,7 +68208,7 @@ pub static VAR_MAP_47: [u32; 52usize] = [
     1017, 1018, 925, 926, 927, 928, 929, 930, 931, 932, 933, 934, 935, 936, 941, 942,
     943, 944, 945, 946, 947, 948,
 ];
-pub static PAR_MAP_47: [u32; 203usize] = [
+pub static PAR_MAP_47: [u32; 211usize] = [
     0, 1, 2, 3, 4, 5, 6, 34, 35, 36, 37, 38, 39, 40, 41, 42, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -67670,11 +68216,11 @@ pub static PAR_MAP_47: [u32; 203usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 2363, 2364, 2365, 2366, 2367, 2368, 2369, 2370,
-    2371, 2372, 2373, 2374, 2375, 2376, 2377, 2378, 2379, 2380, 2381, 2382, 2383, 2384,
-    2385, 2386, 2387, 2388, 2389, 2390, 2391, 2392, 2393, 2394, 2395, 2396, 2397, 2398,
-    2399, 2400, 2401, 2402, 2403, 2404, 2405, 2406, 2407, 2408, 2409, 2410, 2411, 2412,
-    2413, 2414, 2415, 2416, 2417, 2418,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 2371,
+    2372, 2373, 2374, 2375, 2376, 2377, 2378, 2379, 2380, 2381, 2382, 2383, 2384, 2385,
+    2386, 2387, 2388, 2389, 2390, 2391, 2392, 2393, 2394, 2395, 2396, 2397, 2398, 2399,
+    2400, 2401, 2402, 2403, 2404, 2405, 2406, 2407, 2408, 2409, 2410, 2411, 2412, 2413,
+    2414, 2415, 2416, 2417, 2418, 2419, 2420, 2421, 2422, 2423, 2424, 2425, 2426,
 ];
 pub static VAR_MAP_48: [u32; 52usize] = [
     918, 919, 920, 921, 922, 923, 924, 941, 942, 943, 944, 1094, 1095, 1096, 1097, 1019,
@@ -67682,7 +68228,7 @@ pub static VAR_MAP_48: [u32; 52usize] = [
     1034, 1035, 925, 926, 927, 928, 929, 930, 931, 932, 933, 934, 935, 936, 937, 938,
     939, 940, 945, 946, 947, 948,
 ];
-pub static PAR_MAP_48: [u32; 203usize] = [
+pub static PAR_MAP_48: [u32; 211usize] = [
     0, 1, 2, 3, 4, 5, 6, 43, 44, 45, 46, 47, 48, 49, 50, 51, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35,
     36, 37, 38, 39, 40, 41, 42, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -67690,11 +68236,11 @@ pub static PAR_MAP_48: [u32; 203usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 2419, 2420, 2421, 2422, 2423, 2424, 2425, 2426,
-    2427, 2428, 2429, 2430, 2431, 2432, 2433, 2434, 2435, 2436, 2437, 2438, 2439, 2440,
-    2441, 2442, 2443, 2444, 2445, 2446, 2447, 2448, 2449, 2450, 2451, 2452, 2453, 2454,
-    2455, 2456, 2457, 2458, 2459, 2460, 2461, 2462, 2463, 2464, 2465, 2466, 2467, 2468,
-    2469, 2470, 2471, 2472, 2473, 2474,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 2427,
+    2428, 2429, 2430, 2431, 2432, 2433, 2434, 2435, 2436, 2437, 2438, 2439, 2440, 2441,
+    2442, 2443, 2444, 2445, 2446, 2447, 2448, 2449, 2450, 2451, 2452, 2453, 2454, 2455,
+    2456, 2457, 2458, 2459, 2460, 2461, 2462, 2463, 2464, 2465, 2466, 2467, 2468, 2469,
+    2470, 2471, 2472, 2473, 2474, 2475, 2476, 2477, 2478, 2479, 2480, 2481, 2482,
 ];
 pub static VAR_MAP_49: [u32; 52usize] = [
     918, 919, 920, 921, 922, 923, 924, 945, 946, 947, 948, 1098, 1099, 1100, 1101, 1036,
@@ -67702,7 +68248,7 @@ pub static VAR_MAP_49: [u32; 52usize] = [
     1051, 1052, 925, 926, 927, 928, 929, 930, 931, 932, 933, 934, 935, 936, 937, 938,
     939, 940, 941, 942, 943, 944,
 ];
-pub static PAR_MAP_49: [u32; 203usize] = [
+pub static PAR_MAP_49: [u32; 211usize] = [
     0, 1, 2, 3, 4, 5, 6, 52, 53, 54, 55, 56, 57, 58, 59, 60, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35,
     36, 37, 38, 39, 40, 41, 42, 43, 44, 45, 46, 47, 48, 49, 50, 51, 61, 62, 63, 64, 65,
@@ -67710,11 +68256,11 @@ pub static PAR_MAP_49: [u32; 203usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 2475, 2476, 2477, 2478, 2479, 2480, 2481, 2482,
-    2483, 2484, 2485, 2486, 2487, 2488, 2489, 2490, 2491, 2492, 2493, 2494, 2495, 2496,
-    2497, 2498, 2499, 2500, 2501, 2502, 2503, 2504, 2505, 2506, 2507, 2508, 2509, 2510,
-    2511, 2512, 2513, 2514, 2515, 2516, 2517, 2518, 2519, 2520, 2521, 2522, 2523, 2524,
-    2525, 2526, 2527, 2528, 2529, 2530,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 2483,
+    2484, 2485, 2486, 2487, 2488, 2489, 2490, 2491, 2492, 2493, 2494, 2495, 2496, 2497,
+    2498, 2499, 2500, 2501, 2502, 2503, 2504, 2505, 2506, 2507, 2508, 2509, 2510, 2511,
+    2512, 2513, 2514, 2515, 2516, 2517, 2518, 2519, 2520, 2521, 2522, 2523, 2524, 2525,
+    2526, 2527, 2528, 2529, 2530, 2531, 2532, 2533, 2534, 2535, 2536, 2537, 2538,
 ];
 pub static VAR_MAP_50: [u32; 46usize] = [
     1071, 1072, 1073, 1074, 1075, 1076, 1077, 1102, 1103, 1224, 1225, 1226, 1227, 1228,
@@ -67722,7 +68268,7 @@ pub static VAR_MAP_50: [u32; 46usize] = [
     1206, 1207, 1208, 1209, 1210, 1211, 1212, 1213, 1214, 1215, 1216, 1217, 1218, 1219,
     1220, 1221, 1222, 1223,
 ];
-pub static PAR_MAP_50: [u32; 151usize] = [
+pub static PAR_MAP_50: [u32; 159usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -67730,7 +68276,8 @@ pub static PAR_MAP_50: [u32; 151usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 175, 176, 177, 178,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 183, 184,
+    185, 186,
 ];
 pub static VAR_MAP_51: [u32; 52usize] = [
     1071, 1072, 1073, 1074, 1075, 1076, 1077, 1078, 1079, 1080, 1081, 1231, 1232, 1233,
@@ -67738,7 +68285,7 @@ pub static VAR_MAP_51: [u32; 52usize] = [
     1117, 1118, 1119, 1120, 1082, 1083, 1084, 1085, 1086, 1087, 1088, 1089, 1090, 1091,
     1092, 1093, 1094, 1095, 1096, 1097, 1098, 1099, 1100, 1101,
 ];
-pub static PAR_MAP_51: [u32; 203usize] = [
+pub static PAR_MAP_51: [u32; 211usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -67746,11 +68293,11 @@ pub static PAR_MAP_51: [u32; 203usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 2531, 2532, 2533, 2534, 2535, 2536, 2537, 2538,
-    2539, 2540, 2541, 2542, 2543, 2544, 2545, 2546, 2547, 2548, 2549, 2550, 2551, 2552,
-    2553, 2554, 2555, 2556, 2557, 2558, 2559, 2560, 2561, 2562, 2563, 2564, 2565, 2566,
-    2567, 2568, 2569, 2570, 2571, 2572, 2573, 2574, 2575, 2576, 2577, 2578, 2579, 2580,
-    2581, 2582, 2583, 2584, 2585, 2586,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 2539,
+    2540, 2541, 2542, 2543, 2544, 2545, 2546, 2547, 2548, 2549, 2550, 2551, 2552, 2553,
+    2554, 2555, 2556, 2557, 2558, 2559, 2560, 2561, 2562, 2563, 2564, 2565, 2566, 2567,
+    2568, 2569, 2570, 2571, 2572, 2573, 2574, 2575, 2576, 2577, 2578, 2579, 2580, 2581,
+    2582, 2583, 2584, 2585, 2586, 2587, 2588, 2589, 2590, 2591, 2592, 2593, 2594,
 ];
 pub static VAR_MAP_52: [u32; 52usize] = [
     1071, 1072, 1073, 1074, 1075, 1076, 1077, 1082, 1083, 1084, 1085, 1235, 1236, 1237,
@@ -67758,7 +68305,7 @@ pub static VAR_MAP_52: [u32; 52usize] = [
     1134, 1135, 1136, 1137, 1078, 1079, 1080, 1081, 1086, 1087, 1088, 1089, 1090, 1091,
     1092, 1093, 1094, 1095, 1096, 1097, 1098, 1099, 1100, 1101,
 ];
-pub static PAR_MAP_52: [u32; 203usize] = [
+pub static PAR_MAP_52: [u32; 211usize] = [
     0, 1, 2, 3, 4, 5, 6, 16, 17, 18, 19, 20, 21, 22, 23, 24, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -67766,11 +68313,11 @@ pub static PAR_MAP_52: [u32; 203usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 2587, 2588, 2589, 2590, 2591, 2592, 2593, 2594,
-    2595, 2596, 2597, 2598, 2599, 2600, 2601, 2602, 2603, 2604, 2605, 2606, 2607, 2608,
-    2609, 2610, 2611, 2612, 2613, 2614, 2615, 2616, 2617, 2618, 2619, 2620, 2621, 2622,
-    2623, 2624, 2625, 2626, 2627, 2628, 2629, 2630, 2631, 2632, 2633, 2634, 2635, 2636,
-    2637, 2638, 2639, 2640, 2641, 2642,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 2595,
+    2596, 2597, 2598, 2599, 2600, 2601, 2602, 2603, 2604, 2605, 2606, 2607, 2608, 2609,
+    2610, 2611, 2612, 2613, 2614, 2615, 2616, 2617, 2618, 2619, 2620, 2621, 2622, 2623,
+    2624, 2625, 2626, 2627, 2628, 2629, 2630, 2631, 2632, 2633, 2634, 2635, 2636, 2637,
+    2638, 2639, 2640, 2641, 2642, 2643, 2644, 2645, 2646, 2647, 2648, 2649, 2650,
 ];
 pub static VAR_MAP_53: [u32; 52usize] = [
     1071, 1072, 1073, 1074, 1075, 1076, 1077, 1086, 1087, 1088, 1089, 1239, 1240, 1241,
@@ -67778,7 +68325,7 @@ pub static VAR_MAP_53: [u32; 52usize] = [
     1151, 1152, 1153, 1154, 1078, 1079, 1080, 1081, 1082, 1083, 1084, 1085, 1090, 1091,
     1092, 1093, 1094, 1095, 1096, 1097, 1098, 1099, 1100, 1101,
 ];
-pub static PAR_MAP_53: [u32; 203usize] = [
+pub static PAR_MAP_53: [u32; 211usize] = [
     0, 1, 2, 3, 4, 5, 6, 25, 26, 27, 28, 29, 30, 31, 32, 33, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -67786,11 +68333,11 @@ pub static PAR_MAP_53: [u32; 203usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 2643, 2644, 2645, 2646, 2647, 2648, 2649, 2650,
-    2651, 2652, 2653, 2654, 2655, 2656, 2657, 2658, 2659, 2660, 2661, 2662, 2663, 2664,
-    2665, 2666, 2667, 2668, 2669, 2670, 2671, 2672, 2673, 2674, 2675, 2676, 2677, 2678,
-    2679, 2680, 2681, 2682, 2683, 2684, 2685, 2686, 2687, 2688, 2689, 2690, 2691, 2692,
-    2693, 2694, 2695, 2696, 2697, 2698,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 2651,
+    2652, 2653, 2654, 2655, 2656, 2657, 2658, 2659, 2660, 2661, 2662, 2663, 2664, 2665,
+    2666, 2667, 2668, 2669, 2670, 2671, 2672, 2673, 2674, 2675, 2676, 2677, 2678, 2679,
+    2680, 2681, 2682, 2683, 2684, 2685, 2686, 2687, 2688, 2689, 2690, 2691, 2692, 2693,
+    2694, 2695, 2696, 2697, 2698, 2699, 2700, 2701, 2702, 2703, 2704, 2705, 2706,
 ];
 pub static VAR_MAP_54: [u32; 52usize] = [
     1071, 1072, 1073, 1074, 1075, 1076, 1077, 1090, 1091, 1092, 1093, 1243, 1244, 1245,
@@ -67798,7 +68345,7 @@ pub static VAR_MAP_54: [u32; 52usize] = [
     1168, 1169, 1170, 1171, 1078, 1079, 1080, 1081, 1082, 1083, 1084, 1085, 1086, 1087,
     1088, 1089, 1094, 1095, 1096, 1097, 1098, 1099, 1100, 1101,
 ];
-pub static PAR_MAP_54: [u32; 203usize] = [
+pub static PAR_MAP_54: [u32; 211usize] = [
     0, 1, 2, 3, 4, 5, 6, 34, 35, 36, 37, 38, 39, 40, 41, 42, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -67806,11 +68353,11 @@ pub static PAR_MAP_54: [u32; 203usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 2699, 2700, 2701, 2702, 2703, 2704, 2705, 2706,
-    2707, 2708, 2709, 2710, 2711, 2712, 2713, 2714, 2715, 2716, 2717, 2718, 2719, 2720,
-    2721, 2722, 2723, 2724, 2725, 2726, 2727, 2728, 2729, 2730, 2731, 2732, 2733, 2734,
-    2735, 2736, 2737, 2738, 2739, 2740, 2741, 2742, 2743, 2744, 2745, 2746, 2747, 2748,
-    2749, 2750, 2751, 2752, 2753, 2754,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 2707,
+    2708, 2709, 2710, 2711, 2712, 2713, 2714, 2715, 2716, 2717, 2718, 2719, 2720, 2721,
+    2722, 2723, 2724, 2725, 2726, 2727, 2728, 2729, 2730, 2731, 2732, 2733, 2734, 2735,
+    2736, 2737, 2738, 2739, 2740, 2741, 2742, 2743, 2744, 2745, 2746, 2747, 2748, 2749,
+    2750, 2751, 2752, 2753, 2754, 2755, 2756, 2757, 2758, 2759, 2760, 2761, 2762,
 ];
 pub static VAR_MAP_55: [u32; 52usize] = [
     1071, 1072, 1073, 1074, 1075, 1076, 1077, 1094, 1095, 1096, 1097, 1247, 1248, 1249,
@@ -67818,7 +68365,7 @@ pub static VAR_MAP_55: [u32; 52usize] = [
     1185, 1186, 1187, 1188, 1078, 1079, 1080, 1081, 1082, 1083, 1084, 1085, 1086, 1087,
     1088, 1089, 1090, 1091, 1092, 1093, 1098, 1099, 1100, 1101,
 ];
-pub static PAR_MAP_55: [u32; 203usize] = [
+pub static PAR_MAP_55: [u32; 211usize] = [
     0, 1, 2, 3, 4, 5, 6, 43, 44, 45, 46, 47, 48, 49, 50, 51, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35,
     36, 37, 38, 39, 40, 41, 42, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -67826,11 +68373,11 @@ pub static PAR_MAP_55: [u32; 203usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 2755, 2756, 2757, 2758, 2759, 2760, 2761, 2762,
-    2763, 2764, 2765, 2766, 2767, 2768, 2769, 2770, 2771, 2772, 2773, 2774, 2775, 2776,
-    2777, 2778, 2779, 2780, 2781, 2782, 2783, 2784, 2785, 2786, 2787, 2788, 2789, 2790,
-    2791, 2792, 2793, 2794, 2795, 2796, 2797, 2798, 2799, 2800, 2801, 2802, 2803, 2804,
-    2805, 2806, 2807, 2808, 2809, 2810,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 2763,
+    2764, 2765, 2766, 2767, 2768, 2769, 2770, 2771, 2772, 2773, 2774, 2775, 2776, 2777,
+    2778, 2779, 2780, 2781, 2782, 2783, 2784, 2785, 2786, 2787, 2788, 2789, 2790, 2791,
+    2792, 2793, 2794, 2795, 2796, 2797, 2798, 2799, 2800, 2801, 2802, 2803, 2804, 2805,
+    2806, 2807, 2808, 2809, 2810, 2811, 2812, 2813, 2814, 2815, 2816, 2817, 2818,
 ];
 pub static VAR_MAP_56: [u32; 52usize] = [
     1071, 1072, 1073, 1074, 1075, 1076, 1077, 1098, 1099, 1100, 1101, 1251, 1252, 1253,
@@ -67838,7 +68385,7 @@ pub static VAR_MAP_56: [u32; 52usize] = [
     1202, 1203, 1204, 1205, 1078, 1079, 1080, 1081, 1082, 1083, 1084, 1085, 1086, 1087,
     1088, 1089, 1090, 1091, 1092, 1093, 1094, 1095, 1096, 1097,
 ];
-pub static PAR_MAP_56: [u32; 203usize] = [
+pub static PAR_MAP_56: [u32; 211usize] = [
     0, 1, 2, 3, 4, 5, 6, 52, 53, 54, 55, 56, 57, 58, 59, 60, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35,
     36, 37, 38, 39, 40, 41, 42, 43, 44, 45, 46, 47, 48, 49, 50, 51, 61, 62, 63, 64, 65,
@@ -67846,11 +68393,11 @@ pub static PAR_MAP_56: [u32; 203usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 2811, 2812, 2813, 2814, 2815, 2816, 2817, 2818,
-    2819, 2820, 2821, 2822, 2823, 2824, 2825, 2826, 2827, 2828, 2829, 2830, 2831, 2832,
-    2833, 2834, 2835, 2836, 2837, 2838, 2839, 2840, 2841, 2842, 2843, 2844, 2845, 2846,
-    2847, 2848, 2849, 2850, 2851, 2852, 2853, 2854, 2855, 2856, 2857, 2858, 2859, 2860,
-    2861, 2862, 2863, 2864, 2865, 2866,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 2819,
+    2820, 2821, 2822, 2823, 2824, 2825, 2826, 2827, 2828, 2829, 2830, 2831, 2832, 2833,
+    2834, 2835, 2836, 2837, 2838, 2839, 2840, 2841, 2842, 2843, 2844, 2845, 2846, 2847,
+    2848, 2849, 2850, 2851, 2852, 2853, 2854, 2855, 2856, 2857, 2858, 2859, 2860, 2861,
+    2862, 2863, 2864, 2865, 2866, 2867, 2868, 2869, 2870, 2871, 2872, 2873, 2874,
 ];
 pub static KKT_PERM: [u32; 4126usize] = [
     3142, 3141, 3197, 3196, 3252, 3251, 3307, 3306, 3362, 3361, 3087, 3086, 2708, 2706,
@@ -75152,7 +75699,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
         BlockKind {
             name: "init",
             n_x: 31usize,
-            n_p: 147usize,
+            n_p: 155usize,
             n_g: 31usize,
             eval: init_eval,
             grad: init_grad,
@@ -75169,7 +75716,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
         BlockKind {
             name: "stage",
             n_x: 46usize,
-            n_p: 151usize,
+            n_p: 159usize,
             n_g: 25usize,
             eval: stage_eval,
             grad: stage_grad,
@@ -75186,7 +75733,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
         BlockKind {
             name: "human",
             n_x: 52usize,
-            n_p: 203usize,
+            n_p: 211usize,
             n_g: 55usize,
             eval: human_eval,
             grad: human_grad,

@@ -11,7 +11,10 @@
 //! `omega+ = w_cmd`, `v_dot+ = (v_cmd - v)/dt`, `omegadot+ = (w_cmd - omega)/dt`.
 //!
 //! Clearance (`>= 0`, softened by `sigma >= 0`): `|p_r - p_h|^2 - (r_r + r_h + m_h)^2`
-//! for ORCA and constant-velocity humans, `dist^2(p_r, segment) - (r_r + m_s)^2`.
+//! for ORCA and constant-velocity humans, `dist^2(p_r, segment) - (r_r + m_s)^2`
+//! kept on the robot's side of the segment where it projects inside it
+//! ([`sicnav_core::model::sided_dist_sq_point_segment`]; the side is a
+//! parameter: 0 for the plain distance).
 //!
 //! # Lower level (each ORCA human `j`, each step), replaced by its KKT conditions
 //! `v* = argmin |v - v_pref|^2 + w_xi xi^2` s.t. `g_i(v, xi) >= 0` with
@@ -30,7 +33,7 @@
 //! (inactive), the other sign condition staying a constraint. A piece is a
 //! smooth NLP without complementarity; the runtime chooses the pieces.
 use sicnav_core::layout::{Layout, CASE_FLAGS, NH, NU, NX_ROBOT, STAGE_PARAMS};
-use sicnav_core::model::{dist_sq_point_segment, pref_velocity, robot_step};
+use sicnav_core::model::{pref_velocity, robot_step, sided_dist_sq_point_segment};
 use sicnav_core::orca::{
     agent_case, agent_case_margins, agent_line_in_case, segment_line, AgentCase,
 };
@@ -191,7 +194,7 @@ pub fn stage_block<S: Real>(l: &Layout, dt: f64, x: &[S], p: &[S]) -> Rows<S> {
     }
     for s in 0..l.n_seg {
         let q = l.p_seg(s);
-        let d = dist_sq_point_segment(pr, [p[q], p[q + 1]], [p[q + 2], p[q + 3]])
+        let d = sided_dist_sq_point_segment(pr, [p[q], p[q + 1]], [p[q + 2], p[q + 3]], p[q + 5])
             - (rr + p[c.segment_margin]).sq();
         rows.ineq(
             S::if_else(p[q + 4], d, one) + sig[ci],

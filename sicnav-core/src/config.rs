@@ -147,6 +147,10 @@ pub struct Clearance {
     pub segment_margin: f64,
     /// Humans farther than this from the robot are ignored (m).
     pub human_range: f64,
+    /// Keep the robot on its current side of each segment where it projects
+    /// inside the segment (a wall cannot be crossed between two steps); off:
+    /// the plain distance, symmetric about the segment.
+    pub one_sided_segments: bool,
 }
 
 impl Default for Clearance {
@@ -154,6 +158,7 @@ impl Default for Clearance {
         Clearance {
             human_margin: 0.02,
             segment_margin: 0.05,
+            one_sided_segments: true,
             human_range: 8.0,
         }
     }

@@ -32,8 +32,9 @@ pub const NH: usize = 4;
 pub const ORCA_SLOT_PARAMS: usize = 9;
 /// Parameters per constant-velocity human slot: `p0 (2), v0 (2), radius, active`.
 pub const CV_SLOT_PARAMS: usize = 6;
-/// Parameters per segment slot: `a (2), b (2), active`.
-pub const SEG_SLOT_PARAMS: usize = 5;
+/// Parameters per segment slot: `a (2), b (2), active, side` (the robot's
+/// side, see [`crate::model::sided_dist_sq_point_segment`]).
+pub const SEG_SLOT_PARAMS: usize = 6;
 /// Per-step parameters: `ref (2), w_pos, t_next`.
 pub const STAGE_PARAMS: usize = 4;
 /// Flags per agent line: `frozen, no_collision, on_circle, is_left` (the

@@ -32,6 +32,45 @@ pub fn dist_sq_point_segment<S: Real>(p: [S; 2], a: [S; 2], b: [S; 2]) -> S {
     v2::norm_sq(v2::sub(p, c))
 }
 
+/// Squared clearance of `p` to segment `a`-`b` kept on one side: where `p`
+/// projects inside the segment and `side` is `+1` (left of `a -> b`) or `-1`
+/// (right), `s |s|` with `s` the distance to the segment's line signed
+/// towards `side` (equal to the squared distance on that side, negative and
+/// decreasing on the other); elsewhere, and for `side = 0`, the squared
+/// distance to the segment. A wall seen from one side cannot be crossed by
+/// a plan whose positions jump over it between two steps.
+pub fn sided_dist_sq_point_segment<S: Real>(p: [S; 2], a: [S; 2], b: [S; 2], side: S) -> S {
+    let zero = S::cst(0.0);
+    let ab = v2::sub(b, a);
+    let len_sq = v2::norm_sq(ab).max(S::cst(1e-12));
+    let t = v2::dot(v2::sub(p, a), ab) / len_sq;
+    let inside = t.ge(zero).and(t.le(S::cst(1.0))).and(side.sq().gt(zero));
+    let signed = side * v2::det(ab, v2::sub(p, a)) / len_sq.sqrt();
+    S::if_else(
+        inside,
+        signed * signed.abs(),
+        dist_sq_point_segment(p, a, b),
+    )
+}
+
+/// The side (`+1` left of `a -> b`, `-1` right, `0` on its line within
+/// `1e-6` m or degenerate) of `p` for [`sided_dist_sq_point_segment`].
+pub fn segment_side(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
+    let ab = [b[0] - a[0], b[1] - a[1]];
+    let len = (ab[0] * ab[0] + ab[1] * ab[1]).sqrt();
+    if len.is_nan() || len <= 1e-9 {
+        return 0.0;
+    }
+    let d = (ab[0] * (p[1] - a[1]) - ab[1] * (p[0] - a[0])) / len;
+    if d > 1e-6 {
+        1.0
+    } else if d < -1e-6 {
+        -1.0
+    } else {
+        0.0
+    }
+}
+
 /// Preferred velocity of a human at `pos` heading to its intended `goal` at
 /// `speed`, capped by `v_max` and by arriving within one step `dt`.
 pub fn pref_velocity<S: Real>(pos: [S; 2], goal: [S; 2], speed: S, v_max: S, dt: f64) -> [S; 2] {
@@ -44,6 +83,37 @@ pub fn pref_velocity<S: Real>(pos: [S; 2], goal: [S; 2], speed: S, v_max: S, dt:
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn sided_clearance_keeps_the_robot_on_its_side() {
+        let (a, b) = ([0.0, 0.0], [4.0, 0.0]);
+        let start = [1.0, 0.5];
+        let side = segment_side(start, a, b);
+        assert_eq!(side, 1.0);
+        assert_eq!(segment_side([1.0, -0.5], a, b), -1.0);
+        assert_eq!(segment_side([1.0, 0.0], a, b), 0.0);
+        // on the robot's side: the squared distance
+        for p in [[1.0, 0.5], [3.9, 2.0], [0.1, 0.01]] {
+            let d = sided_dist_sq_point_segment(p, a, b, side);
+            assert!((d - dist_sq_point_segment(p, a, b)).abs() < 1e-12, "{p:?}");
+        }
+        // across the wall within its span: negative, deeper is worse
+        let d1 = sided_dist_sq_point_segment([1.0, -0.1], a, b, side);
+        let d2 = sided_dist_sq_point_segment([1.0, -0.5], a, b, side);
+        assert!(d1 < 0.0 && d2 < d1, "{d1} {d2}");
+        // beyond the ends, and with side 0: the plain squared distance
+        for p in [[-1.0, -0.5], [5.0, -1.0]] {
+            let d = sided_dist_sq_point_segment(p, a, b, side);
+            assert!((d - dist_sq_point_segment(p, a, b)).abs() < 1e-12);
+        }
+        let d0 = sided_dist_sq_point_segment([1.0, -0.5], a, b, 0.0);
+        assert!((d0 - 0.25).abs() < 1e-12);
+        // continuous where the side changes from the span to an end
+        let e = 1e-9;
+        let inside = sided_dist_sq_point_segment([4.0 - e, 0.7], a, b, side);
+        let outside = sided_dist_sq_point_segment([4.0 + e, 0.7], a, b, side);
+        assert!((inside - outside).abs() < 1e-6);
+    }
 
     #[test]
     fn unicycle_step_matches_the_definition() {

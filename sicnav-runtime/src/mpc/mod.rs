@@ -14,7 +14,9 @@ use crate::solver::{Info, Ipm, Settings, SetupError, Status};
 use orca_qp::{affine_constraints, solve_orca_qp, OrcaQp, OrcaScene, OrcaSolution};
 use sicnav_core::config::{ConfigError, Formulation, ModelConfig};
 use sicnav_core::layout::{Layout, CASE_FLAGS, NH, NU, NX_ROBOT, STAGE_PARAMS};
-use sicnav_core::model::{dist_sq_point_segment, pref_velocity, robot_step};
+use sicnav_core::model::{
+    dist_sq_point_segment, pref_velocity, robot_step, segment_side, sided_dist_sq_point_segment,
+};
 use sicnav_core::nav::{HumanObs, Observation, Segment};
 use sicnav_core::orca::agent_case;
 use sicnav_core::problem::NlpDescriptor;
@@ -426,11 +428,17 @@ impl Mpc {
             let q = l.p_seg(s);
             match segs.get(s) {
                 Some(seg) => {
-                    p[q..q + 5].copy_from_slice(&[seg[0][0], seg[0][1], seg[1][0], seg[1][1], 1.0])
+                    let side = if cfg.clearance.one_sided_segments {
+                        segment_side([x0[0], x0[1]], seg[0], seg[1])
+                    } else {
+                        0.0
+                    };
+                    p[q..q + 6]
+                        .copy_from_slice(&[seg[0][0], seg[0][1], seg[1][0], seg[1][1], 1.0, side])
                 }
                 None => {
                     let fp = [far[0] + 50.0 + 3.0 * s as f64, far[1] + 50.0];
-                    p[q..q + 5].copy_from_slice(&[fp[0], fp[1], fp[0] + 1.0, fp[1], 0.0]);
+                    p[q..q + 6].copy_from_slice(&[fp[0], fp[1], fp[0] + 1.0, fp[1], 0.0, 0.0]);
                 }
             }
         }
@@ -723,8 +731,12 @@ impl Mpc {
             }
             for s in 0..l.n_seg {
                 let q = l.p_seg(s);
-                let d = dist_sq_point_segment(pr, [p[q], p[q + 1]], [p[q + 2], p[q + 3]])
-                    - (rr + p[c.segment_margin]).powi(2);
+                let d = sided_dist_sq_point_segment(
+                    pr,
+                    [p[q], p[q + 1]],
+                    [p[q + 2], p[q + 3]],
+                    p[q + 5],
+                ) - (rr + p[c.segment_margin]).powi(2);
                 put(&mut self.x, if p[q + 4] != 0.0 { d } else { 1.0 });
             }
         }
