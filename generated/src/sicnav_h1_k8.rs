@@ -129,7 +129,7 @@ pub static INIT_ROW_NAMES: [&str; 11usize] = [
     "initial human 0 state 2",
     "initial human 0 state 3",
 ];
-/// `stage_eval`: `x: [f64; 31]`, `p: [f64; 114]` -> `out: [f64; 21]` (621 DAG nodes).
+/// `stage_eval`: `x: [f64; 31]`, `p: [f64; 114]` -> `out: [f64; 21]` (565 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -212,248 +212,224 @@ pub fn stage_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
         1.0
     };
     out[12] = x[22] + t38;
-    let t59 = p[88] + p[103];
-    let t60 = t59 * t59;
-    let t62 = if p[44] != 0.0 {
-        let t39 = p[42] - p[40];
-        let t40 = x[9] - p[40];
-        let t41 = p[43] - p[41];
-        let t42 = x[10] - p[41];
-        let t43 = t39 * t39 + t41 * t41;
-        let t44 = if 1e-12 > t43 { 1e-12 } else { t43 };
-        let t45 = (t39 * t40 + t41 * t42) / t44;
-        let t47 = if 0.0 <= t45 { if t45 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-        let t50 = if t47 != 0.0 {
-            let t48 = p[45] * p[45];
-            if 0.0 < t48 { 1.0 } else { 0.0 }
+    let t58 = p[88] + p[103];
+    let t59 = t58 * t58;
+    let t61 = if p[44] != 0.0 {
+        let t39 = p[45] * p[45];
+        let t40 = p[42] - p[40];
+        let t41 = x[10] - p[41];
+        let t42 = p[43] - p[41];
+        let t43 = x[9] - p[40];
+        let t44 = t40 * t40 + t42 * t42;
+        let t45 = if 1e-12 > t44 { 1e-12 } else { t44 };
+        let t46 = t45.sqrt();
+        let t47 = (t40 * t41 - t42 * t43) / t46;
+        let t51 = if 0.0 < t39 {
+            let t48 = p[45] * t47;
+            t48 * t48.abs()
         } else {
-            0.0
+            t47 * t47
         };
-        let t58 = if t50 != 0.0 {
-            let t51 = p[45] * (t39 * t42 - t41 * t40) / t44.sqrt();
-            t51 * t51.abs()
-        } else {
-            let t53 = if 0.0 > t45 { 0.0 } else { t45 };
-            let t54 = if 1.0 < t53 { 1.0 } else { t53 };
-            let t55 = x[9] - (p[40] + t39 * t54);
-            let t56 = x[10] - (p[41] + t41 * t54);
-            t55 * t55 + t56 * t56
-        };
-        t58 - t60
+        let t52 = (t40 * t43 + t42 * t41) / t45;
+        let t53 = -t52;
+        let t54 = t52 - 1.0;
+        let t55 = if t54 > t53 { t54 } else { t53 };
+        let t56 = if 0.0 > t55 { 0.0 } else { t55 };
+        let t57 = t46 * t56;
+        t51 + t57 * t57 - t59
     } else {
         1.0
     };
-    out[13] = x[23] + t62;
-    let t84 = if p[50] != 0.0 {
+    out[13] = x[23] + t61;
+    let t82 = if p[50] != 0.0 {
+        let t62 = p[51] * p[51];
         let t63 = p[48] - p[46];
-        let t64 = x[9] - p[46];
+        let t64 = x[10] - p[47];
         let t65 = p[49] - p[47];
-        let t66 = x[10] - p[47];
+        let t66 = x[9] - p[46];
         let t67 = t63 * t63 + t65 * t65;
         let t68 = if 1e-12 > t67 { 1e-12 } else { t67 };
-        let t69 = (t63 * t64 + t65 * t66) / t68;
-        let t71 = if 0.0 <= t69 { if t69 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-        let t74 = if t71 != 0.0 {
-            let t72 = p[51] * p[51];
-            if 0.0 < t72 { 1.0 } else { 0.0 }
+        let t69 = t68.sqrt();
+        let t70 = (t63 * t64 - t65 * t66) / t69;
+        let t74 = if 0.0 < t62 {
+            let t71 = p[51] * t70;
+            t71 * t71.abs()
         } else {
-            0.0
+            t70 * t70
         };
-        let t82 = if t74 != 0.0 {
-            let t75 = p[51] * (t63 * t66 - t65 * t64) / t68.sqrt();
-            t75 * t75.abs()
-        } else {
-            let t77 = if 0.0 > t69 { 0.0 } else { t69 };
-            let t78 = if 1.0 < t77 { 1.0 } else { t77 };
-            let t79 = x[9] - (p[46] + t63 * t78);
-            let t80 = x[10] - (p[47] + t65 * t78);
-            t79 * t79 + t80 * t80
-        };
-        t82 - t60
+        let t75 = (t63 * t66 + t65 * t64) / t68;
+        let t76 = -t75;
+        let t77 = t75 - 1.0;
+        let t78 = if t77 > t76 { t77 } else { t76 };
+        let t79 = if 0.0 > t78 { 0.0 } else { t78 };
+        let t80 = t69 * t79;
+        t74 + t80 * t80 - t59
     } else {
         1.0
     };
-    out[14] = x[24] + t84;
-    let t106 = if p[56] != 0.0 {
-        let t85 = p[54] - p[52];
-        let t86 = x[9] - p[52];
-        let t87 = p[55] - p[53];
-        let t88 = x[10] - p[53];
-        let t89 = t85 * t85 + t87 * t87;
-        let t90 = if 1e-12 > t89 { 1e-12 } else { t89 };
-        let t91 = (t85 * t86 + t87 * t88) / t90;
-        let t93 = if 0.0 <= t91 { if t91 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-        let t96 = if t93 != 0.0 {
-            let t94 = p[57] * p[57];
-            if 0.0 < t94 { 1.0 } else { 0.0 }
+    out[14] = x[24] + t82;
+    let t103 = if p[56] != 0.0 {
+        let t83 = p[57] * p[57];
+        let t84 = p[54] - p[52];
+        let t85 = x[10] - p[53];
+        let t86 = p[55] - p[53];
+        let t87 = x[9] - p[52];
+        let t88 = t84 * t84 + t86 * t86;
+        let t89 = if 1e-12 > t88 { 1e-12 } else { t88 };
+        let t90 = t89.sqrt();
+        let t91 = (t84 * t85 - t86 * t87) / t90;
+        let t95 = if 0.0 < t83 {
+            let t92 = p[57] * t91;
+            t92 * t92.abs()
         } else {
-            0.0
+            t91 * t91
         };
-        let t104 = if t96 != 0.0 {
-            let t97 = p[57] * (t85 * t88 - t87 * t86) / t90.sqrt();
-            t97 * t97.abs()
-        } else {
-            let t99 = if 0.0 > t91 { 0.0 } else { t91 };
-            let t100 = if 1.0 < t99 { 1.0 } else { t99 };
-            let t101 = x[9] - (p[52] + t85 * t100);
-            let t102 = x[10] - (p[53] + t87 * t100);
-            t101 * t101 + t102 * t102
-        };
-        t104 - t60
+        let t96 = (t84 * t87 + t86 * t85) / t89;
+        let t97 = -t96;
+        let t98 = t96 - 1.0;
+        let t99 = if t98 > t97 { t98 } else { t97 };
+        let t100 = if 0.0 > t99 { 0.0 } else { t99 };
+        let t101 = t90 * t100;
+        t95 + t101 * t101 - t59
     } else {
         1.0
     };
-    out[15] = x[25] + t106;
-    let t128 = if p[62] != 0.0 {
-        let t107 = p[60] - p[58];
+    out[15] = x[25] + t103;
+    let t124 = if p[62] != 0.0 {
+        let t104 = p[63] * p[63];
+        let t105 = p[60] - p[58];
+        let t106 = x[10] - p[59];
+        let t107 = p[61] - p[59];
         let t108 = x[9] - p[58];
-        let t109 = p[61] - p[59];
-        let t110 = x[10] - p[59];
-        let t111 = t107 * t107 + t109 * t109;
-        let t112 = if 1e-12 > t111 { 1e-12 } else { t111 };
-        let t113 = (t107 * t108 + t109 * t110) / t112;
-        let t115 = if 0.0 <= t113 { if t113 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-        let t118 = if t115 != 0.0 {
-            let t116 = p[63] * p[63];
-            if 0.0 < t116 { 1.0 } else { 0.0 }
+        let t109 = t105 * t105 + t107 * t107;
+        let t110 = if 1e-12 > t109 { 1e-12 } else { t109 };
+        let t111 = t110.sqrt();
+        let t112 = (t105 * t106 - t107 * t108) / t111;
+        let t116 = if 0.0 < t104 {
+            let t113 = p[63] * t112;
+            t113 * t113.abs()
         } else {
-            0.0
+            t112 * t112
         };
-        let t126 = if t118 != 0.0 {
-            let t119 = p[63] * (t107 * t110 - t109 * t108) / t112.sqrt();
-            t119 * t119.abs()
-        } else {
-            let t121 = if 0.0 > t113 { 0.0 } else { t113 };
-            let t122 = if 1.0 < t121 { 1.0 } else { t121 };
-            let t123 = x[9] - (p[58] + t107 * t122);
-            let t124 = x[10] - (p[59] + t109 * t122);
-            t123 * t123 + t124 * t124
-        };
-        t126 - t60
+        let t117 = (t105 * t108 + t107 * t106) / t110;
+        let t118 = -t117;
+        let t119 = t117 - 1.0;
+        let t120 = if t119 > t118 { t119 } else { t118 };
+        let t121 = if 0.0 > t120 { 0.0 } else { t120 };
+        let t122 = t111 * t121;
+        t116 + t122 * t122 - t59
     } else {
         1.0
     };
-    out[16] = x[26] + t128;
-    let t150 = if p[68] != 0.0 {
-        let t129 = p[66] - p[64];
-        let t130 = x[9] - p[64];
-        let t131 = p[67] - p[65];
-        let t132 = x[10] - p[65];
-        let t133 = t129 * t129 + t131 * t131;
-        let t134 = if 1e-12 > t133 { 1e-12 } else { t133 };
-        let t135 = (t129 * t130 + t131 * t132) / t134;
-        let t137 = if 0.0 <= t135 { if t135 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-        let t140 = if t137 != 0.0 {
-            let t138 = p[69] * p[69];
-            if 0.0 < t138 { 1.0 } else { 0.0 }
+    out[16] = x[26] + t124;
+    let t145 = if p[68] != 0.0 {
+        let t125 = p[69] * p[69];
+        let t126 = p[66] - p[64];
+        let t127 = x[10] - p[65];
+        let t128 = p[67] - p[65];
+        let t129 = x[9] - p[64];
+        let t130 = t126 * t126 + t128 * t128;
+        let t131 = if 1e-12 > t130 { 1e-12 } else { t130 };
+        let t132 = t131.sqrt();
+        let t133 = (t126 * t127 - t128 * t129) / t132;
+        let t137 = if 0.0 < t125 {
+            let t134 = p[69] * t133;
+            t134 * t134.abs()
         } else {
-            0.0
+            t133 * t133
         };
-        let t148 = if t140 != 0.0 {
-            let t141 = p[69] * (t129 * t132 - t131 * t130) / t134.sqrt();
-            t141 * t141.abs()
-        } else {
-            let t143 = if 0.0 > t135 { 0.0 } else { t135 };
-            let t144 = if 1.0 < t143 { 1.0 } else { t143 };
-            let t145 = x[9] - (p[64] + t129 * t144);
-            let t146 = x[10] - (p[65] + t131 * t144);
-            t145 * t145 + t146 * t146
-        };
-        t148 - t60
+        let t138 = (t126 * t129 + t128 * t127) / t131;
+        let t139 = -t138;
+        let t140 = t138 - 1.0;
+        let t141 = if t140 > t139 { t140 } else { t139 };
+        let t142 = if 0.0 > t141 { 0.0 } else { t141 };
+        let t143 = t132 * t142;
+        t137 + t143 * t143 - t59
     } else {
         1.0
     };
-    out[17] = x[27] + t150;
-    let t172 = if p[74] != 0.0 {
-        let t151 = p[72] - p[70];
-        let t152 = x[9] - p[70];
-        let t153 = p[73] - p[71];
-        let t154 = x[10] - p[71];
-        let t155 = t151 * t151 + t153 * t153;
-        let t156 = if 1e-12 > t155 { 1e-12 } else { t155 };
-        let t157 = (t151 * t152 + t153 * t154) / t156;
-        let t159 = if 0.0 <= t157 { if t157 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-        let t162 = if t159 != 0.0 {
-            let t160 = p[75] * p[75];
-            if 0.0 < t160 { 1.0 } else { 0.0 }
+    out[17] = x[27] + t145;
+    let t166 = if p[74] != 0.0 {
+        let t146 = p[75] * p[75];
+        let t147 = p[72] - p[70];
+        let t148 = x[10] - p[71];
+        let t149 = p[73] - p[71];
+        let t150 = x[9] - p[70];
+        let t151 = t147 * t147 + t149 * t149;
+        let t152 = if 1e-12 > t151 { 1e-12 } else { t151 };
+        let t153 = t152.sqrt();
+        let t154 = (t147 * t148 - t149 * t150) / t153;
+        let t158 = if 0.0 < t146 {
+            let t155 = p[75] * t154;
+            t155 * t155.abs()
         } else {
-            0.0
+            t154 * t154
         };
-        let t170 = if t162 != 0.0 {
-            let t163 = p[75] * (t151 * t154 - t153 * t152) / t156.sqrt();
-            t163 * t163.abs()
-        } else {
-            let t165 = if 0.0 > t157 { 0.0 } else { t157 };
-            let t166 = if 1.0 < t165 { 1.0 } else { t165 };
-            let t167 = x[9] - (p[70] + t151 * t166);
-            let t168 = x[10] - (p[71] + t153 * t166);
-            t167 * t167 + t168 * t168
-        };
-        t170 - t60
+        let t159 = (t147 * t150 + t149 * t148) / t152;
+        let t160 = -t159;
+        let t161 = t159 - 1.0;
+        let t162 = if t161 > t160 { t161 } else { t160 };
+        let t163 = if 0.0 > t162 { 0.0 } else { t162 };
+        let t164 = t153 * t163;
+        t158 + t164 * t164 - t59
     } else {
         1.0
     };
-    out[18] = x[28] + t172;
-    let t194 = if p[80] != 0.0 {
-        let t173 = p[78] - p[76];
-        let t174 = x[9] - p[76];
-        let t175 = p[79] - p[77];
-        let t176 = x[10] - p[77];
-        let t177 = t173 * t173 + t175 * t175;
-        let t178 = if 1e-12 > t177 { 1e-12 } else { t177 };
-        let t179 = (t173 * t174 + t175 * t176) / t178;
-        let t181 = if 0.0 <= t179 { if t179 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-        let t184 = if t181 != 0.0 {
-            let t182 = p[81] * p[81];
-            if 0.0 < t182 { 1.0 } else { 0.0 }
+    out[18] = x[28] + t166;
+    let t187 = if p[80] != 0.0 {
+        let t167 = p[81] * p[81];
+        let t168 = p[78] - p[76];
+        let t169 = x[10] - p[77];
+        let t170 = p[79] - p[77];
+        let t171 = x[9] - p[76];
+        let t172 = t168 * t168 + t170 * t170;
+        let t173 = if 1e-12 > t172 { 1e-12 } else { t172 };
+        let t174 = t173.sqrt();
+        let t175 = (t168 * t169 - t170 * t171) / t174;
+        let t179 = if 0.0 < t167 {
+            let t176 = p[81] * t175;
+            t176 * t176.abs()
         } else {
-            0.0
+            t175 * t175
         };
-        let t192 = if t184 != 0.0 {
-            let t185 = p[81] * (t173 * t176 - t175 * t174) / t178.sqrt();
-            t185 * t185.abs()
-        } else {
-            let t187 = if 0.0 > t179 { 0.0 } else { t179 };
-            let t188 = if 1.0 < t187 { 1.0 } else { t187 };
-            let t189 = x[9] - (p[76] + t173 * t188);
-            let t190 = x[10] - (p[77] + t175 * t188);
-            t189 * t189 + t190 * t190
-        };
-        t192 - t60
+        let t180 = (t168 * t171 + t170 * t169) / t173;
+        let t181 = -t180;
+        let t182 = t180 - 1.0;
+        let t183 = if t182 > t181 { t182 } else { t181 };
+        let t184 = if 0.0 > t183 { 0.0 } else { t183 };
+        let t185 = t174 * t184;
+        t179 + t185 * t185 - t59
     } else {
         1.0
     };
-    out[19] = x[29] + t194;
-    let t216 = if p[86] != 0.0 {
-        let t195 = p[84] - p[82];
-        let t196 = x[9] - p[82];
-        let t197 = p[85] - p[83];
-        let t198 = x[10] - p[83];
-        let t199 = t195 * t195 + t197 * t197;
-        let t200 = if 1e-12 > t199 { 1e-12 } else { t199 };
-        let t201 = (t195 * t196 + t197 * t198) / t200;
-        let t203 = if 0.0 <= t201 { if t201 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-        let t206 = if t203 != 0.0 {
-            let t204 = p[87] * p[87];
-            if 0.0 < t204 { 1.0 } else { 0.0 }
+    out[19] = x[29] + t187;
+    let t208 = if p[86] != 0.0 {
+        let t188 = p[87] * p[87];
+        let t189 = p[84] - p[82];
+        let t190 = x[10] - p[83];
+        let t191 = p[85] - p[83];
+        let t192 = x[9] - p[82];
+        let t193 = t189 * t189 + t191 * t191;
+        let t194 = if 1e-12 > t193 { 1e-12 } else { t193 };
+        let t195 = t194.sqrt();
+        let t196 = (t189 * t190 - t191 * t192) / t195;
+        let t200 = if 0.0 < t188 {
+            let t197 = p[87] * t196;
+            t197 * t197.abs()
         } else {
-            0.0
+            t196 * t196
         };
-        let t214 = if t206 != 0.0 {
-            let t207 = p[87] * (t195 * t198 - t197 * t196) / t200.sqrt();
-            t207 * t207.abs()
-        } else {
-            let t209 = if 0.0 > t201 { 0.0 } else { t201 };
-            let t210 = if 1.0 < t209 { 1.0 } else { t209 };
-            let t211 = x[9] - (p[82] + t195 * t210);
-            let t212 = x[10] - (p[83] + t197 * t210);
-            t211 * t211 + t212 * t212
-        };
-        t214 - t60
+        let t201 = (t189 * t192 + t191 * t190) / t194;
+        let t202 = -t201;
+        let t203 = t201 - 1.0;
+        let t204 = if t203 > t202 { t203 } else { t202 };
+        let t205 = if 0.0 > t204 { 0.0 } else { t204 };
+        let t206 = t195 * t205;
+        t200 + t206 * t206 - t59
     } else {
         1.0
     };
-    out[20] = x[30] + t216;
+    out[20] = x[30] + t208;
 }
 /// `stage_grad`: `x: [f64; 31]`, `p: [f64; 114]` -> `out: [f64; 18]` (77 DAG nodes).
 #[allow(
@@ -492,7 +468,7 @@ pub fn stage_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[16] = p[107] + p[108] * (x[29] + x[29]);
     out[17] = p[107] + p[108] * (x[30] + x[30]);
 }
-/// `stage_jac`: `x: [f64; 31]`, `p: [f64; 114]` -> `out: [f64; 64]` (804 DAG nodes).
+/// `stage_jac`: `x: [f64; 31]`, `p: [f64; 114]` -> `out: [f64; 64]` (716 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -622,504 +598,528 @@ pub fn stage_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     } else {
         0.0
     };
-    let t30 = p[42] - p[40];
-    let t31 = x[9] - p[40];
-    let t32 = p[43] - p[41];
+    let t30 = p[45] * p[45];
+    let t31: f64 = if 0.0 < t30 { 1.0 } else { 0.0 };
+    let t32 = p[42] - p[40];
     let t33 = x[10] - p[41];
-    let t34 = t30 * t30 + t32 * t32;
-    let t35 = if 1e-12 > t34 { 1e-12 } else { t34 };
-    let t36 = (t30 * t31 + t32 * t33) / t35;
-    let t38 = if 0.0 <= t36 { if t36 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t41 = if t38 != 0.0 {
-        let t39 = p[45] * p[45];
-        if 0.0 < t39 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t42 = t35.sqrt();
-    let t43 = p[45] * (t30 * t33 - t32 * t31) / t42;
-    let t44 = t43.abs();
-    let t45 = 1.0 / t42;
-    let t47: f64 = if 0.0 < t43 { 1.0 } else { 0.0 };
-    let t48: f64 = if t43 < 0.0 { 1.0 } else { 0.0 };
-    let t49 = t47 - t48;
-    let t51 = if 0.0 > t36 { 0.0 } else { t36 };
-    let t52 = if 1.0 < t51 { 1.0 } else { t51 };
-    let t53 = x[9] - (p[40] + t30 * t52);
-    let t54: f64 = if 1.0 < t51 { 1.0 } else { 0.0 };
-    let t55: f64 = if t36 < 0.0 { 1.0 } else { 0.0 };
-    let t56 = 1.0 / t35;
-    let t61 = x[10] - (p[41] + t32 * t52);
+    let t34 = p[43] - p[41];
+    let t35 = x[9] - p[40];
+    let t36 = t32 * t32 + t34 * t34;
+    let t37 = if 1e-12 > t36 { 1e-12 } else { t36 };
+    let t38 = t37.sqrt();
+    let t39 = (t32 * t33 - t34 * t35) / t38;
+    let t40 = p[45] * t39;
+    let t41 = t40.abs();
+    let t42 = 1.0 / t38;
+    let t45: f64 = if 0.0 < t40 { 1.0 } else { 0.0 };
+    let t46: f64 = if t40 < 0.0 { 1.0 } else { 0.0 };
+    let t47 = t45 - t46;
+    let t52 = (t32 * t35 + t34 * t33) / t37;
+    let t53 = -t52;
+    let t54 = t52 - 1.0;
+    let t55 = if t54 > t53 { t54 } else { t53 };
+    let t56 = if 0.0 > t55 { 0.0 } else { t55 };
+    let t57 = t38 * t56;
+    let t58: f64 = if t55 < 0.0 { 1.0 } else { 0.0 };
+    let t59: f64 = if t53 < t54 { 1.0 } else { 0.0 };
+    let t60 = 1.0 / t37;
     out[40] = if p[44] != 0.0 {
-        if t41 != 0.0 {
-            let t46 = p[45] * (p[41] - p[43]) * t45;
-            t44 * t46 + t43 * (t46 * t49)
+        let t43 = (p[41] - p[43]) * t42;
+        let t51 = if t31 != 0.0 {
+            let t44 = p[45] * t43;
+            t41 * t44 + t40 * (t44 * t47)
         } else {
-            let t59 = if t54 != 0.0 {
-                0.0
-            } else {
-                if t55 != 0.0 { 0.0 } else { t30 * t56 }
-            };
-            let t60 = t53 * (1.0 - t30 * t59);
-            let t62 = t61 * -(t32 * t59);
-            t60 + t60 + (t62 + t62)
-        }
+            let t49 = t39 * t43;
+            t49 + t49
+        };
+        let t64 = if t58 != 0.0 {
+            0.0
+        } else {
+            let t61 = t32 * t60;
+            if t59 != 0.0 { t61 } else { -t61 }
+        };
+        let t65 = t57 * (t38 * t64);
+        t51 + (t65 + t65)
     } else {
         0.0
     };
     out[41] = if p[44] != 0.0 {
-        if t41 != 0.0 {
-            let t65 = t30 * p[45] * t45;
-            t44 * t65 + t43 * (t65 * t49)
+        let t67 = t32 * t42;
+        let t72 = if t31 != 0.0 {
+            let t68 = p[45] * t67;
+            t41 * t68 + t40 * (t68 * t47)
         } else {
-            let t69 = if t54 != 0.0 {
-                0.0
-            } else {
-                if t55 != 0.0 { 0.0 } else { t32 * t56 }
-            };
-            let t70 = t53 * -(t30 * t69);
-            let t71 = t61 * (1.0 - t32 * t69);
-            t70 + t70 + (t71 + t71)
-        }
+            let t70 = t39 * t67;
+            t70 + t70
+        };
+        let t76 = if t58 != 0.0 {
+            0.0
+        } else {
+            let t73 = t34 * t60;
+            if t59 != 0.0 { t73 } else { -t73 }
+        };
+        let t77 = t57 * (t38 * t76);
+        t72 + (t77 + t77)
     } else {
         0.0
     };
-    let t74 = p[48] - p[46];
-    let t75 = x[9] - p[46];
-    let t76 = p[49] - p[47];
-    let t77 = x[10] - p[47];
-    let t78 = t74 * t74 + t76 * t76;
-    let t79 = if 1e-12 > t78 { 1e-12 } else { t78 };
-    let t80 = (t74 * t75 + t76 * t77) / t79;
-    let t82 = if 0.0 <= t80 { if t80 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t85 = if t82 != 0.0 {
-        let t83 = p[51] * p[51];
-        if 0.0 < t83 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t86 = t79.sqrt();
-    let t87 = p[51] * (t74 * t77 - t76 * t75) / t86;
-    let t88 = t87.abs();
-    let t89 = 1.0 / t86;
-    let t91: f64 = if 0.0 < t87 { 1.0 } else { 0.0 };
-    let t92: f64 = if t87 < 0.0 { 1.0 } else { 0.0 };
-    let t93 = t91 - t92;
-    let t95 = if 0.0 > t80 { 0.0 } else { t80 };
-    let t96 = if 1.0 < t95 { 1.0 } else { t95 };
-    let t97 = x[9] - (p[46] + t74 * t96);
-    let t98: f64 = if 1.0 < t95 { 1.0 } else { 0.0 };
-    let t99: f64 = if t80 < 0.0 { 1.0 } else { 0.0 };
-    let t100 = 1.0 / t79;
-    let t105 = x[10] - (p[47] + t76 * t96);
+    let t79 = p[51] * p[51];
+    let t80: f64 = if 0.0 < t79 { 1.0 } else { 0.0 };
+    let t81 = p[48] - p[46];
+    let t82 = x[10] - p[47];
+    let t83 = p[49] - p[47];
+    let t84 = x[9] - p[46];
+    let t85 = t81 * t81 + t83 * t83;
+    let t86 = if 1e-12 > t85 { 1e-12 } else { t85 };
+    let t87 = t86.sqrt();
+    let t88 = (t81 * t82 - t83 * t84) / t87;
+    let t89 = p[51] * t88;
+    let t90 = t89.abs();
+    let t91 = 1.0 / t87;
+    let t94: f64 = if 0.0 < t89 { 1.0 } else { 0.0 };
+    let t95: f64 = if t89 < 0.0 { 1.0 } else { 0.0 };
+    let t96 = t94 - t95;
+    let t101 = (t81 * t84 + t83 * t82) / t86;
+    let t102 = -t101;
+    let t103 = t101 - 1.0;
+    let t104 = if t103 > t102 { t103 } else { t102 };
+    let t105 = if 0.0 > t104 { 0.0 } else { t104 };
+    let t106 = t87 * t105;
+    let t107: f64 = if t104 < 0.0 { 1.0 } else { 0.0 };
+    let t108: f64 = if t102 < t103 { 1.0 } else { 0.0 };
+    let t109 = 1.0 / t86;
     out[43] = if p[50] != 0.0 {
-        if t85 != 0.0 {
-            let t90 = p[51] * (p[47] - p[49]) * t89;
-            t88 * t90 + t87 * (t90 * t93)
+        let t92 = (p[47] - p[49]) * t91;
+        let t100 = if t80 != 0.0 {
+            let t93 = p[51] * t92;
+            t90 * t93 + t89 * (t93 * t96)
         } else {
-            let t103 = if t98 != 0.0 {
-                0.0
-            } else {
-                if t99 != 0.0 { 0.0 } else { t74 * t100 }
-            };
-            let t104 = t97 * (1.0 - t74 * t103);
-            let t106 = t105 * -(t76 * t103);
-            t104 + t104 + (t106 + t106)
-        }
+            let t98 = t88 * t92;
+            t98 + t98
+        };
+        let t113 = if t107 != 0.0 {
+            0.0
+        } else {
+            let t110 = t81 * t109;
+            if t108 != 0.0 { t110 } else { -t110 }
+        };
+        let t114 = t106 * (t87 * t113);
+        t100 + (t114 + t114)
     } else {
         0.0
     };
     out[44] = if p[50] != 0.0 {
-        if t85 != 0.0 {
-            let t109 = t74 * p[51] * t89;
-            t88 * t109 + t87 * (t109 * t93)
+        let t116 = t81 * t91;
+        let t121 = if t80 != 0.0 {
+            let t117 = p[51] * t116;
+            t90 * t117 + t89 * (t117 * t96)
         } else {
-            let t113 = if t98 != 0.0 {
-                0.0
-            } else {
-                if t99 != 0.0 { 0.0 } else { t76 * t100 }
-            };
-            let t114 = t97 * -(t74 * t113);
-            let t115 = t105 * (1.0 - t76 * t113);
-            t114 + t114 + (t115 + t115)
-        }
+            let t119 = t88 * t116;
+            t119 + t119
+        };
+        let t125 = if t107 != 0.0 {
+            0.0
+        } else {
+            let t122 = t83 * t109;
+            if t108 != 0.0 { t122 } else { -t122 }
+        };
+        let t126 = t106 * (t87 * t125);
+        t121 + (t126 + t126)
     } else {
         0.0
     };
-    let t118 = p[54] - p[52];
-    let t119 = x[9] - p[52];
-    let t120 = p[55] - p[53];
-    let t121 = x[10] - p[53];
-    let t122 = t118 * t118 + t120 * t120;
-    let t123 = if 1e-12 > t122 { 1e-12 } else { t122 };
-    let t124 = (t118 * t119 + t120 * t121) / t123;
-    let t126 = if 0.0 <= t124 { if t124 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t129 = if t126 != 0.0 {
-        let t127 = p[57] * p[57];
-        if 0.0 < t127 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t130 = t123.sqrt();
-    let t131 = p[57] * (t118 * t121 - t120 * t119) / t130;
-    let t132 = t131.abs();
-    let t133 = 1.0 / t130;
-    let t135: f64 = if 0.0 < t131 { 1.0 } else { 0.0 };
-    let t136: f64 = if t131 < 0.0 { 1.0 } else { 0.0 };
-    let t137 = t135 - t136;
-    let t139 = if 0.0 > t124 { 0.0 } else { t124 };
-    let t140 = if 1.0 < t139 { 1.0 } else { t139 };
-    let t141 = x[9] - (p[52] + t118 * t140);
-    let t142: f64 = if 1.0 < t139 { 1.0 } else { 0.0 };
-    let t143: f64 = if t124 < 0.0 { 1.0 } else { 0.0 };
-    let t144 = 1.0 / t123;
-    let t149 = x[10] - (p[53] + t120 * t140);
+    let t128 = p[57] * p[57];
+    let t129: f64 = if 0.0 < t128 { 1.0 } else { 0.0 };
+    let t130 = p[54] - p[52];
+    let t131 = x[10] - p[53];
+    let t132 = p[55] - p[53];
+    let t133 = x[9] - p[52];
+    let t134 = t130 * t130 + t132 * t132;
+    let t135 = if 1e-12 > t134 { 1e-12 } else { t134 };
+    let t136 = t135.sqrt();
+    let t137 = (t130 * t131 - t132 * t133) / t136;
+    let t138 = p[57] * t137;
+    let t139 = t138.abs();
+    let t140 = 1.0 / t136;
+    let t143: f64 = if 0.0 < t138 { 1.0 } else { 0.0 };
+    let t144: f64 = if t138 < 0.0 { 1.0 } else { 0.0 };
+    let t145 = t143 - t144;
+    let t150 = (t130 * t133 + t132 * t131) / t135;
+    let t151 = -t150;
+    let t152 = t150 - 1.0;
+    let t153 = if t152 > t151 { t152 } else { t151 };
+    let t154 = if 0.0 > t153 { 0.0 } else { t153 };
+    let t155 = t136 * t154;
+    let t156: f64 = if t153 < 0.0 { 1.0 } else { 0.0 };
+    let t157: f64 = if t151 < t152 { 1.0 } else { 0.0 };
+    let t158 = 1.0 / t135;
     out[46] = if p[56] != 0.0 {
-        if t129 != 0.0 {
-            let t134 = p[57] * (p[53] - p[55]) * t133;
-            t132 * t134 + t131 * (t134 * t137)
+        let t141 = (p[53] - p[55]) * t140;
+        let t149 = if t129 != 0.0 {
+            let t142 = p[57] * t141;
+            t139 * t142 + t138 * (t142 * t145)
         } else {
-            let t147 = if t142 != 0.0 {
-                0.0
-            } else {
-                if t143 != 0.0 { 0.0 } else { t118 * t144 }
-            };
-            let t148 = t141 * (1.0 - t118 * t147);
-            let t150 = t149 * -(t120 * t147);
-            t148 + t148 + (t150 + t150)
-        }
+            let t147 = t137 * t141;
+            t147 + t147
+        };
+        let t162 = if t156 != 0.0 {
+            0.0
+        } else {
+            let t159 = t130 * t158;
+            if t157 != 0.0 { t159 } else { -t159 }
+        };
+        let t163 = t155 * (t136 * t162);
+        t149 + (t163 + t163)
     } else {
         0.0
     };
     out[47] = if p[56] != 0.0 {
-        if t129 != 0.0 {
-            let t153 = t118 * p[57] * t133;
-            t132 * t153 + t131 * (t153 * t137)
+        let t165 = t130 * t140;
+        let t170 = if t129 != 0.0 {
+            let t166 = p[57] * t165;
+            t139 * t166 + t138 * (t166 * t145)
         } else {
-            let t157 = if t142 != 0.0 {
-                0.0
-            } else {
-                if t143 != 0.0 { 0.0 } else { t120 * t144 }
-            };
-            let t158 = t141 * -(t118 * t157);
-            let t159 = t149 * (1.0 - t120 * t157);
-            t158 + t158 + (t159 + t159)
-        }
+            let t168 = t137 * t165;
+            t168 + t168
+        };
+        let t174 = if t156 != 0.0 {
+            0.0
+        } else {
+            let t171 = t132 * t158;
+            if t157 != 0.0 { t171 } else { -t171 }
+        };
+        let t175 = t155 * (t136 * t174);
+        t170 + (t175 + t175)
     } else {
         0.0
     };
-    let t162 = p[60] - p[58];
-    let t163 = x[9] - p[58];
-    let t164 = p[61] - p[59];
-    let t165 = x[10] - p[59];
-    let t166 = t162 * t162 + t164 * t164;
-    let t167 = if 1e-12 > t166 { 1e-12 } else { t166 };
-    let t168 = (t162 * t163 + t164 * t165) / t167;
-    let t170 = if 0.0 <= t168 { if t168 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t173 = if t170 != 0.0 {
-        let t171 = p[63] * p[63];
-        if 0.0 < t171 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t174 = t167.sqrt();
-    let t175 = p[63] * (t162 * t165 - t164 * t163) / t174;
-    let t176 = t175.abs();
-    let t177 = 1.0 / t174;
-    let t179: f64 = if 0.0 < t175 { 1.0 } else { 0.0 };
-    let t180: f64 = if t175 < 0.0 { 1.0 } else { 0.0 };
-    let t181 = t179 - t180;
-    let t183 = if 0.0 > t168 { 0.0 } else { t168 };
-    let t184 = if 1.0 < t183 { 1.0 } else { t183 };
-    let t185 = x[9] - (p[58] + t162 * t184);
-    let t186: f64 = if 1.0 < t183 { 1.0 } else { 0.0 };
-    let t187: f64 = if t168 < 0.0 { 1.0 } else { 0.0 };
-    let t188 = 1.0 / t167;
-    let t193 = x[10] - (p[59] + t164 * t184);
+    let t177 = p[63] * p[63];
+    let t178: f64 = if 0.0 < t177 { 1.0 } else { 0.0 };
+    let t179 = p[60] - p[58];
+    let t180 = x[10] - p[59];
+    let t181 = p[61] - p[59];
+    let t182 = x[9] - p[58];
+    let t183 = t179 * t179 + t181 * t181;
+    let t184 = if 1e-12 > t183 { 1e-12 } else { t183 };
+    let t185 = t184.sqrt();
+    let t186 = (t179 * t180 - t181 * t182) / t185;
+    let t187 = p[63] * t186;
+    let t188 = t187.abs();
+    let t189 = 1.0 / t185;
+    let t192: f64 = if 0.0 < t187 { 1.0 } else { 0.0 };
+    let t193: f64 = if t187 < 0.0 { 1.0 } else { 0.0 };
+    let t194 = t192 - t193;
+    let t199 = (t179 * t182 + t181 * t180) / t184;
+    let t200 = -t199;
+    let t201 = t199 - 1.0;
+    let t202 = if t201 > t200 { t201 } else { t200 };
+    let t203 = if 0.0 > t202 { 0.0 } else { t202 };
+    let t204 = t185 * t203;
+    let t205: f64 = if t202 < 0.0 { 1.0 } else { 0.0 };
+    let t206: f64 = if t200 < t201 { 1.0 } else { 0.0 };
+    let t207 = 1.0 / t184;
     out[49] = if p[62] != 0.0 {
-        if t173 != 0.0 {
-            let t178 = p[63] * (p[59] - p[61]) * t177;
-            t176 * t178 + t175 * (t178 * t181)
+        let t190 = (p[59] - p[61]) * t189;
+        let t198 = if t178 != 0.0 {
+            let t191 = p[63] * t190;
+            t188 * t191 + t187 * (t191 * t194)
         } else {
-            let t191 = if t186 != 0.0 {
-                0.0
-            } else {
-                if t187 != 0.0 { 0.0 } else { t162 * t188 }
-            };
-            let t192 = t185 * (1.0 - t162 * t191);
-            let t194 = t193 * -(t164 * t191);
-            t192 + t192 + (t194 + t194)
-        }
+            let t196 = t186 * t190;
+            t196 + t196
+        };
+        let t211 = if t205 != 0.0 {
+            0.0
+        } else {
+            let t208 = t179 * t207;
+            if t206 != 0.0 { t208 } else { -t208 }
+        };
+        let t212 = t204 * (t185 * t211);
+        t198 + (t212 + t212)
     } else {
         0.0
     };
     out[50] = if p[62] != 0.0 {
-        if t173 != 0.0 {
-            let t197 = t162 * p[63] * t177;
-            t176 * t197 + t175 * (t197 * t181)
+        let t214 = t179 * t189;
+        let t219 = if t178 != 0.0 {
+            let t215 = p[63] * t214;
+            t188 * t215 + t187 * (t215 * t194)
         } else {
-            let t201 = if t186 != 0.0 {
-                0.0
-            } else {
-                if t187 != 0.0 { 0.0 } else { t164 * t188 }
-            };
-            let t202 = t185 * -(t162 * t201);
-            let t203 = t193 * (1.0 - t164 * t201);
-            t202 + t202 + (t203 + t203)
-        }
+            let t217 = t186 * t214;
+            t217 + t217
+        };
+        let t223 = if t205 != 0.0 {
+            0.0
+        } else {
+            let t220 = t181 * t207;
+            if t206 != 0.0 { t220 } else { -t220 }
+        };
+        let t224 = t204 * (t185 * t223);
+        t219 + (t224 + t224)
     } else {
         0.0
     };
-    let t206 = p[66] - p[64];
-    let t207 = x[9] - p[64];
-    let t208 = p[67] - p[65];
-    let t209 = x[10] - p[65];
-    let t210 = t206 * t206 + t208 * t208;
-    let t211 = if 1e-12 > t210 { 1e-12 } else { t210 };
-    let t212 = (t206 * t207 + t208 * t209) / t211;
-    let t214 = if 0.0 <= t212 { if t212 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t217 = if t214 != 0.0 {
-        let t215 = p[69] * p[69];
-        if 0.0 < t215 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t218 = t211.sqrt();
-    let t219 = p[69] * (t206 * t209 - t208 * t207) / t218;
-    let t220 = t219.abs();
-    let t221 = 1.0 / t218;
-    let t223: f64 = if 0.0 < t219 { 1.0 } else { 0.0 };
-    let t224: f64 = if t219 < 0.0 { 1.0 } else { 0.0 };
-    let t225 = t223 - t224;
-    let t227 = if 0.0 > t212 { 0.0 } else { t212 };
-    let t228 = if 1.0 < t227 { 1.0 } else { t227 };
-    let t229 = x[9] - (p[64] + t206 * t228);
-    let t230: f64 = if 1.0 < t227 { 1.0 } else { 0.0 };
-    let t231: f64 = if t212 < 0.0 { 1.0 } else { 0.0 };
-    let t232 = 1.0 / t211;
-    let t237 = x[10] - (p[65] + t208 * t228);
+    let t226 = p[69] * p[69];
+    let t227: f64 = if 0.0 < t226 { 1.0 } else { 0.0 };
+    let t228 = p[66] - p[64];
+    let t229 = x[10] - p[65];
+    let t230 = p[67] - p[65];
+    let t231 = x[9] - p[64];
+    let t232 = t228 * t228 + t230 * t230;
+    let t233 = if 1e-12 > t232 { 1e-12 } else { t232 };
+    let t234 = t233.sqrt();
+    let t235 = (t228 * t229 - t230 * t231) / t234;
+    let t236 = p[69] * t235;
+    let t237 = t236.abs();
+    let t238 = 1.0 / t234;
+    let t241: f64 = if 0.0 < t236 { 1.0 } else { 0.0 };
+    let t242: f64 = if t236 < 0.0 { 1.0 } else { 0.0 };
+    let t243 = t241 - t242;
+    let t248 = (t228 * t231 + t230 * t229) / t233;
+    let t249 = -t248;
+    let t250 = t248 - 1.0;
+    let t251 = if t250 > t249 { t250 } else { t249 };
+    let t252 = if 0.0 > t251 { 0.0 } else { t251 };
+    let t253 = t234 * t252;
+    let t254: f64 = if t251 < 0.0 { 1.0 } else { 0.0 };
+    let t255: f64 = if t249 < t250 { 1.0 } else { 0.0 };
+    let t256 = 1.0 / t233;
     out[52] = if p[68] != 0.0 {
-        if t217 != 0.0 {
-            let t222 = p[69] * (p[65] - p[67]) * t221;
-            t220 * t222 + t219 * (t222 * t225)
+        let t239 = (p[65] - p[67]) * t238;
+        let t247 = if t227 != 0.0 {
+            let t240 = p[69] * t239;
+            t237 * t240 + t236 * (t240 * t243)
         } else {
-            let t235 = if t230 != 0.0 {
-                0.0
-            } else {
-                if t231 != 0.0 { 0.0 } else { t206 * t232 }
-            };
-            let t236 = t229 * (1.0 - t206 * t235);
-            let t238 = t237 * -(t208 * t235);
-            t236 + t236 + (t238 + t238)
-        }
+            let t245 = t235 * t239;
+            t245 + t245
+        };
+        let t260 = if t254 != 0.0 {
+            0.0
+        } else {
+            let t257 = t228 * t256;
+            if t255 != 0.0 { t257 } else { -t257 }
+        };
+        let t261 = t253 * (t234 * t260);
+        t247 + (t261 + t261)
     } else {
         0.0
     };
     out[53] = if p[68] != 0.0 {
-        if t217 != 0.0 {
-            let t241 = t206 * p[69] * t221;
-            t220 * t241 + t219 * (t241 * t225)
+        let t263 = t228 * t238;
+        let t268 = if t227 != 0.0 {
+            let t264 = p[69] * t263;
+            t237 * t264 + t236 * (t264 * t243)
         } else {
-            let t245 = if t230 != 0.0 {
-                0.0
-            } else {
-                if t231 != 0.0 { 0.0 } else { t208 * t232 }
-            };
-            let t246 = t229 * -(t206 * t245);
-            let t247 = t237 * (1.0 - t208 * t245);
-            t246 + t246 + (t247 + t247)
-        }
+            let t266 = t235 * t263;
+            t266 + t266
+        };
+        let t272 = if t254 != 0.0 {
+            0.0
+        } else {
+            let t269 = t230 * t256;
+            if t255 != 0.0 { t269 } else { -t269 }
+        };
+        let t273 = t253 * (t234 * t272);
+        t268 + (t273 + t273)
     } else {
         0.0
     };
-    let t250 = p[72] - p[70];
-    let t251 = x[9] - p[70];
-    let t252 = p[73] - p[71];
-    let t253 = x[10] - p[71];
-    let t254 = t250 * t250 + t252 * t252;
-    let t255 = if 1e-12 > t254 { 1e-12 } else { t254 };
-    let t256 = (t250 * t251 + t252 * t253) / t255;
-    let t258 = if 0.0 <= t256 { if t256 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t261 = if t258 != 0.0 {
-        let t259 = p[75] * p[75];
-        if 0.0 < t259 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t262 = t255.sqrt();
-    let t263 = p[75] * (t250 * t253 - t252 * t251) / t262;
-    let t264 = t263.abs();
-    let t265 = 1.0 / t262;
-    let t267: f64 = if 0.0 < t263 { 1.0 } else { 0.0 };
-    let t268: f64 = if t263 < 0.0 { 1.0 } else { 0.0 };
-    let t269 = t267 - t268;
-    let t271 = if 0.0 > t256 { 0.0 } else { t256 };
-    let t272 = if 1.0 < t271 { 1.0 } else { t271 };
-    let t273 = x[9] - (p[70] + t250 * t272);
-    let t274: f64 = if 1.0 < t271 { 1.0 } else { 0.0 };
-    let t275: f64 = if t256 < 0.0 { 1.0 } else { 0.0 };
-    let t276 = 1.0 / t255;
-    let t281 = x[10] - (p[71] + t252 * t272);
+    let t275 = p[75] * p[75];
+    let t276: f64 = if 0.0 < t275 { 1.0 } else { 0.0 };
+    let t277 = p[72] - p[70];
+    let t278 = x[10] - p[71];
+    let t279 = p[73] - p[71];
+    let t280 = x[9] - p[70];
+    let t281 = t277 * t277 + t279 * t279;
+    let t282 = if 1e-12 > t281 { 1e-12 } else { t281 };
+    let t283 = t282.sqrt();
+    let t284 = (t277 * t278 - t279 * t280) / t283;
+    let t285 = p[75] * t284;
+    let t286 = t285.abs();
+    let t287 = 1.0 / t283;
+    let t290: f64 = if 0.0 < t285 { 1.0 } else { 0.0 };
+    let t291: f64 = if t285 < 0.0 { 1.0 } else { 0.0 };
+    let t292 = t290 - t291;
+    let t297 = (t277 * t280 + t279 * t278) / t282;
+    let t298 = -t297;
+    let t299 = t297 - 1.0;
+    let t300 = if t299 > t298 { t299 } else { t298 };
+    let t301 = if 0.0 > t300 { 0.0 } else { t300 };
+    let t302 = t283 * t301;
+    let t303: f64 = if t300 < 0.0 { 1.0 } else { 0.0 };
+    let t304: f64 = if t298 < t299 { 1.0 } else { 0.0 };
+    let t305 = 1.0 / t282;
     out[55] = if p[74] != 0.0 {
-        if t261 != 0.0 {
-            let t266 = p[75] * (p[71] - p[73]) * t265;
-            t264 * t266 + t263 * (t266 * t269)
+        let t288 = (p[71] - p[73]) * t287;
+        let t296 = if t276 != 0.0 {
+            let t289 = p[75] * t288;
+            t286 * t289 + t285 * (t289 * t292)
         } else {
-            let t279 = if t274 != 0.0 {
-                0.0
-            } else {
-                if t275 != 0.0 { 0.0 } else { t250 * t276 }
-            };
-            let t280 = t273 * (1.0 - t250 * t279);
-            let t282 = t281 * -(t252 * t279);
-            t280 + t280 + (t282 + t282)
-        }
+            let t294 = t284 * t288;
+            t294 + t294
+        };
+        let t309 = if t303 != 0.0 {
+            0.0
+        } else {
+            let t306 = t277 * t305;
+            if t304 != 0.0 { t306 } else { -t306 }
+        };
+        let t310 = t302 * (t283 * t309);
+        t296 + (t310 + t310)
     } else {
         0.0
     };
     out[56] = if p[74] != 0.0 {
-        if t261 != 0.0 {
-            let t285 = t250 * p[75] * t265;
-            t264 * t285 + t263 * (t285 * t269)
+        let t312 = t277 * t287;
+        let t317 = if t276 != 0.0 {
+            let t313 = p[75] * t312;
+            t286 * t313 + t285 * (t313 * t292)
         } else {
-            let t289 = if t274 != 0.0 {
-                0.0
-            } else {
-                if t275 != 0.0 { 0.0 } else { t252 * t276 }
-            };
-            let t290 = t273 * -(t250 * t289);
-            let t291 = t281 * (1.0 - t252 * t289);
-            t290 + t290 + (t291 + t291)
-        }
+            let t315 = t284 * t312;
+            t315 + t315
+        };
+        let t321 = if t303 != 0.0 {
+            0.0
+        } else {
+            let t318 = t279 * t305;
+            if t304 != 0.0 { t318 } else { -t318 }
+        };
+        let t322 = t302 * (t283 * t321);
+        t317 + (t322 + t322)
     } else {
         0.0
     };
-    let t294 = p[78] - p[76];
-    let t295 = x[9] - p[76];
-    let t296 = p[79] - p[77];
-    let t297 = x[10] - p[77];
-    let t298 = t294 * t294 + t296 * t296;
-    let t299 = if 1e-12 > t298 { 1e-12 } else { t298 };
-    let t300 = (t294 * t295 + t296 * t297) / t299;
-    let t302 = if 0.0 <= t300 { if t300 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t305 = if t302 != 0.0 {
-        let t303 = p[81] * p[81];
-        if 0.0 < t303 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t306 = t299.sqrt();
-    let t307 = p[81] * (t294 * t297 - t296 * t295) / t306;
-    let t308 = t307.abs();
-    let t309 = 1.0 / t306;
-    let t311: f64 = if 0.0 < t307 { 1.0 } else { 0.0 };
-    let t312: f64 = if t307 < 0.0 { 1.0 } else { 0.0 };
-    let t313 = t311 - t312;
-    let t315 = if 0.0 > t300 { 0.0 } else { t300 };
-    let t316 = if 1.0 < t315 { 1.0 } else { t315 };
-    let t317 = x[9] - (p[76] + t294 * t316);
-    let t318: f64 = if 1.0 < t315 { 1.0 } else { 0.0 };
-    let t319: f64 = if t300 < 0.0 { 1.0 } else { 0.0 };
-    let t320 = 1.0 / t299;
-    let t325 = x[10] - (p[77] + t296 * t316);
+    let t324 = p[81] * p[81];
+    let t325: f64 = if 0.0 < t324 { 1.0 } else { 0.0 };
+    let t326 = p[78] - p[76];
+    let t327 = x[10] - p[77];
+    let t328 = p[79] - p[77];
+    let t329 = x[9] - p[76];
+    let t330 = t326 * t326 + t328 * t328;
+    let t331 = if 1e-12 > t330 { 1e-12 } else { t330 };
+    let t332 = t331.sqrt();
+    let t333 = (t326 * t327 - t328 * t329) / t332;
+    let t334 = p[81] * t333;
+    let t335 = t334.abs();
+    let t336 = 1.0 / t332;
+    let t339: f64 = if 0.0 < t334 { 1.0 } else { 0.0 };
+    let t340: f64 = if t334 < 0.0 { 1.0 } else { 0.0 };
+    let t341 = t339 - t340;
+    let t346 = (t326 * t329 + t328 * t327) / t331;
+    let t347 = -t346;
+    let t348 = t346 - 1.0;
+    let t349 = if t348 > t347 { t348 } else { t347 };
+    let t350 = if 0.0 > t349 { 0.0 } else { t349 };
+    let t351 = t332 * t350;
+    let t352: f64 = if t349 < 0.0 { 1.0 } else { 0.0 };
+    let t353: f64 = if t347 < t348 { 1.0 } else { 0.0 };
+    let t354 = 1.0 / t331;
     out[58] = if p[80] != 0.0 {
-        if t305 != 0.0 {
-            let t310 = p[81] * (p[77] - p[79]) * t309;
-            t308 * t310 + t307 * (t310 * t313)
+        let t337 = (p[77] - p[79]) * t336;
+        let t345 = if t325 != 0.0 {
+            let t338 = p[81] * t337;
+            t335 * t338 + t334 * (t338 * t341)
         } else {
-            let t323 = if t318 != 0.0 {
-                0.0
-            } else {
-                if t319 != 0.0 { 0.0 } else { t294 * t320 }
-            };
-            let t324 = t317 * (1.0 - t294 * t323);
-            let t326 = t325 * -(t296 * t323);
-            t324 + t324 + (t326 + t326)
-        }
+            let t343 = t333 * t337;
+            t343 + t343
+        };
+        let t358 = if t352 != 0.0 {
+            0.0
+        } else {
+            let t355 = t326 * t354;
+            if t353 != 0.0 { t355 } else { -t355 }
+        };
+        let t359 = t351 * (t332 * t358);
+        t345 + (t359 + t359)
     } else {
         0.0
     };
     out[59] = if p[80] != 0.0 {
-        if t305 != 0.0 {
-            let t329 = t294 * p[81] * t309;
-            t308 * t329 + t307 * (t329 * t313)
+        let t361 = t326 * t336;
+        let t366 = if t325 != 0.0 {
+            let t362 = p[81] * t361;
+            t335 * t362 + t334 * (t362 * t341)
         } else {
-            let t333 = if t318 != 0.0 {
-                0.0
-            } else {
-                if t319 != 0.0 { 0.0 } else { t296 * t320 }
-            };
-            let t334 = t317 * -(t294 * t333);
-            let t335 = t325 * (1.0 - t296 * t333);
-            t334 + t334 + (t335 + t335)
-        }
+            let t364 = t333 * t361;
+            t364 + t364
+        };
+        let t370 = if t352 != 0.0 {
+            0.0
+        } else {
+            let t367 = t328 * t354;
+            if t353 != 0.0 { t367 } else { -t367 }
+        };
+        let t371 = t351 * (t332 * t370);
+        t366 + (t371 + t371)
     } else {
         0.0
     };
-    let t338 = p[84] - p[82];
-    let t339 = x[9] - p[82];
-    let t340 = p[85] - p[83];
-    let t341 = x[10] - p[83];
-    let t342 = t338 * t338 + t340 * t340;
-    let t343 = if 1e-12 > t342 { 1e-12 } else { t342 };
-    let t344 = (t338 * t339 + t340 * t341) / t343;
-    let t346 = if 0.0 <= t344 { if t344 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t349 = if t346 != 0.0 {
-        let t347 = p[87] * p[87];
-        if 0.0 < t347 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t350 = t343.sqrt();
-    let t351 = p[87] * (t338 * t341 - t340 * t339) / t350;
-    let t352 = t351.abs();
-    let t353 = 1.0 / t350;
-    let t355: f64 = if 0.0 < t351 { 1.0 } else { 0.0 };
-    let t356: f64 = if t351 < 0.0 { 1.0 } else { 0.0 };
-    let t357 = t355 - t356;
-    let t359 = if 0.0 > t344 { 0.0 } else { t344 };
-    let t360 = if 1.0 < t359 { 1.0 } else { t359 };
-    let t361 = x[9] - (p[82] + t338 * t360);
-    let t362: f64 = if 1.0 < t359 { 1.0 } else { 0.0 };
-    let t363: f64 = if t344 < 0.0 { 1.0 } else { 0.0 };
-    let t364 = 1.0 / t343;
-    let t369 = x[10] - (p[83] + t340 * t360);
+    let t373 = p[87] * p[87];
+    let t374: f64 = if 0.0 < t373 { 1.0 } else { 0.0 };
+    let t375 = p[84] - p[82];
+    let t376 = x[10] - p[83];
+    let t377 = p[85] - p[83];
+    let t378 = x[9] - p[82];
+    let t379 = t375 * t375 + t377 * t377;
+    let t380 = if 1e-12 > t379 { 1e-12 } else { t379 };
+    let t381 = t380.sqrt();
+    let t382 = (t375 * t376 - t377 * t378) / t381;
+    let t383 = p[87] * t382;
+    let t384 = t383.abs();
+    let t385 = 1.0 / t381;
+    let t388: f64 = if 0.0 < t383 { 1.0 } else { 0.0 };
+    let t389: f64 = if t383 < 0.0 { 1.0 } else { 0.0 };
+    let t390 = t388 - t389;
+    let t395 = (t375 * t378 + t377 * t376) / t380;
+    let t396 = -t395;
+    let t397 = t395 - 1.0;
+    let t398 = if t397 > t396 { t397 } else { t396 };
+    let t399 = if 0.0 > t398 { 0.0 } else { t398 };
+    let t400 = t381 * t399;
+    let t401: f64 = if t398 < 0.0 { 1.0 } else { 0.0 };
+    let t402: f64 = if t396 < t397 { 1.0 } else { 0.0 };
+    let t403 = 1.0 / t380;
     out[61] = if p[86] != 0.0 {
-        if t349 != 0.0 {
-            let t354 = p[87] * (p[83] - p[85]) * t353;
-            t352 * t354 + t351 * (t354 * t357)
+        let t386 = (p[83] - p[85]) * t385;
+        let t394 = if t374 != 0.0 {
+            let t387 = p[87] * t386;
+            t384 * t387 + t383 * (t387 * t390)
         } else {
-            let t367 = if t362 != 0.0 {
-                0.0
-            } else {
-                if t363 != 0.0 { 0.0 } else { t338 * t364 }
-            };
-            let t368 = t361 * (1.0 - t338 * t367);
-            let t370 = t369 * -(t340 * t367);
-            t368 + t368 + (t370 + t370)
-        }
+            let t392 = t382 * t386;
+            t392 + t392
+        };
+        let t407 = if t401 != 0.0 {
+            0.0
+        } else {
+            let t404 = t375 * t403;
+            if t402 != 0.0 { t404 } else { -t404 }
+        };
+        let t408 = t400 * (t381 * t407);
+        t394 + (t408 + t408)
     } else {
         0.0
     };
     out[62] = if p[86] != 0.0 {
-        if t349 != 0.0 {
-            let t373 = t338 * p[87] * t353;
-            t352 * t373 + t351 * (t373 * t357)
+        let t410 = t375 * t385;
+        let t415 = if t374 != 0.0 {
+            let t411 = p[87] * t410;
+            t384 * t411 + t383 * (t411 * t390)
         } else {
-            let t377 = if t362 != 0.0 {
-                0.0
-            } else {
-                if t363 != 0.0 { 0.0 } else { t340 * t364 }
-            };
-            let t378 = t361 * -(t338 * t377);
-            let t379 = t369 * (1.0 - t340 * t377);
-            t378 + t378 + (t379 + t379)
-        }
+            let t413 = t382 * t410;
+            t413 + t413
+        };
+        let t419 = if t401 != 0.0 {
+            0.0
+        } else {
+            let t416 = t377 * t403;
+            if t402 != 0.0 { t416 } else { -t416 }
+        };
+        let t420 = t400 * (t381 * t419);
+        t415 + (t420 + t420)
     } else {
         0.0
     };
 }
-/// `stage_hess`: `x: [f64; 31]`, `p: [f64; 135]` -> `out: [f64; 28]` (1009 DAG nodes).
+/// `stage_hess`: `x: [f64; 31]`, `p: [f64; 135]` -> `out: [f64; 28]` (921 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -1151,553 +1151,557 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[3] = 0.25 * (t8 * (0.25 * t1) + t5 * (0.25 * t6));
     out[4] = 0.25 * (t2 * (0.25 * t5) + t7 * -(0.25 * t8));
     let t10 = p[84] - p[82];
-    let t11 = x[9] - p[82];
-    let t12 = p[85] - p[83];
-    let t13 = x[10] - p[83];
-    let t14 = t10 * t10 + t12 * t12;
-    let t15 = if 1e-12 > t14 { 1e-12 } else { t14 };
-    let t16 = (t10 * t11 + t12 * t13) / t15;
-    let t18 = if 0.0 <= t16 { if t16 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t21 = if t18 != 0.0 {
-        let t19 = p[87] * p[87];
-        if 0.0 < t19 { 1.0 } else { 0.0 }
-    } else {
+    let t11 = p[85] - p[83];
+    let t12 = t10 * t10 + t11 * t11;
+    let t13 = if 1e-12 > t12 { 1e-12 } else { t12 };
+    let t14 = 1.0 / t13;
+    let t15 = x[9] - p[82];
+    let t16 = x[10] - p[83];
+    let t17 = (t10 * t15 + t11 * t16) / t13;
+    let t18 = -t17;
+    let t19 = t17 - 1.0;
+    let t20: f64 = if t18 < t19 { 1.0 } else { 0.0 };
+    let t21 = if t19 > t18 { t19 } else { t18 };
+    let t22: f64 = if t21 < 0.0 { 1.0 } else { 0.0 };
+    let t23 = t13.sqrt();
+    let t24 = if p[86] != 0.0 { p[134] } else { 0.0 };
+    let t31 = if t22 != 0.0 {
         0.0
+    } else {
+        let t28 = if t22 != 0.0 {
+            0.0
+        } else {
+            let t25 = t10 * t14;
+            if t20 != 0.0 { t25 } else { -t25 }
+        };
+        let t29 = t24 * (t23 * t28);
+        t23 * (t29 + t29)
     };
-    let t22 = if p[86] != 0.0 { p[134] } else { 0.0 };
-    let t23 = if t21 != 0.0 { 0.0 } else { t22 };
-    let t24 = if 0.0 > t16 { 0.0 } else { t16 };
-    let t25: f64 = if 1.0 < t24 { 1.0 } else { 0.0 };
-    let t26: f64 = if t16 < 0.0 { 1.0 } else { 0.0 };
-    let t27 = 1.0 / t15;
-    let t30 = if t25 != 0.0 { 0.0 } else { if t26 != 0.0 { 0.0 } else { t10 * t27 } };
-    let t31 = t23 * (1.0 - t10 * t30);
-    let t32 = t31 + t31;
-    let t33 = t15.sqrt();
-    let t34 = 1.0 / t33;
-    let t35 = if t21 != 0.0 { t22 } else { 0.0 };
-    let t36 = p[87] * (t10 * t13 - t12 * t11) / t33;
+    let t32 = if t20 != 0.0 { t31 } else { 0.0 };
+    let t33 = if t20 != 0.0 { 0.0 } else { t31 };
+    let t34 = t14 * (t32 - t33);
+    let t35 = 1.0 / t23;
+    let t36 = p[87] * p[87];
     let t37: f64 = if 0.0 < t36 { 1.0 } else { 0.0 };
-    let t38: f64 = if t36 < 0.0 { 1.0 } else { 0.0 };
-    let t39 = t37 - t38;
-    let t40 = t34 * (p[87] * (p[83] - p[85]));
-    let t41 = p[87] * (t34 * (t35 * (t39 * t40) + t39 * (t35 * t40)));
-    let t42 = t23 * -(t12 * t30);
-    let t43 = t42 + t42;
-    let t46 = if t26 != 0.0 {
-        0.0
-    } else {
-        if t25 != 0.0 { 0.0 } else { t12 * -t43 + t10 * -t32 }
-    };
-    let t47 = t27 * t46;
-    let t48 = p[78] - p[76];
-    let t49 = x[9] - p[76];
+    let t38 = if t37 != 0.0 { 0.0 } else { t24 };
+    let t39 = t35 * (p[83] - p[85]);
+    let t40 = t38 * t39;
+    let t41 = if t37 != 0.0 { t24 } else { 0.0 };
+    let t42 = p[87] * ((t10 * t16 - t11 * t15) / t23);
+    let t43: f64 = if 0.0 < t42 { 1.0 } else { 0.0 };
+    let t44: f64 = if t42 < 0.0 { 1.0 } else { 0.0 };
+    let t45 = t43 - t44;
+    let t46 = p[87] * t39;
+    let t47 = t40 + t40 + p[87] * (t41 * (t45 * t46) + t45 * (t41 * t46));
+    let t48 = t35 * t47;
+    let t49 = p[78] - p[76];
     let t50 = p[79] - p[77];
-    let t51 = x[10] - p[77];
-    let t52 = t48 * t48 + t50 * t50;
-    let t53 = if 1e-12 > t52 { 1e-12 } else { t52 };
-    let t54 = (t48 * t49 + t50 * t51) / t53;
-    let t56 = if 0.0 <= t54 { if t54 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t59 = if t56 != 0.0 {
-        let t57 = p[81] * p[81];
-        if 0.0 < t57 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t60 = if p[80] != 0.0 { p[133] } else { 0.0 };
-    let t61 = if t59 != 0.0 { 0.0 } else { t60 };
-    let t62 = if 0.0 > t54 { 0.0 } else { t54 };
-    let t63: f64 = if 1.0 < t62 { 1.0 } else { 0.0 };
-    let t64: f64 = if t54 < 0.0 { 1.0 } else { 0.0 };
-    let t65 = 1.0 / t53;
-    let t68 = if t63 != 0.0 { 0.0 } else { if t64 != 0.0 { 0.0 } else { t48 * t65 } };
-    let t69 = t61 * (1.0 - t48 * t68);
-    let t70 = t69 + t69;
-    let t71 = t53.sqrt();
-    let t72 = 1.0 / t71;
-    let t73 = if t59 != 0.0 { t60 } else { 0.0 };
-    let t74 = p[81] * (t48 * t51 - t50 * t49) / t71;
-    let t75: f64 = if 0.0 < t74 { 1.0 } else { 0.0 };
-    let t76: f64 = if t74 < 0.0 { 1.0 } else { 0.0 };
-    let t77 = t75 - t76;
-    let t78 = t72 * (p[81] * (p[77] - p[79]));
-    let t79 = p[81] * (t72 * (t73 * (t77 * t78) + t77 * (t73 * t78)));
-    let t80 = t61 * -(t50 * t68);
-    let t81 = t80 + t80;
-    let t84 = if t64 != 0.0 {
+    let t51 = t49 * t49 + t50 * t50;
+    let t52 = if 1e-12 > t51 { 1e-12 } else { t51 };
+    let t53 = 1.0 / t52;
+    let t54 = x[9] - p[76];
+    let t55 = x[10] - p[77];
+    let t56 = (t49 * t54 + t50 * t55) / t52;
+    let t57 = -t56;
+    let t58 = t56 - 1.0;
+    let t59: f64 = if t57 < t58 { 1.0 } else { 0.0 };
+    let t60 = if t58 > t57 { t58 } else { t57 };
+    let t61: f64 = if t60 < 0.0 { 1.0 } else { 0.0 };
+    let t62 = t52.sqrt();
+    let t63 = if p[80] != 0.0 { p[133] } else { 0.0 };
+    let t70 = if t61 != 0.0 {
         0.0
     } else {
-        if t63 != 0.0 { 0.0 } else { t50 * -t81 + t48 * -t70 }
+        let t67 = if t61 != 0.0 {
+            0.0
+        } else {
+            let t64 = t49 * t53;
+            if t59 != 0.0 { t64 } else { -t64 }
+        };
+        let t68 = t63 * (t62 * t67);
+        t62 * (t68 + t68)
     };
-    let t85 = t65 * t84;
-    let t86 = t32 + (t12 * -t41 + t10 * t47) + t70 + (t50 * -t79 + t48 * t85);
-    let t87 = p[72] - p[70];
-    let t88 = x[9] - p[70];
-    let t89 = p[73] - p[71];
-    let t90 = x[10] - p[71];
-    let t91 = t87 * t87 + t89 * t89;
+    let t71 = if t59 != 0.0 { t70 } else { 0.0 };
+    let t72 = if t59 != 0.0 { 0.0 } else { t70 };
+    let t73 = t53 * (t71 - t72);
+    let t74 = 1.0 / t62;
+    let t75 = p[81] * p[81];
+    let t76: f64 = if 0.0 < t75 { 1.0 } else { 0.0 };
+    let t77 = if t76 != 0.0 { 0.0 } else { t63 };
+    let t78 = t74 * (p[77] - p[79]);
+    let t79 = t77 * t78;
+    let t80 = if t76 != 0.0 { t63 } else { 0.0 };
+    let t81 = p[81] * ((t49 * t55 - t50 * t54) / t62);
+    let t82: f64 = if 0.0 < t81 { 1.0 } else { 0.0 };
+    let t83: f64 = if t81 < 0.0 { 1.0 } else { 0.0 };
+    let t84 = t82 - t83;
+    let t85 = p[81] * t78;
+    let t86 = t79 + t79 + p[81] * (t80 * (t84 * t85) + t84 * (t80 * t85));
+    let t87 = t74 * t86;
+    let t88 = t10 * t34 + t11 * -t48 + (t49 * t73 + t50 * -t87);
+    let t89 = p[72] - p[70];
+    let t90 = p[73] - p[71];
+    let t91 = t89 * t89 + t90 * t90;
     let t92 = if 1e-12 > t91 { 1e-12 } else { t91 };
-    let t93 = (t87 * t88 + t89 * t90) / t92;
-    let t95 = if 0.0 <= t93 { if t93 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t98 = if t95 != 0.0 {
-        let t96 = p[75] * p[75];
-        if 0.0 < t96 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t99 = if p[74] != 0.0 { p[132] } else { 0.0 };
-    let t100 = if t98 != 0.0 { 0.0 } else { t99 };
-    let t101 = if 0.0 > t93 { 0.0 } else { t93 };
-    let t102: f64 = if 1.0 < t101 { 1.0 } else { 0.0 };
-    let t103: f64 = if t93 < 0.0 { 1.0 } else { 0.0 };
-    let t104 = 1.0 / t92;
-    let t107 = if t102 != 0.0 {
+    let t93 = 1.0 / t92;
+    let t94 = x[9] - p[70];
+    let t95 = x[10] - p[71];
+    let t96 = (t89 * t94 + t90 * t95) / t92;
+    let t97 = -t96;
+    let t98 = t96 - 1.0;
+    let t99: f64 = if t97 < t98 { 1.0 } else { 0.0 };
+    let t100 = if t98 > t97 { t98 } else { t97 };
+    let t101: f64 = if t100 < 0.0 { 1.0 } else { 0.0 };
+    let t102 = t92.sqrt();
+    let t103 = if p[74] != 0.0 { p[132] } else { 0.0 };
+    let t110 = if t101 != 0.0 {
         0.0
     } else {
-        if t103 != 0.0 { 0.0 } else { t87 * t104 }
-    };
-    let t108 = t100 * (1.0 - t87 * t107);
-    let t109 = t108 + t108;
-    let t110 = t92.sqrt();
-    let t111 = 1.0 / t110;
-    let t112 = if t98 != 0.0 { t99 } else { 0.0 };
-    let t113 = p[75] * (t87 * t90 - t89 * t88) / t110;
-    let t114: f64 = if 0.0 < t113 { 1.0 } else { 0.0 };
-    let t115: f64 = if t113 < 0.0 { 1.0 } else { 0.0 };
-    let t116 = t114 - t115;
-    let t117 = t111 * (p[75] * (p[71] - p[73]));
-    let t118 = p[75] * (t111 * (t112 * (t116 * t117) + t116 * (t112 * t117)));
-    let t119 = t100 * -(t89 * t107);
-    let t120 = t119 + t119;
-    let t123 = if t103 != 0.0 {
-        0.0
-    } else {
-        if t102 != 0.0 { 0.0 } else { t89 * -t120 + t87 * -t109 }
-    };
-    let t124 = t104 * t123;
-    let t125 = p[66] - p[64];
-    let t126 = x[9] - p[64];
-    let t127 = p[67] - p[65];
-    let t128 = x[10] - p[65];
-    let t129 = t125 * t125 + t127 * t127;
-    let t130 = if 1e-12 > t129 { 1e-12 } else { t129 };
-    let t131 = (t125 * t126 + t127 * t128) / t130;
-    let t133 = if 0.0 <= t131 { if t131 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t136 = if t133 != 0.0 {
-        let t134 = p[69] * p[69];
-        if 0.0 < t134 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t137 = if p[68] != 0.0 { p[131] } else { 0.0 };
-    let t138 = if t136 != 0.0 { 0.0 } else { t137 };
-    let t139 = if 0.0 > t131 { 0.0 } else { t131 };
-    let t140: f64 = if 1.0 < t139 { 1.0 } else { 0.0 };
-    let t141: f64 = if t131 < 0.0 { 1.0 } else { 0.0 };
-    let t142 = 1.0 / t130;
-    let t145 = if t140 != 0.0 {
-        0.0
-    } else {
-        if t141 != 0.0 { 0.0 } else { t125 * t142 }
-    };
-    let t146 = t138 * (1.0 - t125 * t145);
-    let t147 = t146 + t146;
-    let t148 = t86 + t109 + (t89 * -t118 + t87 * t124) + t147;
-    let t149 = t130.sqrt();
-    let t150 = 1.0 / t149;
-    let t151 = if t136 != 0.0 { t137 } else { 0.0 };
-    let t152 = p[69] * (t125 * t128 - t127 * t126) / t149;
-    let t153: f64 = if 0.0 < t152 { 1.0 } else { 0.0 };
-    let t154: f64 = if t152 < 0.0 { 1.0 } else { 0.0 };
-    let t155 = t153 - t154;
-    let t156 = t150 * (p[69] * (p[65] - p[67]));
-    let t157 = p[69] * (t150 * (t151 * (t155 * t156) + t155 * (t151 * t156)));
-    let t158 = t138 * -(t127 * t145);
-    let t159 = t158 + t158;
-    let t162 = if t141 != 0.0 {
-        0.0
-    } else {
-        if t140 != 0.0 { 0.0 } else { t127 * -t159 + t125 * -t147 }
-    };
-    let t163 = t142 * t162;
-    let t164 = p[60] - p[58];
-    let t165 = x[9] - p[58];
-    let t166 = p[61] - p[59];
-    let t167 = x[10] - p[59];
-    let t168 = t164 * t164 + t166 * t166;
-    let t169 = if 1e-12 > t168 { 1e-12 } else { t168 };
-    let t170 = (t164 * t165 + t166 * t167) / t169;
-    let t172 = if 0.0 <= t170 { if t170 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t175 = if t172 != 0.0 {
-        let t173 = p[63] * p[63];
-        if 0.0 < t173 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t176 = if p[62] != 0.0 { p[130] } else { 0.0 };
-    let t177 = if t175 != 0.0 { 0.0 } else { t176 };
-    let t178 = if 0.0 > t170 { 0.0 } else { t170 };
-    let t179: f64 = if 1.0 < t178 { 1.0 } else { 0.0 };
-    let t180: f64 = if t170 < 0.0 { 1.0 } else { 0.0 };
-    let t181 = 1.0 / t169;
-    let t184 = if t179 != 0.0 {
-        0.0
-    } else {
-        if t180 != 0.0 { 0.0 } else { t164 * t181 }
-    };
-    let t185 = t177 * (1.0 - t164 * t184);
-    let t186 = t185 + t185;
-    let t187 = t169.sqrt();
-    let t188 = 1.0 / t187;
-    let t189 = if t175 != 0.0 { t176 } else { 0.0 };
-    let t190 = p[63] * (t164 * t167 - t166 * t165) / t187;
-    let t191: f64 = if 0.0 < t190 { 1.0 } else { 0.0 };
-    let t192: f64 = if t190 < 0.0 { 1.0 } else { 0.0 };
-    let t193 = t191 - t192;
-    let t194 = t188 * (p[63] * (p[59] - p[61]));
-    let t195 = p[63] * (t188 * (t189 * (t193 * t194) + t193 * (t189 * t194)));
-    let t196 = t177 * -(t166 * t184);
-    let t197 = t196 + t196;
-    let t200 = if t180 != 0.0 {
-        0.0
-    } else {
-        if t179 != 0.0 { 0.0 } else { t166 * -t197 + t164 * -t186 }
-    };
-    let t201 = t181 * t200;
-    let t202 = t148 + (t127 * -t157 + t125 * t163) + t186 + (t166 * -t195 + t164 * t201);
-    let t203 = p[54] - p[52];
-    let t204 = x[9] - p[52];
-    let t205 = p[55] - p[53];
-    let t206 = x[10] - p[53];
-    let t207 = t203 * t203 + t205 * t205;
-    let t208 = if 1e-12 > t207 { 1e-12 } else { t207 };
-    let t209 = (t203 * t204 + t205 * t206) / t208;
-    let t211 = if 0.0 <= t209 { if t209 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t214 = if t211 != 0.0 {
-        let t212 = p[57] * p[57];
-        if 0.0 < t212 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t215 = if p[56] != 0.0 { p[129] } else { 0.0 };
-    let t216 = if t214 != 0.0 { 0.0 } else { t215 };
-    let t217 = if 0.0 > t209 { 0.0 } else { t209 };
-    let t218: f64 = if 1.0 < t217 { 1.0 } else { 0.0 };
-    let t219: f64 = if t209 < 0.0 { 1.0 } else { 0.0 };
-    let t220 = 1.0 / t208;
-    let t223 = if t218 != 0.0 {
-        0.0
-    } else {
-        if t219 != 0.0 { 0.0 } else { t203 * t220 }
-    };
-    let t224 = t216 * (1.0 - t203 * t223);
-    let t225 = t224 + t224;
-    let t226 = t208.sqrt();
-    let t227 = 1.0 / t226;
-    let t228 = if t214 != 0.0 { t215 } else { 0.0 };
-    let t229 = p[57] * (t203 * t206 - t205 * t204) / t226;
-    let t230: f64 = if 0.0 < t229 { 1.0 } else { 0.0 };
-    let t231: f64 = if t229 < 0.0 { 1.0 } else { 0.0 };
-    let t232 = t230 - t231;
-    let t233 = t227 * (p[57] * (p[53] - p[55]));
-    let t234 = p[57] * (t227 * (t228 * (t232 * t233) + t232 * (t228 * t233)));
-    let t235 = t216 * -(t205 * t223);
-    let t236 = t235 + t235;
-    let t239 = if t219 != 0.0 {
-        0.0
-    } else {
-        if t218 != 0.0 { 0.0 } else { t205 * -t236 + t203 * -t225 }
-    };
-    let t240 = t220 * t239;
-    let t241 = p[48] - p[46];
-    let t242 = x[9] - p[46];
-    let t243 = p[49] - p[47];
-    let t244 = x[10] - p[47];
-    let t245 = t241 * t241 + t243 * t243;
-    let t246 = if 1e-12 > t245 { 1e-12 } else { t245 };
-    let t247 = (t241 * t242 + t243 * t244) / t246;
-    let t249 = if 0.0 <= t247 { if t247 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t252 = if t249 != 0.0 {
-        let t250 = p[51] * p[51];
-        if 0.0 < t250 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t253 = if p[50] != 0.0 { p[128] } else { 0.0 };
-    let t254 = if t252 != 0.0 { 0.0 } else { t253 };
-    let t255 = if 0.0 > t247 { 0.0 } else { t247 };
-    let t256: f64 = if 1.0 < t255 { 1.0 } else { 0.0 };
-    let t257: f64 = if t247 < 0.0 { 1.0 } else { 0.0 };
-    let t258 = 1.0 / t246;
-    let t261 = if t256 != 0.0 {
-        0.0
-    } else {
-        if t257 != 0.0 { 0.0 } else { t241 * t258 }
-    };
-    let t262 = t254 * (1.0 - t241 * t261);
-    let t263 = t262 + t262;
-    let t264 = t202 + t225 + (t205 * -t234 + t203 * t240) + t263;
-    let t265 = t246.sqrt();
-    let t266 = 1.0 / t265;
-    let t267 = if t252 != 0.0 { t253 } else { 0.0 };
-    let t268 = p[51] * (t241 * t244 - t243 * t242) / t265;
-    let t269: f64 = if 0.0 < t268 { 1.0 } else { 0.0 };
-    let t270: f64 = if t268 < 0.0 { 1.0 } else { 0.0 };
-    let t271 = t269 - t270;
-    let t272 = t266 * (p[51] * (p[47] - p[49]));
-    let t273 = p[51] * (t266 * (t267 * (t271 * t272) + t271 * (t267 * t272)));
-    let t274 = t254 * -(t243 * t261);
-    let t275 = t274 + t274;
-    let t278 = if t257 != 0.0 {
-        0.0
-    } else {
-        if t256 != 0.0 { 0.0 } else { t243 * -t275 + t241 * -t263 }
-    };
-    let t279 = t258 * t278;
-    let t280 = p[42] - p[40];
-    let t281 = x[9] - p[40];
-    let t282 = p[43] - p[41];
-    let t283 = x[10] - p[41];
-    let t284 = t280 * t280 + t282 * t282;
-    let t285 = if 1e-12 > t284 { 1e-12 } else { t284 };
-    let t286 = (t280 * t281 + t282 * t283) / t285;
-    let t288 = if 0.0 <= t286 { if t286 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t291 = if t288 != 0.0 {
-        let t289 = p[45] * p[45];
-        if 0.0 < t289 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t292 = if p[44] != 0.0 { p[127] } else { 0.0 };
-    let t293 = if t291 != 0.0 { 0.0 } else { t292 };
-    let t294 = if 0.0 > t286 { 0.0 } else { t286 };
-    let t295: f64 = if 1.0 < t294 { 1.0 } else { 0.0 };
-    let t296: f64 = if t286 < 0.0 { 1.0 } else { 0.0 };
-    let t297 = 1.0 / t285;
-    let t300 = if t295 != 0.0 {
-        0.0
-    } else {
-        if t296 != 0.0 { 0.0 } else { t280 * t297 }
-    };
-    let t301 = t293 * (1.0 - t280 * t300);
-    let t302 = t301 + t301;
-    let t303 = t285.sqrt();
-    let t304 = 1.0 / t303;
-    let t305 = if t291 != 0.0 { t292 } else { 0.0 };
-    let t306 = p[45] * (t280 * t283 - t282 * t281) / t303;
-    let t307: f64 = if 0.0 < t306 { 1.0 } else { 0.0 };
-    let t308: f64 = if t306 < 0.0 { 1.0 } else { 0.0 };
-    let t309 = t307 - t308;
-    let t310 = t304 * (p[45] * (p[41] - p[43]));
-    let t311 = p[45] * (t304 * (t305 * (t309 * t310) + t309 * (t305 * t310)));
-    let t312 = t293 * -(t282 * t300);
-    let t313 = t312 + t312;
-    let t316 = if t296 != 0.0 {
-        0.0
-    } else {
-        if t295 != 0.0 { 0.0 } else { t282 * -t313 + t280 * -t302 }
-    };
-    let t317 = t297 * t316;
-    let t318 = t264 + (t243 * -t273 + t241 * t279) + t302 + (t282 * -t311 + t280 * t317);
-    let t319 = if p[39] != 0.0 { p[126] } else { 0.0 };
-    let t320 = t319 + t319;
-    let t321 = if p[33] != 0.0 { p[125] } else { 0.0 };
-    let t322 = t321 + t321;
-    let t323 = if p[27] != 0.0 { p[124] } else { 0.0 };
-    let t324 = t323 + t323;
-    let t325 = if p[21] != 0.0 { p[123] } else { 0.0 };
-    let t326 = t325 + t325;
-    let t327 = if p[15] != 0.0 { p[122] } else { 0.0 };
-    let t328 = t327 + t327;
-    out[13] = t328;
-    out[14] = t328;
-    let t329 = p[112] * p[114];
-    let t330 = t329 + t329;
-    out[5] = t318 + t320 + t322 + t324 + t326 + t328 + t330;
-    let t331 = t43 + (t10 * t41 + t12 * t47) + t81 + (t48 * t79 + t50 * t85);
-    let t332 = t331 + t120 + (t87 * t118 + t89 * t124) + t159
-        + (t125 * t157 + t127 * t163);
-    let t333 = t332 + t197 + (t164 * t195 + t166 * t201) + t236
-        + (t203 * t234 + t205 * t240);
-    out[6] = t333 + t275 + (t241 * t273 + t243 * t279) + t313
-        + (t280 * t311 + t282 * t317);
-    let t334 = -t328;
-    out[7] = t334;
-    out[9] = t334;
-    let t337 = if t25 != 0.0 { 0.0 } else { if t26 != 0.0 { 0.0 } else { t12 * t27 } };
-    let t338 = t23 * (1.0 - t12 * t337);
-    let t339 = t338 + t338;
-    let t340 = t34 * (t10 * p[87]);
-    let t341 = p[87] * (t34 * (t35 * (t39 * t340) + t39 * (t35 * t340)));
-    let t345 = if t26 != 0.0 {
-        0.0
-    } else {
-        if t25 != 0.0 {
+        let t107 = if t101 != 0.0 {
             0.0
         } else {
-            let t342 = t23 * -(t10 * t337);
-            t12 * -t339 + t10 * -(t342 + t342)
-        }
+            let t104 = t89 * t93;
+            if t99 != 0.0 { t104 } else { -t104 }
+        };
+        let t108 = t103 * (t102 * t107);
+        t102 * (t108 + t108)
     };
-    let t348 = if t63 != 0.0 { 0.0 } else { if t64 != 0.0 { 0.0 } else { t50 * t65 } };
-    let t349 = t61 * (1.0 - t50 * t348);
-    let t350 = t349 + t349;
-    let t351 = t72 * (t48 * p[81]);
-    let t352 = p[81] * (t72 * (t73 * (t77 * t351) + t77 * (t73 * t351)));
-    let t356 = if t64 != 0.0 {
+    let t111 = if t99 != 0.0 { t110 } else { 0.0 };
+    let t112 = if t99 != 0.0 { 0.0 } else { t110 };
+    let t113 = t93 * (t111 - t112);
+    let t114 = 1.0 / t102;
+    let t115 = p[75] * p[75];
+    let t116: f64 = if 0.0 < t115 { 1.0 } else { 0.0 };
+    let t117 = if t116 != 0.0 { 0.0 } else { t103 };
+    let t118 = t114 * (p[71] - p[73]);
+    let t119 = t117 * t118;
+    let t120 = if t116 != 0.0 { t103 } else { 0.0 };
+    let t121 = p[75] * ((t89 * t95 - t90 * t94) / t102);
+    let t122: f64 = if 0.0 < t121 { 1.0 } else { 0.0 };
+    let t123: f64 = if t121 < 0.0 { 1.0 } else { 0.0 };
+    let t124 = t122 - t123;
+    let t125 = p[75] * t118;
+    let t126 = t119 + t119 + p[75] * (t120 * (t124 * t125) + t124 * (t120 * t125));
+    let t127 = t114 * t126;
+    let t128 = p[66] - p[64];
+    let t129 = p[67] - p[65];
+    let t130 = t128 * t128 + t129 * t129;
+    let t131 = if 1e-12 > t130 { 1e-12 } else { t130 };
+    let t132 = 1.0 / t131;
+    let t133 = x[9] - p[64];
+    let t134 = x[10] - p[65];
+    let t135 = (t128 * t133 + t129 * t134) / t131;
+    let t136 = -t135;
+    let t137 = t135 - 1.0;
+    let t138: f64 = if t136 < t137 { 1.0 } else { 0.0 };
+    let t139 = if t137 > t136 { t137 } else { t136 };
+    let t140: f64 = if t139 < 0.0 { 1.0 } else { 0.0 };
+    let t141 = t131.sqrt();
+    let t142 = if p[68] != 0.0 { p[131] } else { 0.0 };
+    let t149 = if t140 != 0.0 {
         0.0
     } else {
-        if t63 != 0.0 {
+        let t146 = if t140 != 0.0 {
             0.0
         } else {
-            let t353 = t61 * -(t48 * t348);
-            t50 * -t350 + t48 * -(t353 + t353)
-        }
+            let t143 = t128 * t132;
+            if t138 != 0.0 { t143 } else { -t143 }
+        };
+        let t147 = t142 * (t141 * t146);
+        t141 * (t147 + t147)
     };
-    let t357 = t339 + (t10 * t341 + t12 * (t27 * t345)) + t350
-        + (t48 * t352 + t50 * (t65 * t356));
-    let t360 = if t102 != 0.0 {
+    let t150 = if t138 != 0.0 { t149 } else { 0.0 };
+    let t151 = if t138 != 0.0 { 0.0 } else { t149 };
+    let t152 = t132 * (t150 - t151);
+    let t153 = 1.0 / t141;
+    let t154 = p[69] * p[69];
+    let t155: f64 = if 0.0 < t154 { 1.0 } else { 0.0 };
+    let t156 = if t155 != 0.0 { 0.0 } else { t142 };
+    let t157 = t153 * (p[65] - p[67]);
+    let t158 = t156 * t157;
+    let t159 = if t155 != 0.0 { t142 } else { 0.0 };
+    let t160 = p[69] * ((t128 * t134 - t129 * t133) / t141);
+    let t161: f64 = if 0.0 < t160 { 1.0 } else { 0.0 };
+    let t162: f64 = if t160 < 0.0 { 1.0 } else { 0.0 };
+    let t163 = t161 - t162;
+    let t164 = p[69] * t157;
+    let t165 = t158 + t158 + p[69] * (t159 * (t163 * t164) + t163 * (t159 * t164));
+    let t166 = t153 * t165;
+    let t167 = t88 + (t89 * t113 + t90 * -t127) + (t128 * t152 + t129 * -t166);
+    let t168 = p[60] - p[58];
+    let t169 = p[61] - p[59];
+    let t170 = t168 * t168 + t169 * t169;
+    let t171 = if 1e-12 > t170 { 1e-12 } else { t170 };
+    let t172 = 1.0 / t171;
+    let t173 = x[9] - p[58];
+    let t174 = x[10] - p[59];
+    let t175 = (t168 * t173 + t169 * t174) / t171;
+    let t176 = -t175;
+    let t177 = t175 - 1.0;
+    let t178: f64 = if t176 < t177 { 1.0 } else { 0.0 };
+    let t179 = if t177 > t176 { t177 } else { t176 };
+    let t180: f64 = if t179 < 0.0 { 1.0 } else { 0.0 };
+    let t181 = t171.sqrt();
+    let t182 = if p[62] != 0.0 { p[130] } else { 0.0 };
+    let t189 = if t180 != 0.0 {
         0.0
     } else {
-        if t103 != 0.0 { 0.0 } else { t89 * t104 }
-    };
-    let t361 = t100 * (1.0 - t89 * t360);
-    let t362 = t361 + t361;
-    let t363 = t111 * (t87 * p[75]);
-    let t364 = p[75] * (t111 * (t112 * (t116 * t363) + t116 * (t112 * t363)));
-    let t368 = if t103 != 0.0 {
-        0.0
-    } else {
-        if t102 != 0.0 {
+        let t186 = if t180 != 0.0 {
             0.0
         } else {
-            let t365 = t100 * -(t87 * t360);
-            t89 * -t362 + t87 * -(t365 + t365)
-        }
+            let t183 = t168 * t172;
+            if t178 != 0.0 { t183 } else { -t183 }
+        };
+        let t187 = t182 * (t181 * t186);
+        t181 * (t187 + t187)
     };
-    let t371 = if t140 != 0.0 {
+    let t190 = if t178 != 0.0 { t189 } else { 0.0 };
+    let t191 = if t178 != 0.0 { 0.0 } else { t189 };
+    let t192 = t172 * (t190 - t191);
+    let t193 = 1.0 / t181;
+    let t194 = p[63] * p[63];
+    let t195: f64 = if 0.0 < t194 { 1.0 } else { 0.0 };
+    let t196 = if t195 != 0.0 { 0.0 } else { t182 };
+    let t197 = t193 * (p[59] - p[61]);
+    let t198 = t196 * t197;
+    let t199 = if t195 != 0.0 { t182 } else { 0.0 };
+    let t200 = p[63] * ((t168 * t174 - t169 * t173) / t181);
+    let t201: f64 = if 0.0 < t200 { 1.0 } else { 0.0 };
+    let t202: f64 = if t200 < 0.0 { 1.0 } else { 0.0 };
+    let t203 = t201 - t202;
+    let t204 = p[63] * t197;
+    let t205 = t198 + t198 + p[63] * (t199 * (t203 * t204) + t203 * (t199 * t204));
+    let t206 = t193 * t205;
+    let t207 = p[54] - p[52];
+    let t208 = p[55] - p[53];
+    let t209 = t207 * t207 + t208 * t208;
+    let t210 = if 1e-12 > t209 { 1e-12 } else { t209 };
+    let t211 = 1.0 / t210;
+    let t212 = x[9] - p[52];
+    let t213 = x[10] - p[53];
+    let t214 = (t207 * t212 + t208 * t213) / t210;
+    let t215 = -t214;
+    let t216 = t214 - 1.0;
+    let t217: f64 = if t215 < t216 { 1.0 } else { 0.0 };
+    let t218 = if t216 > t215 { t216 } else { t215 };
+    let t219: f64 = if t218 < 0.0 { 1.0 } else { 0.0 };
+    let t220 = t210.sqrt();
+    let t221 = if p[56] != 0.0 { p[129] } else { 0.0 };
+    let t228 = if t219 != 0.0 {
         0.0
     } else {
-        if t141 != 0.0 { 0.0 } else { t127 * t142 }
-    };
-    let t372 = t138 * (1.0 - t127 * t371);
-    let t373 = t372 + t372;
-    let t374 = t357 + t362 + (t87 * t364 + t89 * (t104 * t368)) + t373;
-    let t375 = t150 * (t125 * p[69]);
-    let t376 = p[69] * (t150 * (t151 * (t155 * t375) + t155 * (t151 * t375)));
-    let t380 = if t141 != 0.0 {
-        0.0
-    } else {
-        if t140 != 0.0 {
+        let t225 = if t219 != 0.0 {
             0.0
         } else {
-            let t377 = t138 * -(t125 * t371);
-            t127 * -t373 + t125 * -(t377 + t377)
-        }
+            let t222 = t207 * t211;
+            if t217 != 0.0 { t222 } else { -t222 }
+        };
+        let t226 = t221 * (t220 * t225);
+        t220 * (t226 + t226)
     };
-    let t383 = if t179 != 0.0 {
+    let t229 = if t217 != 0.0 { t228 } else { 0.0 };
+    let t230 = if t217 != 0.0 { 0.0 } else { t228 };
+    let t231 = t211 * (t229 - t230);
+    let t232 = 1.0 / t220;
+    let t233 = p[57] * p[57];
+    let t234: f64 = if 0.0 < t233 { 1.0 } else { 0.0 };
+    let t235 = if t234 != 0.0 { 0.0 } else { t221 };
+    let t236 = t232 * (p[53] - p[55]);
+    let t237 = t235 * t236;
+    let t238 = if t234 != 0.0 { t221 } else { 0.0 };
+    let t239 = p[57] * ((t207 * t213 - t208 * t212) / t220);
+    let t240: f64 = if 0.0 < t239 { 1.0 } else { 0.0 };
+    let t241: f64 = if t239 < 0.0 { 1.0 } else { 0.0 };
+    let t242 = t240 - t241;
+    let t243 = p[57] * t236;
+    let t244 = t237 + t237 + p[57] * (t238 * (t242 * t243) + t242 * (t238 * t243));
+    let t245 = t232 * t244;
+    let t246 = t167 + (t168 * t192 + t169 * -t206) + (t207 * t231 + t208 * -t245);
+    let t247 = p[48] - p[46];
+    let t248 = p[49] - p[47];
+    let t249 = t247 * t247 + t248 * t248;
+    let t250 = if 1e-12 > t249 { 1e-12 } else { t249 };
+    let t251 = 1.0 / t250;
+    let t252 = x[9] - p[46];
+    let t253 = x[10] - p[47];
+    let t254 = (t247 * t252 + t248 * t253) / t250;
+    let t255 = -t254;
+    let t256 = t254 - 1.0;
+    let t257: f64 = if t255 < t256 { 1.0 } else { 0.0 };
+    let t258 = if t256 > t255 { t256 } else { t255 };
+    let t259: f64 = if t258 < 0.0 { 1.0 } else { 0.0 };
+    let t260 = t250.sqrt();
+    let t261 = if p[50] != 0.0 { p[128] } else { 0.0 };
+    let t268 = if t259 != 0.0 {
         0.0
     } else {
-        if t180 != 0.0 { 0.0 } else { t166 * t181 }
-    };
-    let t384 = t177 * (1.0 - t166 * t383);
-    let t385 = t384 + t384;
-    let t386 = t188 * (t164 * p[63]);
-    let t387 = p[63] * (t188 * (t189 * (t193 * t386) + t193 * (t189 * t386)));
-    let t391 = if t180 != 0.0 {
-        0.0
-    } else {
-        if t179 != 0.0 {
+        let t265 = if t259 != 0.0 {
             0.0
         } else {
-            let t388 = t177 * -(t164 * t383);
-            t166 * -t385 + t164 * -(t388 + t388)
-        }
+            let t262 = t247 * t251;
+            if t257 != 0.0 { t262 } else { -t262 }
+        };
+        let t266 = t261 * (t260 * t265);
+        t260 * (t266 + t266)
     };
-    let t392 = t374 + (t125 * t376 + t127 * (t142 * t380)) + t385
-        + (t164 * t387 + t166 * (t181 * t391));
-    let t395 = if t218 != 0.0 {
+    let t269 = if t257 != 0.0 { t268 } else { 0.0 };
+    let t270 = if t257 != 0.0 { 0.0 } else { t268 };
+    let t271 = t251 * (t269 - t270);
+    let t272 = 1.0 / t260;
+    let t273 = p[51] * p[51];
+    let t274: f64 = if 0.0 < t273 { 1.0 } else { 0.0 };
+    let t275 = if t274 != 0.0 { 0.0 } else { t261 };
+    let t276 = t272 * (p[47] - p[49]);
+    let t277 = t275 * t276;
+    let t278 = if t274 != 0.0 { t261 } else { 0.0 };
+    let t279 = p[51] * ((t247 * t253 - t248 * t252) / t260);
+    let t280: f64 = if 0.0 < t279 { 1.0 } else { 0.0 };
+    let t281: f64 = if t279 < 0.0 { 1.0 } else { 0.0 };
+    let t282 = t280 - t281;
+    let t283 = p[51] * t276;
+    let t284 = t277 + t277 + p[51] * (t278 * (t282 * t283) + t282 * (t278 * t283));
+    let t285 = t272 * t284;
+    let t286 = p[42] - p[40];
+    let t287 = p[43] - p[41];
+    let t288 = t286 * t286 + t287 * t287;
+    let t289 = if 1e-12 > t288 { 1e-12 } else { t288 };
+    let t290 = 1.0 / t289;
+    let t291 = x[9] - p[40];
+    let t292 = x[10] - p[41];
+    let t293 = (t286 * t291 + t287 * t292) / t289;
+    let t294 = -t293;
+    let t295 = t293 - 1.0;
+    let t296: f64 = if t294 < t295 { 1.0 } else { 0.0 };
+    let t297 = if t295 > t294 { t295 } else { t294 };
+    let t298: f64 = if t297 < 0.0 { 1.0 } else { 0.0 };
+    let t299 = t289.sqrt();
+    let t300 = if p[44] != 0.0 { p[127] } else { 0.0 };
+    let t307 = if t298 != 0.0 {
         0.0
     } else {
-        if t219 != 0.0 { 0.0 } else { t205 * t220 }
-    };
-    let t396 = t216 * (1.0 - t205 * t395);
-    let t397 = t396 + t396;
-    let t398 = t227 * (t203 * p[57]);
-    let t399 = p[57] * (t227 * (t228 * (t232 * t398) + t232 * (t228 * t398)));
-    let t403 = if t219 != 0.0 {
-        0.0
-    } else {
-        if t218 != 0.0 {
+        let t304 = if t298 != 0.0 {
             0.0
         } else {
-            let t400 = t216 * -(t203 * t395);
-            t205 * -t397 + t203 * -(t400 + t400)
-        }
+            let t301 = t286 * t290;
+            if t296 != 0.0 { t301 } else { -t301 }
+        };
+        let t305 = t300 * (t299 * t304);
+        t299 * (t305 + t305)
     };
-    let t406 = if t256 != 0.0 {
+    let t308 = if t296 != 0.0 { t307 } else { 0.0 };
+    let t309 = if t296 != 0.0 { 0.0 } else { t307 };
+    let t310 = t290 * (t308 - t309);
+    let t311 = 1.0 / t299;
+    let t312 = p[45] * p[45];
+    let t313: f64 = if 0.0 < t312 { 1.0 } else { 0.0 };
+    let t314 = if t313 != 0.0 { 0.0 } else { t300 };
+    let t315 = t311 * (p[41] - p[43]);
+    let t316 = t314 * t315;
+    let t317 = if t313 != 0.0 { t300 } else { 0.0 };
+    let t318 = p[45] * ((t286 * t292 - t287 * t291) / t299);
+    let t319: f64 = if 0.0 < t318 { 1.0 } else { 0.0 };
+    let t320: f64 = if t318 < 0.0 { 1.0 } else { 0.0 };
+    let t321 = t319 - t320;
+    let t322 = p[45] * t315;
+    let t323 = t316 + t316 + p[45] * (t317 * (t321 * t322) + t321 * (t317 * t322));
+    let t324 = t311 * t323;
+    let t325 = t246 + (t247 * t271 + t248 * -t285) + (t286 * t310 + t287 * -t324);
+    let t326 = if p[39] != 0.0 { p[126] } else { 0.0 };
+    let t327 = t326 + t326;
+    let t328 = if p[33] != 0.0 { p[125] } else { 0.0 };
+    let t329 = t328 + t328;
+    let t330 = if p[27] != 0.0 { p[124] } else { 0.0 };
+    let t331 = t330 + t330;
+    let t332 = if p[21] != 0.0 { p[123] } else { 0.0 };
+    let t333 = t332 + t332;
+    let t334 = if p[15] != 0.0 { p[122] } else { 0.0 };
+    let t335 = t334 + t334;
+    out[13] = t335;
+    out[14] = t335;
+    let t336 = p[112] * p[114];
+    let t337 = t336 + t336;
+    out[5] = t325 + t327 + t329 + t331 + t333 + t335 + t337;
+    let t338 = t11 * t34 + t10 * t48 + (t50 * t73 + t49 * t87);
+    let t339 = t338 + (t90 * t113 + t89 * t127) + (t129 * t152 + t128 * t166);
+    let t340 = t339 + (t169 * t192 + t168 * t206) + (t208 * t231 + t207 * t245);
+    out[6] = t340 + (t248 * t271 + t247 * t285) + (t287 * t310 + t286 * t324);
+    let t341 = -t335;
+    out[7] = t341;
+    out[9] = t341;
+    let t348 = if t22 != 0.0 {
         0.0
     } else {
-        if t257 != 0.0 { 0.0 } else { t243 * t258 }
-    };
-    let t407 = t254 * (1.0 - t243 * t406);
-    let t408 = t407 + t407;
-    let t409 = t392 + t397 + (t203 * t399 + t205 * (t220 * t403)) + t408;
-    let t410 = t266 * (t241 * p[51]);
-    let t411 = p[51] * (t266 * (t267 * (t271 * t410) + t271 * (t267 * t410)));
-    let t415 = if t257 != 0.0 {
-        0.0
-    } else {
-        if t256 != 0.0 {
+        let t345 = if t22 != 0.0 {
             0.0
         } else {
-            let t412 = t254 * -(t241 * t406);
-            t243 * -t408 + t241 * -(t412 + t412)
-        }
+            let t342 = t11 * t14;
+            if t20 != 0.0 { t342 } else { -t342 }
+        };
+        let t346 = t24 * (t23 * t345);
+        t23 * (t346 + t346)
     };
-    let t418 = if t295 != 0.0 {
+    let t349 = if t20 != 0.0 { t348 } else { 0.0 };
+    let t350 = if t20 != 0.0 { 0.0 } else { t348 };
+    let t351 = t10 * t35;
+    let t352 = t38 * t351;
+    let t353 = p[87] * t351;
+    let t354 = t352 + t352 + p[87] * (t41 * (t45 * t353) + t45 * (t41 * t353));
+    let t361 = if t61 != 0.0 {
         0.0
     } else {
-        if t296 != 0.0 { 0.0 } else { t282 * t297 }
-    };
-    let t419 = t293 * (1.0 - t282 * t418);
-    let t420 = t419 + t419;
-    let t421 = t304 * (t280 * p[45]);
-    let t422 = p[45] * (t304 * (t305 * (t309 * t421) + t309 * (t305 * t421)));
-    let t426 = if t296 != 0.0 {
-        0.0
-    } else {
-        if t295 != 0.0 {
+        let t358 = if t61 != 0.0 {
             0.0
         } else {
-            let t423 = t293 * -(t280 * t418);
-            t282 * -t420 + t280 * -(t423 + t423)
-        }
+            let t355 = t50 * t53;
+            if t59 != 0.0 { t355 } else { -t355 }
+        };
+        let t359 = t63 * (t62 * t358);
+        t62 * (t359 + t359)
     };
-    let t427 = t409 + (t241 * t411 + t243 * (t258 * t415)) + t420
-        + (t280 * t422 + t282 * (t297 * t426));
-    out[8] = t427 + t320 + t322 + t324 + t326 + t328 + t330;
-    let t428 = p[105] * p[114];
-    out[10] = t428 + t428;
-    let t429 = p[104] * p[114];
-    out[11] = t429 + t429;
-    let t430 = p[106] * p[114];
-    out[12] = t430 + t430;
-    let t431 = p[108] * p[114];
-    let t432 = t431 + t431;
-    out[15] = t432;
-    out[16] = t432;
-    out[17] = t432;
-    out[18] = t432;
-    out[19] = t432;
-    out[20] = t432;
-    out[21] = t432;
-    out[22] = t432;
-    out[23] = t432;
-    out[24] = t432;
-    out[25] = t432;
-    out[26] = t432;
-    out[27] = t432;
+    let t362 = if t59 != 0.0 { t361 } else { 0.0 };
+    let t363 = if t59 != 0.0 { 0.0 } else { t361 };
+    let t364 = t49 * t74;
+    let t365 = t77 * t364;
+    let t366 = p[81] * t364;
+    let t367 = t365 + t365 + p[81] * (t80 * (t84 * t366) + t84 * (t80 * t366));
+    let t368 = t11 * (t14 * (t349 - t350)) + t10 * (t35 * t354)
+        + (t50 * (t53 * (t362 - t363)) + t49 * (t74 * t367));
+    let t375 = if t101 != 0.0 {
+        0.0
+    } else {
+        let t372 = if t101 != 0.0 {
+            0.0
+        } else {
+            let t369 = t90 * t93;
+            if t99 != 0.0 { t369 } else { -t369 }
+        };
+        let t373 = t103 * (t102 * t372);
+        t102 * (t373 + t373)
+    };
+    let t376 = if t99 != 0.0 { t375 } else { 0.0 };
+    let t377 = if t99 != 0.0 { 0.0 } else { t375 };
+    let t378 = t89 * t114;
+    let t379 = t117 * t378;
+    let t380 = p[75] * t378;
+    let t381 = t379 + t379 + p[75] * (t120 * (t124 * t380) + t124 * (t120 * t380));
+    let t382 = t368 + (t90 * (t93 * (t376 - t377)) + t89 * (t114 * t381));
+    let t389 = if t140 != 0.0 {
+        0.0
+    } else {
+        let t386 = if t140 != 0.0 {
+            0.0
+        } else {
+            let t383 = t129 * t132;
+            if t138 != 0.0 { t383 } else { -t383 }
+        };
+        let t387 = t142 * (t141 * t386);
+        t141 * (t387 + t387)
+    };
+    let t390 = if t138 != 0.0 { t389 } else { 0.0 };
+    let t391 = if t138 != 0.0 { 0.0 } else { t389 };
+    let t392 = t128 * t153;
+    let t393 = t156 * t392;
+    let t394 = p[69] * t392;
+    let t395 = t393 + t393 + p[69] * (t159 * (t163 * t394) + t163 * (t159 * t394));
+    let t396 = t382 + (t129 * (t132 * (t390 - t391)) + t128 * (t153 * t395));
+    let t403 = if t180 != 0.0 {
+        0.0
+    } else {
+        let t400 = if t180 != 0.0 {
+            0.0
+        } else {
+            let t397 = t169 * t172;
+            if t178 != 0.0 { t397 } else { -t397 }
+        };
+        let t401 = t182 * (t181 * t400);
+        t181 * (t401 + t401)
+    };
+    let t404 = if t178 != 0.0 { t403 } else { 0.0 };
+    let t405 = if t178 != 0.0 { 0.0 } else { t403 };
+    let t406 = t168 * t193;
+    let t407 = t196 * t406;
+    let t408 = p[63] * t406;
+    let t409 = t407 + t407 + p[63] * (t199 * (t203 * t408) + t203 * (t199 * t408));
+    let t410 = t396 + (t169 * (t172 * (t404 - t405)) + t168 * (t193 * t409));
+    let t417 = if t219 != 0.0 {
+        0.0
+    } else {
+        let t414 = if t219 != 0.0 {
+            0.0
+        } else {
+            let t411 = t208 * t211;
+            if t217 != 0.0 { t411 } else { -t411 }
+        };
+        let t415 = t221 * (t220 * t414);
+        t220 * (t415 + t415)
+    };
+    let t418 = if t217 != 0.0 { t417 } else { 0.0 };
+    let t419 = if t217 != 0.0 { 0.0 } else { t417 };
+    let t420 = t207 * t232;
+    let t421 = t235 * t420;
+    let t422 = p[57] * t420;
+    let t423 = t421 + t421 + p[57] * (t238 * (t242 * t422) + t242 * (t238 * t422));
+    let t424 = t410 + (t208 * (t211 * (t418 - t419)) + t207 * (t232 * t423));
+    let t431 = if t259 != 0.0 {
+        0.0
+    } else {
+        let t428 = if t259 != 0.0 {
+            0.0
+        } else {
+            let t425 = t248 * t251;
+            if t257 != 0.0 { t425 } else { -t425 }
+        };
+        let t429 = t261 * (t260 * t428);
+        t260 * (t429 + t429)
+    };
+    let t432 = if t257 != 0.0 { t431 } else { 0.0 };
+    let t433 = if t257 != 0.0 { 0.0 } else { t431 };
+    let t434 = t247 * t272;
+    let t435 = t275 * t434;
+    let t436 = p[51] * t434;
+    let t437 = t435 + t435 + p[51] * (t278 * (t282 * t436) + t282 * (t278 * t436));
+    let t438 = t424 + (t248 * (t251 * (t432 - t433)) + t247 * (t272 * t437));
+    let t445 = if t298 != 0.0 {
+        0.0
+    } else {
+        let t442 = if t298 != 0.0 {
+            0.0
+        } else {
+            let t439 = t287 * t290;
+            if t296 != 0.0 { t439 } else { -t439 }
+        };
+        let t443 = t300 * (t299 * t442);
+        t299 * (t443 + t443)
+    };
+    let t446 = if t296 != 0.0 { t445 } else { 0.0 };
+    let t447 = if t296 != 0.0 { 0.0 } else { t445 };
+    let t448 = t286 * t311;
+    let t449 = t314 * t448;
+    let t450 = p[45] * t448;
+    let t451 = t449 + t449 + p[45] * (t317 * (t321 * t450) + t321 * (t317 * t450));
+    let t452 = t438 + (t287 * (t290 * (t446 - t447)) + t286 * (t311 * t451));
+    out[8] = t452 + t327 + t329 + t331 + t333 + t335 + t337;
+    let t453 = p[105] * p[114];
+    out[10] = t453 + t453;
+    let t454 = p[104] * p[114];
+    out[11] = t454 + t454;
+    let t455 = p[106] * p[114];
+    out[12] = t455 + t455;
+    let t456 = p[108] * p[114];
+    let t457 = t456 + t456;
+    out[15] = t457;
+    out[16] = t457;
+    out[17] = t457;
+    out[18] = t457;
+    out[19] = t457;
+    out[20] = t457;
+    out[21] = t457;
+    out[22] = t457;
+    out[23] = t457;
+    out[24] = t457;
+    out[25] = t457;
+    out[26] = t457;
+    out[27] = t457;
 }
 pub static STAGE_GRAD_COLS: [u32; 18usize] = [
     9, 10, 13, 14, 15, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30,

@@ -145,7 +145,7 @@ pub static INIT_ROW_NAMES: [&str; 15usize] = [
     "initial human 1 state 2",
     "initial human 1 state 3",
 ];
-/// `stage_eval`: `x: [f64; 34]`, `p: [f64; 123]` -> `out: [f64; 22]` (642 DAG nodes).
+/// `stage_eval`: `x: [f64; 34]`, `p: [f64; 123]` -> `out: [f64; 22]` (586 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -237,248 +237,224 @@ pub fn stage_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
         1.0
     };
     out[13] = x[25] + t43;
-    let t64 = p[97] + p[112];
-    let t65 = t64 * t64;
-    let t67 = if p[53] != 0.0 {
-        let t44 = p[51] - p[49];
-        let t45 = x[9] - p[49];
-        let t46 = p[52] - p[50];
-        let t47 = x[10] - p[50];
-        let t48 = t44 * t44 + t46 * t46;
-        let t49 = if 1e-12 > t48 { 1e-12 } else { t48 };
-        let t50 = (t44 * t45 + t46 * t47) / t49;
-        let t52 = if 0.0 <= t50 { if t50 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-        let t55 = if t52 != 0.0 {
-            let t53 = p[54] * p[54];
-            if 0.0 < t53 { 1.0 } else { 0.0 }
+    let t63 = p[97] + p[112];
+    let t64 = t63 * t63;
+    let t66 = if p[53] != 0.0 {
+        let t44 = p[54] * p[54];
+        let t45 = p[51] - p[49];
+        let t46 = x[10] - p[50];
+        let t47 = p[52] - p[50];
+        let t48 = x[9] - p[49];
+        let t49 = t45 * t45 + t47 * t47;
+        let t50 = if 1e-12 > t49 { 1e-12 } else { t49 };
+        let t51 = t50.sqrt();
+        let t52 = (t45 * t46 - t47 * t48) / t51;
+        let t56 = if 0.0 < t44 {
+            let t53 = p[54] * t52;
+            t53 * t53.abs()
         } else {
-            0.0
+            t52 * t52
         };
-        let t63 = if t55 != 0.0 {
-            let t56 = p[54] * (t44 * t47 - t46 * t45) / t49.sqrt();
-            t56 * t56.abs()
-        } else {
-            let t58 = if 0.0 > t50 { 0.0 } else { t50 };
-            let t59 = if 1.0 < t58 { 1.0 } else { t58 };
-            let t60 = x[9] - (p[49] + t44 * t59);
-            let t61 = x[10] - (p[50] + t46 * t59);
-            t60 * t60 + t61 * t61
-        };
-        t63 - t65
+        let t57 = (t45 * t48 + t47 * t46) / t50;
+        let t58 = -t57;
+        let t59 = t57 - 1.0;
+        let t60 = if t59 > t58 { t59 } else { t58 };
+        let t61 = if 0.0 > t60 { 0.0 } else { t60 };
+        let t62 = t51 * t61;
+        t56 + t62 * t62 - t64
     } else {
         1.0
     };
-    out[14] = x[26] + t67;
-    let t89 = if p[59] != 0.0 {
+    out[14] = x[26] + t66;
+    let t87 = if p[59] != 0.0 {
+        let t67 = p[60] * p[60];
         let t68 = p[57] - p[55];
-        let t69 = x[9] - p[55];
+        let t69 = x[10] - p[56];
         let t70 = p[58] - p[56];
-        let t71 = x[10] - p[56];
+        let t71 = x[9] - p[55];
         let t72 = t68 * t68 + t70 * t70;
         let t73 = if 1e-12 > t72 { 1e-12 } else { t72 };
-        let t74 = (t68 * t69 + t70 * t71) / t73;
-        let t76 = if 0.0 <= t74 { if t74 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-        let t79 = if t76 != 0.0 {
-            let t77 = p[60] * p[60];
-            if 0.0 < t77 { 1.0 } else { 0.0 }
+        let t74 = t73.sqrt();
+        let t75 = (t68 * t69 - t70 * t71) / t74;
+        let t79 = if 0.0 < t67 {
+            let t76 = p[60] * t75;
+            t76 * t76.abs()
         } else {
-            0.0
+            t75 * t75
         };
-        let t87 = if t79 != 0.0 {
-            let t80 = p[60] * (t68 * t71 - t70 * t69) / t73.sqrt();
-            t80 * t80.abs()
-        } else {
-            let t82 = if 0.0 > t74 { 0.0 } else { t74 };
-            let t83 = if 1.0 < t82 { 1.0 } else { t82 };
-            let t84 = x[9] - (p[55] + t68 * t83);
-            let t85 = x[10] - (p[56] + t70 * t83);
-            t84 * t84 + t85 * t85
-        };
-        t87 - t65
+        let t80 = (t68 * t71 + t70 * t69) / t73;
+        let t81 = -t80;
+        let t82 = t80 - 1.0;
+        let t83 = if t82 > t81 { t82 } else { t81 };
+        let t84 = if 0.0 > t83 { 0.0 } else { t83 };
+        let t85 = t74 * t84;
+        t79 + t85 * t85 - t64
     } else {
         1.0
     };
-    out[15] = x[27] + t89;
-    let t111 = if p[65] != 0.0 {
-        let t90 = p[63] - p[61];
-        let t91 = x[9] - p[61];
-        let t92 = p[64] - p[62];
-        let t93 = x[10] - p[62];
-        let t94 = t90 * t90 + t92 * t92;
-        let t95 = if 1e-12 > t94 { 1e-12 } else { t94 };
-        let t96 = (t90 * t91 + t92 * t93) / t95;
-        let t98 = if 0.0 <= t96 { if t96 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-        let t101 = if t98 != 0.0 {
-            let t99 = p[66] * p[66];
-            if 0.0 < t99 { 1.0 } else { 0.0 }
+    out[15] = x[27] + t87;
+    let t108 = if p[65] != 0.0 {
+        let t88 = p[66] * p[66];
+        let t89 = p[63] - p[61];
+        let t90 = x[10] - p[62];
+        let t91 = p[64] - p[62];
+        let t92 = x[9] - p[61];
+        let t93 = t89 * t89 + t91 * t91;
+        let t94 = if 1e-12 > t93 { 1e-12 } else { t93 };
+        let t95 = t94.sqrt();
+        let t96 = (t89 * t90 - t91 * t92) / t95;
+        let t100 = if 0.0 < t88 {
+            let t97 = p[66] * t96;
+            t97 * t97.abs()
         } else {
-            0.0
+            t96 * t96
         };
-        let t109 = if t101 != 0.0 {
-            let t102 = p[66] * (t90 * t93 - t92 * t91) / t95.sqrt();
-            t102 * t102.abs()
-        } else {
-            let t104 = if 0.0 > t96 { 0.0 } else { t96 };
-            let t105 = if 1.0 < t104 { 1.0 } else { t104 };
-            let t106 = x[9] - (p[61] + t90 * t105);
-            let t107 = x[10] - (p[62] + t92 * t105);
-            t106 * t106 + t107 * t107
-        };
-        t109 - t65
+        let t101 = (t89 * t92 + t91 * t90) / t94;
+        let t102 = -t101;
+        let t103 = t101 - 1.0;
+        let t104 = if t103 > t102 { t103 } else { t102 };
+        let t105 = if 0.0 > t104 { 0.0 } else { t104 };
+        let t106 = t95 * t105;
+        t100 + t106 * t106 - t64
     } else {
         1.0
     };
-    out[16] = x[28] + t111;
-    let t133 = if p[71] != 0.0 {
-        let t112 = p[69] - p[67];
+    out[16] = x[28] + t108;
+    let t129 = if p[71] != 0.0 {
+        let t109 = p[72] * p[72];
+        let t110 = p[69] - p[67];
+        let t111 = x[10] - p[68];
+        let t112 = p[70] - p[68];
         let t113 = x[9] - p[67];
-        let t114 = p[70] - p[68];
-        let t115 = x[10] - p[68];
-        let t116 = t112 * t112 + t114 * t114;
-        let t117 = if 1e-12 > t116 { 1e-12 } else { t116 };
-        let t118 = (t112 * t113 + t114 * t115) / t117;
-        let t120 = if 0.0 <= t118 { if t118 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-        let t123 = if t120 != 0.0 {
-            let t121 = p[72] * p[72];
-            if 0.0 < t121 { 1.0 } else { 0.0 }
+        let t114 = t110 * t110 + t112 * t112;
+        let t115 = if 1e-12 > t114 { 1e-12 } else { t114 };
+        let t116 = t115.sqrt();
+        let t117 = (t110 * t111 - t112 * t113) / t116;
+        let t121 = if 0.0 < t109 {
+            let t118 = p[72] * t117;
+            t118 * t118.abs()
         } else {
-            0.0
+            t117 * t117
         };
-        let t131 = if t123 != 0.0 {
-            let t124 = p[72] * (t112 * t115 - t114 * t113) / t117.sqrt();
-            t124 * t124.abs()
-        } else {
-            let t126 = if 0.0 > t118 { 0.0 } else { t118 };
-            let t127 = if 1.0 < t126 { 1.0 } else { t126 };
-            let t128 = x[9] - (p[67] + t112 * t127);
-            let t129 = x[10] - (p[68] + t114 * t127);
-            t128 * t128 + t129 * t129
-        };
-        t131 - t65
+        let t122 = (t110 * t113 + t112 * t111) / t115;
+        let t123 = -t122;
+        let t124 = t122 - 1.0;
+        let t125 = if t124 > t123 { t124 } else { t123 };
+        let t126 = if 0.0 > t125 { 0.0 } else { t125 };
+        let t127 = t116 * t126;
+        t121 + t127 * t127 - t64
     } else {
         1.0
     };
-    out[17] = x[29] + t133;
-    let t155 = if p[77] != 0.0 {
-        let t134 = p[75] - p[73];
-        let t135 = x[9] - p[73];
-        let t136 = p[76] - p[74];
-        let t137 = x[10] - p[74];
-        let t138 = t134 * t134 + t136 * t136;
-        let t139 = if 1e-12 > t138 { 1e-12 } else { t138 };
-        let t140 = (t134 * t135 + t136 * t137) / t139;
-        let t142 = if 0.0 <= t140 { if t140 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-        let t145 = if t142 != 0.0 {
-            let t143 = p[78] * p[78];
-            if 0.0 < t143 { 1.0 } else { 0.0 }
+    out[17] = x[29] + t129;
+    let t150 = if p[77] != 0.0 {
+        let t130 = p[78] * p[78];
+        let t131 = p[75] - p[73];
+        let t132 = x[10] - p[74];
+        let t133 = p[76] - p[74];
+        let t134 = x[9] - p[73];
+        let t135 = t131 * t131 + t133 * t133;
+        let t136 = if 1e-12 > t135 { 1e-12 } else { t135 };
+        let t137 = t136.sqrt();
+        let t138 = (t131 * t132 - t133 * t134) / t137;
+        let t142 = if 0.0 < t130 {
+            let t139 = p[78] * t138;
+            t139 * t139.abs()
         } else {
-            0.0
+            t138 * t138
         };
-        let t153 = if t145 != 0.0 {
-            let t146 = p[78] * (t134 * t137 - t136 * t135) / t139.sqrt();
-            t146 * t146.abs()
-        } else {
-            let t148 = if 0.0 > t140 { 0.0 } else { t140 };
-            let t149 = if 1.0 < t148 { 1.0 } else { t148 };
-            let t150 = x[9] - (p[73] + t134 * t149);
-            let t151 = x[10] - (p[74] + t136 * t149);
-            t150 * t150 + t151 * t151
-        };
-        t153 - t65
+        let t143 = (t131 * t134 + t133 * t132) / t136;
+        let t144 = -t143;
+        let t145 = t143 - 1.0;
+        let t146 = if t145 > t144 { t145 } else { t144 };
+        let t147 = if 0.0 > t146 { 0.0 } else { t146 };
+        let t148 = t137 * t147;
+        t142 + t148 * t148 - t64
     } else {
         1.0
     };
-    out[18] = x[30] + t155;
-    let t177 = if p[83] != 0.0 {
-        let t156 = p[81] - p[79];
-        let t157 = x[9] - p[79];
-        let t158 = p[82] - p[80];
-        let t159 = x[10] - p[80];
-        let t160 = t156 * t156 + t158 * t158;
-        let t161 = if 1e-12 > t160 { 1e-12 } else { t160 };
-        let t162 = (t156 * t157 + t158 * t159) / t161;
-        let t164 = if 0.0 <= t162 { if t162 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-        let t167 = if t164 != 0.0 {
-            let t165 = p[84] * p[84];
-            if 0.0 < t165 { 1.0 } else { 0.0 }
+    out[18] = x[30] + t150;
+    let t171 = if p[83] != 0.0 {
+        let t151 = p[84] * p[84];
+        let t152 = p[81] - p[79];
+        let t153 = x[10] - p[80];
+        let t154 = p[82] - p[80];
+        let t155 = x[9] - p[79];
+        let t156 = t152 * t152 + t154 * t154;
+        let t157 = if 1e-12 > t156 { 1e-12 } else { t156 };
+        let t158 = t157.sqrt();
+        let t159 = (t152 * t153 - t154 * t155) / t158;
+        let t163 = if 0.0 < t151 {
+            let t160 = p[84] * t159;
+            t160 * t160.abs()
         } else {
-            0.0
+            t159 * t159
         };
-        let t175 = if t167 != 0.0 {
-            let t168 = p[84] * (t156 * t159 - t158 * t157) / t161.sqrt();
-            t168 * t168.abs()
-        } else {
-            let t170 = if 0.0 > t162 { 0.0 } else { t162 };
-            let t171 = if 1.0 < t170 { 1.0 } else { t170 };
-            let t172 = x[9] - (p[79] + t156 * t171);
-            let t173 = x[10] - (p[80] + t158 * t171);
-            t172 * t172 + t173 * t173
-        };
-        t175 - t65
+        let t164 = (t152 * t155 + t154 * t153) / t157;
+        let t165 = -t164;
+        let t166 = t164 - 1.0;
+        let t167 = if t166 > t165 { t166 } else { t165 };
+        let t168 = if 0.0 > t167 { 0.0 } else { t167 };
+        let t169 = t158 * t168;
+        t163 + t169 * t169 - t64
     } else {
         1.0
     };
-    out[19] = x[31] + t177;
-    let t199 = if p[89] != 0.0 {
-        let t178 = p[87] - p[85];
-        let t179 = x[9] - p[85];
-        let t180 = p[88] - p[86];
-        let t181 = x[10] - p[86];
-        let t182 = t178 * t178 + t180 * t180;
-        let t183 = if 1e-12 > t182 { 1e-12 } else { t182 };
-        let t184 = (t178 * t179 + t180 * t181) / t183;
-        let t186 = if 0.0 <= t184 { if t184 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-        let t189 = if t186 != 0.0 {
-            let t187 = p[90] * p[90];
-            if 0.0 < t187 { 1.0 } else { 0.0 }
+    out[19] = x[31] + t171;
+    let t192 = if p[89] != 0.0 {
+        let t172 = p[90] * p[90];
+        let t173 = p[87] - p[85];
+        let t174 = x[10] - p[86];
+        let t175 = p[88] - p[86];
+        let t176 = x[9] - p[85];
+        let t177 = t173 * t173 + t175 * t175;
+        let t178 = if 1e-12 > t177 { 1e-12 } else { t177 };
+        let t179 = t178.sqrt();
+        let t180 = (t173 * t174 - t175 * t176) / t179;
+        let t184 = if 0.0 < t172 {
+            let t181 = p[90] * t180;
+            t181 * t181.abs()
         } else {
-            0.0
+            t180 * t180
         };
-        let t197 = if t189 != 0.0 {
-            let t190 = p[90] * (t178 * t181 - t180 * t179) / t183.sqrt();
-            t190 * t190.abs()
-        } else {
-            let t192 = if 0.0 > t184 { 0.0 } else { t184 };
-            let t193 = if 1.0 < t192 { 1.0 } else { t192 };
-            let t194 = x[9] - (p[85] + t178 * t193);
-            let t195 = x[10] - (p[86] + t180 * t193);
-            t194 * t194 + t195 * t195
-        };
-        t197 - t65
+        let t185 = (t173 * t176 + t175 * t174) / t178;
+        let t186 = -t185;
+        let t187 = t185 - 1.0;
+        let t188 = if t187 > t186 { t187 } else { t186 };
+        let t189 = if 0.0 > t188 { 0.0 } else { t188 };
+        let t190 = t179 * t189;
+        t184 + t190 * t190 - t64
     } else {
         1.0
     };
-    out[20] = x[32] + t199;
-    let t221 = if p[95] != 0.0 {
-        let t200 = p[93] - p[91];
-        let t201 = x[9] - p[91];
-        let t202 = p[94] - p[92];
-        let t203 = x[10] - p[92];
-        let t204 = t200 * t200 + t202 * t202;
-        let t205 = if 1e-12 > t204 { 1e-12 } else { t204 };
-        let t206 = (t200 * t201 + t202 * t203) / t205;
-        let t208 = if 0.0 <= t206 { if t206 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-        let t211 = if t208 != 0.0 {
-            let t209 = p[96] * p[96];
-            if 0.0 < t209 { 1.0 } else { 0.0 }
+    out[20] = x[32] + t192;
+    let t213 = if p[95] != 0.0 {
+        let t193 = p[96] * p[96];
+        let t194 = p[93] - p[91];
+        let t195 = x[10] - p[92];
+        let t196 = p[94] - p[92];
+        let t197 = x[9] - p[91];
+        let t198 = t194 * t194 + t196 * t196;
+        let t199 = if 1e-12 > t198 { 1e-12 } else { t198 };
+        let t200 = t199.sqrt();
+        let t201 = (t194 * t195 - t196 * t197) / t200;
+        let t205 = if 0.0 < t193 {
+            let t202 = p[96] * t201;
+            t202 * t202.abs()
         } else {
-            0.0
+            t201 * t201
         };
-        let t219 = if t211 != 0.0 {
-            let t212 = p[96] * (t200 * t203 - t202 * t201) / t205.sqrt();
-            t212 * t212.abs()
-        } else {
-            let t214 = if 0.0 > t206 { 0.0 } else { t206 };
-            let t215 = if 1.0 < t214 { 1.0 } else { t214 };
-            let t216 = x[9] - (p[91] + t200 * t215);
-            let t217 = x[10] - (p[92] + t202 * t215);
-            t216 * t216 + t217 * t217
-        };
-        t219 - t65
+        let t206 = (t194 * t197 + t196 * t195) / t199;
+        let t207 = -t206;
+        let t208 = t206 - 1.0;
+        let t209 = if t208 > t207 { t208 } else { t207 };
+        let t210 = if 0.0 > t209 { 0.0 } else { t209 };
+        let t211 = t200 * t210;
+        t205 + t211 * t211 - t64
     } else {
         1.0
     };
-    out[21] = x[33] + t221;
+    out[21] = x[33] + t213;
 }
 /// `stage_grad`: `x: [f64; 34]`, `p: [f64; 123]` -> `out: [f64; 19]` (81 DAG nodes).
 #[allow(
@@ -518,7 +494,7 @@ pub fn stage_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[17] = p[116] + p[117] * (x[32] + x[32]);
     out[18] = p[116] + p[117] * (x[33] + x[33]);
 }
-/// `stage_jac`: `x: [f64; 34]`, `p: [f64; 123]` -> `out: [f64; 69]` (819 DAG nodes).
+/// `stage_jac`: `x: [f64; 34]`, `p: [f64; 123]` -> `out: [f64; 69]` (731 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -673,504 +649,528 @@ pub fn stage_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     } else {
         0.0
     };
-    let t38 = p[51] - p[49];
-    let t39 = x[9] - p[49];
-    let t40 = p[52] - p[50];
+    let t38 = p[54] * p[54];
+    let t39: f64 = if 0.0 < t38 { 1.0 } else { 0.0 };
+    let t40 = p[51] - p[49];
     let t41 = x[10] - p[50];
-    let t42 = t38 * t38 + t40 * t40;
-    let t43 = if 1e-12 > t42 { 1e-12 } else { t42 };
-    let t44 = (t38 * t39 + t40 * t41) / t43;
-    let t46 = if 0.0 <= t44 { if t44 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t49 = if t46 != 0.0 {
-        let t47 = p[54] * p[54];
-        if 0.0 < t47 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t50 = t43.sqrt();
-    let t51 = p[54] * (t38 * t41 - t40 * t39) / t50;
-    let t52 = t51.abs();
-    let t53 = 1.0 / t50;
-    let t55: f64 = if 0.0 < t51 { 1.0 } else { 0.0 };
-    let t56: f64 = if t51 < 0.0 { 1.0 } else { 0.0 };
-    let t57 = t55 - t56;
-    let t59 = if 0.0 > t44 { 0.0 } else { t44 };
-    let t60 = if 1.0 < t59 { 1.0 } else { t59 };
-    let t61 = x[9] - (p[49] + t38 * t60);
-    let t62: f64 = if 1.0 < t59 { 1.0 } else { 0.0 };
-    let t63: f64 = if t44 < 0.0 { 1.0 } else { 0.0 };
-    let t64 = 1.0 / t43;
-    let t69 = x[10] - (p[50] + t40 * t60);
+    let t42 = p[52] - p[50];
+    let t43 = x[9] - p[49];
+    let t44 = t40 * t40 + t42 * t42;
+    let t45 = if 1e-12 > t44 { 1e-12 } else { t44 };
+    let t46 = t45.sqrt();
+    let t47 = (t40 * t41 - t42 * t43) / t46;
+    let t48 = p[54] * t47;
+    let t49 = t48.abs();
+    let t50 = 1.0 / t46;
+    let t53: f64 = if 0.0 < t48 { 1.0 } else { 0.0 };
+    let t54: f64 = if t48 < 0.0 { 1.0 } else { 0.0 };
+    let t55 = t53 - t54;
+    let t60 = (t40 * t43 + t42 * t41) / t45;
+    let t61 = -t60;
+    let t62 = t60 - 1.0;
+    let t63 = if t62 > t61 { t62 } else { t61 };
+    let t64 = if 0.0 > t63 { 0.0 } else { t63 };
+    let t65 = t46 * t64;
+    let t66: f64 = if t63 < 0.0 { 1.0 } else { 0.0 };
+    let t67: f64 = if t61 < t62 { 1.0 } else { 0.0 };
+    let t68 = 1.0 / t45;
     out[45] = if p[53] != 0.0 {
-        if t49 != 0.0 {
-            let t54 = p[54] * (p[50] - p[52]) * t53;
-            t52 * t54 + t51 * (t54 * t57)
+        let t51 = (p[50] - p[52]) * t50;
+        let t59 = if t39 != 0.0 {
+            let t52 = p[54] * t51;
+            t49 * t52 + t48 * (t52 * t55)
         } else {
-            let t67 = if t62 != 0.0 {
-                0.0
-            } else {
-                if t63 != 0.0 { 0.0 } else { t38 * t64 }
-            };
-            let t68 = t61 * (1.0 - t38 * t67);
-            let t70 = t69 * -(t40 * t67);
-            t68 + t68 + (t70 + t70)
-        }
+            let t57 = t47 * t51;
+            t57 + t57
+        };
+        let t72 = if t66 != 0.0 {
+            0.0
+        } else {
+            let t69 = t40 * t68;
+            if t67 != 0.0 { t69 } else { -t69 }
+        };
+        let t73 = t65 * (t46 * t72);
+        t59 + (t73 + t73)
     } else {
         0.0
     };
     out[46] = if p[53] != 0.0 {
-        if t49 != 0.0 {
-            let t73 = t38 * p[54] * t53;
-            t52 * t73 + t51 * (t73 * t57)
+        let t75 = t40 * t50;
+        let t80 = if t39 != 0.0 {
+            let t76 = p[54] * t75;
+            t49 * t76 + t48 * (t76 * t55)
         } else {
-            let t77 = if t62 != 0.0 {
-                0.0
-            } else {
-                if t63 != 0.0 { 0.0 } else { t40 * t64 }
-            };
-            let t78 = t61 * -(t38 * t77);
-            let t79 = t69 * (1.0 - t40 * t77);
-            t78 + t78 + (t79 + t79)
-        }
+            let t78 = t47 * t75;
+            t78 + t78
+        };
+        let t84 = if t66 != 0.0 {
+            0.0
+        } else {
+            let t81 = t42 * t68;
+            if t67 != 0.0 { t81 } else { -t81 }
+        };
+        let t85 = t65 * (t46 * t84);
+        t80 + (t85 + t85)
     } else {
         0.0
     };
-    let t82 = p[57] - p[55];
-    let t83 = x[9] - p[55];
-    let t84 = p[58] - p[56];
-    let t85 = x[10] - p[56];
-    let t86 = t82 * t82 + t84 * t84;
-    let t87 = if 1e-12 > t86 { 1e-12 } else { t86 };
-    let t88 = (t82 * t83 + t84 * t85) / t87;
-    let t90 = if 0.0 <= t88 { if t88 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t93 = if t90 != 0.0 {
-        let t91 = p[60] * p[60];
-        if 0.0 < t91 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t94 = t87.sqrt();
-    let t95 = p[60] * (t82 * t85 - t84 * t83) / t94;
-    let t96 = t95.abs();
-    let t97 = 1.0 / t94;
-    let t99: f64 = if 0.0 < t95 { 1.0 } else { 0.0 };
-    let t100: f64 = if t95 < 0.0 { 1.0 } else { 0.0 };
-    let t101 = t99 - t100;
-    let t103 = if 0.0 > t88 { 0.0 } else { t88 };
-    let t104 = if 1.0 < t103 { 1.0 } else { t103 };
-    let t105 = x[9] - (p[55] + t82 * t104);
-    let t106: f64 = if 1.0 < t103 { 1.0 } else { 0.0 };
-    let t107: f64 = if t88 < 0.0 { 1.0 } else { 0.0 };
-    let t108 = 1.0 / t87;
-    let t113 = x[10] - (p[56] + t84 * t104);
+    let t87 = p[60] * p[60];
+    let t88: f64 = if 0.0 < t87 { 1.0 } else { 0.0 };
+    let t89 = p[57] - p[55];
+    let t90 = x[10] - p[56];
+    let t91 = p[58] - p[56];
+    let t92 = x[9] - p[55];
+    let t93 = t89 * t89 + t91 * t91;
+    let t94 = if 1e-12 > t93 { 1e-12 } else { t93 };
+    let t95 = t94.sqrt();
+    let t96 = (t89 * t90 - t91 * t92) / t95;
+    let t97 = p[60] * t96;
+    let t98 = t97.abs();
+    let t99 = 1.0 / t95;
+    let t102: f64 = if 0.0 < t97 { 1.0 } else { 0.0 };
+    let t103: f64 = if t97 < 0.0 { 1.0 } else { 0.0 };
+    let t104 = t102 - t103;
+    let t109 = (t89 * t92 + t91 * t90) / t94;
+    let t110 = -t109;
+    let t111 = t109 - 1.0;
+    let t112 = if t111 > t110 { t111 } else { t110 };
+    let t113 = if 0.0 > t112 { 0.0 } else { t112 };
+    let t114 = t95 * t113;
+    let t115: f64 = if t112 < 0.0 { 1.0 } else { 0.0 };
+    let t116: f64 = if t110 < t111 { 1.0 } else { 0.0 };
+    let t117 = 1.0 / t94;
     out[48] = if p[59] != 0.0 {
-        if t93 != 0.0 {
-            let t98 = p[60] * (p[56] - p[58]) * t97;
-            t96 * t98 + t95 * (t98 * t101)
+        let t100 = (p[56] - p[58]) * t99;
+        let t108 = if t88 != 0.0 {
+            let t101 = p[60] * t100;
+            t98 * t101 + t97 * (t101 * t104)
         } else {
-            let t111 = if t106 != 0.0 {
-                0.0
-            } else {
-                if t107 != 0.0 { 0.0 } else { t82 * t108 }
-            };
-            let t112 = t105 * (1.0 - t82 * t111);
-            let t114 = t113 * -(t84 * t111);
-            t112 + t112 + (t114 + t114)
-        }
+            let t106 = t96 * t100;
+            t106 + t106
+        };
+        let t121 = if t115 != 0.0 {
+            0.0
+        } else {
+            let t118 = t89 * t117;
+            if t116 != 0.0 { t118 } else { -t118 }
+        };
+        let t122 = t114 * (t95 * t121);
+        t108 + (t122 + t122)
     } else {
         0.0
     };
     out[49] = if p[59] != 0.0 {
-        if t93 != 0.0 {
-            let t117 = t82 * p[60] * t97;
-            t96 * t117 + t95 * (t117 * t101)
+        let t124 = t89 * t99;
+        let t129 = if t88 != 0.0 {
+            let t125 = p[60] * t124;
+            t98 * t125 + t97 * (t125 * t104)
         } else {
-            let t121 = if t106 != 0.0 {
-                0.0
-            } else {
-                if t107 != 0.0 { 0.0 } else { t84 * t108 }
-            };
-            let t122 = t105 * -(t82 * t121);
-            let t123 = t113 * (1.0 - t84 * t121);
-            t122 + t122 + (t123 + t123)
-        }
+            let t127 = t96 * t124;
+            t127 + t127
+        };
+        let t133 = if t115 != 0.0 {
+            0.0
+        } else {
+            let t130 = t91 * t117;
+            if t116 != 0.0 { t130 } else { -t130 }
+        };
+        let t134 = t114 * (t95 * t133);
+        t129 + (t134 + t134)
     } else {
         0.0
     };
-    let t126 = p[63] - p[61];
-    let t127 = x[9] - p[61];
-    let t128 = p[64] - p[62];
-    let t129 = x[10] - p[62];
-    let t130 = t126 * t126 + t128 * t128;
-    let t131 = if 1e-12 > t130 { 1e-12 } else { t130 };
-    let t132 = (t126 * t127 + t128 * t129) / t131;
-    let t134 = if 0.0 <= t132 { if t132 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t137 = if t134 != 0.0 {
-        let t135 = p[66] * p[66];
-        if 0.0 < t135 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t138 = t131.sqrt();
-    let t139 = p[66] * (t126 * t129 - t128 * t127) / t138;
-    let t140 = t139.abs();
-    let t141 = 1.0 / t138;
-    let t143: f64 = if 0.0 < t139 { 1.0 } else { 0.0 };
-    let t144: f64 = if t139 < 0.0 { 1.0 } else { 0.0 };
-    let t145 = t143 - t144;
-    let t147 = if 0.0 > t132 { 0.0 } else { t132 };
-    let t148 = if 1.0 < t147 { 1.0 } else { t147 };
-    let t149 = x[9] - (p[61] + t126 * t148);
-    let t150: f64 = if 1.0 < t147 { 1.0 } else { 0.0 };
-    let t151: f64 = if t132 < 0.0 { 1.0 } else { 0.0 };
-    let t152 = 1.0 / t131;
-    let t157 = x[10] - (p[62] + t128 * t148);
+    let t136 = p[66] * p[66];
+    let t137: f64 = if 0.0 < t136 { 1.0 } else { 0.0 };
+    let t138 = p[63] - p[61];
+    let t139 = x[10] - p[62];
+    let t140 = p[64] - p[62];
+    let t141 = x[9] - p[61];
+    let t142 = t138 * t138 + t140 * t140;
+    let t143 = if 1e-12 > t142 { 1e-12 } else { t142 };
+    let t144 = t143.sqrt();
+    let t145 = (t138 * t139 - t140 * t141) / t144;
+    let t146 = p[66] * t145;
+    let t147 = t146.abs();
+    let t148 = 1.0 / t144;
+    let t151: f64 = if 0.0 < t146 { 1.0 } else { 0.0 };
+    let t152: f64 = if t146 < 0.0 { 1.0 } else { 0.0 };
+    let t153 = t151 - t152;
+    let t158 = (t138 * t141 + t140 * t139) / t143;
+    let t159 = -t158;
+    let t160 = t158 - 1.0;
+    let t161 = if t160 > t159 { t160 } else { t159 };
+    let t162 = if 0.0 > t161 { 0.0 } else { t161 };
+    let t163 = t144 * t162;
+    let t164: f64 = if t161 < 0.0 { 1.0 } else { 0.0 };
+    let t165: f64 = if t159 < t160 { 1.0 } else { 0.0 };
+    let t166 = 1.0 / t143;
     out[51] = if p[65] != 0.0 {
-        if t137 != 0.0 {
-            let t142 = p[66] * (p[62] - p[64]) * t141;
-            t140 * t142 + t139 * (t142 * t145)
+        let t149 = (p[62] - p[64]) * t148;
+        let t157 = if t137 != 0.0 {
+            let t150 = p[66] * t149;
+            t147 * t150 + t146 * (t150 * t153)
         } else {
-            let t155 = if t150 != 0.0 {
-                0.0
-            } else {
-                if t151 != 0.0 { 0.0 } else { t126 * t152 }
-            };
-            let t156 = t149 * (1.0 - t126 * t155);
-            let t158 = t157 * -(t128 * t155);
-            t156 + t156 + (t158 + t158)
-        }
+            let t155 = t145 * t149;
+            t155 + t155
+        };
+        let t170 = if t164 != 0.0 {
+            0.0
+        } else {
+            let t167 = t138 * t166;
+            if t165 != 0.0 { t167 } else { -t167 }
+        };
+        let t171 = t163 * (t144 * t170);
+        t157 + (t171 + t171)
     } else {
         0.0
     };
     out[52] = if p[65] != 0.0 {
-        if t137 != 0.0 {
-            let t161 = t126 * p[66] * t141;
-            t140 * t161 + t139 * (t161 * t145)
+        let t173 = t138 * t148;
+        let t178 = if t137 != 0.0 {
+            let t174 = p[66] * t173;
+            t147 * t174 + t146 * (t174 * t153)
         } else {
-            let t165 = if t150 != 0.0 {
-                0.0
-            } else {
-                if t151 != 0.0 { 0.0 } else { t128 * t152 }
-            };
-            let t166 = t149 * -(t126 * t165);
-            let t167 = t157 * (1.0 - t128 * t165);
-            t166 + t166 + (t167 + t167)
-        }
+            let t176 = t145 * t173;
+            t176 + t176
+        };
+        let t182 = if t164 != 0.0 {
+            0.0
+        } else {
+            let t179 = t140 * t166;
+            if t165 != 0.0 { t179 } else { -t179 }
+        };
+        let t183 = t163 * (t144 * t182);
+        t178 + (t183 + t183)
     } else {
         0.0
     };
-    let t170 = p[69] - p[67];
-    let t171 = x[9] - p[67];
-    let t172 = p[70] - p[68];
-    let t173 = x[10] - p[68];
-    let t174 = t170 * t170 + t172 * t172;
-    let t175 = if 1e-12 > t174 { 1e-12 } else { t174 };
-    let t176 = (t170 * t171 + t172 * t173) / t175;
-    let t178 = if 0.0 <= t176 { if t176 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t181 = if t178 != 0.0 {
-        let t179 = p[72] * p[72];
-        if 0.0 < t179 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t182 = t175.sqrt();
-    let t183 = p[72] * (t170 * t173 - t172 * t171) / t182;
-    let t184 = t183.abs();
-    let t185 = 1.0 / t182;
-    let t187: f64 = if 0.0 < t183 { 1.0 } else { 0.0 };
-    let t188: f64 = if t183 < 0.0 { 1.0 } else { 0.0 };
-    let t189 = t187 - t188;
-    let t191 = if 0.0 > t176 { 0.0 } else { t176 };
-    let t192 = if 1.0 < t191 { 1.0 } else { t191 };
-    let t193 = x[9] - (p[67] + t170 * t192);
-    let t194: f64 = if 1.0 < t191 { 1.0 } else { 0.0 };
-    let t195: f64 = if t176 < 0.0 { 1.0 } else { 0.0 };
-    let t196 = 1.0 / t175;
-    let t201 = x[10] - (p[68] + t172 * t192);
+    let t185 = p[72] * p[72];
+    let t186: f64 = if 0.0 < t185 { 1.0 } else { 0.0 };
+    let t187 = p[69] - p[67];
+    let t188 = x[10] - p[68];
+    let t189 = p[70] - p[68];
+    let t190 = x[9] - p[67];
+    let t191 = t187 * t187 + t189 * t189;
+    let t192 = if 1e-12 > t191 { 1e-12 } else { t191 };
+    let t193 = t192.sqrt();
+    let t194 = (t187 * t188 - t189 * t190) / t193;
+    let t195 = p[72] * t194;
+    let t196 = t195.abs();
+    let t197 = 1.0 / t193;
+    let t200: f64 = if 0.0 < t195 { 1.0 } else { 0.0 };
+    let t201: f64 = if t195 < 0.0 { 1.0 } else { 0.0 };
+    let t202 = t200 - t201;
+    let t207 = (t187 * t190 + t189 * t188) / t192;
+    let t208 = -t207;
+    let t209 = t207 - 1.0;
+    let t210 = if t209 > t208 { t209 } else { t208 };
+    let t211 = if 0.0 > t210 { 0.0 } else { t210 };
+    let t212 = t193 * t211;
+    let t213: f64 = if t210 < 0.0 { 1.0 } else { 0.0 };
+    let t214: f64 = if t208 < t209 { 1.0 } else { 0.0 };
+    let t215 = 1.0 / t192;
     out[54] = if p[71] != 0.0 {
-        if t181 != 0.0 {
-            let t186 = p[72] * (p[68] - p[70]) * t185;
-            t184 * t186 + t183 * (t186 * t189)
+        let t198 = (p[68] - p[70]) * t197;
+        let t206 = if t186 != 0.0 {
+            let t199 = p[72] * t198;
+            t196 * t199 + t195 * (t199 * t202)
         } else {
-            let t199 = if t194 != 0.0 {
-                0.0
-            } else {
-                if t195 != 0.0 { 0.0 } else { t170 * t196 }
-            };
-            let t200 = t193 * (1.0 - t170 * t199);
-            let t202 = t201 * -(t172 * t199);
-            t200 + t200 + (t202 + t202)
-        }
+            let t204 = t194 * t198;
+            t204 + t204
+        };
+        let t219 = if t213 != 0.0 {
+            0.0
+        } else {
+            let t216 = t187 * t215;
+            if t214 != 0.0 { t216 } else { -t216 }
+        };
+        let t220 = t212 * (t193 * t219);
+        t206 + (t220 + t220)
     } else {
         0.0
     };
     out[55] = if p[71] != 0.0 {
-        if t181 != 0.0 {
-            let t205 = t170 * p[72] * t185;
-            t184 * t205 + t183 * (t205 * t189)
+        let t222 = t187 * t197;
+        let t227 = if t186 != 0.0 {
+            let t223 = p[72] * t222;
+            t196 * t223 + t195 * (t223 * t202)
         } else {
-            let t209 = if t194 != 0.0 {
-                0.0
-            } else {
-                if t195 != 0.0 { 0.0 } else { t172 * t196 }
-            };
-            let t210 = t193 * -(t170 * t209);
-            let t211 = t201 * (1.0 - t172 * t209);
-            t210 + t210 + (t211 + t211)
-        }
+            let t225 = t194 * t222;
+            t225 + t225
+        };
+        let t231 = if t213 != 0.0 {
+            0.0
+        } else {
+            let t228 = t189 * t215;
+            if t214 != 0.0 { t228 } else { -t228 }
+        };
+        let t232 = t212 * (t193 * t231);
+        t227 + (t232 + t232)
     } else {
         0.0
     };
-    let t214 = p[75] - p[73];
-    let t215 = x[9] - p[73];
-    let t216 = p[76] - p[74];
-    let t217 = x[10] - p[74];
-    let t218 = t214 * t214 + t216 * t216;
-    let t219 = if 1e-12 > t218 { 1e-12 } else { t218 };
-    let t220 = (t214 * t215 + t216 * t217) / t219;
-    let t222 = if 0.0 <= t220 { if t220 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t225 = if t222 != 0.0 {
-        let t223 = p[78] * p[78];
-        if 0.0 < t223 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t226 = t219.sqrt();
-    let t227 = p[78] * (t214 * t217 - t216 * t215) / t226;
-    let t228 = t227.abs();
-    let t229 = 1.0 / t226;
-    let t231: f64 = if 0.0 < t227 { 1.0 } else { 0.0 };
-    let t232: f64 = if t227 < 0.0 { 1.0 } else { 0.0 };
-    let t233 = t231 - t232;
-    let t235 = if 0.0 > t220 { 0.0 } else { t220 };
-    let t236 = if 1.0 < t235 { 1.0 } else { t235 };
-    let t237 = x[9] - (p[73] + t214 * t236);
-    let t238: f64 = if 1.0 < t235 { 1.0 } else { 0.0 };
-    let t239: f64 = if t220 < 0.0 { 1.0 } else { 0.0 };
-    let t240 = 1.0 / t219;
-    let t245 = x[10] - (p[74] + t216 * t236);
+    let t234 = p[78] * p[78];
+    let t235: f64 = if 0.0 < t234 { 1.0 } else { 0.0 };
+    let t236 = p[75] - p[73];
+    let t237 = x[10] - p[74];
+    let t238 = p[76] - p[74];
+    let t239 = x[9] - p[73];
+    let t240 = t236 * t236 + t238 * t238;
+    let t241 = if 1e-12 > t240 { 1e-12 } else { t240 };
+    let t242 = t241.sqrt();
+    let t243 = (t236 * t237 - t238 * t239) / t242;
+    let t244 = p[78] * t243;
+    let t245 = t244.abs();
+    let t246 = 1.0 / t242;
+    let t249: f64 = if 0.0 < t244 { 1.0 } else { 0.0 };
+    let t250: f64 = if t244 < 0.0 { 1.0 } else { 0.0 };
+    let t251 = t249 - t250;
+    let t256 = (t236 * t239 + t238 * t237) / t241;
+    let t257 = -t256;
+    let t258 = t256 - 1.0;
+    let t259 = if t258 > t257 { t258 } else { t257 };
+    let t260 = if 0.0 > t259 { 0.0 } else { t259 };
+    let t261 = t242 * t260;
+    let t262: f64 = if t259 < 0.0 { 1.0 } else { 0.0 };
+    let t263: f64 = if t257 < t258 { 1.0 } else { 0.0 };
+    let t264 = 1.0 / t241;
     out[57] = if p[77] != 0.0 {
-        if t225 != 0.0 {
-            let t230 = p[78] * (p[74] - p[76]) * t229;
-            t228 * t230 + t227 * (t230 * t233)
+        let t247 = (p[74] - p[76]) * t246;
+        let t255 = if t235 != 0.0 {
+            let t248 = p[78] * t247;
+            t245 * t248 + t244 * (t248 * t251)
         } else {
-            let t243 = if t238 != 0.0 {
-                0.0
-            } else {
-                if t239 != 0.0 { 0.0 } else { t214 * t240 }
-            };
-            let t244 = t237 * (1.0 - t214 * t243);
-            let t246 = t245 * -(t216 * t243);
-            t244 + t244 + (t246 + t246)
-        }
+            let t253 = t243 * t247;
+            t253 + t253
+        };
+        let t268 = if t262 != 0.0 {
+            0.0
+        } else {
+            let t265 = t236 * t264;
+            if t263 != 0.0 { t265 } else { -t265 }
+        };
+        let t269 = t261 * (t242 * t268);
+        t255 + (t269 + t269)
     } else {
         0.0
     };
     out[58] = if p[77] != 0.0 {
-        if t225 != 0.0 {
-            let t249 = t214 * p[78] * t229;
-            t228 * t249 + t227 * (t249 * t233)
+        let t271 = t236 * t246;
+        let t276 = if t235 != 0.0 {
+            let t272 = p[78] * t271;
+            t245 * t272 + t244 * (t272 * t251)
         } else {
-            let t253 = if t238 != 0.0 {
-                0.0
-            } else {
-                if t239 != 0.0 { 0.0 } else { t216 * t240 }
-            };
-            let t254 = t237 * -(t214 * t253);
-            let t255 = t245 * (1.0 - t216 * t253);
-            t254 + t254 + (t255 + t255)
-        }
+            let t274 = t243 * t271;
+            t274 + t274
+        };
+        let t280 = if t262 != 0.0 {
+            0.0
+        } else {
+            let t277 = t238 * t264;
+            if t263 != 0.0 { t277 } else { -t277 }
+        };
+        let t281 = t261 * (t242 * t280);
+        t276 + (t281 + t281)
     } else {
         0.0
     };
-    let t258 = p[81] - p[79];
-    let t259 = x[9] - p[79];
-    let t260 = p[82] - p[80];
-    let t261 = x[10] - p[80];
-    let t262 = t258 * t258 + t260 * t260;
-    let t263 = if 1e-12 > t262 { 1e-12 } else { t262 };
-    let t264 = (t258 * t259 + t260 * t261) / t263;
-    let t266 = if 0.0 <= t264 { if t264 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t269 = if t266 != 0.0 {
-        let t267 = p[84] * p[84];
-        if 0.0 < t267 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t270 = t263.sqrt();
-    let t271 = p[84] * (t258 * t261 - t260 * t259) / t270;
-    let t272 = t271.abs();
-    let t273 = 1.0 / t270;
-    let t275: f64 = if 0.0 < t271 { 1.0 } else { 0.0 };
-    let t276: f64 = if t271 < 0.0 { 1.0 } else { 0.0 };
-    let t277 = t275 - t276;
-    let t279 = if 0.0 > t264 { 0.0 } else { t264 };
-    let t280 = if 1.0 < t279 { 1.0 } else { t279 };
-    let t281 = x[9] - (p[79] + t258 * t280);
-    let t282: f64 = if 1.0 < t279 { 1.0 } else { 0.0 };
-    let t283: f64 = if t264 < 0.0 { 1.0 } else { 0.0 };
-    let t284 = 1.0 / t263;
-    let t289 = x[10] - (p[80] + t260 * t280);
+    let t283 = p[84] * p[84];
+    let t284: f64 = if 0.0 < t283 { 1.0 } else { 0.0 };
+    let t285 = p[81] - p[79];
+    let t286 = x[10] - p[80];
+    let t287 = p[82] - p[80];
+    let t288 = x[9] - p[79];
+    let t289 = t285 * t285 + t287 * t287;
+    let t290 = if 1e-12 > t289 { 1e-12 } else { t289 };
+    let t291 = t290.sqrt();
+    let t292 = (t285 * t286 - t287 * t288) / t291;
+    let t293 = p[84] * t292;
+    let t294 = t293.abs();
+    let t295 = 1.0 / t291;
+    let t298: f64 = if 0.0 < t293 { 1.0 } else { 0.0 };
+    let t299: f64 = if t293 < 0.0 { 1.0 } else { 0.0 };
+    let t300 = t298 - t299;
+    let t305 = (t285 * t288 + t287 * t286) / t290;
+    let t306 = -t305;
+    let t307 = t305 - 1.0;
+    let t308 = if t307 > t306 { t307 } else { t306 };
+    let t309 = if 0.0 > t308 { 0.0 } else { t308 };
+    let t310 = t291 * t309;
+    let t311: f64 = if t308 < 0.0 { 1.0 } else { 0.0 };
+    let t312: f64 = if t306 < t307 { 1.0 } else { 0.0 };
+    let t313 = 1.0 / t290;
     out[60] = if p[83] != 0.0 {
-        if t269 != 0.0 {
-            let t274 = p[84] * (p[80] - p[82]) * t273;
-            t272 * t274 + t271 * (t274 * t277)
+        let t296 = (p[80] - p[82]) * t295;
+        let t304 = if t284 != 0.0 {
+            let t297 = p[84] * t296;
+            t294 * t297 + t293 * (t297 * t300)
         } else {
-            let t287 = if t282 != 0.0 {
-                0.0
-            } else {
-                if t283 != 0.0 { 0.0 } else { t258 * t284 }
-            };
-            let t288 = t281 * (1.0 - t258 * t287);
-            let t290 = t289 * -(t260 * t287);
-            t288 + t288 + (t290 + t290)
-        }
+            let t302 = t292 * t296;
+            t302 + t302
+        };
+        let t317 = if t311 != 0.0 {
+            0.0
+        } else {
+            let t314 = t285 * t313;
+            if t312 != 0.0 { t314 } else { -t314 }
+        };
+        let t318 = t310 * (t291 * t317);
+        t304 + (t318 + t318)
     } else {
         0.0
     };
     out[61] = if p[83] != 0.0 {
-        if t269 != 0.0 {
-            let t293 = t258 * p[84] * t273;
-            t272 * t293 + t271 * (t293 * t277)
+        let t320 = t285 * t295;
+        let t325 = if t284 != 0.0 {
+            let t321 = p[84] * t320;
+            t294 * t321 + t293 * (t321 * t300)
         } else {
-            let t297 = if t282 != 0.0 {
-                0.0
-            } else {
-                if t283 != 0.0 { 0.0 } else { t260 * t284 }
-            };
-            let t298 = t281 * -(t258 * t297);
-            let t299 = t289 * (1.0 - t260 * t297);
-            t298 + t298 + (t299 + t299)
-        }
+            let t323 = t292 * t320;
+            t323 + t323
+        };
+        let t329 = if t311 != 0.0 {
+            0.0
+        } else {
+            let t326 = t287 * t313;
+            if t312 != 0.0 { t326 } else { -t326 }
+        };
+        let t330 = t310 * (t291 * t329);
+        t325 + (t330 + t330)
     } else {
         0.0
     };
-    let t302 = p[87] - p[85];
-    let t303 = x[9] - p[85];
-    let t304 = p[88] - p[86];
-    let t305 = x[10] - p[86];
-    let t306 = t302 * t302 + t304 * t304;
-    let t307 = if 1e-12 > t306 { 1e-12 } else { t306 };
-    let t308 = (t302 * t303 + t304 * t305) / t307;
-    let t310 = if 0.0 <= t308 { if t308 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t313 = if t310 != 0.0 {
-        let t311 = p[90] * p[90];
-        if 0.0 < t311 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t314 = t307.sqrt();
-    let t315 = p[90] * (t302 * t305 - t304 * t303) / t314;
-    let t316 = t315.abs();
-    let t317 = 1.0 / t314;
-    let t319: f64 = if 0.0 < t315 { 1.0 } else { 0.0 };
-    let t320: f64 = if t315 < 0.0 { 1.0 } else { 0.0 };
-    let t321 = t319 - t320;
-    let t323 = if 0.0 > t308 { 0.0 } else { t308 };
-    let t324 = if 1.0 < t323 { 1.0 } else { t323 };
-    let t325 = x[9] - (p[85] + t302 * t324);
-    let t326: f64 = if 1.0 < t323 { 1.0 } else { 0.0 };
-    let t327: f64 = if t308 < 0.0 { 1.0 } else { 0.0 };
-    let t328 = 1.0 / t307;
-    let t333 = x[10] - (p[86] + t304 * t324);
+    let t332 = p[90] * p[90];
+    let t333: f64 = if 0.0 < t332 { 1.0 } else { 0.0 };
+    let t334 = p[87] - p[85];
+    let t335 = x[10] - p[86];
+    let t336 = p[88] - p[86];
+    let t337 = x[9] - p[85];
+    let t338 = t334 * t334 + t336 * t336;
+    let t339 = if 1e-12 > t338 { 1e-12 } else { t338 };
+    let t340 = t339.sqrt();
+    let t341 = (t334 * t335 - t336 * t337) / t340;
+    let t342 = p[90] * t341;
+    let t343 = t342.abs();
+    let t344 = 1.0 / t340;
+    let t347: f64 = if 0.0 < t342 { 1.0 } else { 0.0 };
+    let t348: f64 = if t342 < 0.0 { 1.0 } else { 0.0 };
+    let t349 = t347 - t348;
+    let t354 = (t334 * t337 + t336 * t335) / t339;
+    let t355 = -t354;
+    let t356 = t354 - 1.0;
+    let t357 = if t356 > t355 { t356 } else { t355 };
+    let t358 = if 0.0 > t357 { 0.0 } else { t357 };
+    let t359 = t340 * t358;
+    let t360: f64 = if t357 < 0.0 { 1.0 } else { 0.0 };
+    let t361: f64 = if t355 < t356 { 1.0 } else { 0.0 };
+    let t362 = 1.0 / t339;
     out[63] = if p[89] != 0.0 {
-        if t313 != 0.0 {
-            let t318 = p[90] * (p[86] - p[88]) * t317;
-            t316 * t318 + t315 * (t318 * t321)
+        let t345 = (p[86] - p[88]) * t344;
+        let t353 = if t333 != 0.0 {
+            let t346 = p[90] * t345;
+            t343 * t346 + t342 * (t346 * t349)
         } else {
-            let t331 = if t326 != 0.0 {
-                0.0
-            } else {
-                if t327 != 0.0 { 0.0 } else { t302 * t328 }
-            };
-            let t332 = t325 * (1.0 - t302 * t331);
-            let t334 = t333 * -(t304 * t331);
-            t332 + t332 + (t334 + t334)
-        }
+            let t351 = t341 * t345;
+            t351 + t351
+        };
+        let t366 = if t360 != 0.0 {
+            0.0
+        } else {
+            let t363 = t334 * t362;
+            if t361 != 0.0 { t363 } else { -t363 }
+        };
+        let t367 = t359 * (t340 * t366);
+        t353 + (t367 + t367)
     } else {
         0.0
     };
     out[64] = if p[89] != 0.0 {
-        if t313 != 0.0 {
-            let t337 = t302 * p[90] * t317;
-            t316 * t337 + t315 * (t337 * t321)
+        let t369 = t334 * t344;
+        let t374 = if t333 != 0.0 {
+            let t370 = p[90] * t369;
+            t343 * t370 + t342 * (t370 * t349)
         } else {
-            let t341 = if t326 != 0.0 {
-                0.0
-            } else {
-                if t327 != 0.0 { 0.0 } else { t304 * t328 }
-            };
-            let t342 = t325 * -(t302 * t341);
-            let t343 = t333 * (1.0 - t304 * t341);
-            t342 + t342 + (t343 + t343)
-        }
+            let t372 = t341 * t369;
+            t372 + t372
+        };
+        let t378 = if t360 != 0.0 {
+            0.0
+        } else {
+            let t375 = t336 * t362;
+            if t361 != 0.0 { t375 } else { -t375 }
+        };
+        let t379 = t359 * (t340 * t378);
+        t374 + (t379 + t379)
     } else {
         0.0
     };
-    let t346 = p[93] - p[91];
-    let t347 = x[9] - p[91];
-    let t348 = p[94] - p[92];
-    let t349 = x[10] - p[92];
-    let t350 = t346 * t346 + t348 * t348;
-    let t351 = if 1e-12 > t350 { 1e-12 } else { t350 };
-    let t352 = (t346 * t347 + t348 * t349) / t351;
-    let t354 = if 0.0 <= t352 { if t352 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t357 = if t354 != 0.0 {
-        let t355 = p[96] * p[96];
-        if 0.0 < t355 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t358 = t351.sqrt();
-    let t359 = p[96] * (t346 * t349 - t348 * t347) / t358;
-    let t360 = t359.abs();
-    let t361 = 1.0 / t358;
-    let t363: f64 = if 0.0 < t359 { 1.0 } else { 0.0 };
-    let t364: f64 = if t359 < 0.0 { 1.0 } else { 0.0 };
-    let t365 = t363 - t364;
-    let t367 = if 0.0 > t352 { 0.0 } else { t352 };
-    let t368 = if 1.0 < t367 { 1.0 } else { t367 };
-    let t369 = x[9] - (p[91] + t346 * t368);
-    let t370: f64 = if 1.0 < t367 { 1.0 } else { 0.0 };
-    let t371: f64 = if t352 < 0.0 { 1.0 } else { 0.0 };
-    let t372 = 1.0 / t351;
-    let t377 = x[10] - (p[92] + t348 * t368);
+    let t381 = p[96] * p[96];
+    let t382: f64 = if 0.0 < t381 { 1.0 } else { 0.0 };
+    let t383 = p[93] - p[91];
+    let t384 = x[10] - p[92];
+    let t385 = p[94] - p[92];
+    let t386 = x[9] - p[91];
+    let t387 = t383 * t383 + t385 * t385;
+    let t388 = if 1e-12 > t387 { 1e-12 } else { t387 };
+    let t389 = t388.sqrt();
+    let t390 = (t383 * t384 - t385 * t386) / t389;
+    let t391 = p[96] * t390;
+    let t392 = t391.abs();
+    let t393 = 1.0 / t389;
+    let t396: f64 = if 0.0 < t391 { 1.0 } else { 0.0 };
+    let t397: f64 = if t391 < 0.0 { 1.0 } else { 0.0 };
+    let t398 = t396 - t397;
+    let t403 = (t383 * t386 + t385 * t384) / t388;
+    let t404 = -t403;
+    let t405 = t403 - 1.0;
+    let t406 = if t405 > t404 { t405 } else { t404 };
+    let t407 = if 0.0 > t406 { 0.0 } else { t406 };
+    let t408 = t389 * t407;
+    let t409: f64 = if t406 < 0.0 { 1.0 } else { 0.0 };
+    let t410: f64 = if t404 < t405 { 1.0 } else { 0.0 };
+    let t411 = 1.0 / t388;
     out[66] = if p[95] != 0.0 {
-        if t357 != 0.0 {
-            let t362 = p[96] * (p[92] - p[94]) * t361;
-            t360 * t362 + t359 * (t362 * t365)
+        let t394 = (p[92] - p[94]) * t393;
+        let t402 = if t382 != 0.0 {
+            let t395 = p[96] * t394;
+            t392 * t395 + t391 * (t395 * t398)
         } else {
-            let t375 = if t370 != 0.0 {
-                0.0
-            } else {
-                if t371 != 0.0 { 0.0 } else { t346 * t372 }
-            };
-            let t376 = t369 * (1.0 - t346 * t375);
-            let t378 = t377 * -(t348 * t375);
-            t376 + t376 + (t378 + t378)
-        }
+            let t400 = t390 * t394;
+            t400 + t400
+        };
+        let t415 = if t409 != 0.0 {
+            0.0
+        } else {
+            let t412 = t383 * t411;
+            if t410 != 0.0 { t412 } else { -t412 }
+        };
+        let t416 = t408 * (t389 * t415);
+        t402 + (t416 + t416)
     } else {
         0.0
     };
     out[67] = if p[95] != 0.0 {
-        if t357 != 0.0 {
-            let t381 = t346 * p[96] * t361;
-            t360 * t381 + t359 * (t381 * t365)
+        let t418 = t383 * t393;
+        let t423 = if t382 != 0.0 {
+            let t419 = p[96] * t418;
+            t392 * t419 + t391 * (t419 * t398)
         } else {
-            let t385 = if t370 != 0.0 {
-                0.0
-            } else {
-                if t371 != 0.0 { 0.0 } else { t348 * t372 }
-            };
-            let t386 = t369 * -(t346 * t385);
-            let t387 = t377 * (1.0 - t348 * t385);
-            t386 + t386 + (t387 + t387)
-        }
+            let t421 = t390 * t418;
+            t421 + t421
+        };
+        let t427 = if t409 != 0.0 {
+            0.0
+        } else {
+            let t424 = t385 * t411;
+            if t410 != 0.0 { t424 } else { -t424 }
+        };
+        let t428 = t408 * (t389 * t427);
+        t423 + (t428 + t428)
     } else {
         0.0
     };
 }
-/// `stage_hess`: `x: [f64; 34]`, `p: [f64; 145]` -> `out: [f64; 33]` (1016 DAG nodes).
+/// `stage_hess`: `x: [f64; 34]`, `p: [f64; 145]` -> `out: [f64; 33]` (928 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -1202,561 +1202,565 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[3] = 0.25 * (t8 * (0.25 * t1) + t5 * (0.25 * t6));
     out[4] = 0.25 * (t2 * (0.25 * t5) + t7 * -(0.25 * t8));
     let t10 = p[93] - p[91];
-    let t11 = x[9] - p[91];
-    let t12 = p[94] - p[92];
-    let t13 = x[10] - p[92];
-    let t14 = t10 * t10 + t12 * t12;
-    let t15 = if 1e-12 > t14 { 1e-12 } else { t14 };
-    let t16 = (t10 * t11 + t12 * t13) / t15;
-    let t18 = if 0.0 <= t16 { if t16 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t21 = if t18 != 0.0 {
-        let t19 = p[96] * p[96];
-        if 0.0 < t19 { 1.0 } else { 0.0 }
-    } else {
+    let t11 = p[94] - p[92];
+    let t12 = t10 * t10 + t11 * t11;
+    let t13 = if 1e-12 > t12 { 1e-12 } else { t12 };
+    let t14 = 1.0 / t13;
+    let t15 = x[9] - p[91];
+    let t16 = x[10] - p[92];
+    let t17 = (t10 * t15 + t11 * t16) / t13;
+    let t18 = -t17;
+    let t19 = t17 - 1.0;
+    let t20: f64 = if t18 < t19 { 1.0 } else { 0.0 };
+    let t21 = if t19 > t18 { t19 } else { t18 };
+    let t22: f64 = if t21 < 0.0 { 1.0 } else { 0.0 };
+    let t23 = t13.sqrt();
+    let t24 = if p[95] != 0.0 { p[144] } else { 0.0 };
+    let t31 = if t22 != 0.0 {
         0.0
+    } else {
+        let t28 = if t22 != 0.0 {
+            0.0
+        } else {
+            let t25 = t10 * t14;
+            if t20 != 0.0 { t25 } else { -t25 }
+        };
+        let t29 = t24 * (t23 * t28);
+        t23 * (t29 + t29)
     };
-    let t22 = if p[95] != 0.0 { p[144] } else { 0.0 };
-    let t23 = if t21 != 0.0 { 0.0 } else { t22 };
-    let t24 = if 0.0 > t16 { 0.0 } else { t16 };
-    let t25: f64 = if 1.0 < t24 { 1.0 } else { 0.0 };
-    let t26: f64 = if t16 < 0.0 { 1.0 } else { 0.0 };
-    let t27 = 1.0 / t15;
-    let t30 = if t25 != 0.0 { 0.0 } else { if t26 != 0.0 { 0.0 } else { t10 * t27 } };
-    let t31 = t23 * (1.0 - t10 * t30);
-    let t32 = t31 + t31;
-    let t33 = t15.sqrt();
-    let t34 = 1.0 / t33;
-    let t35 = if t21 != 0.0 { t22 } else { 0.0 };
-    let t36 = p[96] * (t10 * t13 - t12 * t11) / t33;
+    let t32 = if t20 != 0.0 { t31 } else { 0.0 };
+    let t33 = if t20 != 0.0 { 0.0 } else { t31 };
+    let t34 = t14 * (t32 - t33);
+    let t35 = 1.0 / t23;
+    let t36 = p[96] * p[96];
     let t37: f64 = if 0.0 < t36 { 1.0 } else { 0.0 };
-    let t38: f64 = if t36 < 0.0 { 1.0 } else { 0.0 };
-    let t39 = t37 - t38;
-    let t40 = t34 * (p[96] * (p[92] - p[94]));
-    let t41 = p[96] * (t34 * (t35 * (t39 * t40) + t39 * (t35 * t40)));
-    let t42 = t23 * -(t12 * t30);
-    let t43 = t42 + t42;
-    let t46 = if t26 != 0.0 {
-        0.0
-    } else {
-        if t25 != 0.0 { 0.0 } else { t12 * -t43 + t10 * -t32 }
-    };
-    let t47 = t27 * t46;
-    let t48 = p[87] - p[85];
-    let t49 = x[9] - p[85];
+    let t38 = if t37 != 0.0 { 0.0 } else { t24 };
+    let t39 = t35 * (p[92] - p[94]);
+    let t40 = t38 * t39;
+    let t41 = if t37 != 0.0 { t24 } else { 0.0 };
+    let t42 = p[96] * ((t10 * t16 - t11 * t15) / t23);
+    let t43: f64 = if 0.0 < t42 { 1.0 } else { 0.0 };
+    let t44: f64 = if t42 < 0.0 { 1.0 } else { 0.0 };
+    let t45 = t43 - t44;
+    let t46 = p[96] * t39;
+    let t47 = t40 + t40 + p[96] * (t41 * (t45 * t46) + t45 * (t41 * t46));
+    let t48 = t35 * t47;
+    let t49 = p[87] - p[85];
     let t50 = p[88] - p[86];
-    let t51 = x[10] - p[86];
-    let t52 = t48 * t48 + t50 * t50;
-    let t53 = if 1e-12 > t52 { 1e-12 } else { t52 };
-    let t54 = (t48 * t49 + t50 * t51) / t53;
-    let t56 = if 0.0 <= t54 { if t54 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t59 = if t56 != 0.0 {
-        let t57 = p[90] * p[90];
-        if 0.0 < t57 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t60 = if p[89] != 0.0 { p[143] } else { 0.0 };
-    let t61 = if t59 != 0.0 { 0.0 } else { t60 };
-    let t62 = if 0.0 > t54 { 0.0 } else { t54 };
-    let t63: f64 = if 1.0 < t62 { 1.0 } else { 0.0 };
-    let t64: f64 = if t54 < 0.0 { 1.0 } else { 0.0 };
-    let t65 = 1.0 / t53;
-    let t68 = if t63 != 0.0 { 0.0 } else { if t64 != 0.0 { 0.0 } else { t48 * t65 } };
-    let t69 = t61 * (1.0 - t48 * t68);
-    let t70 = t69 + t69;
-    let t71 = t53.sqrt();
-    let t72 = 1.0 / t71;
-    let t73 = if t59 != 0.0 { t60 } else { 0.0 };
-    let t74 = p[90] * (t48 * t51 - t50 * t49) / t71;
-    let t75: f64 = if 0.0 < t74 { 1.0 } else { 0.0 };
-    let t76: f64 = if t74 < 0.0 { 1.0 } else { 0.0 };
-    let t77 = t75 - t76;
-    let t78 = t72 * (p[90] * (p[86] - p[88]));
-    let t79 = p[90] * (t72 * (t73 * (t77 * t78) + t77 * (t73 * t78)));
-    let t80 = t61 * -(t50 * t68);
-    let t81 = t80 + t80;
-    let t84 = if t64 != 0.0 {
+    let t51 = t49 * t49 + t50 * t50;
+    let t52 = if 1e-12 > t51 { 1e-12 } else { t51 };
+    let t53 = 1.0 / t52;
+    let t54 = x[9] - p[85];
+    let t55 = x[10] - p[86];
+    let t56 = (t49 * t54 + t50 * t55) / t52;
+    let t57 = -t56;
+    let t58 = t56 - 1.0;
+    let t59: f64 = if t57 < t58 { 1.0 } else { 0.0 };
+    let t60 = if t58 > t57 { t58 } else { t57 };
+    let t61: f64 = if t60 < 0.0 { 1.0 } else { 0.0 };
+    let t62 = t52.sqrt();
+    let t63 = if p[89] != 0.0 { p[143] } else { 0.0 };
+    let t70 = if t61 != 0.0 {
         0.0
     } else {
-        if t63 != 0.0 { 0.0 } else { t50 * -t81 + t48 * -t70 }
+        let t67 = if t61 != 0.0 {
+            0.0
+        } else {
+            let t64 = t49 * t53;
+            if t59 != 0.0 { t64 } else { -t64 }
+        };
+        let t68 = t63 * (t62 * t67);
+        t62 * (t68 + t68)
     };
-    let t85 = t65 * t84;
-    let t86 = t32 + (t12 * -t41 + t10 * t47) + t70 + (t50 * -t79 + t48 * t85);
-    let t87 = p[81] - p[79];
-    let t88 = x[9] - p[79];
-    let t89 = p[82] - p[80];
-    let t90 = x[10] - p[80];
-    let t91 = t87 * t87 + t89 * t89;
+    let t71 = if t59 != 0.0 { t70 } else { 0.0 };
+    let t72 = if t59 != 0.0 { 0.0 } else { t70 };
+    let t73 = t53 * (t71 - t72);
+    let t74 = 1.0 / t62;
+    let t75 = p[90] * p[90];
+    let t76: f64 = if 0.0 < t75 { 1.0 } else { 0.0 };
+    let t77 = if t76 != 0.0 { 0.0 } else { t63 };
+    let t78 = t74 * (p[86] - p[88]);
+    let t79 = t77 * t78;
+    let t80 = if t76 != 0.0 { t63 } else { 0.0 };
+    let t81 = p[90] * ((t49 * t55 - t50 * t54) / t62);
+    let t82: f64 = if 0.0 < t81 { 1.0 } else { 0.0 };
+    let t83: f64 = if t81 < 0.0 { 1.0 } else { 0.0 };
+    let t84 = t82 - t83;
+    let t85 = p[90] * t78;
+    let t86 = t79 + t79 + p[90] * (t80 * (t84 * t85) + t84 * (t80 * t85));
+    let t87 = t74 * t86;
+    let t88 = t10 * t34 + t11 * -t48 + (t49 * t73 + t50 * -t87);
+    let t89 = p[81] - p[79];
+    let t90 = p[82] - p[80];
+    let t91 = t89 * t89 + t90 * t90;
     let t92 = if 1e-12 > t91 { 1e-12 } else { t91 };
-    let t93 = (t87 * t88 + t89 * t90) / t92;
-    let t95 = if 0.0 <= t93 { if t93 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t98 = if t95 != 0.0 {
-        let t96 = p[84] * p[84];
-        if 0.0 < t96 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t99 = if p[83] != 0.0 { p[142] } else { 0.0 };
-    let t100 = if t98 != 0.0 { 0.0 } else { t99 };
-    let t101 = if 0.0 > t93 { 0.0 } else { t93 };
-    let t102: f64 = if 1.0 < t101 { 1.0 } else { 0.0 };
-    let t103: f64 = if t93 < 0.0 { 1.0 } else { 0.0 };
-    let t104 = 1.0 / t92;
-    let t107 = if t102 != 0.0 {
+    let t93 = 1.0 / t92;
+    let t94 = x[9] - p[79];
+    let t95 = x[10] - p[80];
+    let t96 = (t89 * t94 + t90 * t95) / t92;
+    let t97 = -t96;
+    let t98 = t96 - 1.0;
+    let t99: f64 = if t97 < t98 { 1.0 } else { 0.0 };
+    let t100 = if t98 > t97 { t98 } else { t97 };
+    let t101: f64 = if t100 < 0.0 { 1.0 } else { 0.0 };
+    let t102 = t92.sqrt();
+    let t103 = if p[83] != 0.0 { p[142] } else { 0.0 };
+    let t110 = if t101 != 0.0 {
         0.0
     } else {
-        if t103 != 0.0 { 0.0 } else { t87 * t104 }
-    };
-    let t108 = t100 * (1.0 - t87 * t107);
-    let t109 = t108 + t108;
-    let t110 = t92.sqrt();
-    let t111 = 1.0 / t110;
-    let t112 = if t98 != 0.0 { t99 } else { 0.0 };
-    let t113 = p[84] * (t87 * t90 - t89 * t88) / t110;
-    let t114: f64 = if 0.0 < t113 { 1.0 } else { 0.0 };
-    let t115: f64 = if t113 < 0.0 { 1.0 } else { 0.0 };
-    let t116 = t114 - t115;
-    let t117 = t111 * (p[84] * (p[80] - p[82]));
-    let t118 = p[84] * (t111 * (t112 * (t116 * t117) + t116 * (t112 * t117)));
-    let t119 = t100 * -(t89 * t107);
-    let t120 = t119 + t119;
-    let t123 = if t103 != 0.0 {
-        0.0
-    } else {
-        if t102 != 0.0 { 0.0 } else { t89 * -t120 + t87 * -t109 }
-    };
-    let t124 = t104 * t123;
-    let t125 = p[75] - p[73];
-    let t126 = x[9] - p[73];
-    let t127 = p[76] - p[74];
-    let t128 = x[10] - p[74];
-    let t129 = t125 * t125 + t127 * t127;
-    let t130 = if 1e-12 > t129 { 1e-12 } else { t129 };
-    let t131 = (t125 * t126 + t127 * t128) / t130;
-    let t133 = if 0.0 <= t131 { if t131 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t136 = if t133 != 0.0 {
-        let t134 = p[78] * p[78];
-        if 0.0 < t134 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t137 = if p[77] != 0.0 { p[141] } else { 0.0 };
-    let t138 = if t136 != 0.0 { 0.0 } else { t137 };
-    let t139 = if 0.0 > t131 { 0.0 } else { t131 };
-    let t140: f64 = if 1.0 < t139 { 1.0 } else { 0.0 };
-    let t141: f64 = if t131 < 0.0 { 1.0 } else { 0.0 };
-    let t142 = 1.0 / t130;
-    let t145 = if t140 != 0.0 {
-        0.0
-    } else {
-        if t141 != 0.0 { 0.0 } else { t125 * t142 }
-    };
-    let t146 = t138 * (1.0 - t125 * t145);
-    let t147 = t146 + t146;
-    let t148 = t86 + t109 + (t89 * -t118 + t87 * t124) + t147;
-    let t149 = t130.sqrt();
-    let t150 = 1.0 / t149;
-    let t151 = if t136 != 0.0 { t137 } else { 0.0 };
-    let t152 = p[78] * (t125 * t128 - t127 * t126) / t149;
-    let t153: f64 = if 0.0 < t152 { 1.0 } else { 0.0 };
-    let t154: f64 = if t152 < 0.0 { 1.0 } else { 0.0 };
-    let t155 = t153 - t154;
-    let t156 = t150 * (p[78] * (p[74] - p[76]));
-    let t157 = p[78] * (t150 * (t151 * (t155 * t156) + t155 * (t151 * t156)));
-    let t158 = t138 * -(t127 * t145);
-    let t159 = t158 + t158;
-    let t162 = if t141 != 0.0 {
-        0.0
-    } else {
-        if t140 != 0.0 { 0.0 } else { t127 * -t159 + t125 * -t147 }
-    };
-    let t163 = t142 * t162;
-    let t164 = p[69] - p[67];
-    let t165 = x[9] - p[67];
-    let t166 = p[70] - p[68];
-    let t167 = x[10] - p[68];
-    let t168 = t164 * t164 + t166 * t166;
-    let t169 = if 1e-12 > t168 { 1e-12 } else { t168 };
-    let t170 = (t164 * t165 + t166 * t167) / t169;
-    let t172 = if 0.0 <= t170 { if t170 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t175 = if t172 != 0.0 {
-        let t173 = p[72] * p[72];
-        if 0.0 < t173 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t176 = if p[71] != 0.0 { p[140] } else { 0.0 };
-    let t177 = if t175 != 0.0 { 0.0 } else { t176 };
-    let t178 = if 0.0 > t170 { 0.0 } else { t170 };
-    let t179: f64 = if 1.0 < t178 { 1.0 } else { 0.0 };
-    let t180: f64 = if t170 < 0.0 { 1.0 } else { 0.0 };
-    let t181 = 1.0 / t169;
-    let t184 = if t179 != 0.0 {
-        0.0
-    } else {
-        if t180 != 0.0 { 0.0 } else { t164 * t181 }
-    };
-    let t185 = t177 * (1.0 - t164 * t184);
-    let t186 = t185 + t185;
-    let t187 = t169.sqrt();
-    let t188 = 1.0 / t187;
-    let t189 = if t175 != 0.0 { t176 } else { 0.0 };
-    let t190 = p[72] * (t164 * t167 - t166 * t165) / t187;
-    let t191: f64 = if 0.0 < t190 { 1.0 } else { 0.0 };
-    let t192: f64 = if t190 < 0.0 { 1.0 } else { 0.0 };
-    let t193 = t191 - t192;
-    let t194 = t188 * (p[72] * (p[68] - p[70]));
-    let t195 = p[72] * (t188 * (t189 * (t193 * t194) + t193 * (t189 * t194)));
-    let t196 = t177 * -(t166 * t184);
-    let t197 = t196 + t196;
-    let t200 = if t180 != 0.0 {
-        0.0
-    } else {
-        if t179 != 0.0 { 0.0 } else { t166 * -t197 + t164 * -t186 }
-    };
-    let t201 = t181 * t200;
-    let t202 = t148 + (t127 * -t157 + t125 * t163) + t186 + (t166 * -t195 + t164 * t201);
-    let t203 = p[63] - p[61];
-    let t204 = x[9] - p[61];
-    let t205 = p[64] - p[62];
-    let t206 = x[10] - p[62];
-    let t207 = t203 * t203 + t205 * t205;
-    let t208 = if 1e-12 > t207 { 1e-12 } else { t207 };
-    let t209 = (t203 * t204 + t205 * t206) / t208;
-    let t211 = if 0.0 <= t209 { if t209 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t214 = if t211 != 0.0 {
-        let t212 = p[66] * p[66];
-        if 0.0 < t212 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t215 = if p[65] != 0.0 { p[139] } else { 0.0 };
-    let t216 = if t214 != 0.0 { 0.0 } else { t215 };
-    let t217 = if 0.0 > t209 { 0.0 } else { t209 };
-    let t218: f64 = if 1.0 < t217 { 1.0 } else { 0.0 };
-    let t219: f64 = if t209 < 0.0 { 1.0 } else { 0.0 };
-    let t220 = 1.0 / t208;
-    let t223 = if t218 != 0.0 {
-        0.0
-    } else {
-        if t219 != 0.0 { 0.0 } else { t203 * t220 }
-    };
-    let t224 = t216 * (1.0 - t203 * t223);
-    let t225 = t224 + t224;
-    let t226 = t208.sqrt();
-    let t227 = 1.0 / t226;
-    let t228 = if t214 != 0.0 { t215 } else { 0.0 };
-    let t229 = p[66] * (t203 * t206 - t205 * t204) / t226;
-    let t230: f64 = if 0.0 < t229 { 1.0 } else { 0.0 };
-    let t231: f64 = if t229 < 0.0 { 1.0 } else { 0.0 };
-    let t232 = t230 - t231;
-    let t233 = t227 * (p[66] * (p[62] - p[64]));
-    let t234 = p[66] * (t227 * (t228 * (t232 * t233) + t232 * (t228 * t233)));
-    let t235 = t216 * -(t205 * t223);
-    let t236 = t235 + t235;
-    let t239 = if t219 != 0.0 {
-        0.0
-    } else {
-        if t218 != 0.0 { 0.0 } else { t205 * -t236 + t203 * -t225 }
-    };
-    let t240 = t220 * t239;
-    let t241 = p[57] - p[55];
-    let t242 = x[9] - p[55];
-    let t243 = p[58] - p[56];
-    let t244 = x[10] - p[56];
-    let t245 = t241 * t241 + t243 * t243;
-    let t246 = if 1e-12 > t245 { 1e-12 } else { t245 };
-    let t247 = (t241 * t242 + t243 * t244) / t246;
-    let t249 = if 0.0 <= t247 { if t247 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t252 = if t249 != 0.0 {
-        let t250 = p[60] * p[60];
-        if 0.0 < t250 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t253 = if p[59] != 0.0 { p[138] } else { 0.0 };
-    let t254 = if t252 != 0.0 { 0.0 } else { t253 };
-    let t255 = if 0.0 > t247 { 0.0 } else { t247 };
-    let t256: f64 = if 1.0 < t255 { 1.0 } else { 0.0 };
-    let t257: f64 = if t247 < 0.0 { 1.0 } else { 0.0 };
-    let t258 = 1.0 / t246;
-    let t261 = if t256 != 0.0 {
-        0.0
-    } else {
-        if t257 != 0.0 { 0.0 } else { t241 * t258 }
-    };
-    let t262 = t254 * (1.0 - t241 * t261);
-    let t263 = t262 + t262;
-    let t264 = t202 + t225 + (t205 * -t234 + t203 * t240) + t263;
-    let t265 = t246.sqrt();
-    let t266 = 1.0 / t265;
-    let t267 = if t252 != 0.0 { t253 } else { 0.0 };
-    let t268 = p[60] * (t241 * t244 - t243 * t242) / t265;
-    let t269: f64 = if 0.0 < t268 { 1.0 } else { 0.0 };
-    let t270: f64 = if t268 < 0.0 { 1.0 } else { 0.0 };
-    let t271 = t269 - t270;
-    let t272 = t266 * (p[60] * (p[56] - p[58]));
-    let t273 = p[60] * (t266 * (t267 * (t271 * t272) + t271 * (t267 * t272)));
-    let t274 = t254 * -(t243 * t261);
-    let t275 = t274 + t274;
-    let t278 = if t257 != 0.0 {
-        0.0
-    } else {
-        if t256 != 0.0 { 0.0 } else { t243 * -t275 + t241 * -t263 }
-    };
-    let t279 = t258 * t278;
-    let t280 = p[51] - p[49];
-    let t281 = x[9] - p[49];
-    let t282 = p[52] - p[50];
-    let t283 = x[10] - p[50];
-    let t284 = t280 * t280 + t282 * t282;
-    let t285 = if 1e-12 > t284 { 1e-12 } else { t284 };
-    let t286 = (t280 * t281 + t282 * t283) / t285;
-    let t288 = if 0.0 <= t286 { if t286 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t291 = if t288 != 0.0 {
-        let t289 = p[54] * p[54];
-        if 0.0 < t289 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t292 = if p[53] != 0.0 { p[137] } else { 0.0 };
-    let t293 = if t291 != 0.0 { 0.0 } else { t292 };
-    let t294 = if 0.0 > t286 { 0.0 } else { t286 };
-    let t295: f64 = if 1.0 < t294 { 1.0 } else { 0.0 };
-    let t296: f64 = if t286 < 0.0 { 1.0 } else { 0.0 };
-    let t297 = 1.0 / t285;
-    let t300 = if t295 != 0.0 {
-        0.0
-    } else {
-        if t296 != 0.0 { 0.0 } else { t280 * t297 }
-    };
-    let t301 = t293 * (1.0 - t280 * t300);
-    let t302 = t301 + t301;
-    let t303 = t285.sqrt();
-    let t304 = 1.0 / t303;
-    let t305 = if t291 != 0.0 { t292 } else { 0.0 };
-    let t306 = p[54] * (t280 * t283 - t282 * t281) / t303;
-    let t307: f64 = if 0.0 < t306 { 1.0 } else { 0.0 };
-    let t308: f64 = if t306 < 0.0 { 1.0 } else { 0.0 };
-    let t309 = t307 - t308;
-    let t310 = t304 * (p[54] * (p[50] - p[52]));
-    let t311 = p[54] * (t304 * (t305 * (t309 * t310) + t309 * (t305 * t310)));
-    let t312 = t293 * -(t282 * t300);
-    let t313 = t312 + t312;
-    let t316 = if t296 != 0.0 {
-        0.0
-    } else {
-        if t295 != 0.0 { 0.0 } else { t282 * -t313 + t280 * -t302 }
-    };
-    let t317 = t297 * t316;
-    let t318 = t264 + (t243 * -t273 + t241 * t279) + t302 + (t282 * -t311 + t280 * t317);
-    let t319 = if p[48] != 0.0 { p[136] } else { 0.0 };
-    let t320 = t319 + t319;
-    let t321 = if p[42] != 0.0 { p[135] } else { 0.0 };
-    let t322 = t321 + t321;
-    let t323 = if p[36] != 0.0 { p[134] } else { 0.0 };
-    let t324 = t323 + t323;
-    let t325 = if p[30] != 0.0 { p[133] } else { 0.0 };
-    let t326 = t325 + t325;
-    let t327 = if p[24] != 0.0 { p[132] } else { 0.0 };
-    let t328 = t327 + t327;
-    out[17] = t328;
-    out[18] = t328;
-    let t329 = if p[15] != 0.0 { p[131] } else { 0.0 };
-    let t330 = t329 + t329;
-    out[15] = t330;
-    out[16] = t330;
-    let t331 = p[121] * p[123];
-    let t332 = t331 + t331;
-    out[5] = t318 + t320 + t322 + t324 + t326 + t328 + t330 + t332;
-    let t333 = t43 + (t10 * t41 + t12 * t47) + t81 + (t48 * t79 + t50 * t85);
-    let t334 = t333 + t120 + (t87 * t118 + t89 * t124) + t159
-        + (t125 * t157 + t127 * t163);
-    let t335 = t334 + t197 + (t164 * t195 + t166 * t201) + t236
-        + (t203 * t234 + t205 * t240);
-    out[6] = t335 + t275 + (t241 * t273 + t243 * t279) + t313
-        + (t280 * t311 + t282 * t317);
-    let t336 = -t330;
-    out[7] = t336;
-    out[10] = t336;
-    let t337 = -t328;
-    out[8] = t337;
-    out[11] = t337;
-    let t340 = if t25 != 0.0 { 0.0 } else { if t26 != 0.0 { 0.0 } else { t12 * t27 } };
-    let t341 = t23 * (1.0 - t12 * t340);
-    let t342 = t341 + t341;
-    let t343 = t34 * (t10 * p[96]);
-    let t344 = p[96] * (t34 * (t35 * (t39 * t343) + t39 * (t35 * t343)));
-    let t348 = if t26 != 0.0 {
-        0.0
-    } else {
-        if t25 != 0.0 {
+        let t107 = if t101 != 0.0 {
             0.0
         } else {
-            let t345 = t23 * -(t10 * t340);
-            t12 * -t342 + t10 * -(t345 + t345)
-        }
+            let t104 = t89 * t93;
+            if t99 != 0.0 { t104 } else { -t104 }
+        };
+        let t108 = t103 * (t102 * t107);
+        t102 * (t108 + t108)
     };
-    let t351 = if t63 != 0.0 { 0.0 } else { if t64 != 0.0 { 0.0 } else { t50 * t65 } };
-    let t352 = t61 * (1.0 - t50 * t351);
-    let t353 = t352 + t352;
-    let t354 = t72 * (t48 * p[90]);
-    let t355 = p[90] * (t72 * (t73 * (t77 * t354) + t77 * (t73 * t354)));
-    let t359 = if t64 != 0.0 {
+    let t111 = if t99 != 0.0 { t110 } else { 0.0 };
+    let t112 = if t99 != 0.0 { 0.0 } else { t110 };
+    let t113 = t93 * (t111 - t112);
+    let t114 = 1.0 / t102;
+    let t115 = p[84] * p[84];
+    let t116: f64 = if 0.0 < t115 { 1.0 } else { 0.0 };
+    let t117 = if t116 != 0.0 { 0.0 } else { t103 };
+    let t118 = t114 * (p[80] - p[82]);
+    let t119 = t117 * t118;
+    let t120 = if t116 != 0.0 { t103 } else { 0.0 };
+    let t121 = p[84] * ((t89 * t95 - t90 * t94) / t102);
+    let t122: f64 = if 0.0 < t121 { 1.0 } else { 0.0 };
+    let t123: f64 = if t121 < 0.0 { 1.0 } else { 0.0 };
+    let t124 = t122 - t123;
+    let t125 = p[84] * t118;
+    let t126 = t119 + t119 + p[84] * (t120 * (t124 * t125) + t124 * (t120 * t125));
+    let t127 = t114 * t126;
+    let t128 = p[75] - p[73];
+    let t129 = p[76] - p[74];
+    let t130 = t128 * t128 + t129 * t129;
+    let t131 = if 1e-12 > t130 { 1e-12 } else { t130 };
+    let t132 = 1.0 / t131;
+    let t133 = x[9] - p[73];
+    let t134 = x[10] - p[74];
+    let t135 = (t128 * t133 + t129 * t134) / t131;
+    let t136 = -t135;
+    let t137 = t135 - 1.0;
+    let t138: f64 = if t136 < t137 { 1.0 } else { 0.0 };
+    let t139 = if t137 > t136 { t137 } else { t136 };
+    let t140: f64 = if t139 < 0.0 { 1.0 } else { 0.0 };
+    let t141 = t131.sqrt();
+    let t142 = if p[77] != 0.0 { p[141] } else { 0.0 };
+    let t149 = if t140 != 0.0 {
         0.0
     } else {
-        if t63 != 0.0 {
+        let t146 = if t140 != 0.0 {
             0.0
         } else {
-            let t356 = t61 * -(t48 * t351);
-            t50 * -t353 + t48 * -(t356 + t356)
-        }
+            let t143 = t128 * t132;
+            if t138 != 0.0 { t143 } else { -t143 }
+        };
+        let t147 = t142 * (t141 * t146);
+        t141 * (t147 + t147)
     };
-    let t360 = t342 + (t10 * t344 + t12 * (t27 * t348)) + t353
-        + (t48 * t355 + t50 * (t65 * t359));
-    let t363 = if t102 != 0.0 {
+    let t150 = if t138 != 0.0 { t149 } else { 0.0 };
+    let t151 = if t138 != 0.0 { 0.0 } else { t149 };
+    let t152 = t132 * (t150 - t151);
+    let t153 = 1.0 / t141;
+    let t154 = p[78] * p[78];
+    let t155: f64 = if 0.0 < t154 { 1.0 } else { 0.0 };
+    let t156 = if t155 != 0.0 { 0.0 } else { t142 };
+    let t157 = t153 * (p[74] - p[76]);
+    let t158 = t156 * t157;
+    let t159 = if t155 != 0.0 { t142 } else { 0.0 };
+    let t160 = p[78] * ((t128 * t134 - t129 * t133) / t141);
+    let t161: f64 = if 0.0 < t160 { 1.0 } else { 0.0 };
+    let t162: f64 = if t160 < 0.0 { 1.0 } else { 0.0 };
+    let t163 = t161 - t162;
+    let t164 = p[78] * t157;
+    let t165 = t158 + t158 + p[78] * (t159 * (t163 * t164) + t163 * (t159 * t164));
+    let t166 = t153 * t165;
+    let t167 = t88 + (t89 * t113 + t90 * -t127) + (t128 * t152 + t129 * -t166);
+    let t168 = p[69] - p[67];
+    let t169 = p[70] - p[68];
+    let t170 = t168 * t168 + t169 * t169;
+    let t171 = if 1e-12 > t170 { 1e-12 } else { t170 };
+    let t172 = 1.0 / t171;
+    let t173 = x[9] - p[67];
+    let t174 = x[10] - p[68];
+    let t175 = (t168 * t173 + t169 * t174) / t171;
+    let t176 = -t175;
+    let t177 = t175 - 1.0;
+    let t178: f64 = if t176 < t177 { 1.0 } else { 0.0 };
+    let t179 = if t177 > t176 { t177 } else { t176 };
+    let t180: f64 = if t179 < 0.0 { 1.0 } else { 0.0 };
+    let t181 = t171.sqrt();
+    let t182 = if p[71] != 0.0 { p[140] } else { 0.0 };
+    let t189 = if t180 != 0.0 {
         0.0
     } else {
-        if t103 != 0.0 { 0.0 } else { t89 * t104 }
-    };
-    let t364 = t100 * (1.0 - t89 * t363);
-    let t365 = t364 + t364;
-    let t366 = t111 * (t87 * p[84]);
-    let t367 = p[84] * (t111 * (t112 * (t116 * t366) + t116 * (t112 * t366)));
-    let t371 = if t103 != 0.0 {
-        0.0
-    } else {
-        if t102 != 0.0 {
+        let t186 = if t180 != 0.0 {
             0.0
         } else {
-            let t368 = t100 * -(t87 * t363);
-            t89 * -t365 + t87 * -(t368 + t368)
-        }
+            let t183 = t168 * t172;
+            if t178 != 0.0 { t183 } else { -t183 }
+        };
+        let t187 = t182 * (t181 * t186);
+        t181 * (t187 + t187)
     };
-    let t374 = if t140 != 0.0 {
+    let t190 = if t178 != 0.0 { t189 } else { 0.0 };
+    let t191 = if t178 != 0.0 { 0.0 } else { t189 };
+    let t192 = t172 * (t190 - t191);
+    let t193 = 1.0 / t181;
+    let t194 = p[72] * p[72];
+    let t195: f64 = if 0.0 < t194 { 1.0 } else { 0.0 };
+    let t196 = if t195 != 0.0 { 0.0 } else { t182 };
+    let t197 = t193 * (p[68] - p[70]);
+    let t198 = t196 * t197;
+    let t199 = if t195 != 0.0 { t182 } else { 0.0 };
+    let t200 = p[72] * ((t168 * t174 - t169 * t173) / t181);
+    let t201: f64 = if 0.0 < t200 { 1.0 } else { 0.0 };
+    let t202: f64 = if t200 < 0.0 { 1.0 } else { 0.0 };
+    let t203 = t201 - t202;
+    let t204 = p[72] * t197;
+    let t205 = t198 + t198 + p[72] * (t199 * (t203 * t204) + t203 * (t199 * t204));
+    let t206 = t193 * t205;
+    let t207 = p[63] - p[61];
+    let t208 = p[64] - p[62];
+    let t209 = t207 * t207 + t208 * t208;
+    let t210 = if 1e-12 > t209 { 1e-12 } else { t209 };
+    let t211 = 1.0 / t210;
+    let t212 = x[9] - p[61];
+    let t213 = x[10] - p[62];
+    let t214 = (t207 * t212 + t208 * t213) / t210;
+    let t215 = -t214;
+    let t216 = t214 - 1.0;
+    let t217: f64 = if t215 < t216 { 1.0 } else { 0.0 };
+    let t218 = if t216 > t215 { t216 } else { t215 };
+    let t219: f64 = if t218 < 0.0 { 1.0 } else { 0.0 };
+    let t220 = t210.sqrt();
+    let t221 = if p[65] != 0.0 { p[139] } else { 0.0 };
+    let t228 = if t219 != 0.0 {
         0.0
     } else {
-        if t141 != 0.0 { 0.0 } else { t127 * t142 }
-    };
-    let t375 = t138 * (1.0 - t127 * t374);
-    let t376 = t375 + t375;
-    let t377 = t360 + t365 + (t87 * t367 + t89 * (t104 * t371)) + t376;
-    let t378 = t150 * (t125 * p[78]);
-    let t379 = p[78] * (t150 * (t151 * (t155 * t378) + t155 * (t151 * t378)));
-    let t383 = if t141 != 0.0 {
-        0.0
-    } else {
-        if t140 != 0.0 {
+        let t225 = if t219 != 0.0 {
             0.0
         } else {
-            let t380 = t138 * -(t125 * t374);
-            t127 * -t376 + t125 * -(t380 + t380)
-        }
+            let t222 = t207 * t211;
+            if t217 != 0.0 { t222 } else { -t222 }
+        };
+        let t226 = t221 * (t220 * t225);
+        t220 * (t226 + t226)
     };
-    let t386 = if t179 != 0.0 {
+    let t229 = if t217 != 0.0 { t228 } else { 0.0 };
+    let t230 = if t217 != 0.0 { 0.0 } else { t228 };
+    let t231 = t211 * (t229 - t230);
+    let t232 = 1.0 / t220;
+    let t233 = p[66] * p[66];
+    let t234: f64 = if 0.0 < t233 { 1.0 } else { 0.0 };
+    let t235 = if t234 != 0.0 { 0.0 } else { t221 };
+    let t236 = t232 * (p[62] - p[64]);
+    let t237 = t235 * t236;
+    let t238 = if t234 != 0.0 { t221 } else { 0.0 };
+    let t239 = p[66] * ((t207 * t213 - t208 * t212) / t220);
+    let t240: f64 = if 0.0 < t239 { 1.0 } else { 0.0 };
+    let t241: f64 = if t239 < 0.0 { 1.0 } else { 0.0 };
+    let t242 = t240 - t241;
+    let t243 = p[66] * t236;
+    let t244 = t237 + t237 + p[66] * (t238 * (t242 * t243) + t242 * (t238 * t243));
+    let t245 = t232 * t244;
+    let t246 = t167 + (t168 * t192 + t169 * -t206) + (t207 * t231 + t208 * -t245);
+    let t247 = p[57] - p[55];
+    let t248 = p[58] - p[56];
+    let t249 = t247 * t247 + t248 * t248;
+    let t250 = if 1e-12 > t249 { 1e-12 } else { t249 };
+    let t251 = 1.0 / t250;
+    let t252 = x[9] - p[55];
+    let t253 = x[10] - p[56];
+    let t254 = (t247 * t252 + t248 * t253) / t250;
+    let t255 = -t254;
+    let t256 = t254 - 1.0;
+    let t257: f64 = if t255 < t256 { 1.0 } else { 0.0 };
+    let t258 = if t256 > t255 { t256 } else { t255 };
+    let t259: f64 = if t258 < 0.0 { 1.0 } else { 0.0 };
+    let t260 = t250.sqrt();
+    let t261 = if p[59] != 0.0 { p[138] } else { 0.0 };
+    let t268 = if t259 != 0.0 {
         0.0
     } else {
-        if t180 != 0.0 { 0.0 } else { t166 * t181 }
-    };
-    let t387 = t177 * (1.0 - t166 * t386);
-    let t388 = t387 + t387;
-    let t389 = t188 * (t164 * p[72]);
-    let t390 = p[72] * (t188 * (t189 * (t193 * t389) + t193 * (t189 * t389)));
-    let t394 = if t180 != 0.0 {
-        0.0
-    } else {
-        if t179 != 0.0 {
+        let t265 = if t259 != 0.0 {
             0.0
         } else {
-            let t391 = t177 * -(t164 * t386);
-            t166 * -t388 + t164 * -(t391 + t391)
-        }
+            let t262 = t247 * t251;
+            if t257 != 0.0 { t262 } else { -t262 }
+        };
+        let t266 = t261 * (t260 * t265);
+        t260 * (t266 + t266)
     };
-    let t395 = t377 + (t125 * t379 + t127 * (t142 * t383)) + t388
-        + (t164 * t390 + t166 * (t181 * t394));
-    let t398 = if t218 != 0.0 {
+    let t269 = if t257 != 0.0 { t268 } else { 0.0 };
+    let t270 = if t257 != 0.0 { 0.0 } else { t268 };
+    let t271 = t251 * (t269 - t270);
+    let t272 = 1.0 / t260;
+    let t273 = p[60] * p[60];
+    let t274: f64 = if 0.0 < t273 { 1.0 } else { 0.0 };
+    let t275 = if t274 != 0.0 { 0.0 } else { t261 };
+    let t276 = t272 * (p[56] - p[58]);
+    let t277 = t275 * t276;
+    let t278 = if t274 != 0.0 { t261 } else { 0.0 };
+    let t279 = p[60] * ((t247 * t253 - t248 * t252) / t260);
+    let t280: f64 = if 0.0 < t279 { 1.0 } else { 0.0 };
+    let t281: f64 = if t279 < 0.0 { 1.0 } else { 0.0 };
+    let t282 = t280 - t281;
+    let t283 = p[60] * t276;
+    let t284 = t277 + t277 + p[60] * (t278 * (t282 * t283) + t282 * (t278 * t283));
+    let t285 = t272 * t284;
+    let t286 = p[51] - p[49];
+    let t287 = p[52] - p[50];
+    let t288 = t286 * t286 + t287 * t287;
+    let t289 = if 1e-12 > t288 { 1e-12 } else { t288 };
+    let t290 = 1.0 / t289;
+    let t291 = x[9] - p[49];
+    let t292 = x[10] - p[50];
+    let t293 = (t286 * t291 + t287 * t292) / t289;
+    let t294 = -t293;
+    let t295 = t293 - 1.0;
+    let t296: f64 = if t294 < t295 { 1.0 } else { 0.0 };
+    let t297 = if t295 > t294 { t295 } else { t294 };
+    let t298: f64 = if t297 < 0.0 { 1.0 } else { 0.0 };
+    let t299 = t289.sqrt();
+    let t300 = if p[53] != 0.0 { p[137] } else { 0.0 };
+    let t307 = if t298 != 0.0 {
         0.0
     } else {
-        if t219 != 0.0 { 0.0 } else { t205 * t220 }
-    };
-    let t399 = t216 * (1.0 - t205 * t398);
-    let t400 = t399 + t399;
-    let t401 = t227 * (t203 * p[66]);
-    let t402 = p[66] * (t227 * (t228 * (t232 * t401) + t232 * (t228 * t401)));
-    let t406 = if t219 != 0.0 {
-        0.0
-    } else {
-        if t218 != 0.0 {
+        let t304 = if t298 != 0.0 {
             0.0
         } else {
-            let t403 = t216 * -(t203 * t398);
-            t205 * -t400 + t203 * -(t403 + t403)
-        }
+            let t301 = t286 * t290;
+            if t296 != 0.0 { t301 } else { -t301 }
+        };
+        let t305 = t300 * (t299 * t304);
+        t299 * (t305 + t305)
     };
-    let t409 = if t256 != 0.0 {
+    let t308 = if t296 != 0.0 { t307 } else { 0.0 };
+    let t309 = if t296 != 0.0 { 0.0 } else { t307 };
+    let t310 = t290 * (t308 - t309);
+    let t311 = 1.0 / t299;
+    let t312 = p[54] * p[54];
+    let t313: f64 = if 0.0 < t312 { 1.0 } else { 0.0 };
+    let t314 = if t313 != 0.0 { 0.0 } else { t300 };
+    let t315 = t311 * (p[50] - p[52]);
+    let t316 = t314 * t315;
+    let t317 = if t313 != 0.0 { t300 } else { 0.0 };
+    let t318 = p[54] * ((t286 * t292 - t287 * t291) / t299);
+    let t319: f64 = if 0.0 < t318 { 1.0 } else { 0.0 };
+    let t320: f64 = if t318 < 0.0 { 1.0 } else { 0.0 };
+    let t321 = t319 - t320;
+    let t322 = p[54] * t315;
+    let t323 = t316 + t316 + p[54] * (t317 * (t321 * t322) + t321 * (t317 * t322));
+    let t324 = t311 * t323;
+    let t325 = t246 + (t247 * t271 + t248 * -t285) + (t286 * t310 + t287 * -t324);
+    let t326 = if p[48] != 0.0 { p[136] } else { 0.0 };
+    let t327 = t326 + t326;
+    let t328 = if p[42] != 0.0 { p[135] } else { 0.0 };
+    let t329 = t328 + t328;
+    let t330 = if p[36] != 0.0 { p[134] } else { 0.0 };
+    let t331 = t330 + t330;
+    let t332 = if p[30] != 0.0 { p[133] } else { 0.0 };
+    let t333 = t332 + t332;
+    let t334 = if p[24] != 0.0 { p[132] } else { 0.0 };
+    let t335 = t334 + t334;
+    out[17] = t335;
+    out[18] = t335;
+    let t336 = if p[15] != 0.0 { p[131] } else { 0.0 };
+    let t337 = t336 + t336;
+    out[15] = t337;
+    out[16] = t337;
+    let t338 = p[121] * p[123];
+    let t339 = t338 + t338;
+    out[5] = t325 + t327 + t329 + t331 + t333 + t335 + t337 + t339;
+    let t340 = t11 * t34 + t10 * t48 + (t50 * t73 + t49 * t87);
+    let t341 = t340 + (t90 * t113 + t89 * t127) + (t129 * t152 + t128 * t166);
+    let t342 = t341 + (t169 * t192 + t168 * t206) + (t208 * t231 + t207 * t245);
+    out[6] = t342 + (t248 * t271 + t247 * t285) + (t287 * t310 + t286 * t324);
+    let t343 = -t337;
+    out[7] = t343;
+    out[10] = t343;
+    let t344 = -t335;
+    out[8] = t344;
+    out[11] = t344;
+    let t351 = if t22 != 0.0 {
         0.0
     } else {
-        if t257 != 0.0 { 0.0 } else { t243 * t258 }
-    };
-    let t410 = t254 * (1.0 - t243 * t409);
-    let t411 = t410 + t410;
-    let t412 = t395 + t400 + (t203 * t402 + t205 * (t220 * t406)) + t411;
-    let t413 = t266 * (t241 * p[60]);
-    let t414 = p[60] * (t266 * (t267 * (t271 * t413) + t271 * (t267 * t413)));
-    let t418 = if t257 != 0.0 {
-        0.0
-    } else {
-        if t256 != 0.0 {
+        let t348 = if t22 != 0.0 {
             0.0
         } else {
-            let t415 = t254 * -(t241 * t409);
-            t243 * -t411 + t241 * -(t415 + t415)
-        }
+            let t345 = t11 * t14;
+            if t20 != 0.0 { t345 } else { -t345 }
+        };
+        let t349 = t24 * (t23 * t348);
+        t23 * (t349 + t349)
     };
-    let t421 = if t295 != 0.0 {
+    let t352 = if t20 != 0.0 { t351 } else { 0.0 };
+    let t353 = if t20 != 0.0 { 0.0 } else { t351 };
+    let t354 = t10 * t35;
+    let t355 = t38 * t354;
+    let t356 = p[96] * t354;
+    let t357 = t355 + t355 + p[96] * (t41 * (t45 * t356) + t45 * (t41 * t356));
+    let t364 = if t61 != 0.0 {
         0.0
     } else {
-        if t296 != 0.0 { 0.0 } else { t282 * t297 }
-    };
-    let t422 = t293 * (1.0 - t282 * t421);
-    let t423 = t422 + t422;
-    let t424 = t304 * (t280 * p[54]);
-    let t425 = p[54] * (t304 * (t305 * (t309 * t424) + t309 * (t305 * t424)));
-    let t429 = if t296 != 0.0 {
-        0.0
-    } else {
-        if t295 != 0.0 {
+        let t361 = if t61 != 0.0 {
             0.0
         } else {
-            let t426 = t293 * -(t280 * t421);
-            t282 * -t423 + t280 * -(t426 + t426)
-        }
+            let t358 = t50 * t53;
+            if t59 != 0.0 { t358 } else { -t358 }
+        };
+        let t362 = t63 * (t62 * t361);
+        t62 * (t362 + t362)
     };
-    let t430 = t412 + (t241 * t414 + t243 * (t258 * t418)) + t423
-        + (t280 * t425 + t282 * (t297 * t429));
-    out[9] = t430 + t320 + t322 + t324 + t326 + t328 + t330 + t332;
-    let t431 = p[114] * p[123];
-    out[12] = t431 + t431;
-    let t432 = p[113] * p[123];
-    out[13] = t432 + t432;
-    let t433 = p[115] * p[123];
-    out[14] = t433 + t433;
-    let t434 = p[117] * p[123];
-    let t435 = t434 + t434;
-    out[19] = t435;
-    out[20] = t435;
-    out[21] = t435;
-    out[22] = t435;
-    out[23] = t435;
-    out[24] = t435;
-    out[25] = t435;
-    out[26] = t435;
-    out[27] = t435;
-    out[28] = t435;
-    out[29] = t435;
-    out[30] = t435;
-    out[31] = t435;
-    out[32] = t435;
+    let t365 = if t59 != 0.0 { t364 } else { 0.0 };
+    let t366 = if t59 != 0.0 { 0.0 } else { t364 };
+    let t367 = t49 * t74;
+    let t368 = t77 * t367;
+    let t369 = p[90] * t367;
+    let t370 = t368 + t368 + p[90] * (t80 * (t84 * t369) + t84 * (t80 * t369));
+    let t371 = t11 * (t14 * (t352 - t353)) + t10 * (t35 * t357)
+        + (t50 * (t53 * (t365 - t366)) + t49 * (t74 * t370));
+    let t378 = if t101 != 0.0 {
+        0.0
+    } else {
+        let t375 = if t101 != 0.0 {
+            0.0
+        } else {
+            let t372 = t90 * t93;
+            if t99 != 0.0 { t372 } else { -t372 }
+        };
+        let t376 = t103 * (t102 * t375);
+        t102 * (t376 + t376)
+    };
+    let t379 = if t99 != 0.0 { t378 } else { 0.0 };
+    let t380 = if t99 != 0.0 { 0.0 } else { t378 };
+    let t381 = t89 * t114;
+    let t382 = t117 * t381;
+    let t383 = p[84] * t381;
+    let t384 = t382 + t382 + p[84] * (t120 * (t124 * t383) + t124 * (t120 * t383));
+    let t385 = t371 + (t90 * (t93 * (t379 - t380)) + t89 * (t114 * t384));
+    let t392 = if t140 != 0.0 {
+        0.0
+    } else {
+        let t389 = if t140 != 0.0 {
+            0.0
+        } else {
+            let t386 = t129 * t132;
+            if t138 != 0.0 { t386 } else { -t386 }
+        };
+        let t390 = t142 * (t141 * t389);
+        t141 * (t390 + t390)
+    };
+    let t393 = if t138 != 0.0 { t392 } else { 0.0 };
+    let t394 = if t138 != 0.0 { 0.0 } else { t392 };
+    let t395 = t128 * t153;
+    let t396 = t156 * t395;
+    let t397 = p[78] * t395;
+    let t398 = t396 + t396 + p[78] * (t159 * (t163 * t397) + t163 * (t159 * t397));
+    let t399 = t385 + (t129 * (t132 * (t393 - t394)) + t128 * (t153 * t398));
+    let t406 = if t180 != 0.0 {
+        0.0
+    } else {
+        let t403 = if t180 != 0.0 {
+            0.0
+        } else {
+            let t400 = t169 * t172;
+            if t178 != 0.0 { t400 } else { -t400 }
+        };
+        let t404 = t182 * (t181 * t403);
+        t181 * (t404 + t404)
+    };
+    let t407 = if t178 != 0.0 { t406 } else { 0.0 };
+    let t408 = if t178 != 0.0 { 0.0 } else { t406 };
+    let t409 = t168 * t193;
+    let t410 = t196 * t409;
+    let t411 = p[72] * t409;
+    let t412 = t410 + t410 + p[72] * (t199 * (t203 * t411) + t203 * (t199 * t411));
+    let t413 = t399 + (t169 * (t172 * (t407 - t408)) + t168 * (t193 * t412));
+    let t420 = if t219 != 0.0 {
+        0.0
+    } else {
+        let t417 = if t219 != 0.0 {
+            0.0
+        } else {
+            let t414 = t208 * t211;
+            if t217 != 0.0 { t414 } else { -t414 }
+        };
+        let t418 = t221 * (t220 * t417);
+        t220 * (t418 + t418)
+    };
+    let t421 = if t217 != 0.0 { t420 } else { 0.0 };
+    let t422 = if t217 != 0.0 { 0.0 } else { t420 };
+    let t423 = t207 * t232;
+    let t424 = t235 * t423;
+    let t425 = p[66] * t423;
+    let t426 = t424 + t424 + p[66] * (t238 * (t242 * t425) + t242 * (t238 * t425));
+    let t427 = t413 + (t208 * (t211 * (t421 - t422)) + t207 * (t232 * t426));
+    let t434 = if t259 != 0.0 {
+        0.0
+    } else {
+        let t431 = if t259 != 0.0 {
+            0.0
+        } else {
+            let t428 = t248 * t251;
+            if t257 != 0.0 { t428 } else { -t428 }
+        };
+        let t432 = t261 * (t260 * t431);
+        t260 * (t432 + t432)
+    };
+    let t435 = if t257 != 0.0 { t434 } else { 0.0 };
+    let t436 = if t257 != 0.0 { 0.0 } else { t434 };
+    let t437 = t247 * t272;
+    let t438 = t275 * t437;
+    let t439 = p[60] * t437;
+    let t440 = t438 + t438 + p[60] * (t278 * (t282 * t439) + t282 * (t278 * t439));
+    let t441 = t427 + (t248 * (t251 * (t435 - t436)) + t247 * (t272 * t440));
+    let t448 = if t298 != 0.0 {
+        0.0
+    } else {
+        let t445 = if t298 != 0.0 {
+            0.0
+        } else {
+            let t442 = t287 * t290;
+            if t296 != 0.0 { t442 } else { -t442 }
+        };
+        let t446 = t300 * (t299 * t445);
+        t299 * (t446 + t446)
+    };
+    let t449 = if t296 != 0.0 { t448 } else { 0.0 };
+    let t450 = if t296 != 0.0 { 0.0 } else { t448 };
+    let t451 = t286 * t311;
+    let t452 = t314 * t451;
+    let t453 = p[54] * t451;
+    let t454 = t452 + t452 + p[54] * (t317 * (t321 * t453) + t321 * (t317 * t453));
+    let t455 = t441 + (t287 * (t290 * (t449 - t450)) + t286 * (t311 * t454));
+    out[9] = t455 + t327 + t329 + t331 + t333 + t335 + t337 + t339;
+    let t456 = p[114] * p[123];
+    out[12] = t456 + t456;
+    let t457 = p[113] * p[123];
+    out[13] = t457 + t457;
+    let t458 = p[115] * p[123];
+    out[14] = t458 + t458;
+    let t459 = p[117] * p[123];
+    let t460 = t459 + t459;
+    out[19] = t460;
+    out[20] = t460;
+    out[21] = t460;
+    out[22] = t460;
+    out[23] = t460;
+    out[24] = t460;
+    out[25] = t460;
+    out[26] = t460;
+    out[27] = t460;
+    out[28] = t460;
+    out[29] = t460;
+    out[30] = t460;
+    out[31] = t460;
+    out[32] = t460;
 }
 pub static STAGE_GRAD_COLS: [u32; 19usize] = [
     9, 10, 13, 14, 15, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33,

@@ -159,7 +159,7 @@ pub static INIT_ROW_NAMES: [&str; 19usize] = [
     "initial human 2 state 2",
     "initial human 2 state 3",
 ];
-/// `stage_eval`: `x: [f64; 37]`, `p: [f64; 132]` -> `out: [f64; 23]` (663 DAG nodes).
+/// `stage_eval`: `x: [f64; 37]`, `p: [f64; 132]` -> `out: [f64; 23]` (607 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -261,248 +261,224 @@ pub fn stage_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
         1.0
     };
     out[14] = x[28] + t49;
-    let t70 = p[106] + p[121];
-    let t71 = t70 * t70;
-    let t73 = if p[62] != 0.0 {
-        let t50 = p[60] - p[58];
-        let t51 = x[9] - p[58];
-        let t52 = p[61] - p[59];
-        let t53 = x[10] - p[59];
-        let t54 = t50 * t50 + t52 * t52;
-        let t55 = if 1e-12 > t54 { 1e-12 } else { t54 };
-        let t56 = (t50 * t51 + t52 * t53) / t55;
-        let t58 = if 0.0 <= t56 { if t56 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-        let t61 = if t58 != 0.0 {
-            let t59 = p[63] * p[63];
-            if 0.0 < t59 { 1.0 } else { 0.0 }
+    let t69 = p[106] + p[121];
+    let t70 = t69 * t69;
+    let t72 = if p[62] != 0.0 {
+        let t50 = p[63] * p[63];
+        let t51 = p[60] - p[58];
+        let t52 = x[10] - p[59];
+        let t53 = p[61] - p[59];
+        let t54 = x[9] - p[58];
+        let t55 = t51 * t51 + t53 * t53;
+        let t56 = if 1e-12 > t55 { 1e-12 } else { t55 };
+        let t57 = t56.sqrt();
+        let t58 = (t51 * t52 - t53 * t54) / t57;
+        let t62 = if 0.0 < t50 {
+            let t59 = p[63] * t58;
+            t59 * t59.abs()
         } else {
-            0.0
+            t58 * t58
         };
-        let t69 = if t61 != 0.0 {
-            let t62 = p[63] * (t50 * t53 - t52 * t51) / t55.sqrt();
-            t62 * t62.abs()
-        } else {
-            let t64 = if 0.0 > t56 { 0.0 } else { t56 };
-            let t65 = if 1.0 < t64 { 1.0 } else { t64 };
-            let t66 = x[9] - (p[58] + t50 * t65);
-            let t67 = x[10] - (p[59] + t52 * t65);
-            t66 * t66 + t67 * t67
-        };
-        t69 - t71
+        let t63 = (t51 * t54 + t53 * t52) / t56;
+        let t64 = -t63;
+        let t65 = t63 - 1.0;
+        let t66 = if t65 > t64 { t65 } else { t64 };
+        let t67 = if 0.0 > t66 { 0.0 } else { t66 };
+        let t68 = t57 * t67;
+        t62 + t68 * t68 - t70
     } else {
         1.0
     };
-    out[15] = x[29] + t73;
-    let t95 = if p[68] != 0.0 {
+    out[15] = x[29] + t72;
+    let t93 = if p[68] != 0.0 {
+        let t73 = p[69] * p[69];
         let t74 = p[66] - p[64];
-        let t75 = x[9] - p[64];
+        let t75 = x[10] - p[65];
         let t76 = p[67] - p[65];
-        let t77 = x[10] - p[65];
+        let t77 = x[9] - p[64];
         let t78 = t74 * t74 + t76 * t76;
         let t79 = if 1e-12 > t78 { 1e-12 } else { t78 };
-        let t80 = (t74 * t75 + t76 * t77) / t79;
-        let t82 = if 0.0 <= t80 { if t80 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-        let t85 = if t82 != 0.0 {
-            let t83 = p[69] * p[69];
-            if 0.0 < t83 { 1.0 } else { 0.0 }
+        let t80 = t79.sqrt();
+        let t81 = (t74 * t75 - t76 * t77) / t80;
+        let t85 = if 0.0 < t73 {
+            let t82 = p[69] * t81;
+            t82 * t82.abs()
         } else {
-            0.0
+            t81 * t81
         };
-        let t93 = if t85 != 0.0 {
-            let t86 = p[69] * (t74 * t77 - t76 * t75) / t79.sqrt();
-            t86 * t86.abs()
-        } else {
-            let t88 = if 0.0 > t80 { 0.0 } else { t80 };
-            let t89 = if 1.0 < t88 { 1.0 } else { t88 };
-            let t90 = x[9] - (p[64] + t74 * t89);
-            let t91 = x[10] - (p[65] + t76 * t89);
-            t90 * t90 + t91 * t91
-        };
-        t93 - t71
+        let t86 = (t74 * t77 + t76 * t75) / t79;
+        let t87 = -t86;
+        let t88 = t86 - 1.0;
+        let t89 = if t88 > t87 { t88 } else { t87 };
+        let t90 = if 0.0 > t89 { 0.0 } else { t89 };
+        let t91 = t80 * t90;
+        t85 + t91 * t91 - t70
     } else {
         1.0
     };
-    out[16] = x[30] + t95;
-    let t117 = if p[74] != 0.0 {
-        let t96 = p[72] - p[70];
-        let t97 = x[9] - p[70];
-        let t98 = p[73] - p[71];
-        let t99 = x[10] - p[71];
-        let t100 = t96 * t96 + t98 * t98;
-        let t101 = if 1e-12 > t100 { 1e-12 } else { t100 };
-        let t102 = (t96 * t97 + t98 * t99) / t101;
-        let t104 = if 0.0 <= t102 { if t102 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-        let t107 = if t104 != 0.0 {
-            let t105 = p[75] * p[75];
-            if 0.0 < t105 { 1.0 } else { 0.0 }
+    out[16] = x[30] + t93;
+    let t114 = if p[74] != 0.0 {
+        let t94 = p[75] * p[75];
+        let t95 = p[72] - p[70];
+        let t96 = x[10] - p[71];
+        let t97 = p[73] - p[71];
+        let t98 = x[9] - p[70];
+        let t99 = t95 * t95 + t97 * t97;
+        let t100 = if 1e-12 > t99 { 1e-12 } else { t99 };
+        let t101 = t100.sqrt();
+        let t102 = (t95 * t96 - t97 * t98) / t101;
+        let t106 = if 0.0 < t94 {
+            let t103 = p[75] * t102;
+            t103 * t103.abs()
         } else {
-            0.0
+            t102 * t102
         };
-        let t115 = if t107 != 0.0 {
-            let t108 = p[75] * (t96 * t99 - t98 * t97) / t101.sqrt();
-            t108 * t108.abs()
-        } else {
-            let t110 = if 0.0 > t102 { 0.0 } else { t102 };
-            let t111 = if 1.0 < t110 { 1.0 } else { t110 };
-            let t112 = x[9] - (p[70] + t96 * t111);
-            let t113 = x[10] - (p[71] + t98 * t111);
-            t112 * t112 + t113 * t113
-        };
-        t115 - t71
+        let t107 = (t95 * t98 + t97 * t96) / t100;
+        let t108 = -t107;
+        let t109 = t107 - 1.0;
+        let t110 = if t109 > t108 { t109 } else { t108 };
+        let t111 = if 0.0 > t110 { 0.0 } else { t110 };
+        let t112 = t101 * t111;
+        t106 + t112 * t112 - t70
     } else {
         1.0
     };
-    out[17] = x[31] + t117;
-    let t139 = if p[80] != 0.0 {
-        let t118 = p[78] - p[76];
+    out[17] = x[31] + t114;
+    let t135 = if p[80] != 0.0 {
+        let t115 = p[81] * p[81];
+        let t116 = p[78] - p[76];
+        let t117 = x[10] - p[77];
+        let t118 = p[79] - p[77];
         let t119 = x[9] - p[76];
-        let t120 = p[79] - p[77];
-        let t121 = x[10] - p[77];
-        let t122 = t118 * t118 + t120 * t120;
-        let t123 = if 1e-12 > t122 { 1e-12 } else { t122 };
-        let t124 = (t118 * t119 + t120 * t121) / t123;
-        let t126 = if 0.0 <= t124 { if t124 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-        let t129 = if t126 != 0.0 {
-            let t127 = p[81] * p[81];
-            if 0.0 < t127 { 1.0 } else { 0.0 }
+        let t120 = t116 * t116 + t118 * t118;
+        let t121 = if 1e-12 > t120 { 1e-12 } else { t120 };
+        let t122 = t121.sqrt();
+        let t123 = (t116 * t117 - t118 * t119) / t122;
+        let t127 = if 0.0 < t115 {
+            let t124 = p[81] * t123;
+            t124 * t124.abs()
         } else {
-            0.0
+            t123 * t123
         };
-        let t137 = if t129 != 0.0 {
-            let t130 = p[81] * (t118 * t121 - t120 * t119) / t123.sqrt();
-            t130 * t130.abs()
-        } else {
-            let t132 = if 0.0 > t124 { 0.0 } else { t124 };
-            let t133 = if 1.0 < t132 { 1.0 } else { t132 };
-            let t134 = x[9] - (p[76] + t118 * t133);
-            let t135 = x[10] - (p[77] + t120 * t133);
-            t134 * t134 + t135 * t135
-        };
-        t137 - t71
+        let t128 = (t116 * t119 + t118 * t117) / t121;
+        let t129 = -t128;
+        let t130 = t128 - 1.0;
+        let t131 = if t130 > t129 { t130 } else { t129 };
+        let t132 = if 0.0 > t131 { 0.0 } else { t131 };
+        let t133 = t122 * t132;
+        t127 + t133 * t133 - t70
     } else {
         1.0
     };
-    out[18] = x[32] + t139;
-    let t161 = if p[86] != 0.0 {
-        let t140 = p[84] - p[82];
-        let t141 = x[9] - p[82];
-        let t142 = p[85] - p[83];
-        let t143 = x[10] - p[83];
-        let t144 = t140 * t140 + t142 * t142;
-        let t145 = if 1e-12 > t144 { 1e-12 } else { t144 };
-        let t146 = (t140 * t141 + t142 * t143) / t145;
-        let t148 = if 0.0 <= t146 { if t146 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-        let t151 = if t148 != 0.0 {
-            let t149 = p[87] * p[87];
-            if 0.0 < t149 { 1.0 } else { 0.0 }
+    out[18] = x[32] + t135;
+    let t156 = if p[86] != 0.0 {
+        let t136 = p[87] * p[87];
+        let t137 = p[84] - p[82];
+        let t138 = x[10] - p[83];
+        let t139 = p[85] - p[83];
+        let t140 = x[9] - p[82];
+        let t141 = t137 * t137 + t139 * t139;
+        let t142 = if 1e-12 > t141 { 1e-12 } else { t141 };
+        let t143 = t142.sqrt();
+        let t144 = (t137 * t138 - t139 * t140) / t143;
+        let t148 = if 0.0 < t136 {
+            let t145 = p[87] * t144;
+            t145 * t145.abs()
         } else {
-            0.0
+            t144 * t144
         };
-        let t159 = if t151 != 0.0 {
-            let t152 = p[87] * (t140 * t143 - t142 * t141) / t145.sqrt();
-            t152 * t152.abs()
-        } else {
-            let t154 = if 0.0 > t146 { 0.0 } else { t146 };
-            let t155 = if 1.0 < t154 { 1.0 } else { t154 };
-            let t156 = x[9] - (p[82] + t140 * t155);
-            let t157 = x[10] - (p[83] + t142 * t155);
-            t156 * t156 + t157 * t157
-        };
-        t159 - t71
+        let t149 = (t137 * t140 + t139 * t138) / t142;
+        let t150 = -t149;
+        let t151 = t149 - 1.0;
+        let t152 = if t151 > t150 { t151 } else { t150 };
+        let t153 = if 0.0 > t152 { 0.0 } else { t152 };
+        let t154 = t143 * t153;
+        t148 + t154 * t154 - t70
     } else {
         1.0
     };
-    out[19] = x[33] + t161;
-    let t183 = if p[92] != 0.0 {
-        let t162 = p[90] - p[88];
-        let t163 = x[9] - p[88];
-        let t164 = p[91] - p[89];
-        let t165 = x[10] - p[89];
-        let t166 = t162 * t162 + t164 * t164;
-        let t167 = if 1e-12 > t166 { 1e-12 } else { t166 };
-        let t168 = (t162 * t163 + t164 * t165) / t167;
-        let t170 = if 0.0 <= t168 { if t168 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-        let t173 = if t170 != 0.0 {
-            let t171 = p[93] * p[93];
-            if 0.0 < t171 { 1.0 } else { 0.0 }
+    out[19] = x[33] + t156;
+    let t177 = if p[92] != 0.0 {
+        let t157 = p[93] * p[93];
+        let t158 = p[90] - p[88];
+        let t159 = x[10] - p[89];
+        let t160 = p[91] - p[89];
+        let t161 = x[9] - p[88];
+        let t162 = t158 * t158 + t160 * t160;
+        let t163 = if 1e-12 > t162 { 1e-12 } else { t162 };
+        let t164 = t163.sqrt();
+        let t165 = (t158 * t159 - t160 * t161) / t164;
+        let t169 = if 0.0 < t157 {
+            let t166 = p[93] * t165;
+            t166 * t166.abs()
         } else {
-            0.0
+            t165 * t165
         };
-        let t181 = if t173 != 0.0 {
-            let t174 = p[93] * (t162 * t165 - t164 * t163) / t167.sqrt();
-            t174 * t174.abs()
-        } else {
-            let t176 = if 0.0 > t168 { 0.0 } else { t168 };
-            let t177 = if 1.0 < t176 { 1.0 } else { t176 };
-            let t178 = x[9] - (p[88] + t162 * t177);
-            let t179 = x[10] - (p[89] + t164 * t177);
-            t178 * t178 + t179 * t179
-        };
-        t181 - t71
+        let t170 = (t158 * t161 + t160 * t159) / t163;
+        let t171 = -t170;
+        let t172 = t170 - 1.0;
+        let t173 = if t172 > t171 { t172 } else { t171 };
+        let t174 = if 0.0 > t173 { 0.0 } else { t173 };
+        let t175 = t164 * t174;
+        t169 + t175 * t175 - t70
     } else {
         1.0
     };
-    out[20] = x[34] + t183;
-    let t205 = if p[98] != 0.0 {
-        let t184 = p[96] - p[94];
-        let t185 = x[9] - p[94];
-        let t186 = p[97] - p[95];
-        let t187 = x[10] - p[95];
-        let t188 = t184 * t184 + t186 * t186;
-        let t189 = if 1e-12 > t188 { 1e-12 } else { t188 };
-        let t190 = (t184 * t185 + t186 * t187) / t189;
-        let t192 = if 0.0 <= t190 { if t190 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-        let t195 = if t192 != 0.0 {
-            let t193 = p[99] * p[99];
-            if 0.0 < t193 { 1.0 } else { 0.0 }
+    out[20] = x[34] + t177;
+    let t198 = if p[98] != 0.0 {
+        let t178 = p[99] * p[99];
+        let t179 = p[96] - p[94];
+        let t180 = x[10] - p[95];
+        let t181 = p[97] - p[95];
+        let t182 = x[9] - p[94];
+        let t183 = t179 * t179 + t181 * t181;
+        let t184 = if 1e-12 > t183 { 1e-12 } else { t183 };
+        let t185 = t184.sqrt();
+        let t186 = (t179 * t180 - t181 * t182) / t185;
+        let t190 = if 0.0 < t178 {
+            let t187 = p[99] * t186;
+            t187 * t187.abs()
         } else {
-            0.0
+            t186 * t186
         };
-        let t203 = if t195 != 0.0 {
-            let t196 = p[99] * (t184 * t187 - t186 * t185) / t189.sqrt();
-            t196 * t196.abs()
-        } else {
-            let t198 = if 0.0 > t190 { 0.0 } else { t190 };
-            let t199 = if 1.0 < t198 { 1.0 } else { t198 };
-            let t200 = x[9] - (p[94] + t184 * t199);
-            let t201 = x[10] - (p[95] + t186 * t199);
-            t200 * t200 + t201 * t201
-        };
-        t203 - t71
+        let t191 = (t179 * t182 + t181 * t180) / t184;
+        let t192 = -t191;
+        let t193 = t191 - 1.0;
+        let t194 = if t193 > t192 { t193 } else { t192 };
+        let t195 = if 0.0 > t194 { 0.0 } else { t194 };
+        let t196 = t185 * t195;
+        t190 + t196 * t196 - t70
     } else {
         1.0
     };
-    out[21] = x[35] + t205;
-    let t227 = if p[104] != 0.0 {
-        let t206 = p[102] - p[100];
-        let t207 = x[9] - p[100];
-        let t208 = p[103] - p[101];
-        let t209 = x[10] - p[101];
-        let t210 = t206 * t206 + t208 * t208;
-        let t211 = if 1e-12 > t210 { 1e-12 } else { t210 };
-        let t212 = (t206 * t207 + t208 * t209) / t211;
-        let t214 = if 0.0 <= t212 { if t212 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-        let t217 = if t214 != 0.0 {
-            let t215 = p[105] * p[105];
-            if 0.0 < t215 { 1.0 } else { 0.0 }
+    out[21] = x[35] + t198;
+    let t219 = if p[104] != 0.0 {
+        let t199 = p[105] * p[105];
+        let t200 = p[102] - p[100];
+        let t201 = x[10] - p[101];
+        let t202 = p[103] - p[101];
+        let t203 = x[9] - p[100];
+        let t204 = t200 * t200 + t202 * t202;
+        let t205 = if 1e-12 > t204 { 1e-12 } else { t204 };
+        let t206 = t205.sqrt();
+        let t207 = (t200 * t201 - t202 * t203) / t206;
+        let t211 = if 0.0 < t199 {
+            let t208 = p[105] * t207;
+            t208 * t208.abs()
         } else {
-            0.0
+            t207 * t207
         };
-        let t225 = if t217 != 0.0 {
-            let t218 = p[105] * (t206 * t209 - t208 * t207) / t211.sqrt();
-            t218 * t218.abs()
-        } else {
-            let t220 = if 0.0 > t212 { 0.0 } else { t212 };
-            let t221 = if 1.0 < t220 { 1.0 } else { t220 };
-            let t222 = x[9] - (p[100] + t206 * t221);
-            let t223 = x[10] - (p[101] + t208 * t221);
-            t222 * t222 + t223 * t223
-        };
-        t225 - t71
+        let t212 = (t200 * t203 + t202 * t201) / t205;
+        let t213 = -t212;
+        let t214 = t212 - 1.0;
+        let t215 = if t214 > t213 { t214 } else { t213 };
+        let t216 = if 0.0 > t215 { 0.0 } else { t215 };
+        let t217 = t206 * t216;
+        t211 + t217 * t217 - t70
     } else {
         1.0
     };
-    out[22] = x[36] + t227;
+    out[22] = x[36] + t219;
 }
 /// `stage_grad`: `x: [f64; 37]`, `p: [f64; 132]` -> `out: [f64; 20]` (85 DAG nodes).
 #[allow(
@@ -543,7 +519,7 @@ pub fn stage_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[18] = p[125] + p[126] * (x[35] + x[35]);
     out[19] = p[125] + p[126] * (x[36] + x[36]);
 }
-/// `stage_jac`: `x: [f64; 37]`, `p: [f64; 132]` -> `out: [f64; 74]` (834 DAG nodes).
+/// `stage_jac`: `x: [f64; 37]`, `p: [f64; 132]` -> `out: [f64; 74]` (746 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -723,504 +699,528 @@ pub fn stage_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     } else {
         0.0
     };
-    let t46 = p[60] - p[58];
-    let t47 = x[9] - p[58];
-    let t48 = p[61] - p[59];
+    let t46 = p[63] * p[63];
+    let t47: f64 = if 0.0 < t46 { 1.0 } else { 0.0 };
+    let t48 = p[60] - p[58];
     let t49 = x[10] - p[59];
-    let t50 = t46 * t46 + t48 * t48;
-    let t51 = if 1e-12 > t50 { 1e-12 } else { t50 };
-    let t52 = (t46 * t47 + t48 * t49) / t51;
-    let t54 = if 0.0 <= t52 { if t52 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t57 = if t54 != 0.0 {
-        let t55 = p[63] * p[63];
-        if 0.0 < t55 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t58 = t51.sqrt();
-    let t59 = p[63] * (t46 * t49 - t48 * t47) / t58;
-    let t60 = t59.abs();
-    let t61 = 1.0 / t58;
-    let t63: f64 = if 0.0 < t59 { 1.0 } else { 0.0 };
-    let t64: f64 = if t59 < 0.0 { 1.0 } else { 0.0 };
-    let t65 = t63 - t64;
-    let t67 = if 0.0 > t52 { 0.0 } else { t52 };
-    let t68 = if 1.0 < t67 { 1.0 } else { t67 };
-    let t69 = x[9] - (p[58] + t46 * t68);
-    let t70: f64 = if 1.0 < t67 { 1.0 } else { 0.0 };
-    let t71: f64 = if t52 < 0.0 { 1.0 } else { 0.0 };
-    let t72 = 1.0 / t51;
-    let t77 = x[10] - (p[59] + t48 * t68);
+    let t50 = p[61] - p[59];
+    let t51 = x[9] - p[58];
+    let t52 = t48 * t48 + t50 * t50;
+    let t53 = if 1e-12 > t52 { 1e-12 } else { t52 };
+    let t54 = t53.sqrt();
+    let t55 = (t48 * t49 - t50 * t51) / t54;
+    let t56 = p[63] * t55;
+    let t57 = t56.abs();
+    let t58 = 1.0 / t54;
+    let t61: f64 = if 0.0 < t56 { 1.0 } else { 0.0 };
+    let t62: f64 = if t56 < 0.0 { 1.0 } else { 0.0 };
+    let t63 = t61 - t62;
+    let t68 = (t48 * t51 + t50 * t49) / t53;
+    let t69 = -t68;
+    let t70 = t68 - 1.0;
+    let t71 = if t70 > t69 { t70 } else { t69 };
+    let t72 = if 0.0 > t71 { 0.0 } else { t71 };
+    let t73 = t54 * t72;
+    let t74: f64 = if t71 < 0.0 { 1.0 } else { 0.0 };
+    let t75: f64 = if t69 < t70 { 1.0 } else { 0.0 };
+    let t76 = 1.0 / t53;
     out[50] = if p[62] != 0.0 {
-        if t57 != 0.0 {
-            let t62 = p[63] * (p[59] - p[61]) * t61;
-            t60 * t62 + t59 * (t62 * t65)
+        let t59 = (p[59] - p[61]) * t58;
+        let t67 = if t47 != 0.0 {
+            let t60 = p[63] * t59;
+            t57 * t60 + t56 * (t60 * t63)
         } else {
-            let t75 = if t70 != 0.0 {
-                0.0
-            } else {
-                if t71 != 0.0 { 0.0 } else { t46 * t72 }
-            };
-            let t76 = t69 * (1.0 - t46 * t75);
-            let t78 = t77 * -(t48 * t75);
-            t76 + t76 + (t78 + t78)
-        }
+            let t65 = t55 * t59;
+            t65 + t65
+        };
+        let t80 = if t74 != 0.0 {
+            0.0
+        } else {
+            let t77 = t48 * t76;
+            if t75 != 0.0 { t77 } else { -t77 }
+        };
+        let t81 = t73 * (t54 * t80);
+        t67 + (t81 + t81)
     } else {
         0.0
     };
     out[51] = if p[62] != 0.0 {
-        if t57 != 0.0 {
-            let t81 = t46 * p[63] * t61;
-            t60 * t81 + t59 * (t81 * t65)
+        let t83 = t48 * t58;
+        let t88 = if t47 != 0.0 {
+            let t84 = p[63] * t83;
+            t57 * t84 + t56 * (t84 * t63)
         } else {
-            let t85 = if t70 != 0.0 {
-                0.0
-            } else {
-                if t71 != 0.0 { 0.0 } else { t48 * t72 }
-            };
-            let t86 = t69 * -(t46 * t85);
-            let t87 = t77 * (1.0 - t48 * t85);
-            t86 + t86 + (t87 + t87)
-        }
+            let t86 = t55 * t83;
+            t86 + t86
+        };
+        let t92 = if t74 != 0.0 {
+            0.0
+        } else {
+            let t89 = t50 * t76;
+            if t75 != 0.0 { t89 } else { -t89 }
+        };
+        let t93 = t73 * (t54 * t92);
+        t88 + (t93 + t93)
     } else {
         0.0
     };
-    let t90 = p[66] - p[64];
-    let t91 = x[9] - p[64];
-    let t92 = p[67] - p[65];
-    let t93 = x[10] - p[65];
-    let t94 = t90 * t90 + t92 * t92;
-    let t95 = if 1e-12 > t94 { 1e-12 } else { t94 };
-    let t96 = (t90 * t91 + t92 * t93) / t95;
-    let t98 = if 0.0 <= t96 { if t96 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t101 = if t98 != 0.0 {
-        let t99 = p[69] * p[69];
-        if 0.0 < t99 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t102 = t95.sqrt();
-    let t103 = p[69] * (t90 * t93 - t92 * t91) / t102;
-    let t104 = t103.abs();
-    let t105 = 1.0 / t102;
-    let t107: f64 = if 0.0 < t103 { 1.0 } else { 0.0 };
-    let t108: f64 = if t103 < 0.0 { 1.0 } else { 0.0 };
-    let t109 = t107 - t108;
-    let t111 = if 0.0 > t96 { 0.0 } else { t96 };
-    let t112 = if 1.0 < t111 { 1.0 } else { t111 };
-    let t113 = x[9] - (p[64] + t90 * t112);
-    let t114: f64 = if 1.0 < t111 { 1.0 } else { 0.0 };
-    let t115: f64 = if t96 < 0.0 { 1.0 } else { 0.0 };
-    let t116 = 1.0 / t95;
-    let t121 = x[10] - (p[65] + t92 * t112);
+    let t95 = p[69] * p[69];
+    let t96: f64 = if 0.0 < t95 { 1.0 } else { 0.0 };
+    let t97 = p[66] - p[64];
+    let t98 = x[10] - p[65];
+    let t99 = p[67] - p[65];
+    let t100 = x[9] - p[64];
+    let t101 = t97 * t97 + t99 * t99;
+    let t102 = if 1e-12 > t101 { 1e-12 } else { t101 };
+    let t103 = t102.sqrt();
+    let t104 = (t97 * t98 - t99 * t100) / t103;
+    let t105 = p[69] * t104;
+    let t106 = t105.abs();
+    let t107 = 1.0 / t103;
+    let t110: f64 = if 0.0 < t105 { 1.0 } else { 0.0 };
+    let t111: f64 = if t105 < 0.0 { 1.0 } else { 0.0 };
+    let t112 = t110 - t111;
+    let t117 = (t97 * t100 + t99 * t98) / t102;
+    let t118 = -t117;
+    let t119 = t117 - 1.0;
+    let t120 = if t119 > t118 { t119 } else { t118 };
+    let t121 = if 0.0 > t120 { 0.0 } else { t120 };
+    let t122 = t103 * t121;
+    let t123: f64 = if t120 < 0.0 { 1.0 } else { 0.0 };
+    let t124: f64 = if t118 < t119 { 1.0 } else { 0.0 };
+    let t125 = 1.0 / t102;
     out[53] = if p[68] != 0.0 {
-        if t101 != 0.0 {
-            let t106 = p[69] * (p[65] - p[67]) * t105;
-            t104 * t106 + t103 * (t106 * t109)
+        let t108 = (p[65] - p[67]) * t107;
+        let t116 = if t96 != 0.0 {
+            let t109 = p[69] * t108;
+            t106 * t109 + t105 * (t109 * t112)
         } else {
-            let t119 = if t114 != 0.0 {
-                0.0
-            } else {
-                if t115 != 0.0 { 0.0 } else { t90 * t116 }
-            };
-            let t120 = t113 * (1.0 - t90 * t119);
-            let t122 = t121 * -(t92 * t119);
-            t120 + t120 + (t122 + t122)
-        }
+            let t114 = t104 * t108;
+            t114 + t114
+        };
+        let t129 = if t123 != 0.0 {
+            0.0
+        } else {
+            let t126 = t97 * t125;
+            if t124 != 0.0 { t126 } else { -t126 }
+        };
+        let t130 = t122 * (t103 * t129);
+        t116 + (t130 + t130)
     } else {
         0.0
     };
     out[54] = if p[68] != 0.0 {
-        if t101 != 0.0 {
-            let t125 = t90 * p[69] * t105;
-            t104 * t125 + t103 * (t125 * t109)
+        let t132 = t97 * t107;
+        let t137 = if t96 != 0.0 {
+            let t133 = p[69] * t132;
+            t106 * t133 + t105 * (t133 * t112)
         } else {
-            let t129 = if t114 != 0.0 {
-                0.0
-            } else {
-                if t115 != 0.0 { 0.0 } else { t92 * t116 }
-            };
-            let t130 = t113 * -(t90 * t129);
-            let t131 = t121 * (1.0 - t92 * t129);
-            t130 + t130 + (t131 + t131)
-        }
+            let t135 = t104 * t132;
+            t135 + t135
+        };
+        let t141 = if t123 != 0.0 {
+            0.0
+        } else {
+            let t138 = t99 * t125;
+            if t124 != 0.0 { t138 } else { -t138 }
+        };
+        let t142 = t122 * (t103 * t141);
+        t137 + (t142 + t142)
     } else {
         0.0
     };
-    let t134 = p[72] - p[70];
-    let t135 = x[9] - p[70];
-    let t136 = p[73] - p[71];
-    let t137 = x[10] - p[71];
-    let t138 = t134 * t134 + t136 * t136;
-    let t139 = if 1e-12 > t138 { 1e-12 } else { t138 };
-    let t140 = (t134 * t135 + t136 * t137) / t139;
-    let t142 = if 0.0 <= t140 { if t140 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t145 = if t142 != 0.0 {
-        let t143 = p[75] * p[75];
-        if 0.0 < t143 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t146 = t139.sqrt();
-    let t147 = p[75] * (t134 * t137 - t136 * t135) / t146;
-    let t148 = t147.abs();
-    let t149 = 1.0 / t146;
-    let t151: f64 = if 0.0 < t147 { 1.0 } else { 0.0 };
-    let t152: f64 = if t147 < 0.0 { 1.0 } else { 0.0 };
-    let t153 = t151 - t152;
-    let t155 = if 0.0 > t140 { 0.0 } else { t140 };
-    let t156 = if 1.0 < t155 { 1.0 } else { t155 };
-    let t157 = x[9] - (p[70] + t134 * t156);
-    let t158: f64 = if 1.0 < t155 { 1.0 } else { 0.0 };
-    let t159: f64 = if t140 < 0.0 { 1.0 } else { 0.0 };
-    let t160 = 1.0 / t139;
-    let t165 = x[10] - (p[71] + t136 * t156);
+    let t144 = p[75] * p[75];
+    let t145: f64 = if 0.0 < t144 { 1.0 } else { 0.0 };
+    let t146 = p[72] - p[70];
+    let t147 = x[10] - p[71];
+    let t148 = p[73] - p[71];
+    let t149 = x[9] - p[70];
+    let t150 = t146 * t146 + t148 * t148;
+    let t151 = if 1e-12 > t150 { 1e-12 } else { t150 };
+    let t152 = t151.sqrt();
+    let t153 = (t146 * t147 - t148 * t149) / t152;
+    let t154 = p[75] * t153;
+    let t155 = t154.abs();
+    let t156 = 1.0 / t152;
+    let t159: f64 = if 0.0 < t154 { 1.0 } else { 0.0 };
+    let t160: f64 = if t154 < 0.0 { 1.0 } else { 0.0 };
+    let t161 = t159 - t160;
+    let t166 = (t146 * t149 + t148 * t147) / t151;
+    let t167 = -t166;
+    let t168 = t166 - 1.0;
+    let t169 = if t168 > t167 { t168 } else { t167 };
+    let t170 = if 0.0 > t169 { 0.0 } else { t169 };
+    let t171 = t152 * t170;
+    let t172: f64 = if t169 < 0.0 { 1.0 } else { 0.0 };
+    let t173: f64 = if t167 < t168 { 1.0 } else { 0.0 };
+    let t174 = 1.0 / t151;
     out[56] = if p[74] != 0.0 {
-        if t145 != 0.0 {
-            let t150 = p[75] * (p[71] - p[73]) * t149;
-            t148 * t150 + t147 * (t150 * t153)
+        let t157 = (p[71] - p[73]) * t156;
+        let t165 = if t145 != 0.0 {
+            let t158 = p[75] * t157;
+            t155 * t158 + t154 * (t158 * t161)
         } else {
-            let t163 = if t158 != 0.0 {
-                0.0
-            } else {
-                if t159 != 0.0 { 0.0 } else { t134 * t160 }
-            };
-            let t164 = t157 * (1.0 - t134 * t163);
-            let t166 = t165 * -(t136 * t163);
-            t164 + t164 + (t166 + t166)
-        }
+            let t163 = t153 * t157;
+            t163 + t163
+        };
+        let t178 = if t172 != 0.0 {
+            0.0
+        } else {
+            let t175 = t146 * t174;
+            if t173 != 0.0 { t175 } else { -t175 }
+        };
+        let t179 = t171 * (t152 * t178);
+        t165 + (t179 + t179)
     } else {
         0.0
     };
     out[57] = if p[74] != 0.0 {
-        if t145 != 0.0 {
-            let t169 = t134 * p[75] * t149;
-            t148 * t169 + t147 * (t169 * t153)
+        let t181 = t146 * t156;
+        let t186 = if t145 != 0.0 {
+            let t182 = p[75] * t181;
+            t155 * t182 + t154 * (t182 * t161)
         } else {
-            let t173 = if t158 != 0.0 {
-                0.0
-            } else {
-                if t159 != 0.0 { 0.0 } else { t136 * t160 }
-            };
-            let t174 = t157 * -(t134 * t173);
-            let t175 = t165 * (1.0 - t136 * t173);
-            t174 + t174 + (t175 + t175)
-        }
+            let t184 = t153 * t181;
+            t184 + t184
+        };
+        let t190 = if t172 != 0.0 {
+            0.0
+        } else {
+            let t187 = t148 * t174;
+            if t173 != 0.0 { t187 } else { -t187 }
+        };
+        let t191 = t171 * (t152 * t190);
+        t186 + (t191 + t191)
     } else {
         0.0
     };
-    let t178 = p[78] - p[76];
-    let t179 = x[9] - p[76];
-    let t180 = p[79] - p[77];
-    let t181 = x[10] - p[77];
-    let t182 = t178 * t178 + t180 * t180;
-    let t183 = if 1e-12 > t182 { 1e-12 } else { t182 };
-    let t184 = (t178 * t179 + t180 * t181) / t183;
-    let t186 = if 0.0 <= t184 { if t184 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t189 = if t186 != 0.0 {
-        let t187 = p[81] * p[81];
-        if 0.0 < t187 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t190 = t183.sqrt();
-    let t191 = p[81] * (t178 * t181 - t180 * t179) / t190;
-    let t192 = t191.abs();
-    let t193 = 1.0 / t190;
-    let t195: f64 = if 0.0 < t191 { 1.0 } else { 0.0 };
-    let t196: f64 = if t191 < 0.0 { 1.0 } else { 0.0 };
-    let t197 = t195 - t196;
-    let t199 = if 0.0 > t184 { 0.0 } else { t184 };
-    let t200 = if 1.0 < t199 { 1.0 } else { t199 };
-    let t201 = x[9] - (p[76] + t178 * t200);
-    let t202: f64 = if 1.0 < t199 { 1.0 } else { 0.0 };
-    let t203: f64 = if t184 < 0.0 { 1.0 } else { 0.0 };
-    let t204 = 1.0 / t183;
-    let t209 = x[10] - (p[77] + t180 * t200);
+    let t193 = p[81] * p[81];
+    let t194: f64 = if 0.0 < t193 { 1.0 } else { 0.0 };
+    let t195 = p[78] - p[76];
+    let t196 = x[10] - p[77];
+    let t197 = p[79] - p[77];
+    let t198 = x[9] - p[76];
+    let t199 = t195 * t195 + t197 * t197;
+    let t200 = if 1e-12 > t199 { 1e-12 } else { t199 };
+    let t201 = t200.sqrt();
+    let t202 = (t195 * t196 - t197 * t198) / t201;
+    let t203 = p[81] * t202;
+    let t204 = t203.abs();
+    let t205 = 1.0 / t201;
+    let t208: f64 = if 0.0 < t203 { 1.0 } else { 0.0 };
+    let t209: f64 = if t203 < 0.0 { 1.0 } else { 0.0 };
+    let t210 = t208 - t209;
+    let t215 = (t195 * t198 + t197 * t196) / t200;
+    let t216 = -t215;
+    let t217 = t215 - 1.0;
+    let t218 = if t217 > t216 { t217 } else { t216 };
+    let t219 = if 0.0 > t218 { 0.0 } else { t218 };
+    let t220 = t201 * t219;
+    let t221: f64 = if t218 < 0.0 { 1.0 } else { 0.0 };
+    let t222: f64 = if t216 < t217 { 1.0 } else { 0.0 };
+    let t223 = 1.0 / t200;
     out[59] = if p[80] != 0.0 {
-        if t189 != 0.0 {
-            let t194 = p[81] * (p[77] - p[79]) * t193;
-            t192 * t194 + t191 * (t194 * t197)
+        let t206 = (p[77] - p[79]) * t205;
+        let t214 = if t194 != 0.0 {
+            let t207 = p[81] * t206;
+            t204 * t207 + t203 * (t207 * t210)
         } else {
-            let t207 = if t202 != 0.0 {
-                0.0
-            } else {
-                if t203 != 0.0 { 0.0 } else { t178 * t204 }
-            };
-            let t208 = t201 * (1.0 - t178 * t207);
-            let t210 = t209 * -(t180 * t207);
-            t208 + t208 + (t210 + t210)
-        }
+            let t212 = t202 * t206;
+            t212 + t212
+        };
+        let t227 = if t221 != 0.0 {
+            0.0
+        } else {
+            let t224 = t195 * t223;
+            if t222 != 0.0 { t224 } else { -t224 }
+        };
+        let t228 = t220 * (t201 * t227);
+        t214 + (t228 + t228)
     } else {
         0.0
     };
     out[60] = if p[80] != 0.0 {
-        if t189 != 0.0 {
-            let t213 = t178 * p[81] * t193;
-            t192 * t213 + t191 * (t213 * t197)
+        let t230 = t195 * t205;
+        let t235 = if t194 != 0.0 {
+            let t231 = p[81] * t230;
+            t204 * t231 + t203 * (t231 * t210)
         } else {
-            let t217 = if t202 != 0.0 {
-                0.0
-            } else {
-                if t203 != 0.0 { 0.0 } else { t180 * t204 }
-            };
-            let t218 = t201 * -(t178 * t217);
-            let t219 = t209 * (1.0 - t180 * t217);
-            t218 + t218 + (t219 + t219)
-        }
+            let t233 = t202 * t230;
+            t233 + t233
+        };
+        let t239 = if t221 != 0.0 {
+            0.0
+        } else {
+            let t236 = t197 * t223;
+            if t222 != 0.0 { t236 } else { -t236 }
+        };
+        let t240 = t220 * (t201 * t239);
+        t235 + (t240 + t240)
     } else {
         0.0
     };
-    let t222 = p[84] - p[82];
-    let t223 = x[9] - p[82];
-    let t224 = p[85] - p[83];
-    let t225 = x[10] - p[83];
-    let t226 = t222 * t222 + t224 * t224;
-    let t227 = if 1e-12 > t226 { 1e-12 } else { t226 };
-    let t228 = (t222 * t223 + t224 * t225) / t227;
-    let t230 = if 0.0 <= t228 { if t228 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t233 = if t230 != 0.0 {
-        let t231 = p[87] * p[87];
-        if 0.0 < t231 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t234 = t227.sqrt();
-    let t235 = p[87] * (t222 * t225 - t224 * t223) / t234;
-    let t236 = t235.abs();
-    let t237 = 1.0 / t234;
-    let t239: f64 = if 0.0 < t235 { 1.0 } else { 0.0 };
-    let t240: f64 = if t235 < 0.0 { 1.0 } else { 0.0 };
-    let t241 = t239 - t240;
-    let t243 = if 0.0 > t228 { 0.0 } else { t228 };
-    let t244 = if 1.0 < t243 { 1.0 } else { t243 };
-    let t245 = x[9] - (p[82] + t222 * t244);
-    let t246: f64 = if 1.0 < t243 { 1.0 } else { 0.0 };
-    let t247: f64 = if t228 < 0.0 { 1.0 } else { 0.0 };
-    let t248 = 1.0 / t227;
-    let t253 = x[10] - (p[83] + t224 * t244);
+    let t242 = p[87] * p[87];
+    let t243: f64 = if 0.0 < t242 { 1.0 } else { 0.0 };
+    let t244 = p[84] - p[82];
+    let t245 = x[10] - p[83];
+    let t246 = p[85] - p[83];
+    let t247 = x[9] - p[82];
+    let t248 = t244 * t244 + t246 * t246;
+    let t249 = if 1e-12 > t248 { 1e-12 } else { t248 };
+    let t250 = t249.sqrt();
+    let t251 = (t244 * t245 - t246 * t247) / t250;
+    let t252 = p[87] * t251;
+    let t253 = t252.abs();
+    let t254 = 1.0 / t250;
+    let t257: f64 = if 0.0 < t252 { 1.0 } else { 0.0 };
+    let t258: f64 = if t252 < 0.0 { 1.0 } else { 0.0 };
+    let t259 = t257 - t258;
+    let t264 = (t244 * t247 + t246 * t245) / t249;
+    let t265 = -t264;
+    let t266 = t264 - 1.0;
+    let t267 = if t266 > t265 { t266 } else { t265 };
+    let t268 = if 0.0 > t267 { 0.0 } else { t267 };
+    let t269 = t250 * t268;
+    let t270: f64 = if t267 < 0.0 { 1.0 } else { 0.0 };
+    let t271: f64 = if t265 < t266 { 1.0 } else { 0.0 };
+    let t272 = 1.0 / t249;
     out[62] = if p[86] != 0.0 {
-        if t233 != 0.0 {
-            let t238 = p[87] * (p[83] - p[85]) * t237;
-            t236 * t238 + t235 * (t238 * t241)
+        let t255 = (p[83] - p[85]) * t254;
+        let t263 = if t243 != 0.0 {
+            let t256 = p[87] * t255;
+            t253 * t256 + t252 * (t256 * t259)
         } else {
-            let t251 = if t246 != 0.0 {
-                0.0
-            } else {
-                if t247 != 0.0 { 0.0 } else { t222 * t248 }
-            };
-            let t252 = t245 * (1.0 - t222 * t251);
-            let t254 = t253 * -(t224 * t251);
-            t252 + t252 + (t254 + t254)
-        }
+            let t261 = t251 * t255;
+            t261 + t261
+        };
+        let t276 = if t270 != 0.0 {
+            0.0
+        } else {
+            let t273 = t244 * t272;
+            if t271 != 0.0 { t273 } else { -t273 }
+        };
+        let t277 = t269 * (t250 * t276);
+        t263 + (t277 + t277)
     } else {
         0.0
     };
     out[63] = if p[86] != 0.0 {
-        if t233 != 0.0 {
-            let t257 = t222 * p[87] * t237;
-            t236 * t257 + t235 * (t257 * t241)
+        let t279 = t244 * t254;
+        let t284 = if t243 != 0.0 {
+            let t280 = p[87] * t279;
+            t253 * t280 + t252 * (t280 * t259)
         } else {
-            let t261 = if t246 != 0.0 {
-                0.0
-            } else {
-                if t247 != 0.0 { 0.0 } else { t224 * t248 }
-            };
-            let t262 = t245 * -(t222 * t261);
-            let t263 = t253 * (1.0 - t224 * t261);
-            t262 + t262 + (t263 + t263)
-        }
+            let t282 = t251 * t279;
+            t282 + t282
+        };
+        let t288 = if t270 != 0.0 {
+            0.0
+        } else {
+            let t285 = t246 * t272;
+            if t271 != 0.0 { t285 } else { -t285 }
+        };
+        let t289 = t269 * (t250 * t288);
+        t284 + (t289 + t289)
     } else {
         0.0
     };
-    let t266 = p[90] - p[88];
-    let t267 = x[9] - p[88];
-    let t268 = p[91] - p[89];
-    let t269 = x[10] - p[89];
-    let t270 = t266 * t266 + t268 * t268;
-    let t271 = if 1e-12 > t270 { 1e-12 } else { t270 };
-    let t272 = (t266 * t267 + t268 * t269) / t271;
-    let t274 = if 0.0 <= t272 { if t272 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t277 = if t274 != 0.0 {
-        let t275 = p[93] * p[93];
-        if 0.0 < t275 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t278 = t271.sqrt();
-    let t279 = p[93] * (t266 * t269 - t268 * t267) / t278;
-    let t280 = t279.abs();
-    let t281 = 1.0 / t278;
-    let t283: f64 = if 0.0 < t279 { 1.0 } else { 0.0 };
-    let t284: f64 = if t279 < 0.0 { 1.0 } else { 0.0 };
-    let t285 = t283 - t284;
-    let t287 = if 0.0 > t272 { 0.0 } else { t272 };
-    let t288 = if 1.0 < t287 { 1.0 } else { t287 };
-    let t289 = x[9] - (p[88] + t266 * t288);
-    let t290: f64 = if 1.0 < t287 { 1.0 } else { 0.0 };
-    let t291: f64 = if t272 < 0.0 { 1.0 } else { 0.0 };
-    let t292 = 1.0 / t271;
-    let t297 = x[10] - (p[89] + t268 * t288);
+    let t291 = p[93] * p[93];
+    let t292: f64 = if 0.0 < t291 { 1.0 } else { 0.0 };
+    let t293 = p[90] - p[88];
+    let t294 = x[10] - p[89];
+    let t295 = p[91] - p[89];
+    let t296 = x[9] - p[88];
+    let t297 = t293 * t293 + t295 * t295;
+    let t298 = if 1e-12 > t297 { 1e-12 } else { t297 };
+    let t299 = t298.sqrt();
+    let t300 = (t293 * t294 - t295 * t296) / t299;
+    let t301 = p[93] * t300;
+    let t302 = t301.abs();
+    let t303 = 1.0 / t299;
+    let t306: f64 = if 0.0 < t301 { 1.0 } else { 0.0 };
+    let t307: f64 = if t301 < 0.0 { 1.0 } else { 0.0 };
+    let t308 = t306 - t307;
+    let t313 = (t293 * t296 + t295 * t294) / t298;
+    let t314 = -t313;
+    let t315 = t313 - 1.0;
+    let t316 = if t315 > t314 { t315 } else { t314 };
+    let t317 = if 0.0 > t316 { 0.0 } else { t316 };
+    let t318 = t299 * t317;
+    let t319: f64 = if t316 < 0.0 { 1.0 } else { 0.0 };
+    let t320: f64 = if t314 < t315 { 1.0 } else { 0.0 };
+    let t321 = 1.0 / t298;
     out[65] = if p[92] != 0.0 {
-        if t277 != 0.0 {
-            let t282 = p[93] * (p[89] - p[91]) * t281;
-            t280 * t282 + t279 * (t282 * t285)
+        let t304 = (p[89] - p[91]) * t303;
+        let t312 = if t292 != 0.0 {
+            let t305 = p[93] * t304;
+            t302 * t305 + t301 * (t305 * t308)
         } else {
-            let t295 = if t290 != 0.0 {
-                0.0
-            } else {
-                if t291 != 0.0 { 0.0 } else { t266 * t292 }
-            };
-            let t296 = t289 * (1.0 - t266 * t295);
-            let t298 = t297 * -(t268 * t295);
-            t296 + t296 + (t298 + t298)
-        }
+            let t310 = t300 * t304;
+            t310 + t310
+        };
+        let t325 = if t319 != 0.0 {
+            0.0
+        } else {
+            let t322 = t293 * t321;
+            if t320 != 0.0 { t322 } else { -t322 }
+        };
+        let t326 = t318 * (t299 * t325);
+        t312 + (t326 + t326)
     } else {
         0.0
     };
     out[66] = if p[92] != 0.0 {
-        if t277 != 0.0 {
-            let t301 = t266 * p[93] * t281;
-            t280 * t301 + t279 * (t301 * t285)
+        let t328 = t293 * t303;
+        let t333 = if t292 != 0.0 {
+            let t329 = p[93] * t328;
+            t302 * t329 + t301 * (t329 * t308)
         } else {
-            let t305 = if t290 != 0.0 {
-                0.0
-            } else {
-                if t291 != 0.0 { 0.0 } else { t268 * t292 }
-            };
-            let t306 = t289 * -(t266 * t305);
-            let t307 = t297 * (1.0 - t268 * t305);
-            t306 + t306 + (t307 + t307)
-        }
+            let t331 = t300 * t328;
+            t331 + t331
+        };
+        let t337 = if t319 != 0.0 {
+            0.0
+        } else {
+            let t334 = t295 * t321;
+            if t320 != 0.0 { t334 } else { -t334 }
+        };
+        let t338 = t318 * (t299 * t337);
+        t333 + (t338 + t338)
     } else {
         0.0
     };
-    let t310 = p[96] - p[94];
-    let t311 = x[9] - p[94];
-    let t312 = p[97] - p[95];
-    let t313 = x[10] - p[95];
-    let t314 = t310 * t310 + t312 * t312;
-    let t315 = if 1e-12 > t314 { 1e-12 } else { t314 };
-    let t316 = (t310 * t311 + t312 * t313) / t315;
-    let t318 = if 0.0 <= t316 { if t316 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t321 = if t318 != 0.0 {
-        let t319 = p[99] * p[99];
-        if 0.0 < t319 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t322 = t315.sqrt();
-    let t323 = p[99] * (t310 * t313 - t312 * t311) / t322;
-    let t324 = t323.abs();
-    let t325 = 1.0 / t322;
-    let t327: f64 = if 0.0 < t323 { 1.0 } else { 0.0 };
-    let t328: f64 = if t323 < 0.0 { 1.0 } else { 0.0 };
-    let t329 = t327 - t328;
-    let t331 = if 0.0 > t316 { 0.0 } else { t316 };
-    let t332 = if 1.0 < t331 { 1.0 } else { t331 };
-    let t333 = x[9] - (p[94] + t310 * t332);
-    let t334: f64 = if 1.0 < t331 { 1.0 } else { 0.0 };
-    let t335: f64 = if t316 < 0.0 { 1.0 } else { 0.0 };
-    let t336 = 1.0 / t315;
-    let t341 = x[10] - (p[95] + t312 * t332);
+    let t340 = p[99] * p[99];
+    let t341: f64 = if 0.0 < t340 { 1.0 } else { 0.0 };
+    let t342 = p[96] - p[94];
+    let t343 = x[10] - p[95];
+    let t344 = p[97] - p[95];
+    let t345 = x[9] - p[94];
+    let t346 = t342 * t342 + t344 * t344;
+    let t347 = if 1e-12 > t346 { 1e-12 } else { t346 };
+    let t348 = t347.sqrt();
+    let t349 = (t342 * t343 - t344 * t345) / t348;
+    let t350 = p[99] * t349;
+    let t351 = t350.abs();
+    let t352 = 1.0 / t348;
+    let t355: f64 = if 0.0 < t350 { 1.0 } else { 0.0 };
+    let t356: f64 = if t350 < 0.0 { 1.0 } else { 0.0 };
+    let t357 = t355 - t356;
+    let t362 = (t342 * t345 + t344 * t343) / t347;
+    let t363 = -t362;
+    let t364 = t362 - 1.0;
+    let t365 = if t364 > t363 { t364 } else { t363 };
+    let t366 = if 0.0 > t365 { 0.0 } else { t365 };
+    let t367 = t348 * t366;
+    let t368: f64 = if t365 < 0.0 { 1.0 } else { 0.0 };
+    let t369: f64 = if t363 < t364 { 1.0 } else { 0.0 };
+    let t370 = 1.0 / t347;
     out[68] = if p[98] != 0.0 {
-        if t321 != 0.0 {
-            let t326 = p[99] * (p[95] - p[97]) * t325;
-            t324 * t326 + t323 * (t326 * t329)
+        let t353 = (p[95] - p[97]) * t352;
+        let t361 = if t341 != 0.0 {
+            let t354 = p[99] * t353;
+            t351 * t354 + t350 * (t354 * t357)
         } else {
-            let t339 = if t334 != 0.0 {
-                0.0
-            } else {
-                if t335 != 0.0 { 0.0 } else { t310 * t336 }
-            };
-            let t340 = t333 * (1.0 - t310 * t339);
-            let t342 = t341 * -(t312 * t339);
-            t340 + t340 + (t342 + t342)
-        }
+            let t359 = t349 * t353;
+            t359 + t359
+        };
+        let t374 = if t368 != 0.0 {
+            0.0
+        } else {
+            let t371 = t342 * t370;
+            if t369 != 0.0 { t371 } else { -t371 }
+        };
+        let t375 = t367 * (t348 * t374);
+        t361 + (t375 + t375)
     } else {
         0.0
     };
     out[69] = if p[98] != 0.0 {
-        if t321 != 0.0 {
-            let t345 = t310 * p[99] * t325;
-            t324 * t345 + t323 * (t345 * t329)
+        let t377 = t342 * t352;
+        let t382 = if t341 != 0.0 {
+            let t378 = p[99] * t377;
+            t351 * t378 + t350 * (t378 * t357)
         } else {
-            let t349 = if t334 != 0.0 {
-                0.0
-            } else {
-                if t335 != 0.0 { 0.0 } else { t312 * t336 }
-            };
-            let t350 = t333 * -(t310 * t349);
-            let t351 = t341 * (1.0 - t312 * t349);
-            t350 + t350 + (t351 + t351)
-        }
+            let t380 = t349 * t377;
+            t380 + t380
+        };
+        let t386 = if t368 != 0.0 {
+            0.0
+        } else {
+            let t383 = t344 * t370;
+            if t369 != 0.0 { t383 } else { -t383 }
+        };
+        let t387 = t367 * (t348 * t386);
+        t382 + (t387 + t387)
     } else {
         0.0
     };
-    let t354 = p[102] - p[100];
-    let t355 = x[9] - p[100];
-    let t356 = p[103] - p[101];
-    let t357 = x[10] - p[101];
-    let t358 = t354 * t354 + t356 * t356;
-    let t359 = if 1e-12 > t358 { 1e-12 } else { t358 };
-    let t360 = (t354 * t355 + t356 * t357) / t359;
-    let t362 = if 0.0 <= t360 { if t360 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t365 = if t362 != 0.0 {
-        let t363 = p[105] * p[105];
-        if 0.0 < t363 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t366 = t359.sqrt();
-    let t367 = p[105] * (t354 * t357 - t356 * t355) / t366;
-    let t368 = t367.abs();
-    let t369 = 1.0 / t366;
-    let t371: f64 = if 0.0 < t367 { 1.0 } else { 0.0 };
-    let t372: f64 = if t367 < 0.0 { 1.0 } else { 0.0 };
-    let t373 = t371 - t372;
-    let t375 = if 0.0 > t360 { 0.0 } else { t360 };
-    let t376 = if 1.0 < t375 { 1.0 } else { t375 };
-    let t377 = x[9] - (p[100] + t354 * t376);
-    let t378: f64 = if 1.0 < t375 { 1.0 } else { 0.0 };
-    let t379: f64 = if t360 < 0.0 { 1.0 } else { 0.0 };
-    let t380 = 1.0 / t359;
-    let t385 = x[10] - (p[101] + t356 * t376);
+    let t389 = p[105] * p[105];
+    let t390: f64 = if 0.0 < t389 { 1.0 } else { 0.0 };
+    let t391 = p[102] - p[100];
+    let t392 = x[10] - p[101];
+    let t393 = p[103] - p[101];
+    let t394 = x[9] - p[100];
+    let t395 = t391 * t391 + t393 * t393;
+    let t396 = if 1e-12 > t395 { 1e-12 } else { t395 };
+    let t397 = t396.sqrt();
+    let t398 = (t391 * t392 - t393 * t394) / t397;
+    let t399 = p[105] * t398;
+    let t400 = t399.abs();
+    let t401 = 1.0 / t397;
+    let t404: f64 = if 0.0 < t399 { 1.0 } else { 0.0 };
+    let t405: f64 = if t399 < 0.0 { 1.0 } else { 0.0 };
+    let t406 = t404 - t405;
+    let t411 = (t391 * t394 + t393 * t392) / t396;
+    let t412 = -t411;
+    let t413 = t411 - 1.0;
+    let t414 = if t413 > t412 { t413 } else { t412 };
+    let t415 = if 0.0 > t414 { 0.0 } else { t414 };
+    let t416 = t397 * t415;
+    let t417: f64 = if t414 < 0.0 { 1.0 } else { 0.0 };
+    let t418: f64 = if t412 < t413 { 1.0 } else { 0.0 };
+    let t419 = 1.0 / t396;
     out[71] = if p[104] != 0.0 {
-        if t365 != 0.0 {
-            let t370 = p[105] * (p[101] - p[103]) * t369;
-            t368 * t370 + t367 * (t370 * t373)
+        let t402 = (p[101] - p[103]) * t401;
+        let t410 = if t390 != 0.0 {
+            let t403 = p[105] * t402;
+            t400 * t403 + t399 * (t403 * t406)
         } else {
-            let t383 = if t378 != 0.0 {
-                0.0
-            } else {
-                if t379 != 0.0 { 0.0 } else { t354 * t380 }
-            };
-            let t384 = t377 * (1.0 - t354 * t383);
-            let t386 = t385 * -(t356 * t383);
-            t384 + t384 + (t386 + t386)
-        }
+            let t408 = t398 * t402;
+            t408 + t408
+        };
+        let t423 = if t417 != 0.0 {
+            0.0
+        } else {
+            let t420 = t391 * t419;
+            if t418 != 0.0 { t420 } else { -t420 }
+        };
+        let t424 = t416 * (t397 * t423);
+        t410 + (t424 + t424)
     } else {
         0.0
     };
     out[72] = if p[104] != 0.0 {
-        if t365 != 0.0 {
-            let t389 = t354 * p[105] * t369;
-            t368 * t389 + t367 * (t389 * t373)
+        let t426 = t391 * t401;
+        let t431 = if t390 != 0.0 {
+            let t427 = p[105] * t426;
+            t400 * t427 + t399 * (t427 * t406)
         } else {
-            let t393 = if t378 != 0.0 {
-                0.0
-            } else {
-                if t379 != 0.0 { 0.0 } else { t356 * t380 }
-            };
-            let t394 = t377 * -(t354 * t393);
-            let t395 = t385 * (1.0 - t356 * t393);
-            t394 + t394 + (t395 + t395)
-        }
+            let t429 = t398 * t426;
+            t429 + t429
+        };
+        let t435 = if t417 != 0.0 {
+            0.0
+        } else {
+            let t432 = t393 * t419;
+            if t418 != 0.0 { t432 } else { -t432 }
+        };
+        let t436 = t416 * (t397 * t435);
+        t431 + (t436 + t436)
     } else {
         0.0
     };
 }
-/// `stage_hess`: `x: [f64; 37]`, `p: [f64; 155]` -> `out: [f64; 38]` (1023 DAG nodes).
+/// `stage_hess`: `x: [f64; 37]`, `p: [f64; 155]` -> `out: [f64; 38]` (935 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -1252,571 +1252,575 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[3] = 0.25 * (t8 * (0.25 * t1) + t5 * (0.25 * t6));
     out[4] = 0.25 * (t2 * (0.25 * t5) + t7 * -(0.25 * t8));
     let t10 = p[102] - p[100];
-    let t11 = x[9] - p[100];
-    let t12 = p[103] - p[101];
-    let t13 = x[10] - p[101];
-    let t14 = t10 * t10 + t12 * t12;
-    let t15 = if 1e-12 > t14 { 1e-12 } else { t14 };
-    let t16 = (t10 * t11 + t12 * t13) / t15;
-    let t18 = if 0.0 <= t16 { if t16 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t21 = if t18 != 0.0 {
-        let t19 = p[105] * p[105];
-        if 0.0 < t19 { 1.0 } else { 0.0 }
-    } else {
+    let t11 = p[103] - p[101];
+    let t12 = t10 * t10 + t11 * t11;
+    let t13 = if 1e-12 > t12 { 1e-12 } else { t12 };
+    let t14 = 1.0 / t13;
+    let t15 = x[9] - p[100];
+    let t16 = x[10] - p[101];
+    let t17 = (t10 * t15 + t11 * t16) / t13;
+    let t18 = -t17;
+    let t19 = t17 - 1.0;
+    let t20: f64 = if t18 < t19 { 1.0 } else { 0.0 };
+    let t21 = if t19 > t18 { t19 } else { t18 };
+    let t22: f64 = if t21 < 0.0 { 1.0 } else { 0.0 };
+    let t23 = t13.sqrt();
+    let t24 = if p[104] != 0.0 { p[154] } else { 0.0 };
+    let t31 = if t22 != 0.0 {
         0.0
+    } else {
+        let t28 = if t22 != 0.0 {
+            0.0
+        } else {
+            let t25 = t10 * t14;
+            if t20 != 0.0 { t25 } else { -t25 }
+        };
+        let t29 = t24 * (t23 * t28);
+        t23 * (t29 + t29)
     };
-    let t22 = if p[104] != 0.0 { p[154] } else { 0.0 };
-    let t23 = if t21 != 0.0 { 0.0 } else { t22 };
-    let t24 = if 0.0 > t16 { 0.0 } else { t16 };
-    let t25: f64 = if 1.0 < t24 { 1.0 } else { 0.0 };
-    let t26: f64 = if t16 < 0.0 { 1.0 } else { 0.0 };
-    let t27 = 1.0 / t15;
-    let t30 = if t25 != 0.0 { 0.0 } else { if t26 != 0.0 { 0.0 } else { t10 * t27 } };
-    let t31 = t23 * (1.0 - t10 * t30);
-    let t32 = t31 + t31;
-    let t33 = t15.sqrt();
-    let t34 = 1.0 / t33;
-    let t35 = if t21 != 0.0 { t22 } else { 0.0 };
-    let t36 = p[105] * (t10 * t13 - t12 * t11) / t33;
+    let t32 = if t20 != 0.0 { t31 } else { 0.0 };
+    let t33 = if t20 != 0.0 { 0.0 } else { t31 };
+    let t34 = t14 * (t32 - t33);
+    let t35 = 1.0 / t23;
+    let t36 = p[105] * p[105];
     let t37: f64 = if 0.0 < t36 { 1.0 } else { 0.0 };
-    let t38: f64 = if t36 < 0.0 { 1.0 } else { 0.0 };
-    let t39 = t37 - t38;
-    let t40 = t34 * (p[105] * (p[101] - p[103]));
-    let t41 = p[105] * (t34 * (t35 * (t39 * t40) + t39 * (t35 * t40)));
-    let t42 = t23 * -(t12 * t30);
-    let t43 = t42 + t42;
-    let t46 = if t26 != 0.0 {
-        0.0
-    } else {
-        if t25 != 0.0 { 0.0 } else { t12 * -t43 + t10 * -t32 }
-    };
-    let t47 = t27 * t46;
-    let t48 = p[96] - p[94];
-    let t49 = x[9] - p[94];
+    let t38 = if t37 != 0.0 { 0.0 } else { t24 };
+    let t39 = t35 * (p[101] - p[103]);
+    let t40 = t38 * t39;
+    let t41 = if t37 != 0.0 { t24 } else { 0.0 };
+    let t42 = p[105] * ((t10 * t16 - t11 * t15) / t23);
+    let t43: f64 = if 0.0 < t42 { 1.0 } else { 0.0 };
+    let t44: f64 = if t42 < 0.0 { 1.0 } else { 0.0 };
+    let t45 = t43 - t44;
+    let t46 = p[105] * t39;
+    let t47 = t40 + t40 + p[105] * (t41 * (t45 * t46) + t45 * (t41 * t46));
+    let t48 = t35 * t47;
+    let t49 = p[96] - p[94];
     let t50 = p[97] - p[95];
-    let t51 = x[10] - p[95];
-    let t52 = t48 * t48 + t50 * t50;
-    let t53 = if 1e-12 > t52 { 1e-12 } else { t52 };
-    let t54 = (t48 * t49 + t50 * t51) / t53;
-    let t56 = if 0.0 <= t54 { if t54 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t59 = if t56 != 0.0 {
-        let t57 = p[99] * p[99];
-        if 0.0 < t57 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t60 = if p[98] != 0.0 { p[153] } else { 0.0 };
-    let t61 = if t59 != 0.0 { 0.0 } else { t60 };
-    let t62 = if 0.0 > t54 { 0.0 } else { t54 };
-    let t63: f64 = if 1.0 < t62 { 1.0 } else { 0.0 };
-    let t64: f64 = if t54 < 0.0 { 1.0 } else { 0.0 };
-    let t65 = 1.0 / t53;
-    let t68 = if t63 != 0.0 { 0.0 } else { if t64 != 0.0 { 0.0 } else { t48 * t65 } };
-    let t69 = t61 * (1.0 - t48 * t68);
-    let t70 = t69 + t69;
-    let t71 = t53.sqrt();
-    let t72 = 1.0 / t71;
-    let t73 = if t59 != 0.0 { t60 } else { 0.0 };
-    let t74 = p[99] * (t48 * t51 - t50 * t49) / t71;
-    let t75: f64 = if 0.0 < t74 { 1.0 } else { 0.0 };
-    let t76: f64 = if t74 < 0.0 { 1.0 } else { 0.0 };
-    let t77 = t75 - t76;
-    let t78 = t72 * (p[99] * (p[95] - p[97]));
-    let t79 = p[99] * (t72 * (t73 * (t77 * t78) + t77 * (t73 * t78)));
-    let t80 = t61 * -(t50 * t68);
-    let t81 = t80 + t80;
-    let t84 = if t64 != 0.0 {
+    let t51 = t49 * t49 + t50 * t50;
+    let t52 = if 1e-12 > t51 { 1e-12 } else { t51 };
+    let t53 = 1.0 / t52;
+    let t54 = x[9] - p[94];
+    let t55 = x[10] - p[95];
+    let t56 = (t49 * t54 + t50 * t55) / t52;
+    let t57 = -t56;
+    let t58 = t56 - 1.0;
+    let t59: f64 = if t57 < t58 { 1.0 } else { 0.0 };
+    let t60 = if t58 > t57 { t58 } else { t57 };
+    let t61: f64 = if t60 < 0.0 { 1.0 } else { 0.0 };
+    let t62 = t52.sqrt();
+    let t63 = if p[98] != 0.0 { p[153] } else { 0.0 };
+    let t70 = if t61 != 0.0 {
         0.0
     } else {
-        if t63 != 0.0 { 0.0 } else { t50 * -t81 + t48 * -t70 }
+        let t67 = if t61 != 0.0 {
+            0.0
+        } else {
+            let t64 = t49 * t53;
+            if t59 != 0.0 { t64 } else { -t64 }
+        };
+        let t68 = t63 * (t62 * t67);
+        t62 * (t68 + t68)
     };
-    let t85 = t65 * t84;
-    let t86 = t32 + (t12 * -t41 + t10 * t47) + t70 + (t50 * -t79 + t48 * t85);
-    let t87 = p[90] - p[88];
-    let t88 = x[9] - p[88];
-    let t89 = p[91] - p[89];
-    let t90 = x[10] - p[89];
-    let t91 = t87 * t87 + t89 * t89;
+    let t71 = if t59 != 0.0 { t70 } else { 0.0 };
+    let t72 = if t59 != 0.0 { 0.0 } else { t70 };
+    let t73 = t53 * (t71 - t72);
+    let t74 = 1.0 / t62;
+    let t75 = p[99] * p[99];
+    let t76: f64 = if 0.0 < t75 { 1.0 } else { 0.0 };
+    let t77 = if t76 != 0.0 { 0.0 } else { t63 };
+    let t78 = t74 * (p[95] - p[97]);
+    let t79 = t77 * t78;
+    let t80 = if t76 != 0.0 { t63 } else { 0.0 };
+    let t81 = p[99] * ((t49 * t55 - t50 * t54) / t62);
+    let t82: f64 = if 0.0 < t81 { 1.0 } else { 0.0 };
+    let t83: f64 = if t81 < 0.0 { 1.0 } else { 0.0 };
+    let t84 = t82 - t83;
+    let t85 = p[99] * t78;
+    let t86 = t79 + t79 + p[99] * (t80 * (t84 * t85) + t84 * (t80 * t85));
+    let t87 = t74 * t86;
+    let t88 = t10 * t34 + t11 * -t48 + (t49 * t73 + t50 * -t87);
+    let t89 = p[90] - p[88];
+    let t90 = p[91] - p[89];
+    let t91 = t89 * t89 + t90 * t90;
     let t92 = if 1e-12 > t91 { 1e-12 } else { t91 };
-    let t93 = (t87 * t88 + t89 * t90) / t92;
-    let t95 = if 0.0 <= t93 { if t93 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t98 = if t95 != 0.0 {
-        let t96 = p[93] * p[93];
-        if 0.0 < t96 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t99 = if p[92] != 0.0 { p[152] } else { 0.0 };
-    let t100 = if t98 != 0.0 { 0.0 } else { t99 };
-    let t101 = if 0.0 > t93 { 0.0 } else { t93 };
-    let t102: f64 = if 1.0 < t101 { 1.0 } else { 0.0 };
-    let t103: f64 = if t93 < 0.0 { 1.0 } else { 0.0 };
-    let t104 = 1.0 / t92;
-    let t107 = if t102 != 0.0 {
+    let t93 = 1.0 / t92;
+    let t94 = x[9] - p[88];
+    let t95 = x[10] - p[89];
+    let t96 = (t89 * t94 + t90 * t95) / t92;
+    let t97 = -t96;
+    let t98 = t96 - 1.0;
+    let t99: f64 = if t97 < t98 { 1.0 } else { 0.0 };
+    let t100 = if t98 > t97 { t98 } else { t97 };
+    let t101: f64 = if t100 < 0.0 { 1.0 } else { 0.0 };
+    let t102 = t92.sqrt();
+    let t103 = if p[92] != 0.0 { p[152] } else { 0.0 };
+    let t110 = if t101 != 0.0 {
         0.0
     } else {
-        if t103 != 0.0 { 0.0 } else { t87 * t104 }
+        let t107 = if t101 != 0.0 {
+            0.0
+        } else {
+            let t104 = t89 * t93;
+            if t99 != 0.0 { t104 } else { -t104 }
+        };
+        let t108 = t103 * (t102 * t107);
+        t102 * (t108 + t108)
     };
-    let t108 = t100 * (1.0 - t87 * t107);
-    let t109 = t108 + t108;
-    let t110 = t92.sqrt();
-    let t111 = 1.0 / t110;
-    let t112 = if t98 != 0.0 { t99 } else { 0.0 };
-    let t113 = p[93] * (t87 * t90 - t89 * t88) / t110;
-    let t114: f64 = if 0.0 < t113 { 1.0 } else { 0.0 };
-    let t115: f64 = if t113 < 0.0 { 1.0 } else { 0.0 };
-    let t116 = t114 - t115;
-    let t117 = t111 * (p[93] * (p[89] - p[91]));
-    let t118 = p[93] * (t111 * (t112 * (t116 * t117) + t116 * (t112 * t117)));
-    let t119 = t100 * -(t89 * t107);
-    let t120 = t119 + t119;
-    let t123 = if t103 != 0.0 {
+    let t111 = if t99 != 0.0 { t110 } else { 0.0 };
+    let t112 = if t99 != 0.0 { 0.0 } else { t110 };
+    let t113 = t93 * (t111 - t112);
+    let t114 = 1.0 / t102;
+    let t115 = p[93] * p[93];
+    let t116: f64 = if 0.0 < t115 { 1.0 } else { 0.0 };
+    let t117 = if t116 != 0.0 { 0.0 } else { t103 };
+    let t118 = t114 * (p[89] - p[91]);
+    let t119 = t117 * t118;
+    let t120 = if t116 != 0.0 { t103 } else { 0.0 };
+    let t121 = p[93] * ((t89 * t95 - t90 * t94) / t102);
+    let t122: f64 = if 0.0 < t121 { 1.0 } else { 0.0 };
+    let t123: f64 = if t121 < 0.0 { 1.0 } else { 0.0 };
+    let t124 = t122 - t123;
+    let t125 = p[93] * t118;
+    let t126 = t119 + t119 + p[93] * (t120 * (t124 * t125) + t124 * (t120 * t125));
+    let t127 = t114 * t126;
+    let t128 = p[84] - p[82];
+    let t129 = p[85] - p[83];
+    let t130 = t128 * t128 + t129 * t129;
+    let t131 = if 1e-12 > t130 { 1e-12 } else { t130 };
+    let t132 = 1.0 / t131;
+    let t133 = x[9] - p[82];
+    let t134 = x[10] - p[83];
+    let t135 = (t128 * t133 + t129 * t134) / t131;
+    let t136 = -t135;
+    let t137 = t135 - 1.0;
+    let t138: f64 = if t136 < t137 { 1.0 } else { 0.0 };
+    let t139 = if t137 > t136 { t137 } else { t136 };
+    let t140: f64 = if t139 < 0.0 { 1.0 } else { 0.0 };
+    let t141 = t131.sqrt();
+    let t142 = if p[86] != 0.0 { p[151] } else { 0.0 };
+    let t149 = if t140 != 0.0 {
         0.0
     } else {
-        if t102 != 0.0 { 0.0 } else { t89 * -t120 + t87 * -t109 }
+        let t146 = if t140 != 0.0 {
+            0.0
+        } else {
+            let t143 = t128 * t132;
+            if t138 != 0.0 { t143 } else { -t143 }
+        };
+        let t147 = t142 * (t141 * t146);
+        t141 * (t147 + t147)
     };
-    let t124 = t104 * t123;
-    let t125 = p[84] - p[82];
-    let t126 = x[9] - p[82];
-    let t127 = p[85] - p[83];
-    let t128 = x[10] - p[83];
-    let t129 = t125 * t125 + t127 * t127;
-    let t130 = if 1e-12 > t129 { 1e-12 } else { t129 };
-    let t131 = (t125 * t126 + t127 * t128) / t130;
-    let t133 = if 0.0 <= t131 { if t131 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t136 = if t133 != 0.0 {
-        let t134 = p[87] * p[87];
-        if 0.0 < t134 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t137 = if p[86] != 0.0 { p[151] } else { 0.0 };
-    let t138 = if t136 != 0.0 { 0.0 } else { t137 };
-    let t139 = if 0.0 > t131 { 0.0 } else { t131 };
-    let t140: f64 = if 1.0 < t139 { 1.0 } else { 0.0 };
-    let t141: f64 = if t131 < 0.0 { 1.0 } else { 0.0 };
-    let t142 = 1.0 / t130;
-    let t145 = if t140 != 0.0 {
-        0.0
-    } else {
-        if t141 != 0.0 { 0.0 } else { t125 * t142 }
-    };
-    let t146 = t138 * (1.0 - t125 * t145);
-    let t147 = t146 + t146;
-    let t148 = t86 + t109 + (t89 * -t118 + t87 * t124) + t147;
-    let t149 = t130.sqrt();
-    let t150 = 1.0 / t149;
-    let t151 = if t136 != 0.0 { t137 } else { 0.0 };
-    let t152 = p[87] * (t125 * t128 - t127 * t126) / t149;
-    let t153: f64 = if 0.0 < t152 { 1.0 } else { 0.0 };
-    let t154: f64 = if t152 < 0.0 { 1.0 } else { 0.0 };
-    let t155 = t153 - t154;
-    let t156 = t150 * (p[87] * (p[83] - p[85]));
-    let t157 = p[87] * (t150 * (t151 * (t155 * t156) + t155 * (t151 * t156)));
-    let t158 = t138 * -(t127 * t145);
-    let t159 = t158 + t158;
-    let t162 = if t141 != 0.0 {
-        0.0
-    } else {
-        if t140 != 0.0 { 0.0 } else { t127 * -t159 + t125 * -t147 }
-    };
-    let t163 = t142 * t162;
-    let t164 = p[78] - p[76];
-    let t165 = x[9] - p[76];
-    let t166 = p[79] - p[77];
-    let t167 = x[10] - p[77];
-    let t168 = t164 * t164 + t166 * t166;
-    let t169 = if 1e-12 > t168 { 1e-12 } else { t168 };
-    let t170 = (t164 * t165 + t166 * t167) / t169;
-    let t172 = if 0.0 <= t170 { if t170 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t175 = if t172 != 0.0 {
-        let t173 = p[81] * p[81];
-        if 0.0 < t173 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t176 = if p[80] != 0.0 { p[150] } else { 0.0 };
-    let t177 = if t175 != 0.0 { 0.0 } else { t176 };
-    let t178 = if 0.0 > t170 { 0.0 } else { t170 };
-    let t179: f64 = if 1.0 < t178 { 1.0 } else { 0.0 };
-    let t180: f64 = if t170 < 0.0 { 1.0 } else { 0.0 };
-    let t181 = 1.0 / t169;
-    let t184 = if t179 != 0.0 {
+    let t150 = if t138 != 0.0 { t149 } else { 0.0 };
+    let t151 = if t138 != 0.0 { 0.0 } else { t149 };
+    let t152 = t132 * (t150 - t151);
+    let t153 = 1.0 / t141;
+    let t154 = p[87] * p[87];
+    let t155: f64 = if 0.0 < t154 { 1.0 } else { 0.0 };
+    let t156 = if t155 != 0.0 { 0.0 } else { t142 };
+    let t157 = t153 * (p[83] - p[85]);
+    let t158 = t156 * t157;
+    let t159 = if t155 != 0.0 { t142 } else { 0.0 };
+    let t160 = p[87] * ((t128 * t134 - t129 * t133) / t141);
+    let t161: f64 = if 0.0 < t160 { 1.0 } else { 0.0 };
+    let t162: f64 = if t160 < 0.0 { 1.0 } else { 0.0 };
+    let t163 = t161 - t162;
+    let t164 = p[87] * t157;
+    let t165 = t158 + t158 + p[87] * (t159 * (t163 * t164) + t163 * (t159 * t164));
+    let t166 = t153 * t165;
+    let t167 = t88 + (t89 * t113 + t90 * -t127) + (t128 * t152 + t129 * -t166);
+    let t168 = p[78] - p[76];
+    let t169 = p[79] - p[77];
+    let t170 = t168 * t168 + t169 * t169;
+    let t171 = if 1e-12 > t170 { 1e-12 } else { t170 };
+    let t172 = 1.0 / t171;
+    let t173 = x[9] - p[76];
+    let t174 = x[10] - p[77];
+    let t175 = (t168 * t173 + t169 * t174) / t171;
+    let t176 = -t175;
+    let t177 = t175 - 1.0;
+    let t178: f64 = if t176 < t177 { 1.0 } else { 0.0 };
+    let t179 = if t177 > t176 { t177 } else { t176 };
+    let t180: f64 = if t179 < 0.0 { 1.0 } else { 0.0 };
+    let t181 = t171.sqrt();
+    let t182 = if p[80] != 0.0 { p[150] } else { 0.0 };
+    let t189 = if t180 != 0.0 {
         0.0
     } else {
-        if t180 != 0.0 { 0.0 } else { t164 * t181 }
+        let t186 = if t180 != 0.0 {
+            0.0
+        } else {
+            let t183 = t168 * t172;
+            if t178 != 0.0 { t183 } else { -t183 }
+        };
+        let t187 = t182 * (t181 * t186);
+        t181 * (t187 + t187)
     };
-    let t185 = t177 * (1.0 - t164 * t184);
-    let t186 = t185 + t185;
-    let t187 = t169.sqrt();
-    let t188 = 1.0 / t187;
-    let t189 = if t175 != 0.0 { t176 } else { 0.0 };
-    let t190 = p[81] * (t164 * t167 - t166 * t165) / t187;
-    let t191: f64 = if 0.0 < t190 { 1.0 } else { 0.0 };
-    let t192: f64 = if t190 < 0.0 { 1.0 } else { 0.0 };
-    let t193 = t191 - t192;
-    let t194 = t188 * (p[81] * (p[77] - p[79]));
-    let t195 = p[81] * (t188 * (t189 * (t193 * t194) + t193 * (t189 * t194)));
-    let t196 = t177 * -(t166 * t184);
-    let t197 = t196 + t196;
-    let t200 = if t180 != 0.0 {
+    let t190 = if t178 != 0.0 { t189 } else { 0.0 };
+    let t191 = if t178 != 0.0 { 0.0 } else { t189 };
+    let t192 = t172 * (t190 - t191);
+    let t193 = 1.0 / t181;
+    let t194 = p[81] * p[81];
+    let t195: f64 = if 0.0 < t194 { 1.0 } else { 0.0 };
+    let t196 = if t195 != 0.0 { 0.0 } else { t182 };
+    let t197 = t193 * (p[77] - p[79]);
+    let t198 = t196 * t197;
+    let t199 = if t195 != 0.0 { t182 } else { 0.0 };
+    let t200 = p[81] * ((t168 * t174 - t169 * t173) / t181);
+    let t201: f64 = if 0.0 < t200 { 1.0 } else { 0.0 };
+    let t202: f64 = if t200 < 0.0 { 1.0 } else { 0.0 };
+    let t203 = t201 - t202;
+    let t204 = p[81] * t197;
+    let t205 = t198 + t198 + p[81] * (t199 * (t203 * t204) + t203 * (t199 * t204));
+    let t206 = t193 * t205;
+    let t207 = p[72] - p[70];
+    let t208 = p[73] - p[71];
+    let t209 = t207 * t207 + t208 * t208;
+    let t210 = if 1e-12 > t209 { 1e-12 } else { t209 };
+    let t211 = 1.0 / t210;
+    let t212 = x[9] - p[70];
+    let t213 = x[10] - p[71];
+    let t214 = (t207 * t212 + t208 * t213) / t210;
+    let t215 = -t214;
+    let t216 = t214 - 1.0;
+    let t217: f64 = if t215 < t216 { 1.0 } else { 0.0 };
+    let t218 = if t216 > t215 { t216 } else { t215 };
+    let t219: f64 = if t218 < 0.0 { 1.0 } else { 0.0 };
+    let t220 = t210.sqrt();
+    let t221 = if p[74] != 0.0 { p[149] } else { 0.0 };
+    let t228 = if t219 != 0.0 {
         0.0
     } else {
-        if t179 != 0.0 { 0.0 } else { t166 * -t197 + t164 * -t186 }
+        let t225 = if t219 != 0.0 {
+            0.0
+        } else {
+            let t222 = t207 * t211;
+            if t217 != 0.0 { t222 } else { -t222 }
+        };
+        let t226 = t221 * (t220 * t225);
+        t220 * (t226 + t226)
     };
-    let t201 = t181 * t200;
-    let t202 = t148 + (t127 * -t157 + t125 * t163) + t186 + (t166 * -t195 + t164 * t201);
-    let t203 = p[72] - p[70];
-    let t204 = x[9] - p[70];
-    let t205 = p[73] - p[71];
-    let t206 = x[10] - p[71];
-    let t207 = t203 * t203 + t205 * t205;
-    let t208 = if 1e-12 > t207 { 1e-12 } else { t207 };
-    let t209 = (t203 * t204 + t205 * t206) / t208;
-    let t211 = if 0.0 <= t209 { if t209 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t214 = if t211 != 0.0 {
-        let t212 = p[75] * p[75];
-        if 0.0 < t212 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t215 = if p[74] != 0.0 { p[149] } else { 0.0 };
-    let t216 = if t214 != 0.0 { 0.0 } else { t215 };
-    let t217 = if 0.0 > t209 { 0.0 } else { t209 };
-    let t218: f64 = if 1.0 < t217 { 1.0 } else { 0.0 };
-    let t219: f64 = if t209 < 0.0 { 1.0 } else { 0.0 };
-    let t220 = 1.0 / t208;
-    let t223 = if t218 != 0.0 {
-        0.0
-    } else {
-        if t219 != 0.0 { 0.0 } else { t203 * t220 }
-    };
-    let t224 = t216 * (1.0 - t203 * t223);
-    let t225 = t224 + t224;
-    let t226 = t208.sqrt();
-    let t227 = 1.0 / t226;
-    let t228 = if t214 != 0.0 { t215 } else { 0.0 };
-    let t229 = p[75] * (t203 * t206 - t205 * t204) / t226;
-    let t230: f64 = if 0.0 < t229 { 1.0 } else { 0.0 };
-    let t231: f64 = if t229 < 0.0 { 1.0 } else { 0.0 };
-    let t232 = t230 - t231;
-    let t233 = t227 * (p[75] * (p[71] - p[73]));
-    let t234 = p[75] * (t227 * (t228 * (t232 * t233) + t232 * (t228 * t233)));
-    let t235 = t216 * -(t205 * t223);
-    let t236 = t235 + t235;
-    let t239 = if t219 != 0.0 {
-        0.0
-    } else {
-        if t218 != 0.0 { 0.0 } else { t205 * -t236 + t203 * -t225 }
-    };
-    let t240 = t220 * t239;
-    let t241 = p[66] - p[64];
-    let t242 = x[9] - p[64];
-    let t243 = p[67] - p[65];
-    let t244 = x[10] - p[65];
-    let t245 = t241 * t241 + t243 * t243;
-    let t246 = if 1e-12 > t245 { 1e-12 } else { t245 };
-    let t247 = (t241 * t242 + t243 * t244) / t246;
-    let t249 = if 0.0 <= t247 { if t247 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t252 = if t249 != 0.0 {
-        let t250 = p[69] * p[69];
-        if 0.0 < t250 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t253 = if p[68] != 0.0 { p[148] } else { 0.0 };
-    let t254 = if t252 != 0.0 { 0.0 } else { t253 };
-    let t255 = if 0.0 > t247 { 0.0 } else { t247 };
-    let t256: f64 = if 1.0 < t255 { 1.0 } else { 0.0 };
-    let t257: f64 = if t247 < 0.0 { 1.0 } else { 0.0 };
-    let t258 = 1.0 / t246;
-    let t261 = if t256 != 0.0 {
+    let t229 = if t217 != 0.0 { t228 } else { 0.0 };
+    let t230 = if t217 != 0.0 { 0.0 } else { t228 };
+    let t231 = t211 * (t229 - t230);
+    let t232 = 1.0 / t220;
+    let t233 = p[75] * p[75];
+    let t234: f64 = if 0.0 < t233 { 1.0 } else { 0.0 };
+    let t235 = if t234 != 0.0 { 0.0 } else { t221 };
+    let t236 = t232 * (p[71] - p[73]);
+    let t237 = t235 * t236;
+    let t238 = if t234 != 0.0 { t221 } else { 0.0 };
+    let t239 = p[75] * ((t207 * t213 - t208 * t212) / t220);
+    let t240: f64 = if 0.0 < t239 { 1.0 } else { 0.0 };
+    let t241: f64 = if t239 < 0.0 { 1.0 } else { 0.0 };
+    let t242 = t240 - t241;
+    let t243 = p[75] * t236;
+    let t244 = t237 + t237 + p[75] * (t238 * (t242 * t243) + t242 * (t238 * t243));
+    let t245 = t232 * t244;
+    let t246 = t167 + (t168 * t192 + t169 * -t206) + (t207 * t231 + t208 * -t245);
+    let t247 = p[66] - p[64];
+    let t248 = p[67] - p[65];
+    let t249 = t247 * t247 + t248 * t248;
+    let t250 = if 1e-12 > t249 { 1e-12 } else { t249 };
+    let t251 = 1.0 / t250;
+    let t252 = x[9] - p[64];
+    let t253 = x[10] - p[65];
+    let t254 = (t247 * t252 + t248 * t253) / t250;
+    let t255 = -t254;
+    let t256 = t254 - 1.0;
+    let t257: f64 = if t255 < t256 { 1.0 } else { 0.0 };
+    let t258 = if t256 > t255 { t256 } else { t255 };
+    let t259: f64 = if t258 < 0.0 { 1.0 } else { 0.0 };
+    let t260 = t250.sqrt();
+    let t261 = if p[68] != 0.0 { p[148] } else { 0.0 };
+    let t268 = if t259 != 0.0 {
         0.0
     } else {
-        if t257 != 0.0 { 0.0 } else { t241 * t258 }
+        let t265 = if t259 != 0.0 {
+            0.0
+        } else {
+            let t262 = t247 * t251;
+            if t257 != 0.0 { t262 } else { -t262 }
+        };
+        let t266 = t261 * (t260 * t265);
+        t260 * (t266 + t266)
     };
-    let t262 = t254 * (1.0 - t241 * t261);
-    let t263 = t262 + t262;
-    let t264 = t202 + t225 + (t205 * -t234 + t203 * t240) + t263;
-    let t265 = t246.sqrt();
-    let t266 = 1.0 / t265;
-    let t267 = if t252 != 0.0 { t253 } else { 0.0 };
-    let t268 = p[69] * (t241 * t244 - t243 * t242) / t265;
-    let t269: f64 = if 0.0 < t268 { 1.0 } else { 0.0 };
-    let t270: f64 = if t268 < 0.0 { 1.0 } else { 0.0 };
-    let t271 = t269 - t270;
-    let t272 = t266 * (p[69] * (p[65] - p[67]));
-    let t273 = p[69] * (t266 * (t267 * (t271 * t272) + t271 * (t267 * t272)));
-    let t274 = t254 * -(t243 * t261);
-    let t275 = t274 + t274;
-    let t278 = if t257 != 0.0 {
+    let t269 = if t257 != 0.0 { t268 } else { 0.0 };
+    let t270 = if t257 != 0.0 { 0.0 } else { t268 };
+    let t271 = t251 * (t269 - t270);
+    let t272 = 1.0 / t260;
+    let t273 = p[69] * p[69];
+    let t274: f64 = if 0.0 < t273 { 1.0 } else { 0.0 };
+    let t275 = if t274 != 0.0 { 0.0 } else { t261 };
+    let t276 = t272 * (p[65] - p[67]);
+    let t277 = t275 * t276;
+    let t278 = if t274 != 0.0 { t261 } else { 0.0 };
+    let t279 = p[69] * ((t247 * t253 - t248 * t252) / t260);
+    let t280: f64 = if 0.0 < t279 { 1.0 } else { 0.0 };
+    let t281: f64 = if t279 < 0.0 { 1.0 } else { 0.0 };
+    let t282 = t280 - t281;
+    let t283 = p[69] * t276;
+    let t284 = t277 + t277 + p[69] * (t278 * (t282 * t283) + t282 * (t278 * t283));
+    let t285 = t272 * t284;
+    let t286 = p[60] - p[58];
+    let t287 = p[61] - p[59];
+    let t288 = t286 * t286 + t287 * t287;
+    let t289 = if 1e-12 > t288 { 1e-12 } else { t288 };
+    let t290 = 1.0 / t289;
+    let t291 = x[9] - p[58];
+    let t292 = x[10] - p[59];
+    let t293 = (t286 * t291 + t287 * t292) / t289;
+    let t294 = -t293;
+    let t295 = t293 - 1.0;
+    let t296: f64 = if t294 < t295 { 1.0 } else { 0.0 };
+    let t297 = if t295 > t294 { t295 } else { t294 };
+    let t298: f64 = if t297 < 0.0 { 1.0 } else { 0.0 };
+    let t299 = t289.sqrt();
+    let t300 = if p[62] != 0.0 { p[147] } else { 0.0 };
+    let t307 = if t298 != 0.0 {
         0.0
     } else {
-        if t256 != 0.0 { 0.0 } else { t243 * -t275 + t241 * -t263 }
+        let t304 = if t298 != 0.0 {
+            0.0
+        } else {
+            let t301 = t286 * t290;
+            if t296 != 0.0 { t301 } else { -t301 }
+        };
+        let t305 = t300 * (t299 * t304);
+        t299 * (t305 + t305)
     };
-    let t279 = t258 * t278;
-    let t280 = p[60] - p[58];
-    let t281 = x[9] - p[58];
-    let t282 = p[61] - p[59];
-    let t283 = x[10] - p[59];
-    let t284 = t280 * t280 + t282 * t282;
-    let t285 = if 1e-12 > t284 { 1e-12 } else { t284 };
-    let t286 = (t280 * t281 + t282 * t283) / t285;
-    let t288 = if 0.0 <= t286 { if t286 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t291 = if t288 != 0.0 {
-        let t289 = p[63] * p[63];
-        if 0.0 < t289 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t292 = if p[62] != 0.0 { p[147] } else { 0.0 };
-    let t293 = if t291 != 0.0 { 0.0 } else { t292 };
-    let t294 = if 0.0 > t286 { 0.0 } else { t286 };
-    let t295: f64 = if 1.0 < t294 { 1.0 } else { 0.0 };
-    let t296: f64 = if t286 < 0.0 { 1.0 } else { 0.0 };
-    let t297 = 1.0 / t285;
-    let t300 = if t295 != 0.0 {
-        0.0
-    } else {
-        if t296 != 0.0 { 0.0 } else { t280 * t297 }
-    };
-    let t301 = t293 * (1.0 - t280 * t300);
-    let t302 = t301 + t301;
-    let t303 = t285.sqrt();
-    let t304 = 1.0 / t303;
-    let t305 = if t291 != 0.0 { t292 } else { 0.0 };
-    let t306 = p[63] * (t280 * t283 - t282 * t281) / t303;
-    let t307: f64 = if 0.0 < t306 { 1.0 } else { 0.0 };
-    let t308: f64 = if t306 < 0.0 { 1.0 } else { 0.0 };
-    let t309 = t307 - t308;
-    let t310 = t304 * (p[63] * (p[59] - p[61]));
-    let t311 = p[63] * (t304 * (t305 * (t309 * t310) + t309 * (t305 * t310)));
-    let t312 = t293 * -(t282 * t300);
-    let t313 = t312 + t312;
-    let t316 = if t296 != 0.0 {
-        0.0
-    } else {
-        if t295 != 0.0 { 0.0 } else { t282 * -t313 + t280 * -t302 }
-    };
-    let t317 = t297 * t316;
-    let t318 = t264 + (t243 * -t273 + t241 * t279) + t302 + (t282 * -t311 + t280 * t317);
-    let t319 = if p[57] != 0.0 { p[146] } else { 0.0 };
-    let t320 = t319 + t319;
-    let t321 = if p[51] != 0.0 { p[145] } else { 0.0 };
-    let t322 = t321 + t321;
-    let t323 = if p[45] != 0.0 { p[144] } else { 0.0 };
-    let t324 = t323 + t323;
-    let t325 = if p[39] != 0.0 { p[143] } else { 0.0 };
-    let t326 = t325 + t325;
-    let t327 = if p[33] != 0.0 { p[142] } else { 0.0 };
-    let t328 = t327 + t327;
-    out[21] = t328;
-    out[22] = t328;
-    let t329 = if p[24] != 0.0 { p[141] } else { 0.0 };
-    let t330 = t329 + t329;
-    out[19] = t330;
-    out[20] = t330;
-    let t331 = if p[15] != 0.0 { p[140] } else { 0.0 };
-    let t332 = t331 + t331;
-    out[17] = t332;
-    out[18] = t332;
-    let t333 = t318 + t320 + t322 + t324 + t326 + t328 + t330 + t332;
-    let t334 = p[130] * p[132];
+    let t308 = if t296 != 0.0 { t307 } else { 0.0 };
+    let t309 = if t296 != 0.0 { 0.0 } else { t307 };
+    let t310 = t290 * (t308 - t309);
+    let t311 = 1.0 / t299;
+    let t312 = p[63] * p[63];
+    let t313: f64 = if 0.0 < t312 { 1.0 } else { 0.0 };
+    let t314 = if t313 != 0.0 { 0.0 } else { t300 };
+    let t315 = t311 * (p[59] - p[61]);
+    let t316 = t314 * t315;
+    let t317 = if t313 != 0.0 { t300 } else { 0.0 };
+    let t318 = p[63] * ((t286 * t292 - t287 * t291) / t299);
+    let t319: f64 = if 0.0 < t318 { 1.0 } else { 0.0 };
+    let t320: f64 = if t318 < 0.0 { 1.0 } else { 0.0 };
+    let t321 = t319 - t320;
+    let t322 = p[63] * t315;
+    let t323 = t316 + t316 + p[63] * (t317 * (t321 * t322) + t321 * (t317 * t322));
+    let t324 = t311 * t323;
+    let t325 = t246 + (t247 * t271 + t248 * -t285) + (t286 * t310 + t287 * -t324);
+    let t326 = if p[57] != 0.0 { p[146] } else { 0.0 };
+    let t327 = t326 + t326;
+    let t328 = if p[51] != 0.0 { p[145] } else { 0.0 };
+    let t329 = t328 + t328;
+    let t330 = if p[45] != 0.0 { p[144] } else { 0.0 };
+    let t331 = t330 + t330;
+    let t332 = if p[39] != 0.0 { p[143] } else { 0.0 };
+    let t333 = t332 + t332;
+    let t334 = if p[33] != 0.0 { p[142] } else { 0.0 };
     let t335 = t334 + t334;
-    out[5] = t333 + t335;
-    let t336 = t43 + (t10 * t41 + t12 * t47) + t81 + (t48 * t79 + t50 * t85);
-    let t337 = t336 + t120 + (t87 * t118 + t89 * t124) + t159
-        + (t125 * t157 + t127 * t163);
-    let t338 = t337 + t197 + (t164 * t195 + t166 * t201) + t236
-        + (t203 * t234 + t205 * t240);
-    out[6] = t338 + t275 + (t241 * t273 + t243 * t279) + t313
-        + (t280 * t311 + t282 * t317);
-    let t339 = -t332;
-    out[7] = t339;
-    out[11] = t339;
-    let t340 = -t330;
-    out[8] = t340;
-    out[12] = t340;
-    let t341 = -t328;
-    out[9] = t341;
-    out[13] = t341;
-    let t344 = if t25 != 0.0 { 0.0 } else { if t26 != 0.0 { 0.0 } else { t12 * t27 } };
-    let t345 = t23 * (1.0 - t12 * t344);
-    let t346 = t345 + t345;
-    let t347 = t34 * (t10 * p[105]);
-    let t348 = p[105] * (t34 * (t35 * (t39 * t347) + t39 * (t35 * t347)));
-    let t352 = if t26 != 0.0 {
+    out[21] = t335;
+    out[22] = t335;
+    let t336 = if p[24] != 0.0 { p[141] } else { 0.0 };
+    let t337 = t336 + t336;
+    out[19] = t337;
+    out[20] = t337;
+    let t338 = if p[15] != 0.0 { p[140] } else { 0.0 };
+    let t339 = t338 + t338;
+    out[17] = t339;
+    out[18] = t339;
+    let t340 = t325 + t327 + t329 + t331 + t333 + t335 + t337 + t339;
+    let t341 = p[130] * p[132];
+    let t342 = t341 + t341;
+    out[5] = t340 + t342;
+    let t343 = t11 * t34 + t10 * t48 + (t50 * t73 + t49 * t87);
+    let t344 = t343 + (t90 * t113 + t89 * t127) + (t129 * t152 + t128 * t166);
+    let t345 = t344 + (t169 * t192 + t168 * t206) + (t208 * t231 + t207 * t245);
+    out[6] = t345 + (t248 * t271 + t247 * t285) + (t287 * t310 + t286 * t324);
+    let t346 = -t339;
+    out[7] = t346;
+    out[11] = t346;
+    let t347 = -t337;
+    out[8] = t347;
+    out[12] = t347;
+    let t348 = -t335;
+    out[9] = t348;
+    out[13] = t348;
+    let t355 = if t22 != 0.0 {
         0.0
     } else {
-        if t25 != 0.0 {
+        let t352 = if t22 != 0.0 {
             0.0
         } else {
-            let t349 = t23 * -(t10 * t344);
-            t12 * -t346 + t10 * -(t349 + t349)
-        }
+            let t349 = t11 * t14;
+            if t20 != 0.0 { t349 } else { -t349 }
+        };
+        let t353 = t24 * (t23 * t352);
+        t23 * (t353 + t353)
     };
-    let t355 = if t63 != 0.0 { 0.0 } else { if t64 != 0.0 { 0.0 } else { t50 * t65 } };
-    let t356 = t61 * (1.0 - t50 * t355);
-    let t357 = t356 + t356;
-    let t358 = t72 * (t48 * p[99]);
-    let t359 = p[99] * (t72 * (t73 * (t77 * t358) + t77 * (t73 * t358)));
-    let t363 = if t64 != 0.0 {
+    let t356 = if t20 != 0.0 { t355 } else { 0.0 };
+    let t357 = if t20 != 0.0 { 0.0 } else { t355 };
+    let t358 = t10 * t35;
+    let t359 = t38 * t358;
+    let t360 = p[105] * t358;
+    let t361 = t359 + t359 + p[105] * (t41 * (t45 * t360) + t45 * (t41 * t360));
+    let t368 = if t61 != 0.0 {
         0.0
     } else {
-        if t63 != 0.0 {
+        let t365 = if t61 != 0.0 {
             0.0
         } else {
-            let t360 = t61 * -(t48 * t355);
-            t50 * -t357 + t48 * -(t360 + t360)
-        }
+            let t362 = t50 * t53;
+            if t59 != 0.0 { t362 } else { -t362 }
+        };
+        let t366 = t63 * (t62 * t365);
+        t62 * (t366 + t366)
     };
-    let t364 = t346 + (t10 * t348 + t12 * (t27 * t352)) + t357
-        + (t48 * t359 + t50 * (t65 * t363));
-    let t367 = if t102 != 0.0 {
+    let t369 = if t59 != 0.0 { t368 } else { 0.0 };
+    let t370 = if t59 != 0.0 { 0.0 } else { t368 };
+    let t371 = t49 * t74;
+    let t372 = t77 * t371;
+    let t373 = p[99] * t371;
+    let t374 = t372 + t372 + p[99] * (t80 * (t84 * t373) + t84 * (t80 * t373));
+    let t375 = t11 * (t14 * (t356 - t357)) + t10 * (t35 * t361)
+        + (t50 * (t53 * (t369 - t370)) + t49 * (t74 * t374));
+    let t382 = if t101 != 0.0 {
         0.0
     } else {
-        if t103 != 0.0 { 0.0 } else { t89 * t104 }
-    };
-    let t368 = t100 * (1.0 - t89 * t367);
-    let t369 = t368 + t368;
-    let t370 = t111 * (t87 * p[93]);
-    let t371 = p[93] * (t111 * (t112 * (t116 * t370) + t116 * (t112 * t370)));
-    let t375 = if t103 != 0.0 {
-        0.0
-    } else {
-        if t102 != 0.0 {
+        let t379 = if t101 != 0.0 {
             0.0
         } else {
-            let t372 = t100 * -(t87 * t367);
-            t89 * -t369 + t87 * -(t372 + t372)
-        }
+            let t376 = t90 * t93;
+            if t99 != 0.0 { t376 } else { -t376 }
+        };
+        let t380 = t103 * (t102 * t379);
+        t102 * (t380 + t380)
     };
-    let t378 = if t140 != 0.0 {
+    let t383 = if t99 != 0.0 { t382 } else { 0.0 };
+    let t384 = if t99 != 0.0 { 0.0 } else { t382 };
+    let t385 = t89 * t114;
+    let t386 = t117 * t385;
+    let t387 = p[93] * t385;
+    let t388 = t386 + t386 + p[93] * (t120 * (t124 * t387) + t124 * (t120 * t387));
+    let t389 = t375 + (t90 * (t93 * (t383 - t384)) + t89 * (t114 * t388));
+    let t396 = if t140 != 0.0 {
         0.0
     } else {
-        if t141 != 0.0 { 0.0 } else { t127 * t142 }
-    };
-    let t379 = t138 * (1.0 - t127 * t378);
-    let t380 = t379 + t379;
-    let t381 = t364 + t369 + (t87 * t371 + t89 * (t104 * t375)) + t380;
-    let t382 = t150 * (t125 * p[87]);
-    let t383 = p[87] * (t150 * (t151 * (t155 * t382) + t155 * (t151 * t382)));
-    let t387 = if t141 != 0.0 {
-        0.0
-    } else {
-        if t140 != 0.0 {
+        let t393 = if t140 != 0.0 {
             0.0
         } else {
-            let t384 = t138 * -(t125 * t378);
-            t127 * -t380 + t125 * -(t384 + t384)
-        }
+            let t390 = t129 * t132;
+            if t138 != 0.0 { t390 } else { -t390 }
+        };
+        let t394 = t142 * (t141 * t393);
+        t141 * (t394 + t394)
     };
-    let t390 = if t179 != 0.0 {
+    let t397 = if t138 != 0.0 { t396 } else { 0.0 };
+    let t398 = if t138 != 0.0 { 0.0 } else { t396 };
+    let t399 = t128 * t153;
+    let t400 = t156 * t399;
+    let t401 = p[87] * t399;
+    let t402 = t400 + t400 + p[87] * (t159 * (t163 * t401) + t163 * (t159 * t401));
+    let t403 = t389 + (t129 * (t132 * (t397 - t398)) + t128 * (t153 * t402));
+    let t410 = if t180 != 0.0 {
         0.0
     } else {
-        if t180 != 0.0 { 0.0 } else { t166 * t181 }
-    };
-    let t391 = t177 * (1.0 - t166 * t390);
-    let t392 = t391 + t391;
-    let t393 = t188 * (t164 * p[81]);
-    let t394 = p[81] * (t188 * (t189 * (t193 * t393) + t193 * (t189 * t393)));
-    let t398 = if t180 != 0.0 {
-        0.0
-    } else {
-        if t179 != 0.0 {
+        let t407 = if t180 != 0.0 {
             0.0
         } else {
-            let t395 = t177 * -(t164 * t390);
-            t166 * -t392 + t164 * -(t395 + t395)
-        }
+            let t404 = t169 * t172;
+            if t178 != 0.0 { t404 } else { -t404 }
+        };
+        let t408 = t182 * (t181 * t407);
+        t181 * (t408 + t408)
     };
-    let t399 = t381 + (t125 * t383 + t127 * (t142 * t387)) + t392
-        + (t164 * t394 + t166 * (t181 * t398));
-    let t402 = if t218 != 0.0 {
+    let t411 = if t178 != 0.0 { t410 } else { 0.0 };
+    let t412 = if t178 != 0.0 { 0.0 } else { t410 };
+    let t413 = t168 * t193;
+    let t414 = t196 * t413;
+    let t415 = p[81] * t413;
+    let t416 = t414 + t414 + p[81] * (t199 * (t203 * t415) + t203 * (t199 * t415));
+    let t417 = t403 + (t169 * (t172 * (t411 - t412)) + t168 * (t193 * t416));
+    let t424 = if t219 != 0.0 {
         0.0
     } else {
-        if t219 != 0.0 { 0.0 } else { t205 * t220 }
-    };
-    let t403 = t216 * (1.0 - t205 * t402);
-    let t404 = t403 + t403;
-    let t405 = t227 * (t203 * p[75]);
-    let t406 = p[75] * (t227 * (t228 * (t232 * t405) + t232 * (t228 * t405)));
-    let t410 = if t219 != 0.0 {
-        0.0
-    } else {
-        if t218 != 0.0 {
+        let t421 = if t219 != 0.0 {
             0.0
         } else {
-            let t407 = t216 * -(t203 * t402);
-            t205 * -t404 + t203 * -(t407 + t407)
-        }
+            let t418 = t208 * t211;
+            if t217 != 0.0 { t418 } else { -t418 }
+        };
+        let t422 = t221 * (t220 * t421);
+        t220 * (t422 + t422)
     };
-    let t413 = if t256 != 0.0 {
+    let t425 = if t217 != 0.0 { t424 } else { 0.0 };
+    let t426 = if t217 != 0.0 { 0.0 } else { t424 };
+    let t427 = t207 * t232;
+    let t428 = t235 * t427;
+    let t429 = p[75] * t427;
+    let t430 = t428 + t428 + p[75] * (t238 * (t242 * t429) + t242 * (t238 * t429));
+    let t431 = t417 + (t208 * (t211 * (t425 - t426)) + t207 * (t232 * t430));
+    let t438 = if t259 != 0.0 {
         0.0
     } else {
-        if t257 != 0.0 { 0.0 } else { t243 * t258 }
-    };
-    let t414 = t254 * (1.0 - t243 * t413);
-    let t415 = t414 + t414;
-    let t416 = t399 + t404 + (t203 * t406 + t205 * (t220 * t410)) + t415;
-    let t417 = t266 * (t241 * p[69]);
-    let t418 = p[69] * (t266 * (t267 * (t271 * t417) + t271 * (t267 * t417)));
-    let t422 = if t257 != 0.0 {
-        0.0
-    } else {
-        if t256 != 0.0 {
+        let t435 = if t259 != 0.0 {
             0.0
         } else {
-            let t419 = t254 * -(t241 * t413);
-            t243 * -t415 + t241 * -(t419 + t419)
-        }
+            let t432 = t248 * t251;
+            if t257 != 0.0 { t432 } else { -t432 }
+        };
+        let t436 = t261 * (t260 * t435);
+        t260 * (t436 + t436)
     };
-    let t425 = if t295 != 0.0 {
+    let t439 = if t257 != 0.0 { t438 } else { 0.0 };
+    let t440 = if t257 != 0.0 { 0.0 } else { t438 };
+    let t441 = t247 * t272;
+    let t442 = t275 * t441;
+    let t443 = p[69] * t441;
+    let t444 = t442 + t442 + p[69] * (t278 * (t282 * t443) + t282 * (t278 * t443));
+    let t445 = t431 + (t248 * (t251 * (t439 - t440)) + t247 * (t272 * t444));
+    let t452 = if t298 != 0.0 {
         0.0
     } else {
-        if t296 != 0.0 { 0.0 } else { t282 * t297 }
-    };
-    let t426 = t293 * (1.0 - t282 * t425);
-    let t427 = t426 + t426;
-    let t428 = t304 * (t280 * p[63]);
-    let t429 = p[63] * (t304 * (t305 * (t309 * t428) + t309 * (t305 * t428)));
-    let t433 = if t296 != 0.0 {
-        0.0
-    } else {
-        if t295 != 0.0 {
+        let t449 = if t298 != 0.0 {
             0.0
         } else {
-            let t430 = t293 * -(t280 * t425);
-            t282 * -t427 + t280 * -(t430 + t430)
-        }
+            let t446 = t287 * t290;
+            if t296 != 0.0 { t446 } else { -t446 }
+        };
+        let t450 = t300 * (t299 * t449);
+        t299 * (t450 + t450)
     };
-    let t434 = t416 + (t241 * t418 + t243 * (t258 * t422)) + t427
-        + (t280 * t429 + t282 * (t297 * t433));
-    let t435 = t434 + t320 + t322 + t324 + t326 + t328 + t330 + t332;
-    out[10] = t435 + t335;
-    let t436 = p[123] * p[132];
-    out[14] = t436 + t436;
-    let t437 = p[122] * p[132];
-    out[15] = t437 + t437;
-    let t438 = p[124] * p[132];
-    out[16] = t438 + t438;
-    let t439 = p[126] * p[132];
-    let t440 = t439 + t439;
-    out[23] = t440;
-    out[24] = t440;
-    out[25] = t440;
-    out[26] = t440;
-    out[27] = t440;
-    out[28] = t440;
-    out[29] = t440;
-    out[30] = t440;
-    out[31] = t440;
-    out[32] = t440;
-    out[33] = t440;
-    out[34] = t440;
-    out[35] = t440;
-    out[36] = t440;
-    out[37] = t440;
+    let t453 = if t296 != 0.0 { t452 } else { 0.0 };
+    let t454 = if t296 != 0.0 { 0.0 } else { t452 };
+    let t455 = t286 * t311;
+    let t456 = t314 * t455;
+    let t457 = p[63] * t455;
+    let t458 = t456 + t456 + p[63] * (t317 * (t321 * t457) + t321 * (t317 * t457));
+    let t459 = t445 + (t287 * (t290 * (t453 - t454)) + t286 * (t311 * t458));
+    let t460 = t459 + t327 + t329 + t331 + t333 + t335 + t337 + t339;
+    out[10] = t460 + t342;
+    let t461 = p[123] * p[132];
+    out[14] = t461 + t461;
+    let t462 = p[122] * p[132];
+    out[15] = t462 + t462;
+    let t463 = p[124] * p[132];
+    out[16] = t463 + t463;
+    let t464 = p[126] * p[132];
+    let t465 = t464 + t464;
+    out[23] = t465;
+    out[24] = t465;
+    out[25] = t465;
+    out[26] = t465;
+    out[27] = t465;
+    out[28] = t465;
+    out[29] = t465;
+    out[30] = t465;
+    out[31] = t465;
+    out[32] = t465;
+    out[33] = t465;
+    out[34] = t465;
+    out[35] = t465;
+    out[36] = t465;
+    out[37] = t465;
 }
 pub static STAGE_GRAD_COLS: [u32; 20usize] = [
     9, 10, 13, 14, 15, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36,

@@ -171,7 +171,7 @@ pub static INIT_ROW_NAMES: [&str; 23usize] = [
     "initial human 3 state 2",
     "initial human 3 state 3",
 ];
-/// `stage_eval`: `x: [f64; 40]`, `p: [f64; 141]` -> `out: [f64; 24]` (684 DAG nodes).
+/// `stage_eval`: `x: [f64; 40]`, `p: [f64; 141]` -> `out: [f64; 24]` (628 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -283,248 +283,224 @@ pub fn stage_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
         1.0
     };
     out[15] = x[31] + t55;
-    let t76 = p[115] + p[130];
-    let t77 = t76 * t76;
-    let t79 = if p[71] != 0.0 {
-        let t56 = p[69] - p[67];
-        let t57 = x[9] - p[67];
-        let t58 = p[70] - p[68];
-        let t59 = x[10] - p[68];
-        let t60 = t56 * t56 + t58 * t58;
-        let t61 = if 1e-12 > t60 { 1e-12 } else { t60 };
-        let t62 = (t56 * t57 + t58 * t59) / t61;
-        let t64 = if 0.0 <= t62 { if t62 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-        let t67 = if t64 != 0.0 {
-            let t65 = p[72] * p[72];
-            if 0.0 < t65 { 1.0 } else { 0.0 }
+    let t75 = p[115] + p[130];
+    let t76 = t75 * t75;
+    let t78 = if p[71] != 0.0 {
+        let t56 = p[72] * p[72];
+        let t57 = p[69] - p[67];
+        let t58 = x[10] - p[68];
+        let t59 = p[70] - p[68];
+        let t60 = x[9] - p[67];
+        let t61 = t57 * t57 + t59 * t59;
+        let t62 = if 1e-12 > t61 { 1e-12 } else { t61 };
+        let t63 = t62.sqrt();
+        let t64 = (t57 * t58 - t59 * t60) / t63;
+        let t68 = if 0.0 < t56 {
+            let t65 = p[72] * t64;
+            t65 * t65.abs()
         } else {
-            0.0
+            t64 * t64
         };
-        let t75 = if t67 != 0.0 {
-            let t68 = p[72] * (t56 * t59 - t58 * t57) / t61.sqrt();
-            t68 * t68.abs()
-        } else {
-            let t70 = if 0.0 > t62 { 0.0 } else { t62 };
-            let t71 = if 1.0 < t70 { 1.0 } else { t70 };
-            let t72 = x[9] - (p[67] + t56 * t71);
-            let t73 = x[10] - (p[68] + t58 * t71);
-            t72 * t72 + t73 * t73
-        };
-        t75 - t77
+        let t69 = (t57 * t60 + t59 * t58) / t62;
+        let t70 = -t69;
+        let t71 = t69 - 1.0;
+        let t72 = if t71 > t70 { t71 } else { t70 };
+        let t73 = if 0.0 > t72 { 0.0 } else { t72 };
+        let t74 = t63 * t73;
+        t68 + t74 * t74 - t76
     } else {
         1.0
     };
-    out[16] = x[32] + t79;
-    let t101 = if p[77] != 0.0 {
+    out[16] = x[32] + t78;
+    let t99 = if p[77] != 0.0 {
+        let t79 = p[78] * p[78];
         let t80 = p[75] - p[73];
-        let t81 = x[9] - p[73];
+        let t81 = x[10] - p[74];
         let t82 = p[76] - p[74];
-        let t83 = x[10] - p[74];
+        let t83 = x[9] - p[73];
         let t84 = t80 * t80 + t82 * t82;
         let t85 = if 1e-12 > t84 { 1e-12 } else { t84 };
-        let t86 = (t80 * t81 + t82 * t83) / t85;
-        let t88 = if 0.0 <= t86 { if t86 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-        let t91 = if t88 != 0.0 {
-            let t89 = p[78] * p[78];
-            if 0.0 < t89 { 1.0 } else { 0.0 }
+        let t86 = t85.sqrt();
+        let t87 = (t80 * t81 - t82 * t83) / t86;
+        let t91 = if 0.0 < t79 {
+            let t88 = p[78] * t87;
+            t88 * t88.abs()
         } else {
-            0.0
+            t87 * t87
         };
-        let t99 = if t91 != 0.0 {
-            let t92 = p[78] * (t80 * t83 - t82 * t81) / t85.sqrt();
-            t92 * t92.abs()
-        } else {
-            let t94 = if 0.0 > t86 { 0.0 } else { t86 };
-            let t95 = if 1.0 < t94 { 1.0 } else { t94 };
-            let t96 = x[9] - (p[73] + t80 * t95);
-            let t97 = x[10] - (p[74] + t82 * t95);
-            t96 * t96 + t97 * t97
-        };
-        t99 - t77
+        let t92 = (t80 * t83 + t82 * t81) / t85;
+        let t93 = -t92;
+        let t94 = t92 - 1.0;
+        let t95 = if t94 > t93 { t94 } else { t93 };
+        let t96 = if 0.0 > t95 { 0.0 } else { t95 };
+        let t97 = t86 * t96;
+        t91 + t97 * t97 - t76
     } else {
         1.0
     };
-    out[17] = x[33] + t101;
-    let t123 = if p[83] != 0.0 {
-        let t102 = p[81] - p[79];
-        let t103 = x[9] - p[79];
-        let t104 = p[82] - p[80];
-        let t105 = x[10] - p[80];
-        let t106 = t102 * t102 + t104 * t104;
-        let t107 = if 1e-12 > t106 { 1e-12 } else { t106 };
-        let t108 = (t102 * t103 + t104 * t105) / t107;
-        let t110 = if 0.0 <= t108 { if t108 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-        let t113 = if t110 != 0.0 {
-            let t111 = p[84] * p[84];
-            if 0.0 < t111 { 1.0 } else { 0.0 }
+    out[17] = x[33] + t99;
+    let t120 = if p[83] != 0.0 {
+        let t100 = p[84] * p[84];
+        let t101 = p[81] - p[79];
+        let t102 = x[10] - p[80];
+        let t103 = p[82] - p[80];
+        let t104 = x[9] - p[79];
+        let t105 = t101 * t101 + t103 * t103;
+        let t106 = if 1e-12 > t105 { 1e-12 } else { t105 };
+        let t107 = t106.sqrt();
+        let t108 = (t101 * t102 - t103 * t104) / t107;
+        let t112 = if 0.0 < t100 {
+            let t109 = p[84] * t108;
+            t109 * t109.abs()
         } else {
-            0.0
+            t108 * t108
         };
-        let t121 = if t113 != 0.0 {
-            let t114 = p[84] * (t102 * t105 - t104 * t103) / t107.sqrt();
-            t114 * t114.abs()
-        } else {
-            let t116 = if 0.0 > t108 { 0.0 } else { t108 };
-            let t117 = if 1.0 < t116 { 1.0 } else { t116 };
-            let t118 = x[9] - (p[79] + t102 * t117);
-            let t119 = x[10] - (p[80] + t104 * t117);
-            t118 * t118 + t119 * t119
-        };
-        t121 - t77
+        let t113 = (t101 * t104 + t103 * t102) / t106;
+        let t114 = -t113;
+        let t115 = t113 - 1.0;
+        let t116 = if t115 > t114 { t115 } else { t114 };
+        let t117 = if 0.0 > t116 { 0.0 } else { t116 };
+        let t118 = t107 * t117;
+        t112 + t118 * t118 - t76
     } else {
         1.0
     };
-    out[18] = x[34] + t123;
-    let t145 = if p[89] != 0.0 {
-        let t124 = p[87] - p[85];
+    out[18] = x[34] + t120;
+    let t141 = if p[89] != 0.0 {
+        let t121 = p[90] * p[90];
+        let t122 = p[87] - p[85];
+        let t123 = x[10] - p[86];
+        let t124 = p[88] - p[86];
         let t125 = x[9] - p[85];
-        let t126 = p[88] - p[86];
-        let t127 = x[10] - p[86];
-        let t128 = t124 * t124 + t126 * t126;
-        let t129 = if 1e-12 > t128 { 1e-12 } else { t128 };
-        let t130 = (t124 * t125 + t126 * t127) / t129;
-        let t132 = if 0.0 <= t130 { if t130 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-        let t135 = if t132 != 0.0 {
-            let t133 = p[90] * p[90];
-            if 0.0 < t133 { 1.0 } else { 0.0 }
+        let t126 = t122 * t122 + t124 * t124;
+        let t127 = if 1e-12 > t126 { 1e-12 } else { t126 };
+        let t128 = t127.sqrt();
+        let t129 = (t122 * t123 - t124 * t125) / t128;
+        let t133 = if 0.0 < t121 {
+            let t130 = p[90] * t129;
+            t130 * t130.abs()
         } else {
-            0.0
+            t129 * t129
         };
-        let t143 = if t135 != 0.0 {
-            let t136 = p[90] * (t124 * t127 - t126 * t125) / t129.sqrt();
-            t136 * t136.abs()
-        } else {
-            let t138 = if 0.0 > t130 { 0.0 } else { t130 };
-            let t139 = if 1.0 < t138 { 1.0 } else { t138 };
-            let t140 = x[9] - (p[85] + t124 * t139);
-            let t141 = x[10] - (p[86] + t126 * t139);
-            t140 * t140 + t141 * t141
-        };
-        t143 - t77
+        let t134 = (t122 * t125 + t124 * t123) / t127;
+        let t135 = -t134;
+        let t136 = t134 - 1.0;
+        let t137 = if t136 > t135 { t136 } else { t135 };
+        let t138 = if 0.0 > t137 { 0.0 } else { t137 };
+        let t139 = t128 * t138;
+        t133 + t139 * t139 - t76
     } else {
         1.0
     };
-    out[19] = x[35] + t145;
-    let t167 = if p[95] != 0.0 {
-        let t146 = p[93] - p[91];
-        let t147 = x[9] - p[91];
-        let t148 = p[94] - p[92];
-        let t149 = x[10] - p[92];
-        let t150 = t146 * t146 + t148 * t148;
-        let t151 = if 1e-12 > t150 { 1e-12 } else { t150 };
-        let t152 = (t146 * t147 + t148 * t149) / t151;
-        let t154 = if 0.0 <= t152 { if t152 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-        let t157 = if t154 != 0.0 {
-            let t155 = p[96] * p[96];
-            if 0.0 < t155 { 1.0 } else { 0.0 }
+    out[19] = x[35] + t141;
+    let t162 = if p[95] != 0.0 {
+        let t142 = p[96] * p[96];
+        let t143 = p[93] - p[91];
+        let t144 = x[10] - p[92];
+        let t145 = p[94] - p[92];
+        let t146 = x[9] - p[91];
+        let t147 = t143 * t143 + t145 * t145;
+        let t148 = if 1e-12 > t147 { 1e-12 } else { t147 };
+        let t149 = t148.sqrt();
+        let t150 = (t143 * t144 - t145 * t146) / t149;
+        let t154 = if 0.0 < t142 {
+            let t151 = p[96] * t150;
+            t151 * t151.abs()
         } else {
-            0.0
+            t150 * t150
         };
-        let t165 = if t157 != 0.0 {
-            let t158 = p[96] * (t146 * t149 - t148 * t147) / t151.sqrt();
-            t158 * t158.abs()
-        } else {
-            let t160 = if 0.0 > t152 { 0.0 } else { t152 };
-            let t161 = if 1.0 < t160 { 1.0 } else { t160 };
-            let t162 = x[9] - (p[91] + t146 * t161);
-            let t163 = x[10] - (p[92] + t148 * t161);
-            t162 * t162 + t163 * t163
-        };
-        t165 - t77
+        let t155 = (t143 * t146 + t145 * t144) / t148;
+        let t156 = -t155;
+        let t157 = t155 - 1.0;
+        let t158 = if t157 > t156 { t157 } else { t156 };
+        let t159 = if 0.0 > t158 { 0.0 } else { t158 };
+        let t160 = t149 * t159;
+        t154 + t160 * t160 - t76
     } else {
         1.0
     };
-    out[20] = x[36] + t167;
-    let t189 = if p[101] != 0.0 {
-        let t168 = p[99] - p[97];
-        let t169 = x[9] - p[97];
-        let t170 = p[100] - p[98];
-        let t171 = x[10] - p[98];
-        let t172 = t168 * t168 + t170 * t170;
-        let t173 = if 1e-12 > t172 { 1e-12 } else { t172 };
-        let t174 = (t168 * t169 + t170 * t171) / t173;
-        let t176 = if 0.0 <= t174 { if t174 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-        let t179 = if t176 != 0.0 {
-            let t177 = p[102] * p[102];
-            if 0.0 < t177 { 1.0 } else { 0.0 }
+    out[20] = x[36] + t162;
+    let t183 = if p[101] != 0.0 {
+        let t163 = p[102] * p[102];
+        let t164 = p[99] - p[97];
+        let t165 = x[10] - p[98];
+        let t166 = p[100] - p[98];
+        let t167 = x[9] - p[97];
+        let t168 = t164 * t164 + t166 * t166;
+        let t169 = if 1e-12 > t168 { 1e-12 } else { t168 };
+        let t170 = t169.sqrt();
+        let t171 = (t164 * t165 - t166 * t167) / t170;
+        let t175 = if 0.0 < t163 {
+            let t172 = p[102] * t171;
+            t172 * t172.abs()
         } else {
-            0.0
+            t171 * t171
         };
-        let t187 = if t179 != 0.0 {
-            let t180 = p[102] * (t168 * t171 - t170 * t169) / t173.sqrt();
-            t180 * t180.abs()
-        } else {
-            let t182 = if 0.0 > t174 { 0.0 } else { t174 };
-            let t183 = if 1.0 < t182 { 1.0 } else { t182 };
-            let t184 = x[9] - (p[97] + t168 * t183);
-            let t185 = x[10] - (p[98] + t170 * t183);
-            t184 * t184 + t185 * t185
-        };
-        t187 - t77
+        let t176 = (t164 * t167 + t166 * t165) / t169;
+        let t177 = -t176;
+        let t178 = t176 - 1.0;
+        let t179 = if t178 > t177 { t178 } else { t177 };
+        let t180 = if 0.0 > t179 { 0.0 } else { t179 };
+        let t181 = t170 * t180;
+        t175 + t181 * t181 - t76
     } else {
         1.0
     };
-    out[21] = x[37] + t189;
-    let t211 = if p[107] != 0.0 {
-        let t190 = p[105] - p[103];
-        let t191 = x[9] - p[103];
-        let t192 = p[106] - p[104];
-        let t193 = x[10] - p[104];
-        let t194 = t190 * t190 + t192 * t192;
-        let t195 = if 1e-12 > t194 { 1e-12 } else { t194 };
-        let t196 = (t190 * t191 + t192 * t193) / t195;
-        let t198 = if 0.0 <= t196 { if t196 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-        let t201 = if t198 != 0.0 {
-            let t199 = p[108] * p[108];
-            if 0.0 < t199 { 1.0 } else { 0.0 }
+    out[21] = x[37] + t183;
+    let t204 = if p[107] != 0.0 {
+        let t184 = p[108] * p[108];
+        let t185 = p[105] - p[103];
+        let t186 = x[10] - p[104];
+        let t187 = p[106] - p[104];
+        let t188 = x[9] - p[103];
+        let t189 = t185 * t185 + t187 * t187;
+        let t190 = if 1e-12 > t189 { 1e-12 } else { t189 };
+        let t191 = t190.sqrt();
+        let t192 = (t185 * t186 - t187 * t188) / t191;
+        let t196 = if 0.0 < t184 {
+            let t193 = p[108] * t192;
+            t193 * t193.abs()
         } else {
-            0.0
+            t192 * t192
         };
-        let t209 = if t201 != 0.0 {
-            let t202 = p[108] * (t190 * t193 - t192 * t191) / t195.sqrt();
-            t202 * t202.abs()
-        } else {
-            let t204 = if 0.0 > t196 { 0.0 } else { t196 };
-            let t205 = if 1.0 < t204 { 1.0 } else { t204 };
-            let t206 = x[9] - (p[103] + t190 * t205);
-            let t207 = x[10] - (p[104] + t192 * t205);
-            t206 * t206 + t207 * t207
-        };
-        t209 - t77
+        let t197 = (t185 * t188 + t187 * t186) / t190;
+        let t198 = -t197;
+        let t199 = t197 - 1.0;
+        let t200 = if t199 > t198 { t199 } else { t198 };
+        let t201 = if 0.0 > t200 { 0.0 } else { t200 };
+        let t202 = t191 * t201;
+        t196 + t202 * t202 - t76
     } else {
         1.0
     };
-    out[22] = x[38] + t211;
-    let t233 = if p[113] != 0.0 {
-        let t212 = p[111] - p[109];
-        let t213 = x[9] - p[109];
-        let t214 = p[112] - p[110];
-        let t215 = x[10] - p[110];
-        let t216 = t212 * t212 + t214 * t214;
-        let t217 = if 1e-12 > t216 { 1e-12 } else { t216 };
-        let t218 = (t212 * t213 + t214 * t215) / t217;
-        let t220 = if 0.0 <= t218 { if t218 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-        let t223 = if t220 != 0.0 {
-            let t221 = p[114] * p[114];
-            if 0.0 < t221 { 1.0 } else { 0.0 }
+    out[22] = x[38] + t204;
+    let t225 = if p[113] != 0.0 {
+        let t205 = p[114] * p[114];
+        let t206 = p[111] - p[109];
+        let t207 = x[10] - p[110];
+        let t208 = p[112] - p[110];
+        let t209 = x[9] - p[109];
+        let t210 = t206 * t206 + t208 * t208;
+        let t211 = if 1e-12 > t210 { 1e-12 } else { t210 };
+        let t212 = t211.sqrt();
+        let t213 = (t206 * t207 - t208 * t209) / t212;
+        let t217 = if 0.0 < t205 {
+            let t214 = p[114] * t213;
+            t214 * t214.abs()
         } else {
-            0.0
+            t213 * t213
         };
-        let t231 = if t223 != 0.0 {
-            let t224 = p[114] * (t212 * t215 - t214 * t213) / t217.sqrt();
-            t224 * t224.abs()
-        } else {
-            let t226 = if 0.0 > t218 { 0.0 } else { t218 };
-            let t227 = if 1.0 < t226 { 1.0 } else { t226 };
-            let t228 = x[9] - (p[109] + t212 * t227);
-            let t229 = x[10] - (p[110] + t214 * t227);
-            t228 * t228 + t229 * t229
-        };
-        t231 - t77
+        let t218 = (t206 * t209 + t208 * t207) / t211;
+        let t219 = -t218;
+        let t220 = t218 - 1.0;
+        let t221 = if t220 > t219 { t220 } else { t219 };
+        let t222 = if 0.0 > t221 { 0.0 } else { t221 };
+        let t223 = t212 * t222;
+        t217 + t223 * t223 - t76
     } else {
         1.0
     };
-    out[23] = x[39] + t233;
+    out[23] = x[39] + t225;
 }
 /// `stage_grad`: `x: [f64; 40]`, `p: [f64; 141]` -> `out: [f64; 21]` (89 DAG nodes).
 #[allow(
@@ -566,7 +542,7 @@ pub fn stage_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[19] = p[134] + p[135] * (x[38] + x[38]);
     out[20] = p[134] + p[135] * (x[39] + x[39]);
 }
-/// `stage_jac`: `x: [f64; 40]`, `p: [f64; 141]` -> `out: [f64; 79]` (849 DAG nodes).
+/// `stage_jac`: `x: [f64; 40]`, `p: [f64; 141]` -> `out: [f64; 79]` (761 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -771,504 +747,528 @@ pub fn stage_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     } else {
         0.0
     };
-    let t54 = p[69] - p[67];
-    let t55 = x[9] - p[67];
-    let t56 = p[70] - p[68];
+    let t54 = p[72] * p[72];
+    let t55: f64 = if 0.0 < t54 { 1.0 } else { 0.0 };
+    let t56 = p[69] - p[67];
     let t57 = x[10] - p[68];
-    let t58 = t54 * t54 + t56 * t56;
-    let t59 = if 1e-12 > t58 { 1e-12 } else { t58 };
-    let t60 = (t54 * t55 + t56 * t57) / t59;
-    let t62 = if 0.0 <= t60 { if t60 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t65 = if t62 != 0.0 {
-        let t63 = p[72] * p[72];
-        if 0.0 < t63 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t66 = t59.sqrt();
-    let t67 = p[72] * (t54 * t57 - t56 * t55) / t66;
-    let t68 = t67.abs();
-    let t69 = 1.0 / t66;
-    let t71: f64 = if 0.0 < t67 { 1.0 } else { 0.0 };
-    let t72: f64 = if t67 < 0.0 { 1.0 } else { 0.0 };
-    let t73 = t71 - t72;
-    let t75 = if 0.0 > t60 { 0.0 } else { t60 };
-    let t76 = if 1.0 < t75 { 1.0 } else { t75 };
-    let t77 = x[9] - (p[67] + t54 * t76);
-    let t78: f64 = if 1.0 < t75 { 1.0 } else { 0.0 };
-    let t79: f64 = if t60 < 0.0 { 1.0 } else { 0.0 };
-    let t80 = 1.0 / t59;
-    let t85 = x[10] - (p[68] + t56 * t76);
+    let t58 = p[70] - p[68];
+    let t59 = x[9] - p[67];
+    let t60 = t56 * t56 + t58 * t58;
+    let t61 = if 1e-12 > t60 { 1e-12 } else { t60 };
+    let t62 = t61.sqrt();
+    let t63 = (t56 * t57 - t58 * t59) / t62;
+    let t64 = p[72] * t63;
+    let t65 = t64.abs();
+    let t66 = 1.0 / t62;
+    let t69: f64 = if 0.0 < t64 { 1.0 } else { 0.0 };
+    let t70: f64 = if t64 < 0.0 { 1.0 } else { 0.0 };
+    let t71 = t69 - t70;
+    let t76 = (t56 * t59 + t58 * t57) / t61;
+    let t77 = -t76;
+    let t78 = t76 - 1.0;
+    let t79 = if t78 > t77 { t78 } else { t77 };
+    let t80 = if 0.0 > t79 { 0.0 } else { t79 };
+    let t81 = t62 * t80;
+    let t82: f64 = if t79 < 0.0 { 1.0 } else { 0.0 };
+    let t83: f64 = if t77 < t78 { 1.0 } else { 0.0 };
+    let t84 = 1.0 / t61;
     out[55] = if p[71] != 0.0 {
-        if t65 != 0.0 {
-            let t70 = p[72] * (p[68] - p[70]) * t69;
-            t68 * t70 + t67 * (t70 * t73)
+        let t67 = (p[68] - p[70]) * t66;
+        let t75 = if t55 != 0.0 {
+            let t68 = p[72] * t67;
+            t65 * t68 + t64 * (t68 * t71)
         } else {
-            let t83 = if t78 != 0.0 {
-                0.0
-            } else {
-                if t79 != 0.0 { 0.0 } else { t54 * t80 }
-            };
-            let t84 = t77 * (1.0 - t54 * t83);
-            let t86 = t85 * -(t56 * t83);
-            t84 + t84 + (t86 + t86)
-        }
+            let t73 = t63 * t67;
+            t73 + t73
+        };
+        let t88 = if t82 != 0.0 {
+            0.0
+        } else {
+            let t85 = t56 * t84;
+            if t83 != 0.0 { t85 } else { -t85 }
+        };
+        let t89 = t81 * (t62 * t88);
+        t75 + (t89 + t89)
     } else {
         0.0
     };
     out[56] = if p[71] != 0.0 {
-        if t65 != 0.0 {
-            let t89 = t54 * p[72] * t69;
-            t68 * t89 + t67 * (t89 * t73)
+        let t91 = t56 * t66;
+        let t96 = if t55 != 0.0 {
+            let t92 = p[72] * t91;
+            t65 * t92 + t64 * (t92 * t71)
         } else {
-            let t93 = if t78 != 0.0 {
-                0.0
-            } else {
-                if t79 != 0.0 { 0.0 } else { t56 * t80 }
-            };
-            let t94 = t77 * -(t54 * t93);
-            let t95 = t85 * (1.0 - t56 * t93);
-            t94 + t94 + (t95 + t95)
-        }
+            let t94 = t63 * t91;
+            t94 + t94
+        };
+        let t100 = if t82 != 0.0 {
+            0.0
+        } else {
+            let t97 = t58 * t84;
+            if t83 != 0.0 { t97 } else { -t97 }
+        };
+        let t101 = t81 * (t62 * t100);
+        t96 + (t101 + t101)
     } else {
         0.0
     };
-    let t98 = p[75] - p[73];
-    let t99 = x[9] - p[73];
-    let t100 = p[76] - p[74];
-    let t101 = x[10] - p[74];
-    let t102 = t98 * t98 + t100 * t100;
-    let t103 = if 1e-12 > t102 { 1e-12 } else { t102 };
-    let t104 = (t98 * t99 + t100 * t101) / t103;
-    let t106 = if 0.0 <= t104 { if t104 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t109 = if t106 != 0.0 {
-        let t107 = p[78] * p[78];
-        if 0.0 < t107 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t110 = t103.sqrt();
-    let t111 = p[78] * (t98 * t101 - t100 * t99) / t110;
-    let t112 = t111.abs();
-    let t113 = 1.0 / t110;
-    let t115: f64 = if 0.0 < t111 { 1.0 } else { 0.0 };
-    let t116: f64 = if t111 < 0.0 { 1.0 } else { 0.0 };
-    let t117 = t115 - t116;
-    let t119 = if 0.0 > t104 { 0.0 } else { t104 };
-    let t120 = if 1.0 < t119 { 1.0 } else { t119 };
-    let t121 = x[9] - (p[73] + t98 * t120);
-    let t122: f64 = if 1.0 < t119 { 1.0 } else { 0.0 };
-    let t123: f64 = if t104 < 0.0 { 1.0 } else { 0.0 };
-    let t124 = 1.0 / t103;
-    let t129 = x[10] - (p[74] + t100 * t120);
+    let t103 = p[78] * p[78];
+    let t104: f64 = if 0.0 < t103 { 1.0 } else { 0.0 };
+    let t105 = p[75] - p[73];
+    let t106 = x[10] - p[74];
+    let t107 = p[76] - p[74];
+    let t108 = x[9] - p[73];
+    let t109 = t105 * t105 + t107 * t107;
+    let t110 = if 1e-12 > t109 { 1e-12 } else { t109 };
+    let t111 = t110.sqrt();
+    let t112 = (t105 * t106 - t107 * t108) / t111;
+    let t113 = p[78] * t112;
+    let t114 = t113.abs();
+    let t115 = 1.0 / t111;
+    let t118: f64 = if 0.0 < t113 { 1.0 } else { 0.0 };
+    let t119: f64 = if t113 < 0.0 { 1.0 } else { 0.0 };
+    let t120 = t118 - t119;
+    let t125 = (t105 * t108 + t107 * t106) / t110;
+    let t126 = -t125;
+    let t127 = t125 - 1.0;
+    let t128 = if t127 > t126 { t127 } else { t126 };
+    let t129 = if 0.0 > t128 { 0.0 } else { t128 };
+    let t130 = t111 * t129;
+    let t131: f64 = if t128 < 0.0 { 1.0 } else { 0.0 };
+    let t132: f64 = if t126 < t127 { 1.0 } else { 0.0 };
+    let t133 = 1.0 / t110;
     out[58] = if p[77] != 0.0 {
-        if t109 != 0.0 {
-            let t114 = p[78] * (p[74] - p[76]) * t113;
-            t112 * t114 + t111 * (t114 * t117)
+        let t116 = (p[74] - p[76]) * t115;
+        let t124 = if t104 != 0.0 {
+            let t117 = p[78] * t116;
+            t114 * t117 + t113 * (t117 * t120)
         } else {
-            let t127 = if t122 != 0.0 {
-                0.0
-            } else {
-                if t123 != 0.0 { 0.0 } else { t98 * t124 }
-            };
-            let t128 = t121 * (1.0 - t98 * t127);
-            let t130 = t129 * -(t100 * t127);
-            t128 + t128 + (t130 + t130)
-        }
+            let t122 = t112 * t116;
+            t122 + t122
+        };
+        let t137 = if t131 != 0.0 {
+            0.0
+        } else {
+            let t134 = t105 * t133;
+            if t132 != 0.0 { t134 } else { -t134 }
+        };
+        let t138 = t130 * (t111 * t137);
+        t124 + (t138 + t138)
     } else {
         0.0
     };
     out[59] = if p[77] != 0.0 {
-        if t109 != 0.0 {
-            let t133 = t98 * p[78] * t113;
-            t112 * t133 + t111 * (t133 * t117)
+        let t140 = t105 * t115;
+        let t145 = if t104 != 0.0 {
+            let t141 = p[78] * t140;
+            t114 * t141 + t113 * (t141 * t120)
         } else {
-            let t137 = if t122 != 0.0 {
-                0.0
-            } else {
-                if t123 != 0.0 { 0.0 } else { t100 * t124 }
-            };
-            let t138 = t121 * -(t98 * t137);
-            let t139 = t129 * (1.0 - t100 * t137);
-            t138 + t138 + (t139 + t139)
-        }
+            let t143 = t112 * t140;
+            t143 + t143
+        };
+        let t149 = if t131 != 0.0 {
+            0.0
+        } else {
+            let t146 = t107 * t133;
+            if t132 != 0.0 { t146 } else { -t146 }
+        };
+        let t150 = t130 * (t111 * t149);
+        t145 + (t150 + t150)
     } else {
         0.0
     };
-    let t142 = p[81] - p[79];
-    let t143 = x[9] - p[79];
-    let t144 = p[82] - p[80];
-    let t145 = x[10] - p[80];
-    let t146 = t142 * t142 + t144 * t144;
-    let t147 = if 1e-12 > t146 { 1e-12 } else { t146 };
-    let t148 = (t142 * t143 + t144 * t145) / t147;
-    let t150 = if 0.0 <= t148 { if t148 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t153 = if t150 != 0.0 {
-        let t151 = p[84] * p[84];
-        if 0.0 < t151 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t154 = t147.sqrt();
-    let t155 = p[84] * (t142 * t145 - t144 * t143) / t154;
-    let t156 = t155.abs();
-    let t157 = 1.0 / t154;
-    let t159: f64 = if 0.0 < t155 { 1.0 } else { 0.0 };
-    let t160: f64 = if t155 < 0.0 { 1.0 } else { 0.0 };
-    let t161 = t159 - t160;
-    let t163 = if 0.0 > t148 { 0.0 } else { t148 };
-    let t164 = if 1.0 < t163 { 1.0 } else { t163 };
-    let t165 = x[9] - (p[79] + t142 * t164);
-    let t166: f64 = if 1.0 < t163 { 1.0 } else { 0.0 };
-    let t167: f64 = if t148 < 0.0 { 1.0 } else { 0.0 };
-    let t168 = 1.0 / t147;
-    let t173 = x[10] - (p[80] + t144 * t164);
+    let t152 = p[84] * p[84];
+    let t153: f64 = if 0.0 < t152 { 1.0 } else { 0.0 };
+    let t154 = p[81] - p[79];
+    let t155 = x[10] - p[80];
+    let t156 = p[82] - p[80];
+    let t157 = x[9] - p[79];
+    let t158 = t154 * t154 + t156 * t156;
+    let t159 = if 1e-12 > t158 { 1e-12 } else { t158 };
+    let t160 = t159.sqrt();
+    let t161 = (t154 * t155 - t156 * t157) / t160;
+    let t162 = p[84] * t161;
+    let t163 = t162.abs();
+    let t164 = 1.0 / t160;
+    let t167: f64 = if 0.0 < t162 { 1.0 } else { 0.0 };
+    let t168: f64 = if t162 < 0.0 { 1.0 } else { 0.0 };
+    let t169 = t167 - t168;
+    let t174 = (t154 * t157 + t156 * t155) / t159;
+    let t175 = -t174;
+    let t176 = t174 - 1.0;
+    let t177 = if t176 > t175 { t176 } else { t175 };
+    let t178 = if 0.0 > t177 { 0.0 } else { t177 };
+    let t179 = t160 * t178;
+    let t180: f64 = if t177 < 0.0 { 1.0 } else { 0.0 };
+    let t181: f64 = if t175 < t176 { 1.0 } else { 0.0 };
+    let t182 = 1.0 / t159;
     out[61] = if p[83] != 0.0 {
-        if t153 != 0.0 {
-            let t158 = p[84] * (p[80] - p[82]) * t157;
-            t156 * t158 + t155 * (t158 * t161)
+        let t165 = (p[80] - p[82]) * t164;
+        let t173 = if t153 != 0.0 {
+            let t166 = p[84] * t165;
+            t163 * t166 + t162 * (t166 * t169)
         } else {
-            let t171 = if t166 != 0.0 {
-                0.0
-            } else {
-                if t167 != 0.0 { 0.0 } else { t142 * t168 }
-            };
-            let t172 = t165 * (1.0 - t142 * t171);
-            let t174 = t173 * -(t144 * t171);
-            t172 + t172 + (t174 + t174)
-        }
+            let t171 = t161 * t165;
+            t171 + t171
+        };
+        let t186 = if t180 != 0.0 {
+            0.0
+        } else {
+            let t183 = t154 * t182;
+            if t181 != 0.0 { t183 } else { -t183 }
+        };
+        let t187 = t179 * (t160 * t186);
+        t173 + (t187 + t187)
     } else {
         0.0
     };
     out[62] = if p[83] != 0.0 {
-        if t153 != 0.0 {
-            let t177 = t142 * p[84] * t157;
-            t156 * t177 + t155 * (t177 * t161)
+        let t189 = t154 * t164;
+        let t194 = if t153 != 0.0 {
+            let t190 = p[84] * t189;
+            t163 * t190 + t162 * (t190 * t169)
         } else {
-            let t181 = if t166 != 0.0 {
-                0.0
-            } else {
-                if t167 != 0.0 { 0.0 } else { t144 * t168 }
-            };
-            let t182 = t165 * -(t142 * t181);
-            let t183 = t173 * (1.0 - t144 * t181);
-            t182 + t182 + (t183 + t183)
-        }
+            let t192 = t161 * t189;
+            t192 + t192
+        };
+        let t198 = if t180 != 0.0 {
+            0.0
+        } else {
+            let t195 = t156 * t182;
+            if t181 != 0.0 { t195 } else { -t195 }
+        };
+        let t199 = t179 * (t160 * t198);
+        t194 + (t199 + t199)
     } else {
         0.0
     };
-    let t186 = p[87] - p[85];
-    let t187 = x[9] - p[85];
-    let t188 = p[88] - p[86];
-    let t189 = x[10] - p[86];
-    let t190 = t186 * t186 + t188 * t188;
-    let t191 = if 1e-12 > t190 { 1e-12 } else { t190 };
-    let t192 = (t186 * t187 + t188 * t189) / t191;
-    let t194 = if 0.0 <= t192 { if t192 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t197 = if t194 != 0.0 {
-        let t195 = p[90] * p[90];
-        if 0.0 < t195 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t198 = t191.sqrt();
-    let t199 = p[90] * (t186 * t189 - t188 * t187) / t198;
-    let t200 = t199.abs();
-    let t201 = 1.0 / t198;
-    let t203: f64 = if 0.0 < t199 { 1.0 } else { 0.0 };
-    let t204: f64 = if t199 < 0.0 { 1.0 } else { 0.0 };
-    let t205 = t203 - t204;
-    let t207 = if 0.0 > t192 { 0.0 } else { t192 };
-    let t208 = if 1.0 < t207 { 1.0 } else { t207 };
-    let t209 = x[9] - (p[85] + t186 * t208);
-    let t210: f64 = if 1.0 < t207 { 1.0 } else { 0.0 };
-    let t211: f64 = if t192 < 0.0 { 1.0 } else { 0.0 };
-    let t212 = 1.0 / t191;
-    let t217 = x[10] - (p[86] + t188 * t208);
+    let t201 = p[90] * p[90];
+    let t202: f64 = if 0.0 < t201 { 1.0 } else { 0.0 };
+    let t203 = p[87] - p[85];
+    let t204 = x[10] - p[86];
+    let t205 = p[88] - p[86];
+    let t206 = x[9] - p[85];
+    let t207 = t203 * t203 + t205 * t205;
+    let t208 = if 1e-12 > t207 { 1e-12 } else { t207 };
+    let t209 = t208.sqrt();
+    let t210 = (t203 * t204 - t205 * t206) / t209;
+    let t211 = p[90] * t210;
+    let t212 = t211.abs();
+    let t213 = 1.0 / t209;
+    let t216: f64 = if 0.0 < t211 { 1.0 } else { 0.0 };
+    let t217: f64 = if t211 < 0.0 { 1.0 } else { 0.0 };
+    let t218 = t216 - t217;
+    let t223 = (t203 * t206 + t205 * t204) / t208;
+    let t224 = -t223;
+    let t225 = t223 - 1.0;
+    let t226 = if t225 > t224 { t225 } else { t224 };
+    let t227 = if 0.0 > t226 { 0.0 } else { t226 };
+    let t228 = t209 * t227;
+    let t229: f64 = if t226 < 0.0 { 1.0 } else { 0.0 };
+    let t230: f64 = if t224 < t225 { 1.0 } else { 0.0 };
+    let t231 = 1.0 / t208;
     out[64] = if p[89] != 0.0 {
-        if t197 != 0.0 {
-            let t202 = p[90] * (p[86] - p[88]) * t201;
-            t200 * t202 + t199 * (t202 * t205)
+        let t214 = (p[86] - p[88]) * t213;
+        let t222 = if t202 != 0.0 {
+            let t215 = p[90] * t214;
+            t212 * t215 + t211 * (t215 * t218)
         } else {
-            let t215 = if t210 != 0.0 {
-                0.0
-            } else {
-                if t211 != 0.0 { 0.0 } else { t186 * t212 }
-            };
-            let t216 = t209 * (1.0 - t186 * t215);
-            let t218 = t217 * -(t188 * t215);
-            t216 + t216 + (t218 + t218)
-        }
+            let t220 = t210 * t214;
+            t220 + t220
+        };
+        let t235 = if t229 != 0.0 {
+            0.0
+        } else {
+            let t232 = t203 * t231;
+            if t230 != 0.0 { t232 } else { -t232 }
+        };
+        let t236 = t228 * (t209 * t235);
+        t222 + (t236 + t236)
     } else {
         0.0
     };
     out[65] = if p[89] != 0.0 {
-        if t197 != 0.0 {
-            let t221 = t186 * p[90] * t201;
-            t200 * t221 + t199 * (t221 * t205)
+        let t238 = t203 * t213;
+        let t243 = if t202 != 0.0 {
+            let t239 = p[90] * t238;
+            t212 * t239 + t211 * (t239 * t218)
         } else {
-            let t225 = if t210 != 0.0 {
-                0.0
-            } else {
-                if t211 != 0.0 { 0.0 } else { t188 * t212 }
-            };
-            let t226 = t209 * -(t186 * t225);
-            let t227 = t217 * (1.0 - t188 * t225);
-            t226 + t226 + (t227 + t227)
-        }
+            let t241 = t210 * t238;
+            t241 + t241
+        };
+        let t247 = if t229 != 0.0 {
+            0.0
+        } else {
+            let t244 = t205 * t231;
+            if t230 != 0.0 { t244 } else { -t244 }
+        };
+        let t248 = t228 * (t209 * t247);
+        t243 + (t248 + t248)
     } else {
         0.0
     };
-    let t230 = p[93] - p[91];
-    let t231 = x[9] - p[91];
-    let t232 = p[94] - p[92];
-    let t233 = x[10] - p[92];
-    let t234 = t230 * t230 + t232 * t232;
-    let t235 = if 1e-12 > t234 { 1e-12 } else { t234 };
-    let t236 = (t230 * t231 + t232 * t233) / t235;
-    let t238 = if 0.0 <= t236 { if t236 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t241 = if t238 != 0.0 {
-        let t239 = p[96] * p[96];
-        if 0.0 < t239 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t242 = t235.sqrt();
-    let t243 = p[96] * (t230 * t233 - t232 * t231) / t242;
-    let t244 = t243.abs();
-    let t245 = 1.0 / t242;
-    let t247: f64 = if 0.0 < t243 { 1.0 } else { 0.0 };
-    let t248: f64 = if t243 < 0.0 { 1.0 } else { 0.0 };
-    let t249 = t247 - t248;
-    let t251 = if 0.0 > t236 { 0.0 } else { t236 };
-    let t252 = if 1.0 < t251 { 1.0 } else { t251 };
-    let t253 = x[9] - (p[91] + t230 * t252);
-    let t254: f64 = if 1.0 < t251 { 1.0 } else { 0.0 };
-    let t255: f64 = if t236 < 0.0 { 1.0 } else { 0.0 };
-    let t256 = 1.0 / t235;
-    let t261 = x[10] - (p[92] + t232 * t252);
+    let t250 = p[96] * p[96];
+    let t251: f64 = if 0.0 < t250 { 1.0 } else { 0.0 };
+    let t252 = p[93] - p[91];
+    let t253 = x[10] - p[92];
+    let t254 = p[94] - p[92];
+    let t255 = x[9] - p[91];
+    let t256 = t252 * t252 + t254 * t254;
+    let t257 = if 1e-12 > t256 { 1e-12 } else { t256 };
+    let t258 = t257.sqrt();
+    let t259 = (t252 * t253 - t254 * t255) / t258;
+    let t260 = p[96] * t259;
+    let t261 = t260.abs();
+    let t262 = 1.0 / t258;
+    let t265: f64 = if 0.0 < t260 { 1.0 } else { 0.0 };
+    let t266: f64 = if t260 < 0.0 { 1.0 } else { 0.0 };
+    let t267 = t265 - t266;
+    let t272 = (t252 * t255 + t254 * t253) / t257;
+    let t273 = -t272;
+    let t274 = t272 - 1.0;
+    let t275 = if t274 > t273 { t274 } else { t273 };
+    let t276 = if 0.0 > t275 { 0.0 } else { t275 };
+    let t277 = t258 * t276;
+    let t278: f64 = if t275 < 0.0 { 1.0 } else { 0.0 };
+    let t279: f64 = if t273 < t274 { 1.0 } else { 0.0 };
+    let t280 = 1.0 / t257;
     out[67] = if p[95] != 0.0 {
-        if t241 != 0.0 {
-            let t246 = p[96] * (p[92] - p[94]) * t245;
-            t244 * t246 + t243 * (t246 * t249)
+        let t263 = (p[92] - p[94]) * t262;
+        let t271 = if t251 != 0.0 {
+            let t264 = p[96] * t263;
+            t261 * t264 + t260 * (t264 * t267)
         } else {
-            let t259 = if t254 != 0.0 {
-                0.0
-            } else {
-                if t255 != 0.0 { 0.0 } else { t230 * t256 }
-            };
-            let t260 = t253 * (1.0 - t230 * t259);
-            let t262 = t261 * -(t232 * t259);
-            t260 + t260 + (t262 + t262)
-        }
+            let t269 = t259 * t263;
+            t269 + t269
+        };
+        let t284 = if t278 != 0.0 {
+            0.0
+        } else {
+            let t281 = t252 * t280;
+            if t279 != 0.0 { t281 } else { -t281 }
+        };
+        let t285 = t277 * (t258 * t284);
+        t271 + (t285 + t285)
     } else {
         0.0
     };
     out[68] = if p[95] != 0.0 {
-        if t241 != 0.0 {
-            let t265 = t230 * p[96] * t245;
-            t244 * t265 + t243 * (t265 * t249)
+        let t287 = t252 * t262;
+        let t292 = if t251 != 0.0 {
+            let t288 = p[96] * t287;
+            t261 * t288 + t260 * (t288 * t267)
         } else {
-            let t269 = if t254 != 0.0 {
-                0.0
-            } else {
-                if t255 != 0.0 { 0.0 } else { t232 * t256 }
-            };
-            let t270 = t253 * -(t230 * t269);
-            let t271 = t261 * (1.0 - t232 * t269);
-            t270 + t270 + (t271 + t271)
-        }
+            let t290 = t259 * t287;
+            t290 + t290
+        };
+        let t296 = if t278 != 0.0 {
+            0.0
+        } else {
+            let t293 = t254 * t280;
+            if t279 != 0.0 { t293 } else { -t293 }
+        };
+        let t297 = t277 * (t258 * t296);
+        t292 + (t297 + t297)
     } else {
         0.0
     };
-    let t274 = p[99] - p[97];
-    let t275 = x[9] - p[97];
-    let t276 = p[100] - p[98];
-    let t277 = x[10] - p[98];
-    let t278 = t274 * t274 + t276 * t276;
-    let t279 = if 1e-12 > t278 { 1e-12 } else { t278 };
-    let t280 = (t274 * t275 + t276 * t277) / t279;
-    let t282 = if 0.0 <= t280 { if t280 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t285 = if t282 != 0.0 {
-        let t283 = p[102] * p[102];
-        if 0.0 < t283 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t286 = t279.sqrt();
-    let t287 = p[102] * (t274 * t277 - t276 * t275) / t286;
-    let t288 = t287.abs();
-    let t289 = 1.0 / t286;
-    let t291: f64 = if 0.0 < t287 { 1.0 } else { 0.0 };
-    let t292: f64 = if t287 < 0.0 { 1.0 } else { 0.0 };
-    let t293 = t291 - t292;
-    let t295 = if 0.0 > t280 { 0.0 } else { t280 };
-    let t296 = if 1.0 < t295 { 1.0 } else { t295 };
-    let t297 = x[9] - (p[97] + t274 * t296);
-    let t298: f64 = if 1.0 < t295 { 1.0 } else { 0.0 };
-    let t299: f64 = if t280 < 0.0 { 1.0 } else { 0.0 };
-    let t300 = 1.0 / t279;
-    let t305 = x[10] - (p[98] + t276 * t296);
+    let t299 = p[102] * p[102];
+    let t300: f64 = if 0.0 < t299 { 1.0 } else { 0.0 };
+    let t301 = p[99] - p[97];
+    let t302 = x[10] - p[98];
+    let t303 = p[100] - p[98];
+    let t304 = x[9] - p[97];
+    let t305 = t301 * t301 + t303 * t303;
+    let t306 = if 1e-12 > t305 { 1e-12 } else { t305 };
+    let t307 = t306.sqrt();
+    let t308 = (t301 * t302 - t303 * t304) / t307;
+    let t309 = p[102] * t308;
+    let t310 = t309.abs();
+    let t311 = 1.0 / t307;
+    let t314: f64 = if 0.0 < t309 { 1.0 } else { 0.0 };
+    let t315: f64 = if t309 < 0.0 { 1.0 } else { 0.0 };
+    let t316 = t314 - t315;
+    let t321 = (t301 * t304 + t303 * t302) / t306;
+    let t322 = -t321;
+    let t323 = t321 - 1.0;
+    let t324 = if t323 > t322 { t323 } else { t322 };
+    let t325 = if 0.0 > t324 { 0.0 } else { t324 };
+    let t326 = t307 * t325;
+    let t327: f64 = if t324 < 0.0 { 1.0 } else { 0.0 };
+    let t328: f64 = if t322 < t323 { 1.0 } else { 0.0 };
+    let t329 = 1.0 / t306;
     out[70] = if p[101] != 0.0 {
-        if t285 != 0.0 {
-            let t290 = p[102] * (p[98] - p[100]) * t289;
-            t288 * t290 + t287 * (t290 * t293)
+        let t312 = (p[98] - p[100]) * t311;
+        let t320 = if t300 != 0.0 {
+            let t313 = p[102] * t312;
+            t310 * t313 + t309 * (t313 * t316)
         } else {
-            let t303 = if t298 != 0.0 {
-                0.0
-            } else {
-                if t299 != 0.0 { 0.0 } else { t274 * t300 }
-            };
-            let t304 = t297 * (1.0 - t274 * t303);
-            let t306 = t305 * -(t276 * t303);
-            t304 + t304 + (t306 + t306)
-        }
+            let t318 = t308 * t312;
+            t318 + t318
+        };
+        let t333 = if t327 != 0.0 {
+            0.0
+        } else {
+            let t330 = t301 * t329;
+            if t328 != 0.0 { t330 } else { -t330 }
+        };
+        let t334 = t326 * (t307 * t333);
+        t320 + (t334 + t334)
     } else {
         0.0
     };
     out[71] = if p[101] != 0.0 {
-        if t285 != 0.0 {
-            let t309 = t274 * p[102] * t289;
-            t288 * t309 + t287 * (t309 * t293)
+        let t336 = t301 * t311;
+        let t341 = if t300 != 0.0 {
+            let t337 = p[102] * t336;
+            t310 * t337 + t309 * (t337 * t316)
         } else {
-            let t313 = if t298 != 0.0 {
-                0.0
-            } else {
-                if t299 != 0.0 { 0.0 } else { t276 * t300 }
-            };
-            let t314 = t297 * -(t274 * t313);
-            let t315 = t305 * (1.0 - t276 * t313);
-            t314 + t314 + (t315 + t315)
-        }
+            let t339 = t308 * t336;
+            t339 + t339
+        };
+        let t345 = if t327 != 0.0 {
+            0.0
+        } else {
+            let t342 = t303 * t329;
+            if t328 != 0.0 { t342 } else { -t342 }
+        };
+        let t346 = t326 * (t307 * t345);
+        t341 + (t346 + t346)
     } else {
         0.0
     };
-    let t318 = p[105] - p[103];
-    let t319 = x[9] - p[103];
-    let t320 = p[106] - p[104];
-    let t321 = x[10] - p[104];
-    let t322 = t318 * t318 + t320 * t320;
-    let t323 = if 1e-12 > t322 { 1e-12 } else { t322 };
-    let t324 = (t318 * t319 + t320 * t321) / t323;
-    let t326 = if 0.0 <= t324 { if t324 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t329 = if t326 != 0.0 {
-        let t327 = p[108] * p[108];
-        if 0.0 < t327 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t330 = t323.sqrt();
-    let t331 = p[108] * (t318 * t321 - t320 * t319) / t330;
-    let t332 = t331.abs();
-    let t333 = 1.0 / t330;
-    let t335: f64 = if 0.0 < t331 { 1.0 } else { 0.0 };
-    let t336: f64 = if t331 < 0.0 { 1.0 } else { 0.0 };
-    let t337 = t335 - t336;
-    let t339 = if 0.0 > t324 { 0.0 } else { t324 };
-    let t340 = if 1.0 < t339 { 1.0 } else { t339 };
-    let t341 = x[9] - (p[103] + t318 * t340);
-    let t342: f64 = if 1.0 < t339 { 1.0 } else { 0.0 };
-    let t343: f64 = if t324 < 0.0 { 1.0 } else { 0.0 };
-    let t344 = 1.0 / t323;
-    let t349 = x[10] - (p[104] + t320 * t340);
+    let t348 = p[108] * p[108];
+    let t349: f64 = if 0.0 < t348 { 1.0 } else { 0.0 };
+    let t350 = p[105] - p[103];
+    let t351 = x[10] - p[104];
+    let t352 = p[106] - p[104];
+    let t353 = x[9] - p[103];
+    let t354 = t350 * t350 + t352 * t352;
+    let t355 = if 1e-12 > t354 { 1e-12 } else { t354 };
+    let t356 = t355.sqrt();
+    let t357 = (t350 * t351 - t352 * t353) / t356;
+    let t358 = p[108] * t357;
+    let t359 = t358.abs();
+    let t360 = 1.0 / t356;
+    let t363: f64 = if 0.0 < t358 { 1.0 } else { 0.0 };
+    let t364: f64 = if t358 < 0.0 { 1.0 } else { 0.0 };
+    let t365 = t363 - t364;
+    let t370 = (t350 * t353 + t352 * t351) / t355;
+    let t371 = -t370;
+    let t372 = t370 - 1.0;
+    let t373 = if t372 > t371 { t372 } else { t371 };
+    let t374 = if 0.0 > t373 { 0.0 } else { t373 };
+    let t375 = t356 * t374;
+    let t376: f64 = if t373 < 0.0 { 1.0 } else { 0.0 };
+    let t377: f64 = if t371 < t372 { 1.0 } else { 0.0 };
+    let t378 = 1.0 / t355;
     out[73] = if p[107] != 0.0 {
-        if t329 != 0.0 {
-            let t334 = p[108] * (p[104] - p[106]) * t333;
-            t332 * t334 + t331 * (t334 * t337)
+        let t361 = (p[104] - p[106]) * t360;
+        let t369 = if t349 != 0.0 {
+            let t362 = p[108] * t361;
+            t359 * t362 + t358 * (t362 * t365)
         } else {
-            let t347 = if t342 != 0.0 {
-                0.0
-            } else {
-                if t343 != 0.0 { 0.0 } else { t318 * t344 }
-            };
-            let t348 = t341 * (1.0 - t318 * t347);
-            let t350 = t349 * -(t320 * t347);
-            t348 + t348 + (t350 + t350)
-        }
+            let t367 = t357 * t361;
+            t367 + t367
+        };
+        let t382 = if t376 != 0.0 {
+            0.0
+        } else {
+            let t379 = t350 * t378;
+            if t377 != 0.0 { t379 } else { -t379 }
+        };
+        let t383 = t375 * (t356 * t382);
+        t369 + (t383 + t383)
     } else {
         0.0
     };
     out[74] = if p[107] != 0.0 {
-        if t329 != 0.0 {
-            let t353 = t318 * p[108] * t333;
-            t332 * t353 + t331 * (t353 * t337)
+        let t385 = t350 * t360;
+        let t390 = if t349 != 0.0 {
+            let t386 = p[108] * t385;
+            t359 * t386 + t358 * (t386 * t365)
         } else {
-            let t357 = if t342 != 0.0 {
-                0.0
-            } else {
-                if t343 != 0.0 { 0.0 } else { t320 * t344 }
-            };
-            let t358 = t341 * -(t318 * t357);
-            let t359 = t349 * (1.0 - t320 * t357);
-            t358 + t358 + (t359 + t359)
-        }
+            let t388 = t357 * t385;
+            t388 + t388
+        };
+        let t394 = if t376 != 0.0 {
+            0.0
+        } else {
+            let t391 = t352 * t378;
+            if t377 != 0.0 { t391 } else { -t391 }
+        };
+        let t395 = t375 * (t356 * t394);
+        t390 + (t395 + t395)
     } else {
         0.0
     };
-    let t362 = p[111] - p[109];
-    let t363 = x[9] - p[109];
-    let t364 = p[112] - p[110];
-    let t365 = x[10] - p[110];
-    let t366 = t362 * t362 + t364 * t364;
-    let t367 = if 1e-12 > t366 { 1e-12 } else { t366 };
-    let t368 = (t362 * t363 + t364 * t365) / t367;
-    let t370 = if 0.0 <= t368 { if t368 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t373 = if t370 != 0.0 {
-        let t371 = p[114] * p[114];
-        if 0.0 < t371 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t374 = t367.sqrt();
-    let t375 = p[114] * (t362 * t365 - t364 * t363) / t374;
-    let t376 = t375.abs();
-    let t377 = 1.0 / t374;
-    let t379: f64 = if 0.0 < t375 { 1.0 } else { 0.0 };
-    let t380: f64 = if t375 < 0.0 { 1.0 } else { 0.0 };
-    let t381 = t379 - t380;
-    let t383 = if 0.0 > t368 { 0.0 } else { t368 };
-    let t384 = if 1.0 < t383 { 1.0 } else { t383 };
-    let t385 = x[9] - (p[109] + t362 * t384);
-    let t386: f64 = if 1.0 < t383 { 1.0 } else { 0.0 };
-    let t387: f64 = if t368 < 0.0 { 1.0 } else { 0.0 };
-    let t388 = 1.0 / t367;
-    let t393 = x[10] - (p[110] + t364 * t384);
+    let t397 = p[114] * p[114];
+    let t398: f64 = if 0.0 < t397 { 1.0 } else { 0.0 };
+    let t399 = p[111] - p[109];
+    let t400 = x[10] - p[110];
+    let t401 = p[112] - p[110];
+    let t402 = x[9] - p[109];
+    let t403 = t399 * t399 + t401 * t401;
+    let t404 = if 1e-12 > t403 { 1e-12 } else { t403 };
+    let t405 = t404.sqrt();
+    let t406 = (t399 * t400 - t401 * t402) / t405;
+    let t407 = p[114] * t406;
+    let t408 = t407.abs();
+    let t409 = 1.0 / t405;
+    let t412: f64 = if 0.0 < t407 { 1.0 } else { 0.0 };
+    let t413: f64 = if t407 < 0.0 { 1.0 } else { 0.0 };
+    let t414 = t412 - t413;
+    let t419 = (t399 * t402 + t401 * t400) / t404;
+    let t420 = -t419;
+    let t421 = t419 - 1.0;
+    let t422 = if t421 > t420 { t421 } else { t420 };
+    let t423 = if 0.0 > t422 { 0.0 } else { t422 };
+    let t424 = t405 * t423;
+    let t425: f64 = if t422 < 0.0 { 1.0 } else { 0.0 };
+    let t426: f64 = if t420 < t421 { 1.0 } else { 0.0 };
+    let t427 = 1.0 / t404;
     out[76] = if p[113] != 0.0 {
-        if t373 != 0.0 {
-            let t378 = p[114] * (p[110] - p[112]) * t377;
-            t376 * t378 + t375 * (t378 * t381)
+        let t410 = (p[110] - p[112]) * t409;
+        let t418 = if t398 != 0.0 {
+            let t411 = p[114] * t410;
+            t408 * t411 + t407 * (t411 * t414)
         } else {
-            let t391 = if t386 != 0.0 {
-                0.0
-            } else {
-                if t387 != 0.0 { 0.0 } else { t362 * t388 }
-            };
-            let t392 = t385 * (1.0 - t362 * t391);
-            let t394 = t393 * -(t364 * t391);
-            t392 + t392 + (t394 + t394)
-        }
+            let t416 = t406 * t410;
+            t416 + t416
+        };
+        let t431 = if t425 != 0.0 {
+            0.0
+        } else {
+            let t428 = t399 * t427;
+            if t426 != 0.0 { t428 } else { -t428 }
+        };
+        let t432 = t424 * (t405 * t431);
+        t418 + (t432 + t432)
     } else {
         0.0
     };
     out[77] = if p[113] != 0.0 {
-        if t373 != 0.0 {
-            let t397 = t362 * p[114] * t377;
-            t376 * t397 + t375 * (t397 * t381)
+        let t434 = t399 * t409;
+        let t439 = if t398 != 0.0 {
+            let t435 = p[114] * t434;
+            t408 * t435 + t407 * (t435 * t414)
         } else {
-            let t401 = if t386 != 0.0 {
-                0.0
-            } else {
-                if t387 != 0.0 { 0.0 } else { t364 * t388 }
-            };
-            let t402 = t385 * -(t362 * t401);
-            let t403 = t393 * (1.0 - t364 * t401);
-            t402 + t402 + (t403 + t403)
-        }
+            let t437 = t406 * t434;
+            t437 + t437
+        };
+        let t443 = if t425 != 0.0 {
+            0.0
+        } else {
+            let t440 = t401 * t427;
+            if t426 != 0.0 { t440 } else { -t440 }
+        };
+        let t444 = t424 * (t405 * t443);
+        t439 + (t444 + t444)
     } else {
         0.0
     };
 }
-/// `stage_hess`: `x: [f64; 40]`, `p: [f64; 165]` -> `out: [f64; 43]` (1030 DAG nodes).
+/// `stage_hess`: `x: [f64; 40]`, `p: [f64; 165]` -> `out: [f64; 43]` (942 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -1300,579 +1300,583 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[3] = 0.25 * (t8 * (0.25 * t1) + t5 * (0.25 * t6));
     out[4] = 0.25 * (t2 * (0.25 * t5) + t7 * -(0.25 * t8));
     let t10 = p[111] - p[109];
-    let t11 = x[9] - p[109];
-    let t12 = p[112] - p[110];
-    let t13 = x[10] - p[110];
-    let t14 = t10 * t10 + t12 * t12;
-    let t15 = if 1e-12 > t14 { 1e-12 } else { t14 };
-    let t16 = (t10 * t11 + t12 * t13) / t15;
-    let t18 = if 0.0 <= t16 { if t16 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t21 = if t18 != 0.0 {
-        let t19 = p[114] * p[114];
-        if 0.0 < t19 { 1.0 } else { 0.0 }
-    } else {
+    let t11 = p[112] - p[110];
+    let t12 = t10 * t10 + t11 * t11;
+    let t13 = if 1e-12 > t12 { 1e-12 } else { t12 };
+    let t14 = 1.0 / t13;
+    let t15 = x[9] - p[109];
+    let t16 = x[10] - p[110];
+    let t17 = (t10 * t15 + t11 * t16) / t13;
+    let t18 = -t17;
+    let t19 = t17 - 1.0;
+    let t20: f64 = if t18 < t19 { 1.0 } else { 0.0 };
+    let t21 = if t19 > t18 { t19 } else { t18 };
+    let t22: f64 = if t21 < 0.0 { 1.0 } else { 0.0 };
+    let t23 = t13.sqrt();
+    let t24 = if p[113] != 0.0 { p[164] } else { 0.0 };
+    let t31 = if t22 != 0.0 {
         0.0
+    } else {
+        let t28 = if t22 != 0.0 {
+            0.0
+        } else {
+            let t25 = t10 * t14;
+            if t20 != 0.0 { t25 } else { -t25 }
+        };
+        let t29 = t24 * (t23 * t28);
+        t23 * (t29 + t29)
     };
-    let t22 = if p[113] != 0.0 { p[164] } else { 0.0 };
-    let t23 = if t21 != 0.0 { 0.0 } else { t22 };
-    let t24 = if 0.0 > t16 { 0.0 } else { t16 };
-    let t25: f64 = if 1.0 < t24 { 1.0 } else { 0.0 };
-    let t26: f64 = if t16 < 0.0 { 1.0 } else { 0.0 };
-    let t27 = 1.0 / t15;
-    let t30 = if t25 != 0.0 { 0.0 } else { if t26 != 0.0 { 0.0 } else { t10 * t27 } };
-    let t31 = t23 * (1.0 - t10 * t30);
-    let t32 = t31 + t31;
-    let t33 = t15.sqrt();
-    let t34 = 1.0 / t33;
-    let t35 = if t21 != 0.0 { t22 } else { 0.0 };
-    let t36 = p[114] * (t10 * t13 - t12 * t11) / t33;
+    let t32 = if t20 != 0.0 { t31 } else { 0.0 };
+    let t33 = if t20 != 0.0 { 0.0 } else { t31 };
+    let t34 = t14 * (t32 - t33);
+    let t35 = 1.0 / t23;
+    let t36 = p[114] * p[114];
     let t37: f64 = if 0.0 < t36 { 1.0 } else { 0.0 };
-    let t38: f64 = if t36 < 0.0 { 1.0 } else { 0.0 };
-    let t39 = t37 - t38;
-    let t40 = t34 * (p[114] * (p[110] - p[112]));
-    let t41 = p[114] * (t34 * (t35 * (t39 * t40) + t39 * (t35 * t40)));
-    let t42 = t23 * -(t12 * t30);
-    let t43 = t42 + t42;
-    let t46 = if t26 != 0.0 {
-        0.0
-    } else {
-        if t25 != 0.0 { 0.0 } else { t12 * -t43 + t10 * -t32 }
-    };
-    let t47 = t27 * t46;
-    let t48 = p[105] - p[103];
-    let t49 = x[9] - p[103];
+    let t38 = if t37 != 0.0 { 0.0 } else { t24 };
+    let t39 = t35 * (p[110] - p[112]);
+    let t40 = t38 * t39;
+    let t41 = if t37 != 0.0 { t24 } else { 0.0 };
+    let t42 = p[114] * ((t10 * t16 - t11 * t15) / t23);
+    let t43: f64 = if 0.0 < t42 { 1.0 } else { 0.0 };
+    let t44: f64 = if t42 < 0.0 { 1.0 } else { 0.0 };
+    let t45 = t43 - t44;
+    let t46 = p[114] * t39;
+    let t47 = t40 + t40 + p[114] * (t41 * (t45 * t46) + t45 * (t41 * t46));
+    let t48 = t35 * t47;
+    let t49 = p[105] - p[103];
     let t50 = p[106] - p[104];
-    let t51 = x[10] - p[104];
-    let t52 = t48 * t48 + t50 * t50;
-    let t53 = if 1e-12 > t52 { 1e-12 } else { t52 };
-    let t54 = (t48 * t49 + t50 * t51) / t53;
-    let t56 = if 0.0 <= t54 { if t54 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t59 = if t56 != 0.0 {
-        let t57 = p[108] * p[108];
-        if 0.0 < t57 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t60 = if p[107] != 0.0 { p[163] } else { 0.0 };
-    let t61 = if t59 != 0.0 { 0.0 } else { t60 };
-    let t62 = if 0.0 > t54 { 0.0 } else { t54 };
-    let t63: f64 = if 1.0 < t62 { 1.0 } else { 0.0 };
-    let t64: f64 = if t54 < 0.0 { 1.0 } else { 0.0 };
-    let t65 = 1.0 / t53;
-    let t68 = if t63 != 0.0 { 0.0 } else { if t64 != 0.0 { 0.0 } else { t48 * t65 } };
-    let t69 = t61 * (1.0 - t48 * t68);
-    let t70 = t69 + t69;
-    let t71 = t53.sqrt();
-    let t72 = 1.0 / t71;
-    let t73 = if t59 != 0.0 { t60 } else { 0.0 };
-    let t74 = p[108] * (t48 * t51 - t50 * t49) / t71;
-    let t75: f64 = if 0.0 < t74 { 1.0 } else { 0.0 };
-    let t76: f64 = if t74 < 0.0 { 1.0 } else { 0.0 };
-    let t77 = t75 - t76;
-    let t78 = t72 * (p[108] * (p[104] - p[106]));
-    let t79 = p[108] * (t72 * (t73 * (t77 * t78) + t77 * (t73 * t78)));
-    let t80 = t61 * -(t50 * t68);
-    let t81 = t80 + t80;
-    let t84 = if t64 != 0.0 {
+    let t51 = t49 * t49 + t50 * t50;
+    let t52 = if 1e-12 > t51 { 1e-12 } else { t51 };
+    let t53 = 1.0 / t52;
+    let t54 = x[9] - p[103];
+    let t55 = x[10] - p[104];
+    let t56 = (t49 * t54 + t50 * t55) / t52;
+    let t57 = -t56;
+    let t58 = t56 - 1.0;
+    let t59: f64 = if t57 < t58 { 1.0 } else { 0.0 };
+    let t60 = if t58 > t57 { t58 } else { t57 };
+    let t61: f64 = if t60 < 0.0 { 1.0 } else { 0.0 };
+    let t62 = t52.sqrt();
+    let t63 = if p[107] != 0.0 { p[163] } else { 0.0 };
+    let t70 = if t61 != 0.0 {
         0.0
     } else {
-        if t63 != 0.0 { 0.0 } else { t50 * -t81 + t48 * -t70 }
+        let t67 = if t61 != 0.0 {
+            0.0
+        } else {
+            let t64 = t49 * t53;
+            if t59 != 0.0 { t64 } else { -t64 }
+        };
+        let t68 = t63 * (t62 * t67);
+        t62 * (t68 + t68)
     };
-    let t85 = t65 * t84;
-    let t86 = t32 + (t12 * -t41 + t10 * t47) + t70 + (t50 * -t79 + t48 * t85);
-    let t87 = p[99] - p[97];
-    let t88 = x[9] - p[97];
-    let t89 = p[100] - p[98];
-    let t90 = x[10] - p[98];
-    let t91 = t87 * t87 + t89 * t89;
+    let t71 = if t59 != 0.0 { t70 } else { 0.0 };
+    let t72 = if t59 != 0.0 { 0.0 } else { t70 };
+    let t73 = t53 * (t71 - t72);
+    let t74 = 1.0 / t62;
+    let t75 = p[108] * p[108];
+    let t76: f64 = if 0.0 < t75 { 1.0 } else { 0.0 };
+    let t77 = if t76 != 0.0 { 0.0 } else { t63 };
+    let t78 = t74 * (p[104] - p[106]);
+    let t79 = t77 * t78;
+    let t80 = if t76 != 0.0 { t63 } else { 0.0 };
+    let t81 = p[108] * ((t49 * t55 - t50 * t54) / t62);
+    let t82: f64 = if 0.0 < t81 { 1.0 } else { 0.0 };
+    let t83: f64 = if t81 < 0.0 { 1.0 } else { 0.0 };
+    let t84 = t82 - t83;
+    let t85 = p[108] * t78;
+    let t86 = t79 + t79 + p[108] * (t80 * (t84 * t85) + t84 * (t80 * t85));
+    let t87 = t74 * t86;
+    let t88 = t10 * t34 + t11 * -t48 + (t49 * t73 + t50 * -t87);
+    let t89 = p[99] - p[97];
+    let t90 = p[100] - p[98];
+    let t91 = t89 * t89 + t90 * t90;
     let t92 = if 1e-12 > t91 { 1e-12 } else { t91 };
-    let t93 = (t87 * t88 + t89 * t90) / t92;
-    let t95 = if 0.0 <= t93 { if t93 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t98 = if t95 != 0.0 {
-        let t96 = p[102] * p[102];
-        if 0.0 < t96 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t99 = if p[101] != 0.0 { p[162] } else { 0.0 };
-    let t100 = if t98 != 0.0 { 0.0 } else { t99 };
-    let t101 = if 0.0 > t93 { 0.0 } else { t93 };
-    let t102: f64 = if 1.0 < t101 { 1.0 } else { 0.0 };
-    let t103: f64 = if t93 < 0.0 { 1.0 } else { 0.0 };
-    let t104 = 1.0 / t92;
-    let t107 = if t102 != 0.0 {
+    let t93 = 1.0 / t92;
+    let t94 = x[9] - p[97];
+    let t95 = x[10] - p[98];
+    let t96 = (t89 * t94 + t90 * t95) / t92;
+    let t97 = -t96;
+    let t98 = t96 - 1.0;
+    let t99: f64 = if t97 < t98 { 1.0 } else { 0.0 };
+    let t100 = if t98 > t97 { t98 } else { t97 };
+    let t101: f64 = if t100 < 0.0 { 1.0 } else { 0.0 };
+    let t102 = t92.sqrt();
+    let t103 = if p[101] != 0.0 { p[162] } else { 0.0 };
+    let t110 = if t101 != 0.0 {
         0.0
     } else {
-        if t103 != 0.0 { 0.0 } else { t87 * t104 }
+        let t107 = if t101 != 0.0 {
+            0.0
+        } else {
+            let t104 = t89 * t93;
+            if t99 != 0.0 { t104 } else { -t104 }
+        };
+        let t108 = t103 * (t102 * t107);
+        t102 * (t108 + t108)
     };
-    let t108 = t100 * (1.0 - t87 * t107);
-    let t109 = t108 + t108;
-    let t110 = t92.sqrt();
-    let t111 = 1.0 / t110;
-    let t112 = if t98 != 0.0 { t99 } else { 0.0 };
-    let t113 = p[102] * (t87 * t90 - t89 * t88) / t110;
-    let t114: f64 = if 0.0 < t113 { 1.0 } else { 0.0 };
-    let t115: f64 = if t113 < 0.0 { 1.0 } else { 0.0 };
-    let t116 = t114 - t115;
-    let t117 = t111 * (p[102] * (p[98] - p[100]));
-    let t118 = p[102] * (t111 * (t112 * (t116 * t117) + t116 * (t112 * t117)));
-    let t119 = t100 * -(t89 * t107);
-    let t120 = t119 + t119;
-    let t123 = if t103 != 0.0 {
+    let t111 = if t99 != 0.0 { t110 } else { 0.0 };
+    let t112 = if t99 != 0.0 { 0.0 } else { t110 };
+    let t113 = t93 * (t111 - t112);
+    let t114 = 1.0 / t102;
+    let t115 = p[102] * p[102];
+    let t116: f64 = if 0.0 < t115 { 1.0 } else { 0.0 };
+    let t117 = if t116 != 0.0 { 0.0 } else { t103 };
+    let t118 = t114 * (p[98] - p[100]);
+    let t119 = t117 * t118;
+    let t120 = if t116 != 0.0 { t103 } else { 0.0 };
+    let t121 = p[102] * ((t89 * t95 - t90 * t94) / t102);
+    let t122: f64 = if 0.0 < t121 { 1.0 } else { 0.0 };
+    let t123: f64 = if t121 < 0.0 { 1.0 } else { 0.0 };
+    let t124 = t122 - t123;
+    let t125 = p[102] * t118;
+    let t126 = t119 + t119 + p[102] * (t120 * (t124 * t125) + t124 * (t120 * t125));
+    let t127 = t114 * t126;
+    let t128 = p[93] - p[91];
+    let t129 = p[94] - p[92];
+    let t130 = t128 * t128 + t129 * t129;
+    let t131 = if 1e-12 > t130 { 1e-12 } else { t130 };
+    let t132 = 1.0 / t131;
+    let t133 = x[9] - p[91];
+    let t134 = x[10] - p[92];
+    let t135 = (t128 * t133 + t129 * t134) / t131;
+    let t136 = -t135;
+    let t137 = t135 - 1.0;
+    let t138: f64 = if t136 < t137 { 1.0 } else { 0.0 };
+    let t139 = if t137 > t136 { t137 } else { t136 };
+    let t140: f64 = if t139 < 0.0 { 1.0 } else { 0.0 };
+    let t141 = t131.sqrt();
+    let t142 = if p[95] != 0.0 { p[161] } else { 0.0 };
+    let t149 = if t140 != 0.0 {
         0.0
     } else {
-        if t102 != 0.0 { 0.0 } else { t89 * -t120 + t87 * -t109 }
+        let t146 = if t140 != 0.0 {
+            0.0
+        } else {
+            let t143 = t128 * t132;
+            if t138 != 0.0 { t143 } else { -t143 }
+        };
+        let t147 = t142 * (t141 * t146);
+        t141 * (t147 + t147)
     };
-    let t124 = t104 * t123;
-    let t125 = p[93] - p[91];
-    let t126 = x[9] - p[91];
-    let t127 = p[94] - p[92];
-    let t128 = x[10] - p[92];
-    let t129 = t125 * t125 + t127 * t127;
-    let t130 = if 1e-12 > t129 { 1e-12 } else { t129 };
-    let t131 = (t125 * t126 + t127 * t128) / t130;
-    let t133 = if 0.0 <= t131 { if t131 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t136 = if t133 != 0.0 {
-        let t134 = p[96] * p[96];
-        if 0.0 < t134 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t137 = if p[95] != 0.0 { p[161] } else { 0.0 };
-    let t138 = if t136 != 0.0 { 0.0 } else { t137 };
-    let t139 = if 0.0 > t131 { 0.0 } else { t131 };
-    let t140: f64 = if 1.0 < t139 { 1.0 } else { 0.0 };
-    let t141: f64 = if t131 < 0.0 { 1.0 } else { 0.0 };
-    let t142 = 1.0 / t130;
-    let t145 = if t140 != 0.0 {
-        0.0
-    } else {
-        if t141 != 0.0 { 0.0 } else { t125 * t142 }
-    };
-    let t146 = t138 * (1.0 - t125 * t145);
-    let t147 = t146 + t146;
-    let t148 = t86 + t109 + (t89 * -t118 + t87 * t124) + t147;
-    let t149 = t130.sqrt();
-    let t150 = 1.0 / t149;
-    let t151 = if t136 != 0.0 { t137 } else { 0.0 };
-    let t152 = p[96] * (t125 * t128 - t127 * t126) / t149;
-    let t153: f64 = if 0.0 < t152 { 1.0 } else { 0.0 };
-    let t154: f64 = if t152 < 0.0 { 1.0 } else { 0.0 };
-    let t155 = t153 - t154;
-    let t156 = t150 * (p[96] * (p[92] - p[94]));
-    let t157 = p[96] * (t150 * (t151 * (t155 * t156) + t155 * (t151 * t156)));
-    let t158 = t138 * -(t127 * t145);
-    let t159 = t158 + t158;
-    let t162 = if t141 != 0.0 {
-        0.0
-    } else {
-        if t140 != 0.0 { 0.0 } else { t127 * -t159 + t125 * -t147 }
-    };
-    let t163 = t142 * t162;
-    let t164 = p[87] - p[85];
-    let t165 = x[9] - p[85];
-    let t166 = p[88] - p[86];
-    let t167 = x[10] - p[86];
-    let t168 = t164 * t164 + t166 * t166;
-    let t169 = if 1e-12 > t168 { 1e-12 } else { t168 };
-    let t170 = (t164 * t165 + t166 * t167) / t169;
-    let t172 = if 0.0 <= t170 { if t170 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t175 = if t172 != 0.0 {
-        let t173 = p[90] * p[90];
-        if 0.0 < t173 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t176 = if p[89] != 0.0 { p[160] } else { 0.0 };
-    let t177 = if t175 != 0.0 { 0.0 } else { t176 };
-    let t178 = if 0.0 > t170 { 0.0 } else { t170 };
-    let t179: f64 = if 1.0 < t178 { 1.0 } else { 0.0 };
-    let t180: f64 = if t170 < 0.0 { 1.0 } else { 0.0 };
-    let t181 = 1.0 / t169;
-    let t184 = if t179 != 0.0 {
+    let t150 = if t138 != 0.0 { t149 } else { 0.0 };
+    let t151 = if t138 != 0.0 { 0.0 } else { t149 };
+    let t152 = t132 * (t150 - t151);
+    let t153 = 1.0 / t141;
+    let t154 = p[96] * p[96];
+    let t155: f64 = if 0.0 < t154 { 1.0 } else { 0.0 };
+    let t156 = if t155 != 0.0 { 0.0 } else { t142 };
+    let t157 = t153 * (p[92] - p[94]);
+    let t158 = t156 * t157;
+    let t159 = if t155 != 0.0 { t142 } else { 0.0 };
+    let t160 = p[96] * ((t128 * t134 - t129 * t133) / t141);
+    let t161: f64 = if 0.0 < t160 { 1.0 } else { 0.0 };
+    let t162: f64 = if t160 < 0.0 { 1.0 } else { 0.0 };
+    let t163 = t161 - t162;
+    let t164 = p[96] * t157;
+    let t165 = t158 + t158 + p[96] * (t159 * (t163 * t164) + t163 * (t159 * t164));
+    let t166 = t153 * t165;
+    let t167 = t88 + (t89 * t113 + t90 * -t127) + (t128 * t152 + t129 * -t166);
+    let t168 = p[87] - p[85];
+    let t169 = p[88] - p[86];
+    let t170 = t168 * t168 + t169 * t169;
+    let t171 = if 1e-12 > t170 { 1e-12 } else { t170 };
+    let t172 = 1.0 / t171;
+    let t173 = x[9] - p[85];
+    let t174 = x[10] - p[86];
+    let t175 = (t168 * t173 + t169 * t174) / t171;
+    let t176 = -t175;
+    let t177 = t175 - 1.0;
+    let t178: f64 = if t176 < t177 { 1.0 } else { 0.0 };
+    let t179 = if t177 > t176 { t177 } else { t176 };
+    let t180: f64 = if t179 < 0.0 { 1.0 } else { 0.0 };
+    let t181 = t171.sqrt();
+    let t182 = if p[89] != 0.0 { p[160] } else { 0.0 };
+    let t189 = if t180 != 0.0 {
         0.0
     } else {
-        if t180 != 0.0 { 0.0 } else { t164 * t181 }
+        let t186 = if t180 != 0.0 {
+            0.0
+        } else {
+            let t183 = t168 * t172;
+            if t178 != 0.0 { t183 } else { -t183 }
+        };
+        let t187 = t182 * (t181 * t186);
+        t181 * (t187 + t187)
     };
-    let t185 = t177 * (1.0 - t164 * t184);
-    let t186 = t185 + t185;
-    let t187 = t169.sqrt();
-    let t188 = 1.0 / t187;
-    let t189 = if t175 != 0.0 { t176 } else { 0.0 };
-    let t190 = p[90] * (t164 * t167 - t166 * t165) / t187;
-    let t191: f64 = if 0.0 < t190 { 1.0 } else { 0.0 };
-    let t192: f64 = if t190 < 0.0 { 1.0 } else { 0.0 };
-    let t193 = t191 - t192;
-    let t194 = t188 * (p[90] * (p[86] - p[88]));
-    let t195 = p[90] * (t188 * (t189 * (t193 * t194) + t193 * (t189 * t194)));
-    let t196 = t177 * -(t166 * t184);
-    let t197 = t196 + t196;
-    let t200 = if t180 != 0.0 {
+    let t190 = if t178 != 0.0 { t189 } else { 0.0 };
+    let t191 = if t178 != 0.0 { 0.0 } else { t189 };
+    let t192 = t172 * (t190 - t191);
+    let t193 = 1.0 / t181;
+    let t194 = p[90] * p[90];
+    let t195: f64 = if 0.0 < t194 { 1.0 } else { 0.0 };
+    let t196 = if t195 != 0.0 { 0.0 } else { t182 };
+    let t197 = t193 * (p[86] - p[88]);
+    let t198 = t196 * t197;
+    let t199 = if t195 != 0.0 { t182 } else { 0.0 };
+    let t200 = p[90] * ((t168 * t174 - t169 * t173) / t181);
+    let t201: f64 = if 0.0 < t200 { 1.0 } else { 0.0 };
+    let t202: f64 = if t200 < 0.0 { 1.0 } else { 0.0 };
+    let t203 = t201 - t202;
+    let t204 = p[90] * t197;
+    let t205 = t198 + t198 + p[90] * (t199 * (t203 * t204) + t203 * (t199 * t204));
+    let t206 = t193 * t205;
+    let t207 = p[81] - p[79];
+    let t208 = p[82] - p[80];
+    let t209 = t207 * t207 + t208 * t208;
+    let t210 = if 1e-12 > t209 { 1e-12 } else { t209 };
+    let t211 = 1.0 / t210;
+    let t212 = x[9] - p[79];
+    let t213 = x[10] - p[80];
+    let t214 = (t207 * t212 + t208 * t213) / t210;
+    let t215 = -t214;
+    let t216 = t214 - 1.0;
+    let t217: f64 = if t215 < t216 { 1.0 } else { 0.0 };
+    let t218 = if t216 > t215 { t216 } else { t215 };
+    let t219: f64 = if t218 < 0.0 { 1.0 } else { 0.0 };
+    let t220 = t210.sqrt();
+    let t221 = if p[83] != 0.0 { p[159] } else { 0.0 };
+    let t228 = if t219 != 0.0 {
         0.0
     } else {
-        if t179 != 0.0 { 0.0 } else { t166 * -t197 + t164 * -t186 }
+        let t225 = if t219 != 0.0 {
+            0.0
+        } else {
+            let t222 = t207 * t211;
+            if t217 != 0.0 { t222 } else { -t222 }
+        };
+        let t226 = t221 * (t220 * t225);
+        t220 * (t226 + t226)
     };
-    let t201 = t181 * t200;
-    let t202 = t148 + (t127 * -t157 + t125 * t163) + t186 + (t166 * -t195 + t164 * t201);
-    let t203 = p[81] - p[79];
-    let t204 = x[9] - p[79];
-    let t205 = p[82] - p[80];
-    let t206 = x[10] - p[80];
-    let t207 = t203 * t203 + t205 * t205;
-    let t208 = if 1e-12 > t207 { 1e-12 } else { t207 };
-    let t209 = (t203 * t204 + t205 * t206) / t208;
-    let t211 = if 0.0 <= t209 { if t209 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t214 = if t211 != 0.0 {
-        let t212 = p[84] * p[84];
-        if 0.0 < t212 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t215 = if p[83] != 0.0 { p[159] } else { 0.0 };
-    let t216 = if t214 != 0.0 { 0.0 } else { t215 };
-    let t217 = if 0.0 > t209 { 0.0 } else { t209 };
-    let t218: f64 = if 1.0 < t217 { 1.0 } else { 0.0 };
-    let t219: f64 = if t209 < 0.0 { 1.0 } else { 0.0 };
-    let t220 = 1.0 / t208;
-    let t223 = if t218 != 0.0 {
-        0.0
-    } else {
-        if t219 != 0.0 { 0.0 } else { t203 * t220 }
-    };
-    let t224 = t216 * (1.0 - t203 * t223);
-    let t225 = t224 + t224;
-    let t226 = t208.sqrt();
-    let t227 = 1.0 / t226;
-    let t228 = if t214 != 0.0 { t215 } else { 0.0 };
-    let t229 = p[84] * (t203 * t206 - t205 * t204) / t226;
-    let t230: f64 = if 0.0 < t229 { 1.0 } else { 0.0 };
-    let t231: f64 = if t229 < 0.0 { 1.0 } else { 0.0 };
-    let t232 = t230 - t231;
-    let t233 = t227 * (p[84] * (p[80] - p[82]));
-    let t234 = p[84] * (t227 * (t228 * (t232 * t233) + t232 * (t228 * t233)));
-    let t235 = t216 * -(t205 * t223);
-    let t236 = t235 + t235;
-    let t239 = if t219 != 0.0 {
-        0.0
-    } else {
-        if t218 != 0.0 { 0.0 } else { t205 * -t236 + t203 * -t225 }
-    };
-    let t240 = t220 * t239;
-    let t241 = p[75] - p[73];
-    let t242 = x[9] - p[73];
-    let t243 = p[76] - p[74];
-    let t244 = x[10] - p[74];
-    let t245 = t241 * t241 + t243 * t243;
-    let t246 = if 1e-12 > t245 { 1e-12 } else { t245 };
-    let t247 = (t241 * t242 + t243 * t244) / t246;
-    let t249 = if 0.0 <= t247 { if t247 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t252 = if t249 != 0.0 {
-        let t250 = p[78] * p[78];
-        if 0.0 < t250 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t253 = if p[77] != 0.0 { p[158] } else { 0.0 };
-    let t254 = if t252 != 0.0 { 0.0 } else { t253 };
-    let t255 = if 0.0 > t247 { 0.0 } else { t247 };
-    let t256: f64 = if 1.0 < t255 { 1.0 } else { 0.0 };
-    let t257: f64 = if t247 < 0.0 { 1.0 } else { 0.0 };
-    let t258 = 1.0 / t246;
-    let t261 = if t256 != 0.0 {
+    let t229 = if t217 != 0.0 { t228 } else { 0.0 };
+    let t230 = if t217 != 0.0 { 0.0 } else { t228 };
+    let t231 = t211 * (t229 - t230);
+    let t232 = 1.0 / t220;
+    let t233 = p[84] * p[84];
+    let t234: f64 = if 0.0 < t233 { 1.0 } else { 0.0 };
+    let t235 = if t234 != 0.0 { 0.0 } else { t221 };
+    let t236 = t232 * (p[80] - p[82]);
+    let t237 = t235 * t236;
+    let t238 = if t234 != 0.0 { t221 } else { 0.0 };
+    let t239 = p[84] * ((t207 * t213 - t208 * t212) / t220);
+    let t240: f64 = if 0.0 < t239 { 1.0 } else { 0.0 };
+    let t241: f64 = if t239 < 0.0 { 1.0 } else { 0.0 };
+    let t242 = t240 - t241;
+    let t243 = p[84] * t236;
+    let t244 = t237 + t237 + p[84] * (t238 * (t242 * t243) + t242 * (t238 * t243));
+    let t245 = t232 * t244;
+    let t246 = t167 + (t168 * t192 + t169 * -t206) + (t207 * t231 + t208 * -t245);
+    let t247 = p[75] - p[73];
+    let t248 = p[76] - p[74];
+    let t249 = t247 * t247 + t248 * t248;
+    let t250 = if 1e-12 > t249 { 1e-12 } else { t249 };
+    let t251 = 1.0 / t250;
+    let t252 = x[9] - p[73];
+    let t253 = x[10] - p[74];
+    let t254 = (t247 * t252 + t248 * t253) / t250;
+    let t255 = -t254;
+    let t256 = t254 - 1.0;
+    let t257: f64 = if t255 < t256 { 1.0 } else { 0.0 };
+    let t258 = if t256 > t255 { t256 } else { t255 };
+    let t259: f64 = if t258 < 0.0 { 1.0 } else { 0.0 };
+    let t260 = t250.sqrt();
+    let t261 = if p[77] != 0.0 { p[158] } else { 0.0 };
+    let t268 = if t259 != 0.0 {
         0.0
     } else {
-        if t257 != 0.0 { 0.0 } else { t241 * t258 }
+        let t265 = if t259 != 0.0 {
+            0.0
+        } else {
+            let t262 = t247 * t251;
+            if t257 != 0.0 { t262 } else { -t262 }
+        };
+        let t266 = t261 * (t260 * t265);
+        t260 * (t266 + t266)
     };
-    let t262 = t254 * (1.0 - t241 * t261);
-    let t263 = t262 + t262;
-    let t264 = t202 + t225 + (t205 * -t234 + t203 * t240) + t263;
-    let t265 = t246.sqrt();
-    let t266 = 1.0 / t265;
-    let t267 = if t252 != 0.0 { t253 } else { 0.0 };
-    let t268 = p[78] * (t241 * t244 - t243 * t242) / t265;
-    let t269: f64 = if 0.0 < t268 { 1.0 } else { 0.0 };
-    let t270: f64 = if t268 < 0.0 { 1.0 } else { 0.0 };
-    let t271 = t269 - t270;
-    let t272 = t266 * (p[78] * (p[74] - p[76]));
-    let t273 = p[78] * (t266 * (t267 * (t271 * t272) + t271 * (t267 * t272)));
-    let t274 = t254 * -(t243 * t261);
-    let t275 = t274 + t274;
-    let t278 = if t257 != 0.0 {
+    let t269 = if t257 != 0.0 { t268 } else { 0.0 };
+    let t270 = if t257 != 0.0 { 0.0 } else { t268 };
+    let t271 = t251 * (t269 - t270);
+    let t272 = 1.0 / t260;
+    let t273 = p[78] * p[78];
+    let t274: f64 = if 0.0 < t273 { 1.0 } else { 0.0 };
+    let t275 = if t274 != 0.0 { 0.0 } else { t261 };
+    let t276 = t272 * (p[74] - p[76]);
+    let t277 = t275 * t276;
+    let t278 = if t274 != 0.0 { t261 } else { 0.0 };
+    let t279 = p[78] * ((t247 * t253 - t248 * t252) / t260);
+    let t280: f64 = if 0.0 < t279 { 1.0 } else { 0.0 };
+    let t281: f64 = if t279 < 0.0 { 1.0 } else { 0.0 };
+    let t282 = t280 - t281;
+    let t283 = p[78] * t276;
+    let t284 = t277 + t277 + p[78] * (t278 * (t282 * t283) + t282 * (t278 * t283));
+    let t285 = t272 * t284;
+    let t286 = p[69] - p[67];
+    let t287 = p[70] - p[68];
+    let t288 = t286 * t286 + t287 * t287;
+    let t289 = if 1e-12 > t288 { 1e-12 } else { t288 };
+    let t290 = 1.0 / t289;
+    let t291 = x[9] - p[67];
+    let t292 = x[10] - p[68];
+    let t293 = (t286 * t291 + t287 * t292) / t289;
+    let t294 = -t293;
+    let t295 = t293 - 1.0;
+    let t296: f64 = if t294 < t295 { 1.0 } else { 0.0 };
+    let t297 = if t295 > t294 { t295 } else { t294 };
+    let t298: f64 = if t297 < 0.0 { 1.0 } else { 0.0 };
+    let t299 = t289.sqrt();
+    let t300 = if p[71] != 0.0 { p[157] } else { 0.0 };
+    let t307 = if t298 != 0.0 {
         0.0
     } else {
-        if t256 != 0.0 { 0.0 } else { t243 * -t275 + t241 * -t263 }
+        let t304 = if t298 != 0.0 {
+            0.0
+        } else {
+            let t301 = t286 * t290;
+            if t296 != 0.0 { t301 } else { -t301 }
+        };
+        let t305 = t300 * (t299 * t304);
+        t299 * (t305 + t305)
     };
-    let t279 = t258 * t278;
-    let t280 = p[69] - p[67];
-    let t281 = x[9] - p[67];
-    let t282 = p[70] - p[68];
-    let t283 = x[10] - p[68];
-    let t284 = t280 * t280 + t282 * t282;
-    let t285 = if 1e-12 > t284 { 1e-12 } else { t284 };
-    let t286 = (t280 * t281 + t282 * t283) / t285;
-    let t288 = if 0.0 <= t286 { if t286 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t291 = if t288 != 0.0 {
-        let t289 = p[72] * p[72];
-        if 0.0 < t289 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t292 = if p[71] != 0.0 { p[157] } else { 0.0 };
-    let t293 = if t291 != 0.0 { 0.0 } else { t292 };
-    let t294 = if 0.0 > t286 { 0.0 } else { t286 };
-    let t295: f64 = if 1.0 < t294 { 1.0 } else { 0.0 };
-    let t296: f64 = if t286 < 0.0 { 1.0 } else { 0.0 };
-    let t297 = 1.0 / t285;
-    let t300 = if t295 != 0.0 {
-        0.0
-    } else {
-        if t296 != 0.0 { 0.0 } else { t280 * t297 }
-    };
-    let t301 = t293 * (1.0 - t280 * t300);
-    let t302 = t301 + t301;
-    let t303 = t285.sqrt();
-    let t304 = 1.0 / t303;
-    let t305 = if t291 != 0.0 { t292 } else { 0.0 };
-    let t306 = p[72] * (t280 * t283 - t282 * t281) / t303;
-    let t307: f64 = if 0.0 < t306 { 1.0 } else { 0.0 };
-    let t308: f64 = if t306 < 0.0 { 1.0 } else { 0.0 };
-    let t309 = t307 - t308;
-    let t310 = t304 * (p[72] * (p[68] - p[70]));
-    let t311 = p[72] * (t304 * (t305 * (t309 * t310) + t309 * (t305 * t310)));
-    let t312 = t293 * -(t282 * t300);
-    let t313 = t312 + t312;
-    let t316 = if t296 != 0.0 {
-        0.0
-    } else {
-        if t295 != 0.0 { 0.0 } else { t282 * -t313 + t280 * -t302 }
-    };
-    let t317 = t297 * t316;
-    let t318 = t264 + (t243 * -t273 + t241 * t279) + t302 + (t282 * -t311 + t280 * t317);
-    let t319 = if p[66] != 0.0 { p[156] } else { 0.0 };
-    let t320 = t319 + t319;
-    let t321 = if p[60] != 0.0 { p[155] } else { 0.0 };
-    let t322 = t321 + t321;
-    let t323 = if p[54] != 0.0 { p[154] } else { 0.0 };
-    let t324 = t323 + t323;
-    let t325 = if p[48] != 0.0 { p[153] } else { 0.0 };
-    let t326 = t325 + t325;
-    let t327 = if p[42] != 0.0 { p[152] } else { 0.0 };
-    let t328 = t327 + t327;
-    out[25] = t328;
-    out[26] = t328;
-    let t329 = if p[33] != 0.0 { p[151] } else { 0.0 };
-    let t330 = t329 + t329;
-    out[23] = t330;
-    out[24] = t330;
-    let t331 = if p[24] != 0.0 { p[150] } else { 0.0 };
-    let t332 = t331 + t331;
-    out[21] = t332;
-    out[22] = t332;
-    let t333 = t318 + t320 + t322 + t324 + t326 + t328 + t330 + t332;
-    let t334 = if p[15] != 0.0 { p[149] } else { 0.0 };
+    let t308 = if t296 != 0.0 { t307 } else { 0.0 };
+    let t309 = if t296 != 0.0 { 0.0 } else { t307 };
+    let t310 = t290 * (t308 - t309);
+    let t311 = 1.0 / t299;
+    let t312 = p[72] * p[72];
+    let t313: f64 = if 0.0 < t312 { 1.0 } else { 0.0 };
+    let t314 = if t313 != 0.0 { 0.0 } else { t300 };
+    let t315 = t311 * (p[68] - p[70]);
+    let t316 = t314 * t315;
+    let t317 = if t313 != 0.0 { t300 } else { 0.0 };
+    let t318 = p[72] * ((t286 * t292 - t287 * t291) / t299);
+    let t319: f64 = if 0.0 < t318 { 1.0 } else { 0.0 };
+    let t320: f64 = if t318 < 0.0 { 1.0 } else { 0.0 };
+    let t321 = t319 - t320;
+    let t322 = p[72] * t315;
+    let t323 = t316 + t316 + p[72] * (t317 * (t321 * t322) + t321 * (t317 * t322));
+    let t324 = t311 * t323;
+    let t325 = t246 + (t247 * t271 + t248 * -t285) + (t286 * t310 + t287 * -t324);
+    let t326 = if p[66] != 0.0 { p[156] } else { 0.0 };
+    let t327 = t326 + t326;
+    let t328 = if p[60] != 0.0 { p[155] } else { 0.0 };
+    let t329 = t328 + t328;
+    let t330 = if p[54] != 0.0 { p[154] } else { 0.0 };
+    let t331 = t330 + t330;
+    let t332 = if p[48] != 0.0 { p[153] } else { 0.0 };
+    let t333 = t332 + t332;
+    let t334 = if p[42] != 0.0 { p[152] } else { 0.0 };
     let t335 = t334 + t334;
-    out[19] = t335;
-    out[20] = t335;
-    let t336 = p[139] * p[141];
+    out[25] = t335;
+    out[26] = t335;
+    let t336 = if p[33] != 0.0 { p[151] } else { 0.0 };
     let t337 = t336 + t336;
-    out[5] = t333 + t335 + t337;
-    let t338 = t43 + (t10 * t41 + t12 * t47) + t81 + (t48 * t79 + t50 * t85);
-    let t339 = t338 + t120 + (t87 * t118 + t89 * t124) + t159
-        + (t125 * t157 + t127 * t163);
-    let t340 = t339 + t197 + (t164 * t195 + t166 * t201) + t236
-        + (t203 * t234 + t205 * t240);
-    out[6] = t340 + t275 + (t241 * t273 + t243 * t279) + t313
-        + (t280 * t311 + t282 * t317);
-    let t341 = -t335;
-    out[7] = t341;
-    out[12] = t341;
-    let t342 = -t332;
-    out[8] = t342;
-    out[13] = t342;
-    let t343 = -t330;
-    out[9] = t343;
-    out[14] = t343;
-    let t344 = -t328;
-    out[10] = t344;
-    out[15] = t344;
-    let t347 = if t25 != 0.0 { 0.0 } else { if t26 != 0.0 { 0.0 } else { t12 * t27 } };
-    let t348 = t23 * (1.0 - t12 * t347);
-    let t349 = t348 + t348;
-    let t350 = t34 * (t10 * p[114]);
-    let t351 = p[114] * (t34 * (t35 * (t39 * t350) + t39 * (t35 * t350)));
-    let t355 = if t26 != 0.0 {
+    out[23] = t337;
+    out[24] = t337;
+    let t338 = if p[24] != 0.0 { p[150] } else { 0.0 };
+    let t339 = t338 + t338;
+    out[21] = t339;
+    out[22] = t339;
+    let t340 = t325 + t327 + t329 + t331 + t333 + t335 + t337 + t339;
+    let t341 = if p[15] != 0.0 { p[149] } else { 0.0 };
+    let t342 = t341 + t341;
+    out[19] = t342;
+    out[20] = t342;
+    let t343 = p[139] * p[141];
+    let t344 = t343 + t343;
+    out[5] = t340 + t342 + t344;
+    let t345 = t11 * t34 + t10 * t48 + (t50 * t73 + t49 * t87);
+    let t346 = t345 + (t90 * t113 + t89 * t127) + (t129 * t152 + t128 * t166);
+    let t347 = t346 + (t169 * t192 + t168 * t206) + (t208 * t231 + t207 * t245);
+    out[6] = t347 + (t248 * t271 + t247 * t285) + (t287 * t310 + t286 * t324);
+    let t348 = -t342;
+    out[7] = t348;
+    out[12] = t348;
+    let t349 = -t339;
+    out[8] = t349;
+    out[13] = t349;
+    let t350 = -t337;
+    out[9] = t350;
+    out[14] = t350;
+    let t351 = -t335;
+    out[10] = t351;
+    out[15] = t351;
+    let t358 = if t22 != 0.0 {
         0.0
     } else {
-        if t25 != 0.0 {
+        let t355 = if t22 != 0.0 {
             0.0
         } else {
-            let t352 = t23 * -(t10 * t347);
-            t12 * -t349 + t10 * -(t352 + t352)
-        }
+            let t352 = t11 * t14;
+            if t20 != 0.0 { t352 } else { -t352 }
+        };
+        let t356 = t24 * (t23 * t355);
+        t23 * (t356 + t356)
     };
-    let t358 = if t63 != 0.0 { 0.0 } else { if t64 != 0.0 { 0.0 } else { t50 * t65 } };
-    let t359 = t61 * (1.0 - t50 * t358);
-    let t360 = t359 + t359;
-    let t361 = t72 * (t48 * p[108]);
-    let t362 = p[108] * (t72 * (t73 * (t77 * t361) + t77 * (t73 * t361)));
-    let t366 = if t64 != 0.0 {
+    let t359 = if t20 != 0.0 { t358 } else { 0.0 };
+    let t360 = if t20 != 0.0 { 0.0 } else { t358 };
+    let t361 = t10 * t35;
+    let t362 = t38 * t361;
+    let t363 = p[114] * t361;
+    let t364 = t362 + t362 + p[114] * (t41 * (t45 * t363) + t45 * (t41 * t363));
+    let t371 = if t61 != 0.0 {
         0.0
     } else {
-        if t63 != 0.0 {
+        let t368 = if t61 != 0.0 {
             0.0
         } else {
-            let t363 = t61 * -(t48 * t358);
-            t50 * -t360 + t48 * -(t363 + t363)
-        }
+            let t365 = t50 * t53;
+            if t59 != 0.0 { t365 } else { -t365 }
+        };
+        let t369 = t63 * (t62 * t368);
+        t62 * (t369 + t369)
     };
-    let t367 = t349 + (t10 * t351 + t12 * (t27 * t355)) + t360
-        + (t48 * t362 + t50 * (t65 * t366));
-    let t370 = if t102 != 0.0 {
+    let t372 = if t59 != 0.0 { t371 } else { 0.0 };
+    let t373 = if t59 != 0.0 { 0.0 } else { t371 };
+    let t374 = t49 * t74;
+    let t375 = t77 * t374;
+    let t376 = p[108] * t374;
+    let t377 = t375 + t375 + p[108] * (t80 * (t84 * t376) + t84 * (t80 * t376));
+    let t378 = t11 * (t14 * (t359 - t360)) + t10 * (t35 * t364)
+        + (t50 * (t53 * (t372 - t373)) + t49 * (t74 * t377));
+    let t385 = if t101 != 0.0 {
         0.0
     } else {
-        if t103 != 0.0 { 0.0 } else { t89 * t104 }
-    };
-    let t371 = t100 * (1.0 - t89 * t370);
-    let t372 = t371 + t371;
-    let t373 = t111 * (t87 * p[102]);
-    let t374 = p[102] * (t111 * (t112 * (t116 * t373) + t116 * (t112 * t373)));
-    let t378 = if t103 != 0.0 {
-        0.0
-    } else {
-        if t102 != 0.0 {
+        let t382 = if t101 != 0.0 {
             0.0
         } else {
-            let t375 = t100 * -(t87 * t370);
-            t89 * -t372 + t87 * -(t375 + t375)
-        }
+            let t379 = t90 * t93;
+            if t99 != 0.0 { t379 } else { -t379 }
+        };
+        let t383 = t103 * (t102 * t382);
+        t102 * (t383 + t383)
     };
-    let t381 = if t140 != 0.0 {
+    let t386 = if t99 != 0.0 { t385 } else { 0.0 };
+    let t387 = if t99 != 0.0 { 0.0 } else { t385 };
+    let t388 = t89 * t114;
+    let t389 = t117 * t388;
+    let t390 = p[102] * t388;
+    let t391 = t389 + t389 + p[102] * (t120 * (t124 * t390) + t124 * (t120 * t390));
+    let t392 = t378 + (t90 * (t93 * (t386 - t387)) + t89 * (t114 * t391));
+    let t399 = if t140 != 0.0 {
         0.0
     } else {
-        if t141 != 0.0 { 0.0 } else { t127 * t142 }
-    };
-    let t382 = t138 * (1.0 - t127 * t381);
-    let t383 = t382 + t382;
-    let t384 = t367 + t372 + (t87 * t374 + t89 * (t104 * t378)) + t383;
-    let t385 = t150 * (t125 * p[96]);
-    let t386 = p[96] * (t150 * (t151 * (t155 * t385) + t155 * (t151 * t385)));
-    let t390 = if t141 != 0.0 {
-        0.0
-    } else {
-        if t140 != 0.0 {
+        let t396 = if t140 != 0.0 {
             0.0
         } else {
-            let t387 = t138 * -(t125 * t381);
-            t127 * -t383 + t125 * -(t387 + t387)
-        }
+            let t393 = t129 * t132;
+            if t138 != 0.0 { t393 } else { -t393 }
+        };
+        let t397 = t142 * (t141 * t396);
+        t141 * (t397 + t397)
     };
-    let t393 = if t179 != 0.0 {
+    let t400 = if t138 != 0.0 { t399 } else { 0.0 };
+    let t401 = if t138 != 0.0 { 0.0 } else { t399 };
+    let t402 = t128 * t153;
+    let t403 = t156 * t402;
+    let t404 = p[96] * t402;
+    let t405 = t403 + t403 + p[96] * (t159 * (t163 * t404) + t163 * (t159 * t404));
+    let t406 = t392 + (t129 * (t132 * (t400 - t401)) + t128 * (t153 * t405));
+    let t413 = if t180 != 0.0 {
         0.0
     } else {
-        if t180 != 0.0 { 0.0 } else { t166 * t181 }
-    };
-    let t394 = t177 * (1.0 - t166 * t393);
-    let t395 = t394 + t394;
-    let t396 = t188 * (t164 * p[90]);
-    let t397 = p[90] * (t188 * (t189 * (t193 * t396) + t193 * (t189 * t396)));
-    let t401 = if t180 != 0.0 {
-        0.0
-    } else {
-        if t179 != 0.0 {
+        let t410 = if t180 != 0.0 {
             0.0
         } else {
-            let t398 = t177 * -(t164 * t393);
-            t166 * -t395 + t164 * -(t398 + t398)
-        }
+            let t407 = t169 * t172;
+            if t178 != 0.0 { t407 } else { -t407 }
+        };
+        let t411 = t182 * (t181 * t410);
+        t181 * (t411 + t411)
     };
-    let t402 = t384 + (t125 * t386 + t127 * (t142 * t390)) + t395
-        + (t164 * t397 + t166 * (t181 * t401));
-    let t405 = if t218 != 0.0 {
+    let t414 = if t178 != 0.0 { t413 } else { 0.0 };
+    let t415 = if t178 != 0.0 { 0.0 } else { t413 };
+    let t416 = t168 * t193;
+    let t417 = t196 * t416;
+    let t418 = p[90] * t416;
+    let t419 = t417 + t417 + p[90] * (t199 * (t203 * t418) + t203 * (t199 * t418));
+    let t420 = t406 + (t169 * (t172 * (t414 - t415)) + t168 * (t193 * t419));
+    let t427 = if t219 != 0.0 {
         0.0
     } else {
-        if t219 != 0.0 { 0.0 } else { t205 * t220 }
-    };
-    let t406 = t216 * (1.0 - t205 * t405);
-    let t407 = t406 + t406;
-    let t408 = t227 * (t203 * p[84]);
-    let t409 = p[84] * (t227 * (t228 * (t232 * t408) + t232 * (t228 * t408)));
-    let t413 = if t219 != 0.0 {
-        0.0
-    } else {
-        if t218 != 0.0 {
+        let t424 = if t219 != 0.0 {
             0.0
         } else {
-            let t410 = t216 * -(t203 * t405);
-            t205 * -t407 + t203 * -(t410 + t410)
-        }
+            let t421 = t208 * t211;
+            if t217 != 0.0 { t421 } else { -t421 }
+        };
+        let t425 = t221 * (t220 * t424);
+        t220 * (t425 + t425)
     };
-    let t416 = if t256 != 0.0 {
+    let t428 = if t217 != 0.0 { t427 } else { 0.0 };
+    let t429 = if t217 != 0.0 { 0.0 } else { t427 };
+    let t430 = t207 * t232;
+    let t431 = t235 * t430;
+    let t432 = p[84] * t430;
+    let t433 = t431 + t431 + p[84] * (t238 * (t242 * t432) + t242 * (t238 * t432));
+    let t434 = t420 + (t208 * (t211 * (t428 - t429)) + t207 * (t232 * t433));
+    let t441 = if t259 != 0.0 {
         0.0
     } else {
-        if t257 != 0.0 { 0.0 } else { t243 * t258 }
-    };
-    let t417 = t254 * (1.0 - t243 * t416);
-    let t418 = t417 + t417;
-    let t419 = t402 + t407 + (t203 * t409 + t205 * (t220 * t413)) + t418;
-    let t420 = t266 * (t241 * p[78]);
-    let t421 = p[78] * (t266 * (t267 * (t271 * t420) + t271 * (t267 * t420)));
-    let t425 = if t257 != 0.0 {
-        0.0
-    } else {
-        if t256 != 0.0 {
+        let t438 = if t259 != 0.0 {
             0.0
         } else {
-            let t422 = t254 * -(t241 * t416);
-            t243 * -t418 + t241 * -(t422 + t422)
-        }
+            let t435 = t248 * t251;
+            if t257 != 0.0 { t435 } else { -t435 }
+        };
+        let t439 = t261 * (t260 * t438);
+        t260 * (t439 + t439)
     };
-    let t428 = if t295 != 0.0 {
+    let t442 = if t257 != 0.0 { t441 } else { 0.0 };
+    let t443 = if t257 != 0.0 { 0.0 } else { t441 };
+    let t444 = t247 * t272;
+    let t445 = t275 * t444;
+    let t446 = p[78] * t444;
+    let t447 = t445 + t445 + p[78] * (t278 * (t282 * t446) + t282 * (t278 * t446));
+    let t448 = t434 + (t248 * (t251 * (t442 - t443)) + t247 * (t272 * t447));
+    let t455 = if t298 != 0.0 {
         0.0
     } else {
-        if t296 != 0.0 { 0.0 } else { t282 * t297 }
-    };
-    let t429 = t293 * (1.0 - t282 * t428);
-    let t430 = t429 + t429;
-    let t431 = t304 * (t280 * p[72]);
-    let t432 = p[72] * (t304 * (t305 * (t309 * t431) + t309 * (t305 * t431)));
-    let t436 = if t296 != 0.0 {
-        0.0
-    } else {
-        if t295 != 0.0 {
+        let t452 = if t298 != 0.0 {
             0.0
         } else {
-            let t433 = t293 * -(t280 * t428);
-            t282 * -t430 + t280 * -(t433 + t433)
-        }
+            let t449 = t287 * t290;
+            if t296 != 0.0 { t449 } else { -t449 }
+        };
+        let t453 = t300 * (t299 * t452);
+        t299 * (t453 + t453)
     };
-    let t437 = t419 + (t241 * t421 + t243 * (t258 * t425)) + t430
-        + (t280 * t432 + t282 * (t297 * t436));
-    let t438 = t437 + t320 + t322 + t324 + t326 + t328 + t330 + t332;
-    out[11] = t438 + t335 + t337;
-    let t439 = p[132] * p[141];
-    out[16] = t439 + t439;
-    let t440 = p[131] * p[141];
-    out[17] = t440 + t440;
-    let t441 = p[133] * p[141];
-    out[18] = t441 + t441;
-    let t442 = p[135] * p[141];
-    let t443 = t442 + t442;
-    out[27] = t443;
-    out[28] = t443;
-    out[29] = t443;
-    out[30] = t443;
-    out[31] = t443;
-    out[32] = t443;
-    out[33] = t443;
-    out[34] = t443;
-    out[35] = t443;
-    out[36] = t443;
-    out[37] = t443;
-    out[38] = t443;
-    out[39] = t443;
-    out[40] = t443;
-    out[41] = t443;
-    out[42] = t443;
+    let t456 = if t296 != 0.0 { t455 } else { 0.0 };
+    let t457 = if t296 != 0.0 { 0.0 } else { t455 };
+    let t458 = t286 * t311;
+    let t459 = t314 * t458;
+    let t460 = p[72] * t458;
+    let t461 = t459 + t459 + p[72] * (t317 * (t321 * t460) + t321 * (t317 * t460));
+    let t462 = t448 + (t287 * (t290 * (t456 - t457)) + t286 * (t311 * t461));
+    let t463 = t462 + t327 + t329 + t331 + t333 + t335 + t337 + t339;
+    out[11] = t463 + t342 + t344;
+    let t464 = p[132] * p[141];
+    out[16] = t464 + t464;
+    let t465 = p[131] * p[141];
+    out[17] = t465 + t465;
+    let t466 = p[133] * p[141];
+    out[18] = t466 + t466;
+    let t467 = p[135] * p[141];
+    let t468 = t467 + t467;
+    out[27] = t468;
+    out[28] = t468;
+    out[29] = t468;
+    out[30] = t468;
+    out[31] = t468;
+    out[32] = t468;
+    out[33] = t468;
+    out[34] = t468;
+    out[35] = t468;
+    out[36] = t468;
+    out[37] = t468;
+    out[38] = t468;
+    out[39] = t468;
+    out[40] = t468;
+    out[41] = t468;
+    out[42] = t468;
 }
 pub static STAGE_GRAD_COLS: [u32; 21usize] = [
     9, 10, 13, 14, 15, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39,

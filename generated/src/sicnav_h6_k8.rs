@@ -198,7 +198,7 @@ pub static INIT_ROW_NAMES: [&str; 31usize] = [
     "initial human 5 state 2",
     "initial human 5 state 3",
 ];
-/// `stage_eval`: `x: [f64; 46]`, `p: [f64; 159]` -> `out: [f64; 26]` (726 DAG nodes).
+/// `stage_eval`: `x: [f64; 46]`, `p: [f64; 159]` -> `out: [f64; 26]` (670 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -329,248 +329,224 @@ pub fn stage_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
         1.0
     };
     out[17] = x[37] + t66;
-    let t87 = p[133] + p[148];
-    let t88 = t87 * t87;
-    let t90 = if p[89] != 0.0 {
-        let t67 = p[87] - p[85];
-        let t68 = x[9] - p[85];
-        let t69 = p[88] - p[86];
-        let t70 = x[10] - p[86];
-        let t71 = t67 * t67 + t69 * t69;
-        let t72 = if 1e-12 > t71 { 1e-12 } else { t71 };
-        let t73 = (t67 * t68 + t69 * t70) / t72;
-        let t75 = if 0.0 <= t73 { if t73 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-        let t78 = if t75 != 0.0 {
-            let t76 = p[90] * p[90];
-            if 0.0 < t76 { 1.0 } else { 0.0 }
+    let t86 = p[133] + p[148];
+    let t87 = t86 * t86;
+    let t89 = if p[89] != 0.0 {
+        let t67 = p[90] * p[90];
+        let t68 = p[87] - p[85];
+        let t69 = x[10] - p[86];
+        let t70 = p[88] - p[86];
+        let t71 = x[9] - p[85];
+        let t72 = t68 * t68 + t70 * t70;
+        let t73 = if 1e-12 > t72 { 1e-12 } else { t72 };
+        let t74 = t73.sqrt();
+        let t75 = (t68 * t69 - t70 * t71) / t74;
+        let t79 = if 0.0 < t67 {
+            let t76 = p[90] * t75;
+            t76 * t76.abs()
         } else {
-            0.0
+            t75 * t75
         };
-        let t86 = if t78 != 0.0 {
-            let t79 = p[90] * (t67 * t70 - t69 * t68) / t72.sqrt();
-            t79 * t79.abs()
-        } else {
-            let t81 = if 0.0 > t73 { 0.0 } else { t73 };
-            let t82 = if 1.0 < t81 { 1.0 } else { t81 };
-            let t83 = x[9] - (p[85] + t67 * t82);
-            let t84 = x[10] - (p[86] + t69 * t82);
-            t83 * t83 + t84 * t84
-        };
-        t86 - t88
+        let t80 = (t68 * t71 + t70 * t69) / t73;
+        let t81 = -t80;
+        let t82 = t80 - 1.0;
+        let t83 = if t82 > t81 { t82 } else { t81 };
+        let t84 = if 0.0 > t83 { 0.0 } else { t83 };
+        let t85 = t74 * t84;
+        t79 + t85 * t85 - t87
     } else {
         1.0
     };
-    out[18] = x[38] + t90;
-    let t112 = if p[95] != 0.0 {
+    out[18] = x[38] + t89;
+    let t110 = if p[95] != 0.0 {
+        let t90 = p[96] * p[96];
         let t91 = p[93] - p[91];
-        let t92 = x[9] - p[91];
+        let t92 = x[10] - p[92];
         let t93 = p[94] - p[92];
-        let t94 = x[10] - p[92];
+        let t94 = x[9] - p[91];
         let t95 = t91 * t91 + t93 * t93;
         let t96 = if 1e-12 > t95 { 1e-12 } else { t95 };
-        let t97 = (t91 * t92 + t93 * t94) / t96;
-        let t99 = if 0.0 <= t97 { if t97 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-        let t102 = if t99 != 0.0 {
-            let t100 = p[96] * p[96];
-            if 0.0 < t100 { 1.0 } else { 0.0 }
+        let t97 = t96.sqrt();
+        let t98 = (t91 * t92 - t93 * t94) / t97;
+        let t102 = if 0.0 < t90 {
+            let t99 = p[96] * t98;
+            t99 * t99.abs()
         } else {
-            0.0
+            t98 * t98
         };
-        let t110 = if t102 != 0.0 {
-            let t103 = p[96] * (t91 * t94 - t93 * t92) / t96.sqrt();
-            t103 * t103.abs()
-        } else {
-            let t105 = if 0.0 > t97 { 0.0 } else { t97 };
-            let t106 = if 1.0 < t105 { 1.0 } else { t105 };
-            let t107 = x[9] - (p[91] + t91 * t106);
-            let t108 = x[10] - (p[92] + t93 * t106);
-            t107 * t107 + t108 * t108
-        };
-        t110 - t88
+        let t103 = (t91 * t94 + t93 * t92) / t96;
+        let t104 = -t103;
+        let t105 = t103 - 1.0;
+        let t106 = if t105 > t104 { t105 } else { t104 };
+        let t107 = if 0.0 > t106 { 0.0 } else { t106 };
+        let t108 = t97 * t107;
+        t102 + t108 * t108 - t87
     } else {
         1.0
     };
-    out[19] = x[39] + t112;
-    let t134 = if p[101] != 0.0 {
-        let t113 = p[99] - p[97];
-        let t114 = x[9] - p[97];
-        let t115 = p[100] - p[98];
-        let t116 = x[10] - p[98];
-        let t117 = t113 * t113 + t115 * t115;
-        let t118 = if 1e-12 > t117 { 1e-12 } else { t117 };
-        let t119 = (t113 * t114 + t115 * t116) / t118;
-        let t121 = if 0.0 <= t119 { if t119 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-        let t124 = if t121 != 0.0 {
-            let t122 = p[102] * p[102];
-            if 0.0 < t122 { 1.0 } else { 0.0 }
+    out[19] = x[39] + t110;
+    let t131 = if p[101] != 0.0 {
+        let t111 = p[102] * p[102];
+        let t112 = p[99] - p[97];
+        let t113 = x[10] - p[98];
+        let t114 = p[100] - p[98];
+        let t115 = x[9] - p[97];
+        let t116 = t112 * t112 + t114 * t114;
+        let t117 = if 1e-12 > t116 { 1e-12 } else { t116 };
+        let t118 = t117.sqrt();
+        let t119 = (t112 * t113 - t114 * t115) / t118;
+        let t123 = if 0.0 < t111 {
+            let t120 = p[102] * t119;
+            t120 * t120.abs()
         } else {
-            0.0
+            t119 * t119
         };
-        let t132 = if t124 != 0.0 {
-            let t125 = p[102] * (t113 * t116 - t115 * t114) / t118.sqrt();
-            t125 * t125.abs()
-        } else {
-            let t127 = if 0.0 > t119 { 0.0 } else { t119 };
-            let t128 = if 1.0 < t127 { 1.0 } else { t127 };
-            let t129 = x[9] - (p[97] + t113 * t128);
-            let t130 = x[10] - (p[98] + t115 * t128);
-            t129 * t129 + t130 * t130
-        };
-        t132 - t88
+        let t124 = (t112 * t115 + t114 * t113) / t117;
+        let t125 = -t124;
+        let t126 = t124 - 1.0;
+        let t127 = if t126 > t125 { t126 } else { t125 };
+        let t128 = if 0.0 > t127 { 0.0 } else { t127 };
+        let t129 = t118 * t128;
+        t123 + t129 * t129 - t87
     } else {
         1.0
     };
-    out[20] = x[40] + t134;
-    let t156 = if p[107] != 0.0 {
-        let t135 = p[105] - p[103];
+    out[20] = x[40] + t131;
+    let t152 = if p[107] != 0.0 {
+        let t132 = p[108] * p[108];
+        let t133 = p[105] - p[103];
+        let t134 = x[10] - p[104];
+        let t135 = p[106] - p[104];
         let t136 = x[9] - p[103];
-        let t137 = p[106] - p[104];
-        let t138 = x[10] - p[104];
-        let t139 = t135 * t135 + t137 * t137;
-        let t140 = if 1e-12 > t139 { 1e-12 } else { t139 };
-        let t141 = (t135 * t136 + t137 * t138) / t140;
-        let t143 = if 0.0 <= t141 { if t141 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-        let t146 = if t143 != 0.0 {
-            let t144 = p[108] * p[108];
-            if 0.0 < t144 { 1.0 } else { 0.0 }
+        let t137 = t133 * t133 + t135 * t135;
+        let t138 = if 1e-12 > t137 { 1e-12 } else { t137 };
+        let t139 = t138.sqrt();
+        let t140 = (t133 * t134 - t135 * t136) / t139;
+        let t144 = if 0.0 < t132 {
+            let t141 = p[108] * t140;
+            t141 * t141.abs()
         } else {
-            0.0
+            t140 * t140
         };
-        let t154 = if t146 != 0.0 {
-            let t147 = p[108] * (t135 * t138 - t137 * t136) / t140.sqrt();
-            t147 * t147.abs()
-        } else {
-            let t149 = if 0.0 > t141 { 0.0 } else { t141 };
-            let t150 = if 1.0 < t149 { 1.0 } else { t149 };
-            let t151 = x[9] - (p[103] + t135 * t150);
-            let t152 = x[10] - (p[104] + t137 * t150);
-            t151 * t151 + t152 * t152
-        };
-        t154 - t88
+        let t145 = (t133 * t136 + t135 * t134) / t138;
+        let t146 = -t145;
+        let t147 = t145 - 1.0;
+        let t148 = if t147 > t146 { t147 } else { t146 };
+        let t149 = if 0.0 > t148 { 0.0 } else { t148 };
+        let t150 = t139 * t149;
+        t144 + t150 * t150 - t87
     } else {
         1.0
     };
-    out[21] = x[41] + t156;
-    let t178 = if p[113] != 0.0 {
-        let t157 = p[111] - p[109];
-        let t158 = x[9] - p[109];
-        let t159 = p[112] - p[110];
-        let t160 = x[10] - p[110];
-        let t161 = t157 * t157 + t159 * t159;
-        let t162 = if 1e-12 > t161 { 1e-12 } else { t161 };
-        let t163 = (t157 * t158 + t159 * t160) / t162;
-        let t165 = if 0.0 <= t163 { if t163 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-        let t168 = if t165 != 0.0 {
-            let t166 = p[114] * p[114];
-            if 0.0 < t166 { 1.0 } else { 0.0 }
+    out[21] = x[41] + t152;
+    let t173 = if p[113] != 0.0 {
+        let t153 = p[114] * p[114];
+        let t154 = p[111] - p[109];
+        let t155 = x[10] - p[110];
+        let t156 = p[112] - p[110];
+        let t157 = x[9] - p[109];
+        let t158 = t154 * t154 + t156 * t156;
+        let t159 = if 1e-12 > t158 { 1e-12 } else { t158 };
+        let t160 = t159.sqrt();
+        let t161 = (t154 * t155 - t156 * t157) / t160;
+        let t165 = if 0.0 < t153 {
+            let t162 = p[114] * t161;
+            t162 * t162.abs()
         } else {
-            0.0
+            t161 * t161
         };
-        let t176 = if t168 != 0.0 {
-            let t169 = p[114] * (t157 * t160 - t159 * t158) / t162.sqrt();
-            t169 * t169.abs()
-        } else {
-            let t171 = if 0.0 > t163 { 0.0 } else { t163 };
-            let t172 = if 1.0 < t171 { 1.0 } else { t171 };
-            let t173 = x[9] - (p[109] + t157 * t172);
-            let t174 = x[10] - (p[110] + t159 * t172);
-            t173 * t173 + t174 * t174
-        };
-        t176 - t88
+        let t166 = (t154 * t157 + t156 * t155) / t159;
+        let t167 = -t166;
+        let t168 = t166 - 1.0;
+        let t169 = if t168 > t167 { t168 } else { t167 };
+        let t170 = if 0.0 > t169 { 0.0 } else { t169 };
+        let t171 = t160 * t170;
+        t165 + t171 * t171 - t87
     } else {
         1.0
     };
-    out[22] = x[42] + t178;
-    let t200 = if p[119] != 0.0 {
-        let t179 = p[117] - p[115];
-        let t180 = x[9] - p[115];
-        let t181 = p[118] - p[116];
-        let t182 = x[10] - p[116];
-        let t183 = t179 * t179 + t181 * t181;
-        let t184 = if 1e-12 > t183 { 1e-12 } else { t183 };
-        let t185 = (t179 * t180 + t181 * t182) / t184;
-        let t187 = if 0.0 <= t185 { if t185 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-        let t190 = if t187 != 0.0 {
-            let t188 = p[120] * p[120];
-            if 0.0 < t188 { 1.0 } else { 0.0 }
+    out[22] = x[42] + t173;
+    let t194 = if p[119] != 0.0 {
+        let t174 = p[120] * p[120];
+        let t175 = p[117] - p[115];
+        let t176 = x[10] - p[116];
+        let t177 = p[118] - p[116];
+        let t178 = x[9] - p[115];
+        let t179 = t175 * t175 + t177 * t177;
+        let t180 = if 1e-12 > t179 { 1e-12 } else { t179 };
+        let t181 = t180.sqrt();
+        let t182 = (t175 * t176 - t177 * t178) / t181;
+        let t186 = if 0.0 < t174 {
+            let t183 = p[120] * t182;
+            t183 * t183.abs()
         } else {
-            0.0
+            t182 * t182
         };
-        let t198 = if t190 != 0.0 {
-            let t191 = p[120] * (t179 * t182 - t181 * t180) / t184.sqrt();
-            t191 * t191.abs()
-        } else {
-            let t193 = if 0.0 > t185 { 0.0 } else { t185 };
-            let t194 = if 1.0 < t193 { 1.0 } else { t193 };
-            let t195 = x[9] - (p[115] + t179 * t194);
-            let t196 = x[10] - (p[116] + t181 * t194);
-            t195 * t195 + t196 * t196
-        };
-        t198 - t88
+        let t187 = (t175 * t178 + t177 * t176) / t180;
+        let t188 = -t187;
+        let t189 = t187 - 1.0;
+        let t190 = if t189 > t188 { t189 } else { t188 };
+        let t191 = if 0.0 > t190 { 0.0 } else { t190 };
+        let t192 = t181 * t191;
+        t186 + t192 * t192 - t87
     } else {
         1.0
     };
-    out[23] = x[43] + t200;
-    let t222 = if p[125] != 0.0 {
-        let t201 = p[123] - p[121];
-        let t202 = x[9] - p[121];
-        let t203 = p[124] - p[122];
-        let t204 = x[10] - p[122];
-        let t205 = t201 * t201 + t203 * t203;
-        let t206 = if 1e-12 > t205 { 1e-12 } else { t205 };
-        let t207 = (t201 * t202 + t203 * t204) / t206;
-        let t209 = if 0.0 <= t207 { if t207 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-        let t212 = if t209 != 0.0 {
-            let t210 = p[126] * p[126];
-            if 0.0 < t210 { 1.0 } else { 0.0 }
+    out[23] = x[43] + t194;
+    let t215 = if p[125] != 0.0 {
+        let t195 = p[126] * p[126];
+        let t196 = p[123] - p[121];
+        let t197 = x[10] - p[122];
+        let t198 = p[124] - p[122];
+        let t199 = x[9] - p[121];
+        let t200 = t196 * t196 + t198 * t198;
+        let t201 = if 1e-12 > t200 { 1e-12 } else { t200 };
+        let t202 = t201.sqrt();
+        let t203 = (t196 * t197 - t198 * t199) / t202;
+        let t207 = if 0.0 < t195 {
+            let t204 = p[126] * t203;
+            t204 * t204.abs()
         } else {
-            0.0
+            t203 * t203
         };
-        let t220 = if t212 != 0.0 {
-            let t213 = p[126] * (t201 * t204 - t203 * t202) / t206.sqrt();
-            t213 * t213.abs()
-        } else {
-            let t215 = if 0.0 > t207 { 0.0 } else { t207 };
-            let t216 = if 1.0 < t215 { 1.0 } else { t215 };
-            let t217 = x[9] - (p[121] + t201 * t216);
-            let t218 = x[10] - (p[122] + t203 * t216);
-            t217 * t217 + t218 * t218
-        };
-        t220 - t88
+        let t208 = (t196 * t199 + t198 * t197) / t201;
+        let t209 = -t208;
+        let t210 = t208 - 1.0;
+        let t211 = if t210 > t209 { t210 } else { t209 };
+        let t212 = if 0.0 > t211 { 0.0 } else { t211 };
+        let t213 = t202 * t212;
+        t207 + t213 * t213 - t87
     } else {
         1.0
     };
-    out[24] = x[44] + t222;
-    let t244 = if p[131] != 0.0 {
-        let t223 = p[129] - p[127];
-        let t224 = x[9] - p[127];
-        let t225 = p[130] - p[128];
-        let t226 = x[10] - p[128];
-        let t227 = t223 * t223 + t225 * t225;
-        let t228 = if 1e-12 > t227 { 1e-12 } else { t227 };
-        let t229 = (t223 * t224 + t225 * t226) / t228;
-        let t231 = if 0.0 <= t229 { if t229 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-        let t234 = if t231 != 0.0 {
-            let t232 = p[132] * p[132];
-            if 0.0 < t232 { 1.0 } else { 0.0 }
+    out[24] = x[44] + t215;
+    let t236 = if p[131] != 0.0 {
+        let t216 = p[132] * p[132];
+        let t217 = p[129] - p[127];
+        let t218 = x[10] - p[128];
+        let t219 = p[130] - p[128];
+        let t220 = x[9] - p[127];
+        let t221 = t217 * t217 + t219 * t219;
+        let t222 = if 1e-12 > t221 { 1e-12 } else { t221 };
+        let t223 = t222.sqrt();
+        let t224 = (t217 * t218 - t219 * t220) / t223;
+        let t228 = if 0.0 < t216 {
+            let t225 = p[132] * t224;
+            t225 * t225.abs()
         } else {
-            0.0
+            t224 * t224
         };
-        let t242 = if t234 != 0.0 {
-            let t235 = p[132] * (t223 * t226 - t225 * t224) / t228.sqrt();
-            t235 * t235.abs()
-        } else {
-            let t237 = if 0.0 > t229 { 0.0 } else { t229 };
-            let t238 = if 1.0 < t237 { 1.0 } else { t237 };
-            let t239 = x[9] - (p[127] + t223 * t238);
-            let t240 = x[10] - (p[128] + t225 * t238);
-            t239 * t239 + t240 * t240
-        };
-        t242 - t88
+        let t229 = (t217 * t220 + t219 * t218) / t222;
+        let t230 = -t229;
+        let t231 = t229 - 1.0;
+        let t232 = if t231 > t230 { t231 } else { t230 };
+        let t233 = if 0.0 > t232 { 0.0 } else { t232 };
+        let t234 = t223 * t233;
+        t228 + t234 * t234 - t87
     } else {
         1.0
     };
-    out[25] = x[45] + t244;
+    out[25] = x[45] + t236;
 }
 /// `stage_grad`: `x: [f64; 46]`, `p: [f64; 159]` -> `out: [f64; 23]` (97 DAG nodes).
 #[allow(
@@ -614,7 +590,7 @@ pub fn stage_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[21] = p[152] + p[153] * (x[44] + x[44]);
     out[22] = p[152] + p[153] * (x[45] + x[45]);
 }
-/// `stage_jac`: `x: [f64; 46]`, `p: [f64; 159]` -> `out: [f64; 89]` (879 DAG nodes).
+/// `stage_jac`: `x: [f64; 46]`, `p: [f64; 159]` -> `out: [f64; 89]` (791 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -869,504 +845,528 @@ pub fn stage_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     } else {
         0.0
     };
-    let t70 = p[87] - p[85];
-    let t71 = x[9] - p[85];
-    let t72 = p[88] - p[86];
+    let t70 = p[90] * p[90];
+    let t71: f64 = if 0.0 < t70 { 1.0 } else { 0.0 };
+    let t72 = p[87] - p[85];
     let t73 = x[10] - p[86];
-    let t74 = t70 * t70 + t72 * t72;
-    let t75 = if 1e-12 > t74 { 1e-12 } else { t74 };
-    let t76 = (t70 * t71 + t72 * t73) / t75;
-    let t78 = if 0.0 <= t76 { if t76 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t81 = if t78 != 0.0 {
-        let t79 = p[90] * p[90];
-        if 0.0 < t79 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t82 = t75.sqrt();
-    let t83 = p[90] * (t70 * t73 - t72 * t71) / t82;
-    let t84 = t83.abs();
-    let t85 = 1.0 / t82;
-    let t87: f64 = if 0.0 < t83 { 1.0 } else { 0.0 };
-    let t88: f64 = if t83 < 0.0 { 1.0 } else { 0.0 };
-    let t89 = t87 - t88;
-    let t91 = if 0.0 > t76 { 0.0 } else { t76 };
-    let t92 = if 1.0 < t91 { 1.0 } else { t91 };
-    let t93 = x[9] - (p[85] + t70 * t92);
-    let t94: f64 = if 1.0 < t91 { 1.0 } else { 0.0 };
-    let t95: f64 = if t76 < 0.0 { 1.0 } else { 0.0 };
-    let t96 = 1.0 / t75;
-    let t101 = x[10] - (p[86] + t72 * t92);
+    let t74 = p[88] - p[86];
+    let t75 = x[9] - p[85];
+    let t76 = t72 * t72 + t74 * t74;
+    let t77 = if 1e-12 > t76 { 1e-12 } else { t76 };
+    let t78 = t77.sqrt();
+    let t79 = (t72 * t73 - t74 * t75) / t78;
+    let t80 = p[90] * t79;
+    let t81 = t80.abs();
+    let t82 = 1.0 / t78;
+    let t85: f64 = if 0.0 < t80 { 1.0 } else { 0.0 };
+    let t86: f64 = if t80 < 0.0 { 1.0 } else { 0.0 };
+    let t87 = t85 - t86;
+    let t92 = (t72 * t75 + t74 * t73) / t77;
+    let t93 = -t92;
+    let t94 = t92 - 1.0;
+    let t95 = if t94 > t93 { t94 } else { t93 };
+    let t96 = if 0.0 > t95 { 0.0 } else { t95 };
+    let t97 = t78 * t96;
+    let t98: f64 = if t95 < 0.0 { 1.0 } else { 0.0 };
+    let t99: f64 = if t93 < t94 { 1.0 } else { 0.0 };
+    let t100 = 1.0 / t77;
     out[65] = if p[89] != 0.0 {
-        if t81 != 0.0 {
-            let t86 = p[90] * (p[86] - p[88]) * t85;
-            t84 * t86 + t83 * (t86 * t89)
+        let t83 = (p[86] - p[88]) * t82;
+        let t91 = if t71 != 0.0 {
+            let t84 = p[90] * t83;
+            t81 * t84 + t80 * (t84 * t87)
         } else {
-            let t99 = if t94 != 0.0 {
-                0.0
-            } else {
-                if t95 != 0.0 { 0.0 } else { t70 * t96 }
-            };
-            let t100 = t93 * (1.0 - t70 * t99);
-            let t102 = t101 * -(t72 * t99);
-            t100 + t100 + (t102 + t102)
-        }
+            let t89 = t79 * t83;
+            t89 + t89
+        };
+        let t104 = if t98 != 0.0 {
+            0.0
+        } else {
+            let t101 = t72 * t100;
+            if t99 != 0.0 { t101 } else { -t101 }
+        };
+        let t105 = t97 * (t78 * t104);
+        t91 + (t105 + t105)
     } else {
         0.0
     };
     out[66] = if p[89] != 0.0 {
-        if t81 != 0.0 {
-            let t105 = t70 * p[90] * t85;
-            t84 * t105 + t83 * (t105 * t89)
+        let t107 = t72 * t82;
+        let t112 = if t71 != 0.0 {
+            let t108 = p[90] * t107;
+            t81 * t108 + t80 * (t108 * t87)
         } else {
-            let t109 = if t94 != 0.0 {
-                0.0
-            } else {
-                if t95 != 0.0 { 0.0 } else { t72 * t96 }
-            };
-            let t110 = t93 * -(t70 * t109);
-            let t111 = t101 * (1.0 - t72 * t109);
-            t110 + t110 + (t111 + t111)
-        }
+            let t110 = t79 * t107;
+            t110 + t110
+        };
+        let t116 = if t98 != 0.0 {
+            0.0
+        } else {
+            let t113 = t74 * t100;
+            if t99 != 0.0 { t113 } else { -t113 }
+        };
+        let t117 = t97 * (t78 * t116);
+        t112 + (t117 + t117)
     } else {
         0.0
     };
-    let t114 = p[93] - p[91];
-    let t115 = x[9] - p[91];
-    let t116 = p[94] - p[92];
-    let t117 = x[10] - p[92];
-    let t118 = t114 * t114 + t116 * t116;
-    let t119 = if 1e-12 > t118 { 1e-12 } else { t118 };
-    let t120 = (t114 * t115 + t116 * t117) / t119;
-    let t122 = if 0.0 <= t120 { if t120 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t125 = if t122 != 0.0 {
-        let t123 = p[96] * p[96];
-        if 0.0 < t123 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t126 = t119.sqrt();
-    let t127 = p[96] * (t114 * t117 - t116 * t115) / t126;
-    let t128 = t127.abs();
-    let t129 = 1.0 / t126;
-    let t131: f64 = if 0.0 < t127 { 1.0 } else { 0.0 };
-    let t132: f64 = if t127 < 0.0 { 1.0 } else { 0.0 };
-    let t133 = t131 - t132;
-    let t135 = if 0.0 > t120 { 0.0 } else { t120 };
-    let t136 = if 1.0 < t135 { 1.0 } else { t135 };
-    let t137 = x[9] - (p[91] + t114 * t136);
-    let t138: f64 = if 1.0 < t135 { 1.0 } else { 0.0 };
-    let t139: f64 = if t120 < 0.0 { 1.0 } else { 0.0 };
-    let t140 = 1.0 / t119;
-    let t145 = x[10] - (p[92] + t116 * t136);
+    let t119 = p[96] * p[96];
+    let t120: f64 = if 0.0 < t119 { 1.0 } else { 0.0 };
+    let t121 = p[93] - p[91];
+    let t122 = x[10] - p[92];
+    let t123 = p[94] - p[92];
+    let t124 = x[9] - p[91];
+    let t125 = t121 * t121 + t123 * t123;
+    let t126 = if 1e-12 > t125 { 1e-12 } else { t125 };
+    let t127 = t126.sqrt();
+    let t128 = (t121 * t122 - t123 * t124) / t127;
+    let t129 = p[96] * t128;
+    let t130 = t129.abs();
+    let t131 = 1.0 / t127;
+    let t134: f64 = if 0.0 < t129 { 1.0 } else { 0.0 };
+    let t135: f64 = if t129 < 0.0 { 1.0 } else { 0.0 };
+    let t136 = t134 - t135;
+    let t141 = (t121 * t124 + t123 * t122) / t126;
+    let t142 = -t141;
+    let t143 = t141 - 1.0;
+    let t144 = if t143 > t142 { t143 } else { t142 };
+    let t145 = if 0.0 > t144 { 0.0 } else { t144 };
+    let t146 = t127 * t145;
+    let t147: f64 = if t144 < 0.0 { 1.0 } else { 0.0 };
+    let t148: f64 = if t142 < t143 { 1.0 } else { 0.0 };
+    let t149 = 1.0 / t126;
     out[68] = if p[95] != 0.0 {
-        if t125 != 0.0 {
-            let t130 = p[96] * (p[92] - p[94]) * t129;
-            t128 * t130 + t127 * (t130 * t133)
+        let t132 = (p[92] - p[94]) * t131;
+        let t140 = if t120 != 0.0 {
+            let t133 = p[96] * t132;
+            t130 * t133 + t129 * (t133 * t136)
         } else {
-            let t143 = if t138 != 0.0 {
-                0.0
-            } else {
-                if t139 != 0.0 { 0.0 } else { t114 * t140 }
-            };
-            let t144 = t137 * (1.0 - t114 * t143);
-            let t146 = t145 * -(t116 * t143);
-            t144 + t144 + (t146 + t146)
-        }
+            let t138 = t128 * t132;
+            t138 + t138
+        };
+        let t153 = if t147 != 0.0 {
+            0.0
+        } else {
+            let t150 = t121 * t149;
+            if t148 != 0.0 { t150 } else { -t150 }
+        };
+        let t154 = t146 * (t127 * t153);
+        t140 + (t154 + t154)
     } else {
         0.0
     };
     out[69] = if p[95] != 0.0 {
-        if t125 != 0.0 {
-            let t149 = t114 * p[96] * t129;
-            t128 * t149 + t127 * (t149 * t133)
+        let t156 = t121 * t131;
+        let t161 = if t120 != 0.0 {
+            let t157 = p[96] * t156;
+            t130 * t157 + t129 * (t157 * t136)
         } else {
-            let t153 = if t138 != 0.0 {
-                0.0
-            } else {
-                if t139 != 0.0 { 0.0 } else { t116 * t140 }
-            };
-            let t154 = t137 * -(t114 * t153);
-            let t155 = t145 * (1.0 - t116 * t153);
-            t154 + t154 + (t155 + t155)
-        }
+            let t159 = t128 * t156;
+            t159 + t159
+        };
+        let t165 = if t147 != 0.0 {
+            0.0
+        } else {
+            let t162 = t123 * t149;
+            if t148 != 0.0 { t162 } else { -t162 }
+        };
+        let t166 = t146 * (t127 * t165);
+        t161 + (t166 + t166)
     } else {
         0.0
     };
-    let t158 = p[99] - p[97];
-    let t159 = x[9] - p[97];
-    let t160 = p[100] - p[98];
-    let t161 = x[10] - p[98];
-    let t162 = t158 * t158 + t160 * t160;
-    let t163 = if 1e-12 > t162 { 1e-12 } else { t162 };
-    let t164 = (t158 * t159 + t160 * t161) / t163;
-    let t166 = if 0.0 <= t164 { if t164 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t169 = if t166 != 0.0 {
-        let t167 = p[102] * p[102];
-        if 0.0 < t167 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t170 = t163.sqrt();
-    let t171 = p[102] * (t158 * t161 - t160 * t159) / t170;
-    let t172 = t171.abs();
-    let t173 = 1.0 / t170;
-    let t175: f64 = if 0.0 < t171 { 1.0 } else { 0.0 };
-    let t176: f64 = if t171 < 0.0 { 1.0 } else { 0.0 };
-    let t177 = t175 - t176;
-    let t179 = if 0.0 > t164 { 0.0 } else { t164 };
-    let t180 = if 1.0 < t179 { 1.0 } else { t179 };
-    let t181 = x[9] - (p[97] + t158 * t180);
-    let t182: f64 = if 1.0 < t179 { 1.0 } else { 0.0 };
-    let t183: f64 = if t164 < 0.0 { 1.0 } else { 0.0 };
-    let t184 = 1.0 / t163;
-    let t189 = x[10] - (p[98] + t160 * t180);
+    let t168 = p[102] * p[102];
+    let t169: f64 = if 0.0 < t168 { 1.0 } else { 0.0 };
+    let t170 = p[99] - p[97];
+    let t171 = x[10] - p[98];
+    let t172 = p[100] - p[98];
+    let t173 = x[9] - p[97];
+    let t174 = t170 * t170 + t172 * t172;
+    let t175 = if 1e-12 > t174 { 1e-12 } else { t174 };
+    let t176 = t175.sqrt();
+    let t177 = (t170 * t171 - t172 * t173) / t176;
+    let t178 = p[102] * t177;
+    let t179 = t178.abs();
+    let t180 = 1.0 / t176;
+    let t183: f64 = if 0.0 < t178 { 1.0 } else { 0.0 };
+    let t184: f64 = if t178 < 0.0 { 1.0 } else { 0.0 };
+    let t185 = t183 - t184;
+    let t190 = (t170 * t173 + t172 * t171) / t175;
+    let t191 = -t190;
+    let t192 = t190 - 1.0;
+    let t193 = if t192 > t191 { t192 } else { t191 };
+    let t194 = if 0.0 > t193 { 0.0 } else { t193 };
+    let t195 = t176 * t194;
+    let t196: f64 = if t193 < 0.0 { 1.0 } else { 0.0 };
+    let t197: f64 = if t191 < t192 { 1.0 } else { 0.0 };
+    let t198 = 1.0 / t175;
     out[71] = if p[101] != 0.0 {
-        if t169 != 0.0 {
-            let t174 = p[102] * (p[98] - p[100]) * t173;
-            t172 * t174 + t171 * (t174 * t177)
+        let t181 = (p[98] - p[100]) * t180;
+        let t189 = if t169 != 0.0 {
+            let t182 = p[102] * t181;
+            t179 * t182 + t178 * (t182 * t185)
         } else {
-            let t187 = if t182 != 0.0 {
-                0.0
-            } else {
-                if t183 != 0.0 { 0.0 } else { t158 * t184 }
-            };
-            let t188 = t181 * (1.0 - t158 * t187);
-            let t190 = t189 * -(t160 * t187);
-            t188 + t188 + (t190 + t190)
-        }
+            let t187 = t177 * t181;
+            t187 + t187
+        };
+        let t202 = if t196 != 0.0 {
+            0.0
+        } else {
+            let t199 = t170 * t198;
+            if t197 != 0.0 { t199 } else { -t199 }
+        };
+        let t203 = t195 * (t176 * t202);
+        t189 + (t203 + t203)
     } else {
         0.0
     };
     out[72] = if p[101] != 0.0 {
-        if t169 != 0.0 {
-            let t193 = t158 * p[102] * t173;
-            t172 * t193 + t171 * (t193 * t177)
+        let t205 = t170 * t180;
+        let t210 = if t169 != 0.0 {
+            let t206 = p[102] * t205;
+            t179 * t206 + t178 * (t206 * t185)
         } else {
-            let t197 = if t182 != 0.0 {
-                0.0
-            } else {
-                if t183 != 0.0 { 0.0 } else { t160 * t184 }
-            };
-            let t198 = t181 * -(t158 * t197);
-            let t199 = t189 * (1.0 - t160 * t197);
-            t198 + t198 + (t199 + t199)
-        }
+            let t208 = t177 * t205;
+            t208 + t208
+        };
+        let t214 = if t196 != 0.0 {
+            0.0
+        } else {
+            let t211 = t172 * t198;
+            if t197 != 0.0 { t211 } else { -t211 }
+        };
+        let t215 = t195 * (t176 * t214);
+        t210 + (t215 + t215)
     } else {
         0.0
     };
-    let t202 = p[105] - p[103];
-    let t203 = x[9] - p[103];
-    let t204 = p[106] - p[104];
-    let t205 = x[10] - p[104];
-    let t206 = t202 * t202 + t204 * t204;
-    let t207 = if 1e-12 > t206 { 1e-12 } else { t206 };
-    let t208 = (t202 * t203 + t204 * t205) / t207;
-    let t210 = if 0.0 <= t208 { if t208 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t213 = if t210 != 0.0 {
-        let t211 = p[108] * p[108];
-        if 0.0 < t211 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t214 = t207.sqrt();
-    let t215 = p[108] * (t202 * t205 - t204 * t203) / t214;
-    let t216 = t215.abs();
-    let t217 = 1.0 / t214;
-    let t219: f64 = if 0.0 < t215 { 1.0 } else { 0.0 };
-    let t220: f64 = if t215 < 0.0 { 1.0 } else { 0.0 };
-    let t221 = t219 - t220;
-    let t223 = if 0.0 > t208 { 0.0 } else { t208 };
-    let t224 = if 1.0 < t223 { 1.0 } else { t223 };
-    let t225 = x[9] - (p[103] + t202 * t224);
-    let t226: f64 = if 1.0 < t223 { 1.0 } else { 0.0 };
-    let t227: f64 = if t208 < 0.0 { 1.0 } else { 0.0 };
-    let t228 = 1.0 / t207;
-    let t233 = x[10] - (p[104] + t204 * t224);
+    let t217 = p[108] * p[108];
+    let t218: f64 = if 0.0 < t217 { 1.0 } else { 0.0 };
+    let t219 = p[105] - p[103];
+    let t220 = x[10] - p[104];
+    let t221 = p[106] - p[104];
+    let t222 = x[9] - p[103];
+    let t223 = t219 * t219 + t221 * t221;
+    let t224 = if 1e-12 > t223 { 1e-12 } else { t223 };
+    let t225 = t224.sqrt();
+    let t226 = (t219 * t220 - t221 * t222) / t225;
+    let t227 = p[108] * t226;
+    let t228 = t227.abs();
+    let t229 = 1.0 / t225;
+    let t232: f64 = if 0.0 < t227 { 1.0 } else { 0.0 };
+    let t233: f64 = if t227 < 0.0 { 1.0 } else { 0.0 };
+    let t234 = t232 - t233;
+    let t239 = (t219 * t222 + t221 * t220) / t224;
+    let t240 = -t239;
+    let t241 = t239 - 1.0;
+    let t242 = if t241 > t240 { t241 } else { t240 };
+    let t243 = if 0.0 > t242 { 0.0 } else { t242 };
+    let t244 = t225 * t243;
+    let t245: f64 = if t242 < 0.0 { 1.0 } else { 0.0 };
+    let t246: f64 = if t240 < t241 { 1.0 } else { 0.0 };
+    let t247 = 1.0 / t224;
     out[74] = if p[107] != 0.0 {
-        if t213 != 0.0 {
-            let t218 = p[108] * (p[104] - p[106]) * t217;
-            t216 * t218 + t215 * (t218 * t221)
+        let t230 = (p[104] - p[106]) * t229;
+        let t238 = if t218 != 0.0 {
+            let t231 = p[108] * t230;
+            t228 * t231 + t227 * (t231 * t234)
         } else {
-            let t231 = if t226 != 0.0 {
-                0.0
-            } else {
-                if t227 != 0.0 { 0.0 } else { t202 * t228 }
-            };
-            let t232 = t225 * (1.0 - t202 * t231);
-            let t234 = t233 * -(t204 * t231);
-            t232 + t232 + (t234 + t234)
-        }
+            let t236 = t226 * t230;
+            t236 + t236
+        };
+        let t251 = if t245 != 0.0 {
+            0.0
+        } else {
+            let t248 = t219 * t247;
+            if t246 != 0.0 { t248 } else { -t248 }
+        };
+        let t252 = t244 * (t225 * t251);
+        t238 + (t252 + t252)
     } else {
         0.0
     };
     out[75] = if p[107] != 0.0 {
-        if t213 != 0.0 {
-            let t237 = t202 * p[108] * t217;
-            t216 * t237 + t215 * (t237 * t221)
+        let t254 = t219 * t229;
+        let t259 = if t218 != 0.0 {
+            let t255 = p[108] * t254;
+            t228 * t255 + t227 * (t255 * t234)
         } else {
-            let t241 = if t226 != 0.0 {
-                0.0
-            } else {
-                if t227 != 0.0 { 0.0 } else { t204 * t228 }
-            };
-            let t242 = t225 * -(t202 * t241);
-            let t243 = t233 * (1.0 - t204 * t241);
-            t242 + t242 + (t243 + t243)
-        }
+            let t257 = t226 * t254;
+            t257 + t257
+        };
+        let t263 = if t245 != 0.0 {
+            0.0
+        } else {
+            let t260 = t221 * t247;
+            if t246 != 0.0 { t260 } else { -t260 }
+        };
+        let t264 = t244 * (t225 * t263);
+        t259 + (t264 + t264)
     } else {
         0.0
     };
-    let t246 = p[111] - p[109];
-    let t247 = x[9] - p[109];
-    let t248 = p[112] - p[110];
-    let t249 = x[10] - p[110];
-    let t250 = t246 * t246 + t248 * t248;
-    let t251 = if 1e-12 > t250 { 1e-12 } else { t250 };
-    let t252 = (t246 * t247 + t248 * t249) / t251;
-    let t254 = if 0.0 <= t252 { if t252 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t257 = if t254 != 0.0 {
-        let t255 = p[114] * p[114];
-        if 0.0 < t255 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t258 = t251.sqrt();
-    let t259 = p[114] * (t246 * t249 - t248 * t247) / t258;
-    let t260 = t259.abs();
-    let t261 = 1.0 / t258;
-    let t263: f64 = if 0.0 < t259 { 1.0 } else { 0.0 };
-    let t264: f64 = if t259 < 0.0 { 1.0 } else { 0.0 };
-    let t265 = t263 - t264;
-    let t267 = if 0.0 > t252 { 0.0 } else { t252 };
-    let t268 = if 1.0 < t267 { 1.0 } else { t267 };
-    let t269 = x[9] - (p[109] + t246 * t268);
-    let t270: f64 = if 1.0 < t267 { 1.0 } else { 0.0 };
-    let t271: f64 = if t252 < 0.0 { 1.0 } else { 0.0 };
-    let t272 = 1.0 / t251;
-    let t277 = x[10] - (p[110] + t248 * t268);
+    let t266 = p[114] * p[114];
+    let t267: f64 = if 0.0 < t266 { 1.0 } else { 0.0 };
+    let t268 = p[111] - p[109];
+    let t269 = x[10] - p[110];
+    let t270 = p[112] - p[110];
+    let t271 = x[9] - p[109];
+    let t272 = t268 * t268 + t270 * t270;
+    let t273 = if 1e-12 > t272 { 1e-12 } else { t272 };
+    let t274 = t273.sqrt();
+    let t275 = (t268 * t269 - t270 * t271) / t274;
+    let t276 = p[114] * t275;
+    let t277 = t276.abs();
+    let t278 = 1.0 / t274;
+    let t281: f64 = if 0.0 < t276 { 1.0 } else { 0.0 };
+    let t282: f64 = if t276 < 0.0 { 1.0 } else { 0.0 };
+    let t283 = t281 - t282;
+    let t288 = (t268 * t271 + t270 * t269) / t273;
+    let t289 = -t288;
+    let t290 = t288 - 1.0;
+    let t291 = if t290 > t289 { t290 } else { t289 };
+    let t292 = if 0.0 > t291 { 0.0 } else { t291 };
+    let t293 = t274 * t292;
+    let t294: f64 = if t291 < 0.0 { 1.0 } else { 0.0 };
+    let t295: f64 = if t289 < t290 { 1.0 } else { 0.0 };
+    let t296 = 1.0 / t273;
     out[77] = if p[113] != 0.0 {
-        if t257 != 0.0 {
-            let t262 = p[114] * (p[110] - p[112]) * t261;
-            t260 * t262 + t259 * (t262 * t265)
+        let t279 = (p[110] - p[112]) * t278;
+        let t287 = if t267 != 0.0 {
+            let t280 = p[114] * t279;
+            t277 * t280 + t276 * (t280 * t283)
         } else {
-            let t275 = if t270 != 0.0 {
-                0.0
-            } else {
-                if t271 != 0.0 { 0.0 } else { t246 * t272 }
-            };
-            let t276 = t269 * (1.0 - t246 * t275);
-            let t278 = t277 * -(t248 * t275);
-            t276 + t276 + (t278 + t278)
-        }
+            let t285 = t275 * t279;
+            t285 + t285
+        };
+        let t300 = if t294 != 0.0 {
+            0.0
+        } else {
+            let t297 = t268 * t296;
+            if t295 != 0.0 { t297 } else { -t297 }
+        };
+        let t301 = t293 * (t274 * t300);
+        t287 + (t301 + t301)
     } else {
         0.0
     };
     out[78] = if p[113] != 0.0 {
-        if t257 != 0.0 {
-            let t281 = t246 * p[114] * t261;
-            t260 * t281 + t259 * (t281 * t265)
+        let t303 = t268 * t278;
+        let t308 = if t267 != 0.0 {
+            let t304 = p[114] * t303;
+            t277 * t304 + t276 * (t304 * t283)
         } else {
-            let t285 = if t270 != 0.0 {
-                0.0
-            } else {
-                if t271 != 0.0 { 0.0 } else { t248 * t272 }
-            };
-            let t286 = t269 * -(t246 * t285);
-            let t287 = t277 * (1.0 - t248 * t285);
-            t286 + t286 + (t287 + t287)
-        }
+            let t306 = t275 * t303;
+            t306 + t306
+        };
+        let t312 = if t294 != 0.0 {
+            0.0
+        } else {
+            let t309 = t270 * t296;
+            if t295 != 0.0 { t309 } else { -t309 }
+        };
+        let t313 = t293 * (t274 * t312);
+        t308 + (t313 + t313)
     } else {
         0.0
     };
-    let t290 = p[117] - p[115];
-    let t291 = x[9] - p[115];
-    let t292 = p[118] - p[116];
-    let t293 = x[10] - p[116];
-    let t294 = t290 * t290 + t292 * t292;
-    let t295 = if 1e-12 > t294 { 1e-12 } else { t294 };
-    let t296 = (t290 * t291 + t292 * t293) / t295;
-    let t298 = if 0.0 <= t296 { if t296 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t301 = if t298 != 0.0 {
-        let t299 = p[120] * p[120];
-        if 0.0 < t299 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t302 = t295.sqrt();
-    let t303 = p[120] * (t290 * t293 - t292 * t291) / t302;
-    let t304 = t303.abs();
-    let t305 = 1.0 / t302;
-    let t307: f64 = if 0.0 < t303 { 1.0 } else { 0.0 };
-    let t308: f64 = if t303 < 0.0 { 1.0 } else { 0.0 };
-    let t309 = t307 - t308;
-    let t311 = if 0.0 > t296 { 0.0 } else { t296 };
-    let t312 = if 1.0 < t311 { 1.0 } else { t311 };
-    let t313 = x[9] - (p[115] + t290 * t312);
-    let t314: f64 = if 1.0 < t311 { 1.0 } else { 0.0 };
-    let t315: f64 = if t296 < 0.0 { 1.0 } else { 0.0 };
-    let t316 = 1.0 / t295;
-    let t321 = x[10] - (p[116] + t292 * t312);
+    let t315 = p[120] * p[120];
+    let t316: f64 = if 0.0 < t315 { 1.0 } else { 0.0 };
+    let t317 = p[117] - p[115];
+    let t318 = x[10] - p[116];
+    let t319 = p[118] - p[116];
+    let t320 = x[9] - p[115];
+    let t321 = t317 * t317 + t319 * t319;
+    let t322 = if 1e-12 > t321 { 1e-12 } else { t321 };
+    let t323 = t322.sqrt();
+    let t324 = (t317 * t318 - t319 * t320) / t323;
+    let t325 = p[120] * t324;
+    let t326 = t325.abs();
+    let t327 = 1.0 / t323;
+    let t330: f64 = if 0.0 < t325 { 1.0 } else { 0.0 };
+    let t331: f64 = if t325 < 0.0 { 1.0 } else { 0.0 };
+    let t332 = t330 - t331;
+    let t337 = (t317 * t320 + t319 * t318) / t322;
+    let t338 = -t337;
+    let t339 = t337 - 1.0;
+    let t340 = if t339 > t338 { t339 } else { t338 };
+    let t341 = if 0.0 > t340 { 0.0 } else { t340 };
+    let t342 = t323 * t341;
+    let t343: f64 = if t340 < 0.0 { 1.0 } else { 0.0 };
+    let t344: f64 = if t338 < t339 { 1.0 } else { 0.0 };
+    let t345 = 1.0 / t322;
     out[80] = if p[119] != 0.0 {
-        if t301 != 0.0 {
-            let t306 = p[120] * (p[116] - p[118]) * t305;
-            t304 * t306 + t303 * (t306 * t309)
+        let t328 = (p[116] - p[118]) * t327;
+        let t336 = if t316 != 0.0 {
+            let t329 = p[120] * t328;
+            t326 * t329 + t325 * (t329 * t332)
         } else {
-            let t319 = if t314 != 0.0 {
-                0.0
-            } else {
-                if t315 != 0.0 { 0.0 } else { t290 * t316 }
-            };
-            let t320 = t313 * (1.0 - t290 * t319);
-            let t322 = t321 * -(t292 * t319);
-            t320 + t320 + (t322 + t322)
-        }
+            let t334 = t324 * t328;
+            t334 + t334
+        };
+        let t349 = if t343 != 0.0 {
+            0.0
+        } else {
+            let t346 = t317 * t345;
+            if t344 != 0.0 { t346 } else { -t346 }
+        };
+        let t350 = t342 * (t323 * t349);
+        t336 + (t350 + t350)
     } else {
         0.0
     };
     out[81] = if p[119] != 0.0 {
-        if t301 != 0.0 {
-            let t325 = t290 * p[120] * t305;
-            t304 * t325 + t303 * (t325 * t309)
+        let t352 = t317 * t327;
+        let t357 = if t316 != 0.0 {
+            let t353 = p[120] * t352;
+            t326 * t353 + t325 * (t353 * t332)
         } else {
-            let t329 = if t314 != 0.0 {
-                0.0
-            } else {
-                if t315 != 0.0 { 0.0 } else { t292 * t316 }
-            };
-            let t330 = t313 * -(t290 * t329);
-            let t331 = t321 * (1.0 - t292 * t329);
-            t330 + t330 + (t331 + t331)
-        }
+            let t355 = t324 * t352;
+            t355 + t355
+        };
+        let t361 = if t343 != 0.0 {
+            0.0
+        } else {
+            let t358 = t319 * t345;
+            if t344 != 0.0 { t358 } else { -t358 }
+        };
+        let t362 = t342 * (t323 * t361);
+        t357 + (t362 + t362)
     } else {
         0.0
     };
-    let t334 = p[123] - p[121];
-    let t335 = x[9] - p[121];
-    let t336 = p[124] - p[122];
-    let t337 = x[10] - p[122];
-    let t338 = t334 * t334 + t336 * t336;
-    let t339 = if 1e-12 > t338 { 1e-12 } else { t338 };
-    let t340 = (t334 * t335 + t336 * t337) / t339;
-    let t342 = if 0.0 <= t340 { if t340 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t345 = if t342 != 0.0 {
-        let t343 = p[126] * p[126];
-        if 0.0 < t343 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t346 = t339.sqrt();
-    let t347 = p[126] * (t334 * t337 - t336 * t335) / t346;
-    let t348 = t347.abs();
-    let t349 = 1.0 / t346;
-    let t351: f64 = if 0.0 < t347 { 1.0 } else { 0.0 };
-    let t352: f64 = if t347 < 0.0 { 1.0 } else { 0.0 };
-    let t353 = t351 - t352;
-    let t355 = if 0.0 > t340 { 0.0 } else { t340 };
-    let t356 = if 1.0 < t355 { 1.0 } else { t355 };
-    let t357 = x[9] - (p[121] + t334 * t356);
-    let t358: f64 = if 1.0 < t355 { 1.0 } else { 0.0 };
-    let t359: f64 = if t340 < 0.0 { 1.0 } else { 0.0 };
-    let t360 = 1.0 / t339;
-    let t365 = x[10] - (p[122] + t336 * t356);
+    let t364 = p[126] * p[126];
+    let t365: f64 = if 0.0 < t364 { 1.0 } else { 0.0 };
+    let t366 = p[123] - p[121];
+    let t367 = x[10] - p[122];
+    let t368 = p[124] - p[122];
+    let t369 = x[9] - p[121];
+    let t370 = t366 * t366 + t368 * t368;
+    let t371 = if 1e-12 > t370 { 1e-12 } else { t370 };
+    let t372 = t371.sqrt();
+    let t373 = (t366 * t367 - t368 * t369) / t372;
+    let t374 = p[126] * t373;
+    let t375 = t374.abs();
+    let t376 = 1.0 / t372;
+    let t379: f64 = if 0.0 < t374 { 1.0 } else { 0.0 };
+    let t380: f64 = if t374 < 0.0 { 1.0 } else { 0.0 };
+    let t381 = t379 - t380;
+    let t386 = (t366 * t369 + t368 * t367) / t371;
+    let t387 = -t386;
+    let t388 = t386 - 1.0;
+    let t389 = if t388 > t387 { t388 } else { t387 };
+    let t390 = if 0.0 > t389 { 0.0 } else { t389 };
+    let t391 = t372 * t390;
+    let t392: f64 = if t389 < 0.0 { 1.0 } else { 0.0 };
+    let t393: f64 = if t387 < t388 { 1.0 } else { 0.0 };
+    let t394 = 1.0 / t371;
     out[83] = if p[125] != 0.0 {
-        if t345 != 0.0 {
-            let t350 = p[126] * (p[122] - p[124]) * t349;
-            t348 * t350 + t347 * (t350 * t353)
+        let t377 = (p[122] - p[124]) * t376;
+        let t385 = if t365 != 0.0 {
+            let t378 = p[126] * t377;
+            t375 * t378 + t374 * (t378 * t381)
         } else {
-            let t363 = if t358 != 0.0 {
-                0.0
-            } else {
-                if t359 != 0.0 { 0.0 } else { t334 * t360 }
-            };
-            let t364 = t357 * (1.0 - t334 * t363);
-            let t366 = t365 * -(t336 * t363);
-            t364 + t364 + (t366 + t366)
-        }
+            let t383 = t373 * t377;
+            t383 + t383
+        };
+        let t398 = if t392 != 0.0 {
+            0.0
+        } else {
+            let t395 = t366 * t394;
+            if t393 != 0.0 { t395 } else { -t395 }
+        };
+        let t399 = t391 * (t372 * t398);
+        t385 + (t399 + t399)
     } else {
         0.0
     };
     out[84] = if p[125] != 0.0 {
-        if t345 != 0.0 {
-            let t369 = t334 * p[126] * t349;
-            t348 * t369 + t347 * (t369 * t353)
+        let t401 = t366 * t376;
+        let t406 = if t365 != 0.0 {
+            let t402 = p[126] * t401;
+            t375 * t402 + t374 * (t402 * t381)
         } else {
-            let t373 = if t358 != 0.0 {
-                0.0
-            } else {
-                if t359 != 0.0 { 0.0 } else { t336 * t360 }
-            };
-            let t374 = t357 * -(t334 * t373);
-            let t375 = t365 * (1.0 - t336 * t373);
-            t374 + t374 + (t375 + t375)
-        }
+            let t404 = t373 * t401;
+            t404 + t404
+        };
+        let t410 = if t392 != 0.0 {
+            0.0
+        } else {
+            let t407 = t368 * t394;
+            if t393 != 0.0 { t407 } else { -t407 }
+        };
+        let t411 = t391 * (t372 * t410);
+        t406 + (t411 + t411)
     } else {
         0.0
     };
-    let t378 = p[129] - p[127];
-    let t379 = x[9] - p[127];
-    let t380 = p[130] - p[128];
-    let t381 = x[10] - p[128];
-    let t382 = t378 * t378 + t380 * t380;
-    let t383 = if 1e-12 > t382 { 1e-12 } else { t382 };
-    let t384 = (t378 * t379 + t380 * t381) / t383;
-    let t386 = if 0.0 <= t384 { if t384 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t389 = if t386 != 0.0 {
-        let t387 = p[132] * p[132];
-        if 0.0 < t387 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t390 = t383.sqrt();
-    let t391 = p[132] * (t378 * t381 - t380 * t379) / t390;
-    let t392 = t391.abs();
-    let t393 = 1.0 / t390;
-    let t395: f64 = if 0.0 < t391 { 1.0 } else { 0.0 };
-    let t396: f64 = if t391 < 0.0 { 1.0 } else { 0.0 };
-    let t397 = t395 - t396;
-    let t399 = if 0.0 > t384 { 0.0 } else { t384 };
-    let t400 = if 1.0 < t399 { 1.0 } else { t399 };
-    let t401 = x[9] - (p[127] + t378 * t400);
-    let t402: f64 = if 1.0 < t399 { 1.0 } else { 0.0 };
-    let t403: f64 = if t384 < 0.0 { 1.0 } else { 0.0 };
-    let t404 = 1.0 / t383;
-    let t409 = x[10] - (p[128] + t380 * t400);
+    let t413 = p[132] * p[132];
+    let t414: f64 = if 0.0 < t413 { 1.0 } else { 0.0 };
+    let t415 = p[129] - p[127];
+    let t416 = x[10] - p[128];
+    let t417 = p[130] - p[128];
+    let t418 = x[9] - p[127];
+    let t419 = t415 * t415 + t417 * t417;
+    let t420 = if 1e-12 > t419 { 1e-12 } else { t419 };
+    let t421 = t420.sqrt();
+    let t422 = (t415 * t416 - t417 * t418) / t421;
+    let t423 = p[132] * t422;
+    let t424 = t423.abs();
+    let t425 = 1.0 / t421;
+    let t428: f64 = if 0.0 < t423 { 1.0 } else { 0.0 };
+    let t429: f64 = if t423 < 0.0 { 1.0 } else { 0.0 };
+    let t430 = t428 - t429;
+    let t435 = (t415 * t418 + t417 * t416) / t420;
+    let t436 = -t435;
+    let t437 = t435 - 1.0;
+    let t438 = if t437 > t436 { t437 } else { t436 };
+    let t439 = if 0.0 > t438 { 0.0 } else { t438 };
+    let t440 = t421 * t439;
+    let t441: f64 = if t438 < 0.0 { 1.0 } else { 0.0 };
+    let t442: f64 = if t436 < t437 { 1.0 } else { 0.0 };
+    let t443 = 1.0 / t420;
     out[86] = if p[131] != 0.0 {
-        if t389 != 0.0 {
-            let t394 = p[132] * (p[128] - p[130]) * t393;
-            t392 * t394 + t391 * (t394 * t397)
+        let t426 = (p[128] - p[130]) * t425;
+        let t434 = if t414 != 0.0 {
+            let t427 = p[132] * t426;
+            t424 * t427 + t423 * (t427 * t430)
         } else {
-            let t407 = if t402 != 0.0 {
-                0.0
-            } else {
-                if t403 != 0.0 { 0.0 } else { t378 * t404 }
-            };
-            let t408 = t401 * (1.0 - t378 * t407);
-            let t410 = t409 * -(t380 * t407);
-            t408 + t408 + (t410 + t410)
-        }
+            let t432 = t422 * t426;
+            t432 + t432
+        };
+        let t447 = if t441 != 0.0 {
+            0.0
+        } else {
+            let t444 = t415 * t443;
+            if t442 != 0.0 { t444 } else { -t444 }
+        };
+        let t448 = t440 * (t421 * t447);
+        t434 + (t448 + t448)
     } else {
         0.0
     };
     out[87] = if p[131] != 0.0 {
-        if t389 != 0.0 {
-            let t413 = t378 * p[132] * t393;
-            t392 * t413 + t391 * (t413 * t397)
+        let t450 = t415 * t425;
+        let t455 = if t414 != 0.0 {
+            let t451 = p[132] * t450;
+            t424 * t451 + t423 * (t451 * t430)
         } else {
-            let t417 = if t402 != 0.0 {
-                0.0
-            } else {
-                if t403 != 0.0 { 0.0 } else { t380 * t404 }
-            };
-            let t418 = t401 * -(t378 * t417);
-            let t419 = t409 * (1.0 - t380 * t417);
-            t418 + t418 + (t419 + t419)
-        }
+            let t453 = t422 * t450;
+            t453 + t453
+        };
+        let t459 = if t441 != 0.0 {
+            0.0
+        } else {
+            let t456 = t417 * t443;
+            if t442 != 0.0 { t456 } else { -t456 }
+        };
+        let t460 = t440 * (t421 * t459);
+        t455 + (t460 + t460)
     } else {
         0.0
     };
 }
-/// `stage_hess`: `x: [f64; 46]`, `p: [f64; 185]` -> `out: [f64; 53]` (1044 DAG nodes).
+/// `stage_hess`: `x: [f64; 46]`, `p: [f64; 185]` -> `out: [f64; 53]` (956 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -1398,595 +1398,599 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[3] = 0.25 * (t8 * (0.25 * t1) + t5 * (0.25 * t6));
     out[4] = 0.25 * (t2 * (0.25 * t5) + t7 * -(0.25 * t8));
     let t10 = p[129] - p[127];
-    let t11 = x[9] - p[127];
-    let t12 = p[130] - p[128];
-    let t13 = x[10] - p[128];
-    let t14 = t10 * t10 + t12 * t12;
-    let t15 = if 1e-12 > t14 { 1e-12 } else { t14 };
-    let t16 = (t10 * t11 + t12 * t13) / t15;
-    let t18 = if 0.0 <= t16 { if t16 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t21 = if t18 != 0.0 {
-        let t19 = p[132] * p[132];
-        if 0.0 < t19 { 1.0 } else { 0.0 }
-    } else {
+    let t11 = p[130] - p[128];
+    let t12 = t10 * t10 + t11 * t11;
+    let t13 = if 1e-12 > t12 { 1e-12 } else { t12 };
+    let t14 = 1.0 / t13;
+    let t15 = x[9] - p[127];
+    let t16 = x[10] - p[128];
+    let t17 = (t10 * t15 + t11 * t16) / t13;
+    let t18 = -t17;
+    let t19 = t17 - 1.0;
+    let t20: f64 = if t18 < t19 { 1.0 } else { 0.0 };
+    let t21 = if t19 > t18 { t19 } else { t18 };
+    let t22: f64 = if t21 < 0.0 { 1.0 } else { 0.0 };
+    let t23 = t13.sqrt();
+    let t24 = if p[131] != 0.0 { p[184] } else { 0.0 };
+    let t31 = if t22 != 0.0 {
         0.0
+    } else {
+        let t28 = if t22 != 0.0 {
+            0.0
+        } else {
+            let t25 = t10 * t14;
+            if t20 != 0.0 { t25 } else { -t25 }
+        };
+        let t29 = t24 * (t23 * t28);
+        t23 * (t29 + t29)
     };
-    let t22 = if p[131] != 0.0 { p[184] } else { 0.0 };
-    let t23 = if t21 != 0.0 { 0.0 } else { t22 };
-    let t24 = if 0.0 > t16 { 0.0 } else { t16 };
-    let t25: f64 = if 1.0 < t24 { 1.0 } else { 0.0 };
-    let t26: f64 = if t16 < 0.0 { 1.0 } else { 0.0 };
-    let t27 = 1.0 / t15;
-    let t30 = if t25 != 0.0 { 0.0 } else { if t26 != 0.0 { 0.0 } else { t10 * t27 } };
-    let t31 = t23 * (1.0 - t10 * t30);
-    let t32 = t31 + t31;
-    let t33 = t15.sqrt();
-    let t34 = 1.0 / t33;
-    let t35 = if t21 != 0.0 { t22 } else { 0.0 };
-    let t36 = p[132] * (t10 * t13 - t12 * t11) / t33;
+    let t32 = if t20 != 0.0 { t31 } else { 0.0 };
+    let t33 = if t20 != 0.0 { 0.0 } else { t31 };
+    let t34 = t14 * (t32 - t33);
+    let t35 = 1.0 / t23;
+    let t36 = p[132] * p[132];
     let t37: f64 = if 0.0 < t36 { 1.0 } else { 0.0 };
-    let t38: f64 = if t36 < 0.0 { 1.0 } else { 0.0 };
-    let t39 = t37 - t38;
-    let t40 = t34 * (p[132] * (p[128] - p[130]));
-    let t41 = p[132] * (t34 * (t35 * (t39 * t40) + t39 * (t35 * t40)));
-    let t42 = t23 * -(t12 * t30);
-    let t43 = t42 + t42;
-    let t46 = if t26 != 0.0 {
-        0.0
-    } else {
-        if t25 != 0.0 { 0.0 } else { t12 * -t43 + t10 * -t32 }
-    };
-    let t47 = t27 * t46;
-    let t48 = p[123] - p[121];
-    let t49 = x[9] - p[121];
+    let t38 = if t37 != 0.0 { 0.0 } else { t24 };
+    let t39 = t35 * (p[128] - p[130]);
+    let t40 = t38 * t39;
+    let t41 = if t37 != 0.0 { t24 } else { 0.0 };
+    let t42 = p[132] * ((t10 * t16 - t11 * t15) / t23);
+    let t43: f64 = if 0.0 < t42 { 1.0 } else { 0.0 };
+    let t44: f64 = if t42 < 0.0 { 1.0 } else { 0.0 };
+    let t45 = t43 - t44;
+    let t46 = p[132] * t39;
+    let t47 = t40 + t40 + p[132] * (t41 * (t45 * t46) + t45 * (t41 * t46));
+    let t48 = t35 * t47;
+    let t49 = p[123] - p[121];
     let t50 = p[124] - p[122];
-    let t51 = x[10] - p[122];
-    let t52 = t48 * t48 + t50 * t50;
-    let t53 = if 1e-12 > t52 { 1e-12 } else { t52 };
-    let t54 = (t48 * t49 + t50 * t51) / t53;
-    let t56 = if 0.0 <= t54 { if t54 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t59 = if t56 != 0.0 {
-        let t57 = p[126] * p[126];
-        if 0.0 < t57 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t60 = if p[125] != 0.0 { p[183] } else { 0.0 };
-    let t61 = if t59 != 0.0 { 0.0 } else { t60 };
-    let t62 = if 0.0 > t54 { 0.0 } else { t54 };
-    let t63: f64 = if 1.0 < t62 { 1.0 } else { 0.0 };
-    let t64: f64 = if t54 < 0.0 { 1.0 } else { 0.0 };
-    let t65 = 1.0 / t53;
-    let t68 = if t63 != 0.0 { 0.0 } else { if t64 != 0.0 { 0.0 } else { t48 * t65 } };
-    let t69 = t61 * (1.0 - t48 * t68);
-    let t70 = t69 + t69;
-    let t71 = t53.sqrt();
-    let t72 = 1.0 / t71;
-    let t73 = if t59 != 0.0 { t60 } else { 0.0 };
-    let t74 = p[126] * (t48 * t51 - t50 * t49) / t71;
-    let t75: f64 = if 0.0 < t74 { 1.0 } else { 0.0 };
-    let t76: f64 = if t74 < 0.0 { 1.0 } else { 0.0 };
-    let t77 = t75 - t76;
-    let t78 = t72 * (p[126] * (p[122] - p[124]));
-    let t79 = p[126] * (t72 * (t73 * (t77 * t78) + t77 * (t73 * t78)));
-    let t80 = t61 * -(t50 * t68);
-    let t81 = t80 + t80;
-    let t84 = if t64 != 0.0 {
+    let t51 = t49 * t49 + t50 * t50;
+    let t52 = if 1e-12 > t51 { 1e-12 } else { t51 };
+    let t53 = 1.0 / t52;
+    let t54 = x[9] - p[121];
+    let t55 = x[10] - p[122];
+    let t56 = (t49 * t54 + t50 * t55) / t52;
+    let t57 = -t56;
+    let t58 = t56 - 1.0;
+    let t59: f64 = if t57 < t58 { 1.0 } else { 0.0 };
+    let t60 = if t58 > t57 { t58 } else { t57 };
+    let t61: f64 = if t60 < 0.0 { 1.0 } else { 0.0 };
+    let t62 = t52.sqrt();
+    let t63 = if p[125] != 0.0 { p[183] } else { 0.0 };
+    let t70 = if t61 != 0.0 {
         0.0
     } else {
-        if t63 != 0.0 { 0.0 } else { t50 * -t81 + t48 * -t70 }
+        let t67 = if t61 != 0.0 {
+            0.0
+        } else {
+            let t64 = t49 * t53;
+            if t59 != 0.0 { t64 } else { -t64 }
+        };
+        let t68 = t63 * (t62 * t67);
+        t62 * (t68 + t68)
     };
-    let t85 = t65 * t84;
-    let t86 = t32 + (t12 * -t41 + t10 * t47) + t70 + (t50 * -t79 + t48 * t85);
-    let t87 = p[117] - p[115];
-    let t88 = x[9] - p[115];
-    let t89 = p[118] - p[116];
-    let t90 = x[10] - p[116];
-    let t91 = t87 * t87 + t89 * t89;
+    let t71 = if t59 != 0.0 { t70 } else { 0.0 };
+    let t72 = if t59 != 0.0 { 0.0 } else { t70 };
+    let t73 = t53 * (t71 - t72);
+    let t74 = 1.0 / t62;
+    let t75 = p[126] * p[126];
+    let t76: f64 = if 0.0 < t75 { 1.0 } else { 0.0 };
+    let t77 = if t76 != 0.0 { 0.0 } else { t63 };
+    let t78 = t74 * (p[122] - p[124]);
+    let t79 = t77 * t78;
+    let t80 = if t76 != 0.0 { t63 } else { 0.0 };
+    let t81 = p[126] * ((t49 * t55 - t50 * t54) / t62);
+    let t82: f64 = if 0.0 < t81 { 1.0 } else { 0.0 };
+    let t83: f64 = if t81 < 0.0 { 1.0 } else { 0.0 };
+    let t84 = t82 - t83;
+    let t85 = p[126] * t78;
+    let t86 = t79 + t79 + p[126] * (t80 * (t84 * t85) + t84 * (t80 * t85));
+    let t87 = t74 * t86;
+    let t88 = t10 * t34 + t11 * -t48 + (t49 * t73 + t50 * -t87);
+    let t89 = p[117] - p[115];
+    let t90 = p[118] - p[116];
+    let t91 = t89 * t89 + t90 * t90;
     let t92 = if 1e-12 > t91 { 1e-12 } else { t91 };
-    let t93 = (t87 * t88 + t89 * t90) / t92;
-    let t95 = if 0.0 <= t93 { if t93 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t98 = if t95 != 0.0 {
-        let t96 = p[120] * p[120];
-        if 0.0 < t96 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t99 = if p[119] != 0.0 { p[182] } else { 0.0 };
-    let t100 = if t98 != 0.0 { 0.0 } else { t99 };
-    let t101 = if 0.0 > t93 { 0.0 } else { t93 };
-    let t102: f64 = if 1.0 < t101 { 1.0 } else { 0.0 };
-    let t103: f64 = if t93 < 0.0 { 1.0 } else { 0.0 };
-    let t104 = 1.0 / t92;
-    let t107 = if t102 != 0.0 {
+    let t93 = 1.0 / t92;
+    let t94 = x[9] - p[115];
+    let t95 = x[10] - p[116];
+    let t96 = (t89 * t94 + t90 * t95) / t92;
+    let t97 = -t96;
+    let t98 = t96 - 1.0;
+    let t99: f64 = if t97 < t98 { 1.0 } else { 0.0 };
+    let t100 = if t98 > t97 { t98 } else { t97 };
+    let t101: f64 = if t100 < 0.0 { 1.0 } else { 0.0 };
+    let t102 = t92.sqrt();
+    let t103 = if p[119] != 0.0 { p[182] } else { 0.0 };
+    let t110 = if t101 != 0.0 {
         0.0
     } else {
-        if t103 != 0.0 { 0.0 } else { t87 * t104 }
+        let t107 = if t101 != 0.0 {
+            0.0
+        } else {
+            let t104 = t89 * t93;
+            if t99 != 0.0 { t104 } else { -t104 }
+        };
+        let t108 = t103 * (t102 * t107);
+        t102 * (t108 + t108)
     };
-    let t108 = t100 * (1.0 - t87 * t107);
-    let t109 = t108 + t108;
-    let t110 = t92.sqrt();
-    let t111 = 1.0 / t110;
-    let t112 = if t98 != 0.0 { t99 } else { 0.0 };
-    let t113 = p[120] * (t87 * t90 - t89 * t88) / t110;
-    let t114: f64 = if 0.0 < t113 { 1.0 } else { 0.0 };
-    let t115: f64 = if t113 < 0.0 { 1.0 } else { 0.0 };
-    let t116 = t114 - t115;
-    let t117 = t111 * (p[120] * (p[116] - p[118]));
-    let t118 = p[120] * (t111 * (t112 * (t116 * t117) + t116 * (t112 * t117)));
-    let t119 = t100 * -(t89 * t107);
-    let t120 = t119 + t119;
-    let t123 = if t103 != 0.0 {
+    let t111 = if t99 != 0.0 { t110 } else { 0.0 };
+    let t112 = if t99 != 0.0 { 0.0 } else { t110 };
+    let t113 = t93 * (t111 - t112);
+    let t114 = 1.0 / t102;
+    let t115 = p[120] * p[120];
+    let t116: f64 = if 0.0 < t115 { 1.0 } else { 0.0 };
+    let t117 = if t116 != 0.0 { 0.0 } else { t103 };
+    let t118 = t114 * (p[116] - p[118]);
+    let t119 = t117 * t118;
+    let t120 = if t116 != 0.0 { t103 } else { 0.0 };
+    let t121 = p[120] * ((t89 * t95 - t90 * t94) / t102);
+    let t122: f64 = if 0.0 < t121 { 1.0 } else { 0.0 };
+    let t123: f64 = if t121 < 0.0 { 1.0 } else { 0.0 };
+    let t124 = t122 - t123;
+    let t125 = p[120] * t118;
+    let t126 = t119 + t119 + p[120] * (t120 * (t124 * t125) + t124 * (t120 * t125));
+    let t127 = t114 * t126;
+    let t128 = p[111] - p[109];
+    let t129 = p[112] - p[110];
+    let t130 = t128 * t128 + t129 * t129;
+    let t131 = if 1e-12 > t130 { 1e-12 } else { t130 };
+    let t132 = 1.0 / t131;
+    let t133 = x[9] - p[109];
+    let t134 = x[10] - p[110];
+    let t135 = (t128 * t133 + t129 * t134) / t131;
+    let t136 = -t135;
+    let t137 = t135 - 1.0;
+    let t138: f64 = if t136 < t137 { 1.0 } else { 0.0 };
+    let t139 = if t137 > t136 { t137 } else { t136 };
+    let t140: f64 = if t139 < 0.0 { 1.0 } else { 0.0 };
+    let t141 = t131.sqrt();
+    let t142 = if p[113] != 0.0 { p[181] } else { 0.0 };
+    let t149 = if t140 != 0.0 {
         0.0
     } else {
-        if t102 != 0.0 { 0.0 } else { t89 * -t120 + t87 * -t109 }
+        let t146 = if t140 != 0.0 {
+            0.0
+        } else {
+            let t143 = t128 * t132;
+            if t138 != 0.0 { t143 } else { -t143 }
+        };
+        let t147 = t142 * (t141 * t146);
+        t141 * (t147 + t147)
     };
-    let t124 = t104 * t123;
-    let t125 = p[111] - p[109];
-    let t126 = x[9] - p[109];
-    let t127 = p[112] - p[110];
-    let t128 = x[10] - p[110];
-    let t129 = t125 * t125 + t127 * t127;
-    let t130 = if 1e-12 > t129 { 1e-12 } else { t129 };
-    let t131 = (t125 * t126 + t127 * t128) / t130;
-    let t133 = if 0.0 <= t131 { if t131 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t136 = if t133 != 0.0 {
-        let t134 = p[114] * p[114];
-        if 0.0 < t134 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t137 = if p[113] != 0.0 { p[181] } else { 0.0 };
-    let t138 = if t136 != 0.0 { 0.0 } else { t137 };
-    let t139 = if 0.0 > t131 { 0.0 } else { t131 };
-    let t140: f64 = if 1.0 < t139 { 1.0 } else { 0.0 };
-    let t141: f64 = if t131 < 0.0 { 1.0 } else { 0.0 };
-    let t142 = 1.0 / t130;
-    let t145 = if t140 != 0.0 {
-        0.0
-    } else {
-        if t141 != 0.0 { 0.0 } else { t125 * t142 }
-    };
-    let t146 = t138 * (1.0 - t125 * t145);
-    let t147 = t146 + t146;
-    let t148 = t86 + t109 + (t89 * -t118 + t87 * t124) + t147;
-    let t149 = t130.sqrt();
-    let t150 = 1.0 / t149;
-    let t151 = if t136 != 0.0 { t137 } else { 0.0 };
-    let t152 = p[114] * (t125 * t128 - t127 * t126) / t149;
-    let t153: f64 = if 0.0 < t152 { 1.0 } else { 0.0 };
-    let t154: f64 = if t152 < 0.0 { 1.0 } else { 0.0 };
-    let t155 = t153 - t154;
-    let t156 = t150 * (p[114] * (p[110] - p[112]));
-    let t157 = p[114] * (t150 * (t151 * (t155 * t156) + t155 * (t151 * t156)));
-    let t158 = t138 * -(t127 * t145);
-    let t159 = t158 + t158;
-    let t162 = if t141 != 0.0 {
-        0.0
-    } else {
-        if t140 != 0.0 { 0.0 } else { t127 * -t159 + t125 * -t147 }
-    };
-    let t163 = t142 * t162;
-    let t164 = p[105] - p[103];
-    let t165 = x[9] - p[103];
-    let t166 = p[106] - p[104];
-    let t167 = x[10] - p[104];
-    let t168 = t164 * t164 + t166 * t166;
-    let t169 = if 1e-12 > t168 { 1e-12 } else { t168 };
-    let t170 = (t164 * t165 + t166 * t167) / t169;
-    let t172 = if 0.0 <= t170 { if t170 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t175 = if t172 != 0.0 {
-        let t173 = p[108] * p[108];
-        if 0.0 < t173 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t176 = if p[107] != 0.0 { p[180] } else { 0.0 };
-    let t177 = if t175 != 0.0 { 0.0 } else { t176 };
-    let t178 = if 0.0 > t170 { 0.0 } else { t170 };
-    let t179: f64 = if 1.0 < t178 { 1.0 } else { 0.0 };
-    let t180: f64 = if t170 < 0.0 { 1.0 } else { 0.0 };
-    let t181 = 1.0 / t169;
-    let t184 = if t179 != 0.0 {
+    let t150 = if t138 != 0.0 { t149 } else { 0.0 };
+    let t151 = if t138 != 0.0 { 0.0 } else { t149 };
+    let t152 = t132 * (t150 - t151);
+    let t153 = 1.0 / t141;
+    let t154 = p[114] * p[114];
+    let t155: f64 = if 0.0 < t154 { 1.0 } else { 0.0 };
+    let t156 = if t155 != 0.0 { 0.0 } else { t142 };
+    let t157 = t153 * (p[110] - p[112]);
+    let t158 = t156 * t157;
+    let t159 = if t155 != 0.0 { t142 } else { 0.0 };
+    let t160 = p[114] * ((t128 * t134 - t129 * t133) / t141);
+    let t161: f64 = if 0.0 < t160 { 1.0 } else { 0.0 };
+    let t162: f64 = if t160 < 0.0 { 1.0 } else { 0.0 };
+    let t163 = t161 - t162;
+    let t164 = p[114] * t157;
+    let t165 = t158 + t158 + p[114] * (t159 * (t163 * t164) + t163 * (t159 * t164));
+    let t166 = t153 * t165;
+    let t167 = t88 + (t89 * t113 + t90 * -t127) + (t128 * t152 + t129 * -t166);
+    let t168 = p[105] - p[103];
+    let t169 = p[106] - p[104];
+    let t170 = t168 * t168 + t169 * t169;
+    let t171 = if 1e-12 > t170 { 1e-12 } else { t170 };
+    let t172 = 1.0 / t171;
+    let t173 = x[9] - p[103];
+    let t174 = x[10] - p[104];
+    let t175 = (t168 * t173 + t169 * t174) / t171;
+    let t176 = -t175;
+    let t177 = t175 - 1.0;
+    let t178: f64 = if t176 < t177 { 1.0 } else { 0.0 };
+    let t179 = if t177 > t176 { t177 } else { t176 };
+    let t180: f64 = if t179 < 0.0 { 1.0 } else { 0.0 };
+    let t181 = t171.sqrt();
+    let t182 = if p[107] != 0.0 { p[180] } else { 0.0 };
+    let t189 = if t180 != 0.0 {
         0.0
     } else {
-        if t180 != 0.0 { 0.0 } else { t164 * t181 }
+        let t186 = if t180 != 0.0 {
+            0.0
+        } else {
+            let t183 = t168 * t172;
+            if t178 != 0.0 { t183 } else { -t183 }
+        };
+        let t187 = t182 * (t181 * t186);
+        t181 * (t187 + t187)
     };
-    let t185 = t177 * (1.0 - t164 * t184);
-    let t186 = t185 + t185;
-    let t187 = t169.sqrt();
-    let t188 = 1.0 / t187;
-    let t189 = if t175 != 0.0 { t176 } else { 0.0 };
-    let t190 = p[108] * (t164 * t167 - t166 * t165) / t187;
-    let t191: f64 = if 0.0 < t190 { 1.0 } else { 0.0 };
-    let t192: f64 = if t190 < 0.0 { 1.0 } else { 0.0 };
-    let t193 = t191 - t192;
-    let t194 = t188 * (p[108] * (p[104] - p[106]));
-    let t195 = p[108] * (t188 * (t189 * (t193 * t194) + t193 * (t189 * t194)));
-    let t196 = t177 * -(t166 * t184);
-    let t197 = t196 + t196;
-    let t200 = if t180 != 0.0 {
+    let t190 = if t178 != 0.0 { t189 } else { 0.0 };
+    let t191 = if t178 != 0.0 { 0.0 } else { t189 };
+    let t192 = t172 * (t190 - t191);
+    let t193 = 1.0 / t181;
+    let t194 = p[108] * p[108];
+    let t195: f64 = if 0.0 < t194 { 1.0 } else { 0.0 };
+    let t196 = if t195 != 0.0 { 0.0 } else { t182 };
+    let t197 = t193 * (p[104] - p[106]);
+    let t198 = t196 * t197;
+    let t199 = if t195 != 0.0 { t182 } else { 0.0 };
+    let t200 = p[108] * ((t168 * t174 - t169 * t173) / t181);
+    let t201: f64 = if 0.0 < t200 { 1.0 } else { 0.0 };
+    let t202: f64 = if t200 < 0.0 { 1.0 } else { 0.0 };
+    let t203 = t201 - t202;
+    let t204 = p[108] * t197;
+    let t205 = t198 + t198 + p[108] * (t199 * (t203 * t204) + t203 * (t199 * t204));
+    let t206 = t193 * t205;
+    let t207 = p[99] - p[97];
+    let t208 = p[100] - p[98];
+    let t209 = t207 * t207 + t208 * t208;
+    let t210 = if 1e-12 > t209 { 1e-12 } else { t209 };
+    let t211 = 1.0 / t210;
+    let t212 = x[9] - p[97];
+    let t213 = x[10] - p[98];
+    let t214 = (t207 * t212 + t208 * t213) / t210;
+    let t215 = -t214;
+    let t216 = t214 - 1.0;
+    let t217: f64 = if t215 < t216 { 1.0 } else { 0.0 };
+    let t218 = if t216 > t215 { t216 } else { t215 };
+    let t219: f64 = if t218 < 0.0 { 1.0 } else { 0.0 };
+    let t220 = t210.sqrt();
+    let t221 = if p[101] != 0.0 { p[179] } else { 0.0 };
+    let t228 = if t219 != 0.0 {
         0.0
     } else {
-        if t179 != 0.0 { 0.0 } else { t166 * -t197 + t164 * -t186 }
+        let t225 = if t219 != 0.0 {
+            0.0
+        } else {
+            let t222 = t207 * t211;
+            if t217 != 0.0 { t222 } else { -t222 }
+        };
+        let t226 = t221 * (t220 * t225);
+        t220 * (t226 + t226)
     };
-    let t201 = t181 * t200;
-    let t202 = t148 + (t127 * -t157 + t125 * t163) + t186 + (t166 * -t195 + t164 * t201);
-    let t203 = p[99] - p[97];
-    let t204 = x[9] - p[97];
-    let t205 = p[100] - p[98];
-    let t206 = x[10] - p[98];
-    let t207 = t203 * t203 + t205 * t205;
-    let t208 = if 1e-12 > t207 { 1e-12 } else { t207 };
-    let t209 = (t203 * t204 + t205 * t206) / t208;
-    let t211 = if 0.0 <= t209 { if t209 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t214 = if t211 != 0.0 {
-        let t212 = p[102] * p[102];
-        if 0.0 < t212 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t215 = if p[101] != 0.0 { p[179] } else { 0.0 };
-    let t216 = if t214 != 0.0 { 0.0 } else { t215 };
-    let t217 = if 0.0 > t209 { 0.0 } else { t209 };
-    let t218: f64 = if 1.0 < t217 { 1.0 } else { 0.0 };
-    let t219: f64 = if t209 < 0.0 { 1.0 } else { 0.0 };
-    let t220 = 1.0 / t208;
-    let t223 = if t218 != 0.0 {
-        0.0
-    } else {
-        if t219 != 0.0 { 0.0 } else { t203 * t220 }
-    };
-    let t224 = t216 * (1.0 - t203 * t223);
-    let t225 = t224 + t224;
-    let t226 = t208.sqrt();
-    let t227 = 1.0 / t226;
-    let t228 = if t214 != 0.0 { t215 } else { 0.0 };
-    let t229 = p[102] * (t203 * t206 - t205 * t204) / t226;
-    let t230: f64 = if 0.0 < t229 { 1.0 } else { 0.0 };
-    let t231: f64 = if t229 < 0.0 { 1.0 } else { 0.0 };
-    let t232 = t230 - t231;
-    let t233 = t227 * (p[102] * (p[98] - p[100]));
-    let t234 = p[102] * (t227 * (t228 * (t232 * t233) + t232 * (t228 * t233)));
-    let t235 = t216 * -(t205 * t223);
-    let t236 = t235 + t235;
-    let t239 = if t219 != 0.0 {
-        0.0
-    } else {
-        if t218 != 0.0 { 0.0 } else { t205 * -t236 + t203 * -t225 }
-    };
-    let t240 = t220 * t239;
-    let t241 = p[93] - p[91];
-    let t242 = x[9] - p[91];
-    let t243 = p[94] - p[92];
-    let t244 = x[10] - p[92];
-    let t245 = t241 * t241 + t243 * t243;
-    let t246 = if 1e-12 > t245 { 1e-12 } else { t245 };
-    let t247 = (t241 * t242 + t243 * t244) / t246;
-    let t249 = if 0.0 <= t247 { if t247 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t252 = if t249 != 0.0 {
-        let t250 = p[96] * p[96];
-        if 0.0 < t250 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t253 = if p[95] != 0.0 { p[178] } else { 0.0 };
-    let t254 = if t252 != 0.0 { 0.0 } else { t253 };
-    let t255 = if 0.0 > t247 { 0.0 } else { t247 };
-    let t256: f64 = if 1.0 < t255 { 1.0 } else { 0.0 };
-    let t257: f64 = if t247 < 0.0 { 1.0 } else { 0.0 };
-    let t258 = 1.0 / t246;
-    let t261 = if t256 != 0.0 {
+    let t229 = if t217 != 0.0 { t228 } else { 0.0 };
+    let t230 = if t217 != 0.0 { 0.0 } else { t228 };
+    let t231 = t211 * (t229 - t230);
+    let t232 = 1.0 / t220;
+    let t233 = p[102] * p[102];
+    let t234: f64 = if 0.0 < t233 { 1.0 } else { 0.0 };
+    let t235 = if t234 != 0.0 { 0.0 } else { t221 };
+    let t236 = t232 * (p[98] - p[100]);
+    let t237 = t235 * t236;
+    let t238 = if t234 != 0.0 { t221 } else { 0.0 };
+    let t239 = p[102] * ((t207 * t213 - t208 * t212) / t220);
+    let t240: f64 = if 0.0 < t239 { 1.0 } else { 0.0 };
+    let t241: f64 = if t239 < 0.0 { 1.0 } else { 0.0 };
+    let t242 = t240 - t241;
+    let t243 = p[102] * t236;
+    let t244 = t237 + t237 + p[102] * (t238 * (t242 * t243) + t242 * (t238 * t243));
+    let t245 = t232 * t244;
+    let t246 = t167 + (t168 * t192 + t169 * -t206) + (t207 * t231 + t208 * -t245);
+    let t247 = p[93] - p[91];
+    let t248 = p[94] - p[92];
+    let t249 = t247 * t247 + t248 * t248;
+    let t250 = if 1e-12 > t249 { 1e-12 } else { t249 };
+    let t251 = 1.0 / t250;
+    let t252 = x[9] - p[91];
+    let t253 = x[10] - p[92];
+    let t254 = (t247 * t252 + t248 * t253) / t250;
+    let t255 = -t254;
+    let t256 = t254 - 1.0;
+    let t257: f64 = if t255 < t256 { 1.0 } else { 0.0 };
+    let t258 = if t256 > t255 { t256 } else { t255 };
+    let t259: f64 = if t258 < 0.0 { 1.0 } else { 0.0 };
+    let t260 = t250.sqrt();
+    let t261 = if p[95] != 0.0 { p[178] } else { 0.0 };
+    let t268 = if t259 != 0.0 {
         0.0
     } else {
-        if t257 != 0.0 { 0.0 } else { t241 * t258 }
+        let t265 = if t259 != 0.0 {
+            0.0
+        } else {
+            let t262 = t247 * t251;
+            if t257 != 0.0 { t262 } else { -t262 }
+        };
+        let t266 = t261 * (t260 * t265);
+        t260 * (t266 + t266)
     };
-    let t262 = t254 * (1.0 - t241 * t261);
-    let t263 = t262 + t262;
-    let t264 = t202 + t225 + (t205 * -t234 + t203 * t240) + t263;
-    let t265 = t246.sqrt();
-    let t266 = 1.0 / t265;
-    let t267 = if t252 != 0.0 { t253 } else { 0.0 };
-    let t268 = p[96] * (t241 * t244 - t243 * t242) / t265;
-    let t269: f64 = if 0.0 < t268 { 1.0 } else { 0.0 };
-    let t270: f64 = if t268 < 0.0 { 1.0 } else { 0.0 };
-    let t271 = t269 - t270;
-    let t272 = t266 * (p[96] * (p[92] - p[94]));
-    let t273 = p[96] * (t266 * (t267 * (t271 * t272) + t271 * (t267 * t272)));
-    let t274 = t254 * -(t243 * t261);
-    let t275 = t274 + t274;
-    let t278 = if t257 != 0.0 {
+    let t269 = if t257 != 0.0 { t268 } else { 0.0 };
+    let t270 = if t257 != 0.0 { 0.0 } else { t268 };
+    let t271 = t251 * (t269 - t270);
+    let t272 = 1.0 / t260;
+    let t273 = p[96] * p[96];
+    let t274: f64 = if 0.0 < t273 { 1.0 } else { 0.0 };
+    let t275 = if t274 != 0.0 { 0.0 } else { t261 };
+    let t276 = t272 * (p[92] - p[94]);
+    let t277 = t275 * t276;
+    let t278 = if t274 != 0.0 { t261 } else { 0.0 };
+    let t279 = p[96] * ((t247 * t253 - t248 * t252) / t260);
+    let t280: f64 = if 0.0 < t279 { 1.0 } else { 0.0 };
+    let t281: f64 = if t279 < 0.0 { 1.0 } else { 0.0 };
+    let t282 = t280 - t281;
+    let t283 = p[96] * t276;
+    let t284 = t277 + t277 + p[96] * (t278 * (t282 * t283) + t282 * (t278 * t283));
+    let t285 = t272 * t284;
+    let t286 = p[87] - p[85];
+    let t287 = p[88] - p[86];
+    let t288 = t286 * t286 + t287 * t287;
+    let t289 = if 1e-12 > t288 { 1e-12 } else { t288 };
+    let t290 = 1.0 / t289;
+    let t291 = x[9] - p[85];
+    let t292 = x[10] - p[86];
+    let t293 = (t286 * t291 + t287 * t292) / t289;
+    let t294 = -t293;
+    let t295 = t293 - 1.0;
+    let t296: f64 = if t294 < t295 { 1.0 } else { 0.0 };
+    let t297 = if t295 > t294 { t295 } else { t294 };
+    let t298: f64 = if t297 < 0.0 { 1.0 } else { 0.0 };
+    let t299 = t289.sqrt();
+    let t300 = if p[89] != 0.0 { p[177] } else { 0.0 };
+    let t307 = if t298 != 0.0 {
         0.0
     } else {
-        if t256 != 0.0 { 0.0 } else { t243 * -t275 + t241 * -t263 }
+        let t304 = if t298 != 0.0 {
+            0.0
+        } else {
+            let t301 = t286 * t290;
+            if t296 != 0.0 { t301 } else { -t301 }
+        };
+        let t305 = t300 * (t299 * t304);
+        t299 * (t305 + t305)
     };
-    let t279 = t258 * t278;
-    let t280 = p[87] - p[85];
-    let t281 = x[9] - p[85];
-    let t282 = p[88] - p[86];
-    let t283 = x[10] - p[86];
-    let t284 = t280 * t280 + t282 * t282;
-    let t285 = if 1e-12 > t284 { 1e-12 } else { t284 };
-    let t286 = (t280 * t281 + t282 * t283) / t285;
-    let t288 = if 0.0 <= t286 { if t286 <= 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t291 = if t288 != 0.0 {
-        let t289 = p[90] * p[90];
-        if 0.0 < t289 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t292 = if p[89] != 0.0 { p[177] } else { 0.0 };
-    let t293 = if t291 != 0.0 { 0.0 } else { t292 };
-    let t294 = if 0.0 > t286 { 0.0 } else { t286 };
-    let t295: f64 = if 1.0 < t294 { 1.0 } else { 0.0 };
-    let t296: f64 = if t286 < 0.0 { 1.0 } else { 0.0 };
-    let t297 = 1.0 / t285;
-    let t300 = if t295 != 0.0 {
-        0.0
-    } else {
-        if t296 != 0.0 { 0.0 } else { t280 * t297 }
-    };
-    let t301 = t293 * (1.0 - t280 * t300);
-    let t302 = t301 + t301;
-    let t303 = t285.sqrt();
-    let t304 = 1.0 / t303;
-    let t305 = if t291 != 0.0 { t292 } else { 0.0 };
-    let t306 = p[90] * (t280 * t283 - t282 * t281) / t303;
-    let t307: f64 = if 0.0 < t306 { 1.0 } else { 0.0 };
-    let t308: f64 = if t306 < 0.0 { 1.0 } else { 0.0 };
-    let t309 = t307 - t308;
-    let t310 = t304 * (p[90] * (p[86] - p[88]));
-    let t311 = p[90] * (t304 * (t305 * (t309 * t310) + t309 * (t305 * t310)));
-    let t312 = t293 * -(t282 * t300);
-    let t313 = t312 + t312;
-    let t316 = if t296 != 0.0 {
-        0.0
-    } else {
-        if t295 != 0.0 { 0.0 } else { t282 * -t313 + t280 * -t302 }
-    };
-    let t317 = t297 * t316;
-    let t318 = t264 + (t243 * -t273 + t241 * t279) + t302 + (t282 * -t311 + t280 * t317);
-    let t319 = if p[84] != 0.0 { p[176] } else { 0.0 };
-    let t320 = t319 + t319;
-    let t321 = if p[78] != 0.0 { p[175] } else { 0.0 };
-    let t322 = t321 + t321;
-    let t323 = if p[72] != 0.0 { p[174] } else { 0.0 };
-    let t324 = t323 + t323;
-    let t325 = if p[66] != 0.0 { p[173] } else { 0.0 };
-    let t326 = t325 + t325;
-    let t327 = if p[60] != 0.0 { p[172] } else { 0.0 };
-    let t328 = t327 + t327;
-    out[33] = t328;
-    out[34] = t328;
-    let t329 = if p[51] != 0.0 { p[171] } else { 0.0 };
-    let t330 = t329 + t329;
-    out[31] = t330;
-    out[32] = t330;
-    let t331 = if p[42] != 0.0 { p[170] } else { 0.0 };
-    let t332 = t331 + t331;
-    out[29] = t332;
-    out[30] = t332;
-    let t333 = t318 + t320 + t322 + t324 + t326 + t328 + t330 + t332;
-    let t334 = if p[33] != 0.0 { p[169] } else { 0.0 };
+    let t308 = if t296 != 0.0 { t307 } else { 0.0 };
+    let t309 = if t296 != 0.0 { 0.0 } else { t307 };
+    let t310 = t290 * (t308 - t309);
+    let t311 = 1.0 / t299;
+    let t312 = p[90] * p[90];
+    let t313: f64 = if 0.0 < t312 { 1.0 } else { 0.0 };
+    let t314 = if t313 != 0.0 { 0.0 } else { t300 };
+    let t315 = t311 * (p[86] - p[88]);
+    let t316 = t314 * t315;
+    let t317 = if t313 != 0.0 { t300 } else { 0.0 };
+    let t318 = p[90] * ((t286 * t292 - t287 * t291) / t299);
+    let t319: f64 = if 0.0 < t318 { 1.0 } else { 0.0 };
+    let t320: f64 = if t318 < 0.0 { 1.0 } else { 0.0 };
+    let t321 = t319 - t320;
+    let t322 = p[90] * t315;
+    let t323 = t316 + t316 + p[90] * (t317 * (t321 * t322) + t321 * (t317 * t322));
+    let t324 = t311 * t323;
+    let t325 = t246 + (t247 * t271 + t248 * -t285) + (t286 * t310 + t287 * -t324);
+    let t326 = if p[84] != 0.0 { p[176] } else { 0.0 };
+    let t327 = t326 + t326;
+    let t328 = if p[78] != 0.0 { p[175] } else { 0.0 };
+    let t329 = t328 + t328;
+    let t330 = if p[72] != 0.0 { p[174] } else { 0.0 };
+    let t331 = t330 + t330;
+    let t332 = if p[66] != 0.0 { p[173] } else { 0.0 };
+    let t333 = t332 + t332;
+    let t334 = if p[60] != 0.0 { p[172] } else { 0.0 };
     let t335 = t334 + t334;
-    out[27] = t335;
-    out[28] = t335;
-    let t336 = if p[24] != 0.0 { p[168] } else { 0.0 };
+    out[33] = t335;
+    out[34] = t335;
+    let t336 = if p[51] != 0.0 { p[171] } else { 0.0 };
     let t337 = t336 + t336;
-    out[25] = t337;
-    out[26] = t337;
-    let t338 = if p[15] != 0.0 { p[167] } else { 0.0 };
+    out[31] = t337;
+    out[32] = t337;
+    let t338 = if p[42] != 0.0 { p[170] } else { 0.0 };
     let t339 = t338 + t338;
-    out[23] = t339;
-    out[24] = t339;
-    let t340 = p[157] * p[159];
-    let t341 = t340 + t340;
-    out[5] = t333 + t335 + t337 + t339 + t341;
-    let t342 = t43 + (t10 * t41 + t12 * t47) + t81 + (t48 * t79 + t50 * t85);
-    let t343 = t342 + t120 + (t87 * t118 + t89 * t124) + t159
-        + (t125 * t157 + t127 * t163);
-    let t344 = t343 + t197 + (t164 * t195 + t166 * t201) + t236
-        + (t203 * t234 + t205 * t240);
-    out[6] = t344 + t275 + (t241 * t273 + t243 * t279) + t313
-        + (t280 * t311 + t282 * t317);
-    let t345 = -t339;
-    out[7] = t345;
-    out[14] = t345;
-    let t346 = -t337;
-    out[8] = t346;
-    out[15] = t346;
-    let t347 = -t335;
-    out[9] = t347;
-    out[16] = t347;
-    let t348 = -t332;
-    out[10] = t348;
-    out[17] = t348;
-    let t349 = -t330;
-    out[11] = t349;
-    out[18] = t349;
-    let t350 = -t328;
-    out[12] = t350;
-    out[19] = t350;
-    let t353 = if t25 != 0.0 { 0.0 } else { if t26 != 0.0 { 0.0 } else { t12 * t27 } };
-    let t354 = t23 * (1.0 - t12 * t353);
-    let t355 = t354 + t354;
-    let t356 = t34 * (t10 * p[132]);
-    let t357 = p[132] * (t34 * (t35 * (t39 * t356) + t39 * (t35 * t356)));
-    let t361 = if t26 != 0.0 {
+    out[29] = t339;
+    out[30] = t339;
+    let t340 = t325 + t327 + t329 + t331 + t333 + t335 + t337 + t339;
+    let t341 = if p[33] != 0.0 { p[169] } else { 0.0 };
+    let t342 = t341 + t341;
+    out[27] = t342;
+    out[28] = t342;
+    let t343 = if p[24] != 0.0 { p[168] } else { 0.0 };
+    let t344 = t343 + t343;
+    out[25] = t344;
+    out[26] = t344;
+    let t345 = if p[15] != 0.0 { p[167] } else { 0.0 };
+    let t346 = t345 + t345;
+    out[23] = t346;
+    out[24] = t346;
+    let t347 = p[157] * p[159];
+    let t348 = t347 + t347;
+    out[5] = t340 + t342 + t344 + t346 + t348;
+    let t349 = t11 * t34 + t10 * t48 + (t50 * t73 + t49 * t87);
+    let t350 = t349 + (t90 * t113 + t89 * t127) + (t129 * t152 + t128 * t166);
+    let t351 = t350 + (t169 * t192 + t168 * t206) + (t208 * t231 + t207 * t245);
+    out[6] = t351 + (t248 * t271 + t247 * t285) + (t287 * t310 + t286 * t324);
+    let t352 = -t346;
+    out[7] = t352;
+    out[14] = t352;
+    let t353 = -t344;
+    out[8] = t353;
+    out[15] = t353;
+    let t354 = -t342;
+    out[9] = t354;
+    out[16] = t354;
+    let t355 = -t339;
+    out[10] = t355;
+    out[17] = t355;
+    let t356 = -t337;
+    out[11] = t356;
+    out[18] = t356;
+    let t357 = -t335;
+    out[12] = t357;
+    out[19] = t357;
+    let t364 = if t22 != 0.0 {
         0.0
     } else {
-        if t25 != 0.0 {
+        let t361 = if t22 != 0.0 {
             0.0
         } else {
-            let t358 = t23 * -(t10 * t353);
-            t12 * -t355 + t10 * -(t358 + t358)
-        }
+            let t358 = t11 * t14;
+            if t20 != 0.0 { t358 } else { -t358 }
+        };
+        let t362 = t24 * (t23 * t361);
+        t23 * (t362 + t362)
     };
-    let t364 = if t63 != 0.0 { 0.0 } else { if t64 != 0.0 { 0.0 } else { t50 * t65 } };
-    let t365 = t61 * (1.0 - t50 * t364);
-    let t366 = t365 + t365;
-    let t367 = t72 * (t48 * p[126]);
-    let t368 = p[126] * (t72 * (t73 * (t77 * t367) + t77 * (t73 * t367)));
-    let t372 = if t64 != 0.0 {
+    let t365 = if t20 != 0.0 { t364 } else { 0.0 };
+    let t366 = if t20 != 0.0 { 0.0 } else { t364 };
+    let t367 = t10 * t35;
+    let t368 = t38 * t367;
+    let t369 = p[132] * t367;
+    let t370 = t368 + t368 + p[132] * (t41 * (t45 * t369) + t45 * (t41 * t369));
+    let t377 = if t61 != 0.0 {
         0.0
     } else {
-        if t63 != 0.0 {
+        let t374 = if t61 != 0.0 {
             0.0
         } else {
-            let t369 = t61 * -(t48 * t364);
-            t50 * -t366 + t48 * -(t369 + t369)
-        }
+            let t371 = t50 * t53;
+            if t59 != 0.0 { t371 } else { -t371 }
+        };
+        let t375 = t63 * (t62 * t374);
+        t62 * (t375 + t375)
     };
-    let t373 = t355 + (t10 * t357 + t12 * (t27 * t361)) + t366
-        + (t48 * t368 + t50 * (t65 * t372));
-    let t376 = if t102 != 0.0 {
+    let t378 = if t59 != 0.0 { t377 } else { 0.0 };
+    let t379 = if t59 != 0.0 { 0.0 } else { t377 };
+    let t380 = t49 * t74;
+    let t381 = t77 * t380;
+    let t382 = p[126] * t380;
+    let t383 = t381 + t381 + p[126] * (t80 * (t84 * t382) + t84 * (t80 * t382));
+    let t384 = t11 * (t14 * (t365 - t366)) + t10 * (t35 * t370)
+        + (t50 * (t53 * (t378 - t379)) + t49 * (t74 * t383));
+    let t391 = if t101 != 0.0 {
         0.0
     } else {
-        if t103 != 0.0 { 0.0 } else { t89 * t104 }
-    };
-    let t377 = t100 * (1.0 - t89 * t376);
-    let t378 = t377 + t377;
-    let t379 = t111 * (t87 * p[120]);
-    let t380 = p[120] * (t111 * (t112 * (t116 * t379) + t116 * (t112 * t379)));
-    let t384 = if t103 != 0.0 {
-        0.0
-    } else {
-        if t102 != 0.0 {
+        let t388 = if t101 != 0.0 {
             0.0
         } else {
-            let t381 = t100 * -(t87 * t376);
-            t89 * -t378 + t87 * -(t381 + t381)
-        }
+            let t385 = t90 * t93;
+            if t99 != 0.0 { t385 } else { -t385 }
+        };
+        let t389 = t103 * (t102 * t388);
+        t102 * (t389 + t389)
     };
-    let t387 = if t140 != 0.0 {
+    let t392 = if t99 != 0.0 { t391 } else { 0.0 };
+    let t393 = if t99 != 0.0 { 0.0 } else { t391 };
+    let t394 = t89 * t114;
+    let t395 = t117 * t394;
+    let t396 = p[120] * t394;
+    let t397 = t395 + t395 + p[120] * (t120 * (t124 * t396) + t124 * (t120 * t396));
+    let t398 = t384 + (t90 * (t93 * (t392 - t393)) + t89 * (t114 * t397));
+    let t405 = if t140 != 0.0 {
         0.0
     } else {
-        if t141 != 0.0 { 0.0 } else { t127 * t142 }
-    };
-    let t388 = t138 * (1.0 - t127 * t387);
-    let t389 = t388 + t388;
-    let t390 = t373 + t378 + (t87 * t380 + t89 * (t104 * t384)) + t389;
-    let t391 = t150 * (t125 * p[114]);
-    let t392 = p[114] * (t150 * (t151 * (t155 * t391) + t155 * (t151 * t391)));
-    let t396 = if t141 != 0.0 {
-        0.0
-    } else {
-        if t140 != 0.0 {
+        let t402 = if t140 != 0.0 {
             0.0
         } else {
-            let t393 = t138 * -(t125 * t387);
-            t127 * -t389 + t125 * -(t393 + t393)
-        }
+            let t399 = t129 * t132;
+            if t138 != 0.0 { t399 } else { -t399 }
+        };
+        let t403 = t142 * (t141 * t402);
+        t141 * (t403 + t403)
     };
-    let t399 = if t179 != 0.0 {
+    let t406 = if t138 != 0.0 { t405 } else { 0.0 };
+    let t407 = if t138 != 0.0 { 0.0 } else { t405 };
+    let t408 = t128 * t153;
+    let t409 = t156 * t408;
+    let t410 = p[114] * t408;
+    let t411 = t409 + t409 + p[114] * (t159 * (t163 * t410) + t163 * (t159 * t410));
+    let t412 = t398 + (t129 * (t132 * (t406 - t407)) + t128 * (t153 * t411));
+    let t419 = if t180 != 0.0 {
         0.0
     } else {
-        if t180 != 0.0 { 0.0 } else { t166 * t181 }
-    };
-    let t400 = t177 * (1.0 - t166 * t399);
-    let t401 = t400 + t400;
-    let t402 = t188 * (t164 * p[108]);
-    let t403 = p[108] * (t188 * (t189 * (t193 * t402) + t193 * (t189 * t402)));
-    let t407 = if t180 != 0.0 {
-        0.0
-    } else {
-        if t179 != 0.0 {
+        let t416 = if t180 != 0.0 {
             0.0
         } else {
-            let t404 = t177 * -(t164 * t399);
-            t166 * -t401 + t164 * -(t404 + t404)
-        }
+            let t413 = t169 * t172;
+            if t178 != 0.0 { t413 } else { -t413 }
+        };
+        let t417 = t182 * (t181 * t416);
+        t181 * (t417 + t417)
     };
-    let t408 = t390 + (t125 * t392 + t127 * (t142 * t396)) + t401
-        + (t164 * t403 + t166 * (t181 * t407));
-    let t411 = if t218 != 0.0 {
+    let t420 = if t178 != 0.0 { t419 } else { 0.0 };
+    let t421 = if t178 != 0.0 { 0.0 } else { t419 };
+    let t422 = t168 * t193;
+    let t423 = t196 * t422;
+    let t424 = p[108] * t422;
+    let t425 = t423 + t423 + p[108] * (t199 * (t203 * t424) + t203 * (t199 * t424));
+    let t426 = t412 + (t169 * (t172 * (t420 - t421)) + t168 * (t193 * t425));
+    let t433 = if t219 != 0.0 {
         0.0
     } else {
-        if t219 != 0.0 { 0.0 } else { t205 * t220 }
-    };
-    let t412 = t216 * (1.0 - t205 * t411);
-    let t413 = t412 + t412;
-    let t414 = t227 * (t203 * p[102]);
-    let t415 = p[102] * (t227 * (t228 * (t232 * t414) + t232 * (t228 * t414)));
-    let t419 = if t219 != 0.0 {
-        0.0
-    } else {
-        if t218 != 0.0 {
+        let t430 = if t219 != 0.0 {
             0.0
         } else {
-            let t416 = t216 * -(t203 * t411);
-            t205 * -t413 + t203 * -(t416 + t416)
-        }
+            let t427 = t208 * t211;
+            if t217 != 0.0 { t427 } else { -t427 }
+        };
+        let t431 = t221 * (t220 * t430);
+        t220 * (t431 + t431)
     };
-    let t422 = if t256 != 0.0 {
+    let t434 = if t217 != 0.0 { t433 } else { 0.0 };
+    let t435 = if t217 != 0.0 { 0.0 } else { t433 };
+    let t436 = t207 * t232;
+    let t437 = t235 * t436;
+    let t438 = p[102] * t436;
+    let t439 = t437 + t437 + p[102] * (t238 * (t242 * t438) + t242 * (t238 * t438));
+    let t440 = t426 + (t208 * (t211 * (t434 - t435)) + t207 * (t232 * t439));
+    let t447 = if t259 != 0.0 {
         0.0
     } else {
-        if t257 != 0.0 { 0.0 } else { t243 * t258 }
-    };
-    let t423 = t254 * (1.0 - t243 * t422);
-    let t424 = t423 + t423;
-    let t425 = t408 + t413 + (t203 * t415 + t205 * (t220 * t419)) + t424;
-    let t426 = t266 * (t241 * p[96]);
-    let t427 = p[96] * (t266 * (t267 * (t271 * t426) + t271 * (t267 * t426)));
-    let t431 = if t257 != 0.0 {
-        0.0
-    } else {
-        if t256 != 0.0 {
+        let t444 = if t259 != 0.0 {
             0.0
         } else {
-            let t428 = t254 * -(t241 * t422);
-            t243 * -t424 + t241 * -(t428 + t428)
-        }
+            let t441 = t248 * t251;
+            if t257 != 0.0 { t441 } else { -t441 }
+        };
+        let t445 = t261 * (t260 * t444);
+        t260 * (t445 + t445)
     };
-    let t434 = if t295 != 0.0 {
+    let t448 = if t257 != 0.0 { t447 } else { 0.0 };
+    let t449 = if t257 != 0.0 { 0.0 } else { t447 };
+    let t450 = t247 * t272;
+    let t451 = t275 * t450;
+    let t452 = p[96] * t450;
+    let t453 = t451 + t451 + p[96] * (t278 * (t282 * t452) + t282 * (t278 * t452));
+    let t454 = t440 + (t248 * (t251 * (t448 - t449)) + t247 * (t272 * t453));
+    let t461 = if t298 != 0.0 {
         0.0
     } else {
-        if t296 != 0.0 { 0.0 } else { t282 * t297 }
-    };
-    let t435 = t293 * (1.0 - t282 * t434);
-    let t436 = t435 + t435;
-    let t437 = t304 * (t280 * p[90]);
-    let t438 = p[90] * (t304 * (t305 * (t309 * t437) + t309 * (t305 * t437)));
-    let t442 = if t296 != 0.0 {
-        0.0
-    } else {
-        if t295 != 0.0 {
+        let t458 = if t298 != 0.0 {
             0.0
         } else {
-            let t439 = t293 * -(t280 * t434);
-            t282 * -t436 + t280 * -(t439 + t439)
-        }
+            let t455 = t287 * t290;
+            if t296 != 0.0 { t455 } else { -t455 }
+        };
+        let t459 = t300 * (t299 * t458);
+        t299 * (t459 + t459)
     };
-    let t443 = t425 + (t241 * t427 + t243 * (t258 * t431)) + t436
-        + (t280 * t438 + t282 * (t297 * t442));
-    let t444 = t443 + t320 + t322 + t324 + t326 + t328 + t330 + t332;
-    out[13] = t444 + t335 + t337 + t339 + t341;
-    let t445 = p[150] * p[159];
-    out[20] = t445 + t445;
-    let t446 = p[149] * p[159];
-    out[21] = t446 + t446;
-    let t447 = p[151] * p[159];
-    out[22] = t447 + t447;
-    let t448 = p[153] * p[159];
-    let t449 = t448 + t448;
-    out[35] = t449;
-    out[36] = t449;
-    out[37] = t449;
-    out[38] = t449;
-    out[39] = t449;
-    out[40] = t449;
-    out[41] = t449;
-    out[42] = t449;
-    out[43] = t449;
-    out[44] = t449;
-    out[45] = t449;
-    out[46] = t449;
-    out[47] = t449;
-    out[48] = t449;
-    out[49] = t449;
-    out[50] = t449;
-    out[51] = t449;
-    out[52] = t449;
+    let t462 = if t296 != 0.0 { t461 } else { 0.0 };
+    let t463 = if t296 != 0.0 { 0.0 } else { t461 };
+    let t464 = t286 * t311;
+    let t465 = t314 * t464;
+    let t466 = p[90] * t464;
+    let t467 = t465 + t465 + p[90] * (t317 * (t321 * t466) + t321 * (t317 * t466));
+    let t468 = t454 + (t287 * (t290 * (t462 - t463)) + t286 * (t311 * t467));
+    let t469 = t468 + t327 + t329 + t331 + t333 + t335 + t337 + t339;
+    out[13] = t469 + t342 + t344 + t346 + t348;
+    let t470 = p[150] * p[159];
+    out[20] = t470 + t470;
+    let t471 = p[149] * p[159];
+    out[21] = t471 + t471;
+    let t472 = p[151] * p[159];
+    out[22] = t472 + t472;
+    let t473 = p[153] * p[159];
+    let t474 = t473 + t473;
+    out[35] = t474;
+    out[36] = t474;
+    out[37] = t474;
+    out[38] = t474;
+    out[39] = t474;
+    out[40] = t474;
+    out[41] = t474;
+    out[42] = t474;
+    out[43] = t474;
+    out[44] = t474;
+    out[45] = t474;
+    out[46] = t474;
+    out[47] = t474;
+    out[48] = t474;
+    out[49] = t474;
+    out[50] = t474;
+    out[51] = t474;
+    out[52] = t474;
 }
 pub static STAGE_GRAD_COLS: [u32; 23usize] = [
     9, 10, 13, 14, 15, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43,

@@ -32,25 +32,25 @@ pub fn dist_sq_point_segment<S: Real>(p: [S; 2], a: [S; 2], b: [S; 2]) -> S {
     v2::norm_sq(v2::sub(p, c))
 }
 
-/// Squared clearance of `p` to segment `a`-`b` kept on one side: where `p`
-/// projects inside the segment and `side` is `+1` (left of `a -> b`) or `-1`
-/// (right), `s |s|` with `s` the distance to the segment's line signed
-/// towards `side` (equal to the squared distance on that side, negative and
-/// decreasing on the other); elsewhere, and for `side = 0`, the squared
-/// distance to the segment. A wall seen from one side cannot be crossed by
-/// a plan whose positions jump over it between two steps.
+/// Squared clearance of `p` to segment `a`-`b` kept on one side:
+/// `e^2 + s |s|`, with `s` the distance to the segment's line signed towards
+/// `side` (`+1`: left of `a -> b`, `-1`: right) and `e` the distance along the
+/// line beyond the nearer end (0 where `p` projects inside the segment). On
+/// the robot's side it is the squared distance to the segment; across the
+/// line it is negative within the span and within 45 degrees past the ends,
+/// so a plan cannot jump over a wall between two steps, and it is
+/// continuous everywhere (a wall can still be walked around). `side = 0`:
+/// the squared distance.
 pub fn sided_dist_sq_point_segment<S: Real>(p: [S; 2], a: [S; 2], b: [S; 2], side: S) -> S {
     let zero = S::cst(0.0);
     let ab = v2::sub(b, a);
     let len_sq = v2::norm_sq(ab).max(S::cst(1e-12));
+    let len = len_sq.sqrt();
     let t = v2::dot(v2::sub(p, a), ab) / len_sq;
-    let inside = t.ge(zero).and(t.le(S::cst(1.0))).and(side.sq().gt(zero));
-    let signed = side * v2::det(ab, v2::sub(p, a)) / len_sq.sqrt();
-    S::if_else(
-        inside,
-        signed * signed.abs(),
-        dist_sq_point_segment(p, a, b),
-    )
+    let beyond = (-t).max(t - S::cst(1.0)).max(zero) * len;
+    let s = v2::det(ab, v2::sub(p, a)) / len;
+    let sided = S::if_else(side.sq().gt(zero), side * s * (side * s).abs(), s.sq());
+    beyond.sq() + sided
 }
 
 /// The side (`+1` left of `a -> b`, `-1` right, `0` on its line within
@@ -101,18 +101,35 @@ mod tests {
         let d1 = sided_dist_sq_point_segment([1.0, -0.1], a, b, side);
         let d2 = sided_dist_sq_point_segment([1.0, -0.5], a, b, side);
         assert!(d1 < 0.0 && d2 < d1, "{d1} {d2}");
-        // beyond the ends, and with side 0: the plain squared distance
-        for p in [[-1.0, -0.5], [5.0, -1.0]] {
+        // beyond the ends on the robot's side, and with side 0: the plain
+        // squared distance; across the line beyond an end: e^2 - s^2
+        for p in [[-1.0, 0.5], [5.0, 1.0]] {
             let d = sided_dist_sq_point_segment(p, a, b, side);
+            assert!((d - dist_sq_point_segment(p, a, b)).abs() < 1e-12);
+        }
+        let d = sided_dist_sq_point_segment([5.0, -0.5], a, b, side);
+        assert!((d - (1.0 - 0.25)).abs() < 1e-12, "{d}");
+        for p in [[-1.0, -0.5], [5.0, -1.0], [1.0, -0.5]] {
+            let d = sided_dist_sq_point_segment(p, a, b, 0.0);
             assert!((d - dist_sq_point_segment(p, a, b)).abs() < 1e-12);
         }
         let d0 = sided_dist_sq_point_segment([1.0, -0.5], a, b, 0.0);
         assert!((d0 - 0.25).abs() < 1e-12);
-        // continuous where the side changes from the span to an end
+        // continuous across the span's ends on both sides, and across the line
         let e = 1e-9;
-        let inside = sided_dist_sq_point_segment([4.0 - e, 0.7], a, b, side);
-        let outside = sided_dist_sq_point_segment([4.0 + e, 0.7], a, b, side);
-        assert!((inside - outside).abs() < 1e-6);
+        for (p, q) in [
+            ([4.0 - e, 0.7], [4.0 + e, 0.7]),
+            ([4.0 - e, -0.7], [4.0 + e, -0.7]),
+            ([-e, -0.3], [e, -0.3]),
+            ([2.0, e], [2.0, -e]),
+            ([6.0, e], [6.0, -e]),
+        ] {
+            let (dp, dq) = (
+                sided_dist_sq_point_segment(p, a, b, side),
+                sided_dist_sq_point_segment(q, a, b, side),
+            );
+            assert!((dp - dq).abs() < 1e-6, "{p:?} {dp} {q:?} {dq}");
+        }
     }
 
     #[test]
