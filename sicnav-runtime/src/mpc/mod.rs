@@ -357,6 +357,7 @@ impl Mpc {
         let dt = cfg.sizes.dt;
         let x0 = self.clamped_state(obs);
         let roles = self.assign(obs);
+        let freezing = self.case_rounds() > 0;
         let p = &mut self.p;
         p.fill(0.0);
         p[c.x0..c.x0 + NX_ROBOT].copy_from_slice(&x0);
@@ -467,7 +468,6 @@ impl Mpc {
         set(p, c.w_omega_dot, w.omega_dot);
         set(p, c.slack_l1, w.slack_l1);
         set(p, c.slack_l2, w.slack_l2);
-        let freezing = cfg.formulation == Formulation::Sicnav && cfg.solver.case_rounds > 0;
         set(p, c.freeze_cases, if freezing { 1.0 } else { 0.0 });
         // reference: the path (or the straight line to the goal) from the
         // robot's projection on it, at the preferred speed
@@ -547,13 +547,7 @@ impl Mpc {
         let c = l.common;
         let dt = self.cfg.sizes.dt;
         let p = &self.p;
-        let margin = p[c.radius_margin];
-        let xt = &x[l.x(t)..l.x(t) + NX_ROBOT];
-        let robot = (
-            [xt[0], xt[1]],
-            [xt[3] * xt[2].cos(), xt[3] * xt[2].sin()],
-            p[c.robot_radius] + margin,
-        );
+        let robot = self.robot_agent(x, t);
         let segs: Vec<([f64; 2], [f64; 2], bool)> = (0..l.n_seg)
             .map(|s| {
                 let q = l.p_seg(s);
@@ -565,22 +559,16 @@ impl Mpc {
         let others: Vec<([f64; 2], [f64; 2], f64, bool)> = l
             .others(j)
             .map(|k| {
-                let qk = l.p_orca(k);
-                let i = l.h(k, t);
-                (
-                    [x[i], x[i + 1]],
-                    [x[i + 2], x[i + 3]],
-                    p[qk + 4] + margin,
-                    p[qk + 8] != 0.0,
-                )
+                let (op, ov, orad) = self.human_agent(x, t, k);
+                (op, ov, orad, p[l.p_orca(k) + 8] != 0.0)
             })
             .collect();
-        let i = l.h(j, t);
-        let h = [x[i], x[i + 1], x[i + 2], x[i + 3]];
+        let (hp, hv, radius) = self.human_agent(x, t, j);
+        let h = [hp[0], hp[1], hv[0], hv[1]];
         let scene = OrcaScene {
-            pos: [h[0], h[1]],
-            vel: [h[2], h[3]],
-            radius: p[q + 4] + margin,
+            pos: hp,
+            vel: hv,
+            radius,
             robot: active.then_some(robot),
             others: &others,
             segments: &segs,
@@ -795,43 +783,24 @@ impl Mpc {
     /// flags of the parameters (see [`CaseUpdate`]); returns how many frozen
     /// agent lines are not in their frozen case at `x` (before the update).
     pub fn freeze_cases(&mut self, how: CaseUpdate) -> usize {
-        let l = &self.lay;
-        let c = l.common;
-        let p = &mut self.p;
-        let x = &self.x;
-        let margin = p[c.radius_margin];
+        let l = self.lay.clone();
         let mut changed = 0;
-        let n_lines = l.horizon * l.n_orca * l.n_orca;
         if how == CaseUpdate::Start {
             self.case_changes.clear();
-            self.case_changes.resize(n_lines, 0);
+            self.case_changes.resize(l.horizon * l.n_orca * l.n_orca, 0);
         }
+        let inv_tau = self.p[l.common.inv_tau];
         let mut line = 0;
         for t in 0..l.horizon {
-            let xt = &x[l.x(t)..l.x(t) + NX_ROBOT];
-            let robot = (
-                [xt[0], xt[1]],
-                [xt[3] * xt[2].cos(), xt[3] * xt[2].sin()],
-                p[c.robot_radius] + margin,
-            );
             for j in 0..l.n_orca {
-                let hj = &x[l.h(j, t)..l.h(j, t) + NH];
-                let rj = p[l.p_orca(j) + 4] + margin;
-                let others = l.others(j).map(|k| {
-                    let hk = &x[l.h(k, t)..l.h(k, t) + NH];
-                    ([hk[0], hk[1]], [hk[2], hk[3]], p[l.p_orca(k) + 4] + margin)
-                });
-                let lines: Vec<_> = std::iter::once(robot).chain(others).collect();
-                for (k, (op, ov, orad)) in lines.into_iter().enumerate() {
-                    let case = agent_case(
-                        [hj[0], hj[1]],
-                        [hj[2], hj[3]],
-                        rj,
-                        op,
-                        ov,
-                        orad,
-                        p[c.inv_tau],
-                    );
+                let (hp, hv, rj) = self.human_agent(&self.x, t, j);
+                // the agent lines in slot order: robot, then the other humans
+                let cases: Vec<_> = std::iter::once(self.robot_agent(&self.x, t))
+                    .chain(l.others(j).map(|k| self.human_agent(&self.x, t, k)))
+                    .map(|(op, ov, orad)| agent_case(hp, hv, rj, op, ov, orad, inv_tau))
+                    .collect();
+                let p = &mut self.p;
+                for (k, case) in cases.into_iter().enumerate() {
                     let q = l.p_case(j, t) + CASE_FLAGS * k;
                     let new = [1.0, case.no_collision, case.on_circle, case.is_left];
                     let frozen = p[q] != 0.0;
@@ -862,6 +831,41 @@ impl Mpc {
         changed
     }
 
+    /// The robot at step t of `x` as an ORCA agent: position, velocity of
+    /// the plan, radius with the ORCA margin.
+    fn robot_agent(&self, x: &[f64], t: usize) -> ([f64; 2], [f64; 2], f64) {
+        let l = &self.lay;
+        let c = l.common;
+        let xt = &x[l.x(t)..l.x(t) + NX_ROBOT];
+        (
+            [xt[0], xt[1]],
+            [xt[3] * xt[2].cos(), xt[3] * xt[2].sin()],
+            self.p[c.robot_radius] + self.p[c.radius_margin],
+        )
+    }
+
+    /// ORCA human k at step t of `x`: position, velocity, radius with the
+    /// ORCA margin.
+    fn human_agent(&self, x: &[f64], t: usize, k: usize) -> ([f64; 2], [f64; 2], f64) {
+        let l = &self.lay;
+        let i = l.h(k, t);
+        (
+            [x[i], x[i + 1]],
+            [x[i + 2], x[i + 3]],
+            self.p[l.p_orca(k) + 4] + self.p[l.common.radius_margin],
+        )
+    }
+
+    /// How many further pieces a solve may try (`solver.case_rounds` for
+    /// SICNav models with ORCA humans; 0: the live NLP, no frozen pieces).
+    fn case_rounds(&self) -> usize {
+        if self.lay.n_orca > 0 && self.cfg.formulation == Formulation::Sicnav {
+            self.cfg.solver.case_rounds
+        } else {
+            0
+        }
+    }
+
     /// Solves one situation. Warm-starts from the previous solution when
     /// there is one and `warm` is true.
     ///
@@ -882,11 +886,7 @@ impl Mpc {
         } else {
             self.settings.clone()
         };
-        let rounds = if self.lay.n_orca > 0 && self.cfg.formulation == Formulation::Sicnav {
-            self.cfg.solver.case_rounds
-        } else {
-            0
-        };
+        let rounds = self.case_rounds();
         if let Some(d) = set.deadline {
             set.deadline = Some(d.saturating_sub(t_start.elapsed()));
         }
@@ -898,7 +898,7 @@ impl Mpc {
         }
         let (mut status, mut info) = self.ipm.solve(&self.p, &mut self.x, &mut self.y, &set);
         let mut round = 0;
-        let trace = std::env::var_os("CASE_TRACE").is_some();
+        let trace = self.settings.trace;
         while rounds > 0 && round <= rounds {
             let converged = status == Status::Converged;
             if converged {
