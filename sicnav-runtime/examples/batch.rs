@@ -1,5 +1,5 @@
 use sicnav_runtime::mpc::Mpc;
-use sicnav_runtime::situations::situation;
+use sicnav_runtime::situations::{next_period, situation};
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let n: u64 = args[2].parse().unwrap();
@@ -59,24 +59,9 @@ fn main() {
         mpc.reset();
         let mut r = mpc.solve(&obs, false);
         if std::env::var_os("WARM").is_some() {
-            // the next control period: the robot applied its first command,
-            // the humans walked on at constant velocity
-            let dt = mpc.config().sizes.dt;
-            let mut o = obs.clone();
-            let n = sicnav_core::model::robot_step(&obs.robot.to_array(), &r.robot_inputs[0], dt);
-            o.robot.x = n[0];
-            o.robot.y = n[1];
-            o.robot.theta = n[2];
-            o.robot.v = n[3];
-            o.robot.omega = n[4];
-            o.robot.v_dot = n[5];
-            o.robot.omega_dot = n[6];
-            for h in &mut o.humans {
-                h.position[0] += dt * h.velocity[0];
-                h.position[1] += dt * h.velocity[1];
-            }
-            o.time += dt;
-            r = mpc.solve(&o, true);
+            // the next control period, warm-started
+            let next = next_period(&obs, r.robot_inputs[0], mpc.config().sizes.dt);
+            r = mpc.solve(&next, true);
         }
         *counts.entry(format!("{:?}", r.status)).or_insert(0) += 1;
         times.push(r.info.time_total.as_secs_f64() * 1e3);

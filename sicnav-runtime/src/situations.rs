@@ -3,7 +3,29 @@
 //! (a corridor, a doorway, or scattered obstacles).
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use sicnav_core::model::robot_step;
 use sicnav_core::nav::{HumanObs, Observation, RobotState, Segment};
+
+/// The situation one control period `dt` later: the robot applied `u0`
+/// (its first planned input), the humans walked on at constant velocity.
+/// The warm-start benchmarks solve it after `obs`.
+pub fn next_period(obs: &Observation, u0: [f64; 2], dt: f64) -> Observation {
+    let mut o = obs.clone();
+    let n = robot_step(&obs.robot.to_array(), &u0, dt);
+    o.robot.x = n[0];
+    o.robot.y = n[1];
+    o.robot.theta = n[2];
+    o.robot.v = n[3];
+    o.robot.omega = n[4];
+    o.robot.v_dot = n[5];
+    o.robot.omega_dot = n[6];
+    for h in &mut o.humans {
+        h.position[0] += dt * h.velocity[0];
+        h.position[1] += dt * h.velocity[1];
+    }
+    o.time += dt;
+    o
+}
 
 /// The `i`-th situation of the set with seed `seed`.
 pub fn situation(seed: u64, i: u64) -> Observation {

@@ -1,10 +1,9 @@
 //! `sicnav bench-solve`: solve-time table over a fixed, seeded set of
 //! situations, cold and warm-started, single thread; with `--ipopt N` the
 //! first N situations are also solved by IPOPT on the same NLP, side by side.
-use sicnav_core::model::robot_step;
 use sicnav_core::nav::Observation;
 use sicnav_runtime::mpc::{Mpc, MpcResult};
-use sicnav_runtime::situations::situation;
+use sicnav_runtime::situations::{next_period, situation};
 use sicnav_runtime::solver::Status;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -84,27 +83,6 @@ fn row(model: &str, mode: &str, rs: &[(f64, usize, bool)]) -> Row {
     }
 }
 
-/// The situation one control period later: the robot applied its first
-/// command, the humans walked on at constant velocity.
-pub fn advance(obs: &Observation, r: &MpcResult, dt: f64) -> Observation {
-    let mut o = obs.clone();
-    let x = obs.robot.to_array();
-    let n = robot_step(&x, &r.robot_inputs[0], dt);
-    o.robot.x = n[0];
-    o.robot.y = n[1];
-    o.robot.theta = n[2];
-    o.robot.v = n[3];
-    o.robot.omega = n[4];
-    o.robot.v_dot = n[5];
-    o.robot.omega_dot = n[6];
-    for h in &mut o.humans {
-        h.position[0] += dt * h.velocity[0];
-        h.position[1] += dt * h.velocity[1];
-    }
-    o.time += dt;
-    o
-}
-
 /// Solves and records `(wall time of the whole MPC cycle, iterations,
 /// converged)`: the time includes packing, the initial guess (the ORCA
 /// rollouts) and everything between the pieces, not only the IPM.
@@ -134,7 +112,7 @@ pub fn bench_model(model: &str, n: u64, seed: u64, ipopt: u64) -> Result<Vec<Row
         mpc.reset();
         let (r, rc) = timed(&mut mpc, &obs, false);
         cold.push(rc);
-        let next = advance(&obs, &r, dt);
+        let next = next_period(&obs, r.robot_inputs[0], dt);
         let (_, rw) = timed(&mut mpc, &next, true);
         warm.push(rw);
         if i < ipopt {
