@@ -206,6 +206,24 @@ impl AgentCase<f64> {
     }
 }
 
+/// The relative quantities every agent test and line is built from:
+/// `(p = p_B - p_A, v_rel = v_A - v_B, R = r_A + r_B, w = v_rel - p / tau)`.
+fn relative<S: Real>(
+    pos: [S; 2],
+    vel: [S; 2],
+    radius: S,
+    other_pos: [S; 2],
+    other_vel: [S; 2],
+    other_radius: S,
+    inv_time_horizon: S,
+) -> ([S; 2], [S; 2], S, [S; 2]) {
+    let rel_pos = v2::sub(other_pos, pos);
+    let rel_vel = v2::sub(vel, other_vel);
+    let comb = radius + other_radius;
+    let w = v2::sub(rel_vel, v2::scale(inv_time_horizon, rel_pos));
+    (rel_pos, rel_vel, comb, w)
+}
+
 /// The branch of [`agent_line`] at these arguments (RVO2's tests).
 pub fn agent_case<S: Real>(
     pos: [S; 2],
@@ -217,12 +235,17 @@ pub fn agent_case<S: Real>(
     inv_time_horizon: S,
 ) -> AgentCase<S> {
     let zero = S::cst(0.0);
-    let rel_pos = v2::sub(other_pos, pos);
-    let rel_vel = v2::sub(vel, other_vel);
+    let (rel_pos, _, comb, w) = relative(
+        pos,
+        vel,
+        radius,
+        other_pos,
+        other_vel,
+        other_radius,
+        inv_time_horizon,
+    );
     let dist_sq = v2::norm_sq(rel_pos);
-    let comb = radius + other_radius;
     let comb_sq = comb * comb;
-    let w = v2::sub(rel_vel, v2::scale(inv_time_horizon, rel_pos));
     let dot1 = v2::dot(w, rel_pos);
     AgentCase {
         no_collision: dist_sq.gt(comb_sq),
@@ -247,10 +270,15 @@ pub fn agent_case_margins<S: Real>(
     other_radius: S,
     inv_time_horizon: S,
 ) -> [S; 3] {
-    let rel_pos = v2::sub(other_pos, pos);
-    let rel_vel = v2::sub(vel, other_vel);
-    let comb = radius + other_radius;
-    let w = v2::sub(rel_vel, v2::scale(inv_time_horizon, rel_pos));
+    let (rel_pos, _, comb, w) = relative(
+        pos,
+        vel,
+        radius,
+        other_pos,
+        other_vel,
+        other_radius,
+        inv_time_horizon,
+    );
     [
         v2::norm_sq(rel_pos) - comb * comb,
         -(v2::dot(w, rel_pos) + comb * norm(w)),
@@ -276,14 +304,19 @@ pub fn agent_line_in_case<S: Real>(
     responsibility: S,
     case: &AgentCase<S>,
 ) -> Line<S> {
-    let rel_pos = v2::sub(other_pos, pos);
-    let rel_vel = v2::sub(vel, other_vel);
+    let (rel_pos, rel_vel, comb, w) = relative(
+        pos,
+        vel,
+        radius,
+        other_pos,
+        other_vel,
+        other_radius,
+        inv_time_horizon,
+    );
     let dist_sq = v2::norm_sq(rel_pos);
-    let comb = radius + other_radius;
     let comb_sq = comb * comb;
 
-    // --- no collision: vector from cut-off centre to relative velocity.
-    let w = v2::sub(rel_vel, v2::scale(inv_time_horizon, rel_pos));
+    // --- no collision: w, from the cut-off centre to the relative velocity.
     let w_len_sq = v2::norm_sq(w);
 
     // Cut-off circle.
