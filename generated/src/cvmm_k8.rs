@@ -16,10 +16,10 @@ pub const DT: f64 = 0.25;
 /// Decision variables.
 pub const N_X: usize = 191usize;
 /// Parameters.
-pub const N_P: usize = 145usize;
+pub const N_P: usize = 146usize;
 /// Constraint rows.
-pub const N_G: usize = 175usize;
-/// `init_eval`: `x: [f64; 7]`, `p: [f64; 113]` -> `out: [f64; 8]` (22 DAG nodes).
+pub const N_G: usize = 223usize;
+/// `init_eval`: `x: [f64; 7]`, `p: [f64; 114]` -> `out: [f64; 8]` (22 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -32,7 +32,7 @@ pub const N_G: usize = 175usize;
 )]
 pub fn init_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 7 && p.len() == 113 && out.len() == 8,
+        x.len() == 7 && p.len() == 114 && out.len() == 8,
         "init_eval: wrong slice lengths"
     );
     out[0] = 0.0;
@@ -44,7 +44,7 @@ pub fn init_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[6] = x[5] - p[5];
     out[7] = x[6] - p[6];
 }
-/// `init_grad`: `x: [f64; 7]`, `p: [f64; 113]` -> `out: [f64; 0]` (0 DAG nodes).
+/// `init_grad`: `x: [f64; 7]`, `p: [f64; 114]` -> `out: [f64; 0]` (0 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -57,11 +57,11 @@ pub fn init_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn init_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 7 && p.len() == 113 && out.is_empty(),
+        x.len() == 7 && p.len() == 114 && out.is_empty(),
         "init_grad: wrong slice lengths"
     );
 }
-/// `init_jac`: `x: [f64; 7]`, `p: [f64; 113]` -> `out: [f64; 7]` (1 DAG nodes).
+/// `init_jac`: `x: [f64; 7]`, `p: [f64; 114]` -> `out: [f64; 7]` (1 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -74,7 +74,7 @@ pub fn init_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn init_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 7 && p.len() == 113 && out.len() == 7, "init_jac: wrong slice lengths"
+        x.len() == 7 && p.len() == 114 && out.len() == 7, "init_jac: wrong slice lengths"
     );
     out[0] = 1.0;
     out[1] = 1.0;
@@ -84,7 +84,7 @@ pub fn init_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[5] = 1.0;
     out[6] = 1.0;
 }
-/// `init_hess`: `x: [f64; 7]`, `p: [f64; 121]` -> `out: [f64; 0]` (0 DAG nodes).
+/// `init_hess`: `x: [f64; 7]`, `p: [f64; 122]` -> `out: [f64; 0]` (0 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -97,7 +97,7 @@ pub fn init_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn init_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 7 && p.len() == 121 && out.is_empty(),
+        x.len() == 7 && p.len() == 122 && out.is_empty(),
         "init_hess: wrong slice lengths"
     );
 }
@@ -116,7 +116,7 @@ pub static INIT_ROW_NAMES: [&str; 7usize] = [
     "initial robot v_dot",
     "initial robot omega_dot",
 ];
-/// `stage_eval`: `x: [f64; 30]`, `p: [f64; 117]` -> `out: [f64; 22]` (598 DAG nodes).
+/// `stage_eval`: `x: [f64; 30]`, `p: [f64; 118]` -> `out: [f64; 28]` (683 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -129,22 +129,22 @@ pub static INIT_ROW_NAMES: [&str; 7usize] = [
 )]
 pub fn stage_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 30 && p.len() == 117 && out.len() == 22,
+        x.len() == 30 && p.len() == 118 && out.len() == 28,
         "stage_eval: wrong slice lengths"
     );
-    let t0 = x[9] - p[113];
-    let t1 = x[10] - p[114];
-    let t2 = p[115] * (t0 * t0 + t1 * t1) + p[107] * (x[14] * x[14]);
-    let t3 = t2 + p[108] * (x[13] * x[13]) + p[109] * (x[15] * x[15]) + x[16] * p[110];
-    let t4 = t3 + p[111] * (x[16] * x[16]) + x[17] * p[110] + p[111] * (x[17] * x[17]);
-    let t5 = t4 + x[18] * p[110] + p[111] * (x[18] * x[18]) + x[19] * p[110];
-    let t6 = t5 + p[111] * (x[19] * x[19]) + x[20] * p[110] + p[111] * (x[20] * x[20]);
-    let t7 = t6 + x[21] * p[110] + p[111] * (x[21] * x[21]) + x[22] * p[110];
-    let t8 = t7 + p[111] * (x[22] * x[22]) + x[23] * p[110] + p[111] * (x[23] * x[23]);
-    let t9 = t8 + x[24] * p[110] + p[111] * (x[24] * x[24]) + x[25] * p[110];
-    let t10 = t9 + p[111] * (x[25] * x[25]) + x[26] * p[110] + p[111] * (x[26] * x[26]);
-    let t11 = t10 + x[27] * p[110] + p[111] * (x[27] * x[27]) + x[28] * p[110];
-    out[0] = t11 + p[111] * (x[28] * x[28]) + x[29] * p[110] + p[111] * (x[29] * x[29]);
+    let t0 = x[9] - p[114];
+    let t1 = x[10] - p[115];
+    let t2 = p[116] * (t0 * t0 + t1 * t1) + p[108] * (x[14] * x[14]);
+    let t3 = t2 + p[109] * (x[13] * x[13]) + p[110] * (x[15] * x[15]) + x[16] * p[111];
+    let t4 = t3 + p[112] * (x[16] * x[16]) + x[17] * p[111] + p[112] * (x[17] * x[17]);
+    let t5 = t4 + x[18] * p[111] + p[112] * (x[18] * x[18]) + x[19] * p[111];
+    let t6 = t5 + p[112] * (x[19] * x[19]) + x[20] * p[111] + p[112] * (x[20] * x[20]);
+    let t7 = t6 + x[21] * p[111] + p[112] * (x[21] * x[21]) + x[22] * p[111];
+    let t8 = t7 + p[112] * (x[22] * x[22]) + x[23] * p[111] + p[112] * (x[23] * x[23]);
+    let t9 = t8 + x[24] * p[111] + p[112] * (x[24] * x[24]) + x[25] * p[111];
+    let t10 = t9 + p[112] * (x[25] * x[25]) + x[26] * p[111] + p[112] * (x[26] * x[26]);
+    let t11 = t10 + x[27] * p[111] + p[112] * (x[27] * x[27]) + x[28] * p[111];
+    out[0] = t11 + p[112] * (x[28] * x[28]) + x[29] * p[111] + p[112] * (x[29] * x[29]);
     let t12 = x[7] * 0.25;
     let t13 = x[2] + x[8] * 0.25;
     out[1] = x[9] - (x[0] + t12 * t13.cos());
@@ -154,280 +154,372 @@ pub fn stage_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[5] = x[13] - x[8];
     out[6] = x[14] - 4.0 * (x[7] - x[3]);
     out[7] = x[15] - 4.0 * (x[8] - x[4]);
-    let t18 = if p[12] != 0.0 {
-        let t14 = x[9] - (p[7] + p[9] * p[116]);
-        let t15 = x[10] - (p[8] + p[10] * p[116]);
-        let t16 = p[105] + (p[11] + p[91]);
-        t14 * t14 + t15 * t15 - t16 * t16
+    let t14 = p[7] + p[9] * p[117];
+    let t16 = p[8] + p[10] * p[117];
+    let t18 = p[105] + (p[11] + p[91]);
+    let t19 = t18 * t18;
+    let t21 = if p[12] != 0.0 {
+        let t15 = x[9] - t14;
+        let t17 = x[10] - t16;
+        t15 * t15 + t17 * t17 - t19
     } else {
         1.0
     };
-    out[8] = x[16] + t18;
-    let t23 = if p[18] != 0.0 {
-        let t19 = x[9] - (p[13] + p[15] * p[116]);
-        let t20 = x[10] - (p[14] + p[16] * p[116]);
-        let t21 = p[105] + (p[17] + p[91]);
-        t19 * t19 + t20 * t20 - t21 * t21
-    } else {
-        1.0
-    };
-    out[9] = x[17] + t23;
-    let t28 = if p[24] != 0.0 {
-        let t24 = x[9] - (p[19] + p[21] * p[116]);
-        let t25 = x[10] - (p[20] + p[22] * p[116]);
-        let t26 = p[105] + (p[23] + p[91]);
-        t24 * t24 + t25 * t25 - t26 * t26
-    } else {
-        1.0
-    };
-    out[10] = x[18] + t28;
-    let t33 = if p[30] != 0.0 {
-        let t29 = x[9] - (p[25] + p[27] * p[116]);
-        let t30 = x[10] - (p[26] + p[28] * p[116]);
-        let t31 = p[105] + (p[29] + p[91]);
-        t29 * t29 + t30 * t30 - t31 * t31
-    } else {
-        1.0
-    };
-    out[11] = x[19] + t33;
-    let t38 = if p[36] != 0.0 {
-        let t34 = x[9] - (p[31] + p[33] * p[116]);
-        let t35 = x[10] - (p[32] + p[34] * p[116]);
-        let t36 = p[105] + (p[35] + p[91]);
-        t34 * t34 + t35 * t35 - t36 * t36
-    } else {
-        1.0
-    };
-    out[12] = x[20] + t38;
-    let t43 = if p[42] != 0.0 {
-        let t39 = x[9] - (p[37] + p[39] * p[116]);
-        let t40 = x[10] - (p[38] + p[40] * p[116]);
-        let t41 = p[105] + (p[41] + p[91]);
-        t39 * t39 + t40 * t40 - t41 * t41
-    } else {
-        1.0
-    };
-    out[13] = x[21] + t43;
-    let t63 = p[91] + p[106];
-    let t64 = t63 * t63;
-    let t66 = if p[47] != 0.0 {
-        let t44 = p[48] * p[48];
-        let t45 = p[45] - p[43];
-        let t46 = x[10] - p[44];
-        let t47 = p[46] - p[44];
-        let t48 = x[9] - p[43];
-        let t49 = t45 * t45 + t47 * t47;
-        let t50 = if 1e-12 > t49 { 1e-12 } else { t49 };
-        let t51 = t50.sqrt();
-        let t52 = (t45 * t46 - t47 * t48) / t51;
-        let t56 = if 0.0 < t44 {
-            let t53 = p[48] * t52;
-            t53 * t53.abs()
+    out[8] = x[16] + t21;
+    let t22 = 0.5 * (x[0] + x[9]);
+    let t24 = 0.5 * (x[1] + x[10]);
+    let t28 = if p[12] != 0.0 {
+        if p[107] != 0.0 {
+            let t23 = t22 - (t14 - p[9] * 0.125);
+            let t25 = t24 - (t16 - p[10] * 0.125);
+            t23 * t23 + t25 * t25 - t19
         } else {
-            t52 * t52
-        };
-        let t57 = (t45 * t48 + t47 * t46) / t50;
-        let t58 = -t57;
-        let t59 = t57 - 1.0;
-        let t60 = if t59 > t58 { t59 } else { t58 };
-        let t61 = if 0.0 > t60 { 0.0 } else { t60 };
-        let t62 = t51 * t61;
-        t56 + t62 * t62 - t64
+            1.0
+        }
     } else {
         1.0
     };
-    out[14] = x[22] + t66;
-    let t87 = if p[53] != 0.0 {
-        let t67 = p[54] * p[54];
-        let t68 = p[51] - p[49];
-        let t69 = x[10] - p[50];
-        let t70 = p[52] - p[50];
-        let t71 = x[9] - p[49];
-        let t72 = t68 * t68 + t70 * t70;
-        let t73 = if 1e-12 > t72 { 1e-12 } else { t72 };
-        let t74 = t73.sqrt();
-        let t75 = (t68 * t69 - t70 * t71) / t74;
-        let t79 = if 0.0 < t67 {
-            let t76 = p[54] * t75;
-            t76 * t76.abs()
+    out[9] = x[16] + t28;
+    let t29 = p[13] + p[15] * p[117];
+    let t31 = p[14] + p[16] * p[117];
+    let t33 = p[105] + (p[17] + p[91]);
+    let t34 = t33 * t33;
+    let t36 = if p[18] != 0.0 {
+        let t30 = x[9] - t29;
+        let t32 = x[10] - t31;
+        t30 * t30 + t32 * t32 - t34
+    } else {
+        1.0
+    };
+    out[10] = x[17] + t36;
+    let t41 = if p[18] != 0.0 {
+        if p[107] != 0.0 {
+            let t37 = t22 - (t29 - p[15] * 0.125);
+            let t38 = t24 - (t31 - p[16] * 0.125);
+            t37 * t37 + t38 * t38 - t34
         } else {
-            t75 * t75
-        };
-        let t80 = (t68 * t71 + t70 * t69) / t73;
-        let t81 = -t80;
-        let t82 = t80 - 1.0;
-        let t83 = if t82 > t81 { t82 } else { t81 };
-        let t84 = if 0.0 > t83 { 0.0 } else { t83 };
-        let t85 = t74 * t84;
-        t79 + t85 * t85 - t64
+            1.0
+        }
     } else {
         1.0
     };
-    out[15] = x[23] + t87;
-    let t108 = if p[59] != 0.0 {
-        let t88 = p[60] * p[60];
-        let t89 = p[57] - p[55];
-        let t90 = x[10] - p[56];
-        let t91 = p[58] - p[56];
-        let t92 = x[9] - p[55];
-        let t93 = t89 * t89 + t91 * t91;
-        let t94 = if 1e-12 > t93 { 1e-12 } else { t93 };
-        let t95 = t94.sqrt();
-        let t96 = (t89 * t90 - t91 * t92) / t95;
-        let t100 = if 0.0 < t88 {
-            let t97 = p[60] * t96;
-            t97 * t97.abs()
+    out[11] = x[17] + t41;
+    let t42 = p[19] + p[21] * p[117];
+    let t44 = p[20] + p[22] * p[117];
+    let t46 = p[105] + (p[23] + p[91]);
+    let t47 = t46 * t46;
+    let t49 = if p[24] != 0.0 {
+        let t43 = x[9] - t42;
+        let t45 = x[10] - t44;
+        t43 * t43 + t45 * t45 - t47
+    } else {
+        1.0
+    };
+    out[12] = x[18] + t49;
+    let t54 = if p[24] != 0.0 {
+        if p[107] != 0.0 {
+            let t50 = t22 - (t42 - p[21] * 0.125);
+            let t51 = t24 - (t44 - p[22] * 0.125);
+            t50 * t50 + t51 * t51 - t47
         } else {
-            t96 * t96
-        };
-        let t101 = (t89 * t92 + t91 * t90) / t94;
-        let t102 = -t101;
-        let t103 = t101 - 1.0;
-        let t104 = if t103 > t102 { t103 } else { t102 };
-        let t105 = if 0.0 > t104 { 0.0 } else { t104 };
-        let t106 = t95 * t105;
-        t100 + t106 * t106 - t64
+            1.0
+        }
     } else {
         1.0
     };
-    out[16] = x[24] + t108;
-    let t129 = if p[65] != 0.0 {
-        let t109 = p[66] * p[66];
-        let t110 = p[63] - p[61];
-        let t111 = x[10] - p[62];
-        let t112 = p[64] - p[62];
-        let t113 = x[9] - p[61];
-        let t114 = t110 * t110 + t112 * t112;
-        let t115 = if 1e-12 > t114 { 1e-12 } else { t114 };
-        let t116 = t115.sqrt();
-        let t117 = (t110 * t111 - t112 * t113) / t116;
-        let t121 = if 0.0 < t109 {
-            let t118 = p[66] * t117;
-            t118 * t118.abs()
+    out[13] = x[18] + t54;
+    let t55 = p[25] + p[27] * p[117];
+    let t57 = p[26] + p[28] * p[117];
+    let t59 = p[105] + (p[29] + p[91]);
+    let t60 = t59 * t59;
+    let t62 = if p[30] != 0.0 {
+        let t56 = x[9] - t55;
+        let t58 = x[10] - t57;
+        t56 * t56 + t58 * t58 - t60
+    } else {
+        1.0
+    };
+    out[14] = x[19] + t62;
+    let t67 = if p[30] != 0.0 {
+        if p[107] != 0.0 {
+            let t63 = t22 - (t55 - p[27] * 0.125);
+            let t64 = t24 - (t57 - p[28] * 0.125);
+            t63 * t63 + t64 * t64 - t60
         } else {
-            t117 * t117
-        };
-        let t122 = (t110 * t113 + t112 * t111) / t115;
-        let t123 = -t122;
-        let t124 = t122 - 1.0;
-        let t125 = if t124 > t123 { t124 } else { t123 };
-        let t126 = if 0.0 > t125 { 0.0 } else { t125 };
-        let t127 = t116 * t126;
-        t121 + t127 * t127 - t64
+            1.0
+        }
     } else {
         1.0
     };
-    out[17] = x[25] + t129;
-    let t150 = if p[71] != 0.0 {
-        let t130 = p[72] * p[72];
-        let t131 = p[69] - p[67];
-        let t132 = x[10] - p[68];
-        let t133 = p[70] - p[68];
-        let t134 = x[9] - p[67];
-        let t135 = t131 * t131 + t133 * t133;
-        let t136 = if 1e-12 > t135 { 1e-12 } else { t135 };
-        let t137 = t136.sqrt();
-        let t138 = (t131 * t132 - t133 * t134) / t137;
-        let t142 = if 0.0 < t130 {
-            let t139 = p[72] * t138;
-            t139 * t139.abs()
+    out[15] = x[19] + t67;
+    let t68 = p[31] + p[33] * p[117];
+    let t70 = p[32] + p[34] * p[117];
+    let t72 = p[105] + (p[35] + p[91]);
+    let t73 = t72 * t72;
+    let t75 = if p[36] != 0.0 {
+        let t69 = x[9] - t68;
+        let t71 = x[10] - t70;
+        t69 * t69 + t71 * t71 - t73
+    } else {
+        1.0
+    };
+    out[16] = x[20] + t75;
+    let t80 = if p[36] != 0.0 {
+        if p[107] != 0.0 {
+            let t76 = t22 - (t68 - p[33] * 0.125);
+            let t77 = t24 - (t70 - p[34] * 0.125);
+            t76 * t76 + t77 * t77 - t73
         } else {
-            t138 * t138
-        };
-        let t143 = (t131 * t134 + t133 * t132) / t136;
-        let t144 = -t143;
-        let t145 = t143 - 1.0;
-        let t146 = if t145 > t144 { t145 } else { t144 };
-        let t147 = if 0.0 > t146 { 0.0 } else { t146 };
-        let t148 = t137 * t147;
-        t142 + t148 * t148 - t64
+            1.0
+        }
     } else {
         1.0
     };
-    out[18] = x[26] + t150;
-    let t171 = if p[77] != 0.0 {
-        let t151 = p[78] * p[78];
-        let t152 = p[75] - p[73];
-        let t153 = x[10] - p[74];
-        let t154 = p[76] - p[74];
-        let t155 = x[9] - p[73];
-        let t156 = t152 * t152 + t154 * t154;
-        let t157 = if 1e-12 > t156 { 1e-12 } else { t156 };
-        let t158 = t157.sqrt();
-        let t159 = (t152 * t153 - t154 * t155) / t158;
-        let t163 = if 0.0 < t151 {
-            let t160 = p[78] * t159;
-            t160 * t160.abs()
+    out[17] = x[20] + t80;
+    let t81 = p[37] + p[39] * p[117];
+    let t83 = p[38] + p[40] * p[117];
+    let t85 = p[105] + (p[41] + p[91]);
+    let t86 = t85 * t85;
+    let t88 = if p[42] != 0.0 {
+        let t82 = x[9] - t81;
+        let t84 = x[10] - t83;
+        t82 * t82 + t84 * t84 - t86
+    } else {
+        1.0
+    };
+    out[18] = x[21] + t88;
+    let t93 = if p[42] != 0.0 {
+        if p[107] != 0.0 {
+            let t89 = t22 - (t81 - p[39] * 0.125);
+            let t90 = t24 - (t83 - p[40] * 0.125);
+            t89 * t89 + t90 * t90 - t86
         } else {
-            t159 * t159
-        };
-        let t164 = (t152 * t155 + t154 * t153) / t157;
-        let t165 = -t164;
-        let t166 = t164 - 1.0;
-        let t167 = if t166 > t165 { t166 } else { t165 };
-        let t168 = if 0.0 > t167 { 0.0 } else { t167 };
-        let t169 = t158 * t168;
-        t163 + t169 * t169 - t64
+            1.0
+        }
     } else {
         1.0
     };
-    out[19] = x[27] + t171;
-    let t192 = if p[83] != 0.0 {
-        let t172 = p[84] * p[84];
-        let t173 = p[81] - p[79];
-        let t174 = x[10] - p[80];
-        let t175 = p[82] - p[80];
-        let t176 = x[9] - p[79];
-        let t177 = t173 * t173 + t175 * t175;
-        let t178 = if 1e-12 > t177 { 1e-12 } else { t177 };
-        let t179 = t178.sqrt();
-        let t180 = (t173 * t174 - t175 * t176) / t179;
-        let t184 = if 0.0 < t172 {
-            let t181 = p[84] * t180;
-            t181 * t181.abs()
+    out[19] = x[21] + t93;
+    let t113 = p[91] + p[106];
+    let t114 = t113 * t113;
+    let t116 = if p[47] != 0.0 {
+        let t94 = p[48] * p[48];
+        let t95 = p[45] - p[43];
+        let t96 = x[10] - p[44];
+        let t97 = p[46] - p[44];
+        let t98 = x[9] - p[43];
+        let t99 = t95 * t95 + t97 * t97;
+        let t100 = if 1e-12 > t99 { 1e-12 } else { t99 };
+        let t101 = t100.sqrt();
+        let t102 = (t95 * t96 - t97 * t98) / t101;
+        let t106 = if 0.0 < t94 {
+            let t103 = p[48] * t102;
+            t103 * t103.abs()
         } else {
-            t180 * t180
+            t102 * t102
         };
-        let t185 = (t173 * t176 + t175 * t174) / t178;
-        let t186 = -t185;
-        let t187 = t185 - 1.0;
-        let t188 = if t187 > t186 { t187 } else { t186 };
-        let t189 = if 0.0 > t188 { 0.0 } else { t188 };
-        let t190 = t179 * t189;
-        t184 + t190 * t190 - t64
+        let t107 = (t95 * t98 + t97 * t96) / t100;
+        let t108 = -t107;
+        let t109 = t107 - 1.0;
+        let t110 = if t109 > t108 { t109 } else { t108 };
+        let t111 = if 0.0 > t110 { 0.0 } else { t110 };
+        let t112 = t101 * t111;
+        t106 + t112 * t112 - t114
     } else {
         1.0
     };
-    out[20] = x[28] + t192;
-    let t213 = if p[89] != 0.0 {
-        let t193 = p[90] * p[90];
-        let t194 = p[87] - p[85];
-        let t195 = x[10] - p[86];
-        let t196 = p[88] - p[86];
-        let t197 = x[9] - p[85];
-        let t198 = t194 * t194 + t196 * t196;
-        let t199 = if 1e-12 > t198 { 1e-12 } else { t198 };
-        let t200 = t199.sqrt();
-        let t201 = (t194 * t195 - t196 * t197) / t200;
-        let t205 = if 0.0 < t193 {
-            let t202 = p[90] * t201;
-            t202 * t202.abs()
+    out[20] = x[22] + t116;
+    let t137 = if p[53] != 0.0 {
+        let t117 = p[54] * p[54];
+        let t118 = p[51] - p[49];
+        let t119 = x[10] - p[50];
+        let t120 = p[52] - p[50];
+        let t121 = x[9] - p[49];
+        let t122 = t118 * t118 + t120 * t120;
+        let t123 = if 1e-12 > t122 { 1e-12 } else { t122 };
+        let t124 = t123.sqrt();
+        let t125 = (t118 * t119 - t120 * t121) / t124;
+        let t129 = if 0.0 < t117 {
+            let t126 = p[54] * t125;
+            t126 * t126.abs()
         } else {
-            t201 * t201
+            t125 * t125
         };
-        let t206 = (t194 * t197 + t196 * t195) / t199;
-        let t207 = -t206;
-        let t208 = t206 - 1.0;
-        let t209 = if t208 > t207 { t208 } else { t207 };
-        let t210 = if 0.0 > t209 { 0.0 } else { t209 };
-        let t211 = t200 * t210;
-        t205 + t211 * t211 - t64
+        let t130 = (t118 * t121 + t120 * t119) / t123;
+        let t131 = -t130;
+        let t132 = t130 - 1.0;
+        let t133 = if t132 > t131 { t132 } else { t131 };
+        let t134 = if 0.0 > t133 { 0.0 } else { t133 };
+        let t135 = t124 * t134;
+        t129 + t135 * t135 - t114
     } else {
         1.0
     };
-    out[21] = x[29] + t213;
+    out[21] = x[23] + t137;
+    let t158 = if p[59] != 0.0 {
+        let t138 = p[60] * p[60];
+        let t139 = p[57] - p[55];
+        let t140 = x[10] - p[56];
+        let t141 = p[58] - p[56];
+        let t142 = x[9] - p[55];
+        let t143 = t139 * t139 + t141 * t141;
+        let t144 = if 1e-12 > t143 { 1e-12 } else { t143 };
+        let t145 = t144.sqrt();
+        let t146 = (t139 * t140 - t141 * t142) / t145;
+        let t150 = if 0.0 < t138 {
+            let t147 = p[60] * t146;
+            t147 * t147.abs()
+        } else {
+            t146 * t146
+        };
+        let t151 = (t139 * t142 + t141 * t140) / t144;
+        let t152 = -t151;
+        let t153 = t151 - 1.0;
+        let t154 = if t153 > t152 { t153 } else { t152 };
+        let t155 = if 0.0 > t154 { 0.0 } else { t154 };
+        let t156 = t145 * t155;
+        t150 + t156 * t156 - t114
+    } else {
+        1.0
+    };
+    out[22] = x[24] + t158;
+    let t179 = if p[65] != 0.0 {
+        let t159 = p[66] * p[66];
+        let t160 = p[63] - p[61];
+        let t161 = x[10] - p[62];
+        let t162 = p[64] - p[62];
+        let t163 = x[9] - p[61];
+        let t164 = t160 * t160 + t162 * t162;
+        let t165 = if 1e-12 > t164 { 1e-12 } else { t164 };
+        let t166 = t165.sqrt();
+        let t167 = (t160 * t161 - t162 * t163) / t166;
+        let t171 = if 0.0 < t159 {
+            let t168 = p[66] * t167;
+            t168 * t168.abs()
+        } else {
+            t167 * t167
+        };
+        let t172 = (t160 * t163 + t162 * t161) / t165;
+        let t173 = -t172;
+        let t174 = t172 - 1.0;
+        let t175 = if t174 > t173 { t174 } else { t173 };
+        let t176 = if 0.0 > t175 { 0.0 } else { t175 };
+        let t177 = t166 * t176;
+        t171 + t177 * t177 - t114
+    } else {
+        1.0
+    };
+    out[23] = x[25] + t179;
+    let t200 = if p[71] != 0.0 {
+        let t180 = p[72] * p[72];
+        let t181 = p[69] - p[67];
+        let t182 = x[10] - p[68];
+        let t183 = p[70] - p[68];
+        let t184 = x[9] - p[67];
+        let t185 = t181 * t181 + t183 * t183;
+        let t186 = if 1e-12 > t185 { 1e-12 } else { t185 };
+        let t187 = t186.sqrt();
+        let t188 = (t181 * t182 - t183 * t184) / t187;
+        let t192 = if 0.0 < t180 {
+            let t189 = p[72] * t188;
+            t189 * t189.abs()
+        } else {
+            t188 * t188
+        };
+        let t193 = (t181 * t184 + t183 * t182) / t186;
+        let t194 = -t193;
+        let t195 = t193 - 1.0;
+        let t196 = if t195 > t194 { t195 } else { t194 };
+        let t197 = if 0.0 > t196 { 0.0 } else { t196 };
+        let t198 = t187 * t197;
+        t192 + t198 * t198 - t114
+    } else {
+        1.0
+    };
+    out[24] = x[26] + t200;
+    let t221 = if p[77] != 0.0 {
+        let t201 = p[78] * p[78];
+        let t202 = p[75] - p[73];
+        let t203 = x[10] - p[74];
+        let t204 = p[76] - p[74];
+        let t205 = x[9] - p[73];
+        let t206 = t202 * t202 + t204 * t204;
+        let t207 = if 1e-12 > t206 { 1e-12 } else { t206 };
+        let t208 = t207.sqrt();
+        let t209 = (t202 * t203 - t204 * t205) / t208;
+        let t213 = if 0.0 < t201 {
+            let t210 = p[78] * t209;
+            t210 * t210.abs()
+        } else {
+            t209 * t209
+        };
+        let t214 = (t202 * t205 + t204 * t203) / t207;
+        let t215 = -t214;
+        let t216 = t214 - 1.0;
+        let t217 = if t216 > t215 { t216 } else { t215 };
+        let t218 = if 0.0 > t217 { 0.0 } else { t217 };
+        let t219 = t208 * t218;
+        t213 + t219 * t219 - t114
+    } else {
+        1.0
+    };
+    out[25] = x[27] + t221;
+    let t242 = if p[83] != 0.0 {
+        let t222 = p[84] * p[84];
+        let t223 = p[81] - p[79];
+        let t224 = x[10] - p[80];
+        let t225 = p[82] - p[80];
+        let t226 = x[9] - p[79];
+        let t227 = t223 * t223 + t225 * t225;
+        let t228 = if 1e-12 > t227 { 1e-12 } else { t227 };
+        let t229 = t228.sqrt();
+        let t230 = (t223 * t224 - t225 * t226) / t229;
+        let t234 = if 0.0 < t222 {
+            let t231 = p[84] * t230;
+            t231 * t231.abs()
+        } else {
+            t230 * t230
+        };
+        let t235 = (t223 * t226 + t225 * t224) / t228;
+        let t236 = -t235;
+        let t237 = t235 - 1.0;
+        let t238 = if t237 > t236 { t237 } else { t236 };
+        let t239 = if 0.0 > t238 { 0.0 } else { t238 };
+        let t240 = t229 * t239;
+        t234 + t240 * t240 - t114
+    } else {
+        1.0
+    };
+    out[26] = x[28] + t242;
+    let t263 = if p[89] != 0.0 {
+        let t243 = p[90] * p[90];
+        let t244 = p[87] - p[85];
+        let t245 = x[10] - p[86];
+        let t246 = p[88] - p[86];
+        let t247 = x[9] - p[85];
+        let t248 = t244 * t244 + t246 * t246;
+        let t249 = if 1e-12 > t248 { 1e-12 } else { t248 };
+        let t250 = t249.sqrt();
+        let t251 = (t244 * t245 - t246 * t247) / t250;
+        let t255 = if 0.0 < t243 {
+            let t252 = p[90] * t251;
+            t252 * t252.abs()
+        } else {
+            t251 * t251
+        };
+        let t256 = (t244 * t247 + t246 * t245) / t249;
+        let t257 = -t256;
+        let t258 = t256 - 1.0;
+        let t259 = if t258 > t257 { t258 } else { t257 };
+        let t260 = if 0.0 > t259 { 0.0 } else { t259 };
+        let t261 = t250 * t260;
+        t255 + t261 * t261 - t114
+    } else {
+        1.0
+    };
+    out[27] = x[29] + t263;
 }
-/// `stage_grad`: `x: [f64; 30]`, `p: [f64; 117]` -> `out: [f64; 19]` (81 DAG nodes).
+/// `stage_grad`: `x: [f64; 30]`, `p: [f64; 118]` -> `out: [f64; 19]` (81 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -440,32 +532,32 @@ pub fn stage_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn stage_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 30 && p.len() == 117 && out.len() == 19,
+        x.len() == 30 && p.len() == 118 && out.len() == 19,
         "stage_grad: wrong slice lengths"
     );
-    let t0 = x[9] - p[113];
-    out[0] = p[115] * (t0 + t0);
-    let t1 = x[10] - p[114];
-    out[1] = p[115] * (t1 + t1);
-    out[2] = p[108] * (x[13] + x[13]);
-    out[3] = p[107] * (x[14] + x[14]);
-    out[4] = p[109] * (x[15] + x[15]);
-    out[5] = p[110] + p[111] * (x[16] + x[16]);
-    out[6] = p[110] + p[111] * (x[17] + x[17]);
-    out[7] = p[110] + p[111] * (x[18] + x[18]);
-    out[8] = p[110] + p[111] * (x[19] + x[19]);
-    out[9] = p[110] + p[111] * (x[20] + x[20]);
-    out[10] = p[110] + p[111] * (x[21] + x[21]);
-    out[11] = p[110] + p[111] * (x[22] + x[22]);
-    out[12] = p[110] + p[111] * (x[23] + x[23]);
-    out[13] = p[110] + p[111] * (x[24] + x[24]);
-    out[14] = p[110] + p[111] * (x[25] + x[25]);
-    out[15] = p[110] + p[111] * (x[26] + x[26]);
-    out[16] = p[110] + p[111] * (x[27] + x[27]);
-    out[17] = p[110] + p[111] * (x[28] + x[28]);
-    out[18] = p[110] + p[111] * (x[29] + x[29]);
+    let t0 = x[9] - p[114];
+    out[0] = p[116] * (t0 + t0);
+    let t1 = x[10] - p[115];
+    out[1] = p[116] * (t1 + t1);
+    out[2] = p[109] * (x[13] + x[13]);
+    out[3] = p[108] * (x[14] + x[14]);
+    out[4] = p[110] * (x[15] + x[15]);
+    out[5] = p[111] + p[112] * (x[16] + x[16]);
+    out[6] = p[111] + p[112] * (x[17] + x[17]);
+    out[7] = p[111] + p[112] * (x[18] + x[18]);
+    out[8] = p[111] + p[112] * (x[19] + x[19]);
+    out[9] = p[111] + p[112] * (x[20] + x[20]);
+    out[10] = p[111] + p[112] * (x[21] + x[21]);
+    out[11] = p[111] + p[112] * (x[22] + x[22]);
+    out[12] = p[111] + p[112] * (x[23] + x[23]);
+    out[13] = p[111] + p[112] * (x[24] + x[24]);
+    out[14] = p[111] + p[112] * (x[25] + x[25]);
+    out[15] = p[111] + p[112] * (x[26] + x[26]);
+    out[16] = p[111] + p[112] * (x[27] + x[27]);
+    out[17] = p[111] + p[112] * (x[28] + x[28]);
+    out[18] = p[111] + p[112] * (x[29] + x[29]);
 }
-/// `stage_jac`: `x: [f64; 30]`, `p: [f64; 117]` -> `out: [f64; 65]` (731 DAG nodes).
+/// `stage_jac`: `x: [f64; 30]`, `p: [f64; 118]` -> `out: [f64; 95]` (824 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -478,7 +570,7 @@ pub fn stage_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn stage_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 30 && p.len() == 117 && out.len() == 65,
+        x.len() == 30 && p.len() == 118 && out.len() == 95,
         "stage_jac: wrong slice lengths"
     );
     out[0] = -1.0;
@@ -503,19 +595,25 @@ pub fn stage_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[19] = 1.0;
     out[22] = 1.0;
     out[25] = 1.0;
-    out[28] = 1.0;
-    out[31] = 1.0;
-    out[34] = 1.0;
-    out[37] = 1.0;
-    out[40] = 1.0;
-    out[43] = 1.0;
+    out[30] = 1.0;
+    out[33] = 1.0;
+    out[38] = 1.0;
+    out[41] = 1.0;
     out[46] = 1.0;
     out[49] = 1.0;
-    out[52] = 1.0;
-    out[55] = 1.0;
-    out[58] = 1.0;
-    out[61] = 1.0;
-    out[64] = 1.0;
+    out[54] = 1.0;
+    out[57] = 1.0;
+    out[62] = 1.0;
+    out[65] = 1.0;
+    out[70] = 1.0;
+    out[73] = 1.0;
+    out[76] = 1.0;
+    out[79] = 1.0;
+    out[82] = 1.0;
+    out[85] = 1.0;
+    out[88] = 1.0;
+    out[91] = 1.0;
+    out[94] = 1.0;
     out[6] = -(t0 * t4);
     out[7] = -(0.25 * t2);
     out[8] = -(t0 * t5);
@@ -524,600 +622,758 @@ pub fn stage_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[20] = 4.0;
     out[18] = -4.0;
     out[21] = -4.0;
+    let t6 = p[7] + p[9] * p[117];
     out[23] = if p[12] != 0.0 {
-        let t6 = x[9] - (p[7] + p[9] * p[116]);
-        t6 + t6
+        let t7 = x[9] - t6;
+        t7 + t7
     } else {
         0.0
     };
+    let t9 = p[8] + p[10] * p[117];
     out[24] = if p[12] != 0.0 {
-        let t8 = x[10] - (p[8] + p[10] * p[116]);
-        t8 + t8
-    } else {
-        0.0
-    };
-    out[26] = if p[18] != 0.0 {
-        let t10 = x[9] - (p[13] + p[15] * p[116]);
+        let t10 = x[10] - t9;
         t10 + t10
     } else {
         0.0
     };
-    out[27] = if p[18] != 0.0 {
-        let t12 = x[10] - (p[14] + p[16] * p[116]);
-        t12 + t12
+    let t12 = 0.5 * (x[0] + x[9]);
+    let t16 = if p[12] != 0.0 {
+        if p[107] != 0.0 {
+            let t13 = 0.5 * (t12 - (t6 - p[9] * 0.125));
+            t13 + t13
+        } else {
+            0.0
+        }
     } else {
         0.0
     };
-    out[29] = if p[24] != 0.0 {
-        let t14 = x[9] - (p[19] + p[21] * p[116]);
-        t14 + t14
+    out[26] = t16;
+    out[28] = t16;
+    let t17 = 0.5 * (x[1] + x[10]);
+    let t21 = if p[12] != 0.0 {
+        if p[107] != 0.0 {
+            let t18 = 0.5 * (t17 - (t9 - p[10] * 0.125));
+            t18 + t18
+        } else {
+            0.0
+        }
     } else {
         0.0
     };
-    out[30] = if p[24] != 0.0 {
-        let t16 = x[10] - (p[20] + p[22] * p[116]);
-        t16 + t16
+    out[27] = t21;
+    out[29] = t21;
+    let t22 = p[13] + p[15] * p[117];
+    out[31] = if p[18] != 0.0 {
+        let t23 = x[9] - t22;
+        t23 + t23
     } else {
         0.0
     };
-    out[32] = if p[30] != 0.0 {
-        let t18 = x[9] - (p[25] + p[27] * p[116]);
-        t18 + t18
-    } else {
-        0.0
-    };
-    out[33] = if p[30] != 0.0 {
-        let t20 = x[10] - (p[26] + p[28] * p[116]);
-        t20 + t20
-    } else {
-        0.0
-    };
-    out[35] = if p[36] != 0.0 {
-        let t22 = x[9] - (p[31] + p[33] * p[116]);
-        t22 + t22
-    } else {
-        0.0
-    };
-    out[36] = if p[36] != 0.0 {
-        let t24 = x[10] - (p[32] + p[34] * p[116]);
-        t24 + t24
-    } else {
-        0.0
-    };
-    out[38] = if p[42] != 0.0 {
-        let t26 = x[9] - (p[37] + p[39] * p[116]);
+    let t25 = p[14] + p[16] * p[117];
+    out[32] = if p[18] != 0.0 {
+        let t26 = x[10] - t25;
         t26 + t26
     } else {
         0.0
     };
-    out[39] = if p[42] != 0.0 {
-        let t28 = x[10] - (p[38] + p[40] * p[116]);
-        t28 + t28
-    } else {
-        0.0
-    };
-    let t30 = p[48] * p[48];
-    let t31: f64 = if 0.0 < t30 { 1.0 } else { 0.0 };
-    let t32 = p[45] - p[43];
-    let t33 = x[10] - p[44];
-    let t34 = p[46] - p[44];
-    let t35 = x[9] - p[43];
-    let t36 = t32 * t32 + t34 * t34;
-    let t37 = if 1e-12 > t36 { 1e-12 } else { t36 };
-    let t38 = t37.sqrt();
-    let t39 = (t32 * t33 - t34 * t35) / t38;
-    let t40 = p[48] * t39;
-    let t41 = t40.abs();
-    let t42 = 1.0 / t38;
-    let t45: f64 = if 0.0 < t40 { 1.0 } else { 0.0 };
-    let t46: f64 = if t40 < 0.0 { 1.0 } else { 0.0 };
-    let t47 = t45 - t46;
-    let t52 = (t32 * t35 + t34 * t33) / t37;
-    let t53 = -t52;
-    let t54 = t52 - 1.0;
-    let t55 = if t54 > t53 { t54 } else { t53 };
-    let t56 = if 0.0 > t55 { 0.0 } else { t55 };
-    let t57 = t38 * t56;
-    let t58: f64 = if t55 < 0.0 { 1.0 } else { 0.0 };
-    let t59: f64 = if t53 < t54 { 1.0 } else { 0.0 };
-    let t60 = 1.0 / t37;
-    out[41] = if p[47] != 0.0 {
-        let t43 = (p[44] - p[46]) * t42;
-        let t51 = if t31 != 0.0 {
-            let t44 = p[48] * t43;
-            t41 * t44 + t40 * (t44 * t47)
+    let t31 = if p[18] != 0.0 {
+        if p[107] != 0.0 {
+            let t28 = 0.5 * (t12 - (t22 - p[15] * 0.125));
+            t28 + t28
         } else {
-            let t49 = t39 * t43;
-            t49 + t49
-        };
-        let t64 = if t58 != 0.0 {
             0.0
-        } else {
-            let t61 = t32 * t60;
-            if t59 != 0.0 { t61 } else { -t61 }
-        };
-        let t65 = t57 * (t38 * t64);
-        t51 + (t65 + t65)
+        }
     } else {
         0.0
     };
-    out[42] = if p[47] != 0.0 {
-        let t67 = t32 * t42;
-        let t72 = if t31 != 0.0 {
-            let t68 = p[48] * t67;
-            t41 * t68 + t40 * (t68 * t47)
+    out[34] = t31;
+    out[36] = t31;
+    let t35 = if p[18] != 0.0 {
+        if p[107] != 0.0 {
+            let t32 = 0.5 * (t17 - (t25 - p[16] * 0.125));
+            t32 + t32
         } else {
-            let t70 = t39 * t67;
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[35] = t35;
+    out[37] = t35;
+    let t36 = p[19] + p[21] * p[117];
+    out[39] = if p[24] != 0.0 {
+        let t37 = x[9] - t36;
+        t37 + t37
+    } else {
+        0.0
+    };
+    let t39 = p[20] + p[22] * p[117];
+    out[40] = if p[24] != 0.0 {
+        let t40 = x[10] - t39;
+        t40 + t40
+    } else {
+        0.0
+    };
+    let t45 = if p[24] != 0.0 {
+        if p[107] != 0.0 {
+            let t42 = 0.5 * (t12 - (t36 - p[21] * 0.125));
+            t42 + t42
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[42] = t45;
+    out[44] = t45;
+    let t49 = if p[24] != 0.0 {
+        if p[107] != 0.0 {
+            let t46 = 0.5 * (t17 - (t39 - p[22] * 0.125));
+            t46 + t46
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[43] = t49;
+    out[45] = t49;
+    let t50 = p[25] + p[27] * p[117];
+    out[47] = if p[30] != 0.0 {
+        let t51 = x[9] - t50;
+        t51 + t51
+    } else {
+        0.0
+    };
+    let t53 = p[26] + p[28] * p[117];
+    out[48] = if p[30] != 0.0 {
+        let t54 = x[10] - t53;
+        t54 + t54
+    } else {
+        0.0
+    };
+    let t59 = if p[30] != 0.0 {
+        if p[107] != 0.0 {
+            let t56 = 0.5 * (t12 - (t50 - p[27] * 0.125));
+            t56 + t56
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[50] = t59;
+    out[52] = t59;
+    let t63 = if p[30] != 0.0 {
+        if p[107] != 0.0 {
+            let t60 = 0.5 * (t17 - (t53 - p[28] * 0.125));
+            t60 + t60
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[51] = t63;
+    out[53] = t63;
+    let t64 = p[31] + p[33] * p[117];
+    out[55] = if p[36] != 0.0 {
+        let t65 = x[9] - t64;
+        t65 + t65
+    } else {
+        0.0
+    };
+    let t67 = p[32] + p[34] * p[117];
+    out[56] = if p[36] != 0.0 {
+        let t68 = x[10] - t67;
+        t68 + t68
+    } else {
+        0.0
+    };
+    let t73 = if p[36] != 0.0 {
+        if p[107] != 0.0 {
+            let t70 = 0.5 * (t12 - (t64 - p[33] * 0.125));
             t70 + t70
-        };
-        let t76 = if t58 != 0.0 {
-            0.0
         } else {
-            let t73 = t34 * t60;
-            if t59 != 0.0 { t73 } else { -t73 }
-        };
-        let t77 = t57 * (t38 * t76);
-        t72 + (t77 + t77)
+            0.0
+        }
     } else {
         0.0
     };
-    let t79 = p[54] * p[54];
-    let t80: f64 = if 0.0 < t79 { 1.0 } else { 0.0 };
-    let t81 = p[51] - p[49];
-    let t82 = x[10] - p[50];
-    let t83 = p[52] - p[50];
-    let t84 = x[9] - p[49];
-    let t85 = t81 * t81 + t83 * t83;
-    let t86 = if 1e-12 > t85 { 1e-12 } else { t85 };
-    let t87 = t86.sqrt();
-    let t88 = (t81 * t82 - t83 * t84) / t87;
-    let t89 = p[54] * t88;
-    let t90 = t89.abs();
-    let t91 = 1.0 / t87;
-    let t94: f64 = if 0.0 < t89 { 1.0 } else { 0.0 };
-    let t95: f64 = if t89 < 0.0 { 1.0 } else { 0.0 };
-    let t96 = t94 - t95;
-    let t101 = (t81 * t84 + t83 * t82) / t86;
-    let t102 = -t101;
-    let t103 = t101 - 1.0;
-    let t104 = if t103 > t102 { t103 } else { t102 };
-    let t105 = if 0.0 > t104 { 0.0 } else { t104 };
-    let t106 = t87 * t105;
-    let t107: f64 = if t104 < 0.0 { 1.0 } else { 0.0 };
-    let t108: f64 = if t102 < t103 { 1.0 } else { 0.0 };
-    let t109 = 1.0 / t86;
-    out[44] = if p[53] != 0.0 {
-        let t92 = (p[50] - p[52]) * t91;
-        let t100 = if t80 != 0.0 {
-            let t93 = p[54] * t92;
-            t90 * t93 + t89 * (t93 * t96)
+    out[58] = t73;
+    out[60] = t73;
+    let t77 = if p[36] != 0.0 {
+        if p[107] != 0.0 {
+            let t74 = 0.5 * (t17 - (t67 - p[34] * 0.125));
+            t74 + t74
         } else {
-            let t98 = t88 * t92;
-            t98 + t98
-        };
-        let t113 = if t107 != 0.0 {
             0.0
-        } else {
-            let t110 = t81 * t109;
-            if t108 != 0.0 { t110 } else { -t110 }
-        };
-        let t114 = t106 * (t87 * t113);
-        t100 + (t114 + t114)
+        }
     } else {
         0.0
     };
-    out[45] = if p[53] != 0.0 {
-        let t116 = t81 * t91;
-        let t121 = if t80 != 0.0 {
-            let t117 = p[54] * t116;
-            t90 * t117 + t89 * (t117 * t96)
-        } else {
-            let t119 = t88 * t116;
-            t119 + t119
-        };
-        let t125 = if t107 != 0.0 {
-            0.0
-        } else {
-            let t122 = t83 * t109;
-            if t108 != 0.0 { t122 } else { -t122 }
-        };
-        let t126 = t106 * (t87 * t125);
-        t121 + (t126 + t126)
+    out[59] = t77;
+    out[61] = t77;
+    let t78 = p[37] + p[39] * p[117];
+    out[63] = if p[42] != 0.0 {
+        let t79 = x[9] - t78;
+        t79 + t79
     } else {
         0.0
     };
-    let t128 = p[60] * p[60];
-    let t129: f64 = if 0.0 < t128 { 1.0 } else { 0.0 };
-    let t130 = p[57] - p[55];
-    let t131 = x[10] - p[56];
-    let t132 = p[58] - p[56];
-    let t133 = x[9] - p[55];
-    let t134 = t130 * t130 + t132 * t132;
-    let t135 = if 1e-12 > t134 { 1e-12 } else { t134 };
-    let t136 = t135.sqrt();
-    let t137 = (t130 * t131 - t132 * t133) / t136;
-    let t138 = p[60] * t137;
-    let t139 = t138.abs();
-    let t140 = 1.0 / t136;
-    let t143: f64 = if 0.0 < t138 { 1.0 } else { 0.0 };
-    let t144: f64 = if t138 < 0.0 { 1.0 } else { 0.0 };
-    let t145 = t143 - t144;
-    let t150 = (t130 * t133 + t132 * t131) / t135;
-    let t151 = -t150;
-    let t152 = t150 - 1.0;
-    let t153 = if t152 > t151 { t152 } else { t151 };
-    let t154 = if 0.0 > t153 { 0.0 } else { t153 };
-    let t155 = t136 * t154;
-    let t156: f64 = if t153 < 0.0 { 1.0 } else { 0.0 };
-    let t157: f64 = if t151 < t152 { 1.0 } else { 0.0 };
-    let t158 = 1.0 / t135;
-    out[47] = if p[59] != 0.0 {
-        let t141 = (p[56] - p[58]) * t140;
-        let t149 = if t129 != 0.0 {
-            let t142 = p[60] * t141;
-            t139 * t142 + t138 * (t142 * t145)
-        } else {
-            let t147 = t137 * t141;
-            t147 + t147
-        };
-        let t162 = if t156 != 0.0 {
-            0.0
-        } else {
-            let t159 = t130 * t158;
-            if t157 != 0.0 { t159 } else { -t159 }
-        };
-        let t163 = t155 * (t136 * t162);
-        t149 + (t163 + t163)
+    let t81 = p[38] + p[40] * p[117];
+    out[64] = if p[42] != 0.0 {
+        let t82 = x[10] - t81;
+        t82 + t82
     } else {
         0.0
     };
-    out[48] = if p[59] != 0.0 {
-        let t165 = t130 * t140;
-        let t170 = if t129 != 0.0 {
-            let t166 = p[60] * t165;
-            t139 * t166 + t138 * (t166 * t145)
+    let t87 = if p[42] != 0.0 {
+        if p[107] != 0.0 {
+            let t84 = 0.5 * (t12 - (t78 - p[39] * 0.125));
+            t84 + t84
         } else {
-            let t168 = t137 * t165;
-            t168 + t168
-        };
-        let t174 = if t156 != 0.0 {
             0.0
-        } else {
-            let t171 = t132 * t158;
-            if t157 != 0.0 { t171 } else { -t171 }
-        };
-        let t175 = t155 * (t136 * t174);
-        t170 + (t175 + t175)
+        }
     } else {
         0.0
     };
-    let t177 = p[66] * p[66];
-    let t178: f64 = if 0.0 < t177 { 1.0 } else { 0.0 };
-    let t179 = p[63] - p[61];
-    let t180 = x[10] - p[62];
-    let t181 = p[64] - p[62];
-    let t182 = x[9] - p[61];
-    let t183 = t179 * t179 + t181 * t181;
-    let t184 = if 1e-12 > t183 { 1e-12 } else { t183 };
-    let t185 = t184.sqrt();
-    let t186 = (t179 * t180 - t181 * t182) / t185;
-    let t187 = p[66] * t186;
-    let t188 = t187.abs();
-    let t189 = 1.0 / t185;
-    let t192: f64 = if 0.0 < t187 { 1.0 } else { 0.0 };
-    let t193: f64 = if t187 < 0.0 { 1.0 } else { 0.0 };
-    let t194 = t192 - t193;
-    let t199 = (t179 * t182 + t181 * t180) / t184;
-    let t200 = -t199;
-    let t201 = t199 - 1.0;
-    let t202 = if t201 > t200 { t201 } else { t200 };
-    let t203 = if 0.0 > t202 { 0.0 } else { t202 };
-    let t204 = t185 * t203;
-    let t205: f64 = if t202 < 0.0 { 1.0 } else { 0.0 };
-    let t206: f64 = if t200 < t201 { 1.0 } else { 0.0 };
-    let t207 = 1.0 / t184;
-    out[50] = if p[65] != 0.0 {
-        let t190 = (p[62] - p[64]) * t189;
-        let t198 = if t178 != 0.0 {
-            let t191 = p[66] * t190;
-            t188 * t191 + t187 * (t191 * t194)
+    out[66] = t87;
+    out[68] = t87;
+    let t91 = if p[42] != 0.0 {
+        if p[107] != 0.0 {
+            let t88 = 0.5 * (t17 - (t81 - p[40] * 0.125));
+            t88 + t88
         } else {
-            let t196 = t186 * t190;
-            t196 + t196
-        };
-        let t211 = if t205 != 0.0 {
             0.0
-        } else {
-            let t208 = t179 * t207;
-            if t206 != 0.0 { t208 } else { -t208 }
-        };
-        let t212 = t204 * (t185 * t211);
-        t198 + (t212 + t212)
+        }
     } else {
         0.0
     };
-    out[51] = if p[65] != 0.0 {
-        let t214 = t179 * t189;
-        let t219 = if t178 != 0.0 {
-            let t215 = p[66] * t214;
-            t188 * t215 + t187 * (t215 * t194)
+    out[67] = t91;
+    out[69] = t91;
+    let t92 = p[48] * p[48];
+    let t93: f64 = if 0.0 < t92 { 1.0 } else { 0.0 };
+    let t94 = p[45] - p[43];
+    let t95 = x[10] - p[44];
+    let t96 = p[46] - p[44];
+    let t97 = x[9] - p[43];
+    let t98 = t94 * t94 + t96 * t96;
+    let t99 = if 1e-12 > t98 { 1e-12 } else { t98 };
+    let t100 = t99.sqrt();
+    let t101 = (t94 * t95 - t96 * t97) / t100;
+    let t102 = p[48] * t101;
+    let t103 = t102.abs();
+    let t104 = 1.0 / t100;
+    let t107: f64 = if 0.0 < t102 { 1.0 } else { 0.0 };
+    let t108: f64 = if t102 < 0.0 { 1.0 } else { 0.0 };
+    let t109 = t107 - t108;
+    let t114 = (t94 * t97 + t96 * t95) / t99;
+    let t115 = -t114;
+    let t116 = t114 - 1.0;
+    let t117 = if t116 > t115 { t116 } else { t115 };
+    let t118 = if 0.0 > t117 { 0.0 } else { t117 };
+    let t119 = t100 * t118;
+    let t120: f64 = if t117 < 0.0 { 1.0 } else { 0.0 };
+    let t121: f64 = if t115 < t116 { 1.0 } else { 0.0 };
+    let t122 = 1.0 / t99;
+    out[71] = if p[47] != 0.0 {
+        let t105 = (p[44] - p[46]) * t104;
+        let t113 = if t93 != 0.0 {
+            let t106 = p[48] * t105;
+            t103 * t106 + t102 * (t106 * t109)
         } else {
-            let t217 = t186 * t214;
-            t217 + t217
+            let t111 = t101 * t105;
+            t111 + t111
         };
-        let t223 = if t205 != 0.0 {
+        let t126 = if t120 != 0.0 {
             0.0
         } else {
-            let t220 = t181 * t207;
-            if t206 != 0.0 { t220 } else { -t220 }
+            let t123 = t94 * t122;
+            if t121 != 0.0 { t123 } else { -t123 }
         };
-        let t224 = t204 * (t185 * t223);
-        t219 + (t224 + t224)
+        let t127 = t119 * (t100 * t126);
+        t113 + (t127 + t127)
     } else {
         0.0
     };
-    let t226 = p[72] * p[72];
-    let t227: f64 = if 0.0 < t226 { 1.0 } else { 0.0 };
-    let t228 = p[69] - p[67];
-    let t229 = x[10] - p[68];
-    let t230 = p[70] - p[68];
-    let t231 = x[9] - p[67];
-    let t232 = t228 * t228 + t230 * t230;
-    let t233 = if 1e-12 > t232 { 1e-12 } else { t232 };
-    let t234 = t233.sqrt();
-    let t235 = (t228 * t229 - t230 * t231) / t234;
-    let t236 = p[72] * t235;
-    let t237 = t236.abs();
-    let t238 = 1.0 / t234;
-    let t241: f64 = if 0.0 < t236 { 1.0 } else { 0.0 };
-    let t242: f64 = if t236 < 0.0 { 1.0 } else { 0.0 };
-    let t243 = t241 - t242;
-    let t248 = (t228 * t231 + t230 * t229) / t233;
-    let t249 = -t248;
-    let t250 = t248 - 1.0;
-    let t251 = if t250 > t249 { t250 } else { t249 };
-    let t252 = if 0.0 > t251 { 0.0 } else { t251 };
-    let t253 = t234 * t252;
-    let t254: f64 = if t251 < 0.0 { 1.0 } else { 0.0 };
-    let t255: f64 = if t249 < t250 { 1.0 } else { 0.0 };
-    let t256 = 1.0 / t233;
-    out[53] = if p[71] != 0.0 {
-        let t239 = (p[68] - p[70]) * t238;
-        let t247 = if t227 != 0.0 {
-            let t240 = p[72] * t239;
-            t237 * t240 + t236 * (t240 * t243)
+    out[72] = if p[47] != 0.0 {
+        let t129 = t94 * t104;
+        let t134 = if t93 != 0.0 {
+            let t130 = p[48] * t129;
+            t103 * t130 + t102 * (t130 * t109)
         } else {
-            let t245 = t235 * t239;
-            t245 + t245
+            let t132 = t101 * t129;
+            t132 + t132
         };
-        let t260 = if t254 != 0.0 {
+        let t138 = if t120 != 0.0 {
             0.0
         } else {
-            let t257 = t228 * t256;
-            if t255 != 0.0 { t257 } else { -t257 }
+            let t135 = t96 * t122;
+            if t121 != 0.0 { t135 } else { -t135 }
         };
-        let t261 = t253 * (t234 * t260);
-        t247 + (t261 + t261)
+        let t139 = t119 * (t100 * t138);
+        t134 + (t139 + t139)
     } else {
         0.0
     };
-    out[54] = if p[71] != 0.0 {
-        let t263 = t228 * t238;
-        let t268 = if t227 != 0.0 {
-            let t264 = p[72] * t263;
-            t237 * t264 + t236 * (t264 * t243)
+    let t141 = p[54] * p[54];
+    let t142: f64 = if 0.0 < t141 { 1.0 } else { 0.0 };
+    let t143 = p[51] - p[49];
+    let t144 = x[10] - p[50];
+    let t145 = p[52] - p[50];
+    let t146 = x[9] - p[49];
+    let t147 = t143 * t143 + t145 * t145;
+    let t148 = if 1e-12 > t147 { 1e-12 } else { t147 };
+    let t149 = t148.sqrt();
+    let t150 = (t143 * t144 - t145 * t146) / t149;
+    let t151 = p[54] * t150;
+    let t152 = t151.abs();
+    let t153 = 1.0 / t149;
+    let t156: f64 = if 0.0 < t151 { 1.0 } else { 0.0 };
+    let t157: f64 = if t151 < 0.0 { 1.0 } else { 0.0 };
+    let t158 = t156 - t157;
+    let t163 = (t143 * t146 + t145 * t144) / t148;
+    let t164 = -t163;
+    let t165 = t163 - 1.0;
+    let t166 = if t165 > t164 { t165 } else { t164 };
+    let t167 = if 0.0 > t166 { 0.0 } else { t166 };
+    let t168 = t149 * t167;
+    let t169: f64 = if t166 < 0.0 { 1.0 } else { 0.0 };
+    let t170: f64 = if t164 < t165 { 1.0 } else { 0.0 };
+    let t171 = 1.0 / t148;
+    out[74] = if p[53] != 0.0 {
+        let t154 = (p[50] - p[52]) * t153;
+        let t162 = if t142 != 0.0 {
+            let t155 = p[54] * t154;
+            t152 * t155 + t151 * (t155 * t158)
         } else {
-            let t266 = t235 * t263;
-            t266 + t266
+            let t160 = t150 * t154;
+            t160 + t160
         };
-        let t272 = if t254 != 0.0 {
+        let t175 = if t169 != 0.0 {
             0.0
         } else {
-            let t269 = t230 * t256;
-            if t255 != 0.0 { t269 } else { -t269 }
+            let t172 = t143 * t171;
+            if t170 != 0.0 { t172 } else { -t172 }
         };
-        let t273 = t253 * (t234 * t272);
-        t268 + (t273 + t273)
+        let t176 = t168 * (t149 * t175);
+        t162 + (t176 + t176)
     } else {
         0.0
     };
-    let t275 = p[78] * p[78];
-    let t276: f64 = if 0.0 < t275 { 1.0 } else { 0.0 };
-    let t277 = p[75] - p[73];
-    let t278 = x[10] - p[74];
-    let t279 = p[76] - p[74];
-    let t280 = x[9] - p[73];
-    let t281 = t277 * t277 + t279 * t279;
-    let t282 = if 1e-12 > t281 { 1e-12 } else { t281 };
-    let t283 = t282.sqrt();
-    let t284 = (t277 * t278 - t279 * t280) / t283;
-    let t285 = p[78] * t284;
-    let t286 = t285.abs();
-    let t287 = 1.0 / t283;
-    let t290: f64 = if 0.0 < t285 { 1.0 } else { 0.0 };
-    let t291: f64 = if t285 < 0.0 { 1.0 } else { 0.0 };
-    let t292 = t290 - t291;
-    let t297 = (t277 * t280 + t279 * t278) / t282;
-    let t298 = -t297;
-    let t299 = t297 - 1.0;
-    let t300 = if t299 > t298 { t299 } else { t298 };
-    let t301 = if 0.0 > t300 { 0.0 } else { t300 };
-    let t302 = t283 * t301;
-    let t303: f64 = if t300 < 0.0 { 1.0 } else { 0.0 };
-    let t304: f64 = if t298 < t299 { 1.0 } else { 0.0 };
-    let t305 = 1.0 / t282;
-    out[56] = if p[77] != 0.0 {
-        let t288 = (p[74] - p[76]) * t287;
-        let t296 = if t276 != 0.0 {
-            let t289 = p[78] * t288;
-            t286 * t289 + t285 * (t289 * t292)
+    out[75] = if p[53] != 0.0 {
+        let t178 = t143 * t153;
+        let t183 = if t142 != 0.0 {
+            let t179 = p[54] * t178;
+            t152 * t179 + t151 * (t179 * t158)
         } else {
-            let t294 = t284 * t288;
-            t294 + t294
+            let t181 = t150 * t178;
+            t181 + t181
         };
-        let t309 = if t303 != 0.0 {
+        let t187 = if t169 != 0.0 {
             0.0
         } else {
-            let t306 = t277 * t305;
-            if t304 != 0.0 { t306 } else { -t306 }
+            let t184 = t145 * t171;
+            if t170 != 0.0 { t184 } else { -t184 }
         };
-        let t310 = t302 * (t283 * t309);
-        t296 + (t310 + t310)
+        let t188 = t168 * (t149 * t187);
+        t183 + (t188 + t188)
     } else {
         0.0
     };
-    out[57] = if p[77] != 0.0 {
-        let t312 = t277 * t287;
-        let t317 = if t276 != 0.0 {
-            let t313 = p[78] * t312;
-            t286 * t313 + t285 * (t313 * t292)
+    let t190 = p[60] * p[60];
+    let t191: f64 = if 0.0 < t190 { 1.0 } else { 0.0 };
+    let t192 = p[57] - p[55];
+    let t193 = x[10] - p[56];
+    let t194 = p[58] - p[56];
+    let t195 = x[9] - p[55];
+    let t196 = t192 * t192 + t194 * t194;
+    let t197 = if 1e-12 > t196 { 1e-12 } else { t196 };
+    let t198 = t197.sqrt();
+    let t199 = (t192 * t193 - t194 * t195) / t198;
+    let t200 = p[60] * t199;
+    let t201 = t200.abs();
+    let t202 = 1.0 / t198;
+    let t205: f64 = if 0.0 < t200 { 1.0 } else { 0.0 };
+    let t206: f64 = if t200 < 0.0 { 1.0 } else { 0.0 };
+    let t207 = t205 - t206;
+    let t212 = (t192 * t195 + t194 * t193) / t197;
+    let t213 = -t212;
+    let t214 = t212 - 1.0;
+    let t215 = if t214 > t213 { t214 } else { t213 };
+    let t216 = if 0.0 > t215 { 0.0 } else { t215 };
+    let t217 = t198 * t216;
+    let t218: f64 = if t215 < 0.0 { 1.0 } else { 0.0 };
+    let t219: f64 = if t213 < t214 { 1.0 } else { 0.0 };
+    let t220 = 1.0 / t197;
+    out[77] = if p[59] != 0.0 {
+        let t203 = (p[56] - p[58]) * t202;
+        let t211 = if t191 != 0.0 {
+            let t204 = p[60] * t203;
+            t201 * t204 + t200 * (t204 * t207)
         } else {
-            let t315 = t284 * t312;
-            t315 + t315
+            let t209 = t199 * t203;
+            t209 + t209
         };
-        let t321 = if t303 != 0.0 {
+        let t224 = if t218 != 0.0 {
             0.0
         } else {
-            let t318 = t279 * t305;
-            if t304 != 0.0 { t318 } else { -t318 }
+            let t221 = t192 * t220;
+            if t219 != 0.0 { t221 } else { -t221 }
         };
-        let t322 = t302 * (t283 * t321);
-        t317 + (t322 + t322)
+        let t225 = t217 * (t198 * t224);
+        t211 + (t225 + t225)
     } else {
         0.0
     };
-    let t324 = p[84] * p[84];
-    let t325: f64 = if 0.0 < t324 { 1.0 } else { 0.0 };
-    let t326 = p[81] - p[79];
-    let t327 = x[10] - p[80];
-    let t328 = p[82] - p[80];
-    let t329 = x[9] - p[79];
-    let t330 = t326 * t326 + t328 * t328;
-    let t331 = if 1e-12 > t330 { 1e-12 } else { t330 };
-    let t332 = t331.sqrt();
-    let t333 = (t326 * t327 - t328 * t329) / t332;
-    let t334 = p[84] * t333;
-    let t335 = t334.abs();
-    let t336 = 1.0 / t332;
-    let t339: f64 = if 0.0 < t334 { 1.0 } else { 0.0 };
-    let t340: f64 = if t334 < 0.0 { 1.0 } else { 0.0 };
-    let t341 = t339 - t340;
-    let t346 = (t326 * t329 + t328 * t327) / t331;
-    let t347 = -t346;
-    let t348 = t346 - 1.0;
-    let t349 = if t348 > t347 { t348 } else { t347 };
-    let t350 = if 0.0 > t349 { 0.0 } else { t349 };
-    let t351 = t332 * t350;
-    let t352: f64 = if t349 < 0.0 { 1.0 } else { 0.0 };
-    let t353: f64 = if t347 < t348 { 1.0 } else { 0.0 };
-    let t354 = 1.0 / t331;
-    out[59] = if p[83] != 0.0 {
-        let t337 = (p[80] - p[82]) * t336;
-        let t345 = if t325 != 0.0 {
-            let t338 = p[84] * t337;
-            t335 * t338 + t334 * (t338 * t341)
+    out[78] = if p[59] != 0.0 {
+        let t227 = t192 * t202;
+        let t232 = if t191 != 0.0 {
+            let t228 = p[60] * t227;
+            t201 * t228 + t200 * (t228 * t207)
         } else {
-            let t343 = t333 * t337;
-            t343 + t343
+            let t230 = t199 * t227;
+            t230 + t230
         };
-        let t358 = if t352 != 0.0 {
+        let t236 = if t218 != 0.0 {
             0.0
         } else {
-            let t355 = t326 * t354;
-            if t353 != 0.0 { t355 } else { -t355 }
+            let t233 = t194 * t220;
+            if t219 != 0.0 { t233 } else { -t233 }
         };
-        let t359 = t351 * (t332 * t358);
-        t345 + (t359 + t359)
+        let t237 = t217 * (t198 * t236);
+        t232 + (t237 + t237)
     } else {
         0.0
     };
-    out[60] = if p[83] != 0.0 {
-        let t361 = t326 * t336;
-        let t366 = if t325 != 0.0 {
-            let t362 = p[84] * t361;
-            t335 * t362 + t334 * (t362 * t341)
+    let t239 = p[66] * p[66];
+    let t240: f64 = if 0.0 < t239 { 1.0 } else { 0.0 };
+    let t241 = p[63] - p[61];
+    let t242 = x[10] - p[62];
+    let t243 = p[64] - p[62];
+    let t244 = x[9] - p[61];
+    let t245 = t241 * t241 + t243 * t243;
+    let t246 = if 1e-12 > t245 { 1e-12 } else { t245 };
+    let t247 = t246.sqrt();
+    let t248 = (t241 * t242 - t243 * t244) / t247;
+    let t249 = p[66] * t248;
+    let t250 = t249.abs();
+    let t251 = 1.0 / t247;
+    let t254: f64 = if 0.0 < t249 { 1.0 } else { 0.0 };
+    let t255: f64 = if t249 < 0.0 { 1.0 } else { 0.0 };
+    let t256 = t254 - t255;
+    let t261 = (t241 * t244 + t243 * t242) / t246;
+    let t262 = -t261;
+    let t263 = t261 - 1.0;
+    let t264 = if t263 > t262 { t263 } else { t262 };
+    let t265 = if 0.0 > t264 { 0.0 } else { t264 };
+    let t266 = t247 * t265;
+    let t267: f64 = if t264 < 0.0 { 1.0 } else { 0.0 };
+    let t268: f64 = if t262 < t263 { 1.0 } else { 0.0 };
+    let t269 = 1.0 / t246;
+    out[80] = if p[65] != 0.0 {
+        let t252 = (p[62] - p[64]) * t251;
+        let t260 = if t240 != 0.0 {
+            let t253 = p[66] * t252;
+            t250 * t253 + t249 * (t253 * t256)
         } else {
-            let t364 = t333 * t361;
-            t364 + t364
+            let t258 = t248 * t252;
+            t258 + t258
         };
-        let t370 = if t352 != 0.0 {
+        let t273 = if t267 != 0.0 {
             0.0
         } else {
-            let t367 = t328 * t354;
-            if t353 != 0.0 { t367 } else { -t367 }
+            let t270 = t241 * t269;
+            if t268 != 0.0 { t270 } else { -t270 }
         };
-        let t371 = t351 * (t332 * t370);
-        t366 + (t371 + t371)
+        let t274 = t266 * (t247 * t273);
+        t260 + (t274 + t274)
     } else {
         0.0
     };
-    let t373 = p[90] * p[90];
-    let t374: f64 = if 0.0 < t373 { 1.0 } else { 0.0 };
-    let t375 = p[87] - p[85];
-    let t376 = x[10] - p[86];
-    let t377 = p[88] - p[86];
-    let t378 = x[9] - p[85];
-    let t379 = t375 * t375 + t377 * t377;
-    let t380 = if 1e-12 > t379 { 1e-12 } else { t379 };
-    let t381 = t380.sqrt();
-    let t382 = (t375 * t376 - t377 * t378) / t381;
-    let t383 = p[90] * t382;
-    let t384 = t383.abs();
-    let t385 = 1.0 / t381;
-    let t388: f64 = if 0.0 < t383 { 1.0 } else { 0.0 };
-    let t389: f64 = if t383 < 0.0 { 1.0 } else { 0.0 };
-    let t390 = t388 - t389;
-    let t395 = (t375 * t378 + t377 * t376) / t380;
-    let t396 = -t395;
-    let t397 = t395 - 1.0;
-    let t398 = if t397 > t396 { t397 } else { t396 };
-    let t399 = if 0.0 > t398 { 0.0 } else { t398 };
-    let t400 = t381 * t399;
-    let t401: f64 = if t398 < 0.0 { 1.0 } else { 0.0 };
-    let t402: f64 = if t396 < t397 { 1.0 } else { 0.0 };
-    let t403 = 1.0 / t380;
-    out[62] = if p[89] != 0.0 {
-        let t386 = (p[86] - p[88]) * t385;
-        let t394 = if t374 != 0.0 {
-            let t387 = p[90] * t386;
-            t384 * t387 + t383 * (t387 * t390)
+    out[81] = if p[65] != 0.0 {
+        let t276 = t241 * t251;
+        let t281 = if t240 != 0.0 {
+            let t277 = p[66] * t276;
+            t250 * t277 + t249 * (t277 * t256)
         } else {
-            let t392 = t382 * t386;
-            t392 + t392
+            let t279 = t248 * t276;
+            t279 + t279
         };
-        let t407 = if t401 != 0.0 {
+        let t285 = if t267 != 0.0 {
             0.0
         } else {
-            let t404 = t375 * t403;
-            if t402 != 0.0 { t404 } else { -t404 }
+            let t282 = t243 * t269;
+            if t268 != 0.0 { t282 } else { -t282 }
         };
-        let t408 = t400 * (t381 * t407);
-        t394 + (t408 + t408)
+        let t286 = t266 * (t247 * t285);
+        t281 + (t286 + t286)
     } else {
         0.0
     };
-    out[63] = if p[89] != 0.0 {
-        let t410 = t375 * t385;
-        let t415 = if t374 != 0.0 {
-            let t411 = p[90] * t410;
-            t384 * t411 + t383 * (t411 * t390)
+    let t288 = p[72] * p[72];
+    let t289: f64 = if 0.0 < t288 { 1.0 } else { 0.0 };
+    let t290 = p[69] - p[67];
+    let t291 = x[10] - p[68];
+    let t292 = p[70] - p[68];
+    let t293 = x[9] - p[67];
+    let t294 = t290 * t290 + t292 * t292;
+    let t295 = if 1e-12 > t294 { 1e-12 } else { t294 };
+    let t296 = t295.sqrt();
+    let t297 = (t290 * t291 - t292 * t293) / t296;
+    let t298 = p[72] * t297;
+    let t299 = t298.abs();
+    let t300 = 1.0 / t296;
+    let t303: f64 = if 0.0 < t298 { 1.0 } else { 0.0 };
+    let t304: f64 = if t298 < 0.0 { 1.0 } else { 0.0 };
+    let t305 = t303 - t304;
+    let t310 = (t290 * t293 + t292 * t291) / t295;
+    let t311 = -t310;
+    let t312 = t310 - 1.0;
+    let t313 = if t312 > t311 { t312 } else { t311 };
+    let t314 = if 0.0 > t313 { 0.0 } else { t313 };
+    let t315 = t296 * t314;
+    let t316: f64 = if t313 < 0.0 { 1.0 } else { 0.0 };
+    let t317: f64 = if t311 < t312 { 1.0 } else { 0.0 };
+    let t318 = 1.0 / t295;
+    out[83] = if p[71] != 0.0 {
+        let t301 = (p[68] - p[70]) * t300;
+        let t309 = if t289 != 0.0 {
+            let t302 = p[72] * t301;
+            t299 * t302 + t298 * (t302 * t305)
         } else {
-            let t413 = t382 * t410;
-            t413 + t413
+            let t307 = t297 * t301;
+            t307 + t307
         };
-        let t419 = if t401 != 0.0 {
+        let t322 = if t316 != 0.0 {
             0.0
         } else {
-            let t416 = t377 * t403;
-            if t402 != 0.0 { t416 } else { -t416 }
+            let t319 = t290 * t318;
+            if t317 != 0.0 { t319 } else { -t319 }
         };
-        let t420 = t400 * (t381 * t419);
-        t415 + (t420 + t420)
+        let t323 = t315 * (t296 * t322);
+        t309 + (t323 + t323)
+    } else {
+        0.0
+    };
+    out[84] = if p[71] != 0.0 {
+        let t325 = t290 * t300;
+        let t330 = if t289 != 0.0 {
+            let t326 = p[72] * t325;
+            t299 * t326 + t298 * (t326 * t305)
+        } else {
+            let t328 = t297 * t325;
+            t328 + t328
+        };
+        let t334 = if t316 != 0.0 {
+            0.0
+        } else {
+            let t331 = t292 * t318;
+            if t317 != 0.0 { t331 } else { -t331 }
+        };
+        let t335 = t315 * (t296 * t334);
+        t330 + (t335 + t335)
+    } else {
+        0.0
+    };
+    let t337 = p[78] * p[78];
+    let t338: f64 = if 0.0 < t337 { 1.0 } else { 0.0 };
+    let t339 = p[75] - p[73];
+    let t340 = x[10] - p[74];
+    let t341 = p[76] - p[74];
+    let t342 = x[9] - p[73];
+    let t343 = t339 * t339 + t341 * t341;
+    let t344 = if 1e-12 > t343 { 1e-12 } else { t343 };
+    let t345 = t344.sqrt();
+    let t346 = (t339 * t340 - t341 * t342) / t345;
+    let t347 = p[78] * t346;
+    let t348 = t347.abs();
+    let t349 = 1.0 / t345;
+    let t352: f64 = if 0.0 < t347 { 1.0 } else { 0.0 };
+    let t353: f64 = if t347 < 0.0 { 1.0 } else { 0.0 };
+    let t354 = t352 - t353;
+    let t359 = (t339 * t342 + t341 * t340) / t344;
+    let t360 = -t359;
+    let t361 = t359 - 1.0;
+    let t362 = if t361 > t360 { t361 } else { t360 };
+    let t363 = if 0.0 > t362 { 0.0 } else { t362 };
+    let t364 = t345 * t363;
+    let t365: f64 = if t362 < 0.0 { 1.0 } else { 0.0 };
+    let t366: f64 = if t360 < t361 { 1.0 } else { 0.0 };
+    let t367 = 1.0 / t344;
+    out[86] = if p[77] != 0.0 {
+        let t350 = (p[74] - p[76]) * t349;
+        let t358 = if t338 != 0.0 {
+            let t351 = p[78] * t350;
+            t348 * t351 + t347 * (t351 * t354)
+        } else {
+            let t356 = t346 * t350;
+            t356 + t356
+        };
+        let t371 = if t365 != 0.0 {
+            0.0
+        } else {
+            let t368 = t339 * t367;
+            if t366 != 0.0 { t368 } else { -t368 }
+        };
+        let t372 = t364 * (t345 * t371);
+        t358 + (t372 + t372)
+    } else {
+        0.0
+    };
+    out[87] = if p[77] != 0.0 {
+        let t374 = t339 * t349;
+        let t379 = if t338 != 0.0 {
+            let t375 = p[78] * t374;
+            t348 * t375 + t347 * (t375 * t354)
+        } else {
+            let t377 = t346 * t374;
+            t377 + t377
+        };
+        let t383 = if t365 != 0.0 {
+            0.0
+        } else {
+            let t380 = t341 * t367;
+            if t366 != 0.0 { t380 } else { -t380 }
+        };
+        let t384 = t364 * (t345 * t383);
+        t379 + (t384 + t384)
+    } else {
+        0.0
+    };
+    let t386 = p[84] * p[84];
+    let t387: f64 = if 0.0 < t386 { 1.0 } else { 0.0 };
+    let t388 = p[81] - p[79];
+    let t389 = x[10] - p[80];
+    let t390 = p[82] - p[80];
+    let t391 = x[9] - p[79];
+    let t392 = t388 * t388 + t390 * t390;
+    let t393 = if 1e-12 > t392 { 1e-12 } else { t392 };
+    let t394 = t393.sqrt();
+    let t395 = (t388 * t389 - t390 * t391) / t394;
+    let t396 = p[84] * t395;
+    let t397 = t396.abs();
+    let t398 = 1.0 / t394;
+    let t401: f64 = if 0.0 < t396 { 1.0 } else { 0.0 };
+    let t402: f64 = if t396 < 0.0 { 1.0 } else { 0.0 };
+    let t403 = t401 - t402;
+    let t408 = (t388 * t391 + t390 * t389) / t393;
+    let t409 = -t408;
+    let t410 = t408 - 1.0;
+    let t411 = if t410 > t409 { t410 } else { t409 };
+    let t412 = if 0.0 > t411 { 0.0 } else { t411 };
+    let t413 = t394 * t412;
+    let t414: f64 = if t411 < 0.0 { 1.0 } else { 0.0 };
+    let t415: f64 = if t409 < t410 { 1.0 } else { 0.0 };
+    let t416 = 1.0 / t393;
+    out[89] = if p[83] != 0.0 {
+        let t399 = (p[80] - p[82]) * t398;
+        let t407 = if t387 != 0.0 {
+            let t400 = p[84] * t399;
+            t397 * t400 + t396 * (t400 * t403)
+        } else {
+            let t405 = t395 * t399;
+            t405 + t405
+        };
+        let t420 = if t414 != 0.0 {
+            0.0
+        } else {
+            let t417 = t388 * t416;
+            if t415 != 0.0 { t417 } else { -t417 }
+        };
+        let t421 = t413 * (t394 * t420);
+        t407 + (t421 + t421)
+    } else {
+        0.0
+    };
+    out[90] = if p[83] != 0.0 {
+        let t423 = t388 * t398;
+        let t428 = if t387 != 0.0 {
+            let t424 = p[84] * t423;
+            t397 * t424 + t396 * (t424 * t403)
+        } else {
+            let t426 = t395 * t423;
+            t426 + t426
+        };
+        let t432 = if t414 != 0.0 {
+            0.0
+        } else {
+            let t429 = t390 * t416;
+            if t415 != 0.0 { t429 } else { -t429 }
+        };
+        let t433 = t413 * (t394 * t432);
+        t428 + (t433 + t433)
+    } else {
+        0.0
+    };
+    let t435 = p[90] * p[90];
+    let t436: f64 = if 0.0 < t435 { 1.0 } else { 0.0 };
+    let t437 = p[87] - p[85];
+    let t438 = x[10] - p[86];
+    let t439 = p[88] - p[86];
+    let t440 = x[9] - p[85];
+    let t441 = t437 * t437 + t439 * t439;
+    let t442 = if 1e-12 > t441 { 1e-12 } else { t441 };
+    let t443 = t442.sqrt();
+    let t444 = (t437 * t438 - t439 * t440) / t443;
+    let t445 = p[90] * t444;
+    let t446 = t445.abs();
+    let t447 = 1.0 / t443;
+    let t450: f64 = if 0.0 < t445 { 1.0 } else { 0.0 };
+    let t451: f64 = if t445 < 0.0 { 1.0 } else { 0.0 };
+    let t452 = t450 - t451;
+    let t457 = (t437 * t440 + t439 * t438) / t442;
+    let t458 = -t457;
+    let t459 = t457 - 1.0;
+    let t460 = if t459 > t458 { t459 } else { t458 };
+    let t461 = if 0.0 > t460 { 0.0 } else { t460 };
+    let t462 = t443 * t461;
+    let t463: f64 = if t460 < 0.0 { 1.0 } else { 0.0 };
+    let t464: f64 = if t458 < t459 { 1.0 } else { 0.0 };
+    let t465 = 1.0 / t442;
+    out[92] = if p[89] != 0.0 {
+        let t448 = (p[86] - p[88]) * t447;
+        let t456 = if t436 != 0.0 {
+            let t449 = p[90] * t448;
+            t446 * t449 + t445 * (t449 * t452)
+        } else {
+            let t454 = t444 * t448;
+            t454 + t454
+        };
+        let t469 = if t463 != 0.0 {
+            0.0
+        } else {
+            let t466 = t437 * t465;
+            if t464 != 0.0 { t466 } else { -t466 }
+        };
+        let t470 = t462 * (t443 * t469);
+        t456 + (t470 + t470)
+    } else {
+        0.0
+    };
+    out[93] = if p[89] != 0.0 {
+        let t472 = t437 * t447;
+        let t477 = if t436 != 0.0 {
+            let t473 = p[90] * t472;
+            t446 * t473 + t445 * (t473 * t452)
+        } else {
+            let t475 = t444 * t472;
+            t475 + t475
+        };
+        let t481 = if t463 != 0.0 {
+            0.0
+        } else {
+            let t478 = t439 * t465;
+            if t464 != 0.0 { t478 } else { -t478 }
+        };
+        let t482 = t462 * (t443 * t481);
+        t477 + (t482 + t482)
     } else {
         0.0
     };
 }
-/// `stage_hess`: `x: [f64; 30]`, `p: [f64; 139]` -> `out: [f64; 25]` (926 DAG nodes).
+/// `stage_hess`: `x: [f64; 30]`, `p: [f64; 146]` -> `out: [f64; 29]` (966 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -1130,600 +1386,623 @@ pub fn stage_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 30 && p.len() == 139 && out.len() == 25,
+        x.len() == 30 && p.len() == 146 && out.len() == 29,
         "stage_hess: wrong slice lengths"
     );
-    let t0 = x[7] * 0.25;
-    let t1 = -p[119];
-    let t2 = t0 * t1;
-    let t3 = x[2] + x[8] * 0.25;
-    let t4 = t3.sin();
-    let t5 = -t4;
-    let t6 = -p[118];
-    let t7 = t0 * t6;
-    let t8 = t3.cos();
-    let t9 = t2 * t5 + t7 * -t8;
-    out[0] = t9;
-    out[1] = 0.25 * (t8 * t1 + t4 * p[118]);
-    out[2] = 0.25 * t9;
-    out[3] = 0.25 * (t8 * (0.25 * t1) + t5 * (0.25 * t6));
-    out[4] = 0.25 * (t2 * (0.25 * t5) + t7 * -(0.25 * t8));
-    let t10 = p[87] - p[85];
-    let t11 = p[88] - p[86];
-    let t12 = t10 * t10 + t11 * t11;
-    let t13 = if 1e-12 > t12 { 1e-12 } else { t12 };
-    let t14 = 1.0 / t13;
-    let t15 = x[9] - p[85];
-    let t16 = x[10] - p[86];
-    let t17 = (t10 * t15 + t11 * t16) / t13;
-    let t18 = -t17;
-    let t19 = t17 - 1.0;
-    let t20: f64 = if t18 < t19 { 1.0 } else { 0.0 };
-    let t21 = if t19 > t18 { t19 } else { t18 };
-    let t22: f64 = if t21 < 0.0 { 1.0 } else { 0.0 };
-    let t23 = t13.sqrt();
-    let t24 = if p[89] != 0.0 { p[138] } else { 0.0 };
-    let t31 = if t22 != 0.0 {
+    let t1 = if p[107] != 0.0 { if p[42] != 0.0 { p[137] } else { 0.0 } } else { 0.0 };
+    let t2 = 0.5 * t1;
+    let t4 = if p[107] != 0.0 { if p[36] != 0.0 { p[135] } else { 0.0 } } else { 0.0 };
+    let t5 = 0.5 * t4;
+    let t7 = if p[107] != 0.0 { if p[30] != 0.0 { p[133] } else { 0.0 } } else { 0.0 };
+    let t8 = 0.5 * t7;
+    let t10 = if p[107] != 0.0 { if p[24] != 0.0 { p[131] } else { 0.0 } } else { 0.0 };
+    let t11 = 0.5 * t10;
+    let t12 = t2 + t2 + (t5 + t5) + (t8 + t8) + (t11 + t11);
+    let t14 = if p[107] != 0.0 { if p[18] != 0.0 { p[129] } else { 0.0 } } else { 0.0 };
+    let t15 = 0.5 * t14;
+    let t17 = if p[107] != 0.0 { if p[12] != 0.0 { p[127] } else { 0.0 } } else { 0.0 };
+    let t18 = 0.5 * t17;
+    let t19 = 0.5 * (t12 + (t15 + t15) + (t18 + t18));
+    out[0] = t19;
+    out[1] = t19;
+    out[2] = t19;
+    out[3] = t19;
+    let t20 = x[7] * 0.25;
+    let t21 = -p[120];
+    let t22 = t20 * t21;
+    let t23 = x[2] + x[8] * 0.25;
+    let t24 = t23.sin();
+    let t25 = -t24;
+    let t26 = -p[119];
+    let t27 = t20 * t26;
+    let t28 = t23.cos();
+    let t29 = t22 * t25 + t27 * -t28;
+    out[4] = t29;
+    out[5] = 0.25 * (t28 * t21 + t24 * p[119]);
+    out[6] = 0.25 * t29;
+    out[7] = 0.25 * (t28 * (0.25 * t21) + t25 * (0.25 * t26));
+    out[8] = 0.25 * (t22 * (0.25 * t25) + t27 * -(0.25 * t28));
+    let t30 = p[87] - p[85];
+    let t31 = p[88] - p[86];
+    let t32 = t30 * t30 + t31 * t31;
+    let t33 = if 1e-12 > t32 { 1e-12 } else { t32 };
+    let t34 = 1.0 / t33;
+    let t35 = x[9] - p[85];
+    let t36 = x[10] - p[86];
+    let t37 = (t30 * t35 + t31 * t36) / t33;
+    let t38 = -t37;
+    let t39 = t37 - 1.0;
+    let t40: f64 = if t38 < t39 { 1.0 } else { 0.0 };
+    let t41 = if t39 > t38 { t39 } else { t38 };
+    let t42: f64 = if t41 < 0.0 { 1.0 } else { 0.0 };
+    let t43 = t33.sqrt();
+    let t44 = if p[89] != 0.0 { p[145] } else { 0.0 };
+    let t51 = if t42 != 0.0 {
         0.0
     } else {
-        let t28 = if t22 != 0.0 {
+        let t48 = if t42 != 0.0 {
             0.0
         } else {
-            let t25 = t10 * t14;
-            if t20 != 0.0 { t25 } else { -t25 }
+            let t45 = t30 * t34;
+            if t40 != 0.0 { t45 } else { -t45 }
         };
-        let t29 = t24 * (t23 * t28);
-        t23 * (t29 + t29)
+        let t49 = t44 * (t43 * t48);
+        t43 * (t49 + t49)
     };
-    let t32 = if t20 != 0.0 { t31 } else { 0.0 };
-    let t33 = if t20 != 0.0 { 0.0 } else { t31 };
-    let t34 = t14 * (t32 - t33);
-    let t35 = 1.0 / t23;
-    let t36 = p[90] * p[90];
-    let t37: f64 = if 0.0 < t36 { 1.0 } else { 0.0 };
-    let t38 = if t37 != 0.0 { 0.0 } else { t24 };
-    let t39 = t35 * (p[86] - p[88]);
-    let t40 = t38 * t39;
-    let t41 = if t37 != 0.0 { t24 } else { 0.0 };
-    let t42 = p[90] * ((t10 * t16 - t11 * t15) / t23);
-    let t43: f64 = if 0.0 < t42 { 1.0 } else { 0.0 };
-    let t44: f64 = if t42 < 0.0 { 1.0 } else { 0.0 };
-    let t45 = t43 - t44;
-    let t46 = p[90] * t39;
-    let t47 = t40 + t40 + p[90] * (t41 * (t45 * t46) + t45 * (t41 * t46));
-    let t48 = t35 * t47;
-    let t49 = p[81] - p[79];
-    let t50 = p[82] - p[80];
-    let t51 = t49 * t49 + t50 * t50;
-    let t52 = if 1e-12 > t51 { 1e-12 } else { t51 };
-    let t53 = 1.0 / t52;
-    let t54 = x[9] - p[79];
-    let t55 = x[10] - p[80];
-    let t56 = (t49 * t54 + t50 * t55) / t52;
-    let t57 = -t56;
-    let t58 = t56 - 1.0;
-    let t59: f64 = if t57 < t58 { 1.0 } else { 0.0 };
-    let t60 = if t58 > t57 { t58 } else { t57 };
-    let t61: f64 = if t60 < 0.0 { 1.0 } else { 0.0 };
-    let t62 = t52.sqrt();
-    let t63 = if p[83] != 0.0 { p[137] } else { 0.0 };
-    let t70 = if t61 != 0.0 {
+    let t52 = if t40 != 0.0 { t51 } else { 0.0 };
+    let t53 = if t40 != 0.0 { 0.0 } else { t51 };
+    let t54 = t34 * (t52 - t53);
+    let t55 = 1.0 / t43;
+    let t56 = p[90] * p[90];
+    let t57: f64 = if 0.0 < t56 { 1.0 } else { 0.0 };
+    let t58 = if t57 != 0.0 { 0.0 } else { t44 };
+    let t59 = t55 * (p[86] - p[88]);
+    let t60 = t58 * t59;
+    let t61 = if t57 != 0.0 { t44 } else { 0.0 };
+    let t62 = p[90] * ((t30 * t36 - t31 * t35) / t43);
+    let t63: f64 = if 0.0 < t62 { 1.0 } else { 0.0 };
+    let t64: f64 = if t62 < 0.0 { 1.0 } else { 0.0 };
+    let t65 = t63 - t64;
+    let t66 = p[90] * t59;
+    let t67 = t60 + t60 + p[90] * (t61 * (t65 * t66) + t65 * (t61 * t66));
+    let t68 = t55 * t67;
+    let t69 = p[81] - p[79];
+    let t70 = p[82] - p[80];
+    let t71 = t69 * t69 + t70 * t70;
+    let t72 = if 1e-12 > t71 { 1e-12 } else { t71 };
+    let t73 = 1.0 / t72;
+    let t74 = x[9] - p[79];
+    let t75 = x[10] - p[80];
+    let t76 = (t69 * t74 + t70 * t75) / t72;
+    let t77 = -t76;
+    let t78 = t76 - 1.0;
+    let t79: f64 = if t77 < t78 { 1.0 } else { 0.0 };
+    let t80 = if t78 > t77 { t78 } else { t77 };
+    let t81: f64 = if t80 < 0.0 { 1.0 } else { 0.0 };
+    let t82 = t72.sqrt();
+    let t83 = if p[83] != 0.0 { p[144] } else { 0.0 };
+    let t90 = if t81 != 0.0 {
         0.0
     } else {
-        let t67 = if t61 != 0.0 {
+        let t87 = if t81 != 0.0 {
             0.0
         } else {
-            let t64 = t49 * t53;
-            if t59 != 0.0 { t64 } else { -t64 }
+            let t84 = t69 * t73;
+            if t79 != 0.0 { t84 } else { -t84 }
         };
-        let t68 = t63 * (t62 * t67);
-        t62 * (t68 + t68)
+        let t88 = t83 * (t82 * t87);
+        t82 * (t88 + t88)
     };
-    let t71 = if t59 != 0.0 { t70 } else { 0.0 };
-    let t72 = if t59 != 0.0 { 0.0 } else { t70 };
-    let t73 = t53 * (t71 - t72);
-    let t74 = 1.0 / t62;
-    let t75 = p[84] * p[84];
-    let t76: f64 = if 0.0 < t75 { 1.0 } else { 0.0 };
-    let t77 = if t76 != 0.0 { 0.0 } else { t63 };
-    let t78 = t74 * (p[80] - p[82]);
-    let t79 = t77 * t78;
-    let t80 = if t76 != 0.0 { t63 } else { 0.0 };
-    let t81 = p[84] * ((t49 * t55 - t50 * t54) / t62);
-    let t82: f64 = if 0.0 < t81 { 1.0 } else { 0.0 };
-    let t83: f64 = if t81 < 0.0 { 1.0 } else { 0.0 };
-    let t84 = t82 - t83;
-    let t85 = p[84] * t78;
-    let t86 = t79 + t79 + p[84] * (t80 * (t84 * t85) + t84 * (t80 * t85));
-    let t87 = t74 * t86;
-    let t88 = t10 * t34 + t11 * -t48 + (t49 * t73 + t50 * -t87);
-    let t89 = p[75] - p[73];
-    let t90 = p[76] - p[74];
-    let t91 = t89 * t89 + t90 * t90;
-    let t92 = if 1e-12 > t91 { 1e-12 } else { t91 };
-    let t93 = 1.0 / t92;
-    let t94 = x[9] - p[73];
-    let t95 = x[10] - p[74];
-    let t96 = (t89 * t94 + t90 * t95) / t92;
-    let t97 = -t96;
-    let t98 = t96 - 1.0;
-    let t99: f64 = if t97 < t98 { 1.0 } else { 0.0 };
-    let t100 = if t98 > t97 { t98 } else { t97 };
-    let t101: f64 = if t100 < 0.0 { 1.0 } else { 0.0 };
-    let t102 = t92.sqrt();
-    let t103 = if p[77] != 0.0 { p[136] } else { 0.0 };
-    let t110 = if t101 != 0.0 {
+    let t91 = if t79 != 0.0 { t90 } else { 0.0 };
+    let t92 = if t79 != 0.0 { 0.0 } else { t90 };
+    let t93 = t73 * (t91 - t92);
+    let t94 = 1.0 / t82;
+    let t95 = p[84] * p[84];
+    let t96: f64 = if 0.0 < t95 { 1.0 } else { 0.0 };
+    let t97 = if t96 != 0.0 { 0.0 } else { t83 };
+    let t98 = t94 * (p[80] - p[82]);
+    let t99 = t97 * t98;
+    let t100 = if t96 != 0.0 { t83 } else { 0.0 };
+    let t101 = p[84] * ((t69 * t75 - t70 * t74) / t82);
+    let t102: f64 = if 0.0 < t101 { 1.0 } else { 0.0 };
+    let t103: f64 = if t101 < 0.0 { 1.0 } else { 0.0 };
+    let t104 = t102 - t103;
+    let t105 = p[84] * t98;
+    let t106 = t99 + t99 + p[84] * (t100 * (t104 * t105) + t104 * (t100 * t105));
+    let t107 = t94 * t106;
+    let t108 = t30 * t54 + t31 * -t68 + (t69 * t93 + t70 * -t107);
+    let t109 = p[75] - p[73];
+    let t110 = p[76] - p[74];
+    let t111 = t109 * t109 + t110 * t110;
+    let t112 = if 1e-12 > t111 { 1e-12 } else { t111 };
+    let t113 = 1.0 / t112;
+    let t114 = x[9] - p[73];
+    let t115 = x[10] - p[74];
+    let t116 = (t109 * t114 + t110 * t115) / t112;
+    let t117 = -t116;
+    let t118 = t116 - 1.0;
+    let t119: f64 = if t117 < t118 { 1.0 } else { 0.0 };
+    let t120 = if t118 > t117 { t118 } else { t117 };
+    let t121: f64 = if t120 < 0.0 { 1.0 } else { 0.0 };
+    let t122 = t112.sqrt();
+    let t123 = if p[77] != 0.0 { p[143] } else { 0.0 };
+    let t130 = if t121 != 0.0 {
         0.0
     } else {
-        let t107 = if t101 != 0.0 {
+        let t127 = if t121 != 0.0 {
             0.0
         } else {
-            let t104 = t89 * t93;
-            if t99 != 0.0 { t104 } else { -t104 }
+            let t124 = t109 * t113;
+            if t119 != 0.0 { t124 } else { -t124 }
         };
-        let t108 = t103 * (t102 * t107);
-        t102 * (t108 + t108)
+        let t128 = t123 * (t122 * t127);
+        t122 * (t128 + t128)
     };
-    let t111 = if t99 != 0.0 { t110 } else { 0.0 };
-    let t112 = if t99 != 0.0 { 0.0 } else { t110 };
-    let t113 = t93 * (t111 - t112);
-    let t114 = 1.0 / t102;
-    let t115 = p[78] * p[78];
-    let t116: f64 = if 0.0 < t115 { 1.0 } else { 0.0 };
-    let t117 = if t116 != 0.0 { 0.0 } else { t103 };
-    let t118 = t114 * (p[74] - p[76]);
-    let t119 = t117 * t118;
-    let t120 = if t116 != 0.0 { t103 } else { 0.0 };
-    let t121 = p[78] * ((t89 * t95 - t90 * t94) / t102);
-    let t122: f64 = if 0.0 < t121 { 1.0 } else { 0.0 };
-    let t123: f64 = if t121 < 0.0 { 1.0 } else { 0.0 };
-    let t124 = t122 - t123;
-    let t125 = p[78] * t118;
-    let t126 = t119 + t119 + p[78] * (t120 * (t124 * t125) + t124 * (t120 * t125));
-    let t127 = t114 * t126;
-    let t128 = p[69] - p[67];
-    let t129 = p[70] - p[68];
-    let t130 = t128 * t128 + t129 * t129;
-    let t131 = if 1e-12 > t130 { 1e-12 } else { t130 };
-    let t132 = 1.0 / t131;
-    let t133 = x[9] - p[67];
-    let t134 = x[10] - p[68];
-    let t135 = (t128 * t133 + t129 * t134) / t131;
-    let t136 = -t135;
-    let t137 = t135 - 1.0;
-    let t138: f64 = if t136 < t137 { 1.0 } else { 0.0 };
-    let t139 = if t137 > t136 { t137 } else { t136 };
-    let t140: f64 = if t139 < 0.0 { 1.0 } else { 0.0 };
-    let t141 = t131.sqrt();
-    let t142 = if p[71] != 0.0 { p[135] } else { 0.0 };
-    let t149 = if t140 != 0.0 {
+    let t131 = if t119 != 0.0 { t130 } else { 0.0 };
+    let t132 = if t119 != 0.0 { 0.0 } else { t130 };
+    let t133 = t113 * (t131 - t132);
+    let t134 = 1.0 / t122;
+    let t135 = p[78] * p[78];
+    let t136: f64 = if 0.0 < t135 { 1.0 } else { 0.0 };
+    let t137 = if t136 != 0.0 { 0.0 } else { t123 };
+    let t138 = t134 * (p[74] - p[76]);
+    let t139 = t137 * t138;
+    let t140 = if t136 != 0.0 { t123 } else { 0.0 };
+    let t141 = p[78] * ((t109 * t115 - t110 * t114) / t122);
+    let t142: f64 = if 0.0 < t141 { 1.0 } else { 0.0 };
+    let t143: f64 = if t141 < 0.0 { 1.0 } else { 0.0 };
+    let t144 = t142 - t143;
+    let t145 = p[78] * t138;
+    let t146 = t139 + t139 + p[78] * (t140 * (t144 * t145) + t144 * (t140 * t145));
+    let t147 = t134 * t146;
+    let t148 = p[69] - p[67];
+    let t149 = p[70] - p[68];
+    let t150 = t148 * t148 + t149 * t149;
+    let t151 = if 1e-12 > t150 { 1e-12 } else { t150 };
+    let t152 = 1.0 / t151;
+    let t153 = x[9] - p[67];
+    let t154 = x[10] - p[68];
+    let t155 = (t148 * t153 + t149 * t154) / t151;
+    let t156 = -t155;
+    let t157 = t155 - 1.0;
+    let t158: f64 = if t156 < t157 { 1.0 } else { 0.0 };
+    let t159 = if t157 > t156 { t157 } else { t156 };
+    let t160: f64 = if t159 < 0.0 { 1.0 } else { 0.0 };
+    let t161 = t151.sqrt();
+    let t162 = if p[71] != 0.0 { p[142] } else { 0.0 };
+    let t169 = if t160 != 0.0 {
         0.0
     } else {
-        let t146 = if t140 != 0.0 {
+        let t166 = if t160 != 0.0 {
             0.0
         } else {
-            let t143 = t128 * t132;
-            if t138 != 0.0 { t143 } else { -t143 }
+            let t163 = t148 * t152;
+            if t158 != 0.0 { t163 } else { -t163 }
         };
-        let t147 = t142 * (t141 * t146);
-        t141 * (t147 + t147)
+        let t167 = t162 * (t161 * t166);
+        t161 * (t167 + t167)
     };
-    let t150 = if t138 != 0.0 { t149 } else { 0.0 };
-    let t151 = if t138 != 0.0 { 0.0 } else { t149 };
-    let t152 = t132 * (t150 - t151);
-    let t153 = 1.0 / t141;
-    let t154 = p[72] * p[72];
-    let t155: f64 = if 0.0 < t154 { 1.0 } else { 0.0 };
-    let t156 = if t155 != 0.0 { 0.0 } else { t142 };
-    let t157 = t153 * (p[68] - p[70]);
-    let t158 = t156 * t157;
-    let t159 = if t155 != 0.0 { t142 } else { 0.0 };
-    let t160 = p[72] * ((t128 * t134 - t129 * t133) / t141);
-    let t161: f64 = if 0.0 < t160 { 1.0 } else { 0.0 };
-    let t162: f64 = if t160 < 0.0 { 1.0 } else { 0.0 };
-    let t163 = t161 - t162;
-    let t164 = p[72] * t157;
-    let t165 = t158 + t158 + p[72] * (t159 * (t163 * t164) + t163 * (t159 * t164));
-    let t166 = t153 * t165;
-    let t167 = t88 + (t89 * t113 + t90 * -t127) + (t128 * t152 + t129 * -t166);
-    let t168 = p[63] - p[61];
-    let t169 = p[64] - p[62];
-    let t170 = t168 * t168 + t169 * t169;
-    let t171 = if 1e-12 > t170 { 1e-12 } else { t170 };
-    let t172 = 1.0 / t171;
-    let t173 = x[9] - p[61];
-    let t174 = x[10] - p[62];
-    let t175 = (t168 * t173 + t169 * t174) / t171;
-    let t176 = -t175;
-    let t177 = t175 - 1.0;
-    let t178: f64 = if t176 < t177 { 1.0 } else { 0.0 };
-    let t179 = if t177 > t176 { t177 } else { t176 };
-    let t180: f64 = if t179 < 0.0 { 1.0 } else { 0.0 };
-    let t181 = t171.sqrt();
-    let t182 = if p[65] != 0.0 { p[134] } else { 0.0 };
-    let t189 = if t180 != 0.0 {
+    let t170 = if t158 != 0.0 { t169 } else { 0.0 };
+    let t171 = if t158 != 0.0 { 0.0 } else { t169 };
+    let t172 = t152 * (t170 - t171);
+    let t173 = 1.0 / t161;
+    let t174 = p[72] * p[72];
+    let t175: f64 = if 0.0 < t174 { 1.0 } else { 0.0 };
+    let t176 = if t175 != 0.0 { 0.0 } else { t162 };
+    let t177 = t173 * (p[68] - p[70]);
+    let t178 = t176 * t177;
+    let t179 = if t175 != 0.0 { t162 } else { 0.0 };
+    let t180 = p[72] * ((t148 * t154 - t149 * t153) / t161);
+    let t181: f64 = if 0.0 < t180 { 1.0 } else { 0.0 };
+    let t182: f64 = if t180 < 0.0 { 1.0 } else { 0.0 };
+    let t183 = t181 - t182;
+    let t184 = p[72] * t177;
+    let t185 = t178 + t178 + p[72] * (t179 * (t183 * t184) + t183 * (t179 * t184));
+    let t186 = t173 * t185;
+    let t187 = t108 + (t109 * t133 + t110 * -t147) + (t148 * t172 + t149 * -t186);
+    let t188 = p[63] - p[61];
+    let t189 = p[64] - p[62];
+    let t190 = t188 * t188 + t189 * t189;
+    let t191 = if 1e-12 > t190 { 1e-12 } else { t190 };
+    let t192 = 1.0 / t191;
+    let t193 = x[9] - p[61];
+    let t194 = x[10] - p[62];
+    let t195 = (t188 * t193 + t189 * t194) / t191;
+    let t196 = -t195;
+    let t197 = t195 - 1.0;
+    let t198: f64 = if t196 < t197 { 1.0 } else { 0.0 };
+    let t199 = if t197 > t196 { t197 } else { t196 };
+    let t200: f64 = if t199 < 0.0 { 1.0 } else { 0.0 };
+    let t201 = t191.sqrt();
+    let t202 = if p[65] != 0.0 { p[141] } else { 0.0 };
+    let t209 = if t200 != 0.0 {
         0.0
     } else {
-        let t186 = if t180 != 0.0 {
+        let t206 = if t200 != 0.0 {
             0.0
         } else {
-            let t183 = t168 * t172;
-            if t178 != 0.0 { t183 } else { -t183 }
+            let t203 = t188 * t192;
+            if t198 != 0.0 { t203 } else { -t203 }
         };
-        let t187 = t182 * (t181 * t186);
-        t181 * (t187 + t187)
+        let t207 = t202 * (t201 * t206);
+        t201 * (t207 + t207)
     };
-    let t190 = if t178 != 0.0 { t189 } else { 0.0 };
-    let t191 = if t178 != 0.0 { 0.0 } else { t189 };
-    let t192 = t172 * (t190 - t191);
-    let t193 = 1.0 / t181;
-    let t194 = p[66] * p[66];
-    let t195: f64 = if 0.0 < t194 { 1.0 } else { 0.0 };
-    let t196 = if t195 != 0.0 { 0.0 } else { t182 };
-    let t197 = t193 * (p[62] - p[64]);
-    let t198 = t196 * t197;
-    let t199 = if t195 != 0.0 { t182 } else { 0.0 };
-    let t200 = p[66] * ((t168 * t174 - t169 * t173) / t181);
-    let t201: f64 = if 0.0 < t200 { 1.0 } else { 0.0 };
-    let t202: f64 = if t200 < 0.0 { 1.0 } else { 0.0 };
-    let t203 = t201 - t202;
-    let t204 = p[66] * t197;
-    let t205 = t198 + t198 + p[66] * (t199 * (t203 * t204) + t203 * (t199 * t204));
-    let t206 = t193 * t205;
-    let t207 = p[57] - p[55];
-    let t208 = p[58] - p[56];
-    let t209 = t207 * t207 + t208 * t208;
-    let t210 = if 1e-12 > t209 { 1e-12 } else { t209 };
-    let t211 = 1.0 / t210;
-    let t212 = x[9] - p[55];
-    let t213 = x[10] - p[56];
-    let t214 = (t207 * t212 + t208 * t213) / t210;
-    let t215 = -t214;
-    let t216 = t214 - 1.0;
-    let t217: f64 = if t215 < t216 { 1.0 } else { 0.0 };
-    let t218 = if t216 > t215 { t216 } else { t215 };
-    let t219: f64 = if t218 < 0.0 { 1.0 } else { 0.0 };
-    let t220 = t210.sqrt();
-    let t221 = if p[59] != 0.0 { p[133] } else { 0.0 };
-    let t228 = if t219 != 0.0 {
+    let t210 = if t198 != 0.0 { t209 } else { 0.0 };
+    let t211 = if t198 != 0.0 { 0.0 } else { t209 };
+    let t212 = t192 * (t210 - t211);
+    let t213 = 1.0 / t201;
+    let t214 = p[66] * p[66];
+    let t215: f64 = if 0.0 < t214 { 1.0 } else { 0.0 };
+    let t216 = if t215 != 0.0 { 0.0 } else { t202 };
+    let t217 = t213 * (p[62] - p[64]);
+    let t218 = t216 * t217;
+    let t219 = if t215 != 0.0 { t202 } else { 0.0 };
+    let t220 = p[66] * ((t188 * t194 - t189 * t193) / t201);
+    let t221: f64 = if 0.0 < t220 { 1.0 } else { 0.0 };
+    let t222: f64 = if t220 < 0.0 { 1.0 } else { 0.0 };
+    let t223 = t221 - t222;
+    let t224 = p[66] * t217;
+    let t225 = t218 + t218 + p[66] * (t219 * (t223 * t224) + t223 * (t219 * t224));
+    let t226 = t213 * t225;
+    let t227 = p[57] - p[55];
+    let t228 = p[58] - p[56];
+    let t229 = t227 * t227 + t228 * t228;
+    let t230 = if 1e-12 > t229 { 1e-12 } else { t229 };
+    let t231 = 1.0 / t230;
+    let t232 = x[9] - p[55];
+    let t233 = x[10] - p[56];
+    let t234 = (t227 * t232 + t228 * t233) / t230;
+    let t235 = -t234;
+    let t236 = t234 - 1.0;
+    let t237: f64 = if t235 < t236 { 1.0 } else { 0.0 };
+    let t238 = if t236 > t235 { t236 } else { t235 };
+    let t239: f64 = if t238 < 0.0 { 1.0 } else { 0.0 };
+    let t240 = t230.sqrt();
+    let t241 = if p[59] != 0.0 { p[140] } else { 0.0 };
+    let t248 = if t239 != 0.0 {
         0.0
     } else {
-        let t225 = if t219 != 0.0 {
+        let t245 = if t239 != 0.0 {
             0.0
         } else {
-            let t222 = t207 * t211;
-            if t217 != 0.0 { t222 } else { -t222 }
+            let t242 = t227 * t231;
+            if t237 != 0.0 { t242 } else { -t242 }
         };
-        let t226 = t221 * (t220 * t225);
-        t220 * (t226 + t226)
+        let t246 = t241 * (t240 * t245);
+        t240 * (t246 + t246)
     };
-    let t229 = if t217 != 0.0 { t228 } else { 0.0 };
-    let t230 = if t217 != 0.0 { 0.0 } else { t228 };
-    let t231 = t211 * (t229 - t230);
-    let t232 = 1.0 / t220;
-    let t233 = p[60] * p[60];
-    let t234: f64 = if 0.0 < t233 { 1.0 } else { 0.0 };
-    let t235 = if t234 != 0.0 { 0.0 } else { t221 };
-    let t236 = t232 * (p[56] - p[58]);
-    let t237 = t235 * t236;
-    let t238 = if t234 != 0.0 { t221 } else { 0.0 };
-    let t239 = p[60] * ((t207 * t213 - t208 * t212) / t220);
-    let t240: f64 = if 0.0 < t239 { 1.0 } else { 0.0 };
-    let t241: f64 = if t239 < 0.0 { 1.0 } else { 0.0 };
-    let t242 = t240 - t241;
-    let t243 = p[60] * t236;
-    let t244 = t237 + t237 + p[60] * (t238 * (t242 * t243) + t242 * (t238 * t243));
-    let t245 = t232 * t244;
-    let t246 = t167 + (t168 * t192 + t169 * -t206) + (t207 * t231 + t208 * -t245);
-    let t247 = p[51] - p[49];
-    let t248 = p[52] - p[50];
-    let t249 = t247 * t247 + t248 * t248;
-    let t250 = if 1e-12 > t249 { 1e-12 } else { t249 };
-    let t251 = 1.0 / t250;
-    let t252 = x[9] - p[49];
-    let t253 = x[10] - p[50];
-    let t254 = (t247 * t252 + t248 * t253) / t250;
-    let t255 = -t254;
-    let t256 = t254 - 1.0;
-    let t257: f64 = if t255 < t256 { 1.0 } else { 0.0 };
-    let t258 = if t256 > t255 { t256 } else { t255 };
-    let t259: f64 = if t258 < 0.0 { 1.0 } else { 0.0 };
-    let t260 = t250.sqrt();
-    let t261 = if p[53] != 0.0 { p[132] } else { 0.0 };
-    let t268 = if t259 != 0.0 {
+    let t249 = if t237 != 0.0 { t248 } else { 0.0 };
+    let t250 = if t237 != 0.0 { 0.0 } else { t248 };
+    let t251 = t231 * (t249 - t250);
+    let t252 = 1.0 / t240;
+    let t253 = p[60] * p[60];
+    let t254: f64 = if 0.0 < t253 { 1.0 } else { 0.0 };
+    let t255 = if t254 != 0.0 { 0.0 } else { t241 };
+    let t256 = t252 * (p[56] - p[58]);
+    let t257 = t255 * t256;
+    let t258 = if t254 != 0.0 { t241 } else { 0.0 };
+    let t259 = p[60] * ((t227 * t233 - t228 * t232) / t240);
+    let t260: f64 = if 0.0 < t259 { 1.0 } else { 0.0 };
+    let t261: f64 = if t259 < 0.0 { 1.0 } else { 0.0 };
+    let t262 = t260 - t261;
+    let t263 = p[60] * t256;
+    let t264 = t257 + t257 + p[60] * (t258 * (t262 * t263) + t262 * (t258 * t263));
+    let t265 = t252 * t264;
+    let t266 = t187 + (t188 * t212 + t189 * -t226) + (t227 * t251 + t228 * -t265);
+    let t267 = p[51] - p[49];
+    let t268 = p[52] - p[50];
+    let t269 = t267 * t267 + t268 * t268;
+    let t270 = if 1e-12 > t269 { 1e-12 } else { t269 };
+    let t271 = 1.0 / t270;
+    let t272 = x[9] - p[49];
+    let t273 = x[10] - p[50];
+    let t274 = (t267 * t272 + t268 * t273) / t270;
+    let t275 = -t274;
+    let t276 = t274 - 1.0;
+    let t277: f64 = if t275 < t276 { 1.0 } else { 0.0 };
+    let t278 = if t276 > t275 { t276 } else { t275 };
+    let t279: f64 = if t278 < 0.0 { 1.0 } else { 0.0 };
+    let t280 = t270.sqrt();
+    let t281 = if p[53] != 0.0 { p[139] } else { 0.0 };
+    let t288 = if t279 != 0.0 {
         0.0
     } else {
-        let t265 = if t259 != 0.0 {
+        let t285 = if t279 != 0.0 {
             0.0
         } else {
-            let t262 = t247 * t251;
-            if t257 != 0.0 { t262 } else { -t262 }
+            let t282 = t267 * t271;
+            if t277 != 0.0 { t282 } else { -t282 }
         };
-        let t266 = t261 * (t260 * t265);
-        t260 * (t266 + t266)
+        let t286 = t281 * (t280 * t285);
+        t280 * (t286 + t286)
     };
-    let t269 = if t257 != 0.0 { t268 } else { 0.0 };
-    let t270 = if t257 != 0.0 { 0.0 } else { t268 };
-    let t271 = t251 * (t269 - t270);
-    let t272 = 1.0 / t260;
-    let t273 = p[54] * p[54];
-    let t274: f64 = if 0.0 < t273 { 1.0 } else { 0.0 };
-    let t275 = if t274 != 0.0 { 0.0 } else { t261 };
-    let t276 = t272 * (p[50] - p[52]);
-    let t277 = t275 * t276;
-    let t278 = if t274 != 0.0 { t261 } else { 0.0 };
-    let t279 = p[54] * ((t247 * t253 - t248 * t252) / t260);
-    let t280: f64 = if 0.0 < t279 { 1.0 } else { 0.0 };
-    let t281: f64 = if t279 < 0.0 { 1.0 } else { 0.0 };
-    let t282 = t280 - t281;
-    let t283 = p[54] * t276;
-    let t284 = t277 + t277 + p[54] * (t278 * (t282 * t283) + t282 * (t278 * t283));
-    let t285 = t272 * t284;
-    let t286 = p[45] - p[43];
-    let t287 = p[46] - p[44];
-    let t288 = t286 * t286 + t287 * t287;
-    let t289 = if 1e-12 > t288 { 1e-12 } else { t288 };
-    let t290 = 1.0 / t289;
-    let t291 = x[9] - p[43];
-    let t292 = x[10] - p[44];
-    let t293 = (t286 * t291 + t287 * t292) / t289;
-    let t294 = -t293;
-    let t295 = t293 - 1.0;
-    let t296: f64 = if t294 < t295 { 1.0 } else { 0.0 };
-    let t297 = if t295 > t294 { t295 } else { t294 };
-    let t298: f64 = if t297 < 0.0 { 1.0 } else { 0.0 };
-    let t299 = t289.sqrt();
-    let t300 = if p[47] != 0.0 { p[131] } else { 0.0 };
-    let t307 = if t298 != 0.0 {
+    let t289 = if t277 != 0.0 { t288 } else { 0.0 };
+    let t290 = if t277 != 0.0 { 0.0 } else { t288 };
+    let t291 = t271 * (t289 - t290);
+    let t292 = 1.0 / t280;
+    let t293 = p[54] * p[54];
+    let t294: f64 = if 0.0 < t293 { 1.0 } else { 0.0 };
+    let t295 = if t294 != 0.0 { 0.0 } else { t281 };
+    let t296 = t292 * (p[50] - p[52]);
+    let t297 = t295 * t296;
+    let t298 = if t294 != 0.0 { t281 } else { 0.0 };
+    let t299 = p[54] * ((t267 * t273 - t268 * t272) / t280);
+    let t300: f64 = if 0.0 < t299 { 1.0 } else { 0.0 };
+    let t301: f64 = if t299 < 0.0 { 1.0 } else { 0.0 };
+    let t302 = t300 - t301;
+    let t303 = p[54] * t296;
+    let t304 = t297 + t297 + p[54] * (t298 * (t302 * t303) + t302 * (t298 * t303));
+    let t305 = t292 * t304;
+    let t306 = p[45] - p[43];
+    let t307 = p[46] - p[44];
+    let t308 = t306 * t306 + t307 * t307;
+    let t309 = if 1e-12 > t308 { 1e-12 } else { t308 };
+    let t310 = 1.0 / t309;
+    let t311 = x[9] - p[43];
+    let t312 = x[10] - p[44];
+    let t313 = (t306 * t311 + t307 * t312) / t309;
+    let t314 = -t313;
+    let t315 = t313 - 1.0;
+    let t316: f64 = if t314 < t315 { 1.0 } else { 0.0 };
+    let t317 = if t315 > t314 { t315 } else { t314 };
+    let t318: f64 = if t317 < 0.0 { 1.0 } else { 0.0 };
+    let t319 = t309.sqrt();
+    let t320 = if p[47] != 0.0 { p[138] } else { 0.0 };
+    let t327 = if t318 != 0.0 {
         0.0
     } else {
-        let t304 = if t298 != 0.0 {
+        let t324 = if t318 != 0.0 {
             0.0
         } else {
-            let t301 = t286 * t290;
-            if t296 != 0.0 { t301 } else { -t301 }
+            let t321 = t306 * t310;
+            if t316 != 0.0 { t321 } else { -t321 }
         };
-        let t305 = t300 * (t299 * t304);
-        t299 * (t305 + t305)
+        let t325 = t320 * (t319 * t324);
+        t319 * (t325 + t325)
     };
-    let t308 = if t296 != 0.0 { t307 } else { 0.0 };
-    let t309 = if t296 != 0.0 { 0.0 } else { t307 };
-    let t310 = t290 * (t308 - t309);
-    let t311 = 1.0 / t299;
-    let t312 = p[48] * p[48];
-    let t313: f64 = if 0.0 < t312 { 1.0 } else { 0.0 };
-    let t314 = if t313 != 0.0 { 0.0 } else { t300 };
-    let t315 = t311 * (p[44] - p[46]);
-    let t316 = t314 * t315;
-    let t317 = if t313 != 0.0 { t300 } else { 0.0 };
-    let t318 = p[48] * ((t286 * t292 - t287 * t291) / t299);
-    let t319: f64 = if 0.0 < t318 { 1.0 } else { 0.0 };
-    let t320: f64 = if t318 < 0.0 { 1.0 } else { 0.0 };
-    let t321 = t319 - t320;
-    let t322 = p[48] * t315;
-    let t323 = t316 + t316 + p[48] * (t317 * (t321 * t322) + t321 * (t317 * t322));
-    let t324 = t311 * t323;
-    let t325 = t246 + (t247 * t271 + t248 * -t285) + (t286 * t310 + t287 * -t324);
-    let t326 = if p[42] != 0.0 { p[130] } else { 0.0 };
-    let t327 = t326 + t326;
-    let t328 = if p[36] != 0.0 { p[129] } else { 0.0 };
-    let t329 = t328 + t328;
-    let t330 = if p[30] != 0.0 { p[128] } else { 0.0 };
-    let t331 = t330 + t330;
-    let t332 = if p[24] != 0.0 { p[127] } else { 0.0 };
-    let t333 = t332 + t332;
-    let t334 = if p[18] != 0.0 { p[126] } else { 0.0 };
-    let t335 = t334 + t334;
-    let t336 = if p[12] != 0.0 { p[125] } else { 0.0 };
-    let t337 = t336 + t336;
-    let t338 = p[115] * p[117];
-    let t339 = t338 + t338;
-    out[5] = t325 + t327 + t329 + t331 + t333 + t335 + t337 + t339;
-    let t340 = t11 * t34 + t10 * t48 + (t50 * t73 + t49 * t87);
-    let t341 = t340 + (t90 * t113 + t89 * t127) + (t129 * t152 + t128 * t166);
-    let t342 = t341 + (t169 * t192 + t168 * t206) + (t208 * t231 + t207 * t245);
-    out[6] = t342 + (t248 * t271 + t247 * t285) + (t287 * t310 + t286 * t324);
-    let t349 = if t22 != 0.0 {
+    let t328 = if t316 != 0.0 { t327 } else { 0.0 };
+    let t329 = if t316 != 0.0 { 0.0 } else { t327 };
+    let t330 = t310 * (t328 - t329);
+    let t331 = 1.0 / t319;
+    let t332 = p[48] * p[48];
+    let t333: f64 = if 0.0 < t332 { 1.0 } else { 0.0 };
+    let t334 = if t333 != 0.0 { 0.0 } else { t320 };
+    let t335 = t331 * (p[44] - p[46]);
+    let t336 = t334 * t335;
+    let t337 = if t333 != 0.0 { t320 } else { 0.0 };
+    let t338 = p[48] * ((t306 * t312 - t307 * t311) / t319);
+    let t339: f64 = if 0.0 < t338 { 1.0 } else { 0.0 };
+    let t340: f64 = if t338 < 0.0 { 1.0 } else { 0.0 };
+    let t341 = t339 - t340;
+    let t342 = p[48] * t335;
+    let t343 = t336 + t336 + p[48] * (t337 * (t341 * t342) + t341 * (t337 * t342));
+    let t344 = t331 * t343;
+    let t345 = t266 + (t267 * t291 + t268 * -t305) + (t306 * t330 + t307 * -t344);
+    let t346 = if p[42] != 0.0 { p[136] } else { 0.0 };
+    let t347 = t346 + t346;
+    let t348 = if p[36] != 0.0 { p[134] } else { 0.0 };
+    let t349 = t348 + t348;
+    let t350 = if p[30] != 0.0 { p[132] } else { 0.0 };
+    let t351 = t350 + t350;
+    let t352 = if p[24] != 0.0 { p[130] } else { 0.0 };
+    let t353 = t352 + t352;
+    let t354 = if p[18] != 0.0 { p[128] } else { 0.0 };
+    let t355 = t354 + t354;
+    let t356 = if p[12] != 0.0 { p[126] } else { 0.0 };
+    let t357 = t356 + t356;
+    let t358 = t345 + t347 + t349 + t351 + t353 + t355 + t19 + t357;
+    let t359 = p[116] * p[118];
+    let t360 = t359 + t359;
+    out[9] = t358 + t360;
+    let t361 = t31 * t54 + t30 * t68 + (t70 * t93 + t69 * t107);
+    let t362 = t361 + (t110 * t133 + t109 * t147) + (t149 * t172 + t148 * t186);
+    let t363 = t362 + (t189 * t212 + t188 * t226) + (t228 * t251 + t227 * t265);
+    out[10] = t363 + (t268 * t291 + t267 * t305) + (t307 * t330 + t306 * t344);
+    let t370 = if t42 != 0.0 {
         0.0
     } else {
-        let t346 = if t22 != 0.0 {
+        let t367 = if t42 != 0.0 {
             0.0
         } else {
-            let t343 = t11 * t14;
-            if t20 != 0.0 { t343 } else { -t343 }
+            let t364 = t31 * t34;
+            if t40 != 0.0 { t364 } else { -t364 }
         };
-        let t347 = t24 * (t23 * t346);
-        t23 * (t347 + t347)
+        let t368 = t44 * (t43 * t367);
+        t43 * (t368 + t368)
     };
-    let t350 = if t20 != 0.0 { t349 } else { 0.0 };
-    let t351 = if t20 != 0.0 { 0.0 } else { t349 };
-    let t352 = t10 * t35;
-    let t353 = t38 * t352;
-    let t354 = p[90] * t352;
-    let t355 = t353 + t353 + p[90] * (t41 * (t45 * t354) + t45 * (t41 * t354));
-    let t362 = if t61 != 0.0 {
+    let t371 = if t40 != 0.0 { t370 } else { 0.0 };
+    let t372 = if t40 != 0.0 { 0.0 } else { t370 };
+    let t373 = t30 * t55;
+    let t374 = t58 * t373;
+    let t375 = p[90] * t373;
+    let t376 = t374 + t374 + p[90] * (t61 * (t65 * t375) + t65 * (t61 * t375));
+    let t383 = if t81 != 0.0 {
         0.0
     } else {
-        let t359 = if t61 != 0.0 {
+        let t380 = if t81 != 0.0 {
             0.0
         } else {
-            let t356 = t50 * t53;
-            if t59 != 0.0 { t356 } else { -t356 }
+            let t377 = t70 * t73;
+            if t79 != 0.0 { t377 } else { -t377 }
         };
-        let t360 = t63 * (t62 * t359);
-        t62 * (t360 + t360)
+        let t381 = t83 * (t82 * t380);
+        t82 * (t381 + t381)
     };
-    let t363 = if t59 != 0.0 { t362 } else { 0.0 };
-    let t364 = if t59 != 0.0 { 0.0 } else { t362 };
-    let t365 = t49 * t74;
-    let t366 = t77 * t365;
-    let t367 = p[84] * t365;
-    let t368 = t366 + t366 + p[84] * (t80 * (t84 * t367) + t84 * (t80 * t367));
-    let t369 = t11 * (t14 * (t350 - t351)) + t10 * (t35 * t355)
-        + (t50 * (t53 * (t363 - t364)) + t49 * (t74 * t368));
-    let t376 = if t101 != 0.0 {
+    let t384 = if t79 != 0.0 { t383 } else { 0.0 };
+    let t385 = if t79 != 0.0 { 0.0 } else { t383 };
+    let t386 = t69 * t94;
+    let t387 = t97 * t386;
+    let t388 = p[84] * t386;
+    let t389 = t387 + t387 + p[84] * (t100 * (t104 * t388) + t104 * (t100 * t388));
+    let t390 = t31 * (t34 * (t371 - t372)) + t30 * (t55 * t376)
+        + (t70 * (t73 * (t384 - t385)) + t69 * (t94 * t389));
+    let t397 = if t121 != 0.0 {
         0.0
     } else {
-        let t373 = if t101 != 0.0 {
+        let t394 = if t121 != 0.0 {
             0.0
         } else {
-            let t370 = t90 * t93;
-            if t99 != 0.0 { t370 } else { -t370 }
+            let t391 = t110 * t113;
+            if t119 != 0.0 { t391 } else { -t391 }
         };
-        let t374 = t103 * (t102 * t373);
-        t102 * (t374 + t374)
+        let t395 = t123 * (t122 * t394);
+        t122 * (t395 + t395)
     };
-    let t377 = if t99 != 0.0 { t376 } else { 0.0 };
-    let t378 = if t99 != 0.0 { 0.0 } else { t376 };
-    let t379 = t89 * t114;
-    let t380 = t117 * t379;
-    let t381 = p[78] * t379;
-    let t382 = t380 + t380 + p[78] * (t120 * (t124 * t381) + t124 * (t120 * t381));
-    let t383 = t369 + (t90 * (t93 * (t377 - t378)) + t89 * (t114 * t382));
-    let t390 = if t140 != 0.0 {
+    let t398 = if t119 != 0.0 { t397 } else { 0.0 };
+    let t399 = if t119 != 0.0 { 0.0 } else { t397 };
+    let t400 = t109 * t134;
+    let t401 = t137 * t400;
+    let t402 = p[78] * t400;
+    let t403 = t401 + t401 + p[78] * (t140 * (t144 * t402) + t144 * (t140 * t402));
+    let t404 = t390 + (t110 * (t113 * (t398 - t399)) + t109 * (t134 * t403));
+    let t411 = if t160 != 0.0 {
         0.0
     } else {
-        let t387 = if t140 != 0.0 {
+        let t408 = if t160 != 0.0 {
             0.0
         } else {
-            let t384 = t129 * t132;
-            if t138 != 0.0 { t384 } else { -t384 }
+            let t405 = t149 * t152;
+            if t158 != 0.0 { t405 } else { -t405 }
         };
-        let t388 = t142 * (t141 * t387);
-        t141 * (t388 + t388)
+        let t409 = t162 * (t161 * t408);
+        t161 * (t409 + t409)
     };
-    let t391 = if t138 != 0.0 { t390 } else { 0.0 };
-    let t392 = if t138 != 0.0 { 0.0 } else { t390 };
-    let t393 = t128 * t153;
-    let t394 = t156 * t393;
-    let t395 = p[72] * t393;
-    let t396 = t394 + t394 + p[72] * (t159 * (t163 * t395) + t163 * (t159 * t395));
-    let t397 = t383 + (t129 * (t132 * (t391 - t392)) + t128 * (t153 * t396));
-    let t404 = if t180 != 0.0 {
+    let t412 = if t158 != 0.0 { t411 } else { 0.0 };
+    let t413 = if t158 != 0.0 { 0.0 } else { t411 };
+    let t414 = t148 * t173;
+    let t415 = t176 * t414;
+    let t416 = p[72] * t414;
+    let t417 = t415 + t415 + p[72] * (t179 * (t183 * t416) + t183 * (t179 * t416));
+    let t418 = t404 + (t149 * (t152 * (t412 - t413)) + t148 * (t173 * t417));
+    let t425 = if t200 != 0.0 {
         0.0
     } else {
-        let t401 = if t180 != 0.0 {
+        let t422 = if t200 != 0.0 {
             0.0
         } else {
-            let t398 = t169 * t172;
-            if t178 != 0.0 { t398 } else { -t398 }
+            let t419 = t189 * t192;
+            if t198 != 0.0 { t419 } else { -t419 }
         };
-        let t402 = t182 * (t181 * t401);
-        t181 * (t402 + t402)
+        let t423 = t202 * (t201 * t422);
+        t201 * (t423 + t423)
     };
-    let t405 = if t178 != 0.0 { t404 } else { 0.0 };
-    let t406 = if t178 != 0.0 { 0.0 } else { t404 };
-    let t407 = t168 * t193;
-    let t408 = t196 * t407;
-    let t409 = p[66] * t407;
-    let t410 = t408 + t408 + p[66] * (t199 * (t203 * t409) + t203 * (t199 * t409));
-    let t411 = t397 + (t169 * (t172 * (t405 - t406)) + t168 * (t193 * t410));
-    let t418 = if t219 != 0.0 {
+    let t426 = if t198 != 0.0 { t425 } else { 0.0 };
+    let t427 = if t198 != 0.0 { 0.0 } else { t425 };
+    let t428 = t188 * t213;
+    let t429 = t216 * t428;
+    let t430 = p[66] * t428;
+    let t431 = t429 + t429 + p[66] * (t219 * (t223 * t430) + t223 * (t219 * t430));
+    let t432 = t418 + (t189 * (t192 * (t426 - t427)) + t188 * (t213 * t431));
+    let t439 = if t239 != 0.0 {
         0.0
     } else {
-        let t415 = if t219 != 0.0 {
+        let t436 = if t239 != 0.0 {
             0.0
         } else {
-            let t412 = t208 * t211;
-            if t217 != 0.0 { t412 } else { -t412 }
+            let t433 = t228 * t231;
+            if t237 != 0.0 { t433 } else { -t433 }
         };
-        let t416 = t221 * (t220 * t415);
-        t220 * (t416 + t416)
+        let t437 = t241 * (t240 * t436);
+        t240 * (t437 + t437)
     };
-    let t419 = if t217 != 0.0 { t418 } else { 0.0 };
-    let t420 = if t217 != 0.0 { 0.0 } else { t418 };
-    let t421 = t207 * t232;
-    let t422 = t235 * t421;
-    let t423 = p[60] * t421;
-    let t424 = t422 + t422 + p[60] * (t238 * (t242 * t423) + t242 * (t238 * t423));
-    let t425 = t411 + (t208 * (t211 * (t419 - t420)) + t207 * (t232 * t424));
-    let t432 = if t259 != 0.0 {
+    let t440 = if t237 != 0.0 { t439 } else { 0.0 };
+    let t441 = if t237 != 0.0 { 0.0 } else { t439 };
+    let t442 = t227 * t252;
+    let t443 = t255 * t442;
+    let t444 = p[60] * t442;
+    let t445 = t443 + t443 + p[60] * (t258 * (t262 * t444) + t262 * (t258 * t444));
+    let t446 = t432 + (t228 * (t231 * (t440 - t441)) + t227 * (t252 * t445));
+    let t453 = if t279 != 0.0 {
         0.0
     } else {
-        let t429 = if t259 != 0.0 {
+        let t450 = if t279 != 0.0 {
             0.0
         } else {
-            let t426 = t248 * t251;
-            if t257 != 0.0 { t426 } else { -t426 }
+            let t447 = t268 * t271;
+            if t277 != 0.0 { t447 } else { -t447 }
         };
-        let t430 = t261 * (t260 * t429);
-        t260 * (t430 + t430)
+        let t451 = t281 * (t280 * t450);
+        t280 * (t451 + t451)
     };
-    let t433 = if t257 != 0.0 { t432 } else { 0.0 };
-    let t434 = if t257 != 0.0 { 0.0 } else { t432 };
-    let t435 = t247 * t272;
-    let t436 = t275 * t435;
-    let t437 = p[54] * t435;
-    let t438 = t436 + t436 + p[54] * (t278 * (t282 * t437) + t282 * (t278 * t437));
-    let t439 = t425 + (t248 * (t251 * (t433 - t434)) + t247 * (t272 * t438));
-    let t446 = if t298 != 0.0 {
+    let t454 = if t277 != 0.0 { t453 } else { 0.0 };
+    let t455 = if t277 != 0.0 { 0.0 } else { t453 };
+    let t456 = t267 * t292;
+    let t457 = t295 * t456;
+    let t458 = p[54] * t456;
+    let t459 = t457 + t457 + p[54] * (t298 * (t302 * t458) + t302 * (t298 * t458));
+    let t460 = t446 + (t268 * (t271 * (t454 - t455)) + t267 * (t292 * t459));
+    let t467 = if t318 != 0.0 {
         0.0
     } else {
-        let t443 = if t298 != 0.0 {
+        let t464 = if t318 != 0.0 {
             0.0
         } else {
-            let t440 = t287 * t290;
-            if t296 != 0.0 { t440 } else { -t440 }
+            let t461 = t307 * t310;
+            if t316 != 0.0 { t461 } else { -t461 }
         };
-        let t444 = t300 * (t299 * t443);
-        t299 * (t444 + t444)
+        let t465 = t320 * (t319 * t464);
+        t319 * (t465 + t465)
     };
-    let t447 = if t296 != 0.0 { t446 } else { 0.0 };
-    let t448 = if t296 != 0.0 { 0.0 } else { t446 };
-    let t449 = t286 * t311;
-    let t450 = t314 * t449;
-    let t451 = p[48] * t449;
-    let t452 = t450 + t450 + p[48] * (t317 * (t321 * t451) + t321 * (t317 * t451));
-    let t453 = t439 + (t287 * (t290 * (t447 - t448)) + t286 * (t311 * t452));
-    out[7] = t453 + t327 + t329 + t331 + t333 + t335 + t337 + t339;
-    let t454 = p[108] * p[117];
-    out[8] = t454 + t454;
-    let t455 = p[107] * p[117];
-    out[9] = t455 + t455;
-    let t456 = p[109] * p[117];
-    out[10] = t456 + t456;
-    let t457 = p[111] * p[117];
-    let t458 = t457 + t457;
-    out[11] = t458;
-    out[12] = t458;
-    out[13] = t458;
-    out[14] = t458;
-    out[15] = t458;
-    out[16] = t458;
-    out[17] = t458;
-    out[18] = t458;
-    out[19] = t458;
-    out[20] = t458;
-    out[21] = t458;
-    out[22] = t458;
-    out[23] = t458;
-    out[24] = t458;
+    let t468 = if t316 != 0.0 { t467 } else { 0.0 };
+    let t469 = if t316 != 0.0 { 0.0 } else { t467 };
+    let t470 = t306 * t331;
+    let t471 = t334 * t470;
+    let t472 = p[48] * t470;
+    let t473 = t471 + t471 + p[48] * (t337 * (t341 * t472) + t341 * (t337 * t472));
+    let t474 = t460 + (t307 * (t310 * (t468 - t469)) + t306 * (t331 * t473));
+    let t475 = t474 + t347 + t349 + t351 + t353 + t355 + t19 + t357;
+    out[11] = t475 + t360;
+    let t476 = p[109] * p[118];
+    out[12] = t476 + t476;
+    let t477 = p[108] * p[118];
+    out[13] = t477 + t477;
+    let t478 = p[110] * p[118];
+    out[14] = t478 + t478;
+    let t479 = p[112] * p[118];
+    let t480 = t479 + t479;
+    out[15] = t480;
+    out[16] = t480;
+    out[17] = t480;
+    out[18] = t480;
+    out[19] = t480;
+    out[20] = t480;
+    out[21] = t480;
+    out[22] = t480;
+    out[23] = t480;
+    out[24] = t480;
+    out[25] = t480;
+    out[26] = t480;
+    out[27] = t480;
+    out[28] = t480;
 }
 pub static STAGE_GRAD_COLS: [u32; 19usize] = [
     9, 10, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29,
 ];
-pub static STAGE_JAC_ROWS: [u32; 65usize] = [
+pub static STAGE_JAC_ROWS: [u32; 95usize] = [
     0, 0, 0, 0, 0, 1, 1, 1, 1, 1, 2, 2, 2, 3, 3, 4, 4, 5, 5, 5, 6, 6, 6, 7, 7, 7, 8, 8,
-    8, 9, 9, 9, 10, 10, 10, 11, 11, 11, 12, 12, 12, 13, 13, 13, 14, 14, 14, 15, 15, 15,
-    16, 16, 16, 17, 17, 17, 18, 18, 18, 19, 19, 19, 20, 20, 20,
+    8, 8, 8, 9, 9, 9, 10, 10, 10, 10, 10, 11, 11, 11, 12, 12, 12, 12, 12, 13, 13, 13, 14,
+    14, 14, 14, 14, 15, 15, 15, 16, 16, 16, 16, 16, 17, 17, 17, 18, 18, 18, 18, 18, 19,
+    19, 19, 20, 20, 20, 21, 21, 21, 22, 22, 22, 23, 23, 23, 24, 24, 24, 25, 25, 25, 26,
+    26, 26,
 ];
-pub static STAGE_JAC_COLS: [u32; 65usize] = [
+pub static STAGE_JAC_COLS: [u32; 95usize] = [
     0, 2, 7, 8, 9, 1, 2, 7, 8, 10, 2, 8, 11, 7, 12, 8, 13, 3, 7, 14, 4, 8, 15, 9, 10, 16,
-    9, 10, 17, 9, 10, 18, 9, 10, 19, 9, 10, 20, 9, 10, 21, 9, 10, 22, 9, 10, 23, 9, 10,
-    24, 9, 10, 25, 9, 10, 26, 9, 10, 27, 9, 10, 28, 9, 10, 29,
+    0, 1, 9, 10, 16, 9, 10, 17, 0, 1, 9, 10, 17, 9, 10, 18, 0, 1, 9, 10, 18, 9, 10, 19,
+    0, 1, 9, 10, 19, 9, 10, 20, 0, 1, 9, 10, 20, 9, 10, 21, 0, 1, 9, 10, 21, 9, 10, 22,
+    9, 10, 23, 9, 10, 24, 9, 10, 25, 9, 10, 26, 9, 10, 27, 9, 10, 28, 9, 10, 29,
 ];
-pub static STAGE_HESS_ROWS: [u32; 25usize] = [
-    2, 7, 8, 8, 8, 9, 10, 10, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27,
-    28, 29,
+pub static STAGE_HESS_ROWS: [u32; 29usize] = [
+    0, 9, 1, 10, 2, 7, 8, 8, 8, 9, 10, 10, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
+    24, 25, 26, 27, 28, 29,
 ];
-pub static STAGE_HESS_COLS: [u32; 25usize] = [
-    2, 2, 2, 7, 8, 9, 9, 10, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27,
-    28, 29,
+pub static STAGE_HESS_COLS: [u32; 29usize] = [
+    0, 0, 1, 1, 2, 2, 2, 7, 8, 9, 9, 10, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24,
+    25, 26, 27, 28, 29,
 ];
-pub static STAGE_ROW_KINDS: [u8; 21usize] = [
-    0, 0, 0, 0, 0, 0, 0, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1,
+pub static STAGE_ROW_KINDS: [u8; 27usize] = [
+    0, 0, 0, 0, 0, 0, 0, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1,
 ];
-pub static STAGE_ROW_NAMES: [&str; 21usize] = [
+pub static STAGE_ROW_NAMES: [&str; 27usize] = [
     "robot dynamics 0",
     "robot dynamics 1",
     "robot dynamics 2",
@@ -1732,11 +2011,17 @@ pub static STAGE_ROW_NAMES: [&str; 21usize] = [
     "robot dynamics 5",
     "robot dynamics 6",
     "clearance robot-human 0 (cv)",
+    "clearance robot-human 0 (cv) midpoint",
     "clearance robot-human 1 (cv)",
+    "clearance robot-human 1 (cv) midpoint",
     "clearance robot-human 2 (cv)",
+    "clearance robot-human 2 (cv) midpoint",
     "clearance robot-human 3 (cv)",
+    "clearance robot-human 3 (cv) midpoint",
     "clearance robot-human 4 (cv)",
+    "clearance robot-human 4 (cv) midpoint",
     "clearance robot-human 5 (cv)",
+    "clearance robot-human 5 (cv) midpoint",
     "clearance robot-segment 0",
     "clearance robot-segment 1",
     "clearance robot-segment 2",
@@ -1746,7 +2031,7 @@ pub static STAGE_ROW_NAMES: [&str; 21usize] = [
     "clearance robot-segment 6",
     "clearance robot-segment 7",
 ];
-/// `bounds_eval`: `x: [f64; 0]`, `p: [f64; 145]` -> `out: [f64; 382]` (12 DAG nodes).
+/// `bounds_eval`: `x: [f64; 0]`, `p: [f64; 146]` -> `out: [f64; 382]` (12 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -1759,7 +2044,7 @@ pub static STAGE_ROW_NAMES: [&str; 21usize] = [
 )]
 pub fn bounds_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.is_empty() && p.len() == 145 && out.len() == 382,
+        x.is_empty() && p.len() == 146 && out.len() == 382,
         "bounds_eval: wrong slice lengths"
     );
     out[0] = -2e19;
@@ -2155,318 +2440,370 @@ fn bounds(p: &[f64], xl: &mut [f64], xu: &mut [f64]) {
     xu.copy_from_slice(&out[N_X..]);
 }
 pub static VAR_MAP_0: [u32; 7usize] = [0, 1, 2, 3, 4, 5, 6];
-pub static PAR_MAP_0: [u32; 113usize] = [
+pub static PAR_MAP_0: [u32; 114usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112,
+    106, 107, 108, 109, 110, 111, 112, 113,
 ];
 pub static VAR_MAP_1: [u32; 30usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 23, 24, 25, 26, 27, 28, 29, 9, 10, 11, 12, 13, 14, 15, 16,
     17, 18, 19, 20, 21, 22,
 ];
-pub static PAR_MAP_1: [u32; 117usize] = [
+pub static PAR_MAP_1: [u32; 118usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117,
 ];
 pub static VAR_MAP_2: [u32; 30usize] = [
     23, 24, 25, 26, 27, 28, 29, 30, 31, 46, 47, 48, 49, 50, 51, 52, 32, 33, 34, 35, 36,
     37, 38, 39, 40, 41, 42, 43, 44, 45,
 ];
-pub static PAR_MAP_2: [u32; 117usize] = [
+pub static PAR_MAP_2: [u32; 118usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 117, 118, 119, 120,
+    106, 107, 108, 109, 110, 111, 112, 113, 118, 119, 120, 121,
 ];
 pub static VAR_MAP_3: [u32; 30usize] = [
     46, 47, 48, 49, 50, 51, 52, 53, 54, 69, 70, 71, 72, 73, 74, 75, 55, 56, 57, 58, 59,
     60, 61, 62, 63, 64, 65, 66, 67, 68,
 ];
-pub static PAR_MAP_3: [u32; 117usize] = [
+pub static PAR_MAP_3: [u32; 118usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 121, 122, 123, 124,
+    106, 107, 108, 109, 110, 111, 112, 113, 122, 123, 124, 125,
 ];
 pub static VAR_MAP_4: [u32; 30usize] = [
     69, 70, 71, 72, 73, 74, 75, 76, 77, 92, 93, 94, 95, 96, 97, 98, 78, 79, 80, 81, 82,
     83, 84, 85, 86, 87, 88, 89, 90, 91,
 ];
-pub static PAR_MAP_4: [u32; 117usize] = [
+pub static PAR_MAP_4: [u32; 118usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 125, 126, 127, 128,
+    106, 107, 108, 109, 110, 111, 112, 113, 126, 127, 128, 129,
 ];
 pub static VAR_MAP_5: [u32; 30usize] = [
     92, 93, 94, 95, 96, 97, 98, 99, 100, 115, 116, 117, 118, 119, 120, 121, 101, 102,
     103, 104, 105, 106, 107, 108, 109, 110, 111, 112, 113, 114,
 ];
-pub static PAR_MAP_5: [u32; 117usize] = [
+pub static PAR_MAP_5: [u32; 118usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 129, 130, 131, 132,
+    106, 107, 108, 109, 110, 111, 112, 113, 130, 131, 132, 133,
 ];
 pub static VAR_MAP_6: [u32; 30usize] = [
     115, 116, 117, 118, 119, 120, 121, 122, 123, 138, 139, 140, 141, 142, 143, 144, 124,
     125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137,
 ];
-pub static PAR_MAP_6: [u32; 117usize] = [
+pub static PAR_MAP_6: [u32; 118usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 133, 134, 135, 136,
+    106, 107, 108, 109, 110, 111, 112, 113, 134, 135, 136, 137,
 ];
 pub static VAR_MAP_7: [u32; 30usize] = [
     138, 139, 140, 141, 142, 143, 144, 145, 146, 161, 162, 163, 164, 165, 166, 167, 147,
     148, 149, 150, 151, 152, 153, 154, 155, 156, 157, 158, 159, 160,
 ];
-pub static PAR_MAP_7: [u32; 117usize] = [
+pub static PAR_MAP_7: [u32; 118usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 137, 138, 139, 140,
+    106, 107, 108, 109, 110, 111, 112, 113, 138, 139, 140, 141,
 ];
 pub static VAR_MAP_8: [u32; 30usize] = [
     161, 162, 163, 164, 165, 166, 167, 168, 169, 184, 185, 186, 187, 188, 189, 190, 170,
     171, 172, 173, 174, 175, 176, 177, 178, 179, 180, 181, 182, 183,
 ];
-pub static PAR_MAP_8: [u32; 117usize] = [
+pub static PAR_MAP_8: [u32; 118usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 141, 142, 143, 144,
+    106, 107, 108, 109, 110, 111, 112, 113, 142, 143, 144, 145,
 ];
-pub static KKT_PERM: [u32; 366usize] = [
-    5, 196, 6, 197, 193, 200, 194, 3, 28, 203, 51, 224, 26, 201, 195, 4, 29, 204, 52,
-    225, 27, 202, 192, 1, 191, 0, 22, 21, 20, 19, 18, 17, 16, 15, 14, 13, 12, 11, 10, 9,
-    205, 206, 207, 208, 209, 210, 211, 212, 213, 214, 215, 216, 217, 218, 23, 24, 45, 44,
-    43, 42, 41, 40, 39, 38, 37, 36, 35, 34, 33, 32, 226, 227, 228, 229, 230, 231, 232,
-    233, 234, 235, 236, 237, 238, 239, 46, 47, 221, 75, 246, 50, 223, 74, 245, 49, 222,
-    97, 266, 72, 243, 242, 98, 267, 73, 244, 68, 67, 66, 65, 64, 63, 62, 61, 60, 59, 58,
-    57, 56, 55, 247, 248, 249, 250, 251, 252, 253, 254, 255, 256, 257, 258, 259, 260, 69,
-    70, 91, 90, 89, 88, 87, 86, 85, 84, 83, 82, 81, 80, 79, 78, 268, 269, 270, 271, 272,
-    273, 274, 275, 276, 277, 278, 279, 280, 281, 92, 93, 263, 121, 288, 96, 265, 120,
-    287, 95, 264, 143, 308, 118, 285, 284, 144, 309, 119, 286, 114, 113, 112, 111, 110,
-    109, 108, 107, 106, 105, 104, 103, 102, 101, 289, 290, 291, 292, 293, 294, 295, 296,
-    297, 298, 299, 300, 301, 302, 115, 116, 137, 136, 135, 134, 133, 132, 131, 130, 129,
-    128, 127, 126, 125, 124, 310, 311, 312, 313, 314, 315, 316, 317, 318, 319, 320, 321,
-    322, 323, 138, 139, 305, 167, 330, 142, 307, 166, 329, 141, 306, 189, 187, 348, 350,
-    164, 327, 326, 190, 351, 165, 328, 186, 188, 349, 347, 183, 182, 181, 180, 179, 178,
-    177, 176, 175, 174, 173, 172, 171, 170, 352, 353, 354, 355, 356, 357, 358, 359, 360,
-    361, 362, 363, 364, 365, 184, 185, 160, 159, 158, 157, 156, 155, 154, 153, 152, 151,
-    150, 149, 148, 147, 331, 332, 333, 334, 335, 336, 337, 338, 339, 340, 341, 342, 343,
-    344, 161, 162, 345, 346, 169, 163, 168, 145, 146, 140, 324, 325, 303, 304, 123, 117,
-    122, 99, 100, 94, 282, 283, 261, 262, 77, 71, 76, 53, 54, 48, 240, 241, 219, 220, 31,
-    2, 7, 8, 25, 30, 198, 199,
+pub static KKT_PERM: [u32; 414usize] = [
+    167, 366, 142, 337, 335, 143, 338, 118, 309, 144, 339, 119, 310, 121, 312, 96, 283,
+    281, 97, 284, 72, 255, 98, 285, 73, 256, 75, 258, 50, 229, 227, 74, 257, 49, 228,
+    194, 3, 28, 203, 51, 230, 26, 201, 195, 4, 29, 204, 52, 231, 27, 202, 193, 200, 9,
+    22, 21, 20, 19, 18, 17, 16, 15, 217, 218, 219, 220, 221, 222, 223, 224, 205, 10, 207,
+    11, 209, 12, 211, 13, 213, 191, 192, 14, 215, 216, 214, 212, 210, 208, 206, 1, 0,
+    199, 198, 2, 8, 7, 225, 32, 45, 44, 43, 42, 41, 40, 39, 38, 244, 245, 246, 247, 248,
+    249, 250, 251, 232, 33, 234, 34, 236, 35, 238, 36, 240, 37, 242, 243, 241, 239, 237,
+    235, 233, 226, 24, 23, 30, 25, 31, 252, 254, 55, 68, 67, 66, 65, 64, 63, 62, 61, 271,
+    272, 273, 274, 275, 276, 277, 278, 259, 56, 261, 57, 263, 58, 265, 59, 267, 60, 269,
+    270, 268, 266, 264, 262, 260, 253, 46, 47, 48, 54, 53, 279, 120, 311, 95, 282, 78,
+    91, 90, 89, 88, 87, 86, 85, 84, 298, 299, 300, 301, 302, 303, 304, 305, 286, 79, 288,
+    80, 290, 81, 292, 82, 294, 83, 296, 297, 295, 293, 291, 289, 287, 280, 69, 70, 76,
+    71, 77, 306, 308, 101, 114, 113, 112, 111, 110, 109, 108, 107, 325, 326, 327, 328,
+    329, 330, 331, 332, 313, 102, 315, 103, 317, 104, 319, 105, 321, 106, 323, 324, 322,
+    320, 318, 316, 314, 307, 92, 93, 94, 100, 99, 333, 166, 365, 141, 336, 124, 137, 136,
+    135, 134, 133, 132, 131, 130, 352, 353, 354, 355, 356, 357, 358, 359, 340, 125, 342,
+    126, 344, 127, 346, 128, 348, 129, 350, 351, 349, 347, 345, 343, 341, 334, 115, 116,
+    122, 117, 123, 189, 187, 390, 392, 164, 363, 362, 190, 393, 165, 364, 186, 188, 391,
+    389, 170, 183, 182, 181, 180, 179, 178, 177, 176, 406, 407, 408, 409, 410, 411, 412,
+    413, 394, 171, 396, 172, 398, 173, 400, 174, 402, 175, 404, 405, 403, 401, 399, 397,
+    395, 184, 185, 387, 388, 169, 163, 168, 360, 147, 160, 159, 158, 157, 156, 155, 154,
+    153, 379, 380, 381, 382, 383, 384, 385, 386, 367, 148, 369, 149, 371, 150, 373, 151,
+    375, 152, 377, 378, 376, 374, 372, 370, 368, 361, 138, 139, 140, 145, 161, 162, 146,
+    5, 196, 6, 197,
 ];
-pub static KKT_AP: [u32; 367usize] = [
-    0, 1, 3, 4, 6, 7, 8, 9, 11, 12, 15, 16, 18, 20, 22, 23, 25, 26, 29, 30, 32, 34, 36,
-    37, 39, 40, 42, 43, 44, 45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 58, 60, 62,
-    64, 66, 68, 70, 72, 74, 76, 78, 80, 82, 84, 99, 115, 116, 117, 118, 119, 120, 121,
-    122, 123, 124, 125, 126, 127, 128, 129, 131, 133, 135, 137, 139, 141, 143, 145, 147,
-    149, 151, 153, 155, 157, 172, 188, 189, 190, 192, 194, 196, 197, 199, 201, 203, 204,
-    206, 208, 210, 211, 212, 214, 216, 218, 219, 220, 221, 222, 223, 224, 225, 226, 227,
-    228, 229, 230, 231, 232, 234, 236, 238, 240, 242, 244, 246, 248, 250, 252, 254, 256,
-    258, 260, 275, 291, 292, 293, 294, 295, 296, 297, 298, 299, 300, 301, 302, 303, 304,
-    305, 307, 309, 311, 313, 315, 317, 319, 321, 323, 325, 327, 329, 331, 333, 348, 364,
-    365, 366, 368, 370, 372, 373, 375, 377, 379, 380, 382, 384, 386, 387, 388, 390, 392,
-    394, 395, 396, 397, 398, 399, 400, 401, 402, 403, 404, 405, 406, 407, 408, 410, 412,
-    414, 416, 418, 420, 422, 424, 426, 428, 430, 432, 434, 436, 451, 467, 468, 469, 470,
-    471, 472, 473, 474, 475, 476, 477, 478, 479, 480, 481, 483, 485, 487, 489, 491, 493,
-    495, 497, 499, 501, 503, 505, 507, 509, 524, 540, 541, 542, 544, 546, 548, 549, 551,
-    553, 555, 556, 557, 559, 561, 563, 565, 566, 567, 569, 571, 573, 574, 575, 577, 579,
-    580, 581, 582, 583, 584, 585, 586, 587, 588, 589, 590, 591, 592, 593, 595, 597, 599,
-    601, 603, 605, 607, 609, 611, 613, 615, 617, 619, 621, 636, 652, 653, 654, 655, 656,
-    657, 658, 659, 660, 661, 662, 663, 664, 665, 666, 668, 670, 672, 674, 676, 678, 680,
-    682, 684, 686, 688, 690, 692, 694, 709, 725, 728, 731, 737, 743, 750, 753, 758, 763,
-    769, 775, 778, 781, 787, 793, 800, 803, 808, 813, 819, 825, 828, 831, 837, 843, 850,
-    853, 858, 863, 869, 875, 878, 881, 887, 890, 894, 900, 906, 913, 919, 925,
+pub static KKT_AP: [u32; 415usize] = [
+    0, 1, 3, 5, 7, 8, 9, 11, 13, 15, 16, 18, 20, 22, 23, 25, 27, 29, 30, 31, 33, 35, 37,
+    38, 40, 42, 44, 45, 47, 49, 51, 52, 53, 55, 57, 59, 60, 62, 63, 66, 67, 69, 71, 73,
+    74, 76, 77, 80, 81, 83, 85, 87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 100, 102,
+    104, 106, 108, 110, 112, 114, 116, 117, 119, 120, 122, 123, 125, 126, 128, 129, 130,
+    131, 133, 135, 137, 139, 141, 143, 145, 153, 161, 163, 165, 170, 177, 184, 185, 186,
+    187, 188, 189, 190, 191, 192, 193, 194, 196, 198, 200, 202, 204, 206, 208, 210, 212,
+    213, 215, 216, 218, 219, 221, 222, 224, 225, 227, 229, 231, 233, 235, 237, 239, 240,
+    270, 301, 306, 312, 320, 321, 322, 323, 324, 325, 326, 327, 328, 329, 330, 331, 333,
+    335, 337, 339, 341, 343, 345, 347, 349, 350, 352, 353, 355, 356, 358, 359, 361, 362,
+    364, 366, 368, 370, 372, 374, 376, 377, 407, 438, 443, 450, 457, 458, 459, 461, 463,
+    465, 466, 467, 468, 469, 470, 471, 472, 473, 474, 476, 478, 480, 482, 484, 486, 488,
+    490, 492, 493, 495, 496, 498, 499, 501, 502, 504, 505, 507, 509, 511, 513, 515, 517,
+    519, 520, 550, 581, 586, 592, 600, 601, 602, 603, 604, 605, 606, 607, 608, 609, 610,
+    611, 613, 615, 617, 619, 621, 623, 625, 627, 629, 630, 632, 633, 635, 636, 638, 639,
+    641, 642, 644, 646, 648, 650, 652, 654, 656, 657, 687, 718, 723, 730, 737, 738, 739,
+    741, 743, 745, 746, 747, 748, 749, 750, 751, 752, 753, 754, 756, 758, 760, 762, 764,
+    766, 768, 770, 772, 773, 775, 776, 778, 779, 781, 782, 784, 785, 787, 789, 791, 793,
+    795, 797, 799, 800, 830, 861, 866, 872, 880, 881, 882, 884, 886, 888, 890, 891, 892,
+    894, 896, 898, 899, 900, 902, 904, 905, 906, 907, 908, 909, 910, 911, 912, 913, 915,
+    917, 919, 921, 923, 925, 927, 929, 931, 932, 934, 935, 937, 938, 940, 941, 943, 944,
+    946, 948, 950, 952, 954, 956, 958, 979, 1001, 1003, 1005, 1011, 1017, 1024, 1025,
+    1026, 1027, 1028, 1029, 1030, 1031, 1032, 1033, 1034, 1036, 1038, 1040, 1042, 1044,
+    1046, 1048, 1050, 1052, 1053, 1055, 1056, 1058, 1059, 1061, 1062, 1064, 1065, 1067,
+    1069, 1071, 1073, 1075, 1077, 1079, 1080, 1110, 1141, 1146, 1152, 1183, 1215, 1223,
+    1224, 1226, 1227, 1229,
 ];
-pub static KKT_AI: [u32; 925usize] = [
-    0, 0, 1, 2, 2, 3, 4, 5, 6, 6, 7, 8, 7, 8, 9, 10, 10, 11, 11, 12, 12, 13, 14, 14, 15,
-    16, 15, 16, 17, 18, 18, 19, 19, 20, 20, 21, 22, 22, 23, 24, 24, 25, 26, 27, 28, 29,
-    30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 39, 40, 38, 41, 37, 42, 36, 43, 35, 44, 34,
-    45, 33, 46, 32, 47, 31, 48, 30, 49, 29, 50, 28, 51, 27, 52, 26, 53, 40, 41, 42, 43,
-    44, 45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 40, 41, 42, 43, 44, 45, 46, 47, 48, 49,
-    50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65, 66, 67, 68, 69, 69,
-    70, 68, 71, 67, 72, 66, 73, 65, 74, 64, 75, 63, 76, 62, 77, 61, 78, 60, 79, 59, 80,
-    58, 81, 57, 82, 56, 83, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84,
-    70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86, 87, 87, 88, 88,
-    89, 89, 90, 91, 91, 92, 92, 93, 93, 94, 95, 95, 96, 96, 97, 97, 98, 99, 100, 100,
-    101, 101, 102, 102, 103, 104, 105, 106, 107, 108, 109, 110, 111, 112, 113, 114, 115,
-    116, 117, 117, 118, 116, 119, 115, 120, 114, 121, 113, 122, 112, 123, 111, 124, 110,
-    125, 109, 126, 108, 127, 107, 128, 106, 129, 105, 130, 104, 131, 118, 119, 120, 121,
-    122, 123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 118, 119, 120, 121, 122, 123,
-    124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139, 140,
-    141, 142, 143, 144, 145, 146, 147, 147, 148, 146, 149, 145, 150, 144, 151, 143, 152,
-    142, 153, 141, 154, 140, 155, 139, 156, 138, 157, 137, 158, 136, 159, 135, 160, 134,
-    161, 148, 149, 150, 151, 152, 153, 154, 155, 156, 157, 158, 159, 160, 161, 162, 148,
-    149, 150, 151, 152, 153, 154, 155, 156, 157, 158, 159, 160, 161, 162, 163, 164, 165,
-    165, 166, 166, 167, 167, 168, 169, 169, 170, 170, 171, 171, 172, 173, 173, 174, 174,
-    175, 175, 176, 177, 178, 178, 179, 179, 180, 180, 181, 182, 183, 184, 185, 186, 187,
-    188, 189, 190, 191, 192, 193, 194, 195, 195, 196, 194, 197, 193, 198, 192, 199, 191,
-    200, 190, 201, 189, 202, 188, 203, 187, 204, 186, 205, 185, 206, 184, 207, 183, 208,
-    182, 209, 196, 197, 198, 199, 200, 201, 202, 203, 204, 205, 206, 207, 208, 209, 210,
-    196, 197, 198, 199, 200, 201, 202, 203, 204, 205, 206, 207, 208, 209, 210, 211, 212,
-    213, 214, 215, 216, 217, 218, 219, 220, 221, 222, 223, 224, 225, 225, 226, 224, 227,
-    223, 228, 222, 229, 221, 230, 220, 231, 219, 232, 218, 233, 217, 234, 216, 235, 215,
-    236, 214, 237, 213, 238, 212, 239, 226, 227, 228, 229, 230, 231, 232, 233, 234, 235,
-    236, 237, 238, 239, 240, 226, 227, 228, 229, 230, 231, 232, 233, 234, 235, 236, 237,
-    238, 239, 240, 241, 242, 243, 243, 244, 244, 245, 245, 246, 247, 247, 248, 248, 249,
-    249, 250, 251, 252, 252, 253, 251, 254, 254, 255, 255, 256, 257, 258, 258, 259, 259,
-    260, 260, 261, 262, 263, 263, 264, 262, 265, 266, 267, 268, 269, 270, 271, 272, 273,
-    274, 275, 276, 277, 278, 279, 279, 280, 278, 281, 277, 282, 276, 283, 275, 284, 274,
-    285, 273, 286, 272, 287, 271, 288, 270, 289, 269, 290, 268, 291, 267, 292, 266, 293,
-    280, 281, 282, 283, 284, 285, 286, 287, 288, 289, 290, 291, 292, 293, 294, 280, 281,
-    282, 283, 284, 285, 286, 287, 288, 289, 290, 291, 292, 293, 294, 295, 296, 297, 298,
-    299, 300, 301, 302, 303, 304, 305, 306, 307, 308, 309, 309, 310, 308, 311, 307, 312,
-    306, 313, 305, 314, 304, 315, 303, 316, 302, 317, 301, 318, 300, 319, 299, 320, 298,
-    321, 297, 322, 296, 323, 310, 311, 312, 313, 314, 315, 316, 317, 318, 319, 320, 321,
-    322, 323, 324, 310, 311, 312, 313, 314, 315, 316, 317, 318, 319, 320, 321, 322, 323,
-    324, 325, 294, 324, 326, 295, 325, 327, 259, 264, 265, 326, 327, 328, 257, 265, 326,
-    327, 328, 329, 253, 254, 326, 327, 328, 329, 330, 248, 256, 331, 244, 257, 261, 331,
-    332, 242, 257, 331, 332, 333, 240, 324, 331, 332, 333, 334, 241, 325, 331, 332, 333,
-    335, 210, 240, 336, 211, 241, 337, 179, 242, 246, 336, 337, 338, 177, 242, 336, 337,
-    338, 339, 174, 250, 336, 337, 338, 339, 340, 170, 176, 341, 166, 177, 181, 341, 342,
-    164, 177, 341, 342, 343, 162, 210, 341, 342, 343, 344, 163, 211, 341, 342, 343, 345,
-    132, 162, 346, 133, 163, 347, 101, 164, 168, 346, 347, 348, 99, 164, 346, 347, 348,
-    349, 96, 172, 346, 347, 348, 349, 350, 92, 98, 351, 88, 99, 103, 351, 352, 86, 99,
-    351, 352, 353, 84, 132, 351, 352, 353, 354, 85, 133, 351, 352, 353, 355, 54, 84, 356,
-    55, 85, 357, 19, 86, 90, 356, 357, 358, 4, 5, 359, 9, 13, 359, 360, 5, 17, 21, 359,
-    360, 361, 5, 86, 356, 357, 358, 362, 11, 94, 356, 357, 358, 362, 363, 25, 54, 359,
-    360, 361, 364, 23, 55, 359, 360, 361, 365,
+pub static KKT_AI: [u32; 1229usize] = [
+    0, 0, 1, 1, 2, 2, 3, 4, 5, 5, 6, 6, 7, 7, 8, 9, 9, 10, 10, 11, 11, 12, 13, 13, 14,
+    14, 15, 15, 16, 17, 18, 18, 19, 19, 20, 20, 21, 22, 22, 23, 23, 24, 24, 25, 26, 26,
+    27, 27, 28, 28, 29, 30, 31, 31, 32, 32, 33, 33, 34, 35, 35, 36, 37, 36, 37, 38, 39,
+    39, 40, 40, 41, 41, 42, 43, 43, 44, 45, 44, 45, 46, 47, 47, 48, 48, 49, 49, 50, 51,
+    52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 61, 62, 60, 63, 59, 64, 58, 65, 57, 66, 56,
+    67, 55, 68, 54, 69, 53, 70, 71, 71, 72, 73, 73, 74, 75, 75, 76, 77, 77, 78, 79, 80,
+    81, 81, 82, 81, 83, 77, 84, 75, 85, 73, 86, 71, 87, 53, 88, 80, 83, 84, 85, 86, 87,
+    88, 89, 79, 83, 84, 85, 86, 87, 88, 90, 89, 91, 90, 92, 51, 52, 91, 92, 93, 46, 50,
+    52, 91, 92, 93, 94, 38, 42, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103,
+    104, 105, 105, 106, 104, 107, 103, 108, 102, 109, 101, 110, 100, 111, 99, 112, 98,
+    113, 97, 114, 115, 115, 116, 117, 117, 118, 119, 119, 120, 121, 121, 122, 123, 123,
+    124, 123, 125, 121, 126, 119, 127, 117, 128, 115, 129, 97, 130, 131, 62, 63, 64, 65,
+    66, 67, 68, 69, 70, 72, 74, 76, 78, 82, 83, 84, 85, 86, 87, 88, 89, 91, 125, 126,
+    127, 128, 129, 130, 131, 132, 62, 63, 64, 65, 66, 67, 68, 69, 70, 72, 74, 76, 78, 82,
+    83, 84, 85, 86, 87, 88, 90, 92, 96, 125, 126, 127, 128, 129, 130, 132, 133, 34, 40,
+    96, 131, 134, 30, 52, 96, 131, 134, 135, 29, 30, 48, 96, 131, 134, 135, 136, 137,
+    138, 139, 140, 141, 142, 143, 144, 145, 146, 147, 147, 148, 146, 149, 145, 150, 144,
+    151, 143, 152, 142, 153, 141, 154, 140, 155, 139, 156, 157, 157, 158, 159, 159, 160,
+    161, 161, 162, 163, 163, 164, 165, 165, 166, 165, 167, 163, 168, 161, 169, 159, 170,
+    157, 171, 139, 172, 173, 96, 106, 107, 108, 109, 110, 111, 112, 113, 114, 116, 118,
+    120, 122, 124, 125, 126, 127, 128, 129, 130, 133, 137, 167, 168, 169, 170, 171, 172,
+    174, 106, 107, 108, 109, 110, 111, 112, 113, 114, 116, 118, 120, 122, 124, 125, 126,
+    127, 128, 129, 130, 131, 132, 167, 168, 169, 170, 171, 172, 173, 174, 175, 30, 137,
+    138, 173, 176, 25, 27, 137, 138, 173, 176, 177, 21, 32, 137, 173, 176, 177, 178, 179,
+    180, 180, 181, 181, 182, 182, 183, 184, 185, 186, 187, 188, 189, 190, 191, 192, 192,
+    193, 191, 194, 190, 195, 189, 196, 188, 197, 187, 198, 186, 199, 185, 200, 184, 201,
+    202, 202, 203, 204, 204, 205, 206, 206, 207, 208, 208, 209, 210, 210, 211, 210, 212,
+    208, 213, 206, 214, 204, 215, 202, 216, 184, 217, 218, 137, 148, 149, 150, 151, 152,
+    153, 154, 155, 156, 158, 160, 162, 164, 166, 167, 168, 169, 170, 171, 172, 174, 179,
+    212, 213, 214, 215, 216, 217, 219, 148, 149, 150, 151, 152, 153, 154, 155, 156, 158,
+    160, 162, 164, 166, 167, 168, 169, 170, 171, 172, 173, 175, 212, 213, 214, 215, 216,
+    217, 218, 219, 220, 19, 179, 183, 218, 221, 17, 138, 179, 218, 221, 222, 16, 17, 23,
+    179, 218, 221, 222, 223, 224, 225, 226, 227, 228, 229, 230, 231, 232, 233, 234, 234,
+    235, 233, 236, 232, 237, 231, 238, 230, 239, 229, 240, 228, 241, 227, 242, 226, 243,
+    244, 244, 245, 246, 246, 247, 248, 248, 249, 250, 250, 251, 252, 252, 253, 252, 254,
+    250, 255, 248, 256, 246, 257, 244, 258, 226, 259, 260, 179, 193, 194, 195, 196, 197,
+    198, 199, 200, 201, 203, 205, 207, 209, 211, 212, 213, 214, 215, 216, 217, 219, 224,
+    254, 255, 256, 257, 258, 259, 261, 193, 194, 195, 196, 197, 198, 199, 200, 201, 203,
+    205, 207, 209, 211, 212, 213, 214, 215, 216, 217, 218, 220, 254, 255, 256, 257, 258,
+    259, 260, 261, 262, 17, 224, 225, 260, 263, 12, 14, 224, 225, 260, 263, 264, 8, 181,
+    224, 260, 263, 264, 265, 266, 267, 267, 268, 268, 269, 269, 270, 271, 272, 273, 274,
+    275, 276, 277, 278, 279, 279, 280, 278, 281, 277, 282, 276, 283, 275, 284, 274, 285,
+    273, 286, 272, 287, 271, 288, 289, 289, 290, 291, 291, 292, 293, 293, 294, 295, 295,
+    296, 297, 297, 298, 297, 299, 295, 300, 293, 301, 291, 302, 289, 303, 271, 304, 305,
+    224, 235, 236, 237, 238, 239, 240, 241, 242, 243, 245, 247, 249, 251, 253, 254, 255,
+    256, 257, 258, 259, 261, 266, 299, 300, 301, 302, 303, 304, 306, 235, 236, 237, 238,
+    239, 240, 241, 242, 243, 245, 247, 249, 251, 253, 254, 255, 256, 257, 258, 259, 260,
+    262, 299, 300, 301, 302, 303, 304, 305, 306, 307, 6, 266, 270, 305, 308, 4, 225, 266,
+    305, 308, 309, 3, 4, 10, 266, 305, 308, 309, 310, 311, 312, 312, 313, 311, 314, 314,
+    315, 315, 316, 317, 318, 318, 319, 319, 320, 320, 321, 322, 323, 323, 324, 322, 325,
+    326, 327, 328, 329, 330, 331, 332, 333, 334, 334, 335, 333, 336, 332, 337, 331, 338,
+    330, 339, 329, 340, 328, 341, 327, 342, 326, 343, 344, 344, 345, 346, 346, 347, 348,
+    348, 349, 350, 350, 351, 352, 352, 353, 352, 354, 350, 355, 348, 356, 346, 357, 344,
+    358, 326, 359, 335, 336, 337, 338, 339, 340, 341, 342, 343, 345, 347, 349, 351, 353,
+    354, 355, 356, 357, 358, 359, 360, 335, 336, 337, 338, 339, 340, 341, 342, 343, 345,
+    347, 349, 351, 353, 354, 355, 356, 357, 358, 359, 360, 361, 360, 362, 361, 363, 319,
+    324, 325, 362, 363, 364, 317, 325, 362, 363, 364, 365, 313, 314, 362, 363, 364, 365,
+    366, 367, 368, 369, 370, 371, 372, 373, 374, 375, 376, 376, 377, 375, 378, 374, 379,
+    373, 380, 372, 381, 371, 382, 370, 383, 369, 384, 368, 385, 386, 386, 387, 388, 388,
+    389, 390, 390, 391, 392, 392, 393, 394, 394, 395, 394, 396, 392, 397, 390, 398, 388,
+    399, 386, 400, 368, 401, 402, 266, 280, 281, 282, 283, 284, 285, 286, 287, 288, 290,
+    292, 294, 296, 298, 299, 300, 301, 302, 303, 304, 306, 367, 396, 397, 398, 399, 400,
+    401, 403, 280, 281, 282, 283, 284, 285, 286, 287, 288, 290, 292, 294, 296, 298, 299,
+    300, 301, 302, 303, 304, 305, 307, 396, 397, 398, 399, 400, 401, 402, 403, 404, 4,
+    317, 367, 402, 405, 268, 316, 367, 402, 405, 406, 354, 355, 356, 357, 358, 359, 360,
+    362, 367, 377, 378, 379, 380, 381, 382, 383, 384, 385, 387, 389, 391, 393, 395, 396,
+    397, 398, 399, 400, 401, 403, 407, 354, 355, 356, 357, 358, 359, 361, 363, 377, 378,
+    379, 380, 381, 382, 383, 384, 385, 387, 389, 391, 393, 395, 396, 397, 398, 399, 400,
+    401, 402, 404, 407, 408, 1, 317, 321, 367, 402, 405, 406, 409, 410, 410, 411, 412,
+    412, 413,
 ];
-pub static KKT_ETREE: [u32; 366usize] = [
-    1, 4294967295, 3, 4294967295, 359, 359, 7, 9, 9, 360, 11, 12, 13, 360, 15, 17, 17,
-    361, 19, 20, 21, 358, 23, 365, 25, 364, 53, 52, 51, 50, 49, 48, 47, 46, 45, 44, 43,
-    42, 41, 40, 54, 54, 54, 54, 54, 54, 54, 54, 54, 54, 54, 54, 54, 54, 55, 356, 83, 82,
-    81, 80, 79, 78, 77, 76, 75, 74, 73, 72, 71, 70, 84, 84, 84, 84, 84, 84, 84, 84, 84,
-    84, 84, 84, 84, 84, 85, 354, 353, 88, 89, 90, 352, 92, 93, 94, 351, 96, 97, 98, 350,
-    349, 101, 102, 103, 348, 131, 130, 129, 128, 127, 126, 125, 124, 123, 122, 121, 120,
-    119, 118, 132, 132, 132, 132, 132, 132, 132, 132, 132, 132, 132, 132, 132, 132, 133,
-    346, 161, 160, 159, 158, 157, 156, 155, 154, 153, 152, 151, 150, 149, 148, 162, 162,
-    162, 162, 162, 162, 162, 162, 162, 162, 162, 162, 162, 162, 163, 344, 343, 166, 167,
-    168, 342, 170, 171, 172, 341, 174, 175, 176, 340, 339, 179, 180, 181, 338, 209, 208,
-    207, 206, 205, 204, 203, 202, 201, 200, 199, 198, 197, 196, 210, 210, 210, 210, 210,
-    210, 210, 210, 210, 210, 210, 210, 210, 210, 211, 336, 239, 238, 237, 236, 235, 234,
-    233, 232, 231, 230, 229, 228, 227, 226, 240, 240, 240, 240, 240, 240, 240, 240, 240,
-    240, 240, 240, 240, 240, 241, 334, 333, 244, 245, 246, 332, 248, 249, 250, 331, 254,
-    253, 330, 255, 256, 330, 329, 259, 260, 261, 328, 265, 264, 328, 328, 293, 292, 291,
-    290, 289, 288, 287, 286, 285, 284, 283, 282, 281, 280, 294, 294, 294, 294, 294, 294,
-    294, 294, 294, 294, 294, 294, 294, 294, 295, 326, 323, 322, 321, 320, 319, 318, 317,
-    316, 315, 314, 313, 312, 311, 310, 324, 324, 324, 324, 324, 324, 324, 324, 324, 324,
-    324, 324, 324, 324, 325, 326, 327, 328, 329, 330, 331, 332, 333, 334, 335, 336, 337,
-    338, 339, 340, 341, 342, 343, 344, 345, 346, 347, 348, 349, 350, 351, 352, 353, 354,
-    355, 356, 357, 358, 361, 360, 361, 362, 363, 364, 365, 4294967295,
+pub static KKT_ETREE: [u32; 414usize] = [
+    1, 2, 3, 310, 309, 6, 7, 8, 265, 10, 11, 12, 264, 14, 15, 16, 223, 222, 19, 20, 21,
+    178, 23, 24, 25, 177, 27, 28, 29, 136, 135, 32, 33, 34, 134, 36, 38, 38, 95, 40, 41,
+    42, 95, 44, 46, 46, 94, 48, 49, 50, 94, 93, 93, 70, 69, 68, 67, 66, 65, 64, 63, 62,
+    132, 132, 132, 132, 132, 132, 132, 132, 88, 72, 87, 74, 86, 76, 85, 78, 84, 90, 89,
+    82, 83, 89, 89, 89, 89, 89, 89, 90, 91, 92, 93, 94, 95, 132, 133, 114, 113, 112, 111,
+    110, 109, 108, 107, 106, 174, 174, 174, 174, 174, 174, 174, 174, 130, 116, 129, 118,
+    128, 120, 127, 122, 126, 124, 125, 132, 132, 132, 132, 132, 132, 132, 133, 134, 135,
+    136, 174, 174, 176, 156, 155, 154, 153, 152, 151, 150, 149, 148, 219, 219, 219, 219,
+    219, 219, 219, 219, 172, 158, 171, 160, 170, 162, 169, 164, 168, 166, 167, 174, 174,
+    174, 174, 174, 174, 175, 175, 176, 177, 178, 219, 219, 181, 182, 183, 221, 201, 200,
+    199, 198, 197, 196, 195, 194, 193, 261, 261, 261, 261, 261, 261, 261, 261, 217, 203,
+    216, 205, 215, 207, 214, 209, 213, 211, 212, 219, 219, 219, 219, 219, 219, 220, 220,
+    221, 222, 223, 261, 261, 263, 243, 242, 241, 240, 239, 238, 237, 236, 235, 306, 306,
+    306, 306, 306, 306, 306, 306, 259, 245, 258, 247, 257, 249, 256, 251, 255, 253, 254,
+    261, 261, 261, 261, 261, 261, 262, 262, 263, 264, 265, 306, 306, 268, 269, 270, 308,
+    288, 287, 286, 285, 284, 283, 282, 281, 280, 403, 403, 403, 403, 403, 403, 403, 403,
+    304, 290, 303, 292, 302, 294, 301, 296, 300, 298, 299, 306, 306, 306, 306, 306, 306,
+    307, 307, 308, 309, 310, 403, 314, 313, 366, 315, 316, 366, 365, 319, 320, 321, 364,
+    325, 324, 364, 364, 343, 342, 341, 340, 339, 338, 337, 336, 335, 360, 360, 360, 360,
+    360, 360, 360, 360, 359, 345, 358, 347, 357, 349, 356, 351, 355, 353, 354, 360, 360,
+    360, 360, 360, 360, 361, 362, 363, 364, 365, 366, 405, 403, 385, 384, 383, 382, 381,
+    380, 379, 378, 377, 407, 407, 407, 407, 407, 407, 407, 407, 401, 387, 400, 389, 399,
+    391, 398, 393, 397, 395, 396, 403, 403, 403, 403, 403, 403, 404, 404, 405, 406, 407,
+    408, 409, 4294967295, 411, 4294967295, 413, 4294967295,
 ];
-pub static KKT_LNZ: [u32; 366usize] = [
-    1, 0, 1, 0, 1, 3, 1, 1, 1, 1, 1, 2, 2, 2, 1, 1, 1, 1, 1, 2, 2, 2, 1, 1, 1, 1, 1, 1,
-    1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 3, 4,
-    1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2,
-    3, 4, 3, 1, 2, 2, 2, 1, 2, 2, 2, 1, 2, 2, 2, 3, 1, 2, 2, 2, 1, 1, 1, 1, 1, 1, 1, 1,
-    1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 3, 4, 1, 1, 1, 1, 1, 1,
-    1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 3, 4, 3, 1, 2, 2,
-    2, 1, 2, 2, 2, 1, 2, 2, 2, 3, 1, 2, 2, 2, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1,
-    2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 3, 4, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1,
-    1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 3, 4, 3, 1, 2, 2, 2, 1, 2, 2, 2, 1,
-    1, 1, 2, 2, 2, 3, 1, 2, 2, 2, 1, 1, 1, 2, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1,
-    2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1,
-    1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 3, 4, 6, 5, 5, 5, 5, 5, 5, 5, 6, 5,
-    6, 5, 5, 5, 5, 5, 5, 5, 6, 5, 6, 5, 5, 5, 5, 5, 5, 5, 6, 5, 6, 5, 5, 5, 5, 4, 3, 2,
-    1, 0,
+pub static KKT_LNZ: [u32; 414usize] = [
+    1, 2, 2, 2, 3, 1, 2, 2, 2, 1, 2, 2, 2, 1, 2, 2, 2, 3, 1, 2, 2, 2, 1, 2, 2, 2, 1, 2,
+    2, 2, 3, 1, 2, 2, 2, 1, 1, 1, 1, 1, 2, 2, 2, 1, 1, 1, 1, 1, 2, 2, 2, 1, 3, 2, 1, 1,
+    1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 3, 2, 3, 2, 3, 2, 3, 2, 3, 1, 1, 2, 3, 4,
+    4, 4, 4, 4, 4, 4, 4, 6, 5, 5, 5, 5, 5, 2, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2,
+    2, 2, 3, 2, 3, 2, 3, 2, 3, 2, 3, 2, 3, 4, 4, 4, 4, 4, 4, 5, 6, 5, 5, 5, 5, 5, 3, 2,
+    1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 3, 2, 3, 2, 3, 2, 3, 2, 3, 2, 3, 4,
+    4, 4, 4, 4, 4, 5, 6, 5, 5, 5, 5, 5, 1, 2, 2, 2, 2, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2,
+    2, 2, 2, 2, 2, 3, 2, 3, 2, 3, 2, 3, 2, 3, 2, 3, 4, 4, 4, 4, 4, 4, 5, 6, 5, 5, 5, 5,
+    5, 3, 2, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 3, 2, 3, 2, 3, 2, 3, 2, 3,
+    2, 3, 4, 4, 4, 4, 4, 4, 5, 6, 5, 5, 5, 5, 5, 1, 2, 2, 2, 2, 1, 1, 1, 1, 1, 1, 1, 1,
+    2, 2, 2, 2, 2, 2, 2, 2, 3, 2, 3, 2, 3, 2, 3, 2, 3, 2, 3, 4, 4, 4, 4, 4, 4, 5, 6, 5,
+    5, 5, 5, 1, 1, 1, 2, 2, 2, 3, 1, 2, 2, 2, 1, 1, 1, 2, 2, 1, 1, 1, 1, 1, 1, 1, 1, 2,
+    2, 2, 2, 2, 2, 2, 2, 3, 2, 3, 2, 3, 2, 3, 2, 3, 2, 3, 4, 4, 4, 4, 4, 4, 4, 4, 6, 5,
+    5, 5, 5, 5, 2, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 3, 2, 3, 2, 3, 2, 3,
+    2, 3, 2, 3, 4, 4, 4, 4, 4, 4, 5, 6, 5, 4, 3, 2, 1, 0, 1, 0, 1, 0,
 ];
-pub static KKT_HESS_POS: [u32; 200usize] = [
-    889, 892, 897, 898, 899, 98, 113, 114, 33, 11, 25, 55, 54, 53, 52, 51, 50, 49, 48,
-    47, 46, 45, 44, 43, 42, 905, 911, 904, 910, 886, 171, 186, 187, 193, 15, 29, 128,
-    127, 126, 125, 124, 123, 122, 121, 120, 119, 118, 117, 116, 115, 862, 860, 861, 856,
-    857, 274, 289, 290, 215, 196, 189, 231, 230, 229, 228, 227, 226, 225, 224, 223, 222,
-    221, 220, 219, 218, 842, 848, 841, 847, 836, 347, 362, 363, 369, 203, 211, 304, 303,
-    302, 301, 300, 299, 298, 297, 296, 295, 294, 293, 292, 291, 812, 810, 811, 806, 807,
-    450, 465, 466, 391, 372, 365, 407, 406, 405, 404, 403, 402, 401, 400, 399, 398, 397,
-    396, 395, 394, 792, 798, 791, 797, 786, 523, 538, 539, 545, 379, 387, 480, 479, 478,
-    477, 476, 475, 474, 473, 472, 471, 470, 469, 468, 467, 762, 760, 761, 756, 757, 708,
-    723, 724, 570, 548, 541, 665, 664, 663, 662, 661, 660, 659, 658, 657, 656, 655, 654,
-    653, 652, 742, 748, 741, 747, 736, 635, 650, 651, 574, 555, 566, 592, 591, 590, 589,
-    588, 587, 586, 585, 584, 583, 582, 581, 580, 579,
+pub static KKT_HESS_POS: [u32; 232usize] = [
+    160, 290, 152, 260, 169, 181, 175, 182, 176, 300, 299, 269, 84, 62, 76, 89, 116, 119,
+    122, 125, 130, 97, 96, 95, 94, 93, 92, 91, 90, 300, 398, 269, 428, 311, 310, 318,
+    317, 319, 406, 436, 437, 48, 66, 80, 185, 212, 215, 218, 221, 224, 193, 192, 191,
+    190, 189, 188, 187, 186, 406, 541, 437, 571, 442, 454, 448, 455, 449, 549, 579, 580,
+    41, 52, 44, 322, 349, 352, 355, 358, 361, 330, 329, 328, 327, 326, 325, 324, 323,
+    549, 678, 580, 708, 591, 590, 598, 597, 599, 686, 716, 717, 26, 30, 37, 465, 492,
+    495, 498, 501, 504, 473, 472, 471, 470, 469, 468, 467, 466, 686, 821, 717, 851, 722,
+    734, 728, 735, 729, 829, 859, 860, 19, 458, 22, 602, 629, 632, 635, 638, 641, 610,
+    609, 608, 607, 606, 605, 604, 603, 829, 1101, 860, 1131, 871, 870, 878, 877, 879,
+    1109, 1139, 1140, 4, 8, 15, 745, 772, 775, 778, 781, 784, 753, 752, 751, 750, 749,
+    748, 747, 746, 1109, 1181, 1140, 1212, 1145, 1150, 1220, 1221, 1222, 1182, 1213,
+    1214, 895, 738, 0, 1025, 1052, 1055, 1058, 1061, 1064, 1033, 1032, 1031, 1030, 1029,
+    1028, 1027, 1026, 1182, 1158, 1214, 1189, 1016, 1022, 1015, 1021, 1010, 978, 999,
+    1000, 899, 880, 891, 904, 931, 934, 937, 940, 943, 912, 911, 910, 909, 908, 907, 906,
+    905,
 ];
-pub static KKT_JAC_POS: [u32; 527usize] = [
-    40, 37, 887, 9, 23, 1, 4, 913, 915, 916, 917, 914, 919, 921, 922, 923, 920, 888, 894,
-    900, 891, 20, 896, 34, 12, 890, 13, 26, 895, 27, 84, 99, 56, 85, 100, 58, 86, 101,
-    60, 87, 102, 62, 88, 103, 64, 89, 104, 66, 90, 105, 68, 91, 106, 70, 92, 107, 72, 93,
-    108, 74, 94, 109, 76, 95, 110, 78, 96, 111, 80, 97, 112, 82, 875, 902, 908, 884, 876,
-    878, 903, 909, 885, 879, 901, 882, 858, 907, 201, 883, 194, 18, 906, 16, 32, 881, 30,
-    157, 172, 129, 158, 173, 131, 159, 174, 133, 160, 175, 135, 161, 176, 137, 162, 177,
-    139, 163, 178, 141, 164, 179, 143, 165, 180, 145, 166, 181, 147, 167, 182, 149, 168,
-    183, 151, 169, 184, 153, 170, 185, 155, 863, 867, 865, 866, 864, 869, 873, 871, 872,
-    870, 859, 854, 837, 851, 208, 855, 216, 199, 850, 197, 192, 853, 190, 260, 275, 232,
-    261, 276, 234, 262, 277, 236, 263, 278, 238, 264, 279, 240, 265, 280, 242, 266, 281,
-    244, 267, 282, 246, 268, 283, 248, 269, 284, 250, 270, 285, 252, 271, 286, 254, 272,
-    287, 256, 273, 288, 258, 825, 839, 845, 834, 826, 828, 840, 846, 835, 829, 838, 832,
-    808, 844, 377, 833, 370, 206, 843, 204, 214, 831, 212, 333, 348, 305, 334, 349, 307,
-    335, 350, 309, 336, 351, 311, 337, 352, 313, 338, 353, 315, 339, 354, 317, 340, 355,
-    319, 341, 356, 321, 342, 357, 323, 343, 358, 325, 344, 359, 327, 345, 360, 329, 346,
-    361, 331, 813, 817, 815, 816, 814, 819, 823, 821, 822, 820, 809, 804, 787, 801, 384,
-    805, 392, 375, 800, 373, 368, 803, 366, 436, 451, 408, 437, 452, 410, 438, 453, 412,
-    439, 454, 414, 440, 455, 416, 441, 456, 418, 442, 457, 420, 443, 458, 422, 444, 459,
-    424, 445, 460, 426, 446, 461, 428, 447, 462, 430, 448, 463, 432, 449, 464, 434, 775,
-    789, 795, 784, 776, 778, 790, 796, 785, 779, 788, 782, 758, 794, 553, 783, 546, 382,
-    793, 380, 390, 781, 388, 509, 524, 481, 510, 525, 483, 511, 526, 485, 512, 527, 487,
-    513, 528, 489, 514, 529, 491, 515, 530, 493, 516, 531, 495, 517, 532, 497, 518, 533,
-    499, 519, 534, 501, 520, 535, 503, 521, 536, 505, 522, 537, 507, 763, 767, 765, 766,
-    764, 769, 773, 771, 772, 770, 759, 754, 737, 751, 563, 755, 571, 551, 750, 549, 544,
-    753, 542, 694, 709, 666, 695, 710, 668, 696, 711, 670, 697, 712, 672, 698, 713, 674,
-    699, 714, 676, 700, 715, 678, 701, 716, 680, 702, 717, 682, 703, 718, 684, 704, 719,
-    686, 705, 720, 688, 706, 721, 690, 707, 722, 692, 726, 739, 745, 734, 725, 729, 740,
-    746, 735, 728, 738, 733, 577, 743, 557, 732, 575, 561, 744, 559, 569, 731, 567, 621,
-    636, 593, 622, 637, 595, 623, 638, 597, 624, 639, 599, 625, 640, 601, 626, 641, 603,
-    627, 642, 605, 628, 643, 607, 629, 644, 609, 630, 645, 611, 631, 646, 613, 632, 647,
-    615, 633, 648, 617, 634, 649, 619,
+pub static KKT_JAC_POS: [u32; 767usize] = [
+    153, 145, 165, 60, 74, 1224, 1227, 163, 168, 180, 174, 291, 161, 167, 179, 173, 261,
+    166, 172, 307, 178, 71, 171, 85, 63, 177, 64, 77, 170, 78, 278, 248, 114, 159, 151,
+    289, 259, 143, 279, 249, 117, 158, 150, 288, 258, 141, 280, 250, 120, 157, 149, 287,
+    257, 139, 281, 251, 123, 156, 148, 286, 256, 137, 282, 252, 126, 155, 147, 285, 255,
+    135, 283, 253, 131, 154, 146, 284, 254, 133, 270, 240, 98, 271, 241, 100, 272, 242,
+    102, 273, 243, 104, 274, 244, 106, 275, 245, 108, 276, 246, 110, 277, 247, 112, 292,
+    308, 303, 315, 377, 268, 309, 304, 316, 427, 306, 313, 438, 301, 57, 312, 49, 69,
+    302, 67, 83, 314, 81, 386, 415, 210, 298, 267, 397, 426, 237, 387, 416, 213, 297,
+    266, 396, 425, 235, 388, 417, 216, 296, 265, 395, 424, 233, 389, 418, 219, 295, 264,
+    394, 423, 231, 390, 419, 222, 294, 263, 393, 422, 229, 391, 420, 225, 293, 262, 392,
+    421, 227, 378, 407, 194, 379, 408, 196, 380, 409, 198, 381, 410, 200, 382, 411, 202,
+    383, 412, 204, 384, 413, 206, 385, 414, 208, 399, 439, 452, 445, 520, 435, 441, 453,
+    447, 570, 440, 446, 587, 450, 35, 443, 42, 55, 451, 53, 47, 444, 45, 529, 558, 347,
+    405, 434, 540, 569, 374, 530, 559, 350, 404, 433, 539, 568, 372, 531, 560, 353, 403,
+    432, 538, 567, 370, 532, 561, 356, 402, 431, 537, 566, 368, 533, 562, 359, 401, 430,
+    536, 565, 366, 534, 563, 362, 400, 429, 535, 564, 364, 521, 550, 331, 522, 551, 333,
+    523, 552, 335, 524, 553, 337, 525, 554, 339, 526, 555, 341, 527, 556, 343, 528, 557,
+    345, 542, 588, 582, 595, 657, 578, 589, 584, 596, 707, 586, 593, 718, 583, 463, 592,
+    27, 33, 581, 31, 40, 594, 38, 666, 695, 490, 548, 577, 677, 706, 517, 667, 696, 493,
+    547, 576, 676, 705, 515, 668, 697, 496, 546, 575, 675, 704, 513, 669, 698, 499, 545,
+    574, 674, 703, 511, 670, 699, 502, 544, 573, 673, 702, 509, 671, 700, 505, 543, 572,
+    672, 701, 507, 658, 687, 474, 659, 688, 476, 660, 689, 478, 661, 690, 480, 662, 691,
+    482, 663, 692, 484, 664, 693, 486, 665, 694, 488, 679, 719, 732, 725, 800, 715, 721,
+    733, 727, 850, 720, 726, 867, 730, 13, 723, 20, 461, 731, 459, 25, 724, 23, 809, 838,
+    627, 685, 714, 820, 849, 654, 810, 839, 630, 684, 713, 819, 848, 652, 811, 840, 633,
+    683, 712, 818, 847, 650, 812, 841, 636, 682, 711, 817, 846, 648, 813, 842, 639, 681,
+    710, 816, 845, 646, 814, 843, 642, 680, 709, 815, 844, 644, 801, 830, 611, 802, 831,
+    613, 803, 832, 615, 804, 833, 617, 805, 834, 619, 806, 835, 621, 807, 836, 623, 808,
+    837, 625, 822, 868, 862, 875, 1080, 858, 869, 864, 876, 1130, 866, 873, 1141, 863,
+    743, 872, 5, 11, 861, 9, 18, 874, 16, 1089, 1118, 770, 828, 857, 1100, 1129, 797,
+    1090, 1119, 773, 827, 856, 1099, 1128, 795, 1091, 1120, 776, 826, 855, 1098, 1127,
+    793, 1092, 1121, 779, 825, 854, 1097, 1126, 791, 1093, 1122, 782, 824, 853, 1096,
+    1125, 789, 1094, 1123, 785, 823, 852, 1095, 1124, 787, 1081, 1110, 754, 1082, 1111,
+    756, 1083, 1112, 758, 1084, 1113, 760, 1085, 1114, 762, 1086, 1115, 764, 1087, 1116,
+    766, 1088, 1117, 768, 1102, 1143, 1148, 1218, 1160, 1138, 1144, 1149, 1219, 1211,
+    1142, 1216, 1011, 1147, 888, 1217, 896, 741, 1146, 739, 3, 1215, 1, 1169, 1199, 1050,
+    1108, 1137, 1180, 1210, 1077, 1170, 1200, 1053, 1107, 1136, 1179, 1209, 1075, 1171,
+    1201, 1056, 1106, 1135, 1178, 1208, 1073, 1172, 1202, 1059, 1105, 1134, 1177, 1207,
+    1071, 1173, 1203, 1062, 1104, 1133, 1176, 1206, 1069, 1174, 1204, 1065, 1103, 1132,
+    1175, 1205, 1067, 1161, 1191, 1034, 1162, 1192, 1036, 1163, 1193, 1038, 1164, 1194,
+    1040, 1165, 1195, 1042, 1166, 1196, 1044, 1167, 1197, 1046, 1168, 1198, 1048, 1159,
+    1013, 1019, 1008, 1001, 1190, 1014, 1020, 1009, 1003, 1012, 1007, 902, 1017, 882,
+    1006, 900, 886, 1018, 884, 894, 1005, 892, 966, 987, 929, 1157, 1188, 977, 998, 956,
+    967, 988, 932, 1156, 1187, 976, 997, 954, 968, 989, 935, 1155, 1186, 975, 996, 952,
+    969, 990, 938, 1154, 1185, 974, 995, 950, 970, 991, 941, 1153, 1184, 973, 994, 948,
+    971, 992, 944, 1152, 1183, 972, 993, 946, 958, 979, 913, 959, 980, 915, 960, 981,
+    917, 961, 982, 919, 962, 983, 921, 963, 984, 923, 964, 985, 925, 965, 986, 927,
 ];
-pub static KKT_DIAG_POS: [u32; 366usize] = [
-    41, 38, 889, 10, 24, 0, 3, 893, 899, 55, 54, 53, 52, 51, 50, 49, 48, 47, 46, 45, 44,
-    43, 42, 98, 114, 905, 19, 33, 11, 25, 912, 886, 128, 127, 126, 125, 124, 123, 122,
-    121, 120, 119, 118, 117, 116, 115, 171, 187, 862, 200, 193, 15, 29, 852, 857, 231,
-    230, 229, 228, 227, 226, 225, 224, 223, 222, 221, 220, 219, 218, 274, 290, 842, 207,
-    215, 196, 189, 849, 836, 304, 303, 302, 301, 300, 299, 298, 297, 296, 295, 294, 293,
-    292, 291, 347, 363, 812, 376, 369, 203, 211, 802, 807, 407, 406, 405, 404, 403, 402,
-    401, 400, 399, 398, 397, 396, 395, 394, 450, 466, 792, 383, 391, 372, 365, 799, 786,
-    480, 479, 478, 477, 476, 475, 474, 473, 472, 471, 470, 469, 468, 467, 523, 539, 762,
-    552, 545, 379, 387, 752, 757, 665, 664, 663, 662, 661, 660, 659, 658, 657, 656, 655,
-    654, 653, 652, 708, 724, 742, 562, 570, 548, 541, 749, 736, 592, 591, 590, 589, 588,
-    587, 586, 585, 584, 583, 582, 581, 580, 579, 635, 651, 573, 556, 574, 555, 566, 39,
-    36, 6, 8, 22, 2, 5, 918, 924, 7, 21, 35, 14, 28, 57, 59, 61, 63, 65, 67, 69, 71, 73,
-    75, 77, 79, 81, 83, 877, 880, 188, 202, 195, 17, 31, 130, 132, 134, 136, 138, 140,
-    142, 144, 146, 148, 150, 152, 154, 156, 868, 874, 210, 209, 217, 198, 191, 233, 235,
-    237, 239, 241, 243, 245, 247, 249, 251, 253, 255, 257, 259, 827, 830, 364, 378, 371,
-    205, 213, 306, 308, 310, 312, 314, 316, 318, 320, 322, 324, 326, 328, 330, 332, 818,
-    824, 386, 385, 393, 374, 367, 409, 411, 413, 415, 417, 419, 421, 423, 425, 427, 429,
-    431, 433, 435, 777, 780, 540, 554, 547, 381, 389, 482, 484, 486, 488, 490, 492, 494,
-    496, 498, 500, 502, 504, 506, 508, 768, 774, 565, 564, 572, 550, 543, 667, 669, 671,
-    673, 675, 677, 679, 681, 683, 685, 687, 689, 691, 693, 727, 730, 578, 558, 576, 560,
-    568, 594, 596, 598, 600, 602, 604, 606, 608, 610, 612, 614, 616, 618, 620,
+pub static KKT_DIAG_POS: [u32; 414usize] = [
+    160, 152, 169, 61, 75, 1223, 1226, 183, 176, 89, 116, 119, 122, 125, 130, 97, 96, 95,
+    94, 93, 92, 91, 90, 300, 269, 311, 70, 84, 62, 76, 305, 319, 185, 212, 215, 218, 221,
+    224, 193, 192, 191, 190, 189, 188, 187, 186, 406, 437, 442, 56, 48, 66, 80, 456, 449,
+    322, 349, 352, 355, 358, 361, 330, 329, 328, 327, 326, 325, 324, 323, 549, 580, 591,
+    34, 41, 52, 44, 585, 599, 465, 492, 495, 498, 501, 504, 473, 472, 471, 470, 469, 468,
+    467, 466, 686, 717, 722, 462, 26, 30, 37, 736, 729, 602, 629, 632, 635, 638, 641,
+    610, 609, 608, 607, 606, 605, 604, 603, 829, 860, 871, 12, 19, 458, 22, 865, 879,
+    745, 772, 775, 778, 781, 784, 753, 752, 751, 750, 749, 748, 747, 746, 1109, 1140,
+    1145, 742, 4, 8, 15, 1151, 1222, 1025, 1052, 1055, 1058, 1061, 1064, 1033, 1032,
+    1031, 1030, 1029, 1028, 1027, 1026, 1182, 1214, 1016, 887, 895, 738, 0, 1023, 1010,
+    904, 931, 934, 937, 940, 943, 912, 911, 910, 909, 908, 907, 906, 905, 978, 1000, 898,
+    881, 899, 880, 891, 128, 129, 87, 59, 73, 1225, 1228, 164, 162, 88, 72, 86, 65, 79,
+    115, 144, 118, 142, 121, 140, 124, 138, 127, 136, 132, 134, 99, 101, 103, 105, 107,
+    109, 111, 113, 184, 239, 51, 58, 50, 68, 82, 211, 238, 214, 236, 217, 234, 220, 232,
+    223, 230, 226, 228, 195, 197, 199, 201, 203, 205, 207, 209, 320, 376, 321, 36, 43,
+    54, 46, 348, 375, 351, 373, 354, 371, 357, 369, 360, 367, 363, 365, 332, 334, 336,
+    338, 340, 342, 344, 346, 457, 519, 29, 464, 28, 32, 39, 491, 518, 494, 516, 497, 514,
+    500, 512, 503, 510, 506, 508, 475, 477, 479, 481, 483, 485, 487, 489, 600, 656, 601,
+    14, 21, 460, 24, 628, 655, 631, 653, 634, 651, 637, 649, 640, 647, 643, 645, 612,
+    614, 616, 618, 620, 622, 624, 626, 737, 799, 7, 744, 6, 10, 17, 771, 798, 774, 796,
+    777, 794, 780, 792, 783, 790, 786, 788, 755, 757, 759, 761, 763, 765, 767, 769, 1024,
+    1079, 890, 889, 897, 740, 2, 1051, 1078, 1054, 1076, 1057, 1074, 1060, 1072, 1063,
+    1070, 1066, 1068, 1035, 1037, 1039, 1041, 1043, 1045, 1047, 1049, 1002, 1004, 903,
+    883, 901, 885, 893, 930, 957, 933, 955, 936, 953, 939, 951, 942, 949, 945, 947, 914,
+    916, 918, 920, 922, 924, 926, 928,
 ];
 /// The model's NLP descriptor (see `sicnav_core::problem`).
 pub static NLP: NlpDescriptor = NlpDescriptor {
@@ -2476,13 +2813,13 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
     n_x: N_X,
     n_p: N_P,
     n_g: N_G,
-    jac_nnz: 527usize,
-    hess_nnz: 200usize,
+    jac_nnz: 767usize,
+    hess_nnz: 232usize,
     kinds: &[
         BlockKind {
             name: "init",
             n_x: 7usize,
-            n_p: 113usize,
+            n_p: 114usize,
             n_g: 7usize,
             eval: init_eval,
             grad: init_grad,
@@ -2499,8 +2836,8 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
         BlockKind {
             name: "stage",
             n_x: 30usize,
-            n_p: 117usize,
-            n_g: 21usize,
+            n_p: 118usize,
+            n_g: 27usize,
             eval: stage_eval,
             grad: stage_grad,
             grad_cols: &STAGE_GRAD_COLS,
@@ -2538,68 +2875,68 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             name: "step 1",
             var_map: &VAR_MAP_2,
             par_map: &PAR_MAP_2,
-            row_offset: 28usize,
-            jac_offset: 72usize,
-            hess_offset: 25usize,
+            row_offset: 34usize,
+            jac_offset: 102usize,
+            hess_offset: 29usize,
         },
         BlockInstance {
             kind: 1usize,
             name: "step 2",
             var_map: &VAR_MAP_3,
             par_map: &PAR_MAP_3,
-            row_offset: 49usize,
-            jac_offset: 137usize,
-            hess_offset: 50usize,
+            row_offset: 61usize,
+            jac_offset: 197usize,
+            hess_offset: 58usize,
         },
         BlockInstance {
             kind: 1usize,
             name: "step 3",
             var_map: &VAR_MAP_4,
             par_map: &PAR_MAP_4,
-            row_offset: 70usize,
-            jac_offset: 202usize,
-            hess_offset: 75usize,
+            row_offset: 88usize,
+            jac_offset: 292usize,
+            hess_offset: 87usize,
         },
         BlockInstance {
             kind: 1usize,
             name: "step 4",
             var_map: &VAR_MAP_5,
             par_map: &PAR_MAP_5,
-            row_offset: 91usize,
-            jac_offset: 267usize,
-            hess_offset: 100usize,
+            row_offset: 115usize,
+            jac_offset: 387usize,
+            hess_offset: 116usize,
         },
         BlockInstance {
             kind: 1usize,
             name: "step 5",
             var_map: &VAR_MAP_6,
             par_map: &PAR_MAP_6,
-            row_offset: 112usize,
-            jac_offset: 332usize,
-            hess_offset: 125usize,
+            row_offset: 142usize,
+            jac_offset: 482usize,
+            hess_offset: 145usize,
         },
         BlockInstance {
             kind: 1usize,
             name: "step 6",
             var_map: &VAR_MAP_7,
             par_map: &PAR_MAP_7,
-            row_offset: 133usize,
-            jac_offset: 397usize,
-            hess_offset: 150usize,
+            row_offset: 169usize,
+            jac_offset: 577usize,
+            hess_offset: 174usize,
         },
         BlockInstance {
             kind: 1usize,
             name: "step 7",
             var_map: &VAR_MAP_8,
             par_map: &PAR_MAP_8,
-            row_offset: 154usize,
-            jac_offset: 462usize,
-            hess_offset: 175usize,
+            row_offset: 196usize,
+            jac_offset: 672usize,
+            hess_offset: 203usize,
         },
     ],
     bounds,
     kkt: KktPattern {
-        n: 366usize,
+        n: 414usize,
         perm: &KKT_PERM,
         ap: &KKT_AP,
         ai: &KKT_AI,

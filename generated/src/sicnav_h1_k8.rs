@@ -16,10 +16,10 @@ pub const DT: f64 = 0.25;
 /// Decision variables.
 pub const N_X: usize = 315usize;
 /// Parameters.
-pub const N_P: usize = 350usize;
+pub const N_P: usize = 351usize;
 /// Constraint rows.
-pub const N_G: usize = 411usize;
-/// `init_eval`: `x: [f64; 11]`, `p: [f64; 110]` -> `out: [f64; 12]` (34 DAG nodes).
+pub const N_G: usize = 451usize;
+/// `init_eval`: `x: [f64; 11]`, `p: [f64; 111]` -> `out: [f64; 12]` (34 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -32,7 +32,7 @@ pub const N_G: usize = 411usize;
 )]
 pub fn init_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 11 && p.len() == 110 && out.len() == 12,
+        x.len() == 11 && p.len() == 111 && out.len() == 12,
         "init_eval: wrong slice lengths"
     );
     out[0] = 0.0;
@@ -48,7 +48,7 @@ pub fn init_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[10] = x[9] - p[9];
     out[11] = x[10] - p[10];
 }
-/// `init_grad`: `x: [f64; 11]`, `p: [f64; 110]` -> `out: [f64; 0]` (0 DAG nodes).
+/// `init_grad`: `x: [f64; 11]`, `p: [f64; 111]` -> `out: [f64; 0]` (0 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -61,11 +61,11 @@ pub fn init_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn init_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 11 && p.len() == 110 && out.is_empty(),
+        x.len() == 11 && p.len() == 111 && out.is_empty(),
         "init_grad: wrong slice lengths"
     );
 }
-/// `init_jac`: `x: [f64; 11]`, `p: [f64; 110]` -> `out: [f64; 11]` (1 DAG nodes).
+/// `init_jac`: `x: [f64; 11]`, `p: [f64; 111]` -> `out: [f64; 11]` (1 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -78,7 +78,7 @@ pub fn init_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn init_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 11 && p.len() == 110 && out.len() == 11,
+        x.len() == 11 && p.len() == 111 && out.len() == 11,
         "init_jac: wrong slice lengths"
     );
     out[0] = 1.0;
@@ -93,7 +93,7 @@ pub fn init_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[9] = 1.0;
     out[10] = 1.0;
 }
-/// `init_hess`: `x: [f64; 11]`, `p: [f64; 122]` -> `out: [f64; 0]` (0 DAG nodes).
+/// `init_hess`: `x: [f64; 11]`, `p: [f64; 123]` -> `out: [f64; 0]` (0 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -106,7 +106,7 @@ pub fn init_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn init_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 11 && p.len() == 122 && out.is_empty(),
+        x.len() == 11 && p.len() == 123 && out.is_empty(),
         "init_hess: wrong slice lengths"
     );
 }
@@ -129,7 +129,7 @@ pub static INIT_ROW_NAMES: [&str; 11usize] = [
     "initial human 0 state 2",
     "initial human 0 state 3",
 ];
-/// `stage_eval`: `x: [f64; 31]`, `p: [f64; 114]` -> `out: [f64; 21]` (565 DAG nodes).
+/// `stage_eval`: `x: [f64; 33]`, `p: [f64; 115]` -> `out: [f64; 26]` (639 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -142,22 +142,22 @@ pub static INIT_ROW_NAMES: [&str; 11usize] = [
 )]
 pub fn stage_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 31 && p.len() == 114 && out.len() == 21,
+        x.len() == 33 && p.len() == 115 && out.len() == 26,
         "stage_eval: wrong slice lengths"
     );
-    let t0 = x[9] - p[110];
-    let t1 = x[10] - p[111];
-    let t2 = p[112] * (t0 * t0 + t1 * t1) + p[104] * (x[14] * x[14]);
-    let t3 = t2 + p[105] * (x[13] * x[13]) + p[106] * (x[15] * x[15]) + x[18] * p[107];
-    let t4 = t3 + p[108] * (x[18] * x[18]) + x[19] * p[107] + p[108] * (x[19] * x[19]);
-    let t5 = t4 + x[20] * p[107] + p[108] * (x[20] * x[20]) + x[21] * p[107];
-    let t6 = t5 + p[108] * (x[21] * x[21]) + x[22] * p[107] + p[108] * (x[22] * x[22]);
-    let t7 = t6 + x[23] * p[107] + p[108] * (x[23] * x[23]) + x[24] * p[107];
-    let t8 = t7 + p[108] * (x[24] * x[24]) + x[25] * p[107] + p[108] * (x[25] * x[25]);
-    let t9 = t8 + x[26] * p[107] + p[108] * (x[26] * x[26]) + x[27] * p[107];
-    let t10 = t9 + p[108] * (x[27] * x[27]) + x[28] * p[107] + p[108] * (x[28] * x[28]);
-    let t11 = t10 + x[29] * p[107] + p[108] * (x[29] * x[29]) + x[30] * p[107];
-    out[0] = t11 + p[108] * (x[30] * x[30]);
+    let t0 = x[9] - p[111];
+    let t1 = x[10] - p[112];
+    let t2 = p[113] * (t0 * t0 + t1 * t1) + p[105] * (x[14] * x[14]);
+    let t3 = t2 + p[106] * (x[13] * x[13]) + p[107] * (x[15] * x[15]) + x[20] * p[108];
+    let t4 = t3 + p[109] * (x[20] * x[20]) + x[21] * p[108] + p[109] * (x[21] * x[21]);
+    let t5 = t4 + x[22] * p[108] + p[109] * (x[22] * x[22]) + x[23] * p[108];
+    let t6 = t5 + p[109] * (x[23] * x[23]) + x[24] * p[108] + p[109] * (x[24] * x[24]);
+    let t7 = t6 + x[25] * p[108] + p[109] * (x[25] * x[25]) + x[26] * p[108];
+    let t8 = t7 + p[109] * (x[26] * x[26]) + x[27] * p[108] + p[109] * (x[27] * x[27]);
+    let t9 = t8 + x[28] * p[108] + p[109] * (x[28] * x[28]) + x[29] * p[108];
+    let t10 = t9 + p[109] * (x[29] * x[29]) + x[30] * p[108] + p[109] * (x[30] * x[30]);
+    let t11 = t10 + x[31] * p[108] + p[109] * (x[31] * x[31]) + x[32] * p[108];
+    out[0] = t11 + p[109] * (x[32] * x[32]);
     let t12 = x[7] * 0.25;
     let t13 = x[2] + x[8] * 0.25;
     out[1] = x[9] - (x[0] + t12 * t13.cos());
@@ -167,271 +167,346 @@ pub fn stage_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[5] = x[13] - x[8];
     out[6] = x[14] - 4.0 * (x[7] - x[3]);
     out[7] = x[15] - 4.0 * (x[8] - x[4]);
-    let t18 = if p[15] != 0.0 {
+    let t16 = p[102] + (p[11] + p[88]);
+    let t17 = t16 * t16;
+    let t19 = if p[15] != 0.0 {
         let t14 = x[9] - x[16];
         let t15 = x[10] - x[17];
-        let t16 = p[102] + (p[11] + p[88]);
-        t14 * t14 + t15 * t15 - t16 * t16
+        t14 * t14 + t15 * t15 - t17
     } else {
         1.0
     };
-    out[8] = x[18] + t18;
-    let t23 = if p[21] != 0.0 {
-        let t19 = x[9] - (p[16] + p[18] * p[113]);
-        let t20 = x[10] - (p[17] + p[19] * p[113]);
-        let t21 = p[102] + (p[20] + p[88]);
-        t19 * t19 + t20 * t20 - t21 * t21
-    } else {
-        1.0
-    };
-    out[9] = x[19] + t23;
-    let t28 = if p[27] != 0.0 {
-        let t24 = x[9] - (p[22] + p[24] * p[113]);
-        let t25 = x[10] - (p[23] + p[25] * p[113]);
-        let t26 = p[102] + (p[26] + p[88]);
-        t24 * t24 + t25 * t25 - t26 * t26
-    } else {
-        1.0
-    };
-    out[10] = x[20] + t28;
-    let t33 = if p[33] != 0.0 {
-        let t29 = x[9] - (p[28] + p[30] * p[113]);
-        let t30 = x[10] - (p[29] + p[31] * p[113]);
-        let t31 = p[102] + (p[32] + p[88]);
-        t29 * t29 + t30 * t30 - t31 * t31
-    } else {
-        1.0
-    };
-    out[11] = x[21] + t33;
-    let t38 = if p[39] != 0.0 {
-        let t34 = x[9] - (p[34] + p[36] * p[113]);
-        let t35 = x[10] - (p[35] + p[37] * p[113]);
-        let t36 = p[102] + (p[38] + p[88]);
-        t34 * t34 + t35 * t35 - t36 * t36
-    } else {
-        1.0
-    };
-    out[12] = x[22] + t38;
-    let t58 = p[88] + p[103];
-    let t59 = t58 * t58;
-    let t61 = if p[44] != 0.0 {
-        let t39 = p[45] * p[45];
-        let t40 = p[42] - p[40];
-        let t41 = x[10] - p[41];
-        let t42 = p[43] - p[41];
-        let t43 = x[9] - p[40];
-        let t44 = t40 * t40 + t42 * t42;
-        let t45 = if 1e-12 > t44 { 1e-12 } else { t44 };
-        let t46 = t45.sqrt();
-        let t47 = (t40 * t41 - t42 * t43) / t46;
-        let t51 = if 0.0 < t39 {
-            let t48 = p[45] * t47;
-            t48 * t48.abs()
+    out[8] = x[20] + t19;
+    let t20 = 0.5 * (x[0] + x[9]);
+    let t22 = 0.5 * (x[1] + x[10]);
+    let t26 = if p[15] != 0.0 {
+        if p[104] != 0.0 {
+            let t21 = t20 - (x[16] - x[18] * 0.125);
+            let t23 = t22 - (x[17] - x[19] * 0.125);
+            t21 * t21 + t23 * t23 - t17
         } else {
-            t47 * t47
-        };
-        let t52 = (t40 * t43 + t42 * t41) / t45;
-        let t53 = -t52;
-        let t54 = t52 - 1.0;
-        let t55 = if t54 > t53 { t54 } else { t53 };
-        let t56 = if 0.0 > t55 { 0.0 } else { t55 };
-        let t57 = t46 * t56;
-        t51 + t57 * t57 - t59
+            1.0
+        }
     } else {
         1.0
     };
-    out[13] = x[23] + t61;
-    let t82 = if p[50] != 0.0 {
-        let t62 = p[51] * p[51];
-        let t63 = p[48] - p[46];
-        let t64 = x[10] - p[47];
-        let t65 = p[49] - p[47];
-        let t66 = x[9] - p[46];
-        let t67 = t63 * t63 + t65 * t65;
-        let t68 = if 1e-12 > t67 { 1e-12 } else { t67 };
-        let t69 = t68.sqrt();
-        let t70 = (t63 * t64 - t65 * t66) / t69;
-        let t74 = if 0.0 < t62 {
-            let t71 = p[51] * t70;
-            t71 * t71.abs()
+    out[9] = x[20] + t26;
+    let t27 = p[16] + p[18] * p[114];
+    let t29 = p[17] + p[19] * p[114];
+    let t31 = p[102] + (p[20] + p[88]);
+    let t32 = t31 * t31;
+    let t34 = if p[21] != 0.0 {
+        let t28 = x[9] - t27;
+        let t30 = x[10] - t29;
+        t28 * t28 + t30 * t30 - t32
+    } else {
+        1.0
+    };
+    out[10] = x[21] + t34;
+    let t39 = if p[21] != 0.0 {
+        if p[104] != 0.0 {
+            let t35 = t20 - (t27 - p[18] * 0.125);
+            let t36 = t22 - (t29 - p[19] * 0.125);
+            t35 * t35 + t36 * t36 - t32
         } else {
-            t70 * t70
-        };
-        let t75 = (t63 * t66 + t65 * t64) / t68;
-        let t76 = -t75;
-        let t77 = t75 - 1.0;
-        let t78 = if t77 > t76 { t77 } else { t76 };
-        let t79 = if 0.0 > t78 { 0.0 } else { t78 };
-        let t80 = t69 * t79;
-        t74 + t80 * t80 - t59
+            1.0
+        }
     } else {
         1.0
     };
-    out[14] = x[24] + t82;
-    let t103 = if p[56] != 0.0 {
-        let t83 = p[57] * p[57];
-        let t84 = p[54] - p[52];
-        let t85 = x[10] - p[53];
-        let t86 = p[55] - p[53];
-        let t87 = x[9] - p[52];
-        let t88 = t84 * t84 + t86 * t86;
-        let t89 = if 1e-12 > t88 { 1e-12 } else { t88 };
-        let t90 = t89.sqrt();
-        let t91 = (t84 * t85 - t86 * t87) / t90;
-        let t95 = if 0.0 < t83 {
-            let t92 = p[57] * t91;
-            t92 * t92.abs()
+    out[11] = x[21] + t39;
+    let t40 = p[22] + p[24] * p[114];
+    let t42 = p[23] + p[25] * p[114];
+    let t44 = p[102] + (p[26] + p[88]);
+    let t45 = t44 * t44;
+    let t47 = if p[27] != 0.0 {
+        let t41 = x[9] - t40;
+        let t43 = x[10] - t42;
+        t41 * t41 + t43 * t43 - t45
+    } else {
+        1.0
+    };
+    out[12] = x[22] + t47;
+    let t52 = if p[27] != 0.0 {
+        if p[104] != 0.0 {
+            let t48 = t20 - (t40 - p[24] * 0.125);
+            let t49 = t22 - (t42 - p[25] * 0.125);
+            t48 * t48 + t49 * t49 - t45
         } else {
-            t91 * t91
-        };
-        let t96 = (t84 * t87 + t86 * t85) / t89;
-        let t97 = -t96;
-        let t98 = t96 - 1.0;
-        let t99 = if t98 > t97 { t98 } else { t97 };
-        let t100 = if 0.0 > t99 { 0.0 } else { t99 };
-        let t101 = t90 * t100;
-        t95 + t101 * t101 - t59
+            1.0
+        }
     } else {
         1.0
     };
-    out[15] = x[25] + t103;
-    let t124 = if p[62] != 0.0 {
-        let t104 = p[63] * p[63];
-        let t105 = p[60] - p[58];
-        let t106 = x[10] - p[59];
-        let t107 = p[61] - p[59];
-        let t108 = x[9] - p[58];
-        let t109 = t105 * t105 + t107 * t107;
-        let t110 = if 1e-12 > t109 { 1e-12 } else { t109 };
-        let t111 = t110.sqrt();
-        let t112 = (t105 * t106 - t107 * t108) / t111;
-        let t116 = if 0.0 < t104 {
-            let t113 = p[63] * t112;
-            t113 * t113.abs()
+    out[13] = x[22] + t52;
+    let t53 = p[28] + p[30] * p[114];
+    let t55 = p[29] + p[31] * p[114];
+    let t57 = p[102] + (p[32] + p[88]);
+    let t58 = t57 * t57;
+    let t60 = if p[33] != 0.0 {
+        let t54 = x[9] - t53;
+        let t56 = x[10] - t55;
+        t54 * t54 + t56 * t56 - t58
+    } else {
+        1.0
+    };
+    out[14] = x[23] + t60;
+    let t65 = if p[33] != 0.0 {
+        if p[104] != 0.0 {
+            let t61 = t20 - (t53 - p[30] * 0.125);
+            let t62 = t22 - (t55 - p[31] * 0.125);
+            t61 * t61 + t62 * t62 - t58
         } else {
-            t112 * t112
-        };
-        let t117 = (t105 * t108 + t107 * t106) / t110;
-        let t118 = -t117;
-        let t119 = t117 - 1.0;
-        let t120 = if t119 > t118 { t119 } else { t118 };
-        let t121 = if 0.0 > t120 { 0.0 } else { t120 };
-        let t122 = t111 * t121;
-        t116 + t122 * t122 - t59
+            1.0
+        }
     } else {
         1.0
     };
-    out[16] = x[26] + t124;
-    let t145 = if p[68] != 0.0 {
-        let t125 = p[69] * p[69];
-        let t126 = p[66] - p[64];
-        let t127 = x[10] - p[65];
-        let t128 = p[67] - p[65];
-        let t129 = x[9] - p[64];
-        let t130 = t126 * t126 + t128 * t128;
-        let t131 = if 1e-12 > t130 { 1e-12 } else { t130 };
-        let t132 = t131.sqrt();
-        let t133 = (t126 * t127 - t128 * t129) / t132;
-        let t137 = if 0.0 < t125 {
-            let t134 = p[69] * t133;
-            t134 * t134.abs()
+    out[15] = x[23] + t65;
+    let t66 = p[34] + p[36] * p[114];
+    let t68 = p[35] + p[37] * p[114];
+    let t70 = p[102] + (p[38] + p[88]);
+    let t71 = t70 * t70;
+    let t73 = if p[39] != 0.0 {
+        let t67 = x[9] - t66;
+        let t69 = x[10] - t68;
+        t67 * t67 + t69 * t69 - t71
+    } else {
+        1.0
+    };
+    out[16] = x[24] + t73;
+    let t78 = if p[39] != 0.0 {
+        if p[104] != 0.0 {
+            let t74 = t20 - (t66 - p[36] * 0.125);
+            let t75 = t22 - (t68 - p[37] * 0.125);
+            t74 * t74 + t75 * t75 - t71
         } else {
-            t133 * t133
-        };
-        let t138 = (t126 * t129 + t128 * t127) / t131;
-        let t139 = -t138;
-        let t140 = t138 - 1.0;
-        let t141 = if t140 > t139 { t140 } else { t139 };
-        let t142 = if 0.0 > t141 { 0.0 } else { t141 };
-        let t143 = t132 * t142;
-        t137 + t143 * t143 - t59
+            1.0
+        }
     } else {
         1.0
     };
-    out[17] = x[27] + t145;
-    let t166 = if p[74] != 0.0 {
-        let t146 = p[75] * p[75];
-        let t147 = p[72] - p[70];
-        let t148 = x[10] - p[71];
-        let t149 = p[73] - p[71];
-        let t150 = x[9] - p[70];
-        let t151 = t147 * t147 + t149 * t149;
-        let t152 = if 1e-12 > t151 { 1e-12 } else { t151 };
-        let t153 = t152.sqrt();
-        let t154 = (t147 * t148 - t149 * t150) / t153;
-        let t158 = if 0.0 < t146 {
-            let t155 = p[75] * t154;
-            t155 * t155.abs()
+    out[17] = x[24] + t78;
+    let t98 = p[88] + p[103];
+    let t99 = t98 * t98;
+    let t101 = if p[44] != 0.0 {
+        let t79 = p[45] * p[45];
+        let t80 = p[42] - p[40];
+        let t81 = x[10] - p[41];
+        let t82 = p[43] - p[41];
+        let t83 = x[9] - p[40];
+        let t84 = t80 * t80 + t82 * t82;
+        let t85 = if 1e-12 > t84 { 1e-12 } else { t84 };
+        let t86 = t85.sqrt();
+        let t87 = (t80 * t81 - t82 * t83) / t86;
+        let t91 = if 0.0 < t79 {
+            let t88 = p[45] * t87;
+            t88 * t88.abs()
         } else {
-            t154 * t154
+            t87 * t87
         };
-        let t159 = (t147 * t150 + t149 * t148) / t152;
-        let t160 = -t159;
-        let t161 = t159 - 1.0;
-        let t162 = if t161 > t160 { t161 } else { t160 };
-        let t163 = if 0.0 > t162 { 0.0 } else { t162 };
-        let t164 = t153 * t163;
-        t158 + t164 * t164 - t59
+        let t92 = (t80 * t83 + t82 * t81) / t85;
+        let t93 = -t92;
+        let t94 = t92 - 1.0;
+        let t95 = if t94 > t93 { t94 } else { t93 };
+        let t96 = if 0.0 > t95 { 0.0 } else { t95 };
+        let t97 = t86 * t96;
+        t91 + t97 * t97 - t99
     } else {
         1.0
     };
-    out[18] = x[28] + t166;
-    let t187 = if p[80] != 0.0 {
-        let t167 = p[81] * p[81];
-        let t168 = p[78] - p[76];
-        let t169 = x[10] - p[77];
-        let t170 = p[79] - p[77];
-        let t171 = x[9] - p[76];
-        let t172 = t168 * t168 + t170 * t170;
-        let t173 = if 1e-12 > t172 { 1e-12 } else { t172 };
-        let t174 = t173.sqrt();
-        let t175 = (t168 * t169 - t170 * t171) / t174;
-        let t179 = if 0.0 < t167 {
-            let t176 = p[81] * t175;
-            t176 * t176.abs()
+    out[18] = x[25] + t101;
+    let t122 = if p[50] != 0.0 {
+        let t102 = p[51] * p[51];
+        let t103 = p[48] - p[46];
+        let t104 = x[10] - p[47];
+        let t105 = p[49] - p[47];
+        let t106 = x[9] - p[46];
+        let t107 = t103 * t103 + t105 * t105;
+        let t108 = if 1e-12 > t107 { 1e-12 } else { t107 };
+        let t109 = t108.sqrt();
+        let t110 = (t103 * t104 - t105 * t106) / t109;
+        let t114 = if 0.0 < t102 {
+            let t111 = p[51] * t110;
+            t111 * t111.abs()
         } else {
-            t175 * t175
+            t110 * t110
         };
-        let t180 = (t168 * t171 + t170 * t169) / t173;
-        let t181 = -t180;
-        let t182 = t180 - 1.0;
-        let t183 = if t182 > t181 { t182 } else { t181 };
-        let t184 = if 0.0 > t183 { 0.0 } else { t183 };
-        let t185 = t174 * t184;
-        t179 + t185 * t185 - t59
+        let t115 = (t103 * t106 + t105 * t104) / t108;
+        let t116 = -t115;
+        let t117 = t115 - 1.0;
+        let t118 = if t117 > t116 { t117 } else { t116 };
+        let t119 = if 0.0 > t118 { 0.0 } else { t118 };
+        let t120 = t109 * t119;
+        t114 + t120 * t120 - t99
     } else {
         1.0
     };
-    out[19] = x[29] + t187;
-    let t208 = if p[86] != 0.0 {
-        let t188 = p[87] * p[87];
-        let t189 = p[84] - p[82];
-        let t190 = x[10] - p[83];
-        let t191 = p[85] - p[83];
-        let t192 = x[9] - p[82];
-        let t193 = t189 * t189 + t191 * t191;
-        let t194 = if 1e-12 > t193 { 1e-12 } else { t193 };
-        let t195 = t194.sqrt();
-        let t196 = (t189 * t190 - t191 * t192) / t195;
-        let t200 = if 0.0 < t188 {
-            let t197 = p[87] * t196;
-            t197 * t197.abs()
+    out[19] = x[26] + t122;
+    let t143 = if p[56] != 0.0 {
+        let t123 = p[57] * p[57];
+        let t124 = p[54] - p[52];
+        let t125 = x[10] - p[53];
+        let t126 = p[55] - p[53];
+        let t127 = x[9] - p[52];
+        let t128 = t124 * t124 + t126 * t126;
+        let t129 = if 1e-12 > t128 { 1e-12 } else { t128 };
+        let t130 = t129.sqrt();
+        let t131 = (t124 * t125 - t126 * t127) / t130;
+        let t135 = if 0.0 < t123 {
+            let t132 = p[57] * t131;
+            t132 * t132.abs()
         } else {
-            t196 * t196
+            t131 * t131
         };
-        let t201 = (t189 * t192 + t191 * t190) / t194;
-        let t202 = -t201;
-        let t203 = t201 - 1.0;
-        let t204 = if t203 > t202 { t203 } else { t202 };
-        let t205 = if 0.0 > t204 { 0.0 } else { t204 };
-        let t206 = t195 * t205;
-        t200 + t206 * t206 - t59
+        let t136 = (t124 * t127 + t126 * t125) / t129;
+        let t137 = -t136;
+        let t138 = t136 - 1.0;
+        let t139 = if t138 > t137 { t138 } else { t137 };
+        let t140 = if 0.0 > t139 { 0.0 } else { t139 };
+        let t141 = t130 * t140;
+        t135 + t141 * t141 - t99
     } else {
         1.0
     };
-    out[20] = x[30] + t208;
+    out[20] = x[27] + t143;
+    let t164 = if p[62] != 0.0 {
+        let t144 = p[63] * p[63];
+        let t145 = p[60] - p[58];
+        let t146 = x[10] - p[59];
+        let t147 = p[61] - p[59];
+        let t148 = x[9] - p[58];
+        let t149 = t145 * t145 + t147 * t147;
+        let t150 = if 1e-12 > t149 { 1e-12 } else { t149 };
+        let t151 = t150.sqrt();
+        let t152 = (t145 * t146 - t147 * t148) / t151;
+        let t156 = if 0.0 < t144 {
+            let t153 = p[63] * t152;
+            t153 * t153.abs()
+        } else {
+            t152 * t152
+        };
+        let t157 = (t145 * t148 + t147 * t146) / t150;
+        let t158 = -t157;
+        let t159 = t157 - 1.0;
+        let t160 = if t159 > t158 { t159 } else { t158 };
+        let t161 = if 0.0 > t160 { 0.0 } else { t160 };
+        let t162 = t151 * t161;
+        t156 + t162 * t162 - t99
+    } else {
+        1.0
+    };
+    out[21] = x[28] + t164;
+    let t185 = if p[68] != 0.0 {
+        let t165 = p[69] * p[69];
+        let t166 = p[66] - p[64];
+        let t167 = x[10] - p[65];
+        let t168 = p[67] - p[65];
+        let t169 = x[9] - p[64];
+        let t170 = t166 * t166 + t168 * t168;
+        let t171 = if 1e-12 > t170 { 1e-12 } else { t170 };
+        let t172 = t171.sqrt();
+        let t173 = (t166 * t167 - t168 * t169) / t172;
+        let t177 = if 0.0 < t165 {
+            let t174 = p[69] * t173;
+            t174 * t174.abs()
+        } else {
+            t173 * t173
+        };
+        let t178 = (t166 * t169 + t168 * t167) / t171;
+        let t179 = -t178;
+        let t180 = t178 - 1.0;
+        let t181 = if t180 > t179 { t180 } else { t179 };
+        let t182 = if 0.0 > t181 { 0.0 } else { t181 };
+        let t183 = t172 * t182;
+        t177 + t183 * t183 - t99
+    } else {
+        1.0
+    };
+    out[22] = x[29] + t185;
+    let t206 = if p[74] != 0.0 {
+        let t186 = p[75] * p[75];
+        let t187 = p[72] - p[70];
+        let t188 = x[10] - p[71];
+        let t189 = p[73] - p[71];
+        let t190 = x[9] - p[70];
+        let t191 = t187 * t187 + t189 * t189;
+        let t192 = if 1e-12 > t191 { 1e-12 } else { t191 };
+        let t193 = t192.sqrt();
+        let t194 = (t187 * t188 - t189 * t190) / t193;
+        let t198 = if 0.0 < t186 {
+            let t195 = p[75] * t194;
+            t195 * t195.abs()
+        } else {
+            t194 * t194
+        };
+        let t199 = (t187 * t190 + t189 * t188) / t192;
+        let t200 = -t199;
+        let t201 = t199 - 1.0;
+        let t202 = if t201 > t200 { t201 } else { t200 };
+        let t203 = if 0.0 > t202 { 0.0 } else { t202 };
+        let t204 = t193 * t203;
+        t198 + t204 * t204 - t99
+    } else {
+        1.0
+    };
+    out[23] = x[30] + t206;
+    let t227 = if p[80] != 0.0 {
+        let t207 = p[81] * p[81];
+        let t208 = p[78] - p[76];
+        let t209 = x[10] - p[77];
+        let t210 = p[79] - p[77];
+        let t211 = x[9] - p[76];
+        let t212 = t208 * t208 + t210 * t210;
+        let t213 = if 1e-12 > t212 { 1e-12 } else { t212 };
+        let t214 = t213.sqrt();
+        let t215 = (t208 * t209 - t210 * t211) / t214;
+        let t219 = if 0.0 < t207 {
+            let t216 = p[81] * t215;
+            t216 * t216.abs()
+        } else {
+            t215 * t215
+        };
+        let t220 = (t208 * t211 + t210 * t209) / t213;
+        let t221 = -t220;
+        let t222 = t220 - 1.0;
+        let t223 = if t222 > t221 { t222 } else { t221 };
+        let t224 = if 0.0 > t223 { 0.0 } else { t223 };
+        let t225 = t214 * t224;
+        t219 + t225 * t225 - t99
+    } else {
+        1.0
+    };
+    out[24] = x[31] + t227;
+    let t248 = if p[86] != 0.0 {
+        let t228 = p[87] * p[87];
+        let t229 = p[84] - p[82];
+        let t230 = x[10] - p[83];
+        let t231 = p[85] - p[83];
+        let t232 = x[9] - p[82];
+        let t233 = t229 * t229 + t231 * t231;
+        let t234 = if 1e-12 > t233 { 1e-12 } else { t233 };
+        let t235 = t234.sqrt();
+        let t236 = (t229 * t230 - t231 * t232) / t235;
+        let t240 = if 0.0 < t228 {
+            let t237 = p[87] * t236;
+            t237 * t237.abs()
+        } else {
+            t236 * t236
+        };
+        let t241 = (t229 * t232 + t231 * t230) / t234;
+        let t242 = -t241;
+        let t243 = t241 - 1.0;
+        let t244 = if t243 > t242 { t243 } else { t242 };
+        let t245 = if 0.0 > t244 { 0.0 } else { t244 };
+        let t246 = t235 * t245;
+        t240 + t246 * t246 - t99
+    } else {
+        1.0
+    };
+    out[25] = x[32] + t248;
 }
-/// `stage_grad`: `x: [f64; 31]`, `p: [f64; 114]` -> `out: [f64; 18]` (77 DAG nodes).
+/// `stage_grad`: `x: [f64; 33]`, `p: [f64; 115]` -> `out: [f64; 18]` (77 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -444,31 +519,31 @@ pub fn stage_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn stage_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 31 && p.len() == 114 && out.len() == 18,
+        x.len() == 33 && p.len() == 115 && out.len() == 18,
         "stage_grad: wrong slice lengths"
     );
-    let t0 = x[9] - p[110];
-    out[0] = p[112] * (t0 + t0);
-    let t1 = x[10] - p[111];
-    out[1] = p[112] * (t1 + t1);
-    out[2] = p[105] * (x[13] + x[13]);
-    out[3] = p[104] * (x[14] + x[14]);
-    out[4] = p[106] * (x[15] + x[15]);
-    out[5] = p[107] + p[108] * (x[18] + x[18]);
-    out[6] = p[107] + p[108] * (x[19] + x[19]);
-    out[7] = p[107] + p[108] * (x[20] + x[20]);
-    out[8] = p[107] + p[108] * (x[21] + x[21]);
-    out[9] = p[107] + p[108] * (x[22] + x[22]);
-    out[10] = p[107] + p[108] * (x[23] + x[23]);
-    out[11] = p[107] + p[108] * (x[24] + x[24]);
-    out[12] = p[107] + p[108] * (x[25] + x[25]);
-    out[13] = p[107] + p[108] * (x[26] + x[26]);
-    out[14] = p[107] + p[108] * (x[27] + x[27]);
-    out[15] = p[107] + p[108] * (x[28] + x[28]);
-    out[16] = p[107] + p[108] * (x[29] + x[29]);
-    out[17] = p[107] + p[108] * (x[30] + x[30]);
+    let t0 = x[9] - p[111];
+    out[0] = p[113] * (t0 + t0);
+    let t1 = x[10] - p[112];
+    out[1] = p[113] * (t1 + t1);
+    out[2] = p[106] * (x[13] + x[13]);
+    out[3] = p[105] * (x[14] + x[14]);
+    out[4] = p[107] * (x[15] + x[15]);
+    out[5] = p[108] + p[109] * (x[20] + x[20]);
+    out[6] = p[108] + p[109] * (x[21] + x[21]);
+    out[7] = p[108] + p[109] * (x[22] + x[22]);
+    out[8] = p[108] + p[109] * (x[23] + x[23]);
+    out[9] = p[108] + p[109] * (x[24] + x[24]);
+    out[10] = p[108] + p[109] * (x[25] + x[25]);
+    out[11] = p[108] + p[109] * (x[26] + x[26]);
+    out[12] = p[108] + p[109] * (x[27] + x[27]);
+    out[13] = p[108] + p[109] * (x[28] + x[28]);
+    out[14] = p[108] + p[109] * (x[29] + x[29]);
+    out[15] = p[108] + p[109] * (x[30] + x[30]);
+    out[16] = p[108] + p[109] * (x[31] + x[31]);
+    out[17] = p[108] + p[109] * (x[32] + x[32]);
 }
-/// `stage_jac`: `x: [f64; 31]`, `p: [f64; 114]` -> `out: [f64; 64]` (716 DAG nodes).
+/// `stage_jac`: `x: [f64; 33]`, `p: [f64; 115]` -> `out: [f64; 93]` (813 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -481,7 +556,7 @@ pub fn stage_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn stage_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 31 && p.len() == 114 && out.len() == 64,
+        x.len() == 33 && p.len() == 115 && out.len() == 93,
         "stage_jac: wrong slice lengths"
     );
     out[0] = -1.0;
@@ -506,18 +581,23 @@ pub fn stage_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[19] = 1.0;
     out[22] = 1.0;
     out[27] = 1.0;
-    out[30] = 1.0;
-    out[33] = 1.0;
     out[36] = 1.0;
     out[39] = 1.0;
-    out[42] = 1.0;
-    out[45] = 1.0;
-    out[48] = 1.0;
-    out[51] = 1.0;
-    out[54] = 1.0;
-    out[57] = 1.0;
+    out[44] = 1.0;
+    out[47] = 1.0;
+    out[52] = 1.0;
+    out[55] = 1.0;
     out[60] = 1.0;
     out[63] = 1.0;
+    out[68] = 1.0;
+    out[71] = 1.0;
+    out[74] = 1.0;
+    out[77] = 1.0;
+    out[80] = 1.0;
+    out[83] = 1.0;
+    out[86] = 1.0;
+    out[89] = 1.0;
+    out[92] = 1.0;
     out[6] = -(t0 * t4);
     out[7] = -(0.25 * t2);
     out[8] = -(t0 * t5);
@@ -550,576 +630,750 @@ pub fn stage_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     } else {
         0.0
     };
-    out[28] = if p[21] != 0.0 {
-        let t14 = x[9] - (p[16] + p[18] * p[113]);
-        t14 + t14
-    } else {
-        0.0
-    };
-    out[29] = if p[21] != 0.0 {
-        let t16 = x[10] - (p[17] + p[19] * p[113]);
-        t16 + t16
-    } else {
-        0.0
-    };
-    out[31] = if p[27] != 0.0 {
-        let t18 = x[9] - (p[22] + p[24] * p[113]);
-        t18 + t18
-    } else {
-        0.0
-    };
-    out[32] = if p[27] != 0.0 {
-        let t20 = x[10] - (p[23] + p[25] * p[113]);
-        t20 + t20
-    } else {
-        0.0
-    };
-    out[34] = if p[33] != 0.0 {
-        let t22 = x[9] - (p[28] + p[30] * p[113]);
-        t22 + t22
-    } else {
-        0.0
-    };
-    out[35] = if p[33] != 0.0 {
-        let t24 = x[10] - (p[29] + p[31] * p[113]);
-        t24 + t24
-    } else {
-        0.0
-    };
-    out[37] = if p[39] != 0.0 {
-        let t26 = x[9] - (p[34] + p[36] * p[113]);
-        t26 + t26
-    } else {
-        0.0
-    };
-    out[38] = if p[39] != 0.0 {
-        let t28 = x[10] - (p[35] + p[37] * p[113]);
-        t28 + t28
-    } else {
-        0.0
-    };
-    let t30 = p[45] * p[45];
-    let t31: f64 = if 0.0 < t30 { 1.0 } else { 0.0 };
-    let t32 = p[42] - p[40];
-    let t33 = x[10] - p[41];
-    let t34 = p[43] - p[41];
-    let t35 = x[9] - p[40];
-    let t36 = t32 * t32 + t34 * t34;
-    let t37 = if 1e-12 > t36 { 1e-12 } else { t36 };
-    let t38 = t37.sqrt();
-    let t39 = (t32 * t33 - t34 * t35) / t38;
-    let t40 = p[45] * t39;
-    let t41 = t40.abs();
-    let t42 = 1.0 / t38;
-    let t45: f64 = if 0.0 < t40 { 1.0 } else { 0.0 };
-    let t46: f64 = if t40 < 0.0 { 1.0 } else { 0.0 };
-    let t47 = t45 - t46;
-    let t52 = (t32 * t35 + t34 * t33) / t37;
-    let t53 = -t52;
-    let t54 = t52 - 1.0;
-    let t55 = if t54 > t53 { t54 } else { t53 };
-    let t56 = if 0.0 > t55 { 0.0 } else { t55 };
-    let t57 = t38 * t56;
-    let t58: f64 = if t55 < 0.0 { 1.0 } else { 0.0 };
-    let t59: f64 = if t53 < t54 { 1.0 } else { 0.0 };
-    let t60 = 1.0 / t37;
-    out[40] = if p[44] != 0.0 {
-        let t43 = (p[41] - p[43]) * t42;
-        let t51 = if t31 != 0.0 {
-            let t44 = p[45] * t43;
-            t41 * t44 + t40 * (t44 * t47)
+    let t14 = 0.5 * (x[0] + x[9]);
+    let t15 = x[16] - x[18] * 0.125;
+    let t16 = t14 - t15;
+    let t20 = if p[15] != 0.0 {
+        if p[104] != 0.0 {
+            let t17 = 0.5 * t16;
+            t17 + t17
         } else {
-            let t49 = t39 * t43;
-            t49 + t49
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[28] = t20;
+    out[30] = t20;
+    let t21 = 0.5 * (x[1] + x[10]);
+    let t22 = x[17] - x[19] * 0.125;
+    let t23 = t21 - t22;
+    let t27 = if p[15] != 0.0 {
+        if p[104] != 0.0 {
+            let t24 = 0.5 * t23;
+            t24 + t24
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[29] = t27;
+    out[31] = t27;
+    out[32] = if p[15] != 0.0 {
+        if p[104] != 0.0 {
+            let t28 = t15 - t14;
+            t28 + t28
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[33] = if p[15] != 0.0 {
+        if p[104] != 0.0 {
+            let t31 = t22 - t21;
+            t31 + t31
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[34] = if p[15] != 0.0 {
+        if p[104] != 0.0 {
+            let t34 = 0.125 * t16;
+            t34 + t34
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[35] = if p[15] != 0.0 {
+        if p[104] != 0.0 {
+            let t37 = 0.125 * t23;
+            t37 + t37
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    let t40 = p[16] + p[18] * p[114];
+    out[37] = if p[21] != 0.0 {
+        let t41 = x[9] - t40;
+        t41 + t41
+    } else {
+        0.0
+    };
+    let t43 = p[17] + p[19] * p[114];
+    out[38] = if p[21] != 0.0 {
+        let t44 = x[10] - t43;
+        t44 + t44
+    } else {
+        0.0
+    };
+    let t49 = if p[21] != 0.0 {
+        if p[104] != 0.0 {
+            let t46 = 0.5 * (t14 - (t40 - p[18] * 0.125));
+            t46 + t46
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[40] = t49;
+    out[42] = t49;
+    let t53 = if p[21] != 0.0 {
+        if p[104] != 0.0 {
+            let t50 = 0.5 * (t21 - (t43 - p[19] * 0.125));
+            t50 + t50
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[41] = t53;
+    out[43] = t53;
+    let t54 = p[22] + p[24] * p[114];
+    out[45] = if p[27] != 0.0 {
+        let t55 = x[9] - t54;
+        t55 + t55
+    } else {
+        0.0
+    };
+    let t57 = p[23] + p[25] * p[114];
+    out[46] = if p[27] != 0.0 {
+        let t58 = x[10] - t57;
+        t58 + t58
+    } else {
+        0.0
+    };
+    let t63 = if p[27] != 0.0 {
+        if p[104] != 0.0 {
+            let t60 = 0.5 * (t14 - (t54 - p[24] * 0.125));
+            t60 + t60
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[48] = t63;
+    out[50] = t63;
+    let t67 = if p[27] != 0.0 {
+        if p[104] != 0.0 {
+            let t64 = 0.5 * (t21 - (t57 - p[25] * 0.125));
+            t64 + t64
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[49] = t67;
+    out[51] = t67;
+    let t68 = p[28] + p[30] * p[114];
+    out[53] = if p[33] != 0.0 {
+        let t69 = x[9] - t68;
+        t69 + t69
+    } else {
+        0.0
+    };
+    let t71 = p[29] + p[31] * p[114];
+    out[54] = if p[33] != 0.0 {
+        let t72 = x[10] - t71;
+        t72 + t72
+    } else {
+        0.0
+    };
+    let t77 = if p[33] != 0.0 {
+        if p[104] != 0.0 {
+            let t74 = 0.5 * (t14 - (t68 - p[30] * 0.125));
+            t74 + t74
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[56] = t77;
+    out[58] = t77;
+    let t81 = if p[33] != 0.0 {
+        if p[104] != 0.0 {
+            let t78 = 0.5 * (t21 - (t71 - p[31] * 0.125));
+            t78 + t78
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[57] = t81;
+    out[59] = t81;
+    let t82 = p[34] + p[36] * p[114];
+    out[61] = if p[39] != 0.0 {
+        let t83 = x[9] - t82;
+        t83 + t83
+    } else {
+        0.0
+    };
+    let t85 = p[35] + p[37] * p[114];
+    out[62] = if p[39] != 0.0 {
+        let t86 = x[10] - t85;
+        t86 + t86
+    } else {
+        0.0
+    };
+    let t91 = if p[39] != 0.0 {
+        if p[104] != 0.0 {
+            let t88 = 0.5 * (t14 - (t82 - p[36] * 0.125));
+            t88 + t88
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[64] = t91;
+    out[66] = t91;
+    let t95 = if p[39] != 0.0 {
+        if p[104] != 0.0 {
+            let t92 = 0.5 * (t21 - (t85 - p[37] * 0.125));
+            t92 + t92
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[65] = t95;
+    out[67] = t95;
+    let t96 = p[45] * p[45];
+    let t97: f64 = if 0.0 < t96 { 1.0 } else { 0.0 };
+    let t98 = p[42] - p[40];
+    let t99 = x[10] - p[41];
+    let t100 = p[43] - p[41];
+    let t101 = x[9] - p[40];
+    let t102 = t98 * t98 + t100 * t100;
+    let t103 = if 1e-12 > t102 { 1e-12 } else { t102 };
+    let t104 = t103.sqrt();
+    let t105 = (t98 * t99 - t100 * t101) / t104;
+    let t106 = p[45] * t105;
+    let t107 = t106.abs();
+    let t108 = 1.0 / t104;
+    let t111: f64 = if 0.0 < t106 { 1.0 } else { 0.0 };
+    let t112: f64 = if t106 < 0.0 { 1.0 } else { 0.0 };
+    let t113 = t111 - t112;
+    let t118 = (t98 * t101 + t100 * t99) / t103;
+    let t119 = -t118;
+    let t120 = t118 - 1.0;
+    let t121 = if t120 > t119 { t120 } else { t119 };
+    let t122 = if 0.0 > t121 { 0.0 } else { t121 };
+    let t123 = t104 * t122;
+    let t124: f64 = if t121 < 0.0 { 1.0 } else { 0.0 };
+    let t125: f64 = if t119 < t120 { 1.0 } else { 0.0 };
+    let t126 = 1.0 / t103;
+    out[69] = if p[44] != 0.0 {
+        let t109 = (p[41] - p[43]) * t108;
+        let t117 = if t97 != 0.0 {
+            let t110 = p[45] * t109;
+            t107 * t110 + t106 * (t110 * t113)
+        } else {
+            let t115 = t105 * t109;
+            t115 + t115
         };
-        let t64 = if t58 != 0.0 {
+        let t130 = if t124 != 0.0 {
             0.0
         } else {
-            let t61 = t32 * t60;
-            if t59 != 0.0 { t61 } else { -t61 }
+            let t127 = t98 * t126;
+            if t125 != 0.0 { t127 } else { -t127 }
         };
-        let t65 = t57 * (t38 * t64);
-        t51 + (t65 + t65)
+        let t131 = t123 * (t104 * t130);
+        t117 + (t131 + t131)
     } else {
         0.0
     };
-    out[41] = if p[44] != 0.0 {
-        let t67 = t32 * t42;
-        let t72 = if t31 != 0.0 {
-            let t68 = p[45] * t67;
-            t41 * t68 + t40 * (t68 * t47)
+    out[70] = if p[44] != 0.0 {
+        let t133 = t98 * t108;
+        let t138 = if t97 != 0.0 {
+            let t134 = p[45] * t133;
+            t107 * t134 + t106 * (t134 * t113)
         } else {
-            let t70 = t39 * t67;
-            t70 + t70
+            let t136 = t105 * t133;
+            t136 + t136
         };
-        let t76 = if t58 != 0.0 {
+        let t142 = if t124 != 0.0 {
             0.0
         } else {
-            let t73 = t34 * t60;
-            if t59 != 0.0 { t73 } else { -t73 }
+            let t139 = t100 * t126;
+            if t125 != 0.0 { t139 } else { -t139 }
         };
-        let t77 = t57 * (t38 * t76);
-        t72 + (t77 + t77)
+        let t143 = t123 * (t104 * t142);
+        t138 + (t143 + t143)
     } else {
         0.0
     };
-    let t79 = p[51] * p[51];
-    let t80: f64 = if 0.0 < t79 { 1.0 } else { 0.0 };
-    let t81 = p[48] - p[46];
-    let t82 = x[10] - p[47];
-    let t83 = p[49] - p[47];
-    let t84 = x[9] - p[46];
-    let t85 = t81 * t81 + t83 * t83;
-    let t86 = if 1e-12 > t85 { 1e-12 } else { t85 };
-    let t87 = t86.sqrt();
-    let t88 = (t81 * t82 - t83 * t84) / t87;
-    let t89 = p[51] * t88;
-    let t90 = t89.abs();
-    let t91 = 1.0 / t87;
-    let t94: f64 = if 0.0 < t89 { 1.0 } else { 0.0 };
-    let t95: f64 = if t89 < 0.0 { 1.0 } else { 0.0 };
-    let t96 = t94 - t95;
-    let t101 = (t81 * t84 + t83 * t82) / t86;
-    let t102 = -t101;
-    let t103 = t101 - 1.0;
-    let t104 = if t103 > t102 { t103 } else { t102 };
-    let t105 = if 0.0 > t104 { 0.0 } else { t104 };
-    let t106 = t87 * t105;
-    let t107: f64 = if t104 < 0.0 { 1.0 } else { 0.0 };
-    let t108: f64 = if t102 < t103 { 1.0 } else { 0.0 };
-    let t109 = 1.0 / t86;
-    out[43] = if p[50] != 0.0 {
-        let t92 = (p[47] - p[49]) * t91;
-        let t100 = if t80 != 0.0 {
-            let t93 = p[51] * t92;
-            t90 * t93 + t89 * (t93 * t96)
+    let t145 = p[51] * p[51];
+    let t146: f64 = if 0.0 < t145 { 1.0 } else { 0.0 };
+    let t147 = p[48] - p[46];
+    let t148 = x[10] - p[47];
+    let t149 = p[49] - p[47];
+    let t150 = x[9] - p[46];
+    let t151 = t147 * t147 + t149 * t149;
+    let t152 = if 1e-12 > t151 { 1e-12 } else { t151 };
+    let t153 = t152.sqrt();
+    let t154 = (t147 * t148 - t149 * t150) / t153;
+    let t155 = p[51] * t154;
+    let t156 = t155.abs();
+    let t157 = 1.0 / t153;
+    let t160: f64 = if 0.0 < t155 { 1.0 } else { 0.0 };
+    let t161: f64 = if t155 < 0.0 { 1.0 } else { 0.0 };
+    let t162 = t160 - t161;
+    let t167 = (t147 * t150 + t149 * t148) / t152;
+    let t168 = -t167;
+    let t169 = t167 - 1.0;
+    let t170 = if t169 > t168 { t169 } else { t168 };
+    let t171 = if 0.0 > t170 { 0.0 } else { t170 };
+    let t172 = t153 * t171;
+    let t173: f64 = if t170 < 0.0 { 1.0 } else { 0.0 };
+    let t174: f64 = if t168 < t169 { 1.0 } else { 0.0 };
+    let t175 = 1.0 / t152;
+    out[72] = if p[50] != 0.0 {
+        let t158 = (p[47] - p[49]) * t157;
+        let t166 = if t146 != 0.0 {
+            let t159 = p[51] * t158;
+            t156 * t159 + t155 * (t159 * t162)
         } else {
-            let t98 = t88 * t92;
-            t98 + t98
+            let t164 = t154 * t158;
+            t164 + t164
         };
-        let t113 = if t107 != 0.0 {
+        let t179 = if t173 != 0.0 {
             0.0
         } else {
-            let t110 = t81 * t109;
-            if t108 != 0.0 { t110 } else { -t110 }
+            let t176 = t147 * t175;
+            if t174 != 0.0 { t176 } else { -t176 }
         };
-        let t114 = t106 * (t87 * t113);
-        t100 + (t114 + t114)
+        let t180 = t172 * (t153 * t179);
+        t166 + (t180 + t180)
     } else {
         0.0
     };
-    out[44] = if p[50] != 0.0 {
-        let t116 = t81 * t91;
-        let t121 = if t80 != 0.0 {
-            let t117 = p[51] * t116;
-            t90 * t117 + t89 * (t117 * t96)
+    out[73] = if p[50] != 0.0 {
+        let t182 = t147 * t157;
+        let t187 = if t146 != 0.0 {
+            let t183 = p[51] * t182;
+            t156 * t183 + t155 * (t183 * t162)
         } else {
-            let t119 = t88 * t116;
-            t119 + t119
+            let t185 = t154 * t182;
+            t185 + t185
         };
-        let t125 = if t107 != 0.0 {
+        let t191 = if t173 != 0.0 {
             0.0
         } else {
-            let t122 = t83 * t109;
-            if t108 != 0.0 { t122 } else { -t122 }
+            let t188 = t149 * t175;
+            if t174 != 0.0 { t188 } else { -t188 }
         };
-        let t126 = t106 * (t87 * t125);
-        t121 + (t126 + t126)
+        let t192 = t172 * (t153 * t191);
+        t187 + (t192 + t192)
     } else {
         0.0
     };
-    let t128 = p[57] * p[57];
-    let t129: f64 = if 0.0 < t128 { 1.0 } else { 0.0 };
-    let t130 = p[54] - p[52];
-    let t131 = x[10] - p[53];
-    let t132 = p[55] - p[53];
-    let t133 = x[9] - p[52];
-    let t134 = t130 * t130 + t132 * t132;
-    let t135 = if 1e-12 > t134 { 1e-12 } else { t134 };
-    let t136 = t135.sqrt();
-    let t137 = (t130 * t131 - t132 * t133) / t136;
-    let t138 = p[57] * t137;
-    let t139 = t138.abs();
-    let t140 = 1.0 / t136;
-    let t143: f64 = if 0.0 < t138 { 1.0 } else { 0.0 };
-    let t144: f64 = if t138 < 0.0 { 1.0 } else { 0.0 };
-    let t145 = t143 - t144;
-    let t150 = (t130 * t133 + t132 * t131) / t135;
-    let t151 = -t150;
-    let t152 = t150 - 1.0;
-    let t153 = if t152 > t151 { t152 } else { t151 };
-    let t154 = if 0.0 > t153 { 0.0 } else { t153 };
-    let t155 = t136 * t154;
-    let t156: f64 = if t153 < 0.0 { 1.0 } else { 0.0 };
-    let t157: f64 = if t151 < t152 { 1.0 } else { 0.0 };
-    let t158 = 1.0 / t135;
-    out[46] = if p[56] != 0.0 {
-        let t141 = (p[53] - p[55]) * t140;
-        let t149 = if t129 != 0.0 {
-            let t142 = p[57] * t141;
-            t139 * t142 + t138 * (t142 * t145)
+    let t194 = p[57] * p[57];
+    let t195: f64 = if 0.0 < t194 { 1.0 } else { 0.0 };
+    let t196 = p[54] - p[52];
+    let t197 = x[10] - p[53];
+    let t198 = p[55] - p[53];
+    let t199 = x[9] - p[52];
+    let t200 = t196 * t196 + t198 * t198;
+    let t201 = if 1e-12 > t200 { 1e-12 } else { t200 };
+    let t202 = t201.sqrt();
+    let t203 = (t196 * t197 - t198 * t199) / t202;
+    let t204 = p[57] * t203;
+    let t205 = t204.abs();
+    let t206 = 1.0 / t202;
+    let t209: f64 = if 0.0 < t204 { 1.0 } else { 0.0 };
+    let t210: f64 = if t204 < 0.0 { 1.0 } else { 0.0 };
+    let t211 = t209 - t210;
+    let t216 = (t196 * t199 + t198 * t197) / t201;
+    let t217 = -t216;
+    let t218 = t216 - 1.0;
+    let t219 = if t218 > t217 { t218 } else { t217 };
+    let t220 = if 0.0 > t219 { 0.0 } else { t219 };
+    let t221 = t202 * t220;
+    let t222: f64 = if t219 < 0.0 { 1.0 } else { 0.0 };
+    let t223: f64 = if t217 < t218 { 1.0 } else { 0.0 };
+    let t224 = 1.0 / t201;
+    out[75] = if p[56] != 0.0 {
+        let t207 = (p[53] - p[55]) * t206;
+        let t215 = if t195 != 0.0 {
+            let t208 = p[57] * t207;
+            t205 * t208 + t204 * (t208 * t211)
         } else {
-            let t147 = t137 * t141;
-            t147 + t147
+            let t213 = t203 * t207;
+            t213 + t213
         };
-        let t162 = if t156 != 0.0 {
+        let t228 = if t222 != 0.0 {
             0.0
         } else {
-            let t159 = t130 * t158;
-            if t157 != 0.0 { t159 } else { -t159 }
+            let t225 = t196 * t224;
+            if t223 != 0.0 { t225 } else { -t225 }
         };
-        let t163 = t155 * (t136 * t162);
-        t149 + (t163 + t163)
+        let t229 = t221 * (t202 * t228);
+        t215 + (t229 + t229)
     } else {
         0.0
     };
-    out[47] = if p[56] != 0.0 {
-        let t165 = t130 * t140;
-        let t170 = if t129 != 0.0 {
-            let t166 = p[57] * t165;
-            t139 * t166 + t138 * (t166 * t145)
+    out[76] = if p[56] != 0.0 {
+        let t231 = t196 * t206;
+        let t236 = if t195 != 0.0 {
+            let t232 = p[57] * t231;
+            t205 * t232 + t204 * (t232 * t211)
         } else {
-            let t168 = t137 * t165;
-            t168 + t168
+            let t234 = t203 * t231;
+            t234 + t234
         };
-        let t174 = if t156 != 0.0 {
+        let t240 = if t222 != 0.0 {
             0.0
         } else {
-            let t171 = t132 * t158;
-            if t157 != 0.0 { t171 } else { -t171 }
+            let t237 = t198 * t224;
+            if t223 != 0.0 { t237 } else { -t237 }
         };
-        let t175 = t155 * (t136 * t174);
-        t170 + (t175 + t175)
+        let t241 = t221 * (t202 * t240);
+        t236 + (t241 + t241)
     } else {
         0.0
     };
-    let t177 = p[63] * p[63];
-    let t178: f64 = if 0.0 < t177 { 1.0 } else { 0.0 };
-    let t179 = p[60] - p[58];
-    let t180 = x[10] - p[59];
-    let t181 = p[61] - p[59];
-    let t182 = x[9] - p[58];
-    let t183 = t179 * t179 + t181 * t181;
-    let t184 = if 1e-12 > t183 { 1e-12 } else { t183 };
-    let t185 = t184.sqrt();
-    let t186 = (t179 * t180 - t181 * t182) / t185;
-    let t187 = p[63] * t186;
-    let t188 = t187.abs();
-    let t189 = 1.0 / t185;
-    let t192: f64 = if 0.0 < t187 { 1.0 } else { 0.0 };
-    let t193: f64 = if t187 < 0.0 { 1.0 } else { 0.0 };
-    let t194 = t192 - t193;
-    let t199 = (t179 * t182 + t181 * t180) / t184;
-    let t200 = -t199;
-    let t201 = t199 - 1.0;
-    let t202 = if t201 > t200 { t201 } else { t200 };
-    let t203 = if 0.0 > t202 { 0.0 } else { t202 };
-    let t204 = t185 * t203;
-    let t205: f64 = if t202 < 0.0 { 1.0 } else { 0.0 };
-    let t206: f64 = if t200 < t201 { 1.0 } else { 0.0 };
-    let t207 = 1.0 / t184;
-    out[49] = if p[62] != 0.0 {
-        let t190 = (p[59] - p[61]) * t189;
-        let t198 = if t178 != 0.0 {
-            let t191 = p[63] * t190;
-            t188 * t191 + t187 * (t191 * t194)
+    let t243 = p[63] * p[63];
+    let t244: f64 = if 0.0 < t243 { 1.0 } else { 0.0 };
+    let t245 = p[60] - p[58];
+    let t246 = x[10] - p[59];
+    let t247 = p[61] - p[59];
+    let t248 = x[9] - p[58];
+    let t249 = t245 * t245 + t247 * t247;
+    let t250 = if 1e-12 > t249 { 1e-12 } else { t249 };
+    let t251 = t250.sqrt();
+    let t252 = (t245 * t246 - t247 * t248) / t251;
+    let t253 = p[63] * t252;
+    let t254 = t253.abs();
+    let t255 = 1.0 / t251;
+    let t258: f64 = if 0.0 < t253 { 1.0 } else { 0.0 };
+    let t259: f64 = if t253 < 0.0 { 1.0 } else { 0.0 };
+    let t260 = t258 - t259;
+    let t265 = (t245 * t248 + t247 * t246) / t250;
+    let t266 = -t265;
+    let t267 = t265 - 1.0;
+    let t268 = if t267 > t266 { t267 } else { t266 };
+    let t269 = if 0.0 > t268 { 0.0 } else { t268 };
+    let t270 = t251 * t269;
+    let t271: f64 = if t268 < 0.0 { 1.0 } else { 0.0 };
+    let t272: f64 = if t266 < t267 { 1.0 } else { 0.0 };
+    let t273 = 1.0 / t250;
+    out[78] = if p[62] != 0.0 {
+        let t256 = (p[59] - p[61]) * t255;
+        let t264 = if t244 != 0.0 {
+            let t257 = p[63] * t256;
+            t254 * t257 + t253 * (t257 * t260)
         } else {
-            let t196 = t186 * t190;
-            t196 + t196
+            let t262 = t252 * t256;
+            t262 + t262
         };
-        let t211 = if t205 != 0.0 {
+        let t277 = if t271 != 0.0 {
             0.0
         } else {
-            let t208 = t179 * t207;
-            if t206 != 0.0 { t208 } else { -t208 }
+            let t274 = t245 * t273;
+            if t272 != 0.0 { t274 } else { -t274 }
         };
-        let t212 = t204 * (t185 * t211);
-        t198 + (t212 + t212)
+        let t278 = t270 * (t251 * t277);
+        t264 + (t278 + t278)
     } else {
         0.0
     };
-    out[50] = if p[62] != 0.0 {
-        let t214 = t179 * t189;
-        let t219 = if t178 != 0.0 {
-            let t215 = p[63] * t214;
-            t188 * t215 + t187 * (t215 * t194)
+    out[79] = if p[62] != 0.0 {
+        let t280 = t245 * t255;
+        let t285 = if t244 != 0.0 {
+            let t281 = p[63] * t280;
+            t254 * t281 + t253 * (t281 * t260)
         } else {
-            let t217 = t186 * t214;
-            t217 + t217
+            let t283 = t252 * t280;
+            t283 + t283
         };
-        let t223 = if t205 != 0.0 {
+        let t289 = if t271 != 0.0 {
             0.0
         } else {
-            let t220 = t181 * t207;
-            if t206 != 0.0 { t220 } else { -t220 }
+            let t286 = t247 * t273;
+            if t272 != 0.0 { t286 } else { -t286 }
         };
-        let t224 = t204 * (t185 * t223);
-        t219 + (t224 + t224)
+        let t290 = t270 * (t251 * t289);
+        t285 + (t290 + t290)
     } else {
         0.0
     };
-    let t226 = p[69] * p[69];
-    let t227: f64 = if 0.0 < t226 { 1.0 } else { 0.0 };
-    let t228 = p[66] - p[64];
-    let t229 = x[10] - p[65];
-    let t230 = p[67] - p[65];
-    let t231 = x[9] - p[64];
-    let t232 = t228 * t228 + t230 * t230;
-    let t233 = if 1e-12 > t232 { 1e-12 } else { t232 };
-    let t234 = t233.sqrt();
-    let t235 = (t228 * t229 - t230 * t231) / t234;
-    let t236 = p[69] * t235;
-    let t237 = t236.abs();
-    let t238 = 1.0 / t234;
-    let t241: f64 = if 0.0 < t236 { 1.0 } else { 0.0 };
-    let t242: f64 = if t236 < 0.0 { 1.0 } else { 0.0 };
-    let t243 = t241 - t242;
-    let t248 = (t228 * t231 + t230 * t229) / t233;
-    let t249 = -t248;
-    let t250 = t248 - 1.0;
-    let t251 = if t250 > t249 { t250 } else { t249 };
-    let t252 = if 0.0 > t251 { 0.0 } else { t251 };
-    let t253 = t234 * t252;
-    let t254: f64 = if t251 < 0.0 { 1.0 } else { 0.0 };
-    let t255: f64 = if t249 < t250 { 1.0 } else { 0.0 };
-    let t256 = 1.0 / t233;
-    out[52] = if p[68] != 0.0 {
-        let t239 = (p[65] - p[67]) * t238;
-        let t247 = if t227 != 0.0 {
-            let t240 = p[69] * t239;
-            t237 * t240 + t236 * (t240 * t243)
+    let t292 = p[69] * p[69];
+    let t293: f64 = if 0.0 < t292 { 1.0 } else { 0.0 };
+    let t294 = p[66] - p[64];
+    let t295 = x[10] - p[65];
+    let t296 = p[67] - p[65];
+    let t297 = x[9] - p[64];
+    let t298 = t294 * t294 + t296 * t296;
+    let t299 = if 1e-12 > t298 { 1e-12 } else { t298 };
+    let t300 = t299.sqrt();
+    let t301 = (t294 * t295 - t296 * t297) / t300;
+    let t302 = p[69] * t301;
+    let t303 = t302.abs();
+    let t304 = 1.0 / t300;
+    let t307: f64 = if 0.0 < t302 { 1.0 } else { 0.0 };
+    let t308: f64 = if t302 < 0.0 { 1.0 } else { 0.0 };
+    let t309 = t307 - t308;
+    let t314 = (t294 * t297 + t296 * t295) / t299;
+    let t315 = -t314;
+    let t316 = t314 - 1.0;
+    let t317 = if t316 > t315 { t316 } else { t315 };
+    let t318 = if 0.0 > t317 { 0.0 } else { t317 };
+    let t319 = t300 * t318;
+    let t320: f64 = if t317 < 0.0 { 1.0 } else { 0.0 };
+    let t321: f64 = if t315 < t316 { 1.0 } else { 0.0 };
+    let t322 = 1.0 / t299;
+    out[81] = if p[68] != 0.0 {
+        let t305 = (p[65] - p[67]) * t304;
+        let t313 = if t293 != 0.0 {
+            let t306 = p[69] * t305;
+            t303 * t306 + t302 * (t306 * t309)
         } else {
-            let t245 = t235 * t239;
-            t245 + t245
+            let t311 = t301 * t305;
+            t311 + t311
         };
-        let t260 = if t254 != 0.0 {
+        let t326 = if t320 != 0.0 {
             0.0
         } else {
-            let t257 = t228 * t256;
-            if t255 != 0.0 { t257 } else { -t257 }
+            let t323 = t294 * t322;
+            if t321 != 0.0 { t323 } else { -t323 }
         };
-        let t261 = t253 * (t234 * t260);
-        t247 + (t261 + t261)
+        let t327 = t319 * (t300 * t326);
+        t313 + (t327 + t327)
     } else {
         0.0
     };
-    out[53] = if p[68] != 0.0 {
-        let t263 = t228 * t238;
-        let t268 = if t227 != 0.0 {
-            let t264 = p[69] * t263;
-            t237 * t264 + t236 * (t264 * t243)
+    out[82] = if p[68] != 0.0 {
+        let t329 = t294 * t304;
+        let t334 = if t293 != 0.0 {
+            let t330 = p[69] * t329;
+            t303 * t330 + t302 * (t330 * t309)
         } else {
-            let t266 = t235 * t263;
-            t266 + t266
+            let t332 = t301 * t329;
+            t332 + t332
         };
-        let t272 = if t254 != 0.0 {
+        let t338 = if t320 != 0.0 {
             0.0
         } else {
-            let t269 = t230 * t256;
-            if t255 != 0.0 { t269 } else { -t269 }
+            let t335 = t296 * t322;
+            if t321 != 0.0 { t335 } else { -t335 }
         };
-        let t273 = t253 * (t234 * t272);
-        t268 + (t273 + t273)
+        let t339 = t319 * (t300 * t338);
+        t334 + (t339 + t339)
     } else {
         0.0
     };
-    let t275 = p[75] * p[75];
-    let t276: f64 = if 0.0 < t275 { 1.0 } else { 0.0 };
-    let t277 = p[72] - p[70];
-    let t278 = x[10] - p[71];
-    let t279 = p[73] - p[71];
-    let t280 = x[9] - p[70];
-    let t281 = t277 * t277 + t279 * t279;
-    let t282 = if 1e-12 > t281 { 1e-12 } else { t281 };
-    let t283 = t282.sqrt();
-    let t284 = (t277 * t278 - t279 * t280) / t283;
-    let t285 = p[75] * t284;
-    let t286 = t285.abs();
-    let t287 = 1.0 / t283;
-    let t290: f64 = if 0.0 < t285 { 1.0 } else { 0.0 };
-    let t291: f64 = if t285 < 0.0 { 1.0 } else { 0.0 };
-    let t292 = t290 - t291;
-    let t297 = (t277 * t280 + t279 * t278) / t282;
-    let t298 = -t297;
-    let t299 = t297 - 1.0;
-    let t300 = if t299 > t298 { t299 } else { t298 };
-    let t301 = if 0.0 > t300 { 0.0 } else { t300 };
-    let t302 = t283 * t301;
-    let t303: f64 = if t300 < 0.0 { 1.0 } else { 0.0 };
-    let t304: f64 = if t298 < t299 { 1.0 } else { 0.0 };
-    let t305 = 1.0 / t282;
-    out[55] = if p[74] != 0.0 {
-        let t288 = (p[71] - p[73]) * t287;
-        let t296 = if t276 != 0.0 {
-            let t289 = p[75] * t288;
-            t286 * t289 + t285 * (t289 * t292)
+    let t341 = p[75] * p[75];
+    let t342: f64 = if 0.0 < t341 { 1.0 } else { 0.0 };
+    let t343 = p[72] - p[70];
+    let t344 = x[10] - p[71];
+    let t345 = p[73] - p[71];
+    let t346 = x[9] - p[70];
+    let t347 = t343 * t343 + t345 * t345;
+    let t348 = if 1e-12 > t347 { 1e-12 } else { t347 };
+    let t349 = t348.sqrt();
+    let t350 = (t343 * t344 - t345 * t346) / t349;
+    let t351 = p[75] * t350;
+    let t352 = t351.abs();
+    let t353 = 1.0 / t349;
+    let t356: f64 = if 0.0 < t351 { 1.0 } else { 0.0 };
+    let t357: f64 = if t351 < 0.0 { 1.0 } else { 0.0 };
+    let t358 = t356 - t357;
+    let t363 = (t343 * t346 + t345 * t344) / t348;
+    let t364 = -t363;
+    let t365 = t363 - 1.0;
+    let t366 = if t365 > t364 { t365 } else { t364 };
+    let t367 = if 0.0 > t366 { 0.0 } else { t366 };
+    let t368 = t349 * t367;
+    let t369: f64 = if t366 < 0.0 { 1.0 } else { 0.0 };
+    let t370: f64 = if t364 < t365 { 1.0 } else { 0.0 };
+    let t371 = 1.0 / t348;
+    out[84] = if p[74] != 0.0 {
+        let t354 = (p[71] - p[73]) * t353;
+        let t362 = if t342 != 0.0 {
+            let t355 = p[75] * t354;
+            t352 * t355 + t351 * (t355 * t358)
         } else {
-            let t294 = t284 * t288;
-            t294 + t294
+            let t360 = t350 * t354;
+            t360 + t360
         };
-        let t309 = if t303 != 0.0 {
+        let t375 = if t369 != 0.0 {
             0.0
         } else {
-            let t306 = t277 * t305;
-            if t304 != 0.0 { t306 } else { -t306 }
+            let t372 = t343 * t371;
+            if t370 != 0.0 { t372 } else { -t372 }
         };
-        let t310 = t302 * (t283 * t309);
-        t296 + (t310 + t310)
+        let t376 = t368 * (t349 * t375);
+        t362 + (t376 + t376)
     } else {
         0.0
     };
-    out[56] = if p[74] != 0.0 {
-        let t312 = t277 * t287;
-        let t317 = if t276 != 0.0 {
-            let t313 = p[75] * t312;
-            t286 * t313 + t285 * (t313 * t292)
+    out[85] = if p[74] != 0.0 {
+        let t378 = t343 * t353;
+        let t383 = if t342 != 0.0 {
+            let t379 = p[75] * t378;
+            t352 * t379 + t351 * (t379 * t358)
         } else {
-            let t315 = t284 * t312;
-            t315 + t315
+            let t381 = t350 * t378;
+            t381 + t381
         };
-        let t321 = if t303 != 0.0 {
+        let t387 = if t369 != 0.0 {
             0.0
         } else {
-            let t318 = t279 * t305;
-            if t304 != 0.0 { t318 } else { -t318 }
+            let t384 = t345 * t371;
+            if t370 != 0.0 { t384 } else { -t384 }
         };
-        let t322 = t302 * (t283 * t321);
-        t317 + (t322 + t322)
+        let t388 = t368 * (t349 * t387);
+        t383 + (t388 + t388)
     } else {
         0.0
     };
-    let t324 = p[81] * p[81];
-    let t325: f64 = if 0.0 < t324 { 1.0 } else { 0.0 };
-    let t326 = p[78] - p[76];
-    let t327 = x[10] - p[77];
-    let t328 = p[79] - p[77];
-    let t329 = x[9] - p[76];
-    let t330 = t326 * t326 + t328 * t328;
-    let t331 = if 1e-12 > t330 { 1e-12 } else { t330 };
-    let t332 = t331.sqrt();
-    let t333 = (t326 * t327 - t328 * t329) / t332;
-    let t334 = p[81] * t333;
-    let t335 = t334.abs();
-    let t336 = 1.0 / t332;
-    let t339: f64 = if 0.0 < t334 { 1.0 } else { 0.0 };
-    let t340: f64 = if t334 < 0.0 { 1.0 } else { 0.0 };
-    let t341 = t339 - t340;
-    let t346 = (t326 * t329 + t328 * t327) / t331;
-    let t347 = -t346;
-    let t348 = t346 - 1.0;
-    let t349 = if t348 > t347 { t348 } else { t347 };
-    let t350 = if 0.0 > t349 { 0.0 } else { t349 };
-    let t351 = t332 * t350;
-    let t352: f64 = if t349 < 0.0 { 1.0 } else { 0.0 };
-    let t353: f64 = if t347 < t348 { 1.0 } else { 0.0 };
-    let t354 = 1.0 / t331;
-    out[58] = if p[80] != 0.0 {
-        let t337 = (p[77] - p[79]) * t336;
-        let t345 = if t325 != 0.0 {
-            let t338 = p[81] * t337;
-            t335 * t338 + t334 * (t338 * t341)
+    let t390 = p[81] * p[81];
+    let t391: f64 = if 0.0 < t390 { 1.0 } else { 0.0 };
+    let t392 = p[78] - p[76];
+    let t393 = x[10] - p[77];
+    let t394 = p[79] - p[77];
+    let t395 = x[9] - p[76];
+    let t396 = t392 * t392 + t394 * t394;
+    let t397 = if 1e-12 > t396 { 1e-12 } else { t396 };
+    let t398 = t397.sqrt();
+    let t399 = (t392 * t393 - t394 * t395) / t398;
+    let t400 = p[81] * t399;
+    let t401 = t400.abs();
+    let t402 = 1.0 / t398;
+    let t405: f64 = if 0.0 < t400 { 1.0 } else { 0.0 };
+    let t406: f64 = if t400 < 0.0 { 1.0 } else { 0.0 };
+    let t407 = t405 - t406;
+    let t412 = (t392 * t395 + t394 * t393) / t397;
+    let t413 = -t412;
+    let t414 = t412 - 1.0;
+    let t415 = if t414 > t413 { t414 } else { t413 };
+    let t416 = if 0.0 > t415 { 0.0 } else { t415 };
+    let t417 = t398 * t416;
+    let t418: f64 = if t415 < 0.0 { 1.0 } else { 0.0 };
+    let t419: f64 = if t413 < t414 { 1.0 } else { 0.0 };
+    let t420 = 1.0 / t397;
+    out[87] = if p[80] != 0.0 {
+        let t403 = (p[77] - p[79]) * t402;
+        let t411 = if t391 != 0.0 {
+            let t404 = p[81] * t403;
+            t401 * t404 + t400 * (t404 * t407)
         } else {
-            let t343 = t333 * t337;
-            t343 + t343
+            let t409 = t399 * t403;
+            t409 + t409
         };
-        let t358 = if t352 != 0.0 {
+        let t424 = if t418 != 0.0 {
             0.0
         } else {
-            let t355 = t326 * t354;
-            if t353 != 0.0 { t355 } else { -t355 }
+            let t421 = t392 * t420;
+            if t419 != 0.0 { t421 } else { -t421 }
         };
-        let t359 = t351 * (t332 * t358);
-        t345 + (t359 + t359)
+        let t425 = t417 * (t398 * t424);
+        t411 + (t425 + t425)
     } else {
         0.0
     };
-    out[59] = if p[80] != 0.0 {
-        let t361 = t326 * t336;
-        let t366 = if t325 != 0.0 {
-            let t362 = p[81] * t361;
-            t335 * t362 + t334 * (t362 * t341)
+    out[88] = if p[80] != 0.0 {
+        let t427 = t392 * t402;
+        let t432 = if t391 != 0.0 {
+            let t428 = p[81] * t427;
+            t401 * t428 + t400 * (t428 * t407)
         } else {
-            let t364 = t333 * t361;
-            t364 + t364
+            let t430 = t399 * t427;
+            t430 + t430
         };
-        let t370 = if t352 != 0.0 {
+        let t436 = if t418 != 0.0 {
             0.0
         } else {
-            let t367 = t328 * t354;
-            if t353 != 0.0 { t367 } else { -t367 }
+            let t433 = t394 * t420;
+            if t419 != 0.0 { t433 } else { -t433 }
         };
-        let t371 = t351 * (t332 * t370);
-        t366 + (t371 + t371)
+        let t437 = t417 * (t398 * t436);
+        t432 + (t437 + t437)
     } else {
         0.0
     };
-    let t373 = p[87] * p[87];
-    let t374: f64 = if 0.0 < t373 { 1.0 } else { 0.0 };
-    let t375 = p[84] - p[82];
-    let t376 = x[10] - p[83];
-    let t377 = p[85] - p[83];
-    let t378 = x[9] - p[82];
-    let t379 = t375 * t375 + t377 * t377;
-    let t380 = if 1e-12 > t379 { 1e-12 } else { t379 };
-    let t381 = t380.sqrt();
-    let t382 = (t375 * t376 - t377 * t378) / t381;
-    let t383 = p[87] * t382;
-    let t384 = t383.abs();
-    let t385 = 1.0 / t381;
-    let t388: f64 = if 0.0 < t383 { 1.0 } else { 0.0 };
-    let t389: f64 = if t383 < 0.0 { 1.0 } else { 0.0 };
-    let t390 = t388 - t389;
-    let t395 = (t375 * t378 + t377 * t376) / t380;
-    let t396 = -t395;
-    let t397 = t395 - 1.0;
-    let t398 = if t397 > t396 { t397 } else { t396 };
-    let t399 = if 0.0 > t398 { 0.0 } else { t398 };
-    let t400 = t381 * t399;
-    let t401: f64 = if t398 < 0.0 { 1.0 } else { 0.0 };
-    let t402: f64 = if t396 < t397 { 1.0 } else { 0.0 };
-    let t403 = 1.0 / t380;
-    out[61] = if p[86] != 0.0 {
-        let t386 = (p[83] - p[85]) * t385;
-        let t394 = if t374 != 0.0 {
-            let t387 = p[87] * t386;
-            t384 * t387 + t383 * (t387 * t390)
+    let t439 = p[87] * p[87];
+    let t440: f64 = if 0.0 < t439 { 1.0 } else { 0.0 };
+    let t441 = p[84] - p[82];
+    let t442 = x[10] - p[83];
+    let t443 = p[85] - p[83];
+    let t444 = x[9] - p[82];
+    let t445 = t441 * t441 + t443 * t443;
+    let t446 = if 1e-12 > t445 { 1e-12 } else { t445 };
+    let t447 = t446.sqrt();
+    let t448 = (t441 * t442 - t443 * t444) / t447;
+    let t449 = p[87] * t448;
+    let t450 = t449.abs();
+    let t451 = 1.0 / t447;
+    let t454: f64 = if 0.0 < t449 { 1.0 } else { 0.0 };
+    let t455: f64 = if t449 < 0.0 { 1.0 } else { 0.0 };
+    let t456 = t454 - t455;
+    let t461 = (t441 * t444 + t443 * t442) / t446;
+    let t462 = -t461;
+    let t463 = t461 - 1.0;
+    let t464 = if t463 > t462 { t463 } else { t462 };
+    let t465 = if 0.0 > t464 { 0.0 } else { t464 };
+    let t466 = t447 * t465;
+    let t467: f64 = if t464 < 0.0 { 1.0 } else { 0.0 };
+    let t468: f64 = if t462 < t463 { 1.0 } else { 0.0 };
+    let t469 = 1.0 / t446;
+    out[90] = if p[86] != 0.0 {
+        let t452 = (p[83] - p[85]) * t451;
+        let t460 = if t440 != 0.0 {
+            let t453 = p[87] * t452;
+            t450 * t453 + t449 * (t453 * t456)
         } else {
-            let t392 = t382 * t386;
-            t392 + t392
+            let t458 = t448 * t452;
+            t458 + t458
         };
-        let t407 = if t401 != 0.0 {
+        let t473 = if t467 != 0.0 {
             0.0
         } else {
-            let t404 = t375 * t403;
-            if t402 != 0.0 { t404 } else { -t404 }
+            let t470 = t441 * t469;
+            if t468 != 0.0 { t470 } else { -t470 }
         };
-        let t408 = t400 * (t381 * t407);
-        t394 + (t408 + t408)
+        let t474 = t466 * (t447 * t473);
+        t460 + (t474 + t474)
     } else {
         0.0
     };
-    out[62] = if p[86] != 0.0 {
-        let t410 = t375 * t385;
-        let t415 = if t374 != 0.0 {
-            let t411 = p[87] * t410;
-            t384 * t411 + t383 * (t411 * t390)
+    out[91] = if p[86] != 0.0 {
+        let t476 = t441 * t451;
+        let t481 = if t440 != 0.0 {
+            let t477 = p[87] * t476;
+            t450 * t477 + t449 * (t477 * t456)
         } else {
-            let t413 = t382 * t410;
-            t413 + t413
+            let t479 = t448 * t476;
+            t479 + t479
         };
-        let t419 = if t401 != 0.0 {
+        let t485 = if t467 != 0.0 {
             0.0
         } else {
-            let t416 = t377 * t403;
-            if t402 != 0.0 { t416 } else { -t416 }
+            let t482 = t443 * t469;
+            if t468 != 0.0 { t482 } else { -t482 }
         };
-        let t420 = t400 * (t381 * t419);
-        t415 + (t420 + t420)
+        let t486 = t466 * (t447 * t485);
+        t481 + (t486 + t486)
     } else {
         0.0
     };
 }
-/// `stage_hess`: `x: [f64; 31]`, `p: [f64; 135]` -> `out: [f64; 28]` (921 DAG nodes).
+/// `stage_hess`: `x: [f64; 33]`, `p: [f64; 141]` -> `out: [f64; 42]` (966 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -1132,602 +1386,637 @@ pub fn stage_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 31 && p.len() == 135 && out.len() == 28,
+        x.len() == 33 && p.len() == 141 && out.len() == 42,
         "stage_hess: wrong slice lengths"
     );
-    let t0 = x[7] * 0.25;
-    let t1 = -p[116];
-    let t2 = t0 * t1;
-    let t3 = x[2] + x[8] * 0.25;
-    let t4 = t3.sin();
-    let t5 = -t4;
-    let t6 = -p[115];
-    let t7 = t0 * t6;
-    let t8 = t3.cos();
-    let t9 = t2 * t5 + t7 * -t8;
-    out[0] = t9;
-    out[1] = 0.25 * (t8 * t1 + t4 * p[115]);
-    out[2] = 0.25 * t9;
-    out[3] = 0.25 * (t8 * (0.25 * t1) + t5 * (0.25 * t6));
-    out[4] = 0.25 * (t2 * (0.25 * t5) + t7 * -(0.25 * t8));
-    let t10 = p[84] - p[82];
-    let t11 = p[85] - p[83];
-    let t12 = t10 * t10 + t11 * t11;
-    let t13 = if 1e-12 > t12 { 1e-12 } else { t12 };
-    let t14 = 1.0 / t13;
-    let t15 = x[9] - p[82];
-    let t16 = x[10] - p[83];
-    let t17 = (t10 * t15 + t11 * t16) / t13;
-    let t18 = -t17;
-    let t19 = t17 - 1.0;
-    let t20: f64 = if t18 < t19 { 1.0 } else { 0.0 };
-    let t21 = if t19 > t18 { t19 } else { t18 };
-    let t22: f64 = if t21 < 0.0 { 1.0 } else { 0.0 };
-    let t23 = t13.sqrt();
-    let t24 = if p[86] != 0.0 { p[134] } else { 0.0 };
-    let t31 = if t22 != 0.0 {
+    let t1 = if p[104] != 0.0 { if p[39] != 0.0 { p[132] } else { 0.0 } } else { 0.0 };
+    let t2 = 0.5 * t1;
+    let t4 = if p[104] != 0.0 { if p[33] != 0.0 { p[130] } else { 0.0 } } else { 0.0 };
+    let t5 = 0.5 * t4;
+    let t7 = if p[104] != 0.0 { if p[27] != 0.0 { p[128] } else { 0.0 } } else { 0.0 };
+    let t8 = 0.5 * t7;
+    let t10 = if p[104] != 0.0 { if p[21] != 0.0 { p[126] } else { 0.0 } } else { 0.0 };
+    let t11 = 0.5 * t10;
+    let t12 = t2 + t2 + (t5 + t5) + (t8 + t8) + (t11 + t11);
+    let t14 = if p[104] != 0.0 { if p[15] != 0.0 { p[124] } else { 0.0 } } else { 0.0 };
+    let t15 = 0.5 * t14;
+    let t16 = t15 + t15;
+    let t17 = 0.5 * (t12 + t16);
+    out[0] = t17;
+    out[1] = t17;
+    out[4] = t17;
+    out[5] = t17;
+    let t18 = -t16;
+    out[2] = t18;
+    out[6] = t18;
+    let t19 = 0.125 * t16;
+    out[3] = t19;
+    out[7] = t19;
+    out[16] = t19;
+    out[19] = t19;
+    let t20 = x[7] * 0.25;
+    let t21 = -p[117];
+    let t22 = t20 * t21;
+    let t23 = x[2] + x[8] * 0.25;
+    let t24 = t23.sin();
+    let t25 = -t24;
+    let t26 = -p[116];
+    let t27 = t20 * t26;
+    let t28 = t23.cos();
+    let t29 = t22 * t25 + t27 * -t28;
+    out[8] = t29;
+    out[9] = 0.25 * (t28 * t21 + t24 * p[116]);
+    out[10] = 0.25 * t29;
+    out[11] = 0.25 * (t28 * (0.25 * t21) + t25 * (0.25 * t26));
+    out[12] = 0.25 * (t22 * (0.25 * t25) + t27 * -(0.25 * t28));
+    let t30 = p[84] - p[82];
+    let t31 = p[85] - p[83];
+    let t32 = t30 * t30 + t31 * t31;
+    let t33 = if 1e-12 > t32 { 1e-12 } else { t32 };
+    let t34 = 1.0 / t33;
+    let t35 = x[9] - p[82];
+    let t36 = x[10] - p[83];
+    let t37 = (t30 * t35 + t31 * t36) / t33;
+    let t38 = -t37;
+    let t39 = t37 - 1.0;
+    let t40: f64 = if t38 < t39 { 1.0 } else { 0.0 };
+    let t41 = if t39 > t38 { t39 } else { t38 };
+    let t42: f64 = if t41 < 0.0 { 1.0 } else { 0.0 };
+    let t43 = t33.sqrt();
+    let t44 = if p[86] != 0.0 { p[140] } else { 0.0 };
+    let t51 = if t42 != 0.0 {
         0.0
     } else {
-        let t28 = if t22 != 0.0 {
+        let t48 = if t42 != 0.0 {
             0.0
         } else {
-            let t25 = t10 * t14;
-            if t20 != 0.0 { t25 } else { -t25 }
+            let t45 = t30 * t34;
+            if t40 != 0.0 { t45 } else { -t45 }
         };
-        let t29 = t24 * (t23 * t28);
-        t23 * (t29 + t29)
+        let t49 = t44 * (t43 * t48);
+        t43 * (t49 + t49)
     };
-    let t32 = if t20 != 0.0 { t31 } else { 0.0 };
-    let t33 = if t20 != 0.0 { 0.0 } else { t31 };
-    let t34 = t14 * (t32 - t33);
-    let t35 = 1.0 / t23;
-    let t36 = p[87] * p[87];
-    let t37: f64 = if 0.0 < t36 { 1.0 } else { 0.0 };
-    let t38 = if t37 != 0.0 { 0.0 } else { t24 };
-    let t39 = t35 * (p[83] - p[85]);
-    let t40 = t38 * t39;
-    let t41 = if t37 != 0.0 { t24 } else { 0.0 };
-    let t42 = p[87] * ((t10 * t16 - t11 * t15) / t23);
-    let t43: f64 = if 0.0 < t42 { 1.0 } else { 0.0 };
-    let t44: f64 = if t42 < 0.0 { 1.0 } else { 0.0 };
-    let t45 = t43 - t44;
-    let t46 = p[87] * t39;
-    let t47 = t40 + t40 + p[87] * (t41 * (t45 * t46) + t45 * (t41 * t46));
-    let t48 = t35 * t47;
-    let t49 = p[78] - p[76];
-    let t50 = p[79] - p[77];
-    let t51 = t49 * t49 + t50 * t50;
-    let t52 = if 1e-12 > t51 { 1e-12 } else { t51 };
-    let t53 = 1.0 / t52;
-    let t54 = x[9] - p[76];
-    let t55 = x[10] - p[77];
-    let t56 = (t49 * t54 + t50 * t55) / t52;
-    let t57 = -t56;
-    let t58 = t56 - 1.0;
-    let t59: f64 = if t57 < t58 { 1.0 } else { 0.0 };
-    let t60 = if t58 > t57 { t58 } else { t57 };
-    let t61: f64 = if t60 < 0.0 { 1.0 } else { 0.0 };
-    let t62 = t52.sqrt();
-    let t63 = if p[80] != 0.0 { p[133] } else { 0.0 };
-    let t70 = if t61 != 0.0 {
+    let t52 = if t40 != 0.0 { t51 } else { 0.0 };
+    let t53 = if t40 != 0.0 { 0.0 } else { t51 };
+    let t54 = t34 * (t52 - t53);
+    let t55 = 1.0 / t43;
+    let t56 = p[87] * p[87];
+    let t57: f64 = if 0.0 < t56 { 1.0 } else { 0.0 };
+    let t58 = if t57 != 0.0 { 0.0 } else { t44 };
+    let t59 = t55 * (p[83] - p[85]);
+    let t60 = t58 * t59;
+    let t61 = if t57 != 0.0 { t44 } else { 0.0 };
+    let t62 = p[87] * ((t30 * t36 - t31 * t35) / t43);
+    let t63: f64 = if 0.0 < t62 { 1.0 } else { 0.0 };
+    let t64: f64 = if t62 < 0.0 { 1.0 } else { 0.0 };
+    let t65 = t63 - t64;
+    let t66 = p[87] * t59;
+    let t67 = t60 + t60 + p[87] * (t61 * (t65 * t66) + t65 * (t61 * t66));
+    let t68 = t55 * t67;
+    let t69 = p[78] - p[76];
+    let t70 = p[79] - p[77];
+    let t71 = t69 * t69 + t70 * t70;
+    let t72 = if 1e-12 > t71 { 1e-12 } else { t71 };
+    let t73 = 1.0 / t72;
+    let t74 = x[9] - p[76];
+    let t75 = x[10] - p[77];
+    let t76 = (t69 * t74 + t70 * t75) / t72;
+    let t77 = -t76;
+    let t78 = t76 - 1.0;
+    let t79: f64 = if t77 < t78 { 1.0 } else { 0.0 };
+    let t80 = if t78 > t77 { t78 } else { t77 };
+    let t81: f64 = if t80 < 0.0 { 1.0 } else { 0.0 };
+    let t82 = t72.sqrt();
+    let t83 = if p[80] != 0.0 { p[139] } else { 0.0 };
+    let t90 = if t81 != 0.0 {
         0.0
     } else {
-        let t67 = if t61 != 0.0 {
+        let t87 = if t81 != 0.0 {
             0.0
         } else {
-            let t64 = t49 * t53;
-            if t59 != 0.0 { t64 } else { -t64 }
+            let t84 = t69 * t73;
+            if t79 != 0.0 { t84 } else { -t84 }
         };
-        let t68 = t63 * (t62 * t67);
-        t62 * (t68 + t68)
+        let t88 = t83 * (t82 * t87);
+        t82 * (t88 + t88)
     };
-    let t71 = if t59 != 0.0 { t70 } else { 0.0 };
-    let t72 = if t59 != 0.0 { 0.0 } else { t70 };
-    let t73 = t53 * (t71 - t72);
-    let t74 = 1.0 / t62;
-    let t75 = p[81] * p[81];
-    let t76: f64 = if 0.0 < t75 { 1.0 } else { 0.0 };
-    let t77 = if t76 != 0.0 { 0.0 } else { t63 };
-    let t78 = t74 * (p[77] - p[79]);
-    let t79 = t77 * t78;
-    let t80 = if t76 != 0.0 { t63 } else { 0.0 };
-    let t81 = p[81] * ((t49 * t55 - t50 * t54) / t62);
-    let t82: f64 = if 0.0 < t81 { 1.0 } else { 0.0 };
-    let t83: f64 = if t81 < 0.0 { 1.0 } else { 0.0 };
-    let t84 = t82 - t83;
-    let t85 = p[81] * t78;
-    let t86 = t79 + t79 + p[81] * (t80 * (t84 * t85) + t84 * (t80 * t85));
-    let t87 = t74 * t86;
-    let t88 = t10 * t34 + t11 * -t48 + (t49 * t73 + t50 * -t87);
-    let t89 = p[72] - p[70];
-    let t90 = p[73] - p[71];
-    let t91 = t89 * t89 + t90 * t90;
-    let t92 = if 1e-12 > t91 { 1e-12 } else { t91 };
-    let t93 = 1.0 / t92;
-    let t94 = x[9] - p[70];
-    let t95 = x[10] - p[71];
-    let t96 = (t89 * t94 + t90 * t95) / t92;
-    let t97 = -t96;
-    let t98 = t96 - 1.0;
-    let t99: f64 = if t97 < t98 { 1.0 } else { 0.0 };
-    let t100 = if t98 > t97 { t98 } else { t97 };
-    let t101: f64 = if t100 < 0.0 { 1.0 } else { 0.0 };
-    let t102 = t92.sqrt();
-    let t103 = if p[74] != 0.0 { p[132] } else { 0.0 };
-    let t110 = if t101 != 0.0 {
+    let t91 = if t79 != 0.0 { t90 } else { 0.0 };
+    let t92 = if t79 != 0.0 { 0.0 } else { t90 };
+    let t93 = t73 * (t91 - t92);
+    let t94 = 1.0 / t82;
+    let t95 = p[81] * p[81];
+    let t96: f64 = if 0.0 < t95 { 1.0 } else { 0.0 };
+    let t97 = if t96 != 0.0 { 0.0 } else { t83 };
+    let t98 = t94 * (p[77] - p[79]);
+    let t99 = t97 * t98;
+    let t100 = if t96 != 0.0 { t83 } else { 0.0 };
+    let t101 = p[81] * ((t69 * t75 - t70 * t74) / t82);
+    let t102: f64 = if 0.0 < t101 { 1.0 } else { 0.0 };
+    let t103: f64 = if t101 < 0.0 { 1.0 } else { 0.0 };
+    let t104 = t102 - t103;
+    let t105 = p[81] * t98;
+    let t106 = t99 + t99 + p[81] * (t100 * (t104 * t105) + t104 * (t100 * t105));
+    let t107 = t94 * t106;
+    let t108 = t30 * t54 + t31 * -t68 + (t69 * t93 + t70 * -t107);
+    let t109 = p[72] - p[70];
+    let t110 = p[73] - p[71];
+    let t111 = t109 * t109 + t110 * t110;
+    let t112 = if 1e-12 > t111 { 1e-12 } else { t111 };
+    let t113 = 1.0 / t112;
+    let t114 = x[9] - p[70];
+    let t115 = x[10] - p[71];
+    let t116 = (t109 * t114 + t110 * t115) / t112;
+    let t117 = -t116;
+    let t118 = t116 - 1.0;
+    let t119: f64 = if t117 < t118 { 1.0 } else { 0.0 };
+    let t120 = if t118 > t117 { t118 } else { t117 };
+    let t121: f64 = if t120 < 0.0 { 1.0 } else { 0.0 };
+    let t122 = t112.sqrt();
+    let t123 = if p[74] != 0.0 { p[138] } else { 0.0 };
+    let t130 = if t121 != 0.0 {
         0.0
     } else {
-        let t107 = if t101 != 0.0 {
+        let t127 = if t121 != 0.0 {
             0.0
         } else {
-            let t104 = t89 * t93;
-            if t99 != 0.0 { t104 } else { -t104 }
+            let t124 = t109 * t113;
+            if t119 != 0.0 { t124 } else { -t124 }
         };
-        let t108 = t103 * (t102 * t107);
-        t102 * (t108 + t108)
+        let t128 = t123 * (t122 * t127);
+        t122 * (t128 + t128)
     };
-    let t111 = if t99 != 0.0 { t110 } else { 0.0 };
-    let t112 = if t99 != 0.0 { 0.0 } else { t110 };
-    let t113 = t93 * (t111 - t112);
-    let t114 = 1.0 / t102;
-    let t115 = p[75] * p[75];
-    let t116: f64 = if 0.0 < t115 { 1.0 } else { 0.0 };
-    let t117 = if t116 != 0.0 { 0.0 } else { t103 };
-    let t118 = t114 * (p[71] - p[73]);
-    let t119 = t117 * t118;
-    let t120 = if t116 != 0.0 { t103 } else { 0.0 };
-    let t121 = p[75] * ((t89 * t95 - t90 * t94) / t102);
-    let t122: f64 = if 0.0 < t121 { 1.0 } else { 0.0 };
-    let t123: f64 = if t121 < 0.0 { 1.0 } else { 0.0 };
-    let t124 = t122 - t123;
-    let t125 = p[75] * t118;
-    let t126 = t119 + t119 + p[75] * (t120 * (t124 * t125) + t124 * (t120 * t125));
-    let t127 = t114 * t126;
-    let t128 = p[66] - p[64];
-    let t129 = p[67] - p[65];
-    let t130 = t128 * t128 + t129 * t129;
-    let t131 = if 1e-12 > t130 { 1e-12 } else { t130 };
-    let t132 = 1.0 / t131;
-    let t133 = x[9] - p[64];
-    let t134 = x[10] - p[65];
-    let t135 = (t128 * t133 + t129 * t134) / t131;
-    let t136 = -t135;
-    let t137 = t135 - 1.0;
-    let t138: f64 = if t136 < t137 { 1.0 } else { 0.0 };
-    let t139 = if t137 > t136 { t137 } else { t136 };
-    let t140: f64 = if t139 < 0.0 { 1.0 } else { 0.0 };
-    let t141 = t131.sqrt();
-    let t142 = if p[68] != 0.0 { p[131] } else { 0.0 };
-    let t149 = if t140 != 0.0 {
+    let t131 = if t119 != 0.0 { t130 } else { 0.0 };
+    let t132 = if t119 != 0.0 { 0.0 } else { t130 };
+    let t133 = t113 * (t131 - t132);
+    let t134 = 1.0 / t122;
+    let t135 = p[75] * p[75];
+    let t136: f64 = if 0.0 < t135 { 1.0 } else { 0.0 };
+    let t137 = if t136 != 0.0 { 0.0 } else { t123 };
+    let t138 = t134 * (p[71] - p[73]);
+    let t139 = t137 * t138;
+    let t140 = if t136 != 0.0 { t123 } else { 0.0 };
+    let t141 = p[75] * ((t109 * t115 - t110 * t114) / t122);
+    let t142: f64 = if 0.0 < t141 { 1.0 } else { 0.0 };
+    let t143: f64 = if t141 < 0.0 { 1.0 } else { 0.0 };
+    let t144 = t142 - t143;
+    let t145 = p[75] * t138;
+    let t146 = t139 + t139 + p[75] * (t140 * (t144 * t145) + t144 * (t140 * t145));
+    let t147 = t134 * t146;
+    let t148 = p[66] - p[64];
+    let t149 = p[67] - p[65];
+    let t150 = t148 * t148 + t149 * t149;
+    let t151 = if 1e-12 > t150 { 1e-12 } else { t150 };
+    let t152 = 1.0 / t151;
+    let t153 = x[9] - p[64];
+    let t154 = x[10] - p[65];
+    let t155 = (t148 * t153 + t149 * t154) / t151;
+    let t156 = -t155;
+    let t157 = t155 - 1.0;
+    let t158: f64 = if t156 < t157 { 1.0 } else { 0.0 };
+    let t159 = if t157 > t156 { t157 } else { t156 };
+    let t160: f64 = if t159 < 0.0 { 1.0 } else { 0.0 };
+    let t161 = t151.sqrt();
+    let t162 = if p[68] != 0.0 { p[137] } else { 0.0 };
+    let t169 = if t160 != 0.0 {
         0.0
     } else {
-        let t146 = if t140 != 0.0 {
+        let t166 = if t160 != 0.0 {
             0.0
         } else {
-            let t143 = t128 * t132;
-            if t138 != 0.0 { t143 } else { -t143 }
+            let t163 = t148 * t152;
+            if t158 != 0.0 { t163 } else { -t163 }
         };
-        let t147 = t142 * (t141 * t146);
-        t141 * (t147 + t147)
+        let t167 = t162 * (t161 * t166);
+        t161 * (t167 + t167)
     };
-    let t150 = if t138 != 0.0 { t149 } else { 0.0 };
-    let t151 = if t138 != 0.0 { 0.0 } else { t149 };
-    let t152 = t132 * (t150 - t151);
-    let t153 = 1.0 / t141;
-    let t154 = p[69] * p[69];
-    let t155: f64 = if 0.0 < t154 { 1.0 } else { 0.0 };
-    let t156 = if t155 != 0.0 { 0.0 } else { t142 };
-    let t157 = t153 * (p[65] - p[67]);
-    let t158 = t156 * t157;
-    let t159 = if t155 != 0.0 { t142 } else { 0.0 };
-    let t160 = p[69] * ((t128 * t134 - t129 * t133) / t141);
-    let t161: f64 = if 0.0 < t160 { 1.0 } else { 0.0 };
-    let t162: f64 = if t160 < 0.0 { 1.0 } else { 0.0 };
-    let t163 = t161 - t162;
-    let t164 = p[69] * t157;
-    let t165 = t158 + t158 + p[69] * (t159 * (t163 * t164) + t163 * (t159 * t164));
-    let t166 = t153 * t165;
-    let t167 = t88 + (t89 * t113 + t90 * -t127) + (t128 * t152 + t129 * -t166);
-    let t168 = p[60] - p[58];
-    let t169 = p[61] - p[59];
-    let t170 = t168 * t168 + t169 * t169;
-    let t171 = if 1e-12 > t170 { 1e-12 } else { t170 };
-    let t172 = 1.0 / t171;
-    let t173 = x[9] - p[58];
-    let t174 = x[10] - p[59];
-    let t175 = (t168 * t173 + t169 * t174) / t171;
-    let t176 = -t175;
-    let t177 = t175 - 1.0;
-    let t178: f64 = if t176 < t177 { 1.0 } else { 0.0 };
-    let t179 = if t177 > t176 { t177 } else { t176 };
-    let t180: f64 = if t179 < 0.0 { 1.0 } else { 0.0 };
-    let t181 = t171.sqrt();
-    let t182 = if p[62] != 0.0 { p[130] } else { 0.0 };
-    let t189 = if t180 != 0.0 {
+    let t170 = if t158 != 0.0 { t169 } else { 0.0 };
+    let t171 = if t158 != 0.0 { 0.0 } else { t169 };
+    let t172 = t152 * (t170 - t171);
+    let t173 = 1.0 / t161;
+    let t174 = p[69] * p[69];
+    let t175: f64 = if 0.0 < t174 { 1.0 } else { 0.0 };
+    let t176 = if t175 != 0.0 { 0.0 } else { t162 };
+    let t177 = t173 * (p[65] - p[67]);
+    let t178 = t176 * t177;
+    let t179 = if t175 != 0.0 { t162 } else { 0.0 };
+    let t180 = p[69] * ((t148 * t154 - t149 * t153) / t161);
+    let t181: f64 = if 0.0 < t180 { 1.0 } else { 0.0 };
+    let t182: f64 = if t180 < 0.0 { 1.0 } else { 0.0 };
+    let t183 = t181 - t182;
+    let t184 = p[69] * t177;
+    let t185 = t178 + t178 + p[69] * (t179 * (t183 * t184) + t183 * (t179 * t184));
+    let t186 = t173 * t185;
+    let t187 = t108 + (t109 * t133 + t110 * -t147) + (t148 * t172 + t149 * -t186);
+    let t188 = p[60] - p[58];
+    let t189 = p[61] - p[59];
+    let t190 = t188 * t188 + t189 * t189;
+    let t191 = if 1e-12 > t190 { 1e-12 } else { t190 };
+    let t192 = 1.0 / t191;
+    let t193 = x[9] - p[58];
+    let t194 = x[10] - p[59];
+    let t195 = (t188 * t193 + t189 * t194) / t191;
+    let t196 = -t195;
+    let t197 = t195 - 1.0;
+    let t198: f64 = if t196 < t197 { 1.0 } else { 0.0 };
+    let t199 = if t197 > t196 { t197 } else { t196 };
+    let t200: f64 = if t199 < 0.0 { 1.0 } else { 0.0 };
+    let t201 = t191.sqrt();
+    let t202 = if p[62] != 0.0 { p[136] } else { 0.0 };
+    let t209 = if t200 != 0.0 {
         0.0
     } else {
-        let t186 = if t180 != 0.0 {
+        let t206 = if t200 != 0.0 {
             0.0
         } else {
-            let t183 = t168 * t172;
-            if t178 != 0.0 { t183 } else { -t183 }
+            let t203 = t188 * t192;
+            if t198 != 0.0 { t203 } else { -t203 }
         };
-        let t187 = t182 * (t181 * t186);
-        t181 * (t187 + t187)
+        let t207 = t202 * (t201 * t206);
+        t201 * (t207 + t207)
     };
-    let t190 = if t178 != 0.0 { t189 } else { 0.0 };
-    let t191 = if t178 != 0.0 { 0.0 } else { t189 };
-    let t192 = t172 * (t190 - t191);
-    let t193 = 1.0 / t181;
-    let t194 = p[63] * p[63];
-    let t195: f64 = if 0.0 < t194 { 1.0 } else { 0.0 };
-    let t196 = if t195 != 0.0 { 0.0 } else { t182 };
-    let t197 = t193 * (p[59] - p[61]);
-    let t198 = t196 * t197;
-    let t199 = if t195 != 0.0 { t182 } else { 0.0 };
-    let t200 = p[63] * ((t168 * t174 - t169 * t173) / t181);
-    let t201: f64 = if 0.0 < t200 { 1.0 } else { 0.0 };
-    let t202: f64 = if t200 < 0.0 { 1.0 } else { 0.0 };
-    let t203 = t201 - t202;
-    let t204 = p[63] * t197;
-    let t205 = t198 + t198 + p[63] * (t199 * (t203 * t204) + t203 * (t199 * t204));
-    let t206 = t193 * t205;
-    let t207 = p[54] - p[52];
-    let t208 = p[55] - p[53];
-    let t209 = t207 * t207 + t208 * t208;
-    let t210 = if 1e-12 > t209 { 1e-12 } else { t209 };
-    let t211 = 1.0 / t210;
-    let t212 = x[9] - p[52];
-    let t213 = x[10] - p[53];
-    let t214 = (t207 * t212 + t208 * t213) / t210;
-    let t215 = -t214;
-    let t216 = t214 - 1.0;
-    let t217: f64 = if t215 < t216 { 1.0 } else { 0.0 };
-    let t218 = if t216 > t215 { t216 } else { t215 };
-    let t219: f64 = if t218 < 0.0 { 1.0 } else { 0.0 };
-    let t220 = t210.sqrt();
-    let t221 = if p[56] != 0.0 { p[129] } else { 0.0 };
-    let t228 = if t219 != 0.0 {
+    let t210 = if t198 != 0.0 { t209 } else { 0.0 };
+    let t211 = if t198 != 0.0 { 0.0 } else { t209 };
+    let t212 = t192 * (t210 - t211);
+    let t213 = 1.0 / t201;
+    let t214 = p[63] * p[63];
+    let t215: f64 = if 0.0 < t214 { 1.0 } else { 0.0 };
+    let t216 = if t215 != 0.0 { 0.0 } else { t202 };
+    let t217 = t213 * (p[59] - p[61]);
+    let t218 = t216 * t217;
+    let t219 = if t215 != 0.0 { t202 } else { 0.0 };
+    let t220 = p[63] * ((t188 * t194 - t189 * t193) / t201);
+    let t221: f64 = if 0.0 < t220 { 1.0 } else { 0.0 };
+    let t222: f64 = if t220 < 0.0 { 1.0 } else { 0.0 };
+    let t223 = t221 - t222;
+    let t224 = p[63] * t217;
+    let t225 = t218 + t218 + p[63] * (t219 * (t223 * t224) + t223 * (t219 * t224));
+    let t226 = t213 * t225;
+    let t227 = p[54] - p[52];
+    let t228 = p[55] - p[53];
+    let t229 = t227 * t227 + t228 * t228;
+    let t230 = if 1e-12 > t229 { 1e-12 } else { t229 };
+    let t231 = 1.0 / t230;
+    let t232 = x[9] - p[52];
+    let t233 = x[10] - p[53];
+    let t234 = (t227 * t232 + t228 * t233) / t230;
+    let t235 = -t234;
+    let t236 = t234 - 1.0;
+    let t237: f64 = if t235 < t236 { 1.0 } else { 0.0 };
+    let t238 = if t236 > t235 { t236 } else { t235 };
+    let t239: f64 = if t238 < 0.0 { 1.0 } else { 0.0 };
+    let t240 = t230.sqrt();
+    let t241 = if p[56] != 0.0 { p[135] } else { 0.0 };
+    let t248 = if t239 != 0.0 {
         0.0
     } else {
-        let t225 = if t219 != 0.0 {
+        let t245 = if t239 != 0.0 {
             0.0
         } else {
-            let t222 = t207 * t211;
-            if t217 != 0.0 { t222 } else { -t222 }
+            let t242 = t227 * t231;
+            if t237 != 0.0 { t242 } else { -t242 }
         };
-        let t226 = t221 * (t220 * t225);
-        t220 * (t226 + t226)
+        let t246 = t241 * (t240 * t245);
+        t240 * (t246 + t246)
     };
-    let t229 = if t217 != 0.0 { t228 } else { 0.0 };
-    let t230 = if t217 != 0.0 { 0.0 } else { t228 };
-    let t231 = t211 * (t229 - t230);
-    let t232 = 1.0 / t220;
-    let t233 = p[57] * p[57];
-    let t234: f64 = if 0.0 < t233 { 1.0 } else { 0.0 };
-    let t235 = if t234 != 0.0 { 0.0 } else { t221 };
-    let t236 = t232 * (p[53] - p[55]);
-    let t237 = t235 * t236;
-    let t238 = if t234 != 0.0 { t221 } else { 0.0 };
-    let t239 = p[57] * ((t207 * t213 - t208 * t212) / t220);
-    let t240: f64 = if 0.0 < t239 { 1.0 } else { 0.0 };
-    let t241: f64 = if t239 < 0.0 { 1.0 } else { 0.0 };
-    let t242 = t240 - t241;
-    let t243 = p[57] * t236;
-    let t244 = t237 + t237 + p[57] * (t238 * (t242 * t243) + t242 * (t238 * t243));
-    let t245 = t232 * t244;
-    let t246 = t167 + (t168 * t192 + t169 * -t206) + (t207 * t231 + t208 * -t245);
-    let t247 = p[48] - p[46];
-    let t248 = p[49] - p[47];
-    let t249 = t247 * t247 + t248 * t248;
-    let t250 = if 1e-12 > t249 { 1e-12 } else { t249 };
-    let t251 = 1.0 / t250;
-    let t252 = x[9] - p[46];
-    let t253 = x[10] - p[47];
-    let t254 = (t247 * t252 + t248 * t253) / t250;
-    let t255 = -t254;
-    let t256 = t254 - 1.0;
-    let t257: f64 = if t255 < t256 { 1.0 } else { 0.0 };
-    let t258 = if t256 > t255 { t256 } else { t255 };
-    let t259: f64 = if t258 < 0.0 { 1.0 } else { 0.0 };
-    let t260 = t250.sqrt();
-    let t261 = if p[50] != 0.0 { p[128] } else { 0.0 };
-    let t268 = if t259 != 0.0 {
+    let t249 = if t237 != 0.0 { t248 } else { 0.0 };
+    let t250 = if t237 != 0.0 { 0.0 } else { t248 };
+    let t251 = t231 * (t249 - t250);
+    let t252 = 1.0 / t240;
+    let t253 = p[57] * p[57];
+    let t254: f64 = if 0.0 < t253 { 1.0 } else { 0.0 };
+    let t255 = if t254 != 0.0 { 0.0 } else { t241 };
+    let t256 = t252 * (p[53] - p[55]);
+    let t257 = t255 * t256;
+    let t258 = if t254 != 0.0 { t241 } else { 0.0 };
+    let t259 = p[57] * ((t227 * t233 - t228 * t232) / t240);
+    let t260: f64 = if 0.0 < t259 { 1.0 } else { 0.0 };
+    let t261: f64 = if t259 < 0.0 { 1.0 } else { 0.0 };
+    let t262 = t260 - t261;
+    let t263 = p[57] * t256;
+    let t264 = t257 + t257 + p[57] * (t258 * (t262 * t263) + t262 * (t258 * t263));
+    let t265 = t252 * t264;
+    let t266 = t187 + (t188 * t212 + t189 * -t226) + (t227 * t251 + t228 * -t265);
+    let t267 = p[48] - p[46];
+    let t268 = p[49] - p[47];
+    let t269 = t267 * t267 + t268 * t268;
+    let t270 = if 1e-12 > t269 { 1e-12 } else { t269 };
+    let t271 = 1.0 / t270;
+    let t272 = x[9] - p[46];
+    let t273 = x[10] - p[47];
+    let t274 = (t267 * t272 + t268 * t273) / t270;
+    let t275 = -t274;
+    let t276 = t274 - 1.0;
+    let t277: f64 = if t275 < t276 { 1.0 } else { 0.0 };
+    let t278 = if t276 > t275 { t276 } else { t275 };
+    let t279: f64 = if t278 < 0.0 { 1.0 } else { 0.0 };
+    let t280 = t270.sqrt();
+    let t281 = if p[50] != 0.0 { p[134] } else { 0.0 };
+    let t288 = if t279 != 0.0 {
         0.0
     } else {
-        let t265 = if t259 != 0.0 {
+        let t285 = if t279 != 0.0 {
             0.0
         } else {
-            let t262 = t247 * t251;
-            if t257 != 0.0 { t262 } else { -t262 }
+            let t282 = t267 * t271;
+            if t277 != 0.0 { t282 } else { -t282 }
         };
-        let t266 = t261 * (t260 * t265);
-        t260 * (t266 + t266)
+        let t286 = t281 * (t280 * t285);
+        t280 * (t286 + t286)
     };
-    let t269 = if t257 != 0.0 { t268 } else { 0.0 };
-    let t270 = if t257 != 0.0 { 0.0 } else { t268 };
-    let t271 = t251 * (t269 - t270);
-    let t272 = 1.0 / t260;
-    let t273 = p[51] * p[51];
-    let t274: f64 = if 0.0 < t273 { 1.0 } else { 0.0 };
-    let t275 = if t274 != 0.0 { 0.0 } else { t261 };
-    let t276 = t272 * (p[47] - p[49]);
-    let t277 = t275 * t276;
-    let t278 = if t274 != 0.0 { t261 } else { 0.0 };
-    let t279 = p[51] * ((t247 * t253 - t248 * t252) / t260);
-    let t280: f64 = if 0.0 < t279 { 1.0 } else { 0.0 };
-    let t281: f64 = if t279 < 0.0 { 1.0 } else { 0.0 };
-    let t282 = t280 - t281;
-    let t283 = p[51] * t276;
-    let t284 = t277 + t277 + p[51] * (t278 * (t282 * t283) + t282 * (t278 * t283));
-    let t285 = t272 * t284;
-    let t286 = p[42] - p[40];
-    let t287 = p[43] - p[41];
-    let t288 = t286 * t286 + t287 * t287;
-    let t289 = if 1e-12 > t288 { 1e-12 } else { t288 };
-    let t290 = 1.0 / t289;
-    let t291 = x[9] - p[40];
-    let t292 = x[10] - p[41];
-    let t293 = (t286 * t291 + t287 * t292) / t289;
-    let t294 = -t293;
-    let t295 = t293 - 1.0;
-    let t296: f64 = if t294 < t295 { 1.0 } else { 0.0 };
-    let t297 = if t295 > t294 { t295 } else { t294 };
-    let t298: f64 = if t297 < 0.0 { 1.0 } else { 0.0 };
-    let t299 = t289.sqrt();
-    let t300 = if p[44] != 0.0 { p[127] } else { 0.0 };
-    let t307 = if t298 != 0.0 {
+    let t289 = if t277 != 0.0 { t288 } else { 0.0 };
+    let t290 = if t277 != 0.0 { 0.0 } else { t288 };
+    let t291 = t271 * (t289 - t290);
+    let t292 = 1.0 / t280;
+    let t293 = p[51] * p[51];
+    let t294: f64 = if 0.0 < t293 { 1.0 } else { 0.0 };
+    let t295 = if t294 != 0.0 { 0.0 } else { t281 };
+    let t296 = t292 * (p[47] - p[49]);
+    let t297 = t295 * t296;
+    let t298 = if t294 != 0.0 { t281 } else { 0.0 };
+    let t299 = p[51] * ((t267 * t273 - t268 * t272) / t280);
+    let t300: f64 = if 0.0 < t299 { 1.0 } else { 0.0 };
+    let t301: f64 = if t299 < 0.0 { 1.0 } else { 0.0 };
+    let t302 = t300 - t301;
+    let t303 = p[51] * t296;
+    let t304 = t297 + t297 + p[51] * (t298 * (t302 * t303) + t302 * (t298 * t303));
+    let t305 = t292 * t304;
+    let t306 = p[42] - p[40];
+    let t307 = p[43] - p[41];
+    let t308 = t306 * t306 + t307 * t307;
+    let t309 = if 1e-12 > t308 { 1e-12 } else { t308 };
+    let t310 = 1.0 / t309;
+    let t311 = x[9] - p[40];
+    let t312 = x[10] - p[41];
+    let t313 = (t306 * t311 + t307 * t312) / t309;
+    let t314 = -t313;
+    let t315 = t313 - 1.0;
+    let t316: f64 = if t314 < t315 { 1.0 } else { 0.0 };
+    let t317 = if t315 > t314 { t315 } else { t314 };
+    let t318: f64 = if t317 < 0.0 { 1.0 } else { 0.0 };
+    let t319 = t309.sqrt();
+    let t320 = if p[44] != 0.0 { p[133] } else { 0.0 };
+    let t327 = if t318 != 0.0 {
         0.0
     } else {
-        let t304 = if t298 != 0.0 {
+        let t324 = if t318 != 0.0 {
             0.0
         } else {
-            let t301 = t286 * t290;
-            if t296 != 0.0 { t301 } else { -t301 }
+            let t321 = t306 * t310;
+            if t316 != 0.0 { t321 } else { -t321 }
         };
-        let t305 = t300 * (t299 * t304);
-        t299 * (t305 + t305)
+        let t325 = t320 * (t319 * t324);
+        t319 * (t325 + t325)
     };
-    let t308 = if t296 != 0.0 { t307 } else { 0.0 };
-    let t309 = if t296 != 0.0 { 0.0 } else { t307 };
-    let t310 = t290 * (t308 - t309);
-    let t311 = 1.0 / t299;
-    let t312 = p[45] * p[45];
-    let t313: f64 = if 0.0 < t312 { 1.0 } else { 0.0 };
-    let t314 = if t313 != 0.0 { 0.0 } else { t300 };
-    let t315 = t311 * (p[41] - p[43]);
-    let t316 = t314 * t315;
-    let t317 = if t313 != 0.0 { t300 } else { 0.0 };
-    let t318 = p[45] * ((t286 * t292 - t287 * t291) / t299);
-    let t319: f64 = if 0.0 < t318 { 1.0 } else { 0.0 };
-    let t320: f64 = if t318 < 0.0 { 1.0 } else { 0.0 };
-    let t321 = t319 - t320;
-    let t322 = p[45] * t315;
-    let t323 = t316 + t316 + p[45] * (t317 * (t321 * t322) + t321 * (t317 * t322));
-    let t324 = t311 * t323;
-    let t325 = t246 + (t247 * t271 + t248 * -t285) + (t286 * t310 + t287 * -t324);
-    let t326 = if p[39] != 0.0 { p[126] } else { 0.0 };
-    let t327 = t326 + t326;
-    let t328 = if p[33] != 0.0 { p[125] } else { 0.0 };
-    let t329 = t328 + t328;
-    let t330 = if p[27] != 0.0 { p[124] } else { 0.0 };
-    let t331 = t330 + t330;
-    let t332 = if p[21] != 0.0 { p[123] } else { 0.0 };
-    let t333 = t332 + t332;
-    let t334 = if p[15] != 0.0 { p[122] } else { 0.0 };
-    let t335 = t334 + t334;
-    out[13] = t335;
-    out[14] = t335;
-    let t336 = p[112] * p[114];
-    let t337 = t336 + t336;
-    out[5] = t325 + t327 + t329 + t331 + t333 + t335 + t337;
-    let t338 = t11 * t34 + t10 * t48 + (t50 * t73 + t49 * t87);
-    let t339 = t338 + (t90 * t113 + t89 * t127) + (t129 * t152 + t128 * t166);
-    let t340 = t339 + (t169 * t192 + t168 * t206) + (t208 * t231 + t207 * t245);
-    out[6] = t340 + (t248 * t271 + t247 * t285) + (t287 * t310 + t286 * t324);
-    let t341 = -t335;
-    out[7] = t341;
-    out[9] = t341;
-    let t348 = if t22 != 0.0 {
+    let t328 = if t316 != 0.0 { t327 } else { 0.0 };
+    let t329 = if t316 != 0.0 { 0.0 } else { t327 };
+    let t330 = t310 * (t328 - t329);
+    let t331 = 1.0 / t319;
+    let t332 = p[45] * p[45];
+    let t333: f64 = if 0.0 < t332 { 1.0 } else { 0.0 };
+    let t334 = if t333 != 0.0 { 0.0 } else { t320 };
+    let t335 = t331 * (p[41] - p[43]);
+    let t336 = t334 * t335;
+    let t337 = if t333 != 0.0 { t320 } else { 0.0 };
+    let t338 = p[45] * ((t306 * t312 - t307 * t311) / t319);
+    let t339: f64 = if 0.0 < t338 { 1.0 } else { 0.0 };
+    let t340: f64 = if t338 < 0.0 { 1.0 } else { 0.0 };
+    let t341 = t339 - t340;
+    let t342 = p[45] * t335;
+    let t343 = t336 + t336 + p[45] * (t337 * (t341 * t342) + t341 * (t337 * t342));
+    let t344 = t331 * t343;
+    let t345 = t266 + (t267 * t291 + t268 * -t305) + (t306 * t330 + t307 * -t344);
+    let t346 = if p[39] != 0.0 { p[131] } else { 0.0 };
+    let t347 = t346 + t346;
+    let t348 = if p[33] != 0.0 { p[129] } else { 0.0 };
+    let t349 = t348 + t348;
+    let t350 = if p[27] != 0.0 { p[127] } else { 0.0 };
+    let t351 = t350 + t350;
+    let t352 = if p[21] != 0.0 { p[125] } else { 0.0 };
+    let t353 = t352 + t352;
+    let t354 = if p[15] != 0.0 { p[123] } else { 0.0 };
+    let t355 = t354 + t354;
+    let t356 = p[113] * p[115];
+    let t357 = t356 + t356;
+    out[13] = t345 + t347 + t349 + t351 + t353 + t17 + t355 + t357;
+    let t358 = t31 * t54 + t30 * t68 + (t70 * t93 + t69 * t107);
+    let t359 = t358 + (t110 * t133 + t109 * t147) + (t149 * t172 + t148 * t186);
+    let t360 = t359 + (t189 * t212 + t188 * t226) + (t228 * t251 + t227 * t265);
+    out[14] = t360 + (t268 * t291 + t267 * t305) + (t307 * t330 + t306 * t344);
+    let t361 = t18 - t355;
+    out[15] = t361;
+    out[18] = t361;
+    let t368 = if t42 != 0.0 {
         0.0
     } else {
-        let t345 = if t22 != 0.0 {
+        let t365 = if t42 != 0.0 {
             0.0
         } else {
-            let t342 = t11 * t14;
-            if t20 != 0.0 { t342 } else { -t342 }
+            let t362 = t31 * t34;
+            if t40 != 0.0 { t362 } else { -t362 }
         };
-        let t346 = t24 * (t23 * t345);
-        t23 * (t346 + t346)
+        let t366 = t44 * (t43 * t365);
+        t43 * (t366 + t366)
     };
-    let t349 = if t20 != 0.0 { t348 } else { 0.0 };
-    let t350 = if t20 != 0.0 { 0.0 } else { t348 };
-    let t351 = t10 * t35;
-    let t352 = t38 * t351;
-    let t353 = p[87] * t351;
-    let t354 = t352 + t352 + p[87] * (t41 * (t45 * t353) + t45 * (t41 * t353));
-    let t361 = if t61 != 0.0 {
+    let t369 = if t40 != 0.0 { t368 } else { 0.0 };
+    let t370 = if t40 != 0.0 { 0.0 } else { t368 };
+    let t371 = t30 * t55;
+    let t372 = t58 * t371;
+    let t373 = p[87] * t371;
+    let t374 = t372 + t372 + p[87] * (t61 * (t65 * t373) + t65 * (t61 * t373));
+    let t381 = if t81 != 0.0 {
         0.0
     } else {
-        let t358 = if t61 != 0.0 {
+        let t378 = if t81 != 0.0 {
             0.0
         } else {
-            let t355 = t50 * t53;
-            if t59 != 0.0 { t355 } else { -t355 }
+            let t375 = t70 * t73;
+            if t79 != 0.0 { t375 } else { -t375 }
         };
-        let t359 = t63 * (t62 * t358);
-        t62 * (t359 + t359)
+        let t379 = t83 * (t82 * t378);
+        t82 * (t379 + t379)
     };
-    let t362 = if t59 != 0.0 { t361 } else { 0.0 };
-    let t363 = if t59 != 0.0 { 0.0 } else { t361 };
-    let t364 = t49 * t74;
-    let t365 = t77 * t364;
-    let t366 = p[81] * t364;
-    let t367 = t365 + t365 + p[81] * (t80 * (t84 * t366) + t84 * (t80 * t366));
-    let t368 = t11 * (t14 * (t349 - t350)) + t10 * (t35 * t354)
-        + (t50 * (t53 * (t362 - t363)) + t49 * (t74 * t367));
-    let t375 = if t101 != 0.0 {
+    let t382 = if t79 != 0.0 { t381 } else { 0.0 };
+    let t383 = if t79 != 0.0 { 0.0 } else { t381 };
+    let t384 = t69 * t94;
+    let t385 = t97 * t384;
+    let t386 = p[81] * t384;
+    let t387 = t385 + t385 + p[81] * (t100 * (t104 * t386) + t104 * (t100 * t386));
+    let t388 = t31 * (t34 * (t369 - t370)) + t30 * (t55 * t374)
+        + (t70 * (t73 * (t382 - t383)) + t69 * (t94 * t387));
+    let t395 = if t121 != 0.0 {
         0.0
     } else {
-        let t372 = if t101 != 0.0 {
+        let t392 = if t121 != 0.0 {
             0.0
         } else {
-            let t369 = t90 * t93;
-            if t99 != 0.0 { t369 } else { -t369 }
+            let t389 = t110 * t113;
+            if t119 != 0.0 { t389 } else { -t389 }
         };
-        let t373 = t103 * (t102 * t372);
-        t102 * (t373 + t373)
+        let t393 = t123 * (t122 * t392);
+        t122 * (t393 + t393)
     };
-    let t376 = if t99 != 0.0 { t375 } else { 0.0 };
-    let t377 = if t99 != 0.0 { 0.0 } else { t375 };
-    let t378 = t89 * t114;
-    let t379 = t117 * t378;
-    let t380 = p[75] * t378;
-    let t381 = t379 + t379 + p[75] * (t120 * (t124 * t380) + t124 * (t120 * t380));
-    let t382 = t368 + (t90 * (t93 * (t376 - t377)) + t89 * (t114 * t381));
-    let t389 = if t140 != 0.0 {
+    let t396 = if t119 != 0.0 { t395 } else { 0.0 };
+    let t397 = if t119 != 0.0 { 0.0 } else { t395 };
+    let t398 = t109 * t134;
+    let t399 = t137 * t398;
+    let t400 = p[75] * t398;
+    let t401 = t399 + t399 + p[75] * (t140 * (t144 * t400) + t144 * (t140 * t400));
+    let t402 = t388 + (t110 * (t113 * (t396 - t397)) + t109 * (t134 * t401));
+    let t409 = if t160 != 0.0 {
         0.0
     } else {
-        let t386 = if t140 != 0.0 {
+        let t406 = if t160 != 0.0 {
             0.0
         } else {
-            let t383 = t129 * t132;
-            if t138 != 0.0 { t383 } else { -t383 }
+            let t403 = t149 * t152;
+            if t158 != 0.0 { t403 } else { -t403 }
         };
-        let t387 = t142 * (t141 * t386);
-        t141 * (t387 + t387)
+        let t407 = t162 * (t161 * t406);
+        t161 * (t407 + t407)
     };
-    let t390 = if t138 != 0.0 { t389 } else { 0.0 };
-    let t391 = if t138 != 0.0 { 0.0 } else { t389 };
-    let t392 = t128 * t153;
-    let t393 = t156 * t392;
-    let t394 = p[69] * t392;
-    let t395 = t393 + t393 + p[69] * (t159 * (t163 * t394) + t163 * (t159 * t394));
-    let t396 = t382 + (t129 * (t132 * (t390 - t391)) + t128 * (t153 * t395));
-    let t403 = if t180 != 0.0 {
+    let t410 = if t158 != 0.0 { t409 } else { 0.0 };
+    let t411 = if t158 != 0.0 { 0.0 } else { t409 };
+    let t412 = t148 * t173;
+    let t413 = t176 * t412;
+    let t414 = p[69] * t412;
+    let t415 = t413 + t413 + p[69] * (t179 * (t183 * t414) + t183 * (t179 * t414));
+    let t416 = t402 + (t149 * (t152 * (t410 - t411)) + t148 * (t173 * t415));
+    let t423 = if t200 != 0.0 {
         0.0
     } else {
-        let t400 = if t180 != 0.0 {
+        let t420 = if t200 != 0.0 {
             0.0
         } else {
-            let t397 = t169 * t172;
-            if t178 != 0.0 { t397 } else { -t397 }
+            let t417 = t189 * t192;
+            if t198 != 0.0 { t417 } else { -t417 }
         };
-        let t401 = t182 * (t181 * t400);
-        t181 * (t401 + t401)
+        let t421 = t202 * (t201 * t420);
+        t201 * (t421 + t421)
     };
-    let t404 = if t178 != 0.0 { t403 } else { 0.0 };
-    let t405 = if t178 != 0.0 { 0.0 } else { t403 };
-    let t406 = t168 * t193;
-    let t407 = t196 * t406;
-    let t408 = p[63] * t406;
-    let t409 = t407 + t407 + p[63] * (t199 * (t203 * t408) + t203 * (t199 * t408));
-    let t410 = t396 + (t169 * (t172 * (t404 - t405)) + t168 * (t193 * t409));
-    let t417 = if t219 != 0.0 {
+    let t424 = if t198 != 0.0 { t423 } else { 0.0 };
+    let t425 = if t198 != 0.0 { 0.0 } else { t423 };
+    let t426 = t188 * t213;
+    let t427 = t216 * t426;
+    let t428 = p[63] * t426;
+    let t429 = t427 + t427 + p[63] * (t219 * (t223 * t428) + t223 * (t219 * t428));
+    let t430 = t416 + (t189 * (t192 * (t424 - t425)) + t188 * (t213 * t429));
+    let t437 = if t239 != 0.0 {
         0.0
     } else {
-        let t414 = if t219 != 0.0 {
+        let t434 = if t239 != 0.0 {
             0.0
         } else {
-            let t411 = t208 * t211;
-            if t217 != 0.0 { t411 } else { -t411 }
+            let t431 = t228 * t231;
+            if t237 != 0.0 { t431 } else { -t431 }
         };
-        let t415 = t221 * (t220 * t414);
-        t220 * (t415 + t415)
+        let t435 = t241 * (t240 * t434);
+        t240 * (t435 + t435)
     };
-    let t418 = if t217 != 0.0 { t417 } else { 0.0 };
-    let t419 = if t217 != 0.0 { 0.0 } else { t417 };
-    let t420 = t207 * t232;
-    let t421 = t235 * t420;
-    let t422 = p[57] * t420;
-    let t423 = t421 + t421 + p[57] * (t238 * (t242 * t422) + t242 * (t238 * t422));
-    let t424 = t410 + (t208 * (t211 * (t418 - t419)) + t207 * (t232 * t423));
-    let t431 = if t259 != 0.0 {
+    let t438 = if t237 != 0.0 { t437 } else { 0.0 };
+    let t439 = if t237 != 0.0 { 0.0 } else { t437 };
+    let t440 = t227 * t252;
+    let t441 = t255 * t440;
+    let t442 = p[57] * t440;
+    let t443 = t441 + t441 + p[57] * (t258 * (t262 * t442) + t262 * (t258 * t442));
+    let t444 = t430 + (t228 * (t231 * (t438 - t439)) + t227 * (t252 * t443));
+    let t451 = if t279 != 0.0 {
         0.0
     } else {
-        let t428 = if t259 != 0.0 {
+        let t448 = if t279 != 0.0 {
             0.0
         } else {
-            let t425 = t248 * t251;
-            if t257 != 0.0 { t425 } else { -t425 }
+            let t445 = t268 * t271;
+            if t277 != 0.0 { t445 } else { -t445 }
         };
-        let t429 = t261 * (t260 * t428);
-        t260 * (t429 + t429)
+        let t449 = t281 * (t280 * t448);
+        t280 * (t449 + t449)
     };
-    let t432 = if t257 != 0.0 { t431 } else { 0.0 };
-    let t433 = if t257 != 0.0 { 0.0 } else { t431 };
-    let t434 = t247 * t272;
-    let t435 = t275 * t434;
-    let t436 = p[51] * t434;
-    let t437 = t435 + t435 + p[51] * (t278 * (t282 * t436) + t282 * (t278 * t436));
-    let t438 = t424 + (t248 * (t251 * (t432 - t433)) + t247 * (t272 * t437));
-    let t445 = if t298 != 0.0 {
+    let t452 = if t277 != 0.0 { t451 } else { 0.0 };
+    let t453 = if t277 != 0.0 { 0.0 } else { t451 };
+    let t454 = t267 * t292;
+    let t455 = t295 * t454;
+    let t456 = p[51] * t454;
+    let t457 = t455 + t455 + p[51] * (t298 * (t302 * t456) + t302 * (t298 * t456));
+    let t458 = t444 + (t268 * (t271 * (t452 - t453)) + t267 * (t292 * t457));
+    let t465 = if t318 != 0.0 {
         0.0
     } else {
-        let t442 = if t298 != 0.0 {
+        let t462 = if t318 != 0.0 {
             0.0
         } else {
-            let t439 = t287 * t290;
-            if t296 != 0.0 { t439 } else { -t439 }
+            let t459 = t307 * t310;
+            if t316 != 0.0 { t459 } else { -t459 }
         };
-        let t443 = t300 * (t299 * t442);
-        t299 * (t443 + t443)
+        let t463 = t320 * (t319 * t462);
+        t319 * (t463 + t463)
     };
-    let t446 = if t296 != 0.0 { t445 } else { 0.0 };
-    let t447 = if t296 != 0.0 { 0.0 } else { t445 };
-    let t448 = t286 * t311;
-    let t449 = t314 * t448;
-    let t450 = p[45] * t448;
-    let t451 = t449 + t449 + p[45] * (t317 * (t321 * t450) + t321 * (t317 * t450));
-    let t452 = t438 + (t287 * (t290 * (t446 - t447)) + t286 * (t311 * t451));
-    out[8] = t452 + t327 + t329 + t331 + t333 + t335 + t337;
-    let t453 = p[105] * p[114];
-    out[10] = t453 + t453;
-    let t454 = p[104] * p[114];
-    out[11] = t454 + t454;
-    let t455 = p[106] * p[114];
-    out[12] = t455 + t455;
-    let t456 = p[108] * p[114];
-    let t457 = t456 + t456;
-    out[15] = t457;
-    out[16] = t457;
-    out[17] = t457;
-    out[18] = t457;
-    out[19] = t457;
-    out[20] = t457;
-    out[21] = t457;
-    out[22] = t457;
-    out[23] = t457;
-    out[24] = t457;
-    out[25] = t457;
-    out[26] = t457;
-    out[27] = t457;
+    let t466 = if t316 != 0.0 { t465 } else { 0.0 };
+    let t467 = if t316 != 0.0 { 0.0 } else { t465 };
+    let t468 = t306 * t331;
+    let t469 = t334 * t468;
+    let t470 = p[45] * t468;
+    let t471 = t469 + t469 + p[45] * (t337 * (t341 * t470) + t341 * (t337 * t470));
+    let t472 = t458 + (t307 * (t310 * (t466 - t467)) + t306 * (t331 * t471));
+    out[17] = t472 + t347 + t349 + t351 + t353 + t17 + t355 + t357;
+    let t473 = p[106] * p[115];
+    out[20] = t473 + t473;
+    let t474 = p[105] * p[115];
+    out[21] = t474 + t474;
+    let t475 = p[107] * p[115];
+    out[22] = t475 + t475;
+    let t476 = t14 + t14 + t355;
+    out[23] = t476;
+    out[25] = t476;
+    let t477 = 0.125 * (-t14 - t14);
+    out[24] = t477;
+    out[26] = t477;
+    let t478 = 0.125 * t14;
+    let t479 = 0.125 * (t478 + t478);
+    out[27] = t479;
+    out[28] = t479;
+    let t480 = p[109] * p[115];
+    let t481 = t480 + t480;
+    out[29] = t481;
+    out[30] = t481;
+    out[31] = t481;
+    out[32] = t481;
+    out[33] = t481;
+    out[34] = t481;
+    out[35] = t481;
+    out[36] = t481;
+    out[37] = t481;
+    out[38] = t481;
+    out[39] = t481;
+    out[40] = t481;
+    out[41] = t481;
 }
 pub static STAGE_GRAD_COLS: [u32; 18usize] = [
-    9, 10, 13, 14, 15, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30,
+    9, 10, 13, 14, 15, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32,
 ];
-pub static STAGE_JAC_ROWS: [u32; 64usize] = [
+pub static STAGE_JAC_ROWS: [u32; 93usize] = [
     0, 0, 0, 0, 0, 1, 1, 1, 1, 1, 2, 2, 2, 3, 3, 4, 4, 5, 5, 5, 6, 6, 6, 7, 7, 7, 7, 7,
-    8, 8, 8, 9, 9, 9, 10, 10, 10, 11, 11, 11, 12, 12, 12, 13, 13, 13, 14, 14, 14, 15, 15,
-    15, 16, 16, 16, 17, 17, 17, 18, 18, 18, 19, 19, 19,
+    8, 8, 8, 8, 8, 8, 8, 8, 8, 9, 9, 9, 10, 10, 10, 10, 10, 11, 11, 11, 12, 12, 12, 12,
+    12, 13, 13, 13, 14, 14, 14, 14, 14, 15, 15, 15, 16, 16, 16, 16, 16, 17, 17, 17, 18,
+    18, 18, 19, 19, 19, 20, 20, 20, 21, 21, 21, 22, 22, 22, 23, 23, 23, 24, 24, 24,
 ];
-pub static STAGE_JAC_COLS: [u32; 64usize] = [
+pub static STAGE_JAC_COLS: [u32; 93usize] = [
     0, 2, 7, 8, 9, 1, 2, 7, 8, 10, 2, 8, 11, 7, 12, 8, 13, 3, 7, 14, 4, 8, 15, 9, 10, 16,
-    17, 18, 9, 10, 19, 9, 10, 20, 9, 10, 21, 9, 10, 22, 9, 10, 23, 9, 10, 24, 9, 10, 25,
-    9, 10, 26, 9, 10, 27, 9, 10, 28, 9, 10, 29, 9, 10, 30,
+    17, 20, 0, 1, 9, 10, 16, 17, 18, 19, 20, 9, 10, 21, 0, 1, 9, 10, 21, 9, 10, 22, 0, 1,
+    9, 10, 22, 9, 10, 23, 0, 1, 9, 10, 23, 9, 10, 24, 0, 1, 9, 10, 24, 9, 10, 25, 9, 10,
+    26, 9, 10, 27, 9, 10, 28, 9, 10, 29, 9, 10, 30, 9, 10, 31, 9, 10, 32,
 ];
-pub static STAGE_HESS_ROWS: [u32; 28usize] = [
-    2, 7, 8, 8, 8, 9, 10, 16, 10, 17, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25,
-    26, 27, 28, 29, 30,
+pub static STAGE_HESS_ROWS: [u32; 42usize] = [
+    0, 9, 16, 18, 1, 10, 17, 19, 2, 7, 8, 8, 8, 9, 10, 16, 18, 10, 17, 19, 13, 14, 15,
+    16, 18, 17, 19, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32,
 ];
-pub static STAGE_HESS_COLS: [u32; 28usize] = [
-    2, 2, 2, 7, 8, 9, 9, 9, 10, 10, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25,
-    26, 27, 28, 29, 30,
+pub static STAGE_HESS_COLS: [u32; 42usize] = [
+    0, 0, 0, 0, 1, 1, 1, 1, 2, 2, 2, 7, 8, 9, 9, 9, 9, 10, 10, 10, 13, 14, 15, 16, 16,
+    17, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32,
 ];
-pub static STAGE_ROW_KINDS: [u8; 20usize] = [
-    0, 0, 0, 0, 0, 0, 0, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1,
+pub static STAGE_ROW_KINDS: [u8; 25usize] = [
+    0, 0, 0, 0, 0, 0, 0, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1,
 ];
-pub static STAGE_ROW_NAMES: [&str; 20usize] = [
+pub static STAGE_ROW_NAMES: [&str; 25usize] = [
     "robot dynamics 0",
     "robot dynamics 1",
     "robot dynamics 2",
@@ -1736,10 +2025,15 @@ pub static STAGE_ROW_NAMES: [&str; 20usize] = [
     "robot dynamics 5",
     "robot dynamics 6",
     "clearance robot-human 0 (orca)",
+    "clearance robot-human 0 (orca) midpoint",
     "clearance robot-human 0 (cv)",
+    "clearance robot-human 0 (cv) midpoint",
     "clearance robot-human 1 (cv)",
+    "clearance robot-human 1 (cv) midpoint",
     "clearance robot-human 2 (cv)",
+    "clearance robot-human 2 (cv) midpoint",
     "clearance robot-human 3 (cv)",
+    "clearance robot-human 3 (cv) midpoint",
     "clearance robot-segment 0",
     "clearance robot-segment 1",
     "clearance robot-segment 2",
@@ -1749,7 +2043,7 @@ pub static STAGE_ROW_NAMES: [&str; 20usize] = [
     "clearance robot-segment 6",
     "clearance robot-segment 7",
 ];
-/// `human_eval`: `x: [f64; 27]`, `p: [f64; 136]` -> `out: [f64; 31]` (3341 DAG nodes).
+/// `human_eval`: `x: [f64; 27]`, `p: [f64; 137]` -> `out: [f64; 31]` (3341 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -1762,7 +2056,7 @@ pub static STAGE_ROW_NAMES: [&str; 20usize] = [
 )]
 pub fn human_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 27 && p.len() == 136 && out.len() == 31,
+        x.len() == 27 && p.len() == 137 && out.len() == 31,
         "human_eval: wrong slice lengths"
     );
     let mut w = [0.0f64; 310];
@@ -1798,7 +2092,7 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 310], out: &mut [f64]) 
     w[1] = t6;
     let t7 = x[25] * 2.0;
     w[2] = t7;
-    let t8 = p[109] * p[110];
+    let t8 = p[110] * p[111];
     w[3] = t8;
     let t9 = p[11] + p[99];
     w[4] = t9;
@@ -1812,7 +2106,7 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 310], out: &mut [f64]) 
     w[8] = t13;
     let t14 = t12 * t12 + t13 * t13;
     w[9] = t14;
-    let t16 = if t8 != 0.0 { p[111] } else { if t11 < t14 { 1.0 } else { 0.0 } };
+    let t16 = if t8 != 0.0 { p[112] } else { if t11 < t14 { 1.0 } else { 0.0 } };
     w[10] = t16;
     let t17 = x[9] - x[3] * x[2].cos();
     w[11] = t17;
@@ -1825,7 +2119,7 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 310], out: &mut [f64]) 
     w[14] = t21;
     let t22 = t18 * t18 + t20 * t20;
     let t27 = if t8 != 0.0 {
-        p[112]
+        p[113]
     } else {
         if t21 < 0.0 {
             let t23 = t11 * t22;
@@ -1850,7 +2144,7 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 310], out: &mut [f64]) 
     w[20] = t35;
     let t36 = t34 - t35;
     w[21] = t36;
-    let t38 = if t8 != 0.0 { p[113] } else { if 0.0 < t36 { 1.0 } else { 0.0 } };
+    let t38 = if t8 != 0.0 { p[114] } else { if 0.0 < t36 { 1.0 } else { 0.0 } };
     w[22] = t38;
     let t39 = if 1e-20 > t14 { 1e-20 } else { t14 };
     let t40 = 1.0 / t39;
@@ -4951,7 +5245,7 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 310], out: &mut [f64]) 
     out[4] = t1894 - x[21] * t1911 - x[22] * t1928 - x[23] * t1945 - x[24] * t1962;
     let t1963: f64 = if p[15] != 0.0 { 1.0 } else { 0.0 };
     out[5] = x[15] * (p[98] * 2.0) - x[26] - x[16] * t1963;
-    let t1964 = p[109] * p[114];
+    let t1964 = p[110] * p[115];
     let t1980 = if p[15] != 0.0 {
         let t1965 = p[95] * t10 - t29;
         let t1967 = t17 * t1817 + t19 * t48;
@@ -4973,11 +5267,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 310], out: &mut [f64]) 
     };
     let t1981 = t1980 + (x[13] * t72 + x[14] * t1824 + x[15] * t1963);
     out[6] = if t1964 != 0.0 {
-        if p[115] != 0.0 { t1981 } else { x[16] }
+        if p[116] != 0.0 { t1981 } else { x[16] }
     } else {
         x[16] * t1981 - p[101]
     };
-    let t1984 = p[109] * p[116];
+    let t1984 = p[110] * p[117];
     let t1985 = p[96] * t9;
     let t2011 = if t246 != 0.0 {
         let t1997 = if t104 != 0.0 {
@@ -5044,11 +5338,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 310], out: &mut [f64]) 
     };
     let t2012 = t2011 + (x[13] * t291 + x[14] * t1842);
     out[7] = if t1984 != 0.0 {
-        if p[117] != 0.0 { t2012 } else { x[17] }
+        if p[118] != 0.0 { t2012 } else { x[17] }
     } else {
         x[17] * t2012 - p[101]
     };
-    let t2015 = p[109] * p[118];
+    let t2015 = p[110] * p[119];
     let t2041 = if t463 != 0.0 {
         let t2027 = if t321 != 0.0 {
             0.0
@@ -5114,11 +5408,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 310], out: &mut [f64]) 
     };
     let t2042 = t2041 + (x[13] * t508 + x[14] * t1859);
     out[8] = if t2015 != 0.0 {
-        if p[119] != 0.0 { t2042 } else { x[18] }
+        if p[120] != 0.0 { t2042 } else { x[18] }
     } else {
         x[18] * t2042 - p[101]
     };
-    let t2045 = p[109] * p[120];
+    let t2045 = p[110] * p[121];
     let t2071 = if t680 != 0.0 {
         let t2057 = if t538 != 0.0 {
             0.0
@@ -5184,11 +5478,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 310], out: &mut [f64]) 
     };
     let t2072 = t2071 + (x[13] * t725 + x[14] * t1876);
     out[9] = if t2045 != 0.0 {
-        if p[121] != 0.0 { t2072 } else { x[19] }
+        if p[122] != 0.0 { t2072 } else { x[19] }
     } else {
         x[19] * t2072 - p[101]
     };
-    let t2075 = p[109] * p[122];
+    let t2075 = p[110] * p[123];
     let t2101 = if t897 != 0.0 {
         let t2087 = if t755 != 0.0 {
             0.0
@@ -5254,11 +5548,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 310], out: &mut [f64]) 
     };
     let t2102 = t2101 + (x[13] * t942 + x[14] * t1893);
     out[10] = if t2075 != 0.0 {
-        if p[123] != 0.0 { t2102 } else { x[20] }
+        if p[124] != 0.0 { t2102 } else { x[20] }
     } else {
         x[20] * t2102 - p[101]
     };
-    let t2105 = p[109] * p[124];
+    let t2105 = p[110] * p[125];
     let t2131 = if t1115 != 0.0 {
         let t2117 = if t973 != 0.0 {
             0.0
@@ -5324,11 +5618,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 310], out: &mut [f64]) 
     };
     let t2132 = t2131 + (x[13] * t1160 + x[14] * t1911);
     out[11] = if t2105 != 0.0 {
-        if p[125] != 0.0 { t2132 } else { x[21] }
+        if p[126] != 0.0 { t2132 } else { x[21] }
     } else {
         x[21] * t2132 - p[101]
     };
-    let t2135 = p[109] * p[126];
+    let t2135 = p[110] * p[127];
     let t2161 = if t1332 != 0.0 {
         let t2147 = if t1190 != 0.0 {
             0.0
@@ -5394,11 +5688,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 310], out: &mut [f64]) 
     };
     let t2162 = t2161 + (x[13] * t1377 + x[14] * t1928);
     out[12] = if t2135 != 0.0 {
-        if p[127] != 0.0 { t2162 } else { x[22] }
+        if p[128] != 0.0 { t2162 } else { x[22] }
     } else {
         x[22] * t2162 - p[101]
     };
-    let t2165 = p[109] * p[128];
+    let t2165 = p[110] * p[129];
     let t2191 = if t1549 != 0.0 {
         let t2177 = if t1407 != 0.0 {
             0.0
@@ -5464,11 +5758,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 310], out: &mut [f64]) 
     };
     let t2192 = t2191 + (x[13] * t1594 + x[14] * t1945);
     out[13] = if t2165 != 0.0 {
-        if p[129] != 0.0 { t2192 } else { x[23] }
+        if p[130] != 0.0 { t2192 } else { x[23] }
     } else {
         x[23] * t2192 - p[101]
     };
-    let t2195 = p[109] * p[130];
+    let t2195 = p[110] * p[131];
     let t2221 = if t1766 != 0.0 {
         let t2207 = if t1624 != 0.0 {
             0.0
@@ -5534,66 +5828,66 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 310], out: &mut [f64]) 
     };
     let t2222 = t2221 + (x[13] * t1811 + x[14] * t1962);
     out[14] = if t2195 != 0.0 {
-        if p[131] != 0.0 { t2222 } else { x[24] }
+        if p[132] != 0.0 { t2222 } else { x[24] }
     } else {
         x[24] * t2222 - p[101]
     };
-    let t2225 = p[109] * p[132];
+    let t2225 = p[110] * p[133];
     let t2226 = p[100] * p[100] - (x[13] * x[13] + x[14] * x[14]);
     out[15] = if t2225 != 0.0 {
-        if p[133] != 0.0 { t2226 } else { x[25] }
+        if p[134] != 0.0 { t2226 } else { x[25] }
     } else {
         x[25] * t2226 - p[101]
     };
-    let t2229 = p[109] * p[134];
+    let t2229 = p[110] * p[135];
     out[16] = if t2229 != 0.0 {
-        if p[135] != 0.0 { x[15] } else { x[26] }
+        if p[136] != 0.0 { x[15] } else { x[26] }
     } else {
         x[15] * x[26] - p[101]
     };
-    let t2232 = p[115] * t1964;
+    let t2232 = p[116] * t1964;
     out[17] = if t2232 != 0.0 { 1.0 } else { t1981 };
-    let t2233 = p[117] * t1984;
+    let t2233 = p[118] * t1984;
     out[18] = if t2233 != 0.0 { 1.0 } else { t2012 };
-    let t2234 = p[119] * t2015;
+    let t2234 = p[120] * t2015;
     out[19] = if t2234 != 0.0 { 1.0 } else { t2042 };
-    let t2235 = p[121] * t2045;
+    let t2235 = p[122] * t2045;
     out[20] = if t2235 != 0.0 { 1.0 } else { t2072 };
-    let t2236 = p[123] * t2075;
+    let t2236 = p[124] * t2075;
     out[21] = if t2236 != 0.0 { 1.0 } else { t2102 };
-    let t2237 = p[125] * t2105;
+    let t2237 = p[126] * t2105;
     out[22] = if t2237 != 0.0 { 1.0 } else { t2132 };
-    let t2238 = p[127] * t2135;
+    let t2238 = p[128] * t2135;
     out[23] = if t2238 != 0.0 { 1.0 } else { t2162 };
-    let t2239 = p[129] * t2165;
+    let t2239 = p[130] * t2165;
     out[24] = if t2239 != 0.0 { 1.0 } else { t2192 };
-    let t2240 = p[131] * t2195;
+    let t2240 = p[132] * t2195;
     out[25] = if t2240 != 0.0 { 1.0 } else { t2222 };
-    let t2241 = p[133] * t2225;
+    let t2241 = p[134] * t2225;
     out[26] = if t2241 != 0.0 { 1.0 } else { t2226 };
-    let t2242 = p[135] * t2229;
+    let t2242 = p[136] * t2229;
     out[27] = if t2242 != 0.0 { 1.0 } else { x[15] };
     let t2243 = p[15] * t8;
     out[28] = if t2243 != 0.0 {
-        if p[111] != 0.0 { t41 - 1e-6 } else { t11 - t14 - 1e-6 }
+        if p[112] != 0.0 { t41 - 1e-6 } else { t11 - t14 - 1e-6 }
     } else {
         1.0
     };
-    let t2247 = p[111] * t2243;
+    let t2247 = p[112] * t2243;
     out[29] = if t2247 != 0.0 {
         let t2248 = t21 + t10 * t29;
-        if p[112] != 0.0 { -t2248 } else { t2248 }
+        if p[113] != 0.0 { -t2248 } else { t2248 }
     } else {
         1.0
     };
-    let t2251 = t2247 * (1.0 - p[112]);
+    let t2251 = t2247 * (1.0 - p[113]);
     out[30] = if t2251 != 0.0 {
-        if p[113] != 0.0 { t36 - 1e-6 } else { t35 - t34 - 1e-6 }
+        if p[114] != 0.0 { t36 - 1e-6 } else { t35 - t34 - 1e-6 }
     } else {
         1.0
     };
 }
-/// `human_grad`: `x: [f64; 27]`, `p: [f64; 136]` -> `out: [f64; 0]` (0 DAG nodes).
+/// `human_grad`: `x: [f64; 27]`, `p: [f64; 137]` -> `out: [f64; 0]` (0 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -5606,11 +5900,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 310], out: &mut [f64]) 
 )]
 pub fn human_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 27 && p.len() == 136 && out.is_empty(),
+        x.len() == 27 && p.len() == 137 && out.is_empty(),
         "human_grad: wrong slice lengths"
     );
 }
-/// `human_jac`: `x: [f64; 27]`, `p: [f64; 136]` -> `out: [f64; 202]` (8430 DAG nodes).
+/// `human_jac`: `x: [f64; 27]`, `p: [f64; 137]` -> `out: [f64; 202]` (8430 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -5623,7 +5917,7 @@ pub fn human_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn human_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 27 && p.len() == 136 && out.len() == 202,
+        x.len() == 27 && p.len() == 137 && out.len() == 202,
         "human_jac: wrong slice lengths"
     );
     let mut w = [0.0f64; 925];
@@ -5655,7 +5949,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     out[4] = 1.0;
     out[2] = -0.25;
     out[5] = -0.25;
-    let t0 = p[109] * p[110];
+    let t0 = p[110] * p[111];
     w[0] = t0;
     let t1 = p[11] + p[99];
     w[1] = t1;
@@ -5667,7 +5961,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     let t5 = x[1] - x[8];
     w[4] = t5;
     let t6 = t4 * t4 + t5 * t5;
-    let t8 = if t0 != 0.0 { p[111] } else { if t3 < t6 { 1.0 } else { 0.0 } };
+    let t8 = if t0 != 0.0 { p[112] } else { if t3 < t6 { 1.0 } else { 0.0 } };
     w[5] = t8;
     let t9 = x[2].cos();
     w[6] = t9;
@@ -5689,7 +5983,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     w[14] = t17;
     let t19 = t13 * t13 + t17 * t17;
     let t24 = if t0 != 0.0 {
-        p[112]
+        p[113]
     } else {
         let t18 = t4 * t13 + t5 * t17;
         if t18 < 0.0 {
@@ -5733,7 +6027,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     let t41 = t30 + t13 * t40;
     w[26] = t41;
     let t45 = if t0 != 0.0 {
-        p[113]
+        p[114]
     } else {
         let t43 = t4 * t17 - t5 * t13;
         if 0.0 < t43 { 1.0 } else { 0.0 }
@@ -14992,7 +15286,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     out[44] = p[98] * 2.0;
     let t4714: f64 = if p[15] != 0.0 { 1.0 } else { 0.0 };
     out[45] = -t4714;
-    let t4715 = p[109] * p[114];
+    let t4715 = p[110] * p[115];
     let t4716 = p[95] * t2 - t26;
     let t4719 = t11 * t4570 + t15 * t3705;
     let t4723 = 4.0 * t2 - t73;
@@ -15038,7 +15332,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     };
     let t4747 = t4746 + (x[13] * t110 + x[14] * t3890);
     out[47] = if t4715 != 0.0 {
-        if p[115] != 0.0 { t4747 } else { 0.0 }
+        if p[116] != 0.0 { t4747 } else { 0.0 }
     } else {
         x[16] * t4747
     };
@@ -15072,7 +15366,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     };
     let t4766 = t4765 + (x[13] * t146 + x[14] * t3902);
     out[48] = if t4715 != 0.0 {
-        if p[115] != 0.0 { t4766 } else { 0.0 }
+        if p[116] != 0.0 { t4766 } else { 0.0 }
     } else {
         x[16] * t4766
     };
@@ -15098,7 +15392,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     };
     let t4785 = t4784 + (x[13] * t173 + x[14] * t3908);
     out[49] = if t4715 != 0.0 {
-        if p[115] != 0.0 { t4785 } else { 0.0 }
+        if p[116] != 0.0 { t4785 } else { 0.0 }
     } else {
         x[16] * t4785
     };
@@ -15124,7 +15418,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     };
     let t4804 = t4803 + (x[13] * t197 + x[14] * t3914);
     out[50] = if t4715 != 0.0 {
-        if p[115] != 0.0 { t4804 } else { 0.0 }
+        if p[116] != 0.0 { t4804 } else { 0.0 }
     } else {
         x[16] * t4804
     };
@@ -15158,7 +15452,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     };
     let t4823 = t4822 + (x[13] * t251 + x[14] * t3926);
     out[51] = if t4715 != 0.0 {
-        if p[115] != 0.0 { t4823 } else { 0.0 }
+        if p[116] != 0.0 { t4823 } else { 0.0 }
     } else {
         x[16] * t4823
     };
@@ -15192,7 +15486,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     };
     let t4842 = t4841 + (x[13] * t2719 + x[14] * t4164);
     out[52] = if t4715 != 0.0 {
-        if p[115] != 0.0 { t4842 } else { 0.0 }
+        if p[116] != 0.0 { t4842 } else { 0.0 }
     } else {
         x[16] * t4842
     };
@@ -15218,7 +15512,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     };
     let t4860 = t4859 + (x[13] * t3308 + x[14] * t4396);
     out[53] = if t4715 != 0.0 {
-        if p[115] != 0.0 { t4860 } else { 0.0 }
+        if p[116] != 0.0 { t4860 } else { 0.0 }
     } else {
         x[16] * t4860
     };
@@ -15243,32 +15537,32 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     };
     let t4877 = t4876 + (x[13] * t3513 + x[14] * t4484);
     out[54] = if t4715 != 0.0 {
-        if p[115] != 0.0 { t4877 } else { 0.0 }
+        if p[116] != 0.0 { t4877 } else { 0.0 }
     } else {
         x[16] * t4877
     };
     out[55] = if t4715 != 0.0 {
-        if p[115] != 0.0 { t3714 } else { 0.0 }
+        if p[116] != 0.0 { t3714 } else { 0.0 }
     } else {
         x[16] * t3714
     };
     out[56] = if t4715 != 0.0 {
-        if p[115] != 0.0 { t4577 } else { 0.0 }
+        if p[116] != 0.0 { t4577 } else { 0.0 }
     } else {
         x[16] * t4577
     };
     out[57] = if t4715 != 0.0 {
-        if p[115] != 0.0 { t4714 } else { 0.0 }
+        if p[116] != 0.0 { t4714 } else { 0.0 }
     } else {
         x[16] * t4714
     };
     out[58] = if t4715 != 0.0 {
-        if p[115] != 0.0 { 0.0 } else { 1.0 }
+        if p[116] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t4888 = if p[15] != 0.0 { -(t4732 * t3713 + t4576 * t4738) } else { 1.0 };
         t4888 + (x[13] * t3714 + x[14] * t4577 + x[15] * t4714)
     };
-    let t4890 = p[109] * p[116];
+    let t4890 = p[110] * p[117];
     let t4891 = p[96] * t1;
     let t4915 = if t282 != 0.0 {
         0.0
@@ -15390,7 +15684,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     };
     let t4943 = t4942 + (x[13] * t555 + x[14] * t3954);
     out[59] = if t4890 != 0.0 {
-        if p[117] != 0.0 { t4943 } else { 0.0 }
+        if p[118] != 0.0 { t4943 } else { 0.0 }
     } else {
         x[17] * t4943
     };
@@ -15456,7 +15750,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     };
     let t4973 = t4972 + (x[13] * t2790 + x[14] * t4192);
     out[60] = if t4890 != 0.0 {
-        if p[117] != 0.0 { t4973 } else { 0.0 }
+        if p[118] != 0.0 { t4973 } else { 0.0 }
     } else {
         x[17] * t4973
     };
@@ -15502,7 +15796,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     };
     let t4993 = t4992 + (x[13] * t3331 + x[14] * t4406);
     out[61] = if t4890 != 0.0 {
-        if p[117] != 0.0 { t4993 } else { 0.0 }
+        if p[118] != 0.0 { t4993 } else { 0.0 }
     } else {
         x[17] * t4993
     };
@@ -15548,27 +15842,27 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     };
     let t5013 = t5012 + (x[13] * t3536 + x[14] * t4494);
     out[62] = if t4890 != 0.0 {
-        if p[117] != 0.0 { t5013 } else { 0.0 }
+        if p[118] != 0.0 { t5013 } else { 0.0 }
     } else {
         x[17] * t5013
     };
     out[63] = if t4890 != 0.0 {
-        if p[117] != 0.0 { t3734 } else { 0.0 }
+        if p[118] != 0.0 { t3734 } else { 0.0 }
     } else {
         x[17] * t3734
     };
     out[64] = if t4890 != 0.0 {
-        if p[117] != 0.0 { t4594 } else { 0.0 }
+        if p[118] != 0.0 { t4594 } else { 0.0 }
     } else {
         x[17] * t4594
     };
     out[65] = if t4890 != 0.0 {
-        if p[117] != 0.0 { 0.0 } else { 1.0 }
+        if p[118] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t5022 = if t430 != 0.0 { -(t4915 * t3733 + t4939 * t4593) } else { 1.0 };
         t5022 + (x[13] * t3734 + x[14] * t4594)
     };
-    let t5024 = p[109] * p[118];
+    let t5024 = p[110] * p[119];
     let t5048 = if t586 != 0.0 {
         0.0
     } else {
@@ -15689,7 +15983,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     };
     let t5076 = t5075 + (x[13] * t859 + x[14] * t3983);
     out[66] = if t5024 != 0.0 {
-        if p[119] != 0.0 { t5076 } else { 0.0 }
+        if p[120] != 0.0 { t5076 } else { 0.0 }
     } else {
         x[18] * t5076
     };
@@ -15755,7 +16049,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     };
     let t5106 = t5105 + (x[13] * t2862 + x[14] * t4221);
     out[67] = if t5024 != 0.0 {
-        if p[119] != 0.0 { t5106 } else { 0.0 }
+        if p[120] != 0.0 { t5106 } else { 0.0 }
     } else {
         x[18] * t5106
     };
@@ -15801,7 +16095,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     };
     let t5126 = t5125 + (x[13] * t3354 + x[14] * t4416);
     out[68] = if t5024 != 0.0 {
-        if p[119] != 0.0 { t5126 } else { 0.0 }
+        if p[120] != 0.0 { t5126 } else { 0.0 }
     } else {
         x[18] * t5126
     };
@@ -15847,27 +16141,27 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     };
     let t5146 = t5145 + (x[13] * t3559 + x[14] * t4504);
     out[69] = if t5024 != 0.0 {
-        if p[119] != 0.0 { t5146 } else { 0.0 }
+        if p[120] != 0.0 { t5146 } else { 0.0 }
     } else {
         x[18] * t5146
     };
     out[70] = if t5024 != 0.0 {
-        if p[119] != 0.0 { t3754 } else { 0.0 }
+        if p[120] != 0.0 { t3754 } else { 0.0 }
     } else {
         x[18] * t3754
     };
     out[71] = if t5024 != 0.0 {
-        if p[119] != 0.0 { t4611 } else { 0.0 }
+        if p[120] != 0.0 { t4611 } else { 0.0 }
     } else {
         x[18] * t4611
     };
     out[72] = if t5024 != 0.0 {
-        if p[119] != 0.0 { 0.0 } else { 1.0 }
+        if p[120] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t5155 = if t734 != 0.0 { -(t5048 * t3753 + t5072 * t4610) } else { 1.0 };
         t5155 + (x[13] * t3754 + x[14] * t4611)
     };
-    let t5157 = p[109] * p[120];
+    let t5157 = p[110] * p[121];
     let t5181 = if t889 != 0.0 {
         0.0
     } else {
@@ -15988,7 +16282,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     };
     let t5209 = t5208 + (x[13] * t1162 + x[14] * t4011);
     out[73] = if t5157 != 0.0 {
-        if p[121] != 0.0 { t5209 } else { 0.0 }
+        if p[122] != 0.0 { t5209 } else { 0.0 }
     } else {
         x[19] * t5209
     };
@@ -16054,7 +16348,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     };
     let t5239 = t5238 + (x[13] * t2933 + x[14] * t4249);
     out[74] = if t5157 != 0.0 {
-        if p[121] != 0.0 { t5239 } else { 0.0 }
+        if p[122] != 0.0 { t5239 } else { 0.0 }
     } else {
         x[19] * t5239
     };
@@ -16100,7 +16394,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     };
     let t5259 = t5258 + (x[13] * t3377 + x[14] * t4426);
     out[75] = if t5157 != 0.0 {
-        if p[121] != 0.0 { t5259 } else { 0.0 }
+        if p[122] != 0.0 { t5259 } else { 0.0 }
     } else {
         x[19] * t5259
     };
@@ -16146,27 +16440,27 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     };
     let t5279 = t5278 + (x[13] * t3582 + x[14] * t4514);
     out[76] = if t5157 != 0.0 {
-        if p[121] != 0.0 { t5279 } else { 0.0 }
+        if p[122] != 0.0 { t5279 } else { 0.0 }
     } else {
         x[19] * t5279
     };
     out[77] = if t5157 != 0.0 {
-        if p[121] != 0.0 { t3774 } else { 0.0 }
+        if p[122] != 0.0 { t3774 } else { 0.0 }
     } else {
         x[19] * t3774
     };
     out[78] = if t5157 != 0.0 {
-        if p[121] != 0.0 { t4628 } else { 0.0 }
+        if p[122] != 0.0 { t4628 } else { 0.0 }
     } else {
         x[19] * t4628
     };
     out[79] = if t5157 != 0.0 {
-        if p[121] != 0.0 { 0.0 } else { 1.0 }
+        if p[122] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t5288 = if t1037 != 0.0 { -(t5181 * t3773 + t5205 * t4627) } else { 1.0 };
         t5288 + (x[13] * t3774 + x[14] * t4628)
     };
-    let t5290 = p[109] * p[122];
+    let t5290 = p[110] * p[123];
     let t5314 = if t1192 != 0.0 {
         0.0
     } else {
@@ -16287,7 +16581,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     };
     let t5342 = t5341 + (x[13] * t1465 + x[14] * t4039);
     out[80] = if t5290 != 0.0 {
-        if p[123] != 0.0 { t5342 } else { 0.0 }
+        if p[124] != 0.0 { t5342 } else { 0.0 }
     } else {
         x[20] * t5342
     };
@@ -16353,7 +16647,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     };
     let t5372 = t5371 + (x[13] * t3004 + x[14] * t4277);
     out[81] = if t5290 != 0.0 {
-        if p[123] != 0.0 { t5372 } else { 0.0 }
+        if p[124] != 0.0 { t5372 } else { 0.0 }
     } else {
         x[20] * t5372
     };
@@ -16399,7 +16693,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     };
     let t5392 = t5391 + (x[13] * t3401 + x[14] * t4437);
     out[82] = if t5290 != 0.0 {
-        if p[123] != 0.0 { t5392 } else { 0.0 }
+        if p[124] != 0.0 { t5392 } else { 0.0 }
     } else {
         x[20] * t5392
     };
@@ -16445,27 +16739,27 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     };
     let t5412 = t5411 + (x[13] * t3606 + x[14] * t4525);
     out[83] = if t5290 != 0.0 {
-        if p[123] != 0.0 { t5412 } else { 0.0 }
+        if p[124] != 0.0 { t5412 } else { 0.0 }
     } else {
         x[20] * t5412
     };
     out[84] = if t5290 != 0.0 {
-        if p[123] != 0.0 { t3794 } else { 0.0 }
+        if p[124] != 0.0 { t3794 } else { 0.0 }
     } else {
         x[20] * t3794
     };
     out[85] = if t5290 != 0.0 {
-        if p[123] != 0.0 { t4645 } else { 0.0 }
+        if p[124] != 0.0 { t4645 } else { 0.0 }
     } else {
         x[20] * t4645
     };
     out[86] = if t5290 != 0.0 {
-        if p[123] != 0.0 { 0.0 } else { 1.0 }
+        if p[124] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t5421 = if t1340 != 0.0 { -(t5314 * t3793 + t5338 * t4644) } else { 1.0 };
         t5421 + (x[13] * t3794 + x[14] * t4645)
     };
-    let t5423 = p[109] * p[124];
+    let t5423 = p[110] * p[125];
     let t5447 = if t1495 != 0.0 {
         0.0
     } else {
@@ -16586,7 +16880,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     };
     let t5475 = t5474 + (x[13] * t1768 + x[14] * t4067);
     out[87] = if t5423 != 0.0 {
-        if p[125] != 0.0 { t5475 } else { 0.0 }
+        if p[126] != 0.0 { t5475 } else { 0.0 }
     } else {
         x[21] * t5475
     };
@@ -16652,7 +16946,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     };
     let t5505 = t5504 + (x[13] * t3075 + x[14] * t4305);
     out[88] = if t5423 != 0.0 {
-        if p[125] != 0.0 { t5505 } else { 0.0 }
+        if p[126] != 0.0 { t5505 } else { 0.0 }
     } else {
         x[21] * t5505
     };
@@ -16698,7 +16992,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     };
     let t5525 = t5524 + (x[13] * t3424 + x[14] * t4447);
     out[89] = if t5423 != 0.0 {
-        if p[125] != 0.0 { t5525 } else { 0.0 }
+        if p[126] != 0.0 { t5525 } else { 0.0 }
     } else {
         x[21] * t5525
     };
@@ -16744,27 +17038,27 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     };
     let t5545 = t5544 + (x[13] * t3629 + x[14] * t4535);
     out[90] = if t5423 != 0.0 {
-        if p[125] != 0.0 { t5545 } else { 0.0 }
+        if p[126] != 0.0 { t5545 } else { 0.0 }
     } else {
         x[21] * t5545
     };
     out[91] = if t5423 != 0.0 {
-        if p[125] != 0.0 { t3814 } else { 0.0 }
+        if p[126] != 0.0 { t3814 } else { 0.0 }
     } else {
         x[21] * t3814
     };
     out[92] = if t5423 != 0.0 {
-        if p[125] != 0.0 { t4662 } else { 0.0 }
+        if p[126] != 0.0 { t4662 } else { 0.0 }
     } else {
         x[21] * t4662
     };
     out[93] = if t5423 != 0.0 {
-        if p[125] != 0.0 { 0.0 } else { 1.0 }
+        if p[126] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t5554 = if t1643 != 0.0 { -(t5447 * t3813 + t5471 * t4661) } else { 1.0 };
         t5554 + (x[13] * t3814 + x[14] * t4662)
     };
-    let t5556 = p[109] * p[126];
+    let t5556 = p[110] * p[127];
     let t5580 = if t1799 != 0.0 {
         0.0
     } else {
@@ -16885,7 +17179,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     };
     let t5608 = t5607 + (x[13] * t2072 + x[14] * t4096);
     out[94] = if t5556 != 0.0 {
-        if p[127] != 0.0 { t5608 } else { 0.0 }
+        if p[128] != 0.0 { t5608 } else { 0.0 }
     } else {
         x[22] * t5608
     };
@@ -16951,7 +17245,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     };
     let t5638 = t5637 + (x[13] * t3147 + x[14] * t4334);
     out[95] = if t5556 != 0.0 {
-        if p[127] != 0.0 { t5638 } else { 0.0 }
+        if p[128] != 0.0 { t5638 } else { 0.0 }
     } else {
         x[22] * t5638
     };
@@ -16997,7 +17291,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     };
     let t5658 = t5657 + (x[13] * t3447 + x[14] * t4457);
     out[96] = if t5556 != 0.0 {
-        if p[127] != 0.0 { t5658 } else { 0.0 }
+        if p[128] != 0.0 { t5658 } else { 0.0 }
     } else {
         x[22] * t5658
     };
@@ -17043,27 +17337,27 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     };
     let t5678 = t5677 + (x[13] * t3652 + x[14] * t4545);
     out[97] = if t5556 != 0.0 {
-        if p[127] != 0.0 { t5678 } else { 0.0 }
+        if p[128] != 0.0 { t5678 } else { 0.0 }
     } else {
         x[22] * t5678
     };
     out[98] = if t5556 != 0.0 {
-        if p[127] != 0.0 { t3834 } else { 0.0 }
+        if p[128] != 0.0 { t3834 } else { 0.0 }
     } else {
         x[22] * t3834
     };
     out[99] = if t5556 != 0.0 {
-        if p[127] != 0.0 { t4679 } else { 0.0 }
+        if p[128] != 0.0 { t4679 } else { 0.0 }
     } else {
         x[22] * t4679
     };
     out[100] = if t5556 != 0.0 {
-        if p[127] != 0.0 { 0.0 } else { 1.0 }
+        if p[128] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t5687 = if t1947 != 0.0 { -(t5580 * t3833 + t5604 * t4678) } else { 1.0 };
         t5687 + (x[13] * t3834 + x[14] * t4679)
     };
-    let t5689 = p[109] * p[128];
+    let t5689 = p[110] * p[129];
     let t5713 = if t2102 != 0.0 {
         0.0
     } else {
@@ -17184,7 +17478,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     };
     let t5741 = t5740 + (x[13] * t2375 + x[14] * t4124);
     out[101] = if t5689 != 0.0 {
-        if p[129] != 0.0 { t5741 } else { 0.0 }
+        if p[130] != 0.0 { t5741 } else { 0.0 }
     } else {
         x[23] * t5741
     };
@@ -17250,7 +17544,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     };
     let t5771 = t5770 + (x[13] * t3218 + x[14] * t4362);
     out[102] = if t5689 != 0.0 {
-        if p[129] != 0.0 { t5771 } else { 0.0 }
+        if p[130] != 0.0 { t5771 } else { 0.0 }
     } else {
         x[23] * t5771
     };
@@ -17296,7 +17590,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     };
     let t5791 = t5790 + (x[13] * t3470 + x[14] * t4467);
     out[103] = if t5689 != 0.0 {
-        if p[129] != 0.0 { t5791 } else { 0.0 }
+        if p[130] != 0.0 { t5791 } else { 0.0 }
     } else {
         x[23] * t5791
     };
@@ -17342,27 +17636,27 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     };
     let t5811 = t5810 + (x[13] * t3675 + x[14] * t4555);
     out[104] = if t5689 != 0.0 {
-        if p[129] != 0.0 { t5811 } else { 0.0 }
+        if p[130] != 0.0 { t5811 } else { 0.0 }
     } else {
         x[23] * t5811
     };
     out[105] = if t5689 != 0.0 {
-        if p[129] != 0.0 { t3854 } else { 0.0 }
+        if p[130] != 0.0 { t3854 } else { 0.0 }
     } else {
         x[23] * t3854
     };
     out[106] = if t5689 != 0.0 {
-        if p[129] != 0.0 { t4696 } else { 0.0 }
+        if p[130] != 0.0 { t4696 } else { 0.0 }
     } else {
         x[23] * t4696
     };
     out[107] = if t5689 != 0.0 {
-        if p[129] != 0.0 { 0.0 } else { 1.0 }
+        if p[130] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t5820 = if t2250 != 0.0 { -(t5713 * t3853 + t5737 * t4695) } else { 1.0 };
         t5820 + (x[13] * t3854 + x[14] * t4696)
     };
-    let t5822 = p[109] * p[130];
+    let t5822 = p[110] * p[131];
     let t5846 = if t2405 != 0.0 {
         0.0
     } else {
@@ -17483,7 +17777,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     };
     let t5874 = t5873 + (x[13] * t2678 + x[14] * t4152);
     out[108] = if t5822 != 0.0 {
-        if p[131] != 0.0 { t5874 } else { 0.0 }
+        if p[132] != 0.0 { t5874 } else { 0.0 }
     } else {
         x[24] * t5874
     };
@@ -17550,7 +17844,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     let t5904 = t5903 + (x[13] * t3289 + x[14] * t4390);
     w[6] = t5904;
     out[109] = if t5822 != 0.0 {
-        if p[131] != 0.0 { t5904 } else { 0.0 }
+        if p[132] != 0.0 { t5904 } else { 0.0 }
     } else {
         x[24] * t5904
     };
@@ -17597,7 +17891,7 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     let t5924 = t5923 + (x[13] * t3494 + x[14] * t4478);
     w[7] = t5924;
     out[110] = if t5822 != 0.0 {
-        if p[131] != 0.0 { t5924 } else { 0.0 }
+        if p[132] != 0.0 { t5924 } else { 0.0 }
     } else {
         x[24] * t5924
     };
@@ -17644,52 +17938,52 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     let t5944 = t5943 + (x[13] * t3699 + x[14] * t4566);
     w[11] = t5944;
     out[111] = if t5822 != 0.0 {
-        if p[131] != 0.0 { t5944 } else { 0.0 }
+        if p[132] != 0.0 { t5944 } else { 0.0 }
     } else {
         x[24] * t5944
     };
     out[112] = if t5822 != 0.0 {
-        if p[131] != 0.0 { t3874 } else { 0.0 }
+        if p[132] != 0.0 { t3874 } else { 0.0 }
     } else {
         x[24] * t3874
     };
     out[113] = if t5822 != 0.0 {
-        if p[131] != 0.0 { t4713 } else { 0.0 }
+        if p[132] != 0.0 { t4713 } else { 0.0 }
     } else {
         x[24] * t4713
     };
     out[114] = if t5822 != 0.0 {
-        if p[131] != 0.0 { 0.0 } else { 1.0 }
+        if p[132] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t5953 = if t2553 != 0.0 { -(t5846 * t3873 + t5870 * t4712) } else { 1.0 };
         t5953 + (x[13] * t3874 + x[14] * t4713)
     };
-    let t5955 = p[109] * p[132];
+    let t5955 = p[110] * p[133];
     w[15] = t5955;
     let t5956 = -(x[13] + x[13]);
     w[16] = t5956;
     out[115] = if t5955 != 0.0 {
-        if p[133] != 0.0 { t5956 } else { 0.0 }
+        if p[134] != 0.0 { t5956 } else { 0.0 }
     } else {
         x[25] * t5956
     };
     let t5959 = -(x[14] + x[14]);
     w[17] = t5959;
     out[116] = if t5955 != 0.0 {
-        if p[133] != 0.0 { t5959 } else { 0.0 }
+        if p[134] != 0.0 { t5959 } else { 0.0 }
     } else {
         x[25] * t5959
     };
     out[117] = if t5955 != 0.0 {
-        if p[133] != 0.0 { 0.0 } else { 1.0 }
+        if p[134] != 0.0 { 0.0 } else { 1.0 }
     } else {
         p[100] * p[100] - (x[13] * x[13] + x[14] * x[14])
     };
-    let t5964 = p[109] * p[134];
+    let t5964 = p[110] * p[135];
     w[19] = t5964;
-    out[118] = if t5964 != 0.0 { if p[135] != 0.0 { 1.0 } else { 0.0 } } else { x[26] };
-    out[119] = if t5964 != 0.0 { if p[135] != 0.0 { 0.0 } else { 1.0 } } else { x[15] };
-    let t5967 = p[115] * t4715;
+    out[118] = if t5964 != 0.0 { if p[136] != 0.0 { 1.0 } else { 0.0 } } else { x[26] };
+    out[119] = if t5964 != 0.0 { if p[136] != 0.0 { 0.0 } else { 1.0 } } else { x[15] };
+    let t5967 = p[116] * t4715;
     out[120] = if t5967 != 0.0 { 0.0 } else { t4747 };
     out[121] = if t5967 != 0.0 { 0.0 } else { t4766 };
     out[122] = if t5967 != 0.0 { 0.0 } else { t4785 };
@@ -17701,56 +17995,56 @@ fn human_jac_part_4(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     out[128] = if t5967 != 0.0 { 0.0 } else { t3714 };
     out[129] = if t5967 != 0.0 { 0.0 } else { t4577 };
     out[130] = if t5967 != 0.0 { 0.0 } else { t4714 };
-    let t5968 = p[117] * t4890;
+    let t5968 = p[118] * t4890;
     out[131] = if t5968 != 0.0 { 0.0 } else { t4943 };
     out[132] = if t5968 != 0.0 { 0.0 } else { t4973 };
     out[133] = if t5968 != 0.0 { 0.0 } else { t4993 };
     out[134] = if t5968 != 0.0 { 0.0 } else { t5013 };
     out[135] = if t5968 != 0.0 { 0.0 } else { t3734 };
     out[136] = if t5968 != 0.0 { 0.0 } else { t4594 };
-    let t5969 = p[119] * t5024;
+    let t5969 = p[120] * t5024;
     out[137] = if t5969 != 0.0 { 0.0 } else { t5076 };
     out[138] = if t5969 != 0.0 { 0.0 } else { t5106 };
     out[139] = if t5969 != 0.0 { 0.0 } else { t5126 };
     out[140] = if t5969 != 0.0 { 0.0 } else { t5146 };
     out[141] = if t5969 != 0.0 { 0.0 } else { t3754 };
     out[142] = if t5969 != 0.0 { 0.0 } else { t4611 };
-    let t5970 = p[121] * t5157;
+    let t5970 = p[122] * t5157;
     out[143] = if t5970 != 0.0 { 0.0 } else { t5209 };
     out[144] = if t5970 != 0.0 { 0.0 } else { t5239 };
     out[145] = if t5970 != 0.0 { 0.0 } else { t5259 };
     out[146] = if t5970 != 0.0 { 0.0 } else { t5279 };
     out[147] = if t5970 != 0.0 { 0.0 } else { t3774 };
     out[148] = if t5970 != 0.0 { 0.0 } else { t4628 };
-    let t5971 = p[123] * t5290;
+    let t5971 = p[124] * t5290;
     out[149] = if t5971 != 0.0 { 0.0 } else { t5342 };
     out[150] = if t5971 != 0.0 { 0.0 } else { t5372 };
     out[151] = if t5971 != 0.0 { 0.0 } else { t5392 };
     out[152] = if t5971 != 0.0 { 0.0 } else { t5412 };
     out[153] = if t5971 != 0.0 { 0.0 } else { t3794 };
     out[154] = if t5971 != 0.0 { 0.0 } else { t4645 };
-    let t5972 = p[125] * t5423;
+    let t5972 = p[126] * t5423;
     out[155] = if t5972 != 0.0 { 0.0 } else { t5475 };
     out[156] = if t5972 != 0.0 { 0.0 } else { t5505 };
     out[157] = if t5972 != 0.0 { 0.0 } else { t5525 };
     out[158] = if t5972 != 0.0 { 0.0 } else { t5545 };
     out[159] = if t5972 != 0.0 { 0.0 } else { t3814 };
     out[160] = if t5972 != 0.0 { 0.0 } else { t4662 };
-    let t5973 = p[127] * t5556;
+    let t5973 = p[128] * t5556;
     out[161] = if t5973 != 0.0 { 0.0 } else { t5608 };
     out[162] = if t5973 != 0.0 { 0.0 } else { t5638 };
     out[163] = if t5973 != 0.0 { 0.0 } else { t5658 };
     out[164] = if t5973 != 0.0 { 0.0 } else { t5678 };
     out[165] = if t5973 != 0.0 { 0.0 } else { t3834 };
     out[166] = if t5973 != 0.0 { 0.0 } else { t4679 };
-    let t5974 = p[129] * t5689;
+    let t5974 = p[130] * t5689;
     out[167] = if t5974 != 0.0 { 0.0 } else { t5741 };
     out[168] = if t5974 != 0.0 { 0.0 } else { t5771 };
     out[169] = if t5974 != 0.0 { 0.0 } else { t5791 };
     out[170] = if t5974 != 0.0 { 0.0 } else { t5811 };
     out[171] = if t5974 != 0.0 { 0.0 } else { t3854 };
     out[172] = if t5974 != 0.0 { 0.0 } else { t4696 };
-    let t5975 = p[131] * t5822;
+    let t5975 = p[132] * t5822;
     w[20] = t5975;
     out[173] = if t5975 != 0.0 { 0.0 } else { t5874 };
 }
@@ -17812,44 +18106,44 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     out[176] = if t5975 != 0.0 { 0.0 } else { t5944 };
     out[177] = if t5975 != 0.0 { 0.0 } else { t3874 };
     out[178] = if t5975 != 0.0 { 0.0 } else { t4713 };
-    let t5976 = p[133] * t5955;
+    let t5976 = p[134] * t5955;
     out[179] = if t5976 != 0.0 { 0.0 } else { t5956 };
     out[180] = if t5976 != 0.0 { 0.0 } else { t5959 };
-    let t5977 = p[135] * t5964;
+    let t5977 = p[136] * t5964;
     out[181] = if t5977 != 0.0 { 0.0 } else { 1.0 };
     let t5978 = p[15] * t0;
-    out[182] = if t5978 != 0.0 { if p[111] != 0.0 { t52 } else { -t52 } } else { 0.0 };
-    out[183] = if t5978 != 0.0 { if p[111] != 0.0 { t119 } else { -t119 } } else { 0.0 };
-    out[184] = if t5978 != 0.0 { if p[111] != 0.0 { t223 } else { -t223 } } else { 0.0 };
+    out[182] = if t5978 != 0.0 { if p[112] != 0.0 { t52 } else { -t52 } } else { 0.0 };
+    out[183] = if t5978 != 0.0 { if p[112] != 0.0 { t119 } else { -t119 } } else { 0.0 };
+    out[184] = if t5978 != 0.0 { if p[112] != 0.0 { t223 } else { -t223 } } else { 0.0 };
     out[185] = if t5978 != 0.0 {
-        if p[111] != 0.0 { t2692 } else { -t2692 }
+        if p[112] != 0.0 { t2692 } else { -t2692 }
     } else {
         0.0
     };
-    let t5987 = p[111] * t5978;
+    let t5987 = p[112] * t5978;
     let t5988 = t4 * t29;
     out[186] = if t5987 != 0.0 {
         let t5989 = t13 + t5988 + t2 * t37;
-        if p[112] != 0.0 { -t5989 } else { t5989 }
+        if p[113] != 0.0 { -t5989 } else { t5989 }
     } else {
         0.0
     };
     let t5992 = t5 * t29;
     out[187] = if t5987 != 0.0 {
         let t5993 = t17 + t5992 + t2 * t114;
-        if p[112] != 0.0 { -t5993 } else { t5993 }
+        if p[113] != 0.0 { -t5993 } else { t5993 }
     } else {
         0.0
     };
     out[188] = if t5987 != 0.0 {
         let t5996 = t4 * t149 + t5 * t151 + t2 * t155;
-        if p[112] != 0.0 { -t5996 } else { t5996 }
+        if p[113] != 0.0 { -t5996 } else { t5996 }
     } else {
         0.0
     };
     out[189] = if t5987 != 0.0 {
         let t5999 = t4 * t174 + t5 * t147 + t2 * t179;
-        if p[112] != 0.0 { -t5999 } else { t5999 }
+        if p[113] != 0.0 { -t5999 } else { t5999 }
     } else {
         0.0
     };
@@ -17857,7 +18151,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     let t6003 = t4 * p[95];
     out[190] = if t5987 != 0.0 {
         let t6004 = t6002 + t6003 + t2 * t218;
-        if p[112] != 0.0 { -t6004 } else { t6004 }
+        if p[113] != 0.0 { -t6004 } else { t6004 }
     } else {
         0.0
     };
@@ -17865,61 +18159,61 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
     let t6008 = t5 * p[95];
     out[191] = if t5987 != 0.0 {
         let t6009 = t6007 + t6008 + t2 * t2687;
-        if p[112] != 0.0 { -t6009 } else { t6009 }
+        if p[113] != 0.0 { -t6009 } else { t6009 }
     } else {
         0.0
     };
     out[192] = if t5987 != 0.0 {
         let t6012 = t4 + t2 * t3292;
-        if p[112] != 0.0 { -t6012 } else { t6012 }
+        if p[113] != 0.0 { -t6012 } else { t6012 }
     } else {
         0.0
     };
     out[193] = if t5987 != 0.0 {
         let t6015 = t5 + t2 * t3497;
-        if p[112] != 0.0 { -t6015 } else { t6015 }
+        if p[113] != 0.0 { -t6015 } else { t6015 }
     } else {
         0.0
     };
-    let t6018 = t5987 * (1.0 - p[112]);
+    let t6018 = t5987 * (1.0 - p[113]);
     out[194] = if t6018 != 0.0 {
-        if p[113] != 0.0 { t17 - t5992 } else { t6007 + t5992 }
+        if p[114] != 0.0 { t17 - t5992 } else { t6007 + t5992 }
     } else {
         0.0
     };
     out[195] = if t6018 != 0.0 {
-        if p[113] != 0.0 { t6002 + t5988 } else { t13 - t5988 }
+        if p[114] != 0.0 { t6002 + t5988 } else { t13 - t5988 }
     } else {
         0.0
     };
     out[196] = if t6018 != 0.0 {
         let t6025 = t4 * t151;
         let t6026 = t5 * t149;
-        if p[113] != 0.0 { t6025 - t6026 } else { t6026 - t6025 }
+        if p[114] != 0.0 { t6025 - t6026 } else { t6026 - t6025 }
     } else {
         0.0
     };
     out[197] = if t6018 != 0.0 {
         let t6030 = t4 * t147;
         let t6031 = t5 * t174;
-        if p[113] != 0.0 { t6030 - t6031 } else { t6031 - t6030 }
+        if p[114] != 0.0 { t6030 - t6031 } else { t6031 - t6030 }
     } else {
         0.0
     };
     out[198] = if t6018 != 0.0 {
-        if p[113] != 0.0 { t6007 - t6008 } else { t17 + t6008 }
+        if p[114] != 0.0 { t6007 - t6008 } else { t17 + t6008 }
     } else {
         0.0
     };
     out[199] = if t6018 != 0.0 {
-        if p[113] != 0.0 { t13 + t6003 } else { t6002 - t6003 }
+        if p[114] != 0.0 { t13 + t6003 } else { t6002 - t6003 }
     } else {
         0.0
     };
-    out[200] = if t6018 != 0.0 { if p[113] != 0.0 { t89 } else { t5 } } else { 0.0 };
-    out[201] = if t6018 != 0.0 { if p[113] != 0.0 { t4 } else { t64 } } else { 0.0 };
+    out[200] = if t6018 != 0.0 { if p[114] != 0.0 { t89 } else { t5 } } else { 0.0 };
+    out[201] = if t6018 != 0.0 { if p[114] != 0.0 { t4 } else { t64 } } else { 0.0 };
 }
-/// `human_hess`: `x: [f64; 27]`, `p: [f64; 167]` -> `out: [f64; 116]` (20027 DAG nodes).
+/// `human_hess`: `x: [f64; 27]`, `p: [f64; 168]` -> `out: [f64; 116]` (20027 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -17932,7 +18226,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 925], out: &mut [f64]) {
 )]
 pub fn human_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 27 && p.len() == 167 && out.len() == 116,
+        x.len() == 27 && p.len() == 168 && out.len() == 116,
         "human_hess: wrong slice lengths"
     );
     let mut w = [0.0f64; 1455];
@@ -17963,10 +18257,10 @@ pub fn human_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64]) {
-    let t0 = p[109] * p[110];
+    let t0 = p[110] * p[111];
     let t1 = p[15] * t0;
-    let t2 = if t1 != 0.0 { p[164] } else { 0.0 };
-    let t3 = if p[111] != 0.0 { t2 } else { 0.0 };
+    let t2 = if t1 != 0.0 { p[165] } else { 0.0 };
+    let t3 = if p[112] != 0.0 { t2 } else { 0.0 };
     let t4 = x[0] - x[7];
     w[0] = t4;
     let t5 = x[1] - x[8];
@@ -17997,7 +18291,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t20 = t19 - p[95] * t4;
     w[11] = t20;
     let t23 = if t0 != 0.0 {
-        p[113]
+        p[114]
     } else {
         let t21 = t4 * t16 - t5 * t20;
         if 0.0 < t21 { 1.0 } else { 0.0 }
@@ -18027,7 +18321,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     w[21] = t40;
     let t42 = t20 * t20 + t16 * t16;
     let t47 = if t0 != 0.0 {
-        p[112]
+        p[113]
     } else {
         let t41 = t4 * t20 + t5 * t16;
         if t41 < 0.0 {
@@ -18039,7 +18333,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
         }
     };
     w[22] = t47;
-    let t49 = if t0 != 0.0 { p[111] } else { if t9 < t6 { 1.0 } else { 0.0 } };
+    let t49 = if t0 != 0.0 { p[112] } else { if t9 < t6 { 1.0 } else { 0.0 } };
     w[23] = t49;
     let t50 = if 1e-24 > t42 { 1e-24 } else { t42 };
     let t51 = t50.sqrt();
@@ -18077,12 +18371,12 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     };
     w[33] = t75;
     let t77 = if t49 != 0.0 { if t47 != 0.0 { -t54 } else { t39 } } else { -t75 };
-    let t78 = p[109] * p[114];
-    let t79 = p[115] * t78;
-    let t80 = if t79 != 0.0 { 0.0 } else { p[153] };
-    let t81 = if t78 != 0.0 { 0.0 } else { p[142] };
+    let t78 = p[110] * p[115];
+    let t79 = p[116] * t78;
+    let t80 = if t79 != 0.0 { 0.0 } else { p[154] };
+    let t81 = if t78 != 0.0 { 0.0 } else { p[143] };
     w[34] = t81;
-    let t83 = if p[115] != 0.0 { if t78 != 0.0 { p[142] } else { 0.0 } } else { 0.0 };
+    let t83 = if p[116] != 0.0 { if t78 != 0.0 { p[143] } else { 0.0 } } else { 0.0 };
     let t84 = t80 + x[16] * t81 + t83;
     w[35] = t84;
     let t85 = if p[15] != 0.0 { t84 } else { 0.0 };
@@ -18120,7 +18414,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     };
     let t108 = x[10] + p[97] * t107;
     w[46] = t108;
-    let t109 = -p[140];
+    let t109 = -p[141];
     w[47] = t109;
     let t111 = if p[15] != 0.0 { x[14] * t84 + x[16] * t109 } else { 0.0 };
     let t112 = t108 * t96 + t111;
@@ -18144,7 +18438,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     };
     let t126 = x[9] + p[97] * t125;
     w[53] = t126;
-    let t127 = -p[139];
+    let t127 = -p[140];
     w[54] = t127;
     let t129 = if p[15] != 0.0 { x[13] * t84 + x[16] * t127 } else { 0.0 };
     let t130 = -(t126 * t96 + t129);
@@ -18166,7 +18460,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t140 = 0.5 / t25;
     w[61] = t140;
     let t142 = if t11 != 0.0 { 0.0 } else { t139 * t140 };
-    let t143 = if p[111] != 0.0 { 0.0 } else { t2 };
+    let t143 = if p[112] != 0.0 { 0.0 } else { t2 };
     let t144: f64 = if t6 < 1e-20 { 1.0 } else { 0.0 };
     w[62] = t144;
     let t145 = t30 * t118 + t28 * t116 + t37 * t136 + t34 * t134;
@@ -18370,11 +18664,11 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t299 = t283 + t57 * t298;
     let t300 = t299 + (t276 * t195 + t64 * t291 + t299);
     let t301 = t120 * t155 + t25 * t243 + 4.0 * -t300 + t8 * t255;
-    let t302 = p[111] * t1;
-    let t303 = if t302 != 0.0 { p[165] } else { 0.0 };
-    let t304 = if p[112] != 0.0 { 0.0 } else { t303 };
+    let t302 = p[112] * t1;
+    let t303 = if t302 != 0.0 { p[166] } else { 0.0 };
+    let t304 = if p[113] != 0.0 { 0.0 } else { t303 };
     w[89] = t304;
-    let t305 = if p[112] != 0.0 { t303 } else { 0.0 };
+    let t305 = if p[113] != 0.0 { t303 } else { 0.0 };
     w[90] = t305;
     let t306 = t304 - t305;
     w[91] = t306;
@@ -18456,10 +18750,10 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t359 = t58 * t298;
     let t360 = t359 + (t272 * t195 + t64 * t287 + t359);
     let t361 = t8 * (-t242 - t240) + 4.0 * -t360 + (t138 * t155 + t25 * t258);
-    let t362 = t302 * (1.0 - p[112]);
-    let t363 = if t362 != 0.0 { p[166] } else { 0.0 };
-    let t364 = if p[113] != 0.0 { 0.0 } else { t363 };
-    let t365 = if p[113] != 0.0 { t363 } else { 0.0 };
+    let t362 = t302 * (1.0 - p[113]);
+    let t363 = if t362 != 0.0 { p[167] } else { 0.0 };
+    let t364 = if p[114] != 0.0 { 0.0 } else { t363 };
+    let t365 = if p[114] != 0.0 { t363 } else { 0.0 };
     let t366 = t364 - t365;
     w[108] = t366;
     let t367 = t16 * t333;
@@ -19497,13 +19791,13 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     };
     let t1051 = t1050 * (p[15] * p[86]);
     w[158] = t1051;
-    let t1052 = p[109] * p[130];
-    let t1053 = p[131] * t1052;
-    let t1054 = if t1053 != 0.0 { 0.0 } else { p[161] };
-    let t1055 = if t1052 != 0.0 { 0.0 } else { p[150] };
+    let t1052 = p[110] * p[131];
+    let t1053 = p[132] * t1052;
+    let t1054 = if t1053 != 0.0 { 0.0 } else { p[162] };
+    let t1055 = if t1052 != 0.0 { 0.0 } else { p[151] };
     w[159] = t1055;
-    let t1057 = if p[131] != 0.0 {
-        if t1052 != 0.0 { p[150] } else { 0.0 }
+    let t1057 = if p[132] != 0.0 {
+        if t1052 != 0.0 { p[151] } else { 0.0 }
     } else {
         0.0
     };
@@ -20754,13 +21048,13 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     };
     let t1802 = t1801 * (p[15] * p[80]);
     w[318] = t1802;
-    let t1803 = p[109] * p[128];
-    let t1804 = p[129] * t1803;
-    let t1805 = if t1804 != 0.0 { 0.0 } else { p[160] };
-    let t1806 = if t1803 != 0.0 { 0.0 } else { p[149] };
+    let t1803 = p[110] * p[129];
+    let t1804 = p[130] * t1803;
+    let t1805 = if t1804 != 0.0 { 0.0 } else { p[161] };
+    let t1806 = if t1803 != 0.0 { 0.0 } else { p[150] };
     w[320] = t1806;
-    let t1808 = if p[129] != 0.0 {
-        if t1803 != 0.0 { p[149] } else { 0.0 }
+    let t1808 = if p[130] != 0.0 {
+        if t1803 != 0.0 { p[150] } else { 0.0 }
     } else {
         0.0
     };
@@ -21931,13 +22225,13 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     };
     let t2553 = t2552 * (p[15] * p[74]);
     w[523] = t2553;
-    let t2554 = p[109] * p[126];
-    let t2555 = p[127] * t2554;
-    let t2556 = if t2555 != 0.0 { 0.0 } else { p[159] };
-    let t2557 = if t2554 != 0.0 { 0.0 } else { p[148] };
+    let t2554 = p[110] * p[127];
+    let t2555 = p[128] * t2554;
+    let t2556 = if t2555 != 0.0 { 0.0 } else { p[160] };
+    let t2557 = if t2554 != 0.0 { 0.0 } else { p[149] };
     w[524] = t2557;
-    let t2559 = if p[127] != 0.0 {
-        if t2554 != 0.0 { p[148] } else { 0.0 }
+    let t2559 = if p[128] != 0.0 {
+        if t2554 != 0.0 { p[149] } else { 0.0 }
     } else {
         0.0
     };
@@ -23254,13 +23548,13 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     };
     let t3304 = t3303 * (p[15] * p[68]);
     w[677] = t3304;
-    let t3305 = p[109] * p[124];
-    let t3306 = p[125] * t3305;
-    let t3307 = if t3306 != 0.0 { 0.0 } else { p[158] };
-    let t3308 = if t3305 != 0.0 { 0.0 } else { p[147] };
+    let t3305 = p[110] * p[125];
+    let t3306 = p[126] * t3305;
+    let t3307 = if t3306 != 0.0 { 0.0 } else { p[159] };
+    let t3308 = if t3305 != 0.0 { 0.0 } else { p[148] };
     w[678] = t3308;
-    let t3310 = if p[125] != 0.0 {
-        if t3305 != 0.0 { p[147] } else { 0.0 }
+    let t3310 = if p[126] != 0.0 {
+        if t3305 != 0.0 { p[148] } else { 0.0 }
     } else {
         0.0
     };
@@ -24652,13 +24946,13 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     };
     let t4055 = t4054 * (p[15] * p[62]);
     w[834] = t4055;
-    let t4056 = p[109] * p[122];
-    let t4057 = p[123] * t4056;
-    let t4058 = if t4057 != 0.0 { 0.0 } else { p[157] };
-    let t4059 = if t4056 != 0.0 { 0.0 } else { p[146] };
+    let t4056 = p[110] * p[123];
+    let t4057 = p[124] * t4056;
+    let t4058 = if t4057 != 0.0 { 0.0 } else { p[158] };
+    let t4059 = if t4056 != 0.0 { 0.0 } else { p[147] };
     w[835] = t4059;
-    let t4061 = if p[123] != 0.0 {
-        if t4056 != 0.0 { p[146] } else { 0.0 }
+    let t4061 = if p[124] != 0.0 {
+        if t4056 != 0.0 { p[147] } else { 0.0 }
     } else {
         0.0
     };
@@ -25848,13 +26142,13 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     };
     let t4806 = t4805 * (p[15] * p[56]);
     w[1003] = t4806;
-    let t4807 = p[109] * p[120];
-    let t4808 = p[121] * t4807;
-    let t4809 = if t4808 != 0.0 { 0.0 } else { p[156] };
-    let t4810 = if t4807 != 0.0 { 0.0 } else { p[145] };
+    let t4807 = p[110] * p[121];
+    let t4808 = p[122] * t4807;
+    let t4809 = if t4808 != 0.0 { 0.0 } else { p[157] };
+    let t4810 = if t4807 != 0.0 { 0.0 } else { p[146] };
     w[1004] = t4810;
-    let t4812 = if p[121] != 0.0 {
-        if t4807 != 0.0 { p[145] } else { 0.0 }
+    let t4812 = if p[122] != 0.0 {
+        if t4807 != 0.0 { p[146] } else { 0.0 }
     } else {
         0.0
     };
@@ -27142,13 +27436,13 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     };
     let t5557 = t5556 * (p[15] * p[50]);
     w[1129] = t5557;
-    let t5558 = p[109] * p[118];
-    let t5559 = p[119] * t5558;
-    let t5560 = if t5559 != 0.0 { 0.0 } else { p[155] };
-    let t5561 = if t5558 != 0.0 { 0.0 } else { p[144] };
+    let t5558 = p[110] * p[119];
+    let t5559 = p[120] * t5558;
+    let t5560 = if t5559 != 0.0 { 0.0 } else { p[156] };
+    let t5561 = if t5558 != 0.0 { 0.0 } else { p[145] };
     w[1130] = t5561;
-    let t5563 = if p[119] != 0.0 {
-        if t5558 != 0.0 { p[144] } else { 0.0 }
+    let t5563 = if p[120] != 0.0 {
+        if t5558 != 0.0 { p[145] } else { 0.0 }
     } else {
         0.0
     };
@@ -28311,13 +28605,13 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     };
     let t6308 = t6307 * (p[15] * p[44]);
     w[1359] = t6308;
-    let t6309 = p[109] * p[116];
-    let t6310 = p[117] * t6309;
-    let t6311 = if t6310 != 0.0 { 0.0 } else { p[154] };
-    let t6312 = if t6309 != 0.0 { 0.0 } else { p[143] };
+    let t6309 = p[110] * p[117];
+    let t6310 = p[118] * t6309;
+    let t6311 = if t6310 != 0.0 { 0.0 } else { p[155] };
+    let t6312 = if t6309 != 0.0 { 0.0 } else { p[144] };
     w[1360] = t6312;
-    let t6314 = if p[117] != 0.0 {
-        if t6309 != 0.0 { p[143] } else { 0.0 }
+    let t6314 = if p[118] != 0.0 {
+        if t6309 != 0.0 { p[144] } else { 0.0 }
     } else {
         0.0
     };
@@ -30110,7 +30404,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t6986 = (1e-12 + (t6984 * t6984 + t6985 * t6985)).sqrt();
     let t6987 = 0.5 / t6986;
     w[372] = t6987;
-    let t6988 = 2.0 * p[139];
+    let t6988 = 2.0 * p[140];
     w[373] = t6988;
     let t6989 = if p[100] < p[14] { p[100] } else { p[14] };
     let t6990 = t6986 / 0.25;
@@ -30118,7 +30412,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64])
     let t6992 = t6991 / t6986 / t6986;
     let t6993 = -t6992;
     w[375] = t6993;
-    let t6994 = 2.0 * p[140];
+    let t6994 = 2.0 * p[141];
     w[379] = t6994;
     let t6995 = -t6994;
     w[380] = t6995;
@@ -40117,12 +40411,12 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64]
     };
     let t11432 = t1055 * (t11431 + (x[13] * t11367 + x[14] * t11386)) + t109 * t11386;
     out[91] = t11432 + t127 * t11367;
-    let t11433 = p[109] * p[132];
-    let t11434 = p[133] * t11433;
-    let t11435 = if t11434 != 0.0 { 0.0 } else { p[162] };
-    let t11436 = if t11433 != 0.0 { 0.0 } else { p[151] };
-    let t11438 = if p[133] != 0.0 {
-        if t11433 != 0.0 { p[151] } else { 0.0 }
+    let t11433 = p[110] * p[133];
+    let t11434 = p[134] * t11433;
+    let t11435 = if t11434 != 0.0 { 0.0 } else { p[163] };
+    let t11436 = if t11433 != 0.0 { 0.0 } else { p[152] };
+    let t11438 = if p[134] != 0.0 {
+        if t11433 != 0.0 { p[152] } else { 0.0 }
     } else {
         0.0
     };
@@ -40170,8 +40464,8 @@ fn human_hess_part_11(x: &[f64], p: &[f64], w: &mut [f64; 1455], out: &mut [f64]
     out[113] = t6994 + t11436 * -(x[14] + x[14]);
     let t11459: f64 = if p[15] != 0.0 { 1.0 } else { 0.0 };
     out[114] = t11459 * t81;
-    let t11460 = p[109] * p[134];
-    out[115] = if t11460 != 0.0 { 0.0 } else { p[152] };
+    let t11460 = p[110] * p[135];
+    out[115] = if t11460 != 0.0 { 0.0 } else { p[153] };
 }
 pub static HUMAN_GRAD_COLS: [u32; 0usize] = [];
 pub static HUMAN_JAC_ROWS: [u32; 202usize] = [
@@ -40247,7 +40541,7 @@ pub static HUMAN_ROW_NAMES: [&str; 30usize] = [
     "ORCA vs robot case region (cut-off circle)",
     "ORCA vs robot case region (leg side)",
 ];
-/// `bounds_eval`: `x: [f64; 0]`, `p: [f64; 350]` -> `out: [f64; 630]` (542 DAG nodes).
+/// `bounds_eval`: `x: [f64; 0]`, `p: [f64; 351]` -> `out: [f64; 630]` (542 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -40260,7 +40554,7 @@ pub static HUMAN_ROW_NAMES: [&str; 30usize] = [
 )]
 pub fn bounds_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.is_empty() && p.len() == 350 && out.len() == 630,
+        x.is_empty() && p.len() == 351 && out.len() == 630,
         "bounds_eval: wrong slice lengths"
     );
     let mut w = [0.0f64; 1];
@@ -40397,7 +40691,7 @@ fn bounds_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     out[202] = t0;
     out[240] = t0;
     out[278] = t0;
-    let t1 = p[109] * p[146] * (1.0 - p[147]);
+    let t1 = p[110] * p[147] * (1.0 - p[148]);
     out[25] = 0.0;
     out[26] = 0.0;
     out[27] = 0.0;
@@ -40503,25 +40797,25 @@ fn bounds_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     out[302] = 0.0;
     out[303] = 0.0;
     out[14] = if t1 != 0.0 { -2e19 } else { 0.0 };
-    let t2 = p[109] * p[148] * (1.0 - p[149]);
+    let t2 = p[110] * p[149] * (1.0 - p[150]);
     out[15] = if t2 != 0.0 { -2e19 } else { 0.0 };
-    let t3 = p[109] * p[150] * (1.0 - p[151]);
+    let t3 = p[110] * p[151] * (1.0 - p[152]);
     out[16] = if t3 != 0.0 { -2e19 } else { 0.0 };
-    let t4 = p[109] * p[152] * (1.0 - p[153]);
+    let t4 = p[110] * p[153] * (1.0 - p[154]);
     out[17] = if t4 != 0.0 { -2e19 } else { 0.0 };
-    let t5 = p[109] * p[154] * (1.0 - p[155]);
+    let t5 = p[110] * p[155] * (1.0 - p[156]);
     out[18] = if t5 != 0.0 { -2e19 } else { 0.0 };
-    let t6 = p[109] * p[156] * (1.0 - p[157]);
+    let t6 = p[110] * p[157] * (1.0 - p[158]);
     out[19] = if t6 != 0.0 { -2e19 } else { 0.0 };
-    let t7 = p[109] * p[158] * (1.0 - p[159]);
+    let t7 = p[110] * p[159] * (1.0 - p[160]);
     out[20] = if t7 != 0.0 { -2e19 } else { 0.0 };
-    let t8 = p[109] * p[160] * (1.0 - p[161]);
+    let t8 = p[110] * p[161] * (1.0 - p[162]);
     out[21] = if t8 != 0.0 { -2e19 } else { 0.0 };
-    let t9 = p[109] * p[162] * (1.0 - p[163]);
+    let t9 = p[110] * p[163] * (1.0 - p[164]);
     out[22] = if t9 != 0.0 { -2e19 } else { 0.0 };
-    let t10 = p[109] * p[164] * (1.0 - p[165]);
+    let t10 = p[110] * p[165] * (1.0 - p[166]);
     out[23] = if t10 != 0.0 { -2e19 } else { 0.0 };
-    let t11 = p[109] * p[166] * (1.0 - p[167]);
+    let t11 = p[110] * p[167] * (1.0 - p[168]);
     out[24] = if t11 != 0.0 { -2e19 } else { 0.0 };
     let t12 = -p[93];
     out[43] = t12;
@@ -40549,159 +40843,159 @@ fn bounds_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     out[234] = t13;
     out[272] = t13;
     out[310] = t13;
-    let t14 = p[109] * p[172] * (1.0 - p[173]);
+    let t14 = p[110] * p[173] * (1.0 - p[174]);
     out[52] = if t14 != 0.0 { -2e19 } else { 0.0 };
-    let t15 = p[109] * p[174] * (1.0 - p[175]);
+    let t15 = p[110] * p[175] * (1.0 - p[176]);
     out[53] = if t15 != 0.0 { -2e19 } else { 0.0 };
-    let t16 = p[109] * p[176] * (1.0 - p[177]);
+    let t16 = p[110] * p[177] * (1.0 - p[178]);
     out[54] = if t16 != 0.0 { -2e19 } else { 0.0 };
-    let t17 = p[109] * p[178] * (1.0 - p[179]);
+    let t17 = p[110] * p[179] * (1.0 - p[180]);
     out[55] = if t17 != 0.0 { -2e19 } else { 0.0 };
-    let t18 = p[109] * p[180] * (1.0 - p[181]);
+    let t18 = p[110] * p[181] * (1.0 - p[182]);
     out[56] = if t18 != 0.0 { -2e19 } else { 0.0 };
-    let t19 = p[109] * p[182] * (1.0 - p[183]);
+    let t19 = p[110] * p[183] * (1.0 - p[184]);
     out[57] = if t19 != 0.0 { -2e19 } else { 0.0 };
-    let t20 = p[109] * p[184] * (1.0 - p[185]);
+    let t20 = p[110] * p[185] * (1.0 - p[186]);
     out[58] = if t20 != 0.0 { -2e19 } else { 0.0 };
-    let t21 = p[109] * p[186] * (1.0 - p[187]);
+    let t21 = p[110] * p[187] * (1.0 - p[188]);
     out[59] = if t21 != 0.0 { -2e19 } else { 0.0 };
-    let t22 = p[109] * p[188] * (1.0 - p[189]);
+    let t22 = p[110] * p[189] * (1.0 - p[190]);
     out[60] = if t22 != 0.0 { -2e19 } else { 0.0 };
-    let t23 = p[109] * p[190] * (1.0 - p[191]);
+    let t23 = p[110] * p[191] * (1.0 - p[192]);
     out[61] = if t23 != 0.0 { -2e19 } else { 0.0 };
-    let t24 = p[109] * p[192] * (1.0 - p[193]);
+    let t24 = p[110] * p[193] * (1.0 - p[194]);
     out[62] = if t24 != 0.0 { -2e19 } else { 0.0 };
-    let t25 = p[109] * p[198] * (1.0 - p[199]);
+    let t25 = p[110] * p[199] * (1.0 - p[200]);
     out[90] = if t25 != 0.0 { -2e19 } else { 0.0 };
-    let t26 = p[109] * p[200] * (1.0 - p[201]);
+    let t26 = p[110] * p[201] * (1.0 - p[202]);
     out[91] = if t26 != 0.0 { -2e19 } else { 0.0 };
-    let t27 = p[109] * p[202] * (1.0 - p[203]);
+    let t27 = p[110] * p[203] * (1.0 - p[204]);
     out[92] = if t27 != 0.0 { -2e19 } else { 0.0 };
-    let t28 = p[109] * p[204] * (1.0 - p[205]);
+    let t28 = p[110] * p[205] * (1.0 - p[206]);
     out[93] = if t28 != 0.0 { -2e19 } else { 0.0 };
-    let t29 = p[109] * p[206] * (1.0 - p[207]);
+    let t29 = p[110] * p[207] * (1.0 - p[208]);
     out[94] = if t29 != 0.0 { -2e19 } else { 0.0 };
-    let t30 = p[109] * p[208] * (1.0 - p[209]);
+    let t30 = p[110] * p[209] * (1.0 - p[210]);
     out[95] = if t30 != 0.0 { -2e19 } else { 0.0 };
-    let t31 = p[109] * p[210] * (1.0 - p[211]);
+    let t31 = p[110] * p[211] * (1.0 - p[212]);
     out[96] = if t31 != 0.0 { -2e19 } else { 0.0 };
-    let t32 = p[109] * p[212] * (1.0 - p[213]);
+    let t32 = p[110] * p[213] * (1.0 - p[214]);
     out[97] = if t32 != 0.0 { -2e19 } else { 0.0 };
-    let t33 = p[109] * p[214] * (1.0 - p[215]);
+    let t33 = p[110] * p[215] * (1.0 - p[216]);
     out[98] = if t33 != 0.0 { -2e19 } else { 0.0 };
-    let t34 = p[109] * p[216] * (1.0 - p[217]);
+    let t34 = p[110] * p[217] * (1.0 - p[218]);
     out[99] = if t34 != 0.0 { -2e19 } else { 0.0 };
-    let t35 = p[109] * p[218] * (1.0 - p[219]);
+    let t35 = p[110] * p[219] * (1.0 - p[220]);
     out[100] = if t35 != 0.0 { -2e19 } else { 0.0 };
-    let t36 = p[109] * p[224] * (1.0 - p[225]);
+    let t36 = p[110] * p[225] * (1.0 - p[226]);
     out[128] = if t36 != 0.0 { -2e19 } else { 0.0 };
-    let t37 = p[109] * p[226] * (1.0 - p[227]);
+    let t37 = p[110] * p[227] * (1.0 - p[228]);
     out[129] = if t37 != 0.0 { -2e19 } else { 0.0 };
-    let t38 = p[109] * p[228] * (1.0 - p[229]);
+    let t38 = p[110] * p[229] * (1.0 - p[230]);
     out[130] = if t38 != 0.0 { -2e19 } else { 0.0 };
-    let t39 = p[109] * p[230] * (1.0 - p[231]);
+    let t39 = p[110] * p[231] * (1.0 - p[232]);
     out[131] = if t39 != 0.0 { -2e19 } else { 0.0 };
-    let t40 = p[109] * p[232] * (1.0 - p[233]);
+    let t40 = p[110] * p[233] * (1.0 - p[234]);
     out[132] = if t40 != 0.0 { -2e19 } else { 0.0 };
-    let t41 = p[109] * p[234] * (1.0 - p[235]);
+    let t41 = p[110] * p[235] * (1.0 - p[236]);
     out[133] = if t41 != 0.0 { -2e19 } else { 0.0 };
-    let t42 = p[109] * p[236] * (1.0 - p[237]);
+    let t42 = p[110] * p[237] * (1.0 - p[238]);
     out[134] = if t42 != 0.0 { -2e19 } else { 0.0 };
-    let t43 = p[109] * p[238] * (1.0 - p[239]);
+    let t43 = p[110] * p[239] * (1.0 - p[240]);
     out[135] = if t43 != 0.0 { -2e19 } else { 0.0 };
-    let t44 = p[109] * p[240] * (1.0 - p[241]);
+    let t44 = p[110] * p[241] * (1.0 - p[242]);
     out[136] = if t44 != 0.0 { -2e19 } else { 0.0 };
-    let t45 = p[109] * p[242] * (1.0 - p[243]);
+    let t45 = p[110] * p[243] * (1.0 - p[244]);
     out[137] = if t45 != 0.0 { -2e19 } else { 0.0 };
-    let t46 = p[109] * p[244] * (1.0 - p[245]);
+    let t46 = p[110] * p[245] * (1.0 - p[246]);
     out[138] = if t46 != 0.0 { -2e19 } else { 0.0 };
-    let t47 = p[109] * p[250] * (1.0 - p[251]);
+    let t47 = p[110] * p[251] * (1.0 - p[252]);
     out[166] = if t47 != 0.0 { -2e19 } else { 0.0 };
-    let t48 = p[109] * p[252] * (1.0 - p[253]);
+    let t48 = p[110] * p[253] * (1.0 - p[254]);
     out[167] = if t48 != 0.0 { -2e19 } else { 0.0 };
-    let t49 = p[109] * p[254] * (1.0 - p[255]);
+    let t49 = p[110] * p[255] * (1.0 - p[256]);
     out[168] = if t49 != 0.0 { -2e19 } else { 0.0 };
-    let t50 = p[109] * p[256] * (1.0 - p[257]);
+    let t50 = p[110] * p[257] * (1.0 - p[258]);
     out[169] = if t50 != 0.0 { -2e19 } else { 0.0 };
-    let t51 = p[109] * p[258] * (1.0 - p[259]);
+    let t51 = p[110] * p[259] * (1.0 - p[260]);
     out[170] = if t51 != 0.0 { -2e19 } else { 0.0 };
-    let t52 = p[109] * p[260] * (1.0 - p[261]);
+    let t52 = p[110] * p[261] * (1.0 - p[262]);
     out[171] = if t52 != 0.0 { -2e19 } else { 0.0 };
-    let t53 = p[109] * p[262] * (1.0 - p[263]);
+    let t53 = p[110] * p[263] * (1.0 - p[264]);
     out[172] = if t53 != 0.0 { -2e19 } else { 0.0 };
-    let t54 = p[109] * p[264] * (1.0 - p[265]);
+    let t54 = p[110] * p[265] * (1.0 - p[266]);
     out[173] = if t54 != 0.0 { -2e19 } else { 0.0 };
-    let t55 = p[109] * p[266] * (1.0 - p[267]);
+    let t55 = p[110] * p[267] * (1.0 - p[268]);
     out[174] = if t55 != 0.0 { -2e19 } else { 0.0 };
-    let t56 = p[109] * p[268] * (1.0 - p[269]);
+    let t56 = p[110] * p[269] * (1.0 - p[270]);
     out[175] = if t56 != 0.0 { -2e19 } else { 0.0 };
-    let t57 = p[109] * p[270] * (1.0 - p[271]);
+    let t57 = p[110] * p[271] * (1.0 - p[272]);
     out[176] = if t57 != 0.0 { -2e19 } else { 0.0 };
-    let t58 = p[109] * p[276] * (1.0 - p[277]);
+    let t58 = p[110] * p[277] * (1.0 - p[278]);
     out[204] = if t58 != 0.0 { -2e19 } else { 0.0 };
-    let t59 = p[109] * p[278] * (1.0 - p[279]);
+    let t59 = p[110] * p[279] * (1.0 - p[280]);
     out[205] = if t59 != 0.0 { -2e19 } else { 0.0 };
-    let t60 = p[109] * p[280] * (1.0 - p[281]);
+    let t60 = p[110] * p[281] * (1.0 - p[282]);
     out[206] = if t60 != 0.0 { -2e19 } else { 0.0 };
-    let t61 = p[109] * p[282] * (1.0 - p[283]);
+    let t61 = p[110] * p[283] * (1.0 - p[284]);
     out[207] = if t61 != 0.0 { -2e19 } else { 0.0 };
-    let t62 = p[109] * p[284] * (1.0 - p[285]);
+    let t62 = p[110] * p[285] * (1.0 - p[286]);
     out[208] = if t62 != 0.0 { -2e19 } else { 0.0 };
-    let t63 = p[109] * p[286] * (1.0 - p[287]);
+    let t63 = p[110] * p[287] * (1.0 - p[288]);
     out[209] = if t63 != 0.0 { -2e19 } else { 0.0 };
-    let t64 = p[109] * p[288] * (1.0 - p[289]);
+    let t64 = p[110] * p[289] * (1.0 - p[290]);
     out[210] = if t64 != 0.0 { -2e19 } else { 0.0 };
-    let t65 = p[109] * p[290] * (1.0 - p[291]);
+    let t65 = p[110] * p[291] * (1.0 - p[292]);
     out[211] = if t65 != 0.0 { -2e19 } else { 0.0 };
-    let t66 = p[109] * p[292] * (1.0 - p[293]);
+    let t66 = p[110] * p[293] * (1.0 - p[294]);
     out[212] = if t66 != 0.0 { -2e19 } else { 0.0 };
-    let t67 = p[109] * p[294] * (1.0 - p[295]);
+    let t67 = p[110] * p[295] * (1.0 - p[296]);
     out[213] = if t67 != 0.0 { -2e19 } else { 0.0 };
-    let t68 = p[109] * p[296] * (1.0 - p[297]);
+    let t68 = p[110] * p[297] * (1.0 - p[298]);
     out[214] = if t68 != 0.0 { -2e19 } else { 0.0 };
-    let t69 = p[109] * p[302] * (1.0 - p[303]);
+    let t69 = p[110] * p[303] * (1.0 - p[304]);
     out[242] = if t69 != 0.0 { -2e19 } else { 0.0 };
-    let t70 = p[109] * p[304] * (1.0 - p[305]);
+    let t70 = p[110] * p[305] * (1.0 - p[306]);
     out[243] = if t70 != 0.0 { -2e19 } else { 0.0 };
-    let t71 = p[109] * p[306] * (1.0 - p[307]);
+    let t71 = p[110] * p[307] * (1.0 - p[308]);
     out[244] = if t71 != 0.0 { -2e19 } else { 0.0 };
-    let t72 = p[109] * p[308] * (1.0 - p[309]);
+    let t72 = p[110] * p[309] * (1.0 - p[310]);
     out[245] = if t72 != 0.0 { -2e19 } else { 0.0 };
-    let t73 = p[109] * p[310] * (1.0 - p[311]);
+    let t73 = p[110] * p[311] * (1.0 - p[312]);
     out[246] = if t73 != 0.0 { -2e19 } else { 0.0 };
-    let t74 = p[109] * p[312] * (1.0 - p[313]);
+    let t74 = p[110] * p[313] * (1.0 - p[314]);
     out[247] = if t74 != 0.0 { -2e19 } else { 0.0 };
-    let t75 = p[109] * p[314] * (1.0 - p[315]);
+    let t75 = p[110] * p[315] * (1.0 - p[316]);
     out[248] = if t75 != 0.0 { -2e19 } else { 0.0 };
-    let t76 = p[109] * p[316] * (1.0 - p[317]);
+    let t76 = p[110] * p[317] * (1.0 - p[318]);
     out[249] = if t76 != 0.0 { -2e19 } else { 0.0 };
-    let t77 = p[109] * p[318] * (1.0 - p[319]);
+    let t77 = p[110] * p[319] * (1.0 - p[320]);
     out[250] = if t77 != 0.0 { -2e19 } else { 0.0 };
-    let t78 = p[109] * p[320] * (1.0 - p[321]);
+    let t78 = p[110] * p[321] * (1.0 - p[322]);
     out[251] = if t78 != 0.0 { -2e19 } else { 0.0 };
-    let t79 = p[109] * p[322] * (1.0 - p[323]);
+    let t79 = p[110] * p[323] * (1.0 - p[324]);
     out[252] = if t79 != 0.0 { -2e19 } else { 0.0 };
-    let t80 = p[109] * p[328] * (1.0 - p[329]);
+    let t80 = p[110] * p[329] * (1.0 - p[330]);
     out[280] = if t80 != 0.0 { -2e19 } else { 0.0 };
-    let t81 = p[109] * p[330] * (1.0 - p[331]);
+    let t81 = p[110] * p[331] * (1.0 - p[332]);
     out[281] = if t81 != 0.0 { -2e19 } else { 0.0 };
-    let t82 = p[109] * p[332] * (1.0 - p[333]);
+    let t82 = p[110] * p[333] * (1.0 - p[334]);
     out[282] = if t82 != 0.0 { -2e19 } else { 0.0 };
-    let t83 = p[109] * p[334] * (1.0 - p[335]);
+    let t83 = p[110] * p[335] * (1.0 - p[336]);
     out[283] = if t83 != 0.0 { -2e19 } else { 0.0 };
-    let t84 = p[109] * p[336] * (1.0 - p[337]);
+    let t84 = p[110] * p[337] * (1.0 - p[338]);
     out[284] = if t84 != 0.0 { -2e19 } else { 0.0 };
-    let t85 = p[109] * p[338] * (1.0 - p[339]);
+    let t85 = p[110] * p[339] * (1.0 - p[340]);
     out[285] = if t85 != 0.0 { -2e19 } else { 0.0 };
-    let t86 = p[109] * p[340] * (1.0 - p[341]);
+    let t86 = p[110] * p[341] * (1.0 - p[342]);
     out[286] = if t86 != 0.0 { -2e19 } else { 0.0 };
-    let t87 = p[109] * p[342] * (1.0 - p[343]);
+    let t87 = p[110] * p[343] * (1.0 - p[344]);
     out[287] = if t87 != 0.0 { -2e19 } else { 0.0 };
-    let t88 = p[109] * p[344] * (1.0 - p[345]);
+    let t88 = p[110] * p[345] * (1.0 - p[346]);
     out[288] = if t88 != 0.0 { -2e19 } else { 0.0 };
-    let t89 = p[109] * p[346] * (1.0 - p[347]);
+    let t89 = p[110] * p[347] * (1.0 - p[348]);
     out[289] = if t89 != 0.0 { -2e19 } else { 0.0 };
-    let t90 = p[109] * p[348] * (1.0 - p[349]);
+    let t90 = p[110] * p[349] * (1.0 - p[350]);
     out[290] = if t90 != 0.0 { -2e19 } else { 0.0 };
     out[315] = 2e19;
     out[316] = 2e19;
@@ -41025,878 +41319,930 @@ fn bounds(p: &[f64], xl: &mut [f64], xu: &mut [f64]) {
     xu.copy_from_slice(&out[N_X..]);
 }
 pub static VAR_MAP_0: [u32; 11usize] = [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10];
-pub static PAR_MAP_0: [u32; 110usize] = [
+pub static PAR_MAP_0: [u32; 111usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109,
+    106, 107, 108, 109, 110,
 ];
-pub static VAR_MAP_1: [u32; 31usize] = [
-    0, 1, 2, 3, 4, 5, 6, 11, 12, 38, 39, 40, 41, 42, 43, 44, 45, 46, 25, 26, 27, 28, 29,
-    30, 31, 32, 33, 34, 35, 36, 37,
+pub static VAR_MAP_1: [u32; 33usize] = [
+    0, 1, 2, 3, 4, 5, 6, 11, 12, 38, 39, 40, 41, 42, 43, 44, 45, 46, 47, 48, 25, 26, 27,
+    28, 29, 30, 31, 32, 33, 34, 35, 36, 37,
 ];
-pub static PAR_MAP_1: [u32; 114usize] = [
+pub static PAR_MAP_1: [u32; 115usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113,
+    106, 107, 108, 109, 110, 111, 112, 113, 114,
 ];
 pub static VAR_MAP_2: [u32; 27usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 45, 46, 47, 48, 13, 14, 15, 16, 17, 18, 19, 20, 21,
     22, 23, 24,
 ];
-pub static PAR_MAP_2: [u32; 136usize] = [
+pub static PAR_MAP_2: [u32; 137usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154,
-    155, 156, 157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167,
+    106, 107, 108, 109, 110, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154,
+    155, 156, 157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 168,
 ];
-pub static VAR_MAP_3: [u32; 31usize] = [
-    38, 39, 40, 41, 42, 43, 44, 49, 50, 76, 77, 78, 79, 80, 81, 82, 83, 84, 63, 64, 65,
-    66, 67, 68, 69, 70, 71, 72, 73, 74, 75,
+pub static VAR_MAP_3: [u32; 33usize] = [
+    38, 39, 40, 41, 42, 43, 44, 49, 50, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86, 63,
+    64, 65, 66, 67, 68, 69, 70, 71, 72, 73, 74, 75,
 ];
-pub static PAR_MAP_3: [u32; 114usize] = [
+pub static PAR_MAP_3: [u32; 115usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 114, 115, 116, 117,
+    106, 107, 108, 109, 110, 115, 116, 117, 118,
 ];
 pub static VAR_MAP_4: [u32; 27usize] = [
     38, 39, 40, 41, 42, 43, 44, 45, 46, 47, 48, 83, 84, 85, 86, 51, 52, 53, 54, 55, 56,
     57, 58, 59, 60, 61, 62,
 ];
-pub static PAR_MAP_4: [u32; 136usize] = [
+pub static PAR_MAP_4: [u32; 137usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 168, 169, 170, 171, 172, 173, 174, 175, 176, 177, 178, 179, 180,
-    181, 182, 183, 184, 185, 186, 187, 188, 189, 190, 191, 192, 193,
+    106, 107, 108, 109, 110, 169, 170, 171, 172, 173, 174, 175, 176, 177, 178, 179, 180,
+    181, 182, 183, 184, 185, 186, 187, 188, 189, 190, 191, 192, 193, 194,
 ];
-pub static VAR_MAP_5: [u32; 31usize] = [
-    76, 77, 78, 79, 80, 81, 82, 87, 88, 114, 115, 116, 117, 118, 119, 120, 121, 122, 101,
-    102, 103, 104, 105, 106, 107, 108, 109, 110, 111, 112, 113,
+pub static VAR_MAP_5: [u32; 33usize] = [
+    76, 77, 78, 79, 80, 81, 82, 87, 88, 114, 115, 116, 117, 118, 119, 120, 121, 122, 123,
+    124, 101, 102, 103, 104, 105, 106, 107, 108, 109, 110, 111, 112, 113,
 ];
-pub static PAR_MAP_5: [u32; 114usize] = [
+pub static PAR_MAP_5: [u32; 115usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 118, 119, 120, 121,
+    106, 107, 108, 109, 110, 119, 120, 121, 122,
 ];
 pub static VAR_MAP_6: [u32; 27usize] = [
     76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86, 121, 122, 123, 124, 89, 90, 91, 92, 93,
     94, 95, 96, 97, 98, 99, 100,
 ];
-pub static PAR_MAP_6: [u32; 136usize] = [
+pub static PAR_MAP_6: [u32; 137usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 194, 195, 196, 197, 198, 199, 200, 201, 202, 203, 204, 205, 206,
-    207, 208, 209, 210, 211, 212, 213, 214, 215, 216, 217, 218, 219,
+    106, 107, 108, 109, 110, 195, 196, 197, 198, 199, 200, 201, 202, 203, 204, 205, 206,
+    207, 208, 209, 210, 211, 212, 213, 214, 215, 216, 217, 218, 219, 220,
 ];
-pub static VAR_MAP_7: [u32; 31usize] = [
+pub static VAR_MAP_7: [u32; 33usize] = [
     114, 115, 116, 117, 118, 119, 120, 125, 126, 152, 153, 154, 155, 156, 157, 158, 159,
-    160, 139, 140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151,
+    160, 161, 162, 139, 140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151,
 ];
-pub static PAR_MAP_7: [u32; 114usize] = [
+pub static PAR_MAP_7: [u32; 115usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 122, 123, 124, 125,
+    106, 107, 108, 109, 110, 123, 124, 125, 126,
 ];
 pub static VAR_MAP_8: [u32; 27usize] = [
     114, 115, 116, 117, 118, 119, 120, 121, 122, 123, 124, 159, 160, 161, 162, 127, 128,
     129, 130, 131, 132, 133, 134, 135, 136, 137, 138,
 ];
-pub static PAR_MAP_8: [u32; 136usize] = [
+pub static PAR_MAP_8: [u32; 137usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 220, 221, 222, 223, 224, 225, 226, 227, 228, 229, 230, 231, 232,
-    233, 234, 235, 236, 237, 238, 239, 240, 241, 242, 243, 244, 245,
+    106, 107, 108, 109, 110, 221, 222, 223, 224, 225, 226, 227, 228, 229, 230, 231, 232,
+    233, 234, 235, 236, 237, 238, 239, 240, 241, 242, 243, 244, 245, 246,
 ];
-pub static VAR_MAP_9: [u32; 31usize] = [
+pub static VAR_MAP_9: [u32; 33usize] = [
     152, 153, 154, 155, 156, 157, 158, 163, 164, 190, 191, 192, 193, 194, 195, 196, 197,
-    198, 177, 178, 179, 180, 181, 182, 183, 184, 185, 186, 187, 188, 189,
+    198, 199, 200, 177, 178, 179, 180, 181, 182, 183, 184, 185, 186, 187, 188, 189,
 ];
-pub static PAR_MAP_9: [u32; 114usize] = [
+pub static PAR_MAP_9: [u32; 115usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 126, 127, 128, 129,
+    106, 107, 108, 109, 110, 127, 128, 129, 130,
 ];
 pub static VAR_MAP_10: [u32; 27usize] = [
     152, 153, 154, 155, 156, 157, 158, 159, 160, 161, 162, 197, 198, 199, 200, 165, 166,
     167, 168, 169, 170, 171, 172, 173, 174, 175, 176,
 ];
-pub static PAR_MAP_10: [u32; 136usize] = [
+pub static PAR_MAP_10: [u32; 137usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 246, 247, 248, 249, 250, 251, 252, 253, 254, 255, 256, 257, 258,
-    259, 260, 261, 262, 263, 264, 265, 266, 267, 268, 269, 270, 271,
+    106, 107, 108, 109, 110, 247, 248, 249, 250, 251, 252, 253, 254, 255, 256, 257, 258,
+    259, 260, 261, 262, 263, 264, 265, 266, 267, 268, 269, 270, 271, 272,
 ];
-pub static VAR_MAP_11: [u32; 31usize] = [
+pub static VAR_MAP_11: [u32; 33usize] = [
     190, 191, 192, 193, 194, 195, 196, 201, 202, 228, 229, 230, 231, 232, 233, 234, 235,
-    236, 215, 216, 217, 218, 219, 220, 221, 222, 223, 224, 225, 226, 227,
+    236, 237, 238, 215, 216, 217, 218, 219, 220, 221, 222, 223, 224, 225, 226, 227,
 ];
-pub static PAR_MAP_11: [u32; 114usize] = [
+pub static PAR_MAP_11: [u32; 115usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 130, 131, 132, 133,
+    106, 107, 108, 109, 110, 131, 132, 133, 134,
 ];
 pub static VAR_MAP_12: [u32; 27usize] = [
     190, 191, 192, 193, 194, 195, 196, 197, 198, 199, 200, 235, 236, 237, 238, 203, 204,
     205, 206, 207, 208, 209, 210, 211, 212, 213, 214,
 ];
-pub static PAR_MAP_12: [u32; 136usize] = [
+pub static PAR_MAP_12: [u32; 137usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 272, 273, 274, 275, 276, 277, 278, 279, 280, 281, 282, 283, 284,
-    285, 286, 287, 288, 289, 290, 291, 292, 293, 294, 295, 296, 297,
+    106, 107, 108, 109, 110, 273, 274, 275, 276, 277, 278, 279, 280, 281, 282, 283, 284,
+    285, 286, 287, 288, 289, 290, 291, 292, 293, 294, 295, 296, 297, 298,
 ];
-pub static VAR_MAP_13: [u32; 31usize] = [
+pub static VAR_MAP_13: [u32; 33usize] = [
     228, 229, 230, 231, 232, 233, 234, 239, 240, 266, 267, 268, 269, 270, 271, 272, 273,
-    274, 253, 254, 255, 256, 257, 258, 259, 260, 261, 262, 263, 264, 265,
+    274, 275, 276, 253, 254, 255, 256, 257, 258, 259, 260, 261, 262, 263, 264, 265,
 ];
-pub static PAR_MAP_13: [u32; 114usize] = [
+pub static PAR_MAP_13: [u32; 115usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 134, 135, 136, 137,
+    106, 107, 108, 109, 110, 135, 136, 137, 138,
 ];
 pub static VAR_MAP_14: [u32; 27usize] = [
     228, 229, 230, 231, 232, 233, 234, 235, 236, 237, 238, 273, 274, 275, 276, 241, 242,
     243, 244, 245, 246, 247, 248, 249, 250, 251, 252,
 ];
-pub static PAR_MAP_14: [u32; 136usize] = [
+pub static PAR_MAP_14: [u32; 137usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 298, 299, 300, 301, 302, 303, 304, 305, 306, 307, 308, 309, 310,
-    311, 312, 313, 314, 315, 316, 317, 318, 319, 320, 321, 322, 323,
+    106, 107, 108, 109, 110, 299, 300, 301, 302, 303, 304, 305, 306, 307, 308, 309, 310,
+    311, 312, 313, 314, 315, 316, 317, 318, 319, 320, 321, 322, 323, 324,
 ];
-pub static VAR_MAP_15: [u32; 31usize] = [
+pub static VAR_MAP_15: [u32; 33usize] = [
     266, 267, 268, 269, 270, 271, 272, 277, 278, 304, 305, 306, 307, 308, 309, 310, 311,
-    312, 291, 292, 293, 294, 295, 296, 297, 298, 299, 300, 301, 302, 303,
+    312, 313, 314, 291, 292, 293, 294, 295, 296, 297, 298, 299, 300, 301, 302, 303,
 ];
-pub static PAR_MAP_15: [u32; 114usize] = [
+pub static PAR_MAP_15: [u32; 115usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 138, 139, 140, 141,
+    106, 107, 108, 109, 110, 139, 140, 141, 142,
 ];
 pub static VAR_MAP_16: [u32; 27usize] = [
     266, 267, 268, 269, 270, 271, 272, 273, 274, 275, 276, 311, 312, 313, 314, 279, 280,
     281, 282, 283, 284, 285, 286, 287, 288, 289, 290,
 ];
-pub static PAR_MAP_16: [u32; 136usize] = [
+pub static PAR_MAP_16: [u32; 137usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 324, 325, 326, 327, 328, 329, 330, 331, 332, 333, 334, 335, 336,
-    337, 338, 339, 340, 341, 342, 343, 344, 345, 346, 347, 348, 349,
+    106, 107, 108, 109, 110, 325, 326, 327, 328, 329, 330, 331, 332, 333, 334, 335, 336,
+    337, 338, 339, 340, 341, 342, 343, 344, 345, 346, 347, 348, 349, 350,
 ];
-pub static KKT_PERM: [u32; 726usize] = [
-    322, 346, 323, 347, 372, 361, 24, 350, 13, 324, 325, 370, 369, 368, 367, 366, 365,
-    364, 363, 359, 358, 357, 356, 355, 354, 353, 371, 360, 23, 352, 15, 16, 17, 18, 19,
-    20, 21, 22, 315, 316, 373, 375, 374, 349, 348, 9, 14, 351, 362, 10, 8, 7, 329, 43,
-    318, 331, 326, 317, 328, 319, 4, 44, 332, 82, 382, 42, 330, 327, 12, 11, 0, 1, 2, 3,
-    422, 411, 62, 400, 51, 376, 379, 81, 381, 377, 49, 378, 396, 397, 120, 432, 80, 380,
-    426, 429, 119, 431, 427, 87, 428, 446, 447, 496, 497, 158, 482, 118, 430, 478, 196,
-    532, 156, 480, 476, 479, 157, 481, 477, 125, 126, 526, 529, 195, 531, 527, 163, 528,
-    546, 547, 596, 597, 234, 582, 194, 530, 578, 272, 632, 232, 580, 576, 579, 233, 581,
-    577, 201, 202, 626, 629, 271, 631, 627, 239, 628, 646, 647, 309, 307, 679, 681, 310,
-    682, 270, 630, 306, 308, 680, 678, 278, 277, 676, 291, 696, 311, 303, 302, 301, 300,
-    299, 298, 297, 296, 295, 294, 293, 292, 684, 685, 686, 687, 688, 689, 690, 691, 692,
-    693, 694, 695, 697, 312, 305, 683, 304, 677, 722, 711, 290, 700, 279, 720, 719, 718,
-    717, 716, 715, 714, 713, 709, 708, 707, 706, 705, 704, 703, 721, 710, 289, 702, 281,
-    282, 283, 284, 285, 286, 287, 288, 253, 265, 264, 263, 262, 261, 260, 259, 258, 257,
-    256, 255, 254, 634, 635, 636, 637, 638, 639, 640, 641, 642, 643, 644, 645, 633, 723,
-    725, 724, 699, 698, 280, 701, 712, 314, 313, 274, 273, 268, 266, 269, 267, 672, 661,
-    252, 650, 241, 670, 669, 668, 667, 666, 665, 664, 663, 659, 658, 657, 656, 655, 654,
-    653, 671, 660, 251, 652, 243, 244, 245, 246, 247, 248, 249, 250, 215, 227, 226, 225,
-    224, 223, 222, 221, 220, 219, 218, 217, 216, 584, 585, 586, 587, 588, 589, 590, 591,
-    592, 593, 594, 595, 583, 673, 675, 674, 649, 648, 242, 651, 662, 275, 276, 228, 229,
-    230, 231, 240, 236, 235, 622, 611, 214, 600, 203, 620, 619, 618, 617, 616, 615, 614,
-    613, 609, 608, 607, 606, 605, 604, 603, 621, 610, 213, 602, 205, 206, 207, 208, 209,
-    210, 211, 212, 177, 189, 188, 187, 186, 185, 184, 183, 182, 181, 180, 179, 178, 534,
-    535, 536, 537, 538, 539, 540, 541, 542, 543, 544, 545, 533, 623, 625, 624, 599, 598,
-    204, 601, 612, 237, 238, 198, 197, 192, 190, 191, 193, 572, 561, 176, 550, 165, 570,
-    569, 568, 567, 566, 565, 564, 563, 559, 558, 557, 556, 555, 554, 553, 571, 560, 175,
-    552, 167, 168, 169, 170, 171, 172, 173, 174, 139, 151, 150, 149, 148, 147, 146, 145,
-    144, 143, 142, 141, 140, 484, 485, 486, 487, 488, 489, 490, 491, 492, 493, 494, 495,
-    483, 573, 575, 574, 549, 548, 166, 551, 562, 199, 200, 152, 153, 154, 155, 164, 160,
-    159, 522, 511, 138, 500, 127, 520, 519, 518, 517, 516, 515, 514, 513, 509, 508, 507,
-    506, 505, 504, 503, 521, 510, 137, 502, 129, 130, 131, 132, 133, 134, 135, 136, 101,
-    113, 112, 111, 110, 109, 108, 107, 106, 105, 104, 103, 102, 434, 435, 436, 437, 438,
-    439, 440, 441, 442, 443, 444, 445, 433, 523, 525, 524, 499, 498, 128, 501, 512, 161,
-    162, 122, 121, 116, 114, 115, 117, 88, 472, 461, 100, 450, 89, 470, 469, 468, 467,
-    466, 465, 464, 463, 459, 458, 457, 456, 455, 454, 453, 471, 460, 99, 452, 91, 92, 93,
-    94, 95, 96, 97, 98, 63, 75, 74, 73, 72, 71, 70, 69, 68, 67, 66, 65, 64, 384, 385,
-    386, 387, 388, 389, 390, 391, 392, 393, 394, 395, 383, 473, 475, 474, 449, 448, 90,
-    451, 462, 123, 124, 84, 83, 78, 76, 77, 79, 420, 419, 418, 417, 416, 415, 414, 413,
-    409, 408, 407, 406, 405, 404, 403, 421, 410, 61, 402, 53, 54, 55, 56, 57, 58, 59, 60,
-    25, 37, 36, 35, 34, 33, 32, 31, 30, 29, 28, 27, 26, 334, 335, 336, 337, 338, 339,
-    340, 341, 342, 343, 344, 345, 333, 423, 425, 424, 399, 398, 38, 39, 40, 45, 46, 47,
-    48, 50, 52, 85, 86, 401, 412, 41, 5, 320, 6, 321,
+pub static KKT_PERM: [u32; 766usize] = [
+    322, 351, 323, 352, 377, 366, 24, 355, 13, 324, 325, 375, 374, 373, 372, 371, 370,
+    369, 368, 364, 363, 362, 361, 360, 359, 358, 376, 365, 23, 357, 15, 16, 17, 18, 19,
+    20, 21, 22, 378, 380, 379, 354, 353, 9, 14, 356, 367, 10, 8, 7, 25, 433, 333, 334,
+    329, 43, 318, 331, 326, 317, 328, 319, 4, 44, 332, 82, 387, 42, 330, 26, 37, 36, 35,
+    34, 33, 32, 31, 30, 343, 344, 345, 346, 347, 348, 349, 350, 335, 27, 337, 28, 339,
+    315, 316, 29, 341, 342, 340, 338, 336, 327, 12, 11, 0, 1, 2, 3, 432, 421, 62, 410,
+    51, 406, 381, 384, 81, 386, 64, 75, 74, 73, 72, 71, 70, 69, 68, 398, 399, 400, 401,
+    402, 403, 404, 405, 390, 65, 392, 66, 394, 67, 396, 397, 395, 393, 391, 382, 49, 63,
+    488, 388, 389, 407, 383, 461, 120, 442, 80, 385, 436, 439, 119, 441, 102, 113, 112,
+    111, 110, 109, 108, 107, 106, 453, 454, 455, 456, 457, 458, 459, 460, 445, 103, 447,
+    104, 449, 105, 451, 452, 450, 448, 446, 437, 87, 101, 543, 443, 444, 462, 438, 516,
+    517, 158, 497, 118, 440, 493, 196, 552, 156, 495, 491, 494, 157, 496, 140, 151, 150,
+    149, 148, 147, 146, 145, 144, 508, 509, 510, 511, 512, 513, 514, 515, 500, 141, 502,
+    142, 504, 143, 506, 507, 505, 503, 501, 492, 125, 126, 139, 598, 498, 499, 571, 546,
+    549, 195, 551, 178, 189, 188, 187, 186, 185, 184, 183, 182, 563, 564, 565, 566, 567,
+    568, 569, 570, 555, 179, 557, 180, 559, 181, 561, 562, 560, 558, 556, 547, 163, 177,
+    653, 553, 554, 572, 548, 626, 627, 234, 607, 194, 550, 603, 272, 662, 232, 605, 601,
+    604, 233, 606, 216, 227, 226, 225, 224, 223, 222, 221, 220, 618, 619, 620, 621, 622,
+    623, 624, 625, 610, 217, 612, 218, 614, 219, 616, 617, 615, 613, 611, 602, 201, 202,
+    215, 708, 608, 609, 681, 656, 659, 271, 661, 254, 265, 264, 263, 262, 261, 260, 259,
+    258, 673, 674, 675, 676, 677, 678, 679, 680, 665, 255, 667, 256, 669, 257, 671, 672,
+    670, 668, 666, 657, 239, 253, 763, 663, 664, 682, 658, 292, 303, 302, 301, 300, 299,
+    298, 297, 296, 728, 729, 730, 731, 732, 733, 734, 735, 720, 293, 722, 294, 724, 295,
+    726, 727, 725, 723, 721, 309, 307, 714, 716, 310, 717, 270, 660, 306, 308, 715, 713,
+    278, 277, 712, 711, 736, 737, 291, 718, 312, 719, 311, 305, 304, 762, 751, 290, 740,
+    279, 760, 759, 758, 757, 756, 755, 754, 753, 749, 748, 747, 746, 745, 744, 743, 761,
+    750, 289, 742, 281, 282, 283, 284, 285, 286, 287, 288, 765, 764, 739, 738, 280, 741,
+    752, 314, 313, 268, 274, 266, 267, 269, 273, 707, 696, 252, 685, 241, 705, 704, 703,
+    702, 701, 700, 699, 698, 694, 693, 692, 691, 690, 689, 688, 706, 695, 251, 687, 243,
+    244, 245, 246, 247, 248, 249, 250, 710, 709, 684, 683, 242, 686, 697, 275, 276, 228,
+    229, 230, 231, 240, 236, 235, 652, 641, 214, 630, 203, 650, 649, 648, 647, 646, 645,
+    644, 643, 639, 638, 637, 636, 635, 634, 633, 651, 640, 213, 632, 205, 206, 207, 208,
+    209, 210, 211, 212, 655, 654, 629, 628, 204, 631, 642, 237, 238, 192, 198, 190, 191,
+    193, 197, 597, 586, 176, 575, 165, 595, 594, 593, 592, 591, 590, 589, 588, 584, 583,
+    582, 581, 580, 579, 578, 596, 585, 175, 577, 167, 168, 169, 170, 171, 172, 173, 174,
+    600, 599, 574, 573, 166, 576, 587, 199, 200, 152, 153, 154, 155, 164, 160, 159, 542,
+    531, 138, 520, 127, 540, 539, 538, 537, 536, 535, 534, 533, 529, 528, 527, 526, 525,
+    524, 523, 541, 530, 137, 522, 129, 130, 131, 132, 133, 134, 135, 136, 545, 544, 519,
+    518, 128, 521, 532, 161, 162, 116, 122, 114, 115, 117, 88, 121, 487, 476, 100, 465,
+    89, 485, 484, 483, 482, 481, 480, 479, 478, 474, 473, 472, 471, 470, 469, 468, 486,
+    475, 99, 467, 91, 92, 93, 94, 95, 96, 97, 98, 490, 489, 464, 463, 90, 466, 477, 123,
+    124, 78, 84, 76, 77, 79, 83, 430, 429, 428, 427, 426, 425, 424, 423, 419, 418, 417,
+    416, 415, 414, 413, 431, 420, 61, 412, 53, 54, 55, 56, 57, 58, 59, 60, 435, 434, 409,
+    408, 38, 39, 40, 41, 46, 47, 48, 50, 52, 85, 86, 411, 422, 45, 5, 320, 6, 321,
 ];
-pub static KKT_AP: [u32; 727usize] = [
+pub static KKT_AP: [u32; 767usize] = [
     0, 1, 2, 3, 4, 5, 6, 8, 10, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28,
-    29, 30, 31, 32, 33, 34, 36, 37, 39, 41, 43, 45, 47, 49, 51, 53, 54, 55, 56, 57, 58,
-    68, 78, 108, 114, 118, 121, 155, 192, 230, 231, 232, 233, 235, 236, 237, 238, 239,
-    241, 242, 245, 246, 248, 250, 252, 253, 259, 265, 280, 296, 316, 333, 334, 335, 337,
-    339, 344, 345, 346, 347, 349, 350, 355, 356, 357, 358, 359, 361, 363, 365, 366, 367,
-    368, 370, 371, 376, 377, 378, 379, 380, 381, 382, 384, 386, 388, 389, 390, 392, 394,
-    396, 397, 398, 399, 401, 402, 407, 414, 415, 416, 417, 419, 420, 425, 426, 427, 428,
-    429, 430, 431, 433, 435, 437, 438, 439, 441, 443, 445, 446, 447, 448, 450, 451, 456,
-    463, 464, 465, 466, 468, 469, 474, 475, 476, 477, 478, 479, 481, 483, 484, 486, 488,
-    490, 491, 492, 494, 496, 500, 504, 507, 508, 509, 511, 512, 513, 514, 515, 516, 517,
-    518, 519, 520, 521, 522, 523, 525, 527, 529, 531, 533, 535, 537, 539, 541, 543, 545,
-    547, 548, 550, 564, 569, 586, 590, 591, 592, 594, 596, 601, 602, 603, 604, 605, 606,
-    607, 608, 609, 610, 611, 612, 613, 614, 615, 616, 617, 618, 620, 621, 623, 625, 627,
-    629, 631, 633, 635, 637, 638, 639, 640, 641, 642, 643, 644, 645, 646, 647, 648, 649,
-    650, 652, 654, 656, 658, 660, 662, 664, 666, 668, 670, 672, 674, 676, 677, 678, 679,
-    689, 699, 704, 707, 709, 742, 775, 813, 852, 870, 899, 915, 946, 947, 948, 950, 952,
-    957, 958, 959, 960, 961, 962, 963, 964, 965, 966, 967, 968, 969, 970, 971, 972, 973,
-    974, 976, 977, 979, 981, 983, 985, 987, 989, 991, 993, 994, 995, 996, 997, 998, 999,
-    1000, 1001, 1002, 1003, 1004, 1005, 1006, 1008, 1010, 1012, 1014, 1016, 1018, 1020,
-    1022, 1024, 1026, 1028, 1030, 1032, 1033, 1034, 1035, 1045, 1055, 1060, 1063, 1065,
-    1137, 1210, 1236, 1263, 1280, 1295, 1303, 1345, 1388, 1389, 1390, 1392, 1394, 1399,
-    1400, 1401, 1402, 1403, 1404, 1405, 1406, 1407, 1408, 1409, 1410, 1411, 1412, 1413,
-    1414, 1415, 1416, 1418, 1419, 1421, 1423, 1425, 1427, 1429, 1431, 1433, 1435, 1436,
-    1437, 1438, 1439, 1440, 1441, 1442, 1443, 1444, 1445, 1446, 1447, 1448, 1450, 1452,
-    1454, 1456, 1458, 1460, 1462, 1464, 1466, 1468, 1470, 1472, 1474, 1475, 1476, 1477,
-    1487, 1497, 1502, 1505, 1507, 1579, 1652, 1690, 1729, 1747, 1776, 1806, 1823, 1824,
-    1825, 1827, 1829, 1834, 1835, 1836, 1837, 1838, 1839, 1840, 1841, 1842, 1843, 1844,
-    1845, 1846, 1847, 1848, 1849, 1850, 1851, 1853, 1854, 1856, 1858, 1860, 1862, 1864,
-    1866, 1868, 1870, 1871, 1872, 1873, 1874, 1875, 1876, 1877, 1878, 1879, 1880, 1881,
-    1882, 1883, 1885, 1887, 1889, 1891, 1893, 1895, 1897, 1899, 1901, 1903, 1905, 1907,
-    1909, 1910, 1911, 1912, 1922, 1932, 1937, 1940, 1942, 2014, 2087, 2113, 2140, 2157,
-    2172, 2180, 2222, 2265, 2266, 2267, 2269, 2271, 2276, 2277, 2278, 2279, 2280, 2281,
-    2282, 2283, 2284, 2285, 2286, 2287, 2288, 2289, 2290, 2291, 2292, 2293, 2295, 2296,
-    2298, 2300, 2302, 2304, 2306, 2308, 2310, 2312, 2313, 2314, 2315, 2316, 2317, 2318,
-    2319, 2320, 2321, 2322, 2323, 2324, 2325, 2327, 2329, 2331, 2333, 2335, 2337, 2339,
-    2341, 2343, 2345, 2347, 2349, 2351, 2352, 2353, 2354, 2364, 2374, 2379, 2382, 2384,
-    2456, 2529, 2567, 2606, 2624, 2653, 2683, 2700, 2707, 2708, 2709, 2711, 2713, 2718,
-    2719, 2720, 2721, 2722, 2723, 2724, 2725, 2726, 2727, 2728, 2729, 2730, 2731, 2732,
-    2733, 2734, 2735, 2737, 2738, 2740, 2742, 2744, 2746, 2748, 2750, 2752, 2754, 2755,
-    2756, 2757, 2758, 2759, 2760, 2761, 2762, 2763, 2764, 2765, 2766, 2767, 2769, 2771,
-    2773, 2775, 2777, 2779, 2781, 2783, 2785, 2787, 2789, 2791, 2793, 2794, 2795, 2796,
-    2806, 2816, 2821, 2824, 2826, 2898, 2971, 3009, 3048, 3066, 3095, 3125, 3142, 3143,
-    3144, 3145, 3146, 3147, 3148, 3149, 3150, 3151, 3152, 3153, 3154, 3155, 3156, 3157,
-    3158, 3159, 3161, 3162, 3164, 3166, 3168, 3170, 3172, 3174, 3176, 3178, 3179, 3180,
-    3181, 3182, 3183, 3184, 3185, 3186, 3187, 3188, 3189, 3190, 3191, 3193, 3195, 3197,
-    3199, 3201, 3203, 3205, 3207, 3209, 3211, 3213, 3215, 3217, 3218, 3219, 3220, 3230,
-    3240, 3261, 3283, 3295, 3331, 3368, 3442, 3517, 3525, 3537, 3614, 3692, 3704, 3715,
-    3734, 3735, 3737, 3738, 3740,
+    29, 30, 31, 32, 33, 34, 36, 37, 39, 41, 43, 45, 47, 49, 51, 53, 54, 55, 56, 66, 76,
+    106, 112, 116, 119, 153, 190, 228, 229, 230, 232, 234, 235, 236, 237, 239, 240, 241,
+    242, 243, 245, 246, 249, 250, 252, 254, 256, 257, 258, 259, 260, 261, 262, 263, 264,
+    265, 267, 269, 271, 273, 275, 277, 279, 281, 283, 284, 286, 287, 289, 290, 291, 292,
+    294, 296, 298, 300, 302, 303, 309, 315, 335, 356, 376, 393, 394, 395, 397, 399, 404,
+    405, 406, 407, 408, 410, 411, 412, 413, 414, 415, 416, 417, 418, 419, 421, 423, 425,
+    427, 429, 431, 433, 435, 437, 438, 440, 441, 443, 444, 446, 448, 450, 452, 454, 455,
+    460, 461, 462, 464, 466, 467, 468, 469, 470, 472, 474, 476, 477, 478, 479, 481, 482,
+    483, 484, 485, 486, 487, 488, 489, 490, 492, 494, 496, 498, 500, 502, 504, 506, 508,
+    509, 511, 512, 514, 515, 517, 519, 521, 523, 525, 526, 531, 532, 533, 535, 537, 538,
+    539, 540, 541, 542, 544, 546, 548, 549, 550, 552, 554, 556, 557, 558, 559, 561, 562,
+    563, 564, 565, 566, 567, 568, 569, 570, 572, 574, 576, 578, 580, 582, 584, 586, 588,
+    589, 591, 592, 594, 595, 597, 599, 601, 603, 605, 606, 611, 618, 619, 620, 622, 624,
+    625, 626, 627, 628, 630, 631, 632, 633, 634, 635, 636, 637, 638, 639, 641, 643, 645,
+    647, 649, 651, 653, 655, 657, 658, 660, 661, 663, 664, 666, 668, 670, 672, 674, 675,
+    680, 681, 682, 684, 686, 687, 688, 689, 690, 691, 693, 695, 697, 698, 699, 701, 703,
+    705, 706, 707, 708, 710, 711, 712, 713, 714, 715, 716, 717, 718, 719, 721, 723, 725,
+    727, 729, 731, 733, 735, 737, 738, 740, 741, 743, 744, 746, 748, 750, 752, 754, 755,
+    760, 767, 768, 769, 771, 773, 774, 775, 776, 777, 779, 780, 781, 782, 783, 784, 785,
+    786, 787, 788, 790, 792, 794, 796, 798, 800, 802, 804, 806, 807, 809, 810, 812, 813,
+    815, 817, 819, 821, 823, 824, 829, 830, 831, 833, 835, 836, 837, 838, 839, 840, 841,
+    842, 843, 844, 845, 846, 848, 850, 852, 854, 856, 858, 860, 862, 864, 865, 867, 868,
+    870, 871, 873, 875, 877, 879, 881, 882, 883, 885, 887, 888, 890, 892, 894, 895, 896,
+    898, 900, 904, 908, 911, 914, 915, 916, 917, 919, 922, 925, 929, 950, 972, 973, 974,
+    976, 978, 983, 984, 985, 986, 987, 988, 989, 990, 991, 992, 993, 994, 995, 996, 997,
+    998, 999, 1000, 1002, 1003, 1005, 1007, 1009, 1011, 1013, 1015, 1017, 1019, 1020,
+    1021, 1031, 1041, 1046, 1049, 1051, 1087, 1123, 1139, 1179, 1219, 1260, 1276, 1320,
+    1321, 1322, 1324, 1326, 1331, 1332, 1333, 1334, 1335, 1336, 1337, 1338, 1339, 1340,
+    1341, 1342, 1343, 1344, 1345, 1346, 1347, 1348, 1350, 1351, 1353, 1355, 1357, 1359,
+    1361, 1363, 1365, 1367, 1368, 1369, 1379, 1389, 1394, 1397, 1399, 1472, 1546, 1584,
+    1623, 1640, 1655, 1663, 1706, 1750, 1751, 1752, 1754, 1756, 1761, 1762, 1763, 1764,
+    1765, 1766, 1767, 1768, 1769, 1770, 1771, 1772, 1773, 1774, 1775, 1776, 1777, 1778,
+    1780, 1781, 1783, 1785, 1787, 1789, 1791, 1793, 1795, 1797, 1798, 1799, 1809, 1819,
+    1824, 1827, 1829, 1902, 1976, 1992, 2032, 2072, 2113, 2129, 2173, 2174, 2175, 2177,
+    2179, 2184, 2185, 2186, 2187, 2188, 2189, 2190, 2191, 2192, 2193, 2194, 2195, 2196,
+    2197, 2198, 2199, 2200, 2201, 2203, 2204, 2206, 2208, 2210, 2212, 2214, 2216, 2218,
+    2220, 2221, 2222, 2232, 2242, 2247, 2250, 2252, 2325, 2399, 2437, 2476, 2493, 2508,
+    2516, 2559, 2603, 2604, 2605, 2607, 2609, 2614, 2615, 2616, 2617, 2618, 2619, 2620,
+    2621, 2622, 2623, 2624, 2625, 2626, 2627, 2628, 2629, 2630, 2631, 2633, 2634, 2636,
+    2638, 2640, 2642, 2644, 2646, 2648, 2650, 2651, 2652, 2662, 2672, 2677, 2680, 2682,
+    2755, 2829, 2845, 2885, 2925, 2966, 2982, 2989, 3033, 3034, 3035, 3037, 3039, 3044,
+    3045, 3046, 3047, 3048, 3049, 3050, 3051, 3052, 3053, 3054, 3055, 3056, 3057, 3058,
+    3059, 3060, 3061, 3063, 3064, 3066, 3068, 3070, 3072, 3074, 3076, 3078, 3080, 3081,
+    3082, 3092, 3102, 3107, 3110, 3112, 3185, 3259, 3275, 3315, 3355, 3396, 3412, 3456,
+    3457, 3458, 3459, 3460, 3461, 3462, 3463, 3464, 3465, 3466, 3467, 3468, 3469, 3470,
+    3471, 3472, 3473, 3475, 3476, 3478, 3480, 3482, 3484, 3486, 3488, 3490, 3492, 3493,
+    3494, 3504, 3514, 3548, 3583, 3595, 3605, 3644, 3719, 3795, 3803, 3815, 3893, 3972,
+    3984, 3995, 4042, 4043, 4045, 4046, 4048,
 ];
-pub static KKT_AI: [u32; 3740usize] = [
+pub static KKT_AI: [u32; 4048usize] = [
     0, 1, 2, 3, 4, 5, 5, 6, 6, 7, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18,
     19, 20, 21, 22, 23, 24, 25, 26, 27, 27, 28, 29, 29, 30, 25, 31, 24, 32, 23, 33, 22,
-    34, 21, 35, 20, 36, 19, 37, 38, 39, 40, 41, 42, 28, 30, 31, 32, 33, 34, 35, 36, 37,
-    43, 28, 30, 31, 32, 33, 34, 35, 36, 37, 44, 9, 11, 12, 13, 14, 15, 16, 17, 18, 19,
-    20, 21, 22, 23, 24, 25, 29, 30, 31, 32, 33, 34, 35, 36, 37, 41, 42, 43, 44, 45, 7, 8,
-    43, 44, 45, 46, 8, 45, 46, 47, 8, 45, 48, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20,
-    21, 22, 23, 24, 25, 29, 30, 31, 32, 33, 34, 35, 36, 37, 41, 42, 43, 44, 45, 46, 47,
-    48, 49, 2, 3, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 29, 30, 31,
-    32, 33, 34, 35, 36, 37, 40, 41, 42, 43, 44, 45, 46, 47, 48, 49, 50, 0, 1, 11, 12, 13,
-    14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 29, 30, 31, 32, 33, 34, 35, 36, 37,
-    40, 41, 42, 43, 44, 45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 53, 55, 56, 57, 58, 59,
-    59, 60, 61, 60, 61, 62, 63, 63, 64, 64, 65, 65, 66, 67, 56, 58, 62, 66, 67, 68, 52,
-    55, 56, 67, 68, 69, 38, 40, 41, 42, 43, 44, 45, 46, 47, 48, 49, 50, 51, 56, 70, 39,
-    40, 41, 42, 43, 44, 45, 46, 47, 48, 49, 50, 51, 67, 70, 71, 41, 42, 43, 44, 45, 46,
-    47, 48, 49, 50, 51, 56, 57, 58, 67, 68, 69, 70, 71, 72, 41, 42, 43, 44, 45, 46, 47,
-    48, 49, 50, 51, 54, 55, 70, 71, 72, 73, 74, 75, 75, 76, 76, 77, 74, 75, 76, 77, 78,
-    79, 80, 81, 81, 82, 83, 79, 80, 82, 83, 84, 85, 86, 87, 88, 88, 89, 89, 90, 90, 91,
-    92, 93, 94, 94, 95, 96, 92, 93, 95, 96, 97, 98, 99, 100, 101, 102, 103, 103, 104,
-    104, 105, 105, 106, 107, 108, 108, 109, 109, 110, 110, 111, 112, 113, 114, 114, 115,
-    116, 112, 113, 115, 116, 117, 104, 107, 111, 112, 116, 117, 118, 119, 120, 121, 121,
-    122, 123, 119, 120, 122, 123, 124, 125, 126, 127, 128, 129, 130, 130, 131, 131, 132,
-    132, 133, 134, 135, 135, 136, 136, 137, 137, 138, 139, 140, 141, 141, 142, 143, 139,
-    140, 142, 143, 144, 131, 134, 138, 139, 143, 144, 145, 146, 147, 148, 148, 149, 150,
-    146, 147, 149, 150, 151, 152, 153, 154, 155, 156, 156, 157, 155, 158, 159, 159, 160,
-    160, 161, 161, 162, 163, 164, 164, 165, 163, 166, 160, 165, 166, 167, 157, 158, 167,
-    168, 167, 168, 169, 170, 171, 171, 172, 173, 174, 175, 176, 177, 178, 179, 180, 181,
-    182, 183, 184, 184, 185, 183, 186, 182, 187, 181, 188, 180, 189, 179, 190, 178, 191,
-    177, 192, 176, 193, 175, 194, 174, 195, 173, 196, 197, 197, 198, 185, 186, 187, 188,
-    189, 190, 191, 192, 193, 194, 195, 196, 198, 199, 170, 172, 198, 199, 200, 169, 172,
-    185, 186, 187, 188, 189, 190, 191, 192, 193, 194, 195, 196, 199, 200, 201, 167, 168,
-    199, 202, 203, 204, 204, 205, 205, 206, 203, 204, 205, 206, 207, 208, 209, 210, 211,
-    212, 213, 214, 215, 216, 217, 218, 219, 220, 221, 222, 223, 224, 224, 225, 226, 226,
-    227, 222, 228, 221, 229, 220, 230, 219, 231, 218, 232, 217, 233, 216, 234, 235, 236,
-    237, 238, 239, 240, 241, 242, 243, 244, 245, 246, 247, 247, 248, 246, 249, 245, 250,
-    244, 251, 243, 252, 242, 253, 241, 254, 240, 255, 239, 256, 238, 257, 237, 258, 236,
-    259, 235, 260, 261, 262, 263, 225, 227, 228, 229, 230, 231, 232, 233, 234, 264, 225,
-    227, 228, 229, 230, 231, 232, 233, 234, 265, 206, 207, 264, 265, 266, 207, 266, 267,
-    207, 268, 197, 208, 209, 210, 211, 212, 213, 214, 215, 216, 217, 218, 219, 220, 221,
-    222, 223, 224, 225, 226, 227, 228, 229, 230, 231, 232, 233, 234, 264, 266, 267, 268,
-    269, 171, 208, 209, 210, 211, 212, 213, 214, 215, 216, 217, 218, 219, 220, 221, 222,
-    223, 224, 225, 226, 227, 228, 229, 230, 231, 232, 233, 234, 265, 266, 267, 268, 270,
-    154, 197, 208, 209, 210, 211, 212, 213, 214, 215, 216, 217, 218, 219, 220, 221, 222,
-    226, 227, 228, 229, 230, 231, 232, 233, 234, 260, 261, 262, 263, 264, 265, 266, 267,
-    268, 269, 270, 271, 153, 171, 208, 209, 210, 211, 212, 213, 214, 215, 216, 217, 218,
-    219, 220, 221, 222, 226, 227, 228, 229, 230, 231, 232, 233, 234, 260, 261, 262, 263,
-    264, 265, 266, 267, 268, 269, 270, 271, 272, 152, 166, 167, 168, 169, 202, 262, 263,
-    264, 265, 266, 267, 268, 269, 270, 271, 272, 273, 146, 169, 248, 249, 250, 251, 252,
-    253, 254, 255, 256, 257, 258, 259, 260, 261, 262, 263, 264, 265, 266, 267, 268, 269,
-    270, 271, 272, 273, 274, 147, 158, 262, 263, 264, 265, 266, 267, 268, 269, 270, 271,
-    272, 273, 274, 275, 150, 202, 248, 249, 250, 251, 252, 253, 254, 255, 256, 257, 258,
-    259, 260, 261, 262, 263, 264, 265, 266, 267, 268, 269, 270, 271, 272, 273, 274, 275,
-    276, 277, 278, 278, 279, 279, 280, 277, 278, 279, 280, 281, 282, 283, 284, 285, 286,
-    287, 288, 289, 290, 291, 292, 293, 294, 295, 296, 297, 298, 298, 299, 300, 300, 301,
-    296, 302, 295, 303, 294, 304, 293, 305, 292, 306, 291, 307, 290, 308, 309, 310, 311,
-    312, 313, 314, 315, 316, 317, 318, 319, 320, 321, 321, 322, 320, 323, 319, 324, 318,
-    325, 317, 326, 316, 327, 315, 328, 314, 329, 313, 330, 312, 331, 311, 332, 310, 333,
-    309, 334, 335, 336, 337, 299, 301, 302, 303, 304, 305, 306, 307, 308, 338, 299, 301,
-    302, 303, 304, 305, 306, 307, 308, 339, 280, 281, 338, 339, 340, 281, 340, 341, 281,
-    342, 153, 208, 209, 210, 211, 212, 213, 214, 215, 216, 217, 218, 219, 220, 221, 222,
-    226, 227, 228, 229, 230, 231, 232, 233, 234, 262, 263, 264, 265, 266, 267, 268, 269,
-    270, 271, 272, 273, 274, 275, 276, 282, 283, 284, 285, 286, 287, 288, 289, 290, 291,
-    292, 293, 294, 295, 296, 297, 298, 299, 300, 301, 302, 303, 304, 305, 306, 307, 308,
-    339, 340, 341, 342, 343, 154, 208, 209, 210, 211, 212, 213, 214, 215, 216, 217, 218,
-    219, 220, 221, 222, 226, 227, 228, 229, 230, 231, 232, 233, 234, 262, 263, 264, 265,
-    266, 267, 268, 269, 270, 271, 272, 273, 274, 275, 276, 282, 283, 284, 285, 286, 287,
-    288, 289, 290, 291, 292, 293, 294, 295, 296, 297, 298, 299, 300, 301, 302, 303, 304,
-    305, 306, 307, 308, 338, 340, 341, 342, 343, 344, 139, 146, 322, 323, 324, 325, 326,
-    327, 328, 329, 330, 331, 332, 333, 334, 335, 336, 337, 338, 339, 340, 341, 342, 343,
-    344, 345, 143, 150, 322, 323, 324, 325, 326, 327, 328, 329, 330, 331, 332, 333, 334,
-    335, 336, 337, 338, 339, 340, 341, 342, 343, 344, 345, 346, 134, 146, 150, 151, 152,
-    336, 337, 338, 339, 340, 341, 342, 343, 344, 345, 346, 347, 140, 149, 336, 337, 338,
-    339, 340, 341, 342, 343, 344, 345, 346, 347, 348, 136, 146, 150, 151, 152, 162, 347,
-    349, 129, 154, 282, 283, 284, 285, 286, 287, 288, 289, 290, 291, 292, 293, 294, 295,
-    296, 300, 301, 302, 303, 304, 305, 306, 307, 308, 334, 335, 336, 337, 338, 339, 340,
-    341, 342, 343, 344, 345, 346, 347, 348, 350, 128, 153, 282, 283, 284, 285, 286, 287,
-    288, 289, 290, 291, 292, 293, 294, 295, 296, 300, 301, 302, 303, 304, 305, 306, 307,
-    308, 334, 335, 336, 337, 338, 339, 340, 341, 342, 343, 344, 345, 346, 347, 348, 350,
-    351, 352, 353, 353, 354, 354, 355, 352, 353, 354, 355, 356, 357, 358, 359, 360, 361,
-    362, 363, 364, 365, 366, 367, 368, 369, 370, 371, 372, 373, 373, 374, 375, 375, 376,
-    371, 377, 370, 378, 369, 379, 368, 380, 367, 381, 366, 382, 365, 383, 384, 385, 386,
-    387, 388, 389, 390, 391, 392, 393, 394, 395, 396, 396, 397, 395, 398, 394, 399, 393,
-    400, 392, 401, 391, 402, 390, 403, 389, 404, 388, 405, 387, 406, 386, 407, 385, 408,
-    384, 409, 410, 411, 412, 374, 376, 377, 378, 379, 380, 381, 382, 383, 413, 374, 376,
-    377, 378, 379, 380, 381, 382, 383, 414, 355, 356, 413, 414, 415, 356, 415, 416, 356,
-    417, 128, 282, 283, 284, 285, 286, 287, 288, 289, 290, 291, 292, 293, 294, 295, 296,
-    300, 301, 302, 303, 304, 305, 306, 307, 308, 336, 337, 338, 339, 340, 341, 342, 343,
-    344, 345, 346, 347, 348, 350, 351, 357, 358, 359, 360, 361, 362, 363, 364, 365, 366,
-    367, 368, 369, 370, 371, 372, 373, 374, 375, 376, 377, 378, 379, 380, 381, 382, 383,
-    414, 415, 416, 417, 418, 129, 282, 283, 284, 285, 286, 287, 288, 289, 290, 291, 292,
-    293, 294, 295, 296, 300, 301, 302, 303, 304, 305, 306, 307, 308, 336, 337, 338, 339,
-    340, 341, 342, 343, 344, 345, 346, 347, 348, 350, 351, 357, 358, 359, 360, 361, 362,
-    363, 364, 365, 366, 367, 368, 369, 370, 371, 372, 373, 374, 375, 376, 377, 378, 379,
-    380, 381, 382, 383, 413, 415, 416, 417, 418, 419, 127, 129, 357, 358, 359, 360, 361,
-    362, 363, 364, 365, 366, 367, 368, 369, 370, 371, 375, 376, 377, 378, 379, 380, 381,
-    382, 383, 409, 410, 411, 412, 413, 414, 415, 416, 417, 418, 419, 420, 126, 128, 357,
-    358, 359, 360, 361, 362, 363, 364, 365, 366, 367, 368, 369, 370, 371, 375, 376, 377,
-    378, 379, 380, 381, 382, 383, 409, 410, 411, 412, 413, 414, 415, 416, 417, 418, 419,
-    420, 421, 125, 134, 139, 143, 144, 145, 411, 412, 413, 414, 415, 416, 417, 418, 419,
-    420, 421, 422, 119, 139, 397, 398, 399, 400, 401, 402, 403, 404, 405, 406, 407, 408,
-    409, 410, 411, 412, 413, 414, 415, 416, 417, 418, 419, 420, 421, 422, 423, 123, 143,
-    397, 398, 399, 400, 401, 402, 403, 404, 405, 406, 407, 408, 409, 410, 411, 412, 413,
-    414, 415, 416, 417, 418, 419, 420, 421, 422, 423, 424, 120, 142, 411, 412, 413, 414,
-    415, 416, 417, 418, 419, 420, 421, 422, 423, 424, 425, 426, 427, 427, 428, 428, 429,
-    426, 427, 428, 429, 430, 431, 432, 433, 434, 435, 436, 437, 438, 439, 440, 441, 442,
-    443, 444, 445, 446, 447, 447, 448, 449, 449, 450, 445, 451, 444, 452, 443, 453, 442,
-    454, 441, 455, 440, 456, 439, 457, 458, 459, 460, 461, 462, 463, 464, 465, 466, 467,
-    468, 469, 470, 470, 471, 469, 472, 468, 473, 467, 474, 466, 475, 465, 476, 464, 477,
-    463, 478, 462, 479, 461, 480, 460, 481, 459, 482, 458, 483, 484, 485, 486, 448, 450,
-    451, 452, 453, 454, 455, 456, 457, 487, 448, 450, 451, 452, 453, 454, 455, 456, 457,
-    488, 429, 430, 487, 488, 489, 430, 489, 490, 430, 491, 126, 357, 358, 359, 360, 361,
-    362, 363, 364, 365, 366, 367, 368, 369, 370, 371, 375, 376, 377, 378, 379, 380, 381,
-    382, 383, 411, 412, 413, 414, 415, 416, 417, 418, 419, 420, 421, 422, 423, 424, 425,
-    431, 432, 433, 434, 435, 436, 437, 438, 439, 440, 441, 442, 443, 444, 445, 446, 447,
-    448, 449, 450, 451, 452, 453, 454, 455, 456, 457, 488, 489, 490, 491, 492, 127, 357,
-    358, 359, 360, 361, 362, 363, 364, 365, 366, 367, 368, 369, 370, 371, 375, 376, 377,
-    378, 379, 380, 381, 382, 383, 411, 412, 413, 414, 415, 416, 417, 418, 419, 420, 421,
-    422, 423, 424, 425, 431, 432, 433, 434, 435, 436, 437, 438, 439, 440, 441, 442, 443,
-    444, 445, 446, 447, 448, 449, 450, 451, 452, 453, 454, 455, 456, 457, 487, 489, 490,
-    491, 492, 493, 112, 119, 471, 472, 473, 474, 475, 476, 477, 478, 479, 480, 481, 482,
-    483, 484, 485, 486, 487, 488, 489, 490, 491, 492, 493, 494, 116, 123, 471, 472, 473,
-    474, 475, 476, 477, 478, 479, 480, 481, 482, 483, 484, 485, 486, 487, 488, 489, 490,
-    491, 492, 493, 494, 495, 107, 119, 123, 124, 125, 485, 486, 487, 488, 489, 490, 491,
-    492, 493, 494, 495, 496, 113, 122, 485, 486, 487, 488, 489, 490, 491, 492, 493, 494,
-    495, 496, 497, 109, 119, 123, 124, 125, 133, 496, 498, 102, 127, 431, 432, 433, 434,
-    435, 436, 437, 438, 439, 440, 441, 442, 443, 444, 445, 449, 450, 451, 452, 453, 454,
-    455, 456, 457, 483, 484, 485, 486, 487, 488, 489, 490, 491, 492, 493, 494, 495, 496,
-    497, 499, 101, 126, 431, 432, 433, 434, 435, 436, 437, 438, 439, 440, 441, 442, 443,
-    444, 445, 449, 450, 451, 452, 453, 454, 455, 456, 457, 483, 484, 485, 486, 487, 488,
-    489, 490, 491, 492, 493, 494, 495, 496, 497, 499, 500, 501, 502, 502, 503, 503, 504,
-    501, 502, 503, 504, 505, 506, 507, 508, 509, 510, 511, 512, 513, 514, 515, 516, 517,
-    518, 519, 520, 521, 522, 522, 523, 524, 524, 525, 520, 526, 519, 527, 518, 528, 517,
-    529, 516, 530, 515, 531, 514, 532, 533, 534, 535, 536, 537, 538, 539, 540, 541, 542,
-    543, 544, 545, 545, 546, 544, 547, 543, 548, 542, 549, 541, 550, 540, 551, 539, 552,
-    538, 553, 537, 554, 536, 555, 535, 556, 534, 557, 533, 558, 559, 560, 561, 523, 525,
-    526, 527, 528, 529, 530, 531, 532, 562, 523, 525, 526, 527, 528, 529, 530, 531, 532,
-    563, 504, 505, 562, 563, 564, 505, 564, 565, 505, 566, 101, 431, 432, 433, 434, 435,
-    436, 437, 438, 439, 440, 441, 442, 443, 444, 445, 449, 450, 451, 452, 453, 454, 455,
-    456, 457, 485, 486, 487, 488, 489, 490, 491, 492, 493, 494, 495, 496, 497, 499, 500,
-    506, 507, 508, 509, 510, 511, 512, 513, 514, 515, 516, 517, 518, 519, 520, 521, 522,
-    523, 524, 525, 526, 527, 528, 529, 530, 531, 532, 563, 564, 565, 566, 567, 102, 431,
-    432, 433, 434, 435, 436, 437, 438, 439, 440, 441, 442, 443, 444, 445, 449, 450, 451,
-    452, 453, 454, 455, 456, 457, 485, 486, 487, 488, 489, 490, 491, 492, 493, 494, 495,
-    496, 497, 499, 500, 506, 507, 508, 509, 510, 511, 512, 513, 514, 515, 516, 517, 518,
-    519, 520, 521, 522, 523, 524, 525, 526, 527, 528, 529, 530, 531, 532, 562, 564, 565,
-    566, 567, 568, 100, 102, 506, 507, 508, 509, 510, 511, 512, 513, 514, 515, 516, 517,
-    518, 519, 520, 524, 525, 526, 527, 528, 529, 530, 531, 532, 558, 559, 560, 561, 562,
-    563, 564, 565, 566, 567, 568, 569, 99, 101, 506, 507, 508, 509, 510, 511, 512, 513,
-    514, 515, 516, 517, 518, 519, 520, 524, 525, 526, 527, 528, 529, 530, 531, 532, 558,
-    559, 560, 561, 562, 563, 564, 565, 566, 567, 568, 569, 570, 98, 107, 112, 116, 117,
-    118, 560, 561, 562, 563, 564, 565, 566, 567, 568, 569, 570, 571, 92, 112, 546, 547,
-    548, 549, 550, 551, 552, 553, 554, 555, 556, 557, 558, 559, 560, 561, 562, 563, 564,
-    565, 566, 567, 568, 569, 570, 571, 572, 96, 116, 546, 547, 548, 549, 550, 551, 552,
+    34, 21, 35, 20, 36, 19, 37, 38, 39, 40, 28, 30, 31, 32, 33, 34, 35, 36, 37, 41, 28,
+    30, 31, 32, 33, 34, 35, 36, 37, 42, 9, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21,
+    22, 23, 24, 25, 29, 30, 31, 32, 33, 34, 35, 36, 37, 39, 40, 41, 42, 43, 7, 8, 41, 42,
+    43, 44, 8, 43, 44, 45, 8, 43, 46, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22,
+    23, 24, 25, 29, 30, 31, 32, 33, 34, 35, 36, 37, 39, 40, 41, 42, 43, 44, 45, 46, 47,
+    2, 3, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 29, 30, 31, 32, 33,
+    34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44, 45, 46, 47, 48, 0, 1, 11, 12, 13, 14, 15,
+    16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39,
+    40, 41, 42, 43, 44, 45, 46, 47, 48, 49, 50, 51, 50, 52, 50, 53, 54, 55, 56, 55, 57,
+    58, 59, 60, 61, 61, 62, 63, 62, 63, 64, 65, 65, 66, 66, 67, 67, 68, 69, 70, 71, 72,
+    73, 74, 75, 76, 77, 77, 78, 76, 79, 75, 80, 74, 81, 73, 82, 72, 83, 71, 84, 70, 85,
+    69, 86, 87, 87, 88, 89, 89, 90, 91, 92, 93, 93, 94, 93, 95, 89, 96, 87, 97, 69, 98,
+    99, 58, 60, 64, 68, 99, 100, 54, 57, 58, 99, 100, 101, 38, 39, 40, 41, 42, 43, 44,
+    45, 46, 47, 48, 49, 53, 58, 91, 95, 96, 97, 98, 102, 38, 39, 40, 41, 42, 43, 44, 45,
+    46, 47, 48, 49, 53, 92, 95, 96, 97, 98, 99, 102, 103, 39, 40, 41, 42, 43, 44, 45, 46,
+    47, 48, 49, 58, 59, 60, 99, 100, 101, 102, 103, 104, 39, 40, 41, 42, 43, 44, 45, 46,
+    47, 48, 49, 56, 57, 102, 103, 104, 105, 106, 107, 107, 108, 108, 109, 106, 107, 108,
+    109, 110, 111, 112, 113, 114, 114, 115, 116, 117, 118, 119, 120, 121, 122, 123, 124,
+    124, 125, 123, 126, 122, 127, 121, 128, 120, 129, 119, 130, 118, 131, 117, 132, 116,
+    133, 134, 134, 135, 136, 136, 137, 138, 138, 139, 138, 140, 136, 141, 134, 142, 116,
+    143, 144, 112, 113, 115, 144, 145, 146, 147, 146, 148, 146, 149, 150, 151, 152, 153,
+    153, 154, 154, 155, 155, 156, 157, 158, 159, 159, 160, 161, 162, 163, 164, 165, 166,
+    167, 168, 169, 169, 170, 168, 171, 167, 172, 166, 173, 165, 174, 164, 175, 163, 176,
+    162, 177, 161, 178, 179, 179, 180, 181, 181, 182, 183, 183, 184, 183, 185, 181, 186,
+    179, 187, 161, 188, 189, 157, 158, 160, 189, 190, 191, 192, 191, 193, 191, 194, 195,
+    196, 197, 198, 199, 199, 200, 200, 201, 201, 202, 203, 204, 204, 205, 205, 206, 206,
+    207, 208, 209, 210, 210, 211, 212, 213, 214, 215, 216, 217, 218, 219, 220, 220, 221,
+    219, 222, 218, 223, 217, 224, 216, 225, 215, 226, 214, 227, 213, 228, 212, 229, 230,
+    230, 231, 232, 232, 233, 234, 234, 235, 234, 236, 232, 237, 230, 238, 212, 239, 240,
+    208, 209, 211, 240, 241, 200, 203, 207, 208, 240, 241, 242, 243, 244, 243, 245, 243,
+    246, 247, 248, 249, 250, 250, 251, 252, 253, 254, 255, 256, 257, 258, 259, 260, 260,
+    261, 259, 262, 258, 263, 257, 264, 256, 265, 255, 266, 254, 267, 253, 268, 252, 269,
+    270, 270, 271, 272, 272, 273, 274, 274, 275, 274, 276, 272, 277, 270, 278, 252, 279,
+    280, 248, 249, 251, 280, 281, 282, 283, 282, 284, 282, 285, 286, 287, 288, 289, 290,
+    290, 291, 291, 292, 292, 293, 294, 295, 295, 296, 296, 297, 297, 298, 299, 300, 301,
+    301, 302, 303, 304, 305, 306, 307, 308, 309, 310, 311, 311, 312, 310, 313, 309, 314,
+    308, 315, 307, 316, 306, 317, 305, 318, 304, 319, 303, 320, 321, 321, 322, 323, 323,
+    324, 325, 325, 326, 325, 327, 323, 328, 321, 329, 303, 330, 331, 299, 300, 302, 331,
+    332, 291, 294, 298, 299, 331, 332, 333, 334, 335, 334, 336, 334, 337, 338, 339, 340,
+    341, 341, 342, 343, 344, 345, 346, 347, 348, 349, 350, 351, 351, 352, 350, 353, 349,
+    354, 348, 355, 347, 356, 346, 357, 345, 358, 344, 359, 343, 360, 361, 361, 362, 363,
+    363, 364, 365, 365, 366, 365, 367, 363, 368, 361, 369, 343, 370, 371, 339, 340, 342,
+    371, 372, 373, 374, 373, 375, 373, 376, 377, 378, 379, 380, 381, 382, 383, 384, 385,
+    386, 387, 387, 388, 386, 389, 385, 390, 384, 391, 383, 392, 382, 393, 381, 394, 380,
+    395, 379, 396, 397, 397, 398, 399, 399, 400, 401, 401, 402, 401, 403, 399, 404, 397,
+    405, 379, 406, 407, 408, 408, 409, 407, 410, 411, 411, 412, 412, 413, 413, 414, 415,
+    416, 416, 417, 415, 418, 412, 417, 418, 419, 409, 410, 419, 420, 419, 420, 421, 419,
+    420, 422, 423, 424, 425, 425, 426, 424, 426, 427, 425, 427, 428, 423, 426, 428, 429,
+    388, 389, 390, 391, 392, 393, 394, 395, 396, 398, 400, 402, 403, 404, 405, 406, 421,
+    426, 427, 428, 430, 388, 389, 390, 391, 392, 393, 394, 395, 396, 398, 400, 402, 403,
+    404, 405, 406, 422, 426, 428, 429, 430, 431, 432, 433, 433, 434, 434, 435, 432, 433,
+    434, 435, 436, 437, 438, 439, 440, 441, 442, 443, 444, 445, 446, 447, 448, 449, 450,
+    451, 452, 453, 453, 454, 455, 455, 456, 451, 457, 450, 458, 449, 459, 448, 460, 447,
+    461, 446, 462, 445, 463, 464, 465, 454, 456, 457, 458, 459, 460, 461, 462, 463, 466,
+    454, 456, 457, 458, 459, 460, 461, 462, 463, 467, 435, 436, 466, 467, 468, 436, 468,
+    469, 436, 470, 424, 427, 428, 430, 437, 438, 439, 440, 441, 442, 443, 444, 445, 446,
+    447, 448, 449, 450, 451, 452, 453, 454, 455, 456, 457, 458, 459, 460, 461, 462, 463,
+    466, 468, 469, 470, 471, 423, 428, 429, 431, 437, 438, 439, 440, 441, 442, 443, 444,
+    445, 446, 447, 448, 449, 450, 451, 452, 453, 454, 455, 456, 457, 458, 459, 460, 461,
+    462, 463, 467, 468, 469, 470, 472, 378, 418, 419, 420, 421, 422, 464, 465, 466, 467,
+    468, 469, 470, 471, 472, 473, 374, 375, 376, 377, 424, 437, 438, 439, 440, 441, 442,
+    443, 444, 445, 446, 447, 448, 449, 450, 451, 455, 456, 457, 458, 459, 460, 461, 462,
+    463, 464, 465, 466, 467, 468, 469, 470, 471, 472, 473, 474, 339, 352, 353, 354, 355,
+    356, 357, 358, 359, 360, 362, 364, 366, 367, 368, 369, 370, 374, 375, 376, 403, 404,
+    405, 406, 422, 428, 429, 431, 464, 465, 466, 467, 468, 469, 470, 471, 472, 473, 474,
+    475, 352, 353, 354, 355, 356, 357, 358, 359, 360, 362, 364, 366, 367, 368, 369, 370,
+    371, 374, 375, 376, 403, 404, 405, 406, 421, 427, 428, 430, 464, 465, 466, 467, 468,
+    469, 470, 471, 472, 473, 474, 475, 476, 340, 410, 464, 465, 466, 467, 468, 469, 470,
+    471, 472, 473, 474, 475, 476, 477, 338, 374, 375, 376, 423, 437, 438, 439, 440, 441,
+    442, 443, 444, 445, 446, 447, 448, 449, 450, 451, 455, 456, 457, 458, 459, 460, 461,
+    462, 463, 464, 465, 466, 467, 468, 469, 470, 471, 472, 473, 474, 475, 476, 477, 478,
+    479, 480, 480, 481, 481, 482, 479, 480, 481, 482, 483, 484, 485, 486, 487, 488, 489,
+    490, 491, 492, 493, 494, 495, 496, 497, 498, 499, 500, 500, 501, 502, 502, 503, 498,
+    504, 497, 505, 496, 506, 495, 507, 494, 508, 493, 509, 492, 510, 511, 512, 501, 503,
+    504, 505, 506, 507, 508, 509, 510, 513, 501, 503, 504, 505, 506, 507, 508, 509, 510,
+    514, 482, 483, 513, 514, 515, 483, 515, 516, 483, 517, 338, 376, 437, 438, 439, 440,
+    441, 442, 443, 444, 445, 446, 447, 448, 449, 450, 451, 455, 456, 457, 458, 459, 460,
+    461, 462, 463, 464, 465, 466, 467, 468, 469, 470, 471, 472, 473, 474, 475, 476, 477,
+    478, 484, 485, 486, 487, 488, 489, 490, 491, 492, 493, 494, 495, 496, 497, 498, 499,
+    500, 501, 502, 503, 504, 505, 506, 507, 508, 509, 510, 514, 515, 516, 517, 518, 376,
+    377, 437, 438, 439, 440, 441, 442, 443, 444, 445, 446, 447, 448, 449, 450, 451, 455,
+    456, 457, 458, 459, 460, 461, 462, 463, 464, 465, 466, 467, 468, 469, 470, 471, 472,
+    473, 474, 475, 476, 477, 478, 484, 485, 486, 487, 488, 489, 490, 491, 492, 493, 494,
+    495, 496, 497, 498, 499, 500, 501, 502, 503, 504, 505, 506, 507, 508, 509, 510, 513,
+    515, 516, 517, 518, 519, 299, 312, 313, 314, 315, 316, 317, 318, 319, 320, 322, 324,
+    326, 327, 328, 329, 330, 335, 336, 337, 339, 367, 368, 369, 370, 376, 475, 478, 511,
+    512, 513, 514, 515, 516, 517, 518, 519, 520, 312, 313, 314, 315, 316, 317, 318, 319,
+    320, 322, 324, 326, 327, 328, 329, 330, 331, 335, 336, 337, 367, 368, 369, 370, 371,
+    376, 474, 476, 511, 512, 513, 514, 515, 516, 517, 518, 519, 520, 521, 294, 339, 371,
+    372, 378, 511, 512, 513, 514, 515, 516, 517, 518, 519, 520, 521, 522, 300, 342, 511,
+    512, 513, 514, 515, 516, 517, 518, 519, 520, 521, 522, 523, 296, 339, 371, 372, 378,
+    414, 522, 524, 289, 335, 336, 337, 377, 484, 485, 486, 487, 488, 489, 490, 491, 492,
+    493, 494, 495, 496, 497, 498, 502, 503, 504, 505, 506, 507, 508, 509, 510, 511, 512,
+    513, 514, 515, 516, 517, 518, 519, 520, 521, 522, 523, 525, 288, 335, 336, 337, 338,
+    484, 485, 486, 487, 488, 489, 490, 491, 492, 493, 494, 495, 496, 497, 498, 502, 503,
+    504, 505, 506, 507, 508, 509, 510, 511, 512, 513, 514, 515, 516, 517, 518, 519, 520,
+    521, 522, 523, 525, 526, 527, 528, 528, 529, 529, 530, 527, 528, 529, 530, 531, 532,
+    533, 534, 535, 536, 537, 538, 539, 540, 541, 542, 543, 544, 545, 546, 547, 548, 548,
+    549, 550, 550, 551, 546, 552, 545, 553, 544, 554, 543, 555, 542, 556, 541, 557, 540,
+    558, 559, 560, 549, 551, 552, 553, 554, 555, 556, 557, 558, 561, 549, 551, 552, 553,
+    554, 555, 556, 557, 558, 562, 530, 531, 561, 562, 563, 531, 563, 564, 531, 565, 288,
+    337, 484, 485, 486, 487, 488, 489, 490, 491, 492, 493, 494, 495, 496, 497, 498, 502,
+    503, 504, 505, 506, 507, 508, 509, 510, 511, 512, 513, 514, 515, 516, 517, 518, 519,
+    520, 521, 522, 523, 525, 526, 532, 533, 534, 535, 536, 537, 538, 539, 540, 541, 542,
+    543, 544, 545, 546, 547, 548, 549, 550, 551, 552, 553, 554, 555, 556, 557, 558, 562,
+    563, 564, 565, 566, 289, 337, 484, 485, 486, 487, 488, 489, 490, 491, 492, 493, 494,
+    495, 496, 497, 498, 502, 503, 504, 505, 506, 507, 508, 509, 510, 511, 512, 513, 514,
+    515, 516, 517, 518, 519, 520, 521, 522, 523, 525, 526, 532, 533, 534, 535, 536, 537,
+    538, 539, 540, 541, 542, 543, 544, 545, 546, 547, 548, 549, 550, 551, 552, 553, 554,
+    555, 556, 557, 558, 561, 563, 564, 565, 566, 567, 287, 294, 299, 331, 332, 333, 559,
+    560, 561, 562, 563, 564, 565, 566, 567, 568, 283, 284, 285, 286, 289, 532, 533, 534,
+    535, 536, 537, 538, 539, 540, 541, 542, 543, 544, 545, 546, 550, 551, 552, 553, 554,
+    555, 556, 557, 558, 559, 560, 561, 562, 563, 564, 565, 566, 567, 568, 569, 248, 261,
+    262, 263, 264, 265, 266, 267, 268, 269, 271, 273, 275, 276, 277, 278, 279, 283, 284,
+    285, 299, 327, 328, 329, 330, 337, 520, 526, 559, 560, 561, 562, 563, 564, 565, 566,
+    567, 568, 569, 570, 261, 262, 263, 264, 265, 266, 267, 268, 269, 271, 273, 275, 276,
+    277, 278, 279, 280, 283, 284, 285, 327, 328, 329, 330, 331, 337, 521, 525, 559, 560,
+    561, 562, 563, 564, 565, 566, 567, 568, 569, 570, 571, 249, 302, 559, 560, 561, 562,
+    563, 564, 565, 566, 567, 568, 569, 570, 571, 572, 247, 283, 284, 285, 288, 532, 533,
+    534, 535, 536, 537, 538, 539, 540, 541, 542, 543, 544, 545, 546, 550, 551, 552, 553,
+    554, 555, 556, 557, 558, 559, 560, 561, 562, 563, 564, 565, 566, 567, 568, 569, 570,
+    571, 572, 573, 574, 575, 575, 576, 576, 577, 574, 575, 576, 577, 578, 579, 580, 581,
+    582, 583, 584, 585, 586, 587, 588, 589, 590, 591, 592, 593, 594, 595, 595, 596, 597,
+    597, 598, 593, 599, 592, 600, 591, 601, 590, 602, 589, 603, 588, 604, 587, 605, 606,
+    607, 596, 598, 599, 600, 601, 602, 603, 604, 605, 608, 596, 598, 599, 600, 601, 602,
+    603, 604, 605, 609, 577, 578, 608, 609, 610, 578, 610, 611, 578, 612, 247, 285, 532,
+    533, 534, 535, 536, 537, 538, 539, 540, 541, 542, 543, 544, 545, 546, 550, 551, 552,
     553, 554, 555, 556, 557, 558, 559, 560, 561, 562, 563, 564, 565, 566, 567, 568, 569,
-    570, 571, 572, 573, 93, 115, 560, 561, 562, 563, 564, 565, 566, 567, 568, 569, 570,
-    571, 572, 573, 574, 89, 92, 96, 97, 98, 106, 575, 576, 577, 577, 578, 578, 579, 576,
-    577, 578, 579, 580, 581, 582, 583, 584, 585, 586, 587, 588, 589, 590, 591, 592, 593,
-    594, 595, 596, 597, 597, 598, 599, 599, 600, 595, 601, 594, 602, 593, 603, 592, 604,
-    591, 605, 590, 606, 589, 607, 608, 609, 610, 611, 612, 613, 614, 615, 616, 617, 618,
-    619, 620, 620, 621, 619, 622, 618, 623, 617, 624, 616, 625, 615, 626, 614, 627, 613,
-    628, 612, 629, 611, 630, 610, 631, 609, 632, 608, 633, 634, 635, 636, 598, 600, 601,
-    602, 603, 604, 605, 606, 607, 637, 598, 600, 601, 602, 603, 604, 605, 606, 607, 638,
-    579, 580, 637, 638, 639, 580, 639, 640, 580, 641, 99, 506, 507, 508, 509, 510, 511,
-    512, 513, 514, 515, 516, 517, 518, 519, 520, 524, 525, 526, 527, 528, 529, 530, 531,
-    532, 560, 561, 562, 563, 564, 565, 566, 567, 568, 569, 570, 571, 572, 573, 574, 581,
-    582, 583, 584, 585, 586, 587, 588, 589, 590, 591, 592, 593, 594, 595, 596, 597, 598,
-    599, 600, 601, 602, 603, 604, 605, 606, 607, 638, 639, 640, 641, 642, 100, 506, 507,
-    508, 509, 510, 511, 512, 513, 514, 515, 516, 517, 518, 519, 520, 524, 525, 526, 527,
-    528, 529, 530, 531, 532, 560, 561, 562, 563, 564, 565, 566, 567, 568, 569, 570, 571,
-    572, 573, 574, 581, 582, 583, 584, 585, 586, 587, 588, 589, 590, 591, 592, 593, 594,
-    595, 596, 597, 598, 599, 600, 601, 602, 603, 604, 605, 606, 607, 637, 639, 640, 641,
-    642, 643, 87, 100, 581, 582, 583, 584, 585, 586, 587, 588, 589, 590, 591, 592, 593,
-    594, 595, 599, 600, 601, 602, 603, 604, 605, 606, 607, 633, 634, 635, 636, 637, 638,
-    639, 640, 641, 642, 643, 644, 86, 99, 581, 582, 583, 584, 585, 586, 587, 588, 589,
-    590, 591, 592, 593, 594, 595, 599, 600, 601, 602, 603, 604, 605, 606, 607, 633, 634,
-    635, 636, 637, 638, 639, 640, 641, 642, 643, 644, 645, 85, 92, 96, 97, 98, 575, 635,
-    636, 637, 638, 639, 640, 641, 642, 643, 644, 645, 646, 79, 92, 621, 622, 623, 624,
+    570, 571, 572, 573, 579, 580, 581, 582, 583, 584, 585, 586, 587, 588, 589, 590, 591,
+    592, 593, 594, 595, 596, 597, 598, 599, 600, 601, 602, 603, 604, 605, 609, 610, 611,
+    612, 613, 285, 286, 532, 533, 534, 535, 536, 537, 538, 539, 540, 541, 542, 543, 544,
+    545, 546, 550, 551, 552, 553, 554, 555, 556, 557, 558, 559, 560, 561, 562, 563, 564,
+    565, 566, 567, 568, 569, 570, 571, 572, 573, 579, 580, 581, 582, 583, 584, 585, 586,
+    587, 588, 589, 590, 591, 592, 593, 594, 595, 596, 597, 598, 599, 600, 601, 602, 603,
+    604, 605, 608, 610, 611, 612, 613, 614, 208, 221, 222, 223, 224, 225, 226, 227, 228,
+    229, 231, 233, 235, 236, 237, 238, 239, 244, 245, 246, 248, 276, 277, 278, 279, 285,
+    570, 573, 606, 607, 608, 609, 610, 611, 612, 613, 614, 615, 221, 222, 223, 224, 225,
+    226, 227, 228, 229, 231, 233, 235, 236, 237, 238, 239, 240, 244, 245, 246, 276, 277,
+    278, 279, 280, 285, 569, 571, 606, 607, 608, 609, 610, 611, 612, 613, 614, 615, 616,
+    203, 248, 280, 281, 287, 606, 607, 608, 609, 610, 611, 612, 613, 614, 615, 616, 617,
+    209, 251, 606, 607, 608, 609, 610, 611, 612, 613, 614, 615, 616, 617, 618, 205, 248,
+    280, 281, 287, 293, 617, 619, 198, 244, 245, 246, 286, 579, 580, 581, 582, 583, 584,
+    585, 586, 587, 588, 589, 590, 591, 592, 593, 597, 598, 599, 600, 601, 602, 603, 604,
+    605, 606, 607, 608, 609, 610, 611, 612, 613, 614, 615, 616, 617, 618, 620, 197, 244,
+    245, 246, 247, 579, 580, 581, 582, 583, 584, 585, 586, 587, 588, 589, 590, 591, 592,
+    593, 597, 598, 599, 600, 601, 602, 603, 604, 605, 606, 607, 608, 609, 610, 611, 612,
+    613, 614, 615, 616, 617, 618, 620, 621, 622, 623, 623, 624, 624, 625, 622, 623, 624,
     625, 626, 627, 628, 629, 630, 631, 632, 633, 634, 635, 636, 637, 638, 639, 640, 641,
-    642, 643, 644, 645, 646, 647, 83, 96, 621, 622, 623, 624, 625, 626, 627, 628, 629,
+    642, 643, 643, 644, 645, 645, 646, 641, 647, 640, 648, 639, 649, 638, 650, 637, 651,
+    636, 652, 635, 653, 654, 655, 644, 646, 647, 648, 649, 650, 651, 652, 653, 656, 644,
+    646, 647, 648, 649, 650, 651, 652, 653, 657, 625, 626, 656, 657, 658, 626, 658, 659,
+    626, 660, 197, 246, 579, 580, 581, 582, 583, 584, 585, 586, 587, 588, 589, 590, 591,
+    592, 593, 597, 598, 599, 600, 601, 602, 603, 604, 605, 606, 607, 608, 609, 610, 611,
+    612, 613, 614, 615, 616, 617, 618, 620, 621, 627, 628, 629, 630, 631, 632, 633, 634,
+    635, 636, 637, 638, 639, 640, 641, 642, 643, 644, 645, 646, 647, 648, 649, 650, 651,
+    652, 653, 657, 658, 659, 660, 661, 198, 246, 579, 580, 581, 582, 583, 584, 585, 586,
+    587, 588, 589, 590, 591, 592, 593, 597, 598, 599, 600, 601, 602, 603, 604, 605, 606,
+    607, 608, 609, 610, 611, 612, 613, 614, 615, 616, 617, 618, 620, 621, 627, 628, 629,
     630, 631, 632, 633, 634, 635, 636, 637, 638, 639, 640, 641, 642, 643, 644, 645, 646,
-    647, 648, 80, 95, 635, 636, 637, 638, 639, 640, 641, 642, 643, 644, 645, 646, 647,
-    648, 649, 650, 651, 652, 653, 654, 655, 656, 657, 658, 659, 660, 661, 662, 663, 664,
-    665, 666, 666, 667, 668, 668, 669, 664, 670, 663, 671, 662, 672, 661, 673, 660, 674,
-    659, 675, 658, 676, 677, 678, 679, 680, 681, 682, 683, 684, 685, 686, 687, 688, 689,
-    689, 690, 688, 691, 687, 692, 686, 693, 685, 694, 684, 695, 683, 696, 682, 697, 681,
-    698, 680, 699, 679, 700, 678, 701, 677, 702, 703, 704, 705, 667, 669, 670, 671, 672,
-    673, 674, 675, 676, 706, 667, 669, 670, 671, 672, 673, 674, 675, 676, 707, 56, 79,
-    690, 691, 692, 693, 694, 695, 696, 697, 698, 699, 700, 701, 702, 703, 704, 705, 706,
-    707, 708, 67, 83, 690, 691, 692, 693, 694, 695, 696, 697, 698, 699, 700, 701, 702,
-    703, 704, 705, 706, 707, 708, 709, 58, 79, 83, 84, 85, 704, 705, 706, 707, 708, 709,
-    710, 1, 86, 650, 651, 652, 653, 654, 655, 656, 657, 658, 659, 660, 661, 662, 663,
-    664, 668, 669, 670, 671, 672, 673, 674, 675, 676, 702, 703, 704, 705, 706, 707, 708,
-    709, 710, 711, 3, 87, 650, 651, 652, 653, 654, 655, 656, 657, 658, 659, 660, 661,
-    662, 663, 664, 668, 669, 670, 671, 672, 673, 674, 675, 676, 702, 703, 704, 705, 706,
-    707, 708, 709, 710, 711, 712, 1, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
-    24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 44, 45, 46, 47, 48, 49, 50,
-    51, 70, 71, 72, 73, 650, 651, 652, 653, 654, 655, 656, 657, 658, 659, 660, 661, 662,
-    663, 664, 668, 669, 670, 671, 672, 673, 674, 675, 676, 704, 705, 706, 707, 708, 709,
-    710, 711, 712, 713, 3, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25,
-    26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 43, 45, 46, 47, 48, 49, 50, 51, 70,
-    71, 72, 73, 650, 651, 652, 653, 654, 655, 656, 657, 658, 659, 660, 661, 662, 663,
-    664, 668, 669, 670, 671, 672, 673, 674, 675, 676, 704, 705, 706, 707, 708, 709, 710,
-    711, 712, 713, 714, 64, 79, 83, 84, 85, 91, 710, 715, 77, 78, 706, 707, 708, 709,
-    710, 711, 712, 713, 714, 716, 86, 581, 582, 583, 584, 585, 586, 587, 588, 589, 590,
-    591, 592, 593, 594, 595, 599, 600, 601, 602, 603, 604, 605, 606, 607, 635, 636, 637,
-    638, 639, 640, 641, 642, 643, 644, 645, 646, 647, 648, 649, 650, 651, 652, 653, 654,
-    655, 656, 657, 658, 659, 660, 661, 662, 663, 664, 665, 666, 667, 668, 669, 670, 671,
-    672, 673, 674, 675, 676, 707, 708, 709, 710, 711, 712, 713, 714, 716, 717, 87, 581,
-    582, 583, 584, 585, 586, 587, 588, 589, 590, 591, 592, 593, 594, 595, 599, 600, 601,
-    602, 603, 604, 605, 606, 607, 635, 636, 637, 638, 639, 640, 641, 642, 643, 644, 645,
-    646, 647, 648, 649, 650, 651, 652, 653, 654, 655, 656, 657, 658, 659, 660, 661, 662,
-    663, 664, 665, 666, 667, 668, 669, 670, 671, 672, 673, 674, 675, 676, 706, 708, 709,
-    710, 711, 712, 713, 714, 716, 717, 718, 78, 708, 709, 710, 711, 712, 713, 714, 716,
-    717, 718, 719, 78, 708, 709, 710, 711, 712, 713, 714, 717, 718, 720, 52, 82, 704,
-    705, 706, 707, 708, 709, 710, 711, 712, 713, 714, 716, 717, 718, 719, 720, 721, 722,
-    722, 723, 724, 724, 725,
+    647, 648, 649, 650, 651, 652, 653, 656, 658, 659, 660, 661, 662, 196, 203, 208, 240,
+    241, 242, 654, 655, 656, 657, 658, 659, 660, 661, 662, 663, 192, 193, 194, 195, 198,
+    627, 628, 629, 630, 631, 632, 633, 634, 635, 636, 637, 638, 639, 640, 641, 645, 646,
+    647, 648, 649, 650, 651, 652, 653, 654, 655, 656, 657, 658, 659, 660, 661, 662, 663,
+    664, 157, 170, 171, 172, 173, 174, 175, 176, 177, 178, 180, 182, 184, 185, 186, 187,
+    188, 192, 193, 194, 208, 236, 237, 238, 239, 246, 615, 621, 654, 655, 656, 657, 658,
+    659, 660, 661, 662, 663, 664, 665, 170, 171, 172, 173, 174, 175, 176, 177, 178, 180,
+    182, 184, 185, 186, 187, 188, 189, 192, 193, 194, 236, 237, 238, 239, 240, 246, 616,
+    620, 654, 655, 656, 657, 658, 659, 660, 661, 662, 663, 664, 665, 666, 158, 211, 654,
+    655, 656, 657, 658, 659, 660, 661, 662, 663, 664, 665, 666, 667, 154, 157, 189, 190,
+    196, 202, 668, 152, 192, 193, 194, 197, 627, 628, 629, 630, 631, 632, 633, 634, 635,
+    636, 637, 638, 639, 640, 641, 645, 646, 647, 648, 649, 650, 651, 652, 653, 654, 655,
+    656, 657, 658, 659, 660, 661, 662, 663, 664, 665, 666, 667, 669, 670, 671, 671, 672,
+    672, 673, 670, 671, 672, 673, 674, 675, 676, 677, 678, 679, 680, 681, 682, 683, 684,
+    685, 686, 687, 688, 689, 690, 691, 691, 692, 693, 693, 694, 689, 695, 688, 696, 687,
+    697, 686, 698, 685, 699, 684, 700, 683, 701, 702, 703, 692, 694, 695, 696, 697, 698,
+    699, 700, 701, 704, 692, 694, 695, 696, 697, 698, 699, 700, 701, 705, 673, 674, 704,
+    705, 706, 674, 706, 707, 674, 708, 152, 194, 627, 628, 629, 630, 631, 632, 633, 634,
+    635, 636, 637, 638, 639, 640, 641, 645, 646, 647, 648, 649, 650, 651, 652, 653, 654,
+    655, 656, 657, 658, 659, 660, 661, 662, 663, 664, 665, 666, 667, 669, 675, 676, 677,
+    678, 679, 680, 681, 682, 683, 684, 685, 686, 687, 688, 689, 690, 691, 692, 693, 694,
+    695, 696, 697, 698, 699, 700, 701, 705, 706, 707, 708, 709, 194, 195, 627, 628, 629,
+    630, 631, 632, 633, 634, 635, 636, 637, 638, 639, 640, 641, 645, 646, 647, 648, 649,
+    650, 651, 652, 653, 654, 655, 656, 657, 658, 659, 660, 661, 662, 663, 664, 665, 666,
+    667, 669, 675, 676, 677, 678, 679, 680, 681, 682, 683, 684, 685, 686, 687, 688, 689,
+    690, 691, 692, 693, 694, 695, 696, 697, 698, 699, 700, 701, 704, 706, 707, 708, 709,
+    710, 151, 157, 189, 190, 196, 668, 702, 703, 704, 705, 706, 707, 708, 709, 710, 711,
+    147, 148, 149, 150, 195, 675, 676, 677, 678, 679, 680, 681, 682, 683, 684, 685, 686,
+    687, 688, 689, 693, 694, 695, 696, 697, 698, 699, 700, 701, 702, 703, 704, 705, 706,
+    707, 708, 709, 710, 711, 712, 112, 125, 126, 127, 128, 129, 130, 131, 132, 133, 135,
+    137, 139, 140, 141, 142, 143, 147, 148, 149, 157, 185, 186, 187, 188, 194, 665, 669,
+    702, 703, 704, 705, 706, 707, 708, 709, 710, 711, 712, 713, 125, 126, 127, 128, 129,
+    130, 131, 132, 133, 135, 137, 139, 140, 141, 142, 143, 144, 147, 148, 149, 185, 186,
+    187, 188, 189, 194, 664, 666, 702, 703, 704, 705, 706, 707, 708, 709, 710, 711, 712,
+    713, 714, 113, 160, 702, 703, 704, 705, 706, 707, 708, 709, 710, 711, 712, 713, 714,
+    715, 111, 147, 148, 149, 152, 675, 676, 677, 678, 679, 680, 681, 682, 683, 684, 685,
+    686, 687, 688, 689, 693, 694, 695, 696, 697, 698, 699, 700, 701, 702, 703, 704, 705,
+    706, 707, 708, 709, 710, 711, 712, 713, 714, 715, 716, 717, 718, 719, 720, 721, 722,
+    723, 724, 725, 726, 727, 728, 729, 730, 731, 732, 733, 733, 734, 735, 735, 736, 731,
+    737, 730, 738, 729, 739, 728, 740, 727, 741, 726, 742, 725, 743, 744, 745, 734, 736,
+    737, 738, 739, 740, 741, 742, 743, 746, 734, 736, 737, 738, 739, 740, 741, 742, 743,
+    747, 51, 52, 53, 58, 78, 79, 80, 81, 82, 83, 84, 85, 86, 88, 90, 94, 95, 96, 97, 98,
+    102, 112, 140, 141, 142, 143, 149, 713, 716, 744, 745, 746, 747, 748, 51, 52, 53, 78,
+    79, 80, 81, 82, 83, 84, 85, 86, 88, 90, 94, 95, 96, 97, 98, 99, 103, 140, 141, 142,
+    143, 144, 149, 712, 714, 744, 745, 746, 747, 748, 749, 60, 112, 144, 145, 151, 744,
+    745, 746, 747, 748, 749, 750, 54, 115, 744, 745, 746, 747, 748, 749, 750, 751, 3, 51,
+    52, 53, 103, 150, 717, 718, 719, 720, 721, 722, 723, 724, 725, 726, 727, 728, 729,
+    730, 731, 735, 736, 737, 738, 739, 740, 741, 742, 743, 744, 745, 746, 747, 748, 749,
+    750, 751, 752, 1, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27,
+    28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 42, 43, 44, 45, 46, 47, 48, 49, 53, 102, 103,
+    104, 105, 717, 718, 719, 720, 721, 722, 723, 724, 725, 726, 727, 728, 729, 730, 731,
+    735, 736, 737, 738, 739, 740, 741, 742, 743, 744, 745, 746, 747, 748, 749, 750, 751,
+    752, 753, 3, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28,
+    29, 30, 31, 32, 33, 34, 35, 36, 37, 41, 43, 44, 45, 46, 47, 48, 49, 53, 102, 103,
+    104, 105, 717, 718, 719, 720, 721, 722, 723, 724, 725, 726, 727, 728, 729, 730, 731,
+    735, 736, 737, 738, 739, 740, 741, 742, 743, 744, 745, 746, 747, 748, 749, 750, 751,
+    752, 753, 754, 66, 112, 144, 145, 151, 156, 750, 755, 109, 110, 746, 747, 748, 749,
+    750, 751, 752, 753, 754, 756, 111, 149, 675, 676, 677, 678, 679, 680, 681, 682, 683,
+    684, 685, 686, 687, 688, 689, 693, 694, 695, 696, 697, 698, 699, 700, 701, 702, 703,
+    704, 705, 706, 707, 708, 709, 710, 711, 712, 713, 714, 715, 716, 717, 718, 719, 720,
+    721, 722, 723, 724, 725, 726, 727, 728, 729, 730, 731, 732, 733, 734, 735, 736, 737,
+    738, 739, 740, 741, 742, 743, 747, 748, 749, 750, 751, 752, 753, 754, 756, 757, 149,
+    150, 675, 676, 677, 678, 679, 680, 681, 682, 683, 684, 685, 686, 687, 688, 689, 693,
+    694, 695, 696, 697, 698, 699, 700, 701, 702, 703, 704, 705, 706, 707, 708, 709, 710,
+    711, 712, 713, 714, 715, 716, 717, 718, 719, 720, 721, 722, 723, 724, 725, 726, 727,
+    728, 729, 730, 731, 732, 733, 734, 735, 736, 737, 738, 739, 740, 741, 742, 743, 746,
+    748, 749, 750, 751, 752, 753, 754, 756, 757, 758, 110, 748, 749, 750, 751, 752, 753,
+    754, 756, 757, 758, 759, 110, 748, 749, 750, 751, 752, 753, 754, 757, 758, 760, 1,
+    51, 52, 53, 102, 111, 717, 718, 719, 720, 721, 722, 723, 724, 725, 726, 727, 728,
+    729, 730, 731, 735, 736, 737, 738, 739, 740, 741, 742, 743, 744, 745, 746, 747, 748,
+    749, 750, 751, 752, 753, 754, 756, 757, 758, 759, 760, 761, 762, 762, 763, 764, 764,
+    765,
 ];
-pub static KKT_ETREE: [u32; 726usize] = [
-    51, 51, 50, 50, 8, 6, 7, 8, 46, 45, 49, 45, 45, 45, 45, 45, 45, 45, 45, 37, 36, 35,
-    34, 33, 32, 31, 713, 28, 43, 30, 43, 43, 43, 43, 43, 43, 43, 43, 70, 71, 50, 45, 45,
-    44, 45, 46, 47, 48, 49, 50, 51, 70, 69, 55, 73, 69, 68, 72, 68, 60, 62, 62, 68, 64,
-    65, 66, 68, 68, 69, 70, 71, 72, 73, 708, 78, 76, 77, 78, 716, 84, 84, 82, 84, 84,
-    647, 646, 645, 644, 89, 90, 91, 575, 97, 97, 95, 97, 97, 572, 571, 570, 569, 500,
-    499, 104, 105, 106, 118, 118, 109, 110, 111, 118, 117, 117, 115, 117, 117, 118, 494,
-    124, 124, 122, 124, 124, 423, 422, 421, 420, 351, 350, 131, 132, 133, 145, 145, 136,
-    137, 138, 145, 144, 144, 142, 144, 144, 145, 345, 151, 151, 149, 151, 151, 274, 273,
-    272, 271, 158, 157, 168, 168, 160, 161, 162, 167, 166, 165, 167, 167, 168, 169, 201,
-    200, 172, 200, 196, 195, 194, 193, 192, 191, 190, 189, 188, 187, 186, 185, 199, 199,
-    199, 199, 199, 199, 199, 199, 199, 199, 199, 199, 198, 199, 200, 201, 202, 269, 207,
-    205, 206, 207, 266, 269, 269, 269, 269, 269, 269, 269, 269, 234, 233, 232, 231, 230,
-    229, 228, 269, 225, 264, 227, 264, 264, 264, 264, 264, 264, 264, 264, 260, 259, 258,
-    257, 256, 255, 254, 253, 252, 251, 250, 249, 248, 274, 274, 274, 274, 274, 274, 274,
-    274, 274, 274, 274, 274, 271, 271, 271, 271, 265, 266, 267, 268, 269, 270, 271, 272,
-    273, 274, 275, 276, 343, 281, 279, 280, 281, 340, 343, 343, 343, 343, 343, 343, 343,
-    343, 308, 307, 306, 305, 304, 303, 302, 343, 299, 338, 301, 338, 338, 338, 338, 338,
-    338, 338, 338, 334, 333, 332, 331, 330, 329, 328, 327, 326, 325, 324, 323, 322, 345,
-    345, 345, 345, 345, 345, 345, 345, 345, 345, 345, 345, 345, 345, 345, 345, 339, 340,
-    341, 342, 343, 344, 345, 346, 347, 348, 349, 350, 351, 418, 356, 354, 355, 356, 415,
-    418, 418, 418, 418, 418, 418, 418, 418, 383, 382, 381, 380, 379, 378, 377, 418, 374,
-    413, 376, 413, 413, 413, 413, 413, 413, 413, 413, 409, 408, 407, 406, 405, 404, 403,
-    402, 401, 400, 399, 398, 397, 423, 423, 423, 423, 423, 423, 423, 423, 423, 423, 423,
-    423, 420, 420, 420, 420, 414, 415, 416, 417, 418, 419, 420, 421, 422, 423, 424, 425,
-    492, 430, 428, 429, 430, 489, 492, 492, 492, 492, 492, 492, 492, 492, 457, 456, 455,
-    454, 453, 452, 451, 492, 448, 487, 450, 487, 487, 487, 487, 487, 487, 487, 487, 483,
-    482, 481, 480, 479, 478, 477, 476, 475, 474, 473, 472, 471, 494, 494, 494, 494, 494,
-    494, 494, 494, 494, 494, 494, 494, 494, 494, 494, 494, 488, 489, 490, 491, 492, 493,
-    494, 495, 496, 497, 498, 499, 500, 567, 505, 503, 504, 505, 564, 567, 567, 567, 567,
-    567, 567, 567, 567, 532, 531, 530, 529, 528, 527, 526, 567, 523, 562, 525, 562, 562,
-    562, 562, 562, 562, 562, 562, 558, 557, 556, 555, 554, 553, 552, 551, 550, 549, 548,
-    547, 546, 572, 572, 572, 572, 572, 572, 572, 572, 572, 572, 572, 572, 569, 569, 569,
-    569, 563, 564, 565, 566, 567, 568, 569, 570, 571, 572, 573, 574, 575, 642, 580, 578,
-    579, 580, 639, 642, 642, 642, 642, 642, 642, 642, 642, 607, 606, 605, 604, 603, 602,
-    601, 642, 598, 637, 600, 637, 637, 637, 637, 637, 637, 637, 637, 633, 632, 631, 630,
-    629, 628, 627, 626, 625, 624, 623, 622, 621, 647, 647, 647, 647, 647, 647, 647, 647,
-    647, 647, 647, 647, 644, 644, 644, 644, 638, 639, 640, 641, 642, 643, 644, 645, 646,
-    647, 648, 649, 708, 711, 711, 711, 711, 711, 711, 711, 711, 676, 675, 674, 673, 672,
-    671, 670, 717, 667, 706, 669, 706, 706, 706, 706, 706, 706, 706, 706, 702, 701, 700,
-    699, 698, 697, 696, 695, 694, 693, 692, 691, 690, 708, 708, 708, 708, 708, 708, 708,
-    708, 708, 708, 708, 708, 708, 708, 708, 708, 707, 708, 709, 710, 711, 712, 713, 714,
-    715, 716, 717, 718, 719, 720, 721, 4294967295, 723, 4294967295, 725, 4294967295,
+pub static KKT_ETREE: [u32; 766usize] = [
+    49, 49, 48, 48, 8, 6, 7, 8, 44, 43, 47, 43, 43, 43, 43, 43, 43, 43, 43, 37, 36, 35,
+    34, 33, 32, 31, 753, 28, 41, 30, 41, 41, 41, 41, 41, 41, 41, 41, 48, 43, 43, 42, 43,
+    44, 45, 46, 47, 48, 49, 102, 52, 748, 53, 102, 101, 57, 105, 101, 100, 104, 100, 62,
+    64, 64, 100, 66, 67, 68, 100, 86, 85, 84, 83, 82, 81, 80, 79, 78, 748, 748, 748, 748,
+    748, 748, 748, 748, 98, 88, 97, 90, 96, 102, 103, 94, 95, 102, 102, 102, 102, 100,
+    101, 102, 103, 104, 105, 748, 110, 108, 109, 110, 756, 716, 145, 145, 115, 145, 133,
+    132, 131, 130, 129, 128, 127, 126, 125, 713, 713, 713, 713, 713, 713, 713, 713, 143,
+    135, 142, 137, 141, 139, 140, 713, 713, 713, 713, 145, 713, 148, 712, 149, 712, 712,
+    711, 669, 154, 155, 156, 668, 190, 190, 160, 190, 178, 177, 176, 175, 174, 173, 172,
+    171, 170, 665, 665, 665, 665, 665, 665, 665, 665, 188, 180, 187, 182, 186, 184, 185,
+    665, 665, 665, 665, 190, 665, 193, 664, 194, 664, 664, 663, 621, 620, 200, 201, 202,
+    242, 242, 205, 206, 207, 242, 241, 241, 211, 241, 229, 228, 227, 226, 225, 224, 223,
+    222, 221, 615, 615, 615, 615, 615, 615, 615, 615, 239, 231, 238, 233, 237, 235, 236,
+    615, 615, 615, 615, 241, 242, 615, 245, 615, 246, 615, 573, 281, 281, 251, 281, 269,
+    268, 267, 266, 265, 264, 263, 262, 261, 570, 570, 570, 570, 570, 570, 570, 570, 279,
+    271, 278, 273, 277, 275, 276, 570, 570, 570, 570, 281, 570, 284, 569, 285, 569, 569,
+    568, 526, 525, 291, 292, 293, 333, 333, 296, 297, 298, 333, 332, 332, 302, 332, 320,
+    319, 318, 317, 316, 315, 314, 313, 312, 520, 520, 520, 520, 520, 520, 520, 520, 330,
+    322, 329, 324, 328, 326, 327, 520, 520, 520, 520, 332, 333, 520, 336, 520, 337, 520,
+    478, 372, 372, 342, 372, 360, 359, 358, 357, 356, 355, 354, 353, 352, 475, 475, 475,
+    475, 475, 475, 475, 475, 370, 362, 369, 364, 368, 366, 367, 475, 475, 475, 475, 372,
+    475, 375, 474, 376, 474, 474, 473, 396, 395, 394, 393, 392, 391, 390, 389, 388, 430,
+    430, 430, 430, 430, 430, 430, 430, 406, 398, 405, 400, 404, 402, 403, 430, 430, 430,
+    430, 410, 409, 420, 420, 412, 413, 414, 419, 418, 417, 419, 419, 420, 421, 422, 430,
+    429, 427, 426, 427, 428, 429, 430, 431, 471, 436, 434, 435, 436, 468, 471, 471, 471,
+    471, 471, 471, 471, 471, 463, 462, 461, 460, 459, 458, 457, 471, 454, 466, 456, 466,
+    466, 466, 466, 466, 466, 466, 466, 473, 473, 467, 468, 469, 470, 471, 472, 473, 474,
+    475, 476, 477, 478, 518, 483, 481, 482, 483, 515, 518, 518, 518, 518, 518, 518, 518,
+    518, 510, 509, 508, 507, 506, 505, 504, 518, 501, 513, 503, 513, 513, 513, 513, 513,
+    513, 513, 513, 520, 520, 514, 515, 516, 517, 518, 519, 520, 521, 522, 523, 524, 525,
+    526, 566, 531, 529, 530, 531, 563, 566, 566, 566, 566, 566, 566, 566, 566, 558, 557,
+    556, 555, 554, 553, 552, 566, 549, 561, 551, 561, 561, 561, 561, 561, 561, 561, 561,
+    568, 568, 562, 563, 564, 565, 566, 567, 568, 569, 570, 571, 572, 573, 613, 578, 576,
+    577, 578, 610, 613, 613, 613, 613, 613, 613, 613, 613, 605, 604, 603, 602, 601, 600,
+    599, 613, 596, 608, 598, 608, 608, 608, 608, 608, 608, 608, 608, 615, 615, 609, 610,
+    611, 612, 613, 614, 615, 616, 617, 618, 619, 620, 621, 661, 626, 624, 625, 626, 658,
+    661, 661, 661, 661, 661, 661, 661, 661, 653, 652, 651, 650, 649, 648, 647, 661, 644,
+    656, 646, 656, 656, 656, 656, 656, 656, 656, 656, 663, 663, 657, 658, 659, 660, 661,
+    662, 663, 664, 665, 666, 667, 668, 669, 709, 674, 672, 673, 674, 706, 709, 709, 709,
+    709, 709, 709, 709, 709, 701, 700, 699, 698, 697, 696, 695, 709, 692, 704, 694, 704,
+    704, 704, 704, 704, 704, 704, 704, 711, 711, 705, 706, 707, 708, 709, 710, 711, 712,
+    713, 714, 715, 716, 748, 752, 752, 752, 752, 752, 752, 752, 752, 743, 742, 741, 740,
+    739, 738, 737, 757, 734, 746, 736, 746, 746, 746, 746, 746, 746, 746, 746, 748, 748,
+    747, 748, 749, 750, 751, 752, 753, 754, 755, 756, 757, 758, 759, 760, 761,
+    4294967295, 763, 4294967295, 765, 4294967295,
 ];
-pub static KKT_LNZ: [u32; 726usize] = [
+pub static KKT_LNZ: [u32; 766usize] = [
     1, 3, 1, 3, 1, 2, 2, 2, 3, 1, 1, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3,
-    4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 1, 4, 8, 8, 12, 11, 12, 11, 10, 9, 8, 8, 8, 2, 1, 1,
-    2, 5, 1, 3, 1, 1, 1, 1, 1, 2, 2, 2, 5, 8, 9, 12, 11, 10, 9, 1, 2, 2, 2, 3, 5, 2, 1,
-    2, 5, 8, 3, 3, 3, 1, 2, 2, 2, 5, 2, 1, 2, 5, 8, 3, 3, 3, 3, 3, 1, 2, 2, 2, 3, 1, 2,
-    2, 2, 5, 2, 1, 2, 5, 8, 10, 5, 2, 1, 2, 5, 8, 3, 3, 3, 3, 3, 1, 2, 2, 2, 3, 1, 2, 2,
-    2, 5, 2, 1, 2, 5, 8, 10, 5, 2, 1, 2, 5, 8, 3, 3, 3, 1, 1, 1, 2, 1, 2, 2, 2, 1, 1, 1,
-    2, 5, 5, 6, 1, 3, 4, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 2,
-    2, 2, 2, 3, 4, 5, 6, 9, 9, 1, 2, 2, 2, 3, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7,
-    7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2,
-    2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 4, 4, 8, 8, 12, 11, 12, 11, 10, 10, 9, 9, 9, 9, 11, 10,
-    9, 1, 2, 2, 2, 3, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8,
-    8, 8, 8, 8, 8, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2,
-    2, 2, 4, 4, 8, 8, 12, 11, 12, 11, 10, 10, 9, 13, 12, 11, 10, 9, 9, 9, 1, 2, 2, 2, 3,
-    6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1,
-    1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 4, 4, 8, 8,
-    12, 11, 12, 11, 10, 10, 9, 9, 9, 9, 11, 10, 9, 1, 2, 2, 2, 3, 6, 6, 6, 6, 6, 6, 6, 6,
-    7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 1, 1, 1, 1, 1, 1, 1, 1,
-    1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 4, 4, 8, 8, 12, 11, 12, 11, 10, 10,
-    9, 13, 12, 11, 10, 9, 9, 9, 1, 2, 2, 2, 3, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7,
-    7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2,
-    2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 4, 4, 8, 8, 12, 11, 12, 11, 10, 10, 9, 9, 9, 9, 11, 10,
-    9, 9, 1, 2, 2, 2, 3, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8,
-    8, 8, 8, 8, 8, 8, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 2,
-    2, 2, 2, 4, 4, 8, 8, 12, 11, 12, 11, 10, 10, 9, 9, 9, 9, 11, 10, 9, 6, 6, 6, 6, 6, 6,
-    6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 1, 1, 1, 1, 1, 1,
-    1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 4, 4, 8, 8, 12, 11, 13, 12, 11,
-    10, 9, 8, 7, 6, 5, 4, 3, 2, 1, 0, 1, 0, 1, 0,
+    4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 4, 8, 8, 12, 11, 12, 11, 10, 9, 8, 8, 8, 2, 4, 5, 8, 2,
+    1, 1, 2, 5, 1, 3, 1, 1, 1, 1, 1, 2, 2, 2, 2, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2,
+    2, 2, 2, 3, 2, 3, 2, 3, 1, 1, 2, 3, 4, 4, 4, 4, 5, 8, 9, 12, 11, 10, 9, 1, 2, 2, 2,
+    3, 3, 5, 2, 1, 2, 2, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 3, 2, 3, 2, 3,
+    2, 3, 4, 4, 4, 4, 5, 8, 2, 4, 5, 8, 3, 3, 3, 1, 2, 2, 2, 5, 2, 1, 2, 2, 1, 1, 1, 1,
+    1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 3, 2, 3, 2, 3, 2, 3, 4, 4, 4, 4, 5, 8, 2, 4, 5,
+    8, 3, 3, 3, 3, 1, 2, 2, 2, 3, 1, 2, 2, 2, 5, 2, 1, 2, 2, 1, 1, 1, 1, 1, 1, 1, 1, 2,
+    2, 2, 2, 2, 2, 2, 2, 3, 2, 3, 2, 3, 2, 3, 4, 4, 4, 4, 5, 8, 10, 2, 4, 5, 8, 3, 5, 2,
+    1, 2, 2, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 3, 2, 3, 2, 3, 2, 3, 4, 4,
+    4, 4, 5, 8, 2, 4, 5, 8, 3, 3, 3, 3, 1, 2, 2, 2, 3, 1, 2, 2, 2, 5, 2, 1, 2, 2, 1, 1,
+    1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 3, 2, 3, 2, 3, 2, 3, 4, 4, 4, 4, 5, 8, 10,
+    2, 4, 5, 8, 3, 5, 2, 1, 2, 2, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 3, 2,
+    3, 2, 3, 2, 3, 4, 4, 4, 4, 5, 8, 2, 4, 5, 8, 3, 3, 2, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2,
+    2, 2, 2, 2, 2, 2, 3, 2, 3, 2, 3, 2, 3, 4, 4, 4, 4, 1, 1, 1, 2, 1, 2, 2, 2, 1, 1, 1,
+    2, 5, 5, 6, 7, 3, 3, 2, 5, 7, 8, 8, 10, 9, 1, 2, 2, 2, 3, 6, 6, 6, 6, 6, 6, 6, 6, 7,
+    7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 8, 8, 12, 11, 12, 11, 10, 10,
+    9, 9, 11, 11, 10, 9, 9, 1, 2, 2, 2, 3, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7,
+    2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 8, 8, 12, 11, 12, 11, 10, 10, 9, 13, 12, 11, 10,
+    9, 9, 9, 1, 2, 2, 2, 3, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8,
+    8, 8, 8, 8, 8, 8, 8, 8, 8, 12, 11, 12, 11, 10, 10, 9, 9, 11, 11, 10, 9, 9, 1, 2, 2,
+    2, 3, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8,
+    8, 8, 8, 12, 11, 12, 11, 10, 10, 9, 13, 12, 11, 10, 9, 9, 9, 1, 2, 2, 2, 3, 6, 6, 6,
+    6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 8, 8, 12, 11,
+    12, 11, 10, 10, 9, 9, 11, 11, 10, 9, 9, 9, 1, 2, 2, 2, 3, 6, 6, 6, 6, 6, 6, 6, 6, 7,
+    7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 8, 8, 12, 11, 12, 11, 10, 10,
+    9, 9, 11, 11, 10, 9, 9, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8,
+    8, 8, 8, 8, 8, 8, 8, 8, 8, 12, 11, 13, 12, 11, 10, 9, 8, 7, 6, 5, 4, 3, 2, 1, 0, 1,
+    0, 1, 0,
 ];
-pub static KKT_HESS_POS: [u32; 1152usize] = [
-    315, 312, 311, 263, 258, 3260, 3281, 3327, 3282, 3364, 249, 231, 241, 3330, 3367,
-    3178, 3190, 3189, 3188, 3187, 3186, 3185, 3184, 3183, 3182, 3181, 3180, 3179, 279,
-    294, 313, 329, 277, 276, 271, 275, 3404, 3478, 272, 295, 314, 330, 292, 291, 286,
-    290, 3405, 3479, 287, 315, 331, 306, 305, 300, 304, 3406, 3480, 301, 332, 326, 325,
-    320, 324, 3407, 3481, 321, 229, 228, 223, 227, 3403, 3477, 224, 210, 211, 212, 213,
-    214, 215, 216, 217, 191, 186, 190, 3402, 3476, 187, 173, 174, 175, 176, 177, 178,
-    179, 180, 107, 150, 3397, 3471, 112, 95, 96, 97, 98, 99, 100, 101, 102, 154, 3401,
-    3475, 151, 138, 139, 140, 141, 142, 143, 144, 145, 3441, 3398, 3388, 3389, 3390,
-    3391, 3392, 3393, 3394, 3395, 3386, 3516, 3472, 3462, 3463, 3464, 3465, 3466, 3467,
-    3468, 3469, 3460, 109, 12, 3294, 3286, 3523, 3520, 3524, 3094, 3123, 3092, 3124,
-    3120, 362, 346, 245, 3047, 3008, 2754, 2766, 2765, 2764, 2763, 2762, 2761, 2760,
-    2759, 2758, 2757, 2756, 2755, 3260, 3281, 3292, 3721, 3327, 3363, 3436, 3510, 3605,
-    3682, 3529, 3282, 3293, 3722, 3328, 3364, 3437, 3511, 3606, 3683, 3530, 3294, 3723,
-    3329, 3365, 3438, 3512, 3607, 3684, 3531, 3733, 3724, 3725, 3726, 3727, 3729, 3730,
-    3728, 3330, 3366, 3439, 3513, 3608, 3685, 3532, 3313, 3314, 3315, 3316, 3317, 3318,
-    3319, 3320, 3367, 3440, 3514, 3609, 3686, 3533, 3349, 3350, 3351, 3352, 3353, 3354,
-    3355, 3356, 3441, 3515, 3610, 3687, 3534, 3424, 3425, 3426, 3427, 3428, 3429, 3430,
-    3431, 3516, 3611, 3688, 3535, 3498, 3499, 3500, 3501, 3502, 3503, 3504, 3505, 3613,
-    3612, 3596, 3597, 3598, 3599, 3600, 3601, 3602, 3603, 3594, 3691, 3689, 3673, 3674,
-    3675, 3676, 3677, 3678, 3679, 3680, 3671, 3526, 341, 3065, 3051, 3053, 2703, 2706,
-    2652, 2681, 2650, 2682, 2678, 385, 367, 358, 2605, 2566, 2312, 2324, 2323, 2322,
-    2321, 2320, 2319, 2318, 2317, 2316, 2315, 2314, 2313, 3094, 3123, 3093, 3139, 3092,
-    3091, 3574, 3651, 3089, 3090, 3086, 3124, 3122, 3140, 3121, 3120, 3575, 3652, 3118,
-    3119, 3115, 3065, 3138, 3064, 3063, 3573, 3650, 3061, 3062, 3058, 3141, 3137, 3136,
-    3576, 3653, 3134, 3135, 3131, 3047, 3046, 3572, 3649, 3044, 3045, 3041, 3027, 3028,
-    3029, 3030, 3031, 3032, 3033, 3034, 3008, 3571, 3648, 3006, 3007, 3003, 2989, 2990,
-    2991, 2992, 2993, 2994, 2995, 2996, 3613, 3690, 3569, 3570, 3566, 3554, 3555, 3556,
-    3557, 3558, 3559, 3560, 3561, 3691, 3646, 3647, 3643, 3631, 3632, 3633, 3634, 3635,
-    3636, 3637, 3638, 2897, 2894, 2885, 2886, 2887, 2888, 2889, 2890, 2891, 2892, 2883,
-    2970, 2966, 2957, 2958, 2959, 2960, 2961, 2962, 2963, 2964, 2955, 2817, 2715, 2623,
-    2610, 2611, 412, 413, 2112, 2138, 2259, 2139, 2218, 393, 398, 381, 2264, 2221, 1870,
-    1882, 1881, 1880, 1879, 1878, 1877, 1876, 1875, 1874, 1873, 1872, 1871, 2652, 2681,
-    2651, 2697, 2650, 2649, 2863, 2935, 2647, 2648, 2644, 2682, 2680, 2698, 2679, 2678,
-    2864, 2936, 2676, 2677, 2673, 2623, 2696, 2622, 2621, 2862, 2934, 2619, 2620, 2616,
-    2699, 2695, 2694, 2865, 2937, 2692, 2693, 2689, 2605, 2604, 2861, 2933, 2602, 2603,
-    2599, 2585, 2586, 2587, 2588, 2589, 2590, 2591, 2592, 2566, 2860, 2932, 2564, 2565,
-    2561, 2547, 2548, 2549, 2550, 2551, 2552, 2553, 2554, 2897, 2969, 2858, 2859, 2855,
-    2843, 2844, 2845, 2846, 2847, 2848, 2849, 2850, 2970, 2930, 2931, 2927, 2915, 2916,
-    2917, 2918, 2919, 2920, 2921, 2922, 2455, 2452, 2443, 2444, 2445, 2446, 2447, 2448,
-    2449, 2450, 2441, 2528, 2524, 2515, 2516, 2517, 2518, 2519, 2520, 2521, 2522, 2513,
-    2375, 2273, 2156, 2143, 2178, 2175, 2179, 1775, 1804, 1773, 1805, 1801, 434, 416,
-    389, 1728, 1689, 1435, 1447, 1446, 1445, 1444, 1443, 1442, 1441, 1440, 1439, 1438,
-    1437, 1436, 2112, 2138, 2154, 2168, 2259, 2217, 2418, 2490, 2110, 2111, 2107, 2139,
-    2155, 2169, 2260, 2218, 2419, 2491, 2136, 2137, 2133, 2156, 2170, 2261, 2219, 2420,
-    2492, 2152, 2153, 2149, 2171, 2262, 2220, 2421, 2493, 2166, 2167, 2163, 2264, 2263,
-    2423, 2495, 2257, 2258, 2254, 2240, 2241, 2242, 2243, 2244, 2245, 2246, 2247, 2221,
-    2422, 2494, 2215, 2216, 2212, 2198, 2199, 2200, 2201, 2202, 2203, 2204, 2205, 2455,
-    2527, 2416, 2417, 2413, 2401, 2402, 2403, 2404, 2405, 2406, 2407, 2408, 2528, 2488,
-    2489, 2485, 2473, 2474, 2475, 2476, 2477, 2478, 2479, 2480, 2013, 2010, 2001, 2002,
-    2003, 2004, 2005, 2006, 2007, 2008, 1999, 2086, 2082, 2073, 2074, 2075, 2076, 2077,
-    2078, 2079, 2080, 2071, 1933, 1831, 1746, 1733, 1734, 461, 462, 1235, 1261, 1382,
-    1262, 1341, 442, 447, 430, 1387, 1344, 993, 1005, 1004, 1003, 1002, 1001, 1000, 999,
-    998, 997, 996, 995, 994, 1775, 1804, 1774, 1820, 1773, 1772, 1979, 2051, 1770, 1771,
-    1767, 1805, 1803, 1821, 1802, 1801, 1980, 2052, 1799, 1800, 1796, 1746, 1819, 1745,
-    1744, 1978, 2050, 1742, 1743, 1739, 1822, 1818, 1817, 1981, 2053, 1815, 1816, 1812,
-    1728, 1727, 1977, 2049, 1725, 1726, 1722, 1708, 1709, 1710, 1711, 1712, 1713, 1714,
-    1715, 1689, 1976, 2048, 1687, 1688, 1684, 1670, 1671, 1672, 1673, 1674, 1675, 1676,
-    1677, 2013, 2085, 1974, 1975, 1971, 1959, 1960, 1961, 1962, 1963, 1964, 1965, 1966,
-    2086, 2046, 2047, 2043, 2031, 2032, 2033, 2034, 2035, 2036, 2037, 2038, 1578, 1575,
-    1566, 1567, 1568, 1569, 1570, 1571, 1572, 1573, 1564, 1651, 1647, 1638, 1639, 1640,
-    1641, 1642, 1643, 1644, 1645, 1636, 1498, 1396, 1279, 1266, 1301, 1298, 1302, 898,
-    943, 896, 945, 940, 487, 465, 438, 851, 812, 637, 649, 648, 647, 646, 645, 644, 643,
-    642, 641, 640, 639, 638, 1235, 1261, 1277, 1291, 1382, 1340, 1541, 1613, 1233, 1234,
-    1230, 1262, 1278, 1292, 1383, 1341, 1542, 1614, 1259, 1260, 1256, 1279, 1293, 1384,
-    1342, 1543, 1615, 1275, 1276, 1272, 1294, 1385, 1343, 1544, 1616, 1289, 1290, 1286,
-    1387, 1386, 1546, 1618, 1380, 1381, 1377, 1363, 1364, 1365, 1366, 1367, 1368, 1369,
-    1370, 1344, 1545, 1617, 1338, 1339, 1335, 1321, 1322, 1323, 1324, 1325, 1326, 1327,
-    1328, 1578, 1650, 1539, 1540, 1536, 1524, 1525, 1526, 1527, 1528, 1529, 1530, 1531,
-    1651, 1611, 1612, 1608, 1596, 1597, 1598, 1599, 1600, 1601, 1602, 1603, 1136, 1133,
-    1124, 1125, 1126, 1127, 1128, 1129, 1130, 1131, 1122, 1209, 1205, 1196, 1197, 1198,
-    1199, 1200, 1201, 1202, 1203, 1194, 1056, 954, 869, 855, 854, 502, 499, 585, 583,
-    570, 563, 562, 491, 477, 483, 510, 549, 507, 522, 521, 520, 519, 518, 517, 516, 515,
-    514, 513, 512, 511, 898, 943, 897, 913, 896, 895, 1102, 1174, 894, 893, 890, 945,
-    942, 944, 941, 940, 1104, 1176, 939, 938, 935, 869, 912, 868, 867, 1101, 1173, 866,
-    865, 862, 914, 911, 910, 1103, 1175, 909, 908, 905, 851, 850, 1100, 1172, 849, 848,
-    845, 831, 832, 833, 834, 835, 836, 837, 838, 812, 1099, 1171, 811, 810, 807, 793,
-    794, 795, 796, 797, 798, 799, 800, 1136, 1208, 1098, 1097, 1094, 1082, 1083, 1084,
-    1085, 1086, 1087, 1088, 1089, 1209, 1170, 1169, 1166, 1154, 1155, 1156, 1157, 1158,
-    1159, 1160, 1161, 774, 771, 762, 763, 764, 765, 766, 767, 768, 769, 760, 741, 738,
-    729, 730, 731, 732, 733, 734, 735, 736, 727, 700, 598,
+pub static KKT_HESS_POS: [u32; 1264usize] = [
+    334, 3534, 3999, 3681, 355, 3568, 3609, 3757, 375, 372, 371, 313, 308, 3547, 3581,
+    4029, 3713, 3582, 3640, 3789, 253, 235, 245, 4041, 4034, 3643, 3792, 3718, 3794, 228,
+    256, 283, 286, 291, 264, 263, 262, 261, 260, 259, 258, 257, 334, 354, 373, 389, 326,
+    325, 320, 324, 3681, 3756, 321, 355, 374, 390, 346, 345, 340, 344, 3682, 3757, 341,
+    375, 391, 366, 365, 360, 364, 3683, 3758, 361, 392, 386, 385, 380, 384, 3684, 3759,
+    381, 227, 226, 221, 225, 3679, 3754, 222, 208, 209, 210, 211, 212, 213, 214, 215,
+    189, 184, 188, 3678, 3753, 185, 171, 172, 173, 174, 175, 176, 177, 178, 105, 148,
+    3673, 3748, 110, 93, 94, 95, 96, 97, 98, 99, 100, 152, 3677, 3752, 149, 136, 137,
+    138, 139, 140, 141, 142, 143, 3718, 3674, 3664, 3665, 3666, 3667, 3668, 3669, 3670,
+    3671, 3662, 3794, 3749, 3739, 3740, 3741, 3742, 3743, 3744, 3745, 3746, 3737, 107,
+    12, 3547, 3541, 3542, 3884, 3582, 3576, 3575, 3963, 3594, 3586, 3801, 3798, 3802,
+    3354, 3394, 3452, 3852, 3395, 3393, 3931, 473, 407, 249, 3455, 3855, 3314, 3929,
+    3892, 3971, 460, 410, 437, 440, 443, 418, 417, 416, 415, 414, 413, 412, 411, 3547,
+    3581, 3592, 3601, 4029, 3639, 3713, 3788, 3884, 3962, 3807, 3582, 3593, 3602, 4030,
+    3640, 3714, 3789, 3885, 3963, 3808, 3594, 3603, 4031, 3641, 3715, 3790, 3886, 3964,
+    3809, 3604, 4032, 3642, 3716, 3791, 3887, 3965, 3810, 4041, 4033, 4034, 4035, 4037,
+    4038, 4036, 4017, 4018, 4019, 4020, 4021, 4022, 4023, 4024, 3643, 3717, 3792, 3888,
+    3966, 3811, 3627, 3628, 3629, 3630, 3631, 3632, 3633, 3634, 3718, 3793, 3889, 3967,
+    3812, 3701, 3702, 3703, 3704, 3705, 3706, 3707, 3708, 3794, 3890, 3968, 3813, 3776,
+    3777, 3778, 3779, 3780, 3781, 3782, 3783, 3892, 3891, 3875, 3876, 3877, 3878, 3879,
+    3880, 3881, 3882, 3873, 3971, 3969, 3953, 3954, 3955, 3956, 3957, 3958, 3959, 3960,
+    3951, 3804, 401, 3354, 3341, 3342, 3350, 3395, 3382, 3381, 3391, 3274, 3262, 3264,
+    2985, 2988, 2924, 2964, 3029, 3149, 2965, 2963, 3223, 545, 478, 469, 3032, 3152,
+    2884, 3221, 3184, 3258, 531, 481, 508, 511, 514, 489, 488, 487, 486, 485, 484, 483,
+    482, 3354, 3394, 3352, 3409, 3452, 3353, 3852, 3930, 3350, 3351, 3347, 3395, 3392,
+    3410, 3453, 3393, 3853, 3931, 3390, 3391, 3387, 3274, 3407, 3450, 3313, 3850, 3928,
+    3272, 3273, 3269, 3411, 3454, 3408, 3854, 3932, 3405, 3406, 3402, 3455, 3451, 3855,
+    3933, 3448, 3449, 3445, 3433, 3434, 3435, 3436, 3437, 3438, 3439, 3440, 3314, 3851,
+    3929, 3311, 3312, 3308, 3296, 3297, 3298, 3299, 3300, 3301, 3302, 3303, 3892, 3970,
+    3848, 3849, 3845, 3833, 3834, 3835, 3836, 3837, 3838, 3839, 3840, 3971, 3926, 3927,
+    3923, 3911, 3912, 3913, 3914, 3915, 3916, 3917, 3918, 3184, 3181, 3172, 3173, 3174,
+    3175, 3176, 3177, 3178, 3179, 3170, 3258, 3254, 3245, 3246, 3247, 3248, 3249, 3250,
+    3251, 3252, 3243, 3103, 3041, 2924, 2911, 2912, 2920, 2965, 2951, 2952, 2961, 2844,
+    2833, 2834, 616, 617, 2436, 2474, 2597, 2717, 2475, 2555, 2791, 553, 558, 541, 2602,
+    2722, 2558, 2794, 2754, 2828, 618, 561, 588, 591, 594, 569, 568, 567, 566, 565, 564,
+    563, 562, 2924, 2964, 2922, 2979, 3029, 2923, 3149, 3222, 2920, 2921, 2917, 2965,
+    2962, 2980, 3030, 2963, 3150, 3223, 2960, 2961, 2957, 2844, 2977, 3027, 2883, 3147,
+    3220, 2842, 2843, 2839, 2981, 3031, 2978, 3151, 3224, 2975, 2976, 2972, 3032, 3028,
+    3152, 3225, 3025, 3026, 3022, 3010, 3011, 3012, 3013, 3014, 3015, 3016, 3017, 2884,
+    3148, 3221, 2881, 2882, 2878, 2866, 2867, 2868, 2869, 2870, 2871, 2872, 2873, 3184,
+    3257, 3145, 3146, 3142, 3130, 3131, 3132, 3133, 3134, 3135, 3136, 3137, 3258, 3218,
+    3219, 3215, 3203, 3204, 3205, 3206, 3207, 3208, 3209, 3210, 2754, 2751, 2742, 2743,
+    2744, 2745, 2746, 2747, 2748, 2749, 2740, 2828, 2824, 2815, 2816, 2817, 2818, 2819,
+    2820, 2821, 2822, 2813, 2673, 2611, 2436, 2425, 2426, 2434, 2475, 2464, 2463, 2473,
+    2492, 2479, 2514, 2511, 2515, 2071, 2111, 2169, 2289, 2112, 2110, 2363, 694, 627,
+    549, 2172, 2292, 2031, 2361, 2324, 2398, 680, 630, 657, 660, 663, 638, 637, 636, 635,
+    634, 633, 632, 631, 2436, 2474, 2490, 2504, 2597, 2554, 2717, 2790, 2434, 2435, 2431,
+    2475, 2491, 2505, 2598, 2555, 2718, 2791, 2472, 2473, 2469, 2492, 2506, 2599, 2556,
+    2719, 2792, 2488, 2489, 2485, 2507, 2600, 2557, 2720, 2793, 2502, 2503, 2499, 2602,
+    2601, 2722, 2795, 2595, 2596, 2592, 2580, 2581, 2582, 2583, 2584, 2585, 2586, 2587,
+    2558, 2721, 2794, 2552, 2553, 2549, 2537, 2538, 2539, 2540, 2541, 2542, 2543, 2544,
+    2754, 2827, 2715, 2716, 2712, 2700, 2701, 2702, 2703, 2704, 2705, 2706, 2707, 2828,
+    2788, 2789, 2785, 2773, 2774, 2775, 2776, 2777, 2778, 2779, 2780, 2324, 2321, 2312,
+    2313, 2314, 2315, 2316, 2317, 2318, 2319, 2310, 2398, 2394, 2385, 2386, 2387, 2388,
+    2389, 2390, 2391, 2392, 2383, 2243, 2181, 2071, 2058, 2059, 2067, 2112, 2098, 2099,
+    2108, 1991, 1980, 1981, 765, 766, 1583, 1621, 1744, 1864, 1622, 1702, 1938, 702, 707,
+    690, 1749, 1869, 1705, 1941, 1901, 1975, 767, 710, 737, 740, 743, 718, 717, 716, 715,
+    714, 713, 712, 711, 2071, 2111, 2069, 2126, 2169, 2070, 2289, 2362, 2067, 2068, 2064,
+    2112, 2109, 2127, 2170, 2110, 2290, 2363, 2107, 2108, 2104, 1991, 2124, 2167, 2030,
+    2287, 2360, 1989, 1990, 1986, 2128, 2171, 2125, 2291, 2364, 2122, 2123, 2119, 2172,
+    2168, 2292, 2365, 2165, 2166, 2162, 2150, 2151, 2152, 2153, 2154, 2155, 2156, 2157,
+    2031, 2288, 2361, 2028, 2029, 2025, 2013, 2014, 2015, 2016, 2017, 2018, 2019, 2020,
+    2324, 2397, 2285, 2286, 2282, 2270, 2271, 2272, 2273, 2274, 2275, 2276, 2277, 2398,
+    2358, 2359, 2355, 2343, 2344, 2345, 2346, 2347, 2348, 2349, 2350, 1901, 1898, 1889,
+    1890, 1891, 1892, 1893, 1894, 1895, 1896, 1887, 1975, 1971, 1962, 1963, 1964, 1965,
+    1966, 1967, 1968, 1969, 1960, 1820, 1758, 1583, 1572, 1573, 1581, 1622, 1611, 1610,
+    1620, 1639, 1626, 1661, 1658, 1662, 1218, 1258, 1316, 1436, 1259, 1257, 1510, 891,
+    776, 698, 1319, 1439, 1178, 1508, 1471, 1545, 829, 779, 806, 809, 812, 787, 786, 785,
+    784, 783, 782, 781, 780, 1583, 1621, 1637, 1651, 1744, 1701, 1864, 1937, 1581, 1582,
+    1578, 1622, 1638, 1652, 1745, 1702, 1865, 1938, 1619, 1620, 1616, 1639, 1653, 1746,
+    1703, 1866, 1939, 1635, 1636, 1632, 1654, 1747, 1704, 1867, 1940, 1649, 1650, 1646,
+    1749, 1748, 1869, 1942, 1742, 1743, 1739, 1727, 1728, 1729, 1730, 1731, 1732, 1733,
+    1734, 1705, 1868, 1941, 1699, 1700, 1696, 1684, 1685, 1686, 1687, 1688, 1689, 1690,
+    1691, 1901, 1974, 1862, 1863, 1859, 1847, 1848, 1849, 1850, 1851, 1852, 1853, 1854,
+    1975, 1935, 1936, 1932, 1920, 1921, 1922, 1923, 1924, 1925, 1926, 1927, 1471, 1468,
+    1459, 1460, 1461, 1462, 1463, 1464, 1465, 1466, 1457, 1545, 1541, 1532, 1533, 1534,
+    1535, 1536, 1537, 1538, 1539, 1530, 1390, 1328, 1218, 1206, 1205, 1215, 1259, 1246,
+    1244, 1254, 1138, 1126, 1125, 906, 903, 971, 970, 969, 1090, 949, 947, 1054, 895,
+    881, 887, 928, 1089, 921, 1052, 1122, 1086, 916, 837, 864, 867, 870, 845, 844, 843,
+    842, 841, 840, 839, 838, 1218, 1258, 1216, 1273, 1316, 1217, 1436, 1509, 1215, 1214,
+    1211, 1259, 1256, 1274, 1317, 1257, 1437, 1510, 1255, 1254, 1251, 1138, 1271, 1314,
+    1177, 1434, 1507, 1137, 1136, 1133, 1275, 1318, 1272, 1438, 1511, 1270, 1269, 1266,
+    1319, 1315, 1439, 1512, 1313, 1312, 1309, 1297, 1298, 1299, 1300, 1301, 1302, 1303,
+    1304, 1178, 1435, 1508, 1176, 1175, 1172, 1160, 1161, 1162, 1163, 1164, 1165, 1166,
+    1167, 1471, 1544, 1433, 1432, 1429, 1417, 1418, 1419, 1420, 1421, 1422, 1423, 1424,
+    1545, 1506, 1505, 1502, 1490, 1491, 1492, 1493, 1494, 1495, 1496, 1497, 1122, 1119,
+    1110, 1111, 1112, 1113, 1114, 1115, 1116, 1117, 1108, 1086, 1083, 1074, 1075, 1076,
+    1077, 1078, 1079, 1080, 1081, 1072, 1042, 980,
 ];
-pub static KKT_JAC_POS: [u32; 2139usize] = [
-    265, 280, 308, 327, 239, 3735, 3738, 192, 155, 78, 121, 278, 307, 261, 253, 3240,
-    293, 310, 262, 257, 3261, 309, 254, 3283, 259, 3715, 256, 250, 328, 260, 233, 242,
-    255, 243, 3254, 3275, 3321, 3357, 3215, 3242, 3263, 3191, 3243, 3264, 3193, 3244,
-    3265, 3195, 3245, 3266, 3197, 3246, 3267, 3199, 3247, 3268, 3201, 3248, 3269, 3203,
-    3249, 3270, 3205, 3250, 3271, 3207, 3251, 3272, 3209, 3252, 3273, 3211, 3253, 3274,
-    3213, 193, 3295, 3368, 156, 3331, 3442, 270, 285, 299, 319, 222, 185, 106, 149, 3396,
-    111, 69, 70, 71, 72, 73, 74, 75, 76, 68, 269, 284, 298, 318, 221, 184, 105, 148,
-    3470, 110, 59, 60, 61, 62, 63, 64, 65, 66, 58, 13, 108, 8, 273, 288, 302, 322, 225,
-    188, 115, 152, 3399, 3473, 114, 116, 209, 172, 94, 137, 3387, 3461, 37, 208, 171, 93,
-    136, 3383, 3457, 39, 207, 170, 92, 135, 3382, 3456, 41, 206, 169, 91, 134, 3381,
-    3455, 43, 205, 168, 90, 133, 3380, 3454, 45, 204, 167, 89, 132, 3379, 3453, 47, 203,
-    166, 88, 131, 3378, 3452, 49, 202, 165, 87, 130, 3377, 3451, 51, 3385, 3459, 34, 11,
-    6, 274, 289, 303, 323, 226, 189, 119, 153, 3400, 3474, 118, 201, 164, 86, 129, 3376,
-    3450, 200, 163, 85, 128, 3375, 3449, 199, 162, 84, 127, 3374, 3448, 198, 161, 83,
-    126, 3373, 3447, 197, 160, 82, 125, 3372, 3446, 196, 159, 81, 124, 3371, 3445, 195,
-    158, 80, 123, 3370, 3444, 194, 157, 79, 122, 3369, 3443, 3384, 3458, 10, 266, 281,
-    218, 181, 268, 283, 297, 317, 220, 183, 104, 147, 267, 282, 296, 316, 219, 182, 103,
-    146, 3241, 3284, 350, 3518, 3066, 3262, 3285, 353, 3519, 3095, 3287, 3521, 3048, 351,
-    3125, 3522, 363, 3716, 352, 347, 248, 3517, 246, 3080, 3109, 3035, 2997, 2791, 3068,
-    3097, 2767, 3069, 3098, 2769, 3070, 3099, 2771, 3071, 3100, 2773, 3072, 3101, 2775,
-    3073, 3102, 2777, 3074, 3103, 2779, 3075, 3104, 2781, 3076, 3105, 2783, 3077, 3106,
-    2785, 3078, 3107, 2787, 3079, 3108, 2789, 3296, 3009, 3537, 3332, 2971, 3614, 3259,
-    3280, 3291, 3720, 3326, 3362, 3435, 3509, 3604, 3528, 3231, 3232, 3233, 3234, 3235,
-    3236, 3237, 3238, 3230, 3258, 3279, 3290, 3719, 3325, 3361, 3434, 3508, 3681, 3527,
-    3221, 3222, 3223, 3224, 3225, 3226, 3227, 3228, 3220, 342, 3525, 337, 3693, 3694,
-    3695, 3731, 3696, 3697, 3698, 3699, 3701, 3702, 3692, 3700, 3312, 3348, 3423, 3497,
-    3595, 3672, 3162, 3311, 3347, 3422, 3496, 3591, 3668, 3164, 3310, 3346, 3421, 3495,
-    3590, 3667, 3166, 3309, 3345, 3420, 3494, 3589, 3666, 3168, 3308, 3344, 3419, 3493,
-    3588, 3665, 3170, 3307, 3343, 3418, 3492, 3587, 3664, 3172, 3306, 3342, 3417, 3491,
-    3586, 3663, 3174, 3305, 3341, 3416, 3490, 3585, 3662, 3176, 3593, 3670, 3159, 340,
-    335, 3705, 3706, 3707, 3732, 3708, 3709, 3710, 3711, 3712, 3713, 3704, 3304, 3340,
-    3415, 3489, 3584, 3661, 3303, 3339, 3414, 3488, 3583, 3660, 3302, 3338, 3413, 3487,
-    3582, 3659, 3301, 3337, 3412, 3486, 3581, 3658, 3300, 3336, 3411, 3485, 3580, 3657,
-    3299, 3335, 3410, 3484, 3579, 3656, 3298, 3334, 3409, 3483, 3578, 3655, 3297, 3333,
-    3408, 3482, 3577, 3654, 3592, 3669, 339, 3255, 3276, 3322, 3358, 3257, 3278, 3289,
-    3718, 3324, 3360, 3433, 3507, 3256, 3277, 3288, 3717, 3323, 3359, 3432, 3506, 3067,
-    3049, 371, 2701, 2624, 3096, 3050, 374, 2702, 2653, 3052, 2704, 2606, 372, 2683,
-    2705, 386, 3126, 373, 368, 361, 2700, 359, 2638, 2667, 2593, 2555, 2349, 2626, 2655,
-    2325, 2627, 2656, 2327, 2628, 2657, 2329, 2629, 2658, 2331, 2630, 2659, 2333, 2631,
-    2660, 2335, 2632, 2661, 2337, 2633, 2662, 2339, 2634, 2663, 2341, 2635, 2664, 2343,
-    2636, 2665, 2345, 2637, 2666, 2347, 3010, 2567, 2826, 2972, 2529, 2898, 3085, 3114,
-    3057, 3130, 3040, 3002, 3565, 3642, 2893, 2819, 2807, 2808, 2809, 2810, 2811, 2812,
-    2813, 2814, 2806, 3084, 3113, 3056, 3129, 3039, 3001, 3564, 3641, 2965, 2818, 2797,
-    2798, 2799, 2800, 2801, 2802, 2803, 2804, 2796, 2716, 2816, 2711, 3087, 3116, 3059,
-    3132, 3042, 3004, 3567, 3644, 2895, 2967, 2821, 2822, 3026, 2988, 3553, 3630, 2884,
-    2956, 2738, 3025, 2987, 3552, 3629, 2880, 2952, 2740, 3024, 2986, 3551, 3628, 2879,
-    2951, 2742, 3023, 2985, 3550, 3627, 2878, 2950, 2744, 3022, 2984, 3549, 3626, 2877,
-    2949, 2746, 3021, 2983, 3548, 3625, 2876, 2948, 2748, 3020, 2982, 3547, 3624, 2875,
-    2947, 2750, 3019, 2981, 3546, 3623, 2874, 2946, 2752, 2882, 2954, 2735, 2714, 2709,
-    3088, 3117, 3060, 3133, 3043, 3005, 3568, 3645, 2896, 2968, 2824, 3018, 2980, 3545,
-    3622, 2873, 2945, 3017, 2979, 3544, 3621, 2872, 2944, 3016, 2978, 3543, 3620, 2871,
-    2943, 3015, 2977, 3542, 3619, 2870, 2942, 3014, 2976, 3541, 3618, 2869, 2941, 3013,
-    2975, 3540, 3617, 2868, 2940, 3012, 2974, 3539, 3616, 2867, 2939, 3011, 2973, 3538,
-    3615, 2866, 2938, 2881, 2953, 2713, 3081, 3110, 3036, 2998, 3083, 3112, 3055, 3128,
-    3038, 3000, 3563, 3640, 3082, 3111, 3054, 3127, 3037, 2999, 3562, 3639, 2625, 2608,
-    402, 410, 2087, 2654, 2609, 405, 411, 2113, 2607, 408, 2140, 403, 2157, 409, 394,
-    2684, 404, 399, 384, 407, 382, 2101, 2127, 2248, 2206, 1907, 2089, 2115, 1883, 2090,
-    2116, 1885, 2091, 2117, 1887, 2092, 2118, 1889, 2093, 2119, 1891, 2094, 2120, 1893,
-    2095, 2121, 1895, 2096, 2122, 1897, 2097, 2123, 1899, 2098, 2124, 1901, 2099, 2125,
-    1903, 2100, 2126, 1905, 2568, 2222, 2384, 2530, 2180, 2456, 2643, 2672, 2615, 2688,
-    2598, 2560, 2854, 2926, 2451, 2377, 2365, 2366, 2367, 2368, 2369, 2370, 2371, 2372,
-    2364, 2642, 2671, 2614, 2687, 2597, 2559, 2853, 2925, 2523, 2376, 2355, 2356, 2357,
-    2358, 2359, 2360, 2361, 2362, 2354, 2274, 2374, 2269, 2645, 2674, 2617, 2690, 2600,
-    2562, 2856, 2928, 2453, 2525, 2379, 2380, 2584, 2546, 2842, 2914, 2442, 2514, 2296,
-    2583, 2545, 2841, 2913, 2438, 2510, 2298, 2582, 2544, 2840, 2912, 2437, 2509, 2300,
-    2581, 2543, 2839, 2911, 2436, 2508, 2302, 2580, 2542, 2838, 2910, 2435, 2507, 2304,
-    2579, 2541, 2837, 2909, 2434, 2506, 2306, 2578, 2540, 2836, 2908, 2433, 2505, 2308,
-    2577, 2539, 2835, 2907, 2432, 2504, 2310, 2440, 2512, 2293, 2272, 2267, 2646, 2675,
-    2618, 2691, 2601, 2563, 2857, 2929, 2454, 2526, 2382, 2576, 2538, 2834, 2906, 2431,
-    2503, 2575, 2537, 2833, 2905, 2430, 2502, 2574, 2536, 2832, 2904, 2429, 2501, 2573,
-    2535, 2831, 2903, 2428, 2500, 2572, 2534, 2830, 2902, 2427, 2499, 2571, 2533, 2829,
-    2901, 2426, 2498, 2570, 2532, 2828, 2900, 2425, 2497, 2569, 2531, 2827, 2899, 2424,
-    2496, 2439, 2511, 2271, 2639, 2668, 2594, 2556, 2641, 2670, 2613, 2686, 2596, 2558,
-    2852, 2924, 2640, 2669, 2612, 2685, 2595, 2557, 2851, 2923, 2088, 2141, 420, 2173,
-    1747, 2114, 2142, 423, 2174, 1776, 2144, 2176, 1729, 421, 1806, 2177, 435, 2158, 422,
-    417, 392, 2172, 390, 1761, 1790, 1716, 1678, 1472, 1749, 1778, 1448, 1750, 1779,
-    1450, 1751, 1780, 1452, 1752, 1781, 1454, 1753, 1782, 1456, 1754, 1783, 1458, 1755,
-    1784, 1460, 1756, 1785, 1462, 1757, 1786, 1464, 1758, 1787, 1466, 1759, 1788, 1468,
-    1760, 1789, 1470, 2223, 1690, 1942, 2181, 1652, 2014, 2106, 2132, 2148, 2162, 2253,
-    2211, 2412, 2484, 2009, 1935, 1923, 1924, 1925, 1926, 1927, 1928, 1929, 1930, 1922,
-    2105, 2131, 2147, 2161, 2252, 2210, 2411, 2483, 2081, 1934, 1913, 1914, 1915, 1916,
-    1917, 1918, 1919, 1920, 1912, 1832, 1932, 1827, 2108, 2134, 2150, 2164, 2255, 2213,
-    2414, 2486, 2011, 2083, 1937, 1938, 2239, 2197, 2400, 2472, 2000, 2072, 1854, 2238,
-    2196, 2399, 2471, 1996, 2068, 1856, 2237, 2195, 2398, 2470, 1995, 2067, 1858, 2236,
-    2194, 2397, 2469, 1994, 2066, 1860, 2235, 2193, 2396, 2468, 1993, 2065, 1862, 2234,
-    2192, 2395, 2467, 1992, 2064, 1864, 2233, 2191, 2394, 2466, 1991, 2063, 1866, 2232,
-    2190, 2393, 2465, 1990, 2062, 1868, 1998, 2070, 1851, 1830, 1825, 2109, 2135, 2151,
-    2165, 2256, 2214, 2415, 2487, 2012, 2084, 1940, 2231, 2189, 2392, 2464, 1989, 2061,
-    2230, 2188, 2391, 2463, 1988, 2060, 2229, 2187, 2390, 2462, 1987, 2059, 2228, 2186,
-    2389, 2461, 1986, 2058, 2227, 2185, 2388, 2460, 1985, 2057, 2226, 2184, 2387, 2459,
-    1984, 2056, 2225, 2183, 2386, 2458, 1983, 2055, 2224, 2182, 2385, 2457, 1982, 2054,
-    1997, 2069, 1829, 2102, 2128, 2249, 2207, 2104, 2130, 2146, 2160, 2251, 2209, 2410,
-    2482, 2103, 2129, 2145, 2159, 2250, 2208, 2409, 2481, 1748, 1731, 451, 459, 1210,
-    1777, 1732, 454, 460, 1236, 1730, 457, 1263, 452, 1280, 458, 443, 1807, 453, 448,
-    433, 456, 431, 1224, 1250, 1371, 1329, 1030, 1212, 1238, 1006, 1213, 1239, 1008,
-    1214, 1240, 1010, 1215, 1241, 1012, 1216, 1242, 1014, 1217, 1243, 1016, 1218, 1244,
-    1018, 1219, 1245, 1020, 1220, 1246, 1022, 1221, 1247, 1024, 1222, 1248, 1026, 1223,
-    1249, 1028, 1691, 1345, 1507, 1653, 1303, 1579, 1766, 1795, 1738, 1811, 1721, 1683,
-    1970, 2042, 1574, 1500, 1488, 1489, 1490, 1491, 1492, 1493, 1494, 1495, 1487, 1765,
-    1794, 1737, 1810, 1720, 1682, 1969, 2041, 1646, 1499, 1478, 1479, 1480, 1481, 1482,
-    1483, 1484, 1485, 1477, 1397, 1497, 1392, 1768, 1797, 1740, 1813, 1723, 1685, 1972,
-    2044, 1576, 1648, 1502, 1503, 1707, 1669, 1958, 2030, 1565, 1637, 1419, 1706, 1668,
-    1957, 2029, 1561, 1633, 1421, 1705, 1667, 1956, 2028, 1560, 1632, 1423, 1704, 1666,
-    1955, 2027, 1559, 1631, 1425, 1703, 1665, 1954, 2026, 1558, 1630, 1427, 1702, 1664,
-    1953, 2025, 1557, 1629, 1429, 1701, 1663, 1952, 2024, 1556, 1628, 1431, 1700, 1662,
-    1951, 2023, 1555, 1627, 1433, 1563, 1635, 1416, 1395, 1390, 1769, 1798, 1741, 1814,
-    1724, 1686, 1973, 2045, 1577, 1649, 1505, 1699, 1661, 1950, 2022, 1554, 1626, 1698,
-    1660, 1949, 2021, 1553, 1625, 1697, 1659, 1948, 2020, 1552, 1624, 1696, 1658, 1947,
-    2019, 1551, 1623, 1695, 1657, 1946, 2018, 1550, 1622, 1694, 1656, 1945, 2017, 1549,
-    1621, 1693, 1655, 1944, 2016, 1548, 1620, 1692, 1654, 1943, 2015, 1547, 1619, 1562,
-    1634, 1394, 1762, 1791, 1717, 1679, 1764, 1793, 1736, 1809, 1719, 1681, 1968, 2040,
-    1763, 1792, 1735, 1808, 1718, 1680, 1967, 2039, 1211, 1264, 469, 1296, 870, 1237,
-    1265, 472, 1297, 915, 1267, 1299, 852, 470, 899, 1300, 488, 1281, 471, 466, 441,
-    1295, 439, 884, 929, 839, 801, 674, 872, 917, 650, 873, 918, 652, 874, 919, 654, 875,
-    920, 656, 876, 921, 658, 877, 922, 660, 878, 923, 662, 879, 924, 664, 880, 925, 666,
-    881, 926, 668, 882, 927, 670, 883, 928, 672, 1346, 813, 1065, 1304, 775, 1137, 1229,
-    1255, 1271, 1285, 1376, 1334, 1535, 1607, 1132, 1058, 1046, 1047, 1048, 1049, 1050,
-    1051, 1052, 1053, 1045, 1228, 1254, 1270, 1284, 1375, 1333, 1534, 1606, 1204, 1057,
-    1036, 1037, 1038, 1039, 1040, 1041, 1042, 1043, 1035, 955, 1055, 950, 1231, 1257,
-    1273, 1287, 1378, 1336, 1537, 1609, 1134, 1206, 1060, 1061, 1362, 1320, 1523, 1595,
-    1123, 1195, 977, 1361, 1319, 1522, 1594, 1119, 1191, 979, 1360, 1318, 1521, 1593,
-    1118, 1190, 981, 1359, 1317, 1520, 1592, 1117, 1189, 983, 1358, 1316, 1519, 1591,
-    1116, 1188, 985, 1357, 1315, 1518, 1590, 1115, 1187, 987, 1356, 1314, 1517, 1589,
-    1114, 1186, 989, 1355, 1313, 1516, 1588, 1113, 1185, 991, 1121, 1193, 974, 953, 948,
-    1232, 1258, 1274, 1288, 1379, 1337, 1538, 1610, 1135, 1207, 1063, 1354, 1312, 1515,
-    1587, 1112, 1184, 1353, 1311, 1514, 1586, 1111, 1183, 1352, 1310, 1513, 1585, 1110,
-    1182, 1351, 1309, 1512, 1584, 1109, 1181, 1350, 1308, 1511, 1583, 1108, 1180, 1349,
-    1307, 1510, 1582, 1107, 1179, 1348, 1306, 1509, 1581, 1106, 1178, 1347, 1305, 1508,
-    1580, 1105, 1177, 1120, 1192, 952, 1225, 1251, 1372, 1330, 1227, 1253, 1269, 1283,
-    1374, 1332, 1533, 1605, 1226, 1252, 1268, 1282, 1373, 1331, 1532, 1604, 871, 856,
-    505, 504, 569, 916, 857, 587, 586, 588, 853, 498, 494, 500, 479, 497, 492, 900, 501,
-    481, 486, 496, 484, 584, 567, 565, 566, 564, 571, 550, 523, 572, 551, 525, 573, 552,
-    527, 574, 553, 529, 575, 554, 531, 576, 555, 533, 577, 556, 535, 578, 557, 537, 579,
-    558, 539, 580, 559, 541, 581, 560, 543, 582, 561, 545, 814, 509, 742, 776, 548, 709,
-    889, 934, 861, 904, 844, 806, 1093, 1165, 770, 702, 690, 691, 692, 693, 694, 695,
-    696, 697, 689, 888, 933, 860, 903, 843, 805, 1092, 1164, 737, 701, 680, 681, 682,
-    683, 684, 685, 686, 687, 679, 599, 699, 594, 891, 936, 863, 906, 846, 808, 1095,
-    1167, 772, 739, 704, 705, 830, 792, 1081, 1153, 761, 728, 621, 829, 791, 1080, 1152,
-    757, 724, 623, 828, 790, 1079, 1151, 756, 723, 625, 827, 789, 1078, 1150, 755, 722,
-    627, 826, 788, 1077, 1149, 754, 721, 629, 825, 787, 1076, 1148, 753, 720, 631, 824,
-    786, 1075, 1147, 752, 719, 633, 823, 785, 1074, 1146, 751, 718, 635, 759, 726, 618,
-    597, 592, 892, 937, 864, 907, 847, 809, 1096, 1168, 773, 740, 707, 822, 784, 1073,
-    1145, 750, 717, 821, 783, 1072, 1144, 749, 716, 820, 782, 1071, 1143, 748, 715, 819,
-    781, 1070, 1142, 747, 714, 818, 780, 1069, 1141, 746, 713, 817, 779, 1068, 1140, 745,
-    712, 816, 778, 1067, 1139, 744, 711, 815, 777, 1066, 1138, 743, 710, 758, 725, 596,
-    885, 930, 840, 802, 887, 932, 859, 902, 842, 804, 1091, 1163, 886, 931, 858, 901,
-    841, 803, 1090, 1162,
+pub static KKT_JAC_POS: [u32; 2371usize] = [
+    329, 348, 368, 387, 243, 4043, 4046, 190, 153, 76, 119, 328, 367, 311, 303, 3517,
+    353, 370, 312, 307, 3567, 369, 304, 3583, 309, 3595, 306, 254, 388, 310, 237, 246,
+    305, 247, 3515, 3549, 3997, 3607, 230, 327, 347, 3516, 3550, 3998, 3608, 3680, 3755,
+    232, 3526, 3559, 281, 333, 352, 3533, 3566, 300, 3527, 3560, 284, 332, 351, 3532,
+    3565, 298, 3528, 3561, 287, 331, 350, 3531, 3564, 296, 3529, 3562, 292, 330, 349,
+    3530, 3563, 294, 3518, 3551, 265, 3519, 3552, 267, 3520, 3553, 269, 3521, 3554, 271,
+    3522, 3555, 273, 3523, 3556, 275, 3524, 3557, 277, 3525, 3558, 279, 191, 3995, 3644,
+    154, 3605, 3719, 319, 339, 359, 379, 220, 183, 104, 147, 3672, 109, 67, 68, 69, 70,
+    71, 72, 73, 74, 66, 318, 338, 358, 378, 219, 182, 103, 146, 3747, 108, 57, 58, 59,
+    60, 61, 62, 63, 64, 56, 13, 106, 8, 322, 342, 362, 382, 223, 186, 113, 150, 3675,
+    3750, 112, 114, 207, 170, 92, 135, 3663, 3738, 37, 206, 169, 91, 134, 3659, 3734, 39,
+    205, 168, 90, 133, 3658, 3733, 41, 204, 167, 89, 132, 3657, 3732, 43, 203, 166, 88,
+    131, 3656, 3731, 45, 202, 165, 87, 130, 3655, 3730, 47, 201, 164, 86, 129, 3654,
+    3729, 49, 200, 163, 85, 128, 3653, 3728, 51, 3661, 3736, 34, 11, 6, 323, 343, 363,
+    383, 224, 187, 117, 151, 3676, 3751, 116, 199, 162, 84, 127, 3652, 3727, 198, 161,
+    83, 126, 3651, 3726, 197, 160, 82, 125, 3650, 3725, 196, 159, 81, 124, 3649, 3724,
+    195, 158, 80, 123, 3648, 3723, 194, 157, 79, 122, 3647, 3722, 193, 156, 78, 121,
+    3646, 3721, 192, 155, 77, 120, 3645, 3720, 3660, 3735, 10, 315, 335, 216, 179, 317,
+    337, 357, 377, 218, 181, 102, 145, 316, 336, 356, 376, 217, 180, 101, 144, 3535,
+    3584, 455, 3796, 3315, 3573, 3585, 458, 3797, 3371, 3587, 3799, 3259, 456, 3396,
+    3800, 474, 3596, 457, 408, 252, 3795, 250, 3333, 3373, 3414, 3276, 462, 3540, 3574,
+    3334, 3374, 3415, 3277, 3816, 3893, 464, 3324, 3363, 435, 3539, 3572, 3331, 3370,
+    452, 3325, 3364, 438, 3538, 3571, 3330, 3369, 450, 3326, 3365, 441, 3537, 3570, 3329,
+    3368, 448, 3327, 3366, 444, 3536, 3569, 3328, 3367, 446, 3316, 3355, 419, 3317, 3356,
+    421, 3318, 3357, 423, 3319, 3358, 425, 3320, 3359, 427, 3321, 3360, 429, 3322, 3361,
+    431, 3323, 3362, 433, 4000, 3412, 3815, 3610, 3278, 3894, 3546, 3580, 3591, 3600,
+    4028, 3638, 3712, 3787, 3883, 3806, 3505, 3506, 3507, 3508, 3509, 3510, 3511, 3512,
+    3504, 3545, 3579, 3590, 3599, 4027, 3637, 3711, 3786, 3961, 3805, 3495, 3496, 3497,
+    3498, 3499, 3500, 3501, 3502, 3494, 402, 3803, 397, 3973, 3974, 3975, 3976, 4039,
+    3977, 3978, 3979, 3981, 3982, 3972, 3980, 4016, 3626, 3700, 3775, 3874, 3952, 3476,
+    4015, 3625, 3699, 3774, 3870, 3948, 3478, 4014, 3624, 3698, 3773, 3869, 3947, 3480,
+    4013, 3623, 3697, 3772, 3868, 3946, 3482, 4012, 3622, 3696, 3771, 3867, 3945, 3484,
+    4011, 3621, 3695, 3770, 3866, 3944, 3486, 4010, 3620, 3694, 3769, 3865, 3943, 3488,
+    4009, 3619, 3693, 3768, 3864, 3942, 3490, 3872, 3950, 3473, 400, 395, 3985, 3986,
+    3987, 3988, 4040, 3989, 3990, 3991, 3992, 3993, 3984, 4008, 3618, 3692, 3767, 3863,
+    3941, 4007, 3617, 3691, 3766, 3862, 3940, 4006, 3616, 3690, 3765, 3861, 3939, 4005,
+    3615, 3689, 3764, 3860, 3938, 4004, 3614, 3688, 3763, 3859, 3937, 4003, 3613, 3687,
+    3762, 3858, 3936, 4002, 3612, 3686, 3761, 3857, 3935, 4001, 3611, 3685, 3760, 3856,
+    3934, 3871, 3949, 399, 3514, 3548, 3996, 3606, 3544, 3578, 3589, 3598, 4026, 3636,
+    3710, 3785, 3543, 3577, 3588, 3597, 4025, 3635, 3709, 3784, 3335, 3260, 526, 2983,
+    2885, 3379, 3261, 529, 2984, 2941, 3263, 2986, 2829, 527, 2966, 2987, 546, 3397, 528,
+    479, 472, 2982, 470, 2903, 2943, 2991, 2846, 533, 3340, 3380, 2904, 2944, 2992, 2847,
+    3113, 3185, 535, 2894, 2933, 506, 3339, 3378, 2901, 2940, 523, 2895, 2934, 509, 3338,
+    3377, 2900, 2939, 521, 2896, 2935, 512, 3337, 3376, 2899, 2938, 519, 2897, 2936, 515,
+    3336, 3375, 2898, 2937, 517, 2886, 2925, 490, 2887, 2926, 492, 2888, 2927, 494, 2889,
+    2928, 496, 2890, 2929, 498, 2891, 2930, 500, 2892, 2931, 502, 2893, 2932, 504, 3416,
+    2989, 3112, 3279, 2848, 3186, 3346, 3386, 3268, 3401, 3444, 3307, 3844, 3922, 3180,
+    3105, 3093, 3094, 3095, 3096, 3097, 3098, 3099, 3100, 3092, 3345, 3385, 3267, 3400,
+    3443, 3306, 3843, 3921, 3253, 3104, 3083, 3084, 3085, 3086, 3087, 3088, 3089, 3090,
+    3082, 3042, 3102, 3037, 3348, 3388, 3270, 3403, 3446, 3309, 3846, 3924, 3182, 3255,
+    3107, 3108, 3432, 3295, 3832, 3910, 3171, 3244, 3064, 3431, 3294, 3831, 3909, 3167,
+    3240, 3066, 3430, 3293, 3830, 3908, 3166, 3239, 3068, 3429, 3292, 3829, 3907, 3165,
+    3238, 3070, 3428, 3291, 3828, 3906, 3164, 3237, 3072, 3427, 3290, 3827, 3905, 3163,
+    3236, 3074, 3426, 3289, 3826, 3904, 3162, 3235, 3076, 3425, 3288, 3825, 3903, 3161,
+    3234, 3078, 3169, 3242, 3061, 3040, 3035, 3349, 3389, 3271, 3404, 3447, 3310, 3847,
+    3925, 3183, 3256, 3110, 3424, 3287, 3824, 3902, 3160, 3233, 3423, 3286, 3823, 3901,
+    3159, 3232, 3422, 3285, 3822, 3900, 3158, 3231, 3421, 3284, 3821, 3899, 3157, 3230,
+    3420, 3283, 3820, 3898, 3156, 3229, 3419, 3282, 3819, 3897, 3155, 3228, 3418, 3281,
+    3818, 3896, 3154, 3227, 3417, 3280, 3817, 3895, 3153, 3226, 3168, 3241, 3039, 3332,
+    3372, 3413, 3275, 3344, 3384, 3266, 3399, 3442, 3305, 3842, 3920, 3343, 3383, 3265,
+    3398, 3441, 3304, 3841, 3919, 2905, 2831, 606, 614, 2399, 2949, 2832, 609, 615, 2453,
+    2830, 612, 2476, 607, 2493, 613, 554, 2967, 608, 559, 544, 611, 542, 2417, 2455,
+    2561, 2518, 620, 2910, 2950, 2418, 2456, 2562, 2519, 2683, 2756, 622, 2408, 2445,
+    586, 2909, 2948, 2415, 2452, 603, 2409, 2446, 589, 2908, 2947, 2414, 2451, 601, 2410,
+    2447, 592, 2907, 2946, 2413, 2450, 599, 2411, 2448, 595, 2906, 2945, 2412, 2449, 597,
+    2400, 2437, 570, 2401, 2438, 572, 2402, 2439, 574, 2403, 2440, 576, 2404, 2441, 578,
+    2405, 2442, 580, 2406, 2443, 582, 2407, 2444, 584, 2993, 2559, 2682, 2849, 2516,
+    2755, 2916, 2956, 2838, 2971, 3021, 2877, 3141, 3214, 2750, 2675, 2663, 2664, 2665,
+    2666, 2667, 2668, 2669, 2670, 2662, 2915, 2955, 2837, 2970, 3020, 2876, 3140, 3213,
+    2823, 2674, 2653, 2654, 2655, 2656, 2657, 2658, 2659, 2660, 2652, 2612, 2672, 2607,
+    2918, 2958, 2840, 2973, 3023, 2879, 3143, 3216, 2752, 2825, 2677, 2678, 3009, 2865,
+    3129, 3202, 2741, 2814, 2634, 3008, 2864, 3128, 3201, 2737, 2810, 2636, 3007, 2863,
+    3127, 3200, 2736, 2809, 2638, 3006, 2862, 3126, 3199, 2735, 2808, 2640, 3005, 2861,
+    3125, 3198, 2734, 2807, 2642, 3004, 2860, 3124, 3197, 2733, 2806, 2644, 3003, 2859,
+    3123, 3196, 2732, 2805, 2646, 3002, 2858, 3122, 3195, 2731, 2804, 2648, 2739, 2812,
+    2631, 2610, 2605, 2919, 2959, 2841, 2974, 3024, 2880, 3144, 3217, 2753, 2826, 2680,
+    3001, 2857, 3121, 3194, 2730, 2803, 3000, 2856, 3120, 3193, 2729, 2802, 2999, 2855,
+    3119, 3192, 2728, 2801, 2998, 2854, 3118, 3191, 2727, 2800, 2997, 2853, 3117, 3190,
+    2726, 2799, 2996, 2852, 3116, 3189, 2725, 2798, 2995, 2851, 3115, 3188, 2724, 2797,
+    2994, 2850, 3114, 3187, 2723, 2796, 2738, 2811, 2609, 2902, 2942, 2990, 2845, 2914,
+    2954, 2836, 2969, 3019, 2875, 3139, 3212, 2913, 2953, 2835, 2968, 3018, 2874, 3138,
+    3211, 2419, 2477, 675, 2509, 2032, 2461, 2478, 678, 2510, 2088, 2480, 2512, 1976,
+    676, 2113, 2513, 695, 2494, 677, 628, 552, 2508, 550, 2050, 2090, 2131, 1993, 682,
+    2424, 2462, 2051, 2091, 2132, 1994, 2253, 2325, 684, 2041, 2080, 655, 2423, 2460,
+    2048, 2087, 672, 2042, 2081, 658, 2422, 2459, 2047, 2086, 670, 2043, 2082, 661, 2421,
+    2458, 2046, 2085, 668, 2044, 2083, 664, 2420, 2457, 2045, 2084, 666, 2033, 2072, 639,
+    2034, 2073, 641, 2035, 2074, 643, 2036, 2075, 645, 2037, 2076, 647, 2038, 2077, 649,
+    2039, 2078, 651, 2040, 2079, 653, 2563, 2129, 2252, 2520, 1995, 2326, 2430, 2468,
+    2484, 2498, 2591, 2548, 2711, 2784, 2320, 2245, 2233, 2234, 2235, 2236, 2237, 2238,
+    2239, 2240, 2232, 2429, 2467, 2483, 2497, 2590, 2547, 2710, 2783, 2393, 2244, 2223,
+    2224, 2225, 2226, 2227, 2228, 2229, 2230, 2222, 2182, 2242, 2177, 2432, 2470, 2486,
+    2500, 2593, 2550, 2713, 2786, 2322, 2395, 2247, 2248, 2579, 2536, 2699, 2772, 2311,
+    2384, 2204, 2578, 2535, 2698, 2771, 2307, 2380, 2206, 2577, 2534, 2697, 2770, 2306,
+    2379, 2208, 2576, 2533, 2696, 2769, 2305, 2378, 2210, 2575, 2532, 2695, 2768, 2304,
+    2377, 2212, 2574, 2531, 2694, 2767, 2303, 2376, 2214, 2573, 2530, 2693, 2766, 2302,
+    2375, 2216, 2572, 2529, 2692, 2765, 2301, 2374, 2218, 2309, 2382, 2201, 2180, 2175,
+    2433, 2471, 2487, 2501, 2594, 2551, 2714, 2787, 2323, 2396, 2250, 2571, 2528, 2691,
+    2764, 2300, 2373, 2570, 2527, 2690, 2763, 2299, 2372, 2569, 2526, 2689, 2762, 2298,
+    2371, 2568, 2525, 2688, 2761, 2297, 2370, 2567, 2524, 2687, 2760, 2296, 2369, 2566,
+    2523, 2686, 2759, 2295, 2368, 2565, 2522, 2685, 2758, 2294, 2367, 2564, 2521, 2684,
+    2757, 2293, 2366, 2308, 2381, 2179, 2416, 2454, 2560, 2517, 2428, 2466, 2482, 2496,
+    2589, 2546, 2709, 2782, 2427, 2465, 2481, 2495, 2588, 2545, 2708, 2781, 2052, 1978,
+    755, 763, 1546, 2096, 1979, 758, 764, 1600, 1977, 761, 1623, 756, 1640, 762, 703,
+    2114, 757, 708, 693, 760, 691, 1564, 1602, 1708, 1665, 769, 2057, 2097, 1565, 1603,
+    1709, 1666, 1830, 1903, 771, 1555, 1592, 735, 2056, 2095, 1562, 1599, 752, 1556,
+    1593, 738, 2055, 2094, 1561, 1598, 750, 1557, 1594, 741, 2054, 2093, 1560, 1597, 748,
+    1558, 1595, 744, 2053, 2092, 1559, 1596, 746, 1547, 1584, 719, 1548, 1585, 721, 1549,
+    1586, 723, 1550, 1587, 725, 1551, 1588, 727, 1552, 1589, 729, 1553, 1590, 731, 1554,
+    1591, 733, 2133, 1706, 1829, 1996, 1663, 1902, 2063, 2103, 1985, 2118, 2161, 2024,
+    2281, 2354, 1897, 1822, 1810, 1811, 1812, 1813, 1814, 1815, 1816, 1817, 1809, 2062,
+    2102, 1984, 2117, 2160, 2023, 2280, 2353, 1970, 1821, 1800, 1801, 1802, 1803, 1804,
+    1805, 1806, 1807, 1799, 1759, 1819, 1754, 2065, 2105, 1987, 2120, 2163, 2026, 2283,
+    2356, 1899, 1972, 1824, 1825, 2149, 2012, 2269, 2342, 1888, 1961, 1781, 2148, 2011,
+    2268, 2341, 1884, 1957, 1783, 2147, 2010, 2267, 2340, 1883, 1956, 1785, 2146, 2009,
+    2266, 2339, 1882, 1955, 1787, 2145, 2008, 2265, 2338, 1881, 1954, 1789, 2144, 2007,
+    2264, 2337, 1880, 1953, 1791, 2143, 2006, 2263, 2336, 1879, 1952, 1793, 2142, 2005,
+    2262, 2335, 1878, 1951, 1795, 1886, 1959, 1778, 1757, 1752, 2066, 2106, 1988, 2121,
+    2164, 2027, 2284, 2357, 1900, 1973, 1827, 2141, 2004, 2261, 2334, 1877, 1950, 2140,
+    2003, 2260, 2333, 1876, 1949, 2139, 2002, 2259, 2332, 1875, 1948, 2138, 2001, 2258,
+    2331, 1874, 1947, 2137, 2000, 2257, 2330, 1873, 1946, 2136, 1999, 2256, 2329, 1872,
+    1945, 2135, 1998, 2255, 2328, 1871, 1944, 2134, 1997, 2254, 2327, 1870, 1943, 1885,
+    1958, 1756, 2049, 2089, 2130, 1992, 2061, 2101, 1983, 2116, 2159, 2022, 2279, 2352,
+    2060, 2100, 1982, 2115, 2158, 2021, 2278, 2351, 1566, 1624, 824, 1656, 1179, 1608,
+    1625, 827, 1657, 1235, 1627, 1659, 1123, 825, 1260, 1660, 892, 1641, 826, 777, 701,
+    1655, 699, 1197, 1237, 1278, 1140, 831, 1571, 1609, 1198, 1238, 1279, 1141, 1400,
+    1472, 833, 1188, 1227, 804, 1570, 1607, 1195, 1234, 821, 1189, 1228, 807, 1569, 1606,
+    1194, 1233, 819, 1190, 1229, 810, 1568, 1605, 1193, 1232, 817, 1191, 1230, 813, 1567,
+    1604, 1192, 1231, 815, 1180, 1219, 788, 1181, 1220, 790, 1182, 1221, 792, 1183, 1222,
+    794, 1184, 1223, 796, 1185, 1224, 798, 1186, 1225, 800, 1187, 1226, 802, 1710, 1276,
+    1399, 1667, 1142, 1473, 1577, 1615, 1631, 1645, 1738, 1695, 1858, 1931, 1467, 1392,
+    1380, 1381, 1382, 1383, 1384, 1385, 1386, 1387, 1379, 1576, 1614, 1630, 1644, 1737,
+    1694, 1857, 1930, 1540, 1391, 1370, 1371, 1372, 1373, 1374, 1375, 1376, 1377, 1369,
+    1329, 1389, 1324, 1579, 1617, 1633, 1647, 1740, 1697, 1860, 1933, 1469, 1542, 1394,
+    1395, 1726, 1683, 1846, 1919, 1458, 1531, 1351, 1725, 1682, 1845, 1918, 1454, 1527,
+    1353, 1724, 1681, 1844, 1917, 1453, 1526, 1355, 1723, 1680, 1843, 1916, 1452, 1525,
+    1357, 1722, 1679, 1842, 1915, 1451, 1524, 1359, 1721, 1678, 1841, 1914, 1450, 1523,
+    1361, 1720, 1677, 1840, 1913, 1449, 1522, 1363, 1719, 1676, 1839, 1912, 1448, 1521,
+    1365, 1456, 1529, 1348, 1327, 1322, 1580, 1618, 1634, 1648, 1741, 1698, 1861, 1934,
+    1470, 1543, 1397, 1718, 1675, 1838, 1911, 1447, 1520, 1717, 1674, 1837, 1910, 1446,
+    1519, 1716, 1673, 1836, 1909, 1445, 1518, 1715, 1672, 1835, 1908, 1444, 1517, 1714,
+    1671, 1834, 1907, 1443, 1516, 1713, 1670, 1833, 1906, 1442, 1515, 1712, 1669, 1832,
+    1905, 1441, 1514, 1711, 1668, 1831, 1904, 1440, 1513, 1455, 1528, 1326, 1563, 1601,
+    1707, 1664, 1575, 1613, 1629, 1643, 1736, 1693, 1856, 1929, 1574, 1612, 1628, 1642,
+    1735, 1692, 1855, 1928, 1203, 1128, 912, 911, 966, 1243, 1127, 909, 908, 945, 1124,
+    902, 898, 904, 883, 901, 896, 1261, 905, 885, 890, 900, 888, 967, 946, 926, 920, 917,
+    1204, 1245, 968, 948, 927, 923, 1088, 1053, 922, 958, 937, 862, 1202, 1242, 965, 944,
+    879, 959, 938, 865, 1201, 1241, 964, 943, 877, 960, 939, 868, 1200, 1240, 963, 942,
+    875, 961, 940, 871, 1199, 1239, 962, 941, 873, 950, 929, 846, 951, 930, 848, 952,
+    931, 850, 953, 932, 852, 954, 933, 854, 955, 934, 856, 956, 935, 858, 957, 936, 860,
+    1280, 925, 1087, 1143, 919, 1051, 1210, 1250, 1132, 1265, 1308, 1171, 1428, 1501,
+    1118, 1044, 1032, 1033, 1034, 1035, 1036, 1037, 1038, 1039, 1031, 1209, 1249, 1131,
+    1264, 1307, 1170, 1427, 1500, 1082, 1043, 1022, 1023, 1024, 1025, 1026, 1027, 1028,
+    1029, 1021, 981, 1041, 976, 1212, 1252, 1134, 1267, 1310, 1173, 1430, 1503, 1120,
+    1084, 1046, 1047, 1296, 1159, 1416, 1489, 1109, 1073, 1003, 1295, 1158, 1415, 1488,
+    1105, 1069, 1005, 1294, 1157, 1414, 1487, 1104, 1068, 1007, 1293, 1156, 1413, 1486,
+    1103, 1067, 1009, 1292, 1155, 1412, 1485, 1102, 1066, 1011, 1291, 1154, 1411, 1484,
+    1101, 1065, 1013, 1290, 1153, 1410, 1483, 1100, 1064, 1015, 1289, 1152, 1409, 1482,
+    1099, 1063, 1017, 1107, 1071, 1000, 979, 974, 1213, 1253, 1135, 1268, 1311, 1174,
+    1431, 1504, 1121, 1085, 1049, 1288, 1151, 1408, 1481, 1098, 1062, 1287, 1150, 1407,
+    1480, 1097, 1061, 1286, 1149, 1406, 1479, 1096, 1060, 1285, 1148, 1405, 1478, 1095,
+    1059, 1284, 1147, 1404, 1477, 1094, 1058, 1283, 1146, 1403, 1476, 1093, 1057, 1282,
+    1145, 1402, 1475, 1092, 1056, 1281, 1144, 1401, 1474, 1091, 1055, 1106, 1070, 978,
+    1196, 1236, 1277, 1139, 1208, 1248, 1130, 1263, 1306, 1169, 1426, 1499, 1207, 1247,
+    1129, 1262, 1305, 1168, 1425, 1498,
 ];
-pub static KKT_DIAG_POS: [u32; 726usize] = [
-    279, 295, 315, 332, 240, 3734, 3737, 229, 191, 107, 154, 264, 258, 14, 113, 38, 40,
-    42, 44, 46, 48, 50, 52, 35, 7, 3178, 3190, 3189, 3188, 3187, 3186, 3185, 3184, 3183,
-    3182, 3181, 3180, 3179, 3260, 3282, 3294, 3733, 249, 231, 241, 3330, 3367, 3441,
-    3516, 354, 3524, 343, 3536, 3163, 3165, 3167, 3169, 3171, 3173, 3175, 3177, 3160,
-    336, 2754, 2766, 2765, 2764, 2763, 2762, 2761, 2760, 2759, 2758, 2757, 2756, 2755,
-    3094, 3124, 3065, 3141, 362, 346, 245, 3047, 3008, 3613, 3691, 375, 2706, 2717, 2820,
-    2739, 2741, 2743, 2745, 2747, 2749, 2751, 2753, 2736, 2710, 2312, 2324, 2323, 2322,
-    2321, 2320, 2319, 2318, 2317, 2316, 2315, 2314, 2313, 2652, 2682, 2623, 2699, 385,
-    367, 358, 2605, 2566, 2897, 2970, 406, 413, 2275, 2378, 2297, 2299, 2301, 2303, 2305,
-    2307, 2309, 2311, 2294, 2268, 1870, 1882, 1881, 1880, 1879, 1878, 1877, 1876, 1875,
-    1874, 1873, 1872, 1871, 2112, 2139, 2156, 2171, 393, 398, 381, 2264, 2221, 2455,
-    2528, 424, 2179, 1833, 1936, 1855, 1857, 1859, 1861, 1863, 1865, 1867, 1869, 1852,
-    1826, 1435, 1447, 1446, 1445, 1444, 1443, 1442, 1441, 1440, 1439, 1438, 1437, 1436,
-    1775, 1805, 1746, 1822, 434, 416, 389, 1728, 1689, 2013, 2086, 455, 462, 1398, 1501,
-    1420, 1422, 1424, 1426, 1428, 1430, 1432, 1434, 1417, 1391, 993, 1005, 1004, 1003,
-    1002, 1001, 1000, 999, 998, 997, 996, 995, 994, 1235, 1262, 1279, 1294, 442, 447,
-    430, 1387, 1344, 1578, 1651, 473, 1302, 956, 1059, 978, 980, 982, 984, 986, 988, 990,
-    992, 975, 949, 637, 649, 648, 647, 646, 645, 644, 643, 642, 641, 640, 639, 638, 898,
-    945, 869, 914, 487, 465, 438, 851, 812, 1136, 1209, 503, 499, 600, 703, 622, 624,
-    626, 628, 630, 632, 634, 636, 619, 593, 507, 522, 521, 520, 519, 518, 517, 516, 515,
-    514, 513, 512, 511, 585, 563, 490, 478, 491, 477, 483, 510, 549, 774, 741, 53, 54,
-    236, 232, 238, 3736, 3739, 0, 2, 15, 16, 235, 252, 237, 230, 251, 234, 244, 3216,
-    3192, 3194, 3196, 3198, 3200, 3202, 3204, 3206, 3208, 3210, 3212, 3214, 1, 3, 77, 67,
-    9, 117, 36, 31, 30, 29, 28, 27, 26, 25, 33, 5, 120, 24, 23, 22, 21, 20, 19, 18, 17,
-    32, 4, 55, 57, 56, 344, 349, 355, 345, 364, 348, 247, 2792, 2768, 2770, 2772, 2774,
-    2776, 2778, 2780, 2782, 2784, 2786, 2788, 2790, 356, 357, 3239, 3229, 338, 3703,
-    3161, 3156, 3155, 3154, 3153, 3152, 3151, 3150, 3158, 334, 3714, 3149, 3148, 3147,
-    3146, 3145, 3144, 3143, 3142, 3157, 333, 3217, 3219, 3218, 365, 370, 376, 366, 387,
-    369, 360, 2350, 2326, 2328, 2330, 2332, 2334, 2336, 2338, 2340, 2342, 2344, 2346,
-    2348, 377, 378, 2815, 2805, 2712, 2823, 2737, 2732, 2731, 2730, 2729, 2728, 2727,
-    2726, 2734, 2708, 2825, 2725, 2724, 2723, 2722, 2721, 2720, 2719, 2718, 2733, 2707,
-    2793, 2795, 2794, 396, 401, 388, 397, 395, 400, 383, 1908, 1884, 1886, 1888, 1890,
-    1892, 1894, 1896, 1898, 1900, 1902, 1904, 1906, 379, 380, 2373, 2363, 2270, 2381,
-    2295, 2290, 2289, 2288, 2287, 2286, 2285, 2284, 2292, 2266, 2383, 2283, 2282, 2281,
-    2280, 2279, 2278, 2277, 2276, 2291, 2265, 2351, 2353, 2352, 414, 419, 425, 415, 436,
-    418, 391, 1473, 1449, 1451, 1453, 1455, 1457, 1459, 1461, 1463, 1465, 1467, 1469,
-    1471, 426, 427, 1931, 1921, 1828, 1939, 1853, 1848, 1847, 1846, 1845, 1844, 1843,
-    1842, 1850, 1824, 1941, 1841, 1840, 1839, 1838, 1837, 1836, 1835, 1834, 1849, 1823,
-    1909, 1911, 1910, 445, 450, 437, 446, 444, 449, 432, 1031, 1007, 1009, 1011, 1013,
-    1015, 1017, 1019, 1021, 1023, 1025, 1027, 1029, 428, 429, 1496, 1486, 1393, 1504,
-    1418, 1413, 1412, 1411, 1410, 1409, 1408, 1407, 1415, 1389, 1506, 1406, 1405, 1404,
-    1403, 1402, 1401, 1400, 1399, 1414, 1388, 1474, 1476, 1475, 463, 468, 474, 464, 489,
-    467, 440, 675, 651, 653, 655, 657, 659, 661, 663, 665, 667, 669, 671, 673, 475, 476,
-    1054, 1044, 951, 1062, 976, 971, 970, 969, 968, 967, 966, 965, 973, 947, 1064, 964,
-    963, 962, 961, 960, 959, 958, 957, 972, 946, 1032, 1034, 1033, 506, 589, 495, 480,
-    493, 482, 485, 568, 524, 526, 528, 530, 532, 534, 536, 538, 540, 542, 544, 546, 508,
-    547, 698, 688, 595, 706, 620, 615, 614, 613, 612, 611, 610, 609, 617, 591, 708, 608,
-    607, 606, 605, 604, 603, 602, 601, 616, 590, 676, 678, 677,
+pub static KKT_DIAG_POS: [u32; 766usize] = [
+    334, 355, 375, 392, 244, 4042, 4045, 227, 189, 105, 152, 314, 308, 14, 111, 38, 40,
+    42, 44, 46, 48, 50, 52, 35, 7, 228, 256, 283, 286, 291, 264, 263, 262, 261, 260, 259,
+    258, 257, 3547, 3582, 3594, 3604, 253, 235, 245, 4041, 3643, 3718, 3794, 459, 3802,
+    403, 3814, 3477, 3479, 3481, 3483, 3485, 3487, 3489, 3491, 3474, 396, 460, 410, 437,
+    440, 443, 418, 417, 416, 415, 414, 413, 412, 411, 3354, 3395, 3274, 3411, 473, 407,
+    249, 3455, 3314, 3892, 3971, 530, 2988, 3043, 3106, 3065, 3067, 3069, 3071, 3073,
+    3075, 3077, 3079, 3062, 3036, 531, 481, 508, 511, 514, 489, 488, 487, 486, 485, 484,
+    483, 482, 2924, 2965, 2844, 2981, 545, 478, 469, 3032, 2884, 3184, 3258, 610, 617,
+    2613, 2676, 2635, 2637, 2639, 2641, 2643, 2645, 2647, 2649, 2632, 2606, 618, 561,
+    588, 591, 594, 569, 568, 567, 566, 565, 564, 563, 562, 2436, 2475, 2492, 2507, 553,
+    558, 541, 2602, 2558, 2754, 2828, 679, 2515, 2183, 2246, 2205, 2207, 2209, 2211,
+    2213, 2215, 2217, 2219, 2202, 2176, 680, 630, 657, 660, 663, 638, 637, 636, 635, 634,
+    633, 632, 631, 2071, 2112, 1991, 2128, 694, 627, 549, 2172, 2031, 2324, 2398, 759,
+    766, 1760, 1823, 1782, 1784, 1786, 1788, 1790, 1792, 1794, 1796, 1779, 1753, 767,
+    710, 737, 740, 743, 718, 717, 716, 715, 714, 713, 712, 711, 1583, 1622, 1639, 1654,
+    702, 707, 690, 1749, 1705, 1901, 1975, 828, 1662, 1330, 1393, 1352, 1354, 1356, 1358,
+    1360, 1362, 1364, 1366, 1349, 1323, 829, 779, 806, 809, 812, 787, 786, 785, 784, 783,
+    782, 781, 780, 1218, 1259, 1138, 1275, 891, 776, 698, 1319, 1178, 1471, 1545, 907,
+    903, 982, 1045, 1004, 1006, 1008, 1010, 1012, 1014, 1016, 1018, 1001, 975, 916, 837,
+    864, 867, 870, 845, 844, 843, 842, 841, 840, 839, 838, 971, 949, 894, 882, 895, 881,
+    887, 928, 921, 1122, 1086, 289, 290, 240, 236, 242, 4044, 4047, 0, 2, 15, 16, 239,
+    302, 241, 234, 255, 238, 248, 231, 233, 282, 301, 285, 299, 288, 297, 293, 295, 266,
+    268, 270, 272, 274, 276, 278, 280, 1, 3, 75, 65, 9, 115, 36, 31, 30, 29, 28, 27, 26,
+    25, 33, 5, 118, 24, 23, 22, 21, 20, 19, 18, 17, 32, 4, 53, 55, 54, 405, 454, 467,
+    406, 475, 409, 251, 463, 465, 436, 453, 439, 451, 442, 449, 445, 447, 420, 422, 424,
+    426, 428, 430, 432, 434, 404, 466, 3513, 3503, 398, 3983, 3475, 3470, 3469, 3468,
+    3467, 3466, 3465, 3464, 3472, 394, 3994, 3463, 3462, 3461, 3460, 3459, 3458, 3457,
+    3456, 3471, 393, 229, 3493, 3492, 476, 525, 538, 477, 547, 480, 471, 534, 536, 507,
+    524, 510, 522, 513, 520, 516, 518, 491, 493, 495, 497, 499, 501, 503, 505, 468, 537,
+    3101, 3091, 3038, 3109, 3063, 3058, 3057, 3056, 3055, 3054, 3053, 3052, 3060, 3034,
+    3111, 3051, 3050, 3049, 3048, 3047, 3046, 3045, 3044, 3059, 3033, 461, 3081, 3080,
+    556, 605, 548, 557, 555, 560, 543, 621, 623, 587, 604, 590, 602, 593, 600, 596, 598,
+    571, 573, 575, 577, 579, 581, 583, 585, 539, 540, 2671, 2661, 2608, 2679, 2633, 2628,
+    2627, 2626, 2625, 2624, 2623, 2622, 2630, 2604, 2681, 2621, 2620, 2619, 2618, 2617,
+    2616, 2615, 2614, 2629, 2603, 532, 2651, 2650, 625, 674, 687, 626, 696, 629, 551,
+    683, 685, 656, 673, 659, 671, 662, 669, 665, 667, 640, 642, 644, 646, 648, 650, 652,
+    654, 624, 686, 2241, 2231, 2178, 2249, 2203, 2198, 2197, 2196, 2195, 2194, 2193,
+    2192, 2200, 2174, 2251, 2191, 2190, 2189, 2188, 2187, 2186, 2185, 2184, 2199, 2173,
+    619, 2221, 2220, 705, 754, 697, 706, 704, 709, 692, 770, 772, 736, 753, 739, 751,
+    742, 749, 745, 747, 720, 722, 724, 726, 728, 730, 732, 734, 688, 689, 1818, 1808,
+    1755, 1826, 1780, 1775, 1774, 1773, 1772, 1771, 1770, 1769, 1777, 1751, 1828, 1768,
+    1767, 1766, 1765, 1764, 1763, 1762, 1761, 1776, 1750, 681, 1798, 1797, 774, 823, 836,
+    775, 893, 778, 700, 832, 834, 805, 822, 808, 820, 811, 818, 814, 816, 789, 791, 793,
+    795, 797, 799, 801, 803, 773, 835, 1388, 1378, 1325, 1396, 1350, 1345, 1344, 1343,
+    1342, 1341, 1340, 1339, 1347, 1321, 1398, 1338, 1337, 1336, 1335, 1334, 1333, 1332,
+    1331, 1346, 1320, 768, 1368, 1367, 913, 910, 899, 884, 897, 886, 889, 918, 924, 863,
+    880, 866, 878, 869, 876, 872, 874, 847, 849, 851, 853, 855, 857, 859, 861, 914, 915,
+    1040, 1030, 977, 1048, 1002, 997, 996, 995, 994, 993, 992, 991, 999, 973, 1050, 990,
+    989, 988, 987, 986, 985, 984, 983, 998, 972, 830, 1020, 1019,
 ];
 /// The model's NLP descriptor (see `sicnav_core::problem`).
 pub static NLP: NlpDescriptor = NlpDescriptor {
@@ -41906,13 +42252,13 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
     n_x: N_X,
     n_p: N_P,
     n_g: N_G,
-    jac_nnz: 2139usize,
-    hess_nnz: 1152usize,
+    jac_nnz: 2371usize,
+    hess_nnz: 1264usize,
     kinds: &[
         BlockKind {
             name: "init",
             n_x: 11usize,
-            n_p: 110usize,
+            n_p: 111usize,
             n_g: 11usize,
             eval: init_eval,
             grad: init_grad,
@@ -41928,9 +42274,9 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
         },
         BlockKind {
             name: "stage",
-            n_x: 31usize,
-            n_p: 114usize,
-            n_g: 20usize,
+            n_x: 33usize,
+            n_p: 115usize,
+            n_g: 25usize,
             eval: stage_eval,
             grad: stage_grad,
             grad_cols: &STAGE_GRAD_COLS,
@@ -41946,7 +42292,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
         BlockKind {
             name: "human",
             n_x: 27usize,
-            n_p: 136usize,
+            n_p: 137usize,
             n_g: 30usize,
             eval: human_eval,
             grad: human_grad,
@@ -41985,140 +42331,140 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             name: "step 0 human 0",
             var_map: &VAR_MAP_2,
             par_map: &PAR_MAP_2,
-            row_offset: 31usize,
-            jac_offset: 75usize,
-            hess_offset: 28usize,
+            row_offset: 36usize,
+            jac_offset: 104usize,
+            hess_offset: 42usize,
         },
         BlockInstance {
             kind: 1usize,
             name: "step 1",
             var_map: &VAR_MAP_3,
             par_map: &PAR_MAP_3,
-            row_offset: 61usize,
-            jac_offset: 277usize,
-            hess_offset: 144usize,
+            row_offset: 66usize,
+            jac_offset: 306usize,
+            hess_offset: 158usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 1 human 0",
             var_map: &VAR_MAP_4,
             par_map: &PAR_MAP_4,
-            row_offset: 81usize,
-            jac_offset: 341usize,
-            hess_offset: 172usize,
+            row_offset: 91usize,
+            jac_offset: 399usize,
+            hess_offset: 200usize,
         },
         BlockInstance {
             kind: 1usize,
             name: "step 2",
             var_map: &VAR_MAP_5,
             par_map: &PAR_MAP_5,
-            row_offset: 111usize,
-            jac_offset: 543usize,
-            hess_offset: 288usize,
+            row_offset: 121usize,
+            jac_offset: 601usize,
+            hess_offset: 316usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 2 human 0",
             var_map: &VAR_MAP_6,
             par_map: &PAR_MAP_6,
-            row_offset: 131usize,
-            jac_offset: 607usize,
-            hess_offset: 316usize,
+            row_offset: 146usize,
+            jac_offset: 694usize,
+            hess_offset: 358usize,
         },
         BlockInstance {
             kind: 1usize,
             name: "step 3",
             var_map: &VAR_MAP_7,
             par_map: &PAR_MAP_7,
-            row_offset: 161usize,
-            jac_offset: 809usize,
-            hess_offset: 432usize,
+            row_offset: 176usize,
+            jac_offset: 896usize,
+            hess_offset: 474usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 3 human 0",
             var_map: &VAR_MAP_8,
             par_map: &PAR_MAP_8,
-            row_offset: 181usize,
-            jac_offset: 873usize,
-            hess_offset: 460usize,
+            row_offset: 201usize,
+            jac_offset: 989usize,
+            hess_offset: 516usize,
         },
         BlockInstance {
             kind: 1usize,
             name: "step 4",
             var_map: &VAR_MAP_9,
             par_map: &PAR_MAP_9,
-            row_offset: 211usize,
-            jac_offset: 1075usize,
-            hess_offset: 576usize,
+            row_offset: 231usize,
+            jac_offset: 1191usize,
+            hess_offset: 632usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 4 human 0",
             var_map: &VAR_MAP_10,
             par_map: &PAR_MAP_10,
-            row_offset: 231usize,
-            jac_offset: 1139usize,
-            hess_offset: 604usize,
+            row_offset: 256usize,
+            jac_offset: 1284usize,
+            hess_offset: 674usize,
         },
         BlockInstance {
             kind: 1usize,
             name: "step 5",
             var_map: &VAR_MAP_11,
             par_map: &PAR_MAP_11,
-            row_offset: 261usize,
-            jac_offset: 1341usize,
-            hess_offset: 720usize,
+            row_offset: 286usize,
+            jac_offset: 1486usize,
+            hess_offset: 790usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 5 human 0",
             var_map: &VAR_MAP_12,
             par_map: &PAR_MAP_12,
-            row_offset: 281usize,
-            jac_offset: 1405usize,
-            hess_offset: 748usize,
+            row_offset: 311usize,
+            jac_offset: 1579usize,
+            hess_offset: 832usize,
         },
         BlockInstance {
             kind: 1usize,
             name: "step 6",
             var_map: &VAR_MAP_13,
             par_map: &PAR_MAP_13,
-            row_offset: 311usize,
-            jac_offset: 1607usize,
-            hess_offset: 864usize,
+            row_offset: 341usize,
+            jac_offset: 1781usize,
+            hess_offset: 948usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 6 human 0",
             var_map: &VAR_MAP_14,
             par_map: &PAR_MAP_14,
-            row_offset: 331usize,
-            jac_offset: 1671usize,
-            hess_offset: 892usize,
+            row_offset: 366usize,
+            jac_offset: 1874usize,
+            hess_offset: 990usize,
         },
         BlockInstance {
             kind: 1usize,
             name: "step 7",
             var_map: &VAR_MAP_15,
             par_map: &PAR_MAP_15,
-            row_offset: 361usize,
-            jac_offset: 1873usize,
-            hess_offset: 1008usize,
+            row_offset: 396usize,
+            jac_offset: 2076usize,
+            hess_offset: 1106usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 7 human 0",
             var_map: &VAR_MAP_16,
             par_map: &PAR_MAP_16,
-            row_offset: 381usize,
-            jac_offset: 1937usize,
-            hess_offset: 1036usize,
+            row_offset: 421usize,
+            jac_offset: 2169usize,
+            hess_offset: 1148usize,
         },
     ],
     bounds,
     kkt: KktPattern {
-        n: 726usize,
+        n: 766usize,
         perm: &KKT_PERM,
         ap: &KKT_AP,
         ai: &KKT_AI,

@@ -16,10 +16,10 @@ pub const DT: f64 = 0.25;
 /// Decision variables.
 pub const N_X: usize = 699usize;
 /// Parameters.
-pub const N_P: usize = 935usize;
+pub const N_P: usize = 936usize;
 /// Constraint rows.
-pub const N_G: usize = 1107usize;
-/// `init_eval`: `x: [f64; 15]`, `p: [f64; 119]` -> `out: [f64; 16]` (46 DAG nodes).
+pub const N_G: usize = 1179usize;
+/// `init_eval`: `x: [f64; 15]`, `p: [f64; 120]` -> `out: [f64; 16]` (46 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -32,7 +32,7 @@ pub const N_G: usize = 1107usize;
 )]
 pub fn init_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 15 && p.len() == 119 && out.len() == 16,
+        x.len() == 15 && p.len() == 120 && out.len() == 16,
         "init_eval: wrong slice lengths"
     );
     out[0] = 0.0;
@@ -52,7 +52,7 @@ pub fn init_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[14] = x[13] - p[18];
     out[15] = x[14] - p[19];
 }
-/// `init_grad`: `x: [f64; 15]`, `p: [f64; 119]` -> `out: [f64; 0]` (0 DAG nodes).
+/// `init_grad`: `x: [f64; 15]`, `p: [f64; 120]` -> `out: [f64; 0]` (0 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -65,11 +65,11 @@ pub fn init_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn init_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 15 && p.len() == 119 && out.is_empty(),
+        x.len() == 15 && p.len() == 120 && out.is_empty(),
         "init_grad: wrong slice lengths"
     );
 }
-/// `init_jac`: `x: [f64; 15]`, `p: [f64; 119]` -> `out: [f64; 15]` (1 DAG nodes).
+/// `init_jac`: `x: [f64; 15]`, `p: [f64; 120]` -> `out: [f64; 15]` (1 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -82,7 +82,7 @@ pub fn init_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn init_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 15 && p.len() == 119 && out.len() == 15,
+        x.len() == 15 && p.len() == 120 && out.len() == 15,
         "init_jac: wrong slice lengths"
     );
     out[0] = 1.0;
@@ -101,7 +101,7 @@ pub fn init_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[13] = 1.0;
     out[14] = 1.0;
 }
-/// `init_hess`: `x: [f64; 15]`, `p: [f64; 135]` -> `out: [f64; 0]` (0 DAG nodes).
+/// `init_hess`: `x: [f64; 15]`, `p: [f64; 136]` -> `out: [f64; 0]` (0 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -114,7 +114,7 @@ pub fn init_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn init_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 15 && p.len() == 135 && out.is_empty(),
+        x.len() == 15 && p.len() == 136 && out.is_empty(),
         "init_hess: wrong slice lengths"
     );
 }
@@ -145,7 +145,7 @@ pub static INIT_ROW_NAMES: [&str; 15usize] = [
     "initial human 1 state 2",
     "initial human 1 state 3",
 ];
-/// `stage_eval`: `x: [f64; 34]`, `p: [f64; 123]` -> `out: [f64; 22]` (586 DAG nodes).
+/// `stage_eval`: `x: [f64; 38]`, `p: [f64; 124]` -> `out: [f64; 28]` (675 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -158,22 +158,22 @@ pub static INIT_ROW_NAMES: [&str; 15usize] = [
 )]
 pub fn stage_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 34 && p.len() == 123 && out.len() == 22,
+        x.len() == 38 && p.len() == 124 && out.len() == 28,
         "stage_eval: wrong slice lengths"
     );
-    let t0 = x[9] - p[119];
-    let t1 = x[10] - p[120];
-    let t2 = p[121] * (t0 * t0 + t1 * t1) + p[113] * (x[14] * x[14]);
-    let t3 = t2 + p[114] * (x[13] * x[13]) + p[115] * (x[15] * x[15]) + x[20] * p[116];
-    let t4 = t3 + p[117] * (x[20] * x[20]) + x[21] * p[116] + p[117] * (x[21] * x[21]);
-    let t5 = t4 + x[22] * p[116] + p[117] * (x[22] * x[22]) + x[23] * p[116];
-    let t6 = t5 + p[117] * (x[23] * x[23]) + x[24] * p[116] + p[117] * (x[24] * x[24]);
-    let t7 = t6 + x[25] * p[116] + p[117] * (x[25] * x[25]) + x[26] * p[116];
-    let t8 = t7 + p[117] * (x[26] * x[26]) + x[27] * p[116] + p[117] * (x[27] * x[27]);
-    let t9 = t8 + x[28] * p[116] + p[117] * (x[28] * x[28]) + x[29] * p[116];
-    let t10 = t9 + p[117] * (x[29] * x[29]) + x[30] * p[116] + p[117] * (x[30] * x[30]);
-    let t11 = t10 + x[31] * p[116] + p[117] * (x[31] * x[31]) + x[32] * p[116];
-    out[0] = t11 + p[117] * (x[32] * x[32]) + x[33] * p[116] + p[117] * (x[33] * x[33]);
+    let t0 = x[9] - p[120];
+    let t1 = x[10] - p[121];
+    let t2 = p[122] * (t0 * t0 + t1 * t1) + p[114] * (x[14] * x[14]);
+    let t3 = t2 + p[115] * (x[13] * x[13]) + p[116] * (x[15] * x[15]) + x[24] * p[117];
+    let t4 = t3 + p[118] * (x[24] * x[24]) + x[25] * p[117] + p[118] * (x[25] * x[25]);
+    let t5 = t4 + x[26] * p[117] + p[118] * (x[26] * x[26]) + x[27] * p[117];
+    let t6 = t5 + p[118] * (x[27] * x[27]) + x[28] * p[117] + p[118] * (x[28] * x[28]);
+    let t7 = t6 + x[29] * p[117] + p[118] * (x[29] * x[29]) + x[30] * p[117];
+    let t8 = t7 + p[118] * (x[30] * x[30]) + x[31] * p[117] + p[118] * (x[31] * x[31]);
+    let t9 = t8 + x[32] * p[117] + p[118] * (x[32] * x[32]) + x[33] * p[117];
+    let t10 = t9 + p[118] * (x[33] * x[33]) + x[34] * p[117] + p[118] * (x[34] * x[34]);
+    let t11 = t10 + x[35] * p[117] + p[118] * (x[35] * x[35]) + x[36] * p[117];
+    out[0] = t11 + p[118] * (x[36] * x[36]) + x[37] * p[117] + p[118] * (x[37] * x[37]);
     let t12 = x[7] * 0.25;
     let t13 = x[2] + x[8] * 0.25;
     out[1] = x[9] - (x[0] + t12 * t13.cos());
@@ -183,280 +183,368 @@ pub fn stage_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[5] = x[13] - x[8];
     out[6] = x[14] - 4.0 * (x[7] - x[3]);
     out[7] = x[15] - 4.0 * (x[8] - x[4]);
-    let t18 = if p[15] != 0.0 {
+    let t16 = p[111] + (p[11] + p[97]);
+    let t17 = t16 * t16;
+    let t19 = if p[15] != 0.0 {
         let t14 = x[9] - x[16];
         let t15 = x[10] - x[17];
-        let t16 = p[111] + (p[11] + p[97]);
-        t14 * t14 + t15 * t15 - t16 * t16
+        t14 * t14 + t15 * t15 - t17
     } else {
         1.0
     };
-    out[8] = x[20] + t18;
-    let t23 = if p[24] != 0.0 {
-        let t19 = x[9] - x[18];
-        let t20 = x[10] - x[19];
-        let t21 = p[111] + (p[20] + p[97]);
-        t19 * t19 + t20 * t20 - t21 * t21
-    } else {
-        1.0
-    };
-    out[9] = x[21] + t23;
-    let t28 = if p[30] != 0.0 {
-        let t24 = x[9] - (p[25] + p[27] * p[122]);
-        let t25 = x[10] - (p[26] + p[28] * p[122]);
-        let t26 = p[111] + (p[29] + p[97]);
-        t24 * t24 + t25 * t25 - t26 * t26
-    } else {
-        1.0
-    };
-    out[10] = x[22] + t28;
-    let t33 = if p[36] != 0.0 {
-        let t29 = x[9] - (p[31] + p[33] * p[122]);
-        let t30 = x[10] - (p[32] + p[34] * p[122]);
-        let t31 = p[111] + (p[35] + p[97]);
-        t29 * t29 + t30 * t30 - t31 * t31
-    } else {
-        1.0
-    };
-    out[11] = x[23] + t33;
-    let t38 = if p[42] != 0.0 {
-        let t34 = x[9] - (p[37] + p[39] * p[122]);
-        let t35 = x[10] - (p[38] + p[40] * p[122]);
-        let t36 = p[111] + (p[41] + p[97]);
-        t34 * t34 + t35 * t35 - t36 * t36
-    } else {
-        1.0
-    };
-    out[12] = x[24] + t38;
-    let t43 = if p[48] != 0.0 {
-        let t39 = x[9] - (p[43] + p[45] * p[122]);
-        let t40 = x[10] - (p[44] + p[46] * p[122]);
-        let t41 = p[111] + (p[47] + p[97]);
-        t39 * t39 + t40 * t40 - t41 * t41
-    } else {
-        1.0
-    };
-    out[13] = x[25] + t43;
-    let t63 = p[97] + p[112];
-    let t64 = t63 * t63;
-    let t66 = if p[53] != 0.0 {
-        let t44 = p[54] * p[54];
-        let t45 = p[51] - p[49];
-        let t46 = x[10] - p[50];
-        let t47 = p[52] - p[50];
-        let t48 = x[9] - p[49];
-        let t49 = t45 * t45 + t47 * t47;
-        let t50 = if 1e-12 > t49 { 1e-12 } else { t49 };
-        let t51 = t50.sqrt();
-        let t52 = (t45 * t46 - t47 * t48) / t51;
-        let t56 = if 0.0 < t44 {
-            let t53 = p[54] * t52;
-            t53 * t53.abs()
+    out[8] = x[24] + t19;
+    let t20 = 0.5 * (x[0] + x[9]);
+    let t22 = 0.5 * (x[1] + x[10]);
+    let t26 = if p[15] != 0.0 {
+        if p[113] != 0.0 {
+            let t21 = t20 - (x[16] - x[18] * 0.125);
+            let t23 = t22 - (x[17] - x[19] * 0.125);
+            t21 * t21 + t23 * t23 - t17
         } else {
-            t52 * t52
-        };
-        let t57 = (t45 * t48 + t47 * t46) / t50;
-        let t58 = -t57;
-        let t59 = t57 - 1.0;
-        let t60 = if t59 > t58 { t59 } else { t58 };
-        let t61 = if 0.0 > t60 { 0.0 } else { t60 };
-        let t62 = t51 * t61;
-        t56 + t62 * t62 - t64
+            1.0
+        }
     } else {
         1.0
     };
-    out[14] = x[26] + t66;
-    let t87 = if p[59] != 0.0 {
-        let t67 = p[60] * p[60];
-        let t68 = p[57] - p[55];
-        let t69 = x[10] - p[56];
-        let t70 = p[58] - p[56];
-        let t71 = x[9] - p[55];
-        let t72 = t68 * t68 + t70 * t70;
-        let t73 = if 1e-12 > t72 { 1e-12 } else { t72 };
-        let t74 = t73.sqrt();
-        let t75 = (t68 * t69 - t70 * t71) / t74;
-        let t79 = if 0.0 < t67 {
-            let t76 = p[60] * t75;
-            t76 * t76.abs()
+    out[9] = x[24] + t26;
+    let t29 = p[111] + (p[20] + p[97]);
+    let t30 = t29 * t29;
+    let t32 = if p[24] != 0.0 {
+        let t27 = x[9] - x[20];
+        let t28 = x[10] - x[21];
+        t27 * t27 + t28 * t28 - t30
+    } else {
+        1.0
+    };
+    out[10] = x[25] + t32;
+    let t37 = if p[24] != 0.0 {
+        if p[113] != 0.0 {
+            let t33 = t20 - (x[20] - x[22] * 0.125);
+            let t34 = t22 - (x[21] - x[23] * 0.125);
+            t33 * t33 + t34 * t34 - t30
         } else {
-            t75 * t75
-        };
-        let t80 = (t68 * t71 + t70 * t69) / t73;
-        let t81 = -t80;
-        let t82 = t80 - 1.0;
-        let t83 = if t82 > t81 { t82 } else { t81 };
-        let t84 = if 0.0 > t83 { 0.0 } else { t83 };
-        let t85 = t74 * t84;
-        t79 + t85 * t85 - t64
+            1.0
+        }
     } else {
         1.0
     };
-    out[15] = x[27] + t87;
-    let t108 = if p[65] != 0.0 {
-        let t88 = p[66] * p[66];
-        let t89 = p[63] - p[61];
-        let t90 = x[10] - p[62];
-        let t91 = p[64] - p[62];
-        let t92 = x[9] - p[61];
-        let t93 = t89 * t89 + t91 * t91;
-        let t94 = if 1e-12 > t93 { 1e-12 } else { t93 };
-        let t95 = t94.sqrt();
-        let t96 = (t89 * t90 - t91 * t92) / t95;
-        let t100 = if 0.0 < t88 {
-            let t97 = p[66] * t96;
-            t97 * t97.abs()
+    out[11] = x[25] + t37;
+    let t38 = p[25] + p[27] * p[123];
+    let t40 = p[26] + p[28] * p[123];
+    let t42 = p[111] + (p[29] + p[97]);
+    let t43 = t42 * t42;
+    let t45 = if p[30] != 0.0 {
+        let t39 = x[9] - t38;
+        let t41 = x[10] - t40;
+        t39 * t39 + t41 * t41 - t43
+    } else {
+        1.0
+    };
+    out[12] = x[26] + t45;
+    let t50 = if p[30] != 0.0 {
+        if p[113] != 0.0 {
+            let t46 = t20 - (t38 - p[27] * 0.125);
+            let t47 = t22 - (t40 - p[28] * 0.125);
+            t46 * t46 + t47 * t47 - t43
         } else {
-            t96 * t96
-        };
-        let t101 = (t89 * t92 + t91 * t90) / t94;
-        let t102 = -t101;
-        let t103 = t101 - 1.0;
-        let t104 = if t103 > t102 { t103 } else { t102 };
-        let t105 = if 0.0 > t104 { 0.0 } else { t104 };
-        let t106 = t95 * t105;
-        t100 + t106 * t106 - t64
+            1.0
+        }
     } else {
         1.0
     };
-    out[16] = x[28] + t108;
-    let t129 = if p[71] != 0.0 {
-        let t109 = p[72] * p[72];
-        let t110 = p[69] - p[67];
-        let t111 = x[10] - p[68];
-        let t112 = p[70] - p[68];
-        let t113 = x[9] - p[67];
-        let t114 = t110 * t110 + t112 * t112;
-        let t115 = if 1e-12 > t114 { 1e-12 } else { t114 };
-        let t116 = t115.sqrt();
-        let t117 = (t110 * t111 - t112 * t113) / t116;
-        let t121 = if 0.0 < t109 {
-            let t118 = p[72] * t117;
-            t118 * t118.abs()
+    out[13] = x[26] + t50;
+    let t51 = p[31] + p[33] * p[123];
+    let t53 = p[32] + p[34] * p[123];
+    let t55 = p[111] + (p[35] + p[97]);
+    let t56 = t55 * t55;
+    let t58 = if p[36] != 0.0 {
+        let t52 = x[9] - t51;
+        let t54 = x[10] - t53;
+        t52 * t52 + t54 * t54 - t56
+    } else {
+        1.0
+    };
+    out[14] = x[27] + t58;
+    let t63 = if p[36] != 0.0 {
+        if p[113] != 0.0 {
+            let t59 = t20 - (t51 - p[33] * 0.125);
+            let t60 = t22 - (t53 - p[34] * 0.125);
+            t59 * t59 + t60 * t60 - t56
         } else {
-            t117 * t117
-        };
-        let t122 = (t110 * t113 + t112 * t111) / t115;
-        let t123 = -t122;
-        let t124 = t122 - 1.0;
-        let t125 = if t124 > t123 { t124 } else { t123 };
-        let t126 = if 0.0 > t125 { 0.0 } else { t125 };
-        let t127 = t116 * t126;
-        t121 + t127 * t127 - t64
+            1.0
+        }
     } else {
         1.0
     };
-    out[17] = x[29] + t129;
-    let t150 = if p[77] != 0.0 {
-        let t130 = p[78] * p[78];
-        let t131 = p[75] - p[73];
-        let t132 = x[10] - p[74];
-        let t133 = p[76] - p[74];
-        let t134 = x[9] - p[73];
-        let t135 = t131 * t131 + t133 * t133;
-        let t136 = if 1e-12 > t135 { 1e-12 } else { t135 };
-        let t137 = t136.sqrt();
-        let t138 = (t131 * t132 - t133 * t134) / t137;
-        let t142 = if 0.0 < t130 {
-            let t139 = p[78] * t138;
-            t139 * t139.abs()
+    out[15] = x[27] + t63;
+    let t64 = p[37] + p[39] * p[123];
+    let t66 = p[38] + p[40] * p[123];
+    let t68 = p[111] + (p[41] + p[97]);
+    let t69 = t68 * t68;
+    let t71 = if p[42] != 0.0 {
+        let t65 = x[9] - t64;
+        let t67 = x[10] - t66;
+        t65 * t65 + t67 * t67 - t69
+    } else {
+        1.0
+    };
+    out[16] = x[28] + t71;
+    let t76 = if p[42] != 0.0 {
+        if p[113] != 0.0 {
+            let t72 = t20 - (t64 - p[39] * 0.125);
+            let t73 = t22 - (t66 - p[40] * 0.125);
+            t72 * t72 + t73 * t73 - t69
         } else {
-            t138 * t138
-        };
-        let t143 = (t131 * t134 + t133 * t132) / t136;
-        let t144 = -t143;
-        let t145 = t143 - 1.0;
-        let t146 = if t145 > t144 { t145 } else { t144 };
-        let t147 = if 0.0 > t146 { 0.0 } else { t146 };
-        let t148 = t137 * t147;
-        t142 + t148 * t148 - t64
+            1.0
+        }
     } else {
         1.0
     };
-    out[18] = x[30] + t150;
-    let t171 = if p[83] != 0.0 {
-        let t151 = p[84] * p[84];
-        let t152 = p[81] - p[79];
-        let t153 = x[10] - p[80];
-        let t154 = p[82] - p[80];
-        let t155 = x[9] - p[79];
-        let t156 = t152 * t152 + t154 * t154;
-        let t157 = if 1e-12 > t156 { 1e-12 } else { t156 };
-        let t158 = t157.sqrt();
-        let t159 = (t152 * t153 - t154 * t155) / t158;
-        let t163 = if 0.0 < t151 {
-            let t160 = p[84] * t159;
-            t160 * t160.abs()
+    out[17] = x[28] + t76;
+    let t77 = p[43] + p[45] * p[123];
+    let t79 = p[44] + p[46] * p[123];
+    let t81 = p[111] + (p[47] + p[97]);
+    let t82 = t81 * t81;
+    let t84 = if p[48] != 0.0 {
+        let t78 = x[9] - t77;
+        let t80 = x[10] - t79;
+        t78 * t78 + t80 * t80 - t82
+    } else {
+        1.0
+    };
+    out[18] = x[29] + t84;
+    let t89 = if p[48] != 0.0 {
+        if p[113] != 0.0 {
+            let t85 = t20 - (t77 - p[45] * 0.125);
+            let t86 = t22 - (t79 - p[46] * 0.125);
+            t85 * t85 + t86 * t86 - t82
         } else {
-            t159 * t159
-        };
-        let t164 = (t152 * t155 + t154 * t153) / t157;
-        let t165 = -t164;
-        let t166 = t164 - 1.0;
-        let t167 = if t166 > t165 { t166 } else { t165 };
-        let t168 = if 0.0 > t167 { 0.0 } else { t167 };
-        let t169 = t158 * t168;
-        t163 + t169 * t169 - t64
+            1.0
+        }
     } else {
         1.0
     };
-    out[19] = x[31] + t171;
-    let t192 = if p[89] != 0.0 {
-        let t172 = p[90] * p[90];
-        let t173 = p[87] - p[85];
-        let t174 = x[10] - p[86];
-        let t175 = p[88] - p[86];
-        let t176 = x[9] - p[85];
-        let t177 = t173 * t173 + t175 * t175;
-        let t178 = if 1e-12 > t177 { 1e-12 } else { t177 };
-        let t179 = t178.sqrt();
-        let t180 = (t173 * t174 - t175 * t176) / t179;
-        let t184 = if 0.0 < t172 {
-            let t181 = p[90] * t180;
-            t181 * t181.abs()
+    out[19] = x[29] + t89;
+    let t109 = p[97] + p[112];
+    let t110 = t109 * t109;
+    let t112 = if p[53] != 0.0 {
+        let t90 = p[54] * p[54];
+        let t91 = p[51] - p[49];
+        let t92 = x[10] - p[50];
+        let t93 = p[52] - p[50];
+        let t94 = x[9] - p[49];
+        let t95 = t91 * t91 + t93 * t93;
+        let t96 = if 1e-12 > t95 { 1e-12 } else { t95 };
+        let t97 = t96.sqrt();
+        let t98 = (t91 * t92 - t93 * t94) / t97;
+        let t102 = if 0.0 < t90 {
+            let t99 = p[54] * t98;
+            t99 * t99.abs()
         } else {
-            t180 * t180
+            t98 * t98
         };
-        let t185 = (t173 * t176 + t175 * t174) / t178;
-        let t186 = -t185;
-        let t187 = t185 - 1.0;
-        let t188 = if t187 > t186 { t187 } else { t186 };
-        let t189 = if 0.0 > t188 { 0.0 } else { t188 };
-        let t190 = t179 * t189;
-        t184 + t190 * t190 - t64
+        let t103 = (t91 * t94 + t93 * t92) / t96;
+        let t104 = -t103;
+        let t105 = t103 - 1.0;
+        let t106 = if t105 > t104 { t105 } else { t104 };
+        let t107 = if 0.0 > t106 { 0.0 } else { t106 };
+        let t108 = t97 * t107;
+        t102 + t108 * t108 - t110
     } else {
         1.0
     };
-    out[20] = x[32] + t192;
-    let t213 = if p[95] != 0.0 {
-        let t193 = p[96] * p[96];
-        let t194 = p[93] - p[91];
-        let t195 = x[10] - p[92];
-        let t196 = p[94] - p[92];
-        let t197 = x[9] - p[91];
-        let t198 = t194 * t194 + t196 * t196;
-        let t199 = if 1e-12 > t198 { 1e-12 } else { t198 };
-        let t200 = t199.sqrt();
-        let t201 = (t194 * t195 - t196 * t197) / t200;
-        let t205 = if 0.0 < t193 {
-            let t202 = p[96] * t201;
-            t202 * t202.abs()
+    out[20] = x[30] + t112;
+    let t133 = if p[59] != 0.0 {
+        let t113 = p[60] * p[60];
+        let t114 = p[57] - p[55];
+        let t115 = x[10] - p[56];
+        let t116 = p[58] - p[56];
+        let t117 = x[9] - p[55];
+        let t118 = t114 * t114 + t116 * t116;
+        let t119 = if 1e-12 > t118 { 1e-12 } else { t118 };
+        let t120 = t119.sqrt();
+        let t121 = (t114 * t115 - t116 * t117) / t120;
+        let t125 = if 0.0 < t113 {
+            let t122 = p[60] * t121;
+            t122 * t122.abs()
         } else {
-            t201 * t201
+            t121 * t121
         };
-        let t206 = (t194 * t197 + t196 * t195) / t199;
-        let t207 = -t206;
-        let t208 = t206 - 1.0;
-        let t209 = if t208 > t207 { t208 } else { t207 };
-        let t210 = if 0.0 > t209 { 0.0 } else { t209 };
-        let t211 = t200 * t210;
-        t205 + t211 * t211 - t64
+        let t126 = (t114 * t117 + t116 * t115) / t119;
+        let t127 = -t126;
+        let t128 = t126 - 1.0;
+        let t129 = if t128 > t127 { t128 } else { t127 };
+        let t130 = if 0.0 > t129 { 0.0 } else { t129 };
+        let t131 = t120 * t130;
+        t125 + t131 * t131 - t110
     } else {
         1.0
     };
-    out[21] = x[33] + t213;
+    out[21] = x[31] + t133;
+    let t154 = if p[65] != 0.0 {
+        let t134 = p[66] * p[66];
+        let t135 = p[63] - p[61];
+        let t136 = x[10] - p[62];
+        let t137 = p[64] - p[62];
+        let t138 = x[9] - p[61];
+        let t139 = t135 * t135 + t137 * t137;
+        let t140 = if 1e-12 > t139 { 1e-12 } else { t139 };
+        let t141 = t140.sqrt();
+        let t142 = (t135 * t136 - t137 * t138) / t141;
+        let t146 = if 0.0 < t134 {
+            let t143 = p[66] * t142;
+            t143 * t143.abs()
+        } else {
+            t142 * t142
+        };
+        let t147 = (t135 * t138 + t137 * t136) / t140;
+        let t148 = -t147;
+        let t149 = t147 - 1.0;
+        let t150 = if t149 > t148 { t149 } else { t148 };
+        let t151 = if 0.0 > t150 { 0.0 } else { t150 };
+        let t152 = t141 * t151;
+        t146 + t152 * t152 - t110
+    } else {
+        1.0
+    };
+    out[22] = x[32] + t154;
+    let t175 = if p[71] != 0.0 {
+        let t155 = p[72] * p[72];
+        let t156 = p[69] - p[67];
+        let t157 = x[10] - p[68];
+        let t158 = p[70] - p[68];
+        let t159 = x[9] - p[67];
+        let t160 = t156 * t156 + t158 * t158;
+        let t161 = if 1e-12 > t160 { 1e-12 } else { t160 };
+        let t162 = t161.sqrt();
+        let t163 = (t156 * t157 - t158 * t159) / t162;
+        let t167 = if 0.0 < t155 {
+            let t164 = p[72] * t163;
+            t164 * t164.abs()
+        } else {
+            t163 * t163
+        };
+        let t168 = (t156 * t159 + t158 * t157) / t161;
+        let t169 = -t168;
+        let t170 = t168 - 1.0;
+        let t171 = if t170 > t169 { t170 } else { t169 };
+        let t172 = if 0.0 > t171 { 0.0 } else { t171 };
+        let t173 = t162 * t172;
+        t167 + t173 * t173 - t110
+    } else {
+        1.0
+    };
+    out[23] = x[33] + t175;
+    let t196 = if p[77] != 0.0 {
+        let t176 = p[78] * p[78];
+        let t177 = p[75] - p[73];
+        let t178 = x[10] - p[74];
+        let t179 = p[76] - p[74];
+        let t180 = x[9] - p[73];
+        let t181 = t177 * t177 + t179 * t179;
+        let t182 = if 1e-12 > t181 { 1e-12 } else { t181 };
+        let t183 = t182.sqrt();
+        let t184 = (t177 * t178 - t179 * t180) / t183;
+        let t188 = if 0.0 < t176 {
+            let t185 = p[78] * t184;
+            t185 * t185.abs()
+        } else {
+            t184 * t184
+        };
+        let t189 = (t177 * t180 + t179 * t178) / t182;
+        let t190 = -t189;
+        let t191 = t189 - 1.0;
+        let t192 = if t191 > t190 { t191 } else { t190 };
+        let t193 = if 0.0 > t192 { 0.0 } else { t192 };
+        let t194 = t183 * t193;
+        t188 + t194 * t194 - t110
+    } else {
+        1.0
+    };
+    out[24] = x[34] + t196;
+    let t217 = if p[83] != 0.0 {
+        let t197 = p[84] * p[84];
+        let t198 = p[81] - p[79];
+        let t199 = x[10] - p[80];
+        let t200 = p[82] - p[80];
+        let t201 = x[9] - p[79];
+        let t202 = t198 * t198 + t200 * t200;
+        let t203 = if 1e-12 > t202 { 1e-12 } else { t202 };
+        let t204 = t203.sqrt();
+        let t205 = (t198 * t199 - t200 * t201) / t204;
+        let t209 = if 0.0 < t197 {
+            let t206 = p[84] * t205;
+            t206 * t206.abs()
+        } else {
+            t205 * t205
+        };
+        let t210 = (t198 * t201 + t200 * t199) / t203;
+        let t211 = -t210;
+        let t212 = t210 - 1.0;
+        let t213 = if t212 > t211 { t212 } else { t211 };
+        let t214 = if 0.0 > t213 { 0.0 } else { t213 };
+        let t215 = t204 * t214;
+        t209 + t215 * t215 - t110
+    } else {
+        1.0
+    };
+    out[25] = x[35] + t217;
+    let t238 = if p[89] != 0.0 {
+        let t218 = p[90] * p[90];
+        let t219 = p[87] - p[85];
+        let t220 = x[10] - p[86];
+        let t221 = p[88] - p[86];
+        let t222 = x[9] - p[85];
+        let t223 = t219 * t219 + t221 * t221;
+        let t224 = if 1e-12 > t223 { 1e-12 } else { t223 };
+        let t225 = t224.sqrt();
+        let t226 = (t219 * t220 - t221 * t222) / t225;
+        let t230 = if 0.0 < t218 {
+            let t227 = p[90] * t226;
+            t227 * t227.abs()
+        } else {
+            t226 * t226
+        };
+        let t231 = (t219 * t222 + t221 * t220) / t224;
+        let t232 = -t231;
+        let t233 = t231 - 1.0;
+        let t234 = if t233 > t232 { t233 } else { t232 };
+        let t235 = if 0.0 > t234 { 0.0 } else { t234 };
+        let t236 = t225 * t235;
+        t230 + t236 * t236 - t110
+    } else {
+        1.0
+    };
+    out[26] = x[36] + t238;
+    let t259 = if p[95] != 0.0 {
+        let t239 = p[96] * p[96];
+        let t240 = p[93] - p[91];
+        let t241 = x[10] - p[92];
+        let t242 = p[94] - p[92];
+        let t243 = x[9] - p[91];
+        let t244 = t240 * t240 + t242 * t242;
+        let t245 = if 1e-12 > t244 { 1e-12 } else { t244 };
+        let t246 = t245.sqrt();
+        let t247 = (t240 * t241 - t242 * t243) / t246;
+        let t251 = if 0.0 < t239 {
+            let t248 = p[96] * t247;
+            t248 * t248.abs()
+        } else {
+            t247 * t247
+        };
+        let t252 = (t240 * t243 + t242 * t241) / t245;
+        let t253 = -t252;
+        let t254 = t252 - 1.0;
+        let t255 = if t254 > t253 { t254 } else { t253 };
+        let t256 = if 0.0 > t255 { 0.0 } else { t255 };
+        let t257 = t246 * t256;
+        t251 + t257 * t257 - t110
+    } else {
+        1.0
+    };
+    out[27] = x[37] + t259;
 }
-/// `stage_grad`: `x: [f64; 34]`, `p: [f64; 123]` -> `out: [f64; 19]` (81 DAG nodes).
+/// `stage_grad`: `x: [f64; 38]`, `p: [f64; 124]` -> `out: [f64; 19]` (81 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -469,32 +557,32 @@ pub fn stage_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn stage_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 34 && p.len() == 123 && out.len() == 19,
+        x.len() == 38 && p.len() == 124 && out.len() == 19,
         "stage_grad: wrong slice lengths"
     );
-    let t0 = x[9] - p[119];
-    out[0] = p[121] * (t0 + t0);
-    let t1 = x[10] - p[120];
-    out[1] = p[121] * (t1 + t1);
-    out[2] = p[114] * (x[13] + x[13]);
-    out[3] = p[113] * (x[14] + x[14]);
-    out[4] = p[115] * (x[15] + x[15]);
-    out[5] = p[116] + p[117] * (x[20] + x[20]);
-    out[6] = p[116] + p[117] * (x[21] + x[21]);
-    out[7] = p[116] + p[117] * (x[22] + x[22]);
-    out[8] = p[116] + p[117] * (x[23] + x[23]);
-    out[9] = p[116] + p[117] * (x[24] + x[24]);
-    out[10] = p[116] + p[117] * (x[25] + x[25]);
-    out[11] = p[116] + p[117] * (x[26] + x[26]);
-    out[12] = p[116] + p[117] * (x[27] + x[27]);
-    out[13] = p[116] + p[117] * (x[28] + x[28]);
-    out[14] = p[116] + p[117] * (x[29] + x[29]);
-    out[15] = p[116] + p[117] * (x[30] + x[30]);
-    out[16] = p[116] + p[117] * (x[31] + x[31]);
-    out[17] = p[116] + p[117] * (x[32] + x[32]);
-    out[18] = p[116] + p[117] * (x[33] + x[33]);
+    let t0 = x[9] - p[120];
+    out[0] = p[122] * (t0 + t0);
+    let t1 = x[10] - p[121];
+    out[1] = p[122] * (t1 + t1);
+    out[2] = p[115] * (x[13] + x[13]);
+    out[3] = p[114] * (x[14] + x[14]);
+    out[4] = p[116] * (x[15] + x[15]);
+    out[5] = p[117] + p[118] * (x[24] + x[24]);
+    out[6] = p[117] + p[118] * (x[25] + x[25]);
+    out[7] = p[117] + p[118] * (x[26] + x[26]);
+    out[8] = p[117] + p[118] * (x[27] + x[27]);
+    out[9] = p[117] + p[118] * (x[28] + x[28]);
+    out[10] = p[117] + p[118] * (x[29] + x[29]);
+    out[11] = p[117] + p[118] * (x[30] + x[30]);
+    out[12] = p[117] + p[118] * (x[31] + x[31]);
+    out[13] = p[117] + p[118] * (x[32] + x[32]);
+    out[14] = p[117] + p[118] * (x[33] + x[33]);
+    out[15] = p[117] + p[118] * (x[34] + x[34]);
+    out[16] = p[117] + p[118] * (x[35] + x[35]);
+    out[17] = p[117] + p[118] * (x[36] + x[36]);
+    out[18] = p[117] + p[118] * (x[37] + x[37]);
 }
-/// `stage_jac`: `x: [f64; 34]`, `p: [f64; 123]` -> `out: [f64; 69]` (731 DAG nodes).
+/// `stage_jac`: `x: [f64; 38]`, `p: [f64; 124]` -> `out: [f64; 107]` (860 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -507,7 +595,7 @@ pub fn stage_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn stage_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 34 && p.len() == 123 && out.len() == 69,
+        x.len() == 38 && p.len() == 124 && out.len() == 107,
         "stage_jac: wrong slice lengths"
     );
     out[0] = -1.0;
@@ -532,19 +620,25 @@ pub fn stage_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[19] = 1.0;
     out[22] = 1.0;
     out[27] = 1.0;
-    out[32] = 1.0;
-    out[35] = 1.0;
-    out[38] = 1.0;
+    out[36] = 1.0;
     out[41] = 1.0;
-    out[44] = 1.0;
-    out[47] = 1.0;
     out[50] = 1.0;
     out[53] = 1.0;
-    out[56] = 1.0;
-    out[59] = 1.0;
-    out[62] = 1.0;
-    out[65] = 1.0;
-    out[68] = 1.0;
+    out[58] = 1.0;
+    out[61] = 1.0;
+    out[66] = 1.0;
+    out[69] = 1.0;
+    out[74] = 1.0;
+    out[77] = 1.0;
+    out[82] = 1.0;
+    out[85] = 1.0;
+    out[88] = 1.0;
+    out[91] = 1.0;
+    out[94] = 1.0;
+    out[97] = 1.0;
+    out[100] = 1.0;
+    out[103] = 1.0;
+    out[106] = 1.0;
     out[6] = -(t0 * t4);
     out[7] = -(0.25 * t2);
     out[8] = -(t0 * t5);
@@ -577,600 +671,842 @@ pub fn stage_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     } else {
         0.0
     };
-    out[28] = if p[24] != 0.0 {
-        let t14 = x[9] - x[18];
-        t14 + t14
-    } else {
-        0.0
-    };
-    out[29] = if p[24] != 0.0 {
-        let t16 = x[10] - x[19];
-        t16 + t16
-    } else {
-        0.0
-    };
-    out[30] = if p[24] != 0.0 {
-        let t18 = x[18] - x[9];
-        t18 + t18
-    } else {
-        0.0
-    };
-    out[31] = if p[24] != 0.0 {
-        let t20 = x[19] - x[10];
-        t20 + t20
-    } else {
-        0.0
-    };
-    out[33] = if p[30] != 0.0 {
-        let t22 = x[9] - (p[25] + p[27] * p[122]);
-        t22 + t22
-    } else {
-        0.0
-    };
-    out[34] = if p[30] != 0.0 {
-        let t24 = x[10] - (p[26] + p[28] * p[122]);
-        t24 + t24
-    } else {
-        0.0
-    };
-    out[36] = if p[36] != 0.0 {
-        let t26 = x[9] - (p[31] + p[33] * p[122]);
-        t26 + t26
-    } else {
-        0.0
-    };
-    out[37] = if p[36] != 0.0 {
-        let t28 = x[10] - (p[32] + p[34] * p[122]);
-        t28 + t28
-    } else {
-        0.0
-    };
-    out[39] = if p[42] != 0.0 {
-        let t30 = x[9] - (p[37] + p[39] * p[122]);
-        t30 + t30
-    } else {
-        0.0
-    };
-    out[40] = if p[42] != 0.0 {
-        let t32 = x[10] - (p[38] + p[40] * p[122]);
-        t32 + t32
-    } else {
-        0.0
-    };
-    out[42] = if p[48] != 0.0 {
-        let t34 = x[9] - (p[43] + p[45] * p[122]);
-        t34 + t34
-    } else {
-        0.0
-    };
-    out[43] = if p[48] != 0.0 {
-        let t36 = x[10] - (p[44] + p[46] * p[122]);
-        t36 + t36
-    } else {
-        0.0
-    };
-    let t38 = p[54] * p[54];
-    let t39: f64 = if 0.0 < t38 { 1.0 } else { 0.0 };
-    let t40 = p[51] - p[49];
-    let t41 = x[10] - p[50];
-    let t42 = p[52] - p[50];
-    let t43 = x[9] - p[49];
-    let t44 = t40 * t40 + t42 * t42;
-    let t45 = if 1e-12 > t44 { 1e-12 } else { t44 };
-    let t46 = t45.sqrt();
-    let t47 = (t40 * t41 - t42 * t43) / t46;
-    let t48 = p[54] * t47;
-    let t49 = t48.abs();
-    let t50 = 1.0 / t46;
-    let t53: f64 = if 0.0 < t48 { 1.0 } else { 0.0 };
-    let t54: f64 = if t48 < 0.0 { 1.0 } else { 0.0 };
-    let t55 = t53 - t54;
-    let t60 = (t40 * t43 + t42 * t41) / t45;
-    let t61 = -t60;
-    let t62 = t60 - 1.0;
-    let t63 = if t62 > t61 { t62 } else { t61 };
-    let t64 = if 0.0 > t63 { 0.0 } else { t63 };
-    let t65 = t46 * t64;
-    let t66: f64 = if t63 < 0.0 { 1.0 } else { 0.0 };
-    let t67: f64 = if t61 < t62 { 1.0 } else { 0.0 };
-    let t68 = 1.0 / t45;
-    out[45] = if p[53] != 0.0 {
-        let t51 = (p[50] - p[52]) * t50;
-        let t59 = if t39 != 0.0 {
-            let t52 = p[54] * t51;
-            t49 * t52 + t48 * (t52 * t55)
+    let t14 = 0.5 * (x[0] + x[9]);
+    let t15 = x[16] - x[18] * 0.125;
+    let t16 = t14 - t15;
+    let t20 = if p[15] != 0.0 {
+        if p[113] != 0.0 {
+            let t17 = 0.5 * t16;
+            t17 + t17
         } else {
-            let t57 = t47 * t51;
-            t57 + t57
-        };
-        let t72 = if t66 != 0.0 {
             0.0
-        } else {
-            let t69 = t40 * t68;
-            if t67 != 0.0 { t69 } else { -t69 }
-        };
-        let t73 = t65 * (t46 * t72);
-        t59 + (t73 + t73)
+        }
     } else {
         0.0
     };
-    out[46] = if p[53] != 0.0 {
-        let t75 = t40 * t50;
-        let t80 = if t39 != 0.0 {
-            let t76 = p[54] * t75;
-            t49 * t76 + t48 * (t76 * t55)
+    out[28] = t20;
+    out[30] = t20;
+    let t21 = 0.5 * (x[1] + x[10]);
+    let t22 = x[17] - x[19] * 0.125;
+    let t23 = t21 - t22;
+    let t27 = if p[15] != 0.0 {
+        if p[113] != 0.0 {
+            let t24 = 0.5 * t23;
+            t24 + t24
         } else {
-            let t78 = t47 * t75;
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[29] = t27;
+    out[31] = t27;
+    out[32] = if p[15] != 0.0 {
+        if p[113] != 0.0 {
+            let t28 = t15 - t14;
+            t28 + t28
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[33] = if p[15] != 0.0 {
+        if p[113] != 0.0 {
+            let t31 = t22 - t21;
+            t31 + t31
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[34] = if p[15] != 0.0 {
+        if p[113] != 0.0 {
+            let t34 = 0.125 * t16;
+            t34 + t34
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[35] = if p[15] != 0.0 {
+        if p[113] != 0.0 {
+            let t37 = 0.125 * t23;
+            t37 + t37
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[37] = if p[24] != 0.0 {
+        let t40 = x[9] - x[20];
+        t40 + t40
+    } else {
+        0.0
+    };
+    out[38] = if p[24] != 0.0 {
+        let t42 = x[10] - x[21];
+        t42 + t42
+    } else {
+        0.0
+    };
+    out[39] = if p[24] != 0.0 {
+        let t44 = x[20] - x[9];
+        t44 + t44
+    } else {
+        0.0
+    };
+    out[40] = if p[24] != 0.0 {
+        let t46 = x[21] - x[10];
+        t46 + t46
+    } else {
+        0.0
+    };
+    let t48 = x[20] - x[22] * 0.125;
+    let t49 = t14 - t48;
+    let t53 = if p[24] != 0.0 {
+        if p[113] != 0.0 {
+            let t50 = 0.5 * t49;
+            t50 + t50
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[42] = t53;
+    out[44] = t53;
+    let t54 = x[21] - x[23] * 0.125;
+    let t55 = t21 - t54;
+    let t59 = if p[24] != 0.0 {
+        if p[113] != 0.0 {
+            let t56 = 0.5 * t55;
+            t56 + t56
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[43] = t59;
+    out[45] = t59;
+    out[46] = if p[24] != 0.0 {
+        if p[113] != 0.0 {
+            let t60 = t48 - t14;
+            t60 + t60
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[47] = if p[24] != 0.0 {
+        if p[113] != 0.0 {
+            let t63 = t54 - t21;
+            t63 + t63
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[48] = if p[24] != 0.0 {
+        if p[113] != 0.0 {
+            let t66 = 0.125 * t49;
+            t66 + t66
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[49] = if p[24] != 0.0 {
+        if p[113] != 0.0 {
+            let t69 = 0.125 * t55;
+            t69 + t69
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    let t72 = p[25] + p[27] * p[123];
+    out[51] = if p[30] != 0.0 {
+        let t73 = x[9] - t72;
+        t73 + t73
+    } else {
+        0.0
+    };
+    let t75 = p[26] + p[28] * p[123];
+    out[52] = if p[30] != 0.0 {
+        let t76 = x[10] - t75;
+        t76 + t76
+    } else {
+        0.0
+    };
+    let t81 = if p[30] != 0.0 {
+        if p[113] != 0.0 {
+            let t78 = 0.5 * (t14 - (t72 - p[27] * 0.125));
             t78 + t78
-        };
-        let t84 = if t66 != 0.0 {
-            0.0
         } else {
-            let t81 = t42 * t68;
-            if t67 != 0.0 { t81 } else { -t81 }
-        };
-        let t85 = t65 * (t46 * t84);
-        t80 + (t85 + t85)
+            0.0
+        }
     } else {
         0.0
     };
-    let t87 = p[60] * p[60];
-    let t88: f64 = if 0.0 < t87 { 1.0 } else { 0.0 };
-    let t89 = p[57] - p[55];
-    let t90 = x[10] - p[56];
-    let t91 = p[58] - p[56];
-    let t92 = x[9] - p[55];
-    let t93 = t89 * t89 + t91 * t91;
-    let t94 = if 1e-12 > t93 { 1e-12 } else { t93 };
-    let t95 = t94.sqrt();
-    let t96 = (t89 * t90 - t91 * t92) / t95;
-    let t97 = p[60] * t96;
-    let t98 = t97.abs();
-    let t99 = 1.0 / t95;
-    let t102: f64 = if 0.0 < t97 { 1.0 } else { 0.0 };
-    let t103: f64 = if t97 < 0.0 { 1.0 } else { 0.0 };
-    let t104 = t102 - t103;
-    let t109 = (t89 * t92 + t91 * t90) / t94;
-    let t110 = -t109;
-    let t111 = t109 - 1.0;
-    let t112 = if t111 > t110 { t111 } else { t110 };
-    let t113 = if 0.0 > t112 { 0.0 } else { t112 };
-    let t114 = t95 * t113;
-    let t115: f64 = if t112 < 0.0 { 1.0 } else { 0.0 };
-    let t116: f64 = if t110 < t111 { 1.0 } else { 0.0 };
-    let t117 = 1.0 / t94;
-    out[48] = if p[59] != 0.0 {
-        let t100 = (p[56] - p[58]) * t99;
-        let t108 = if t88 != 0.0 {
-            let t101 = p[60] * t100;
-            t98 * t101 + t97 * (t101 * t104)
+    out[54] = t81;
+    out[56] = t81;
+    let t85 = if p[30] != 0.0 {
+        if p[113] != 0.0 {
+            let t82 = 0.5 * (t21 - (t75 - p[28] * 0.125));
+            t82 + t82
         } else {
-            let t106 = t96 * t100;
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[55] = t85;
+    out[57] = t85;
+    let t86 = p[31] + p[33] * p[123];
+    out[59] = if p[36] != 0.0 {
+        let t87 = x[9] - t86;
+        t87 + t87
+    } else {
+        0.0
+    };
+    let t89 = p[32] + p[34] * p[123];
+    out[60] = if p[36] != 0.0 {
+        let t90 = x[10] - t89;
+        t90 + t90
+    } else {
+        0.0
+    };
+    let t95 = if p[36] != 0.0 {
+        if p[113] != 0.0 {
+            let t92 = 0.5 * (t14 - (t86 - p[33] * 0.125));
+            t92 + t92
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[62] = t95;
+    out[64] = t95;
+    let t99 = if p[36] != 0.0 {
+        if p[113] != 0.0 {
+            let t96 = 0.5 * (t21 - (t89 - p[34] * 0.125));
+            t96 + t96
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[63] = t99;
+    out[65] = t99;
+    let t100 = p[37] + p[39] * p[123];
+    out[67] = if p[42] != 0.0 {
+        let t101 = x[9] - t100;
+        t101 + t101
+    } else {
+        0.0
+    };
+    let t103 = p[38] + p[40] * p[123];
+    out[68] = if p[42] != 0.0 {
+        let t104 = x[10] - t103;
+        t104 + t104
+    } else {
+        0.0
+    };
+    let t109 = if p[42] != 0.0 {
+        if p[113] != 0.0 {
+            let t106 = 0.5 * (t14 - (t100 - p[39] * 0.125));
             t106 + t106
-        };
-        let t121 = if t115 != 0.0 {
-            0.0
         } else {
-            let t118 = t89 * t117;
-            if t116 != 0.0 { t118 } else { -t118 }
-        };
-        let t122 = t114 * (t95 * t121);
-        t108 + (t122 + t122)
+            0.0
+        }
     } else {
         0.0
     };
-    out[49] = if p[59] != 0.0 {
-        let t124 = t89 * t99;
-        let t129 = if t88 != 0.0 {
-            let t125 = p[60] * t124;
-            t98 * t125 + t97 * (t125 * t104)
+    out[70] = t109;
+    out[72] = t109;
+    let t113 = if p[42] != 0.0 {
+        if p[113] != 0.0 {
+            let t110 = 0.5 * (t21 - (t103 - p[40] * 0.125));
+            t110 + t110
         } else {
-            let t127 = t96 * t124;
-            t127 + t127
-        };
-        let t133 = if t115 != 0.0 {
             0.0
-        } else {
-            let t130 = t91 * t117;
-            if t116 != 0.0 { t130 } else { -t130 }
-        };
-        let t134 = t114 * (t95 * t133);
-        t129 + (t134 + t134)
+        }
     } else {
         0.0
     };
-    let t136 = p[66] * p[66];
-    let t137: f64 = if 0.0 < t136 { 1.0 } else { 0.0 };
-    let t138 = p[63] - p[61];
-    let t139 = x[10] - p[62];
-    let t140 = p[64] - p[62];
-    let t141 = x[9] - p[61];
-    let t142 = t138 * t138 + t140 * t140;
-    let t143 = if 1e-12 > t142 { 1e-12 } else { t142 };
-    let t144 = t143.sqrt();
-    let t145 = (t138 * t139 - t140 * t141) / t144;
-    let t146 = p[66] * t145;
-    let t147 = t146.abs();
-    let t148 = 1.0 / t144;
-    let t151: f64 = if 0.0 < t146 { 1.0 } else { 0.0 };
-    let t152: f64 = if t146 < 0.0 { 1.0 } else { 0.0 };
-    let t153 = t151 - t152;
-    let t158 = (t138 * t141 + t140 * t139) / t143;
-    let t159 = -t158;
-    let t160 = t158 - 1.0;
-    let t161 = if t160 > t159 { t160 } else { t159 };
-    let t162 = if 0.0 > t161 { 0.0 } else { t161 };
-    let t163 = t144 * t162;
-    let t164: f64 = if t161 < 0.0 { 1.0 } else { 0.0 };
-    let t165: f64 = if t159 < t160 { 1.0 } else { 0.0 };
-    let t166 = 1.0 / t143;
-    out[51] = if p[65] != 0.0 {
-        let t149 = (p[62] - p[64]) * t148;
-        let t157 = if t137 != 0.0 {
-            let t150 = p[66] * t149;
-            t147 * t150 + t146 * (t150 * t153)
-        } else {
-            let t155 = t145 * t149;
-            t155 + t155
-        };
-        let t170 = if t164 != 0.0 {
-            0.0
-        } else {
-            let t167 = t138 * t166;
-            if t165 != 0.0 { t167 } else { -t167 }
-        };
-        let t171 = t163 * (t144 * t170);
-        t157 + (t171 + t171)
+    out[71] = t113;
+    out[73] = t113;
+    let t114 = p[43] + p[45] * p[123];
+    out[75] = if p[48] != 0.0 {
+        let t115 = x[9] - t114;
+        t115 + t115
     } else {
         0.0
     };
-    out[52] = if p[65] != 0.0 {
-        let t173 = t138 * t148;
-        let t178 = if t137 != 0.0 {
-            let t174 = p[66] * t173;
-            t147 * t174 + t146 * (t174 * t153)
-        } else {
-            let t176 = t145 * t173;
-            t176 + t176
-        };
-        let t182 = if t164 != 0.0 {
-            0.0
-        } else {
-            let t179 = t140 * t166;
-            if t165 != 0.0 { t179 } else { -t179 }
-        };
-        let t183 = t163 * (t144 * t182);
-        t178 + (t183 + t183)
+    let t117 = p[44] + p[46] * p[123];
+    out[76] = if p[48] != 0.0 {
+        let t118 = x[10] - t117;
+        t118 + t118
     } else {
         0.0
     };
-    let t185 = p[72] * p[72];
-    let t186: f64 = if 0.0 < t185 { 1.0 } else { 0.0 };
-    let t187 = p[69] - p[67];
-    let t188 = x[10] - p[68];
-    let t189 = p[70] - p[68];
-    let t190 = x[9] - p[67];
-    let t191 = t187 * t187 + t189 * t189;
-    let t192 = if 1e-12 > t191 { 1e-12 } else { t191 };
-    let t193 = t192.sqrt();
-    let t194 = (t187 * t188 - t189 * t190) / t193;
-    let t195 = p[72] * t194;
-    let t196 = t195.abs();
-    let t197 = 1.0 / t193;
-    let t200: f64 = if 0.0 < t195 { 1.0 } else { 0.0 };
-    let t201: f64 = if t195 < 0.0 { 1.0 } else { 0.0 };
-    let t202 = t200 - t201;
-    let t207 = (t187 * t190 + t189 * t188) / t192;
-    let t208 = -t207;
-    let t209 = t207 - 1.0;
-    let t210 = if t209 > t208 { t209 } else { t208 };
-    let t211 = if 0.0 > t210 { 0.0 } else { t210 };
-    let t212 = t193 * t211;
-    let t213: f64 = if t210 < 0.0 { 1.0 } else { 0.0 };
-    let t214: f64 = if t208 < t209 { 1.0 } else { 0.0 };
-    let t215 = 1.0 / t192;
-    out[54] = if p[71] != 0.0 {
-        let t198 = (p[68] - p[70]) * t197;
-        let t206 = if t186 != 0.0 {
-            let t199 = p[72] * t198;
-            t196 * t199 + t195 * (t199 * t202)
+    let t123 = if p[48] != 0.0 {
+        if p[113] != 0.0 {
+            let t120 = 0.5 * (t14 - (t114 - p[45] * 0.125));
+            t120 + t120
         } else {
-            let t204 = t194 * t198;
-            t204 + t204
-        };
-        let t219 = if t213 != 0.0 {
             0.0
-        } else {
-            let t216 = t187 * t215;
-            if t214 != 0.0 { t216 } else { -t216 }
-        };
-        let t220 = t212 * (t193 * t219);
-        t206 + (t220 + t220)
+        }
     } else {
         0.0
     };
-    out[55] = if p[71] != 0.0 {
-        let t222 = t187 * t197;
-        let t227 = if t186 != 0.0 {
-            let t223 = p[72] * t222;
-            t196 * t223 + t195 * (t223 * t202)
+    out[78] = t123;
+    out[80] = t123;
+    let t127 = if p[48] != 0.0 {
+        if p[113] != 0.0 {
+            let t124 = 0.5 * (t21 - (t117 - p[46] * 0.125));
+            t124 + t124
         } else {
-            let t225 = t194 * t222;
-            t225 + t225
-        };
-        let t231 = if t213 != 0.0 {
             0.0
-        } else {
-            let t228 = t189 * t215;
-            if t214 != 0.0 { t228 } else { -t228 }
-        };
-        let t232 = t212 * (t193 * t231);
-        t227 + (t232 + t232)
+        }
     } else {
         0.0
     };
-    let t234 = p[78] * p[78];
-    let t235: f64 = if 0.0 < t234 { 1.0 } else { 0.0 };
-    let t236 = p[75] - p[73];
-    let t237 = x[10] - p[74];
-    let t238 = p[76] - p[74];
-    let t239 = x[9] - p[73];
-    let t240 = t236 * t236 + t238 * t238;
-    let t241 = if 1e-12 > t240 { 1e-12 } else { t240 };
-    let t242 = t241.sqrt();
-    let t243 = (t236 * t237 - t238 * t239) / t242;
-    let t244 = p[78] * t243;
-    let t245 = t244.abs();
-    let t246 = 1.0 / t242;
-    let t249: f64 = if 0.0 < t244 { 1.0 } else { 0.0 };
-    let t250: f64 = if t244 < 0.0 { 1.0 } else { 0.0 };
-    let t251 = t249 - t250;
-    let t256 = (t236 * t239 + t238 * t237) / t241;
-    let t257 = -t256;
-    let t258 = t256 - 1.0;
-    let t259 = if t258 > t257 { t258 } else { t257 };
-    let t260 = if 0.0 > t259 { 0.0 } else { t259 };
-    let t261 = t242 * t260;
-    let t262: f64 = if t259 < 0.0 { 1.0 } else { 0.0 };
-    let t263: f64 = if t257 < t258 { 1.0 } else { 0.0 };
-    let t264 = 1.0 / t241;
-    out[57] = if p[77] != 0.0 {
-        let t247 = (p[74] - p[76]) * t246;
-        let t255 = if t235 != 0.0 {
-            let t248 = p[78] * t247;
-            t245 * t248 + t244 * (t248 * t251)
+    out[79] = t127;
+    out[81] = t127;
+    let t128 = p[54] * p[54];
+    let t129: f64 = if 0.0 < t128 { 1.0 } else { 0.0 };
+    let t130 = p[51] - p[49];
+    let t131 = x[10] - p[50];
+    let t132 = p[52] - p[50];
+    let t133 = x[9] - p[49];
+    let t134 = t130 * t130 + t132 * t132;
+    let t135 = if 1e-12 > t134 { 1e-12 } else { t134 };
+    let t136 = t135.sqrt();
+    let t137 = (t130 * t131 - t132 * t133) / t136;
+    let t138 = p[54] * t137;
+    let t139 = t138.abs();
+    let t140 = 1.0 / t136;
+    let t143: f64 = if 0.0 < t138 { 1.0 } else { 0.0 };
+    let t144: f64 = if t138 < 0.0 { 1.0 } else { 0.0 };
+    let t145 = t143 - t144;
+    let t150 = (t130 * t133 + t132 * t131) / t135;
+    let t151 = -t150;
+    let t152 = t150 - 1.0;
+    let t153 = if t152 > t151 { t152 } else { t151 };
+    let t154 = if 0.0 > t153 { 0.0 } else { t153 };
+    let t155 = t136 * t154;
+    let t156: f64 = if t153 < 0.0 { 1.0 } else { 0.0 };
+    let t157: f64 = if t151 < t152 { 1.0 } else { 0.0 };
+    let t158 = 1.0 / t135;
+    out[83] = if p[53] != 0.0 {
+        let t141 = (p[50] - p[52]) * t140;
+        let t149 = if t129 != 0.0 {
+            let t142 = p[54] * t141;
+            t139 * t142 + t138 * (t142 * t145)
         } else {
-            let t253 = t243 * t247;
-            t253 + t253
+            let t147 = t137 * t141;
+            t147 + t147
         };
-        let t268 = if t262 != 0.0 {
+        let t162 = if t156 != 0.0 {
             0.0
         } else {
-            let t265 = t236 * t264;
-            if t263 != 0.0 { t265 } else { -t265 }
+            let t159 = t130 * t158;
+            if t157 != 0.0 { t159 } else { -t159 }
         };
-        let t269 = t261 * (t242 * t268);
-        t255 + (t269 + t269)
+        let t163 = t155 * (t136 * t162);
+        t149 + (t163 + t163)
     } else {
         0.0
     };
-    out[58] = if p[77] != 0.0 {
-        let t271 = t236 * t246;
-        let t276 = if t235 != 0.0 {
-            let t272 = p[78] * t271;
-            t245 * t272 + t244 * (t272 * t251)
+    out[84] = if p[53] != 0.0 {
+        let t165 = t130 * t140;
+        let t170 = if t129 != 0.0 {
+            let t166 = p[54] * t165;
+            t139 * t166 + t138 * (t166 * t145)
         } else {
-            let t274 = t243 * t271;
-            t274 + t274
+            let t168 = t137 * t165;
+            t168 + t168
         };
-        let t280 = if t262 != 0.0 {
+        let t174 = if t156 != 0.0 {
             0.0
         } else {
-            let t277 = t238 * t264;
-            if t263 != 0.0 { t277 } else { -t277 }
+            let t171 = t132 * t158;
+            if t157 != 0.0 { t171 } else { -t171 }
         };
-        let t281 = t261 * (t242 * t280);
-        t276 + (t281 + t281)
+        let t175 = t155 * (t136 * t174);
+        t170 + (t175 + t175)
     } else {
         0.0
     };
-    let t283 = p[84] * p[84];
-    let t284: f64 = if 0.0 < t283 { 1.0 } else { 0.0 };
-    let t285 = p[81] - p[79];
-    let t286 = x[10] - p[80];
-    let t287 = p[82] - p[80];
-    let t288 = x[9] - p[79];
-    let t289 = t285 * t285 + t287 * t287;
-    let t290 = if 1e-12 > t289 { 1e-12 } else { t289 };
-    let t291 = t290.sqrt();
-    let t292 = (t285 * t286 - t287 * t288) / t291;
-    let t293 = p[84] * t292;
-    let t294 = t293.abs();
-    let t295 = 1.0 / t291;
-    let t298: f64 = if 0.0 < t293 { 1.0 } else { 0.0 };
-    let t299: f64 = if t293 < 0.0 { 1.0 } else { 0.0 };
-    let t300 = t298 - t299;
-    let t305 = (t285 * t288 + t287 * t286) / t290;
-    let t306 = -t305;
-    let t307 = t305 - 1.0;
-    let t308 = if t307 > t306 { t307 } else { t306 };
-    let t309 = if 0.0 > t308 { 0.0 } else { t308 };
-    let t310 = t291 * t309;
-    let t311: f64 = if t308 < 0.0 { 1.0 } else { 0.0 };
-    let t312: f64 = if t306 < t307 { 1.0 } else { 0.0 };
-    let t313 = 1.0 / t290;
-    out[60] = if p[83] != 0.0 {
-        let t296 = (p[80] - p[82]) * t295;
-        let t304 = if t284 != 0.0 {
-            let t297 = p[84] * t296;
-            t294 * t297 + t293 * (t297 * t300)
+    let t177 = p[60] * p[60];
+    let t178: f64 = if 0.0 < t177 { 1.0 } else { 0.0 };
+    let t179 = p[57] - p[55];
+    let t180 = x[10] - p[56];
+    let t181 = p[58] - p[56];
+    let t182 = x[9] - p[55];
+    let t183 = t179 * t179 + t181 * t181;
+    let t184 = if 1e-12 > t183 { 1e-12 } else { t183 };
+    let t185 = t184.sqrt();
+    let t186 = (t179 * t180 - t181 * t182) / t185;
+    let t187 = p[60] * t186;
+    let t188 = t187.abs();
+    let t189 = 1.0 / t185;
+    let t192: f64 = if 0.0 < t187 { 1.0 } else { 0.0 };
+    let t193: f64 = if t187 < 0.0 { 1.0 } else { 0.0 };
+    let t194 = t192 - t193;
+    let t199 = (t179 * t182 + t181 * t180) / t184;
+    let t200 = -t199;
+    let t201 = t199 - 1.0;
+    let t202 = if t201 > t200 { t201 } else { t200 };
+    let t203 = if 0.0 > t202 { 0.0 } else { t202 };
+    let t204 = t185 * t203;
+    let t205: f64 = if t202 < 0.0 { 1.0 } else { 0.0 };
+    let t206: f64 = if t200 < t201 { 1.0 } else { 0.0 };
+    let t207 = 1.0 / t184;
+    out[86] = if p[59] != 0.0 {
+        let t190 = (p[56] - p[58]) * t189;
+        let t198 = if t178 != 0.0 {
+            let t191 = p[60] * t190;
+            t188 * t191 + t187 * (t191 * t194)
         } else {
-            let t302 = t292 * t296;
-            t302 + t302
+            let t196 = t186 * t190;
+            t196 + t196
         };
-        let t317 = if t311 != 0.0 {
+        let t211 = if t205 != 0.0 {
             0.0
         } else {
-            let t314 = t285 * t313;
-            if t312 != 0.0 { t314 } else { -t314 }
+            let t208 = t179 * t207;
+            if t206 != 0.0 { t208 } else { -t208 }
         };
-        let t318 = t310 * (t291 * t317);
-        t304 + (t318 + t318)
+        let t212 = t204 * (t185 * t211);
+        t198 + (t212 + t212)
     } else {
         0.0
     };
-    out[61] = if p[83] != 0.0 {
-        let t320 = t285 * t295;
-        let t325 = if t284 != 0.0 {
-            let t321 = p[84] * t320;
-            t294 * t321 + t293 * (t321 * t300)
+    out[87] = if p[59] != 0.0 {
+        let t214 = t179 * t189;
+        let t219 = if t178 != 0.0 {
+            let t215 = p[60] * t214;
+            t188 * t215 + t187 * (t215 * t194)
         } else {
-            let t323 = t292 * t320;
-            t323 + t323
+            let t217 = t186 * t214;
+            t217 + t217
         };
-        let t329 = if t311 != 0.0 {
+        let t223 = if t205 != 0.0 {
             0.0
         } else {
-            let t326 = t287 * t313;
-            if t312 != 0.0 { t326 } else { -t326 }
+            let t220 = t181 * t207;
+            if t206 != 0.0 { t220 } else { -t220 }
         };
-        let t330 = t310 * (t291 * t329);
-        t325 + (t330 + t330)
+        let t224 = t204 * (t185 * t223);
+        t219 + (t224 + t224)
     } else {
         0.0
     };
-    let t332 = p[90] * p[90];
-    let t333: f64 = if 0.0 < t332 { 1.0 } else { 0.0 };
-    let t334 = p[87] - p[85];
-    let t335 = x[10] - p[86];
-    let t336 = p[88] - p[86];
-    let t337 = x[9] - p[85];
-    let t338 = t334 * t334 + t336 * t336;
-    let t339 = if 1e-12 > t338 { 1e-12 } else { t338 };
-    let t340 = t339.sqrt();
-    let t341 = (t334 * t335 - t336 * t337) / t340;
-    let t342 = p[90] * t341;
-    let t343 = t342.abs();
-    let t344 = 1.0 / t340;
-    let t347: f64 = if 0.0 < t342 { 1.0 } else { 0.0 };
-    let t348: f64 = if t342 < 0.0 { 1.0 } else { 0.0 };
-    let t349 = t347 - t348;
-    let t354 = (t334 * t337 + t336 * t335) / t339;
-    let t355 = -t354;
-    let t356 = t354 - 1.0;
-    let t357 = if t356 > t355 { t356 } else { t355 };
-    let t358 = if 0.0 > t357 { 0.0 } else { t357 };
-    let t359 = t340 * t358;
-    let t360: f64 = if t357 < 0.0 { 1.0 } else { 0.0 };
-    let t361: f64 = if t355 < t356 { 1.0 } else { 0.0 };
-    let t362 = 1.0 / t339;
-    out[63] = if p[89] != 0.0 {
-        let t345 = (p[86] - p[88]) * t344;
-        let t353 = if t333 != 0.0 {
-            let t346 = p[90] * t345;
-            t343 * t346 + t342 * (t346 * t349)
+    let t226 = p[66] * p[66];
+    let t227: f64 = if 0.0 < t226 { 1.0 } else { 0.0 };
+    let t228 = p[63] - p[61];
+    let t229 = x[10] - p[62];
+    let t230 = p[64] - p[62];
+    let t231 = x[9] - p[61];
+    let t232 = t228 * t228 + t230 * t230;
+    let t233 = if 1e-12 > t232 { 1e-12 } else { t232 };
+    let t234 = t233.sqrt();
+    let t235 = (t228 * t229 - t230 * t231) / t234;
+    let t236 = p[66] * t235;
+    let t237 = t236.abs();
+    let t238 = 1.0 / t234;
+    let t241: f64 = if 0.0 < t236 { 1.0 } else { 0.0 };
+    let t242: f64 = if t236 < 0.0 { 1.0 } else { 0.0 };
+    let t243 = t241 - t242;
+    let t248 = (t228 * t231 + t230 * t229) / t233;
+    let t249 = -t248;
+    let t250 = t248 - 1.0;
+    let t251 = if t250 > t249 { t250 } else { t249 };
+    let t252 = if 0.0 > t251 { 0.0 } else { t251 };
+    let t253 = t234 * t252;
+    let t254: f64 = if t251 < 0.0 { 1.0 } else { 0.0 };
+    let t255: f64 = if t249 < t250 { 1.0 } else { 0.0 };
+    let t256 = 1.0 / t233;
+    out[89] = if p[65] != 0.0 {
+        let t239 = (p[62] - p[64]) * t238;
+        let t247 = if t227 != 0.0 {
+            let t240 = p[66] * t239;
+            t237 * t240 + t236 * (t240 * t243)
         } else {
-            let t351 = t341 * t345;
-            t351 + t351
+            let t245 = t235 * t239;
+            t245 + t245
         };
-        let t366 = if t360 != 0.0 {
+        let t260 = if t254 != 0.0 {
             0.0
         } else {
-            let t363 = t334 * t362;
-            if t361 != 0.0 { t363 } else { -t363 }
+            let t257 = t228 * t256;
+            if t255 != 0.0 { t257 } else { -t257 }
         };
-        let t367 = t359 * (t340 * t366);
-        t353 + (t367 + t367)
+        let t261 = t253 * (t234 * t260);
+        t247 + (t261 + t261)
     } else {
         0.0
     };
-    out[64] = if p[89] != 0.0 {
-        let t369 = t334 * t344;
-        let t374 = if t333 != 0.0 {
-            let t370 = p[90] * t369;
-            t343 * t370 + t342 * (t370 * t349)
+    out[90] = if p[65] != 0.0 {
+        let t263 = t228 * t238;
+        let t268 = if t227 != 0.0 {
+            let t264 = p[66] * t263;
+            t237 * t264 + t236 * (t264 * t243)
         } else {
-            let t372 = t341 * t369;
-            t372 + t372
+            let t266 = t235 * t263;
+            t266 + t266
         };
-        let t378 = if t360 != 0.0 {
+        let t272 = if t254 != 0.0 {
             0.0
         } else {
-            let t375 = t336 * t362;
-            if t361 != 0.0 { t375 } else { -t375 }
+            let t269 = t230 * t256;
+            if t255 != 0.0 { t269 } else { -t269 }
         };
-        let t379 = t359 * (t340 * t378);
-        t374 + (t379 + t379)
+        let t273 = t253 * (t234 * t272);
+        t268 + (t273 + t273)
     } else {
         0.0
     };
-    let t381 = p[96] * p[96];
-    let t382: f64 = if 0.0 < t381 { 1.0 } else { 0.0 };
-    let t383 = p[93] - p[91];
-    let t384 = x[10] - p[92];
-    let t385 = p[94] - p[92];
-    let t386 = x[9] - p[91];
-    let t387 = t383 * t383 + t385 * t385;
-    let t388 = if 1e-12 > t387 { 1e-12 } else { t387 };
-    let t389 = t388.sqrt();
-    let t390 = (t383 * t384 - t385 * t386) / t389;
-    let t391 = p[96] * t390;
-    let t392 = t391.abs();
-    let t393 = 1.0 / t389;
-    let t396: f64 = if 0.0 < t391 { 1.0 } else { 0.0 };
-    let t397: f64 = if t391 < 0.0 { 1.0 } else { 0.0 };
-    let t398 = t396 - t397;
-    let t403 = (t383 * t386 + t385 * t384) / t388;
-    let t404 = -t403;
-    let t405 = t403 - 1.0;
-    let t406 = if t405 > t404 { t405 } else { t404 };
-    let t407 = if 0.0 > t406 { 0.0 } else { t406 };
-    let t408 = t389 * t407;
-    let t409: f64 = if t406 < 0.0 { 1.0 } else { 0.0 };
-    let t410: f64 = if t404 < t405 { 1.0 } else { 0.0 };
-    let t411 = 1.0 / t388;
-    out[66] = if p[95] != 0.0 {
-        let t394 = (p[92] - p[94]) * t393;
-        let t402 = if t382 != 0.0 {
-            let t395 = p[96] * t394;
-            t392 * t395 + t391 * (t395 * t398)
+    let t275 = p[72] * p[72];
+    let t276: f64 = if 0.0 < t275 { 1.0 } else { 0.0 };
+    let t277 = p[69] - p[67];
+    let t278 = x[10] - p[68];
+    let t279 = p[70] - p[68];
+    let t280 = x[9] - p[67];
+    let t281 = t277 * t277 + t279 * t279;
+    let t282 = if 1e-12 > t281 { 1e-12 } else { t281 };
+    let t283 = t282.sqrt();
+    let t284 = (t277 * t278 - t279 * t280) / t283;
+    let t285 = p[72] * t284;
+    let t286 = t285.abs();
+    let t287 = 1.0 / t283;
+    let t290: f64 = if 0.0 < t285 { 1.0 } else { 0.0 };
+    let t291: f64 = if t285 < 0.0 { 1.0 } else { 0.0 };
+    let t292 = t290 - t291;
+    let t297 = (t277 * t280 + t279 * t278) / t282;
+    let t298 = -t297;
+    let t299 = t297 - 1.0;
+    let t300 = if t299 > t298 { t299 } else { t298 };
+    let t301 = if 0.0 > t300 { 0.0 } else { t300 };
+    let t302 = t283 * t301;
+    let t303: f64 = if t300 < 0.0 { 1.0 } else { 0.0 };
+    let t304: f64 = if t298 < t299 { 1.0 } else { 0.0 };
+    let t305 = 1.0 / t282;
+    out[92] = if p[71] != 0.0 {
+        let t288 = (p[68] - p[70]) * t287;
+        let t296 = if t276 != 0.0 {
+            let t289 = p[72] * t288;
+            t286 * t289 + t285 * (t289 * t292)
         } else {
-            let t400 = t390 * t394;
-            t400 + t400
+            let t294 = t284 * t288;
+            t294 + t294
         };
-        let t415 = if t409 != 0.0 {
+        let t309 = if t303 != 0.0 {
             0.0
         } else {
-            let t412 = t383 * t411;
-            if t410 != 0.0 { t412 } else { -t412 }
+            let t306 = t277 * t305;
+            if t304 != 0.0 { t306 } else { -t306 }
         };
-        let t416 = t408 * (t389 * t415);
-        t402 + (t416 + t416)
+        let t310 = t302 * (t283 * t309);
+        t296 + (t310 + t310)
     } else {
         0.0
     };
-    out[67] = if p[95] != 0.0 {
-        let t418 = t383 * t393;
-        let t423 = if t382 != 0.0 {
-            let t419 = p[96] * t418;
-            t392 * t419 + t391 * (t419 * t398)
+    out[93] = if p[71] != 0.0 {
+        let t312 = t277 * t287;
+        let t317 = if t276 != 0.0 {
+            let t313 = p[72] * t312;
+            t286 * t313 + t285 * (t313 * t292)
         } else {
-            let t421 = t390 * t418;
-            t421 + t421
+            let t315 = t284 * t312;
+            t315 + t315
         };
-        let t427 = if t409 != 0.0 {
+        let t321 = if t303 != 0.0 {
             0.0
         } else {
-            let t424 = t385 * t411;
-            if t410 != 0.0 { t424 } else { -t424 }
+            let t318 = t279 * t305;
+            if t304 != 0.0 { t318 } else { -t318 }
         };
-        let t428 = t408 * (t389 * t427);
-        t423 + (t428 + t428)
+        let t322 = t302 * (t283 * t321);
+        t317 + (t322 + t322)
+    } else {
+        0.0
+    };
+    let t324 = p[78] * p[78];
+    let t325: f64 = if 0.0 < t324 { 1.0 } else { 0.0 };
+    let t326 = p[75] - p[73];
+    let t327 = x[10] - p[74];
+    let t328 = p[76] - p[74];
+    let t329 = x[9] - p[73];
+    let t330 = t326 * t326 + t328 * t328;
+    let t331 = if 1e-12 > t330 { 1e-12 } else { t330 };
+    let t332 = t331.sqrt();
+    let t333 = (t326 * t327 - t328 * t329) / t332;
+    let t334 = p[78] * t333;
+    let t335 = t334.abs();
+    let t336 = 1.0 / t332;
+    let t339: f64 = if 0.0 < t334 { 1.0 } else { 0.0 };
+    let t340: f64 = if t334 < 0.0 { 1.0 } else { 0.0 };
+    let t341 = t339 - t340;
+    let t346 = (t326 * t329 + t328 * t327) / t331;
+    let t347 = -t346;
+    let t348 = t346 - 1.0;
+    let t349 = if t348 > t347 { t348 } else { t347 };
+    let t350 = if 0.0 > t349 { 0.0 } else { t349 };
+    let t351 = t332 * t350;
+    let t352: f64 = if t349 < 0.0 { 1.0 } else { 0.0 };
+    let t353: f64 = if t347 < t348 { 1.0 } else { 0.0 };
+    let t354 = 1.0 / t331;
+    out[95] = if p[77] != 0.0 {
+        let t337 = (p[74] - p[76]) * t336;
+        let t345 = if t325 != 0.0 {
+            let t338 = p[78] * t337;
+            t335 * t338 + t334 * (t338 * t341)
+        } else {
+            let t343 = t333 * t337;
+            t343 + t343
+        };
+        let t358 = if t352 != 0.0 {
+            0.0
+        } else {
+            let t355 = t326 * t354;
+            if t353 != 0.0 { t355 } else { -t355 }
+        };
+        let t359 = t351 * (t332 * t358);
+        t345 + (t359 + t359)
+    } else {
+        0.0
+    };
+    out[96] = if p[77] != 0.0 {
+        let t361 = t326 * t336;
+        let t366 = if t325 != 0.0 {
+            let t362 = p[78] * t361;
+            t335 * t362 + t334 * (t362 * t341)
+        } else {
+            let t364 = t333 * t361;
+            t364 + t364
+        };
+        let t370 = if t352 != 0.0 {
+            0.0
+        } else {
+            let t367 = t328 * t354;
+            if t353 != 0.0 { t367 } else { -t367 }
+        };
+        let t371 = t351 * (t332 * t370);
+        t366 + (t371 + t371)
+    } else {
+        0.0
+    };
+    let t373 = p[84] * p[84];
+    let t374: f64 = if 0.0 < t373 { 1.0 } else { 0.0 };
+    let t375 = p[81] - p[79];
+    let t376 = x[10] - p[80];
+    let t377 = p[82] - p[80];
+    let t378 = x[9] - p[79];
+    let t379 = t375 * t375 + t377 * t377;
+    let t380 = if 1e-12 > t379 { 1e-12 } else { t379 };
+    let t381 = t380.sqrt();
+    let t382 = (t375 * t376 - t377 * t378) / t381;
+    let t383 = p[84] * t382;
+    let t384 = t383.abs();
+    let t385 = 1.0 / t381;
+    let t388: f64 = if 0.0 < t383 { 1.0 } else { 0.0 };
+    let t389: f64 = if t383 < 0.0 { 1.0 } else { 0.0 };
+    let t390 = t388 - t389;
+    let t395 = (t375 * t378 + t377 * t376) / t380;
+    let t396 = -t395;
+    let t397 = t395 - 1.0;
+    let t398 = if t397 > t396 { t397 } else { t396 };
+    let t399 = if 0.0 > t398 { 0.0 } else { t398 };
+    let t400 = t381 * t399;
+    let t401: f64 = if t398 < 0.0 { 1.0 } else { 0.0 };
+    let t402: f64 = if t396 < t397 { 1.0 } else { 0.0 };
+    let t403 = 1.0 / t380;
+    out[98] = if p[83] != 0.0 {
+        let t386 = (p[80] - p[82]) * t385;
+        let t394 = if t374 != 0.0 {
+            let t387 = p[84] * t386;
+            t384 * t387 + t383 * (t387 * t390)
+        } else {
+            let t392 = t382 * t386;
+            t392 + t392
+        };
+        let t407 = if t401 != 0.0 {
+            0.0
+        } else {
+            let t404 = t375 * t403;
+            if t402 != 0.0 { t404 } else { -t404 }
+        };
+        let t408 = t400 * (t381 * t407);
+        t394 + (t408 + t408)
+    } else {
+        0.0
+    };
+    out[99] = if p[83] != 0.0 {
+        let t410 = t375 * t385;
+        let t415 = if t374 != 0.0 {
+            let t411 = p[84] * t410;
+            t384 * t411 + t383 * (t411 * t390)
+        } else {
+            let t413 = t382 * t410;
+            t413 + t413
+        };
+        let t419 = if t401 != 0.0 {
+            0.0
+        } else {
+            let t416 = t377 * t403;
+            if t402 != 0.0 { t416 } else { -t416 }
+        };
+        let t420 = t400 * (t381 * t419);
+        t415 + (t420 + t420)
+    } else {
+        0.0
+    };
+    let t422 = p[90] * p[90];
+    let t423: f64 = if 0.0 < t422 { 1.0 } else { 0.0 };
+    let t424 = p[87] - p[85];
+    let t425 = x[10] - p[86];
+    let t426 = p[88] - p[86];
+    let t427 = x[9] - p[85];
+    let t428 = t424 * t424 + t426 * t426;
+    let t429 = if 1e-12 > t428 { 1e-12 } else { t428 };
+    let t430 = t429.sqrt();
+    let t431 = (t424 * t425 - t426 * t427) / t430;
+    let t432 = p[90] * t431;
+    let t433 = t432.abs();
+    let t434 = 1.0 / t430;
+    let t437: f64 = if 0.0 < t432 { 1.0 } else { 0.0 };
+    let t438: f64 = if t432 < 0.0 { 1.0 } else { 0.0 };
+    let t439 = t437 - t438;
+    let t444 = (t424 * t427 + t426 * t425) / t429;
+    let t445 = -t444;
+    let t446 = t444 - 1.0;
+    let t447 = if t446 > t445 { t446 } else { t445 };
+    let t448 = if 0.0 > t447 { 0.0 } else { t447 };
+    let t449 = t430 * t448;
+    let t450: f64 = if t447 < 0.0 { 1.0 } else { 0.0 };
+    let t451: f64 = if t445 < t446 { 1.0 } else { 0.0 };
+    let t452 = 1.0 / t429;
+    out[101] = if p[89] != 0.0 {
+        let t435 = (p[86] - p[88]) * t434;
+        let t443 = if t423 != 0.0 {
+            let t436 = p[90] * t435;
+            t433 * t436 + t432 * (t436 * t439)
+        } else {
+            let t441 = t431 * t435;
+            t441 + t441
+        };
+        let t456 = if t450 != 0.0 {
+            0.0
+        } else {
+            let t453 = t424 * t452;
+            if t451 != 0.0 { t453 } else { -t453 }
+        };
+        let t457 = t449 * (t430 * t456);
+        t443 + (t457 + t457)
+    } else {
+        0.0
+    };
+    out[102] = if p[89] != 0.0 {
+        let t459 = t424 * t434;
+        let t464 = if t423 != 0.0 {
+            let t460 = p[90] * t459;
+            t433 * t460 + t432 * (t460 * t439)
+        } else {
+            let t462 = t431 * t459;
+            t462 + t462
+        };
+        let t468 = if t450 != 0.0 {
+            0.0
+        } else {
+            let t465 = t426 * t452;
+            if t451 != 0.0 { t465 } else { -t465 }
+        };
+        let t469 = t449 * (t430 * t468);
+        t464 + (t469 + t469)
+    } else {
+        0.0
+    };
+    let t471 = p[96] * p[96];
+    let t472: f64 = if 0.0 < t471 { 1.0 } else { 0.0 };
+    let t473 = p[93] - p[91];
+    let t474 = x[10] - p[92];
+    let t475 = p[94] - p[92];
+    let t476 = x[9] - p[91];
+    let t477 = t473 * t473 + t475 * t475;
+    let t478 = if 1e-12 > t477 { 1e-12 } else { t477 };
+    let t479 = t478.sqrt();
+    let t480 = (t473 * t474 - t475 * t476) / t479;
+    let t481 = p[96] * t480;
+    let t482 = t481.abs();
+    let t483 = 1.0 / t479;
+    let t486: f64 = if 0.0 < t481 { 1.0 } else { 0.0 };
+    let t487: f64 = if t481 < 0.0 { 1.0 } else { 0.0 };
+    let t488 = t486 - t487;
+    let t493 = (t473 * t476 + t475 * t474) / t478;
+    let t494 = -t493;
+    let t495 = t493 - 1.0;
+    let t496 = if t495 > t494 { t495 } else { t494 };
+    let t497 = if 0.0 > t496 { 0.0 } else { t496 };
+    let t498 = t479 * t497;
+    let t499: f64 = if t496 < 0.0 { 1.0 } else { 0.0 };
+    let t500: f64 = if t494 < t495 { 1.0 } else { 0.0 };
+    let t501 = 1.0 / t478;
+    out[104] = if p[95] != 0.0 {
+        let t484 = (p[92] - p[94]) * t483;
+        let t492 = if t472 != 0.0 {
+            let t485 = p[96] * t484;
+            t482 * t485 + t481 * (t485 * t488)
+        } else {
+            let t490 = t480 * t484;
+            t490 + t490
+        };
+        let t505 = if t499 != 0.0 {
+            0.0
+        } else {
+            let t502 = t473 * t501;
+            if t500 != 0.0 { t502 } else { -t502 }
+        };
+        let t506 = t498 * (t479 * t505);
+        t492 + (t506 + t506)
+    } else {
+        0.0
+    };
+    out[105] = if p[95] != 0.0 {
+        let t508 = t473 * t483;
+        let t513 = if t472 != 0.0 {
+            let t509 = p[96] * t508;
+            t482 * t509 + t481 * (t509 * t488)
+        } else {
+            let t511 = t480 * t508;
+            t511 + t511
+        };
+        let t517 = if t499 != 0.0 {
+            0.0
+        } else {
+            let t514 = t475 * t501;
+            if t500 != 0.0 { t514 } else { -t514 }
+        };
+        let t518 = t498 * (t479 * t517);
+        t513 + (t518 + t518)
     } else {
         0.0
     };
 }
-/// `stage_hess`: `x: [f64; 34]`, `p: [f64; 145]` -> `out: [f64; 33]` (928 DAG nodes).
+/// `stage_hess`: `x: [f64; 38]`, `p: [f64; 152]` -> `out: [f64; 57]` (989 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -1183,610 +1519,670 @@ pub fn stage_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 34 && p.len() == 145 && out.len() == 33,
+        x.len() == 38 && p.len() == 152 && out.len() == 57,
         "stage_hess: wrong slice lengths"
     );
-    let t0 = x[7] * 0.25;
-    let t1 = -p[125];
-    let t2 = t0 * t1;
-    let t3 = x[2] + x[8] * 0.25;
-    let t4 = t3.sin();
-    let t5 = -t4;
-    let t6 = -p[124];
-    let t7 = t0 * t6;
-    let t8 = t3.cos();
-    let t9 = t2 * t5 + t7 * -t8;
-    out[0] = t9;
-    out[1] = 0.25 * (t8 * t1 + t4 * p[124]);
-    out[2] = 0.25 * t9;
-    out[3] = 0.25 * (t8 * (0.25 * t1) + t5 * (0.25 * t6));
-    out[4] = 0.25 * (t2 * (0.25 * t5) + t7 * -(0.25 * t8));
-    let t10 = p[93] - p[91];
-    let t11 = p[94] - p[92];
-    let t12 = t10 * t10 + t11 * t11;
-    let t13 = if 1e-12 > t12 { 1e-12 } else { t12 };
-    let t14 = 1.0 / t13;
-    let t15 = x[9] - p[91];
-    let t16 = x[10] - p[92];
-    let t17 = (t10 * t15 + t11 * t16) / t13;
-    let t18 = -t17;
-    let t19 = t17 - 1.0;
-    let t20: f64 = if t18 < t19 { 1.0 } else { 0.0 };
-    let t21 = if t19 > t18 { t19 } else { t18 };
-    let t22: f64 = if t21 < 0.0 { 1.0 } else { 0.0 };
-    let t23 = t13.sqrt();
-    let t24 = if p[95] != 0.0 { p[144] } else { 0.0 };
-    let t31 = if t22 != 0.0 {
+    let t1 = if p[113] != 0.0 { if p[48] != 0.0 { p[143] } else { 0.0 } } else { 0.0 };
+    let t2 = 0.5 * t1;
+    let t4 = if p[113] != 0.0 { if p[42] != 0.0 { p[141] } else { 0.0 } } else { 0.0 };
+    let t5 = 0.5 * t4;
+    let t7 = if p[113] != 0.0 { if p[36] != 0.0 { p[139] } else { 0.0 } } else { 0.0 };
+    let t8 = 0.5 * t7;
+    let t10 = if p[113] != 0.0 { if p[30] != 0.0 { p[137] } else { 0.0 } } else { 0.0 };
+    let t11 = 0.5 * t10;
+    let t12 = t2 + t2 + (t5 + t5) + (t8 + t8) + (t11 + t11);
+    let t14 = if p[113] != 0.0 { if p[24] != 0.0 { p[135] } else { 0.0 } } else { 0.0 };
+    let t15 = 0.5 * t14;
+    let t16 = t15 + t15;
+    let t18 = if p[113] != 0.0 { if p[15] != 0.0 { p[133] } else { 0.0 } } else { 0.0 };
+    let t19 = 0.5 * t18;
+    let t20 = t19 + t19;
+    let t21 = 0.5 * (t12 + t16 + t20);
+    out[0] = t21;
+    out[1] = t21;
+    out[6] = t21;
+    out[7] = t21;
+    let t22 = -t20;
+    out[2] = t22;
+    out[8] = t22;
+    let t23 = 0.125 * t20;
+    out[3] = t23;
+    out[9] = t23;
+    out[20] = t23;
+    out[25] = t23;
+    let t24 = -t16;
+    out[4] = t24;
+    out[10] = t24;
+    let t25 = 0.125 * t16;
+    out[5] = t25;
+    out[11] = t25;
+    out[22] = t25;
+    out[27] = t25;
+    let t26 = x[7] * 0.25;
+    let t27 = -p[126];
+    let t28 = t26 * t27;
+    let t29 = x[2] + x[8] * 0.25;
+    let t30 = t29.sin();
+    let t31 = -t30;
+    let t32 = -p[125];
+    let t33 = t26 * t32;
+    let t34 = t29.cos();
+    let t35 = t28 * t31 + t33 * -t34;
+    out[12] = t35;
+    out[13] = 0.25 * (t34 * t27 + t30 * p[125]);
+    out[14] = 0.25 * t35;
+    out[15] = 0.25 * (t34 * (0.25 * t27) + t31 * (0.25 * t32));
+    out[16] = 0.25 * (t28 * (0.25 * t31) + t33 * -(0.25 * t34));
+    let t36 = p[93] - p[91];
+    let t37 = p[94] - p[92];
+    let t38 = t36 * t36 + t37 * t37;
+    let t39 = if 1e-12 > t38 { 1e-12 } else { t38 };
+    let t40 = 1.0 / t39;
+    let t41 = x[9] - p[91];
+    let t42 = x[10] - p[92];
+    let t43 = (t36 * t41 + t37 * t42) / t39;
+    let t44 = -t43;
+    let t45 = t43 - 1.0;
+    let t46: f64 = if t44 < t45 { 1.0 } else { 0.0 };
+    let t47 = if t45 > t44 { t45 } else { t44 };
+    let t48: f64 = if t47 < 0.0 { 1.0 } else { 0.0 };
+    let t49 = t39.sqrt();
+    let t50 = if p[95] != 0.0 { p[151] } else { 0.0 };
+    let t57 = if t48 != 0.0 {
         0.0
     } else {
-        let t28 = if t22 != 0.0 {
+        let t54 = if t48 != 0.0 {
             0.0
         } else {
-            let t25 = t10 * t14;
-            if t20 != 0.0 { t25 } else { -t25 }
+            let t51 = t36 * t40;
+            if t46 != 0.0 { t51 } else { -t51 }
         };
-        let t29 = t24 * (t23 * t28);
-        t23 * (t29 + t29)
+        let t55 = t50 * (t49 * t54);
+        t49 * (t55 + t55)
     };
-    let t32 = if t20 != 0.0 { t31 } else { 0.0 };
-    let t33 = if t20 != 0.0 { 0.0 } else { t31 };
-    let t34 = t14 * (t32 - t33);
-    let t35 = 1.0 / t23;
-    let t36 = p[96] * p[96];
-    let t37: f64 = if 0.0 < t36 { 1.0 } else { 0.0 };
-    let t38 = if t37 != 0.0 { 0.0 } else { t24 };
-    let t39 = t35 * (p[92] - p[94]);
-    let t40 = t38 * t39;
-    let t41 = if t37 != 0.0 { t24 } else { 0.0 };
-    let t42 = p[96] * ((t10 * t16 - t11 * t15) / t23);
-    let t43: f64 = if 0.0 < t42 { 1.0 } else { 0.0 };
-    let t44: f64 = if t42 < 0.0 { 1.0 } else { 0.0 };
-    let t45 = t43 - t44;
-    let t46 = p[96] * t39;
-    let t47 = t40 + t40 + p[96] * (t41 * (t45 * t46) + t45 * (t41 * t46));
-    let t48 = t35 * t47;
-    let t49 = p[87] - p[85];
-    let t50 = p[88] - p[86];
-    let t51 = t49 * t49 + t50 * t50;
-    let t52 = if 1e-12 > t51 { 1e-12 } else { t51 };
-    let t53 = 1.0 / t52;
-    let t54 = x[9] - p[85];
-    let t55 = x[10] - p[86];
-    let t56 = (t49 * t54 + t50 * t55) / t52;
-    let t57 = -t56;
-    let t58 = t56 - 1.0;
-    let t59: f64 = if t57 < t58 { 1.0 } else { 0.0 };
-    let t60 = if t58 > t57 { t58 } else { t57 };
-    let t61: f64 = if t60 < 0.0 { 1.0 } else { 0.0 };
-    let t62 = t52.sqrt();
-    let t63 = if p[89] != 0.0 { p[143] } else { 0.0 };
-    let t70 = if t61 != 0.0 {
+    let t58 = if t46 != 0.0 { t57 } else { 0.0 };
+    let t59 = if t46 != 0.0 { 0.0 } else { t57 };
+    let t60 = t40 * (t58 - t59);
+    let t61 = 1.0 / t49;
+    let t62 = p[96] * p[96];
+    let t63: f64 = if 0.0 < t62 { 1.0 } else { 0.0 };
+    let t64 = if t63 != 0.0 { 0.0 } else { t50 };
+    let t65 = t61 * (p[92] - p[94]);
+    let t66 = t64 * t65;
+    let t67 = if t63 != 0.0 { t50 } else { 0.0 };
+    let t68 = p[96] * ((t36 * t42 - t37 * t41) / t49);
+    let t69: f64 = if 0.0 < t68 { 1.0 } else { 0.0 };
+    let t70: f64 = if t68 < 0.0 { 1.0 } else { 0.0 };
+    let t71 = t69 - t70;
+    let t72 = p[96] * t65;
+    let t73 = t66 + t66 + p[96] * (t67 * (t71 * t72) + t71 * (t67 * t72));
+    let t74 = t61 * t73;
+    let t75 = p[87] - p[85];
+    let t76 = p[88] - p[86];
+    let t77 = t75 * t75 + t76 * t76;
+    let t78 = if 1e-12 > t77 { 1e-12 } else { t77 };
+    let t79 = 1.0 / t78;
+    let t80 = x[9] - p[85];
+    let t81 = x[10] - p[86];
+    let t82 = (t75 * t80 + t76 * t81) / t78;
+    let t83 = -t82;
+    let t84 = t82 - 1.0;
+    let t85: f64 = if t83 < t84 { 1.0 } else { 0.0 };
+    let t86 = if t84 > t83 { t84 } else { t83 };
+    let t87: f64 = if t86 < 0.0 { 1.0 } else { 0.0 };
+    let t88 = t78.sqrt();
+    let t89 = if p[89] != 0.0 { p[150] } else { 0.0 };
+    let t96 = if t87 != 0.0 {
         0.0
     } else {
-        let t67 = if t61 != 0.0 {
+        let t93 = if t87 != 0.0 {
             0.0
         } else {
-            let t64 = t49 * t53;
-            if t59 != 0.0 { t64 } else { -t64 }
+            let t90 = t75 * t79;
+            if t85 != 0.0 { t90 } else { -t90 }
         };
-        let t68 = t63 * (t62 * t67);
-        t62 * (t68 + t68)
+        let t94 = t89 * (t88 * t93);
+        t88 * (t94 + t94)
     };
-    let t71 = if t59 != 0.0 { t70 } else { 0.0 };
-    let t72 = if t59 != 0.0 { 0.0 } else { t70 };
-    let t73 = t53 * (t71 - t72);
-    let t74 = 1.0 / t62;
-    let t75 = p[90] * p[90];
-    let t76: f64 = if 0.0 < t75 { 1.0 } else { 0.0 };
-    let t77 = if t76 != 0.0 { 0.0 } else { t63 };
-    let t78 = t74 * (p[86] - p[88]);
-    let t79 = t77 * t78;
-    let t80 = if t76 != 0.0 { t63 } else { 0.0 };
-    let t81 = p[90] * ((t49 * t55 - t50 * t54) / t62);
-    let t82: f64 = if 0.0 < t81 { 1.0 } else { 0.0 };
-    let t83: f64 = if t81 < 0.0 { 1.0 } else { 0.0 };
-    let t84 = t82 - t83;
-    let t85 = p[90] * t78;
-    let t86 = t79 + t79 + p[90] * (t80 * (t84 * t85) + t84 * (t80 * t85));
-    let t87 = t74 * t86;
-    let t88 = t10 * t34 + t11 * -t48 + (t49 * t73 + t50 * -t87);
-    let t89 = p[81] - p[79];
-    let t90 = p[82] - p[80];
-    let t91 = t89 * t89 + t90 * t90;
-    let t92 = if 1e-12 > t91 { 1e-12 } else { t91 };
-    let t93 = 1.0 / t92;
-    let t94 = x[9] - p[79];
-    let t95 = x[10] - p[80];
-    let t96 = (t89 * t94 + t90 * t95) / t92;
-    let t97 = -t96;
-    let t98 = t96 - 1.0;
-    let t99: f64 = if t97 < t98 { 1.0 } else { 0.0 };
-    let t100 = if t98 > t97 { t98 } else { t97 };
-    let t101: f64 = if t100 < 0.0 { 1.0 } else { 0.0 };
-    let t102 = t92.sqrt();
-    let t103 = if p[83] != 0.0 { p[142] } else { 0.0 };
-    let t110 = if t101 != 0.0 {
+    let t97 = if t85 != 0.0 { t96 } else { 0.0 };
+    let t98 = if t85 != 0.0 { 0.0 } else { t96 };
+    let t99 = t79 * (t97 - t98);
+    let t100 = 1.0 / t88;
+    let t101 = p[90] * p[90];
+    let t102: f64 = if 0.0 < t101 { 1.0 } else { 0.0 };
+    let t103 = if t102 != 0.0 { 0.0 } else { t89 };
+    let t104 = t100 * (p[86] - p[88]);
+    let t105 = t103 * t104;
+    let t106 = if t102 != 0.0 { t89 } else { 0.0 };
+    let t107 = p[90] * ((t75 * t81 - t76 * t80) / t88);
+    let t108: f64 = if 0.0 < t107 { 1.0 } else { 0.0 };
+    let t109: f64 = if t107 < 0.0 { 1.0 } else { 0.0 };
+    let t110 = t108 - t109;
+    let t111 = p[90] * t104;
+    let t112 = t105 + t105 + p[90] * (t106 * (t110 * t111) + t110 * (t106 * t111));
+    let t113 = t100 * t112;
+    let t114 = t36 * t60 + t37 * -t74 + (t75 * t99 + t76 * -t113);
+    let t115 = p[81] - p[79];
+    let t116 = p[82] - p[80];
+    let t117 = t115 * t115 + t116 * t116;
+    let t118 = if 1e-12 > t117 { 1e-12 } else { t117 };
+    let t119 = 1.0 / t118;
+    let t120 = x[9] - p[79];
+    let t121 = x[10] - p[80];
+    let t122 = (t115 * t120 + t116 * t121) / t118;
+    let t123 = -t122;
+    let t124 = t122 - 1.0;
+    let t125: f64 = if t123 < t124 { 1.0 } else { 0.0 };
+    let t126 = if t124 > t123 { t124 } else { t123 };
+    let t127: f64 = if t126 < 0.0 { 1.0 } else { 0.0 };
+    let t128 = t118.sqrt();
+    let t129 = if p[83] != 0.0 { p[149] } else { 0.0 };
+    let t136 = if t127 != 0.0 {
         0.0
     } else {
-        let t107 = if t101 != 0.0 {
+        let t133 = if t127 != 0.0 {
             0.0
         } else {
-            let t104 = t89 * t93;
-            if t99 != 0.0 { t104 } else { -t104 }
+            let t130 = t115 * t119;
+            if t125 != 0.0 { t130 } else { -t130 }
         };
-        let t108 = t103 * (t102 * t107);
-        t102 * (t108 + t108)
+        let t134 = t129 * (t128 * t133);
+        t128 * (t134 + t134)
     };
-    let t111 = if t99 != 0.0 { t110 } else { 0.0 };
-    let t112 = if t99 != 0.0 { 0.0 } else { t110 };
-    let t113 = t93 * (t111 - t112);
-    let t114 = 1.0 / t102;
-    let t115 = p[84] * p[84];
-    let t116: f64 = if 0.0 < t115 { 1.0 } else { 0.0 };
-    let t117 = if t116 != 0.0 { 0.0 } else { t103 };
-    let t118 = t114 * (p[80] - p[82]);
-    let t119 = t117 * t118;
-    let t120 = if t116 != 0.0 { t103 } else { 0.0 };
-    let t121 = p[84] * ((t89 * t95 - t90 * t94) / t102);
-    let t122: f64 = if 0.0 < t121 { 1.0 } else { 0.0 };
-    let t123: f64 = if t121 < 0.0 { 1.0 } else { 0.0 };
-    let t124 = t122 - t123;
-    let t125 = p[84] * t118;
-    let t126 = t119 + t119 + p[84] * (t120 * (t124 * t125) + t124 * (t120 * t125));
-    let t127 = t114 * t126;
-    let t128 = p[75] - p[73];
-    let t129 = p[76] - p[74];
-    let t130 = t128 * t128 + t129 * t129;
-    let t131 = if 1e-12 > t130 { 1e-12 } else { t130 };
-    let t132 = 1.0 / t131;
-    let t133 = x[9] - p[73];
-    let t134 = x[10] - p[74];
-    let t135 = (t128 * t133 + t129 * t134) / t131;
-    let t136 = -t135;
-    let t137 = t135 - 1.0;
-    let t138: f64 = if t136 < t137 { 1.0 } else { 0.0 };
-    let t139 = if t137 > t136 { t137 } else { t136 };
-    let t140: f64 = if t139 < 0.0 { 1.0 } else { 0.0 };
-    let t141 = t131.sqrt();
-    let t142 = if p[77] != 0.0 { p[141] } else { 0.0 };
-    let t149 = if t140 != 0.0 {
+    let t137 = if t125 != 0.0 { t136 } else { 0.0 };
+    let t138 = if t125 != 0.0 { 0.0 } else { t136 };
+    let t139 = t119 * (t137 - t138);
+    let t140 = 1.0 / t128;
+    let t141 = p[84] * p[84];
+    let t142: f64 = if 0.0 < t141 { 1.0 } else { 0.0 };
+    let t143 = if t142 != 0.0 { 0.0 } else { t129 };
+    let t144 = t140 * (p[80] - p[82]);
+    let t145 = t143 * t144;
+    let t146 = if t142 != 0.0 { t129 } else { 0.0 };
+    let t147 = p[84] * ((t115 * t121 - t116 * t120) / t128);
+    let t148: f64 = if 0.0 < t147 { 1.0 } else { 0.0 };
+    let t149: f64 = if t147 < 0.0 { 1.0 } else { 0.0 };
+    let t150 = t148 - t149;
+    let t151 = p[84] * t144;
+    let t152 = t145 + t145 + p[84] * (t146 * (t150 * t151) + t150 * (t146 * t151));
+    let t153 = t140 * t152;
+    let t154 = p[75] - p[73];
+    let t155 = p[76] - p[74];
+    let t156 = t154 * t154 + t155 * t155;
+    let t157 = if 1e-12 > t156 { 1e-12 } else { t156 };
+    let t158 = 1.0 / t157;
+    let t159 = x[9] - p[73];
+    let t160 = x[10] - p[74];
+    let t161 = (t154 * t159 + t155 * t160) / t157;
+    let t162 = -t161;
+    let t163 = t161 - 1.0;
+    let t164: f64 = if t162 < t163 { 1.0 } else { 0.0 };
+    let t165 = if t163 > t162 { t163 } else { t162 };
+    let t166: f64 = if t165 < 0.0 { 1.0 } else { 0.0 };
+    let t167 = t157.sqrt();
+    let t168 = if p[77] != 0.0 { p[148] } else { 0.0 };
+    let t175 = if t166 != 0.0 {
         0.0
     } else {
-        let t146 = if t140 != 0.0 {
+        let t172 = if t166 != 0.0 {
             0.0
         } else {
-            let t143 = t128 * t132;
-            if t138 != 0.0 { t143 } else { -t143 }
+            let t169 = t154 * t158;
+            if t164 != 0.0 { t169 } else { -t169 }
         };
-        let t147 = t142 * (t141 * t146);
-        t141 * (t147 + t147)
+        let t173 = t168 * (t167 * t172);
+        t167 * (t173 + t173)
     };
-    let t150 = if t138 != 0.0 { t149 } else { 0.0 };
-    let t151 = if t138 != 0.0 { 0.0 } else { t149 };
-    let t152 = t132 * (t150 - t151);
-    let t153 = 1.0 / t141;
-    let t154 = p[78] * p[78];
-    let t155: f64 = if 0.0 < t154 { 1.0 } else { 0.0 };
-    let t156 = if t155 != 0.0 { 0.0 } else { t142 };
-    let t157 = t153 * (p[74] - p[76]);
-    let t158 = t156 * t157;
-    let t159 = if t155 != 0.0 { t142 } else { 0.0 };
-    let t160 = p[78] * ((t128 * t134 - t129 * t133) / t141);
-    let t161: f64 = if 0.0 < t160 { 1.0 } else { 0.0 };
-    let t162: f64 = if t160 < 0.0 { 1.0 } else { 0.0 };
-    let t163 = t161 - t162;
-    let t164 = p[78] * t157;
-    let t165 = t158 + t158 + p[78] * (t159 * (t163 * t164) + t163 * (t159 * t164));
-    let t166 = t153 * t165;
-    let t167 = t88 + (t89 * t113 + t90 * -t127) + (t128 * t152 + t129 * -t166);
-    let t168 = p[69] - p[67];
-    let t169 = p[70] - p[68];
-    let t170 = t168 * t168 + t169 * t169;
-    let t171 = if 1e-12 > t170 { 1e-12 } else { t170 };
-    let t172 = 1.0 / t171;
-    let t173 = x[9] - p[67];
-    let t174 = x[10] - p[68];
-    let t175 = (t168 * t173 + t169 * t174) / t171;
-    let t176 = -t175;
-    let t177 = t175 - 1.0;
-    let t178: f64 = if t176 < t177 { 1.0 } else { 0.0 };
-    let t179 = if t177 > t176 { t177 } else { t176 };
-    let t180: f64 = if t179 < 0.0 { 1.0 } else { 0.0 };
-    let t181 = t171.sqrt();
-    let t182 = if p[71] != 0.0 { p[140] } else { 0.0 };
-    let t189 = if t180 != 0.0 {
+    let t176 = if t164 != 0.0 { t175 } else { 0.0 };
+    let t177 = if t164 != 0.0 { 0.0 } else { t175 };
+    let t178 = t158 * (t176 - t177);
+    let t179 = 1.0 / t167;
+    let t180 = p[78] * p[78];
+    let t181: f64 = if 0.0 < t180 { 1.0 } else { 0.0 };
+    let t182 = if t181 != 0.0 { 0.0 } else { t168 };
+    let t183 = t179 * (p[74] - p[76]);
+    let t184 = t182 * t183;
+    let t185 = if t181 != 0.0 { t168 } else { 0.0 };
+    let t186 = p[78] * ((t154 * t160 - t155 * t159) / t167);
+    let t187: f64 = if 0.0 < t186 { 1.0 } else { 0.0 };
+    let t188: f64 = if t186 < 0.0 { 1.0 } else { 0.0 };
+    let t189 = t187 - t188;
+    let t190 = p[78] * t183;
+    let t191 = t184 + t184 + p[78] * (t185 * (t189 * t190) + t189 * (t185 * t190));
+    let t192 = t179 * t191;
+    let t193 = t114 + (t115 * t139 + t116 * -t153) + (t154 * t178 + t155 * -t192);
+    let t194 = p[69] - p[67];
+    let t195 = p[70] - p[68];
+    let t196 = t194 * t194 + t195 * t195;
+    let t197 = if 1e-12 > t196 { 1e-12 } else { t196 };
+    let t198 = 1.0 / t197;
+    let t199 = x[9] - p[67];
+    let t200 = x[10] - p[68];
+    let t201 = (t194 * t199 + t195 * t200) / t197;
+    let t202 = -t201;
+    let t203 = t201 - 1.0;
+    let t204: f64 = if t202 < t203 { 1.0 } else { 0.0 };
+    let t205 = if t203 > t202 { t203 } else { t202 };
+    let t206: f64 = if t205 < 0.0 { 1.0 } else { 0.0 };
+    let t207 = t197.sqrt();
+    let t208 = if p[71] != 0.0 { p[147] } else { 0.0 };
+    let t215 = if t206 != 0.0 {
         0.0
     } else {
-        let t186 = if t180 != 0.0 {
+        let t212 = if t206 != 0.0 {
             0.0
         } else {
-            let t183 = t168 * t172;
-            if t178 != 0.0 { t183 } else { -t183 }
+            let t209 = t194 * t198;
+            if t204 != 0.0 { t209 } else { -t209 }
         };
-        let t187 = t182 * (t181 * t186);
-        t181 * (t187 + t187)
+        let t213 = t208 * (t207 * t212);
+        t207 * (t213 + t213)
     };
-    let t190 = if t178 != 0.0 { t189 } else { 0.0 };
-    let t191 = if t178 != 0.0 { 0.0 } else { t189 };
-    let t192 = t172 * (t190 - t191);
-    let t193 = 1.0 / t181;
-    let t194 = p[72] * p[72];
-    let t195: f64 = if 0.0 < t194 { 1.0 } else { 0.0 };
-    let t196 = if t195 != 0.0 { 0.0 } else { t182 };
-    let t197 = t193 * (p[68] - p[70]);
-    let t198 = t196 * t197;
-    let t199 = if t195 != 0.0 { t182 } else { 0.0 };
-    let t200 = p[72] * ((t168 * t174 - t169 * t173) / t181);
-    let t201: f64 = if 0.0 < t200 { 1.0 } else { 0.0 };
-    let t202: f64 = if t200 < 0.0 { 1.0 } else { 0.0 };
-    let t203 = t201 - t202;
-    let t204 = p[72] * t197;
-    let t205 = t198 + t198 + p[72] * (t199 * (t203 * t204) + t203 * (t199 * t204));
-    let t206 = t193 * t205;
-    let t207 = p[63] - p[61];
-    let t208 = p[64] - p[62];
-    let t209 = t207 * t207 + t208 * t208;
-    let t210 = if 1e-12 > t209 { 1e-12 } else { t209 };
-    let t211 = 1.0 / t210;
-    let t212 = x[9] - p[61];
-    let t213 = x[10] - p[62];
-    let t214 = (t207 * t212 + t208 * t213) / t210;
-    let t215 = -t214;
-    let t216 = t214 - 1.0;
-    let t217: f64 = if t215 < t216 { 1.0 } else { 0.0 };
-    let t218 = if t216 > t215 { t216 } else { t215 };
-    let t219: f64 = if t218 < 0.0 { 1.0 } else { 0.0 };
-    let t220 = t210.sqrt();
-    let t221 = if p[65] != 0.0 { p[139] } else { 0.0 };
-    let t228 = if t219 != 0.0 {
+    let t216 = if t204 != 0.0 { t215 } else { 0.0 };
+    let t217 = if t204 != 0.0 { 0.0 } else { t215 };
+    let t218 = t198 * (t216 - t217);
+    let t219 = 1.0 / t207;
+    let t220 = p[72] * p[72];
+    let t221: f64 = if 0.0 < t220 { 1.0 } else { 0.0 };
+    let t222 = if t221 != 0.0 { 0.0 } else { t208 };
+    let t223 = t219 * (p[68] - p[70]);
+    let t224 = t222 * t223;
+    let t225 = if t221 != 0.0 { t208 } else { 0.0 };
+    let t226 = p[72] * ((t194 * t200 - t195 * t199) / t207);
+    let t227: f64 = if 0.0 < t226 { 1.0 } else { 0.0 };
+    let t228: f64 = if t226 < 0.0 { 1.0 } else { 0.0 };
+    let t229 = t227 - t228;
+    let t230 = p[72] * t223;
+    let t231 = t224 + t224 + p[72] * (t225 * (t229 * t230) + t229 * (t225 * t230));
+    let t232 = t219 * t231;
+    let t233 = p[63] - p[61];
+    let t234 = p[64] - p[62];
+    let t235 = t233 * t233 + t234 * t234;
+    let t236 = if 1e-12 > t235 { 1e-12 } else { t235 };
+    let t237 = 1.0 / t236;
+    let t238 = x[9] - p[61];
+    let t239 = x[10] - p[62];
+    let t240 = (t233 * t238 + t234 * t239) / t236;
+    let t241 = -t240;
+    let t242 = t240 - 1.0;
+    let t243: f64 = if t241 < t242 { 1.0 } else { 0.0 };
+    let t244 = if t242 > t241 { t242 } else { t241 };
+    let t245: f64 = if t244 < 0.0 { 1.0 } else { 0.0 };
+    let t246 = t236.sqrt();
+    let t247 = if p[65] != 0.0 { p[146] } else { 0.0 };
+    let t254 = if t245 != 0.0 {
         0.0
     } else {
-        let t225 = if t219 != 0.0 {
+        let t251 = if t245 != 0.0 {
             0.0
         } else {
-            let t222 = t207 * t211;
-            if t217 != 0.0 { t222 } else { -t222 }
+            let t248 = t233 * t237;
+            if t243 != 0.0 { t248 } else { -t248 }
         };
-        let t226 = t221 * (t220 * t225);
-        t220 * (t226 + t226)
+        let t252 = t247 * (t246 * t251);
+        t246 * (t252 + t252)
     };
-    let t229 = if t217 != 0.0 { t228 } else { 0.0 };
-    let t230 = if t217 != 0.0 { 0.0 } else { t228 };
-    let t231 = t211 * (t229 - t230);
-    let t232 = 1.0 / t220;
-    let t233 = p[66] * p[66];
-    let t234: f64 = if 0.0 < t233 { 1.0 } else { 0.0 };
-    let t235 = if t234 != 0.0 { 0.0 } else { t221 };
-    let t236 = t232 * (p[62] - p[64]);
-    let t237 = t235 * t236;
-    let t238 = if t234 != 0.0 { t221 } else { 0.0 };
-    let t239 = p[66] * ((t207 * t213 - t208 * t212) / t220);
-    let t240: f64 = if 0.0 < t239 { 1.0 } else { 0.0 };
-    let t241: f64 = if t239 < 0.0 { 1.0 } else { 0.0 };
-    let t242 = t240 - t241;
-    let t243 = p[66] * t236;
-    let t244 = t237 + t237 + p[66] * (t238 * (t242 * t243) + t242 * (t238 * t243));
-    let t245 = t232 * t244;
-    let t246 = t167 + (t168 * t192 + t169 * -t206) + (t207 * t231 + t208 * -t245);
-    let t247 = p[57] - p[55];
-    let t248 = p[58] - p[56];
-    let t249 = t247 * t247 + t248 * t248;
-    let t250 = if 1e-12 > t249 { 1e-12 } else { t249 };
-    let t251 = 1.0 / t250;
-    let t252 = x[9] - p[55];
-    let t253 = x[10] - p[56];
-    let t254 = (t247 * t252 + t248 * t253) / t250;
-    let t255 = -t254;
-    let t256 = t254 - 1.0;
-    let t257: f64 = if t255 < t256 { 1.0 } else { 0.0 };
-    let t258 = if t256 > t255 { t256 } else { t255 };
-    let t259: f64 = if t258 < 0.0 { 1.0 } else { 0.0 };
-    let t260 = t250.sqrt();
-    let t261 = if p[59] != 0.0 { p[138] } else { 0.0 };
-    let t268 = if t259 != 0.0 {
+    let t255 = if t243 != 0.0 { t254 } else { 0.0 };
+    let t256 = if t243 != 0.0 { 0.0 } else { t254 };
+    let t257 = t237 * (t255 - t256);
+    let t258 = 1.0 / t246;
+    let t259 = p[66] * p[66];
+    let t260: f64 = if 0.0 < t259 { 1.0 } else { 0.0 };
+    let t261 = if t260 != 0.0 { 0.0 } else { t247 };
+    let t262 = t258 * (p[62] - p[64]);
+    let t263 = t261 * t262;
+    let t264 = if t260 != 0.0 { t247 } else { 0.0 };
+    let t265 = p[66] * ((t233 * t239 - t234 * t238) / t246);
+    let t266: f64 = if 0.0 < t265 { 1.0 } else { 0.0 };
+    let t267: f64 = if t265 < 0.0 { 1.0 } else { 0.0 };
+    let t268 = t266 - t267;
+    let t269 = p[66] * t262;
+    let t270 = t263 + t263 + p[66] * (t264 * (t268 * t269) + t268 * (t264 * t269));
+    let t271 = t258 * t270;
+    let t272 = t193 + (t194 * t218 + t195 * -t232) + (t233 * t257 + t234 * -t271);
+    let t273 = p[57] - p[55];
+    let t274 = p[58] - p[56];
+    let t275 = t273 * t273 + t274 * t274;
+    let t276 = if 1e-12 > t275 { 1e-12 } else { t275 };
+    let t277 = 1.0 / t276;
+    let t278 = x[9] - p[55];
+    let t279 = x[10] - p[56];
+    let t280 = (t273 * t278 + t274 * t279) / t276;
+    let t281 = -t280;
+    let t282 = t280 - 1.0;
+    let t283: f64 = if t281 < t282 { 1.0 } else { 0.0 };
+    let t284 = if t282 > t281 { t282 } else { t281 };
+    let t285: f64 = if t284 < 0.0 { 1.0 } else { 0.0 };
+    let t286 = t276.sqrt();
+    let t287 = if p[59] != 0.0 { p[145] } else { 0.0 };
+    let t294 = if t285 != 0.0 {
         0.0
     } else {
-        let t265 = if t259 != 0.0 {
+        let t291 = if t285 != 0.0 {
             0.0
         } else {
-            let t262 = t247 * t251;
-            if t257 != 0.0 { t262 } else { -t262 }
+            let t288 = t273 * t277;
+            if t283 != 0.0 { t288 } else { -t288 }
         };
-        let t266 = t261 * (t260 * t265);
-        t260 * (t266 + t266)
+        let t292 = t287 * (t286 * t291);
+        t286 * (t292 + t292)
     };
-    let t269 = if t257 != 0.0 { t268 } else { 0.0 };
-    let t270 = if t257 != 0.0 { 0.0 } else { t268 };
-    let t271 = t251 * (t269 - t270);
-    let t272 = 1.0 / t260;
-    let t273 = p[60] * p[60];
-    let t274: f64 = if 0.0 < t273 { 1.0 } else { 0.0 };
-    let t275 = if t274 != 0.0 { 0.0 } else { t261 };
-    let t276 = t272 * (p[56] - p[58]);
-    let t277 = t275 * t276;
-    let t278 = if t274 != 0.0 { t261 } else { 0.0 };
-    let t279 = p[60] * ((t247 * t253 - t248 * t252) / t260);
-    let t280: f64 = if 0.0 < t279 { 1.0 } else { 0.0 };
-    let t281: f64 = if t279 < 0.0 { 1.0 } else { 0.0 };
-    let t282 = t280 - t281;
-    let t283 = p[60] * t276;
-    let t284 = t277 + t277 + p[60] * (t278 * (t282 * t283) + t282 * (t278 * t283));
-    let t285 = t272 * t284;
-    let t286 = p[51] - p[49];
-    let t287 = p[52] - p[50];
-    let t288 = t286 * t286 + t287 * t287;
-    let t289 = if 1e-12 > t288 { 1e-12 } else { t288 };
-    let t290 = 1.0 / t289;
-    let t291 = x[9] - p[49];
-    let t292 = x[10] - p[50];
-    let t293 = (t286 * t291 + t287 * t292) / t289;
-    let t294 = -t293;
-    let t295 = t293 - 1.0;
-    let t296: f64 = if t294 < t295 { 1.0 } else { 0.0 };
-    let t297 = if t295 > t294 { t295 } else { t294 };
-    let t298: f64 = if t297 < 0.0 { 1.0 } else { 0.0 };
-    let t299 = t289.sqrt();
-    let t300 = if p[53] != 0.0 { p[137] } else { 0.0 };
-    let t307 = if t298 != 0.0 {
+    let t295 = if t283 != 0.0 { t294 } else { 0.0 };
+    let t296 = if t283 != 0.0 { 0.0 } else { t294 };
+    let t297 = t277 * (t295 - t296);
+    let t298 = 1.0 / t286;
+    let t299 = p[60] * p[60];
+    let t300: f64 = if 0.0 < t299 { 1.0 } else { 0.0 };
+    let t301 = if t300 != 0.0 { 0.0 } else { t287 };
+    let t302 = t298 * (p[56] - p[58]);
+    let t303 = t301 * t302;
+    let t304 = if t300 != 0.0 { t287 } else { 0.0 };
+    let t305 = p[60] * ((t273 * t279 - t274 * t278) / t286);
+    let t306: f64 = if 0.0 < t305 { 1.0 } else { 0.0 };
+    let t307: f64 = if t305 < 0.0 { 1.0 } else { 0.0 };
+    let t308 = t306 - t307;
+    let t309 = p[60] * t302;
+    let t310 = t303 + t303 + p[60] * (t304 * (t308 * t309) + t308 * (t304 * t309));
+    let t311 = t298 * t310;
+    let t312 = p[51] - p[49];
+    let t313 = p[52] - p[50];
+    let t314 = t312 * t312 + t313 * t313;
+    let t315 = if 1e-12 > t314 { 1e-12 } else { t314 };
+    let t316 = 1.0 / t315;
+    let t317 = x[9] - p[49];
+    let t318 = x[10] - p[50];
+    let t319 = (t312 * t317 + t313 * t318) / t315;
+    let t320 = -t319;
+    let t321 = t319 - 1.0;
+    let t322: f64 = if t320 < t321 { 1.0 } else { 0.0 };
+    let t323 = if t321 > t320 { t321 } else { t320 };
+    let t324: f64 = if t323 < 0.0 { 1.0 } else { 0.0 };
+    let t325 = t315.sqrt();
+    let t326 = if p[53] != 0.0 { p[144] } else { 0.0 };
+    let t333 = if t324 != 0.0 {
         0.0
     } else {
-        let t304 = if t298 != 0.0 {
+        let t330 = if t324 != 0.0 {
             0.0
         } else {
-            let t301 = t286 * t290;
-            if t296 != 0.0 { t301 } else { -t301 }
+            let t327 = t312 * t316;
+            if t322 != 0.0 { t327 } else { -t327 }
         };
-        let t305 = t300 * (t299 * t304);
-        t299 * (t305 + t305)
+        let t331 = t326 * (t325 * t330);
+        t325 * (t331 + t331)
     };
-    let t308 = if t296 != 0.0 { t307 } else { 0.0 };
-    let t309 = if t296 != 0.0 { 0.0 } else { t307 };
-    let t310 = t290 * (t308 - t309);
-    let t311 = 1.0 / t299;
-    let t312 = p[54] * p[54];
-    let t313: f64 = if 0.0 < t312 { 1.0 } else { 0.0 };
-    let t314 = if t313 != 0.0 { 0.0 } else { t300 };
-    let t315 = t311 * (p[50] - p[52]);
-    let t316 = t314 * t315;
-    let t317 = if t313 != 0.0 { t300 } else { 0.0 };
-    let t318 = p[54] * ((t286 * t292 - t287 * t291) / t299);
-    let t319: f64 = if 0.0 < t318 { 1.0 } else { 0.0 };
-    let t320: f64 = if t318 < 0.0 { 1.0 } else { 0.0 };
-    let t321 = t319 - t320;
-    let t322 = p[54] * t315;
-    let t323 = t316 + t316 + p[54] * (t317 * (t321 * t322) + t321 * (t317 * t322));
-    let t324 = t311 * t323;
-    let t325 = t246 + (t247 * t271 + t248 * -t285) + (t286 * t310 + t287 * -t324);
-    let t326 = if p[48] != 0.0 { p[136] } else { 0.0 };
-    let t327 = t326 + t326;
-    let t328 = if p[42] != 0.0 { p[135] } else { 0.0 };
-    let t329 = t328 + t328;
-    let t330 = if p[36] != 0.0 { p[134] } else { 0.0 };
-    let t331 = t330 + t330;
-    let t332 = if p[30] != 0.0 { p[133] } else { 0.0 };
-    let t333 = t332 + t332;
-    let t334 = if p[24] != 0.0 { p[132] } else { 0.0 };
-    let t335 = t334 + t334;
-    out[17] = t335;
-    out[18] = t335;
-    let t336 = if p[15] != 0.0 { p[131] } else { 0.0 };
-    let t337 = t336 + t336;
-    out[15] = t337;
-    out[16] = t337;
-    let t338 = p[121] * p[123];
-    let t339 = t338 + t338;
-    out[5] = t325 + t327 + t329 + t331 + t333 + t335 + t337 + t339;
-    let t340 = t11 * t34 + t10 * t48 + (t50 * t73 + t49 * t87);
-    let t341 = t340 + (t90 * t113 + t89 * t127) + (t129 * t152 + t128 * t166);
-    let t342 = t341 + (t169 * t192 + t168 * t206) + (t208 * t231 + t207 * t245);
-    out[6] = t342 + (t248 * t271 + t247 * t285) + (t287 * t310 + t286 * t324);
-    let t343 = -t337;
-    out[7] = t343;
-    out[10] = t343;
-    let t344 = -t335;
-    out[8] = t344;
-    out[11] = t344;
-    let t351 = if t22 != 0.0 {
+    let t334 = if t322 != 0.0 { t333 } else { 0.0 };
+    let t335 = if t322 != 0.0 { 0.0 } else { t333 };
+    let t336 = t316 * (t334 - t335);
+    let t337 = 1.0 / t325;
+    let t338 = p[54] * p[54];
+    let t339: f64 = if 0.0 < t338 { 1.0 } else { 0.0 };
+    let t340 = if t339 != 0.0 { 0.0 } else { t326 };
+    let t341 = t337 * (p[50] - p[52]);
+    let t342 = t340 * t341;
+    let t343 = if t339 != 0.0 { t326 } else { 0.0 };
+    let t344 = p[54] * ((t312 * t318 - t313 * t317) / t325);
+    let t345: f64 = if 0.0 < t344 { 1.0 } else { 0.0 };
+    let t346: f64 = if t344 < 0.0 { 1.0 } else { 0.0 };
+    let t347 = t345 - t346;
+    let t348 = p[54] * t341;
+    let t349 = t342 + t342 + p[54] * (t343 * (t347 * t348) + t347 * (t343 * t348));
+    let t350 = t337 * t349;
+    let t351 = t272 + (t273 * t297 + t274 * -t311) + (t312 * t336 + t313 * -t350);
+    let t352 = if p[48] != 0.0 { p[142] } else { 0.0 };
+    let t353 = t352 + t352;
+    let t354 = if p[42] != 0.0 { p[140] } else { 0.0 };
+    let t355 = t354 + t354;
+    let t356 = if p[36] != 0.0 { p[138] } else { 0.0 };
+    let t357 = t356 + t356;
+    let t358 = if p[30] != 0.0 { p[136] } else { 0.0 };
+    let t359 = t358 + t358;
+    let t360 = if p[24] != 0.0 { p[134] } else { 0.0 };
+    let t361 = t360 + t360;
+    let t362 = if p[15] != 0.0 { p[132] } else { 0.0 };
+    let t363 = t362 + t362;
+    let t364 = t351 + t353 + t355 + t357 + t359 + t361 + t21 + t363;
+    let t365 = p[122] * p[124];
+    let t366 = t365 + t365;
+    out[17] = t364 + t366;
+    let t367 = t37 * t60 + t36 * t74 + (t76 * t99 + t75 * t113);
+    let t368 = t367 + (t116 * t139 + t115 * t153) + (t155 * t178 + t154 * t192);
+    let t369 = t368 + (t195 * t218 + t194 * t232) + (t234 * t257 + t233 * t271);
+    out[18] = t369 + (t274 * t297 + t273 * t311) + (t313 * t336 + t312 * t350);
+    let t370 = t22 - t363;
+    out[19] = t370;
+    out[24] = t370;
+    let t371 = t24 - t361;
+    out[21] = t371;
+    out[26] = t371;
+    let t378 = if t48 != 0.0 {
         0.0
     } else {
-        let t348 = if t22 != 0.0 {
+        let t375 = if t48 != 0.0 {
             0.0
         } else {
-            let t345 = t11 * t14;
-            if t20 != 0.0 { t345 } else { -t345 }
+            let t372 = t37 * t40;
+            if t46 != 0.0 { t372 } else { -t372 }
         };
-        let t349 = t24 * (t23 * t348);
-        t23 * (t349 + t349)
+        let t376 = t50 * (t49 * t375);
+        t49 * (t376 + t376)
     };
-    let t352 = if t20 != 0.0 { t351 } else { 0.0 };
-    let t353 = if t20 != 0.0 { 0.0 } else { t351 };
-    let t354 = t10 * t35;
-    let t355 = t38 * t354;
-    let t356 = p[96] * t354;
-    let t357 = t355 + t355 + p[96] * (t41 * (t45 * t356) + t45 * (t41 * t356));
-    let t364 = if t61 != 0.0 {
+    let t379 = if t46 != 0.0 { t378 } else { 0.0 };
+    let t380 = if t46 != 0.0 { 0.0 } else { t378 };
+    let t381 = t36 * t61;
+    let t382 = t64 * t381;
+    let t383 = p[96] * t381;
+    let t384 = t382 + t382 + p[96] * (t67 * (t71 * t383) + t71 * (t67 * t383));
+    let t391 = if t87 != 0.0 {
         0.0
     } else {
-        let t361 = if t61 != 0.0 {
+        let t388 = if t87 != 0.0 {
             0.0
         } else {
-            let t358 = t50 * t53;
-            if t59 != 0.0 { t358 } else { -t358 }
+            let t385 = t76 * t79;
+            if t85 != 0.0 { t385 } else { -t385 }
         };
-        let t362 = t63 * (t62 * t361);
-        t62 * (t362 + t362)
+        let t389 = t89 * (t88 * t388);
+        t88 * (t389 + t389)
     };
-    let t365 = if t59 != 0.0 { t364 } else { 0.0 };
-    let t366 = if t59 != 0.0 { 0.0 } else { t364 };
-    let t367 = t49 * t74;
-    let t368 = t77 * t367;
-    let t369 = p[90] * t367;
-    let t370 = t368 + t368 + p[90] * (t80 * (t84 * t369) + t84 * (t80 * t369));
-    let t371 = t11 * (t14 * (t352 - t353)) + t10 * (t35 * t357)
-        + (t50 * (t53 * (t365 - t366)) + t49 * (t74 * t370));
-    let t378 = if t101 != 0.0 {
+    let t392 = if t85 != 0.0 { t391 } else { 0.0 };
+    let t393 = if t85 != 0.0 { 0.0 } else { t391 };
+    let t394 = t75 * t100;
+    let t395 = t103 * t394;
+    let t396 = p[90] * t394;
+    let t397 = t395 + t395 + p[90] * (t106 * (t110 * t396) + t110 * (t106 * t396));
+    let t398 = t37 * (t40 * (t379 - t380)) + t36 * (t61 * t384)
+        + (t76 * (t79 * (t392 - t393)) + t75 * (t100 * t397));
+    let t405 = if t127 != 0.0 {
         0.0
     } else {
-        let t375 = if t101 != 0.0 {
+        let t402 = if t127 != 0.0 {
             0.0
         } else {
-            let t372 = t90 * t93;
-            if t99 != 0.0 { t372 } else { -t372 }
+            let t399 = t116 * t119;
+            if t125 != 0.0 { t399 } else { -t399 }
         };
-        let t376 = t103 * (t102 * t375);
-        t102 * (t376 + t376)
+        let t403 = t129 * (t128 * t402);
+        t128 * (t403 + t403)
     };
-    let t379 = if t99 != 0.0 { t378 } else { 0.0 };
-    let t380 = if t99 != 0.0 { 0.0 } else { t378 };
-    let t381 = t89 * t114;
-    let t382 = t117 * t381;
-    let t383 = p[84] * t381;
-    let t384 = t382 + t382 + p[84] * (t120 * (t124 * t383) + t124 * (t120 * t383));
-    let t385 = t371 + (t90 * (t93 * (t379 - t380)) + t89 * (t114 * t384));
-    let t392 = if t140 != 0.0 {
+    let t406 = if t125 != 0.0 { t405 } else { 0.0 };
+    let t407 = if t125 != 0.0 { 0.0 } else { t405 };
+    let t408 = t115 * t140;
+    let t409 = t143 * t408;
+    let t410 = p[84] * t408;
+    let t411 = t409 + t409 + p[84] * (t146 * (t150 * t410) + t150 * (t146 * t410));
+    let t412 = t398 + (t116 * (t119 * (t406 - t407)) + t115 * (t140 * t411));
+    let t419 = if t166 != 0.0 {
         0.0
     } else {
-        let t389 = if t140 != 0.0 {
+        let t416 = if t166 != 0.0 {
             0.0
         } else {
-            let t386 = t129 * t132;
-            if t138 != 0.0 { t386 } else { -t386 }
+            let t413 = t155 * t158;
+            if t164 != 0.0 { t413 } else { -t413 }
         };
-        let t390 = t142 * (t141 * t389);
-        t141 * (t390 + t390)
+        let t417 = t168 * (t167 * t416);
+        t167 * (t417 + t417)
     };
-    let t393 = if t138 != 0.0 { t392 } else { 0.0 };
-    let t394 = if t138 != 0.0 { 0.0 } else { t392 };
-    let t395 = t128 * t153;
-    let t396 = t156 * t395;
-    let t397 = p[78] * t395;
-    let t398 = t396 + t396 + p[78] * (t159 * (t163 * t397) + t163 * (t159 * t397));
-    let t399 = t385 + (t129 * (t132 * (t393 - t394)) + t128 * (t153 * t398));
-    let t406 = if t180 != 0.0 {
+    let t420 = if t164 != 0.0 { t419 } else { 0.0 };
+    let t421 = if t164 != 0.0 { 0.0 } else { t419 };
+    let t422 = t154 * t179;
+    let t423 = t182 * t422;
+    let t424 = p[78] * t422;
+    let t425 = t423 + t423 + p[78] * (t185 * (t189 * t424) + t189 * (t185 * t424));
+    let t426 = t412 + (t155 * (t158 * (t420 - t421)) + t154 * (t179 * t425));
+    let t433 = if t206 != 0.0 {
         0.0
     } else {
-        let t403 = if t180 != 0.0 {
+        let t430 = if t206 != 0.0 {
             0.0
         } else {
-            let t400 = t169 * t172;
-            if t178 != 0.0 { t400 } else { -t400 }
+            let t427 = t195 * t198;
+            if t204 != 0.0 { t427 } else { -t427 }
         };
-        let t404 = t182 * (t181 * t403);
-        t181 * (t404 + t404)
+        let t431 = t208 * (t207 * t430);
+        t207 * (t431 + t431)
     };
-    let t407 = if t178 != 0.0 { t406 } else { 0.0 };
-    let t408 = if t178 != 0.0 { 0.0 } else { t406 };
-    let t409 = t168 * t193;
-    let t410 = t196 * t409;
-    let t411 = p[72] * t409;
-    let t412 = t410 + t410 + p[72] * (t199 * (t203 * t411) + t203 * (t199 * t411));
-    let t413 = t399 + (t169 * (t172 * (t407 - t408)) + t168 * (t193 * t412));
-    let t420 = if t219 != 0.0 {
+    let t434 = if t204 != 0.0 { t433 } else { 0.0 };
+    let t435 = if t204 != 0.0 { 0.0 } else { t433 };
+    let t436 = t194 * t219;
+    let t437 = t222 * t436;
+    let t438 = p[72] * t436;
+    let t439 = t437 + t437 + p[72] * (t225 * (t229 * t438) + t229 * (t225 * t438));
+    let t440 = t426 + (t195 * (t198 * (t434 - t435)) + t194 * (t219 * t439));
+    let t447 = if t245 != 0.0 {
         0.0
     } else {
-        let t417 = if t219 != 0.0 {
+        let t444 = if t245 != 0.0 {
             0.0
         } else {
-            let t414 = t208 * t211;
-            if t217 != 0.0 { t414 } else { -t414 }
+            let t441 = t234 * t237;
+            if t243 != 0.0 { t441 } else { -t441 }
         };
-        let t418 = t221 * (t220 * t417);
-        t220 * (t418 + t418)
+        let t445 = t247 * (t246 * t444);
+        t246 * (t445 + t445)
     };
-    let t421 = if t217 != 0.0 { t420 } else { 0.0 };
-    let t422 = if t217 != 0.0 { 0.0 } else { t420 };
-    let t423 = t207 * t232;
-    let t424 = t235 * t423;
-    let t425 = p[66] * t423;
-    let t426 = t424 + t424 + p[66] * (t238 * (t242 * t425) + t242 * (t238 * t425));
-    let t427 = t413 + (t208 * (t211 * (t421 - t422)) + t207 * (t232 * t426));
-    let t434 = if t259 != 0.0 {
+    let t448 = if t243 != 0.0 { t447 } else { 0.0 };
+    let t449 = if t243 != 0.0 { 0.0 } else { t447 };
+    let t450 = t233 * t258;
+    let t451 = t261 * t450;
+    let t452 = p[66] * t450;
+    let t453 = t451 + t451 + p[66] * (t264 * (t268 * t452) + t268 * (t264 * t452));
+    let t454 = t440 + (t234 * (t237 * (t448 - t449)) + t233 * (t258 * t453));
+    let t461 = if t285 != 0.0 {
         0.0
     } else {
-        let t431 = if t259 != 0.0 {
+        let t458 = if t285 != 0.0 {
             0.0
         } else {
-            let t428 = t248 * t251;
-            if t257 != 0.0 { t428 } else { -t428 }
+            let t455 = t274 * t277;
+            if t283 != 0.0 { t455 } else { -t455 }
         };
-        let t432 = t261 * (t260 * t431);
-        t260 * (t432 + t432)
+        let t459 = t287 * (t286 * t458);
+        t286 * (t459 + t459)
     };
-    let t435 = if t257 != 0.0 { t434 } else { 0.0 };
-    let t436 = if t257 != 0.0 { 0.0 } else { t434 };
-    let t437 = t247 * t272;
-    let t438 = t275 * t437;
-    let t439 = p[60] * t437;
-    let t440 = t438 + t438 + p[60] * (t278 * (t282 * t439) + t282 * (t278 * t439));
-    let t441 = t427 + (t248 * (t251 * (t435 - t436)) + t247 * (t272 * t440));
-    let t448 = if t298 != 0.0 {
+    let t462 = if t283 != 0.0 { t461 } else { 0.0 };
+    let t463 = if t283 != 0.0 { 0.0 } else { t461 };
+    let t464 = t273 * t298;
+    let t465 = t301 * t464;
+    let t466 = p[60] * t464;
+    let t467 = t465 + t465 + p[60] * (t304 * (t308 * t466) + t308 * (t304 * t466));
+    let t468 = t454 + (t274 * (t277 * (t462 - t463)) + t273 * (t298 * t467));
+    let t475 = if t324 != 0.0 {
         0.0
     } else {
-        let t445 = if t298 != 0.0 {
+        let t472 = if t324 != 0.0 {
             0.0
         } else {
-            let t442 = t287 * t290;
-            if t296 != 0.0 { t442 } else { -t442 }
+            let t469 = t313 * t316;
+            if t322 != 0.0 { t469 } else { -t469 }
         };
-        let t446 = t300 * (t299 * t445);
-        t299 * (t446 + t446)
+        let t473 = t326 * (t325 * t472);
+        t325 * (t473 + t473)
     };
-    let t449 = if t296 != 0.0 { t448 } else { 0.0 };
-    let t450 = if t296 != 0.0 { 0.0 } else { t448 };
-    let t451 = t286 * t311;
-    let t452 = t314 * t451;
-    let t453 = p[54] * t451;
-    let t454 = t452 + t452 + p[54] * (t317 * (t321 * t453) + t321 * (t317 * t453));
-    let t455 = t441 + (t287 * (t290 * (t449 - t450)) + t286 * (t311 * t454));
-    out[9] = t455 + t327 + t329 + t331 + t333 + t335 + t337 + t339;
-    let t456 = p[114] * p[123];
-    out[12] = t456 + t456;
-    let t457 = p[113] * p[123];
-    out[13] = t457 + t457;
-    let t458 = p[115] * p[123];
-    out[14] = t458 + t458;
-    let t459 = p[117] * p[123];
-    let t460 = t459 + t459;
-    out[19] = t460;
-    out[20] = t460;
-    out[21] = t460;
-    out[22] = t460;
-    out[23] = t460;
-    out[24] = t460;
-    out[25] = t460;
-    out[26] = t460;
-    out[27] = t460;
-    out[28] = t460;
-    out[29] = t460;
-    out[30] = t460;
-    out[31] = t460;
-    out[32] = t460;
+    let t476 = if t322 != 0.0 { t475 } else { 0.0 };
+    let t477 = if t322 != 0.0 { 0.0 } else { t475 };
+    let t478 = t312 * t337;
+    let t479 = t340 * t478;
+    let t480 = p[54] * t478;
+    let t481 = t479 + t479 + p[54] * (t343 * (t347 * t480) + t347 * (t343 * t480));
+    let t482 = t468 + (t313 * (t316 * (t476 - t477)) + t312 * (t337 * t481));
+    let t483 = t482 + t353 + t355 + t357 + t359 + t361 + t21 + t363;
+    out[23] = t483 + t366;
+    let t484 = p[115] * p[124];
+    out[28] = t484 + t484;
+    let t485 = p[114] * p[124];
+    out[29] = t485 + t485;
+    let t486 = p[116] * p[124];
+    out[30] = t486 + t486;
+    let t487 = t18 + t18 + t363;
+    out[31] = t487;
+    out[33] = t487;
+    let t488 = 0.125 * (-t18 - t18);
+    out[32] = t488;
+    out[34] = t488;
+    let t489 = 0.125 * t18;
+    let t490 = 0.125 * (t489 + t489);
+    out[35] = t490;
+    out[36] = t490;
+    let t491 = t14 + t14 + t361;
+    out[37] = t491;
+    out[39] = t491;
+    let t492 = 0.125 * (-t14 - t14);
+    out[38] = t492;
+    out[40] = t492;
+    let t493 = 0.125 * t14;
+    let t494 = 0.125 * (t493 + t493);
+    out[41] = t494;
+    out[42] = t494;
+    let t495 = p[118] * p[124];
+    let t496 = t495 + t495;
+    out[43] = t496;
+    out[44] = t496;
+    out[45] = t496;
+    out[46] = t496;
+    out[47] = t496;
+    out[48] = t496;
+    out[49] = t496;
+    out[50] = t496;
+    out[51] = t496;
+    out[52] = t496;
+    out[53] = t496;
+    out[54] = t496;
+    out[55] = t496;
+    out[56] = t496;
 }
 pub static STAGE_GRAD_COLS: [u32; 19usize] = [
-    9, 10, 13, 14, 15, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33,
+    9, 10, 13, 14, 15, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37,
 ];
-pub static STAGE_JAC_ROWS: [u32; 69usize] = [
+pub static STAGE_JAC_ROWS: [u32; 107usize] = [
     0, 0, 0, 0, 0, 1, 1, 1, 1, 1, 2, 2, 2, 3, 3, 4, 4, 5, 5, 5, 6, 6, 6, 7, 7, 7, 7, 7,
-    8, 8, 8, 8, 8, 9, 9, 9, 10, 10, 10, 11, 11, 11, 12, 12, 12, 13, 13, 13, 14, 14, 14,
-    15, 15, 15, 16, 16, 16, 17, 17, 17, 18, 18, 18, 19, 19, 19, 20, 20, 20,
+    8, 8, 8, 8, 8, 8, 8, 8, 8, 9, 9, 9, 9, 9, 10, 10, 10, 10, 10, 10, 10, 10, 10, 11, 11,
+    11, 12, 12, 12, 12, 12, 13, 13, 13, 14, 14, 14, 14, 14, 15, 15, 15, 16, 16, 16, 16,
+    16, 17, 17, 17, 18, 18, 18, 18, 18, 19, 19, 19, 20, 20, 20, 21, 21, 21, 22, 22, 22,
+    23, 23, 23, 24, 24, 24, 25, 25, 25, 26, 26, 26,
 ];
-pub static STAGE_JAC_COLS: [u32; 69usize] = [
+pub static STAGE_JAC_COLS: [u32; 107usize] = [
     0, 2, 7, 8, 9, 1, 2, 7, 8, 10, 2, 8, 11, 7, 12, 8, 13, 3, 7, 14, 4, 8, 15, 9, 10, 16,
-    17, 20, 9, 10, 18, 19, 21, 9, 10, 22, 9, 10, 23, 9, 10, 24, 9, 10, 25, 9, 10, 26, 9,
-    10, 27, 9, 10, 28, 9, 10, 29, 9, 10, 30, 9, 10, 31, 9, 10, 32, 9, 10, 33,
+    17, 24, 0, 1, 9, 10, 16, 17, 18, 19, 24, 9, 10, 20, 21, 25, 0, 1, 9, 10, 20, 21, 22,
+    23, 25, 9, 10, 26, 0, 1, 9, 10, 26, 9, 10, 27, 0, 1, 9, 10, 27, 9, 10, 28, 0, 1, 9,
+    10, 28, 9, 10, 29, 0, 1, 9, 10, 29, 9, 10, 30, 9, 10, 31, 9, 10, 32, 9, 10, 33, 9,
+    10, 34, 9, 10, 35, 9, 10, 36, 9, 10, 37,
 ];
-pub static STAGE_HESS_ROWS: [u32; 33usize] = [
-    2, 7, 8, 8, 8, 9, 10, 16, 18, 10, 17, 19, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
-    24, 25, 26, 27, 28, 29, 30, 31, 32, 33,
+pub static STAGE_HESS_ROWS: [u32; 57usize] = [
+    0, 9, 16, 18, 20, 22, 1, 10, 17, 19, 21, 23, 2, 7, 8, 8, 8, 9, 10, 16, 18, 20, 22,
+    10, 17, 19, 21, 23, 13, 14, 15, 16, 18, 17, 19, 18, 19, 20, 22, 21, 23, 22, 23, 24,
+    25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37,
 ];
-pub static STAGE_HESS_COLS: [u32; 33usize] = [
-    2, 2, 2, 7, 8, 9, 9, 9, 9, 10, 10, 10, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
-    24, 25, 26, 27, 28, 29, 30, 31, 32, 33,
+pub static STAGE_HESS_COLS: [u32; 57usize] = [
+    0, 0, 0, 0, 0, 0, 1, 1, 1, 1, 1, 1, 2, 2, 2, 7, 8, 9, 9, 9, 9, 9, 9, 10, 10, 10, 10,
+    10, 13, 14, 15, 16, 16, 17, 17, 18, 19, 20, 20, 21, 21, 22, 23, 24, 25, 26, 27, 28,
+    29, 30, 31, 32, 33, 34, 35, 36, 37,
 ];
-pub static STAGE_ROW_KINDS: [u8; 21usize] = [
-    0, 0, 0, 0, 0, 0, 0, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1,
+pub static STAGE_ROW_KINDS: [u8; 27usize] = [
+    0, 0, 0, 0, 0, 0, 0, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1,
 ];
-pub static STAGE_ROW_NAMES: [&str; 21usize] = [
+pub static STAGE_ROW_NAMES: [&str; 27usize] = [
     "robot dynamics 0",
     "robot dynamics 1",
     "robot dynamics 2",
@@ -1795,11 +2191,17 @@ pub static STAGE_ROW_NAMES: [&str; 21usize] = [
     "robot dynamics 5",
     "robot dynamics 6",
     "clearance robot-human 0 (orca)",
+    "clearance robot-human 0 (orca) midpoint",
     "clearance robot-human 1 (orca)",
+    "clearance robot-human 1 (orca) midpoint",
     "clearance robot-human 0 (cv)",
+    "clearance robot-human 0 (cv) midpoint",
     "clearance robot-human 1 (cv)",
+    "clearance robot-human 1 (cv) midpoint",
     "clearance robot-human 2 (cv)",
+    "clearance robot-human 2 (cv) midpoint",
     "clearance robot-human 3 (cv)",
+    "clearance robot-human 3 (cv) midpoint",
     "clearance robot-segment 0",
     "clearance robot-segment 1",
     "clearance robot-segment 2",
@@ -1809,7 +2211,7 @@ pub static STAGE_ROW_NAMES: [&str; 21usize] = [
     "clearance robot-segment 6",
     "clearance robot-segment 7",
 ];
-/// `human_eval`: `x: [f64; 32]`, `p: [f64; 151]` -> `out: [f64; 36]` (3523 DAG nodes).
+/// `human_eval`: `x: [f64; 32]`, `p: [f64; 152]` -> `out: [f64; 36]` (3523 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -1822,7 +2224,7 @@ pub static STAGE_ROW_NAMES: [&str; 21usize] = [
 )]
 pub fn human_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 32 && p.len() == 151 && out.len() == 36,
+        x.len() == 32 && p.len() == 152 && out.len() == 36,
         "human_eval: wrong slice lengths"
     );
     let mut w = [0.0f64; 329];
@@ -1858,7 +2260,7 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     w[1] = t6;
     let t7 = x[26] * 2.0;
     w[2] = t7;
-    let t8 = p[118] * p[119];
+    let t8 = p[119] * p[120];
     w[3] = t8;
     let t9 = p[11] + p[108];
     w[4] = t9;
@@ -1872,7 +2274,7 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     w[8] = t13;
     let t14 = t12 * t12 + t13 * t13;
     w[9] = t14;
-    let t16 = if t8 != 0.0 { p[120] } else { if t11 < t14 { 1.0 } else { 0.0 } };
+    let t16 = if t8 != 0.0 { p[121] } else { if t11 < t14 { 1.0 } else { 0.0 } };
     w[10] = t16;
     let t17 = x[9] - x[3] * x[2].cos();
     w[11] = t17;
@@ -1885,7 +2287,7 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     w[14] = t21;
     let t22 = t18 * t18 + t20 * t20;
     let t27 = if t8 != 0.0 {
-        p[121]
+        p[122]
     } else {
         if t21 < 0.0 {
             let t23 = t11 * t22;
@@ -1910,7 +2312,7 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     w[20] = t35;
     let t36 = t34 - t35;
     w[21] = t36;
-    let t38 = if t8 != 0.0 { p[122] } else { if 0.0 < t36 { 1.0 } else { 0.0 } };
+    let t38 = if t8 != 0.0 { p[123] } else { if 0.0 < t36 { 1.0 } else { 0.0 } };
     w[22] = t38;
     let t39 = if 1e-20 > t14 { 1e-20 } else { t14 };
     let t40 = 1.0 / t39;
@@ -1964,7 +2366,7 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     let t73 = 2.0 * (x[13] - t0 * t6) + x[13] * t7 - x[16] * t72;
     let t74 = p[15] * p[24];
     w[37] = t74;
-    let t75 = p[118] * p[123];
+    let t75 = p[119] * p[124];
     w[38] = t75;
     let t76 = t9 + (p[20] + p[108]);
     w[39] = t76;
@@ -1976,7 +2378,7 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     w[42] = t79;
     let t80 = t78 * t78 + t79 * t79;
     w[43] = t80;
-    let t82 = if t75 != 0.0 { p[124] } else { if t77 < t80 { 1.0 } else { 0.0 } };
+    let t82 = if t75 != 0.0 { p[125] } else { if t77 < t80 { 1.0 } else { 0.0 } };
     w[44] = t82;
     let t83 = x[9] - x[30];
     w[45] = t83;
@@ -1989,7 +2391,7 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     w[48] = t87;
     let t88 = t84 * t84 + t86 * t86;
     let t93 = if t75 != 0.0 {
-        p[125]
+        p[126]
     } else {
         if t87 < 0.0 {
             let t89 = t77 * t88;
@@ -2014,7 +2416,7 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     w[54] = t101;
     let t102 = t100 - t101;
     w[55] = t102;
-    let t104 = if t75 != 0.0 { p[126] } else { if 0.0 < t102 { 1.0 } else { 0.0 } };
+    let t104 = if t75 != 0.0 { p[127] } else { if 0.0 < t102 { 1.0 } else { 0.0 } };
     w[56] = t104;
     let t105 = if 1e-20 > t80 { 1e-20 } else { t80 };
     let t106 = 1.0 / t105;
@@ -5116,7 +5518,7 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     let t2043: f64 = if p[15] != 0.0 { 1.0 } else { 0.0 };
     let t2044: f64 = if t74 != 0.0 { 1.0 } else { 0.0 };
     out[5] = x[15] * (p[107] * 2.0) - x[27] - x[16] * t2043 - x[17] * t2044;
-    let t2045 = p[118] * p[127];
+    let t2045 = p[119] * p[128];
     let t2061 = if p[15] != 0.0 {
         let t2046 = p[104] * t10 - t29;
         let t2048 = t17 * t1883 + t19 * t48;
@@ -5138,11 +5540,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     };
     let t2062 = t2061 + (x[13] * t72 + x[14] * t1890 + x[15] * t2043);
     out[6] = if t2045 != 0.0 {
-        if p[128] != 0.0 { t2062 } else { x[16] }
+        if p[129] != 0.0 { t2062 } else { x[16] }
     } else {
         x[16] * t2062 - p[110]
     };
-    let t2065 = p[118] * p[129];
+    let t2065 = p[119] * p[130];
     let t2081 = if t74 != 0.0 {
         let t2066 = p[104] * t76 - t95;
         let t2068 = t83 * t1897 + t85 * t114;
@@ -5164,11 +5566,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     };
     let t2082 = t2081 + (x[13] * t138 + x[14] * t1904 + x[15] * t2044);
     out[7] = if t2065 != 0.0 {
-        if p[130] != 0.0 { t2082 } else { x[17] }
+        if p[131] != 0.0 { t2082 } else { x[17] }
     } else {
         x[17] * t2082 - p[110]
     };
-    let t2085 = p[118] * p[131];
+    let t2085 = p[119] * p[132];
     let t2086 = p[105] * t9;
     let t2112 = if t311 != 0.0 {
         let t2098 = if t169 != 0.0 {
@@ -5235,11 +5637,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     };
     let t2113 = t2112 + (x[13] * t356 + x[14] * t1921);
     out[8] = if t2085 != 0.0 {
-        if p[132] != 0.0 { t2113 } else { x[18] }
+        if p[133] != 0.0 { t2113 } else { x[18] }
     } else {
         x[18] * t2113 - p[110]
     };
-    let t2116 = p[118] * p[133];
+    let t2116 = p[119] * p[134];
     let t2142 = if t528 != 0.0 {
         let t2128 = if t386 != 0.0 {
             0.0
@@ -5305,11 +5707,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     };
     let t2143 = t2142 + (x[13] * t573 + x[14] * t1938);
     out[9] = if t2116 != 0.0 {
-        if p[134] != 0.0 { t2143 } else { x[19] }
+        if p[135] != 0.0 { t2143 } else { x[19] }
     } else {
         x[19] * t2143 - p[110]
     };
-    let t2146 = p[118] * p[135];
+    let t2146 = p[119] * p[136];
     let t2172 = if t745 != 0.0 {
         let t2158 = if t603 != 0.0 {
             0.0
@@ -5375,11 +5777,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     };
     let t2173 = t2172 + (x[13] * t790 + x[14] * t1955);
     out[10] = if t2146 != 0.0 {
-        if p[136] != 0.0 { t2173 } else { x[20] }
+        if p[137] != 0.0 { t2173 } else { x[20] }
     } else {
         x[20] * t2173 - p[110]
     };
-    let t2176 = p[118] * p[137];
+    let t2176 = p[119] * p[138];
     let t2202 = if t963 != 0.0 {
         let t2188 = if t821 != 0.0 {
             0.0
@@ -5445,11 +5847,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     };
     let t2203 = t2202 + (x[13] * t1008 + x[14] * t1973);
     out[11] = if t2176 != 0.0 {
-        if p[138] != 0.0 { t2203 } else { x[21] }
+        if p[139] != 0.0 { t2203 } else { x[21] }
     } else {
         x[21] * t2203 - p[110]
     };
-    let t2206 = p[118] * p[139];
+    let t2206 = p[119] * p[140];
     let t2232 = if t1180 != 0.0 {
         let t2218 = if t1038 != 0.0 {
             0.0
@@ -5515,11 +5917,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     };
     let t2233 = t2232 + (x[13] * t1225 + x[14] * t1990);
     out[12] = if t2206 != 0.0 {
-        if p[140] != 0.0 { t2233 } else { x[22] }
+        if p[141] != 0.0 { t2233 } else { x[22] }
     } else {
         x[22] * t2233 - p[110]
     };
-    let t2236 = p[118] * p[141];
+    let t2236 = p[119] * p[142];
     let t2262 = if t1397 != 0.0 {
         let t2248 = if t1255 != 0.0 {
             0.0
@@ -5585,11 +5987,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     };
     let t2263 = t2262 + (x[13] * t1442 + x[14] * t2007);
     out[13] = if t2236 != 0.0 {
-        if p[142] != 0.0 { t2263 } else { x[23] }
+        if p[143] != 0.0 { t2263 } else { x[23] }
     } else {
         x[23] * t2263 - p[110]
     };
-    let t2266 = p[118] * p[143];
+    let t2266 = p[119] * p[144];
     let t2292 = if t1614 != 0.0 {
         let t2278 = if t1472 != 0.0 {
             0.0
@@ -5655,11 +6057,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     };
     let t2293 = t2292 + (x[13] * t1659 + x[14] * t2024);
     out[14] = if t2266 != 0.0 {
-        if p[144] != 0.0 { t2293 } else { x[24] }
+        if p[145] != 0.0 { t2293 } else { x[24] }
     } else {
         x[24] * t2293 - p[110]
     };
-    let t2296 = p[118] * p[145];
+    let t2296 = p[119] * p[146];
     let t2322 = if t1832 != 0.0 {
         let t2308 = if t1690 != 0.0 {
             0.0
@@ -5725,87 +6127,87 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     };
     let t2323 = t2322 + (x[13] * t1877 + x[14] * t2042);
     out[15] = if t2296 != 0.0 {
-        if p[146] != 0.0 { t2323 } else { x[25] }
+        if p[147] != 0.0 { t2323 } else { x[25] }
     } else {
         x[25] * t2323 - p[110]
     };
-    let t2326 = p[118] * p[147];
+    let t2326 = p[119] * p[148];
     let t2327 = p[109] * p[109] - (x[13] * x[13] + x[14] * x[14]);
     out[16] = if t2326 != 0.0 {
-        if p[148] != 0.0 { t2327 } else { x[26] }
+        if p[149] != 0.0 { t2327 } else { x[26] }
     } else {
         x[26] * t2327 - p[110]
     };
-    let t2330 = p[118] * p[149];
+    let t2330 = p[119] * p[150];
     out[17] = if t2330 != 0.0 {
-        if p[150] != 0.0 { x[15] } else { x[27] }
+        if p[151] != 0.0 { x[15] } else { x[27] }
     } else {
         x[15] * x[27] - p[110]
     };
-    let t2333 = p[128] * t2045;
+    let t2333 = p[129] * t2045;
     out[18] = if t2333 != 0.0 { 1.0 } else { t2062 };
-    let t2334 = p[130] * t2065;
+    let t2334 = p[131] * t2065;
     out[19] = if t2334 != 0.0 { 1.0 } else { t2082 };
-    let t2335 = p[132] * t2085;
+    let t2335 = p[133] * t2085;
     out[20] = if t2335 != 0.0 { 1.0 } else { t2113 };
-    let t2336 = p[134] * t2116;
+    let t2336 = p[135] * t2116;
     out[21] = if t2336 != 0.0 { 1.0 } else { t2143 };
-    let t2337 = p[136] * t2146;
+    let t2337 = p[137] * t2146;
     out[22] = if t2337 != 0.0 { 1.0 } else { t2173 };
-    let t2338 = p[138] * t2176;
+    let t2338 = p[139] * t2176;
     out[23] = if t2338 != 0.0 { 1.0 } else { t2203 };
-    let t2339 = p[140] * t2206;
+    let t2339 = p[141] * t2206;
     out[24] = if t2339 != 0.0 { 1.0 } else { t2233 };
-    let t2340 = p[142] * t2236;
+    let t2340 = p[143] * t2236;
     out[25] = if t2340 != 0.0 { 1.0 } else { t2263 };
-    let t2341 = p[144] * t2266;
+    let t2341 = p[145] * t2266;
     out[26] = if t2341 != 0.0 { 1.0 } else { t2293 };
-    let t2342 = p[146] * t2296;
+    let t2342 = p[147] * t2296;
     out[27] = if t2342 != 0.0 { 1.0 } else { t2323 };
-    let t2343 = p[148] * t2326;
+    let t2343 = p[149] * t2326;
     out[28] = if t2343 != 0.0 { 1.0 } else { t2327 };
-    let t2344 = p[150] * t2330;
+    let t2344 = p[151] * t2330;
     out[29] = if t2344 != 0.0 { 1.0 } else { x[15] };
     let t2345 = p[15] * t8;
     out[30] = if t2345 != 0.0 {
-        if p[120] != 0.0 { t41 - 1e-6 } else { t11 - t14 - 1e-6 }
+        if p[121] != 0.0 { t41 - 1e-6 } else { t11 - t14 - 1e-6 }
     } else {
         1.0
     };
-    let t2349 = p[120] * t2345;
+    let t2349 = p[121] * t2345;
     out[31] = if t2349 != 0.0 {
         let t2350 = t21 + t10 * t29;
-        if p[121] != 0.0 { -t2350 } else { t2350 }
+        if p[122] != 0.0 { -t2350 } else { t2350 }
     } else {
         1.0
     };
-    let t2353 = t2349 * (1.0 - p[121]);
+    let t2353 = t2349 * (1.0 - p[122]);
     out[32] = if t2353 != 0.0 {
-        if p[122] != 0.0 { t36 - 1e-6 } else { t35 - t34 - 1e-6 }
+        if p[123] != 0.0 { t36 - 1e-6 } else { t35 - t34 - 1e-6 }
     } else {
         1.0
     };
     let t2357 = t74 * t75;
     out[33] = if t2357 != 0.0 {
-        if p[124] != 0.0 { t107 - 1e-6 } else { t77 - t80 - 1e-6 }
+        if p[125] != 0.0 { t107 - 1e-6 } else { t77 - t80 - 1e-6 }
     } else {
         1.0
     };
-    let t2361 = p[124] * t2357;
+    let t2361 = p[125] * t2357;
     out[34] = if t2361 != 0.0 {
         let t2362 = t87 + t76 * t95;
-        if p[125] != 0.0 { -t2362 } else { t2362 }
+        if p[126] != 0.0 { -t2362 } else { t2362 }
     } else {
         1.0
     };
-    let t2365 = t2361 * (1.0 - p[125]);
+    let t2365 = t2361 * (1.0 - p[126]);
     out[35] = if t2365 != 0.0 {
-        if p[126] != 0.0 { t102 - 1e-6 } else { t101 - t100 - 1e-6 }
+        if p[127] != 0.0 { t102 - 1e-6 } else { t101 - t100 - 1e-6 }
     } else {
         1.0
     };
 }
-/// `human_grad`: `x: [f64; 32]`, `p: [f64; 151]` -> `out: [f64; 0]` (0 DAG nodes).
+/// `human_grad`: `x: [f64; 32]`, `p: [f64; 152]` -> `out: [f64; 0]` (0 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -5818,11 +6220,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
 )]
 pub fn human_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 32 && p.len() == 151 && out.is_empty(),
+        x.len() == 32 && p.len() == 152 && out.is_empty(),
         "human_grad: wrong slice lengths"
     );
 }
-/// `human_jac`: `x: [f64; 32]`, `p: [f64; 151]` -> `out: [f64; 256]` (9454 DAG nodes).
+/// `human_jac`: `x: [f64; 32]`, `p: [f64; 152]` -> `out: [f64; 256]` (9454 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -5835,7 +6237,7 @@ pub fn human_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn human_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 32 && p.len() == 151 && out.len() == 256,
+        x.len() == 32 && p.len() == 152 && out.len() == 256,
         "human_jac: wrong slice lengths"
     );
     let mut w = [0.0f64; 1012];
@@ -5867,7 +6269,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     out[4] = 1.0;
     out[2] = -0.25;
     out[5] = -0.25;
-    let t0 = p[118] * p[119];
+    let t0 = p[119] * p[120];
     w[0] = t0;
     let t1 = p[11] + p[108];
     w[1] = t1;
@@ -5879,7 +6281,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     let t5 = x[1] - x[8];
     w[4] = t5;
     let t6 = t4 * t4 + t5 * t5;
-    let t8 = if t0 != 0.0 { p[120] } else { if t3 < t6 { 1.0 } else { 0.0 } };
+    let t8 = if t0 != 0.0 { p[121] } else { if t3 < t6 { 1.0 } else { 0.0 } };
     w[5] = t8;
     let t9 = x[2].cos();
     w[6] = t9;
@@ -5901,7 +6303,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     w[14] = t17;
     let t19 = t13 * t13 + t17 * t17;
     let t24 = if t0 != 0.0 {
-        p[121]
+        p[122]
     } else {
         let t18 = t4 * t13 + t5 * t17;
         if t18 < 0.0 {
@@ -5945,7 +6347,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     let t41 = t30 + t13 * t40;
     w[26] = t41;
     let t45 = if t0 != 0.0 {
-        p[122]
+        p[123]
     } else {
         let t43 = t4 * t17 - t5 * t13;
         if 0.0 < t43 { 1.0 } else { 0.0 }
@@ -6284,7 +6686,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     w[120] = t251;
     let t252 = p[15] * p[24];
     w[121] = t252;
-    let t253 = p[118] * p[123];
+    let t253 = p[119] * p[124];
     w[122] = t253;
     let t254 = t1 + (p[20] + p[108]);
     w[123] = t254;
@@ -6294,7 +6696,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     let t257 = x[29] - x[8];
     w[125] = t257;
     let t258 = t256 * t256 + t257 * t257;
-    let t260 = if t253 != 0.0 { p[124] } else { if t255 < t258 { 1.0 } else { 0.0 } };
+    let t260 = if t253 != 0.0 { p[125] } else { if t255 < t258 { 1.0 } else { 0.0 } };
     w[126] = t260;
     let t261 = x[9] - x[30];
     w[127] = t261;
@@ -6310,7 +6712,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     w[132] = t266;
     let t268 = t263 * t263 + t266 * t266;
     let t273 = if t253 != 0.0 {
-        p[125]
+        p[126]
     } else {
         let t267 = t256 * t263 + t257 * t266;
         if t267 < 0.0 {
@@ -6352,7 +6754,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     let t289 = t278 + t263 * t288;
     w[143] = t289;
     let t293 = if t253 != 0.0 {
-        p[126]
+        p[127]
     } else {
         let t291 = t256 * t266 - t257 * t263;
         if 0.0 < t291 { 1.0 } else { 0.0 }
@@ -16760,7 +17162,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     out[55] = -t5114;
     let t5115: f64 = if t252 != 0.0 { 1.0 } else { 0.0 };
     out[56] = -t5115;
-    let t5116 = p[118] * p[127];
+    let t5116 = p[119] * p[128];
     let t5117 = p[104] * t2 - t26;
     let t5120 = t11 * t4923 + t15 * t3888;
     let t5124 = 4.0 * t2 - t73;
@@ -16806,7 +17208,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5148 = t5147 + (x[13] * t110 + x[14] * t4203);
     out[58] = if t5116 != 0.0 {
-        if p[128] != 0.0 { t5148 } else { 0.0 }
+        if p[129] != 0.0 { t5148 } else { 0.0 }
     } else {
         x[16] * t5148
     };
@@ -16840,7 +17242,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5167 = t5166 + (x[13] * t146 + x[14] * t4215);
     out[59] = if t5116 != 0.0 {
-        if p[128] != 0.0 { t5167 } else { 0.0 }
+        if p[129] != 0.0 { t5167 } else { 0.0 }
     } else {
         x[16] * t5167
     };
@@ -16866,7 +17268,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5186 = t5185 + (x[13] * t173 + x[14] * t4221);
     out[60] = if t5116 != 0.0 {
-        if p[128] != 0.0 { t5186 } else { 0.0 }
+        if p[129] != 0.0 { t5186 } else { 0.0 }
     } else {
         x[16] * t5186
     };
@@ -16892,7 +17294,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5205 = t5204 + (x[13] * t197 + x[14] * t4227);
     out[61] = if t5116 != 0.0 {
-        if p[128] != 0.0 { t5205 } else { 0.0 }
+        if p[129] != 0.0 { t5205 } else { 0.0 }
     } else {
         x[16] * t5205
     };
@@ -16926,7 +17328,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5224 = t5223 + (x[13] * t251 + x[14] * t4239);
     out[62] = if t5116 != 0.0 {
-        if p[128] != 0.0 { t5224 } else { 0.0 }
+        if p[129] != 0.0 { t5224 } else { 0.0 }
     } else {
         x[16] * t5224
     };
@@ -16960,7 +17362,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5243 = t5242 + (x[13] * t2828 + x[14] * t4493);
     out[63] = if t5116 != 0.0 {
-        if p[128] != 0.0 { t5243 } else { 0.0 }
+        if p[129] != 0.0 { t5243 } else { 0.0 }
     } else {
         x[16] * t5243
     };
@@ -16986,7 +17388,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5261 = t5260 + (x[13] * t3453 + x[14] * t4737);
     out[64] = if t5116 != 0.0 {
-        if p[128] != 0.0 { t5261 } else { 0.0 }
+        if p[129] != 0.0 { t5261 } else { 0.0 }
     } else {
         x[16] * t5261
     };
@@ -17011,32 +17413,32 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5278 = t5277 + (x[13] * t3677 + x[14] * t4831);
     out[65] = if t5116 != 0.0 {
-        if p[128] != 0.0 { t5278 } else { 0.0 }
+        if p[129] != 0.0 { t5278 } else { 0.0 }
     } else {
         x[16] * t5278
     };
     out[66] = if t5116 != 0.0 {
-        if p[128] != 0.0 { t3897 } else { 0.0 }
+        if p[129] != 0.0 { t3897 } else { 0.0 }
     } else {
         x[16] * t3897
     };
     out[67] = if t5116 != 0.0 {
-        if p[128] != 0.0 { t4930 } else { 0.0 }
+        if p[129] != 0.0 { t4930 } else { 0.0 }
     } else {
         x[16] * t4930
     };
     out[68] = if t5116 != 0.0 {
-        if p[128] != 0.0 { t5114 } else { 0.0 }
+        if p[129] != 0.0 { t5114 } else { 0.0 }
     } else {
         x[16] * t5114
     };
     out[69] = if t5116 != 0.0 {
-        if p[128] != 0.0 { 0.0 } else { 1.0 }
+        if p[129] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t5289 = if p[15] != 0.0 { -(t5133 * t3896 + t4929 * t5139) } else { 1.0 };
         t5289 + (x[13] * t3897 + x[14] * t4930 + x[15] * t5114)
     };
-    let t5291 = p[118] * p[129];
+    let t5291 = p[119] * p[130];
     let t5292 = p[104] * t254 - t275;
     let t5295 = t261 * t4934 + t264 * t3902;
     let t5299 = 4.0 * t254 - t323;
@@ -17082,7 +17484,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5323 = t5322 + (x[13] * t360 + x[14] * t4255);
     out[70] = if t5291 != 0.0 {
-        if p[130] != 0.0 { t5323 } else { 0.0 }
+        if p[131] != 0.0 { t5323 } else { 0.0 }
     } else {
         x[17] * t5323
     };
@@ -17116,7 +17518,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5342 = t5341 + (x[13] * t2864 + x[14] * t4505);
     out[71] = if t5291 != 0.0 {
-        if p[130] != 0.0 { t5342 } else { 0.0 }
+        if p[131] != 0.0 { t5342 } else { 0.0 }
     } else {
         x[17] * t5342
     };
@@ -17142,7 +17544,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5360 = t5359 + (x[13] * t3472 + x[14] * t4743);
     out[72] = if t5291 != 0.0 {
-        if p[130] != 0.0 { t5360 } else { 0.0 }
+        if p[131] != 0.0 { t5360 } else { 0.0 }
     } else {
         x[17] * t5360
     };
@@ -17167,27 +17569,27 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5377 = t5376 + (x[13] * t3696 + x[14] * t4837);
     out[73] = if t5291 != 0.0 {
-        if p[130] != 0.0 { t5377 } else { 0.0 }
+        if p[131] != 0.0 { t5377 } else { 0.0 }
     } else {
         x[17] * t5377
     };
     out[74] = if t5291 != 0.0 {
-        if p[130] != 0.0 { t3911 } else { 0.0 }
+        if p[131] != 0.0 { t3911 } else { 0.0 }
     } else {
         x[17] * t3911
     };
     out[75] = if t5291 != 0.0 {
-        if p[130] != 0.0 { t4941 } else { 0.0 }
+        if p[131] != 0.0 { t4941 } else { 0.0 }
     } else {
         x[17] * t4941
     };
     out[76] = if t5291 != 0.0 {
-        if p[130] != 0.0 { t5115 } else { 0.0 }
+        if p[131] != 0.0 { t5115 } else { 0.0 }
     } else {
         x[17] * t5115
     };
     out[77] = if t5291 != 0.0 {
-        if p[130] != 0.0 { 0.0 } else { 1.0 }
+        if p[131] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t5388 = if t252 != 0.0 { -(t5308 * t3910 + t4940 * t5314) } else { 1.0 };
         t5388 + (x[13] * t3911 + x[14] * t4941 + x[15] * t5115)
@@ -17222,7 +17624,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5406 = t5405 + (x[13] * t4109 + x[14] * t5089);
     out[78] = if t5291 != 0.0 {
-        if p[130] != 0.0 { t5406 } else { 0.0 }
+        if p[131] != 0.0 { t5406 } else { 0.0 }
     } else {
         x[17] * t5406
     };
@@ -17256,7 +17658,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5425 = t5424 + (x[13] * t4145 + x[14] * t5101);
     out[79] = if t5291 != 0.0 {
-        if p[130] != 0.0 { t5425 } else { 0.0 }
+        if p[131] != 0.0 { t5425 } else { 0.0 }
     } else {
         x[17] * t5425
     };
@@ -17286,7 +17688,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5444 = t5443 + (x[13] * t4166 + x[14] * t5107);
     out[80] = if t5291 != 0.0 {
-        if p[130] != 0.0 { t5444 } else { 0.0 }
+        if p[131] != 0.0 { t5444 } else { 0.0 }
     } else {
         x[17] * t5444
     };
@@ -17312,11 +17714,11 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5463 = t5462 + (x[13] * t4187 + x[14] * t5113);
     out[81] = if t5291 != 0.0 {
-        if p[130] != 0.0 { t5463 } else { 0.0 }
+        if p[131] != 0.0 { t5463 } else { 0.0 }
     } else {
         x[17] * t5463
     };
-    let t5466 = p[118] * p[131];
+    let t5466 = p[119] * p[132];
     let t5467 = p[105] * t1;
     let t5491 = if t392 != 0.0 {
         0.0
@@ -17438,7 +17840,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5519 = t5518 + (x[13] * t665 + x[14] * t4284);
     out[82] = if t5466 != 0.0 {
-        if p[132] != 0.0 { t5519 } else { 0.0 }
+        if p[133] != 0.0 { t5519 } else { 0.0 }
     } else {
         x[18] * t5519
     };
@@ -17504,7 +17906,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5549 = t5548 + (x[13] * t2936 + x[14] * t4534);
     out[83] = if t5466 != 0.0 {
-        if p[132] != 0.0 { t5549 } else { 0.0 }
+        if p[133] != 0.0 { t5549 } else { 0.0 }
     } else {
         x[18] * t5549
     };
@@ -17550,7 +17952,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5569 = t5568 + (x[13] * t3495 + x[14] * t4753);
     out[84] = if t5466 != 0.0 {
-        if p[132] != 0.0 { t5569 } else { 0.0 }
+        if p[133] != 0.0 { t5569 } else { 0.0 }
     } else {
         x[18] * t5569
     };
@@ -17596,27 +17998,27 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5589 = t5588 + (x[13] * t3719 + x[14] * t4847);
     out[85] = if t5466 != 0.0 {
-        if p[132] != 0.0 { t5589 } else { 0.0 }
+        if p[133] != 0.0 { t5589 } else { 0.0 }
     } else {
         x[18] * t5589
     };
     out[86] = if t5466 != 0.0 {
-        if p[132] != 0.0 { t3931 } else { 0.0 }
+        if p[133] != 0.0 { t3931 } else { 0.0 }
     } else {
         x[18] * t3931
     };
     out[87] = if t5466 != 0.0 {
-        if p[132] != 0.0 { t4958 } else { 0.0 }
+        if p[133] != 0.0 { t4958 } else { 0.0 }
     } else {
         x[18] * t4958
     };
     out[88] = if t5466 != 0.0 {
-        if p[132] != 0.0 { 0.0 } else { 1.0 }
+        if p[133] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t5598 = if t540 != 0.0 { -(t5491 * t3930 + t5515 * t4957) } else { 1.0 };
         t5598 + (x[13] * t3931 + x[14] * t4958)
     };
-    let t5600 = p[118] * p[133];
+    let t5600 = p[119] * p[134];
     let t5624 = if t695 != 0.0 {
         0.0
     } else {
@@ -17737,7 +18139,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5652 = t5651 + (x[13] * t968 + x[14] * t4312);
     out[89] = if t5600 != 0.0 {
-        if p[134] != 0.0 { t5652 } else { 0.0 }
+        if p[135] != 0.0 { t5652 } else { 0.0 }
     } else {
         x[19] * t5652
     };
@@ -17803,7 +18205,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5682 = t5681 + (x[13] * t3007 + x[14] * t4562);
     out[90] = if t5600 != 0.0 {
-        if p[134] != 0.0 { t5682 } else { 0.0 }
+        if p[135] != 0.0 { t5682 } else { 0.0 }
     } else {
         x[19] * t5682
     };
@@ -17849,7 +18251,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5702 = t5701 + (x[13] * t3518 + x[14] * t4763);
     out[91] = if t5600 != 0.0 {
-        if p[134] != 0.0 { t5702 } else { 0.0 }
+        if p[135] != 0.0 { t5702 } else { 0.0 }
     } else {
         x[19] * t5702
     };
@@ -17895,27 +18297,27 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5722 = t5721 + (x[13] * t3742 + x[14] * t4857);
     out[92] = if t5600 != 0.0 {
-        if p[134] != 0.0 { t5722 } else { 0.0 }
+        if p[135] != 0.0 { t5722 } else { 0.0 }
     } else {
         x[19] * t5722
     };
     out[93] = if t5600 != 0.0 {
-        if p[134] != 0.0 { t3951 } else { 0.0 }
+        if p[135] != 0.0 { t3951 } else { 0.0 }
     } else {
         x[19] * t3951
     };
     out[94] = if t5600 != 0.0 {
-        if p[134] != 0.0 { t4975 } else { 0.0 }
+        if p[135] != 0.0 { t4975 } else { 0.0 }
     } else {
         x[19] * t4975
     };
     out[95] = if t5600 != 0.0 {
-        if p[134] != 0.0 { 0.0 } else { 1.0 }
+        if p[135] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t5731 = if t843 != 0.0 { -(t5624 * t3950 + t5648 * t4974) } else { 1.0 };
         t5731 + (x[13] * t3951 + x[14] * t4975)
     };
-    let t5733 = p[118] * p[135];
+    let t5733 = p[119] * p[136];
     let t5757 = if t998 != 0.0 {
         0.0
     } else {
@@ -18036,7 +18438,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5785 = t5784 + (x[13] * t1271 + x[14] * t4340);
     out[96] = if t5733 != 0.0 {
-        if p[136] != 0.0 { t5785 } else { 0.0 }
+        if p[137] != 0.0 { t5785 } else { 0.0 }
     } else {
         x[20] * t5785
     };
@@ -18102,7 +18504,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5815 = t5814 + (x[13] * t3078 + x[14] * t4590);
     out[97] = if t5733 != 0.0 {
-        if p[136] != 0.0 { t5815 } else { 0.0 }
+        if p[137] != 0.0 { t5815 } else { 0.0 }
     } else {
         x[20] * t5815
     };
@@ -18148,7 +18550,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5835 = t5834 + (x[13] * t3542 + x[14] * t4774);
     out[98] = if t5733 != 0.0 {
-        if p[136] != 0.0 { t5835 } else { 0.0 }
+        if p[137] != 0.0 { t5835 } else { 0.0 }
     } else {
         x[20] * t5835
     };
@@ -18194,27 +18596,27 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5855 = t5854 + (x[13] * t3766 + x[14] * t4868);
     out[99] = if t5733 != 0.0 {
-        if p[136] != 0.0 { t5855 } else { 0.0 }
+        if p[137] != 0.0 { t5855 } else { 0.0 }
     } else {
         x[20] * t5855
     };
     out[100] = if t5733 != 0.0 {
-        if p[136] != 0.0 { t3971 } else { 0.0 }
+        if p[137] != 0.0 { t3971 } else { 0.0 }
     } else {
         x[20] * t3971
     };
     out[101] = if t5733 != 0.0 {
-        if p[136] != 0.0 { t4992 } else { 0.0 }
+        if p[137] != 0.0 { t4992 } else { 0.0 }
     } else {
         x[20] * t4992
     };
     out[102] = if t5733 != 0.0 {
-        if p[136] != 0.0 { 0.0 } else { 1.0 }
+        if p[137] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t5864 = if t1146 != 0.0 { -(t5757 * t3970 + t5781 * t4991) } else { 1.0 };
         t5864 + (x[13] * t3971 + x[14] * t4992)
     };
-    let t5866 = p[118] * p[137];
+    let t5866 = p[119] * p[138];
     let t5890 = if t1301 != 0.0 {
         0.0
     } else {
@@ -18335,7 +18737,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5918 = t5917 + (x[13] * t1574 + x[14] * t4368);
     out[103] = if t5866 != 0.0 {
-        if p[138] != 0.0 { t5918 } else { 0.0 }
+        if p[139] != 0.0 { t5918 } else { 0.0 }
     } else {
         x[21] * t5918
     };
@@ -18401,7 +18803,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5948 = t5947 + (x[13] * t3149 + x[14] * t4618);
     out[104] = if t5866 != 0.0 {
-        if p[138] != 0.0 { t5948 } else { 0.0 }
+        if p[139] != 0.0 { t5948 } else { 0.0 }
     } else {
         x[21] * t5948
     };
@@ -18447,7 +18849,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5968 = t5967 + (x[13] * t3565 + x[14] * t4784);
     out[105] = if t5866 != 0.0 {
-        if p[138] != 0.0 { t5968 } else { 0.0 }
+        if p[139] != 0.0 { t5968 } else { 0.0 }
     } else {
         x[21] * t5968
     };
@@ -18493,27 +18895,27 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5988 = t5987 + (x[13] * t3789 + x[14] * t4878);
     out[106] = if t5866 != 0.0 {
-        if p[138] != 0.0 { t5988 } else { 0.0 }
+        if p[139] != 0.0 { t5988 } else { 0.0 }
     } else {
         x[21] * t5988
     };
     out[107] = if t5866 != 0.0 {
-        if p[138] != 0.0 { t3991 } else { 0.0 }
+        if p[139] != 0.0 { t3991 } else { 0.0 }
     } else {
         x[21] * t3991
     };
     out[108] = if t5866 != 0.0 {
-        if p[138] != 0.0 { t5009 } else { 0.0 }
+        if p[139] != 0.0 { t5009 } else { 0.0 }
     } else {
         x[21] * t5009
     };
     out[109] = if t5866 != 0.0 {
-        if p[138] != 0.0 { 0.0 } else { 1.0 }
+        if p[139] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t5997 = if t1449 != 0.0 { -(t5890 * t3990 + t5914 * t5008) } else { 1.0 };
         t5997 + (x[13] * t3991 + x[14] * t5009)
     };
-    let t5999 = p[118] * p[139];
+    let t5999 = p[119] * p[140];
     let t6023 = if t1605 != 0.0 {
         0.0
     } else {
@@ -18634,7 +19036,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t6051 = t6050 + (x[13] * t1878 + x[14] * t4397);
     out[110] = if t5999 != 0.0 {
-        if p[140] != 0.0 { t6051 } else { 0.0 }
+        if p[141] != 0.0 { t6051 } else { 0.0 }
     } else {
         x[22] * t6051
     };
@@ -18700,7 +19102,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t6081 = t6080 + (x[13] * t3221 + x[14] * t4647);
     out[111] = if t5999 != 0.0 {
-        if p[140] != 0.0 { t6081 } else { 0.0 }
+        if p[141] != 0.0 { t6081 } else { 0.0 }
     } else {
         x[22] * t6081
     };
@@ -18746,7 +19148,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t6101 = t6100 + (x[13] * t3588 + x[14] * t4794);
     out[112] = if t5999 != 0.0 {
-        if p[140] != 0.0 { t6101 } else { 0.0 }
+        if p[141] != 0.0 { t6101 } else { 0.0 }
     } else {
         x[22] * t6101
     };
@@ -18792,27 +19194,27 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t6121 = t6120 + (x[13] * t3812 + x[14] * t4888);
     out[113] = if t5999 != 0.0 {
-        if p[140] != 0.0 { t6121 } else { 0.0 }
+        if p[141] != 0.0 { t6121 } else { 0.0 }
     } else {
         x[22] * t6121
     };
     out[114] = if t5999 != 0.0 {
-        if p[140] != 0.0 { t4011 } else { 0.0 }
+        if p[141] != 0.0 { t4011 } else { 0.0 }
     } else {
         x[22] * t4011
     };
     out[115] = if t5999 != 0.0 {
-        if p[140] != 0.0 { t5026 } else { 0.0 }
+        if p[141] != 0.0 { t5026 } else { 0.0 }
     } else {
         x[22] * t5026
     };
     out[116] = if t5999 != 0.0 {
-        if p[140] != 0.0 { 0.0 } else { 1.0 }
+        if p[141] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t6130 = if t1753 != 0.0 { -(t6023 * t4010 + t6047 * t5025) } else { 1.0 };
         t6130 + (x[13] * t4011 + x[14] * t5026)
     };
-    let t6132 = p[118] * p[141];
+    let t6132 = p[119] * p[142];
     let t6156 = if t1908 != 0.0 {
         0.0
     } else {
@@ -18933,7 +19335,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t6184 = t6183 + (x[13] * t2181 + x[14] * t4425);
     out[117] = if t6132 != 0.0 {
-        if p[142] != 0.0 { t6184 } else { 0.0 }
+        if p[143] != 0.0 { t6184 } else { 0.0 }
     } else {
         x[23] * t6184
     };
@@ -18999,7 +19401,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t6214 = t6213 + (x[13] * t3292 + x[14] * t4675);
     out[118] = if t6132 != 0.0 {
-        if p[142] != 0.0 { t6214 } else { 0.0 }
+        if p[143] != 0.0 { t6214 } else { 0.0 }
     } else {
         x[23] * t6214
     };
@@ -19045,7 +19447,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t6234 = t6233 + (x[13] * t3611 + x[14] * t4804);
     out[119] = if t6132 != 0.0 {
-        if p[142] != 0.0 { t6234 } else { 0.0 }
+        if p[143] != 0.0 { t6234 } else { 0.0 }
     } else {
         x[23] * t6234
     };
@@ -19091,27 +19493,27 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t6254 = t6253 + (x[13] * t3835 + x[14] * t4898);
     out[120] = if t6132 != 0.0 {
-        if p[142] != 0.0 { t6254 } else { 0.0 }
+        if p[143] != 0.0 { t6254 } else { 0.0 }
     } else {
         x[23] * t6254
     };
     out[121] = if t6132 != 0.0 {
-        if p[142] != 0.0 { t4031 } else { 0.0 }
+        if p[143] != 0.0 { t4031 } else { 0.0 }
     } else {
         x[23] * t4031
     };
     out[122] = if t6132 != 0.0 {
-        if p[142] != 0.0 { t5043 } else { 0.0 }
+        if p[143] != 0.0 { t5043 } else { 0.0 }
     } else {
         x[23] * t5043
     };
     out[123] = if t6132 != 0.0 {
-        if p[142] != 0.0 { 0.0 } else { 1.0 }
+        if p[143] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t6263 = if t2056 != 0.0 { -(t6156 * t4030 + t6180 * t5042) } else { 1.0 };
         t6263 + (x[13] * t4031 + x[14] * t5043)
     };
-    let t6265 = p[118] * p[143];
+    let t6265 = p[119] * p[144];
     let t6289 = if t2211 != 0.0 {
         0.0
     } else {
@@ -19232,7 +19634,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t6317 = t6316 + (x[13] * t2484 + x[14] * t4453);
     out[124] = if t6265 != 0.0 {
-        if p[144] != 0.0 { t6317 } else { 0.0 }
+        if p[145] != 0.0 { t6317 } else { 0.0 }
     } else {
         x[24] * t6317
     };
@@ -19298,7 +19700,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t6347 = t6346 + (x[13] * t3363 + x[14] * t4703);
     out[125] = if t6265 != 0.0 {
-        if p[144] != 0.0 { t6347 } else { 0.0 }
+        if p[145] != 0.0 { t6347 } else { 0.0 }
     } else {
         x[24] * t6347
     };
@@ -19344,7 +19746,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t6367 = t6366 + (x[13] * t3635 + x[14] * t4815);
     out[126] = if t6265 != 0.0 {
-        if p[144] != 0.0 { t6367 } else { 0.0 }
+        if p[145] != 0.0 { t6367 } else { 0.0 }
     } else {
         x[24] * t6367
     };
@@ -19390,27 +19792,27 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t6387 = t6386 + (x[13] * t3859 + x[14] * t4909);
     out[127] = if t6265 != 0.0 {
-        if p[144] != 0.0 { t6387 } else { 0.0 }
+        if p[145] != 0.0 { t6387 } else { 0.0 }
     } else {
         x[24] * t6387
     };
     out[128] = if t6265 != 0.0 {
-        if p[144] != 0.0 { t4051 } else { 0.0 }
+        if p[145] != 0.0 { t4051 } else { 0.0 }
     } else {
         x[24] * t4051
     };
     out[129] = if t6265 != 0.0 {
-        if p[144] != 0.0 { t5060 } else { 0.0 }
+        if p[145] != 0.0 { t5060 } else { 0.0 }
     } else {
         x[24] * t5060
     };
     out[130] = if t6265 != 0.0 {
-        if p[144] != 0.0 { 0.0 } else { 1.0 }
+        if p[145] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t6396 = if t2359 != 0.0 { -(t6289 * t4050 + t6313 * t5059) } else { 1.0 };
         t6396 + (x[13] * t4051 + x[14] * t5060)
     };
-    let t6398 = p[118] * p[145];
+    let t6398 = p[119] * p[146];
     let t6422 = if t2514 != 0.0 {
         0.0
     } else {
@@ -19531,7 +19933,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t6450 = t6449 + (x[13] * t2787 + x[14] * t4481);
     out[131] = if t6398 != 0.0 {
-        if p[146] != 0.0 { t6450 } else { 0.0 }
+        if p[147] != 0.0 { t6450 } else { 0.0 }
     } else {
         x[25] * t6450
     };
@@ -19597,7 +19999,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t6480 = t6479 + (x[13] * t3434 + x[14] * t4731);
     out[132] = if t6398 != 0.0 {
-        if p[146] != 0.0 { t6480 } else { 0.0 }
+        if p[147] != 0.0 { t6480 } else { 0.0 }
     } else {
         x[25] * t6480
     };
@@ -19643,7 +20045,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t6500 = t6499 + (x[13] * t3658 + x[14] * t4825);
     out[133] = if t6398 != 0.0 {
-        if p[146] != 0.0 { t6500 } else { 0.0 }
+        if p[147] != 0.0 { t6500 } else { 0.0 }
     } else {
         x[25] * t6500
     };
@@ -19689,48 +20091,48 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t6520 = t6519 + (x[13] * t3882 + x[14] * t4919);
     out[134] = if t6398 != 0.0 {
-        if p[146] != 0.0 { t6520 } else { 0.0 }
+        if p[147] != 0.0 { t6520 } else { 0.0 }
     } else {
         x[25] * t6520
     };
     out[135] = if t6398 != 0.0 {
-        if p[146] != 0.0 { t4071 } else { 0.0 }
+        if p[147] != 0.0 { t4071 } else { 0.0 }
     } else {
         x[25] * t4071
     };
     out[136] = if t6398 != 0.0 {
-        if p[146] != 0.0 { t5077 } else { 0.0 }
+        if p[147] != 0.0 { t5077 } else { 0.0 }
     } else {
         x[25] * t5077
     };
     out[137] = if t6398 != 0.0 {
-        if p[146] != 0.0 { 0.0 } else { 1.0 }
+        if p[147] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t6529 = if t2662 != 0.0 { -(t6422 * t4070 + t6446 * t5076) } else { 1.0 };
         t6529 + (x[13] * t4071 + x[14] * t5077)
     };
-    let t6531 = p[118] * p[147];
+    let t6531 = p[119] * p[148];
     let t6532 = -(x[13] + x[13]);
     out[138] = if t6531 != 0.0 {
-        if p[148] != 0.0 { t6532 } else { 0.0 }
+        if p[149] != 0.0 { t6532 } else { 0.0 }
     } else {
         x[26] * t6532
     };
     let t6535 = -(x[14] + x[14]);
     out[139] = if t6531 != 0.0 {
-        if p[148] != 0.0 { t6535 } else { 0.0 }
+        if p[149] != 0.0 { t6535 } else { 0.0 }
     } else {
         x[26] * t6535
     };
     out[140] = if t6531 != 0.0 {
-        if p[148] != 0.0 { 0.0 } else { 1.0 }
+        if p[149] != 0.0 { 0.0 } else { 1.0 }
     } else {
         p[109] * p[109] - (x[13] * x[13] + x[14] * x[14])
     };
-    let t6540 = p[118] * p[149];
-    out[141] = if t6540 != 0.0 { if p[150] != 0.0 { 1.0 } else { 0.0 } } else { x[27] };
-    out[142] = if t6540 != 0.0 { if p[150] != 0.0 { 0.0 } else { 1.0 } } else { x[15] };
-    let t6543 = p[128] * t5116;
+    let t6540 = p[119] * p[150];
+    out[141] = if t6540 != 0.0 { if p[151] != 0.0 { 1.0 } else { 0.0 } } else { x[27] };
+    out[142] = if t6540 != 0.0 { if p[151] != 0.0 { 0.0 } else { 1.0 } } else { x[15] };
+    let t6543 = p[129] * t5116;
     out[143] = if t6543 != 0.0 { 0.0 } else { t5148 };
     out[144] = if t6543 != 0.0 { 0.0 } else { t5167 };
     out[145] = if t6543 != 0.0 { 0.0 } else { t5186 };
@@ -19742,7 +20144,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     out[151] = if t6543 != 0.0 { 0.0 } else { t3897 };
     out[152] = if t6543 != 0.0 { 0.0 } else { t4930 };
     out[153] = if t6543 != 0.0 { 0.0 } else { t5114 };
-    let t6544 = p[130] * t5291;
+    let t6544 = p[131] * t5291;
     out[154] = if t6544 != 0.0 { 0.0 } else { t5323 };
     out[155] = if t6544 != 0.0 { 0.0 } else { t5342 };
     out[156] = if t6544 != 0.0 { 0.0 } else { t5360 };
@@ -19754,100 +20156,100 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     out[162] = if t6544 != 0.0 { 0.0 } else { t5425 };
     out[163] = if t6544 != 0.0 { 0.0 } else { t5444 };
     out[164] = if t6544 != 0.0 { 0.0 } else { t5463 };
-    let t6545 = p[132] * t5466;
+    let t6545 = p[133] * t5466;
     out[165] = if t6545 != 0.0 { 0.0 } else { t5519 };
     out[166] = if t6545 != 0.0 { 0.0 } else { t5549 };
     out[167] = if t6545 != 0.0 { 0.0 } else { t5569 };
     out[168] = if t6545 != 0.0 { 0.0 } else { t5589 };
     out[169] = if t6545 != 0.0 { 0.0 } else { t3931 };
     out[170] = if t6545 != 0.0 { 0.0 } else { t4958 };
-    let t6546 = p[134] * t5600;
+    let t6546 = p[135] * t5600;
     out[171] = if t6546 != 0.0 { 0.0 } else { t5652 };
     out[172] = if t6546 != 0.0 { 0.0 } else { t5682 };
     out[173] = if t6546 != 0.0 { 0.0 } else { t5702 };
     out[174] = if t6546 != 0.0 { 0.0 } else { t5722 };
     out[175] = if t6546 != 0.0 { 0.0 } else { t3951 };
     out[176] = if t6546 != 0.0 { 0.0 } else { t4975 };
-    let t6547 = p[136] * t5733;
+    let t6547 = p[137] * t5733;
     out[177] = if t6547 != 0.0 { 0.0 } else { t5785 };
     out[178] = if t6547 != 0.0 { 0.0 } else { t5815 };
     out[179] = if t6547 != 0.0 { 0.0 } else { t5835 };
     out[180] = if t6547 != 0.0 { 0.0 } else { t5855 };
     out[181] = if t6547 != 0.0 { 0.0 } else { t3971 };
     out[182] = if t6547 != 0.0 { 0.0 } else { t4992 };
-    let t6548 = p[138] * t5866;
+    let t6548 = p[139] * t5866;
     out[183] = if t6548 != 0.0 { 0.0 } else { t5918 };
     out[184] = if t6548 != 0.0 { 0.0 } else { t5948 };
     out[185] = if t6548 != 0.0 { 0.0 } else { t5968 };
     out[186] = if t6548 != 0.0 { 0.0 } else { t5988 };
     out[187] = if t6548 != 0.0 { 0.0 } else { t3991 };
     out[188] = if t6548 != 0.0 { 0.0 } else { t5009 };
-    let t6549 = p[140] * t5999;
+    let t6549 = p[141] * t5999;
     out[189] = if t6549 != 0.0 { 0.0 } else { t6051 };
     out[190] = if t6549 != 0.0 { 0.0 } else { t6081 };
     out[191] = if t6549 != 0.0 { 0.0 } else { t6101 };
     out[192] = if t6549 != 0.0 { 0.0 } else { t6121 };
     out[193] = if t6549 != 0.0 { 0.0 } else { t4011 };
     out[194] = if t6549 != 0.0 { 0.0 } else { t5026 };
-    let t6550 = p[142] * t6132;
+    let t6550 = p[143] * t6132;
     out[195] = if t6550 != 0.0 { 0.0 } else { t6184 };
     out[196] = if t6550 != 0.0 { 0.0 } else { t6214 };
     out[197] = if t6550 != 0.0 { 0.0 } else { t6234 };
     out[198] = if t6550 != 0.0 { 0.0 } else { t6254 };
     out[199] = if t6550 != 0.0 { 0.0 } else { t4031 };
     out[200] = if t6550 != 0.0 { 0.0 } else { t5043 };
-    let t6551 = p[144] * t6265;
+    let t6551 = p[145] * t6265;
     out[201] = if t6551 != 0.0 { 0.0 } else { t6317 };
     out[202] = if t6551 != 0.0 { 0.0 } else { t6347 };
     out[203] = if t6551 != 0.0 { 0.0 } else { t6367 };
     out[204] = if t6551 != 0.0 { 0.0 } else { t6387 };
     out[205] = if t6551 != 0.0 { 0.0 } else { t4051 };
     out[206] = if t6551 != 0.0 { 0.0 } else { t5060 };
-    let t6552 = p[146] * t6398;
+    let t6552 = p[147] * t6398;
     out[207] = if t6552 != 0.0 { 0.0 } else { t6450 };
     out[208] = if t6552 != 0.0 { 0.0 } else { t6480 };
     out[209] = if t6552 != 0.0 { 0.0 } else { t6500 };
     out[210] = if t6552 != 0.0 { 0.0 } else { t6520 };
     out[211] = if t6552 != 0.0 { 0.0 } else { t4071 };
     out[212] = if t6552 != 0.0 { 0.0 } else { t5077 };
-    let t6553 = p[148] * t6531;
+    let t6553 = p[149] * t6531;
     out[213] = if t6553 != 0.0 { 0.0 } else { t6532 };
     out[214] = if t6553 != 0.0 { 0.0 } else { t6535 };
-    let t6554 = p[150] * t6540;
+    let t6554 = p[151] * t6540;
     out[215] = if t6554 != 0.0 { 0.0 } else { 1.0 };
     let t6555 = p[15] * t0;
-    out[216] = if t6555 != 0.0 { if p[120] != 0.0 { t52 } else { -t52 } } else { 0.0 };
-    out[217] = if t6555 != 0.0 { if p[120] != 0.0 { t119 } else { -t119 } } else { 0.0 };
-    out[218] = if t6555 != 0.0 { if p[120] != 0.0 { t223 } else { -t223 } } else { 0.0 };
+    out[216] = if t6555 != 0.0 { if p[121] != 0.0 { t52 } else { -t52 } } else { 0.0 };
+    out[217] = if t6555 != 0.0 { if p[121] != 0.0 { t119 } else { -t119 } } else { 0.0 };
+    out[218] = if t6555 != 0.0 { if p[121] != 0.0 { t223 } else { -t223 } } else { 0.0 };
     out[219] = if t6555 != 0.0 {
-        if p[120] != 0.0 { t2801 } else { -t2801 }
+        if p[121] != 0.0 { t2801 } else { -t2801 }
     } else {
         0.0
     };
-    let t6564 = p[120] * t6555;
+    let t6564 = p[121] * t6555;
     let t6565 = t4 * t29;
     out[220] = if t6564 != 0.0 {
         let t6566 = t13 + t6565 + t2 * t37;
-        if p[121] != 0.0 { -t6566 } else { t6566 }
+        if p[122] != 0.0 { -t6566 } else { t6566 }
     } else {
         0.0
     };
     let t6569 = t5 * t29;
     out[221] = if t6564 != 0.0 {
         let t6570 = t17 + t6569 + t2 * t114;
-        if p[121] != 0.0 { -t6570 } else { t6570 }
+        if p[122] != 0.0 { -t6570 } else { t6570 }
     } else {
         0.0
     };
     out[222] = if t6564 != 0.0 {
         let t6573 = t4 * t149 + t5 * t151 + t2 * t155;
-        if p[121] != 0.0 { -t6573 } else { t6573 }
+        if p[122] != 0.0 { -t6573 } else { t6573 }
     } else {
         0.0
     };
     out[223] = if t6564 != 0.0 {
         let t6576 = t4 * t174 + t5 * t147 + t2 * t179;
-        if p[121] != 0.0 { -t6576 } else { t6576 }
+        if p[122] != 0.0 { -t6576 } else { t6576 }
     } else {
         0.0
     };
@@ -19855,7 +20257,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     let t6580 = t4 * p[104];
     out[224] = if t6564 != 0.0 {
         let t6581 = t6579 + t6580 + t2 * t218;
-        if p[121] != 0.0 { -t6581 } else { t6581 }
+        if p[122] != 0.0 { -t6581 } else { t6581 }
     } else {
         0.0
     };
@@ -19863,154 +20265,154 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     let t6585 = t5 * p[104];
     out[225] = if t6564 != 0.0 {
         let t6586 = t6584 + t6585 + t2 * t2796;
-        if p[121] != 0.0 { -t6586 } else { t6586 }
+        if p[122] != 0.0 { -t6586 } else { t6586 }
     } else {
         0.0
     };
     out[226] = if t6564 != 0.0 {
         let t6589 = t4 + t2 * t3437;
-        if p[121] != 0.0 { -t6589 } else { t6589 }
+        if p[122] != 0.0 { -t6589 } else { t6589 }
     } else {
         0.0
     };
     out[227] = if t6564 != 0.0 {
         let t6592 = t5 + t2 * t3661;
-        if p[121] != 0.0 { -t6592 } else { t6592 }
+        if p[122] != 0.0 { -t6592 } else { t6592 }
     } else {
         0.0
     };
-    let t6595 = t6564 * (1.0 - p[121]);
+    let t6595 = t6564 * (1.0 - p[122]);
     out[228] = if t6595 != 0.0 {
-        if p[122] != 0.0 { t17 - t6569 } else { t6584 + t6569 }
+        if p[123] != 0.0 { t17 - t6569 } else { t6584 + t6569 }
     } else {
         0.0
     };
     out[229] = if t6595 != 0.0 {
-        if p[122] != 0.0 { t6579 + t6565 } else { t13 - t6565 }
+        if p[123] != 0.0 { t6579 + t6565 } else { t13 - t6565 }
     } else {
         0.0
     };
     out[230] = if t6595 != 0.0 {
         let t6602 = t4 * t151;
         let t6603 = t5 * t149;
-        if p[122] != 0.0 { t6602 - t6603 } else { t6603 - t6602 }
+        if p[123] != 0.0 { t6602 - t6603 } else { t6603 - t6602 }
     } else {
         0.0
     };
     out[231] = if t6595 != 0.0 {
         let t6607 = t4 * t147;
         let t6608 = t5 * t174;
-        if p[122] != 0.0 { t6607 - t6608 } else { t6608 - t6607 }
+        if p[123] != 0.0 { t6607 - t6608 } else { t6608 - t6607 }
     } else {
         0.0
     };
     out[232] = if t6595 != 0.0 {
-        if p[122] != 0.0 { t6584 - t6585 } else { t17 + t6585 }
+        if p[123] != 0.0 { t6584 - t6585 } else { t17 + t6585 }
     } else {
         0.0
     };
     out[233] = if t6595 != 0.0 {
-        if p[122] != 0.0 { t13 + t6580 } else { t6579 - t6580 }
+        if p[123] != 0.0 { t13 + t6580 } else { t6579 - t6580 }
     } else {
         0.0
     };
-    out[234] = if t6595 != 0.0 { if p[122] != 0.0 { t89 } else { t5 } } else { 0.0 };
-    out[235] = if t6595 != 0.0 { if p[122] != 0.0 { t4 } else { t64 } } else { 0.0 };
+    out[234] = if t6595 != 0.0 { if p[123] != 0.0 { t89 } else { t5 } } else { 0.0 };
+    out[235] = if t6595 != 0.0 { if p[123] != 0.0 { t4 } else { t64 } } else { 0.0 };
     let t6620 = t252 * t253;
-    out[236] = if t6620 != 0.0 { if p[124] != 0.0 { t301 } else { -t301 } } else { 0.0 };
+    out[236] = if t6620 != 0.0 { if p[125] != 0.0 { t301 } else { -t301 } } else { 0.0 };
     out[237] = if t6620 != 0.0 {
-        if p[124] != 0.0 { t2837 } else { -t2837 }
+        if p[125] != 0.0 { t2837 } else { -t2837 }
     } else {
         0.0
     };
     out[238] = if t6620 != 0.0 {
-        if p[124] != 0.0 { t4081 } else { -t4081 }
+        if p[125] != 0.0 { t4081 } else { -t4081 }
     } else {
         0.0
     };
     out[239] = if t6620 != 0.0 {
-        if p[124] != 0.0 { t4118 } else { -t4118 }
+        if p[125] != 0.0 { t4118 } else { -t4118 }
     } else {
         0.0
     };
-    let t6629 = p[124] * t6620;
+    let t6629 = p[125] * t6620;
     out[240] = if t6629 != 0.0 {
         let t6630 = t262 + t4146 + t254 * t285;
-        if p[125] != 0.0 { -t6630 } else { t6630 }
+        if p[126] != 0.0 { -t6630 } else { t6630 }
     } else {
         0.0
     };
     out[241] = if t6629 != 0.0 {
         let t6633 = t265 + t4167 + t254 * t2832;
-        if p[125] != 0.0 { -t6633 } else { t6633 }
+        if p[126] != 0.0 { -t6633 } else { t6633 }
     } else {
         0.0
     };
     out[242] = if t6629 != 0.0 {
         let t6636 = t256 + t254 * t3456;
-        if p[125] != 0.0 { -t6636 } else { t6636 }
+        if p[126] != 0.0 { -t6636 } else { t6636 }
     } else {
         0.0
     };
     out[243] = if t6629 != 0.0 {
         let t6639 = t257 + t254 * t3680;
-        if p[125] != 0.0 { -t6639 } else { t6639 }
+        if p[126] != 0.0 { -t6639 } else { t6639 }
     } else {
         0.0
     };
     let t6642 = t256 * t29;
     out[244] = if t6629 != 0.0 {
         let t6643 = t263 + t6642 + t254 * t4076;
-        if p[125] != 0.0 { -t6643 } else { t6643 }
+        if p[126] != 0.0 { -t6643 } else { t6643 }
     } else {
         0.0
     };
     let t6646 = t257 * t29;
     out[245] = if t6629 != 0.0 {
         let t6647 = t266 + t6646 + t254 * t4113;
-        if p[125] != 0.0 { -t6647 } else { t6647 }
+        if p[126] != 0.0 { -t6647 } else { t6647 }
     } else {
         0.0
     };
     out[246] = if t6629 != 0.0 {
         let t6650 = t300 + t254 * t4149;
-        if p[125] != 0.0 { -t6650 } else { t6650 }
+        if p[126] != 0.0 { -t6650 } else { t6650 }
     } else {
         0.0
     };
     out[247] = if t6629 != 0.0 {
         let t6653 = t339 + t254 * t4170;
-        if p[125] != 0.0 { -t6653 } else { t6653 }
+        if p[126] != 0.0 { -t6653 } else { t6653 }
     } else {
         0.0
     };
-    let t6656 = t6629 * (1.0 - p[125]);
+    let t6656 = t6629 * (1.0 - p[126]);
     out[248] = if t6656 != 0.0 {
-        if p[126] != 0.0 { t4167 - t265 } else { t265 + t266 }
+        if p[127] != 0.0 { t4167 - t265 } else { t265 + t266 }
     } else {
         0.0
     };
     out[249] = if t6656 != 0.0 {
-        if p[126] != 0.0 { t262 + t263 } else { t4146 - t262 }
+        if p[127] != 0.0 { t262 + t263 } else { t4146 - t262 }
     } else {
         0.0
     };
-    out[250] = if t6656 != 0.0 { if p[126] != 0.0 { t339 } else { t257 } } else { 0.0 };
-    out[251] = if t6656 != 0.0 { if p[126] != 0.0 { t256 } else { t300 } } else { 0.0 };
+    out[250] = if t6656 != 0.0 { if p[127] != 0.0 { t339 } else { t257 } } else { 0.0 };
+    out[251] = if t6656 != 0.0 { if p[127] != 0.0 { t256 } else { t300 } } else { 0.0 };
     out[252] = if t6656 != 0.0 {
-        if p[126] != 0.0 { t266 - t6646 } else { t4167 + t6646 }
+        if p[127] != 0.0 { t266 - t6646 } else { t4167 + t6646 }
     } else {
         0.0
     };
     out[253] = if t6656 != 0.0 {
-        if p[126] != 0.0 { t4146 + t6642 } else { t263 - t6642 }
+        if p[127] != 0.0 { t4146 + t6642 } else { t263 - t6642 }
     } else {
         0.0
     };
-    out[254] = if t6656 != 0.0 { if p[126] != 0.0 { t257 } else { t339 } } else { 0.0 };
-    out[255] = if t6656 != 0.0 { if p[126] != 0.0 { t300 } else { t256 } } else { 0.0 };
+    out[254] = if t6656 != 0.0 { if p[127] != 0.0 { t257 } else { t339 } } else { 0.0 };
+    out[255] = if t6656 != 0.0 { if p[127] != 0.0 { t300 } else { t256 } } else { 0.0 };
 }
-/// `human_hess`: `x: [f64; 32]`, `p: [f64; 187]` -> `out: [f64; 161]` (23147 DAG nodes).
+/// `human_hess`: `x: [f64; 32]`, `p: [f64; 188]` -> `out: [f64; 161]` (23147 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -20023,7 +20425,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
 )]
 pub fn human_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 32 && p.len() == 187 && out.len() == 161,
+        x.len() == 32 && p.len() == 188 && out.len() == 161,
         "human_hess: wrong slice lengths"
     );
     let mut w = [0.0f64; 1650];
@@ -20056,10 +20458,10 @@ pub fn human_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64]) {
-    let t0 = p[118] * p[119];
+    let t0 = p[119] * p[120];
     let t1 = p[15] * t0;
-    let t2 = if t1 != 0.0 { p[181] } else { 0.0 };
-    let t3 = if p[120] != 0.0 { t2 } else { 0.0 };
+    let t2 = if t1 != 0.0 { p[182] } else { 0.0 };
+    let t3 = if p[121] != 0.0 { t2 } else { 0.0 };
     let t4 = x[0] - x[7];
     w[0] = t4;
     let t5 = x[1] - x[8];
@@ -20090,7 +20492,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t20 = t19 - p[104] * t4;
     w[11] = t20;
     let t23 = if t0 != 0.0 {
-        p[122]
+        p[123]
     } else {
         let t21 = t4 * t16 - t5 * t20;
         if 0.0 < t21 { 1.0 } else { 0.0 }
@@ -20120,7 +20522,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     w[21] = t40;
     let t42 = t20 * t20 + t16 * t16;
     let t47 = if t0 != 0.0 {
-        p[121]
+        p[122]
     } else {
         let t41 = t4 * t20 + t5 * t16;
         if t41 < 0.0 {
@@ -20132,7 +20534,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
         }
     };
     w[22] = t47;
-    let t49 = if t0 != 0.0 { p[120] } else { if t9 < t6 { 1.0 } else { 0.0 } };
+    let t49 = if t0 != 0.0 { p[121] } else { if t9 < t6 { 1.0 } else { 0.0 } };
     w[23] = t49;
     let t50 = if 1e-24 > t42 { 1e-24 } else { t42 };
     let t51 = t50.sqrt();
@@ -20170,12 +20572,12 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     };
     w[33] = t75;
     let t77 = if t49 != 0.0 { if t47 != 0.0 { -t54 } else { t39 } } else { -t75 };
-    let t78 = p[118] * p[127];
-    let t79 = p[128] * t78;
-    let t80 = if t79 != 0.0 { 0.0 } else { p[169] };
-    let t81 = if t78 != 0.0 { 0.0 } else { p[157] };
+    let t78 = p[119] * p[128];
+    let t79 = p[129] * t78;
+    let t80 = if t79 != 0.0 { 0.0 } else { p[170] };
+    let t81 = if t78 != 0.0 { 0.0 } else { p[158] };
     w[34] = t81;
-    let t83 = if p[128] != 0.0 { if t78 != 0.0 { p[157] } else { 0.0 } } else { 0.0 };
+    let t83 = if p[129] != 0.0 { if t78 != 0.0 { p[158] } else { 0.0 } } else { 0.0 };
     let t84 = t80 + x[16] * t81 + t83;
     w[35] = t84;
     let t85 = if p[15] != 0.0 { t84 } else { 0.0 };
@@ -20213,7 +20615,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     };
     let t108 = x[10] + p[106] * t107;
     w[46] = t108;
-    let t109 = -p[155];
+    let t109 = -p[156];
     w[47] = t109;
     let t111 = if p[15] != 0.0 { x[14] * t84 + x[16] * t109 } else { 0.0 };
     let t112 = t108 * t96 + t111;
@@ -20237,7 +20639,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     };
     let t126 = x[9] + p[106] * t125;
     w[53] = t126;
-    let t127 = -p[154];
+    let t127 = -p[155];
     w[54] = t127;
     let t129 = if p[15] != 0.0 { x[13] * t84 + x[16] * t127 } else { 0.0 };
     let t130 = -(t126 * t96 + t129);
@@ -20259,7 +20661,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t140 = 0.5 / t25;
     w[61] = t140;
     let t142 = if t11 != 0.0 { 0.0 } else { t139 * t140 };
-    let t143 = if p[120] != 0.0 { 0.0 } else { t2 };
+    let t143 = if p[121] != 0.0 { 0.0 } else { t2 };
     let t144: f64 = if t6 < 1e-20 { 1.0 } else { 0.0 };
     w[62] = t144;
     let t145 = t30 * t118 + t28 * t116 + t37 * t136 + t34 * t134;
@@ -20464,11 +20866,11 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t299 = t283 + t57 * t298;
     let t300 = t299 + (t276 * t195 + t64 * t291 + t299);
     let t301 = t120 * t155 + t25 * t243 + 4.0 * -t300 + t8 * t255;
-    let t302 = p[120] * t1;
-    let t303 = if t302 != 0.0 { p[182] } else { 0.0 };
-    let t304 = if p[121] != 0.0 { 0.0 } else { t303 };
+    let t302 = p[121] * t1;
+    let t303 = if t302 != 0.0 { p[183] } else { 0.0 };
+    let t304 = if p[122] != 0.0 { 0.0 } else { t303 };
     w[90] = t304;
-    let t305 = if p[121] != 0.0 { t303 } else { 0.0 };
+    let t305 = if p[122] != 0.0 { t303 } else { 0.0 };
     w[91] = t305;
     let t306 = t304 - t305;
     w[92] = t306;
@@ -20550,10 +20952,10 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t359 = t58 * t298;
     let t360 = t359 + (t272 * t195 + t64 * t287 + t359);
     let t361 = t8 * (-t242 - t240) + 4.0 * -t360 + (t138 * t155 + t25 * t258);
-    let t362 = t302 * (1.0 - p[121]);
-    let t363 = if t362 != 0.0 { p[183] } else { 0.0 };
-    let t364 = if p[122] != 0.0 { 0.0 } else { t363 };
-    let t365 = if p[122] != 0.0 { t363 } else { 0.0 };
+    let t362 = t302 * (1.0 - p[122]);
+    let t363 = if t362 != 0.0 { p[184] } else { 0.0 };
+    let t364 = if p[123] != 0.0 { 0.0 } else { t363 };
+    let t365 = if p[123] != 0.0 { t363 } else { 0.0 };
     let t366 = t364 - t365;
     w[109] = t366;
     let t367 = t16 * t333;
@@ -21591,13 +21993,13 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     };
     let t1051 = t1050 * (p[15] * p[95]);
     w[159] = t1051;
-    let t1052 = p[118] * p[145];
-    let t1053 = p[146] * t1052;
-    let t1054 = if t1053 != 0.0 { 0.0 } else { p[178] };
-    let t1055 = if t1052 != 0.0 { 0.0 } else { p[166] };
+    let t1052 = p[119] * p[146];
+    let t1053 = p[147] * t1052;
+    let t1054 = if t1053 != 0.0 { 0.0 } else { p[179] };
+    let t1055 = if t1052 != 0.0 { 0.0 } else { p[167] };
     w[160] = t1055;
-    let t1057 = if p[146] != 0.0 {
-        if t1052 != 0.0 { p[166] } else { 0.0 }
+    let t1057 = if p[147] != 0.0 {
+        if t1052 != 0.0 { p[167] } else { 0.0 }
     } else {
         0.0
     };
@@ -22848,13 +23250,13 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     };
     let t1802 = t1801 * (p[15] * p[89]);
     w[319] = t1802;
-    let t1803 = p[118] * p[143];
-    let t1804 = p[144] * t1803;
-    let t1805 = if t1804 != 0.0 { 0.0 } else { p[177] };
-    let t1806 = if t1803 != 0.0 { 0.0 } else { p[165] };
+    let t1803 = p[119] * p[144];
+    let t1804 = p[145] * t1803;
+    let t1805 = if t1804 != 0.0 { 0.0 } else { p[178] };
+    let t1806 = if t1803 != 0.0 { 0.0 } else { p[166] };
     w[321] = t1806;
-    let t1808 = if p[144] != 0.0 {
-        if t1803 != 0.0 { p[165] } else { 0.0 }
+    let t1808 = if p[145] != 0.0 {
+        if t1803 != 0.0 { p[166] } else { 0.0 }
     } else {
         0.0
     };
@@ -24026,13 +24428,13 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     };
     let t2553 = t2552 * (p[15] * p[83]);
     w[524] = t2553;
-    let t2554 = p[118] * p[141];
-    let t2555 = p[142] * t2554;
-    let t2556 = if t2555 != 0.0 { 0.0 } else { p[176] };
-    let t2557 = if t2554 != 0.0 { 0.0 } else { p[164] };
+    let t2554 = p[119] * p[142];
+    let t2555 = p[143] * t2554;
+    let t2556 = if t2555 != 0.0 { 0.0 } else { p[177] };
+    let t2557 = if t2554 != 0.0 { 0.0 } else { p[165] };
     w[525] = t2557;
-    let t2559 = if p[142] != 0.0 {
-        if t2554 != 0.0 { p[164] } else { 0.0 }
+    let t2559 = if p[143] != 0.0 {
+        if t2554 != 0.0 { p[165] } else { 0.0 }
     } else {
         0.0
     };
@@ -25350,13 +25752,13 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     };
     let t3304 = t3303 * (p[15] * p[77]);
     w[678] = t3304;
-    let t3305 = p[118] * p[139];
-    let t3306 = p[140] * t3305;
-    let t3307 = if t3306 != 0.0 { 0.0 } else { p[175] };
-    let t3308 = if t3305 != 0.0 { 0.0 } else { p[163] };
+    let t3305 = p[119] * p[140];
+    let t3306 = p[141] * t3305;
+    let t3307 = if t3306 != 0.0 { 0.0 } else { p[176] };
+    let t3308 = if t3305 != 0.0 { 0.0 } else { p[164] };
     w[679] = t3308;
-    let t3310 = if p[140] != 0.0 {
-        if t3305 != 0.0 { p[163] } else { 0.0 }
+    let t3310 = if p[141] != 0.0 {
+        if t3305 != 0.0 { p[164] } else { 0.0 }
     } else {
         0.0
     };
@@ -26749,13 +27151,13 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     };
     let t4055 = t4054 * (p[15] * p[71]);
     w[835] = t4055;
-    let t4056 = p[118] * p[137];
-    let t4057 = p[138] * t4056;
-    let t4058 = if t4057 != 0.0 { 0.0 } else { p[174] };
-    let t4059 = if t4056 != 0.0 { 0.0 } else { p[162] };
+    let t4056 = p[119] * p[138];
+    let t4057 = p[139] * t4056;
+    let t4058 = if t4057 != 0.0 { 0.0 } else { p[175] };
+    let t4059 = if t4056 != 0.0 { 0.0 } else { p[163] };
     w[836] = t4059;
-    let t4061 = if p[138] != 0.0 {
-        if t4056 != 0.0 { p[162] } else { 0.0 }
+    let t4061 = if p[139] != 0.0 {
+        if t4056 != 0.0 { p[163] } else { 0.0 }
     } else {
         0.0
     };
@@ -27946,13 +28348,13 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     };
     let t4806 = t4805 * (p[15] * p[65]);
     w[1004] = t4806;
-    let t4807 = p[118] * p[135];
-    let t4808 = p[136] * t4807;
-    let t4809 = if t4808 != 0.0 { 0.0 } else { p[173] };
-    let t4810 = if t4807 != 0.0 { 0.0 } else { p[161] };
+    let t4807 = p[119] * p[136];
+    let t4808 = p[137] * t4807;
+    let t4809 = if t4808 != 0.0 { 0.0 } else { p[174] };
+    let t4810 = if t4807 != 0.0 { 0.0 } else { p[162] };
     w[1005] = t4810;
-    let t4812 = if p[136] != 0.0 {
-        if t4807 != 0.0 { p[161] } else { 0.0 }
+    let t4812 = if p[137] != 0.0 {
+        if t4807 != 0.0 { p[162] } else { 0.0 }
     } else {
         0.0
     };
@@ -29241,13 +29643,13 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     };
     let t5557 = t5556 * (p[15] * p[59]);
     w[1130] = t5557;
-    let t5558 = p[118] * p[133];
-    let t5559 = p[134] * t5558;
-    let t5560 = if t5559 != 0.0 { 0.0 } else { p[172] };
-    let t5561 = if t5558 != 0.0 { 0.0 } else { p[160] };
+    let t5558 = p[119] * p[134];
+    let t5559 = p[135] * t5558;
+    let t5560 = if t5559 != 0.0 { 0.0 } else { p[173] };
+    let t5561 = if t5558 != 0.0 { 0.0 } else { p[161] };
     w[1131] = t5561;
-    let t5563 = if p[134] != 0.0 {
-        if t5558 != 0.0 { p[160] } else { 0.0 }
+    let t5563 = if p[135] != 0.0 {
+        if t5558 != 0.0 { p[161] } else { 0.0 }
     } else {
         0.0
     };
@@ -30411,13 +30813,13 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     };
     let t6308 = t6307 * (p[15] * p[53]);
     w[1360] = t6308;
-    let t6309 = p[118] * p[131];
-    let t6310 = p[132] * t6309;
-    let t6311 = if t6310 != 0.0 { 0.0 } else { p[171] };
-    let t6312 = if t6309 != 0.0 { 0.0 } else { p[159] };
+    let t6309 = p[119] * p[132];
+    let t6310 = p[133] * t6309;
+    let t6311 = if t6310 != 0.0 { 0.0 } else { p[172] };
+    let t6312 = if t6309 != 0.0 { 0.0 } else { p[160] };
     w[1361] = t6312;
-    let t6314 = if p[132] != 0.0 {
-        if t6309 != 0.0 { p[159] } else { 0.0 }
+    let t6314 = if p[133] != 0.0 {
+        if t6309 != 0.0 { p[160] } else { 0.0 }
     } else {
         0.0
     };
@@ -31604,11 +32006,11 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     w[1462] = t6859;
     let t6860 = 4.0 * t6859 - t6857;
     w[1463] = t6860;
-    let t6861 = p[118] * p[123];
+    let t6861 = p[119] * p[124];
     let t6862 = t6859 * t6859;
     let t6863 = t6848 * t6848 + t6852 * t6852;
     let t6865 = if t6861 != 0.0 {
-        p[124]
+        p[125]
     } else {
         if t6862 < t6863 { 1.0 } else { 0.0 }
     };
@@ -31623,7 +32025,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     w[1468] = t6869;
     let t6871 = t6867 * t6867 + t6869 * t6869;
     let t6876 = if t6861 != 0.0 {
-        p[125]
+        p[126]
     } else {
         let t6870 = t6848 * t6867 + t6852 * t6869;
         if t6870 < 0.0 {
@@ -31643,7 +32045,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t6881 = t6869 * t6880;
     w[1471] = t6881;
     let t6884 = if t6861 != 0.0 {
-        p[126]
+        p[127]
     } else {
         let t6882 = t6848 * t6869 - t6852 * t6867;
         if 0.0 < t6882 { 1.0 } else { 0.0 }
@@ -31684,13 +32086,13 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     w[1481] = t6906;
     let t6907 = p[15] * p[24];
     w[1482] = t6907;
-    let t6908 = p[118] * p[129];
-    let t6909 = p[130] * t6908;
-    let t6910 = if t6909 != 0.0 { 0.0 } else { p[170] };
-    let t6911 = if t6908 != 0.0 { 0.0 } else { p[158] };
+    let t6908 = p[119] * p[130];
+    let t6909 = p[131] * t6908;
+    let t6910 = if t6909 != 0.0 { 0.0 } else { p[171] };
+    let t6911 = if t6908 != 0.0 { 0.0 } else { p[159] };
     w[1483] = t6911;
-    let t6913 = if p[130] != 0.0 {
-        if t6908 != 0.0 { p[158] } else { 0.0 }
+    let t6913 = if p[131] != 0.0 {
+        if t6908 != 0.0 { p[159] } else { 0.0 }
     } else {
         0.0
     };
@@ -32020,10 +32422,10 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t7131 = t7124 + t7130;
     w[1560] = t7131;
     let t7132 = t6907 * t6861;
-    let t7133 = if t7132 != 0.0 { p[184] } else { 0.0 };
-    let t7134 = if p[124] != 0.0 { t7133 } else { 0.0 };
+    let t7133 = if t7132 != 0.0 { p[185] } else { 0.0 };
+    let t7134 = if p[125] != 0.0 { t7133 } else { 0.0 };
     let t7136 = if t6998 != 0.0 { 0.0 } else { t7121 * t6997 };
-    let t7137 = if p[124] != 0.0 { 0.0 } else { t7133 };
+    let t7137 = if p[125] != 0.0 { 0.0 } else { t7133 };
     let t7139 = if t6993 != 0.0 { 0.0 } else { t7127 * t6992 };
     let t7140 = t7134 + t7136 - t7137 + t7139;
     w[1561] = t7140;
@@ -32065,11 +32467,11 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t7161 = t7160 + (t7143 * t7012 + t6899 * t7152 + t7160);
     w[1572] = t7161;
     let t7162 = t7117 * t7000 + t6889 * t7112 + 4.0 * -t7161 + t6859 * t7115;
-    let t7163 = p[124] * t7132;
+    let t7163 = p[125] * t7132;
     w[1573] = t7163;
-    let t7164 = if t7163 != 0.0 { p[185] } else { 0.0 };
-    let t7165 = if p[125] != 0.0 { 0.0 } else { t7164 };
-    let t7166 = if p[125] != 0.0 { t7164 } else { 0.0 };
+    let t7164 = if t7163 != 0.0 { p[186] } else { 0.0 };
+    let t7165 = if p[126] != 0.0 { 0.0 } else { t7164 };
+    let t7166 = if p[126] != 0.0 { t7164 } else { 0.0 };
     let t7167 = t7165 - t7166;
     w[1574] = t7167;
     let t7168 = p[104] * t7167;
@@ -32349,7 +32751,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t7347 = (1e-12 + (t7345 * t7345 + t7346 * t7346)).sqrt();
     let t7348 = 0.5 / t7347;
     w[1627] = t7348;
-    let t7349 = 2.0 * p[154];
+    let t7349 = 2.0 * p[155];
     w[1628] = t7349;
     let t7350 = if p[109] < p[14] { p[109] } else { p[14] };
     let t7351 = t7347 / 0.25;
@@ -32357,7 +32759,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t7353 = t7352 / t7347 / t7347;
     let t7354 = -t7353;
     w[1629] = t7354;
-    let t7355 = 2.0 * p[155];
+    let t7355 = 2.0 * p[156];
     w[1630] = t7355;
     let t7356 = -t7355;
     w[1631] = t7356;
@@ -33594,11 +33996,11 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t7494 = t7493 + (t7142 * t7012 + t6899 * t7151 + t7493);
     let t7495 = t6859 * (-t7111 - t7109) + 4.0 * -t7494
         + (t7120 * t7000 + t6889 * t7116);
-    let t7496 = t7163 * (1.0 - p[125]);
-    let t7497 = if t7496 != 0.0 { p[186] } else { 0.0 };
-    let t7498 = if p[126] != 0.0 { 0.0 } else { t7497 };
+    let t7496 = t7163 * (1.0 - p[126]);
+    let t7497 = if t7496 != 0.0 { p[187] } else { 0.0 };
+    let t7498 = if p[127] != 0.0 { 0.0 } else { t7497 };
     w[49] = t7498;
-    let t7499 = if p[126] != 0.0 { t7497 } else { 0.0 };
+    let t7499 = if p[127] != 0.0 { t7497 } else { 0.0 };
     w[91] = t7499;
     let t7500 = t7498 - t7499;
     w[92] = t7500;
@@ -44249,12 +44651,12 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64]
         - (t12226 + (t6902 * t12216 + t12226));
     out[110] = -(t6896 * t12010 - t12009 + t12211 + t12214);
     out[111] = -t12056;
-    let t12227 = p[118] * p[147];
-    let t12228 = p[148] * t12227;
-    let t12229 = if t12228 != 0.0 { 0.0 } else { p[179] };
-    let t12230 = if t12227 != 0.0 { 0.0 } else { p[167] };
-    let t12232 = if p[148] != 0.0 {
-        if t12227 != 0.0 { p[167] } else { 0.0 }
+    let t12227 = p[119] * p[148];
+    let t12228 = p[149] * t12227;
+    let t12229 = if t12228 != 0.0 { 0.0 } else { p[180] };
+    let t12230 = if t12227 != 0.0 { 0.0 } else { p[168] };
+    let t12232 = if p[149] != 0.0 {
+        if t12227 != 0.0 { p[168] } else { 0.0 }
     } else {
         0.0
     };
@@ -44427,8 +44829,8 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64]
     out[144] = t12343 * t81;
     let t12344: f64 = if t6907 != 0.0 { 1.0 } else { 0.0 };
     out[145] = t12344 * t6911;
-    let t12345 = p[118] * p[149];
-    out[146] = if t12345 != 0.0 { 0.0 } else { p[168] };
+    let t12345 = p[119] * p[150];
+    out[146] = if t12345 != 0.0 { 0.0 } else { p[169] };
     let t12346 = if t6907 != 0.0 { t6911 } else { 0.0 };
     let t12347 = p[106] * (t6948 * t12346);
     let t12348 = if t6865 != 0.0 { t12347 } else { 0.0 };
@@ -44438,7 +44840,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64]
     let t12352 = if t6865 != 0.0 { t12351 } else { 0.0 };
     let t12353 = if t6876 != 0.0 { 0.0 } else { t12352 };
     let t12354 = t6926 * t12353 + t6896 * t12349;
-    let t12356 = if t6907 != 0.0 { x[14] * t6911 - p[155] } else { 0.0 };
+    let t12356 = if t6907 != 0.0 { x[14] * t6911 - p[156] } else { 0.0 };
     let t12357 = t6932 * t12350 + t12356;
     let t12358 = if t6865 != 0.0 { t12357 } else { 0.0 };
     let t12359 = if t6876 != 0.0 { 0.0 } else { t12358 };
@@ -44448,7 +44850,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64]
     let t12363 = if t6884 != 0.0 { 0.0 } else { t12360 };
     let t12364 = t6886 * t12363;
     let t12365 = t12362 - t12364;
-    let t12367 = if t6907 != 0.0 { x[13] * t6911 - p[154] } else { 0.0 };
+    let t12367 = if t6907 != 0.0 { x[13] * t6911 - p[155] } else { 0.0 };
     let t12368 = -(t6956 * t12350 + t12367);
     let t12369 = if t6865 != 0.0 { t12368 } else { 0.0 };
     let t12370 = if t6876 != 0.0 { 0.0 } else { t12369 };
@@ -45350,7 +45752,7 @@ pub static HUMAN_ROW_NAMES: [&str; 35usize] = [
     "ORCA vs other human 0 case region (cut-off circle)",
     "ORCA vs other human 0 case region (leg side)",
 ];
-/// `bounds_eval`: `x: [f64; 0]`, `p: [f64; 935]` -> `out: [f64; 1398]` (1742 DAG nodes).
+/// `bounds_eval`: `x: [f64; 0]`, `p: [f64; 936]` -> `out: [f64; 1398]` (1742 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -45363,7 +45765,7 @@ pub static HUMAN_ROW_NAMES: [&str; 35usize] = [
 )]
 pub fn bounds_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.is_empty() && p.len() == 935 && out.len() == 1398,
+        x.is_empty() && p.len() == 936 && out.len() == 1398,
         "bounds_eval: wrong slice lengths"
     );
     let mut w = [0.0f64; 1];
@@ -45617,7 +46019,7 @@ fn bounds_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     out[529] = t0;
     out[586] = t0;
     out[643] = t0;
-    let t1 = p[118] * p[175] * (1.0 - p[176]);
+    let t1 = p[119] * p[176] * (1.0 - p[177]);
     out[43] = 0.0;
     out[44] = 0.0;
     out[45] = 0.0;
@@ -45787,51 +46189,51 @@ fn bounds_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     out[682] = 0.0;
     out[683] = 0.0;
     out[18] = if t1 != 0.0 { -2e19 } else { 0.0 };
-    let t2 = p[118] * p[177] * (1.0 - p[178]);
+    let t2 = p[119] * p[178] * (1.0 - p[179]);
     out[19] = if t2 != 0.0 { -2e19 } else { 0.0 };
-    let t3 = p[118] * p[179] * (1.0 - p[180]);
+    let t3 = p[119] * p[180] * (1.0 - p[181]);
     out[20] = if t3 != 0.0 { -2e19 } else { 0.0 };
-    let t4 = p[118] * p[181] * (1.0 - p[182]);
+    let t4 = p[119] * p[182] * (1.0 - p[183]);
     out[21] = if t4 != 0.0 { -2e19 } else { 0.0 };
-    let t5 = p[118] * p[183] * (1.0 - p[184]);
+    let t5 = p[119] * p[184] * (1.0 - p[185]);
     out[22] = if t5 != 0.0 { -2e19 } else { 0.0 };
-    let t6 = p[118] * p[185] * (1.0 - p[186]);
+    let t6 = p[119] * p[186] * (1.0 - p[187]);
     out[23] = if t6 != 0.0 { -2e19 } else { 0.0 };
-    let t7 = p[118] * p[187] * (1.0 - p[188]);
+    let t7 = p[119] * p[188] * (1.0 - p[189]);
     out[24] = if t7 != 0.0 { -2e19 } else { 0.0 };
-    let t8 = p[118] * p[189] * (1.0 - p[190]);
+    let t8 = p[119] * p[190] * (1.0 - p[191]);
     out[25] = if t8 != 0.0 { -2e19 } else { 0.0 };
-    let t9 = p[118] * p[191] * (1.0 - p[192]);
+    let t9 = p[119] * p[192] * (1.0 - p[193]);
     out[26] = if t9 != 0.0 { -2e19 } else { 0.0 };
-    let t10 = p[118] * p[193] * (1.0 - p[194]);
+    let t10 = p[119] * p[194] * (1.0 - p[195]);
     out[27] = if t10 != 0.0 { -2e19 } else { 0.0 };
-    let t11 = p[118] * p[195] * (1.0 - p[196]);
+    let t11 = p[119] * p[196] * (1.0 - p[197]);
     out[28] = if t11 != 0.0 { -2e19 } else { 0.0 };
-    let t12 = p[118] * p[197] * (1.0 - p[198]);
+    let t12 = p[119] * p[198] * (1.0 - p[199]);
     out[29] = if t12 != 0.0 { -2e19 } else { 0.0 };
-    let t13 = p[118] * p[207] * (1.0 - p[208]);
+    let t13 = p[119] * p[208] * (1.0 - p[209]);
     out[31] = if t13 != 0.0 { -2e19 } else { 0.0 };
-    let t14 = p[118] * p[209] * (1.0 - p[210]);
+    let t14 = p[119] * p[210] * (1.0 - p[211]);
     out[32] = if t14 != 0.0 { -2e19 } else { 0.0 };
-    let t15 = p[118] * p[211] * (1.0 - p[212]);
+    let t15 = p[119] * p[212] * (1.0 - p[213]);
     out[33] = if t15 != 0.0 { -2e19 } else { 0.0 };
-    let t16 = p[118] * p[213] * (1.0 - p[214]);
+    let t16 = p[119] * p[214] * (1.0 - p[215]);
     out[34] = if t16 != 0.0 { -2e19 } else { 0.0 };
-    let t17 = p[118] * p[215] * (1.0 - p[216]);
+    let t17 = p[119] * p[216] * (1.0 - p[217]);
     out[35] = if t17 != 0.0 { -2e19 } else { 0.0 };
-    let t18 = p[118] * p[217] * (1.0 - p[218]);
+    let t18 = p[119] * p[218] * (1.0 - p[219]);
     out[36] = if t18 != 0.0 { -2e19 } else { 0.0 };
-    let t19 = p[118] * p[219] * (1.0 - p[220]);
+    let t19 = p[119] * p[220] * (1.0 - p[221]);
     out[37] = if t19 != 0.0 { -2e19 } else { 0.0 };
-    let t20 = p[118] * p[221] * (1.0 - p[222]);
+    let t20 = p[119] * p[222] * (1.0 - p[223]);
     out[38] = if t20 != 0.0 { -2e19 } else { 0.0 };
-    let t21 = p[118] * p[223] * (1.0 - p[224]);
+    let t21 = p[119] * p[224] * (1.0 - p[225]);
     out[39] = if t21 != 0.0 { -2e19 } else { 0.0 };
-    let t22 = p[118] * p[225] * (1.0 - p[226]);
+    let t22 = p[119] * p[226] * (1.0 - p[227]);
     out[40] = if t22 != 0.0 { -2e19 } else { 0.0 };
-    let t23 = p[118] * p[227] * (1.0 - p[228]);
+    let t23 = p[119] * p[228] * (1.0 - p[229]);
     out[41] = if t23 != 0.0 { -2e19 } else { 0.0 };
-    let t24 = p[118] * p[229] * (1.0 - p[230]);
+    let t24 = p[119] * p[230] * (1.0 - p[231]);
     out[42] = if t24 != 0.0 { -2e19 } else { 0.0 };
     let t25 = -p[102];
     out[62] = t25;
@@ -45871,119 +46273,119 @@ fn bounds_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     out[576] = t26;
     out[633] = t26;
     out[690] = t26;
-    let t27 = p[118] * p[239] * (1.0 - p[240]);
+    let t27 = p[119] * p[240] * (1.0 - p[241]);
     out[75] = if t27 != 0.0 { -2e19 } else { 0.0 };
-    let t28 = p[118] * p[241] * (1.0 - p[242]);
+    let t28 = p[119] * p[242] * (1.0 - p[243]);
     out[76] = if t28 != 0.0 { -2e19 } else { 0.0 };
-    let t29 = p[118] * p[243] * (1.0 - p[244]);
+    let t29 = p[119] * p[244] * (1.0 - p[245]);
     out[77] = if t29 != 0.0 { -2e19 } else { 0.0 };
-    let t30 = p[118] * p[245] * (1.0 - p[246]);
+    let t30 = p[119] * p[246] * (1.0 - p[247]);
     out[78] = if t30 != 0.0 { -2e19 } else { 0.0 };
-    let t31 = p[118] * p[247] * (1.0 - p[248]);
+    let t31 = p[119] * p[248] * (1.0 - p[249]);
     out[79] = if t31 != 0.0 { -2e19 } else { 0.0 };
-    let t32 = p[118] * p[249] * (1.0 - p[250]);
+    let t32 = p[119] * p[250] * (1.0 - p[251]);
     out[80] = if t32 != 0.0 { -2e19 } else { 0.0 };
-    let t33 = p[118] * p[251] * (1.0 - p[252]);
+    let t33 = p[119] * p[252] * (1.0 - p[253]);
     out[81] = if t33 != 0.0 { -2e19 } else { 0.0 };
-    let t34 = p[118] * p[253] * (1.0 - p[254]);
+    let t34 = p[119] * p[254] * (1.0 - p[255]);
     out[82] = if t34 != 0.0 { -2e19 } else { 0.0 };
-    let t35 = p[118] * p[255] * (1.0 - p[256]);
+    let t35 = p[119] * p[256] * (1.0 - p[257]);
     out[83] = if t35 != 0.0 { -2e19 } else { 0.0 };
-    let t36 = p[118] * p[257] * (1.0 - p[258]);
+    let t36 = p[119] * p[258] * (1.0 - p[259]);
     out[84] = if t36 != 0.0 { -2e19 } else { 0.0 };
-    let t37 = p[118] * p[259] * (1.0 - p[260]);
+    let t37 = p[119] * p[260] * (1.0 - p[261]);
     out[85] = if t37 != 0.0 { -2e19 } else { 0.0 };
-    let t38 = p[118] * p[261] * (1.0 - p[262]);
+    let t38 = p[119] * p[262] * (1.0 - p[263]);
     out[86] = if t38 != 0.0 { -2e19 } else { 0.0 };
-    let t39 = p[118] * p[271] * (1.0 - p[272]);
+    let t39 = p[119] * p[272] * (1.0 - p[273]);
     out[88] = if t39 != 0.0 { -2e19 } else { 0.0 };
-    let t40 = p[118] * p[273] * (1.0 - p[274]);
+    let t40 = p[119] * p[274] * (1.0 - p[275]);
     out[89] = if t40 != 0.0 { -2e19 } else { 0.0 };
-    let t41 = p[118] * p[275] * (1.0 - p[276]);
+    let t41 = p[119] * p[276] * (1.0 - p[277]);
     out[90] = if t41 != 0.0 { -2e19 } else { 0.0 };
-    let t42 = p[118] * p[277] * (1.0 - p[278]);
+    let t42 = p[119] * p[278] * (1.0 - p[279]);
     out[91] = if t42 != 0.0 { -2e19 } else { 0.0 };
-    let t43 = p[118] * p[279] * (1.0 - p[280]);
+    let t43 = p[119] * p[280] * (1.0 - p[281]);
     out[92] = if t43 != 0.0 { -2e19 } else { 0.0 };
-    let t44 = p[118] * p[281] * (1.0 - p[282]);
+    let t44 = p[119] * p[282] * (1.0 - p[283]);
     out[93] = if t44 != 0.0 { -2e19 } else { 0.0 };
-    let t45 = p[118] * p[283] * (1.0 - p[284]);
+    let t45 = p[119] * p[284] * (1.0 - p[285]);
     out[94] = if t45 != 0.0 { -2e19 } else { 0.0 };
-    let t46 = p[118] * p[285] * (1.0 - p[286]);
+    let t46 = p[119] * p[286] * (1.0 - p[287]);
     out[95] = if t46 != 0.0 { -2e19 } else { 0.0 };
-    let t47 = p[118] * p[287] * (1.0 - p[288]);
+    let t47 = p[119] * p[288] * (1.0 - p[289]);
     out[96] = if t47 != 0.0 { -2e19 } else { 0.0 };
-    let t48 = p[118] * p[289] * (1.0 - p[290]);
+    let t48 = p[119] * p[290] * (1.0 - p[291]);
     out[97] = if t48 != 0.0 { -2e19 } else { 0.0 };
-    let t49 = p[118] * p[291] * (1.0 - p[292]);
+    let t49 = p[119] * p[292] * (1.0 - p[293]);
     out[98] = if t49 != 0.0 { -2e19 } else { 0.0 };
-    let t50 = p[118] * p[293] * (1.0 - p[294]);
+    let t50 = p[119] * p[294] * (1.0 - p[295]);
     out[99] = if t50 != 0.0 { -2e19 } else { 0.0 };
-    let t51 = p[118] * p[303] * (1.0 - p[304]);
+    let t51 = p[119] * p[304] * (1.0 - p[305]);
     out[132] = if t51 != 0.0 { -2e19 } else { 0.0 };
-    let t52 = p[118] * p[305] * (1.0 - p[306]);
+    let t52 = p[119] * p[306] * (1.0 - p[307]);
     out[133] = if t52 != 0.0 { -2e19 } else { 0.0 };
-    let t53 = p[118] * p[307] * (1.0 - p[308]);
+    let t53 = p[119] * p[308] * (1.0 - p[309]);
     out[134] = if t53 != 0.0 { -2e19 } else { 0.0 };
-    let t54 = p[118] * p[309] * (1.0 - p[310]);
+    let t54 = p[119] * p[310] * (1.0 - p[311]);
     out[135] = if t54 != 0.0 { -2e19 } else { 0.0 };
-    let t55 = p[118] * p[311] * (1.0 - p[312]);
+    let t55 = p[119] * p[312] * (1.0 - p[313]);
     out[136] = if t55 != 0.0 { -2e19 } else { 0.0 };
-    let t56 = p[118] * p[313] * (1.0 - p[314]);
+    let t56 = p[119] * p[314] * (1.0 - p[315]);
     out[137] = if t56 != 0.0 { -2e19 } else { 0.0 };
-    let t57 = p[118] * p[315] * (1.0 - p[316]);
+    let t57 = p[119] * p[316] * (1.0 - p[317]);
     out[138] = if t57 != 0.0 { -2e19 } else { 0.0 };
-    let t58 = p[118] * p[317] * (1.0 - p[318]);
+    let t58 = p[119] * p[318] * (1.0 - p[319]);
     out[139] = if t58 != 0.0 { -2e19 } else { 0.0 };
-    let t59 = p[118] * p[319] * (1.0 - p[320]);
+    let t59 = p[119] * p[320] * (1.0 - p[321]);
     out[140] = if t59 != 0.0 { -2e19 } else { 0.0 };
-    let t60 = p[118] * p[321] * (1.0 - p[322]);
+    let t60 = p[119] * p[322] * (1.0 - p[323]);
     out[141] = if t60 != 0.0 { -2e19 } else { 0.0 };
-    let t61 = p[118] * p[323] * (1.0 - p[324]);
+    let t61 = p[119] * p[324] * (1.0 - p[325]);
     out[142] = if t61 != 0.0 { -2e19 } else { 0.0 };
-    let t62 = p[118] * p[325] * (1.0 - p[326]);
+    let t62 = p[119] * p[326] * (1.0 - p[327]);
     out[143] = if t62 != 0.0 { -2e19 } else { 0.0 };
-    let t63 = p[118] * p[335] * (1.0 - p[336]);
+    let t63 = p[119] * p[336] * (1.0 - p[337]);
     out[145] = if t63 != 0.0 { -2e19 } else { 0.0 };
-    let t64 = p[118] * p[337] * (1.0 - p[338]);
+    let t64 = p[119] * p[338] * (1.0 - p[339]);
     out[146] = if t64 != 0.0 { -2e19 } else { 0.0 };
-    let t65 = p[118] * p[339] * (1.0 - p[340]);
+    let t65 = p[119] * p[340] * (1.0 - p[341]);
     out[147] = if t65 != 0.0 { -2e19 } else { 0.0 };
-    let t66 = p[118] * p[341] * (1.0 - p[342]);
+    let t66 = p[119] * p[342] * (1.0 - p[343]);
     out[148] = if t66 != 0.0 { -2e19 } else { 0.0 };
-    let t67 = p[118] * p[343] * (1.0 - p[344]);
+    let t67 = p[119] * p[344] * (1.0 - p[345]);
     out[149] = if t67 != 0.0 { -2e19 } else { 0.0 };
-    let t68 = p[118] * p[345] * (1.0 - p[346]);
+    let t68 = p[119] * p[346] * (1.0 - p[347]);
     out[150] = if t68 != 0.0 { -2e19 } else { 0.0 };
-    let t69 = p[118] * p[347] * (1.0 - p[348]);
+    let t69 = p[119] * p[348] * (1.0 - p[349]);
     out[151] = if t69 != 0.0 { -2e19 } else { 0.0 };
-    let t70 = p[118] * p[349] * (1.0 - p[350]);
+    let t70 = p[119] * p[350] * (1.0 - p[351]);
     out[152] = if t70 != 0.0 { -2e19 } else { 0.0 };
-    let t71 = p[118] * p[351] * (1.0 - p[352]);
+    let t71 = p[119] * p[352] * (1.0 - p[353]);
     out[153] = if t71 != 0.0 { -2e19 } else { 0.0 };
-    let t72 = p[118] * p[353] * (1.0 - p[354]);
+    let t72 = p[119] * p[354] * (1.0 - p[355]);
     out[154] = if t72 != 0.0 { -2e19 } else { 0.0 };
-    let t73 = p[118] * p[355] * (1.0 - p[356]);
+    let t73 = p[119] * p[356] * (1.0 - p[357]);
     out[155] = if t73 != 0.0 { -2e19 } else { 0.0 };
-    let t74 = p[118] * p[357] * (1.0 - p[358]);
+    let t74 = p[119] * p[358] * (1.0 - p[359]);
     out[156] = if t74 != 0.0 { -2e19 } else { 0.0 };
-    let t75 = p[118] * p[367] * (1.0 - p[368]);
+    let t75 = p[119] * p[368] * (1.0 - p[369]);
     out[189] = if t75 != 0.0 { -2e19 } else { 0.0 };
-    let t76 = p[118] * p[369] * (1.0 - p[370]);
+    let t76 = p[119] * p[370] * (1.0 - p[371]);
     out[190] = if t76 != 0.0 { -2e19 } else { 0.0 };
-    let t77 = p[118] * p[371] * (1.0 - p[372]);
+    let t77 = p[119] * p[372] * (1.0 - p[373]);
     out[191] = if t77 != 0.0 { -2e19 } else { 0.0 };
-    let t78 = p[118] * p[373] * (1.0 - p[374]);
+    let t78 = p[119] * p[374] * (1.0 - p[375]);
     out[192] = if t78 != 0.0 { -2e19 } else { 0.0 };
-    let t79 = p[118] * p[375] * (1.0 - p[376]);
+    let t79 = p[119] * p[376] * (1.0 - p[377]);
     out[193] = if t79 != 0.0 { -2e19 } else { 0.0 };
-    let t80 = p[118] * p[377] * (1.0 - p[378]);
+    let t80 = p[119] * p[378] * (1.0 - p[379]);
     out[194] = if t80 != 0.0 { -2e19 } else { 0.0 };
-    let t81 = p[118] * p[379] * (1.0 - p[380]);
+    let t81 = p[119] * p[380] * (1.0 - p[381]);
     out[195] = if t81 != 0.0 { -2e19 } else { 0.0 };
-    let t82 = p[118] * p[381] * (1.0 - p[382]);
+    let t82 = p[119] * p[382] * (1.0 - p[383]);
     out[196] = if t82 != 0.0 { -2e19 } else { 0.0 };
-    let t83 = p[118] * p[383] * (1.0 - p[384]);
+    let t83 = p[119] * p[384] * (1.0 - p[385]);
     out[197] = if t83 != 0.0 { -2e19 } else { 0.0 };
 }
 /// Part 1 of [`bounds_eval`] (its statements 600..1200).
@@ -46000,419 +46402,419 @@ fn bounds_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 fn bounds_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
-    let t84 = p[118] * p[385] * (1.0 - p[386]);
+    let t84 = p[119] * p[386] * (1.0 - p[387]);
     out[198] = if t84 != 0.0 { -2e19 } else { 0.0 };
-    let t85 = p[118] * p[387] * (1.0 - p[388]);
+    let t85 = p[119] * p[388] * (1.0 - p[389]);
     out[199] = if t85 != 0.0 { -2e19 } else { 0.0 };
-    let t86 = p[118] * p[389] * (1.0 - p[390]);
+    let t86 = p[119] * p[390] * (1.0 - p[391]);
     out[200] = if t86 != 0.0 { -2e19 } else { 0.0 };
-    let t87 = p[118] * p[399] * (1.0 - p[400]);
+    let t87 = p[119] * p[400] * (1.0 - p[401]);
     out[202] = if t87 != 0.0 { -2e19 } else { 0.0 };
-    let t88 = p[118] * p[401] * (1.0 - p[402]);
+    let t88 = p[119] * p[402] * (1.0 - p[403]);
     out[203] = if t88 != 0.0 { -2e19 } else { 0.0 };
-    let t89 = p[118] * p[403] * (1.0 - p[404]);
+    let t89 = p[119] * p[404] * (1.0 - p[405]);
     out[204] = if t89 != 0.0 { -2e19 } else { 0.0 };
-    let t90 = p[118] * p[405] * (1.0 - p[406]);
+    let t90 = p[119] * p[406] * (1.0 - p[407]);
     out[205] = if t90 != 0.0 { -2e19 } else { 0.0 };
-    let t91 = p[118] * p[407] * (1.0 - p[408]);
+    let t91 = p[119] * p[408] * (1.0 - p[409]);
     out[206] = if t91 != 0.0 { -2e19 } else { 0.0 };
-    let t92 = p[118] * p[409] * (1.0 - p[410]);
+    let t92 = p[119] * p[410] * (1.0 - p[411]);
     out[207] = if t92 != 0.0 { -2e19 } else { 0.0 };
-    let t93 = p[118] * p[411] * (1.0 - p[412]);
+    let t93 = p[119] * p[412] * (1.0 - p[413]);
     out[208] = if t93 != 0.0 { -2e19 } else { 0.0 };
-    let t94 = p[118] * p[413] * (1.0 - p[414]);
+    let t94 = p[119] * p[414] * (1.0 - p[415]);
     out[209] = if t94 != 0.0 { -2e19 } else { 0.0 };
-    let t95 = p[118] * p[415] * (1.0 - p[416]);
+    let t95 = p[119] * p[416] * (1.0 - p[417]);
     out[210] = if t95 != 0.0 { -2e19 } else { 0.0 };
-    let t96 = p[118] * p[417] * (1.0 - p[418]);
+    let t96 = p[119] * p[418] * (1.0 - p[419]);
     out[211] = if t96 != 0.0 { -2e19 } else { 0.0 };
-    let t97 = p[118] * p[419] * (1.0 - p[420]);
+    let t97 = p[119] * p[420] * (1.0 - p[421]);
     out[212] = if t97 != 0.0 { -2e19 } else { 0.0 };
-    let t98 = p[118] * p[421] * (1.0 - p[422]);
+    let t98 = p[119] * p[422] * (1.0 - p[423]);
     out[213] = if t98 != 0.0 { -2e19 } else { 0.0 };
-    let t99 = p[118] * p[431] * (1.0 - p[432]);
+    let t99 = p[119] * p[432] * (1.0 - p[433]);
     out[246] = if t99 != 0.0 { -2e19 } else { 0.0 };
-    let t100 = p[118] * p[433] * (1.0 - p[434]);
+    let t100 = p[119] * p[434] * (1.0 - p[435]);
     out[247] = if t100 != 0.0 { -2e19 } else { 0.0 };
-    let t101 = p[118] * p[435] * (1.0 - p[436]);
+    let t101 = p[119] * p[436] * (1.0 - p[437]);
     out[248] = if t101 != 0.0 { -2e19 } else { 0.0 };
-    let t102 = p[118] * p[437] * (1.0 - p[438]);
+    let t102 = p[119] * p[438] * (1.0 - p[439]);
     out[249] = if t102 != 0.0 { -2e19 } else { 0.0 };
-    let t103 = p[118] * p[439] * (1.0 - p[440]);
+    let t103 = p[119] * p[440] * (1.0 - p[441]);
     out[250] = if t103 != 0.0 { -2e19 } else { 0.0 };
-    let t104 = p[118] * p[441] * (1.0 - p[442]);
+    let t104 = p[119] * p[442] * (1.0 - p[443]);
     out[251] = if t104 != 0.0 { -2e19 } else { 0.0 };
-    let t105 = p[118] * p[443] * (1.0 - p[444]);
+    let t105 = p[119] * p[444] * (1.0 - p[445]);
     out[252] = if t105 != 0.0 { -2e19 } else { 0.0 };
-    let t106 = p[118] * p[445] * (1.0 - p[446]);
+    let t106 = p[119] * p[446] * (1.0 - p[447]);
     out[253] = if t106 != 0.0 { -2e19 } else { 0.0 };
-    let t107 = p[118] * p[447] * (1.0 - p[448]);
+    let t107 = p[119] * p[448] * (1.0 - p[449]);
     out[254] = if t107 != 0.0 { -2e19 } else { 0.0 };
-    let t108 = p[118] * p[449] * (1.0 - p[450]);
+    let t108 = p[119] * p[450] * (1.0 - p[451]);
     out[255] = if t108 != 0.0 { -2e19 } else { 0.0 };
-    let t109 = p[118] * p[451] * (1.0 - p[452]);
+    let t109 = p[119] * p[452] * (1.0 - p[453]);
     out[256] = if t109 != 0.0 { -2e19 } else { 0.0 };
-    let t110 = p[118] * p[453] * (1.0 - p[454]);
+    let t110 = p[119] * p[454] * (1.0 - p[455]);
     out[257] = if t110 != 0.0 { -2e19 } else { 0.0 };
-    let t111 = p[118] * p[463] * (1.0 - p[464]);
+    let t111 = p[119] * p[464] * (1.0 - p[465]);
     out[259] = if t111 != 0.0 { -2e19 } else { 0.0 };
-    let t112 = p[118] * p[465] * (1.0 - p[466]);
+    let t112 = p[119] * p[466] * (1.0 - p[467]);
     out[260] = if t112 != 0.0 { -2e19 } else { 0.0 };
-    let t113 = p[118] * p[467] * (1.0 - p[468]);
+    let t113 = p[119] * p[468] * (1.0 - p[469]);
     out[261] = if t113 != 0.0 { -2e19 } else { 0.0 };
-    let t114 = p[118] * p[469] * (1.0 - p[470]);
+    let t114 = p[119] * p[470] * (1.0 - p[471]);
     out[262] = if t114 != 0.0 { -2e19 } else { 0.0 };
-    let t115 = p[118] * p[471] * (1.0 - p[472]);
+    let t115 = p[119] * p[472] * (1.0 - p[473]);
     out[263] = if t115 != 0.0 { -2e19 } else { 0.0 };
-    let t116 = p[118] * p[473] * (1.0 - p[474]);
+    let t116 = p[119] * p[474] * (1.0 - p[475]);
     out[264] = if t116 != 0.0 { -2e19 } else { 0.0 };
-    let t117 = p[118] * p[475] * (1.0 - p[476]);
+    let t117 = p[119] * p[476] * (1.0 - p[477]);
     out[265] = if t117 != 0.0 { -2e19 } else { 0.0 };
-    let t118 = p[118] * p[477] * (1.0 - p[478]);
+    let t118 = p[119] * p[478] * (1.0 - p[479]);
     out[266] = if t118 != 0.0 { -2e19 } else { 0.0 };
-    let t119 = p[118] * p[479] * (1.0 - p[480]);
+    let t119 = p[119] * p[480] * (1.0 - p[481]);
     out[267] = if t119 != 0.0 { -2e19 } else { 0.0 };
-    let t120 = p[118] * p[481] * (1.0 - p[482]);
+    let t120 = p[119] * p[482] * (1.0 - p[483]);
     out[268] = if t120 != 0.0 { -2e19 } else { 0.0 };
-    let t121 = p[118] * p[483] * (1.0 - p[484]);
+    let t121 = p[119] * p[484] * (1.0 - p[485]);
     out[269] = if t121 != 0.0 { -2e19 } else { 0.0 };
-    let t122 = p[118] * p[485] * (1.0 - p[486]);
+    let t122 = p[119] * p[486] * (1.0 - p[487]);
     out[270] = if t122 != 0.0 { -2e19 } else { 0.0 };
-    let t123 = p[118] * p[495] * (1.0 - p[496]);
+    let t123 = p[119] * p[496] * (1.0 - p[497]);
     out[303] = if t123 != 0.0 { -2e19 } else { 0.0 };
-    let t124 = p[118] * p[497] * (1.0 - p[498]);
+    let t124 = p[119] * p[498] * (1.0 - p[499]);
     out[304] = if t124 != 0.0 { -2e19 } else { 0.0 };
-    let t125 = p[118] * p[499] * (1.0 - p[500]);
+    let t125 = p[119] * p[500] * (1.0 - p[501]);
     out[305] = if t125 != 0.0 { -2e19 } else { 0.0 };
-    let t126 = p[118] * p[501] * (1.0 - p[502]);
+    let t126 = p[119] * p[502] * (1.0 - p[503]);
     out[306] = if t126 != 0.0 { -2e19 } else { 0.0 };
-    let t127 = p[118] * p[503] * (1.0 - p[504]);
+    let t127 = p[119] * p[504] * (1.0 - p[505]);
     out[307] = if t127 != 0.0 { -2e19 } else { 0.0 };
-    let t128 = p[118] * p[505] * (1.0 - p[506]);
+    let t128 = p[119] * p[506] * (1.0 - p[507]);
     out[308] = if t128 != 0.0 { -2e19 } else { 0.0 };
-    let t129 = p[118] * p[507] * (1.0 - p[508]);
+    let t129 = p[119] * p[508] * (1.0 - p[509]);
     out[309] = if t129 != 0.0 { -2e19 } else { 0.0 };
-    let t130 = p[118] * p[509] * (1.0 - p[510]);
+    let t130 = p[119] * p[510] * (1.0 - p[511]);
     out[310] = if t130 != 0.0 { -2e19 } else { 0.0 };
-    let t131 = p[118] * p[511] * (1.0 - p[512]);
+    let t131 = p[119] * p[512] * (1.0 - p[513]);
     out[311] = if t131 != 0.0 { -2e19 } else { 0.0 };
-    let t132 = p[118] * p[513] * (1.0 - p[514]);
+    let t132 = p[119] * p[514] * (1.0 - p[515]);
     out[312] = if t132 != 0.0 { -2e19 } else { 0.0 };
-    let t133 = p[118] * p[515] * (1.0 - p[516]);
+    let t133 = p[119] * p[516] * (1.0 - p[517]);
     out[313] = if t133 != 0.0 { -2e19 } else { 0.0 };
-    let t134 = p[118] * p[517] * (1.0 - p[518]);
+    let t134 = p[119] * p[518] * (1.0 - p[519]);
     out[314] = if t134 != 0.0 { -2e19 } else { 0.0 };
-    let t135 = p[118] * p[527] * (1.0 - p[528]);
+    let t135 = p[119] * p[528] * (1.0 - p[529]);
     out[316] = if t135 != 0.0 { -2e19 } else { 0.0 };
-    let t136 = p[118] * p[529] * (1.0 - p[530]);
+    let t136 = p[119] * p[530] * (1.0 - p[531]);
     out[317] = if t136 != 0.0 { -2e19 } else { 0.0 };
-    let t137 = p[118] * p[531] * (1.0 - p[532]);
+    let t137 = p[119] * p[532] * (1.0 - p[533]);
     out[318] = if t137 != 0.0 { -2e19 } else { 0.0 };
-    let t138 = p[118] * p[533] * (1.0 - p[534]);
+    let t138 = p[119] * p[534] * (1.0 - p[535]);
     out[319] = if t138 != 0.0 { -2e19 } else { 0.0 };
-    let t139 = p[118] * p[535] * (1.0 - p[536]);
+    let t139 = p[119] * p[536] * (1.0 - p[537]);
     out[320] = if t139 != 0.0 { -2e19 } else { 0.0 };
-    let t140 = p[118] * p[537] * (1.0 - p[538]);
+    let t140 = p[119] * p[538] * (1.0 - p[539]);
     out[321] = if t140 != 0.0 { -2e19 } else { 0.0 };
-    let t141 = p[118] * p[539] * (1.0 - p[540]);
+    let t141 = p[119] * p[540] * (1.0 - p[541]);
     out[322] = if t141 != 0.0 { -2e19 } else { 0.0 };
-    let t142 = p[118] * p[541] * (1.0 - p[542]);
+    let t142 = p[119] * p[542] * (1.0 - p[543]);
     out[323] = if t142 != 0.0 { -2e19 } else { 0.0 };
-    let t143 = p[118] * p[543] * (1.0 - p[544]);
+    let t143 = p[119] * p[544] * (1.0 - p[545]);
     out[324] = if t143 != 0.0 { -2e19 } else { 0.0 };
-    let t144 = p[118] * p[545] * (1.0 - p[546]);
+    let t144 = p[119] * p[546] * (1.0 - p[547]);
     out[325] = if t144 != 0.0 { -2e19 } else { 0.0 };
-    let t145 = p[118] * p[547] * (1.0 - p[548]);
+    let t145 = p[119] * p[548] * (1.0 - p[549]);
     out[326] = if t145 != 0.0 { -2e19 } else { 0.0 };
-    let t146 = p[118] * p[549] * (1.0 - p[550]);
+    let t146 = p[119] * p[550] * (1.0 - p[551]);
     out[327] = if t146 != 0.0 { -2e19 } else { 0.0 };
-    let t147 = p[118] * p[559] * (1.0 - p[560]);
+    let t147 = p[119] * p[560] * (1.0 - p[561]);
     out[360] = if t147 != 0.0 { -2e19 } else { 0.0 };
-    let t148 = p[118] * p[561] * (1.0 - p[562]);
+    let t148 = p[119] * p[562] * (1.0 - p[563]);
     out[361] = if t148 != 0.0 { -2e19 } else { 0.0 };
-    let t149 = p[118] * p[563] * (1.0 - p[564]);
+    let t149 = p[119] * p[564] * (1.0 - p[565]);
     out[362] = if t149 != 0.0 { -2e19 } else { 0.0 };
-    let t150 = p[118] * p[565] * (1.0 - p[566]);
+    let t150 = p[119] * p[566] * (1.0 - p[567]);
     out[363] = if t150 != 0.0 { -2e19 } else { 0.0 };
-    let t151 = p[118] * p[567] * (1.0 - p[568]);
+    let t151 = p[119] * p[568] * (1.0 - p[569]);
     out[364] = if t151 != 0.0 { -2e19 } else { 0.0 };
-    let t152 = p[118] * p[569] * (1.0 - p[570]);
+    let t152 = p[119] * p[570] * (1.0 - p[571]);
     out[365] = if t152 != 0.0 { -2e19 } else { 0.0 };
-    let t153 = p[118] * p[571] * (1.0 - p[572]);
+    let t153 = p[119] * p[572] * (1.0 - p[573]);
     out[366] = if t153 != 0.0 { -2e19 } else { 0.0 };
-    let t154 = p[118] * p[573] * (1.0 - p[574]);
+    let t154 = p[119] * p[574] * (1.0 - p[575]);
     out[367] = if t154 != 0.0 { -2e19 } else { 0.0 };
-    let t155 = p[118] * p[575] * (1.0 - p[576]);
+    let t155 = p[119] * p[576] * (1.0 - p[577]);
     out[368] = if t155 != 0.0 { -2e19 } else { 0.0 };
-    let t156 = p[118] * p[577] * (1.0 - p[578]);
+    let t156 = p[119] * p[578] * (1.0 - p[579]);
     out[369] = if t156 != 0.0 { -2e19 } else { 0.0 };
-    let t157 = p[118] * p[579] * (1.0 - p[580]);
+    let t157 = p[119] * p[580] * (1.0 - p[581]);
     out[370] = if t157 != 0.0 { -2e19 } else { 0.0 };
-    let t158 = p[118] * p[581] * (1.0 - p[582]);
+    let t158 = p[119] * p[582] * (1.0 - p[583]);
     out[371] = if t158 != 0.0 { -2e19 } else { 0.0 };
-    let t159 = p[118] * p[591] * (1.0 - p[592]);
+    let t159 = p[119] * p[592] * (1.0 - p[593]);
     out[373] = if t159 != 0.0 { -2e19 } else { 0.0 };
-    let t160 = p[118] * p[593] * (1.0 - p[594]);
+    let t160 = p[119] * p[594] * (1.0 - p[595]);
     out[374] = if t160 != 0.0 { -2e19 } else { 0.0 };
-    let t161 = p[118] * p[595] * (1.0 - p[596]);
+    let t161 = p[119] * p[596] * (1.0 - p[597]);
     out[375] = if t161 != 0.0 { -2e19 } else { 0.0 };
-    let t162 = p[118] * p[597] * (1.0 - p[598]);
+    let t162 = p[119] * p[598] * (1.0 - p[599]);
     out[376] = if t162 != 0.0 { -2e19 } else { 0.0 };
-    let t163 = p[118] * p[599] * (1.0 - p[600]);
+    let t163 = p[119] * p[600] * (1.0 - p[601]);
     out[377] = if t163 != 0.0 { -2e19 } else { 0.0 };
-    let t164 = p[118] * p[601] * (1.0 - p[602]);
+    let t164 = p[119] * p[602] * (1.0 - p[603]);
     out[378] = if t164 != 0.0 { -2e19 } else { 0.0 };
-    let t165 = p[118] * p[603] * (1.0 - p[604]);
+    let t165 = p[119] * p[604] * (1.0 - p[605]);
     out[379] = if t165 != 0.0 { -2e19 } else { 0.0 };
-    let t166 = p[118] * p[605] * (1.0 - p[606]);
+    let t166 = p[119] * p[606] * (1.0 - p[607]);
     out[380] = if t166 != 0.0 { -2e19 } else { 0.0 };
-    let t167 = p[118] * p[607] * (1.0 - p[608]);
+    let t167 = p[119] * p[608] * (1.0 - p[609]);
     out[381] = if t167 != 0.0 { -2e19 } else { 0.0 };
-    let t168 = p[118] * p[609] * (1.0 - p[610]);
+    let t168 = p[119] * p[610] * (1.0 - p[611]);
     out[382] = if t168 != 0.0 { -2e19 } else { 0.0 };
-    let t169 = p[118] * p[611] * (1.0 - p[612]);
+    let t169 = p[119] * p[612] * (1.0 - p[613]);
     out[383] = if t169 != 0.0 { -2e19 } else { 0.0 };
-    let t170 = p[118] * p[613] * (1.0 - p[614]);
+    let t170 = p[119] * p[614] * (1.0 - p[615]);
     out[384] = if t170 != 0.0 { -2e19 } else { 0.0 };
-    let t171 = p[118] * p[623] * (1.0 - p[624]);
+    let t171 = p[119] * p[624] * (1.0 - p[625]);
     out[417] = if t171 != 0.0 { -2e19 } else { 0.0 };
-    let t172 = p[118] * p[625] * (1.0 - p[626]);
+    let t172 = p[119] * p[626] * (1.0 - p[627]);
     out[418] = if t172 != 0.0 { -2e19 } else { 0.0 };
-    let t173 = p[118] * p[627] * (1.0 - p[628]);
+    let t173 = p[119] * p[628] * (1.0 - p[629]);
     out[419] = if t173 != 0.0 { -2e19 } else { 0.0 };
-    let t174 = p[118] * p[629] * (1.0 - p[630]);
+    let t174 = p[119] * p[630] * (1.0 - p[631]);
     out[420] = if t174 != 0.0 { -2e19 } else { 0.0 };
-    let t175 = p[118] * p[631] * (1.0 - p[632]);
+    let t175 = p[119] * p[632] * (1.0 - p[633]);
     out[421] = if t175 != 0.0 { -2e19 } else { 0.0 };
-    let t176 = p[118] * p[633] * (1.0 - p[634]);
+    let t176 = p[119] * p[634] * (1.0 - p[635]);
     out[422] = if t176 != 0.0 { -2e19 } else { 0.0 };
-    let t177 = p[118] * p[635] * (1.0 - p[636]);
+    let t177 = p[119] * p[636] * (1.0 - p[637]);
     out[423] = if t177 != 0.0 { -2e19 } else { 0.0 };
-    let t178 = p[118] * p[637] * (1.0 - p[638]);
+    let t178 = p[119] * p[638] * (1.0 - p[639]);
     out[424] = if t178 != 0.0 { -2e19 } else { 0.0 };
-    let t179 = p[118] * p[639] * (1.0 - p[640]);
+    let t179 = p[119] * p[640] * (1.0 - p[641]);
     out[425] = if t179 != 0.0 { -2e19 } else { 0.0 };
-    let t180 = p[118] * p[641] * (1.0 - p[642]);
+    let t180 = p[119] * p[642] * (1.0 - p[643]);
     out[426] = if t180 != 0.0 { -2e19 } else { 0.0 };
-    let t181 = p[118] * p[643] * (1.0 - p[644]);
+    let t181 = p[119] * p[644] * (1.0 - p[645]);
     out[427] = if t181 != 0.0 { -2e19 } else { 0.0 };
-    let t182 = p[118] * p[645] * (1.0 - p[646]);
+    let t182 = p[119] * p[646] * (1.0 - p[647]);
     out[428] = if t182 != 0.0 { -2e19 } else { 0.0 };
-    let t183 = p[118] * p[655] * (1.0 - p[656]);
+    let t183 = p[119] * p[656] * (1.0 - p[657]);
     out[430] = if t183 != 0.0 { -2e19 } else { 0.0 };
-    let t184 = p[118] * p[657] * (1.0 - p[658]);
+    let t184 = p[119] * p[658] * (1.0 - p[659]);
     out[431] = if t184 != 0.0 { -2e19 } else { 0.0 };
-    let t185 = p[118] * p[659] * (1.0 - p[660]);
+    let t185 = p[119] * p[660] * (1.0 - p[661]);
     out[432] = if t185 != 0.0 { -2e19 } else { 0.0 };
-    let t186 = p[118] * p[661] * (1.0 - p[662]);
+    let t186 = p[119] * p[662] * (1.0 - p[663]);
     out[433] = if t186 != 0.0 { -2e19 } else { 0.0 };
-    let t187 = p[118] * p[663] * (1.0 - p[664]);
+    let t187 = p[119] * p[664] * (1.0 - p[665]);
     out[434] = if t187 != 0.0 { -2e19 } else { 0.0 };
-    let t188 = p[118] * p[665] * (1.0 - p[666]);
+    let t188 = p[119] * p[666] * (1.0 - p[667]);
     out[435] = if t188 != 0.0 { -2e19 } else { 0.0 };
-    let t189 = p[118] * p[667] * (1.0 - p[668]);
+    let t189 = p[119] * p[668] * (1.0 - p[669]);
     out[436] = if t189 != 0.0 { -2e19 } else { 0.0 };
-    let t190 = p[118] * p[669] * (1.0 - p[670]);
+    let t190 = p[119] * p[670] * (1.0 - p[671]);
     out[437] = if t190 != 0.0 { -2e19 } else { 0.0 };
-    let t191 = p[118] * p[671] * (1.0 - p[672]);
+    let t191 = p[119] * p[672] * (1.0 - p[673]);
     out[438] = if t191 != 0.0 { -2e19 } else { 0.0 };
-    let t192 = p[118] * p[673] * (1.0 - p[674]);
+    let t192 = p[119] * p[674] * (1.0 - p[675]);
     out[439] = if t192 != 0.0 { -2e19 } else { 0.0 };
-    let t193 = p[118] * p[675] * (1.0 - p[676]);
+    let t193 = p[119] * p[676] * (1.0 - p[677]);
     out[440] = if t193 != 0.0 { -2e19 } else { 0.0 };
-    let t194 = p[118] * p[677] * (1.0 - p[678]);
+    let t194 = p[119] * p[678] * (1.0 - p[679]);
     out[441] = if t194 != 0.0 { -2e19 } else { 0.0 };
-    let t195 = p[118] * p[687] * (1.0 - p[688]);
+    let t195 = p[119] * p[688] * (1.0 - p[689]);
     out[474] = if t195 != 0.0 { -2e19 } else { 0.0 };
-    let t196 = p[118] * p[689] * (1.0 - p[690]);
+    let t196 = p[119] * p[690] * (1.0 - p[691]);
     out[475] = if t196 != 0.0 { -2e19 } else { 0.0 };
-    let t197 = p[118] * p[691] * (1.0 - p[692]);
+    let t197 = p[119] * p[692] * (1.0 - p[693]);
     out[476] = if t197 != 0.0 { -2e19 } else { 0.0 };
-    let t198 = p[118] * p[693] * (1.0 - p[694]);
+    let t198 = p[119] * p[694] * (1.0 - p[695]);
     out[477] = if t198 != 0.0 { -2e19 } else { 0.0 };
-    let t199 = p[118] * p[695] * (1.0 - p[696]);
+    let t199 = p[119] * p[696] * (1.0 - p[697]);
     out[478] = if t199 != 0.0 { -2e19 } else { 0.0 };
-    let t200 = p[118] * p[697] * (1.0 - p[698]);
+    let t200 = p[119] * p[698] * (1.0 - p[699]);
     out[479] = if t200 != 0.0 { -2e19 } else { 0.0 };
-    let t201 = p[118] * p[699] * (1.0 - p[700]);
+    let t201 = p[119] * p[700] * (1.0 - p[701]);
     out[480] = if t201 != 0.0 { -2e19 } else { 0.0 };
-    let t202 = p[118] * p[701] * (1.0 - p[702]);
+    let t202 = p[119] * p[702] * (1.0 - p[703]);
     out[481] = if t202 != 0.0 { -2e19 } else { 0.0 };
-    let t203 = p[118] * p[703] * (1.0 - p[704]);
+    let t203 = p[119] * p[704] * (1.0 - p[705]);
     out[482] = if t203 != 0.0 { -2e19 } else { 0.0 };
-    let t204 = p[118] * p[705] * (1.0 - p[706]);
+    let t204 = p[119] * p[706] * (1.0 - p[707]);
     out[483] = if t204 != 0.0 { -2e19 } else { 0.0 };
-    let t205 = p[118] * p[707] * (1.0 - p[708]);
+    let t205 = p[119] * p[708] * (1.0 - p[709]);
     out[484] = if t205 != 0.0 { -2e19 } else { 0.0 };
-    let t206 = p[118] * p[709] * (1.0 - p[710]);
+    let t206 = p[119] * p[710] * (1.0 - p[711]);
     out[485] = if t206 != 0.0 { -2e19 } else { 0.0 };
-    let t207 = p[118] * p[719] * (1.0 - p[720]);
+    let t207 = p[119] * p[720] * (1.0 - p[721]);
     out[487] = if t207 != 0.0 { -2e19 } else { 0.0 };
-    let t208 = p[118] * p[721] * (1.0 - p[722]);
+    let t208 = p[119] * p[722] * (1.0 - p[723]);
     out[488] = if t208 != 0.0 { -2e19 } else { 0.0 };
-    let t209 = p[118] * p[723] * (1.0 - p[724]);
+    let t209 = p[119] * p[724] * (1.0 - p[725]);
     out[489] = if t209 != 0.0 { -2e19 } else { 0.0 };
-    let t210 = p[118] * p[725] * (1.0 - p[726]);
+    let t210 = p[119] * p[726] * (1.0 - p[727]);
     out[490] = if t210 != 0.0 { -2e19 } else { 0.0 };
-    let t211 = p[118] * p[727] * (1.0 - p[728]);
+    let t211 = p[119] * p[728] * (1.0 - p[729]);
     out[491] = if t211 != 0.0 { -2e19 } else { 0.0 };
-    let t212 = p[118] * p[729] * (1.0 - p[730]);
+    let t212 = p[119] * p[730] * (1.0 - p[731]);
     out[492] = if t212 != 0.0 { -2e19 } else { 0.0 };
-    let t213 = p[118] * p[731] * (1.0 - p[732]);
+    let t213 = p[119] * p[732] * (1.0 - p[733]);
     out[493] = if t213 != 0.0 { -2e19 } else { 0.0 };
-    let t214 = p[118] * p[733] * (1.0 - p[734]);
+    let t214 = p[119] * p[734] * (1.0 - p[735]);
     out[494] = if t214 != 0.0 { -2e19 } else { 0.0 };
-    let t215 = p[118] * p[735] * (1.0 - p[736]);
+    let t215 = p[119] * p[736] * (1.0 - p[737]);
     out[495] = if t215 != 0.0 { -2e19 } else { 0.0 };
-    let t216 = p[118] * p[737] * (1.0 - p[738]);
+    let t216 = p[119] * p[738] * (1.0 - p[739]);
     out[496] = if t216 != 0.0 { -2e19 } else { 0.0 };
-    let t217 = p[118] * p[739] * (1.0 - p[740]);
+    let t217 = p[119] * p[740] * (1.0 - p[741]);
     out[497] = if t217 != 0.0 { -2e19 } else { 0.0 };
-    let t218 = p[118] * p[741] * (1.0 - p[742]);
+    let t218 = p[119] * p[742] * (1.0 - p[743]);
     out[498] = if t218 != 0.0 { -2e19 } else { 0.0 };
-    let t219 = p[118] * p[751] * (1.0 - p[752]);
+    let t219 = p[119] * p[752] * (1.0 - p[753]);
     out[531] = if t219 != 0.0 { -2e19 } else { 0.0 };
-    let t220 = p[118] * p[753] * (1.0 - p[754]);
+    let t220 = p[119] * p[754] * (1.0 - p[755]);
     out[532] = if t220 != 0.0 { -2e19 } else { 0.0 };
-    let t221 = p[118] * p[755] * (1.0 - p[756]);
+    let t221 = p[119] * p[756] * (1.0 - p[757]);
     out[533] = if t221 != 0.0 { -2e19 } else { 0.0 };
-    let t222 = p[118] * p[757] * (1.0 - p[758]);
+    let t222 = p[119] * p[758] * (1.0 - p[759]);
     out[534] = if t222 != 0.0 { -2e19 } else { 0.0 };
-    let t223 = p[118] * p[759] * (1.0 - p[760]);
+    let t223 = p[119] * p[760] * (1.0 - p[761]);
     out[535] = if t223 != 0.0 { -2e19 } else { 0.0 };
-    let t224 = p[118] * p[761] * (1.0 - p[762]);
+    let t224 = p[119] * p[762] * (1.0 - p[763]);
     out[536] = if t224 != 0.0 { -2e19 } else { 0.0 };
-    let t225 = p[118] * p[763] * (1.0 - p[764]);
+    let t225 = p[119] * p[764] * (1.0 - p[765]);
     out[537] = if t225 != 0.0 { -2e19 } else { 0.0 };
-    let t226 = p[118] * p[765] * (1.0 - p[766]);
+    let t226 = p[119] * p[766] * (1.0 - p[767]);
     out[538] = if t226 != 0.0 { -2e19 } else { 0.0 };
-    let t227 = p[118] * p[767] * (1.0 - p[768]);
+    let t227 = p[119] * p[768] * (1.0 - p[769]);
     out[539] = if t227 != 0.0 { -2e19 } else { 0.0 };
-    let t228 = p[118] * p[769] * (1.0 - p[770]);
+    let t228 = p[119] * p[770] * (1.0 - p[771]);
     out[540] = if t228 != 0.0 { -2e19 } else { 0.0 };
-    let t229 = p[118] * p[771] * (1.0 - p[772]);
+    let t229 = p[119] * p[772] * (1.0 - p[773]);
     out[541] = if t229 != 0.0 { -2e19 } else { 0.0 };
-    let t230 = p[118] * p[773] * (1.0 - p[774]);
+    let t230 = p[119] * p[774] * (1.0 - p[775]);
     out[542] = if t230 != 0.0 { -2e19 } else { 0.0 };
-    let t231 = p[118] * p[783] * (1.0 - p[784]);
+    let t231 = p[119] * p[784] * (1.0 - p[785]);
     out[544] = if t231 != 0.0 { -2e19 } else { 0.0 };
-    let t232 = p[118] * p[785] * (1.0 - p[786]);
+    let t232 = p[119] * p[786] * (1.0 - p[787]);
     out[545] = if t232 != 0.0 { -2e19 } else { 0.0 };
-    let t233 = p[118] * p[787] * (1.0 - p[788]);
+    let t233 = p[119] * p[788] * (1.0 - p[789]);
     out[546] = if t233 != 0.0 { -2e19 } else { 0.0 };
-    let t234 = p[118] * p[789] * (1.0 - p[790]);
+    let t234 = p[119] * p[790] * (1.0 - p[791]);
     out[547] = if t234 != 0.0 { -2e19 } else { 0.0 };
-    let t235 = p[118] * p[791] * (1.0 - p[792]);
+    let t235 = p[119] * p[792] * (1.0 - p[793]);
     out[548] = if t235 != 0.0 { -2e19 } else { 0.0 };
-    let t236 = p[118] * p[793] * (1.0 - p[794]);
+    let t236 = p[119] * p[794] * (1.0 - p[795]);
     out[549] = if t236 != 0.0 { -2e19 } else { 0.0 };
-    let t237 = p[118] * p[795] * (1.0 - p[796]);
+    let t237 = p[119] * p[796] * (1.0 - p[797]);
     out[550] = if t237 != 0.0 { -2e19 } else { 0.0 };
-    let t238 = p[118] * p[797] * (1.0 - p[798]);
+    let t238 = p[119] * p[798] * (1.0 - p[799]);
     out[551] = if t238 != 0.0 { -2e19 } else { 0.0 };
-    let t239 = p[118] * p[799] * (1.0 - p[800]);
+    let t239 = p[119] * p[800] * (1.0 - p[801]);
     out[552] = if t239 != 0.0 { -2e19 } else { 0.0 };
-    let t240 = p[118] * p[801] * (1.0 - p[802]);
+    let t240 = p[119] * p[802] * (1.0 - p[803]);
     out[553] = if t240 != 0.0 { -2e19 } else { 0.0 };
-    let t241 = p[118] * p[803] * (1.0 - p[804]);
+    let t241 = p[119] * p[804] * (1.0 - p[805]);
     out[554] = if t241 != 0.0 { -2e19 } else { 0.0 };
-    let t242 = p[118] * p[805] * (1.0 - p[806]);
+    let t242 = p[119] * p[806] * (1.0 - p[807]);
     out[555] = if t242 != 0.0 { -2e19 } else { 0.0 };
-    let t243 = p[118] * p[815] * (1.0 - p[816]);
+    let t243 = p[119] * p[816] * (1.0 - p[817]);
     out[588] = if t243 != 0.0 { -2e19 } else { 0.0 };
-    let t244 = p[118] * p[817] * (1.0 - p[818]);
+    let t244 = p[119] * p[818] * (1.0 - p[819]);
     out[589] = if t244 != 0.0 { -2e19 } else { 0.0 };
-    let t245 = p[118] * p[819] * (1.0 - p[820]);
+    let t245 = p[119] * p[820] * (1.0 - p[821]);
     out[590] = if t245 != 0.0 { -2e19 } else { 0.0 };
-    let t246 = p[118] * p[821] * (1.0 - p[822]);
+    let t246 = p[119] * p[822] * (1.0 - p[823]);
     out[591] = if t246 != 0.0 { -2e19 } else { 0.0 };
-    let t247 = p[118] * p[823] * (1.0 - p[824]);
+    let t247 = p[119] * p[824] * (1.0 - p[825]);
     out[592] = if t247 != 0.0 { -2e19 } else { 0.0 };
-    let t248 = p[118] * p[825] * (1.0 - p[826]);
+    let t248 = p[119] * p[826] * (1.0 - p[827]);
     out[593] = if t248 != 0.0 { -2e19 } else { 0.0 };
-    let t249 = p[118] * p[827] * (1.0 - p[828]);
+    let t249 = p[119] * p[828] * (1.0 - p[829]);
     out[594] = if t249 != 0.0 { -2e19 } else { 0.0 };
-    let t250 = p[118] * p[829] * (1.0 - p[830]);
+    let t250 = p[119] * p[830] * (1.0 - p[831]);
     out[595] = if t250 != 0.0 { -2e19 } else { 0.0 };
-    let t251 = p[118] * p[831] * (1.0 - p[832]);
+    let t251 = p[119] * p[832] * (1.0 - p[833]);
     out[596] = if t251 != 0.0 { -2e19 } else { 0.0 };
-    let t252 = p[118] * p[833] * (1.0 - p[834]);
+    let t252 = p[119] * p[834] * (1.0 - p[835]);
     out[597] = if t252 != 0.0 { -2e19 } else { 0.0 };
-    let t253 = p[118] * p[835] * (1.0 - p[836]);
+    let t253 = p[119] * p[836] * (1.0 - p[837]);
     out[598] = if t253 != 0.0 { -2e19 } else { 0.0 };
-    let t254 = p[118] * p[837] * (1.0 - p[838]);
+    let t254 = p[119] * p[838] * (1.0 - p[839]);
     out[599] = if t254 != 0.0 { -2e19 } else { 0.0 };
-    let t255 = p[118] * p[847] * (1.0 - p[848]);
+    let t255 = p[119] * p[848] * (1.0 - p[849]);
     out[601] = if t255 != 0.0 { -2e19 } else { 0.0 };
-    let t256 = p[118] * p[849] * (1.0 - p[850]);
+    let t256 = p[119] * p[850] * (1.0 - p[851]);
     out[602] = if t256 != 0.0 { -2e19 } else { 0.0 };
-    let t257 = p[118] * p[851] * (1.0 - p[852]);
+    let t257 = p[119] * p[852] * (1.0 - p[853]);
     out[603] = if t257 != 0.0 { -2e19 } else { 0.0 };
-    let t258 = p[118] * p[853] * (1.0 - p[854]);
+    let t258 = p[119] * p[854] * (1.0 - p[855]);
     out[604] = if t258 != 0.0 { -2e19 } else { 0.0 };
-    let t259 = p[118] * p[855] * (1.0 - p[856]);
+    let t259 = p[119] * p[856] * (1.0 - p[857]);
     out[605] = if t259 != 0.0 { -2e19 } else { 0.0 };
-    let t260 = p[118] * p[857] * (1.0 - p[858]);
+    let t260 = p[119] * p[858] * (1.0 - p[859]);
     out[606] = if t260 != 0.0 { -2e19 } else { 0.0 };
-    let t261 = p[118] * p[859] * (1.0 - p[860]);
+    let t261 = p[119] * p[860] * (1.0 - p[861]);
     out[607] = if t261 != 0.0 { -2e19 } else { 0.0 };
-    let t262 = p[118] * p[861] * (1.0 - p[862]);
+    let t262 = p[119] * p[862] * (1.0 - p[863]);
     out[608] = if t262 != 0.0 { -2e19 } else { 0.0 };
-    let t263 = p[118] * p[863] * (1.0 - p[864]);
+    let t263 = p[119] * p[864] * (1.0 - p[865]);
     out[609] = if t263 != 0.0 { -2e19 } else { 0.0 };
-    let t264 = p[118] * p[865] * (1.0 - p[866]);
+    let t264 = p[119] * p[866] * (1.0 - p[867]);
     out[610] = if t264 != 0.0 { -2e19 } else { 0.0 };
-    let t265 = p[118] * p[867] * (1.0 - p[868]);
+    let t265 = p[119] * p[868] * (1.0 - p[869]);
     out[611] = if t265 != 0.0 { -2e19 } else { 0.0 };
-    let t266 = p[118] * p[869] * (1.0 - p[870]);
+    let t266 = p[119] * p[870] * (1.0 - p[871]);
     out[612] = if t266 != 0.0 { -2e19 } else { 0.0 };
-    let t267 = p[118] * p[879] * (1.0 - p[880]);
+    let t267 = p[119] * p[880] * (1.0 - p[881]);
     out[645] = if t267 != 0.0 { -2e19 } else { 0.0 };
-    let t268 = p[118] * p[881] * (1.0 - p[882]);
+    let t268 = p[119] * p[882] * (1.0 - p[883]);
     out[646] = if t268 != 0.0 { -2e19 } else { 0.0 };
-    let t269 = p[118] * p[883] * (1.0 - p[884]);
+    let t269 = p[119] * p[884] * (1.0 - p[885]);
     out[647] = if t269 != 0.0 { -2e19 } else { 0.0 };
-    let t270 = p[118] * p[885] * (1.0 - p[886]);
+    let t270 = p[119] * p[886] * (1.0 - p[887]);
     out[648] = if t270 != 0.0 { -2e19 } else { 0.0 };
-    let t271 = p[118] * p[887] * (1.0 - p[888]);
+    let t271 = p[119] * p[888] * (1.0 - p[889]);
     out[649] = if t271 != 0.0 { -2e19 } else { 0.0 };
-    let t272 = p[118] * p[889] * (1.0 - p[890]);
+    let t272 = p[119] * p[890] * (1.0 - p[891]);
     out[650] = if t272 != 0.0 { -2e19 } else { 0.0 };
-    let t273 = p[118] * p[891] * (1.0 - p[892]);
+    let t273 = p[119] * p[892] * (1.0 - p[893]);
     out[651] = if t273 != 0.0 { -2e19 } else { 0.0 };
-    let t274 = p[118] * p[893] * (1.0 - p[894]);
+    let t274 = p[119] * p[894] * (1.0 - p[895]);
     out[652] = if t274 != 0.0 { -2e19 } else { 0.0 };
-    let t275 = p[118] * p[895] * (1.0 - p[896]);
+    let t275 = p[119] * p[896] * (1.0 - p[897]);
     out[653] = if t275 != 0.0 { -2e19 } else { 0.0 };
-    let t276 = p[118] * p[897] * (1.0 - p[898]);
+    let t276 = p[119] * p[898] * (1.0 - p[899]);
     out[654] = if t276 != 0.0 { -2e19 } else { 0.0 };
-    let t277 = p[118] * p[899] * (1.0 - p[900]);
+    let t277 = p[119] * p[900] * (1.0 - p[901]);
     out[655] = if t277 != 0.0 { -2e19 } else { 0.0 };
-    let t278 = p[118] * p[901] * (1.0 - p[902]);
+    let t278 = p[119] * p[902] * (1.0 - p[903]);
     out[656] = if t278 != 0.0 { -2e19 } else { 0.0 };
-    let t279 = p[118] * p[911] * (1.0 - p[912]);
+    let t279 = p[119] * p[912] * (1.0 - p[913]);
     out[658] = if t279 != 0.0 { -2e19 } else { 0.0 };
-    let t280 = p[118] * p[913] * (1.0 - p[914]);
+    let t280 = p[119] * p[914] * (1.0 - p[915]);
     out[659] = if t280 != 0.0 { -2e19 } else { 0.0 };
-    let t281 = p[118] * p[915] * (1.0 - p[916]);
+    let t281 = p[119] * p[916] * (1.0 - p[917]);
     out[660] = if t281 != 0.0 { -2e19 } else { 0.0 };
-    let t282 = p[118] * p[917] * (1.0 - p[918]);
+    let t282 = p[119] * p[918] * (1.0 - p[919]);
     out[661] = if t282 != 0.0 { -2e19 } else { 0.0 };
-    let t283 = p[118] * p[919] * (1.0 - p[920]);
+    let t283 = p[119] * p[920] * (1.0 - p[921]);
     out[662] = if t283 != 0.0 { -2e19 } else { 0.0 };
-    let t284 = p[118] * p[921] * (1.0 - p[922]);
+    let t284 = p[119] * p[922] * (1.0 - p[923]);
     out[663] = if t284 != 0.0 { -2e19 } else { 0.0 };
-    let t285 = p[118] * p[923] * (1.0 - p[924]);
+    let t285 = p[119] * p[924] * (1.0 - p[925]);
     out[664] = if t285 != 0.0 { -2e19 } else { 0.0 };
-    let t286 = p[118] * p[925] * (1.0 - p[926]);
+    let t286 = p[119] * p[926] * (1.0 - p[927]);
     out[665] = if t286 != 0.0 { -2e19 } else { 0.0 };
-    let t287 = p[118] * p[927] * (1.0 - p[928]);
+    let t287 = p[119] * p[928] * (1.0 - p[929]);
     out[666] = if t287 != 0.0 { -2e19 } else { 0.0 };
-    let t288 = p[118] * p[929] * (1.0 - p[930]);
+    let t288 = p[119] * p[930] * (1.0 - p[931]);
     out[667] = if t288 != 0.0 { -2e19 } else { 0.0 };
-    let t289 = p[118] * p[931] * (1.0 - p[932]);
+    let t289 = p[119] * p[932] * (1.0 - p[933]);
     out[668] = if t289 != 0.0 { -2e19 } else { 0.0 };
-    let t290 = p[118] * p[933] * (1.0 - p[934]);
+    let t290 = p[119] * p[934] * (1.0 - p[935]);
     out[669] = if t290 != 0.0 { -2e19 } else { 0.0 };
     out[699] = 2e19;
     out[700] = 2e19;
@@ -47114,2655 +47516,2820 @@ fn bounds(p: &[f64], xl: &mut [f64], xu: &mut [f64]) {
 pub static VAR_MAP_0: [u32; 15usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14,
 ];
-pub static PAR_MAP_0: [u32; 119usize] = [
+pub static PAR_MAP_0: [u32; 120usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119,
 ];
-pub static VAR_MAP_1: [u32; 34usize] = [
-    0, 1, 2, 3, 4, 5, 6, 15, 16, 57, 58, 59, 60, 61, 62, 63, 64, 65, 68, 69, 43, 44, 45,
-    46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56,
+pub static VAR_MAP_1: [u32; 38usize] = [
+    0, 1, 2, 3, 4, 5, 6, 15, 16, 57, 58, 59, 60, 61, 62, 63, 64, 65, 66, 67, 68, 69, 70,
+    71, 43, 44, 45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56,
 ];
-pub static PAR_MAP_1: [u32; 123usize] = [
+pub static PAR_MAP_1: [u32; 124usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
+    123,
 ];
 pub static VAR_MAP_2: [u32; 32usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 64, 65, 66, 67, 17, 18, 19, 20, 21, 22, 23, 24, 25,
     26, 27, 28, 29, 11, 12, 13, 14,
 ];
-pub static PAR_MAP_2: [u32; 151usize] = [
+pub static PAR_MAP_2: [u32; 152usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 167, 168, 169, 170,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 168, 169, 170,
     171, 172, 173, 174, 175, 176, 177, 178, 179, 180, 181, 182, 183, 184, 185, 186, 187,
-    188, 189, 190, 191, 192, 193, 194, 195, 196, 197, 198,
+    188, 189, 190, 191, 192, 193, 194, 195, 196, 197, 198, 199,
 ];
 pub static VAR_MAP_3: [u32; 32usize] = [
     0, 1, 2, 3, 4, 5, 6, 11, 12, 13, 14, 68, 69, 70, 71, 30, 31, 32, 33, 34, 35, 36, 37,
     38, 39, 40, 41, 42, 7, 8, 9, 10,
 ];
-pub static PAR_MAP_3: [u32; 151usize] = [
+pub static PAR_MAP_3: [u32; 152usize] = [
     0, 1, 2, 3, 4, 5, 6, 16, 17, 18, 19, 20, 21, 22, 23, 24, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 199, 200, 201, 202,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 200, 201, 202,
     203, 204, 205, 206, 207, 208, 209, 210, 211, 212, 213, 214, 215, 216, 217, 218, 219,
-    220, 221, 222, 223, 224, 225, 226, 227, 228, 229, 230,
+    220, 221, 222, 223, 224, 225, 226, 227, 228, 229, 230, 231,
 ];
-pub static VAR_MAP_4: [u32; 34usize] = [
-    57, 58, 59, 60, 61, 62, 63, 72, 73, 114, 115, 116, 117, 118, 119, 120, 121, 122, 125,
-    126, 100, 101, 102, 103, 104, 105, 106, 107, 108, 109, 110, 111, 112, 113,
+pub static VAR_MAP_4: [u32; 38usize] = [
+    57, 58, 59, 60, 61, 62, 63, 72, 73, 114, 115, 116, 117, 118, 119, 120, 121, 122, 123,
+    124, 125, 126, 127, 128, 100, 101, 102, 103, 104, 105, 106, 107, 108, 109, 110, 111,
+    112, 113,
 ];
-pub static PAR_MAP_4: [u32; 123usize] = [
+pub static PAR_MAP_4: [u32; 124usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 123, 124, 125, 126,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 124, 125, 126,
+    127,
 ];
 pub static VAR_MAP_5: [u32; 32usize] = [
     57, 58, 59, 60, 61, 62, 63, 64, 65, 66, 67, 121, 122, 123, 124, 74, 75, 76, 77, 78,
     79, 80, 81, 82, 83, 84, 85, 86, 68, 69, 70, 71,
 ];
-pub static PAR_MAP_5: [u32; 151usize] = [
+pub static PAR_MAP_5: [u32; 152usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 231, 232, 233, 234,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 232, 233, 234,
     235, 236, 237, 238, 239, 240, 241, 242, 243, 244, 245, 246, 247, 248, 249, 250, 251,
-    252, 253, 254, 255, 256, 257, 258, 259, 260, 261, 262,
+    252, 253, 254, 255, 256, 257, 258, 259, 260, 261, 262, 263,
 ];
 pub static VAR_MAP_6: [u32; 32usize] = [
     57, 58, 59, 60, 61, 62, 63, 68, 69, 70, 71, 125, 126, 127, 128, 87, 88, 89, 90, 91,
     92, 93, 94, 95, 96, 97, 98, 99, 64, 65, 66, 67,
 ];
-pub static PAR_MAP_6: [u32; 151usize] = [
+pub static PAR_MAP_6: [u32; 152usize] = [
     0, 1, 2, 3, 4, 5, 6, 16, 17, 18, 19, 20, 21, 22, 23, 24, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 263, 264, 265, 266,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 264, 265, 266,
     267, 268, 269, 270, 271, 272, 273, 274, 275, 276, 277, 278, 279, 280, 281, 282, 283,
-    284, 285, 286, 287, 288, 289, 290, 291, 292, 293, 294,
+    284, 285, 286, 287, 288, 289, 290, 291, 292, 293, 294, 295,
 ];
-pub static VAR_MAP_7: [u32; 34usize] = [
+pub static VAR_MAP_7: [u32; 38usize] = [
     114, 115, 116, 117, 118, 119, 120, 129, 130, 171, 172, 173, 174, 175, 176, 177, 178,
-    179, 182, 183, 157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170,
+    179, 180, 181, 182, 183, 184, 185, 157, 158, 159, 160, 161, 162, 163, 164, 165, 166,
+    167, 168, 169, 170,
 ];
-pub static PAR_MAP_7: [u32; 123usize] = [
+pub static PAR_MAP_7: [u32; 124usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 127, 128, 129, 130,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 128, 129, 130,
+    131,
 ];
 pub static VAR_MAP_8: [u32; 32usize] = [
     114, 115, 116, 117, 118, 119, 120, 121, 122, 123, 124, 178, 179, 180, 181, 131, 132,
     133, 134, 135, 136, 137, 138, 139, 140, 141, 142, 143, 125, 126, 127, 128,
 ];
-pub static PAR_MAP_8: [u32; 151usize] = [
+pub static PAR_MAP_8: [u32; 152usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 295, 296, 297, 298,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 296, 297, 298,
     299, 300, 301, 302, 303, 304, 305, 306, 307, 308, 309, 310, 311, 312, 313, 314, 315,
-    316, 317, 318, 319, 320, 321, 322, 323, 324, 325, 326,
+    316, 317, 318, 319, 320, 321, 322, 323, 324, 325, 326, 327,
 ];
 pub static VAR_MAP_9: [u32; 32usize] = [
     114, 115, 116, 117, 118, 119, 120, 125, 126, 127, 128, 182, 183, 184, 185, 144, 145,
     146, 147, 148, 149, 150, 151, 152, 153, 154, 155, 156, 121, 122, 123, 124,
 ];
-pub static PAR_MAP_9: [u32; 151usize] = [
+pub static PAR_MAP_9: [u32; 152usize] = [
     0, 1, 2, 3, 4, 5, 6, 16, 17, 18, 19, 20, 21, 22, 23, 24, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 327, 328, 329, 330,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 328, 329, 330,
     331, 332, 333, 334, 335, 336, 337, 338, 339, 340, 341, 342, 343, 344, 345, 346, 347,
-    348, 349, 350, 351, 352, 353, 354, 355, 356, 357, 358,
+    348, 349, 350, 351, 352, 353, 354, 355, 356, 357, 358, 359,
 ];
-pub static VAR_MAP_10: [u32; 34usize] = [
+pub static VAR_MAP_10: [u32; 38usize] = [
     171, 172, 173, 174, 175, 176, 177, 186, 187, 228, 229, 230, 231, 232, 233, 234, 235,
-    236, 239, 240, 214, 215, 216, 217, 218, 219, 220, 221, 222, 223, 224, 225, 226, 227,
+    236, 237, 238, 239, 240, 241, 242, 214, 215, 216, 217, 218, 219, 220, 221, 222, 223,
+    224, 225, 226, 227,
 ];
-pub static PAR_MAP_10: [u32; 123usize] = [
+pub static PAR_MAP_10: [u32; 124usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 131, 132, 133, 134,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 132, 133, 134,
+    135,
 ];
 pub static VAR_MAP_11: [u32; 32usize] = [
     171, 172, 173, 174, 175, 176, 177, 178, 179, 180, 181, 235, 236, 237, 238, 188, 189,
     190, 191, 192, 193, 194, 195, 196, 197, 198, 199, 200, 182, 183, 184, 185,
 ];
-pub static PAR_MAP_11: [u32; 151usize] = [
+pub static PAR_MAP_11: [u32; 152usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 359, 360, 361, 362,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 360, 361, 362,
     363, 364, 365, 366, 367, 368, 369, 370, 371, 372, 373, 374, 375, 376, 377, 378, 379,
-    380, 381, 382, 383, 384, 385, 386, 387, 388, 389, 390,
+    380, 381, 382, 383, 384, 385, 386, 387, 388, 389, 390, 391,
 ];
 pub static VAR_MAP_12: [u32; 32usize] = [
     171, 172, 173, 174, 175, 176, 177, 182, 183, 184, 185, 239, 240, 241, 242, 201, 202,
     203, 204, 205, 206, 207, 208, 209, 210, 211, 212, 213, 178, 179, 180, 181,
 ];
-pub static PAR_MAP_12: [u32; 151usize] = [
+pub static PAR_MAP_12: [u32; 152usize] = [
     0, 1, 2, 3, 4, 5, 6, 16, 17, 18, 19, 20, 21, 22, 23, 24, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 391, 392, 393, 394,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 392, 393, 394,
     395, 396, 397, 398, 399, 400, 401, 402, 403, 404, 405, 406, 407, 408, 409, 410, 411,
-    412, 413, 414, 415, 416, 417, 418, 419, 420, 421, 422,
+    412, 413, 414, 415, 416, 417, 418, 419, 420, 421, 422, 423,
 ];
-pub static VAR_MAP_13: [u32; 34usize] = [
+pub static VAR_MAP_13: [u32; 38usize] = [
     228, 229, 230, 231, 232, 233, 234, 243, 244, 285, 286, 287, 288, 289, 290, 291, 292,
-    293, 296, 297, 271, 272, 273, 274, 275, 276, 277, 278, 279, 280, 281, 282, 283, 284,
+    293, 294, 295, 296, 297, 298, 299, 271, 272, 273, 274, 275, 276, 277, 278, 279, 280,
+    281, 282, 283, 284,
 ];
-pub static PAR_MAP_13: [u32; 123usize] = [
+pub static PAR_MAP_13: [u32; 124usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 135, 136, 137, 138,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 136, 137, 138,
+    139,
 ];
 pub static VAR_MAP_14: [u32; 32usize] = [
     228, 229, 230, 231, 232, 233, 234, 235, 236, 237, 238, 292, 293, 294, 295, 245, 246,
     247, 248, 249, 250, 251, 252, 253, 254, 255, 256, 257, 239, 240, 241, 242,
 ];
-pub static PAR_MAP_14: [u32; 151usize] = [
+pub static PAR_MAP_14: [u32; 152usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 423, 424, 425, 426,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 424, 425, 426,
     427, 428, 429, 430, 431, 432, 433, 434, 435, 436, 437, 438, 439, 440, 441, 442, 443,
-    444, 445, 446, 447, 448, 449, 450, 451, 452, 453, 454,
+    444, 445, 446, 447, 448, 449, 450, 451, 452, 453, 454, 455,
 ];
 pub static VAR_MAP_15: [u32; 32usize] = [
     228, 229, 230, 231, 232, 233, 234, 239, 240, 241, 242, 296, 297, 298, 299, 258, 259,
     260, 261, 262, 263, 264, 265, 266, 267, 268, 269, 270, 235, 236, 237, 238,
 ];
-pub static PAR_MAP_15: [u32; 151usize] = [
+pub static PAR_MAP_15: [u32; 152usize] = [
     0, 1, 2, 3, 4, 5, 6, 16, 17, 18, 19, 20, 21, 22, 23, 24, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 455, 456, 457, 458,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 456, 457, 458,
     459, 460, 461, 462, 463, 464, 465, 466, 467, 468, 469, 470, 471, 472, 473, 474, 475,
-    476, 477, 478, 479, 480, 481, 482, 483, 484, 485, 486,
+    476, 477, 478, 479, 480, 481, 482, 483, 484, 485, 486, 487,
 ];
-pub static VAR_MAP_16: [u32; 34usize] = [
+pub static VAR_MAP_16: [u32; 38usize] = [
     285, 286, 287, 288, 289, 290, 291, 300, 301, 342, 343, 344, 345, 346, 347, 348, 349,
-    350, 353, 354, 328, 329, 330, 331, 332, 333, 334, 335, 336, 337, 338, 339, 340, 341,
+    350, 351, 352, 353, 354, 355, 356, 328, 329, 330, 331, 332, 333, 334, 335, 336, 337,
+    338, 339, 340, 341,
 ];
-pub static PAR_MAP_16: [u32; 123usize] = [
+pub static PAR_MAP_16: [u32; 124usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 139, 140, 141, 142,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 140, 141, 142,
+    143,
 ];
 pub static VAR_MAP_17: [u32; 32usize] = [
     285, 286, 287, 288, 289, 290, 291, 292, 293, 294, 295, 349, 350, 351, 352, 302, 303,
     304, 305, 306, 307, 308, 309, 310, 311, 312, 313, 314, 296, 297, 298, 299,
 ];
-pub static PAR_MAP_17: [u32; 151usize] = [
+pub static PAR_MAP_17: [u32; 152usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 487, 488, 489, 490,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 488, 489, 490,
     491, 492, 493, 494, 495, 496, 497, 498, 499, 500, 501, 502, 503, 504, 505, 506, 507,
-    508, 509, 510, 511, 512, 513, 514, 515, 516, 517, 518,
+    508, 509, 510, 511, 512, 513, 514, 515, 516, 517, 518, 519,
 ];
 pub static VAR_MAP_18: [u32; 32usize] = [
     285, 286, 287, 288, 289, 290, 291, 296, 297, 298, 299, 353, 354, 355, 356, 315, 316,
     317, 318, 319, 320, 321, 322, 323, 324, 325, 326, 327, 292, 293, 294, 295,
 ];
-pub static PAR_MAP_18: [u32; 151usize] = [
+pub static PAR_MAP_18: [u32; 152usize] = [
     0, 1, 2, 3, 4, 5, 6, 16, 17, 18, 19, 20, 21, 22, 23, 24, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 519, 520, 521, 522,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 520, 521, 522,
     523, 524, 525, 526, 527, 528, 529, 530, 531, 532, 533, 534, 535, 536, 537, 538, 539,
-    540, 541, 542, 543, 544, 545, 546, 547, 548, 549, 550,
+    540, 541, 542, 543, 544, 545, 546, 547, 548, 549, 550, 551,
 ];
-pub static VAR_MAP_19: [u32; 34usize] = [
+pub static VAR_MAP_19: [u32; 38usize] = [
     342, 343, 344, 345, 346, 347, 348, 357, 358, 399, 400, 401, 402, 403, 404, 405, 406,
-    407, 410, 411, 385, 386, 387, 388, 389, 390, 391, 392, 393, 394, 395, 396, 397, 398,
+    407, 408, 409, 410, 411, 412, 413, 385, 386, 387, 388, 389, 390, 391, 392, 393, 394,
+    395, 396, 397, 398,
 ];
-pub static PAR_MAP_19: [u32; 123usize] = [
+pub static PAR_MAP_19: [u32; 124usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 143, 144, 145, 146,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 144, 145, 146,
+    147,
 ];
 pub static VAR_MAP_20: [u32; 32usize] = [
     342, 343, 344, 345, 346, 347, 348, 349, 350, 351, 352, 406, 407, 408, 409, 359, 360,
     361, 362, 363, 364, 365, 366, 367, 368, 369, 370, 371, 353, 354, 355, 356,
 ];
-pub static PAR_MAP_20: [u32; 151usize] = [
+pub static PAR_MAP_20: [u32; 152usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 551, 552, 553, 554,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 552, 553, 554,
     555, 556, 557, 558, 559, 560, 561, 562, 563, 564, 565, 566, 567, 568, 569, 570, 571,
-    572, 573, 574, 575, 576, 577, 578, 579, 580, 581, 582,
+    572, 573, 574, 575, 576, 577, 578, 579, 580, 581, 582, 583,
 ];
 pub static VAR_MAP_21: [u32; 32usize] = [
     342, 343, 344, 345, 346, 347, 348, 353, 354, 355, 356, 410, 411, 412, 413, 372, 373,
     374, 375, 376, 377, 378, 379, 380, 381, 382, 383, 384, 349, 350, 351, 352,
 ];
-pub static PAR_MAP_21: [u32; 151usize] = [
+pub static PAR_MAP_21: [u32; 152usize] = [
     0, 1, 2, 3, 4, 5, 6, 16, 17, 18, 19, 20, 21, 22, 23, 24, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 583, 584, 585, 586,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 584, 585, 586,
     587, 588, 589, 590, 591, 592, 593, 594, 595, 596, 597, 598, 599, 600, 601, 602, 603,
-    604, 605, 606, 607, 608, 609, 610, 611, 612, 613, 614,
+    604, 605, 606, 607, 608, 609, 610, 611, 612, 613, 614, 615,
 ];
-pub static VAR_MAP_22: [u32; 34usize] = [
+pub static VAR_MAP_22: [u32; 38usize] = [
     399, 400, 401, 402, 403, 404, 405, 414, 415, 456, 457, 458, 459, 460, 461, 462, 463,
-    464, 467, 468, 442, 443, 444, 445, 446, 447, 448, 449, 450, 451, 452, 453, 454, 455,
+    464, 465, 466, 467, 468, 469, 470, 442, 443, 444, 445, 446, 447, 448, 449, 450, 451,
+    452, 453, 454, 455,
 ];
-pub static PAR_MAP_22: [u32; 123usize] = [
+pub static PAR_MAP_22: [u32; 124usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 147, 148, 149, 150,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 148, 149, 150,
+    151,
 ];
 pub static VAR_MAP_23: [u32; 32usize] = [
     399, 400, 401, 402, 403, 404, 405, 406, 407, 408, 409, 463, 464, 465, 466, 416, 417,
     418, 419, 420, 421, 422, 423, 424, 425, 426, 427, 428, 410, 411, 412, 413,
 ];
-pub static PAR_MAP_23: [u32; 151usize] = [
+pub static PAR_MAP_23: [u32; 152usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 615, 616, 617, 618,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 616, 617, 618,
     619, 620, 621, 622, 623, 624, 625, 626, 627, 628, 629, 630, 631, 632, 633, 634, 635,
-    636, 637, 638, 639, 640, 641, 642, 643, 644, 645, 646,
+    636, 637, 638, 639, 640, 641, 642, 643, 644, 645, 646, 647,
 ];
 pub static VAR_MAP_24: [u32; 32usize] = [
     399, 400, 401, 402, 403, 404, 405, 410, 411, 412, 413, 467, 468, 469, 470, 429, 430,
     431, 432, 433, 434, 435, 436, 437, 438, 439, 440, 441, 406, 407, 408, 409,
 ];
-pub static PAR_MAP_24: [u32; 151usize] = [
+pub static PAR_MAP_24: [u32; 152usize] = [
     0, 1, 2, 3, 4, 5, 6, 16, 17, 18, 19, 20, 21, 22, 23, 24, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 647, 648, 649, 650,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 648, 649, 650,
     651, 652, 653, 654, 655, 656, 657, 658, 659, 660, 661, 662, 663, 664, 665, 666, 667,
-    668, 669, 670, 671, 672, 673, 674, 675, 676, 677, 678,
+    668, 669, 670, 671, 672, 673, 674, 675, 676, 677, 678, 679,
 ];
-pub static VAR_MAP_25: [u32; 34usize] = [
+pub static VAR_MAP_25: [u32; 38usize] = [
     456, 457, 458, 459, 460, 461, 462, 471, 472, 513, 514, 515, 516, 517, 518, 519, 520,
-    521, 524, 525, 499, 500, 501, 502, 503, 504, 505, 506, 507, 508, 509, 510, 511, 512,
+    521, 522, 523, 524, 525, 526, 527, 499, 500, 501, 502, 503, 504, 505, 506, 507, 508,
+    509, 510, 511, 512,
 ];
-pub static PAR_MAP_25: [u32; 123usize] = [
+pub static PAR_MAP_25: [u32; 124usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 151, 152, 153, 154,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 152, 153, 154,
+    155,
 ];
 pub static VAR_MAP_26: [u32; 32usize] = [
     456, 457, 458, 459, 460, 461, 462, 463, 464, 465, 466, 520, 521, 522, 523, 473, 474,
     475, 476, 477, 478, 479, 480, 481, 482, 483, 484, 485, 467, 468, 469, 470,
 ];
-pub static PAR_MAP_26: [u32; 151usize] = [
+pub static PAR_MAP_26: [u32; 152usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 679, 680, 681, 682,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 680, 681, 682,
     683, 684, 685, 686, 687, 688, 689, 690, 691, 692, 693, 694, 695, 696, 697, 698, 699,
-    700, 701, 702, 703, 704, 705, 706, 707, 708, 709, 710,
+    700, 701, 702, 703, 704, 705, 706, 707, 708, 709, 710, 711,
 ];
 pub static VAR_MAP_27: [u32; 32usize] = [
     456, 457, 458, 459, 460, 461, 462, 467, 468, 469, 470, 524, 525, 526, 527, 486, 487,
     488, 489, 490, 491, 492, 493, 494, 495, 496, 497, 498, 463, 464, 465, 466,
 ];
-pub static PAR_MAP_27: [u32; 151usize] = [
+pub static PAR_MAP_27: [u32; 152usize] = [
     0, 1, 2, 3, 4, 5, 6, 16, 17, 18, 19, 20, 21, 22, 23, 24, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 711, 712, 713, 714,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 712, 713, 714,
     715, 716, 717, 718, 719, 720, 721, 722, 723, 724, 725, 726, 727, 728, 729, 730, 731,
-    732, 733, 734, 735, 736, 737, 738, 739, 740, 741, 742,
+    732, 733, 734, 735, 736, 737, 738, 739, 740, 741, 742, 743,
 ];
-pub static VAR_MAP_28: [u32; 34usize] = [
+pub static VAR_MAP_28: [u32; 38usize] = [
     513, 514, 515, 516, 517, 518, 519, 528, 529, 570, 571, 572, 573, 574, 575, 576, 577,
-    578, 581, 582, 556, 557, 558, 559, 560, 561, 562, 563, 564, 565, 566, 567, 568, 569,
+    578, 579, 580, 581, 582, 583, 584, 556, 557, 558, 559, 560, 561, 562, 563, 564, 565,
+    566, 567, 568, 569,
 ];
-pub static PAR_MAP_28: [u32; 123usize] = [
+pub static PAR_MAP_28: [u32; 124usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 155, 156, 157, 158,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 156, 157, 158,
+    159,
 ];
 pub static VAR_MAP_29: [u32; 32usize] = [
     513, 514, 515, 516, 517, 518, 519, 520, 521, 522, 523, 577, 578, 579, 580, 530, 531,
     532, 533, 534, 535, 536, 537, 538, 539, 540, 541, 542, 524, 525, 526, 527,
 ];
-pub static PAR_MAP_29: [u32; 151usize] = [
+pub static PAR_MAP_29: [u32; 152usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 743, 744, 745, 746,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 744, 745, 746,
     747, 748, 749, 750, 751, 752, 753, 754, 755, 756, 757, 758, 759, 760, 761, 762, 763,
-    764, 765, 766, 767, 768, 769, 770, 771, 772, 773, 774,
+    764, 765, 766, 767, 768, 769, 770, 771, 772, 773, 774, 775,
 ];
 pub static VAR_MAP_30: [u32; 32usize] = [
     513, 514, 515, 516, 517, 518, 519, 524, 525, 526, 527, 581, 582, 583, 584, 543, 544,
     545, 546, 547, 548, 549, 550, 551, 552, 553, 554, 555, 520, 521, 522, 523,
 ];
-pub static PAR_MAP_30: [u32; 151usize] = [
+pub static PAR_MAP_30: [u32; 152usize] = [
     0, 1, 2, 3, 4, 5, 6, 16, 17, 18, 19, 20, 21, 22, 23, 24, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 775, 776, 777, 778,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 776, 777, 778,
     779, 780, 781, 782, 783, 784, 785, 786, 787, 788, 789, 790, 791, 792, 793, 794, 795,
-    796, 797, 798, 799, 800, 801, 802, 803, 804, 805, 806,
+    796, 797, 798, 799, 800, 801, 802, 803, 804, 805, 806, 807,
 ];
-pub static VAR_MAP_31: [u32; 34usize] = [
+pub static VAR_MAP_31: [u32; 38usize] = [
     570, 571, 572, 573, 574, 575, 576, 585, 586, 627, 628, 629, 630, 631, 632, 633, 634,
-    635, 638, 639, 613, 614, 615, 616, 617, 618, 619, 620, 621, 622, 623, 624, 625, 626,
+    635, 636, 637, 638, 639, 640, 641, 613, 614, 615, 616, 617, 618, 619, 620, 621, 622,
+    623, 624, 625, 626,
 ];
-pub static PAR_MAP_31: [u32; 123usize] = [
+pub static PAR_MAP_31: [u32; 124usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 159, 160, 161, 162,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 160, 161, 162,
+    163,
 ];
 pub static VAR_MAP_32: [u32; 32usize] = [
     570, 571, 572, 573, 574, 575, 576, 577, 578, 579, 580, 634, 635, 636, 637, 587, 588,
     589, 590, 591, 592, 593, 594, 595, 596, 597, 598, 599, 581, 582, 583, 584,
 ];
-pub static PAR_MAP_32: [u32; 151usize] = [
+pub static PAR_MAP_32: [u32; 152usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 807, 808, 809, 810,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 808, 809, 810,
     811, 812, 813, 814, 815, 816, 817, 818, 819, 820, 821, 822, 823, 824, 825, 826, 827,
-    828, 829, 830, 831, 832, 833, 834, 835, 836, 837, 838,
+    828, 829, 830, 831, 832, 833, 834, 835, 836, 837, 838, 839,
 ];
 pub static VAR_MAP_33: [u32; 32usize] = [
     570, 571, 572, 573, 574, 575, 576, 581, 582, 583, 584, 638, 639, 640, 641, 600, 601,
     602, 603, 604, 605, 606, 607, 608, 609, 610, 611, 612, 577, 578, 579, 580,
 ];
-pub static PAR_MAP_33: [u32; 151usize] = [
+pub static PAR_MAP_33: [u32; 152usize] = [
     0, 1, 2, 3, 4, 5, 6, 16, 17, 18, 19, 20, 21, 22, 23, 24, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 839, 840, 841, 842,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 840, 841, 842,
     843, 844, 845, 846, 847, 848, 849, 850, 851, 852, 853, 854, 855, 856, 857, 858, 859,
-    860, 861, 862, 863, 864, 865, 866, 867, 868, 869, 870,
+    860, 861, 862, 863, 864, 865, 866, 867, 868, 869, 870, 871,
 ];
-pub static VAR_MAP_34: [u32; 34usize] = [
+pub static VAR_MAP_34: [u32; 38usize] = [
     627, 628, 629, 630, 631, 632, 633, 642, 643, 684, 685, 686, 687, 688, 689, 690, 691,
-    692, 695, 696, 670, 671, 672, 673, 674, 675, 676, 677, 678, 679, 680, 681, 682, 683,
+    692, 693, 694, 695, 696, 697, 698, 670, 671, 672, 673, 674, 675, 676, 677, 678, 679,
+    680, 681, 682, 683,
 ];
-pub static PAR_MAP_34: [u32; 123usize] = [
+pub static PAR_MAP_34: [u32; 124usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 163, 164, 165, 166,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 164, 165, 166,
+    167,
 ];
 pub static VAR_MAP_35: [u32; 32usize] = [
     627, 628, 629, 630, 631, 632, 633, 634, 635, 636, 637, 691, 692, 693, 694, 644, 645,
     646, 647, 648, 649, 650, 651, 652, 653, 654, 655, 656, 638, 639, 640, 641,
 ];
-pub static PAR_MAP_35: [u32; 151usize] = [
+pub static PAR_MAP_35: [u32; 152usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 871, 872, 873, 874,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 872, 873, 874,
     875, 876, 877, 878, 879, 880, 881, 882, 883, 884, 885, 886, 887, 888, 889, 890, 891,
-    892, 893, 894, 895, 896, 897, 898, 899, 900, 901, 902,
+    892, 893, 894, 895, 896, 897, 898, 899, 900, 901, 902, 903,
 ];
 pub static VAR_MAP_36: [u32; 32usize] = [
     627, 628, 629, 630, 631, 632, 633, 638, 639, 640, 641, 695, 696, 697, 698, 657, 658,
     659, 660, 661, 662, 663, 664, 665, 666, 667, 668, 669, 634, 635, 636, 637,
 ];
-pub static PAR_MAP_36: [u32; 151usize] = [
+pub static PAR_MAP_36: [u32; 152usize] = [
     0, 1, 2, 3, 4, 5, 6, 16, 17, 18, 19, 20, 21, 22, 23, 24, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 903, 904, 905, 906,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 904, 905, 906,
     907, 908, 909, 910, 911, 912, 913, 914, 915, 916, 917, 918, 919, 920, 921, 922, 923,
-    924, 925, 926, 927, 928, 929, 930, 931, 932, 933, 934,
+    924, 925, 926, 927, 928, 929, 930, 931, 932, 933, 934, 935,
 ];
-pub static KKT_PERM: [u32; 1806usize] = [
-    707, 736, 710, 770, 711, 771, 706, 735, 708, 709, 761, 760, 759, 758, 757, 756, 755,
-    754, 749, 748, 747, 746, 745, 744, 743, 762, 750, 28, 742, 20, 21, 22, 23, 24, 25,
-    26, 27, 763, 751, 29, 739, 17, 802, 767, 804, 803, 769, 768, 753, 741, 19, 18, 738,
-    740, 752, 737, 764, 766, 765, 699, 700, 799, 801, 800, 712, 713, 796, 795, 794, 793,
-    792, 791, 790, 789, 784, 783, 782, 781, 780, 779, 778, 797, 785, 41, 777, 33, 34, 35,
-    36, 37, 38, 39, 40, 798, 786, 42, 774, 30, 788, 776, 32, 31, 773, 775, 787, 772, 9,
-    10, 13, 14, 7, 12, 11, 8, 852, 851, 850, 849, 848, 847, 846, 845, 840, 839, 838, 837,
-    836, 835, 834, 853, 841, 85, 833, 77, 78, 79, 80, 81, 82, 83, 84, 854, 842, 86, 830,
-    74, 893, 858, 895, 894, 860, 859, 844, 832, 76, 75, 829, 831, 843, 828, 43, 56, 55,
-    54, 53, 52, 51, 50, 49, 48, 47, 46, 45, 723, 724, 725, 726, 727, 728, 729, 730, 731,
-    732, 733, 734, 721, 855, 857, 856, 44, 722, 890, 892, 891, 887, 886, 885, 884, 883,
-    882, 881, 880, 875, 874, 873, 872, 871, 870, 869, 888, 876, 98, 868, 90, 91, 92, 93,
-    94, 95, 96, 97, 889, 877, 99, 865, 87, 879, 867, 89, 88, 864, 866, 878, 863, 805,
-    808, 119, 810, 806, 72, 807, 177, 902, 118, 809, 717, 62, 702, 719, 714, 701, 716,
-    703, 4, 63, 720, 120, 811, 61, 718, 715, 16, 15, 73, 827, 861, 862, 826, 918, 952,
-    953, 917, 896, 899, 176, 901, 897, 129, 898, 1009, 1043, 1044, 1008, 234, 993, 175,
-    900, 989, 291, 1084, 232, 991, 987, 990, 233, 992, 988, 186, 187, 1100, 1134, 1135,
-    1099, 1078, 1081, 290, 1083, 1079, 243, 1080, 1191, 1225, 1226, 1190, 348, 1175, 289,
-    1082, 1171, 405, 1266, 346, 1173, 1169, 1172, 347, 1174, 1170, 300, 301, 1282, 1316,
-    1317, 1281, 1260, 1263, 404, 1265, 1261, 357, 1262, 1373, 1407, 1408, 1372, 462,
-    1357, 403, 1264, 1353, 519, 1448, 460, 1355, 1351, 1354, 461, 1356, 1352, 414, 415,
-    1464, 1498, 1499, 1463, 1442, 1445, 518, 1447, 1443, 471, 1444, 1555, 1589, 1590,
-    1554, 576, 1539, 517, 1446, 1535, 633, 1630, 574, 1537, 1533, 1536, 575, 1538, 1534,
-    528, 529, 1646, 1680, 1681, 1645, 1624, 1627, 632, 1629, 1625, 585, 1626, 670, 1736,
-    691, 1737, 692, 1722, 671, 1771, 695, 683, 682, 681, 680, 679, 678, 677, 676, 675,
-    674, 673, 672, 1724, 1725, 1726, 1727, 1728, 1729, 1730, 1731, 1732, 1733, 1734,
-    1735, 1772, 696, 1723, 689, 687, 1718, 1720, 690, 1721, 631, 1628, 686, 688, 1719,
-    1717, 643, 642, 1716, 1715, 685, 684, 613, 626, 625, 624, 623, 622, 621, 620, 619,
-    618, 617, 616, 615, 1633, 1634, 1635, 1636, 1637, 1638, 1639, 1640, 1641, 1642, 1643,
-    1644, 1631, 1765, 1767, 1766, 614, 1632, 1800, 1802, 1801, 1797, 1796, 1795, 1794,
-    1793, 1792, 1791, 1790, 1785, 1784, 1783, 1782, 1781, 1780, 1779, 1798, 1786, 668,
-    1778, 660, 661, 662, 663, 664, 665, 666, 667, 1799, 1787, 669, 1775, 657, 1789, 1777,
-    659, 658, 1774, 1776, 1788, 1773, 698, 697, 1762, 1761, 1760, 1759, 1758, 1757, 1756,
-    1755, 1750, 1749, 1748, 1747, 1746, 1745, 1744, 1763, 1751, 655, 1743, 647, 648, 649,
-    650, 651, 652, 653, 654, 1764, 1752, 656, 1740, 644, 1803, 1768, 1805, 1804, 1770,
-    1769, 1754, 1742, 646, 645, 1739, 1741, 1753, 1738, 694, 693, 629, 627, 628, 630,
-    634, 639, 638, 635, 556, 569, 568, 567, 566, 565, 564, 563, 562, 561, 560, 559, 558,
-    1542, 1543, 1544, 1545, 1546, 1547, 1548, 1549, 1550, 1551, 1552, 1553, 1540, 1674,
-    1676, 1675, 557, 1541, 1709, 1711, 1710, 1706, 1705, 1704, 1703, 1702, 1701, 1700,
-    1699, 1694, 1693, 1692, 1691, 1690, 1689, 1688, 1707, 1695, 611, 1687, 603, 604, 605,
-    606, 607, 608, 609, 610, 1708, 1696, 612, 1684, 600, 1698, 1686, 602, 601, 1683,
-    1685, 1697, 1682, 640, 641, 1671, 1670, 1669, 1668, 1667, 1666, 1665, 1664, 1659,
-    1658, 1657, 1656, 1655, 1654, 1653, 1672, 1660, 598, 1652, 590, 591, 592, 593, 594,
-    595, 596, 597, 1673, 1661, 599, 1649, 587, 1712, 1677, 1714, 1713, 1679, 1678, 1663,
-    1651, 589, 588, 1648, 1650, 1662, 1647, 636, 637, 570, 571, 572, 573, 586, 577, 582,
-    581, 578, 499, 512, 511, 510, 509, 508, 507, 506, 505, 504, 503, 502, 501, 1451,
-    1452, 1453, 1454, 1455, 1456, 1457, 1458, 1459, 1460, 1461, 1462, 1449, 1583, 1585,
-    1584, 500, 1450, 1618, 1620, 1619, 1615, 1614, 1613, 1612, 1611, 1610, 1609, 1608,
-    1603, 1602, 1601, 1600, 1599, 1598, 1597, 1616, 1604, 554, 1596, 546, 547, 548, 549,
-    550, 551, 552, 553, 1617, 1605, 555, 1593, 543, 1607, 1595, 545, 544, 1592, 1594,
-    1606, 1591, 583, 584, 1580, 1579, 1578, 1577, 1576, 1575, 1574, 1573, 1568, 1567,
-    1566, 1565, 1564, 1563, 1562, 1581, 1569, 541, 1561, 533, 534, 535, 536, 537, 538,
-    539, 540, 1582, 1570, 542, 1558, 530, 1621, 1586, 1623, 1622, 1588, 1587, 1572, 1560,
-    532, 531, 1557, 1559, 1571, 1556, 579, 580, 515, 513, 514, 516, 520, 525, 524, 521,
-    442, 455, 454, 453, 452, 451, 450, 449, 448, 447, 446, 445, 444, 1360, 1361, 1362,
-    1363, 1364, 1365, 1366, 1367, 1368, 1369, 1370, 1371, 1358, 1492, 1494, 1493, 443,
-    1359, 1527, 1529, 1528, 1524, 1523, 1522, 1521, 1520, 1519, 1518, 1517, 1512, 1511,
-    1510, 1509, 1508, 1507, 1506, 1525, 1513, 497, 1505, 489, 490, 491, 492, 493, 494,
-    495, 496, 1526, 1514, 498, 1502, 486, 1516, 1504, 488, 487, 1501, 1503, 1515, 1500,
-    526, 527, 1489, 1488, 1487, 1486, 1485, 1484, 1483, 1482, 1477, 1476, 1475, 1474,
-    1473, 1472, 1471, 1490, 1478, 484, 1470, 476, 477, 478, 479, 480, 481, 482, 483,
-    1491, 1479, 485, 1467, 473, 1530, 1495, 1532, 1531, 1497, 1496, 1481, 1469, 475, 474,
-    1466, 1468, 1480, 1465, 522, 523, 456, 457, 458, 459, 472, 463, 468, 467, 464, 385,
-    398, 397, 396, 395, 394, 393, 392, 391, 390, 389, 388, 387, 1269, 1270, 1271, 1272,
-    1273, 1274, 1275, 1276, 1277, 1278, 1279, 1280, 1267, 1401, 1403, 1402, 386, 1268,
-    1436, 1438, 1437, 1433, 1432, 1431, 1430, 1429, 1428, 1427, 1426, 1421, 1420, 1419,
-    1418, 1417, 1416, 1415, 1434, 1422, 440, 1414, 432, 433, 434, 435, 436, 437, 438,
-    439, 1435, 1423, 441, 1411, 429, 1425, 1413, 431, 430, 1410, 1412, 1424, 1409, 469,
-    470, 1398, 1397, 1396, 1395, 1394, 1393, 1392, 1391, 1386, 1385, 1384, 1383, 1382,
-    1381, 1380, 1399, 1387, 427, 1379, 419, 420, 421, 422, 423, 424, 425, 426, 1400,
-    1388, 428, 1376, 416, 1439, 1404, 1441, 1440, 1406, 1405, 1390, 1378, 418, 417, 1375,
-    1377, 1389, 1374, 465, 466, 401, 399, 400, 402, 406, 411, 410, 407, 328, 341, 340,
-    339, 338, 337, 336, 335, 334, 333, 332, 331, 330, 1178, 1179, 1180, 1181, 1182, 1183,
-    1184, 1185, 1186, 1187, 1188, 1189, 1176, 1310, 1312, 1311, 329, 1177, 1345, 1347,
-    1346, 1342, 1341, 1340, 1339, 1338, 1337, 1336, 1335, 1330, 1329, 1328, 1327, 1326,
-    1325, 1324, 1343, 1331, 383, 1323, 375, 376, 377, 378, 379, 380, 381, 382, 1344,
-    1332, 384, 1320, 372, 1334, 1322, 374, 373, 1319, 1321, 1333, 1318, 412, 413, 1307,
-    1306, 1305, 1304, 1303, 1302, 1301, 1300, 1295, 1294, 1293, 1292, 1291, 1290, 1289,
-    1308, 1296, 370, 1288, 362, 363, 364, 365, 366, 367, 368, 369, 1309, 1297, 371, 1285,
-    359, 1348, 1313, 1350, 1349, 1315, 1314, 1299, 1287, 361, 360, 1284, 1286, 1298,
-    1283, 408, 409, 342, 343, 344, 345, 358, 349, 354, 353, 350, 271, 284, 283, 282, 281,
-    280, 279, 278, 277, 276, 275, 274, 273, 1087, 1088, 1089, 1090, 1091, 1092, 1093,
-    1094, 1095, 1096, 1097, 1098, 1085, 1219, 1221, 1220, 272, 1086, 1254, 1256, 1255,
-    1251, 1250, 1249, 1248, 1247, 1246, 1245, 1244, 1239, 1238, 1237, 1236, 1235, 1234,
-    1233, 1252, 1240, 326, 1232, 318, 319, 320, 321, 322, 323, 324, 325, 1253, 1241, 327,
-    1229, 315, 1243, 1231, 317, 316, 1228, 1230, 1242, 1227, 355, 356, 1216, 1215, 1214,
-    1213, 1212, 1211, 1210, 1209, 1204, 1203, 1202, 1201, 1200, 1199, 1198, 1217, 1205,
-    313, 1197, 305, 306, 307, 308, 309, 310, 311, 312, 1218, 1206, 314, 1194, 302, 1257,
-    1222, 1259, 1258, 1224, 1223, 1208, 1196, 304, 303, 1193, 1195, 1207, 1192, 351, 352,
-    287, 285, 286, 288, 292, 297, 296, 293, 214, 227, 226, 225, 224, 223, 222, 221, 220,
-    219, 218, 217, 216, 996, 997, 998, 999, 1000, 1001, 1002, 1003, 1004, 1005, 1006,
-    1007, 994, 1128, 1130, 1129, 215, 995, 1163, 1165, 1164, 1160, 1159, 1158, 1157,
-    1156, 1155, 1154, 1153, 1148, 1147, 1146, 1145, 1144, 1143, 1142, 1161, 1149, 269,
-    1141, 261, 262, 263, 264, 265, 266, 267, 268, 1162, 1150, 270, 1138, 258, 1152, 1140,
-    260, 259, 1137, 1139, 1151, 1136, 298, 299, 1125, 1124, 1123, 1122, 1121, 1120, 1119,
-    1118, 1113, 1112, 1111, 1110, 1109, 1108, 1107, 1126, 1114, 256, 1106, 248, 249, 250,
-    251, 252, 253, 254, 255, 1127, 1115, 257, 1103, 245, 1166, 1131, 1168, 1167, 1133,
-    1132, 1117, 1105, 247, 246, 1102, 1104, 1116, 1101, 294, 295, 228, 229, 230, 231,
-    244, 235, 240, 239, 236, 157, 170, 169, 168, 167, 166, 165, 164, 163, 162, 161, 160,
-    159, 905, 906, 907, 908, 909, 910, 911, 912, 913, 914, 915, 916, 903, 1037, 1039,
-    1038, 158, 904, 1072, 1074, 1073, 1069, 1068, 1067, 1066, 1065, 1064, 1063, 1062,
-    1057, 1056, 1055, 1054, 1053, 1052, 1051, 1070, 1058, 212, 1050, 204, 205, 206, 207,
-    208, 209, 210, 211, 1071, 1059, 213, 1047, 201, 1061, 1049, 203, 202, 1046, 1048,
-    1060, 1045, 241, 242, 1034, 1033, 1032, 1031, 1030, 1029, 1028, 1027, 1022, 1021,
-    1020, 1019, 1018, 1017, 1016, 1035, 1023, 199, 1015, 191, 192, 193, 194, 195, 196,
-    197, 198, 1036, 1024, 200, 1012, 188, 1075, 1040, 1077, 1076, 1042, 1041, 1026, 1014,
-    190, 189, 1011, 1013, 1025, 1010, 237, 238, 173, 171, 172, 174, 178, 183, 182, 179,
-    100, 113, 112, 111, 110, 109, 108, 107, 106, 105, 104, 103, 102, 814, 815, 816, 817,
-    818, 819, 820, 821, 822, 823, 824, 825, 812, 946, 948, 947, 101, 813, 981, 983, 982,
-    978, 977, 976, 975, 974, 973, 972, 971, 966, 965, 964, 963, 962, 961, 960, 979, 967,
-    155, 959, 147, 148, 149, 150, 151, 152, 153, 154, 980, 968, 156, 956, 144, 970, 958,
-    146, 145, 955, 957, 969, 954, 184, 185, 943, 942, 941, 940, 939, 938, 937, 936, 931,
-    930, 929, 928, 927, 926, 925, 944, 932, 142, 924, 134, 135, 136, 137, 138, 139, 140,
-    141, 945, 933, 143, 921, 131, 984, 949, 986, 985, 951, 950, 935, 923, 133, 132, 920,
-    922, 934, 919, 180, 181, 121, 126, 125, 122, 114, 115, 116, 117, 130, 0, 1, 2, 57,
-    58, 59, 60, 64, 65, 66, 67, 68, 69, 70, 71, 123, 124, 127, 128, 3, 5, 704, 6, 705,
+pub static KKT_PERM: [u32; 1878usize] = [
+    707, 742, 710, 776, 711, 777, 706, 741, 708, 709, 767, 766, 765, 764, 763, 762, 761,
+    760, 755, 754, 753, 752, 751, 750, 749, 768, 756, 28, 748, 20, 21, 22, 23, 24, 25,
+    26, 27, 769, 757, 29, 745, 17, 808, 773, 810, 809, 775, 774, 759, 747, 19, 18, 744,
+    746, 758, 743, 770, 772, 771, 805, 807, 806, 712, 713, 802, 801, 800, 799, 798, 797,
+    796, 795, 790, 789, 788, 787, 786, 785, 784, 803, 791, 41, 783, 33, 34, 35, 36, 37,
+    38, 39, 40, 804, 792, 42, 780, 30, 794, 782, 32, 31, 779, 781, 793, 778, 9, 10, 13,
+    14, 7, 12, 11, 8, 43, 867, 721, 722, 44, 902, 723, 724, 864, 863, 862, 861, 860, 859,
+    858, 857, 852, 851, 850, 849, 848, 847, 846, 865, 853, 85, 845, 77, 78, 79, 80, 81,
+    82, 83, 84, 866, 854, 86, 842, 74, 905, 870, 907, 906, 872, 871, 856, 844, 76, 75,
+    841, 843, 855, 840, 869, 868, 904, 903, 899, 898, 897, 896, 895, 894, 893, 892, 887,
+    886, 885, 884, 883, 882, 881, 900, 888, 98, 880, 90, 91, 92, 93, 94, 95, 96, 97, 901,
+    889, 99, 877, 87, 891, 879, 89, 88, 876, 878, 890, 875, 811, 814, 119, 816, 102, 113,
+    112, 111, 110, 109, 108, 107, 106, 830, 831, 832, 833, 834, 835, 836, 837, 822, 103,
+    824, 104, 826, 105, 828, 829, 827, 825, 823, 812, 72, 813, 177, 914, 118, 815, 717,
+    62, 702, 719, 714, 701, 716, 703, 4, 63, 720, 120, 817, 61, 718, 45, 56, 55, 54, 53,
+    52, 51, 50, 49, 733, 734, 735, 736, 737, 738, 739, 740, 725, 46, 727, 47, 729, 699,
+    700, 48, 731, 732, 730, 728, 726, 715, 16, 15, 73, 839, 873, 874, 100, 964, 818, 819,
+    101, 999, 820, 821, 838, 936, 970, 971, 935, 908, 911, 176, 913, 159, 170, 169, 168,
+    167, 166, 165, 164, 163, 927, 928, 929, 930, 931, 932, 933, 934, 919, 160, 921, 161,
+    923, 162, 925, 926, 924, 922, 920, 909, 129, 157, 1061, 915, 916, 158, 1096, 917,
+    918, 910, 1033, 1067, 1068, 1032, 234, 1011, 175, 912, 1007, 291, 1108, 232, 1009,
+    1005, 1008, 233, 1010, 216, 227, 226, 225, 224, 223, 222, 221, 220, 1024, 1025, 1026,
+    1027, 1028, 1029, 1030, 1031, 1016, 217, 1018, 218, 1020, 219, 1022, 1023, 1021,
+    1019, 1017, 1006, 186, 187, 214, 1158, 1012, 1013, 215, 1193, 1014, 1015, 1130, 1164,
+    1165, 1129, 1102, 1105, 290, 1107, 273, 284, 283, 282, 281, 280, 279, 278, 277, 1121,
+    1122, 1123, 1124, 1125, 1126, 1127, 1128, 1113, 274, 1115, 275, 1117, 276, 1119,
+    1120, 1118, 1116, 1114, 1103, 243, 271, 1255, 1109, 1110, 272, 1290, 1111, 1112,
+    1104, 1227, 1261, 1262, 1226, 348, 1205, 289, 1106, 1201, 405, 1302, 346, 1203, 1199,
+    1202, 347, 1204, 330, 341, 340, 339, 338, 337, 336, 335, 334, 1218, 1219, 1220, 1221,
+    1222, 1223, 1224, 1225, 1210, 331, 1212, 332, 1214, 333, 1216, 1217, 1215, 1213,
+    1211, 1200, 300, 301, 328, 1352, 1206, 1207, 329, 1387, 1208, 1209, 1324, 1358, 1359,
+    1323, 1296, 1299, 404, 1301, 387, 398, 397, 396, 395, 394, 393, 392, 391, 1315, 1316,
+    1317, 1318, 1319, 1320, 1321, 1322, 1307, 388, 1309, 389, 1311, 390, 1313, 1314,
+    1312, 1310, 1308, 1297, 357, 385, 1449, 1303, 1304, 386, 1484, 1305, 1306, 1298,
+    1421, 1455, 1456, 1420, 462, 1399, 403, 1300, 1395, 519, 1496, 460, 1397, 1393, 1396,
+    461, 1398, 444, 455, 454, 453, 452, 451, 450, 449, 448, 1412, 1413, 1414, 1415, 1416,
+    1417, 1418, 1419, 1404, 445, 1406, 446, 1408, 447, 1410, 1411, 1409, 1407, 1405,
+    1394, 414, 415, 442, 1546, 1400, 1401, 443, 1581, 1402, 1403, 1518, 1552, 1553, 1517,
+    1490, 1493, 518, 1495, 501, 512, 511, 510, 509, 508, 507, 506, 505, 1509, 1510, 1511,
+    1512, 1513, 1514, 1515, 1516, 1501, 502, 1503, 503, 1505, 504, 1507, 1508, 1506,
+    1504, 1502, 1491, 471, 499, 1643, 1497, 1498, 500, 1678, 1499, 1500, 1492, 1615,
+    1649, 1650, 1614, 576, 1593, 517, 1494, 1589, 633, 1690, 574, 1591, 1587, 1590, 575,
+    1592, 558, 569, 568, 567, 566, 565, 564, 563, 562, 1606, 1607, 1608, 1609, 1610,
+    1611, 1612, 1613, 1598, 559, 1600, 560, 1602, 561, 1604, 1605, 1603, 1601, 1599,
+    1588, 528, 529, 556, 1740, 1594, 1595, 557, 1775, 1596, 1597, 1712, 1746, 1747, 1711,
+    1684, 1687, 632, 1689, 615, 626, 625, 624, 623, 622, 621, 620, 619, 1703, 1704, 1705,
+    1706, 1707, 1708, 1709, 1710, 1695, 616, 1697, 617, 1699, 618, 1701, 1702, 1700,
+    1698, 1696, 1685, 585, 613, 1837, 1691, 1692, 614, 1872, 1693, 1694, 1686, 1808,
+    1809, 670, 1788, 692, 1789, 691, 672, 683, 682, 681, 680, 679, 678, 677, 676, 1800,
+    1801, 1802, 1803, 1804, 1805, 1806, 1807, 1792, 673, 1794, 674, 1796, 675, 1798,
+    1799, 1797, 1795, 1793, 689, 687, 1784, 1786, 690, 1787, 631, 1688, 686, 688, 1785,
+    1783, 643, 642, 1782, 1781, 1843, 1844, 671, 1790, 696, 1791, 695, 685, 684, 1839,
+    1838, 1874, 1873, 1869, 1868, 1867, 1866, 1865, 1864, 1863, 1862, 1857, 1856, 1855,
+    1854, 1853, 1852, 1851, 1870, 1858, 668, 1850, 660, 661, 662, 663, 664, 665, 666,
+    667, 1871, 1859, 669, 1847, 657, 1861, 1849, 659, 658, 1846, 1848, 1860, 1845, 698,
+    697, 1834, 1833, 1832, 1831, 1830, 1829, 1828, 1827, 1822, 1821, 1820, 1819, 1818,
+    1817, 1816, 1835, 1823, 655, 1815, 647, 648, 649, 650, 651, 652, 653, 654, 1836,
+    1824, 656, 1812, 644, 1875, 1840, 1877, 1876, 1842, 1841, 1826, 1814, 646, 645, 1811,
+    1813, 1825, 1810, 694, 693, 629, 627, 628, 630, 634, 639, 638, 635, 1742, 1741, 1777,
+    1776, 1772, 1771, 1770, 1769, 1768, 1767, 1766, 1765, 1760, 1759, 1758, 1757, 1756,
+    1755, 1754, 1773, 1761, 611, 1753, 603, 604, 605, 606, 607, 608, 609, 610, 1774,
+    1762, 612, 1750, 600, 1764, 1752, 602, 601, 1749, 1751, 1763, 1748, 640, 641, 1737,
+    1736, 1735, 1734, 1733, 1732, 1731, 1730, 1725, 1724, 1723, 1722, 1721, 1720, 1719,
+    1738, 1726, 598, 1718, 590, 591, 592, 593, 594, 595, 596, 597, 1739, 1727, 599, 1715,
+    587, 1778, 1743, 1780, 1779, 1745, 1744, 1729, 1717, 589, 588, 1714, 1716, 1728,
+    1713, 636, 637, 570, 571, 572, 573, 586, 577, 582, 581, 578, 1645, 1644, 1680, 1679,
+    1675, 1674, 1673, 1672, 1671, 1670, 1669, 1668, 1663, 1662, 1661, 1660, 1659, 1658,
+    1657, 1676, 1664, 554, 1656, 546, 547, 548, 549, 550, 551, 552, 553, 1677, 1665, 555,
+    1653, 543, 1667, 1655, 545, 544, 1652, 1654, 1666, 1651, 583, 584, 1640, 1639, 1638,
+    1637, 1636, 1635, 1634, 1633, 1628, 1627, 1626, 1625, 1624, 1623, 1622, 1641, 1629,
+    541, 1621, 533, 534, 535, 536, 537, 538, 539, 540, 1642, 1630, 542, 1618, 530, 1681,
+    1646, 1683, 1682, 1648, 1647, 1632, 1620, 532, 531, 1617, 1619, 1631, 1616, 579, 580,
+    515, 513, 514, 516, 520, 525, 524, 521, 1548, 1547, 1583, 1582, 1578, 1577, 1576,
+    1575, 1574, 1573, 1572, 1571, 1566, 1565, 1564, 1563, 1562, 1561, 1560, 1579, 1567,
+    497, 1559, 489, 490, 491, 492, 493, 494, 495, 496, 1580, 1568, 498, 1556, 486, 1570,
+    1558, 488, 487, 1555, 1557, 1569, 1554, 526, 527, 1543, 1542, 1541, 1540, 1539, 1538,
+    1537, 1536, 1531, 1530, 1529, 1528, 1527, 1526, 1525, 1544, 1532, 484, 1524, 476,
+    477, 478, 479, 480, 481, 482, 483, 1545, 1533, 485, 1521, 473, 1584, 1549, 1586,
+    1585, 1551, 1550, 1535, 1523, 475, 474, 1520, 1522, 1534, 1519, 522, 523, 456, 457,
+    458, 459, 472, 463, 468, 467, 464, 1451, 1450, 1486, 1485, 1481, 1480, 1479, 1478,
+    1477, 1476, 1475, 1474, 1469, 1468, 1467, 1466, 1465, 1464, 1463, 1482, 1470, 440,
+    1462, 432, 433, 434, 435, 436, 437, 438, 439, 1483, 1471, 441, 1459, 429, 1473, 1461,
+    431, 430, 1458, 1460, 1472, 1457, 469, 470, 1446, 1445, 1444, 1443, 1442, 1441, 1440,
+    1439, 1434, 1433, 1432, 1431, 1430, 1429, 1428, 1447, 1435, 427, 1427, 419, 420, 421,
+    422, 423, 424, 425, 426, 1448, 1436, 428, 1424, 416, 1487, 1452, 1489, 1488, 1454,
+    1453, 1438, 1426, 418, 417, 1423, 1425, 1437, 1422, 465, 466, 401, 399, 400, 402,
+    406, 411, 410, 407, 1354, 1353, 1389, 1388, 1384, 1383, 1382, 1381, 1380, 1379, 1378,
+    1377, 1372, 1371, 1370, 1369, 1368, 1367, 1366, 1385, 1373, 383, 1365, 375, 376, 377,
+    378, 379, 380, 381, 382, 1386, 1374, 384, 1362, 372, 1376, 1364, 374, 373, 1361,
+    1363, 1375, 1360, 412, 413, 1349, 1348, 1347, 1346, 1345, 1344, 1343, 1342, 1337,
+    1336, 1335, 1334, 1333, 1332, 1331, 1350, 1338, 370, 1330, 362, 363, 364, 365, 366,
+    367, 368, 369, 1351, 1339, 371, 1327, 359, 1390, 1355, 1392, 1391, 1357, 1356, 1341,
+    1329, 361, 360, 1326, 1328, 1340, 1325, 408, 409, 342, 343, 344, 345, 358, 349, 354,
+    353, 350, 1257, 1256, 1292, 1291, 1287, 1286, 1285, 1284, 1283, 1282, 1281, 1280,
+    1275, 1274, 1273, 1272, 1271, 1270, 1269, 1288, 1276, 326, 1268, 318, 319, 320, 321,
+    322, 323, 324, 325, 1289, 1277, 327, 1265, 315, 1279, 1267, 317, 316, 1264, 1266,
+    1278, 1263, 355, 356, 1252, 1251, 1250, 1249, 1248, 1247, 1246, 1245, 1240, 1239,
+    1238, 1237, 1236, 1235, 1234, 1253, 1241, 313, 1233, 305, 306, 307, 308, 309, 310,
+    311, 312, 1254, 1242, 314, 1230, 302, 1293, 1258, 1295, 1294, 1260, 1259, 1244, 1232,
+    304, 303, 1229, 1231, 1243, 1228, 351, 352, 287, 285, 286, 288, 292, 297, 296, 293,
+    1160, 1159, 1195, 1194, 1190, 1189, 1188, 1187, 1186, 1185, 1184, 1183, 1178, 1177,
+    1176, 1175, 1174, 1173, 1172, 1191, 1179, 269, 1171, 261, 262, 263, 264, 265, 266,
+    267, 268, 1192, 1180, 270, 1168, 258, 1182, 1170, 260, 259, 1167, 1169, 1181, 1166,
+    298, 299, 1155, 1154, 1153, 1152, 1151, 1150, 1149, 1148, 1143, 1142, 1141, 1140,
+    1139, 1138, 1137, 1156, 1144, 256, 1136, 248, 249, 250, 251, 252, 253, 254, 255,
+    1157, 1145, 257, 1133, 245, 1196, 1161, 1198, 1197, 1163, 1162, 1147, 1135, 247, 246,
+    1132, 1134, 1146, 1131, 294, 295, 228, 229, 230, 231, 244, 235, 240, 239, 236, 1063,
+    1062, 1098, 1097, 1093, 1092, 1091, 1090, 1089, 1088, 1087, 1086, 1081, 1080, 1079,
+    1078, 1077, 1076, 1075, 1094, 1082, 212, 1074, 204, 205, 206, 207, 208, 209, 210,
+    211, 1095, 1083, 213, 1071, 201, 1085, 1073, 203, 202, 1070, 1072, 1084, 1069, 241,
+    242, 1058, 1057, 1056, 1055, 1054, 1053, 1052, 1051, 1046, 1045, 1044, 1043, 1042,
+    1041, 1040, 1059, 1047, 199, 1039, 191, 192, 193, 194, 195, 196, 197, 198, 1060,
+    1048, 200, 1036, 188, 1099, 1064, 1101, 1100, 1066, 1065, 1050, 1038, 190, 189, 1035,
+    1037, 1049, 1034, 237, 238, 173, 171, 172, 174, 178, 183, 182, 179, 966, 965, 1001,
+    1000, 996, 995, 994, 993, 992, 991, 990, 989, 984, 983, 982, 981, 980, 979, 978, 997,
+    985, 155, 977, 147, 148, 149, 150, 151, 152, 153, 154, 998, 986, 156, 974, 144, 988,
+    976, 146, 145, 973, 975, 987, 972, 184, 185, 961, 960, 959, 958, 957, 956, 955, 954,
+    949, 948, 947, 946, 945, 944, 943, 962, 950, 142, 942, 134, 135, 136, 137, 138, 139,
+    140, 141, 963, 951, 143, 939, 131, 1002, 967, 1004, 1003, 969, 968, 953, 941, 133,
+    132, 938, 940, 952, 937, 180, 181, 121, 126, 125, 122, 114, 115, 116, 117, 130, 0, 1,
+    2, 57, 58, 59, 60, 64, 65, 66, 67, 68, 69, 70, 71, 123, 124, 127, 128, 3, 5, 704, 6,
+    705,
 ];
-pub static KKT_AP: [u32; 1807usize] = [
+pub static KKT_AP: [u32; 1879usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 29, 30, 32, 34, 36, 38, 40, 42, 44, 46, 47, 48, 50, 52, 57, 58, 59,
     60, 61, 62, 63, 65, 67, 71, 74, 86, 89, 91, 103, 104, 105, 106, 107, 108, 109, 110,
     111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122, 123, 124, 125, 126, 127,
-    128, 129, 130, 132, 133, 135, 137, 139, 141, 143, 145, 147, 149, 150, 151, 153, 155,
-    160, 162, 164, 168, 171, 183, 186, 188, 200, 245, 291, 338, 386, 439, 493, 548, 604,
-    605, 606, 607, 608, 609, 610, 611, 612, 613, 614, 615, 616, 617, 618, 619, 620, 621,
-    623, 624, 626, 628, 630, 632, 634, 636, 638, 640, 641, 642, 644, 646, 651, 652, 653,
-    654, 655, 656, 657, 659, 661, 665, 668, 680, 683, 685, 697, 698, 699, 700, 701, 702,
-    703, 704, 705, 706, 707, 708, 709, 710, 712, 714, 716, 718, 720, 722, 724, 726, 728,
-    730, 732, 734, 736, 737, 738, 739, 740, 742, 743, 744, 745, 746, 747, 748, 749, 750,
-    751, 752, 753, 754, 755, 756, 757, 758, 759, 760, 761, 762, 764, 765, 767, 769, 771,
-    773, 775, 777, 779, 781, 782, 783, 785, 787, 792, 794, 796, 800, 803, 815, 818, 820,
-    832, 833, 834, 835, 837, 838, 843, 844, 845, 847, 849, 851, 852, 853, 854, 856, 857,
-    858, 859, 860, 862, 863, 866, 867, 869, 871, 873, 874, 880, 886, 893, 894, 895, 896,
-    897, 898, 899, 900, 901, 902, 903, 904, 906, 907, 912, 913, 914, 915, 916, 917, 918,
-    920, 922, 924, 925, 926, 928, 930, 932, 933, 934, 935, 937, 938, 943, 950, 951, 952,
-    953, 954, 955, 956, 957, 959, 960, 965, 966, 967, 968, 969, 970, 971, 973, 975, 977,
-    978, 979, 981, 983, 985, 986, 987, 988, 990, 991, 996, 1003, 1004, 1005, 1006, 1007,
-    1008, 1009, 1010, 1012, 1013, 1018, 1019, 1020, 1021, 1022, 1023, 1024, 1026, 1028,
-    1030, 1031, 1032, 1034, 1036, 1038, 1039, 1040, 1041, 1043, 1044, 1049, 1056, 1057,
-    1058, 1059, 1060, 1061, 1062, 1063, 1065, 1066, 1071, 1072, 1073, 1074, 1075, 1076,
-    1077, 1079, 1081, 1083, 1084, 1085, 1087, 1089, 1091, 1092, 1093, 1094, 1096, 1097,
-    1102, 1109, 1110, 1111, 1112, 1113, 1114, 1115, 1116, 1118, 1119, 1124, 1125, 1126,
-    1127, 1129, 1130, 1132, 1136, 1137, 1138, 1140, 1141, 1142, 1143, 1144, 1145, 1146,
-    1147, 1148, 1149, 1150, 1151, 1152, 1154, 1156, 1158, 1160, 1162, 1164, 1166, 1168,
-    1170, 1172, 1174, 1176, 1177, 1179, 1183, 1184, 1185, 1187, 1189, 1190, 1192, 1194,
-    1196, 1197, 1198, 1200, 1202, 1206, 1210, 1213, 1216, 1234, 1253, 1254, 1255, 1256,
-    1257, 1258, 1259, 1260, 1261, 1262, 1263, 1264, 1265, 1266, 1268, 1270, 1272, 1274,
-    1276, 1278, 1280, 1282, 1284, 1286, 1288, 1290, 1292, 1293, 1294, 1295, 1296, 1298,
-    1299, 1300, 1301, 1302, 1303, 1304, 1305, 1306, 1307, 1308, 1309, 1310, 1311, 1312,
-    1313, 1314, 1315, 1316, 1317, 1318, 1320, 1321, 1323, 1325, 1327, 1329, 1331, 1333,
-    1335, 1337, 1338, 1339, 1341, 1343, 1348, 1350, 1352, 1356, 1359, 1371, 1374, 1376,
-    1388, 1424, 1460, 1461, 1462, 1463, 1464, 1465, 1466, 1467, 1468, 1469, 1470, 1471,
-    1472, 1473, 1474, 1475, 1476, 1477, 1479, 1480, 1482, 1484, 1486, 1488, 1490, 1492,
-    1494, 1496, 1497, 1498, 1500, 1502, 1507, 1508, 1509, 1510, 1511, 1512, 1513, 1515,
-    1517, 1521, 1524, 1536, 1539, 1541, 1553, 1589, 1625, 1650, 1688, 1727, 1751, 1809,
-    1868, 1928, 1989, 1990, 1991, 1992, 1993, 1994, 1995, 1996, 1997, 1998, 1999, 2000,
-    2001, 2002, 2004, 2006, 2008, 2010, 2012, 2014, 2016, 2018, 2020, 2022, 2024, 2026,
-    2028, 2029, 2030, 2031, 2032, 2034, 2035, 2036, 2037, 2038, 2039, 2040, 2041, 2042,
-    2043, 2044, 2045, 2046, 2047, 2048, 2049, 2050, 2051, 2052, 2053, 2054, 2056, 2057,
-    2059, 2061, 2063, 2065, 2067, 2069, 2071, 2073, 2074, 2075, 2077, 2079, 2084, 2086,
-    2088, 2092, 2095, 2107, 2110, 2112, 2124, 2215, 2307, 2308, 2309, 2310, 2311, 2312,
-    2313, 2314, 2315, 2316, 2317, 2318, 2319, 2320, 2321, 2322, 2323, 2324, 2326, 2327,
-    2329, 2331, 2333, 2335, 2337, 2339, 2341, 2343, 2344, 2345, 2347, 2349, 2354, 2355,
-    2356, 2357, 2358, 2359, 2360, 2362, 2364, 2368, 2371, 2383, 2386, 2388, 2400, 2493,
-    2587, 2624, 2662, 2688, 2712, 2720, 2778, 2837, 2897, 2958, 2959, 2960, 2961, 2962,
-    2963, 2964, 2965, 2966, 2967, 2968, 2969, 2970, 2971, 2973, 2975, 2977, 2979, 2981,
-    2983, 2985, 2987, 2989, 2991, 2993, 2995, 2997, 2998, 2999, 3000, 3001, 3003, 3004,
-    3005, 3006, 3007, 3008, 3009, 3010, 3011, 3012, 3013, 3014, 3015, 3016, 3017, 3018,
-    3019, 3020, 3021, 3022, 3023, 3025, 3026, 3028, 3030, 3032, 3034, 3036, 3038, 3040,
-    3042, 3043, 3044, 3046, 3048, 3053, 3055, 3057, 3061, 3064, 3076, 3079, 3081, 3093,
-    3184, 3276, 3277, 3278, 3279, 3280, 3281, 3282, 3283, 3284, 3285, 3286, 3287, 3288,
-    3289, 3290, 3291, 3292, 3293, 3295, 3296, 3298, 3300, 3302, 3304, 3306, 3308, 3310,
-    3312, 3313, 3314, 3316, 3318, 3323, 3324, 3325, 3326, 3327, 3328, 3329, 3331, 3333,
-    3337, 3340, 3352, 3355, 3357, 3369, 3462, 3556, 3581, 3619, 3658, 3682, 3740, 3799,
-    3859, 3920, 3921, 3922, 3923, 3924, 3925, 3926, 3927, 3928, 3929, 3930, 3931, 3932,
-    3933, 3935, 3937, 3939, 3941, 3943, 3945, 3947, 3949, 3951, 3953, 3955, 3957, 3959,
-    3960, 3961, 3962, 3963, 3965, 3966, 3967, 3968, 3969, 3970, 3971, 3972, 3973, 3974,
-    3975, 3976, 3977, 3978, 3979, 3980, 3981, 3982, 3983, 3984, 3985, 3987, 3988, 3990,
-    3992, 3994, 3996, 3998, 4000, 4002, 4004, 4005, 4006, 4008, 4010, 4015, 4017, 4019,
-    4023, 4026, 4038, 4041, 4043, 4055, 4146, 4238, 4239, 4240, 4241, 4242, 4243, 4244,
-    4245, 4246, 4247, 4248, 4249, 4250, 4251, 4252, 4253, 4254, 4255, 4257, 4258, 4260,
-    4262, 4264, 4266, 4268, 4270, 4272, 4274, 4275, 4276, 4278, 4280, 4285, 4286, 4287,
-    4288, 4289, 4290, 4291, 4293, 4295, 4299, 4302, 4314, 4317, 4319, 4331, 4424, 4518,
-    4555, 4593, 4619, 4643, 4651, 4709, 4768, 4828, 4889, 4890, 4891, 4892, 4893, 4894,
-    4895, 4896, 4897, 4898, 4899, 4900, 4901, 4902, 4904, 4906, 4908, 4910, 4912, 4914,
-    4916, 4918, 4920, 4922, 4924, 4926, 4928, 4929, 4930, 4931, 4932, 4934, 4935, 4936,
-    4937, 4938, 4939, 4940, 4941, 4942, 4943, 4944, 4945, 4946, 4947, 4948, 4949, 4950,
-    4951, 4952, 4953, 4954, 4956, 4957, 4959, 4961, 4963, 4965, 4967, 4969, 4971, 4973,
-    4974, 4975, 4977, 4979, 4984, 4986, 4988, 4992, 4995, 5007, 5010, 5012, 5024, 5115,
-    5207, 5208, 5209, 5210, 5211, 5212, 5213, 5214, 5215, 5216, 5217, 5218, 5219, 5220,
-    5221, 5222, 5223, 5224, 5226, 5227, 5229, 5231, 5233, 5235, 5237, 5239, 5241, 5243,
-    5244, 5245, 5247, 5249, 5254, 5255, 5256, 5257, 5258, 5259, 5260, 5262, 5264, 5268,
-    5271, 5283, 5286, 5288, 5300, 5393, 5487, 5512, 5550, 5589, 5613, 5671, 5730, 5790,
-    5851, 5852, 5853, 5854, 5855, 5856, 5857, 5858, 5859, 5860, 5861, 5862, 5863, 5864,
-    5866, 5868, 5870, 5872, 5874, 5876, 5878, 5880, 5882, 5884, 5886, 5888, 5890, 5891,
-    5892, 5893, 5894, 5896, 5897, 5898, 5899, 5900, 5901, 5902, 5903, 5904, 5905, 5906,
-    5907, 5908, 5909, 5910, 5911, 5912, 5913, 5914, 5915, 5916, 5918, 5919, 5921, 5923,
-    5925, 5927, 5929, 5931, 5933, 5935, 5936, 5937, 5939, 5941, 5946, 5948, 5950, 5954,
-    5957, 5969, 5972, 5974, 5986, 6077, 6169, 6170, 6171, 6172, 6173, 6174, 6175, 6176,
-    6177, 6178, 6179, 6180, 6181, 6182, 6183, 6184, 6185, 6186, 6188, 6189, 6191, 6193,
-    6195, 6197, 6199, 6201, 6203, 6205, 6206, 6207, 6209, 6211, 6216, 6217, 6218, 6219,
-    6220, 6221, 6222, 6224, 6226, 6230, 6233, 6245, 6248, 6250, 6262, 6355, 6449, 6486,
-    6524, 6550, 6574, 6582, 6640, 6699, 6759, 6820, 6821, 6822, 6823, 6824, 6825, 6826,
-    6827, 6828, 6829, 6830, 6831, 6832, 6833, 6835, 6837, 6839, 6841, 6843, 6845, 6847,
-    6849, 6851, 6853, 6855, 6857, 6859, 6860, 6861, 6862, 6863, 6865, 6866, 6867, 6868,
-    6869, 6870, 6871, 6872, 6873, 6874, 6875, 6876, 6877, 6878, 6879, 6880, 6881, 6882,
-    6883, 6884, 6885, 6887, 6888, 6890, 6892, 6894, 6896, 6898, 6900, 6902, 6904, 6905,
-    6906, 6908, 6910, 6915, 6917, 6919, 6923, 6926, 6938, 6941, 6943, 6955, 7046, 7138,
-    7139, 7140, 7141, 7142, 7143, 7144, 7145, 7146, 7147, 7148, 7149, 7150, 7151, 7152,
-    7153, 7154, 7155, 7157, 7158, 7160, 7162, 7164, 7166, 7168, 7170, 7172, 7174, 7175,
-    7176, 7178, 7180, 7185, 7186, 7187, 7188, 7189, 7190, 7191, 7193, 7195, 7199, 7202,
-    7214, 7217, 7219, 7231, 7324, 7418, 7443, 7481, 7520, 7544, 7602, 7661, 7721, 7782,
-    7783, 7784, 7785, 7786, 7787, 7788, 7789, 7790, 7791, 7792, 7793, 7794, 7795, 7797,
-    7799, 7801, 7803, 7805, 7807, 7809, 7811, 7813, 7815, 7817, 7819, 7821, 7822, 7823,
-    7824, 7825, 7827, 7828, 7829, 7830, 7831, 7832, 7833, 7834, 7835, 7836, 7837, 7838,
-    7839, 7840, 7841, 7842, 7843, 7844, 7845, 7846, 7847, 7849, 7850, 7852, 7854, 7856,
-    7858, 7860, 7862, 7864, 7866, 7867, 7868, 7870, 7872, 7877, 7879, 7881, 7885, 7888,
-    7900, 7903, 7905, 7917, 8008, 8100, 8101, 8102, 8103, 8104, 8105, 8106, 8107, 8108,
-    8109, 8110, 8111, 8112, 8113, 8114, 8115, 8116, 8117, 8119, 8120, 8122, 8124, 8126,
-    8128, 8130, 8132, 8134, 8136, 8137, 8138, 8140, 8142, 8147, 8148, 8149, 8150, 8151,
-    8152, 8153, 8155, 8157, 8161, 8164, 8176, 8179, 8181, 8193, 8286, 8380, 8417, 8455,
-    8481, 8505, 8513, 8571, 8630, 8690, 8751, 8752, 8753, 8754, 8755, 8756, 8757, 8758,
-    8759, 8760, 8761, 8762, 8763, 8764, 8766, 8768, 8770, 8772, 8774, 8776, 8778, 8780,
-    8782, 8784, 8786, 8788, 8790, 8791, 8792, 8793, 8794, 8796, 8797, 8798, 8799, 8800,
-    8801, 8802, 8803, 8804, 8805, 8806, 8807, 8808, 8809, 8810, 8811, 8812, 8813, 8814,
-    8815, 8816, 8818, 8819, 8821, 8823, 8825, 8827, 8829, 8831, 8833, 8835, 8836, 8837,
-    8839, 8841, 8846, 8848, 8850, 8854, 8857, 8869, 8872, 8874, 8886, 8977, 9069, 9070,
-    9071, 9072, 9073, 9074, 9075, 9076, 9077, 9078, 9079, 9080, 9081, 9082, 9083, 9084,
-    9085, 9086, 9088, 9089, 9091, 9093, 9095, 9097, 9099, 9101, 9103, 9105, 9106, 9107,
-    9109, 9111, 9116, 9117, 9118, 9119, 9120, 9121, 9122, 9124, 9126, 9130, 9133, 9145,
-    9148, 9150, 9162, 9255, 9349, 9374, 9412, 9451, 9475, 9533, 9592, 9652, 9713, 9714,
-    9715, 9716, 9717, 9718, 9719, 9720, 9721, 9722, 9723, 9724, 9725, 9726, 9728, 9730,
-    9732, 9734, 9736, 9738, 9740, 9742, 9744, 9746, 9748, 9750, 9752, 9753, 9754, 9755,
-    9756, 9758, 9759, 9760, 9761, 9762, 9763, 9764, 9765, 9766, 9767, 9768, 9769, 9770,
-    9771, 9772, 9773, 9774, 9775, 9776, 9777, 9778, 9780, 9781, 9783, 9785, 9787, 9789,
-    9791, 9793, 9795, 9797, 9798, 9799, 9801, 9803, 9808, 9810, 9812, 9816, 9819, 9831,
-    9834, 9836, 9848, 9939, 10031, 10032, 10033, 10034, 10035, 10036, 10037, 10038,
-    10039, 10040, 10041, 10042, 10043, 10044, 10045, 10046, 10047, 10048, 10050, 10051,
-    10053, 10055, 10057, 10059, 10061, 10063, 10065, 10067, 10068, 10069, 10071, 10073,
-    10078, 10079, 10080, 10081, 10082, 10083, 10084, 10086, 10088, 10092, 10095, 10107,
-    10110, 10112, 10124, 10217, 10311, 10365, 10420, 10476, 10533, 10574, 10616, 10646,
-    10674, 10682, 10709, 10737, 10768, 10801, 10835, 10858, 10878, 10932, 10987, 11083,
-    11180, 11238, 11297, 11397, 11498, 11601, 11705, 11810, 11916, 11948, 11949, 11951,
-    11952, 11954,
+    128, 130, 131, 133, 135, 137, 139, 141, 143, 145, 147, 148, 149, 151, 153, 158, 160,
+    162, 166, 169, 181, 184, 186, 198, 243, 289, 336, 384, 437, 491, 546, 602, 603, 604,
+    606, 608, 609, 610, 612, 614, 615, 616, 617, 618, 619, 620, 621, 622, 623, 624, 625,
+    626, 627, 628, 629, 630, 631, 633, 634, 636, 638, 640, 642, 644, 646, 648, 650, 651,
+    652, 654, 656, 661, 662, 663, 664, 665, 666, 667, 669, 671, 675, 678, 690, 693, 695,
+    707, 708, 709, 710, 711, 712, 713, 714, 715, 716, 717, 718, 719, 720, 721, 722, 723,
+    724, 725, 726, 727, 728, 730, 731, 733, 735, 737, 739, 741, 743, 745, 747, 748, 749,
+    751, 753, 758, 760, 762, 766, 769, 781, 784, 786, 798, 799, 800, 801, 803, 804, 805,
+    806, 807, 808, 809, 810, 811, 812, 814, 816, 818, 820, 822, 824, 826, 828, 830, 831,
+    833, 834, 836, 837, 839, 841, 843, 845, 847, 848, 853, 854, 855, 857, 859, 861, 862,
+    863, 864, 866, 867, 868, 869, 870, 872, 873, 876, 877, 879, 881, 883, 884, 885, 886,
+    887, 888, 889, 890, 891, 892, 894, 896, 898, 900, 902, 904, 906, 908, 910, 911, 913,
+    914, 916, 917, 918, 919, 921, 923, 925, 927, 929, 930, 936, 942, 949, 950, 951, 952,
+    953, 954, 956, 958, 959, 960, 962, 964, 965, 966, 967, 968, 969, 970, 971, 972, 974,
+    975, 976, 977, 978, 979, 980, 981, 982, 983, 985, 987, 989, 991, 993, 995, 997, 999,
+    1001, 1002, 1004, 1005, 1007, 1008, 1010, 1012, 1014, 1016, 1018, 1019, 1024, 1025,
+    1026, 1028, 1030, 1031, 1032, 1034, 1036, 1037, 1038, 1039, 1040, 1041, 1042, 1044,
+    1046, 1048, 1049, 1050, 1052, 1054, 1056, 1057, 1058, 1059, 1061, 1062, 1063, 1064,
+    1065, 1066, 1067, 1068, 1069, 1070, 1072, 1074, 1076, 1078, 1080, 1082, 1084, 1086,
+    1088, 1089, 1091, 1092, 1094, 1095, 1097, 1099, 1101, 1103, 1105, 1106, 1111, 1118,
+    1119, 1120, 1122, 1124, 1125, 1126, 1128, 1130, 1131, 1132, 1133, 1134, 1135, 1136,
+    1137, 1139, 1140, 1141, 1142, 1143, 1144, 1145, 1146, 1147, 1148, 1150, 1152, 1154,
+    1156, 1158, 1160, 1162, 1164, 1166, 1167, 1169, 1170, 1172, 1173, 1175, 1177, 1179,
+    1181, 1183, 1184, 1189, 1190, 1191, 1193, 1195, 1196, 1197, 1199, 1201, 1202, 1203,
+    1204, 1205, 1206, 1207, 1209, 1211, 1213, 1214, 1215, 1217, 1219, 1221, 1222, 1223,
+    1224, 1226, 1227, 1228, 1229, 1230, 1231, 1232, 1233, 1234, 1235, 1237, 1239, 1241,
+    1243, 1245, 1247, 1249, 1251, 1253, 1254, 1256, 1257, 1259, 1260, 1262, 1264, 1266,
+    1268, 1270, 1271, 1276, 1283, 1284, 1285, 1287, 1289, 1290, 1291, 1293, 1295, 1296,
+    1297, 1298, 1299, 1300, 1301, 1302, 1304, 1305, 1306, 1307, 1308, 1309, 1310, 1311,
+    1312, 1313, 1315, 1317, 1319, 1321, 1323, 1325, 1327, 1329, 1331, 1332, 1334, 1335,
+    1337, 1338, 1340, 1342, 1344, 1346, 1348, 1349, 1354, 1355, 1356, 1358, 1360, 1361,
+    1362, 1364, 1366, 1367, 1368, 1369, 1370, 1371, 1372, 1374, 1376, 1378, 1379, 1380,
+    1382, 1384, 1386, 1387, 1388, 1389, 1391, 1392, 1393, 1394, 1395, 1396, 1397, 1398,
+    1399, 1400, 1402, 1404, 1406, 1408, 1410, 1412, 1414, 1416, 1418, 1419, 1421, 1422,
+    1424, 1425, 1427, 1429, 1431, 1433, 1435, 1436, 1441, 1448, 1449, 1450, 1452, 1454,
+    1455, 1456, 1458, 1460, 1461, 1462, 1463, 1464, 1465, 1466, 1467, 1469, 1470, 1471,
+    1472, 1473, 1474, 1475, 1476, 1477, 1478, 1480, 1482, 1484, 1486, 1488, 1490, 1492,
+    1494, 1496, 1497, 1499, 1500, 1502, 1503, 1505, 1507, 1509, 1511, 1513, 1514, 1519,
+    1520, 1521, 1523, 1525, 1526, 1527, 1529, 1531, 1532, 1533, 1534, 1535, 1536, 1537,
+    1539, 1541, 1543, 1544, 1545, 1547, 1549, 1551, 1552, 1553, 1554, 1556, 1557, 1558,
+    1559, 1560, 1561, 1562, 1563, 1564, 1565, 1567, 1569, 1571, 1573, 1575, 1577, 1579,
+    1581, 1583, 1584, 1586, 1587, 1589, 1590, 1592, 1594, 1596, 1598, 1600, 1601, 1606,
+    1613, 1614, 1615, 1617, 1619, 1620, 1621, 1623, 1625, 1626, 1627, 1628, 1629, 1630,
+    1631, 1632, 1634, 1635, 1636, 1637, 1638, 1639, 1640, 1641, 1642, 1643, 1645, 1647,
+    1649, 1651, 1653, 1655, 1657, 1659, 1661, 1662, 1664, 1665, 1667, 1668, 1670, 1672,
+    1674, 1676, 1678, 1679, 1684, 1685, 1686, 1688, 1690, 1691, 1692, 1694, 1696, 1697,
+    1698, 1699, 1700, 1702, 1705, 1708, 1712, 1713, 1714, 1715, 1716, 1717, 1718, 1719,
+    1720, 1721, 1723, 1725, 1727, 1729, 1731, 1733, 1735, 1737, 1739, 1740, 1742, 1743,
+    1745, 1746, 1748, 1750, 1752, 1754, 1756, 1757, 1758, 1760, 1762, 1763, 1765, 1767,
+    1769, 1770, 1771, 1773, 1775, 1779, 1783, 1786, 1789, 1790, 1791, 1792, 1794, 1797,
+    1800, 1804, 1828, 1853, 1854, 1855, 1856, 1857, 1858, 1859, 1860, 1861, 1862, 1863,
+    1864, 1865, 1866, 1867, 1868, 1869, 1870, 1871, 1872, 1873, 1874, 1876, 1877, 1879,
+    1881, 1883, 1885, 1887, 1889, 1891, 1893, 1894, 1895, 1897, 1899, 1904, 1906, 1908,
+    1912, 1915, 1927, 1930, 1932, 1944, 1983, 2022, 2023, 2024, 2025, 2026, 2027, 2028,
+    2029, 2030, 2031, 2032, 2033, 2034, 2035, 2036, 2037, 2038, 2039, 2041, 2042, 2044,
+    2046, 2048, 2050, 2052, 2054, 2056, 2058, 2059, 2060, 2062, 2064, 2069, 2070, 2071,
+    2072, 2073, 2074, 2075, 2077, 2079, 2083, 2086, 2098, 2101, 2103, 2115, 2154, 2193,
+    2218, 2271, 2325, 2349, 2408, 2468, 2529, 2591, 2592, 2593, 2594, 2595, 2596, 2597,
+    2598, 2599, 2600, 2601, 2602, 2603, 2604, 2605, 2606, 2607, 2608, 2609, 2610, 2611,
+    2612, 2614, 2615, 2617, 2619, 2621, 2623, 2625, 2627, 2629, 2631, 2632, 2633, 2635,
+    2637, 2642, 2644, 2646, 2650, 2653, 2665, 2668, 2670, 2682, 2774, 2867, 2868, 2869,
+    2870, 2871, 2872, 2873, 2874, 2875, 2876, 2877, 2878, 2879, 2880, 2881, 2882, 2883,
+    2884, 2886, 2887, 2889, 2891, 2893, 2895, 2897, 2899, 2901, 2903, 2904, 2905, 2907,
+    2909, 2914, 2915, 2916, 2917, 2918, 2919, 2920, 2922, 2924, 2928, 2931, 2943, 2946,
+    2948, 2960, 3054, 3149, 3201, 3254, 3280, 3304, 3312, 3371, 3431, 3492, 3554, 3555,
+    3556, 3557, 3558, 3559, 3560, 3561, 3562, 3563, 3564, 3565, 3566, 3567, 3568, 3569,
+    3570, 3571, 3572, 3573, 3574, 3575, 3577, 3578, 3580, 3582, 3584, 3586, 3588, 3590,
+    3592, 3594, 3595, 3596, 3598, 3600, 3605, 3607, 3609, 3613, 3616, 3628, 3631, 3633,
+    3645, 3737, 3830, 3831, 3832, 3833, 3834, 3835, 3836, 3837, 3838, 3839, 3840, 3841,
+    3842, 3843, 3844, 3845, 3846, 3847, 3849, 3850, 3852, 3854, 3856, 3858, 3860, 3862,
+    3864, 3866, 3867, 3868, 3870, 3872, 3877, 3878, 3879, 3880, 3881, 3882, 3883, 3885,
+    3887, 3891, 3894, 3906, 3909, 3911, 3923, 4017, 4112, 4137, 4190, 4244, 4268, 4327,
+    4387, 4448, 4510, 4511, 4512, 4513, 4514, 4515, 4516, 4517, 4518, 4519, 4520, 4521,
+    4522, 4523, 4524, 4525, 4526, 4527, 4528, 4529, 4530, 4531, 4533, 4534, 4536, 4538,
+    4540, 4542, 4544, 4546, 4548, 4550, 4551, 4552, 4554, 4556, 4561, 4563, 4565, 4569,
+    4572, 4584, 4587, 4589, 4601, 4693, 4786, 4787, 4788, 4789, 4790, 4791, 4792, 4793,
+    4794, 4795, 4796, 4797, 4798, 4799, 4800, 4801, 4802, 4803, 4805, 4806, 4808, 4810,
+    4812, 4814, 4816, 4818, 4820, 4822, 4823, 4824, 4826, 4828, 4833, 4834, 4835, 4836,
+    4837, 4838, 4839, 4841, 4843, 4847, 4850, 4862, 4865, 4867, 4879, 4973, 5068, 5120,
+    5173, 5199, 5223, 5231, 5290, 5350, 5411, 5473, 5474, 5475, 5476, 5477, 5478, 5479,
+    5480, 5481, 5482, 5483, 5484, 5485, 5486, 5487, 5488, 5489, 5490, 5491, 5492, 5493,
+    5494, 5496, 5497, 5499, 5501, 5503, 5505, 5507, 5509, 5511, 5513, 5514, 5515, 5517,
+    5519, 5524, 5526, 5528, 5532, 5535, 5547, 5550, 5552, 5564, 5656, 5749, 5750, 5751,
+    5752, 5753, 5754, 5755, 5756, 5757, 5758, 5759, 5760, 5761, 5762, 5763, 5764, 5765,
+    5766, 5768, 5769, 5771, 5773, 5775, 5777, 5779, 5781, 5783, 5785, 5786, 5787, 5789,
+    5791, 5796, 5797, 5798, 5799, 5800, 5801, 5802, 5804, 5806, 5810, 5813, 5825, 5828,
+    5830, 5842, 5936, 6031, 6056, 6109, 6163, 6187, 6246, 6306, 6367, 6429, 6430, 6431,
+    6432, 6433, 6434, 6435, 6436, 6437, 6438, 6439, 6440, 6441, 6442, 6443, 6444, 6445,
+    6446, 6447, 6448, 6449, 6450, 6452, 6453, 6455, 6457, 6459, 6461, 6463, 6465, 6467,
+    6469, 6470, 6471, 6473, 6475, 6480, 6482, 6484, 6488, 6491, 6503, 6506, 6508, 6520,
+    6612, 6705, 6706, 6707, 6708, 6709, 6710, 6711, 6712, 6713, 6714, 6715, 6716, 6717,
+    6718, 6719, 6720, 6721, 6722, 6724, 6725, 6727, 6729, 6731, 6733, 6735, 6737, 6739,
+    6741, 6742, 6743, 6745, 6747, 6752, 6753, 6754, 6755, 6756, 6757, 6758, 6760, 6762,
+    6766, 6769, 6781, 6784, 6786, 6798, 6892, 6987, 7039, 7092, 7118, 7142, 7150, 7209,
+    7269, 7330, 7392, 7393, 7394, 7395, 7396, 7397, 7398, 7399, 7400, 7401, 7402, 7403,
+    7404, 7405, 7406, 7407, 7408, 7409, 7410, 7411, 7412, 7413, 7415, 7416, 7418, 7420,
+    7422, 7424, 7426, 7428, 7430, 7432, 7433, 7434, 7436, 7438, 7443, 7445, 7447, 7451,
+    7454, 7466, 7469, 7471, 7483, 7575, 7668, 7669, 7670, 7671, 7672, 7673, 7674, 7675,
+    7676, 7677, 7678, 7679, 7680, 7681, 7682, 7683, 7684, 7685, 7687, 7688, 7690, 7692,
+    7694, 7696, 7698, 7700, 7702, 7704, 7705, 7706, 7708, 7710, 7715, 7716, 7717, 7718,
+    7719, 7720, 7721, 7723, 7725, 7729, 7732, 7744, 7747, 7749, 7761, 7855, 7950, 7975,
+    8028, 8082, 8106, 8165, 8225, 8286, 8348, 8349, 8350, 8351, 8352, 8353, 8354, 8355,
+    8356, 8357, 8358, 8359, 8360, 8361, 8362, 8363, 8364, 8365, 8366, 8367, 8368, 8369,
+    8371, 8372, 8374, 8376, 8378, 8380, 8382, 8384, 8386, 8388, 8389, 8390, 8392, 8394,
+    8399, 8401, 8403, 8407, 8410, 8422, 8425, 8427, 8439, 8531, 8624, 8625, 8626, 8627,
+    8628, 8629, 8630, 8631, 8632, 8633, 8634, 8635, 8636, 8637, 8638, 8639, 8640, 8641,
+    8643, 8644, 8646, 8648, 8650, 8652, 8654, 8656, 8658, 8660, 8661, 8662, 8664, 8666,
+    8671, 8672, 8673, 8674, 8675, 8676, 8677, 8679, 8681, 8685, 8688, 8700, 8703, 8705,
+    8717, 8811, 8906, 8958, 9011, 9037, 9061, 9069, 9128, 9188, 9249, 9311, 9312, 9313,
+    9314, 9315, 9316, 9317, 9318, 9319, 9320, 9321, 9322, 9323, 9324, 9325, 9326, 9327,
+    9328, 9329, 9330, 9331, 9332, 9334, 9335, 9337, 9339, 9341, 9343, 9345, 9347, 9349,
+    9351, 9352, 9353, 9355, 9357, 9362, 9364, 9366, 9370, 9373, 9385, 9388, 9390, 9402,
+    9494, 9587, 9588, 9589, 9590, 9591, 9592, 9593, 9594, 9595, 9596, 9597, 9598, 9599,
+    9600, 9601, 9602, 9603, 9604, 9606, 9607, 9609, 9611, 9613, 9615, 9617, 9619, 9621,
+    9623, 9624, 9625, 9627, 9629, 9634, 9635, 9636, 9637, 9638, 9639, 9640, 9642, 9644,
+    9648, 9651, 9663, 9666, 9668, 9680, 9774, 9869, 9894, 9947, 10001, 10025, 10084,
+    10144, 10205, 10267, 10268, 10269, 10270, 10271, 10272, 10273, 10274, 10275, 10276,
+    10277, 10278, 10279, 10280, 10281, 10282, 10283, 10284, 10285, 10286, 10287, 10288,
+    10290, 10291, 10293, 10295, 10297, 10299, 10301, 10303, 10305, 10307, 10308, 10309,
+    10311, 10313, 10318, 10320, 10322, 10326, 10329, 10341, 10344, 10346, 10358, 10450,
+    10543, 10544, 10545, 10546, 10547, 10548, 10549, 10550, 10551, 10552, 10553, 10554,
+    10555, 10556, 10557, 10558, 10559, 10560, 10562, 10563, 10565, 10567, 10569, 10571,
+    10573, 10575, 10577, 10579, 10580, 10581, 10583, 10585, 10590, 10591, 10592, 10593,
+    10594, 10595, 10596, 10598, 10600, 10604, 10607, 10619, 10622, 10624, 10636, 10730,
+    10825, 10880, 10936, 10993, 11051, 11107, 11164, 11194, 11222, 11230, 11263, 11297,
+    11328, 11377, 11427, 11450, 11470, 11526, 11583, 11680, 11778, 11838, 11899, 12000,
+    12102, 12206, 12311, 12417, 12524, 12556, 12557, 12559, 12560, 12562,
 ];
-pub static KKT_AI: [u32; 11954usize] = [
+pub static KKT_AI: [u32; 12562usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 26, 27, 28, 28, 29, 24, 30, 23, 31, 22, 32, 21, 33, 20, 34, 19, 35, 18,
     36, 37, 38, 38, 39, 39, 40, 37, 38, 39, 40, 41, 42, 43, 44, 45, 46, 47, 41, 48, 41,
     49, 40, 41, 49, 50, 40, 41, 51, 27, 29, 30, 31, 32, 33, 34, 35, 36, 50, 51, 52, 41,
     51, 53, 41, 54, 27, 29, 30, 31, 32, 33, 34, 35, 36, 50, 51, 55, 56, 57, 58, 59, 60,
-    61, 62, 63, 64, 65, 66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81,
-    82, 82, 83, 84, 84, 85, 80, 86, 79, 87, 78, 88, 77, 89, 76, 90, 75, 91, 74, 92, 93,
-    94, 94, 95, 95, 96, 93, 94, 95, 96, 97, 97, 98, 97, 99, 96, 97, 99, 100, 96, 97, 101,
-    83, 85, 86, 87, 88, 89, 90, 91, 92, 100, 101, 102, 97, 101, 103, 97, 104, 83, 85, 86,
-    87, 88, 89, 90, 91, 92, 100, 101, 105, 8, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20,
-    21, 22, 23, 24, 28, 29, 30, 31, 32, 33, 34, 35, 36, 44, 45, 46, 47, 48, 49, 50, 51,
-    52, 53, 54, 55, 57, 58, 98, 99, 100, 102, 105, 106, 9, 10, 11, 12, 13, 14, 15, 16,
-    17, 18, 19, 20, 21, 22, 23, 24, 28, 29, 30, 31, 32, 33, 34, 35, 36, 44, 45, 46, 47,
-    48, 49, 50, 51, 52, 53, 54, 55, 57, 58, 98, 99, 100, 102, 105, 106, 107, 44, 45, 46,
-    47, 48, 49, 50, 52, 55, 62, 63, 64, 66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77,
-    78, 79, 80, 84, 85, 86, 87, 88, 89, 90, 91, 92, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 44, 45, 46, 47, 48, 49, 50, 52, 55, 62, 63, 65, 66, 67, 68, 69, 70,
-    71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 84, 85, 86, 87, 88, 89, 90, 91, 92, 98, 99,
-    100, 101, 102, 103, 104, 105, 106, 107, 108, 109, 6, 7, 10, 11, 12, 13, 14, 15, 16,
-    17, 18, 19, 20, 21, 22, 23, 24, 28, 29, 30, 31, 32, 33, 34, 35, 36, 42, 43, 44, 45,
-    46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 98, 99, 100, 102, 105, 106, 107,
-    108, 109, 110, 4, 5, 42, 43, 44, 45, 46, 47, 48, 49, 50, 52, 55, 61, 62, 63, 66, 67,
-    68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 84, 85, 86, 87, 88, 89, 90, 91,
-    92, 98, 99, 100, 101, 102, 103, 104, 105, 106, 107, 108, 109, 110, 111, 2, 3, 42, 43,
-    44, 45, 46, 47, 48, 49, 50, 52, 55, 61, 62, 63, 66, 67, 68, 69, 70, 71, 72, 73, 74,
-    75, 76, 77, 78, 79, 80, 84, 85, 86, 87, 88, 89, 90, 91, 92, 98, 99, 100, 101, 102,
-    103, 104, 105, 106, 107, 108, 109, 110, 111, 112, 0, 1, 10, 11, 12, 13, 14, 15, 16,
-    17, 18, 19, 20, 21, 22, 23, 24, 28, 29, 30, 31, 32, 33, 34, 35, 36, 42, 43, 44, 45,
-    46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 98, 99, 100, 102, 105, 106, 107,
-    108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122, 123, 124,
-    125, 126, 127, 128, 129, 130, 130, 131, 132, 132, 133, 128, 134, 127, 135, 126, 136,
-    125, 137, 124, 138, 123, 139, 122, 140, 141, 142, 142, 143, 143, 144, 141, 142, 143,
-    144, 145, 146, 147, 148, 149, 150, 151, 145, 152, 145, 153, 144, 145, 153, 154, 144,
-    145, 155, 131, 133, 134, 135, 136, 137, 138, 139, 140, 154, 155, 156, 145, 155, 157,
-    145, 158, 131, 133, 134, 135, 136, 137, 138, 139, 140, 154, 155, 159, 160, 161, 162,
-    163, 164, 165, 166, 167, 168, 169, 170, 171, 172, 172, 173, 171, 174, 170, 175, 169,
-    176, 168, 177, 167, 178, 166, 179, 165, 180, 164, 181, 163, 182, 162, 183, 161, 184,
-    160, 185, 186, 187, 188, 189, 189, 190, 191, 192, 193, 194, 195, 196, 197, 198, 199,
-    200, 201, 202, 203, 204, 205, 206, 207, 208, 209, 210, 210, 211, 212, 212, 213, 208,
-    214, 207, 215, 206, 216, 205, 217, 204, 218, 203, 219, 202, 220, 221, 222, 222, 223,
-    223, 224, 221, 222, 223, 224, 225, 225, 226, 225, 227, 224, 225, 227, 228, 224, 225,
-    229, 211, 213, 214, 215, 216, 217, 218, 219, 220, 228, 229, 230, 225, 229, 231, 225,
-    232, 211, 213, 214, 215, 216, 217, 218, 219, 220, 228, 229, 233, 234, 235, 236, 236,
-    237, 238, 234, 235, 237, 238, 239, 240, 241, 241, 242, 242, 243, 243, 244, 245, 246,
-    247, 246, 248, 249, 250, 251, 252, 252, 253, 254, 253, 254, 255, 256, 256, 257, 257,
-    258, 258, 259, 260, 249, 251, 255, 259, 260, 261, 245, 248, 249, 260, 261, 262, 234,
-    238, 239, 240, 244, 257, 263, 264, 265, 266, 267, 268, 269, 270, 271, 272, 273, 274,
-    274, 275, 276, 272, 273, 275, 276, 277, 278, 279, 280, 281, 282, 283, 283, 284, 284,
-    285, 285, 286, 287, 288, 288, 289, 289, 290, 290, 291, 292, 293, 294, 294, 295, 296,
-    292, 293, 295, 296, 297, 284, 287, 291, 292, 296, 297, 298, 299, 300, 301, 302, 303,
-    304, 305, 305, 306, 307, 303, 304, 306, 307, 308, 309, 310, 311, 312, 313, 314, 314,
-    315, 315, 316, 316, 317, 318, 319, 319, 320, 320, 321, 321, 322, 323, 324, 325, 325,
-    326, 327, 323, 324, 326, 327, 328, 315, 318, 322, 323, 327, 328, 329, 330, 331, 332,
-    333, 334, 335, 336, 336, 337, 338, 334, 335, 337, 338, 339, 340, 341, 342, 343, 344,
-    345, 345, 346, 346, 347, 347, 348, 349, 350, 350, 351, 351, 352, 352, 353, 354, 355,
-    356, 356, 357, 358, 354, 355, 357, 358, 359, 346, 349, 353, 354, 358, 359, 360, 361,
-    362, 363, 364, 365, 366, 367, 367, 368, 369, 365, 366, 368, 369, 370, 371, 372, 373,
-    374, 375, 376, 376, 377, 377, 378, 378, 379, 380, 381, 381, 382, 382, 383, 383, 384,
-    385, 386, 387, 387, 388, 389, 385, 386, 388, 389, 390, 377, 380, 384, 385, 389, 390,
-    391, 392, 393, 394, 395, 396, 397, 398, 398, 399, 400, 396, 397, 399, 400, 401, 402,
-    403, 404, 404, 405, 406, 406, 407, 403, 405, 407, 408, 409, 410, 410, 411, 412, 413,
-    414, 415, 416, 417, 418, 419, 420, 421, 422, 423, 423, 424, 422, 425, 421, 426, 420,
-    427, 419, 428, 418, 429, 417, 430, 416, 431, 415, 432, 414, 433, 413, 434, 412, 435,
-    436, 436, 437, 409, 411, 437, 438, 439, 440, 440, 441, 439, 442, 443, 443, 444, 444,
-    445, 445, 446, 447, 448, 448, 449, 447, 450, 444, 449, 450, 451, 441, 442, 451, 452,
-    451, 452, 453, 451, 452, 454, 407, 408, 424, 425, 426, 427, 428, 429, 430, 431, 432,
-    433, 434, 435, 437, 438, 453, 455, 405, 408, 411, 424, 425, 426, 427, 428, 429, 430,
-    431, 432, 433, 434, 435, 438, 454, 455, 456, 457, 458, 459, 460, 461, 462, 463, 464,
-    465, 466, 467, 468, 469, 469, 470, 468, 471, 467, 472, 466, 473, 465, 474, 464, 475,
-    463, 476, 462, 477, 461, 478, 460, 479, 459, 480, 458, 481, 457, 482, 483, 484, 485,
-    486, 486, 487, 488, 489, 490, 491, 492, 493, 494, 495, 496, 497, 498, 499, 500, 501,
-    502, 503, 504, 505, 506, 507, 507, 508, 509, 509, 510, 505, 511, 504, 512, 503, 513,
-    502, 514, 501, 515, 500, 516, 499, 517, 518, 519, 519, 520, 520, 521, 518, 519, 520,
-    521, 522, 522, 523, 522, 524, 521, 522, 524, 525, 521, 522, 526, 508, 510, 511, 512,
-    513, 514, 515, 516, 517, 525, 526, 527, 522, 526, 528, 522, 529, 508, 510, 511, 512,
-    513, 514, 515, 516, 517, 525, 526, 530, 436, 491, 492, 493, 494, 495, 496, 497, 498,
-    499, 500, 501, 502, 503, 504, 505, 506, 507, 508, 509, 510, 511, 512, 513, 514, 515,
-    516, 517, 523, 524, 525, 526, 527, 528, 529, 531, 410, 491, 492, 493, 494, 495, 496,
-    497, 498, 499, 500, 501, 502, 503, 504, 505, 506, 507, 508, 509, 510, 511, 512, 513,
-    514, 515, 516, 517, 523, 524, 525, 526, 528, 529, 530, 532, 533, 534, 535, 536, 537,
-    538, 539, 540, 541, 542, 543, 544, 545, 546, 547, 548, 549, 549, 550, 551, 551, 552,
-    547, 553, 546, 554, 545, 555, 544, 556, 543, 557, 542, 558, 541, 559, 560, 561, 561,
-    562, 562, 563, 560, 561, 562, 563, 564, 565, 566, 567, 568, 569, 570, 564, 571, 564,
-    572, 563, 564, 572, 573, 563, 564, 574, 550, 552, 553, 554, 555, 556, 557, 558, 559,
-    573, 574, 575, 564, 574, 576, 564, 577, 550, 552, 553, 554, 555, 556, 557, 558, 559,
-    573, 574, 578, 406, 533, 534, 535, 536, 537, 538, 539, 540, 541, 542, 543, 544, 545,
-    546, 547, 548, 549, 550, 551, 552, 553, 554, 555, 556, 557, 558, 559, 571, 572, 573,
-    574, 575, 576, 577, 579, 404, 533, 534, 535, 536, 537, 538, 539, 540, 541, 542, 543,
-    544, 545, 546, 547, 548, 549, 550, 551, 552, 553, 554, 555, 556, 557, 558, 559, 571,
-    572, 573, 574, 576, 577, 578, 580, 402, 450, 451, 452, 453, 454, 484, 485, 489, 490,
-    526, 527, 528, 529, 530, 531, 532, 574, 575, 576, 577, 578, 579, 580, 581, 396, 454,
-    470, 471, 472, 473, 474, 475, 476, 477, 478, 479, 480, 481, 482, 483, 484, 485, 487,
-    488, 489, 490, 526, 527, 528, 529, 530, 531, 532, 574, 575, 576, 577, 578, 579, 580,
-    581, 582, 400, 453, 470, 471, 472, 473, 474, 475, 476, 477, 478, 479, 480, 481, 482,
-    483, 484, 485, 487, 488, 489, 490, 526, 527, 528, 529, 530, 531, 532, 574, 575, 576,
-    577, 578, 579, 580, 581, 582, 583, 397, 442, 484, 485, 489, 490, 526, 527, 528, 529,
-    530, 531, 532, 574, 575, 576, 577, 578, 579, 580, 581, 582, 583, 584, 395, 404, 482,
-    483, 484, 485, 523, 524, 525, 527, 530, 531, 532, 533, 534, 535, 536, 537, 538, 539,
-    540, 541, 542, 543, 544, 545, 546, 547, 551, 552, 553, 554, 555, 556, 557, 558, 559,
-    565, 566, 567, 568, 569, 570, 571, 572, 573, 574, 575, 576, 577, 578, 579, 580, 581,
-    582, 583, 584, 585, 394, 436, 487, 488, 489, 490, 491, 492, 493, 494, 495, 496, 497,
-    498, 499, 500, 501, 502, 503, 504, 505, 509, 510, 511, 512, 513, 514, 515, 516, 517,
-    523, 524, 525, 526, 527, 528, 529, 530, 531, 532, 565, 566, 567, 568, 569, 570, 571,
-    572, 573, 575, 578, 579, 580, 581, 582, 583, 584, 585, 586, 393, 410, 487, 488, 489,
-    490, 491, 492, 493, 494, 495, 496, 497, 498, 499, 500, 501, 502, 503, 504, 505, 509,
-    510, 511, 512, 513, 514, 515, 516, 517, 523, 524, 525, 526, 527, 528, 529, 530, 531,
-    532, 565, 566, 567, 568, 569, 570, 571, 572, 573, 575, 578, 579, 580, 581, 582, 583,
-    584, 585, 586, 587, 392, 406, 482, 483, 484, 485, 523, 524, 525, 527, 530, 531, 532,
-    533, 534, 535, 536, 537, 538, 539, 540, 541, 542, 543, 544, 545, 546, 547, 551, 552,
-    553, 554, 555, 556, 557, 558, 559, 565, 566, 567, 568, 569, 570, 571, 572, 573, 574,
-    575, 576, 577, 578, 579, 580, 581, 582, 583, 584, 585, 586, 587, 588, 589, 590, 591,
-    592, 593, 594, 595, 596, 597, 598, 599, 600, 601, 601, 602, 600, 603, 599, 604, 598,
-    605, 597, 606, 596, 607, 595, 608, 594, 609, 593, 610, 592, 611, 591, 612, 590, 613,
-    589, 614, 615, 616, 617, 618, 618, 619, 620, 621, 622, 623, 624, 625, 626, 627, 628,
-    629, 630, 631, 632, 633, 634, 635, 636, 637, 638, 639, 639, 640, 641, 641, 642, 637,
-    643, 636, 644, 635, 645, 634, 646, 633, 647, 632, 648, 631, 649, 650, 651, 651, 652,
-    652, 653, 650, 651, 652, 653, 654, 654, 655, 654, 656, 653, 654, 656, 657, 653, 654,
-    658, 640, 642, 643, 644, 645, 646, 647, 648, 649, 657, 658, 659, 654, 658, 660, 654,
-    661, 640, 642, 643, 644, 645, 646, 647, 648, 649, 657, 658, 662, 393, 489, 490, 491,
-    492, 493, 494, 495, 496, 497, 498, 499, 500, 501, 502, 503, 504, 505, 509, 510, 511,
-    512, 513, 514, 515, 516, 517, 523, 524, 525, 526, 527, 528, 529, 530, 531, 532, 567,
-    568, 569, 570, 571, 572, 573, 575, 578, 579, 580, 581, 582, 583, 584, 585, 586, 587,
-    588, 623, 624, 625, 626, 627, 628, 629, 630, 631, 632, 633, 634, 635, 636, 637, 638,
-    639, 640, 641, 642, 643, 644, 645, 646, 647, 648, 649, 655, 656, 657, 658, 660, 661,
-    662, 663, 394, 489, 490, 491, 492, 493, 494, 495, 496, 497, 498, 499, 500, 501, 502,
-    503, 504, 505, 509, 510, 511, 512, 513, 514, 515, 516, 517, 523, 524, 525, 526, 527,
-    528, 529, 530, 531, 532, 567, 568, 569, 570, 571, 572, 573, 575, 578, 579, 580, 581,
-    582, 583, 584, 585, 586, 587, 588, 623, 624, 625, 626, 627, 628, 629, 630, 631, 632,
-    633, 634, 635, 636, 637, 638, 639, 640, 641, 642, 643, 644, 645, 646, 647, 648, 649,
-    655, 656, 657, 658, 659, 660, 661, 663, 664, 665, 666, 667, 668, 669, 670, 671, 672,
-    673, 674, 675, 676, 677, 678, 679, 680, 681, 681, 682, 683, 683, 684, 679, 685, 678,
-    686, 677, 687, 676, 688, 675, 689, 674, 690, 673, 691, 692, 693, 693, 694, 694, 695,
-    692, 693, 694, 695, 696, 697, 698, 699, 700, 701, 702, 696, 703, 696, 704, 695, 696,
-    704, 705, 695, 696, 706, 682, 684, 685, 686, 687, 688, 689, 690, 691, 705, 706, 707,
-    696, 706, 708, 696, 709, 682, 684, 685, 686, 687, 688, 689, 690, 691, 705, 706, 710,
-    395, 484, 485, 523, 524, 525, 527, 530, 531, 532, 533, 534, 535, 536, 537, 538, 539,
-    540, 541, 542, 543, 544, 545, 546, 547, 551, 552, 553, 554, 555, 556, 557, 558, 559,
-    567, 568, 569, 570, 571, 572, 573, 574, 575, 576, 577, 578, 579, 580, 581, 582, 583,
-    584, 585, 586, 587, 588, 663, 664, 665, 666, 667, 668, 669, 670, 671, 672, 673, 674,
-    675, 676, 677, 678, 679, 680, 681, 682, 683, 684, 685, 686, 687, 688, 689, 690, 691,
-    703, 704, 705, 706, 708, 709, 710, 711, 392, 484, 485, 523, 524, 525, 527, 530, 531,
-    532, 533, 534, 535, 536, 537, 538, 539, 540, 541, 542, 543, 544, 545, 546, 547, 551,
-    552, 553, 554, 555, 556, 557, 558, 559, 567, 568, 569, 570, 571, 572, 573, 574, 575,
-    576, 577, 578, 579, 580, 581, 582, 583, 584, 585, 586, 587, 588, 663, 664, 665, 666,
-    667, 668, 669, 670, 671, 672, 673, 674, 675, 676, 677, 678, 679, 680, 681, 682, 683,
-    684, 685, 686, 687, 688, 689, 690, 691, 703, 704, 705, 706, 707, 708, 709, 711, 712,
-    385, 396, 602, 603, 604, 605, 606, 607, 608, 609, 610, 611, 612, 613, 614, 615, 616,
-    617, 619, 620, 621, 622, 658, 659, 660, 661, 662, 663, 664, 706, 707, 708, 709, 710,
-    711, 712, 713, 389, 400, 602, 603, 604, 605, 606, 607, 608, 609, 610, 611, 612, 613,
-    614, 615, 616, 617, 619, 620, 621, 622, 658, 659, 660, 661, 662, 663, 664, 706, 707,
-    708, 709, 710, 711, 712, 713, 714, 380, 396, 400, 401, 402, 616, 617, 621, 622, 658,
-    659, 660, 661, 662, 663, 664, 706, 707, 708, 709, 710, 711, 712, 713, 714, 715, 386,
-    399, 616, 617, 621, 622, 658, 659, 660, 661, 662, 663, 664, 706, 707, 708, 709, 710,
-    711, 712, 713, 714, 715, 716, 382, 396, 400, 401, 402, 446, 715, 717, 375, 395, 614,
-    615, 616, 617, 655, 656, 657, 659, 662, 663, 664, 665, 666, 667, 668, 669, 670, 671,
-    672, 673, 674, 675, 676, 677, 678, 679, 683, 684, 685, 686, 687, 688, 689, 690, 691,
-    697, 698, 699, 700, 701, 702, 703, 704, 705, 706, 707, 708, 709, 710, 711, 712, 713,
-    714, 715, 716, 718, 374, 394, 619, 620, 621, 622, 623, 624, 625, 626, 627, 628, 629,
-    630, 631, 632, 633, 634, 635, 636, 637, 641, 642, 643, 644, 645, 646, 647, 648, 649,
-    655, 656, 657, 658, 659, 660, 661, 662, 663, 664, 697, 698, 699, 700, 701, 702, 703,
-    704, 705, 707, 710, 711, 712, 713, 714, 715, 716, 718, 719, 373, 393, 619, 620, 621,
-    622, 623, 624, 625, 626, 627, 628, 629, 630, 631, 632, 633, 634, 635, 636, 637, 641,
-    642, 643, 644, 645, 646, 647, 648, 649, 655, 656, 657, 658, 659, 660, 661, 662, 663,
-    664, 697, 698, 699, 700, 701, 702, 703, 704, 705, 707, 710, 711, 712, 713, 714, 715,
-    716, 718, 719, 720, 372, 392, 614, 615, 616, 617, 655, 656, 657, 659, 662, 663, 664,
-    665, 666, 667, 668, 669, 670, 671, 672, 673, 674, 675, 676, 677, 678, 679, 683, 684,
-    685, 686, 687, 688, 689, 690, 691, 697, 698, 699, 700, 701, 702, 703, 704, 705, 706,
-    707, 708, 709, 710, 711, 712, 713, 714, 715, 716, 718, 719, 720, 721, 722, 723, 724,
-    725, 726, 727, 728, 729, 730, 731, 732, 733, 734, 734, 735, 733, 736, 732, 737, 731,
-    738, 730, 739, 729, 740, 728, 741, 727, 742, 726, 743, 725, 744, 724, 745, 723, 746,
-    722, 747, 748, 749, 750, 751, 751, 752, 753, 754, 755, 756, 757, 758, 759, 760, 761,
-    762, 763, 764, 765, 766, 767, 768, 769, 770, 771, 772, 772, 773, 774, 774, 775, 770,
-    776, 769, 777, 768, 778, 767, 779, 766, 780, 765, 781, 764, 782, 783, 784, 784, 785,
-    785, 786, 783, 784, 785, 786, 787, 787, 788, 787, 789, 786, 787, 789, 790, 786, 787,
-    791, 773, 775, 776, 777, 778, 779, 780, 781, 782, 790, 791, 792, 787, 791, 793, 787,
-    794, 773, 775, 776, 777, 778, 779, 780, 781, 782, 790, 791, 795, 373, 621, 622, 623,
-    624, 625, 626, 627, 628, 629, 630, 631, 632, 633, 634, 635, 636, 637, 641, 642, 643,
-    644, 645, 646, 647, 648, 649, 655, 656, 657, 658, 659, 660, 661, 662, 663, 664, 699,
-    700, 701, 702, 703, 704, 705, 707, 710, 711, 712, 713, 714, 715, 716, 718, 719, 720,
-    721, 756, 757, 758, 759, 760, 761, 762, 763, 764, 765, 766, 767, 768, 769, 770, 771,
-    772, 773, 774, 775, 776, 777, 778, 779, 780, 781, 782, 788, 789, 790, 791, 793, 794,
-    795, 796, 374, 621, 622, 623, 624, 625, 626, 627, 628, 629, 630, 631, 632, 633, 634,
-    635, 636, 637, 641, 642, 643, 644, 645, 646, 647, 648, 649, 655, 656, 657, 658, 659,
-    660, 661, 662, 663, 664, 699, 700, 701, 702, 703, 704, 705, 707, 710, 711, 712, 713,
-    714, 715, 716, 718, 719, 720, 721, 756, 757, 758, 759, 760, 761, 762, 763, 764, 765,
-    766, 767, 768, 769, 770, 771, 772, 773, 774, 775, 776, 777, 778, 779, 780, 781, 782,
-    788, 789, 790, 791, 792, 793, 794, 796, 797, 798, 799, 800, 801, 802, 803, 804, 805,
-    806, 807, 808, 809, 810, 811, 812, 813, 814, 814, 815, 816, 816, 817, 812, 818, 811,
-    819, 810, 820, 809, 821, 808, 822, 807, 823, 806, 824, 825, 826, 826, 827, 827, 828,
-    825, 826, 827, 828, 829, 830, 831, 832, 833, 834, 835, 829, 836, 829, 837, 828, 829,
-    837, 838, 828, 829, 839, 815, 817, 818, 819, 820, 821, 822, 823, 824, 838, 839, 840,
-    829, 839, 841, 829, 842, 815, 817, 818, 819, 820, 821, 822, 823, 824, 838, 839, 843,
-    375, 616, 617, 655, 656, 657, 659, 662, 663, 664, 665, 666, 667, 668, 669, 670, 671,
-    672, 673, 674, 675, 676, 677, 678, 679, 683, 684, 685, 686, 687, 688, 689, 690, 691,
-    699, 700, 701, 702, 703, 704, 705, 706, 707, 708, 709, 710, 711, 712, 713, 714, 715,
-    716, 718, 719, 720, 721, 796, 797, 798, 799, 800, 801, 802, 803, 804, 805, 806, 807,
-    808, 809, 810, 811, 812, 813, 814, 815, 816, 817, 818, 819, 820, 821, 822, 823, 824,
-    836, 837, 838, 839, 841, 842, 843, 844, 372, 616, 617, 655, 656, 657, 659, 662, 663,
-    664, 665, 666, 667, 668, 669, 670, 671, 672, 673, 674, 675, 676, 677, 678, 679, 683,
-    684, 685, 686, 687, 688, 689, 690, 691, 699, 700, 701, 702, 703, 704, 705, 706, 707,
-    708, 709, 710, 711, 712, 713, 714, 715, 716, 718, 719, 720, 721, 796, 797, 798, 799,
-    800, 801, 802, 803, 804, 805, 806, 807, 808, 809, 810, 811, 812, 813, 814, 815, 816,
-    817, 818, 819, 820, 821, 822, 823, 824, 836, 837, 838, 839, 840, 841, 842, 844, 845,
-    371, 380, 385, 389, 390, 391, 749, 750, 754, 755, 791, 792, 793, 794, 795, 796, 797,
-    839, 840, 841, 842, 843, 844, 845, 846, 365, 385, 735, 736, 737, 738, 739, 740, 741,
-    742, 743, 744, 745, 746, 747, 748, 749, 750, 752, 753, 754, 755, 791, 792, 793, 794,
-    795, 796, 797, 839, 840, 841, 842, 843, 844, 845, 846, 847, 369, 389, 735, 736, 737,
-    738, 739, 740, 741, 742, 743, 744, 745, 746, 747, 748, 749, 750, 752, 753, 754, 755,
-    791, 792, 793, 794, 795, 796, 797, 839, 840, 841, 842, 843, 844, 845, 846, 847, 848,
-    366, 388, 749, 750, 754, 755, 791, 792, 793, 794, 795, 796, 797, 839, 840, 841, 842,
-    843, 844, 845, 846, 847, 848, 849, 364, 375, 747, 748, 749, 750, 788, 789, 790, 792,
-    795, 796, 797, 798, 799, 800, 801, 802, 803, 804, 805, 806, 807, 808, 809, 810, 811,
-    812, 816, 817, 818, 819, 820, 821, 822, 823, 824, 830, 831, 832, 833, 834, 835, 836,
-    837, 838, 839, 840, 841, 842, 843, 844, 845, 846, 847, 848, 849, 850, 363, 374, 752,
-    753, 754, 755, 756, 757, 758, 759, 760, 761, 762, 763, 764, 765, 766, 767, 768, 769,
-    770, 774, 775, 776, 777, 778, 779, 780, 781, 782, 788, 789, 790, 791, 792, 793, 794,
-    795, 796, 797, 830, 831, 832, 833, 834, 835, 836, 837, 838, 840, 843, 844, 845, 846,
-    847, 848, 849, 850, 851, 362, 373, 752, 753, 754, 755, 756, 757, 758, 759, 760, 761,
-    762, 763, 764, 765, 766, 767, 768, 769, 770, 774, 775, 776, 777, 778, 779, 780, 781,
-    782, 788, 789, 790, 791, 792, 793, 794, 795, 796, 797, 830, 831, 832, 833, 834, 835,
-    836, 837, 838, 840, 843, 844, 845, 846, 847, 848, 849, 850, 851, 852, 361, 372, 747,
-    748, 749, 750, 788, 789, 790, 792, 795, 796, 797, 798, 799, 800, 801, 802, 803, 804,
-    805, 806, 807, 808, 809, 810, 811, 812, 816, 817, 818, 819, 820, 821, 822, 823, 824,
-    830, 831, 832, 833, 834, 835, 836, 837, 838, 839, 840, 841, 842, 843, 844, 845, 846,
-    847, 848, 849, 850, 851, 852, 853, 854, 855, 856, 857, 858, 859, 860, 861, 862, 863,
-    864, 865, 866, 866, 867, 865, 868, 864, 869, 863, 870, 862, 871, 861, 872, 860, 873,
-    859, 874, 858, 875, 857, 876, 856, 877, 855, 878, 854, 879, 880, 881, 882, 883, 883,
-    884, 885, 886, 887, 888, 889, 890, 891, 892, 893, 894, 895, 896, 897, 898, 899, 900,
-    901, 902, 903, 904, 904, 905, 906, 906, 907, 902, 908, 901, 909, 900, 910, 899, 911,
-    898, 912, 897, 913, 896, 914, 915, 916, 916, 917, 917, 918, 915, 916, 917, 918, 919,
-    919, 920, 919, 921, 918, 919, 921, 922, 918, 919, 923, 905, 907, 908, 909, 910, 911,
-    912, 913, 914, 922, 923, 924, 919, 923, 925, 919, 926, 905, 907, 908, 909, 910, 911,
-    912, 913, 914, 922, 923, 927, 362, 754, 755, 756, 757, 758, 759, 760, 761, 762, 763,
-    764, 765, 766, 767, 768, 769, 770, 774, 775, 776, 777, 778, 779, 780, 781, 782, 788,
-    789, 790, 791, 792, 793, 794, 795, 796, 797, 832, 833, 834, 835, 836, 837, 838, 840,
-    843, 844, 845, 846, 847, 848, 849, 850, 851, 852, 853, 888, 889, 890, 891, 892, 893,
-    894, 895, 896, 897, 898, 899, 900, 901, 902, 903, 904, 905, 906, 907, 908, 909, 910,
-    911, 912, 913, 914, 920, 921, 922, 923, 925, 926, 927, 928, 363, 754, 755, 756, 757,
-    758, 759, 760, 761, 762, 763, 764, 765, 766, 767, 768, 769, 770, 774, 775, 776, 777,
-    778, 779, 780, 781, 782, 788, 789, 790, 791, 792, 793, 794, 795, 796, 797, 832, 833,
-    834, 835, 836, 837, 838, 840, 843, 844, 845, 846, 847, 848, 849, 850, 851, 852, 853,
-    888, 889, 890, 891, 892, 893, 894, 895, 896, 897, 898, 899, 900, 901, 902, 903, 904,
-    905, 906, 907, 908, 909, 910, 911, 912, 913, 914, 920, 921, 922, 923, 924, 925, 926,
-    928, 929, 930, 931, 932, 933, 934, 935, 936, 937, 938, 939, 940, 941, 942, 943, 944,
-    945, 946, 946, 947, 948, 948, 949, 944, 950, 943, 951, 942, 952, 941, 953, 940, 954,
-    939, 955, 938, 956, 957, 958, 958, 959, 959, 960, 957, 958, 959, 960, 961, 962, 963,
-    964, 965, 966, 967, 961, 968, 961, 969, 960, 961, 969, 970, 960, 961, 971, 947, 949,
-    950, 951, 952, 953, 954, 955, 956, 970, 971, 972, 961, 971, 973, 961, 974, 947, 949,
-    950, 951, 952, 953, 954, 955, 956, 970, 971, 975, 364, 749, 750, 788, 789, 790, 792,
-    795, 796, 797, 798, 799, 800, 801, 802, 803, 804, 805, 806, 807, 808, 809, 810, 811,
-    812, 816, 817, 818, 819, 820, 821, 822, 823, 824, 832, 833, 834, 835, 836, 837, 838,
-    839, 840, 841, 842, 843, 844, 845, 846, 847, 848, 849, 850, 851, 852, 853, 928, 929,
-    930, 931, 932, 933, 934, 935, 936, 937, 938, 939, 940, 941, 942, 943, 944, 945, 946,
-    947, 948, 949, 950, 951, 952, 953, 954, 955, 956, 968, 969, 970, 971, 973, 974, 975,
-    976, 361, 749, 750, 788, 789, 790, 792, 795, 796, 797, 798, 799, 800, 801, 802, 803,
-    804, 805, 806, 807, 808, 809, 810, 811, 812, 816, 817, 818, 819, 820, 821, 822, 823,
-    824, 832, 833, 834, 835, 836, 837, 838, 839, 840, 841, 842, 843, 844, 845, 846, 847,
-    848, 849, 850, 851, 852, 853, 928, 929, 930, 931, 932, 933, 934, 935, 936, 937, 938,
-    939, 940, 941, 942, 943, 944, 945, 946, 947, 948, 949, 950, 951, 952, 953, 954, 955,
-    956, 968, 969, 970, 971, 972, 973, 974, 976, 977, 354, 365, 867, 868, 869, 870, 871,
-    872, 873, 874, 875, 876, 877, 878, 879, 880, 881, 882, 884, 885, 886, 887, 923, 924,
-    925, 926, 927, 928, 929, 971, 972, 973, 974, 975, 976, 977, 978, 358, 369, 867, 868,
-    869, 870, 871, 872, 873, 874, 875, 876, 877, 878, 879, 880, 881, 882, 884, 885, 886,
-    887, 923, 924, 925, 926, 927, 928, 929, 971, 972, 973, 974, 975, 976, 977, 978, 979,
-    349, 365, 369, 370, 371, 881, 882, 886, 887, 923, 924, 925, 926, 927, 928, 929, 971,
-    972, 973, 974, 975, 976, 977, 978, 979, 980, 355, 368, 881, 882, 886, 887, 923, 924,
-    925, 926, 927, 928, 929, 971, 972, 973, 974, 975, 976, 977, 978, 979, 980, 981, 351,
-    365, 369, 370, 371, 379, 980, 982, 344, 364, 879, 880, 881, 882, 920, 921, 922, 924,
-    927, 928, 929, 930, 931, 932, 933, 934, 935, 936, 937, 938, 939, 940, 941, 942, 943,
-    944, 948, 949, 950, 951, 952, 953, 954, 955, 956, 962, 963, 964, 965, 966, 967, 968,
-    969, 970, 971, 972, 973, 974, 975, 976, 977, 978, 979, 980, 981, 983, 343, 363, 884,
-    885, 886, 887, 888, 889, 890, 891, 892, 893, 894, 895, 896, 897, 898, 899, 900, 901,
-    902, 906, 907, 908, 909, 910, 911, 912, 913, 914, 920, 921, 922, 923, 924, 925, 926,
-    927, 928, 929, 962, 963, 964, 965, 966, 967, 968, 969, 970, 972, 975, 976, 977, 978,
-    979, 980, 981, 983, 984, 342, 362, 884, 885, 886, 887, 888, 889, 890, 891, 892, 893,
-    894, 895, 896, 897, 898, 899, 900, 901, 902, 906, 907, 908, 909, 910, 911, 912, 913,
-    914, 920, 921, 922, 923, 924, 925, 926, 927, 928, 929, 962, 963, 964, 965, 966, 967,
-    968, 969, 970, 972, 975, 976, 977, 978, 979, 980, 981, 983, 984, 985, 341, 361, 879,
-    880, 881, 882, 920, 921, 922, 924, 927, 928, 929, 930, 931, 932, 933, 934, 935, 936,
-    937, 938, 939, 940, 941, 942, 943, 944, 948, 949, 950, 951, 952, 953, 954, 955, 956,
-    962, 963, 964, 965, 966, 967, 968, 969, 970, 971, 972, 973, 974, 975, 976, 977, 978,
-    979, 980, 981, 983, 984, 985, 986, 987, 988, 989, 990, 991, 992, 993, 994, 995, 996,
-    997, 998, 999, 999, 1000, 998, 1001, 997, 1002, 996, 1003, 995, 1004, 994, 1005, 993,
-    1006, 992, 1007, 991, 1008, 990, 1009, 989, 1010, 988, 1011, 987, 1012, 1013, 1014,
-    1015, 1016, 1016, 1017, 1018, 1019, 1020, 1021, 1022, 1023, 1024, 1025, 1026, 1027,
-    1028, 1029, 1030, 1031, 1032, 1033, 1034, 1035, 1036, 1037, 1037, 1038, 1039, 1039,
-    1040, 1035, 1041, 1034, 1042, 1033, 1043, 1032, 1044, 1031, 1045, 1030, 1046, 1029,
-    1047, 1048, 1049, 1049, 1050, 1050, 1051, 1048, 1049, 1050, 1051, 1052, 1052, 1053,
-    1052, 1054, 1051, 1052, 1054, 1055, 1051, 1052, 1056, 1038, 1040, 1041, 1042, 1043,
-    1044, 1045, 1046, 1047, 1055, 1056, 1057, 1052, 1056, 1058, 1052, 1059, 1038, 1040,
-    1041, 1042, 1043, 1044, 1045, 1046, 1047, 1055, 1056, 1060, 342, 886, 887, 888, 889,
-    890, 891, 892, 893, 894, 895, 896, 897, 898, 899, 900, 901, 902, 906, 907, 908, 909,
-    910, 911, 912, 913, 914, 920, 921, 922, 923, 924, 925, 926, 927, 928, 929, 964, 965,
-    966, 967, 968, 969, 970, 972, 975, 976, 977, 978, 979, 980, 981, 983, 984, 985, 986,
-    1021, 1022, 1023, 1024, 1025, 1026, 1027, 1028, 1029, 1030, 1031, 1032, 1033, 1034,
-    1035, 1036, 1037, 1038, 1039, 1040, 1041, 1042, 1043, 1044, 1045, 1046, 1047, 1053,
-    1054, 1055, 1056, 1058, 1059, 1060, 1061, 343, 886, 887, 888, 889, 890, 891, 892,
-    893, 894, 895, 896, 897, 898, 899, 900, 901, 902, 906, 907, 908, 909, 910, 911, 912,
-    913, 914, 920, 921, 922, 923, 924, 925, 926, 927, 928, 929, 964, 965, 966, 967, 968,
-    969, 970, 972, 975, 976, 977, 978, 979, 980, 981, 983, 984, 985, 986, 1021, 1022,
-    1023, 1024, 1025, 1026, 1027, 1028, 1029, 1030, 1031, 1032, 1033, 1034, 1035, 1036,
-    1037, 1038, 1039, 1040, 1041, 1042, 1043, 1044, 1045, 1046, 1047, 1053, 1054, 1055,
-    1056, 1057, 1058, 1059, 1061, 1062, 1063, 1064, 1065, 1066, 1067, 1068, 1069, 1070,
-    1071, 1072, 1073, 1074, 1075, 1076, 1077, 1078, 1079, 1079, 1080, 1081, 1081, 1082,
-    1077, 1083, 1076, 1084, 1075, 1085, 1074, 1086, 1073, 1087, 1072, 1088, 1071, 1089,
-    1090, 1091, 1091, 1092, 1092, 1093, 1090, 1091, 1092, 1093, 1094, 1095, 1096, 1097,
-    1098, 1099, 1100, 1094, 1101, 1094, 1102, 1093, 1094, 1102, 1103, 1093, 1094, 1104,
-    1080, 1082, 1083, 1084, 1085, 1086, 1087, 1088, 1089, 1103, 1104, 1105, 1094, 1104,
-    1106, 1094, 1107, 1080, 1082, 1083, 1084, 1085, 1086, 1087, 1088, 1089, 1103, 1104,
-    1108, 344, 881, 882, 920, 921, 922, 924, 927, 928, 929, 930, 931, 932, 933, 934, 935,
-    936, 937, 938, 939, 940, 941, 942, 943, 944, 948, 949, 950, 951, 952, 953, 954, 955,
-    956, 964, 965, 966, 967, 968, 969, 970, 971, 972, 973, 974, 975, 976, 977, 978, 979,
-    980, 981, 983, 984, 985, 986, 1061, 1062, 1063, 1064, 1065, 1066, 1067, 1068, 1069,
-    1070, 1071, 1072, 1073, 1074, 1075, 1076, 1077, 1078, 1079, 1080, 1081, 1082, 1083,
-    1084, 1085, 1086, 1087, 1088, 1089, 1101, 1102, 1103, 1104, 1106, 1107, 1108, 1109,
-    341, 881, 882, 920, 921, 922, 924, 927, 928, 929, 930, 931, 932, 933, 934, 935, 936,
-    937, 938, 939, 940, 941, 942, 943, 944, 948, 949, 950, 951, 952, 953, 954, 955, 956,
-    964, 965, 966, 967, 968, 969, 970, 971, 972, 973, 974, 975, 976, 977, 978, 979, 980,
-    981, 983, 984, 985, 986, 1061, 1062, 1063, 1064, 1065, 1066, 1067, 1068, 1069, 1070,
-    1071, 1072, 1073, 1074, 1075, 1076, 1077, 1078, 1079, 1080, 1081, 1082, 1083, 1084,
-    1085, 1086, 1087, 1088, 1089, 1101, 1102, 1103, 1104, 1105, 1106, 1107, 1109, 1110,
-    340, 349, 354, 358, 359, 360, 1014, 1015, 1019, 1020, 1056, 1057, 1058, 1059, 1060,
-    1061, 1062, 1104, 1105, 1106, 1107, 1108, 1109, 1110, 1111, 334, 354, 1000, 1001,
-    1002, 1003, 1004, 1005, 1006, 1007, 1008, 1009, 1010, 1011, 1012, 1013, 1014, 1015,
-    1017, 1018, 1019, 1020, 1056, 1057, 1058, 1059, 1060, 1061, 1062, 1104, 1105, 1106,
-    1107, 1108, 1109, 1110, 1111, 1112, 338, 358, 1000, 1001, 1002, 1003, 1004, 1005,
-    1006, 1007, 1008, 1009, 1010, 1011, 1012, 1013, 1014, 1015, 1017, 1018, 1019, 1020,
-    1056, 1057, 1058, 1059, 1060, 1061, 1062, 1104, 1105, 1106, 1107, 1108, 1109, 1110,
-    1111, 1112, 1113, 335, 357, 1014, 1015, 1019, 1020, 1056, 1057, 1058, 1059, 1060,
-    1061, 1062, 1104, 1105, 1106, 1107, 1108, 1109, 1110, 1111, 1112, 1113, 1114, 333,
-    344, 1012, 1013, 1014, 1015, 1053, 1054, 1055, 1057, 1060, 1061, 1062, 1063, 1064,
-    1065, 1066, 1067, 1068, 1069, 1070, 1071, 1072, 1073, 1074, 1075, 1076, 1077, 1081,
-    1082, 1083, 1084, 1085, 1086, 1087, 1088, 1089, 1095, 1096, 1097, 1098, 1099, 1100,
-    1101, 1102, 1103, 1104, 1105, 1106, 1107, 1108, 1109, 1110, 1111, 1112, 1113, 1114,
-    1115, 332, 343, 1017, 1018, 1019, 1020, 1021, 1022, 1023, 1024, 1025, 1026, 1027,
-    1028, 1029, 1030, 1031, 1032, 1033, 1034, 1035, 1039, 1040, 1041, 1042, 1043, 1044,
-    1045, 1046, 1047, 1053, 1054, 1055, 1056, 1057, 1058, 1059, 1060, 1061, 1062, 1095,
-    1096, 1097, 1098, 1099, 1100, 1101, 1102, 1103, 1105, 1108, 1109, 1110, 1111, 1112,
-    1113, 1114, 1115, 1116, 331, 342, 1017, 1018, 1019, 1020, 1021, 1022, 1023, 1024,
-    1025, 1026, 1027, 1028, 1029, 1030, 1031, 1032, 1033, 1034, 1035, 1039, 1040, 1041,
-    1042, 1043, 1044, 1045, 1046, 1047, 1053, 1054, 1055, 1056, 1057, 1058, 1059, 1060,
-    1061, 1062, 1095, 1096, 1097, 1098, 1099, 1100, 1101, 1102, 1103, 1105, 1108, 1109,
-    1110, 1111, 1112, 1113, 1114, 1115, 1116, 1117, 330, 341, 1012, 1013, 1014, 1015,
-    1053, 1054, 1055, 1057, 1060, 1061, 1062, 1063, 1064, 1065, 1066, 1067, 1068, 1069,
-    1070, 1071, 1072, 1073, 1074, 1075, 1076, 1077, 1081, 1082, 1083, 1084, 1085, 1086,
-    1087, 1088, 1089, 1095, 1096, 1097, 1098, 1099, 1100, 1101, 1102, 1103, 1104, 1105,
-    1106, 1107, 1108, 1109, 1110, 1111, 1112, 1113, 1114, 1115, 1116, 1117, 1118, 1119,
-    1120, 1121, 1122, 1123, 1124, 1125, 1126, 1127, 1128, 1129, 1130, 1131, 1131, 1132,
-    1130, 1133, 1129, 1134, 1128, 1135, 1127, 1136, 1126, 1137, 1125, 1138, 1124, 1139,
-    1123, 1140, 1122, 1141, 1121, 1142, 1120, 1143, 1119, 1144, 1145, 1146, 1147, 1148,
-    1148, 1149, 1150, 1151, 1152, 1153, 1154, 1155, 1156, 1157, 1158, 1159, 1160, 1161,
-    1162, 1163, 1164, 1165, 1166, 1167, 1168, 1169, 1169, 1170, 1171, 1171, 1172, 1167,
-    1173, 1166, 1174, 1165, 1175, 1164, 1176, 1163, 1177, 1162, 1178, 1161, 1179, 1180,
-    1181, 1181, 1182, 1182, 1183, 1180, 1181, 1182, 1183, 1184, 1184, 1185, 1184, 1186,
-    1183, 1184, 1186, 1187, 1183, 1184, 1188, 1170, 1172, 1173, 1174, 1175, 1176, 1177,
-    1178, 1179, 1187, 1188, 1189, 1184, 1188, 1190, 1184, 1191, 1170, 1172, 1173, 1174,
-    1175, 1176, 1177, 1178, 1179, 1187, 1188, 1192, 331, 1019, 1020, 1021, 1022, 1023,
-    1024, 1025, 1026, 1027, 1028, 1029, 1030, 1031, 1032, 1033, 1034, 1035, 1039, 1040,
-    1041, 1042, 1043, 1044, 1045, 1046, 1047, 1053, 1054, 1055, 1056, 1057, 1058, 1059,
-    1060, 1061, 1062, 1097, 1098, 1099, 1100, 1101, 1102, 1103, 1105, 1108, 1109, 1110,
-    1111, 1112, 1113, 1114, 1115, 1116, 1117, 1118, 1153, 1154, 1155, 1156, 1157, 1158,
-    1159, 1160, 1161, 1162, 1163, 1164, 1165, 1166, 1167, 1168, 1169, 1170, 1171, 1172,
-    1173, 1174, 1175, 1176, 1177, 1178, 1179, 1185, 1186, 1187, 1188, 1190, 1191, 1192,
-    1193, 332, 1019, 1020, 1021, 1022, 1023, 1024, 1025, 1026, 1027, 1028, 1029, 1030,
-    1031, 1032, 1033, 1034, 1035, 1039, 1040, 1041, 1042, 1043, 1044, 1045, 1046, 1047,
-    1053, 1054, 1055, 1056, 1057, 1058, 1059, 1060, 1061, 1062, 1097, 1098, 1099, 1100,
-    1101, 1102, 1103, 1105, 1108, 1109, 1110, 1111, 1112, 1113, 1114, 1115, 1116, 1117,
-    1118, 1153, 1154, 1155, 1156, 1157, 1158, 1159, 1160, 1161, 1162, 1163, 1164, 1165,
-    1166, 1167, 1168, 1169, 1170, 1171, 1172, 1173, 1174, 1175, 1176, 1177, 1178, 1179,
-    1185, 1186, 1187, 1188, 1189, 1190, 1191, 1193, 1194, 1195, 1196, 1197, 1198, 1199,
-    1200, 1201, 1202, 1203, 1204, 1205, 1206, 1207, 1208, 1209, 1210, 1211, 1211, 1212,
-    1213, 1213, 1214, 1209, 1215, 1208, 1216, 1207, 1217, 1206, 1218, 1205, 1219, 1204,
-    1220, 1203, 1221, 1222, 1223, 1223, 1224, 1224, 1225, 1222, 1223, 1224, 1225, 1226,
-    1227, 1228, 1229, 1230, 1231, 1232, 1226, 1233, 1226, 1234, 1225, 1226, 1234, 1235,
-    1225, 1226, 1236, 1212, 1214, 1215, 1216, 1217, 1218, 1219, 1220, 1221, 1235, 1236,
-    1237, 1226, 1236, 1238, 1226, 1239, 1212, 1214, 1215, 1216, 1217, 1218, 1219, 1220,
-    1221, 1235, 1236, 1240, 333, 1014, 1015, 1053, 1054, 1055, 1057, 1060, 1061, 1062,
-    1063, 1064, 1065, 1066, 1067, 1068, 1069, 1070, 1071, 1072, 1073, 1074, 1075, 1076,
-    1077, 1081, 1082, 1083, 1084, 1085, 1086, 1087, 1088, 1089, 1097, 1098, 1099, 1100,
-    1101, 1102, 1103, 1104, 1105, 1106, 1107, 1108, 1109, 1110, 1111, 1112, 1113, 1114,
-    1115, 1116, 1117, 1118, 1193, 1194, 1195, 1196, 1197, 1198, 1199, 1200, 1201, 1202,
-    1203, 1204, 1205, 1206, 1207, 1208, 1209, 1210, 1211, 1212, 1213, 1214, 1215, 1216,
-    1217, 1218, 1219, 1220, 1221, 1233, 1234, 1235, 1236, 1238, 1239, 1240, 1241, 330,
-    1014, 1015, 1053, 1054, 1055, 1057, 1060, 1061, 1062, 1063, 1064, 1065, 1066, 1067,
-    1068, 1069, 1070, 1071, 1072, 1073, 1074, 1075, 1076, 1077, 1081, 1082, 1083, 1084,
-    1085, 1086, 1087, 1088, 1089, 1097, 1098, 1099, 1100, 1101, 1102, 1103, 1104, 1105,
-    1106, 1107, 1108, 1109, 1110, 1111, 1112, 1113, 1114, 1115, 1116, 1117, 1118, 1193,
-    1194, 1195, 1196, 1197, 1198, 1199, 1200, 1201, 1202, 1203, 1204, 1205, 1206, 1207,
-    1208, 1209, 1210, 1211, 1212, 1213, 1214, 1215, 1216, 1217, 1218, 1219, 1220, 1221,
-    1233, 1234, 1235, 1236, 1237, 1238, 1239, 1241, 1242, 323, 334, 1132, 1133, 1134,
-    1135, 1136, 1137, 1138, 1139, 1140, 1141, 1142, 1143, 1144, 1145, 1146, 1147, 1149,
-    1150, 1151, 1152, 1188, 1189, 1190, 1191, 1192, 1193, 1194, 1236, 1237, 1238, 1239,
-    1240, 1241, 1242, 1243, 327, 338, 1132, 1133, 1134, 1135, 1136, 1137, 1138, 1139,
-    1140, 1141, 1142, 1143, 1144, 1145, 1146, 1147, 1149, 1150, 1151, 1152, 1188, 1189,
-    1190, 1191, 1192, 1193, 1194, 1236, 1237, 1238, 1239, 1240, 1241, 1242, 1243, 1244,
-    318, 334, 338, 339, 340, 1146, 1147, 1151, 1152, 1188, 1189, 1190, 1191, 1192, 1193,
-    1194, 1236, 1237, 1238, 1239, 1240, 1241, 1242, 1243, 1244, 1245, 324, 337, 1146,
-    1147, 1151, 1152, 1188, 1189, 1190, 1191, 1192, 1193, 1194, 1236, 1237, 1238, 1239,
-    1240, 1241, 1242, 1243, 1244, 1245, 1246, 320, 334, 338, 339, 340, 348, 1245, 1247,
-    313, 333, 1144, 1145, 1146, 1147, 1185, 1186, 1187, 1189, 1192, 1193, 1194, 1195,
-    1196, 1197, 1198, 1199, 1200, 1201, 1202, 1203, 1204, 1205, 1206, 1207, 1208, 1209,
-    1213, 1214, 1215, 1216, 1217, 1218, 1219, 1220, 1221, 1227, 1228, 1229, 1230, 1231,
-    1232, 1233, 1234, 1235, 1236, 1237, 1238, 1239, 1240, 1241, 1242, 1243, 1244, 1245,
-    1246, 1248, 312, 332, 1149, 1150, 1151, 1152, 1153, 1154, 1155, 1156, 1157, 1158,
-    1159, 1160, 1161, 1162, 1163, 1164, 1165, 1166, 1167, 1171, 1172, 1173, 1174, 1175,
-    1176, 1177, 1178, 1179, 1185, 1186, 1187, 1188, 1189, 1190, 1191, 1192, 1193, 1194,
-    1227, 1228, 1229, 1230, 1231, 1232, 1233, 1234, 1235, 1237, 1240, 1241, 1242, 1243,
-    1244, 1245, 1246, 1248, 1249, 311, 331, 1149, 1150, 1151, 1152, 1153, 1154, 1155,
-    1156, 1157, 1158, 1159, 1160, 1161, 1162, 1163, 1164, 1165, 1166, 1167, 1171, 1172,
-    1173, 1174, 1175, 1176, 1177, 1178, 1179, 1185, 1186, 1187, 1188, 1189, 1190, 1191,
-    1192, 1193, 1194, 1227, 1228, 1229, 1230, 1231, 1232, 1233, 1234, 1235, 1237, 1240,
-    1241, 1242, 1243, 1244, 1245, 1246, 1248, 1249, 1250, 310, 330, 1144, 1145, 1146,
-    1147, 1185, 1186, 1187, 1189, 1192, 1193, 1194, 1195, 1196, 1197, 1198, 1199, 1200,
-    1201, 1202, 1203, 1204, 1205, 1206, 1207, 1208, 1209, 1213, 1214, 1215, 1216, 1217,
-    1218, 1219, 1220, 1221, 1227, 1228, 1229, 1230, 1231, 1232, 1233, 1234, 1235, 1236,
-    1237, 1238, 1239, 1240, 1241, 1242, 1243, 1244, 1245, 1246, 1248, 1249, 1250, 1251,
-    1252, 1253, 1254, 1255, 1256, 1257, 1258, 1259, 1260, 1261, 1262, 1263, 1264, 1264,
-    1265, 1263, 1266, 1262, 1267, 1261, 1268, 1260, 1269, 1259, 1270, 1258, 1271, 1257,
-    1272, 1256, 1273, 1255, 1274, 1254, 1275, 1253, 1276, 1252, 1277, 1278, 1279, 1280,
-    1281, 1281, 1282, 1283, 1284, 1285, 1286, 1287, 1288, 1289, 1290, 1291, 1292, 1293,
-    1294, 1295, 1296, 1297, 1298, 1299, 1300, 1301, 1302, 1302, 1303, 1304, 1304, 1305,
-    1300, 1306, 1299, 1307, 1298, 1308, 1297, 1309, 1296, 1310, 1295, 1311, 1294, 1312,
-    1313, 1314, 1314, 1315, 1315, 1316, 1313, 1314, 1315, 1316, 1317, 1317, 1318, 1317,
-    1319, 1316, 1317, 1319, 1320, 1316, 1317, 1321, 1303, 1305, 1306, 1307, 1308, 1309,
-    1310, 1311, 1312, 1320, 1321, 1322, 1317, 1321, 1323, 1317, 1324, 1303, 1305, 1306,
-    1307, 1308, 1309, 1310, 1311, 1312, 1320, 1321, 1325, 311, 1151, 1152, 1153, 1154,
-    1155, 1156, 1157, 1158, 1159, 1160, 1161, 1162, 1163, 1164, 1165, 1166, 1167, 1171,
-    1172, 1173, 1174, 1175, 1176, 1177, 1178, 1179, 1185, 1186, 1187, 1188, 1189, 1190,
-    1191, 1192, 1193, 1194, 1229, 1230, 1231, 1232, 1233, 1234, 1235, 1237, 1240, 1241,
-    1242, 1243, 1244, 1245, 1246, 1248, 1249, 1250, 1251, 1286, 1287, 1288, 1289, 1290,
-    1291, 1292, 1293, 1294, 1295, 1296, 1297, 1298, 1299, 1300, 1301, 1302, 1303, 1304,
-    1305, 1306, 1307, 1308, 1309, 1310, 1311, 1312, 1318, 1319, 1320, 1321, 1323, 1324,
-    1325, 1326, 312, 1151, 1152, 1153, 1154, 1155, 1156, 1157, 1158, 1159, 1160, 1161,
-    1162, 1163, 1164, 1165, 1166, 1167, 1171, 1172, 1173, 1174, 1175, 1176, 1177, 1178,
-    1179, 1185, 1186, 1187, 1188, 1189, 1190, 1191, 1192, 1193, 1194, 1229, 1230, 1231,
-    1232, 1233, 1234, 1235, 1237, 1240, 1241, 1242, 1243, 1244, 1245, 1246, 1248, 1249,
-    1250, 1251, 1286, 1287, 1288, 1289, 1290, 1291, 1292, 1293, 1294, 1295, 1296, 1297,
-    1298, 1299, 1300, 1301, 1302, 1303, 1304, 1305, 1306, 1307, 1308, 1309, 1310, 1311,
-    1312, 1318, 1319, 1320, 1321, 1322, 1323, 1324, 1326, 1327, 1328, 1329, 1330, 1331,
-    1332, 1333, 1334, 1335, 1336, 1337, 1338, 1339, 1340, 1341, 1342, 1343, 1344, 1344,
-    1345, 1346, 1346, 1347, 1342, 1348, 1341, 1349, 1340, 1350, 1339, 1351, 1338, 1352,
-    1337, 1353, 1336, 1354, 1355, 1356, 1356, 1357, 1357, 1358, 1355, 1356, 1357, 1358,
-    1359, 1360, 1361, 1362, 1363, 1364, 1365, 1359, 1366, 1359, 1367, 1358, 1359, 1367,
-    1368, 1358, 1359, 1369, 1345, 1347, 1348, 1349, 1350, 1351, 1352, 1353, 1354, 1368,
-    1369, 1370, 1359, 1369, 1371, 1359, 1372, 1345, 1347, 1348, 1349, 1350, 1351, 1352,
-    1353, 1354, 1368, 1369, 1373, 313, 1146, 1147, 1185, 1186, 1187, 1189, 1192, 1193,
-    1194, 1195, 1196, 1197, 1198, 1199, 1200, 1201, 1202, 1203, 1204, 1205, 1206, 1207,
-    1208, 1209, 1213, 1214, 1215, 1216, 1217, 1218, 1219, 1220, 1221, 1229, 1230, 1231,
-    1232, 1233, 1234, 1235, 1236, 1237, 1238, 1239, 1240, 1241, 1242, 1243, 1244, 1245,
-    1246, 1248, 1249, 1250, 1251, 1326, 1327, 1328, 1329, 1330, 1331, 1332, 1333, 1334,
-    1335, 1336, 1337, 1338, 1339, 1340, 1341, 1342, 1343, 1344, 1345, 1346, 1347, 1348,
-    1349, 1350, 1351, 1352, 1353, 1354, 1366, 1367, 1368, 1369, 1371, 1372, 1373, 1374,
-    310, 1146, 1147, 1185, 1186, 1187, 1189, 1192, 1193, 1194, 1195, 1196, 1197, 1198,
-    1199, 1200, 1201, 1202, 1203, 1204, 1205, 1206, 1207, 1208, 1209, 1213, 1214, 1215,
-    1216, 1217, 1218, 1219, 1220, 1221, 1229, 1230, 1231, 1232, 1233, 1234, 1235, 1236,
-    1237, 1238, 1239, 1240, 1241, 1242, 1243, 1244, 1245, 1246, 1248, 1249, 1250, 1251,
-    1326, 1327, 1328, 1329, 1330, 1331, 1332, 1333, 1334, 1335, 1336, 1337, 1338, 1339,
-    1340, 1341, 1342, 1343, 1344, 1345, 1346, 1347, 1348, 1349, 1350, 1351, 1352, 1353,
-    1354, 1366, 1367, 1368, 1369, 1370, 1371, 1372, 1374, 1375, 309, 318, 323, 327, 328,
-    329, 1279, 1280, 1284, 1285, 1321, 1322, 1323, 1324, 1325, 1326, 1327, 1369, 1370,
-    1371, 1372, 1373, 1374, 1375, 1376, 303, 323, 1265, 1266, 1267, 1268, 1269, 1270,
-    1271, 1272, 1273, 1274, 1275, 1276, 1277, 1278, 1279, 1280, 1282, 1283, 1284, 1285,
-    1321, 1322, 1323, 1324, 1325, 1326, 1327, 1369, 1370, 1371, 1372, 1373, 1374, 1375,
-    1376, 1377, 307, 327, 1265, 1266, 1267, 1268, 1269, 1270, 1271, 1272, 1273, 1274,
-    1275, 1276, 1277, 1278, 1279, 1280, 1282, 1283, 1284, 1285, 1321, 1322, 1323, 1324,
-    1325, 1326, 1327, 1369, 1370, 1371, 1372, 1373, 1374, 1375, 1376, 1377, 1378, 304,
-    326, 1279, 1280, 1284, 1285, 1321, 1322, 1323, 1324, 1325, 1326, 1327, 1369, 1370,
-    1371, 1372, 1373, 1374, 1375, 1376, 1377, 1378, 1379, 302, 313, 1277, 1278, 1279,
-    1280, 1318, 1319, 1320, 1322, 1325, 1326, 1327, 1328, 1329, 1330, 1331, 1332, 1333,
-    1334, 1335, 1336, 1337, 1338, 1339, 1340, 1341, 1342, 1346, 1347, 1348, 1349, 1350,
-    1351, 1352, 1353, 1354, 1360, 1361, 1362, 1363, 1364, 1365, 1366, 1367, 1368, 1369,
-    1370, 1371, 1372, 1373, 1374, 1375, 1376, 1377, 1378, 1379, 1380, 301, 312, 1282,
-    1283, 1284, 1285, 1286, 1287, 1288, 1289, 1290, 1291, 1292, 1293, 1294, 1295, 1296,
-    1297, 1298, 1299, 1300, 1304, 1305, 1306, 1307, 1308, 1309, 1310, 1311, 1312, 1318,
-    1319, 1320, 1321, 1322, 1323, 1324, 1325, 1326, 1327, 1360, 1361, 1362, 1363, 1364,
-    1365, 1366, 1367, 1368, 1370, 1373, 1374, 1375, 1376, 1377, 1378, 1379, 1380, 1381,
-    300, 311, 1282, 1283, 1284, 1285, 1286, 1287, 1288, 1289, 1290, 1291, 1292, 1293,
-    1294, 1295, 1296, 1297, 1298, 1299, 1300, 1304, 1305, 1306, 1307, 1308, 1309, 1310,
-    1311, 1312, 1318, 1319, 1320, 1321, 1322, 1323, 1324, 1325, 1326, 1327, 1360, 1361,
-    1362, 1363, 1364, 1365, 1366, 1367, 1368, 1370, 1373, 1374, 1375, 1376, 1377, 1378,
-    1379, 1380, 1381, 1382, 299, 310, 1277, 1278, 1279, 1280, 1318, 1319, 1320, 1322,
-    1325, 1326, 1327, 1328, 1329, 1330, 1331, 1332, 1333, 1334, 1335, 1336, 1337, 1338,
-    1339, 1340, 1341, 1342, 1346, 1347, 1348, 1349, 1350, 1351, 1352, 1353, 1354, 1360,
-    1361, 1362, 1363, 1364, 1365, 1366, 1367, 1368, 1369, 1370, 1371, 1372, 1373, 1374,
-    1375, 1376, 1377, 1378, 1379, 1380, 1381, 1382, 1383, 1384, 1385, 1386, 1387, 1388,
-    1389, 1390, 1391, 1392, 1393, 1394, 1395, 1396, 1396, 1397, 1395, 1398, 1394, 1399,
-    1393, 1400, 1392, 1401, 1391, 1402, 1390, 1403, 1389, 1404, 1388, 1405, 1387, 1406,
-    1386, 1407, 1385, 1408, 1384, 1409, 1410, 1411, 1412, 1413, 1413, 1414, 1415, 1416,
-    1417, 1418, 1419, 1420, 1421, 1422, 1423, 1424, 1425, 1426, 1427, 1428, 1429, 1430,
-    1431, 1432, 1433, 1434, 1434, 1435, 1436, 1436, 1437, 1432, 1438, 1431, 1439, 1430,
-    1440, 1429, 1441, 1428, 1442, 1427, 1443, 1426, 1444, 1445, 1446, 1446, 1447, 1447,
-    1448, 1445, 1446, 1447, 1448, 1449, 1449, 1450, 1449, 1451, 1448, 1449, 1451, 1452,
-    1448, 1449, 1453, 1435, 1437, 1438, 1439, 1440, 1441, 1442, 1443, 1444, 1452, 1453,
-    1454, 1449, 1453, 1455, 1449, 1456, 1435, 1437, 1438, 1439, 1440, 1441, 1442, 1443,
-    1444, 1452, 1453, 1457, 300, 1284, 1285, 1286, 1287, 1288, 1289, 1290, 1291, 1292,
-    1293, 1294, 1295, 1296, 1297, 1298, 1299, 1300, 1304, 1305, 1306, 1307, 1308, 1309,
-    1310, 1311, 1312, 1318, 1319, 1320, 1321, 1322, 1323, 1324, 1325, 1326, 1327, 1362,
-    1363, 1364, 1365, 1366, 1367, 1368, 1370, 1373, 1374, 1375, 1376, 1377, 1378, 1379,
-    1380, 1381, 1382, 1383, 1418, 1419, 1420, 1421, 1422, 1423, 1424, 1425, 1426, 1427,
-    1428, 1429, 1430, 1431, 1432, 1433, 1434, 1435, 1436, 1437, 1438, 1439, 1440, 1441,
-    1442, 1443, 1444, 1450, 1451, 1452, 1453, 1455, 1456, 1457, 1458, 301, 1284, 1285,
+    61, 62, 63, 64, 65, 66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 80,
+    81, 82, 82, 83, 78, 84, 77, 85, 76, 86, 75, 87, 74, 88, 73, 89, 72, 90, 91, 92, 92,
+    93, 93, 94, 91, 92, 93, 94, 95, 95, 96, 95, 97, 94, 95, 97, 98, 94, 95, 99, 81, 83,
+    84, 85, 86, 87, 88, 89, 90, 98, 99, 100, 95, 99, 101, 95, 102, 81, 83, 84, 85, 86,
+    87, 88, 89, 90, 98, 99, 103, 8, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22,
+    23, 24, 28, 29, 30, 31, 32, 33, 34, 35, 36, 44, 45, 46, 47, 48, 49, 50, 51, 52, 53,
+    54, 55, 57, 58, 96, 97, 98, 100, 103, 104, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19,
+    20, 21, 22, 23, 24, 28, 29, 30, 31, 32, 33, 34, 35, 36, 44, 45, 46, 47, 48, 49, 50,
+    51, 52, 53, 54, 55, 57, 58, 96, 97, 98, 100, 103, 104, 105, 44, 45, 46, 47, 48, 49,
+    50, 52, 55, 60, 61, 62, 64, 65, 66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78,
+    82, 83, 84, 85, 86, 87, 88, 89, 90, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
+    106, 44, 45, 46, 47, 48, 49, 50, 52, 55, 60, 61, 63, 64, 65, 66, 67, 68, 69, 70, 71,
+    72, 73, 74, 75, 76, 77, 78, 82, 83, 84, 85, 86, 87, 88, 89, 90, 96, 97, 98, 99, 100,
+    101, 102, 103, 104, 105, 106, 107, 6, 7, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20,
+    21, 22, 23, 24, 28, 29, 30, 31, 32, 33, 34, 35, 36, 42, 43, 44, 45, 46, 47, 48, 49,
+    50, 51, 52, 53, 54, 55, 56, 57, 58, 96, 97, 98, 100, 103, 104, 105, 106, 107, 108, 4,
+    5, 42, 43, 44, 45, 46, 47, 48, 49, 50, 52, 55, 59, 60, 61, 64, 65, 66, 67, 68, 69,
+    70, 71, 72, 73, 74, 75, 76, 77, 78, 82, 83, 84, 85, 86, 87, 88, 89, 90, 96, 97, 98,
+    99, 100, 101, 102, 103, 104, 105, 106, 107, 108, 109, 2, 3, 42, 43, 44, 45, 46, 47,
+    48, 49, 50, 52, 55, 59, 60, 61, 64, 65, 66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76,
+    77, 78, 82, 83, 84, 85, 86, 87, 88, 89, 90, 96, 97, 98, 99, 100, 101, 102, 103, 104,
+    105, 106, 107, 108, 109, 110, 0, 1, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21,
+    22, 23, 24, 28, 29, 30, 31, 32, 33, 34, 35, 36, 42, 43, 44, 45, 46, 47, 48, 49, 50,
+    51, 52, 53, 54, 55, 56, 57, 58, 96, 97, 98, 100, 103, 104, 105, 106, 107, 108, 109,
+    110, 111, 112, 113, 112, 114, 112, 115, 116, 117, 116, 118, 116, 119, 120, 121, 122,
+    123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 136, 137, 138,
+    138, 139, 134, 140, 133, 141, 132, 142, 131, 143, 130, 144, 129, 145, 128, 146, 147,
+    148, 148, 149, 149, 150, 147, 148, 149, 150, 151, 152, 153, 154, 155, 156, 157, 151,
+    158, 151, 159, 150, 151, 159, 160, 150, 151, 161, 137, 139, 140, 141, 142, 143, 144,
+    145, 146, 160, 161, 162, 151, 161, 163, 151, 164, 137, 139, 140, 141, 142, 143, 144,
+    145, 146, 160, 161, 165, 166, 167, 168, 169, 170, 171, 172, 173, 174, 175, 176, 177,
+    178, 179, 180, 181, 182, 183, 184, 185, 186, 186, 187, 188, 188, 189, 184, 190, 183,
+    191, 182, 192, 181, 193, 180, 194, 179, 195, 178, 196, 197, 198, 198, 199, 199, 200,
+    197, 198, 199, 200, 201, 201, 202, 201, 203, 200, 201, 203, 204, 200, 201, 205, 187,
+    189, 190, 191, 192, 193, 194, 195, 196, 204, 205, 206, 201, 205, 207, 201, 208, 187,
+    189, 190, 191, 192, 193, 194, 195, 196, 204, 205, 209, 210, 211, 212, 212, 213, 214,
+    215, 216, 217, 218, 219, 220, 221, 222, 222, 223, 221, 224, 220, 225, 219, 226, 218,
+    227, 217, 228, 216, 229, 215, 230, 214, 231, 232, 232, 233, 234, 234, 235, 236, 236,
+    237, 236, 238, 234, 239, 232, 240, 214, 241, 242, 210, 211, 213, 242, 243, 244, 245,
+    245, 246, 246, 247, 247, 248, 249, 250, 251, 250, 252, 253, 254, 255, 256, 256, 257,
+    258, 257, 258, 259, 260, 260, 261, 261, 262, 262, 263, 264, 265, 266, 267, 268, 269,
+    270, 271, 272, 272, 273, 271, 274, 270, 275, 269, 276, 268, 277, 267, 278, 266, 279,
+    265, 280, 264, 281, 282, 282, 283, 284, 284, 285, 286, 287, 288, 288, 289, 288, 290,
+    284, 291, 282, 292, 264, 293, 294, 253, 255, 259, 263, 294, 295, 249, 252, 253, 294,
+    295, 296, 210, 242, 243, 244, 248, 261, 297, 298, 299, 300, 301, 302, 301, 303, 301,
+    304, 305, 306, 305, 307, 305, 308, 309, 310, 311, 312, 313, 314, 315, 316, 316, 317,
+    318, 319, 320, 321, 322, 323, 324, 325, 326, 326, 327, 325, 328, 324, 329, 323, 330,
+    322, 331, 321, 332, 320, 333, 319, 334, 318, 335, 336, 336, 337, 338, 338, 339, 340,
+    340, 341, 340, 342, 338, 343, 336, 344, 318, 345, 346, 314, 315, 317, 346, 347, 348,
+    349, 348, 350, 348, 351, 352, 353, 352, 354, 352, 355, 356, 357, 358, 359, 360, 361,
+    361, 362, 362, 363, 363, 364, 365, 366, 366, 367, 367, 368, 368, 369, 370, 371, 372,
+    372, 373, 374, 375, 376, 377, 378, 379, 380, 381, 382, 382, 383, 381, 384, 380, 385,
+    379, 386, 378, 387, 377, 388, 376, 389, 375, 390, 374, 391, 392, 392, 393, 394, 394,
+    395, 396, 396, 397, 396, 398, 394, 399, 392, 400, 374, 401, 402, 370, 371, 373, 402,
+    403, 362, 365, 369, 370, 402, 403, 404, 405, 406, 405, 407, 405, 408, 409, 410, 409,
+    411, 409, 412, 413, 414, 415, 416, 417, 418, 419, 419, 420, 421, 422, 423, 424, 425,
+    426, 427, 428, 429, 429, 430, 428, 431, 427, 432, 426, 433, 425, 434, 424, 435, 423,
+    436, 422, 437, 421, 438, 439, 439, 440, 441, 441, 442, 443, 443, 444, 443, 445, 441,
+    446, 439, 447, 421, 448, 449, 417, 418, 420, 449, 450, 451, 452, 451, 453, 451, 454,
+    455, 456, 455, 457, 455, 458, 459, 460, 461, 462, 463, 464, 464, 465, 465, 466, 466,
+    467, 468, 469, 469, 470, 470, 471, 471, 472, 473, 474, 475, 475, 476, 477, 478, 479,
+    480, 481, 482, 483, 484, 485, 485, 486, 484, 487, 483, 488, 482, 489, 481, 490, 480,
+    491, 479, 492, 478, 493, 477, 494, 495, 495, 496, 497, 497, 498, 499, 499, 500, 499,
+    501, 497, 502, 495, 503, 477, 504, 505, 473, 474, 476, 505, 506, 465, 468, 472, 473,
+    505, 506, 507, 508, 509, 508, 510, 508, 511, 512, 513, 512, 514, 512, 515, 516, 517,
+    518, 519, 520, 521, 522, 522, 523, 524, 525, 526, 527, 528, 529, 530, 531, 532, 532,
+    533, 531, 534, 530, 535, 529, 536, 528, 537, 527, 538, 526, 539, 525, 540, 524, 541,
+    542, 542, 543, 544, 544, 545, 546, 546, 547, 546, 548, 544, 549, 542, 550, 524, 551,
+    552, 520, 521, 523, 552, 553, 554, 555, 554, 556, 554, 557, 558, 559, 558, 560, 558,
+    561, 562, 563, 564, 565, 566, 567, 567, 568, 568, 569, 569, 570, 571, 572, 572, 573,
+    573, 574, 574, 575, 576, 577, 578, 578, 579, 580, 581, 582, 583, 584, 585, 586, 587,
+    588, 588, 589, 587, 590, 586, 591, 585, 592, 584, 593, 583, 594, 582, 595, 581, 596,
+    580, 597, 598, 598, 599, 600, 600, 601, 602, 602, 603, 602, 604, 600, 605, 598, 606,
+    580, 607, 608, 576, 577, 579, 608, 609, 568, 571, 575, 576, 608, 609, 610, 611, 612,
+    611, 613, 611, 614, 615, 616, 615, 617, 615, 618, 619, 620, 621, 622, 623, 624, 625,
+    625, 626, 627, 628, 629, 630, 631, 632, 633, 634, 635, 635, 636, 634, 637, 633, 638,
+    632, 639, 631, 640, 630, 641, 629, 642, 628, 643, 627, 644, 645, 645, 646, 647, 647,
+    648, 649, 649, 650, 649, 651, 647, 652, 645, 653, 627, 654, 655, 623, 624, 626, 655,
+    656, 657, 658, 657, 659, 657, 660, 661, 662, 661, 663, 661, 664, 665, 666, 667, 668,
+    669, 670, 670, 671, 671, 672, 672, 673, 674, 675, 675, 676, 676, 677, 677, 678, 679,
+    680, 681, 681, 682, 683, 684, 685, 686, 687, 688, 689, 690, 691, 691, 692, 690, 693,
+    689, 694, 688, 695, 687, 696, 686, 697, 685, 698, 684, 699, 683, 700, 701, 701, 702,
+    703, 703, 704, 705, 705, 706, 705, 707, 703, 708, 701, 709, 683, 710, 711, 679, 680,
+    682, 711, 712, 671, 674, 678, 679, 711, 712, 713, 714, 715, 714, 716, 714, 717, 718,
+    719, 718, 720, 718, 721, 722, 723, 724, 725, 726, 727, 728, 728, 729, 730, 731, 732,
+    733, 734, 735, 736, 737, 738, 738, 739, 737, 740, 736, 741, 735, 742, 734, 743, 733,
+    744, 732, 745, 731, 746, 730, 747, 748, 748, 749, 750, 750, 751, 752, 752, 753, 752,
+    754, 750, 755, 748, 756, 730, 757, 758, 726, 727, 729, 758, 759, 760, 761, 760, 762,
+    760, 763, 764, 765, 764, 766, 764, 767, 768, 769, 770, 771, 771, 772, 770, 772, 773,
+    771, 773, 774, 769, 772, 774, 775, 776, 777, 778, 779, 780, 781, 782, 783, 784, 784,
+    785, 783, 786, 782, 787, 781, 788, 780, 789, 779, 790, 778, 791, 777, 792, 776, 793,
+    794, 794, 795, 796, 796, 797, 798, 798, 799, 798, 800, 796, 801, 794, 802, 776, 803,
+    804, 805, 805, 806, 804, 807, 808, 808, 809, 809, 810, 810, 811, 812, 813, 813, 814,
+    812, 815, 809, 814, 815, 816, 806, 807, 816, 817, 816, 817, 818, 816, 817, 819, 820,
+    821, 822, 822, 823, 821, 823, 824, 822, 824, 825, 820, 823, 825, 826, 772, 773, 774,
+    785, 786, 787, 788, 789, 790, 791, 792, 793, 795, 797, 799, 800, 801, 802, 803, 818,
+    823, 824, 825, 827, 772, 774, 775, 785, 786, 787, 788, 789, 790, 791, 792, 793, 795,
+    797, 799, 800, 801, 802, 803, 819, 823, 825, 826, 827, 828, 829, 830, 831, 832, 833,
+    834, 835, 836, 837, 838, 839, 840, 841, 842, 843, 844, 845, 846, 847, 848, 849, 849,
+    850, 851, 851, 852, 847, 853, 846, 854, 845, 855, 844, 856, 843, 857, 842, 858, 841,
+    859, 860, 861, 861, 862, 862, 863, 860, 861, 862, 863, 864, 864, 865, 864, 866, 863,
+    864, 866, 867, 863, 864, 868, 850, 852, 853, 854, 855, 856, 857, 858, 859, 867, 868,
+    869, 864, 868, 870, 864, 871, 850, 852, 853, 854, 855, 856, 857, 858, 859, 867, 868,
+    872, 821, 824, 825, 827, 833, 834, 835, 836, 837, 838, 839, 840, 841, 842, 843, 844,
+    845, 846, 847, 848, 849, 850, 851, 852, 853, 854, 855, 856, 857, 858, 859, 865, 866,
+    867, 868, 869, 870, 871, 873, 820, 825, 826, 828, 833, 834, 835, 836, 837, 838, 839,
+    840, 841, 842, 843, 844, 845, 846, 847, 848, 849, 850, 851, 852, 853, 854, 855, 856,
+    857, 858, 859, 865, 866, 867, 868, 870, 871, 872, 874, 875, 876, 877, 878, 879, 880,
+    881, 882, 883, 884, 885, 886, 887, 888, 889, 890, 891, 891, 892, 893, 893, 894, 889,
+    895, 888, 896, 887, 897, 886, 898, 885, 899, 884, 900, 883, 901, 902, 903, 903, 904,
+    904, 905, 902, 903, 904, 905, 906, 907, 908, 909, 910, 911, 912, 906, 913, 906, 914,
+    905, 906, 914, 915, 905, 906, 916, 892, 894, 895, 896, 897, 898, 899, 900, 901, 915,
+    916, 917, 906, 916, 918, 906, 919, 892, 894, 895, 896, 897, 898, 899, 900, 901, 915,
+    916, 920, 770, 773, 774, 827, 875, 876, 877, 878, 879, 880, 881, 882, 883, 884, 885,
+    886, 887, 888, 889, 890, 891, 892, 893, 894, 895, 896, 897, 898, 899, 900, 901, 913,
+    914, 915, 916, 917, 918, 919, 921, 769, 774, 775, 828, 875, 876, 877, 878, 879, 880,
+    881, 882, 883, 884, 885, 886, 887, 888, 889, 890, 891, 892, 893, 894, 895, 896, 897,
+    898, 899, 900, 901, 913, 914, 915, 916, 918, 919, 920, 922, 768, 815, 816, 817, 818,
+    819, 829, 830, 831, 832, 868, 869, 870, 871, 872, 873, 874, 916, 917, 918, 919, 920,
+    921, 922, 923, 726, 739, 740, 741, 742, 743, 744, 745, 746, 747, 749, 751, 753, 754,
+    755, 756, 757, 761, 762, 763, 765, 766, 767, 774, 775, 800, 801, 802, 803, 819, 825,
+    826, 828, 829, 830, 831, 832, 868, 869, 870, 871, 872, 873, 874, 916, 917, 918, 919,
+    920, 921, 922, 923, 924, 739, 740, 741, 742, 743, 744, 745, 746, 747, 749, 751, 753,
+    754, 755, 756, 757, 758, 761, 762, 763, 765, 766, 767, 773, 774, 800, 801, 802, 803,
+    818, 824, 825, 827, 829, 830, 831, 832, 868, 869, 870, 871, 872, 873, 874, 916, 917,
+    918, 919, 920, 921, 922, 923, 924, 925, 727, 807, 829, 830, 831, 832, 868, 869, 870,
+    871, 872, 873, 874, 916, 917, 918, 919, 920, 921, 922, 923, 924, 925, 926, 725, 761,
+    762, 763, 769, 829, 830, 865, 866, 867, 869, 872, 873, 874, 875, 876, 877, 878, 879,
+    880, 881, 882, 883, 884, 885, 886, 887, 888, 889, 893, 894, 895, 896, 897, 898, 899,
+    900, 901, 907, 908, 909, 910, 911, 912, 913, 914, 915, 916, 917, 918, 919, 920, 921,
+    922, 923, 924, 925, 926, 927, 724, 765, 766, 767, 821, 831, 832, 833, 834, 835, 836,
+    837, 838, 839, 840, 841, 842, 843, 844, 845, 846, 847, 851, 852, 853, 854, 855, 856,
+    857, 858, 859, 865, 866, 867, 868, 869, 870, 871, 872, 873, 874, 907, 908, 909, 910,
+    911, 912, 913, 914, 915, 917, 920, 921, 922, 923, 924, 925, 926, 927, 928, 723, 765,
+    766, 767, 820, 831, 832, 833, 834, 835, 836, 837, 838, 839, 840, 841, 842, 843, 844,
+    845, 846, 847, 851, 852, 853, 854, 855, 856, 857, 858, 859, 865, 866, 867, 868, 869,
+    870, 871, 872, 873, 874, 907, 908, 909, 910, 911, 912, 913, 914, 915, 917, 920, 921,
+    922, 923, 924, 925, 926, 927, 928, 929, 722, 761, 762, 763, 770, 829, 830, 865, 866,
+    867, 869, 872, 873, 874, 875, 876, 877, 878, 879, 880, 881, 882, 883, 884, 885, 886,
+    887, 888, 889, 893, 894, 895, 896, 897, 898, 899, 900, 901, 907, 908, 909, 910, 911,
+    912, 913, 914, 915, 916, 917, 918, 919, 920, 921, 922, 923, 924, 925, 926, 927, 928,
+    929, 930, 931, 932, 933, 934, 935, 936, 937, 938, 939, 940, 941, 942, 943, 944, 945,
+    946, 947, 948, 949, 950, 951, 951, 952, 953, 953, 954, 949, 955, 948, 956, 947, 957,
+    946, 958, 945, 959, 944, 960, 943, 961, 962, 963, 963, 964, 964, 965, 962, 963, 964,
+    965, 966, 966, 967, 966, 968, 965, 966, 968, 969, 965, 966, 970, 952, 954, 955, 956,
+    957, 958, 959, 960, 961, 969, 970, 971, 966, 970, 972, 966, 973, 952, 954, 955, 956,
+    957, 958, 959, 960, 961, 969, 970, 974, 723, 767, 831, 832, 833, 834, 835, 836, 837,
+    838, 839, 840, 841, 842, 843, 844, 845, 846, 847, 851, 852, 853, 854, 855, 856, 857,
+    858, 859, 865, 866, 867, 868, 869, 870, 871, 872, 873, 874, 909, 910, 911, 912, 913,
+    914, 915, 917, 920, 921, 922, 923, 924, 925, 926, 927, 928, 929, 930, 935, 936, 937,
+    938, 939, 940, 941, 942, 943, 944, 945, 946, 947, 948, 949, 950, 951, 952, 953, 954,
+    955, 956, 957, 958, 959, 960, 961, 967, 968, 969, 970, 972, 973, 974, 975, 724, 767,
+    831, 832, 833, 834, 835, 836, 837, 838, 839, 840, 841, 842, 843, 844, 845, 846, 847,
+    851, 852, 853, 854, 855, 856, 857, 858, 859, 865, 866, 867, 868, 869, 870, 871, 872,
+    873, 874, 909, 910, 911, 912, 913, 914, 915, 917, 920, 921, 922, 923, 924, 925, 926,
+    927, 928, 929, 930, 935, 936, 937, 938, 939, 940, 941, 942, 943, 944, 945, 946, 947,
+    948, 949, 950, 951, 952, 953, 954, 955, 956, 957, 958, 959, 960, 961, 967, 968, 969,
+    970, 971, 972, 973, 975, 976, 977, 978, 979, 980, 981, 982, 983, 984, 985, 986, 987,
+    988, 989, 990, 991, 992, 993, 993, 994, 995, 995, 996, 991, 997, 990, 998, 989, 999,
+    988, 1000, 987, 1001, 986, 1002, 985, 1003, 1004, 1005, 1005, 1006, 1006, 1007, 1004,
+    1005, 1006, 1007, 1008, 1009, 1010, 1011, 1012, 1013, 1014, 1008, 1015, 1008, 1016,
+    1007, 1008, 1016, 1017, 1007, 1008, 1018, 994, 996, 997, 998, 999, 1000, 1001, 1002,
+    1003, 1017, 1018, 1019, 1008, 1018, 1020, 1008, 1021, 994, 996, 997, 998, 999, 1000,
+    1001, 1002, 1003, 1017, 1018, 1022, 725, 763, 829, 830, 865, 866, 867, 869, 872, 873,
+    874, 875, 876, 877, 878, 879, 880, 881, 882, 883, 884, 885, 886, 887, 888, 889, 893,
+    894, 895, 896, 897, 898, 899, 900, 901, 909, 910, 911, 912, 913, 914, 915, 916, 917,
+    918, 919, 920, 921, 922, 923, 924, 925, 926, 927, 928, 929, 930, 975, 976, 977, 978,
+    979, 980, 981, 982, 983, 984, 985, 986, 987, 988, 989, 990, 991, 992, 993, 994, 995,
+    996, 997, 998, 999, 1000, 1001, 1002, 1003, 1015, 1016, 1017, 1018, 1020, 1021, 1022,
+    1023, 722, 763, 829, 830, 865, 866, 867, 869, 872, 873, 874, 875, 876, 877, 878, 879,
+    880, 881, 882, 883, 884, 885, 886, 887, 888, 889, 893, 894, 895, 896, 897, 898, 899,
+    900, 901, 909, 910, 911, 912, 913, 914, 915, 916, 917, 918, 919, 920, 921, 922, 923,
+    924, 925, 926, 927, 928, 929, 930, 975, 976, 977, 978, 979, 980, 981, 982, 983, 984,
+    985, 986, 987, 988, 989, 990, 991, 992, 993, 994, 995, 996, 997, 998, 999, 1000,
+    1001, 1002, 1003, 1015, 1016, 1017, 1018, 1019, 1020, 1021, 1023, 1024, 679, 692,
+    693, 694, 695, 696, 697, 698, 699, 700, 702, 704, 706, 707, 708, 709, 710, 715, 716,
+    717, 719, 720, 721, 726, 754, 755, 756, 757, 763, 767, 924, 927, 929, 931, 932, 933,
+    934, 970, 971, 972, 973, 974, 975, 976, 1018, 1019, 1020, 1021, 1022, 1023, 1024,
+    1025, 692, 693, 694, 695, 696, 697, 698, 699, 700, 702, 704, 706, 707, 708, 709, 710,
+    711, 715, 716, 717, 719, 720, 721, 754, 755, 756, 757, 758, 763, 767, 925, 928, 930,
+    931, 932, 933, 934, 970, 971, 972, 973, 974, 975, 976, 1018, 1019, 1020, 1021, 1022,
+    1023, 1024, 1025, 1026, 674, 726, 758, 759, 768, 931, 932, 933, 934, 970, 971, 972,
+    973, 974, 975, 976, 1018, 1019, 1020, 1021, 1022, 1023, 1024, 1025, 1026, 1027, 680,
+    729, 931, 932, 933, 934, 970, 971, 972, 973, 974, 975, 976, 1018, 1019, 1020, 1021,
+    1022, 1023, 1024, 1025, 1026, 1027, 1028, 676, 726, 758, 759, 768, 811, 1027, 1029,
+    669, 715, 716, 717, 725, 931, 932, 967, 968, 969, 971, 974, 975, 976, 977, 978, 979,
+    980, 981, 982, 983, 984, 985, 986, 987, 988, 989, 990, 991, 995, 996, 997, 998, 999,
+    1000, 1001, 1002, 1003, 1009, 1010, 1011, 1012, 1013, 1014, 1015, 1016, 1017, 1018,
+    1019, 1020, 1021, 1022, 1023, 1024, 1025, 1026, 1027, 1028, 1030, 668, 719, 720, 721,
+    724, 933, 934, 935, 936, 937, 938, 939, 940, 941, 942, 943, 944, 945, 946, 947, 948,
+    949, 953, 954, 955, 956, 957, 958, 959, 960, 961, 967, 968, 969, 970, 971, 972, 973,
+    974, 975, 976, 1009, 1010, 1011, 1012, 1013, 1014, 1015, 1016, 1017, 1019, 1022,
+    1023, 1024, 1025, 1026, 1027, 1028, 1030, 1031, 667, 719, 720, 721, 723, 933, 934,
+    935, 936, 937, 938, 939, 940, 941, 942, 943, 944, 945, 946, 947, 948, 949, 953, 954,
+    955, 956, 957, 958, 959, 960, 961, 967, 968, 969, 970, 971, 972, 973, 974, 975, 976,
+    1009, 1010, 1011, 1012, 1013, 1014, 1015, 1016, 1017, 1019, 1022, 1023, 1024, 1025,
+    1026, 1027, 1028, 1030, 1031, 1032, 666, 715, 716, 717, 722, 931, 932, 967, 968, 969,
+    971, 974, 975, 976, 977, 978, 979, 980, 981, 982, 983, 984, 985, 986, 987, 988, 989,
+    990, 991, 995, 996, 997, 998, 999, 1000, 1001, 1002, 1003, 1009, 1010, 1011, 1012,
+    1013, 1014, 1015, 1016, 1017, 1018, 1019, 1020, 1021, 1022, 1023, 1024, 1025, 1026,
+    1027, 1028, 1030, 1031, 1032, 1033, 1034, 1035, 1036, 1037, 1038, 1039, 1040, 1041,
+    1042, 1043, 1044, 1045, 1046, 1047, 1048, 1049, 1050, 1051, 1052, 1053, 1054, 1054,
+    1055, 1056, 1056, 1057, 1052, 1058, 1051, 1059, 1050, 1060, 1049, 1061, 1048, 1062,
+    1047, 1063, 1046, 1064, 1065, 1066, 1066, 1067, 1067, 1068, 1065, 1066, 1067, 1068,
+    1069, 1069, 1070, 1069, 1071, 1068, 1069, 1071, 1072, 1068, 1069, 1073, 1055, 1057,
+    1058, 1059, 1060, 1061, 1062, 1063, 1064, 1072, 1073, 1074, 1069, 1073, 1075, 1069,
+    1076, 1055, 1057, 1058, 1059, 1060, 1061, 1062, 1063, 1064, 1072, 1073, 1077, 667,
+    721, 933, 934, 935, 936, 937, 938, 939, 940, 941, 942, 943, 944, 945, 946, 947, 948,
+    949, 953, 954, 955, 956, 957, 958, 959, 960, 961, 967, 968, 969, 970, 971, 972, 973,
+    974, 975, 976, 1011, 1012, 1013, 1014, 1015, 1016, 1017, 1019, 1022, 1023, 1024,
+    1025, 1026, 1027, 1028, 1030, 1031, 1032, 1033, 1038, 1039, 1040, 1041, 1042, 1043,
+    1044, 1045, 1046, 1047, 1048, 1049, 1050, 1051, 1052, 1053, 1054, 1055, 1056, 1057,
+    1058, 1059, 1060, 1061, 1062, 1063, 1064, 1070, 1071, 1072, 1073, 1075, 1076, 1077,
+    1078, 668, 721, 933, 934, 935, 936, 937, 938, 939, 940, 941, 942, 943, 944, 945, 946,
+    947, 948, 949, 953, 954, 955, 956, 957, 958, 959, 960, 961, 967, 968, 969, 970, 971,
+    972, 973, 974, 975, 976, 1011, 1012, 1013, 1014, 1015, 1016, 1017, 1019, 1022, 1023,
+    1024, 1025, 1026, 1027, 1028, 1030, 1031, 1032, 1033, 1038, 1039, 1040, 1041, 1042,
+    1043, 1044, 1045, 1046, 1047, 1048, 1049, 1050, 1051, 1052, 1053, 1054, 1055, 1056,
+    1057, 1058, 1059, 1060, 1061, 1062, 1063, 1064, 1070, 1071, 1072, 1073, 1074, 1075,
+    1076, 1078, 1079, 1080, 1081, 1082, 1083, 1084, 1085, 1086, 1087, 1088, 1089, 1090,
+    1091, 1092, 1093, 1094, 1095, 1096, 1096, 1097, 1098, 1098, 1099, 1094, 1100, 1093,
+    1101, 1092, 1102, 1091, 1103, 1090, 1104, 1089, 1105, 1088, 1106, 1107, 1108, 1108,
+    1109, 1109, 1110, 1107, 1108, 1109, 1110, 1111, 1112, 1113, 1114, 1115, 1116, 1117,
+    1111, 1118, 1111, 1119, 1110, 1111, 1119, 1120, 1110, 1111, 1121, 1097, 1099, 1100,
+    1101, 1102, 1103, 1104, 1105, 1106, 1120, 1121, 1122, 1111, 1121, 1123, 1111, 1124,
+    1097, 1099, 1100, 1101, 1102, 1103, 1104, 1105, 1106, 1120, 1121, 1125, 669, 717,
+    931, 932, 967, 968, 969, 971, 974, 975, 976, 977, 978, 979, 980, 981, 982, 983, 984,
+    985, 986, 987, 988, 989, 990, 991, 995, 996, 997, 998, 999, 1000, 1001, 1002, 1003,
+    1011, 1012, 1013, 1014, 1015, 1016, 1017, 1018, 1019, 1020, 1021, 1022, 1023, 1024,
+    1025, 1026, 1027, 1028, 1030, 1031, 1032, 1033, 1078, 1079, 1080, 1081, 1082, 1083,
+    1084, 1085, 1086, 1087, 1088, 1089, 1090, 1091, 1092, 1093, 1094, 1095, 1096, 1097,
+    1098, 1099, 1100, 1101, 1102, 1103, 1104, 1105, 1106, 1118, 1119, 1120, 1121, 1123,
+    1124, 1125, 1126, 666, 717, 931, 932, 967, 968, 969, 971, 974, 975, 976, 977, 978,
+    979, 980, 981, 982, 983, 984, 985, 986, 987, 988, 989, 990, 991, 995, 996, 997, 998,
+    999, 1000, 1001, 1002, 1003, 1011, 1012, 1013, 1014, 1015, 1016, 1017, 1018, 1019,
+    1020, 1021, 1022, 1023, 1024, 1025, 1026, 1027, 1028, 1030, 1031, 1032, 1033, 1078,
+    1079, 1080, 1081, 1082, 1083, 1084, 1085, 1086, 1087, 1088, 1089, 1090, 1091, 1092,
+    1093, 1094, 1095, 1096, 1097, 1098, 1099, 1100, 1101, 1102, 1103, 1104, 1105, 1106,
+    1118, 1119, 1120, 1121, 1122, 1123, 1124, 1126, 1127, 665, 674, 679, 711, 712, 713,
+    1034, 1035, 1036, 1037, 1073, 1074, 1075, 1076, 1077, 1078, 1079, 1121, 1122, 1123,
+    1124, 1125, 1126, 1127, 1128, 623, 636, 637, 638, 639, 640, 641, 642, 643, 644, 646,
+    648, 650, 651, 652, 653, 654, 658, 659, 660, 662, 663, 664, 679, 707, 708, 709, 710,
+    717, 721, 1025, 1030, 1032, 1034, 1035, 1036, 1037, 1073, 1074, 1075, 1076, 1077,
+    1078, 1079, 1121, 1122, 1123, 1124, 1125, 1126, 1127, 1128, 1129, 636, 637, 638, 639,
+    640, 641, 642, 643, 644, 646, 648, 650, 651, 652, 653, 654, 655, 658, 659, 660, 662,
+    663, 664, 707, 708, 709, 710, 711, 717, 721, 1026, 1031, 1033, 1034, 1035, 1036,
+    1037, 1073, 1074, 1075, 1076, 1077, 1078, 1079, 1121, 1122, 1123, 1124, 1125, 1126,
+    1127, 1128, 1129, 1130, 624, 682, 1034, 1035, 1036, 1037, 1073, 1074, 1075, 1076,
+    1077, 1078, 1079, 1121, 1122, 1123, 1124, 1125, 1126, 1127, 1128, 1129, 1130, 1131,
+    622, 658, 659, 660, 669, 1034, 1035, 1070, 1071, 1072, 1074, 1077, 1078, 1079, 1080,
+    1081, 1082, 1083, 1084, 1085, 1086, 1087, 1088, 1089, 1090, 1091, 1092, 1093, 1094,
+    1098, 1099, 1100, 1101, 1102, 1103, 1104, 1105, 1106, 1112, 1113, 1114, 1115, 1116,
+    1117, 1118, 1119, 1120, 1121, 1122, 1123, 1124, 1125, 1126, 1127, 1128, 1129, 1130,
+    1131, 1132, 621, 662, 663, 664, 668, 1036, 1037, 1038, 1039, 1040, 1041, 1042, 1043,
+    1044, 1045, 1046, 1047, 1048, 1049, 1050, 1051, 1052, 1056, 1057, 1058, 1059, 1060,
+    1061, 1062, 1063, 1064, 1070, 1071, 1072, 1073, 1074, 1075, 1076, 1077, 1078, 1079,
+    1112, 1113, 1114, 1115, 1116, 1117, 1118, 1119, 1120, 1122, 1125, 1126, 1127, 1128,
+    1129, 1130, 1131, 1132, 1133, 620, 662, 663, 664, 667, 1036, 1037, 1038, 1039, 1040,
+    1041, 1042, 1043, 1044, 1045, 1046, 1047, 1048, 1049, 1050, 1051, 1052, 1056, 1057,
+    1058, 1059, 1060, 1061, 1062, 1063, 1064, 1070, 1071, 1072, 1073, 1074, 1075, 1076,
+    1077, 1078, 1079, 1112, 1113, 1114, 1115, 1116, 1117, 1118, 1119, 1120, 1122, 1125,
+    1126, 1127, 1128, 1129, 1130, 1131, 1132, 1133, 1134, 619, 658, 659, 660, 666, 1034,
+    1035, 1070, 1071, 1072, 1074, 1077, 1078, 1079, 1080, 1081, 1082, 1083, 1084, 1085,
+    1086, 1087, 1088, 1089, 1090, 1091, 1092, 1093, 1094, 1098, 1099, 1100, 1101, 1102,
+    1103, 1104, 1105, 1106, 1112, 1113, 1114, 1115, 1116, 1117, 1118, 1119, 1120, 1121,
+    1122, 1123, 1124, 1125, 1126, 1127, 1128, 1129, 1130, 1131, 1132, 1133, 1134, 1135,
+    1136, 1137, 1138, 1139, 1140, 1141, 1142, 1143, 1144, 1145, 1146, 1147, 1148, 1149,
+    1150, 1151, 1152, 1153, 1154, 1155, 1156, 1156, 1157, 1158, 1158, 1159, 1154, 1160,
+    1153, 1161, 1152, 1162, 1151, 1163, 1150, 1164, 1149, 1165, 1148, 1166, 1167, 1168,
+    1168, 1169, 1169, 1170, 1167, 1168, 1169, 1170, 1171, 1171, 1172, 1171, 1173, 1170,
+    1171, 1173, 1174, 1170, 1171, 1175, 1157, 1159, 1160, 1161, 1162, 1163, 1164, 1165,
+    1166, 1174, 1175, 1176, 1171, 1175, 1177, 1171, 1178, 1157, 1159, 1160, 1161, 1162,
+    1163, 1164, 1165, 1166, 1174, 1175, 1179, 620, 664, 1036, 1037, 1038, 1039, 1040,
+    1041, 1042, 1043, 1044, 1045, 1046, 1047, 1048, 1049, 1050, 1051, 1052, 1056, 1057,
+    1058, 1059, 1060, 1061, 1062, 1063, 1064, 1070, 1071, 1072, 1073, 1074, 1075, 1076,
+    1077, 1078, 1079, 1114, 1115, 1116, 1117, 1118, 1119, 1120, 1122, 1125, 1126, 1127,
+    1128, 1129, 1130, 1131, 1132, 1133, 1134, 1135, 1140, 1141, 1142, 1143, 1144, 1145,
+    1146, 1147, 1148, 1149, 1150, 1151, 1152, 1153, 1154, 1155, 1156, 1157, 1158, 1159,
+    1160, 1161, 1162, 1163, 1164, 1165, 1166, 1172, 1173, 1174, 1175, 1177, 1178, 1179,
+    1180, 621, 664, 1036, 1037, 1038, 1039, 1040, 1041, 1042, 1043, 1044, 1045, 1046,
+    1047, 1048, 1049, 1050, 1051, 1052, 1056, 1057, 1058, 1059, 1060, 1061, 1062, 1063,
+    1064, 1070, 1071, 1072, 1073, 1074, 1075, 1076, 1077, 1078, 1079, 1114, 1115, 1116,
+    1117, 1118, 1119, 1120, 1122, 1125, 1126, 1127, 1128, 1129, 1130, 1131, 1132, 1133,
+    1134, 1135, 1140, 1141, 1142, 1143, 1144, 1145, 1146, 1147, 1148, 1149, 1150, 1151,
+    1152, 1153, 1154, 1155, 1156, 1157, 1158, 1159, 1160, 1161, 1162, 1163, 1164, 1165,
+    1166, 1172, 1173, 1174, 1175, 1176, 1177, 1178, 1180, 1181, 1182, 1183, 1184, 1185,
+    1186, 1187, 1188, 1189, 1190, 1191, 1192, 1193, 1194, 1195, 1196, 1197, 1198, 1198,
+    1199, 1200, 1200, 1201, 1196, 1202, 1195, 1203, 1194, 1204, 1193, 1205, 1192, 1206,
+    1191, 1207, 1190, 1208, 1209, 1210, 1210, 1211, 1211, 1212, 1209, 1210, 1211, 1212,
+    1213, 1214, 1215, 1216, 1217, 1218, 1219, 1213, 1220, 1213, 1221, 1212, 1213, 1221,
+    1222, 1212, 1213, 1223, 1199, 1201, 1202, 1203, 1204, 1205, 1206, 1207, 1208, 1222,
+    1223, 1224, 1213, 1223, 1225, 1213, 1226, 1199, 1201, 1202, 1203, 1204, 1205, 1206,
+    1207, 1208, 1222, 1223, 1227, 622, 660, 1034, 1035, 1070, 1071, 1072, 1074, 1077,
+    1078, 1079, 1080, 1081, 1082, 1083, 1084, 1085, 1086, 1087, 1088, 1089, 1090, 1091,
+    1092, 1093, 1094, 1098, 1099, 1100, 1101, 1102, 1103, 1104, 1105, 1106, 1114, 1115,
+    1116, 1117, 1118, 1119, 1120, 1121, 1122, 1123, 1124, 1125, 1126, 1127, 1128, 1129,
+    1130, 1131, 1132, 1133, 1134, 1135, 1180, 1181, 1182, 1183, 1184, 1185, 1186, 1187,
+    1188, 1189, 1190, 1191, 1192, 1193, 1194, 1195, 1196, 1197, 1198, 1199, 1200, 1201,
+    1202, 1203, 1204, 1205, 1206, 1207, 1208, 1220, 1221, 1222, 1223, 1225, 1226, 1227,
+    1228, 619, 660, 1034, 1035, 1070, 1071, 1072, 1074, 1077, 1078, 1079, 1080, 1081,
+    1082, 1083, 1084, 1085, 1086, 1087, 1088, 1089, 1090, 1091, 1092, 1093, 1094, 1098,
+    1099, 1100, 1101, 1102, 1103, 1104, 1105, 1106, 1114, 1115, 1116, 1117, 1118, 1119,
+    1120, 1121, 1122, 1123, 1124, 1125, 1126, 1127, 1128, 1129, 1130, 1131, 1132, 1133,
+    1134, 1135, 1180, 1181, 1182, 1183, 1184, 1185, 1186, 1187, 1188, 1189, 1190, 1191,
+    1192, 1193, 1194, 1195, 1196, 1197, 1198, 1199, 1200, 1201, 1202, 1203, 1204, 1205,
+    1206, 1207, 1208, 1220, 1221, 1222, 1223, 1224, 1225, 1226, 1228, 1229, 576, 589,
+    590, 591, 592, 593, 594, 595, 596, 597, 599, 601, 603, 604, 605, 606, 607, 612, 613,
+    614, 616, 617, 618, 623, 651, 652, 653, 654, 660, 664, 1129, 1132, 1134, 1136, 1137,
+    1138, 1139, 1175, 1176, 1177, 1178, 1179, 1180, 1181, 1223, 1224, 1225, 1226, 1227,
+    1228, 1229, 1230, 589, 590, 591, 592, 593, 594, 595, 596, 597, 599, 601, 603, 604,
+    605, 606, 607, 608, 612, 613, 614, 616, 617, 618, 651, 652, 653, 654, 655, 660, 664,
+    1130, 1133, 1135, 1136, 1137, 1138, 1139, 1175, 1176, 1177, 1178, 1179, 1180, 1181,
+    1223, 1224, 1225, 1226, 1227, 1228, 1229, 1230, 1231, 571, 623, 655, 656, 665, 1136,
+    1137, 1138, 1139, 1175, 1176, 1177, 1178, 1179, 1180, 1181, 1223, 1224, 1225, 1226,
+    1227, 1228, 1229, 1230, 1231, 1232, 577, 626, 1136, 1137, 1138, 1139, 1175, 1176,
+    1177, 1178, 1179, 1180, 1181, 1223, 1224, 1225, 1226, 1227, 1228, 1229, 1230, 1231,
+    1232, 1233, 573, 623, 655, 656, 665, 673, 1232, 1234, 566, 612, 613, 614, 622, 1136,
+    1137, 1172, 1173, 1174, 1176, 1179, 1180, 1181, 1182, 1183, 1184, 1185, 1186, 1187,
+    1188, 1189, 1190, 1191, 1192, 1193, 1194, 1195, 1196, 1200, 1201, 1202, 1203, 1204,
+    1205, 1206, 1207, 1208, 1214, 1215, 1216, 1217, 1218, 1219, 1220, 1221, 1222, 1223,
+    1224, 1225, 1226, 1227, 1228, 1229, 1230, 1231, 1232, 1233, 1235, 565, 616, 617, 618,
+    621, 1138, 1139, 1140, 1141, 1142, 1143, 1144, 1145, 1146, 1147, 1148, 1149, 1150,
+    1151, 1152, 1153, 1154, 1158, 1159, 1160, 1161, 1162, 1163, 1164, 1165, 1166, 1172,
+    1173, 1174, 1175, 1176, 1177, 1178, 1179, 1180, 1181, 1214, 1215, 1216, 1217, 1218,
+    1219, 1220, 1221, 1222, 1224, 1227, 1228, 1229, 1230, 1231, 1232, 1233, 1235, 1236,
+    564, 616, 617, 618, 620, 1138, 1139, 1140, 1141, 1142, 1143, 1144, 1145, 1146, 1147,
+    1148, 1149, 1150, 1151, 1152, 1153, 1154, 1158, 1159, 1160, 1161, 1162, 1163, 1164,
+    1165, 1166, 1172, 1173, 1174, 1175, 1176, 1177, 1178, 1179, 1180, 1181, 1214, 1215,
+    1216, 1217, 1218, 1219, 1220, 1221, 1222, 1224, 1227, 1228, 1229, 1230, 1231, 1232,
+    1233, 1235, 1236, 1237, 563, 612, 613, 614, 619, 1136, 1137, 1172, 1173, 1174, 1176,
+    1179, 1180, 1181, 1182, 1183, 1184, 1185, 1186, 1187, 1188, 1189, 1190, 1191, 1192,
+    1193, 1194, 1195, 1196, 1200, 1201, 1202, 1203, 1204, 1205, 1206, 1207, 1208, 1214,
+    1215, 1216, 1217, 1218, 1219, 1220, 1221, 1222, 1223, 1224, 1225, 1226, 1227, 1228,
+    1229, 1230, 1231, 1232, 1233, 1235, 1236, 1237, 1238, 1239, 1240, 1241, 1242, 1243,
+    1244, 1245, 1246, 1247, 1248, 1249, 1250, 1251, 1252, 1253, 1254, 1255, 1256, 1257,
+    1258, 1259, 1259, 1260, 1261, 1261, 1262, 1257, 1263, 1256, 1264, 1255, 1265, 1254,
+    1266, 1253, 1267, 1252, 1268, 1251, 1269, 1270, 1271, 1271, 1272, 1272, 1273, 1270,
+    1271, 1272, 1273, 1274, 1274, 1275, 1274, 1276, 1273, 1274, 1276, 1277, 1273, 1274,
+    1278, 1260, 1262, 1263, 1264, 1265, 1266, 1267, 1268, 1269, 1277, 1278, 1279, 1274,
+    1278, 1280, 1274, 1281, 1260, 1262, 1263, 1264, 1265, 1266, 1267, 1268, 1269, 1277,
+    1278, 1282, 564, 618, 1138, 1139, 1140, 1141, 1142, 1143, 1144, 1145, 1146, 1147,
+    1148, 1149, 1150, 1151, 1152, 1153, 1154, 1158, 1159, 1160, 1161, 1162, 1163, 1164,
+    1165, 1166, 1172, 1173, 1174, 1175, 1176, 1177, 1178, 1179, 1180, 1181, 1216, 1217,
+    1218, 1219, 1220, 1221, 1222, 1224, 1227, 1228, 1229, 1230, 1231, 1232, 1233, 1235,
+    1236, 1237, 1238, 1243, 1244, 1245, 1246, 1247, 1248, 1249, 1250, 1251, 1252, 1253,
+    1254, 1255, 1256, 1257, 1258, 1259, 1260, 1261, 1262, 1263, 1264, 1265, 1266, 1267,
+    1268, 1269, 1275, 1276, 1277, 1278, 1280, 1281, 1282, 1283, 565, 618, 1138, 1139,
+    1140, 1141, 1142, 1143, 1144, 1145, 1146, 1147, 1148, 1149, 1150, 1151, 1152, 1153,
+    1154, 1158, 1159, 1160, 1161, 1162, 1163, 1164, 1165, 1166, 1172, 1173, 1174, 1175,
+    1176, 1177, 1178, 1179, 1180, 1181, 1216, 1217, 1218, 1219, 1220, 1221, 1222, 1224,
+    1227, 1228, 1229, 1230, 1231, 1232, 1233, 1235, 1236, 1237, 1238, 1243, 1244, 1245,
+    1246, 1247, 1248, 1249, 1250, 1251, 1252, 1253, 1254, 1255, 1256, 1257, 1258, 1259,
+    1260, 1261, 1262, 1263, 1264, 1265, 1266, 1267, 1268, 1269, 1275, 1276, 1277, 1278,
+    1279, 1280, 1281, 1283, 1284, 1285, 1286, 1287, 1288, 1289, 1290, 1291, 1292, 1293,
+    1294, 1295, 1296, 1297, 1298, 1299, 1300, 1301, 1301, 1302, 1303, 1303, 1304, 1299,
+    1305, 1298, 1306, 1297, 1307, 1296, 1308, 1295, 1309, 1294, 1310, 1293, 1311, 1312,
+    1313, 1313, 1314, 1314, 1315, 1312, 1313, 1314, 1315, 1316, 1317, 1318, 1319, 1320,
+    1321, 1322, 1316, 1323, 1316, 1324, 1315, 1316, 1324, 1325, 1315, 1316, 1326, 1302,
+    1304, 1305, 1306, 1307, 1308, 1309, 1310, 1311, 1325, 1326, 1327, 1316, 1326, 1328,
+    1316, 1329, 1302, 1304, 1305, 1306, 1307, 1308, 1309, 1310, 1311, 1325, 1326, 1330,
+    566, 614, 1136, 1137, 1172, 1173, 1174, 1176, 1179, 1180, 1181, 1182, 1183, 1184,
+    1185, 1186, 1187, 1188, 1189, 1190, 1191, 1192, 1193, 1194, 1195, 1196, 1200, 1201,
+    1202, 1203, 1204, 1205, 1206, 1207, 1208, 1216, 1217, 1218, 1219, 1220, 1221, 1222,
+    1223, 1224, 1225, 1226, 1227, 1228, 1229, 1230, 1231, 1232, 1233, 1235, 1236, 1237,
+    1238, 1283, 1284, 1285, 1286, 1287, 1288, 1289, 1290, 1291, 1292, 1293, 1294, 1295,
+    1296, 1297, 1298, 1299, 1300, 1301, 1302, 1303, 1304, 1305, 1306, 1307, 1308, 1309,
+    1310, 1311, 1323, 1324, 1325, 1326, 1328, 1329, 1330, 1331, 563, 614, 1136, 1137,
+    1172, 1173, 1174, 1176, 1179, 1180, 1181, 1182, 1183, 1184, 1185, 1186, 1187, 1188,
+    1189, 1190, 1191, 1192, 1193, 1194, 1195, 1196, 1200, 1201, 1202, 1203, 1204, 1205,
+    1206, 1207, 1208, 1216, 1217, 1218, 1219, 1220, 1221, 1222, 1223, 1224, 1225, 1226,
+    1227, 1228, 1229, 1230, 1231, 1232, 1233, 1235, 1236, 1237, 1238, 1283, 1284, 1285,
     1286, 1287, 1288, 1289, 1290, 1291, 1292, 1293, 1294, 1295, 1296, 1297, 1298, 1299,
-    1300, 1304, 1305, 1306, 1307, 1308, 1309, 1310, 1311, 1312, 1318, 1319, 1320, 1321,
-    1322, 1323, 1324, 1325, 1326, 1327, 1362, 1363, 1364, 1365, 1366, 1367, 1368, 1370,
-    1373, 1374, 1375, 1376, 1377, 1378, 1379, 1380, 1381, 1382, 1383, 1418, 1419, 1420,
+    1300, 1301, 1302, 1303, 1304, 1305, 1306, 1307, 1308, 1309, 1310, 1311, 1323, 1324,
+    1325, 1326, 1327, 1328, 1329, 1331, 1332, 562, 571, 576, 608, 609, 610, 1239, 1240,
+    1241, 1242, 1278, 1279, 1280, 1281, 1282, 1283, 1284, 1326, 1327, 1328, 1329, 1330,
+    1331, 1332, 1333, 520, 533, 534, 535, 536, 537, 538, 539, 540, 541, 543, 545, 547,
+    548, 549, 550, 551, 555, 556, 557, 559, 560, 561, 576, 604, 605, 606, 607, 614, 618,
+    1230, 1235, 1237, 1239, 1240, 1241, 1242, 1278, 1279, 1280, 1281, 1282, 1283, 1284,
+    1326, 1327, 1328, 1329, 1330, 1331, 1332, 1333, 1334, 533, 534, 535, 536, 537, 538,
+    539, 540, 541, 543, 545, 547, 548, 549, 550, 551, 552, 555, 556, 557, 559, 560, 561,
+    604, 605, 606, 607, 608, 614, 618, 1231, 1236, 1238, 1239, 1240, 1241, 1242, 1278,
+    1279, 1280, 1281, 1282, 1283, 1284, 1326, 1327, 1328, 1329, 1330, 1331, 1332, 1333,
+    1334, 1335, 521, 579, 1239, 1240, 1241, 1242, 1278, 1279, 1280, 1281, 1282, 1283,
+    1284, 1326, 1327, 1328, 1329, 1330, 1331, 1332, 1333, 1334, 1335, 1336, 519, 555,
+    556, 557, 566, 1239, 1240, 1275, 1276, 1277, 1279, 1282, 1283, 1284, 1285, 1286,
+    1287, 1288, 1289, 1290, 1291, 1292, 1293, 1294, 1295, 1296, 1297, 1298, 1299, 1303,
+    1304, 1305, 1306, 1307, 1308, 1309, 1310, 1311, 1317, 1318, 1319, 1320, 1321, 1322,
+    1323, 1324, 1325, 1326, 1327, 1328, 1329, 1330, 1331, 1332, 1333, 1334, 1335, 1336,
+    1337, 518, 559, 560, 561, 565, 1241, 1242, 1243, 1244, 1245, 1246, 1247, 1248, 1249,
+    1250, 1251, 1252, 1253, 1254, 1255, 1256, 1257, 1261, 1262, 1263, 1264, 1265, 1266,
+    1267, 1268, 1269, 1275, 1276, 1277, 1278, 1279, 1280, 1281, 1282, 1283, 1284, 1317,
+    1318, 1319, 1320, 1321, 1322, 1323, 1324, 1325, 1327, 1330, 1331, 1332, 1333, 1334,
+    1335, 1336, 1337, 1338, 517, 559, 560, 561, 564, 1241, 1242, 1243, 1244, 1245, 1246,
+    1247, 1248, 1249, 1250, 1251, 1252, 1253, 1254, 1255, 1256, 1257, 1261, 1262, 1263,
+    1264, 1265, 1266, 1267, 1268, 1269, 1275, 1276, 1277, 1278, 1279, 1280, 1281, 1282,
+    1283, 1284, 1317, 1318, 1319, 1320, 1321, 1322, 1323, 1324, 1325, 1327, 1330, 1331,
+    1332, 1333, 1334, 1335, 1336, 1337, 1338, 1339, 516, 555, 556, 557, 563, 1239, 1240,
+    1275, 1276, 1277, 1279, 1282, 1283, 1284, 1285, 1286, 1287, 1288, 1289, 1290, 1291,
+    1292, 1293, 1294, 1295, 1296, 1297, 1298, 1299, 1303, 1304, 1305, 1306, 1307, 1308,
+    1309, 1310, 1311, 1317, 1318, 1319, 1320, 1321, 1322, 1323, 1324, 1325, 1326, 1327,
+    1328, 1329, 1330, 1331, 1332, 1333, 1334, 1335, 1336, 1337, 1338, 1339, 1340, 1341,
+    1342, 1343, 1344, 1345, 1346, 1347, 1348, 1349, 1350, 1351, 1352, 1353, 1354, 1355,
+    1356, 1357, 1358, 1359, 1360, 1361, 1361, 1362, 1363, 1363, 1364, 1359, 1365, 1358,
+    1366, 1357, 1367, 1356, 1368, 1355, 1369, 1354, 1370, 1353, 1371, 1372, 1373, 1373,
+    1374, 1374, 1375, 1372, 1373, 1374, 1375, 1376, 1376, 1377, 1376, 1378, 1375, 1376,
+    1378, 1379, 1375, 1376, 1380, 1362, 1364, 1365, 1366, 1367, 1368, 1369, 1370, 1371,
+    1379, 1380, 1381, 1376, 1380, 1382, 1376, 1383, 1362, 1364, 1365, 1366, 1367, 1368,
+    1369, 1370, 1371, 1379, 1380, 1384, 517, 561, 1241, 1242, 1243, 1244, 1245, 1246,
+    1247, 1248, 1249, 1250, 1251, 1252, 1253, 1254, 1255, 1256, 1257, 1261, 1262, 1263,
+    1264, 1265, 1266, 1267, 1268, 1269, 1275, 1276, 1277, 1278, 1279, 1280, 1281, 1282,
+    1283, 1284, 1319, 1320, 1321, 1322, 1323, 1324, 1325, 1327, 1330, 1331, 1332, 1333,
+    1334, 1335, 1336, 1337, 1338, 1339, 1340, 1345, 1346, 1347, 1348, 1349, 1350, 1351,
+    1352, 1353, 1354, 1355, 1356, 1357, 1358, 1359, 1360, 1361, 1362, 1363, 1364, 1365,
+    1366, 1367, 1368, 1369, 1370, 1371, 1377, 1378, 1379, 1380, 1382, 1383, 1384, 1385,
+    518, 561, 1241, 1242, 1243, 1244, 1245, 1246, 1247, 1248, 1249, 1250, 1251, 1252,
+    1253, 1254, 1255, 1256, 1257, 1261, 1262, 1263, 1264, 1265, 1266, 1267, 1268, 1269,
+    1275, 1276, 1277, 1278, 1279, 1280, 1281, 1282, 1283, 1284, 1319, 1320, 1321, 1322,
+    1323, 1324, 1325, 1327, 1330, 1331, 1332, 1333, 1334, 1335, 1336, 1337, 1338, 1339,
+    1340, 1345, 1346, 1347, 1348, 1349, 1350, 1351, 1352, 1353, 1354, 1355, 1356, 1357,
+    1358, 1359, 1360, 1361, 1362, 1363, 1364, 1365, 1366, 1367, 1368, 1369, 1370, 1371,
+    1377, 1378, 1379, 1380, 1381, 1382, 1383, 1385, 1386, 1387, 1388, 1389, 1390, 1391,
+    1392, 1393, 1394, 1395, 1396, 1397, 1398, 1399, 1400, 1401, 1402, 1403, 1403, 1404,
+    1405, 1405, 1406, 1401, 1407, 1400, 1408, 1399, 1409, 1398, 1410, 1397, 1411, 1396,
+    1412, 1395, 1413, 1414, 1415, 1415, 1416, 1416, 1417, 1414, 1415, 1416, 1417, 1418,
+    1419, 1420, 1421, 1422, 1423, 1424, 1418, 1425, 1418, 1426, 1417, 1418, 1426, 1427,
+    1417, 1418, 1428, 1404, 1406, 1407, 1408, 1409, 1410, 1411, 1412, 1413, 1427, 1428,
+    1429, 1418, 1428, 1430, 1418, 1431, 1404, 1406, 1407, 1408, 1409, 1410, 1411, 1412,
+    1413, 1427, 1428, 1432, 519, 557, 1239, 1240, 1275, 1276, 1277, 1279, 1282, 1283,
+    1284, 1285, 1286, 1287, 1288, 1289, 1290, 1291, 1292, 1293, 1294, 1295, 1296, 1297,
+    1298, 1299, 1303, 1304, 1305, 1306, 1307, 1308, 1309, 1310, 1311, 1319, 1320, 1321,
+    1322, 1323, 1324, 1325, 1326, 1327, 1328, 1329, 1330, 1331, 1332, 1333, 1334, 1335,
+    1336, 1337, 1338, 1339, 1340, 1385, 1386, 1387, 1388, 1389, 1390, 1391, 1392, 1393,
+    1394, 1395, 1396, 1397, 1398, 1399, 1400, 1401, 1402, 1403, 1404, 1405, 1406, 1407,
+    1408, 1409, 1410, 1411, 1412, 1413, 1425, 1426, 1427, 1428, 1430, 1431, 1432, 1433,
+    516, 557, 1239, 1240, 1275, 1276, 1277, 1279, 1282, 1283, 1284, 1285, 1286, 1287,
+    1288, 1289, 1290, 1291, 1292, 1293, 1294, 1295, 1296, 1297, 1298, 1299, 1303, 1304,
+    1305, 1306, 1307, 1308, 1309, 1310, 1311, 1319, 1320, 1321, 1322, 1323, 1324, 1325,
+    1326, 1327, 1328, 1329, 1330, 1331, 1332, 1333, 1334, 1335, 1336, 1337, 1338, 1339,
+    1340, 1385, 1386, 1387, 1388, 1389, 1390, 1391, 1392, 1393, 1394, 1395, 1396, 1397,
+    1398, 1399, 1400, 1401, 1402, 1403, 1404, 1405, 1406, 1407, 1408, 1409, 1410, 1411,
+    1412, 1413, 1425, 1426, 1427, 1428, 1429, 1430, 1431, 1433, 1434, 473, 486, 487, 488,
+    489, 490, 491, 492, 493, 494, 496, 498, 500, 501, 502, 503, 504, 509, 510, 511, 513,
+    514, 515, 520, 548, 549, 550, 551, 557, 561, 1334, 1337, 1339, 1341, 1342, 1343,
+    1344, 1380, 1381, 1382, 1383, 1384, 1385, 1386, 1428, 1429, 1430, 1431, 1432, 1433,
+    1434, 1435, 486, 487, 488, 489, 490, 491, 492, 493, 494, 496, 498, 500, 501, 502,
+    503, 504, 505, 509, 510, 511, 513, 514, 515, 548, 549, 550, 551, 552, 557, 561, 1335,
+    1338, 1340, 1341, 1342, 1343, 1344, 1380, 1381, 1382, 1383, 1384, 1385, 1386, 1428,
+    1429, 1430, 1431, 1432, 1433, 1434, 1435, 1436, 468, 520, 552, 553, 562, 1341, 1342,
+    1343, 1344, 1380, 1381, 1382, 1383, 1384, 1385, 1386, 1428, 1429, 1430, 1431, 1432,
+    1433, 1434, 1435, 1436, 1437, 474, 523, 1341, 1342, 1343, 1344, 1380, 1381, 1382,
+    1383, 1384, 1385, 1386, 1428, 1429, 1430, 1431, 1432, 1433, 1434, 1435, 1436, 1437,
+    1438, 470, 520, 552, 553, 562, 570, 1437, 1439, 463, 509, 510, 511, 519, 1341, 1342,
+    1377, 1378, 1379, 1381, 1384, 1385, 1386, 1387, 1388, 1389, 1390, 1391, 1392, 1393,
+    1394, 1395, 1396, 1397, 1398, 1399, 1400, 1401, 1405, 1406, 1407, 1408, 1409, 1410,
+    1411, 1412, 1413, 1419, 1420, 1421, 1422, 1423, 1424, 1425, 1426, 1427, 1428, 1429,
+    1430, 1431, 1432, 1433, 1434, 1435, 1436, 1437, 1438, 1440, 462, 513, 514, 515, 518,
+    1343, 1344, 1345, 1346, 1347, 1348, 1349, 1350, 1351, 1352, 1353, 1354, 1355, 1356,
+    1357, 1358, 1359, 1363, 1364, 1365, 1366, 1367, 1368, 1369, 1370, 1371, 1377, 1378,
+    1379, 1380, 1381, 1382, 1383, 1384, 1385, 1386, 1419, 1420, 1421, 1422, 1423, 1424,
+    1425, 1426, 1427, 1429, 1432, 1433, 1434, 1435, 1436, 1437, 1438, 1440, 1441, 461,
+    513, 514, 515, 517, 1343, 1344, 1345, 1346, 1347, 1348, 1349, 1350, 1351, 1352, 1353,
+    1354, 1355, 1356, 1357, 1358, 1359, 1363, 1364, 1365, 1366, 1367, 1368, 1369, 1370,
+    1371, 1377, 1378, 1379, 1380, 1381, 1382, 1383, 1384, 1385, 1386, 1419, 1420, 1421,
+    1422, 1423, 1424, 1425, 1426, 1427, 1429, 1432, 1433, 1434, 1435, 1436, 1437, 1438,
+    1440, 1441, 1442, 460, 509, 510, 511, 516, 1341, 1342, 1377, 1378, 1379, 1381, 1384,
+    1385, 1386, 1387, 1388, 1389, 1390, 1391, 1392, 1393, 1394, 1395, 1396, 1397, 1398,
+    1399, 1400, 1401, 1405, 1406, 1407, 1408, 1409, 1410, 1411, 1412, 1413, 1419, 1420,
     1421, 1422, 1423, 1424, 1425, 1426, 1427, 1428, 1429, 1430, 1431, 1432, 1433, 1434,
-    1435, 1436, 1437, 1438, 1439, 1440, 1441, 1442, 1443, 1444, 1450, 1451, 1452, 1453,
-    1454, 1455, 1456, 1458, 1459, 1460, 1461, 1462, 1463, 1464, 1465, 1466, 1467, 1468,
-    1469, 1470, 1471, 1472, 1473, 1474, 1475, 1476, 1476, 1477, 1478, 1478, 1479, 1474,
-    1480, 1473, 1481, 1472, 1482, 1471, 1483, 1470, 1484, 1469, 1485, 1468, 1486, 1487,
-    1488, 1488, 1489, 1489, 1490, 1487, 1488, 1489, 1490, 1491, 1492, 1493, 1494, 1495,
-    1496, 1497, 1491, 1498, 1491, 1499, 1490, 1491, 1499, 1500, 1490, 1491, 1501, 1477,
-    1479, 1480, 1481, 1482, 1483, 1484, 1485, 1486, 1500, 1501, 1502, 1491, 1501, 1503,
-    1491, 1504, 1477, 1479, 1480, 1481, 1482, 1483, 1484, 1485, 1486, 1500, 1501, 1505,
-    302, 1279, 1280, 1318, 1319, 1320, 1322, 1325, 1326, 1327, 1328, 1329, 1330, 1331,
-    1332, 1333, 1334, 1335, 1336, 1337, 1338, 1339, 1340, 1341, 1342, 1346, 1347, 1348,
-    1349, 1350, 1351, 1352, 1353, 1354, 1362, 1363, 1364, 1365, 1366, 1367, 1368, 1369,
-    1370, 1371, 1372, 1373, 1374, 1375, 1376, 1377, 1378, 1379, 1380, 1381, 1382, 1383,
-    1458, 1459, 1460, 1461, 1462, 1463, 1464, 1465, 1466, 1467, 1468, 1469, 1470, 1471,
-    1472, 1473, 1474, 1475, 1476, 1477, 1478, 1479, 1480, 1481, 1482, 1483, 1484, 1485,
-    1486, 1498, 1499, 1500, 1501, 1503, 1504, 1505, 1506, 299, 1279, 1280, 1318, 1319,
-    1320, 1322, 1325, 1326, 1327, 1328, 1329, 1330, 1331, 1332, 1333, 1334, 1335, 1336,
-    1337, 1338, 1339, 1340, 1341, 1342, 1346, 1347, 1348, 1349, 1350, 1351, 1352, 1353,
-    1354, 1362, 1363, 1364, 1365, 1366, 1367, 1368, 1369, 1370, 1371, 1372, 1373, 1374,
-    1375, 1376, 1377, 1378, 1379, 1380, 1381, 1382, 1383, 1458, 1459, 1460, 1461, 1462,
-    1463, 1464, 1465, 1466, 1467, 1468, 1469, 1470, 1471, 1472, 1473, 1474, 1475, 1476,
-    1477, 1478, 1479, 1480, 1481, 1482, 1483, 1484, 1485, 1486, 1498, 1499, 1500, 1501,
-    1502, 1503, 1504, 1506, 1507, 292, 303, 1397, 1398, 1399, 1400, 1401, 1402, 1403,
-    1404, 1405, 1406, 1407, 1408, 1409, 1410, 1411, 1412, 1414, 1415, 1416, 1417, 1453,
-    1454, 1455, 1456, 1457, 1458, 1459, 1501, 1502, 1503, 1504, 1505, 1506, 1507, 1508,
-    296, 307, 1397, 1398, 1399, 1400, 1401, 1402, 1403, 1404, 1405, 1406, 1407, 1408,
-    1409, 1410, 1411, 1412, 1414, 1415, 1416, 1417, 1453, 1454, 1455, 1456, 1457, 1458,
-    1459, 1501, 1502, 1503, 1504, 1505, 1506, 1507, 1508, 1509, 287, 303, 307, 308, 309,
-    1411, 1412, 1416, 1417, 1453, 1454, 1455, 1456, 1457, 1458, 1459, 1501, 1502, 1503,
-    1504, 1505, 1506, 1507, 1508, 1509, 1510, 293, 306, 1411, 1412, 1416, 1417, 1453,
-    1454, 1455, 1456, 1457, 1458, 1459, 1501, 1502, 1503, 1504, 1505, 1506, 1507, 1508,
-    1509, 1510, 1511, 289, 303, 307, 308, 309, 317, 1510, 1512, 282, 302, 1409, 1410,
-    1411, 1412, 1450, 1451, 1452, 1454, 1457, 1458, 1459, 1460, 1461, 1462, 1463, 1464,
-    1465, 1466, 1467, 1468, 1469, 1470, 1471, 1472, 1473, 1474, 1478, 1479, 1480, 1481,
-    1482, 1483, 1484, 1485, 1486, 1492, 1493, 1494, 1495, 1496, 1497, 1498, 1499, 1500,
-    1501, 1502, 1503, 1504, 1505, 1506, 1507, 1508, 1509, 1510, 1511, 1513, 281, 301,
-    1414, 1415, 1416, 1417, 1418, 1419, 1420, 1421, 1422, 1423, 1424, 1425, 1426, 1427,
-    1428, 1429, 1430, 1431, 1432, 1436, 1437, 1438, 1439, 1440, 1441, 1442, 1443, 1444,
-    1450, 1451, 1452, 1453, 1454, 1455, 1456, 1457, 1458, 1459, 1492, 1493, 1494, 1495,
-    1496, 1497, 1498, 1499, 1500, 1502, 1505, 1506, 1507, 1508, 1509, 1510, 1511, 1513,
-    1514, 280, 300, 1414, 1415, 1416, 1417, 1418, 1419, 1420, 1421, 1422, 1423, 1424,
-    1425, 1426, 1427, 1428, 1429, 1430, 1431, 1432, 1436, 1437, 1438, 1439, 1440, 1441,
-    1442, 1443, 1444, 1450, 1451, 1452, 1453, 1454, 1455, 1456, 1457, 1458, 1459, 1492,
-    1493, 1494, 1495, 1496, 1497, 1498, 1499, 1500, 1502, 1505, 1506, 1507, 1508, 1509,
-    1510, 1511, 1513, 1514, 1515, 279, 299, 1409, 1410, 1411, 1412, 1450, 1451, 1452,
-    1454, 1457, 1458, 1459, 1460, 1461, 1462, 1463, 1464, 1465, 1466, 1467, 1468, 1469,
-    1470, 1471, 1472, 1473, 1474, 1478, 1479, 1480, 1481, 1482, 1483, 1484, 1485, 1486,
+    1435, 1436, 1437, 1438, 1440, 1441, 1442, 1443, 1444, 1445, 1446, 1447, 1448, 1449,
+    1450, 1451, 1452, 1453, 1454, 1455, 1456, 1457, 1458, 1459, 1460, 1461, 1462, 1463,
+    1464, 1464, 1465, 1466, 1466, 1467, 1462, 1468, 1461, 1469, 1460, 1470, 1459, 1471,
+    1458, 1472, 1457, 1473, 1456, 1474, 1475, 1476, 1476, 1477, 1477, 1478, 1475, 1476,
+    1477, 1478, 1479, 1479, 1480, 1479, 1481, 1478, 1479, 1481, 1482, 1478, 1479, 1483,
+    1465, 1467, 1468, 1469, 1470, 1471, 1472, 1473, 1474, 1482, 1483, 1484, 1479, 1483,
+    1485, 1479, 1486, 1465, 1467, 1468, 1469, 1470, 1471, 1472, 1473, 1474, 1482, 1483,
+    1487, 461, 515, 1343, 1344, 1345, 1346, 1347, 1348, 1349, 1350, 1351, 1352, 1353,
+    1354, 1355, 1356, 1357, 1358, 1359, 1363, 1364, 1365, 1366, 1367, 1368, 1369, 1370,
+    1371, 1377, 1378, 1379, 1380, 1381, 1382, 1383, 1384, 1385, 1386, 1421, 1422, 1423,
+    1424, 1425, 1426, 1427, 1429, 1432, 1433, 1434, 1435, 1436, 1437, 1438, 1440, 1441,
+    1442, 1443, 1448, 1449, 1450, 1451, 1452, 1453, 1454, 1455, 1456, 1457, 1458, 1459,
+    1460, 1461, 1462, 1463, 1464, 1465, 1466, 1467, 1468, 1469, 1470, 1471, 1472, 1473,
+    1474, 1480, 1481, 1482, 1483, 1485, 1486, 1487, 1488, 462, 515, 1343, 1344, 1345,
+    1346, 1347, 1348, 1349, 1350, 1351, 1352, 1353, 1354, 1355, 1356, 1357, 1358, 1359,
+    1363, 1364, 1365, 1366, 1367, 1368, 1369, 1370, 1371, 1377, 1378, 1379, 1380, 1381,
+    1382, 1383, 1384, 1385, 1386, 1421, 1422, 1423, 1424, 1425, 1426, 1427, 1429, 1432,
+    1433, 1434, 1435, 1436, 1437, 1438, 1440, 1441, 1442, 1443, 1448, 1449, 1450, 1451,
+    1452, 1453, 1454, 1455, 1456, 1457, 1458, 1459, 1460, 1461, 1462, 1463, 1464, 1465,
+    1466, 1467, 1468, 1469, 1470, 1471, 1472, 1473, 1474, 1480, 1481, 1482, 1483, 1484,
+    1485, 1486, 1488, 1489, 1490, 1491, 1492, 1493, 1494, 1495, 1496, 1497, 1498, 1499,
+    1500, 1501, 1502, 1503, 1504, 1505, 1506, 1506, 1507, 1508, 1508, 1509, 1504, 1510,
+    1503, 1511, 1502, 1512, 1501, 1513, 1500, 1514, 1499, 1515, 1498, 1516, 1517, 1518,
+    1518, 1519, 1519, 1520, 1517, 1518, 1519, 1520, 1521, 1522, 1523, 1524, 1525, 1526,
+    1527, 1521, 1528, 1521, 1529, 1520, 1521, 1529, 1530, 1520, 1521, 1531, 1507, 1509,
+    1510, 1511, 1512, 1513, 1514, 1515, 1516, 1530, 1531, 1532, 1521, 1531, 1533, 1521,
+    1534, 1507, 1509, 1510, 1511, 1512, 1513, 1514, 1515, 1516, 1530, 1531, 1535, 463,
+    511, 1341, 1342, 1377, 1378, 1379, 1381, 1384, 1385, 1386, 1387, 1388, 1389, 1390,
+    1391, 1392, 1393, 1394, 1395, 1396, 1397, 1398, 1399, 1400, 1401, 1405, 1406, 1407,
+    1408, 1409, 1410, 1411, 1412, 1413, 1421, 1422, 1423, 1424, 1425, 1426, 1427, 1428,
+    1429, 1430, 1431, 1432, 1433, 1434, 1435, 1436, 1437, 1438, 1440, 1441, 1442, 1443,
+    1488, 1489, 1490, 1491, 1492, 1493, 1494, 1495, 1496, 1497, 1498, 1499, 1500, 1501,
+    1502, 1503, 1504, 1505, 1506, 1507, 1508, 1509, 1510, 1511, 1512, 1513, 1514, 1515,
+    1516, 1528, 1529, 1530, 1531, 1533, 1534, 1535, 1536, 460, 511, 1341, 1342, 1377,
+    1378, 1379, 1381, 1384, 1385, 1386, 1387, 1388, 1389, 1390, 1391, 1392, 1393, 1394,
+    1395, 1396, 1397, 1398, 1399, 1400, 1401, 1405, 1406, 1407, 1408, 1409, 1410, 1411,
+    1412, 1413, 1421, 1422, 1423, 1424, 1425, 1426, 1427, 1428, 1429, 1430, 1431, 1432,
+    1433, 1434, 1435, 1436, 1437, 1438, 1440, 1441, 1442, 1443, 1488, 1489, 1490, 1491,
     1492, 1493, 1494, 1495, 1496, 1497, 1498, 1499, 1500, 1501, 1502, 1503, 1504, 1505,
-    1506, 1507, 1508, 1509, 1510, 1511, 1513, 1514, 1515, 1516, 1517, 1518, 1519, 1520,
-    1521, 1522, 1523, 1524, 1525, 1526, 1527, 1528, 1529, 1529, 1530, 1528, 1531, 1527,
-    1532, 1526, 1533, 1525, 1534, 1524, 1535, 1523, 1536, 1522, 1537, 1521, 1538, 1520,
-    1539, 1519, 1540, 1518, 1541, 1517, 1542, 1543, 1544, 1545, 1546, 1546, 1547, 1548,
+    1506, 1507, 1508, 1509, 1510, 1511, 1512, 1513, 1514, 1515, 1516, 1528, 1529, 1530,
+    1531, 1532, 1533, 1534, 1536, 1537, 459, 468, 473, 505, 506, 507, 1444, 1445, 1446,
+    1447, 1483, 1484, 1485, 1486, 1487, 1488, 1489, 1531, 1532, 1533, 1534, 1535, 1536,
+    1537, 1538, 417, 430, 431, 432, 433, 434, 435, 436, 437, 438, 440, 442, 444, 445,
+    446, 447, 448, 452, 453, 454, 456, 457, 458, 473, 501, 502, 503, 504, 511, 515, 1435,
+    1440, 1442, 1444, 1445, 1446, 1447, 1483, 1484, 1485, 1486, 1487, 1488, 1489, 1531,
+    1532, 1533, 1534, 1535, 1536, 1537, 1538, 1539, 430, 431, 432, 433, 434, 435, 436,
+    437, 438, 440, 442, 444, 445, 446, 447, 448, 449, 452, 453, 454, 456, 457, 458, 501,
+    502, 503, 504, 505, 511, 515, 1436, 1441, 1443, 1444, 1445, 1446, 1447, 1483, 1484,
+    1485, 1486, 1487, 1488, 1489, 1531, 1532, 1533, 1534, 1535, 1536, 1537, 1538, 1539,
+    1540, 418, 476, 1444, 1445, 1446, 1447, 1483, 1484, 1485, 1486, 1487, 1488, 1489,
+    1531, 1532, 1533, 1534, 1535, 1536, 1537, 1538, 1539, 1540, 1541, 416, 452, 453, 454,
+    463, 1444, 1445, 1480, 1481, 1482, 1484, 1487, 1488, 1489, 1490, 1491, 1492, 1493,
+    1494, 1495, 1496, 1497, 1498, 1499, 1500, 1501, 1502, 1503, 1504, 1508, 1509, 1510,
+    1511, 1512, 1513, 1514, 1515, 1516, 1522, 1523, 1524, 1525, 1526, 1527, 1528, 1529,
+    1530, 1531, 1532, 1533, 1534, 1535, 1536, 1537, 1538, 1539, 1540, 1541, 1542, 415,
+    456, 457, 458, 462, 1446, 1447, 1448, 1449, 1450, 1451, 1452, 1453, 1454, 1455, 1456,
+    1457, 1458, 1459, 1460, 1461, 1462, 1466, 1467, 1468, 1469, 1470, 1471, 1472, 1473,
+    1474, 1480, 1481, 1482, 1483, 1484, 1485, 1486, 1487, 1488, 1489, 1522, 1523, 1524,
+    1525, 1526, 1527, 1528, 1529, 1530, 1532, 1535, 1536, 1537, 1538, 1539, 1540, 1541,
+    1542, 1543, 414, 456, 457, 458, 461, 1446, 1447, 1448, 1449, 1450, 1451, 1452, 1453,
+    1454, 1455, 1456, 1457, 1458, 1459, 1460, 1461, 1462, 1466, 1467, 1468, 1469, 1470,
+    1471, 1472, 1473, 1474, 1480, 1481, 1482, 1483, 1484, 1485, 1486, 1487, 1488, 1489,
+    1522, 1523, 1524, 1525, 1526, 1527, 1528, 1529, 1530, 1532, 1535, 1536, 1537, 1538,
+    1539, 1540, 1541, 1542, 1543, 1544, 413, 452, 453, 454, 460, 1444, 1445, 1480, 1481,
+    1482, 1484, 1487, 1488, 1489, 1490, 1491, 1492, 1493, 1494, 1495, 1496, 1497, 1498,
+    1499, 1500, 1501, 1502, 1503, 1504, 1508, 1509, 1510, 1511, 1512, 1513, 1514, 1515,
+    1516, 1522, 1523, 1524, 1525, 1526, 1527, 1528, 1529, 1530, 1531, 1532, 1533, 1534,
+    1535, 1536, 1537, 1538, 1539, 1540, 1541, 1542, 1543, 1544, 1545, 1546, 1547, 1548,
     1549, 1550, 1551, 1552, 1553, 1554, 1555, 1556, 1557, 1558, 1559, 1560, 1561, 1562,
-    1563, 1564, 1565, 1566, 1567, 1567, 1568, 1569, 1569, 1570, 1565, 1571, 1564, 1572,
-    1563, 1573, 1562, 1574, 1561, 1575, 1560, 1576, 1559, 1577, 1578, 1579, 1579, 1580,
-    1580, 1581, 1578, 1579, 1580, 1581, 1582, 1582, 1583, 1582, 1584, 1581, 1582, 1584,
-    1585, 1581, 1582, 1586, 1568, 1570, 1571, 1572, 1573, 1574, 1575, 1576, 1577, 1585,
-    1586, 1587, 1582, 1586, 1588, 1582, 1589, 1568, 1570, 1571, 1572, 1573, 1574, 1575,
-    1576, 1577, 1585, 1586, 1590, 280, 1416, 1417, 1418, 1419, 1420, 1421, 1422, 1423,
-    1424, 1425, 1426, 1427, 1428, 1429, 1430, 1431, 1432, 1436, 1437, 1438, 1439, 1440,
-    1441, 1442, 1443, 1444, 1450, 1451, 1452, 1453, 1454, 1455, 1456, 1457, 1458, 1459,
-    1494, 1495, 1496, 1497, 1498, 1499, 1500, 1502, 1505, 1506, 1507, 1508, 1509, 1510,
-    1511, 1513, 1514, 1515, 1516, 1551, 1552, 1553, 1554, 1555, 1556, 1557, 1558, 1559,
-    1560, 1561, 1562, 1563, 1564, 1565, 1566, 1567, 1568, 1569, 1570, 1571, 1572, 1573,
-    1574, 1575, 1576, 1577, 1583, 1584, 1585, 1586, 1588, 1589, 1590, 1591, 281, 1416,
-    1417, 1418, 1419, 1420, 1421, 1422, 1423, 1424, 1425, 1426, 1427, 1428, 1429, 1430,
-    1431, 1432, 1436, 1437, 1438, 1439, 1440, 1441, 1442, 1443, 1444, 1450, 1451, 1452,
-    1453, 1454, 1455, 1456, 1457, 1458, 1459, 1494, 1495, 1496, 1497, 1498, 1499, 1500,
-    1502, 1505, 1506, 1507, 1508, 1509, 1510, 1511, 1513, 1514, 1515, 1516, 1551, 1552,
-    1553, 1554, 1555, 1556, 1557, 1558, 1559, 1560, 1561, 1562, 1563, 1564, 1565, 1566,
-    1567, 1568, 1569, 1570, 1571, 1572, 1573, 1574, 1575, 1576, 1577, 1583, 1584, 1585,
-    1586, 1587, 1588, 1589, 1591, 1592, 1593, 1594, 1595, 1596, 1597, 1598, 1599, 1600,
-    1601, 1602, 1603, 1604, 1605, 1606, 1607, 1608, 1609, 1609, 1610, 1611, 1611, 1612,
-    1607, 1613, 1606, 1614, 1605, 1615, 1604, 1616, 1603, 1617, 1602, 1618, 1601, 1619,
-    1620, 1621, 1621, 1622, 1622, 1623, 1620, 1621, 1622, 1623, 1624, 1625, 1626, 1627,
-    1628, 1629, 1630, 1624, 1631, 1624, 1632, 1623, 1624, 1632, 1633, 1623, 1624, 1634,
-    1610, 1612, 1613, 1614, 1615, 1616, 1617, 1618, 1619, 1633, 1634, 1635, 1624, 1634,
-    1636, 1624, 1637, 1610, 1612, 1613, 1614, 1615, 1616, 1617, 1618, 1619, 1633, 1634,
-    1638, 282, 1411, 1412, 1450, 1451, 1452, 1454, 1457, 1458, 1459, 1460, 1461, 1462,
-    1463, 1464, 1465, 1466, 1467, 1468, 1469, 1470, 1471, 1472, 1473, 1474, 1478, 1479,
-    1480, 1481, 1482, 1483, 1484, 1485, 1486, 1494, 1495, 1496, 1497, 1498, 1499, 1500,
-    1501, 1502, 1503, 1504, 1505, 1506, 1507, 1508, 1509, 1510, 1511, 1513, 1514, 1515,
-    1516, 1591, 1592, 1593, 1594, 1595, 1596, 1597, 1598, 1599, 1600, 1601, 1602, 1603,
-    1604, 1605, 1606, 1607, 1608, 1609, 1610, 1611, 1612, 1613, 1614, 1615, 1616, 1617,
-    1618, 1619, 1631, 1632, 1633, 1634, 1636, 1637, 1638, 1639, 279, 1411, 1412, 1450,
-    1451, 1452, 1454, 1457, 1458, 1459, 1460, 1461, 1462, 1463, 1464, 1465, 1466, 1467,
-    1468, 1469, 1470, 1471, 1472, 1473, 1474, 1478, 1479, 1480, 1481, 1482, 1483, 1484,
-    1485, 1486, 1494, 1495, 1496, 1497, 1498, 1499, 1500, 1501, 1502, 1503, 1504, 1505,
-    1506, 1507, 1508, 1509, 1510, 1511, 1513, 1514, 1515, 1516, 1591, 1592, 1593, 1594,
-    1595, 1596, 1597, 1598, 1599, 1600, 1601, 1602, 1603, 1604, 1605, 1606, 1607, 1608,
-    1609, 1610, 1611, 1612, 1613, 1614, 1615, 1616, 1617, 1618, 1619, 1631, 1632, 1633,
-    1634, 1635, 1636, 1637, 1639, 1640, 278, 287, 292, 296, 297, 298, 1544, 1545, 1549,
-    1550, 1586, 1587, 1588, 1589, 1590, 1591, 1592, 1634, 1635, 1636, 1637, 1638, 1639,
-    1640, 1641, 272, 292, 1530, 1531, 1532, 1533, 1534, 1535, 1536, 1537, 1538, 1539,
-    1540, 1541, 1542, 1543, 1544, 1545, 1547, 1548, 1549, 1550, 1586, 1587, 1588, 1589,
-    1590, 1591, 1592, 1634, 1635, 1636, 1637, 1638, 1639, 1640, 1641, 1642, 276, 296,
-    1530, 1531, 1532, 1533, 1534, 1535, 1536, 1537, 1538, 1539, 1540, 1541, 1542, 1543,
-    1544, 1545, 1547, 1548, 1549, 1550, 1586, 1587, 1588, 1589, 1590, 1591, 1592, 1634,
-    1635, 1636, 1637, 1638, 1639, 1640, 1641, 1642, 1643, 273, 295, 1544, 1545, 1549,
-    1550, 1586, 1587, 1588, 1589, 1590, 1591, 1592, 1634, 1635, 1636, 1637, 1638, 1639,
-    1640, 1641, 1642, 1643, 1644, 271, 282, 1542, 1543, 1544, 1545, 1583, 1584, 1585,
-    1587, 1590, 1591, 1592, 1593, 1594, 1595, 1596, 1597, 1598, 1599, 1600, 1601, 1602,
-    1603, 1604, 1605, 1606, 1607, 1611, 1612, 1613, 1614, 1615, 1616, 1617, 1618, 1619,
-    1625, 1626, 1627, 1628, 1629, 1630, 1631, 1632, 1633, 1634, 1635, 1636, 1637, 1638,
-    1639, 1640, 1641, 1642, 1643, 1644, 1645, 270, 281, 1547, 1548, 1549, 1550, 1551,
-    1552, 1553, 1554, 1555, 1556, 1557, 1558, 1559, 1560, 1561, 1562, 1563, 1564, 1565,
-    1569, 1570, 1571, 1572, 1573, 1574, 1575, 1576, 1577, 1583, 1584, 1585, 1586, 1587,
-    1588, 1589, 1590, 1591, 1592, 1625, 1626, 1627, 1628, 1629, 1630, 1631, 1632, 1633,
-    1635, 1638, 1639, 1640, 1641, 1642, 1643, 1644, 1645, 1646, 269, 280, 1547, 1548,
-    1549, 1550, 1551, 1552, 1553, 1554, 1555, 1556, 1557, 1558, 1559, 1560, 1561, 1562,
-    1563, 1564, 1565, 1569, 1570, 1571, 1572, 1573, 1574, 1575, 1576, 1577, 1583, 1584,
-    1585, 1586, 1587, 1588, 1589, 1590, 1591, 1592, 1625, 1626, 1627, 1628, 1629, 1630,
-    1631, 1632, 1633, 1635, 1638, 1639, 1640, 1641, 1642, 1643, 1644, 1645, 1646, 1647,
-    268, 279, 1542, 1543, 1544, 1545, 1583, 1584, 1585, 1587, 1590, 1591, 1592, 1593,
-    1594, 1595, 1596, 1597, 1598, 1599, 1600, 1601, 1602, 1603, 1604, 1605, 1606, 1607,
-    1611, 1612, 1613, 1614, 1615, 1616, 1617, 1618, 1619, 1625, 1626, 1627, 1628, 1629,
-    1630, 1631, 1632, 1633, 1634, 1635, 1636, 1637, 1638, 1639, 1640, 1641, 1642, 1643,
-    1644, 1645, 1646, 1647, 1648, 1649, 1650, 1651, 1652, 1653, 1654, 1655, 1656, 1657,
-    1658, 1659, 1660, 1661, 1661, 1662, 1660, 1663, 1659, 1664, 1658, 1665, 1657, 1666,
-    1656, 1667, 1655, 1668, 1654, 1669, 1653, 1670, 1652, 1671, 1651, 1672, 1650, 1673,
-    1649, 1674, 1675, 1676, 1677, 1678, 1678, 1679, 1680, 1681, 1682, 1683, 1684, 1685,
-    1686, 1687, 1688, 1689, 1690, 1691, 1692, 1693, 1694, 1695, 1696, 1697, 1698, 1699,
-    1699, 1700, 1701, 1701, 1702, 1697, 1703, 1696, 1704, 1695, 1705, 1694, 1706, 1693,
-    1707, 1692, 1708, 1691, 1709, 1710, 1711, 1711, 1712, 1712, 1713, 1710, 1711, 1712,
-    1713, 1714, 1714, 1715, 1714, 1716, 1713, 1714, 1716, 1717, 1713, 1714, 1718, 1700,
-    1702, 1703, 1704, 1705, 1706, 1707, 1708, 1709, 1717, 1718, 1719, 1714, 1718, 1720,
-    1714, 1721, 1700, 1702, 1703, 1704, 1705, 1706, 1707, 1708, 1709, 1717, 1718, 1722,
-    269, 1549, 1550, 1551, 1552, 1553, 1554, 1555, 1556, 1557, 1558, 1559, 1560, 1561,
-    1562, 1563, 1564, 1565, 1569, 1570, 1571, 1572, 1573, 1574, 1575, 1576, 1577, 1583,
-    1584, 1585, 1586, 1587, 1588, 1589, 1590, 1591, 1592, 1627, 1628, 1629, 1630, 1631,
-    1632, 1633, 1635, 1638, 1639, 1640, 1641, 1642, 1643, 1644, 1645, 1646, 1647, 1648,
-    1683, 1684, 1685, 1686, 1687, 1688, 1689, 1690, 1691, 1692, 1693, 1694, 1695, 1696,
-    1697, 1698, 1699, 1700, 1701, 1702, 1703, 1704, 1705, 1706, 1707, 1708, 1709, 1715,
-    1716, 1717, 1718, 1720, 1721, 1722, 1723, 270, 1549, 1550, 1551, 1552, 1553, 1554,
-    1555, 1556, 1557, 1558, 1559, 1560, 1561, 1562, 1563, 1564, 1565, 1569, 1570, 1571,
-    1572, 1573, 1574, 1575, 1576, 1577, 1583, 1584, 1585, 1586, 1587, 1588, 1589, 1590,
-    1591, 1592, 1627, 1628, 1629, 1630, 1631, 1632, 1633, 1635, 1638, 1639, 1640, 1641,
-    1642, 1643, 1644, 1645, 1646, 1647, 1648, 1683, 1684, 1685, 1686, 1687, 1688, 1689,
-    1690, 1691, 1692, 1693, 1694, 1695, 1696, 1697, 1698, 1699, 1700, 1701, 1702, 1703,
-    1704, 1705, 1706, 1707, 1708, 1709, 1715, 1716, 1717, 1718, 1719, 1720, 1721, 1723,
-    1724, 1725, 1726, 1727, 1728, 1729, 1730, 1731, 1732, 1733, 1734, 1735, 1736, 1737,
-    1738, 1739, 1740, 1741, 1741, 1742, 1743, 1743, 1744, 1739, 1745, 1738, 1746, 1737,
-    1747, 1736, 1748, 1735, 1749, 1734, 1750, 1733, 1751, 1752, 1753, 1753, 1754, 1754,
-    1755, 1752, 1753, 1754, 1755, 1756, 1757, 1758, 1759, 1760, 1761, 1762, 1756, 1763,
-    1756, 1764, 1755, 1756, 1764, 1765, 1755, 1756, 1766, 1742, 1744, 1745, 1746, 1747,
-    1748, 1749, 1750, 1751, 1765, 1766, 1767, 1756, 1766, 1768, 1756, 1769, 1742, 1744,
-    1745, 1746, 1747, 1748, 1749, 1750, 1751, 1765, 1766, 1770, 271, 1544, 1545, 1583,
-    1584, 1585, 1587, 1590, 1591, 1592, 1593, 1594, 1595, 1596, 1597, 1598, 1599, 1600,
-    1601, 1602, 1603, 1604, 1605, 1606, 1607, 1611, 1612, 1613, 1614, 1615, 1616, 1617,
-    1618, 1619, 1627, 1628, 1629, 1630, 1631, 1632, 1633, 1634, 1635, 1636, 1637, 1638,
-    1639, 1640, 1641, 1642, 1643, 1644, 1645, 1646, 1647, 1648, 1723, 1724, 1725, 1726,
-    1727, 1728, 1729, 1730, 1731, 1732, 1733, 1734, 1735, 1736, 1737, 1738, 1739, 1740,
-    1741, 1742, 1743, 1744, 1745, 1746, 1747, 1748, 1749, 1750, 1751, 1763, 1764, 1765,
-    1766, 1768, 1769, 1770, 1771, 268, 1544, 1545, 1583, 1584, 1585, 1587, 1590, 1591,
+    1563, 1564, 1565, 1566, 1566, 1567, 1568, 1568, 1569, 1564, 1570, 1563, 1571, 1562,
+    1572, 1561, 1573, 1560, 1574, 1559, 1575, 1558, 1576, 1577, 1578, 1578, 1579, 1579,
+    1580, 1577, 1578, 1579, 1580, 1581, 1581, 1582, 1581, 1583, 1580, 1581, 1583, 1584,
+    1580, 1581, 1585, 1567, 1569, 1570, 1571, 1572, 1573, 1574, 1575, 1576, 1584, 1585,
+    1586, 1581, 1585, 1587, 1581, 1588, 1567, 1569, 1570, 1571, 1572, 1573, 1574, 1575,
+    1576, 1584, 1585, 1589, 414, 458, 1446, 1447, 1448, 1449, 1450, 1451, 1452, 1453,
+    1454, 1455, 1456, 1457, 1458, 1459, 1460, 1461, 1462, 1466, 1467, 1468, 1469, 1470,
+    1471, 1472, 1473, 1474, 1480, 1481, 1482, 1483, 1484, 1485, 1486, 1487, 1488, 1489,
+    1524, 1525, 1526, 1527, 1528, 1529, 1530, 1532, 1535, 1536, 1537, 1538, 1539, 1540,
+    1541, 1542, 1543, 1544, 1545, 1550, 1551, 1552, 1553, 1554, 1555, 1556, 1557, 1558,
+    1559, 1560, 1561, 1562, 1563, 1564, 1565, 1566, 1567, 1568, 1569, 1570, 1571, 1572,
+    1573, 1574, 1575, 1576, 1582, 1583, 1584, 1585, 1587, 1588, 1589, 1590, 415, 458,
+    1446, 1447, 1448, 1449, 1450, 1451, 1452, 1453, 1454, 1455, 1456, 1457, 1458, 1459,
+    1460, 1461, 1462, 1466, 1467, 1468, 1469, 1470, 1471, 1472, 1473, 1474, 1480, 1481,
+    1482, 1483, 1484, 1485, 1486, 1487, 1488, 1489, 1524, 1525, 1526, 1527, 1528, 1529,
+    1530, 1532, 1535, 1536, 1537, 1538, 1539, 1540, 1541, 1542, 1543, 1544, 1545, 1550,
+    1551, 1552, 1553, 1554, 1555, 1556, 1557, 1558, 1559, 1560, 1561, 1562, 1563, 1564,
+    1565, 1566, 1567, 1568, 1569, 1570, 1571, 1572, 1573, 1574, 1575, 1576, 1582, 1583,
+    1584, 1585, 1586, 1587, 1588, 1590, 1591, 1592, 1593, 1594, 1595, 1596, 1597, 1598,
+    1599, 1600, 1601, 1602, 1603, 1604, 1605, 1606, 1607, 1608, 1608, 1609, 1610, 1610,
+    1611, 1606, 1612, 1605, 1613, 1604, 1614, 1603, 1615, 1602, 1616, 1601, 1617, 1600,
+    1618, 1619, 1620, 1620, 1621, 1621, 1622, 1619, 1620, 1621, 1622, 1623, 1624, 1625,
+    1626, 1627, 1628, 1629, 1623, 1630, 1623, 1631, 1622, 1623, 1631, 1632, 1622, 1623,
+    1633, 1609, 1611, 1612, 1613, 1614, 1615, 1616, 1617, 1618, 1632, 1633, 1634, 1623,
+    1633, 1635, 1623, 1636, 1609, 1611, 1612, 1613, 1614, 1615, 1616, 1617, 1618, 1632,
+    1633, 1637, 416, 454, 1444, 1445, 1480, 1481, 1482, 1484, 1487, 1488, 1489, 1490,
+    1491, 1492, 1493, 1494, 1495, 1496, 1497, 1498, 1499, 1500, 1501, 1502, 1503, 1504,
+    1508, 1509, 1510, 1511, 1512, 1513, 1514, 1515, 1516, 1524, 1525, 1526, 1527, 1528,
+    1529, 1530, 1531, 1532, 1533, 1534, 1535, 1536, 1537, 1538, 1539, 1540, 1541, 1542,
+    1543, 1544, 1545, 1590, 1591, 1592, 1593, 1594, 1595, 1596, 1597, 1598, 1599, 1600,
+    1601, 1602, 1603, 1604, 1605, 1606, 1607, 1608, 1609, 1610, 1611, 1612, 1613, 1614,
+    1615, 1616, 1617, 1618, 1630, 1631, 1632, 1633, 1635, 1636, 1637, 1638, 413, 454,
+    1444, 1445, 1480, 1481, 1482, 1484, 1487, 1488, 1489, 1490, 1491, 1492, 1493, 1494,
+    1495, 1496, 1497, 1498, 1499, 1500, 1501, 1502, 1503, 1504, 1508, 1509, 1510, 1511,
+    1512, 1513, 1514, 1515, 1516, 1524, 1525, 1526, 1527, 1528, 1529, 1530, 1531, 1532,
+    1533, 1534, 1535, 1536, 1537, 1538, 1539, 1540, 1541, 1542, 1543, 1544, 1545, 1590,
+    1591, 1592, 1593, 1594, 1595, 1596, 1597, 1598, 1599, 1600, 1601, 1602, 1603, 1604,
+    1605, 1606, 1607, 1608, 1609, 1610, 1611, 1612, 1613, 1614, 1615, 1616, 1617, 1618,
+    1630, 1631, 1632, 1633, 1634, 1635, 1636, 1638, 1639, 370, 383, 384, 385, 386, 387,
+    388, 389, 390, 391, 393, 395, 397, 398, 399, 400, 401, 406, 407, 408, 410, 411, 412,
+    417, 445, 446, 447, 448, 454, 458, 1539, 1542, 1544, 1546, 1547, 1548, 1549, 1585,
+    1586, 1587, 1588, 1589, 1590, 1591, 1633, 1634, 1635, 1636, 1637, 1638, 1639, 1640,
+    383, 384, 385, 386, 387, 388, 389, 390, 391, 393, 395, 397, 398, 399, 400, 401, 402,
+    406, 407, 408, 410, 411, 412, 445, 446, 447, 448, 449, 454, 458, 1540, 1543, 1545,
+    1546, 1547, 1548, 1549, 1585, 1586, 1587, 1588, 1589, 1590, 1591, 1633, 1634, 1635,
+    1636, 1637, 1638, 1639, 1640, 1641, 365, 417, 449, 450, 459, 1546, 1547, 1548, 1549,
+    1585, 1586, 1587, 1588, 1589, 1590, 1591, 1633, 1634, 1635, 1636, 1637, 1638, 1639,
+    1640, 1641, 1642, 371, 420, 1546, 1547, 1548, 1549, 1585, 1586, 1587, 1588, 1589,
+    1590, 1591, 1633, 1634, 1635, 1636, 1637, 1638, 1639, 1640, 1641, 1642, 1643, 367,
+    417, 449, 450, 459, 467, 1642, 1644, 360, 406, 407, 408, 416, 1546, 1547, 1582, 1583,
+    1584, 1586, 1589, 1590, 1591, 1592, 1593, 1594, 1595, 1596, 1597, 1598, 1599, 1600,
+    1601, 1602, 1603, 1604, 1605, 1606, 1610, 1611, 1612, 1613, 1614, 1615, 1616, 1617,
+    1618, 1624, 1625, 1626, 1627, 1628, 1629, 1630, 1631, 1632, 1633, 1634, 1635, 1636,
+    1637, 1638, 1639, 1640, 1641, 1642, 1643, 1645, 359, 410, 411, 412, 415, 1548, 1549,
+    1550, 1551, 1552, 1553, 1554, 1555, 1556, 1557, 1558, 1559, 1560, 1561, 1562, 1563,
+    1564, 1568, 1569, 1570, 1571, 1572, 1573, 1574, 1575, 1576, 1582, 1583, 1584, 1585,
+    1586, 1587, 1588, 1589, 1590, 1591, 1624, 1625, 1626, 1627, 1628, 1629, 1630, 1631,
+    1632, 1634, 1637, 1638, 1639, 1640, 1641, 1642, 1643, 1645, 1646, 358, 410, 411, 412,
+    414, 1548, 1549, 1550, 1551, 1552, 1553, 1554, 1555, 1556, 1557, 1558, 1559, 1560,
+    1561, 1562, 1563, 1564, 1568, 1569, 1570, 1571, 1572, 1573, 1574, 1575, 1576, 1582,
+    1583, 1584, 1585, 1586, 1587, 1588, 1589, 1590, 1591, 1624, 1625, 1626, 1627, 1628,
+    1629, 1630, 1631, 1632, 1634, 1637, 1638, 1639, 1640, 1641, 1642, 1643, 1645, 1646,
+    1647, 357, 406, 407, 408, 413, 1546, 1547, 1582, 1583, 1584, 1586, 1589, 1590, 1591,
     1592, 1593, 1594, 1595, 1596, 1597, 1598, 1599, 1600, 1601, 1602, 1603, 1604, 1605,
-    1606, 1607, 1611, 1612, 1613, 1614, 1615, 1616, 1617, 1618, 1619, 1627, 1628, 1629,
-    1630, 1631, 1632, 1633, 1634, 1635, 1636, 1637, 1638, 1639, 1640, 1641, 1642, 1643,
-    1644, 1645, 1646, 1647, 1648, 1723, 1724, 1725, 1726, 1727, 1728, 1729, 1730, 1731,
-    1732, 1733, 1734, 1735, 1736, 1737, 1738, 1739, 1740, 1741, 1742, 1743, 1744, 1745,
-    1746, 1747, 1748, 1749, 1750, 1751, 1763, 1764, 1765, 1766, 1767, 1768, 1769, 1771,
-    1772, 267, 271, 1674, 1675, 1676, 1677, 1715, 1716, 1717, 1719, 1722, 1723, 1724,
-    1725, 1726, 1727, 1728, 1729, 1730, 1731, 1732, 1733, 1734, 1735, 1736, 1737, 1738,
-    1739, 1743, 1744, 1745, 1746, 1747, 1748, 1749, 1750, 1751, 1757, 1758, 1759, 1760,
-    1761, 1762, 1763, 1764, 1765, 1766, 1767, 1768, 1769, 1770, 1771, 1772, 1773, 266,
-    270, 1679, 1680, 1681, 1682, 1683, 1684, 1685, 1686, 1687, 1688, 1689, 1690, 1691,
-    1692, 1693, 1694, 1695, 1696, 1697, 1701, 1702, 1703, 1704, 1705, 1706, 1707, 1708,
-    1709, 1715, 1716, 1717, 1718, 1719, 1720, 1721, 1722, 1723, 1724, 1757, 1758, 1759,
-    1760, 1761, 1762, 1763, 1764, 1765, 1767, 1770, 1771, 1772, 1773, 1774, 265, 269,
-    1679, 1680, 1681, 1682, 1683, 1684, 1685, 1686, 1687, 1688, 1689, 1690, 1691, 1692,
-    1693, 1694, 1695, 1696, 1697, 1701, 1702, 1703, 1704, 1705, 1706, 1707, 1708, 1709,
-    1715, 1716, 1717, 1718, 1719, 1720, 1721, 1722, 1723, 1724, 1757, 1758, 1759, 1760,
-    1761, 1762, 1763, 1764, 1765, 1767, 1770, 1771, 1772, 1773, 1774, 1775, 264, 268,
-    1674, 1675, 1676, 1677, 1715, 1716, 1717, 1719, 1722, 1723, 1724, 1725, 1726, 1727,
-    1728, 1729, 1730, 1731, 1732, 1733, 1734, 1735, 1736, 1737, 1738, 1739, 1743, 1744,
-    1745, 1746, 1747, 1748, 1749, 1750, 1751, 1757, 1758, 1759, 1760, 1761, 1762, 1763,
-    1764, 1765, 1766, 1767, 1768, 1769, 1770, 1771, 1772, 1773, 1774, 1775, 1776, 234,
-    272, 1662, 1663, 1664, 1665, 1666, 1667, 1668, 1669, 1670, 1671, 1672, 1673, 1674,
-    1675, 1676, 1677, 1679, 1680, 1681, 1682, 1718, 1719, 1720, 1721, 1722, 1723, 1724,
-    1766, 1767, 1768, 1769, 1770, 1771, 1772, 1773, 1774, 1775, 1776, 1777, 238, 276,
-    1662, 1663, 1664, 1665, 1666, 1667, 1668, 1669, 1670, 1671, 1672, 1673, 1674, 1675,
-    1676, 1677, 1679, 1680, 1681, 1682, 1718, 1719, 1720, 1721, 1722, 1723, 1724, 1766,
-    1767, 1768, 1769, 1770, 1771, 1772, 1773, 1774, 1775, 1776, 1777, 1778, 240, 272,
-    276, 277, 278, 1676, 1677, 1681, 1682, 1718, 1719, 1720, 1721, 1722, 1723, 1724,
+    1606, 1610, 1611, 1612, 1613, 1614, 1615, 1616, 1617, 1618, 1624, 1625, 1626, 1627,
+    1628, 1629, 1630, 1631, 1632, 1633, 1634, 1635, 1636, 1637, 1638, 1639, 1640, 1641,
+    1642, 1643, 1645, 1646, 1647, 1648, 1649, 1650, 1651, 1652, 1653, 1654, 1655, 1656,
+    1657, 1658, 1659, 1660, 1661, 1662, 1663, 1664, 1665, 1666, 1667, 1668, 1669, 1669,
+    1670, 1671, 1671, 1672, 1667, 1673, 1666, 1674, 1665, 1675, 1664, 1676, 1663, 1677,
+    1662, 1678, 1661, 1679, 1680, 1681, 1681, 1682, 1682, 1683, 1680, 1681, 1682, 1683,
+    1684, 1684, 1685, 1684, 1686, 1683, 1684, 1686, 1687, 1683, 1684, 1688, 1670, 1672,
+    1673, 1674, 1675, 1676, 1677, 1678, 1679, 1687, 1688, 1689, 1684, 1688, 1690, 1684,
+    1691, 1670, 1672, 1673, 1674, 1675, 1676, 1677, 1678, 1679, 1687, 1688, 1692, 358,
+    412, 1548, 1549, 1550, 1551, 1552, 1553, 1554, 1555, 1556, 1557, 1558, 1559, 1560,
+    1561, 1562, 1563, 1564, 1568, 1569, 1570, 1571, 1572, 1573, 1574, 1575, 1576, 1582,
+    1583, 1584, 1585, 1586, 1587, 1588, 1589, 1590, 1591, 1626, 1627, 1628, 1629, 1630,
+    1631, 1632, 1634, 1637, 1638, 1639, 1640, 1641, 1642, 1643, 1645, 1646, 1647, 1648,
+    1653, 1654, 1655, 1656, 1657, 1658, 1659, 1660, 1661, 1662, 1663, 1664, 1665, 1666,
+    1667, 1668, 1669, 1670, 1671, 1672, 1673, 1674, 1675, 1676, 1677, 1678, 1679, 1685,
+    1686, 1687, 1688, 1690, 1691, 1692, 1693, 359, 412, 1548, 1549, 1550, 1551, 1552,
+    1553, 1554, 1555, 1556, 1557, 1558, 1559, 1560, 1561, 1562, 1563, 1564, 1568, 1569,
+    1570, 1571, 1572, 1573, 1574, 1575, 1576, 1582, 1583, 1584, 1585, 1586, 1587, 1588,
+    1589, 1590, 1591, 1626, 1627, 1628, 1629, 1630, 1631, 1632, 1634, 1637, 1638, 1639,
+    1640, 1641, 1642, 1643, 1645, 1646, 1647, 1648, 1653, 1654, 1655, 1656, 1657, 1658,
+    1659, 1660, 1661, 1662, 1663, 1664, 1665, 1666, 1667, 1668, 1669, 1670, 1671, 1672,
+    1673, 1674, 1675, 1676, 1677, 1678, 1679, 1685, 1686, 1687, 1688, 1689, 1690, 1691,
+    1693, 1694, 1695, 1696, 1697, 1698, 1699, 1700, 1701, 1702, 1703, 1704, 1705, 1706,
+    1707, 1708, 1709, 1710, 1711, 1711, 1712, 1713, 1713, 1714, 1709, 1715, 1708, 1716,
+    1707, 1717, 1706, 1718, 1705, 1719, 1704, 1720, 1703, 1721, 1722, 1723, 1723, 1724,
+    1724, 1725, 1722, 1723, 1724, 1725, 1726, 1727, 1728, 1729, 1730, 1731, 1732, 1726,
+    1733, 1726, 1734, 1725, 1726, 1734, 1735, 1725, 1726, 1736, 1712, 1714, 1715, 1716,
+    1717, 1718, 1719, 1720, 1721, 1735, 1736, 1737, 1726, 1736, 1738, 1726, 1739, 1712,
+    1714, 1715, 1716, 1717, 1718, 1719, 1720, 1721, 1735, 1736, 1740, 360, 408, 1546,
+    1547, 1582, 1583, 1584, 1586, 1589, 1590, 1591, 1592, 1593, 1594, 1595, 1596, 1597,
+    1598, 1599, 1600, 1601, 1602, 1603, 1604, 1605, 1606, 1610, 1611, 1612, 1613, 1614,
+    1615, 1616, 1617, 1618, 1626, 1627, 1628, 1629, 1630, 1631, 1632, 1633, 1634, 1635,
+    1636, 1637, 1638, 1639, 1640, 1641, 1642, 1643, 1645, 1646, 1647, 1648, 1693, 1694,
+    1695, 1696, 1697, 1698, 1699, 1700, 1701, 1702, 1703, 1704, 1705, 1706, 1707, 1708,
+    1709, 1710, 1711, 1712, 1713, 1714, 1715, 1716, 1717, 1718, 1719, 1720, 1721, 1733,
+    1734, 1735, 1736, 1738, 1739, 1740, 1741, 357, 408, 1546, 1547, 1582, 1583, 1584,
+    1586, 1589, 1590, 1591, 1592, 1593, 1594, 1595, 1596, 1597, 1598, 1599, 1600, 1601,
+    1602, 1603, 1604, 1605, 1606, 1610, 1611, 1612, 1613, 1614, 1615, 1616, 1617, 1618,
+    1626, 1627, 1628, 1629, 1630, 1631, 1632, 1633, 1634, 1635, 1636, 1637, 1638, 1639,
+    1640, 1641, 1642, 1643, 1645, 1646, 1647, 1648, 1693, 1694, 1695, 1696, 1697, 1698,
+    1699, 1700, 1701, 1702, 1703, 1704, 1705, 1706, 1707, 1708, 1709, 1710, 1711, 1712,
+    1713, 1714, 1715, 1716, 1717, 1718, 1719, 1720, 1721, 1733, 1734, 1735, 1736, 1737,
+    1738, 1739, 1741, 1742, 356, 365, 370, 402, 403, 404, 1649, 1650, 1651, 1652, 1688,
+    1689, 1690, 1691, 1692, 1693, 1694, 1736, 1737, 1738, 1739, 1740, 1741, 1742, 1743,
+    314, 327, 328, 329, 330, 331, 332, 333, 334, 335, 337, 339, 341, 342, 343, 344, 345,
+    349, 350, 351, 353, 354, 355, 370, 398, 399, 400, 401, 408, 412, 1640, 1645, 1647,
+    1649, 1650, 1651, 1652, 1688, 1689, 1690, 1691, 1692, 1693, 1694, 1736, 1737, 1738,
+    1739, 1740, 1741, 1742, 1743, 1744, 327, 328, 329, 330, 331, 332, 333, 334, 335, 337,
+    339, 341, 342, 343, 344, 345, 346, 349, 350, 351, 353, 354, 355, 398, 399, 400, 401,
+    402, 408, 412, 1641, 1646, 1648, 1649, 1650, 1651, 1652, 1688, 1689, 1690, 1691,
+    1692, 1693, 1694, 1736, 1737, 1738, 1739, 1740, 1741, 1742, 1743, 1744, 1745, 315,
+    373, 1649, 1650, 1651, 1652, 1688, 1689, 1690, 1691, 1692, 1693, 1694, 1736, 1737,
+    1738, 1739, 1740, 1741, 1742, 1743, 1744, 1745, 1746, 313, 349, 350, 351, 360, 1649,
+    1650, 1685, 1686, 1687, 1689, 1692, 1693, 1694, 1695, 1696, 1697, 1698, 1699, 1700,
+    1701, 1702, 1703, 1704, 1705, 1706, 1707, 1708, 1709, 1713, 1714, 1715, 1716, 1717,
+    1718, 1719, 1720, 1721, 1727, 1728, 1729, 1730, 1731, 1732, 1733, 1734, 1735, 1736,
+    1737, 1738, 1739, 1740, 1741, 1742, 1743, 1744, 1745, 1746, 1747, 312, 353, 354, 355,
+    359, 1651, 1652, 1653, 1654, 1655, 1656, 1657, 1658, 1659, 1660, 1661, 1662, 1663,
+    1664, 1665, 1666, 1667, 1671, 1672, 1673, 1674, 1675, 1676, 1677, 1678, 1679, 1685,
+    1686, 1687, 1688, 1689, 1690, 1691, 1692, 1693, 1694, 1727, 1728, 1729, 1730, 1731,
+    1732, 1733, 1734, 1735, 1737, 1740, 1741, 1742, 1743, 1744, 1745, 1746, 1747, 1748,
+    311, 353, 354, 355, 358, 1651, 1652, 1653, 1654, 1655, 1656, 1657, 1658, 1659, 1660,
+    1661, 1662, 1663, 1664, 1665, 1666, 1667, 1671, 1672, 1673, 1674, 1675, 1676, 1677,
+    1678, 1679, 1685, 1686, 1687, 1688, 1689, 1690, 1691, 1692, 1693, 1694, 1727, 1728,
+    1729, 1730, 1731, 1732, 1733, 1734, 1735, 1737, 1740, 1741, 1742, 1743, 1744, 1745,
+    1746, 1747, 1748, 1749, 310, 349, 350, 351, 357, 1649, 1650, 1685, 1686, 1687, 1689,
+    1692, 1693, 1694, 1695, 1696, 1697, 1698, 1699, 1700, 1701, 1702, 1703, 1704, 1705,
+    1706, 1707, 1708, 1709, 1713, 1714, 1715, 1716, 1717, 1718, 1719, 1720, 1721, 1727,
+    1728, 1729, 1730, 1731, 1732, 1733, 1734, 1735, 1736, 1737, 1738, 1739, 1740, 1741,
+    1742, 1743, 1744, 1745, 1746, 1747, 1748, 1749, 1750, 1751, 1752, 1753, 1754, 1755,
+    1756, 1757, 1758, 1759, 1760, 1761, 1762, 1763, 1764, 1765, 1766, 1767, 1768, 1769,
+    1770, 1771, 1771, 1772, 1773, 1773, 1774, 1769, 1775, 1768, 1776, 1767, 1777, 1766,
+    1778, 1765, 1779, 1764, 1780, 1763, 1781, 1782, 1783, 1783, 1784, 1784, 1785, 1782,
+    1783, 1784, 1785, 1786, 1786, 1787, 1786, 1788, 1785, 1786, 1788, 1789, 1785, 1786,
+    1790, 1772, 1774, 1775, 1776, 1777, 1778, 1779, 1780, 1781, 1789, 1790, 1791, 1786,
+    1790, 1792, 1786, 1793, 1772, 1774, 1775, 1776, 1777, 1778, 1779, 1780, 1781, 1789,
+    1790, 1794, 311, 355, 1651, 1652, 1653, 1654, 1655, 1656, 1657, 1658, 1659, 1660,
+    1661, 1662, 1663, 1664, 1665, 1666, 1667, 1671, 1672, 1673, 1674, 1675, 1676, 1677,
+    1678, 1679, 1685, 1686, 1687, 1688, 1689, 1690, 1691, 1692, 1693, 1694, 1729, 1730,
+    1731, 1732, 1733, 1734, 1735, 1737, 1740, 1741, 1742, 1743, 1744, 1745, 1746, 1747,
+    1748, 1749, 1750, 1755, 1756, 1757, 1758, 1759, 1760, 1761, 1762, 1763, 1764, 1765,
     1766, 1767, 1768, 1769, 1770, 1771, 1772, 1773, 1774, 1775, 1776, 1777, 1778, 1779,
-    235, 275, 1676, 1677, 1681, 1682, 1718, 1719, 1720, 1721, 1722, 1723, 1724, 1766,
-    1767, 1768, 1769, 1770, 1771, 1772, 1773, 1774, 1775, 1776, 1777, 1778, 1779, 1780,
-    242, 272, 276, 277, 278, 286, 1779, 1781, 51, 52, 53, 54, 55, 56, 57, 58, 59, 61, 62,
-    63, 101, 102, 103, 104, 105, 106, 107, 108, 109, 110, 111, 112, 113, 249, 1782, 51,
-    52, 53, 54, 55, 56, 57, 58, 60, 61, 62, 63, 101, 102, 103, 104, 105, 106, 107, 108,
-    109, 110, 111, 112, 113, 260, 1782, 1783, 51, 52, 53, 54, 55, 57, 58, 62, 63, 101,
-    102, 103, 104, 105, 106, 107, 108, 109, 110, 111, 112, 113, 249, 250, 251, 260, 261,
-    262, 1782, 1783, 1784, 155, 156, 157, 158, 159, 173, 174, 175, 176, 177, 178, 179,
-    180, 181, 182, 183, 184, 185, 186, 187, 188, 190, 191, 192, 193, 229, 230, 231, 232,
-    233, 234, 249, 1785, 155, 156, 157, 158, 159, 173, 174, 175, 176, 177, 178, 179, 180,
-    181, 182, 183, 184, 185, 186, 187, 188, 190, 191, 192, 193, 229, 230, 231, 232, 233,
-    238, 260, 1785, 1786, 155, 156, 157, 158, 159, 187, 188, 192, 193, 229, 230, 231,
-    232, 233, 234, 238, 239, 240, 251, 263, 1785, 1786, 1787, 155, 156, 157, 158, 159,
-    187, 188, 192, 193, 229, 230, 231, 232, 233, 237, 245, 1785, 1786, 1787, 1788, 7,
-    114, 115, 116, 117, 118, 119, 120, 121, 122, 123, 124, 125, 126, 127, 128, 132, 133,
-    134, 135, 136, 137, 138, 139, 140, 146, 147, 148, 149, 150, 151, 152, 153, 154, 155,
-    156, 157, 158, 159, 185, 186, 187, 188, 226, 227, 228, 230, 233, 267, 1785, 1786,
-    1787, 1788, 1789, 1, 114, 115, 116, 117, 118, 119, 120, 121, 122, 123, 124, 125, 126,
-    127, 128, 132, 133, 134, 135, 136, 137, 138, 139, 140, 146, 147, 148, 149, 150, 151,
-    152, 153, 154, 155, 156, 157, 158, 159, 185, 186, 187, 188, 226, 227, 228, 230, 233,
-    264, 1785, 1786, 1787, 1788, 1789, 1790, 7, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19,
+    1780, 1781, 1787, 1788, 1789, 1790, 1792, 1793, 1794, 1795, 312, 355, 1651, 1652,
+    1653, 1654, 1655, 1656, 1657, 1658, 1659, 1660, 1661, 1662, 1663, 1664, 1665, 1666,
+    1667, 1671, 1672, 1673, 1674, 1675, 1676, 1677, 1678, 1679, 1685, 1686, 1687, 1688,
+    1689, 1690, 1691, 1692, 1693, 1694, 1729, 1730, 1731, 1732, 1733, 1734, 1735, 1737,
+    1740, 1741, 1742, 1743, 1744, 1745, 1746, 1747, 1748, 1749, 1750, 1755, 1756, 1757,
+    1758, 1759, 1760, 1761, 1762, 1763, 1764, 1765, 1766, 1767, 1768, 1769, 1770, 1771,
+    1772, 1773, 1774, 1775, 1776, 1777, 1778, 1779, 1780, 1781, 1787, 1788, 1789, 1790,
+    1791, 1792, 1793, 1795, 1796, 1797, 1798, 1799, 1800, 1801, 1802, 1803, 1804, 1805,
+    1806, 1807, 1808, 1809, 1810, 1811, 1812, 1813, 1813, 1814, 1815, 1815, 1816, 1811,
+    1817, 1810, 1818, 1809, 1819, 1808, 1820, 1807, 1821, 1806, 1822, 1805, 1823, 1824,
+    1825, 1825, 1826, 1826, 1827, 1824, 1825, 1826, 1827, 1828, 1829, 1830, 1831, 1832,
+    1833, 1834, 1828, 1835, 1828, 1836, 1827, 1828, 1836, 1837, 1827, 1828, 1838, 1814,
+    1816, 1817, 1818, 1819, 1820, 1821, 1822, 1823, 1837, 1838, 1839, 1828, 1838, 1840,
+    1828, 1841, 1814, 1816, 1817, 1818, 1819, 1820, 1821, 1822, 1823, 1837, 1838, 1842,
+    313, 351, 1649, 1650, 1685, 1686, 1687, 1689, 1692, 1693, 1694, 1695, 1696, 1697,
+    1698, 1699, 1700, 1701, 1702, 1703, 1704, 1705, 1706, 1707, 1708, 1709, 1713, 1714,
+    1715, 1716, 1717, 1718, 1719, 1720, 1721, 1729, 1730, 1731, 1732, 1733, 1734, 1735,
+    1736, 1737, 1738, 1739, 1740, 1741, 1742, 1743, 1744, 1745, 1746, 1747, 1748, 1749,
+    1750, 1795, 1796, 1797, 1798, 1799, 1800, 1801, 1802, 1803, 1804, 1805, 1806, 1807,
+    1808, 1809, 1810, 1811, 1812, 1813, 1814, 1815, 1816, 1817, 1818, 1819, 1820, 1821,
+    1822, 1823, 1835, 1836, 1837, 1838, 1840, 1841, 1842, 1843, 310, 351, 1649, 1650,
+    1685, 1686, 1687, 1689, 1692, 1693, 1694, 1695, 1696, 1697, 1698, 1699, 1700, 1701,
+    1702, 1703, 1704, 1705, 1706, 1707, 1708, 1709, 1713, 1714, 1715, 1716, 1717, 1718,
+    1719, 1720, 1721, 1729, 1730, 1731, 1732, 1733, 1734, 1735, 1736, 1737, 1738, 1739,
+    1740, 1741, 1742, 1743, 1744, 1745, 1746, 1747, 1748, 1749, 1750, 1795, 1796, 1797,
+    1798, 1799, 1800, 1801, 1802, 1803, 1804, 1805, 1806, 1807, 1808, 1809, 1810, 1811,
+    1812, 1813, 1814, 1815, 1816, 1817, 1818, 1819, 1820, 1821, 1822, 1823, 1835, 1836,
+    1837, 1838, 1839, 1840, 1841, 1843, 1844, 302, 303, 304, 309, 313, 1751, 1752, 1787,
+    1788, 1789, 1791, 1794, 1795, 1796, 1797, 1798, 1799, 1800, 1801, 1802, 1803, 1804,
+    1805, 1806, 1807, 1808, 1809, 1810, 1811, 1815, 1816, 1817, 1818, 1819, 1820, 1821,
+    1822, 1823, 1829, 1830, 1831, 1832, 1833, 1834, 1835, 1836, 1837, 1838, 1839, 1840,
+    1841, 1842, 1843, 1844, 1845, 300, 306, 307, 308, 312, 1753, 1754, 1755, 1756, 1757,
+    1758, 1759, 1760, 1761, 1762, 1763, 1764, 1765, 1766, 1767, 1768, 1769, 1773, 1774,
+    1775, 1776, 1777, 1778, 1779, 1780, 1781, 1787, 1788, 1789, 1790, 1791, 1792, 1793,
+    1794, 1795, 1796, 1829, 1830, 1831, 1832, 1833, 1834, 1835, 1836, 1837, 1839, 1842,
+    1843, 1844, 1845, 1846, 299, 306, 307, 308, 311, 1753, 1754, 1755, 1756, 1757, 1758,
+    1759, 1760, 1761, 1762, 1763, 1764, 1765, 1766, 1767, 1768, 1769, 1773, 1774, 1775,
+    1776, 1777, 1778, 1779, 1780, 1781, 1787, 1788, 1789, 1790, 1791, 1792, 1793, 1794,
+    1795, 1796, 1829, 1830, 1831, 1832, 1833, 1834, 1835, 1836, 1837, 1839, 1842, 1843,
+    1844, 1845, 1846, 1847, 298, 302, 303, 304, 310, 1751, 1752, 1787, 1788, 1789, 1791,
+    1794, 1795, 1796, 1797, 1798, 1799, 1800, 1801, 1802, 1803, 1804, 1805, 1806, 1807,
+    1808, 1809, 1810, 1811, 1815, 1816, 1817, 1818, 1819, 1820, 1821, 1822, 1823, 1829,
+    1830, 1831, 1832, 1833, 1834, 1835, 1836, 1837, 1838, 1839, 1840, 1841, 1842, 1843,
+    1844, 1845, 1846, 1847, 1848, 210, 223, 224, 225, 226, 227, 228, 229, 230, 231, 233,
+    235, 237, 238, 239, 240, 241, 302, 303, 304, 306, 307, 308, 314, 342, 343, 344, 345,
+    351, 355, 1744, 1747, 1749, 1751, 1752, 1753, 1754, 1790, 1791, 1792, 1793, 1794,
+    1795, 1796, 1838, 1839, 1840, 1841, 1842, 1843, 1844, 1845, 1846, 1847, 1848, 1849,
+    223, 224, 225, 226, 227, 228, 229, 230, 231, 233, 235, 237, 238, 239, 240, 241, 242,
+    302, 303, 304, 306, 307, 308, 342, 343, 344, 345, 346, 351, 355, 1745, 1748, 1750,
+    1751, 1752, 1753, 1754, 1790, 1791, 1792, 1793, 1794, 1795, 1796, 1838, 1839, 1840,
+    1841, 1842, 1843, 1844, 1845, 1846, 1847, 1848, 1849, 1850, 244, 314, 346, 347, 356,
+    1751, 1752, 1753, 1754, 1790, 1791, 1792, 1793, 1794, 1795, 1796, 1838, 1839, 1840,
+    1841, 1842, 1843, 1844, 1845, 1846, 1847, 1848, 1849, 1850, 1851, 211, 317, 1751,
+    1752, 1753, 1754, 1790, 1791, 1792, 1793, 1794, 1795, 1796, 1838, 1839, 1840, 1841,
+    1842, 1843, 1844, 1845, 1846, 1847, 1848, 1849, 1850, 1851, 1852, 246, 314, 346, 347,
+    356, 364, 1851, 1853, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 99, 100, 101, 102,
+    103, 104, 105, 106, 107, 108, 109, 110, 111, 115, 119, 253, 286, 290, 291, 292, 293,
+    1854, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 99, 100, 101, 102, 103, 104, 105,
+    106, 107, 108, 109, 110, 111, 115, 119, 287, 290, 291, 292, 293, 294, 1854, 1855, 51,
+    52, 53, 54, 55, 57, 58, 60, 61, 99, 100, 101, 102, 103, 104, 105, 106, 107, 108, 109,
+    110, 111, 253, 254, 255, 294, 295, 296, 1854, 1855, 1856, 113, 114, 115, 117, 118,
+    119, 161, 162, 163, 164, 165, 166, 167, 168, 169, 205, 206, 207, 208, 209, 210, 238,
+    239, 240, 241, 253, 273, 274, 275, 276, 277, 278, 279, 280, 281, 283, 285, 289, 290,
+    291, 292, 293, 304, 308, 1845, 1847, 1849, 1854, 1857, 113, 114, 115, 117, 118, 119,
+    161, 162, 163, 164, 165, 166, 167, 168, 169, 205, 206, 207, 208, 209, 238, 239, 240,
+    241, 242, 273, 274, 275, 276, 277, 278, 279, 280, 281, 283, 285, 289, 290, 291, 292,
+    293, 294, 304, 308, 1846, 1848, 1850, 1855, 1857, 1858, 161, 162, 163, 164, 165, 166,
+    167, 168, 169, 205, 206, 207, 208, 209, 210, 242, 243, 244, 255, 297, 1857, 1858,
+    1859, 161, 162, 163, 164, 165, 166, 167, 168, 169, 205, 206, 207, 208, 209, 213, 249,
+    1857, 1858, 1859, 1860, 7, 113, 114, 115, 120, 121, 122, 123, 124, 125, 126, 127,
+    128, 129, 130, 131, 132, 133, 134, 138, 139, 140, 141, 142, 143, 144, 145, 146, 152,
+    153, 154, 155, 156, 157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 202, 203,
+    204, 206, 209, 309, 1854, 1857, 1858, 1859, 1860, 1861, 1, 113, 114, 115, 120, 121,
+    122, 123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 138, 139, 140, 141,
+    142, 143, 144, 145, 146, 152, 153, 154, 155, 156, 157, 158, 159, 160, 161, 162, 163,
+    164, 165, 166, 167, 202, 203, 204, 206, 209, 298, 1855, 1857, 1858, 1859, 1860, 1861,
+    1862, 7, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28,
+    29, 30, 31, 32, 33, 34, 35, 36, 48, 49, 50, 51, 53, 54, 55, 104, 105, 106, 107, 108,
+    109, 110, 111, 115, 120, 121, 122, 123, 124, 125, 126, 127, 128, 129, 130, 131, 132,
+    133, 134, 138, 139, 140, 141, 142, 143, 144, 145, 146, 154, 155, 156, 157, 158, 159,
+    160, 161, 162, 163, 164, 165, 166, 167, 202, 203, 204, 206, 209, 1854, 1855, 1856,
+    1857, 1858, 1859, 1860, 1861, 1862, 1863, 1, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19,
     20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 48, 49, 50, 51,
-    53, 54, 55, 106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119,
-    120, 121, 122, 123, 124, 125, 126, 127, 128, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 148, 149, 150, 151, 152, 153, 154, 155, 156, 157, 158, 159, 187, 188, 226, 227,
-    228, 230, 233, 1782, 1783, 1784, 1785, 1786, 1787, 1788, 1789, 1790, 1791, 1, 10, 11,
-    12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32,
-    33, 34, 35, 36, 48, 49, 50, 51, 52, 53, 54, 106, 107, 108, 109, 110, 111, 112, 113,
-    114, 115, 116, 117, 118, 119, 120, 121, 122, 123, 124, 125, 126, 127, 128, 132, 133,
-    134, 135, 136, 137, 138, 139, 140, 148, 149, 150, 151, 152, 153, 154, 155, 156, 157,
-    158, 159, 187, 188, 226, 227, 228, 230, 233, 1782, 1783, 1784, 1785, 1786, 1787,
-    1788, 1789, 1790, 1791, 1792, 3, 146, 147, 148, 149, 150, 151, 152, 153, 154, 156,
-    159, 190, 191, 192, 193, 194, 195, 196, 197, 198, 199, 200, 201, 202, 203, 204, 205,
-    206, 207, 208, 212, 213, 214, 215, 216, 217, 218, 219, 220, 226, 227, 228, 229, 230,
-    231, 232, 233, 265, 1785, 1786, 1787, 1788, 1789, 1790, 1791, 1792, 1793, 5, 146,
-    147, 148, 149, 150, 151, 152, 153, 154, 156, 159, 190, 191, 192, 193, 194, 195, 196,
-    197, 198, 199, 200, 201, 202, 203, 204, 205, 206, 207, 208, 212, 213, 214, 215, 216,
-    217, 218, 219, 220, 226, 227, 228, 229, 230, 231, 232, 233, 266, 1785, 1786, 1787,
-    1788, 1789, 1790, 1791, 1792, 1793, 1794, 3, 66, 67, 68, 69, 70, 71, 72, 73, 74, 75,
-    76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86, 87, 88, 89, 90, 91, 92, 98, 99, 100, 101,
-    103, 104, 105, 106, 107, 108, 109, 110, 111, 112, 113, 148, 149, 150, 151, 152, 153,
-    154, 156, 159, 192, 193, 194, 195, 196, 197, 198, 199, 200, 201, 202, 203, 204, 205,
-    206, 207, 208, 212, 213, 214, 215, 216, 217, 218, 219, 220, 226, 227, 228, 229, 230,
-    231, 232, 233, 1782, 1783, 1784, 1785, 1786, 1787, 1788, 1789, 1790, 1791, 1792,
-    1793, 1794, 1795, 5, 66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81,
-    82, 83, 84, 85, 86, 87, 88, 89, 90, 91, 92, 98, 99, 100, 101, 102, 103, 104, 106,
-    107, 108, 109, 110, 111, 112, 113, 148, 149, 150, 151, 152, 153, 154, 156, 159, 192,
-    193, 194, 195, 196, 197, 198, 199, 200, 201, 202, 203, 204, 205, 206, 207, 208, 212,
-    213, 214, 215, 216, 217, 218, 219, 220, 226, 227, 228, 229, 230, 231, 232, 233, 1782,
-    1783, 1784, 1785, 1786, 1787, 1788, 1789, 1790, 1791, 1792, 1793, 1794, 1795, 1796,
-    114, 115, 116, 117, 118, 119, 120, 121, 122, 123, 124, 125, 126, 127, 128, 129, 130,
-    131, 132, 133, 134, 135, 136, 137, 138, 139, 140, 152, 153, 154, 155, 157, 158, 159,
-    267, 1676, 1677, 1715, 1716, 1717, 1719, 1722, 1723, 1724, 1725, 1726, 1727, 1728,
-    1729, 1730, 1731, 1732, 1733, 1734, 1735, 1736, 1737, 1738, 1739, 1743, 1744, 1745,
-    1746, 1747, 1748, 1749, 1750, 1751, 1759, 1760, 1761, 1762, 1763, 1764, 1765, 1766,
-    1767, 1768, 1769, 1770, 1771, 1772, 1773, 1774, 1775, 1776, 1777, 1778, 1779, 1780,
-    1785, 1786, 1787, 1788, 1789, 1790, 1791, 1792, 1793, 1794, 1795, 1796, 1797, 114,
-    115, 116, 117, 118, 119, 120, 121, 122, 123, 124, 125, 126, 127, 128, 129, 130, 131,
-    132, 133, 134, 135, 136, 137, 138, 139, 140, 152, 153, 154, 155, 156, 157, 158, 264,
-    1676, 1677, 1715, 1716, 1717, 1719, 1722, 1723, 1724, 1725, 1726, 1727, 1728, 1729,
-    1730, 1731, 1732, 1733, 1734, 1735, 1736, 1737, 1738, 1739, 1743, 1744, 1745, 1746,
-    1747, 1748, 1749, 1750, 1751, 1759, 1760, 1761, 1762, 1763, 1764, 1765, 1766, 1767,
-    1768, 1769, 1770, 1771, 1772, 1773, 1774, 1775, 1776, 1777, 1778, 1779, 1780, 1785,
-    1786, 1787, 1788, 1789, 1790, 1791, 1792, 1793, 1794, 1795, 1796, 1797, 1798, 194,
-    195, 196, 197, 198, 199, 200, 201, 202, 203, 204, 205, 206, 207, 208, 209, 210, 211,
-    212, 213, 214, 215, 216, 217, 218, 219, 220, 226, 227, 228, 229, 231, 232, 233, 265,
-    1681, 1682, 1683, 1684, 1685, 1686, 1687, 1688, 1689, 1690, 1691, 1692, 1693, 1694,
-    1695, 1696, 1697, 1701, 1702, 1703, 1704, 1705, 1706, 1707, 1708, 1709, 1715, 1716,
-    1717, 1718, 1719, 1720, 1721, 1722, 1723, 1724, 1759, 1760, 1761, 1762, 1763, 1764,
-    1765, 1767, 1770, 1771, 1772, 1773, 1774, 1775, 1776, 1777, 1778, 1779, 1780, 1785,
-    1786, 1787, 1788, 1789, 1790, 1791, 1792, 1793, 1794, 1795, 1796, 1797, 1798, 1799,
-    194, 195, 196, 197, 198, 199, 200, 201, 202, 203, 204, 205, 206, 207, 208, 209, 210,
-    211, 212, 213, 214, 215, 216, 217, 218, 219, 220, 226, 227, 228, 229, 230, 231, 232,
-    266, 1681, 1682, 1683, 1684, 1685, 1686, 1687, 1688, 1689, 1690, 1691, 1692, 1693,
-    1694, 1695, 1696, 1697, 1701, 1702, 1703, 1704, 1705, 1706, 1707, 1708, 1709, 1715,
-    1716, 1717, 1718, 1719, 1720, 1721, 1722, 1723, 1724, 1759, 1760, 1761, 1762, 1763,
-    1764, 1765, 1767, 1770, 1771, 1772, 1773, 1774, 1775, 1776, 1777, 1778, 1779, 1780,
-    1785, 1786, 1787, 1788, 1789, 1790, 1791, 1792, 1793, 1794, 1795, 1796, 1797, 1798,
-    1799, 1800, 51, 52, 53, 54, 55, 57, 58, 62, 63, 101, 102, 103, 104, 105, 106, 107,
-    108, 109, 110, 111, 112, 113, 247, 248, 1782, 1783, 1784, 1791, 1792, 1795, 1796,
-    1801, 1802, 1802, 1803, 1804, 1804, 1805,
+    52, 53, 54, 104, 105, 106, 107, 108, 109, 110, 111, 115, 120, 121, 122, 123, 124,
+    125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 138, 139, 140, 141, 142, 143, 144,
+    145, 146, 154, 155, 156, 157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 202,
+    203, 204, 206, 209, 1854, 1855, 1856, 1857, 1858, 1859, 1860, 1861, 1862, 1863, 1864,
+    3, 117, 118, 119, 152, 153, 154, 155, 156, 157, 158, 159, 160, 162, 165, 168, 169,
+    170, 171, 172, 173, 174, 175, 176, 177, 178, 179, 180, 181, 182, 183, 184, 188, 189,
+    190, 191, 192, 193, 194, 195, 196, 202, 203, 204, 205, 206, 207, 208, 209, 299, 1854,
+    1857, 1858, 1859, 1860, 1861, 1862, 1863, 1864, 1865, 5, 117, 118, 119, 152, 153,
+    154, 155, 156, 157, 158, 159, 160, 162, 165, 168, 169, 170, 171, 172, 173, 174, 175,
+    176, 177, 178, 179, 180, 181, 182, 183, 184, 188, 189, 190, 191, 192, 193, 194, 195,
+    196, 202, 203, 204, 205, 206, 207, 208, 209, 300, 1855, 1857, 1858, 1859, 1860, 1861,
+    1862, 1863, 1864, 1865, 1866, 3, 64, 65, 66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76,
+    77, 78, 79, 80, 81, 82, 83, 84, 85, 86, 87, 88, 89, 90, 96, 97, 98, 99, 101, 102,
+    103, 104, 105, 106, 107, 108, 109, 110, 111, 119, 154, 155, 156, 157, 158, 159, 160,
+    162, 165, 168, 169, 170, 171, 172, 173, 174, 175, 176, 177, 178, 179, 180, 181, 182,
+    183, 184, 188, 189, 190, 191, 192, 193, 194, 195, 196, 202, 203, 204, 205, 206, 207,
+    208, 209, 1854, 1855, 1856, 1857, 1858, 1859, 1860, 1861, 1862, 1863, 1864, 1865,
+    1866, 1867, 5, 64, 65, 66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80,
+    81, 82, 83, 84, 85, 86, 87, 88, 89, 90, 96, 97, 98, 99, 100, 101, 102, 104, 105, 106,
+    107, 108, 109, 110, 111, 119, 154, 155, 156, 157, 158, 159, 160, 162, 165, 168, 169,
+    170, 171, 172, 173, 174, 175, 176, 177, 178, 179, 180, 181, 182, 183, 184, 188, 189,
+    190, 191, 192, 193, 194, 195, 196, 202, 203, 204, 205, 206, 207, 208, 209, 1854,
+    1855, 1856, 1857, 1858, 1859, 1860, 1861, 1862, 1863, 1864, 1865, 1866, 1867, 1868,
+    120, 121, 122, 123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136,
+    137, 138, 139, 140, 141, 142, 143, 144, 145, 146, 158, 159, 160, 161, 163, 164, 165,
+    304, 309, 1751, 1752, 1787, 1788, 1789, 1791, 1794, 1795, 1796, 1797, 1798, 1799,
+    1800, 1801, 1802, 1803, 1804, 1805, 1806, 1807, 1808, 1809, 1810, 1811, 1815, 1816,
+    1817, 1818, 1819, 1820, 1821, 1822, 1823, 1831, 1832, 1833, 1834, 1835, 1836, 1837,
+    1838, 1839, 1840, 1841, 1842, 1843, 1844, 1845, 1846, 1847, 1848, 1849, 1850, 1851,
+    1852, 1857, 1858, 1859, 1860, 1861, 1862, 1863, 1864, 1865, 1866, 1867, 1868, 1869,
+    120, 121, 122, 123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136,
+    137, 138, 139, 140, 141, 142, 143, 144, 145, 146, 158, 159, 160, 161, 162, 163, 164,
+    298, 304, 1751, 1752, 1787, 1788, 1789, 1791, 1794, 1795, 1796, 1797, 1798, 1799,
+    1800, 1801, 1802, 1803, 1804, 1805, 1806, 1807, 1808, 1809, 1810, 1811, 1815, 1816,
+    1817, 1818, 1819, 1820, 1821, 1822, 1823, 1831, 1832, 1833, 1834, 1835, 1836, 1837,
+    1838, 1839, 1840, 1841, 1842, 1843, 1844, 1845, 1846, 1847, 1848, 1849, 1850, 1851,
+    1852, 1857, 1858, 1859, 1860, 1861, 1862, 1863, 1864, 1865, 1866, 1867, 1868, 1869,
+    1870, 170, 171, 172, 173, 174, 175, 176, 177, 178, 179, 180, 181, 182, 183, 184, 185,
+    186, 187, 188, 189, 190, 191, 192, 193, 194, 195, 196, 202, 203, 204, 205, 207, 208,
+    209, 299, 308, 1753, 1754, 1755, 1756, 1757, 1758, 1759, 1760, 1761, 1762, 1763,
+    1764, 1765, 1766, 1767, 1768, 1769, 1773, 1774, 1775, 1776, 1777, 1778, 1779, 1780,
+    1781, 1787, 1788, 1789, 1790, 1791, 1792, 1793, 1794, 1795, 1796, 1831, 1832, 1833,
+    1834, 1835, 1836, 1837, 1839, 1842, 1843, 1844, 1845, 1846, 1847, 1848, 1849, 1850,
+    1851, 1852, 1857, 1858, 1859, 1860, 1861, 1862, 1863, 1864, 1865, 1866, 1867, 1868,
+    1869, 1870, 1871, 170, 171, 172, 173, 174, 175, 176, 177, 178, 179, 180, 181, 182,
+    183, 184, 185, 186, 187, 188, 189, 190, 191, 192, 193, 194, 195, 196, 202, 203, 204,
+    205, 206, 207, 208, 300, 308, 1753, 1754, 1755, 1756, 1757, 1758, 1759, 1760, 1761,
+    1762, 1763, 1764, 1765, 1766, 1767, 1768, 1769, 1773, 1774, 1775, 1776, 1777, 1778,
+    1779, 1780, 1781, 1787, 1788, 1789, 1790, 1791, 1792, 1793, 1794, 1795, 1796, 1831,
+    1832, 1833, 1834, 1835, 1836, 1837, 1839, 1842, 1843, 1844, 1845, 1846, 1847, 1848,
+    1849, 1850, 1851, 1852, 1857, 1858, 1859, 1860, 1861, 1862, 1863, 1864, 1865, 1866,
+    1867, 1868, 1869, 1870, 1871, 1872, 51, 52, 53, 54, 55, 57, 58, 60, 61, 99, 100, 101,
+    102, 103, 104, 105, 106, 107, 108, 109, 110, 111, 251, 252, 1854, 1855, 1856, 1863,
+    1864, 1867, 1868, 1873, 1874, 1874, 1875, 1876, 1876, 1877,
 ];
-pub static KKT_ETREE: [u32; 1806usize] = [
-    113, 113, 112, 112, 111, 111, 110, 110, 106, 107, 106, 106, 106, 106, 106, 106, 106,
-    106, 36, 35, 34, 33, 32, 31, 30, 1791, 27, 52, 29, 52, 52, 52, 52, 52, 52, 52, 52,
-    41, 39, 40, 41, 48, 110, 110, 106, 106, 106, 106, 49, 50, 51, 52, 53, 54, 55, 106,
-    110, 106, 106, 1782, 1783, 111, 108, 108, 108, 109, 108, 108, 108, 108, 108, 108,
-    108, 108, 92, 91, 90, 89, 88, 87, 86, 1795, 83, 102, 85, 102, 102, 102, 102, 102,
-    102, 102, 102, 97, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105, 106, 107, 108,
-    109, 110, 111, 112, 113, 1782, 1789, 1789, 1789, 1789, 1789, 1789, 1789, 1789, 140,
-    139, 138, 137, 136, 135, 134, 1797, 131, 156, 133, 156, 156, 156, 156, 156, 156, 156,
-    156, 145, 143, 144, 145, 152, 1789, 1789, 1789, 1789, 1789, 1789, 153, 154, 155, 156,
-    157, 158, 159, 1785, 185, 184, 183, 182, 181, 180, 179, 178, 177, 176, 175, 174, 173,
-    1785, 1785, 1785, 1785, 1785, 1785, 1785, 1785, 1785, 1785, 1785, 1785, 1785, 1785,
-    1785, 1785, 190, 1785, 1785, 1785, 1785, 1793, 1793, 1793, 1793, 1793, 1793, 1793,
-    1793, 220, 219, 218, 217, 216, 215, 214, 1799, 211, 230, 213, 230, 230, 230, 230,
-    230, 230, 230, 230, 225, 223, 224, 225, 226, 227, 228, 229, 230, 231, 232, 233, 1785,
-    239, 239, 237, 239, 239, 263, 263, 242, 243, 244, 263, 262, 248, 1801, 262, 261,
-    1784, 261, 253, 255, 255, 261, 257, 258, 259, 261, 261, 262, 263, 1777, 1776, 1775,
-    1774, 1773, 1648, 1647, 1646, 1645, 277, 277, 275, 277, 277, 1642, 1641, 1516, 1515,
-    1514, 1513, 284, 285, 286, 298, 298, 289, 290, 291, 298, 297, 297, 295, 297, 297,
-    298, 1508, 1383, 1382, 1381, 1380, 308, 308, 306, 308, 308, 1377, 1376, 1251, 1250,
-    1249, 1248, 315, 316, 317, 329, 329, 320, 321, 322, 329, 328, 328, 326, 328, 328,
-    329, 1243, 1118, 1117, 1116, 1115, 339, 339, 337, 339, 339, 1112, 1111, 986, 985,
-    984, 983, 346, 347, 348, 360, 360, 351, 352, 353, 360, 359, 359, 357, 359, 359, 360,
-    978, 853, 852, 851, 850, 370, 370, 368, 370, 370, 847, 846, 721, 720, 719, 718, 377,
-    378, 379, 391, 391, 382, 383, 384, 391, 390, 390, 388, 390, 390, 391, 713, 588, 587,
-    586, 585, 401, 401, 399, 401, 401, 582, 581, 408, 405, 408, 407, 408, 455, 438, 411,
-    438, 435, 434, 433, 432, 431, 430, 429, 428, 427, 426, 425, 424, 455, 455, 455, 455,
-    455, 455, 455, 455, 455, 455, 455, 455, 437, 438, 455, 442, 441, 452, 452, 444, 445,
-    446, 451, 450, 449, 451, 451, 452, 453, 454, 455, 456, 531, 482, 481, 480, 479, 478,
-    477, 476, 475, 474, 473, 472, 471, 470, 582, 582, 582, 582, 582, 582, 582, 582, 582,
-    582, 582, 582, 582, 582, 581, 581, 487, 582, 582, 581, 581, 531, 531, 531, 531, 531,
-    531, 531, 531, 517, 516, 515, 514, 513, 512, 511, 531, 508, 527, 510, 527, 527, 527,
-    527, 527, 527, 527, 527, 522, 520, 521, 522, 523, 524, 525, 526, 527, 528, 529, 530,
-    531, 532, 579, 579, 579, 579, 579, 579, 579, 579, 579, 559, 558, 557, 556, 555, 554,
-    553, 579, 550, 575, 552, 575, 575, 575, 575, 575, 575, 575, 575, 564, 562, 563, 564,
-    571, 585, 585, 585, 585, 585, 585, 572, 573, 574, 575, 576, 577, 578, 579, 580, 581,
-    582, 583, 584, 585, 586, 587, 588, 663, 614, 613, 612, 611, 610, 609, 608, 607, 606,
-    605, 604, 603, 602, 713, 713, 713, 713, 713, 713, 713, 713, 713, 713, 713, 713, 713,
-    713, 713, 713, 619, 713, 713, 713, 713, 663, 663, 663, 663, 663, 663, 663, 663, 649,
-    648, 647, 646, 645, 644, 643, 663, 640, 659, 642, 659, 659, 659, 659, 659, 659, 659,
-    659, 654, 652, 653, 654, 655, 656, 657, 658, 659, 660, 661, 662, 663, 664, 711, 711,
-    711, 711, 711, 711, 711, 711, 711, 691, 690, 689, 688, 687, 686, 685, 711, 682, 707,
-    684, 707, 707, 707, 707, 707, 707, 707, 707, 696, 694, 695, 696, 703, 718, 718, 718,
-    718, 718, 718, 704, 705, 706, 707, 708, 709, 710, 711, 712, 713, 714, 715, 716, 717,
-    718, 719, 720, 721, 796, 747, 746, 745, 744, 743, 742, 741, 740, 739, 738, 737, 736,
-    735, 847, 847, 847, 847, 847, 847, 847, 847, 847, 847, 847, 847, 847, 847, 846, 846,
-    752, 847, 847, 846, 846, 796, 796, 796, 796, 796, 796, 796, 796, 782, 781, 780, 779,
-    778, 777, 776, 796, 773, 792, 775, 792, 792, 792, 792, 792, 792, 792, 792, 787, 785,
-    786, 787, 788, 789, 790, 791, 792, 793, 794, 795, 796, 797, 844, 844, 844, 844, 844,
-    844, 844, 844, 844, 824, 823, 822, 821, 820, 819, 818, 844, 815, 840, 817, 840, 840,
-    840, 840, 840, 840, 840, 840, 829, 827, 828, 829, 836, 850, 850, 850, 850, 850, 850,
-    837, 838, 839, 840, 841, 842, 843, 844, 845, 846, 847, 848, 849, 850, 851, 852, 853,
-    928, 879, 878, 877, 876, 875, 874, 873, 872, 871, 870, 869, 868, 867, 978, 978, 978,
-    978, 978, 978, 978, 978, 978, 978, 978, 978, 978, 978, 978, 978, 884, 978, 978, 978,
-    978, 928, 928, 928, 928, 928, 928, 928, 928, 914, 913, 912, 911, 910, 909, 908, 928,
-    905, 924, 907, 924, 924, 924, 924, 924, 924, 924, 924, 919, 917, 918, 919, 920, 921,
-    922, 923, 924, 925, 926, 927, 928, 929, 976, 976, 976, 976, 976, 976, 976, 976, 976,
-    956, 955, 954, 953, 952, 951, 950, 976, 947, 972, 949, 972, 972, 972, 972, 972, 972,
-    972, 972, 961, 959, 960, 961, 968, 983, 983, 983, 983, 983, 983, 969, 970, 971, 972,
-    973, 974, 975, 976, 977, 978, 979, 980, 981, 982, 983, 984, 985, 986, 1061, 1012,
-    1011, 1010, 1009, 1008, 1007, 1006, 1005, 1004, 1003, 1002, 1001, 1000, 1112, 1112,
-    1112, 1112, 1112, 1112, 1112, 1112, 1112, 1112, 1112, 1112, 1112, 1112, 1111, 1111,
-    1017, 1112, 1112, 1111, 1111, 1061, 1061, 1061, 1061, 1061, 1061, 1061, 1061, 1047,
-    1046, 1045, 1044, 1043, 1042, 1041, 1061, 1038, 1057, 1040, 1057, 1057, 1057, 1057,
-    1057, 1057, 1057, 1057, 1052, 1050, 1051, 1052, 1053, 1054, 1055, 1056, 1057, 1058,
-    1059, 1060, 1061, 1062, 1109, 1109, 1109, 1109, 1109, 1109, 1109, 1109, 1109, 1089,
-    1088, 1087, 1086, 1085, 1084, 1083, 1109, 1080, 1105, 1082, 1105, 1105, 1105, 1105,
-    1105, 1105, 1105, 1105, 1094, 1092, 1093, 1094, 1101, 1115, 1115, 1115, 1115, 1115,
-    1115, 1102, 1103, 1104, 1105, 1106, 1107, 1108, 1109, 1110, 1111, 1112, 1113, 1114,
-    1115, 1116, 1117, 1118, 1193, 1144, 1143, 1142, 1141, 1140, 1139, 1138, 1137, 1136,
-    1135, 1134, 1133, 1132, 1243, 1243, 1243, 1243, 1243, 1243, 1243, 1243, 1243, 1243,
-    1243, 1243, 1243, 1243, 1243, 1243, 1149, 1243, 1243, 1243, 1243, 1193, 1193, 1193,
-    1193, 1193, 1193, 1193, 1193, 1179, 1178, 1177, 1176, 1175, 1174, 1173, 1193, 1170,
-    1189, 1172, 1189, 1189, 1189, 1189, 1189, 1189, 1189, 1189, 1184, 1182, 1183, 1184,
-    1185, 1186, 1187, 1188, 1189, 1190, 1191, 1192, 1193, 1194, 1241, 1241, 1241, 1241,
-    1241, 1241, 1241, 1241, 1241, 1221, 1220, 1219, 1218, 1217, 1216, 1215, 1241, 1212,
-    1237, 1214, 1237, 1237, 1237, 1237, 1237, 1237, 1237, 1237, 1226, 1224, 1225, 1226,
-    1233, 1248, 1248, 1248, 1248, 1248, 1248, 1234, 1235, 1236, 1237, 1238, 1239, 1240,
-    1241, 1242, 1243, 1244, 1245, 1246, 1247, 1248, 1249, 1250, 1251, 1326, 1277, 1276,
-    1275, 1274, 1273, 1272, 1271, 1270, 1269, 1268, 1267, 1266, 1265, 1377, 1377, 1377,
-    1377, 1377, 1377, 1377, 1377, 1377, 1377, 1377, 1377, 1377, 1377, 1376, 1376, 1282,
-    1377, 1377, 1376, 1376, 1326, 1326, 1326, 1326, 1326, 1326, 1326, 1326, 1312, 1311,
-    1310, 1309, 1308, 1307, 1306, 1326, 1303, 1322, 1305, 1322, 1322, 1322, 1322, 1322,
-    1322, 1322, 1322, 1317, 1315, 1316, 1317, 1318, 1319, 1320, 1321, 1322, 1323, 1324,
-    1325, 1326, 1327, 1374, 1374, 1374, 1374, 1374, 1374, 1374, 1374, 1374, 1354, 1353,
-    1352, 1351, 1350, 1349, 1348, 1374, 1345, 1370, 1347, 1370, 1370, 1370, 1370, 1370,
-    1370, 1370, 1370, 1359, 1357, 1358, 1359, 1366, 1380, 1380, 1380, 1380, 1380, 1380,
-    1367, 1368, 1369, 1370, 1371, 1372, 1373, 1374, 1375, 1376, 1377, 1378, 1379, 1380,
-    1381, 1382, 1383, 1458, 1409, 1408, 1407, 1406, 1405, 1404, 1403, 1402, 1401, 1400,
-    1399, 1398, 1397, 1508, 1508, 1508, 1508, 1508, 1508, 1508, 1508, 1508, 1508, 1508,
-    1508, 1508, 1508, 1508, 1508, 1414, 1508, 1508, 1508, 1508, 1458, 1458, 1458, 1458,
-    1458, 1458, 1458, 1458, 1444, 1443, 1442, 1441, 1440, 1439, 1438, 1458, 1435, 1454,
-    1437, 1454, 1454, 1454, 1454, 1454, 1454, 1454, 1454, 1449, 1447, 1448, 1449, 1450,
-    1451, 1452, 1453, 1454, 1455, 1456, 1457, 1458, 1459, 1506, 1506, 1506, 1506, 1506,
-    1506, 1506, 1506, 1506, 1486, 1485, 1484, 1483, 1482, 1481, 1480, 1506, 1477, 1502,
-    1479, 1502, 1502, 1502, 1502, 1502, 1502, 1502, 1502, 1491, 1489, 1490, 1491, 1498,
-    1513, 1513, 1513, 1513, 1513, 1513, 1499, 1500, 1501, 1502, 1503, 1504, 1505, 1506,
-    1507, 1508, 1509, 1510, 1511, 1512, 1513, 1514, 1515, 1516, 1591, 1542, 1541, 1540,
-    1539, 1538, 1537, 1536, 1535, 1534, 1533, 1532, 1531, 1530, 1642, 1642, 1642, 1642,
-    1642, 1642, 1642, 1642, 1642, 1642, 1642, 1642, 1642, 1642, 1641, 1641, 1547, 1642,
-    1642, 1641, 1641, 1591, 1591, 1591, 1591, 1591, 1591, 1591, 1591, 1577, 1576, 1575,
-    1574, 1573, 1572, 1571, 1591, 1568, 1587, 1570, 1587, 1587, 1587, 1587, 1587, 1587,
-    1587, 1587, 1582, 1580, 1581, 1582, 1583, 1584, 1585, 1586, 1587, 1588, 1589, 1590,
-    1591, 1592, 1639, 1639, 1639, 1639, 1639, 1639, 1639, 1639, 1639, 1619, 1618, 1617,
-    1616, 1615, 1614, 1613, 1639, 1610, 1635, 1612, 1635, 1635, 1635, 1635, 1635, 1635,
-    1635, 1635, 1624, 1622, 1623, 1624, 1631, 1645, 1645, 1645, 1645, 1645, 1645, 1632,
-    1633, 1634, 1635, 1636, 1637, 1638, 1639, 1640, 1641, 1642, 1643, 1644, 1645, 1646,
-    1647, 1648, 1723, 1674, 1673, 1672, 1671, 1670, 1669, 1668, 1667, 1666, 1665, 1664,
-    1663, 1662, 1777, 1777, 1777, 1777, 1777, 1777, 1777, 1777, 1777, 1777, 1777, 1777,
-    1773, 1773, 1773, 1773, 1679, 1774, 1774, 1774, 1774, 1723, 1723, 1723, 1723, 1723,
-    1723, 1723, 1723, 1709, 1708, 1707, 1706, 1705, 1704, 1703, 1723, 1700, 1719, 1702,
-    1719, 1719, 1719, 1719, 1719, 1719, 1719, 1719, 1714, 1712, 1713, 1714, 1715, 1716,
-    1717, 1718, 1719, 1720, 1721, 1722, 1723, 1724, 1771, 1771, 1771, 1771, 1771, 1771,
-    1771, 1771, 1771, 1751, 1750, 1749, 1748, 1747, 1746, 1745, 1771, 1742, 1767, 1744,
-    1767, 1767, 1767, 1767, 1767, 1767, 1767, 1767, 1756, 1754, 1755, 1756, 1763, 1773,
-    1773, 1773, 1773, 1773, 1773, 1764, 1765, 1766, 1767, 1768, 1769, 1770, 1771, 1772,
-    1773, 1774, 1775, 1776, 1777, 1778, 1779, 1780, 1781, 1782, 1783, 1784, 1785, 1786,
-    1787, 1788, 1789, 1790, 1791, 1792, 1793, 1794, 1795, 1796, 1797, 1798, 1799, 1800,
-    1801, 4294967295, 1803, 4294967295, 1805, 4294967295,
+pub static KKT_ETREE: [u32; 1878usize] = [
+    111, 111, 110, 110, 109, 109, 108, 108, 104, 105, 104, 104, 104, 104, 104, 104, 104,
+    104, 36, 35, 34, 33, 32, 31, 30, 1863, 27, 52, 29, 52, 52, 52, 52, 52, 52, 52, 52,
+    41, 39, 40, 41, 48, 108, 108, 104, 104, 104, 104, 49, 50, 51, 52, 53, 54, 55, 104,
+    108, 104, 104, 109, 106, 106, 106, 107, 106, 106, 106, 106, 106, 106, 106, 106, 90,
+    89, 88, 87, 86, 85, 84, 1867, 81, 100, 83, 100, 100, 100, 100, 100, 100, 100, 100,
+    95, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105, 106, 107, 108, 109,
+    110, 111, 1854, 114, 1857, 115, 1854, 118, 1857, 119, 1854, 1861, 1861, 1861, 1861,
+    1861, 1861, 1861, 1861, 146, 145, 144, 143, 142, 141, 140, 1869, 137, 162, 139, 162,
+    162, 162, 162, 162, 162, 162, 162, 151, 149, 150, 151, 158, 1861, 1861, 1861, 1861,
+    1861, 1861, 159, 160, 161, 162, 163, 164, 165, 1857, 1857, 1857, 1857, 1857, 1865,
+    1865, 1865, 1865, 1865, 1865, 1865, 1865, 196, 195, 194, 193, 192, 191, 190, 1871,
+    187, 206, 189, 206, 206, 206, 206, 206, 206, 206, 206, 201, 199, 200, 201, 202, 203,
+    204, 205, 206, 207, 208, 209, 1857, 243, 243, 213, 243, 231, 230, 229, 228, 227, 226,
+    225, 224, 223, 1849, 1849, 1849, 1849, 1849, 1849, 1849, 1849, 241, 233, 240, 235,
+    239, 237, 238, 1849, 1849, 1849, 1849, 243, 297, 297, 246, 247, 248, 297, 296, 252,
+    1873, 296, 295, 1856, 295, 257, 259, 259, 295, 261, 262, 263, 295, 281, 280, 279,
+    278, 277, 276, 275, 274, 273, 1857, 1857, 1857, 1857, 1857, 1857, 1857, 1857, 293,
+    283, 292, 285, 291, 1854, 1855, 289, 290, 1854, 1854, 1854, 1854, 295, 296, 297,
+    1849, 1848, 1847, 1846, 303, 1845, 304, 1845, 307, 1846, 308, 1846, 1845, 1750, 1749,
+    1748, 1747, 347, 347, 317, 347, 335, 334, 333, 332, 331, 330, 329, 328, 327, 1744,
+    1744, 1744, 1744, 1744, 1744, 1744, 1744, 345, 337, 344, 339, 343, 341, 342, 1744,
+    1744, 1744, 1744, 347, 1744, 350, 1744, 351, 1744, 354, 1744, 355, 1744, 1743, 1648,
+    1647, 1646, 1645, 362, 363, 364, 404, 404, 367, 368, 369, 404, 403, 403, 373, 403,
+    391, 390, 389, 388, 387, 386, 385, 384, 383, 1640, 1640, 1640, 1640, 1640, 1640,
+    1640, 1640, 401, 393, 400, 395, 399, 397, 398, 1640, 1640, 1640, 1640, 403, 404,
+    1640, 407, 1640, 408, 1640, 411, 1640, 412, 1640, 1545, 1544, 1543, 1542, 450, 450,
+    420, 450, 438, 437, 436, 435, 434, 433, 432, 431, 430, 1539, 1539, 1539, 1539, 1539,
+    1539, 1539, 1539, 448, 440, 447, 442, 446, 444, 445, 1539, 1539, 1539, 1539, 450,
+    1539, 453, 1539, 454, 1539, 457, 1539, 458, 1539, 1538, 1443, 1442, 1441, 1440, 465,
+    466, 467, 507, 507, 470, 471, 472, 507, 506, 506, 476, 506, 494, 493, 492, 491, 490,
+    489, 488, 487, 486, 1435, 1435, 1435, 1435, 1435, 1435, 1435, 1435, 504, 496, 503,
+    498, 502, 500, 501, 1435, 1435, 1435, 1435, 506, 507, 1435, 510, 1435, 511, 1435,
+    514, 1435, 515, 1435, 1340, 1339, 1338, 1337, 553, 553, 523, 553, 541, 540, 539, 538,
+    537, 536, 535, 534, 533, 1334, 1334, 1334, 1334, 1334, 1334, 1334, 1334, 551, 543,
+    550, 545, 549, 547, 548, 1334, 1334, 1334, 1334, 553, 1334, 556, 1334, 557, 1334,
+    560, 1334, 561, 1334, 1333, 1238, 1237, 1236, 1235, 568, 569, 570, 610, 610, 573,
+    574, 575, 610, 609, 609, 579, 609, 597, 596, 595, 594, 593, 592, 591, 590, 589, 1230,
+    1230, 1230, 1230, 1230, 1230, 1230, 1230, 607, 599, 606, 601, 605, 603, 604, 1230,
+    1230, 1230, 1230, 609, 610, 1230, 613, 1230, 614, 1230, 617, 1230, 618, 1230, 1135,
+    1134, 1133, 1132, 656, 656, 626, 656, 644, 643, 642, 641, 640, 639, 638, 637, 636,
+    1129, 1129, 1129, 1129, 1129, 1129, 1129, 1129, 654, 646, 653, 648, 652, 650, 651,
+    1129, 1129, 1129, 1129, 656, 1129, 659, 1129, 660, 1129, 663, 1129, 664, 1129, 1128,
+    1033, 1032, 1031, 1030, 671, 672, 673, 713, 713, 676, 677, 678, 713, 712, 712, 682,
+    712, 700, 699, 698, 697, 696, 695, 694, 693, 692, 1025, 1025, 1025, 1025, 1025, 1025,
+    1025, 1025, 710, 702, 709, 704, 708, 706, 707, 1025, 1025, 1025, 1025, 712, 713,
+    1025, 716, 1025, 717, 1025, 720, 1025, 721, 1025, 930, 929, 928, 927, 759, 759, 729,
+    759, 747, 746, 745, 744, 743, 742, 741, 740, 739, 924, 924, 924, 924, 924, 924, 924,
+    924, 757, 749, 756, 751, 755, 753, 754, 924, 924, 924, 924, 759, 924, 762, 924, 763,
+    924, 766, 924, 767, 924, 923, 775, 773, 772, 773, 774, 775, 827, 793, 792, 791, 790,
+    789, 788, 787, 786, 785, 827, 827, 827, 827, 827, 827, 827, 827, 803, 795, 802, 797,
+    801, 799, 800, 827, 827, 827, 827, 807, 806, 817, 817, 809, 810, 811, 816, 815, 814,
+    816, 816, 817, 818, 819, 827, 826, 824, 823, 824, 825, 826, 827, 828, 873, 923, 923,
+    923, 923, 873, 873, 873, 873, 873, 873, 873, 873, 859, 858, 857, 856, 855, 854, 853,
+    873, 850, 869, 852, 869, 869, 869, 869, 869, 869, 869, 869, 864, 862, 863, 864, 865,
+    866, 867, 868, 869, 870, 871, 872, 873, 874, 921, 921, 921, 921, 921, 921, 921, 921,
+    921, 901, 900, 899, 898, 897, 896, 895, 921, 892, 917, 894, 917, 917, 917, 917, 917,
+    917, 917, 917, 906, 904, 905, 906, 913, 927, 927, 927, 927, 927, 927, 914, 915, 916,
+    917, 918, 919, 920, 921, 922, 923, 924, 925, 926, 927, 928, 929, 930, 975, 1025,
+    1025, 1025, 1025, 975, 975, 975, 975, 975, 975, 975, 975, 961, 960, 959, 958, 957,
+    956, 955, 975, 952, 971, 954, 971, 971, 971, 971, 971, 971, 971, 971, 966, 964, 965,
+    966, 967, 968, 969, 970, 971, 972, 973, 974, 975, 976, 1023, 1023, 1023, 1023, 1023,
+    1023, 1023, 1023, 1023, 1003, 1002, 1001, 1000, 999, 998, 997, 1023, 994, 1019, 996,
+    1019, 1019, 1019, 1019, 1019, 1019, 1019, 1019, 1008, 1006, 1007, 1008, 1015, 1030,
+    1030, 1030, 1030, 1030, 1030, 1016, 1017, 1018, 1019, 1020, 1021, 1022, 1023, 1024,
+    1025, 1026, 1027, 1028, 1029, 1030, 1031, 1032, 1033, 1078, 1128, 1128, 1128, 1128,
+    1078, 1078, 1078, 1078, 1078, 1078, 1078, 1078, 1064, 1063, 1062, 1061, 1060, 1059,
+    1058, 1078, 1055, 1074, 1057, 1074, 1074, 1074, 1074, 1074, 1074, 1074, 1074, 1069,
+    1067, 1068, 1069, 1070, 1071, 1072, 1073, 1074, 1075, 1076, 1077, 1078, 1079, 1126,
+    1126, 1126, 1126, 1126, 1126, 1126, 1126, 1126, 1106, 1105, 1104, 1103, 1102, 1101,
+    1100, 1126, 1097, 1122, 1099, 1122, 1122, 1122, 1122, 1122, 1122, 1122, 1122, 1111,
+    1109, 1110, 1111, 1118, 1132, 1132, 1132, 1132, 1132, 1132, 1119, 1120, 1121, 1122,
+    1123, 1124, 1125, 1126, 1127, 1128, 1129, 1130, 1131, 1132, 1133, 1134, 1135, 1180,
+    1230, 1230, 1230, 1230, 1180, 1180, 1180, 1180, 1180, 1180, 1180, 1180, 1166, 1165,
+    1164, 1163, 1162, 1161, 1160, 1180, 1157, 1176, 1159, 1176, 1176, 1176, 1176, 1176,
+    1176, 1176, 1176, 1171, 1169, 1170, 1171, 1172, 1173, 1174, 1175, 1176, 1177, 1178,
+    1179, 1180, 1181, 1228, 1228, 1228, 1228, 1228, 1228, 1228, 1228, 1228, 1208, 1207,
+    1206, 1205, 1204, 1203, 1202, 1228, 1199, 1224, 1201, 1224, 1224, 1224, 1224, 1224,
+    1224, 1224, 1224, 1213, 1211, 1212, 1213, 1220, 1235, 1235, 1235, 1235, 1235, 1235,
+    1221, 1222, 1223, 1224, 1225, 1226, 1227, 1228, 1229, 1230, 1231, 1232, 1233, 1234,
+    1235, 1236, 1237, 1238, 1283, 1333, 1333, 1333, 1333, 1283, 1283, 1283, 1283, 1283,
+    1283, 1283, 1283, 1269, 1268, 1267, 1266, 1265, 1264, 1263, 1283, 1260, 1279, 1262,
+    1279, 1279, 1279, 1279, 1279, 1279, 1279, 1279, 1274, 1272, 1273, 1274, 1275, 1276,
+    1277, 1278, 1279, 1280, 1281, 1282, 1283, 1284, 1331, 1331, 1331, 1331, 1331, 1331,
+    1331, 1331, 1331, 1311, 1310, 1309, 1308, 1307, 1306, 1305, 1331, 1302, 1327, 1304,
+    1327, 1327, 1327, 1327, 1327, 1327, 1327, 1327, 1316, 1314, 1315, 1316, 1323, 1337,
+    1337, 1337, 1337, 1337, 1337, 1324, 1325, 1326, 1327, 1328, 1329, 1330, 1331, 1332,
+    1333, 1334, 1335, 1336, 1337, 1338, 1339, 1340, 1385, 1435, 1435, 1435, 1435, 1385,
+    1385, 1385, 1385, 1385, 1385, 1385, 1385, 1371, 1370, 1369, 1368, 1367, 1366, 1365,
+    1385, 1362, 1381, 1364, 1381, 1381, 1381, 1381, 1381, 1381, 1381, 1381, 1376, 1374,
+    1375, 1376, 1377, 1378, 1379, 1380, 1381, 1382, 1383, 1384, 1385, 1386, 1433, 1433,
+    1433, 1433, 1433, 1433, 1433, 1433, 1433, 1413, 1412, 1411, 1410, 1409, 1408, 1407,
+    1433, 1404, 1429, 1406, 1429, 1429, 1429, 1429, 1429, 1429, 1429, 1429, 1418, 1416,
+    1417, 1418, 1425, 1440, 1440, 1440, 1440, 1440, 1440, 1426, 1427, 1428, 1429, 1430,
+    1431, 1432, 1433, 1434, 1435, 1436, 1437, 1438, 1439, 1440, 1441, 1442, 1443, 1488,
+    1538, 1538, 1538, 1538, 1488, 1488, 1488, 1488, 1488, 1488, 1488, 1488, 1474, 1473,
+    1472, 1471, 1470, 1469, 1468, 1488, 1465, 1484, 1467, 1484, 1484, 1484, 1484, 1484,
+    1484, 1484, 1484, 1479, 1477, 1478, 1479, 1480, 1481, 1482, 1483, 1484, 1485, 1486,
+    1487, 1488, 1489, 1536, 1536, 1536, 1536, 1536, 1536, 1536, 1536, 1536, 1516, 1515,
+    1514, 1513, 1512, 1511, 1510, 1536, 1507, 1532, 1509, 1532, 1532, 1532, 1532, 1532,
+    1532, 1532, 1532, 1521, 1519, 1520, 1521, 1528, 1542, 1542, 1542, 1542, 1542, 1542,
+    1529, 1530, 1531, 1532, 1533, 1534, 1535, 1536, 1537, 1538, 1539, 1540, 1541, 1542,
+    1543, 1544, 1545, 1590, 1640, 1640, 1640, 1640, 1590, 1590, 1590, 1590, 1590, 1590,
+    1590, 1590, 1576, 1575, 1574, 1573, 1572, 1571, 1570, 1590, 1567, 1586, 1569, 1586,
+    1586, 1586, 1586, 1586, 1586, 1586, 1586, 1581, 1579, 1580, 1581, 1582, 1583, 1584,
+    1585, 1586, 1587, 1588, 1589, 1590, 1591, 1638, 1638, 1638, 1638, 1638, 1638, 1638,
+    1638, 1638, 1618, 1617, 1616, 1615, 1614, 1613, 1612, 1638, 1609, 1634, 1611, 1634,
+    1634, 1634, 1634, 1634, 1634, 1634, 1634, 1623, 1621, 1622, 1623, 1630, 1645, 1645,
+    1645, 1645, 1645, 1645, 1631, 1632, 1633, 1634, 1635, 1636, 1637, 1638, 1639, 1640,
+    1641, 1642, 1643, 1644, 1645, 1646, 1647, 1648, 1693, 1743, 1743, 1743, 1743, 1693,
+    1693, 1693, 1693, 1693, 1693, 1693, 1693, 1679, 1678, 1677, 1676, 1675, 1674, 1673,
+    1693, 1670, 1689, 1672, 1689, 1689, 1689, 1689, 1689, 1689, 1689, 1689, 1684, 1682,
+    1683, 1684, 1685, 1686, 1687, 1688, 1689, 1690, 1691, 1692, 1693, 1694, 1741, 1741,
+    1741, 1741, 1741, 1741, 1741, 1741, 1741, 1721, 1720, 1719, 1718, 1717, 1716, 1715,
+    1741, 1712, 1737, 1714, 1737, 1737, 1737, 1737, 1737, 1737, 1737, 1737, 1726, 1724,
+    1725, 1726, 1733, 1747, 1747, 1747, 1747, 1747, 1747, 1734, 1735, 1736, 1737, 1738,
+    1739, 1740, 1741, 1742, 1743, 1744, 1745, 1746, 1747, 1748, 1749, 1750, 1795, 1845,
+    1845, 1846, 1846, 1795, 1795, 1795, 1795, 1795, 1795, 1795, 1795, 1781, 1780, 1779,
+    1778, 1777, 1776, 1775, 1795, 1772, 1791, 1774, 1791, 1791, 1791, 1791, 1791, 1791,
+    1791, 1791, 1786, 1784, 1785, 1786, 1787, 1788, 1789, 1790, 1791, 1792, 1793, 1794,
+    1795, 1796, 1843, 1843, 1843, 1843, 1843, 1843, 1843, 1843, 1843, 1823, 1822, 1821,
+    1820, 1819, 1818, 1817, 1843, 1814, 1839, 1816, 1839, 1839, 1839, 1839, 1839, 1839,
+    1839, 1839, 1828, 1826, 1827, 1828, 1835, 1845, 1845, 1845, 1845, 1845, 1845, 1836,
+    1837, 1838, 1839, 1840, 1841, 1842, 1843, 1844, 1845, 1846, 1847, 1848, 1849, 1850,
+    1851, 1852, 1853, 1854, 1855, 1856, 1857, 1858, 1859, 1860, 1861, 1862, 1863, 1864,
+    1865, 1866, 1867, 1868, 1869, 1870, 1871, 1872, 1873, 4294967295, 1875, 4294967295,
+    1877, 4294967295,
 ];
-pub static KKT_LNZ: [u32; 1806usize] = [
+pub static KKT_LNZ: [u32; 1878usize] = [
     1, 3, 1, 3, 1, 3, 1, 3, 1, 1, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4,
     7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 4, 4, 8, 8, 8, 8, 15, 14, 15, 18, 17, 16,
-    15, 14, 4, 8, 8, 1, 1, 4, 8, 8, 1, 1, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2,
-    3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 15, 14, 15, 18, 17, 16, 15, 14, 15,
-    14, 13, 12, 12, 12, 12, 12, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7,
-    8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 4, 4, 8, 8, 8, 8, 15, 14, 15, 18, 17, 16, 15,
-    14, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 4, 4,
-    8, 8, 1, 4, 4, 8, 8, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8,
-    8, 8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 15, 14, 15, 18, 17, 16, 15, 14, 5, 2, 1, 2, 5, 8, 3,
-    1, 2, 2, 2, 2, 1, 1, 2, 5, 1, 3, 1, 1, 1, 1, 1, 2, 2, 2, 5, 8, 9, 13, 3, 3, 3, 3, 3,
-    3, 3, 3, 5, 2, 1, 2, 5, 8, 3, 3, 3, 3, 3, 1, 2, 2, 2, 3, 1, 2, 2, 2, 5, 2, 1, 2, 5,
-    8, 10, 3, 3, 3, 3, 5, 2, 1, 2, 5, 8, 3, 3, 3, 3, 3, 1, 2, 2, 2, 3, 1, 2, 2, 2, 5, 2,
-    1, 2, 5, 8, 10, 3, 3, 3, 3, 5, 2, 1, 2, 5, 8, 3, 3, 3, 3, 3, 1, 2, 2, 2, 3, 1, 2, 2,
-    2, 5, 2, 1, 2, 5, 8, 10, 3, 3, 3, 3, 5, 2, 1, 2, 5, 8, 3, 3, 3, 3, 3, 1, 2, 2, 2, 3,
-    1, 2, 2, 2, 5, 2, 1, 2, 5, 8, 10, 3, 3, 3, 3, 5, 2, 1, 2, 5, 8, 3, 1, 3, 4, 3, 4, 6,
-    1, 3, 4, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 3,
-    4, 6, 1, 1, 1, 2, 1, 2, 2, 2, 1, 1, 1, 2, 5, 5, 6, 7, 14, 13, 1, 1, 1, 1, 1, 1, 1, 1,
-    1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 4, 4, 8, 8, 1, 4, 4, 8, 8, 6, 6,
-    6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2,
-    3, 6, 15, 14, 15, 18, 17, 16, 15, 14, 16, 15, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7,
-    7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 4, 4, 8, 8, 8, 8, 15, 14,
-    15, 18, 17, 16, 15, 14, 14, 13, 13, 15, 14, 13, 13, 13, 13, 13, 1, 1, 1, 1, 1, 1, 1,
-    1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 4, 4, 8, 8, 1, 4, 4, 8, 8, 6,
-    6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2,
-    2, 3, 6, 15, 14, 15, 18, 17, 16, 15, 14, 16, 15, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7,
-    7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 4, 4, 8, 8, 8, 8, 15, 14,
-    15, 18, 17, 16, 15, 14, 14, 13, 17, 16, 15, 14, 13, 13, 13, 13, 13, 1, 1, 1, 1, 1, 1,
-    1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 4, 4, 8, 8, 1, 4, 4, 8, 8,
-    6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1,
-    2, 2, 3, 6, 15, 14, 15, 18, 17, 16, 15, 14, 16, 15, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7,
-    7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 4, 4, 8, 8, 8, 8, 15,
-    14, 15, 18, 17, 16, 15, 14, 14, 13, 13, 15, 14, 13, 13, 13, 13, 13, 1, 1, 1, 1, 1, 1,
-    1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 4, 4, 8, 8, 1, 4, 4, 8, 8,
-    6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1,
-    2, 2, 3, 6, 15, 14, 15, 18, 17, 16, 15, 14, 16, 15, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7,
-    7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 4, 4, 8, 8, 8, 8, 15,
-    14, 15, 18, 17, 16, 15, 14, 14, 13, 17, 16, 15, 14, 13, 13, 13, 13, 13, 1, 1, 1, 1,
-    1, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 4, 4, 8, 8, 1, 4, 4,
+    15, 14, 4, 8, 8, 4, 8, 8, 1, 1, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4,
+    7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 15, 14, 15, 18, 17, 16, 15, 14, 15, 14, 13,
+    12, 12, 12, 12, 12, 2, 4, 5, 8, 2, 4, 5, 8, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7,
+    7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 4, 4, 8, 8, 8, 8, 15, 14, 15,
+    18, 17, 16, 15, 14, 8, 8, 8, 8, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4,
+    7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 15, 14, 15, 18, 17, 16, 15, 14, 5, 2, 1, 2,
+    2, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 3, 2, 3, 2, 3, 2, 3, 4, 4, 4, 4,
+    5, 8, 3, 1, 2, 2, 2, 2, 1, 1, 2, 5, 1, 3, 1, 1, 1, 1, 1, 2, 2, 2, 2, 1, 1, 1, 1, 1,
+    1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 3, 2, 3, 2, 3, 1, 1, 2, 3, 4, 4, 4, 4, 5, 8, 9, 13,
+    3, 3, 3, 2, 4, 5, 8, 2, 4, 5, 8, 3, 3, 3, 3, 3, 5, 2, 1, 2, 2, 1, 1, 1, 1, 1, 1, 1,
+    1, 2, 2, 2, 2, 2, 2, 2, 2, 3, 2, 3, 2, 3, 2, 3, 4, 4, 4, 4, 5, 8, 2, 4, 5, 8, 2, 4,
+    5, 8, 3, 3, 3, 3, 3, 1, 2, 2, 2, 3, 1, 2, 2, 2, 5, 2, 1, 2, 2, 1, 1, 1, 1, 1, 1, 1,
+    1, 2, 2, 2, 2, 2, 2, 2, 2, 3, 2, 3, 2, 3, 2, 3, 4, 4, 4, 4, 5, 8, 10, 2, 4, 5, 8, 2,
+    4, 5, 8, 3, 3, 3, 3, 5, 2, 1, 2, 2, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2,
+    3, 2, 3, 2, 3, 2, 3, 4, 4, 4, 4, 5, 8, 2, 4, 5, 8, 2, 4, 5, 8, 3, 3, 3, 3, 3, 1, 2,
+    2, 2, 3, 1, 2, 2, 2, 5, 2, 1, 2, 2, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2,
+    3, 2, 3, 2, 3, 2, 3, 4, 4, 4, 4, 5, 8, 10, 2, 4, 5, 8, 2, 4, 5, 8, 3, 3, 3, 3, 5, 2,
+    1, 2, 2, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 3, 2, 3, 2, 3, 2, 3, 4, 4,
+    4, 4, 5, 8, 2, 4, 5, 8, 2, 4, 5, 8, 3, 3, 3, 3, 3, 1, 2, 2, 2, 3, 1, 2, 2, 2, 5, 2,
+    1, 2, 2, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 3, 2, 3, 2, 3, 2, 3, 4, 4,
+    4, 4, 5, 8, 10, 2, 4, 5, 8, 2, 4, 5, 8, 3, 3, 3, 3, 5, 2, 1, 2, 2, 1, 1, 1, 1, 1, 1,
+    1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 3, 2, 3, 2, 3, 2, 3, 4, 4, 4, 4, 5, 8, 2, 4, 5, 8, 2,
+    4, 5, 8, 3, 3, 3, 3, 3, 1, 2, 2, 2, 3, 1, 2, 2, 2, 5, 2, 1, 2, 2, 1, 1, 1, 1, 1, 1,
+    1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 3, 2, 3, 2, 3, 2, 3, 4, 4, 4, 4, 5, 8, 10, 2, 4, 5, 8,
+    2, 4, 5, 8, 3, 3, 3, 3, 5, 2, 1, 2, 2, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2,
+    2, 3, 2, 3, 2, 3, 2, 3, 4, 4, 4, 4, 5, 8, 2, 4, 5, 8, 2, 4, 5, 8, 3, 3, 3, 2, 5, 7,
+    8, 8, 2, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 3, 2, 3, 2, 3, 2, 3, 4, 4,
+    4, 4, 1, 1, 1, 2, 1, 2, 2, 2, 1, 1, 1, 2, 5, 5, 6, 7, 3, 3, 2, 5, 7, 8, 8, 14, 13, 8,
+    8, 8, 8, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8,
+    8, 8, 1, 2, 2, 3, 6, 15, 14, 15, 18, 17, 16, 15, 14, 16, 15, 6, 6, 6, 6, 6, 6, 6, 6,
+    7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 4, 4, 8, 8,
+    8, 8, 15, 14, 15, 18, 17, 16, 15, 14, 14, 13, 13, 15, 14, 13, 13, 13, 13, 13, 8, 8,
     8, 8, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8,
     8, 1, 2, 2, 3, 6, 15, 14, 15, 18, 17, 16, 15, 14, 16, 15, 6, 6, 6, 6, 6, 6, 6, 6, 7,
     7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 4, 4, 8, 8, 8,
-    8, 15, 14, 15, 18, 17, 16, 15, 14, 14, 13, 13, 15, 14, 13, 13, 13, 13, 13, 1, 1, 1,
-    1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 4, 4, 8, 8, 1, 4,
-    4, 8, 8, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8,
-    8, 8, 1, 2, 2, 3, 6, 15, 14, 15, 18, 17, 16, 15, 14, 16, 15, 6, 6, 6, 6, 6, 6, 6, 6,
-    7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 4, 4, 8, 8,
-    8, 8, 15, 14, 15, 18, 17, 16, 15, 14, 14, 13, 17, 16, 15, 14, 13, 13, 13, 13, 13, 1,
-    1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 4, 4, 8, 8,
-    1, 4, 4, 8, 8, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8,
-    8, 8, 8, 8, 1, 2, 2, 3, 6, 15, 14, 15, 18, 17, 16, 15, 14, 16, 15, 6, 6, 6, 6, 6, 6,
-    6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 4, 4,
-    8, 8, 8, 8, 15, 14, 15, 18, 17, 16, 15, 14, 14, 13, 13, 15, 14, 13, 13, 13, 13, 13,
-    1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 4, 4, 8,
-    8, 1, 4, 4, 8, 8, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8,
-    8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 15, 14, 15, 18, 17, 16, 15, 14, 16, 15, 6, 6, 6, 6, 6,
-    6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 4,
-    4, 8, 8, 8, 8, 15, 14, 15, 18, 17, 16, 15, 14, 14, 13, 17, 16, 15, 14, 13, 13, 13,
-    13, 13, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 4,
-    4, 8, 8, 1, 4, 4, 8, 8, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8,
-    8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 15, 14, 15, 18, 17, 16, 15, 14, 16, 15, 6, 6, 6,
+    8, 15, 14, 15, 18, 17, 16, 15, 14, 14, 13, 17, 16, 15, 14, 13, 13, 13, 13, 13, 8, 8,
+    8, 8, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8,
+    8, 1, 2, 2, 3, 6, 15, 14, 15, 18, 17, 16, 15, 14, 16, 15, 6, 6, 6, 6, 6, 6, 6, 6, 7,
+    7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 4, 4, 8, 8, 8,
+    8, 15, 14, 15, 18, 17, 16, 15, 14, 14, 13, 13, 15, 14, 13, 13, 13, 13, 13, 8, 8, 8,
+    8, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8,
+    1, 2, 2, 3, 6, 15, 14, 15, 18, 17, 16, 15, 14, 16, 15, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7,
+    7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 4, 4, 8, 8, 8, 8,
+    15, 14, 15, 18, 17, 16, 15, 14, 14, 13, 17, 16, 15, 14, 13, 13, 13, 13, 13, 8, 8, 8,
+    8, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8,
+    1, 2, 2, 3, 6, 15, 14, 15, 18, 17, 16, 15, 14, 16, 15, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7,
+    7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 4, 4, 8, 8, 8, 8,
+    15, 14, 15, 18, 17, 16, 15, 14, 14, 13, 13, 15, 14, 13, 13, 13, 13, 13, 8, 8, 8, 8,
+    6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1,
+    2, 2, 3, 6, 15, 14, 15, 18, 17, 16, 15, 14, 16, 15, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7,
+    7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 4, 4, 8, 8, 8, 8, 15,
+    14, 15, 18, 17, 16, 15, 14, 14, 13, 17, 16, 15, 14, 13, 13, 13, 13, 13, 8, 8, 8, 8,
+    6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1,
+    2, 2, 3, 6, 15, 14, 15, 18, 17, 16, 15, 14, 16, 15, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7,
+    7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 4, 4, 8, 8, 8, 8, 15,
+    14, 15, 18, 17, 16, 15, 14, 14, 13, 13, 15, 14, 13, 13, 13, 13, 13, 8, 8, 8, 8, 6, 6,
+    6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2,
+    3, 6, 15, 14, 15, 18, 17, 16, 15, 14, 16, 15, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7,
+    7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 4, 4, 8, 8, 8, 8, 15, 14,
+    15, 18, 17, 16, 15, 14, 14, 13, 17, 16, 15, 14, 13, 13, 13, 13, 13, 8, 8, 8, 8, 6, 6,
+    6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2,
+    3, 6, 15, 14, 15, 18, 17, 16, 15, 14, 16, 15, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7,
+    7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 4, 4, 8, 8, 8, 8, 15, 14,
+    15, 18, 17, 16, 15, 14, 14, 13, 13, 15, 14, 13, 13, 13, 13, 13, 8, 8, 8, 8, 6, 6, 6,
     6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 3,
-    6, 4, 4, 8, 8, 8, 8, 15, 14, 15, 18, 17, 16, 15, 14, 14, 13, 13, 15, 14, 13, 13, 13,
-    13, 13, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 4,
-    4, 8, 8, 1, 4, 4, 8, 8, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8,
-    8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 15, 14, 15, 18, 17, 16, 15, 14, 16, 15, 6, 6, 6,
-    6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 3,
-    6, 4, 4, 8, 8, 8, 8, 15, 14, 15, 18, 17, 16, 15, 14, 14, 13, 13, 13, 13, 13, 20, 19,
-    18, 17, 16, 19, 18, 17, 16, 15, 14, 13, 12, 11, 10, 9, 8, 7, 6, 5, 4, 3, 2, 1, 0, 1,
-    0, 1, 0,
+    6, 15, 14, 15, 18, 17, 16, 15, 14, 16, 15, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7,
+    7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 4, 4, 8, 8, 8, 8, 15, 14, 15,
+    18, 17, 16, 15, 14, 14, 13, 15, 15, 15, 15, 20, 19, 18, 17, 16, 19, 18, 17, 16, 15,
+    14, 13, 12, 11, 10, 9, 8, 7, 6, 5, 4, 3, 2, 1, 0, 1, 0, 1, 0,
 ];
-pub static KKT_HESS_POS: [u32; 4260usize] = [
-    10767, 10764, 10763, 884, 879, 10800, 10833, 10927, 11229, 10834, 10982, 11288, 870,
-    852, 862, 10931, 10986, 11237, 11296, 697, 739, 709, 708, 707, 706, 705, 704, 703,
-    702, 701, 700, 699, 698, 10708, 10735, 10765, 11940, 10703, 10706, 10699, 10700,
-    11073, 11169, 10682, 10736, 10766, 11941, 10730, 10733, 10726, 10727, 11074, 11170,
-    10709, 10767, 11942, 10755, 10758, 10751, 10752, 11075, 11171, 10737, 11947, 11934,
-    11937, 11930, 11931, 11943, 11944, 11916, 438, 600, 434, 435, 11026, 11122, 421, 420,
-    404, 405, 406, 407, 408, 409, 410, 411, 545, 491, 436, 437, 603, 596, 597, 11029,
-    11125, 583, 582, 566, 567, 568, 569, 570, 571, 572, 573, 602, 601, 598, 599, 244,
-    289, 11022, 11118, 232, 231, 217, 218, 219, 220, 221, 222, 223, 224, 541, 487, 335,
-    382, 290, 11023, 11119, 277, 276, 262, 263, 264, 265, 266, 267, 268, 269, 542, 488,
-    336, 383, 11082, 11018, 11017, 11007, 11008, 11009, 11010, 11011, 11012, 11013,
-    11014, 11005, 11028, 11027, 11024, 11025, 11179, 11114, 11113, 11103, 11104, 11105,
-    11106, 11107, 11108, 11109, 11110, 11101, 11124, 11123, 11120, 11121, 72, 68, 54,
-    503, 449, 297, 344, 547, 546, 543, 544, 492, 489, 490, 337, 384, 385, 10708, 10735,
-    10765, 11940, 10705, 10704, 10701, 10702, 11383, 11483, 10694, 10736, 10766, 11941,
-    10732, 10731, 10728, 10729, 11384, 11484, 10721, 10767, 11942, 10757, 10756, 10753,
-    10754, 11385, 11485, 10746, 11947, 11936, 11935, 11932, 11933, 11945, 11946, 11925,
-    547, 546, 543, 544, 11338, 11438, 536, 535, 525, 526, 527, 528, 529, 530, 531, 532,
-    545, 602, 541, 542, 492, 489, 490, 11337, 11437, 482, 481, 471, 472, 473, 474, 475,
-    476, 477, 478, 491, 601, 487, 488, 337, 384, 11334, 11434, 330, 329, 319, 320, 321,
-    322, 323, 324, 325, 326, 436, 598, 335, 336, 385, 11335, 11435, 377, 376, 366, 367,
-    368, 369, 370, 371, 372, 373, 437, 599, 382, 383, 11396, 11328, 11327, 11317, 11318,
-    11319, 11320, 11321, 11322, 11323, 11324, 11315, 11336, 11339, 11332, 11333, 11497,
-    11428, 11427, 11417, 11418, 11419, 11420, 11421, 11422, 11423, 11424, 11415, 11436,
-    11439, 11432, 11433, 169, 165, 157, 431, 593, 241, 286, 438, 600, 434, 435, 603, 596,
-    597, 244, 289, 290, 10857, 10851, 10854, 888, 892, 10573, 10614, 10569, 10571, 10615,
-    10613, 10611, 848, 834, 866, 10364, 10532, 10475, 10419, 9713, 9755, 9725, 9724,
-    9723, 9722, 9721, 9720, 9719, 9718, 9717, 9716, 9715, 9714, 10800, 10833, 10855,
-    10874, 10927, 10981, 11076, 11172, 11588, 11691, 10768, 10834, 10856, 10875, 10928,
-    10982, 11077, 11173, 11589, 11692, 10801, 10857, 10876, 10929, 10983, 11078, 11174,
-    11590, 11693, 10835, 10877, 10930, 10984, 11079, 11175, 11591, 11694, 10858, 10931,
-    10985, 11080, 11176, 11592, 11695, 10912, 10911, 10895, 10896, 10897, 10898, 10899,
-    10900, 10901, 10902, 11233, 11291, 11390, 11490, 10986, 11081, 11177, 11593, 11696,
-    10966, 10965, 10949, 10950, 10951, 10952, 10953, 10954, 10955, 10956, 11234, 11292,
-    11391, 11491, 11082, 11178, 11594, 11697, 11061, 11060, 11046, 11047, 11048, 11049,
-    11050, 11051, 11052, 11053, 11235, 11293, 11392, 11492, 11179, 11595, 11698, 11157,
-    11156, 11142, 11143, 11144, 11145, 11146, 11147, 11148, 11149, 11236, 11294, 11393,
-    11493, 11600, 11528, 11527, 11517, 11518, 11519, 11520, 11521, 11522, 11523, 11524,
-    11515, 11596, 11597, 11598, 11599, 11704, 11631, 11630, 11620, 11621, 11622, 11623,
-    11624, 11625, 11626, 11627, 11618, 11699, 11700, 11701, 11702, 666, 662, 648, 11189,
-    11247, 11346, 11446, 11237, 11295, 11394, 11494, 11296, 11395, 11495, 11396, 11496,
-    11497, 10800, 10833, 10855, 10874, 11229, 11287, 11386, 11486, 11795, 11900, 10793,
-    10834, 10856, 10875, 11230, 11288, 11387, 11487, 11796, 11901, 10826, 10857, 10876,
-    11231, 11289, 11388, 11488, 11797, 11902, 10844, 10877, 11232, 11290, 11389, 11489,
-    11798, 11903, 10867, 11237, 11295, 11394, 11494, 11803, 11908, 11223, 11222, 11212,
-    11213, 11214, 11215, 11216, 11217, 11218, 11219, 11233, 11234, 11235, 11236, 11296,
-    11395, 11495, 11804, 11909, 11281, 11280, 11270, 11271, 11272, 11273, 11274, 11275,
-    11276, 11277, 11291, 11292, 11293, 11294, 11396, 11496, 11805, 11910, 11378, 11377,
-    11367, 11368, 11369, 11370, 11371, 11372, 11373, 11374, 11390, 11391, 11392, 11393,
-    11497, 11806, 11911, 11478, 11477, 11467, 11468, 11469, 11470, 11471, 11472, 11473,
-    11474, 11490, 11491, 11492, 11493, 11809, 11735, 11734, 11724, 11725, 11726, 11727,
-    11728, 11729, 11730, 11731, 11722, 11799, 11800, 11801, 11802, 11915, 11840, 11839,
-    11829, 11830, 11831, 11832, 11833, 11834, 11835, 11836, 11827, 11904, 11905, 11906,
-    11907, 801, 797, 789, 10923, 10977, 11070, 11166, 10931, 10985, 11080, 11176, 10986,
-    11081, 11177, 11082, 11178, 11179, 10645, 10619, 10680, 10677, 10681, 9411, 9449,
-    9529, 9646, 9450, 9707, 9588, 921, 903, 844, 9532, 9712, 9651, 9591, 8751, 8793,
-    8763, 8762, 8761, 8760, 8759, 8758, 8757, 8756, 8755, 8754, 8753, 8752, 10573, 10614,
-    10643, 10670, 10569, 10572, 11584, 11687, 10567, 10568, 10562, 10615, 10644, 10671,
-    10610, 10613, 11585, 11688, 10608, 10609, 10603, 10645, 10672, 10639, 10642, 11586,
-    11689, 10637, 10638, 10632, 10673, 10666, 10669, 11587, 11690, 10664, 10665, 10659,
-    10364, 10529, 11580, 11683, 10362, 10363, 10357, 10356, 10340, 10341, 10342, 10343,
-    10344, 10345, 10346, 10347, 10473, 10418, 11787, 11892, 10532, 11583, 11686, 10527,
-    10528, 10522, 10521, 10505, 10506, 10507, 10508, 10509, 10510, 10511, 10512, 10531,
-    10530, 11790, 11895, 11600, 11703, 11578, 11579, 11573, 11572, 11558, 11559, 11560,
-    11561, 11562, 11563, 11564, 11565, 11582, 11581, 11807, 11912, 11704, 11681, 11682,
-    11676, 11675, 11661, 11662, 11663, 11664, 11665, 11666, 11667, 11668, 11685, 11684,
-    11808, 11913, 10216, 10212, 10211, 10201, 10202, 10203, 10204, 10205, 10206, 10207,
-    10208, 10199, 10471, 10416, 11785, 11890, 10310, 10305, 10304, 10294, 10295, 10296,
-    10297, 10298, 10299, 10300, 10301, 10292, 10472, 10417, 11786, 11891, 10093, 10089,
-    10075, 10468, 10413, 11782, 11887, 10475, 10474, 11789, 11894, 10419, 11788, 11893,
-    11809, 11914, 11915, 10573, 10614, 10643, 10670, 10571, 10570, 11791, 11896, 10560,
-    10561, 10555, 10615, 10644, 10671, 10612, 10611, 11792, 11897, 10601, 10602, 10596,
-    10645, 10672, 10641, 10640, 11793, 11898, 10630, 10631, 10625, 10673, 10668, 10667,
-    11794, 11899, 10657, 10658, 10652, 10475, 10474, 11789, 11894, 10458, 10459, 10453,
-    10452, 10442, 10443, 10444, 10445, 10446, 10447, 10448, 10449, 10473, 10531, 11582,
-    11685, 10419, 11788, 11893, 10403, 10404, 10398, 10397, 10387, 10388, 10389, 10390,
-    10391, 10392, 10393, 10394, 10418, 10530, 11581, 11684, 11809, 11914, 11774, 11775,
-    11769, 11768, 11758, 11759, 11760, 11761, 11762, 11763, 11764, 11765, 11787, 11790,
-    11807, 11808, 11915, 11879, 11880, 11874, 11873, 11863, 11864, 11865, 11866, 11867,
-    11868, 11869, 11870, 11892, 11895, 11912, 11913, 9938, 9934, 9933, 9923, 9924, 9925,
-    9926, 9927, 9928, 9929, 9930, 9921, 10322, 10487, 11540, 11643, 10030, 10025, 10024,
-    10014, 10015, 10016, 10017, 10018, 10019, 10020, 10021, 10012, 10323, 10488, 11541,
-    11644, 9817, 9813, 9805, 10319, 10484, 11537, 11640, 10364, 10529, 11580, 11683,
-    10532, 11583, 11686, 11600, 11703, 11704, 9373, 9353, 9354, 948, 949, 8416, 8453,
-    8566, 8683, 8454, 8744, 8625, 929, 934, 917, 8570, 8750, 8689, 8629, 7782, 7824,
-    7794, 7793, 7792, 7791, 7790, 7789, 7788, 7787, 7786, 7785, 7784, 7783, 9411, 9449,
-    9410, 9472, 9529, 9706, 10173, 10266, 9408, 9409, 9403, 9450, 9448, 9473, 9530, 9707,
-    10174, 10267, 9446, 9447, 9441, 9373, 9471, 9528, 9705, 10172, 10265, 9371, 9372,
-    9366, 9474, 9531, 9708, 10175, 10268, 9469, 9470, 9464, 9532, 9709, 10176, 10269,
-    9526, 9527, 9521, 9520, 9504, 9505, 9506, 9507, 9508, 9509, 9510, 9511, 9649, 9590,
-    9900, 9991, 9712, 10179, 10272, 9703, 9704, 9698, 9697, 9681, 9682, 9683, 9684, 9685,
-    9686, 9687, 9688, 9711, 9710, 9903, 9994, 10216, 10309, 10170, 10171, 10165, 10164,
-    10150, 10151, 10152, 10153, 10154, 10155, 10156, 10157, 10178, 10177, 10180, 10181,
-    10310, 10263, 10264, 10258, 10257, 10243, 10244, 10245, 10246, 10247, 10248, 10249,
-    10250, 10271, 10270, 10273, 10274, 9254, 9250, 9249, 9239, 9240, 9241, 9242, 9243,
-    9244, 9245, 9246, 9237, 9643, 9584, 9894, 9985, 9348, 9343, 9342, 9332, 9333, 9334,
-    9335, 9336, 9337, 9338, 9339, 9330, 9644, 9585, 9895, 9986, 9131, 9127, 9113, 9640,
-    9581, 9891, 9982, 9651, 9650, 9902, 9993, 9591, 9901, 9992, 9938, 10029, 10030, 9411,
-    9449, 9410, 9472, 9646, 9587, 9897, 9988, 9401, 9402, 9396, 9450, 9448, 9473, 9647,
-    9588, 9898, 9989, 9439, 9440, 9434, 9373, 9471, 9645, 9586, 9896, 9987, 9364, 9365,
-    9359, 9474, 9648, 9589, 9899, 9990, 9462, 9463, 9457, 9651, 9650, 9902, 9993, 9630,
-    9631, 9625, 9624, 9614, 9615, 9616, 9617, 9618, 9619, 9620, 9621, 9649, 9711, 10178,
-    10271, 9591, 9901, 9992, 9571, 9572, 9566, 9565, 9555, 9556, 9557, 9558, 9559, 9560,
-    9561, 9562, 9590, 9710, 10177, 10270, 9938, 10029, 9883, 9884, 9878, 9877, 9867,
-    9868, 9869, 9870, 9871, 9872, 9873, 9874, 9900, 9903, 10180, 10273, 10030, 9974,
-    9975, 9969, 9968, 9958, 9959, 9960, 9961, 9962, 9963, 9964, 9965, 9991, 9994, 10181,
-    10274, 8976, 8972, 8971, 8961, 8962, 8963, 8964, 8965, 8966, 8967, 8968, 8959, 9486,
-    9663, 10132, 10225, 9068, 9063, 9062, 9052, 9053, 9054, 9055, 9056, 9057, 9058, 9059,
-    9050, 9487, 9664, 10133, 10226, 8855, 8851, 8843, 9483, 9660, 10129, 10222, 9532,
-    9709, 10176, 10269, 9712, 10179, 10272, 10216, 10309, 10310, 8480, 8458, 8511, 8508,
-    8512, 7480, 7518, 7598, 7715, 7519, 7776, 7657, 974, 956, 925, 7601, 7781, 7720,
-    7660, 6820, 6862, 6832, 6831, 6830, 6829, 6828, 6827, 6826, 6825, 6824, 6823, 6822,
-    6821, 8416, 8453, 8478, 8501, 8566, 8743, 9210, 9303, 8414, 8415, 8409, 8454, 8479,
-    8502, 8567, 8744, 9211, 9304, 8451, 8452, 8446, 8480, 8503, 8568, 8745, 9212, 9305,
-    8476, 8477, 8471, 8504, 8569, 8746, 9213, 9306, 8499, 8500, 8494, 8570, 8747, 9214,
-    9307, 8564, 8565, 8559, 8558, 8542, 8543, 8544, 8545, 8546, 8547, 8548, 8549, 8687,
-    8628, 8938, 9029, 8750, 9217, 9310, 8741, 8742, 8736, 8735, 8719, 8720, 8721, 8722,
-    8723, 8724, 8725, 8726, 8749, 8748, 8941, 9032, 9254, 9347, 9208, 9209, 9203, 9202,
-    9188, 9189, 9190, 9191, 9192, 9193, 9194, 9195, 9216, 9215, 9218, 9219, 9348, 9301,
-    9302, 9296, 9295, 9281, 9282, 9283, 9284, 9285, 9286, 9287, 9288, 9309, 9308, 9311,
-    9312, 8285, 8281, 8280, 8270, 8271, 8272, 8273, 8274, 8275, 8276, 8277, 8268, 8681,
-    8622, 8932, 9023, 8379, 8374, 8373, 8363, 8364, 8365, 8366, 8367, 8368, 8369, 8370,
-    8361, 8682, 8623, 8933, 9024, 8162, 8158, 8144, 8678, 8619, 8929, 9020, 8689, 8688,
-    8940, 9031, 8629, 8939, 9030, 8976, 9067, 9068, 8416, 8453, 8478, 8501, 8683, 8624,
-    8934, 9025, 8407, 8408, 8402, 8454, 8479, 8502, 8684, 8625, 8935, 9026, 8444, 8445,
-    8439, 8480, 8503, 8685, 8626, 8936, 9027, 8469, 8470, 8464, 8504, 8686, 8627, 8937,
-    9028, 8492, 8493, 8487, 8689, 8688, 8940, 9031, 8668, 8669, 8663, 8662, 8652, 8653,
-    8654, 8655, 8656, 8657, 8658, 8659, 8687, 8749, 9216, 9309, 8629, 8939, 9030, 8609,
-    8610, 8604, 8603, 8593, 8594, 8595, 8596, 8597, 8598, 8599, 8600, 8628, 8748, 9215,
-    9308, 8976, 9067, 8921, 8922, 8916, 8915, 8905, 8906, 8907, 8908, 8909, 8910, 8911,
-    8912, 8938, 8941, 9218, 9311, 9068, 9012, 9013, 9007, 9006, 8996, 8997, 8998, 8999,
-    9000, 9001, 9002, 9003, 9029, 9032, 9219, 9312, 8007, 8003, 8002, 7992, 7993, 7994,
-    7995, 7996, 7997, 7998, 7999, 7990, 8524, 8701, 9170, 9263, 8099, 8094, 8093, 8083,
-    8084, 8085, 8086, 8087, 8088, 8089, 8090, 8081, 8525, 8702, 9171, 9264, 7886, 7882,
-    7874, 8521, 8698, 9167, 9260, 8570, 8747, 9214, 9307, 8750, 9217, 9310, 9254, 9347,
-    9348, 7442, 7422, 7423, 1001, 1002, 6485, 6522, 6635, 6752, 6523, 6813, 6694, 982,
-    987, 970, 6639, 6819, 6758, 6698, 5851, 5893, 5863, 5862, 5861, 5860, 5859, 5858,
-    5857, 5856, 5855, 5854, 5853, 5852, 7480, 7518, 7479, 7541, 7598, 7775, 8242, 8335,
-    7477, 7478, 7472, 7519, 7517, 7542, 7599, 7776, 8243, 8336, 7515, 7516, 7510, 7442,
-    7540, 7597, 7774, 8241, 8334, 7440, 7441, 7435, 7543, 7600, 7777, 8244, 8337, 7538,
-    7539, 7533, 7601, 7778, 8245, 8338, 7595, 7596, 7590, 7589, 7573, 7574, 7575, 7576,
-    7577, 7578, 7579, 7580, 7718, 7659, 7969, 8060, 7781, 8248, 8341, 7772, 7773, 7767,
-    7766, 7750, 7751, 7752, 7753, 7754, 7755, 7756, 7757, 7780, 7779, 7972, 8063, 8285,
-    8378, 8239, 8240, 8234, 8233, 8219, 8220, 8221, 8222, 8223, 8224, 8225, 8226, 8247,
-    8246, 8249, 8250, 8379, 8332, 8333, 8327, 8326, 8312, 8313, 8314, 8315, 8316, 8317,
-    8318, 8319, 8340, 8339, 8342, 8343, 7323, 7319, 7318, 7308, 7309, 7310, 7311, 7312,
-    7313, 7314, 7315, 7306, 7712, 7653, 7963, 8054, 7417, 7412, 7411, 7401, 7402, 7403,
-    7404, 7405, 7406, 7407, 7408, 7399, 7713, 7654, 7964, 8055, 7200, 7196, 7182, 7709,
-    7650, 7960, 8051, 7720, 7719, 7971, 8062, 7660, 7970, 8061, 8007, 8098, 8099, 7480,
-    7518, 7479, 7541, 7715, 7656, 7966, 8057, 7470, 7471, 7465, 7519, 7517, 7542, 7716,
-    7657, 7967, 8058, 7508, 7509, 7503, 7442, 7540, 7714, 7655, 7965, 8056, 7433, 7434,
-    7428, 7543, 7717, 7658, 7968, 8059, 7531, 7532, 7526, 7720, 7719, 7971, 8062, 7699,
-    7700, 7694, 7693, 7683, 7684, 7685, 7686, 7687, 7688, 7689, 7690, 7718, 7780, 8247,
-    8340, 7660, 7970, 8061, 7640, 7641, 7635, 7634, 7624, 7625, 7626, 7627, 7628, 7629,
-    7630, 7631, 7659, 7779, 8246, 8339, 8007, 8098, 7952, 7953, 7947, 7946, 7936, 7937,
-    7938, 7939, 7940, 7941, 7942, 7943, 7969, 7972, 8249, 8342, 8099, 8043, 8044, 8038,
-    8037, 8027, 8028, 8029, 8030, 8031, 8032, 8033, 8034, 8060, 8063, 8250, 8343, 7045,
-    7041, 7040, 7030, 7031, 7032, 7033, 7034, 7035, 7036, 7037, 7028, 7555, 7732, 8201,
-    8294, 7137, 7132, 7131, 7121, 7122, 7123, 7124, 7125, 7126, 7127, 7128, 7119, 7556,
-    7733, 8202, 8295, 6924, 6920, 6912, 7552, 7729, 8198, 8291, 7601, 7778, 8245, 8338,
-    7781, 8248, 8341, 8285, 8378, 8379, 6549, 6527, 6580, 6577, 6581, 5549, 5587, 5667,
-    5784, 5588, 5845, 5726, 1027, 1009, 978, 5670, 5850, 5789, 5729, 4889, 4931, 4901,
-    4900, 4899, 4898, 4897, 4896, 4895, 4894, 4893, 4892, 4891, 4890, 6485, 6522, 6547,
-    6570, 6635, 6812, 7279, 7372, 6483, 6484, 6478, 6523, 6548, 6571, 6636, 6813, 7280,
-    7373, 6520, 6521, 6515, 6549, 6572, 6637, 6814, 7281, 7374, 6545, 6546, 6540, 6573,
-    6638, 6815, 7282, 7375, 6568, 6569, 6563, 6639, 6816, 7283, 7376, 6633, 6634, 6628,
-    6627, 6611, 6612, 6613, 6614, 6615, 6616, 6617, 6618, 6756, 6697, 7007, 7098, 6819,
-    7286, 7379, 6810, 6811, 6805, 6804, 6788, 6789, 6790, 6791, 6792, 6793, 6794, 6795,
-    6818, 6817, 7010, 7101, 7323, 7416, 7277, 7278, 7272, 7271, 7257, 7258, 7259, 7260,
-    7261, 7262, 7263, 7264, 7285, 7284, 7287, 7288, 7417, 7370, 7371, 7365, 7364, 7350,
-    7351, 7352, 7353, 7354, 7355, 7356, 7357, 7378, 7377, 7380, 7381, 6354, 6350, 6349,
-    6339, 6340, 6341, 6342, 6343, 6344, 6345, 6346, 6337, 6750, 6691, 7001, 7092, 6448,
-    6443, 6442, 6432, 6433, 6434, 6435, 6436, 6437, 6438, 6439, 6430, 6751, 6692, 7002,
-    7093, 6231, 6227, 6213, 6747, 6688, 6998, 7089, 6758, 6757, 7009, 7100, 6698, 7008,
-    7099, 7045, 7136, 7137, 6485, 6522, 6547, 6570, 6752, 6693, 7003, 7094, 6476, 6477,
-    6471, 6523, 6548, 6571, 6753, 6694, 7004, 7095, 6513, 6514, 6508, 6549, 6572, 6754,
-    6695, 7005, 7096, 6538, 6539, 6533, 6573, 6755, 6696, 7006, 7097, 6561, 6562, 6556,
-    6758, 6757, 7009, 7100, 6737, 6738, 6732, 6731, 6721, 6722, 6723, 6724, 6725, 6726,
-    6727, 6728, 6756, 6818, 7285, 7378, 6698, 7008, 7099, 6678, 6679, 6673, 6672, 6662,
-    6663, 6664, 6665, 6666, 6667, 6668, 6669, 6697, 6817, 7284, 7377, 7045, 7136, 6990,
-    6991, 6985, 6984, 6974, 6975, 6976, 6977, 6978, 6979, 6980, 6981, 7007, 7010, 7287,
-    7380, 7137, 7081, 7082, 7076, 7075, 7065, 7066, 7067, 7068, 7069, 7070, 7071, 7072,
-    7098, 7101, 7288, 7381, 6076, 6072, 6071, 6061, 6062, 6063, 6064, 6065, 6066, 6067,
-    6068, 6059, 6593, 6770, 7239, 7332, 6168, 6163, 6162, 6152, 6153, 6154, 6155, 6156,
-    6157, 6158, 6159, 6150, 6594, 6771, 7240, 7333, 5955, 5951, 5943, 6590, 6767, 7236,
-    7329, 6639, 6816, 7283, 7376, 6819, 7286, 7379, 7323, 7416, 7417, 5511, 5491, 5492,
-    1054, 1055, 4554, 4591, 4704, 4821, 4592, 4882, 4763, 1035, 1040, 1023, 4708, 4888,
-    4827, 4767, 3920, 3962, 3932, 3931, 3930, 3929, 3928, 3927, 3926, 3925, 3924, 3923,
-    3922, 3921, 5549, 5587, 5548, 5610, 5667, 5844, 6311, 6404, 5546, 5547, 5541, 5588,
-    5586, 5611, 5668, 5845, 6312, 6405, 5584, 5585, 5579, 5511, 5609, 5666, 5843, 6310,
-    6403, 5509, 5510, 5504, 5612, 5669, 5846, 6313, 6406, 5607, 5608, 5602, 5670, 5847,
-    6314, 6407, 5664, 5665, 5659, 5658, 5642, 5643, 5644, 5645, 5646, 5647, 5648, 5649,
-    5787, 5728, 6038, 6129, 5850, 6317, 6410, 5841, 5842, 5836, 5835, 5819, 5820, 5821,
-    5822, 5823, 5824, 5825, 5826, 5849, 5848, 6041, 6132, 6354, 6447, 6308, 6309, 6303,
-    6302, 6288, 6289, 6290, 6291, 6292, 6293, 6294, 6295, 6316, 6315, 6318, 6319, 6448,
-    6401, 6402, 6396, 6395, 6381, 6382, 6383, 6384, 6385, 6386, 6387, 6388, 6409, 6408,
-    6411, 6412, 5392, 5388, 5387, 5377, 5378, 5379, 5380, 5381, 5382, 5383, 5384, 5375,
-    5781, 5722, 6032, 6123, 5486, 5481, 5480, 5470, 5471, 5472, 5473, 5474, 5475, 5476,
-    5477, 5468, 5782, 5723, 6033, 6124, 5269, 5265, 5251, 5778, 5719, 6029, 6120, 5789,
-    5788, 6040, 6131, 5729, 6039, 6130, 6076, 6167, 6168, 5549, 5587, 5548, 5610, 5784,
-    5725, 6035, 6126, 5539, 5540, 5534, 5588, 5586, 5611, 5785, 5726, 6036, 6127, 5577,
-    5578, 5572, 5511, 5609, 5783, 5724, 6034, 6125, 5502, 5503, 5497, 5612, 5786, 5727,
-    6037, 6128, 5600, 5601, 5595, 5789, 5788, 6040, 6131, 5768, 5769, 5763, 5762, 5752,
-    5753, 5754, 5755, 5756, 5757, 5758, 5759, 5787, 5849, 6316, 6409, 5729, 6039, 6130,
-    5709, 5710, 5704, 5703, 5693, 5694, 5695, 5696, 5697, 5698, 5699, 5700, 5728, 5848,
-    6315, 6408, 6076, 6167, 6021, 6022, 6016, 6015, 6005, 6006, 6007, 6008, 6009, 6010,
-    6011, 6012, 6038, 6041, 6318, 6411, 6168, 6112, 6113, 6107, 6106, 6096, 6097, 6098,
-    6099, 6100, 6101, 6102, 6103, 6129, 6132, 6319, 6412, 5114, 5110, 5109, 5099, 5100,
-    5101, 5102, 5103, 5104, 5105, 5106, 5097, 5624, 5801, 6270, 6363, 5206, 5201, 5200,
-    5190, 5191, 5192, 5193, 5194, 5195, 5196, 5197, 5188, 5625, 5802, 6271, 6364, 4993,
-    4989, 4981, 5621, 5798, 6267, 6360, 5670, 5847, 6314, 6407, 5850, 6317, 6410, 6354,
-    6447, 6448, 4618, 4596, 4649, 4646, 4650, 3618, 3656, 3736, 3853, 3657, 3914, 3795,
-    1080, 1062, 1031, 3739, 3919, 3858, 3798, 2958, 3000, 2970, 2969, 2968, 2967, 2966,
-    2965, 2964, 2963, 2962, 2961, 2960, 2959, 4554, 4591, 4616, 4639, 4704, 4881, 5348,
-    5441, 4552, 4553, 4547, 4592, 4617, 4640, 4705, 4882, 5349, 5442, 4589, 4590, 4584,
-    4618, 4641, 4706, 4883, 5350, 5443, 4614, 4615, 4609, 4642, 4707, 4884, 5351, 5444,
-    4637, 4638, 4632, 4708, 4885, 5352, 5445, 4702, 4703, 4697, 4696, 4680, 4681, 4682,
-    4683, 4684, 4685, 4686, 4687, 4825, 4766, 5076, 5167, 4888, 5355, 5448, 4879, 4880,
-    4874, 4873, 4857, 4858, 4859, 4860, 4861, 4862, 4863, 4864, 4887, 4886, 5079, 5170,
-    5392, 5485, 5346, 5347, 5341, 5340, 5326, 5327, 5328, 5329, 5330, 5331, 5332, 5333,
-    5354, 5353, 5356, 5357, 5486, 5439, 5440, 5434, 5433, 5419, 5420, 5421, 5422, 5423,
-    5424, 5425, 5426, 5447, 5446, 5449, 5450, 4423, 4419, 4418, 4408, 4409, 4410, 4411,
-    4412, 4413, 4414, 4415, 4406, 4819, 4760, 5070, 5161, 4517, 4512, 4511, 4501, 4502,
-    4503, 4504, 4505, 4506, 4507, 4508, 4499, 4820, 4761, 5071, 5162, 4300, 4296, 4282,
-    4816, 4757, 5067, 5158, 4827, 4826, 5078, 5169, 4767, 5077, 5168, 5114, 5205, 5206,
-    4554, 4591, 4616, 4639, 4821, 4762, 5072, 5163, 4545, 4546, 4540, 4592, 4617, 4640,
-    4822, 4763, 5073, 5164, 4582, 4583, 4577, 4618, 4641, 4823, 4764, 5074, 5165, 4607,
-    4608, 4602, 4642, 4824, 4765, 5075, 5166, 4630, 4631, 4625, 4827, 4826, 5078, 5169,
-    4806, 4807, 4801, 4800, 4790, 4791, 4792, 4793, 4794, 4795, 4796, 4797, 4825, 4887,
-    5354, 5447, 4767, 5077, 5168, 4747, 4748, 4742, 4741, 4731, 4732, 4733, 4734, 4735,
-    4736, 4737, 4738, 4766, 4886, 5353, 5446, 5114, 5205, 5059, 5060, 5054, 5053, 5043,
-    5044, 5045, 5046, 5047, 5048, 5049, 5050, 5076, 5079, 5356, 5449, 5206, 5150, 5151,
-    5145, 5144, 5134, 5135, 5136, 5137, 5138, 5139, 5140, 5141, 5167, 5170, 5357, 5450,
-    4145, 4141, 4140, 4130, 4131, 4132, 4133, 4134, 4135, 4136, 4137, 4128, 4662, 4839,
-    5308, 5401, 4237, 4232, 4231, 4221, 4222, 4223, 4224, 4225, 4226, 4227, 4228, 4219,
-    4663, 4840, 5309, 5402, 4024, 4020, 4012, 4659, 4836, 5305, 5398, 4708, 4885, 5352,
-    5445, 4888, 5355, 5448, 5392, 5485, 5486, 3580, 3560, 3561, 1107, 1108, 2623, 2660,
-    2773, 2890, 2661, 2951, 2832, 1088, 1093, 1076, 2777, 2957, 2896, 2836, 1989, 2031,
-    2001, 2000, 1999, 1998, 1997, 1996, 1995, 1994, 1993, 1992, 1991, 1990, 3618, 3656,
-    3617, 3679, 3736, 3913, 4380, 4473, 3615, 3616, 3610, 3657, 3655, 3680, 3737, 3914,
-    4381, 4474, 3653, 3654, 3648, 3580, 3678, 3735, 3912, 4379, 4472, 3578, 3579, 3573,
-    3681, 3738, 3915, 4382, 4475, 3676, 3677, 3671, 3739, 3916, 4383, 4476, 3733, 3734,
-    3728, 3727, 3711, 3712, 3713, 3714, 3715, 3716, 3717, 3718, 3856, 3797, 4107, 4198,
-    3919, 4386, 4479, 3910, 3911, 3905, 3904, 3888, 3889, 3890, 3891, 3892, 3893, 3894,
-    3895, 3918, 3917, 4110, 4201, 4423, 4516, 4377, 4378, 4372, 4371, 4357, 4358, 4359,
-    4360, 4361, 4362, 4363, 4364, 4385, 4384, 4387, 4388, 4517, 4470, 4471, 4465, 4464,
-    4450, 4451, 4452, 4453, 4454, 4455, 4456, 4457, 4478, 4477, 4480, 4481, 3461, 3457,
-    3456, 3446, 3447, 3448, 3449, 3450, 3451, 3452, 3453, 3444, 3850, 3791, 4101, 4192,
-    3555, 3550, 3549, 3539, 3540, 3541, 3542, 3543, 3544, 3545, 3546, 3537, 3851, 3792,
-    4102, 4193, 3338, 3334, 3320, 3847, 3788, 4098, 4189, 3858, 3857, 4109, 4200, 3798,
-    4108, 4199, 4145, 4236, 4237, 3618, 3656, 3617, 3679, 3853, 3794, 4104, 4195, 3608,
-    3609, 3603, 3657, 3655, 3680, 3854, 3795, 4105, 4196, 3646, 3647, 3641, 3580, 3678,
-    3852, 3793, 4103, 4194, 3571, 3572, 3566, 3681, 3855, 3796, 4106, 4197, 3669, 3670,
-    3664, 3858, 3857, 4109, 4200, 3837, 3838, 3832, 3831, 3821, 3822, 3823, 3824, 3825,
-    3826, 3827, 3828, 3856, 3918, 4385, 4478, 3798, 4108, 4199, 3778, 3779, 3773, 3772,
-    3762, 3763, 3764, 3765, 3766, 3767, 3768, 3769, 3797, 3917, 4384, 4477, 4145, 4236,
-    4090, 4091, 4085, 4084, 4074, 4075, 4076, 4077, 4078, 4079, 4080, 4081, 4107, 4110,
-    4387, 4480, 4237, 4181, 4182, 4176, 4175, 4165, 4166, 4167, 4168, 4169, 4170, 4171,
-    4172, 4198, 4201, 4388, 4481, 3183, 3179, 3178, 3168, 3169, 3170, 3171, 3172, 3173,
-    3174, 3175, 3166, 3693, 3870, 4339, 4432, 3275, 3270, 3269, 3259, 3260, 3261, 3262,
-    3263, 3264, 3265, 3266, 3257, 3694, 3871, 4340, 4433, 3062, 3058, 3050, 3690, 3867,
-    4336, 4429, 3739, 3916, 4383, 4476, 3919, 4386, 4479, 4423, 4516, 4517, 2687, 2665,
-    2718, 2715, 2719, 1687, 1725, 1805, 1922, 1726, 1983, 1864, 1193, 1115, 1084, 1808,
-    1988, 1927, 1867, 1253, 1295, 1265, 1264, 1263, 1262, 1261, 1260, 1259, 1258, 1257,
-    1256, 1255, 1254, 2623, 2660, 2685, 2708, 2773, 2950, 3417, 3510, 2621, 2622, 2616,
-    2661, 2686, 2709, 2774, 2951, 3418, 3511, 2658, 2659, 2653, 2687, 2710, 2775, 2952,
-    3419, 3512, 2683, 2684, 2678, 2711, 2776, 2953, 3420, 3513, 2706, 2707, 2701, 2777,
-    2954, 3421, 3514, 2771, 2772, 2766, 2765, 2749, 2750, 2751, 2752, 2753, 2754, 2755,
-    2756, 2894, 2835, 3145, 3236, 2957, 3424, 3517, 2948, 2949, 2943, 2942, 2926, 2927,
-    2928, 2929, 2930, 2931, 2932, 2933, 2956, 2955, 3148, 3239, 3461, 3554, 3415, 3416,
-    3410, 3409, 3395, 3396, 3397, 3398, 3399, 3400, 3401, 3402, 3423, 3422, 3425, 3426,
-    3555, 3508, 3509, 3503, 3502, 3488, 3489, 3490, 3491, 3492, 3493, 3494, 3495, 3516,
-    3515, 3518, 3519, 2492, 2488, 2487, 2477, 2478, 2479, 2480, 2481, 2482, 2483, 2484,
-    2475, 2888, 2829, 3139, 3230, 2586, 2581, 2580, 2570, 2571, 2572, 2573, 2574, 2575,
-    2576, 2577, 2568, 2889, 2830, 3140, 3231, 2369, 2365, 2351, 2885, 2826, 3136, 3227,
-    2896, 2895, 3147, 3238, 2836, 3146, 3237, 3183, 3274, 3275, 2623, 2660, 2685, 2708,
-    2890, 2831, 3141, 3232, 2614, 2615, 2609, 2661, 2686, 2709, 2891, 2832, 3142, 3233,
-    2651, 2652, 2646, 2687, 2710, 2892, 2833, 3143, 3234, 2676, 2677, 2671, 2711, 2893,
-    2834, 3144, 3235, 2699, 2700, 2694, 2896, 2895, 3147, 3238, 2875, 2876, 2870, 2869,
-    2859, 2860, 2861, 2862, 2863, 2864, 2865, 2866, 2894, 2956, 3423, 3516, 2836, 3146,
-    3237, 2816, 2817, 2811, 2810, 2800, 2801, 2802, 2803, 2804, 2805, 2806, 2807, 2835,
-    2955, 3422, 3515, 3183, 3274, 3128, 3129, 3123, 3122, 3112, 3113, 3114, 3115, 3116,
-    3117, 3118, 3119, 3145, 3148, 3425, 3518, 3275, 3219, 3220, 3214, 3213, 3203, 3204,
-    3205, 3206, 3207, 3208, 3209, 3210, 3236, 3239, 3426, 3519, 2214, 2210, 2209, 2199,
-    2200, 2201, 2202, 2203, 2204, 2205, 2206, 2197, 2731, 2908, 3377, 3470, 2306, 2301,
-    2300, 2290, 2291, 2292, 2293, 2294, 2295, 2296, 2297, 2288, 2732, 2909, 3378, 3471,
-    2093, 2089, 2081, 2728, 2905, 3374, 3467, 2777, 2954, 3421, 3514, 2957, 3424, 3517,
-    3461, 3554, 3555, 1649, 1628, 1627, 1208, 1205, 1252, 1251, 1234, 1236, 1233, 1216,
-    1230, 1197, 1183, 1189, 1128, 1131, 1139, 1178, 1125, 1136, 1151, 1150, 1149, 1148,
-    1147, 1146, 1145, 1144, 1143, 1142, 1141, 1140, 1687, 1725, 1686, 1748, 1805, 1982,
-    2449, 2542, 1685, 1684, 1679, 1726, 1724, 1749, 1806, 1983, 2450, 2543, 1723, 1722,
-    1717, 1649, 1747, 1804, 1981, 2448, 2541, 1648, 1647, 1642, 1750, 1807, 1984, 2451,
-    2544, 1746, 1745, 1740, 1808, 1985, 2452, 2545, 1803, 1802, 1797, 1796, 1780, 1781,
-    1782, 1783, 1784, 1785, 1786, 1787, 1925, 1866, 2176, 2267, 1988, 2455, 2548, 1980,
-    1979, 1974, 1973, 1957, 1958, 1959, 1960, 1961, 1962, 1963, 1964, 1987, 1986, 2179,
-    2270, 2492, 2585, 2447, 2446, 2441, 2440, 2426, 2427, 2428, 2429, 2430, 2431, 2432,
-    2433, 2454, 2453, 2456, 2457, 2586, 2540, 2539, 2534, 2533, 2519, 2520, 2521, 2522,
-    2523, 2524, 2525, 2526, 2547, 2546, 2549, 2550, 1624, 1620, 1619, 1609, 1610, 1611,
-    1612, 1613, 1614, 1615, 1616, 1607, 1920, 1861, 2171, 2262, 1588, 1584, 1583, 1573,
-    1574, 1575, 1576, 1577, 1578, 1579, 1580, 1571, 1919, 1860, 2170, 2261, 1522, 1518,
-    1504, 1916, 1857, 2167, 2258, 1927, 1926, 2178, 2269, 1867, 2177, 2268, 2214, 2305,
-    2306, 1687, 1725, 1686, 1748, 1922, 1863, 2173, 2264, 1678, 1677, 1672, 1726, 1724,
-    1749, 1923, 1864, 2174, 2265, 1716, 1715, 1710, 1649, 1747, 1921, 1862, 2172, 2263,
-    1641, 1640, 1635, 1750, 1924, 1865, 2175, 2266, 1739, 1738, 1733, 1927, 1926, 2178,
-    2269, 1907, 1906, 1901, 1900, 1890, 1891, 1892, 1893, 1894, 1895, 1896, 1897, 1925,
-    1987, 2454, 2547, 1867, 2177, 2268, 1848, 1847, 1842, 1841, 1831, 1832, 1833, 1834,
-    1835, 1836, 1837, 1838, 1866, 1986, 2453, 2546, 2214, 2305, 2160, 2159, 2154, 2153,
-    2143, 2144, 2145, 2146, 2147, 2148, 2149, 2150, 2176, 2179, 2456, 2549, 2306, 2251,
-    2250, 2245, 2244, 2234, 2235, 2236, 2237, 2238, 2239, 2240, 2241, 2267, 2270, 2457,
-    2550, 1459, 1455, 1454, 1444, 1445, 1446, 1447, 1448, 1449, 1450, 1451, 1442, 1763,
-    1940, 2409, 2502, 1423, 1419, 1418, 1408, 1409, 1410, 1411, 1412, 1413, 1414, 1415,
-    1406, 1762, 1939, 2408, 2501, 1357, 1353, 1345, 1759, 1936, 2405, 2498, 1808, 1985,
-    2452, 2545, 1988, 2455, 2548, 2492, 2585, 2586,
+pub static KKT_HESS_POS: [u32; 4548usize] = [
+    11262, 11375, 11520, 11670, 11828, 11986, 11296, 11424, 11576, 11768, 11888, 12088,
+    11327, 11324, 11323, 940, 935, 11376, 11425, 11521, 11673, 11829, 11989, 11426,
+    11578, 11771, 11890, 12091, 880, 862, 872, 11525, 11677, 11582, 11775, 11679, 11777,
+    11837, 11997, 11898, 12099, 11999, 12101, 602, 608, 883, 910, 913, 918, 891, 890,
+    889, 888, 887, 886, 885, 884, 11262, 11295, 11325, 12548, 11250, 11253, 11246, 11247,
+    11670, 11767, 11230, 11296, 11326, 12549, 11283, 11286, 11279, 11280, 11671, 11768,
+    11263, 11327, 12550, 11315, 11318, 11311, 11312, 11672, 11769, 11297, 12555, 12542,
+    12545, 12538, 12539, 12551, 12552, 12524, 436, 598, 432, 433, 11622, 11719, 419, 418,
+    402, 403, 404, 405, 406, 407, 408, 409, 543, 489, 434, 435, 601, 594, 595, 11625,
+    11722, 581, 580, 564, 565, 566, 567, 568, 569, 570, 571, 600, 599, 596, 597, 242,
+    287, 11618, 11715, 230, 229, 215, 216, 217, 218, 219, 220, 221, 222, 539, 485, 333,
+    380, 288, 11619, 11716, 275, 274, 260, 261, 262, 263, 264, 265, 266, 267, 540, 486,
+    334, 381, 11679, 11614, 11613, 11603, 11604, 11605, 11606, 11607, 11608, 11609,
+    11610, 11601, 11624, 11623, 11620, 11621, 11777, 11711, 11710, 11700, 11701, 11702,
+    11703, 11704, 11705, 11706, 11707, 11698, 11721, 11720, 11717, 11718, 72, 68, 54,
+    501, 447, 295, 342, 545, 544, 541, 542, 490, 487, 488, 335, 382, 383, 11262, 11295,
+    11325, 12548, 11252, 11251, 11248, 11249, 11986, 12087, 11241, 11296, 11326, 12549,
+    11285, 11284, 11281, 11282, 11987, 12088, 11274, 11327, 12550, 11317, 11316, 11313,
+    11314, 11988, 12089, 11306, 12555, 12544, 12543, 12540, 12541, 12553, 12554, 12533,
+    545, 544, 541, 542, 11940, 12041, 534, 533, 523, 524, 525, 526, 527, 528, 529, 530,
+    543, 600, 539, 540, 490, 487, 488, 11939, 12040, 480, 479, 469, 470, 471, 472, 473,
+    474, 475, 476, 489, 599, 485, 486, 335, 382, 11936, 12037, 328, 327, 317, 318, 319,
+    320, 321, 322, 323, 324, 434, 596, 333, 334, 383, 11937, 12038, 375, 374, 364, 365,
+    366, 367, 368, 369, 370, 371, 435, 597, 380, 381, 11999, 11930, 11929, 11919, 11920,
+    11921, 11922, 11923, 11924, 11925, 11926, 11917, 11938, 11941, 11934, 11935, 12101,
+    12031, 12030, 12020, 12021, 12022, 12023, 12024, 12025, 12026, 12027, 12018, 12039,
+    12042, 12035, 12036, 167, 163, 155, 429, 591, 239, 284, 436, 598, 432, 433, 601, 594,
+    595, 242, 287, 288, 11376, 11374, 11372, 12193, 11373, 12402, 11426, 11423, 11422,
+    12298, 11421, 12509, 11449, 11443, 11446, 944, 948, 11106, 11162, 11102, 12189,
+    11104, 12398, 11163, 11161, 12294, 11159, 12505, 858, 800, 876, 10879, 12185, 11050,
+    12292, 12205, 12310, 10992, 12396, 10935, 12501, 12416, 12523, 952, 958, 803, 830,
+    833, 836, 811, 810, 809, 808, 807, 806, 805, 804, 11376, 11425, 11447, 11466, 11521,
+    11577, 11673, 11770, 12193, 12297, 11334, 11426, 11448, 11467, 11522, 11578, 11674,
+    11771, 12194, 12298, 11383, 11449, 11468, 11523, 11579, 11675, 11772, 12195, 12299,
+    11427, 11469, 11524, 11580, 11676, 11773, 12196, 12300, 11450, 11525, 11581, 11677,
+    11774, 12197, 12301, 11507, 11506, 11490, 11491, 11492, 11493, 11494, 11495, 11496,
+    11497, 11833, 11893, 11993, 12094, 11582, 11678, 11775, 12198, 12302, 11563, 11562,
+    11546, 11547, 11548, 11549, 11550, 11551, 11552, 11553, 11834, 11894, 11994, 12095,
+    11679, 11776, 12199, 12303, 11658, 11657, 11643, 11644, 11645, 11646, 11647, 11648,
+    11649, 11650, 11835, 11895, 11995, 12096, 11777, 12200, 12304, 11755, 11754, 11740,
+    11741, 11742, 11743, 11744, 11745, 11746, 11747, 11836, 11896, 11996, 12097, 12205,
+    12132, 12131, 12121, 12122, 12123, 12124, 12125, 12126, 12127, 12128, 12119, 12201,
+    12202, 12203, 12204, 12310, 12236, 12235, 12225, 12226, 12227, 12228, 12229, 12230,
+    12231, 12232, 12223, 12305, 12306, 12307, 12308, 676, 672, 658, 11790, 11850, 11949,
+    12050, 11837, 11897, 11997, 12098, 11898, 11998, 12099, 11999, 12100, 12101, 11376,
+    11425, 11447, 11466, 11829, 11889, 11989, 12090, 12402, 12508, 11343, 11426, 11448,
+    11467, 11830, 11890, 11990, 12091, 12403, 12509, 11392, 11449, 11468, 11831, 11891,
+    11991, 12092, 12404, 12510, 11436, 11469, 11832, 11892, 11992, 12093, 12405, 12511,
+    11459, 11837, 11897, 11997, 12098, 12410, 12516, 11822, 11821, 11811, 11812, 11813,
+    11814, 11815, 11816, 11817, 11818, 11833, 11834, 11835, 11836, 11898, 11998, 12099,
+    12411, 12517, 11882, 11881, 11871, 11872, 11873, 11874, 11875, 11876, 11877, 11878,
+    11893, 11894, 11895, 11896, 11999, 12100, 12412, 12518, 11981, 11980, 11970, 11971,
+    11972, 11973, 11974, 11975, 11976, 11977, 11993, 11994, 11995, 11996, 12101, 12413,
+    12519, 12082, 12081, 12071, 12072, 12073, 12074, 12075, 12076, 12077, 12078, 12094,
+    12095, 12096, 12097, 12416, 12341, 12340, 12330, 12331, 12332, 12333, 12334, 12335,
+    12336, 12337, 12328, 12406, 12407, 12408, 12409, 12523, 12447, 12446, 12436, 12437,
+    12438, 12439, 12440, 12441, 12442, 12443, 12434, 12512, 12513, 12514, 12515, 767,
+    763, 755, 11516, 11572, 11667, 11764, 11525, 11581, 11677, 11774, 11582, 11678,
+    11775, 11679, 11776, 11777, 11106, 11081, 11082, 11100, 11083, 11093, 11163, 11137,
+    11139, 11157, 11138, 11150, 11193, 11167, 11228, 11225, 11229, 9946, 9999, 10080,
+    10686, 10199, 10408, 10000, 10261, 10781, 10140, 10501, 1045, 971, 854, 10083, 10689,
+    10266, 10786, 10729, 10824, 10204, 10413, 10143, 10504, 10449, 10542, 1024, 1030,
+    974, 1001, 1004, 1007, 982, 981, 980, 979, 978, 977, 976, 975, 11106, 11162, 11191,
+    11218, 11102, 11105, 12189, 12293, 11100, 11101, 11095, 11163, 11192, 11219, 11158,
+    11161, 12190, 12294, 11156, 11157, 11151, 11193, 11220, 11187, 11190, 12191, 12295,
+    11185, 11186, 11180, 11221, 11214, 11217, 12192, 12296, 11212, 11213, 11207, 10879,
+    11047, 12185, 12289, 10877, 10878, 10872, 10871, 10855, 10856, 10857, 10858, 10859,
+    10860, 10861, 10862, 10990, 10934, 12394, 12500, 11050, 12188, 12292, 11045, 11046,
+    11040, 11039, 11023, 11024, 11025, 11026, 11027, 11028, 11029, 11030, 11049, 11048,
+    12397, 12503, 12205, 12309, 12183, 12184, 12178, 12177, 12163, 12164, 12165, 12166,
+    12167, 12168, 12169, 12170, 12187, 12186, 12414, 12520, 12310, 12287, 12288, 12282,
+    12281, 12267, 12268, 12269, 12270, 12271, 12272, 12273, 12274, 12291, 12290, 12415,
+    12521, 10729, 10725, 10724, 10714, 10715, 10716, 10717, 10718, 10719, 10720, 10721,
+    10712, 10988, 10932, 12392, 12498, 10824, 10819, 10818, 10808, 10809, 10810, 10811,
+    10812, 10813, 10814, 10815, 10806, 10989, 10933, 12393, 12499, 10605, 10601, 10587,
+    10985, 10929, 12389, 12495, 10992, 10991, 12396, 12502, 10935, 12395, 12501, 12416,
+    12522, 12523, 11106, 11162, 11191, 11218, 11104, 11103, 12398, 12504, 11093, 11094,
+    11088, 11163, 11192, 11219, 11160, 11159, 12399, 12505, 11149, 11150, 11144, 11193,
+    11220, 11189, 11188, 12400, 12506, 11178, 11179, 11173, 11221, 11216, 11215, 12401,
+    12507, 11205, 11206, 11200, 10992, 10991, 12396, 12502, 10975, 10976, 10970, 10969,
+    10959, 10960, 10961, 10962, 10963, 10964, 10965, 10966, 10990, 11049, 12187, 12291,
+    10935, 12395, 12501, 10919, 10920, 10914, 10913, 10903, 10904, 10905, 10906, 10907,
+    10908, 10909, 10910, 10934, 11048, 12186, 12290, 12416, 12522, 12381, 12382, 12376,
+    12375, 12365, 12366, 12367, 12368, 12369, 12370, 12371, 12372, 12394, 12397, 12414,
+    12415, 12523, 12487, 12488, 12482, 12481, 12471, 12472, 12473, 12474, 12475, 12476,
+    12477, 12478, 12500, 12503, 12520, 12521, 10449, 10445, 10444, 10434, 10435, 10436,
+    10437, 10438, 10439, 10440, 10441, 10432, 10837, 11005, 12145, 12249, 10542, 10537,
+    10536, 10526, 10527, 10528, 10529, 10530, 10531, 10532, 10533, 10524, 10838, 11006,
+    12146, 12250, 10327, 10323, 10315, 10834, 11002, 12142, 12246, 10879, 11047, 12185,
+    12289, 11050, 12188, 12292, 12205, 12309, 12310, 9946, 9924, 9925, 9943, 9926, 9936,
+    10000, 9977, 9979, 9997, 9978, 9990, 9893, 9873, 9874, 1116, 1117, 8957, 9009, 9123,
+    9729, 9242, 9451, 9010, 9304, 9824, 9183, 9544, 1053, 1058, 1041, 9127, 9733, 9310,
+    9830, 9773, 9868, 9248, 9457, 9187, 9548, 9493, 9586, 1118, 1124, 1061, 1088, 1091,
+    1094, 1069, 1068, 1067, 1066, 1065, 1064, 1063, 1062, 9946, 9999, 9945, 10022, 10080,
+    10260, 10686, 10780, 9943, 9944, 9938, 10000, 9998, 10023, 10081, 10261, 10687,
+    10781, 9996, 9997, 9991, 9893, 10021, 10079, 10259, 10685, 10779, 9891, 9892, 9886,
+    10024, 10082, 10262, 10688, 10782, 10019, 10020, 10014, 10083, 10263, 10689, 10783,
+    10077, 10078, 10072, 10071, 10055, 10056, 10057, 10058, 10059, 10060, 10061, 10062,
+    10202, 10142, 10411, 10503, 10266, 10692, 10786, 10257, 10258, 10252, 10251, 10235,
+    10236, 10237, 10238, 10239, 10240, 10241, 10242, 10265, 10264, 10414, 10506, 10729,
+    10823, 10683, 10684, 10678, 10677, 10663, 10664, 10665, 10666, 10667, 10668, 10669,
+    10670, 10691, 10690, 10693, 10694, 10824, 10777, 10778, 10772, 10771, 10757, 10758,
+    10759, 10760, 10761, 10762, 10763, 10764, 10785, 10784, 10787, 10788, 9773, 9769,
+    9768, 9758, 9759, 9760, 9761, 9762, 9763, 9764, 9765, 9756, 10196, 10136, 10405,
+    10497, 9868, 9863, 9862, 9852, 9853, 9854, 9855, 9856, 9857, 9858, 9859, 9850, 10197,
+    10137, 10406, 10498, 9649, 9645, 9631, 10193, 10133, 10402, 10494, 10204, 10203,
+    10413, 10505, 10143, 10412, 10504, 10449, 10541, 10542, 9946, 9999, 9945, 10022,
+    10199, 10139, 10408, 10500, 9936, 9937, 9931, 10000, 9998, 10023, 10200, 10140,
+    10409, 10501, 9989, 9990, 9984, 9893, 10021, 10198, 10138, 10407, 10499, 9884, 9885,
+    9879, 10024, 10201, 10141, 10410, 10502, 10012, 10013, 10007, 10204, 10203, 10413,
+    10505, 10183, 10184, 10178, 10177, 10167, 10168, 10169, 10170, 10171, 10172, 10173,
+    10174, 10202, 10265, 10691, 10785, 10143, 10412, 10504, 10123, 10124, 10118, 10117,
+    10107, 10108, 10109, 10110, 10111, 10112, 10113, 10114, 10142, 10264, 10690, 10784,
+    10449, 10541, 10394, 10395, 10389, 10388, 10378, 10379, 10380, 10381, 10382, 10383,
+    10384, 10385, 10411, 10414, 10693, 10787, 10542, 10486, 10487, 10481, 10480, 10470,
+    10471, 10472, 10473, 10474, 10475, 10476, 10477, 10503, 10506, 10694, 10788, 9493,
+    9489, 9488, 9478, 9479, 9480, 9481, 9482, 9483, 9484, 9485, 9476, 10037, 10217,
+    10645, 10739, 9586, 9581, 9580, 9570, 9571, 9572, 9573, 9574, 9575, 9576, 9577, 9568,
+    10038, 10218, 10646, 10740, 9371, 9367, 9359, 10034, 10214, 10642, 10736, 10083,
+    10263, 10689, 10783, 10266, 10692, 10786, 10729, 10823, 10824, 8957, 8936, 8937,
+    8955, 8938, 8948, 9010, 8988, 8990, 9008, 8989, 9001, 9036, 9014, 9067, 9064, 9068,
+    8027, 8080, 8161, 8767, 8280, 8489, 8081, 8342, 8862, 8221, 8582, 1210, 1136, 1049,
+    8164, 8770, 8347, 8867, 8810, 8905, 8285, 8494, 8224, 8585, 8530, 8623, 1189, 1195,
+    1139, 1166, 1169, 1172, 1147, 1146, 1145, 1144, 1143, 1142, 1141, 1140, 8957, 9009,
+    9034, 9057, 9123, 9303, 9729, 9823, 8955, 8956, 8950, 9010, 9035, 9058, 9124, 9304,
+    9730, 9824, 9007, 9008, 9002, 9036, 9059, 9125, 9305, 9731, 9825, 9032, 9033, 9027,
+    9060, 9126, 9306, 9732, 9826, 9055, 9056, 9050, 9127, 9307, 9733, 9827, 9121, 9122,
+    9116, 9115, 9099, 9100, 9101, 9102, 9103, 9104, 9105, 9106, 9246, 9186, 9455, 9547,
+    9310, 9736, 9830, 9301, 9302, 9296, 9295, 9279, 9280, 9281, 9282, 9283, 9284, 9285,
+    9286, 9309, 9308, 9458, 9550, 9773, 9867, 9727, 9728, 9722, 9721, 9707, 9708, 9709,
+    9710, 9711, 9712, 9713, 9714, 9735, 9734, 9737, 9738, 9868, 9821, 9822, 9816, 9815,
+    9801, 9802, 9803, 9804, 9805, 9806, 9807, 9808, 9829, 9828, 9831, 9832, 8810, 8806,
+    8805, 8795, 8796, 8797, 8798, 8799, 8800, 8801, 8802, 8793, 9240, 9180, 9449, 9541,
+    8905, 8900, 8899, 8889, 8890, 8891, 8892, 8893, 8894, 8895, 8896, 8887, 9241, 9181,
+    9450, 9542, 8686, 8682, 8668, 9237, 9177, 9446, 9538, 9248, 9247, 9457, 9549, 9187,
+    9456, 9548, 9493, 9585, 9586, 8957, 9009, 9034, 9057, 9242, 9182, 9451, 9543, 8948,
+    8949, 8943, 9010, 9035, 9058, 9243, 9183, 9452, 9544, 9000, 9001, 8995, 9036, 9059,
+    9244, 9184, 9453, 9545, 9025, 9026, 9020, 9060, 9245, 9185, 9454, 9546, 9048, 9049,
+    9043, 9248, 9247, 9457, 9549, 9227, 9228, 9222, 9221, 9211, 9212, 9213, 9214, 9215,
+    9216, 9217, 9218, 9246, 9309, 9735, 9829, 9187, 9456, 9548, 9167, 9168, 9162, 9161,
+    9151, 9152, 9153, 9154, 9155, 9156, 9157, 9158, 9186, 9308, 9734, 9828, 9493, 9585,
+    9438, 9439, 9433, 9432, 9422, 9423, 9424, 9425, 9426, 9427, 9428, 9429, 9455, 9458,
+    9737, 9831, 9586, 9530, 9531, 9525, 9524, 9514, 9515, 9516, 9517, 9518, 9519, 9520,
+    9521, 9547, 9550, 9738, 9832, 8530, 8526, 8525, 8515, 8516, 8517, 8518, 8519, 8520,
+    8521, 8522, 8513, 9081, 9261, 9689, 9783, 8623, 8618, 8617, 8607, 8608, 8609, 8610,
+    8611, 8612, 8613, 8614, 8605, 9082, 9262, 9690, 9784, 8408, 8404, 8396, 9078, 9258,
+    9686, 9780, 9127, 9307, 9733, 9827, 9310, 9736, 9830, 9773, 9867, 9868, 8027, 8005,
+    8006, 8024, 8007, 8017, 8081, 8058, 8060, 8078, 8059, 8071, 7974, 7954, 7955, 1281,
+    1282, 7038, 7090, 7204, 7810, 7323, 7532, 7091, 7385, 7905, 7264, 7625, 1218, 1223,
+    1206, 7208, 7814, 7391, 7911, 7854, 7949, 7329, 7538, 7268, 7629, 7574, 7667, 1283,
+    1289, 1226, 1253, 1256, 1259, 1234, 1233, 1232, 1231, 1230, 1229, 1228, 1227, 8027,
+    8080, 8026, 8103, 8161, 8341, 8767, 8861, 8024, 8025, 8019, 8081, 8079, 8104, 8162,
+    8342, 8768, 8862, 8077, 8078, 8072, 7974, 8102, 8160, 8340, 8766, 8860, 7972, 7973,
+    7967, 8105, 8163, 8343, 8769, 8863, 8100, 8101, 8095, 8164, 8344, 8770, 8864, 8158,
+    8159, 8153, 8152, 8136, 8137, 8138, 8139, 8140, 8141, 8142, 8143, 8283, 8223, 8492,
+    8584, 8347, 8773, 8867, 8338, 8339, 8333, 8332, 8316, 8317, 8318, 8319, 8320, 8321,
+    8322, 8323, 8346, 8345, 8495, 8587, 8810, 8904, 8764, 8765, 8759, 8758, 8744, 8745,
+    8746, 8747, 8748, 8749, 8750, 8751, 8772, 8771, 8774, 8775, 8905, 8858, 8859, 8853,
+    8852, 8838, 8839, 8840, 8841, 8842, 8843, 8844, 8845, 8866, 8865, 8868, 8869, 7854,
+    7850, 7849, 7839, 7840, 7841, 7842, 7843, 7844, 7845, 7846, 7837, 8277, 8217, 8486,
+    8578, 7949, 7944, 7943, 7933, 7934, 7935, 7936, 7937, 7938, 7939, 7940, 7931, 8278,
+    8218, 8487, 8579, 7730, 7726, 7712, 8274, 8214, 8483, 8575, 8285, 8284, 8494, 8586,
+    8224, 8493, 8585, 8530, 8622, 8623, 8027, 8080, 8026, 8103, 8280, 8220, 8489, 8581,
+    8017, 8018, 8012, 8081, 8079, 8104, 8281, 8221, 8490, 8582, 8070, 8071, 8065, 7974,
+    8102, 8279, 8219, 8488, 8580, 7965, 7966, 7960, 8105, 8282, 8222, 8491, 8583, 8093,
+    8094, 8088, 8285, 8284, 8494, 8586, 8264, 8265, 8259, 8258, 8248, 8249, 8250, 8251,
+    8252, 8253, 8254, 8255, 8283, 8346, 8772, 8866, 8224, 8493, 8585, 8204, 8205, 8199,
+    8198, 8188, 8189, 8190, 8191, 8192, 8193, 8194, 8195, 8223, 8345, 8771, 8865, 8530,
+    8622, 8475, 8476, 8470, 8469, 8459, 8460, 8461, 8462, 8463, 8464, 8465, 8466, 8492,
+    8495, 8774, 8868, 8623, 8567, 8568, 8562, 8561, 8551, 8552, 8553, 8554, 8555, 8556,
+    8557, 8558, 8584, 8587, 8775, 8869, 7574, 7570, 7569, 7559, 7560, 7561, 7562, 7563,
+    7564, 7565, 7566, 7557, 8118, 8298, 8726, 8820, 7667, 7662, 7661, 7651, 7652, 7653,
+    7654, 7655, 7656, 7657, 7658, 7649, 8119, 8299, 8727, 8821, 7452, 7448, 7440, 8115,
+    8295, 8723, 8817, 8164, 8344, 8770, 8864, 8347, 8773, 8867, 8810, 8904, 8905, 7038,
+    7017, 7018, 7036, 7019, 7029, 7091, 7069, 7071, 7089, 7070, 7082, 7117, 7095, 7148,
+    7145, 7149, 6108, 6161, 6242, 6848, 6361, 6570, 6162, 6423, 6943, 6302, 6663, 1375,
+    1301, 1214, 6245, 6851, 6428, 6948, 6891, 6986, 6366, 6575, 6305, 6666, 6611, 6704,
+    1354, 1360, 1304, 1331, 1334, 1337, 1312, 1311, 1310, 1309, 1308, 1307, 1306, 1305,
+    7038, 7090, 7115, 7138, 7204, 7384, 7810, 7904, 7036, 7037, 7031, 7091, 7116, 7139,
+    7205, 7385, 7811, 7905, 7088, 7089, 7083, 7117, 7140, 7206, 7386, 7812, 7906, 7113,
+    7114, 7108, 7141, 7207, 7387, 7813, 7907, 7136, 7137, 7131, 7208, 7388, 7814, 7908,
+    7202, 7203, 7197, 7196, 7180, 7181, 7182, 7183, 7184, 7185, 7186, 7187, 7327, 7267,
+    7536, 7628, 7391, 7817, 7911, 7382, 7383, 7377, 7376, 7360, 7361, 7362, 7363, 7364,
+    7365, 7366, 7367, 7390, 7389, 7539, 7631, 7854, 7948, 7808, 7809, 7803, 7802, 7788,
+    7789, 7790, 7791, 7792, 7793, 7794, 7795, 7816, 7815, 7818, 7819, 7949, 7902, 7903,
+    7897, 7896, 7882, 7883, 7884, 7885, 7886, 7887, 7888, 7889, 7910, 7909, 7912, 7913,
+    6891, 6887, 6886, 6876, 6877, 6878, 6879, 6880, 6881, 6882, 6883, 6874, 7321, 7261,
+    7530, 7622, 6986, 6981, 6980, 6970, 6971, 6972, 6973, 6974, 6975, 6976, 6977, 6968,
+    7322, 7262, 7531, 7623, 6767, 6763, 6749, 7318, 7258, 7527, 7619, 7329, 7328, 7538,
+    7630, 7268, 7537, 7629, 7574, 7666, 7667, 7038, 7090, 7115, 7138, 7323, 7263, 7532,
+    7624, 7029, 7030, 7024, 7091, 7116, 7139, 7324, 7264, 7533, 7625, 7081, 7082, 7076,
+    7117, 7140, 7325, 7265, 7534, 7626, 7106, 7107, 7101, 7141, 7326, 7266, 7535, 7627,
+    7129, 7130, 7124, 7329, 7328, 7538, 7630, 7308, 7309, 7303, 7302, 7292, 7293, 7294,
+    7295, 7296, 7297, 7298, 7299, 7327, 7390, 7816, 7910, 7268, 7537, 7629, 7248, 7249,
+    7243, 7242, 7232, 7233, 7234, 7235, 7236, 7237, 7238, 7239, 7267, 7389, 7815, 7909,
+    7574, 7666, 7519, 7520, 7514, 7513, 7503, 7504, 7505, 7506, 7507, 7508, 7509, 7510,
+    7536, 7539, 7818, 7912, 7667, 7611, 7612, 7606, 7605, 7595, 7596, 7597, 7598, 7599,
+    7600, 7601, 7602, 7628, 7631, 7819, 7913, 6611, 6607, 6606, 6596, 6597, 6598, 6599,
+    6600, 6601, 6602, 6603, 6594, 7162, 7342, 7770, 7864, 6704, 6699, 6698, 6688, 6689,
+    6690, 6691, 6692, 6693, 6694, 6695, 6686, 7163, 7343, 7771, 7865, 6489, 6485, 6477,
+    7159, 7339, 7767, 7861, 7208, 7388, 7814, 7908, 7391, 7817, 7911, 7854, 7948, 7949,
+    6108, 6086, 6087, 6105, 6088, 6098, 6162, 6139, 6141, 6159, 6140, 6152, 6055, 6035,
+    6036, 1446, 1447, 5119, 5171, 5285, 5891, 5404, 5613, 5172, 5466, 5986, 5345, 5706,
+    1383, 1388, 1371, 5289, 5895, 5472, 5992, 5935, 6030, 5410, 5619, 5349, 5710, 5655,
+    5748, 1448, 1454, 1391, 1418, 1421, 1424, 1399, 1398, 1397, 1396, 1395, 1394, 1393,
+    1392, 6108, 6161, 6107, 6184, 6242, 6422, 6848, 6942, 6105, 6106, 6100, 6162, 6160,
+    6185, 6243, 6423, 6849, 6943, 6158, 6159, 6153, 6055, 6183, 6241, 6421, 6847, 6941,
+    6053, 6054, 6048, 6186, 6244, 6424, 6850, 6944, 6181, 6182, 6176, 6245, 6425, 6851,
+    6945, 6239, 6240, 6234, 6233, 6217, 6218, 6219, 6220, 6221, 6222, 6223, 6224, 6364,
+    6304, 6573, 6665, 6428, 6854, 6948, 6419, 6420, 6414, 6413, 6397, 6398, 6399, 6400,
+    6401, 6402, 6403, 6404, 6427, 6426, 6576, 6668, 6891, 6985, 6845, 6846, 6840, 6839,
+    6825, 6826, 6827, 6828, 6829, 6830, 6831, 6832, 6853, 6852, 6855, 6856, 6986, 6939,
+    6940, 6934, 6933, 6919, 6920, 6921, 6922, 6923, 6924, 6925, 6926, 6947, 6946, 6949,
+    6950, 5935, 5931, 5930, 5920, 5921, 5922, 5923, 5924, 5925, 5926, 5927, 5918, 6358,
+    6298, 6567, 6659, 6030, 6025, 6024, 6014, 6015, 6016, 6017, 6018, 6019, 6020, 6021,
+    6012, 6359, 6299, 6568, 6660, 5811, 5807, 5793, 6355, 6295, 6564, 6656, 6366, 6365,
+    6575, 6667, 6305, 6574, 6666, 6611, 6703, 6704, 6108, 6161, 6107, 6184, 6361, 6301,
+    6570, 6662, 6098, 6099, 6093, 6162, 6160, 6185, 6362, 6302, 6571, 6663, 6151, 6152,
+    6146, 6055, 6183, 6360, 6300, 6569, 6661, 6046, 6047, 6041, 6186, 6363, 6303, 6572,
+    6664, 6174, 6175, 6169, 6366, 6365, 6575, 6667, 6345, 6346, 6340, 6339, 6329, 6330,
+    6331, 6332, 6333, 6334, 6335, 6336, 6364, 6427, 6853, 6947, 6305, 6574, 6666, 6285,
+    6286, 6280, 6279, 6269, 6270, 6271, 6272, 6273, 6274, 6275, 6276, 6304, 6426, 6852,
+    6946, 6611, 6703, 6556, 6557, 6551, 6550, 6540, 6541, 6542, 6543, 6544, 6545, 6546,
+    6547, 6573, 6576, 6855, 6949, 6704, 6648, 6649, 6643, 6642, 6632, 6633, 6634, 6635,
+    6636, 6637, 6638, 6639, 6665, 6668, 6856, 6950, 5655, 5651, 5650, 5640, 5641, 5642,
+    5643, 5644, 5645, 5646, 5647, 5638, 6199, 6379, 6807, 6901, 5748, 5743, 5742, 5732,
+    5733, 5734, 5735, 5736, 5737, 5738, 5739, 5730, 6200, 6380, 6808, 6902, 5533, 5529,
+    5521, 6196, 6376, 6804, 6898, 6245, 6425, 6851, 6945, 6428, 6854, 6948, 6891, 6985,
+    6986, 5119, 5098, 5099, 5117, 5100, 5110, 5172, 5150, 5152, 5170, 5151, 5163, 5198,
+    5176, 5229, 5226, 5230, 4189, 4242, 4323, 4929, 4442, 4651, 4243, 4504, 5024, 4383,
+    4744, 1540, 1466, 1379, 4326, 4932, 4509, 5029, 4972, 5067, 4447, 4656, 4386, 4747,
+    4692, 4785, 1519, 1525, 1469, 1496, 1499, 1502, 1477, 1476, 1475, 1474, 1473, 1472,
+    1471, 1470, 5119, 5171, 5196, 5219, 5285, 5465, 5891, 5985, 5117, 5118, 5112, 5172,
+    5197, 5220, 5286, 5466, 5892, 5986, 5169, 5170, 5164, 5198, 5221, 5287, 5467, 5893,
+    5987, 5194, 5195, 5189, 5222, 5288, 5468, 5894, 5988, 5217, 5218, 5212, 5289, 5469,
+    5895, 5989, 5283, 5284, 5278, 5277, 5261, 5262, 5263, 5264, 5265, 5266, 5267, 5268,
+    5408, 5348, 5617, 5709, 5472, 5898, 5992, 5463, 5464, 5458, 5457, 5441, 5442, 5443,
+    5444, 5445, 5446, 5447, 5448, 5471, 5470, 5620, 5712, 5935, 6029, 5889, 5890, 5884,
+    5883, 5869, 5870, 5871, 5872, 5873, 5874, 5875, 5876, 5897, 5896, 5899, 5900, 6030,
+    5983, 5984, 5978, 5977, 5963, 5964, 5965, 5966, 5967, 5968, 5969, 5970, 5991, 5990,
+    5993, 5994, 4972, 4968, 4967, 4957, 4958, 4959, 4960, 4961, 4962, 4963, 4964, 4955,
+    5402, 5342, 5611, 5703, 5067, 5062, 5061, 5051, 5052, 5053, 5054, 5055, 5056, 5057,
+    5058, 5049, 5403, 5343, 5612, 5704, 4848, 4844, 4830, 5399, 5339, 5608, 5700, 5410,
+    5409, 5619, 5711, 5349, 5618, 5710, 5655, 5747, 5748, 5119, 5171, 5196, 5219, 5404,
+    5344, 5613, 5705, 5110, 5111, 5105, 5172, 5197, 5220, 5405, 5345, 5614, 5706, 5162,
+    5163, 5157, 5198, 5221, 5406, 5346, 5615, 5707, 5187, 5188, 5182, 5222, 5407, 5347,
+    5616, 5708, 5210, 5211, 5205, 5410, 5409, 5619, 5711, 5389, 5390, 5384, 5383, 5373,
+    5374, 5375, 5376, 5377, 5378, 5379, 5380, 5408, 5471, 5897, 5991, 5349, 5618, 5710,
+    5329, 5330, 5324, 5323, 5313, 5314, 5315, 5316, 5317, 5318, 5319, 5320, 5348, 5470,
+    5896, 5990, 5655, 5747, 5600, 5601, 5595, 5594, 5584, 5585, 5586, 5587, 5588, 5589,
+    5590, 5591, 5617, 5620, 5899, 5993, 5748, 5692, 5693, 5687, 5686, 5676, 5677, 5678,
+    5679, 5680, 5681, 5682, 5683, 5709, 5712, 5900, 5994, 4692, 4688, 4687, 4677, 4678,
+    4679, 4680, 4681, 4682, 4683, 4684, 4675, 5243, 5423, 5851, 5945, 4785, 4780, 4779,
+    4769, 4770, 4771, 4772, 4773, 4774, 4775, 4776, 4767, 5244, 5424, 5852, 5946, 4570,
+    4566, 4558, 5240, 5420, 5848, 5942, 5289, 5469, 5895, 5989, 5472, 5898, 5992, 5935,
+    6029, 6030, 4189, 4167, 4168, 4186, 4169, 4179, 4243, 4220, 4222, 4240, 4221, 4233,
+    4136, 4116, 4117, 1611, 1612, 3200, 3252, 3366, 3972, 3485, 3694, 3253, 3547, 4067,
+    3426, 3787, 1548, 1553, 1536, 3370, 3976, 3553, 4073, 4016, 4111, 3491, 3700, 3430,
+    3791, 3736, 3829, 1613, 1619, 1556, 1583, 1586, 1589, 1564, 1563, 1562, 1561, 1560,
+    1559, 1558, 1557, 4189, 4242, 4188, 4265, 4323, 4503, 4929, 5023, 4186, 4187, 4181,
+    4243, 4241, 4266, 4324, 4504, 4930, 5024, 4239, 4240, 4234, 4136, 4264, 4322, 4502,
+    4928, 5022, 4134, 4135, 4129, 4267, 4325, 4505, 4931, 5025, 4262, 4263, 4257, 4326,
+    4506, 4932, 5026, 4320, 4321, 4315, 4314, 4298, 4299, 4300, 4301, 4302, 4303, 4304,
+    4305, 4445, 4385, 4654, 4746, 4509, 4935, 5029, 4500, 4501, 4495, 4494, 4478, 4479,
+    4480, 4481, 4482, 4483, 4484, 4485, 4508, 4507, 4657, 4749, 4972, 5066, 4926, 4927,
+    4921, 4920, 4906, 4907, 4908, 4909, 4910, 4911, 4912, 4913, 4934, 4933, 4936, 4937,
+    5067, 5020, 5021, 5015, 5014, 5000, 5001, 5002, 5003, 5004, 5005, 5006, 5007, 5028,
+    5027, 5030, 5031, 4016, 4012, 4011, 4001, 4002, 4003, 4004, 4005, 4006, 4007, 4008,
+    3999, 4439, 4379, 4648, 4740, 4111, 4106, 4105, 4095, 4096, 4097, 4098, 4099, 4100,
+    4101, 4102, 4093, 4440, 4380, 4649, 4741, 3892, 3888, 3874, 4436, 4376, 4645, 4737,
+    4447, 4446, 4656, 4748, 4386, 4655, 4747, 4692, 4784, 4785, 4189, 4242, 4188, 4265,
+    4442, 4382, 4651, 4743, 4179, 4180, 4174, 4243, 4241, 4266, 4443, 4383, 4652, 4744,
+    4232, 4233, 4227, 4136, 4264, 4441, 4381, 4650, 4742, 4127, 4128, 4122, 4267, 4444,
+    4384, 4653, 4745, 4255, 4256, 4250, 4447, 4446, 4656, 4748, 4426, 4427, 4421, 4420,
+    4410, 4411, 4412, 4413, 4414, 4415, 4416, 4417, 4445, 4508, 4934, 5028, 4386, 4655,
+    4747, 4366, 4367, 4361, 4360, 4350, 4351, 4352, 4353, 4354, 4355, 4356, 4357, 4385,
+    4507, 4933, 5027, 4692, 4784, 4637, 4638, 4632, 4631, 4621, 4622, 4623, 4624, 4625,
+    4626, 4627, 4628, 4654, 4657, 4936, 5030, 4785, 4729, 4730, 4724, 4723, 4713, 4714,
+    4715, 4716, 4717, 4718, 4719, 4720, 4746, 4749, 4937, 5031, 3736, 3732, 3731, 3721,
+    3722, 3723, 3724, 3725, 3726, 3727, 3728, 3719, 4280, 4460, 4888, 4982, 3829, 3824,
+    3823, 3813, 3814, 3815, 3816, 3817, 3818, 3819, 3820, 3811, 4281, 4461, 4889, 4983,
+    3614, 3610, 3602, 4277, 4457, 4885, 4979, 4326, 4506, 4932, 5026, 4509, 4935, 5029,
+    4972, 5066, 5067, 3200, 3179, 3180, 3198, 3181, 3191, 3253, 3231, 3233, 3251, 3232,
+    3244, 3279, 3257, 3310, 3307, 3311, 2270, 2323, 2404, 3010, 2523, 2732, 2324, 2585,
+    3105, 2464, 2825, 1766, 1631, 1544, 2407, 3013, 2590, 3110, 3053, 3148, 2528, 2737,
+    2467, 2828, 2773, 2866, 1684, 1690, 1634, 1661, 1664, 1667, 1642, 1641, 1640, 1639,
+    1638, 1637, 1636, 1635, 3200, 3252, 3277, 3300, 3366, 3546, 3972, 4066, 3198, 3199,
+    3193, 3253, 3278, 3301, 3367, 3547, 3973, 4067, 3250, 3251, 3245, 3279, 3302, 3368,
+    3548, 3974, 4068, 3275, 3276, 3270, 3303, 3369, 3549, 3975, 4069, 3298, 3299, 3293,
+    3370, 3550, 3976, 4070, 3364, 3365, 3359, 3358, 3342, 3343, 3344, 3345, 3346, 3347,
+    3348, 3349, 3489, 3429, 3698, 3790, 3553, 3979, 4073, 3544, 3545, 3539, 3538, 3522,
+    3523, 3524, 3525, 3526, 3527, 3528, 3529, 3552, 3551, 3701, 3793, 4016, 4110, 3970,
+    3971, 3965, 3964, 3950, 3951, 3952, 3953, 3954, 3955, 3956, 3957, 3978, 3977, 3980,
+    3981, 4111, 4064, 4065, 4059, 4058, 4044, 4045, 4046, 4047, 4048, 4049, 4050, 4051,
+    4072, 4071, 4074, 4075, 3053, 3049, 3048, 3038, 3039, 3040, 3041, 3042, 3043, 3044,
+    3045, 3036, 3483, 3423, 3692, 3784, 3148, 3143, 3142, 3132, 3133, 3134, 3135, 3136,
+    3137, 3138, 3139, 3130, 3484, 3424, 3693, 3785, 2929, 2925, 2911, 3480, 3420, 3689,
+    3781, 3491, 3490, 3700, 3792, 3430, 3699, 3791, 3736, 3828, 3829, 3200, 3252, 3277,
+    3300, 3485, 3425, 3694, 3786, 3191, 3192, 3186, 3253, 3278, 3301, 3486, 3426, 3695,
+    3787, 3243, 3244, 3238, 3279, 3302, 3487, 3427, 3696, 3788, 3268, 3269, 3263, 3303,
+    3488, 3428, 3697, 3789, 3291, 3292, 3286, 3491, 3490, 3700, 3792, 3470, 3471, 3465,
+    3464, 3454, 3455, 3456, 3457, 3458, 3459, 3460, 3461, 3489, 3552, 3978, 4072, 3430,
+    3699, 3791, 3410, 3411, 3405, 3404, 3394, 3395, 3396, 3397, 3398, 3399, 3400, 3401,
+    3429, 3551, 3977, 4071, 3736, 3828, 3681, 3682, 3676, 3675, 3665, 3666, 3667, 3668,
+    3669, 3670, 3671, 3672, 3698, 3701, 3980, 4074, 3829, 3773, 3774, 3768, 3767, 3757,
+    3758, 3759, 3760, 3761, 3762, 3763, 3764, 3790, 3793, 3981, 4075, 2773, 2769, 2768,
+    2758, 2759, 2760, 2761, 2762, 2763, 2764, 2765, 2756, 3324, 3504, 3932, 4026, 2866,
+    2861, 2860, 2850, 2851, 2852, 2853, 2854, 2855, 2856, 2857, 2848, 3325, 3505, 3933,
+    4027, 2651, 2647, 2639, 3321, 3501, 3929, 4023, 3370, 3550, 3976, 4070, 3553, 3979,
+    4073, 4016, 4110, 4111, 2270, 2250, 2242, 2268, 2249, 2261, 2324, 2303, 2294, 2320,
+    2301, 2313, 2217, 2196, 2195, 1781, 1778, 1852, 1851, 1830, 2157, 1850, 1986, 1827,
+    1805, 2118, 1825, 1947, 1770, 1756, 1762, 1711, 2156, 1704, 2116, 2192, 2153, 1803,
+    1985, 1796, 1945, 2021, 1982, 1699, 1791, 1712, 1739, 1742, 1745, 1720, 1719, 1718,
+    1717, 1716, 1715, 1714, 1713, 2270, 2323, 2269, 2346, 2404, 2584, 3010, 3104, 2268,
+    2267, 2262, 2324, 2322, 2347, 2405, 2585, 3011, 3105, 2321, 2320, 2315, 2217, 2345,
+    2403, 2583, 3009, 3103, 2216, 2215, 2210, 2348, 2406, 2586, 3012, 3106, 2344, 2343,
+    2338, 2407, 2587, 3013, 3107, 2402, 2401, 2396, 2395, 2379, 2380, 2381, 2382, 2383,
+    2384, 2385, 2386, 2526, 2466, 2735, 2827, 2590, 3016, 3110, 2582, 2581, 2576, 2575,
+    2559, 2560, 2561, 2562, 2563, 2564, 2565, 2566, 2589, 2588, 2738, 2830, 3053, 3147,
+    3008, 3007, 3002, 3001, 2987, 2988, 2989, 2990, 2991, 2992, 2993, 2994, 3015, 3014,
+    3017, 3018, 3148, 3102, 3101, 3096, 3095, 3081, 3082, 3083, 3084, 3085, 3086, 3087,
+    3088, 3109, 3108, 3111, 3112, 2192, 2188, 2187, 2177, 2178, 2179, 2180, 2181, 2182,
+    2183, 2184, 2175, 2521, 2461, 2730, 2822, 2153, 2149, 2148, 2138, 2139, 2140, 2141,
+    2142, 2143, 2144, 2145, 2136, 2520, 2460, 2729, 2821, 2084, 2080, 2066, 2517, 2457,
+    2726, 2818, 2528, 2527, 2737, 2829, 2467, 2736, 2828, 2773, 2865, 2866, 2270, 2323,
+    2269, 2346, 2523, 2463, 2732, 2824, 2261, 2260, 2255, 2324, 2322, 2347, 2524, 2464,
+    2733, 2825, 2314, 2313, 2308, 2217, 2345, 2522, 2462, 2731, 2823, 2209, 2208, 2203,
+    2348, 2525, 2465, 2734, 2826, 2337, 2336, 2331, 2528, 2527, 2737, 2829, 2508, 2507,
+    2502, 2501, 2491, 2492, 2493, 2494, 2495, 2496, 2497, 2498, 2526, 2589, 3015, 3109,
+    2467, 2736, 2828, 2448, 2447, 2442, 2441, 2431, 2432, 2433, 2434, 2435, 2436, 2437,
+    2438, 2466, 2588, 3014, 3108, 2773, 2865, 2719, 2718, 2713, 2712, 2702, 2703, 2704,
+    2705, 2706, 2707, 2708, 2709, 2735, 2738, 3017, 3111, 2866, 2811, 2810, 2805, 2804,
+    2794, 2795, 2796, 2797, 2798, 2799, 2800, 2801, 2827, 2830, 3018, 3112, 2021, 2017,
+    2016, 2006, 2007, 2008, 2009, 2010, 2011, 2012, 2013, 2004, 2362, 2542, 2970, 3064,
+    1982, 1978, 1977, 1967, 1968, 1969, 1970, 1971, 1972, 1973, 1974, 1965, 2361, 2541,
+    2969, 3063, 1913, 1909, 1901, 2358, 2538, 2966, 3060, 2407, 2587, 3013, 3107, 2590,
+    3016, 3110, 3053, 3147, 3148,
 ];
-pub static KKT_JAC_POS: [u32; 6987usize] = [
-    10690, 10717, 10760, 11938, 860, 11949, 11952, 386, 548, 200, 245, 493, 439, 302,
-    349, 10707, 10759, 882, 874, 10799, 10734, 10762, 883, 878, 10832, 10761, 875, 10853,
-    880, 10873, 877, 871, 11939, 881, 854, 863, 876, 864, 10785, 10818, 10917, 10971,
-    734, 10789, 10822, 11192, 11250, 740, 10773, 10806, 710, 10774, 10807, 712, 10775,
-    10808, 714, 10776, 10809, 716, 10777, 10810, 718, 10778, 10811, 720, 10779, 10812,
-    722, 10780, 10813, 724, 10781, 10814, 726, 10782, 10815, 728, 10783, 10816, 730,
-    10784, 10817, 732, 387, 10878, 10987, 549, 10932, 11083, 10686, 10713, 10741, 11920,
-    425, 587, 236, 281, 11021, 101, 100, 92, 93, 94, 95, 96, 97, 98, 99, 91, 505, 451,
-    299, 346, 10683, 10710, 10738, 11917, 422, 584, 233, 278, 11115, 84, 83, 75, 76, 77,
-    78, 79, 80, 81, 82, 74, 504, 450, 298, 345, 55, 71, 67, 50, 10684, 10711, 10739,
-    11918, 423, 585, 234, 279, 11019, 11116, 86, 87, 419, 581, 230, 275, 11016, 11112,
-    65, 69, 502, 448, 296, 343, 403, 565, 216, 261, 11006, 11102, 30, 402, 564, 215, 260,
-    11002, 11098, 32, 401, 563, 214, 259, 11001, 11097, 34, 400, 562, 213, 258, 11000,
-    11096, 36, 399, 561, 212, 257, 10999, 11095, 38, 398, 560, 211, 256, 10998, 11094,
-    40, 397, 559, 210, 255, 10997, 11093, 42, 396, 558, 209, 254, 10996, 11092, 44,
-    11004, 11100, 27, 53, 48, 10685, 10712, 10740, 11919, 424, 586, 235, 280, 11020,
-    11117, 89, 418, 580, 229, 274, 11015, 11111, 63, 501, 447, 295, 342, 395, 557, 208,
-    253, 10995, 11091, 394, 556, 207, 252, 10994, 11090, 393, 555, 206, 251, 10993,
-    11089, 392, 554, 205, 250, 10992, 11088, 391, 553, 204, 249, 10991, 11087, 390, 552,
-    203, 248, 10990, 11086, 389, 551, 202, 247, 10989, 11085, 388, 550, 201, 246, 10988,
-    11084, 11003, 11099, 52, 10687, 10714, 426, 588, 10689, 10716, 10743, 11922, 428,
-    590, 238, 283, 10688, 10715, 10742, 11921, 427, 589, 237, 282, 413, 575, 496, 442,
-    417, 579, 228, 273, 500, 446, 294, 341, 416, 578, 227, 272, 499, 445, 293, 340, 494,
-    11180, 11297, 440, 11238, 11397, 10698, 10725, 10750, 11929, 540, 486, 334, 381,
-    11331, 198, 197, 189, 190, 191, 192, 193, 194, 195, 196, 188, 433, 595, 243, 288,
-    10695, 10722, 10747, 11926, 537, 483, 331, 378, 11429, 181, 180, 172, 173, 174, 175,
-    176, 177, 178, 179, 171, 432, 594, 242, 287, 158, 168, 164, 153, 10696, 10723, 10748,
-    11927, 538, 484, 332, 379, 11329, 11430, 183, 184, 534, 480, 328, 375, 11326, 11426,
-    162, 166, 430, 592, 240, 285, 524, 470, 318, 365, 11316, 11416, 133, 523, 469, 317,
-    364, 11312, 11412, 135, 522, 468, 316, 363, 11311, 11411, 137, 521, 467, 315, 362,
-    11310, 11410, 139, 520, 466, 314, 361, 11309, 11409, 141, 519, 465, 313, 360, 11308,
-    11408, 143, 518, 464, 312, 359, 11307, 11407, 145, 517, 463, 311, 358, 11306, 11406,
-    147, 11314, 11414, 130, 156, 151, 10697, 10724, 10749, 11928, 539, 485, 333, 380,
-    11330, 11431, 186, 533, 479, 327, 374, 11325, 11425, 160, 429, 591, 239, 284, 516,
-    462, 310, 357, 11305, 11405, 515, 461, 309, 356, 11304, 11404, 514, 460, 308, 355,
-    11303, 11403, 513, 459, 307, 354, 11302, 11402, 512, 458, 306, 353, 11301, 11401,
-    511, 457, 305, 352, 11300, 11400, 510, 456, 304, 351, 11299, 11399, 509, 455, 303,
-    350, 11298, 11398, 11313, 11413, 155, 10691, 10718, 506, 452, 10693, 10720, 10745,
-    11924, 508, 454, 301, 348, 10692, 10719, 10744, 11923, 507, 453, 300, 347, 495, 441,
-    412, 574, 498, 444, 292, 339, 415, 577, 226, 271, 497, 443, 291, 338, 414, 576, 225,
-    270, 10798, 10849, 838, 886, 10533, 10831, 10850, 841, 887, 10574, 10852, 889, 10616,
-    839, 10646, 890, 849, 10872, 840, 835, 869, 891, 867, 10547, 10588, 10313, 10478,
-    9750, 10551, 10592, 10422, 10367, 9756, 10535, 10576, 9726, 10536, 10577, 9728,
-    10537, 10578, 9730, 10538, 10579, 9732, 10539, 10580, 9734, 10540, 10581, 9736,
-    10541, 10582, 9738, 10542, 10583, 9740, 10543, 10584, 9742, 10544, 10585, 9744,
-    10545, 10586, 9746, 10546, 10587, 9748, 10926, 10311, 11532, 10980, 10476, 11635,
-    10772, 10805, 10839, 10862, 10916, 10970, 11065, 11161, 11531, 695, 694, 686, 687,
-    688, 689, 690, 691, 692, 693, 685, 11191, 11249, 11348, 11448, 10769, 10802, 10836,
-    10859, 10913, 10967, 11062, 11158, 11632, 678, 677, 669, 670, 671, 672, 673, 674,
-    675, 676, 668, 11190, 11248, 11347, 11447, 649, 665, 661, 644, 10770, 10803, 10837,
-    10860, 10914, 10968, 11063, 11159, 11529, 11633, 680, 681, 10910, 10964, 11059,
-    11155, 11526, 11629, 659, 663, 11188, 11246, 11345, 11445, 10894, 10948, 11045,
-    11141, 11516, 11619, 624, 10893, 10947, 11044, 11140, 11512, 11615, 626, 10892,
-    10946, 11043, 11139, 11511, 11614, 628, 10891, 10945, 11042, 11138, 11510, 11613,
-    630, 10890, 10944, 11041, 11137, 11509, 11612, 632, 10889, 10943, 11040, 11136,
-    11508, 11611, 634, 10888, 10942, 11039, 11135, 11507, 11610, 636, 10887, 10941,
-    11038, 11134, 11506, 11609, 638, 11514, 11617, 621, 647, 642, 10771, 10804, 10838,
-    10861, 10915, 10969, 11064, 11160, 11530, 11634, 683, 10909, 10963, 11058, 11154,
-    11525, 11628, 657, 11187, 11245, 11344, 11444, 10886, 10940, 11037, 11133, 11505,
-    11608, 10885, 10939, 11036, 11132, 11504, 11607, 10884, 10938, 11035, 11131, 11503,
-    11606, 10883, 10937, 11034, 11130, 11502, 11605, 10882, 10936, 11033, 11129, 11501,
-    11604, 10881, 10935, 11032, 11128, 11500, 11603, 10880, 10934, 11031, 11127, 11499,
-    11602, 10879, 10933, 11030, 11126, 11498, 11601, 11513, 11616, 646, 10786, 10819,
-    10918, 10972, 10788, 10821, 10841, 10864, 10920, 10974, 11067, 11163, 10787, 10820,
-    10840, 10863, 10919, 10973, 11066, 11162, 10904, 10958, 11182, 11240, 10908, 10962,
-    11057, 11153, 11186, 11244, 11343, 11443, 10907, 10961, 11056, 11152, 11185, 11243,
-    11342, 11442, 11228, 10420, 11739, 11286, 10365, 11844, 10797, 10830, 10848, 10871,
-    11227, 11285, 11382, 11482, 11738, 830, 829, 821, 822, 823, 824, 825, 826, 827, 828,
-    820, 10925, 10979, 11072, 11168, 10794, 10827, 10845, 10868, 11224, 11282, 11379,
-    11479, 11841, 813, 812, 804, 805, 806, 807, 808, 809, 810, 811, 803, 10924, 10978,
-    11071, 11167, 790, 800, 796, 785, 10795, 10828, 10846, 10869, 11225, 11283, 11380,
-    11480, 11736, 11842, 815, 816, 11221, 11279, 11376, 11476, 11733, 11838, 794, 798,
-    10922, 10976, 11069, 11165, 11211, 11269, 11366, 11466, 11723, 11828, 765, 11210,
-    11268, 11365, 11465, 11719, 11824, 767, 11209, 11267, 11364, 11464, 11718, 11823,
-    769, 11208, 11266, 11363, 11463, 11717, 11822, 771, 11207, 11265, 11362, 11462,
-    11716, 11821, 773, 11206, 11264, 11361, 11461, 11715, 11820, 775, 11205, 11263,
-    11360, 11460, 11714, 11819, 777, 11204, 11262, 11359, 11459, 11713, 11818, 779,
-    11721, 11826, 762, 788, 783, 10796, 10829, 10847, 10870, 11226, 11284, 11381, 11481,
-    11737, 11843, 818, 11220, 11278, 11375, 11475, 11732, 11837, 792, 10921, 10975,
-    11068, 11164, 11203, 11261, 11358, 11458, 11712, 11817, 11202, 11260, 11357, 11457,
-    11711, 11816, 11201, 11259, 11356, 11456, 11710, 11815, 11200, 11258, 11355, 11455,
-    11709, 11814, 11199, 11257, 11354, 11454, 11708, 11813, 11198, 11256, 11353, 11453,
-    11707, 11812, 11197, 11255, 11352, 11452, 11706, 11811, 11196, 11254, 11351, 11451,
-    11705, 11810, 11720, 11825, 787, 10790, 10823, 11193, 11251, 10792, 10825, 10843,
-    10866, 11195, 11253, 11350, 11450, 10791, 10824, 10842, 10865, 11194, 11252, 11349,
-    11449, 11181, 11239, 10903, 10957, 11184, 11242, 11341, 11441, 10906, 10960, 11055,
-    11151, 11183, 11241, 11340, 11440, 10905, 10959, 11054, 11150, 10534, 10617, 907,
-    10675, 9374, 10575, 10618, 910, 10676, 9412, 10620, 10678, 9349, 908, 9451, 10679,
-    922, 10647, 909, 904, 847, 10674, 845, 9388, 9426, 9477, 9654, 8788, 9392, 9430,
-    9594, 9535, 8794, 9376, 9414, 8764, 9377, 9415, 8766, 9378, 9416, 8768, 9379, 9417,
-    8770, 9380, 9418, 8772, 9381, 9419, 8774, 9382, 9420, 8776, 9383, 9421, 8778, 9384,
-    9422, 8780, 9385, 9423, 8782, 9386, 9424, 8784, 9387, 9425, 8786, 10312, 9475, 10124,
-    10477, 9652, 10217, 10566, 10607, 10636, 10663, 10361, 10526, 11577, 11680, 10215,
-    10122, 10121, 10113, 10114, 10115, 10116, 10117, 10118, 10119, 10120, 10112, 10470,
-    10415, 11784, 11889, 10563, 10604, 10633, 10660, 10358, 10523, 11574, 11677, 10306,
-    10105, 10104, 10096, 10097, 10098, 10099, 10100, 10101, 10102, 10103, 10095, 10469,
-    10414, 11783, 11888, 10076, 10092, 10088, 10071, 10564, 10605, 10634, 10661, 10359,
-    10524, 11575, 11678, 10213, 10307, 10107, 10108, 10355, 10520, 11571, 11674, 10210,
-    10303, 10086, 10090, 10467, 10412, 11781, 11886, 10339, 10504, 11557, 11660, 10200,
-    10293, 10051, 10338, 10503, 11556, 11659, 10196, 10289, 10053, 10337, 10502, 11555,
-    11658, 10195, 10288, 10055, 10336, 10501, 11554, 11657, 10194, 10287, 10057, 10335,
-    10500, 11553, 11656, 10193, 10286, 10059, 10334, 10499, 11552, 11655, 10192, 10285,
-    10061, 10333, 10498, 11551, 11654, 10191, 10284, 10063, 10332, 10497, 11550, 11653,
-    10190, 10283, 10065, 10198, 10291, 10048, 10074, 10069, 10565, 10606, 10635, 10662,
-    10360, 10525, 11576, 11679, 10214, 10308, 10110, 10354, 10519, 11570, 11673, 10209,
-    10302, 10084, 10466, 10411, 11780, 11885, 10331, 10496, 11549, 11652, 10189, 10282,
-    10330, 10495, 11548, 11651, 10188, 10281, 10329, 10494, 11547, 11650, 10187, 10280,
-    10328, 10493, 11546, 11649, 10186, 10279, 10327, 10492, 11545, 11648, 10185, 10278,
-    10326, 10491, 11544, 11647, 10184, 10277, 10325, 10490, 11543, 11646, 10183, 10276,
-    10324, 10489, 11542, 11645, 10182, 10275, 10197, 10290, 10073, 10548, 10589, 10314,
-    10479, 10550, 10591, 10622, 10649, 10316, 10481, 11534, 11637, 10549, 10590, 10621,
-    10648, 10315, 10480, 11533, 11636, 10349, 10514, 10461, 10406, 10353, 10518, 11569,
-    11672, 10465, 10410, 11779, 11884, 10352, 10517, 11568, 11671, 10464, 10409, 11778,
-    11883, 10421, 9592, 9848, 10366, 9533, 9939, 10559, 10600, 10629, 10656, 10457,
-    10402, 11773, 11878, 9937, 9846, 9845, 9837, 9838, 9839, 9840, 9841, 9842, 9843,
-    9844, 9836, 10321, 10486, 11539, 11642, 10556, 10597, 10626, 10653, 10454, 10399,
-    11770, 11875, 10026, 9829, 9828, 9820, 9821, 9822, 9823, 9824, 9825, 9826, 9827,
-    9819, 10320, 10485, 11538, 11641, 9806, 9816, 9812, 9801, 10557, 10598, 10627, 10654,
-    10455, 10400, 11771, 11876, 9935, 10027, 9831, 9832, 10451, 10396, 11767, 11872,
-    9932, 10023, 9810, 9814, 10318, 10483, 11536, 11639, 10441, 10386, 11757, 11862,
-    9922, 10013, 9781, 10440, 10385, 11756, 11861, 9918, 10009, 9783, 10439, 10384,
-    11755, 11860, 9917, 10008, 9785, 10438, 10383, 11754, 11859, 9916, 10007, 9787,
-    10437, 10382, 11753, 11858, 9915, 10006, 9789, 10436, 10381, 11752, 11857, 9914,
-    10005, 9791, 10435, 10380, 11751, 11856, 9913, 10004, 9793, 10434, 10379, 11750,
-    11855, 9912, 10003, 9795, 9920, 10011, 9778, 9804, 9799, 10558, 10599, 10628, 10655,
-    10456, 10401, 11772, 11877, 9936, 10028, 9834, 10450, 10395, 11766, 11871, 9931,
-    10022, 9808, 10317, 10482, 11535, 11638, 10433, 10378, 11749, 11854, 9911, 10002,
-    10432, 10377, 11748, 11853, 9910, 10001, 10431, 10376, 11747, 11852, 9909, 10000,
-    10430, 10375, 11746, 11851, 9908, 9999, 10429, 10374, 11745, 11850, 9907, 9998,
-    10428, 10373, 11744, 11849, 9906, 9997, 10427, 10372, 11743, 11848, 9905, 9996,
-    10426, 10371, 11742, 11847, 9904, 9995, 9919, 10010, 9803, 10552, 10593, 10423,
-    10368, 10554, 10595, 10624, 10651, 10425, 10370, 11741, 11846, 10553, 10594, 10623,
-    10650, 10424, 10369, 11740, 11845, 10460, 10405, 10348, 10513, 10463, 10408, 11777,
-    11882, 10351, 10516, 11567, 11670, 10462, 10407, 11776, 11881, 10350, 10515, 11566,
-    11669, 9375, 9351, 938, 946, 8380, 9413, 9352, 941, 947, 8417, 9350, 944, 8455, 939,
-    8481, 945, 930, 9452, 940, 935, 920, 943, 918, 8394, 8431, 8515, 8692, 7819, 8398,
-    8435, 8632, 8573, 7825, 8382, 8419, 7795, 8383, 8420, 7797, 8384, 8421, 7799, 8385,
-    8422, 7801, 8386, 8423, 7803, 8387, 8424, 7805, 8388, 8425, 7807, 8389, 8426, 7809,
-    8390, 8427, 7811, 8391, 8428, 7813, 8392, 8429, 7815, 8393, 8430, 7817, 9476, 8513,
-    9162, 9653, 8690, 9255, 9407, 9445, 9370, 9468, 9525, 9702, 10169, 10262, 9253, 9160,
-    9159, 9151, 9152, 9153, 9154, 9155, 9156, 9157, 9158, 9150, 9642, 9583, 9893, 9984,
-    9404, 9442, 9367, 9465, 9522, 9699, 10166, 10259, 9344, 9143, 9142, 9134, 9135, 9136,
-    9137, 9138, 9139, 9140, 9141, 9133, 9641, 9582, 9892, 9983, 9114, 9130, 9126, 9109,
-    9405, 9443, 9368, 9466, 9523, 9700, 10167, 10260, 9251, 9345, 9145, 9146, 9519, 9696,
-    10163, 10256, 9248, 9341, 9124, 9128, 9639, 9580, 9890, 9981, 9503, 9680, 10149,
-    10242, 9238, 9331, 9089, 9502, 9679, 10148, 10241, 9234, 9327, 9091, 9501, 9678,
-    10147, 10240, 9233, 9326, 9093, 9500, 9677, 10146, 10239, 9232, 9325, 9095, 9499,
-    9676, 10145, 10238, 9231, 9324, 9097, 9498, 9675, 10144, 10237, 9230, 9323, 9099,
-    9497, 9674, 10143, 10236, 9229, 9322, 9101, 9496, 9673, 10142, 10235, 9228, 9321,
-    9103, 9236, 9329, 9086, 9112, 9107, 9406, 9444, 9369, 9467, 9524, 9701, 10168, 10261,
-    9252, 9346, 9148, 9518, 9695, 10162, 10255, 9247, 9340, 9122, 9638, 9579, 9889, 9980,
-    9495, 9672, 10141, 10234, 9227, 9320, 9494, 9671, 10140, 10233, 9226, 9319, 9493,
-    9670, 10139, 10232, 9225, 9318, 9492, 9669, 10138, 10231, 9224, 9317, 9491, 9668,
-    10137, 10230, 9223, 9316, 9490, 9667, 10136, 10229, 9222, 9315, 9489, 9666, 10135,
-    10228, 9221, 9314, 9488, 9665, 10134, 10227, 9220, 9313, 9235, 9328, 9111, 9389,
-    9427, 9478, 9655, 9391, 9429, 9356, 9454, 9480, 9657, 10126, 10219, 9390, 9428, 9355,
-    9453, 9479, 9656, 10125, 10218, 9513, 9690, 9633, 9574, 9517, 9694, 10161, 10254,
-    9637, 9578, 9888, 9979, 9516, 9693, 10160, 10253, 9636, 9577, 9887, 9978, 9593, 8630,
-    8886, 9534, 8571, 8977, 9400, 9438, 9363, 9461, 9629, 9570, 9882, 9973, 8975, 8884,
-    8883, 8875, 8876, 8877, 8878, 8879, 8880, 8881, 8882, 8874, 9485, 9662, 10131, 10224,
-    9397, 9435, 9360, 9458, 9626, 9567, 9879, 9970, 9064, 8867, 8866, 8858, 8859, 8860,
-    8861, 8862, 8863, 8864, 8865, 8857, 9484, 9661, 10130, 10223, 8844, 8854, 8850, 8839,
-    9398, 9436, 9361, 9459, 9627, 9568, 9880, 9971, 8973, 9065, 8869, 8870, 9623, 9564,
-    9876, 9967, 8970, 9061, 8848, 8852, 9482, 9659, 10128, 10221, 9613, 9554, 9866, 9957,
-    8960, 9051, 8819, 9612, 9553, 9865, 9956, 8956, 9047, 8821, 9611, 9552, 9864, 9955,
-    8955, 9046, 8823, 9610, 9551, 9863, 9954, 8954, 9045, 8825, 9609, 9550, 9862, 9953,
-    8953, 9044, 8827, 9608, 9549, 9861, 9952, 8952, 9043, 8829, 9607, 9548, 9860, 9951,
-    8951, 9042, 8831, 9606, 9547, 9859, 9950, 8950, 9041, 8833, 8958, 9049, 8816, 8842,
-    8837, 9399, 9437, 9362, 9460, 9628, 9569, 9881, 9972, 8974, 9066, 8872, 9622, 9563,
-    9875, 9966, 8969, 9060, 8846, 9481, 9658, 10127, 10220, 9605, 9546, 9858, 9949, 8949,
-    9040, 9604, 9545, 9857, 9948, 8948, 9039, 9603, 9544, 9856, 9947, 8947, 9038, 9602,
-    9543, 9855, 9946, 8946, 9037, 9601, 9542, 9854, 9945, 8945, 9036, 9600, 9541, 9853,
-    9944, 8944, 9035, 9599, 9540, 9852, 9943, 8943, 9034, 9598, 9539, 9851, 9942, 8942,
-    9033, 8957, 9048, 8841, 9393, 9431, 9595, 9536, 9395, 9433, 9358, 9456, 9597, 9538,
-    9850, 9941, 9394, 9432, 9357, 9455, 9596, 9537, 9849, 9940, 9632, 9573, 9512, 9689,
-    9635, 9576, 9886, 9977, 9515, 9692, 10159, 10252, 9634, 9575, 9885, 9976, 9514, 9691,
-    10158, 10251, 8381, 8456, 960, 8506, 7443, 8418, 8457, 963, 8507, 7481, 8459, 8509,
-    7418, 961, 7520, 8510, 975, 8482, 962, 957, 928, 8505, 926, 7457, 7495, 7546, 7723,
-    6857, 7461, 7499, 7663, 7604, 6863, 7445, 7483, 6833, 7446, 7484, 6835, 7447, 7485,
-    6837, 7448, 7486, 6839, 7449, 7487, 6841, 7450, 7488, 6843, 7451, 7489, 6845, 7452,
-    7490, 6847, 7453, 7491, 6849, 7454, 7492, 6851, 7455, 7493, 6853, 7456, 7494, 6855,
-    8514, 7544, 8193, 8691, 7721, 8286, 8413, 8450, 8475, 8498, 8563, 8740, 9207, 9300,
-    8284, 8191, 8190, 8182, 8183, 8184, 8185, 8186, 8187, 8188, 8189, 8181, 8680, 8621,
-    8931, 9022, 8410, 8447, 8472, 8495, 8560, 8737, 9204, 9297, 8375, 8174, 8173, 8165,
-    8166, 8167, 8168, 8169, 8170, 8171, 8172, 8164, 8679, 8620, 8930, 9021, 8145, 8161,
-    8157, 8140, 8411, 8448, 8473, 8496, 8561, 8738, 9205, 9298, 8282, 8376, 8176, 8177,
-    8557, 8734, 9201, 9294, 8279, 8372, 8155, 8159, 8677, 8618, 8928, 9019, 8541, 8718,
-    9187, 9280, 8269, 8362, 8120, 8540, 8717, 9186, 9279, 8265, 8358, 8122, 8539, 8716,
-    9185, 9278, 8264, 8357, 8124, 8538, 8715, 9184, 9277, 8263, 8356, 8126, 8537, 8714,
-    9183, 9276, 8262, 8355, 8128, 8536, 8713, 9182, 9275, 8261, 8354, 8130, 8535, 8712,
-    9181, 9274, 8260, 8353, 8132, 8534, 8711, 9180, 9273, 8259, 8352, 8134, 8267, 8360,
-    8117, 8143, 8138, 8412, 8449, 8474, 8497, 8562, 8739, 9206, 9299, 8283, 8377, 8179,
-    8556, 8733, 9200, 9293, 8278, 8371, 8153, 8676, 8617, 8927, 9018, 8533, 8710, 9179,
-    9272, 8258, 8351, 8532, 8709, 9178, 9271, 8257, 8350, 8531, 8708, 9177, 9270, 8256,
-    8349, 8530, 8707, 9176, 9269, 8255, 8348, 8529, 8706, 9175, 9268, 8254, 8347, 8528,
-    8705, 9174, 9267, 8253, 8346, 8527, 8704, 9173, 9266, 8252, 8345, 8526, 8703, 9172,
-    9265, 8251, 8344, 8266, 8359, 8142, 8395, 8432, 8516, 8693, 8397, 8434, 8461, 8484,
-    8518, 8695, 9164, 9257, 8396, 8433, 8460, 8483, 8517, 8694, 9163, 9256, 8551, 8728,
-    8671, 8612, 8555, 8732, 9199, 9292, 8675, 8616, 8926, 9017, 8554, 8731, 9198, 9291,
-    8674, 8615, 8925, 9016, 8631, 7661, 7917, 8572, 7602, 8008, 8406, 8443, 8468, 8491,
-    8667, 8608, 8920, 9011, 8006, 7915, 7914, 7906, 7907, 7908, 7909, 7910, 7911, 7912,
-    7913, 7905, 8523, 8700, 9169, 9262, 8403, 8440, 8465, 8488, 8664, 8605, 8917, 9008,
-    8095, 7898, 7897, 7889, 7890, 7891, 7892, 7893, 7894, 7895, 7896, 7888, 8522, 8699,
-    9168, 9261, 7875, 7885, 7881, 7870, 8404, 8441, 8466, 8489, 8665, 8606, 8918, 9009,
-    8004, 8096, 7900, 7901, 8661, 8602, 8914, 9005, 8001, 8092, 7879, 7883, 8520, 8697,
-    9166, 9259, 8651, 8592, 8904, 8995, 7991, 8082, 7850, 8650, 8591, 8903, 8994, 7987,
-    8078, 7852, 8649, 8590, 8902, 8993, 7986, 8077, 7854, 8648, 8589, 8901, 8992, 7985,
-    8076, 7856, 8647, 8588, 8900, 8991, 7984, 8075, 7858, 8646, 8587, 8899, 8990, 7983,
-    8074, 7860, 8645, 8586, 8898, 8989, 7982, 8073, 7862, 8644, 8585, 8897, 8988, 7981,
-    8072, 7864, 7989, 8080, 7847, 7873, 7868, 8405, 8442, 8467, 8490, 8666, 8607, 8919,
-    9010, 8005, 8097, 7903, 8660, 8601, 8913, 9004, 8000, 8091, 7877, 8519, 8696, 9165,
-    9258, 8643, 8584, 8896, 8987, 7980, 8071, 8642, 8583, 8895, 8986, 7979, 8070, 8641,
-    8582, 8894, 8985, 7978, 8069, 8640, 8581, 8893, 8984, 7977, 8068, 8639, 8580, 8892,
-    8983, 7976, 8067, 8638, 8579, 8891, 8982, 7975, 8066, 8637, 8578, 8890, 8981, 7974,
-    8065, 8636, 8577, 8889, 8980, 7973, 8064, 7988, 8079, 7872, 8399, 8436, 8633, 8574,
-    8401, 8438, 8463, 8486, 8635, 8576, 8888, 8979, 8400, 8437, 8462, 8485, 8634, 8575,
-    8887, 8978, 8670, 8611, 8550, 8727, 8673, 8614, 8924, 9015, 8553, 8730, 9197, 9290,
-    8672, 8613, 8923, 9014, 8552, 8729, 9196, 9289, 7444, 7420, 991, 999, 6449, 7482,
-    7421, 994, 1000, 6486, 7419, 997, 6524, 992, 6550, 998, 983, 7521, 993, 988, 973,
-    996, 971, 6463, 6500, 6584, 6761, 5888, 6467, 6504, 6701, 6642, 5894, 6451, 6488,
-    5864, 6452, 6489, 5866, 6453, 6490, 5868, 6454, 6491, 5870, 6455, 6492, 5872, 6456,
-    6493, 5874, 6457, 6494, 5876, 6458, 6495, 5878, 6459, 6496, 5880, 6460, 6497, 5882,
-    6461, 6498, 5884, 6462, 6499, 5886, 7545, 6582, 7231, 7722, 6759, 7324, 7476, 7514,
-    7439, 7537, 7594, 7771, 8238, 8331, 7322, 7229, 7228, 7220, 7221, 7222, 7223, 7224,
-    7225, 7226, 7227, 7219, 7711, 7652, 7962, 8053, 7473, 7511, 7436, 7534, 7591, 7768,
-    8235, 8328, 7413, 7212, 7211, 7203, 7204, 7205, 7206, 7207, 7208, 7209, 7210, 7202,
-    7710, 7651, 7961, 8052, 7183, 7199, 7195, 7178, 7474, 7512, 7437, 7535, 7592, 7769,
-    8236, 8329, 7320, 7414, 7214, 7215, 7588, 7765, 8232, 8325, 7317, 7410, 7193, 7197,
-    7708, 7649, 7959, 8050, 7572, 7749, 8218, 8311, 7307, 7400, 7158, 7571, 7748, 8217,
-    8310, 7303, 7396, 7160, 7570, 7747, 8216, 8309, 7302, 7395, 7162, 7569, 7746, 8215,
-    8308, 7301, 7394, 7164, 7568, 7745, 8214, 8307, 7300, 7393, 7166, 7567, 7744, 8213,
-    8306, 7299, 7392, 7168, 7566, 7743, 8212, 8305, 7298, 7391, 7170, 7565, 7742, 8211,
-    8304, 7297, 7390, 7172, 7305, 7398, 7155, 7181, 7176, 7475, 7513, 7438, 7536, 7593,
-    7770, 8237, 8330, 7321, 7415, 7217, 7587, 7764, 8231, 8324, 7316, 7409, 7191, 7707,
-    7648, 7958, 8049, 7564, 7741, 8210, 8303, 7296, 7389, 7563, 7740, 8209, 8302, 7295,
-    7388, 7562, 7739, 8208, 8301, 7294, 7387, 7561, 7738, 8207, 8300, 7293, 7386, 7560,
-    7737, 8206, 8299, 7292, 7385, 7559, 7736, 8205, 8298, 7291, 7384, 7558, 7735, 8204,
-    8297, 7290, 7383, 7557, 7734, 8203, 8296, 7289, 7382, 7304, 7397, 7180, 7458, 7496,
-    7547, 7724, 7460, 7498, 7425, 7523, 7549, 7726, 8195, 8288, 7459, 7497, 7424, 7522,
-    7548, 7725, 8194, 8287, 7582, 7759, 7702, 7643, 7586, 7763, 8230, 8323, 7706, 7647,
-    7957, 8048, 7585, 7762, 8229, 8322, 7705, 7646, 7956, 8047, 7662, 6699, 6955, 7603,
-    6640, 7046, 7469, 7507, 7432, 7530, 7698, 7639, 7951, 8042, 7044, 6953, 6952, 6944,
-    6945, 6946, 6947, 6948, 6949, 6950, 6951, 6943, 7554, 7731, 8200, 8293, 7466, 7504,
-    7429, 7527, 7695, 7636, 7948, 8039, 7133, 6936, 6935, 6927, 6928, 6929, 6930, 6931,
-    6932, 6933, 6934, 6926, 7553, 7730, 8199, 8292, 6913, 6923, 6919, 6908, 7467, 7505,
-    7430, 7528, 7696, 7637, 7949, 8040, 7042, 7134, 6938, 6939, 7692, 7633, 7945, 8036,
-    7039, 7130, 6917, 6921, 7551, 7728, 8197, 8290, 7682, 7623, 7935, 8026, 7029, 7120,
-    6888, 7681, 7622, 7934, 8025, 7025, 7116, 6890, 7680, 7621, 7933, 8024, 7024, 7115,
-    6892, 7679, 7620, 7932, 8023, 7023, 7114, 6894, 7678, 7619, 7931, 8022, 7022, 7113,
-    6896, 7677, 7618, 7930, 8021, 7021, 7112, 6898, 7676, 7617, 7929, 8020, 7020, 7111,
-    6900, 7675, 7616, 7928, 8019, 7019, 7110, 6902, 7027, 7118, 6885, 6911, 6906, 7468,
-    7506, 7431, 7529, 7697, 7638, 7950, 8041, 7043, 7135, 6941, 7691, 7632, 7944, 8035,
-    7038, 7129, 6915, 7550, 7727, 8196, 8289, 7674, 7615, 7927, 8018, 7018, 7109, 7673,
-    7614, 7926, 8017, 7017, 7108, 7672, 7613, 7925, 8016, 7016, 7107, 7671, 7612, 7924,
-    8015, 7015, 7106, 7670, 7611, 7923, 8014, 7014, 7105, 7669, 7610, 7922, 8013, 7013,
-    7104, 7668, 7609, 7921, 8012, 7012, 7103, 7667, 7608, 7920, 8011, 7011, 7102, 7026,
-    7117, 6910, 7462, 7500, 7664, 7605, 7464, 7502, 7427, 7525, 7666, 7607, 7919, 8010,
-    7463, 7501, 7426, 7524, 7665, 7606, 7918, 8009, 7701, 7642, 7581, 7758, 7704, 7645,
-    7955, 8046, 7584, 7761, 8228, 8321, 7703, 7644, 7954, 8045, 7583, 7760, 8227, 8320,
-    6450, 6525, 1013, 6575, 5512, 6487, 6526, 1016, 6576, 5550, 6528, 6578, 5487, 1014,
-    5589, 6579, 1028, 6551, 1015, 1010, 981, 6574, 979, 5526, 5564, 5615, 5792, 4926,
-    5530, 5568, 5732, 5673, 4932, 5514, 5552, 4902, 5515, 5553, 4904, 5516, 5554, 4906,
-    5517, 5555, 4908, 5518, 5556, 4910, 5519, 5557, 4912, 5520, 5558, 4914, 5521, 5559,
-    4916, 5522, 5560, 4918, 5523, 5561, 4920, 5524, 5562, 4922, 5525, 5563, 4924, 6583,
-    5613, 6262, 6760, 5790, 6355, 6482, 6519, 6544, 6567, 6632, 6809, 7276, 7369, 6353,
-    6260, 6259, 6251, 6252, 6253, 6254, 6255, 6256, 6257, 6258, 6250, 6749, 6690, 7000,
-    7091, 6479, 6516, 6541, 6564, 6629, 6806, 7273, 7366, 6444, 6243, 6242, 6234, 6235,
-    6236, 6237, 6238, 6239, 6240, 6241, 6233, 6748, 6689, 6999, 7090, 6214, 6230, 6226,
-    6209, 6480, 6517, 6542, 6565, 6630, 6807, 7274, 7367, 6351, 6445, 6245, 6246, 6626,
-    6803, 7270, 7363, 6348, 6441, 6224, 6228, 6746, 6687, 6997, 7088, 6610, 6787, 7256,
-    7349, 6338, 6431, 6189, 6609, 6786, 7255, 7348, 6334, 6427, 6191, 6608, 6785, 7254,
-    7347, 6333, 6426, 6193, 6607, 6784, 7253, 7346, 6332, 6425, 6195, 6606, 6783, 7252,
-    7345, 6331, 6424, 6197, 6605, 6782, 7251, 7344, 6330, 6423, 6199, 6604, 6781, 7250,
-    7343, 6329, 6422, 6201, 6603, 6780, 7249, 7342, 6328, 6421, 6203, 6336, 6429, 6186,
-    6212, 6207, 6481, 6518, 6543, 6566, 6631, 6808, 7275, 7368, 6352, 6446, 6248, 6625,
-    6802, 7269, 7362, 6347, 6440, 6222, 6745, 6686, 6996, 7087, 6602, 6779, 7248, 7341,
-    6327, 6420, 6601, 6778, 7247, 7340, 6326, 6419, 6600, 6777, 7246, 7339, 6325, 6418,
-    6599, 6776, 7245, 7338, 6324, 6417, 6598, 6775, 7244, 7337, 6323, 6416, 6597, 6774,
-    7243, 7336, 6322, 6415, 6596, 6773, 7242, 7335, 6321, 6414, 6595, 6772, 7241, 7334,
-    6320, 6413, 6335, 6428, 6211, 6464, 6501, 6585, 6762, 6466, 6503, 6530, 6553, 6587,
-    6764, 7233, 7326, 6465, 6502, 6529, 6552, 6586, 6763, 7232, 7325, 6620, 6797, 6740,
-    6681, 6624, 6801, 7268, 7361, 6744, 6685, 6995, 7086, 6623, 6800, 7267, 7360, 6743,
-    6684, 6994, 7085, 6700, 5730, 5986, 6641, 5671, 6077, 6475, 6512, 6537, 6560, 6736,
-    6677, 6989, 7080, 6075, 5984, 5983, 5975, 5976, 5977, 5978, 5979, 5980, 5981, 5982,
-    5974, 6592, 6769, 7238, 7331, 6472, 6509, 6534, 6557, 6733, 6674, 6986, 7077, 6164,
-    5967, 5966, 5958, 5959, 5960, 5961, 5962, 5963, 5964, 5965, 5957, 6591, 6768, 7237,
-    7330, 5944, 5954, 5950, 5939, 6473, 6510, 6535, 6558, 6734, 6675, 6987, 7078, 6073,
-    6165, 5969, 5970, 6730, 6671, 6983, 7074, 6070, 6161, 5948, 5952, 6589, 6766, 7235,
-    7328, 6720, 6661, 6973, 7064, 6060, 6151, 5919, 6719, 6660, 6972, 7063, 6056, 6147,
-    5921, 6718, 6659, 6971, 7062, 6055, 6146, 5923, 6717, 6658, 6970, 7061, 6054, 6145,
-    5925, 6716, 6657, 6969, 7060, 6053, 6144, 5927, 6715, 6656, 6968, 7059, 6052, 6143,
-    5929, 6714, 6655, 6967, 7058, 6051, 6142, 5931, 6713, 6654, 6966, 7057, 6050, 6141,
-    5933, 6058, 6149, 5916, 5942, 5937, 6474, 6511, 6536, 6559, 6735, 6676, 6988, 7079,
-    6074, 6166, 5972, 6729, 6670, 6982, 7073, 6069, 6160, 5946, 6588, 6765, 7234, 7327,
-    6712, 6653, 6965, 7056, 6049, 6140, 6711, 6652, 6964, 7055, 6048, 6139, 6710, 6651,
-    6963, 7054, 6047, 6138, 6709, 6650, 6962, 7053, 6046, 6137, 6708, 6649, 6961, 7052,
-    6045, 6136, 6707, 6648, 6960, 7051, 6044, 6135, 6706, 6647, 6959, 7050, 6043, 6134,
-    6705, 6646, 6958, 7049, 6042, 6133, 6057, 6148, 5941, 6468, 6505, 6702, 6643, 6470,
-    6507, 6532, 6555, 6704, 6645, 6957, 7048, 6469, 6506, 6531, 6554, 6703, 6644, 6956,
-    7047, 6739, 6680, 6619, 6796, 6742, 6683, 6993, 7084, 6622, 6799, 7266, 7359, 6741,
-    6682, 6992, 7083, 6621, 6798, 7265, 7358, 5513, 5489, 1044, 1052, 4518, 5551, 5490,
-    1047, 1053, 4555, 5488, 1050, 4593, 1045, 4619, 1051, 1036, 5590, 1046, 1041, 1026,
-    1049, 1024, 4532, 4569, 4653, 4830, 3957, 4536, 4573, 4770, 4711, 3963, 4520, 4557,
-    3933, 4521, 4558, 3935, 4522, 4559, 3937, 4523, 4560, 3939, 4524, 4561, 3941, 4525,
-    4562, 3943, 4526, 4563, 3945, 4527, 4564, 3947, 4528, 4565, 3949, 4529, 4566, 3951,
-    4530, 4567, 3953, 4531, 4568, 3955, 5614, 4651, 5300, 5791, 4828, 5393, 5545, 5583,
-    5508, 5606, 5663, 5840, 6307, 6400, 5391, 5298, 5297, 5289, 5290, 5291, 5292, 5293,
-    5294, 5295, 5296, 5288, 5780, 5721, 6031, 6122, 5542, 5580, 5505, 5603, 5660, 5837,
-    6304, 6397, 5482, 5281, 5280, 5272, 5273, 5274, 5275, 5276, 5277, 5278, 5279, 5271,
-    5779, 5720, 6030, 6121, 5252, 5268, 5264, 5247, 5543, 5581, 5506, 5604, 5661, 5838,
-    6305, 6398, 5389, 5483, 5283, 5284, 5657, 5834, 6301, 6394, 5386, 5479, 5262, 5266,
-    5777, 5718, 6028, 6119, 5641, 5818, 6287, 6380, 5376, 5469, 5227, 5640, 5817, 6286,
-    6379, 5372, 5465, 5229, 5639, 5816, 6285, 6378, 5371, 5464, 5231, 5638, 5815, 6284,
-    6377, 5370, 5463, 5233, 5637, 5814, 6283, 6376, 5369, 5462, 5235, 5636, 5813, 6282,
-    6375, 5368, 5461, 5237, 5635, 5812, 6281, 6374, 5367, 5460, 5239, 5634, 5811, 6280,
-    6373, 5366, 5459, 5241, 5374, 5467, 5224, 5250, 5245, 5544, 5582, 5507, 5605, 5662,
-    5839, 6306, 6399, 5390, 5484, 5286, 5656, 5833, 6300, 6393, 5385, 5478, 5260, 5776,
-    5717, 6027, 6118, 5633, 5810, 6279, 6372, 5365, 5458, 5632, 5809, 6278, 6371, 5364,
-    5457, 5631, 5808, 6277, 6370, 5363, 5456, 5630, 5807, 6276, 6369, 5362, 5455, 5629,
-    5806, 6275, 6368, 5361, 5454, 5628, 5805, 6274, 6367, 5360, 5453, 5627, 5804, 6273,
-    6366, 5359, 5452, 5626, 5803, 6272, 6365, 5358, 5451, 5373, 5466, 5249, 5527, 5565,
-    5616, 5793, 5529, 5567, 5494, 5592, 5618, 5795, 6264, 6357, 5528, 5566, 5493, 5591,
-    5617, 5794, 6263, 6356, 5651, 5828, 5771, 5712, 5655, 5832, 6299, 6392, 5775, 5716,
-    6026, 6117, 5654, 5831, 6298, 6391, 5774, 5715, 6025, 6116, 5731, 4768, 5024, 5672,
-    4709, 5115, 5538, 5576, 5501, 5599, 5767, 5708, 6020, 6111, 5113, 5022, 5021, 5013,
-    5014, 5015, 5016, 5017, 5018, 5019, 5020, 5012, 5623, 5800, 6269, 6362, 5535, 5573,
-    5498, 5596, 5764, 5705, 6017, 6108, 5202, 5005, 5004, 4996, 4997, 4998, 4999, 5000,
-    5001, 5002, 5003, 4995, 5622, 5799, 6268, 6361, 4982, 4992, 4988, 4977, 5536, 5574,
-    5499, 5597, 5765, 5706, 6018, 6109, 5111, 5203, 5007, 5008, 5761, 5702, 6014, 6105,
-    5108, 5199, 4986, 4990, 5620, 5797, 6266, 6359, 5751, 5692, 6004, 6095, 5098, 5189,
-    4957, 5750, 5691, 6003, 6094, 5094, 5185, 4959, 5749, 5690, 6002, 6093, 5093, 5184,
-    4961, 5748, 5689, 6001, 6092, 5092, 5183, 4963, 5747, 5688, 6000, 6091, 5091, 5182,
-    4965, 5746, 5687, 5999, 6090, 5090, 5181, 4967, 5745, 5686, 5998, 6089, 5089, 5180,
-    4969, 5744, 5685, 5997, 6088, 5088, 5179, 4971, 5096, 5187, 4954, 4980, 4975, 5537,
-    5575, 5500, 5598, 5766, 5707, 6019, 6110, 5112, 5204, 5010, 5760, 5701, 6013, 6104,
-    5107, 5198, 4984, 5619, 5796, 6265, 6358, 5743, 5684, 5996, 6087, 5087, 5178, 5742,
-    5683, 5995, 6086, 5086, 5177, 5741, 5682, 5994, 6085, 5085, 5176, 5740, 5681, 5993,
-    6084, 5084, 5175, 5739, 5680, 5992, 6083, 5083, 5174, 5738, 5679, 5991, 6082, 5082,
-    5173, 5737, 5678, 5990, 6081, 5081, 5172, 5736, 5677, 5989, 6080, 5080, 5171, 5095,
-    5186, 4979, 5531, 5569, 5733, 5674, 5533, 5571, 5496, 5594, 5735, 5676, 5988, 6079,
-    5532, 5570, 5495, 5593, 5734, 5675, 5987, 6078, 5770, 5711, 5650, 5827, 5773, 5714,
-    6024, 6115, 5653, 5830, 6297, 6390, 5772, 5713, 6023, 6114, 5652, 5829, 6296, 6389,
-    4519, 4594, 1066, 4644, 3581, 4556, 4595, 1069, 4645, 3619, 4597, 4647, 3556, 1067,
-    3658, 4648, 1081, 4620, 1068, 1063, 1034, 4643, 1032, 3595, 3633, 3684, 3861, 2995,
-    3599, 3637, 3801, 3742, 3001, 3583, 3621, 2971, 3584, 3622, 2973, 3585, 3623, 2975,
-    3586, 3624, 2977, 3587, 3625, 2979, 3588, 3626, 2981, 3589, 3627, 2983, 3590, 3628,
-    2985, 3591, 3629, 2987, 3592, 3630, 2989, 3593, 3631, 2991, 3594, 3632, 2993, 4652,
-    3682, 4331, 4829, 3859, 4424, 4551, 4588, 4613, 4636, 4701, 4878, 5345, 5438, 4422,
-    4329, 4328, 4320, 4321, 4322, 4323, 4324, 4325, 4326, 4327, 4319, 4818, 4759, 5069,
-    5160, 4548, 4585, 4610, 4633, 4698, 4875, 5342, 5435, 4513, 4312, 4311, 4303, 4304,
-    4305, 4306, 4307, 4308, 4309, 4310, 4302, 4817, 4758, 5068, 5159, 4283, 4299, 4295,
-    4278, 4549, 4586, 4611, 4634, 4699, 4876, 5343, 5436, 4420, 4514, 4314, 4315, 4695,
-    4872, 5339, 5432, 4417, 4510, 4293, 4297, 4815, 4756, 5066, 5157, 4679, 4856, 5325,
-    5418, 4407, 4500, 4258, 4678, 4855, 5324, 5417, 4403, 4496, 4260, 4677, 4854, 5323,
-    5416, 4402, 4495, 4262, 4676, 4853, 5322, 5415, 4401, 4494, 4264, 4675, 4852, 5321,
-    5414, 4400, 4493, 4266, 4674, 4851, 5320, 5413, 4399, 4492, 4268, 4673, 4850, 5319,
-    5412, 4398, 4491, 4270, 4672, 4849, 5318, 5411, 4397, 4490, 4272, 4405, 4498, 4255,
-    4281, 4276, 4550, 4587, 4612, 4635, 4700, 4877, 5344, 5437, 4421, 4515, 4317, 4694,
-    4871, 5338, 5431, 4416, 4509, 4291, 4814, 4755, 5065, 5156, 4671, 4848, 5317, 5410,
-    4396, 4489, 4670, 4847, 5316, 5409, 4395, 4488, 4669, 4846, 5315, 5408, 4394, 4487,
-    4668, 4845, 5314, 5407, 4393, 4486, 4667, 4844, 5313, 5406, 4392, 4485, 4666, 4843,
-    5312, 5405, 4391, 4484, 4665, 4842, 5311, 5404, 4390, 4483, 4664, 4841, 5310, 5403,
-    4389, 4482, 4404, 4497, 4280, 4533, 4570, 4654, 4831, 4535, 4572, 4599, 4622, 4656,
-    4833, 5302, 5395, 4534, 4571, 4598, 4621, 4655, 4832, 5301, 5394, 4689, 4866, 4809,
-    4750, 4693, 4870, 5337, 5430, 4813, 4754, 5064, 5155, 4692, 4869, 5336, 5429, 4812,
-    4753, 5063, 5154, 4769, 3799, 4055, 4710, 3740, 4146, 4544, 4581, 4606, 4629, 4805,
-    4746, 5058, 5149, 4144, 4053, 4052, 4044, 4045, 4046, 4047, 4048, 4049, 4050, 4051,
-    4043, 4661, 4838, 5307, 5400, 4541, 4578, 4603, 4626, 4802, 4743, 5055, 5146, 4233,
-    4036, 4035, 4027, 4028, 4029, 4030, 4031, 4032, 4033, 4034, 4026, 4660, 4837, 5306,
-    5399, 4013, 4023, 4019, 4008, 4542, 4579, 4604, 4627, 4803, 4744, 5056, 5147, 4142,
-    4234, 4038, 4039, 4799, 4740, 5052, 5143, 4139, 4230, 4017, 4021, 4658, 4835, 5304,
-    5397, 4789, 4730, 5042, 5133, 4129, 4220, 3988, 4788, 4729, 5041, 5132, 4125, 4216,
-    3990, 4787, 4728, 5040, 5131, 4124, 4215, 3992, 4786, 4727, 5039, 5130, 4123, 4214,
-    3994, 4785, 4726, 5038, 5129, 4122, 4213, 3996, 4784, 4725, 5037, 5128, 4121, 4212,
-    3998, 4783, 4724, 5036, 5127, 4120, 4211, 4000, 4782, 4723, 5035, 5126, 4119, 4210,
-    4002, 4127, 4218, 3985, 4011, 4006, 4543, 4580, 4605, 4628, 4804, 4745, 5057, 5148,
-    4143, 4235, 4041, 4798, 4739, 5051, 5142, 4138, 4229, 4015, 4657, 4834, 5303, 5396,
-    4781, 4722, 5034, 5125, 4118, 4209, 4780, 4721, 5033, 5124, 4117, 4208, 4779, 4720,
-    5032, 5123, 4116, 4207, 4778, 4719, 5031, 5122, 4115, 4206, 4777, 4718, 5030, 5121,
-    4114, 4205, 4776, 4717, 5029, 5120, 4113, 4204, 4775, 4716, 5028, 5119, 4112, 4203,
-    4774, 4715, 5027, 5118, 4111, 4202, 4126, 4217, 4010, 4537, 4574, 4771, 4712, 4539,
-    4576, 4601, 4624, 4773, 4714, 5026, 5117, 4538, 4575, 4600, 4623, 4772, 4713, 5025,
-    5116, 4808, 4749, 4688, 4865, 4811, 4752, 5062, 5153, 4691, 4868, 5335, 5428, 4810,
-    4751, 5061, 5152, 4690, 4867, 5334, 5427, 3582, 3558, 1097, 1105, 2587, 3620, 3559,
-    1100, 1106, 2624, 3557, 1103, 2662, 1098, 2688, 1104, 1089, 3659, 1099, 1094, 1079,
-    1102, 1077, 2601, 2638, 2722, 2899, 2026, 2605, 2642, 2839, 2780, 2032, 2589, 2626,
-    2002, 2590, 2627, 2004, 2591, 2628, 2006, 2592, 2629, 2008, 2593, 2630, 2010, 2594,
-    2631, 2012, 2595, 2632, 2014, 2596, 2633, 2016, 2597, 2634, 2018, 2598, 2635, 2020,
-    2599, 2636, 2022, 2600, 2637, 2024, 3683, 2720, 3369, 3860, 2897, 3462, 3614, 3652,
-    3577, 3675, 3732, 3909, 4376, 4469, 3460, 3367, 3366, 3358, 3359, 3360, 3361, 3362,
-    3363, 3364, 3365, 3357, 3849, 3790, 4100, 4191, 3611, 3649, 3574, 3672, 3729, 3906,
-    4373, 4466, 3551, 3350, 3349, 3341, 3342, 3343, 3344, 3345, 3346, 3347, 3348, 3340,
-    3848, 3789, 4099, 4190, 3321, 3337, 3333, 3316, 3612, 3650, 3575, 3673, 3730, 3907,
-    4374, 4467, 3458, 3552, 3352, 3353, 3726, 3903, 4370, 4463, 3455, 3548, 3331, 3335,
-    3846, 3787, 4097, 4188, 3710, 3887, 4356, 4449, 3445, 3538, 3296, 3709, 3886, 4355,
-    4448, 3441, 3534, 3298, 3708, 3885, 4354, 4447, 3440, 3533, 3300, 3707, 3884, 4353,
-    4446, 3439, 3532, 3302, 3706, 3883, 4352, 4445, 3438, 3531, 3304, 3705, 3882, 4351,
-    4444, 3437, 3530, 3306, 3704, 3881, 4350, 4443, 3436, 3529, 3308, 3703, 3880, 4349,
-    4442, 3435, 3528, 3310, 3443, 3536, 3293, 3319, 3314, 3613, 3651, 3576, 3674, 3731,
-    3908, 4375, 4468, 3459, 3553, 3355, 3725, 3902, 4369, 4462, 3454, 3547, 3329, 3845,
-    3786, 4096, 4187, 3702, 3879, 4348, 4441, 3434, 3527, 3701, 3878, 4347, 4440, 3433,
-    3526, 3700, 3877, 4346, 4439, 3432, 3525, 3699, 3876, 4345, 4438, 3431, 3524, 3698,
-    3875, 4344, 4437, 3430, 3523, 3697, 3874, 4343, 4436, 3429, 3522, 3696, 3873, 4342,
-    4435, 3428, 3521, 3695, 3872, 4341, 4434, 3427, 3520, 3442, 3535, 3318, 3596, 3634,
-    3685, 3862, 3598, 3636, 3563, 3661, 3687, 3864, 4333, 4426, 3597, 3635, 3562, 3660,
-    3686, 3863, 4332, 4425, 3720, 3897, 3840, 3781, 3724, 3901, 4368, 4461, 3844, 3785,
-    4095, 4186, 3723, 3900, 4367, 4460, 3843, 3784, 4094, 4185, 3800, 2837, 3093, 3741,
-    2778, 3184, 3607, 3645, 3570, 3668, 3836, 3777, 4089, 4180, 3182, 3091, 3090, 3082,
-    3083, 3084, 3085, 3086, 3087, 3088, 3089, 3081, 3692, 3869, 4338, 4431, 3604, 3642,
-    3567, 3665, 3833, 3774, 4086, 4177, 3271, 3074, 3073, 3065, 3066, 3067, 3068, 3069,
-    3070, 3071, 3072, 3064, 3691, 3868, 4337, 4430, 3051, 3061, 3057, 3046, 3605, 3643,
-    3568, 3666, 3834, 3775, 4087, 4178, 3180, 3272, 3076, 3077, 3830, 3771, 4083, 4174,
-    3177, 3268, 3055, 3059, 3689, 3866, 4335, 4428, 3820, 3761, 4073, 4164, 3167, 3258,
-    3026, 3819, 3760, 4072, 4163, 3163, 3254, 3028, 3818, 3759, 4071, 4162, 3162, 3253,
-    3030, 3817, 3758, 4070, 4161, 3161, 3252, 3032, 3816, 3757, 4069, 4160, 3160, 3251,
-    3034, 3815, 3756, 4068, 4159, 3159, 3250, 3036, 3814, 3755, 4067, 4158, 3158, 3249,
-    3038, 3813, 3754, 4066, 4157, 3157, 3248, 3040, 3165, 3256, 3023, 3049, 3044, 3606,
-    3644, 3569, 3667, 3835, 3776, 4088, 4179, 3181, 3273, 3079, 3829, 3770, 4082, 4173,
-    3176, 3267, 3053, 3688, 3865, 4334, 4427, 3812, 3753, 4065, 4156, 3156, 3247, 3811,
-    3752, 4064, 4155, 3155, 3246, 3810, 3751, 4063, 4154, 3154, 3245, 3809, 3750, 4062,
-    4153, 3153, 3244, 3808, 3749, 4061, 4152, 3152, 3243, 3807, 3748, 4060, 4151, 3151,
-    3242, 3806, 3747, 4059, 4150, 3150, 3241, 3805, 3746, 4058, 4149, 3149, 3240, 3164,
-    3255, 3048, 3600, 3638, 3802, 3743, 3602, 3640, 3565, 3663, 3804, 3745, 4057, 4148,
-    3601, 3639, 3564, 3662, 3803, 3744, 4056, 4147, 3839, 3780, 3719, 3896, 3842, 3783,
-    4093, 4184, 3722, 3899, 4366, 4459, 3841, 3782, 4092, 4183, 3721, 3898, 4365, 4458,
-    2588, 2663, 1119, 2713, 1650, 2625, 2664, 1122, 2714, 1688, 2666, 2716, 1625, 1120,
-    1727, 2717, 1194, 2689, 1121, 1116, 1087, 2712, 1085, 1664, 1702, 1753, 1930, 1290,
-    1668, 1706, 1870, 1811, 1296, 1652, 1690, 1266, 1653, 1691, 1268, 1654, 1692, 1270,
-    1655, 1693, 1272, 1656, 1694, 1274, 1657, 1695, 1276, 1658, 1696, 1278, 1659, 1697,
-    1280, 1660, 1698, 1282, 1661, 1699, 1284, 1662, 1700, 1286, 1663, 1701, 1288, 2721,
-    1751, 2400, 2898, 1928, 2493, 2620, 2657, 2682, 2705, 2770, 2947, 3414, 3507, 2491,
-    2398, 2397, 2389, 2390, 2391, 2392, 2393, 2394, 2395, 2396, 2388, 2887, 2828, 3138,
-    3229, 2617, 2654, 2679, 2702, 2767, 2944, 3411, 3504, 2582, 2381, 2380, 2372, 2373,
-    2374, 2375, 2376, 2377, 2378, 2379, 2371, 2886, 2827, 3137, 3228, 2352, 2368, 2364,
-    2347, 2618, 2655, 2680, 2703, 2768, 2945, 3412, 3505, 2489, 2583, 2383, 2384, 2764,
-    2941, 3408, 3501, 2486, 2579, 2362, 2366, 2884, 2825, 3135, 3226, 2748, 2925, 3394,
-    3487, 2476, 2569, 2327, 2747, 2924, 3393, 3486, 2472, 2565, 2329, 2746, 2923, 3392,
-    3485, 2471, 2564, 2331, 2745, 2922, 3391, 3484, 2470, 2563, 2333, 2744, 2921, 3390,
-    3483, 2469, 2562, 2335, 2743, 2920, 3389, 3482, 2468, 2561, 2337, 2742, 2919, 3388,
-    3481, 2467, 2560, 2339, 2741, 2918, 3387, 3480, 2466, 2559, 2341, 2474, 2567, 2324,
-    2350, 2345, 2619, 2656, 2681, 2704, 2769, 2946, 3413, 3506, 2490, 2584, 2386, 2763,
-    2940, 3407, 3500, 2485, 2578, 2360, 2883, 2824, 3134, 3225, 2740, 2917, 3386, 3479,
-    2465, 2558, 2739, 2916, 3385, 3478, 2464, 2557, 2738, 2915, 3384, 3477, 2463, 2556,
-    2737, 2914, 3383, 3476, 2462, 2555, 2736, 2913, 3382, 3475, 2461, 2554, 2735, 2912,
-    3381, 3474, 2460, 2553, 2734, 2911, 3380, 3473, 2459, 2552, 2733, 2910, 3379, 3472,
-    2458, 2551, 2473, 2566, 2349, 2602, 2639, 2723, 2900, 2604, 2641, 2668, 2691, 2725,
-    2902, 3371, 3464, 2603, 2640, 2667, 2690, 2724, 2901, 3370, 3463, 2758, 2935, 2878,
-    2819, 2762, 2939, 3406, 3499, 2882, 2823, 3133, 3224, 2761, 2938, 3405, 3498, 2881,
-    2822, 3132, 3223, 2838, 1868, 2124, 2779, 1809, 2215, 2613, 2650, 2675, 2698, 2874,
-    2815, 3127, 3218, 2213, 2122, 2121, 2113, 2114, 2115, 2116, 2117, 2118, 2119, 2120,
-    2112, 2730, 2907, 3376, 3469, 2610, 2647, 2672, 2695, 2871, 2812, 3124, 3215, 2302,
-    2105, 2104, 2096, 2097, 2098, 2099, 2100, 2101, 2102, 2103, 2095, 2729, 2906, 3375,
-    3468, 2082, 2092, 2088, 2077, 2611, 2648, 2673, 2696, 2872, 2813, 3125, 3216, 2211,
-    2303, 2107, 2108, 2868, 2809, 3121, 3212, 2208, 2299, 2086, 2090, 2727, 2904, 3373,
-    3466, 2858, 2799, 3111, 3202, 2198, 2289, 2057, 2857, 2798, 3110, 3201, 2194, 2285,
-    2059, 2856, 2797, 3109, 3200, 2193, 2284, 2061, 2855, 2796, 3108, 3199, 2192, 2283,
-    2063, 2854, 2795, 3107, 3198, 2191, 2282, 2065, 2853, 2794, 3106, 3197, 2190, 2281,
-    2067, 2852, 2793, 3105, 3196, 2189, 2280, 2069, 2851, 2792, 3104, 3195, 2188, 2279,
-    2071, 2196, 2287, 2054, 2080, 2075, 2612, 2649, 2674, 2697, 2873, 2814, 3126, 3217,
-    2212, 2304, 2110, 2867, 2808, 3120, 3211, 2207, 2298, 2084, 2726, 2903, 3372, 3465,
-    2850, 2791, 3103, 3194, 2187, 2278, 2849, 2790, 3102, 3193, 2186, 2277, 2848, 2789,
-    3101, 3192, 2185, 2276, 2847, 2788, 3100, 3191, 2184, 2275, 2846, 2787, 3099, 3190,
-    2183, 2274, 2845, 2786, 3098, 3189, 2182, 2273, 2844, 2785, 3097, 3188, 2181, 2272,
-    2843, 2784, 3096, 3187, 2180, 2271, 2195, 2286, 2079, 2606, 2643, 2840, 2781, 2608,
-    2645, 2670, 2693, 2842, 2783, 3095, 3186, 2607, 2644, 2669, 2692, 2841, 2782, 3094,
-    3185, 2877, 2818, 2757, 2934, 2880, 2821, 3131, 3222, 2760, 2937, 3404, 3497, 2879,
-    2820, 3130, 3221, 2759, 2936, 3403, 3496, 1651, 1630, 1214, 1213, 1250, 1689, 1629,
-    1211, 1210, 1232, 1626, 1204, 1200, 1206, 1185, 1203, 1198, 1728, 1207, 1187, 1192,
-    1202, 1190, 1235, 1217, 1133, 1134, 1132, 1249, 1231, 1180, 1181, 1179, 1237, 1218,
-    1152, 1238, 1219, 1154, 1239, 1220, 1156, 1240, 1221, 1158, 1241, 1222, 1160, 1242,
-    1223, 1162, 1243, 1224, 1164, 1244, 1225, 1166, 1245, 1226, 1168, 1246, 1227, 1170,
-    1247, 1228, 1172, 1248, 1229, 1174, 1752, 1127, 1589, 1929, 1130, 1553, 1683, 1721,
-    1646, 1744, 1801, 1978, 2445, 2538, 1623, 1551, 1550, 1542, 1543, 1544, 1545, 1546,
-    1547, 1548, 1549, 1541, 1918, 1859, 2169, 2260, 1680, 1718, 1643, 1741, 1798, 1975,
-    2442, 2535, 1585, 1534, 1533, 1525, 1526, 1527, 1528, 1529, 1530, 1531, 1532, 1524,
-    1917, 1858, 2168, 2259, 1505, 1521, 1517, 1500, 1681, 1719, 1644, 1742, 1799, 1976,
-    2443, 2536, 1621, 1586, 1536, 1537, 1795, 1972, 2439, 2532, 1618, 1582, 1515, 1519,
-    1915, 1856, 2166, 2257, 1779, 1956, 2425, 2518, 1608, 1572, 1480, 1778, 1955, 2424,
-    2517, 1604, 1568, 1482, 1777, 1954, 2423, 2516, 1603, 1567, 1484, 1776, 1953, 2422,
-    2515, 1602, 1566, 1486, 1775, 1952, 2421, 2514, 1601, 1565, 1488, 1774, 1951, 2420,
-    2513, 1600, 1564, 1490, 1773, 1950, 2419, 2512, 1599, 1563, 1492, 1772, 1949, 2418,
-    2511, 1598, 1562, 1494, 1606, 1570, 1477, 1503, 1498, 1682, 1720, 1645, 1743, 1800,
-    1977, 2444, 2537, 1622, 1587, 1539, 1794, 1971, 2438, 2531, 1617, 1581, 1513, 1914,
-    1855, 2165, 2256, 1771, 1948, 2417, 2510, 1597, 1561, 1770, 1947, 2416, 2509, 1596,
-    1560, 1769, 1946, 2415, 2508, 1595, 1559, 1768, 1945, 2414, 2507, 1594, 1558, 1767,
-    1944, 2413, 2506, 1593, 1557, 1766, 1943, 2412, 2505, 1592, 1556, 1765, 1942, 2411,
-    2504, 1591, 1555, 1764, 1941, 2410, 2503, 1590, 1554, 1605, 1569, 1502, 1665, 1703,
-    1754, 1931, 1667, 1705, 1632, 1730, 1756, 1933, 2402, 2495, 1666, 1704, 1631, 1729,
-    1755, 1932, 2401, 2494, 1789, 1966, 1909, 1850, 1793, 1970, 2437, 2530, 1913, 1854,
-    2164, 2255, 1792, 1969, 2436, 2529, 1912, 1853, 2163, 2254, 1869, 1138, 1424, 1810,
-    1177, 1388, 1676, 1714, 1639, 1737, 1905, 1846, 2158, 2249, 1458, 1386, 1385, 1377,
-    1378, 1379, 1380, 1381, 1382, 1383, 1384, 1376, 1761, 1938, 2407, 2500, 1673, 1711,
-    1636, 1734, 1902, 1843, 2155, 2246, 1420, 1369, 1368, 1360, 1361, 1362, 1363, 1364,
-    1365, 1366, 1367, 1359, 1760, 1937, 2406, 2499, 1346, 1356, 1352, 1341, 1674, 1712,
-    1637, 1735, 1903, 1844, 2156, 2247, 1456, 1421, 1371, 1372, 1899, 1840, 2152, 2243,
-    1453, 1417, 1350, 1354, 1758, 1935, 2404, 2497, 1889, 1830, 2142, 2233, 1443, 1407,
-    1321, 1888, 1829, 2141, 2232, 1439, 1403, 1323, 1887, 1828, 2140, 2231, 1438, 1402,
-    1325, 1886, 1827, 2139, 2230, 1437, 1401, 1327, 1885, 1826, 2138, 2229, 1436, 1400,
-    1329, 1884, 1825, 2137, 2228, 1435, 1399, 1331, 1883, 1824, 2136, 2227, 1434, 1398,
-    1333, 1882, 1823, 2135, 2226, 1433, 1397, 1335, 1441, 1405, 1318, 1344, 1339, 1675,
-    1713, 1638, 1736, 1904, 1845, 2157, 2248, 1457, 1422, 1374, 1898, 1839, 2151, 2242,
-    1452, 1416, 1348, 1757, 1934, 2403, 2496, 1881, 1822, 2134, 2225, 1432, 1396, 1880,
-    1821, 2133, 2224, 1431, 1395, 1879, 1820, 2132, 2223, 1430, 1394, 1878, 1819, 2131,
-    2222, 1429, 1393, 1877, 1818, 2130, 2221, 1428, 1392, 1876, 1817, 2129, 2220, 1427,
-    1391, 1875, 1816, 2128, 2219, 1426, 1390, 1874, 1815, 2127, 2218, 1425, 1389, 1440,
-    1404, 1343, 1669, 1707, 1871, 1812, 1671, 1709, 1634, 1732, 1873, 1814, 2126, 2217,
-    1670, 1708, 1633, 1731, 1872, 1813, 2125, 2216, 1908, 1849, 1788, 1965, 1911, 1852,
-    2162, 2253, 1791, 1968, 2435, 2528, 1910, 1851, 2161, 2252, 1790, 1967, 2434, 2527,
+pub static KKT_JAC_POS: [u32; 7443usize] = [
+    11257, 11289, 11320, 12546, 870, 12557, 12560, 384, 546, 198, 243, 491, 437, 300,
+    347, 11256, 11319, 938, 930, 11353, 11294, 11322, 939, 934, 11418, 11321, 931, 11445,
+    936, 11465, 933, 881, 12547, 937, 864, 873, 932, 874, 11329, 11378, 11472, 11528,
+    604, 11254, 11287, 11330, 11379, 11473, 11529, 11626, 11723, 606, 11332, 11381,
+    11780, 11840, 610, 11255, 11288, 11333, 11382, 11781, 11841, 11942, 12043, 612,
+    11362, 11410, 908, 11261, 11293, 11369, 11417, 927, 11363, 11411, 911, 11260, 11292,
+    11368, 11416, 925, 11364, 11412, 914, 11259, 11291, 11367, 11415, 923, 11365, 11413,
+    919, 11258, 11290, 11366, 11414, 921, 11354, 11402, 892, 11355, 11403, 894, 11356,
+    11404, 896, 11357, 11405, 898, 11358, 11406, 900, 11359, 11407, 902, 11360, 11408,
+    904, 11361, 11409, 906, 385, 11470, 11583, 547, 11526, 11680, 11234, 11267, 11301,
+    12528, 423, 585, 234, 279, 11617, 101, 100, 92, 93, 94, 95, 96, 97, 98, 99, 91, 503,
+    449, 297, 344, 11231, 11264, 11298, 12525, 420, 582, 231, 276, 11712, 84, 83, 75, 76,
+    77, 78, 79, 80, 81, 82, 74, 502, 448, 296, 343, 55, 71, 67, 50, 11232, 11265, 11299,
+    12526, 421, 583, 232, 277, 11615, 11713, 86, 87, 417, 579, 228, 273, 11612, 11709,
+    65, 69, 500, 446, 294, 341, 401, 563, 214, 259, 11602, 11699, 30, 400, 562, 213, 258,
+    11598, 11695, 32, 399, 561, 212, 257, 11597, 11694, 34, 398, 560, 211, 256, 11596,
+    11693, 36, 397, 559, 210, 255, 11595, 11692, 38, 396, 558, 209, 254, 11594, 11691,
+    40, 395, 557, 208, 253, 11593, 11690, 42, 394, 556, 207, 252, 11592, 11689, 44,
+    11600, 11697, 27, 53, 48, 11233, 11266, 11300, 12527, 422, 584, 233, 278, 11616,
+    11714, 89, 416, 578, 227, 272, 11611, 11708, 63, 499, 445, 293, 340, 393, 555, 206,
+    251, 11591, 11688, 392, 554, 205, 250, 11590, 11687, 391, 553, 204, 249, 11589,
+    11686, 390, 552, 203, 248, 11588, 11685, 389, 551, 202, 247, 11587, 11684, 388, 550,
+    201, 246, 11586, 11683, 387, 549, 200, 245, 11585, 11682, 386, 548, 199, 244, 11584,
+    11681, 11599, 11696, 52, 11235, 11268, 424, 586, 11237, 11270, 11303, 12530, 426,
+    588, 236, 281, 11236, 11269, 11302, 12529, 425, 587, 235, 280, 411, 573, 494, 440,
+    415, 577, 226, 271, 498, 444, 292, 339, 414, 576, 225, 270, 497, 443, 291, 338, 492,
+    11778, 11899, 438, 11838, 12000, 11245, 11278, 11310, 12537, 538, 484, 332, 379,
+    11933, 196, 195, 187, 188, 189, 190, 191, 192, 193, 194, 186, 431, 593, 241, 286,
+    11242, 11275, 11307, 12534, 535, 481, 329, 376, 12032, 179, 178, 170, 171, 172, 173,
+    174, 175, 176, 177, 169, 430, 592, 240, 285, 156, 166, 162, 151, 11243, 11276, 11308,
+    12535, 536, 482, 330, 377, 11931, 12033, 181, 182, 532, 478, 326, 373, 11928, 12029,
+    160, 164, 428, 590, 238, 283, 522, 468, 316, 363, 11918, 12019, 131, 521, 467, 315,
+    362, 11914, 12015, 133, 520, 466, 314, 361, 11913, 12014, 135, 519, 465, 313, 360,
+    11912, 12013, 137, 518, 464, 312, 359, 11911, 12012, 139, 517, 463, 311, 358, 11910,
+    12011, 141, 516, 462, 310, 357, 11909, 12010, 143, 515, 461, 309, 356, 11908, 12009,
+    145, 11916, 12017, 128, 154, 149, 11244, 11277, 11309, 12536, 537, 483, 331, 378,
+    11932, 12034, 184, 531, 477, 325, 372, 11927, 12028, 158, 427, 589, 237, 282, 514,
+    460, 308, 355, 11907, 12008, 513, 459, 307, 354, 11906, 12007, 512, 458, 306, 353,
+    11905, 12006, 511, 457, 305, 352, 11904, 12005, 510, 456, 304, 351, 11903, 12004,
+    509, 455, 303, 350, 11902, 12003, 508, 454, 302, 349, 11901, 12002, 507, 453, 301,
+    348, 11900, 12001, 11915, 12016, 153, 11238, 11271, 504, 450, 11240, 11273, 11305,
+    12532, 506, 452, 299, 346, 11239, 11272, 11304, 12531, 505, 451, 298, 345, 493, 439,
+    410, 572, 496, 442, 290, 337, 413, 575, 224, 269, 495, 441, 289, 336, 412, 574, 223,
+    268, 11348, 11441, 848, 942, 11051, 11401, 11442, 851, 943, 11123, 11444, 945, 11164,
+    849, 11194, 946, 859, 11464, 850, 801, 879, 947, 877, 11069, 11125, 10826, 10995,
+    954, 11370, 11419, 11070, 11126, 10827, 10996, 12136, 12241, 956, 11072, 11128,
+    10938, 10882, 960, 11371, 11420, 11073, 11129, 10939, 10883, 12346, 12452, 962,
+    11060, 11115, 828, 11352, 11400, 11067, 11122, 845, 11061, 11116, 831, 11351, 11399,
+    11066, 11121, 843, 11062, 11117, 834, 11350, 11398, 11065, 11120, 841, 11063, 11118,
+    837, 11349, 11397, 11064, 11119, 839, 11052, 11107, 812, 11053, 11108, 814, 11054,
+    11109, 816, 11055, 11110, 818, 11056, 11111, 820, 11057, 11112, 822, 11058, 11113,
+    824, 11059, 11114, 826, 11519, 10828, 12137, 11575, 10993, 12240, 11338, 11387,
+    11431, 11454, 11511, 11567, 11662, 11759, 12135, 705, 704, 696, 697, 698, 699, 700,
+    701, 702, 703, 695, 11792, 11852, 11951, 12052, 11335, 11384, 11428, 11451, 11508,
+    11564, 11659, 11756, 12237, 688, 687, 679, 680, 681, 682, 683, 684, 685, 686, 678,
+    11791, 11851, 11950, 12051, 659, 675, 671, 654, 11336, 11385, 11429, 11452, 11509,
+    11565, 11660, 11757, 12133, 12238, 690, 691, 11505, 11561, 11656, 11753, 12130,
+    12234, 669, 673, 11789, 11849, 11948, 12049, 11489, 11545, 11642, 11739, 12120,
+    12224, 634, 11488, 11544, 11641, 11738, 12116, 12220, 636, 11487, 11543, 11640,
+    11737, 12115, 12219, 638, 11486, 11542, 11639, 11736, 12114, 12218, 640, 11485,
+    11541, 11638, 11735, 12113, 12217, 642, 11484, 11540, 11637, 11734, 12112, 12216,
+    644, 11483, 11539, 11636, 11733, 12111, 12215, 646, 11482, 11538, 11635, 11732,
+    12110, 12214, 648, 12118, 12222, 631, 657, 652, 11337, 11386, 11430, 11453, 11510,
+    11566, 11661, 11758, 12134, 12239, 693, 11504, 11560, 11655, 11752, 12129, 12233,
+    667, 11788, 11848, 11947, 12048, 11481, 11537, 11634, 11731, 12109, 12213, 11480,
+    11536, 11633, 11730, 12108, 12212, 11479, 11535, 11632, 11729, 12107, 12211, 11478,
+    11534, 11631, 11728, 12106, 12210, 11477, 11533, 11630, 11727, 12105, 12209, 11476,
+    11532, 11629, 11726, 12104, 12208, 11475, 11531, 11628, 11725, 12103, 12207, 11474,
+    11530, 11627, 11724, 12102, 12206, 12117, 12221, 656, 11328, 11377, 11471, 11527,
+    11340, 11389, 11433, 11456, 11513, 11569, 11664, 11761, 11339, 11388, 11432, 11455,
+    11512, 11568, 11663, 11760, 11499, 11555, 11783, 11843, 11503, 11559, 11654, 11751,
+    11787, 11847, 11946, 12047, 11502, 11558, 11653, 11750, 11786, 11846, 11945, 12046,
+    11827, 10936, 12345, 11887, 10880, 12451, 11347, 11396, 11440, 11463, 11826, 11886,
+    11985, 12086, 12344, 796, 795, 787, 788, 789, 790, 791, 792, 793, 794, 786, 11518,
+    11574, 11669, 11766, 11344, 11393, 11437, 11460, 11823, 11883, 11982, 12083, 12448,
+    779, 778, 770, 771, 772, 773, 774, 775, 776, 777, 769, 11517, 11573, 11668, 11765,
+    756, 766, 762, 751, 11345, 11394, 11438, 11461, 11824, 11884, 11983, 12084, 12342,
+    12449, 781, 782, 11820, 11880, 11979, 12080, 12339, 12445, 760, 764, 11515, 11571,
+    11666, 11763, 11810, 11870, 11969, 12070, 12329, 12435, 731, 11809, 11869, 11968,
+    12069, 12325, 12431, 733, 11808, 11868, 11967, 12068, 12324, 12430, 735, 11807,
+    11867, 11966, 12067, 12323, 12429, 737, 11806, 11866, 11965, 12066, 12322, 12428,
+    739, 11805, 11865, 11964, 12065, 12321, 12427, 741, 11804, 11864, 11963, 12064,
+    12320, 12426, 743, 11803, 11863, 11962, 12063, 12319, 12425, 745, 12327, 12433, 728,
+    754, 749, 11346, 11395, 11439, 11462, 11825, 11885, 11984, 12085, 12343, 12450, 784,
+    11819, 11879, 11978, 12079, 12338, 12444, 758, 11514, 11570, 11665, 11762, 11802,
+    11862, 11961, 12062, 12318, 12424, 11801, 11861, 11960, 12061, 12317, 12423, 11800,
+    11860, 11959, 12060, 12316, 12422, 11799, 11859, 11958, 12059, 12315, 12421, 11798,
+    11858, 11957, 12058, 12314, 12420, 11797, 11857, 11956, 12057, 12313, 12419, 11796,
+    11856, 11955, 12056, 12312, 12418, 11795, 11855, 11954, 12055, 12311, 12417, 12326,
+    12432, 753, 11331, 11380, 11779, 11839, 11342, 11391, 11435, 11458, 11794, 11854,
+    11953, 12054, 11341, 11390, 11434, 11457, 11793, 11853, 11952, 12053, 11782, 11842,
+    11498, 11554, 11785, 11845, 11944, 12045, 11501, 11557, 11652, 11749, 11784, 11844,
+    11943, 12044, 11500, 11556, 11651, 11748, 11074, 11165, 1019, 11223, 9894, 11134,
+    11166, 1022, 11224, 9963, 11168, 11226, 9869, 1020, 10001, 11227, 1046, 11195, 1021,
+    972, 857, 11222, 855, 9912, 9965, 10027, 10207, 1026, 11079, 11135, 9913, 9966,
+    10028, 10208, 10637, 10731, 1028, 9915, 9968, 10146, 10086, 1032, 11080, 11136, 9916,
+    9969, 10147, 10087, 10359, 10451, 1034, 9903, 9955, 999, 11078, 11133, 9910, 9962,
+    1016, 9904, 9956, 1002, 11077, 11132, 9909, 9961, 1014, 9905, 9957, 1005, 11076,
+    11131, 9908, 9960, 1012, 9906, 9958, 1008, 11075, 11130, 9907, 9959, 1010, 9895,
+    9947, 983, 9896, 9948, 985, 9897, 9949, 987, 9898, 9950, 989, 9899, 9951, 991, 9900,
+    9952, 993, 9901, 9953, 995, 9902, 9954, 997, 10829, 10025, 10636, 10997, 10205,
+    10730, 11099, 11155, 11184, 11211, 10876, 11044, 12182, 12286, 10728, 10634, 10633,
+    10625, 10626, 10627, 10628, 10629, 10630, 10631, 10632, 10624, 10987, 10931, 12391,
+    12497, 11096, 11152, 11181, 11208, 10873, 11041, 12179, 12283, 10820, 10617, 10616,
+    10608, 10609, 10610, 10611, 10612, 10613, 10614, 10615, 10607, 10986, 10930, 12390,
+    12496, 10588, 10604, 10600, 10583, 11097, 11153, 11182, 11209, 10874, 11042, 12180,
+    12284, 10726, 10821, 10619, 10620, 10870, 11038, 12176, 12280, 10723, 10817, 10598,
+    10602, 10984, 10928, 12388, 12494, 10854, 11022, 12162, 12266, 10713, 10807, 10563,
+    10853, 11021, 12161, 12265, 10709, 10803, 10565, 10852, 11020, 12160, 12264, 10708,
+    10802, 10567, 10851, 11019, 12159, 12263, 10707, 10801, 10569, 10850, 11018, 12158,
+    12262, 10706, 10800, 10571, 10849, 11017, 12157, 12261, 10705, 10799, 10573, 10848,
+    11016, 12156, 12260, 10704, 10798, 10575, 10847, 11015, 12155, 12259, 10703, 10797,
+    10577, 10711, 10805, 10560, 10586, 10581, 11098, 11154, 11183, 11210, 10875, 11043,
+    12181, 12285, 10727, 10822, 10622, 10869, 11037, 12175, 12279, 10722, 10816, 10596,
+    10983, 10927, 12387, 12493, 10846, 11014, 12154, 12258, 10702, 10796, 10845, 11013,
+    12153, 12257, 10701, 10795, 10844, 11012, 12152, 12256, 10700, 10794, 10843, 11011,
+    12151, 12255, 10699, 10793, 10842, 11010, 12150, 12254, 10698, 10792, 10841, 11009,
+    12149, 12253, 10697, 10791, 10840, 11008, 12148, 12252, 10696, 10790, 10839, 11007,
+    12147, 12251, 10695, 10789, 10710, 10804, 10585, 11068, 11124, 10825, 10994, 11085,
+    11141, 11170, 11197, 10831, 10999, 12139, 12243, 11084, 11140, 11169, 11196, 10830,
+    10998, 12138, 12242, 10864, 11032, 10978, 10922, 10868, 11036, 12174, 12278, 10982,
+    10926, 12386, 12492, 10867, 11035, 12173, 12277, 10981, 10925, 12385, 12491, 10940,
+    10144, 10358, 10884, 10084, 10450, 11092, 11148, 11177, 11204, 10974, 10918, 12380,
+    12486, 10448, 10356, 10355, 10347, 10348, 10349, 10350, 10351, 10352, 10353, 10354,
+    10346, 10836, 11004, 12144, 12248, 11089, 11145, 11174, 11201, 10971, 10915, 12377,
+    12483, 10538, 10339, 10338, 10330, 10331, 10332, 10333, 10334, 10335, 10336, 10337,
+    10329, 10835, 11003, 12143, 12247, 10316, 10326, 10322, 10311, 11090, 11146, 11175,
+    11202, 10972, 10916, 12378, 12484, 10446, 10539, 10341, 10342, 10968, 10912, 12374,
+    12480, 10443, 10535, 10320, 10324, 10833, 11001, 12141, 12245, 10958, 10902, 12364,
+    12470, 10433, 10525, 10291, 10957, 10901, 12363, 12469, 10429, 10521, 10293, 10956,
+    10900, 12362, 12468, 10428, 10520, 10295, 10955, 10899, 12361, 12467, 10427, 10519,
+    10297, 10954, 10898, 12360, 12466, 10426, 10518, 10299, 10953, 10897, 12359, 12465,
+    10425, 10517, 10301, 10952, 10896, 12358, 12464, 10424, 10516, 10303, 10951, 10895,
+    12357, 12463, 10423, 10515, 10305, 10431, 10523, 10288, 10314, 10309, 11091, 11147,
+    11176, 11203, 10973, 10917, 12379, 12485, 10447, 10540, 10344, 10967, 10911, 12373,
+    12479, 10442, 10534, 10318, 10832, 11000, 12140, 12244, 10950, 10894, 12356, 12462,
+    10422, 10514, 10949, 10893, 12355, 12461, 10421, 10513, 10948, 10892, 12354, 12460,
+    10420, 10512, 10947, 10891, 12353, 12459, 10419, 10511, 10946, 10890, 12352, 12458,
+    10418, 10510, 10945, 10889, 12351, 12457, 10417, 10509, 10944, 10888, 12350, 12456,
+    10416, 10508, 10943, 10887, 12349, 12455, 10415, 10507, 10430, 10522, 10313, 11071,
+    11127, 10937, 10881, 11087, 11143, 11172, 11199, 10942, 10886, 12348, 12454, 11086,
+    11142, 11171, 11198, 10941, 10885, 12347, 12453, 10977, 10921, 10863, 11031, 10980,
+    10924, 12384, 12490, 10866, 11034, 12172, 12276, 10979, 10923, 12383, 12489, 10865,
+    11033, 12171, 12275, 9917, 9871, 1106, 1114, 8906, 9974, 9872, 1109, 1115, 8974,
+    9870, 1112, 9011, 1107, 9037, 1113, 1054, 10002, 1108, 1059, 1044, 1111, 1042, 8924,
+    8976, 9071, 9251, 1120, 9922, 9975, 8925, 8977, 9072, 9252, 9681, 9775, 1122, 8927,
+    8979, 9190, 9130, 1126, 9923, 9976, 8928, 8980, 9191, 9131, 9403, 9495, 1128, 8915,
+    8966, 1086, 9921, 9973, 8922, 8973, 1103, 8916, 8967, 1089, 9920, 9972, 8921, 8972,
+    1101, 8917, 8968, 1092, 9919, 9971, 8920, 8971, 1099, 8918, 8969, 1095, 9918, 9970,
+    8919, 8970, 1097, 8907, 8958, 1070, 8908, 8959, 1072, 8909, 8960, 1074, 8910, 8961,
+    1076, 8911, 8962, 1078, 8912, 8963, 1080, 8913, 8964, 1082, 8914, 8965, 1084, 10029,
+    9069, 9680, 10209, 9249, 9774, 9942, 9995, 9890, 10018, 10076, 10256, 10682, 10776,
+    9772, 9678, 9677, 9669, 9670, 9671, 9672, 9673, 9674, 9675, 9676, 9668, 10195, 10135,
+    10404, 10496, 9939, 9992, 9887, 10015, 10073, 10253, 10679, 10773, 9864, 9661, 9660,
+    9652, 9653, 9654, 9655, 9656, 9657, 9658, 9659, 9651, 10194, 10134, 10403, 10495,
+    9632, 9648, 9644, 9627, 9940, 9993, 9888, 10016, 10074, 10254, 10680, 10774, 9770,
+    9865, 9663, 9664, 10070, 10250, 10676, 10770, 9767, 9861, 9642, 9646, 10192, 10132,
+    10401, 10493, 10054, 10234, 10662, 10756, 9757, 9851, 9607, 10053, 10233, 10661,
+    10755, 9753, 9847, 9609, 10052, 10232, 10660, 10754, 9752, 9846, 9611, 10051, 10231,
+    10659, 10753, 9751, 9845, 9613, 10050, 10230, 10658, 10752, 9750, 9844, 9615, 10049,
+    10229, 10657, 10751, 9749, 9843, 9617, 10048, 10228, 10656, 10750, 9748, 9842, 9619,
+    10047, 10227, 10655, 10749, 9747, 9841, 9621, 9755, 9849, 9604, 9630, 9625, 9941,
+    9994, 9889, 10017, 10075, 10255, 10681, 10775, 9771, 9866, 9666, 10069, 10249, 10675,
+    10769, 9766, 9860, 9640, 10191, 10131, 10400, 10492, 10046, 10226, 10654, 10748,
+    9746, 9840, 10045, 10225, 10653, 10747, 9745, 9839, 10044, 10224, 10652, 10746, 9744,
+    9838, 10043, 10223, 10651, 10745, 9743, 9837, 10042, 10222, 10650, 10744, 9742, 9836,
+    10041, 10221, 10649, 10743, 9741, 9835, 10040, 10220, 10648, 10742, 9740, 9834,
+    10039, 10219, 10647, 10741, 9739, 9833, 9754, 9848, 9629, 9911, 9964, 10026, 10206,
+    9928, 9981, 9876, 10004, 10031, 10211, 10639, 10733, 9927, 9980, 9875, 10003, 10030,
+    10210, 10638, 10732, 10064, 10244, 10186, 10126, 10068, 10248, 10674, 10768, 10190,
+    10130, 10399, 10491, 10067, 10247, 10673, 10767, 10189, 10129, 10398, 10490, 10148,
+    9188, 9402, 10088, 9128, 9494, 9935, 9988, 9883, 10011, 10182, 10122, 10393, 10485,
+    9492, 9400, 9399, 9391, 9392, 9393, 9394, 9395, 9396, 9397, 9398, 9390, 10036, 10216,
+    10644, 10738, 9932, 9985, 9880, 10008, 10179, 10119, 10390, 10482, 9582, 9383, 9382,
+    9374, 9375, 9376, 9377, 9378, 9379, 9380, 9381, 9373, 10035, 10215, 10643, 10737,
+    9360, 9370, 9366, 9355, 9933, 9986, 9881, 10009, 10180, 10120, 10391, 10483, 9490,
+    9583, 9385, 9386, 10176, 10116, 10387, 10479, 9487, 9579, 9364, 9368, 10033, 10213,
+    10641, 10735, 10166, 10106, 10377, 10469, 9477, 9569, 9335, 10165, 10105, 10376,
+    10468, 9473, 9565, 9337, 10164, 10104, 10375, 10467, 9472, 9564, 9339, 10163, 10103,
+    10374, 10466, 9471, 9563, 9341, 10162, 10102, 10373, 10465, 9470, 9562, 9343, 10161,
+    10101, 10372, 10464, 9469, 9561, 9345, 10160, 10100, 10371, 10463, 9468, 9560, 9347,
+    10159, 10099, 10370, 10462, 9467, 9559, 9349, 9475, 9567, 9332, 9358, 9353, 9934,
+    9987, 9882, 10010, 10181, 10121, 10392, 10484, 9491, 9584, 9388, 10175, 10115, 10386,
+    10478, 9486, 9578, 9362, 10032, 10212, 10640, 10734, 10158, 10098, 10369, 10461,
+    9466, 9558, 10157, 10097, 10368, 10460, 9465, 9557, 10156, 10096, 10367, 10459, 9464,
+    9556, 10155, 10095, 10366, 10458, 9463, 9555, 10154, 10094, 10365, 10457, 9462, 9554,
+    10153, 10093, 10364, 10456, 9461, 9553, 10152, 10092, 10363, 10455, 9460, 9552,
+    10151, 10091, 10362, 10454, 9459, 9551, 9474, 9566, 9357, 9914, 9967, 10145, 10085,
+    9930, 9983, 9878, 10006, 10150, 10090, 10361, 10453, 9929, 9982, 9877, 10005, 10149,
+    10089, 10360, 10452, 10185, 10125, 10063, 10243, 10188, 10128, 10397, 10489, 10066,
+    10246, 10672, 10766, 10187, 10127, 10396, 10488, 10065, 10245, 10671, 10765, 8929,
+    9012, 1184, 9062, 7975, 8985, 9013, 1187, 9063, 8044, 9015, 9065, 7950, 1185, 8082,
+    9066, 1211, 9038, 1186, 1137, 1052, 9061, 1050, 7993, 8046, 8108, 8288, 1191, 8934,
+    8986, 7994, 8047, 8109, 8289, 8718, 8812, 1193, 7996, 8049, 8227, 8167, 1197, 8935,
+    8987, 7997, 8050, 8228, 8168, 8440, 8532, 1199, 7984, 8036, 1164, 8933, 8984, 7991,
+    8043, 1181, 7985, 8037, 1167, 8932, 8983, 7990, 8042, 1179, 7986, 8038, 1170, 8931,
+    8982, 7989, 8041, 1177, 7987, 8039, 1173, 8930, 8981, 7988, 8040, 1175, 7976, 8028,
+    1148, 7977, 8029, 1150, 7978, 8030, 1152, 7979, 8031, 1154, 7980, 8032, 1156, 7981,
+    8033, 1158, 7982, 8034, 1160, 7983, 8035, 1162, 9073, 8106, 8717, 9253, 8286, 8811,
+    8954, 9006, 9031, 9054, 9120, 9300, 9726, 9820, 8809, 8715, 8714, 8706, 8707, 8708,
+    8709, 8710, 8711, 8712, 8713, 8705, 9239, 9179, 9448, 9540, 8951, 9003, 9028, 9051,
+    9117, 9297, 9723, 9817, 8901, 8698, 8697, 8689, 8690, 8691, 8692, 8693, 8694, 8695,
+    8696, 8688, 9238, 9178, 9447, 9539, 8669, 8685, 8681, 8664, 8952, 9004, 9029, 9052,
+    9118, 9298, 9724, 9818, 8807, 8902, 8700, 8701, 9114, 9294, 9720, 9814, 8804, 8898,
+    8679, 8683, 9236, 9176, 9445, 9537, 9098, 9278, 9706, 9800, 8794, 8888, 8644, 9097,
+    9277, 9705, 9799, 8790, 8884, 8646, 9096, 9276, 9704, 9798, 8789, 8883, 8648, 9095,
+    9275, 9703, 9797, 8788, 8882, 8650, 9094, 9274, 9702, 9796, 8787, 8881, 8652, 9093,
+    9273, 9701, 9795, 8786, 8880, 8654, 9092, 9272, 9700, 9794, 8785, 8879, 8656, 9091,
+    9271, 9699, 9793, 8784, 8878, 8658, 8792, 8886, 8641, 8667, 8662, 8953, 9005, 9030,
+    9053, 9119, 9299, 9725, 9819, 8808, 8903, 8703, 9113, 9293, 9719, 9813, 8803, 8897,
+    8677, 9235, 9175, 9444, 9536, 9090, 9270, 9698, 9792, 8783, 8877, 9089, 9269, 9697,
+    9791, 8782, 8876, 9088, 9268, 9696, 9790, 8781, 8875, 9087, 9267, 9695, 9789, 8780,
+    8874, 9086, 9266, 9694, 9788, 8779, 8873, 9085, 9265, 9693, 9787, 8778, 8872, 9084,
+    9264, 9692, 9786, 8777, 8871, 9083, 9263, 9691, 9785, 8776, 8870, 8791, 8885, 8666,
+    8923, 8975, 9070, 9250, 8940, 8992, 9017, 9040, 9075, 9255, 9683, 9777, 8939, 8991,
+    9016, 9039, 9074, 9254, 9682, 9776, 9108, 9288, 9230, 9170, 9112, 9292, 9718, 9812,
+    9234, 9174, 9443, 9535, 9111, 9291, 9717, 9811, 9233, 9173, 9442, 9534, 9192, 8225,
+    8439, 9132, 8165, 8531, 8947, 8999, 9024, 9047, 9226, 9166, 9437, 9529, 8529, 8437,
+    8436, 8428, 8429, 8430, 8431, 8432, 8433, 8434, 8435, 8427, 9080, 9260, 9688, 9782,
+    8944, 8996, 9021, 9044, 9223, 9163, 9434, 9526, 8619, 8420, 8419, 8411, 8412, 8413,
+    8414, 8415, 8416, 8417, 8418, 8410, 9079, 9259, 9687, 9781, 8397, 8407, 8403, 8392,
+    8945, 8997, 9022, 9045, 9224, 9164, 9435, 9527, 8527, 8620, 8422, 8423, 9220, 9160,
+    9431, 9523, 8524, 8616, 8401, 8405, 9077, 9257, 9685, 9779, 9210, 9150, 9421, 9513,
+    8514, 8606, 8372, 9209, 9149, 9420, 9512, 8510, 8602, 8374, 9208, 9148, 9419, 9511,
+    8509, 8601, 8376, 9207, 9147, 9418, 9510, 8508, 8600, 8378, 9206, 9146, 9417, 9509,
+    8507, 8599, 8380, 9205, 9145, 9416, 9508, 8506, 8598, 8382, 9204, 9144, 9415, 9507,
+    8505, 8597, 8384, 9203, 9143, 9414, 9506, 8504, 8596, 8386, 8512, 8604, 8369, 8395,
+    8390, 8946, 8998, 9023, 9046, 9225, 9165, 9436, 9528, 8528, 8621, 8425, 9219, 9159,
+    9430, 9522, 8523, 8615, 8399, 9076, 9256, 9684, 9778, 9202, 9142, 9413, 9505, 8503,
+    8595, 9201, 9141, 9412, 9504, 8502, 8594, 9200, 9140, 9411, 9503, 8501, 8593, 9199,
+    9139, 9410, 9502, 8500, 8592, 9198, 9138, 9409, 9501, 8499, 8591, 9197, 9137, 9408,
+    9500, 8498, 8590, 9196, 9136, 9407, 9499, 8497, 8589, 9195, 9135, 9406, 9498, 8496,
+    8588, 8511, 8603, 8394, 8926, 8978, 9189, 9129, 8942, 8994, 9019, 9042, 9194, 9134,
+    9405, 9497, 8941, 8993, 9018, 9041, 9193, 9133, 9404, 9496, 9229, 9169, 9107, 9287,
+    9232, 9172, 9441, 9533, 9110, 9290, 9716, 9810, 9231, 9171, 9440, 9532, 9109, 9289,
+    9715, 9809, 7998, 7952, 1271, 1279, 6987, 8055, 7953, 1274, 1280, 7055, 7951, 1277,
+    7092, 1272, 7118, 1278, 1219, 8083, 1273, 1224, 1209, 1276, 1207, 7005, 7057, 7152,
+    7332, 1285, 8003, 8056, 7006, 7058, 7153, 7333, 7762, 7856, 1287, 7008, 7060, 7271,
+    7211, 1291, 8004, 8057, 7009, 7061, 7272, 7212, 7484, 7576, 1293, 6996, 7047, 1251,
+    8002, 8054, 7003, 7054, 1268, 6997, 7048, 1254, 8001, 8053, 7002, 7053, 1266, 6998,
+    7049, 1257, 8000, 8052, 7001, 7052, 1264, 6999, 7050, 1260, 7999, 8051, 7000, 7051,
+    1262, 6988, 7039, 1235, 6989, 7040, 1237, 6990, 7041, 1239, 6991, 7042, 1241, 6992,
+    7043, 1243, 6993, 7044, 1245, 6994, 7045, 1247, 6995, 7046, 1249, 8110, 7150, 7761,
+    8290, 7330, 7855, 8023, 8076, 7971, 8099, 8157, 8337, 8763, 8857, 7853, 7759, 7758,
+    7750, 7751, 7752, 7753, 7754, 7755, 7756, 7757, 7749, 8276, 8216, 8485, 8577, 8020,
+    8073, 7968, 8096, 8154, 8334, 8760, 8854, 7945, 7742, 7741, 7733, 7734, 7735, 7736,
+    7737, 7738, 7739, 7740, 7732, 8275, 8215, 8484, 8576, 7713, 7729, 7725, 7708, 8021,
+    8074, 7969, 8097, 8155, 8335, 8761, 8855, 7851, 7946, 7744, 7745, 8151, 8331, 8757,
+    8851, 7848, 7942, 7723, 7727, 8273, 8213, 8482, 8574, 8135, 8315, 8743, 8837, 7838,
+    7932, 7688, 8134, 8314, 8742, 8836, 7834, 7928, 7690, 8133, 8313, 8741, 8835, 7833,
+    7927, 7692, 8132, 8312, 8740, 8834, 7832, 7926, 7694, 8131, 8311, 8739, 8833, 7831,
+    7925, 7696, 8130, 8310, 8738, 8832, 7830, 7924, 7698, 8129, 8309, 8737, 8831, 7829,
+    7923, 7700, 8128, 8308, 8736, 8830, 7828, 7922, 7702, 7836, 7930, 7685, 7711, 7706,
+    8022, 8075, 7970, 8098, 8156, 8336, 8762, 8856, 7852, 7947, 7747, 8150, 8330, 8756,
+    8850, 7847, 7941, 7721, 8272, 8212, 8481, 8573, 8127, 8307, 8735, 8829, 7827, 7921,
+    8126, 8306, 8734, 8828, 7826, 7920, 8125, 8305, 8733, 8827, 7825, 7919, 8124, 8304,
+    8732, 8826, 7824, 7918, 8123, 8303, 8731, 8825, 7823, 7917, 8122, 8302, 8730, 8824,
+    7822, 7916, 8121, 8301, 8729, 8823, 7821, 7915, 8120, 8300, 8728, 8822, 7820, 7914,
+    7835, 7929, 7710, 7992, 8045, 8107, 8287, 8009, 8062, 7957, 8085, 8112, 8292, 8720,
+    8814, 8008, 8061, 7956, 8084, 8111, 8291, 8719, 8813, 8145, 8325, 8267, 8207, 8149,
+    8329, 8755, 8849, 8271, 8211, 8480, 8572, 8148, 8328, 8754, 8848, 8270, 8210, 8479,
+    8571, 8229, 7269, 7483, 8169, 7209, 7575, 8016, 8069, 7964, 8092, 8263, 8203, 8474,
+    8566, 7573, 7481, 7480, 7472, 7473, 7474, 7475, 7476, 7477, 7478, 7479, 7471, 8117,
+    8297, 8725, 8819, 8013, 8066, 7961, 8089, 8260, 8200, 8471, 8563, 7663, 7464, 7463,
+    7455, 7456, 7457, 7458, 7459, 7460, 7461, 7462, 7454, 8116, 8296, 8724, 8818, 7441,
+    7451, 7447, 7436, 8014, 8067, 7962, 8090, 8261, 8201, 8472, 8564, 7571, 7664, 7466,
+    7467, 8257, 8197, 8468, 8560, 7568, 7660, 7445, 7449, 8114, 8294, 8722, 8816, 8247,
+    8187, 8458, 8550, 7558, 7650, 7416, 8246, 8186, 8457, 8549, 7554, 7646, 7418, 8245,
+    8185, 8456, 8548, 7553, 7645, 7420, 8244, 8184, 8455, 8547, 7552, 7644, 7422, 8243,
+    8183, 8454, 8546, 7551, 7643, 7424, 8242, 8182, 8453, 8545, 7550, 7642, 7426, 8241,
+    8181, 8452, 8544, 7549, 7641, 7428, 8240, 8180, 8451, 8543, 7548, 7640, 7430, 7556,
+    7648, 7413, 7439, 7434, 8015, 8068, 7963, 8091, 8262, 8202, 8473, 8565, 7572, 7665,
+    7469, 8256, 8196, 8467, 8559, 7567, 7659, 7443, 8113, 8293, 8721, 8815, 8239, 8179,
+    8450, 8542, 7547, 7639, 8238, 8178, 8449, 8541, 7546, 7638, 8237, 8177, 8448, 8540,
+    7545, 7637, 8236, 8176, 8447, 8539, 7544, 7636, 8235, 8175, 8446, 8538, 7543, 7635,
+    8234, 8174, 8445, 8537, 7542, 7634, 8233, 8173, 8444, 8536, 7541, 7633, 8232, 8172,
+    8443, 8535, 7540, 7632, 7555, 7647, 7438, 7995, 8048, 8226, 8166, 8011, 8064, 7959,
+    8087, 8231, 8171, 8442, 8534, 8010, 8063, 7958, 8086, 8230, 8170, 8441, 8533, 8266,
+    8206, 8144, 8324, 8269, 8209, 8478, 8570, 8147, 8327, 8753, 8847, 8268, 8208, 8477,
+    8569, 8146, 8326, 8752, 8846, 7010, 7093, 1349, 7143, 6056, 7066, 7094, 1352, 7144,
+    6125, 7096, 7146, 6031, 1350, 6163, 7147, 1376, 7119, 1351, 1302, 1217, 7142, 1215,
+    6074, 6127, 6189, 6369, 1356, 7015, 7067, 6075, 6128, 6190, 6370, 6799, 6893, 1358,
+    6077, 6130, 6308, 6248, 1362, 7016, 7068, 6078, 6131, 6309, 6249, 6521, 6613, 1364,
+    6065, 6117, 1329, 7014, 7065, 6072, 6124, 1346, 6066, 6118, 1332, 7013, 7064, 6071,
+    6123, 1344, 6067, 6119, 1335, 7012, 7063, 6070, 6122, 1342, 6068, 6120, 1338, 7011,
+    7062, 6069, 6121, 1340, 6057, 6109, 1313, 6058, 6110, 1315, 6059, 6111, 1317, 6060,
+    6112, 1319, 6061, 6113, 1321, 6062, 6114, 1323, 6063, 6115, 1325, 6064, 6116, 1327,
+    7154, 6187, 6798, 7334, 6367, 6892, 7035, 7087, 7112, 7135, 7201, 7381, 7807, 7901,
+    6890, 6796, 6795, 6787, 6788, 6789, 6790, 6791, 6792, 6793, 6794, 6786, 7320, 7260,
+    7529, 7621, 7032, 7084, 7109, 7132, 7198, 7378, 7804, 7898, 6982, 6779, 6778, 6770,
+    6771, 6772, 6773, 6774, 6775, 6776, 6777, 6769, 7319, 7259, 7528, 7620, 6750, 6766,
+    6762, 6745, 7033, 7085, 7110, 7133, 7199, 7379, 7805, 7899, 6888, 6983, 6781, 6782,
+    7195, 7375, 7801, 7895, 6885, 6979, 6760, 6764, 7317, 7257, 7526, 7618, 7179, 7359,
+    7787, 7881, 6875, 6969, 6725, 7178, 7358, 7786, 7880, 6871, 6965, 6727, 7177, 7357,
+    7785, 7879, 6870, 6964, 6729, 7176, 7356, 7784, 7878, 6869, 6963, 6731, 7175, 7355,
+    7783, 7877, 6868, 6962, 6733, 7174, 7354, 7782, 7876, 6867, 6961, 6735, 7173, 7353,
+    7781, 7875, 6866, 6960, 6737, 7172, 7352, 7780, 7874, 6865, 6959, 6739, 6873, 6967,
+    6722, 6748, 6743, 7034, 7086, 7111, 7134, 7200, 7380, 7806, 7900, 6889, 6984, 6784,
+    7194, 7374, 7800, 7894, 6884, 6978, 6758, 7316, 7256, 7525, 7617, 7171, 7351, 7779,
+    7873, 6864, 6958, 7170, 7350, 7778, 7872, 6863, 6957, 7169, 7349, 7777, 7871, 6862,
+    6956, 7168, 7348, 7776, 7870, 6861, 6955, 7167, 7347, 7775, 7869, 6860, 6954, 7166,
+    7346, 7774, 7868, 6859, 6953, 7165, 7345, 7773, 7867, 6858, 6952, 7164, 7344, 7772,
+    7866, 6857, 6951, 6872, 6966, 6747, 7004, 7056, 7151, 7331, 7021, 7073, 7098, 7121,
+    7156, 7336, 7764, 7858, 7020, 7072, 7097, 7120, 7155, 7335, 7763, 7857, 7189, 7369,
+    7311, 7251, 7193, 7373, 7799, 7893, 7315, 7255, 7524, 7616, 7192, 7372, 7798, 7892,
+    7314, 7254, 7523, 7615, 7273, 6306, 6520, 7213, 6246, 6612, 7028, 7080, 7105, 7128,
+    7307, 7247, 7518, 7610, 6610, 6518, 6517, 6509, 6510, 6511, 6512, 6513, 6514, 6515,
+    6516, 6508, 7161, 7341, 7769, 7863, 7025, 7077, 7102, 7125, 7304, 7244, 7515, 7607,
+    6700, 6501, 6500, 6492, 6493, 6494, 6495, 6496, 6497, 6498, 6499, 6491, 7160, 7340,
+    7768, 7862, 6478, 6488, 6484, 6473, 7026, 7078, 7103, 7126, 7305, 7245, 7516, 7608,
+    6608, 6701, 6503, 6504, 7301, 7241, 7512, 7604, 6605, 6697, 6482, 6486, 7158, 7338,
+    7766, 7860, 7291, 7231, 7502, 7594, 6595, 6687, 6453, 7290, 7230, 7501, 7593, 6591,
+    6683, 6455, 7289, 7229, 7500, 7592, 6590, 6682, 6457, 7288, 7228, 7499, 7591, 6589,
+    6681, 6459, 7287, 7227, 7498, 7590, 6588, 6680, 6461, 7286, 7226, 7497, 7589, 6587,
+    6679, 6463, 7285, 7225, 7496, 7588, 6586, 6678, 6465, 7284, 7224, 7495, 7587, 6585,
+    6677, 6467, 6593, 6685, 6450, 6476, 6471, 7027, 7079, 7104, 7127, 7306, 7246, 7517,
+    7609, 6609, 6702, 6506, 7300, 7240, 7511, 7603, 6604, 6696, 6480, 7157, 7337, 7765,
+    7859, 7283, 7223, 7494, 7586, 6584, 6676, 7282, 7222, 7493, 7585, 6583, 6675, 7281,
+    7221, 7492, 7584, 6582, 6674, 7280, 7220, 7491, 7583, 6581, 6673, 7279, 7219, 7490,
+    7582, 6580, 6672, 7278, 7218, 7489, 7581, 6579, 6671, 7277, 7217, 7488, 7580, 6578,
+    6670, 7276, 7216, 7487, 7579, 6577, 6669, 6592, 6684, 6475, 7007, 7059, 7270, 7210,
+    7023, 7075, 7100, 7123, 7275, 7215, 7486, 7578, 7022, 7074, 7099, 7122, 7274, 7214,
+    7485, 7577, 7310, 7250, 7188, 7368, 7313, 7253, 7522, 7614, 7191, 7371, 7797, 7891,
+    7312, 7252, 7521, 7613, 7190, 7370, 7796, 7890, 6079, 6033, 1436, 1444, 5068, 6136,
+    6034, 1439, 1445, 5136, 6032, 1442, 5173, 1437, 5199, 1443, 1384, 6164, 1438, 1389,
+    1374, 1441, 1372, 5086, 5138, 5233, 5413, 1450, 6084, 6137, 5087, 5139, 5234, 5414,
+    5843, 5937, 1452, 5089, 5141, 5352, 5292, 1456, 6085, 6138, 5090, 5142, 5353, 5293,
+    5565, 5657, 1458, 5077, 5128, 1416, 6083, 6135, 5084, 5135, 1433, 5078, 5129, 1419,
+    6082, 6134, 5083, 5134, 1431, 5079, 5130, 1422, 6081, 6133, 5082, 5133, 1429, 5080,
+    5131, 1425, 6080, 6132, 5081, 5132, 1427, 5069, 5120, 1400, 5070, 5121, 1402, 5071,
+    5122, 1404, 5072, 5123, 1406, 5073, 5124, 1408, 5074, 5125, 1410, 5075, 5126, 1412,
+    5076, 5127, 1414, 6191, 5231, 5842, 6371, 5411, 5936, 6104, 6157, 6052, 6180, 6238,
+    6418, 6844, 6938, 5934, 5840, 5839, 5831, 5832, 5833, 5834, 5835, 5836, 5837, 5838,
+    5830, 6357, 6297, 6566, 6658, 6101, 6154, 6049, 6177, 6235, 6415, 6841, 6935, 6026,
+    5823, 5822, 5814, 5815, 5816, 5817, 5818, 5819, 5820, 5821, 5813, 6356, 6296, 6565,
+    6657, 5794, 5810, 5806, 5789, 6102, 6155, 6050, 6178, 6236, 6416, 6842, 6936, 5932,
+    6027, 5825, 5826, 6232, 6412, 6838, 6932, 5929, 6023, 5804, 5808, 6354, 6294, 6563,
+    6655, 6216, 6396, 6824, 6918, 5919, 6013, 5769, 6215, 6395, 6823, 6917, 5915, 6009,
+    5771, 6214, 6394, 6822, 6916, 5914, 6008, 5773, 6213, 6393, 6821, 6915, 5913, 6007,
+    5775, 6212, 6392, 6820, 6914, 5912, 6006, 5777, 6211, 6391, 6819, 6913, 5911, 6005,
+    5779, 6210, 6390, 6818, 6912, 5910, 6004, 5781, 6209, 6389, 6817, 6911, 5909, 6003,
+    5783, 5917, 6011, 5766, 5792, 5787, 6103, 6156, 6051, 6179, 6237, 6417, 6843, 6937,
+    5933, 6028, 5828, 6231, 6411, 6837, 6931, 5928, 6022, 5802, 6353, 6293, 6562, 6654,
+    6208, 6388, 6816, 6910, 5908, 6002, 6207, 6387, 6815, 6909, 5907, 6001, 6206, 6386,
+    6814, 6908, 5906, 6000, 6205, 6385, 6813, 6907, 5905, 5999, 6204, 6384, 6812, 6906,
+    5904, 5998, 6203, 6383, 6811, 6905, 5903, 5997, 6202, 6382, 6810, 6904, 5902, 5996,
+    6201, 6381, 6809, 6903, 5901, 5995, 5916, 6010, 5791, 6073, 6126, 6188, 6368, 6090,
+    6143, 6038, 6166, 6193, 6373, 6801, 6895, 6089, 6142, 6037, 6165, 6192, 6372, 6800,
+    6894, 6226, 6406, 6348, 6288, 6230, 6410, 6836, 6930, 6352, 6292, 6561, 6653, 6229,
+    6409, 6835, 6929, 6351, 6291, 6560, 6652, 6310, 5350, 5564, 6250, 5290, 5656, 6097,
+    6150, 6045, 6173, 6344, 6284, 6555, 6647, 5654, 5562, 5561, 5553, 5554, 5555, 5556,
+    5557, 5558, 5559, 5560, 5552, 6198, 6378, 6806, 6900, 6094, 6147, 6042, 6170, 6341,
+    6281, 6552, 6644, 5744, 5545, 5544, 5536, 5537, 5538, 5539, 5540, 5541, 5542, 5543,
+    5535, 6197, 6377, 6805, 6899, 5522, 5532, 5528, 5517, 6095, 6148, 6043, 6171, 6342,
+    6282, 6553, 6645, 5652, 5745, 5547, 5548, 6338, 6278, 6549, 6641, 5649, 5741, 5526,
+    5530, 6195, 6375, 6803, 6897, 6328, 6268, 6539, 6631, 5639, 5731, 5497, 6327, 6267,
+    6538, 6630, 5635, 5727, 5499, 6326, 6266, 6537, 6629, 5634, 5726, 5501, 6325, 6265,
+    6536, 6628, 5633, 5725, 5503, 6324, 6264, 6535, 6627, 5632, 5724, 5505, 6323, 6263,
+    6534, 6626, 5631, 5723, 5507, 6322, 6262, 6533, 6625, 5630, 5722, 5509, 6321, 6261,
+    6532, 6624, 5629, 5721, 5511, 5637, 5729, 5494, 5520, 5515, 6096, 6149, 6044, 6172,
+    6343, 6283, 6554, 6646, 5653, 5746, 5550, 6337, 6277, 6548, 6640, 5648, 5740, 5524,
+    6194, 6374, 6802, 6896, 6320, 6260, 6531, 6623, 5628, 5720, 6319, 6259, 6530, 6622,
+    5627, 5719, 6318, 6258, 6529, 6621, 5626, 5718, 6317, 6257, 6528, 6620, 5625, 5717,
+    6316, 6256, 6527, 6619, 5624, 5716, 6315, 6255, 6526, 6618, 5623, 5715, 6314, 6254,
+    6525, 6617, 5622, 5714, 6313, 6253, 6524, 6616, 5621, 5713, 5636, 5728, 5519, 6076,
+    6129, 6307, 6247, 6092, 6145, 6040, 6168, 6312, 6252, 6523, 6615, 6091, 6144, 6039,
+    6167, 6311, 6251, 6522, 6614, 6347, 6287, 6225, 6405, 6350, 6290, 6559, 6651, 6228,
+    6408, 6834, 6928, 6349, 6289, 6558, 6650, 6227, 6407, 6833, 6927, 5091, 5174, 1514,
+    5224, 4137, 5147, 5175, 1517, 5225, 4206, 5177, 5227, 4112, 1515, 4244, 5228, 1541,
+    5200, 1516, 1467, 1382, 5223, 1380, 4155, 4208, 4270, 4450, 1521, 5096, 5148, 4156,
+    4209, 4271, 4451, 4880, 4974, 1523, 4158, 4211, 4389, 4329, 1527, 5097, 5149, 4159,
+    4212, 4390, 4330, 4602, 4694, 1529, 4146, 4198, 1494, 5095, 5146, 4153, 4205, 1511,
+    4147, 4199, 1497, 5094, 5145, 4152, 4204, 1509, 4148, 4200, 1500, 5093, 5144, 4151,
+    4203, 1507, 4149, 4201, 1503, 5092, 5143, 4150, 4202, 1505, 4138, 4190, 1478, 4139,
+    4191, 1480, 4140, 4192, 1482, 4141, 4193, 1484, 4142, 4194, 1486, 4143, 4195, 1488,
+    4144, 4196, 1490, 4145, 4197, 1492, 5235, 4268, 4879, 5415, 4448, 4973, 5116, 5168,
+    5193, 5216, 5282, 5462, 5888, 5982, 4971, 4877, 4876, 4868, 4869, 4870, 4871, 4872,
+    4873, 4874, 4875, 4867, 5401, 5341, 5610, 5702, 5113, 5165, 5190, 5213, 5279, 5459,
+    5885, 5979, 5063, 4860, 4859, 4851, 4852, 4853, 4854, 4855, 4856, 4857, 4858, 4850,
+    5400, 5340, 5609, 5701, 4831, 4847, 4843, 4826, 5114, 5166, 5191, 5214, 5280, 5460,
+    5886, 5980, 4969, 5064, 4862, 4863, 5276, 5456, 5882, 5976, 4966, 5060, 4841, 4845,
+    5398, 5338, 5607, 5699, 5260, 5440, 5868, 5962, 4956, 5050, 4806, 5259, 5439, 5867,
+    5961, 4952, 5046, 4808, 5258, 5438, 5866, 5960, 4951, 5045, 4810, 5257, 5437, 5865,
+    5959, 4950, 5044, 4812, 5256, 5436, 5864, 5958, 4949, 5043, 4814, 5255, 5435, 5863,
+    5957, 4948, 5042, 4816, 5254, 5434, 5862, 5956, 4947, 5041, 4818, 5253, 5433, 5861,
+    5955, 4946, 5040, 4820, 4954, 5048, 4803, 4829, 4824, 5115, 5167, 5192, 5215, 5281,
+    5461, 5887, 5981, 4970, 5065, 4865, 5275, 5455, 5881, 5975, 4965, 5059, 4839, 5397,
+    5337, 5606, 5698, 5252, 5432, 5860, 5954, 4945, 5039, 5251, 5431, 5859, 5953, 4944,
+    5038, 5250, 5430, 5858, 5952, 4943, 5037, 5249, 5429, 5857, 5951, 4942, 5036, 5248,
+    5428, 5856, 5950, 4941, 5035, 5247, 5427, 5855, 5949, 4940, 5034, 5246, 5426, 5854,
+    5948, 4939, 5033, 5245, 5425, 5853, 5947, 4938, 5032, 4953, 5047, 4828, 5085, 5137,
+    5232, 5412, 5102, 5154, 5179, 5202, 5237, 5417, 5845, 5939, 5101, 5153, 5178, 5201,
+    5236, 5416, 5844, 5938, 5270, 5450, 5392, 5332, 5274, 5454, 5880, 5974, 5396, 5336,
+    5605, 5697, 5273, 5453, 5879, 5973, 5395, 5335, 5604, 5696, 5354, 4387, 4601, 5294,
+    4327, 4693, 5109, 5161, 5186, 5209, 5388, 5328, 5599, 5691, 4691, 4599, 4598, 4590,
+    4591, 4592, 4593, 4594, 4595, 4596, 4597, 4589, 5242, 5422, 5850, 5944, 5106, 5158,
+    5183, 5206, 5385, 5325, 5596, 5688, 4781, 4582, 4581, 4573, 4574, 4575, 4576, 4577,
+    4578, 4579, 4580, 4572, 5241, 5421, 5849, 5943, 4559, 4569, 4565, 4554, 5107, 5159,
+    5184, 5207, 5386, 5326, 5597, 5689, 4689, 4782, 4584, 4585, 5382, 5322, 5593, 5685,
+    4686, 4778, 4563, 4567, 5239, 5419, 5847, 5941, 5372, 5312, 5583, 5675, 4676, 4768,
+    4534, 5371, 5311, 5582, 5674, 4672, 4764, 4536, 5370, 5310, 5581, 5673, 4671, 4763,
+    4538, 5369, 5309, 5580, 5672, 4670, 4762, 4540, 5368, 5308, 5579, 5671, 4669, 4761,
+    4542, 5367, 5307, 5578, 5670, 4668, 4760, 4544, 5366, 5306, 5577, 5669, 4667, 4759,
+    4546, 5365, 5305, 5576, 5668, 4666, 4758, 4548, 4674, 4766, 4531, 4557, 4552, 5108,
+    5160, 5185, 5208, 5387, 5327, 5598, 5690, 4690, 4783, 4587, 5381, 5321, 5592, 5684,
+    4685, 4777, 4561, 5238, 5418, 5846, 5940, 5364, 5304, 5575, 5667, 4665, 4757, 5363,
+    5303, 5574, 5666, 4664, 4756, 5362, 5302, 5573, 5665, 4663, 4755, 5361, 5301, 5572,
+    5664, 4662, 4754, 5360, 5300, 5571, 5663, 4661, 4753, 5359, 5299, 5570, 5662, 4660,
+    4752, 5358, 5298, 5569, 5661, 4659, 4751, 5357, 5297, 5568, 5660, 4658, 4750, 4673,
+    4765, 4556, 5088, 5140, 5351, 5291, 5104, 5156, 5181, 5204, 5356, 5296, 5567, 5659,
+    5103, 5155, 5180, 5203, 5355, 5295, 5566, 5658, 5391, 5331, 5269, 5449, 5394, 5334,
+    5603, 5695, 5272, 5452, 5878, 5972, 5393, 5333, 5602, 5694, 5271, 5451, 5877, 5971,
+    4160, 4114, 1601, 1609, 3149, 4217, 4115, 1604, 1610, 3217, 4113, 1607, 3254, 1602,
+    3280, 1608, 1549, 4245, 1603, 1554, 1539, 1606, 1537, 3167, 3219, 3314, 3494, 1615,
+    4165, 4218, 3168, 3220, 3315, 3495, 3924, 4018, 1617, 3170, 3222, 3433, 3373, 1621,
+    4166, 4219, 3171, 3223, 3434, 3374, 3646, 3738, 1623, 3158, 3209, 1581, 4164, 4216,
+    3165, 3216, 1598, 3159, 3210, 1584, 4163, 4215, 3164, 3215, 1596, 3160, 3211, 1587,
+    4162, 4214, 3163, 3214, 1594, 3161, 3212, 1590, 4161, 4213, 3162, 3213, 1592, 3150,
+    3201, 1565, 3151, 3202, 1567, 3152, 3203, 1569, 3153, 3204, 1571, 3154, 3205, 1573,
+    3155, 3206, 1575, 3156, 3207, 1577, 3157, 3208, 1579, 4272, 3312, 3923, 4452, 3492,
+    4017, 4185, 4238, 4133, 4261, 4319, 4499, 4925, 5019, 4015, 3921, 3920, 3912, 3913,
+    3914, 3915, 3916, 3917, 3918, 3919, 3911, 4438, 4378, 4647, 4739, 4182, 4235, 4130,
+    4258, 4316, 4496, 4922, 5016, 4107, 3904, 3903, 3895, 3896, 3897, 3898, 3899, 3900,
+    3901, 3902, 3894, 4437, 4377, 4646, 4738, 3875, 3891, 3887, 3870, 4183, 4236, 4131,
+    4259, 4317, 4497, 4923, 5017, 4013, 4108, 3906, 3907, 4313, 4493, 4919, 5013, 4010,
+    4104, 3885, 3889, 4435, 4375, 4644, 4736, 4297, 4477, 4905, 4999, 4000, 4094, 3850,
+    4296, 4476, 4904, 4998, 3996, 4090, 3852, 4295, 4475, 4903, 4997, 3995, 4089, 3854,
+    4294, 4474, 4902, 4996, 3994, 4088, 3856, 4293, 4473, 4901, 4995, 3993, 4087, 3858,
+    4292, 4472, 4900, 4994, 3992, 4086, 3860, 4291, 4471, 4899, 4993, 3991, 4085, 3862,
+    4290, 4470, 4898, 4992, 3990, 4084, 3864, 3998, 4092, 3847, 3873, 3868, 4184, 4237,
+    4132, 4260, 4318, 4498, 4924, 5018, 4014, 4109, 3909, 4312, 4492, 4918, 5012, 4009,
+    4103, 3883, 4434, 4374, 4643, 4735, 4289, 4469, 4897, 4991, 3989, 4083, 4288, 4468,
+    4896, 4990, 3988, 4082, 4287, 4467, 4895, 4989, 3987, 4081, 4286, 4466, 4894, 4988,
+    3986, 4080, 4285, 4465, 4893, 4987, 3985, 4079, 4284, 4464, 4892, 4986, 3984, 4078,
+    4283, 4463, 4891, 4985, 3983, 4077, 4282, 4462, 4890, 4984, 3982, 4076, 3997, 4091,
+    3872, 4154, 4207, 4269, 4449, 4171, 4224, 4119, 4247, 4274, 4454, 4882, 4976, 4170,
+    4223, 4118, 4246, 4273, 4453, 4881, 4975, 4307, 4487, 4429, 4369, 4311, 4491, 4917,
+    5011, 4433, 4373, 4642, 4734, 4310, 4490, 4916, 5010, 4432, 4372, 4641, 4733, 4391,
+    3431, 3645, 4331, 3371, 3737, 4178, 4231, 4126, 4254, 4425, 4365, 4636, 4728, 3735,
+    3643, 3642, 3634, 3635, 3636, 3637, 3638, 3639, 3640, 3641, 3633, 4279, 4459, 4887,
+    4981, 4175, 4228, 4123, 4251, 4422, 4362, 4633, 4725, 3825, 3626, 3625, 3617, 3618,
+    3619, 3620, 3621, 3622, 3623, 3624, 3616, 4278, 4458, 4886, 4980, 3603, 3613, 3609,
+    3598, 4176, 4229, 4124, 4252, 4423, 4363, 4634, 4726, 3733, 3826, 3628, 3629, 4419,
+    4359, 4630, 4722, 3730, 3822, 3607, 3611, 4276, 4456, 4884, 4978, 4409, 4349, 4620,
+    4712, 3720, 3812, 3578, 4408, 4348, 4619, 4711, 3716, 3808, 3580, 4407, 4347, 4618,
+    4710, 3715, 3807, 3582, 4406, 4346, 4617, 4709, 3714, 3806, 3584, 4405, 4345, 4616,
+    4708, 3713, 3805, 3586, 4404, 4344, 4615, 4707, 3712, 3804, 3588, 4403, 4343, 4614,
+    4706, 3711, 3803, 3590, 4402, 4342, 4613, 4705, 3710, 3802, 3592, 3718, 3810, 3575,
+    3601, 3596, 4177, 4230, 4125, 4253, 4424, 4364, 4635, 4727, 3734, 3827, 3631, 4418,
+    4358, 4629, 4721, 3729, 3821, 3605, 4275, 4455, 4883, 4977, 4401, 4341, 4612, 4704,
+    3709, 3801, 4400, 4340, 4611, 4703, 3708, 3800, 4399, 4339, 4610, 4702, 3707, 3799,
+    4398, 4338, 4609, 4701, 3706, 3798, 4397, 4337, 4608, 4700, 3705, 3797, 4396, 4336,
+    4607, 4699, 3704, 3796, 4395, 4335, 4606, 4698, 3703, 3795, 4394, 4334, 4605, 4697,
+    3702, 3794, 3717, 3809, 3600, 4157, 4210, 4388, 4328, 4173, 4226, 4121, 4249, 4393,
+    4333, 4604, 4696, 4172, 4225, 4120, 4248, 4392, 4332, 4603, 4695, 4428, 4368, 4306,
+    4486, 4431, 4371, 4640, 4732, 4309, 4489, 4915, 5009, 4430, 4370, 4639, 4731, 4308,
+    4488, 4914, 5008, 3172, 3255, 1679, 3305, 2218, 3228, 3256, 1682, 3306, 2287, 3258,
+    3308, 2193, 1680, 2325, 3309, 1767, 3281, 1681, 1632, 1547, 3304, 1545, 2236, 2289,
+    2351, 2531, 1686, 3177, 3229, 2237, 2290, 2352, 2532, 2961, 3055, 1688, 2239, 2292,
+    2470, 2410, 1692, 3178, 3230, 2240, 2293, 2471, 2411, 2683, 2775, 1694, 2227, 2279,
+    1659, 3176, 3227, 2234, 2286, 1676, 2228, 2280, 1662, 3175, 3226, 2233, 2285, 1674,
+    2229, 2281, 1665, 3174, 3225, 2232, 2284, 1672, 2230, 2282, 1668, 3173, 3224, 2231,
+    2283, 1670, 2219, 2271, 1643, 2220, 2272, 1645, 2221, 2273, 1647, 2222, 2274, 1649,
+    2223, 2275, 1651, 2224, 2276, 1653, 2225, 2277, 1655, 2226, 2278, 1657, 3316, 2349,
+    2960, 3496, 2529, 3054, 3197, 3249, 3274, 3297, 3363, 3543, 3969, 4063, 3052, 2958,
+    2957, 2949, 2950, 2951, 2952, 2953, 2954, 2955, 2956, 2948, 3482, 3422, 3691, 3783,
+    3194, 3246, 3271, 3294, 3360, 3540, 3966, 4060, 3144, 2941, 2940, 2932, 2933, 2934,
+    2935, 2936, 2937, 2938, 2939, 2931, 3481, 3421, 3690, 3782, 2912, 2928, 2924, 2907,
+    3195, 3247, 3272, 3295, 3361, 3541, 3967, 4061, 3050, 3145, 2943, 2944, 3357, 3537,
+    3963, 4057, 3047, 3141, 2922, 2926, 3479, 3419, 3688, 3780, 3341, 3521, 3949, 4043,
+    3037, 3131, 2887, 3340, 3520, 3948, 4042, 3033, 3127, 2889, 3339, 3519, 3947, 4041,
+    3032, 3126, 2891, 3338, 3518, 3946, 4040, 3031, 3125, 2893, 3337, 3517, 3945, 4039,
+    3030, 3124, 2895, 3336, 3516, 3944, 4038, 3029, 3123, 2897, 3335, 3515, 3943, 4037,
+    3028, 3122, 2899, 3334, 3514, 3942, 4036, 3027, 3121, 2901, 3035, 3129, 2884, 2910,
+    2905, 3196, 3248, 3273, 3296, 3362, 3542, 3968, 4062, 3051, 3146, 2946, 3356, 3536,
+    3962, 4056, 3046, 3140, 2920, 3478, 3418, 3687, 3779, 3333, 3513, 3941, 4035, 3026,
+    3120, 3332, 3512, 3940, 4034, 3025, 3119, 3331, 3511, 3939, 4033, 3024, 3118, 3330,
+    3510, 3938, 4032, 3023, 3117, 3329, 3509, 3937, 4031, 3022, 3116, 3328, 3508, 3936,
+    4030, 3021, 3115, 3327, 3507, 3935, 4029, 3020, 3114, 3326, 3506, 3934, 4028, 3019,
+    3113, 3034, 3128, 2909, 3166, 3218, 3313, 3493, 3183, 3235, 3260, 3283, 3318, 3498,
+    3926, 4020, 3182, 3234, 3259, 3282, 3317, 3497, 3925, 4019, 3351, 3531, 3473, 3413,
+    3355, 3535, 3961, 4055, 3477, 3417, 3686, 3778, 3354, 3534, 3960, 4054, 3476, 3416,
+    3685, 3777, 3435, 2468, 2682, 3375, 2408, 2774, 3190, 3242, 3267, 3290, 3469, 3409,
+    3680, 3772, 2772, 2680, 2679, 2671, 2672, 2673, 2674, 2675, 2676, 2677, 2678, 2670,
+    3323, 3503, 3931, 4025, 3187, 3239, 3264, 3287, 3466, 3406, 3677, 3769, 2862, 2663,
+    2662, 2654, 2655, 2656, 2657, 2658, 2659, 2660, 2661, 2653, 3322, 3502, 3930, 4024,
+    2640, 2650, 2646, 2635, 3188, 3240, 3265, 3288, 3467, 3407, 3678, 3770, 2770, 2863,
+    2665, 2666, 3463, 3403, 3674, 3766, 2767, 2859, 2644, 2648, 3320, 3500, 3928, 4022,
+    3453, 3393, 3664, 3756, 2757, 2849, 2615, 3452, 3392, 3663, 3755, 2753, 2845, 2617,
+    3451, 3391, 3662, 3754, 2752, 2844, 2619, 3450, 3390, 3661, 3753, 2751, 2843, 2621,
+    3449, 3389, 3660, 3752, 2750, 2842, 2623, 3448, 3388, 3659, 3751, 2749, 2841, 2625,
+    3447, 3387, 3658, 3750, 2748, 2840, 2627, 3446, 3386, 3657, 3749, 2747, 2839, 2629,
+    2755, 2847, 2612, 2638, 2633, 3189, 3241, 3266, 3289, 3468, 3408, 3679, 3771, 2771,
+    2864, 2668, 3462, 3402, 3673, 3765, 2766, 2858, 2642, 3319, 3499, 3927, 4021, 3445,
+    3385, 3656, 3748, 2746, 2838, 3444, 3384, 3655, 3747, 2745, 2837, 3443, 3383, 3654,
+    3746, 2744, 2836, 3442, 3382, 3653, 3745, 2743, 2835, 3441, 3381, 3652, 3744, 2742,
+    2834, 3440, 3380, 3651, 3743, 2741, 2833, 3439, 3379, 3650, 3742, 2740, 2832, 3438,
+    3378, 3649, 3741, 2739, 2831, 2754, 2846, 2637, 3169, 3221, 3432, 3372, 3185, 3237,
+    3262, 3285, 3437, 3377, 3648, 3740, 3184, 3236, 3261, 3284, 3436, 3376, 3647, 3739,
+    3472, 3412, 3350, 3530, 3475, 3415, 3684, 3776, 3353, 3533, 3959, 4053, 3474, 3414,
+    3683, 3775, 3352, 3532, 3958, 4052, 2247, 2198, 1787, 1786, 1847, 2300, 2197, 1784,
+    1783, 1823, 2194, 1777, 1773, 1779, 1758, 1776, 1771, 2326, 1780, 1760, 1765, 1775,
+    1763, 1828, 1804, 1709, 1703, 1700, 2241, 2295, 1829, 1806, 1710, 1706, 2155, 2117,
+    1705, 1848, 1824, 1801, 1795, 1792, 2248, 2302, 1849, 1826, 1802, 1798, 1984, 1946,
+    1797, 1839, 1815, 1737, 2246, 2299, 1846, 1822, 1754, 1840, 1816, 1740, 2245, 2298,
+    1845, 1821, 1752, 1841, 1817, 1743, 2244, 2297, 1844, 1820, 1750, 1842, 1818, 1746,
+    2243, 2296, 1843, 1819, 1748, 1831, 1807, 1721, 1832, 1808, 1723, 1833, 1809, 1725,
+    1834, 1810, 1727, 1835, 1811, 1729, 1836, 1812, 1731, 1837, 1813, 1733, 1838, 1814,
+    1735, 2353, 1708, 2154, 2533, 1702, 2115, 2266, 2319, 2214, 2342, 2400, 2580, 3006,
+    3100, 2191, 2113, 2112, 2104, 2105, 2106, 2107, 2108, 2109, 2110, 2111, 2103, 2519,
+    2459, 2728, 2820, 2263, 2316, 2211, 2339, 2397, 2577, 3003, 3097, 2150, 2096, 2095,
+    2087, 2088, 2089, 2090, 2091, 2092, 2093, 2094, 2086, 2518, 2458, 2727, 2819, 2067,
+    2083, 2079, 2062, 2264, 2317, 2212, 2340, 2398, 2578, 3004, 3098, 2189, 2151, 2098,
+    2099, 2394, 2574, 3000, 3094, 2186, 2147, 2077, 2081, 2516, 2456, 2725, 2817, 2378,
+    2558, 2986, 3080, 2176, 2137, 2042, 2377, 2557, 2985, 3079, 2172, 2133, 2044, 2376,
+    2556, 2984, 3078, 2171, 2132, 2046, 2375, 2555, 2983, 3077, 2170, 2131, 2048, 2374,
+    2554, 2982, 3076, 2169, 2130, 2050, 2373, 2553, 2981, 3075, 2168, 2129, 2052, 2372,
+    2552, 2980, 3074, 2167, 2128, 2054, 2371, 2551, 2979, 3073, 2166, 2127, 2056, 2174,
+    2135, 2039, 2065, 2060, 2265, 2318, 2213, 2341, 2399, 2579, 3005, 3099, 2190, 2152,
+    2101, 2393, 2573, 2999, 3093, 2185, 2146, 2075, 2515, 2455, 2724, 2816, 2370, 2550,
+    2978, 3072, 2165, 2126, 2369, 2549, 2977, 3071, 2164, 2125, 2368, 2548, 2976, 3070,
+    2163, 2124, 2367, 2547, 2975, 3069, 2162, 2123, 2366, 2546, 2974, 3068, 2161, 2122,
+    2365, 2545, 2973, 3067, 2160, 2121, 2364, 2544, 2972, 3066, 2159, 2120, 2363, 2543,
+    2971, 3065, 2158, 2119, 2173, 2134, 2064, 2235, 2288, 2350, 2530, 2252, 2305, 2200,
+    2328, 2355, 2535, 2963, 3057, 2251, 2304, 2199, 2327, 2354, 2534, 2962, 3056, 2388,
+    2568, 2510, 2450, 2392, 2572, 2998, 3092, 2514, 2454, 2723, 2815, 2391, 2571, 2997,
+    3091, 2513, 2453, 2722, 2814, 2472, 1800, 1983, 2412, 1794, 1944, 2259, 2312, 2207,
+    2335, 2506, 2446, 2717, 2809, 2020, 1942, 1941, 1933, 1934, 1935, 1936, 1937, 1938,
+    1939, 1940, 1932, 2360, 2540, 2968, 3062, 2256, 2309, 2204, 2332, 2503, 2443, 2714,
+    2806, 1979, 1925, 1924, 1916, 1917, 1918, 1919, 1920, 1921, 1922, 1923, 1915, 2359,
+    2539, 2967, 3061, 1902, 1912, 1908, 1897, 2257, 2310, 2205, 2333, 2504, 2444, 2715,
+    2807, 2018, 1980, 1927, 1928, 2500, 2440, 2711, 2803, 2015, 1976, 1906, 1910, 2357,
+    2537, 2965, 3059, 2490, 2430, 2701, 2793, 2005, 1966, 1877, 2489, 2429, 2700, 2792,
+    2001, 1962, 1879, 2488, 2428, 2699, 2791, 2000, 1961, 1881, 2487, 2427, 2698, 2790,
+    1999, 1960, 1883, 2486, 2426, 2697, 2789, 1998, 1959, 1885, 2485, 2425, 2696, 2788,
+    1997, 1958, 1887, 2484, 2424, 2695, 2787, 1996, 1957, 1889, 2483, 2423, 2694, 2786,
+    1995, 1956, 1891, 2003, 1964, 1874, 1900, 1895, 2258, 2311, 2206, 2334, 2505, 2445,
+    2716, 2808, 2019, 1981, 1930, 2499, 2439, 2710, 2802, 2014, 1975, 1904, 2356, 2536,
+    2964, 3058, 2482, 2422, 2693, 2785, 1994, 1955, 2481, 2421, 2692, 2784, 1993, 1954,
+    2480, 2420, 2691, 2783, 1992, 1953, 2479, 2419, 2690, 2782, 1991, 1952, 2478, 2418,
+    2689, 2781, 1990, 1951, 2477, 2417, 2688, 2780, 1989, 1950, 2476, 2416, 2687, 2779,
+    1988, 1949, 2475, 2415, 2686, 2778, 1987, 1948, 2002, 1963, 1899, 2238, 2291, 2469,
+    2409, 2254, 2307, 2202, 2330, 2474, 2414, 2685, 2777, 2253, 2306, 2201, 2329, 2473,
+    2413, 2684, 2776, 2509, 2449, 2387, 2567, 2512, 2452, 2721, 2813, 2390, 2570, 2996,
+    3090, 2511, 2451, 2720, 2812, 2389, 2569, 2995, 3089,
 ];
-pub static KKT_DIAG_POS: [u32; 1806usize] = [
-    10708, 10736, 10767, 11947, 861, 11948, 11951, 438, 603, 244, 290, 547, 492, 337,
-    385, 885, 879, 56, 73, 70, 31, 33, 35, 37, 39, 41, 43, 45, 28, 49, 159, 170, 167,
-    134, 136, 138, 140, 142, 144, 146, 148, 131, 152, 697, 739, 709, 708, 707, 706, 705,
-    704, 703, 702, 701, 700, 699, 698, 10800, 10834, 10857, 10877, 870, 852, 862, 10931,
-    10986, 11082, 11179, 11237, 11296, 11396, 11497, 842, 892, 650, 667, 664, 625, 627,
-    629, 631, 633, 635, 637, 639, 622, 643, 791, 802, 799, 766, 768, 770, 772, 774, 776,
-    778, 780, 763, 784, 9713, 9755, 9725, 9724, 9723, 9722, 9721, 9720, 9719, 9718, 9717,
-    9716, 9715, 9714, 10573, 10615, 10645, 10673, 848, 834, 866, 10364, 10532, 11600,
-    11704, 10475, 10419, 11809, 11915, 911, 10681, 10077, 10094, 10091, 10052, 10054,
-    10056, 10058, 10060, 10062, 10064, 10066, 10049, 10070, 9807, 9818, 9815, 9782, 9784,
-    9786, 9788, 9790, 9792, 9794, 9796, 9779, 9800, 8751, 8793, 8763, 8762, 8761, 8760,
-    8759, 8758, 8757, 8756, 8755, 8754, 8753, 8752, 9411, 9450, 9373, 9474, 921, 903,
-    844, 9532, 9712, 10216, 10310, 9651, 9591, 9938, 10030, 942, 949, 9115, 9132, 9129,
-    9090, 9092, 9094, 9096, 9098, 9100, 9102, 9104, 9087, 9108, 8845, 8856, 8853, 8820,
-    8822, 8824, 8826, 8828, 8830, 8832, 8834, 8817, 8838, 7782, 7824, 7794, 7793, 7792,
-    7791, 7790, 7789, 7788, 7787, 7786, 7785, 7784, 7783, 8416, 8454, 8480, 8504, 929,
-    934, 917, 8570, 8750, 9254, 9348, 8689, 8629, 8976, 9068, 964, 8512, 8146, 8163,
-    8160, 8121, 8123, 8125, 8127, 8129, 8131, 8133, 8135, 8118, 8139, 7876, 7887, 7884,
-    7851, 7853, 7855, 7857, 7859, 7861, 7863, 7865, 7848, 7869, 6820, 6862, 6832, 6831,
-    6830, 6829, 6828, 6827, 6826, 6825, 6824, 6823, 6822, 6821, 7480, 7519, 7442, 7543,
-    974, 956, 925, 7601, 7781, 8285, 8379, 7720, 7660, 8007, 8099, 995, 1002, 7184, 7201,
-    7198, 7159, 7161, 7163, 7165, 7167, 7169, 7171, 7173, 7156, 7177, 6914, 6925, 6922,
-    6889, 6891, 6893, 6895, 6897, 6899, 6901, 6903, 6886, 6907, 5851, 5893, 5863, 5862,
-    5861, 5860, 5859, 5858, 5857, 5856, 5855, 5854, 5853, 5852, 6485, 6523, 6549, 6573,
-    982, 987, 970, 6639, 6819, 7323, 7417, 6758, 6698, 7045, 7137, 1017, 6581, 6215,
-    6232, 6229, 6190, 6192, 6194, 6196, 6198, 6200, 6202, 6204, 6187, 6208, 5945, 5956,
-    5953, 5920, 5922, 5924, 5926, 5928, 5930, 5932, 5934, 5917, 5938, 4889, 4931, 4901,
-    4900, 4899, 4898, 4897, 4896, 4895, 4894, 4893, 4892, 4891, 4890, 5549, 5588, 5511,
-    5612, 1027, 1009, 978, 5670, 5850, 6354, 6448, 5789, 5729, 6076, 6168, 1048, 1055,
-    5253, 5270, 5267, 5228, 5230, 5232, 5234, 5236, 5238, 5240, 5242, 5225, 5246, 4983,
-    4994, 4991, 4958, 4960, 4962, 4964, 4966, 4968, 4970, 4972, 4955, 4976, 3920, 3962,
-    3932, 3931, 3930, 3929, 3928, 3927, 3926, 3925, 3924, 3923, 3922, 3921, 4554, 4592,
-    4618, 4642, 1035, 1040, 1023, 4708, 4888, 5392, 5486, 4827, 4767, 5114, 5206, 1070,
-    4650, 4284, 4301, 4298, 4259, 4261, 4263, 4265, 4267, 4269, 4271, 4273, 4256, 4277,
-    4014, 4025, 4022, 3989, 3991, 3993, 3995, 3997, 3999, 4001, 4003, 3986, 4007, 2958,
-    3000, 2970, 2969, 2968, 2967, 2966, 2965, 2964, 2963, 2962, 2961, 2960, 2959, 3618,
-    3657, 3580, 3681, 1080, 1062, 1031, 3739, 3919, 4423, 4517, 3858, 3798, 4145, 4237,
-    1101, 1108, 3322, 3339, 3336, 3297, 3299, 3301, 3303, 3305, 3307, 3309, 3311, 3294,
-    3315, 3052, 3063, 3060, 3027, 3029, 3031, 3033, 3035, 3037, 3039, 3041, 3024, 3045,
-    1989, 2031, 2001, 2000, 1999, 1998, 1997, 1996, 1995, 1994, 1993, 1992, 1991, 1990,
-    2623, 2661, 2687, 2711, 1088, 1093, 1076, 2777, 2957, 3461, 3555, 2896, 2836, 3183,
-    3275, 1123, 2719, 2353, 2370, 2367, 2328, 2330, 2332, 2334, 2336, 2338, 2340, 2342,
-    2325, 2346, 2083, 2094, 2091, 2058, 2060, 2062, 2064, 2066, 2068, 2070, 2072, 2055,
-    2076, 1253, 1295, 1265, 1264, 1263, 1262, 1261, 1260, 1259, 1258, 1257, 1256, 1255,
-    1254, 1687, 1726, 1649, 1750, 1193, 1115, 1084, 1808, 1988, 2492, 2586, 1927, 1867,
-    2214, 2306, 1209, 1205, 1506, 1523, 1520, 1481, 1483, 1485, 1487, 1489, 1491, 1493,
-    1495, 1478, 1499, 1347, 1358, 1355, 1322, 1324, 1326, 1328, 1330, 1332, 1334, 1336,
-    1319, 1340, 1125, 1136, 1151, 1150, 1149, 1148, 1147, 1146, 1145, 1144, 1143, 1142,
-    1141, 1140, 1252, 1233, 1196, 1184, 1197, 1183, 1189, 1128, 1131, 1624, 1588, 1139,
-    1178, 1459, 1423, 106, 107, 857, 853, 859, 11950, 11953, 6, 0, 8, 9, 2, 4, 111, 112,
-    856, 873, 858, 851, 872, 855, 865, 735, 741, 711, 713, 715, 717, 719, 721, 723, 725,
-    727, 729, 731, 733, 7, 1, 102, 85, 51, 88, 66, 29, 24, 23, 22, 21, 20, 19, 18, 26,
-    47, 90, 64, 17, 16, 15, 14, 13, 12, 11, 10, 25, 46, 103, 105, 104, 58, 62, 61, 3, 5,
-    199, 182, 154, 185, 163, 132, 127, 126, 125, 124, 123, 122, 121, 129, 150, 187, 161,
-    120, 119, 118, 117, 116, 115, 114, 113, 128, 149, 108, 110, 109, 57, 60, 59, 832,
-    837, 843, 833, 850, 836, 868, 9751, 9757, 9727, 9729, 9731, 9733, 9735, 9737, 9739,
-    9741, 9743, 9745, 9747, 9749, 896, 893, 696, 679, 645, 682, 660, 623, 618, 617, 616,
-    615, 614, 613, 612, 620, 641, 684, 658, 611, 610, 609, 608, 607, 606, 605, 604, 619,
-    640, 736, 738, 737, 652, 656, 655, 894, 895, 831, 814, 786, 817, 795, 764, 759, 758,
-    757, 756, 755, 754, 753, 761, 782, 819, 793, 752, 751, 750, 749, 748, 747, 746, 745,
-    760, 781, 742, 744, 743, 651, 654, 653, 901, 906, 912, 902, 923, 905, 846, 8789,
-    8795, 8765, 8767, 8769, 8771, 8773, 8775, 8777, 8779, 8781, 8783, 8785, 8787, 900,
-    897, 10123, 10106, 10072, 10109, 10087, 10050, 10045, 10044, 10043, 10042, 10041,
-    10040, 10039, 10047, 10068, 10111, 10085, 10038, 10037, 10036, 10035, 10034, 10033,
-    10032, 10031, 10046, 10067, 9752, 9754, 9753, 10079, 10083, 10082, 898, 899, 9847,
-    9830, 9802, 9833, 9811, 9780, 9775, 9774, 9773, 9772, 9771, 9770, 9769, 9777, 9798,
-    9835, 9809, 9768, 9767, 9766, 9765, 9764, 9763, 9762, 9761, 9776, 9797, 9758, 9760,
-    9759, 10078, 10081, 10080, 932, 937, 924, 933, 931, 936, 919, 7820, 7826, 7796, 7798,
-    7800, 7802, 7804, 7806, 7808, 7810, 7812, 7814, 7816, 7818, 916, 913, 9161, 9144,
-    9110, 9147, 9125, 9088, 9083, 9082, 9081, 9080, 9079, 9078, 9077, 9085, 9106, 9149,
-    9123, 9076, 9075, 9074, 9073, 9072, 9071, 9070, 9069, 9084, 9105, 8790, 8792, 8791,
-    9117, 9121, 9120, 914, 915, 8885, 8868, 8840, 8871, 8849, 8818, 8813, 8812, 8811,
-    8810, 8809, 8808, 8807, 8815, 8836, 8873, 8847, 8806, 8805, 8804, 8803, 8802, 8801,
-    8800, 8799, 8814, 8835, 8796, 8798, 8797, 9116, 9119, 9118, 954, 959, 965, 955, 976,
-    958, 927, 6858, 6864, 6834, 6836, 6838, 6840, 6842, 6844, 6846, 6848, 6850, 6852,
-    6854, 6856, 953, 950, 8192, 8175, 8141, 8178, 8156, 8119, 8114, 8113, 8112, 8111,
-    8110, 8109, 8108, 8116, 8137, 8180, 8154, 8107, 8106, 8105, 8104, 8103, 8102, 8101,
-    8100, 8115, 8136, 7821, 7823, 7822, 8148, 8152, 8151, 951, 952, 7916, 7899, 7871,
-    7902, 7880, 7849, 7844, 7843, 7842, 7841, 7840, 7839, 7838, 7846, 7867, 7904, 7878,
-    7837, 7836, 7835, 7834, 7833, 7832, 7831, 7830, 7845, 7866, 7827, 7829, 7828, 8147,
-    8150, 8149, 985, 990, 977, 986, 984, 989, 972, 5889, 5895, 5865, 5867, 5869, 5871,
-    5873, 5875, 5877, 5879, 5881, 5883, 5885, 5887, 969, 966, 7230, 7213, 7179, 7216,
-    7194, 7157, 7152, 7151, 7150, 7149, 7148, 7147, 7146, 7154, 7175, 7218, 7192, 7145,
-    7144, 7143, 7142, 7141, 7140, 7139, 7138, 7153, 7174, 6859, 6861, 6860, 7186, 7190,
-    7189, 967, 968, 6954, 6937, 6909, 6940, 6918, 6887, 6882, 6881, 6880, 6879, 6878,
-    6877, 6876, 6884, 6905, 6942, 6916, 6875, 6874, 6873, 6872, 6871, 6870, 6869, 6868,
-    6883, 6904, 6865, 6867, 6866, 7185, 7188, 7187, 1007, 1012, 1018, 1008, 1029, 1011,
-    980, 4927, 4933, 4903, 4905, 4907, 4909, 4911, 4913, 4915, 4917, 4919, 4921, 4923,
-    4925, 1006, 1003, 6261, 6244, 6210, 6247, 6225, 6188, 6183, 6182, 6181, 6180, 6179,
-    6178, 6177, 6185, 6206, 6249, 6223, 6176, 6175, 6174, 6173, 6172, 6171, 6170, 6169,
-    6184, 6205, 5890, 5892, 5891, 6217, 6221, 6220, 1004, 1005, 5985, 5968, 5940, 5971,
-    5949, 5918, 5913, 5912, 5911, 5910, 5909, 5908, 5907, 5915, 5936, 5973, 5947, 5906,
-    5905, 5904, 5903, 5902, 5901, 5900, 5899, 5914, 5935, 5896, 5898, 5897, 6216, 6219,
-    6218, 1038, 1043, 1030, 1039, 1037, 1042, 1025, 3958, 3964, 3934, 3936, 3938, 3940,
-    3942, 3944, 3946, 3948, 3950, 3952, 3954, 3956, 1022, 1019, 5299, 5282, 5248, 5285,
-    5263, 5226, 5221, 5220, 5219, 5218, 5217, 5216, 5215, 5223, 5244, 5287, 5261, 5214,
-    5213, 5212, 5211, 5210, 5209, 5208, 5207, 5222, 5243, 4928, 4930, 4929, 5255, 5259,
-    5258, 1020, 1021, 5023, 5006, 4978, 5009, 4987, 4956, 4951, 4950, 4949, 4948, 4947,
-    4946, 4945, 4953, 4974, 5011, 4985, 4944, 4943, 4942, 4941, 4940, 4939, 4938, 4937,
-    4952, 4973, 4934, 4936, 4935, 5254, 5257, 5256, 1060, 1065, 1071, 1061, 1082, 1064,
-    1033, 2996, 3002, 2972, 2974, 2976, 2978, 2980, 2982, 2984, 2986, 2988, 2990, 2992,
-    2994, 1059, 1056, 4330, 4313, 4279, 4316, 4294, 4257, 4252, 4251, 4250, 4249, 4248,
-    4247, 4246, 4254, 4275, 4318, 4292, 4245, 4244, 4243, 4242, 4241, 4240, 4239, 4238,
-    4253, 4274, 3959, 3961, 3960, 4286, 4290, 4289, 1057, 1058, 4054, 4037, 4009, 4040,
-    4018, 3987, 3982, 3981, 3980, 3979, 3978, 3977, 3976, 3984, 4005, 4042, 4016, 3975,
-    3974, 3973, 3972, 3971, 3970, 3969, 3968, 3983, 4004, 3965, 3967, 3966, 4285, 4288,
-    4287, 1091, 1096, 1083, 1092, 1090, 1095, 1078, 2027, 2033, 2003, 2005, 2007, 2009,
-    2011, 2013, 2015, 2017, 2019, 2021, 2023, 2025, 1075, 1072, 3368, 3351, 3317, 3354,
-    3332, 3295, 3290, 3289, 3288, 3287, 3286, 3285, 3284, 3292, 3313, 3356, 3330, 3283,
-    3282, 3281, 3280, 3279, 3278, 3277, 3276, 3291, 3312, 2997, 2999, 2998, 3324, 3328,
-    3327, 1073, 1074, 3092, 3075, 3047, 3078, 3056, 3025, 3020, 3019, 3018, 3017, 3016,
-    3015, 3014, 3022, 3043, 3080, 3054, 3013, 3012, 3011, 3010, 3009, 3008, 3007, 3006,
-    3021, 3042, 3003, 3005, 3004, 3323, 3326, 3325, 1113, 1118, 1124, 1114, 1195, 1117,
-    1086, 1291, 1297, 1267, 1269, 1271, 1273, 1275, 1277, 1279, 1281, 1283, 1285, 1287,
-    1289, 1112, 1109, 2399, 2382, 2348, 2385, 2363, 2326, 2321, 2320, 2319, 2318, 2317,
-    2316, 2315, 2323, 2344, 2387, 2361, 2314, 2313, 2312, 2311, 2310, 2309, 2308, 2307,
-    2322, 2343, 2028, 2030, 2029, 2355, 2359, 2358, 1110, 1111, 2123, 2106, 2078, 2109,
-    2087, 2056, 2051, 2050, 2049, 2048, 2047, 2046, 2045, 2053, 2074, 2111, 2085, 2044,
-    2043, 2042, 2041, 2040, 2039, 2038, 2037, 2052, 2073, 2034, 2036, 2035, 2354, 2357,
-    2356, 1215, 1212, 1201, 1186, 1199, 1188, 1191, 1135, 1182, 1153, 1155, 1157, 1159,
-    1161, 1163, 1165, 1167, 1169, 1171, 1173, 1175, 1126, 1129, 1552, 1535, 1501, 1538,
-    1516, 1479, 1474, 1473, 1472, 1471, 1470, 1469, 1468, 1476, 1497, 1540, 1514, 1467,
-    1466, 1465, 1464, 1463, 1462, 1461, 1460, 1475, 1496, 1292, 1294, 1293, 1508, 1512,
-    1511, 1137, 1176, 1387, 1370, 1342, 1373, 1351, 1320, 1315, 1314, 1313, 1312, 1311,
-    1310, 1309, 1317, 1338, 1375, 1349, 1308, 1307, 1306, 1305, 1304, 1303, 1302, 1301,
-    1316, 1337, 1298, 1300, 1299, 1507, 1510, 1509,
+pub static KKT_DIAG_POS: [u32; 1878usize] = [
+    11262, 11296, 11327, 12555, 871, 12556, 12559, 436, 601, 242, 288, 545, 490, 335,
+    383, 941, 935, 56, 73, 70, 31, 33, 35, 37, 39, 41, 43, 45, 28, 49, 157, 168, 165,
+    132, 134, 136, 138, 140, 142, 144, 146, 129, 150, 602, 608, 883, 910, 913, 918, 891,
+    890, 889, 888, 887, 886, 885, 884, 11376, 11426, 11449, 11469, 880, 862, 872, 11525,
+    11582, 11679, 11777, 11837, 11898, 11999, 12101, 852, 948, 660, 677, 674, 635, 637,
+    639, 641, 643, 645, 647, 649, 632, 653, 757, 768, 765, 732, 734, 736, 738, 740, 742,
+    744, 746, 729, 750, 952, 958, 803, 830, 833, 836, 811, 810, 809, 808, 807, 806, 805,
+    804, 11106, 11163, 11193, 11221, 858, 800, 876, 10879, 11050, 12205, 12310, 10992,
+    10935, 12416, 12523, 1023, 11229, 10589, 10606, 10603, 10564, 10566, 10568, 10570,
+    10572, 10574, 10576, 10578, 10561, 10582, 10317, 10328, 10325, 10292, 10294, 10296,
+    10298, 10300, 10302, 10304, 10306, 10289, 10310, 1024, 1030, 974, 1001, 1004, 1007,
+    982, 981, 980, 979, 978, 977, 976, 975, 9946, 10000, 9893, 10024, 1045, 971, 854,
+    10083, 10266, 10729, 10824, 10204, 10143, 10449, 10542, 1110, 1117, 9633, 9650, 9647,
+    9608, 9610, 9612, 9614, 9616, 9618, 9620, 9622, 9605, 9626, 9361, 9372, 9369, 9336,
+    9338, 9340, 9342, 9344, 9346, 9348, 9350, 9333, 9354, 1118, 1124, 1061, 1088, 1091,
+    1094, 1069, 1068, 1067, 1066, 1065, 1064, 1063, 1062, 8957, 9010, 9036, 9060, 1053,
+    1058, 1041, 9127, 9310, 9773, 9868, 9248, 9187, 9493, 9586, 1188, 9068, 8670, 8687,
+    8684, 8645, 8647, 8649, 8651, 8653, 8655, 8657, 8659, 8642, 8663, 8398, 8409, 8406,
+    8373, 8375, 8377, 8379, 8381, 8383, 8385, 8387, 8370, 8391, 1189, 1195, 1139, 1166,
+    1169, 1172, 1147, 1146, 1145, 1144, 1143, 1142, 1141, 1140, 8027, 8081, 7974, 8105,
+    1210, 1136, 1049, 8164, 8347, 8810, 8905, 8285, 8224, 8530, 8623, 1275, 1282, 7714,
+    7731, 7728, 7689, 7691, 7693, 7695, 7697, 7699, 7701, 7703, 7686, 7707, 7442, 7453,
+    7450, 7417, 7419, 7421, 7423, 7425, 7427, 7429, 7431, 7414, 7435, 1283, 1289, 1226,
+    1253, 1256, 1259, 1234, 1233, 1232, 1231, 1230, 1229, 1228, 1227, 7038, 7091, 7117,
+    7141, 1218, 1223, 1206, 7208, 7391, 7854, 7949, 7329, 7268, 7574, 7667, 1353, 7149,
+    6751, 6768, 6765, 6726, 6728, 6730, 6732, 6734, 6736, 6738, 6740, 6723, 6744, 6479,
+    6490, 6487, 6454, 6456, 6458, 6460, 6462, 6464, 6466, 6468, 6451, 6472, 1354, 1360,
+    1304, 1331, 1334, 1337, 1312, 1311, 1310, 1309, 1308, 1307, 1306, 1305, 6108, 6162,
+    6055, 6186, 1375, 1301, 1214, 6245, 6428, 6891, 6986, 6366, 6305, 6611, 6704, 1440,
+    1447, 5795, 5812, 5809, 5770, 5772, 5774, 5776, 5778, 5780, 5782, 5784, 5767, 5788,
+    5523, 5534, 5531, 5498, 5500, 5502, 5504, 5506, 5508, 5510, 5512, 5495, 5516, 1448,
+    1454, 1391, 1418, 1421, 1424, 1399, 1398, 1397, 1396, 1395, 1394, 1393, 1392, 5119,
+    5172, 5198, 5222, 1383, 1388, 1371, 5289, 5472, 5935, 6030, 5410, 5349, 5655, 5748,
+    1518, 5230, 4832, 4849, 4846, 4807, 4809, 4811, 4813, 4815, 4817, 4819, 4821, 4804,
+    4825, 4560, 4571, 4568, 4535, 4537, 4539, 4541, 4543, 4545, 4547, 4549, 4532, 4553,
+    1519, 1525, 1469, 1496, 1499, 1502, 1477, 1476, 1475, 1474, 1473, 1472, 1471, 1470,
+    4189, 4243, 4136, 4267, 1540, 1466, 1379, 4326, 4509, 4972, 5067, 4447, 4386, 4692,
+    4785, 1605, 1612, 3876, 3893, 3890, 3851, 3853, 3855, 3857, 3859, 3861, 3863, 3865,
+    3848, 3869, 3604, 3615, 3612, 3579, 3581, 3583, 3585, 3587, 3589, 3591, 3593, 3576,
+    3597, 1613, 1619, 1556, 1583, 1586, 1589, 1564, 1563, 1562, 1561, 1560, 1559, 1558,
+    1557, 3200, 3253, 3279, 3303, 1548, 1553, 1536, 3370, 3553, 4016, 4111, 3491, 3430,
+    3736, 3829, 1683, 3311, 2913, 2930, 2927, 2888, 2890, 2892, 2894, 2896, 2898, 2900,
+    2902, 2885, 2906, 2641, 2652, 2649, 2616, 2618, 2620, 2622, 2624, 2626, 2628, 2630,
+    2613, 2634, 1684, 1690, 1634, 1661, 1664, 1667, 1642, 1641, 1640, 1639, 1638, 1637,
+    1636, 1635, 2270, 2324, 2217, 2348, 1766, 1631, 1544, 2407, 2590, 3053, 3148, 2528,
+    2467, 2773, 2866, 1782, 1778, 2068, 2085, 2082, 2043, 2045, 2047, 2049, 2051, 2053,
+    2055, 2057, 2040, 2061, 1903, 1914, 1911, 1878, 1880, 1882, 1884, 1886, 1888, 1890,
+    1892, 1875, 1896, 1699, 1791, 1712, 1739, 1742, 1745, 1720, 1719, 1718, 1717, 1716,
+    1715, 1714, 1713, 1852, 1827, 1769, 1757, 1770, 1756, 1762, 1711, 1704, 2192, 2153,
+    1803, 1796, 2021, 1982, 916, 917, 867, 863, 869, 12558, 12561, 6, 0, 8, 9, 2, 4, 109,
+    110, 866, 929, 868, 861, 882, 865, 875, 605, 607, 611, 613, 909, 928, 912, 926, 915,
+    924, 920, 922, 893, 895, 897, 899, 901, 903, 905, 907, 7, 1, 102, 85, 51, 88, 66, 29,
+    24, 23, 22, 21, 20, 19, 18, 26, 47, 90, 64, 17, 16, 15, 14, 13, 12, 11, 10, 25, 46,
+    103, 105, 104, 58, 62, 61, 3, 5, 197, 180, 152, 183, 161, 130, 125, 124, 123, 122,
+    121, 120, 119, 127, 148, 185, 159, 118, 117, 116, 115, 114, 113, 112, 111, 126, 147,
+    106, 108, 107, 57, 60, 59, 798, 847, 853, 799, 860, 802, 878, 955, 957, 961, 963,
+    829, 846, 832, 844, 835, 842, 838, 840, 813, 815, 817, 819, 821, 823, 825, 827, 964,
+    949, 706, 689, 655, 692, 670, 633, 628, 627, 626, 625, 624, 623, 622, 630, 651, 694,
+    668, 621, 620, 619, 618, 617, 616, 615, 614, 629, 650, 603, 708, 707, 662, 666, 665,
+    950, 951, 797, 780, 752, 783, 761, 730, 725, 724, 723, 722, 721, 720, 719, 727, 748,
+    785, 759, 718, 717, 716, 715, 714, 713, 712, 711, 726, 747, 609, 710, 709, 661, 664,
+    663, 969, 1018, 1036, 970, 1047, 973, 856, 1027, 1029, 1033, 1035, 1000, 1017, 1003,
+    1015, 1006, 1013, 1009, 1011, 984, 986, 988, 990, 992, 994, 996, 998, 968, 965,
+    10635, 10618, 10584, 10621, 10599, 10562, 10557, 10556, 10555, 10554, 10553, 10552,
+    10551, 10559, 10580, 10623, 10597, 10550, 10549, 10548, 10547, 10546, 10545, 10544,
+    10543, 10558, 10579, 953, 10268, 10267, 10591, 10595, 10594, 966, 967, 10357, 10340,
+    10312, 10343, 10321, 10290, 10285, 10284, 10283, 10282, 10281, 10280, 10279, 10287,
+    10308, 10345, 10319, 10278, 10277, 10276, 10275, 10274, 10273, 10272, 10271, 10286,
+    10307, 959, 10270, 10269, 10590, 10593, 10592, 1056, 1105, 1048, 1057, 1055, 1060,
+    1043, 1121, 1123, 1127, 1129, 1087, 1104, 1090, 1102, 1093, 1100, 1096, 1098, 1071,
+    1073, 1075, 1077, 1079, 1081, 1083, 1085, 1040, 1037, 9679, 9662, 9628, 9665, 9643,
+    9606, 9601, 9600, 9599, 9598, 9597, 9596, 9595, 9603, 9624, 9667, 9641, 9594, 9593,
+    9592, 9591, 9590, 9589, 9588, 9587, 9602, 9623, 1025, 9312, 9311, 9635, 9639, 9638,
+    1038, 1039, 9401, 9384, 9356, 9387, 9365, 9334, 9329, 9328, 9327, 9326, 9325, 9324,
+    9323, 9331, 9352, 9389, 9363, 9322, 9321, 9320, 9319, 9318, 9317, 9316, 9315, 9330,
+    9351, 1031, 9314, 9313, 9634, 9637, 9636, 1134, 1183, 1201, 1135, 1212, 1138, 1051,
+    1192, 1194, 1198, 1200, 1165, 1182, 1168, 1180, 1171, 1178, 1174, 1176, 1149, 1151,
+    1153, 1155, 1157, 1159, 1161, 1163, 1133, 1130, 8716, 8699, 8665, 8702, 8680, 8643,
+    8638, 8637, 8636, 8635, 8634, 8633, 8632, 8640, 8661, 8704, 8678, 8631, 8630, 8629,
+    8628, 8627, 8626, 8625, 8624, 8639, 8660, 1119, 8349, 8348, 8672, 8676, 8675, 1131,
+    1132, 8438, 8421, 8393, 8424, 8402, 8371, 8366, 8365, 8364, 8363, 8362, 8361, 8360,
+    8368, 8389, 8426, 8400, 8359, 8358, 8357, 8356, 8355, 8354, 8353, 8352, 8367, 8388,
+    1125, 8351, 8350, 8671, 8674, 8673, 1221, 1270, 1213, 1222, 1220, 1225, 1208, 1286,
+    1288, 1292, 1294, 1252, 1269, 1255, 1267, 1258, 1265, 1261, 1263, 1236, 1238, 1240,
+    1242, 1244, 1246, 1248, 1250, 1205, 1202, 7760, 7743, 7709, 7746, 7724, 7687, 7682,
+    7681, 7680, 7679, 7678, 7677, 7676, 7684, 7705, 7748, 7722, 7675, 7674, 7673, 7672,
+    7671, 7670, 7669, 7668, 7683, 7704, 1190, 7393, 7392, 7716, 7720, 7719, 1203, 1204,
+    7482, 7465, 7437, 7468, 7446, 7415, 7410, 7409, 7408, 7407, 7406, 7405, 7404, 7412,
+    7433, 7470, 7444, 7403, 7402, 7401, 7400, 7399, 7398, 7397, 7396, 7411, 7432, 1196,
+    7395, 7394, 7715, 7718, 7717, 1299, 1348, 1366, 1300, 1377, 1303, 1216, 1357, 1359,
+    1363, 1365, 1330, 1347, 1333, 1345, 1336, 1343, 1339, 1341, 1314, 1316, 1318, 1320,
+    1322, 1324, 1326, 1328, 1298, 1295, 6797, 6780, 6746, 6783, 6761, 6724, 6719, 6718,
+    6717, 6716, 6715, 6714, 6713, 6721, 6742, 6785, 6759, 6712, 6711, 6710, 6709, 6708,
+    6707, 6706, 6705, 6720, 6741, 1284, 6430, 6429, 6753, 6757, 6756, 1296, 1297, 6519,
+    6502, 6474, 6505, 6483, 6452, 6447, 6446, 6445, 6444, 6443, 6442, 6441, 6449, 6470,
+    6507, 6481, 6440, 6439, 6438, 6437, 6436, 6435, 6434, 6433, 6448, 6469, 1290, 6432,
+    6431, 6752, 6755, 6754, 1386, 1435, 1378, 1387, 1385, 1390, 1373, 1451, 1453, 1457,
+    1459, 1417, 1434, 1420, 1432, 1423, 1430, 1426, 1428, 1401, 1403, 1405, 1407, 1409,
+    1411, 1413, 1415, 1370, 1367, 5841, 5824, 5790, 5827, 5805, 5768, 5763, 5762, 5761,
+    5760, 5759, 5758, 5757, 5765, 5786, 5829, 5803, 5756, 5755, 5754, 5753, 5752, 5751,
+    5750, 5749, 5764, 5785, 1355, 5474, 5473, 5797, 5801, 5800, 1368, 1369, 5563, 5546,
+    5518, 5549, 5527, 5496, 5491, 5490, 5489, 5488, 5487, 5486, 5485, 5493, 5514, 5551,
+    5525, 5484, 5483, 5482, 5481, 5480, 5479, 5478, 5477, 5492, 5513, 1361, 5476, 5475,
+    5796, 5799, 5798, 1464, 1513, 1531, 1465, 1542, 1468, 1381, 1522, 1524, 1528, 1530,
+    1495, 1512, 1498, 1510, 1501, 1508, 1504, 1506, 1479, 1481, 1483, 1485, 1487, 1489,
+    1491, 1493, 1463, 1460, 4878, 4861, 4827, 4864, 4842, 4805, 4800, 4799, 4798, 4797,
+    4796, 4795, 4794, 4802, 4823, 4866, 4840, 4793, 4792, 4791, 4790, 4789, 4788, 4787,
+    4786, 4801, 4822, 1449, 4511, 4510, 4834, 4838, 4837, 1461, 1462, 4600, 4583, 4555,
+    4586, 4564, 4533, 4528, 4527, 4526, 4525, 4524, 4523, 4522, 4530, 4551, 4588, 4562,
+    4521, 4520, 4519, 4518, 4517, 4516, 4515, 4514, 4529, 4550, 1455, 4513, 4512, 4833,
+    4836, 4835, 1551, 1600, 1543, 1552, 1550, 1555, 1538, 1616, 1618, 1622, 1624, 1582,
+    1599, 1585, 1597, 1588, 1595, 1591, 1593, 1566, 1568, 1570, 1572, 1574, 1576, 1578,
+    1580, 1535, 1532, 3922, 3905, 3871, 3908, 3886, 3849, 3844, 3843, 3842, 3841, 3840,
+    3839, 3838, 3846, 3867, 3910, 3884, 3837, 3836, 3835, 3834, 3833, 3832, 3831, 3830,
+    3845, 3866, 1520, 3555, 3554, 3878, 3882, 3881, 1533, 1534, 3644, 3627, 3599, 3630,
+    3608, 3577, 3572, 3571, 3570, 3569, 3568, 3567, 3566, 3574, 3595, 3632, 3606, 3565,
+    3564, 3563, 3562, 3561, 3560, 3559, 3558, 3573, 3594, 1526, 3557, 3556, 3877, 3880,
+    3879, 1629, 1678, 1696, 1630, 1768, 1633, 1546, 1687, 1689, 1693, 1695, 1660, 1677,
+    1663, 1675, 1666, 1673, 1669, 1671, 1644, 1646, 1648, 1650, 1652, 1654, 1656, 1658,
+    1628, 1625, 2959, 2942, 2908, 2945, 2923, 2886, 2881, 2880, 2879, 2878, 2877, 2876,
+    2875, 2883, 2904, 2947, 2921, 2874, 2873, 2872, 2871, 2870, 2869, 2868, 2867, 2882,
+    2903, 1614, 2592, 2591, 2915, 2919, 2918, 1626, 1627, 2681, 2664, 2636, 2667, 2645,
+    2614, 2609, 2608, 2607, 2606, 2605, 2604, 2603, 2611, 2632, 2669, 2643, 2602, 2601,
+    2600, 2599, 2598, 2597, 2596, 2595, 2610, 2631, 1620, 2594, 2593, 2914, 2917, 2916,
+    1788, 1785, 1774, 1759, 1772, 1761, 1764, 1701, 1707, 1793, 1799, 1738, 1755, 1741,
+    1753, 1744, 1751, 1747, 1749, 1722, 1724, 1726, 1728, 1730, 1732, 1734, 1736, 1697,
+    1698, 2114, 2097, 2063, 2100, 2078, 2041, 2036, 2035, 2034, 2033, 2032, 2031, 2030,
+    2038, 2059, 2102, 2076, 2029, 2028, 2027, 2026, 2025, 2024, 2023, 2022, 2037, 2058,
+    1685, 1854, 1853, 2070, 2074, 2073, 1789, 1790, 1943, 1926, 1898, 1929, 1907, 1876,
+    1871, 1870, 1869, 1868, 1867, 1866, 1865, 1873, 1894, 1931, 1905, 1864, 1863, 1862,
+    1861, 1860, 1859, 1858, 1857, 1872, 1893, 1691, 1856, 1855, 2069, 2072, 2071,
 ];
 /// The model's NLP descriptor (see `sicnav_core::problem`).
 pub static NLP: NlpDescriptor = NlpDescriptor {
@@ -49772,13 +50339,13 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
     n_x: N_X,
     n_p: N_P,
     n_g: N_G,
-    jac_nnz: 6987usize,
-    hess_nnz: 4260usize,
+    jac_nnz: 7443usize,
+    hess_nnz: 4548usize,
     kinds: &[
         BlockKind {
             name: "init",
             n_x: 15usize,
-            n_p: 119usize,
+            n_p: 120usize,
             n_g: 15usize,
             eval: init_eval,
             grad: init_grad,
@@ -49794,9 +50361,9 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
         },
         BlockKind {
             name: "stage",
-            n_x: 34usize,
-            n_p: 123usize,
-            n_g: 21usize,
+            n_x: 38usize,
+            n_p: 124usize,
+            n_g: 27usize,
             eval: stage_eval,
             grad: stage_grad,
             grad_cols: &STAGE_GRAD_COLS,
@@ -49812,7 +50379,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
         BlockKind {
             name: "human",
             n_x: 32usize,
-            n_p: 151usize,
+            n_p: 152usize,
             n_g: 35usize,
             eval: human_eval,
             grad: human_grad,
@@ -49851,320 +50418,320 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             name: "step 0 human 0",
             var_map: &VAR_MAP_2,
             par_map: &PAR_MAP_2,
-            row_offset: 36usize,
-            jac_offset: 84usize,
-            hess_offset: 33usize,
+            row_offset: 42usize,
+            jac_offset: 122usize,
+            hess_offset: 57usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 0 human 1",
             var_map: &VAR_MAP_3,
             par_map: &PAR_MAP_3,
-            row_offset: 71usize,
-            jac_offset: 340usize,
-            hess_offset: 194usize,
+            row_offset: 77usize,
+            jac_offset: 378usize,
+            hess_offset: 218usize,
         },
         BlockInstance {
             kind: 1usize,
             name: "step 1",
             var_map: &VAR_MAP_4,
             par_map: &PAR_MAP_4,
-            row_offset: 106usize,
-            jac_offset: 596usize,
-            hess_offset: 355usize,
+            row_offset: 112usize,
+            jac_offset: 634usize,
+            hess_offset: 379usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 1 human 0",
             var_map: &VAR_MAP_5,
             par_map: &PAR_MAP_5,
-            row_offset: 127usize,
-            jac_offset: 665usize,
-            hess_offset: 388usize,
+            row_offset: 139usize,
+            jac_offset: 741usize,
+            hess_offset: 436usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 1 human 1",
             var_map: &VAR_MAP_6,
             par_map: &PAR_MAP_6,
-            row_offset: 162usize,
-            jac_offset: 921usize,
-            hess_offset: 549usize,
+            row_offset: 174usize,
+            jac_offset: 997usize,
+            hess_offset: 597usize,
         },
         BlockInstance {
             kind: 1usize,
             name: "step 2",
             var_map: &VAR_MAP_7,
             par_map: &PAR_MAP_7,
-            row_offset: 197usize,
-            jac_offset: 1177usize,
-            hess_offset: 710usize,
+            row_offset: 209usize,
+            jac_offset: 1253usize,
+            hess_offset: 758usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 2 human 0",
             var_map: &VAR_MAP_8,
             par_map: &PAR_MAP_8,
-            row_offset: 218usize,
-            jac_offset: 1246usize,
-            hess_offset: 743usize,
+            row_offset: 236usize,
+            jac_offset: 1360usize,
+            hess_offset: 815usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 2 human 1",
             var_map: &VAR_MAP_9,
             par_map: &PAR_MAP_9,
-            row_offset: 253usize,
-            jac_offset: 1502usize,
-            hess_offset: 904usize,
+            row_offset: 271usize,
+            jac_offset: 1616usize,
+            hess_offset: 976usize,
         },
         BlockInstance {
             kind: 1usize,
             name: "step 3",
             var_map: &VAR_MAP_10,
             par_map: &PAR_MAP_10,
-            row_offset: 288usize,
-            jac_offset: 1758usize,
-            hess_offset: 1065usize,
+            row_offset: 306usize,
+            jac_offset: 1872usize,
+            hess_offset: 1137usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 3 human 0",
             var_map: &VAR_MAP_11,
             par_map: &PAR_MAP_11,
-            row_offset: 309usize,
-            jac_offset: 1827usize,
-            hess_offset: 1098usize,
+            row_offset: 333usize,
+            jac_offset: 1979usize,
+            hess_offset: 1194usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 3 human 1",
             var_map: &VAR_MAP_12,
             par_map: &PAR_MAP_12,
-            row_offset: 344usize,
-            jac_offset: 2083usize,
-            hess_offset: 1259usize,
+            row_offset: 368usize,
+            jac_offset: 2235usize,
+            hess_offset: 1355usize,
         },
         BlockInstance {
             kind: 1usize,
             name: "step 4",
             var_map: &VAR_MAP_13,
             par_map: &PAR_MAP_13,
-            row_offset: 379usize,
-            jac_offset: 2339usize,
-            hess_offset: 1420usize,
+            row_offset: 403usize,
+            jac_offset: 2491usize,
+            hess_offset: 1516usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 4 human 0",
             var_map: &VAR_MAP_14,
             par_map: &PAR_MAP_14,
-            row_offset: 400usize,
-            jac_offset: 2408usize,
-            hess_offset: 1453usize,
+            row_offset: 430usize,
+            jac_offset: 2598usize,
+            hess_offset: 1573usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 4 human 1",
             var_map: &VAR_MAP_15,
             par_map: &PAR_MAP_15,
-            row_offset: 435usize,
-            jac_offset: 2664usize,
-            hess_offset: 1614usize,
+            row_offset: 465usize,
+            jac_offset: 2854usize,
+            hess_offset: 1734usize,
         },
         BlockInstance {
             kind: 1usize,
             name: "step 5",
             var_map: &VAR_MAP_16,
             par_map: &PAR_MAP_16,
-            row_offset: 470usize,
-            jac_offset: 2920usize,
-            hess_offset: 1775usize,
+            row_offset: 500usize,
+            jac_offset: 3110usize,
+            hess_offset: 1895usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 5 human 0",
             var_map: &VAR_MAP_17,
             par_map: &PAR_MAP_17,
-            row_offset: 491usize,
-            jac_offset: 2989usize,
-            hess_offset: 1808usize,
+            row_offset: 527usize,
+            jac_offset: 3217usize,
+            hess_offset: 1952usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 5 human 1",
             var_map: &VAR_MAP_18,
             par_map: &PAR_MAP_18,
-            row_offset: 526usize,
-            jac_offset: 3245usize,
-            hess_offset: 1969usize,
+            row_offset: 562usize,
+            jac_offset: 3473usize,
+            hess_offset: 2113usize,
         },
         BlockInstance {
             kind: 1usize,
             name: "step 6",
             var_map: &VAR_MAP_19,
             par_map: &PAR_MAP_19,
-            row_offset: 561usize,
-            jac_offset: 3501usize,
-            hess_offset: 2130usize,
+            row_offset: 597usize,
+            jac_offset: 3729usize,
+            hess_offset: 2274usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 6 human 0",
             var_map: &VAR_MAP_20,
             par_map: &PAR_MAP_20,
-            row_offset: 582usize,
-            jac_offset: 3570usize,
-            hess_offset: 2163usize,
+            row_offset: 624usize,
+            jac_offset: 3836usize,
+            hess_offset: 2331usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 6 human 1",
             var_map: &VAR_MAP_21,
             par_map: &PAR_MAP_21,
-            row_offset: 617usize,
-            jac_offset: 3826usize,
-            hess_offset: 2324usize,
+            row_offset: 659usize,
+            jac_offset: 4092usize,
+            hess_offset: 2492usize,
         },
         BlockInstance {
             kind: 1usize,
             name: "step 7",
             var_map: &VAR_MAP_22,
             par_map: &PAR_MAP_22,
-            row_offset: 652usize,
-            jac_offset: 4082usize,
-            hess_offset: 2485usize,
+            row_offset: 694usize,
+            jac_offset: 4348usize,
+            hess_offset: 2653usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 7 human 0",
             var_map: &VAR_MAP_23,
             par_map: &PAR_MAP_23,
-            row_offset: 673usize,
-            jac_offset: 4151usize,
-            hess_offset: 2518usize,
+            row_offset: 721usize,
+            jac_offset: 4455usize,
+            hess_offset: 2710usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 7 human 1",
             var_map: &VAR_MAP_24,
             par_map: &PAR_MAP_24,
-            row_offset: 708usize,
-            jac_offset: 4407usize,
-            hess_offset: 2679usize,
+            row_offset: 756usize,
+            jac_offset: 4711usize,
+            hess_offset: 2871usize,
         },
         BlockInstance {
             kind: 1usize,
             name: "step 8",
             var_map: &VAR_MAP_25,
             par_map: &PAR_MAP_25,
-            row_offset: 743usize,
-            jac_offset: 4663usize,
-            hess_offset: 2840usize,
+            row_offset: 791usize,
+            jac_offset: 4967usize,
+            hess_offset: 3032usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 8 human 0",
             var_map: &VAR_MAP_26,
             par_map: &PAR_MAP_26,
-            row_offset: 764usize,
-            jac_offset: 4732usize,
-            hess_offset: 2873usize,
+            row_offset: 818usize,
+            jac_offset: 5074usize,
+            hess_offset: 3089usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 8 human 1",
             var_map: &VAR_MAP_27,
             par_map: &PAR_MAP_27,
-            row_offset: 799usize,
-            jac_offset: 4988usize,
-            hess_offset: 3034usize,
+            row_offset: 853usize,
+            jac_offset: 5330usize,
+            hess_offset: 3250usize,
         },
         BlockInstance {
             kind: 1usize,
             name: "step 9",
             var_map: &VAR_MAP_28,
             par_map: &PAR_MAP_28,
-            row_offset: 834usize,
-            jac_offset: 5244usize,
-            hess_offset: 3195usize,
+            row_offset: 888usize,
+            jac_offset: 5586usize,
+            hess_offset: 3411usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 9 human 0",
             var_map: &VAR_MAP_29,
             par_map: &PAR_MAP_29,
-            row_offset: 855usize,
-            jac_offset: 5313usize,
-            hess_offset: 3228usize,
+            row_offset: 915usize,
+            jac_offset: 5693usize,
+            hess_offset: 3468usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 9 human 1",
             var_map: &VAR_MAP_30,
             par_map: &PAR_MAP_30,
-            row_offset: 890usize,
-            jac_offset: 5569usize,
-            hess_offset: 3389usize,
+            row_offset: 950usize,
+            jac_offset: 5949usize,
+            hess_offset: 3629usize,
         },
         BlockInstance {
             kind: 1usize,
             name: "step 10",
             var_map: &VAR_MAP_31,
             par_map: &PAR_MAP_31,
-            row_offset: 925usize,
-            jac_offset: 5825usize,
-            hess_offset: 3550usize,
+            row_offset: 985usize,
+            jac_offset: 6205usize,
+            hess_offset: 3790usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 10 human 0",
             var_map: &VAR_MAP_32,
             par_map: &PAR_MAP_32,
-            row_offset: 946usize,
-            jac_offset: 5894usize,
-            hess_offset: 3583usize,
+            row_offset: 1012usize,
+            jac_offset: 6312usize,
+            hess_offset: 3847usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 10 human 1",
             var_map: &VAR_MAP_33,
             par_map: &PAR_MAP_33,
-            row_offset: 981usize,
-            jac_offset: 6150usize,
-            hess_offset: 3744usize,
+            row_offset: 1047usize,
+            jac_offset: 6568usize,
+            hess_offset: 4008usize,
         },
         BlockInstance {
             kind: 1usize,
             name: "step 11",
             var_map: &VAR_MAP_34,
             par_map: &PAR_MAP_34,
-            row_offset: 1016usize,
-            jac_offset: 6406usize,
-            hess_offset: 3905usize,
+            row_offset: 1082usize,
+            jac_offset: 6824usize,
+            hess_offset: 4169usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 11 human 0",
             var_map: &VAR_MAP_35,
             par_map: &PAR_MAP_35,
-            row_offset: 1037usize,
-            jac_offset: 6475usize,
-            hess_offset: 3938usize,
+            row_offset: 1109usize,
+            jac_offset: 6931usize,
+            hess_offset: 4226usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 11 human 1",
             var_map: &VAR_MAP_36,
             par_map: &PAR_MAP_36,
-            row_offset: 1072usize,
-            jac_offset: 6731usize,
-            hess_offset: 4099usize,
+            row_offset: 1144usize,
+            jac_offset: 7187usize,
+            hess_offset: 4387usize,
         },
     ],
     bounds,
     kkt: KktPattern {
-        n: 1806usize,
+        n: 1878usize,
         perm: &KKT_PERM,
         ap: &KKT_AP,
         ai: &KKT_AI,

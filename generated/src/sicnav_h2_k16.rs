@@ -16,10 +16,10 @@ pub const DT: f64 = 0.25;
 /// Decision variables.
 pub const N_X: usize = 927usize;
 /// Parameters.
-pub const N_P: usize = 1207usize;
+pub const N_P: usize = 1208usize;
 /// Constraint rows.
-pub const N_G: usize = 1471usize;
-/// `init_eval`: `x: [f64; 15]`, `p: [f64; 119]` -> `out: [f64; 16]` (46 DAG nodes).
+pub const N_G: usize = 1567usize;
+/// `init_eval`: `x: [f64; 15]`, `p: [f64; 120]` -> `out: [f64; 16]` (46 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -32,7 +32,7 @@ pub const N_G: usize = 1471usize;
 )]
 pub fn init_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 15 && p.len() == 119 && out.len() == 16,
+        x.len() == 15 && p.len() == 120 && out.len() == 16,
         "init_eval: wrong slice lengths"
     );
     out[0] = 0.0;
@@ -52,7 +52,7 @@ pub fn init_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[14] = x[13] - p[18];
     out[15] = x[14] - p[19];
 }
-/// `init_grad`: `x: [f64; 15]`, `p: [f64; 119]` -> `out: [f64; 0]` (0 DAG nodes).
+/// `init_grad`: `x: [f64; 15]`, `p: [f64; 120]` -> `out: [f64; 0]` (0 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -65,11 +65,11 @@ pub fn init_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn init_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 15 && p.len() == 119 && out.is_empty(),
+        x.len() == 15 && p.len() == 120 && out.is_empty(),
         "init_grad: wrong slice lengths"
     );
 }
-/// `init_jac`: `x: [f64; 15]`, `p: [f64; 119]` -> `out: [f64; 15]` (1 DAG nodes).
+/// `init_jac`: `x: [f64; 15]`, `p: [f64; 120]` -> `out: [f64; 15]` (1 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -82,7 +82,7 @@ pub fn init_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn init_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 15 && p.len() == 119 && out.len() == 15,
+        x.len() == 15 && p.len() == 120 && out.len() == 15,
         "init_jac: wrong slice lengths"
     );
     out[0] = 1.0;
@@ -101,7 +101,7 @@ pub fn init_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[13] = 1.0;
     out[14] = 1.0;
 }
-/// `init_hess`: `x: [f64; 15]`, `p: [f64; 135]` -> `out: [f64; 0]` (0 DAG nodes).
+/// `init_hess`: `x: [f64; 15]`, `p: [f64; 136]` -> `out: [f64; 0]` (0 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -114,7 +114,7 @@ pub fn init_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn init_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 15 && p.len() == 135 && out.is_empty(),
+        x.len() == 15 && p.len() == 136 && out.is_empty(),
         "init_hess: wrong slice lengths"
     );
 }
@@ -145,7 +145,7 @@ pub static INIT_ROW_NAMES: [&str; 15usize] = [
     "initial human 1 state 2",
     "initial human 1 state 3",
 ];
-/// `stage_eval`: `x: [f64; 34]`, `p: [f64; 123]` -> `out: [f64; 22]` (586 DAG nodes).
+/// `stage_eval`: `x: [f64; 38]`, `p: [f64; 124]` -> `out: [f64; 28]` (675 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -158,22 +158,22 @@ pub static INIT_ROW_NAMES: [&str; 15usize] = [
 )]
 pub fn stage_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 34 && p.len() == 123 && out.len() == 22,
+        x.len() == 38 && p.len() == 124 && out.len() == 28,
         "stage_eval: wrong slice lengths"
     );
-    let t0 = x[9] - p[119];
-    let t1 = x[10] - p[120];
-    let t2 = p[121] * (t0 * t0 + t1 * t1) + p[113] * (x[14] * x[14]);
-    let t3 = t2 + p[114] * (x[13] * x[13]) + p[115] * (x[15] * x[15]) + x[20] * p[116];
-    let t4 = t3 + p[117] * (x[20] * x[20]) + x[21] * p[116] + p[117] * (x[21] * x[21]);
-    let t5 = t4 + x[22] * p[116] + p[117] * (x[22] * x[22]) + x[23] * p[116];
-    let t6 = t5 + p[117] * (x[23] * x[23]) + x[24] * p[116] + p[117] * (x[24] * x[24]);
-    let t7 = t6 + x[25] * p[116] + p[117] * (x[25] * x[25]) + x[26] * p[116];
-    let t8 = t7 + p[117] * (x[26] * x[26]) + x[27] * p[116] + p[117] * (x[27] * x[27]);
-    let t9 = t8 + x[28] * p[116] + p[117] * (x[28] * x[28]) + x[29] * p[116];
-    let t10 = t9 + p[117] * (x[29] * x[29]) + x[30] * p[116] + p[117] * (x[30] * x[30]);
-    let t11 = t10 + x[31] * p[116] + p[117] * (x[31] * x[31]) + x[32] * p[116];
-    out[0] = t11 + p[117] * (x[32] * x[32]) + x[33] * p[116] + p[117] * (x[33] * x[33]);
+    let t0 = x[9] - p[120];
+    let t1 = x[10] - p[121];
+    let t2 = p[122] * (t0 * t0 + t1 * t1) + p[114] * (x[14] * x[14]);
+    let t3 = t2 + p[115] * (x[13] * x[13]) + p[116] * (x[15] * x[15]) + x[24] * p[117];
+    let t4 = t3 + p[118] * (x[24] * x[24]) + x[25] * p[117] + p[118] * (x[25] * x[25]);
+    let t5 = t4 + x[26] * p[117] + p[118] * (x[26] * x[26]) + x[27] * p[117];
+    let t6 = t5 + p[118] * (x[27] * x[27]) + x[28] * p[117] + p[118] * (x[28] * x[28]);
+    let t7 = t6 + x[29] * p[117] + p[118] * (x[29] * x[29]) + x[30] * p[117];
+    let t8 = t7 + p[118] * (x[30] * x[30]) + x[31] * p[117] + p[118] * (x[31] * x[31]);
+    let t9 = t8 + x[32] * p[117] + p[118] * (x[32] * x[32]) + x[33] * p[117];
+    let t10 = t9 + p[118] * (x[33] * x[33]) + x[34] * p[117] + p[118] * (x[34] * x[34]);
+    let t11 = t10 + x[35] * p[117] + p[118] * (x[35] * x[35]) + x[36] * p[117];
+    out[0] = t11 + p[118] * (x[36] * x[36]) + x[37] * p[117] + p[118] * (x[37] * x[37]);
     let t12 = x[7] * 0.25;
     let t13 = x[2] + x[8] * 0.25;
     out[1] = x[9] - (x[0] + t12 * t13.cos());
@@ -183,280 +183,368 @@ pub fn stage_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[5] = x[13] - x[8];
     out[6] = x[14] - 4.0 * (x[7] - x[3]);
     out[7] = x[15] - 4.0 * (x[8] - x[4]);
-    let t18 = if p[15] != 0.0 {
+    let t16 = p[111] + (p[11] + p[97]);
+    let t17 = t16 * t16;
+    let t19 = if p[15] != 0.0 {
         let t14 = x[9] - x[16];
         let t15 = x[10] - x[17];
-        let t16 = p[111] + (p[11] + p[97]);
-        t14 * t14 + t15 * t15 - t16 * t16
+        t14 * t14 + t15 * t15 - t17
     } else {
         1.0
     };
-    out[8] = x[20] + t18;
-    let t23 = if p[24] != 0.0 {
-        let t19 = x[9] - x[18];
-        let t20 = x[10] - x[19];
-        let t21 = p[111] + (p[20] + p[97]);
-        t19 * t19 + t20 * t20 - t21 * t21
-    } else {
-        1.0
-    };
-    out[9] = x[21] + t23;
-    let t28 = if p[30] != 0.0 {
-        let t24 = x[9] - (p[25] + p[27] * p[122]);
-        let t25 = x[10] - (p[26] + p[28] * p[122]);
-        let t26 = p[111] + (p[29] + p[97]);
-        t24 * t24 + t25 * t25 - t26 * t26
-    } else {
-        1.0
-    };
-    out[10] = x[22] + t28;
-    let t33 = if p[36] != 0.0 {
-        let t29 = x[9] - (p[31] + p[33] * p[122]);
-        let t30 = x[10] - (p[32] + p[34] * p[122]);
-        let t31 = p[111] + (p[35] + p[97]);
-        t29 * t29 + t30 * t30 - t31 * t31
-    } else {
-        1.0
-    };
-    out[11] = x[23] + t33;
-    let t38 = if p[42] != 0.0 {
-        let t34 = x[9] - (p[37] + p[39] * p[122]);
-        let t35 = x[10] - (p[38] + p[40] * p[122]);
-        let t36 = p[111] + (p[41] + p[97]);
-        t34 * t34 + t35 * t35 - t36 * t36
-    } else {
-        1.0
-    };
-    out[12] = x[24] + t38;
-    let t43 = if p[48] != 0.0 {
-        let t39 = x[9] - (p[43] + p[45] * p[122]);
-        let t40 = x[10] - (p[44] + p[46] * p[122]);
-        let t41 = p[111] + (p[47] + p[97]);
-        t39 * t39 + t40 * t40 - t41 * t41
-    } else {
-        1.0
-    };
-    out[13] = x[25] + t43;
-    let t63 = p[97] + p[112];
-    let t64 = t63 * t63;
-    let t66 = if p[53] != 0.0 {
-        let t44 = p[54] * p[54];
-        let t45 = p[51] - p[49];
-        let t46 = x[10] - p[50];
-        let t47 = p[52] - p[50];
-        let t48 = x[9] - p[49];
-        let t49 = t45 * t45 + t47 * t47;
-        let t50 = if 1e-12 > t49 { 1e-12 } else { t49 };
-        let t51 = t50.sqrt();
-        let t52 = (t45 * t46 - t47 * t48) / t51;
-        let t56 = if 0.0 < t44 {
-            let t53 = p[54] * t52;
-            t53 * t53.abs()
+    out[8] = x[24] + t19;
+    let t20 = 0.5 * (x[0] + x[9]);
+    let t22 = 0.5 * (x[1] + x[10]);
+    let t26 = if p[15] != 0.0 {
+        if p[113] != 0.0 {
+            let t21 = t20 - (x[16] - x[18] * 0.125);
+            let t23 = t22 - (x[17] - x[19] * 0.125);
+            t21 * t21 + t23 * t23 - t17
         } else {
-            t52 * t52
-        };
-        let t57 = (t45 * t48 + t47 * t46) / t50;
-        let t58 = -t57;
-        let t59 = t57 - 1.0;
-        let t60 = if t59 > t58 { t59 } else { t58 };
-        let t61 = if 0.0 > t60 { 0.0 } else { t60 };
-        let t62 = t51 * t61;
-        t56 + t62 * t62 - t64
+            1.0
+        }
     } else {
         1.0
     };
-    out[14] = x[26] + t66;
-    let t87 = if p[59] != 0.0 {
-        let t67 = p[60] * p[60];
-        let t68 = p[57] - p[55];
-        let t69 = x[10] - p[56];
-        let t70 = p[58] - p[56];
-        let t71 = x[9] - p[55];
-        let t72 = t68 * t68 + t70 * t70;
-        let t73 = if 1e-12 > t72 { 1e-12 } else { t72 };
-        let t74 = t73.sqrt();
-        let t75 = (t68 * t69 - t70 * t71) / t74;
-        let t79 = if 0.0 < t67 {
-            let t76 = p[60] * t75;
-            t76 * t76.abs()
+    out[9] = x[24] + t26;
+    let t29 = p[111] + (p[20] + p[97]);
+    let t30 = t29 * t29;
+    let t32 = if p[24] != 0.0 {
+        let t27 = x[9] - x[20];
+        let t28 = x[10] - x[21];
+        t27 * t27 + t28 * t28 - t30
+    } else {
+        1.0
+    };
+    out[10] = x[25] + t32;
+    let t37 = if p[24] != 0.0 {
+        if p[113] != 0.0 {
+            let t33 = t20 - (x[20] - x[22] * 0.125);
+            let t34 = t22 - (x[21] - x[23] * 0.125);
+            t33 * t33 + t34 * t34 - t30
         } else {
-            t75 * t75
-        };
-        let t80 = (t68 * t71 + t70 * t69) / t73;
-        let t81 = -t80;
-        let t82 = t80 - 1.0;
-        let t83 = if t82 > t81 { t82 } else { t81 };
-        let t84 = if 0.0 > t83 { 0.0 } else { t83 };
-        let t85 = t74 * t84;
-        t79 + t85 * t85 - t64
+            1.0
+        }
     } else {
         1.0
     };
-    out[15] = x[27] + t87;
-    let t108 = if p[65] != 0.0 {
-        let t88 = p[66] * p[66];
-        let t89 = p[63] - p[61];
-        let t90 = x[10] - p[62];
-        let t91 = p[64] - p[62];
-        let t92 = x[9] - p[61];
-        let t93 = t89 * t89 + t91 * t91;
-        let t94 = if 1e-12 > t93 { 1e-12 } else { t93 };
-        let t95 = t94.sqrt();
-        let t96 = (t89 * t90 - t91 * t92) / t95;
-        let t100 = if 0.0 < t88 {
-            let t97 = p[66] * t96;
-            t97 * t97.abs()
+    out[11] = x[25] + t37;
+    let t38 = p[25] + p[27] * p[123];
+    let t40 = p[26] + p[28] * p[123];
+    let t42 = p[111] + (p[29] + p[97]);
+    let t43 = t42 * t42;
+    let t45 = if p[30] != 0.0 {
+        let t39 = x[9] - t38;
+        let t41 = x[10] - t40;
+        t39 * t39 + t41 * t41 - t43
+    } else {
+        1.0
+    };
+    out[12] = x[26] + t45;
+    let t50 = if p[30] != 0.0 {
+        if p[113] != 0.0 {
+            let t46 = t20 - (t38 - p[27] * 0.125);
+            let t47 = t22 - (t40 - p[28] * 0.125);
+            t46 * t46 + t47 * t47 - t43
         } else {
-            t96 * t96
-        };
-        let t101 = (t89 * t92 + t91 * t90) / t94;
-        let t102 = -t101;
-        let t103 = t101 - 1.0;
-        let t104 = if t103 > t102 { t103 } else { t102 };
-        let t105 = if 0.0 > t104 { 0.0 } else { t104 };
-        let t106 = t95 * t105;
-        t100 + t106 * t106 - t64
+            1.0
+        }
     } else {
         1.0
     };
-    out[16] = x[28] + t108;
-    let t129 = if p[71] != 0.0 {
-        let t109 = p[72] * p[72];
-        let t110 = p[69] - p[67];
-        let t111 = x[10] - p[68];
-        let t112 = p[70] - p[68];
-        let t113 = x[9] - p[67];
-        let t114 = t110 * t110 + t112 * t112;
-        let t115 = if 1e-12 > t114 { 1e-12 } else { t114 };
-        let t116 = t115.sqrt();
-        let t117 = (t110 * t111 - t112 * t113) / t116;
-        let t121 = if 0.0 < t109 {
-            let t118 = p[72] * t117;
-            t118 * t118.abs()
+    out[13] = x[26] + t50;
+    let t51 = p[31] + p[33] * p[123];
+    let t53 = p[32] + p[34] * p[123];
+    let t55 = p[111] + (p[35] + p[97]);
+    let t56 = t55 * t55;
+    let t58 = if p[36] != 0.0 {
+        let t52 = x[9] - t51;
+        let t54 = x[10] - t53;
+        t52 * t52 + t54 * t54 - t56
+    } else {
+        1.0
+    };
+    out[14] = x[27] + t58;
+    let t63 = if p[36] != 0.0 {
+        if p[113] != 0.0 {
+            let t59 = t20 - (t51 - p[33] * 0.125);
+            let t60 = t22 - (t53 - p[34] * 0.125);
+            t59 * t59 + t60 * t60 - t56
         } else {
-            t117 * t117
-        };
-        let t122 = (t110 * t113 + t112 * t111) / t115;
-        let t123 = -t122;
-        let t124 = t122 - 1.0;
-        let t125 = if t124 > t123 { t124 } else { t123 };
-        let t126 = if 0.0 > t125 { 0.0 } else { t125 };
-        let t127 = t116 * t126;
-        t121 + t127 * t127 - t64
+            1.0
+        }
     } else {
         1.0
     };
-    out[17] = x[29] + t129;
-    let t150 = if p[77] != 0.0 {
-        let t130 = p[78] * p[78];
-        let t131 = p[75] - p[73];
-        let t132 = x[10] - p[74];
-        let t133 = p[76] - p[74];
-        let t134 = x[9] - p[73];
-        let t135 = t131 * t131 + t133 * t133;
-        let t136 = if 1e-12 > t135 { 1e-12 } else { t135 };
-        let t137 = t136.sqrt();
-        let t138 = (t131 * t132 - t133 * t134) / t137;
-        let t142 = if 0.0 < t130 {
-            let t139 = p[78] * t138;
-            t139 * t139.abs()
+    out[15] = x[27] + t63;
+    let t64 = p[37] + p[39] * p[123];
+    let t66 = p[38] + p[40] * p[123];
+    let t68 = p[111] + (p[41] + p[97]);
+    let t69 = t68 * t68;
+    let t71 = if p[42] != 0.0 {
+        let t65 = x[9] - t64;
+        let t67 = x[10] - t66;
+        t65 * t65 + t67 * t67 - t69
+    } else {
+        1.0
+    };
+    out[16] = x[28] + t71;
+    let t76 = if p[42] != 0.0 {
+        if p[113] != 0.0 {
+            let t72 = t20 - (t64 - p[39] * 0.125);
+            let t73 = t22 - (t66 - p[40] * 0.125);
+            t72 * t72 + t73 * t73 - t69
         } else {
-            t138 * t138
-        };
-        let t143 = (t131 * t134 + t133 * t132) / t136;
-        let t144 = -t143;
-        let t145 = t143 - 1.0;
-        let t146 = if t145 > t144 { t145 } else { t144 };
-        let t147 = if 0.0 > t146 { 0.0 } else { t146 };
-        let t148 = t137 * t147;
-        t142 + t148 * t148 - t64
+            1.0
+        }
     } else {
         1.0
     };
-    out[18] = x[30] + t150;
-    let t171 = if p[83] != 0.0 {
-        let t151 = p[84] * p[84];
-        let t152 = p[81] - p[79];
-        let t153 = x[10] - p[80];
-        let t154 = p[82] - p[80];
-        let t155 = x[9] - p[79];
-        let t156 = t152 * t152 + t154 * t154;
-        let t157 = if 1e-12 > t156 { 1e-12 } else { t156 };
-        let t158 = t157.sqrt();
-        let t159 = (t152 * t153 - t154 * t155) / t158;
-        let t163 = if 0.0 < t151 {
-            let t160 = p[84] * t159;
-            t160 * t160.abs()
+    out[17] = x[28] + t76;
+    let t77 = p[43] + p[45] * p[123];
+    let t79 = p[44] + p[46] * p[123];
+    let t81 = p[111] + (p[47] + p[97]);
+    let t82 = t81 * t81;
+    let t84 = if p[48] != 0.0 {
+        let t78 = x[9] - t77;
+        let t80 = x[10] - t79;
+        t78 * t78 + t80 * t80 - t82
+    } else {
+        1.0
+    };
+    out[18] = x[29] + t84;
+    let t89 = if p[48] != 0.0 {
+        if p[113] != 0.0 {
+            let t85 = t20 - (t77 - p[45] * 0.125);
+            let t86 = t22 - (t79 - p[46] * 0.125);
+            t85 * t85 + t86 * t86 - t82
         } else {
-            t159 * t159
-        };
-        let t164 = (t152 * t155 + t154 * t153) / t157;
-        let t165 = -t164;
-        let t166 = t164 - 1.0;
-        let t167 = if t166 > t165 { t166 } else { t165 };
-        let t168 = if 0.0 > t167 { 0.0 } else { t167 };
-        let t169 = t158 * t168;
-        t163 + t169 * t169 - t64
+            1.0
+        }
     } else {
         1.0
     };
-    out[19] = x[31] + t171;
-    let t192 = if p[89] != 0.0 {
-        let t172 = p[90] * p[90];
-        let t173 = p[87] - p[85];
-        let t174 = x[10] - p[86];
-        let t175 = p[88] - p[86];
-        let t176 = x[9] - p[85];
-        let t177 = t173 * t173 + t175 * t175;
-        let t178 = if 1e-12 > t177 { 1e-12 } else { t177 };
-        let t179 = t178.sqrt();
-        let t180 = (t173 * t174 - t175 * t176) / t179;
-        let t184 = if 0.0 < t172 {
-            let t181 = p[90] * t180;
-            t181 * t181.abs()
+    out[19] = x[29] + t89;
+    let t109 = p[97] + p[112];
+    let t110 = t109 * t109;
+    let t112 = if p[53] != 0.0 {
+        let t90 = p[54] * p[54];
+        let t91 = p[51] - p[49];
+        let t92 = x[10] - p[50];
+        let t93 = p[52] - p[50];
+        let t94 = x[9] - p[49];
+        let t95 = t91 * t91 + t93 * t93;
+        let t96 = if 1e-12 > t95 { 1e-12 } else { t95 };
+        let t97 = t96.sqrt();
+        let t98 = (t91 * t92 - t93 * t94) / t97;
+        let t102 = if 0.0 < t90 {
+            let t99 = p[54] * t98;
+            t99 * t99.abs()
         } else {
-            t180 * t180
+            t98 * t98
         };
-        let t185 = (t173 * t176 + t175 * t174) / t178;
-        let t186 = -t185;
-        let t187 = t185 - 1.0;
-        let t188 = if t187 > t186 { t187 } else { t186 };
-        let t189 = if 0.0 > t188 { 0.0 } else { t188 };
-        let t190 = t179 * t189;
-        t184 + t190 * t190 - t64
+        let t103 = (t91 * t94 + t93 * t92) / t96;
+        let t104 = -t103;
+        let t105 = t103 - 1.0;
+        let t106 = if t105 > t104 { t105 } else { t104 };
+        let t107 = if 0.0 > t106 { 0.0 } else { t106 };
+        let t108 = t97 * t107;
+        t102 + t108 * t108 - t110
     } else {
         1.0
     };
-    out[20] = x[32] + t192;
-    let t213 = if p[95] != 0.0 {
-        let t193 = p[96] * p[96];
-        let t194 = p[93] - p[91];
-        let t195 = x[10] - p[92];
-        let t196 = p[94] - p[92];
-        let t197 = x[9] - p[91];
-        let t198 = t194 * t194 + t196 * t196;
-        let t199 = if 1e-12 > t198 { 1e-12 } else { t198 };
-        let t200 = t199.sqrt();
-        let t201 = (t194 * t195 - t196 * t197) / t200;
-        let t205 = if 0.0 < t193 {
-            let t202 = p[96] * t201;
-            t202 * t202.abs()
+    out[20] = x[30] + t112;
+    let t133 = if p[59] != 0.0 {
+        let t113 = p[60] * p[60];
+        let t114 = p[57] - p[55];
+        let t115 = x[10] - p[56];
+        let t116 = p[58] - p[56];
+        let t117 = x[9] - p[55];
+        let t118 = t114 * t114 + t116 * t116;
+        let t119 = if 1e-12 > t118 { 1e-12 } else { t118 };
+        let t120 = t119.sqrt();
+        let t121 = (t114 * t115 - t116 * t117) / t120;
+        let t125 = if 0.0 < t113 {
+            let t122 = p[60] * t121;
+            t122 * t122.abs()
         } else {
-            t201 * t201
+            t121 * t121
         };
-        let t206 = (t194 * t197 + t196 * t195) / t199;
-        let t207 = -t206;
-        let t208 = t206 - 1.0;
-        let t209 = if t208 > t207 { t208 } else { t207 };
-        let t210 = if 0.0 > t209 { 0.0 } else { t209 };
-        let t211 = t200 * t210;
-        t205 + t211 * t211 - t64
+        let t126 = (t114 * t117 + t116 * t115) / t119;
+        let t127 = -t126;
+        let t128 = t126 - 1.0;
+        let t129 = if t128 > t127 { t128 } else { t127 };
+        let t130 = if 0.0 > t129 { 0.0 } else { t129 };
+        let t131 = t120 * t130;
+        t125 + t131 * t131 - t110
     } else {
         1.0
     };
-    out[21] = x[33] + t213;
+    out[21] = x[31] + t133;
+    let t154 = if p[65] != 0.0 {
+        let t134 = p[66] * p[66];
+        let t135 = p[63] - p[61];
+        let t136 = x[10] - p[62];
+        let t137 = p[64] - p[62];
+        let t138 = x[9] - p[61];
+        let t139 = t135 * t135 + t137 * t137;
+        let t140 = if 1e-12 > t139 { 1e-12 } else { t139 };
+        let t141 = t140.sqrt();
+        let t142 = (t135 * t136 - t137 * t138) / t141;
+        let t146 = if 0.0 < t134 {
+            let t143 = p[66] * t142;
+            t143 * t143.abs()
+        } else {
+            t142 * t142
+        };
+        let t147 = (t135 * t138 + t137 * t136) / t140;
+        let t148 = -t147;
+        let t149 = t147 - 1.0;
+        let t150 = if t149 > t148 { t149 } else { t148 };
+        let t151 = if 0.0 > t150 { 0.0 } else { t150 };
+        let t152 = t141 * t151;
+        t146 + t152 * t152 - t110
+    } else {
+        1.0
+    };
+    out[22] = x[32] + t154;
+    let t175 = if p[71] != 0.0 {
+        let t155 = p[72] * p[72];
+        let t156 = p[69] - p[67];
+        let t157 = x[10] - p[68];
+        let t158 = p[70] - p[68];
+        let t159 = x[9] - p[67];
+        let t160 = t156 * t156 + t158 * t158;
+        let t161 = if 1e-12 > t160 { 1e-12 } else { t160 };
+        let t162 = t161.sqrt();
+        let t163 = (t156 * t157 - t158 * t159) / t162;
+        let t167 = if 0.0 < t155 {
+            let t164 = p[72] * t163;
+            t164 * t164.abs()
+        } else {
+            t163 * t163
+        };
+        let t168 = (t156 * t159 + t158 * t157) / t161;
+        let t169 = -t168;
+        let t170 = t168 - 1.0;
+        let t171 = if t170 > t169 { t170 } else { t169 };
+        let t172 = if 0.0 > t171 { 0.0 } else { t171 };
+        let t173 = t162 * t172;
+        t167 + t173 * t173 - t110
+    } else {
+        1.0
+    };
+    out[23] = x[33] + t175;
+    let t196 = if p[77] != 0.0 {
+        let t176 = p[78] * p[78];
+        let t177 = p[75] - p[73];
+        let t178 = x[10] - p[74];
+        let t179 = p[76] - p[74];
+        let t180 = x[9] - p[73];
+        let t181 = t177 * t177 + t179 * t179;
+        let t182 = if 1e-12 > t181 { 1e-12 } else { t181 };
+        let t183 = t182.sqrt();
+        let t184 = (t177 * t178 - t179 * t180) / t183;
+        let t188 = if 0.0 < t176 {
+            let t185 = p[78] * t184;
+            t185 * t185.abs()
+        } else {
+            t184 * t184
+        };
+        let t189 = (t177 * t180 + t179 * t178) / t182;
+        let t190 = -t189;
+        let t191 = t189 - 1.0;
+        let t192 = if t191 > t190 { t191 } else { t190 };
+        let t193 = if 0.0 > t192 { 0.0 } else { t192 };
+        let t194 = t183 * t193;
+        t188 + t194 * t194 - t110
+    } else {
+        1.0
+    };
+    out[24] = x[34] + t196;
+    let t217 = if p[83] != 0.0 {
+        let t197 = p[84] * p[84];
+        let t198 = p[81] - p[79];
+        let t199 = x[10] - p[80];
+        let t200 = p[82] - p[80];
+        let t201 = x[9] - p[79];
+        let t202 = t198 * t198 + t200 * t200;
+        let t203 = if 1e-12 > t202 { 1e-12 } else { t202 };
+        let t204 = t203.sqrt();
+        let t205 = (t198 * t199 - t200 * t201) / t204;
+        let t209 = if 0.0 < t197 {
+            let t206 = p[84] * t205;
+            t206 * t206.abs()
+        } else {
+            t205 * t205
+        };
+        let t210 = (t198 * t201 + t200 * t199) / t203;
+        let t211 = -t210;
+        let t212 = t210 - 1.0;
+        let t213 = if t212 > t211 { t212 } else { t211 };
+        let t214 = if 0.0 > t213 { 0.0 } else { t213 };
+        let t215 = t204 * t214;
+        t209 + t215 * t215 - t110
+    } else {
+        1.0
+    };
+    out[25] = x[35] + t217;
+    let t238 = if p[89] != 0.0 {
+        let t218 = p[90] * p[90];
+        let t219 = p[87] - p[85];
+        let t220 = x[10] - p[86];
+        let t221 = p[88] - p[86];
+        let t222 = x[9] - p[85];
+        let t223 = t219 * t219 + t221 * t221;
+        let t224 = if 1e-12 > t223 { 1e-12 } else { t223 };
+        let t225 = t224.sqrt();
+        let t226 = (t219 * t220 - t221 * t222) / t225;
+        let t230 = if 0.0 < t218 {
+            let t227 = p[90] * t226;
+            t227 * t227.abs()
+        } else {
+            t226 * t226
+        };
+        let t231 = (t219 * t222 + t221 * t220) / t224;
+        let t232 = -t231;
+        let t233 = t231 - 1.0;
+        let t234 = if t233 > t232 { t233 } else { t232 };
+        let t235 = if 0.0 > t234 { 0.0 } else { t234 };
+        let t236 = t225 * t235;
+        t230 + t236 * t236 - t110
+    } else {
+        1.0
+    };
+    out[26] = x[36] + t238;
+    let t259 = if p[95] != 0.0 {
+        let t239 = p[96] * p[96];
+        let t240 = p[93] - p[91];
+        let t241 = x[10] - p[92];
+        let t242 = p[94] - p[92];
+        let t243 = x[9] - p[91];
+        let t244 = t240 * t240 + t242 * t242;
+        let t245 = if 1e-12 > t244 { 1e-12 } else { t244 };
+        let t246 = t245.sqrt();
+        let t247 = (t240 * t241 - t242 * t243) / t246;
+        let t251 = if 0.0 < t239 {
+            let t248 = p[96] * t247;
+            t248 * t248.abs()
+        } else {
+            t247 * t247
+        };
+        let t252 = (t240 * t243 + t242 * t241) / t245;
+        let t253 = -t252;
+        let t254 = t252 - 1.0;
+        let t255 = if t254 > t253 { t254 } else { t253 };
+        let t256 = if 0.0 > t255 { 0.0 } else { t255 };
+        let t257 = t246 * t256;
+        t251 + t257 * t257 - t110
+    } else {
+        1.0
+    };
+    out[27] = x[37] + t259;
 }
-/// `stage_grad`: `x: [f64; 34]`, `p: [f64; 123]` -> `out: [f64; 19]` (81 DAG nodes).
+/// `stage_grad`: `x: [f64; 38]`, `p: [f64; 124]` -> `out: [f64; 19]` (81 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -469,32 +557,32 @@ pub fn stage_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn stage_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 34 && p.len() == 123 && out.len() == 19,
+        x.len() == 38 && p.len() == 124 && out.len() == 19,
         "stage_grad: wrong slice lengths"
     );
-    let t0 = x[9] - p[119];
-    out[0] = p[121] * (t0 + t0);
-    let t1 = x[10] - p[120];
-    out[1] = p[121] * (t1 + t1);
-    out[2] = p[114] * (x[13] + x[13]);
-    out[3] = p[113] * (x[14] + x[14]);
-    out[4] = p[115] * (x[15] + x[15]);
-    out[5] = p[116] + p[117] * (x[20] + x[20]);
-    out[6] = p[116] + p[117] * (x[21] + x[21]);
-    out[7] = p[116] + p[117] * (x[22] + x[22]);
-    out[8] = p[116] + p[117] * (x[23] + x[23]);
-    out[9] = p[116] + p[117] * (x[24] + x[24]);
-    out[10] = p[116] + p[117] * (x[25] + x[25]);
-    out[11] = p[116] + p[117] * (x[26] + x[26]);
-    out[12] = p[116] + p[117] * (x[27] + x[27]);
-    out[13] = p[116] + p[117] * (x[28] + x[28]);
-    out[14] = p[116] + p[117] * (x[29] + x[29]);
-    out[15] = p[116] + p[117] * (x[30] + x[30]);
-    out[16] = p[116] + p[117] * (x[31] + x[31]);
-    out[17] = p[116] + p[117] * (x[32] + x[32]);
-    out[18] = p[116] + p[117] * (x[33] + x[33]);
+    let t0 = x[9] - p[120];
+    out[0] = p[122] * (t0 + t0);
+    let t1 = x[10] - p[121];
+    out[1] = p[122] * (t1 + t1);
+    out[2] = p[115] * (x[13] + x[13]);
+    out[3] = p[114] * (x[14] + x[14]);
+    out[4] = p[116] * (x[15] + x[15]);
+    out[5] = p[117] + p[118] * (x[24] + x[24]);
+    out[6] = p[117] + p[118] * (x[25] + x[25]);
+    out[7] = p[117] + p[118] * (x[26] + x[26]);
+    out[8] = p[117] + p[118] * (x[27] + x[27]);
+    out[9] = p[117] + p[118] * (x[28] + x[28]);
+    out[10] = p[117] + p[118] * (x[29] + x[29]);
+    out[11] = p[117] + p[118] * (x[30] + x[30]);
+    out[12] = p[117] + p[118] * (x[31] + x[31]);
+    out[13] = p[117] + p[118] * (x[32] + x[32]);
+    out[14] = p[117] + p[118] * (x[33] + x[33]);
+    out[15] = p[117] + p[118] * (x[34] + x[34]);
+    out[16] = p[117] + p[118] * (x[35] + x[35]);
+    out[17] = p[117] + p[118] * (x[36] + x[36]);
+    out[18] = p[117] + p[118] * (x[37] + x[37]);
 }
-/// `stage_jac`: `x: [f64; 34]`, `p: [f64; 123]` -> `out: [f64; 69]` (731 DAG nodes).
+/// `stage_jac`: `x: [f64; 38]`, `p: [f64; 124]` -> `out: [f64; 107]` (860 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -507,7 +595,7 @@ pub fn stage_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn stage_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 34 && p.len() == 123 && out.len() == 69,
+        x.len() == 38 && p.len() == 124 && out.len() == 107,
         "stage_jac: wrong slice lengths"
     );
     out[0] = -1.0;
@@ -532,19 +620,25 @@ pub fn stage_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[19] = 1.0;
     out[22] = 1.0;
     out[27] = 1.0;
-    out[32] = 1.0;
-    out[35] = 1.0;
-    out[38] = 1.0;
+    out[36] = 1.0;
     out[41] = 1.0;
-    out[44] = 1.0;
-    out[47] = 1.0;
     out[50] = 1.0;
     out[53] = 1.0;
-    out[56] = 1.0;
-    out[59] = 1.0;
-    out[62] = 1.0;
-    out[65] = 1.0;
-    out[68] = 1.0;
+    out[58] = 1.0;
+    out[61] = 1.0;
+    out[66] = 1.0;
+    out[69] = 1.0;
+    out[74] = 1.0;
+    out[77] = 1.0;
+    out[82] = 1.0;
+    out[85] = 1.0;
+    out[88] = 1.0;
+    out[91] = 1.0;
+    out[94] = 1.0;
+    out[97] = 1.0;
+    out[100] = 1.0;
+    out[103] = 1.0;
+    out[106] = 1.0;
     out[6] = -(t0 * t4);
     out[7] = -(0.25 * t2);
     out[8] = -(t0 * t5);
@@ -577,600 +671,842 @@ pub fn stage_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     } else {
         0.0
     };
-    out[28] = if p[24] != 0.0 {
-        let t14 = x[9] - x[18];
-        t14 + t14
-    } else {
-        0.0
-    };
-    out[29] = if p[24] != 0.0 {
-        let t16 = x[10] - x[19];
-        t16 + t16
-    } else {
-        0.0
-    };
-    out[30] = if p[24] != 0.0 {
-        let t18 = x[18] - x[9];
-        t18 + t18
-    } else {
-        0.0
-    };
-    out[31] = if p[24] != 0.0 {
-        let t20 = x[19] - x[10];
-        t20 + t20
-    } else {
-        0.0
-    };
-    out[33] = if p[30] != 0.0 {
-        let t22 = x[9] - (p[25] + p[27] * p[122]);
-        t22 + t22
-    } else {
-        0.0
-    };
-    out[34] = if p[30] != 0.0 {
-        let t24 = x[10] - (p[26] + p[28] * p[122]);
-        t24 + t24
-    } else {
-        0.0
-    };
-    out[36] = if p[36] != 0.0 {
-        let t26 = x[9] - (p[31] + p[33] * p[122]);
-        t26 + t26
-    } else {
-        0.0
-    };
-    out[37] = if p[36] != 0.0 {
-        let t28 = x[10] - (p[32] + p[34] * p[122]);
-        t28 + t28
-    } else {
-        0.0
-    };
-    out[39] = if p[42] != 0.0 {
-        let t30 = x[9] - (p[37] + p[39] * p[122]);
-        t30 + t30
-    } else {
-        0.0
-    };
-    out[40] = if p[42] != 0.0 {
-        let t32 = x[10] - (p[38] + p[40] * p[122]);
-        t32 + t32
-    } else {
-        0.0
-    };
-    out[42] = if p[48] != 0.0 {
-        let t34 = x[9] - (p[43] + p[45] * p[122]);
-        t34 + t34
-    } else {
-        0.0
-    };
-    out[43] = if p[48] != 0.0 {
-        let t36 = x[10] - (p[44] + p[46] * p[122]);
-        t36 + t36
-    } else {
-        0.0
-    };
-    let t38 = p[54] * p[54];
-    let t39: f64 = if 0.0 < t38 { 1.0 } else { 0.0 };
-    let t40 = p[51] - p[49];
-    let t41 = x[10] - p[50];
-    let t42 = p[52] - p[50];
-    let t43 = x[9] - p[49];
-    let t44 = t40 * t40 + t42 * t42;
-    let t45 = if 1e-12 > t44 { 1e-12 } else { t44 };
-    let t46 = t45.sqrt();
-    let t47 = (t40 * t41 - t42 * t43) / t46;
-    let t48 = p[54] * t47;
-    let t49 = t48.abs();
-    let t50 = 1.0 / t46;
-    let t53: f64 = if 0.0 < t48 { 1.0 } else { 0.0 };
-    let t54: f64 = if t48 < 0.0 { 1.0 } else { 0.0 };
-    let t55 = t53 - t54;
-    let t60 = (t40 * t43 + t42 * t41) / t45;
-    let t61 = -t60;
-    let t62 = t60 - 1.0;
-    let t63 = if t62 > t61 { t62 } else { t61 };
-    let t64 = if 0.0 > t63 { 0.0 } else { t63 };
-    let t65 = t46 * t64;
-    let t66: f64 = if t63 < 0.0 { 1.0 } else { 0.0 };
-    let t67: f64 = if t61 < t62 { 1.0 } else { 0.0 };
-    let t68 = 1.0 / t45;
-    out[45] = if p[53] != 0.0 {
-        let t51 = (p[50] - p[52]) * t50;
-        let t59 = if t39 != 0.0 {
-            let t52 = p[54] * t51;
-            t49 * t52 + t48 * (t52 * t55)
+    let t14 = 0.5 * (x[0] + x[9]);
+    let t15 = x[16] - x[18] * 0.125;
+    let t16 = t14 - t15;
+    let t20 = if p[15] != 0.0 {
+        if p[113] != 0.0 {
+            let t17 = 0.5 * t16;
+            t17 + t17
         } else {
-            let t57 = t47 * t51;
-            t57 + t57
-        };
-        let t72 = if t66 != 0.0 {
             0.0
-        } else {
-            let t69 = t40 * t68;
-            if t67 != 0.0 { t69 } else { -t69 }
-        };
-        let t73 = t65 * (t46 * t72);
-        t59 + (t73 + t73)
+        }
     } else {
         0.0
     };
-    out[46] = if p[53] != 0.0 {
-        let t75 = t40 * t50;
-        let t80 = if t39 != 0.0 {
-            let t76 = p[54] * t75;
-            t49 * t76 + t48 * (t76 * t55)
+    out[28] = t20;
+    out[30] = t20;
+    let t21 = 0.5 * (x[1] + x[10]);
+    let t22 = x[17] - x[19] * 0.125;
+    let t23 = t21 - t22;
+    let t27 = if p[15] != 0.0 {
+        if p[113] != 0.0 {
+            let t24 = 0.5 * t23;
+            t24 + t24
         } else {
-            let t78 = t47 * t75;
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[29] = t27;
+    out[31] = t27;
+    out[32] = if p[15] != 0.0 {
+        if p[113] != 0.0 {
+            let t28 = t15 - t14;
+            t28 + t28
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[33] = if p[15] != 0.0 {
+        if p[113] != 0.0 {
+            let t31 = t22 - t21;
+            t31 + t31
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[34] = if p[15] != 0.0 {
+        if p[113] != 0.0 {
+            let t34 = 0.125 * t16;
+            t34 + t34
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[35] = if p[15] != 0.0 {
+        if p[113] != 0.0 {
+            let t37 = 0.125 * t23;
+            t37 + t37
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[37] = if p[24] != 0.0 {
+        let t40 = x[9] - x[20];
+        t40 + t40
+    } else {
+        0.0
+    };
+    out[38] = if p[24] != 0.0 {
+        let t42 = x[10] - x[21];
+        t42 + t42
+    } else {
+        0.0
+    };
+    out[39] = if p[24] != 0.0 {
+        let t44 = x[20] - x[9];
+        t44 + t44
+    } else {
+        0.0
+    };
+    out[40] = if p[24] != 0.0 {
+        let t46 = x[21] - x[10];
+        t46 + t46
+    } else {
+        0.0
+    };
+    let t48 = x[20] - x[22] * 0.125;
+    let t49 = t14 - t48;
+    let t53 = if p[24] != 0.0 {
+        if p[113] != 0.0 {
+            let t50 = 0.5 * t49;
+            t50 + t50
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[42] = t53;
+    out[44] = t53;
+    let t54 = x[21] - x[23] * 0.125;
+    let t55 = t21 - t54;
+    let t59 = if p[24] != 0.0 {
+        if p[113] != 0.0 {
+            let t56 = 0.5 * t55;
+            t56 + t56
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[43] = t59;
+    out[45] = t59;
+    out[46] = if p[24] != 0.0 {
+        if p[113] != 0.0 {
+            let t60 = t48 - t14;
+            t60 + t60
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[47] = if p[24] != 0.0 {
+        if p[113] != 0.0 {
+            let t63 = t54 - t21;
+            t63 + t63
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[48] = if p[24] != 0.0 {
+        if p[113] != 0.0 {
+            let t66 = 0.125 * t49;
+            t66 + t66
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[49] = if p[24] != 0.0 {
+        if p[113] != 0.0 {
+            let t69 = 0.125 * t55;
+            t69 + t69
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    let t72 = p[25] + p[27] * p[123];
+    out[51] = if p[30] != 0.0 {
+        let t73 = x[9] - t72;
+        t73 + t73
+    } else {
+        0.0
+    };
+    let t75 = p[26] + p[28] * p[123];
+    out[52] = if p[30] != 0.0 {
+        let t76 = x[10] - t75;
+        t76 + t76
+    } else {
+        0.0
+    };
+    let t81 = if p[30] != 0.0 {
+        if p[113] != 0.0 {
+            let t78 = 0.5 * (t14 - (t72 - p[27] * 0.125));
             t78 + t78
-        };
-        let t84 = if t66 != 0.0 {
-            0.0
         } else {
-            let t81 = t42 * t68;
-            if t67 != 0.0 { t81 } else { -t81 }
-        };
-        let t85 = t65 * (t46 * t84);
-        t80 + (t85 + t85)
+            0.0
+        }
     } else {
         0.0
     };
-    let t87 = p[60] * p[60];
-    let t88: f64 = if 0.0 < t87 { 1.0 } else { 0.0 };
-    let t89 = p[57] - p[55];
-    let t90 = x[10] - p[56];
-    let t91 = p[58] - p[56];
-    let t92 = x[9] - p[55];
-    let t93 = t89 * t89 + t91 * t91;
-    let t94 = if 1e-12 > t93 { 1e-12 } else { t93 };
-    let t95 = t94.sqrt();
-    let t96 = (t89 * t90 - t91 * t92) / t95;
-    let t97 = p[60] * t96;
-    let t98 = t97.abs();
-    let t99 = 1.0 / t95;
-    let t102: f64 = if 0.0 < t97 { 1.0 } else { 0.0 };
-    let t103: f64 = if t97 < 0.0 { 1.0 } else { 0.0 };
-    let t104 = t102 - t103;
-    let t109 = (t89 * t92 + t91 * t90) / t94;
-    let t110 = -t109;
-    let t111 = t109 - 1.0;
-    let t112 = if t111 > t110 { t111 } else { t110 };
-    let t113 = if 0.0 > t112 { 0.0 } else { t112 };
-    let t114 = t95 * t113;
-    let t115: f64 = if t112 < 0.0 { 1.0 } else { 0.0 };
-    let t116: f64 = if t110 < t111 { 1.0 } else { 0.0 };
-    let t117 = 1.0 / t94;
-    out[48] = if p[59] != 0.0 {
-        let t100 = (p[56] - p[58]) * t99;
-        let t108 = if t88 != 0.0 {
-            let t101 = p[60] * t100;
-            t98 * t101 + t97 * (t101 * t104)
+    out[54] = t81;
+    out[56] = t81;
+    let t85 = if p[30] != 0.0 {
+        if p[113] != 0.0 {
+            let t82 = 0.5 * (t21 - (t75 - p[28] * 0.125));
+            t82 + t82
         } else {
-            let t106 = t96 * t100;
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[55] = t85;
+    out[57] = t85;
+    let t86 = p[31] + p[33] * p[123];
+    out[59] = if p[36] != 0.0 {
+        let t87 = x[9] - t86;
+        t87 + t87
+    } else {
+        0.0
+    };
+    let t89 = p[32] + p[34] * p[123];
+    out[60] = if p[36] != 0.0 {
+        let t90 = x[10] - t89;
+        t90 + t90
+    } else {
+        0.0
+    };
+    let t95 = if p[36] != 0.0 {
+        if p[113] != 0.0 {
+            let t92 = 0.5 * (t14 - (t86 - p[33] * 0.125));
+            t92 + t92
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[62] = t95;
+    out[64] = t95;
+    let t99 = if p[36] != 0.0 {
+        if p[113] != 0.0 {
+            let t96 = 0.5 * (t21 - (t89 - p[34] * 0.125));
+            t96 + t96
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[63] = t99;
+    out[65] = t99;
+    let t100 = p[37] + p[39] * p[123];
+    out[67] = if p[42] != 0.0 {
+        let t101 = x[9] - t100;
+        t101 + t101
+    } else {
+        0.0
+    };
+    let t103 = p[38] + p[40] * p[123];
+    out[68] = if p[42] != 0.0 {
+        let t104 = x[10] - t103;
+        t104 + t104
+    } else {
+        0.0
+    };
+    let t109 = if p[42] != 0.0 {
+        if p[113] != 0.0 {
+            let t106 = 0.5 * (t14 - (t100 - p[39] * 0.125));
             t106 + t106
-        };
-        let t121 = if t115 != 0.0 {
-            0.0
         } else {
-            let t118 = t89 * t117;
-            if t116 != 0.0 { t118 } else { -t118 }
-        };
-        let t122 = t114 * (t95 * t121);
-        t108 + (t122 + t122)
+            0.0
+        }
     } else {
         0.0
     };
-    out[49] = if p[59] != 0.0 {
-        let t124 = t89 * t99;
-        let t129 = if t88 != 0.0 {
-            let t125 = p[60] * t124;
-            t98 * t125 + t97 * (t125 * t104)
+    out[70] = t109;
+    out[72] = t109;
+    let t113 = if p[42] != 0.0 {
+        if p[113] != 0.0 {
+            let t110 = 0.5 * (t21 - (t103 - p[40] * 0.125));
+            t110 + t110
         } else {
-            let t127 = t96 * t124;
-            t127 + t127
-        };
-        let t133 = if t115 != 0.0 {
             0.0
-        } else {
-            let t130 = t91 * t117;
-            if t116 != 0.0 { t130 } else { -t130 }
-        };
-        let t134 = t114 * (t95 * t133);
-        t129 + (t134 + t134)
+        }
     } else {
         0.0
     };
-    let t136 = p[66] * p[66];
-    let t137: f64 = if 0.0 < t136 { 1.0 } else { 0.0 };
-    let t138 = p[63] - p[61];
-    let t139 = x[10] - p[62];
-    let t140 = p[64] - p[62];
-    let t141 = x[9] - p[61];
-    let t142 = t138 * t138 + t140 * t140;
-    let t143 = if 1e-12 > t142 { 1e-12 } else { t142 };
-    let t144 = t143.sqrt();
-    let t145 = (t138 * t139 - t140 * t141) / t144;
-    let t146 = p[66] * t145;
-    let t147 = t146.abs();
-    let t148 = 1.0 / t144;
-    let t151: f64 = if 0.0 < t146 { 1.0 } else { 0.0 };
-    let t152: f64 = if t146 < 0.0 { 1.0 } else { 0.0 };
-    let t153 = t151 - t152;
-    let t158 = (t138 * t141 + t140 * t139) / t143;
-    let t159 = -t158;
-    let t160 = t158 - 1.0;
-    let t161 = if t160 > t159 { t160 } else { t159 };
-    let t162 = if 0.0 > t161 { 0.0 } else { t161 };
-    let t163 = t144 * t162;
-    let t164: f64 = if t161 < 0.0 { 1.0 } else { 0.0 };
-    let t165: f64 = if t159 < t160 { 1.0 } else { 0.0 };
-    let t166 = 1.0 / t143;
-    out[51] = if p[65] != 0.0 {
-        let t149 = (p[62] - p[64]) * t148;
-        let t157 = if t137 != 0.0 {
-            let t150 = p[66] * t149;
-            t147 * t150 + t146 * (t150 * t153)
-        } else {
-            let t155 = t145 * t149;
-            t155 + t155
-        };
-        let t170 = if t164 != 0.0 {
-            0.0
-        } else {
-            let t167 = t138 * t166;
-            if t165 != 0.0 { t167 } else { -t167 }
-        };
-        let t171 = t163 * (t144 * t170);
-        t157 + (t171 + t171)
+    out[71] = t113;
+    out[73] = t113;
+    let t114 = p[43] + p[45] * p[123];
+    out[75] = if p[48] != 0.0 {
+        let t115 = x[9] - t114;
+        t115 + t115
     } else {
         0.0
     };
-    out[52] = if p[65] != 0.0 {
-        let t173 = t138 * t148;
-        let t178 = if t137 != 0.0 {
-            let t174 = p[66] * t173;
-            t147 * t174 + t146 * (t174 * t153)
-        } else {
-            let t176 = t145 * t173;
-            t176 + t176
-        };
-        let t182 = if t164 != 0.0 {
-            0.0
-        } else {
-            let t179 = t140 * t166;
-            if t165 != 0.0 { t179 } else { -t179 }
-        };
-        let t183 = t163 * (t144 * t182);
-        t178 + (t183 + t183)
+    let t117 = p[44] + p[46] * p[123];
+    out[76] = if p[48] != 0.0 {
+        let t118 = x[10] - t117;
+        t118 + t118
     } else {
         0.0
     };
-    let t185 = p[72] * p[72];
-    let t186: f64 = if 0.0 < t185 { 1.0 } else { 0.0 };
-    let t187 = p[69] - p[67];
-    let t188 = x[10] - p[68];
-    let t189 = p[70] - p[68];
-    let t190 = x[9] - p[67];
-    let t191 = t187 * t187 + t189 * t189;
-    let t192 = if 1e-12 > t191 { 1e-12 } else { t191 };
-    let t193 = t192.sqrt();
-    let t194 = (t187 * t188 - t189 * t190) / t193;
-    let t195 = p[72] * t194;
-    let t196 = t195.abs();
-    let t197 = 1.0 / t193;
-    let t200: f64 = if 0.0 < t195 { 1.0 } else { 0.0 };
-    let t201: f64 = if t195 < 0.0 { 1.0 } else { 0.0 };
-    let t202 = t200 - t201;
-    let t207 = (t187 * t190 + t189 * t188) / t192;
-    let t208 = -t207;
-    let t209 = t207 - 1.0;
-    let t210 = if t209 > t208 { t209 } else { t208 };
-    let t211 = if 0.0 > t210 { 0.0 } else { t210 };
-    let t212 = t193 * t211;
-    let t213: f64 = if t210 < 0.0 { 1.0 } else { 0.0 };
-    let t214: f64 = if t208 < t209 { 1.0 } else { 0.0 };
-    let t215 = 1.0 / t192;
-    out[54] = if p[71] != 0.0 {
-        let t198 = (p[68] - p[70]) * t197;
-        let t206 = if t186 != 0.0 {
-            let t199 = p[72] * t198;
-            t196 * t199 + t195 * (t199 * t202)
+    let t123 = if p[48] != 0.0 {
+        if p[113] != 0.0 {
+            let t120 = 0.5 * (t14 - (t114 - p[45] * 0.125));
+            t120 + t120
         } else {
-            let t204 = t194 * t198;
-            t204 + t204
-        };
-        let t219 = if t213 != 0.0 {
             0.0
-        } else {
-            let t216 = t187 * t215;
-            if t214 != 0.0 { t216 } else { -t216 }
-        };
-        let t220 = t212 * (t193 * t219);
-        t206 + (t220 + t220)
+        }
     } else {
         0.0
     };
-    out[55] = if p[71] != 0.0 {
-        let t222 = t187 * t197;
-        let t227 = if t186 != 0.0 {
-            let t223 = p[72] * t222;
-            t196 * t223 + t195 * (t223 * t202)
+    out[78] = t123;
+    out[80] = t123;
+    let t127 = if p[48] != 0.0 {
+        if p[113] != 0.0 {
+            let t124 = 0.5 * (t21 - (t117 - p[46] * 0.125));
+            t124 + t124
         } else {
-            let t225 = t194 * t222;
-            t225 + t225
-        };
-        let t231 = if t213 != 0.0 {
             0.0
-        } else {
-            let t228 = t189 * t215;
-            if t214 != 0.0 { t228 } else { -t228 }
-        };
-        let t232 = t212 * (t193 * t231);
-        t227 + (t232 + t232)
+        }
     } else {
         0.0
     };
-    let t234 = p[78] * p[78];
-    let t235: f64 = if 0.0 < t234 { 1.0 } else { 0.0 };
-    let t236 = p[75] - p[73];
-    let t237 = x[10] - p[74];
-    let t238 = p[76] - p[74];
-    let t239 = x[9] - p[73];
-    let t240 = t236 * t236 + t238 * t238;
-    let t241 = if 1e-12 > t240 { 1e-12 } else { t240 };
-    let t242 = t241.sqrt();
-    let t243 = (t236 * t237 - t238 * t239) / t242;
-    let t244 = p[78] * t243;
-    let t245 = t244.abs();
-    let t246 = 1.0 / t242;
-    let t249: f64 = if 0.0 < t244 { 1.0 } else { 0.0 };
-    let t250: f64 = if t244 < 0.0 { 1.0 } else { 0.0 };
-    let t251 = t249 - t250;
-    let t256 = (t236 * t239 + t238 * t237) / t241;
-    let t257 = -t256;
-    let t258 = t256 - 1.0;
-    let t259 = if t258 > t257 { t258 } else { t257 };
-    let t260 = if 0.0 > t259 { 0.0 } else { t259 };
-    let t261 = t242 * t260;
-    let t262: f64 = if t259 < 0.0 { 1.0 } else { 0.0 };
-    let t263: f64 = if t257 < t258 { 1.0 } else { 0.0 };
-    let t264 = 1.0 / t241;
-    out[57] = if p[77] != 0.0 {
-        let t247 = (p[74] - p[76]) * t246;
-        let t255 = if t235 != 0.0 {
-            let t248 = p[78] * t247;
-            t245 * t248 + t244 * (t248 * t251)
+    out[79] = t127;
+    out[81] = t127;
+    let t128 = p[54] * p[54];
+    let t129: f64 = if 0.0 < t128 { 1.0 } else { 0.0 };
+    let t130 = p[51] - p[49];
+    let t131 = x[10] - p[50];
+    let t132 = p[52] - p[50];
+    let t133 = x[9] - p[49];
+    let t134 = t130 * t130 + t132 * t132;
+    let t135 = if 1e-12 > t134 { 1e-12 } else { t134 };
+    let t136 = t135.sqrt();
+    let t137 = (t130 * t131 - t132 * t133) / t136;
+    let t138 = p[54] * t137;
+    let t139 = t138.abs();
+    let t140 = 1.0 / t136;
+    let t143: f64 = if 0.0 < t138 { 1.0 } else { 0.0 };
+    let t144: f64 = if t138 < 0.0 { 1.0 } else { 0.0 };
+    let t145 = t143 - t144;
+    let t150 = (t130 * t133 + t132 * t131) / t135;
+    let t151 = -t150;
+    let t152 = t150 - 1.0;
+    let t153 = if t152 > t151 { t152 } else { t151 };
+    let t154 = if 0.0 > t153 { 0.0 } else { t153 };
+    let t155 = t136 * t154;
+    let t156: f64 = if t153 < 0.0 { 1.0 } else { 0.0 };
+    let t157: f64 = if t151 < t152 { 1.0 } else { 0.0 };
+    let t158 = 1.0 / t135;
+    out[83] = if p[53] != 0.0 {
+        let t141 = (p[50] - p[52]) * t140;
+        let t149 = if t129 != 0.0 {
+            let t142 = p[54] * t141;
+            t139 * t142 + t138 * (t142 * t145)
         } else {
-            let t253 = t243 * t247;
-            t253 + t253
+            let t147 = t137 * t141;
+            t147 + t147
         };
-        let t268 = if t262 != 0.0 {
+        let t162 = if t156 != 0.0 {
             0.0
         } else {
-            let t265 = t236 * t264;
-            if t263 != 0.0 { t265 } else { -t265 }
+            let t159 = t130 * t158;
+            if t157 != 0.0 { t159 } else { -t159 }
         };
-        let t269 = t261 * (t242 * t268);
-        t255 + (t269 + t269)
+        let t163 = t155 * (t136 * t162);
+        t149 + (t163 + t163)
     } else {
         0.0
     };
-    out[58] = if p[77] != 0.0 {
-        let t271 = t236 * t246;
-        let t276 = if t235 != 0.0 {
-            let t272 = p[78] * t271;
-            t245 * t272 + t244 * (t272 * t251)
+    out[84] = if p[53] != 0.0 {
+        let t165 = t130 * t140;
+        let t170 = if t129 != 0.0 {
+            let t166 = p[54] * t165;
+            t139 * t166 + t138 * (t166 * t145)
         } else {
-            let t274 = t243 * t271;
-            t274 + t274
+            let t168 = t137 * t165;
+            t168 + t168
         };
-        let t280 = if t262 != 0.0 {
+        let t174 = if t156 != 0.0 {
             0.0
         } else {
-            let t277 = t238 * t264;
-            if t263 != 0.0 { t277 } else { -t277 }
+            let t171 = t132 * t158;
+            if t157 != 0.0 { t171 } else { -t171 }
         };
-        let t281 = t261 * (t242 * t280);
-        t276 + (t281 + t281)
+        let t175 = t155 * (t136 * t174);
+        t170 + (t175 + t175)
     } else {
         0.0
     };
-    let t283 = p[84] * p[84];
-    let t284: f64 = if 0.0 < t283 { 1.0 } else { 0.0 };
-    let t285 = p[81] - p[79];
-    let t286 = x[10] - p[80];
-    let t287 = p[82] - p[80];
-    let t288 = x[9] - p[79];
-    let t289 = t285 * t285 + t287 * t287;
-    let t290 = if 1e-12 > t289 { 1e-12 } else { t289 };
-    let t291 = t290.sqrt();
-    let t292 = (t285 * t286 - t287 * t288) / t291;
-    let t293 = p[84] * t292;
-    let t294 = t293.abs();
-    let t295 = 1.0 / t291;
-    let t298: f64 = if 0.0 < t293 { 1.0 } else { 0.0 };
-    let t299: f64 = if t293 < 0.0 { 1.0 } else { 0.0 };
-    let t300 = t298 - t299;
-    let t305 = (t285 * t288 + t287 * t286) / t290;
-    let t306 = -t305;
-    let t307 = t305 - 1.0;
-    let t308 = if t307 > t306 { t307 } else { t306 };
-    let t309 = if 0.0 > t308 { 0.0 } else { t308 };
-    let t310 = t291 * t309;
-    let t311: f64 = if t308 < 0.0 { 1.0 } else { 0.0 };
-    let t312: f64 = if t306 < t307 { 1.0 } else { 0.0 };
-    let t313 = 1.0 / t290;
-    out[60] = if p[83] != 0.0 {
-        let t296 = (p[80] - p[82]) * t295;
-        let t304 = if t284 != 0.0 {
-            let t297 = p[84] * t296;
-            t294 * t297 + t293 * (t297 * t300)
+    let t177 = p[60] * p[60];
+    let t178: f64 = if 0.0 < t177 { 1.0 } else { 0.0 };
+    let t179 = p[57] - p[55];
+    let t180 = x[10] - p[56];
+    let t181 = p[58] - p[56];
+    let t182 = x[9] - p[55];
+    let t183 = t179 * t179 + t181 * t181;
+    let t184 = if 1e-12 > t183 { 1e-12 } else { t183 };
+    let t185 = t184.sqrt();
+    let t186 = (t179 * t180 - t181 * t182) / t185;
+    let t187 = p[60] * t186;
+    let t188 = t187.abs();
+    let t189 = 1.0 / t185;
+    let t192: f64 = if 0.0 < t187 { 1.0 } else { 0.0 };
+    let t193: f64 = if t187 < 0.0 { 1.0 } else { 0.0 };
+    let t194 = t192 - t193;
+    let t199 = (t179 * t182 + t181 * t180) / t184;
+    let t200 = -t199;
+    let t201 = t199 - 1.0;
+    let t202 = if t201 > t200 { t201 } else { t200 };
+    let t203 = if 0.0 > t202 { 0.0 } else { t202 };
+    let t204 = t185 * t203;
+    let t205: f64 = if t202 < 0.0 { 1.0 } else { 0.0 };
+    let t206: f64 = if t200 < t201 { 1.0 } else { 0.0 };
+    let t207 = 1.0 / t184;
+    out[86] = if p[59] != 0.0 {
+        let t190 = (p[56] - p[58]) * t189;
+        let t198 = if t178 != 0.0 {
+            let t191 = p[60] * t190;
+            t188 * t191 + t187 * (t191 * t194)
         } else {
-            let t302 = t292 * t296;
-            t302 + t302
+            let t196 = t186 * t190;
+            t196 + t196
         };
-        let t317 = if t311 != 0.0 {
+        let t211 = if t205 != 0.0 {
             0.0
         } else {
-            let t314 = t285 * t313;
-            if t312 != 0.0 { t314 } else { -t314 }
+            let t208 = t179 * t207;
+            if t206 != 0.0 { t208 } else { -t208 }
         };
-        let t318 = t310 * (t291 * t317);
-        t304 + (t318 + t318)
+        let t212 = t204 * (t185 * t211);
+        t198 + (t212 + t212)
     } else {
         0.0
     };
-    out[61] = if p[83] != 0.0 {
-        let t320 = t285 * t295;
-        let t325 = if t284 != 0.0 {
-            let t321 = p[84] * t320;
-            t294 * t321 + t293 * (t321 * t300)
+    out[87] = if p[59] != 0.0 {
+        let t214 = t179 * t189;
+        let t219 = if t178 != 0.0 {
+            let t215 = p[60] * t214;
+            t188 * t215 + t187 * (t215 * t194)
         } else {
-            let t323 = t292 * t320;
-            t323 + t323
+            let t217 = t186 * t214;
+            t217 + t217
         };
-        let t329 = if t311 != 0.0 {
+        let t223 = if t205 != 0.0 {
             0.0
         } else {
-            let t326 = t287 * t313;
-            if t312 != 0.0 { t326 } else { -t326 }
+            let t220 = t181 * t207;
+            if t206 != 0.0 { t220 } else { -t220 }
         };
-        let t330 = t310 * (t291 * t329);
-        t325 + (t330 + t330)
+        let t224 = t204 * (t185 * t223);
+        t219 + (t224 + t224)
     } else {
         0.0
     };
-    let t332 = p[90] * p[90];
-    let t333: f64 = if 0.0 < t332 { 1.0 } else { 0.0 };
-    let t334 = p[87] - p[85];
-    let t335 = x[10] - p[86];
-    let t336 = p[88] - p[86];
-    let t337 = x[9] - p[85];
-    let t338 = t334 * t334 + t336 * t336;
-    let t339 = if 1e-12 > t338 { 1e-12 } else { t338 };
-    let t340 = t339.sqrt();
-    let t341 = (t334 * t335 - t336 * t337) / t340;
-    let t342 = p[90] * t341;
-    let t343 = t342.abs();
-    let t344 = 1.0 / t340;
-    let t347: f64 = if 0.0 < t342 { 1.0 } else { 0.0 };
-    let t348: f64 = if t342 < 0.0 { 1.0 } else { 0.0 };
-    let t349 = t347 - t348;
-    let t354 = (t334 * t337 + t336 * t335) / t339;
-    let t355 = -t354;
-    let t356 = t354 - 1.0;
-    let t357 = if t356 > t355 { t356 } else { t355 };
-    let t358 = if 0.0 > t357 { 0.0 } else { t357 };
-    let t359 = t340 * t358;
-    let t360: f64 = if t357 < 0.0 { 1.0 } else { 0.0 };
-    let t361: f64 = if t355 < t356 { 1.0 } else { 0.0 };
-    let t362 = 1.0 / t339;
-    out[63] = if p[89] != 0.0 {
-        let t345 = (p[86] - p[88]) * t344;
-        let t353 = if t333 != 0.0 {
-            let t346 = p[90] * t345;
-            t343 * t346 + t342 * (t346 * t349)
+    let t226 = p[66] * p[66];
+    let t227: f64 = if 0.0 < t226 { 1.0 } else { 0.0 };
+    let t228 = p[63] - p[61];
+    let t229 = x[10] - p[62];
+    let t230 = p[64] - p[62];
+    let t231 = x[9] - p[61];
+    let t232 = t228 * t228 + t230 * t230;
+    let t233 = if 1e-12 > t232 { 1e-12 } else { t232 };
+    let t234 = t233.sqrt();
+    let t235 = (t228 * t229 - t230 * t231) / t234;
+    let t236 = p[66] * t235;
+    let t237 = t236.abs();
+    let t238 = 1.0 / t234;
+    let t241: f64 = if 0.0 < t236 { 1.0 } else { 0.0 };
+    let t242: f64 = if t236 < 0.0 { 1.0 } else { 0.0 };
+    let t243 = t241 - t242;
+    let t248 = (t228 * t231 + t230 * t229) / t233;
+    let t249 = -t248;
+    let t250 = t248 - 1.0;
+    let t251 = if t250 > t249 { t250 } else { t249 };
+    let t252 = if 0.0 > t251 { 0.0 } else { t251 };
+    let t253 = t234 * t252;
+    let t254: f64 = if t251 < 0.0 { 1.0 } else { 0.0 };
+    let t255: f64 = if t249 < t250 { 1.0 } else { 0.0 };
+    let t256 = 1.0 / t233;
+    out[89] = if p[65] != 0.0 {
+        let t239 = (p[62] - p[64]) * t238;
+        let t247 = if t227 != 0.0 {
+            let t240 = p[66] * t239;
+            t237 * t240 + t236 * (t240 * t243)
         } else {
-            let t351 = t341 * t345;
-            t351 + t351
+            let t245 = t235 * t239;
+            t245 + t245
         };
-        let t366 = if t360 != 0.0 {
+        let t260 = if t254 != 0.0 {
             0.0
         } else {
-            let t363 = t334 * t362;
-            if t361 != 0.0 { t363 } else { -t363 }
+            let t257 = t228 * t256;
+            if t255 != 0.0 { t257 } else { -t257 }
         };
-        let t367 = t359 * (t340 * t366);
-        t353 + (t367 + t367)
+        let t261 = t253 * (t234 * t260);
+        t247 + (t261 + t261)
     } else {
         0.0
     };
-    out[64] = if p[89] != 0.0 {
-        let t369 = t334 * t344;
-        let t374 = if t333 != 0.0 {
-            let t370 = p[90] * t369;
-            t343 * t370 + t342 * (t370 * t349)
+    out[90] = if p[65] != 0.0 {
+        let t263 = t228 * t238;
+        let t268 = if t227 != 0.0 {
+            let t264 = p[66] * t263;
+            t237 * t264 + t236 * (t264 * t243)
         } else {
-            let t372 = t341 * t369;
-            t372 + t372
+            let t266 = t235 * t263;
+            t266 + t266
         };
-        let t378 = if t360 != 0.0 {
+        let t272 = if t254 != 0.0 {
             0.0
         } else {
-            let t375 = t336 * t362;
-            if t361 != 0.0 { t375 } else { -t375 }
+            let t269 = t230 * t256;
+            if t255 != 0.0 { t269 } else { -t269 }
         };
-        let t379 = t359 * (t340 * t378);
-        t374 + (t379 + t379)
+        let t273 = t253 * (t234 * t272);
+        t268 + (t273 + t273)
     } else {
         0.0
     };
-    let t381 = p[96] * p[96];
-    let t382: f64 = if 0.0 < t381 { 1.0 } else { 0.0 };
-    let t383 = p[93] - p[91];
-    let t384 = x[10] - p[92];
-    let t385 = p[94] - p[92];
-    let t386 = x[9] - p[91];
-    let t387 = t383 * t383 + t385 * t385;
-    let t388 = if 1e-12 > t387 { 1e-12 } else { t387 };
-    let t389 = t388.sqrt();
-    let t390 = (t383 * t384 - t385 * t386) / t389;
-    let t391 = p[96] * t390;
-    let t392 = t391.abs();
-    let t393 = 1.0 / t389;
-    let t396: f64 = if 0.0 < t391 { 1.0 } else { 0.0 };
-    let t397: f64 = if t391 < 0.0 { 1.0 } else { 0.0 };
-    let t398 = t396 - t397;
-    let t403 = (t383 * t386 + t385 * t384) / t388;
-    let t404 = -t403;
-    let t405 = t403 - 1.0;
-    let t406 = if t405 > t404 { t405 } else { t404 };
-    let t407 = if 0.0 > t406 { 0.0 } else { t406 };
-    let t408 = t389 * t407;
-    let t409: f64 = if t406 < 0.0 { 1.0 } else { 0.0 };
-    let t410: f64 = if t404 < t405 { 1.0 } else { 0.0 };
-    let t411 = 1.0 / t388;
-    out[66] = if p[95] != 0.0 {
-        let t394 = (p[92] - p[94]) * t393;
-        let t402 = if t382 != 0.0 {
-            let t395 = p[96] * t394;
-            t392 * t395 + t391 * (t395 * t398)
+    let t275 = p[72] * p[72];
+    let t276: f64 = if 0.0 < t275 { 1.0 } else { 0.0 };
+    let t277 = p[69] - p[67];
+    let t278 = x[10] - p[68];
+    let t279 = p[70] - p[68];
+    let t280 = x[9] - p[67];
+    let t281 = t277 * t277 + t279 * t279;
+    let t282 = if 1e-12 > t281 { 1e-12 } else { t281 };
+    let t283 = t282.sqrt();
+    let t284 = (t277 * t278 - t279 * t280) / t283;
+    let t285 = p[72] * t284;
+    let t286 = t285.abs();
+    let t287 = 1.0 / t283;
+    let t290: f64 = if 0.0 < t285 { 1.0 } else { 0.0 };
+    let t291: f64 = if t285 < 0.0 { 1.0 } else { 0.0 };
+    let t292 = t290 - t291;
+    let t297 = (t277 * t280 + t279 * t278) / t282;
+    let t298 = -t297;
+    let t299 = t297 - 1.0;
+    let t300 = if t299 > t298 { t299 } else { t298 };
+    let t301 = if 0.0 > t300 { 0.0 } else { t300 };
+    let t302 = t283 * t301;
+    let t303: f64 = if t300 < 0.0 { 1.0 } else { 0.0 };
+    let t304: f64 = if t298 < t299 { 1.0 } else { 0.0 };
+    let t305 = 1.0 / t282;
+    out[92] = if p[71] != 0.0 {
+        let t288 = (p[68] - p[70]) * t287;
+        let t296 = if t276 != 0.0 {
+            let t289 = p[72] * t288;
+            t286 * t289 + t285 * (t289 * t292)
         } else {
-            let t400 = t390 * t394;
-            t400 + t400
+            let t294 = t284 * t288;
+            t294 + t294
         };
-        let t415 = if t409 != 0.0 {
+        let t309 = if t303 != 0.0 {
             0.0
         } else {
-            let t412 = t383 * t411;
-            if t410 != 0.0 { t412 } else { -t412 }
+            let t306 = t277 * t305;
+            if t304 != 0.0 { t306 } else { -t306 }
         };
-        let t416 = t408 * (t389 * t415);
-        t402 + (t416 + t416)
+        let t310 = t302 * (t283 * t309);
+        t296 + (t310 + t310)
     } else {
         0.0
     };
-    out[67] = if p[95] != 0.0 {
-        let t418 = t383 * t393;
-        let t423 = if t382 != 0.0 {
-            let t419 = p[96] * t418;
-            t392 * t419 + t391 * (t419 * t398)
+    out[93] = if p[71] != 0.0 {
+        let t312 = t277 * t287;
+        let t317 = if t276 != 0.0 {
+            let t313 = p[72] * t312;
+            t286 * t313 + t285 * (t313 * t292)
         } else {
-            let t421 = t390 * t418;
-            t421 + t421
+            let t315 = t284 * t312;
+            t315 + t315
         };
-        let t427 = if t409 != 0.0 {
+        let t321 = if t303 != 0.0 {
             0.0
         } else {
-            let t424 = t385 * t411;
-            if t410 != 0.0 { t424 } else { -t424 }
+            let t318 = t279 * t305;
+            if t304 != 0.0 { t318 } else { -t318 }
         };
-        let t428 = t408 * (t389 * t427);
-        t423 + (t428 + t428)
+        let t322 = t302 * (t283 * t321);
+        t317 + (t322 + t322)
+    } else {
+        0.0
+    };
+    let t324 = p[78] * p[78];
+    let t325: f64 = if 0.0 < t324 { 1.0 } else { 0.0 };
+    let t326 = p[75] - p[73];
+    let t327 = x[10] - p[74];
+    let t328 = p[76] - p[74];
+    let t329 = x[9] - p[73];
+    let t330 = t326 * t326 + t328 * t328;
+    let t331 = if 1e-12 > t330 { 1e-12 } else { t330 };
+    let t332 = t331.sqrt();
+    let t333 = (t326 * t327 - t328 * t329) / t332;
+    let t334 = p[78] * t333;
+    let t335 = t334.abs();
+    let t336 = 1.0 / t332;
+    let t339: f64 = if 0.0 < t334 { 1.0 } else { 0.0 };
+    let t340: f64 = if t334 < 0.0 { 1.0 } else { 0.0 };
+    let t341 = t339 - t340;
+    let t346 = (t326 * t329 + t328 * t327) / t331;
+    let t347 = -t346;
+    let t348 = t346 - 1.0;
+    let t349 = if t348 > t347 { t348 } else { t347 };
+    let t350 = if 0.0 > t349 { 0.0 } else { t349 };
+    let t351 = t332 * t350;
+    let t352: f64 = if t349 < 0.0 { 1.0 } else { 0.0 };
+    let t353: f64 = if t347 < t348 { 1.0 } else { 0.0 };
+    let t354 = 1.0 / t331;
+    out[95] = if p[77] != 0.0 {
+        let t337 = (p[74] - p[76]) * t336;
+        let t345 = if t325 != 0.0 {
+            let t338 = p[78] * t337;
+            t335 * t338 + t334 * (t338 * t341)
+        } else {
+            let t343 = t333 * t337;
+            t343 + t343
+        };
+        let t358 = if t352 != 0.0 {
+            0.0
+        } else {
+            let t355 = t326 * t354;
+            if t353 != 0.0 { t355 } else { -t355 }
+        };
+        let t359 = t351 * (t332 * t358);
+        t345 + (t359 + t359)
+    } else {
+        0.0
+    };
+    out[96] = if p[77] != 0.0 {
+        let t361 = t326 * t336;
+        let t366 = if t325 != 0.0 {
+            let t362 = p[78] * t361;
+            t335 * t362 + t334 * (t362 * t341)
+        } else {
+            let t364 = t333 * t361;
+            t364 + t364
+        };
+        let t370 = if t352 != 0.0 {
+            0.0
+        } else {
+            let t367 = t328 * t354;
+            if t353 != 0.0 { t367 } else { -t367 }
+        };
+        let t371 = t351 * (t332 * t370);
+        t366 + (t371 + t371)
+    } else {
+        0.0
+    };
+    let t373 = p[84] * p[84];
+    let t374: f64 = if 0.0 < t373 { 1.0 } else { 0.0 };
+    let t375 = p[81] - p[79];
+    let t376 = x[10] - p[80];
+    let t377 = p[82] - p[80];
+    let t378 = x[9] - p[79];
+    let t379 = t375 * t375 + t377 * t377;
+    let t380 = if 1e-12 > t379 { 1e-12 } else { t379 };
+    let t381 = t380.sqrt();
+    let t382 = (t375 * t376 - t377 * t378) / t381;
+    let t383 = p[84] * t382;
+    let t384 = t383.abs();
+    let t385 = 1.0 / t381;
+    let t388: f64 = if 0.0 < t383 { 1.0 } else { 0.0 };
+    let t389: f64 = if t383 < 0.0 { 1.0 } else { 0.0 };
+    let t390 = t388 - t389;
+    let t395 = (t375 * t378 + t377 * t376) / t380;
+    let t396 = -t395;
+    let t397 = t395 - 1.0;
+    let t398 = if t397 > t396 { t397 } else { t396 };
+    let t399 = if 0.0 > t398 { 0.0 } else { t398 };
+    let t400 = t381 * t399;
+    let t401: f64 = if t398 < 0.0 { 1.0 } else { 0.0 };
+    let t402: f64 = if t396 < t397 { 1.0 } else { 0.0 };
+    let t403 = 1.0 / t380;
+    out[98] = if p[83] != 0.0 {
+        let t386 = (p[80] - p[82]) * t385;
+        let t394 = if t374 != 0.0 {
+            let t387 = p[84] * t386;
+            t384 * t387 + t383 * (t387 * t390)
+        } else {
+            let t392 = t382 * t386;
+            t392 + t392
+        };
+        let t407 = if t401 != 0.0 {
+            0.0
+        } else {
+            let t404 = t375 * t403;
+            if t402 != 0.0 { t404 } else { -t404 }
+        };
+        let t408 = t400 * (t381 * t407);
+        t394 + (t408 + t408)
+    } else {
+        0.0
+    };
+    out[99] = if p[83] != 0.0 {
+        let t410 = t375 * t385;
+        let t415 = if t374 != 0.0 {
+            let t411 = p[84] * t410;
+            t384 * t411 + t383 * (t411 * t390)
+        } else {
+            let t413 = t382 * t410;
+            t413 + t413
+        };
+        let t419 = if t401 != 0.0 {
+            0.0
+        } else {
+            let t416 = t377 * t403;
+            if t402 != 0.0 { t416 } else { -t416 }
+        };
+        let t420 = t400 * (t381 * t419);
+        t415 + (t420 + t420)
+    } else {
+        0.0
+    };
+    let t422 = p[90] * p[90];
+    let t423: f64 = if 0.0 < t422 { 1.0 } else { 0.0 };
+    let t424 = p[87] - p[85];
+    let t425 = x[10] - p[86];
+    let t426 = p[88] - p[86];
+    let t427 = x[9] - p[85];
+    let t428 = t424 * t424 + t426 * t426;
+    let t429 = if 1e-12 > t428 { 1e-12 } else { t428 };
+    let t430 = t429.sqrt();
+    let t431 = (t424 * t425 - t426 * t427) / t430;
+    let t432 = p[90] * t431;
+    let t433 = t432.abs();
+    let t434 = 1.0 / t430;
+    let t437: f64 = if 0.0 < t432 { 1.0 } else { 0.0 };
+    let t438: f64 = if t432 < 0.0 { 1.0 } else { 0.0 };
+    let t439 = t437 - t438;
+    let t444 = (t424 * t427 + t426 * t425) / t429;
+    let t445 = -t444;
+    let t446 = t444 - 1.0;
+    let t447 = if t446 > t445 { t446 } else { t445 };
+    let t448 = if 0.0 > t447 { 0.0 } else { t447 };
+    let t449 = t430 * t448;
+    let t450: f64 = if t447 < 0.0 { 1.0 } else { 0.0 };
+    let t451: f64 = if t445 < t446 { 1.0 } else { 0.0 };
+    let t452 = 1.0 / t429;
+    out[101] = if p[89] != 0.0 {
+        let t435 = (p[86] - p[88]) * t434;
+        let t443 = if t423 != 0.0 {
+            let t436 = p[90] * t435;
+            t433 * t436 + t432 * (t436 * t439)
+        } else {
+            let t441 = t431 * t435;
+            t441 + t441
+        };
+        let t456 = if t450 != 0.0 {
+            0.0
+        } else {
+            let t453 = t424 * t452;
+            if t451 != 0.0 { t453 } else { -t453 }
+        };
+        let t457 = t449 * (t430 * t456);
+        t443 + (t457 + t457)
+    } else {
+        0.0
+    };
+    out[102] = if p[89] != 0.0 {
+        let t459 = t424 * t434;
+        let t464 = if t423 != 0.0 {
+            let t460 = p[90] * t459;
+            t433 * t460 + t432 * (t460 * t439)
+        } else {
+            let t462 = t431 * t459;
+            t462 + t462
+        };
+        let t468 = if t450 != 0.0 {
+            0.0
+        } else {
+            let t465 = t426 * t452;
+            if t451 != 0.0 { t465 } else { -t465 }
+        };
+        let t469 = t449 * (t430 * t468);
+        t464 + (t469 + t469)
+    } else {
+        0.0
+    };
+    let t471 = p[96] * p[96];
+    let t472: f64 = if 0.0 < t471 { 1.0 } else { 0.0 };
+    let t473 = p[93] - p[91];
+    let t474 = x[10] - p[92];
+    let t475 = p[94] - p[92];
+    let t476 = x[9] - p[91];
+    let t477 = t473 * t473 + t475 * t475;
+    let t478 = if 1e-12 > t477 { 1e-12 } else { t477 };
+    let t479 = t478.sqrt();
+    let t480 = (t473 * t474 - t475 * t476) / t479;
+    let t481 = p[96] * t480;
+    let t482 = t481.abs();
+    let t483 = 1.0 / t479;
+    let t486: f64 = if 0.0 < t481 { 1.0 } else { 0.0 };
+    let t487: f64 = if t481 < 0.0 { 1.0 } else { 0.0 };
+    let t488 = t486 - t487;
+    let t493 = (t473 * t476 + t475 * t474) / t478;
+    let t494 = -t493;
+    let t495 = t493 - 1.0;
+    let t496 = if t495 > t494 { t495 } else { t494 };
+    let t497 = if 0.0 > t496 { 0.0 } else { t496 };
+    let t498 = t479 * t497;
+    let t499: f64 = if t496 < 0.0 { 1.0 } else { 0.0 };
+    let t500: f64 = if t494 < t495 { 1.0 } else { 0.0 };
+    let t501 = 1.0 / t478;
+    out[104] = if p[95] != 0.0 {
+        let t484 = (p[92] - p[94]) * t483;
+        let t492 = if t472 != 0.0 {
+            let t485 = p[96] * t484;
+            t482 * t485 + t481 * (t485 * t488)
+        } else {
+            let t490 = t480 * t484;
+            t490 + t490
+        };
+        let t505 = if t499 != 0.0 {
+            0.0
+        } else {
+            let t502 = t473 * t501;
+            if t500 != 0.0 { t502 } else { -t502 }
+        };
+        let t506 = t498 * (t479 * t505);
+        t492 + (t506 + t506)
+    } else {
+        0.0
+    };
+    out[105] = if p[95] != 0.0 {
+        let t508 = t473 * t483;
+        let t513 = if t472 != 0.0 {
+            let t509 = p[96] * t508;
+            t482 * t509 + t481 * (t509 * t488)
+        } else {
+            let t511 = t480 * t508;
+            t511 + t511
+        };
+        let t517 = if t499 != 0.0 {
+            0.0
+        } else {
+            let t514 = t475 * t501;
+            if t500 != 0.0 { t514 } else { -t514 }
+        };
+        let t518 = t498 * (t479 * t517);
+        t513 + (t518 + t518)
     } else {
         0.0
     };
 }
-/// `stage_hess`: `x: [f64; 34]`, `p: [f64; 145]` -> `out: [f64; 33]` (928 DAG nodes).
+/// `stage_hess`: `x: [f64; 38]`, `p: [f64; 152]` -> `out: [f64; 57]` (989 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -1183,610 +1519,670 @@ pub fn stage_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 34 && p.len() == 145 && out.len() == 33,
+        x.len() == 38 && p.len() == 152 && out.len() == 57,
         "stage_hess: wrong slice lengths"
     );
-    let t0 = x[7] * 0.25;
-    let t1 = -p[125];
-    let t2 = t0 * t1;
-    let t3 = x[2] + x[8] * 0.25;
-    let t4 = t3.sin();
-    let t5 = -t4;
-    let t6 = -p[124];
-    let t7 = t0 * t6;
-    let t8 = t3.cos();
-    let t9 = t2 * t5 + t7 * -t8;
-    out[0] = t9;
-    out[1] = 0.25 * (t8 * t1 + t4 * p[124]);
-    out[2] = 0.25 * t9;
-    out[3] = 0.25 * (t8 * (0.25 * t1) + t5 * (0.25 * t6));
-    out[4] = 0.25 * (t2 * (0.25 * t5) + t7 * -(0.25 * t8));
-    let t10 = p[93] - p[91];
-    let t11 = p[94] - p[92];
-    let t12 = t10 * t10 + t11 * t11;
-    let t13 = if 1e-12 > t12 { 1e-12 } else { t12 };
-    let t14 = 1.0 / t13;
-    let t15 = x[9] - p[91];
-    let t16 = x[10] - p[92];
-    let t17 = (t10 * t15 + t11 * t16) / t13;
-    let t18 = -t17;
-    let t19 = t17 - 1.0;
-    let t20: f64 = if t18 < t19 { 1.0 } else { 0.0 };
-    let t21 = if t19 > t18 { t19 } else { t18 };
-    let t22: f64 = if t21 < 0.0 { 1.0 } else { 0.0 };
-    let t23 = t13.sqrt();
-    let t24 = if p[95] != 0.0 { p[144] } else { 0.0 };
-    let t31 = if t22 != 0.0 {
+    let t1 = if p[113] != 0.0 { if p[48] != 0.0 { p[143] } else { 0.0 } } else { 0.0 };
+    let t2 = 0.5 * t1;
+    let t4 = if p[113] != 0.0 { if p[42] != 0.0 { p[141] } else { 0.0 } } else { 0.0 };
+    let t5 = 0.5 * t4;
+    let t7 = if p[113] != 0.0 { if p[36] != 0.0 { p[139] } else { 0.0 } } else { 0.0 };
+    let t8 = 0.5 * t7;
+    let t10 = if p[113] != 0.0 { if p[30] != 0.0 { p[137] } else { 0.0 } } else { 0.0 };
+    let t11 = 0.5 * t10;
+    let t12 = t2 + t2 + (t5 + t5) + (t8 + t8) + (t11 + t11);
+    let t14 = if p[113] != 0.0 { if p[24] != 0.0 { p[135] } else { 0.0 } } else { 0.0 };
+    let t15 = 0.5 * t14;
+    let t16 = t15 + t15;
+    let t18 = if p[113] != 0.0 { if p[15] != 0.0 { p[133] } else { 0.0 } } else { 0.0 };
+    let t19 = 0.5 * t18;
+    let t20 = t19 + t19;
+    let t21 = 0.5 * (t12 + t16 + t20);
+    out[0] = t21;
+    out[1] = t21;
+    out[6] = t21;
+    out[7] = t21;
+    let t22 = -t20;
+    out[2] = t22;
+    out[8] = t22;
+    let t23 = 0.125 * t20;
+    out[3] = t23;
+    out[9] = t23;
+    out[20] = t23;
+    out[25] = t23;
+    let t24 = -t16;
+    out[4] = t24;
+    out[10] = t24;
+    let t25 = 0.125 * t16;
+    out[5] = t25;
+    out[11] = t25;
+    out[22] = t25;
+    out[27] = t25;
+    let t26 = x[7] * 0.25;
+    let t27 = -p[126];
+    let t28 = t26 * t27;
+    let t29 = x[2] + x[8] * 0.25;
+    let t30 = t29.sin();
+    let t31 = -t30;
+    let t32 = -p[125];
+    let t33 = t26 * t32;
+    let t34 = t29.cos();
+    let t35 = t28 * t31 + t33 * -t34;
+    out[12] = t35;
+    out[13] = 0.25 * (t34 * t27 + t30 * p[125]);
+    out[14] = 0.25 * t35;
+    out[15] = 0.25 * (t34 * (0.25 * t27) + t31 * (0.25 * t32));
+    out[16] = 0.25 * (t28 * (0.25 * t31) + t33 * -(0.25 * t34));
+    let t36 = p[93] - p[91];
+    let t37 = p[94] - p[92];
+    let t38 = t36 * t36 + t37 * t37;
+    let t39 = if 1e-12 > t38 { 1e-12 } else { t38 };
+    let t40 = 1.0 / t39;
+    let t41 = x[9] - p[91];
+    let t42 = x[10] - p[92];
+    let t43 = (t36 * t41 + t37 * t42) / t39;
+    let t44 = -t43;
+    let t45 = t43 - 1.0;
+    let t46: f64 = if t44 < t45 { 1.0 } else { 0.0 };
+    let t47 = if t45 > t44 { t45 } else { t44 };
+    let t48: f64 = if t47 < 0.0 { 1.0 } else { 0.0 };
+    let t49 = t39.sqrt();
+    let t50 = if p[95] != 0.0 { p[151] } else { 0.0 };
+    let t57 = if t48 != 0.0 {
         0.0
     } else {
-        let t28 = if t22 != 0.0 {
+        let t54 = if t48 != 0.0 {
             0.0
         } else {
-            let t25 = t10 * t14;
-            if t20 != 0.0 { t25 } else { -t25 }
+            let t51 = t36 * t40;
+            if t46 != 0.0 { t51 } else { -t51 }
         };
-        let t29 = t24 * (t23 * t28);
-        t23 * (t29 + t29)
+        let t55 = t50 * (t49 * t54);
+        t49 * (t55 + t55)
     };
-    let t32 = if t20 != 0.0 { t31 } else { 0.0 };
-    let t33 = if t20 != 0.0 { 0.0 } else { t31 };
-    let t34 = t14 * (t32 - t33);
-    let t35 = 1.0 / t23;
-    let t36 = p[96] * p[96];
-    let t37: f64 = if 0.0 < t36 { 1.0 } else { 0.0 };
-    let t38 = if t37 != 0.0 { 0.0 } else { t24 };
-    let t39 = t35 * (p[92] - p[94]);
-    let t40 = t38 * t39;
-    let t41 = if t37 != 0.0 { t24 } else { 0.0 };
-    let t42 = p[96] * ((t10 * t16 - t11 * t15) / t23);
-    let t43: f64 = if 0.0 < t42 { 1.0 } else { 0.0 };
-    let t44: f64 = if t42 < 0.0 { 1.0 } else { 0.0 };
-    let t45 = t43 - t44;
-    let t46 = p[96] * t39;
-    let t47 = t40 + t40 + p[96] * (t41 * (t45 * t46) + t45 * (t41 * t46));
-    let t48 = t35 * t47;
-    let t49 = p[87] - p[85];
-    let t50 = p[88] - p[86];
-    let t51 = t49 * t49 + t50 * t50;
-    let t52 = if 1e-12 > t51 { 1e-12 } else { t51 };
-    let t53 = 1.0 / t52;
-    let t54 = x[9] - p[85];
-    let t55 = x[10] - p[86];
-    let t56 = (t49 * t54 + t50 * t55) / t52;
-    let t57 = -t56;
-    let t58 = t56 - 1.0;
-    let t59: f64 = if t57 < t58 { 1.0 } else { 0.0 };
-    let t60 = if t58 > t57 { t58 } else { t57 };
-    let t61: f64 = if t60 < 0.0 { 1.0 } else { 0.0 };
-    let t62 = t52.sqrt();
-    let t63 = if p[89] != 0.0 { p[143] } else { 0.0 };
-    let t70 = if t61 != 0.0 {
+    let t58 = if t46 != 0.0 { t57 } else { 0.0 };
+    let t59 = if t46 != 0.0 { 0.0 } else { t57 };
+    let t60 = t40 * (t58 - t59);
+    let t61 = 1.0 / t49;
+    let t62 = p[96] * p[96];
+    let t63: f64 = if 0.0 < t62 { 1.0 } else { 0.0 };
+    let t64 = if t63 != 0.0 { 0.0 } else { t50 };
+    let t65 = t61 * (p[92] - p[94]);
+    let t66 = t64 * t65;
+    let t67 = if t63 != 0.0 { t50 } else { 0.0 };
+    let t68 = p[96] * ((t36 * t42 - t37 * t41) / t49);
+    let t69: f64 = if 0.0 < t68 { 1.0 } else { 0.0 };
+    let t70: f64 = if t68 < 0.0 { 1.0 } else { 0.0 };
+    let t71 = t69 - t70;
+    let t72 = p[96] * t65;
+    let t73 = t66 + t66 + p[96] * (t67 * (t71 * t72) + t71 * (t67 * t72));
+    let t74 = t61 * t73;
+    let t75 = p[87] - p[85];
+    let t76 = p[88] - p[86];
+    let t77 = t75 * t75 + t76 * t76;
+    let t78 = if 1e-12 > t77 { 1e-12 } else { t77 };
+    let t79 = 1.0 / t78;
+    let t80 = x[9] - p[85];
+    let t81 = x[10] - p[86];
+    let t82 = (t75 * t80 + t76 * t81) / t78;
+    let t83 = -t82;
+    let t84 = t82 - 1.0;
+    let t85: f64 = if t83 < t84 { 1.0 } else { 0.0 };
+    let t86 = if t84 > t83 { t84 } else { t83 };
+    let t87: f64 = if t86 < 0.0 { 1.0 } else { 0.0 };
+    let t88 = t78.sqrt();
+    let t89 = if p[89] != 0.0 { p[150] } else { 0.0 };
+    let t96 = if t87 != 0.0 {
         0.0
     } else {
-        let t67 = if t61 != 0.0 {
+        let t93 = if t87 != 0.0 {
             0.0
         } else {
-            let t64 = t49 * t53;
-            if t59 != 0.0 { t64 } else { -t64 }
+            let t90 = t75 * t79;
+            if t85 != 0.0 { t90 } else { -t90 }
         };
-        let t68 = t63 * (t62 * t67);
-        t62 * (t68 + t68)
+        let t94 = t89 * (t88 * t93);
+        t88 * (t94 + t94)
     };
-    let t71 = if t59 != 0.0 { t70 } else { 0.0 };
-    let t72 = if t59 != 0.0 { 0.0 } else { t70 };
-    let t73 = t53 * (t71 - t72);
-    let t74 = 1.0 / t62;
-    let t75 = p[90] * p[90];
-    let t76: f64 = if 0.0 < t75 { 1.0 } else { 0.0 };
-    let t77 = if t76 != 0.0 { 0.0 } else { t63 };
-    let t78 = t74 * (p[86] - p[88]);
-    let t79 = t77 * t78;
-    let t80 = if t76 != 0.0 { t63 } else { 0.0 };
-    let t81 = p[90] * ((t49 * t55 - t50 * t54) / t62);
-    let t82: f64 = if 0.0 < t81 { 1.0 } else { 0.0 };
-    let t83: f64 = if t81 < 0.0 { 1.0 } else { 0.0 };
-    let t84 = t82 - t83;
-    let t85 = p[90] * t78;
-    let t86 = t79 + t79 + p[90] * (t80 * (t84 * t85) + t84 * (t80 * t85));
-    let t87 = t74 * t86;
-    let t88 = t10 * t34 + t11 * -t48 + (t49 * t73 + t50 * -t87);
-    let t89 = p[81] - p[79];
-    let t90 = p[82] - p[80];
-    let t91 = t89 * t89 + t90 * t90;
-    let t92 = if 1e-12 > t91 { 1e-12 } else { t91 };
-    let t93 = 1.0 / t92;
-    let t94 = x[9] - p[79];
-    let t95 = x[10] - p[80];
-    let t96 = (t89 * t94 + t90 * t95) / t92;
-    let t97 = -t96;
-    let t98 = t96 - 1.0;
-    let t99: f64 = if t97 < t98 { 1.0 } else { 0.0 };
-    let t100 = if t98 > t97 { t98 } else { t97 };
-    let t101: f64 = if t100 < 0.0 { 1.0 } else { 0.0 };
-    let t102 = t92.sqrt();
-    let t103 = if p[83] != 0.0 { p[142] } else { 0.0 };
-    let t110 = if t101 != 0.0 {
+    let t97 = if t85 != 0.0 { t96 } else { 0.0 };
+    let t98 = if t85 != 0.0 { 0.0 } else { t96 };
+    let t99 = t79 * (t97 - t98);
+    let t100 = 1.0 / t88;
+    let t101 = p[90] * p[90];
+    let t102: f64 = if 0.0 < t101 { 1.0 } else { 0.0 };
+    let t103 = if t102 != 0.0 { 0.0 } else { t89 };
+    let t104 = t100 * (p[86] - p[88]);
+    let t105 = t103 * t104;
+    let t106 = if t102 != 0.0 { t89 } else { 0.0 };
+    let t107 = p[90] * ((t75 * t81 - t76 * t80) / t88);
+    let t108: f64 = if 0.0 < t107 { 1.0 } else { 0.0 };
+    let t109: f64 = if t107 < 0.0 { 1.0 } else { 0.0 };
+    let t110 = t108 - t109;
+    let t111 = p[90] * t104;
+    let t112 = t105 + t105 + p[90] * (t106 * (t110 * t111) + t110 * (t106 * t111));
+    let t113 = t100 * t112;
+    let t114 = t36 * t60 + t37 * -t74 + (t75 * t99 + t76 * -t113);
+    let t115 = p[81] - p[79];
+    let t116 = p[82] - p[80];
+    let t117 = t115 * t115 + t116 * t116;
+    let t118 = if 1e-12 > t117 { 1e-12 } else { t117 };
+    let t119 = 1.0 / t118;
+    let t120 = x[9] - p[79];
+    let t121 = x[10] - p[80];
+    let t122 = (t115 * t120 + t116 * t121) / t118;
+    let t123 = -t122;
+    let t124 = t122 - 1.0;
+    let t125: f64 = if t123 < t124 { 1.0 } else { 0.0 };
+    let t126 = if t124 > t123 { t124 } else { t123 };
+    let t127: f64 = if t126 < 0.0 { 1.0 } else { 0.0 };
+    let t128 = t118.sqrt();
+    let t129 = if p[83] != 0.0 { p[149] } else { 0.0 };
+    let t136 = if t127 != 0.0 {
         0.0
     } else {
-        let t107 = if t101 != 0.0 {
+        let t133 = if t127 != 0.0 {
             0.0
         } else {
-            let t104 = t89 * t93;
-            if t99 != 0.0 { t104 } else { -t104 }
+            let t130 = t115 * t119;
+            if t125 != 0.0 { t130 } else { -t130 }
         };
-        let t108 = t103 * (t102 * t107);
-        t102 * (t108 + t108)
+        let t134 = t129 * (t128 * t133);
+        t128 * (t134 + t134)
     };
-    let t111 = if t99 != 0.0 { t110 } else { 0.0 };
-    let t112 = if t99 != 0.0 { 0.0 } else { t110 };
-    let t113 = t93 * (t111 - t112);
-    let t114 = 1.0 / t102;
-    let t115 = p[84] * p[84];
-    let t116: f64 = if 0.0 < t115 { 1.0 } else { 0.0 };
-    let t117 = if t116 != 0.0 { 0.0 } else { t103 };
-    let t118 = t114 * (p[80] - p[82]);
-    let t119 = t117 * t118;
-    let t120 = if t116 != 0.0 { t103 } else { 0.0 };
-    let t121 = p[84] * ((t89 * t95 - t90 * t94) / t102);
-    let t122: f64 = if 0.0 < t121 { 1.0 } else { 0.0 };
-    let t123: f64 = if t121 < 0.0 { 1.0 } else { 0.0 };
-    let t124 = t122 - t123;
-    let t125 = p[84] * t118;
-    let t126 = t119 + t119 + p[84] * (t120 * (t124 * t125) + t124 * (t120 * t125));
-    let t127 = t114 * t126;
-    let t128 = p[75] - p[73];
-    let t129 = p[76] - p[74];
-    let t130 = t128 * t128 + t129 * t129;
-    let t131 = if 1e-12 > t130 { 1e-12 } else { t130 };
-    let t132 = 1.0 / t131;
-    let t133 = x[9] - p[73];
-    let t134 = x[10] - p[74];
-    let t135 = (t128 * t133 + t129 * t134) / t131;
-    let t136 = -t135;
-    let t137 = t135 - 1.0;
-    let t138: f64 = if t136 < t137 { 1.0 } else { 0.0 };
-    let t139 = if t137 > t136 { t137 } else { t136 };
-    let t140: f64 = if t139 < 0.0 { 1.0 } else { 0.0 };
-    let t141 = t131.sqrt();
-    let t142 = if p[77] != 0.0 { p[141] } else { 0.0 };
-    let t149 = if t140 != 0.0 {
+    let t137 = if t125 != 0.0 { t136 } else { 0.0 };
+    let t138 = if t125 != 0.0 { 0.0 } else { t136 };
+    let t139 = t119 * (t137 - t138);
+    let t140 = 1.0 / t128;
+    let t141 = p[84] * p[84];
+    let t142: f64 = if 0.0 < t141 { 1.0 } else { 0.0 };
+    let t143 = if t142 != 0.0 { 0.0 } else { t129 };
+    let t144 = t140 * (p[80] - p[82]);
+    let t145 = t143 * t144;
+    let t146 = if t142 != 0.0 { t129 } else { 0.0 };
+    let t147 = p[84] * ((t115 * t121 - t116 * t120) / t128);
+    let t148: f64 = if 0.0 < t147 { 1.0 } else { 0.0 };
+    let t149: f64 = if t147 < 0.0 { 1.0 } else { 0.0 };
+    let t150 = t148 - t149;
+    let t151 = p[84] * t144;
+    let t152 = t145 + t145 + p[84] * (t146 * (t150 * t151) + t150 * (t146 * t151));
+    let t153 = t140 * t152;
+    let t154 = p[75] - p[73];
+    let t155 = p[76] - p[74];
+    let t156 = t154 * t154 + t155 * t155;
+    let t157 = if 1e-12 > t156 { 1e-12 } else { t156 };
+    let t158 = 1.0 / t157;
+    let t159 = x[9] - p[73];
+    let t160 = x[10] - p[74];
+    let t161 = (t154 * t159 + t155 * t160) / t157;
+    let t162 = -t161;
+    let t163 = t161 - 1.0;
+    let t164: f64 = if t162 < t163 { 1.0 } else { 0.0 };
+    let t165 = if t163 > t162 { t163 } else { t162 };
+    let t166: f64 = if t165 < 0.0 { 1.0 } else { 0.0 };
+    let t167 = t157.sqrt();
+    let t168 = if p[77] != 0.0 { p[148] } else { 0.0 };
+    let t175 = if t166 != 0.0 {
         0.0
     } else {
-        let t146 = if t140 != 0.0 {
+        let t172 = if t166 != 0.0 {
             0.0
         } else {
-            let t143 = t128 * t132;
-            if t138 != 0.0 { t143 } else { -t143 }
+            let t169 = t154 * t158;
+            if t164 != 0.0 { t169 } else { -t169 }
         };
-        let t147 = t142 * (t141 * t146);
-        t141 * (t147 + t147)
+        let t173 = t168 * (t167 * t172);
+        t167 * (t173 + t173)
     };
-    let t150 = if t138 != 0.0 { t149 } else { 0.0 };
-    let t151 = if t138 != 0.0 { 0.0 } else { t149 };
-    let t152 = t132 * (t150 - t151);
-    let t153 = 1.0 / t141;
-    let t154 = p[78] * p[78];
-    let t155: f64 = if 0.0 < t154 { 1.0 } else { 0.0 };
-    let t156 = if t155 != 0.0 { 0.0 } else { t142 };
-    let t157 = t153 * (p[74] - p[76]);
-    let t158 = t156 * t157;
-    let t159 = if t155 != 0.0 { t142 } else { 0.0 };
-    let t160 = p[78] * ((t128 * t134 - t129 * t133) / t141);
-    let t161: f64 = if 0.0 < t160 { 1.0 } else { 0.0 };
-    let t162: f64 = if t160 < 0.0 { 1.0 } else { 0.0 };
-    let t163 = t161 - t162;
-    let t164 = p[78] * t157;
-    let t165 = t158 + t158 + p[78] * (t159 * (t163 * t164) + t163 * (t159 * t164));
-    let t166 = t153 * t165;
-    let t167 = t88 + (t89 * t113 + t90 * -t127) + (t128 * t152 + t129 * -t166);
-    let t168 = p[69] - p[67];
-    let t169 = p[70] - p[68];
-    let t170 = t168 * t168 + t169 * t169;
-    let t171 = if 1e-12 > t170 { 1e-12 } else { t170 };
-    let t172 = 1.0 / t171;
-    let t173 = x[9] - p[67];
-    let t174 = x[10] - p[68];
-    let t175 = (t168 * t173 + t169 * t174) / t171;
-    let t176 = -t175;
-    let t177 = t175 - 1.0;
-    let t178: f64 = if t176 < t177 { 1.0 } else { 0.0 };
-    let t179 = if t177 > t176 { t177 } else { t176 };
-    let t180: f64 = if t179 < 0.0 { 1.0 } else { 0.0 };
-    let t181 = t171.sqrt();
-    let t182 = if p[71] != 0.0 { p[140] } else { 0.0 };
-    let t189 = if t180 != 0.0 {
+    let t176 = if t164 != 0.0 { t175 } else { 0.0 };
+    let t177 = if t164 != 0.0 { 0.0 } else { t175 };
+    let t178 = t158 * (t176 - t177);
+    let t179 = 1.0 / t167;
+    let t180 = p[78] * p[78];
+    let t181: f64 = if 0.0 < t180 { 1.0 } else { 0.0 };
+    let t182 = if t181 != 0.0 { 0.0 } else { t168 };
+    let t183 = t179 * (p[74] - p[76]);
+    let t184 = t182 * t183;
+    let t185 = if t181 != 0.0 { t168 } else { 0.0 };
+    let t186 = p[78] * ((t154 * t160 - t155 * t159) / t167);
+    let t187: f64 = if 0.0 < t186 { 1.0 } else { 0.0 };
+    let t188: f64 = if t186 < 0.0 { 1.0 } else { 0.0 };
+    let t189 = t187 - t188;
+    let t190 = p[78] * t183;
+    let t191 = t184 + t184 + p[78] * (t185 * (t189 * t190) + t189 * (t185 * t190));
+    let t192 = t179 * t191;
+    let t193 = t114 + (t115 * t139 + t116 * -t153) + (t154 * t178 + t155 * -t192);
+    let t194 = p[69] - p[67];
+    let t195 = p[70] - p[68];
+    let t196 = t194 * t194 + t195 * t195;
+    let t197 = if 1e-12 > t196 { 1e-12 } else { t196 };
+    let t198 = 1.0 / t197;
+    let t199 = x[9] - p[67];
+    let t200 = x[10] - p[68];
+    let t201 = (t194 * t199 + t195 * t200) / t197;
+    let t202 = -t201;
+    let t203 = t201 - 1.0;
+    let t204: f64 = if t202 < t203 { 1.0 } else { 0.0 };
+    let t205 = if t203 > t202 { t203 } else { t202 };
+    let t206: f64 = if t205 < 0.0 { 1.0 } else { 0.0 };
+    let t207 = t197.sqrt();
+    let t208 = if p[71] != 0.0 { p[147] } else { 0.0 };
+    let t215 = if t206 != 0.0 {
         0.0
     } else {
-        let t186 = if t180 != 0.0 {
+        let t212 = if t206 != 0.0 {
             0.0
         } else {
-            let t183 = t168 * t172;
-            if t178 != 0.0 { t183 } else { -t183 }
+            let t209 = t194 * t198;
+            if t204 != 0.0 { t209 } else { -t209 }
         };
-        let t187 = t182 * (t181 * t186);
-        t181 * (t187 + t187)
+        let t213 = t208 * (t207 * t212);
+        t207 * (t213 + t213)
     };
-    let t190 = if t178 != 0.0 { t189 } else { 0.0 };
-    let t191 = if t178 != 0.0 { 0.0 } else { t189 };
-    let t192 = t172 * (t190 - t191);
-    let t193 = 1.0 / t181;
-    let t194 = p[72] * p[72];
-    let t195: f64 = if 0.0 < t194 { 1.0 } else { 0.0 };
-    let t196 = if t195 != 0.0 { 0.0 } else { t182 };
-    let t197 = t193 * (p[68] - p[70]);
-    let t198 = t196 * t197;
-    let t199 = if t195 != 0.0 { t182 } else { 0.0 };
-    let t200 = p[72] * ((t168 * t174 - t169 * t173) / t181);
-    let t201: f64 = if 0.0 < t200 { 1.0 } else { 0.0 };
-    let t202: f64 = if t200 < 0.0 { 1.0 } else { 0.0 };
-    let t203 = t201 - t202;
-    let t204 = p[72] * t197;
-    let t205 = t198 + t198 + p[72] * (t199 * (t203 * t204) + t203 * (t199 * t204));
-    let t206 = t193 * t205;
-    let t207 = p[63] - p[61];
-    let t208 = p[64] - p[62];
-    let t209 = t207 * t207 + t208 * t208;
-    let t210 = if 1e-12 > t209 { 1e-12 } else { t209 };
-    let t211 = 1.0 / t210;
-    let t212 = x[9] - p[61];
-    let t213 = x[10] - p[62];
-    let t214 = (t207 * t212 + t208 * t213) / t210;
-    let t215 = -t214;
-    let t216 = t214 - 1.0;
-    let t217: f64 = if t215 < t216 { 1.0 } else { 0.0 };
-    let t218 = if t216 > t215 { t216 } else { t215 };
-    let t219: f64 = if t218 < 0.0 { 1.0 } else { 0.0 };
-    let t220 = t210.sqrt();
-    let t221 = if p[65] != 0.0 { p[139] } else { 0.0 };
-    let t228 = if t219 != 0.0 {
+    let t216 = if t204 != 0.0 { t215 } else { 0.0 };
+    let t217 = if t204 != 0.0 { 0.0 } else { t215 };
+    let t218 = t198 * (t216 - t217);
+    let t219 = 1.0 / t207;
+    let t220 = p[72] * p[72];
+    let t221: f64 = if 0.0 < t220 { 1.0 } else { 0.0 };
+    let t222 = if t221 != 0.0 { 0.0 } else { t208 };
+    let t223 = t219 * (p[68] - p[70]);
+    let t224 = t222 * t223;
+    let t225 = if t221 != 0.0 { t208 } else { 0.0 };
+    let t226 = p[72] * ((t194 * t200 - t195 * t199) / t207);
+    let t227: f64 = if 0.0 < t226 { 1.0 } else { 0.0 };
+    let t228: f64 = if t226 < 0.0 { 1.0 } else { 0.0 };
+    let t229 = t227 - t228;
+    let t230 = p[72] * t223;
+    let t231 = t224 + t224 + p[72] * (t225 * (t229 * t230) + t229 * (t225 * t230));
+    let t232 = t219 * t231;
+    let t233 = p[63] - p[61];
+    let t234 = p[64] - p[62];
+    let t235 = t233 * t233 + t234 * t234;
+    let t236 = if 1e-12 > t235 { 1e-12 } else { t235 };
+    let t237 = 1.0 / t236;
+    let t238 = x[9] - p[61];
+    let t239 = x[10] - p[62];
+    let t240 = (t233 * t238 + t234 * t239) / t236;
+    let t241 = -t240;
+    let t242 = t240 - 1.0;
+    let t243: f64 = if t241 < t242 { 1.0 } else { 0.0 };
+    let t244 = if t242 > t241 { t242 } else { t241 };
+    let t245: f64 = if t244 < 0.0 { 1.0 } else { 0.0 };
+    let t246 = t236.sqrt();
+    let t247 = if p[65] != 0.0 { p[146] } else { 0.0 };
+    let t254 = if t245 != 0.0 {
         0.0
     } else {
-        let t225 = if t219 != 0.0 {
+        let t251 = if t245 != 0.0 {
             0.0
         } else {
-            let t222 = t207 * t211;
-            if t217 != 0.0 { t222 } else { -t222 }
+            let t248 = t233 * t237;
+            if t243 != 0.0 { t248 } else { -t248 }
         };
-        let t226 = t221 * (t220 * t225);
-        t220 * (t226 + t226)
+        let t252 = t247 * (t246 * t251);
+        t246 * (t252 + t252)
     };
-    let t229 = if t217 != 0.0 { t228 } else { 0.0 };
-    let t230 = if t217 != 0.0 { 0.0 } else { t228 };
-    let t231 = t211 * (t229 - t230);
-    let t232 = 1.0 / t220;
-    let t233 = p[66] * p[66];
-    let t234: f64 = if 0.0 < t233 { 1.0 } else { 0.0 };
-    let t235 = if t234 != 0.0 { 0.0 } else { t221 };
-    let t236 = t232 * (p[62] - p[64]);
-    let t237 = t235 * t236;
-    let t238 = if t234 != 0.0 { t221 } else { 0.0 };
-    let t239 = p[66] * ((t207 * t213 - t208 * t212) / t220);
-    let t240: f64 = if 0.0 < t239 { 1.0 } else { 0.0 };
-    let t241: f64 = if t239 < 0.0 { 1.0 } else { 0.0 };
-    let t242 = t240 - t241;
-    let t243 = p[66] * t236;
-    let t244 = t237 + t237 + p[66] * (t238 * (t242 * t243) + t242 * (t238 * t243));
-    let t245 = t232 * t244;
-    let t246 = t167 + (t168 * t192 + t169 * -t206) + (t207 * t231 + t208 * -t245);
-    let t247 = p[57] - p[55];
-    let t248 = p[58] - p[56];
-    let t249 = t247 * t247 + t248 * t248;
-    let t250 = if 1e-12 > t249 { 1e-12 } else { t249 };
-    let t251 = 1.0 / t250;
-    let t252 = x[9] - p[55];
-    let t253 = x[10] - p[56];
-    let t254 = (t247 * t252 + t248 * t253) / t250;
-    let t255 = -t254;
-    let t256 = t254 - 1.0;
-    let t257: f64 = if t255 < t256 { 1.0 } else { 0.0 };
-    let t258 = if t256 > t255 { t256 } else { t255 };
-    let t259: f64 = if t258 < 0.0 { 1.0 } else { 0.0 };
-    let t260 = t250.sqrt();
-    let t261 = if p[59] != 0.0 { p[138] } else { 0.0 };
-    let t268 = if t259 != 0.0 {
+    let t255 = if t243 != 0.0 { t254 } else { 0.0 };
+    let t256 = if t243 != 0.0 { 0.0 } else { t254 };
+    let t257 = t237 * (t255 - t256);
+    let t258 = 1.0 / t246;
+    let t259 = p[66] * p[66];
+    let t260: f64 = if 0.0 < t259 { 1.0 } else { 0.0 };
+    let t261 = if t260 != 0.0 { 0.0 } else { t247 };
+    let t262 = t258 * (p[62] - p[64]);
+    let t263 = t261 * t262;
+    let t264 = if t260 != 0.0 { t247 } else { 0.0 };
+    let t265 = p[66] * ((t233 * t239 - t234 * t238) / t246);
+    let t266: f64 = if 0.0 < t265 { 1.0 } else { 0.0 };
+    let t267: f64 = if t265 < 0.0 { 1.0 } else { 0.0 };
+    let t268 = t266 - t267;
+    let t269 = p[66] * t262;
+    let t270 = t263 + t263 + p[66] * (t264 * (t268 * t269) + t268 * (t264 * t269));
+    let t271 = t258 * t270;
+    let t272 = t193 + (t194 * t218 + t195 * -t232) + (t233 * t257 + t234 * -t271);
+    let t273 = p[57] - p[55];
+    let t274 = p[58] - p[56];
+    let t275 = t273 * t273 + t274 * t274;
+    let t276 = if 1e-12 > t275 { 1e-12 } else { t275 };
+    let t277 = 1.0 / t276;
+    let t278 = x[9] - p[55];
+    let t279 = x[10] - p[56];
+    let t280 = (t273 * t278 + t274 * t279) / t276;
+    let t281 = -t280;
+    let t282 = t280 - 1.0;
+    let t283: f64 = if t281 < t282 { 1.0 } else { 0.0 };
+    let t284 = if t282 > t281 { t282 } else { t281 };
+    let t285: f64 = if t284 < 0.0 { 1.0 } else { 0.0 };
+    let t286 = t276.sqrt();
+    let t287 = if p[59] != 0.0 { p[145] } else { 0.0 };
+    let t294 = if t285 != 0.0 {
         0.0
     } else {
-        let t265 = if t259 != 0.0 {
+        let t291 = if t285 != 0.0 {
             0.0
         } else {
-            let t262 = t247 * t251;
-            if t257 != 0.0 { t262 } else { -t262 }
+            let t288 = t273 * t277;
+            if t283 != 0.0 { t288 } else { -t288 }
         };
-        let t266 = t261 * (t260 * t265);
-        t260 * (t266 + t266)
+        let t292 = t287 * (t286 * t291);
+        t286 * (t292 + t292)
     };
-    let t269 = if t257 != 0.0 { t268 } else { 0.0 };
-    let t270 = if t257 != 0.0 { 0.0 } else { t268 };
-    let t271 = t251 * (t269 - t270);
-    let t272 = 1.0 / t260;
-    let t273 = p[60] * p[60];
-    let t274: f64 = if 0.0 < t273 { 1.0 } else { 0.0 };
-    let t275 = if t274 != 0.0 { 0.0 } else { t261 };
-    let t276 = t272 * (p[56] - p[58]);
-    let t277 = t275 * t276;
-    let t278 = if t274 != 0.0 { t261 } else { 0.0 };
-    let t279 = p[60] * ((t247 * t253 - t248 * t252) / t260);
-    let t280: f64 = if 0.0 < t279 { 1.0 } else { 0.0 };
-    let t281: f64 = if t279 < 0.0 { 1.0 } else { 0.0 };
-    let t282 = t280 - t281;
-    let t283 = p[60] * t276;
-    let t284 = t277 + t277 + p[60] * (t278 * (t282 * t283) + t282 * (t278 * t283));
-    let t285 = t272 * t284;
-    let t286 = p[51] - p[49];
-    let t287 = p[52] - p[50];
-    let t288 = t286 * t286 + t287 * t287;
-    let t289 = if 1e-12 > t288 { 1e-12 } else { t288 };
-    let t290 = 1.0 / t289;
-    let t291 = x[9] - p[49];
-    let t292 = x[10] - p[50];
-    let t293 = (t286 * t291 + t287 * t292) / t289;
-    let t294 = -t293;
-    let t295 = t293 - 1.0;
-    let t296: f64 = if t294 < t295 { 1.0 } else { 0.0 };
-    let t297 = if t295 > t294 { t295 } else { t294 };
-    let t298: f64 = if t297 < 0.0 { 1.0 } else { 0.0 };
-    let t299 = t289.sqrt();
-    let t300 = if p[53] != 0.0 { p[137] } else { 0.0 };
-    let t307 = if t298 != 0.0 {
+    let t295 = if t283 != 0.0 { t294 } else { 0.0 };
+    let t296 = if t283 != 0.0 { 0.0 } else { t294 };
+    let t297 = t277 * (t295 - t296);
+    let t298 = 1.0 / t286;
+    let t299 = p[60] * p[60];
+    let t300: f64 = if 0.0 < t299 { 1.0 } else { 0.0 };
+    let t301 = if t300 != 0.0 { 0.0 } else { t287 };
+    let t302 = t298 * (p[56] - p[58]);
+    let t303 = t301 * t302;
+    let t304 = if t300 != 0.0 { t287 } else { 0.0 };
+    let t305 = p[60] * ((t273 * t279 - t274 * t278) / t286);
+    let t306: f64 = if 0.0 < t305 { 1.0 } else { 0.0 };
+    let t307: f64 = if t305 < 0.0 { 1.0 } else { 0.0 };
+    let t308 = t306 - t307;
+    let t309 = p[60] * t302;
+    let t310 = t303 + t303 + p[60] * (t304 * (t308 * t309) + t308 * (t304 * t309));
+    let t311 = t298 * t310;
+    let t312 = p[51] - p[49];
+    let t313 = p[52] - p[50];
+    let t314 = t312 * t312 + t313 * t313;
+    let t315 = if 1e-12 > t314 { 1e-12 } else { t314 };
+    let t316 = 1.0 / t315;
+    let t317 = x[9] - p[49];
+    let t318 = x[10] - p[50];
+    let t319 = (t312 * t317 + t313 * t318) / t315;
+    let t320 = -t319;
+    let t321 = t319 - 1.0;
+    let t322: f64 = if t320 < t321 { 1.0 } else { 0.0 };
+    let t323 = if t321 > t320 { t321 } else { t320 };
+    let t324: f64 = if t323 < 0.0 { 1.0 } else { 0.0 };
+    let t325 = t315.sqrt();
+    let t326 = if p[53] != 0.0 { p[144] } else { 0.0 };
+    let t333 = if t324 != 0.0 {
         0.0
     } else {
-        let t304 = if t298 != 0.0 {
+        let t330 = if t324 != 0.0 {
             0.0
         } else {
-            let t301 = t286 * t290;
-            if t296 != 0.0 { t301 } else { -t301 }
+            let t327 = t312 * t316;
+            if t322 != 0.0 { t327 } else { -t327 }
         };
-        let t305 = t300 * (t299 * t304);
-        t299 * (t305 + t305)
+        let t331 = t326 * (t325 * t330);
+        t325 * (t331 + t331)
     };
-    let t308 = if t296 != 0.0 { t307 } else { 0.0 };
-    let t309 = if t296 != 0.0 { 0.0 } else { t307 };
-    let t310 = t290 * (t308 - t309);
-    let t311 = 1.0 / t299;
-    let t312 = p[54] * p[54];
-    let t313: f64 = if 0.0 < t312 { 1.0 } else { 0.0 };
-    let t314 = if t313 != 0.0 { 0.0 } else { t300 };
-    let t315 = t311 * (p[50] - p[52]);
-    let t316 = t314 * t315;
-    let t317 = if t313 != 0.0 { t300 } else { 0.0 };
-    let t318 = p[54] * ((t286 * t292 - t287 * t291) / t299);
-    let t319: f64 = if 0.0 < t318 { 1.0 } else { 0.0 };
-    let t320: f64 = if t318 < 0.0 { 1.0 } else { 0.0 };
-    let t321 = t319 - t320;
-    let t322 = p[54] * t315;
-    let t323 = t316 + t316 + p[54] * (t317 * (t321 * t322) + t321 * (t317 * t322));
-    let t324 = t311 * t323;
-    let t325 = t246 + (t247 * t271 + t248 * -t285) + (t286 * t310 + t287 * -t324);
-    let t326 = if p[48] != 0.0 { p[136] } else { 0.0 };
-    let t327 = t326 + t326;
-    let t328 = if p[42] != 0.0 { p[135] } else { 0.0 };
-    let t329 = t328 + t328;
-    let t330 = if p[36] != 0.0 { p[134] } else { 0.0 };
-    let t331 = t330 + t330;
-    let t332 = if p[30] != 0.0 { p[133] } else { 0.0 };
-    let t333 = t332 + t332;
-    let t334 = if p[24] != 0.0 { p[132] } else { 0.0 };
-    let t335 = t334 + t334;
-    out[17] = t335;
-    out[18] = t335;
-    let t336 = if p[15] != 0.0 { p[131] } else { 0.0 };
-    let t337 = t336 + t336;
-    out[15] = t337;
-    out[16] = t337;
-    let t338 = p[121] * p[123];
-    let t339 = t338 + t338;
-    out[5] = t325 + t327 + t329 + t331 + t333 + t335 + t337 + t339;
-    let t340 = t11 * t34 + t10 * t48 + (t50 * t73 + t49 * t87);
-    let t341 = t340 + (t90 * t113 + t89 * t127) + (t129 * t152 + t128 * t166);
-    let t342 = t341 + (t169 * t192 + t168 * t206) + (t208 * t231 + t207 * t245);
-    out[6] = t342 + (t248 * t271 + t247 * t285) + (t287 * t310 + t286 * t324);
-    let t343 = -t337;
-    out[7] = t343;
-    out[10] = t343;
-    let t344 = -t335;
-    out[8] = t344;
-    out[11] = t344;
-    let t351 = if t22 != 0.0 {
+    let t334 = if t322 != 0.0 { t333 } else { 0.0 };
+    let t335 = if t322 != 0.0 { 0.0 } else { t333 };
+    let t336 = t316 * (t334 - t335);
+    let t337 = 1.0 / t325;
+    let t338 = p[54] * p[54];
+    let t339: f64 = if 0.0 < t338 { 1.0 } else { 0.0 };
+    let t340 = if t339 != 0.0 { 0.0 } else { t326 };
+    let t341 = t337 * (p[50] - p[52]);
+    let t342 = t340 * t341;
+    let t343 = if t339 != 0.0 { t326 } else { 0.0 };
+    let t344 = p[54] * ((t312 * t318 - t313 * t317) / t325);
+    let t345: f64 = if 0.0 < t344 { 1.0 } else { 0.0 };
+    let t346: f64 = if t344 < 0.0 { 1.0 } else { 0.0 };
+    let t347 = t345 - t346;
+    let t348 = p[54] * t341;
+    let t349 = t342 + t342 + p[54] * (t343 * (t347 * t348) + t347 * (t343 * t348));
+    let t350 = t337 * t349;
+    let t351 = t272 + (t273 * t297 + t274 * -t311) + (t312 * t336 + t313 * -t350);
+    let t352 = if p[48] != 0.0 { p[142] } else { 0.0 };
+    let t353 = t352 + t352;
+    let t354 = if p[42] != 0.0 { p[140] } else { 0.0 };
+    let t355 = t354 + t354;
+    let t356 = if p[36] != 0.0 { p[138] } else { 0.0 };
+    let t357 = t356 + t356;
+    let t358 = if p[30] != 0.0 { p[136] } else { 0.0 };
+    let t359 = t358 + t358;
+    let t360 = if p[24] != 0.0 { p[134] } else { 0.0 };
+    let t361 = t360 + t360;
+    let t362 = if p[15] != 0.0 { p[132] } else { 0.0 };
+    let t363 = t362 + t362;
+    let t364 = t351 + t353 + t355 + t357 + t359 + t361 + t21 + t363;
+    let t365 = p[122] * p[124];
+    let t366 = t365 + t365;
+    out[17] = t364 + t366;
+    let t367 = t37 * t60 + t36 * t74 + (t76 * t99 + t75 * t113);
+    let t368 = t367 + (t116 * t139 + t115 * t153) + (t155 * t178 + t154 * t192);
+    let t369 = t368 + (t195 * t218 + t194 * t232) + (t234 * t257 + t233 * t271);
+    out[18] = t369 + (t274 * t297 + t273 * t311) + (t313 * t336 + t312 * t350);
+    let t370 = t22 - t363;
+    out[19] = t370;
+    out[24] = t370;
+    let t371 = t24 - t361;
+    out[21] = t371;
+    out[26] = t371;
+    let t378 = if t48 != 0.0 {
         0.0
     } else {
-        let t348 = if t22 != 0.0 {
+        let t375 = if t48 != 0.0 {
             0.0
         } else {
-            let t345 = t11 * t14;
-            if t20 != 0.0 { t345 } else { -t345 }
+            let t372 = t37 * t40;
+            if t46 != 0.0 { t372 } else { -t372 }
         };
-        let t349 = t24 * (t23 * t348);
-        t23 * (t349 + t349)
+        let t376 = t50 * (t49 * t375);
+        t49 * (t376 + t376)
     };
-    let t352 = if t20 != 0.0 { t351 } else { 0.0 };
-    let t353 = if t20 != 0.0 { 0.0 } else { t351 };
-    let t354 = t10 * t35;
-    let t355 = t38 * t354;
-    let t356 = p[96] * t354;
-    let t357 = t355 + t355 + p[96] * (t41 * (t45 * t356) + t45 * (t41 * t356));
-    let t364 = if t61 != 0.0 {
+    let t379 = if t46 != 0.0 { t378 } else { 0.0 };
+    let t380 = if t46 != 0.0 { 0.0 } else { t378 };
+    let t381 = t36 * t61;
+    let t382 = t64 * t381;
+    let t383 = p[96] * t381;
+    let t384 = t382 + t382 + p[96] * (t67 * (t71 * t383) + t71 * (t67 * t383));
+    let t391 = if t87 != 0.0 {
         0.0
     } else {
-        let t361 = if t61 != 0.0 {
+        let t388 = if t87 != 0.0 {
             0.0
         } else {
-            let t358 = t50 * t53;
-            if t59 != 0.0 { t358 } else { -t358 }
+            let t385 = t76 * t79;
+            if t85 != 0.0 { t385 } else { -t385 }
         };
-        let t362 = t63 * (t62 * t361);
-        t62 * (t362 + t362)
+        let t389 = t89 * (t88 * t388);
+        t88 * (t389 + t389)
     };
-    let t365 = if t59 != 0.0 { t364 } else { 0.0 };
-    let t366 = if t59 != 0.0 { 0.0 } else { t364 };
-    let t367 = t49 * t74;
-    let t368 = t77 * t367;
-    let t369 = p[90] * t367;
-    let t370 = t368 + t368 + p[90] * (t80 * (t84 * t369) + t84 * (t80 * t369));
-    let t371 = t11 * (t14 * (t352 - t353)) + t10 * (t35 * t357)
-        + (t50 * (t53 * (t365 - t366)) + t49 * (t74 * t370));
-    let t378 = if t101 != 0.0 {
+    let t392 = if t85 != 0.0 { t391 } else { 0.0 };
+    let t393 = if t85 != 0.0 { 0.0 } else { t391 };
+    let t394 = t75 * t100;
+    let t395 = t103 * t394;
+    let t396 = p[90] * t394;
+    let t397 = t395 + t395 + p[90] * (t106 * (t110 * t396) + t110 * (t106 * t396));
+    let t398 = t37 * (t40 * (t379 - t380)) + t36 * (t61 * t384)
+        + (t76 * (t79 * (t392 - t393)) + t75 * (t100 * t397));
+    let t405 = if t127 != 0.0 {
         0.0
     } else {
-        let t375 = if t101 != 0.0 {
+        let t402 = if t127 != 0.0 {
             0.0
         } else {
-            let t372 = t90 * t93;
-            if t99 != 0.0 { t372 } else { -t372 }
+            let t399 = t116 * t119;
+            if t125 != 0.0 { t399 } else { -t399 }
         };
-        let t376 = t103 * (t102 * t375);
-        t102 * (t376 + t376)
+        let t403 = t129 * (t128 * t402);
+        t128 * (t403 + t403)
     };
-    let t379 = if t99 != 0.0 { t378 } else { 0.0 };
-    let t380 = if t99 != 0.0 { 0.0 } else { t378 };
-    let t381 = t89 * t114;
-    let t382 = t117 * t381;
-    let t383 = p[84] * t381;
-    let t384 = t382 + t382 + p[84] * (t120 * (t124 * t383) + t124 * (t120 * t383));
-    let t385 = t371 + (t90 * (t93 * (t379 - t380)) + t89 * (t114 * t384));
-    let t392 = if t140 != 0.0 {
+    let t406 = if t125 != 0.0 { t405 } else { 0.0 };
+    let t407 = if t125 != 0.0 { 0.0 } else { t405 };
+    let t408 = t115 * t140;
+    let t409 = t143 * t408;
+    let t410 = p[84] * t408;
+    let t411 = t409 + t409 + p[84] * (t146 * (t150 * t410) + t150 * (t146 * t410));
+    let t412 = t398 + (t116 * (t119 * (t406 - t407)) + t115 * (t140 * t411));
+    let t419 = if t166 != 0.0 {
         0.0
     } else {
-        let t389 = if t140 != 0.0 {
+        let t416 = if t166 != 0.0 {
             0.0
         } else {
-            let t386 = t129 * t132;
-            if t138 != 0.0 { t386 } else { -t386 }
+            let t413 = t155 * t158;
+            if t164 != 0.0 { t413 } else { -t413 }
         };
-        let t390 = t142 * (t141 * t389);
-        t141 * (t390 + t390)
+        let t417 = t168 * (t167 * t416);
+        t167 * (t417 + t417)
     };
-    let t393 = if t138 != 0.0 { t392 } else { 0.0 };
-    let t394 = if t138 != 0.0 { 0.0 } else { t392 };
-    let t395 = t128 * t153;
-    let t396 = t156 * t395;
-    let t397 = p[78] * t395;
-    let t398 = t396 + t396 + p[78] * (t159 * (t163 * t397) + t163 * (t159 * t397));
-    let t399 = t385 + (t129 * (t132 * (t393 - t394)) + t128 * (t153 * t398));
-    let t406 = if t180 != 0.0 {
+    let t420 = if t164 != 0.0 { t419 } else { 0.0 };
+    let t421 = if t164 != 0.0 { 0.0 } else { t419 };
+    let t422 = t154 * t179;
+    let t423 = t182 * t422;
+    let t424 = p[78] * t422;
+    let t425 = t423 + t423 + p[78] * (t185 * (t189 * t424) + t189 * (t185 * t424));
+    let t426 = t412 + (t155 * (t158 * (t420 - t421)) + t154 * (t179 * t425));
+    let t433 = if t206 != 0.0 {
         0.0
     } else {
-        let t403 = if t180 != 0.0 {
+        let t430 = if t206 != 0.0 {
             0.0
         } else {
-            let t400 = t169 * t172;
-            if t178 != 0.0 { t400 } else { -t400 }
+            let t427 = t195 * t198;
+            if t204 != 0.0 { t427 } else { -t427 }
         };
-        let t404 = t182 * (t181 * t403);
-        t181 * (t404 + t404)
+        let t431 = t208 * (t207 * t430);
+        t207 * (t431 + t431)
     };
-    let t407 = if t178 != 0.0 { t406 } else { 0.0 };
-    let t408 = if t178 != 0.0 { 0.0 } else { t406 };
-    let t409 = t168 * t193;
-    let t410 = t196 * t409;
-    let t411 = p[72] * t409;
-    let t412 = t410 + t410 + p[72] * (t199 * (t203 * t411) + t203 * (t199 * t411));
-    let t413 = t399 + (t169 * (t172 * (t407 - t408)) + t168 * (t193 * t412));
-    let t420 = if t219 != 0.0 {
+    let t434 = if t204 != 0.0 { t433 } else { 0.0 };
+    let t435 = if t204 != 0.0 { 0.0 } else { t433 };
+    let t436 = t194 * t219;
+    let t437 = t222 * t436;
+    let t438 = p[72] * t436;
+    let t439 = t437 + t437 + p[72] * (t225 * (t229 * t438) + t229 * (t225 * t438));
+    let t440 = t426 + (t195 * (t198 * (t434 - t435)) + t194 * (t219 * t439));
+    let t447 = if t245 != 0.0 {
         0.0
     } else {
-        let t417 = if t219 != 0.0 {
+        let t444 = if t245 != 0.0 {
             0.0
         } else {
-            let t414 = t208 * t211;
-            if t217 != 0.0 { t414 } else { -t414 }
+            let t441 = t234 * t237;
+            if t243 != 0.0 { t441 } else { -t441 }
         };
-        let t418 = t221 * (t220 * t417);
-        t220 * (t418 + t418)
+        let t445 = t247 * (t246 * t444);
+        t246 * (t445 + t445)
     };
-    let t421 = if t217 != 0.0 { t420 } else { 0.0 };
-    let t422 = if t217 != 0.0 { 0.0 } else { t420 };
-    let t423 = t207 * t232;
-    let t424 = t235 * t423;
-    let t425 = p[66] * t423;
-    let t426 = t424 + t424 + p[66] * (t238 * (t242 * t425) + t242 * (t238 * t425));
-    let t427 = t413 + (t208 * (t211 * (t421 - t422)) + t207 * (t232 * t426));
-    let t434 = if t259 != 0.0 {
+    let t448 = if t243 != 0.0 { t447 } else { 0.0 };
+    let t449 = if t243 != 0.0 { 0.0 } else { t447 };
+    let t450 = t233 * t258;
+    let t451 = t261 * t450;
+    let t452 = p[66] * t450;
+    let t453 = t451 + t451 + p[66] * (t264 * (t268 * t452) + t268 * (t264 * t452));
+    let t454 = t440 + (t234 * (t237 * (t448 - t449)) + t233 * (t258 * t453));
+    let t461 = if t285 != 0.0 {
         0.0
     } else {
-        let t431 = if t259 != 0.0 {
+        let t458 = if t285 != 0.0 {
             0.0
         } else {
-            let t428 = t248 * t251;
-            if t257 != 0.0 { t428 } else { -t428 }
+            let t455 = t274 * t277;
+            if t283 != 0.0 { t455 } else { -t455 }
         };
-        let t432 = t261 * (t260 * t431);
-        t260 * (t432 + t432)
+        let t459 = t287 * (t286 * t458);
+        t286 * (t459 + t459)
     };
-    let t435 = if t257 != 0.0 { t434 } else { 0.0 };
-    let t436 = if t257 != 0.0 { 0.0 } else { t434 };
-    let t437 = t247 * t272;
-    let t438 = t275 * t437;
-    let t439 = p[60] * t437;
-    let t440 = t438 + t438 + p[60] * (t278 * (t282 * t439) + t282 * (t278 * t439));
-    let t441 = t427 + (t248 * (t251 * (t435 - t436)) + t247 * (t272 * t440));
-    let t448 = if t298 != 0.0 {
+    let t462 = if t283 != 0.0 { t461 } else { 0.0 };
+    let t463 = if t283 != 0.0 { 0.0 } else { t461 };
+    let t464 = t273 * t298;
+    let t465 = t301 * t464;
+    let t466 = p[60] * t464;
+    let t467 = t465 + t465 + p[60] * (t304 * (t308 * t466) + t308 * (t304 * t466));
+    let t468 = t454 + (t274 * (t277 * (t462 - t463)) + t273 * (t298 * t467));
+    let t475 = if t324 != 0.0 {
         0.0
     } else {
-        let t445 = if t298 != 0.0 {
+        let t472 = if t324 != 0.0 {
             0.0
         } else {
-            let t442 = t287 * t290;
-            if t296 != 0.0 { t442 } else { -t442 }
+            let t469 = t313 * t316;
+            if t322 != 0.0 { t469 } else { -t469 }
         };
-        let t446 = t300 * (t299 * t445);
-        t299 * (t446 + t446)
+        let t473 = t326 * (t325 * t472);
+        t325 * (t473 + t473)
     };
-    let t449 = if t296 != 0.0 { t448 } else { 0.0 };
-    let t450 = if t296 != 0.0 { 0.0 } else { t448 };
-    let t451 = t286 * t311;
-    let t452 = t314 * t451;
-    let t453 = p[54] * t451;
-    let t454 = t452 + t452 + p[54] * (t317 * (t321 * t453) + t321 * (t317 * t453));
-    let t455 = t441 + (t287 * (t290 * (t449 - t450)) + t286 * (t311 * t454));
-    out[9] = t455 + t327 + t329 + t331 + t333 + t335 + t337 + t339;
-    let t456 = p[114] * p[123];
-    out[12] = t456 + t456;
-    let t457 = p[113] * p[123];
-    out[13] = t457 + t457;
-    let t458 = p[115] * p[123];
-    out[14] = t458 + t458;
-    let t459 = p[117] * p[123];
-    let t460 = t459 + t459;
-    out[19] = t460;
-    out[20] = t460;
-    out[21] = t460;
-    out[22] = t460;
-    out[23] = t460;
-    out[24] = t460;
-    out[25] = t460;
-    out[26] = t460;
-    out[27] = t460;
-    out[28] = t460;
-    out[29] = t460;
-    out[30] = t460;
-    out[31] = t460;
-    out[32] = t460;
+    let t476 = if t322 != 0.0 { t475 } else { 0.0 };
+    let t477 = if t322 != 0.0 { 0.0 } else { t475 };
+    let t478 = t312 * t337;
+    let t479 = t340 * t478;
+    let t480 = p[54] * t478;
+    let t481 = t479 + t479 + p[54] * (t343 * (t347 * t480) + t347 * (t343 * t480));
+    let t482 = t468 + (t313 * (t316 * (t476 - t477)) + t312 * (t337 * t481));
+    let t483 = t482 + t353 + t355 + t357 + t359 + t361 + t21 + t363;
+    out[23] = t483 + t366;
+    let t484 = p[115] * p[124];
+    out[28] = t484 + t484;
+    let t485 = p[114] * p[124];
+    out[29] = t485 + t485;
+    let t486 = p[116] * p[124];
+    out[30] = t486 + t486;
+    let t487 = t18 + t18 + t363;
+    out[31] = t487;
+    out[33] = t487;
+    let t488 = 0.125 * (-t18 - t18);
+    out[32] = t488;
+    out[34] = t488;
+    let t489 = 0.125 * t18;
+    let t490 = 0.125 * (t489 + t489);
+    out[35] = t490;
+    out[36] = t490;
+    let t491 = t14 + t14 + t361;
+    out[37] = t491;
+    out[39] = t491;
+    let t492 = 0.125 * (-t14 - t14);
+    out[38] = t492;
+    out[40] = t492;
+    let t493 = 0.125 * t14;
+    let t494 = 0.125 * (t493 + t493);
+    out[41] = t494;
+    out[42] = t494;
+    let t495 = p[118] * p[124];
+    let t496 = t495 + t495;
+    out[43] = t496;
+    out[44] = t496;
+    out[45] = t496;
+    out[46] = t496;
+    out[47] = t496;
+    out[48] = t496;
+    out[49] = t496;
+    out[50] = t496;
+    out[51] = t496;
+    out[52] = t496;
+    out[53] = t496;
+    out[54] = t496;
+    out[55] = t496;
+    out[56] = t496;
 }
 pub static STAGE_GRAD_COLS: [u32; 19usize] = [
-    9, 10, 13, 14, 15, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33,
+    9, 10, 13, 14, 15, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37,
 ];
-pub static STAGE_JAC_ROWS: [u32; 69usize] = [
+pub static STAGE_JAC_ROWS: [u32; 107usize] = [
     0, 0, 0, 0, 0, 1, 1, 1, 1, 1, 2, 2, 2, 3, 3, 4, 4, 5, 5, 5, 6, 6, 6, 7, 7, 7, 7, 7,
-    8, 8, 8, 8, 8, 9, 9, 9, 10, 10, 10, 11, 11, 11, 12, 12, 12, 13, 13, 13, 14, 14, 14,
-    15, 15, 15, 16, 16, 16, 17, 17, 17, 18, 18, 18, 19, 19, 19, 20, 20, 20,
+    8, 8, 8, 8, 8, 8, 8, 8, 8, 9, 9, 9, 9, 9, 10, 10, 10, 10, 10, 10, 10, 10, 10, 11, 11,
+    11, 12, 12, 12, 12, 12, 13, 13, 13, 14, 14, 14, 14, 14, 15, 15, 15, 16, 16, 16, 16,
+    16, 17, 17, 17, 18, 18, 18, 18, 18, 19, 19, 19, 20, 20, 20, 21, 21, 21, 22, 22, 22,
+    23, 23, 23, 24, 24, 24, 25, 25, 25, 26, 26, 26,
 ];
-pub static STAGE_JAC_COLS: [u32; 69usize] = [
+pub static STAGE_JAC_COLS: [u32; 107usize] = [
     0, 2, 7, 8, 9, 1, 2, 7, 8, 10, 2, 8, 11, 7, 12, 8, 13, 3, 7, 14, 4, 8, 15, 9, 10, 16,
-    17, 20, 9, 10, 18, 19, 21, 9, 10, 22, 9, 10, 23, 9, 10, 24, 9, 10, 25, 9, 10, 26, 9,
-    10, 27, 9, 10, 28, 9, 10, 29, 9, 10, 30, 9, 10, 31, 9, 10, 32, 9, 10, 33,
+    17, 24, 0, 1, 9, 10, 16, 17, 18, 19, 24, 9, 10, 20, 21, 25, 0, 1, 9, 10, 20, 21, 22,
+    23, 25, 9, 10, 26, 0, 1, 9, 10, 26, 9, 10, 27, 0, 1, 9, 10, 27, 9, 10, 28, 0, 1, 9,
+    10, 28, 9, 10, 29, 0, 1, 9, 10, 29, 9, 10, 30, 9, 10, 31, 9, 10, 32, 9, 10, 33, 9,
+    10, 34, 9, 10, 35, 9, 10, 36, 9, 10, 37,
 ];
-pub static STAGE_HESS_ROWS: [u32; 33usize] = [
-    2, 7, 8, 8, 8, 9, 10, 16, 18, 10, 17, 19, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
-    24, 25, 26, 27, 28, 29, 30, 31, 32, 33,
+pub static STAGE_HESS_ROWS: [u32; 57usize] = [
+    0, 9, 16, 18, 20, 22, 1, 10, 17, 19, 21, 23, 2, 7, 8, 8, 8, 9, 10, 16, 18, 20, 22,
+    10, 17, 19, 21, 23, 13, 14, 15, 16, 18, 17, 19, 18, 19, 20, 22, 21, 23, 22, 23, 24,
+    25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37,
 ];
-pub static STAGE_HESS_COLS: [u32; 33usize] = [
-    2, 2, 2, 7, 8, 9, 9, 9, 9, 10, 10, 10, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
-    24, 25, 26, 27, 28, 29, 30, 31, 32, 33,
+pub static STAGE_HESS_COLS: [u32; 57usize] = [
+    0, 0, 0, 0, 0, 0, 1, 1, 1, 1, 1, 1, 2, 2, 2, 7, 8, 9, 9, 9, 9, 9, 9, 10, 10, 10, 10,
+    10, 13, 14, 15, 16, 16, 17, 17, 18, 19, 20, 20, 21, 21, 22, 23, 24, 25, 26, 27, 28,
+    29, 30, 31, 32, 33, 34, 35, 36, 37,
 ];
-pub static STAGE_ROW_KINDS: [u8; 21usize] = [
-    0, 0, 0, 0, 0, 0, 0, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1,
+pub static STAGE_ROW_KINDS: [u8; 27usize] = [
+    0, 0, 0, 0, 0, 0, 0, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1,
 ];
-pub static STAGE_ROW_NAMES: [&str; 21usize] = [
+pub static STAGE_ROW_NAMES: [&str; 27usize] = [
     "robot dynamics 0",
     "robot dynamics 1",
     "robot dynamics 2",
@@ -1795,11 +2191,17 @@ pub static STAGE_ROW_NAMES: [&str; 21usize] = [
     "robot dynamics 5",
     "robot dynamics 6",
     "clearance robot-human 0 (orca)",
+    "clearance robot-human 0 (orca) midpoint",
     "clearance robot-human 1 (orca)",
+    "clearance robot-human 1 (orca) midpoint",
     "clearance robot-human 0 (cv)",
+    "clearance robot-human 0 (cv) midpoint",
     "clearance robot-human 1 (cv)",
+    "clearance robot-human 1 (cv) midpoint",
     "clearance robot-human 2 (cv)",
+    "clearance robot-human 2 (cv) midpoint",
     "clearance robot-human 3 (cv)",
+    "clearance robot-human 3 (cv) midpoint",
     "clearance robot-segment 0",
     "clearance robot-segment 1",
     "clearance robot-segment 2",
@@ -1809,7 +2211,7 @@ pub static STAGE_ROW_NAMES: [&str; 21usize] = [
     "clearance robot-segment 6",
     "clearance robot-segment 7",
 ];
-/// `human_eval`: `x: [f64; 32]`, `p: [f64; 151]` -> `out: [f64; 36]` (3523 DAG nodes).
+/// `human_eval`: `x: [f64; 32]`, `p: [f64; 152]` -> `out: [f64; 36]` (3523 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -1822,7 +2224,7 @@ pub static STAGE_ROW_NAMES: [&str; 21usize] = [
 )]
 pub fn human_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 32 && p.len() == 151 && out.len() == 36,
+        x.len() == 32 && p.len() == 152 && out.len() == 36,
         "human_eval: wrong slice lengths"
     );
     let mut w = [0.0f64; 329];
@@ -1858,7 +2260,7 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     w[1] = t6;
     let t7 = x[26] * 2.0;
     w[2] = t7;
-    let t8 = p[118] * p[119];
+    let t8 = p[119] * p[120];
     w[3] = t8;
     let t9 = p[11] + p[108];
     w[4] = t9;
@@ -1872,7 +2274,7 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     w[8] = t13;
     let t14 = t12 * t12 + t13 * t13;
     w[9] = t14;
-    let t16 = if t8 != 0.0 { p[120] } else { if t11 < t14 { 1.0 } else { 0.0 } };
+    let t16 = if t8 != 0.0 { p[121] } else { if t11 < t14 { 1.0 } else { 0.0 } };
     w[10] = t16;
     let t17 = x[9] - x[3] * x[2].cos();
     w[11] = t17;
@@ -1885,7 +2287,7 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     w[14] = t21;
     let t22 = t18 * t18 + t20 * t20;
     let t27 = if t8 != 0.0 {
-        p[121]
+        p[122]
     } else {
         if t21 < 0.0 {
             let t23 = t11 * t22;
@@ -1910,7 +2312,7 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     w[20] = t35;
     let t36 = t34 - t35;
     w[21] = t36;
-    let t38 = if t8 != 0.0 { p[122] } else { if 0.0 < t36 { 1.0 } else { 0.0 } };
+    let t38 = if t8 != 0.0 { p[123] } else { if 0.0 < t36 { 1.0 } else { 0.0 } };
     w[22] = t38;
     let t39 = if 1e-20 > t14 { 1e-20 } else { t14 };
     let t40 = 1.0 / t39;
@@ -1964,7 +2366,7 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     let t73 = 2.0 * (x[13] - t0 * t6) + x[13] * t7 - x[16] * t72;
     let t74 = p[15] * p[24];
     w[37] = t74;
-    let t75 = p[118] * p[123];
+    let t75 = p[119] * p[124];
     w[38] = t75;
     let t76 = t9 + (p[20] + p[108]);
     w[39] = t76;
@@ -1976,7 +2378,7 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     w[42] = t79;
     let t80 = t78 * t78 + t79 * t79;
     w[43] = t80;
-    let t82 = if t75 != 0.0 { p[124] } else { if t77 < t80 { 1.0 } else { 0.0 } };
+    let t82 = if t75 != 0.0 { p[125] } else { if t77 < t80 { 1.0 } else { 0.0 } };
     w[44] = t82;
     let t83 = x[9] - x[30];
     w[45] = t83;
@@ -1989,7 +2391,7 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     w[48] = t87;
     let t88 = t84 * t84 + t86 * t86;
     let t93 = if t75 != 0.0 {
-        p[125]
+        p[126]
     } else {
         if t87 < 0.0 {
             let t89 = t77 * t88;
@@ -2014,7 +2416,7 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     w[54] = t101;
     let t102 = t100 - t101;
     w[55] = t102;
-    let t104 = if t75 != 0.0 { p[126] } else { if 0.0 < t102 { 1.0 } else { 0.0 } };
+    let t104 = if t75 != 0.0 { p[127] } else { if 0.0 < t102 { 1.0 } else { 0.0 } };
     w[56] = t104;
     let t105 = if 1e-20 > t80 { 1e-20 } else { t80 };
     let t106 = 1.0 / t105;
@@ -5116,7 +5518,7 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     let t2043: f64 = if p[15] != 0.0 { 1.0 } else { 0.0 };
     let t2044: f64 = if t74 != 0.0 { 1.0 } else { 0.0 };
     out[5] = x[15] * (p[107] * 2.0) - x[27] - x[16] * t2043 - x[17] * t2044;
-    let t2045 = p[118] * p[127];
+    let t2045 = p[119] * p[128];
     let t2061 = if p[15] != 0.0 {
         let t2046 = p[104] * t10 - t29;
         let t2048 = t17 * t1883 + t19 * t48;
@@ -5138,11 +5540,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     };
     let t2062 = t2061 + (x[13] * t72 + x[14] * t1890 + x[15] * t2043);
     out[6] = if t2045 != 0.0 {
-        if p[128] != 0.0 { t2062 } else { x[16] }
+        if p[129] != 0.0 { t2062 } else { x[16] }
     } else {
         x[16] * t2062 - p[110]
     };
-    let t2065 = p[118] * p[129];
+    let t2065 = p[119] * p[130];
     let t2081 = if t74 != 0.0 {
         let t2066 = p[104] * t76 - t95;
         let t2068 = t83 * t1897 + t85 * t114;
@@ -5164,11 +5566,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     };
     let t2082 = t2081 + (x[13] * t138 + x[14] * t1904 + x[15] * t2044);
     out[7] = if t2065 != 0.0 {
-        if p[130] != 0.0 { t2082 } else { x[17] }
+        if p[131] != 0.0 { t2082 } else { x[17] }
     } else {
         x[17] * t2082 - p[110]
     };
-    let t2085 = p[118] * p[131];
+    let t2085 = p[119] * p[132];
     let t2086 = p[105] * t9;
     let t2112 = if t311 != 0.0 {
         let t2098 = if t169 != 0.0 {
@@ -5235,11 +5637,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     };
     let t2113 = t2112 + (x[13] * t356 + x[14] * t1921);
     out[8] = if t2085 != 0.0 {
-        if p[132] != 0.0 { t2113 } else { x[18] }
+        if p[133] != 0.0 { t2113 } else { x[18] }
     } else {
         x[18] * t2113 - p[110]
     };
-    let t2116 = p[118] * p[133];
+    let t2116 = p[119] * p[134];
     let t2142 = if t528 != 0.0 {
         let t2128 = if t386 != 0.0 {
             0.0
@@ -5305,11 +5707,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     };
     let t2143 = t2142 + (x[13] * t573 + x[14] * t1938);
     out[9] = if t2116 != 0.0 {
-        if p[134] != 0.0 { t2143 } else { x[19] }
+        if p[135] != 0.0 { t2143 } else { x[19] }
     } else {
         x[19] * t2143 - p[110]
     };
-    let t2146 = p[118] * p[135];
+    let t2146 = p[119] * p[136];
     let t2172 = if t745 != 0.0 {
         let t2158 = if t603 != 0.0 {
             0.0
@@ -5375,11 +5777,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     };
     let t2173 = t2172 + (x[13] * t790 + x[14] * t1955);
     out[10] = if t2146 != 0.0 {
-        if p[136] != 0.0 { t2173 } else { x[20] }
+        if p[137] != 0.0 { t2173 } else { x[20] }
     } else {
         x[20] * t2173 - p[110]
     };
-    let t2176 = p[118] * p[137];
+    let t2176 = p[119] * p[138];
     let t2202 = if t963 != 0.0 {
         let t2188 = if t821 != 0.0 {
             0.0
@@ -5445,11 +5847,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     };
     let t2203 = t2202 + (x[13] * t1008 + x[14] * t1973);
     out[11] = if t2176 != 0.0 {
-        if p[138] != 0.0 { t2203 } else { x[21] }
+        if p[139] != 0.0 { t2203 } else { x[21] }
     } else {
         x[21] * t2203 - p[110]
     };
-    let t2206 = p[118] * p[139];
+    let t2206 = p[119] * p[140];
     let t2232 = if t1180 != 0.0 {
         let t2218 = if t1038 != 0.0 {
             0.0
@@ -5515,11 +5917,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     };
     let t2233 = t2232 + (x[13] * t1225 + x[14] * t1990);
     out[12] = if t2206 != 0.0 {
-        if p[140] != 0.0 { t2233 } else { x[22] }
+        if p[141] != 0.0 { t2233 } else { x[22] }
     } else {
         x[22] * t2233 - p[110]
     };
-    let t2236 = p[118] * p[141];
+    let t2236 = p[119] * p[142];
     let t2262 = if t1397 != 0.0 {
         let t2248 = if t1255 != 0.0 {
             0.0
@@ -5585,11 +5987,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     };
     let t2263 = t2262 + (x[13] * t1442 + x[14] * t2007);
     out[13] = if t2236 != 0.0 {
-        if p[142] != 0.0 { t2263 } else { x[23] }
+        if p[143] != 0.0 { t2263 } else { x[23] }
     } else {
         x[23] * t2263 - p[110]
     };
-    let t2266 = p[118] * p[143];
+    let t2266 = p[119] * p[144];
     let t2292 = if t1614 != 0.0 {
         let t2278 = if t1472 != 0.0 {
             0.0
@@ -5655,11 +6057,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     };
     let t2293 = t2292 + (x[13] * t1659 + x[14] * t2024);
     out[14] = if t2266 != 0.0 {
-        if p[144] != 0.0 { t2293 } else { x[24] }
+        if p[145] != 0.0 { t2293 } else { x[24] }
     } else {
         x[24] * t2293 - p[110]
     };
-    let t2296 = p[118] * p[145];
+    let t2296 = p[119] * p[146];
     let t2322 = if t1832 != 0.0 {
         let t2308 = if t1690 != 0.0 {
             0.0
@@ -5725,87 +6127,87 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     };
     let t2323 = t2322 + (x[13] * t1877 + x[14] * t2042);
     out[15] = if t2296 != 0.0 {
-        if p[146] != 0.0 { t2323 } else { x[25] }
+        if p[147] != 0.0 { t2323 } else { x[25] }
     } else {
         x[25] * t2323 - p[110]
     };
-    let t2326 = p[118] * p[147];
+    let t2326 = p[119] * p[148];
     let t2327 = p[109] * p[109] - (x[13] * x[13] + x[14] * x[14]);
     out[16] = if t2326 != 0.0 {
-        if p[148] != 0.0 { t2327 } else { x[26] }
+        if p[149] != 0.0 { t2327 } else { x[26] }
     } else {
         x[26] * t2327 - p[110]
     };
-    let t2330 = p[118] * p[149];
+    let t2330 = p[119] * p[150];
     out[17] = if t2330 != 0.0 {
-        if p[150] != 0.0 { x[15] } else { x[27] }
+        if p[151] != 0.0 { x[15] } else { x[27] }
     } else {
         x[15] * x[27] - p[110]
     };
-    let t2333 = p[128] * t2045;
+    let t2333 = p[129] * t2045;
     out[18] = if t2333 != 0.0 { 1.0 } else { t2062 };
-    let t2334 = p[130] * t2065;
+    let t2334 = p[131] * t2065;
     out[19] = if t2334 != 0.0 { 1.0 } else { t2082 };
-    let t2335 = p[132] * t2085;
+    let t2335 = p[133] * t2085;
     out[20] = if t2335 != 0.0 { 1.0 } else { t2113 };
-    let t2336 = p[134] * t2116;
+    let t2336 = p[135] * t2116;
     out[21] = if t2336 != 0.0 { 1.0 } else { t2143 };
-    let t2337 = p[136] * t2146;
+    let t2337 = p[137] * t2146;
     out[22] = if t2337 != 0.0 { 1.0 } else { t2173 };
-    let t2338 = p[138] * t2176;
+    let t2338 = p[139] * t2176;
     out[23] = if t2338 != 0.0 { 1.0 } else { t2203 };
-    let t2339 = p[140] * t2206;
+    let t2339 = p[141] * t2206;
     out[24] = if t2339 != 0.0 { 1.0 } else { t2233 };
-    let t2340 = p[142] * t2236;
+    let t2340 = p[143] * t2236;
     out[25] = if t2340 != 0.0 { 1.0 } else { t2263 };
-    let t2341 = p[144] * t2266;
+    let t2341 = p[145] * t2266;
     out[26] = if t2341 != 0.0 { 1.0 } else { t2293 };
-    let t2342 = p[146] * t2296;
+    let t2342 = p[147] * t2296;
     out[27] = if t2342 != 0.0 { 1.0 } else { t2323 };
-    let t2343 = p[148] * t2326;
+    let t2343 = p[149] * t2326;
     out[28] = if t2343 != 0.0 { 1.0 } else { t2327 };
-    let t2344 = p[150] * t2330;
+    let t2344 = p[151] * t2330;
     out[29] = if t2344 != 0.0 { 1.0 } else { x[15] };
     let t2345 = p[15] * t8;
     out[30] = if t2345 != 0.0 {
-        if p[120] != 0.0 { t41 - 1e-6 } else { t11 - t14 - 1e-6 }
+        if p[121] != 0.0 { t41 - 1e-6 } else { t11 - t14 - 1e-6 }
     } else {
         1.0
     };
-    let t2349 = p[120] * t2345;
+    let t2349 = p[121] * t2345;
     out[31] = if t2349 != 0.0 {
         let t2350 = t21 + t10 * t29;
-        if p[121] != 0.0 { -t2350 } else { t2350 }
+        if p[122] != 0.0 { -t2350 } else { t2350 }
     } else {
         1.0
     };
-    let t2353 = t2349 * (1.0 - p[121]);
+    let t2353 = t2349 * (1.0 - p[122]);
     out[32] = if t2353 != 0.0 {
-        if p[122] != 0.0 { t36 - 1e-6 } else { t35 - t34 - 1e-6 }
+        if p[123] != 0.0 { t36 - 1e-6 } else { t35 - t34 - 1e-6 }
     } else {
         1.0
     };
     let t2357 = t74 * t75;
     out[33] = if t2357 != 0.0 {
-        if p[124] != 0.0 { t107 - 1e-6 } else { t77 - t80 - 1e-6 }
+        if p[125] != 0.0 { t107 - 1e-6 } else { t77 - t80 - 1e-6 }
     } else {
         1.0
     };
-    let t2361 = p[124] * t2357;
+    let t2361 = p[125] * t2357;
     out[34] = if t2361 != 0.0 {
         let t2362 = t87 + t76 * t95;
-        if p[125] != 0.0 { -t2362 } else { t2362 }
+        if p[126] != 0.0 { -t2362 } else { t2362 }
     } else {
         1.0
     };
-    let t2365 = t2361 * (1.0 - p[125]);
+    let t2365 = t2361 * (1.0 - p[126]);
     out[35] = if t2365 != 0.0 {
-        if p[126] != 0.0 { t102 - 1e-6 } else { t101 - t100 - 1e-6 }
+        if p[127] != 0.0 { t102 - 1e-6 } else { t101 - t100 - 1e-6 }
     } else {
         1.0
     };
 }
-/// `human_grad`: `x: [f64; 32]`, `p: [f64; 151]` -> `out: [f64; 0]` (0 DAG nodes).
+/// `human_grad`: `x: [f64; 32]`, `p: [f64; 152]` -> `out: [f64; 0]` (0 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -5818,11 +6220,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
 )]
 pub fn human_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 32 && p.len() == 151 && out.is_empty(),
+        x.len() == 32 && p.len() == 152 && out.is_empty(),
         "human_grad: wrong slice lengths"
     );
 }
-/// `human_jac`: `x: [f64; 32]`, `p: [f64; 151]` -> `out: [f64; 256]` (9454 DAG nodes).
+/// `human_jac`: `x: [f64; 32]`, `p: [f64; 152]` -> `out: [f64; 256]` (9454 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -5835,7 +6237,7 @@ pub fn human_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn human_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 32 && p.len() == 151 && out.len() == 256,
+        x.len() == 32 && p.len() == 152 && out.len() == 256,
         "human_jac: wrong slice lengths"
     );
     let mut w = [0.0f64; 1012];
@@ -5867,7 +6269,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     out[4] = 1.0;
     out[2] = -0.25;
     out[5] = -0.25;
-    let t0 = p[118] * p[119];
+    let t0 = p[119] * p[120];
     w[0] = t0;
     let t1 = p[11] + p[108];
     w[1] = t1;
@@ -5879,7 +6281,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     let t5 = x[1] - x[8];
     w[4] = t5;
     let t6 = t4 * t4 + t5 * t5;
-    let t8 = if t0 != 0.0 { p[120] } else { if t3 < t6 { 1.0 } else { 0.0 } };
+    let t8 = if t0 != 0.0 { p[121] } else { if t3 < t6 { 1.0 } else { 0.0 } };
     w[5] = t8;
     let t9 = x[2].cos();
     w[6] = t9;
@@ -5901,7 +6303,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     w[14] = t17;
     let t19 = t13 * t13 + t17 * t17;
     let t24 = if t0 != 0.0 {
-        p[121]
+        p[122]
     } else {
         let t18 = t4 * t13 + t5 * t17;
         if t18 < 0.0 {
@@ -5945,7 +6347,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     let t41 = t30 + t13 * t40;
     w[26] = t41;
     let t45 = if t0 != 0.0 {
-        p[122]
+        p[123]
     } else {
         let t43 = t4 * t17 - t5 * t13;
         if 0.0 < t43 { 1.0 } else { 0.0 }
@@ -6284,7 +6686,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     w[120] = t251;
     let t252 = p[15] * p[24];
     w[121] = t252;
-    let t253 = p[118] * p[123];
+    let t253 = p[119] * p[124];
     w[122] = t253;
     let t254 = t1 + (p[20] + p[108]);
     w[123] = t254;
@@ -6294,7 +6696,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     let t257 = x[29] - x[8];
     w[125] = t257;
     let t258 = t256 * t256 + t257 * t257;
-    let t260 = if t253 != 0.0 { p[124] } else { if t255 < t258 { 1.0 } else { 0.0 } };
+    let t260 = if t253 != 0.0 { p[125] } else { if t255 < t258 { 1.0 } else { 0.0 } };
     w[126] = t260;
     let t261 = x[9] - x[30];
     w[127] = t261;
@@ -6310,7 +6712,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     w[132] = t266;
     let t268 = t263 * t263 + t266 * t266;
     let t273 = if t253 != 0.0 {
-        p[125]
+        p[126]
     } else {
         let t267 = t256 * t263 + t257 * t266;
         if t267 < 0.0 {
@@ -6352,7 +6754,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     let t289 = t278 + t263 * t288;
     w[143] = t289;
     let t293 = if t253 != 0.0 {
-        p[126]
+        p[127]
     } else {
         let t291 = t256 * t266 - t257 * t263;
         if 0.0 < t291 { 1.0 } else { 0.0 }
@@ -16760,7 +17162,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     out[55] = -t5114;
     let t5115: f64 = if t252 != 0.0 { 1.0 } else { 0.0 };
     out[56] = -t5115;
-    let t5116 = p[118] * p[127];
+    let t5116 = p[119] * p[128];
     let t5117 = p[104] * t2 - t26;
     let t5120 = t11 * t4923 + t15 * t3888;
     let t5124 = 4.0 * t2 - t73;
@@ -16806,7 +17208,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5148 = t5147 + (x[13] * t110 + x[14] * t4203);
     out[58] = if t5116 != 0.0 {
-        if p[128] != 0.0 { t5148 } else { 0.0 }
+        if p[129] != 0.0 { t5148 } else { 0.0 }
     } else {
         x[16] * t5148
     };
@@ -16840,7 +17242,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5167 = t5166 + (x[13] * t146 + x[14] * t4215);
     out[59] = if t5116 != 0.0 {
-        if p[128] != 0.0 { t5167 } else { 0.0 }
+        if p[129] != 0.0 { t5167 } else { 0.0 }
     } else {
         x[16] * t5167
     };
@@ -16866,7 +17268,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5186 = t5185 + (x[13] * t173 + x[14] * t4221);
     out[60] = if t5116 != 0.0 {
-        if p[128] != 0.0 { t5186 } else { 0.0 }
+        if p[129] != 0.0 { t5186 } else { 0.0 }
     } else {
         x[16] * t5186
     };
@@ -16892,7 +17294,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5205 = t5204 + (x[13] * t197 + x[14] * t4227);
     out[61] = if t5116 != 0.0 {
-        if p[128] != 0.0 { t5205 } else { 0.0 }
+        if p[129] != 0.0 { t5205 } else { 0.0 }
     } else {
         x[16] * t5205
     };
@@ -16926,7 +17328,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5224 = t5223 + (x[13] * t251 + x[14] * t4239);
     out[62] = if t5116 != 0.0 {
-        if p[128] != 0.0 { t5224 } else { 0.0 }
+        if p[129] != 0.0 { t5224 } else { 0.0 }
     } else {
         x[16] * t5224
     };
@@ -16960,7 +17362,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5243 = t5242 + (x[13] * t2828 + x[14] * t4493);
     out[63] = if t5116 != 0.0 {
-        if p[128] != 0.0 { t5243 } else { 0.0 }
+        if p[129] != 0.0 { t5243 } else { 0.0 }
     } else {
         x[16] * t5243
     };
@@ -16986,7 +17388,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5261 = t5260 + (x[13] * t3453 + x[14] * t4737);
     out[64] = if t5116 != 0.0 {
-        if p[128] != 0.0 { t5261 } else { 0.0 }
+        if p[129] != 0.0 { t5261 } else { 0.0 }
     } else {
         x[16] * t5261
     };
@@ -17011,32 +17413,32 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5278 = t5277 + (x[13] * t3677 + x[14] * t4831);
     out[65] = if t5116 != 0.0 {
-        if p[128] != 0.0 { t5278 } else { 0.0 }
+        if p[129] != 0.0 { t5278 } else { 0.0 }
     } else {
         x[16] * t5278
     };
     out[66] = if t5116 != 0.0 {
-        if p[128] != 0.0 { t3897 } else { 0.0 }
+        if p[129] != 0.0 { t3897 } else { 0.0 }
     } else {
         x[16] * t3897
     };
     out[67] = if t5116 != 0.0 {
-        if p[128] != 0.0 { t4930 } else { 0.0 }
+        if p[129] != 0.0 { t4930 } else { 0.0 }
     } else {
         x[16] * t4930
     };
     out[68] = if t5116 != 0.0 {
-        if p[128] != 0.0 { t5114 } else { 0.0 }
+        if p[129] != 0.0 { t5114 } else { 0.0 }
     } else {
         x[16] * t5114
     };
     out[69] = if t5116 != 0.0 {
-        if p[128] != 0.0 { 0.0 } else { 1.0 }
+        if p[129] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t5289 = if p[15] != 0.0 { -(t5133 * t3896 + t4929 * t5139) } else { 1.0 };
         t5289 + (x[13] * t3897 + x[14] * t4930 + x[15] * t5114)
     };
-    let t5291 = p[118] * p[129];
+    let t5291 = p[119] * p[130];
     let t5292 = p[104] * t254 - t275;
     let t5295 = t261 * t4934 + t264 * t3902;
     let t5299 = 4.0 * t254 - t323;
@@ -17082,7 +17484,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5323 = t5322 + (x[13] * t360 + x[14] * t4255);
     out[70] = if t5291 != 0.0 {
-        if p[130] != 0.0 { t5323 } else { 0.0 }
+        if p[131] != 0.0 { t5323 } else { 0.0 }
     } else {
         x[17] * t5323
     };
@@ -17116,7 +17518,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5342 = t5341 + (x[13] * t2864 + x[14] * t4505);
     out[71] = if t5291 != 0.0 {
-        if p[130] != 0.0 { t5342 } else { 0.0 }
+        if p[131] != 0.0 { t5342 } else { 0.0 }
     } else {
         x[17] * t5342
     };
@@ -17142,7 +17544,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5360 = t5359 + (x[13] * t3472 + x[14] * t4743);
     out[72] = if t5291 != 0.0 {
-        if p[130] != 0.0 { t5360 } else { 0.0 }
+        if p[131] != 0.0 { t5360 } else { 0.0 }
     } else {
         x[17] * t5360
     };
@@ -17167,27 +17569,27 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5377 = t5376 + (x[13] * t3696 + x[14] * t4837);
     out[73] = if t5291 != 0.0 {
-        if p[130] != 0.0 { t5377 } else { 0.0 }
+        if p[131] != 0.0 { t5377 } else { 0.0 }
     } else {
         x[17] * t5377
     };
     out[74] = if t5291 != 0.0 {
-        if p[130] != 0.0 { t3911 } else { 0.0 }
+        if p[131] != 0.0 { t3911 } else { 0.0 }
     } else {
         x[17] * t3911
     };
     out[75] = if t5291 != 0.0 {
-        if p[130] != 0.0 { t4941 } else { 0.0 }
+        if p[131] != 0.0 { t4941 } else { 0.0 }
     } else {
         x[17] * t4941
     };
     out[76] = if t5291 != 0.0 {
-        if p[130] != 0.0 { t5115 } else { 0.0 }
+        if p[131] != 0.0 { t5115 } else { 0.0 }
     } else {
         x[17] * t5115
     };
     out[77] = if t5291 != 0.0 {
-        if p[130] != 0.0 { 0.0 } else { 1.0 }
+        if p[131] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t5388 = if t252 != 0.0 { -(t5308 * t3910 + t4940 * t5314) } else { 1.0 };
         t5388 + (x[13] * t3911 + x[14] * t4941 + x[15] * t5115)
@@ -17222,7 +17624,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5406 = t5405 + (x[13] * t4109 + x[14] * t5089);
     out[78] = if t5291 != 0.0 {
-        if p[130] != 0.0 { t5406 } else { 0.0 }
+        if p[131] != 0.0 { t5406 } else { 0.0 }
     } else {
         x[17] * t5406
     };
@@ -17256,7 +17658,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5425 = t5424 + (x[13] * t4145 + x[14] * t5101);
     out[79] = if t5291 != 0.0 {
-        if p[130] != 0.0 { t5425 } else { 0.0 }
+        if p[131] != 0.0 { t5425 } else { 0.0 }
     } else {
         x[17] * t5425
     };
@@ -17286,7 +17688,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5444 = t5443 + (x[13] * t4166 + x[14] * t5107);
     out[80] = if t5291 != 0.0 {
-        if p[130] != 0.0 { t5444 } else { 0.0 }
+        if p[131] != 0.0 { t5444 } else { 0.0 }
     } else {
         x[17] * t5444
     };
@@ -17312,11 +17714,11 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5463 = t5462 + (x[13] * t4187 + x[14] * t5113);
     out[81] = if t5291 != 0.0 {
-        if p[130] != 0.0 { t5463 } else { 0.0 }
+        if p[131] != 0.0 { t5463 } else { 0.0 }
     } else {
         x[17] * t5463
     };
-    let t5466 = p[118] * p[131];
+    let t5466 = p[119] * p[132];
     let t5467 = p[105] * t1;
     let t5491 = if t392 != 0.0 {
         0.0
@@ -17438,7 +17840,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5519 = t5518 + (x[13] * t665 + x[14] * t4284);
     out[82] = if t5466 != 0.0 {
-        if p[132] != 0.0 { t5519 } else { 0.0 }
+        if p[133] != 0.0 { t5519 } else { 0.0 }
     } else {
         x[18] * t5519
     };
@@ -17504,7 +17906,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5549 = t5548 + (x[13] * t2936 + x[14] * t4534);
     out[83] = if t5466 != 0.0 {
-        if p[132] != 0.0 { t5549 } else { 0.0 }
+        if p[133] != 0.0 { t5549 } else { 0.0 }
     } else {
         x[18] * t5549
     };
@@ -17550,7 +17952,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5569 = t5568 + (x[13] * t3495 + x[14] * t4753);
     out[84] = if t5466 != 0.0 {
-        if p[132] != 0.0 { t5569 } else { 0.0 }
+        if p[133] != 0.0 { t5569 } else { 0.0 }
     } else {
         x[18] * t5569
     };
@@ -17596,27 +17998,27 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5589 = t5588 + (x[13] * t3719 + x[14] * t4847);
     out[85] = if t5466 != 0.0 {
-        if p[132] != 0.0 { t5589 } else { 0.0 }
+        if p[133] != 0.0 { t5589 } else { 0.0 }
     } else {
         x[18] * t5589
     };
     out[86] = if t5466 != 0.0 {
-        if p[132] != 0.0 { t3931 } else { 0.0 }
+        if p[133] != 0.0 { t3931 } else { 0.0 }
     } else {
         x[18] * t3931
     };
     out[87] = if t5466 != 0.0 {
-        if p[132] != 0.0 { t4958 } else { 0.0 }
+        if p[133] != 0.0 { t4958 } else { 0.0 }
     } else {
         x[18] * t4958
     };
     out[88] = if t5466 != 0.0 {
-        if p[132] != 0.0 { 0.0 } else { 1.0 }
+        if p[133] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t5598 = if t540 != 0.0 { -(t5491 * t3930 + t5515 * t4957) } else { 1.0 };
         t5598 + (x[13] * t3931 + x[14] * t4958)
     };
-    let t5600 = p[118] * p[133];
+    let t5600 = p[119] * p[134];
     let t5624 = if t695 != 0.0 {
         0.0
     } else {
@@ -17737,7 +18139,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5652 = t5651 + (x[13] * t968 + x[14] * t4312);
     out[89] = if t5600 != 0.0 {
-        if p[134] != 0.0 { t5652 } else { 0.0 }
+        if p[135] != 0.0 { t5652 } else { 0.0 }
     } else {
         x[19] * t5652
     };
@@ -17803,7 +18205,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5682 = t5681 + (x[13] * t3007 + x[14] * t4562);
     out[90] = if t5600 != 0.0 {
-        if p[134] != 0.0 { t5682 } else { 0.0 }
+        if p[135] != 0.0 { t5682 } else { 0.0 }
     } else {
         x[19] * t5682
     };
@@ -17849,7 +18251,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5702 = t5701 + (x[13] * t3518 + x[14] * t4763);
     out[91] = if t5600 != 0.0 {
-        if p[134] != 0.0 { t5702 } else { 0.0 }
+        if p[135] != 0.0 { t5702 } else { 0.0 }
     } else {
         x[19] * t5702
     };
@@ -17895,27 +18297,27 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5722 = t5721 + (x[13] * t3742 + x[14] * t4857);
     out[92] = if t5600 != 0.0 {
-        if p[134] != 0.0 { t5722 } else { 0.0 }
+        if p[135] != 0.0 { t5722 } else { 0.0 }
     } else {
         x[19] * t5722
     };
     out[93] = if t5600 != 0.0 {
-        if p[134] != 0.0 { t3951 } else { 0.0 }
+        if p[135] != 0.0 { t3951 } else { 0.0 }
     } else {
         x[19] * t3951
     };
     out[94] = if t5600 != 0.0 {
-        if p[134] != 0.0 { t4975 } else { 0.0 }
+        if p[135] != 0.0 { t4975 } else { 0.0 }
     } else {
         x[19] * t4975
     };
     out[95] = if t5600 != 0.0 {
-        if p[134] != 0.0 { 0.0 } else { 1.0 }
+        if p[135] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t5731 = if t843 != 0.0 { -(t5624 * t3950 + t5648 * t4974) } else { 1.0 };
         t5731 + (x[13] * t3951 + x[14] * t4975)
     };
-    let t5733 = p[118] * p[135];
+    let t5733 = p[119] * p[136];
     let t5757 = if t998 != 0.0 {
         0.0
     } else {
@@ -18036,7 +18438,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5785 = t5784 + (x[13] * t1271 + x[14] * t4340);
     out[96] = if t5733 != 0.0 {
-        if p[136] != 0.0 { t5785 } else { 0.0 }
+        if p[137] != 0.0 { t5785 } else { 0.0 }
     } else {
         x[20] * t5785
     };
@@ -18102,7 +18504,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5815 = t5814 + (x[13] * t3078 + x[14] * t4590);
     out[97] = if t5733 != 0.0 {
-        if p[136] != 0.0 { t5815 } else { 0.0 }
+        if p[137] != 0.0 { t5815 } else { 0.0 }
     } else {
         x[20] * t5815
     };
@@ -18148,7 +18550,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5835 = t5834 + (x[13] * t3542 + x[14] * t4774);
     out[98] = if t5733 != 0.0 {
-        if p[136] != 0.0 { t5835 } else { 0.0 }
+        if p[137] != 0.0 { t5835 } else { 0.0 }
     } else {
         x[20] * t5835
     };
@@ -18194,27 +18596,27 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5855 = t5854 + (x[13] * t3766 + x[14] * t4868);
     out[99] = if t5733 != 0.0 {
-        if p[136] != 0.0 { t5855 } else { 0.0 }
+        if p[137] != 0.0 { t5855 } else { 0.0 }
     } else {
         x[20] * t5855
     };
     out[100] = if t5733 != 0.0 {
-        if p[136] != 0.0 { t3971 } else { 0.0 }
+        if p[137] != 0.0 { t3971 } else { 0.0 }
     } else {
         x[20] * t3971
     };
     out[101] = if t5733 != 0.0 {
-        if p[136] != 0.0 { t4992 } else { 0.0 }
+        if p[137] != 0.0 { t4992 } else { 0.0 }
     } else {
         x[20] * t4992
     };
     out[102] = if t5733 != 0.0 {
-        if p[136] != 0.0 { 0.0 } else { 1.0 }
+        if p[137] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t5864 = if t1146 != 0.0 { -(t5757 * t3970 + t5781 * t4991) } else { 1.0 };
         t5864 + (x[13] * t3971 + x[14] * t4992)
     };
-    let t5866 = p[118] * p[137];
+    let t5866 = p[119] * p[138];
     let t5890 = if t1301 != 0.0 {
         0.0
     } else {
@@ -18335,7 +18737,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5918 = t5917 + (x[13] * t1574 + x[14] * t4368);
     out[103] = if t5866 != 0.0 {
-        if p[138] != 0.0 { t5918 } else { 0.0 }
+        if p[139] != 0.0 { t5918 } else { 0.0 }
     } else {
         x[21] * t5918
     };
@@ -18401,7 +18803,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5948 = t5947 + (x[13] * t3149 + x[14] * t4618);
     out[104] = if t5866 != 0.0 {
-        if p[138] != 0.0 { t5948 } else { 0.0 }
+        if p[139] != 0.0 { t5948 } else { 0.0 }
     } else {
         x[21] * t5948
     };
@@ -18447,7 +18849,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5968 = t5967 + (x[13] * t3565 + x[14] * t4784);
     out[105] = if t5866 != 0.0 {
-        if p[138] != 0.0 { t5968 } else { 0.0 }
+        if p[139] != 0.0 { t5968 } else { 0.0 }
     } else {
         x[21] * t5968
     };
@@ -18493,27 +18895,27 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5988 = t5987 + (x[13] * t3789 + x[14] * t4878);
     out[106] = if t5866 != 0.0 {
-        if p[138] != 0.0 { t5988 } else { 0.0 }
+        if p[139] != 0.0 { t5988 } else { 0.0 }
     } else {
         x[21] * t5988
     };
     out[107] = if t5866 != 0.0 {
-        if p[138] != 0.0 { t3991 } else { 0.0 }
+        if p[139] != 0.0 { t3991 } else { 0.0 }
     } else {
         x[21] * t3991
     };
     out[108] = if t5866 != 0.0 {
-        if p[138] != 0.0 { t5009 } else { 0.0 }
+        if p[139] != 0.0 { t5009 } else { 0.0 }
     } else {
         x[21] * t5009
     };
     out[109] = if t5866 != 0.0 {
-        if p[138] != 0.0 { 0.0 } else { 1.0 }
+        if p[139] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t5997 = if t1449 != 0.0 { -(t5890 * t3990 + t5914 * t5008) } else { 1.0 };
         t5997 + (x[13] * t3991 + x[14] * t5009)
     };
-    let t5999 = p[118] * p[139];
+    let t5999 = p[119] * p[140];
     let t6023 = if t1605 != 0.0 {
         0.0
     } else {
@@ -18634,7 +19036,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t6051 = t6050 + (x[13] * t1878 + x[14] * t4397);
     out[110] = if t5999 != 0.0 {
-        if p[140] != 0.0 { t6051 } else { 0.0 }
+        if p[141] != 0.0 { t6051 } else { 0.0 }
     } else {
         x[22] * t6051
     };
@@ -18700,7 +19102,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t6081 = t6080 + (x[13] * t3221 + x[14] * t4647);
     out[111] = if t5999 != 0.0 {
-        if p[140] != 0.0 { t6081 } else { 0.0 }
+        if p[141] != 0.0 { t6081 } else { 0.0 }
     } else {
         x[22] * t6081
     };
@@ -18746,7 +19148,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t6101 = t6100 + (x[13] * t3588 + x[14] * t4794);
     out[112] = if t5999 != 0.0 {
-        if p[140] != 0.0 { t6101 } else { 0.0 }
+        if p[141] != 0.0 { t6101 } else { 0.0 }
     } else {
         x[22] * t6101
     };
@@ -18792,27 +19194,27 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t6121 = t6120 + (x[13] * t3812 + x[14] * t4888);
     out[113] = if t5999 != 0.0 {
-        if p[140] != 0.0 { t6121 } else { 0.0 }
+        if p[141] != 0.0 { t6121 } else { 0.0 }
     } else {
         x[22] * t6121
     };
     out[114] = if t5999 != 0.0 {
-        if p[140] != 0.0 { t4011 } else { 0.0 }
+        if p[141] != 0.0 { t4011 } else { 0.0 }
     } else {
         x[22] * t4011
     };
     out[115] = if t5999 != 0.0 {
-        if p[140] != 0.0 { t5026 } else { 0.0 }
+        if p[141] != 0.0 { t5026 } else { 0.0 }
     } else {
         x[22] * t5026
     };
     out[116] = if t5999 != 0.0 {
-        if p[140] != 0.0 { 0.0 } else { 1.0 }
+        if p[141] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t6130 = if t1753 != 0.0 { -(t6023 * t4010 + t6047 * t5025) } else { 1.0 };
         t6130 + (x[13] * t4011 + x[14] * t5026)
     };
-    let t6132 = p[118] * p[141];
+    let t6132 = p[119] * p[142];
     let t6156 = if t1908 != 0.0 {
         0.0
     } else {
@@ -18933,7 +19335,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t6184 = t6183 + (x[13] * t2181 + x[14] * t4425);
     out[117] = if t6132 != 0.0 {
-        if p[142] != 0.0 { t6184 } else { 0.0 }
+        if p[143] != 0.0 { t6184 } else { 0.0 }
     } else {
         x[23] * t6184
     };
@@ -18999,7 +19401,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t6214 = t6213 + (x[13] * t3292 + x[14] * t4675);
     out[118] = if t6132 != 0.0 {
-        if p[142] != 0.0 { t6214 } else { 0.0 }
+        if p[143] != 0.0 { t6214 } else { 0.0 }
     } else {
         x[23] * t6214
     };
@@ -19045,7 +19447,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t6234 = t6233 + (x[13] * t3611 + x[14] * t4804);
     out[119] = if t6132 != 0.0 {
-        if p[142] != 0.0 { t6234 } else { 0.0 }
+        if p[143] != 0.0 { t6234 } else { 0.0 }
     } else {
         x[23] * t6234
     };
@@ -19091,27 +19493,27 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t6254 = t6253 + (x[13] * t3835 + x[14] * t4898);
     out[120] = if t6132 != 0.0 {
-        if p[142] != 0.0 { t6254 } else { 0.0 }
+        if p[143] != 0.0 { t6254 } else { 0.0 }
     } else {
         x[23] * t6254
     };
     out[121] = if t6132 != 0.0 {
-        if p[142] != 0.0 { t4031 } else { 0.0 }
+        if p[143] != 0.0 { t4031 } else { 0.0 }
     } else {
         x[23] * t4031
     };
     out[122] = if t6132 != 0.0 {
-        if p[142] != 0.0 { t5043 } else { 0.0 }
+        if p[143] != 0.0 { t5043 } else { 0.0 }
     } else {
         x[23] * t5043
     };
     out[123] = if t6132 != 0.0 {
-        if p[142] != 0.0 { 0.0 } else { 1.0 }
+        if p[143] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t6263 = if t2056 != 0.0 { -(t6156 * t4030 + t6180 * t5042) } else { 1.0 };
         t6263 + (x[13] * t4031 + x[14] * t5043)
     };
-    let t6265 = p[118] * p[143];
+    let t6265 = p[119] * p[144];
     let t6289 = if t2211 != 0.0 {
         0.0
     } else {
@@ -19232,7 +19634,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t6317 = t6316 + (x[13] * t2484 + x[14] * t4453);
     out[124] = if t6265 != 0.0 {
-        if p[144] != 0.0 { t6317 } else { 0.0 }
+        if p[145] != 0.0 { t6317 } else { 0.0 }
     } else {
         x[24] * t6317
     };
@@ -19298,7 +19700,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t6347 = t6346 + (x[13] * t3363 + x[14] * t4703);
     out[125] = if t6265 != 0.0 {
-        if p[144] != 0.0 { t6347 } else { 0.0 }
+        if p[145] != 0.0 { t6347 } else { 0.0 }
     } else {
         x[24] * t6347
     };
@@ -19344,7 +19746,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t6367 = t6366 + (x[13] * t3635 + x[14] * t4815);
     out[126] = if t6265 != 0.0 {
-        if p[144] != 0.0 { t6367 } else { 0.0 }
+        if p[145] != 0.0 { t6367 } else { 0.0 }
     } else {
         x[24] * t6367
     };
@@ -19390,27 +19792,27 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t6387 = t6386 + (x[13] * t3859 + x[14] * t4909);
     out[127] = if t6265 != 0.0 {
-        if p[144] != 0.0 { t6387 } else { 0.0 }
+        if p[145] != 0.0 { t6387 } else { 0.0 }
     } else {
         x[24] * t6387
     };
     out[128] = if t6265 != 0.0 {
-        if p[144] != 0.0 { t4051 } else { 0.0 }
+        if p[145] != 0.0 { t4051 } else { 0.0 }
     } else {
         x[24] * t4051
     };
     out[129] = if t6265 != 0.0 {
-        if p[144] != 0.0 { t5060 } else { 0.0 }
+        if p[145] != 0.0 { t5060 } else { 0.0 }
     } else {
         x[24] * t5060
     };
     out[130] = if t6265 != 0.0 {
-        if p[144] != 0.0 { 0.0 } else { 1.0 }
+        if p[145] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t6396 = if t2359 != 0.0 { -(t6289 * t4050 + t6313 * t5059) } else { 1.0 };
         t6396 + (x[13] * t4051 + x[14] * t5060)
     };
-    let t6398 = p[118] * p[145];
+    let t6398 = p[119] * p[146];
     let t6422 = if t2514 != 0.0 {
         0.0
     } else {
@@ -19531,7 +19933,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t6450 = t6449 + (x[13] * t2787 + x[14] * t4481);
     out[131] = if t6398 != 0.0 {
-        if p[146] != 0.0 { t6450 } else { 0.0 }
+        if p[147] != 0.0 { t6450 } else { 0.0 }
     } else {
         x[25] * t6450
     };
@@ -19597,7 +19999,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t6480 = t6479 + (x[13] * t3434 + x[14] * t4731);
     out[132] = if t6398 != 0.0 {
-        if p[146] != 0.0 { t6480 } else { 0.0 }
+        if p[147] != 0.0 { t6480 } else { 0.0 }
     } else {
         x[25] * t6480
     };
@@ -19643,7 +20045,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t6500 = t6499 + (x[13] * t3658 + x[14] * t4825);
     out[133] = if t6398 != 0.0 {
-        if p[146] != 0.0 { t6500 } else { 0.0 }
+        if p[147] != 0.0 { t6500 } else { 0.0 }
     } else {
         x[25] * t6500
     };
@@ -19689,48 +20091,48 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t6520 = t6519 + (x[13] * t3882 + x[14] * t4919);
     out[134] = if t6398 != 0.0 {
-        if p[146] != 0.0 { t6520 } else { 0.0 }
+        if p[147] != 0.0 { t6520 } else { 0.0 }
     } else {
         x[25] * t6520
     };
     out[135] = if t6398 != 0.0 {
-        if p[146] != 0.0 { t4071 } else { 0.0 }
+        if p[147] != 0.0 { t4071 } else { 0.0 }
     } else {
         x[25] * t4071
     };
     out[136] = if t6398 != 0.0 {
-        if p[146] != 0.0 { t5077 } else { 0.0 }
+        if p[147] != 0.0 { t5077 } else { 0.0 }
     } else {
         x[25] * t5077
     };
     out[137] = if t6398 != 0.0 {
-        if p[146] != 0.0 { 0.0 } else { 1.0 }
+        if p[147] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t6529 = if t2662 != 0.0 { -(t6422 * t4070 + t6446 * t5076) } else { 1.0 };
         t6529 + (x[13] * t4071 + x[14] * t5077)
     };
-    let t6531 = p[118] * p[147];
+    let t6531 = p[119] * p[148];
     let t6532 = -(x[13] + x[13]);
     out[138] = if t6531 != 0.0 {
-        if p[148] != 0.0 { t6532 } else { 0.0 }
+        if p[149] != 0.0 { t6532 } else { 0.0 }
     } else {
         x[26] * t6532
     };
     let t6535 = -(x[14] + x[14]);
     out[139] = if t6531 != 0.0 {
-        if p[148] != 0.0 { t6535 } else { 0.0 }
+        if p[149] != 0.0 { t6535 } else { 0.0 }
     } else {
         x[26] * t6535
     };
     out[140] = if t6531 != 0.0 {
-        if p[148] != 0.0 { 0.0 } else { 1.0 }
+        if p[149] != 0.0 { 0.0 } else { 1.0 }
     } else {
         p[109] * p[109] - (x[13] * x[13] + x[14] * x[14])
     };
-    let t6540 = p[118] * p[149];
-    out[141] = if t6540 != 0.0 { if p[150] != 0.0 { 1.0 } else { 0.0 } } else { x[27] };
-    out[142] = if t6540 != 0.0 { if p[150] != 0.0 { 0.0 } else { 1.0 } } else { x[15] };
-    let t6543 = p[128] * t5116;
+    let t6540 = p[119] * p[150];
+    out[141] = if t6540 != 0.0 { if p[151] != 0.0 { 1.0 } else { 0.0 } } else { x[27] };
+    out[142] = if t6540 != 0.0 { if p[151] != 0.0 { 0.0 } else { 1.0 } } else { x[15] };
+    let t6543 = p[129] * t5116;
     out[143] = if t6543 != 0.0 { 0.0 } else { t5148 };
     out[144] = if t6543 != 0.0 { 0.0 } else { t5167 };
     out[145] = if t6543 != 0.0 { 0.0 } else { t5186 };
@@ -19742,7 +20144,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     out[151] = if t6543 != 0.0 { 0.0 } else { t3897 };
     out[152] = if t6543 != 0.0 { 0.0 } else { t4930 };
     out[153] = if t6543 != 0.0 { 0.0 } else { t5114 };
-    let t6544 = p[130] * t5291;
+    let t6544 = p[131] * t5291;
     out[154] = if t6544 != 0.0 { 0.0 } else { t5323 };
     out[155] = if t6544 != 0.0 { 0.0 } else { t5342 };
     out[156] = if t6544 != 0.0 { 0.0 } else { t5360 };
@@ -19754,100 +20156,100 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     out[162] = if t6544 != 0.0 { 0.0 } else { t5425 };
     out[163] = if t6544 != 0.0 { 0.0 } else { t5444 };
     out[164] = if t6544 != 0.0 { 0.0 } else { t5463 };
-    let t6545 = p[132] * t5466;
+    let t6545 = p[133] * t5466;
     out[165] = if t6545 != 0.0 { 0.0 } else { t5519 };
     out[166] = if t6545 != 0.0 { 0.0 } else { t5549 };
     out[167] = if t6545 != 0.0 { 0.0 } else { t5569 };
     out[168] = if t6545 != 0.0 { 0.0 } else { t5589 };
     out[169] = if t6545 != 0.0 { 0.0 } else { t3931 };
     out[170] = if t6545 != 0.0 { 0.0 } else { t4958 };
-    let t6546 = p[134] * t5600;
+    let t6546 = p[135] * t5600;
     out[171] = if t6546 != 0.0 { 0.0 } else { t5652 };
     out[172] = if t6546 != 0.0 { 0.0 } else { t5682 };
     out[173] = if t6546 != 0.0 { 0.0 } else { t5702 };
     out[174] = if t6546 != 0.0 { 0.0 } else { t5722 };
     out[175] = if t6546 != 0.0 { 0.0 } else { t3951 };
     out[176] = if t6546 != 0.0 { 0.0 } else { t4975 };
-    let t6547 = p[136] * t5733;
+    let t6547 = p[137] * t5733;
     out[177] = if t6547 != 0.0 { 0.0 } else { t5785 };
     out[178] = if t6547 != 0.0 { 0.0 } else { t5815 };
     out[179] = if t6547 != 0.0 { 0.0 } else { t5835 };
     out[180] = if t6547 != 0.0 { 0.0 } else { t5855 };
     out[181] = if t6547 != 0.0 { 0.0 } else { t3971 };
     out[182] = if t6547 != 0.0 { 0.0 } else { t4992 };
-    let t6548 = p[138] * t5866;
+    let t6548 = p[139] * t5866;
     out[183] = if t6548 != 0.0 { 0.0 } else { t5918 };
     out[184] = if t6548 != 0.0 { 0.0 } else { t5948 };
     out[185] = if t6548 != 0.0 { 0.0 } else { t5968 };
     out[186] = if t6548 != 0.0 { 0.0 } else { t5988 };
     out[187] = if t6548 != 0.0 { 0.0 } else { t3991 };
     out[188] = if t6548 != 0.0 { 0.0 } else { t5009 };
-    let t6549 = p[140] * t5999;
+    let t6549 = p[141] * t5999;
     out[189] = if t6549 != 0.0 { 0.0 } else { t6051 };
     out[190] = if t6549 != 0.0 { 0.0 } else { t6081 };
     out[191] = if t6549 != 0.0 { 0.0 } else { t6101 };
     out[192] = if t6549 != 0.0 { 0.0 } else { t6121 };
     out[193] = if t6549 != 0.0 { 0.0 } else { t4011 };
     out[194] = if t6549 != 0.0 { 0.0 } else { t5026 };
-    let t6550 = p[142] * t6132;
+    let t6550 = p[143] * t6132;
     out[195] = if t6550 != 0.0 { 0.0 } else { t6184 };
     out[196] = if t6550 != 0.0 { 0.0 } else { t6214 };
     out[197] = if t6550 != 0.0 { 0.0 } else { t6234 };
     out[198] = if t6550 != 0.0 { 0.0 } else { t6254 };
     out[199] = if t6550 != 0.0 { 0.0 } else { t4031 };
     out[200] = if t6550 != 0.0 { 0.0 } else { t5043 };
-    let t6551 = p[144] * t6265;
+    let t6551 = p[145] * t6265;
     out[201] = if t6551 != 0.0 { 0.0 } else { t6317 };
     out[202] = if t6551 != 0.0 { 0.0 } else { t6347 };
     out[203] = if t6551 != 0.0 { 0.0 } else { t6367 };
     out[204] = if t6551 != 0.0 { 0.0 } else { t6387 };
     out[205] = if t6551 != 0.0 { 0.0 } else { t4051 };
     out[206] = if t6551 != 0.0 { 0.0 } else { t5060 };
-    let t6552 = p[146] * t6398;
+    let t6552 = p[147] * t6398;
     out[207] = if t6552 != 0.0 { 0.0 } else { t6450 };
     out[208] = if t6552 != 0.0 { 0.0 } else { t6480 };
     out[209] = if t6552 != 0.0 { 0.0 } else { t6500 };
     out[210] = if t6552 != 0.0 { 0.0 } else { t6520 };
     out[211] = if t6552 != 0.0 { 0.0 } else { t4071 };
     out[212] = if t6552 != 0.0 { 0.0 } else { t5077 };
-    let t6553 = p[148] * t6531;
+    let t6553 = p[149] * t6531;
     out[213] = if t6553 != 0.0 { 0.0 } else { t6532 };
     out[214] = if t6553 != 0.0 { 0.0 } else { t6535 };
-    let t6554 = p[150] * t6540;
+    let t6554 = p[151] * t6540;
     out[215] = if t6554 != 0.0 { 0.0 } else { 1.0 };
     let t6555 = p[15] * t0;
-    out[216] = if t6555 != 0.0 { if p[120] != 0.0 { t52 } else { -t52 } } else { 0.0 };
-    out[217] = if t6555 != 0.0 { if p[120] != 0.0 { t119 } else { -t119 } } else { 0.0 };
-    out[218] = if t6555 != 0.0 { if p[120] != 0.0 { t223 } else { -t223 } } else { 0.0 };
+    out[216] = if t6555 != 0.0 { if p[121] != 0.0 { t52 } else { -t52 } } else { 0.0 };
+    out[217] = if t6555 != 0.0 { if p[121] != 0.0 { t119 } else { -t119 } } else { 0.0 };
+    out[218] = if t6555 != 0.0 { if p[121] != 0.0 { t223 } else { -t223 } } else { 0.0 };
     out[219] = if t6555 != 0.0 {
-        if p[120] != 0.0 { t2801 } else { -t2801 }
+        if p[121] != 0.0 { t2801 } else { -t2801 }
     } else {
         0.0
     };
-    let t6564 = p[120] * t6555;
+    let t6564 = p[121] * t6555;
     let t6565 = t4 * t29;
     out[220] = if t6564 != 0.0 {
         let t6566 = t13 + t6565 + t2 * t37;
-        if p[121] != 0.0 { -t6566 } else { t6566 }
+        if p[122] != 0.0 { -t6566 } else { t6566 }
     } else {
         0.0
     };
     let t6569 = t5 * t29;
     out[221] = if t6564 != 0.0 {
         let t6570 = t17 + t6569 + t2 * t114;
-        if p[121] != 0.0 { -t6570 } else { t6570 }
+        if p[122] != 0.0 { -t6570 } else { t6570 }
     } else {
         0.0
     };
     out[222] = if t6564 != 0.0 {
         let t6573 = t4 * t149 + t5 * t151 + t2 * t155;
-        if p[121] != 0.0 { -t6573 } else { t6573 }
+        if p[122] != 0.0 { -t6573 } else { t6573 }
     } else {
         0.0
     };
     out[223] = if t6564 != 0.0 {
         let t6576 = t4 * t174 + t5 * t147 + t2 * t179;
-        if p[121] != 0.0 { -t6576 } else { t6576 }
+        if p[122] != 0.0 { -t6576 } else { t6576 }
     } else {
         0.0
     };
@@ -19855,7 +20257,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     let t6580 = t4 * p[104];
     out[224] = if t6564 != 0.0 {
         let t6581 = t6579 + t6580 + t2 * t218;
-        if p[121] != 0.0 { -t6581 } else { t6581 }
+        if p[122] != 0.0 { -t6581 } else { t6581 }
     } else {
         0.0
     };
@@ -19863,154 +20265,154 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     let t6585 = t5 * p[104];
     out[225] = if t6564 != 0.0 {
         let t6586 = t6584 + t6585 + t2 * t2796;
-        if p[121] != 0.0 { -t6586 } else { t6586 }
+        if p[122] != 0.0 { -t6586 } else { t6586 }
     } else {
         0.0
     };
     out[226] = if t6564 != 0.0 {
         let t6589 = t4 + t2 * t3437;
-        if p[121] != 0.0 { -t6589 } else { t6589 }
+        if p[122] != 0.0 { -t6589 } else { t6589 }
     } else {
         0.0
     };
     out[227] = if t6564 != 0.0 {
         let t6592 = t5 + t2 * t3661;
-        if p[121] != 0.0 { -t6592 } else { t6592 }
+        if p[122] != 0.0 { -t6592 } else { t6592 }
     } else {
         0.0
     };
-    let t6595 = t6564 * (1.0 - p[121]);
+    let t6595 = t6564 * (1.0 - p[122]);
     out[228] = if t6595 != 0.0 {
-        if p[122] != 0.0 { t17 - t6569 } else { t6584 + t6569 }
+        if p[123] != 0.0 { t17 - t6569 } else { t6584 + t6569 }
     } else {
         0.0
     };
     out[229] = if t6595 != 0.0 {
-        if p[122] != 0.0 { t6579 + t6565 } else { t13 - t6565 }
+        if p[123] != 0.0 { t6579 + t6565 } else { t13 - t6565 }
     } else {
         0.0
     };
     out[230] = if t6595 != 0.0 {
         let t6602 = t4 * t151;
         let t6603 = t5 * t149;
-        if p[122] != 0.0 { t6602 - t6603 } else { t6603 - t6602 }
+        if p[123] != 0.0 { t6602 - t6603 } else { t6603 - t6602 }
     } else {
         0.0
     };
     out[231] = if t6595 != 0.0 {
         let t6607 = t4 * t147;
         let t6608 = t5 * t174;
-        if p[122] != 0.0 { t6607 - t6608 } else { t6608 - t6607 }
+        if p[123] != 0.0 { t6607 - t6608 } else { t6608 - t6607 }
     } else {
         0.0
     };
     out[232] = if t6595 != 0.0 {
-        if p[122] != 0.0 { t6584 - t6585 } else { t17 + t6585 }
+        if p[123] != 0.0 { t6584 - t6585 } else { t17 + t6585 }
     } else {
         0.0
     };
     out[233] = if t6595 != 0.0 {
-        if p[122] != 0.0 { t13 + t6580 } else { t6579 - t6580 }
+        if p[123] != 0.0 { t13 + t6580 } else { t6579 - t6580 }
     } else {
         0.0
     };
-    out[234] = if t6595 != 0.0 { if p[122] != 0.0 { t89 } else { t5 } } else { 0.0 };
-    out[235] = if t6595 != 0.0 { if p[122] != 0.0 { t4 } else { t64 } } else { 0.0 };
+    out[234] = if t6595 != 0.0 { if p[123] != 0.0 { t89 } else { t5 } } else { 0.0 };
+    out[235] = if t6595 != 0.0 { if p[123] != 0.0 { t4 } else { t64 } } else { 0.0 };
     let t6620 = t252 * t253;
-    out[236] = if t6620 != 0.0 { if p[124] != 0.0 { t301 } else { -t301 } } else { 0.0 };
+    out[236] = if t6620 != 0.0 { if p[125] != 0.0 { t301 } else { -t301 } } else { 0.0 };
     out[237] = if t6620 != 0.0 {
-        if p[124] != 0.0 { t2837 } else { -t2837 }
+        if p[125] != 0.0 { t2837 } else { -t2837 }
     } else {
         0.0
     };
     out[238] = if t6620 != 0.0 {
-        if p[124] != 0.0 { t4081 } else { -t4081 }
+        if p[125] != 0.0 { t4081 } else { -t4081 }
     } else {
         0.0
     };
     out[239] = if t6620 != 0.0 {
-        if p[124] != 0.0 { t4118 } else { -t4118 }
+        if p[125] != 0.0 { t4118 } else { -t4118 }
     } else {
         0.0
     };
-    let t6629 = p[124] * t6620;
+    let t6629 = p[125] * t6620;
     out[240] = if t6629 != 0.0 {
         let t6630 = t262 + t4146 + t254 * t285;
-        if p[125] != 0.0 { -t6630 } else { t6630 }
+        if p[126] != 0.0 { -t6630 } else { t6630 }
     } else {
         0.0
     };
     out[241] = if t6629 != 0.0 {
         let t6633 = t265 + t4167 + t254 * t2832;
-        if p[125] != 0.0 { -t6633 } else { t6633 }
+        if p[126] != 0.0 { -t6633 } else { t6633 }
     } else {
         0.0
     };
     out[242] = if t6629 != 0.0 {
         let t6636 = t256 + t254 * t3456;
-        if p[125] != 0.0 { -t6636 } else { t6636 }
+        if p[126] != 0.0 { -t6636 } else { t6636 }
     } else {
         0.0
     };
     out[243] = if t6629 != 0.0 {
         let t6639 = t257 + t254 * t3680;
-        if p[125] != 0.0 { -t6639 } else { t6639 }
+        if p[126] != 0.0 { -t6639 } else { t6639 }
     } else {
         0.0
     };
     let t6642 = t256 * t29;
     out[244] = if t6629 != 0.0 {
         let t6643 = t263 + t6642 + t254 * t4076;
-        if p[125] != 0.0 { -t6643 } else { t6643 }
+        if p[126] != 0.0 { -t6643 } else { t6643 }
     } else {
         0.0
     };
     let t6646 = t257 * t29;
     out[245] = if t6629 != 0.0 {
         let t6647 = t266 + t6646 + t254 * t4113;
-        if p[125] != 0.0 { -t6647 } else { t6647 }
+        if p[126] != 0.0 { -t6647 } else { t6647 }
     } else {
         0.0
     };
     out[246] = if t6629 != 0.0 {
         let t6650 = t300 + t254 * t4149;
-        if p[125] != 0.0 { -t6650 } else { t6650 }
+        if p[126] != 0.0 { -t6650 } else { t6650 }
     } else {
         0.0
     };
     out[247] = if t6629 != 0.0 {
         let t6653 = t339 + t254 * t4170;
-        if p[125] != 0.0 { -t6653 } else { t6653 }
+        if p[126] != 0.0 { -t6653 } else { t6653 }
     } else {
         0.0
     };
-    let t6656 = t6629 * (1.0 - p[125]);
+    let t6656 = t6629 * (1.0 - p[126]);
     out[248] = if t6656 != 0.0 {
-        if p[126] != 0.0 { t4167 - t265 } else { t265 + t266 }
+        if p[127] != 0.0 { t4167 - t265 } else { t265 + t266 }
     } else {
         0.0
     };
     out[249] = if t6656 != 0.0 {
-        if p[126] != 0.0 { t262 + t263 } else { t4146 - t262 }
+        if p[127] != 0.0 { t262 + t263 } else { t4146 - t262 }
     } else {
         0.0
     };
-    out[250] = if t6656 != 0.0 { if p[126] != 0.0 { t339 } else { t257 } } else { 0.0 };
-    out[251] = if t6656 != 0.0 { if p[126] != 0.0 { t256 } else { t300 } } else { 0.0 };
+    out[250] = if t6656 != 0.0 { if p[127] != 0.0 { t339 } else { t257 } } else { 0.0 };
+    out[251] = if t6656 != 0.0 { if p[127] != 0.0 { t256 } else { t300 } } else { 0.0 };
     out[252] = if t6656 != 0.0 {
-        if p[126] != 0.0 { t266 - t6646 } else { t4167 + t6646 }
+        if p[127] != 0.0 { t266 - t6646 } else { t4167 + t6646 }
     } else {
         0.0
     };
     out[253] = if t6656 != 0.0 {
-        if p[126] != 0.0 { t4146 + t6642 } else { t263 - t6642 }
+        if p[127] != 0.0 { t4146 + t6642 } else { t263 - t6642 }
     } else {
         0.0
     };
-    out[254] = if t6656 != 0.0 { if p[126] != 0.0 { t257 } else { t339 } } else { 0.0 };
-    out[255] = if t6656 != 0.0 { if p[126] != 0.0 { t300 } else { t256 } } else { 0.0 };
+    out[254] = if t6656 != 0.0 { if p[127] != 0.0 { t257 } else { t339 } } else { 0.0 };
+    out[255] = if t6656 != 0.0 { if p[127] != 0.0 { t300 } else { t256 } } else { 0.0 };
 }
-/// `human_hess`: `x: [f64; 32]`, `p: [f64; 187]` -> `out: [f64; 161]` (23147 DAG nodes).
+/// `human_hess`: `x: [f64; 32]`, `p: [f64; 188]` -> `out: [f64; 161]` (23147 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -20023,7 +20425,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
 )]
 pub fn human_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 32 && p.len() == 187 && out.len() == 161,
+        x.len() == 32 && p.len() == 188 && out.len() == 161,
         "human_hess: wrong slice lengths"
     );
     let mut w = [0.0f64; 1650];
@@ -20056,10 +20458,10 @@ pub fn human_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64]) {
-    let t0 = p[118] * p[119];
+    let t0 = p[119] * p[120];
     let t1 = p[15] * t0;
-    let t2 = if t1 != 0.0 { p[181] } else { 0.0 };
-    let t3 = if p[120] != 0.0 { t2 } else { 0.0 };
+    let t2 = if t1 != 0.0 { p[182] } else { 0.0 };
+    let t3 = if p[121] != 0.0 { t2 } else { 0.0 };
     let t4 = x[0] - x[7];
     w[0] = t4;
     let t5 = x[1] - x[8];
@@ -20090,7 +20492,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t20 = t19 - p[104] * t4;
     w[11] = t20;
     let t23 = if t0 != 0.0 {
-        p[122]
+        p[123]
     } else {
         let t21 = t4 * t16 - t5 * t20;
         if 0.0 < t21 { 1.0 } else { 0.0 }
@@ -20120,7 +20522,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     w[21] = t40;
     let t42 = t20 * t20 + t16 * t16;
     let t47 = if t0 != 0.0 {
-        p[121]
+        p[122]
     } else {
         let t41 = t4 * t20 + t5 * t16;
         if t41 < 0.0 {
@@ -20132,7 +20534,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
         }
     };
     w[22] = t47;
-    let t49 = if t0 != 0.0 { p[120] } else { if t9 < t6 { 1.0 } else { 0.0 } };
+    let t49 = if t0 != 0.0 { p[121] } else { if t9 < t6 { 1.0 } else { 0.0 } };
     w[23] = t49;
     let t50 = if 1e-24 > t42 { 1e-24 } else { t42 };
     let t51 = t50.sqrt();
@@ -20170,12 +20572,12 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     };
     w[33] = t75;
     let t77 = if t49 != 0.0 { if t47 != 0.0 { -t54 } else { t39 } } else { -t75 };
-    let t78 = p[118] * p[127];
-    let t79 = p[128] * t78;
-    let t80 = if t79 != 0.0 { 0.0 } else { p[169] };
-    let t81 = if t78 != 0.0 { 0.0 } else { p[157] };
+    let t78 = p[119] * p[128];
+    let t79 = p[129] * t78;
+    let t80 = if t79 != 0.0 { 0.0 } else { p[170] };
+    let t81 = if t78 != 0.0 { 0.0 } else { p[158] };
     w[34] = t81;
-    let t83 = if p[128] != 0.0 { if t78 != 0.0 { p[157] } else { 0.0 } } else { 0.0 };
+    let t83 = if p[129] != 0.0 { if t78 != 0.0 { p[158] } else { 0.0 } } else { 0.0 };
     let t84 = t80 + x[16] * t81 + t83;
     w[35] = t84;
     let t85 = if p[15] != 0.0 { t84 } else { 0.0 };
@@ -20213,7 +20615,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     };
     let t108 = x[10] + p[106] * t107;
     w[46] = t108;
-    let t109 = -p[155];
+    let t109 = -p[156];
     w[47] = t109;
     let t111 = if p[15] != 0.0 { x[14] * t84 + x[16] * t109 } else { 0.0 };
     let t112 = t108 * t96 + t111;
@@ -20237,7 +20639,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     };
     let t126 = x[9] + p[106] * t125;
     w[53] = t126;
-    let t127 = -p[154];
+    let t127 = -p[155];
     w[54] = t127;
     let t129 = if p[15] != 0.0 { x[13] * t84 + x[16] * t127 } else { 0.0 };
     let t130 = -(t126 * t96 + t129);
@@ -20259,7 +20661,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t140 = 0.5 / t25;
     w[61] = t140;
     let t142 = if t11 != 0.0 { 0.0 } else { t139 * t140 };
-    let t143 = if p[120] != 0.0 { 0.0 } else { t2 };
+    let t143 = if p[121] != 0.0 { 0.0 } else { t2 };
     let t144: f64 = if t6 < 1e-20 { 1.0 } else { 0.0 };
     w[62] = t144;
     let t145 = t30 * t118 + t28 * t116 + t37 * t136 + t34 * t134;
@@ -20464,11 +20866,11 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t299 = t283 + t57 * t298;
     let t300 = t299 + (t276 * t195 + t64 * t291 + t299);
     let t301 = t120 * t155 + t25 * t243 + 4.0 * -t300 + t8 * t255;
-    let t302 = p[120] * t1;
-    let t303 = if t302 != 0.0 { p[182] } else { 0.0 };
-    let t304 = if p[121] != 0.0 { 0.0 } else { t303 };
+    let t302 = p[121] * t1;
+    let t303 = if t302 != 0.0 { p[183] } else { 0.0 };
+    let t304 = if p[122] != 0.0 { 0.0 } else { t303 };
     w[90] = t304;
-    let t305 = if p[121] != 0.0 { t303 } else { 0.0 };
+    let t305 = if p[122] != 0.0 { t303 } else { 0.0 };
     w[91] = t305;
     let t306 = t304 - t305;
     w[92] = t306;
@@ -20550,10 +20952,10 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t359 = t58 * t298;
     let t360 = t359 + (t272 * t195 + t64 * t287 + t359);
     let t361 = t8 * (-t242 - t240) + 4.0 * -t360 + (t138 * t155 + t25 * t258);
-    let t362 = t302 * (1.0 - p[121]);
-    let t363 = if t362 != 0.0 { p[183] } else { 0.0 };
-    let t364 = if p[122] != 0.0 { 0.0 } else { t363 };
-    let t365 = if p[122] != 0.0 { t363 } else { 0.0 };
+    let t362 = t302 * (1.0 - p[122]);
+    let t363 = if t362 != 0.0 { p[184] } else { 0.0 };
+    let t364 = if p[123] != 0.0 { 0.0 } else { t363 };
+    let t365 = if p[123] != 0.0 { t363 } else { 0.0 };
     let t366 = t364 - t365;
     w[109] = t366;
     let t367 = t16 * t333;
@@ -21591,13 +21993,13 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     };
     let t1051 = t1050 * (p[15] * p[95]);
     w[159] = t1051;
-    let t1052 = p[118] * p[145];
-    let t1053 = p[146] * t1052;
-    let t1054 = if t1053 != 0.0 { 0.0 } else { p[178] };
-    let t1055 = if t1052 != 0.0 { 0.0 } else { p[166] };
+    let t1052 = p[119] * p[146];
+    let t1053 = p[147] * t1052;
+    let t1054 = if t1053 != 0.0 { 0.0 } else { p[179] };
+    let t1055 = if t1052 != 0.0 { 0.0 } else { p[167] };
     w[160] = t1055;
-    let t1057 = if p[146] != 0.0 {
-        if t1052 != 0.0 { p[166] } else { 0.0 }
+    let t1057 = if p[147] != 0.0 {
+        if t1052 != 0.0 { p[167] } else { 0.0 }
     } else {
         0.0
     };
@@ -22848,13 +23250,13 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     };
     let t1802 = t1801 * (p[15] * p[89]);
     w[319] = t1802;
-    let t1803 = p[118] * p[143];
-    let t1804 = p[144] * t1803;
-    let t1805 = if t1804 != 0.0 { 0.0 } else { p[177] };
-    let t1806 = if t1803 != 0.0 { 0.0 } else { p[165] };
+    let t1803 = p[119] * p[144];
+    let t1804 = p[145] * t1803;
+    let t1805 = if t1804 != 0.0 { 0.0 } else { p[178] };
+    let t1806 = if t1803 != 0.0 { 0.0 } else { p[166] };
     w[321] = t1806;
-    let t1808 = if p[144] != 0.0 {
-        if t1803 != 0.0 { p[165] } else { 0.0 }
+    let t1808 = if p[145] != 0.0 {
+        if t1803 != 0.0 { p[166] } else { 0.0 }
     } else {
         0.0
     };
@@ -24026,13 +24428,13 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     };
     let t2553 = t2552 * (p[15] * p[83]);
     w[524] = t2553;
-    let t2554 = p[118] * p[141];
-    let t2555 = p[142] * t2554;
-    let t2556 = if t2555 != 0.0 { 0.0 } else { p[176] };
-    let t2557 = if t2554 != 0.0 { 0.0 } else { p[164] };
+    let t2554 = p[119] * p[142];
+    let t2555 = p[143] * t2554;
+    let t2556 = if t2555 != 0.0 { 0.0 } else { p[177] };
+    let t2557 = if t2554 != 0.0 { 0.0 } else { p[165] };
     w[525] = t2557;
-    let t2559 = if p[142] != 0.0 {
-        if t2554 != 0.0 { p[164] } else { 0.0 }
+    let t2559 = if p[143] != 0.0 {
+        if t2554 != 0.0 { p[165] } else { 0.0 }
     } else {
         0.0
     };
@@ -25350,13 +25752,13 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     };
     let t3304 = t3303 * (p[15] * p[77]);
     w[678] = t3304;
-    let t3305 = p[118] * p[139];
-    let t3306 = p[140] * t3305;
-    let t3307 = if t3306 != 0.0 { 0.0 } else { p[175] };
-    let t3308 = if t3305 != 0.0 { 0.0 } else { p[163] };
+    let t3305 = p[119] * p[140];
+    let t3306 = p[141] * t3305;
+    let t3307 = if t3306 != 0.0 { 0.0 } else { p[176] };
+    let t3308 = if t3305 != 0.0 { 0.0 } else { p[164] };
     w[679] = t3308;
-    let t3310 = if p[140] != 0.0 {
-        if t3305 != 0.0 { p[163] } else { 0.0 }
+    let t3310 = if p[141] != 0.0 {
+        if t3305 != 0.0 { p[164] } else { 0.0 }
     } else {
         0.0
     };
@@ -26749,13 +27151,13 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     };
     let t4055 = t4054 * (p[15] * p[71]);
     w[835] = t4055;
-    let t4056 = p[118] * p[137];
-    let t4057 = p[138] * t4056;
-    let t4058 = if t4057 != 0.0 { 0.0 } else { p[174] };
-    let t4059 = if t4056 != 0.0 { 0.0 } else { p[162] };
+    let t4056 = p[119] * p[138];
+    let t4057 = p[139] * t4056;
+    let t4058 = if t4057 != 0.0 { 0.0 } else { p[175] };
+    let t4059 = if t4056 != 0.0 { 0.0 } else { p[163] };
     w[836] = t4059;
-    let t4061 = if p[138] != 0.0 {
-        if t4056 != 0.0 { p[162] } else { 0.0 }
+    let t4061 = if p[139] != 0.0 {
+        if t4056 != 0.0 { p[163] } else { 0.0 }
     } else {
         0.0
     };
@@ -27946,13 +28348,13 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     };
     let t4806 = t4805 * (p[15] * p[65]);
     w[1004] = t4806;
-    let t4807 = p[118] * p[135];
-    let t4808 = p[136] * t4807;
-    let t4809 = if t4808 != 0.0 { 0.0 } else { p[173] };
-    let t4810 = if t4807 != 0.0 { 0.0 } else { p[161] };
+    let t4807 = p[119] * p[136];
+    let t4808 = p[137] * t4807;
+    let t4809 = if t4808 != 0.0 { 0.0 } else { p[174] };
+    let t4810 = if t4807 != 0.0 { 0.0 } else { p[162] };
     w[1005] = t4810;
-    let t4812 = if p[136] != 0.0 {
-        if t4807 != 0.0 { p[161] } else { 0.0 }
+    let t4812 = if p[137] != 0.0 {
+        if t4807 != 0.0 { p[162] } else { 0.0 }
     } else {
         0.0
     };
@@ -29241,13 +29643,13 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     };
     let t5557 = t5556 * (p[15] * p[59]);
     w[1130] = t5557;
-    let t5558 = p[118] * p[133];
-    let t5559 = p[134] * t5558;
-    let t5560 = if t5559 != 0.0 { 0.0 } else { p[172] };
-    let t5561 = if t5558 != 0.0 { 0.0 } else { p[160] };
+    let t5558 = p[119] * p[134];
+    let t5559 = p[135] * t5558;
+    let t5560 = if t5559 != 0.0 { 0.0 } else { p[173] };
+    let t5561 = if t5558 != 0.0 { 0.0 } else { p[161] };
     w[1131] = t5561;
-    let t5563 = if p[134] != 0.0 {
-        if t5558 != 0.0 { p[160] } else { 0.0 }
+    let t5563 = if p[135] != 0.0 {
+        if t5558 != 0.0 { p[161] } else { 0.0 }
     } else {
         0.0
     };
@@ -30411,13 +30813,13 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     };
     let t6308 = t6307 * (p[15] * p[53]);
     w[1360] = t6308;
-    let t6309 = p[118] * p[131];
-    let t6310 = p[132] * t6309;
-    let t6311 = if t6310 != 0.0 { 0.0 } else { p[171] };
-    let t6312 = if t6309 != 0.0 { 0.0 } else { p[159] };
+    let t6309 = p[119] * p[132];
+    let t6310 = p[133] * t6309;
+    let t6311 = if t6310 != 0.0 { 0.0 } else { p[172] };
+    let t6312 = if t6309 != 0.0 { 0.0 } else { p[160] };
     w[1361] = t6312;
-    let t6314 = if p[132] != 0.0 {
-        if t6309 != 0.0 { p[159] } else { 0.0 }
+    let t6314 = if p[133] != 0.0 {
+        if t6309 != 0.0 { p[160] } else { 0.0 }
     } else {
         0.0
     };
@@ -31604,11 +32006,11 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     w[1462] = t6859;
     let t6860 = 4.0 * t6859 - t6857;
     w[1463] = t6860;
-    let t6861 = p[118] * p[123];
+    let t6861 = p[119] * p[124];
     let t6862 = t6859 * t6859;
     let t6863 = t6848 * t6848 + t6852 * t6852;
     let t6865 = if t6861 != 0.0 {
-        p[124]
+        p[125]
     } else {
         if t6862 < t6863 { 1.0 } else { 0.0 }
     };
@@ -31623,7 +32025,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     w[1468] = t6869;
     let t6871 = t6867 * t6867 + t6869 * t6869;
     let t6876 = if t6861 != 0.0 {
-        p[125]
+        p[126]
     } else {
         let t6870 = t6848 * t6867 + t6852 * t6869;
         if t6870 < 0.0 {
@@ -31643,7 +32045,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t6881 = t6869 * t6880;
     w[1471] = t6881;
     let t6884 = if t6861 != 0.0 {
-        p[126]
+        p[127]
     } else {
         let t6882 = t6848 * t6869 - t6852 * t6867;
         if 0.0 < t6882 { 1.0 } else { 0.0 }
@@ -31684,13 +32086,13 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     w[1481] = t6906;
     let t6907 = p[15] * p[24];
     w[1482] = t6907;
-    let t6908 = p[118] * p[129];
-    let t6909 = p[130] * t6908;
-    let t6910 = if t6909 != 0.0 { 0.0 } else { p[170] };
-    let t6911 = if t6908 != 0.0 { 0.0 } else { p[158] };
+    let t6908 = p[119] * p[130];
+    let t6909 = p[131] * t6908;
+    let t6910 = if t6909 != 0.0 { 0.0 } else { p[171] };
+    let t6911 = if t6908 != 0.0 { 0.0 } else { p[159] };
     w[1483] = t6911;
-    let t6913 = if p[130] != 0.0 {
-        if t6908 != 0.0 { p[158] } else { 0.0 }
+    let t6913 = if p[131] != 0.0 {
+        if t6908 != 0.0 { p[159] } else { 0.0 }
     } else {
         0.0
     };
@@ -32020,10 +32422,10 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t7131 = t7124 + t7130;
     w[1560] = t7131;
     let t7132 = t6907 * t6861;
-    let t7133 = if t7132 != 0.0 { p[184] } else { 0.0 };
-    let t7134 = if p[124] != 0.0 { t7133 } else { 0.0 };
+    let t7133 = if t7132 != 0.0 { p[185] } else { 0.0 };
+    let t7134 = if p[125] != 0.0 { t7133 } else { 0.0 };
     let t7136 = if t6998 != 0.0 { 0.0 } else { t7121 * t6997 };
-    let t7137 = if p[124] != 0.0 { 0.0 } else { t7133 };
+    let t7137 = if p[125] != 0.0 { 0.0 } else { t7133 };
     let t7139 = if t6993 != 0.0 { 0.0 } else { t7127 * t6992 };
     let t7140 = t7134 + t7136 - t7137 + t7139;
     w[1561] = t7140;
@@ -32065,11 +32467,11 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t7161 = t7160 + (t7143 * t7012 + t6899 * t7152 + t7160);
     w[1572] = t7161;
     let t7162 = t7117 * t7000 + t6889 * t7112 + 4.0 * -t7161 + t6859 * t7115;
-    let t7163 = p[124] * t7132;
+    let t7163 = p[125] * t7132;
     w[1573] = t7163;
-    let t7164 = if t7163 != 0.0 { p[185] } else { 0.0 };
-    let t7165 = if p[125] != 0.0 { 0.0 } else { t7164 };
-    let t7166 = if p[125] != 0.0 { t7164 } else { 0.0 };
+    let t7164 = if t7163 != 0.0 { p[186] } else { 0.0 };
+    let t7165 = if p[126] != 0.0 { 0.0 } else { t7164 };
+    let t7166 = if p[126] != 0.0 { t7164 } else { 0.0 };
     let t7167 = t7165 - t7166;
     w[1574] = t7167;
     let t7168 = p[104] * t7167;
@@ -32349,7 +32751,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t7347 = (1e-12 + (t7345 * t7345 + t7346 * t7346)).sqrt();
     let t7348 = 0.5 / t7347;
     w[1627] = t7348;
-    let t7349 = 2.0 * p[154];
+    let t7349 = 2.0 * p[155];
     w[1628] = t7349;
     let t7350 = if p[109] < p[14] { p[109] } else { p[14] };
     let t7351 = t7347 / 0.25;
@@ -32357,7 +32759,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t7353 = t7352 / t7347 / t7347;
     let t7354 = -t7353;
     w[1629] = t7354;
-    let t7355 = 2.0 * p[155];
+    let t7355 = 2.0 * p[156];
     w[1630] = t7355;
     let t7356 = -t7355;
     w[1631] = t7356;
@@ -33594,11 +33996,11 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t7494 = t7493 + (t7142 * t7012 + t6899 * t7151 + t7493);
     let t7495 = t6859 * (-t7111 - t7109) + 4.0 * -t7494
         + (t7120 * t7000 + t6889 * t7116);
-    let t7496 = t7163 * (1.0 - p[125]);
-    let t7497 = if t7496 != 0.0 { p[186] } else { 0.0 };
-    let t7498 = if p[126] != 0.0 { 0.0 } else { t7497 };
+    let t7496 = t7163 * (1.0 - p[126]);
+    let t7497 = if t7496 != 0.0 { p[187] } else { 0.0 };
+    let t7498 = if p[127] != 0.0 { 0.0 } else { t7497 };
     w[49] = t7498;
-    let t7499 = if p[126] != 0.0 { t7497 } else { 0.0 };
+    let t7499 = if p[127] != 0.0 { t7497 } else { 0.0 };
     w[91] = t7499;
     let t7500 = t7498 - t7499;
     w[92] = t7500;
@@ -44249,12 +44651,12 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64]
         - (t12226 + (t6902 * t12216 + t12226));
     out[110] = -(t6896 * t12010 - t12009 + t12211 + t12214);
     out[111] = -t12056;
-    let t12227 = p[118] * p[147];
-    let t12228 = p[148] * t12227;
-    let t12229 = if t12228 != 0.0 { 0.0 } else { p[179] };
-    let t12230 = if t12227 != 0.0 { 0.0 } else { p[167] };
-    let t12232 = if p[148] != 0.0 {
-        if t12227 != 0.0 { p[167] } else { 0.0 }
+    let t12227 = p[119] * p[148];
+    let t12228 = p[149] * t12227;
+    let t12229 = if t12228 != 0.0 { 0.0 } else { p[180] };
+    let t12230 = if t12227 != 0.0 { 0.0 } else { p[168] };
+    let t12232 = if p[149] != 0.0 {
+        if t12227 != 0.0 { p[168] } else { 0.0 }
     } else {
         0.0
     };
@@ -44427,8 +44829,8 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64]
     out[144] = t12343 * t81;
     let t12344: f64 = if t6907 != 0.0 { 1.0 } else { 0.0 };
     out[145] = t12344 * t6911;
-    let t12345 = p[118] * p[149];
-    out[146] = if t12345 != 0.0 { 0.0 } else { p[168] };
+    let t12345 = p[119] * p[150];
+    out[146] = if t12345 != 0.0 { 0.0 } else { p[169] };
     let t12346 = if t6907 != 0.0 { t6911 } else { 0.0 };
     let t12347 = p[106] * (t6948 * t12346);
     let t12348 = if t6865 != 0.0 { t12347 } else { 0.0 };
@@ -44438,7 +44840,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64]
     let t12352 = if t6865 != 0.0 { t12351 } else { 0.0 };
     let t12353 = if t6876 != 0.0 { 0.0 } else { t12352 };
     let t12354 = t6926 * t12353 + t6896 * t12349;
-    let t12356 = if t6907 != 0.0 { x[14] * t6911 - p[155] } else { 0.0 };
+    let t12356 = if t6907 != 0.0 { x[14] * t6911 - p[156] } else { 0.0 };
     let t12357 = t6932 * t12350 + t12356;
     let t12358 = if t6865 != 0.0 { t12357 } else { 0.0 };
     let t12359 = if t6876 != 0.0 { 0.0 } else { t12358 };
@@ -44448,7 +44850,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64]
     let t12363 = if t6884 != 0.0 { 0.0 } else { t12360 };
     let t12364 = t6886 * t12363;
     let t12365 = t12362 - t12364;
-    let t12367 = if t6907 != 0.0 { x[13] * t6911 - p[154] } else { 0.0 };
+    let t12367 = if t6907 != 0.0 { x[13] * t6911 - p[155] } else { 0.0 };
     let t12368 = -(t6956 * t12350 + t12367);
     let t12369 = if t6865 != 0.0 { t12368 } else { 0.0 };
     let t12370 = if t6876 != 0.0 { 0.0 } else { t12369 };
@@ -45350,7 +45752,7 @@ pub static HUMAN_ROW_NAMES: [&str; 35usize] = [
     "ORCA vs other human 0 case region (cut-off circle)",
     "ORCA vs other human 0 case region (leg side)",
 ];
-/// `bounds_eval`: `x: [f64; 0]`, `p: [f64; 1207]` -> `out: [f64; 1854]` (2318 DAG nodes).
+/// `bounds_eval`: `x: [f64; 0]`, `p: [f64; 1208]` -> `out: [f64; 1854]` (2318 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -45363,7 +45765,7 @@ pub static HUMAN_ROW_NAMES: [&str; 35usize] = [
 )]
 pub fn bounds_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.is_empty() && p.len() == 1207 && out.len() == 1854,
+        x.is_empty() && p.len() == 1208 && out.len() == 1854,
         "bounds_eval: wrong slice lengths"
     );
     let mut w = [0.0f64; 1];
@@ -45690,7 +46092,7 @@ fn bounds_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     out[757] = t0;
     out[814] = t0;
     out[871] = t0;
-    let t1 = p[118] * p[191] * (1.0 - p[192]);
+    let t1 = p[119] * p[192] * (1.0 - p[193]);
     out[43] = 0.0;
     out[44] = 0.0;
     out[45] = 0.0;
@@ -45916,51 +46318,51 @@ fn bounds_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     out[910] = 0.0;
     out[911] = 0.0;
     out[18] = if t1 != 0.0 { -2e19 } else { 0.0 };
-    let t2 = p[118] * p[193] * (1.0 - p[194]);
+    let t2 = p[119] * p[194] * (1.0 - p[195]);
     out[19] = if t2 != 0.0 { -2e19 } else { 0.0 };
-    let t3 = p[118] * p[195] * (1.0 - p[196]);
+    let t3 = p[119] * p[196] * (1.0 - p[197]);
     out[20] = if t3 != 0.0 { -2e19 } else { 0.0 };
-    let t4 = p[118] * p[197] * (1.0 - p[198]);
+    let t4 = p[119] * p[198] * (1.0 - p[199]);
     out[21] = if t4 != 0.0 { -2e19 } else { 0.0 };
-    let t5 = p[118] * p[199] * (1.0 - p[200]);
+    let t5 = p[119] * p[200] * (1.0 - p[201]);
     out[22] = if t5 != 0.0 { -2e19 } else { 0.0 };
-    let t6 = p[118] * p[201] * (1.0 - p[202]);
+    let t6 = p[119] * p[202] * (1.0 - p[203]);
     out[23] = if t6 != 0.0 { -2e19 } else { 0.0 };
-    let t7 = p[118] * p[203] * (1.0 - p[204]);
+    let t7 = p[119] * p[204] * (1.0 - p[205]);
     out[24] = if t7 != 0.0 { -2e19 } else { 0.0 };
-    let t8 = p[118] * p[205] * (1.0 - p[206]);
+    let t8 = p[119] * p[206] * (1.0 - p[207]);
     out[25] = if t8 != 0.0 { -2e19 } else { 0.0 };
-    let t9 = p[118] * p[207] * (1.0 - p[208]);
+    let t9 = p[119] * p[208] * (1.0 - p[209]);
     out[26] = if t9 != 0.0 { -2e19 } else { 0.0 };
-    let t10 = p[118] * p[209] * (1.0 - p[210]);
+    let t10 = p[119] * p[210] * (1.0 - p[211]);
     out[27] = if t10 != 0.0 { -2e19 } else { 0.0 };
-    let t11 = p[118] * p[211] * (1.0 - p[212]);
+    let t11 = p[119] * p[212] * (1.0 - p[213]);
     out[28] = if t11 != 0.0 { -2e19 } else { 0.0 };
-    let t12 = p[118] * p[213] * (1.0 - p[214]);
+    let t12 = p[119] * p[214] * (1.0 - p[215]);
     out[29] = if t12 != 0.0 { -2e19 } else { 0.0 };
-    let t13 = p[118] * p[223] * (1.0 - p[224]);
+    let t13 = p[119] * p[224] * (1.0 - p[225]);
     out[31] = if t13 != 0.0 { -2e19 } else { 0.0 };
-    let t14 = p[118] * p[225] * (1.0 - p[226]);
+    let t14 = p[119] * p[226] * (1.0 - p[227]);
     out[32] = if t14 != 0.0 { -2e19 } else { 0.0 };
-    let t15 = p[118] * p[227] * (1.0 - p[228]);
+    let t15 = p[119] * p[228] * (1.0 - p[229]);
     out[33] = if t15 != 0.0 { -2e19 } else { 0.0 };
-    let t16 = p[118] * p[229] * (1.0 - p[230]);
+    let t16 = p[119] * p[230] * (1.0 - p[231]);
     out[34] = if t16 != 0.0 { -2e19 } else { 0.0 };
-    let t17 = p[118] * p[231] * (1.0 - p[232]);
+    let t17 = p[119] * p[232] * (1.0 - p[233]);
     out[35] = if t17 != 0.0 { -2e19 } else { 0.0 };
-    let t18 = p[118] * p[233] * (1.0 - p[234]);
+    let t18 = p[119] * p[234] * (1.0 - p[235]);
     out[36] = if t18 != 0.0 { -2e19 } else { 0.0 };
-    let t19 = p[118] * p[235] * (1.0 - p[236]);
+    let t19 = p[119] * p[236] * (1.0 - p[237]);
     out[37] = if t19 != 0.0 { -2e19 } else { 0.0 };
-    let t20 = p[118] * p[237] * (1.0 - p[238]);
+    let t20 = p[119] * p[238] * (1.0 - p[239]);
     out[38] = if t20 != 0.0 { -2e19 } else { 0.0 };
-    let t21 = p[118] * p[239] * (1.0 - p[240]);
+    let t21 = p[119] * p[240] * (1.0 - p[241]);
     out[39] = if t21 != 0.0 { -2e19 } else { 0.0 };
-    let t22 = p[118] * p[241] * (1.0 - p[242]);
+    let t22 = p[119] * p[242] * (1.0 - p[243]);
     out[40] = if t22 != 0.0 { -2e19 } else { 0.0 };
-    let t23 = p[118] * p[243] * (1.0 - p[244]);
+    let t23 = p[119] * p[244] * (1.0 - p[245]);
     out[41] = if t23 != 0.0 { -2e19 } else { 0.0 };
-    let t24 = p[118] * p[245] * (1.0 - p[246]);
+    let t24 = p[119] * p[246] * (1.0 - p[247]);
     out[42] = if t24 != 0.0 { -2e19 } else { 0.0 };
     let t25 = -p[102];
     out[62] = t25;
@@ -46027,579 +46429,579 @@ fn bounds_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     out[804] = t26;
     out[861] = t26;
     out[918] = t26;
-    let t27 = p[118] * p[255] * (1.0 - p[256]);
+    let t27 = p[119] * p[256] * (1.0 - p[257]);
     out[75] = if t27 != 0.0 { -2e19 } else { 0.0 };
-    let t28 = p[118] * p[257] * (1.0 - p[258]);
+    let t28 = p[119] * p[258] * (1.0 - p[259]);
     out[76] = if t28 != 0.0 { -2e19 } else { 0.0 };
-    let t29 = p[118] * p[259] * (1.0 - p[260]);
+    let t29 = p[119] * p[260] * (1.0 - p[261]);
     out[77] = if t29 != 0.0 { -2e19 } else { 0.0 };
-    let t30 = p[118] * p[261] * (1.0 - p[262]);
+    let t30 = p[119] * p[262] * (1.0 - p[263]);
     out[78] = if t30 != 0.0 { -2e19 } else { 0.0 };
-    let t31 = p[118] * p[263] * (1.0 - p[264]);
+    let t31 = p[119] * p[264] * (1.0 - p[265]);
     out[79] = if t31 != 0.0 { -2e19 } else { 0.0 };
-    let t32 = p[118] * p[265] * (1.0 - p[266]);
+    let t32 = p[119] * p[266] * (1.0 - p[267]);
     out[80] = if t32 != 0.0 { -2e19 } else { 0.0 };
-    let t33 = p[118] * p[267] * (1.0 - p[268]);
+    let t33 = p[119] * p[268] * (1.0 - p[269]);
     out[81] = if t33 != 0.0 { -2e19 } else { 0.0 };
-    let t34 = p[118] * p[269] * (1.0 - p[270]);
+    let t34 = p[119] * p[270] * (1.0 - p[271]);
     out[82] = if t34 != 0.0 { -2e19 } else { 0.0 };
-    let t35 = p[118] * p[271] * (1.0 - p[272]);
+    let t35 = p[119] * p[272] * (1.0 - p[273]);
     out[83] = if t35 != 0.0 { -2e19 } else { 0.0 };
-    let t36 = p[118] * p[273] * (1.0 - p[274]);
+    let t36 = p[119] * p[274] * (1.0 - p[275]);
     out[84] = if t36 != 0.0 { -2e19 } else { 0.0 };
-    let t37 = p[118] * p[275] * (1.0 - p[276]);
+    let t37 = p[119] * p[276] * (1.0 - p[277]);
     out[85] = if t37 != 0.0 { -2e19 } else { 0.0 };
-    let t38 = p[118] * p[277] * (1.0 - p[278]);
+    let t38 = p[119] * p[278] * (1.0 - p[279]);
     out[86] = if t38 != 0.0 { -2e19 } else { 0.0 };
-    let t39 = p[118] * p[287] * (1.0 - p[288]);
+    let t39 = p[119] * p[288] * (1.0 - p[289]);
     out[88] = if t39 != 0.0 { -2e19 } else { 0.0 };
-    let t40 = p[118] * p[289] * (1.0 - p[290]);
+    let t40 = p[119] * p[290] * (1.0 - p[291]);
     out[89] = if t40 != 0.0 { -2e19 } else { 0.0 };
-    let t41 = p[118] * p[291] * (1.0 - p[292]);
+    let t41 = p[119] * p[292] * (1.0 - p[293]);
     out[90] = if t41 != 0.0 { -2e19 } else { 0.0 };
-    let t42 = p[118] * p[293] * (1.0 - p[294]);
+    let t42 = p[119] * p[294] * (1.0 - p[295]);
     out[91] = if t42 != 0.0 { -2e19 } else { 0.0 };
-    let t43 = p[118] * p[295] * (1.0 - p[296]);
+    let t43 = p[119] * p[296] * (1.0 - p[297]);
     out[92] = if t43 != 0.0 { -2e19 } else { 0.0 };
-    let t44 = p[118] * p[297] * (1.0 - p[298]);
+    let t44 = p[119] * p[298] * (1.0 - p[299]);
     out[93] = if t44 != 0.0 { -2e19 } else { 0.0 };
-    let t45 = p[118] * p[299] * (1.0 - p[300]);
+    let t45 = p[119] * p[300] * (1.0 - p[301]);
     out[94] = if t45 != 0.0 { -2e19 } else { 0.0 };
-    let t46 = p[118] * p[301] * (1.0 - p[302]);
+    let t46 = p[119] * p[302] * (1.0 - p[303]);
     out[95] = if t46 != 0.0 { -2e19 } else { 0.0 };
-    let t47 = p[118] * p[303] * (1.0 - p[304]);
+    let t47 = p[119] * p[304] * (1.0 - p[305]);
     out[96] = if t47 != 0.0 { -2e19 } else { 0.0 };
-    let t48 = p[118] * p[305] * (1.0 - p[306]);
+    let t48 = p[119] * p[306] * (1.0 - p[307]);
     out[97] = if t48 != 0.0 { -2e19 } else { 0.0 };
-    let t49 = p[118] * p[307] * (1.0 - p[308]);
+    let t49 = p[119] * p[308] * (1.0 - p[309]);
     out[98] = if t49 != 0.0 { -2e19 } else { 0.0 };
-    let t50 = p[118] * p[309] * (1.0 - p[310]);
+    let t50 = p[119] * p[310] * (1.0 - p[311]);
     out[99] = if t50 != 0.0 { -2e19 } else { 0.0 };
-    let t51 = p[118] * p[319] * (1.0 - p[320]);
+    let t51 = p[119] * p[320] * (1.0 - p[321]);
     out[132] = if t51 != 0.0 { -2e19 } else { 0.0 };
-    let t52 = p[118] * p[321] * (1.0 - p[322]);
+    let t52 = p[119] * p[322] * (1.0 - p[323]);
     out[133] = if t52 != 0.0 { -2e19 } else { 0.0 };
-    let t53 = p[118] * p[323] * (1.0 - p[324]);
+    let t53 = p[119] * p[324] * (1.0 - p[325]);
     out[134] = if t53 != 0.0 { -2e19 } else { 0.0 };
-    let t54 = p[118] * p[325] * (1.0 - p[326]);
+    let t54 = p[119] * p[326] * (1.0 - p[327]);
     out[135] = if t54 != 0.0 { -2e19 } else { 0.0 };
-    let t55 = p[118] * p[327] * (1.0 - p[328]);
+    let t55 = p[119] * p[328] * (1.0 - p[329]);
     out[136] = if t55 != 0.0 { -2e19 } else { 0.0 };
-    let t56 = p[118] * p[329] * (1.0 - p[330]);
+    let t56 = p[119] * p[330] * (1.0 - p[331]);
     out[137] = if t56 != 0.0 { -2e19 } else { 0.0 };
-    let t57 = p[118] * p[331] * (1.0 - p[332]);
+    let t57 = p[119] * p[332] * (1.0 - p[333]);
     out[138] = if t57 != 0.0 { -2e19 } else { 0.0 };
-    let t58 = p[118] * p[333] * (1.0 - p[334]);
+    let t58 = p[119] * p[334] * (1.0 - p[335]);
     out[139] = if t58 != 0.0 { -2e19 } else { 0.0 };
-    let t59 = p[118] * p[335] * (1.0 - p[336]);
+    let t59 = p[119] * p[336] * (1.0 - p[337]);
     out[140] = if t59 != 0.0 { -2e19 } else { 0.0 };
-    let t60 = p[118] * p[337] * (1.0 - p[338]);
+    let t60 = p[119] * p[338] * (1.0 - p[339]);
     out[141] = if t60 != 0.0 { -2e19 } else { 0.0 };
-    let t61 = p[118] * p[339] * (1.0 - p[340]);
+    let t61 = p[119] * p[340] * (1.0 - p[341]);
     out[142] = if t61 != 0.0 { -2e19 } else { 0.0 };
-    let t62 = p[118] * p[341] * (1.0 - p[342]);
+    let t62 = p[119] * p[342] * (1.0 - p[343]);
     out[143] = if t62 != 0.0 { -2e19 } else { 0.0 };
-    let t63 = p[118] * p[351] * (1.0 - p[352]);
+    let t63 = p[119] * p[352] * (1.0 - p[353]);
     out[145] = if t63 != 0.0 { -2e19 } else { 0.0 };
-    let t64 = p[118] * p[353] * (1.0 - p[354]);
+    let t64 = p[119] * p[354] * (1.0 - p[355]);
     out[146] = if t64 != 0.0 { -2e19 } else { 0.0 };
-    let t65 = p[118] * p[355] * (1.0 - p[356]);
+    let t65 = p[119] * p[356] * (1.0 - p[357]);
     out[147] = if t65 != 0.0 { -2e19 } else { 0.0 };
-    let t66 = p[118] * p[357] * (1.0 - p[358]);
+    let t66 = p[119] * p[358] * (1.0 - p[359]);
     out[148] = if t66 != 0.0 { -2e19 } else { 0.0 };
-    let t67 = p[118] * p[359] * (1.0 - p[360]);
+    let t67 = p[119] * p[360] * (1.0 - p[361]);
     out[149] = if t67 != 0.0 { -2e19 } else { 0.0 };
-    let t68 = p[118] * p[361] * (1.0 - p[362]);
+    let t68 = p[119] * p[362] * (1.0 - p[363]);
     out[150] = if t68 != 0.0 { -2e19 } else { 0.0 };
-    let t69 = p[118] * p[363] * (1.0 - p[364]);
+    let t69 = p[119] * p[364] * (1.0 - p[365]);
     out[151] = if t69 != 0.0 { -2e19 } else { 0.0 };
-    let t70 = p[118] * p[365] * (1.0 - p[366]);
+    let t70 = p[119] * p[366] * (1.0 - p[367]);
     out[152] = if t70 != 0.0 { -2e19 } else { 0.0 };
-    let t71 = p[118] * p[367] * (1.0 - p[368]);
+    let t71 = p[119] * p[368] * (1.0 - p[369]);
     out[153] = if t71 != 0.0 { -2e19 } else { 0.0 };
-    let t72 = p[118] * p[369] * (1.0 - p[370]);
+    let t72 = p[119] * p[370] * (1.0 - p[371]);
     out[154] = if t72 != 0.0 { -2e19 } else { 0.0 };
-    let t73 = p[118] * p[371] * (1.0 - p[372]);
+    let t73 = p[119] * p[372] * (1.0 - p[373]);
     out[155] = if t73 != 0.0 { -2e19 } else { 0.0 };
-    let t74 = p[118] * p[373] * (1.0 - p[374]);
+    let t74 = p[119] * p[374] * (1.0 - p[375]);
     out[156] = if t74 != 0.0 { -2e19 } else { 0.0 };
-    let t75 = p[118] * p[383] * (1.0 - p[384]);
+    let t75 = p[119] * p[384] * (1.0 - p[385]);
     out[189] = if t75 != 0.0 { -2e19 } else { 0.0 };
-    let t76 = p[118] * p[385] * (1.0 - p[386]);
+    let t76 = p[119] * p[386] * (1.0 - p[387]);
     out[190] = if t76 != 0.0 { -2e19 } else { 0.0 };
-    let t77 = p[118] * p[387] * (1.0 - p[388]);
+    let t77 = p[119] * p[388] * (1.0 - p[389]);
     out[191] = if t77 != 0.0 { -2e19 } else { 0.0 };
-    let t78 = p[118] * p[389] * (1.0 - p[390]);
+    let t78 = p[119] * p[390] * (1.0 - p[391]);
     out[192] = if t78 != 0.0 { -2e19 } else { 0.0 };
-    let t79 = p[118] * p[391] * (1.0 - p[392]);
+    let t79 = p[119] * p[392] * (1.0 - p[393]);
     out[193] = if t79 != 0.0 { -2e19 } else { 0.0 };
-    let t80 = p[118] * p[393] * (1.0 - p[394]);
+    let t80 = p[119] * p[394] * (1.0 - p[395]);
     out[194] = if t80 != 0.0 { -2e19 } else { 0.0 };
-    let t81 = p[118] * p[395] * (1.0 - p[396]);
+    let t81 = p[119] * p[396] * (1.0 - p[397]);
     out[195] = if t81 != 0.0 { -2e19 } else { 0.0 };
-    let t82 = p[118] * p[397] * (1.0 - p[398]);
+    let t82 = p[119] * p[398] * (1.0 - p[399]);
     out[196] = if t82 != 0.0 { -2e19 } else { 0.0 };
-    let t83 = p[118] * p[399] * (1.0 - p[400]);
+    let t83 = p[119] * p[400] * (1.0 - p[401]);
     out[197] = if t83 != 0.0 { -2e19 } else { 0.0 };
-    let t84 = p[118] * p[401] * (1.0 - p[402]);
+    let t84 = p[119] * p[402] * (1.0 - p[403]);
     out[198] = if t84 != 0.0 { -2e19 } else { 0.0 };
-    let t85 = p[118] * p[403] * (1.0 - p[404]);
+    let t85 = p[119] * p[404] * (1.0 - p[405]);
     out[199] = if t85 != 0.0 { -2e19 } else { 0.0 };
-    let t86 = p[118] * p[405] * (1.0 - p[406]);
+    let t86 = p[119] * p[406] * (1.0 - p[407]);
     out[200] = if t86 != 0.0 { -2e19 } else { 0.0 };
-    let t87 = p[118] * p[415] * (1.0 - p[416]);
+    let t87 = p[119] * p[416] * (1.0 - p[417]);
     out[202] = if t87 != 0.0 { -2e19 } else { 0.0 };
-    let t88 = p[118] * p[417] * (1.0 - p[418]);
+    let t88 = p[119] * p[418] * (1.0 - p[419]);
     out[203] = if t88 != 0.0 { -2e19 } else { 0.0 };
-    let t89 = p[118] * p[419] * (1.0 - p[420]);
+    let t89 = p[119] * p[420] * (1.0 - p[421]);
     out[204] = if t89 != 0.0 { -2e19 } else { 0.0 };
-    let t90 = p[118] * p[421] * (1.0 - p[422]);
+    let t90 = p[119] * p[422] * (1.0 - p[423]);
     out[205] = if t90 != 0.0 { -2e19 } else { 0.0 };
-    let t91 = p[118] * p[423] * (1.0 - p[424]);
+    let t91 = p[119] * p[424] * (1.0 - p[425]);
     out[206] = if t91 != 0.0 { -2e19 } else { 0.0 };
-    let t92 = p[118] * p[425] * (1.0 - p[426]);
+    let t92 = p[119] * p[426] * (1.0 - p[427]);
     out[207] = if t92 != 0.0 { -2e19 } else { 0.0 };
-    let t93 = p[118] * p[427] * (1.0 - p[428]);
+    let t93 = p[119] * p[428] * (1.0 - p[429]);
     out[208] = if t93 != 0.0 { -2e19 } else { 0.0 };
-    let t94 = p[118] * p[429] * (1.0 - p[430]);
+    let t94 = p[119] * p[430] * (1.0 - p[431]);
     out[209] = if t94 != 0.0 { -2e19 } else { 0.0 };
-    let t95 = p[118] * p[431] * (1.0 - p[432]);
+    let t95 = p[119] * p[432] * (1.0 - p[433]);
     out[210] = if t95 != 0.0 { -2e19 } else { 0.0 };
-    let t96 = p[118] * p[433] * (1.0 - p[434]);
+    let t96 = p[119] * p[434] * (1.0 - p[435]);
     out[211] = if t96 != 0.0 { -2e19 } else { 0.0 };
-    let t97 = p[118] * p[435] * (1.0 - p[436]);
+    let t97 = p[119] * p[436] * (1.0 - p[437]);
     out[212] = if t97 != 0.0 { -2e19 } else { 0.0 };
-    let t98 = p[118] * p[437] * (1.0 - p[438]);
+    let t98 = p[119] * p[438] * (1.0 - p[439]);
     out[213] = if t98 != 0.0 { -2e19 } else { 0.0 };
-    let t99 = p[118] * p[447] * (1.0 - p[448]);
+    let t99 = p[119] * p[448] * (1.0 - p[449]);
     out[246] = if t99 != 0.0 { -2e19 } else { 0.0 };
-    let t100 = p[118] * p[449] * (1.0 - p[450]);
+    let t100 = p[119] * p[450] * (1.0 - p[451]);
     out[247] = if t100 != 0.0 { -2e19 } else { 0.0 };
-    let t101 = p[118] * p[451] * (1.0 - p[452]);
+    let t101 = p[119] * p[452] * (1.0 - p[453]);
     out[248] = if t101 != 0.0 { -2e19 } else { 0.0 };
-    let t102 = p[118] * p[453] * (1.0 - p[454]);
+    let t102 = p[119] * p[454] * (1.0 - p[455]);
     out[249] = if t102 != 0.0 { -2e19 } else { 0.0 };
-    let t103 = p[118] * p[455] * (1.0 - p[456]);
+    let t103 = p[119] * p[456] * (1.0 - p[457]);
     out[250] = if t103 != 0.0 { -2e19 } else { 0.0 };
-    let t104 = p[118] * p[457] * (1.0 - p[458]);
+    let t104 = p[119] * p[458] * (1.0 - p[459]);
     out[251] = if t104 != 0.0 { -2e19 } else { 0.0 };
-    let t105 = p[118] * p[459] * (1.0 - p[460]);
+    let t105 = p[119] * p[460] * (1.0 - p[461]);
     out[252] = if t105 != 0.0 { -2e19 } else { 0.0 };
-    let t106 = p[118] * p[461] * (1.0 - p[462]);
+    let t106 = p[119] * p[462] * (1.0 - p[463]);
     out[253] = if t106 != 0.0 { -2e19 } else { 0.0 };
-    let t107 = p[118] * p[463] * (1.0 - p[464]);
+    let t107 = p[119] * p[464] * (1.0 - p[465]);
     out[254] = if t107 != 0.0 { -2e19 } else { 0.0 };
-    let t108 = p[118] * p[465] * (1.0 - p[466]);
+    let t108 = p[119] * p[466] * (1.0 - p[467]);
     out[255] = if t108 != 0.0 { -2e19 } else { 0.0 };
-    let t109 = p[118] * p[467] * (1.0 - p[468]);
+    let t109 = p[119] * p[468] * (1.0 - p[469]);
     out[256] = if t109 != 0.0 { -2e19 } else { 0.0 };
-    let t110 = p[118] * p[469] * (1.0 - p[470]);
+    let t110 = p[119] * p[470] * (1.0 - p[471]);
     out[257] = if t110 != 0.0 { -2e19 } else { 0.0 };
-    let t111 = p[118] * p[479] * (1.0 - p[480]);
+    let t111 = p[119] * p[480] * (1.0 - p[481]);
     out[259] = if t111 != 0.0 { -2e19 } else { 0.0 };
-    let t112 = p[118] * p[481] * (1.0 - p[482]);
+    let t112 = p[119] * p[482] * (1.0 - p[483]);
     out[260] = if t112 != 0.0 { -2e19 } else { 0.0 };
-    let t113 = p[118] * p[483] * (1.0 - p[484]);
+    let t113 = p[119] * p[484] * (1.0 - p[485]);
     out[261] = if t113 != 0.0 { -2e19 } else { 0.0 };
-    let t114 = p[118] * p[485] * (1.0 - p[486]);
+    let t114 = p[119] * p[486] * (1.0 - p[487]);
     out[262] = if t114 != 0.0 { -2e19 } else { 0.0 };
-    let t115 = p[118] * p[487] * (1.0 - p[488]);
+    let t115 = p[119] * p[488] * (1.0 - p[489]);
     out[263] = if t115 != 0.0 { -2e19 } else { 0.0 };
-    let t116 = p[118] * p[489] * (1.0 - p[490]);
+    let t116 = p[119] * p[490] * (1.0 - p[491]);
     out[264] = if t116 != 0.0 { -2e19 } else { 0.0 };
-    let t117 = p[118] * p[491] * (1.0 - p[492]);
+    let t117 = p[119] * p[492] * (1.0 - p[493]);
     out[265] = if t117 != 0.0 { -2e19 } else { 0.0 };
-    let t118 = p[118] * p[493] * (1.0 - p[494]);
+    let t118 = p[119] * p[494] * (1.0 - p[495]);
     out[266] = if t118 != 0.0 { -2e19 } else { 0.0 };
-    let t119 = p[118] * p[495] * (1.0 - p[496]);
+    let t119 = p[119] * p[496] * (1.0 - p[497]);
     out[267] = if t119 != 0.0 { -2e19 } else { 0.0 };
-    let t120 = p[118] * p[497] * (1.0 - p[498]);
+    let t120 = p[119] * p[498] * (1.0 - p[499]);
     out[268] = if t120 != 0.0 { -2e19 } else { 0.0 };
-    let t121 = p[118] * p[499] * (1.0 - p[500]);
+    let t121 = p[119] * p[500] * (1.0 - p[501]);
     out[269] = if t121 != 0.0 { -2e19 } else { 0.0 };
-    let t122 = p[118] * p[501] * (1.0 - p[502]);
+    let t122 = p[119] * p[502] * (1.0 - p[503]);
     out[270] = if t122 != 0.0 { -2e19 } else { 0.0 };
-    let t123 = p[118] * p[511] * (1.0 - p[512]);
+    let t123 = p[119] * p[512] * (1.0 - p[513]);
     out[303] = if t123 != 0.0 { -2e19 } else { 0.0 };
-    let t124 = p[118] * p[513] * (1.0 - p[514]);
+    let t124 = p[119] * p[514] * (1.0 - p[515]);
     out[304] = if t124 != 0.0 { -2e19 } else { 0.0 };
-    let t125 = p[118] * p[515] * (1.0 - p[516]);
+    let t125 = p[119] * p[516] * (1.0 - p[517]);
     out[305] = if t125 != 0.0 { -2e19 } else { 0.0 };
-    let t126 = p[118] * p[517] * (1.0 - p[518]);
+    let t126 = p[119] * p[518] * (1.0 - p[519]);
     out[306] = if t126 != 0.0 { -2e19 } else { 0.0 };
-    let t127 = p[118] * p[519] * (1.0 - p[520]);
+    let t127 = p[119] * p[520] * (1.0 - p[521]);
     out[307] = if t127 != 0.0 { -2e19 } else { 0.0 };
-    let t128 = p[118] * p[521] * (1.0 - p[522]);
+    let t128 = p[119] * p[522] * (1.0 - p[523]);
     out[308] = if t128 != 0.0 { -2e19 } else { 0.0 };
-    let t129 = p[118] * p[523] * (1.0 - p[524]);
+    let t129 = p[119] * p[524] * (1.0 - p[525]);
     out[309] = if t129 != 0.0 { -2e19 } else { 0.0 };
-    let t130 = p[118] * p[525] * (1.0 - p[526]);
+    let t130 = p[119] * p[526] * (1.0 - p[527]);
     out[310] = if t130 != 0.0 { -2e19 } else { 0.0 };
-    let t131 = p[118] * p[527] * (1.0 - p[528]);
+    let t131 = p[119] * p[528] * (1.0 - p[529]);
     out[311] = if t131 != 0.0 { -2e19 } else { 0.0 };
-    let t132 = p[118] * p[529] * (1.0 - p[530]);
+    let t132 = p[119] * p[530] * (1.0 - p[531]);
     out[312] = if t132 != 0.0 { -2e19 } else { 0.0 };
-    let t133 = p[118] * p[531] * (1.0 - p[532]);
+    let t133 = p[119] * p[532] * (1.0 - p[533]);
     out[313] = if t133 != 0.0 { -2e19 } else { 0.0 };
-    let t134 = p[118] * p[533] * (1.0 - p[534]);
+    let t134 = p[119] * p[534] * (1.0 - p[535]);
     out[314] = if t134 != 0.0 { -2e19 } else { 0.0 };
-    let t135 = p[118] * p[543] * (1.0 - p[544]);
+    let t135 = p[119] * p[544] * (1.0 - p[545]);
     out[316] = if t135 != 0.0 { -2e19 } else { 0.0 };
-    let t136 = p[118] * p[545] * (1.0 - p[546]);
+    let t136 = p[119] * p[546] * (1.0 - p[547]);
     out[317] = if t136 != 0.0 { -2e19 } else { 0.0 };
-    let t137 = p[118] * p[547] * (1.0 - p[548]);
+    let t137 = p[119] * p[548] * (1.0 - p[549]);
     out[318] = if t137 != 0.0 { -2e19 } else { 0.0 };
-    let t138 = p[118] * p[549] * (1.0 - p[550]);
+    let t138 = p[119] * p[550] * (1.0 - p[551]);
     out[319] = if t138 != 0.0 { -2e19 } else { 0.0 };
-    let t139 = p[118] * p[551] * (1.0 - p[552]);
+    let t139 = p[119] * p[552] * (1.0 - p[553]);
     out[320] = if t139 != 0.0 { -2e19 } else { 0.0 };
-    let t140 = p[118] * p[553] * (1.0 - p[554]);
+    let t140 = p[119] * p[554] * (1.0 - p[555]);
     out[321] = if t140 != 0.0 { -2e19 } else { 0.0 };
-    let t141 = p[118] * p[555] * (1.0 - p[556]);
+    let t141 = p[119] * p[556] * (1.0 - p[557]);
     out[322] = if t141 != 0.0 { -2e19 } else { 0.0 };
-    let t142 = p[118] * p[557] * (1.0 - p[558]);
+    let t142 = p[119] * p[558] * (1.0 - p[559]);
     out[323] = if t142 != 0.0 { -2e19 } else { 0.0 };
-    let t143 = p[118] * p[559] * (1.0 - p[560]);
+    let t143 = p[119] * p[560] * (1.0 - p[561]);
     out[324] = if t143 != 0.0 { -2e19 } else { 0.0 };
-    let t144 = p[118] * p[561] * (1.0 - p[562]);
+    let t144 = p[119] * p[562] * (1.0 - p[563]);
     out[325] = if t144 != 0.0 { -2e19 } else { 0.0 };
-    let t145 = p[118] * p[563] * (1.0 - p[564]);
+    let t145 = p[119] * p[564] * (1.0 - p[565]);
     out[326] = if t145 != 0.0 { -2e19 } else { 0.0 };
-    let t146 = p[118] * p[565] * (1.0 - p[566]);
+    let t146 = p[119] * p[566] * (1.0 - p[567]);
     out[327] = if t146 != 0.0 { -2e19 } else { 0.0 };
-    let t147 = p[118] * p[575] * (1.0 - p[576]);
+    let t147 = p[119] * p[576] * (1.0 - p[577]);
     out[360] = if t147 != 0.0 { -2e19 } else { 0.0 };
-    let t148 = p[118] * p[577] * (1.0 - p[578]);
+    let t148 = p[119] * p[578] * (1.0 - p[579]);
     out[361] = if t148 != 0.0 { -2e19 } else { 0.0 };
-    let t149 = p[118] * p[579] * (1.0 - p[580]);
+    let t149 = p[119] * p[580] * (1.0 - p[581]);
     out[362] = if t149 != 0.0 { -2e19 } else { 0.0 };
-    let t150 = p[118] * p[581] * (1.0 - p[582]);
+    let t150 = p[119] * p[582] * (1.0 - p[583]);
     out[363] = if t150 != 0.0 { -2e19 } else { 0.0 };
-    let t151 = p[118] * p[583] * (1.0 - p[584]);
+    let t151 = p[119] * p[584] * (1.0 - p[585]);
     out[364] = if t151 != 0.0 { -2e19 } else { 0.0 };
-    let t152 = p[118] * p[585] * (1.0 - p[586]);
+    let t152 = p[119] * p[586] * (1.0 - p[587]);
     out[365] = if t152 != 0.0 { -2e19 } else { 0.0 };
-    let t153 = p[118] * p[587] * (1.0 - p[588]);
+    let t153 = p[119] * p[588] * (1.0 - p[589]);
     out[366] = if t153 != 0.0 { -2e19 } else { 0.0 };
-    let t154 = p[118] * p[589] * (1.0 - p[590]);
+    let t154 = p[119] * p[590] * (1.0 - p[591]);
     out[367] = if t154 != 0.0 { -2e19 } else { 0.0 };
-    let t155 = p[118] * p[591] * (1.0 - p[592]);
+    let t155 = p[119] * p[592] * (1.0 - p[593]);
     out[368] = if t155 != 0.0 { -2e19 } else { 0.0 };
-    let t156 = p[118] * p[593] * (1.0 - p[594]);
+    let t156 = p[119] * p[594] * (1.0 - p[595]);
     out[369] = if t156 != 0.0 { -2e19 } else { 0.0 };
-    let t157 = p[118] * p[595] * (1.0 - p[596]);
+    let t157 = p[119] * p[596] * (1.0 - p[597]);
     out[370] = if t157 != 0.0 { -2e19 } else { 0.0 };
-    let t158 = p[118] * p[597] * (1.0 - p[598]);
+    let t158 = p[119] * p[598] * (1.0 - p[599]);
     out[371] = if t158 != 0.0 { -2e19 } else { 0.0 };
-    let t159 = p[118] * p[607] * (1.0 - p[608]);
+    let t159 = p[119] * p[608] * (1.0 - p[609]);
     out[373] = if t159 != 0.0 { -2e19 } else { 0.0 };
-    let t160 = p[118] * p[609] * (1.0 - p[610]);
+    let t160 = p[119] * p[610] * (1.0 - p[611]);
     out[374] = if t160 != 0.0 { -2e19 } else { 0.0 };
-    let t161 = p[118] * p[611] * (1.0 - p[612]);
+    let t161 = p[119] * p[612] * (1.0 - p[613]);
     out[375] = if t161 != 0.0 { -2e19 } else { 0.0 };
-    let t162 = p[118] * p[613] * (1.0 - p[614]);
+    let t162 = p[119] * p[614] * (1.0 - p[615]);
     out[376] = if t162 != 0.0 { -2e19 } else { 0.0 };
-    let t163 = p[118] * p[615] * (1.0 - p[616]);
+    let t163 = p[119] * p[616] * (1.0 - p[617]);
     out[377] = if t163 != 0.0 { -2e19 } else { 0.0 };
-    let t164 = p[118] * p[617] * (1.0 - p[618]);
+    let t164 = p[119] * p[618] * (1.0 - p[619]);
     out[378] = if t164 != 0.0 { -2e19 } else { 0.0 };
-    let t165 = p[118] * p[619] * (1.0 - p[620]);
+    let t165 = p[119] * p[620] * (1.0 - p[621]);
     out[379] = if t165 != 0.0 { -2e19 } else { 0.0 };
-    let t166 = p[118] * p[621] * (1.0 - p[622]);
+    let t166 = p[119] * p[622] * (1.0 - p[623]);
     out[380] = if t166 != 0.0 { -2e19 } else { 0.0 };
-    let t167 = p[118] * p[623] * (1.0 - p[624]);
+    let t167 = p[119] * p[624] * (1.0 - p[625]);
     out[381] = if t167 != 0.0 { -2e19 } else { 0.0 };
-    let t168 = p[118] * p[625] * (1.0 - p[626]);
+    let t168 = p[119] * p[626] * (1.0 - p[627]);
     out[382] = if t168 != 0.0 { -2e19 } else { 0.0 };
-    let t169 = p[118] * p[627] * (1.0 - p[628]);
+    let t169 = p[119] * p[628] * (1.0 - p[629]);
     out[383] = if t169 != 0.0 { -2e19 } else { 0.0 };
-    let t170 = p[118] * p[629] * (1.0 - p[630]);
+    let t170 = p[119] * p[630] * (1.0 - p[631]);
     out[384] = if t170 != 0.0 { -2e19 } else { 0.0 };
-    let t171 = p[118] * p[639] * (1.0 - p[640]);
+    let t171 = p[119] * p[640] * (1.0 - p[641]);
     out[417] = if t171 != 0.0 { -2e19 } else { 0.0 };
-    let t172 = p[118] * p[641] * (1.0 - p[642]);
+    let t172 = p[119] * p[642] * (1.0 - p[643]);
     out[418] = if t172 != 0.0 { -2e19 } else { 0.0 };
-    let t173 = p[118] * p[643] * (1.0 - p[644]);
+    let t173 = p[119] * p[644] * (1.0 - p[645]);
     out[419] = if t173 != 0.0 { -2e19 } else { 0.0 };
-    let t174 = p[118] * p[645] * (1.0 - p[646]);
+    let t174 = p[119] * p[646] * (1.0 - p[647]);
     out[420] = if t174 != 0.0 { -2e19 } else { 0.0 };
-    let t175 = p[118] * p[647] * (1.0 - p[648]);
+    let t175 = p[119] * p[648] * (1.0 - p[649]);
     out[421] = if t175 != 0.0 { -2e19 } else { 0.0 };
-    let t176 = p[118] * p[649] * (1.0 - p[650]);
+    let t176 = p[119] * p[650] * (1.0 - p[651]);
     out[422] = if t176 != 0.0 { -2e19 } else { 0.0 };
-    let t177 = p[118] * p[651] * (1.0 - p[652]);
+    let t177 = p[119] * p[652] * (1.0 - p[653]);
     out[423] = if t177 != 0.0 { -2e19 } else { 0.0 };
-    let t178 = p[118] * p[653] * (1.0 - p[654]);
+    let t178 = p[119] * p[654] * (1.0 - p[655]);
     out[424] = if t178 != 0.0 { -2e19 } else { 0.0 };
-    let t179 = p[118] * p[655] * (1.0 - p[656]);
+    let t179 = p[119] * p[656] * (1.0 - p[657]);
     out[425] = if t179 != 0.0 { -2e19 } else { 0.0 };
-    let t180 = p[118] * p[657] * (1.0 - p[658]);
+    let t180 = p[119] * p[658] * (1.0 - p[659]);
     out[426] = if t180 != 0.0 { -2e19 } else { 0.0 };
-    let t181 = p[118] * p[659] * (1.0 - p[660]);
+    let t181 = p[119] * p[660] * (1.0 - p[661]);
     out[427] = if t181 != 0.0 { -2e19 } else { 0.0 };
-    let t182 = p[118] * p[661] * (1.0 - p[662]);
+    let t182 = p[119] * p[662] * (1.0 - p[663]);
     out[428] = if t182 != 0.0 { -2e19 } else { 0.0 };
-    let t183 = p[118] * p[671] * (1.0 - p[672]);
+    let t183 = p[119] * p[672] * (1.0 - p[673]);
     out[430] = if t183 != 0.0 { -2e19 } else { 0.0 };
-    let t184 = p[118] * p[673] * (1.0 - p[674]);
+    let t184 = p[119] * p[674] * (1.0 - p[675]);
     out[431] = if t184 != 0.0 { -2e19 } else { 0.0 };
-    let t185 = p[118] * p[675] * (1.0 - p[676]);
+    let t185 = p[119] * p[676] * (1.0 - p[677]);
     out[432] = if t185 != 0.0 { -2e19 } else { 0.0 };
-    let t186 = p[118] * p[677] * (1.0 - p[678]);
+    let t186 = p[119] * p[678] * (1.0 - p[679]);
     out[433] = if t186 != 0.0 { -2e19 } else { 0.0 };
-    let t187 = p[118] * p[679] * (1.0 - p[680]);
+    let t187 = p[119] * p[680] * (1.0 - p[681]);
     out[434] = if t187 != 0.0 { -2e19 } else { 0.0 };
-    let t188 = p[118] * p[681] * (1.0 - p[682]);
+    let t188 = p[119] * p[682] * (1.0 - p[683]);
     out[435] = if t188 != 0.0 { -2e19 } else { 0.0 };
-    let t189 = p[118] * p[683] * (1.0 - p[684]);
+    let t189 = p[119] * p[684] * (1.0 - p[685]);
     out[436] = if t189 != 0.0 { -2e19 } else { 0.0 };
-    let t190 = p[118] * p[685] * (1.0 - p[686]);
+    let t190 = p[119] * p[686] * (1.0 - p[687]);
     out[437] = if t190 != 0.0 { -2e19 } else { 0.0 };
-    let t191 = p[118] * p[687] * (1.0 - p[688]);
+    let t191 = p[119] * p[688] * (1.0 - p[689]);
     out[438] = if t191 != 0.0 { -2e19 } else { 0.0 };
-    let t192 = p[118] * p[689] * (1.0 - p[690]);
+    let t192 = p[119] * p[690] * (1.0 - p[691]);
     out[439] = if t192 != 0.0 { -2e19 } else { 0.0 };
-    let t193 = p[118] * p[691] * (1.0 - p[692]);
+    let t193 = p[119] * p[692] * (1.0 - p[693]);
     out[440] = if t193 != 0.0 { -2e19 } else { 0.0 };
-    let t194 = p[118] * p[693] * (1.0 - p[694]);
+    let t194 = p[119] * p[694] * (1.0 - p[695]);
     out[441] = if t194 != 0.0 { -2e19 } else { 0.0 };
-    let t195 = p[118] * p[703] * (1.0 - p[704]);
+    let t195 = p[119] * p[704] * (1.0 - p[705]);
     out[474] = if t195 != 0.0 { -2e19 } else { 0.0 };
-    let t196 = p[118] * p[705] * (1.0 - p[706]);
+    let t196 = p[119] * p[706] * (1.0 - p[707]);
     out[475] = if t196 != 0.0 { -2e19 } else { 0.0 };
-    let t197 = p[118] * p[707] * (1.0 - p[708]);
+    let t197 = p[119] * p[708] * (1.0 - p[709]);
     out[476] = if t197 != 0.0 { -2e19 } else { 0.0 };
-    let t198 = p[118] * p[709] * (1.0 - p[710]);
+    let t198 = p[119] * p[710] * (1.0 - p[711]);
     out[477] = if t198 != 0.0 { -2e19 } else { 0.0 };
-    let t199 = p[118] * p[711] * (1.0 - p[712]);
+    let t199 = p[119] * p[712] * (1.0 - p[713]);
     out[478] = if t199 != 0.0 { -2e19 } else { 0.0 };
-    let t200 = p[118] * p[713] * (1.0 - p[714]);
+    let t200 = p[119] * p[714] * (1.0 - p[715]);
     out[479] = if t200 != 0.0 { -2e19 } else { 0.0 };
-    let t201 = p[118] * p[715] * (1.0 - p[716]);
+    let t201 = p[119] * p[716] * (1.0 - p[717]);
     out[480] = if t201 != 0.0 { -2e19 } else { 0.0 };
-    let t202 = p[118] * p[717] * (1.0 - p[718]);
+    let t202 = p[119] * p[718] * (1.0 - p[719]);
     out[481] = if t202 != 0.0 { -2e19 } else { 0.0 };
-    let t203 = p[118] * p[719] * (1.0 - p[720]);
+    let t203 = p[119] * p[720] * (1.0 - p[721]);
     out[482] = if t203 != 0.0 { -2e19 } else { 0.0 };
-    let t204 = p[118] * p[721] * (1.0 - p[722]);
+    let t204 = p[119] * p[722] * (1.0 - p[723]);
     out[483] = if t204 != 0.0 { -2e19 } else { 0.0 };
-    let t205 = p[118] * p[723] * (1.0 - p[724]);
+    let t205 = p[119] * p[724] * (1.0 - p[725]);
     out[484] = if t205 != 0.0 { -2e19 } else { 0.0 };
-    let t206 = p[118] * p[725] * (1.0 - p[726]);
+    let t206 = p[119] * p[726] * (1.0 - p[727]);
     out[485] = if t206 != 0.0 { -2e19 } else { 0.0 };
-    let t207 = p[118] * p[735] * (1.0 - p[736]);
+    let t207 = p[119] * p[736] * (1.0 - p[737]);
     out[487] = if t207 != 0.0 { -2e19 } else { 0.0 };
-    let t208 = p[118] * p[737] * (1.0 - p[738]);
+    let t208 = p[119] * p[738] * (1.0 - p[739]);
     out[488] = if t208 != 0.0 { -2e19 } else { 0.0 };
-    let t209 = p[118] * p[739] * (1.0 - p[740]);
+    let t209 = p[119] * p[740] * (1.0 - p[741]);
     out[489] = if t209 != 0.0 { -2e19 } else { 0.0 };
-    let t210 = p[118] * p[741] * (1.0 - p[742]);
+    let t210 = p[119] * p[742] * (1.0 - p[743]);
     out[490] = if t210 != 0.0 { -2e19 } else { 0.0 };
-    let t211 = p[118] * p[743] * (1.0 - p[744]);
+    let t211 = p[119] * p[744] * (1.0 - p[745]);
     out[491] = if t211 != 0.0 { -2e19 } else { 0.0 };
-    let t212 = p[118] * p[745] * (1.0 - p[746]);
+    let t212 = p[119] * p[746] * (1.0 - p[747]);
     out[492] = if t212 != 0.0 { -2e19 } else { 0.0 };
-    let t213 = p[118] * p[747] * (1.0 - p[748]);
+    let t213 = p[119] * p[748] * (1.0 - p[749]);
     out[493] = if t213 != 0.0 { -2e19 } else { 0.0 };
-    let t214 = p[118] * p[749] * (1.0 - p[750]);
+    let t214 = p[119] * p[750] * (1.0 - p[751]);
     out[494] = if t214 != 0.0 { -2e19 } else { 0.0 };
-    let t215 = p[118] * p[751] * (1.0 - p[752]);
+    let t215 = p[119] * p[752] * (1.0 - p[753]);
     out[495] = if t215 != 0.0 { -2e19 } else { 0.0 };
-    let t216 = p[118] * p[753] * (1.0 - p[754]);
+    let t216 = p[119] * p[754] * (1.0 - p[755]);
     out[496] = if t216 != 0.0 { -2e19 } else { 0.0 };
-    let t217 = p[118] * p[755] * (1.0 - p[756]);
+    let t217 = p[119] * p[756] * (1.0 - p[757]);
     out[497] = if t217 != 0.0 { -2e19 } else { 0.0 };
-    let t218 = p[118] * p[757] * (1.0 - p[758]);
+    let t218 = p[119] * p[758] * (1.0 - p[759]);
     out[498] = if t218 != 0.0 { -2e19 } else { 0.0 };
-    let t219 = p[118] * p[767] * (1.0 - p[768]);
+    let t219 = p[119] * p[768] * (1.0 - p[769]);
     out[531] = if t219 != 0.0 { -2e19 } else { 0.0 };
-    let t220 = p[118] * p[769] * (1.0 - p[770]);
+    let t220 = p[119] * p[770] * (1.0 - p[771]);
     out[532] = if t220 != 0.0 { -2e19 } else { 0.0 };
-    let t221 = p[118] * p[771] * (1.0 - p[772]);
+    let t221 = p[119] * p[772] * (1.0 - p[773]);
     out[533] = if t221 != 0.0 { -2e19 } else { 0.0 };
-    let t222 = p[118] * p[773] * (1.0 - p[774]);
+    let t222 = p[119] * p[774] * (1.0 - p[775]);
     out[534] = if t222 != 0.0 { -2e19 } else { 0.0 };
-    let t223 = p[118] * p[775] * (1.0 - p[776]);
+    let t223 = p[119] * p[776] * (1.0 - p[777]);
     out[535] = if t223 != 0.0 { -2e19 } else { 0.0 };
-    let t224 = p[118] * p[777] * (1.0 - p[778]);
+    let t224 = p[119] * p[778] * (1.0 - p[779]);
     out[536] = if t224 != 0.0 { -2e19 } else { 0.0 };
-    let t225 = p[118] * p[779] * (1.0 - p[780]);
+    let t225 = p[119] * p[780] * (1.0 - p[781]);
     out[537] = if t225 != 0.0 { -2e19 } else { 0.0 };
-    let t226 = p[118] * p[781] * (1.0 - p[782]);
+    let t226 = p[119] * p[782] * (1.0 - p[783]);
     out[538] = if t226 != 0.0 { -2e19 } else { 0.0 };
-    let t227 = p[118] * p[783] * (1.0 - p[784]);
+    let t227 = p[119] * p[784] * (1.0 - p[785]);
     out[539] = if t227 != 0.0 { -2e19 } else { 0.0 };
-    let t228 = p[118] * p[785] * (1.0 - p[786]);
+    let t228 = p[119] * p[786] * (1.0 - p[787]);
     out[540] = if t228 != 0.0 { -2e19 } else { 0.0 };
-    let t229 = p[118] * p[787] * (1.0 - p[788]);
+    let t229 = p[119] * p[788] * (1.0 - p[789]);
     out[541] = if t229 != 0.0 { -2e19 } else { 0.0 };
-    let t230 = p[118] * p[789] * (1.0 - p[790]);
+    let t230 = p[119] * p[790] * (1.0 - p[791]);
     out[542] = if t230 != 0.0 { -2e19 } else { 0.0 };
-    let t231 = p[118] * p[799] * (1.0 - p[800]);
+    let t231 = p[119] * p[800] * (1.0 - p[801]);
     out[544] = if t231 != 0.0 { -2e19 } else { 0.0 };
-    let t232 = p[118] * p[801] * (1.0 - p[802]);
+    let t232 = p[119] * p[802] * (1.0 - p[803]);
     out[545] = if t232 != 0.0 { -2e19 } else { 0.0 };
-    let t233 = p[118] * p[803] * (1.0 - p[804]);
+    let t233 = p[119] * p[804] * (1.0 - p[805]);
     out[546] = if t233 != 0.0 { -2e19 } else { 0.0 };
-    let t234 = p[118] * p[805] * (1.0 - p[806]);
+    let t234 = p[119] * p[806] * (1.0 - p[807]);
     out[547] = if t234 != 0.0 { -2e19 } else { 0.0 };
-    let t235 = p[118] * p[807] * (1.0 - p[808]);
+    let t235 = p[119] * p[808] * (1.0 - p[809]);
     out[548] = if t235 != 0.0 { -2e19 } else { 0.0 };
-    let t236 = p[118] * p[809] * (1.0 - p[810]);
+    let t236 = p[119] * p[810] * (1.0 - p[811]);
     out[549] = if t236 != 0.0 { -2e19 } else { 0.0 };
-    let t237 = p[118] * p[811] * (1.0 - p[812]);
+    let t237 = p[119] * p[812] * (1.0 - p[813]);
     out[550] = if t237 != 0.0 { -2e19 } else { 0.0 };
-    let t238 = p[118] * p[813] * (1.0 - p[814]);
+    let t238 = p[119] * p[814] * (1.0 - p[815]);
     out[551] = if t238 != 0.0 { -2e19 } else { 0.0 };
-    let t239 = p[118] * p[815] * (1.0 - p[816]);
+    let t239 = p[119] * p[816] * (1.0 - p[817]);
     out[552] = if t239 != 0.0 { -2e19 } else { 0.0 };
-    let t240 = p[118] * p[817] * (1.0 - p[818]);
+    let t240 = p[119] * p[818] * (1.0 - p[819]);
     out[553] = if t240 != 0.0 { -2e19 } else { 0.0 };
-    let t241 = p[118] * p[819] * (1.0 - p[820]);
+    let t241 = p[119] * p[820] * (1.0 - p[821]);
     out[554] = if t241 != 0.0 { -2e19 } else { 0.0 };
-    let t242 = p[118] * p[821] * (1.0 - p[822]);
+    let t242 = p[119] * p[822] * (1.0 - p[823]);
     out[555] = if t242 != 0.0 { -2e19 } else { 0.0 };
-    let t243 = p[118] * p[831] * (1.0 - p[832]);
+    let t243 = p[119] * p[832] * (1.0 - p[833]);
     out[588] = if t243 != 0.0 { -2e19 } else { 0.0 };
-    let t244 = p[118] * p[833] * (1.0 - p[834]);
+    let t244 = p[119] * p[834] * (1.0 - p[835]);
     out[589] = if t244 != 0.0 { -2e19 } else { 0.0 };
-    let t245 = p[118] * p[835] * (1.0 - p[836]);
+    let t245 = p[119] * p[836] * (1.0 - p[837]);
     out[590] = if t245 != 0.0 { -2e19 } else { 0.0 };
-    let t246 = p[118] * p[837] * (1.0 - p[838]);
+    let t246 = p[119] * p[838] * (1.0 - p[839]);
     out[591] = if t246 != 0.0 { -2e19 } else { 0.0 };
-    let t247 = p[118] * p[839] * (1.0 - p[840]);
+    let t247 = p[119] * p[840] * (1.0 - p[841]);
     out[592] = if t247 != 0.0 { -2e19 } else { 0.0 };
-    let t248 = p[118] * p[841] * (1.0 - p[842]);
+    let t248 = p[119] * p[842] * (1.0 - p[843]);
     out[593] = if t248 != 0.0 { -2e19 } else { 0.0 };
-    let t249 = p[118] * p[843] * (1.0 - p[844]);
+    let t249 = p[119] * p[844] * (1.0 - p[845]);
     out[594] = if t249 != 0.0 { -2e19 } else { 0.0 };
-    let t250 = p[118] * p[845] * (1.0 - p[846]);
+    let t250 = p[119] * p[846] * (1.0 - p[847]);
     out[595] = if t250 != 0.0 { -2e19 } else { 0.0 };
-    let t251 = p[118] * p[847] * (1.0 - p[848]);
+    let t251 = p[119] * p[848] * (1.0 - p[849]);
     out[596] = if t251 != 0.0 { -2e19 } else { 0.0 };
-    let t252 = p[118] * p[849] * (1.0 - p[850]);
+    let t252 = p[119] * p[850] * (1.0 - p[851]);
     out[597] = if t252 != 0.0 { -2e19 } else { 0.0 };
-    let t253 = p[118] * p[851] * (1.0 - p[852]);
+    let t253 = p[119] * p[852] * (1.0 - p[853]);
     out[598] = if t253 != 0.0 { -2e19 } else { 0.0 };
-    let t254 = p[118] * p[853] * (1.0 - p[854]);
+    let t254 = p[119] * p[854] * (1.0 - p[855]);
     out[599] = if t254 != 0.0 { -2e19 } else { 0.0 };
-    let t255 = p[118] * p[863] * (1.0 - p[864]);
+    let t255 = p[119] * p[864] * (1.0 - p[865]);
     out[601] = if t255 != 0.0 { -2e19 } else { 0.0 };
-    let t256 = p[118] * p[865] * (1.0 - p[866]);
+    let t256 = p[119] * p[866] * (1.0 - p[867]);
     out[602] = if t256 != 0.0 { -2e19 } else { 0.0 };
-    let t257 = p[118] * p[867] * (1.0 - p[868]);
+    let t257 = p[119] * p[868] * (1.0 - p[869]);
     out[603] = if t257 != 0.0 { -2e19 } else { 0.0 };
-    let t258 = p[118] * p[869] * (1.0 - p[870]);
+    let t258 = p[119] * p[870] * (1.0 - p[871]);
     out[604] = if t258 != 0.0 { -2e19 } else { 0.0 };
-    let t259 = p[118] * p[871] * (1.0 - p[872]);
+    let t259 = p[119] * p[872] * (1.0 - p[873]);
     out[605] = if t259 != 0.0 { -2e19 } else { 0.0 };
-    let t260 = p[118] * p[873] * (1.0 - p[874]);
+    let t260 = p[119] * p[874] * (1.0 - p[875]);
     out[606] = if t260 != 0.0 { -2e19 } else { 0.0 };
-    let t261 = p[118] * p[875] * (1.0 - p[876]);
+    let t261 = p[119] * p[876] * (1.0 - p[877]);
     out[607] = if t261 != 0.0 { -2e19 } else { 0.0 };
-    let t262 = p[118] * p[877] * (1.0 - p[878]);
+    let t262 = p[119] * p[878] * (1.0 - p[879]);
     out[608] = if t262 != 0.0 { -2e19 } else { 0.0 };
-    let t263 = p[118] * p[879] * (1.0 - p[880]);
+    let t263 = p[119] * p[880] * (1.0 - p[881]);
     out[609] = if t263 != 0.0 { -2e19 } else { 0.0 };
-    let t264 = p[118] * p[881] * (1.0 - p[882]);
+    let t264 = p[119] * p[882] * (1.0 - p[883]);
     out[610] = if t264 != 0.0 { -2e19 } else { 0.0 };
-    let t265 = p[118] * p[883] * (1.0 - p[884]);
+    let t265 = p[119] * p[884] * (1.0 - p[885]);
     out[611] = if t265 != 0.0 { -2e19 } else { 0.0 };
-    let t266 = p[118] * p[885] * (1.0 - p[886]);
+    let t266 = p[119] * p[886] * (1.0 - p[887]);
     out[612] = if t266 != 0.0 { -2e19 } else { 0.0 };
-    let t267 = p[118] * p[895] * (1.0 - p[896]);
+    let t267 = p[119] * p[896] * (1.0 - p[897]);
     out[645] = if t267 != 0.0 { -2e19 } else { 0.0 };
-    let t268 = p[118] * p[897] * (1.0 - p[898]);
+    let t268 = p[119] * p[898] * (1.0 - p[899]);
     out[646] = if t268 != 0.0 { -2e19 } else { 0.0 };
-    let t269 = p[118] * p[899] * (1.0 - p[900]);
+    let t269 = p[119] * p[900] * (1.0 - p[901]);
     out[647] = if t269 != 0.0 { -2e19 } else { 0.0 };
-    let t270 = p[118] * p[901] * (1.0 - p[902]);
+    let t270 = p[119] * p[902] * (1.0 - p[903]);
     out[648] = if t270 != 0.0 { -2e19 } else { 0.0 };
-    let t271 = p[118] * p[903] * (1.0 - p[904]);
+    let t271 = p[119] * p[904] * (1.0 - p[905]);
     out[649] = if t271 != 0.0 { -2e19 } else { 0.0 };
-    let t272 = p[118] * p[905] * (1.0 - p[906]);
+    let t272 = p[119] * p[906] * (1.0 - p[907]);
     out[650] = if t272 != 0.0 { -2e19 } else { 0.0 };
-    let t273 = p[118] * p[907] * (1.0 - p[908]);
+    let t273 = p[119] * p[908] * (1.0 - p[909]);
     out[651] = if t273 != 0.0 { -2e19 } else { 0.0 };
-    let t274 = p[118] * p[909] * (1.0 - p[910]);
+    let t274 = p[119] * p[910] * (1.0 - p[911]);
     out[652] = if t274 != 0.0 { -2e19 } else { 0.0 };
-    let t275 = p[118] * p[911] * (1.0 - p[912]);
+    let t275 = p[119] * p[912] * (1.0 - p[913]);
     out[653] = if t275 != 0.0 { -2e19 } else { 0.0 };
-    let t276 = p[118] * p[913] * (1.0 - p[914]);
+    let t276 = p[119] * p[914] * (1.0 - p[915]);
     out[654] = if t276 != 0.0 { -2e19 } else { 0.0 };
-    let t277 = p[118] * p[915] * (1.0 - p[916]);
+    let t277 = p[119] * p[916] * (1.0 - p[917]);
     out[655] = if t277 != 0.0 { -2e19 } else { 0.0 };
-    let t278 = p[118] * p[917] * (1.0 - p[918]);
+    let t278 = p[119] * p[918] * (1.0 - p[919]);
     out[656] = if t278 != 0.0 { -2e19 } else { 0.0 };
-    let t279 = p[118] * p[927] * (1.0 - p[928]);
+    let t279 = p[119] * p[928] * (1.0 - p[929]);
     out[658] = if t279 != 0.0 { -2e19 } else { 0.0 };
-    let t280 = p[118] * p[929] * (1.0 - p[930]);
+    let t280 = p[119] * p[930] * (1.0 - p[931]);
     out[659] = if t280 != 0.0 { -2e19 } else { 0.0 };
-    let t281 = p[118] * p[931] * (1.0 - p[932]);
+    let t281 = p[119] * p[932] * (1.0 - p[933]);
     out[660] = if t281 != 0.0 { -2e19 } else { 0.0 };
-    let t282 = p[118] * p[933] * (1.0 - p[934]);
+    let t282 = p[119] * p[934] * (1.0 - p[935]);
     out[661] = if t282 != 0.0 { -2e19 } else { 0.0 };
-    let t283 = p[118] * p[935] * (1.0 - p[936]);
+    let t283 = p[119] * p[936] * (1.0 - p[937]);
     out[662] = if t283 != 0.0 { -2e19 } else { 0.0 };
-    let t284 = p[118] * p[937] * (1.0 - p[938]);
+    let t284 = p[119] * p[938] * (1.0 - p[939]);
     out[663] = if t284 != 0.0 { -2e19 } else { 0.0 };
-    let t285 = p[118] * p[939] * (1.0 - p[940]);
+    let t285 = p[119] * p[940] * (1.0 - p[941]);
     out[664] = if t285 != 0.0 { -2e19 } else { 0.0 };
-    let t286 = p[118] * p[941] * (1.0 - p[942]);
+    let t286 = p[119] * p[942] * (1.0 - p[943]);
     out[665] = if t286 != 0.0 { -2e19 } else { 0.0 };
-    let t287 = p[118] * p[943] * (1.0 - p[944]);
+    let t287 = p[119] * p[944] * (1.0 - p[945]);
     out[666] = if t287 != 0.0 { -2e19 } else { 0.0 };
-    let t288 = p[118] * p[945] * (1.0 - p[946]);
+    let t288 = p[119] * p[946] * (1.0 - p[947]);
     out[667] = if t288 != 0.0 { -2e19 } else { 0.0 };
-    let t289 = p[118] * p[947] * (1.0 - p[948]);
+    let t289 = p[119] * p[948] * (1.0 - p[949]);
     out[668] = if t289 != 0.0 { -2e19 } else { 0.0 };
-    let t290 = p[118] * p[949] * (1.0 - p[950]);
+    let t290 = p[119] * p[950] * (1.0 - p[951]);
     out[669] = if t290 != 0.0 { -2e19 } else { 0.0 };
-    let t291 = p[118] * p[959] * (1.0 - p[960]);
+    let t291 = p[119] * p[960] * (1.0 - p[961]);
     out[702] = if t291 != 0.0 { -2e19 } else { 0.0 };
-    let t292 = p[118] * p[961] * (1.0 - p[962]);
+    let t292 = p[119] * p[962] * (1.0 - p[963]);
     out[703] = if t292 != 0.0 { -2e19 } else { 0.0 };
-    let t293 = p[118] * p[963] * (1.0 - p[964]);
+    let t293 = p[119] * p[964] * (1.0 - p[965]);
     out[704] = if t293 != 0.0 { -2e19 } else { 0.0 };
-    let t294 = p[118] * p[965] * (1.0 - p[966]);
+    let t294 = p[119] * p[966] * (1.0 - p[967]);
     out[705] = if t294 != 0.0 { -2e19 } else { 0.0 };
-    let t295 = p[118] * p[967] * (1.0 - p[968]);
+    let t295 = p[119] * p[968] * (1.0 - p[969]);
     out[706] = if t295 != 0.0 { -2e19 } else { 0.0 };
-    let t296 = p[118] * p[969] * (1.0 - p[970]);
+    let t296 = p[119] * p[970] * (1.0 - p[971]);
     out[707] = if t296 != 0.0 { -2e19 } else { 0.0 };
-    let t297 = p[118] * p[971] * (1.0 - p[972]);
+    let t297 = p[119] * p[972] * (1.0 - p[973]);
     out[708] = if t297 != 0.0 { -2e19 } else { 0.0 };
-    let t298 = p[118] * p[973] * (1.0 - p[974]);
+    let t298 = p[119] * p[974] * (1.0 - p[975]);
     out[709] = if t298 != 0.0 { -2e19 } else { 0.0 };
-    let t299 = p[118] * p[975] * (1.0 - p[976]);
+    let t299 = p[119] * p[976] * (1.0 - p[977]);
     out[710] = if t299 != 0.0 { -2e19 } else { 0.0 };
-    let t300 = p[118] * p[977] * (1.0 - p[978]);
+    let t300 = p[119] * p[978] * (1.0 - p[979]);
     out[711] = if t300 != 0.0 { -2e19 } else { 0.0 };
-    let t301 = p[118] * p[979] * (1.0 - p[980]);
+    let t301 = p[119] * p[980] * (1.0 - p[981]);
     out[712] = if t301 != 0.0 { -2e19 } else { 0.0 };
-    let t302 = p[118] * p[981] * (1.0 - p[982]);
+    let t302 = p[119] * p[982] * (1.0 - p[983]);
     out[713] = if t302 != 0.0 { -2e19 } else { 0.0 };
-    let t303 = p[118] * p[991] * (1.0 - p[992]);
+    let t303 = p[119] * p[992] * (1.0 - p[993]);
     out[715] = if t303 != 0.0 { -2e19 } else { 0.0 };
-    let t304 = p[118] * p[993] * (1.0 - p[994]);
+    let t304 = p[119] * p[994] * (1.0 - p[995]);
     out[716] = if t304 != 0.0 { -2e19 } else { 0.0 };
-    let t305 = p[118] * p[995] * (1.0 - p[996]);
+    let t305 = p[119] * p[996] * (1.0 - p[997]);
     out[717] = if t305 != 0.0 { -2e19 } else { 0.0 };
-    let t306 = p[118] * p[997] * (1.0 - p[998]);
+    let t306 = p[119] * p[998] * (1.0 - p[999]);
     out[718] = if t306 != 0.0 { -2e19 } else { 0.0 };
-    let t307 = p[118] * p[999] * (1.0 - p[1000]);
+    let t307 = p[119] * p[1000] * (1.0 - p[1001]);
     out[719] = if t307 != 0.0 { -2e19 } else { 0.0 };
-    let t308 = p[118] * p[1001] * (1.0 - p[1002]);
+    let t308 = p[119] * p[1002] * (1.0 - p[1003]);
     out[720] = if t308 != 0.0 { -2e19 } else { 0.0 };
-    let t309 = p[118] * p[1003] * (1.0 - p[1004]);
+    let t309 = p[119] * p[1004] * (1.0 - p[1005]);
     out[721] = if t309 != 0.0 { -2e19 } else { 0.0 };
-    let t310 = p[118] * p[1005] * (1.0 - p[1006]);
+    let t310 = p[119] * p[1006] * (1.0 - p[1007]);
     out[722] = if t310 != 0.0 { -2e19 } else { 0.0 };
-    let t311 = p[118] * p[1007] * (1.0 - p[1008]);
+    let t311 = p[119] * p[1008] * (1.0 - p[1009]);
     out[723] = if t311 != 0.0 { -2e19 } else { 0.0 };
-    let t312 = p[118] * p[1009] * (1.0 - p[1010]);
+    let t312 = p[119] * p[1010] * (1.0 - p[1011]);
     out[724] = if t312 != 0.0 { -2e19 } else { 0.0 };
-    let t313 = p[118] * p[1011] * (1.0 - p[1012]);
+    let t313 = p[119] * p[1012] * (1.0 - p[1013]);
     out[725] = if t313 != 0.0 { -2e19 } else { 0.0 };
 }
 /// Part 2 of [`bounds_eval`] (its statements 1200..1800).
@@ -46616,151 +47018,151 @@ fn bounds_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 fn bounds_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
-    let t314 = p[118] * p[1013] * (1.0 - p[1014]);
+    let t314 = p[119] * p[1014] * (1.0 - p[1015]);
     out[726] = if t314 != 0.0 { -2e19 } else { 0.0 };
-    let t315 = p[118] * p[1023] * (1.0 - p[1024]);
+    let t315 = p[119] * p[1024] * (1.0 - p[1025]);
     out[759] = if t315 != 0.0 { -2e19 } else { 0.0 };
-    let t316 = p[118] * p[1025] * (1.0 - p[1026]);
+    let t316 = p[119] * p[1026] * (1.0 - p[1027]);
     out[760] = if t316 != 0.0 { -2e19 } else { 0.0 };
-    let t317 = p[118] * p[1027] * (1.0 - p[1028]);
+    let t317 = p[119] * p[1028] * (1.0 - p[1029]);
     out[761] = if t317 != 0.0 { -2e19 } else { 0.0 };
-    let t318 = p[118] * p[1029] * (1.0 - p[1030]);
+    let t318 = p[119] * p[1030] * (1.0 - p[1031]);
     out[762] = if t318 != 0.0 { -2e19 } else { 0.0 };
-    let t319 = p[118] * p[1031] * (1.0 - p[1032]);
+    let t319 = p[119] * p[1032] * (1.0 - p[1033]);
     out[763] = if t319 != 0.0 { -2e19 } else { 0.0 };
-    let t320 = p[118] * p[1033] * (1.0 - p[1034]);
+    let t320 = p[119] * p[1034] * (1.0 - p[1035]);
     out[764] = if t320 != 0.0 { -2e19 } else { 0.0 };
-    let t321 = p[118] * p[1035] * (1.0 - p[1036]);
+    let t321 = p[119] * p[1036] * (1.0 - p[1037]);
     out[765] = if t321 != 0.0 { -2e19 } else { 0.0 };
-    let t322 = p[118] * p[1037] * (1.0 - p[1038]);
+    let t322 = p[119] * p[1038] * (1.0 - p[1039]);
     out[766] = if t322 != 0.0 { -2e19 } else { 0.0 };
-    let t323 = p[118] * p[1039] * (1.0 - p[1040]);
+    let t323 = p[119] * p[1040] * (1.0 - p[1041]);
     out[767] = if t323 != 0.0 { -2e19 } else { 0.0 };
-    let t324 = p[118] * p[1041] * (1.0 - p[1042]);
+    let t324 = p[119] * p[1042] * (1.0 - p[1043]);
     out[768] = if t324 != 0.0 { -2e19 } else { 0.0 };
-    let t325 = p[118] * p[1043] * (1.0 - p[1044]);
+    let t325 = p[119] * p[1044] * (1.0 - p[1045]);
     out[769] = if t325 != 0.0 { -2e19 } else { 0.0 };
-    let t326 = p[118] * p[1045] * (1.0 - p[1046]);
+    let t326 = p[119] * p[1046] * (1.0 - p[1047]);
     out[770] = if t326 != 0.0 { -2e19 } else { 0.0 };
-    let t327 = p[118] * p[1055] * (1.0 - p[1056]);
+    let t327 = p[119] * p[1056] * (1.0 - p[1057]);
     out[772] = if t327 != 0.0 { -2e19 } else { 0.0 };
-    let t328 = p[118] * p[1057] * (1.0 - p[1058]);
+    let t328 = p[119] * p[1058] * (1.0 - p[1059]);
     out[773] = if t328 != 0.0 { -2e19 } else { 0.0 };
-    let t329 = p[118] * p[1059] * (1.0 - p[1060]);
+    let t329 = p[119] * p[1060] * (1.0 - p[1061]);
     out[774] = if t329 != 0.0 { -2e19 } else { 0.0 };
-    let t330 = p[118] * p[1061] * (1.0 - p[1062]);
+    let t330 = p[119] * p[1062] * (1.0 - p[1063]);
     out[775] = if t330 != 0.0 { -2e19 } else { 0.0 };
-    let t331 = p[118] * p[1063] * (1.0 - p[1064]);
+    let t331 = p[119] * p[1064] * (1.0 - p[1065]);
     out[776] = if t331 != 0.0 { -2e19 } else { 0.0 };
-    let t332 = p[118] * p[1065] * (1.0 - p[1066]);
+    let t332 = p[119] * p[1066] * (1.0 - p[1067]);
     out[777] = if t332 != 0.0 { -2e19 } else { 0.0 };
-    let t333 = p[118] * p[1067] * (1.0 - p[1068]);
+    let t333 = p[119] * p[1068] * (1.0 - p[1069]);
     out[778] = if t333 != 0.0 { -2e19 } else { 0.0 };
-    let t334 = p[118] * p[1069] * (1.0 - p[1070]);
+    let t334 = p[119] * p[1070] * (1.0 - p[1071]);
     out[779] = if t334 != 0.0 { -2e19 } else { 0.0 };
-    let t335 = p[118] * p[1071] * (1.0 - p[1072]);
+    let t335 = p[119] * p[1072] * (1.0 - p[1073]);
     out[780] = if t335 != 0.0 { -2e19 } else { 0.0 };
-    let t336 = p[118] * p[1073] * (1.0 - p[1074]);
+    let t336 = p[119] * p[1074] * (1.0 - p[1075]);
     out[781] = if t336 != 0.0 { -2e19 } else { 0.0 };
-    let t337 = p[118] * p[1075] * (1.0 - p[1076]);
+    let t337 = p[119] * p[1076] * (1.0 - p[1077]);
     out[782] = if t337 != 0.0 { -2e19 } else { 0.0 };
-    let t338 = p[118] * p[1077] * (1.0 - p[1078]);
+    let t338 = p[119] * p[1078] * (1.0 - p[1079]);
     out[783] = if t338 != 0.0 { -2e19 } else { 0.0 };
-    let t339 = p[118] * p[1087] * (1.0 - p[1088]);
+    let t339 = p[119] * p[1088] * (1.0 - p[1089]);
     out[816] = if t339 != 0.0 { -2e19 } else { 0.0 };
-    let t340 = p[118] * p[1089] * (1.0 - p[1090]);
+    let t340 = p[119] * p[1090] * (1.0 - p[1091]);
     out[817] = if t340 != 0.0 { -2e19 } else { 0.0 };
-    let t341 = p[118] * p[1091] * (1.0 - p[1092]);
+    let t341 = p[119] * p[1092] * (1.0 - p[1093]);
     out[818] = if t341 != 0.0 { -2e19 } else { 0.0 };
-    let t342 = p[118] * p[1093] * (1.0 - p[1094]);
+    let t342 = p[119] * p[1094] * (1.0 - p[1095]);
     out[819] = if t342 != 0.0 { -2e19 } else { 0.0 };
-    let t343 = p[118] * p[1095] * (1.0 - p[1096]);
+    let t343 = p[119] * p[1096] * (1.0 - p[1097]);
     out[820] = if t343 != 0.0 { -2e19 } else { 0.0 };
-    let t344 = p[118] * p[1097] * (1.0 - p[1098]);
+    let t344 = p[119] * p[1098] * (1.0 - p[1099]);
     out[821] = if t344 != 0.0 { -2e19 } else { 0.0 };
-    let t345 = p[118] * p[1099] * (1.0 - p[1100]);
+    let t345 = p[119] * p[1100] * (1.0 - p[1101]);
     out[822] = if t345 != 0.0 { -2e19 } else { 0.0 };
-    let t346 = p[118] * p[1101] * (1.0 - p[1102]);
+    let t346 = p[119] * p[1102] * (1.0 - p[1103]);
     out[823] = if t346 != 0.0 { -2e19 } else { 0.0 };
-    let t347 = p[118] * p[1103] * (1.0 - p[1104]);
+    let t347 = p[119] * p[1104] * (1.0 - p[1105]);
     out[824] = if t347 != 0.0 { -2e19 } else { 0.0 };
-    let t348 = p[118] * p[1105] * (1.0 - p[1106]);
+    let t348 = p[119] * p[1106] * (1.0 - p[1107]);
     out[825] = if t348 != 0.0 { -2e19 } else { 0.0 };
-    let t349 = p[118] * p[1107] * (1.0 - p[1108]);
+    let t349 = p[119] * p[1108] * (1.0 - p[1109]);
     out[826] = if t349 != 0.0 { -2e19 } else { 0.0 };
-    let t350 = p[118] * p[1109] * (1.0 - p[1110]);
+    let t350 = p[119] * p[1110] * (1.0 - p[1111]);
     out[827] = if t350 != 0.0 { -2e19 } else { 0.0 };
-    let t351 = p[118] * p[1119] * (1.0 - p[1120]);
+    let t351 = p[119] * p[1120] * (1.0 - p[1121]);
     out[829] = if t351 != 0.0 { -2e19 } else { 0.0 };
-    let t352 = p[118] * p[1121] * (1.0 - p[1122]);
+    let t352 = p[119] * p[1122] * (1.0 - p[1123]);
     out[830] = if t352 != 0.0 { -2e19 } else { 0.0 };
-    let t353 = p[118] * p[1123] * (1.0 - p[1124]);
+    let t353 = p[119] * p[1124] * (1.0 - p[1125]);
     out[831] = if t353 != 0.0 { -2e19 } else { 0.0 };
-    let t354 = p[118] * p[1125] * (1.0 - p[1126]);
+    let t354 = p[119] * p[1126] * (1.0 - p[1127]);
     out[832] = if t354 != 0.0 { -2e19 } else { 0.0 };
-    let t355 = p[118] * p[1127] * (1.0 - p[1128]);
+    let t355 = p[119] * p[1128] * (1.0 - p[1129]);
     out[833] = if t355 != 0.0 { -2e19 } else { 0.0 };
-    let t356 = p[118] * p[1129] * (1.0 - p[1130]);
+    let t356 = p[119] * p[1130] * (1.0 - p[1131]);
     out[834] = if t356 != 0.0 { -2e19 } else { 0.0 };
-    let t357 = p[118] * p[1131] * (1.0 - p[1132]);
+    let t357 = p[119] * p[1132] * (1.0 - p[1133]);
     out[835] = if t357 != 0.0 { -2e19 } else { 0.0 };
-    let t358 = p[118] * p[1133] * (1.0 - p[1134]);
+    let t358 = p[119] * p[1134] * (1.0 - p[1135]);
     out[836] = if t358 != 0.0 { -2e19 } else { 0.0 };
-    let t359 = p[118] * p[1135] * (1.0 - p[1136]);
+    let t359 = p[119] * p[1136] * (1.0 - p[1137]);
     out[837] = if t359 != 0.0 { -2e19 } else { 0.0 };
-    let t360 = p[118] * p[1137] * (1.0 - p[1138]);
+    let t360 = p[119] * p[1138] * (1.0 - p[1139]);
     out[838] = if t360 != 0.0 { -2e19 } else { 0.0 };
-    let t361 = p[118] * p[1139] * (1.0 - p[1140]);
+    let t361 = p[119] * p[1140] * (1.0 - p[1141]);
     out[839] = if t361 != 0.0 { -2e19 } else { 0.0 };
-    let t362 = p[118] * p[1141] * (1.0 - p[1142]);
+    let t362 = p[119] * p[1142] * (1.0 - p[1143]);
     out[840] = if t362 != 0.0 { -2e19 } else { 0.0 };
-    let t363 = p[118] * p[1151] * (1.0 - p[1152]);
+    let t363 = p[119] * p[1152] * (1.0 - p[1153]);
     out[873] = if t363 != 0.0 { -2e19 } else { 0.0 };
-    let t364 = p[118] * p[1153] * (1.0 - p[1154]);
+    let t364 = p[119] * p[1154] * (1.0 - p[1155]);
     out[874] = if t364 != 0.0 { -2e19 } else { 0.0 };
-    let t365 = p[118] * p[1155] * (1.0 - p[1156]);
+    let t365 = p[119] * p[1156] * (1.0 - p[1157]);
     out[875] = if t365 != 0.0 { -2e19 } else { 0.0 };
-    let t366 = p[118] * p[1157] * (1.0 - p[1158]);
+    let t366 = p[119] * p[1158] * (1.0 - p[1159]);
     out[876] = if t366 != 0.0 { -2e19 } else { 0.0 };
-    let t367 = p[118] * p[1159] * (1.0 - p[1160]);
+    let t367 = p[119] * p[1160] * (1.0 - p[1161]);
     out[877] = if t367 != 0.0 { -2e19 } else { 0.0 };
-    let t368 = p[118] * p[1161] * (1.0 - p[1162]);
+    let t368 = p[119] * p[1162] * (1.0 - p[1163]);
     out[878] = if t368 != 0.0 { -2e19 } else { 0.0 };
-    let t369 = p[118] * p[1163] * (1.0 - p[1164]);
+    let t369 = p[119] * p[1164] * (1.0 - p[1165]);
     out[879] = if t369 != 0.0 { -2e19 } else { 0.0 };
-    let t370 = p[118] * p[1165] * (1.0 - p[1166]);
+    let t370 = p[119] * p[1166] * (1.0 - p[1167]);
     out[880] = if t370 != 0.0 { -2e19 } else { 0.0 };
-    let t371 = p[118] * p[1167] * (1.0 - p[1168]);
+    let t371 = p[119] * p[1168] * (1.0 - p[1169]);
     out[881] = if t371 != 0.0 { -2e19 } else { 0.0 };
-    let t372 = p[118] * p[1169] * (1.0 - p[1170]);
+    let t372 = p[119] * p[1170] * (1.0 - p[1171]);
     out[882] = if t372 != 0.0 { -2e19 } else { 0.0 };
-    let t373 = p[118] * p[1171] * (1.0 - p[1172]);
+    let t373 = p[119] * p[1172] * (1.0 - p[1173]);
     out[883] = if t373 != 0.0 { -2e19 } else { 0.0 };
-    let t374 = p[118] * p[1173] * (1.0 - p[1174]);
+    let t374 = p[119] * p[1174] * (1.0 - p[1175]);
     out[884] = if t374 != 0.0 { -2e19 } else { 0.0 };
-    let t375 = p[118] * p[1183] * (1.0 - p[1184]);
+    let t375 = p[119] * p[1184] * (1.0 - p[1185]);
     out[886] = if t375 != 0.0 { -2e19 } else { 0.0 };
-    let t376 = p[118] * p[1185] * (1.0 - p[1186]);
+    let t376 = p[119] * p[1186] * (1.0 - p[1187]);
     out[887] = if t376 != 0.0 { -2e19 } else { 0.0 };
-    let t377 = p[118] * p[1187] * (1.0 - p[1188]);
+    let t377 = p[119] * p[1188] * (1.0 - p[1189]);
     out[888] = if t377 != 0.0 { -2e19 } else { 0.0 };
-    let t378 = p[118] * p[1189] * (1.0 - p[1190]);
+    let t378 = p[119] * p[1190] * (1.0 - p[1191]);
     out[889] = if t378 != 0.0 { -2e19 } else { 0.0 };
-    let t379 = p[118] * p[1191] * (1.0 - p[1192]);
+    let t379 = p[119] * p[1192] * (1.0 - p[1193]);
     out[890] = if t379 != 0.0 { -2e19 } else { 0.0 };
-    let t380 = p[118] * p[1193] * (1.0 - p[1194]);
+    let t380 = p[119] * p[1194] * (1.0 - p[1195]);
     out[891] = if t380 != 0.0 { -2e19 } else { 0.0 };
-    let t381 = p[118] * p[1195] * (1.0 - p[1196]);
+    let t381 = p[119] * p[1196] * (1.0 - p[1197]);
     out[892] = if t381 != 0.0 { -2e19 } else { 0.0 };
-    let t382 = p[118] * p[1197] * (1.0 - p[1198]);
+    let t382 = p[119] * p[1198] * (1.0 - p[1199]);
     out[893] = if t382 != 0.0 { -2e19 } else { 0.0 };
-    let t383 = p[118] * p[1199] * (1.0 - p[1200]);
+    let t383 = p[119] * p[1200] * (1.0 - p[1201]);
     out[894] = if t383 != 0.0 { -2e19 } else { 0.0 };
-    let t384 = p[118] * p[1201] * (1.0 - p[1202]);
+    let t384 = p[119] * p[1202] * (1.0 - p[1203]);
     out[895] = if t384 != 0.0 { -2e19 } else { 0.0 };
-    let t385 = p[118] * p[1203] * (1.0 - p[1204]);
+    let t385 = p[119] * p[1204] * (1.0 - p[1205]);
     out[896] = if t385 != 0.0 { -2e19 } else { 0.0 };
-    let t386 = p[118] * p[1205] * (1.0 - p[1206]);
+    let t386 = p[119] * p[1206] * (1.0 - p[1207]);
     out[897] = if t386 != 0.0 { -2e19 } else { 0.0 };
     out[927] = 2e19;
     out[928] = 2e19;
@@ -47682,3626 +48084,3850 @@ fn bounds(p: &[f64], xl: &mut [f64], xu: &mut [f64]) {
 pub static VAR_MAP_0: [u32; 15usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14,
 ];
-pub static PAR_MAP_0: [u32; 119usize] = [
+pub static PAR_MAP_0: [u32; 120usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119,
 ];
-pub static VAR_MAP_1: [u32; 34usize] = [
-    0, 1, 2, 3, 4, 5, 6, 15, 16, 57, 58, 59, 60, 61, 62, 63, 64, 65, 68, 69, 43, 44, 45,
-    46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56,
+pub static VAR_MAP_1: [u32; 38usize] = [
+    0, 1, 2, 3, 4, 5, 6, 15, 16, 57, 58, 59, 60, 61, 62, 63, 64, 65, 66, 67, 68, 69, 70,
+    71, 43, 44, 45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56,
 ];
-pub static PAR_MAP_1: [u32; 123usize] = [
+pub static PAR_MAP_1: [u32; 124usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
+    123,
 ];
 pub static VAR_MAP_2: [u32; 32usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 64, 65, 66, 67, 17, 18, 19, 20, 21, 22, 23, 24, 25,
     26, 27, 28, 29, 11, 12, 13, 14,
 ];
-pub static PAR_MAP_2: [u32; 151usize] = [
+pub static PAR_MAP_2: [u32; 152usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 183, 184, 185, 186,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 184, 185, 186,
     187, 188, 189, 190, 191, 192, 193, 194, 195, 196, 197, 198, 199, 200, 201, 202, 203,
-    204, 205, 206, 207, 208, 209, 210, 211, 212, 213, 214,
+    204, 205, 206, 207, 208, 209, 210, 211, 212, 213, 214, 215,
 ];
 pub static VAR_MAP_3: [u32; 32usize] = [
     0, 1, 2, 3, 4, 5, 6, 11, 12, 13, 14, 68, 69, 70, 71, 30, 31, 32, 33, 34, 35, 36, 37,
     38, 39, 40, 41, 42, 7, 8, 9, 10,
 ];
-pub static PAR_MAP_3: [u32; 151usize] = [
+pub static PAR_MAP_3: [u32; 152usize] = [
     0, 1, 2, 3, 4, 5, 6, 16, 17, 18, 19, 20, 21, 22, 23, 24, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 215, 216, 217, 218,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 216, 217, 218,
     219, 220, 221, 222, 223, 224, 225, 226, 227, 228, 229, 230, 231, 232, 233, 234, 235,
-    236, 237, 238, 239, 240, 241, 242, 243, 244, 245, 246,
+    236, 237, 238, 239, 240, 241, 242, 243, 244, 245, 246, 247,
 ];
-pub static VAR_MAP_4: [u32; 34usize] = [
-    57, 58, 59, 60, 61, 62, 63, 72, 73, 114, 115, 116, 117, 118, 119, 120, 121, 122, 125,
-    126, 100, 101, 102, 103, 104, 105, 106, 107, 108, 109, 110, 111, 112, 113,
+pub static VAR_MAP_4: [u32; 38usize] = [
+    57, 58, 59, 60, 61, 62, 63, 72, 73, 114, 115, 116, 117, 118, 119, 120, 121, 122, 123,
+    124, 125, 126, 127, 128, 100, 101, 102, 103, 104, 105, 106, 107, 108, 109, 110, 111,
+    112, 113,
 ];
-pub static PAR_MAP_4: [u32; 123usize] = [
+pub static PAR_MAP_4: [u32; 124usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 123, 124, 125, 126,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 124, 125, 126,
+    127,
 ];
 pub static VAR_MAP_5: [u32; 32usize] = [
     57, 58, 59, 60, 61, 62, 63, 64, 65, 66, 67, 121, 122, 123, 124, 74, 75, 76, 77, 78,
     79, 80, 81, 82, 83, 84, 85, 86, 68, 69, 70, 71,
 ];
-pub static PAR_MAP_5: [u32; 151usize] = [
+pub static PAR_MAP_5: [u32; 152usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 247, 248, 249, 250,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 248, 249, 250,
     251, 252, 253, 254, 255, 256, 257, 258, 259, 260, 261, 262, 263, 264, 265, 266, 267,
-    268, 269, 270, 271, 272, 273, 274, 275, 276, 277, 278,
+    268, 269, 270, 271, 272, 273, 274, 275, 276, 277, 278, 279,
 ];
 pub static VAR_MAP_6: [u32; 32usize] = [
     57, 58, 59, 60, 61, 62, 63, 68, 69, 70, 71, 125, 126, 127, 128, 87, 88, 89, 90, 91,
     92, 93, 94, 95, 96, 97, 98, 99, 64, 65, 66, 67,
 ];
-pub static PAR_MAP_6: [u32; 151usize] = [
+pub static PAR_MAP_6: [u32; 152usize] = [
     0, 1, 2, 3, 4, 5, 6, 16, 17, 18, 19, 20, 21, 22, 23, 24, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 279, 280, 281, 282,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 280, 281, 282,
     283, 284, 285, 286, 287, 288, 289, 290, 291, 292, 293, 294, 295, 296, 297, 298, 299,
-    300, 301, 302, 303, 304, 305, 306, 307, 308, 309, 310,
+    300, 301, 302, 303, 304, 305, 306, 307, 308, 309, 310, 311,
 ];
-pub static VAR_MAP_7: [u32; 34usize] = [
+pub static VAR_MAP_7: [u32; 38usize] = [
     114, 115, 116, 117, 118, 119, 120, 129, 130, 171, 172, 173, 174, 175, 176, 177, 178,
-    179, 182, 183, 157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170,
+    179, 180, 181, 182, 183, 184, 185, 157, 158, 159, 160, 161, 162, 163, 164, 165, 166,
+    167, 168, 169, 170,
 ];
-pub static PAR_MAP_7: [u32; 123usize] = [
+pub static PAR_MAP_7: [u32; 124usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 127, 128, 129, 130,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 128, 129, 130,
+    131,
 ];
 pub static VAR_MAP_8: [u32; 32usize] = [
     114, 115, 116, 117, 118, 119, 120, 121, 122, 123, 124, 178, 179, 180, 181, 131, 132,
     133, 134, 135, 136, 137, 138, 139, 140, 141, 142, 143, 125, 126, 127, 128,
 ];
-pub static PAR_MAP_8: [u32; 151usize] = [
+pub static PAR_MAP_8: [u32; 152usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 311, 312, 313, 314,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 312, 313, 314,
     315, 316, 317, 318, 319, 320, 321, 322, 323, 324, 325, 326, 327, 328, 329, 330, 331,
-    332, 333, 334, 335, 336, 337, 338, 339, 340, 341, 342,
+    332, 333, 334, 335, 336, 337, 338, 339, 340, 341, 342, 343,
 ];
 pub static VAR_MAP_9: [u32; 32usize] = [
     114, 115, 116, 117, 118, 119, 120, 125, 126, 127, 128, 182, 183, 184, 185, 144, 145,
     146, 147, 148, 149, 150, 151, 152, 153, 154, 155, 156, 121, 122, 123, 124,
 ];
-pub static PAR_MAP_9: [u32; 151usize] = [
+pub static PAR_MAP_9: [u32; 152usize] = [
     0, 1, 2, 3, 4, 5, 6, 16, 17, 18, 19, 20, 21, 22, 23, 24, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 343, 344, 345, 346,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 344, 345, 346,
     347, 348, 349, 350, 351, 352, 353, 354, 355, 356, 357, 358, 359, 360, 361, 362, 363,
-    364, 365, 366, 367, 368, 369, 370, 371, 372, 373, 374,
+    364, 365, 366, 367, 368, 369, 370, 371, 372, 373, 374, 375,
 ];
-pub static VAR_MAP_10: [u32; 34usize] = [
+pub static VAR_MAP_10: [u32; 38usize] = [
     171, 172, 173, 174, 175, 176, 177, 186, 187, 228, 229, 230, 231, 232, 233, 234, 235,
-    236, 239, 240, 214, 215, 216, 217, 218, 219, 220, 221, 222, 223, 224, 225, 226, 227,
+    236, 237, 238, 239, 240, 241, 242, 214, 215, 216, 217, 218, 219, 220, 221, 222, 223,
+    224, 225, 226, 227,
 ];
-pub static PAR_MAP_10: [u32; 123usize] = [
+pub static PAR_MAP_10: [u32; 124usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 131, 132, 133, 134,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 132, 133, 134,
+    135,
 ];
 pub static VAR_MAP_11: [u32; 32usize] = [
     171, 172, 173, 174, 175, 176, 177, 178, 179, 180, 181, 235, 236, 237, 238, 188, 189,
     190, 191, 192, 193, 194, 195, 196, 197, 198, 199, 200, 182, 183, 184, 185,
 ];
-pub static PAR_MAP_11: [u32; 151usize] = [
+pub static PAR_MAP_11: [u32; 152usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 375, 376, 377, 378,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 376, 377, 378,
     379, 380, 381, 382, 383, 384, 385, 386, 387, 388, 389, 390, 391, 392, 393, 394, 395,
-    396, 397, 398, 399, 400, 401, 402, 403, 404, 405, 406,
+    396, 397, 398, 399, 400, 401, 402, 403, 404, 405, 406, 407,
 ];
 pub static VAR_MAP_12: [u32; 32usize] = [
     171, 172, 173, 174, 175, 176, 177, 182, 183, 184, 185, 239, 240, 241, 242, 201, 202,
     203, 204, 205, 206, 207, 208, 209, 210, 211, 212, 213, 178, 179, 180, 181,
 ];
-pub static PAR_MAP_12: [u32; 151usize] = [
+pub static PAR_MAP_12: [u32; 152usize] = [
     0, 1, 2, 3, 4, 5, 6, 16, 17, 18, 19, 20, 21, 22, 23, 24, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 407, 408, 409, 410,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 408, 409, 410,
     411, 412, 413, 414, 415, 416, 417, 418, 419, 420, 421, 422, 423, 424, 425, 426, 427,
-    428, 429, 430, 431, 432, 433, 434, 435, 436, 437, 438,
+    428, 429, 430, 431, 432, 433, 434, 435, 436, 437, 438, 439,
 ];
-pub static VAR_MAP_13: [u32; 34usize] = [
+pub static VAR_MAP_13: [u32; 38usize] = [
     228, 229, 230, 231, 232, 233, 234, 243, 244, 285, 286, 287, 288, 289, 290, 291, 292,
-    293, 296, 297, 271, 272, 273, 274, 275, 276, 277, 278, 279, 280, 281, 282, 283, 284,
+    293, 294, 295, 296, 297, 298, 299, 271, 272, 273, 274, 275, 276, 277, 278, 279, 280,
+    281, 282, 283, 284,
 ];
-pub static PAR_MAP_13: [u32; 123usize] = [
+pub static PAR_MAP_13: [u32; 124usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 135, 136, 137, 138,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 136, 137, 138,
+    139,
 ];
 pub static VAR_MAP_14: [u32; 32usize] = [
     228, 229, 230, 231, 232, 233, 234, 235, 236, 237, 238, 292, 293, 294, 295, 245, 246,
     247, 248, 249, 250, 251, 252, 253, 254, 255, 256, 257, 239, 240, 241, 242,
 ];
-pub static PAR_MAP_14: [u32; 151usize] = [
+pub static PAR_MAP_14: [u32; 152usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 439, 440, 441, 442,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 440, 441, 442,
     443, 444, 445, 446, 447, 448, 449, 450, 451, 452, 453, 454, 455, 456, 457, 458, 459,
-    460, 461, 462, 463, 464, 465, 466, 467, 468, 469, 470,
+    460, 461, 462, 463, 464, 465, 466, 467, 468, 469, 470, 471,
 ];
 pub static VAR_MAP_15: [u32; 32usize] = [
     228, 229, 230, 231, 232, 233, 234, 239, 240, 241, 242, 296, 297, 298, 299, 258, 259,
     260, 261, 262, 263, 264, 265, 266, 267, 268, 269, 270, 235, 236, 237, 238,
 ];
-pub static PAR_MAP_15: [u32; 151usize] = [
+pub static PAR_MAP_15: [u32; 152usize] = [
     0, 1, 2, 3, 4, 5, 6, 16, 17, 18, 19, 20, 21, 22, 23, 24, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 471, 472, 473, 474,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 472, 473, 474,
     475, 476, 477, 478, 479, 480, 481, 482, 483, 484, 485, 486, 487, 488, 489, 490, 491,
-    492, 493, 494, 495, 496, 497, 498, 499, 500, 501, 502,
+    492, 493, 494, 495, 496, 497, 498, 499, 500, 501, 502, 503,
 ];
-pub static VAR_MAP_16: [u32; 34usize] = [
+pub static VAR_MAP_16: [u32; 38usize] = [
     285, 286, 287, 288, 289, 290, 291, 300, 301, 342, 343, 344, 345, 346, 347, 348, 349,
-    350, 353, 354, 328, 329, 330, 331, 332, 333, 334, 335, 336, 337, 338, 339, 340, 341,
+    350, 351, 352, 353, 354, 355, 356, 328, 329, 330, 331, 332, 333, 334, 335, 336, 337,
+    338, 339, 340, 341,
 ];
-pub static PAR_MAP_16: [u32; 123usize] = [
+pub static PAR_MAP_16: [u32; 124usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 139, 140, 141, 142,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 140, 141, 142,
+    143,
 ];
 pub static VAR_MAP_17: [u32; 32usize] = [
     285, 286, 287, 288, 289, 290, 291, 292, 293, 294, 295, 349, 350, 351, 352, 302, 303,
     304, 305, 306, 307, 308, 309, 310, 311, 312, 313, 314, 296, 297, 298, 299,
 ];
-pub static PAR_MAP_17: [u32; 151usize] = [
+pub static PAR_MAP_17: [u32; 152usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 503, 504, 505, 506,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 504, 505, 506,
     507, 508, 509, 510, 511, 512, 513, 514, 515, 516, 517, 518, 519, 520, 521, 522, 523,
-    524, 525, 526, 527, 528, 529, 530, 531, 532, 533, 534,
+    524, 525, 526, 527, 528, 529, 530, 531, 532, 533, 534, 535,
 ];
 pub static VAR_MAP_18: [u32; 32usize] = [
     285, 286, 287, 288, 289, 290, 291, 296, 297, 298, 299, 353, 354, 355, 356, 315, 316,
     317, 318, 319, 320, 321, 322, 323, 324, 325, 326, 327, 292, 293, 294, 295,
 ];
-pub static PAR_MAP_18: [u32; 151usize] = [
+pub static PAR_MAP_18: [u32; 152usize] = [
     0, 1, 2, 3, 4, 5, 6, 16, 17, 18, 19, 20, 21, 22, 23, 24, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 535, 536, 537, 538,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 536, 537, 538,
     539, 540, 541, 542, 543, 544, 545, 546, 547, 548, 549, 550, 551, 552, 553, 554, 555,
-    556, 557, 558, 559, 560, 561, 562, 563, 564, 565, 566,
+    556, 557, 558, 559, 560, 561, 562, 563, 564, 565, 566, 567,
 ];
-pub static VAR_MAP_19: [u32; 34usize] = [
+pub static VAR_MAP_19: [u32; 38usize] = [
     342, 343, 344, 345, 346, 347, 348, 357, 358, 399, 400, 401, 402, 403, 404, 405, 406,
-    407, 410, 411, 385, 386, 387, 388, 389, 390, 391, 392, 393, 394, 395, 396, 397, 398,
+    407, 408, 409, 410, 411, 412, 413, 385, 386, 387, 388, 389, 390, 391, 392, 393, 394,
+    395, 396, 397, 398,
 ];
-pub static PAR_MAP_19: [u32; 123usize] = [
+pub static PAR_MAP_19: [u32; 124usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 143, 144, 145, 146,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 144, 145, 146,
+    147,
 ];
 pub static VAR_MAP_20: [u32; 32usize] = [
     342, 343, 344, 345, 346, 347, 348, 349, 350, 351, 352, 406, 407, 408, 409, 359, 360,
     361, 362, 363, 364, 365, 366, 367, 368, 369, 370, 371, 353, 354, 355, 356,
 ];
-pub static PAR_MAP_20: [u32; 151usize] = [
+pub static PAR_MAP_20: [u32; 152usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 567, 568, 569, 570,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 568, 569, 570,
     571, 572, 573, 574, 575, 576, 577, 578, 579, 580, 581, 582, 583, 584, 585, 586, 587,
-    588, 589, 590, 591, 592, 593, 594, 595, 596, 597, 598,
+    588, 589, 590, 591, 592, 593, 594, 595, 596, 597, 598, 599,
 ];
 pub static VAR_MAP_21: [u32; 32usize] = [
     342, 343, 344, 345, 346, 347, 348, 353, 354, 355, 356, 410, 411, 412, 413, 372, 373,
     374, 375, 376, 377, 378, 379, 380, 381, 382, 383, 384, 349, 350, 351, 352,
 ];
-pub static PAR_MAP_21: [u32; 151usize] = [
+pub static PAR_MAP_21: [u32; 152usize] = [
     0, 1, 2, 3, 4, 5, 6, 16, 17, 18, 19, 20, 21, 22, 23, 24, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 599, 600, 601, 602,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 600, 601, 602,
     603, 604, 605, 606, 607, 608, 609, 610, 611, 612, 613, 614, 615, 616, 617, 618, 619,
-    620, 621, 622, 623, 624, 625, 626, 627, 628, 629, 630,
+    620, 621, 622, 623, 624, 625, 626, 627, 628, 629, 630, 631,
 ];
-pub static VAR_MAP_22: [u32; 34usize] = [
+pub static VAR_MAP_22: [u32; 38usize] = [
     399, 400, 401, 402, 403, 404, 405, 414, 415, 456, 457, 458, 459, 460, 461, 462, 463,
-    464, 467, 468, 442, 443, 444, 445, 446, 447, 448, 449, 450, 451, 452, 453, 454, 455,
+    464, 465, 466, 467, 468, 469, 470, 442, 443, 444, 445, 446, 447, 448, 449, 450, 451,
+    452, 453, 454, 455,
 ];
-pub static PAR_MAP_22: [u32; 123usize] = [
+pub static PAR_MAP_22: [u32; 124usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 147, 148, 149, 150,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 148, 149, 150,
+    151,
 ];
 pub static VAR_MAP_23: [u32; 32usize] = [
     399, 400, 401, 402, 403, 404, 405, 406, 407, 408, 409, 463, 464, 465, 466, 416, 417,
     418, 419, 420, 421, 422, 423, 424, 425, 426, 427, 428, 410, 411, 412, 413,
 ];
-pub static PAR_MAP_23: [u32; 151usize] = [
+pub static PAR_MAP_23: [u32; 152usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 631, 632, 633, 634,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 632, 633, 634,
     635, 636, 637, 638, 639, 640, 641, 642, 643, 644, 645, 646, 647, 648, 649, 650, 651,
-    652, 653, 654, 655, 656, 657, 658, 659, 660, 661, 662,
+    652, 653, 654, 655, 656, 657, 658, 659, 660, 661, 662, 663,
 ];
 pub static VAR_MAP_24: [u32; 32usize] = [
     399, 400, 401, 402, 403, 404, 405, 410, 411, 412, 413, 467, 468, 469, 470, 429, 430,
     431, 432, 433, 434, 435, 436, 437, 438, 439, 440, 441, 406, 407, 408, 409,
 ];
-pub static PAR_MAP_24: [u32; 151usize] = [
+pub static PAR_MAP_24: [u32; 152usize] = [
     0, 1, 2, 3, 4, 5, 6, 16, 17, 18, 19, 20, 21, 22, 23, 24, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 663, 664, 665, 666,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 664, 665, 666,
     667, 668, 669, 670, 671, 672, 673, 674, 675, 676, 677, 678, 679, 680, 681, 682, 683,
-    684, 685, 686, 687, 688, 689, 690, 691, 692, 693, 694,
+    684, 685, 686, 687, 688, 689, 690, 691, 692, 693, 694, 695,
 ];
-pub static VAR_MAP_25: [u32; 34usize] = [
+pub static VAR_MAP_25: [u32; 38usize] = [
     456, 457, 458, 459, 460, 461, 462, 471, 472, 513, 514, 515, 516, 517, 518, 519, 520,
-    521, 524, 525, 499, 500, 501, 502, 503, 504, 505, 506, 507, 508, 509, 510, 511, 512,
+    521, 522, 523, 524, 525, 526, 527, 499, 500, 501, 502, 503, 504, 505, 506, 507, 508,
+    509, 510, 511, 512,
 ];
-pub static PAR_MAP_25: [u32; 123usize] = [
+pub static PAR_MAP_25: [u32; 124usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 151, 152, 153, 154,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 152, 153, 154,
+    155,
 ];
 pub static VAR_MAP_26: [u32; 32usize] = [
     456, 457, 458, 459, 460, 461, 462, 463, 464, 465, 466, 520, 521, 522, 523, 473, 474,
     475, 476, 477, 478, 479, 480, 481, 482, 483, 484, 485, 467, 468, 469, 470,
 ];
-pub static PAR_MAP_26: [u32; 151usize] = [
+pub static PAR_MAP_26: [u32; 152usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 695, 696, 697, 698,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 696, 697, 698,
     699, 700, 701, 702, 703, 704, 705, 706, 707, 708, 709, 710, 711, 712, 713, 714, 715,
-    716, 717, 718, 719, 720, 721, 722, 723, 724, 725, 726,
+    716, 717, 718, 719, 720, 721, 722, 723, 724, 725, 726, 727,
 ];
 pub static VAR_MAP_27: [u32; 32usize] = [
     456, 457, 458, 459, 460, 461, 462, 467, 468, 469, 470, 524, 525, 526, 527, 486, 487,
     488, 489, 490, 491, 492, 493, 494, 495, 496, 497, 498, 463, 464, 465, 466,
 ];
-pub static PAR_MAP_27: [u32; 151usize] = [
+pub static PAR_MAP_27: [u32; 152usize] = [
     0, 1, 2, 3, 4, 5, 6, 16, 17, 18, 19, 20, 21, 22, 23, 24, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 727, 728, 729, 730,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 728, 729, 730,
     731, 732, 733, 734, 735, 736, 737, 738, 739, 740, 741, 742, 743, 744, 745, 746, 747,
-    748, 749, 750, 751, 752, 753, 754, 755, 756, 757, 758,
+    748, 749, 750, 751, 752, 753, 754, 755, 756, 757, 758, 759,
 ];
-pub static VAR_MAP_28: [u32; 34usize] = [
+pub static VAR_MAP_28: [u32; 38usize] = [
     513, 514, 515, 516, 517, 518, 519, 528, 529, 570, 571, 572, 573, 574, 575, 576, 577,
-    578, 581, 582, 556, 557, 558, 559, 560, 561, 562, 563, 564, 565, 566, 567, 568, 569,
+    578, 579, 580, 581, 582, 583, 584, 556, 557, 558, 559, 560, 561, 562, 563, 564, 565,
+    566, 567, 568, 569,
 ];
-pub static PAR_MAP_28: [u32; 123usize] = [
+pub static PAR_MAP_28: [u32; 124usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 155, 156, 157, 158,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 156, 157, 158,
+    159,
 ];
 pub static VAR_MAP_29: [u32; 32usize] = [
     513, 514, 515, 516, 517, 518, 519, 520, 521, 522, 523, 577, 578, 579, 580, 530, 531,
     532, 533, 534, 535, 536, 537, 538, 539, 540, 541, 542, 524, 525, 526, 527,
 ];
-pub static PAR_MAP_29: [u32; 151usize] = [
+pub static PAR_MAP_29: [u32; 152usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 759, 760, 761, 762,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 760, 761, 762,
     763, 764, 765, 766, 767, 768, 769, 770, 771, 772, 773, 774, 775, 776, 777, 778, 779,
-    780, 781, 782, 783, 784, 785, 786, 787, 788, 789, 790,
+    780, 781, 782, 783, 784, 785, 786, 787, 788, 789, 790, 791,
 ];
 pub static VAR_MAP_30: [u32; 32usize] = [
     513, 514, 515, 516, 517, 518, 519, 524, 525, 526, 527, 581, 582, 583, 584, 543, 544,
     545, 546, 547, 548, 549, 550, 551, 552, 553, 554, 555, 520, 521, 522, 523,
 ];
-pub static PAR_MAP_30: [u32; 151usize] = [
+pub static PAR_MAP_30: [u32; 152usize] = [
     0, 1, 2, 3, 4, 5, 6, 16, 17, 18, 19, 20, 21, 22, 23, 24, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 791, 792, 793, 794,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 792, 793, 794,
     795, 796, 797, 798, 799, 800, 801, 802, 803, 804, 805, 806, 807, 808, 809, 810, 811,
-    812, 813, 814, 815, 816, 817, 818, 819, 820, 821, 822,
+    812, 813, 814, 815, 816, 817, 818, 819, 820, 821, 822, 823,
 ];
-pub static VAR_MAP_31: [u32; 34usize] = [
+pub static VAR_MAP_31: [u32; 38usize] = [
     570, 571, 572, 573, 574, 575, 576, 585, 586, 627, 628, 629, 630, 631, 632, 633, 634,
-    635, 638, 639, 613, 614, 615, 616, 617, 618, 619, 620, 621, 622, 623, 624, 625, 626,
+    635, 636, 637, 638, 639, 640, 641, 613, 614, 615, 616, 617, 618, 619, 620, 621, 622,
+    623, 624, 625, 626,
 ];
-pub static PAR_MAP_31: [u32; 123usize] = [
+pub static PAR_MAP_31: [u32; 124usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 159, 160, 161, 162,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 160, 161, 162,
+    163,
 ];
 pub static VAR_MAP_32: [u32; 32usize] = [
     570, 571, 572, 573, 574, 575, 576, 577, 578, 579, 580, 634, 635, 636, 637, 587, 588,
     589, 590, 591, 592, 593, 594, 595, 596, 597, 598, 599, 581, 582, 583, 584,
 ];
-pub static PAR_MAP_32: [u32; 151usize] = [
+pub static PAR_MAP_32: [u32; 152usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 823, 824, 825, 826,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 824, 825, 826,
     827, 828, 829, 830, 831, 832, 833, 834, 835, 836, 837, 838, 839, 840, 841, 842, 843,
-    844, 845, 846, 847, 848, 849, 850, 851, 852, 853, 854,
+    844, 845, 846, 847, 848, 849, 850, 851, 852, 853, 854, 855,
 ];
 pub static VAR_MAP_33: [u32; 32usize] = [
     570, 571, 572, 573, 574, 575, 576, 581, 582, 583, 584, 638, 639, 640, 641, 600, 601,
     602, 603, 604, 605, 606, 607, 608, 609, 610, 611, 612, 577, 578, 579, 580,
 ];
-pub static PAR_MAP_33: [u32; 151usize] = [
+pub static PAR_MAP_33: [u32; 152usize] = [
     0, 1, 2, 3, 4, 5, 6, 16, 17, 18, 19, 20, 21, 22, 23, 24, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 855, 856, 857, 858,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 856, 857, 858,
     859, 860, 861, 862, 863, 864, 865, 866, 867, 868, 869, 870, 871, 872, 873, 874, 875,
-    876, 877, 878, 879, 880, 881, 882, 883, 884, 885, 886,
+    876, 877, 878, 879, 880, 881, 882, 883, 884, 885, 886, 887,
 ];
-pub static VAR_MAP_34: [u32; 34usize] = [
+pub static VAR_MAP_34: [u32; 38usize] = [
     627, 628, 629, 630, 631, 632, 633, 642, 643, 684, 685, 686, 687, 688, 689, 690, 691,
-    692, 695, 696, 670, 671, 672, 673, 674, 675, 676, 677, 678, 679, 680, 681, 682, 683,
+    692, 693, 694, 695, 696, 697, 698, 670, 671, 672, 673, 674, 675, 676, 677, 678, 679,
+    680, 681, 682, 683,
 ];
-pub static PAR_MAP_34: [u32; 123usize] = [
+pub static PAR_MAP_34: [u32; 124usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 163, 164, 165, 166,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 164, 165, 166,
+    167,
 ];
 pub static VAR_MAP_35: [u32; 32usize] = [
     627, 628, 629, 630, 631, 632, 633, 634, 635, 636, 637, 691, 692, 693, 694, 644, 645,
     646, 647, 648, 649, 650, 651, 652, 653, 654, 655, 656, 638, 639, 640, 641,
 ];
-pub static PAR_MAP_35: [u32; 151usize] = [
+pub static PAR_MAP_35: [u32; 152usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 887, 888, 889, 890,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 888, 889, 890,
     891, 892, 893, 894, 895, 896, 897, 898, 899, 900, 901, 902, 903, 904, 905, 906, 907,
-    908, 909, 910, 911, 912, 913, 914, 915, 916, 917, 918,
+    908, 909, 910, 911, 912, 913, 914, 915, 916, 917, 918, 919,
 ];
 pub static VAR_MAP_36: [u32; 32usize] = [
     627, 628, 629, 630, 631, 632, 633, 638, 639, 640, 641, 695, 696, 697, 698, 657, 658,
     659, 660, 661, 662, 663, 664, 665, 666, 667, 668, 669, 634, 635, 636, 637,
 ];
-pub static PAR_MAP_36: [u32; 151usize] = [
+pub static PAR_MAP_36: [u32; 152usize] = [
     0, 1, 2, 3, 4, 5, 6, 16, 17, 18, 19, 20, 21, 22, 23, 24, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 919, 920, 921, 922,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 920, 921, 922,
     923, 924, 925, 926, 927, 928, 929, 930, 931, 932, 933, 934, 935, 936, 937, 938, 939,
-    940, 941, 942, 943, 944, 945, 946, 947, 948, 949, 950,
+    940, 941, 942, 943, 944, 945, 946, 947, 948, 949, 950, 951,
 ];
-pub static VAR_MAP_37: [u32; 34usize] = [
+pub static VAR_MAP_37: [u32; 38usize] = [
     684, 685, 686, 687, 688, 689, 690, 699, 700, 741, 742, 743, 744, 745, 746, 747, 748,
-    749, 752, 753, 727, 728, 729, 730, 731, 732, 733, 734, 735, 736, 737, 738, 739, 740,
+    749, 750, 751, 752, 753, 754, 755, 727, 728, 729, 730, 731, 732, 733, 734, 735, 736,
+    737, 738, 739, 740,
 ];
-pub static PAR_MAP_37: [u32; 123usize] = [
+pub static PAR_MAP_37: [u32; 124usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 167, 168, 169, 170,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 168, 169, 170,
+    171,
 ];
 pub static VAR_MAP_38: [u32; 32usize] = [
     684, 685, 686, 687, 688, 689, 690, 691, 692, 693, 694, 748, 749, 750, 751, 701, 702,
     703, 704, 705, 706, 707, 708, 709, 710, 711, 712, 713, 695, 696, 697, 698,
 ];
-pub static PAR_MAP_38: [u32; 151usize] = [
+pub static PAR_MAP_38: [u32; 152usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 951, 952, 953, 954,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 952, 953, 954,
     955, 956, 957, 958, 959, 960, 961, 962, 963, 964, 965, 966, 967, 968, 969, 970, 971,
-    972, 973, 974, 975, 976, 977, 978, 979, 980, 981, 982,
+    972, 973, 974, 975, 976, 977, 978, 979, 980, 981, 982, 983,
 ];
 pub static VAR_MAP_39: [u32; 32usize] = [
     684, 685, 686, 687, 688, 689, 690, 695, 696, 697, 698, 752, 753, 754, 755, 714, 715,
     716, 717, 718, 719, 720, 721, 722, 723, 724, 725, 726, 691, 692, 693, 694,
 ];
-pub static PAR_MAP_39: [u32; 151usize] = [
+pub static PAR_MAP_39: [u32; 152usize] = [
     0, 1, 2, 3, 4, 5, 6, 16, 17, 18, 19, 20, 21, 22, 23, 24, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 983, 984, 985, 986,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 984, 985, 986,
     987, 988, 989, 990, 991, 992, 993, 994, 995, 996, 997, 998, 999, 1000, 1001, 1002,
-    1003, 1004, 1005, 1006, 1007, 1008, 1009, 1010, 1011, 1012, 1013, 1014,
+    1003, 1004, 1005, 1006, 1007, 1008, 1009, 1010, 1011, 1012, 1013, 1014, 1015,
 ];
-pub static VAR_MAP_40: [u32; 34usize] = [
+pub static VAR_MAP_40: [u32; 38usize] = [
     741, 742, 743, 744, 745, 746, 747, 756, 757, 798, 799, 800, 801, 802, 803, 804, 805,
-    806, 809, 810, 784, 785, 786, 787, 788, 789, 790, 791, 792, 793, 794, 795, 796, 797,
+    806, 807, 808, 809, 810, 811, 812, 784, 785, 786, 787, 788, 789, 790, 791, 792, 793,
+    794, 795, 796, 797,
 ];
-pub static PAR_MAP_40: [u32; 123usize] = [
+pub static PAR_MAP_40: [u32; 124usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 171, 172, 173, 174,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 172, 173, 174,
+    175,
 ];
 pub static VAR_MAP_41: [u32; 32usize] = [
     741, 742, 743, 744, 745, 746, 747, 748, 749, 750, 751, 805, 806, 807, 808, 758, 759,
     760, 761, 762, 763, 764, 765, 766, 767, 768, 769, 770, 752, 753, 754, 755,
 ];
-pub static PAR_MAP_41: [u32; 151usize] = [
+pub static PAR_MAP_41: [u32; 152usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 1015, 1016, 1017,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 1016, 1017,
     1018, 1019, 1020, 1021, 1022, 1023, 1024, 1025, 1026, 1027, 1028, 1029, 1030, 1031,
     1032, 1033, 1034, 1035, 1036, 1037, 1038, 1039, 1040, 1041, 1042, 1043, 1044, 1045,
-    1046,
+    1046, 1047,
 ];
 pub static VAR_MAP_42: [u32; 32usize] = [
     741, 742, 743, 744, 745, 746, 747, 752, 753, 754, 755, 809, 810, 811, 812, 771, 772,
     773, 774, 775, 776, 777, 778, 779, 780, 781, 782, 783, 748, 749, 750, 751,
 ];
-pub static PAR_MAP_42: [u32; 151usize] = [
+pub static PAR_MAP_42: [u32; 152usize] = [
     0, 1, 2, 3, 4, 5, 6, 16, 17, 18, 19, 20, 21, 22, 23, 24, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 1047, 1048, 1049,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 1048, 1049,
     1050, 1051, 1052, 1053, 1054, 1055, 1056, 1057, 1058, 1059, 1060, 1061, 1062, 1063,
     1064, 1065, 1066, 1067, 1068, 1069, 1070, 1071, 1072, 1073, 1074, 1075, 1076, 1077,
-    1078,
+    1078, 1079,
 ];
-pub static VAR_MAP_43: [u32; 34usize] = [
+pub static VAR_MAP_43: [u32; 38usize] = [
     798, 799, 800, 801, 802, 803, 804, 813, 814, 855, 856, 857, 858, 859, 860, 861, 862,
-    863, 866, 867, 841, 842, 843, 844, 845, 846, 847, 848, 849, 850, 851, 852, 853, 854,
+    863, 864, 865, 866, 867, 868, 869, 841, 842, 843, 844, 845, 846, 847, 848, 849, 850,
+    851, 852, 853, 854,
 ];
-pub static PAR_MAP_43: [u32; 123usize] = [
+pub static PAR_MAP_43: [u32; 124usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 175, 176, 177, 178,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 176, 177, 178,
+    179,
 ];
 pub static VAR_MAP_44: [u32; 32usize] = [
     798, 799, 800, 801, 802, 803, 804, 805, 806, 807, 808, 862, 863, 864, 865, 815, 816,
     817, 818, 819, 820, 821, 822, 823, 824, 825, 826, 827, 809, 810, 811, 812,
 ];
-pub static PAR_MAP_44: [u32; 151usize] = [
+pub static PAR_MAP_44: [u32; 152usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 1079, 1080, 1081,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 1080, 1081,
     1082, 1083, 1084, 1085, 1086, 1087, 1088, 1089, 1090, 1091, 1092, 1093, 1094, 1095,
     1096, 1097, 1098, 1099, 1100, 1101, 1102, 1103, 1104, 1105, 1106, 1107, 1108, 1109,
-    1110,
+    1110, 1111,
 ];
 pub static VAR_MAP_45: [u32; 32usize] = [
     798, 799, 800, 801, 802, 803, 804, 809, 810, 811, 812, 866, 867, 868, 869, 828, 829,
     830, 831, 832, 833, 834, 835, 836, 837, 838, 839, 840, 805, 806, 807, 808,
 ];
-pub static PAR_MAP_45: [u32; 151usize] = [
+pub static PAR_MAP_45: [u32; 152usize] = [
     0, 1, 2, 3, 4, 5, 6, 16, 17, 18, 19, 20, 21, 22, 23, 24, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 1111, 1112, 1113,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 1112, 1113,
     1114, 1115, 1116, 1117, 1118, 1119, 1120, 1121, 1122, 1123, 1124, 1125, 1126, 1127,
     1128, 1129, 1130, 1131, 1132, 1133, 1134, 1135, 1136, 1137, 1138, 1139, 1140, 1141,
-    1142,
+    1142, 1143,
 ];
-pub static VAR_MAP_46: [u32; 34usize] = [
+pub static VAR_MAP_46: [u32; 38usize] = [
     855, 856, 857, 858, 859, 860, 861, 870, 871, 912, 913, 914, 915, 916, 917, 918, 919,
-    920, 923, 924, 898, 899, 900, 901, 902, 903, 904, 905, 906, 907, 908, 909, 910, 911,
+    920, 921, 922, 923, 924, 925, 926, 898, 899, 900, 901, 902, 903, 904, 905, 906, 907,
+    908, 909, 910, 911,
 ];
-pub static PAR_MAP_46: [u32; 123usize] = [
+pub static PAR_MAP_46: [u32; 124usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 179, 180, 181, 182,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 180, 181, 182,
+    183,
 ];
 pub static VAR_MAP_47: [u32; 32usize] = [
     855, 856, 857, 858, 859, 860, 861, 862, 863, 864, 865, 919, 920, 921, 922, 872, 873,
     874, 875, 876, 877, 878, 879, 880, 881, 882, 883, 884, 866, 867, 868, 869,
 ];
-pub static PAR_MAP_47: [u32; 151usize] = [
+pub static PAR_MAP_47: [u32; 152usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 1143, 1144, 1145,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 1144, 1145,
     1146, 1147, 1148, 1149, 1150, 1151, 1152, 1153, 1154, 1155, 1156, 1157, 1158, 1159,
     1160, 1161, 1162, 1163, 1164, 1165, 1166, 1167, 1168, 1169, 1170, 1171, 1172, 1173,
-    1174,
+    1174, 1175,
 ];
 pub static VAR_MAP_48: [u32; 32usize] = [
     855, 856, 857, 858, 859, 860, 861, 866, 867, 868, 869, 923, 924, 925, 926, 885, 886,
     887, 888, 889, 890, 891, 892, 893, 894, 895, 896, 897, 862, 863, 864, 865,
 ];
-pub static PAR_MAP_48: [u32; 151usize] = [
+pub static PAR_MAP_48: [u32; 152usize] = [
     0, 1, 2, 3, 4, 5, 6, 16, 17, 18, 19, 20, 21, 22, 23, 24, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 1175, 1176, 1177,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 1176, 1177,
     1178, 1179, 1180, 1181, 1182, 1183, 1184, 1185, 1186, 1187, 1188, 1189, 1190, 1191,
     1192, 1193, 1194, 1195, 1196, 1197, 1198, 1199, 1200, 1201, 1202, 1203, 1204, 1205,
-    1206,
+    1206, 1207,
 ];
-pub static KKT_PERM: [u32; 2398usize] = [
-    935, 964, 938, 998, 939, 999, 934, 963, 936, 937, 989, 988, 987, 986, 985, 984, 983,
-    982, 977, 976, 975, 974, 973, 972, 971, 990, 978, 28, 970, 20, 21, 22, 23, 24, 25,
-    26, 27, 991, 979, 29, 967, 17, 1030, 995, 1032, 1031, 997, 996, 981, 969, 19, 18,
-    966, 968, 980, 965, 992, 994, 993, 927, 928, 1027, 1029, 1028, 940, 941, 1024, 1023,
-    1022, 1021, 1020, 1019, 1018, 1017, 1012, 1011, 1010, 1009, 1008, 1007, 1006, 1025,
-    1013, 41, 1005, 33, 34, 35, 36, 37, 38, 39, 40, 1026, 1014, 42, 1002, 30, 1016, 1004,
-    32, 31, 1001, 1003, 1015, 1000, 9, 10, 13, 14, 7, 12, 11, 8, 1080, 1079, 1078, 1077,
-    1076, 1075, 1074, 1073, 1068, 1067, 1066, 1065, 1064, 1063, 1062, 1081, 1069, 85,
-    1061, 77, 78, 79, 80, 81, 82, 83, 84, 1082, 1070, 86, 1058, 74, 1121, 1086, 1123,
-    1122, 1088, 1087, 1072, 1060, 76, 75, 1057, 1059, 1071, 1056, 43, 56, 55, 54, 53, 52,
-    51, 50, 49, 48, 47, 46, 45, 951, 952, 953, 954, 955, 956, 957, 958, 959, 960, 961,
-    962, 949, 1083, 1085, 1084, 44, 950, 1118, 1120, 1119, 1115, 1114, 1113, 1112, 1111,
-    1110, 1109, 1108, 1103, 1102, 1101, 1100, 1099, 1098, 1097, 1116, 1104, 98, 1096, 90,
-    91, 92, 93, 94, 95, 96, 97, 1117, 1105, 99, 1093, 87, 1107, 1095, 89, 88, 1092, 1094,
-    1106, 1091, 1033, 1036, 119, 1038, 1034, 72, 1035, 177, 1130, 118, 1037, 945, 62,
-    930, 947, 942, 929, 944, 931, 4, 63, 948, 120, 1039, 61, 946, 943, 16, 15, 73, 1055,
-    1089, 1090, 1054, 1146, 1180, 1181, 1145, 1124, 1127, 176, 1129, 1125, 129, 1126,
-    1237, 1271, 1272, 1236, 234, 1221, 175, 1128, 1217, 291, 1312, 232, 1219, 1215, 1218,
-    233, 1220, 1216, 186, 187, 1328, 1362, 1363, 1327, 1306, 1309, 290, 1311, 1307, 243,
-    1308, 1419, 1453, 1454, 1418, 348, 1403, 289, 1310, 1399, 405, 1494, 346, 1401, 1397,
-    1400, 347, 1402, 1398, 300, 301, 1510, 1544, 1545, 1509, 1488, 1491, 404, 1493, 1489,
-    357, 1490, 1601, 1635, 1636, 1600, 462, 1585, 403, 1492, 1581, 519, 1676, 460, 1583,
-    1579, 1582, 461, 1584, 1580, 414, 415, 1692, 1726, 1727, 1691, 1670, 1673, 518, 1675,
-    1671, 471, 1672, 1783, 1817, 1818, 1782, 576, 1767, 517, 1674, 1763, 633, 1858, 574,
-    1765, 1761, 1764, 575, 1766, 1762, 528, 529, 1874, 1908, 1909, 1873, 1852, 1855, 632,
-    1857, 1853, 585, 1854, 1965, 1999, 2000, 1964, 690, 1949, 631, 1856, 1945, 747, 2040,
-    688, 1947, 1943, 1946, 689, 1948, 1944, 642, 643, 2056, 2090, 2091, 2055, 2034, 2037,
-    746, 2039, 2035, 699, 2036, 2147, 2181, 2182, 2146, 804, 2131, 745, 2038, 2127, 861,
-    2222, 802, 2129, 2125, 2128, 803, 2130, 2126, 756, 757, 2238, 2272, 2273, 2237, 2216,
-    2219, 860, 2221, 2217, 813, 2218, 898, 2328, 919, 2329, 920, 2314, 899, 2363, 923,
-    911, 910, 909, 908, 907, 906, 905, 904, 903, 902, 901, 900, 2316, 2317, 2318, 2319,
-    2320, 2321, 2322, 2323, 2324, 2325, 2326, 2327, 2364, 924, 2315, 917, 915, 2310,
-    2312, 918, 2313, 859, 2220, 914, 916, 2311, 2309, 871, 870, 2308, 2307, 913, 912,
-    841, 854, 853, 852, 851, 850, 849, 848, 847, 846, 845, 844, 843, 2225, 2226, 2227,
-    2228, 2229, 2230, 2231, 2232, 2233, 2234, 2235, 2236, 2223, 2357, 2359, 2358, 842,
-    2224, 2392, 2394, 2393, 2389, 2388, 2387, 2386, 2385, 2384, 2383, 2382, 2377, 2376,
-    2375, 2374, 2373, 2372, 2371, 2390, 2378, 896, 2370, 888, 889, 890, 891, 892, 893,
-    894, 895, 2391, 2379, 897, 2367, 885, 2381, 2369, 887, 886, 2366, 2368, 2380, 2365,
-    926, 925, 2354, 2353, 2352, 2351, 2350, 2349, 2348, 2347, 2342, 2341, 2340, 2339,
-    2338, 2337, 2336, 2355, 2343, 883, 2335, 875, 876, 877, 878, 879, 880, 881, 882,
-    2356, 2344, 884, 2332, 872, 2395, 2360, 2397, 2396, 2362, 2361, 2346, 2334, 874, 873,
-    2331, 2333, 2345, 2330, 922, 921, 857, 855, 856, 858, 862, 867, 866, 863, 784, 797,
-    796, 795, 794, 793, 792, 791, 790, 789, 788, 787, 786, 2134, 2135, 2136, 2137, 2138,
-    2139, 2140, 2141, 2142, 2143, 2144, 2145, 2132, 2266, 2268, 2267, 785, 2133, 2301,
-    2303, 2302, 2298, 2297, 2296, 2295, 2294, 2293, 2292, 2291, 2286, 2285, 2284, 2283,
-    2282, 2281, 2280, 2299, 2287, 839, 2279, 831, 832, 833, 834, 835, 836, 837, 838,
-    2300, 2288, 840, 2276, 828, 2290, 2278, 830, 829, 2275, 2277, 2289, 2274, 868, 869,
-    2263, 2262, 2261, 2260, 2259, 2258, 2257, 2256, 2251, 2250, 2249, 2248, 2247, 2246,
-    2245, 2264, 2252, 826, 2244, 818, 819, 820, 821, 822, 823, 824, 825, 2265, 2253, 827,
-    2241, 815, 2304, 2269, 2306, 2305, 2271, 2270, 2255, 2243, 817, 816, 2240, 2242,
-    2254, 2239, 864, 865, 798, 799, 800, 801, 814, 805, 810, 809, 806, 727, 740, 739,
-    738, 737, 736, 735, 734, 733, 732, 731, 730, 729, 2043, 2044, 2045, 2046, 2047, 2048,
-    2049, 2050, 2051, 2052, 2053, 2054, 2041, 2175, 2177, 2176, 728, 2042, 2210, 2212,
-    2211, 2207, 2206, 2205, 2204, 2203, 2202, 2201, 2200, 2195, 2194, 2193, 2192, 2191,
-    2190, 2189, 2208, 2196, 782, 2188, 774, 775, 776, 777, 778, 779, 780, 781, 2209,
-    2197, 783, 2185, 771, 2199, 2187, 773, 772, 2184, 2186, 2198, 2183, 811, 812, 2172,
-    2171, 2170, 2169, 2168, 2167, 2166, 2165, 2160, 2159, 2158, 2157, 2156, 2155, 2154,
-    2173, 2161, 769, 2153, 761, 762, 763, 764, 765, 766, 767, 768, 2174, 2162, 770, 2150,
-    758, 2213, 2178, 2215, 2214, 2180, 2179, 2164, 2152, 760, 759, 2149, 2151, 2163,
-    2148, 807, 808, 743, 741, 742, 744, 748, 753, 752, 749, 670, 683, 682, 681, 680, 679,
-    678, 677, 676, 675, 674, 673, 672, 1952, 1953, 1954, 1955, 1956, 1957, 1958, 1959,
-    1960, 1961, 1962, 1963, 1950, 2084, 2086, 2085, 671, 1951, 2119, 2121, 2120, 2116,
-    2115, 2114, 2113, 2112, 2111, 2110, 2109, 2104, 2103, 2102, 2101, 2100, 2099, 2098,
-    2117, 2105, 725, 2097, 717, 718, 719, 720, 721, 722, 723, 724, 2118, 2106, 726, 2094,
-    714, 2108, 2096, 716, 715, 2093, 2095, 2107, 2092, 754, 755, 2081, 2080, 2079, 2078,
-    2077, 2076, 2075, 2074, 2069, 2068, 2067, 2066, 2065, 2064, 2063, 2082, 2070, 712,
-    2062, 704, 705, 706, 707, 708, 709, 710, 711, 2083, 2071, 713, 2059, 701, 2122, 2087,
-    2124, 2123, 2089, 2088, 2073, 2061, 703, 702, 2058, 2060, 2072, 2057, 750, 751, 684,
-    685, 686, 687, 700, 691, 696, 695, 692, 613, 626, 625, 624, 623, 622, 621, 620, 619,
-    618, 617, 616, 615, 1861, 1862, 1863, 1864, 1865, 1866, 1867, 1868, 1869, 1870, 1871,
-    1872, 1859, 1993, 1995, 1994, 614, 1860, 2028, 2030, 2029, 2025, 2024, 2023, 2022,
-    2021, 2020, 2019, 2018, 2013, 2012, 2011, 2010, 2009, 2008, 2007, 2026, 2014, 668,
-    2006, 660, 661, 662, 663, 664, 665, 666, 667, 2027, 2015, 669, 2003, 657, 2017, 2005,
-    659, 658, 2002, 2004, 2016, 2001, 697, 698, 1990, 1989, 1988, 1987, 1986, 1985, 1984,
-    1983, 1978, 1977, 1976, 1975, 1974, 1973, 1972, 1991, 1979, 655, 1971, 647, 648, 649,
-    650, 651, 652, 653, 654, 1992, 1980, 656, 1968, 644, 2031, 1996, 2033, 2032, 1998,
-    1997, 1982, 1970, 646, 645, 1967, 1969, 1981, 1966, 693, 694, 629, 627, 628, 630,
-    634, 639, 638, 635, 556, 569, 568, 567, 566, 565, 564, 563, 562, 561, 560, 559, 558,
-    1770, 1771, 1772, 1773, 1774, 1775, 1776, 1777, 1778, 1779, 1780, 1781, 1768, 1902,
-    1904, 1903, 557, 1769, 1937, 1939, 1938, 1934, 1933, 1932, 1931, 1930, 1929, 1928,
-    1927, 1922, 1921, 1920, 1919, 1918, 1917, 1916, 1935, 1923, 611, 1915, 603, 604, 605,
-    606, 607, 608, 609, 610, 1936, 1924, 612, 1912, 600, 1926, 1914, 602, 601, 1911,
-    1913, 1925, 1910, 640, 641, 1899, 1898, 1897, 1896, 1895, 1894, 1893, 1892, 1887,
-    1886, 1885, 1884, 1883, 1882, 1881, 1900, 1888, 598, 1880, 590, 591, 592, 593, 594,
-    595, 596, 597, 1901, 1889, 599, 1877, 587, 1940, 1905, 1942, 1941, 1907, 1906, 1891,
-    1879, 589, 588, 1876, 1878, 1890, 1875, 636, 637, 570, 571, 572, 573, 586, 577, 582,
-    581, 578, 499, 512, 511, 510, 509, 508, 507, 506, 505, 504, 503, 502, 501, 1679,
-    1680, 1681, 1682, 1683, 1684, 1685, 1686, 1687, 1688, 1689, 1690, 1677, 1811, 1813,
-    1812, 500, 1678, 1846, 1848, 1847, 1843, 1842, 1841, 1840, 1839, 1838, 1837, 1836,
-    1831, 1830, 1829, 1828, 1827, 1826, 1825, 1844, 1832, 554, 1824, 546, 547, 548, 549,
-    550, 551, 552, 553, 1845, 1833, 555, 1821, 543, 1835, 1823, 545, 544, 1820, 1822,
-    1834, 1819, 583, 584, 1808, 1807, 1806, 1805, 1804, 1803, 1802, 1801, 1796, 1795,
-    1794, 1793, 1792, 1791, 1790, 1809, 1797, 541, 1789, 533, 534, 535, 536, 537, 538,
-    539, 540, 1810, 1798, 542, 1786, 530, 1849, 1814, 1851, 1850, 1816, 1815, 1800, 1788,
-    532, 531, 1785, 1787, 1799, 1784, 579, 580, 515, 513, 514, 516, 520, 525, 524, 521,
-    442, 455, 454, 453, 452, 451, 450, 449, 448, 447, 446, 445, 444, 1588, 1589, 1590,
-    1591, 1592, 1593, 1594, 1595, 1596, 1597, 1598, 1599, 1586, 1720, 1722, 1721, 443,
-    1587, 1755, 1757, 1756, 1752, 1751, 1750, 1749, 1748, 1747, 1746, 1745, 1740, 1739,
-    1738, 1737, 1736, 1735, 1734, 1753, 1741, 497, 1733, 489, 490, 491, 492, 493, 494,
-    495, 496, 1754, 1742, 498, 1730, 486, 1744, 1732, 488, 487, 1729, 1731, 1743, 1728,
-    526, 527, 1717, 1716, 1715, 1714, 1713, 1712, 1711, 1710, 1705, 1704, 1703, 1702,
-    1701, 1700, 1699, 1718, 1706, 484, 1698, 476, 477, 478, 479, 480, 481, 482, 483,
-    1719, 1707, 485, 1695, 473, 1758, 1723, 1760, 1759, 1725, 1724, 1709, 1697, 475, 474,
-    1694, 1696, 1708, 1693, 522, 523, 456, 457, 458, 459, 472, 463, 468, 467, 464, 385,
-    398, 397, 396, 395, 394, 393, 392, 391, 390, 389, 388, 387, 1497, 1498, 1499, 1500,
-    1501, 1502, 1503, 1504, 1505, 1506, 1507, 1508, 1495, 1629, 1631, 1630, 386, 1496,
-    1664, 1666, 1665, 1661, 1660, 1659, 1658, 1657, 1656, 1655, 1654, 1649, 1648, 1647,
-    1646, 1645, 1644, 1643, 1662, 1650, 440, 1642, 432, 433, 434, 435, 436, 437, 438,
-    439, 1663, 1651, 441, 1639, 429, 1653, 1641, 431, 430, 1638, 1640, 1652, 1637, 469,
-    470, 1626, 1625, 1624, 1623, 1622, 1621, 1620, 1619, 1614, 1613, 1612, 1611, 1610,
-    1609, 1608, 1627, 1615, 427, 1607, 419, 420, 421, 422, 423, 424, 425, 426, 1628,
-    1616, 428, 1604, 416, 1667, 1632, 1669, 1668, 1634, 1633, 1618, 1606, 418, 417, 1603,
-    1605, 1617, 1602, 465, 466, 401, 399, 400, 402, 406, 411, 410, 407, 328, 341, 340,
-    339, 338, 337, 336, 335, 334, 333, 332, 331, 330, 1406, 1407, 1408, 1409, 1410, 1411,
-    1412, 1413, 1414, 1415, 1416, 1417, 1404, 1538, 1540, 1539, 329, 1405, 1573, 1575,
-    1574, 1570, 1569, 1568, 1567, 1566, 1565, 1564, 1563, 1558, 1557, 1556, 1555, 1554,
-    1553, 1552, 1571, 1559, 383, 1551, 375, 376, 377, 378, 379, 380, 381, 382, 1572,
-    1560, 384, 1548, 372, 1562, 1550, 374, 373, 1547, 1549, 1561, 1546, 412, 413, 1535,
-    1534, 1533, 1532, 1531, 1530, 1529, 1528, 1523, 1522, 1521, 1520, 1519, 1518, 1517,
-    1536, 1524, 370, 1516, 362, 363, 364, 365, 366, 367, 368, 369, 1537, 1525, 371, 1513,
-    359, 1576, 1541, 1578, 1577, 1543, 1542, 1527, 1515, 361, 360, 1512, 1514, 1526,
-    1511, 408, 409, 342, 343, 344, 345, 358, 349, 354, 353, 350, 271, 284, 283, 282, 281,
-    280, 279, 278, 277, 276, 275, 274, 273, 1315, 1316, 1317, 1318, 1319, 1320, 1321,
-    1322, 1323, 1324, 1325, 1326, 1313, 1447, 1449, 1448, 272, 1314, 1482, 1484, 1483,
-    1479, 1478, 1477, 1476, 1475, 1474, 1473, 1472, 1467, 1466, 1465, 1464, 1463, 1462,
-    1461, 1480, 1468, 326, 1460, 318, 319, 320, 321, 322, 323, 324, 325, 1481, 1469, 327,
-    1457, 315, 1471, 1459, 317, 316, 1456, 1458, 1470, 1455, 355, 356, 1444, 1443, 1442,
-    1441, 1440, 1439, 1438, 1437, 1432, 1431, 1430, 1429, 1428, 1427, 1426, 1445, 1433,
-    313, 1425, 305, 306, 307, 308, 309, 310, 311, 312, 1446, 1434, 314, 1422, 302, 1485,
-    1450, 1487, 1486, 1452, 1451, 1436, 1424, 304, 303, 1421, 1423, 1435, 1420, 351, 352,
-    287, 285, 286, 288, 292, 297, 296, 293, 214, 227, 226, 225, 224, 223, 222, 221, 220,
-    219, 218, 217, 216, 1224, 1225, 1226, 1227, 1228, 1229, 1230, 1231, 1232, 1233, 1234,
-    1235, 1222, 1356, 1358, 1357, 215, 1223, 1391, 1393, 1392, 1388, 1387, 1386, 1385,
-    1384, 1383, 1382, 1381, 1376, 1375, 1374, 1373, 1372, 1371, 1370, 1389, 1377, 269,
-    1369, 261, 262, 263, 264, 265, 266, 267, 268, 1390, 1378, 270, 1366, 258, 1380, 1368,
-    260, 259, 1365, 1367, 1379, 1364, 298, 299, 1353, 1352, 1351, 1350, 1349, 1348, 1347,
-    1346, 1341, 1340, 1339, 1338, 1337, 1336, 1335, 1354, 1342, 256, 1334, 248, 249, 250,
-    251, 252, 253, 254, 255, 1355, 1343, 257, 1331, 245, 1394, 1359, 1396, 1395, 1361,
-    1360, 1345, 1333, 247, 246, 1330, 1332, 1344, 1329, 294, 295, 228, 229, 230, 231,
-    244, 235, 240, 239, 236, 157, 170, 169, 168, 167, 166, 165, 164, 163, 162, 161, 160,
-    159, 1133, 1134, 1135, 1136, 1137, 1138, 1139, 1140, 1141, 1142, 1143, 1144, 1131,
-    1265, 1267, 1266, 158, 1132, 1300, 1302, 1301, 1297, 1296, 1295, 1294, 1293, 1292,
-    1291, 1290, 1285, 1284, 1283, 1282, 1281, 1280, 1279, 1298, 1286, 212, 1278, 204,
-    205, 206, 207, 208, 209, 210, 211, 1299, 1287, 213, 1275, 201, 1289, 1277, 203, 202,
-    1274, 1276, 1288, 1273, 241, 242, 1262, 1261, 1260, 1259, 1258, 1257, 1256, 1255,
-    1250, 1249, 1248, 1247, 1246, 1245, 1244, 1263, 1251, 199, 1243, 191, 192, 193, 194,
-    195, 196, 197, 198, 1264, 1252, 200, 1240, 188, 1303, 1268, 1305, 1304, 1270, 1269,
-    1254, 1242, 190, 189, 1239, 1241, 1253, 1238, 237, 238, 173, 171, 172, 174, 178, 183,
-    182, 179, 100, 113, 112, 111, 110, 109, 108, 107, 106, 105, 104, 103, 102, 1042,
-    1043, 1044, 1045, 1046, 1047, 1048, 1049, 1050, 1051, 1052, 1053, 1040, 1174, 1176,
-    1175, 101, 1041, 1209, 1211, 1210, 1206, 1205, 1204, 1203, 1202, 1201, 1200, 1199,
-    1194, 1193, 1192, 1191, 1190, 1189, 1188, 1207, 1195, 155, 1187, 147, 148, 149, 150,
-    151, 152, 153, 154, 1208, 1196, 156, 1184, 144, 1198, 1186, 146, 145, 1183, 1185,
-    1197, 1182, 184, 185, 1171, 1170, 1169, 1168, 1167, 1166, 1165, 1164, 1159, 1158,
-    1157, 1156, 1155, 1154, 1153, 1172, 1160, 142, 1152, 134, 135, 136, 137, 138, 139,
-    140, 141, 1173, 1161, 143, 1149, 131, 1212, 1177, 1214, 1213, 1179, 1178, 1163, 1151,
-    133, 132, 1148, 1150, 1162, 1147, 180, 181, 121, 126, 125, 122, 114, 115, 116, 117,
-    130, 0, 1, 2, 57, 58, 59, 60, 64, 65, 66, 67, 68, 69, 70, 71, 123, 124, 127, 128, 3,
-    5, 932, 6, 933,
+pub static KKT_PERM: [u32; 2494usize] = [
+    935, 970, 938, 1004, 939, 1005, 934, 969, 936, 937, 995, 994, 993, 992, 991, 990,
+    989, 988, 983, 982, 981, 980, 979, 978, 977, 996, 984, 28, 976, 20, 21, 22, 23, 24,
+    25, 26, 27, 997, 985, 29, 973, 17, 1036, 1001, 1038, 1037, 1003, 1002, 987, 975, 19,
+    18, 972, 974, 986, 971, 998, 1000, 999, 1033, 1035, 1034, 940, 941, 1030, 1029, 1028,
+    1027, 1026, 1025, 1024, 1023, 1018, 1017, 1016, 1015, 1014, 1013, 1012, 1031, 1019,
+    41, 1011, 33, 34, 35, 36, 37, 38, 39, 40, 1032, 1020, 42, 1008, 30, 1022, 1010, 32,
+    31, 1007, 1009, 1021, 1006, 9, 10, 13, 14, 7, 12, 11, 8, 43, 1095, 949, 950, 44,
+    1130, 951, 952, 1092, 1091, 1090, 1089, 1088, 1087, 1086, 1085, 1080, 1079, 1078,
+    1077, 1076, 1075, 1074, 1093, 1081, 85, 1073, 77, 78, 79, 80, 81, 82, 83, 84, 1094,
+    1082, 86, 1070, 74, 1133, 1098, 1135, 1134, 1100, 1099, 1084, 1072, 76, 75, 1069,
+    1071, 1083, 1068, 1097, 1096, 1132, 1131, 1127, 1126, 1125, 1124, 1123, 1122, 1121,
+    1120, 1115, 1114, 1113, 1112, 1111, 1110, 1109, 1128, 1116, 98, 1108, 90, 91, 92, 93,
+    94, 95, 96, 97, 1129, 1117, 99, 1105, 87, 1119, 1107, 89, 88, 1104, 1106, 1118, 1103,
+    1039, 1042, 119, 1044, 102, 113, 112, 111, 110, 109, 108, 107, 106, 1058, 1059, 1060,
+    1061, 1062, 1063, 1064, 1065, 1050, 103, 1052, 104, 1054, 105, 1056, 1057, 1055,
+    1053, 1051, 1040, 72, 1041, 177, 1142, 118, 1043, 945, 62, 930, 947, 942, 929, 944,
+    931, 4, 63, 948, 120, 1045, 61, 946, 45, 56, 55, 54, 53, 52, 51, 50, 49, 961, 962,
+    963, 964, 965, 966, 967, 968, 953, 46, 955, 47, 957, 927, 928, 48, 959, 960, 958,
+    956, 954, 943, 16, 15, 73, 1067, 1101, 1102, 100, 1192, 1046, 1047, 101, 1227, 1048,
+    1049, 1066, 1164, 1198, 1199, 1163, 1136, 1139, 176, 1141, 159, 170, 169, 168, 167,
+    166, 165, 164, 163, 1155, 1156, 1157, 1158, 1159, 1160, 1161, 1162, 1147, 160, 1149,
+    161, 1151, 162, 1153, 1154, 1152, 1150, 1148, 1137, 129, 157, 1289, 1143, 1144, 158,
+    1324, 1145, 1146, 1138, 1261, 1295, 1296, 1260, 234, 1239, 175, 1140, 1235, 291,
+    1336, 232, 1237, 1233, 1236, 233, 1238, 216, 227, 226, 225, 224, 223, 222, 221, 220,
+    1252, 1253, 1254, 1255, 1256, 1257, 1258, 1259, 1244, 217, 1246, 218, 1248, 219,
+    1250, 1251, 1249, 1247, 1245, 1234, 186, 187, 214, 1386, 1240, 1241, 215, 1421, 1242,
+    1243, 1358, 1392, 1393, 1357, 1330, 1333, 290, 1335, 273, 284, 283, 282, 281, 280,
+    279, 278, 277, 1349, 1350, 1351, 1352, 1353, 1354, 1355, 1356, 1341, 274, 1343, 275,
+    1345, 276, 1347, 1348, 1346, 1344, 1342, 1331, 243, 271, 1483, 1337, 1338, 272, 1518,
+    1339, 1340, 1332, 1455, 1489, 1490, 1454, 348, 1433, 289, 1334, 1429, 405, 1530, 346,
+    1431, 1427, 1430, 347, 1432, 330, 341, 340, 339, 338, 337, 336, 335, 334, 1446, 1447,
+    1448, 1449, 1450, 1451, 1452, 1453, 1438, 331, 1440, 332, 1442, 333, 1444, 1445,
+    1443, 1441, 1439, 1428, 300, 301, 328, 1580, 1434, 1435, 329, 1615, 1436, 1437, 1552,
+    1586, 1587, 1551, 1524, 1527, 404, 1529, 387, 398, 397, 396, 395, 394, 393, 392, 391,
+    1543, 1544, 1545, 1546, 1547, 1548, 1549, 1550, 1535, 388, 1537, 389, 1539, 390,
+    1541, 1542, 1540, 1538, 1536, 1525, 357, 385, 1677, 1531, 1532, 386, 1712, 1533,
+    1534, 1526, 1649, 1683, 1684, 1648, 462, 1627, 403, 1528, 1623, 519, 1724, 460, 1625,
+    1621, 1624, 461, 1626, 444, 455, 454, 453, 452, 451, 450, 449, 448, 1640, 1641, 1642,
+    1643, 1644, 1645, 1646, 1647, 1632, 445, 1634, 446, 1636, 447, 1638, 1639, 1637,
+    1635, 1633, 1622, 414, 415, 442, 1774, 1628, 1629, 443, 1809, 1630, 1631, 1746, 1780,
+    1781, 1745, 1718, 1721, 518, 1723, 501, 512, 511, 510, 509, 508, 507, 506, 505, 1737,
+    1738, 1739, 1740, 1741, 1742, 1743, 1744, 1729, 502, 1731, 503, 1733, 504, 1735,
+    1736, 1734, 1732, 1730, 1719, 471, 499, 1871, 1725, 1726, 500, 1906, 1727, 1728,
+    1720, 1843, 1877, 1878, 1842, 576, 1821, 517, 1722, 1817, 633, 1918, 574, 1819, 1815,
+    1818, 575, 1820, 558, 569, 568, 567, 566, 565, 564, 563, 562, 1834, 1835, 1836, 1837,
+    1838, 1839, 1840, 1841, 1826, 559, 1828, 560, 1830, 561, 1832, 1833, 1831, 1829,
+    1827, 1816, 528, 529, 556, 1968, 1822, 1823, 557, 2003, 1824, 1825, 1940, 1974, 1975,
+    1939, 1912, 1915, 632, 1917, 615, 626, 625, 624, 623, 622, 621, 620, 619, 1931, 1932,
+    1933, 1934, 1935, 1936, 1937, 1938, 1923, 616, 1925, 617, 1927, 618, 1929, 1930,
+    1928, 1926, 1924, 1913, 585, 613, 2065, 1919, 1920, 614, 2100, 1921, 1922, 1914,
+    2037, 2071, 2072, 2036, 690, 2015, 631, 1916, 2011, 747, 2112, 688, 2013, 2009, 2012,
+    689, 2014, 672, 683, 682, 681, 680, 679, 678, 677, 676, 2028, 2029, 2030, 2031, 2032,
+    2033, 2034, 2035, 2020, 673, 2022, 674, 2024, 675, 2026, 2027, 2025, 2023, 2021,
+    2010, 642, 643, 670, 2162, 2016, 2017, 671, 2197, 2018, 2019, 2134, 2168, 2169, 2133,
+    2106, 2109, 746, 2111, 729, 740, 739, 738, 737, 736, 735, 734, 733, 2125, 2126, 2127,
+    2128, 2129, 2130, 2131, 2132, 2117, 730, 2119, 731, 2121, 732, 2123, 2124, 2122,
+    2120, 2118, 2107, 699, 727, 2259, 2113, 2114, 728, 2294, 2115, 2116, 2108, 2231,
+    2265, 2266, 2230, 804, 2209, 745, 2110, 2205, 861, 2306, 802, 2207, 2203, 2206, 803,
+    2208, 786, 797, 796, 795, 794, 793, 792, 791, 790, 2222, 2223, 2224, 2225, 2226,
+    2227, 2228, 2229, 2214, 787, 2216, 788, 2218, 789, 2220, 2221, 2219, 2217, 2215,
+    2204, 756, 757, 784, 2356, 2210, 2211, 785, 2391, 2212, 2213, 2328, 2362, 2363, 2327,
+    2300, 2303, 860, 2305, 843, 854, 853, 852, 851, 850, 849, 848, 847, 2319, 2320, 2321,
+    2322, 2323, 2324, 2325, 2326, 2311, 844, 2313, 845, 2315, 846, 2317, 2318, 2316,
+    2314, 2312, 2301, 813, 841, 2453, 2307, 2308, 842, 2488, 2309, 2310, 2302, 2424,
+    2425, 898, 2404, 920, 2405, 919, 900, 911, 910, 909, 908, 907, 906, 905, 904, 2416,
+    2417, 2418, 2419, 2420, 2421, 2422, 2423, 2408, 901, 2410, 902, 2412, 903, 2414,
+    2415, 2413, 2411, 2409, 917, 915, 2400, 2402, 918, 2403, 859, 2304, 914, 916, 2401,
+    2399, 871, 870, 2398, 2397, 2459, 2460, 899, 2406, 924, 2407, 923, 913, 912, 2455,
+    2454, 2490, 2489, 2485, 2484, 2483, 2482, 2481, 2480, 2479, 2478, 2473, 2472, 2471,
+    2470, 2469, 2468, 2467, 2486, 2474, 896, 2466, 888, 889, 890, 891, 892, 893, 894,
+    895, 2487, 2475, 897, 2463, 885, 2477, 2465, 887, 886, 2462, 2464, 2476, 2461, 926,
+    925, 2450, 2449, 2448, 2447, 2446, 2445, 2444, 2443, 2438, 2437, 2436, 2435, 2434,
+    2433, 2432, 2451, 2439, 883, 2431, 875, 876, 877, 878, 879, 880, 881, 882, 2452,
+    2440, 884, 2428, 872, 2491, 2456, 2493, 2492, 2458, 2457, 2442, 2430, 874, 873, 2427,
+    2429, 2441, 2426, 922, 921, 857, 855, 856, 858, 862, 867, 866, 863, 2358, 2357, 2393,
+    2392, 2388, 2387, 2386, 2385, 2384, 2383, 2382, 2381, 2376, 2375, 2374, 2373, 2372,
+    2371, 2370, 2389, 2377, 839, 2369, 831, 832, 833, 834, 835, 836, 837, 838, 2390,
+    2378, 840, 2366, 828, 2380, 2368, 830, 829, 2365, 2367, 2379, 2364, 868, 869, 2353,
+    2352, 2351, 2350, 2349, 2348, 2347, 2346, 2341, 2340, 2339, 2338, 2337, 2336, 2335,
+    2354, 2342, 826, 2334, 818, 819, 820, 821, 822, 823, 824, 825, 2355, 2343, 827, 2331,
+    815, 2394, 2359, 2396, 2395, 2361, 2360, 2345, 2333, 817, 816, 2330, 2332, 2344,
+    2329, 864, 865, 798, 799, 800, 801, 814, 805, 810, 809, 806, 2261, 2260, 2296, 2295,
+    2291, 2290, 2289, 2288, 2287, 2286, 2285, 2284, 2279, 2278, 2277, 2276, 2275, 2274,
+    2273, 2292, 2280, 782, 2272, 774, 775, 776, 777, 778, 779, 780, 781, 2293, 2281, 783,
+    2269, 771, 2283, 2271, 773, 772, 2268, 2270, 2282, 2267, 811, 812, 2256, 2255, 2254,
+    2253, 2252, 2251, 2250, 2249, 2244, 2243, 2242, 2241, 2240, 2239, 2238, 2257, 2245,
+    769, 2237, 761, 762, 763, 764, 765, 766, 767, 768, 2258, 2246, 770, 2234, 758, 2297,
+    2262, 2299, 2298, 2264, 2263, 2248, 2236, 760, 759, 2233, 2235, 2247, 2232, 807, 808,
+    743, 741, 742, 744, 748, 753, 752, 749, 2164, 2163, 2199, 2198, 2194, 2193, 2192,
+    2191, 2190, 2189, 2188, 2187, 2182, 2181, 2180, 2179, 2178, 2177, 2176, 2195, 2183,
+    725, 2175, 717, 718, 719, 720, 721, 722, 723, 724, 2196, 2184, 726, 2172, 714, 2186,
+    2174, 716, 715, 2171, 2173, 2185, 2170, 754, 755, 2159, 2158, 2157, 2156, 2155, 2154,
+    2153, 2152, 2147, 2146, 2145, 2144, 2143, 2142, 2141, 2160, 2148, 712, 2140, 704,
+    705, 706, 707, 708, 709, 710, 711, 2161, 2149, 713, 2137, 701, 2200, 2165, 2202,
+    2201, 2167, 2166, 2151, 2139, 703, 702, 2136, 2138, 2150, 2135, 750, 751, 684, 685,
+    686, 687, 700, 691, 696, 695, 692, 2067, 2066, 2102, 2101, 2097, 2096, 2095, 2094,
+    2093, 2092, 2091, 2090, 2085, 2084, 2083, 2082, 2081, 2080, 2079, 2098, 2086, 668,
+    2078, 660, 661, 662, 663, 664, 665, 666, 667, 2099, 2087, 669, 2075, 657, 2089, 2077,
+    659, 658, 2074, 2076, 2088, 2073, 697, 698, 2062, 2061, 2060, 2059, 2058, 2057, 2056,
+    2055, 2050, 2049, 2048, 2047, 2046, 2045, 2044, 2063, 2051, 655, 2043, 647, 648, 649,
+    650, 651, 652, 653, 654, 2064, 2052, 656, 2040, 644, 2103, 2068, 2105, 2104, 2070,
+    2069, 2054, 2042, 646, 645, 2039, 2041, 2053, 2038, 693, 694, 629, 627, 628, 630,
+    634, 639, 638, 635, 1970, 1969, 2005, 2004, 2000, 1999, 1998, 1997, 1996, 1995, 1994,
+    1993, 1988, 1987, 1986, 1985, 1984, 1983, 1982, 2001, 1989, 611, 1981, 603, 604, 605,
+    606, 607, 608, 609, 610, 2002, 1990, 612, 1978, 600, 1992, 1980, 602, 601, 1977,
+    1979, 1991, 1976, 640, 641, 1965, 1964, 1963, 1962, 1961, 1960, 1959, 1958, 1953,
+    1952, 1951, 1950, 1949, 1948, 1947, 1966, 1954, 598, 1946, 590, 591, 592, 593, 594,
+    595, 596, 597, 1967, 1955, 599, 1943, 587, 2006, 1971, 2008, 2007, 1973, 1972, 1957,
+    1945, 589, 588, 1942, 1944, 1956, 1941, 636, 637, 570, 571, 572, 573, 586, 577, 582,
+    581, 578, 1873, 1872, 1908, 1907, 1903, 1902, 1901, 1900, 1899, 1898, 1897, 1896,
+    1891, 1890, 1889, 1888, 1887, 1886, 1885, 1904, 1892, 554, 1884, 546, 547, 548, 549,
+    550, 551, 552, 553, 1905, 1893, 555, 1881, 543, 1895, 1883, 545, 544, 1880, 1882,
+    1894, 1879, 583, 584, 1868, 1867, 1866, 1865, 1864, 1863, 1862, 1861, 1856, 1855,
+    1854, 1853, 1852, 1851, 1850, 1869, 1857, 541, 1849, 533, 534, 535, 536, 537, 538,
+    539, 540, 1870, 1858, 542, 1846, 530, 1909, 1874, 1911, 1910, 1876, 1875, 1860, 1848,
+    532, 531, 1845, 1847, 1859, 1844, 579, 580, 515, 513, 514, 516, 520, 525, 524, 521,
+    1776, 1775, 1811, 1810, 1806, 1805, 1804, 1803, 1802, 1801, 1800, 1799, 1794, 1793,
+    1792, 1791, 1790, 1789, 1788, 1807, 1795, 497, 1787, 489, 490, 491, 492, 493, 494,
+    495, 496, 1808, 1796, 498, 1784, 486, 1798, 1786, 488, 487, 1783, 1785, 1797, 1782,
+    526, 527, 1771, 1770, 1769, 1768, 1767, 1766, 1765, 1764, 1759, 1758, 1757, 1756,
+    1755, 1754, 1753, 1772, 1760, 484, 1752, 476, 477, 478, 479, 480, 481, 482, 483,
+    1773, 1761, 485, 1749, 473, 1812, 1777, 1814, 1813, 1779, 1778, 1763, 1751, 475, 474,
+    1748, 1750, 1762, 1747, 522, 523, 456, 457, 458, 459, 472, 463, 468, 467, 464, 1679,
+    1678, 1714, 1713, 1709, 1708, 1707, 1706, 1705, 1704, 1703, 1702, 1697, 1696, 1695,
+    1694, 1693, 1692, 1691, 1710, 1698, 440, 1690, 432, 433, 434, 435, 436, 437, 438,
+    439, 1711, 1699, 441, 1687, 429, 1701, 1689, 431, 430, 1686, 1688, 1700, 1685, 469,
+    470, 1674, 1673, 1672, 1671, 1670, 1669, 1668, 1667, 1662, 1661, 1660, 1659, 1658,
+    1657, 1656, 1675, 1663, 427, 1655, 419, 420, 421, 422, 423, 424, 425, 426, 1676,
+    1664, 428, 1652, 416, 1715, 1680, 1717, 1716, 1682, 1681, 1666, 1654, 418, 417, 1651,
+    1653, 1665, 1650, 465, 466, 401, 399, 400, 402, 406, 411, 410, 407, 1582, 1581, 1617,
+    1616, 1612, 1611, 1610, 1609, 1608, 1607, 1606, 1605, 1600, 1599, 1598, 1597, 1596,
+    1595, 1594, 1613, 1601, 383, 1593, 375, 376, 377, 378, 379, 380, 381, 382, 1614,
+    1602, 384, 1590, 372, 1604, 1592, 374, 373, 1589, 1591, 1603, 1588, 412, 413, 1577,
+    1576, 1575, 1574, 1573, 1572, 1571, 1570, 1565, 1564, 1563, 1562, 1561, 1560, 1559,
+    1578, 1566, 370, 1558, 362, 363, 364, 365, 366, 367, 368, 369, 1579, 1567, 371, 1555,
+    359, 1618, 1583, 1620, 1619, 1585, 1584, 1569, 1557, 361, 360, 1554, 1556, 1568,
+    1553, 408, 409, 342, 343, 344, 345, 358, 349, 354, 353, 350, 1485, 1484, 1520, 1519,
+    1515, 1514, 1513, 1512, 1511, 1510, 1509, 1508, 1503, 1502, 1501, 1500, 1499, 1498,
+    1497, 1516, 1504, 326, 1496, 318, 319, 320, 321, 322, 323, 324, 325, 1517, 1505, 327,
+    1493, 315, 1507, 1495, 317, 316, 1492, 1494, 1506, 1491, 355, 356, 1480, 1479, 1478,
+    1477, 1476, 1475, 1474, 1473, 1468, 1467, 1466, 1465, 1464, 1463, 1462, 1481, 1469,
+    313, 1461, 305, 306, 307, 308, 309, 310, 311, 312, 1482, 1470, 314, 1458, 302, 1521,
+    1486, 1523, 1522, 1488, 1487, 1472, 1460, 304, 303, 1457, 1459, 1471, 1456, 351, 352,
+    287, 285, 286, 288, 292, 297, 296, 293, 1388, 1387, 1423, 1422, 1418, 1417, 1416,
+    1415, 1414, 1413, 1412, 1411, 1406, 1405, 1404, 1403, 1402, 1401, 1400, 1419, 1407,
+    269, 1399, 261, 262, 263, 264, 265, 266, 267, 268, 1420, 1408, 270, 1396, 258, 1410,
+    1398, 260, 259, 1395, 1397, 1409, 1394, 298, 299, 1383, 1382, 1381, 1380, 1379, 1378,
+    1377, 1376, 1371, 1370, 1369, 1368, 1367, 1366, 1365, 1384, 1372, 256, 1364, 248,
+    249, 250, 251, 252, 253, 254, 255, 1385, 1373, 257, 1361, 245, 1424, 1389, 1426,
+    1425, 1391, 1390, 1375, 1363, 247, 246, 1360, 1362, 1374, 1359, 294, 295, 228, 229,
+    230, 231, 244, 235, 240, 239, 236, 1291, 1290, 1326, 1325, 1321, 1320, 1319, 1318,
+    1317, 1316, 1315, 1314, 1309, 1308, 1307, 1306, 1305, 1304, 1303, 1322, 1310, 212,
+    1302, 204, 205, 206, 207, 208, 209, 210, 211, 1323, 1311, 213, 1299, 201, 1313, 1301,
+    203, 202, 1298, 1300, 1312, 1297, 241, 242, 1286, 1285, 1284, 1283, 1282, 1281, 1280,
+    1279, 1274, 1273, 1272, 1271, 1270, 1269, 1268, 1287, 1275, 199, 1267, 191, 192, 193,
+    194, 195, 196, 197, 198, 1288, 1276, 200, 1264, 188, 1327, 1292, 1329, 1328, 1294,
+    1293, 1278, 1266, 190, 189, 1263, 1265, 1277, 1262, 237, 238, 173, 171, 172, 174,
+    178, 183, 182, 179, 1194, 1193, 1229, 1228, 1224, 1223, 1222, 1221, 1220, 1219, 1218,
+    1217, 1212, 1211, 1210, 1209, 1208, 1207, 1206, 1225, 1213, 155, 1205, 147, 148, 149,
+    150, 151, 152, 153, 154, 1226, 1214, 156, 1202, 144, 1216, 1204, 146, 145, 1201,
+    1203, 1215, 1200, 184, 185, 1189, 1188, 1187, 1186, 1185, 1184, 1183, 1182, 1177,
+    1176, 1175, 1174, 1173, 1172, 1171, 1190, 1178, 142, 1170, 134, 135, 136, 137, 138,
+    139, 140, 141, 1191, 1179, 143, 1167, 131, 1230, 1195, 1232, 1231, 1197, 1196, 1181,
+    1169, 133, 132, 1166, 1168, 1180, 1165, 180, 181, 121, 126, 125, 122, 114, 115, 116,
+    117, 130, 0, 1, 2, 57, 58, 59, 60, 64, 65, 66, 67, 68, 69, 70, 71, 123, 124, 127,
+    128, 3, 5, 932, 6, 933,
 ];
-pub static KKT_AP: [u32; 2399usize] = [
+pub static KKT_AP: [u32; 2495usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 29, 30, 32, 34, 36, 38, 40, 42, 44, 46, 47, 48, 50, 52, 57, 58, 59,
     60, 61, 62, 63, 65, 67, 71, 74, 86, 89, 91, 103, 104, 105, 106, 107, 108, 109, 110,
     111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122, 123, 124, 125, 126, 127,
-    128, 129, 130, 132, 133, 135, 137, 139, 141, 143, 145, 147, 149, 150, 151, 153, 155,
-    160, 162, 164, 168, 171, 183, 186, 188, 200, 245, 291, 338, 386, 439, 493, 548, 604,
-    605, 606, 607, 608, 609, 610, 611, 612, 613, 614, 615, 616, 617, 618, 619, 620, 621,
-    623, 624, 626, 628, 630, 632, 634, 636, 638, 640, 641, 642, 644, 646, 651, 652, 653,
-    654, 655, 656, 657, 659, 661, 665, 668, 680, 683, 685, 697, 698, 699, 700, 701, 702,
-    703, 704, 705, 706, 707, 708, 709, 710, 712, 714, 716, 718, 720, 722, 724, 726, 728,
-    730, 732, 734, 736, 737, 738, 739, 740, 742, 743, 744, 745, 746, 747, 748, 749, 750,
-    751, 752, 753, 754, 755, 756, 757, 758, 759, 760, 761, 762, 764, 765, 767, 769, 771,
-    773, 775, 777, 779, 781, 782, 783, 785, 787, 792, 794, 796, 800, 803, 815, 818, 820,
-    832, 833, 834, 835, 837, 838, 843, 844, 845, 847, 849, 851, 852, 853, 854, 856, 857,
-    858, 859, 860, 862, 863, 866, 867, 869, 871, 873, 874, 880, 886, 893, 894, 895, 896,
-    897, 898, 899, 900, 901, 902, 903, 904, 906, 907, 912, 913, 914, 915, 916, 917, 918,
-    920, 922, 924, 925, 926, 928, 930, 932, 933, 934, 935, 937, 938, 943, 950, 951, 952,
-    953, 954, 955, 956, 957, 959, 960, 965, 966, 967, 968, 969, 970, 971, 973, 975, 977,
-    978, 979, 981, 983, 985, 986, 987, 988, 990, 991, 996, 1003, 1004, 1005, 1006, 1007,
-    1008, 1009, 1010, 1012, 1013, 1018, 1019, 1020, 1021, 1022, 1023, 1024, 1026, 1028,
-    1030, 1031, 1032, 1034, 1036, 1038, 1039, 1040, 1041, 1043, 1044, 1049, 1056, 1057,
-    1058, 1059, 1060, 1061, 1062, 1063, 1065, 1066, 1071, 1072, 1073, 1074, 1075, 1076,
-    1077, 1079, 1081, 1083, 1084, 1085, 1087, 1089, 1091, 1092, 1093, 1094, 1096, 1097,
-    1102, 1109, 1110, 1111, 1112, 1113, 1114, 1115, 1116, 1118, 1119, 1124, 1125, 1126,
-    1127, 1128, 1129, 1130, 1132, 1134, 1136, 1137, 1138, 1140, 1142, 1144, 1145, 1146,
-    1147, 1149, 1150, 1155, 1162, 1163, 1164, 1165, 1166, 1167, 1168, 1169, 1171, 1172,
-    1177, 1178, 1179, 1180, 1181, 1182, 1183, 1185, 1187, 1189, 1190, 1191, 1193, 1195,
-    1197, 1198, 1199, 1200, 1202, 1203, 1208, 1215, 1216, 1217, 1218, 1219, 1220, 1221,
-    1222, 1224, 1225, 1230, 1231, 1232, 1233, 1235, 1236, 1238, 1242, 1243, 1244, 1246,
-    1247, 1248, 1249, 1250, 1251, 1252, 1253, 1254, 1255, 1256, 1257, 1258, 1260, 1262,
-    1264, 1266, 1268, 1270, 1272, 1274, 1276, 1278, 1280, 1282, 1283, 1285, 1289, 1290,
-    1291, 1293, 1295, 1296, 1298, 1300, 1302, 1303, 1304, 1306, 1308, 1312, 1316, 1319,
-    1322, 1340, 1359, 1360, 1361, 1362, 1363, 1364, 1365, 1366, 1367, 1368, 1369, 1370,
-    1371, 1372, 1374, 1376, 1378, 1380, 1382, 1384, 1386, 1388, 1390, 1392, 1394, 1396,
-    1398, 1399, 1400, 1401, 1402, 1404, 1405, 1406, 1407, 1408, 1409, 1410, 1411, 1412,
-    1413, 1414, 1415, 1416, 1417, 1418, 1419, 1420, 1421, 1422, 1423, 1424, 1426, 1427,
-    1429, 1431, 1433, 1435, 1437, 1439, 1441, 1443, 1444, 1445, 1447, 1449, 1454, 1456,
-    1458, 1462, 1465, 1477, 1480, 1482, 1494, 1530, 1566, 1567, 1568, 1569, 1570, 1571,
-    1572, 1573, 1574, 1575, 1576, 1577, 1578, 1579, 1580, 1581, 1582, 1583, 1585, 1586,
-    1588, 1590, 1592, 1594, 1596, 1598, 1600, 1602, 1603, 1604, 1606, 1608, 1613, 1614,
-    1615, 1616, 1617, 1618, 1619, 1621, 1623, 1627, 1630, 1642, 1645, 1647, 1659, 1695,
-    1731, 1756, 1794, 1833, 1857, 1915, 1974, 2034, 2095, 2096, 2097, 2098, 2099, 2100,
-    2101, 2102, 2103, 2104, 2105, 2106, 2107, 2108, 2110, 2112, 2114, 2116, 2118, 2120,
-    2122, 2124, 2126, 2128, 2130, 2132, 2134, 2135, 2136, 2137, 2138, 2140, 2141, 2142,
-    2143, 2144, 2145, 2146, 2147, 2148, 2149, 2150, 2151, 2152, 2153, 2154, 2155, 2156,
-    2157, 2158, 2159, 2160, 2162, 2163, 2165, 2167, 2169, 2171, 2173, 2175, 2177, 2179,
-    2180, 2181, 2183, 2185, 2190, 2192, 2194, 2198, 2201, 2213, 2216, 2218, 2230, 2321,
-    2413, 2414, 2415, 2416, 2417, 2418, 2419, 2420, 2421, 2422, 2423, 2424, 2425, 2426,
-    2427, 2428, 2429, 2430, 2432, 2433, 2435, 2437, 2439, 2441, 2443, 2445, 2447, 2449,
-    2450, 2451, 2453, 2455, 2460, 2461, 2462, 2463, 2464, 2465, 2466, 2468, 2470, 2474,
-    2477, 2489, 2492, 2494, 2506, 2599, 2693, 2730, 2768, 2794, 2818, 2826, 2884, 2943,
-    3003, 3064, 3065, 3066, 3067, 3068, 3069, 3070, 3071, 3072, 3073, 3074, 3075, 3076,
-    3077, 3079, 3081, 3083, 3085, 3087, 3089, 3091, 3093, 3095, 3097, 3099, 3101, 3103,
-    3104, 3105, 3106, 3107, 3109, 3110, 3111, 3112, 3113, 3114, 3115, 3116, 3117, 3118,
-    3119, 3120, 3121, 3122, 3123, 3124, 3125, 3126, 3127, 3128, 3129, 3131, 3132, 3134,
-    3136, 3138, 3140, 3142, 3144, 3146, 3148, 3149, 3150, 3152, 3154, 3159, 3161, 3163,
-    3167, 3170, 3182, 3185, 3187, 3199, 3290, 3382, 3383, 3384, 3385, 3386, 3387, 3388,
-    3389, 3390, 3391, 3392, 3393, 3394, 3395, 3396, 3397, 3398, 3399, 3401, 3402, 3404,
-    3406, 3408, 3410, 3412, 3414, 3416, 3418, 3419, 3420, 3422, 3424, 3429, 3430, 3431,
-    3432, 3433, 3434, 3435, 3437, 3439, 3443, 3446, 3458, 3461, 3463, 3475, 3568, 3662,
-    3687, 3725, 3764, 3788, 3846, 3905, 3965, 4026, 4027, 4028, 4029, 4030, 4031, 4032,
-    4033, 4034, 4035, 4036, 4037, 4038, 4039, 4041, 4043, 4045, 4047, 4049, 4051, 4053,
-    4055, 4057, 4059, 4061, 4063, 4065, 4066, 4067, 4068, 4069, 4071, 4072, 4073, 4074,
-    4075, 4076, 4077, 4078, 4079, 4080, 4081, 4082, 4083, 4084, 4085, 4086, 4087, 4088,
-    4089, 4090, 4091, 4093, 4094, 4096, 4098, 4100, 4102, 4104, 4106, 4108, 4110, 4111,
-    4112, 4114, 4116, 4121, 4123, 4125, 4129, 4132, 4144, 4147, 4149, 4161, 4252, 4344,
-    4345, 4346, 4347, 4348, 4349, 4350, 4351, 4352, 4353, 4354, 4355, 4356, 4357, 4358,
-    4359, 4360, 4361, 4363, 4364, 4366, 4368, 4370, 4372, 4374, 4376, 4378, 4380, 4381,
-    4382, 4384, 4386, 4391, 4392, 4393, 4394, 4395, 4396, 4397, 4399, 4401, 4405, 4408,
-    4420, 4423, 4425, 4437, 4530, 4624, 4661, 4699, 4725, 4749, 4757, 4815, 4874, 4934,
-    4995, 4996, 4997, 4998, 4999, 5000, 5001, 5002, 5003, 5004, 5005, 5006, 5007, 5008,
-    5010, 5012, 5014, 5016, 5018, 5020, 5022, 5024, 5026, 5028, 5030, 5032, 5034, 5035,
-    5036, 5037, 5038, 5040, 5041, 5042, 5043, 5044, 5045, 5046, 5047, 5048, 5049, 5050,
-    5051, 5052, 5053, 5054, 5055, 5056, 5057, 5058, 5059, 5060, 5062, 5063, 5065, 5067,
-    5069, 5071, 5073, 5075, 5077, 5079, 5080, 5081, 5083, 5085, 5090, 5092, 5094, 5098,
-    5101, 5113, 5116, 5118, 5130, 5221, 5313, 5314, 5315, 5316, 5317, 5318, 5319, 5320,
-    5321, 5322, 5323, 5324, 5325, 5326, 5327, 5328, 5329, 5330, 5332, 5333, 5335, 5337,
-    5339, 5341, 5343, 5345, 5347, 5349, 5350, 5351, 5353, 5355, 5360, 5361, 5362, 5363,
-    5364, 5365, 5366, 5368, 5370, 5374, 5377, 5389, 5392, 5394, 5406, 5499, 5593, 5618,
-    5656, 5695, 5719, 5777, 5836, 5896, 5957, 5958, 5959, 5960, 5961, 5962, 5963, 5964,
-    5965, 5966, 5967, 5968, 5969, 5970, 5972, 5974, 5976, 5978, 5980, 5982, 5984, 5986,
-    5988, 5990, 5992, 5994, 5996, 5997, 5998, 5999, 6000, 6002, 6003, 6004, 6005, 6006,
-    6007, 6008, 6009, 6010, 6011, 6012, 6013, 6014, 6015, 6016, 6017, 6018, 6019, 6020,
-    6021, 6022, 6024, 6025, 6027, 6029, 6031, 6033, 6035, 6037, 6039, 6041, 6042, 6043,
-    6045, 6047, 6052, 6054, 6056, 6060, 6063, 6075, 6078, 6080, 6092, 6183, 6275, 6276,
-    6277, 6278, 6279, 6280, 6281, 6282, 6283, 6284, 6285, 6286, 6287, 6288, 6289, 6290,
-    6291, 6292, 6294, 6295, 6297, 6299, 6301, 6303, 6305, 6307, 6309, 6311, 6312, 6313,
-    6315, 6317, 6322, 6323, 6324, 6325, 6326, 6327, 6328, 6330, 6332, 6336, 6339, 6351,
-    6354, 6356, 6368, 6461, 6555, 6592, 6630, 6656, 6680, 6688, 6746, 6805, 6865, 6926,
-    6927, 6928, 6929, 6930, 6931, 6932, 6933, 6934, 6935, 6936, 6937, 6938, 6939, 6941,
-    6943, 6945, 6947, 6949, 6951, 6953, 6955, 6957, 6959, 6961, 6963, 6965, 6966, 6967,
-    6968, 6969, 6971, 6972, 6973, 6974, 6975, 6976, 6977, 6978, 6979, 6980, 6981, 6982,
-    6983, 6984, 6985, 6986, 6987, 6988, 6989, 6990, 6991, 6993, 6994, 6996, 6998, 7000,
-    7002, 7004, 7006, 7008, 7010, 7011, 7012, 7014, 7016, 7021, 7023, 7025, 7029, 7032,
-    7044, 7047, 7049, 7061, 7152, 7244, 7245, 7246, 7247, 7248, 7249, 7250, 7251, 7252,
-    7253, 7254, 7255, 7256, 7257, 7258, 7259, 7260, 7261, 7263, 7264, 7266, 7268, 7270,
-    7272, 7274, 7276, 7278, 7280, 7281, 7282, 7284, 7286, 7291, 7292, 7293, 7294, 7295,
-    7296, 7297, 7299, 7301, 7305, 7308, 7320, 7323, 7325, 7337, 7430, 7524, 7549, 7587,
-    7626, 7650, 7708, 7767, 7827, 7888, 7889, 7890, 7891, 7892, 7893, 7894, 7895, 7896,
-    7897, 7898, 7899, 7900, 7901, 7903, 7905, 7907, 7909, 7911, 7913, 7915, 7917, 7919,
-    7921, 7923, 7925, 7927, 7928, 7929, 7930, 7931, 7933, 7934, 7935, 7936, 7937, 7938,
-    7939, 7940, 7941, 7942, 7943, 7944, 7945, 7946, 7947, 7948, 7949, 7950, 7951, 7952,
-    7953, 7955, 7956, 7958, 7960, 7962, 7964, 7966, 7968, 7970, 7972, 7973, 7974, 7976,
-    7978, 7983, 7985, 7987, 7991, 7994, 8006, 8009, 8011, 8023, 8114, 8206, 8207, 8208,
-    8209, 8210, 8211, 8212, 8213, 8214, 8215, 8216, 8217, 8218, 8219, 8220, 8221, 8222,
-    8223, 8225, 8226, 8228, 8230, 8232, 8234, 8236, 8238, 8240, 8242, 8243, 8244, 8246,
-    8248, 8253, 8254, 8255, 8256, 8257, 8258, 8259, 8261, 8263, 8267, 8270, 8282, 8285,
-    8287, 8299, 8392, 8486, 8523, 8561, 8587, 8611, 8619, 8677, 8736, 8796, 8857, 8858,
-    8859, 8860, 8861, 8862, 8863, 8864, 8865, 8866, 8867, 8868, 8869, 8870, 8872, 8874,
-    8876, 8878, 8880, 8882, 8884, 8886, 8888, 8890, 8892, 8894, 8896, 8897, 8898, 8899,
-    8900, 8902, 8903, 8904, 8905, 8906, 8907, 8908, 8909, 8910, 8911, 8912, 8913, 8914,
-    8915, 8916, 8917, 8918, 8919, 8920, 8921, 8922, 8924, 8925, 8927, 8929, 8931, 8933,
-    8935, 8937, 8939, 8941, 8942, 8943, 8945, 8947, 8952, 8954, 8956, 8960, 8963, 8975,
-    8978, 8980, 8992, 9083, 9175, 9176, 9177, 9178, 9179, 9180, 9181, 9182, 9183, 9184,
-    9185, 9186, 9187, 9188, 9189, 9190, 9191, 9192, 9194, 9195, 9197, 9199, 9201, 9203,
-    9205, 9207, 9209, 9211, 9212, 9213, 9215, 9217, 9222, 9223, 9224, 9225, 9226, 9227,
-    9228, 9230, 9232, 9236, 9239, 9251, 9254, 9256, 9268, 9361, 9455, 9480, 9518, 9557,
-    9581, 9639, 9698, 9758, 9819, 9820, 9821, 9822, 9823, 9824, 9825, 9826, 9827, 9828,
-    9829, 9830, 9831, 9832, 9834, 9836, 9838, 9840, 9842, 9844, 9846, 9848, 9850, 9852,
-    9854, 9856, 9858, 9859, 9860, 9861, 9862, 9864, 9865, 9866, 9867, 9868, 9869, 9870,
-    9871, 9872, 9873, 9874, 9875, 9876, 9877, 9878, 9879, 9880, 9881, 9882, 9883, 9884,
-    9886, 9887, 9889, 9891, 9893, 9895, 9897, 9899, 9901, 9903, 9904, 9905, 9907, 9909,
-    9914, 9916, 9918, 9922, 9925, 9937, 9940, 9942, 9954, 10045, 10137, 10138, 10139,
-    10140, 10141, 10142, 10143, 10144, 10145, 10146, 10147, 10148, 10149, 10150, 10151,
-    10152, 10153, 10154, 10156, 10157, 10159, 10161, 10163, 10165, 10167, 10169, 10171,
-    10173, 10174, 10175, 10177, 10179, 10184, 10185, 10186, 10187, 10188, 10189, 10190,
-    10192, 10194, 10198, 10201, 10213, 10216, 10218, 10230, 10323, 10417, 10454, 10492,
-    10518, 10542, 10550, 10608, 10667, 10727, 10788, 10789, 10790, 10791, 10792, 10793,
-    10794, 10795, 10796, 10797, 10798, 10799, 10800, 10801, 10803, 10805, 10807, 10809,
-    10811, 10813, 10815, 10817, 10819, 10821, 10823, 10825, 10827, 10828, 10829, 10830,
-    10831, 10833, 10834, 10835, 10836, 10837, 10838, 10839, 10840, 10841, 10842, 10843,
-    10844, 10845, 10846, 10847, 10848, 10849, 10850, 10851, 10852, 10853, 10855, 10856,
-    10858, 10860, 10862, 10864, 10866, 10868, 10870, 10872, 10873, 10874, 10876, 10878,
-    10883, 10885, 10887, 10891, 10894, 10906, 10909, 10911, 10923, 11014, 11106, 11107,
-    11108, 11109, 11110, 11111, 11112, 11113, 11114, 11115, 11116, 11117, 11118, 11119,
-    11120, 11121, 11122, 11123, 11125, 11126, 11128, 11130, 11132, 11134, 11136, 11138,
-    11140, 11142, 11143, 11144, 11146, 11148, 11153, 11154, 11155, 11156, 11157, 11158,
-    11159, 11161, 11163, 11167, 11170, 11182, 11185, 11187, 11199, 11292, 11386, 11411,
-    11449, 11488, 11512, 11570, 11629, 11689, 11750, 11751, 11752, 11753, 11754, 11755,
-    11756, 11757, 11758, 11759, 11760, 11761, 11762, 11763, 11765, 11767, 11769, 11771,
-    11773, 11775, 11777, 11779, 11781, 11783, 11785, 11787, 11789, 11790, 11791, 11792,
-    11793, 11795, 11796, 11797, 11798, 11799, 11800, 11801, 11802, 11803, 11804, 11805,
-    11806, 11807, 11808, 11809, 11810, 11811, 11812, 11813, 11814, 11815, 11817, 11818,
-    11820, 11822, 11824, 11826, 11828, 11830, 11832, 11834, 11835, 11836, 11838, 11840,
-    11845, 11847, 11849, 11853, 11856, 11868, 11871, 11873, 11885, 11976, 12068, 12069,
-    12070, 12071, 12072, 12073, 12074, 12075, 12076, 12077, 12078, 12079, 12080, 12081,
-    12082, 12083, 12084, 12085, 12087, 12088, 12090, 12092, 12094, 12096, 12098, 12100,
-    12102, 12104, 12105, 12106, 12108, 12110, 12115, 12116, 12117, 12118, 12119, 12120,
-    12121, 12123, 12125, 12129, 12132, 12144, 12147, 12149, 12161, 12254, 12348, 12385,
-    12423, 12449, 12473, 12481, 12539, 12598, 12658, 12719, 12720, 12721, 12722, 12723,
-    12724, 12725, 12726, 12727, 12728, 12729, 12730, 12731, 12732, 12734, 12736, 12738,
-    12740, 12742, 12744, 12746, 12748, 12750, 12752, 12754, 12756, 12758, 12759, 12760,
-    12761, 12762, 12764, 12765, 12766, 12767, 12768, 12769, 12770, 12771, 12772, 12773,
-    12774, 12775, 12776, 12777, 12778, 12779, 12780, 12781, 12782, 12783, 12784, 12786,
-    12787, 12789, 12791, 12793, 12795, 12797, 12799, 12801, 12803, 12804, 12805, 12807,
-    12809, 12814, 12816, 12818, 12822, 12825, 12837, 12840, 12842, 12854, 12945, 13037,
-    13038, 13039, 13040, 13041, 13042, 13043, 13044, 13045, 13046, 13047, 13048, 13049,
-    13050, 13051, 13052, 13053, 13054, 13056, 13057, 13059, 13061, 13063, 13065, 13067,
-    13069, 13071, 13073, 13074, 13075, 13077, 13079, 13084, 13085, 13086, 13087, 13088,
-    13089, 13090, 13092, 13094, 13098, 13101, 13113, 13116, 13118, 13130, 13223, 13317,
-    13342, 13380, 13419, 13443, 13501, 13560, 13620, 13681, 13682, 13683, 13684, 13685,
-    13686, 13687, 13688, 13689, 13690, 13691, 13692, 13693, 13694, 13696, 13698, 13700,
-    13702, 13704, 13706, 13708, 13710, 13712, 13714, 13716, 13718, 13720, 13721, 13722,
-    13723, 13724, 13726, 13727, 13728, 13729, 13730, 13731, 13732, 13733, 13734, 13735,
-    13736, 13737, 13738, 13739, 13740, 13741, 13742, 13743, 13744, 13745, 13746, 13748,
-    13749, 13751, 13753, 13755, 13757, 13759, 13761, 13763, 13765, 13766, 13767, 13769,
-    13771, 13776, 13778, 13780, 13784, 13787, 13799, 13802, 13804, 13816, 13907, 13999,
-    14000, 14001, 14002, 14003, 14004, 14005, 14006, 14007, 14008, 14009, 14010, 14011,
-    14012, 14013, 14014, 14015, 14016, 14018, 14019, 14021, 14023, 14025, 14027, 14029,
-    14031, 14033, 14035, 14036, 14037, 14039, 14041, 14046, 14047, 14048, 14049, 14050,
-    14051, 14052, 14054, 14056, 14060, 14063, 14075, 14078, 14080, 14092, 14185, 14279,
-    14333, 14388, 14444, 14501, 14542, 14584, 14614, 14642, 14650, 14677, 14705, 14736,
-    14769, 14803, 14826, 14846, 14900, 14955, 15051, 15148, 15206, 15265, 15365, 15466,
-    15569, 15673, 15778, 15884, 15916, 15917, 15919, 15920, 15922,
+    128, 130, 131, 133, 135, 137, 139, 141, 143, 145, 147, 148, 149, 151, 153, 158, 160,
+    162, 166, 169, 181, 184, 186, 198, 243, 289, 336, 384, 437, 491, 546, 602, 603, 604,
+    606, 608, 609, 610, 612, 614, 615, 616, 617, 618, 619, 620, 621, 622, 623, 624, 625,
+    626, 627, 628, 629, 630, 631, 633, 634, 636, 638, 640, 642, 644, 646, 648, 650, 651,
+    652, 654, 656, 661, 662, 663, 664, 665, 666, 667, 669, 671, 675, 678, 690, 693, 695,
+    707, 708, 709, 710, 711, 712, 713, 714, 715, 716, 717, 718, 719, 720, 721, 722, 723,
+    724, 725, 726, 727, 728, 730, 731, 733, 735, 737, 739, 741, 743, 745, 747, 748, 749,
+    751, 753, 758, 760, 762, 766, 769, 781, 784, 786, 798, 799, 800, 801, 803, 804, 805,
+    806, 807, 808, 809, 810, 811, 812, 814, 816, 818, 820, 822, 824, 826, 828, 830, 831,
+    833, 834, 836, 837, 839, 841, 843, 845, 847, 848, 853, 854, 855, 857, 859, 861, 862,
+    863, 864, 866, 867, 868, 869, 870, 872, 873, 876, 877, 879, 881, 883, 884, 885, 886,
+    887, 888, 889, 890, 891, 892, 894, 896, 898, 900, 902, 904, 906, 908, 910, 911, 913,
+    914, 916, 917, 918, 919, 921, 923, 925, 927, 929, 930, 936, 942, 949, 950, 951, 952,
+    953, 954, 956, 958, 959, 960, 962, 964, 965, 966, 967, 968, 969, 970, 971, 972, 974,
+    975, 976, 977, 978, 979, 980, 981, 982, 983, 985, 987, 989, 991, 993, 995, 997, 999,
+    1001, 1002, 1004, 1005, 1007, 1008, 1010, 1012, 1014, 1016, 1018, 1019, 1024, 1025,
+    1026, 1028, 1030, 1031, 1032, 1034, 1036, 1037, 1038, 1039, 1040, 1041, 1042, 1044,
+    1046, 1048, 1049, 1050, 1052, 1054, 1056, 1057, 1058, 1059, 1061, 1062, 1063, 1064,
+    1065, 1066, 1067, 1068, 1069, 1070, 1072, 1074, 1076, 1078, 1080, 1082, 1084, 1086,
+    1088, 1089, 1091, 1092, 1094, 1095, 1097, 1099, 1101, 1103, 1105, 1106, 1111, 1118,
+    1119, 1120, 1122, 1124, 1125, 1126, 1128, 1130, 1131, 1132, 1133, 1134, 1135, 1136,
+    1137, 1139, 1140, 1141, 1142, 1143, 1144, 1145, 1146, 1147, 1148, 1150, 1152, 1154,
+    1156, 1158, 1160, 1162, 1164, 1166, 1167, 1169, 1170, 1172, 1173, 1175, 1177, 1179,
+    1181, 1183, 1184, 1189, 1190, 1191, 1193, 1195, 1196, 1197, 1199, 1201, 1202, 1203,
+    1204, 1205, 1206, 1207, 1209, 1211, 1213, 1214, 1215, 1217, 1219, 1221, 1222, 1223,
+    1224, 1226, 1227, 1228, 1229, 1230, 1231, 1232, 1233, 1234, 1235, 1237, 1239, 1241,
+    1243, 1245, 1247, 1249, 1251, 1253, 1254, 1256, 1257, 1259, 1260, 1262, 1264, 1266,
+    1268, 1270, 1271, 1276, 1283, 1284, 1285, 1287, 1289, 1290, 1291, 1293, 1295, 1296,
+    1297, 1298, 1299, 1300, 1301, 1302, 1304, 1305, 1306, 1307, 1308, 1309, 1310, 1311,
+    1312, 1313, 1315, 1317, 1319, 1321, 1323, 1325, 1327, 1329, 1331, 1332, 1334, 1335,
+    1337, 1338, 1340, 1342, 1344, 1346, 1348, 1349, 1354, 1355, 1356, 1358, 1360, 1361,
+    1362, 1364, 1366, 1367, 1368, 1369, 1370, 1371, 1372, 1374, 1376, 1378, 1379, 1380,
+    1382, 1384, 1386, 1387, 1388, 1389, 1391, 1392, 1393, 1394, 1395, 1396, 1397, 1398,
+    1399, 1400, 1402, 1404, 1406, 1408, 1410, 1412, 1414, 1416, 1418, 1419, 1421, 1422,
+    1424, 1425, 1427, 1429, 1431, 1433, 1435, 1436, 1441, 1448, 1449, 1450, 1452, 1454,
+    1455, 1456, 1458, 1460, 1461, 1462, 1463, 1464, 1465, 1466, 1467, 1469, 1470, 1471,
+    1472, 1473, 1474, 1475, 1476, 1477, 1478, 1480, 1482, 1484, 1486, 1488, 1490, 1492,
+    1494, 1496, 1497, 1499, 1500, 1502, 1503, 1505, 1507, 1509, 1511, 1513, 1514, 1519,
+    1520, 1521, 1523, 1525, 1526, 1527, 1529, 1531, 1532, 1533, 1534, 1535, 1536, 1537,
+    1539, 1541, 1543, 1544, 1545, 1547, 1549, 1551, 1552, 1553, 1554, 1556, 1557, 1558,
+    1559, 1560, 1561, 1562, 1563, 1564, 1565, 1567, 1569, 1571, 1573, 1575, 1577, 1579,
+    1581, 1583, 1584, 1586, 1587, 1589, 1590, 1592, 1594, 1596, 1598, 1600, 1601, 1606,
+    1613, 1614, 1615, 1617, 1619, 1620, 1621, 1623, 1625, 1626, 1627, 1628, 1629, 1630,
+    1631, 1632, 1634, 1635, 1636, 1637, 1638, 1639, 1640, 1641, 1642, 1643, 1645, 1647,
+    1649, 1651, 1653, 1655, 1657, 1659, 1661, 1662, 1664, 1665, 1667, 1668, 1670, 1672,
+    1674, 1676, 1678, 1679, 1684, 1685, 1686, 1688, 1690, 1691, 1692, 1694, 1696, 1697,
+    1698, 1699, 1700, 1701, 1702, 1704, 1706, 1708, 1709, 1710, 1712, 1714, 1716, 1717,
+    1718, 1719, 1721, 1722, 1723, 1724, 1725, 1726, 1727, 1728, 1729, 1730, 1732, 1734,
+    1736, 1738, 1740, 1742, 1744, 1746, 1748, 1749, 1751, 1752, 1754, 1755, 1757, 1759,
+    1761, 1763, 1765, 1766, 1771, 1778, 1779, 1780, 1782, 1784, 1785, 1786, 1788, 1790,
+    1791, 1792, 1793, 1794, 1795, 1796, 1797, 1799, 1800, 1801, 1802, 1803, 1804, 1805,
+    1806, 1807, 1808, 1810, 1812, 1814, 1816, 1818, 1820, 1822, 1824, 1826, 1827, 1829,
+    1830, 1832, 1833, 1835, 1837, 1839, 1841, 1843, 1844, 1849, 1850, 1851, 1853, 1855,
+    1856, 1857, 1859, 1861, 1862, 1863, 1864, 1865, 1866, 1867, 1869, 1871, 1873, 1874,
+    1875, 1877, 1879, 1881, 1882, 1883, 1884, 1886, 1887, 1888, 1889, 1890, 1891, 1892,
+    1893, 1894, 1895, 1897, 1899, 1901, 1903, 1905, 1907, 1909, 1911, 1913, 1914, 1916,
+    1917, 1919, 1920, 1922, 1924, 1926, 1928, 1930, 1931, 1936, 1943, 1944, 1945, 1947,
+    1949, 1950, 1951, 1953, 1955, 1956, 1957, 1958, 1959, 1960, 1961, 1962, 1964, 1965,
+    1966, 1967, 1968, 1969, 1970, 1971, 1972, 1973, 1975, 1977, 1979, 1981, 1983, 1985,
+    1987, 1989, 1991, 1992, 1994, 1995, 1997, 1998, 2000, 2002, 2004, 2006, 2008, 2009,
+    2014, 2015, 2016, 2018, 2020, 2021, 2022, 2024, 2026, 2027, 2028, 2029, 2030, 2032,
+    2035, 2038, 2042, 2043, 2044, 2045, 2046, 2047, 2048, 2049, 2050, 2051, 2053, 2055,
+    2057, 2059, 2061, 2063, 2065, 2067, 2069, 2070, 2072, 2073, 2075, 2076, 2078, 2080,
+    2082, 2084, 2086, 2087, 2088, 2090, 2092, 2093, 2095, 2097, 2099, 2100, 2101, 2103,
+    2105, 2109, 2113, 2116, 2119, 2120, 2121, 2122, 2124, 2127, 2130, 2134, 2158, 2183,
+    2184, 2185, 2186, 2187, 2188, 2189, 2190, 2191, 2192, 2193, 2194, 2195, 2196, 2197,
+    2198, 2199, 2200, 2201, 2202, 2203, 2204, 2206, 2207, 2209, 2211, 2213, 2215, 2217,
+    2219, 2221, 2223, 2224, 2225, 2227, 2229, 2234, 2236, 2238, 2242, 2245, 2257, 2260,
+    2262, 2274, 2313, 2352, 2353, 2354, 2355, 2356, 2357, 2358, 2359, 2360, 2361, 2362,
+    2363, 2364, 2365, 2366, 2367, 2368, 2369, 2371, 2372, 2374, 2376, 2378, 2380, 2382,
+    2384, 2386, 2388, 2389, 2390, 2392, 2394, 2399, 2400, 2401, 2402, 2403, 2404, 2405,
+    2407, 2409, 2413, 2416, 2428, 2431, 2433, 2445, 2484, 2523, 2548, 2601, 2655, 2679,
+    2738, 2798, 2859, 2921, 2922, 2923, 2924, 2925, 2926, 2927, 2928, 2929, 2930, 2931,
+    2932, 2933, 2934, 2935, 2936, 2937, 2938, 2939, 2940, 2941, 2942, 2944, 2945, 2947,
+    2949, 2951, 2953, 2955, 2957, 2959, 2961, 2962, 2963, 2965, 2967, 2972, 2974, 2976,
+    2980, 2983, 2995, 2998, 3000, 3012, 3104, 3197, 3198, 3199, 3200, 3201, 3202, 3203,
+    3204, 3205, 3206, 3207, 3208, 3209, 3210, 3211, 3212, 3213, 3214, 3216, 3217, 3219,
+    3221, 3223, 3225, 3227, 3229, 3231, 3233, 3234, 3235, 3237, 3239, 3244, 3245, 3246,
+    3247, 3248, 3249, 3250, 3252, 3254, 3258, 3261, 3273, 3276, 3278, 3290, 3384, 3479,
+    3531, 3584, 3610, 3634, 3642, 3701, 3761, 3822, 3884, 3885, 3886, 3887, 3888, 3889,
+    3890, 3891, 3892, 3893, 3894, 3895, 3896, 3897, 3898, 3899, 3900, 3901, 3902, 3903,
+    3904, 3905, 3907, 3908, 3910, 3912, 3914, 3916, 3918, 3920, 3922, 3924, 3925, 3926,
+    3928, 3930, 3935, 3937, 3939, 3943, 3946, 3958, 3961, 3963, 3975, 4067, 4160, 4161,
+    4162, 4163, 4164, 4165, 4166, 4167, 4168, 4169, 4170, 4171, 4172, 4173, 4174, 4175,
+    4176, 4177, 4179, 4180, 4182, 4184, 4186, 4188, 4190, 4192, 4194, 4196, 4197, 4198,
+    4200, 4202, 4207, 4208, 4209, 4210, 4211, 4212, 4213, 4215, 4217, 4221, 4224, 4236,
+    4239, 4241, 4253, 4347, 4442, 4467, 4520, 4574, 4598, 4657, 4717, 4778, 4840, 4841,
+    4842, 4843, 4844, 4845, 4846, 4847, 4848, 4849, 4850, 4851, 4852, 4853, 4854, 4855,
+    4856, 4857, 4858, 4859, 4860, 4861, 4863, 4864, 4866, 4868, 4870, 4872, 4874, 4876,
+    4878, 4880, 4881, 4882, 4884, 4886, 4891, 4893, 4895, 4899, 4902, 4914, 4917, 4919,
+    4931, 5023, 5116, 5117, 5118, 5119, 5120, 5121, 5122, 5123, 5124, 5125, 5126, 5127,
+    5128, 5129, 5130, 5131, 5132, 5133, 5135, 5136, 5138, 5140, 5142, 5144, 5146, 5148,
+    5150, 5152, 5153, 5154, 5156, 5158, 5163, 5164, 5165, 5166, 5167, 5168, 5169, 5171,
+    5173, 5177, 5180, 5192, 5195, 5197, 5209, 5303, 5398, 5450, 5503, 5529, 5553, 5561,
+    5620, 5680, 5741, 5803, 5804, 5805, 5806, 5807, 5808, 5809, 5810, 5811, 5812, 5813,
+    5814, 5815, 5816, 5817, 5818, 5819, 5820, 5821, 5822, 5823, 5824, 5826, 5827, 5829,
+    5831, 5833, 5835, 5837, 5839, 5841, 5843, 5844, 5845, 5847, 5849, 5854, 5856, 5858,
+    5862, 5865, 5877, 5880, 5882, 5894, 5986, 6079, 6080, 6081, 6082, 6083, 6084, 6085,
+    6086, 6087, 6088, 6089, 6090, 6091, 6092, 6093, 6094, 6095, 6096, 6098, 6099, 6101,
+    6103, 6105, 6107, 6109, 6111, 6113, 6115, 6116, 6117, 6119, 6121, 6126, 6127, 6128,
+    6129, 6130, 6131, 6132, 6134, 6136, 6140, 6143, 6155, 6158, 6160, 6172, 6266, 6361,
+    6386, 6439, 6493, 6517, 6576, 6636, 6697, 6759, 6760, 6761, 6762, 6763, 6764, 6765,
+    6766, 6767, 6768, 6769, 6770, 6771, 6772, 6773, 6774, 6775, 6776, 6777, 6778, 6779,
+    6780, 6782, 6783, 6785, 6787, 6789, 6791, 6793, 6795, 6797, 6799, 6800, 6801, 6803,
+    6805, 6810, 6812, 6814, 6818, 6821, 6833, 6836, 6838, 6850, 6942, 7035, 7036, 7037,
+    7038, 7039, 7040, 7041, 7042, 7043, 7044, 7045, 7046, 7047, 7048, 7049, 7050, 7051,
+    7052, 7054, 7055, 7057, 7059, 7061, 7063, 7065, 7067, 7069, 7071, 7072, 7073, 7075,
+    7077, 7082, 7083, 7084, 7085, 7086, 7087, 7088, 7090, 7092, 7096, 7099, 7111, 7114,
+    7116, 7128, 7222, 7317, 7369, 7422, 7448, 7472, 7480, 7539, 7599, 7660, 7722, 7723,
+    7724, 7725, 7726, 7727, 7728, 7729, 7730, 7731, 7732, 7733, 7734, 7735, 7736, 7737,
+    7738, 7739, 7740, 7741, 7742, 7743, 7745, 7746, 7748, 7750, 7752, 7754, 7756, 7758,
+    7760, 7762, 7763, 7764, 7766, 7768, 7773, 7775, 7777, 7781, 7784, 7796, 7799, 7801,
+    7813, 7905, 7998, 7999, 8000, 8001, 8002, 8003, 8004, 8005, 8006, 8007, 8008, 8009,
+    8010, 8011, 8012, 8013, 8014, 8015, 8017, 8018, 8020, 8022, 8024, 8026, 8028, 8030,
+    8032, 8034, 8035, 8036, 8038, 8040, 8045, 8046, 8047, 8048, 8049, 8050, 8051, 8053,
+    8055, 8059, 8062, 8074, 8077, 8079, 8091, 8185, 8280, 8305, 8358, 8412, 8436, 8495,
+    8555, 8616, 8678, 8679, 8680, 8681, 8682, 8683, 8684, 8685, 8686, 8687, 8688, 8689,
+    8690, 8691, 8692, 8693, 8694, 8695, 8696, 8697, 8698, 8699, 8701, 8702, 8704, 8706,
+    8708, 8710, 8712, 8714, 8716, 8718, 8719, 8720, 8722, 8724, 8729, 8731, 8733, 8737,
+    8740, 8752, 8755, 8757, 8769, 8861, 8954, 8955, 8956, 8957, 8958, 8959, 8960, 8961,
+    8962, 8963, 8964, 8965, 8966, 8967, 8968, 8969, 8970, 8971, 8973, 8974, 8976, 8978,
+    8980, 8982, 8984, 8986, 8988, 8990, 8991, 8992, 8994, 8996, 9001, 9002, 9003, 9004,
+    9005, 9006, 9007, 9009, 9011, 9015, 9018, 9030, 9033, 9035, 9047, 9141, 9236, 9288,
+    9341, 9367, 9391, 9399, 9458, 9518, 9579, 9641, 9642, 9643, 9644, 9645, 9646, 9647,
+    9648, 9649, 9650, 9651, 9652, 9653, 9654, 9655, 9656, 9657, 9658, 9659, 9660, 9661,
+    9662, 9664, 9665, 9667, 9669, 9671, 9673, 9675, 9677, 9679, 9681, 9682, 9683, 9685,
+    9687, 9692, 9694, 9696, 9700, 9703, 9715, 9718, 9720, 9732, 9824, 9917, 9918, 9919,
+    9920, 9921, 9922, 9923, 9924, 9925, 9926, 9927, 9928, 9929, 9930, 9931, 9932, 9933,
+    9934, 9936, 9937, 9939, 9941, 9943, 9945, 9947, 9949, 9951, 9953, 9954, 9955, 9957,
+    9959, 9964, 9965, 9966, 9967, 9968, 9969, 9970, 9972, 9974, 9978, 9981, 9993, 9996,
+    9998, 10010, 10104, 10199, 10224, 10277, 10331, 10355, 10414, 10474, 10535, 10597,
+    10598, 10599, 10600, 10601, 10602, 10603, 10604, 10605, 10606, 10607, 10608, 10609,
+    10610, 10611, 10612, 10613, 10614, 10615, 10616, 10617, 10618, 10620, 10621, 10623,
+    10625, 10627, 10629, 10631, 10633, 10635, 10637, 10638, 10639, 10641, 10643, 10648,
+    10650, 10652, 10656, 10659, 10671, 10674, 10676, 10688, 10780, 10873, 10874, 10875,
+    10876, 10877, 10878, 10879, 10880, 10881, 10882, 10883, 10884, 10885, 10886, 10887,
+    10888, 10889, 10890, 10892, 10893, 10895, 10897, 10899, 10901, 10903, 10905, 10907,
+    10909, 10910, 10911, 10913, 10915, 10920, 10921, 10922, 10923, 10924, 10925, 10926,
+    10928, 10930, 10934, 10937, 10949, 10952, 10954, 10966, 11060, 11155, 11207, 11260,
+    11286, 11310, 11318, 11377, 11437, 11498, 11560, 11561, 11562, 11563, 11564, 11565,
+    11566, 11567, 11568, 11569, 11570, 11571, 11572, 11573, 11574, 11575, 11576, 11577,
+    11578, 11579, 11580, 11581, 11583, 11584, 11586, 11588, 11590, 11592, 11594, 11596,
+    11598, 11600, 11601, 11602, 11604, 11606, 11611, 11613, 11615, 11619, 11622, 11634,
+    11637, 11639, 11651, 11743, 11836, 11837, 11838, 11839, 11840, 11841, 11842, 11843,
+    11844, 11845, 11846, 11847, 11848, 11849, 11850, 11851, 11852, 11853, 11855, 11856,
+    11858, 11860, 11862, 11864, 11866, 11868, 11870, 11872, 11873, 11874, 11876, 11878,
+    11883, 11884, 11885, 11886, 11887, 11888, 11889, 11891, 11893, 11897, 11900, 11912,
+    11915, 11917, 11929, 12023, 12118, 12143, 12196, 12250, 12274, 12333, 12393, 12454,
+    12516, 12517, 12518, 12519, 12520, 12521, 12522, 12523, 12524, 12525, 12526, 12527,
+    12528, 12529, 12530, 12531, 12532, 12533, 12534, 12535, 12536, 12537, 12539, 12540,
+    12542, 12544, 12546, 12548, 12550, 12552, 12554, 12556, 12557, 12558, 12560, 12562,
+    12567, 12569, 12571, 12575, 12578, 12590, 12593, 12595, 12607, 12699, 12792, 12793,
+    12794, 12795, 12796, 12797, 12798, 12799, 12800, 12801, 12802, 12803, 12804, 12805,
+    12806, 12807, 12808, 12809, 12811, 12812, 12814, 12816, 12818, 12820, 12822, 12824,
+    12826, 12828, 12829, 12830, 12832, 12834, 12839, 12840, 12841, 12842, 12843, 12844,
+    12845, 12847, 12849, 12853, 12856, 12868, 12871, 12873, 12885, 12979, 13074, 13126,
+    13179, 13205, 13229, 13237, 13296, 13356, 13417, 13479, 13480, 13481, 13482, 13483,
+    13484, 13485, 13486, 13487, 13488, 13489, 13490, 13491, 13492, 13493, 13494, 13495,
+    13496, 13497, 13498, 13499, 13500, 13502, 13503, 13505, 13507, 13509, 13511, 13513,
+    13515, 13517, 13519, 13520, 13521, 13523, 13525, 13530, 13532, 13534, 13538, 13541,
+    13553, 13556, 13558, 13570, 13662, 13755, 13756, 13757, 13758, 13759, 13760, 13761,
+    13762, 13763, 13764, 13765, 13766, 13767, 13768, 13769, 13770, 13771, 13772, 13774,
+    13775, 13777, 13779, 13781, 13783, 13785, 13787, 13789, 13791, 13792, 13793, 13795,
+    13797, 13802, 13803, 13804, 13805, 13806, 13807, 13808, 13810, 13812, 13816, 13819,
+    13831, 13834, 13836, 13848, 13942, 14037, 14062, 14115, 14169, 14193, 14252, 14312,
+    14373, 14435, 14436, 14437, 14438, 14439, 14440, 14441, 14442, 14443, 14444, 14445,
+    14446, 14447, 14448, 14449, 14450, 14451, 14452, 14453, 14454, 14455, 14456, 14458,
+    14459, 14461, 14463, 14465, 14467, 14469, 14471, 14473, 14475, 14476, 14477, 14479,
+    14481, 14486, 14488, 14490, 14494, 14497, 14509, 14512, 14514, 14526, 14618, 14711,
+    14712, 14713, 14714, 14715, 14716, 14717, 14718, 14719, 14720, 14721, 14722, 14723,
+    14724, 14725, 14726, 14727, 14728, 14730, 14731, 14733, 14735, 14737, 14739, 14741,
+    14743, 14745, 14747, 14748, 14749, 14751, 14753, 14758, 14759, 14760, 14761, 14762,
+    14763, 14764, 14766, 14768, 14772, 14775, 14787, 14790, 14792, 14804, 14898, 14993,
+    15048, 15104, 15161, 15219, 15275, 15332, 15362, 15390, 15398, 15431, 15465, 15496,
+    15545, 15595, 15618, 15638, 15694, 15751, 15848, 15946, 16006, 16067, 16168, 16270,
+    16374, 16479, 16585, 16692, 16724, 16725, 16727, 16728, 16730,
 ];
-pub static KKT_AI: [u32; 15922usize] = [
+pub static KKT_AI: [u32; 16730usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 26, 27, 28, 28, 29, 24, 30, 23, 31, 22, 32, 21, 33, 20, 34, 19, 35, 18,
     36, 37, 38, 38, 39, 39, 40, 37, 38, 39, 40, 41, 42, 43, 44, 45, 46, 47, 41, 48, 41,
     49, 40, 41, 49, 50, 40, 41, 51, 27, 29, 30, 31, 32, 33, 34, 35, 36, 50, 51, 52, 41,
     51, 53, 41, 54, 27, 29, 30, 31, 32, 33, 34, 35, 36, 50, 51, 55, 56, 57, 58, 59, 60,
-    61, 62, 63, 64, 65, 66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81,
-    82, 82, 83, 84, 84, 85, 80, 86, 79, 87, 78, 88, 77, 89, 76, 90, 75, 91, 74, 92, 93,
-    94, 94, 95, 95, 96, 93, 94, 95, 96, 97, 97, 98, 97, 99, 96, 97, 99, 100, 96, 97, 101,
-    83, 85, 86, 87, 88, 89, 90, 91, 92, 100, 101, 102, 97, 101, 103, 97, 104, 83, 85, 86,
-    87, 88, 89, 90, 91, 92, 100, 101, 105, 8, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20,
-    21, 22, 23, 24, 28, 29, 30, 31, 32, 33, 34, 35, 36, 44, 45, 46, 47, 48, 49, 50, 51,
-    52, 53, 54, 55, 57, 58, 98, 99, 100, 102, 105, 106, 9, 10, 11, 12, 13, 14, 15, 16,
-    17, 18, 19, 20, 21, 22, 23, 24, 28, 29, 30, 31, 32, 33, 34, 35, 36, 44, 45, 46, 47,
-    48, 49, 50, 51, 52, 53, 54, 55, 57, 58, 98, 99, 100, 102, 105, 106, 107, 44, 45, 46,
-    47, 48, 49, 50, 52, 55, 62, 63, 64, 66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77,
-    78, 79, 80, 84, 85, 86, 87, 88, 89, 90, 91, 92, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 44, 45, 46, 47, 48, 49, 50, 52, 55, 62, 63, 65, 66, 67, 68, 69, 70,
-    71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 84, 85, 86, 87, 88, 89, 90, 91, 92, 98, 99,
-    100, 101, 102, 103, 104, 105, 106, 107, 108, 109, 6, 7, 10, 11, 12, 13, 14, 15, 16,
-    17, 18, 19, 20, 21, 22, 23, 24, 28, 29, 30, 31, 32, 33, 34, 35, 36, 42, 43, 44, 45,
-    46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 98, 99, 100, 102, 105, 106, 107,
-    108, 109, 110, 4, 5, 42, 43, 44, 45, 46, 47, 48, 49, 50, 52, 55, 61, 62, 63, 66, 67,
-    68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 84, 85, 86, 87, 88, 89, 90, 91,
-    92, 98, 99, 100, 101, 102, 103, 104, 105, 106, 107, 108, 109, 110, 111, 2, 3, 42, 43,
-    44, 45, 46, 47, 48, 49, 50, 52, 55, 61, 62, 63, 66, 67, 68, 69, 70, 71, 72, 73, 74,
-    75, 76, 77, 78, 79, 80, 84, 85, 86, 87, 88, 89, 90, 91, 92, 98, 99, 100, 101, 102,
-    103, 104, 105, 106, 107, 108, 109, 110, 111, 112, 0, 1, 10, 11, 12, 13, 14, 15, 16,
-    17, 18, 19, 20, 21, 22, 23, 24, 28, 29, 30, 31, 32, 33, 34, 35, 36, 42, 43, 44, 45,
-    46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 98, 99, 100, 102, 105, 106, 107,
-    108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122, 123, 124,
-    125, 126, 127, 128, 129, 130, 130, 131, 132, 132, 133, 128, 134, 127, 135, 126, 136,
-    125, 137, 124, 138, 123, 139, 122, 140, 141, 142, 142, 143, 143, 144, 141, 142, 143,
-    144, 145, 146, 147, 148, 149, 150, 151, 145, 152, 145, 153, 144, 145, 153, 154, 144,
-    145, 155, 131, 133, 134, 135, 136, 137, 138, 139, 140, 154, 155, 156, 145, 155, 157,
-    145, 158, 131, 133, 134, 135, 136, 137, 138, 139, 140, 154, 155, 159, 160, 161, 162,
-    163, 164, 165, 166, 167, 168, 169, 170, 171, 172, 172, 173, 171, 174, 170, 175, 169,
-    176, 168, 177, 167, 178, 166, 179, 165, 180, 164, 181, 163, 182, 162, 183, 161, 184,
-    160, 185, 186, 187, 188, 189, 189, 190, 191, 192, 193, 194, 195, 196, 197, 198, 199,
-    200, 201, 202, 203, 204, 205, 206, 207, 208, 209, 210, 210, 211, 212, 212, 213, 208,
-    214, 207, 215, 206, 216, 205, 217, 204, 218, 203, 219, 202, 220, 221, 222, 222, 223,
-    223, 224, 221, 222, 223, 224, 225, 225, 226, 225, 227, 224, 225, 227, 228, 224, 225,
-    229, 211, 213, 214, 215, 216, 217, 218, 219, 220, 228, 229, 230, 225, 229, 231, 225,
-    232, 211, 213, 214, 215, 216, 217, 218, 219, 220, 228, 229, 233, 234, 235, 236, 236,
-    237, 238, 234, 235, 237, 238, 239, 240, 241, 241, 242, 242, 243, 243, 244, 245, 246,
-    247, 246, 248, 249, 250, 251, 252, 252, 253, 254, 253, 254, 255, 256, 256, 257, 257,
-    258, 258, 259, 260, 249, 251, 255, 259, 260, 261, 245, 248, 249, 260, 261, 262, 234,
-    238, 239, 240, 244, 257, 263, 264, 265, 266, 267, 268, 269, 270, 271, 272, 273, 274,
-    274, 275, 276, 272, 273, 275, 276, 277, 278, 279, 280, 281, 282, 283, 283, 284, 284,
-    285, 285, 286, 287, 288, 288, 289, 289, 290, 290, 291, 292, 293, 294, 294, 295, 296,
-    292, 293, 295, 296, 297, 284, 287, 291, 292, 296, 297, 298, 299, 300, 301, 302, 303,
-    304, 305, 305, 306, 307, 303, 304, 306, 307, 308, 309, 310, 311, 312, 313, 314, 314,
-    315, 315, 316, 316, 317, 318, 319, 319, 320, 320, 321, 321, 322, 323, 324, 325, 325,
-    326, 327, 323, 324, 326, 327, 328, 315, 318, 322, 323, 327, 328, 329, 330, 331, 332,
-    333, 334, 335, 336, 336, 337, 338, 334, 335, 337, 338, 339, 340, 341, 342, 343, 344,
-    345, 345, 346, 346, 347, 347, 348, 349, 350, 350, 351, 351, 352, 352, 353, 354, 355,
-    356, 356, 357, 358, 354, 355, 357, 358, 359, 346, 349, 353, 354, 358, 359, 360, 361,
-    362, 363, 364, 365, 366, 367, 367, 368, 369, 365, 366, 368, 369, 370, 371, 372, 373,
-    374, 375, 376, 376, 377, 377, 378, 378, 379, 380, 381, 381, 382, 382, 383, 383, 384,
-    385, 386, 387, 387, 388, 389, 385, 386, 388, 389, 390, 377, 380, 384, 385, 389, 390,
-    391, 392, 393, 394, 395, 396, 397, 398, 398, 399, 400, 396, 397, 399, 400, 401, 402,
-    403, 404, 405, 406, 407, 407, 408, 408, 409, 409, 410, 411, 412, 412, 413, 413, 414,
-    414, 415, 416, 417, 418, 418, 419, 420, 416, 417, 419, 420, 421, 408, 411, 415, 416,
-    420, 421, 422, 423, 424, 425, 426, 427, 428, 429, 429, 430, 431, 427, 428, 430, 431,
-    432, 433, 434, 435, 436, 437, 438, 438, 439, 439, 440, 440, 441, 442, 443, 443, 444,
-    444, 445, 445, 446, 447, 448, 449, 449, 450, 451, 447, 448, 450, 451, 452, 439, 442,
-    446, 447, 451, 452, 453, 454, 455, 456, 457, 458, 459, 460, 460, 461, 462, 458, 459,
-    461, 462, 463, 464, 465, 466, 466, 467, 468, 468, 469, 465, 467, 469, 470, 471, 472,
-    472, 473, 474, 475, 476, 477, 478, 479, 480, 481, 482, 483, 484, 485, 485, 486, 484,
-    487, 483, 488, 482, 489, 481, 490, 480, 491, 479, 492, 478, 493, 477, 494, 476, 495,
-    475, 496, 474, 497, 498, 498, 499, 471, 473, 499, 500, 501, 502, 502, 503, 501, 504,
-    505, 505, 506, 506, 507, 507, 508, 509, 510, 510, 511, 509, 512, 506, 511, 512, 513,
-    503, 504, 513, 514, 513, 514, 515, 513, 514, 516, 469, 470, 486, 487, 488, 489, 490,
-    491, 492, 493, 494, 495, 496, 497, 499, 500, 515, 517, 467, 470, 473, 486, 487, 488,
-    489, 490, 491, 492, 493, 494, 495, 496, 497, 500, 516, 517, 518, 519, 520, 521, 522,
-    523, 524, 525, 526, 527, 528, 529, 530, 531, 531, 532, 530, 533, 529, 534, 528, 535,
-    527, 536, 526, 537, 525, 538, 524, 539, 523, 540, 522, 541, 521, 542, 520, 543, 519,
-    544, 545, 546, 547, 548, 548, 549, 550, 551, 552, 553, 554, 555, 556, 557, 558, 559,
-    560, 561, 562, 563, 564, 565, 566, 567, 568, 569, 569, 570, 571, 571, 572, 567, 573,
-    566, 574, 565, 575, 564, 576, 563, 577, 562, 578, 561, 579, 580, 581, 581, 582, 582,
-    583, 580, 581, 582, 583, 584, 584, 585, 584, 586, 583, 584, 586, 587, 583, 584, 588,
-    570, 572, 573, 574, 575, 576, 577, 578, 579, 587, 588, 589, 584, 588, 590, 584, 591,
-    570, 572, 573, 574, 575, 576, 577, 578, 579, 587, 588, 592, 498, 553, 554, 555, 556,
-    557, 558, 559, 560, 561, 562, 563, 564, 565, 566, 567, 568, 569, 570, 571, 572, 573,
-    574, 575, 576, 577, 578, 579, 585, 586, 587, 588, 589, 590, 591, 593, 472, 553, 554,
-    555, 556, 557, 558, 559, 560, 561, 562, 563, 564, 565, 566, 567, 568, 569, 570, 571,
-    572, 573, 574, 575, 576, 577, 578, 579, 585, 586, 587, 588, 590, 591, 592, 594, 595,
-    596, 597, 598, 599, 600, 601, 602, 603, 604, 605, 606, 607, 608, 609, 610, 611, 611,
-    612, 613, 613, 614, 609, 615, 608, 616, 607, 617, 606, 618, 605, 619, 604, 620, 603,
-    621, 622, 623, 623, 624, 624, 625, 622, 623, 624, 625, 626, 627, 628, 629, 630, 631,
-    632, 626, 633, 626, 634, 625, 626, 634, 635, 625, 626, 636, 612, 614, 615, 616, 617,
-    618, 619, 620, 621, 635, 636, 637, 626, 636, 638, 626, 639, 612, 614, 615, 616, 617,
-    618, 619, 620, 621, 635, 636, 640, 468, 595, 596, 597, 598, 599, 600, 601, 602, 603,
-    604, 605, 606, 607, 608, 609, 610, 611, 612, 613, 614, 615, 616, 617, 618, 619, 620,
-    621, 633, 634, 635, 636, 637, 638, 639, 641, 466, 595, 596, 597, 598, 599, 600, 601,
-    602, 603, 604, 605, 606, 607, 608, 609, 610, 611, 612, 613, 614, 615, 616, 617, 618,
-    619, 620, 621, 633, 634, 635, 636, 638, 639, 640, 642, 464, 512, 513, 514, 515, 516,
-    546, 547, 551, 552, 588, 589, 590, 591, 592, 593, 594, 636, 637, 638, 639, 640, 641,
-    642, 643, 458, 516, 532, 533, 534, 535, 536, 537, 538, 539, 540, 541, 542, 543, 544,
-    545, 546, 547, 549, 550, 551, 552, 588, 589, 590, 591, 592, 593, 594, 636, 637, 638,
-    639, 640, 641, 642, 643, 644, 462, 515, 532, 533, 534, 535, 536, 537, 538, 539, 540,
-    541, 542, 543, 544, 545, 546, 547, 549, 550, 551, 552, 588, 589, 590, 591, 592, 593,
-    594, 636, 637, 638, 639, 640, 641, 642, 643, 644, 645, 459, 504, 546, 547, 551, 552,
-    588, 589, 590, 591, 592, 593, 594, 636, 637, 638, 639, 640, 641, 642, 643, 644, 645,
-    646, 457, 466, 544, 545, 546, 547, 585, 586, 587, 589, 592, 593, 594, 595, 596, 597,
-    598, 599, 600, 601, 602, 603, 604, 605, 606, 607, 608, 609, 613, 614, 615, 616, 617,
-    618, 619, 620, 621, 627, 628, 629, 630, 631, 632, 633, 634, 635, 636, 637, 638, 639,
-    640, 641, 642, 643, 644, 645, 646, 647, 456, 498, 549, 550, 551, 552, 553, 554, 555,
-    556, 557, 558, 559, 560, 561, 562, 563, 564, 565, 566, 567, 571, 572, 573, 574, 575,
-    576, 577, 578, 579, 585, 586, 587, 588, 589, 590, 591, 592, 593, 594, 627, 628, 629,
-    630, 631, 632, 633, 634, 635, 637, 640, 641, 642, 643, 644, 645, 646, 647, 648, 455,
-    472, 549, 550, 551, 552, 553, 554, 555, 556, 557, 558, 559, 560, 561, 562, 563, 564,
-    565, 566, 567, 571, 572, 573, 574, 575, 576, 577, 578, 579, 585, 586, 587, 588, 589,
-    590, 591, 592, 593, 594, 627, 628, 629, 630, 631, 632, 633, 634, 635, 637, 640, 641,
-    642, 643, 644, 645, 646, 647, 648, 649, 454, 468, 544, 545, 546, 547, 585, 586, 587,
-    589, 592, 593, 594, 595, 596, 597, 598, 599, 600, 601, 602, 603, 604, 605, 606, 607,
-    608, 609, 613, 614, 615, 616, 617, 618, 619, 620, 621, 627, 628, 629, 630, 631, 632,
-    633, 634, 635, 636, 637, 638, 639, 640, 641, 642, 643, 644, 645, 646, 647, 648, 649,
-    650, 651, 652, 653, 654, 655, 656, 657, 658, 659, 660, 661, 662, 663, 663, 664, 662,
-    665, 661, 666, 660, 667, 659, 668, 658, 669, 657, 670, 656, 671, 655, 672, 654, 673,
-    653, 674, 652, 675, 651, 676, 677, 678, 679, 680, 680, 681, 682, 683, 684, 685, 686,
-    687, 688, 689, 690, 691, 692, 693, 694, 695, 696, 697, 698, 699, 700, 701, 701, 702,
-    703, 703, 704, 699, 705, 698, 706, 697, 707, 696, 708, 695, 709, 694, 710, 693, 711,
-    712, 713, 713, 714, 714, 715, 712, 713, 714, 715, 716, 716, 717, 716, 718, 715, 716,
-    718, 719, 715, 716, 720, 702, 704, 705, 706, 707, 708, 709, 710, 711, 719, 720, 721,
-    716, 720, 722, 716, 723, 702, 704, 705, 706, 707, 708, 709, 710, 711, 719, 720, 724,
-    455, 551, 552, 553, 554, 555, 556, 557, 558, 559, 560, 561, 562, 563, 564, 565, 566,
-    567, 571, 572, 573, 574, 575, 576, 577, 578, 579, 585, 586, 587, 588, 589, 590, 591,
-    592, 593, 594, 629, 630, 631, 632, 633, 634, 635, 637, 640, 641, 642, 643, 644, 645,
-    646, 647, 648, 649, 650, 685, 686, 687, 688, 689, 690, 691, 692, 693, 694, 695, 696,
-    697, 698, 699, 700, 701, 702, 703, 704, 705, 706, 707, 708, 709, 710, 711, 717, 718,
-    719, 720, 722, 723, 724, 725, 456, 551, 552, 553, 554, 555, 556, 557, 558, 559, 560,
-    561, 562, 563, 564, 565, 566, 567, 571, 572, 573, 574, 575, 576, 577, 578, 579, 585,
-    586, 587, 588, 589, 590, 591, 592, 593, 594, 629, 630, 631, 632, 633, 634, 635, 637,
-    640, 641, 642, 643, 644, 645, 646, 647, 648, 649, 650, 685, 686, 687, 688, 689, 690,
-    691, 692, 693, 694, 695, 696, 697, 698, 699, 700, 701, 702, 703, 704, 705, 706, 707,
-    708, 709, 710, 711, 717, 718, 719, 720, 721, 722, 723, 725, 726, 727, 728, 729, 730,
-    731, 732, 733, 734, 735, 736, 737, 738, 739, 740, 741, 742, 743, 743, 744, 745, 745,
-    746, 741, 747, 740, 748, 739, 749, 738, 750, 737, 751, 736, 752, 735, 753, 754, 755,
-    755, 756, 756, 757, 754, 755, 756, 757, 758, 759, 760, 761, 762, 763, 764, 758, 765,
-    758, 766, 757, 758, 766, 767, 757, 758, 768, 744, 746, 747, 748, 749, 750, 751, 752,
-    753, 767, 768, 769, 758, 768, 770, 758, 771, 744, 746, 747, 748, 749, 750, 751, 752,
-    753, 767, 768, 772, 457, 546, 547, 585, 586, 587, 589, 592, 593, 594, 595, 596, 597,
-    598, 599, 600, 601, 602, 603, 604, 605, 606, 607, 608, 609, 613, 614, 615, 616, 617,
-    618, 619, 620, 621, 629, 630, 631, 632, 633, 634, 635, 636, 637, 638, 639, 640, 641,
-    642, 643, 644, 645, 646, 647, 648, 649, 650, 725, 726, 727, 728, 729, 730, 731, 732,
-    733, 734, 735, 736, 737, 738, 739, 740, 741, 742, 743, 744, 745, 746, 747, 748, 749,
-    750, 751, 752, 753, 765, 766, 767, 768, 770, 771, 772, 773, 454, 546, 547, 585, 586,
-    587, 589, 592, 593, 594, 595, 596, 597, 598, 599, 600, 601, 602, 603, 604, 605, 606,
-    607, 608, 609, 613, 614, 615, 616, 617, 618, 619, 620, 621, 629, 630, 631, 632, 633,
-    634, 635, 636, 637, 638, 639, 640, 641, 642, 643, 644, 645, 646, 647, 648, 649, 650,
-    725, 726, 727, 728, 729, 730, 731, 732, 733, 734, 735, 736, 737, 738, 739, 740, 741,
-    742, 743, 744, 745, 746, 747, 748, 749, 750, 751, 752, 753, 765, 766, 767, 768, 769,
-    770, 771, 773, 774, 447, 458, 664, 665, 666, 667, 668, 669, 670, 671, 672, 673, 674,
-    675, 676, 677, 678, 679, 681, 682, 683, 684, 720, 721, 722, 723, 724, 725, 726, 768,
-    769, 770, 771, 772, 773, 774, 775, 451, 462, 664, 665, 666, 667, 668, 669, 670, 671,
-    672, 673, 674, 675, 676, 677, 678, 679, 681, 682, 683, 684, 720, 721, 722, 723, 724,
-    725, 726, 768, 769, 770, 771, 772, 773, 774, 775, 776, 442, 458, 462, 463, 464, 678,
-    679, 683, 684, 720, 721, 722, 723, 724, 725, 726, 768, 769, 770, 771, 772, 773, 774,
-    775, 776, 777, 448, 461, 678, 679, 683, 684, 720, 721, 722, 723, 724, 725, 726, 768,
-    769, 770, 771, 772, 773, 774, 775, 776, 777, 778, 444, 458, 462, 463, 464, 508, 777,
-    779, 437, 457, 676, 677, 678, 679, 717, 718, 719, 721, 724, 725, 726, 727, 728, 729,
-    730, 731, 732, 733, 734, 735, 736, 737, 738, 739, 740, 741, 745, 746, 747, 748, 749,
-    750, 751, 752, 753, 759, 760, 761, 762, 763, 764, 765, 766, 767, 768, 769, 770, 771,
-    772, 773, 774, 775, 776, 777, 778, 780, 436, 456, 681, 682, 683, 684, 685, 686, 687,
-    688, 689, 690, 691, 692, 693, 694, 695, 696, 697, 698, 699, 703, 704, 705, 706, 707,
-    708, 709, 710, 711, 717, 718, 719, 720, 721, 722, 723, 724, 725, 726, 759, 760, 761,
-    762, 763, 764, 765, 766, 767, 769, 772, 773, 774, 775, 776, 777, 778, 780, 781, 435,
-    455, 681, 682, 683, 684, 685, 686, 687, 688, 689, 690, 691, 692, 693, 694, 695, 696,
-    697, 698, 699, 703, 704, 705, 706, 707, 708, 709, 710, 711, 717, 718, 719, 720, 721,
-    722, 723, 724, 725, 726, 759, 760, 761, 762, 763, 764, 765, 766, 767, 769, 772, 773,
-    774, 775, 776, 777, 778, 780, 781, 782, 434, 454, 676, 677, 678, 679, 717, 718, 719,
-    721, 724, 725, 726, 727, 728, 729, 730, 731, 732, 733, 734, 735, 736, 737, 738, 739,
-    740, 741, 745, 746, 747, 748, 749, 750, 751, 752, 753, 759, 760, 761, 762, 763, 764,
-    765, 766, 767, 768, 769, 770, 771, 772, 773, 774, 775, 776, 777, 778, 780, 781, 782,
-    783, 784, 785, 786, 787, 788, 789, 790, 791, 792, 793, 794, 795, 796, 796, 797, 795,
-    798, 794, 799, 793, 800, 792, 801, 791, 802, 790, 803, 789, 804, 788, 805, 787, 806,
-    786, 807, 785, 808, 784, 809, 810, 811, 812, 813, 813, 814, 815, 816, 817, 818, 819,
-    820, 821, 822, 823, 824, 825, 826, 827, 828, 829, 830, 831, 832, 833, 834, 834, 835,
-    836, 836, 837, 832, 838, 831, 839, 830, 840, 829, 841, 828, 842, 827, 843, 826, 844,
-    845, 846, 846, 847, 847, 848, 845, 846, 847, 848, 849, 849, 850, 849, 851, 848, 849,
-    851, 852, 848, 849, 853, 835, 837, 838, 839, 840, 841, 842, 843, 844, 852, 853, 854,
-    849, 853, 855, 849, 856, 835, 837, 838, 839, 840, 841, 842, 843, 844, 852, 853, 857,
-    435, 683, 684, 685, 686, 687, 688, 689, 690, 691, 692, 693, 694, 695, 696, 697, 698,
-    699, 703, 704, 705, 706, 707, 708, 709, 710, 711, 717, 718, 719, 720, 721, 722, 723,
-    724, 725, 726, 761, 762, 763, 764, 765, 766, 767, 769, 772, 773, 774, 775, 776, 777,
-    778, 780, 781, 782, 783, 818, 819, 820, 821, 822, 823, 824, 825, 826, 827, 828, 829,
-    830, 831, 832, 833, 834, 835, 836, 837, 838, 839, 840, 841, 842, 843, 844, 850, 851,
-    852, 853, 855, 856, 857, 858, 436, 683, 684, 685, 686, 687, 688, 689, 690, 691, 692,
-    693, 694, 695, 696, 697, 698, 699, 703, 704, 705, 706, 707, 708, 709, 710, 711, 717,
-    718, 719, 720, 721, 722, 723, 724, 725, 726, 761, 762, 763, 764, 765, 766, 767, 769,
-    772, 773, 774, 775, 776, 777, 778, 780, 781, 782, 783, 818, 819, 820, 821, 822, 823,
-    824, 825, 826, 827, 828, 829, 830, 831, 832, 833, 834, 835, 836, 837, 838, 839, 840,
-    841, 842, 843, 844, 850, 851, 852, 853, 854, 855, 856, 858, 859, 860, 861, 862, 863,
-    864, 865, 866, 867, 868, 869, 870, 871, 872, 873, 874, 875, 876, 876, 877, 878, 878,
-    879, 874, 880, 873, 881, 872, 882, 871, 883, 870, 884, 869, 885, 868, 886, 887, 888,
-    888, 889, 889, 890, 887, 888, 889, 890, 891, 892, 893, 894, 895, 896, 897, 891, 898,
-    891, 899, 890, 891, 899, 900, 890, 891, 901, 877, 879, 880, 881, 882, 883, 884, 885,
-    886, 900, 901, 902, 891, 901, 903, 891, 904, 877, 879, 880, 881, 882, 883, 884, 885,
-    886, 900, 901, 905, 437, 678, 679, 717, 718, 719, 721, 724, 725, 726, 727, 728, 729,
-    730, 731, 732, 733, 734, 735, 736, 737, 738, 739, 740, 741, 745, 746, 747, 748, 749,
-    750, 751, 752, 753, 761, 762, 763, 764, 765, 766, 767, 768, 769, 770, 771, 772, 773,
-    774, 775, 776, 777, 778, 780, 781, 782, 783, 858, 859, 860, 861, 862, 863, 864, 865,
-    866, 867, 868, 869, 870, 871, 872, 873, 874, 875, 876, 877, 878, 879, 880, 881, 882,
-    883, 884, 885, 886, 898, 899, 900, 901, 903, 904, 905, 906, 434, 678, 679, 717, 718,
-    719, 721, 724, 725, 726, 727, 728, 729, 730, 731, 732, 733, 734, 735, 736, 737, 738,
-    739, 740, 741, 745, 746, 747, 748, 749, 750, 751, 752, 753, 761, 762, 763, 764, 765,
-    766, 767, 768, 769, 770, 771, 772, 773, 774, 775, 776, 777, 778, 780, 781, 782, 783,
-    858, 859, 860, 861, 862, 863, 864, 865, 866, 867, 868, 869, 870, 871, 872, 873, 874,
-    875, 876, 877, 878, 879, 880, 881, 882, 883, 884, 885, 886, 898, 899, 900, 901, 902,
-    903, 904, 906, 907, 433, 442, 447, 451, 452, 453, 811, 812, 816, 817, 853, 854, 855,
-    856, 857, 858, 859, 901, 902, 903, 904, 905, 906, 907, 908, 427, 447, 797, 798, 799,
-    800, 801, 802, 803, 804, 805, 806, 807, 808, 809, 810, 811, 812, 814, 815, 816, 817,
-    853, 854, 855, 856, 857, 858, 859, 901, 902, 903, 904, 905, 906, 907, 908, 909, 431,
-    451, 797, 798, 799, 800, 801, 802, 803, 804, 805, 806, 807, 808, 809, 810, 811, 812,
-    814, 815, 816, 817, 853, 854, 855, 856, 857, 858, 859, 901, 902, 903, 904, 905, 906,
-    907, 908, 909, 910, 428, 450, 811, 812, 816, 817, 853, 854, 855, 856, 857, 858, 859,
-    901, 902, 903, 904, 905, 906, 907, 908, 909, 910, 911, 426, 437, 809, 810, 811, 812,
-    850, 851, 852, 854, 857, 858, 859, 860, 861, 862, 863, 864, 865, 866, 867, 868, 869,
-    870, 871, 872, 873, 874, 878, 879, 880, 881, 882, 883, 884, 885, 886, 892, 893, 894,
-    895, 896, 897, 898, 899, 900, 901, 902, 903, 904, 905, 906, 907, 908, 909, 910, 911,
-    912, 425, 436, 814, 815, 816, 817, 818, 819, 820, 821, 822, 823, 824, 825, 826, 827,
-    828, 829, 830, 831, 832, 836, 837, 838, 839, 840, 841, 842, 843, 844, 850, 851, 852,
-    853, 854, 855, 856, 857, 858, 859, 892, 893, 894, 895, 896, 897, 898, 899, 900, 902,
-    905, 906, 907, 908, 909, 910, 911, 912, 913, 424, 435, 814, 815, 816, 817, 818, 819,
-    820, 821, 822, 823, 824, 825, 826, 827, 828, 829, 830, 831, 832, 836, 837, 838, 839,
-    840, 841, 842, 843, 844, 850, 851, 852, 853, 854, 855, 856, 857, 858, 859, 892, 893,
-    894, 895, 896, 897, 898, 899, 900, 902, 905, 906, 907, 908, 909, 910, 911, 912, 913,
-    914, 423, 434, 809, 810, 811, 812, 850, 851, 852, 854, 857, 858, 859, 860, 861, 862,
-    863, 864, 865, 866, 867, 868, 869, 870, 871, 872, 873, 874, 878, 879, 880, 881, 882,
-    883, 884, 885, 886, 892, 893, 894, 895, 896, 897, 898, 899, 900, 901, 902, 903, 904,
-    905, 906, 907, 908, 909, 910, 911, 912, 913, 914, 915, 916, 917, 918, 919, 920, 921,
-    922, 923, 924, 925, 926, 927, 928, 928, 929, 927, 930, 926, 931, 925, 932, 924, 933,
-    923, 934, 922, 935, 921, 936, 920, 937, 919, 938, 918, 939, 917, 940, 916, 941, 942,
-    943, 944, 945, 945, 946, 947, 948, 949, 950, 951, 952, 953, 954, 955, 956, 957, 958,
-    959, 960, 961, 962, 963, 964, 965, 966, 966, 967, 968, 968, 969, 964, 970, 963, 971,
-    962, 972, 961, 973, 960, 974, 959, 975, 958, 976, 977, 978, 978, 979, 979, 980, 977,
-    978, 979, 980, 981, 981, 982, 981, 983, 980, 981, 983, 984, 980, 981, 985, 967, 969,
-    970, 971, 972, 973, 974, 975, 976, 984, 985, 986, 981, 985, 987, 981, 988, 967, 969,
-    970, 971, 972, 973, 974, 975, 976, 984, 985, 989, 424, 816, 817, 818, 819, 820, 821,
-    822, 823, 824, 825, 826, 827, 828, 829, 830, 831, 832, 836, 837, 838, 839, 840, 841,
-    842, 843, 844, 850, 851, 852, 853, 854, 855, 856, 857, 858, 859, 894, 895, 896, 897,
-    898, 899, 900, 902, 905, 906, 907, 908, 909, 910, 911, 912, 913, 914, 915, 950, 951,
-    952, 953, 954, 955, 956, 957, 958, 959, 960, 961, 962, 963, 964, 965, 966, 967, 968,
-    969, 970, 971, 972, 973, 974, 975, 976, 982, 983, 984, 985, 987, 988, 989, 990, 425,
-    816, 817, 818, 819, 820, 821, 822, 823, 824, 825, 826, 827, 828, 829, 830, 831, 832,
-    836, 837, 838, 839, 840, 841, 842, 843, 844, 850, 851, 852, 853, 854, 855, 856, 857,
-    858, 859, 894, 895, 896, 897, 898, 899, 900, 902, 905, 906, 907, 908, 909, 910, 911,
-    912, 913, 914, 915, 950, 951, 952, 953, 954, 955, 956, 957, 958, 959, 960, 961, 962,
-    963, 964, 965, 966, 967, 968, 969, 970, 971, 972, 973, 974, 975, 976, 982, 983, 984,
-    985, 986, 987, 988, 990, 991, 992, 993, 994, 995, 996, 997, 998, 999, 1000, 1001,
-    1002, 1003, 1004, 1005, 1006, 1007, 1008, 1008, 1009, 1010, 1010, 1011, 1006, 1012,
-    1005, 1013, 1004, 1014, 1003, 1015, 1002, 1016, 1001, 1017, 1000, 1018, 1019, 1020,
-    1020, 1021, 1021, 1022, 1019, 1020, 1021, 1022, 1023, 1024, 1025, 1026, 1027, 1028,
-    1029, 1023, 1030, 1023, 1031, 1022, 1023, 1031, 1032, 1022, 1023, 1033, 1009, 1011,
-    1012, 1013, 1014, 1015, 1016, 1017, 1018, 1032, 1033, 1034, 1023, 1033, 1035, 1023,
-    1036, 1009, 1011, 1012, 1013, 1014, 1015, 1016, 1017, 1018, 1032, 1033, 1037, 426,
-    811, 812, 850, 851, 852, 854, 857, 858, 859, 860, 861, 862, 863, 864, 865, 866, 867,
-    868, 869, 870, 871, 872, 873, 874, 878, 879, 880, 881, 882, 883, 884, 885, 886, 894,
-    895, 896, 897, 898, 899, 900, 901, 902, 903, 904, 905, 906, 907, 908, 909, 910, 911,
-    912, 913, 914, 915, 990, 991, 992, 993, 994, 995, 996, 997, 998, 999, 1000, 1001,
-    1002, 1003, 1004, 1005, 1006, 1007, 1008, 1009, 1010, 1011, 1012, 1013, 1014, 1015,
-    1016, 1017, 1018, 1030, 1031, 1032, 1033, 1035, 1036, 1037, 1038, 423, 811, 812, 850,
-    851, 852, 854, 857, 858, 859, 860, 861, 862, 863, 864, 865, 866, 867, 868, 869, 870,
-    871, 872, 873, 874, 878, 879, 880, 881, 882, 883, 884, 885, 886, 894, 895, 896, 897,
-    898, 899, 900, 901, 902, 903, 904, 905, 906, 907, 908, 909, 910, 911, 912, 913, 914,
-    915, 990, 991, 992, 993, 994, 995, 996, 997, 998, 999, 1000, 1001, 1002, 1003, 1004,
-    1005, 1006, 1007, 1008, 1009, 1010, 1011, 1012, 1013, 1014, 1015, 1016, 1017, 1018,
-    1030, 1031, 1032, 1033, 1034, 1035, 1036, 1038, 1039, 416, 427, 929, 930, 931, 932,
-    933, 934, 935, 936, 937, 938, 939, 940, 941, 942, 943, 944, 946, 947, 948, 949, 985,
-    986, 987, 988, 989, 990, 991, 1033, 1034, 1035, 1036, 1037, 1038, 1039, 1040, 420,
-    431, 929, 930, 931, 932, 933, 934, 935, 936, 937, 938, 939, 940, 941, 942, 943, 944,
-    946, 947, 948, 949, 985, 986, 987, 988, 989, 990, 991, 1033, 1034, 1035, 1036, 1037,
-    1038, 1039, 1040, 1041, 411, 427, 431, 432, 433, 943, 944, 948, 949, 985, 986, 987,
-    988, 989, 990, 991, 1033, 1034, 1035, 1036, 1037, 1038, 1039, 1040, 1041, 1042, 417,
-    430, 943, 944, 948, 949, 985, 986, 987, 988, 989, 990, 991, 1033, 1034, 1035, 1036,
-    1037, 1038, 1039, 1040, 1041, 1042, 1043, 413, 427, 431, 432, 433, 441, 1042, 1044,
-    406, 426, 941, 942, 943, 944, 982, 983, 984, 986, 989, 990, 991, 992, 993, 994, 995,
-    996, 997, 998, 999, 1000, 1001, 1002, 1003, 1004, 1005, 1006, 1010, 1011, 1012, 1013,
-    1014, 1015, 1016, 1017, 1018, 1024, 1025, 1026, 1027, 1028, 1029, 1030, 1031, 1032,
-    1033, 1034, 1035, 1036, 1037, 1038, 1039, 1040, 1041, 1042, 1043, 1045, 405, 425,
-    946, 947, 948, 949, 950, 951, 952, 953, 954, 955, 956, 957, 958, 959, 960, 961, 962,
-    963, 964, 968, 969, 970, 971, 972, 973, 974, 975, 976, 982, 983, 984, 985, 986, 987,
-    988, 989, 990, 991, 1024, 1025, 1026, 1027, 1028, 1029, 1030, 1031, 1032, 1034, 1037,
-    1038, 1039, 1040, 1041, 1042, 1043, 1045, 1046, 404, 424, 946, 947, 948, 949, 950,
-    951, 952, 953, 954, 955, 956, 957, 958, 959, 960, 961, 962, 963, 964, 968, 969, 970,
-    971, 972, 973, 974, 975, 976, 982, 983, 984, 985, 986, 987, 988, 989, 990, 991, 1024,
-    1025, 1026, 1027, 1028, 1029, 1030, 1031, 1032, 1034, 1037, 1038, 1039, 1040, 1041,
-    1042, 1043, 1045, 1046, 1047, 403, 423, 941, 942, 943, 944, 982, 983, 984, 986, 989,
-    990, 991, 992, 993, 994, 995, 996, 997, 998, 999, 1000, 1001, 1002, 1003, 1004, 1005,
-    1006, 1010, 1011, 1012, 1013, 1014, 1015, 1016, 1017, 1018, 1024, 1025, 1026, 1027,
-    1028, 1029, 1030, 1031, 1032, 1033, 1034, 1035, 1036, 1037, 1038, 1039, 1040, 1041,
-    1042, 1043, 1045, 1046, 1047, 1048, 1049, 1050, 1051, 1052, 1053, 1054, 1055, 1056,
-    1057, 1058, 1059, 1060, 1061, 1061, 1062, 1060, 1063, 1059, 1064, 1058, 1065, 1057,
-    1066, 1056, 1067, 1055, 1068, 1054, 1069, 1053, 1070, 1052, 1071, 1051, 1072, 1050,
-    1073, 1049, 1074, 1075, 1076, 1077, 1078, 1078, 1079, 1080, 1081, 1082, 1083, 1084,
-    1085, 1086, 1087, 1088, 1089, 1090, 1091, 1092, 1093, 1094, 1095, 1096, 1097, 1098,
-    1099, 1099, 1100, 1101, 1101, 1102, 1097, 1103, 1096, 1104, 1095, 1105, 1094, 1106,
-    1093, 1107, 1092, 1108, 1091, 1109, 1110, 1111, 1111, 1112, 1112, 1113, 1110, 1111,
-    1112, 1113, 1114, 1114, 1115, 1114, 1116, 1113, 1114, 1116, 1117, 1113, 1114, 1118,
-    1100, 1102, 1103, 1104, 1105, 1106, 1107, 1108, 1109, 1117, 1118, 1119, 1114, 1118,
-    1120, 1114, 1121, 1100, 1102, 1103, 1104, 1105, 1106, 1107, 1108, 1109, 1117, 1118,
-    1122, 404, 948, 949, 950, 951, 952, 953, 954, 955, 956, 957, 958, 959, 960, 961, 962,
-    963, 964, 968, 969, 970, 971, 972, 973, 974, 975, 976, 982, 983, 984, 985, 986, 987,
-    988, 989, 990, 991, 1026, 1027, 1028, 1029, 1030, 1031, 1032, 1034, 1037, 1038, 1039,
-    1040, 1041, 1042, 1043, 1045, 1046, 1047, 1048, 1083, 1084, 1085, 1086, 1087, 1088,
-    1089, 1090, 1091, 1092, 1093, 1094, 1095, 1096, 1097, 1098, 1099, 1100, 1101, 1102,
-    1103, 1104, 1105, 1106, 1107, 1108, 1109, 1115, 1116, 1117, 1118, 1120, 1121, 1122,
-    1123, 405, 948, 949, 950, 951, 952, 953, 954, 955, 956, 957, 958, 959, 960, 961, 962,
-    963, 964, 968, 969, 970, 971, 972, 973, 974, 975, 976, 982, 983, 984, 985, 986, 987,
-    988, 989, 990, 991, 1026, 1027, 1028, 1029, 1030, 1031, 1032, 1034, 1037, 1038, 1039,
-    1040, 1041, 1042, 1043, 1045, 1046, 1047, 1048, 1083, 1084, 1085, 1086, 1087, 1088,
-    1089, 1090, 1091, 1092, 1093, 1094, 1095, 1096, 1097, 1098, 1099, 1100, 1101, 1102,
-    1103, 1104, 1105, 1106, 1107, 1108, 1109, 1115, 1116, 1117, 1118, 1119, 1120, 1121,
-    1123, 1124, 1125, 1126, 1127, 1128, 1129, 1130, 1131, 1132, 1133, 1134, 1135, 1136,
-    1137, 1138, 1139, 1140, 1141, 1141, 1142, 1143, 1143, 1144, 1139, 1145, 1138, 1146,
-    1137, 1147, 1136, 1148, 1135, 1149, 1134, 1150, 1133, 1151, 1152, 1153, 1153, 1154,
-    1154, 1155, 1152, 1153, 1154, 1155, 1156, 1157, 1158, 1159, 1160, 1161, 1162, 1156,
-    1163, 1156, 1164, 1155, 1156, 1164, 1165, 1155, 1156, 1166, 1142, 1144, 1145, 1146,
-    1147, 1148, 1149, 1150, 1151, 1165, 1166, 1167, 1156, 1166, 1168, 1156, 1169, 1142,
-    1144, 1145, 1146, 1147, 1148, 1149, 1150, 1151, 1165, 1166, 1170, 406, 943, 944, 982,
-    983, 984, 986, 989, 990, 991, 992, 993, 994, 995, 996, 997, 998, 999, 1000, 1001,
-    1002, 1003, 1004, 1005, 1006, 1010, 1011, 1012, 1013, 1014, 1015, 1016, 1017, 1018,
-    1026, 1027, 1028, 1029, 1030, 1031, 1032, 1033, 1034, 1035, 1036, 1037, 1038, 1039,
-    1040, 1041, 1042, 1043, 1045, 1046, 1047, 1048, 1123, 1124, 1125, 1126, 1127, 1128,
-    1129, 1130, 1131, 1132, 1133, 1134, 1135, 1136, 1137, 1138, 1139, 1140, 1141, 1142,
-    1143, 1144, 1145, 1146, 1147, 1148, 1149, 1150, 1151, 1163, 1164, 1165, 1166, 1168,
-    1169, 1170, 1171, 403, 943, 944, 982, 983, 984, 986, 989, 990, 991, 992, 993, 994,
-    995, 996, 997, 998, 999, 1000, 1001, 1002, 1003, 1004, 1005, 1006, 1010, 1011, 1012,
-    1013, 1014, 1015, 1016, 1017, 1018, 1026, 1027, 1028, 1029, 1030, 1031, 1032, 1033,
-    1034, 1035, 1036, 1037, 1038, 1039, 1040, 1041, 1042, 1043, 1045, 1046, 1047, 1048,
-    1123, 1124, 1125, 1126, 1127, 1128, 1129, 1130, 1131, 1132, 1133, 1134, 1135, 1136,
-    1137, 1138, 1139, 1140, 1141, 1142, 1143, 1144, 1145, 1146, 1147, 1148, 1149, 1150,
-    1151, 1163, 1164, 1165, 1166, 1167, 1168, 1169, 1171, 1172, 402, 411, 416, 420, 421,
-    422, 1076, 1077, 1081, 1082, 1118, 1119, 1120, 1121, 1122, 1123, 1124, 1166, 1167,
-    1168, 1169, 1170, 1171, 1172, 1173, 396, 416, 1062, 1063, 1064, 1065, 1066, 1067,
-    1068, 1069, 1070, 1071, 1072, 1073, 1074, 1075, 1076, 1077, 1079, 1080, 1081, 1082,
-    1118, 1119, 1120, 1121, 1122, 1123, 1124, 1166, 1167, 1168, 1169, 1170, 1171, 1172,
-    1173, 1174, 400, 420, 1062, 1063, 1064, 1065, 1066, 1067, 1068, 1069, 1070, 1071,
-    1072, 1073, 1074, 1075, 1076, 1077, 1079, 1080, 1081, 1082, 1118, 1119, 1120, 1121,
-    1122, 1123, 1124, 1166, 1167, 1168, 1169, 1170, 1171, 1172, 1173, 1174, 1175, 397,
-    419, 1076, 1077, 1081, 1082, 1118, 1119, 1120, 1121, 1122, 1123, 1124, 1166, 1167,
-    1168, 1169, 1170, 1171, 1172, 1173, 1174, 1175, 1176, 395, 406, 1074, 1075, 1076,
-    1077, 1115, 1116, 1117, 1119, 1122, 1123, 1124, 1125, 1126, 1127, 1128, 1129, 1130,
-    1131, 1132, 1133, 1134, 1135, 1136, 1137, 1138, 1139, 1143, 1144, 1145, 1146, 1147,
-    1148, 1149, 1150, 1151, 1157, 1158, 1159, 1160, 1161, 1162, 1163, 1164, 1165, 1166,
-    1167, 1168, 1169, 1170, 1171, 1172, 1173, 1174, 1175, 1176, 1177, 394, 405, 1079,
+    61, 62, 63, 64, 65, 66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 80,
+    81, 82, 82, 83, 78, 84, 77, 85, 76, 86, 75, 87, 74, 88, 73, 89, 72, 90, 91, 92, 92,
+    93, 93, 94, 91, 92, 93, 94, 95, 95, 96, 95, 97, 94, 95, 97, 98, 94, 95, 99, 81, 83,
+    84, 85, 86, 87, 88, 89, 90, 98, 99, 100, 95, 99, 101, 95, 102, 81, 83, 84, 85, 86,
+    87, 88, 89, 90, 98, 99, 103, 8, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22,
+    23, 24, 28, 29, 30, 31, 32, 33, 34, 35, 36, 44, 45, 46, 47, 48, 49, 50, 51, 52, 53,
+    54, 55, 57, 58, 96, 97, 98, 100, 103, 104, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19,
+    20, 21, 22, 23, 24, 28, 29, 30, 31, 32, 33, 34, 35, 36, 44, 45, 46, 47, 48, 49, 50,
+    51, 52, 53, 54, 55, 57, 58, 96, 97, 98, 100, 103, 104, 105, 44, 45, 46, 47, 48, 49,
+    50, 52, 55, 60, 61, 62, 64, 65, 66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78,
+    82, 83, 84, 85, 86, 87, 88, 89, 90, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
+    106, 44, 45, 46, 47, 48, 49, 50, 52, 55, 60, 61, 63, 64, 65, 66, 67, 68, 69, 70, 71,
+    72, 73, 74, 75, 76, 77, 78, 82, 83, 84, 85, 86, 87, 88, 89, 90, 96, 97, 98, 99, 100,
+    101, 102, 103, 104, 105, 106, 107, 6, 7, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20,
+    21, 22, 23, 24, 28, 29, 30, 31, 32, 33, 34, 35, 36, 42, 43, 44, 45, 46, 47, 48, 49,
+    50, 51, 52, 53, 54, 55, 56, 57, 58, 96, 97, 98, 100, 103, 104, 105, 106, 107, 108, 4,
+    5, 42, 43, 44, 45, 46, 47, 48, 49, 50, 52, 55, 59, 60, 61, 64, 65, 66, 67, 68, 69,
+    70, 71, 72, 73, 74, 75, 76, 77, 78, 82, 83, 84, 85, 86, 87, 88, 89, 90, 96, 97, 98,
+    99, 100, 101, 102, 103, 104, 105, 106, 107, 108, 109, 2, 3, 42, 43, 44, 45, 46, 47,
+    48, 49, 50, 52, 55, 59, 60, 61, 64, 65, 66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76,
+    77, 78, 82, 83, 84, 85, 86, 87, 88, 89, 90, 96, 97, 98, 99, 100, 101, 102, 103, 104,
+    105, 106, 107, 108, 109, 110, 0, 1, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21,
+    22, 23, 24, 28, 29, 30, 31, 32, 33, 34, 35, 36, 42, 43, 44, 45, 46, 47, 48, 49, 50,
+    51, 52, 53, 54, 55, 56, 57, 58, 96, 97, 98, 100, 103, 104, 105, 106, 107, 108, 109,
+    110, 111, 112, 113, 112, 114, 112, 115, 116, 117, 116, 118, 116, 119, 120, 121, 122,
+    123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 136, 137, 138,
+    138, 139, 134, 140, 133, 141, 132, 142, 131, 143, 130, 144, 129, 145, 128, 146, 147,
+    148, 148, 149, 149, 150, 147, 148, 149, 150, 151, 152, 153, 154, 155, 156, 157, 151,
+    158, 151, 159, 150, 151, 159, 160, 150, 151, 161, 137, 139, 140, 141, 142, 143, 144,
+    145, 146, 160, 161, 162, 151, 161, 163, 151, 164, 137, 139, 140, 141, 142, 143, 144,
+    145, 146, 160, 161, 165, 166, 167, 168, 169, 170, 171, 172, 173, 174, 175, 176, 177,
+    178, 179, 180, 181, 182, 183, 184, 185, 186, 186, 187, 188, 188, 189, 184, 190, 183,
+    191, 182, 192, 181, 193, 180, 194, 179, 195, 178, 196, 197, 198, 198, 199, 199, 200,
+    197, 198, 199, 200, 201, 201, 202, 201, 203, 200, 201, 203, 204, 200, 201, 205, 187,
+    189, 190, 191, 192, 193, 194, 195, 196, 204, 205, 206, 201, 205, 207, 201, 208, 187,
+    189, 190, 191, 192, 193, 194, 195, 196, 204, 205, 209, 210, 211, 212, 212, 213, 214,
+    215, 216, 217, 218, 219, 220, 221, 222, 222, 223, 221, 224, 220, 225, 219, 226, 218,
+    227, 217, 228, 216, 229, 215, 230, 214, 231, 232, 232, 233, 234, 234, 235, 236, 236,
+    237, 236, 238, 234, 239, 232, 240, 214, 241, 242, 210, 211, 213, 242, 243, 244, 245,
+    245, 246, 246, 247, 247, 248, 249, 250, 251, 250, 252, 253, 254, 255, 256, 256, 257,
+    258, 257, 258, 259, 260, 260, 261, 261, 262, 262, 263, 264, 265, 266, 267, 268, 269,
+    270, 271, 272, 272, 273, 271, 274, 270, 275, 269, 276, 268, 277, 267, 278, 266, 279,
+    265, 280, 264, 281, 282, 282, 283, 284, 284, 285, 286, 287, 288, 288, 289, 288, 290,
+    284, 291, 282, 292, 264, 293, 294, 253, 255, 259, 263, 294, 295, 249, 252, 253, 294,
+    295, 296, 210, 242, 243, 244, 248, 261, 297, 298, 299, 300, 301, 302, 301, 303, 301,
+    304, 305, 306, 305, 307, 305, 308, 309, 310, 311, 312, 313, 314, 315, 316, 316, 317,
+    318, 319, 320, 321, 322, 323, 324, 325, 326, 326, 327, 325, 328, 324, 329, 323, 330,
+    322, 331, 321, 332, 320, 333, 319, 334, 318, 335, 336, 336, 337, 338, 338, 339, 340,
+    340, 341, 340, 342, 338, 343, 336, 344, 318, 345, 346, 314, 315, 317, 346, 347, 348,
+    349, 348, 350, 348, 351, 352, 353, 352, 354, 352, 355, 356, 357, 358, 359, 360, 361,
+    361, 362, 362, 363, 363, 364, 365, 366, 366, 367, 367, 368, 368, 369, 370, 371, 372,
+    372, 373, 374, 375, 376, 377, 378, 379, 380, 381, 382, 382, 383, 381, 384, 380, 385,
+    379, 386, 378, 387, 377, 388, 376, 389, 375, 390, 374, 391, 392, 392, 393, 394, 394,
+    395, 396, 396, 397, 396, 398, 394, 399, 392, 400, 374, 401, 402, 370, 371, 373, 402,
+    403, 362, 365, 369, 370, 402, 403, 404, 405, 406, 405, 407, 405, 408, 409, 410, 409,
+    411, 409, 412, 413, 414, 415, 416, 417, 418, 419, 419, 420, 421, 422, 423, 424, 425,
+    426, 427, 428, 429, 429, 430, 428, 431, 427, 432, 426, 433, 425, 434, 424, 435, 423,
+    436, 422, 437, 421, 438, 439, 439, 440, 441, 441, 442, 443, 443, 444, 443, 445, 441,
+    446, 439, 447, 421, 448, 449, 417, 418, 420, 449, 450, 451, 452, 451, 453, 451, 454,
+    455, 456, 455, 457, 455, 458, 459, 460, 461, 462, 463, 464, 464, 465, 465, 466, 466,
+    467, 468, 469, 469, 470, 470, 471, 471, 472, 473, 474, 475, 475, 476, 477, 478, 479,
+    480, 481, 482, 483, 484, 485, 485, 486, 484, 487, 483, 488, 482, 489, 481, 490, 480,
+    491, 479, 492, 478, 493, 477, 494, 495, 495, 496, 497, 497, 498, 499, 499, 500, 499,
+    501, 497, 502, 495, 503, 477, 504, 505, 473, 474, 476, 505, 506, 465, 468, 472, 473,
+    505, 506, 507, 508, 509, 508, 510, 508, 511, 512, 513, 512, 514, 512, 515, 516, 517,
+    518, 519, 520, 521, 522, 522, 523, 524, 525, 526, 527, 528, 529, 530, 531, 532, 532,
+    533, 531, 534, 530, 535, 529, 536, 528, 537, 527, 538, 526, 539, 525, 540, 524, 541,
+    542, 542, 543, 544, 544, 545, 546, 546, 547, 546, 548, 544, 549, 542, 550, 524, 551,
+    552, 520, 521, 523, 552, 553, 554, 555, 554, 556, 554, 557, 558, 559, 558, 560, 558,
+    561, 562, 563, 564, 565, 566, 567, 567, 568, 568, 569, 569, 570, 571, 572, 572, 573,
+    573, 574, 574, 575, 576, 577, 578, 578, 579, 580, 581, 582, 583, 584, 585, 586, 587,
+    588, 588, 589, 587, 590, 586, 591, 585, 592, 584, 593, 583, 594, 582, 595, 581, 596,
+    580, 597, 598, 598, 599, 600, 600, 601, 602, 602, 603, 602, 604, 600, 605, 598, 606,
+    580, 607, 608, 576, 577, 579, 608, 609, 568, 571, 575, 576, 608, 609, 610, 611, 612,
+    611, 613, 611, 614, 615, 616, 615, 617, 615, 618, 619, 620, 621, 622, 623, 624, 625,
+    625, 626, 627, 628, 629, 630, 631, 632, 633, 634, 635, 635, 636, 634, 637, 633, 638,
+    632, 639, 631, 640, 630, 641, 629, 642, 628, 643, 627, 644, 645, 645, 646, 647, 647,
+    648, 649, 649, 650, 649, 651, 647, 652, 645, 653, 627, 654, 655, 623, 624, 626, 655,
+    656, 657, 658, 657, 659, 657, 660, 661, 662, 661, 663, 661, 664, 665, 666, 667, 668,
+    669, 670, 670, 671, 671, 672, 672, 673, 674, 675, 675, 676, 676, 677, 677, 678, 679,
+    680, 681, 681, 682, 683, 684, 685, 686, 687, 688, 689, 690, 691, 691, 692, 690, 693,
+    689, 694, 688, 695, 687, 696, 686, 697, 685, 698, 684, 699, 683, 700, 701, 701, 702,
+    703, 703, 704, 705, 705, 706, 705, 707, 703, 708, 701, 709, 683, 710, 711, 679, 680,
+    682, 711, 712, 671, 674, 678, 679, 711, 712, 713, 714, 715, 714, 716, 714, 717, 718,
+    719, 718, 720, 718, 721, 722, 723, 724, 725, 726, 727, 728, 728, 729, 730, 731, 732,
+    733, 734, 735, 736, 737, 738, 738, 739, 737, 740, 736, 741, 735, 742, 734, 743, 733,
+    744, 732, 745, 731, 746, 730, 747, 748, 748, 749, 750, 750, 751, 752, 752, 753, 752,
+    754, 750, 755, 748, 756, 730, 757, 758, 726, 727, 729, 758, 759, 760, 761, 760, 762,
+    760, 763, 764, 765, 764, 766, 764, 767, 768, 769, 770, 771, 772, 773, 773, 774, 774,
+    775, 775, 776, 777, 778, 778, 779, 779, 780, 780, 781, 782, 783, 784, 784, 785, 786,
+    787, 788, 789, 790, 791, 792, 793, 794, 794, 795, 793, 796, 792, 797, 791, 798, 790,
+    799, 789, 800, 788, 801, 787, 802, 786, 803, 804, 804, 805, 806, 806, 807, 808, 808,
+    809, 808, 810, 806, 811, 804, 812, 786, 813, 814, 782, 783, 785, 814, 815, 774, 777,
+    781, 782, 814, 815, 816, 817, 818, 817, 819, 817, 820, 821, 822, 821, 823, 821, 824,
+    825, 826, 827, 828, 829, 830, 831, 831, 832, 833, 834, 835, 836, 837, 838, 839, 840,
+    841, 841, 842, 840, 843, 839, 844, 838, 845, 837, 846, 836, 847, 835, 848, 834, 849,
+    833, 850, 851, 851, 852, 853, 853, 854, 855, 855, 856, 855, 857, 853, 858, 851, 859,
+    833, 860, 861, 829, 830, 832, 861, 862, 863, 864, 863, 865, 863, 866, 867, 868, 867,
+    869, 867, 870, 871, 872, 873, 874, 875, 876, 876, 877, 877, 878, 878, 879, 880, 881,
+    881, 882, 882, 883, 883, 884, 885, 886, 887, 887, 888, 889, 890, 891, 892, 893, 894,
+    895, 896, 897, 897, 898, 896, 899, 895, 900, 894, 901, 893, 902, 892, 903, 891, 904,
+    890, 905, 889, 906, 907, 907, 908, 909, 909, 910, 911, 911, 912, 911, 913, 909, 914,
+    907, 915, 889, 916, 917, 885, 886, 888, 917, 918, 877, 880, 884, 885, 917, 918, 919,
+    920, 921, 920, 922, 920, 923, 924, 925, 924, 926, 924, 927, 928, 929, 930, 931, 932,
+    933, 934, 934, 935, 936, 937, 938, 939, 940, 941, 942, 943, 944, 944, 945, 943, 946,
+    942, 947, 941, 948, 940, 949, 939, 950, 938, 951, 937, 952, 936, 953, 954, 954, 955,
+    956, 956, 957, 958, 958, 959, 958, 960, 956, 961, 954, 962, 936, 963, 964, 932, 933,
+    935, 964, 965, 966, 967, 966, 968, 966, 969, 970, 971, 970, 972, 970, 973, 974, 975,
+    976, 977, 977, 978, 976, 978, 979, 977, 979, 980, 975, 978, 980, 981, 982, 983, 984,
+    985, 986, 987, 988, 989, 990, 990, 991, 989, 992, 988, 993, 987, 994, 986, 995, 985,
+    996, 984, 997, 983, 998, 982, 999, 1000, 1000, 1001, 1002, 1002, 1003, 1004, 1004,
+    1005, 1004, 1006, 1002, 1007, 1000, 1008, 982, 1009, 1010, 1011, 1011, 1012, 1010,
+    1013, 1014, 1014, 1015, 1015, 1016, 1016, 1017, 1018, 1019, 1019, 1020, 1018, 1021,
+    1015, 1020, 1021, 1022, 1012, 1013, 1022, 1023, 1022, 1023, 1024, 1022, 1023, 1025,
+    1026, 1027, 1028, 1028, 1029, 1027, 1029, 1030, 1028, 1030, 1031, 1026, 1029, 1031,
+    1032, 978, 979, 980, 991, 992, 993, 994, 995, 996, 997, 998, 999, 1001, 1003, 1005,
+    1006, 1007, 1008, 1009, 1024, 1029, 1030, 1031, 1033, 978, 980, 981, 991, 992, 993,
+    994, 995, 996, 997, 998, 999, 1001, 1003, 1005, 1006, 1007, 1008, 1009, 1025, 1029,
+    1031, 1032, 1033, 1034, 1035, 1036, 1037, 1038, 1039, 1040, 1041, 1042, 1043, 1044,
+    1045, 1046, 1047, 1048, 1049, 1050, 1051, 1052, 1053, 1054, 1055, 1055, 1056, 1057,
+    1057, 1058, 1053, 1059, 1052, 1060, 1051, 1061, 1050, 1062, 1049, 1063, 1048, 1064,
+    1047, 1065, 1066, 1067, 1067, 1068, 1068, 1069, 1066, 1067, 1068, 1069, 1070, 1070,
+    1071, 1070, 1072, 1069, 1070, 1072, 1073, 1069, 1070, 1074, 1056, 1058, 1059, 1060,
+    1061, 1062, 1063, 1064, 1065, 1073, 1074, 1075, 1070, 1074, 1076, 1070, 1077, 1056,
+    1058, 1059, 1060, 1061, 1062, 1063, 1064, 1065, 1073, 1074, 1078, 1027, 1030, 1031,
+    1033, 1039, 1040, 1041, 1042, 1043, 1044, 1045, 1046, 1047, 1048, 1049, 1050, 1051,
+    1052, 1053, 1054, 1055, 1056, 1057, 1058, 1059, 1060, 1061, 1062, 1063, 1064, 1065,
+    1071, 1072, 1073, 1074, 1075, 1076, 1077, 1079, 1026, 1031, 1032, 1034, 1039, 1040,
+    1041, 1042, 1043, 1044, 1045, 1046, 1047, 1048, 1049, 1050, 1051, 1052, 1053, 1054,
+    1055, 1056, 1057, 1058, 1059, 1060, 1061, 1062, 1063, 1064, 1065, 1071, 1072, 1073,
+    1074, 1076, 1077, 1078, 1080, 1081, 1082, 1083, 1084, 1085, 1086, 1087, 1088, 1089,
+    1090, 1091, 1092, 1093, 1094, 1095, 1096, 1097, 1097, 1098, 1099, 1099, 1100, 1095,
+    1101, 1094, 1102, 1093, 1103, 1092, 1104, 1091, 1105, 1090, 1106, 1089, 1107, 1108,
+    1109, 1109, 1110, 1110, 1111, 1108, 1109, 1110, 1111, 1112, 1113, 1114, 1115, 1116,
+    1117, 1118, 1112, 1119, 1112, 1120, 1111, 1112, 1120, 1121, 1111, 1112, 1122, 1098,
+    1100, 1101, 1102, 1103, 1104, 1105, 1106, 1107, 1121, 1122, 1123, 1112, 1122, 1124,
+    1112, 1125, 1098, 1100, 1101, 1102, 1103, 1104, 1105, 1106, 1107, 1121, 1122, 1126,
+    976, 979, 980, 1033, 1081, 1082, 1083, 1084, 1085, 1086, 1087, 1088, 1089, 1090,
+    1091, 1092, 1093, 1094, 1095, 1096, 1097, 1098, 1099, 1100, 1101, 1102, 1103, 1104,
+    1105, 1106, 1107, 1119, 1120, 1121, 1122, 1123, 1124, 1125, 1127, 975, 980, 981,
+    1034, 1081, 1082, 1083, 1084, 1085, 1086, 1087, 1088, 1089, 1090, 1091, 1092, 1093,
+    1094, 1095, 1096, 1097, 1098, 1099, 1100, 1101, 1102, 1103, 1104, 1105, 1106, 1107,
+    1119, 1120, 1121, 1122, 1124, 1125, 1126, 1128, 974, 1021, 1022, 1023, 1024, 1025,
+    1035, 1036, 1037, 1038, 1074, 1075, 1076, 1077, 1078, 1079, 1080, 1122, 1123, 1124,
+    1125, 1126, 1127, 1128, 1129, 932, 945, 946, 947, 948, 949, 950, 951, 952, 953, 955,
+    957, 959, 960, 961, 962, 963, 967, 968, 969, 971, 972, 973, 980, 981, 1006, 1007,
+    1008, 1009, 1025, 1031, 1032, 1034, 1035, 1036, 1037, 1038, 1074, 1075, 1076, 1077,
+    1078, 1079, 1080, 1122, 1123, 1124, 1125, 1126, 1127, 1128, 1129, 1130, 945, 946,
+    947, 948, 949, 950, 951, 952, 953, 955, 957, 959, 960, 961, 962, 963, 964, 967, 968,
+    969, 971, 972, 973, 979, 980, 1006, 1007, 1008, 1009, 1024, 1030, 1031, 1033, 1035,
+    1036, 1037, 1038, 1074, 1075, 1076, 1077, 1078, 1079, 1080, 1122, 1123, 1124, 1125,
+    1126, 1127, 1128, 1129, 1130, 1131, 933, 1013, 1035, 1036, 1037, 1038, 1074, 1075,
+    1076, 1077, 1078, 1079, 1080, 1122, 1123, 1124, 1125, 1126, 1127, 1128, 1129, 1130,
+    1131, 1132, 931, 967, 968, 969, 975, 1035, 1036, 1071, 1072, 1073, 1075, 1078, 1079,
     1080, 1081, 1082, 1083, 1084, 1085, 1086, 1087, 1088, 1089, 1090, 1091, 1092, 1093,
-    1094, 1095, 1096, 1097, 1101, 1102, 1103, 1104, 1105, 1106, 1107, 1108, 1109, 1115,
-    1116, 1117, 1118, 1119, 1120, 1121, 1122, 1123, 1124, 1157, 1158, 1159, 1160, 1161,
-    1162, 1163, 1164, 1165, 1167, 1170, 1171, 1172, 1173, 1174, 1175, 1176, 1177, 1178,
-    393, 404, 1079, 1080, 1081, 1082, 1083, 1084, 1085, 1086, 1087, 1088, 1089, 1090,
-    1091, 1092, 1093, 1094, 1095, 1096, 1097, 1101, 1102, 1103, 1104, 1105, 1106, 1107,
-    1108, 1109, 1115, 1116, 1117, 1118, 1119, 1120, 1121, 1122, 1123, 1124, 1157, 1158,
-    1159, 1160, 1161, 1162, 1163, 1164, 1165, 1167, 1170, 1171, 1172, 1173, 1174, 1175,
-    1176, 1177, 1178, 1179, 392, 403, 1074, 1075, 1076, 1077, 1115, 1116, 1117, 1119,
-    1122, 1123, 1124, 1125, 1126, 1127, 1128, 1129, 1130, 1131, 1132, 1133, 1134, 1135,
-    1136, 1137, 1138, 1139, 1143, 1144, 1145, 1146, 1147, 1148, 1149, 1150, 1151, 1157,
-    1158, 1159, 1160, 1161, 1162, 1163, 1164, 1165, 1166, 1167, 1168, 1169, 1170, 1171,
-    1172, 1173, 1174, 1175, 1176, 1177, 1178, 1179, 1180, 1181, 1182, 1183, 1184, 1185,
-    1186, 1187, 1188, 1189, 1190, 1191, 1192, 1193, 1193, 1194, 1192, 1195, 1191, 1196,
-    1190, 1197, 1189, 1198, 1188, 1199, 1187, 1200, 1186, 1201, 1185, 1202, 1184, 1203,
-    1183, 1204, 1182, 1205, 1181, 1206, 1207, 1208, 1209, 1210, 1210, 1211, 1212, 1213,
-    1214, 1215, 1216, 1217, 1218, 1219, 1220, 1221, 1222, 1223, 1224, 1225, 1226, 1227,
-    1228, 1229, 1230, 1231, 1231, 1232, 1233, 1233, 1234, 1229, 1235, 1228, 1236, 1227,
-    1237, 1226, 1238, 1225, 1239, 1224, 1240, 1223, 1241, 1242, 1243, 1243, 1244, 1244,
-    1245, 1242, 1243, 1244, 1245, 1246, 1246, 1247, 1246, 1248, 1245, 1246, 1248, 1249,
-    1245, 1246, 1250, 1232, 1234, 1235, 1236, 1237, 1238, 1239, 1240, 1241, 1249, 1250,
-    1251, 1246, 1250, 1252, 1246, 1253, 1232, 1234, 1235, 1236, 1237, 1238, 1239, 1240,
-    1241, 1249, 1250, 1254, 393, 1081, 1082, 1083, 1084, 1085, 1086, 1087, 1088, 1089,
-    1090, 1091, 1092, 1093, 1094, 1095, 1096, 1097, 1101, 1102, 1103, 1104, 1105, 1106,
-    1107, 1108, 1109, 1115, 1116, 1117, 1118, 1119, 1120, 1121, 1122, 1123, 1124, 1159,
-    1160, 1161, 1162, 1163, 1164, 1165, 1167, 1170, 1171, 1172, 1173, 1174, 1175, 1176,
-    1177, 1178, 1179, 1180, 1215, 1216, 1217, 1218, 1219, 1220, 1221, 1222, 1223, 1224,
-    1225, 1226, 1227, 1228, 1229, 1230, 1231, 1232, 1233, 1234, 1235, 1236, 1237, 1238,
-    1239, 1240, 1241, 1247, 1248, 1249, 1250, 1252, 1253, 1254, 1255, 394, 1081, 1082,
-    1083, 1084, 1085, 1086, 1087, 1088, 1089, 1090, 1091, 1092, 1093, 1094, 1095, 1096,
-    1097, 1101, 1102, 1103, 1104, 1105, 1106, 1107, 1108, 1109, 1115, 1116, 1117, 1118,
-    1119, 1120, 1121, 1122, 1123, 1124, 1159, 1160, 1161, 1162, 1163, 1164, 1165, 1167,
-    1170, 1171, 1172, 1173, 1174, 1175, 1176, 1177, 1178, 1179, 1180, 1215, 1216, 1217,
-    1218, 1219, 1220, 1221, 1222, 1223, 1224, 1225, 1226, 1227, 1228, 1229, 1230, 1231,
-    1232, 1233, 1234, 1235, 1236, 1237, 1238, 1239, 1240, 1241, 1247, 1248, 1249, 1250,
-    1251, 1252, 1253, 1255, 1256, 1257, 1258, 1259, 1260, 1261, 1262, 1263, 1264, 1265,
-    1266, 1267, 1268, 1269, 1270, 1271, 1272, 1273, 1273, 1274, 1275, 1275, 1276, 1271,
-    1277, 1270, 1278, 1269, 1279, 1268, 1280, 1267, 1281, 1266, 1282, 1265, 1283, 1284,
-    1285, 1285, 1286, 1286, 1287, 1284, 1285, 1286, 1287, 1288, 1289, 1290, 1291, 1292,
-    1293, 1294, 1288, 1295, 1288, 1296, 1287, 1288, 1296, 1297, 1287, 1288, 1298, 1274,
-    1276, 1277, 1278, 1279, 1280, 1281, 1282, 1283, 1297, 1298, 1299, 1288, 1298, 1300,
-    1288, 1301, 1274, 1276, 1277, 1278, 1279, 1280, 1281, 1282, 1283, 1297, 1298, 1302,
-    395, 1076, 1077, 1115, 1116, 1117, 1119, 1122, 1123, 1124, 1125, 1126, 1127, 1128,
-    1129, 1130, 1131, 1132, 1133, 1134, 1135, 1136, 1137, 1138, 1139, 1143, 1144, 1145,
-    1146, 1147, 1148, 1149, 1150, 1151, 1159, 1160, 1161, 1162, 1163, 1164, 1165, 1166,
-    1167, 1168, 1169, 1170, 1171, 1172, 1173, 1174, 1175, 1176, 1177, 1178, 1179, 1180,
-    1255, 1256, 1257, 1258, 1259, 1260, 1261, 1262, 1263, 1264, 1265, 1266, 1267, 1268,
-    1269, 1270, 1271, 1272, 1273, 1274, 1275, 1276, 1277, 1278, 1279, 1280, 1281, 1282,
-    1283, 1295, 1296, 1297, 1298, 1300, 1301, 1302, 1303, 392, 1076, 1077, 1115, 1116,
-    1117, 1119, 1122, 1123, 1124, 1125, 1126, 1127, 1128, 1129, 1130, 1131, 1132, 1133,
-    1134, 1135, 1136, 1137, 1138, 1139, 1143, 1144, 1145, 1146, 1147, 1148, 1149, 1150,
-    1151, 1159, 1160, 1161, 1162, 1163, 1164, 1165, 1166, 1167, 1168, 1169, 1170, 1171,
-    1172, 1173, 1174, 1175, 1176, 1177, 1178, 1179, 1180, 1255, 1256, 1257, 1258, 1259,
-    1260, 1261, 1262, 1263, 1264, 1265, 1266, 1267, 1268, 1269, 1270, 1271, 1272, 1273,
-    1274, 1275, 1276, 1277, 1278, 1279, 1280, 1281, 1282, 1283, 1295, 1296, 1297, 1298,
-    1299, 1300, 1301, 1303, 1304, 385, 396, 1194, 1195, 1196, 1197, 1198, 1199, 1200,
-    1201, 1202, 1203, 1204, 1205, 1206, 1207, 1208, 1209, 1211, 1212, 1213, 1214, 1250,
-    1251, 1252, 1253, 1254, 1255, 1256, 1298, 1299, 1300, 1301, 1302, 1303, 1304, 1305,
-    389, 400, 1194, 1195, 1196, 1197, 1198, 1199, 1200, 1201, 1202, 1203, 1204, 1205,
-    1206, 1207, 1208, 1209, 1211, 1212, 1213, 1214, 1250, 1251, 1252, 1253, 1254, 1255,
-    1256, 1298, 1299, 1300, 1301, 1302, 1303, 1304, 1305, 1306, 380, 396, 400, 401, 402,
-    1208, 1209, 1213, 1214, 1250, 1251, 1252, 1253, 1254, 1255, 1256, 1298, 1299, 1300,
-    1301, 1302, 1303, 1304, 1305, 1306, 1307, 386, 399, 1208, 1209, 1213, 1214, 1250,
-    1251, 1252, 1253, 1254, 1255, 1256, 1298, 1299, 1300, 1301, 1302, 1303, 1304, 1305,
-    1306, 1307, 1308, 382, 396, 400, 401, 402, 410, 1307, 1309, 375, 395, 1206, 1207,
-    1208, 1209, 1247, 1248, 1249, 1251, 1254, 1255, 1256, 1257, 1258, 1259, 1260, 1261,
-    1262, 1263, 1264, 1265, 1266, 1267, 1268, 1269, 1270, 1271, 1275, 1276, 1277, 1278,
-    1279, 1280, 1281, 1282, 1283, 1289, 1290, 1291, 1292, 1293, 1294, 1295, 1296, 1297,
-    1298, 1299, 1300, 1301, 1302, 1303, 1304, 1305, 1306, 1307, 1308, 1310, 374, 394,
-    1211, 1212, 1213, 1214, 1215, 1216, 1217, 1218, 1219, 1220, 1221, 1222, 1223, 1224,
-    1225, 1226, 1227, 1228, 1229, 1233, 1234, 1235, 1236, 1237, 1238, 1239, 1240, 1241,
-    1247, 1248, 1249, 1250, 1251, 1252, 1253, 1254, 1255, 1256, 1289, 1290, 1291, 1292,
-    1293, 1294, 1295, 1296, 1297, 1299, 1302, 1303, 1304, 1305, 1306, 1307, 1308, 1310,
-    1311, 373, 393, 1211, 1212, 1213, 1214, 1215, 1216, 1217, 1218, 1219, 1220, 1221,
-    1222, 1223, 1224, 1225, 1226, 1227, 1228, 1229, 1233, 1234, 1235, 1236, 1237, 1238,
-    1239, 1240, 1241, 1247, 1248, 1249, 1250, 1251, 1252, 1253, 1254, 1255, 1256, 1289,
-    1290, 1291, 1292, 1293, 1294, 1295, 1296, 1297, 1299, 1302, 1303, 1304, 1305, 1306,
-    1307, 1308, 1310, 1311, 1312, 372, 392, 1206, 1207, 1208, 1209, 1247, 1248, 1249,
-    1251, 1254, 1255, 1256, 1257, 1258, 1259, 1260, 1261, 1262, 1263, 1264, 1265, 1266,
-    1267, 1268, 1269, 1270, 1271, 1275, 1276, 1277, 1278, 1279, 1280, 1281, 1282, 1283,
-    1289, 1290, 1291, 1292, 1293, 1294, 1295, 1296, 1297, 1298, 1299, 1300, 1301, 1302,
-    1303, 1304, 1305, 1306, 1307, 1308, 1310, 1311, 1312, 1313, 1314, 1315, 1316, 1317,
-    1318, 1319, 1320, 1321, 1322, 1323, 1324, 1325, 1326, 1326, 1327, 1325, 1328, 1324,
-    1329, 1323, 1330, 1322, 1331, 1321, 1332, 1320, 1333, 1319, 1334, 1318, 1335, 1317,
-    1336, 1316, 1337, 1315, 1338, 1314, 1339, 1340, 1341, 1342, 1343, 1343, 1344, 1345,
-    1346, 1347, 1348, 1349, 1350, 1351, 1352, 1353, 1354, 1355, 1356, 1357, 1358, 1359,
-    1360, 1361, 1362, 1363, 1364, 1364, 1365, 1366, 1366, 1367, 1362, 1368, 1361, 1369,
-    1360, 1370, 1359, 1371, 1358, 1372, 1357, 1373, 1356, 1374, 1375, 1376, 1376, 1377,
-    1377, 1378, 1375, 1376, 1377, 1378, 1379, 1379, 1380, 1379, 1381, 1378, 1379, 1381,
-    1382, 1378, 1379, 1383, 1365, 1367, 1368, 1369, 1370, 1371, 1372, 1373, 1374, 1382,
-    1383, 1384, 1379, 1383, 1385, 1379, 1386, 1365, 1367, 1368, 1369, 1370, 1371, 1372,
-    1373, 1374, 1382, 1383, 1387, 373, 1213, 1214, 1215, 1216, 1217, 1218, 1219, 1220,
-    1221, 1222, 1223, 1224, 1225, 1226, 1227, 1228, 1229, 1233, 1234, 1235, 1236, 1237,
-    1238, 1239, 1240, 1241, 1247, 1248, 1249, 1250, 1251, 1252, 1253, 1254, 1255, 1256,
-    1291, 1292, 1293, 1294, 1295, 1296, 1297, 1299, 1302, 1303, 1304, 1305, 1306, 1307,
-    1308, 1310, 1311, 1312, 1313, 1348, 1349, 1350, 1351, 1352, 1353, 1354, 1355, 1356,
-    1357, 1358, 1359, 1360, 1361, 1362, 1363, 1364, 1365, 1366, 1367, 1368, 1369, 1370,
-    1371, 1372, 1373, 1374, 1380, 1381, 1382, 1383, 1385, 1386, 1387, 1388, 374, 1213,
-    1214, 1215, 1216, 1217, 1218, 1219, 1220, 1221, 1222, 1223, 1224, 1225, 1226, 1227,
-    1228, 1229, 1233, 1234, 1235, 1236, 1237, 1238, 1239, 1240, 1241, 1247, 1248, 1249,
-    1250, 1251, 1252, 1253, 1254, 1255, 1256, 1291, 1292, 1293, 1294, 1295, 1296, 1297,
-    1299, 1302, 1303, 1304, 1305, 1306, 1307, 1308, 1310, 1311, 1312, 1313, 1348, 1349,
-    1350, 1351, 1352, 1353, 1354, 1355, 1356, 1357, 1358, 1359, 1360, 1361, 1362, 1363,
-    1364, 1365, 1366, 1367, 1368, 1369, 1370, 1371, 1372, 1373, 1374, 1380, 1381, 1382,
-    1383, 1384, 1385, 1386, 1388, 1389, 1390, 1391, 1392, 1393, 1394, 1395, 1396, 1397,
-    1398, 1399, 1400, 1401, 1402, 1403, 1404, 1405, 1406, 1406, 1407, 1408, 1408, 1409,
-    1404, 1410, 1403, 1411, 1402, 1412, 1401, 1413, 1400, 1414, 1399, 1415, 1398, 1416,
-    1417, 1418, 1418, 1419, 1419, 1420, 1417, 1418, 1419, 1420, 1421, 1422, 1423, 1424,
-    1425, 1426, 1427, 1421, 1428, 1421, 1429, 1420, 1421, 1429, 1430, 1420, 1421, 1431,
-    1407, 1409, 1410, 1411, 1412, 1413, 1414, 1415, 1416, 1430, 1431, 1432, 1421, 1431,
-    1433, 1421, 1434, 1407, 1409, 1410, 1411, 1412, 1413, 1414, 1415, 1416, 1430, 1431,
-    1435, 375, 1208, 1209, 1247, 1248, 1249, 1251, 1254, 1255, 1256, 1257, 1258, 1259,
-    1260, 1261, 1262, 1263, 1264, 1265, 1266, 1267, 1268, 1269, 1270, 1271, 1275, 1276,
-    1277, 1278, 1279, 1280, 1281, 1282, 1283, 1291, 1292, 1293, 1294, 1295, 1296, 1297,
-    1298, 1299, 1300, 1301, 1302, 1303, 1304, 1305, 1306, 1307, 1308, 1310, 1311, 1312,
-    1313, 1388, 1389, 1390, 1391, 1392, 1393, 1394, 1395, 1396, 1397, 1398, 1399, 1400,
-    1401, 1402, 1403, 1404, 1405, 1406, 1407, 1408, 1409, 1410, 1411, 1412, 1413, 1414,
-    1415, 1416, 1428, 1429, 1430, 1431, 1433, 1434, 1435, 1436, 372, 1208, 1209, 1247,
-    1248, 1249, 1251, 1254, 1255, 1256, 1257, 1258, 1259, 1260, 1261, 1262, 1263, 1264,
-    1265, 1266, 1267, 1268, 1269, 1270, 1271, 1275, 1276, 1277, 1278, 1279, 1280, 1281,
-    1282, 1283, 1291, 1292, 1293, 1294, 1295, 1296, 1297, 1298, 1299, 1300, 1301, 1302,
-    1303, 1304, 1305, 1306, 1307, 1308, 1310, 1311, 1312, 1313, 1388, 1389, 1390, 1391,
-    1392, 1393, 1394, 1395, 1396, 1397, 1398, 1399, 1400, 1401, 1402, 1403, 1404, 1405,
-    1406, 1407, 1408, 1409, 1410, 1411, 1412, 1413, 1414, 1415, 1416, 1428, 1429, 1430,
-    1431, 1432, 1433, 1434, 1436, 1437, 371, 380, 385, 389, 390, 391, 1341, 1342, 1346,
-    1347, 1383, 1384, 1385, 1386, 1387, 1388, 1389, 1431, 1432, 1433, 1434, 1435, 1436,
-    1437, 1438, 365, 385, 1327, 1328, 1329, 1330, 1331, 1332, 1333, 1334, 1335, 1336,
-    1337, 1338, 1339, 1340, 1341, 1342, 1344, 1345, 1346, 1347, 1383, 1384, 1385, 1386,
-    1387, 1388, 1389, 1431, 1432, 1433, 1434, 1435, 1436, 1437, 1438, 1439, 369, 389,
+    1094, 1095, 1099, 1100, 1101, 1102, 1103, 1104, 1105, 1106, 1107, 1113, 1114, 1115,
+    1116, 1117, 1118, 1119, 1120, 1121, 1122, 1123, 1124, 1125, 1126, 1127, 1128, 1129,
+    1130, 1131, 1132, 1133, 930, 971, 972, 973, 1027, 1037, 1038, 1039, 1040, 1041, 1042,
+    1043, 1044, 1045, 1046, 1047, 1048, 1049, 1050, 1051, 1052, 1053, 1057, 1058, 1059,
+    1060, 1061, 1062, 1063, 1064, 1065, 1071, 1072, 1073, 1074, 1075, 1076, 1077, 1078,
+    1079, 1080, 1113, 1114, 1115, 1116, 1117, 1118, 1119, 1120, 1121, 1123, 1126, 1127,
+    1128, 1129, 1130, 1131, 1132, 1133, 1134, 929, 971, 972, 973, 1026, 1037, 1038, 1039,
+    1040, 1041, 1042, 1043, 1044, 1045, 1046, 1047, 1048, 1049, 1050, 1051, 1052, 1053,
+    1057, 1058, 1059, 1060, 1061, 1062, 1063, 1064, 1065, 1071, 1072, 1073, 1074, 1075,
+    1076, 1077, 1078, 1079, 1080, 1113, 1114, 1115, 1116, 1117, 1118, 1119, 1120, 1121,
+    1123, 1126, 1127, 1128, 1129, 1130, 1131, 1132, 1133, 1134, 1135, 928, 967, 968, 969,
+    976, 1035, 1036, 1071, 1072, 1073, 1075, 1078, 1079, 1080, 1081, 1082, 1083, 1084,
+    1085, 1086, 1087, 1088, 1089, 1090, 1091, 1092, 1093, 1094, 1095, 1099, 1100, 1101,
+    1102, 1103, 1104, 1105, 1106, 1107, 1113, 1114, 1115, 1116, 1117, 1118, 1119, 1120,
+    1121, 1122, 1123, 1124, 1125, 1126, 1127, 1128, 1129, 1130, 1131, 1132, 1133, 1134,
+    1135, 1136, 1137, 1138, 1139, 1140, 1141, 1142, 1143, 1144, 1145, 1146, 1147, 1148,
+    1149, 1150, 1151, 1152, 1153, 1154, 1155, 1156, 1157, 1157, 1158, 1159, 1159, 1160,
+    1155, 1161, 1154, 1162, 1153, 1163, 1152, 1164, 1151, 1165, 1150, 1166, 1149, 1167,
+    1168, 1169, 1169, 1170, 1170, 1171, 1168, 1169, 1170, 1171, 1172, 1172, 1173, 1172,
+    1174, 1171, 1172, 1174, 1175, 1171, 1172, 1176, 1158, 1160, 1161, 1162, 1163, 1164,
+    1165, 1166, 1167, 1175, 1176, 1177, 1172, 1176, 1178, 1172, 1179, 1158, 1160, 1161,
+    1162, 1163, 1164, 1165, 1166, 1167, 1175, 1176, 1180, 929, 973, 1037, 1038, 1039,
+    1040, 1041, 1042, 1043, 1044, 1045, 1046, 1047, 1048, 1049, 1050, 1051, 1052, 1053,
+    1057, 1058, 1059, 1060, 1061, 1062, 1063, 1064, 1065, 1071, 1072, 1073, 1074, 1075,
+    1076, 1077, 1078, 1079, 1080, 1115, 1116, 1117, 1118, 1119, 1120, 1121, 1123, 1126,
+    1127, 1128, 1129, 1130, 1131, 1132, 1133, 1134, 1135, 1136, 1141, 1142, 1143, 1144,
+    1145, 1146, 1147, 1148, 1149, 1150, 1151, 1152, 1153, 1154, 1155, 1156, 1157, 1158,
+    1159, 1160, 1161, 1162, 1163, 1164, 1165, 1166, 1167, 1173, 1174, 1175, 1176, 1178,
+    1179, 1180, 1181, 930, 973, 1037, 1038, 1039, 1040, 1041, 1042, 1043, 1044, 1045,
+    1046, 1047, 1048, 1049, 1050, 1051, 1052, 1053, 1057, 1058, 1059, 1060, 1061, 1062,
+    1063, 1064, 1065, 1071, 1072, 1073, 1074, 1075, 1076, 1077, 1078, 1079, 1080, 1115,
+    1116, 1117, 1118, 1119, 1120, 1121, 1123, 1126, 1127, 1128, 1129, 1130, 1131, 1132,
+    1133, 1134, 1135, 1136, 1141, 1142, 1143, 1144, 1145, 1146, 1147, 1148, 1149, 1150,
+    1151, 1152, 1153, 1154, 1155, 1156, 1157, 1158, 1159, 1160, 1161, 1162, 1163, 1164,
+    1165, 1166, 1167, 1173, 1174, 1175, 1176, 1177, 1178, 1179, 1181, 1182, 1183, 1184,
+    1185, 1186, 1187, 1188, 1189, 1190, 1191, 1192, 1193, 1194, 1195, 1196, 1197, 1198,
+    1199, 1199, 1200, 1201, 1201, 1202, 1197, 1203, 1196, 1204, 1195, 1205, 1194, 1206,
+    1193, 1207, 1192, 1208, 1191, 1209, 1210, 1211, 1211, 1212, 1212, 1213, 1210, 1211,
+    1212, 1213, 1214, 1215, 1216, 1217, 1218, 1219, 1220, 1214, 1221, 1214, 1222, 1213,
+    1214, 1222, 1223, 1213, 1214, 1224, 1200, 1202, 1203, 1204, 1205, 1206, 1207, 1208,
+    1209, 1223, 1224, 1225, 1214, 1224, 1226, 1214, 1227, 1200, 1202, 1203, 1204, 1205,
+    1206, 1207, 1208, 1209, 1223, 1224, 1228, 931, 969, 1035, 1036, 1071, 1072, 1073,
+    1075, 1078, 1079, 1080, 1081, 1082, 1083, 1084, 1085, 1086, 1087, 1088, 1089, 1090,
+    1091, 1092, 1093, 1094, 1095, 1099, 1100, 1101, 1102, 1103, 1104, 1105, 1106, 1107,
+    1115, 1116, 1117, 1118, 1119, 1120, 1121, 1122, 1123, 1124, 1125, 1126, 1127, 1128,
+    1129, 1130, 1131, 1132, 1133, 1134, 1135, 1136, 1181, 1182, 1183, 1184, 1185, 1186,
+    1187, 1188, 1189, 1190, 1191, 1192, 1193, 1194, 1195, 1196, 1197, 1198, 1199, 1200,
+    1201, 1202, 1203, 1204, 1205, 1206, 1207, 1208, 1209, 1221, 1222, 1223, 1224, 1226,
+    1227, 1228, 1229, 928, 969, 1035, 1036, 1071, 1072, 1073, 1075, 1078, 1079, 1080,
+    1081, 1082, 1083, 1084, 1085, 1086, 1087, 1088, 1089, 1090, 1091, 1092, 1093, 1094,
+    1095, 1099, 1100, 1101, 1102, 1103, 1104, 1105, 1106, 1107, 1115, 1116, 1117, 1118,
+    1119, 1120, 1121, 1122, 1123, 1124, 1125, 1126, 1127, 1128, 1129, 1130, 1131, 1132,
+    1133, 1134, 1135, 1136, 1181, 1182, 1183, 1184, 1185, 1186, 1187, 1188, 1189, 1190,
+    1191, 1192, 1193, 1194, 1195, 1196, 1197, 1198, 1199, 1200, 1201, 1202, 1203, 1204,
+    1205, 1206, 1207, 1208, 1209, 1221, 1222, 1223, 1224, 1225, 1226, 1227, 1229, 1230,
+    885, 898, 899, 900, 901, 902, 903, 904, 905, 906, 908, 910, 912, 913, 914, 915, 916,
+    921, 922, 923, 925, 926, 927, 932, 960, 961, 962, 963, 969, 973, 1130, 1133, 1135,
+    1137, 1138, 1139, 1140, 1176, 1177, 1178, 1179, 1180, 1181, 1182, 1224, 1225, 1226,
+    1227, 1228, 1229, 1230, 1231, 898, 899, 900, 901, 902, 903, 904, 905, 906, 908, 910,
+    912, 913, 914, 915, 916, 917, 921, 922, 923, 925, 926, 927, 960, 961, 962, 963, 964,
+    969, 973, 1131, 1134, 1136, 1137, 1138, 1139, 1140, 1176, 1177, 1178, 1179, 1180,
+    1181, 1182, 1224, 1225, 1226, 1227, 1228, 1229, 1230, 1231, 1232, 880, 932, 964, 965,
+    974, 1137, 1138, 1139, 1140, 1176, 1177, 1178, 1179, 1180, 1181, 1182, 1224, 1225,
+    1226, 1227, 1228, 1229, 1230, 1231, 1232, 1233, 886, 935, 1137, 1138, 1139, 1140,
+    1176, 1177, 1178, 1179, 1180, 1181, 1182, 1224, 1225, 1226, 1227, 1228, 1229, 1230,
+    1231, 1232, 1233, 1234, 882, 932, 964, 965, 974, 1017, 1233, 1235, 875, 921, 922,
+    923, 931, 1137, 1138, 1173, 1174, 1175, 1177, 1180, 1181, 1182, 1183, 1184, 1185,
+    1186, 1187, 1188, 1189, 1190, 1191, 1192, 1193, 1194, 1195, 1196, 1197, 1201, 1202,
+    1203, 1204, 1205, 1206, 1207, 1208, 1209, 1215, 1216, 1217, 1218, 1219, 1220, 1221,
+    1222, 1223, 1224, 1225, 1226, 1227, 1228, 1229, 1230, 1231, 1232, 1233, 1234, 1236,
+    874, 925, 926, 927, 930, 1139, 1140, 1141, 1142, 1143, 1144, 1145, 1146, 1147, 1148,
+    1149, 1150, 1151, 1152, 1153, 1154, 1155, 1159, 1160, 1161, 1162, 1163, 1164, 1165,
+    1166, 1167, 1173, 1174, 1175, 1176, 1177, 1178, 1179, 1180, 1181, 1182, 1215, 1216,
+    1217, 1218, 1219, 1220, 1221, 1222, 1223, 1225, 1228, 1229, 1230, 1231, 1232, 1233,
+    1234, 1236, 1237, 873, 925, 926, 927, 929, 1139, 1140, 1141, 1142, 1143, 1144, 1145,
+    1146, 1147, 1148, 1149, 1150, 1151, 1152, 1153, 1154, 1155, 1159, 1160, 1161, 1162,
+    1163, 1164, 1165, 1166, 1167, 1173, 1174, 1175, 1176, 1177, 1178, 1179, 1180, 1181,
+    1182, 1215, 1216, 1217, 1218, 1219, 1220, 1221, 1222, 1223, 1225, 1228, 1229, 1230,
+    1231, 1232, 1233, 1234, 1236, 1237, 1238, 872, 921, 922, 923, 928, 1137, 1138, 1173,
+    1174, 1175, 1177, 1180, 1181, 1182, 1183, 1184, 1185, 1186, 1187, 1188, 1189, 1190,
+    1191, 1192, 1193, 1194, 1195, 1196, 1197, 1201, 1202, 1203, 1204, 1205, 1206, 1207,
+    1208, 1209, 1215, 1216, 1217, 1218, 1219, 1220, 1221, 1222, 1223, 1224, 1225, 1226,
+    1227, 1228, 1229, 1230, 1231, 1232, 1233, 1234, 1236, 1237, 1238, 1239, 1240, 1241,
+    1242, 1243, 1244, 1245, 1246, 1247, 1248, 1249, 1250, 1251, 1252, 1253, 1254, 1255,
+    1256, 1257, 1258, 1259, 1260, 1260, 1261, 1262, 1262, 1263, 1258, 1264, 1257, 1265,
+    1256, 1266, 1255, 1267, 1254, 1268, 1253, 1269, 1252, 1270, 1271, 1272, 1272, 1273,
+    1273, 1274, 1271, 1272, 1273, 1274, 1275, 1275, 1276, 1275, 1277, 1274, 1275, 1277,
+    1278, 1274, 1275, 1279, 1261, 1263, 1264, 1265, 1266, 1267, 1268, 1269, 1270, 1278,
+    1279, 1280, 1275, 1279, 1281, 1275, 1282, 1261, 1263, 1264, 1265, 1266, 1267, 1268,
+    1269, 1270, 1278, 1279, 1283, 873, 927, 1139, 1140, 1141, 1142, 1143, 1144, 1145,
+    1146, 1147, 1148, 1149, 1150, 1151, 1152, 1153, 1154, 1155, 1159, 1160, 1161, 1162,
+    1163, 1164, 1165, 1166, 1167, 1173, 1174, 1175, 1176, 1177, 1178, 1179, 1180, 1181,
+    1182, 1217, 1218, 1219, 1220, 1221, 1222, 1223, 1225, 1228, 1229, 1230, 1231, 1232,
+    1233, 1234, 1236, 1237, 1238, 1239, 1244, 1245, 1246, 1247, 1248, 1249, 1250, 1251,
+    1252, 1253, 1254, 1255, 1256, 1257, 1258, 1259, 1260, 1261, 1262, 1263, 1264, 1265,
+    1266, 1267, 1268, 1269, 1270, 1276, 1277, 1278, 1279, 1281, 1282, 1283, 1284, 874,
+    927, 1139, 1140, 1141, 1142, 1143, 1144, 1145, 1146, 1147, 1148, 1149, 1150, 1151,
+    1152, 1153, 1154, 1155, 1159, 1160, 1161, 1162, 1163, 1164, 1165, 1166, 1167, 1173,
+    1174, 1175, 1176, 1177, 1178, 1179, 1180, 1181, 1182, 1217, 1218, 1219, 1220, 1221,
+    1222, 1223, 1225, 1228, 1229, 1230, 1231, 1232, 1233, 1234, 1236, 1237, 1238, 1239,
+    1244, 1245, 1246, 1247, 1248, 1249, 1250, 1251, 1252, 1253, 1254, 1255, 1256, 1257,
+    1258, 1259, 1260, 1261, 1262, 1263, 1264, 1265, 1266, 1267, 1268, 1269, 1270, 1276,
+    1277, 1278, 1279, 1280, 1281, 1282, 1284, 1285, 1286, 1287, 1288, 1289, 1290, 1291,
+    1292, 1293, 1294, 1295, 1296, 1297, 1298, 1299, 1300, 1301, 1302, 1302, 1303, 1304,
+    1304, 1305, 1300, 1306, 1299, 1307, 1298, 1308, 1297, 1309, 1296, 1310, 1295, 1311,
+    1294, 1312, 1313, 1314, 1314, 1315, 1315, 1316, 1313, 1314, 1315, 1316, 1317, 1318,
+    1319, 1320, 1321, 1322, 1323, 1317, 1324, 1317, 1325, 1316, 1317, 1325, 1326, 1316,
+    1317, 1327, 1303, 1305, 1306, 1307, 1308, 1309, 1310, 1311, 1312, 1326, 1327, 1328,
+    1317, 1327, 1329, 1317, 1330, 1303, 1305, 1306, 1307, 1308, 1309, 1310, 1311, 1312,
+    1326, 1327, 1331, 875, 923, 1137, 1138, 1173, 1174, 1175, 1177, 1180, 1181, 1182,
+    1183, 1184, 1185, 1186, 1187, 1188, 1189, 1190, 1191, 1192, 1193, 1194, 1195, 1196,
+    1197, 1201, 1202, 1203, 1204, 1205, 1206, 1207, 1208, 1209, 1217, 1218, 1219, 1220,
+    1221, 1222, 1223, 1224, 1225, 1226, 1227, 1228, 1229, 1230, 1231, 1232, 1233, 1234,
+    1236, 1237, 1238, 1239, 1284, 1285, 1286, 1287, 1288, 1289, 1290, 1291, 1292, 1293,
+    1294, 1295, 1296, 1297, 1298, 1299, 1300, 1301, 1302, 1303, 1304, 1305, 1306, 1307,
+    1308, 1309, 1310, 1311, 1312, 1324, 1325, 1326, 1327, 1329, 1330, 1331, 1332, 872,
+    923, 1137, 1138, 1173, 1174, 1175, 1177, 1180, 1181, 1182, 1183, 1184, 1185, 1186,
+    1187, 1188, 1189, 1190, 1191, 1192, 1193, 1194, 1195, 1196, 1197, 1201, 1202, 1203,
+    1204, 1205, 1206, 1207, 1208, 1209, 1217, 1218, 1219, 1220, 1221, 1222, 1223, 1224,
+    1225, 1226, 1227, 1228, 1229, 1230, 1231, 1232, 1233, 1234, 1236, 1237, 1238, 1239,
+    1284, 1285, 1286, 1287, 1288, 1289, 1290, 1291, 1292, 1293, 1294, 1295, 1296, 1297,
+    1298, 1299, 1300, 1301, 1302, 1303, 1304, 1305, 1306, 1307, 1308, 1309, 1310, 1311,
+    1312, 1324, 1325, 1326, 1327, 1328, 1329, 1330, 1332, 1333, 871, 880, 885, 917, 918,
+    919, 1240, 1241, 1242, 1243, 1279, 1280, 1281, 1282, 1283, 1284, 1285, 1327, 1328,
+    1329, 1330, 1331, 1332, 1333, 1334, 829, 842, 843, 844, 845, 846, 847, 848, 849, 850,
+    852, 854, 856, 857, 858, 859, 860, 864, 865, 866, 868, 869, 870, 885, 913, 914, 915,
+    916, 923, 927, 1231, 1236, 1238, 1240, 1241, 1242, 1243, 1279, 1280, 1281, 1282,
+    1283, 1284, 1285, 1327, 1328, 1329, 1330, 1331, 1332, 1333, 1334, 1335, 842, 843,
+    844, 845, 846, 847, 848, 849, 850, 852, 854, 856, 857, 858, 859, 860, 861, 864, 865,
+    866, 868, 869, 870, 913, 914, 915, 916, 917, 923, 927, 1232, 1237, 1239, 1240, 1241,
+    1242, 1243, 1279, 1280, 1281, 1282, 1283, 1284, 1285, 1327, 1328, 1329, 1330, 1331,
+    1332, 1333, 1334, 1335, 1336, 830, 888, 1240, 1241, 1242, 1243, 1279, 1280, 1281,
+    1282, 1283, 1284, 1285, 1327, 1328, 1329, 1330, 1331, 1332, 1333, 1334, 1335, 1336,
+    1337, 828, 864, 865, 866, 875, 1240, 1241, 1276, 1277, 1278, 1280, 1283, 1284, 1285,
+    1286, 1287, 1288, 1289, 1290, 1291, 1292, 1293, 1294, 1295, 1296, 1297, 1298, 1299,
+    1300, 1304, 1305, 1306, 1307, 1308, 1309, 1310, 1311, 1312, 1318, 1319, 1320, 1321,
+    1322, 1323, 1324, 1325, 1326, 1327, 1328, 1329, 1330, 1331, 1332, 1333, 1334, 1335,
+    1336, 1337, 1338, 827, 868, 869, 870, 874, 1242, 1243, 1244, 1245, 1246, 1247, 1248,
+    1249, 1250, 1251, 1252, 1253, 1254, 1255, 1256, 1257, 1258, 1262, 1263, 1264, 1265,
+    1266, 1267, 1268, 1269, 1270, 1276, 1277, 1278, 1279, 1280, 1281, 1282, 1283, 1284,
+    1285, 1318, 1319, 1320, 1321, 1322, 1323, 1324, 1325, 1326, 1328, 1331, 1332, 1333,
+    1334, 1335, 1336, 1337, 1338, 1339, 826, 868, 869, 870, 873, 1242, 1243, 1244, 1245,
+    1246, 1247, 1248, 1249, 1250, 1251, 1252, 1253, 1254, 1255, 1256, 1257, 1258, 1262,
+    1263, 1264, 1265, 1266, 1267, 1268, 1269, 1270, 1276, 1277, 1278, 1279, 1280, 1281,
+    1282, 1283, 1284, 1285, 1318, 1319, 1320, 1321, 1322, 1323, 1324, 1325, 1326, 1328,
+    1331, 1332, 1333, 1334, 1335, 1336, 1337, 1338, 1339, 1340, 825, 864, 865, 866, 872,
+    1240, 1241, 1276, 1277, 1278, 1280, 1283, 1284, 1285, 1286, 1287, 1288, 1289, 1290,
+    1291, 1292, 1293, 1294, 1295, 1296, 1297, 1298, 1299, 1300, 1304, 1305, 1306, 1307,
+    1308, 1309, 1310, 1311, 1312, 1318, 1319, 1320, 1321, 1322, 1323, 1324, 1325, 1326,
     1327, 1328, 1329, 1330, 1331, 1332, 1333, 1334, 1335, 1336, 1337, 1338, 1339, 1340,
-    1341, 1342, 1344, 1345, 1346, 1347, 1383, 1384, 1385, 1386, 1387, 1388, 1389, 1431,
-    1432, 1433, 1434, 1435, 1436, 1437, 1438, 1439, 1440, 366, 388, 1341, 1342, 1346,
-    1347, 1383, 1384, 1385, 1386, 1387, 1388, 1389, 1431, 1432, 1433, 1434, 1435, 1436,
-    1437, 1438, 1439, 1440, 1441, 364, 375, 1339, 1340, 1341, 1342, 1380, 1381, 1382,
-    1384, 1387, 1388, 1389, 1390, 1391, 1392, 1393, 1394, 1395, 1396, 1397, 1398, 1399,
-    1400, 1401, 1402, 1403, 1404, 1408, 1409, 1410, 1411, 1412, 1413, 1414, 1415, 1416,
-    1422, 1423, 1424, 1425, 1426, 1427, 1428, 1429, 1430, 1431, 1432, 1433, 1434, 1435,
-    1436, 1437, 1438, 1439, 1440, 1441, 1442, 363, 374, 1344, 1345, 1346, 1347, 1348,
-    1349, 1350, 1351, 1352, 1353, 1354, 1355, 1356, 1357, 1358, 1359, 1360, 1361, 1362,
-    1366, 1367, 1368, 1369, 1370, 1371, 1372, 1373, 1374, 1380, 1381, 1382, 1383, 1384,
-    1385, 1386, 1387, 1388, 1389, 1422, 1423, 1424, 1425, 1426, 1427, 1428, 1429, 1430,
-    1432, 1435, 1436, 1437, 1438, 1439, 1440, 1441, 1442, 1443, 362, 373, 1344, 1345,
-    1346, 1347, 1348, 1349, 1350, 1351, 1352, 1353, 1354, 1355, 1356, 1357, 1358, 1359,
-    1360, 1361, 1362, 1366, 1367, 1368, 1369, 1370, 1371, 1372, 1373, 1374, 1380, 1381,
-    1382, 1383, 1384, 1385, 1386, 1387, 1388, 1389, 1422, 1423, 1424, 1425, 1426, 1427,
-    1428, 1429, 1430, 1432, 1435, 1436, 1437, 1438, 1439, 1440, 1441, 1442, 1443, 1444,
-    361, 372, 1339, 1340, 1341, 1342, 1380, 1381, 1382, 1384, 1387, 1388, 1389, 1390,
+    1341, 1342, 1343, 1344, 1345, 1346, 1347, 1348, 1349, 1350, 1351, 1352, 1353, 1354,
+    1355, 1356, 1357, 1358, 1359, 1360, 1361, 1362, 1362, 1363, 1364, 1364, 1365, 1360,
+    1366, 1359, 1367, 1358, 1368, 1357, 1369, 1356, 1370, 1355, 1371, 1354, 1372, 1373,
+    1374, 1374, 1375, 1375, 1376, 1373, 1374, 1375, 1376, 1377, 1377, 1378, 1377, 1379,
+    1376, 1377, 1379, 1380, 1376, 1377, 1381, 1363, 1365, 1366, 1367, 1368, 1369, 1370,
+    1371, 1372, 1380, 1381, 1382, 1377, 1381, 1383, 1377, 1384, 1363, 1365, 1366, 1367,
+    1368, 1369, 1370, 1371, 1372, 1380, 1381, 1385, 826, 870, 1242, 1243, 1244, 1245,
+    1246, 1247, 1248, 1249, 1250, 1251, 1252, 1253, 1254, 1255, 1256, 1257, 1258, 1262,
+    1263, 1264, 1265, 1266, 1267, 1268, 1269, 1270, 1276, 1277, 1278, 1279, 1280, 1281,
+    1282, 1283, 1284, 1285, 1320, 1321, 1322, 1323, 1324, 1325, 1326, 1328, 1331, 1332,
+    1333, 1334, 1335, 1336, 1337, 1338, 1339, 1340, 1341, 1346, 1347, 1348, 1349, 1350,
+    1351, 1352, 1353, 1354, 1355, 1356, 1357, 1358, 1359, 1360, 1361, 1362, 1363, 1364,
+    1365, 1366, 1367, 1368, 1369, 1370, 1371, 1372, 1378, 1379, 1380, 1381, 1383, 1384,
+    1385, 1386, 827, 870, 1242, 1243, 1244, 1245, 1246, 1247, 1248, 1249, 1250, 1251,
+    1252, 1253, 1254, 1255, 1256, 1257, 1258, 1262, 1263, 1264, 1265, 1266, 1267, 1268,
+    1269, 1270, 1276, 1277, 1278, 1279, 1280, 1281, 1282, 1283, 1284, 1285, 1320, 1321,
+    1322, 1323, 1324, 1325, 1326, 1328, 1331, 1332, 1333, 1334, 1335, 1336, 1337, 1338,
+    1339, 1340, 1341, 1346, 1347, 1348, 1349, 1350, 1351, 1352, 1353, 1354, 1355, 1356,
+    1357, 1358, 1359, 1360, 1361, 1362, 1363, 1364, 1365, 1366, 1367, 1368, 1369, 1370,
+    1371, 1372, 1378, 1379, 1380, 1381, 1382, 1383, 1384, 1386, 1387, 1388, 1389, 1390,
     1391, 1392, 1393, 1394, 1395, 1396, 1397, 1398, 1399, 1400, 1401, 1402, 1403, 1404,
-    1408, 1409, 1410, 1411, 1412, 1413, 1414, 1415, 1416, 1422, 1423, 1424, 1425, 1426,
-    1427, 1428, 1429, 1430, 1431, 1432, 1433, 1434, 1435, 1436, 1437, 1438, 1439, 1440,
-    1441, 1442, 1443, 1444, 1445, 1446, 1447, 1448, 1449, 1450, 1451, 1452, 1453, 1454,
-    1455, 1456, 1457, 1458, 1458, 1459, 1457, 1460, 1456, 1461, 1455, 1462, 1454, 1463,
-    1453, 1464, 1452, 1465, 1451, 1466, 1450, 1467, 1449, 1468, 1448, 1469, 1447, 1470,
-    1446, 1471, 1472, 1473, 1474, 1475, 1475, 1476, 1477, 1478, 1479, 1480, 1481, 1482,
-    1483, 1484, 1485, 1486, 1487, 1488, 1489, 1490, 1491, 1492, 1493, 1494, 1495, 1496,
-    1496, 1497, 1498, 1498, 1499, 1494, 1500, 1493, 1501, 1492, 1502, 1491, 1503, 1490,
-    1504, 1489, 1505, 1488, 1506, 1507, 1508, 1508, 1509, 1509, 1510, 1507, 1508, 1509,
-    1510, 1511, 1511, 1512, 1511, 1513, 1510, 1511, 1513, 1514, 1510, 1511, 1515, 1497,
-    1499, 1500, 1501, 1502, 1503, 1504, 1505, 1506, 1514, 1515, 1516, 1511, 1515, 1517,
-    1511, 1518, 1497, 1499, 1500, 1501, 1502, 1503, 1504, 1505, 1506, 1514, 1515, 1519,
-    362, 1346, 1347, 1348, 1349, 1350, 1351, 1352, 1353, 1354, 1355, 1356, 1357, 1358,
-    1359, 1360, 1361, 1362, 1366, 1367, 1368, 1369, 1370, 1371, 1372, 1373, 1374, 1380,
-    1381, 1382, 1383, 1384, 1385, 1386, 1387, 1388, 1389, 1424, 1425, 1426, 1427, 1428,
-    1429, 1430, 1432, 1435, 1436, 1437, 1438, 1439, 1440, 1441, 1442, 1443, 1444, 1445,
-    1480, 1481, 1482, 1483, 1484, 1485, 1486, 1487, 1488, 1489, 1490, 1491, 1492, 1493,
-    1494, 1495, 1496, 1497, 1498, 1499, 1500, 1501, 1502, 1503, 1504, 1505, 1506, 1512,
-    1513, 1514, 1515, 1517, 1518, 1519, 1520, 363, 1346, 1347, 1348, 1349, 1350, 1351,
-    1352, 1353, 1354, 1355, 1356, 1357, 1358, 1359, 1360, 1361, 1362, 1366, 1367, 1368,
-    1369, 1370, 1371, 1372, 1373, 1374, 1380, 1381, 1382, 1383, 1384, 1385, 1386, 1387,
-    1388, 1389, 1424, 1425, 1426, 1427, 1428, 1429, 1430, 1432, 1435, 1436, 1437, 1438,
-    1439, 1440, 1441, 1442, 1443, 1444, 1445, 1480, 1481, 1482, 1483, 1484, 1485, 1486,
-    1487, 1488, 1489, 1490, 1491, 1492, 1493, 1494, 1495, 1496, 1497, 1498, 1499, 1500,
-    1501, 1502, 1503, 1504, 1505, 1506, 1512, 1513, 1514, 1515, 1516, 1517, 1518, 1520,
-    1521, 1522, 1523, 1524, 1525, 1526, 1527, 1528, 1529, 1530, 1531, 1532, 1533, 1534,
-    1535, 1536, 1537, 1538, 1538, 1539, 1540, 1540, 1541, 1536, 1542, 1535, 1543, 1534,
-    1544, 1533, 1545, 1532, 1546, 1531, 1547, 1530, 1548, 1549, 1550, 1550, 1551, 1551,
-    1552, 1549, 1550, 1551, 1552, 1553, 1554, 1555, 1556, 1557, 1558, 1559, 1553, 1560,
-    1553, 1561, 1552, 1553, 1561, 1562, 1552, 1553, 1563, 1539, 1541, 1542, 1543, 1544,
-    1545, 1546, 1547, 1548, 1562, 1563, 1564, 1553, 1563, 1565, 1553, 1566, 1539, 1541,
-    1542, 1543, 1544, 1545, 1546, 1547, 1548, 1562, 1563, 1567, 364, 1341, 1342, 1380,
-    1381, 1382, 1384, 1387, 1388, 1389, 1390, 1391, 1392, 1393, 1394, 1395, 1396, 1397,
-    1398, 1399, 1400, 1401, 1402, 1403, 1404, 1408, 1409, 1410, 1411, 1412, 1413, 1414,
-    1415, 1416, 1424, 1425, 1426, 1427, 1428, 1429, 1430, 1431, 1432, 1433, 1434, 1435,
-    1436, 1437, 1438, 1439, 1440, 1441, 1442, 1443, 1444, 1445, 1520, 1521, 1522, 1523,
-    1524, 1525, 1526, 1527, 1528, 1529, 1530, 1531, 1532, 1533, 1534, 1535, 1536, 1537,
-    1538, 1539, 1540, 1541, 1542, 1543, 1544, 1545, 1546, 1547, 1548, 1560, 1561, 1562,
-    1563, 1565, 1566, 1567, 1568, 361, 1341, 1342, 1380, 1381, 1382, 1384, 1387, 1388,
+    1404, 1405, 1406, 1406, 1407, 1402, 1408, 1401, 1409, 1400, 1410, 1399, 1411, 1398,
+    1412, 1397, 1413, 1396, 1414, 1415, 1416, 1416, 1417, 1417, 1418, 1415, 1416, 1417,
+    1418, 1419, 1420, 1421, 1422, 1423, 1424, 1425, 1419, 1426, 1419, 1427, 1418, 1419,
+    1427, 1428, 1418, 1419, 1429, 1405, 1407, 1408, 1409, 1410, 1411, 1412, 1413, 1414,
+    1428, 1429, 1430, 1419, 1429, 1431, 1419, 1432, 1405, 1407, 1408, 1409, 1410, 1411,
+    1412, 1413, 1414, 1428, 1429, 1433, 828, 866, 1240, 1241, 1276, 1277, 1278, 1280,
+    1283, 1284, 1285, 1286, 1287, 1288, 1289, 1290, 1291, 1292, 1293, 1294, 1295, 1296,
+    1297, 1298, 1299, 1300, 1304, 1305, 1306, 1307, 1308, 1309, 1310, 1311, 1312, 1320,
+    1321, 1322, 1323, 1324, 1325, 1326, 1327, 1328, 1329, 1330, 1331, 1332, 1333, 1334,
+    1335, 1336, 1337, 1338, 1339, 1340, 1341, 1386, 1387, 1388, 1389, 1390, 1391, 1392,
+    1393, 1394, 1395, 1396, 1397, 1398, 1399, 1400, 1401, 1402, 1403, 1404, 1405, 1406,
+    1407, 1408, 1409, 1410, 1411, 1412, 1413, 1414, 1426, 1427, 1428, 1429, 1431, 1432,
+    1433, 1434, 825, 866, 1240, 1241, 1276, 1277, 1278, 1280, 1283, 1284, 1285, 1286,
+    1287, 1288, 1289, 1290, 1291, 1292, 1293, 1294, 1295, 1296, 1297, 1298, 1299, 1300,
+    1304, 1305, 1306, 1307, 1308, 1309, 1310, 1311, 1312, 1320, 1321, 1322, 1323, 1324,
+    1325, 1326, 1327, 1328, 1329, 1330, 1331, 1332, 1333, 1334, 1335, 1336, 1337, 1338,
+    1339, 1340, 1341, 1386, 1387, 1388, 1389, 1390, 1391, 1392, 1393, 1394, 1395, 1396,
+    1397, 1398, 1399, 1400, 1401, 1402, 1403, 1404, 1405, 1406, 1407, 1408, 1409, 1410,
+    1411, 1412, 1413, 1414, 1426, 1427, 1428, 1429, 1430, 1431, 1432, 1434, 1435, 782,
+    795, 796, 797, 798, 799, 800, 801, 802, 803, 805, 807, 809, 810, 811, 812, 813, 818,
+    819, 820, 822, 823, 824, 829, 857, 858, 859, 860, 866, 870, 1335, 1338, 1340, 1342,
+    1343, 1344, 1345, 1381, 1382, 1383, 1384, 1385, 1386, 1387, 1429, 1430, 1431, 1432,
+    1433, 1434, 1435, 1436, 795, 796, 797, 798, 799, 800, 801, 802, 803, 805, 807, 809,
+    810, 811, 812, 813, 814, 818, 819, 820, 822, 823, 824, 857, 858, 859, 860, 861, 866,
+    870, 1336, 1339, 1341, 1342, 1343, 1344, 1345, 1381, 1382, 1383, 1384, 1385, 1386,
+    1387, 1429, 1430, 1431, 1432, 1433, 1434, 1435, 1436, 1437, 777, 829, 861, 862, 871,
+    1342, 1343, 1344, 1345, 1381, 1382, 1383, 1384, 1385, 1386, 1387, 1429, 1430, 1431,
+    1432, 1433, 1434, 1435, 1436, 1437, 1438, 783, 832, 1342, 1343, 1344, 1345, 1381,
+    1382, 1383, 1384, 1385, 1386, 1387, 1429, 1430, 1431, 1432, 1433, 1434, 1435, 1436,
+    1437, 1438, 1439, 779, 829, 861, 862, 871, 879, 1438, 1440, 772, 818, 819, 820, 828,
+    1342, 1343, 1378, 1379, 1380, 1382, 1385, 1386, 1387, 1388, 1389, 1390, 1391, 1392,
+    1393, 1394, 1395, 1396, 1397, 1398, 1399, 1400, 1401, 1402, 1406, 1407, 1408, 1409,
+    1410, 1411, 1412, 1413, 1414, 1420, 1421, 1422, 1423, 1424, 1425, 1426, 1427, 1428,
+    1429, 1430, 1431, 1432, 1433, 1434, 1435, 1436, 1437, 1438, 1439, 1441, 771, 822,
+    823, 824, 827, 1344, 1345, 1346, 1347, 1348, 1349, 1350, 1351, 1352, 1353, 1354,
+    1355, 1356, 1357, 1358, 1359, 1360, 1364, 1365, 1366, 1367, 1368, 1369, 1370, 1371,
+    1372, 1378, 1379, 1380, 1381, 1382, 1383, 1384, 1385, 1386, 1387, 1420, 1421, 1422,
+    1423, 1424, 1425, 1426, 1427, 1428, 1430, 1433, 1434, 1435, 1436, 1437, 1438, 1439,
+    1441, 1442, 770, 822, 823, 824, 826, 1344, 1345, 1346, 1347, 1348, 1349, 1350, 1351,
+    1352, 1353, 1354, 1355, 1356, 1357, 1358, 1359, 1360, 1364, 1365, 1366, 1367, 1368,
+    1369, 1370, 1371, 1372, 1378, 1379, 1380, 1381, 1382, 1383, 1384, 1385, 1386, 1387,
+    1420, 1421, 1422, 1423, 1424, 1425, 1426, 1427, 1428, 1430, 1433, 1434, 1435, 1436,
+    1437, 1438, 1439, 1441, 1442, 1443, 769, 818, 819, 820, 825, 1342, 1343, 1378, 1379,
+    1380, 1382, 1385, 1386, 1387, 1388, 1389, 1390, 1391, 1392, 1393, 1394, 1395, 1396,
+    1397, 1398, 1399, 1400, 1401, 1402, 1406, 1407, 1408, 1409, 1410, 1411, 1412, 1413,
+    1414, 1420, 1421, 1422, 1423, 1424, 1425, 1426, 1427, 1428, 1429, 1430, 1431, 1432,
+    1433, 1434, 1435, 1436, 1437, 1438, 1439, 1441, 1442, 1443, 1444, 1445, 1446, 1447,
+    1448, 1449, 1450, 1451, 1452, 1453, 1454, 1455, 1456, 1457, 1458, 1459, 1460, 1461,
+    1462, 1463, 1464, 1465, 1465, 1466, 1467, 1467, 1468, 1463, 1469, 1462, 1470, 1461,
+    1471, 1460, 1472, 1459, 1473, 1458, 1474, 1457, 1475, 1476, 1477, 1477, 1478, 1478,
+    1479, 1476, 1477, 1478, 1479, 1480, 1480, 1481, 1480, 1482, 1479, 1480, 1482, 1483,
+    1479, 1480, 1484, 1466, 1468, 1469, 1470, 1471, 1472, 1473, 1474, 1475, 1483, 1484,
+    1485, 1480, 1484, 1486, 1480, 1487, 1466, 1468, 1469, 1470, 1471, 1472, 1473, 1474,
+    1475, 1483, 1484, 1488, 770, 824, 1344, 1345, 1346, 1347, 1348, 1349, 1350, 1351,
+    1352, 1353, 1354, 1355, 1356, 1357, 1358, 1359, 1360, 1364, 1365, 1366, 1367, 1368,
+    1369, 1370, 1371, 1372, 1378, 1379, 1380, 1381, 1382, 1383, 1384, 1385, 1386, 1387,
+    1422, 1423, 1424, 1425, 1426, 1427, 1428, 1430, 1433, 1434, 1435, 1436, 1437, 1438,
+    1439, 1441, 1442, 1443, 1444, 1449, 1450, 1451, 1452, 1453, 1454, 1455, 1456, 1457,
+    1458, 1459, 1460, 1461, 1462, 1463, 1464, 1465, 1466, 1467, 1468, 1469, 1470, 1471,
+    1472, 1473, 1474, 1475, 1481, 1482, 1483, 1484, 1486, 1487, 1488, 1489, 771, 824,
+    1344, 1345, 1346, 1347, 1348, 1349, 1350, 1351, 1352, 1353, 1354, 1355, 1356, 1357,
+    1358, 1359, 1360, 1364, 1365, 1366, 1367, 1368, 1369, 1370, 1371, 1372, 1378, 1379,
+    1380, 1381, 1382, 1383, 1384, 1385, 1386, 1387, 1422, 1423, 1424, 1425, 1426, 1427,
+    1428, 1430, 1433, 1434, 1435, 1436, 1437, 1438, 1439, 1441, 1442, 1443, 1444, 1449,
+    1450, 1451, 1452, 1453, 1454, 1455, 1456, 1457, 1458, 1459, 1460, 1461, 1462, 1463,
+    1464, 1465, 1466, 1467, 1468, 1469, 1470, 1471, 1472, 1473, 1474, 1475, 1481, 1482,
+    1483, 1484, 1485, 1486, 1487, 1489, 1490, 1491, 1492, 1493, 1494, 1495, 1496, 1497,
+    1498, 1499, 1500, 1501, 1502, 1503, 1504, 1505, 1506, 1507, 1507, 1508, 1509, 1509,
+    1510, 1505, 1511, 1504, 1512, 1503, 1513, 1502, 1514, 1501, 1515, 1500, 1516, 1499,
+    1517, 1518, 1519, 1519, 1520, 1520, 1521, 1518, 1519, 1520, 1521, 1522, 1523, 1524,
+    1525, 1526, 1527, 1528, 1522, 1529, 1522, 1530, 1521, 1522, 1530, 1531, 1521, 1522,
+    1532, 1508, 1510, 1511, 1512, 1513, 1514, 1515, 1516, 1517, 1531, 1532, 1533, 1522,
+    1532, 1534, 1522, 1535, 1508, 1510, 1511, 1512, 1513, 1514, 1515, 1516, 1517, 1531,
+    1532, 1536, 772, 820, 1342, 1343, 1378, 1379, 1380, 1382, 1385, 1386, 1387, 1388,
     1389, 1390, 1391, 1392, 1393, 1394, 1395, 1396, 1397, 1398, 1399, 1400, 1401, 1402,
-    1403, 1404, 1408, 1409, 1410, 1411, 1412, 1413, 1414, 1415, 1416, 1424, 1425, 1426,
-    1427, 1428, 1429, 1430, 1431, 1432, 1433, 1434, 1435, 1436, 1437, 1438, 1439, 1440,
-    1441, 1442, 1443, 1444, 1445, 1520, 1521, 1522, 1523, 1524, 1525, 1526, 1527, 1528,
-    1529, 1530, 1531, 1532, 1533, 1534, 1535, 1536, 1537, 1538, 1539, 1540, 1541, 1542,
-    1543, 1544, 1545, 1546, 1547, 1548, 1560, 1561, 1562, 1563, 1564, 1565, 1566, 1568,
-    1569, 354, 365, 1459, 1460, 1461, 1462, 1463, 1464, 1465, 1466, 1467, 1468, 1469,
-    1470, 1471, 1472, 1473, 1474, 1476, 1477, 1478, 1479, 1515, 1516, 1517, 1518, 1519,
-    1520, 1521, 1563, 1564, 1565, 1566, 1567, 1568, 1569, 1570, 358, 369, 1459, 1460,
-    1461, 1462, 1463, 1464, 1465, 1466, 1467, 1468, 1469, 1470, 1471, 1472, 1473, 1474,
-    1476, 1477, 1478, 1479, 1515, 1516, 1517, 1518, 1519, 1520, 1521, 1563, 1564, 1565,
-    1566, 1567, 1568, 1569, 1570, 1571, 349, 365, 369, 370, 371, 1473, 1474, 1478, 1479,
-    1515, 1516, 1517, 1518, 1519, 1520, 1521, 1563, 1564, 1565, 1566, 1567, 1568, 1569,
-    1570, 1571, 1572, 355, 368, 1473, 1474, 1478, 1479, 1515, 1516, 1517, 1518, 1519,
-    1520, 1521, 1563, 1564, 1565, 1566, 1567, 1568, 1569, 1570, 1571, 1572, 1573, 351,
-    365, 369, 370, 371, 379, 1572, 1574, 344, 364, 1471, 1472, 1473, 1474, 1512, 1513,
-    1514, 1516, 1519, 1520, 1521, 1522, 1523, 1524, 1525, 1526, 1527, 1528, 1529, 1530,
-    1531, 1532, 1533, 1534, 1535, 1536, 1540, 1541, 1542, 1543, 1544, 1545, 1546, 1547,
-    1548, 1554, 1555, 1556, 1557, 1558, 1559, 1560, 1561, 1562, 1563, 1564, 1565, 1566,
-    1567, 1568, 1569, 1570, 1571, 1572, 1573, 1575, 343, 363, 1476, 1477, 1478, 1479,
-    1480, 1481, 1482, 1483, 1484, 1485, 1486, 1487, 1488, 1489, 1490, 1491, 1492, 1493,
-    1494, 1498, 1499, 1500, 1501, 1502, 1503, 1504, 1505, 1506, 1512, 1513, 1514, 1515,
-    1516, 1517, 1518, 1519, 1520, 1521, 1554, 1555, 1556, 1557, 1558, 1559, 1560, 1561,
-    1562, 1564, 1567, 1568, 1569, 1570, 1571, 1572, 1573, 1575, 1576, 342, 362, 1476,
-    1477, 1478, 1479, 1480, 1481, 1482, 1483, 1484, 1485, 1486, 1487, 1488, 1489, 1490,
-    1491, 1492, 1493, 1494, 1498, 1499, 1500, 1501, 1502, 1503, 1504, 1505, 1506, 1512,
-    1513, 1514, 1515, 1516, 1517, 1518, 1519, 1520, 1521, 1554, 1555, 1556, 1557, 1558,
-    1559, 1560, 1561, 1562, 1564, 1567, 1568, 1569, 1570, 1571, 1572, 1573, 1575, 1576,
-    1577, 341, 361, 1471, 1472, 1473, 1474, 1512, 1513, 1514, 1516, 1519, 1520, 1521,
-    1522, 1523, 1524, 1525, 1526, 1527, 1528, 1529, 1530, 1531, 1532, 1533, 1534, 1535,
-    1536, 1540, 1541, 1542, 1543, 1544, 1545, 1546, 1547, 1548, 1554, 1555, 1556, 1557,
-    1558, 1559, 1560, 1561, 1562, 1563, 1564, 1565, 1566, 1567, 1568, 1569, 1570, 1571,
-    1572, 1573, 1575, 1576, 1577, 1578, 1579, 1580, 1581, 1582, 1583, 1584, 1585, 1586,
-    1587, 1588, 1589, 1590, 1591, 1591, 1592, 1590, 1593, 1589, 1594, 1588, 1595, 1587,
-    1596, 1586, 1597, 1585, 1598, 1584, 1599, 1583, 1600, 1582, 1601, 1581, 1602, 1580,
-    1603, 1579, 1604, 1605, 1606, 1607, 1608, 1608, 1609, 1610, 1611, 1612, 1613, 1614,
-    1615, 1616, 1617, 1618, 1619, 1620, 1621, 1622, 1623, 1624, 1625, 1626, 1627, 1628,
-    1629, 1629, 1630, 1631, 1631, 1632, 1627, 1633, 1626, 1634, 1625, 1635, 1624, 1636,
-    1623, 1637, 1622, 1638, 1621, 1639, 1640, 1641, 1641, 1642, 1642, 1643, 1640, 1641,
-    1642, 1643, 1644, 1644, 1645, 1644, 1646, 1643, 1644, 1646, 1647, 1643, 1644, 1648,
-    1630, 1632, 1633, 1634, 1635, 1636, 1637, 1638, 1639, 1647, 1648, 1649, 1644, 1648,
-    1650, 1644, 1651, 1630, 1632, 1633, 1634, 1635, 1636, 1637, 1638, 1639, 1647, 1648,
-    1652, 342, 1478, 1479, 1480, 1481, 1482, 1483, 1484, 1485, 1486, 1487, 1488, 1489,
-    1490, 1491, 1492, 1493, 1494, 1498, 1499, 1500, 1501, 1502, 1503, 1504, 1505, 1506,
-    1512, 1513, 1514, 1515, 1516, 1517, 1518, 1519, 1520, 1521, 1556, 1557, 1558, 1559,
-    1560, 1561, 1562, 1564, 1567, 1568, 1569, 1570, 1571, 1572, 1573, 1575, 1576, 1577,
-    1578, 1613, 1614, 1615, 1616, 1617, 1618, 1619, 1620, 1621, 1622, 1623, 1624, 1625,
+    1406, 1407, 1408, 1409, 1410, 1411, 1412, 1413, 1414, 1422, 1423, 1424, 1425, 1426,
+    1427, 1428, 1429, 1430, 1431, 1432, 1433, 1434, 1435, 1436, 1437, 1438, 1439, 1441,
+    1442, 1443, 1444, 1489, 1490, 1491, 1492, 1493, 1494, 1495, 1496, 1497, 1498, 1499,
+    1500, 1501, 1502, 1503, 1504, 1505, 1506, 1507, 1508, 1509, 1510, 1511, 1512, 1513,
+    1514, 1515, 1516, 1517, 1529, 1530, 1531, 1532, 1534, 1535, 1536, 1537, 769, 820,
+    1342, 1343, 1378, 1379, 1380, 1382, 1385, 1386, 1387, 1388, 1389, 1390, 1391, 1392,
+    1393, 1394, 1395, 1396, 1397, 1398, 1399, 1400, 1401, 1402, 1406, 1407, 1408, 1409,
+    1410, 1411, 1412, 1413, 1414, 1422, 1423, 1424, 1425, 1426, 1427, 1428, 1429, 1430,
+    1431, 1432, 1433, 1434, 1435, 1436, 1437, 1438, 1439, 1441, 1442, 1443, 1444, 1489,
+    1490, 1491, 1492, 1493, 1494, 1495, 1496, 1497, 1498, 1499, 1500, 1501, 1502, 1503,
+    1504, 1505, 1506, 1507, 1508, 1509, 1510, 1511, 1512, 1513, 1514, 1515, 1516, 1517,
+    1529, 1530, 1531, 1532, 1533, 1534, 1535, 1537, 1538, 768, 777, 782, 814, 815, 816,
+    1445, 1446, 1447, 1448, 1484, 1485, 1486, 1487, 1488, 1489, 1490, 1532, 1533, 1534,
+    1535, 1536, 1537, 1538, 1539, 726, 739, 740, 741, 742, 743, 744, 745, 746, 747, 749,
+    751, 753, 754, 755, 756, 757, 761, 762, 763, 765, 766, 767, 782, 810, 811, 812, 813,
+    820, 824, 1436, 1441, 1443, 1445, 1446, 1447, 1448, 1484, 1485, 1486, 1487, 1488,
+    1489, 1490, 1532, 1533, 1534, 1535, 1536, 1537, 1538, 1539, 1540, 739, 740, 741, 742,
+    743, 744, 745, 746, 747, 749, 751, 753, 754, 755, 756, 757, 758, 761, 762, 763, 765,
+    766, 767, 810, 811, 812, 813, 814, 820, 824, 1437, 1442, 1444, 1445, 1446, 1447,
+    1448, 1484, 1485, 1486, 1487, 1488, 1489, 1490, 1532, 1533, 1534, 1535, 1536, 1537,
+    1538, 1539, 1540, 1541, 727, 785, 1445, 1446, 1447, 1448, 1484, 1485, 1486, 1487,
+    1488, 1489, 1490, 1532, 1533, 1534, 1535, 1536, 1537, 1538, 1539, 1540, 1541, 1542,
+    725, 761, 762, 763, 772, 1445, 1446, 1481, 1482, 1483, 1485, 1488, 1489, 1490, 1491,
+    1492, 1493, 1494, 1495, 1496, 1497, 1498, 1499, 1500, 1501, 1502, 1503, 1504, 1505,
+    1509, 1510, 1511, 1512, 1513, 1514, 1515, 1516, 1517, 1523, 1524, 1525, 1526, 1527,
+    1528, 1529, 1530, 1531, 1532, 1533, 1534, 1535, 1536, 1537, 1538, 1539, 1540, 1541,
+    1542, 1543, 724, 765, 766, 767, 771, 1447, 1448, 1449, 1450, 1451, 1452, 1453, 1454,
+    1455, 1456, 1457, 1458, 1459, 1460, 1461, 1462, 1463, 1467, 1468, 1469, 1470, 1471,
+    1472, 1473, 1474, 1475, 1481, 1482, 1483, 1484, 1485, 1486, 1487, 1488, 1489, 1490,
+    1523, 1524, 1525, 1526, 1527, 1528, 1529, 1530, 1531, 1533, 1536, 1537, 1538, 1539,
+    1540, 1541, 1542, 1543, 1544, 723, 765, 766, 767, 770, 1447, 1448, 1449, 1450, 1451,
+    1452, 1453, 1454, 1455, 1456, 1457, 1458, 1459, 1460, 1461, 1462, 1463, 1467, 1468,
+    1469, 1470, 1471, 1472, 1473, 1474, 1475, 1481, 1482, 1483, 1484, 1485, 1486, 1487,
+    1488, 1489, 1490, 1523, 1524, 1525, 1526, 1527, 1528, 1529, 1530, 1531, 1533, 1536,
+    1537, 1538, 1539, 1540, 1541, 1542, 1543, 1544, 1545, 722, 761, 762, 763, 769, 1445,
+    1446, 1481, 1482, 1483, 1485, 1488, 1489, 1490, 1491, 1492, 1493, 1494, 1495, 1496,
+    1497, 1498, 1499, 1500, 1501, 1502, 1503, 1504, 1505, 1509, 1510, 1511, 1512, 1513,
+    1514, 1515, 1516, 1517, 1523, 1524, 1525, 1526, 1527, 1528, 1529, 1530, 1531, 1532,
+    1533, 1534, 1535, 1536, 1537, 1538, 1539, 1540, 1541, 1542, 1543, 1544, 1545, 1546,
+    1547, 1548, 1549, 1550, 1551, 1552, 1553, 1554, 1555, 1556, 1557, 1558, 1559, 1560,
+    1561, 1562, 1563, 1564, 1565, 1566, 1567, 1567, 1568, 1569, 1569, 1570, 1565, 1571,
+    1564, 1572, 1563, 1573, 1562, 1574, 1561, 1575, 1560, 1576, 1559, 1577, 1578, 1579,
+    1579, 1580, 1580, 1581, 1578, 1579, 1580, 1581, 1582, 1582, 1583, 1582, 1584, 1581,
+    1582, 1584, 1585, 1581, 1582, 1586, 1568, 1570, 1571, 1572, 1573, 1574, 1575, 1576,
+    1577, 1585, 1586, 1587, 1582, 1586, 1588, 1582, 1589, 1568, 1570, 1571, 1572, 1573,
+    1574, 1575, 1576, 1577, 1585, 1586, 1590, 723, 767, 1447, 1448, 1449, 1450, 1451,
+    1452, 1453, 1454, 1455, 1456, 1457, 1458, 1459, 1460, 1461, 1462, 1463, 1467, 1468,
+    1469, 1470, 1471, 1472, 1473, 1474, 1475, 1481, 1482, 1483, 1484, 1485, 1486, 1487,
+    1488, 1489, 1490, 1525, 1526, 1527, 1528, 1529, 1530, 1531, 1533, 1536, 1537, 1538,
+    1539, 1540, 1541, 1542, 1543, 1544, 1545, 1546, 1551, 1552, 1553, 1554, 1555, 1556,
+    1557, 1558, 1559, 1560, 1561, 1562, 1563, 1564, 1565, 1566, 1567, 1568, 1569, 1570,
+    1571, 1572, 1573, 1574, 1575, 1576, 1577, 1583, 1584, 1585, 1586, 1588, 1589, 1590,
+    1591, 724, 767, 1447, 1448, 1449, 1450, 1451, 1452, 1453, 1454, 1455, 1456, 1457,
+    1458, 1459, 1460, 1461, 1462, 1463, 1467, 1468, 1469, 1470, 1471, 1472, 1473, 1474,
+    1475, 1481, 1482, 1483, 1484, 1485, 1486, 1487, 1488, 1489, 1490, 1525, 1526, 1527,
+    1528, 1529, 1530, 1531, 1533, 1536, 1537, 1538, 1539, 1540, 1541, 1542, 1543, 1544,
+    1545, 1546, 1551, 1552, 1553, 1554, 1555, 1556, 1557, 1558, 1559, 1560, 1561, 1562,
+    1563, 1564, 1565, 1566, 1567, 1568, 1569, 1570, 1571, 1572, 1573, 1574, 1575, 1576,
+    1577, 1583, 1584, 1585, 1586, 1587, 1588, 1589, 1591, 1592, 1593, 1594, 1595, 1596,
+    1597, 1598, 1599, 1600, 1601, 1602, 1603, 1604, 1605, 1606, 1607, 1608, 1609, 1609,
+    1610, 1611, 1611, 1612, 1607, 1613, 1606, 1614, 1605, 1615, 1604, 1616, 1603, 1617,
+    1602, 1618, 1601, 1619, 1620, 1621, 1621, 1622, 1622, 1623, 1620, 1621, 1622, 1623,
+    1624, 1625, 1626, 1627, 1628, 1629, 1630, 1624, 1631, 1624, 1632, 1623, 1624, 1632,
+    1633, 1623, 1624, 1634, 1610, 1612, 1613, 1614, 1615, 1616, 1617, 1618, 1619, 1633,
+    1634, 1635, 1624, 1634, 1636, 1624, 1637, 1610, 1612, 1613, 1614, 1615, 1616, 1617,
+    1618, 1619, 1633, 1634, 1638, 725, 763, 1445, 1446, 1481, 1482, 1483, 1485, 1488,
+    1489, 1490, 1491, 1492, 1493, 1494, 1495, 1496, 1497, 1498, 1499, 1500, 1501, 1502,
+    1503, 1504, 1505, 1509, 1510, 1511, 1512, 1513, 1514, 1515, 1516, 1517, 1525, 1526,
+    1527, 1528, 1529, 1530, 1531, 1532, 1533, 1534, 1535, 1536, 1537, 1538, 1539, 1540,
+    1541, 1542, 1543, 1544, 1545, 1546, 1591, 1592, 1593, 1594, 1595, 1596, 1597, 1598,
+    1599, 1600, 1601, 1602, 1603, 1604, 1605, 1606, 1607, 1608, 1609, 1610, 1611, 1612,
+    1613, 1614, 1615, 1616, 1617, 1618, 1619, 1631, 1632, 1633, 1634, 1636, 1637, 1638,
+    1639, 722, 763, 1445, 1446, 1481, 1482, 1483, 1485, 1488, 1489, 1490, 1491, 1492,
+    1493, 1494, 1495, 1496, 1497, 1498, 1499, 1500, 1501, 1502, 1503, 1504, 1505, 1509,
+    1510, 1511, 1512, 1513, 1514, 1515, 1516, 1517, 1525, 1526, 1527, 1528, 1529, 1530,
+    1531, 1532, 1533, 1534, 1535, 1536, 1537, 1538, 1539, 1540, 1541, 1542, 1543, 1544,
+    1545, 1546, 1591, 1592, 1593, 1594, 1595, 1596, 1597, 1598, 1599, 1600, 1601, 1602,
+    1603, 1604, 1605, 1606, 1607, 1608, 1609, 1610, 1611, 1612, 1613, 1614, 1615, 1616,
+    1617, 1618, 1619, 1631, 1632, 1633, 1634, 1635, 1636, 1637, 1639, 1640, 679, 692,
+    693, 694, 695, 696, 697, 698, 699, 700, 702, 704, 706, 707, 708, 709, 710, 715, 716,
+    717, 719, 720, 721, 726, 754, 755, 756, 757, 763, 767, 1540, 1543, 1545, 1547, 1548,
+    1549, 1550, 1586, 1587, 1588, 1589, 1590, 1591, 1592, 1634, 1635, 1636, 1637, 1638,
+    1639, 1640, 1641, 692, 693, 694, 695, 696, 697, 698, 699, 700, 702, 704, 706, 707,
+    708, 709, 710, 711, 715, 716, 717, 719, 720, 721, 754, 755, 756, 757, 758, 763, 767,
+    1541, 1544, 1546, 1547, 1548, 1549, 1550, 1586, 1587, 1588, 1589, 1590, 1591, 1592,
+    1634, 1635, 1636, 1637, 1638, 1639, 1640, 1641, 1642, 674, 726, 758, 759, 768, 1547,
+    1548, 1549, 1550, 1586, 1587, 1588, 1589, 1590, 1591, 1592, 1634, 1635, 1636, 1637,
+    1638, 1639, 1640, 1641, 1642, 1643, 680, 729, 1547, 1548, 1549, 1550, 1586, 1587,
+    1588, 1589, 1590, 1591, 1592, 1634, 1635, 1636, 1637, 1638, 1639, 1640, 1641, 1642,
+    1643, 1644, 676, 726, 758, 759, 768, 776, 1643, 1645, 669, 715, 716, 717, 725, 1547,
+    1548, 1583, 1584, 1585, 1587, 1590, 1591, 1592, 1593, 1594, 1595, 1596, 1597, 1598,
+    1599, 1600, 1601, 1602, 1603, 1604, 1605, 1606, 1607, 1611, 1612, 1613, 1614, 1615,
+    1616, 1617, 1618, 1619, 1625, 1626, 1627, 1628, 1629, 1630, 1631, 1632, 1633, 1634,
+    1635, 1636, 1637, 1638, 1639, 1640, 1641, 1642, 1643, 1644, 1646, 668, 719, 720, 721,
+    724, 1549, 1550, 1551, 1552, 1553, 1554, 1555, 1556, 1557, 1558, 1559, 1560, 1561,
+    1562, 1563, 1564, 1565, 1569, 1570, 1571, 1572, 1573, 1574, 1575, 1576, 1577, 1583,
+    1584, 1585, 1586, 1587, 1588, 1589, 1590, 1591, 1592, 1625, 1626, 1627, 1628, 1629,
+    1630, 1631, 1632, 1633, 1635, 1638, 1639, 1640, 1641, 1642, 1643, 1644, 1646, 1647,
+    667, 719, 720, 721, 723, 1549, 1550, 1551, 1552, 1553, 1554, 1555, 1556, 1557, 1558,
+    1559, 1560, 1561, 1562, 1563, 1564, 1565, 1569, 1570, 1571, 1572, 1573, 1574, 1575,
+    1576, 1577, 1583, 1584, 1585, 1586, 1587, 1588, 1589, 1590, 1591, 1592, 1625, 1626,
+    1627, 1628, 1629, 1630, 1631, 1632, 1633, 1635, 1638, 1639, 1640, 1641, 1642, 1643,
+    1644, 1646, 1647, 1648, 666, 715, 716, 717, 722, 1547, 1548, 1583, 1584, 1585, 1587,
+    1590, 1591, 1592, 1593, 1594, 1595, 1596, 1597, 1598, 1599, 1600, 1601, 1602, 1603,
+    1604, 1605, 1606, 1607, 1611, 1612, 1613, 1614, 1615, 1616, 1617, 1618, 1619, 1625,
     1626, 1627, 1628, 1629, 1630, 1631, 1632, 1633, 1634, 1635, 1636, 1637, 1638, 1639,
-    1645, 1646, 1647, 1648, 1650, 1651, 1652, 1653, 343, 1478, 1479, 1480, 1481, 1482,
-    1483, 1484, 1485, 1486, 1487, 1488, 1489, 1490, 1491, 1492, 1493, 1494, 1498, 1499,
-    1500, 1501, 1502, 1503, 1504, 1505, 1506, 1512, 1513, 1514, 1515, 1516, 1517, 1518,
-    1519, 1520, 1521, 1556, 1557, 1558, 1559, 1560, 1561, 1562, 1564, 1567, 1568, 1569,
-    1570, 1571, 1572, 1573, 1575, 1576, 1577, 1578, 1613, 1614, 1615, 1616, 1617, 1618,
-    1619, 1620, 1621, 1622, 1623, 1624, 1625, 1626, 1627, 1628, 1629, 1630, 1631, 1632,
-    1633, 1634, 1635, 1636, 1637, 1638, 1639, 1645, 1646, 1647, 1648, 1649, 1650, 1651,
-    1653, 1654, 1655, 1656, 1657, 1658, 1659, 1660, 1661, 1662, 1663, 1664, 1665, 1666,
-    1667, 1668, 1669, 1670, 1671, 1671, 1672, 1673, 1673, 1674, 1669, 1675, 1668, 1676,
-    1667, 1677, 1666, 1678, 1665, 1679, 1664, 1680, 1663, 1681, 1682, 1683, 1683, 1684,
-    1684, 1685, 1682, 1683, 1684, 1685, 1686, 1687, 1688, 1689, 1690, 1691, 1692, 1686,
-    1693, 1686, 1694, 1685, 1686, 1694, 1695, 1685, 1686, 1696, 1672, 1674, 1675, 1676,
-    1677, 1678, 1679, 1680, 1681, 1695, 1696, 1697, 1686, 1696, 1698, 1686, 1699, 1672,
-    1674, 1675, 1676, 1677, 1678, 1679, 1680, 1681, 1695, 1696, 1700, 344, 1473, 1474,
-    1512, 1513, 1514, 1516, 1519, 1520, 1521, 1522, 1523, 1524, 1525, 1526, 1527, 1528,
-    1529, 1530, 1531, 1532, 1533, 1534, 1535, 1536, 1540, 1541, 1542, 1543, 1544, 1545,
-    1546, 1547, 1548, 1556, 1557, 1558, 1559, 1560, 1561, 1562, 1563, 1564, 1565, 1566,
-    1567, 1568, 1569, 1570, 1571, 1572, 1573, 1575, 1576, 1577, 1578, 1653, 1654, 1655,
-    1656, 1657, 1658, 1659, 1660, 1661, 1662, 1663, 1664, 1665, 1666, 1667, 1668, 1669,
-    1670, 1671, 1672, 1673, 1674, 1675, 1676, 1677, 1678, 1679, 1680, 1681, 1693, 1694,
-    1695, 1696, 1698, 1699, 1700, 1701, 341, 1473, 1474, 1512, 1513, 1514, 1516, 1519,
-    1520, 1521, 1522, 1523, 1524, 1525, 1526, 1527, 1528, 1529, 1530, 1531, 1532, 1533,
-    1534, 1535, 1536, 1540, 1541, 1542, 1543, 1544, 1545, 1546, 1547, 1548, 1556, 1557,
-    1558, 1559, 1560, 1561, 1562, 1563, 1564, 1565, 1566, 1567, 1568, 1569, 1570, 1571,
-    1572, 1573, 1575, 1576, 1577, 1578, 1653, 1654, 1655, 1656, 1657, 1658, 1659, 1660,
-    1661, 1662, 1663, 1664, 1665, 1666, 1667, 1668, 1669, 1670, 1671, 1672, 1673, 1674,
-    1675, 1676, 1677, 1678, 1679, 1680, 1681, 1693, 1694, 1695, 1696, 1697, 1698, 1699,
-    1701, 1702, 340, 349, 354, 358, 359, 360, 1606, 1607, 1611, 1612, 1648, 1649, 1650,
-    1651, 1652, 1653, 1654, 1696, 1697, 1698, 1699, 1700, 1701, 1702, 1703, 334, 354,
-    1592, 1593, 1594, 1595, 1596, 1597, 1598, 1599, 1600, 1601, 1602, 1603, 1604, 1605,
-    1606, 1607, 1609, 1610, 1611, 1612, 1648, 1649, 1650, 1651, 1652, 1653, 1654, 1696,
-    1697, 1698, 1699, 1700, 1701, 1702, 1703, 1704, 338, 358, 1592, 1593, 1594, 1595,
-    1596, 1597, 1598, 1599, 1600, 1601, 1602, 1603, 1604, 1605, 1606, 1607, 1609, 1610,
-    1611, 1612, 1648, 1649, 1650, 1651, 1652, 1653, 1654, 1696, 1697, 1698, 1699, 1700,
-    1701, 1702, 1703, 1704, 1705, 335, 357, 1606, 1607, 1611, 1612, 1648, 1649, 1650,
-    1651, 1652, 1653, 1654, 1696, 1697, 1698, 1699, 1700, 1701, 1702, 1703, 1704, 1705,
-    1706, 333, 344, 1604, 1605, 1606, 1607, 1645, 1646, 1647, 1649, 1652, 1653, 1654,
+    1640, 1641, 1642, 1643, 1644, 1646, 1647, 1648, 1649, 1650, 1651, 1652, 1653, 1654,
     1655, 1656, 1657, 1658, 1659, 1660, 1661, 1662, 1663, 1664, 1665, 1666, 1667, 1668,
-    1669, 1673, 1674, 1675, 1676, 1677, 1678, 1679, 1680, 1681, 1687, 1688, 1689, 1690,
-    1691, 1692, 1693, 1694, 1695, 1696, 1697, 1698, 1699, 1700, 1701, 1702, 1703, 1704,
-    1705, 1706, 1707, 332, 343, 1609, 1610, 1611, 1612, 1613, 1614, 1615, 1616, 1617,
-    1618, 1619, 1620, 1621, 1622, 1623, 1624, 1625, 1626, 1627, 1631, 1632, 1633, 1634,
-    1635, 1636, 1637, 1638, 1639, 1645, 1646, 1647, 1648, 1649, 1650, 1651, 1652, 1653,
-    1654, 1687, 1688, 1689, 1690, 1691, 1692, 1693, 1694, 1695, 1697, 1700, 1701, 1702,
-    1703, 1704, 1705, 1706, 1707, 1708, 331, 342, 1609, 1610, 1611, 1612, 1613, 1614,
-    1615, 1616, 1617, 1618, 1619, 1620, 1621, 1622, 1623, 1624, 1625, 1626, 1627, 1631,
-    1632, 1633, 1634, 1635, 1636, 1637, 1638, 1639, 1645, 1646, 1647, 1648, 1649, 1650,
-    1651, 1652, 1653, 1654, 1687, 1688, 1689, 1690, 1691, 1692, 1693, 1694, 1695, 1697,
-    1700, 1701, 1702, 1703, 1704, 1705, 1706, 1707, 1708, 1709, 330, 341, 1604, 1605,
-    1606, 1607, 1645, 1646, 1647, 1649, 1652, 1653, 1654, 1655, 1656, 1657, 1658, 1659,
-    1660, 1661, 1662, 1663, 1664, 1665, 1666, 1667, 1668, 1669, 1673, 1674, 1675, 1676,
-    1677, 1678, 1679, 1680, 1681, 1687, 1688, 1689, 1690, 1691, 1692, 1693, 1694, 1695,
-    1696, 1697, 1698, 1699, 1700, 1701, 1702, 1703, 1704, 1705, 1706, 1707, 1708, 1709,
-    1710, 1711, 1712, 1713, 1714, 1715, 1716, 1717, 1718, 1719, 1720, 1721, 1722, 1723,
-    1723, 1724, 1722, 1725, 1721, 1726, 1720, 1727, 1719, 1728, 1718, 1729, 1717, 1730,
-    1716, 1731, 1715, 1732, 1714, 1733, 1713, 1734, 1712, 1735, 1711, 1736, 1737, 1738,
-    1739, 1740, 1740, 1741, 1742, 1743, 1744, 1745, 1746, 1747, 1748, 1749, 1750, 1751,
-    1752, 1753, 1754, 1755, 1756, 1757, 1758, 1759, 1760, 1761, 1761, 1762, 1763, 1763,
-    1764, 1759, 1765, 1758, 1766, 1757, 1767, 1756, 1768, 1755, 1769, 1754, 1770, 1753,
-    1771, 1772, 1773, 1773, 1774, 1774, 1775, 1772, 1773, 1774, 1775, 1776, 1776, 1777,
-    1776, 1778, 1775, 1776, 1778, 1779, 1775, 1776, 1780, 1762, 1764, 1765, 1766, 1767,
-    1768, 1769, 1770, 1771, 1779, 1780, 1781, 1776, 1780, 1782, 1776, 1783, 1762, 1764,
-    1765, 1766, 1767, 1768, 1769, 1770, 1771, 1779, 1780, 1784, 331, 1611, 1612, 1613,
-    1614, 1615, 1616, 1617, 1618, 1619, 1620, 1621, 1622, 1623, 1624, 1625, 1626, 1627,
-    1631, 1632, 1633, 1634, 1635, 1636, 1637, 1638, 1639, 1645, 1646, 1647, 1648, 1649,
-    1650, 1651, 1652, 1653, 1654, 1689, 1690, 1691, 1692, 1693, 1694, 1695, 1697, 1700,
-    1701, 1702, 1703, 1704, 1705, 1706, 1707, 1708, 1709, 1710, 1745, 1746, 1747, 1748,
-    1749, 1750, 1751, 1752, 1753, 1754, 1755, 1756, 1757, 1758, 1759, 1760, 1761, 1762,
-    1763, 1764, 1765, 1766, 1767, 1768, 1769, 1770, 1771, 1777, 1778, 1779, 1780, 1782,
-    1783, 1784, 1785, 332, 1611, 1612, 1613, 1614, 1615, 1616, 1617, 1618, 1619, 1620,
-    1621, 1622, 1623, 1624, 1625, 1626, 1627, 1631, 1632, 1633, 1634, 1635, 1636, 1637,
-    1638, 1639, 1645, 1646, 1647, 1648, 1649, 1650, 1651, 1652, 1653, 1654, 1689, 1690,
-    1691, 1692, 1693, 1694, 1695, 1697, 1700, 1701, 1702, 1703, 1704, 1705, 1706, 1707,
-    1708, 1709, 1710, 1745, 1746, 1747, 1748, 1749, 1750, 1751, 1752, 1753, 1754, 1755,
-    1756, 1757, 1758, 1759, 1760, 1761, 1762, 1763, 1764, 1765, 1766, 1767, 1768, 1769,
-    1770, 1771, 1777, 1778, 1779, 1780, 1781, 1782, 1783, 1785, 1786, 1787, 1788, 1789,
-    1790, 1791, 1792, 1793, 1794, 1795, 1796, 1797, 1798, 1799, 1800, 1801, 1802, 1803,
-    1803, 1804, 1805, 1805, 1806, 1801, 1807, 1800, 1808, 1799, 1809, 1798, 1810, 1797,
-    1811, 1796, 1812, 1795, 1813, 1814, 1815, 1815, 1816, 1816, 1817, 1814, 1815, 1816,
-    1817, 1818, 1819, 1820, 1821, 1822, 1823, 1824, 1818, 1825, 1818, 1826, 1817, 1818,
-    1826, 1827, 1817, 1818, 1828, 1804, 1806, 1807, 1808, 1809, 1810, 1811, 1812, 1813,
-    1827, 1828, 1829, 1818, 1828, 1830, 1818, 1831, 1804, 1806, 1807, 1808, 1809, 1810,
-    1811, 1812, 1813, 1827, 1828, 1832, 333, 1606, 1607, 1645, 1646, 1647, 1649, 1652,
-    1653, 1654, 1655, 1656, 1657, 1658, 1659, 1660, 1661, 1662, 1663, 1664, 1665, 1666,
-    1667, 1668, 1669, 1673, 1674, 1675, 1676, 1677, 1678, 1679, 1680, 1681, 1689, 1690,
-    1691, 1692, 1693, 1694, 1695, 1696, 1697, 1698, 1699, 1700, 1701, 1702, 1703, 1704,
-    1705, 1706, 1707, 1708, 1709, 1710, 1785, 1786, 1787, 1788, 1789, 1790, 1791, 1792,
-    1793, 1794, 1795, 1796, 1797, 1798, 1799, 1800, 1801, 1802, 1803, 1804, 1805, 1806,
-    1807, 1808, 1809, 1810, 1811, 1812, 1813, 1825, 1826, 1827, 1828, 1830, 1831, 1832,
-    1833, 330, 1606, 1607, 1645, 1646, 1647, 1649, 1652, 1653, 1654, 1655, 1656, 1657,
-    1658, 1659, 1660, 1661, 1662, 1663, 1664, 1665, 1666, 1667, 1668, 1669, 1673, 1674,
-    1675, 1676, 1677, 1678, 1679, 1680, 1681, 1689, 1690, 1691, 1692, 1693, 1694, 1695,
-    1696, 1697, 1698, 1699, 1700, 1701, 1702, 1703, 1704, 1705, 1706, 1707, 1708, 1709,
-    1710, 1785, 1786, 1787, 1788, 1789, 1790, 1791, 1792, 1793, 1794, 1795, 1796, 1797,
-    1798, 1799, 1800, 1801, 1802, 1803, 1804, 1805, 1806, 1807, 1808, 1809, 1810, 1811,
-    1812, 1813, 1825, 1826, 1827, 1828, 1829, 1830, 1831, 1833, 1834, 323, 334, 1724,
-    1725, 1726, 1727, 1728, 1729, 1730, 1731, 1732, 1733, 1734, 1735, 1736, 1737, 1738,
-    1739, 1741, 1742, 1743, 1744, 1780, 1781, 1782, 1783, 1784, 1785, 1786, 1828, 1829,
-    1830, 1831, 1832, 1833, 1834, 1835, 327, 338, 1724, 1725, 1726, 1727, 1728, 1729,
-    1730, 1731, 1732, 1733, 1734, 1735, 1736, 1737, 1738, 1739, 1741, 1742, 1743, 1744,
-    1780, 1781, 1782, 1783, 1784, 1785, 1786, 1828, 1829, 1830, 1831, 1832, 1833, 1834,
-    1835, 1836, 318, 334, 338, 339, 340, 1738, 1739, 1743, 1744, 1780, 1781, 1782, 1783,
-    1784, 1785, 1786, 1828, 1829, 1830, 1831, 1832, 1833, 1834, 1835, 1836, 1837, 324,
-    337, 1738, 1739, 1743, 1744, 1780, 1781, 1782, 1783, 1784, 1785, 1786, 1828, 1829,
-    1830, 1831, 1832, 1833, 1834, 1835, 1836, 1837, 1838, 320, 334, 338, 339, 340, 348,
-    1837, 1839, 313, 333, 1736, 1737, 1738, 1739, 1777, 1778, 1779, 1781, 1784, 1785,
-    1786, 1787, 1788, 1789, 1790, 1791, 1792, 1793, 1794, 1795, 1796, 1797, 1798, 1799,
-    1800, 1801, 1805, 1806, 1807, 1808, 1809, 1810, 1811, 1812, 1813, 1819, 1820, 1821,
-    1822, 1823, 1824, 1825, 1826, 1827, 1828, 1829, 1830, 1831, 1832, 1833, 1834, 1835,
-    1836, 1837, 1838, 1840, 312, 332, 1741, 1742, 1743, 1744, 1745, 1746, 1747, 1748,
-    1749, 1750, 1751, 1752, 1753, 1754, 1755, 1756, 1757, 1758, 1759, 1763, 1764, 1765,
-    1766, 1767, 1768, 1769, 1770, 1771, 1777, 1778, 1779, 1780, 1781, 1782, 1783, 1784,
-    1785, 1786, 1819, 1820, 1821, 1822, 1823, 1824, 1825, 1826, 1827, 1829, 1832, 1833,
-    1834, 1835, 1836, 1837, 1838, 1840, 1841, 311, 331, 1741, 1742, 1743, 1744, 1745,
-    1746, 1747, 1748, 1749, 1750, 1751, 1752, 1753, 1754, 1755, 1756, 1757, 1758, 1759,
-    1763, 1764, 1765, 1766, 1767, 1768, 1769, 1770, 1771, 1777, 1778, 1779, 1780, 1781,
-    1782, 1783, 1784, 1785, 1786, 1819, 1820, 1821, 1822, 1823, 1824, 1825, 1826, 1827,
-    1829, 1832, 1833, 1834, 1835, 1836, 1837, 1838, 1840, 1841, 1842, 310, 330, 1736,
-    1737, 1738, 1739, 1777, 1778, 1779, 1781, 1784, 1785, 1786, 1787, 1788, 1789, 1790,
-    1791, 1792, 1793, 1794, 1795, 1796, 1797, 1798, 1799, 1800, 1801, 1805, 1806, 1807,
-    1808, 1809, 1810, 1811, 1812, 1813, 1819, 1820, 1821, 1822, 1823, 1824, 1825, 1826,
-    1827, 1828, 1829, 1830, 1831, 1832, 1833, 1834, 1835, 1836, 1837, 1838, 1840, 1841,
-    1842, 1843, 1844, 1845, 1846, 1847, 1848, 1849, 1850, 1851, 1852, 1853, 1854, 1855,
-    1856, 1856, 1857, 1855, 1858, 1854, 1859, 1853, 1860, 1852, 1861, 1851, 1862, 1850,
-    1863, 1849, 1864, 1848, 1865, 1847, 1866, 1846, 1867, 1845, 1868, 1844, 1869, 1870,
-    1871, 1872, 1873, 1873, 1874, 1875, 1876, 1877, 1878, 1879, 1880, 1881, 1882, 1883,
-    1884, 1885, 1886, 1887, 1888, 1889, 1890, 1891, 1892, 1893, 1894, 1894, 1895, 1896,
-    1896, 1897, 1892, 1898, 1891, 1899, 1890, 1900, 1889, 1901, 1888, 1902, 1887, 1903,
-    1886, 1904, 1905, 1906, 1906, 1907, 1907, 1908, 1905, 1906, 1907, 1908, 1909, 1909,
-    1910, 1909, 1911, 1908, 1909, 1911, 1912, 1908, 1909, 1913, 1895, 1897, 1898, 1899,
-    1900, 1901, 1902, 1903, 1904, 1912, 1913, 1914, 1909, 1913, 1915, 1909, 1916, 1895,
-    1897, 1898, 1899, 1900, 1901, 1902, 1903, 1904, 1912, 1913, 1917, 311, 1743, 1744,
-    1745, 1746, 1747, 1748, 1749, 1750, 1751, 1752, 1753, 1754, 1755, 1756, 1757, 1758,
-    1759, 1763, 1764, 1765, 1766, 1767, 1768, 1769, 1770, 1771, 1777, 1778, 1779, 1780,
-    1781, 1782, 1783, 1784, 1785, 1786, 1821, 1822, 1823, 1824, 1825, 1826, 1827, 1829,
-    1832, 1833, 1834, 1835, 1836, 1837, 1838, 1840, 1841, 1842, 1843, 1878, 1879, 1880,
-    1881, 1882, 1883, 1884, 1885, 1886, 1887, 1888, 1889, 1890, 1891, 1892, 1893, 1894,
-    1895, 1896, 1897, 1898, 1899, 1900, 1901, 1902, 1903, 1904, 1910, 1911, 1912, 1913,
-    1915, 1916, 1917, 1918, 312, 1743, 1744, 1745, 1746, 1747, 1748, 1749, 1750, 1751,
-    1752, 1753, 1754, 1755, 1756, 1757, 1758, 1759, 1763, 1764, 1765, 1766, 1767, 1768,
-    1769, 1770, 1771, 1777, 1778, 1779, 1780, 1781, 1782, 1783, 1784, 1785, 1786, 1821,
-    1822, 1823, 1824, 1825, 1826, 1827, 1829, 1832, 1833, 1834, 1835, 1836, 1837, 1838,
-    1840, 1841, 1842, 1843, 1878, 1879, 1880, 1881, 1882, 1883, 1884, 1885, 1886, 1887,
-    1888, 1889, 1890, 1891, 1892, 1893, 1894, 1895, 1896, 1897, 1898, 1899, 1900, 1901,
-    1902, 1903, 1904, 1910, 1911, 1912, 1913, 1914, 1915, 1916, 1918, 1919, 1920, 1921,
-    1922, 1923, 1924, 1925, 1926, 1927, 1928, 1929, 1930, 1931, 1932, 1933, 1934, 1935,
-    1936, 1936, 1937, 1938, 1938, 1939, 1934, 1940, 1933, 1941, 1932, 1942, 1931, 1943,
-    1930, 1944, 1929, 1945, 1928, 1946, 1947, 1948, 1948, 1949, 1949, 1950, 1947, 1948,
-    1949, 1950, 1951, 1952, 1953, 1954, 1955, 1956, 1957, 1951, 1958, 1951, 1959, 1950,
-    1951, 1959, 1960, 1950, 1951, 1961, 1937, 1939, 1940, 1941, 1942, 1943, 1944, 1945,
-    1946, 1960, 1961, 1962, 1951, 1961, 1963, 1951, 1964, 1937, 1939, 1940, 1941, 1942,
-    1943, 1944, 1945, 1946, 1960, 1961, 1965, 313, 1738, 1739, 1777, 1778, 1779, 1781,
-    1784, 1785, 1786, 1787, 1788, 1789, 1790, 1791, 1792, 1793, 1794, 1795, 1796, 1797,
-    1798, 1799, 1800, 1801, 1805, 1806, 1807, 1808, 1809, 1810, 1811, 1812, 1813, 1821,
-    1822, 1823, 1824, 1825, 1826, 1827, 1828, 1829, 1830, 1831, 1832, 1833, 1834, 1835,
-    1836, 1837, 1838, 1840, 1841, 1842, 1843, 1918, 1919, 1920, 1921, 1922, 1923, 1924,
-    1925, 1926, 1927, 1928, 1929, 1930, 1931, 1932, 1933, 1934, 1935, 1936, 1937, 1938,
-    1939, 1940, 1941, 1942, 1943, 1944, 1945, 1946, 1958, 1959, 1960, 1961, 1963, 1964,
-    1965, 1966, 310, 1738, 1739, 1777, 1778, 1779, 1781, 1784, 1785, 1786, 1787, 1788,
-    1789, 1790, 1791, 1792, 1793, 1794, 1795, 1796, 1797, 1798, 1799, 1800, 1801, 1805,
-    1806, 1807, 1808, 1809, 1810, 1811, 1812, 1813, 1821, 1822, 1823, 1824, 1825, 1826,
-    1827, 1828, 1829, 1830, 1831, 1832, 1833, 1834, 1835, 1836, 1837, 1838, 1840, 1841,
-    1842, 1843, 1918, 1919, 1920, 1921, 1922, 1923, 1924, 1925, 1926, 1927, 1928, 1929,
-    1930, 1931, 1932, 1933, 1934, 1935, 1936, 1937, 1938, 1939, 1940, 1941, 1942, 1943,
-    1944, 1945, 1946, 1958, 1959, 1960, 1961, 1962, 1963, 1964, 1966, 1967, 309, 318,
-    323, 327, 328, 329, 1871, 1872, 1876, 1877, 1913, 1914, 1915, 1916, 1917, 1918, 1919,
-    1961, 1962, 1963, 1964, 1965, 1966, 1967, 1968, 303, 323, 1857, 1858, 1859, 1860,
-    1861, 1862, 1863, 1864, 1865, 1866, 1867, 1868, 1869, 1870, 1871, 1872, 1874, 1875,
-    1876, 1877, 1913, 1914, 1915, 1916, 1917, 1918, 1919, 1961, 1962, 1963, 1964, 1965,
-    1966, 1967, 1968, 1969, 307, 327, 1857, 1858, 1859, 1860, 1861, 1862, 1863, 1864,
-    1865, 1866, 1867, 1868, 1869, 1870, 1871, 1872, 1874, 1875, 1876, 1877, 1913, 1914,
-    1915, 1916, 1917, 1918, 1919, 1961, 1962, 1963, 1964, 1965, 1966, 1967, 1968, 1969,
-    1970, 304, 326, 1871, 1872, 1876, 1877, 1913, 1914, 1915, 1916, 1917, 1918, 1919,
-    1961, 1962, 1963, 1964, 1965, 1966, 1967, 1968, 1969, 1970, 1971, 302, 313, 1869,
-    1870, 1871, 1872, 1910, 1911, 1912, 1914, 1917, 1918, 1919, 1920, 1921, 1922, 1923,
-    1924, 1925, 1926, 1927, 1928, 1929, 1930, 1931, 1932, 1933, 1934, 1938, 1939, 1940,
-    1941, 1942, 1943, 1944, 1945, 1946, 1952, 1953, 1954, 1955, 1956, 1957, 1958, 1959,
-    1960, 1961, 1962, 1963, 1964, 1965, 1966, 1967, 1968, 1969, 1970, 1971, 1972, 301,
-    312, 1874, 1875, 1876, 1877, 1878, 1879, 1880, 1881, 1882, 1883, 1884, 1885, 1886,
-    1887, 1888, 1889, 1890, 1891, 1892, 1896, 1897, 1898, 1899, 1900, 1901, 1902, 1903,
-    1904, 1910, 1911, 1912, 1913, 1914, 1915, 1916, 1917, 1918, 1919, 1952, 1953, 1954,
-    1955, 1956, 1957, 1958, 1959, 1960, 1962, 1965, 1966, 1967, 1968, 1969, 1970, 1971,
-    1972, 1973, 300, 311, 1874, 1875, 1876, 1877, 1878, 1879, 1880, 1881, 1882, 1883,
-    1884, 1885, 1886, 1887, 1888, 1889, 1890, 1891, 1892, 1896, 1897, 1898, 1899, 1900,
-    1901, 1902, 1903, 1904, 1910, 1911, 1912, 1913, 1914, 1915, 1916, 1917, 1918, 1919,
-    1952, 1953, 1954, 1955, 1956, 1957, 1958, 1959, 1960, 1962, 1965, 1966, 1967, 1968,
-    1969, 1970, 1971, 1972, 1973, 1974, 299, 310, 1869, 1870, 1871, 1872, 1910, 1911,
-    1912, 1914, 1917, 1918, 1919, 1920, 1921, 1922, 1923, 1924, 1925, 1926, 1927, 1928,
-    1929, 1930, 1931, 1932, 1933, 1934, 1938, 1939, 1940, 1941, 1942, 1943, 1944, 1945,
-    1946, 1952, 1953, 1954, 1955, 1956, 1957, 1958, 1959, 1960, 1961, 1962, 1963, 1964,
-    1965, 1966, 1967, 1968, 1969, 1970, 1971, 1972, 1973, 1974, 1975, 1976, 1977, 1978,
-    1979, 1980, 1981, 1982, 1983, 1984, 1985, 1986, 1987, 1988, 1988, 1989, 1987, 1990,
-    1986, 1991, 1985, 1992, 1984, 1993, 1983, 1994, 1982, 1995, 1981, 1996, 1980, 1997,
-    1979, 1998, 1978, 1999, 1977, 2000, 1976, 2001, 2002, 2003, 2004, 2005, 2005, 2006,
-    2007, 2008, 2009, 2010, 2011, 2012, 2013, 2014, 2015, 2016, 2017, 2018, 2019, 2020,
-    2021, 2022, 2023, 2024, 2025, 2026, 2026, 2027, 2028, 2028, 2029, 2024, 2030, 2023,
-    2031, 2022, 2032, 2021, 2033, 2020, 2034, 2019, 2035, 2018, 2036, 2037, 2038, 2038,
-    2039, 2039, 2040, 2037, 2038, 2039, 2040, 2041, 2041, 2042, 2041, 2043, 2040, 2041,
-    2043, 2044, 2040, 2041, 2045, 2027, 2029, 2030, 2031, 2032, 2033, 2034, 2035, 2036,
-    2044, 2045, 2046, 2041, 2045, 2047, 2041, 2048, 2027, 2029, 2030, 2031, 2032, 2033,
-    2034, 2035, 2036, 2044, 2045, 2049, 300, 1876, 1877, 1878, 1879, 1880, 1881, 1882,
-    1883, 1884, 1885, 1886, 1887, 1888, 1889, 1890, 1891, 1892, 1896, 1897, 1898, 1899,
-    1900, 1901, 1902, 1903, 1904, 1910, 1911, 1912, 1913, 1914, 1915, 1916, 1917, 1918,
-    1919, 1954, 1955, 1956, 1957, 1958, 1959, 1960, 1962, 1965, 1966, 1967, 1968, 1969,
-    1970, 1971, 1972, 1973, 1974, 1975, 2010, 2011, 2012, 2013, 2014, 2015, 2016, 2017,
-    2018, 2019, 2020, 2021, 2022, 2023, 2024, 2025, 2026, 2027, 2028, 2029, 2030, 2031,
-    2032, 2033, 2034, 2035, 2036, 2042, 2043, 2044, 2045, 2047, 2048, 2049, 2050, 301,
-    1876, 1877, 1878, 1879, 1880, 1881, 1882, 1883, 1884, 1885, 1886, 1887, 1888, 1889,
-    1890, 1891, 1892, 1896, 1897, 1898, 1899, 1900, 1901, 1902, 1903, 1904, 1910, 1911,
-    1912, 1913, 1914, 1915, 1916, 1917, 1918, 1919, 1954, 1955, 1956, 1957, 1958, 1959,
-    1960, 1962, 1965, 1966, 1967, 1968, 1969, 1970, 1971, 1972, 1973, 1974, 1975, 2010,
-    2011, 2012, 2013, 2014, 2015, 2016, 2017, 2018, 2019, 2020, 2021, 2022, 2023, 2024,
-    2025, 2026, 2027, 2028, 2029, 2030, 2031, 2032, 2033, 2034, 2035, 2036, 2042, 2043,
-    2044, 2045, 2046, 2047, 2048, 2050, 2051, 2052, 2053, 2054, 2055, 2056, 2057, 2058,
-    2059, 2060, 2061, 2062, 2063, 2064, 2065, 2066, 2067, 2068, 2068, 2069, 2070, 2070,
-    2071, 2066, 2072, 2065, 2073, 2064, 2074, 2063, 2075, 2062, 2076, 2061, 2077, 2060,
-    2078, 2079, 2080, 2080, 2081, 2081, 2082, 2079, 2080, 2081, 2082, 2083, 2084, 2085,
-    2086, 2087, 2088, 2089, 2083, 2090, 2083, 2091, 2082, 2083, 2091, 2092, 2082, 2083,
-    2093, 2069, 2071, 2072, 2073, 2074, 2075, 2076, 2077, 2078, 2092, 2093, 2094, 2083,
-    2093, 2095, 2083, 2096, 2069, 2071, 2072, 2073, 2074, 2075, 2076, 2077, 2078, 2092,
-    2093, 2097, 302, 1871, 1872, 1910, 1911, 1912, 1914, 1917, 1918, 1919, 1920, 1921,
-    1922, 1923, 1924, 1925, 1926, 1927, 1928, 1929, 1930, 1931, 1932, 1933, 1934, 1938,
-    1939, 1940, 1941, 1942, 1943, 1944, 1945, 1946, 1954, 1955, 1956, 1957, 1958, 1959,
+    1669, 1670, 1670, 1671, 1672, 1672, 1673, 1668, 1674, 1667, 1675, 1666, 1676, 1665,
+    1677, 1664, 1678, 1663, 1679, 1662, 1680, 1681, 1682, 1682, 1683, 1683, 1684, 1681,
+    1682, 1683, 1684, 1685, 1685, 1686, 1685, 1687, 1684, 1685, 1687, 1688, 1684, 1685,
+    1689, 1671, 1673, 1674, 1675, 1676, 1677, 1678, 1679, 1680, 1688, 1689, 1690, 1685,
+    1689, 1691, 1685, 1692, 1671, 1673, 1674, 1675, 1676, 1677, 1678, 1679, 1680, 1688,
+    1689, 1693, 667, 721, 1549, 1550, 1551, 1552, 1553, 1554, 1555, 1556, 1557, 1558,
+    1559, 1560, 1561, 1562, 1563, 1564, 1565, 1569, 1570, 1571, 1572, 1573, 1574, 1575,
+    1576, 1577, 1583, 1584, 1585, 1586, 1587, 1588, 1589, 1590, 1591, 1592, 1627, 1628,
+    1629, 1630, 1631, 1632, 1633, 1635, 1638, 1639, 1640, 1641, 1642, 1643, 1644, 1646,
+    1647, 1648, 1649, 1654, 1655, 1656, 1657, 1658, 1659, 1660, 1661, 1662, 1663, 1664,
+    1665, 1666, 1667, 1668, 1669, 1670, 1671, 1672, 1673, 1674, 1675, 1676, 1677, 1678,
+    1679, 1680, 1686, 1687, 1688, 1689, 1691, 1692, 1693, 1694, 668, 721, 1549, 1550,
+    1551, 1552, 1553, 1554, 1555, 1556, 1557, 1558, 1559, 1560, 1561, 1562, 1563, 1564,
+    1565, 1569, 1570, 1571, 1572, 1573, 1574, 1575, 1576, 1577, 1583, 1584, 1585, 1586,
+    1587, 1588, 1589, 1590, 1591, 1592, 1627, 1628, 1629, 1630, 1631, 1632, 1633, 1635,
+    1638, 1639, 1640, 1641, 1642, 1643, 1644, 1646, 1647, 1648, 1649, 1654, 1655, 1656,
+    1657, 1658, 1659, 1660, 1661, 1662, 1663, 1664, 1665, 1666, 1667, 1668, 1669, 1670,
+    1671, 1672, 1673, 1674, 1675, 1676, 1677, 1678, 1679, 1680, 1686, 1687, 1688, 1689,
+    1690, 1691, 1692, 1694, 1695, 1696, 1697, 1698, 1699, 1700, 1701, 1702, 1703, 1704,
+    1705, 1706, 1707, 1708, 1709, 1710, 1711, 1712, 1712, 1713, 1714, 1714, 1715, 1710,
+    1716, 1709, 1717, 1708, 1718, 1707, 1719, 1706, 1720, 1705, 1721, 1704, 1722, 1723,
+    1724, 1724, 1725, 1725, 1726, 1723, 1724, 1725, 1726, 1727, 1728, 1729, 1730, 1731,
+    1732, 1733, 1727, 1734, 1727, 1735, 1726, 1727, 1735, 1736, 1726, 1727, 1737, 1713,
+    1715, 1716, 1717, 1718, 1719, 1720, 1721, 1722, 1736, 1737, 1738, 1727, 1737, 1739,
+    1727, 1740, 1713, 1715, 1716, 1717, 1718, 1719, 1720, 1721, 1722, 1736, 1737, 1741,
+    669, 717, 1547, 1548, 1583, 1584, 1585, 1587, 1590, 1591, 1592, 1593, 1594, 1595,
+    1596, 1597, 1598, 1599, 1600, 1601, 1602, 1603, 1604, 1605, 1606, 1607, 1611, 1612,
+    1613, 1614, 1615, 1616, 1617, 1618, 1619, 1627, 1628, 1629, 1630, 1631, 1632, 1633,
+    1634, 1635, 1636, 1637, 1638, 1639, 1640, 1641, 1642, 1643, 1644, 1646, 1647, 1648,
+    1649, 1694, 1695, 1696, 1697, 1698, 1699, 1700, 1701, 1702, 1703, 1704, 1705, 1706,
+    1707, 1708, 1709, 1710, 1711, 1712, 1713, 1714, 1715, 1716, 1717, 1718, 1719, 1720,
+    1721, 1722, 1734, 1735, 1736, 1737, 1739, 1740, 1741, 1742, 666, 717, 1547, 1548,
+    1583, 1584, 1585, 1587, 1590, 1591, 1592, 1593, 1594, 1595, 1596, 1597, 1598, 1599,
+    1600, 1601, 1602, 1603, 1604, 1605, 1606, 1607, 1611, 1612, 1613, 1614, 1615, 1616,
+    1617, 1618, 1619, 1627, 1628, 1629, 1630, 1631, 1632, 1633, 1634, 1635, 1636, 1637,
+    1638, 1639, 1640, 1641, 1642, 1643, 1644, 1646, 1647, 1648, 1649, 1694, 1695, 1696,
+    1697, 1698, 1699, 1700, 1701, 1702, 1703, 1704, 1705, 1706, 1707, 1708, 1709, 1710,
+    1711, 1712, 1713, 1714, 1715, 1716, 1717, 1718, 1719, 1720, 1721, 1722, 1734, 1735,
+    1736, 1737, 1738, 1739, 1740, 1742, 1743, 665, 674, 679, 711, 712, 713, 1650, 1651,
+    1652, 1653, 1689, 1690, 1691, 1692, 1693, 1694, 1695, 1737, 1738, 1739, 1740, 1741,
+    1742, 1743, 1744, 623, 636, 637, 638, 639, 640, 641, 642, 643, 644, 646, 648, 650,
+    651, 652, 653, 654, 658, 659, 660, 662, 663, 664, 679, 707, 708, 709, 710, 717, 721,
+    1641, 1646, 1648, 1650, 1651, 1652, 1653, 1689, 1690, 1691, 1692, 1693, 1694, 1695,
+    1737, 1738, 1739, 1740, 1741, 1742, 1743, 1744, 1745, 636, 637, 638, 639, 640, 641,
+    642, 643, 644, 646, 648, 650, 651, 652, 653, 654, 655, 658, 659, 660, 662, 663, 664,
+    707, 708, 709, 710, 711, 717, 721, 1642, 1647, 1649, 1650, 1651, 1652, 1653, 1689,
+    1690, 1691, 1692, 1693, 1694, 1695, 1737, 1738, 1739, 1740, 1741, 1742, 1743, 1744,
+    1745, 1746, 624, 682, 1650, 1651, 1652, 1653, 1689, 1690, 1691, 1692, 1693, 1694,
+    1695, 1737, 1738, 1739, 1740, 1741, 1742, 1743, 1744, 1745, 1746, 1747, 622, 658,
+    659, 660, 669, 1650, 1651, 1686, 1687, 1688, 1690, 1693, 1694, 1695, 1696, 1697,
+    1698, 1699, 1700, 1701, 1702, 1703, 1704, 1705, 1706, 1707, 1708, 1709, 1710, 1714,
+    1715, 1716, 1717, 1718, 1719, 1720, 1721, 1722, 1728, 1729, 1730, 1731, 1732, 1733,
+    1734, 1735, 1736, 1737, 1738, 1739, 1740, 1741, 1742, 1743, 1744, 1745, 1746, 1747,
+    1748, 621, 662, 663, 664, 668, 1652, 1653, 1654, 1655, 1656, 1657, 1658, 1659, 1660,
+    1661, 1662, 1663, 1664, 1665, 1666, 1667, 1668, 1672, 1673, 1674, 1675, 1676, 1677,
+    1678, 1679, 1680, 1686, 1687, 1688, 1689, 1690, 1691, 1692, 1693, 1694, 1695, 1728,
+    1729, 1730, 1731, 1732, 1733, 1734, 1735, 1736, 1738, 1741, 1742, 1743, 1744, 1745,
+    1746, 1747, 1748, 1749, 620, 662, 663, 664, 667, 1652, 1653, 1654, 1655, 1656, 1657,
+    1658, 1659, 1660, 1661, 1662, 1663, 1664, 1665, 1666, 1667, 1668, 1672, 1673, 1674,
+    1675, 1676, 1677, 1678, 1679, 1680, 1686, 1687, 1688, 1689, 1690, 1691, 1692, 1693,
+    1694, 1695, 1728, 1729, 1730, 1731, 1732, 1733, 1734, 1735, 1736, 1738, 1741, 1742,
+    1743, 1744, 1745, 1746, 1747, 1748, 1749, 1750, 619, 658, 659, 660, 666, 1650, 1651,
+    1686, 1687, 1688, 1690, 1693, 1694, 1695, 1696, 1697, 1698, 1699, 1700, 1701, 1702,
+    1703, 1704, 1705, 1706, 1707, 1708, 1709, 1710, 1714, 1715, 1716, 1717, 1718, 1719,
+    1720, 1721, 1722, 1728, 1729, 1730, 1731, 1732, 1733, 1734, 1735, 1736, 1737, 1738,
+    1739, 1740, 1741, 1742, 1743, 1744, 1745, 1746, 1747, 1748, 1749, 1750, 1751, 1752,
+    1753, 1754, 1755, 1756, 1757, 1758, 1759, 1760, 1761, 1762, 1763, 1764, 1765, 1766,
+    1767, 1768, 1769, 1770, 1771, 1772, 1772, 1773, 1774, 1774, 1775, 1770, 1776, 1769,
+    1777, 1768, 1778, 1767, 1779, 1766, 1780, 1765, 1781, 1764, 1782, 1783, 1784, 1784,
+    1785, 1785, 1786, 1783, 1784, 1785, 1786, 1787, 1787, 1788, 1787, 1789, 1786, 1787,
+    1789, 1790, 1786, 1787, 1791, 1773, 1775, 1776, 1777, 1778, 1779, 1780, 1781, 1782,
+    1790, 1791, 1792, 1787, 1791, 1793, 1787, 1794, 1773, 1775, 1776, 1777, 1778, 1779,
+    1780, 1781, 1782, 1790, 1791, 1795, 620, 664, 1652, 1653, 1654, 1655, 1656, 1657,
+    1658, 1659, 1660, 1661, 1662, 1663, 1664, 1665, 1666, 1667, 1668, 1672, 1673, 1674,
+    1675, 1676, 1677, 1678, 1679, 1680, 1686, 1687, 1688, 1689, 1690, 1691, 1692, 1693,
+    1694, 1695, 1730, 1731, 1732, 1733, 1734, 1735, 1736, 1738, 1741, 1742, 1743, 1744,
+    1745, 1746, 1747, 1748, 1749, 1750, 1751, 1756, 1757, 1758, 1759, 1760, 1761, 1762,
+    1763, 1764, 1765, 1766, 1767, 1768, 1769, 1770, 1771, 1772, 1773, 1774, 1775, 1776,
+    1777, 1778, 1779, 1780, 1781, 1782, 1788, 1789, 1790, 1791, 1793, 1794, 1795, 1796,
+    621, 664, 1652, 1653, 1654, 1655, 1656, 1657, 1658, 1659, 1660, 1661, 1662, 1663,
+    1664, 1665, 1666, 1667, 1668, 1672, 1673, 1674, 1675, 1676, 1677, 1678, 1679, 1680,
+    1686, 1687, 1688, 1689, 1690, 1691, 1692, 1693, 1694, 1695, 1730, 1731, 1732, 1733,
+    1734, 1735, 1736, 1738, 1741, 1742, 1743, 1744, 1745, 1746, 1747, 1748, 1749, 1750,
+    1751, 1756, 1757, 1758, 1759, 1760, 1761, 1762, 1763, 1764, 1765, 1766, 1767, 1768,
+    1769, 1770, 1771, 1772, 1773, 1774, 1775, 1776, 1777, 1778, 1779, 1780, 1781, 1782,
+    1788, 1789, 1790, 1791, 1792, 1793, 1794, 1796, 1797, 1798, 1799, 1800, 1801, 1802,
+    1803, 1804, 1805, 1806, 1807, 1808, 1809, 1810, 1811, 1812, 1813, 1814, 1814, 1815,
+    1816, 1816, 1817, 1812, 1818, 1811, 1819, 1810, 1820, 1809, 1821, 1808, 1822, 1807,
+    1823, 1806, 1824, 1825, 1826, 1826, 1827, 1827, 1828, 1825, 1826, 1827, 1828, 1829,
+    1830, 1831, 1832, 1833, 1834, 1835, 1829, 1836, 1829, 1837, 1828, 1829, 1837, 1838,
+    1828, 1829, 1839, 1815, 1817, 1818, 1819, 1820, 1821, 1822, 1823, 1824, 1838, 1839,
+    1840, 1829, 1839, 1841, 1829, 1842, 1815, 1817, 1818, 1819, 1820, 1821, 1822, 1823,
+    1824, 1838, 1839, 1843, 622, 660, 1650, 1651, 1686, 1687, 1688, 1690, 1693, 1694,
+    1695, 1696, 1697, 1698, 1699, 1700, 1701, 1702, 1703, 1704, 1705, 1706, 1707, 1708,
+    1709, 1710, 1714, 1715, 1716, 1717, 1718, 1719, 1720, 1721, 1722, 1730, 1731, 1732,
+    1733, 1734, 1735, 1736, 1737, 1738, 1739, 1740, 1741, 1742, 1743, 1744, 1745, 1746,
+    1747, 1748, 1749, 1750, 1751, 1796, 1797, 1798, 1799, 1800, 1801, 1802, 1803, 1804,
+    1805, 1806, 1807, 1808, 1809, 1810, 1811, 1812, 1813, 1814, 1815, 1816, 1817, 1818,
+    1819, 1820, 1821, 1822, 1823, 1824, 1836, 1837, 1838, 1839, 1841, 1842, 1843, 1844,
+    619, 660, 1650, 1651, 1686, 1687, 1688, 1690, 1693, 1694, 1695, 1696, 1697, 1698,
+    1699, 1700, 1701, 1702, 1703, 1704, 1705, 1706, 1707, 1708, 1709, 1710, 1714, 1715,
+    1716, 1717, 1718, 1719, 1720, 1721, 1722, 1730, 1731, 1732, 1733, 1734, 1735, 1736,
+    1737, 1738, 1739, 1740, 1741, 1742, 1743, 1744, 1745, 1746, 1747, 1748, 1749, 1750,
+    1751, 1796, 1797, 1798, 1799, 1800, 1801, 1802, 1803, 1804, 1805, 1806, 1807, 1808,
+    1809, 1810, 1811, 1812, 1813, 1814, 1815, 1816, 1817, 1818, 1819, 1820, 1821, 1822,
+    1823, 1824, 1836, 1837, 1838, 1839, 1840, 1841, 1842, 1844, 1845, 576, 589, 590, 591,
+    592, 593, 594, 595, 596, 597, 599, 601, 603, 604, 605, 606, 607, 612, 613, 614, 616,
+    617, 618, 623, 651, 652, 653, 654, 660, 664, 1745, 1748, 1750, 1752, 1753, 1754,
+    1755, 1791, 1792, 1793, 1794, 1795, 1796, 1797, 1839, 1840, 1841, 1842, 1843, 1844,
+    1845, 1846, 589, 590, 591, 592, 593, 594, 595, 596, 597, 599, 601, 603, 604, 605,
+    606, 607, 608, 612, 613, 614, 616, 617, 618, 651, 652, 653, 654, 655, 660, 664, 1746,
+    1749, 1751, 1752, 1753, 1754, 1755, 1791, 1792, 1793, 1794, 1795, 1796, 1797, 1839,
+    1840, 1841, 1842, 1843, 1844, 1845, 1846, 1847, 571, 623, 655, 656, 665, 1752, 1753,
+    1754, 1755, 1791, 1792, 1793, 1794, 1795, 1796, 1797, 1839, 1840, 1841, 1842, 1843,
+    1844, 1845, 1846, 1847, 1848, 577, 626, 1752, 1753, 1754, 1755, 1791, 1792, 1793,
+    1794, 1795, 1796, 1797, 1839, 1840, 1841, 1842, 1843, 1844, 1845, 1846, 1847, 1848,
+    1849, 573, 623, 655, 656, 665, 673, 1848, 1850, 566, 612, 613, 614, 622, 1752, 1753,
+    1788, 1789, 1790, 1792, 1795, 1796, 1797, 1798, 1799, 1800, 1801, 1802, 1803, 1804,
+    1805, 1806, 1807, 1808, 1809, 1810, 1811, 1812, 1816, 1817, 1818, 1819, 1820, 1821,
+    1822, 1823, 1824, 1830, 1831, 1832, 1833, 1834, 1835, 1836, 1837, 1838, 1839, 1840,
+    1841, 1842, 1843, 1844, 1845, 1846, 1847, 1848, 1849, 1851, 565, 616, 617, 618, 621,
+    1754, 1755, 1756, 1757, 1758, 1759, 1760, 1761, 1762, 1763, 1764, 1765, 1766, 1767,
+    1768, 1769, 1770, 1774, 1775, 1776, 1777, 1778, 1779, 1780, 1781, 1782, 1788, 1789,
+    1790, 1791, 1792, 1793, 1794, 1795, 1796, 1797, 1830, 1831, 1832, 1833, 1834, 1835,
+    1836, 1837, 1838, 1840, 1843, 1844, 1845, 1846, 1847, 1848, 1849, 1851, 1852, 564,
+    616, 617, 618, 620, 1754, 1755, 1756, 1757, 1758, 1759, 1760, 1761, 1762, 1763, 1764,
+    1765, 1766, 1767, 1768, 1769, 1770, 1774, 1775, 1776, 1777, 1778, 1779, 1780, 1781,
+    1782, 1788, 1789, 1790, 1791, 1792, 1793, 1794, 1795, 1796, 1797, 1830, 1831, 1832,
+    1833, 1834, 1835, 1836, 1837, 1838, 1840, 1843, 1844, 1845, 1846, 1847, 1848, 1849,
+    1851, 1852, 1853, 563, 612, 613, 614, 619, 1752, 1753, 1788, 1789, 1790, 1792, 1795,
+    1796, 1797, 1798, 1799, 1800, 1801, 1802, 1803, 1804, 1805, 1806, 1807, 1808, 1809,
+    1810, 1811, 1812, 1816, 1817, 1818, 1819, 1820, 1821, 1822, 1823, 1824, 1830, 1831,
+    1832, 1833, 1834, 1835, 1836, 1837, 1838, 1839, 1840, 1841, 1842, 1843, 1844, 1845,
+    1846, 1847, 1848, 1849, 1851, 1852, 1853, 1854, 1855, 1856, 1857, 1858, 1859, 1860,
+    1861, 1862, 1863, 1864, 1865, 1866, 1867, 1868, 1869, 1870, 1871, 1872, 1873, 1874,
+    1875, 1875, 1876, 1877, 1877, 1878, 1873, 1879, 1872, 1880, 1871, 1881, 1870, 1882,
+    1869, 1883, 1868, 1884, 1867, 1885, 1886, 1887, 1887, 1888, 1888, 1889, 1886, 1887,
+    1888, 1889, 1890, 1890, 1891, 1890, 1892, 1889, 1890, 1892, 1893, 1889, 1890, 1894,
+    1876, 1878, 1879, 1880, 1881, 1882, 1883, 1884, 1885, 1893, 1894, 1895, 1890, 1894,
+    1896, 1890, 1897, 1876, 1878, 1879, 1880, 1881, 1882, 1883, 1884, 1885, 1893, 1894,
+    1898, 564, 618, 1754, 1755, 1756, 1757, 1758, 1759, 1760, 1761, 1762, 1763, 1764,
+    1765, 1766, 1767, 1768, 1769, 1770, 1774, 1775, 1776, 1777, 1778, 1779, 1780, 1781,
+    1782, 1788, 1789, 1790, 1791, 1792, 1793, 1794, 1795, 1796, 1797, 1832, 1833, 1834,
+    1835, 1836, 1837, 1838, 1840, 1843, 1844, 1845, 1846, 1847, 1848, 1849, 1851, 1852,
+    1853, 1854, 1859, 1860, 1861, 1862, 1863, 1864, 1865, 1866, 1867, 1868, 1869, 1870,
+    1871, 1872, 1873, 1874, 1875, 1876, 1877, 1878, 1879, 1880, 1881, 1882, 1883, 1884,
+    1885, 1891, 1892, 1893, 1894, 1896, 1897, 1898, 1899, 565, 618, 1754, 1755, 1756,
+    1757, 1758, 1759, 1760, 1761, 1762, 1763, 1764, 1765, 1766, 1767, 1768, 1769, 1770,
+    1774, 1775, 1776, 1777, 1778, 1779, 1780, 1781, 1782, 1788, 1789, 1790, 1791, 1792,
+    1793, 1794, 1795, 1796, 1797, 1832, 1833, 1834, 1835, 1836, 1837, 1838, 1840, 1843,
+    1844, 1845, 1846, 1847, 1848, 1849, 1851, 1852, 1853, 1854, 1859, 1860, 1861, 1862,
+    1863, 1864, 1865, 1866, 1867, 1868, 1869, 1870, 1871, 1872, 1873, 1874, 1875, 1876,
+    1877, 1878, 1879, 1880, 1881, 1882, 1883, 1884, 1885, 1891, 1892, 1893, 1894, 1895,
+    1896, 1897, 1899, 1900, 1901, 1902, 1903, 1904, 1905, 1906, 1907, 1908, 1909, 1910,
+    1911, 1912, 1913, 1914, 1915, 1916, 1917, 1917, 1918, 1919, 1919, 1920, 1915, 1921,
+    1914, 1922, 1913, 1923, 1912, 1924, 1911, 1925, 1910, 1926, 1909, 1927, 1928, 1929,
+    1929, 1930, 1930, 1931, 1928, 1929, 1930, 1931, 1932, 1933, 1934, 1935, 1936, 1937,
+    1938, 1932, 1939, 1932, 1940, 1931, 1932, 1940, 1941, 1931, 1932, 1942, 1918, 1920,
+    1921, 1922, 1923, 1924, 1925, 1926, 1927, 1941, 1942, 1943, 1932, 1942, 1944, 1932,
+    1945, 1918, 1920, 1921, 1922, 1923, 1924, 1925, 1926, 1927, 1941, 1942, 1946, 566,
+    614, 1752, 1753, 1788, 1789, 1790, 1792, 1795, 1796, 1797, 1798, 1799, 1800, 1801,
+    1802, 1803, 1804, 1805, 1806, 1807, 1808, 1809, 1810, 1811, 1812, 1816, 1817, 1818,
+    1819, 1820, 1821, 1822, 1823, 1824, 1832, 1833, 1834, 1835, 1836, 1837, 1838, 1839,
+    1840, 1841, 1842, 1843, 1844, 1845, 1846, 1847, 1848, 1849, 1851, 1852, 1853, 1854,
+    1899, 1900, 1901, 1902, 1903, 1904, 1905, 1906, 1907, 1908, 1909, 1910, 1911, 1912,
+    1913, 1914, 1915, 1916, 1917, 1918, 1919, 1920, 1921, 1922, 1923, 1924, 1925, 1926,
+    1927, 1939, 1940, 1941, 1942, 1944, 1945, 1946, 1947, 563, 614, 1752, 1753, 1788,
+    1789, 1790, 1792, 1795, 1796, 1797, 1798, 1799, 1800, 1801, 1802, 1803, 1804, 1805,
+    1806, 1807, 1808, 1809, 1810, 1811, 1812, 1816, 1817, 1818, 1819, 1820, 1821, 1822,
+    1823, 1824, 1832, 1833, 1834, 1835, 1836, 1837, 1838, 1839, 1840, 1841, 1842, 1843,
+    1844, 1845, 1846, 1847, 1848, 1849, 1851, 1852, 1853, 1854, 1899, 1900, 1901, 1902,
+    1903, 1904, 1905, 1906, 1907, 1908, 1909, 1910, 1911, 1912, 1913, 1914, 1915, 1916,
+    1917, 1918, 1919, 1920, 1921, 1922, 1923, 1924, 1925, 1926, 1927, 1939, 1940, 1941,
+    1942, 1943, 1944, 1945, 1947, 1948, 562, 571, 576, 608, 609, 610, 1855, 1856, 1857,
+    1858, 1894, 1895, 1896, 1897, 1898, 1899, 1900, 1942, 1943, 1944, 1945, 1946, 1947,
+    1948, 1949, 520, 533, 534, 535, 536, 537, 538, 539, 540, 541, 543, 545, 547, 548,
+    549, 550, 551, 555, 556, 557, 559, 560, 561, 576, 604, 605, 606, 607, 614, 618, 1846,
+    1851, 1853, 1855, 1856, 1857, 1858, 1894, 1895, 1896, 1897, 1898, 1899, 1900, 1942,
+    1943, 1944, 1945, 1946, 1947, 1948, 1949, 1950, 533, 534, 535, 536, 537, 538, 539,
+    540, 541, 543, 545, 547, 548, 549, 550, 551, 552, 555, 556, 557, 559, 560, 561, 604,
+    605, 606, 607, 608, 614, 618, 1847, 1852, 1854, 1855, 1856, 1857, 1858, 1894, 1895,
+    1896, 1897, 1898, 1899, 1900, 1942, 1943, 1944, 1945, 1946, 1947, 1948, 1949, 1950,
+    1951, 521, 579, 1855, 1856, 1857, 1858, 1894, 1895, 1896, 1897, 1898, 1899, 1900,
+    1942, 1943, 1944, 1945, 1946, 1947, 1948, 1949, 1950, 1951, 1952, 519, 555, 556, 557,
+    566, 1855, 1856, 1891, 1892, 1893, 1895, 1898, 1899, 1900, 1901, 1902, 1903, 1904,
+    1905, 1906, 1907, 1908, 1909, 1910, 1911, 1912, 1913, 1914, 1915, 1919, 1920, 1921,
+    1922, 1923, 1924, 1925, 1926, 1927, 1933, 1934, 1935, 1936, 1937, 1938, 1939, 1940,
+    1941, 1942, 1943, 1944, 1945, 1946, 1947, 1948, 1949, 1950, 1951, 1952, 1953, 518,
+    559, 560, 561, 565, 1857, 1858, 1859, 1860, 1861, 1862, 1863, 1864, 1865, 1866, 1867,
+    1868, 1869, 1870, 1871, 1872, 1873, 1877, 1878, 1879, 1880, 1881, 1882, 1883, 1884,
+    1885, 1891, 1892, 1893, 1894, 1895, 1896, 1897, 1898, 1899, 1900, 1933, 1934, 1935,
+    1936, 1937, 1938, 1939, 1940, 1941, 1943, 1946, 1947, 1948, 1949, 1950, 1951, 1952,
+    1953, 1954, 517, 559, 560, 561, 564, 1857, 1858, 1859, 1860, 1861, 1862, 1863, 1864,
+    1865, 1866, 1867, 1868, 1869, 1870, 1871, 1872, 1873, 1877, 1878, 1879, 1880, 1881,
+    1882, 1883, 1884, 1885, 1891, 1892, 1893, 1894, 1895, 1896, 1897, 1898, 1899, 1900,
+    1933, 1934, 1935, 1936, 1937, 1938, 1939, 1940, 1941, 1943, 1946, 1947, 1948, 1949,
+    1950, 1951, 1952, 1953, 1954, 1955, 516, 555, 556, 557, 563, 1855, 1856, 1891, 1892,
+    1893, 1895, 1898, 1899, 1900, 1901, 1902, 1903, 1904, 1905, 1906, 1907, 1908, 1909,
+    1910, 1911, 1912, 1913, 1914, 1915, 1919, 1920, 1921, 1922, 1923, 1924, 1925, 1926,
+    1927, 1933, 1934, 1935, 1936, 1937, 1938, 1939, 1940, 1941, 1942, 1943, 1944, 1945,
+    1946, 1947, 1948, 1949, 1950, 1951, 1952, 1953, 1954, 1955, 1956, 1957, 1958, 1959,
     1960, 1961, 1962, 1963, 1964, 1965, 1966, 1967, 1968, 1969, 1970, 1971, 1972, 1973,
-    1974, 1975, 2050, 2051, 2052, 2053, 2054, 2055, 2056, 2057, 2058, 2059, 2060, 2061,
-    2062, 2063, 2064, 2065, 2066, 2067, 2068, 2069, 2070, 2071, 2072, 2073, 2074, 2075,
-    2076, 2077, 2078, 2090, 2091, 2092, 2093, 2095, 2096, 2097, 2098, 299, 1871, 1872,
-    1910, 1911, 1912, 1914, 1917, 1918, 1919, 1920, 1921, 1922, 1923, 1924, 1925, 1926,
-    1927, 1928, 1929, 1930, 1931, 1932, 1933, 1934, 1938, 1939, 1940, 1941, 1942, 1943,
-    1944, 1945, 1946, 1954, 1955, 1956, 1957, 1958, 1959, 1960, 1961, 1962, 1963, 1964,
-    1965, 1966, 1967, 1968, 1969, 1970, 1971, 1972, 1973, 1974, 1975, 2050, 2051, 2052,
-    2053, 2054, 2055, 2056, 2057, 2058, 2059, 2060, 2061, 2062, 2063, 2064, 2065, 2066,
-    2067, 2068, 2069, 2070, 2071, 2072, 2073, 2074, 2075, 2076, 2077, 2078, 2090, 2091,
-    2092, 2093, 2094, 2095, 2096, 2098, 2099, 292, 303, 1989, 1990, 1991, 1992, 1993,
-    1994, 1995, 1996, 1997, 1998, 1999, 2000, 2001, 2002, 2003, 2004, 2006, 2007, 2008,
-    2009, 2045, 2046, 2047, 2048, 2049, 2050, 2051, 2093, 2094, 2095, 2096, 2097, 2098,
-    2099, 2100, 296, 307, 1989, 1990, 1991, 1992, 1993, 1994, 1995, 1996, 1997, 1998,
-    1999, 2000, 2001, 2002, 2003, 2004, 2006, 2007, 2008, 2009, 2045, 2046, 2047, 2048,
-    2049, 2050, 2051, 2093, 2094, 2095, 2096, 2097, 2098, 2099, 2100, 2101, 287, 303,
-    307, 308, 309, 2003, 2004, 2008, 2009, 2045, 2046, 2047, 2048, 2049, 2050, 2051,
-    2093, 2094, 2095, 2096, 2097, 2098, 2099, 2100, 2101, 2102, 293, 306, 2003, 2004,
-    2008, 2009, 2045, 2046, 2047, 2048, 2049, 2050, 2051, 2093, 2094, 2095, 2096, 2097,
-    2098, 2099, 2100, 2101, 2102, 2103, 289, 303, 307, 308, 309, 317, 2102, 2104, 282,
-    302, 2001, 2002, 2003, 2004, 2042, 2043, 2044, 2046, 2049, 2050, 2051, 2052, 2053,
-    2054, 2055, 2056, 2057, 2058, 2059, 2060, 2061, 2062, 2063, 2064, 2065, 2066, 2070,
-    2071, 2072, 2073, 2074, 2075, 2076, 2077, 2078, 2084, 2085, 2086, 2087, 2088, 2089,
-    2090, 2091, 2092, 2093, 2094, 2095, 2096, 2097, 2098, 2099, 2100, 2101, 2102, 2103,
-    2105, 281, 301, 2006, 2007, 2008, 2009, 2010, 2011, 2012, 2013, 2014, 2015, 2016,
-    2017, 2018, 2019, 2020, 2021, 2022, 2023, 2024, 2028, 2029, 2030, 2031, 2032, 2033,
-    2034, 2035, 2036, 2042, 2043, 2044, 2045, 2046, 2047, 2048, 2049, 2050, 2051, 2084,
-    2085, 2086, 2087, 2088, 2089, 2090, 2091, 2092, 2094, 2097, 2098, 2099, 2100, 2101,
-    2102, 2103, 2105, 2106, 280, 300, 2006, 2007, 2008, 2009, 2010, 2011, 2012, 2013,
-    2014, 2015, 2016, 2017, 2018, 2019, 2020, 2021, 2022, 2023, 2024, 2028, 2029, 2030,
-    2031, 2032, 2033, 2034, 2035, 2036, 2042, 2043, 2044, 2045, 2046, 2047, 2048, 2049,
-    2050, 2051, 2084, 2085, 2086, 2087, 2088, 2089, 2090, 2091, 2092, 2094, 2097, 2098,
-    2099, 2100, 2101, 2102, 2103, 2105, 2106, 2107, 279, 299, 2001, 2002, 2003, 2004,
-    2042, 2043, 2044, 2046, 2049, 2050, 2051, 2052, 2053, 2054, 2055, 2056, 2057, 2058,
-    2059, 2060, 2061, 2062, 2063, 2064, 2065, 2066, 2070, 2071, 2072, 2073, 2074, 2075,
-    2076, 2077, 2078, 2084, 2085, 2086, 2087, 2088, 2089, 2090, 2091, 2092, 2093, 2094,
-    2095, 2096, 2097, 2098, 2099, 2100, 2101, 2102, 2103, 2105, 2106, 2107, 2108, 2109,
-    2110, 2111, 2112, 2113, 2114, 2115, 2116, 2117, 2118, 2119, 2120, 2121, 2121, 2122,
-    2120, 2123, 2119, 2124, 2118, 2125, 2117, 2126, 2116, 2127, 2115, 2128, 2114, 2129,
-    2113, 2130, 2112, 2131, 2111, 2132, 2110, 2133, 2109, 2134, 2135, 2136, 2137, 2138,
-    2138, 2139, 2140, 2141, 2142, 2143, 2144, 2145, 2146, 2147, 2148, 2149, 2150, 2151,
-    2152, 2153, 2154, 2155, 2156, 2157, 2158, 2159, 2159, 2160, 2161, 2161, 2162, 2157,
-    2163, 2156, 2164, 2155, 2165, 2154, 2166, 2153, 2167, 2152, 2168, 2151, 2169, 2170,
-    2171, 2171, 2172, 2172, 2173, 2170, 2171, 2172, 2173, 2174, 2174, 2175, 2174, 2176,
-    2173, 2174, 2176, 2177, 2173, 2174, 2178, 2160, 2162, 2163, 2164, 2165, 2166, 2167,
-    2168, 2169, 2177, 2178, 2179, 2174, 2178, 2180, 2174, 2181, 2160, 2162, 2163, 2164,
-    2165, 2166, 2167, 2168, 2169, 2177, 2178, 2182, 280, 2008, 2009, 2010, 2011, 2012,
-    2013, 2014, 2015, 2016, 2017, 2018, 2019, 2020, 2021, 2022, 2023, 2024, 2028, 2029,
-    2030, 2031, 2032, 2033, 2034, 2035, 2036, 2042, 2043, 2044, 2045, 2046, 2047, 2048,
-    2049, 2050, 2051, 2086, 2087, 2088, 2089, 2090, 2091, 2092, 2094, 2097, 2098, 2099,
-    2100, 2101, 2102, 2103, 2105, 2106, 2107, 2108, 2143, 2144, 2145, 2146, 2147, 2148,
-    2149, 2150, 2151, 2152, 2153, 2154, 2155, 2156, 2157, 2158, 2159, 2160, 2161, 2162,
-    2163, 2164, 2165, 2166, 2167, 2168, 2169, 2175, 2176, 2177, 2178, 2180, 2181, 2182,
-    2183, 281, 2008, 2009, 2010, 2011, 2012, 2013, 2014, 2015, 2016, 2017, 2018, 2019,
-    2020, 2021, 2022, 2023, 2024, 2028, 2029, 2030, 2031, 2032, 2033, 2034, 2035, 2036,
-    2042, 2043, 2044, 2045, 2046, 2047, 2048, 2049, 2050, 2051, 2086, 2087, 2088, 2089,
-    2090, 2091, 2092, 2094, 2097, 2098, 2099, 2100, 2101, 2102, 2103, 2105, 2106, 2107,
-    2108, 2143, 2144, 2145, 2146, 2147, 2148, 2149, 2150, 2151, 2152, 2153, 2154, 2155,
-    2156, 2157, 2158, 2159, 2160, 2161, 2162, 2163, 2164, 2165, 2166, 2167, 2168, 2169,
-    2175, 2176, 2177, 2178, 2179, 2180, 2181, 2183, 2184, 2185, 2186, 2187, 2188, 2189,
-    2190, 2191, 2192, 2193, 2194, 2195, 2196, 2197, 2198, 2199, 2200, 2201, 2201, 2202,
-    2203, 2203, 2204, 2199, 2205, 2198, 2206, 2197, 2207, 2196, 2208, 2195, 2209, 2194,
-    2210, 2193, 2211, 2212, 2213, 2213, 2214, 2214, 2215, 2212, 2213, 2214, 2215, 2216,
-    2217, 2218, 2219, 2220, 2221, 2222, 2216, 2223, 2216, 2224, 2215, 2216, 2224, 2225,
-    2215, 2216, 2226, 2202, 2204, 2205, 2206, 2207, 2208, 2209, 2210, 2211, 2225, 2226,
-    2227, 2216, 2226, 2228, 2216, 2229, 2202, 2204, 2205, 2206, 2207, 2208, 2209, 2210,
-    2211, 2225, 2226, 2230, 282, 2003, 2004, 2042, 2043, 2044, 2046, 2049, 2050, 2051,
-    2052, 2053, 2054, 2055, 2056, 2057, 2058, 2059, 2060, 2061, 2062, 2063, 2064, 2065,
-    2066, 2070, 2071, 2072, 2073, 2074, 2075, 2076, 2077, 2078, 2086, 2087, 2088, 2089,
-    2090, 2091, 2092, 2093, 2094, 2095, 2096, 2097, 2098, 2099, 2100, 2101, 2102, 2103,
-    2105, 2106, 2107, 2108, 2183, 2184, 2185, 2186, 2187, 2188, 2189, 2190, 2191, 2192,
-    2193, 2194, 2195, 2196, 2197, 2198, 2199, 2200, 2201, 2202, 2203, 2204, 2205, 2206,
-    2207, 2208, 2209, 2210, 2211, 2223, 2224, 2225, 2226, 2228, 2229, 2230, 2231, 279,
-    2003, 2004, 2042, 2043, 2044, 2046, 2049, 2050, 2051, 2052, 2053, 2054, 2055, 2056,
-    2057, 2058, 2059, 2060, 2061, 2062, 2063, 2064, 2065, 2066, 2070, 2071, 2072, 2073,
-    2074, 2075, 2076, 2077, 2078, 2086, 2087, 2088, 2089, 2090, 2091, 2092, 2093, 2094,
-    2095, 2096, 2097, 2098, 2099, 2100, 2101, 2102, 2103, 2105, 2106, 2107, 2108, 2183,
-    2184, 2185, 2186, 2187, 2188, 2189, 2190, 2191, 2192, 2193, 2194, 2195, 2196, 2197,
-    2198, 2199, 2200, 2201, 2202, 2203, 2204, 2205, 2206, 2207, 2208, 2209, 2210, 2211,
-    2223, 2224, 2225, 2226, 2227, 2228, 2229, 2231, 2232, 278, 287, 292, 296, 297, 298,
-    2136, 2137, 2141, 2142, 2178, 2179, 2180, 2181, 2182, 2183, 2184, 2226, 2227, 2228,
-    2229, 2230, 2231, 2232, 2233, 272, 292, 2122, 2123, 2124, 2125, 2126, 2127, 2128,
-    2129, 2130, 2131, 2132, 2133, 2134, 2135, 2136, 2137, 2139, 2140, 2141, 2142, 2178,
-    2179, 2180, 2181, 2182, 2183, 2184, 2226, 2227, 2228, 2229, 2230, 2231, 2232, 2233,
-    2234, 276, 296, 2122, 2123, 2124, 2125, 2126, 2127, 2128, 2129, 2130, 2131, 2132,
-    2133, 2134, 2135, 2136, 2137, 2139, 2140, 2141, 2142, 2178, 2179, 2180, 2181, 2182,
-    2183, 2184, 2226, 2227, 2228, 2229, 2230, 2231, 2232, 2233, 2234, 2235, 273, 295,
-    2136, 2137, 2141, 2142, 2178, 2179, 2180, 2181, 2182, 2183, 2184, 2226, 2227, 2228,
-    2229, 2230, 2231, 2232, 2233, 2234, 2235, 2236, 271, 282, 2134, 2135, 2136, 2137,
-    2175, 2176, 2177, 2179, 2182, 2183, 2184, 2185, 2186, 2187, 2188, 2189, 2190, 2191,
-    2192, 2193, 2194, 2195, 2196, 2197, 2198, 2199, 2203, 2204, 2205, 2206, 2207, 2208,
-    2209, 2210, 2211, 2217, 2218, 2219, 2220, 2221, 2222, 2223, 2224, 2225, 2226, 2227,
-    2228, 2229, 2230, 2231, 2232, 2233, 2234, 2235, 2236, 2237, 270, 281, 2139, 2140,
-    2141, 2142, 2143, 2144, 2145, 2146, 2147, 2148, 2149, 2150, 2151, 2152, 2153, 2154,
-    2155, 2156, 2157, 2161, 2162, 2163, 2164, 2165, 2166, 2167, 2168, 2169, 2175, 2176,
-    2177, 2178, 2179, 2180, 2181, 2182, 2183, 2184, 2217, 2218, 2219, 2220, 2221, 2222,
-    2223, 2224, 2225, 2227, 2230, 2231, 2232, 2233, 2234, 2235, 2236, 2237, 2238, 269,
-    280, 2139, 2140, 2141, 2142, 2143, 2144, 2145, 2146, 2147, 2148, 2149, 2150, 2151,
-    2152, 2153, 2154, 2155, 2156, 2157, 2161, 2162, 2163, 2164, 2165, 2166, 2167, 2168,
-    2169, 2175, 2176, 2177, 2178, 2179, 2180, 2181, 2182, 2183, 2184, 2217, 2218, 2219,
-    2220, 2221, 2222, 2223, 2224, 2225, 2227, 2230, 2231, 2232, 2233, 2234, 2235, 2236,
-    2237, 2238, 2239, 268, 279, 2134, 2135, 2136, 2137, 2175, 2176, 2177, 2179, 2182,
-    2183, 2184, 2185, 2186, 2187, 2188, 2189, 2190, 2191, 2192, 2193, 2194, 2195, 2196,
-    2197, 2198, 2199, 2203, 2204, 2205, 2206, 2207, 2208, 2209, 2210, 2211, 2217, 2218,
+    1974, 1975, 1976, 1977, 1977, 1978, 1979, 1979, 1980, 1975, 1981, 1974, 1982, 1973,
+    1983, 1972, 1984, 1971, 1985, 1970, 1986, 1969, 1987, 1988, 1989, 1989, 1990, 1990,
+    1991, 1988, 1989, 1990, 1991, 1992, 1992, 1993, 1992, 1994, 1991, 1992, 1994, 1995,
+    1991, 1992, 1996, 1978, 1980, 1981, 1982, 1983, 1984, 1985, 1986, 1987, 1995, 1996,
+    1997, 1992, 1996, 1998, 1992, 1999, 1978, 1980, 1981, 1982, 1983, 1984, 1985, 1986,
+    1987, 1995, 1996, 2000, 517, 561, 1857, 1858, 1859, 1860, 1861, 1862, 1863, 1864,
+    1865, 1866, 1867, 1868, 1869, 1870, 1871, 1872, 1873, 1877, 1878, 1879, 1880, 1881,
+    1882, 1883, 1884, 1885, 1891, 1892, 1893, 1894, 1895, 1896, 1897, 1898, 1899, 1900,
+    1935, 1936, 1937, 1938, 1939, 1940, 1941, 1943, 1946, 1947, 1948, 1949, 1950, 1951,
+    1952, 1953, 1954, 1955, 1956, 1961, 1962, 1963, 1964, 1965, 1966, 1967, 1968, 1969,
+    1970, 1971, 1972, 1973, 1974, 1975, 1976, 1977, 1978, 1979, 1980, 1981, 1982, 1983,
+    1984, 1985, 1986, 1987, 1993, 1994, 1995, 1996, 1998, 1999, 2000, 2001, 518, 561,
+    1857, 1858, 1859, 1860, 1861, 1862, 1863, 1864, 1865, 1866, 1867, 1868, 1869, 1870,
+    1871, 1872, 1873, 1877, 1878, 1879, 1880, 1881, 1882, 1883, 1884, 1885, 1891, 1892,
+    1893, 1894, 1895, 1896, 1897, 1898, 1899, 1900, 1935, 1936, 1937, 1938, 1939, 1940,
+    1941, 1943, 1946, 1947, 1948, 1949, 1950, 1951, 1952, 1953, 1954, 1955, 1956, 1961,
+    1962, 1963, 1964, 1965, 1966, 1967, 1968, 1969, 1970, 1971, 1972, 1973, 1974, 1975,
+    1976, 1977, 1978, 1979, 1980, 1981, 1982, 1983, 1984, 1985, 1986, 1987, 1993, 1994,
+    1995, 1996, 1997, 1998, 1999, 2001, 2002, 2003, 2004, 2005, 2006, 2007, 2008, 2009,
+    2010, 2011, 2012, 2013, 2014, 2015, 2016, 2017, 2018, 2019, 2019, 2020, 2021, 2021,
+    2022, 2017, 2023, 2016, 2024, 2015, 2025, 2014, 2026, 2013, 2027, 2012, 2028, 2011,
+    2029, 2030, 2031, 2031, 2032, 2032, 2033, 2030, 2031, 2032, 2033, 2034, 2035, 2036,
+    2037, 2038, 2039, 2040, 2034, 2041, 2034, 2042, 2033, 2034, 2042, 2043, 2033, 2034,
+    2044, 2020, 2022, 2023, 2024, 2025, 2026, 2027, 2028, 2029, 2043, 2044, 2045, 2034,
+    2044, 2046, 2034, 2047, 2020, 2022, 2023, 2024, 2025, 2026, 2027, 2028, 2029, 2043,
+    2044, 2048, 519, 557, 1855, 1856, 1891, 1892, 1893, 1895, 1898, 1899, 1900, 1901,
+    1902, 1903, 1904, 1905, 1906, 1907, 1908, 1909, 1910, 1911, 1912, 1913, 1914, 1915,
+    1919, 1920, 1921, 1922, 1923, 1924, 1925, 1926, 1927, 1935, 1936, 1937, 1938, 1939,
+    1940, 1941, 1942, 1943, 1944, 1945, 1946, 1947, 1948, 1949, 1950, 1951, 1952, 1953,
+    1954, 1955, 1956, 2001, 2002, 2003, 2004, 2005, 2006, 2007, 2008, 2009, 2010, 2011,
+    2012, 2013, 2014, 2015, 2016, 2017, 2018, 2019, 2020, 2021, 2022, 2023, 2024, 2025,
+    2026, 2027, 2028, 2029, 2041, 2042, 2043, 2044, 2046, 2047, 2048, 2049, 516, 557,
+    1855, 1856, 1891, 1892, 1893, 1895, 1898, 1899, 1900, 1901, 1902, 1903, 1904, 1905,
+    1906, 1907, 1908, 1909, 1910, 1911, 1912, 1913, 1914, 1915, 1919, 1920, 1921, 1922,
+    1923, 1924, 1925, 1926, 1927, 1935, 1936, 1937, 1938, 1939, 1940, 1941, 1942, 1943,
+    1944, 1945, 1946, 1947, 1948, 1949, 1950, 1951, 1952, 1953, 1954, 1955, 1956, 2001,
+    2002, 2003, 2004, 2005, 2006, 2007, 2008, 2009, 2010, 2011, 2012, 2013, 2014, 2015,
+    2016, 2017, 2018, 2019, 2020, 2021, 2022, 2023, 2024, 2025, 2026, 2027, 2028, 2029,
+    2041, 2042, 2043, 2044, 2045, 2046, 2047, 2049, 2050, 473, 486, 487, 488, 489, 490,
+    491, 492, 493, 494, 496, 498, 500, 501, 502, 503, 504, 509, 510, 511, 513, 514, 515,
+    520, 548, 549, 550, 551, 557, 561, 1950, 1953, 1955, 1957, 1958, 1959, 1960, 1996,
+    1997, 1998, 1999, 2000, 2001, 2002, 2044, 2045, 2046, 2047, 2048, 2049, 2050, 2051,
+    486, 487, 488, 489, 490, 491, 492, 493, 494, 496, 498, 500, 501, 502, 503, 504, 505,
+    509, 510, 511, 513, 514, 515, 548, 549, 550, 551, 552, 557, 561, 1951, 1954, 1956,
+    1957, 1958, 1959, 1960, 1996, 1997, 1998, 1999, 2000, 2001, 2002, 2044, 2045, 2046,
+    2047, 2048, 2049, 2050, 2051, 2052, 468, 520, 552, 553, 562, 1957, 1958, 1959, 1960,
+    1996, 1997, 1998, 1999, 2000, 2001, 2002, 2044, 2045, 2046, 2047, 2048, 2049, 2050,
+    2051, 2052, 2053, 474, 523, 1957, 1958, 1959, 1960, 1996, 1997, 1998, 1999, 2000,
+    2001, 2002, 2044, 2045, 2046, 2047, 2048, 2049, 2050, 2051, 2052, 2053, 2054, 470,
+    520, 552, 553, 562, 570, 2053, 2055, 463, 509, 510, 511, 519, 1957, 1958, 1993, 1994,
+    1995, 1997, 2000, 2001, 2002, 2003, 2004, 2005, 2006, 2007, 2008, 2009, 2010, 2011,
+    2012, 2013, 2014, 2015, 2016, 2017, 2021, 2022, 2023, 2024, 2025, 2026, 2027, 2028,
+    2029, 2035, 2036, 2037, 2038, 2039, 2040, 2041, 2042, 2043, 2044, 2045, 2046, 2047,
+    2048, 2049, 2050, 2051, 2052, 2053, 2054, 2056, 462, 513, 514, 515, 518, 1959, 1960,
+    1961, 1962, 1963, 1964, 1965, 1966, 1967, 1968, 1969, 1970, 1971, 1972, 1973, 1974,
+    1975, 1979, 1980, 1981, 1982, 1983, 1984, 1985, 1986, 1987, 1993, 1994, 1995, 1996,
+    1997, 1998, 1999, 2000, 2001, 2002, 2035, 2036, 2037, 2038, 2039, 2040, 2041, 2042,
+    2043, 2045, 2048, 2049, 2050, 2051, 2052, 2053, 2054, 2056, 2057, 461, 513, 514, 515,
+    517, 1959, 1960, 1961, 1962, 1963, 1964, 1965, 1966, 1967, 1968, 1969, 1970, 1971,
+    1972, 1973, 1974, 1975, 1979, 1980, 1981, 1982, 1983, 1984, 1985, 1986, 1987, 1993,
+    1994, 1995, 1996, 1997, 1998, 1999, 2000, 2001, 2002, 2035, 2036, 2037, 2038, 2039,
+    2040, 2041, 2042, 2043, 2045, 2048, 2049, 2050, 2051, 2052, 2053, 2054, 2056, 2057,
+    2058, 460, 509, 510, 511, 516, 1957, 1958, 1993, 1994, 1995, 1997, 2000, 2001, 2002,
+    2003, 2004, 2005, 2006, 2007, 2008, 2009, 2010, 2011, 2012, 2013, 2014, 2015, 2016,
+    2017, 2021, 2022, 2023, 2024, 2025, 2026, 2027, 2028, 2029, 2035, 2036, 2037, 2038,
+    2039, 2040, 2041, 2042, 2043, 2044, 2045, 2046, 2047, 2048, 2049, 2050, 2051, 2052,
+    2053, 2054, 2056, 2057, 2058, 2059, 2060, 2061, 2062, 2063, 2064, 2065, 2066, 2067,
+    2068, 2069, 2070, 2071, 2072, 2073, 2074, 2075, 2076, 2077, 2078, 2079, 2080, 2080,
+    2081, 2082, 2082, 2083, 2078, 2084, 2077, 2085, 2076, 2086, 2075, 2087, 2074, 2088,
+    2073, 2089, 2072, 2090, 2091, 2092, 2092, 2093, 2093, 2094, 2091, 2092, 2093, 2094,
+    2095, 2095, 2096, 2095, 2097, 2094, 2095, 2097, 2098, 2094, 2095, 2099, 2081, 2083,
+    2084, 2085, 2086, 2087, 2088, 2089, 2090, 2098, 2099, 2100, 2095, 2099, 2101, 2095,
+    2102, 2081, 2083, 2084, 2085, 2086, 2087, 2088, 2089, 2090, 2098, 2099, 2103, 461,
+    515, 1959, 1960, 1961, 1962, 1963, 1964, 1965, 1966, 1967, 1968, 1969, 1970, 1971,
+    1972, 1973, 1974, 1975, 1979, 1980, 1981, 1982, 1983, 1984, 1985, 1986, 1987, 1993,
+    1994, 1995, 1996, 1997, 1998, 1999, 2000, 2001, 2002, 2037, 2038, 2039, 2040, 2041,
+    2042, 2043, 2045, 2048, 2049, 2050, 2051, 2052, 2053, 2054, 2056, 2057, 2058, 2059,
+    2064, 2065, 2066, 2067, 2068, 2069, 2070, 2071, 2072, 2073, 2074, 2075, 2076, 2077,
+    2078, 2079, 2080, 2081, 2082, 2083, 2084, 2085, 2086, 2087, 2088, 2089, 2090, 2096,
+    2097, 2098, 2099, 2101, 2102, 2103, 2104, 462, 515, 1959, 1960, 1961, 1962, 1963,
+    1964, 1965, 1966, 1967, 1968, 1969, 1970, 1971, 1972, 1973, 1974, 1975, 1979, 1980,
+    1981, 1982, 1983, 1984, 1985, 1986, 1987, 1993, 1994, 1995, 1996, 1997, 1998, 1999,
+    2000, 2001, 2002, 2037, 2038, 2039, 2040, 2041, 2042, 2043, 2045, 2048, 2049, 2050,
+    2051, 2052, 2053, 2054, 2056, 2057, 2058, 2059, 2064, 2065, 2066, 2067, 2068, 2069,
+    2070, 2071, 2072, 2073, 2074, 2075, 2076, 2077, 2078, 2079, 2080, 2081, 2082, 2083,
+    2084, 2085, 2086, 2087, 2088, 2089, 2090, 2096, 2097, 2098, 2099, 2100, 2101, 2102,
+    2104, 2105, 2106, 2107, 2108, 2109, 2110, 2111, 2112, 2113, 2114, 2115, 2116, 2117,
+    2118, 2119, 2120, 2121, 2122, 2122, 2123, 2124, 2124, 2125, 2120, 2126, 2119, 2127,
+    2118, 2128, 2117, 2129, 2116, 2130, 2115, 2131, 2114, 2132, 2133, 2134, 2134, 2135,
+    2135, 2136, 2133, 2134, 2135, 2136, 2137, 2138, 2139, 2140, 2141, 2142, 2143, 2137,
+    2144, 2137, 2145, 2136, 2137, 2145, 2146, 2136, 2137, 2147, 2123, 2125, 2126, 2127,
+    2128, 2129, 2130, 2131, 2132, 2146, 2147, 2148, 2137, 2147, 2149, 2137, 2150, 2123,
+    2125, 2126, 2127, 2128, 2129, 2130, 2131, 2132, 2146, 2147, 2151, 463, 511, 1957,
+    1958, 1993, 1994, 1995, 1997, 2000, 2001, 2002, 2003, 2004, 2005, 2006, 2007, 2008,
+    2009, 2010, 2011, 2012, 2013, 2014, 2015, 2016, 2017, 2021, 2022, 2023, 2024, 2025,
+    2026, 2027, 2028, 2029, 2037, 2038, 2039, 2040, 2041, 2042, 2043, 2044, 2045, 2046,
+    2047, 2048, 2049, 2050, 2051, 2052, 2053, 2054, 2056, 2057, 2058, 2059, 2104, 2105,
+    2106, 2107, 2108, 2109, 2110, 2111, 2112, 2113, 2114, 2115, 2116, 2117, 2118, 2119,
+    2120, 2121, 2122, 2123, 2124, 2125, 2126, 2127, 2128, 2129, 2130, 2131, 2132, 2144,
+    2145, 2146, 2147, 2149, 2150, 2151, 2152, 460, 511, 1957, 1958, 1993, 1994, 1995,
+    1997, 2000, 2001, 2002, 2003, 2004, 2005, 2006, 2007, 2008, 2009, 2010, 2011, 2012,
+    2013, 2014, 2015, 2016, 2017, 2021, 2022, 2023, 2024, 2025, 2026, 2027, 2028, 2029,
+    2037, 2038, 2039, 2040, 2041, 2042, 2043, 2044, 2045, 2046, 2047, 2048, 2049, 2050,
+    2051, 2052, 2053, 2054, 2056, 2057, 2058, 2059, 2104, 2105, 2106, 2107, 2108, 2109,
+    2110, 2111, 2112, 2113, 2114, 2115, 2116, 2117, 2118, 2119, 2120, 2121, 2122, 2123,
+    2124, 2125, 2126, 2127, 2128, 2129, 2130, 2131, 2132, 2144, 2145, 2146, 2147, 2148,
+    2149, 2150, 2152, 2153, 459, 468, 473, 505, 506, 507, 2060, 2061, 2062, 2063, 2099,
+    2100, 2101, 2102, 2103, 2104, 2105, 2147, 2148, 2149, 2150, 2151, 2152, 2153, 2154,
+    417, 430, 431, 432, 433, 434, 435, 436, 437, 438, 440, 442, 444, 445, 446, 447, 448,
+    452, 453, 454, 456, 457, 458, 473, 501, 502, 503, 504, 511, 515, 2051, 2056, 2058,
+    2060, 2061, 2062, 2063, 2099, 2100, 2101, 2102, 2103, 2104, 2105, 2147, 2148, 2149,
+    2150, 2151, 2152, 2153, 2154, 2155, 430, 431, 432, 433, 434, 435, 436, 437, 438, 440,
+    442, 444, 445, 446, 447, 448, 449, 452, 453, 454, 456, 457, 458, 501, 502, 503, 504,
+    505, 511, 515, 2052, 2057, 2059, 2060, 2061, 2062, 2063, 2099, 2100, 2101, 2102,
+    2103, 2104, 2105, 2147, 2148, 2149, 2150, 2151, 2152, 2153, 2154, 2155, 2156, 418,
+    476, 2060, 2061, 2062, 2063, 2099, 2100, 2101, 2102, 2103, 2104, 2105, 2147, 2148,
+    2149, 2150, 2151, 2152, 2153, 2154, 2155, 2156, 2157, 416, 452, 453, 454, 463, 2060,
+    2061, 2096, 2097, 2098, 2100, 2103, 2104, 2105, 2106, 2107, 2108, 2109, 2110, 2111,
+    2112, 2113, 2114, 2115, 2116, 2117, 2118, 2119, 2120, 2124, 2125, 2126, 2127, 2128,
+    2129, 2130, 2131, 2132, 2138, 2139, 2140, 2141, 2142, 2143, 2144, 2145, 2146, 2147,
+    2148, 2149, 2150, 2151, 2152, 2153, 2154, 2155, 2156, 2157, 2158, 415, 456, 457, 458,
+    462, 2062, 2063, 2064, 2065, 2066, 2067, 2068, 2069, 2070, 2071, 2072, 2073, 2074,
+    2075, 2076, 2077, 2078, 2082, 2083, 2084, 2085, 2086, 2087, 2088, 2089, 2090, 2096,
+    2097, 2098, 2099, 2100, 2101, 2102, 2103, 2104, 2105, 2138, 2139, 2140, 2141, 2142,
+    2143, 2144, 2145, 2146, 2148, 2151, 2152, 2153, 2154, 2155, 2156, 2157, 2158, 2159,
+    414, 456, 457, 458, 461, 2062, 2063, 2064, 2065, 2066, 2067, 2068, 2069, 2070, 2071,
+    2072, 2073, 2074, 2075, 2076, 2077, 2078, 2082, 2083, 2084, 2085, 2086, 2087, 2088,
+    2089, 2090, 2096, 2097, 2098, 2099, 2100, 2101, 2102, 2103, 2104, 2105, 2138, 2139,
+    2140, 2141, 2142, 2143, 2144, 2145, 2146, 2148, 2151, 2152, 2153, 2154, 2155, 2156,
+    2157, 2158, 2159, 2160, 413, 452, 453, 454, 460, 2060, 2061, 2096, 2097, 2098, 2100,
+    2103, 2104, 2105, 2106, 2107, 2108, 2109, 2110, 2111, 2112, 2113, 2114, 2115, 2116,
+    2117, 2118, 2119, 2120, 2124, 2125, 2126, 2127, 2128, 2129, 2130, 2131, 2132, 2138,
+    2139, 2140, 2141, 2142, 2143, 2144, 2145, 2146, 2147, 2148, 2149, 2150, 2151, 2152,
+    2153, 2154, 2155, 2156, 2157, 2158, 2159, 2160, 2161, 2162, 2163, 2164, 2165, 2166,
+    2167, 2168, 2169, 2170, 2171, 2172, 2173, 2174, 2175, 2176, 2177, 2178, 2179, 2180,
+    2181, 2182, 2182, 2183, 2184, 2184, 2185, 2180, 2186, 2179, 2187, 2178, 2188, 2177,
+    2189, 2176, 2190, 2175, 2191, 2174, 2192, 2193, 2194, 2194, 2195, 2195, 2196, 2193,
+    2194, 2195, 2196, 2197, 2197, 2198, 2197, 2199, 2196, 2197, 2199, 2200, 2196, 2197,
+    2201, 2183, 2185, 2186, 2187, 2188, 2189, 2190, 2191, 2192, 2200, 2201, 2202, 2197,
+    2201, 2203, 2197, 2204, 2183, 2185, 2186, 2187, 2188, 2189, 2190, 2191, 2192, 2200,
+    2201, 2205, 414, 458, 2062, 2063, 2064, 2065, 2066, 2067, 2068, 2069, 2070, 2071,
+    2072, 2073, 2074, 2075, 2076, 2077, 2078, 2082, 2083, 2084, 2085, 2086, 2087, 2088,
+    2089, 2090, 2096, 2097, 2098, 2099, 2100, 2101, 2102, 2103, 2104, 2105, 2140, 2141,
+    2142, 2143, 2144, 2145, 2146, 2148, 2151, 2152, 2153, 2154, 2155, 2156, 2157, 2158,
+    2159, 2160, 2161, 2166, 2167, 2168, 2169, 2170, 2171, 2172, 2173, 2174, 2175, 2176,
+    2177, 2178, 2179, 2180, 2181, 2182, 2183, 2184, 2185, 2186, 2187, 2188, 2189, 2190,
+    2191, 2192, 2198, 2199, 2200, 2201, 2203, 2204, 2205, 2206, 415, 458, 2062, 2063,
+    2064, 2065, 2066, 2067, 2068, 2069, 2070, 2071, 2072, 2073, 2074, 2075, 2076, 2077,
+    2078, 2082, 2083, 2084, 2085, 2086, 2087, 2088, 2089, 2090, 2096, 2097, 2098, 2099,
+    2100, 2101, 2102, 2103, 2104, 2105, 2140, 2141, 2142, 2143, 2144, 2145, 2146, 2148,
+    2151, 2152, 2153, 2154, 2155, 2156, 2157, 2158, 2159, 2160, 2161, 2166, 2167, 2168,
+    2169, 2170, 2171, 2172, 2173, 2174, 2175, 2176, 2177, 2178, 2179, 2180, 2181, 2182,
+    2183, 2184, 2185, 2186, 2187, 2188, 2189, 2190, 2191, 2192, 2198, 2199, 2200, 2201,
+    2202, 2203, 2204, 2206, 2207, 2208, 2209, 2210, 2211, 2212, 2213, 2214, 2215, 2216,
+    2217, 2218, 2219, 2220, 2221, 2222, 2223, 2224, 2224, 2225, 2226, 2226, 2227, 2222,
+    2228, 2221, 2229, 2220, 2230, 2219, 2231, 2218, 2232, 2217, 2233, 2216, 2234, 2235,
+    2236, 2236, 2237, 2237, 2238, 2235, 2236, 2237, 2238, 2239, 2240, 2241, 2242, 2243,
+    2244, 2245, 2239, 2246, 2239, 2247, 2238, 2239, 2247, 2248, 2238, 2239, 2249, 2225,
+    2227, 2228, 2229, 2230, 2231, 2232, 2233, 2234, 2248, 2249, 2250, 2239, 2249, 2251,
+    2239, 2252, 2225, 2227, 2228, 2229, 2230, 2231, 2232, 2233, 2234, 2248, 2249, 2253,
+    416, 454, 2060, 2061, 2096, 2097, 2098, 2100, 2103, 2104, 2105, 2106, 2107, 2108,
+    2109, 2110, 2111, 2112, 2113, 2114, 2115, 2116, 2117, 2118, 2119, 2120, 2124, 2125,
+    2126, 2127, 2128, 2129, 2130, 2131, 2132, 2140, 2141, 2142, 2143, 2144, 2145, 2146,
+    2147, 2148, 2149, 2150, 2151, 2152, 2153, 2154, 2155, 2156, 2157, 2158, 2159, 2160,
+    2161, 2206, 2207, 2208, 2209, 2210, 2211, 2212, 2213, 2214, 2215, 2216, 2217, 2218,
     2219, 2220, 2221, 2222, 2223, 2224, 2225, 2226, 2227, 2228, 2229, 2230, 2231, 2232,
-    2233, 2234, 2235, 2236, 2237, 2238, 2239, 2240, 2241, 2242, 2243, 2244, 2245, 2246,
-    2247, 2248, 2249, 2250, 2251, 2252, 2253, 2253, 2254, 2252, 2255, 2251, 2256, 2250,
-    2257, 2249, 2258, 2248, 2259, 2247, 2260, 2246, 2261, 2245, 2262, 2244, 2263, 2243,
-    2264, 2242, 2265, 2241, 2266, 2267, 2268, 2269, 2270, 2270, 2271, 2272, 2273, 2274,
-    2275, 2276, 2277, 2278, 2279, 2280, 2281, 2282, 2283, 2284, 2285, 2286, 2287, 2288,
-    2289, 2290, 2291, 2291, 2292, 2293, 2293, 2294, 2289, 2295, 2288, 2296, 2287, 2297,
-    2286, 2298, 2285, 2299, 2284, 2300, 2283, 2301, 2302, 2303, 2303, 2304, 2304, 2305,
-    2302, 2303, 2304, 2305, 2306, 2306, 2307, 2306, 2308, 2305, 2306, 2308, 2309, 2305,
-    2306, 2310, 2292, 2294, 2295, 2296, 2297, 2298, 2299, 2300, 2301, 2309, 2310, 2311,
-    2306, 2310, 2312, 2306, 2313, 2292, 2294, 2295, 2296, 2297, 2298, 2299, 2300, 2301,
-    2309, 2310, 2314, 269, 2141, 2142, 2143, 2144, 2145, 2146, 2147, 2148, 2149, 2150,
-    2151, 2152, 2153, 2154, 2155, 2156, 2157, 2161, 2162, 2163, 2164, 2165, 2166, 2167,
-    2168, 2169, 2175, 2176, 2177, 2178, 2179, 2180, 2181, 2182, 2183, 2184, 2219, 2220,
-    2221, 2222, 2223, 2224, 2225, 2227, 2230, 2231, 2232, 2233, 2234, 2235, 2236, 2237,
-    2238, 2239, 2240, 2275, 2276, 2277, 2278, 2279, 2280, 2281, 2282, 2283, 2284, 2285,
-    2286, 2287, 2288, 2289, 2290, 2291, 2292, 2293, 2294, 2295, 2296, 2297, 2298, 2299,
-    2300, 2301, 2307, 2308, 2309, 2310, 2312, 2313, 2314, 2315, 270, 2141, 2142, 2143,
-    2144, 2145, 2146, 2147, 2148, 2149, 2150, 2151, 2152, 2153, 2154, 2155, 2156, 2157,
-    2161, 2162, 2163, 2164, 2165, 2166, 2167, 2168, 2169, 2175, 2176, 2177, 2178, 2179,
-    2180, 2181, 2182, 2183, 2184, 2219, 2220, 2221, 2222, 2223, 2224, 2225, 2227, 2230,
-    2231, 2232, 2233, 2234, 2235, 2236, 2237, 2238, 2239, 2240, 2275, 2276, 2277, 2278,
-    2279, 2280, 2281, 2282, 2283, 2284, 2285, 2286, 2287, 2288, 2289, 2290, 2291, 2292,
-    2293, 2294, 2295, 2296, 2297, 2298, 2299, 2300, 2301, 2307, 2308, 2309, 2310, 2311,
-    2312, 2313, 2315, 2316, 2317, 2318, 2319, 2320, 2321, 2322, 2323, 2324, 2325, 2326,
-    2327, 2328, 2329, 2330, 2331, 2332, 2333, 2333, 2334, 2335, 2335, 2336, 2331, 2337,
-    2330, 2338, 2329, 2339, 2328, 2340, 2327, 2341, 2326, 2342, 2325, 2343, 2344, 2345,
-    2345, 2346, 2346, 2347, 2344, 2345, 2346, 2347, 2348, 2349, 2350, 2351, 2352, 2353,
-    2354, 2348, 2355, 2348, 2356, 2347, 2348, 2356, 2357, 2347, 2348, 2358, 2334, 2336,
-    2337, 2338, 2339, 2340, 2341, 2342, 2343, 2357, 2358, 2359, 2348, 2358, 2360, 2348,
-    2361, 2334, 2336, 2337, 2338, 2339, 2340, 2341, 2342, 2343, 2357, 2358, 2362, 271,
-    2136, 2137, 2175, 2176, 2177, 2179, 2182, 2183, 2184, 2185, 2186, 2187, 2188, 2189,
-    2190, 2191, 2192, 2193, 2194, 2195, 2196, 2197, 2198, 2199, 2203, 2204, 2205, 2206,
-    2207, 2208, 2209, 2210, 2211, 2219, 2220, 2221, 2222, 2223, 2224, 2225, 2226, 2227,
-    2228, 2229, 2230, 2231, 2232, 2233, 2234, 2235, 2236, 2237, 2238, 2239, 2240, 2315,
-    2316, 2317, 2318, 2319, 2320, 2321, 2322, 2323, 2324, 2325, 2326, 2327, 2328, 2329,
-    2330, 2331, 2332, 2333, 2334, 2335, 2336, 2337, 2338, 2339, 2340, 2341, 2342, 2343,
-    2355, 2356, 2357, 2358, 2360, 2361, 2362, 2363, 268, 2136, 2137, 2175, 2176, 2177,
-    2179, 2182, 2183, 2184, 2185, 2186, 2187, 2188, 2189, 2190, 2191, 2192, 2193, 2194,
-    2195, 2196, 2197, 2198, 2199, 2203, 2204, 2205, 2206, 2207, 2208, 2209, 2210, 2211,
-    2219, 2220, 2221, 2222, 2223, 2224, 2225, 2226, 2227, 2228, 2229, 2230, 2231, 2232,
-    2233, 2234, 2235, 2236, 2237, 2238, 2239, 2240, 2315, 2316, 2317, 2318, 2319, 2320,
-    2321, 2322, 2323, 2324, 2325, 2326, 2327, 2328, 2329, 2330, 2331, 2332, 2333, 2334,
-    2335, 2336, 2337, 2338, 2339, 2340, 2341, 2342, 2343, 2355, 2356, 2357, 2358, 2359,
-    2360, 2361, 2363, 2364, 267, 271, 2266, 2267, 2268, 2269, 2307, 2308, 2309, 2311,
-    2314, 2315, 2316, 2317, 2318, 2319, 2320, 2321, 2322, 2323, 2324, 2325, 2326, 2327,
-    2328, 2329, 2330, 2331, 2335, 2336, 2337, 2338, 2339, 2340, 2341, 2342, 2343, 2349,
-    2350, 2351, 2352, 2353, 2354, 2355, 2356, 2357, 2358, 2359, 2360, 2361, 2362, 2363,
-    2364, 2365, 266, 270, 2271, 2272, 2273, 2274, 2275, 2276, 2277, 2278, 2279, 2280,
-    2281, 2282, 2283, 2284, 2285, 2286, 2287, 2288, 2289, 2293, 2294, 2295, 2296, 2297,
-    2298, 2299, 2300, 2301, 2307, 2308, 2309, 2310, 2311, 2312, 2313, 2314, 2315, 2316,
-    2349, 2350, 2351, 2352, 2353, 2354, 2355, 2356, 2357, 2359, 2362, 2363, 2364, 2365,
-    2366, 265, 269, 2271, 2272, 2273, 2274, 2275, 2276, 2277, 2278, 2279, 2280, 2281,
-    2282, 2283, 2284, 2285, 2286, 2287, 2288, 2289, 2293, 2294, 2295, 2296, 2297, 2298,
-    2299, 2300, 2301, 2307, 2308, 2309, 2310, 2311, 2312, 2313, 2314, 2315, 2316, 2349,
-    2350, 2351, 2352, 2353, 2354, 2355, 2356, 2357, 2359, 2362, 2363, 2364, 2365, 2366,
-    2367, 264, 268, 2266, 2267, 2268, 2269, 2307, 2308, 2309, 2311, 2314, 2315, 2316,
+    2233, 2234, 2246, 2247, 2248, 2249, 2251, 2252, 2253, 2254, 413, 454, 2060, 2061,
+    2096, 2097, 2098, 2100, 2103, 2104, 2105, 2106, 2107, 2108, 2109, 2110, 2111, 2112,
+    2113, 2114, 2115, 2116, 2117, 2118, 2119, 2120, 2124, 2125, 2126, 2127, 2128, 2129,
+    2130, 2131, 2132, 2140, 2141, 2142, 2143, 2144, 2145, 2146, 2147, 2148, 2149, 2150,
+    2151, 2152, 2153, 2154, 2155, 2156, 2157, 2158, 2159, 2160, 2161, 2206, 2207, 2208,
+    2209, 2210, 2211, 2212, 2213, 2214, 2215, 2216, 2217, 2218, 2219, 2220, 2221, 2222,
+    2223, 2224, 2225, 2226, 2227, 2228, 2229, 2230, 2231, 2232, 2233, 2234, 2246, 2247,
+    2248, 2249, 2250, 2251, 2252, 2254, 2255, 370, 383, 384, 385, 386, 387, 388, 389,
+    390, 391, 393, 395, 397, 398, 399, 400, 401, 406, 407, 408, 410, 411, 412, 417, 445,
+    446, 447, 448, 454, 458, 2155, 2158, 2160, 2162, 2163, 2164, 2165, 2201, 2202, 2203,
+    2204, 2205, 2206, 2207, 2249, 2250, 2251, 2252, 2253, 2254, 2255, 2256, 383, 384,
+    385, 386, 387, 388, 389, 390, 391, 393, 395, 397, 398, 399, 400, 401, 402, 406, 407,
+    408, 410, 411, 412, 445, 446, 447, 448, 449, 454, 458, 2156, 2159, 2161, 2162, 2163,
+    2164, 2165, 2201, 2202, 2203, 2204, 2205, 2206, 2207, 2249, 2250, 2251, 2252, 2253,
+    2254, 2255, 2256, 2257, 365, 417, 449, 450, 459, 2162, 2163, 2164, 2165, 2201, 2202,
+    2203, 2204, 2205, 2206, 2207, 2249, 2250, 2251, 2252, 2253, 2254, 2255, 2256, 2257,
+    2258, 371, 420, 2162, 2163, 2164, 2165, 2201, 2202, 2203, 2204, 2205, 2206, 2207,
+    2249, 2250, 2251, 2252, 2253, 2254, 2255, 2256, 2257, 2258, 2259, 367, 417, 449, 450,
+    459, 467, 2258, 2260, 360, 406, 407, 408, 416, 2162, 2163, 2198, 2199, 2200, 2202,
+    2205, 2206, 2207, 2208, 2209, 2210, 2211, 2212, 2213, 2214, 2215, 2216, 2217, 2218,
+    2219, 2220, 2221, 2222, 2226, 2227, 2228, 2229, 2230, 2231, 2232, 2233, 2234, 2240,
+    2241, 2242, 2243, 2244, 2245, 2246, 2247, 2248, 2249, 2250, 2251, 2252, 2253, 2254,
+    2255, 2256, 2257, 2258, 2259, 2261, 359, 410, 411, 412, 415, 2164, 2165, 2166, 2167,
+    2168, 2169, 2170, 2171, 2172, 2173, 2174, 2175, 2176, 2177, 2178, 2179, 2180, 2184,
+    2185, 2186, 2187, 2188, 2189, 2190, 2191, 2192, 2198, 2199, 2200, 2201, 2202, 2203,
+    2204, 2205, 2206, 2207, 2240, 2241, 2242, 2243, 2244, 2245, 2246, 2247, 2248, 2250,
+    2253, 2254, 2255, 2256, 2257, 2258, 2259, 2261, 2262, 358, 410, 411, 412, 414, 2164,
+    2165, 2166, 2167, 2168, 2169, 2170, 2171, 2172, 2173, 2174, 2175, 2176, 2177, 2178,
+    2179, 2180, 2184, 2185, 2186, 2187, 2188, 2189, 2190, 2191, 2192, 2198, 2199, 2200,
+    2201, 2202, 2203, 2204, 2205, 2206, 2207, 2240, 2241, 2242, 2243, 2244, 2245, 2246,
+    2247, 2248, 2250, 2253, 2254, 2255, 2256, 2257, 2258, 2259, 2261, 2262, 2263, 357,
+    406, 407, 408, 413, 2162, 2163, 2198, 2199, 2200, 2202, 2205, 2206, 2207, 2208, 2209,
+    2210, 2211, 2212, 2213, 2214, 2215, 2216, 2217, 2218, 2219, 2220, 2221, 2222, 2226,
+    2227, 2228, 2229, 2230, 2231, 2232, 2233, 2234, 2240, 2241, 2242, 2243, 2244, 2245,
+    2246, 2247, 2248, 2249, 2250, 2251, 2252, 2253, 2254, 2255, 2256, 2257, 2258, 2259,
+    2261, 2262, 2263, 2264, 2265, 2266, 2267, 2268, 2269, 2270, 2271, 2272, 2273, 2274,
+    2275, 2276, 2277, 2278, 2279, 2280, 2281, 2282, 2283, 2284, 2285, 2285, 2286, 2287,
+    2287, 2288, 2283, 2289, 2282, 2290, 2281, 2291, 2280, 2292, 2279, 2293, 2278, 2294,
+    2277, 2295, 2296, 2297, 2297, 2298, 2298, 2299, 2296, 2297, 2298, 2299, 2300, 2300,
+    2301, 2300, 2302, 2299, 2300, 2302, 2303, 2299, 2300, 2304, 2286, 2288, 2289, 2290,
+    2291, 2292, 2293, 2294, 2295, 2303, 2304, 2305, 2300, 2304, 2306, 2300, 2307, 2286,
+    2288, 2289, 2290, 2291, 2292, 2293, 2294, 2295, 2303, 2304, 2308, 358, 412, 2164,
+    2165, 2166, 2167, 2168, 2169, 2170, 2171, 2172, 2173, 2174, 2175, 2176, 2177, 2178,
+    2179, 2180, 2184, 2185, 2186, 2187, 2188, 2189, 2190, 2191, 2192, 2198, 2199, 2200,
+    2201, 2202, 2203, 2204, 2205, 2206, 2207, 2242, 2243, 2244, 2245, 2246, 2247, 2248,
+    2250, 2253, 2254, 2255, 2256, 2257, 2258, 2259, 2261, 2262, 2263, 2264, 2269, 2270,
+    2271, 2272, 2273, 2274, 2275, 2276, 2277, 2278, 2279, 2280, 2281, 2282, 2283, 2284,
+    2285, 2286, 2287, 2288, 2289, 2290, 2291, 2292, 2293, 2294, 2295, 2301, 2302, 2303,
+    2304, 2306, 2307, 2308, 2309, 359, 412, 2164, 2165, 2166, 2167, 2168, 2169, 2170,
+    2171, 2172, 2173, 2174, 2175, 2176, 2177, 2178, 2179, 2180, 2184, 2185, 2186, 2187,
+    2188, 2189, 2190, 2191, 2192, 2198, 2199, 2200, 2201, 2202, 2203, 2204, 2205, 2206,
+    2207, 2242, 2243, 2244, 2245, 2246, 2247, 2248, 2250, 2253, 2254, 2255, 2256, 2257,
+    2258, 2259, 2261, 2262, 2263, 2264, 2269, 2270, 2271, 2272, 2273, 2274, 2275, 2276,
+    2277, 2278, 2279, 2280, 2281, 2282, 2283, 2284, 2285, 2286, 2287, 2288, 2289, 2290,
+    2291, 2292, 2293, 2294, 2295, 2301, 2302, 2303, 2304, 2305, 2306, 2307, 2309, 2310,
+    2311, 2312, 2313, 2314, 2315, 2316, 2317, 2318, 2319, 2320, 2321, 2322, 2323, 2324,
+    2325, 2326, 2327, 2327, 2328, 2329, 2329, 2330, 2325, 2331, 2324, 2332, 2323, 2333,
+    2322, 2334, 2321, 2335, 2320, 2336, 2319, 2337, 2338, 2339, 2339, 2340, 2340, 2341,
+    2338, 2339, 2340, 2341, 2342, 2343, 2344, 2345, 2346, 2347, 2348, 2342, 2349, 2342,
+    2350, 2341, 2342, 2350, 2351, 2341, 2342, 2352, 2328, 2330, 2331, 2332, 2333, 2334,
+    2335, 2336, 2337, 2351, 2352, 2353, 2342, 2352, 2354, 2342, 2355, 2328, 2330, 2331,
+    2332, 2333, 2334, 2335, 2336, 2337, 2351, 2352, 2356, 360, 408, 2162, 2163, 2198,
+    2199, 2200, 2202, 2205, 2206, 2207, 2208, 2209, 2210, 2211, 2212, 2213, 2214, 2215,
+    2216, 2217, 2218, 2219, 2220, 2221, 2222, 2226, 2227, 2228, 2229, 2230, 2231, 2232,
+    2233, 2234, 2242, 2243, 2244, 2245, 2246, 2247, 2248, 2249, 2250, 2251, 2252, 2253,
+    2254, 2255, 2256, 2257, 2258, 2259, 2261, 2262, 2263, 2264, 2309, 2310, 2311, 2312,
+    2313, 2314, 2315, 2316, 2317, 2318, 2319, 2320, 2321, 2322, 2323, 2324, 2325, 2326,
+    2327, 2328, 2329, 2330, 2331, 2332, 2333, 2334, 2335, 2336, 2337, 2349, 2350, 2351,
+    2352, 2354, 2355, 2356, 2357, 357, 408, 2162, 2163, 2198, 2199, 2200, 2202, 2205,
+    2206, 2207, 2208, 2209, 2210, 2211, 2212, 2213, 2214, 2215, 2216, 2217, 2218, 2219,
+    2220, 2221, 2222, 2226, 2227, 2228, 2229, 2230, 2231, 2232, 2233, 2234, 2242, 2243,
+    2244, 2245, 2246, 2247, 2248, 2249, 2250, 2251, 2252, 2253, 2254, 2255, 2256, 2257,
+    2258, 2259, 2261, 2262, 2263, 2264, 2309, 2310, 2311, 2312, 2313, 2314, 2315, 2316,
     2317, 2318, 2319, 2320, 2321, 2322, 2323, 2324, 2325, 2326, 2327, 2328, 2329, 2330,
-    2331, 2335, 2336, 2337, 2338, 2339, 2340, 2341, 2342, 2343, 2349, 2350, 2351, 2352,
-    2353, 2354, 2355, 2356, 2357, 2358, 2359, 2360, 2361, 2362, 2363, 2364, 2365, 2366,
-    2367, 2368, 234, 272, 2254, 2255, 2256, 2257, 2258, 2259, 2260, 2261, 2262, 2263,
-    2264, 2265, 2266, 2267, 2268, 2269, 2271, 2272, 2273, 2274, 2310, 2311, 2312, 2313,
-    2314, 2315, 2316, 2358, 2359, 2360, 2361, 2362, 2363, 2364, 2365, 2366, 2367, 2368,
-    2369, 238, 276, 2254, 2255, 2256, 2257, 2258, 2259, 2260, 2261, 2262, 2263, 2264,
-    2265, 2266, 2267, 2268, 2269, 2271, 2272, 2273, 2274, 2310, 2311, 2312, 2313, 2314,
-    2315, 2316, 2358, 2359, 2360, 2361, 2362, 2363, 2364, 2365, 2366, 2367, 2368, 2369,
-    2370, 240, 272, 276, 277, 278, 2268, 2269, 2273, 2274, 2310, 2311, 2312, 2313, 2314,
-    2315, 2316, 2358, 2359, 2360, 2361, 2362, 2363, 2364, 2365, 2366, 2367, 2368, 2369,
-    2370, 2371, 235, 275, 2268, 2269, 2273, 2274, 2310, 2311, 2312, 2313, 2314, 2315,
-    2316, 2358, 2359, 2360, 2361, 2362, 2363, 2364, 2365, 2366, 2367, 2368, 2369, 2370,
-    2371, 2372, 242, 272, 276, 277, 278, 286, 2371, 2373, 51, 52, 53, 54, 55, 56, 57, 58,
-    59, 61, 62, 63, 101, 102, 103, 104, 105, 106, 107, 108, 109, 110, 111, 112, 113, 249,
-    2374, 51, 52, 53, 54, 55, 56, 57, 58, 60, 61, 62, 63, 101, 102, 103, 104, 105, 106,
-    107, 108, 109, 110, 111, 112, 113, 260, 2374, 2375, 51, 52, 53, 54, 55, 57, 58, 62,
-    63, 101, 102, 103, 104, 105, 106, 107, 108, 109, 110, 111, 112, 113, 249, 250, 251,
-    260, 261, 262, 2374, 2375, 2376, 155, 156, 157, 158, 159, 173, 174, 175, 176, 177,
-    178, 179, 180, 181, 182, 183, 184, 185, 186, 187, 188, 190, 191, 192, 193, 229, 230,
-    231, 232, 233, 234, 249, 2377, 155, 156, 157, 158, 159, 173, 174, 175, 176, 177, 178,
-    179, 180, 181, 182, 183, 184, 185, 186, 187, 188, 190, 191, 192, 193, 229, 230, 231,
-    232, 233, 238, 260, 2377, 2378, 155, 156, 157, 158, 159, 187, 188, 192, 193, 229,
-    230, 231, 232, 233, 234, 238, 239, 240, 251, 263, 2377, 2378, 2379, 155, 156, 157,
-    158, 159, 187, 188, 192, 193, 229, 230, 231, 232, 233, 237, 245, 2377, 2378, 2379,
-    2380, 7, 114, 115, 116, 117, 118, 119, 120, 121, 122, 123, 124, 125, 126, 127, 128,
-    132, 133, 134, 135, 136, 137, 138, 139, 140, 146, 147, 148, 149, 150, 151, 152, 153,
-    154, 155, 156, 157, 158, 159, 185, 186, 187, 188, 226, 227, 228, 230, 233, 267, 2377,
-    2378, 2379, 2380, 2381, 1, 114, 115, 116, 117, 118, 119, 120, 121, 122, 123, 124,
-    125, 126, 127, 128, 132, 133, 134, 135, 136, 137, 138, 139, 140, 146, 147, 148, 149,
-    150, 151, 152, 153, 154, 155, 156, 157, 158, 159, 185, 186, 187, 188, 226, 227, 228,
-    230, 233, 264, 2377, 2378, 2379, 2380, 2381, 2382, 7, 10, 11, 12, 13, 14, 15, 16, 17,
-    18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 48, 49,
-    50, 51, 53, 54, 55, 106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118,
-    119, 120, 121, 122, 123, 124, 125, 126, 127, 128, 132, 133, 134, 135, 136, 137, 138,
-    139, 140, 148, 149, 150, 151, 152, 153, 154, 155, 156, 157, 158, 159, 187, 188, 226,
-    227, 228, 230, 233, 2374, 2375, 2376, 2377, 2378, 2379, 2380, 2381, 2382, 2383, 1,
-    10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30,
-    31, 32, 33, 34, 35, 36, 48, 49, 50, 51, 52, 53, 54, 106, 107, 108, 109, 110, 111,
-    112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122, 123, 124, 125, 126, 127, 128,
-    132, 133, 134, 135, 136, 137, 138, 139, 140, 148, 149, 150, 151, 152, 153, 154, 155,
-    156, 157, 158, 159, 187, 188, 226, 227, 228, 230, 233, 2374, 2375, 2376, 2377, 2378,
-    2379, 2380, 2381, 2382, 2383, 2384, 3, 146, 147, 148, 149, 150, 151, 152, 153, 154,
-    156, 159, 190, 191, 192, 193, 194, 195, 196, 197, 198, 199, 200, 201, 202, 203, 204,
-    205, 206, 207, 208, 212, 213, 214, 215, 216, 217, 218, 219, 220, 226, 227, 228, 229,
-    230, 231, 232, 233, 265, 2377, 2378, 2379, 2380, 2381, 2382, 2383, 2384, 2385, 5,
-    146, 147, 148, 149, 150, 151, 152, 153, 154, 156, 159, 190, 191, 192, 193, 194, 195,
-    196, 197, 198, 199, 200, 201, 202, 203, 204, 205, 206, 207, 208, 212, 213, 214, 215,
-    216, 217, 218, 219, 220, 226, 227, 228, 229, 230, 231, 232, 233, 266, 2377, 2378,
-    2379, 2380, 2381, 2382, 2383, 2384, 2385, 2386, 3, 66, 67, 68, 69, 70, 71, 72, 73,
-    74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86, 87, 88, 89, 90, 91, 92, 98, 99,
-    100, 101, 103, 104, 105, 106, 107, 108, 109, 110, 111, 112, 113, 148, 149, 150, 151,
-    152, 153, 154, 156, 159, 192, 193, 194, 195, 196, 197, 198, 199, 200, 201, 202, 203,
-    204, 205, 206, 207, 208, 212, 213, 214, 215, 216, 217, 218, 219, 220, 226, 227, 228,
-    229, 230, 231, 232, 233, 2374, 2375, 2376, 2377, 2378, 2379, 2380, 2381, 2382, 2383,
-    2384, 2385, 2386, 2387, 5, 66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79,
-    80, 81, 82, 83, 84, 85, 86, 87, 88, 89, 90, 91, 92, 98, 99, 100, 101, 102, 103, 104,
-    106, 107, 108, 109, 110, 111, 112, 113, 148, 149, 150, 151, 152, 153, 154, 156, 159,
-    192, 193, 194, 195, 196, 197, 198, 199, 200, 201, 202, 203, 204, 205, 206, 207, 208,
-    212, 213, 214, 215, 216, 217, 218, 219, 220, 226, 227, 228, 229, 230, 231, 232, 233,
-    2374, 2375, 2376, 2377, 2378, 2379, 2380, 2381, 2382, 2383, 2384, 2385, 2386, 2387,
-    2388, 114, 115, 116, 117, 118, 119, 120, 121, 122, 123, 124, 125, 126, 127, 128, 129,
-    130, 131, 132, 133, 134, 135, 136, 137, 138, 139, 140, 152, 153, 154, 155, 157, 158,
-    159, 267, 2268, 2269, 2307, 2308, 2309, 2311, 2314, 2315, 2316, 2317, 2318, 2319,
-    2320, 2321, 2322, 2323, 2324, 2325, 2326, 2327, 2328, 2329, 2330, 2331, 2335, 2336,
-    2337, 2338, 2339, 2340, 2341, 2342, 2343, 2351, 2352, 2353, 2354, 2355, 2356, 2357,
-    2358, 2359, 2360, 2361, 2362, 2363, 2364, 2365, 2366, 2367, 2368, 2369, 2370, 2371,
-    2372, 2377, 2378, 2379, 2380, 2381, 2382, 2383, 2384, 2385, 2386, 2387, 2388, 2389,
-    114, 115, 116, 117, 118, 119, 120, 121, 122, 123, 124, 125, 126, 127, 128, 129, 130,
-    131, 132, 133, 134, 135, 136, 137, 138, 139, 140, 152, 153, 154, 155, 156, 157, 158,
-    264, 2268, 2269, 2307, 2308, 2309, 2311, 2314, 2315, 2316, 2317, 2318, 2319, 2320,
-    2321, 2322, 2323, 2324, 2325, 2326, 2327, 2328, 2329, 2330, 2331, 2335, 2336, 2337,
-    2338, 2339, 2340, 2341, 2342, 2343, 2351, 2352, 2353, 2354, 2355, 2356, 2357, 2358,
+    2331, 2332, 2333, 2334, 2335, 2336, 2337, 2349, 2350, 2351, 2352, 2353, 2354, 2355,
+    2357, 2358, 356, 365, 370, 402, 403, 404, 2265, 2266, 2267, 2268, 2304, 2305, 2306,
+    2307, 2308, 2309, 2310, 2352, 2353, 2354, 2355, 2356, 2357, 2358, 2359, 314, 327,
+    328, 329, 330, 331, 332, 333, 334, 335, 337, 339, 341, 342, 343, 344, 345, 349, 350,
+    351, 353, 354, 355, 370, 398, 399, 400, 401, 408, 412, 2256, 2261, 2263, 2265, 2266,
+    2267, 2268, 2304, 2305, 2306, 2307, 2308, 2309, 2310, 2352, 2353, 2354, 2355, 2356,
+    2357, 2358, 2359, 2360, 327, 328, 329, 330, 331, 332, 333, 334, 335, 337, 339, 341,
+    342, 343, 344, 345, 346, 349, 350, 351, 353, 354, 355, 398, 399, 400, 401, 402, 408,
+    412, 2257, 2262, 2264, 2265, 2266, 2267, 2268, 2304, 2305, 2306, 2307, 2308, 2309,
+    2310, 2352, 2353, 2354, 2355, 2356, 2357, 2358, 2359, 2360, 2361, 315, 373, 2265,
+    2266, 2267, 2268, 2304, 2305, 2306, 2307, 2308, 2309, 2310, 2352, 2353, 2354, 2355,
+    2356, 2357, 2358, 2359, 2360, 2361, 2362, 313, 349, 350, 351, 360, 2265, 2266, 2301,
+    2302, 2303, 2305, 2308, 2309, 2310, 2311, 2312, 2313, 2314, 2315, 2316, 2317, 2318,
+    2319, 2320, 2321, 2322, 2323, 2324, 2325, 2329, 2330, 2331, 2332, 2333, 2334, 2335,
+    2336, 2337, 2343, 2344, 2345, 2346, 2347, 2348, 2349, 2350, 2351, 2352, 2353, 2354,
+    2355, 2356, 2357, 2358, 2359, 2360, 2361, 2362, 2363, 312, 353, 354, 355, 359, 2267,
+    2268, 2269, 2270, 2271, 2272, 2273, 2274, 2275, 2276, 2277, 2278, 2279, 2280, 2281,
+    2282, 2283, 2287, 2288, 2289, 2290, 2291, 2292, 2293, 2294, 2295, 2301, 2302, 2303,
+    2304, 2305, 2306, 2307, 2308, 2309, 2310, 2343, 2344, 2345, 2346, 2347, 2348, 2349,
+    2350, 2351, 2353, 2356, 2357, 2358, 2359, 2360, 2361, 2362, 2363, 2364, 311, 353,
+    354, 355, 358, 2267, 2268, 2269, 2270, 2271, 2272, 2273, 2274, 2275, 2276, 2277,
+    2278, 2279, 2280, 2281, 2282, 2283, 2287, 2288, 2289, 2290, 2291, 2292, 2293, 2294,
+    2295, 2301, 2302, 2303, 2304, 2305, 2306, 2307, 2308, 2309, 2310, 2343, 2344, 2345,
+    2346, 2347, 2348, 2349, 2350, 2351, 2353, 2356, 2357, 2358, 2359, 2360, 2361, 2362,
+    2363, 2364, 2365, 310, 349, 350, 351, 357, 2265, 2266, 2301, 2302, 2303, 2305, 2308,
+    2309, 2310, 2311, 2312, 2313, 2314, 2315, 2316, 2317, 2318, 2319, 2320, 2321, 2322,
+    2323, 2324, 2325, 2329, 2330, 2331, 2332, 2333, 2334, 2335, 2336, 2337, 2343, 2344,
+    2345, 2346, 2347, 2348, 2349, 2350, 2351, 2352, 2353, 2354, 2355, 2356, 2357, 2358,
     2359, 2360, 2361, 2362, 2363, 2364, 2365, 2366, 2367, 2368, 2369, 2370, 2371, 2372,
-    2377, 2378, 2379, 2380, 2381, 2382, 2383, 2384, 2385, 2386, 2387, 2388, 2389, 2390,
-    194, 195, 196, 197, 198, 199, 200, 201, 202, 203, 204, 205, 206, 207, 208, 209, 210,
-    211, 212, 213, 214, 215, 216, 217, 218, 219, 220, 226, 227, 228, 229, 231, 232, 233,
-    265, 2273, 2274, 2275, 2276, 2277, 2278, 2279, 2280, 2281, 2282, 2283, 2284, 2285,
-    2286, 2287, 2288, 2289, 2293, 2294, 2295, 2296, 2297, 2298, 2299, 2300, 2301, 2307,
-    2308, 2309, 2310, 2311, 2312, 2313, 2314, 2315, 2316, 2351, 2352, 2353, 2354, 2355,
-    2356, 2357, 2359, 2362, 2363, 2364, 2365, 2366, 2367, 2368, 2369, 2370, 2371, 2372,
-    2377, 2378, 2379, 2380, 2381, 2382, 2383, 2384, 2385, 2386, 2387, 2388, 2389, 2390,
-    2391, 194, 195, 196, 197, 198, 199, 200, 201, 202, 203, 204, 205, 206, 207, 208, 209,
-    210, 211, 212, 213, 214, 215, 216, 217, 218, 219, 220, 226, 227, 228, 229, 230, 231,
-    232, 266, 2273, 2274, 2275, 2276, 2277, 2278, 2279, 2280, 2281, 2282, 2283, 2284,
-    2285, 2286, 2287, 2288, 2289, 2293, 2294, 2295, 2296, 2297, 2298, 2299, 2300, 2301,
-    2307, 2308, 2309, 2310, 2311, 2312, 2313, 2314, 2315, 2316, 2351, 2352, 2353, 2354,
-    2355, 2356, 2357, 2359, 2362, 2363, 2364, 2365, 2366, 2367, 2368, 2369, 2370, 2371,
-    2372, 2377, 2378, 2379, 2380, 2381, 2382, 2383, 2384, 2385, 2386, 2387, 2388, 2389,
-    2390, 2391, 2392, 51, 52, 53, 54, 55, 57, 58, 62, 63, 101, 102, 103, 104, 105, 106,
-    107, 108, 109, 110, 111, 112, 113, 247, 248, 2374, 2375, 2376, 2383, 2384, 2387,
-    2388, 2393, 2394, 2394, 2395, 2396, 2396, 2397,
+    2373, 2374, 2375, 2376, 2377, 2378, 2379, 2380, 2381, 2382, 2383, 2384, 2385, 2386,
+    2387, 2387, 2388, 2389, 2389, 2390, 2385, 2391, 2384, 2392, 2383, 2393, 2382, 2394,
+    2381, 2395, 2380, 2396, 2379, 2397, 2398, 2399, 2399, 2400, 2400, 2401, 2398, 2399,
+    2400, 2401, 2402, 2402, 2403, 2402, 2404, 2401, 2402, 2404, 2405, 2401, 2402, 2406,
+    2388, 2390, 2391, 2392, 2393, 2394, 2395, 2396, 2397, 2405, 2406, 2407, 2402, 2406,
+    2408, 2402, 2409, 2388, 2390, 2391, 2392, 2393, 2394, 2395, 2396, 2397, 2405, 2406,
+    2410, 311, 355, 2267, 2268, 2269, 2270, 2271, 2272, 2273, 2274, 2275, 2276, 2277,
+    2278, 2279, 2280, 2281, 2282, 2283, 2287, 2288, 2289, 2290, 2291, 2292, 2293, 2294,
+    2295, 2301, 2302, 2303, 2304, 2305, 2306, 2307, 2308, 2309, 2310, 2345, 2346, 2347,
+    2348, 2349, 2350, 2351, 2353, 2356, 2357, 2358, 2359, 2360, 2361, 2362, 2363, 2364,
+    2365, 2366, 2371, 2372, 2373, 2374, 2375, 2376, 2377, 2378, 2379, 2380, 2381, 2382,
+    2383, 2384, 2385, 2386, 2387, 2388, 2389, 2390, 2391, 2392, 2393, 2394, 2395, 2396,
+    2397, 2403, 2404, 2405, 2406, 2408, 2409, 2410, 2411, 312, 355, 2267, 2268, 2269,
+    2270, 2271, 2272, 2273, 2274, 2275, 2276, 2277, 2278, 2279, 2280, 2281, 2282, 2283,
+    2287, 2288, 2289, 2290, 2291, 2292, 2293, 2294, 2295, 2301, 2302, 2303, 2304, 2305,
+    2306, 2307, 2308, 2309, 2310, 2345, 2346, 2347, 2348, 2349, 2350, 2351, 2353, 2356,
+    2357, 2358, 2359, 2360, 2361, 2362, 2363, 2364, 2365, 2366, 2371, 2372, 2373, 2374,
+    2375, 2376, 2377, 2378, 2379, 2380, 2381, 2382, 2383, 2384, 2385, 2386, 2387, 2388,
+    2389, 2390, 2391, 2392, 2393, 2394, 2395, 2396, 2397, 2403, 2404, 2405, 2406, 2407,
+    2408, 2409, 2411, 2412, 2413, 2414, 2415, 2416, 2417, 2418, 2419, 2420, 2421, 2422,
+    2423, 2424, 2425, 2426, 2427, 2428, 2429, 2429, 2430, 2431, 2431, 2432, 2427, 2433,
+    2426, 2434, 2425, 2435, 2424, 2436, 2423, 2437, 2422, 2438, 2421, 2439, 2440, 2441,
+    2441, 2442, 2442, 2443, 2440, 2441, 2442, 2443, 2444, 2445, 2446, 2447, 2448, 2449,
+    2450, 2444, 2451, 2444, 2452, 2443, 2444, 2452, 2453, 2443, 2444, 2454, 2430, 2432,
+    2433, 2434, 2435, 2436, 2437, 2438, 2439, 2453, 2454, 2455, 2444, 2454, 2456, 2444,
+    2457, 2430, 2432, 2433, 2434, 2435, 2436, 2437, 2438, 2439, 2453, 2454, 2458, 313,
+    351, 2265, 2266, 2301, 2302, 2303, 2305, 2308, 2309, 2310, 2311, 2312, 2313, 2314,
+    2315, 2316, 2317, 2318, 2319, 2320, 2321, 2322, 2323, 2324, 2325, 2329, 2330, 2331,
+    2332, 2333, 2334, 2335, 2336, 2337, 2345, 2346, 2347, 2348, 2349, 2350, 2351, 2352,
+    2353, 2354, 2355, 2356, 2357, 2358, 2359, 2360, 2361, 2362, 2363, 2364, 2365, 2366,
+    2411, 2412, 2413, 2414, 2415, 2416, 2417, 2418, 2419, 2420, 2421, 2422, 2423, 2424,
+    2425, 2426, 2427, 2428, 2429, 2430, 2431, 2432, 2433, 2434, 2435, 2436, 2437, 2438,
+    2439, 2451, 2452, 2453, 2454, 2456, 2457, 2458, 2459, 310, 351, 2265, 2266, 2301,
+    2302, 2303, 2305, 2308, 2309, 2310, 2311, 2312, 2313, 2314, 2315, 2316, 2317, 2318,
+    2319, 2320, 2321, 2322, 2323, 2324, 2325, 2329, 2330, 2331, 2332, 2333, 2334, 2335,
+    2336, 2337, 2345, 2346, 2347, 2348, 2349, 2350, 2351, 2352, 2353, 2354, 2355, 2356,
+    2357, 2358, 2359, 2360, 2361, 2362, 2363, 2364, 2365, 2366, 2411, 2412, 2413, 2414,
+    2415, 2416, 2417, 2418, 2419, 2420, 2421, 2422, 2423, 2424, 2425, 2426, 2427, 2428,
+    2429, 2430, 2431, 2432, 2433, 2434, 2435, 2436, 2437, 2438, 2439, 2451, 2452, 2453,
+    2454, 2455, 2456, 2457, 2459, 2460, 302, 303, 304, 309, 313, 2367, 2368, 2403, 2404,
+    2405, 2407, 2410, 2411, 2412, 2413, 2414, 2415, 2416, 2417, 2418, 2419, 2420, 2421,
+    2422, 2423, 2424, 2425, 2426, 2427, 2431, 2432, 2433, 2434, 2435, 2436, 2437, 2438,
+    2439, 2445, 2446, 2447, 2448, 2449, 2450, 2451, 2452, 2453, 2454, 2455, 2456, 2457,
+    2458, 2459, 2460, 2461, 300, 306, 307, 308, 312, 2369, 2370, 2371, 2372, 2373, 2374,
+    2375, 2376, 2377, 2378, 2379, 2380, 2381, 2382, 2383, 2384, 2385, 2389, 2390, 2391,
+    2392, 2393, 2394, 2395, 2396, 2397, 2403, 2404, 2405, 2406, 2407, 2408, 2409, 2410,
+    2411, 2412, 2445, 2446, 2447, 2448, 2449, 2450, 2451, 2452, 2453, 2455, 2458, 2459,
+    2460, 2461, 2462, 299, 306, 307, 308, 311, 2369, 2370, 2371, 2372, 2373, 2374, 2375,
+    2376, 2377, 2378, 2379, 2380, 2381, 2382, 2383, 2384, 2385, 2389, 2390, 2391, 2392,
+    2393, 2394, 2395, 2396, 2397, 2403, 2404, 2405, 2406, 2407, 2408, 2409, 2410, 2411,
+    2412, 2445, 2446, 2447, 2448, 2449, 2450, 2451, 2452, 2453, 2455, 2458, 2459, 2460,
+    2461, 2462, 2463, 298, 302, 303, 304, 310, 2367, 2368, 2403, 2404, 2405, 2407, 2410,
+    2411, 2412, 2413, 2414, 2415, 2416, 2417, 2418, 2419, 2420, 2421, 2422, 2423, 2424,
+    2425, 2426, 2427, 2431, 2432, 2433, 2434, 2435, 2436, 2437, 2438, 2439, 2445, 2446,
+    2447, 2448, 2449, 2450, 2451, 2452, 2453, 2454, 2455, 2456, 2457, 2458, 2459, 2460,
+    2461, 2462, 2463, 2464, 210, 223, 224, 225, 226, 227, 228, 229, 230, 231, 233, 235,
+    237, 238, 239, 240, 241, 302, 303, 304, 306, 307, 308, 314, 342, 343, 344, 345, 351,
+    355, 2360, 2363, 2365, 2367, 2368, 2369, 2370, 2406, 2407, 2408, 2409, 2410, 2411,
+    2412, 2454, 2455, 2456, 2457, 2458, 2459, 2460, 2461, 2462, 2463, 2464, 2465, 223,
+    224, 225, 226, 227, 228, 229, 230, 231, 233, 235, 237, 238, 239, 240, 241, 242, 302,
+    303, 304, 306, 307, 308, 342, 343, 344, 345, 346, 351, 355, 2361, 2364, 2366, 2367,
+    2368, 2369, 2370, 2406, 2407, 2408, 2409, 2410, 2411, 2412, 2454, 2455, 2456, 2457,
+    2458, 2459, 2460, 2461, 2462, 2463, 2464, 2465, 2466, 244, 314, 346, 347, 356, 2367,
+    2368, 2369, 2370, 2406, 2407, 2408, 2409, 2410, 2411, 2412, 2454, 2455, 2456, 2457,
+    2458, 2459, 2460, 2461, 2462, 2463, 2464, 2465, 2466, 2467, 211, 317, 2367, 2368,
+    2369, 2370, 2406, 2407, 2408, 2409, 2410, 2411, 2412, 2454, 2455, 2456, 2457, 2458,
+    2459, 2460, 2461, 2462, 2463, 2464, 2465, 2466, 2467, 2468, 246, 314, 346, 347, 356,
+    364, 2467, 2469, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 99, 100, 101, 102, 103,
+    104, 105, 106, 107, 108, 109, 110, 111, 115, 119, 253, 286, 290, 291, 292, 293, 2470,
+    51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 99, 100, 101, 102, 103, 104, 105, 106,
+    107, 108, 109, 110, 111, 115, 119, 287, 290, 291, 292, 293, 294, 2470, 2471, 51, 52,
+    53, 54, 55, 57, 58, 60, 61, 99, 100, 101, 102, 103, 104, 105, 106, 107, 108, 109,
+    110, 111, 253, 254, 255, 294, 295, 296, 2470, 2471, 2472, 113, 114, 115, 117, 118,
+    119, 161, 162, 163, 164, 165, 166, 167, 168, 169, 205, 206, 207, 208, 209, 210, 238,
+    239, 240, 241, 253, 273, 274, 275, 276, 277, 278, 279, 280, 281, 283, 285, 289, 290,
+    291, 292, 293, 304, 308, 2461, 2463, 2465, 2470, 2473, 113, 114, 115, 117, 118, 119,
+    161, 162, 163, 164, 165, 166, 167, 168, 169, 205, 206, 207, 208, 209, 238, 239, 240,
+    241, 242, 273, 274, 275, 276, 277, 278, 279, 280, 281, 283, 285, 289, 290, 291, 292,
+    293, 294, 304, 308, 2462, 2464, 2466, 2471, 2473, 2474, 161, 162, 163, 164, 165, 166,
+    167, 168, 169, 205, 206, 207, 208, 209, 210, 242, 243, 244, 255, 297, 2473, 2474,
+    2475, 161, 162, 163, 164, 165, 166, 167, 168, 169, 205, 206, 207, 208, 209, 213, 249,
+    2473, 2474, 2475, 2476, 7, 113, 114, 115, 120, 121, 122, 123, 124, 125, 126, 127,
+    128, 129, 130, 131, 132, 133, 134, 138, 139, 140, 141, 142, 143, 144, 145, 146, 152,
+    153, 154, 155, 156, 157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 202, 203,
+    204, 206, 209, 309, 2470, 2473, 2474, 2475, 2476, 2477, 1, 113, 114, 115, 120, 121,
+    122, 123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 138, 139, 140, 141,
+    142, 143, 144, 145, 146, 152, 153, 154, 155, 156, 157, 158, 159, 160, 161, 162, 163,
+    164, 165, 166, 167, 202, 203, 204, 206, 209, 298, 2471, 2473, 2474, 2475, 2476, 2477,
+    2478, 7, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28,
+    29, 30, 31, 32, 33, 34, 35, 36, 48, 49, 50, 51, 53, 54, 55, 104, 105, 106, 107, 108,
+    109, 110, 111, 115, 120, 121, 122, 123, 124, 125, 126, 127, 128, 129, 130, 131, 132,
+    133, 134, 138, 139, 140, 141, 142, 143, 144, 145, 146, 154, 155, 156, 157, 158, 159,
+    160, 161, 162, 163, 164, 165, 166, 167, 202, 203, 204, 206, 209, 2470, 2471, 2472,
+    2473, 2474, 2475, 2476, 2477, 2478, 2479, 1, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19,
+    20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 48, 49, 50, 51,
+    52, 53, 54, 104, 105, 106, 107, 108, 109, 110, 111, 115, 120, 121, 122, 123, 124,
+    125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 138, 139, 140, 141, 142, 143, 144,
+    145, 146, 154, 155, 156, 157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 202,
+    203, 204, 206, 209, 2470, 2471, 2472, 2473, 2474, 2475, 2476, 2477, 2478, 2479, 2480,
+    3, 117, 118, 119, 152, 153, 154, 155, 156, 157, 158, 159, 160, 162, 165, 168, 169,
+    170, 171, 172, 173, 174, 175, 176, 177, 178, 179, 180, 181, 182, 183, 184, 188, 189,
+    190, 191, 192, 193, 194, 195, 196, 202, 203, 204, 205, 206, 207, 208, 209, 299, 2470,
+    2473, 2474, 2475, 2476, 2477, 2478, 2479, 2480, 2481, 5, 117, 118, 119, 152, 153,
+    154, 155, 156, 157, 158, 159, 160, 162, 165, 168, 169, 170, 171, 172, 173, 174, 175,
+    176, 177, 178, 179, 180, 181, 182, 183, 184, 188, 189, 190, 191, 192, 193, 194, 195,
+    196, 202, 203, 204, 205, 206, 207, 208, 209, 300, 2471, 2473, 2474, 2475, 2476, 2477,
+    2478, 2479, 2480, 2481, 2482, 3, 64, 65, 66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76,
+    77, 78, 79, 80, 81, 82, 83, 84, 85, 86, 87, 88, 89, 90, 96, 97, 98, 99, 101, 102,
+    103, 104, 105, 106, 107, 108, 109, 110, 111, 119, 154, 155, 156, 157, 158, 159, 160,
+    162, 165, 168, 169, 170, 171, 172, 173, 174, 175, 176, 177, 178, 179, 180, 181, 182,
+    183, 184, 188, 189, 190, 191, 192, 193, 194, 195, 196, 202, 203, 204, 205, 206, 207,
+    208, 209, 2470, 2471, 2472, 2473, 2474, 2475, 2476, 2477, 2478, 2479, 2480, 2481,
+    2482, 2483, 5, 64, 65, 66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80,
+    81, 82, 83, 84, 85, 86, 87, 88, 89, 90, 96, 97, 98, 99, 100, 101, 102, 104, 105, 106,
+    107, 108, 109, 110, 111, 119, 154, 155, 156, 157, 158, 159, 160, 162, 165, 168, 169,
+    170, 171, 172, 173, 174, 175, 176, 177, 178, 179, 180, 181, 182, 183, 184, 188, 189,
+    190, 191, 192, 193, 194, 195, 196, 202, 203, 204, 205, 206, 207, 208, 209, 2470,
+    2471, 2472, 2473, 2474, 2475, 2476, 2477, 2478, 2479, 2480, 2481, 2482, 2483, 2484,
+    120, 121, 122, 123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136,
+    137, 138, 139, 140, 141, 142, 143, 144, 145, 146, 158, 159, 160, 161, 163, 164, 165,
+    304, 309, 2367, 2368, 2403, 2404, 2405, 2407, 2410, 2411, 2412, 2413, 2414, 2415,
+    2416, 2417, 2418, 2419, 2420, 2421, 2422, 2423, 2424, 2425, 2426, 2427, 2431, 2432,
+    2433, 2434, 2435, 2436, 2437, 2438, 2439, 2447, 2448, 2449, 2450, 2451, 2452, 2453,
+    2454, 2455, 2456, 2457, 2458, 2459, 2460, 2461, 2462, 2463, 2464, 2465, 2466, 2467,
+    2468, 2473, 2474, 2475, 2476, 2477, 2478, 2479, 2480, 2481, 2482, 2483, 2484, 2485,
+    120, 121, 122, 123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136,
+    137, 138, 139, 140, 141, 142, 143, 144, 145, 146, 158, 159, 160, 161, 162, 163, 164,
+    298, 304, 2367, 2368, 2403, 2404, 2405, 2407, 2410, 2411, 2412, 2413, 2414, 2415,
+    2416, 2417, 2418, 2419, 2420, 2421, 2422, 2423, 2424, 2425, 2426, 2427, 2431, 2432,
+    2433, 2434, 2435, 2436, 2437, 2438, 2439, 2447, 2448, 2449, 2450, 2451, 2452, 2453,
+    2454, 2455, 2456, 2457, 2458, 2459, 2460, 2461, 2462, 2463, 2464, 2465, 2466, 2467,
+    2468, 2473, 2474, 2475, 2476, 2477, 2478, 2479, 2480, 2481, 2482, 2483, 2484, 2485,
+    2486, 170, 171, 172, 173, 174, 175, 176, 177, 178, 179, 180, 181, 182, 183, 184, 185,
+    186, 187, 188, 189, 190, 191, 192, 193, 194, 195, 196, 202, 203, 204, 205, 207, 208,
+    209, 299, 308, 2369, 2370, 2371, 2372, 2373, 2374, 2375, 2376, 2377, 2378, 2379,
+    2380, 2381, 2382, 2383, 2384, 2385, 2389, 2390, 2391, 2392, 2393, 2394, 2395, 2396,
+    2397, 2403, 2404, 2405, 2406, 2407, 2408, 2409, 2410, 2411, 2412, 2447, 2448, 2449,
+    2450, 2451, 2452, 2453, 2455, 2458, 2459, 2460, 2461, 2462, 2463, 2464, 2465, 2466,
+    2467, 2468, 2473, 2474, 2475, 2476, 2477, 2478, 2479, 2480, 2481, 2482, 2483, 2484,
+    2485, 2486, 2487, 170, 171, 172, 173, 174, 175, 176, 177, 178, 179, 180, 181, 182,
+    183, 184, 185, 186, 187, 188, 189, 190, 191, 192, 193, 194, 195, 196, 202, 203, 204,
+    205, 206, 207, 208, 300, 308, 2369, 2370, 2371, 2372, 2373, 2374, 2375, 2376, 2377,
+    2378, 2379, 2380, 2381, 2382, 2383, 2384, 2385, 2389, 2390, 2391, 2392, 2393, 2394,
+    2395, 2396, 2397, 2403, 2404, 2405, 2406, 2407, 2408, 2409, 2410, 2411, 2412, 2447,
+    2448, 2449, 2450, 2451, 2452, 2453, 2455, 2458, 2459, 2460, 2461, 2462, 2463, 2464,
+    2465, 2466, 2467, 2468, 2473, 2474, 2475, 2476, 2477, 2478, 2479, 2480, 2481, 2482,
+    2483, 2484, 2485, 2486, 2487, 2488, 51, 52, 53, 54, 55, 57, 58, 60, 61, 99, 100, 101,
+    102, 103, 104, 105, 106, 107, 108, 109, 110, 111, 251, 252, 2470, 2471, 2472, 2479,
+    2480, 2483, 2484, 2489, 2490, 2490, 2491, 2492, 2492, 2493,
 ];
-pub static KKT_ETREE: [u32; 2398usize] = [
-    113, 113, 112, 112, 111, 111, 110, 110, 106, 107, 106, 106, 106, 106, 106, 106, 106,
-    106, 36, 35, 34, 33, 32, 31, 30, 2383, 27, 52, 29, 52, 52, 52, 52, 52, 52, 52, 52,
-    41, 39, 40, 41, 48, 110, 110, 106, 106, 106, 106, 49, 50, 51, 52, 53, 54, 55, 106,
-    110, 106, 106, 2374, 2375, 111, 108, 108, 108, 109, 108, 108, 108, 108, 108, 108,
-    108, 108, 92, 91, 90, 89, 88, 87, 86, 2387, 83, 102, 85, 102, 102, 102, 102, 102,
-    102, 102, 102, 97, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105, 106, 107, 108,
-    109, 110, 111, 112, 113, 2374, 2381, 2381, 2381, 2381, 2381, 2381, 2381, 2381, 140,
-    139, 138, 137, 136, 135, 134, 2389, 131, 156, 133, 156, 156, 156, 156, 156, 156, 156,
-    156, 145, 143, 144, 145, 152, 2381, 2381, 2381, 2381, 2381, 2381, 153, 154, 155, 156,
-    157, 158, 159, 2377, 185, 184, 183, 182, 181, 180, 179, 178, 177, 176, 175, 174, 173,
-    2377, 2377, 2377, 2377, 2377, 2377, 2377, 2377, 2377, 2377, 2377, 2377, 2377, 2377,
-    2377, 2377, 190, 2377, 2377, 2377, 2377, 2385, 2385, 2385, 2385, 2385, 2385, 2385,
-    2385, 220, 219, 218, 217, 216, 215, 214, 2391, 211, 230, 213, 230, 230, 230, 230,
-    230, 230, 230, 230, 225, 223, 224, 225, 226, 227, 228, 229, 230, 231, 232, 233, 2377,
-    239, 239, 237, 239, 239, 263, 263, 242, 243, 244, 263, 262, 248, 2393, 262, 261,
-    2376, 261, 253, 255, 255, 261, 257, 258, 259, 261, 261, 262, 263, 2369, 2368, 2367,
-    2366, 2365, 2240, 2239, 2238, 2237, 277, 277, 275, 277, 277, 2234, 2233, 2108, 2107,
-    2106, 2105, 284, 285, 286, 298, 298, 289, 290, 291, 298, 297, 297, 295, 297, 297,
-    298, 2100, 1975, 1974, 1973, 1972, 308, 308, 306, 308, 308, 1969, 1968, 1843, 1842,
-    1841, 1840, 315, 316, 317, 329, 329, 320, 321, 322, 329, 328, 328, 326, 328, 328,
-    329, 1835, 1710, 1709, 1708, 1707, 339, 339, 337, 339, 339, 1704, 1703, 1578, 1577,
-    1576, 1575, 346, 347, 348, 360, 360, 351, 352, 353, 360, 359, 359, 357, 359, 359,
-    360, 1570, 1445, 1444, 1443, 1442, 370, 370, 368, 370, 370, 1439, 1438, 1313, 1312,
-    1311, 1310, 377, 378, 379, 391, 391, 382, 383, 384, 391, 390, 390, 388, 390, 390,
-    391, 1305, 1180, 1179, 1178, 1177, 401, 401, 399, 401, 401, 1174, 1173, 1048, 1047,
-    1046, 1045, 408, 409, 410, 422, 422, 413, 414, 415, 422, 421, 421, 419, 421, 421,
-    422, 1040, 915, 914, 913, 912, 432, 432, 430, 432, 432, 909, 908, 783, 782, 781, 780,
-    439, 440, 441, 453, 453, 444, 445, 446, 453, 452, 452, 450, 452, 452, 453, 775, 650,
-    649, 648, 647, 463, 463, 461, 463, 463, 644, 643, 470, 467, 470, 469, 470, 517, 500,
-    473, 500, 497, 496, 495, 494, 493, 492, 491, 490, 489, 488, 487, 486, 517, 517, 517,
-    517, 517, 517, 517, 517, 517, 517, 517, 517, 499, 500, 517, 504, 503, 514, 514, 506,
-    507, 508, 513, 512, 511, 513, 513, 514, 515, 516, 517, 518, 593, 544, 543, 542, 541,
-    540, 539, 538, 537, 536, 535, 534, 533, 532, 644, 644, 644, 644, 644, 644, 644, 644,
-    644, 644, 644, 644, 644, 644, 643, 643, 549, 644, 644, 643, 643, 593, 593, 593, 593,
-    593, 593, 593, 593, 579, 578, 577, 576, 575, 574, 573, 593, 570, 589, 572, 589, 589,
-    589, 589, 589, 589, 589, 589, 584, 582, 583, 584, 585, 586, 587, 588, 589, 590, 591,
-    592, 593, 594, 641, 641, 641, 641, 641, 641, 641, 641, 641, 621, 620, 619, 618, 617,
-    616, 615, 641, 612, 637, 614, 637, 637, 637, 637, 637, 637, 637, 637, 626, 624, 625,
-    626, 633, 647, 647, 647, 647, 647, 647, 634, 635, 636, 637, 638, 639, 640, 641, 642,
-    643, 644, 645, 646, 647, 648, 649, 650, 725, 676, 675, 674, 673, 672, 671, 670, 669,
-    668, 667, 666, 665, 664, 775, 775, 775, 775, 775, 775, 775, 775, 775, 775, 775, 775,
-    775, 775, 775, 775, 681, 775, 775, 775, 775, 725, 725, 725, 725, 725, 725, 725, 725,
-    711, 710, 709, 708, 707, 706, 705, 725, 702, 721, 704, 721, 721, 721, 721, 721, 721,
-    721, 721, 716, 714, 715, 716, 717, 718, 719, 720, 721, 722, 723, 724, 725, 726, 773,
-    773, 773, 773, 773, 773, 773, 773, 773, 753, 752, 751, 750, 749, 748, 747, 773, 744,
-    769, 746, 769, 769, 769, 769, 769, 769, 769, 769, 758, 756, 757, 758, 765, 780, 780,
-    780, 780, 780, 780, 766, 767, 768, 769, 770, 771, 772, 773, 774, 775, 776, 777, 778,
-    779, 780, 781, 782, 783, 858, 809, 808, 807, 806, 805, 804, 803, 802, 801, 800, 799,
-    798, 797, 909, 909, 909, 909, 909, 909, 909, 909, 909, 909, 909, 909, 909, 909, 908,
-    908, 814, 909, 909, 908, 908, 858, 858, 858, 858, 858, 858, 858, 858, 844, 843, 842,
-    841, 840, 839, 838, 858, 835, 854, 837, 854, 854, 854, 854, 854, 854, 854, 854, 849,
-    847, 848, 849, 850, 851, 852, 853, 854, 855, 856, 857, 858, 859, 906, 906, 906, 906,
-    906, 906, 906, 906, 906, 886, 885, 884, 883, 882, 881, 880, 906, 877, 902, 879, 902,
-    902, 902, 902, 902, 902, 902, 902, 891, 889, 890, 891, 898, 912, 912, 912, 912, 912,
-    912, 899, 900, 901, 902, 903, 904, 905, 906, 907, 908, 909, 910, 911, 912, 913, 914,
-    915, 990, 941, 940, 939, 938, 937, 936, 935, 934, 933, 932, 931, 930, 929, 1040,
-    1040, 1040, 1040, 1040, 1040, 1040, 1040, 1040, 1040, 1040, 1040, 1040, 1040, 1040,
-    1040, 946, 1040, 1040, 1040, 1040, 990, 990, 990, 990, 990, 990, 990, 990, 976, 975,
-    974, 973, 972, 971, 970, 990, 967, 986, 969, 986, 986, 986, 986, 986, 986, 986, 986,
-    981, 979, 980, 981, 982, 983, 984, 985, 986, 987, 988, 989, 990, 991, 1038, 1038,
-    1038, 1038, 1038, 1038, 1038, 1038, 1038, 1018, 1017, 1016, 1015, 1014, 1013, 1012,
-    1038, 1009, 1034, 1011, 1034, 1034, 1034, 1034, 1034, 1034, 1034, 1034, 1023, 1021,
-    1022, 1023, 1030, 1045, 1045, 1045, 1045, 1045, 1045, 1031, 1032, 1033, 1034, 1035,
-    1036, 1037, 1038, 1039, 1040, 1041, 1042, 1043, 1044, 1045, 1046, 1047, 1048, 1123,
-    1074, 1073, 1072, 1071, 1070, 1069, 1068, 1067, 1066, 1065, 1064, 1063, 1062, 1174,
-    1174, 1174, 1174, 1174, 1174, 1174, 1174, 1174, 1174, 1174, 1174, 1174, 1174, 1173,
-    1173, 1079, 1174, 1174, 1173, 1173, 1123, 1123, 1123, 1123, 1123, 1123, 1123, 1123,
-    1109, 1108, 1107, 1106, 1105, 1104, 1103, 1123, 1100, 1119, 1102, 1119, 1119, 1119,
-    1119, 1119, 1119, 1119, 1119, 1114, 1112, 1113, 1114, 1115, 1116, 1117, 1118, 1119,
-    1120, 1121, 1122, 1123, 1124, 1171, 1171, 1171, 1171, 1171, 1171, 1171, 1171, 1171,
-    1151, 1150, 1149, 1148, 1147, 1146, 1145, 1171, 1142, 1167, 1144, 1167, 1167, 1167,
-    1167, 1167, 1167, 1167, 1167, 1156, 1154, 1155, 1156, 1163, 1177, 1177, 1177, 1177,
-    1177, 1177, 1164, 1165, 1166, 1167, 1168, 1169, 1170, 1171, 1172, 1173, 1174, 1175,
-    1176, 1177, 1178, 1179, 1180, 1255, 1206, 1205, 1204, 1203, 1202, 1201, 1200, 1199,
-    1198, 1197, 1196, 1195, 1194, 1305, 1305, 1305, 1305, 1305, 1305, 1305, 1305, 1305,
-    1305, 1305, 1305, 1305, 1305, 1305, 1305, 1211, 1305, 1305, 1305, 1305, 1255, 1255,
-    1255, 1255, 1255, 1255, 1255, 1255, 1241, 1240, 1239, 1238, 1237, 1236, 1235, 1255,
-    1232, 1251, 1234, 1251, 1251, 1251, 1251, 1251, 1251, 1251, 1251, 1246, 1244, 1245,
-    1246, 1247, 1248, 1249, 1250, 1251, 1252, 1253, 1254, 1255, 1256, 1303, 1303, 1303,
-    1303, 1303, 1303, 1303, 1303, 1303, 1283, 1282, 1281, 1280, 1279, 1278, 1277, 1303,
-    1274, 1299, 1276, 1299, 1299, 1299, 1299, 1299, 1299, 1299, 1299, 1288, 1286, 1287,
-    1288, 1295, 1310, 1310, 1310, 1310, 1310, 1310, 1296, 1297, 1298, 1299, 1300, 1301,
-    1302, 1303, 1304, 1305, 1306, 1307, 1308, 1309, 1310, 1311, 1312, 1313, 1388, 1339,
-    1338, 1337, 1336, 1335, 1334, 1333, 1332, 1331, 1330, 1329, 1328, 1327, 1439, 1439,
-    1439, 1439, 1439, 1439, 1439, 1439, 1439, 1439, 1439, 1439, 1439, 1439, 1438, 1438,
-    1344, 1439, 1439, 1438, 1438, 1388, 1388, 1388, 1388, 1388, 1388, 1388, 1388, 1374,
-    1373, 1372, 1371, 1370, 1369, 1368, 1388, 1365, 1384, 1367, 1384, 1384, 1384, 1384,
-    1384, 1384, 1384, 1384, 1379, 1377, 1378, 1379, 1380, 1381, 1382, 1383, 1384, 1385,
-    1386, 1387, 1388, 1389, 1436, 1436, 1436, 1436, 1436, 1436, 1436, 1436, 1436, 1416,
-    1415, 1414, 1413, 1412, 1411, 1410, 1436, 1407, 1432, 1409, 1432, 1432, 1432, 1432,
-    1432, 1432, 1432, 1432, 1421, 1419, 1420, 1421, 1428, 1442, 1442, 1442, 1442, 1442,
-    1442, 1429, 1430, 1431, 1432, 1433, 1434, 1435, 1436, 1437, 1438, 1439, 1440, 1441,
-    1442, 1443, 1444, 1445, 1520, 1471, 1470, 1469, 1468, 1467, 1466, 1465, 1464, 1463,
-    1462, 1461, 1460, 1459, 1570, 1570, 1570, 1570, 1570, 1570, 1570, 1570, 1570, 1570,
-    1570, 1570, 1570, 1570, 1570, 1570, 1476, 1570, 1570, 1570, 1570, 1520, 1520, 1520,
-    1520, 1520, 1520, 1520, 1520, 1506, 1505, 1504, 1503, 1502, 1501, 1500, 1520, 1497,
-    1516, 1499, 1516, 1516, 1516, 1516, 1516, 1516, 1516, 1516, 1511, 1509, 1510, 1511,
-    1512, 1513, 1514, 1515, 1516, 1517, 1518, 1519, 1520, 1521, 1568, 1568, 1568, 1568,
-    1568, 1568, 1568, 1568, 1568, 1548, 1547, 1546, 1545, 1544, 1543, 1542, 1568, 1539,
-    1564, 1541, 1564, 1564, 1564, 1564, 1564, 1564, 1564, 1564, 1553, 1551, 1552, 1553,
-    1560, 1575, 1575, 1575, 1575, 1575, 1575, 1561, 1562, 1563, 1564, 1565, 1566, 1567,
-    1568, 1569, 1570, 1571, 1572, 1573, 1574, 1575, 1576, 1577, 1578, 1653, 1604, 1603,
-    1602, 1601, 1600, 1599, 1598, 1597, 1596, 1595, 1594, 1593, 1592, 1704, 1704, 1704,
-    1704, 1704, 1704, 1704, 1704, 1704, 1704, 1704, 1704, 1704, 1704, 1703, 1703, 1609,
-    1704, 1704, 1703, 1703, 1653, 1653, 1653, 1653, 1653, 1653, 1653, 1653, 1639, 1638,
-    1637, 1636, 1635, 1634, 1633, 1653, 1630, 1649, 1632, 1649, 1649, 1649, 1649, 1649,
-    1649, 1649, 1649, 1644, 1642, 1643, 1644, 1645, 1646, 1647, 1648, 1649, 1650, 1651,
-    1652, 1653, 1654, 1701, 1701, 1701, 1701, 1701, 1701, 1701, 1701, 1701, 1681, 1680,
-    1679, 1678, 1677, 1676, 1675, 1701, 1672, 1697, 1674, 1697, 1697, 1697, 1697, 1697,
-    1697, 1697, 1697, 1686, 1684, 1685, 1686, 1693, 1707, 1707, 1707, 1707, 1707, 1707,
-    1694, 1695, 1696, 1697, 1698, 1699, 1700, 1701, 1702, 1703, 1704, 1705, 1706, 1707,
-    1708, 1709, 1710, 1785, 1736, 1735, 1734, 1733, 1732, 1731, 1730, 1729, 1728, 1727,
-    1726, 1725, 1724, 1835, 1835, 1835, 1835, 1835, 1835, 1835, 1835, 1835, 1835, 1835,
-    1835, 1835, 1835, 1835, 1835, 1741, 1835, 1835, 1835, 1835, 1785, 1785, 1785, 1785,
-    1785, 1785, 1785, 1785, 1771, 1770, 1769, 1768, 1767, 1766, 1765, 1785, 1762, 1781,
-    1764, 1781, 1781, 1781, 1781, 1781, 1781, 1781, 1781, 1776, 1774, 1775, 1776, 1777,
-    1778, 1779, 1780, 1781, 1782, 1783, 1784, 1785, 1786, 1833, 1833, 1833, 1833, 1833,
-    1833, 1833, 1833, 1833, 1813, 1812, 1811, 1810, 1809, 1808, 1807, 1833, 1804, 1829,
-    1806, 1829, 1829, 1829, 1829, 1829, 1829, 1829, 1829, 1818, 1816, 1817, 1818, 1825,
-    1840, 1840, 1840, 1840, 1840, 1840, 1826, 1827, 1828, 1829, 1830, 1831, 1832, 1833,
-    1834, 1835, 1836, 1837, 1838, 1839, 1840, 1841, 1842, 1843, 1918, 1869, 1868, 1867,
-    1866, 1865, 1864, 1863, 1862, 1861, 1860, 1859, 1858, 1857, 1969, 1969, 1969, 1969,
-    1969, 1969, 1969, 1969, 1969, 1969, 1969, 1969, 1969, 1969, 1968, 1968, 1874, 1969,
-    1969, 1968, 1968, 1918, 1918, 1918, 1918, 1918, 1918, 1918, 1918, 1904, 1903, 1902,
-    1901, 1900, 1899, 1898, 1918, 1895, 1914, 1897, 1914, 1914, 1914, 1914, 1914, 1914,
-    1914, 1914, 1909, 1907, 1908, 1909, 1910, 1911, 1912, 1913, 1914, 1915, 1916, 1917,
-    1918, 1919, 1966, 1966, 1966, 1966, 1966, 1966, 1966, 1966, 1966, 1946, 1945, 1944,
-    1943, 1942, 1941, 1940, 1966, 1937, 1962, 1939, 1962, 1962, 1962, 1962, 1962, 1962,
-    1962, 1962, 1951, 1949, 1950, 1951, 1958, 1972, 1972, 1972, 1972, 1972, 1972, 1959,
-    1960, 1961, 1962, 1963, 1964, 1965, 1966, 1967, 1968, 1969, 1970, 1971, 1972, 1973,
-    1974, 1975, 2050, 2001, 2000, 1999, 1998, 1997, 1996, 1995, 1994, 1993, 1992, 1991,
-    1990, 1989, 2100, 2100, 2100, 2100, 2100, 2100, 2100, 2100, 2100, 2100, 2100, 2100,
-    2100, 2100, 2100, 2100, 2006, 2100, 2100, 2100, 2100, 2050, 2050, 2050, 2050, 2050,
-    2050, 2050, 2050, 2036, 2035, 2034, 2033, 2032, 2031, 2030, 2050, 2027, 2046, 2029,
-    2046, 2046, 2046, 2046, 2046, 2046, 2046, 2046, 2041, 2039, 2040, 2041, 2042, 2043,
-    2044, 2045, 2046, 2047, 2048, 2049, 2050, 2051, 2098, 2098, 2098, 2098, 2098, 2098,
-    2098, 2098, 2098, 2078, 2077, 2076, 2075, 2074, 2073, 2072, 2098, 2069, 2094, 2071,
-    2094, 2094, 2094, 2094, 2094, 2094, 2094, 2094, 2083, 2081, 2082, 2083, 2090, 2105,
-    2105, 2105, 2105, 2105, 2105, 2091, 2092, 2093, 2094, 2095, 2096, 2097, 2098, 2099,
-    2100, 2101, 2102, 2103, 2104, 2105, 2106, 2107, 2108, 2183, 2134, 2133, 2132, 2131,
-    2130, 2129, 2128, 2127, 2126, 2125, 2124, 2123, 2122, 2234, 2234, 2234, 2234, 2234,
-    2234, 2234, 2234, 2234, 2234, 2234, 2234, 2234, 2234, 2233, 2233, 2139, 2234, 2234,
-    2233, 2233, 2183, 2183, 2183, 2183, 2183, 2183, 2183, 2183, 2169, 2168, 2167, 2166,
-    2165, 2164, 2163, 2183, 2160, 2179, 2162, 2179, 2179, 2179, 2179, 2179, 2179, 2179,
-    2179, 2174, 2172, 2173, 2174, 2175, 2176, 2177, 2178, 2179, 2180, 2181, 2182, 2183,
-    2184, 2231, 2231, 2231, 2231, 2231, 2231, 2231, 2231, 2231, 2211, 2210, 2209, 2208,
-    2207, 2206, 2205, 2231, 2202, 2227, 2204, 2227, 2227, 2227, 2227, 2227, 2227, 2227,
-    2227, 2216, 2214, 2215, 2216, 2223, 2237, 2237, 2237, 2237, 2237, 2237, 2224, 2225,
-    2226, 2227, 2228, 2229, 2230, 2231, 2232, 2233, 2234, 2235, 2236, 2237, 2238, 2239,
-    2240, 2315, 2266, 2265, 2264, 2263, 2262, 2261, 2260, 2259, 2258, 2257, 2256, 2255,
-    2254, 2369, 2369, 2369, 2369, 2369, 2369, 2369, 2369, 2369, 2369, 2369, 2369, 2365,
-    2365, 2365, 2365, 2271, 2366, 2366, 2366, 2366, 2315, 2315, 2315, 2315, 2315, 2315,
-    2315, 2315, 2301, 2300, 2299, 2298, 2297, 2296, 2295, 2315, 2292, 2311, 2294, 2311,
-    2311, 2311, 2311, 2311, 2311, 2311, 2311, 2306, 2304, 2305, 2306, 2307, 2308, 2309,
-    2310, 2311, 2312, 2313, 2314, 2315, 2316, 2363, 2363, 2363, 2363, 2363, 2363, 2363,
-    2363, 2363, 2343, 2342, 2341, 2340, 2339, 2338, 2337, 2363, 2334, 2359, 2336, 2359,
-    2359, 2359, 2359, 2359, 2359, 2359, 2359, 2348, 2346, 2347, 2348, 2355, 2365, 2365,
-    2365, 2365, 2365, 2365, 2356, 2357, 2358, 2359, 2360, 2361, 2362, 2363, 2364, 2365,
-    2366, 2367, 2368, 2369, 2370, 2371, 2372, 2373, 2374, 2375, 2376, 2377, 2378, 2379,
-    2380, 2381, 2382, 2383, 2384, 2385, 2386, 2387, 2388, 2389, 2390, 2391, 2392, 2393,
-    4294967295, 2395, 4294967295, 2397, 4294967295,
+pub static KKT_ETREE: [u32; 2494usize] = [
+    111, 111, 110, 110, 109, 109, 108, 108, 104, 105, 104, 104, 104, 104, 104, 104, 104,
+    104, 36, 35, 34, 33, 32, 31, 30, 2479, 27, 52, 29, 52, 52, 52, 52, 52, 52, 52, 52,
+    41, 39, 40, 41, 48, 108, 108, 104, 104, 104, 104, 49, 50, 51, 52, 53, 54, 55, 104,
+    108, 104, 104, 109, 106, 106, 106, 107, 106, 106, 106, 106, 106, 106, 106, 106, 90,
+    89, 88, 87, 86, 85, 84, 2483, 81, 100, 83, 100, 100, 100, 100, 100, 100, 100, 100,
+    95, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105, 106, 107, 108, 109,
+    110, 111, 2470, 114, 2473, 115, 2470, 118, 2473, 119, 2470, 2477, 2477, 2477, 2477,
+    2477, 2477, 2477, 2477, 146, 145, 144, 143, 142, 141, 140, 2485, 137, 162, 139, 162,
+    162, 162, 162, 162, 162, 162, 162, 151, 149, 150, 151, 158, 2477, 2477, 2477, 2477,
+    2477, 2477, 159, 160, 161, 162, 163, 164, 165, 2473, 2473, 2473, 2473, 2473, 2481,
+    2481, 2481, 2481, 2481, 2481, 2481, 2481, 196, 195, 194, 193, 192, 191, 190, 2487,
+    187, 206, 189, 206, 206, 206, 206, 206, 206, 206, 206, 201, 199, 200, 201, 202, 203,
+    204, 205, 206, 207, 208, 209, 2473, 243, 243, 213, 243, 231, 230, 229, 228, 227, 226,
+    225, 224, 223, 2465, 2465, 2465, 2465, 2465, 2465, 2465, 2465, 241, 233, 240, 235,
+    239, 237, 238, 2465, 2465, 2465, 2465, 243, 297, 297, 246, 247, 248, 297, 296, 252,
+    2489, 296, 295, 2472, 295, 257, 259, 259, 295, 261, 262, 263, 295, 281, 280, 279,
+    278, 277, 276, 275, 274, 273, 2473, 2473, 2473, 2473, 2473, 2473, 2473, 2473, 293,
+    283, 292, 285, 291, 2470, 2471, 289, 290, 2470, 2470, 2470, 2470, 295, 296, 297,
+    2465, 2464, 2463, 2462, 303, 2461, 304, 2461, 307, 2462, 308, 2462, 2461, 2366, 2365,
+    2364, 2363, 347, 347, 317, 347, 335, 334, 333, 332, 331, 330, 329, 328, 327, 2360,
+    2360, 2360, 2360, 2360, 2360, 2360, 2360, 345, 337, 344, 339, 343, 341, 342, 2360,
+    2360, 2360, 2360, 347, 2360, 350, 2360, 351, 2360, 354, 2360, 355, 2360, 2359, 2264,
+    2263, 2262, 2261, 362, 363, 364, 404, 404, 367, 368, 369, 404, 403, 403, 373, 403,
+    391, 390, 389, 388, 387, 386, 385, 384, 383, 2256, 2256, 2256, 2256, 2256, 2256,
+    2256, 2256, 401, 393, 400, 395, 399, 397, 398, 2256, 2256, 2256, 2256, 403, 404,
+    2256, 407, 2256, 408, 2256, 411, 2256, 412, 2256, 2161, 2160, 2159, 2158, 450, 450,
+    420, 450, 438, 437, 436, 435, 434, 433, 432, 431, 430, 2155, 2155, 2155, 2155, 2155,
+    2155, 2155, 2155, 448, 440, 447, 442, 446, 444, 445, 2155, 2155, 2155, 2155, 450,
+    2155, 453, 2155, 454, 2155, 457, 2155, 458, 2155, 2154, 2059, 2058, 2057, 2056, 465,
+    466, 467, 507, 507, 470, 471, 472, 507, 506, 506, 476, 506, 494, 493, 492, 491, 490,
+    489, 488, 487, 486, 2051, 2051, 2051, 2051, 2051, 2051, 2051, 2051, 504, 496, 503,
+    498, 502, 500, 501, 2051, 2051, 2051, 2051, 506, 507, 2051, 510, 2051, 511, 2051,
+    514, 2051, 515, 2051, 1956, 1955, 1954, 1953, 553, 553, 523, 553, 541, 540, 539, 538,
+    537, 536, 535, 534, 533, 1950, 1950, 1950, 1950, 1950, 1950, 1950, 1950, 551, 543,
+    550, 545, 549, 547, 548, 1950, 1950, 1950, 1950, 553, 1950, 556, 1950, 557, 1950,
+    560, 1950, 561, 1950, 1949, 1854, 1853, 1852, 1851, 568, 569, 570, 610, 610, 573,
+    574, 575, 610, 609, 609, 579, 609, 597, 596, 595, 594, 593, 592, 591, 590, 589, 1846,
+    1846, 1846, 1846, 1846, 1846, 1846, 1846, 607, 599, 606, 601, 605, 603, 604, 1846,
+    1846, 1846, 1846, 609, 610, 1846, 613, 1846, 614, 1846, 617, 1846, 618, 1846, 1751,
+    1750, 1749, 1748, 656, 656, 626, 656, 644, 643, 642, 641, 640, 639, 638, 637, 636,
+    1745, 1745, 1745, 1745, 1745, 1745, 1745, 1745, 654, 646, 653, 648, 652, 650, 651,
+    1745, 1745, 1745, 1745, 656, 1745, 659, 1745, 660, 1745, 663, 1745, 664, 1745, 1744,
+    1649, 1648, 1647, 1646, 671, 672, 673, 713, 713, 676, 677, 678, 713, 712, 712, 682,
+    712, 700, 699, 698, 697, 696, 695, 694, 693, 692, 1641, 1641, 1641, 1641, 1641, 1641,
+    1641, 1641, 710, 702, 709, 704, 708, 706, 707, 1641, 1641, 1641, 1641, 712, 713,
+    1641, 716, 1641, 717, 1641, 720, 1641, 721, 1641, 1546, 1545, 1544, 1543, 759, 759,
+    729, 759, 747, 746, 745, 744, 743, 742, 741, 740, 739, 1540, 1540, 1540, 1540, 1540,
+    1540, 1540, 1540, 757, 749, 756, 751, 755, 753, 754, 1540, 1540, 1540, 1540, 759,
+    1540, 762, 1540, 763, 1540, 766, 1540, 767, 1540, 1539, 1444, 1443, 1442, 1441, 774,
+    775, 776, 816, 816, 779, 780, 781, 816, 815, 815, 785, 815, 803, 802, 801, 800, 799,
+    798, 797, 796, 795, 1436, 1436, 1436, 1436, 1436, 1436, 1436, 1436, 813, 805, 812,
+    807, 811, 809, 810, 1436, 1436, 1436, 1436, 815, 816, 1436, 819, 1436, 820, 1436,
+    823, 1436, 824, 1436, 1341, 1340, 1339, 1338, 862, 862, 832, 862, 850, 849, 848, 847,
+    846, 845, 844, 843, 842, 1335, 1335, 1335, 1335, 1335, 1335, 1335, 1335, 860, 852,
+    859, 854, 858, 856, 857, 1335, 1335, 1335, 1335, 862, 1335, 865, 1335, 866, 1335,
+    869, 1335, 870, 1335, 1334, 1239, 1238, 1237, 1236, 877, 878, 879, 919, 919, 882,
+    883, 884, 919, 918, 918, 888, 918, 906, 905, 904, 903, 902, 901, 900, 899, 898, 1231,
+    1231, 1231, 1231, 1231, 1231, 1231, 1231, 916, 908, 915, 910, 914, 912, 913, 1231,
+    1231, 1231, 1231, 918, 919, 1231, 922, 1231, 923, 1231, 926, 1231, 927, 1231, 1136,
+    1135, 1134, 1133, 965, 965, 935, 965, 953, 952, 951, 950, 949, 948, 947, 946, 945,
+    1130, 1130, 1130, 1130, 1130, 1130, 1130, 1130, 963, 955, 962, 957, 961, 959, 960,
+    1130, 1130, 1130, 1130, 965, 1130, 968, 1130, 969, 1130, 972, 1130, 973, 1130, 1129,
+    981, 979, 978, 979, 980, 981, 1033, 999, 998, 997, 996, 995, 994, 993, 992, 991,
+    1033, 1033, 1033, 1033, 1033, 1033, 1033, 1033, 1009, 1001, 1008, 1003, 1007, 1005,
+    1006, 1033, 1033, 1033, 1033, 1013, 1012, 1023, 1023, 1015, 1016, 1017, 1022, 1021,
+    1020, 1022, 1022, 1023, 1024, 1025, 1033, 1032, 1030, 1029, 1030, 1031, 1032, 1033,
+    1034, 1079, 1129, 1129, 1129, 1129, 1079, 1079, 1079, 1079, 1079, 1079, 1079, 1079,
+    1065, 1064, 1063, 1062, 1061, 1060, 1059, 1079, 1056, 1075, 1058, 1075, 1075, 1075,
+    1075, 1075, 1075, 1075, 1075, 1070, 1068, 1069, 1070, 1071, 1072, 1073, 1074, 1075,
+    1076, 1077, 1078, 1079, 1080, 1127, 1127, 1127, 1127, 1127, 1127, 1127, 1127, 1127,
+    1107, 1106, 1105, 1104, 1103, 1102, 1101, 1127, 1098, 1123, 1100, 1123, 1123, 1123,
+    1123, 1123, 1123, 1123, 1123, 1112, 1110, 1111, 1112, 1119, 1133, 1133, 1133, 1133,
+    1133, 1133, 1120, 1121, 1122, 1123, 1124, 1125, 1126, 1127, 1128, 1129, 1130, 1131,
+    1132, 1133, 1134, 1135, 1136, 1181, 1231, 1231, 1231, 1231, 1181, 1181, 1181, 1181,
+    1181, 1181, 1181, 1181, 1167, 1166, 1165, 1164, 1163, 1162, 1161, 1181, 1158, 1177,
+    1160, 1177, 1177, 1177, 1177, 1177, 1177, 1177, 1177, 1172, 1170, 1171, 1172, 1173,
+    1174, 1175, 1176, 1177, 1178, 1179, 1180, 1181, 1182, 1229, 1229, 1229, 1229, 1229,
+    1229, 1229, 1229, 1229, 1209, 1208, 1207, 1206, 1205, 1204, 1203, 1229, 1200, 1225,
+    1202, 1225, 1225, 1225, 1225, 1225, 1225, 1225, 1225, 1214, 1212, 1213, 1214, 1221,
+    1236, 1236, 1236, 1236, 1236, 1236, 1222, 1223, 1224, 1225, 1226, 1227, 1228, 1229,
+    1230, 1231, 1232, 1233, 1234, 1235, 1236, 1237, 1238, 1239, 1284, 1334, 1334, 1334,
+    1334, 1284, 1284, 1284, 1284, 1284, 1284, 1284, 1284, 1270, 1269, 1268, 1267, 1266,
+    1265, 1264, 1284, 1261, 1280, 1263, 1280, 1280, 1280, 1280, 1280, 1280, 1280, 1280,
+    1275, 1273, 1274, 1275, 1276, 1277, 1278, 1279, 1280, 1281, 1282, 1283, 1284, 1285,
+    1332, 1332, 1332, 1332, 1332, 1332, 1332, 1332, 1332, 1312, 1311, 1310, 1309, 1308,
+    1307, 1306, 1332, 1303, 1328, 1305, 1328, 1328, 1328, 1328, 1328, 1328, 1328, 1328,
+    1317, 1315, 1316, 1317, 1324, 1338, 1338, 1338, 1338, 1338, 1338, 1325, 1326, 1327,
+    1328, 1329, 1330, 1331, 1332, 1333, 1334, 1335, 1336, 1337, 1338, 1339, 1340, 1341,
+    1386, 1436, 1436, 1436, 1436, 1386, 1386, 1386, 1386, 1386, 1386, 1386, 1386, 1372,
+    1371, 1370, 1369, 1368, 1367, 1366, 1386, 1363, 1382, 1365, 1382, 1382, 1382, 1382,
+    1382, 1382, 1382, 1382, 1377, 1375, 1376, 1377, 1378, 1379, 1380, 1381, 1382, 1383,
+    1384, 1385, 1386, 1387, 1434, 1434, 1434, 1434, 1434, 1434, 1434, 1434, 1434, 1414,
+    1413, 1412, 1411, 1410, 1409, 1408, 1434, 1405, 1430, 1407, 1430, 1430, 1430, 1430,
+    1430, 1430, 1430, 1430, 1419, 1417, 1418, 1419, 1426, 1441, 1441, 1441, 1441, 1441,
+    1441, 1427, 1428, 1429, 1430, 1431, 1432, 1433, 1434, 1435, 1436, 1437, 1438, 1439,
+    1440, 1441, 1442, 1443, 1444, 1489, 1539, 1539, 1539, 1539, 1489, 1489, 1489, 1489,
+    1489, 1489, 1489, 1489, 1475, 1474, 1473, 1472, 1471, 1470, 1469, 1489, 1466, 1485,
+    1468, 1485, 1485, 1485, 1485, 1485, 1485, 1485, 1485, 1480, 1478, 1479, 1480, 1481,
+    1482, 1483, 1484, 1485, 1486, 1487, 1488, 1489, 1490, 1537, 1537, 1537, 1537, 1537,
+    1537, 1537, 1537, 1537, 1517, 1516, 1515, 1514, 1513, 1512, 1511, 1537, 1508, 1533,
+    1510, 1533, 1533, 1533, 1533, 1533, 1533, 1533, 1533, 1522, 1520, 1521, 1522, 1529,
+    1543, 1543, 1543, 1543, 1543, 1543, 1530, 1531, 1532, 1533, 1534, 1535, 1536, 1537,
+    1538, 1539, 1540, 1541, 1542, 1543, 1544, 1545, 1546, 1591, 1641, 1641, 1641, 1641,
+    1591, 1591, 1591, 1591, 1591, 1591, 1591, 1591, 1577, 1576, 1575, 1574, 1573, 1572,
+    1571, 1591, 1568, 1587, 1570, 1587, 1587, 1587, 1587, 1587, 1587, 1587, 1587, 1582,
+    1580, 1581, 1582, 1583, 1584, 1585, 1586, 1587, 1588, 1589, 1590, 1591, 1592, 1639,
+    1639, 1639, 1639, 1639, 1639, 1639, 1639, 1639, 1619, 1618, 1617, 1616, 1615, 1614,
+    1613, 1639, 1610, 1635, 1612, 1635, 1635, 1635, 1635, 1635, 1635, 1635, 1635, 1624,
+    1622, 1623, 1624, 1631, 1646, 1646, 1646, 1646, 1646, 1646, 1632, 1633, 1634, 1635,
+    1636, 1637, 1638, 1639, 1640, 1641, 1642, 1643, 1644, 1645, 1646, 1647, 1648, 1649,
+    1694, 1744, 1744, 1744, 1744, 1694, 1694, 1694, 1694, 1694, 1694, 1694, 1694, 1680,
+    1679, 1678, 1677, 1676, 1675, 1674, 1694, 1671, 1690, 1673, 1690, 1690, 1690, 1690,
+    1690, 1690, 1690, 1690, 1685, 1683, 1684, 1685, 1686, 1687, 1688, 1689, 1690, 1691,
+    1692, 1693, 1694, 1695, 1742, 1742, 1742, 1742, 1742, 1742, 1742, 1742, 1742, 1722,
+    1721, 1720, 1719, 1718, 1717, 1716, 1742, 1713, 1738, 1715, 1738, 1738, 1738, 1738,
+    1738, 1738, 1738, 1738, 1727, 1725, 1726, 1727, 1734, 1748, 1748, 1748, 1748, 1748,
+    1748, 1735, 1736, 1737, 1738, 1739, 1740, 1741, 1742, 1743, 1744, 1745, 1746, 1747,
+    1748, 1749, 1750, 1751, 1796, 1846, 1846, 1846, 1846, 1796, 1796, 1796, 1796, 1796,
+    1796, 1796, 1796, 1782, 1781, 1780, 1779, 1778, 1777, 1776, 1796, 1773, 1792, 1775,
+    1792, 1792, 1792, 1792, 1792, 1792, 1792, 1792, 1787, 1785, 1786, 1787, 1788, 1789,
+    1790, 1791, 1792, 1793, 1794, 1795, 1796, 1797, 1844, 1844, 1844, 1844, 1844, 1844,
+    1844, 1844, 1844, 1824, 1823, 1822, 1821, 1820, 1819, 1818, 1844, 1815, 1840, 1817,
+    1840, 1840, 1840, 1840, 1840, 1840, 1840, 1840, 1829, 1827, 1828, 1829, 1836, 1851,
+    1851, 1851, 1851, 1851, 1851, 1837, 1838, 1839, 1840, 1841, 1842, 1843, 1844, 1845,
+    1846, 1847, 1848, 1849, 1850, 1851, 1852, 1853, 1854, 1899, 1949, 1949, 1949, 1949,
+    1899, 1899, 1899, 1899, 1899, 1899, 1899, 1899, 1885, 1884, 1883, 1882, 1881, 1880,
+    1879, 1899, 1876, 1895, 1878, 1895, 1895, 1895, 1895, 1895, 1895, 1895, 1895, 1890,
+    1888, 1889, 1890, 1891, 1892, 1893, 1894, 1895, 1896, 1897, 1898, 1899, 1900, 1947,
+    1947, 1947, 1947, 1947, 1947, 1947, 1947, 1947, 1927, 1926, 1925, 1924, 1923, 1922,
+    1921, 1947, 1918, 1943, 1920, 1943, 1943, 1943, 1943, 1943, 1943, 1943, 1943, 1932,
+    1930, 1931, 1932, 1939, 1953, 1953, 1953, 1953, 1953, 1953, 1940, 1941, 1942, 1943,
+    1944, 1945, 1946, 1947, 1948, 1949, 1950, 1951, 1952, 1953, 1954, 1955, 1956, 2001,
+    2051, 2051, 2051, 2051, 2001, 2001, 2001, 2001, 2001, 2001, 2001, 2001, 1987, 1986,
+    1985, 1984, 1983, 1982, 1981, 2001, 1978, 1997, 1980, 1997, 1997, 1997, 1997, 1997,
+    1997, 1997, 1997, 1992, 1990, 1991, 1992, 1993, 1994, 1995, 1996, 1997, 1998, 1999,
+    2000, 2001, 2002, 2049, 2049, 2049, 2049, 2049, 2049, 2049, 2049, 2049, 2029, 2028,
+    2027, 2026, 2025, 2024, 2023, 2049, 2020, 2045, 2022, 2045, 2045, 2045, 2045, 2045,
+    2045, 2045, 2045, 2034, 2032, 2033, 2034, 2041, 2056, 2056, 2056, 2056, 2056, 2056,
+    2042, 2043, 2044, 2045, 2046, 2047, 2048, 2049, 2050, 2051, 2052, 2053, 2054, 2055,
+    2056, 2057, 2058, 2059, 2104, 2154, 2154, 2154, 2154, 2104, 2104, 2104, 2104, 2104,
+    2104, 2104, 2104, 2090, 2089, 2088, 2087, 2086, 2085, 2084, 2104, 2081, 2100, 2083,
+    2100, 2100, 2100, 2100, 2100, 2100, 2100, 2100, 2095, 2093, 2094, 2095, 2096, 2097,
+    2098, 2099, 2100, 2101, 2102, 2103, 2104, 2105, 2152, 2152, 2152, 2152, 2152, 2152,
+    2152, 2152, 2152, 2132, 2131, 2130, 2129, 2128, 2127, 2126, 2152, 2123, 2148, 2125,
+    2148, 2148, 2148, 2148, 2148, 2148, 2148, 2148, 2137, 2135, 2136, 2137, 2144, 2158,
+    2158, 2158, 2158, 2158, 2158, 2145, 2146, 2147, 2148, 2149, 2150, 2151, 2152, 2153,
+    2154, 2155, 2156, 2157, 2158, 2159, 2160, 2161, 2206, 2256, 2256, 2256, 2256, 2206,
+    2206, 2206, 2206, 2206, 2206, 2206, 2206, 2192, 2191, 2190, 2189, 2188, 2187, 2186,
+    2206, 2183, 2202, 2185, 2202, 2202, 2202, 2202, 2202, 2202, 2202, 2202, 2197, 2195,
+    2196, 2197, 2198, 2199, 2200, 2201, 2202, 2203, 2204, 2205, 2206, 2207, 2254, 2254,
+    2254, 2254, 2254, 2254, 2254, 2254, 2254, 2234, 2233, 2232, 2231, 2230, 2229, 2228,
+    2254, 2225, 2250, 2227, 2250, 2250, 2250, 2250, 2250, 2250, 2250, 2250, 2239, 2237,
+    2238, 2239, 2246, 2261, 2261, 2261, 2261, 2261, 2261, 2247, 2248, 2249, 2250, 2251,
+    2252, 2253, 2254, 2255, 2256, 2257, 2258, 2259, 2260, 2261, 2262, 2263, 2264, 2309,
+    2359, 2359, 2359, 2359, 2309, 2309, 2309, 2309, 2309, 2309, 2309, 2309, 2295, 2294,
+    2293, 2292, 2291, 2290, 2289, 2309, 2286, 2305, 2288, 2305, 2305, 2305, 2305, 2305,
+    2305, 2305, 2305, 2300, 2298, 2299, 2300, 2301, 2302, 2303, 2304, 2305, 2306, 2307,
+    2308, 2309, 2310, 2357, 2357, 2357, 2357, 2357, 2357, 2357, 2357, 2357, 2337, 2336,
+    2335, 2334, 2333, 2332, 2331, 2357, 2328, 2353, 2330, 2353, 2353, 2353, 2353, 2353,
+    2353, 2353, 2353, 2342, 2340, 2341, 2342, 2349, 2363, 2363, 2363, 2363, 2363, 2363,
+    2350, 2351, 2352, 2353, 2354, 2355, 2356, 2357, 2358, 2359, 2360, 2361, 2362, 2363,
+    2364, 2365, 2366, 2411, 2461, 2461, 2462, 2462, 2411, 2411, 2411, 2411, 2411, 2411,
+    2411, 2411, 2397, 2396, 2395, 2394, 2393, 2392, 2391, 2411, 2388, 2407, 2390, 2407,
+    2407, 2407, 2407, 2407, 2407, 2407, 2407, 2402, 2400, 2401, 2402, 2403, 2404, 2405,
+    2406, 2407, 2408, 2409, 2410, 2411, 2412, 2459, 2459, 2459, 2459, 2459, 2459, 2459,
+    2459, 2459, 2439, 2438, 2437, 2436, 2435, 2434, 2433, 2459, 2430, 2455, 2432, 2455,
+    2455, 2455, 2455, 2455, 2455, 2455, 2455, 2444, 2442, 2443, 2444, 2451, 2461, 2461,
+    2461, 2461, 2461, 2461, 2452, 2453, 2454, 2455, 2456, 2457, 2458, 2459, 2460, 2461,
+    2462, 2463, 2464, 2465, 2466, 2467, 2468, 2469, 2470, 2471, 2472, 2473, 2474, 2475,
+    2476, 2477, 2478, 2479, 2480, 2481, 2482, 2483, 2484, 2485, 2486, 2487, 2488, 2489,
+    4294967295, 2491, 4294967295, 2493, 4294967295,
 ];
-pub static KKT_LNZ: [u32; 2398usize] = [
+pub static KKT_LNZ: [u32; 2494usize] = [
     1, 3, 1, 3, 1, 3, 1, 3, 1, 1, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4,
     7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 4, 4, 8, 8, 8, 8, 15, 14, 15, 18, 17, 16,
-    15, 14, 4, 8, 8, 1, 1, 4, 8, 8, 1, 1, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2,
-    3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 15, 14, 15, 18, 17, 16, 15, 14, 15,
-    14, 13, 12, 12, 12, 12, 12, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7,
-    8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 4, 4, 8, 8, 8, 8, 15, 14, 15, 18, 17, 16, 15,
-    14, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 4, 4,
-    8, 8, 1, 4, 4, 8, 8, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8,
-    8, 8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 15, 14, 15, 18, 17, 16, 15, 14, 5, 2, 1, 2, 5, 8, 3,
-    1, 2, 2, 2, 2, 1, 1, 2, 5, 1, 3, 1, 1, 1, 1, 1, 2, 2, 2, 5, 8, 9, 13, 3, 3, 3, 3, 3,
-    3, 3, 3, 5, 2, 1, 2, 5, 8, 3, 3, 3, 3, 3, 1, 2, 2, 2, 3, 1, 2, 2, 2, 5, 2, 1, 2, 5,
-    8, 10, 3, 3, 3, 3, 5, 2, 1, 2, 5, 8, 3, 3, 3, 3, 3, 1, 2, 2, 2, 3, 1, 2, 2, 2, 5, 2,
-    1, 2, 5, 8, 10, 3, 3, 3, 3, 5, 2, 1, 2, 5, 8, 3, 3, 3, 3, 3, 1, 2, 2, 2, 3, 1, 2, 2,
-    2, 5, 2, 1, 2, 5, 8, 10, 3, 3, 3, 3, 5, 2, 1, 2, 5, 8, 3, 3, 3, 3, 3, 1, 2, 2, 2, 3,
-    1, 2, 2, 2, 5, 2, 1, 2, 5, 8, 10, 3, 3, 3, 3, 5, 2, 1, 2, 5, 8, 3, 3, 3, 3, 3, 1, 2,
-    2, 2, 3, 1, 2, 2, 2, 5, 2, 1, 2, 5, 8, 10, 3, 3, 3, 3, 5, 2, 1, 2, 5, 8, 3, 3, 3, 3,
-    3, 1, 2, 2, 2, 3, 1, 2, 2, 2, 5, 2, 1, 2, 5, 8, 10, 3, 3, 3, 3, 5, 2, 1, 2, 5, 8, 3,
-    1, 3, 4, 3, 4, 6, 1, 3, 4, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2,
-    2, 2, 2, 2, 2, 3, 4, 6, 1, 1, 1, 2, 1, 2, 2, 2, 1, 1, 1, 2, 5, 5, 6, 7, 14, 13, 1, 1,
-    1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 4, 4, 8, 8, 1,
-    4, 4, 8, 8, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8,
-    8, 8, 8, 1, 2, 2, 3, 6, 15, 14, 15, 18, 17, 16, 15, 14, 16, 15, 6, 6, 6, 6, 6, 6, 6,
-    6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 4, 4, 8,
-    8, 8, 8, 15, 14, 15, 18, 17, 16, 15, 14, 14, 13, 13, 15, 14, 13, 13, 13, 13, 13, 1,
-    1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 4, 4, 8, 8,
-    1, 4, 4, 8, 8, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8,
-    8, 8, 8, 8, 1, 2, 2, 3, 6, 15, 14, 15, 18, 17, 16, 15, 14, 16, 15, 6, 6, 6, 6, 6, 6,
-    6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 4, 4,
-    8, 8, 8, 8, 15, 14, 15, 18, 17, 16, 15, 14, 14, 13, 17, 16, 15, 14, 13, 13, 13, 13,
-    13, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 4, 4,
-    8, 8, 1, 4, 4, 8, 8, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8,
-    8, 8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 15, 14, 15, 18, 17, 16, 15, 14, 16, 15, 6, 6, 6, 6,
-    6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 3, 6,
-    4, 4, 8, 8, 8, 8, 15, 14, 15, 18, 17, 16, 15, 14, 14, 13, 13, 15, 14, 13, 13, 13, 13,
-    13, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 4, 4,
-    8, 8, 1, 4, 4, 8, 8, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8,
-    8, 8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 15, 14, 15, 18, 17, 16, 15, 14, 16, 15, 6, 6, 6, 6,
-    6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 3, 6,
-    4, 4, 8, 8, 8, 8, 15, 14, 15, 18, 17, 16, 15, 14, 14, 13, 17, 16, 15, 14, 13, 13, 13,
-    13, 13, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 4,
-    4, 8, 8, 1, 4, 4, 8, 8, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8,
-    8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 15, 14, 15, 18, 17, 16, 15, 14, 16, 15, 6, 6, 6,
-    6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 3,
-    6, 4, 4, 8, 8, 8, 8, 15, 14, 15, 18, 17, 16, 15, 14, 14, 13, 13, 15, 14, 13, 13, 13,
-    13, 13, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 4,
-    4, 8, 8, 1, 4, 4, 8, 8, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8,
-    8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 15, 14, 15, 18, 17, 16, 15, 14, 16, 15, 6, 6, 6,
-    6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 3,
-    6, 4, 4, 8, 8, 8, 8, 15, 14, 15, 18, 17, 16, 15, 14, 14, 13, 17, 16, 15, 14, 13, 13,
-    13, 13, 13, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2,
-    2, 4, 4, 8, 8, 1, 4, 4, 8, 8, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4,
-    7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 15, 14, 15, 18, 17, 16, 15, 14, 16, 15, 6,
-    6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2,
-    2, 3, 6, 4, 4, 8, 8, 8, 8, 15, 14, 15, 18, 17, 16, 15, 14, 14, 13, 13, 15, 14, 13,
-    13, 13, 13, 13, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2,
-    2, 2, 4, 4, 8, 8, 1, 4, 4, 8, 8, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3,
-    4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 15, 14, 15, 18, 17, 16, 15, 14, 16, 15,
-    6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1,
-    2, 2, 3, 6, 4, 4, 8, 8, 8, 8, 15, 14, 15, 18, 17, 16, 15, 14, 14, 13, 17, 16, 15, 14,
-    13, 13, 13, 13, 13, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 2,
-    2, 2, 2, 4, 4, 8, 8, 1, 4, 4, 8, 8, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2,
-    3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 15, 14, 15, 18, 17, 16, 15, 14, 16,
-    15, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8,
-    1, 2, 2, 3, 6, 4, 4, 8, 8, 8, 8, 15, 14, 15, 18, 17, 16, 15, 14, 14, 13, 13, 15, 14,
-    13, 13, 13, 13, 13, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 2,
-    2, 2, 2, 4, 4, 8, 8, 1, 4, 4, 8, 8, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2,
+    15, 14, 4, 8, 8, 4, 8, 8, 1, 1, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4,
+    7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 15, 14, 15, 18, 17, 16, 15, 14, 15, 14, 13,
+    12, 12, 12, 12, 12, 2, 4, 5, 8, 2, 4, 5, 8, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7,
+    7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 4, 4, 8, 8, 8, 8, 15, 14, 15,
+    18, 17, 16, 15, 14, 8, 8, 8, 8, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4,
+    7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 15, 14, 15, 18, 17, 16, 15, 14, 5, 2, 1, 2,
+    2, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 3, 2, 3, 2, 3, 2, 3, 4, 4, 4, 4,
+    5, 8, 3, 1, 2, 2, 2, 2, 1, 1, 2, 5, 1, 3, 1, 1, 1, 1, 1, 2, 2, 2, 2, 1, 1, 1, 1, 1,
+    1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 3, 2, 3, 2, 3, 1, 1, 2, 3, 4, 4, 4, 4, 5, 8, 9, 13,
+    3, 3, 3, 2, 4, 5, 8, 2, 4, 5, 8, 3, 3, 3, 3, 3, 5, 2, 1, 2, 2, 1, 1, 1, 1, 1, 1, 1,
+    1, 2, 2, 2, 2, 2, 2, 2, 2, 3, 2, 3, 2, 3, 2, 3, 4, 4, 4, 4, 5, 8, 2, 4, 5, 8, 2, 4,
+    5, 8, 3, 3, 3, 3, 3, 1, 2, 2, 2, 3, 1, 2, 2, 2, 5, 2, 1, 2, 2, 1, 1, 1, 1, 1, 1, 1,
+    1, 2, 2, 2, 2, 2, 2, 2, 2, 3, 2, 3, 2, 3, 2, 3, 4, 4, 4, 4, 5, 8, 10, 2, 4, 5, 8, 2,
+    4, 5, 8, 3, 3, 3, 3, 5, 2, 1, 2, 2, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2,
+    3, 2, 3, 2, 3, 2, 3, 4, 4, 4, 4, 5, 8, 2, 4, 5, 8, 2, 4, 5, 8, 3, 3, 3, 3, 3, 1, 2,
+    2, 2, 3, 1, 2, 2, 2, 5, 2, 1, 2, 2, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2,
+    3, 2, 3, 2, 3, 2, 3, 4, 4, 4, 4, 5, 8, 10, 2, 4, 5, 8, 2, 4, 5, 8, 3, 3, 3, 3, 5, 2,
+    1, 2, 2, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 3, 2, 3, 2, 3, 2, 3, 4, 4,
+    4, 4, 5, 8, 2, 4, 5, 8, 2, 4, 5, 8, 3, 3, 3, 3, 3, 1, 2, 2, 2, 3, 1, 2, 2, 2, 5, 2,
+    1, 2, 2, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 3, 2, 3, 2, 3, 2, 3, 4, 4,
+    4, 4, 5, 8, 10, 2, 4, 5, 8, 2, 4, 5, 8, 3, 3, 3, 3, 5, 2, 1, 2, 2, 1, 1, 1, 1, 1, 1,
+    1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 3, 2, 3, 2, 3, 2, 3, 4, 4, 4, 4, 5, 8, 2, 4, 5, 8, 2,
+    4, 5, 8, 3, 3, 3, 3, 3, 1, 2, 2, 2, 3, 1, 2, 2, 2, 5, 2, 1, 2, 2, 1, 1, 1, 1, 1, 1,
+    1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 3, 2, 3, 2, 3, 2, 3, 4, 4, 4, 4, 5, 8, 10, 2, 4, 5, 8,
+    2, 4, 5, 8, 3, 3, 3, 3, 5, 2, 1, 2, 2, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2,
+    2, 3, 2, 3, 2, 3, 2, 3, 4, 4, 4, 4, 5, 8, 2, 4, 5, 8, 2, 4, 5, 8, 3, 3, 3, 3, 3, 1,
+    2, 2, 2, 3, 1, 2, 2, 2, 5, 2, 1, 2, 2, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2,
+    2, 3, 2, 3, 2, 3, 2, 3, 4, 4, 4, 4, 5, 8, 10, 2, 4, 5, 8, 2, 4, 5, 8, 3, 3, 3, 3, 5,
+    2, 1, 2, 2, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 3, 2, 3, 2, 3, 2, 3, 4,
+    4, 4, 4, 5, 8, 2, 4, 5, 8, 2, 4, 5, 8, 3, 3, 3, 3, 3, 1, 2, 2, 2, 3, 1, 2, 2, 2, 5,
+    2, 1, 2, 2, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 3, 2, 3, 2, 3, 2, 3, 4,
+    4, 4, 4, 5, 8, 10, 2, 4, 5, 8, 2, 4, 5, 8, 3, 3, 3, 3, 5, 2, 1, 2, 2, 1, 1, 1, 1, 1,
+    1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 3, 2, 3, 2, 3, 2, 3, 4, 4, 4, 4, 5, 8, 2, 4, 5, 8,
+    2, 4, 5, 8, 3, 3, 3, 2, 5, 7, 8, 8, 2, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2,
+    2, 3, 2, 3, 2, 3, 2, 3, 4, 4, 4, 4, 1, 1, 1, 2, 1, 2, 2, 2, 1, 1, 1, 2, 5, 5, 6, 7,
+    3, 3, 2, 5, 7, 8, 8, 14, 13, 8, 8, 8, 8, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7,
+    2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 15, 14, 15, 18, 17, 16, 15, 14,
+    16, 15, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8,
+    8, 1, 2, 2, 3, 6, 4, 4, 8, 8, 8, 8, 15, 14, 15, 18, 17, 16, 15, 14, 14, 13, 13, 15,
+    14, 13, 13, 13, 13, 13, 8, 8, 8, 8, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2,
     3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 15, 14, 15, 18, 17, 16, 15, 14, 16,
     15, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8,
     1, 2, 2, 3, 6, 4, 4, 8, 8, 8, 8, 15, 14, 15, 18, 17, 16, 15, 14, 14, 13, 17, 16, 15,
-    14, 13, 13, 13, 13, 13, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2,
-    2, 2, 2, 2, 2, 4, 4, 8, 8, 1, 4, 4, 8, 8, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7,
-    7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 15, 14, 15, 18, 17, 16, 15, 14,
-    16, 15, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8,
-    8, 1, 2, 2, 3, 6, 4, 4, 8, 8, 8, 8, 15, 14, 15, 18, 17, 16, 15, 14, 14, 13, 13, 15,
-    14, 13, 13, 13, 13, 13, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2,
-    2, 2, 2, 2, 2, 4, 4, 8, 8, 1, 4, 4, 8, 8, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7,
-    7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 15, 14, 15, 18, 17, 16, 15, 14,
-    16, 15, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8,
-    8, 1, 2, 2, 3, 6, 4, 4, 8, 8, 8, 8, 15, 14, 15, 18, 17, 16, 15, 14, 14, 13, 17, 16,
-    15, 14, 13, 13, 13, 13, 13, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2,
-    2, 2, 2, 2, 2, 2, 4, 4, 8, 8, 1, 4, 4, 8, 8, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7,
-    7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 15, 14, 15, 18, 17, 16, 15,
-    14, 16, 15, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8,
-    8, 8, 8, 1, 2, 2, 3, 6, 4, 4, 8, 8, 8, 8, 15, 14, 15, 18, 17, 16, 15, 14, 14, 13, 13,
-    15, 14, 13, 13, 13, 13, 13, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2,
-    2, 2, 2, 2, 2, 2, 4, 4, 8, 8, 1, 4, 4, 8, 8, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7,
-    7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 15, 14, 15, 18, 17, 16, 15,
-    14, 16, 15, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8,
-    8, 8, 8, 1, 2, 2, 3, 6, 4, 4, 8, 8, 8, 8, 15, 14, 15, 18, 17, 16, 15, 14, 14, 13, 13,
-    13, 13, 13, 20, 19, 18, 17, 16, 19, 18, 17, 16, 15, 14, 13, 12, 11, 10, 9, 8, 7, 6,
-    5, 4, 3, 2, 1, 0, 1, 0, 1, 0,
+    14, 13, 13, 13, 13, 13, 8, 8, 8, 8, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2,
+    3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 15, 14, 15, 18, 17, 16, 15, 14, 16,
+    15, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8,
+    1, 2, 2, 3, 6, 4, 4, 8, 8, 8, 8, 15, 14, 15, 18, 17, 16, 15, 14, 14, 13, 13, 15, 14,
+    13, 13, 13, 13, 13, 8, 8, 8, 8, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4,
+    7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 15, 14, 15, 18, 17, 16, 15, 14, 16, 15, 6,
+    6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2,
+    2, 3, 6, 4, 4, 8, 8, 8, 8, 15, 14, 15, 18, 17, 16, 15, 14, 14, 13, 17, 16, 15, 14,
+    13, 13, 13, 13, 13, 8, 8, 8, 8, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4,
+    7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 15, 14, 15, 18, 17, 16, 15, 14, 16, 15, 6,
+    6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2,
+    2, 3, 6, 4, 4, 8, 8, 8, 8, 15, 14, 15, 18, 17, 16, 15, 14, 14, 13, 13, 15, 14, 13,
+    13, 13, 13, 13, 8, 8, 8, 8, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7,
+    8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 15, 14, 15, 18, 17, 16, 15, 14, 16, 15, 6, 6,
+    6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2,
+    3, 6, 4, 4, 8, 8, 8, 8, 15, 14, 15, 18, 17, 16, 15, 14, 14, 13, 17, 16, 15, 14, 13,
+    13, 13, 13, 13, 8, 8, 8, 8, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7,
+    8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 15, 14, 15, 18, 17, 16, 15, 14, 16, 15, 6, 6,
+    6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2,
+    3, 6, 4, 4, 8, 8, 8, 8, 15, 14, 15, 18, 17, 16, 15, 14, 14, 13, 13, 15, 14, 13, 13,
+    13, 13, 13, 8, 8, 8, 8, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8,
+    8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 15, 14, 15, 18, 17, 16, 15, 14, 16, 15, 6, 6, 6,
+    6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 3,
+    6, 4, 4, 8, 8, 8, 8, 15, 14, 15, 18, 17, 16, 15, 14, 14, 13, 17, 16, 15, 14, 13, 13,
+    13, 13, 13, 8, 8, 8, 8, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8,
+    8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 15, 14, 15, 18, 17, 16, 15, 14, 16, 15, 6, 6, 6,
+    6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 3,
+    6, 4, 4, 8, 8, 8, 8, 15, 14, 15, 18, 17, 16, 15, 14, 14, 13, 13, 15, 14, 13, 13, 13,
+    13, 13, 8, 8, 8, 8, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8,
+    8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 15, 14, 15, 18, 17, 16, 15, 14, 16, 15, 6, 6, 6, 6, 6,
+    6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 4,
+    4, 8, 8, 8, 8, 15, 14, 15, 18, 17, 16, 15, 14, 14, 13, 17, 16, 15, 14, 13, 13, 13,
+    13, 13, 8, 8, 8, 8, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8,
+    8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 15, 14, 15, 18, 17, 16, 15, 14, 16, 15, 6, 6, 6, 6, 6,
+    6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 4,
+    4, 8, 8, 8, 8, 15, 14, 15, 18, 17, 16, 15, 14, 14, 13, 13, 15, 14, 13, 13, 13, 13,
+    13, 8, 8, 8, 8, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8,
+    8, 8, 8, 8, 1, 2, 2, 3, 6, 15, 14, 15, 18, 17, 16, 15, 14, 16, 15, 6, 6, 6, 6, 6, 6,
+    6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 4, 4,
+    8, 8, 8, 8, 15, 14, 15, 18, 17, 16, 15, 14, 14, 13, 17, 16, 15, 14, 13, 13, 13, 13,
+    13, 8, 8, 8, 8, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8,
+    8, 8, 8, 8, 1, 2, 2, 3, 6, 15, 14, 15, 18, 17, 16, 15, 14, 16, 15, 6, 6, 6, 6, 6, 6,
+    6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 4, 4,
+    8, 8, 8, 8, 15, 14, 15, 18, 17, 16, 15, 14, 14, 13, 13, 15, 14, 13, 13, 13, 13, 13,
+    8, 8, 8, 8, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8,
+    8, 8, 8, 1, 2, 2, 3, 6, 15, 14, 15, 18, 17, 16, 15, 14, 16, 15, 6, 6, 6, 6, 6, 6, 6,
+    6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 4, 4, 8,
+    8, 8, 8, 15, 14, 15, 18, 17, 16, 15, 14, 14, 13, 15, 15, 15, 15, 20, 19, 18, 17, 16,
+    19, 18, 17, 16, 15, 14, 13, 12, 11, 10, 9, 8, 7, 6, 5, 4, 3, 2, 1, 0, 1, 0, 1, 0,
 ];
-pub static KKT_HESS_POS: [u32; 5680usize] = [
-    14735, 14732, 14731, 884, 879, 14768, 14801, 14895, 15197, 14802, 14950, 15256, 870,
-    852, 862, 14899, 14954, 15205, 15264, 697, 739, 709, 708, 707, 706, 705, 704, 703,
-    702, 701, 700, 699, 698, 14676, 14703, 14733, 15908, 14671, 14674, 14667, 14668,
-    15041, 15137, 14650, 14704, 14734, 15909, 14698, 14701, 14694, 14695, 15042, 15138,
-    14677, 14735, 15910, 14723, 14726, 14719, 14720, 15043, 15139, 14705, 15915, 15902,
-    15905, 15898, 15899, 15911, 15912, 15884, 438, 600, 434, 435, 14994, 15090, 421, 420,
-    404, 405, 406, 407, 408, 409, 410, 411, 545, 491, 436, 437, 603, 596, 597, 14997,
-    15093, 583, 582, 566, 567, 568, 569, 570, 571, 572, 573, 602, 601, 598, 599, 244,
-    289, 14990, 15086, 232, 231, 217, 218, 219, 220, 221, 222, 223, 224, 541, 487, 335,
-    382, 290, 14991, 15087, 277, 276, 262, 263, 264, 265, 266, 267, 268, 269, 542, 488,
-    336, 383, 15050, 14986, 14985, 14975, 14976, 14977, 14978, 14979, 14980, 14981,
-    14982, 14973, 14996, 14995, 14992, 14993, 15147, 15082, 15081, 15071, 15072, 15073,
-    15074, 15075, 15076, 15077, 15078, 15069, 15092, 15091, 15088, 15089, 72, 68, 54,
-    503, 449, 297, 344, 547, 546, 543, 544, 492, 489, 490, 337, 384, 385, 14676, 14703,
-    14733, 15908, 14673, 14672, 14669, 14670, 15351, 15451, 14662, 14704, 14734, 15909,
-    14700, 14699, 14696, 14697, 15352, 15452, 14689, 14735, 15910, 14725, 14724, 14721,
-    14722, 15353, 15453, 14714, 15915, 15904, 15903, 15900, 15901, 15913, 15914, 15893,
-    547, 546, 543, 544, 15306, 15406, 536, 535, 525, 526, 527, 528, 529, 530, 531, 532,
-    545, 602, 541, 542, 492, 489, 490, 15305, 15405, 482, 481, 471, 472, 473, 474, 475,
-    476, 477, 478, 491, 601, 487, 488, 337, 384, 15302, 15402, 330, 329, 319, 320, 321,
-    322, 323, 324, 325, 326, 436, 598, 335, 336, 385, 15303, 15403, 377, 376, 366, 367,
-    368, 369, 370, 371, 372, 373, 437, 599, 382, 383, 15364, 15296, 15295, 15285, 15286,
-    15287, 15288, 15289, 15290, 15291, 15292, 15283, 15304, 15307, 15300, 15301, 15465,
-    15396, 15395, 15385, 15386, 15387, 15388, 15389, 15390, 15391, 15392, 15383, 15404,
-    15407, 15400, 15401, 169, 165, 157, 431, 593, 241, 286, 438, 600, 434, 435, 603, 596,
-    597, 244, 289, 290, 14825, 14819, 14822, 888, 892, 14541, 14582, 14537, 14539, 14583,
-    14581, 14579, 848, 834, 866, 14332, 14500, 14443, 14387, 13681, 13723, 13693, 13692,
-    13691, 13690, 13689, 13688, 13687, 13686, 13685, 13684, 13683, 13682, 14768, 14801,
-    14823, 14842, 14895, 14949, 15044, 15140, 15556, 15659, 14736, 14802, 14824, 14843,
-    14896, 14950, 15045, 15141, 15557, 15660, 14769, 14825, 14844, 14897, 14951, 15046,
-    15142, 15558, 15661, 14803, 14845, 14898, 14952, 15047, 15143, 15559, 15662, 14826,
-    14899, 14953, 15048, 15144, 15560, 15663, 14880, 14879, 14863, 14864, 14865, 14866,
-    14867, 14868, 14869, 14870, 15201, 15259, 15358, 15458, 14954, 15049, 15145, 15561,
-    15664, 14934, 14933, 14917, 14918, 14919, 14920, 14921, 14922, 14923, 14924, 15202,
-    15260, 15359, 15459, 15050, 15146, 15562, 15665, 15029, 15028, 15014, 15015, 15016,
-    15017, 15018, 15019, 15020, 15021, 15203, 15261, 15360, 15460, 15147, 15563, 15666,
-    15125, 15124, 15110, 15111, 15112, 15113, 15114, 15115, 15116, 15117, 15204, 15262,
-    15361, 15461, 15568, 15496, 15495, 15485, 15486, 15487, 15488, 15489, 15490, 15491,
-    15492, 15483, 15564, 15565, 15566, 15567, 15672, 15599, 15598, 15588, 15589, 15590,
-    15591, 15592, 15593, 15594, 15595, 15586, 15667, 15668, 15669, 15670, 666, 662, 648,
-    15157, 15215, 15314, 15414, 15205, 15263, 15362, 15462, 15264, 15363, 15463, 15364,
-    15464, 15465, 14768, 14801, 14823, 14842, 15197, 15255, 15354, 15454, 15763, 15868,
-    14761, 14802, 14824, 14843, 15198, 15256, 15355, 15455, 15764, 15869, 14794, 14825,
-    14844, 15199, 15257, 15356, 15456, 15765, 15870, 14812, 14845, 15200, 15258, 15357,
-    15457, 15766, 15871, 14835, 15205, 15263, 15362, 15462, 15771, 15876, 15191, 15190,
-    15180, 15181, 15182, 15183, 15184, 15185, 15186, 15187, 15201, 15202, 15203, 15204,
-    15264, 15363, 15463, 15772, 15877, 15249, 15248, 15238, 15239, 15240, 15241, 15242,
-    15243, 15244, 15245, 15259, 15260, 15261, 15262, 15364, 15464, 15773, 15878, 15346,
-    15345, 15335, 15336, 15337, 15338, 15339, 15340, 15341, 15342, 15358, 15359, 15360,
-    15361, 15465, 15774, 15879, 15446, 15445, 15435, 15436, 15437, 15438, 15439, 15440,
-    15441, 15442, 15458, 15459, 15460, 15461, 15777, 15703, 15702, 15692, 15693, 15694,
-    15695, 15696, 15697, 15698, 15699, 15690, 15767, 15768, 15769, 15770, 15883, 15808,
-    15807, 15797, 15798, 15799, 15800, 15801, 15802, 15803, 15804, 15795, 15872, 15873,
-    15874, 15875, 801, 797, 789, 14891, 14945, 15038, 15134, 14899, 14953, 15048, 15144,
-    14954, 15049, 15145, 15050, 15146, 15147, 14613, 14587, 14648, 14645, 14649, 13379,
-    13417, 13497, 13614, 13418, 13675, 13556, 921, 903, 844, 13500, 13680, 13619, 13559,
-    12719, 12761, 12731, 12730, 12729, 12728, 12727, 12726, 12725, 12724, 12723, 12722,
-    12721, 12720, 14541, 14582, 14611, 14638, 14537, 14540, 15552, 15655, 14535, 14536,
-    14530, 14583, 14612, 14639, 14578, 14581, 15553, 15656, 14576, 14577, 14571, 14613,
-    14640, 14607, 14610, 15554, 15657, 14605, 14606, 14600, 14641, 14634, 14637, 15555,
-    15658, 14632, 14633, 14627, 14332, 14497, 15548, 15651, 14330, 14331, 14325, 14324,
-    14308, 14309, 14310, 14311, 14312, 14313, 14314, 14315, 14441, 14386, 15755, 15860,
-    14500, 15551, 15654, 14495, 14496, 14490, 14489, 14473, 14474, 14475, 14476, 14477,
-    14478, 14479, 14480, 14499, 14498, 15758, 15863, 15568, 15671, 15546, 15547, 15541,
-    15540, 15526, 15527, 15528, 15529, 15530, 15531, 15532, 15533, 15550, 15549, 15775,
-    15880, 15672, 15649, 15650, 15644, 15643, 15629, 15630, 15631, 15632, 15633, 15634,
-    15635, 15636, 15653, 15652, 15776, 15881, 14184, 14180, 14179, 14169, 14170, 14171,
-    14172, 14173, 14174, 14175, 14176, 14167, 14439, 14384, 15753, 15858, 14278, 14273,
-    14272, 14262, 14263, 14264, 14265, 14266, 14267, 14268, 14269, 14260, 14440, 14385,
-    15754, 15859, 14061, 14057, 14043, 14436, 14381, 15750, 15855, 14443, 14442, 15757,
-    15862, 14387, 15756, 15861, 15777, 15882, 15883, 14541, 14582, 14611, 14638, 14539,
-    14538, 15759, 15864, 14528, 14529, 14523, 14583, 14612, 14639, 14580, 14579, 15760,
-    15865, 14569, 14570, 14564, 14613, 14640, 14609, 14608, 15761, 15866, 14598, 14599,
-    14593, 14641, 14636, 14635, 15762, 15867, 14625, 14626, 14620, 14443, 14442, 15757,
-    15862, 14426, 14427, 14421, 14420, 14410, 14411, 14412, 14413, 14414, 14415, 14416,
-    14417, 14441, 14499, 15550, 15653, 14387, 15756, 15861, 14371, 14372, 14366, 14365,
-    14355, 14356, 14357, 14358, 14359, 14360, 14361, 14362, 14386, 14498, 15549, 15652,
-    15777, 15882, 15742, 15743, 15737, 15736, 15726, 15727, 15728, 15729, 15730, 15731,
-    15732, 15733, 15755, 15758, 15775, 15776, 15883, 15847, 15848, 15842, 15841, 15831,
-    15832, 15833, 15834, 15835, 15836, 15837, 15838, 15860, 15863, 15880, 15881, 13906,
-    13902, 13901, 13891, 13892, 13893, 13894, 13895, 13896, 13897, 13898, 13889, 14290,
-    14455, 15508, 15611, 13998, 13993, 13992, 13982, 13983, 13984, 13985, 13986, 13987,
-    13988, 13989, 13980, 14291, 14456, 15509, 15612, 13785, 13781, 13773, 14287, 14452,
-    15505, 15608, 14332, 14497, 15548, 15651, 14500, 15551, 15654, 15568, 15671, 15672,
-    13341, 13321, 13322, 948, 949, 12384, 12421, 12534, 12651, 12422, 12712, 12593, 929,
-    934, 917, 12538, 12718, 12657, 12597, 11750, 11792, 11762, 11761, 11760, 11759,
-    11758, 11757, 11756, 11755, 11754, 11753, 11752, 11751, 13379, 13417, 13378, 13440,
-    13497, 13674, 14141, 14234, 13376, 13377, 13371, 13418, 13416, 13441, 13498, 13675,
-    14142, 14235, 13414, 13415, 13409, 13341, 13439, 13496, 13673, 14140, 14233, 13339,
-    13340, 13334, 13442, 13499, 13676, 14143, 14236, 13437, 13438, 13432, 13500, 13677,
-    14144, 14237, 13494, 13495, 13489, 13488, 13472, 13473, 13474, 13475, 13476, 13477,
-    13478, 13479, 13617, 13558, 13868, 13959, 13680, 14147, 14240, 13671, 13672, 13666,
-    13665, 13649, 13650, 13651, 13652, 13653, 13654, 13655, 13656, 13679, 13678, 13871,
-    13962, 14184, 14277, 14138, 14139, 14133, 14132, 14118, 14119, 14120, 14121, 14122,
-    14123, 14124, 14125, 14146, 14145, 14148, 14149, 14278, 14231, 14232, 14226, 14225,
-    14211, 14212, 14213, 14214, 14215, 14216, 14217, 14218, 14239, 14238, 14241, 14242,
-    13222, 13218, 13217, 13207, 13208, 13209, 13210, 13211, 13212, 13213, 13214, 13205,
-    13611, 13552, 13862, 13953, 13316, 13311, 13310, 13300, 13301, 13302, 13303, 13304,
-    13305, 13306, 13307, 13298, 13612, 13553, 13863, 13954, 13099, 13095, 13081, 13608,
-    13549, 13859, 13950, 13619, 13618, 13870, 13961, 13559, 13869, 13960, 13906, 13997,
-    13998, 13379, 13417, 13378, 13440, 13614, 13555, 13865, 13956, 13369, 13370, 13364,
-    13418, 13416, 13441, 13615, 13556, 13866, 13957, 13407, 13408, 13402, 13341, 13439,
-    13613, 13554, 13864, 13955, 13332, 13333, 13327, 13442, 13616, 13557, 13867, 13958,
-    13430, 13431, 13425, 13619, 13618, 13870, 13961, 13598, 13599, 13593, 13592, 13582,
-    13583, 13584, 13585, 13586, 13587, 13588, 13589, 13617, 13679, 14146, 14239, 13559,
-    13869, 13960, 13539, 13540, 13534, 13533, 13523, 13524, 13525, 13526, 13527, 13528,
-    13529, 13530, 13558, 13678, 14145, 14238, 13906, 13997, 13851, 13852, 13846, 13845,
-    13835, 13836, 13837, 13838, 13839, 13840, 13841, 13842, 13868, 13871, 14148, 14241,
-    13998, 13942, 13943, 13937, 13936, 13926, 13927, 13928, 13929, 13930, 13931, 13932,
-    13933, 13959, 13962, 14149, 14242, 12944, 12940, 12939, 12929, 12930, 12931, 12932,
-    12933, 12934, 12935, 12936, 12927, 13454, 13631, 14100, 14193, 13036, 13031, 13030,
-    13020, 13021, 13022, 13023, 13024, 13025, 13026, 13027, 13018, 13455, 13632, 14101,
-    14194, 12823, 12819, 12811, 13451, 13628, 14097, 14190, 13500, 13677, 14144, 14237,
-    13680, 14147, 14240, 14184, 14277, 14278, 12448, 12426, 12479, 12476, 12480, 11448,
-    11486, 11566, 11683, 11487, 11744, 11625, 974, 956, 925, 11569, 11749, 11688, 11628,
-    10788, 10830, 10800, 10799, 10798, 10797, 10796, 10795, 10794, 10793, 10792, 10791,
-    10790, 10789, 12384, 12421, 12446, 12469, 12534, 12711, 13178, 13271, 12382, 12383,
-    12377, 12422, 12447, 12470, 12535, 12712, 13179, 13272, 12419, 12420, 12414, 12448,
-    12471, 12536, 12713, 13180, 13273, 12444, 12445, 12439, 12472, 12537, 12714, 13181,
-    13274, 12467, 12468, 12462, 12538, 12715, 13182, 13275, 12532, 12533, 12527, 12526,
-    12510, 12511, 12512, 12513, 12514, 12515, 12516, 12517, 12655, 12596, 12906, 12997,
-    12718, 13185, 13278, 12709, 12710, 12704, 12703, 12687, 12688, 12689, 12690, 12691,
-    12692, 12693, 12694, 12717, 12716, 12909, 13000, 13222, 13315, 13176, 13177, 13171,
-    13170, 13156, 13157, 13158, 13159, 13160, 13161, 13162, 13163, 13184, 13183, 13186,
-    13187, 13316, 13269, 13270, 13264, 13263, 13249, 13250, 13251, 13252, 13253, 13254,
-    13255, 13256, 13277, 13276, 13279, 13280, 12253, 12249, 12248, 12238, 12239, 12240,
-    12241, 12242, 12243, 12244, 12245, 12236, 12649, 12590, 12900, 12991, 12347, 12342,
-    12341, 12331, 12332, 12333, 12334, 12335, 12336, 12337, 12338, 12329, 12650, 12591,
-    12901, 12992, 12130, 12126, 12112, 12646, 12587, 12897, 12988, 12657, 12656, 12908,
-    12999, 12597, 12907, 12998, 12944, 13035, 13036, 12384, 12421, 12446, 12469, 12651,
-    12592, 12902, 12993, 12375, 12376, 12370, 12422, 12447, 12470, 12652, 12593, 12903,
-    12994, 12412, 12413, 12407, 12448, 12471, 12653, 12594, 12904, 12995, 12437, 12438,
-    12432, 12472, 12654, 12595, 12905, 12996, 12460, 12461, 12455, 12657, 12656, 12908,
-    12999, 12636, 12637, 12631, 12630, 12620, 12621, 12622, 12623, 12624, 12625, 12626,
-    12627, 12655, 12717, 13184, 13277, 12597, 12907, 12998, 12577, 12578, 12572, 12571,
-    12561, 12562, 12563, 12564, 12565, 12566, 12567, 12568, 12596, 12716, 13183, 13276,
-    12944, 13035, 12889, 12890, 12884, 12883, 12873, 12874, 12875, 12876, 12877, 12878,
-    12879, 12880, 12906, 12909, 13186, 13279, 13036, 12980, 12981, 12975, 12974, 12964,
-    12965, 12966, 12967, 12968, 12969, 12970, 12971, 12997, 13000, 13187, 13280, 11975,
-    11971, 11970, 11960, 11961, 11962, 11963, 11964, 11965, 11966, 11967, 11958, 12492,
-    12669, 13138, 13231, 12067, 12062, 12061, 12051, 12052, 12053, 12054, 12055, 12056,
-    12057, 12058, 12049, 12493, 12670, 13139, 13232, 11854, 11850, 11842, 12489, 12666,
-    13135, 13228, 12538, 12715, 13182, 13275, 12718, 13185, 13278, 13222, 13315, 13316,
-    11410, 11390, 11391, 1001, 1002, 10453, 10490, 10603, 10720, 10491, 10781, 10662,
-    982, 987, 970, 10607, 10787, 10726, 10666, 9819, 9861, 9831, 9830, 9829, 9828, 9827,
-    9826, 9825, 9824, 9823, 9822, 9821, 9820, 11448, 11486, 11447, 11509, 11566, 11743,
-    12210, 12303, 11445, 11446, 11440, 11487, 11485, 11510, 11567, 11744, 12211, 12304,
-    11483, 11484, 11478, 11410, 11508, 11565, 11742, 12209, 12302, 11408, 11409, 11403,
-    11511, 11568, 11745, 12212, 12305, 11506, 11507, 11501, 11569, 11746, 12213, 12306,
-    11563, 11564, 11558, 11557, 11541, 11542, 11543, 11544, 11545, 11546, 11547, 11548,
-    11686, 11627, 11937, 12028, 11749, 12216, 12309, 11740, 11741, 11735, 11734, 11718,
-    11719, 11720, 11721, 11722, 11723, 11724, 11725, 11748, 11747, 11940, 12031, 12253,
-    12346, 12207, 12208, 12202, 12201, 12187, 12188, 12189, 12190, 12191, 12192, 12193,
-    12194, 12215, 12214, 12217, 12218, 12347, 12300, 12301, 12295, 12294, 12280, 12281,
-    12282, 12283, 12284, 12285, 12286, 12287, 12308, 12307, 12310, 12311, 11291, 11287,
-    11286, 11276, 11277, 11278, 11279, 11280, 11281, 11282, 11283, 11274, 11680, 11621,
-    11931, 12022, 11385, 11380, 11379, 11369, 11370, 11371, 11372, 11373, 11374, 11375,
-    11376, 11367, 11681, 11622, 11932, 12023, 11168, 11164, 11150, 11677, 11618, 11928,
-    12019, 11688, 11687, 11939, 12030, 11628, 11938, 12029, 11975, 12066, 12067, 11448,
-    11486, 11447, 11509, 11683, 11624, 11934, 12025, 11438, 11439, 11433, 11487, 11485,
-    11510, 11684, 11625, 11935, 12026, 11476, 11477, 11471, 11410, 11508, 11682, 11623,
-    11933, 12024, 11401, 11402, 11396, 11511, 11685, 11626, 11936, 12027, 11499, 11500,
-    11494, 11688, 11687, 11939, 12030, 11667, 11668, 11662, 11661, 11651, 11652, 11653,
-    11654, 11655, 11656, 11657, 11658, 11686, 11748, 12215, 12308, 11628, 11938, 12029,
-    11608, 11609, 11603, 11602, 11592, 11593, 11594, 11595, 11596, 11597, 11598, 11599,
-    11627, 11747, 12214, 12307, 11975, 12066, 11920, 11921, 11915, 11914, 11904, 11905,
-    11906, 11907, 11908, 11909, 11910, 11911, 11937, 11940, 12217, 12310, 12067, 12011,
-    12012, 12006, 12005, 11995, 11996, 11997, 11998, 11999, 12000, 12001, 12002, 12028,
-    12031, 12218, 12311, 11013, 11009, 11008, 10998, 10999, 11000, 11001, 11002, 11003,
-    11004, 11005, 10996, 11523, 11700, 12169, 12262, 11105, 11100, 11099, 11089, 11090,
-    11091, 11092, 11093, 11094, 11095, 11096, 11087, 11524, 11701, 12170, 12263, 10892,
-    10888, 10880, 11520, 11697, 12166, 12259, 11569, 11746, 12213, 12306, 11749, 12216,
-    12309, 12253, 12346, 12347, 10517, 10495, 10548, 10545, 10549, 9517, 9555, 9635,
-    9752, 9556, 9813, 9694, 1027, 1009, 978, 9638, 9818, 9757, 9697, 8857, 8899, 8869,
-    8868, 8867, 8866, 8865, 8864, 8863, 8862, 8861, 8860, 8859, 8858, 10453, 10490,
-    10515, 10538, 10603, 10780, 11247, 11340, 10451, 10452, 10446, 10491, 10516, 10539,
-    10604, 10781, 11248, 11341, 10488, 10489, 10483, 10517, 10540, 10605, 10782, 11249,
-    11342, 10513, 10514, 10508, 10541, 10606, 10783, 11250, 11343, 10536, 10537, 10531,
-    10607, 10784, 11251, 11344, 10601, 10602, 10596, 10595, 10579, 10580, 10581, 10582,
-    10583, 10584, 10585, 10586, 10724, 10665, 10975, 11066, 10787, 11254, 11347, 10778,
-    10779, 10773, 10772, 10756, 10757, 10758, 10759, 10760, 10761, 10762, 10763, 10786,
-    10785, 10978, 11069, 11291, 11384, 11245, 11246, 11240, 11239, 11225, 11226, 11227,
-    11228, 11229, 11230, 11231, 11232, 11253, 11252, 11255, 11256, 11385, 11338, 11339,
-    11333, 11332, 11318, 11319, 11320, 11321, 11322, 11323, 11324, 11325, 11346, 11345,
-    11348, 11349, 10322, 10318, 10317, 10307, 10308, 10309, 10310, 10311, 10312, 10313,
-    10314, 10305, 10718, 10659, 10969, 11060, 10416, 10411, 10410, 10400, 10401, 10402,
-    10403, 10404, 10405, 10406, 10407, 10398, 10719, 10660, 10970, 11061, 10199, 10195,
-    10181, 10715, 10656, 10966, 11057, 10726, 10725, 10977, 11068, 10666, 10976, 11067,
-    11013, 11104, 11105, 10453, 10490, 10515, 10538, 10720, 10661, 10971, 11062, 10444,
-    10445, 10439, 10491, 10516, 10539, 10721, 10662, 10972, 11063, 10481, 10482, 10476,
-    10517, 10540, 10722, 10663, 10973, 11064, 10506, 10507, 10501, 10541, 10723, 10664,
-    10974, 11065, 10529, 10530, 10524, 10726, 10725, 10977, 11068, 10705, 10706, 10700,
-    10699, 10689, 10690, 10691, 10692, 10693, 10694, 10695, 10696, 10724, 10786, 11253,
-    11346, 10666, 10976, 11067, 10646, 10647, 10641, 10640, 10630, 10631, 10632, 10633,
-    10634, 10635, 10636, 10637, 10665, 10785, 11252, 11345, 11013, 11104, 10958, 10959,
-    10953, 10952, 10942, 10943, 10944, 10945, 10946, 10947, 10948, 10949, 10975, 10978,
-    11255, 11348, 11105, 11049, 11050, 11044, 11043, 11033, 11034, 11035, 11036, 11037,
-    11038, 11039, 11040, 11066, 11069, 11256, 11349, 10044, 10040, 10039, 10029, 10030,
-    10031, 10032, 10033, 10034, 10035, 10036, 10027, 10561, 10738, 11207, 11300, 10136,
-    10131, 10130, 10120, 10121, 10122, 10123, 10124, 10125, 10126, 10127, 10118, 10562,
-    10739, 11208, 11301, 9923, 9919, 9911, 10558, 10735, 11204, 11297, 10607, 10784,
-    11251, 11344, 10787, 11254, 11347, 11291, 11384, 11385, 9479, 9459, 9460, 1054, 1055,
-    8522, 8559, 8672, 8789, 8560, 8850, 8731, 1035, 1040, 1023, 8676, 8856, 8795, 8735,
-    7888, 7930, 7900, 7899, 7898, 7897, 7896, 7895, 7894, 7893, 7892, 7891, 7890, 7889,
-    9517, 9555, 9516, 9578, 9635, 9812, 10279, 10372, 9514, 9515, 9509, 9556, 9554, 9579,
-    9636, 9813, 10280, 10373, 9552, 9553, 9547, 9479, 9577, 9634, 9811, 10278, 10371,
-    9477, 9478, 9472, 9580, 9637, 9814, 10281, 10374, 9575, 9576, 9570, 9638, 9815,
-    10282, 10375, 9632, 9633, 9627, 9626, 9610, 9611, 9612, 9613, 9614, 9615, 9616, 9617,
-    9755, 9696, 10006, 10097, 9818, 10285, 10378, 9809, 9810, 9804, 9803, 9787, 9788,
-    9789, 9790, 9791, 9792, 9793, 9794, 9817, 9816, 10009, 10100, 10322, 10415, 10276,
-    10277, 10271, 10270, 10256, 10257, 10258, 10259, 10260, 10261, 10262, 10263, 10284,
-    10283, 10286, 10287, 10416, 10369, 10370, 10364, 10363, 10349, 10350, 10351, 10352,
-    10353, 10354, 10355, 10356, 10377, 10376, 10379, 10380, 9360, 9356, 9355, 9345, 9346,
-    9347, 9348, 9349, 9350, 9351, 9352, 9343, 9749, 9690, 10000, 10091, 9454, 9449, 9448,
-    9438, 9439, 9440, 9441, 9442, 9443, 9444, 9445, 9436, 9750, 9691, 10001, 10092, 9237,
-    9233, 9219, 9746, 9687, 9997, 10088, 9757, 9756, 10008, 10099, 9697, 10007, 10098,
-    10044, 10135, 10136, 9517, 9555, 9516, 9578, 9752, 9693, 10003, 10094, 9507, 9508,
-    9502, 9556, 9554, 9579, 9753, 9694, 10004, 10095, 9545, 9546, 9540, 9479, 9577, 9751,
-    9692, 10002, 10093, 9470, 9471, 9465, 9580, 9754, 9695, 10005, 10096, 9568, 9569,
-    9563, 9757, 9756, 10008, 10099, 9736, 9737, 9731, 9730, 9720, 9721, 9722, 9723, 9724,
-    9725, 9726, 9727, 9755, 9817, 10284, 10377, 9697, 10007, 10098, 9677, 9678, 9672,
-    9671, 9661, 9662, 9663, 9664, 9665, 9666, 9667, 9668, 9696, 9816, 10283, 10376,
-    10044, 10135, 9989, 9990, 9984, 9983, 9973, 9974, 9975, 9976, 9977, 9978, 9979, 9980,
-    10006, 10009, 10286, 10379, 10136, 10080, 10081, 10075, 10074, 10064, 10065, 10066,
-    10067, 10068, 10069, 10070, 10071, 10097, 10100, 10287, 10380, 9082, 9078, 9077,
-    9067, 9068, 9069, 9070, 9071, 9072, 9073, 9074, 9065, 9592, 9769, 10238, 10331, 9174,
-    9169, 9168, 9158, 9159, 9160, 9161, 9162, 9163, 9164, 9165, 9156, 9593, 9770, 10239,
-    10332, 8961, 8957, 8949, 9589, 9766, 10235, 10328, 9638, 9815, 10282, 10375, 9818,
-    10285, 10378, 10322, 10415, 10416, 8586, 8564, 8617, 8614, 8618, 7586, 7624, 7704,
-    7821, 7625, 7882, 7763, 1080, 1062, 1031, 7707, 7887, 7826, 7766, 6926, 6968, 6938,
-    6937, 6936, 6935, 6934, 6933, 6932, 6931, 6930, 6929, 6928, 6927, 8522, 8559, 8584,
-    8607, 8672, 8849, 9316, 9409, 8520, 8521, 8515, 8560, 8585, 8608, 8673, 8850, 9317,
-    9410, 8557, 8558, 8552, 8586, 8609, 8674, 8851, 9318, 9411, 8582, 8583, 8577, 8610,
-    8675, 8852, 9319, 9412, 8605, 8606, 8600, 8676, 8853, 9320, 9413, 8670, 8671, 8665,
-    8664, 8648, 8649, 8650, 8651, 8652, 8653, 8654, 8655, 8793, 8734, 9044, 9135, 8856,
-    9323, 9416, 8847, 8848, 8842, 8841, 8825, 8826, 8827, 8828, 8829, 8830, 8831, 8832,
-    8855, 8854, 9047, 9138, 9360, 9453, 9314, 9315, 9309, 9308, 9294, 9295, 9296, 9297,
-    9298, 9299, 9300, 9301, 9322, 9321, 9324, 9325, 9454, 9407, 9408, 9402, 9401, 9387,
-    9388, 9389, 9390, 9391, 9392, 9393, 9394, 9415, 9414, 9417, 9418, 8391, 8387, 8386,
-    8376, 8377, 8378, 8379, 8380, 8381, 8382, 8383, 8374, 8787, 8728, 9038, 9129, 8485,
-    8480, 8479, 8469, 8470, 8471, 8472, 8473, 8474, 8475, 8476, 8467, 8788, 8729, 9039,
-    9130, 8268, 8264, 8250, 8784, 8725, 9035, 9126, 8795, 8794, 9046, 9137, 8735, 9045,
-    9136, 9082, 9173, 9174, 8522, 8559, 8584, 8607, 8789, 8730, 9040, 9131, 8513, 8514,
-    8508, 8560, 8585, 8608, 8790, 8731, 9041, 9132, 8550, 8551, 8545, 8586, 8609, 8791,
-    8732, 9042, 9133, 8575, 8576, 8570, 8610, 8792, 8733, 9043, 9134, 8598, 8599, 8593,
-    8795, 8794, 9046, 9137, 8774, 8775, 8769, 8768, 8758, 8759, 8760, 8761, 8762, 8763,
-    8764, 8765, 8793, 8855, 9322, 9415, 8735, 9045, 9136, 8715, 8716, 8710, 8709, 8699,
-    8700, 8701, 8702, 8703, 8704, 8705, 8706, 8734, 8854, 9321, 9414, 9082, 9173, 9027,
-    9028, 9022, 9021, 9011, 9012, 9013, 9014, 9015, 9016, 9017, 9018, 9044, 9047, 9324,
-    9417, 9174, 9118, 9119, 9113, 9112, 9102, 9103, 9104, 9105, 9106, 9107, 9108, 9109,
-    9135, 9138, 9325, 9418, 8113, 8109, 8108, 8098, 8099, 8100, 8101, 8102, 8103, 8104,
-    8105, 8096, 8630, 8807, 9276, 9369, 8205, 8200, 8199, 8189, 8190, 8191, 8192, 8193,
-    8194, 8195, 8196, 8187, 8631, 8808, 9277, 9370, 7992, 7988, 7980, 8627, 8804, 9273,
-    9366, 8676, 8853, 9320, 9413, 8856, 9323, 9416, 9360, 9453, 9454, 7548, 7528, 7529,
-    1107, 1108, 6591, 6628, 6741, 6858, 6629, 6919, 6800, 1088, 1093, 1076, 6745, 6925,
-    6864, 6804, 5957, 5999, 5969, 5968, 5967, 5966, 5965, 5964, 5963, 5962, 5961, 5960,
-    5959, 5958, 7586, 7624, 7585, 7647, 7704, 7881, 8348, 8441, 7583, 7584, 7578, 7625,
-    7623, 7648, 7705, 7882, 8349, 8442, 7621, 7622, 7616, 7548, 7646, 7703, 7880, 8347,
-    8440, 7546, 7547, 7541, 7649, 7706, 7883, 8350, 8443, 7644, 7645, 7639, 7707, 7884,
-    8351, 8444, 7701, 7702, 7696, 7695, 7679, 7680, 7681, 7682, 7683, 7684, 7685, 7686,
-    7824, 7765, 8075, 8166, 7887, 8354, 8447, 7878, 7879, 7873, 7872, 7856, 7857, 7858,
-    7859, 7860, 7861, 7862, 7863, 7886, 7885, 8078, 8169, 8391, 8484, 8345, 8346, 8340,
-    8339, 8325, 8326, 8327, 8328, 8329, 8330, 8331, 8332, 8353, 8352, 8355, 8356, 8485,
-    8438, 8439, 8433, 8432, 8418, 8419, 8420, 8421, 8422, 8423, 8424, 8425, 8446, 8445,
-    8448, 8449, 7429, 7425, 7424, 7414, 7415, 7416, 7417, 7418, 7419, 7420, 7421, 7412,
-    7818, 7759, 8069, 8160, 7523, 7518, 7517, 7507, 7508, 7509, 7510, 7511, 7512, 7513,
-    7514, 7505, 7819, 7760, 8070, 8161, 7306, 7302, 7288, 7815, 7756, 8066, 8157, 7826,
-    7825, 8077, 8168, 7766, 8076, 8167, 8113, 8204, 8205, 7586, 7624, 7585, 7647, 7821,
-    7762, 8072, 8163, 7576, 7577, 7571, 7625, 7623, 7648, 7822, 7763, 8073, 8164, 7614,
-    7615, 7609, 7548, 7646, 7820, 7761, 8071, 8162, 7539, 7540, 7534, 7649, 7823, 7764,
-    8074, 8165, 7637, 7638, 7632, 7826, 7825, 8077, 8168, 7805, 7806, 7800, 7799, 7789,
-    7790, 7791, 7792, 7793, 7794, 7795, 7796, 7824, 7886, 8353, 8446, 7766, 8076, 8167,
-    7746, 7747, 7741, 7740, 7730, 7731, 7732, 7733, 7734, 7735, 7736, 7737, 7765, 7885,
-    8352, 8445, 8113, 8204, 8058, 8059, 8053, 8052, 8042, 8043, 8044, 8045, 8046, 8047,
-    8048, 8049, 8075, 8078, 8355, 8448, 8205, 8149, 8150, 8144, 8143, 8133, 8134, 8135,
-    8136, 8137, 8138, 8139, 8140, 8166, 8169, 8356, 8449, 7151, 7147, 7146, 7136, 7137,
-    7138, 7139, 7140, 7141, 7142, 7143, 7134, 7661, 7838, 8307, 8400, 7243, 7238, 7237,
-    7227, 7228, 7229, 7230, 7231, 7232, 7233, 7234, 7225, 7662, 7839, 8308, 8401, 7030,
-    7026, 7018, 7658, 7835, 8304, 8397, 7707, 7884, 8351, 8444, 7887, 8354, 8447, 8391,
-    8484, 8485, 6655, 6633, 6686, 6683, 6687, 5655, 5693, 5773, 5890, 5694, 5951, 5832,
-    1133, 1115, 1084, 5776, 5956, 5895, 5835, 4995, 5037, 5007, 5006, 5005, 5004, 5003,
-    5002, 5001, 5000, 4999, 4998, 4997, 4996, 6591, 6628, 6653, 6676, 6741, 6918, 7385,
-    7478, 6589, 6590, 6584, 6629, 6654, 6677, 6742, 6919, 7386, 7479, 6626, 6627, 6621,
-    6655, 6678, 6743, 6920, 7387, 7480, 6651, 6652, 6646, 6679, 6744, 6921, 7388, 7481,
-    6674, 6675, 6669, 6745, 6922, 7389, 7482, 6739, 6740, 6734, 6733, 6717, 6718, 6719,
-    6720, 6721, 6722, 6723, 6724, 6862, 6803, 7113, 7204, 6925, 7392, 7485, 6916, 6917,
-    6911, 6910, 6894, 6895, 6896, 6897, 6898, 6899, 6900, 6901, 6924, 6923, 7116, 7207,
-    7429, 7522, 7383, 7384, 7378, 7377, 7363, 7364, 7365, 7366, 7367, 7368, 7369, 7370,
-    7391, 7390, 7393, 7394, 7523, 7476, 7477, 7471, 7470, 7456, 7457, 7458, 7459, 7460,
-    7461, 7462, 7463, 7484, 7483, 7486, 7487, 6460, 6456, 6455, 6445, 6446, 6447, 6448,
-    6449, 6450, 6451, 6452, 6443, 6856, 6797, 7107, 7198, 6554, 6549, 6548, 6538, 6539,
-    6540, 6541, 6542, 6543, 6544, 6545, 6536, 6857, 6798, 7108, 7199, 6337, 6333, 6319,
-    6853, 6794, 7104, 7195, 6864, 6863, 7115, 7206, 6804, 7114, 7205, 7151, 7242, 7243,
-    6591, 6628, 6653, 6676, 6858, 6799, 7109, 7200, 6582, 6583, 6577, 6629, 6654, 6677,
-    6859, 6800, 7110, 7201, 6619, 6620, 6614, 6655, 6678, 6860, 6801, 7111, 7202, 6644,
-    6645, 6639, 6679, 6861, 6802, 7112, 7203, 6667, 6668, 6662, 6864, 6863, 7115, 7206,
-    6843, 6844, 6838, 6837, 6827, 6828, 6829, 6830, 6831, 6832, 6833, 6834, 6862, 6924,
-    7391, 7484, 6804, 7114, 7205, 6784, 6785, 6779, 6778, 6768, 6769, 6770, 6771, 6772,
-    6773, 6774, 6775, 6803, 6923, 7390, 7483, 7151, 7242, 7096, 7097, 7091, 7090, 7080,
-    7081, 7082, 7083, 7084, 7085, 7086, 7087, 7113, 7116, 7393, 7486, 7243, 7187, 7188,
-    7182, 7181, 7171, 7172, 7173, 7174, 7175, 7176, 7177, 7178, 7204, 7207, 7394, 7487,
-    6182, 6178, 6177, 6167, 6168, 6169, 6170, 6171, 6172, 6173, 6174, 6165, 6699, 6876,
-    7345, 7438, 6274, 6269, 6268, 6258, 6259, 6260, 6261, 6262, 6263, 6264, 6265, 6256,
-    6700, 6877, 7346, 7439, 6061, 6057, 6049, 6696, 6873, 7342, 7435, 6745, 6922, 7389,
-    7482, 6925, 7392, 7485, 7429, 7522, 7523, 5617, 5597, 5598, 1160, 1161, 4660, 4697,
-    4810, 4927, 4698, 4988, 4869, 1141, 1146, 1129, 4814, 4994, 4933, 4873, 4026, 4068,
-    4038, 4037, 4036, 4035, 4034, 4033, 4032, 4031, 4030, 4029, 4028, 4027, 5655, 5693,
-    5654, 5716, 5773, 5950, 6417, 6510, 5652, 5653, 5647, 5694, 5692, 5717, 5774, 5951,
-    6418, 6511, 5690, 5691, 5685, 5617, 5715, 5772, 5949, 6416, 6509, 5615, 5616, 5610,
-    5718, 5775, 5952, 6419, 6512, 5713, 5714, 5708, 5776, 5953, 6420, 6513, 5770, 5771,
-    5765, 5764, 5748, 5749, 5750, 5751, 5752, 5753, 5754, 5755, 5893, 5834, 6144, 6235,
-    5956, 6423, 6516, 5947, 5948, 5942, 5941, 5925, 5926, 5927, 5928, 5929, 5930, 5931,
-    5932, 5955, 5954, 6147, 6238, 6460, 6553, 6414, 6415, 6409, 6408, 6394, 6395, 6396,
-    6397, 6398, 6399, 6400, 6401, 6422, 6421, 6424, 6425, 6554, 6507, 6508, 6502, 6501,
-    6487, 6488, 6489, 6490, 6491, 6492, 6493, 6494, 6515, 6514, 6517, 6518, 5498, 5494,
-    5493, 5483, 5484, 5485, 5486, 5487, 5488, 5489, 5490, 5481, 5887, 5828, 6138, 6229,
-    5592, 5587, 5586, 5576, 5577, 5578, 5579, 5580, 5581, 5582, 5583, 5574, 5888, 5829,
-    6139, 6230, 5375, 5371, 5357, 5884, 5825, 6135, 6226, 5895, 5894, 6146, 6237, 5835,
-    6145, 6236, 6182, 6273, 6274, 5655, 5693, 5654, 5716, 5890, 5831, 6141, 6232, 5645,
-    5646, 5640, 5694, 5692, 5717, 5891, 5832, 6142, 6233, 5683, 5684, 5678, 5617, 5715,
-    5889, 5830, 6140, 6231, 5608, 5609, 5603, 5718, 5892, 5833, 6143, 6234, 5706, 5707,
-    5701, 5895, 5894, 6146, 6237, 5874, 5875, 5869, 5868, 5858, 5859, 5860, 5861, 5862,
-    5863, 5864, 5865, 5893, 5955, 6422, 6515, 5835, 6145, 6236, 5815, 5816, 5810, 5809,
-    5799, 5800, 5801, 5802, 5803, 5804, 5805, 5806, 5834, 5954, 6421, 6514, 6182, 6273,
-    6127, 6128, 6122, 6121, 6111, 6112, 6113, 6114, 6115, 6116, 6117, 6118, 6144, 6147,
-    6424, 6517, 6274, 6218, 6219, 6213, 6212, 6202, 6203, 6204, 6205, 6206, 6207, 6208,
-    6209, 6235, 6238, 6425, 6518, 5220, 5216, 5215, 5205, 5206, 5207, 5208, 5209, 5210,
-    5211, 5212, 5203, 5730, 5907, 6376, 6469, 5312, 5307, 5306, 5296, 5297, 5298, 5299,
-    5300, 5301, 5302, 5303, 5294, 5731, 5908, 6377, 6470, 5099, 5095, 5087, 5727, 5904,
-    6373, 6466, 5776, 5953, 6420, 6513, 5956, 6423, 6516, 6460, 6553, 6554, 4724, 4702,
-    4755, 4752, 4756, 3724, 3762, 3842, 3959, 3763, 4020, 3901, 1186, 1168, 1137, 3845,
-    4025, 3964, 3904, 3064, 3106, 3076, 3075, 3074, 3073, 3072, 3071, 3070, 3069, 3068,
-    3067, 3066, 3065, 4660, 4697, 4722, 4745, 4810, 4987, 5454, 5547, 4658, 4659, 4653,
-    4698, 4723, 4746, 4811, 4988, 5455, 5548, 4695, 4696, 4690, 4724, 4747, 4812, 4989,
-    5456, 5549, 4720, 4721, 4715, 4748, 4813, 4990, 5457, 5550, 4743, 4744, 4738, 4814,
-    4991, 5458, 5551, 4808, 4809, 4803, 4802, 4786, 4787, 4788, 4789, 4790, 4791, 4792,
-    4793, 4931, 4872, 5182, 5273, 4994, 5461, 5554, 4985, 4986, 4980, 4979, 4963, 4964,
-    4965, 4966, 4967, 4968, 4969, 4970, 4993, 4992, 5185, 5276, 5498, 5591, 5452, 5453,
-    5447, 5446, 5432, 5433, 5434, 5435, 5436, 5437, 5438, 5439, 5460, 5459, 5462, 5463,
-    5592, 5545, 5546, 5540, 5539, 5525, 5526, 5527, 5528, 5529, 5530, 5531, 5532, 5553,
-    5552, 5555, 5556, 4529, 4525, 4524, 4514, 4515, 4516, 4517, 4518, 4519, 4520, 4521,
-    4512, 4925, 4866, 5176, 5267, 4623, 4618, 4617, 4607, 4608, 4609, 4610, 4611, 4612,
-    4613, 4614, 4605, 4926, 4867, 5177, 5268, 4406, 4402, 4388, 4922, 4863, 5173, 5264,
-    4933, 4932, 5184, 5275, 4873, 5183, 5274, 5220, 5311, 5312, 4660, 4697, 4722, 4745,
-    4927, 4868, 5178, 5269, 4651, 4652, 4646, 4698, 4723, 4746, 4928, 4869, 5179, 5270,
-    4688, 4689, 4683, 4724, 4747, 4929, 4870, 5180, 5271, 4713, 4714, 4708, 4748, 4930,
-    4871, 5181, 5272, 4736, 4737, 4731, 4933, 4932, 5184, 5275, 4912, 4913, 4907, 4906,
-    4896, 4897, 4898, 4899, 4900, 4901, 4902, 4903, 4931, 4993, 5460, 5553, 4873, 5183,
-    5274, 4853, 4854, 4848, 4847, 4837, 4838, 4839, 4840, 4841, 4842, 4843, 4844, 4872,
-    4992, 5459, 5552, 5220, 5311, 5165, 5166, 5160, 5159, 5149, 5150, 5151, 5152, 5153,
-    5154, 5155, 5156, 5182, 5185, 5462, 5555, 5312, 5256, 5257, 5251, 5250, 5240, 5241,
-    5242, 5243, 5244, 5245, 5246, 5247, 5273, 5276, 5463, 5556, 4251, 4247, 4246, 4236,
-    4237, 4238, 4239, 4240, 4241, 4242, 4243, 4234, 4768, 4945, 5414, 5507, 4343, 4338,
-    4337, 4327, 4328, 4329, 4330, 4331, 4332, 4333, 4334, 4325, 4769, 4946, 5415, 5508,
-    4130, 4126, 4118, 4765, 4942, 5411, 5504, 4814, 4991, 5458, 5551, 4994, 5461, 5554,
-    5498, 5591, 5592, 3686, 3666, 3667, 1213, 1214, 2729, 2766, 2879, 2996, 2767, 3057,
-    2938, 1194, 1199, 1182, 2883, 3063, 3002, 2942, 2095, 2137, 2107, 2106, 2105, 2104,
-    2103, 2102, 2101, 2100, 2099, 2098, 2097, 2096, 3724, 3762, 3723, 3785, 3842, 4019,
-    4486, 4579, 3721, 3722, 3716, 3763, 3761, 3786, 3843, 4020, 4487, 4580, 3759, 3760,
-    3754, 3686, 3784, 3841, 4018, 4485, 4578, 3684, 3685, 3679, 3787, 3844, 4021, 4488,
-    4581, 3782, 3783, 3777, 3845, 4022, 4489, 4582, 3839, 3840, 3834, 3833, 3817, 3818,
-    3819, 3820, 3821, 3822, 3823, 3824, 3962, 3903, 4213, 4304, 4025, 4492, 4585, 4016,
-    4017, 4011, 4010, 3994, 3995, 3996, 3997, 3998, 3999, 4000, 4001, 4024, 4023, 4216,
-    4307, 4529, 4622, 4483, 4484, 4478, 4477, 4463, 4464, 4465, 4466, 4467, 4468, 4469,
-    4470, 4491, 4490, 4493, 4494, 4623, 4576, 4577, 4571, 4570, 4556, 4557, 4558, 4559,
-    4560, 4561, 4562, 4563, 4584, 4583, 4586, 4587, 3567, 3563, 3562, 3552, 3553, 3554,
-    3555, 3556, 3557, 3558, 3559, 3550, 3956, 3897, 4207, 4298, 3661, 3656, 3655, 3645,
-    3646, 3647, 3648, 3649, 3650, 3651, 3652, 3643, 3957, 3898, 4208, 4299, 3444, 3440,
-    3426, 3953, 3894, 4204, 4295, 3964, 3963, 4215, 4306, 3904, 4214, 4305, 4251, 4342,
-    4343, 3724, 3762, 3723, 3785, 3959, 3900, 4210, 4301, 3714, 3715, 3709, 3763, 3761,
-    3786, 3960, 3901, 4211, 4302, 3752, 3753, 3747, 3686, 3784, 3958, 3899, 4209, 4300,
-    3677, 3678, 3672, 3787, 3961, 3902, 4212, 4303, 3775, 3776, 3770, 3964, 3963, 4215,
-    4306, 3943, 3944, 3938, 3937, 3927, 3928, 3929, 3930, 3931, 3932, 3933, 3934, 3962,
-    4024, 4491, 4584, 3904, 4214, 4305, 3884, 3885, 3879, 3878, 3868, 3869, 3870, 3871,
-    3872, 3873, 3874, 3875, 3903, 4023, 4490, 4583, 4251, 4342, 4196, 4197, 4191, 4190,
-    4180, 4181, 4182, 4183, 4184, 4185, 4186, 4187, 4213, 4216, 4493, 4586, 4343, 4287,
-    4288, 4282, 4281, 4271, 4272, 4273, 4274, 4275, 4276, 4277, 4278, 4304, 4307, 4494,
-    4587, 3289, 3285, 3284, 3274, 3275, 3276, 3277, 3278, 3279, 3280, 3281, 3272, 3799,
-    3976, 4445, 4538, 3381, 3376, 3375, 3365, 3366, 3367, 3368, 3369, 3370, 3371, 3372,
-    3363, 3800, 3977, 4446, 4539, 3168, 3164, 3156, 3796, 3973, 4442, 4535, 3845, 4022,
-    4489, 4582, 4025, 4492, 4585, 4529, 4622, 4623, 2793, 2771, 2824, 2821, 2825, 1793,
-    1831, 1911, 2028, 1832, 2089, 1970, 1299, 1221, 1190, 1914, 2094, 2033, 1973, 1359,
-    1401, 1371, 1370, 1369, 1368, 1367, 1366, 1365, 1364, 1363, 1362, 1361, 1360, 2729,
-    2766, 2791, 2814, 2879, 3056, 3523, 3616, 2727, 2728, 2722, 2767, 2792, 2815, 2880,
-    3057, 3524, 3617, 2764, 2765, 2759, 2793, 2816, 2881, 3058, 3525, 3618, 2789, 2790,
-    2784, 2817, 2882, 3059, 3526, 3619, 2812, 2813, 2807, 2883, 3060, 3527, 3620, 2877,
-    2878, 2872, 2871, 2855, 2856, 2857, 2858, 2859, 2860, 2861, 2862, 3000, 2941, 3251,
-    3342, 3063, 3530, 3623, 3054, 3055, 3049, 3048, 3032, 3033, 3034, 3035, 3036, 3037,
-    3038, 3039, 3062, 3061, 3254, 3345, 3567, 3660, 3521, 3522, 3516, 3515, 3501, 3502,
-    3503, 3504, 3505, 3506, 3507, 3508, 3529, 3528, 3531, 3532, 3661, 3614, 3615, 3609,
-    3608, 3594, 3595, 3596, 3597, 3598, 3599, 3600, 3601, 3622, 3621, 3624, 3625, 2598,
-    2594, 2593, 2583, 2584, 2585, 2586, 2587, 2588, 2589, 2590, 2581, 2994, 2935, 3245,
-    3336, 2692, 2687, 2686, 2676, 2677, 2678, 2679, 2680, 2681, 2682, 2683, 2674, 2995,
-    2936, 3246, 3337, 2475, 2471, 2457, 2991, 2932, 3242, 3333, 3002, 3001, 3253, 3344,
-    2942, 3252, 3343, 3289, 3380, 3381, 2729, 2766, 2791, 2814, 2996, 2937, 3247, 3338,
-    2720, 2721, 2715, 2767, 2792, 2815, 2997, 2938, 3248, 3339, 2757, 2758, 2752, 2793,
-    2816, 2998, 2939, 3249, 3340, 2782, 2783, 2777, 2817, 2999, 2940, 3250, 3341, 2805,
-    2806, 2800, 3002, 3001, 3253, 3344, 2981, 2982, 2976, 2975, 2965, 2966, 2967, 2968,
-    2969, 2970, 2971, 2972, 3000, 3062, 3529, 3622, 2942, 3252, 3343, 2922, 2923, 2917,
-    2916, 2906, 2907, 2908, 2909, 2910, 2911, 2912, 2913, 2941, 3061, 3528, 3621, 3289,
-    3380, 3234, 3235, 3229, 3228, 3218, 3219, 3220, 3221, 3222, 3223, 3224, 3225, 3251,
-    3254, 3531, 3624, 3381, 3325, 3326, 3320, 3319, 3309, 3310, 3311, 3312, 3313, 3314,
-    3315, 3316, 3342, 3345, 3532, 3625, 2320, 2316, 2315, 2305, 2306, 2307, 2308, 2309,
-    2310, 2311, 2312, 2303, 2837, 3014, 3483, 3576, 2412, 2407, 2406, 2396, 2397, 2398,
-    2399, 2400, 2401, 2402, 2403, 2394, 2838, 3015, 3484, 3577, 2199, 2195, 2187, 2834,
-    3011, 3480, 3573, 2883, 3060, 3527, 3620, 3063, 3530, 3623, 3567, 3660, 3661, 1755,
-    1734, 1733, 1314, 1311, 1358, 1357, 1340, 1342, 1339, 1322, 1336, 1303, 1289, 1295,
-    1234, 1237, 1245, 1284, 1231, 1242, 1257, 1256, 1255, 1254, 1253, 1252, 1251, 1250,
-    1249, 1248, 1247, 1246, 1793, 1831, 1792, 1854, 1911, 2088, 2555, 2648, 1791, 1790,
-    1785, 1832, 1830, 1855, 1912, 2089, 2556, 2649, 1829, 1828, 1823, 1755, 1853, 1910,
-    2087, 2554, 2647, 1754, 1753, 1748, 1856, 1913, 2090, 2557, 2650, 1852, 1851, 1846,
-    1914, 2091, 2558, 2651, 1909, 1908, 1903, 1902, 1886, 1887, 1888, 1889, 1890, 1891,
-    1892, 1893, 2031, 1972, 2282, 2373, 2094, 2561, 2654, 2086, 2085, 2080, 2079, 2063,
-    2064, 2065, 2066, 2067, 2068, 2069, 2070, 2093, 2092, 2285, 2376, 2598, 2691, 2553,
-    2552, 2547, 2546, 2532, 2533, 2534, 2535, 2536, 2537, 2538, 2539, 2560, 2559, 2562,
-    2563, 2692, 2646, 2645, 2640, 2639, 2625, 2626, 2627, 2628, 2629, 2630, 2631, 2632,
-    2653, 2652, 2655, 2656, 1730, 1726, 1725, 1715, 1716, 1717, 1718, 1719, 1720, 1721,
-    1722, 1713, 2026, 1967, 2277, 2368, 1694, 1690, 1689, 1679, 1680, 1681, 1682, 1683,
-    1684, 1685, 1686, 1677, 2025, 1966, 2276, 2367, 1628, 1624, 1610, 2022, 1963, 2273,
-    2364, 2033, 2032, 2284, 2375, 1973, 2283, 2374, 2320, 2411, 2412, 1793, 1831, 1792,
-    1854, 2028, 1969, 2279, 2370, 1784, 1783, 1778, 1832, 1830, 1855, 2029, 1970, 2280,
-    2371, 1822, 1821, 1816, 1755, 1853, 2027, 1968, 2278, 2369, 1747, 1746, 1741, 1856,
-    2030, 1971, 2281, 2372, 1845, 1844, 1839, 2033, 2032, 2284, 2375, 2013, 2012, 2007,
-    2006, 1996, 1997, 1998, 1999, 2000, 2001, 2002, 2003, 2031, 2093, 2560, 2653, 1973,
-    2283, 2374, 1954, 1953, 1948, 1947, 1937, 1938, 1939, 1940, 1941, 1942, 1943, 1944,
-    1972, 2092, 2559, 2652, 2320, 2411, 2266, 2265, 2260, 2259, 2249, 2250, 2251, 2252,
-    2253, 2254, 2255, 2256, 2282, 2285, 2562, 2655, 2412, 2357, 2356, 2351, 2350, 2340,
-    2341, 2342, 2343, 2344, 2345, 2346, 2347, 2373, 2376, 2563, 2656, 1565, 1561, 1560,
-    1550, 1551, 1552, 1553, 1554, 1555, 1556, 1557, 1548, 1869, 2046, 2515, 2608, 1529,
-    1525, 1524, 1514, 1515, 1516, 1517, 1518, 1519, 1520, 1521, 1512, 1868, 2045, 2514,
-    2607, 1463, 1459, 1451, 1865, 2042, 2511, 2604, 1914, 2091, 2558, 2651, 2094, 2561,
-    2654, 2598, 2691, 2692,
+pub static KKT_HESS_POS: [u32; 6064usize] = [
+    15430, 15543, 15688, 15838, 15996, 16154, 15464, 15592, 15744, 15936, 16056, 16256,
+    15495, 15492, 15491, 940, 935, 15544, 15593, 15689, 15841, 15997, 16157, 15594,
+    15746, 15939, 16058, 16259, 880, 862, 872, 15693, 15845, 15750, 15943, 15847, 15945,
+    16005, 16165, 16066, 16267, 16167, 16269, 602, 608, 883, 910, 913, 918, 891, 890,
+    889, 888, 887, 886, 885, 884, 15430, 15463, 15493, 16716, 15418, 15421, 15414, 15415,
+    15838, 15935, 15398, 15464, 15494, 16717, 15451, 15454, 15447, 15448, 15839, 15936,
+    15431, 15495, 16718, 15483, 15486, 15479, 15480, 15840, 15937, 15465, 16723, 16710,
+    16713, 16706, 16707, 16719, 16720, 16692, 436, 598, 432, 433, 15790, 15887, 419, 418,
+    402, 403, 404, 405, 406, 407, 408, 409, 543, 489, 434, 435, 601, 594, 595, 15793,
+    15890, 581, 580, 564, 565, 566, 567, 568, 569, 570, 571, 600, 599, 596, 597, 242,
+    287, 15786, 15883, 230, 229, 215, 216, 217, 218, 219, 220, 221, 222, 539, 485, 333,
+    380, 288, 15787, 15884, 275, 274, 260, 261, 262, 263, 264, 265, 266, 267, 540, 486,
+    334, 381, 15847, 15782, 15781, 15771, 15772, 15773, 15774, 15775, 15776, 15777,
+    15778, 15769, 15792, 15791, 15788, 15789, 15945, 15879, 15878, 15868, 15869, 15870,
+    15871, 15872, 15873, 15874, 15875, 15866, 15889, 15888, 15885, 15886, 72, 68, 54,
+    501, 447, 295, 342, 545, 544, 541, 542, 490, 487, 488, 335, 382, 383, 15430, 15463,
+    15493, 16716, 15420, 15419, 15416, 15417, 16154, 16255, 15409, 15464, 15494, 16717,
+    15453, 15452, 15449, 15450, 16155, 16256, 15442, 15495, 16718, 15485, 15484, 15481,
+    15482, 16156, 16257, 15474, 16723, 16712, 16711, 16708, 16709, 16721, 16722, 16701,
+    545, 544, 541, 542, 16108, 16209, 534, 533, 523, 524, 525, 526, 527, 528, 529, 530,
+    543, 600, 539, 540, 490, 487, 488, 16107, 16208, 480, 479, 469, 470, 471, 472, 473,
+    474, 475, 476, 489, 599, 485, 486, 335, 382, 16104, 16205, 328, 327, 317, 318, 319,
+    320, 321, 322, 323, 324, 434, 596, 333, 334, 383, 16105, 16206, 375, 374, 364, 365,
+    366, 367, 368, 369, 370, 371, 435, 597, 380, 381, 16167, 16098, 16097, 16087, 16088,
+    16089, 16090, 16091, 16092, 16093, 16094, 16085, 16106, 16109, 16102, 16103, 16269,
+    16199, 16198, 16188, 16189, 16190, 16191, 16192, 16193, 16194, 16195, 16186, 16207,
+    16210, 16203, 16204, 167, 163, 155, 429, 591, 239, 284, 436, 598, 432, 433, 601, 594,
+    595, 242, 287, 288, 15544, 15542, 15540, 16361, 15541, 16570, 15594, 15591, 15590,
+    16466, 15589, 16677, 15617, 15611, 15614, 944, 948, 15274, 15330, 15270, 16357,
+    15272, 16566, 15331, 15329, 16462, 15327, 16673, 858, 800, 876, 15047, 16353, 15218,
+    16460, 16373, 16478, 15160, 16564, 15103, 16669, 16584, 16691, 952, 958, 803, 830,
+    833, 836, 811, 810, 809, 808, 807, 806, 805, 804, 15544, 15593, 15615, 15634, 15689,
+    15745, 15841, 15938, 16361, 16465, 15502, 15594, 15616, 15635, 15690, 15746, 15842,
+    15939, 16362, 16466, 15551, 15617, 15636, 15691, 15747, 15843, 15940, 16363, 16467,
+    15595, 15637, 15692, 15748, 15844, 15941, 16364, 16468, 15618, 15693, 15749, 15845,
+    15942, 16365, 16469, 15675, 15674, 15658, 15659, 15660, 15661, 15662, 15663, 15664,
+    15665, 16001, 16061, 16161, 16262, 15750, 15846, 15943, 16366, 16470, 15731, 15730,
+    15714, 15715, 15716, 15717, 15718, 15719, 15720, 15721, 16002, 16062, 16162, 16263,
+    15847, 15944, 16367, 16471, 15826, 15825, 15811, 15812, 15813, 15814, 15815, 15816,
+    15817, 15818, 16003, 16063, 16163, 16264, 15945, 16368, 16472, 15923, 15922, 15908,
+    15909, 15910, 15911, 15912, 15913, 15914, 15915, 16004, 16064, 16164, 16265, 16373,
+    16300, 16299, 16289, 16290, 16291, 16292, 16293, 16294, 16295, 16296, 16287, 16369,
+    16370, 16371, 16372, 16478, 16404, 16403, 16393, 16394, 16395, 16396, 16397, 16398,
+    16399, 16400, 16391, 16473, 16474, 16475, 16476, 676, 672, 658, 15958, 16018, 16117,
+    16218, 16005, 16065, 16165, 16266, 16066, 16166, 16267, 16167, 16268, 16269, 15544,
+    15593, 15615, 15634, 15997, 16057, 16157, 16258, 16570, 16676, 15511, 15594, 15616,
+    15635, 15998, 16058, 16158, 16259, 16571, 16677, 15560, 15617, 15636, 15999, 16059,
+    16159, 16260, 16572, 16678, 15604, 15637, 16000, 16060, 16160, 16261, 16573, 16679,
+    15627, 16005, 16065, 16165, 16266, 16578, 16684, 15990, 15989, 15979, 15980, 15981,
+    15982, 15983, 15984, 15985, 15986, 16001, 16002, 16003, 16004, 16066, 16166, 16267,
+    16579, 16685, 16050, 16049, 16039, 16040, 16041, 16042, 16043, 16044, 16045, 16046,
+    16061, 16062, 16063, 16064, 16167, 16268, 16580, 16686, 16149, 16148, 16138, 16139,
+    16140, 16141, 16142, 16143, 16144, 16145, 16161, 16162, 16163, 16164, 16269, 16581,
+    16687, 16250, 16249, 16239, 16240, 16241, 16242, 16243, 16244, 16245, 16246, 16262,
+    16263, 16264, 16265, 16584, 16509, 16508, 16498, 16499, 16500, 16501, 16502, 16503,
+    16504, 16505, 16496, 16574, 16575, 16576, 16577, 16691, 16615, 16614, 16604, 16605,
+    16606, 16607, 16608, 16609, 16610, 16611, 16602, 16680, 16681, 16682, 16683, 767,
+    763, 755, 15684, 15740, 15835, 15932, 15693, 15749, 15845, 15942, 15750, 15846,
+    15943, 15847, 15944, 15945, 15274, 15249, 15250, 15268, 15251, 15261, 15331, 15305,
+    15307, 15325, 15306, 15318, 15361, 15335, 15396, 15393, 15397, 14114, 14167, 14248,
+    14854, 14367, 14576, 14168, 14429, 14949, 14308, 14669, 1045, 971, 854, 14251, 14857,
+    14434, 14954, 14897, 14992, 14372, 14581, 14311, 14672, 14617, 14710, 1024, 1030,
+    974, 1001, 1004, 1007, 982, 981, 980, 979, 978, 977, 976, 975, 15274, 15330, 15359,
+    15386, 15270, 15273, 16357, 16461, 15268, 15269, 15263, 15331, 15360, 15387, 15326,
+    15329, 16358, 16462, 15324, 15325, 15319, 15361, 15388, 15355, 15358, 16359, 16463,
+    15353, 15354, 15348, 15389, 15382, 15385, 16360, 16464, 15380, 15381, 15375, 15047,
+    15215, 16353, 16457, 15045, 15046, 15040, 15039, 15023, 15024, 15025, 15026, 15027,
+    15028, 15029, 15030, 15158, 15102, 16562, 16668, 15218, 16356, 16460, 15213, 15214,
+    15208, 15207, 15191, 15192, 15193, 15194, 15195, 15196, 15197, 15198, 15217, 15216,
+    16565, 16671, 16373, 16477, 16351, 16352, 16346, 16345, 16331, 16332, 16333, 16334,
+    16335, 16336, 16337, 16338, 16355, 16354, 16582, 16688, 16478, 16455, 16456, 16450,
+    16449, 16435, 16436, 16437, 16438, 16439, 16440, 16441, 16442, 16459, 16458, 16583,
+    16689, 14897, 14893, 14892, 14882, 14883, 14884, 14885, 14886, 14887, 14888, 14889,
+    14880, 15156, 15100, 16560, 16666, 14992, 14987, 14986, 14976, 14977, 14978, 14979,
+    14980, 14981, 14982, 14983, 14974, 15157, 15101, 16561, 16667, 14773, 14769, 14755,
+    15153, 15097, 16557, 16663, 15160, 15159, 16564, 16670, 15103, 16563, 16669, 16584,
+    16690, 16691, 15274, 15330, 15359, 15386, 15272, 15271, 16566, 16672, 15261, 15262,
+    15256, 15331, 15360, 15387, 15328, 15327, 16567, 16673, 15317, 15318, 15312, 15361,
+    15388, 15357, 15356, 16568, 16674, 15346, 15347, 15341, 15389, 15384, 15383, 16569,
+    16675, 15373, 15374, 15368, 15160, 15159, 16564, 16670, 15143, 15144, 15138, 15137,
+    15127, 15128, 15129, 15130, 15131, 15132, 15133, 15134, 15158, 15217, 16355, 16459,
+    15103, 16563, 16669, 15087, 15088, 15082, 15081, 15071, 15072, 15073, 15074, 15075,
+    15076, 15077, 15078, 15102, 15216, 16354, 16458, 16584, 16690, 16549, 16550, 16544,
+    16543, 16533, 16534, 16535, 16536, 16537, 16538, 16539, 16540, 16562, 16565, 16582,
+    16583, 16691, 16655, 16656, 16650, 16649, 16639, 16640, 16641, 16642, 16643, 16644,
+    16645, 16646, 16668, 16671, 16688, 16689, 14617, 14613, 14612, 14602, 14603, 14604,
+    14605, 14606, 14607, 14608, 14609, 14600, 15005, 15173, 16313, 16417, 14710, 14705,
+    14704, 14694, 14695, 14696, 14697, 14698, 14699, 14700, 14701, 14692, 15006, 15174,
+    16314, 16418, 14495, 14491, 14483, 15002, 15170, 16310, 16414, 15047, 15215, 16353,
+    16457, 15218, 16356, 16460, 16373, 16477, 16478, 14114, 14092, 14093, 14111, 14094,
+    14104, 14168, 14145, 14147, 14165, 14146, 14158, 14061, 14041, 14042, 1116, 1117,
+    13125, 13177, 13291, 13897, 13410, 13619, 13178, 13472, 13992, 13351, 13712, 1053,
+    1058, 1041, 13295, 13901, 13478, 13998, 13941, 14036, 13416, 13625, 13355, 13716,
+    13661, 13754, 1118, 1124, 1061, 1088, 1091, 1094, 1069, 1068, 1067, 1066, 1065, 1064,
+    1063, 1062, 14114, 14167, 14113, 14190, 14248, 14428, 14854, 14948, 14111, 14112,
+    14106, 14168, 14166, 14191, 14249, 14429, 14855, 14949, 14164, 14165, 14159, 14061,
+    14189, 14247, 14427, 14853, 14947, 14059, 14060, 14054, 14192, 14250, 14430, 14856,
+    14950, 14187, 14188, 14182, 14251, 14431, 14857, 14951, 14245, 14246, 14240, 14239,
+    14223, 14224, 14225, 14226, 14227, 14228, 14229, 14230, 14370, 14310, 14579, 14671,
+    14434, 14860, 14954, 14425, 14426, 14420, 14419, 14403, 14404, 14405, 14406, 14407,
+    14408, 14409, 14410, 14433, 14432, 14582, 14674, 14897, 14991, 14851, 14852, 14846,
+    14845, 14831, 14832, 14833, 14834, 14835, 14836, 14837, 14838, 14859, 14858, 14861,
+    14862, 14992, 14945, 14946, 14940, 14939, 14925, 14926, 14927, 14928, 14929, 14930,
+    14931, 14932, 14953, 14952, 14955, 14956, 13941, 13937, 13936, 13926, 13927, 13928,
+    13929, 13930, 13931, 13932, 13933, 13924, 14364, 14304, 14573, 14665, 14036, 14031,
+    14030, 14020, 14021, 14022, 14023, 14024, 14025, 14026, 14027, 14018, 14365, 14305,
+    14574, 14666, 13817, 13813, 13799, 14361, 14301, 14570, 14662, 14372, 14371, 14581,
+    14673, 14311, 14580, 14672, 14617, 14709, 14710, 14114, 14167, 14113, 14190, 14367,
+    14307, 14576, 14668, 14104, 14105, 14099, 14168, 14166, 14191, 14368, 14308, 14577,
+    14669, 14157, 14158, 14152, 14061, 14189, 14366, 14306, 14575, 14667, 14052, 14053,
+    14047, 14192, 14369, 14309, 14578, 14670, 14180, 14181, 14175, 14372, 14371, 14581,
+    14673, 14351, 14352, 14346, 14345, 14335, 14336, 14337, 14338, 14339, 14340, 14341,
+    14342, 14370, 14433, 14859, 14953, 14311, 14580, 14672, 14291, 14292, 14286, 14285,
+    14275, 14276, 14277, 14278, 14279, 14280, 14281, 14282, 14310, 14432, 14858, 14952,
+    14617, 14709, 14562, 14563, 14557, 14556, 14546, 14547, 14548, 14549, 14550, 14551,
+    14552, 14553, 14579, 14582, 14861, 14955, 14710, 14654, 14655, 14649, 14648, 14638,
+    14639, 14640, 14641, 14642, 14643, 14644, 14645, 14671, 14674, 14862, 14956, 13661,
+    13657, 13656, 13646, 13647, 13648, 13649, 13650, 13651, 13652, 13653, 13644, 14205,
+    14385, 14813, 14907, 13754, 13749, 13748, 13738, 13739, 13740, 13741, 13742, 13743,
+    13744, 13745, 13736, 14206, 14386, 14814, 14908, 13539, 13535, 13527, 14202, 14382,
+    14810, 14904, 14251, 14431, 14857, 14951, 14434, 14860, 14954, 14897, 14991, 14992,
+    13125, 13104, 13105, 13123, 13106, 13116, 13178, 13156, 13158, 13176, 13157, 13169,
+    13204, 13182, 13235, 13232, 13236, 12195, 12248, 12329, 12935, 12448, 12657, 12249,
+    12510, 13030, 12389, 12750, 1210, 1136, 1049, 12332, 12938, 12515, 13035, 12978,
+    13073, 12453, 12662, 12392, 12753, 12698, 12791, 1189, 1195, 1139, 1166, 1169, 1172,
+    1147, 1146, 1145, 1144, 1143, 1142, 1141, 1140, 13125, 13177, 13202, 13225, 13291,
+    13471, 13897, 13991, 13123, 13124, 13118, 13178, 13203, 13226, 13292, 13472, 13898,
+    13992, 13175, 13176, 13170, 13204, 13227, 13293, 13473, 13899, 13993, 13200, 13201,
+    13195, 13228, 13294, 13474, 13900, 13994, 13223, 13224, 13218, 13295, 13475, 13901,
+    13995, 13289, 13290, 13284, 13283, 13267, 13268, 13269, 13270, 13271, 13272, 13273,
+    13274, 13414, 13354, 13623, 13715, 13478, 13904, 13998, 13469, 13470, 13464, 13463,
+    13447, 13448, 13449, 13450, 13451, 13452, 13453, 13454, 13477, 13476, 13626, 13718,
+    13941, 14035, 13895, 13896, 13890, 13889, 13875, 13876, 13877, 13878, 13879, 13880,
+    13881, 13882, 13903, 13902, 13905, 13906, 14036, 13989, 13990, 13984, 13983, 13969,
+    13970, 13971, 13972, 13973, 13974, 13975, 13976, 13997, 13996, 13999, 14000, 12978,
+    12974, 12973, 12963, 12964, 12965, 12966, 12967, 12968, 12969, 12970, 12961, 13408,
+    13348, 13617, 13709, 13073, 13068, 13067, 13057, 13058, 13059, 13060, 13061, 13062,
+    13063, 13064, 13055, 13409, 13349, 13618, 13710, 12854, 12850, 12836, 13405, 13345,
+    13614, 13706, 13416, 13415, 13625, 13717, 13355, 13624, 13716, 13661, 13753, 13754,
+    13125, 13177, 13202, 13225, 13410, 13350, 13619, 13711, 13116, 13117, 13111, 13178,
+    13203, 13226, 13411, 13351, 13620, 13712, 13168, 13169, 13163, 13204, 13227, 13412,
+    13352, 13621, 13713, 13193, 13194, 13188, 13228, 13413, 13353, 13622, 13714, 13216,
+    13217, 13211, 13416, 13415, 13625, 13717, 13395, 13396, 13390, 13389, 13379, 13380,
+    13381, 13382, 13383, 13384, 13385, 13386, 13414, 13477, 13903, 13997, 13355, 13624,
+    13716, 13335, 13336, 13330, 13329, 13319, 13320, 13321, 13322, 13323, 13324, 13325,
+    13326, 13354, 13476, 13902, 13996, 13661, 13753, 13606, 13607, 13601, 13600, 13590,
+    13591, 13592, 13593, 13594, 13595, 13596, 13597, 13623, 13626, 13905, 13999, 13754,
+    13698, 13699, 13693, 13692, 13682, 13683, 13684, 13685, 13686, 13687, 13688, 13689,
+    13715, 13718, 13906, 14000, 12698, 12694, 12693, 12683, 12684, 12685, 12686, 12687,
+    12688, 12689, 12690, 12681, 13249, 13429, 13857, 13951, 12791, 12786, 12785, 12775,
+    12776, 12777, 12778, 12779, 12780, 12781, 12782, 12773, 13250, 13430, 13858, 13952,
+    12576, 12572, 12564, 13246, 13426, 13854, 13948, 13295, 13475, 13901, 13995, 13478,
+    13904, 13998, 13941, 14035, 14036, 12195, 12173, 12174, 12192, 12175, 12185, 12249,
+    12226, 12228, 12246, 12227, 12239, 12142, 12122, 12123, 1281, 1282, 11206, 11258,
+    11372, 11978, 11491, 11700, 11259, 11553, 12073, 11432, 11793, 1218, 1223, 1206,
+    11376, 11982, 11559, 12079, 12022, 12117, 11497, 11706, 11436, 11797, 11742, 11835,
+    1283, 1289, 1226, 1253, 1256, 1259, 1234, 1233, 1232, 1231, 1230, 1229, 1228, 1227,
+    12195, 12248, 12194, 12271, 12329, 12509, 12935, 13029, 12192, 12193, 12187, 12249,
+    12247, 12272, 12330, 12510, 12936, 13030, 12245, 12246, 12240, 12142, 12270, 12328,
+    12508, 12934, 13028, 12140, 12141, 12135, 12273, 12331, 12511, 12937, 13031, 12268,
+    12269, 12263, 12332, 12512, 12938, 13032, 12326, 12327, 12321, 12320, 12304, 12305,
+    12306, 12307, 12308, 12309, 12310, 12311, 12451, 12391, 12660, 12752, 12515, 12941,
+    13035, 12506, 12507, 12501, 12500, 12484, 12485, 12486, 12487, 12488, 12489, 12490,
+    12491, 12514, 12513, 12663, 12755, 12978, 13072, 12932, 12933, 12927, 12926, 12912,
+    12913, 12914, 12915, 12916, 12917, 12918, 12919, 12940, 12939, 12942, 12943, 13073,
+    13026, 13027, 13021, 13020, 13006, 13007, 13008, 13009, 13010, 13011, 13012, 13013,
+    13034, 13033, 13036, 13037, 12022, 12018, 12017, 12007, 12008, 12009, 12010, 12011,
+    12012, 12013, 12014, 12005, 12445, 12385, 12654, 12746, 12117, 12112, 12111, 12101,
+    12102, 12103, 12104, 12105, 12106, 12107, 12108, 12099, 12446, 12386, 12655, 12747,
+    11898, 11894, 11880, 12442, 12382, 12651, 12743, 12453, 12452, 12662, 12754, 12392,
+    12661, 12753, 12698, 12790, 12791, 12195, 12248, 12194, 12271, 12448, 12388, 12657,
+    12749, 12185, 12186, 12180, 12249, 12247, 12272, 12449, 12389, 12658, 12750, 12238,
+    12239, 12233, 12142, 12270, 12447, 12387, 12656, 12748, 12133, 12134, 12128, 12273,
+    12450, 12390, 12659, 12751, 12261, 12262, 12256, 12453, 12452, 12662, 12754, 12432,
+    12433, 12427, 12426, 12416, 12417, 12418, 12419, 12420, 12421, 12422, 12423, 12451,
+    12514, 12940, 13034, 12392, 12661, 12753, 12372, 12373, 12367, 12366, 12356, 12357,
+    12358, 12359, 12360, 12361, 12362, 12363, 12391, 12513, 12939, 13033, 12698, 12790,
+    12643, 12644, 12638, 12637, 12627, 12628, 12629, 12630, 12631, 12632, 12633, 12634,
+    12660, 12663, 12942, 13036, 12791, 12735, 12736, 12730, 12729, 12719, 12720, 12721,
+    12722, 12723, 12724, 12725, 12726, 12752, 12755, 12943, 13037, 11742, 11738, 11737,
+    11727, 11728, 11729, 11730, 11731, 11732, 11733, 11734, 11725, 12286, 12466, 12894,
+    12988, 11835, 11830, 11829, 11819, 11820, 11821, 11822, 11823, 11824, 11825, 11826,
+    11817, 12287, 12467, 12895, 12989, 11620, 11616, 11608, 12283, 12463, 12891, 12985,
+    12332, 12512, 12938, 13032, 12515, 12941, 13035, 12978, 13072, 13073, 11206, 11185,
+    11186, 11204, 11187, 11197, 11259, 11237, 11239, 11257, 11238, 11250, 11285, 11263,
+    11316, 11313, 11317, 10276, 10329, 10410, 11016, 10529, 10738, 10330, 10591, 11111,
+    10470, 10831, 1375, 1301, 1214, 10413, 11019, 10596, 11116, 11059, 11154, 10534,
+    10743, 10473, 10834, 10779, 10872, 1354, 1360, 1304, 1331, 1334, 1337, 1312, 1311,
+    1310, 1309, 1308, 1307, 1306, 1305, 11206, 11258, 11283, 11306, 11372, 11552, 11978,
+    12072, 11204, 11205, 11199, 11259, 11284, 11307, 11373, 11553, 11979, 12073, 11256,
+    11257, 11251, 11285, 11308, 11374, 11554, 11980, 12074, 11281, 11282, 11276, 11309,
+    11375, 11555, 11981, 12075, 11304, 11305, 11299, 11376, 11556, 11982, 12076, 11370,
+    11371, 11365, 11364, 11348, 11349, 11350, 11351, 11352, 11353, 11354, 11355, 11495,
+    11435, 11704, 11796, 11559, 11985, 12079, 11550, 11551, 11545, 11544, 11528, 11529,
+    11530, 11531, 11532, 11533, 11534, 11535, 11558, 11557, 11707, 11799, 12022, 12116,
+    11976, 11977, 11971, 11970, 11956, 11957, 11958, 11959, 11960, 11961, 11962, 11963,
+    11984, 11983, 11986, 11987, 12117, 12070, 12071, 12065, 12064, 12050, 12051, 12052,
+    12053, 12054, 12055, 12056, 12057, 12078, 12077, 12080, 12081, 11059, 11055, 11054,
+    11044, 11045, 11046, 11047, 11048, 11049, 11050, 11051, 11042, 11489, 11429, 11698,
+    11790, 11154, 11149, 11148, 11138, 11139, 11140, 11141, 11142, 11143, 11144, 11145,
+    11136, 11490, 11430, 11699, 11791, 10935, 10931, 10917, 11486, 11426, 11695, 11787,
+    11497, 11496, 11706, 11798, 11436, 11705, 11797, 11742, 11834, 11835, 11206, 11258,
+    11283, 11306, 11491, 11431, 11700, 11792, 11197, 11198, 11192, 11259, 11284, 11307,
+    11492, 11432, 11701, 11793, 11249, 11250, 11244, 11285, 11308, 11493, 11433, 11702,
+    11794, 11274, 11275, 11269, 11309, 11494, 11434, 11703, 11795, 11297, 11298, 11292,
+    11497, 11496, 11706, 11798, 11476, 11477, 11471, 11470, 11460, 11461, 11462, 11463,
+    11464, 11465, 11466, 11467, 11495, 11558, 11984, 12078, 11436, 11705, 11797, 11416,
+    11417, 11411, 11410, 11400, 11401, 11402, 11403, 11404, 11405, 11406, 11407, 11435,
+    11557, 11983, 12077, 11742, 11834, 11687, 11688, 11682, 11681, 11671, 11672, 11673,
+    11674, 11675, 11676, 11677, 11678, 11704, 11707, 11986, 12080, 11835, 11779, 11780,
+    11774, 11773, 11763, 11764, 11765, 11766, 11767, 11768, 11769, 11770, 11796, 11799,
+    11987, 12081, 10779, 10775, 10774, 10764, 10765, 10766, 10767, 10768, 10769, 10770,
+    10771, 10762, 11330, 11510, 11938, 12032, 10872, 10867, 10866, 10856, 10857, 10858,
+    10859, 10860, 10861, 10862, 10863, 10854, 11331, 11511, 11939, 12033, 10657, 10653,
+    10645, 11327, 11507, 11935, 12029, 11376, 11556, 11982, 12076, 11559, 11985, 12079,
+    12022, 12116, 12117, 10276, 10254, 10255, 10273, 10256, 10266, 10330, 10307, 10309,
+    10327, 10308, 10320, 10223, 10203, 10204, 1446, 1447, 9287, 9339, 9453, 10059, 9572,
+    9781, 9340, 9634, 10154, 9513, 9874, 1383, 1388, 1371, 9457, 10063, 9640, 10160,
+    10103, 10198, 9578, 9787, 9517, 9878, 9823, 9916, 1448, 1454, 1391, 1418, 1421, 1424,
+    1399, 1398, 1397, 1396, 1395, 1394, 1393, 1392, 10276, 10329, 10275, 10352, 10410,
+    10590, 11016, 11110, 10273, 10274, 10268, 10330, 10328, 10353, 10411, 10591, 11017,
+    11111, 10326, 10327, 10321, 10223, 10351, 10409, 10589, 11015, 11109, 10221, 10222,
+    10216, 10354, 10412, 10592, 11018, 11112, 10349, 10350, 10344, 10413, 10593, 11019,
+    11113, 10407, 10408, 10402, 10401, 10385, 10386, 10387, 10388, 10389, 10390, 10391,
+    10392, 10532, 10472, 10741, 10833, 10596, 11022, 11116, 10587, 10588, 10582, 10581,
+    10565, 10566, 10567, 10568, 10569, 10570, 10571, 10572, 10595, 10594, 10744, 10836,
+    11059, 11153, 11013, 11014, 11008, 11007, 10993, 10994, 10995, 10996, 10997, 10998,
+    10999, 11000, 11021, 11020, 11023, 11024, 11154, 11107, 11108, 11102, 11101, 11087,
+    11088, 11089, 11090, 11091, 11092, 11093, 11094, 11115, 11114, 11117, 11118, 10103,
+    10099, 10098, 10088, 10089, 10090, 10091, 10092, 10093, 10094, 10095, 10086, 10526,
+    10466, 10735, 10827, 10198, 10193, 10192, 10182, 10183, 10184, 10185, 10186, 10187,
+    10188, 10189, 10180, 10527, 10467, 10736, 10828, 9979, 9975, 9961, 10523, 10463,
+    10732, 10824, 10534, 10533, 10743, 10835, 10473, 10742, 10834, 10779, 10871, 10872,
+    10276, 10329, 10275, 10352, 10529, 10469, 10738, 10830, 10266, 10267, 10261, 10330,
+    10328, 10353, 10530, 10470, 10739, 10831, 10319, 10320, 10314, 10223, 10351, 10528,
+    10468, 10737, 10829, 10214, 10215, 10209, 10354, 10531, 10471, 10740, 10832, 10342,
+    10343, 10337, 10534, 10533, 10743, 10835, 10513, 10514, 10508, 10507, 10497, 10498,
+    10499, 10500, 10501, 10502, 10503, 10504, 10532, 10595, 11021, 11115, 10473, 10742,
+    10834, 10453, 10454, 10448, 10447, 10437, 10438, 10439, 10440, 10441, 10442, 10443,
+    10444, 10472, 10594, 11020, 11114, 10779, 10871, 10724, 10725, 10719, 10718, 10708,
+    10709, 10710, 10711, 10712, 10713, 10714, 10715, 10741, 10744, 11023, 11117, 10872,
+    10816, 10817, 10811, 10810, 10800, 10801, 10802, 10803, 10804, 10805, 10806, 10807,
+    10833, 10836, 11024, 11118, 9823, 9819, 9818, 9808, 9809, 9810, 9811, 9812, 9813,
+    9814, 9815, 9806, 10367, 10547, 10975, 11069, 9916, 9911, 9910, 9900, 9901, 9902,
+    9903, 9904, 9905, 9906, 9907, 9898, 10368, 10548, 10976, 11070, 9701, 9697, 9689,
+    10364, 10544, 10972, 11066, 10413, 10593, 11019, 11113, 10596, 11022, 11116, 11059,
+    11153, 11154, 9287, 9266, 9267, 9285, 9268, 9278, 9340, 9318, 9320, 9338, 9319, 9331,
+    9366, 9344, 9397, 9394, 9398, 8357, 8410, 8491, 9097, 8610, 8819, 8411, 8672, 9192,
+    8551, 8912, 1540, 1466, 1379, 8494, 9100, 8677, 9197, 9140, 9235, 8615, 8824, 8554,
+    8915, 8860, 8953, 1519, 1525, 1469, 1496, 1499, 1502, 1477, 1476, 1475, 1474, 1473,
+    1472, 1471, 1470, 9287, 9339, 9364, 9387, 9453, 9633, 10059, 10153, 9285, 9286, 9280,
+    9340, 9365, 9388, 9454, 9634, 10060, 10154, 9337, 9338, 9332, 9366, 9389, 9455, 9635,
+    10061, 10155, 9362, 9363, 9357, 9390, 9456, 9636, 10062, 10156, 9385, 9386, 9380,
+    9457, 9637, 10063, 10157, 9451, 9452, 9446, 9445, 9429, 9430, 9431, 9432, 9433, 9434,
+    9435, 9436, 9576, 9516, 9785, 9877, 9640, 10066, 10160, 9631, 9632, 9626, 9625, 9609,
+    9610, 9611, 9612, 9613, 9614, 9615, 9616, 9639, 9638, 9788, 9880, 10103, 10197,
+    10057, 10058, 10052, 10051, 10037, 10038, 10039, 10040, 10041, 10042, 10043, 10044,
+    10065, 10064, 10067, 10068, 10198, 10151, 10152, 10146, 10145, 10131, 10132, 10133,
+    10134, 10135, 10136, 10137, 10138, 10159, 10158, 10161, 10162, 9140, 9136, 9135,
+    9125, 9126, 9127, 9128, 9129, 9130, 9131, 9132, 9123, 9570, 9510, 9779, 9871, 9235,
+    9230, 9229, 9219, 9220, 9221, 9222, 9223, 9224, 9225, 9226, 9217, 9571, 9511, 9780,
+    9872, 9016, 9012, 8998, 9567, 9507, 9776, 9868, 9578, 9577, 9787, 9879, 9517, 9786,
+    9878, 9823, 9915, 9916, 9287, 9339, 9364, 9387, 9572, 9512, 9781, 9873, 9278, 9279,
+    9273, 9340, 9365, 9388, 9573, 9513, 9782, 9874, 9330, 9331, 9325, 9366, 9389, 9574,
+    9514, 9783, 9875, 9355, 9356, 9350, 9390, 9575, 9515, 9784, 9876, 9378, 9379, 9373,
+    9578, 9577, 9787, 9879, 9557, 9558, 9552, 9551, 9541, 9542, 9543, 9544, 9545, 9546,
+    9547, 9548, 9576, 9639, 10065, 10159, 9517, 9786, 9878, 9497, 9498, 9492, 9491, 9481,
+    9482, 9483, 9484, 9485, 9486, 9487, 9488, 9516, 9638, 10064, 10158, 9823, 9915, 9768,
+    9769, 9763, 9762, 9752, 9753, 9754, 9755, 9756, 9757, 9758, 9759, 9785, 9788, 10067,
+    10161, 9916, 9860, 9861, 9855, 9854, 9844, 9845, 9846, 9847, 9848, 9849, 9850, 9851,
+    9877, 9880, 10068, 10162, 8860, 8856, 8855, 8845, 8846, 8847, 8848, 8849, 8850, 8851,
+    8852, 8843, 9411, 9591, 10019, 10113, 8953, 8948, 8947, 8937, 8938, 8939, 8940, 8941,
+    8942, 8943, 8944, 8935, 9412, 9592, 10020, 10114, 8738, 8734, 8726, 9408, 9588,
+    10016, 10110, 9457, 9637, 10063, 10157, 9640, 10066, 10160, 10103, 10197, 10198,
+    8357, 8335, 8336, 8354, 8337, 8347, 8411, 8388, 8390, 8408, 8389, 8401, 8304, 8284,
+    8285, 1611, 1612, 7368, 7420, 7534, 8140, 7653, 7862, 7421, 7715, 8235, 7594, 7955,
+    1548, 1553, 1536, 7538, 8144, 7721, 8241, 8184, 8279, 7659, 7868, 7598, 7959, 7904,
+    7997, 1613, 1619, 1556, 1583, 1586, 1589, 1564, 1563, 1562, 1561, 1560, 1559, 1558,
+    1557, 8357, 8410, 8356, 8433, 8491, 8671, 9097, 9191, 8354, 8355, 8349, 8411, 8409,
+    8434, 8492, 8672, 9098, 9192, 8407, 8408, 8402, 8304, 8432, 8490, 8670, 9096, 9190,
+    8302, 8303, 8297, 8435, 8493, 8673, 9099, 9193, 8430, 8431, 8425, 8494, 8674, 9100,
+    9194, 8488, 8489, 8483, 8482, 8466, 8467, 8468, 8469, 8470, 8471, 8472, 8473, 8613,
+    8553, 8822, 8914, 8677, 9103, 9197, 8668, 8669, 8663, 8662, 8646, 8647, 8648, 8649,
+    8650, 8651, 8652, 8653, 8676, 8675, 8825, 8917, 9140, 9234, 9094, 9095, 9089, 9088,
+    9074, 9075, 9076, 9077, 9078, 9079, 9080, 9081, 9102, 9101, 9104, 9105, 9235, 9188,
+    9189, 9183, 9182, 9168, 9169, 9170, 9171, 9172, 9173, 9174, 9175, 9196, 9195, 9198,
+    9199, 8184, 8180, 8179, 8169, 8170, 8171, 8172, 8173, 8174, 8175, 8176, 8167, 8607,
+    8547, 8816, 8908, 8279, 8274, 8273, 8263, 8264, 8265, 8266, 8267, 8268, 8269, 8270,
+    8261, 8608, 8548, 8817, 8909, 8060, 8056, 8042, 8604, 8544, 8813, 8905, 8615, 8614,
+    8824, 8916, 8554, 8823, 8915, 8860, 8952, 8953, 8357, 8410, 8356, 8433, 8610, 8550,
+    8819, 8911, 8347, 8348, 8342, 8411, 8409, 8434, 8611, 8551, 8820, 8912, 8400, 8401,
+    8395, 8304, 8432, 8609, 8549, 8818, 8910, 8295, 8296, 8290, 8435, 8612, 8552, 8821,
+    8913, 8423, 8424, 8418, 8615, 8614, 8824, 8916, 8594, 8595, 8589, 8588, 8578, 8579,
+    8580, 8581, 8582, 8583, 8584, 8585, 8613, 8676, 9102, 9196, 8554, 8823, 8915, 8534,
+    8535, 8529, 8528, 8518, 8519, 8520, 8521, 8522, 8523, 8524, 8525, 8553, 8675, 9101,
+    9195, 8860, 8952, 8805, 8806, 8800, 8799, 8789, 8790, 8791, 8792, 8793, 8794, 8795,
+    8796, 8822, 8825, 9104, 9198, 8953, 8897, 8898, 8892, 8891, 8881, 8882, 8883, 8884,
+    8885, 8886, 8887, 8888, 8914, 8917, 9105, 9199, 7904, 7900, 7899, 7889, 7890, 7891,
+    7892, 7893, 7894, 7895, 7896, 7887, 8448, 8628, 9056, 9150, 7997, 7992, 7991, 7981,
+    7982, 7983, 7984, 7985, 7986, 7987, 7988, 7979, 8449, 8629, 9057, 9151, 7782, 7778,
+    7770, 8445, 8625, 9053, 9147, 8494, 8674, 9100, 9194, 8677, 9103, 9197, 9140, 9234,
+    9235, 7368, 7347, 7348, 7366, 7349, 7359, 7421, 7399, 7401, 7419, 7400, 7412, 7447,
+    7425, 7478, 7475, 7479, 6438, 6491, 6572, 7178, 6691, 6900, 6492, 6753, 7273, 6632,
+    6993, 1705, 1631, 1544, 6575, 7181, 6758, 7278, 7221, 7316, 6696, 6905, 6635, 6996,
+    6941, 7034, 1684, 1690, 1634, 1661, 1664, 1667, 1642, 1641, 1640, 1639, 1638, 1637,
+    1636, 1635, 7368, 7420, 7445, 7468, 7534, 7714, 8140, 8234, 7366, 7367, 7361, 7421,
+    7446, 7469, 7535, 7715, 8141, 8235, 7418, 7419, 7413, 7447, 7470, 7536, 7716, 8142,
+    8236, 7443, 7444, 7438, 7471, 7537, 7717, 8143, 8237, 7466, 7467, 7461, 7538, 7718,
+    8144, 8238, 7532, 7533, 7527, 7526, 7510, 7511, 7512, 7513, 7514, 7515, 7516, 7517,
+    7657, 7597, 7866, 7958, 7721, 8147, 8241, 7712, 7713, 7707, 7706, 7690, 7691, 7692,
+    7693, 7694, 7695, 7696, 7697, 7720, 7719, 7869, 7961, 8184, 8278, 8138, 8139, 8133,
+    8132, 8118, 8119, 8120, 8121, 8122, 8123, 8124, 8125, 8146, 8145, 8148, 8149, 8279,
+    8232, 8233, 8227, 8226, 8212, 8213, 8214, 8215, 8216, 8217, 8218, 8219, 8240, 8239,
+    8242, 8243, 7221, 7217, 7216, 7206, 7207, 7208, 7209, 7210, 7211, 7212, 7213, 7204,
+    7651, 7591, 7860, 7952, 7316, 7311, 7310, 7300, 7301, 7302, 7303, 7304, 7305, 7306,
+    7307, 7298, 7652, 7592, 7861, 7953, 7097, 7093, 7079, 7648, 7588, 7857, 7949, 7659,
+    7658, 7868, 7960, 7598, 7867, 7959, 7904, 7996, 7997, 7368, 7420, 7445, 7468, 7653,
+    7593, 7862, 7954, 7359, 7360, 7354, 7421, 7446, 7469, 7654, 7594, 7863, 7955, 7411,
+    7412, 7406, 7447, 7470, 7655, 7595, 7864, 7956, 7436, 7437, 7431, 7471, 7656, 7596,
+    7865, 7957, 7459, 7460, 7454, 7659, 7658, 7868, 7960, 7638, 7639, 7633, 7632, 7622,
+    7623, 7624, 7625, 7626, 7627, 7628, 7629, 7657, 7720, 8146, 8240, 7598, 7867, 7959,
+    7578, 7579, 7573, 7572, 7562, 7563, 7564, 7565, 7566, 7567, 7568, 7569, 7597, 7719,
+    8145, 8239, 7904, 7996, 7849, 7850, 7844, 7843, 7833, 7834, 7835, 7836, 7837, 7838,
+    7839, 7840, 7866, 7869, 8148, 8242, 7997, 7941, 7942, 7936, 7935, 7925, 7926, 7927,
+    7928, 7929, 7930, 7931, 7932, 7958, 7961, 8149, 8243, 6941, 6937, 6936, 6926, 6927,
+    6928, 6929, 6930, 6931, 6932, 6933, 6924, 7492, 7672, 8100, 8194, 7034, 7029, 7028,
+    7018, 7019, 7020, 7021, 7022, 7023, 7024, 7025, 7016, 7493, 7673, 8101, 8195, 6819,
+    6815, 6807, 7489, 7669, 8097, 8191, 7538, 7718, 8144, 8238, 7721, 8147, 8241, 8184,
+    8278, 8279, 6438, 6416, 6417, 6435, 6418, 6428, 6492, 6469, 6471, 6489, 6470, 6482,
+    6385, 6365, 6366, 1776, 1777, 5449, 5501, 5615, 6221, 5734, 5943, 5502, 5796, 6316,
+    5675, 6036, 1713, 1718, 1701, 5619, 6225, 5802, 6322, 6265, 6360, 5740, 5949, 5679,
+    6040, 5985, 6078, 1778, 1784, 1721, 1748, 1751, 1754, 1729, 1728, 1727, 1726, 1725,
+    1724, 1723, 1722, 6438, 6491, 6437, 6514, 6572, 6752, 7178, 7272, 6435, 6436, 6430,
+    6492, 6490, 6515, 6573, 6753, 7179, 7273, 6488, 6489, 6483, 6385, 6513, 6571, 6751,
+    7177, 7271, 6383, 6384, 6378, 6516, 6574, 6754, 7180, 7274, 6511, 6512, 6506, 6575,
+    6755, 7181, 7275, 6569, 6570, 6564, 6563, 6547, 6548, 6549, 6550, 6551, 6552, 6553,
+    6554, 6694, 6634, 6903, 6995, 6758, 7184, 7278, 6749, 6750, 6744, 6743, 6727, 6728,
+    6729, 6730, 6731, 6732, 6733, 6734, 6757, 6756, 6906, 6998, 7221, 7315, 7175, 7176,
+    7170, 7169, 7155, 7156, 7157, 7158, 7159, 7160, 7161, 7162, 7183, 7182, 7185, 7186,
+    7316, 7269, 7270, 7264, 7263, 7249, 7250, 7251, 7252, 7253, 7254, 7255, 7256, 7277,
+    7276, 7279, 7280, 6265, 6261, 6260, 6250, 6251, 6252, 6253, 6254, 6255, 6256, 6257,
+    6248, 6688, 6628, 6897, 6989, 6360, 6355, 6354, 6344, 6345, 6346, 6347, 6348, 6349,
+    6350, 6351, 6342, 6689, 6629, 6898, 6990, 6141, 6137, 6123, 6685, 6625, 6894, 6986,
+    6696, 6695, 6905, 6997, 6635, 6904, 6996, 6941, 7033, 7034, 6438, 6491, 6437, 6514,
+    6691, 6631, 6900, 6992, 6428, 6429, 6423, 6492, 6490, 6515, 6692, 6632, 6901, 6993,
+    6481, 6482, 6476, 6385, 6513, 6690, 6630, 6899, 6991, 6376, 6377, 6371, 6516, 6693,
+    6633, 6902, 6994, 6504, 6505, 6499, 6696, 6695, 6905, 6997, 6675, 6676, 6670, 6669,
+    6659, 6660, 6661, 6662, 6663, 6664, 6665, 6666, 6694, 6757, 7183, 7277, 6635, 6904,
+    6996, 6615, 6616, 6610, 6609, 6599, 6600, 6601, 6602, 6603, 6604, 6605, 6606, 6634,
+    6756, 7182, 7276, 6941, 7033, 6886, 6887, 6881, 6880, 6870, 6871, 6872, 6873, 6874,
+    6875, 6876, 6877, 6903, 6906, 7185, 7279, 7034, 6978, 6979, 6973, 6972, 6962, 6963,
+    6964, 6965, 6966, 6967, 6968, 6969, 6995, 6998, 7186, 7280, 5985, 5981, 5980, 5970,
+    5971, 5972, 5973, 5974, 5975, 5976, 5977, 5968, 6529, 6709, 7137, 7231, 6078, 6073,
+    6072, 6062, 6063, 6064, 6065, 6066, 6067, 6068, 6069, 6060, 6530, 6710, 7138, 7232,
+    5863, 5859, 5851, 6526, 6706, 7134, 7228, 6575, 6755, 7181, 7275, 6758, 7184, 7278,
+    7221, 7315, 7316, 5449, 5428, 5429, 5447, 5430, 5440, 5502, 5480, 5482, 5500, 5481,
+    5493, 5528, 5506, 5559, 5556, 5560, 4519, 4572, 4653, 5259, 4772, 4981, 4573, 4834,
+    5354, 4713, 5074, 1870, 1796, 1709, 4656, 5262, 4839, 5359, 5302, 5397, 4777, 4986,
+    4716, 5077, 5022, 5115, 1849, 1855, 1799, 1826, 1829, 1832, 1807, 1806, 1805, 1804,
+    1803, 1802, 1801, 1800, 5449, 5501, 5526, 5549, 5615, 5795, 6221, 6315, 5447, 5448,
+    5442, 5502, 5527, 5550, 5616, 5796, 6222, 6316, 5499, 5500, 5494, 5528, 5551, 5617,
+    5797, 6223, 6317, 5524, 5525, 5519, 5552, 5618, 5798, 6224, 6318, 5547, 5548, 5542,
+    5619, 5799, 6225, 6319, 5613, 5614, 5608, 5607, 5591, 5592, 5593, 5594, 5595, 5596,
+    5597, 5598, 5738, 5678, 5947, 6039, 5802, 6228, 6322, 5793, 5794, 5788, 5787, 5771,
+    5772, 5773, 5774, 5775, 5776, 5777, 5778, 5801, 5800, 5950, 6042, 6265, 6359, 6219,
+    6220, 6214, 6213, 6199, 6200, 6201, 6202, 6203, 6204, 6205, 6206, 6227, 6226, 6229,
+    6230, 6360, 6313, 6314, 6308, 6307, 6293, 6294, 6295, 6296, 6297, 6298, 6299, 6300,
+    6321, 6320, 6323, 6324, 5302, 5298, 5297, 5287, 5288, 5289, 5290, 5291, 5292, 5293,
+    5294, 5285, 5732, 5672, 5941, 6033, 5397, 5392, 5391, 5381, 5382, 5383, 5384, 5385,
+    5386, 5387, 5388, 5379, 5733, 5673, 5942, 6034, 5178, 5174, 5160, 5729, 5669, 5938,
+    6030, 5740, 5739, 5949, 6041, 5679, 5948, 6040, 5985, 6077, 6078, 5449, 5501, 5526,
+    5549, 5734, 5674, 5943, 6035, 5440, 5441, 5435, 5502, 5527, 5550, 5735, 5675, 5944,
+    6036, 5492, 5493, 5487, 5528, 5551, 5736, 5676, 5945, 6037, 5517, 5518, 5512, 5552,
+    5737, 5677, 5946, 6038, 5540, 5541, 5535, 5740, 5739, 5949, 6041, 5719, 5720, 5714,
+    5713, 5703, 5704, 5705, 5706, 5707, 5708, 5709, 5710, 5738, 5801, 6227, 6321, 5679,
+    5948, 6040, 5659, 5660, 5654, 5653, 5643, 5644, 5645, 5646, 5647, 5648, 5649, 5650,
+    5678, 5800, 6226, 6320, 5985, 6077, 5930, 5931, 5925, 5924, 5914, 5915, 5916, 5917,
+    5918, 5919, 5920, 5921, 5947, 5950, 6229, 6323, 6078, 6022, 6023, 6017, 6016, 6006,
+    6007, 6008, 6009, 6010, 6011, 6012, 6013, 6039, 6042, 6230, 6324, 5022, 5018, 5017,
+    5007, 5008, 5009, 5010, 5011, 5012, 5013, 5014, 5005, 5573, 5753, 6181, 6275, 5115,
+    5110, 5109, 5099, 5100, 5101, 5102, 5103, 5104, 5105, 5106, 5097, 5574, 5754, 6182,
+    6276, 4900, 4896, 4888, 5570, 5750, 6178, 6272, 5619, 5799, 6225, 6319, 5802, 6228,
+    6322, 6265, 6359, 6360, 4519, 4497, 4498, 4516, 4499, 4509, 4573, 4550, 4552, 4570,
+    4551, 4563, 4466, 4446, 4447, 1941, 1942, 3530, 3582, 3696, 4302, 3815, 4024, 3583,
+    3877, 4397, 3756, 4117, 1878, 1883, 1866, 3700, 4306, 3883, 4403, 4346, 4441, 3821,
+    4030, 3760, 4121, 4066, 4159, 1943, 1949, 1886, 1913, 1916, 1919, 1894, 1893, 1892,
+    1891, 1890, 1889, 1888, 1887, 4519, 4572, 4518, 4595, 4653, 4833, 5259, 5353, 4516,
+    4517, 4511, 4573, 4571, 4596, 4654, 4834, 5260, 5354, 4569, 4570, 4564, 4466, 4594,
+    4652, 4832, 5258, 5352, 4464, 4465, 4459, 4597, 4655, 4835, 5261, 5355, 4592, 4593,
+    4587, 4656, 4836, 5262, 5356, 4650, 4651, 4645, 4644, 4628, 4629, 4630, 4631, 4632,
+    4633, 4634, 4635, 4775, 4715, 4984, 5076, 4839, 5265, 5359, 4830, 4831, 4825, 4824,
+    4808, 4809, 4810, 4811, 4812, 4813, 4814, 4815, 4838, 4837, 4987, 5079, 5302, 5396,
+    5256, 5257, 5251, 5250, 5236, 5237, 5238, 5239, 5240, 5241, 5242, 5243, 5264, 5263,
+    5266, 5267, 5397, 5350, 5351, 5345, 5344, 5330, 5331, 5332, 5333, 5334, 5335, 5336,
+    5337, 5358, 5357, 5360, 5361, 4346, 4342, 4341, 4331, 4332, 4333, 4334, 4335, 4336,
+    4337, 4338, 4329, 4769, 4709, 4978, 5070, 4441, 4436, 4435, 4425, 4426, 4427, 4428,
+    4429, 4430, 4431, 4432, 4423, 4770, 4710, 4979, 5071, 4222, 4218, 4204, 4766, 4706,
+    4975, 5067, 4777, 4776, 4986, 5078, 4716, 4985, 5077, 5022, 5114, 5115, 4519, 4572,
+    4518, 4595, 4772, 4712, 4981, 5073, 4509, 4510, 4504, 4573, 4571, 4596, 4773, 4713,
+    4982, 5074, 4562, 4563, 4557, 4466, 4594, 4771, 4711, 4980, 5072, 4457, 4458, 4452,
+    4597, 4774, 4714, 4983, 5075, 4585, 4586, 4580, 4777, 4776, 4986, 5078, 4756, 4757,
+    4751, 4750, 4740, 4741, 4742, 4743, 4744, 4745, 4746, 4747, 4775, 4838, 5264, 5358,
+    4716, 4985, 5077, 4696, 4697, 4691, 4690, 4680, 4681, 4682, 4683, 4684, 4685, 4686,
+    4687, 4715, 4837, 5263, 5357, 5022, 5114, 4967, 4968, 4962, 4961, 4951, 4952, 4953,
+    4954, 4955, 4956, 4957, 4958, 4984, 4987, 5266, 5360, 5115, 5059, 5060, 5054, 5053,
+    5043, 5044, 5045, 5046, 5047, 5048, 5049, 5050, 5076, 5079, 5267, 5361, 4066, 4062,
+    4061, 4051, 4052, 4053, 4054, 4055, 4056, 4057, 4058, 4049, 4610, 4790, 5218, 5312,
+    4159, 4154, 4153, 4143, 4144, 4145, 4146, 4147, 4148, 4149, 4150, 4141, 4611, 4791,
+    5219, 5313, 3944, 3940, 3932, 4607, 4787, 5215, 5309, 4656, 4836, 5262, 5356, 4839,
+    5265, 5359, 5302, 5396, 5397, 3530, 3509, 3510, 3528, 3511, 3521, 3583, 3561, 3563,
+    3581, 3562, 3574, 3609, 3587, 3640, 3637, 3641, 2600, 2653, 2734, 3340, 2853, 3062,
+    2654, 2915, 3435, 2794, 3155, 2096, 1961, 1874, 2737, 3343, 2920, 3440, 3383, 3478,
+    2858, 3067, 2797, 3158, 3103, 3196, 2014, 2020, 1964, 1991, 1994, 1997, 1972, 1971,
+    1970, 1969, 1968, 1967, 1966, 1965, 3530, 3582, 3607, 3630, 3696, 3876, 4302, 4396,
+    3528, 3529, 3523, 3583, 3608, 3631, 3697, 3877, 4303, 4397, 3580, 3581, 3575, 3609,
+    3632, 3698, 3878, 4304, 4398, 3605, 3606, 3600, 3633, 3699, 3879, 4305, 4399, 3628,
+    3629, 3623, 3700, 3880, 4306, 4400, 3694, 3695, 3689, 3688, 3672, 3673, 3674, 3675,
+    3676, 3677, 3678, 3679, 3819, 3759, 4028, 4120, 3883, 4309, 4403, 3874, 3875, 3869,
+    3868, 3852, 3853, 3854, 3855, 3856, 3857, 3858, 3859, 3882, 3881, 4031, 4123, 4346,
+    4440, 4300, 4301, 4295, 4294, 4280, 4281, 4282, 4283, 4284, 4285, 4286, 4287, 4308,
+    4307, 4310, 4311, 4441, 4394, 4395, 4389, 4388, 4374, 4375, 4376, 4377, 4378, 4379,
+    4380, 4381, 4402, 4401, 4404, 4405, 3383, 3379, 3378, 3368, 3369, 3370, 3371, 3372,
+    3373, 3374, 3375, 3366, 3813, 3753, 4022, 4114, 3478, 3473, 3472, 3462, 3463, 3464,
+    3465, 3466, 3467, 3468, 3469, 3460, 3814, 3754, 4023, 4115, 3259, 3255, 3241, 3810,
+    3750, 4019, 4111, 3821, 3820, 4030, 4122, 3760, 4029, 4121, 4066, 4158, 4159, 3530,
+    3582, 3607, 3630, 3815, 3755, 4024, 4116, 3521, 3522, 3516, 3583, 3608, 3631, 3816,
+    3756, 4025, 4117, 3573, 3574, 3568, 3609, 3632, 3817, 3757, 4026, 4118, 3598, 3599,
+    3593, 3633, 3818, 3758, 4027, 4119, 3621, 3622, 3616, 3821, 3820, 4030, 4122, 3800,
+    3801, 3795, 3794, 3784, 3785, 3786, 3787, 3788, 3789, 3790, 3791, 3819, 3882, 4308,
+    4402, 3760, 4029, 4121, 3740, 3741, 3735, 3734, 3724, 3725, 3726, 3727, 3728, 3729,
+    3730, 3731, 3759, 3881, 4307, 4401, 4066, 4158, 4011, 4012, 4006, 4005, 3995, 3996,
+    3997, 3998, 3999, 4000, 4001, 4002, 4028, 4031, 4310, 4404, 4159, 4103, 4104, 4098,
+    4097, 4087, 4088, 4089, 4090, 4091, 4092, 4093, 4094, 4120, 4123, 4311, 4405, 3103,
+    3099, 3098, 3088, 3089, 3090, 3091, 3092, 3093, 3094, 3095, 3086, 3654, 3834, 4262,
+    4356, 3196, 3191, 3190, 3180, 3181, 3182, 3183, 3184, 3185, 3186, 3187, 3178, 3655,
+    3835, 4263, 4357, 2981, 2977, 2969, 3651, 3831, 4259, 4353, 3700, 3880, 4306, 4400,
+    3883, 4309, 4403, 4346, 4440, 4441, 2600, 2580, 2572, 2598, 2579, 2591, 2654, 2633,
+    2624, 2650, 2631, 2643, 2547, 2526, 2525, 2111, 2108, 2182, 2181, 2160, 2487, 2180,
+    2316, 2157, 2135, 2448, 2155, 2277, 2100, 2086, 2092, 2041, 2486, 2034, 2446, 2522,
+    2483, 2133, 2315, 2126, 2275, 2351, 2312, 2029, 2121, 2042, 2069, 2072, 2075, 2050,
+    2049, 2048, 2047, 2046, 2045, 2044, 2043, 2600, 2653, 2599, 2676, 2734, 2914, 3340,
+    3434, 2598, 2597, 2592, 2654, 2652, 2677, 2735, 2915, 3341, 3435, 2651, 2650, 2645,
+    2547, 2675, 2733, 2913, 3339, 3433, 2546, 2545, 2540, 2678, 2736, 2916, 3342, 3436,
+    2674, 2673, 2668, 2737, 2917, 3343, 3437, 2732, 2731, 2726, 2725, 2709, 2710, 2711,
+    2712, 2713, 2714, 2715, 2716, 2856, 2796, 3065, 3157, 2920, 3346, 3440, 2912, 2911,
+    2906, 2905, 2889, 2890, 2891, 2892, 2893, 2894, 2895, 2896, 2919, 2918, 3068, 3160,
+    3383, 3477, 3338, 3337, 3332, 3331, 3317, 3318, 3319, 3320, 3321, 3322, 3323, 3324,
+    3345, 3344, 3347, 3348, 3478, 3432, 3431, 3426, 3425, 3411, 3412, 3413, 3414, 3415,
+    3416, 3417, 3418, 3439, 3438, 3441, 3442, 2522, 2518, 2517, 2507, 2508, 2509, 2510,
+    2511, 2512, 2513, 2514, 2505, 2851, 2791, 3060, 3152, 2483, 2479, 2478, 2468, 2469,
+    2470, 2471, 2472, 2473, 2474, 2475, 2466, 2850, 2790, 3059, 3151, 2414, 2410, 2396,
+    2847, 2787, 3056, 3148, 2858, 2857, 3067, 3159, 2797, 3066, 3158, 3103, 3195, 3196,
+    2600, 2653, 2599, 2676, 2853, 2793, 3062, 3154, 2591, 2590, 2585, 2654, 2652, 2677,
+    2854, 2794, 3063, 3155, 2644, 2643, 2638, 2547, 2675, 2852, 2792, 3061, 3153, 2539,
+    2538, 2533, 2678, 2855, 2795, 3064, 3156, 2667, 2666, 2661, 2858, 2857, 3067, 3159,
+    2838, 2837, 2832, 2831, 2821, 2822, 2823, 2824, 2825, 2826, 2827, 2828, 2856, 2919,
+    3345, 3439, 2797, 3066, 3158, 2778, 2777, 2772, 2771, 2761, 2762, 2763, 2764, 2765,
+    2766, 2767, 2768, 2796, 2918, 3344, 3438, 3103, 3195, 3049, 3048, 3043, 3042, 3032,
+    3033, 3034, 3035, 3036, 3037, 3038, 3039, 3065, 3068, 3347, 3441, 3196, 3141, 3140,
+    3135, 3134, 3124, 3125, 3126, 3127, 3128, 3129, 3130, 3131, 3157, 3160, 3348, 3442,
+    2351, 2347, 2346, 2336, 2337, 2338, 2339, 2340, 2341, 2342, 2343, 2334, 2692, 2872,
+    3300, 3394, 2312, 2308, 2307, 2297, 2298, 2299, 2300, 2301, 2302, 2303, 2304, 2295,
+    2691, 2871, 3299, 3393, 2243, 2239, 2231, 2688, 2868, 3296, 3390, 2737, 2917, 3343,
+    3437, 2920, 3346, 3440, 3383, 3477, 3478,
 ];
-pub static KKT_JAC_POS: [u32; 9311usize] = [
-    14658, 14685, 14728, 15906, 860, 15917, 15920, 386, 548, 200, 245, 493, 439, 302,
-    349, 14675, 14727, 882, 874, 14767, 14702, 14730, 883, 878, 14800, 14729, 875, 14821,
-    880, 14841, 877, 871, 15907, 881, 854, 863, 876, 864, 14753, 14786, 14885, 14939,
-    734, 14757, 14790, 15160, 15218, 740, 14741, 14774, 710, 14742, 14775, 712, 14743,
-    14776, 714, 14744, 14777, 716, 14745, 14778, 718, 14746, 14779, 720, 14747, 14780,
-    722, 14748, 14781, 724, 14749, 14782, 726, 14750, 14783, 728, 14751, 14784, 730,
-    14752, 14785, 732, 387, 14846, 14955, 549, 14900, 15051, 14654, 14681, 14709, 15888,
-    425, 587, 236, 281, 14989, 101, 100, 92, 93, 94, 95, 96, 97, 98, 99, 91, 505, 451,
-    299, 346, 14651, 14678, 14706, 15885, 422, 584, 233, 278, 15083, 84, 83, 75, 76, 77,
-    78, 79, 80, 81, 82, 74, 504, 450, 298, 345, 55, 71, 67, 50, 14652, 14679, 14707,
-    15886, 423, 585, 234, 279, 14987, 15084, 86, 87, 419, 581, 230, 275, 14984, 15080,
-    65, 69, 502, 448, 296, 343, 403, 565, 216, 261, 14974, 15070, 30, 402, 564, 215, 260,
-    14970, 15066, 32, 401, 563, 214, 259, 14969, 15065, 34, 400, 562, 213, 258, 14968,
-    15064, 36, 399, 561, 212, 257, 14967, 15063, 38, 398, 560, 211, 256, 14966, 15062,
-    40, 397, 559, 210, 255, 14965, 15061, 42, 396, 558, 209, 254, 14964, 15060, 44,
-    14972, 15068, 27, 53, 48, 14653, 14680, 14708, 15887, 424, 586, 235, 280, 14988,
-    15085, 89, 418, 580, 229, 274, 14983, 15079, 63, 501, 447, 295, 342, 395, 557, 208,
-    253, 14963, 15059, 394, 556, 207, 252, 14962, 15058, 393, 555, 206, 251, 14961,
-    15057, 392, 554, 205, 250, 14960, 15056, 391, 553, 204, 249, 14959, 15055, 390, 552,
-    203, 248, 14958, 15054, 389, 551, 202, 247, 14957, 15053, 388, 550, 201, 246, 14956,
-    15052, 14971, 15067, 52, 14655, 14682, 426, 588, 14657, 14684, 14711, 15890, 428,
-    590, 238, 283, 14656, 14683, 14710, 15889, 427, 589, 237, 282, 413, 575, 496, 442,
-    417, 579, 228, 273, 500, 446, 294, 341, 416, 578, 227, 272, 499, 445, 293, 340, 494,
-    15148, 15265, 440, 15206, 15365, 14666, 14693, 14718, 15897, 540, 486, 334, 381,
-    15299, 198, 197, 189, 190, 191, 192, 193, 194, 195, 196, 188, 433, 595, 243, 288,
-    14663, 14690, 14715, 15894, 537, 483, 331, 378, 15397, 181, 180, 172, 173, 174, 175,
-    176, 177, 178, 179, 171, 432, 594, 242, 287, 158, 168, 164, 153, 14664, 14691, 14716,
-    15895, 538, 484, 332, 379, 15297, 15398, 183, 184, 534, 480, 328, 375, 15294, 15394,
-    162, 166, 430, 592, 240, 285, 524, 470, 318, 365, 15284, 15384, 133, 523, 469, 317,
-    364, 15280, 15380, 135, 522, 468, 316, 363, 15279, 15379, 137, 521, 467, 315, 362,
-    15278, 15378, 139, 520, 466, 314, 361, 15277, 15377, 141, 519, 465, 313, 360, 15276,
-    15376, 143, 518, 464, 312, 359, 15275, 15375, 145, 517, 463, 311, 358, 15274, 15374,
-    147, 15282, 15382, 130, 156, 151, 14665, 14692, 14717, 15896, 539, 485, 333, 380,
-    15298, 15399, 186, 533, 479, 327, 374, 15293, 15393, 160, 429, 591, 239, 284, 516,
-    462, 310, 357, 15273, 15373, 515, 461, 309, 356, 15272, 15372, 514, 460, 308, 355,
-    15271, 15371, 513, 459, 307, 354, 15270, 15370, 512, 458, 306, 353, 15269, 15369,
-    511, 457, 305, 352, 15268, 15368, 510, 456, 304, 351, 15267, 15367, 509, 455, 303,
-    350, 15266, 15366, 15281, 15381, 155, 14659, 14686, 506, 452, 14661, 14688, 14713,
-    15892, 508, 454, 301, 348, 14660, 14687, 14712, 15891, 507, 453, 300, 347, 495, 441,
-    412, 574, 498, 444, 292, 339, 415, 577, 226, 271, 497, 443, 291, 338, 414, 576, 225,
-    270, 14766, 14817, 838, 886, 14501, 14799, 14818, 841, 887, 14542, 14820, 889, 14584,
-    839, 14614, 890, 849, 14840, 840, 835, 869, 891, 867, 14515, 14556, 14281, 14446,
-    13718, 14519, 14560, 14390, 14335, 13724, 14503, 14544, 13694, 14504, 14545, 13696,
-    14505, 14546, 13698, 14506, 14547, 13700, 14507, 14548, 13702, 14508, 14549, 13704,
-    14509, 14550, 13706, 14510, 14551, 13708, 14511, 14552, 13710, 14512, 14553, 13712,
-    14513, 14554, 13714, 14514, 14555, 13716, 14894, 14279, 15500, 14948, 14444, 15603,
-    14740, 14773, 14807, 14830, 14884, 14938, 15033, 15129, 15499, 695, 694, 686, 687,
-    688, 689, 690, 691, 692, 693, 685, 15159, 15217, 15316, 15416, 14737, 14770, 14804,
-    14827, 14881, 14935, 15030, 15126, 15600, 678, 677, 669, 670, 671, 672, 673, 674,
-    675, 676, 668, 15158, 15216, 15315, 15415, 649, 665, 661, 644, 14738, 14771, 14805,
-    14828, 14882, 14936, 15031, 15127, 15497, 15601, 680, 681, 14878, 14932, 15027,
-    15123, 15494, 15597, 659, 663, 15156, 15214, 15313, 15413, 14862, 14916, 15013,
-    15109, 15484, 15587, 624, 14861, 14915, 15012, 15108, 15480, 15583, 626, 14860,
-    14914, 15011, 15107, 15479, 15582, 628, 14859, 14913, 15010, 15106, 15478, 15581,
-    630, 14858, 14912, 15009, 15105, 15477, 15580, 632, 14857, 14911, 15008, 15104,
-    15476, 15579, 634, 14856, 14910, 15007, 15103, 15475, 15578, 636, 14855, 14909,
-    15006, 15102, 15474, 15577, 638, 15482, 15585, 621, 647, 642, 14739, 14772, 14806,
-    14829, 14883, 14937, 15032, 15128, 15498, 15602, 683, 14877, 14931, 15026, 15122,
-    15493, 15596, 657, 15155, 15213, 15312, 15412, 14854, 14908, 15005, 15101, 15473,
-    15576, 14853, 14907, 15004, 15100, 15472, 15575, 14852, 14906, 15003, 15099, 15471,
-    15574, 14851, 14905, 15002, 15098, 15470, 15573, 14850, 14904, 15001, 15097, 15469,
-    15572, 14849, 14903, 15000, 15096, 15468, 15571, 14848, 14902, 14999, 15095, 15467,
-    15570, 14847, 14901, 14998, 15094, 15466, 15569, 15481, 15584, 646, 14754, 14787,
-    14886, 14940, 14756, 14789, 14809, 14832, 14888, 14942, 15035, 15131, 14755, 14788,
-    14808, 14831, 14887, 14941, 15034, 15130, 14872, 14926, 15150, 15208, 14876, 14930,
-    15025, 15121, 15154, 15212, 15311, 15411, 14875, 14929, 15024, 15120, 15153, 15211,
-    15310, 15410, 15196, 14388, 15707, 15254, 14333, 15812, 14765, 14798, 14816, 14839,
-    15195, 15253, 15350, 15450, 15706, 830, 829, 821, 822, 823, 824, 825, 826, 827, 828,
-    820, 14893, 14947, 15040, 15136, 14762, 14795, 14813, 14836, 15192, 15250, 15347,
-    15447, 15809, 813, 812, 804, 805, 806, 807, 808, 809, 810, 811, 803, 14892, 14946,
-    15039, 15135, 790, 800, 796, 785, 14763, 14796, 14814, 14837, 15193, 15251, 15348,
-    15448, 15704, 15810, 815, 816, 15189, 15247, 15344, 15444, 15701, 15806, 794, 798,
-    14890, 14944, 15037, 15133, 15179, 15237, 15334, 15434, 15691, 15796, 765, 15178,
-    15236, 15333, 15433, 15687, 15792, 767, 15177, 15235, 15332, 15432, 15686, 15791,
-    769, 15176, 15234, 15331, 15431, 15685, 15790, 771, 15175, 15233, 15330, 15430,
-    15684, 15789, 773, 15174, 15232, 15329, 15429, 15683, 15788, 775, 15173, 15231,
-    15328, 15428, 15682, 15787, 777, 15172, 15230, 15327, 15427, 15681, 15786, 779,
-    15689, 15794, 762, 788, 783, 14764, 14797, 14815, 14838, 15194, 15252, 15349, 15449,
-    15705, 15811, 818, 15188, 15246, 15343, 15443, 15700, 15805, 792, 14889, 14943,
-    15036, 15132, 15171, 15229, 15326, 15426, 15680, 15785, 15170, 15228, 15325, 15425,
-    15679, 15784, 15169, 15227, 15324, 15424, 15678, 15783, 15168, 15226, 15323, 15423,
-    15677, 15782, 15167, 15225, 15322, 15422, 15676, 15781, 15166, 15224, 15321, 15421,
-    15675, 15780, 15165, 15223, 15320, 15420, 15674, 15779, 15164, 15222, 15319, 15419,
-    15673, 15778, 15688, 15793, 787, 14758, 14791, 15161, 15219, 14760, 14793, 14811,
-    14834, 15163, 15221, 15318, 15418, 14759, 14792, 14810, 14833, 15162, 15220, 15317,
-    15417, 15149, 15207, 14871, 14925, 15152, 15210, 15309, 15409, 14874, 14928, 15023,
-    15119, 15151, 15209, 15308, 15408, 14873, 14927, 15022, 15118, 14502, 14585, 907,
-    14643, 13342, 14543, 14586, 910, 14644, 13380, 14588, 14646, 13317, 908, 13419,
-    14647, 922, 14615, 909, 904, 847, 14642, 845, 13356, 13394, 13445, 13622, 12756,
-    13360, 13398, 13562, 13503, 12762, 13344, 13382, 12732, 13345, 13383, 12734, 13346,
-    13384, 12736, 13347, 13385, 12738, 13348, 13386, 12740, 13349, 13387, 12742, 13350,
-    13388, 12744, 13351, 13389, 12746, 13352, 13390, 12748, 13353, 13391, 12750, 13354,
-    13392, 12752, 13355, 13393, 12754, 14280, 13443, 14092, 14445, 13620, 14185, 14534,
-    14575, 14604, 14631, 14329, 14494, 15545, 15648, 14183, 14090, 14089, 14081, 14082,
-    14083, 14084, 14085, 14086, 14087, 14088, 14080, 14438, 14383, 15752, 15857, 14531,
-    14572, 14601, 14628, 14326, 14491, 15542, 15645, 14274, 14073, 14072, 14064, 14065,
-    14066, 14067, 14068, 14069, 14070, 14071, 14063, 14437, 14382, 15751, 15856, 14044,
-    14060, 14056, 14039, 14532, 14573, 14602, 14629, 14327, 14492, 15543, 15646, 14181,
-    14275, 14075, 14076, 14323, 14488, 15539, 15642, 14178, 14271, 14054, 14058, 14435,
-    14380, 15749, 15854, 14307, 14472, 15525, 15628, 14168, 14261, 14019, 14306, 14471,
-    15524, 15627, 14164, 14257, 14021, 14305, 14470, 15523, 15626, 14163, 14256, 14023,
-    14304, 14469, 15522, 15625, 14162, 14255, 14025, 14303, 14468, 15521, 15624, 14161,
-    14254, 14027, 14302, 14467, 15520, 15623, 14160, 14253, 14029, 14301, 14466, 15519,
-    15622, 14159, 14252, 14031, 14300, 14465, 15518, 15621, 14158, 14251, 14033, 14166,
-    14259, 14016, 14042, 14037, 14533, 14574, 14603, 14630, 14328, 14493, 15544, 15647,
-    14182, 14276, 14078, 14322, 14487, 15538, 15641, 14177, 14270, 14052, 14434, 14379,
-    15748, 15853, 14299, 14464, 15517, 15620, 14157, 14250, 14298, 14463, 15516, 15619,
-    14156, 14249, 14297, 14462, 15515, 15618, 14155, 14248, 14296, 14461, 15514, 15617,
-    14154, 14247, 14295, 14460, 15513, 15616, 14153, 14246, 14294, 14459, 15512, 15615,
-    14152, 14245, 14293, 14458, 15511, 15614, 14151, 14244, 14292, 14457, 15510, 15613,
-    14150, 14243, 14165, 14258, 14041, 14516, 14557, 14282, 14447, 14518, 14559, 14590,
-    14617, 14284, 14449, 15502, 15605, 14517, 14558, 14589, 14616, 14283, 14448, 15501,
-    15604, 14317, 14482, 14429, 14374, 14321, 14486, 15537, 15640, 14433, 14378, 15747,
-    15852, 14320, 14485, 15536, 15639, 14432, 14377, 15746, 15851, 14389, 13560, 13816,
-    14334, 13501, 13907, 14527, 14568, 14597, 14624, 14425, 14370, 15741, 15846, 13905,
-    13814, 13813, 13805, 13806, 13807, 13808, 13809, 13810, 13811, 13812, 13804, 14289,
-    14454, 15507, 15610, 14524, 14565, 14594, 14621, 14422, 14367, 15738, 15843, 13994,
-    13797, 13796, 13788, 13789, 13790, 13791, 13792, 13793, 13794, 13795, 13787, 14288,
-    14453, 15506, 15609, 13774, 13784, 13780, 13769, 14525, 14566, 14595, 14622, 14423,
-    14368, 15739, 15844, 13903, 13995, 13799, 13800, 14419, 14364, 15735, 15840, 13900,
-    13991, 13778, 13782, 14286, 14451, 15504, 15607, 14409, 14354, 15725, 15830, 13890,
-    13981, 13749, 14408, 14353, 15724, 15829, 13886, 13977, 13751, 14407, 14352, 15723,
-    15828, 13885, 13976, 13753, 14406, 14351, 15722, 15827, 13884, 13975, 13755, 14405,
-    14350, 15721, 15826, 13883, 13974, 13757, 14404, 14349, 15720, 15825, 13882, 13973,
-    13759, 14403, 14348, 15719, 15824, 13881, 13972, 13761, 14402, 14347, 15718, 15823,
-    13880, 13971, 13763, 13888, 13979, 13746, 13772, 13767, 14526, 14567, 14596, 14623,
-    14424, 14369, 15740, 15845, 13904, 13996, 13802, 14418, 14363, 15734, 15839, 13899,
-    13990, 13776, 14285, 14450, 15503, 15606, 14401, 14346, 15717, 15822, 13879, 13970,
-    14400, 14345, 15716, 15821, 13878, 13969, 14399, 14344, 15715, 15820, 13877, 13968,
-    14398, 14343, 15714, 15819, 13876, 13967, 14397, 14342, 15713, 15818, 13875, 13966,
-    14396, 14341, 15712, 15817, 13874, 13965, 14395, 14340, 15711, 15816, 13873, 13964,
-    14394, 14339, 15710, 15815, 13872, 13963, 13887, 13978, 13771, 14520, 14561, 14391,
-    14336, 14522, 14563, 14592, 14619, 14393, 14338, 15709, 15814, 14521, 14562, 14591,
-    14618, 14392, 14337, 15708, 15813, 14428, 14373, 14316, 14481, 14431, 14376, 15745,
-    15850, 14319, 14484, 15535, 15638, 14430, 14375, 15744, 15849, 14318, 14483, 15534,
-    15637, 13343, 13319, 938, 946, 12348, 13381, 13320, 941, 947, 12385, 13318, 944,
-    12423, 939, 12449, 945, 930, 13420, 940, 935, 920, 943, 918, 12362, 12399, 12483,
-    12660, 11787, 12366, 12403, 12600, 12541, 11793, 12350, 12387, 11763, 12351, 12388,
-    11765, 12352, 12389, 11767, 12353, 12390, 11769, 12354, 12391, 11771, 12355, 12392,
-    11773, 12356, 12393, 11775, 12357, 12394, 11777, 12358, 12395, 11779, 12359, 12396,
-    11781, 12360, 12397, 11783, 12361, 12398, 11785, 13444, 12481, 13130, 13621, 12658,
-    13223, 13375, 13413, 13338, 13436, 13493, 13670, 14137, 14230, 13221, 13128, 13127,
-    13119, 13120, 13121, 13122, 13123, 13124, 13125, 13126, 13118, 13610, 13551, 13861,
-    13952, 13372, 13410, 13335, 13433, 13490, 13667, 14134, 14227, 13312, 13111, 13110,
-    13102, 13103, 13104, 13105, 13106, 13107, 13108, 13109, 13101, 13609, 13550, 13860,
-    13951, 13082, 13098, 13094, 13077, 13373, 13411, 13336, 13434, 13491, 13668, 14135,
-    14228, 13219, 13313, 13113, 13114, 13487, 13664, 14131, 14224, 13216, 13309, 13092,
-    13096, 13607, 13548, 13858, 13949, 13471, 13648, 14117, 14210, 13206, 13299, 13057,
-    13470, 13647, 14116, 14209, 13202, 13295, 13059, 13469, 13646, 14115, 14208, 13201,
-    13294, 13061, 13468, 13645, 14114, 14207, 13200, 13293, 13063, 13467, 13644, 14113,
-    14206, 13199, 13292, 13065, 13466, 13643, 14112, 14205, 13198, 13291, 13067, 13465,
-    13642, 14111, 14204, 13197, 13290, 13069, 13464, 13641, 14110, 14203, 13196, 13289,
-    13071, 13204, 13297, 13054, 13080, 13075, 13374, 13412, 13337, 13435, 13492, 13669,
-    14136, 14229, 13220, 13314, 13116, 13486, 13663, 14130, 14223, 13215, 13308, 13090,
-    13606, 13547, 13857, 13948, 13463, 13640, 14109, 14202, 13195, 13288, 13462, 13639,
-    14108, 14201, 13194, 13287, 13461, 13638, 14107, 14200, 13193, 13286, 13460, 13637,
-    14106, 14199, 13192, 13285, 13459, 13636, 14105, 14198, 13191, 13284, 13458, 13635,
-    14104, 14197, 13190, 13283, 13457, 13634, 14103, 14196, 13189, 13282, 13456, 13633,
-    14102, 14195, 13188, 13281, 13203, 13296, 13079, 13357, 13395, 13446, 13623, 13359,
-    13397, 13324, 13422, 13448, 13625, 14094, 14187, 13358, 13396, 13323, 13421, 13447,
-    13624, 14093, 14186, 13481, 13658, 13601, 13542, 13485, 13662, 14129, 14222, 13605,
-    13546, 13856, 13947, 13484, 13661, 14128, 14221, 13604, 13545, 13855, 13946, 13561,
-    12598, 12854, 13502, 12539, 12945, 13368, 13406, 13331, 13429, 13597, 13538, 13850,
-    13941, 12943, 12852, 12851, 12843, 12844, 12845, 12846, 12847, 12848, 12849, 12850,
-    12842, 13453, 13630, 14099, 14192, 13365, 13403, 13328, 13426, 13594, 13535, 13847,
-    13938, 13032, 12835, 12834, 12826, 12827, 12828, 12829, 12830, 12831, 12832, 12833,
-    12825, 13452, 13629, 14098, 14191, 12812, 12822, 12818, 12807, 13366, 13404, 13329,
-    13427, 13595, 13536, 13848, 13939, 12941, 13033, 12837, 12838, 13591, 13532, 13844,
-    13935, 12938, 13029, 12816, 12820, 13450, 13627, 14096, 14189, 13581, 13522, 13834,
-    13925, 12928, 13019, 12787, 13580, 13521, 13833, 13924, 12924, 13015, 12789, 13579,
-    13520, 13832, 13923, 12923, 13014, 12791, 13578, 13519, 13831, 13922, 12922, 13013,
-    12793, 13577, 13518, 13830, 13921, 12921, 13012, 12795, 13576, 13517, 13829, 13920,
-    12920, 13011, 12797, 13575, 13516, 13828, 13919, 12919, 13010, 12799, 13574, 13515,
-    13827, 13918, 12918, 13009, 12801, 12926, 13017, 12784, 12810, 12805, 13367, 13405,
-    13330, 13428, 13596, 13537, 13849, 13940, 12942, 13034, 12840, 13590, 13531, 13843,
-    13934, 12937, 13028, 12814, 13449, 13626, 14095, 14188, 13573, 13514, 13826, 13917,
-    12917, 13008, 13572, 13513, 13825, 13916, 12916, 13007, 13571, 13512, 13824, 13915,
-    12915, 13006, 13570, 13511, 13823, 13914, 12914, 13005, 13569, 13510, 13822, 13913,
-    12913, 13004, 13568, 13509, 13821, 13912, 12912, 13003, 13567, 13508, 13820, 13911,
-    12911, 13002, 13566, 13507, 13819, 13910, 12910, 13001, 12925, 13016, 12809, 13361,
-    13399, 13563, 13504, 13363, 13401, 13326, 13424, 13565, 13506, 13818, 13909, 13362,
-    13400, 13325, 13423, 13564, 13505, 13817, 13908, 13600, 13541, 13480, 13657, 13603,
-    13544, 13854, 13945, 13483, 13660, 14127, 14220, 13602, 13543, 13853, 13944, 13482,
-    13659, 14126, 14219, 12349, 12424, 960, 12474, 11411, 12386, 12425, 963, 12475,
-    11449, 12427, 12477, 11386, 961, 11488, 12478, 975, 12450, 962, 957, 928, 12473, 926,
-    11425, 11463, 11514, 11691, 10825, 11429, 11467, 11631, 11572, 10831, 11413, 11451,
-    10801, 11414, 11452, 10803, 11415, 11453, 10805, 11416, 11454, 10807, 11417, 11455,
-    10809, 11418, 11456, 10811, 11419, 11457, 10813, 11420, 11458, 10815, 11421, 11459,
-    10817, 11422, 11460, 10819, 11423, 11461, 10821, 11424, 11462, 10823, 12482, 11512,
-    12161, 12659, 11689, 12254, 12381, 12418, 12443, 12466, 12531, 12708, 13175, 13268,
-    12252, 12159, 12158, 12150, 12151, 12152, 12153, 12154, 12155, 12156, 12157, 12149,
-    12648, 12589, 12899, 12990, 12378, 12415, 12440, 12463, 12528, 12705, 13172, 13265,
-    12343, 12142, 12141, 12133, 12134, 12135, 12136, 12137, 12138, 12139, 12140, 12132,
-    12647, 12588, 12898, 12989, 12113, 12129, 12125, 12108, 12379, 12416, 12441, 12464,
-    12529, 12706, 13173, 13266, 12250, 12344, 12144, 12145, 12525, 12702, 13169, 13262,
-    12247, 12340, 12123, 12127, 12645, 12586, 12896, 12987, 12509, 12686, 13155, 13248,
-    12237, 12330, 12088, 12508, 12685, 13154, 13247, 12233, 12326, 12090, 12507, 12684,
-    13153, 13246, 12232, 12325, 12092, 12506, 12683, 13152, 13245, 12231, 12324, 12094,
-    12505, 12682, 13151, 13244, 12230, 12323, 12096, 12504, 12681, 13150, 13243, 12229,
-    12322, 12098, 12503, 12680, 13149, 13242, 12228, 12321, 12100, 12502, 12679, 13148,
-    13241, 12227, 12320, 12102, 12235, 12328, 12085, 12111, 12106, 12380, 12417, 12442,
-    12465, 12530, 12707, 13174, 13267, 12251, 12345, 12147, 12524, 12701, 13168, 13261,
-    12246, 12339, 12121, 12644, 12585, 12895, 12986, 12501, 12678, 13147, 13240, 12226,
-    12319, 12500, 12677, 13146, 13239, 12225, 12318, 12499, 12676, 13145, 13238, 12224,
-    12317, 12498, 12675, 13144, 13237, 12223, 12316, 12497, 12674, 13143, 13236, 12222,
-    12315, 12496, 12673, 13142, 13235, 12221, 12314, 12495, 12672, 13141, 13234, 12220,
-    12313, 12494, 12671, 13140, 13233, 12219, 12312, 12234, 12327, 12110, 12363, 12400,
-    12484, 12661, 12365, 12402, 12429, 12452, 12486, 12663, 13132, 13225, 12364, 12401,
-    12428, 12451, 12485, 12662, 13131, 13224, 12519, 12696, 12639, 12580, 12523, 12700,
-    13167, 13260, 12643, 12584, 12894, 12985, 12522, 12699, 13166, 13259, 12642, 12583,
-    12893, 12984, 12599, 11629, 11885, 12540, 11570, 11976, 12374, 12411, 12436, 12459,
-    12635, 12576, 12888, 12979, 11974, 11883, 11882, 11874, 11875, 11876, 11877, 11878,
-    11879, 11880, 11881, 11873, 12491, 12668, 13137, 13230, 12371, 12408, 12433, 12456,
-    12632, 12573, 12885, 12976, 12063, 11866, 11865, 11857, 11858, 11859, 11860, 11861,
-    11862, 11863, 11864, 11856, 12490, 12667, 13136, 13229, 11843, 11853, 11849, 11838,
-    12372, 12409, 12434, 12457, 12633, 12574, 12886, 12977, 11972, 12064, 11868, 11869,
-    12629, 12570, 12882, 12973, 11969, 12060, 11847, 11851, 12488, 12665, 13134, 13227,
-    12619, 12560, 12872, 12963, 11959, 12050, 11818, 12618, 12559, 12871, 12962, 11955,
-    12046, 11820, 12617, 12558, 12870, 12961, 11954, 12045, 11822, 12616, 12557, 12869,
-    12960, 11953, 12044, 11824, 12615, 12556, 12868, 12959, 11952, 12043, 11826, 12614,
-    12555, 12867, 12958, 11951, 12042, 11828, 12613, 12554, 12866, 12957, 11950, 12041,
-    11830, 12612, 12553, 12865, 12956, 11949, 12040, 11832, 11957, 12048, 11815, 11841,
-    11836, 12373, 12410, 12435, 12458, 12634, 12575, 12887, 12978, 11973, 12065, 11871,
-    12628, 12569, 12881, 12972, 11968, 12059, 11845, 12487, 12664, 13133, 13226, 12611,
-    12552, 12864, 12955, 11948, 12039, 12610, 12551, 12863, 12954, 11947, 12038, 12609,
-    12550, 12862, 12953, 11946, 12037, 12608, 12549, 12861, 12952, 11945, 12036, 12607,
-    12548, 12860, 12951, 11944, 12035, 12606, 12547, 12859, 12950, 11943, 12034, 12605,
-    12546, 12858, 12949, 11942, 12033, 12604, 12545, 12857, 12948, 11941, 12032, 11956,
-    12047, 11840, 12367, 12404, 12601, 12542, 12369, 12406, 12431, 12454, 12603, 12544,
-    12856, 12947, 12368, 12405, 12430, 12453, 12602, 12543, 12855, 12946, 12638, 12579,
-    12518, 12695, 12641, 12582, 12892, 12983, 12521, 12698, 13165, 13258, 12640, 12581,
-    12891, 12982, 12520, 12697, 13164, 13257, 11412, 11388, 991, 999, 10417, 11450,
-    11389, 994, 1000, 10454, 11387, 997, 10492, 992, 10518, 998, 983, 11489, 993, 988,
-    973, 996, 971, 10431, 10468, 10552, 10729, 9856, 10435, 10472, 10669, 10610, 9862,
-    10419, 10456, 9832, 10420, 10457, 9834, 10421, 10458, 9836, 10422, 10459, 9838,
-    10423, 10460, 9840, 10424, 10461, 9842, 10425, 10462, 9844, 10426, 10463, 9846,
-    10427, 10464, 9848, 10428, 10465, 9850, 10429, 10466, 9852, 10430, 10467, 9854,
-    11513, 10550, 11199, 11690, 10727, 11292, 11444, 11482, 11407, 11505, 11562, 11739,
-    12206, 12299, 11290, 11197, 11196, 11188, 11189, 11190, 11191, 11192, 11193, 11194,
-    11195, 11187, 11679, 11620, 11930, 12021, 11441, 11479, 11404, 11502, 11559, 11736,
-    12203, 12296, 11381, 11180, 11179, 11171, 11172, 11173, 11174, 11175, 11176, 11177,
-    11178, 11170, 11678, 11619, 11929, 12020, 11151, 11167, 11163, 11146, 11442, 11480,
-    11405, 11503, 11560, 11737, 12204, 12297, 11288, 11382, 11182, 11183, 11556, 11733,
-    12200, 12293, 11285, 11378, 11161, 11165, 11676, 11617, 11927, 12018, 11540, 11717,
-    12186, 12279, 11275, 11368, 11126, 11539, 11716, 12185, 12278, 11271, 11364, 11128,
-    11538, 11715, 12184, 12277, 11270, 11363, 11130, 11537, 11714, 12183, 12276, 11269,
-    11362, 11132, 11536, 11713, 12182, 12275, 11268, 11361, 11134, 11535, 11712, 12181,
-    12274, 11267, 11360, 11136, 11534, 11711, 12180, 12273, 11266, 11359, 11138, 11533,
-    11710, 12179, 12272, 11265, 11358, 11140, 11273, 11366, 11123, 11149, 11144, 11443,
-    11481, 11406, 11504, 11561, 11738, 12205, 12298, 11289, 11383, 11185, 11555, 11732,
-    12199, 12292, 11284, 11377, 11159, 11675, 11616, 11926, 12017, 11532, 11709, 12178,
-    12271, 11264, 11357, 11531, 11708, 12177, 12270, 11263, 11356, 11530, 11707, 12176,
-    12269, 11262, 11355, 11529, 11706, 12175, 12268, 11261, 11354, 11528, 11705, 12174,
-    12267, 11260, 11353, 11527, 11704, 12173, 12266, 11259, 11352, 11526, 11703, 12172,
-    12265, 11258, 11351, 11525, 11702, 12171, 12264, 11257, 11350, 11272, 11365, 11148,
-    11426, 11464, 11515, 11692, 11428, 11466, 11393, 11491, 11517, 11694, 12163, 12256,
-    11427, 11465, 11392, 11490, 11516, 11693, 12162, 12255, 11550, 11727, 11670, 11611,
-    11554, 11731, 12198, 12291, 11674, 11615, 11925, 12016, 11553, 11730, 12197, 12290,
-    11673, 11614, 11924, 12015, 11630, 10667, 10923, 11571, 10608, 11014, 11437, 11475,
-    11400, 11498, 11666, 11607, 11919, 12010, 11012, 10921, 10920, 10912, 10913, 10914,
-    10915, 10916, 10917, 10918, 10919, 10911, 11522, 11699, 12168, 12261, 11434, 11472,
-    11397, 11495, 11663, 11604, 11916, 12007, 11101, 10904, 10903, 10895, 10896, 10897,
-    10898, 10899, 10900, 10901, 10902, 10894, 11521, 11698, 12167, 12260, 10881, 10891,
-    10887, 10876, 11435, 11473, 11398, 11496, 11664, 11605, 11917, 12008, 11010, 11102,
-    10906, 10907, 11660, 11601, 11913, 12004, 11007, 11098, 10885, 10889, 11519, 11696,
-    12165, 12258, 11650, 11591, 11903, 11994, 10997, 11088, 10856, 11649, 11590, 11902,
-    11993, 10993, 11084, 10858, 11648, 11589, 11901, 11992, 10992, 11083, 10860, 11647,
-    11588, 11900, 11991, 10991, 11082, 10862, 11646, 11587, 11899, 11990, 10990, 11081,
-    10864, 11645, 11586, 11898, 11989, 10989, 11080, 10866, 11644, 11585, 11897, 11988,
-    10988, 11079, 10868, 11643, 11584, 11896, 11987, 10987, 11078, 10870, 10995, 11086,
-    10853, 10879, 10874, 11436, 11474, 11399, 11497, 11665, 11606, 11918, 12009, 11011,
-    11103, 10909, 11659, 11600, 11912, 12003, 11006, 11097, 10883, 11518, 11695, 12164,
-    12257, 11642, 11583, 11895, 11986, 10986, 11077, 11641, 11582, 11894, 11985, 10985,
-    11076, 11640, 11581, 11893, 11984, 10984, 11075, 11639, 11580, 11892, 11983, 10983,
-    11074, 11638, 11579, 11891, 11982, 10982, 11073, 11637, 11578, 11890, 11981, 10981,
-    11072, 11636, 11577, 11889, 11980, 10980, 11071, 11635, 11576, 11888, 11979, 10979,
-    11070, 10994, 11085, 10878, 11430, 11468, 11632, 11573, 11432, 11470, 11395, 11493,
-    11634, 11575, 11887, 11978, 11431, 11469, 11394, 11492, 11633, 11574, 11886, 11977,
-    11669, 11610, 11549, 11726, 11672, 11613, 11923, 12014, 11552, 11729, 12196, 12289,
-    11671, 11612, 11922, 12013, 11551, 11728, 12195, 12288, 10418, 10493, 1013, 10543,
-    9480, 10455, 10494, 1016, 10544, 9518, 10496, 10546, 9455, 1014, 9557, 10547, 1028,
-    10519, 1015, 1010, 981, 10542, 979, 9494, 9532, 9583, 9760, 8894, 9498, 9536, 9700,
-    9641, 8900, 9482, 9520, 8870, 9483, 9521, 8872, 9484, 9522, 8874, 9485, 9523, 8876,
-    9486, 9524, 8878, 9487, 9525, 8880, 9488, 9526, 8882, 9489, 9527, 8884, 9490, 9528,
-    8886, 9491, 9529, 8888, 9492, 9530, 8890, 9493, 9531, 8892, 10551, 9581, 10230,
-    10728, 9758, 10323, 10450, 10487, 10512, 10535, 10600, 10777, 11244, 11337, 10321,
-    10228, 10227, 10219, 10220, 10221, 10222, 10223, 10224, 10225, 10226, 10218, 10717,
-    10658, 10968, 11059, 10447, 10484, 10509, 10532, 10597, 10774, 11241, 11334, 10412,
-    10211, 10210, 10202, 10203, 10204, 10205, 10206, 10207, 10208, 10209, 10201, 10716,
-    10657, 10967, 11058, 10182, 10198, 10194, 10177, 10448, 10485, 10510, 10533, 10598,
-    10775, 11242, 11335, 10319, 10413, 10213, 10214, 10594, 10771, 11238, 11331, 10316,
-    10409, 10192, 10196, 10714, 10655, 10965, 11056, 10578, 10755, 11224, 11317, 10306,
-    10399, 10157, 10577, 10754, 11223, 11316, 10302, 10395, 10159, 10576, 10753, 11222,
-    11315, 10301, 10394, 10161, 10575, 10752, 11221, 11314, 10300, 10393, 10163, 10574,
-    10751, 11220, 11313, 10299, 10392, 10165, 10573, 10750, 11219, 11312, 10298, 10391,
-    10167, 10572, 10749, 11218, 11311, 10297, 10390, 10169, 10571, 10748, 11217, 11310,
-    10296, 10389, 10171, 10304, 10397, 10154, 10180, 10175, 10449, 10486, 10511, 10534,
-    10599, 10776, 11243, 11336, 10320, 10414, 10216, 10593, 10770, 11237, 11330, 10315,
-    10408, 10190, 10713, 10654, 10964, 11055, 10570, 10747, 11216, 11309, 10295, 10388,
-    10569, 10746, 11215, 11308, 10294, 10387, 10568, 10745, 11214, 11307, 10293, 10386,
-    10567, 10744, 11213, 11306, 10292, 10385, 10566, 10743, 11212, 11305, 10291, 10384,
-    10565, 10742, 11211, 11304, 10290, 10383, 10564, 10741, 11210, 11303, 10289, 10382,
-    10563, 10740, 11209, 11302, 10288, 10381, 10303, 10396, 10179, 10432, 10469, 10553,
-    10730, 10434, 10471, 10498, 10521, 10555, 10732, 11201, 11294, 10433, 10470, 10497,
-    10520, 10554, 10731, 11200, 11293, 10588, 10765, 10708, 10649, 10592, 10769, 11236,
-    11329, 10712, 10653, 10963, 11054, 10591, 10768, 11235, 11328, 10711, 10652, 10962,
-    11053, 10668, 9698, 9954, 10609, 9639, 10045, 10443, 10480, 10505, 10528, 10704,
-    10645, 10957, 11048, 10043, 9952, 9951, 9943, 9944, 9945, 9946, 9947, 9948, 9949,
-    9950, 9942, 10560, 10737, 11206, 11299, 10440, 10477, 10502, 10525, 10701, 10642,
-    10954, 11045, 10132, 9935, 9934, 9926, 9927, 9928, 9929, 9930, 9931, 9932, 9933,
-    9925, 10559, 10736, 11205, 11298, 9912, 9922, 9918, 9907, 10441, 10478, 10503, 10526,
-    10702, 10643, 10955, 11046, 10041, 10133, 9937, 9938, 10698, 10639, 10951, 11042,
-    10038, 10129, 9916, 9920, 10557, 10734, 11203, 11296, 10688, 10629, 10941, 11032,
-    10028, 10119, 9887, 10687, 10628, 10940, 11031, 10024, 10115, 9889, 10686, 10627,
-    10939, 11030, 10023, 10114, 9891, 10685, 10626, 10938, 11029, 10022, 10113, 9893,
-    10684, 10625, 10937, 11028, 10021, 10112, 9895, 10683, 10624, 10936, 11027, 10020,
-    10111, 9897, 10682, 10623, 10935, 11026, 10019, 10110, 9899, 10681, 10622, 10934,
-    11025, 10018, 10109, 9901, 10026, 10117, 9884, 9910, 9905, 10442, 10479, 10504,
-    10527, 10703, 10644, 10956, 11047, 10042, 10134, 9940, 10697, 10638, 10950, 11041,
-    10037, 10128, 9914, 10556, 10733, 11202, 11295, 10680, 10621, 10933, 11024, 10017,
-    10108, 10679, 10620, 10932, 11023, 10016, 10107, 10678, 10619, 10931, 11022, 10015,
-    10106, 10677, 10618, 10930, 11021, 10014, 10105, 10676, 10617, 10929, 11020, 10013,
-    10104, 10675, 10616, 10928, 11019, 10012, 10103, 10674, 10615, 10927, 11018, 10011,
-    10102, 10673, 10614, 10926, 11017, 10010, 10101, 10025, 10116, 9909, 10436, 10473,
-    10670, 10611, 10438, 10475, 10500, 10523, 10672, 10613, 10925, 11016, 10437, 10474,
-    10499, 10522, 10671, 10612, 10924, 11015, 10707, 10648, 10587, 10764, 10710, 10651,
-    10961, 11052, 10590, 10767, 11234, 11327, 10709, 10650, 10960, 11051, 10589, 10766,
-    11233, 11326, 9481, 9457, 1044, 1052, 8486, 9519, 9458, 1047, 1053, 8523, 9456, 1050,
-    8561, 1045, 8587, 1051, 1036, 9558, 1046, 1041, 1026, 1049, 1024, 8500, 8537, 8621,
-    8798, 7925, 8504, 8541, 8738, 8679, 7931, 8488, 8525, 7901, 8489, 8526, 7903, 8490,
-    8527, 7905, 8491, 8528, 7907, 8492, 8529, 7909, 8493, 8530, 7911, 8494, 8531, 7913,
-    8495, 8532, 7915, 8496, 8533, 7917, 8497, 8534, 7919, 8498, 8535, 7921, 8499, 8536,
-    7923, 9582, 8619, 9268, 9759, 8796, 9361, 9513, 9551, 9476, 9574, 9631, 9808, 10275,
-    10368, 9359, 9266, 9265, 9257, 9258, 9259, 9260, 9261, 9262, 9263, 9264, 9256, 9748,
-    9689, 9999, 10090, 9510, 9548, 9473, 9571, 9628, 9805, 10272, 10365, 9450, 9249,
-    9248, 9240, 9241, 9242, 9243, 9244, 9245, 9246, 9247, 9239, 9747, 9688, 9998, 10089,
-    9220, 9236, 9232, 9215, 9511, 9549, 9474, 9572, 9629, 9806, 10273, 10366, 9357, 9451,
-    9251, 9252, 9625, 9802, 10269, 10362, 9354, 9447, 9230, 9234, 9745, 9686, 9996,
-    10087, 9609, 9786, 10255, 10348, 9344, 9437, 9195, 9608, 9785, 10254, 10347, 9340,
-    9433, 9197, 9607, 9784, 10253, 10346, 9339, 9432, 9199, 9606, 9783, 10252, 10345,
-    9338, 9431, 9201, 9605, 9782, 10251, 10344, 9337, 9430, 9203, 9604, 9781, 10250,
-    10343, 9336, 9429, 9205, 9603, 9780, 10249, 10342, 9335, 9428, 9207, 9602, 9779,
-    10248, 10341, 9334, 9427, 9209, 9342, 9435, 9192, 9218, 9213, 9512, 9550, 9475, 9573,
-    9630, 9807, 10274, 10367, 9358, 9452, 9254, 9624, 9801, 10268, 10361, 9353, 9446,
-    9228, 9744, 9685, 9995, 10086, 9601, 9778, 10247, 10340, 9333, 9426, 9600, 9777,
-    10246, 10339, 9332, 9425, 9599, 9776, 10245, 10338, 9331, 9424, 9598, 9775, 10244,
-    10337, 9330, 9423, 9597, 9774, 10243, 10336, 9329, 9422, 9596, 9773, 10242, 10335,
-    9328, 9421, 9595, 9772, 10241, 10334, 9327, 9420, 9594, 9771, 10240, 10333, 9326,
-    9419, 9341, 9434, 9217, 9495, 9533, 9584, 9761, 9497, 9535, 9462, 9560, 9586, 9763,
-    10232, 10325, 9496, 9534, 9461, 9559, 9585, 9762, 10231, 10324, 9619, 9796, 9739,
-    9680, 9623, 9800, 10267, 10360, 9743, 9684, 9994, 10085, 9622, 9799, 10266, 10359,
-    9742, 9683, 9993, 10084, 9699, 8736, 8992, 9640, 8677, 9083, 9506, 9544, 9469, 9567,
-    9735, 9676, 9988, 10079, 9081, 8990, 8989, 8981, 8982, 8983, 8984, 8985, 8986, 8987,
-    8988, 8980, 9591, 9768, 10237, 10330, 9503, 9541, 9466, 9564, 9732, 9673, 9985,
-    10076, 9170, 8973, 8972, 8964, 8965, 8966, 8967, 8968, 8969, 8970, 8971, 8963, 9590,
-    9767, 10236, 10329, 8950, 8960, 8956, 8945, 9504, 9542, 9467, 9565, 9733, 9674, 9986,
-    10077, 9079, 9171, 8975, 8976, 9729, 9670, 9982, 10073, 9076, 9167, 8954, 8958, 9588,
-    9765, 10234, 10327, 9719, 9660, 9972, 10063, 9066, 9157, 8925, 9718, 9659, 9971,
-    10062, 9062, 9153, 8927, 9717, 9658, 9970, 10061, 9061, 9152, 8929, 9716, 9657, 9969,
-    10060, 9060, 9151, 8931, 9715, 9656, 9968, 10059, 9059, 9150, 8933, 9714, 9655, 9967,
-    10058, 9058, 9149, 8935, 9713, 9654, 9966, 10057, 9057, 9148, 8937, 9712, 9653, 9965,
-    10056, 9056, 9147, 8939, 9064, 9155, 8922, 8948, 8943, 9505, 9543, 9468, 9566, 9734,
-    9675, 9987, 10078, 9080, 9172, 8978, 9728, 9669, 9981, 10072, 9075, 9166, 8952, 9587,
-    9764, 10233, 10326, 9711, 9652, 9964, 10055, 9055, 9146, 9710, 9651, 9963, 10054,
-    9054, 9145, 9709, 9650, 9962, 10053, 9053, 9144, 9708, 9649, 9961, 10052, 9052, 9143,
-    9707, 9648, 9960, 10051, 9051, 9142, 9706, 9647, 9959, 10050, 9050, 9141, 9705, 9646,
-    9958, 10049, 9049, 9140, 9704, 9645, 9957, 10048, 9048, 9139, 9063, 9154, 8947, 9499,
-    9537, 9701, 9642, 9501, 9539, 9464, 9562, 9703, 9644, 9956, 10047, 9500, 9538, 9463,
-    9561, 9702, 9643, 9955, 10046, 9738, 9679, 9618, 9795, 9741, 9682, 9992, 10083, 9621,
-    9798, 10265, 10358, 9740, 9681, 9991, 10082, 9620, 9797, 10264, 10357, 8487, 8562,
-    1066, 8612, 7549, 8524, 8563, 1069, 8613, 7587, 8565, 8615, 7524, 1067, 7626, 8616,
-    1081, 8588, 1068, 1063, 1034, 8611, 1032, 7563, 7601, 7652, 7829, 6963, 7567, 7605,
-    7769, 7710, 6969, 7551, 7589, 6939, 7552, 7590, 6941, 7553, 7591, 6943, 7554, 7592,
-    6945, 7555, 7593, 6947, 7556, 7594, 6949, 7557, 7595, 6951, 7558, 7596, 6953, 7559,
-    7597, 6955, 7560, 7598, 6957, 7561, 7599, 6959, 7562, 7600, 6961, 8620, 7650, 8299,
-    8797, 7827, 8392, 8519, 8556, 8581, 8604, 8669, 8846, 9313, 9406, 8390, 8297, 8296,
-    8288, 8289, 8290, 8291, 8292, 8293, 8294, 8295, 8287, 8786, 8727, 9037, 9128, 8516,
-    8553, 8578, 8601, 8666, 8843, 9310, 9403, 8481, 8280, 8279, 8271, 8272, 8273, 8274,
-    8275, 8276, 8277, 8278, 8270, 8785, 8726, 9036, 9127, 8251, 8267, 8263, 8246, 8517,
-    8554, 8579, 8602, 8667, 8844, 9311, 9404, 8388, 8482, 8282, 8283, 8663, 8840, 9307,
-    9400, 8385, 8478, 8261, 8265, 8783, 8724, 9034, 9125, 8647, 8824, 9293, 9386, 8375,
-    8468, 8226, 8646, 8823, 9292, 9385, 8371, 8464, 8228, 8645, 8822, 9291, 9384, 8370,
-    8463, 8230, 8644, 8821, 9290, 9383, 8369, 8462, 8232, 8643, 8820, 9289, 9382, 8368,
-    8461, 8234, 8642, 8819, 9288, 9381, 8367, 8460, 8236, 8641, 8818, 9287, 9380, 8366,
-    8459, 8238, 8640, 8817, 9286, 9379, 8365, 8458, 8240, 8373, 8466, 8223, 8249, 8244,
-    8518, 8555, 8580, 8603, 8668, 8845, 9312, 9405, 8389, 8483, 8285, 8662, 8839, 9306,
-    9399, 8384, 8477, 8259, 8782, 8723, 9033, 9124, 8639, 8816, 9285, 9378, 8364, 8457,
-    8638, 8815, 9284, 9377, 8363, 8456, 8637, 8814, 9283, 9376, 8362, 8455, 8636, 8813,
-    9282, 9375, 8361, 8454, 8635, 8812, 9281, 9374, 8360, 8453, 8634, 8811, 9280, 9373,
-    8359, 8452, 8633, 8810, 9279, 9372, 8358, 8451, 8632, 8809, 9278, 9371, 8357, 8450,
-    8372, 8465, 8248, 8501, 8538, 8622, 8799, 8503, 8540, 8567, 8590, 8624, 8801, 9270,
-    9363, 8502, 8539, 8566, 8589, 8623, 8800, 9269, 9362, 8657, 8834, 8777, 8718, 8661,
-    8838, 9305, 9398, 8781, 8722, 9032, 9123, 8660, 8837, 9304, 9397, 8780, 8721, 9031,
-    9122, 8737, 7767, 8023, 8678, 7708, 8114, 8512, 8549, 8574, 8597, 8773, 8714, 9026,
-    9117, 8112, 8021, 8020, 8012, 8013, 8014, 8015, 8016, 8017, 8018, 8019, 8011, 8629,
-    8806, 9275, 9368, 8509, 8546, 8571, 8594, 8770, 8711, 9023, 9114, 8201, 8004, 8003,
-    7995, 7996, 7997, 7998, 7999, 8000, 8001, 8002, 7994, 8628, 8805, 9274, 9367, 7981,
-    7991, 7987, 7976, 8510, 8547, 8572, 8595, 8771, 8712, 9024, 9115, 8110, 8202, 8006,
-    8007, 8767, 8708, 9020, 9111, 8107, 8198, 7985, 7989, 8626, 8803, 9272, 9365, 8757,
-    8698, 9010, 9101, 8097, 8188, 7956, 8756, 8697, 9009, 9100, 8093, 8184, 7958, 8755,
-    8696, 9008, 9099, 8092, 8183, 7960, 8754, 8695, 9007, 9098, 8091, 8182, 7962, 8753,
-    8694, 9006, 9097, 8090, 8181, 7964, 8752, 8693, 9005, 9096, 8089, 8180, 7966, 8751,
-    8692, 9004, 9095, 8088, 8179, 7968, 8750, 8691, 9003, 9094, 8087, 8178, 7970, 8095,
-    8186, 7953, 7979, 7974, 8511, 8548, 8573, 8596, 8772, 8713, 9025, 9116, 8111, 8203,
-    8009, 8766, 8707, 9019, 9110, 8106, 8197, 7983, 8625, 8802, 9271, 9364, 8749, 8690,
-    9002, 9093, 8086, 8177, 8748, 8689, 9001, 9092, 8085, 8176, 8747, 8688, 9000, 9091,
-    8084, 8175, 8746, 8687, 8999, 9090, 8083, 8174, 8745, 8686, 8998, 9089, 8082, 8173,
-    8744, 8685, 8997, 9088, 8081, 8172, 8743, 8684, 8996, 9087, 8080, 8171, 8742, 8683,
-    8995, 9086, 8079, 8170, 8094, 8185, 7978, 8505, 8542, 8739, 8680, 8507, 8544, 8569,
-    8592, 8741, 8682, 8994, 9085, 8506, 8543, 8568, 8591, 8740, 8681, 8993, 9084, 8776,
-    8717, 8656, 8833, 8779, 8720, 9030, 9121, 8659, 8836, 9303, 9396, 8778, 8719, 9029,
-    9120, 8658, 8835, 9302, 9395, 7550, 7526, 1097, 1105, 6555, 7588, 7527, 1100, 1106,
-    6592, 7525, 1103, 6630, 1098, 6656, 1104, 1089, 7627, 1099, 1094, 1079, 1102, 1077,
-    6569, 6606, 6690, 6867, 5994, 6573, 6610, 6807, 6748, 6000, 6557, 6594, 5970, 6558,
-    6595, 5972, 6559, 6596, 5974, 6560, 6597, 5976, 6561, 6598, 5978, 6562, 6599, 5980,
-    6563, 6600, 5982, 6564, 6601, 5984, 6565, 6602, 5986, 6566, 6603, 5988, 6567, 6604,
-    5990, 6568, 6605, 5992, 7651, 6688, 7337, 7828, 6865, 7430, 7582, 7620, 7545, 7643,
-    7700, 7877, 8344, 8437, 7428, 7335, 7334, 7326, 7327, 7328, 7329, 7330, 7331, 7332,
-    7333, 7325, 7817, 7758, 8068, 8159, 7579, 7617, 7542, 7640, 7697, 7874, 8341, 8434,
-    7519, 7318, 7317, 7309, 7310, 7311, 7312, 7313, 7314, 7315, 7316, 7308, 7816, 7757,
-    8067, 8158, 7289, 7305, 7301, 7284, 7580, 7618, 7543, 7641, 7698, 7875, 8342, 8435,
-    7426, 7520, 7320, 7321, 7694, 7871, 8338, 8431, 7423, 7516, 7299, 7303, 7814, 7755,
-    8065, 8156, 7678, 7855, 8324, 8417, 7413, 7506, 7264, 7677, 7854, 8323, 8416, 7409,
-    7502, 7266, 7676, 7853, 8322, 8415, 7408, 7501, 7268, 7675, 7852, 8321, 8414, 7407,
-    7500, 7270, 7674, 7851, 8320, 8413, 7406, 7499, 7272, 7673, 7850, 8319, 8412, 7405,
-    7498, 7274, 7672, 7849, 8318, 8411, 7404, 7497, 7276, 7671, 7848, 8317, 8410, 7403,
-    7496, 7278, 7411, 7504, 7261, 7287, 7282, 7581, 7619, 7544, 7642, 7699, 7876, 8343,
-    8436, 7427, 7521, 7323, 7693, 7870, 8337, 8430, 7422, 7515, 7297, 7813, 7754, 8064,
-    8155, 7670, 7847, 8316, 8409, 7402, 7495, 7669, 7846, 8315, 8408, 7401, 7494, 7668,
-    7845, 8314, 8407, 7400, 7493, 7667, 7844, 8313, 8406, 7399, 7492, 7666, 7843, 8312,
-    8405, 7398, 7491, 7665, 7842, 8311, 8404, 7397, 7490, 7664, 7841, 8310, 8403, 7396,
-    7489, 7663, 7840, 8309, 8402, 7395, 7488, 7410, 7503, 7286, 7564, 7602, 7653, 7830,
-    7566, 7604, 7531, 7629, 7655, 7832, 8301, 8394, 7565, 7603, 7530, 7628, 7654, 7831,
-    8300, 8393, 7688, 7865, 7808, 7749, 7692, 7869, 8336, 8429, 7812, 7753, 8063, 8154,
-    7691, 7868, 8335, 8428, 7811, 7752, 8062, 8153, 7768, 6805, 7061, 7709, 6746, 7152,
-    7575, 7613, 7538, 7636, 7804, 7745, 8057, 8148, 7150, 7059, 7058, 7050, 7051, 7052,
-    7053, 7054, 7055, 7056, 7057, 7049, 7660, 7837, 8306, 8399, 7572, 7610, 7535, 7633,
-    7801, 7742, 8054, 8145, 7239, 7042, 7041, 7033, 7034, 7035, 7036, 7037, 7038, 7039,
-    7040, 7032, 7659, 7836, 8305, 8398, 7019, 7029, 7025, 7014, 7573, 7611, 7536, 7634,
-    7802, 7743, 8055, 8146, 7148, 7240, 7044, 7045, 7798, 7739, 8051, 8142, 7145, 7236,
-    7023, 7027, 7657, 7834, 8303, 8396, 7788, 7729, 8041, 8132, 7135, 7226, 6994, 7787,
-    7728, 8040, 8131, 7131, 7222, 6996, 7786, 7727, 8039, 8130, 7130, 7221, 6998, 7785,
-    7726, 8038, 8129, 7129, 7220, 7000, 7784, 7725, 8037, 8128, 7128, 7219, 7002, 7783,
-    7724, 8036, 8127, 7127, 7218, 7004, 7782, 7723, 8035, 8126, 7126, 7217, 7006, 7781,
-    7722, 8034, 8125, 7125, 7216, 7008, 7133, 7224, 6991, 7017, 7012, 7574, 7612, 7537,
-    7635, 7803, 7744, 8056, 8147, 7149, 7241, 7047, 7797, 7738, 8050, 8141, 7144, 7235,
-    7021, 7656, 7833, 8302, 8395, 7780, 7721, 8033, 8124, 7124, 7215, 7779, 7720, 8032,
-    8123, 7123, 7214, 7778, 7719, 8031, 8122, 7122, 7213, 7777, 7718, 8030, 8121, 7121,
-    7212, 7776, 7717, 8029, 8120, 7120, 7211, 7775, 7716, 8028, 8119, 7119, 7210, 7774,
-    7715, 8027, 8118, 7118, 7209, 7773, 7714, 8026, 8117, 7117, 7208, 7132, 7223, 7016,
-    7568, 7606, 7770, 7711, 7570, 7608, 7533, 7631, 7772, 7713, 8025, 8116, 7569, 7607,
-    7532, 7630, 7771, 7712, 8024, 8115, 7807, 7748, 7687, 7864, 7810, 7751, 8061, 8152,
-    7690, 7867, 8334, 8427, 7809, 7750, 8060, 8151, 7689, 7866, 8333, 8426, 6556, 6631,
-    1119, 6681, 5618, 6593, 6632, 1122, 6682, 5656, 6634, 6684, 5593, 1120, 5695, 6685,
-    1134, 6657, 1121, 1116, 1087, 6680, 1085, 5632, 5670, 5721, 5898, 5032, 5636, 5674,
-    5838, 5779, 5038, 5620, 5658, 5008, 5621, 5659, 5010, 5622, 5660, 5012, 5623, 5661,
-    5014, 5624, 5662, 5016, 5625, 5663, 5018, 5626, 5664, 5020, 5627, 5665, 5022, 5628,
-    5666, 5024, 5629, 5667, 5026, 5630, 5668, 5028, 5631, 5669, 5030, 6689, 5719, 6368,
-    6866, 5896, 6461, 6588, 6625, 6650, 6673, 6738, 6915, 7382, 7475, 6459, 6366, 6365,
-    6357, 6358, 6359, 6360, 6361, 6362, 6363, 6364, 6356, 6855, 6796, 7106, 7197, 6585,
-    6622, 6647, 6670, 6735, 6912, 7379, 7472, 6550, 6349, 6348, 6340, 6341, 6342, 6343,
-    6344, 6345, 6346, 6347, 6339, 6854, 6795, 7105, 7196, 6320, 6336, 6332, 6315, 6586,
-    6623, 6648, 6671, 6736, 6913, 7380, 7473, 6457, 6551, 6351, 6352, 6732, 6909, 7376,
-    7469, 6454, 6547, 6330, 6334, 6852, 6793, 7103, 7194, 6716, 6893, 7362, 7455, 6444,
-    6537, 6295, 6715, 6892, 7361, 7454, 6440, 6533, 6297, 6714, 6891, 7360, 7453, 6439,
-    6532, 6299, 6713, 6890, 7359, 7452, 6438, 6531, 6301, 6712, 6889, 7358, 7451, 6437,
-    6530, 6303, 6711, 6888, 7357, 7450, 6436, 6529, 6305, 6710, 6887, 7356, 7449, 6435,
-    6528, 6307, 6709, 6886, 7355, 7448, 6434, 6527, 6309, 6442, 6535, 6292, 6318, 6313,
-    6587, 6624, 6649, 6672, 6737, 6914, 7381, 7474, 6458, 6552, 6354, 6731, 6908, 7375,
-    7468, 6453, 6546, 6328, 6851, 6792, 7102, 7193, 6708, 6885, 7354, 7447, 6433, 6526,
-    6707, 6884, 7353, 7446, 6432, 6525, 6706, 6883, 7352, 7445, 6431, 6524, 6705, 6882,
-    7351, 7444, 6430, 6523, 6704, 6881, 7350, 7443, 6429, 6522, 6703, 6880, 7349, 7442,
-    6428, 6521, 6702, 6879, 7348, 7441, 6427, 6520, 6701, 6878, 7347, 7440, 6426, 6519,
-    6441, 6534, 6317, 6570, 6607, 6691, 6868, 6572, 6609, 6636, 6659, 6693, 6870, 7339,
-    7432, 6571, 6608, 6635, 6658, 6692, 6869, 7338, 7431, 6726, 6903, 6846, 6787, 6730,
-    6907, 7374, 7467, 6850, 6791, 7101, 7192, 6729, 6906, 7373, 7466, 6849, 6790, 7100,
-    7191, 6806, 5836, 6092, 6747, 5777, 6183, 6581, 6618, 6643, 6666, 6842, 6783, 7095,
-    7186, 6181, 6090, 6089, 6081, 6082, 6083, 6084, 6085, 6086, 6087, 6088, 6080, 6698,
-    6875, 7344, 7437, 6578, 6615, 6640, 6663, 6839, 6780, 7092, 7183, 6270, 6073, 6072,
-    6064, 6065, 6066, 6067, 6068, 6069, 6070, 6071, 6063, 6697, 6874, 7343, 7436, 6050,
-    6060, 6056, 6045, 6579, 6616, 6641, 6664, 6840, 6781, 7093, 7184, 6179, 6271, 6075,
-    6076, 6836, 6777, 7089, 7180, 6176, 6267, 6054, 6058, 6695, 6872, 7341, 7434, 6826,
-    6767, 7079, 7170, 6166, 6257, 6025, 6825, 6766, 7078, 7169, 6162, 6253, 6027, 6824,
-    6765, 7077, 7168, 6161, 6252, 6029, 6823, 6764, 7076, 7167, 6160, 6251, 6031, 6822,
-    6763, 7075, 7166, 6159, 6250, 6033, 6821, 6762, 7074, 7165, 6158, 6249, 6035, 6820,
-    6761, 7073, 7164, 6157, 6248, 6037, 6819, 6760, 7072, 7163, 6156, 6247, 6039, 6164,
-    6255, 6022, 6048, 6043, 6580, 6617, 6642, 6665, 6841, 6782, 7094, 7185, 6180, 6272,
-    6078, 6835, 6776, 7088, 7179, 6175, 6266, 6052, 6694, 6871, 7340, 7433, 6818, 6759,
-    7071, 7162, 6155, 6246, 6817, 6758, 7070, 7161, 6154, 6245, 6816, 6757, 7069, 7160,
-    6153, 6244, 6815, 6756, 7068, 7159, 6152, 6243, 6814, 6755, 7067, 7158, 6151, 6242,
-    6813, 6754, 7066, 7157, 6150, 6241, 6812, 6753, 7065, 7156, 6149, 6240, 6811, 6752,
-    7064, 7155, 6148, 6239, 6163, 6254, 6047, 6574, 6611, 6808, 6749, 6576, 6613, 6638,
-    6661, 6810, 6751, 7063, 7154, 6575, 6612, 6637, 6660, 6809, 6750, 7062, 7153, 6845,
-    6786, 6725, 6902, 6848, 6789, 7099, 7190, 6728, 6905, 7372, 7465, 6847, 6788, 7098,
-    7189, 6727, 6904, 7371, 7464, 5619, 5595, 1150, 1158, 4624, 5657, 5596, 1153, 1159,
-    4661, 5594, 1156, 4699, 1151, 4725, 1157, 1142, 5696, 1152, 1147, 1132, 1155, 1130,
-    4638, 4675, 4759, 4936, 4063, 4642, 4679, 4876, 4817, 4069, 4626, 4663, 4039, 4627,
-    4664, 4041, 4628, 4665, 4043, 4629, 4666, 4045, 4630, 4667, 4047, 4631, 4668, 4049,
-    4632, 4669, 4051, 4633, 4670, 4053, 4634, 4671, 4055, 4635, 4672, 4057, 4636, 4673,
-    4059, 4637, 4674, 4061, 5720, 4757, 5406, 5897, 4934, 5499, 5651, 5689, 5614, 5712,
-    5769, 5946, 6413, 6506, 5497, 5404, 5403, 5395, 5396, 5397, 5398, 5399, 5400, 5401,
-    5402, 5394, 5886, 5827, 6137, 6228, 5648, 5686, 5611, 5709, 5766, 5943, 6410, 6503,
-    5588, 5387, 5386, 5378, 5379, 5380, 5381, 5382, 5383, 5384, 5385, 5377, 5885, 5826,
-    6136, 6227, 5358, 5374, 5370, 5353, 5649, 5687, 5612, 5710, 5767, 5944, 6411, 6504,
-    5495, 5589, 5389, 5390, 5763, 5940, 6407, 6500, 5492, 5585, 5368, 5372, 5883, 5824,
-    6134, 6225, 5747, 5924, 6393, 6486, 5482, 5575, 5333, 5746, 5923, 6392, 6485, 5478,
-    5571, 5335, 5745, 5922, 6391, 6484, 5477, 5570, 5337, 5744, 5921, 6390, 6483, 5476,
-    5569, 5339, 5743, 5920, 6389, 6482, 5475, 5568, 5341, 5742, 5919, 6388, 6481, 5474,
-    5567, 5343, 5741, 5918, 6387, 6480, 5473, 5566, 5345, 5740, 5917, 6386, 6479, 5472,
-    5565, 5347, 5480, 5573, 5330, 5356, 5351, 5650, 5688, 5613, 5711, 5768, 5945, 6412,
-    6505, 5496, 5590, 5392, 5762, 5939, 6406, 6499, 5491, 5584, 5366, 5882, 5823, 6133,
-    6224, 5739, 5916, 6385, 6478, 5471, 5564, 5738, 5915, 6384, 6477, 5470, 5563, 5737,
-    5914, 6383, 6476, 5469, 5562, 5736, 5913, 6382, 6475, 5468, 5561, 5735, 5912, 6381,
-    6474, 5467, 5560, 5734, 5911, 6380, 6473, 5466, 5559, 5733, 5910, 6379, 6472, 5465,
-    5558, 5732, 5909, 6378, 6471, 5464, 5557, 5479, 5572, 5355, 5633, 5671, 5722, 5899,
-    5635, 5673, 5600, 5698, 5724, 5901, 6370, 6463, 5634, 5672, 5599, 5697, 5723, 5900,
-    6369, 6462, 5757, 5934, 5877, 5818, 5761, 5938, 6405, 6498, 5881, 5822, 6132, 6223,
-    5760, 5937, 6404, 6497, 5880, 5821, 6131, 6222, 5837, 4874, 5130, 5778, 4815, 5221,
-    5644, 5682, 5607, 5705, 5873, 5814, 6126, 6217, 5219, 5128, 5127, 5119, 5120, 5121,
-    5122, 5123, 5124, 5125, 5126, 5118, 5729, 5906, 6375, 6468, 5641, 5679, 5604, 5702,
-    5870, 5811, 6123, 6214, 5308, 5111, 5110, 5102, 5103, 5104, 5105, 5106, 5107, 5108,
-    5109, 5101, 5728, 5905, 6374, 6467, 5088, 5098, 5094, 5083, 5642, 5680, 5605, 5703,
-    5871, 5812, 6124, 6215, 5217, 5309, 5113, 5114, 5867, 5808, 6120, 6211, 5214, 5305,
-    5092, 5096, 5726, 5903, 6372, 6465, 5857, 5798, 6110, 6201, 5204, 5295, 5063, 5856,
-    5797, 6109, 6200, 5200, 5291, 5065, 5855, 5796, 6108, 6199, 5199, 5290, 5067, 5854,
-    5795, 6107, 6198, 5198, 5289, 5069, 5853, 5794, 6106, 6197, 5197, 5288, 5071, 5852,
-    5793, 6105, 6196, 5196, 5287, 5073, 5851, 5792, 6104, 6195, 5195, 5286, 5075, 5850,
-    5791, 6103, 6194, 5194, 5285, 5077, 5202, 5293, 5060, 5086, 5081, 5643, 5681, 5606,
-    5704, 5872, 5813, 6125, 6216, 5218, 5310, 5116, 5866, 5807, 6119, 6210, 5213, 5304,
-    5090, 5725, 5902, 6371, 6464, 5849, 5790, 6102, 6193, 5193, 5284, 5848, 5789, 6101,
-    6192, 5192, 5283, 5847, 5788, 6100, 6191, 5191, 5282, 5846, 5787, 6099, 6190, 5190,
-    5281, 5845, 5786, 6098, 6189, 5189, 5280, 5844, 5785, 6097, 6188, 5188, 5279, 5843,
-    5784, 6096, 6187, 5187, 5278, 5842, 5783, 6095, 6186, 5186, 5277, 5201, 5292, 5085,
-    5637, 5675, 5839, 5780, 5639, 5677, 5602, 5700, 5841, 5782, 6094, 6185, 5638, 5676,
-    5601, 5699, 5840, 5781, 6093, 6184, 5876, 5817, 5756, 5933, 5879, 5820, 6130, 6221,
-    5759, 5936, 6403, 6496, 5878, 5819, 6129, 6220, 5758, 5935, 6402, 6495, 4625, 4700,
-    1172, 4750, 3687, 4662, 4701, 1175, 4751, 3725, 4703, 4753, 3662, 1173, 3764, 4754,
-    1187, 4726, 1174, 1169, 1140, 4749, 1138, 3701, 3739, 3790, 3967, 3101, 3705, 3743,
-    3907, 3848, 3107, 3689, 3727, 3077, 3690, 3728, 3079, 3691, 3729, 3081, 3692, 3730,
-    3083, 3693, 3731, 3085, 3694, 3732, 3087, 3695, 3733, 3089, 3696, 3734, 3091, 3697,
-    3735, 3093, 3698, 3736, 3095, 3699, 3737, 3097, 3700, 3738, 3099, 4758, 3788, 4437,
-    4935, 3965, 4530, 4657, 4694, 4719, 4742, 4807, 4984, 5451, 5544, 4528, 4435, 4434,
-    4426, 4427, 4428, 4429, 4430, 4431, 4432, 4433, 4425, 4924, 4865, 5175, 5266, 4654,
-    4691, 4716, 4739, 4804, 4981, 5448, 5541, 4619, 4418, 4417, 4409, 4410, 4411, 4412,
-    4413, 4414, 4415, 4416, 4408, 4923, 4864, 5174, 5265, 4389, 4405, 4401, 4384, 4655,
-    4692, 4717, 4740, 4805, 4982, 5449, 5542, 4526, 4620, 4420, 4421, 4801, 4978, 5445,
-    5538, 4523, 4616, 4399, 4403, 4921, 4862, 5172, 5263, 4785, 4962, 5431, 5524, 4513,
-    4606, 4364, 4784, 4961, 5430, 5523, 4509, 4602, 4366, 4783, 4960, 5429, 5522, 4508,
-    4601, 4368, 4782, 4959, 5428, 5521, 4507, 4600, 4370, 4781, 4958, 5427, 5520, 4506,
-    4599, 4372, 4780, 4957, 5426, 5519, 4505, 4598, 4374, 4779, 4956, 5425, 5518, 4504,
-    4597, 4376, 4778, 4955, 5424, 5517, 4503, 4596, 4378, 4511, 4604, 4361, 4387, 4382,
-    4656, 4693, 4718, 4741, 4806, 4983, 5450, 5543, 4527, 4621, 4423, 4800, 4977, 5444,
-    5537, 4522, 4615, 4397, 4920, 4861, 5171, 5262, 4777, 4954, 5423, 5516, 4502, 4595,
-    4776, 4953, 5422, 5515, 4501, 4594, 4775, 4952, 5421, 5514, 4500, 4593, 4774, 4951,
-    5420, 5513, 4499, 4592, 4773, 4950, 5419, 5512, 4498, 4591, 4772, 4949, 5418, 5511,
-    4497, 4590, 4771, 4948, 5417, 5510, 4496, 4589, 4770, 4947, 5416, 5509, 4495, 4588,
-    4510, 4603, 4386, 4639, 4676, 4760, 4937, 4641, 4678, 4705, 4728, 4762, 4939, 5408,
-    5501, 4640, 4677, 4704, 4727, 4761, 4938, 5407, 5500, 4795, 4972, 4915, 4856, 4799,
-    4976, 5443, 5536, 4919, 4860, 5170, 5261, 4798, 4975, 5442, 5535, 4918, 4859, 5169,
-    5260, 4875, 3905, 4161, 4816, 3846, 4252, 4650, 4687, 4712, 4735, 4911, 4852, 5164,
-    5255, 4250, 4159, 4158, 4150, 4151, 4152, 4153, 4154, 4155, 4156, 4157, 4149, 4767,
-    4944, 5413, 5506, 4647, 4684, 4709, 4732, 4908, 4849, 5161, 5252, 4339, 4142, 4141,
-    4133, 4134, 4135, 4136, 4137, 4138, 4139, 4140, 4132, 4766, 4943, 5412, 5505, 4119,
-    4129, 4125, 4114, 4648, 4685, 4710, 4733, 4909, 4850, 5162, 5253, 4248, 4340, 4144,
-    4145, 4905, 4846, 5158, 5249, 4245, 4336, 4123, 4127, 4764, 4941, 5410, 5503, 4895,
-    4836, 5148, 5239, 4235, 4326, 4094, 4894, 4835, 5147, 5238, 4231, 4322, 4096, 4893,
-    4834, 5146, 5237, 4230, 4321, 4098, 4892, 4833, 5145, 5236, 4229, 4320, 4100, 4891,
-    4832, 5144, 5235, 4228, 4319, 4102, 4890, 4831, 5143, 5234, 4227, 4318, 4104, 4889,
-    4830, 5142, 5233, 4226, 4317, 4106, 4888, 4829, 5141, 5232, 4225, 4316, 4108, 4233,
-    4324, 4091, 4117, 4112, 4649, 4686, 4711, 4734, 4910, 4851, 5163, 5254, 4249, 4341,
-    4147, 4904, 4845, 5157, 5248, 4244, 4335, 4121, 4763, 4940, 5409, 5502, 4887, 4828,
-    5140, 5231, 4224, 4315, 4886, 4827, 5139, 5230, 4223, 4314, 4885, 4826, 5138, 5229,
-    4222, 4313, 4884, 4825, 5137, 5228, 4221, 4312, 4883, 4824, 5136, 5227, 4220, 4311,
-    4882, 4823, 5135, 5226, 4219, 4310, 4881, 4822, 5134, 5225, 4218, 4309, 4880, 4821,
-    5133, 5224, 4217, 4308, 4232, 4323, 4116, 4643, 4680, 4877, 4818, 4645, 4682, 4707,
-    4730, 4879, 4820, 5132, 5223, 4644, 4681, 4706, 4729, 4878, 4819, 5131, 5222, 4914,
-    4855, 4794, 4971, 4917, 4858, 5168, 5259, 4797, 4974, 5441, 5534, 4916, 4857, 5167,
-    5258, 4796, 4973, 5440, 5533, 3688, 3664, 1203, 1211, 2693, 3726, 3665, 1206, 1212,
-    2730, 3663, 1209, 2768, 1204, 2794, 1210, 1195, 3765, 1205, 1200, 1185, 1208, 1183,
-    2707, 2744, 2828, 3005, 2132, 2711, 2748, 2945, 2886, 2138, 2695, 2732, 2108, 2696,
-    2733, 2110, 2697, 2734, 2112, 2698, 2735, 2114, 2699, 2736, 2116, 2700, 2737, 2118,
-    2701, 2738, 2120, 2702, 2739, 2122, 2703, 2740, 2124, 2704, 2741, 2126, 2705, 2742,
-    2128, 2706, 2743, 2130, 3789, 2826, 3475, 3966, 3003, 3568, 3720, 3758, 3683, 3781,
-    3838, 4015, 4482, 4575, 3566, 3473, 3472, 3464, 3465, 3466, 3467, 3468, 3469, 3470,
-    3471, 3463, 3955, 3896, 4206, 4297, 3717, 3755, 3680, 3778, 3835, 4012, 4479, 4572,
-    3657, 3456, 3455, 3447, 3448, 3449, 3450, 3451, 3452, 3453, 3454, 3446, 3954, 3895,
-    4205, 4296, 3427, 3443, 3439, 3422, 3718, 3756, 3681, 3779, 3836, 4013, 4480, 4573,
-    3564, 3658, 3458, 3459, 3832, 4009, 4476, 4569, 3561, 3654, 3437, 3441, 3952, 3893,
-    4203, 4294, 3816, 3993, 4462, 4555, 3551, 3644, 3402, 3815, 3992, 4461, 4554, 3547,
-    3640, 3404, 3814, 3991, 4460, 4553, 3546, 3639, 3406, 3813, 3990, 4459, 4552, 3545,
-    3638, 3408, 3812, 3989, 4458, 4551, 3544, 3637, 3410, 3811, 3988, 4457, 4550, 3543,
-    3636, 3412, 3810, 3987, 4456, 4549, 3542, 3635, 3414, 3809, 3986, 4455, 4548, 3541,
-    3634, 3416, 3549, 3642, 3399, 3425, 3420, 3719, 3757, 3682, 3780, 3837, 4014, 4481,
-    4574, 3565, 3659, 3461, 3831, 4008, 4475, 4568, 3560, 3653, 3435, 3951, 3892, 4202,
-    4293, 3808, 3985, 4454, 4547, 3540, 3633, 3807, 3984, 4453, 4546, 3539, 3632, 3806,
-    3983, 4452, 4545, 3538, 3631, 3805, 3982, 4451, 4544, 3537, 3630, 3804, 3981, 4450,
-    4543, 3536, 3629, 3803, 3980, 4449, 4542, 3535, 3628, 3802, 3979, 4448, 4541, 3534,
-    3627, 3801, 3978, 4447, 4540, 3533, 3626, 3548, 3641, 3424, 3702, 3740, 3791, 3968,
-    3704, 3742, 3669, 3767, 3793, 3970, 4439, 4532, 3703, 3741, 3668, 3766, 3792, 3969,
-    4438, 4531, 3826, 4003, 3946, 3887, 3830, 4007, 4474, 4567, 3950, 3891, 4201, 4292,
-    3829, 4006, 4473, 4566, 3949, 3890, 4200, 4291, 3906, 2943, 3199, 3847, 2884, 3290,
-    3713, 3751, 3676, 3774, 3942, 3883, 4195, 4286, 3288, 3197, 3196, 3188, 3189, 3190,
-    3191, 3192, 3193, 3194, 3195, 3187, 3798, 3975, 4444, 4537, 3710, 3748, 3673, 3771,
-    3939, 3880, 4192, 4283, 3377, 3180, 3179, 3171, 3172, 3173, 3174, 3175, 3176, 3177,
-    3178, 3170, 3797, 3974, 4443, 4536, 3157, 3167, 3163, 3152, 3711, 3749, 3674, 3772,
-    3940, 3881, 4193, 4284, 3286, 3378, 3182, 3183, 3936, 3877, 4189, 4280, 3283, 3374,
-    3161, 3165, 3795, 3972, 4441, 4534, 3926, 3867, 4179, 4270, 3273, 3364, 3132, 3925,
-    3866, 4178, 4269, 3269, 3360, 3134, 3924, 3865, 4177, 4268, 3268, 3359, 3136, 3923,
-    3864, 4176, 4267, 3267, 3358, 3138, 3922, 3863, 4175, 4266, 3266, 3357, 3140, 3921,
-    3862, 4174, 4265, 3265, 3356, 3142, 3920, 3861, 4173, 4264, 3264, 3355, 3144, 3919,
-    3860, 4172, 4263, 3263, 3354, 3146, 3271, 3362, 3129, 3155, 3150, 3712, 3750, 3675,
-    3773, 3941, 3882, 4194, 4285, 3287, 3379, 3185, 3935, 3876, 4188, 4279, 3282, 3373,
-    3159, 3794, 3971, 4440, 4533, 3918, 3859, 4171, 4262, 3262, 3353, 3917, 3858, 4170,
-    4261, 3261, 3352, 3916, 3857, 4169, 4260, 3260, 3351, 3915, 3856, 4168, 4259, 3259,
-    3350, 3914, 3855, 4167, 4258, 3258, 3349, 3913, 3854, 4166, 4257, 3257, 3348, 3912,
-    3853, 4165, 4256, 3256, 3347, 3911, 3852, 4164, 4255, 3255, 3346, 3270, 3361, 3154,
-    3706, 3744, 3908, 3849, 3708, 3746, 3671, 3769, 3910, 3851, 4163, 4254, 3707, 3745,
-    3670, 3768, 3909, 3850, 4162, 4253, 3945, 3886, 3825, 4002, 3948, 3889, 4199, 4290,
-    3828, 4005, 4472, 4565, 3947, 3888, 4198, 4289, 3827, 4004, 4471, 4564, 2694, 2769,
-    1225, 2819, 1756, 2731, 2770, 1228, 2820, 1794, 2772, 2822, 1731, 1226, 1833, 2823,
-    1300, 2795, 1227, 1222, 1193, 2818, 1191, 1770, 1808, 1859, 2036, 1396, 1774, 1812,
-    1976, 1917, 1402, 1758, 1796, 1372, 1759, 1797, 1374, 1760, 1798, 1376, 1761, 1799,
-    1378, 1762, 1800, 1380, 1763, 1801, 1382, 1764, 1802, 1384, 1765, 1803, 1386, 1766,
-    1804, 1388, 1767, 1805, 1390, 1768, 1806, 1392, 1769, 1807, 1394, 2827, 1857, 2506,
-    3004, 2034, 2599, 2726, 2763, 2788, 2811, 2876, 3053, 3520, 3613, 2597, 2504, 2503,
-    2495, 2496, 2497, 2498, 2499, 2500, 2501, 2502, 2494, 2993, 2934, 3244, 3335, 2723,
-    2760, 2785, 2808, 2873, 3050, 3517, 3610, 2688, 2487, 2486, 2478, 2479, 2480, 2481,
-    2482, 2483, 2484, 2485, 2477, 2992, 2933, 3243, 3334, 2458, 2474, 2470, 2453, 2724,
-    2761, 2786, 2809, 2874, 3051, 3518, 3611, 2595, 2689, 2489, 2490, 2870, 3047, 3514,
-    3607, 2592, 2685, 2468, 2472, 2990, 2931, 3241, 3332, 2854, 3031, 3500, 3593, 2582,
-    2675, 2433, 2853, 3030, 3499, 3592, 2578, 2671, 2435, 2852, 3029, 3498, 3591, 2577,
-    2670, 2437, 2851, 3028, 3497, 3590, 2576, 2669, 2439, 2850, 3027, 3496, 3589, 2575,
-    2668, 2441, 2849, 3026, 3495, 3588, 2574, 2667, 2443, 2848, 3025, 3494, 3587, 2573,
-    2666, 2445, 2847, 3024, 3493, 3586, 2572, 2665, 2447, 2580, 2673, 2430, 2456, 2451,
-    2725, 2762, 2787, 2810, 2875, 3052, 3519, 3612, 2596, 2690, 2492, 2869, 3046, 3513,
-    3606, 2591, 2684, 2466, 2989, 2930, 3240, 3331, 2846, 3023, 3492, 3585, 2571, 2664,
-    2845, 3022, 3491, 3584, 2570, 2663, 2844, 3021, 3490, 3583, 2569, 2662, 2843, 3020,
-    3489, 3582, 2568, 2661, 2842, 3019, 3488, 3581, 2567, 2660, 2841, 3018, 3487, 3580,
-    2566, 2659, 2840, 3017, 3486, 3579, 2565, 2658, 2839, 3016, 3485, 3578, 2564, 2657,
-    2579, 2672, 2455, 2708, 2745, 2829, 3006, 2710, 2747, 2774, 2797, 2831, 3008, 3477,
-    3570, 2709, 2746, 2773, 2796, 2830, 3007, 3476, 3569, 2864, 3041, 2984, 2925, 2868,
-    3045, 3512, 3605, 2988, 2929, 3239, 3330, 2867, 3044, 3511, 3604, 2987, 2928, 3238,
-    3329, 2944, 1974, 2230, 2885, 1915, 2321, 2719, 2756, 2781, 2804, 2980, 2921, 3233,
-    3324, 2319, 2228, 2227, 2219, 2220, 2221, 2222, 2223, 2224, 2225, 2226, 2218, 2836,
-    3013, 3482, 3575, 2716, 2753, 2778, 2801, 2977, 2918, 3230, 3321, 2408, 2211, 2210,
-    2202, 2203, 2204, 2205, 2206, 2207, 2208, 2209, 2201, 2835, 3012, 3481, 3574, 2188,
-    2198, 2194, 2183, 2717, 2754, 2779, 2802, 2978, 2919, 3231, 3322, 2317, 2409, 2213,
-    2214, 2974, 2915, 3227, 3318, 2314, 2405, 2192, 2196, 2833, 3010, 3479, 3572, 2964,
-    2905, 3217, 3308, 2304, 2395, 2163, 2963, 2904, 3216, 3307, 2300, 2391, 2165, 2962,
-    2903, 3215, 3306, 2299, 2390, 2167, 2961, 2902, 3214, 3305, 2298, 2389, 2169, 2960,
-    2901, 3213, 3304, 2297, 2388, 2171, 2959, 2900, 3212, 3303, 2296, 2387, 2173, 2958,
-    2899, 3211, 3302, 2295, 2386, 2175, 2957, 2898, 3210, 3301, 2294, 2385, 2177, 2302,
-    2393, 2160, 2186, 2181, 2718, 2755, 2780, 2803, 2979, 2920, 3232, 3323, 2318, 2410,
-    2216, 2973, 2914, 3226, 3317, 2313, 2404, 2190, 2832, 3009, 3478, 3571, 2956, 2897,
-    3209, 3300, 2293, 2384, 2955, 2896, 3208, 3299, 2292, 2383, 2954, 2895, 3207, 3298,
-    2291, 2382, 2953, 2894, 3206, 3297, 2290, 2381, 2952, 2893, 3205, 3296, 2289, 2380,
-    2951, 2892, 3204, 3295, 2288, 2379, 2950, 2891, 3203, 3294, 2287, 2378, 2949, 2890,
-    3202, 3293, 2286, 2377, 2301, 2392, 2185, 2712, 2749, 2946, 2887, 2714, 2751, 2776,
-    2799, 2948, 2889, 3201, 3292, 2713, 2750, 2775, 2798, 2947, 2888, 3200, 3291, 2983,
-    2924, 2863, 3040, 2986, 2927, 3237, 3328, 2866, 3043, 3510, 3603, 2985, 2926, 3236,
-    3327, 2865, 3042, 3509, 3602, 1757, 1736, 1320, 1319, 1356, 1795, 1735, 1317, 1316,
-    1338, 1732, 1310, 1306, 1312, 1291, 1309, 1304, 1834, 1313, 1293, 1298, 1308, 1296,
-    1341, 1323, 1239, 1240, 1238, 1355, 1337, 1286, 1287, 1285, 1343, 1324, 1258, 1344,
-    1325, 1260, 1345, 1326, 1262, 1346, 1327, 1264, 1347, 1328, 1266, 1348, 1329, 1268,
-    1349, 1330, 1270, 1350, 1331, 1272, 1351, 1332, 1274, 1352, 1333, 1276, 1353, 1334,
-    1278, 1354, 1335, 1280, 1858, 1233, 1695, 2035, 1236, 1659, 1789, 1827, 1752, 1850,
-    1907, 2084, 2551, 2644, 1729, 1657, 1656, 1648, 1649, 1650, 1651, 1652, 1653, 1654,
-    1655, 1647, 2024, 1965, 2275, 2366, 1786, 1824, 1749, 1847, 1904, 2081, 2548, 2641,
-    1691, 1640, 1639, 1631, 1632, 1633, 1634, 1635, 1636, 1637, 1638, 1630, 2023, 1964,
-    2274, 2365, 1611, 1627, 1623, 1606, 1787, 1825, 1750, 1848, 1905, 2082, 2549, 2642,
-    1727, 1692, 1642, 1643, 1901, 2078, 2545, 2638, 1724, 1688, 1621, 1625, 2021, 1962,
-    2272, 2363, 1885, 2062, 2531, 2624, 1714, 1678, 1586, 1884, 2061, 2530, 2623, 1710,
-    1674, 1588, 1883, 2060, 2529, 2622, 1709, 1673, 1590, 1882, 2059, 2528, 2621, 1708,
-    1672, 1592, 1881, 2058, 2527, 2620, 1707, 1671, 1594, 1880, 2057, 2526, 2619, 1706,
-    1670, 1596, 1879, 2056, 2525, 2618, 1705, 1669, 1598, 1878, 2055, 2524, 2617, 1704,
-    1668, 1600, 1712, 1676, 1583, 1609, 1604, 1788, 1826, 1751, 1849, 1906, 2083, 2550,
-    2643, 1728, 1693, 1645, 1900, 2077, 2544, 2637, 1723, 1687, 1619, 2020, 1961, 2271,
-    2362, 1877, 2054, 2523, 2616, 1703, 1667, 1876, 2053, 2522, 2615, 1702, 1666, 1875,
-    2052, 2521, 2614, 1701, 1665, 1874, 2051, 2520, 2613, 1700, 1664, 1873, 2050, 2519,
-    2612, 1699, 1663, 1872, 2049, 2518, 2611, 1698, 1662, 1871, 2048, 2517, 2610, 1697,
-    1661, 1870, 2047, 2516, 2609, 1696, 1660, 1711, 1675, 1608, 1771, 1809, 1860, 2037,
-    1773, 1811, 1738, 1836, 1862, 2039, 2508, 2601, 1772, 1810, 1737, 1835, 1861, 2038,
-    2507, 2600, 1895, 2072, 2015, 1956, 1899, 2076, 2543, 2636, 2019, 1960, 2270, 2361,
-    1898, 2075, 2542, 2635, 2018, 1959, 2269, 2360, 1975, 1244, 1530, 1916, 1283, 1494,
-    1782, 1820, 1745, 1843, 2011, 1952, 2264, 2355, 1564, 1492, 1491, 1483, 1484, 1485,
-    1486, 1487, 1488, 1489, 1490, 1482, 1867, 2044, 2513, 2606, 1779, 1817, 1742, 1840,
-    2008, 1949, 2261, 2352, 1526, 1475, 1474, 1466, 1467, 1468, 1469, 1470, 1471, 1472,
-    1473, 1465, 1866, 2043, 2512, 2605, 1452, 1462, 1458, 1447, 1780, 1818, 1743, 1841,
-    2009, 1950, 2262, 2353, 1562, 1527, 1477, 1478, 2005, 1946, 2258, 2349, 1559, 1523,
-    1456, 1460, 1864, 2041, 2510, 2603, 1995, 1936, 2248, 2339, 1549, 1513, 1427, 1994,
-    1935, 2247, 2338, 1545, 1509, 1429, 1993, 1934, 2246, 2337, 1544, 1508, 1431, 1992,
-    1933, 2245, 2336, 1543, 1507, 1433, 1991, 1932, 2244, 2335, 1542, 1506, 1435, 1990,
-    1931, 2243, 2334, 1541, 1505, 1437, 1989, 1930, 2242, 2333, 1540, 1504, 1439, 1988,
-    1929, 2241, 2332, 1539, 1503, 1441, 1547, 1511, 1424, 1450, 1445, 1781, 1819, 1744,
-    1842, 2010, 1951, 2263, 2354, 1563, 1528, 1480, 2004, 1945, 2257, 2348, 1558, 1522,
-    1454, 1863, 2040, 2509, 2602, 1987, 1928, 2240, 2331, 1538, 1502, 1986, 1927, 2239,
-    2330, 1537, 1501, 1985, 1926, 2238, 2329, 1536, 1500, 1984, 1925, 2237, 2328, 1535,
-    1499, 1983, 1924, 2236, 2327, 1534, 1498, 1982, 1923, 2235, 2326, 1533, 1497, 1981,
-    1922, 2234, 2325, 1532, 1496, 1980, 1921, 2233, 2324, 1531, 1495, 1546, 1510, 1449,
-    1775, 1813, 1977, 1918, 1777, 1815, 1740, 1838, 1979, 1920, 2232, 2323, 1776, 1814,
-    1739, 1837, 1978, 1919, 2231, 2322, 2014, 1955, 1894, 2071, 2017, 1958, 2268, 2359,
-    1897, 2074, 2541, 2634, 2016, 1957, 2267, 2358, 1896, 2073, 2540, 2633,
+pub static KKT_JAC_POS: [u32; 9919usize] = [
+    15425, 15457, 15488, 16714, 870, 16725, 16728, 384, 546, 198, 243, 491, 437, 300,
+    347, 15424, 15487, 938, 930, 15521, 15462, 15490, 939, 934, 15586, 15489, 931, 15613,
+    936, 15633, 933, 881, 16715, 937, 864, 873, 932, 874, 15497, 15546, 15640, 15696,
+    604, 15422, 15455, 15498, 15547, 15641, 15697, 15794, 15891, 606, 15500, 15549,
+    15948, 16008, 610, 15423, 15456, 15501, 15550, 15949, 16009, 16110, 16211, 612,
+    15530, 15578, 908, 15429, 15461, 15537, 15585, 927, 15531, 15579, 911, 15428, 15460,
+    15536, 15584, 925, 15532, 15580, 914, 15427, 15459, 15535, 15583, 923, 15533, 15581,
+    919, 15426, 15458, 15534, 15582, 921, 15522, 15570, 892, 15523, 15571, 894, 15524,
+    15572, 896, 15525, 15573, 898, 15526, 15574, 900, 15527, 15575, 902, 15528, 15576,
+    904, 15529, 15577, 906, 385, 15638, 15751, 547, 15694, 15848, 15402, 15435, 15469,
+    16696, 423, 585, 234, 279, 15785, 101, 100, 92, 93, 94, 95, 96, 97, 98, 99, 91, 503,
+    449, 297, 344, 15399, 15432, 15466, 16693, 420, 582, 231, 276, 15880, 84, 83, 75, 76,
+    77, 78, 79, 80, 81, 82, 74, 502, 448, 296, 343, 55, 71, 67, 50, 15400, 15433, 15467,
+    16694, 421, 583, 232, 277, 15783, 15881, 86, 87, 417, 579, 228, 273, 15780, 15877,
+    65, 69, 500, 446, 294, 341, 401, 563, 214, 259, 15770, 15867, 30, 400, 562, 213, 258,
+    15766, 15863, 32, 399, 561, 212, 257, 15765, 15862, 34, 398, 560, 211, 256, 15764,
+    15861, 36, 397, 559, 210, 255, 15763, 15860, 38, 396, 558, 209, 254, 15762, 15859,
+    40, 395, 557, 208, 253, 15761, 15858, 42, 394, 556, 207, 252, 15760, 15857, 44,
+    15768, 15865, 27, 53, 48, 15401, 15434, 15468, 16695, 422, 584, 233, 278, 15784,
+    15882, 89, 416, 578, 227, 272, 15779, 15876, 63, 499, 445, 293, 340, 393, 555, 206,
+    251, 15759, 15856, 392, 554, 205, 250, 15758, 15855, 391, 553, 204, 249, 15757,
+    15854, 390, 552, 203, 248, 15756, 15853, 389, 551, 202, 247, 15755, 15852, 388, 550,
+    201, 246, 15754, 15851, 387, 549, 200, 245, 15753, 15850, 386, 548, 199, 244, 15752,
+    15849, 15767, 15864, 52, 15403, 15436, 424, 586, 15405, 15438, 15471, 16698, 426,
+    588, 236, 281, 15404, 15437, 15470, 16697, 425, 587, 235, 280, 411, 573, 494, 440,
+    415, 577, 226, 271, 498, 444, 292, 339, 414, 576, 225, 270, 497, 443, 291, 338, 492,
+    15946, 16067, 438, 16006, 16168, 15413, 15446, 15478, 16705, 538, 484, 332, 379,
+    16101, 196, 195, 187, 188, 189, 190, 191, 192, 193, 194, 186, 431, 593, 241, 286,
+    15410, 15443, 15475, 16702, 535, 481, 329, 376, 16200, 179, 178, 170, 171, 172, 173,
+    174, 175, 176, 177, 169, 430, 592, 240, 285, 156, 166, 162, 151, 15411, 15444, 15476,
+    16703, 536, 482, 330, 377, 16099, 16201, 181, 182, 532, 478, 326, 373, 16096, 16197,
+    160, 164, 428, 590, 238, 283, 522, 468, 316, 363, 16086, 16187, 131, 521, 467, 315,
+    362, 16082, 16183, 133, 520, 466, 314, 361, 16081, 16182, 135, 519, 465, 313, 360,
+    16080, 16181, 137, 518, 464, 312, 359, 16079, 16180, 139, 517, 463, 311, 358, 16078,
+    16179, 141, 516, 462, 310, 357, 16077, 16178, 143, 515, 461, 309, 356, 16076, 16177,
+    145, 16084, 16185, 128, 154, 149, 15412, 15445, 15477, 16704, 537, 483, 331, 378,
+    16100, 16202, 184, 531, 477, 325, 372, 16095, 16196, 158, 427, 589, 237, 282, 514,
+    460, 308, 355, 16075, 16176, 513, 459, 307, 354, 16074, 16175, 512, 458, 306, 353,
+    16073, 16174, 511, 457, 305, 352, 16072, 16173, 510, 456, 304, 351, 16071, 16172,
+    509, 455, 303, 350, 16070, 16171, 508, 454, 302, 349, 16069, 16170, 507, 453, 301,
+    348, 16068, 16169, 16083, 16184, 153, 15406, 15439, 504, 450, 15408, 15441, 15473,
+    16700, 506, 452, 299, 346, 15407, 15440, 15472, 16699, 505, 451, 298, 345, 493, 439,
+    410, 572, 496, 442, 290, 337, 413, 575, 224, 269, 495, 441, 289, 336, 412, 574, 223,
+    268, 15516, 15609, 848, 942, 15219, 15569, 15610, 851, 943, 15291, 15612, 945, 15332,
+    849, 15362, 946, 859, 15632, 850, 801, 879, 947, 877, 15237, 15293, 14994, 15163,
+    954, 15538, 15587, 15238, 15294, 14995, 15164, 16304, 16409, 956, 15240, 15296,
+    15106, 15050, 960, 15539, 15588, 15241, 15297, 15107, 15051, 16514, 16620, 962,
+    15228, 15283, 828, 15520, 15568, 15235, 15290, 845, 15229, 15284, 831, 15519, 15567,
+    15234, 15289, 843, 15230, 15285, 834, 15518, 15566, 15233, 15288, 841, 15231, 15286,
+    837, 15517, 15565, 15232, 15287, 839, 15220, 15275, 812, 15221, 15276, 814, 15222,
+    15277, 816, 15223, 15278, 818, 15224, 15279, 820, 15225, 15280, 822, 15226, 15281,
+    824, 15227, 15282, 826, 15687, 14996, 16305, 15743, 15161, 16408, 15506, 15555,
+    15599, 15622, 15679, 15735, 15830, 15927, 16303, 705, 704, 696, 697, 698, 699, 700,
+    701, 702, 703, 695, 15960, 16020, 16119, 16220, 15503, 15552, 15596, 15619, 15676,
+    15732, 15827, 15924, 16405, 688, 687, 679, 680, 681, 682, 683, 684, 685, 686, 678,
+    15959, 16019, 16118, 16219, 659, 675, 671, 654, 15504, 15553, 15597, 15620, 15677,
+    15733, 15828, 15925, 16301, 16406, 690, 691, 15673, 15729, 15824, 15921, 16298,
+    16402, 669, 673, 15957, 16017, 16116, 16217, 15657, 15713, 15810, 15907, 16288,
+    16392, 634, 15656, 15712, 15809, 15906, 16284, 16388, 636, 15655, 15711, 15808,
+    15905, 16283, 16387, 638, 15654, 15710, 15807, 15904, 16282, 16386, 640, 15653,
+    15709, 15806, 15903, 16281, 16385, 642, 15652, 15708, 15805, 15902, 16280, 16384,
+    644, 15651, 15707, 15804, 15901, 16279, 16383, 646, 15650, 15706, 15803, 15900,
+    16278, 16382, 648, 16286, 16390, 631, 657, 652, 15505, 15554, 15598, 15621, 15678,
+    15734, 15829, 15926, 16302, 16407, 693, 15672, 15728, 15823, 15920, 16297, 16401,
+    667, 15956, 16016, 16115, 16216, 15649, 15705, 15802, 15899, 16277, 16381, 15648,
+    15704, 15801, 15898, 16276, 16380, 15647, 15703, 15800, 15897, 16275, 16379, 15646,
+    15702, 15799, 15896, 16274, 16378, 15645, 15701, 15798, 15895, 16273, 16377, 15644,
+    15700, 15797, 15894, 16272, 16376, 15643, 15699, 15796, 15893, 16271, 16375, 15642,
+    15698, 15795, 15892, 16270, 16374, 16285, 16389, 656, 15496, 15545, 15639, 15695,
+    15508, 15557, 15601, 15624, 15681, 15737, 15832, 15929, 15507, 15556, 15600, 15623,
+    15680, 15736, 15831, 15928, 15667, 15723, 15951, 16011, 15671, 15727, 15822, 15919,
+    15955, 16015, 16114, 16215, 15670, 15726, 15821, 15918, 15954, 16014, 16113, 16214,
+    15995, 15104, 16513, 16055, 15048, 16619, 15515, 15564, 15608, 15631, 15994, 16054,
+    16153, 16254, 16512, 796, 795, 787, 788, 789, 790, 791, 792, 793, 794, 786, 15686,
+    15742, 15837, 15934, 15512, 15561, 15605, 15628, 15991, 16051, 16150, 16251, 16616,
+    779, 778, 770, 771, 772, 773, 774, 775, 776, 777, 769, 15685, 15741, 15836, 15933,
+    756, 766, 762, 751, 15513, 15562, 15606, 15629, 15992, 16052, 16151, 16252, 16510,
+    16617, 781, 782, 15988, 16048, 16147, 16248, 16507, 16613, 760, 764, 15683, 15739,
+    15834, 15931, 15978, 16038, 16137, 16238, 16497, 16603, 731, 15977, 16037, 16136,
+    16237, 16493, 16599, 733, 15976, 16036, 16135, 16236, 16492, 16598, 735, 15975,
+    16035, 16134, 16235, 16491, 16597, 737, 15974, 16034, 16133, 16234, 16490, 16596,
+    739, 15973, 16033, 16132, 16233, 16489, 16595, 741, 15972, 16032, 16131, 16232,
+    16488, 16594, 743, 15971, 16031, 16130, 16231, 16487, 16593, 745, 16495, 16601, 728,
+    754, 749, 15514, 15563, 15607, 15630, 15993, 16053, 16152, 16253, 16511, 16618, 784,
+    15987, 16047, 16146, 16247, 16506, 16612, 758, 15682, 15738, 15833, 15930, 15970,
+    16030, 16129, 16230, 16486, 16592, 15969, 16029, 16128, 16229, 16485, 16591, 15968,
+    16028, 16127, 16228, 16484, 16590, 15967, 16027, 16126, 16227, 16483, 16589, 15966,
+    16026, 16125, 16226, 16482, 16588, 15965, 16025, 16124, 16225, 16481, 16587, 15964,
+    16024, 16123, 16224, 16480, 16586, 15963, 16023, 16122, 16223, 16479, 16585, 16494,
+    16600, 753, 15499, 15548, 15947, 16007, 15510, 15559, 15603, 15626, 15962, 16022,
+    16121, 16222, 15509, 15558, 15602, 15625, 15961, 16021, 16120, 16221, 15950, 16010,
+    15666, 15722, 15953, 16013, 16112, 16213, 15669, 15725, 15820, 15917, 15952, 16012,
+    16111, 16212, 15668, 15724, 15819, 15916, 15242, 15333, 1019, 15391, 14062, 15302,
+    15334, 1022, 15392, 14131, 15336, 15394, 14037, 1020, 14169, 15395, 1046, 15363,
+    1021, 972, 857, 15390, 855, 14080, 14133, 14195, 14375, 1026, 15247, 15303, 14081,
+    14134, 14196, 14376, 14805, 14899, 1028, 14083, 14136, 14314, 14254, 1032, 15248,
+    15304, 14084, 14137, 14315, 14255, 14527, 14619, 1034, 14071, 14123, 999, 15246,
+    15301, 14078, 14130, 1016, 14072, 14124, 1002, 15245, 15300, 14077, 14129, 1014,
+    14073, 14125, 1005, 15244, 15299, 14076, 14128, 1012, 14074, 14126, 1008, 15243,
+    15298, 14075, 14127, 1010, 14063, 14115, 983, 14064, 14116, 985, 14065, 14117, 987,
+    14066, 14118, 989, 14067, 14119, 991, 14068, 14120, 993, 14069, 14121, 995, 14070,
+    14122, 997, 14997, 14193, 14804, 15165, 14373, 14898, 15267, 15323, 15352, 15379,
+    15044, 15212, 16350, 16454, 14896, 14802, 14801, 14793, 14794, 14795, 14796, 14797,
+    14798, 14799, 14800, 14792, 15155, 15099, 16559, 16665, 15264, 15320, 15349, 15376,
+    15041, 15209, 16347, 16451, 14988, 14785, 14784, 14776, 14777, 14778, 14779, 14780,
+    14781, 14782, 14783, 14775, 15154, 15098, 16558, 16664, 14756, 14772, 14768, 14751,
+    15265, 15321, 15350, 15377, 15042, 15210, 16348, 16452, 14894, 14989, 14787, 14788,
+    15038, 15206, 16344, 16448, 14891, 14985, 14766, 14770, 15152, 15096, 16556, 16662,
+    15022, 15190, 16330, 16434, 14881, 14975, 14731, 15021, 15189, 16329, 16433, 14877,
+    14971, 14733, 15020, 15188, 16328, 16432, 14876, 14970, 14735, 15019, 15187, 16327,
+    16431, 14875, 14969, 14737, 15018, 15186, 16326, 16430, 14874, 14968, 14739, 15017,
+    15185, 16325, 16429, 14873, 14967, 14741, 15016, 15184, 16324, 16428, 14872, 14966,
+    14743, 15015, 15183, 16323, 16427, 14871, 14965, 14745, 14879, 14973, 14728, 14754,
+    14749, 15266, 15322, 15351, 15378, 15043, 15211, 16349, 16453, 14895, 14990, 14790,
+    15037, 15205, 16343, 16447, 14890, 14984, 14764, 15151, 15095, 16555, 16661, 15014,
+    15182, 16322, 16426, 14870, 14964, 15013, 15181, 16321, 16425, 14869, 14963, 15012,
+    15180, 16320, 16424, 14868, 14962, 15011, 15179, 16319, 16423, 14867, 14961, 15010,
+    15178, 16318, 16422, 14866, 14960, 15009, 15177, 16317, 16421, 14865, 14959, 15008,
+    15176, 16316, 16420, 14864, 14958, 15007, 15175, 16315, 16419, 14863, 14957, 14878,
+    14972, 14753, 15236, 15292, 14993, 15162, 15253, 15309, 15338, 15365, 14999, 15167,
+    16307, 16411, 15252, 15308, 15337, 15364, 14998, 15166, 16306, 16410, 15032, 15200,
+    15146, 15090, 15036, 15204, 16342, 16446, 15150, 15094, 16554, 16660, 15035, 15203,
+    16341, 16445, 15149, 15093, 16553, 16659, 15108, 14312, 14526, 15052, 14252, 14618,
+    15260, 15316, 15345, 15372, 15142, 15086, 16548, 16654, 14616, 14524, 14523, 14515,
+    14516, 14517, 14518, 14519, 14520, 14521, 14522, 14514, 15004, 15172, 16312, 16416,
+    15257, 15313, 15342, 15369, 15139, 15083, 16545, 16651, 14706, 14507, 14506, 14498,
+    14499, 14500, 14501, 14502, 14503, 14504, 14505, 14497, 15003, 15171, 16311, 16415,
+    14484, 14494, 14490, 14479, 15258, 15314, 15343, 15370, 15140, 15084, 16546, 16652,
+    14614, 14707, 14509, 14510, 15136, 15080, 16542, 16648, 14611, 14703, 14488, 14492,
+    15001, 15169, 16309, 16413, 15126, 15070, 16532, 16638, 14601, 14693, 14459, 15125,
+    15069, 16531, 16637, 14597, 14689, 14461, 15124, 15068, 16530, 16636, 14596, 14688,
+    14463, 15123, 15067, 16529, 16635, 14595, 14687, 14465, 15122, 15066, 16528, 16634,
+    14594, 14686, 14467, 15121, 15065, 16527, 16633, 14593, 14685, 14469, 15120, 15064,
+    16526, 16632, 14592, 14684, 14471, 15119, 15063, 16525, 16631, 14591, 14683, 14473,
+    14599, 14691, 14456, 14482, 14477, 15259, 15315, 15344, 15371, 15141, 15085, 16547,
+    16653, 14615, 14708, 14512, 15135, 15079, 16541, 16647, 14610, 14702, 14486, 15000,
+    15168, 16308, 16412, 15118, 15062, 16524, 16630, 14590, 14682, 15117, 15061, 16523,
+    16629, 14589, 14681, 15116, 15060, 16522, 16628, 14588, 14680, 15115, 15059, 16521,
+    16627, 14587, 14679, 15114, 15058, 16520, 16626, 14586, 14678, 15113, 15057, 16519,
+    16625, 14585, 14677, 15112, 15056, 16518, 16624, 14584, 14676, 15111, 15055, 16517,
+    16623, 14583, 14675, 14598, 14690, 14481, 15239, 15295, 15105, 15049, 15255, 15311,
+    15340, 15367, 15110, 15054, 16516, 16622, 15254, 15310, 15339, 15366, 15109, 15053,
+    16515, 16621, 15145, 15089, 15031, 15199, 15148, 15092, 16552, 16658, 15034, 15202,
+    16340, 16444, 15147, 15091, 16551, 16657, 15033, 15201, 16339, 16443, 14085, 14039,
+    1106, 1114, 13074, 14142, 14040, 1109, 1115, 13142, 14038, 1112, 13179, 1107, 13205,
+    1113, 1054, 14170, 1108, 1059, 1044, 1111, 1042, 13092, 13144, 13239, 13419, 1120,
+    14090, 14143, 13093, 13145, 13240, 13420, 13849, 13943, 1122, 13095, 13147, 13358,
+    13298, 1126, 14091, 14144, 13096, 13148, 13359, 13299, 13571, 13663, 1128, 13083,
+    13134, 1086, 14089, 14141, 13090, 13141, 1103, 13084, 13135, 1089, 14088, 14140,
+    13089, 13140, 1101, 13085, 13136, 1092, 14087, 14139, 13088, 13139, 1099, 13086,
+    13137, 1095, 14086, 14138, 13087, 13138, 1097, 13075, 13126, 1070, 13076, 13127,
+    1072, 13077, 13128, 1074, 13078, 13129, 1076, 13079, 13130, 1078, 13080, 13131, 1080,
+    13081, 13132, 1082, 13082, 13133, 1084, 14197, 13237, 13848, 14377, 13417, 13942,
+    14110, 14163, 14058, 14186, 14244, 14424, 14850, 14944, 13940, 13846, 13845, 13837,
+    13838, 13839, 13840, 13841, 13842, 13843, 13844, 13836, 14363, 14303, 14572, 14664,
+    14107, 14160, 14055, 14183, 14241, 14421, 14847, 14941, 14032, 13829, 13828, 13820,
+    13821, 13822, 13823, 13824, 13825, 13826, 13827, 13819, 14362, 14302, 14571, 14663,
+    13800, 13816, 13812, 13795, 14108, 14161, 14056, 14184, 14242, 14422, 14848, 14942,
+    13938, 14033, 13831, 13832, 14238, 14418, 14844, 14938, 13935, 14029, 13810, 13814,
+    14360, 14300, 14569, 14661, 14222, 14402, 14830, 14924, 13925, 14019, 13775, 14221,
+    14401, 14829, 14923, 13921, 14015, 13777, 14220, 14400, 14828, 14922, 13920, 14014,
+    13779, 14219, 14399, 14827, 14921, 13919, 14013, 13781, 14218, 14398, 14826, 14920,
+    13918, 14012, 13783, 14217, 14397, 14825, 14919, 13917, 14011, 13785, 14216, 14396,
+    14824, 14918, 13916, 14010, 13787, 14215, 14395, 14823, 14917, 13915, 14009, 13789,
+    13923, 14017, 13772, 13798, 13793, 14109, 14162, 14057, 14185, 14243, 14423, 14849,
+    14943, 13939, 14034, 13834, 14237, 14417, 14843, 14937, 13934, 14028, 13808, 14359,
+    14299, 14568, 14660, 14214, 14394, 14822, 14916, 13914, 14008, 14213, 14393, 14821,
+    14915, 13913, 14007, 14212, 14392, 14820, 14914, 13912, 14006, 14211, 14391, 14819,
+    14913, 13911, 14005, 14210, 14390, 14818, 14912, 13910, 14004, 14209, 14389, 14817,
+    14911, 13909, 14003, 14208, 14388, 14816, 14910, 13908, 14002, 14207, 14387, 14815,
+    14909, 13907, 14001, 13922, 14016, 13797, 14079, 14132, 14194, 14374, 14096, 14149,
+    14044, 14172, 14199, 14379, 14807, 14901, 14095, 14148, 14043, 14171, 14198, 14378,
+    14806, 14900, 14232, 14412, 14354, 14294, 14236, 14416, 14842, 14936, 14358, 14298,
+    14567, 14659, 14235, 14415, 14841, 14935, 14357, 14297, 14566, 14658, 14316, 13356,
+    13570, 14256, 13296, 13662, 14103, 14156, 14051, 14179, 14350, 14290, 14561, 14653,
+    13660, 13568, 13567, 13559, 13560, 13561, 13562, 13563, 13564, 13565, 13566, 13558,
+    14204, 14384, 14812, 14906, 14100, 14153, 14048, 14176, 14347, 14287, 14558, 14650,
+    13750, 13551, 13550, 13542, 13543, 13544, 13545, 13546, 13547, 13548, 13549, 13541,
+    14203, 14383, 14811, 14905, 13528, 13538, 13534, 13523, 14101, 14154, 14049, 14177,
+    14348, 14288, 14559, 14651, 13658, 13751, 13553, 13554, 14344, 14284, 14555, 14647,
+    13655, 13747, 13532, 13536, 14201, 14381, 14809, 14903, 14334, 14274, 14545, 14637,
+    13645, 13737, 13503, 14333, 14273, 14544, 14636, 13641, 13733, 13505, 14332, 14272,
+    14543, 14635, 13640, 13732, 13507, 14331, 14271, 14542, 14634, 13639, 13731, 13509,
+    14330, 14270, 14541, 14633, 13638, 13730, 13511, 14329, 14269, 14540, 14632, 13637,
+    13729, 13513, 14328, 14268, 14539, 14631, 13636, 13728, 13515, 14327, 14267, 14538,
+    14630, 13635, 13727, 13517, 13643, 13735, 13500, 13526, 13521, 14102, 14155, 14050,
+    14178, 14349, 14289, 14560, 14652, 13659, 13752, 13556, 14343, 14283, 14554, 14646,
+    13654, 13746, 13530, 14200, 14380, 14808, 14902, 14326, 14266, 14537, 14629, 13634,
+    13726, 14325, 14265, 14536, 14628, 13633, 13725, 14324, 14264, 14535, 14627, 13632,
+    13724, 14323, 14263, 14534, 14626, 13631, 13723, 14322, 14262, 14533, 14625, 13630,
+    13722, 14321, 14261, 14532, 14624, 13629, 13721, 14320, 14260, 14531, 14623, 13628,
+    13720, 14319, 14259, 14530, 14622, 13627, 13719, 13642, 13734, 13525, 14082, 14135,
+    14313, 14253, 14098, 14151, 14046, 14174, 14318, 14258, 14529, 14621, 14097, 14150,
+    14045, 14173, 14317, 14257, 14528, 14620, 14353, 14293, 14231, 14411, 14356, 14296,
+    14565, 14657, 14234, 14414, 14840, 14934, 14355, 14295, 14564, 14656, 14233, 14413,
+    14839, 14933, 13097, 13180, 1184, 13230, 12143, 13153, 13181, 1187, 13231, 12212,
+    13183, 13233, 12118, 1185, 12250, 13234, 1211, 13206, 1186, 1137, 1052, 13229, 1050,
+    12161, 12214, 12276, 12456, 1191, 13102, 13154, 12162, 12215, 12277, 12457, 12886,
+    12980, 1193, 12164, 12217, 12395, 12335, 1197, 13103, 13155, 12165, 12218, 12396,
+    12336, 12608, 12700, 1199, 12152, 12204, 1164, 13101, 13152, 12159, 12211, 1181,
+    12153, 12205, 1167, 13100, 13151, 12158, 12210, 1179, 12154, 12206, 1170, 13099,
+    13150, 12157, 12209, 1177, 12155, 12207, 1173, 13098, 13149, 12156, 12208, 1175,
+    12144, 12196, 1148, 12145, 12197, 1150, 12146, 12198, 1152, 12147, 12199, 1154,
+    12148, 12200, 1156, 12149, 12201, 1158, 12150, 12202, 1160, 12151, 12203, 1162,
+    13241, 12274, 12885, 13421, 12454, 12979, 13122, 13174, 13199, 13222, 13288, 13468,
+    13894, 13988, 12977, 12883, 12882, 12874, 12875, 12876, 12877, 12878, 12879, 12880,
+    12881, 12873, 13407, 13347, 13616, 13708, 13119, 13171, 13196, 13219, 13285, 13465,
+    13891, 13985, 13069, 12866, 12865, 12857, 12858, 12859, 12860, 12861, 12862, 12863,
+    12864, 12856, 13406, 13346, 13615, 13707, 12837, 12853, 12849, 12832, 13120, 13172,
+    13197, 13220, 13286, 13466, 13892, 13986, 12975, 13070, 12868, 12869, 13282, 13462,
+    13888, 13982, 12972, 13066, 12847, 12851, 13404, 13344, 13613, 13705, 13266, 13446,
+    13874, 13968, 12962, 13056, 12812, 13265, 13445, 13873, 13967, 12958, 13052, 12814,
+    13264, 13444, 13872, 13966, 12957, 13051, 12816, 13263, 13443, 13871, 13965, 12956,
+    13050, 12818, 13262, 13442, 13870, 13964, 12955, 13049, 12820, 13261, 13441, 13869,
+    13963, 12954, 13048, 12822, 13260, 13440, 13868, 13962, 12953, 13047, 12824, 13259,
+    13439, 13867, 13961, 12952, 13046, 12826, 12960, 13054, 12809, 12835, 12830, 13121,
+    13173, 13198, 13221, 13287, 13467, 13893, 13987, 12976, 13071, 12871, 13281, 13461,
+    13887, 13981, 12971, 13065, 12845, 13403, 13343, 13612, 13704, 13258, 13438, 13866,
+    13960, 12951, 13045, 13257, 13437, 13865, 13959, 12950, 13044, 13256, 13436, 13864,
+    13958, 12949, 13043, 13255, 13435, 13863, 13957, 12948, 13042, 13254, 13434, 13862,
+    13956, 12947, 13041, 13253, 13433, 13861, 13955, 12946, 13040, 13252, 13432, 13860,
+    13954, 12945, 13039, 13251, 13431, 13859, 13953, 12944, 13038, 12959, 13053, 12834,
+    13091, 13143, 13238, 13418, 13108, 13160, 13185, 13208, 13243, 13423, 13851, 13945,
+    13107, 13159, 13184, 13207, 13242, 13422, 13850, 13944, 13276, 13456, 13398, 13338,
+    13280, 13460, 13886, 13980, 13402, 13342, 13611, 13703, 13279, 13459, 13885, 13979,
+    13401, 13341, 13610, 13702, 13360, 12393, 12607, 13300, 12333, 12699, 13115, 13167,
+    13192, 13215, 13394, 13334, 13605, 13697, 12697, 12605, 12604, 12596, 12597, 12598,
+    12599, 12600, 12601, 12602, 12603, 12595, 13248, 13428, 13856, 13950, 13112, 13164,
+    13189, 13212, 13391, 13331, 13602, 13694, 12787, 12588, 12587, 12579, 12580, 12581,
+    12582, 12583, 12584, 12585, 12586, 12578, 13247, 13427, 13855, 13949, 12565, 12575,
+    12571, 12560, 13113, 13165, 13190, 13213, 13392, 13332, 13603, 13695, 12695, 12788,
+    12590, 12591, 13388, 13328, 13599, 13691, 12692, 12784, 12569, 12573, 13245, 13425,
+    13853, 13947, 13378, 13318, 13589, 13681, 12682, 12774, 12540, 13377, 13317, 13588,
+    13680, 12678, 12770, 12542, 13376, 13316, 13587, 13679, 12677, 12769, 12544, 13375,
+    13315, 13586, 13678, 12676, 12768, 12546, 13374, 13314, 13585, 13677, 12675, 12767,
+    12548, 13373, 13313, 13584, 13676, 12674, 12766, 12550, 13372, 13312, 13583, 13675,
+    12673, 12765, 12552, 13371, 13311, 13582, 13674, 12672, 12764, 12554, 12680, 12772,
+    12537, 12563, 12558, 13114, 13166, 13191, 13214, 13393, 13333, 13604, 13696, 12696,
+    12789, 12593, 13387, 13327, 13598, 13690, 12691, 12783, 12567, 13244, 13424, 13852,
+    13946, 13370, 13310, 13581, 13673, 12671, 12763, 13369, 13309, 13580, 13672, 12670,
+    12762, 13368, 13308, 13579, 13671, 12669, 12761, 13367, 13307, 13578, 13670, 12668,
+    12760, 13366, 13306, 13577, 13669, 12667, 12759, 13365, 13305, 13576, 13668, 12666,
+    12758, 13364, 13304, 13575, 13667, 12665, 12757, 13363, 13303, 13574, 13666, 12664,
+    12756, 12679, 12771, 12562, 13094, 13146, 13357, 13297, 13110, 13162, 13187, 13210,
+    13362, 13302, 13573, 13665, 13109, 13161, 13186, 13209, 13361, 13301, 13572, 13664,
+    13397, 13337, 13275, 13455, 13400, 13340, 13609, 13701, 13278, 13458, 13884, 13978,
+    13399, 13339, 13608, 13700, 13277, 13457, 13883, 13977, 12166, 12120, 1271, 1279,
+    11155, 12223, 12121, 1274, 1280, 11223, 12119, 1277, 11260, 1272, 11286, 1278, 1219,
+    12251, 1273, 1224, 1209, 1276, 1207, 11173, 11225, 11320, 11500, 1285, 12171, 12224,
+    11174, 11226, 11321, 11501, 11930, 12024, 1287, 11176, 11228, 11439, 11379, 1291,
+    12172, 12225, 11177, 11229, 11440, 11380, 11652, 11744, 1293, 11164, 11215, 1251,
+    12170, 12222, 11171, 11222, 1268, 11165, 11216, 1254, 12169, 12221, 11170, 11221,
+    1266, 11166, 11217, 1257, 12168, 12220, 11169, 11220, 1264, 11167, 11218, 1260,
+    12167, 12219, 11168, 11219, 1262, 11156, 11207, 1235, 11157, 11208, 1237, 11158,
+    11209, 1239, 11159, 11210, 1241, 11160, 11211, 1243, 11161, 11212, 1245, 11162,
+    11213, 1247, 11163, 11214, 1249, 12278, 11318, 11929, 12458, 11498, 12023, 12191,
+    12244, 12139, 12267, 12325, 12505, 12931, 13025, 12021, 11927, 11926, 11918, 11919,
+    11920, 11921, 11922, 11923, 11924, 11925, 11917, 12444, 12384, 12653, 12745, 12188,
+    12241, 12136, 12264, 12322, 12502, 12928, 13022, 12113, 11910, 11909, 11901, 11902,
+    11903, 11904, 11905, 11906, 11907, 11908, 11900, 12443, 12383, 12652, 12744, 11881,
+    11897, 11893, 11876, 12189, 12242, 12137, 12265, 12323, 12503, 12929, 13023, 12019,
+    12114, 11912, 11913, 12319, 12499, 12925, 13019, 12016, 12110, 11891, 11895, 12441,
+    12381, 12650, 12742, 12303, 12483, 12911, 13005, 12006, 12100, 11856, 12302, 12482,
+    12910, 13004, 12002, 12096, 11858, 12301, 12481, 12909, 13003, 12001, 12095, 11860,
+    12300, 12480, 12908, 13002, 12000, 12094, 11862, 12299, 12479, 12907, 13001, 11999,
+    12093, 11864, 12298, 12478, 12906, 13000, 11998, 12092, 11866, 12297, 12477, 12905,
+    12999, 11997, 12091, 11868, 12296, 12476, 12904, 12998, 11996, 12090, 11870, 12004,
+    12098, 11853, 11879, 11874, 12190, 12243, 12138, 12266, 12324, 12504, 12930, 13024,
+    12020, 12115, 11915, 12318, 12498, 12924, 13018, 12015, 12109, 11889, 12440, 12380,
+    12649, 12741, 12295, 12475, 12903, 12997, 11995, 12089, 12294, 12474, 12902, 12996,
+    11994, 12088, 12293, 12473, 12901, 12995, 11993, 12087, 12292, 12472, 12900, 12994,
+    11992, 12086, 12291, 12471, 12899, 12993, 11991, 12085, 12290, 12470, 12898, 12992,
+    11990, 12084, 12289, 12469, 12897, 12991, 11989, 12083, 12288, 12468, 12896, 12990,
+    11988, 12082, 12003, 12097, 11878, 12160, 12213, 12275, 12455, 12177, 12230, 12125,
+    12253, 12280, 12460, 12888, 12982, 12176, 12229, 12124, 12252, 12279, 12459, 12887,
+    12981, 12313, 12493, 12435, 12375, 12317, 12497, 12923, 13017, 12439, 12379, 12648,
+    12740, 12316, 12496, 12922, 13016, 12438, 12378, 12647, 12739, 12397, 11437, 11651,
+    12337, 11377, 11743, 12184, 12237, 12132, 12260, 12431, 12371, 12642, 12734, 11741,
+    11649, 11648, 11640, 11641, 11642, 11643, 11644, 11645, 11646, 11647, 11639, 12285,
+    12465, 12893, 12987, 12181, 12234, 12129, 12257, 12428, 12368, 12639, 12731, 11831,
+    11632, 11631, 11623, 11624, 11625, 11626, 11627, 11628, 11629, 11630, 11622, 12284,
+    12464, 12892, 12986, 11609, 11619, 11615, 11604, 12182, 12235, 12130, 12258, 12429,
+    12369, 12640, 12732, 11739, 11832, 11634, 11635, 12425, 12365, 12636, 12728, 11736,
+    11828, 11613, 11617, 12282, 12462, 12890, 12984, 12415, 12355, 12626, 12718, 11726,
+    11818, 11584, 12414, 12354, 12625, 12717, 11722, 11814, 11586, 12413, 12353, 12624,
+    12716, 11721, 11813, 11588, 12412, 12352, 12623, 12715, 11720, 11812, 11590, 12411,
+    12351, 12622, 12714, 11719, 11811, 11592, 12410, 12350, 12621, 12713, 11718, 11810,
+    11594, 12409, 12349, 12620, 12712, 11717, 11809, 11596, 12408, 12348, 12619, 12711,
+    11716, 11808, 11598, 11724, 11816, 11581, 11607, 11602, 12183, 12236, 12131, 12259,
+    12430, 12370, 12641, 12733, 11740, 11833, 11637, 12424, 12364, 12635, 12727, 11735,
+    11827, 11611, 12281, 12461, 12889, 12983, 12407, 12347, 12618, 12710, 11715, 11807,
+    12406, 12346, 12617, 12709, 11714, 11806, 12405, 12345, 12616, 12708, 11713, 11805,
+    12404, 12344, 12615, 12707, 11712, 11804, 12403, 12343, 12614, 12706, 11711, 11803,
+    12402, 12342, 12613, 12705, 11710, 11802, 12401, 12341, 12612, 12704, 11709, 11801,
+    12400, 12340, 12611, 12703, 11708, 11800, 11723, 11815, 11606, 12163, 12216, 12394,
+    12334, 12179, 12232, 12127, 12255, 12399, 12339, 12610, 12702, 12178, 12231, 12126,
+    12254, 12398, 12338, 12609, 12701, 12434, 12374, 12312, 12492, 12437, 12377, 12646,
+    12738, 12315, 12495, 12921, 13015, 12436, 12376, 12645, 12737, 12314, 12494, 12920,
+    13014, 11178, 11261, 1349, 11311, 10224, 11234, 11262, 1352, 11312, 10293, 11264,
+    11314, 10199, 1350, 10331, 11315, 1376, 11287, 1351, 1302, 1217, 11310, 1215, 10242,
+    10295, 10357, 10537, 1356, 11183, 11235, 10243, 10296, 10358, 10538, 10967, 11061,
+    1358, 10245, 10298, 10476, 10416, 1362, 11184, 11236, 10246, 10299, 10477, 10417,
+    10689, 10781, 1364, 10233, 10285, 1329, 11182, 11233, 10240, 10292, 1346, 10234,
+    10286, 1332, 11181, 11232, 10239, 10291, 1344, 10235, 10287, 1335, 11180, 11231,
+    10238, 10290, 1342, 10236, 10288, 1338, 11179, 11230, 10237, 10289, 1340, 10225,
+    10277, 1313, 10226, 10278, 1315, 10227, 10279, 1317, 10228, 10280, 1319, 10229,
+    10281, 1321, 10230, 10282, 1323, 10231, 10283, 1325, 10232, 10284, 1327, 11322,
+    10355, 10966, 11502, 10535, 11060, 11203, 11255, 11280, 11303, 11369, 11549, 11975,
+    12069, 11058, 10964, 10963, 10955, 10956, 10957, 10958, 10959, 10960, 10961, 10962,
+    10954, 11488, 11428, 11697, 11789, 11200, 11252, 11277, 11300, 11366, 11546, 11972,
+    12066, 11150, 10947, 10946, 10938, 10939, 10940, 10941, 10942, 10943, 10944, 10945,
+    10937, 11487, 11427, 11696, 11788, 10918, 10934, 10930, 10913, 11201, 11253, 11278,
+    11301, 11367, 11547, 11973, 12067, 11056, 11151, 10949, 10950, 11363, 11543, 11969,
+    12063, 11053, 11147, 10928, 10932, 11485, 11425, 11694, 11786, 11347, 11527, 11955,
+    12049, 11043, 11137, 10893, 11346, 11526, 11954, 12048, 11039, 11133, 10895, 11345,
+    11525, 11953, 12047, 11038, 11132, 10897, 11344, 11524, 11952, 12046, 11037, 11131,
+    10899, 11343, 11523, 11951, 12045, 11036, 11130, 10901, 11342, 11522, 11950, 12044,
+    11035, 11129, 10903, 11341, 11521, 11949, 12043, 11034, 11128, 10905, 11340, 11520,
+    11948, 12042, 11033, 11127, 10907, 11041, 11135, 10890, 10916, 10911, 11202, 11254,
+    11279, 11302, 11368, 11548, 11974, 12068, 11057, 11152, 10952, 11362, 11542, 11968,
+    12062, 11052, 11146, 10926, 11484, 11424, 11693, 11785, 11339, 11519, 11947, 12041,
+    11032, 11126, 11338, 11518, 11946, 12040, 11031, 11125, 11337, 11517, 11945, 12039,
+    11030, 11124, 11336, 11516, 11944, 12038, 11029, 11123, 11335, 11515, 11943, 12037,
+    11028, 11122, 11334, 11514, 11942, 12036, 11027, 11121, 11333, 11513, 11941, 12035,
+    11026, 11120, 11332, 11512, 11940, 12034, 11025, 11119, 11040, 11134, 10915, 11172,
+    11224, 11319, 11499, 11189, 11241, 11266, 11289, 11324, 11504, 11932, 12026, 11188,
+    11240, 11265, 11288, 11323, 11503, 11931, 12025, 11357, 11537, 11479, 11419, 11361,
+    11541, 11967, 12061, 11483, 11423, 11692, 11784, 11360, 11540, 11966, 12060, 11482,
+    11422, 11691, 11783, 11441, 10474, 10688, 11381, 10414, 10780, 11196, 11248, 11273,
+    11296, 11475, 11415, 11686, 11778, 10778, 10686, 10685, 10677, 10678, 10679, 10680,
+    10681, 10682, 10683, 10684, 10676, 11329, 11509, 11937, 12031, 11193, 11245, 11270,
+    11293, 11472, 11412, 11683, 11775, 10868, 10669, 10668, 10660, 10661, 10662, 10663,
+    10664, 10665, 10666, 10667, 10659, 11328, 11508, 11936, 12030, 10646, 10656, 10652,
+    10641, 11194, 11246, 11271, 11294, 11473, 11413, 11684, 11776, 10776, 10869, 10671,
+    10672, 11469, 11409, 11680, 11772, 10773, 10865, 10650, 10654, 11326, 11506, 11934,
+    12028, 11459, 11399, 11670, 11762, 10763, 10855, 10621, 11458, 11398, 11669, 11761,
+    10759, 10851, 10623, 11457, 11397, 11668, 11760, 10758, 10850, 10625, 11456, 11396,
+    11667, 11759, 10757, 10849, 10627, 11455, 11395, 11666, 11758, 10756, 10848, 10629,
+    11454, 11394, 11665, 11757, 10755, 10847, 10631, 11453, 11393, 11664, 11756, 10754,
+    10846, 10633, 11452, 11392, 11663, 11755, 10753, 10845, 10635, 10761, 10853, 10618,
+    10644, 10639, 11195, 11247, 11272, 11295, 11474, 11414, 11685, 11777, 10777, 10870,
+    10674, 11468, 11408, 11679, 11771, 10772, 10864, 10648, 11325, 11505, 11933, 12027,
+    11451, 11391, 11662, 11754, 10752, 10844, 11450, 11390, 11661, 11753, 10751, 10843,
+    11449, 11389, 11660, 11752, 10750, 10842, 11448, 11388, 11659, 11751, 10749, 10841,
+    11447, 11387, 11658, 11750, 10748, 10840, 11446, 11386, 11657, 11749, 10747, 10839,
+    11445, 11385, 11656, 11748, 10746, 10838, 11444, 11384, 11655, 11747, 10745, 10837,
+    10760, 10852, 10643, 11175, 11227, 11438, 11378, 11191, 11243, 11268, 11291, 11443,
+    11383, 11654, 11746, 11190, 11242, 11267, 11290, 11442, 11382, 11653, 11745, 11478,
+    11418, 11356, 11536, 11481, 11421, 11690, 11782, 11359, 11539, 11965, 12059, 11480,
+    11420, 11689, 11781, 11358, 11538, 11964, 12058, 10247, 10201, 1436, 1444, 9236,
+    10304, 10202, 1439, 1445, 9304, 10200, 1442, 9341, 1437, 9367, 1443, 1384, 10332,
+    1438, 1389, 1374, 1441, 1372, 9254, 9306, 9401, 9581, 1450, 10252, 10305, 9255, 9307,
+    9402, 9582, 10011, 10105, 1452, 9257, 9309, 9520, 9460, 1456, 10253, 10306, 9258,
+    9310, 9521, 9461, 9733, 9825, 1458, 9245, 9296, 1416, 10251, 10303, 9252, 9303, 1433,
+    9246, 9297, 1419, 10250, 10302, 9251, 9302, 1431, 9247, 9298, 1422, 10249, 10301,
+    9250, 9301, 1429, 9248, 9299, 1425, 10248, 10300, 9249, 9300, 1427, 9237, 9288, 1400,
+    9238, 9289, 1402, 9239, 9290, 1404, 9240, 9291, 1406, 9241, 9292, 1408, 9242, 9293,
+    1410, 9243, 9294, 1412, 9244, 9295, 1414, 10359, 9399, 10010, 10539, 9579, 10104,
+    10272, 10325, 10220, 10348, 10406, 10586, 11012, 11106, 10102, 10008, 10007, 9999,
+    10000, 10001, 10002, 10003, 10004, 10005, 10006, 9998, 10525, 10465, 10734, 10826,
+    10269, 10322, 10217, 10345, 10403, 10583, 11009, 11103, 10194, 9991, 9990, 9982,
+    9983, 9984, 9985, 9986, 9987, 9988, 9989, 9981, 10524, 10464, 10733, 10825, 9962,
+    9978, 9974, 9957, 10270, 10323, 10218, 10346, 10404, 10584, 11010, 11104, 10100,
+    10195, 9993, 9994, 10400, 10580, 11006, 11100, 10097, 10191, 9972, 9976, 10522,
+    10462, 10731, 10823, 10384, 10564, 10992, 11086, 10087, 10181, 9937, 10383, 10563,
+    10991, 11085, 10083, 10177, 9939, 10382, 10562, 10990, 11084, 10082, 10176, 9941,
+    10381, 10561, 10989, 11083, 10081, 10175, 9943, 10380, 10560, 10988, 11082, 10080,
+    10174, 9945, 10379, 10559, 10987, 11081, 10079, 10173, 9947, 10378, 10558, 10986,
+    11080, 10078, 10172, 9949, 10377, 10557, 10985, 11079, 10077, 10171, 9951, 10085,
+    10179, 9934, 9960, 9955, 10271, 10324, 10219, 10347, 10405, 10585, 11011, 11105,
+    10101, 10196, 9996, 10399, 10579, 11005, 11099, 10096, 10190, 9970, 10521, 10461,
+    10730, 10822, 10376, 10556, 10984, 11078, 10076, 10170, 10375, 10555, 10983, 11077,
+    10075, 10169, 10374, 10554, 10982, 11076, 10074, 10168, 10373, 10553, 10981, 11075,
+    10073, 10167, 10372, 10552, 10980, 11074, 10072, 10166, 10371, 10551, 10979, 11073,
+    10071, 10165, 10370, 10550, 10978, 11072, 10070, 10164, 10369, 10549, 10977, 11071,
+    10069, 10163, 10084, 10178, 9959, 10241, 10294, 10356, 10536, 10258, 10311, 10206,
+    10334, 10361, 10541, 10969, 11063, 10257, 10310, 10205, 10333, 10360, 10540, 10968,
+    11062, 10394, 10574, 10516, 10456, 10398, 10578, 11004, 11098, 10520, 10460, 10729,
+    10821, 10397, 10577, 11003, 11097, 10519, 10459, 10728, 10820, 10478, 9518, 9732,
+    10418, 9458, 9824, 10265, 10318, 10213, 10341, 10512, 10452, 10723, 10815, 9822,
+    9730, 9729, 9721, 9722, 9723, 9724, 9725, 9726, 9727, 9728, 9720, 10366, 10546,
+    10974, 11068, 10262, 10315, 10210, 10338, 10509, 10449, 10720, 10812, 9912, 9713,
+    9712, 9704, 9705, 9706, 9707, 9708, 9709, 9710, 9711, 9703, 10365, 10545, 10973,
+    11067, 9690, 9700, 9696, 9685, 10263, 10316, 10211, 10339, 10510, 10450, 10721,
+    10813, 9820, 9913, 9715, 9716, 10506, 10446, 10717, 10809, 9817, 9909, 9694, 9698,
+    10363, 10543, 10971, 11065, 10496, 10436, 10707, 10799, 9807, 9899, 9665, 10495,
+    10435, 10706, 10798, 9803, 9895, 9667, 10494, 10434, 10705, 10797, 9802, 9894, 9669,
+    10493, 10433, 10704, 10796, 9801, 9893, 9671, 10492, 10432, 10703, 10795, 9800, 9892,
+    9673, 10491, 10431, 10702, 10794, 9799, 9891, 9675, 10490, 10430, 10701, 10793, 9798,
+    9890, 9677, 10489, 10429, 10700, 10792, 9797, 9889, 9679, 9805, 9897, 9662, 9688,
+    9683, 10264, 10317, 10212, 10340, 10511, 10451, 10722, 10814, 9821, 9914, 9718,
+    10505, 10445, 10716, 10808, 9816, 9908, 9692, 10362, 10542, 10970, 11064, 10488,
+    10428, 10699, 10791, 9796, 9888, 10487, 10427, 10698, 10790, 9795, 9887, 10486,
+    10426, 10697, 10789, 9794, 9886, 10485, 10425, 10696, 10788, 9793, 9885, 10484,
+    10424, 10695, 10787, 9792, 9884, 10483, 10423, 10694, 10786, 9791, 9883, 10482,
+    10422, 10693, 10785, 9790, 9882, 10481, 10421, 10692, 10784, 9789, 9881, 9804, 9896,
+    9687, 10244, 10297, 10475, 10415, 10260, 10313, 10208, 10336, 10480, 10420, 10691,
+    10783, 10259, 10312, 10207, 10335, 10479, 10419, 10690, 10782, 10515, 10455, 10393,
+    10573, 10518, 10458, 10727, 10819, 10396, 10576, 11002, 11096, 10517, 10457, 10726,
+    10818, 10395, 10575, 11001, 11095, 9259, 9342, 1514, 9392, 8305, 9315, 9343, 1517,
+    9393, 8374, 9345, 9395, 8280, 1515, 8412, 9396, 1541, 9368, 1516, 1467, 1382, 9391,
+    1380, 8323, 8376, 8438, 8618, 1521, 9264, 9316, 8324, 8377, 8439, 8619, 9048, 9142,
+    1523, 8326, 8379, 8557, 8497, 1527, 9265, 9317, 8327, 8380, 8558, 8498, 8770, 8862,
+    1529, 8314, 8366, 1494, 9263, 9314, 8321, 8373, 1511, 8315, 8367, 1497, 9262, 9313,
+    8320, 8372, 1509, 8316, 8368, 1500, 9261, 9312, 8319, 8371, 1507, 8317, 8369, 1503,
+    9260, 9311, 8318, 8370, 1505, 8306, 8358, 1478, 8307, 8359, 1480, 8308, 8360, 1482,
+    8309, 8361, 1484, 8310, 8362, 1486, 8311, 8363, 1488, 8312, 8364, 1490, 8313, 8365,
+    1492, 9403, 8436, 9047, 9583, 8616, 9141, 9284, 9336, 9361, 9384, 9450, 9630, 10056,
+    10150, 9139, 9045, 9044, 9036, 9037, 9038, 9039, 9040, 9041, 9042, 9043, 9035, 9569,
+    9509, 9778, 9870, 9281, 9333, 9358, 9381, 9447, 9627, 10053, 10147, 9231, 9028, 9027,
+    9019, 9020, 9021, 9022, 9023, 9024, 9025, 9026, 9018, 9568, 9508, 9777, 9869, 8999,
+    9015, 9011, 8994, 9282, 9334, 9359, 9382, 9448, 9628, 10054, 10148, 9137, 9232, 9030,
+    9031, 9444, 9624, 10050, 10144, 9134, 9228, 9009, 9013, 9566, 9506, 9775, 9867, 9428,
+    9608, 10036, 10130, 9124, 9218, 8974, 9427, 9607, 10035, 10129, 9120, 9214, 8976,
+    9426, 9606, 10034, 10128, 9119, 9213, 8978, 9425, 9605, 10033, 10127, 9118, 9212,
+    8980, 9424, 9604, 10032, 10126, 9117, 9211, 8982, 9423, 9603, 10031, 10125, 9116,
+    9210, 8984, 9422, 9602, 10030, 10124, 9115, 9209, 8986, 9421, 9601, 10029, 10123,
+    9114, 9208, 8988, 9122, 9216, 8971, 8997, 8992, 9283, 9335, 9360, 9383, 9449, 9629,
+    10055, 10149, 9138, 9233, 9033, 9443, 9623, 10049, 10143, 9133, 9227, 9007, 9565,
+    9505, 9774, 9866, 9420, 9600, 10028, 10122, 9113, 9207, 9419, 9599, 10027, 10121,
+    9112, 9206, 9418, 9598, 10026, 10120, 9111, 9205, 9417, 9597, 10025, 10119, 9110,
+    9204, 9416, 9596, 10024, 10118, 9109, 9203, 9415, 9595, 10023, 10117, 9108, 9202,
+    9414, 9594, 10022, 10116, 9107, 9201, 9413, 9593, 10021, 10115, 9106, 9200, 9121,
+    9215, 8996, 9253, 9305, 9400, 9580, 9270, 9322, 9347, 9370, 9405, 9585, 10013, 10107,
+    9269, 9321, 9346, 9369, 9404, 9584, 10012, 10106, 9438, 9618, 9560, 9500, 9442, 9622,
+    10048, 10142, 9564, 9504, 9773, 9865, 9441, 9621, 10047, 10141, 9563, 9503, 9772,
+    9864, 9522, 8555, 8769, 9462, 8495, 8861, 9277, 9329, 9354, 9377, 9556, 9496, 9767,
+    9859, 8859, 8767, 8766, 8758, 8759, 8760, 8761, 8762, 8763, 8764, 8765, 8757, 9410,
+    9590, 10018, 10112, 9274, 9326, 9351, 9374, 9553, 9493, 9764, 9856, 8949, 8750, 8749,
+    8741, 8742, 8743, 8744, 8745, 8746, 8747, 8748, 8740, 9409, 9589, 10017, 10111, 8727,
+    8737, 8733, 8722, 9275, 9327, 9352, 9375, 9554, 9494, 9765, 9857, 8857, 8950, 8752,
+    8753, 9550, 9490, 9761, 9853, 8854, 8946, 8731, 8735, 9407, 9587, 10015, 10109, 9540,
+    9480, 9751, 9843, 8844, 8936, 8702, 9539, 9479, 9750, 9842, 8840, 8932, 8704, 9538,
+    9478, 9749, 9841, 8839, 8931, 8706, 9537, 9477, 9748, 9840, 8838, 8930, 8708, 9536,
+    9476, 9747, 9839, 8837, 8929, 8710, 9535, 9475, 9746, 9838, 8836, 8928, 8712, 9534,
+    9474, 9745, 9837, 8835, 8927, 8714, 9533, 9473, 9744, 9836, 8834, 8926, 8716, 8842,
+    8934, 8699, 8725, 8720, 9276, 9328, 9353, 9376, 9555, 9495, 9766, 9858, 8858, 8951,
+    8755, 9549, 9489, 9760, 9852, 8853, 8945, 8729, 9406, 9586, 10014, 10108, 9532, 9472,
+    9743, 9835, 8833, 8925, 9531, 9471, 9742, 9834, 8832, 8924, 9530, 9470, 9741, 9833,
+    8831, 8923, 9529, 9469, 9740, 9832, 8830, 8922, 9528, 9468, 9739, 9831, 8829, 8921,
+    9527, 9467, 9738, 9830, 8828, 8920, 9526, 9466, 9737, 9829, 8827, 8919, 9525, 9465,
+    9736, 9828, 8826, 8918, 8841, 8933, 8724, 9256, 9308, 9519, 9459, 9272, 9324, 9349,
+    9372, 9524, 9464, 9735, 9827, 9271, 9323, 9348, 9371, 9523, 9463, 9734, 9826, 9559,
+    9499, 9437, 9617, 9562, 9502, 9771, 9863, 9440, 9620, 10046, 10140, 9561, 9501, 9770,
+    9862, 9439, 9619, 10045, 10139, 8328, 8282, 1601, 1609, 7317, 8385, 8283, 1604, 1610,
+    7385, 8281, 1607, 7422, 1602, 7448, 1608, 1549, 8413, 1603, 1554, 1539, 1606, 1537,
+    7335, 7387, 7482, 7662, 1615, 8333, 8386, 7336, 7388, 7483, 7663, 8092, 8186, 1617,
+    7338, 7390, 7601, 7541, 1621, 8334, 8387, 7339, 7391, 7602, 7542, 7814, 7906, 1623,
+    7326, 7377, 1581, 8332, 8384, 7333, 7384, 1598, 7327, 7378, 1584, 8331, 8383, 7332,
+    7383, 1596, 7328, 7379, 1587, 8330, 8382, 7331, 7382, 1594, 7329, 7380, 1590, 8329,
+    8381, 7330, 7381, 1592, 7318, 7369, 1565, 7319, 7370, 1567, 7320, 7371, 1569, 7321,
+    7372, 1571, 7322, 7373, 1573, 7323, 7374, 1575, 7324, 7375, 1577, 7325, 7376, 1579,
+    8440, 7480, 8091, 8620, 7660, 8185, 8353, 8406, 8301, 8429, 8487, 8667, 9093, 9187,
+    8183, 8089, 8088, 8080, 8081, 8082, 8083, 8084, 8085, 8086, 8087, 8079, 8606, 8546,
+    8815, 8907, 8350, 8403, 8298, 8426, 8484, 8664, 9090, 9184, 8275, 8072, 8071, 8063,
+    8064, 8065, 8066, 8067, 8068, 8069, 8070, 8062, 8605, 8545, 8814, 8906, 8043, 8059,
+    8055, 8038, 8351, 8404, 8299, 8427, 8485, 8665, 9091, 9185, 8181, 8276, 8074, 8075,
+    8481, 8661, 9087, 9181, 8178, 8272, 8053, 8057, 8603, 8543, 8812, 8904, 8465, 8645,
+    9073, 9167, 8168, 8262, 8018, 8464, 8644, 9072, 9166, 8164, 8258, 8020, 8463, 8643,
+    9071, 9165, 8163, 8257, 8022, 8462, 8642, 9070, 9164, 8162, 8256, 8024, 8461, 8641,
+    9069, 9163, 8161, 8255, 8026, 8460, 8640, 9068, 9162, 8160, 8254, 8028, 8459, 8639,
+    9067, 9161, 8159, 8253, 8030, 8458, 8638, 9066, 9160, 8158, 8252, 8032, 8166, 8260,
+    8015, 8041, 8036, 8352, 8405, 8300, 8428, 8486, 8666, 9092, 9186, 8182, 8277, 8077,
+    8480, 8660, 9086, 9180, 8177, 8271, 8051, 8602, 8542, 8811, 8903, 8457, 8637, 9065,
+    9159, 8157, 8251, 8456, 8636, 9064, 9158, 8156, 8250, 8455, 8635, 9063, 9157, 8155,
+    8249, 8454, 8634, 9062, 9156, 8154, 8248, 8453, 8633, 9061, 9155, 8153, 8247, 8452,
+    8632, 9060, 9154, 8152, 8246, 8451, 8631, 9059, 9153, 8151, 8245, 8450, 8630, 9058,
+    9152, 8150, 8244, 8165, 8259, 8040, 8322, 8375, 8437, 8617, 8339, 8392, 8287, 8415,
+    8442, 8622, 9050, 9144, 8338, 8391, 8286, 8414, 8441, 8621, 9049, 9143, 8475, 8655,
+    8597, 8537, 8479, 8659, 9085, 9179, 8601, 8541, 8810, 8902, 8478, 8658, 9084, 9178,
+    8600, 8540, 8809, 8901, 8559, 7599, 7813, 8499, 7539, 7905, 8346, 8399, 8294, 8422,
+    8593, 8533, 8804, 8896, 7903, 7811, 7810, 7802, 7803, 7804, 7805, 7806, 7807, 7808,
+    7809, 7801, 8447, 8627, 9055, 9149, 8343, 8396, 8291, 8419, 8590, 8530, 8801, 8893,
+    7993, 7794, 7793, 7785, 7786, 7787, 7788, 7789, 7790, 7791, 7792, 7784, 8446, 8626,
+    9054, 9148, 7771, 7781, 7777, 7766, 8344, 8397, 8292, 8420, 8591, 8531, 8802, 8894,
+    7901, 7994, 7796, 7797, 8587, 8527, 8798, 8890, 7898, 7990, 7775, 7779, 8444, 8624,
+    9052, 9146, 8577, 8517, 8788, 8880, 7888, 7980, 7746, 8576, 8516, 8787, 8879, 7884,
+    7976, 7748, 8575, 8515, 8786, 8878, 7883, 7975, 7750, 8574, 8514, 8785, 8877, 7882,
+    7974, 7752, 8573, 8513, 8784, 8876, 7881, 7973, 7754, 8572, 8512, 8783, 8875, 7880,
+    7972, 7756, 8571, 8511, 8782, 8874, 7879, 7971, 7758, 8570, 8510, 8781, 8873, 7878,
+    7970, 7760, 7886, 7978, 7743, 7769, 7764, 8345, 8398, 8293, 8421, 8592, 8532, 8803,
+    8895, 7902, 7995, 7799, 8586, 8526, 8797, 8889, 7897, 7989, 7773, 8443, 8623, 9051,
+    9145, 8569, 8509, 8780, 8872, 7877, 7969, 8568, 8508, 8779, 8871, 7876, 7968, 8567,
+    8507, 8778, 8870, 7875, 7967, 8566, 8506, 8777, 8869, 7874, 7966, 8565, 8505, 8776,
+    8868, 7873, 7965, 8564, 8504, 8775, 8867, 7872, 7964, 8563, 8503, 8774, 8866, 7871,
+    7963, 8562, 8502, 8773, 8865, 7870, 7962, 7885, 7977, 7768, 8325, 8378, 8556, 8496,
+    8341, 8394, 8289, 8417, 8561, 8501, 8772, 8864, 8340, 8393, 8288, 8416, 8560, 8500,
+    8771, 8863, 8596, 8536, 8474, 8654, 8599, 8539, 8808, 8900, 8477, 8657, 9083, 9177,
+    8598, 8538, 8807, 8899, 8476, 8656, 9082, 9176, 7340, 7423, 1679, 7473, 6386, 7396,
+    7424, 1682, 7474, 6455, 7426, 7476, 6361, 1680, 6493, 7477, 1706, 7449, 1681, 1632,
+    1547, 7472, 1545, 6404, 6457, 6519, 6699, 1686, 7345, 7397, 6405, 6458, 6520, 6700,
+    7129, 7223, 1688, 6407, 6460, 6638, 6578, 1692, 7346, 7398, 6408, 6461, 6639, 6579,
+    6851, 6943, 1694, 6395, 6447, 1659, 7344, 7395, 6402, 6454, 1676, 6396, 6448, 1662,
+    7343, 7394, 6401, 6453, 1674, 6397, 6449, 1665, 7342, 7393, 6400, 6452, 1672, 6398,
+    6450, 1668, 7341, 7392, 6399, 6451, 1670, 6387, 6439, 1643, 6388, 6440, 1645, 6389,
+    6441, 1647, 6390, 6442, 1649, 6391, 6443, 1651, 6392, 6444, 1653, 6393, 6445, 1655,
+    6394, 6446, 1657, 7484, 6517, 7128, 7664, 6697, 7222, 7365, 7417, 7442, 7465, 7531,
+    7711, 8137, 8231, 7220, 7126, 7125, 7117, 7118, 7119, 7120, 7121, 7122, 7123, 7124,
+    7116, 7650, 7590, 7859, 7951, 7362, 7414, 7439, 7462, 7528, 7708, 8134, 8228, 7312,
+    7109, 7108, 7100, 7101, 7102, 7103, 7104, 7105, 7106, 7107, 7099, 7649, 7589, 7858,
+    7950, 7080, 7096, 7092, 7075, 7363, 7415, 7440, 7463, 7529, 7709, 8135, 8229, 7218,
+    7313, 7111, 7112, 7525, 7705, 8131, 8225, 7215, 7309, 7090, 7094, 7647, 7587, 7856,
+    7948, 7509, 7689, 8117, 8211, 7205, 7299, 7055, 7508, 7688, 8116, 8210, 7201, 7295,
+    7057, 7507, 7687, 8115, 8209, 7200, 7294, 7059, 7506, 7686, 8114, 8208, 7199, 7293,
+    7061, 7505, 7685, 8113, 8207, 7198, 7292, 7063, 7504, 7684, 8112, 8206, 7197, 7291,
+    7065, 7503, 7683, 8111, 8205, 7196, 7290, 7067, 7502, 7682, 8110, 8204, 7195, 7289,
+    7069, 7203, 7297, 7052, 7078, 7073, 7364, 7416, 7441, 7464, 7530, 7710, 8136, 8230,
+    7219, 7314, 7114, 7524, 7704, 8130, 8224, 7214, 7308, 7088, 7646, 7586, 7855, 7947,
+    7501, 7681, 8109, 8203, 7194, 7288, 7500, 7680, 8108, 8202, 7193, 7287, 7499, 7679,
+    8107, 8201, 7192, 7286, 7498, 7678, 8106, 8200, 7191, 7285, 7497, 7677, 8105, 8199,
+    7190, 7284, 7496, 7676, 8104, 8198, 7189, 7283, 7495, 7675, 8103, 8197, 7188, 7282,
+    7494, 7674, 8102, 8196, 7187, 7281, 7202, 7296, 7077, 7334, 7386, 7481, 7661, 7351,
+    7403, 7428, 7451, 7486, 7666, 8094, 8188, 7350, 7402, 7427, 7450, 7485, 7665, 8093,
+    8187, 7519, 7699, 7641, 7581, 7523, 7703, 8129, 8223, 7645, 7585, 7854, 7946, 7522,
+    7702, 8128, 8222, 7644, 7584, 7853, 7945, 7603, 6636, 6850, 7543, 6576, 6942, 7358,
+    7410, 7435, 7458, 7637, 7577, 7848, 7940, 6940, 6848, 6847, 6839, 6840, 6841, 6842,
+    6843, 6844, 6845, 6846, 6838, 7491, 7671, 8099, 8193, 7355, 7407, 7432, 7455, 7634,
+    7574, 7845, 7937, 7030, 6831, 6830, 6822, 6823, 6824, 6825, 6826, 6827, 6828, 6829,
+    6821, 7490, 7670, 8098, 8192, 6808, 6818, 6814, 6803, 7356, 7408, 7433, 7456, 7635,
+    7575, 7846, 7938, 6938, 7031, 6833, 6834, 7631, 7571, 7842, 7934, 6935, 7027, 6812,
+    6816, 7488, 7668, 8096, 8190, 7621, 7561, 7832, 7924, 6925, 7017, 6783, 7620, 7560,
+    7831, 7923, 6921, 7013, 6785, 7619, 7559, 7830, 7922, 6920, 7012, 6787, 7618, 7558,
+    7829, 7921, 6919, 7011, 6789, 7617, 7557, 7828, 7920, 6918, 7010, 6791, 7616, 7556,
+    7827, 7919, 6917, 7009, 6793, 7615, 7555, 7826, 7918, 6916, 7008, 6795, 7614, 7554,
+    7825, 7917, 6915, 7007, 6797, 6923, 7015, 6780, 6806, 6801, 7357, 7409, 7434, 7457,
+    7636, 7576, 7847, 7939, 6939, 7032, 6836, 7630, 7570, 7841, 7933, 6934, 7026, 6810,
+    7487, 7667, 8095, 8189, 7613, 7553, 7824, 7916, 6914, 7006, 7612, 7552, 7823, 7915,
+    6913, 7005, 7611, 7551, 7822, 7914, 6912, 7004, 7610, 7550, 7821, 7913, 6911, 7003,
+    7609, 7549, 7820, 7912, 6910, 7002, 7608, 7548, 7819, 7911, 6909, 7001, 7607, 7547,
+    7818, 7910, 6908, 7000, 7606, 7546, 7817, 7909, 6907, 6999, 6922, 7014, 6805, 7337,
+    7389, 7600, 7540, 7353, 7405, 7430, 7453, 7605, 7545, 7816, 7908, 7352, 7404, 7429,
+    7452, 7604, 7544, 7815, 7907, 7640, 7580, 7518, 7698, 7643, 7583, 7852, 7944, 7521,
+    7701, 8127, 8221, 7642, 7582, 7851, 7943, 7520, 7700, 8126, 8220, 6409, 6363, 1766,
+    1774, 5398, 6466, 6364, 1769, 1775, 5466, 6362, 1772, 5503, 1767, 5529, 1773, 1714,
+    6494, 1768, 1719, 1704, 1771, 1702, 5416, 5468, 5563, 5743, 1780, 6414, 6467, 5417,
+    5469, 5564, 5744, 6173, 6267, 1782, 5419, 5471, 5682, 5622, 1786, 6415, 6468, 5420,
+    5472, 5683, 5623, 5895, 5987, 1788, 5407, 5458, 1746, 6413, 6465, 5414, 5465, 1763,
+    5408, 5459, 1749, 6412, 6464, 5413, 5464, 1761, 5409, 5460, 1752, 6411, 6463, 5412,
+    5463, 1759, 5410, 5461, 1755, 6410, 6462, 5411, 5462, 1757, 5399, 5450, 1730, 5400,
+    5451, 1732, 5401, 5452, 1734, 5402, 5453, 1736, 5403, 5454, 1738, 5404, 5455, 1740,
+    5405, 5456, 1742, 5406, 5457, 1744, 6521, 5561, 6172, 6701, 5741, 6266, 6434, 6487,
+    6382, 6510, 6568, 6748, 7174, 7268, 6264, 6170, 6169, 6161, 6162, 6163, 6164, 6165,
+    6166, 6167, 6168, 6160, 6687, 6627, 6896, 6988, 6431, 6484, 6379, 6507, 6565, 6745,
+    7171, 7265, 6356, 6153, 6152, 6144, 6145, 6146, 6147, 6148, 6149, 6150, 6151, 6143,
+    6686, 6626, 6895, 6987, 6124, 6140, 6136, 6119, 6432, 6485, 6380, 6508, 6566, 6746,
+    7172, 7266, 6262, 6357, 6155, 6156, 6562, 6742, 7168, 7262, 6259, 6353, 6134, 6138,
+    6684, 6624, 6893, 6985, 6546, 6726, 7154, 7248, 6249, 6343, 6099, 6545, 6725, 7153,
+    7247, 6245, 6339, 6101, 6544, 6724, 7152, 7246, 6244, 6338, 6103, 6543, 6723, 7151,
+    7245, 6243, 6337, 6105, 6542, 6722, 7150, 7244, 6242, 6336, 6107, 6541, 6721, 7149,
+    7243, 6241, 6335, 6109, 6540, 6720, 7148, 7242, 6240, 6334, 6111, 6539, 6719, 7147,
+    7241, 6239, 6333, 6113, 6247, 6341, 6096, 6122, 6117, 6433, 6486, 6381, 6509, 6567,
+    6747, 7173, 7267, 6263, 6358, 6158, 6561, 6741, 7167, 7261, 6258, 6352, 6132, 6683,
+    6623, 6892, 6984, 6538, 6718, 7146, 7240, 6238, 6332, 6537, 6717, 7145, 7239, 6237,
+    6331, 6536, 6716, 7144, 7238, 6236, 6330, 6535, 6715, 7143, 7237, 6235, 6329, 6534,
+    6714, 7142, 7236, 6234, 6328, 6533, 6713, 7141, 7235, 6233, 6327, 6532, 6712, 7140,
+    7234, 6232, 6326, 6531, 6711, 7139, 7233, 6231, 6325, 6246, 6340, 6121, 6403, 6456,
+    6518, 6698, 6420, 6473, 6368, 6496, 6523, 6703, 7131, 7225, 6419, 6472, 6367, 6495,
+    6522, 6702, 7130, 7224, 6556, 6736, 6678, 6618, 6560, 6740, 7166, 7260, 6682, 6622,
+    6891, 6983, 6559, 6739, 7165, 7259, 6681, 6621, 6890, 6982, 6640, 5680, 5894, 6580,
+    5620, 5986, 6427, 6480, 6375, 6503, 6674, 6614, 6885, 6977, 5984, 5892, 5891, 5883,
+    5884, 5885, 5886, 5887, 5888, 5889, 5890, 5882, 6528, 6708, 7136, 7230, 6424, 6477,
+    6372, 6500, 6671, 6611, 6882, 6974, 6074, 5875, 5874, 5866, 5867, 5868, 5869, 5870,
+    5871, 5872, 5873, 5865, 6527, 6707, 7135, 7229, 5852, 5862, 5858, 5847, 6425, 6478,
+    6373, 6501, 6672, 6612, 6883, 6975, 5982, 6075, 5877, 5878, 6668, 6608, 6879, 6971,
+    5979, 6071, 5856, 5860, 6525, 6705, 7133, 7227, 6658, 6598, 6869, 6961, 5969, 6061,
+    5827, 6657, 6597, 6868, 6960, 5965, 6057, 5829, 6656, 6596, 6867, 6959, 5964, 6056,
+    5831, 6655, 6595, 6866, 6958, 5963, 6055, 5833, 6654, 6594, 6865, 6957, 5962, 6054,
+    5835, 6653, 6593, 6864, 6956, 5961, 6053, 5837, 6652, 6592, 6863, 6955, 5960, 6052,
+    5839, 6651, 6591, 6862, 6954, 5959, 6051, 5841, 5967, 6059, 5824, 5850, 5845, 6426,
+    6479, 6374, 6502, 6673, 6613, 6884, 6976, 5983, 6076, 5880, 6667, 6607, 6878, 6970,
+    5978, 6070, 5854, 6524, 6704, 7132, 7226, 6650, 6590, 6861, 6953, 5958, 6050, 6649,
+    6589, 6860, 6952, 5957, 6049, 6648, 6588, 6859, 6951, 5956, 6048, 6647, 6587, 6858,
+    6950, 5955, 6047, 6646, 6586, 6857, 6949, 5954, 6046, 6645, 6585, 6856, 6948, 5953,
+    6045, 6644, 6584, 6855, 6947, 5952, 6044, 6643, 6583, 6854, 6946, 5951, 6043, 5966,
+    6058, 5849, 6406, 6459, 6637, 6577, 6422, 6475, 6370, 6498, 6642, 6582, 6853, 6945,
+    6421, 6474, 6369, 6497, 6641, 6581, 6852, 6944, 6677, 6617, 6555, 6735, 6680, 6620,
+    6889, 6981, 6558, 6738, 7164, 7258, 6679, 6619, 6888, 6980, 6557, 6737, 7163, 7257,
+    5421, 5504, 1844, 5554, 4467, 5477, 5505, 1847, 5555, 4536, 5507, 5557, 4442, 1845,
+    4574, 5558, 1871, 5530, 1846, 1797, 1712, 5553, 1710, 4485, 4538, 4600, 4780, 1851,
+    5426, 5478, 4486, 4539, 4601, 4781, 5210, 5304, 1853, 4488, 4541, 4719, 4659, 1857,
+    5427, 5479, 4489, 4542, 4720, 4660, 4932, 5024, 1859, 4476, 4528, 1824, 5425, 5476,
+    4483, 4535, 1841, 4477, 4529, 1827, 5424, 5475, 4482, 4534, 1839, 4478, 4530, 1830,
+    5423, 5474, 4481, 4533, 1837, 4479, 4531, 1833, 5422, 5473, 4480, 4532, 1835, 4468,
+    4520, 1808, 4469, 4521, 1810, 4470, 4522, 1812, 4471, 4523, 1814, 4472, 4524, 1816,
+    4473, 4525, 1818, 4474, 4526, 1820, 4475, 4527, 1822, 5565, 4598, 5209, 5745, 4778,
+    5303, 5446, 5498, 5523, 5546, 5612, 5792, 6218, 6312, 5301, 5207, 5206, 5198, 5199,
+    5200, 5201, 5202, 5203, 5204, 5205, 5197, 5731, 5671, 5940, 6032, 5443, 5495, 5520,
+    5543, 5609, 5789, 6215, 6309, 5393, 5190, 5189, 5181, 5182, 5183, 5184, 5185, 5186,
+    5187, 5188, 5180, 5730, 5670, 5939, 6031, 5161, 5177, 5173, 5156, 5444, 5496, 5521,
+    5544, 5610, 5790, 6216, 6310, 5299, 5394, 5192, 5193, 5606, 5786, 6212, 6306, 5296,
+    5390, 5171, 5175, 5728, 5668, 5937, 6029, 5590, 5770, 6198, 6292, 5286, 5380, 5136,
+    5589, 5769, 6197, 6291, 5282, 5376, 5138, 5588, 5768, 6196, 6290, 5281, 5375, 5140,
+    5587, 5767, 6195, 6289, 5280, 5374, 5142, 5586, 5766, 6194, 6288, 5279, 5373, 5144,
+    5585, 5765, 6193, 6287, 5278, 5372, 5146, 5584, 5764, 6192, 6286, 5277, 5371, 5148,
+    5583, 5763, 6191, 6285, 5276, 5370, 5150, 5284, 5378, 5133, 5159, 5154, 5445, 5497,
+    5522, 5545, 5611, 5791, 6217, 6311, 5300, 5395, 5195, 5605, 5785, 6211, 6305, 5295,
+    5389, 5169, 5727, 5667, 5936, 6028, 5582, 5762, 6190, 6284, 5275, 5369, 5581, 5761,
+    6189, 6283, 5274, 5368, 5580, 5760, 6188, 6282, 5273, 5367, 5579, 5759, 6187, 6281,
+    5272, 5366, 5578, 5758, 6186, 6280, 5271, 5365, 5577, 5757, 6185, 6279, 5270, 5364,
+    5576, 5756, 6184, 6278, 5269, 5363, 5575, 5755, 6183, 6277, 5268, 5362, 5283, 5377,
+    5158, 5415, 5467, 5562, 5742, 5432, 5484, 5509, 5532, 5567, 5747, 6175, 6269, 5431,
+    5483, 5508, 5531, 5566, 5746, 6174, 6268, 5600, 5780, 5722, 5662, 5604, 5784, 6210,
+    6304, 5726, 5666, 5935, 6027, 5603, 5783, 6209, 6303, 5725, 5665, 5934, 6026, 5684,
+    4717, 4931, 5624, 4657, 5023, 5439, 5491, 5516, 5539, 5718, 5658, 5929, 6021, 5021,
+    4929, 4928, 4920, 4921, 4922, 4923, 4924, 4925, 4926, 4927, 4919, 5572, 5752, 6180,
+    6274, 5436, 5488, 5513, 5536, 5715, 5655, 5926, 6018, 5111, 4912, 4911, 4903, 4904,
+    4905, 4906, 4907, 4908, 4909, 4910, 4902, 5571, 5751, 6179, 6273, 4889, 4899, 4895,
+    4884, 5437, 5489, 5514, 5537, 5716, 5656, 5927, 6019, 5019, 5112, 4914, 4915, 5712,
+    5652, 5923, 6015, 5016, 5108, 4893, 4897, 5569, 5749, 6177, 6271, 5702, 5642, 5913,
+    6005, 5006, 5098, 4864, 5701, 5641, 5912, 6004, 5002, 5094, 4866, 5700, 5640, 5911,
+    6003, 5001, 5093, 4868, 5699, 5639, 5910, 6002, 5000, 5092, 4870, 5698, 5638, 5909,
+    6001, 4999, 5091, 4872, 5697, 5637, 5908, 6000, 4998, 5090, 4874, 5696, 5636, 5907,
+    5999, 4997, 5089, 4876, 5695, 5635, 5906, 5998, 4996, 5088, 4878, 5004, 5096, 4861,
+    4887, 4882, 5438, 5490, 5515, 5538, 5717, 5657, 5928, 6020, 5020, 5113, 4917, 5711,
+    5651, 5922, 6014, 5015, 5107, 4891, 5568, 5748, 6176, 6270, 5694, 5634, 5905, 5997,
+    4995, 5087, 5693, 5633, 5904, 5996, 4994, 5086, 5692, 5632, 5903, 5995, 4993, 5085,
+    5691, 5631, 5902, 5994, 4992, 5084, 5690, 5630, 5901, 5993, 4991, 5083, 5689, 5629,
+    5900, 5992, 4990, 5082, 5688, 5628, 5899, 5991, 4989, 5081, 5687, 5627, 5898, 5990,
+    4988, 5080, 5003, 5095, 4886, 5418, 5470, 5681, 5621, 5434, 5486, 5511, 5534, 5686,
+    5626, 5897, 5989, 5433, 5485, 5510, 5533, 5685, 5625, 5896, 5988, 5721, 5661, 5599,
+    5779, 5724, 5664, 5933, 6025, 5602, 5782, 6208, 6302, 5723, 5663, 5932, 6024, 5601,
+    5781, 6207, 6301, 4490, 4444, 1931, 1939, 3479, 4547, 4445, 1934, 1940, 3547, 4443,
+    1937, 3584, 1932, 3610, 1938, 1879, 4575, 1933, 1884, 1869, 1936, 1867, 3497, 3549,
+    3644, 3824, 1945, 4495, 4548, 3498, 3550, 3645, 3825, 4254, 4348, 1947, 3500, 3552,
+    3763, 3703, 1951, 4496, 4549, 3501, 3553, 3764, 3704, 3976, 4068, 1953, 3488, 3539,
+    1911, 4494, 4546, 3495, 3546, 1928, 3489, 3540, 1914, 4493, 4545, 3494, 3545, 1926,
+    3490, 3541, 1917, 4492, 4544, 3493, 3544, 1924, 3491, 3542, 1920, 4491, 4543, 3492,
+    3543, 1922, 3480, 3531, 1895, 3481, 3532, 1897, 3482, 3533, 1899, 3483, 3534, 1901,
+    3484, 3535, 1903, 3485, 3536, 1905, 3486, 3537, 1907, 3487, 3538, 1909, 4602, 3642,
+    4253, 4782, 3822, 4347, 4515, 4568, 4463, 4591, 4649, 4829, 5255, 5349, 4345, 4251,
+    4250, 4242, 4243, 4244, 4245, 4246, 4247, 4248, 4249, 4241, 4768, 4708, 4977, 5069,
+    4512, 4565, 4460, 4588, 4646, 4826, 5252, 5346, 4437, 4234, 4233, 4225, 4226, 4227,
+    4228, 4229, 4230, 4231, 4232, 4224, 4767, 4707, 4976, 5068, 4205, 4221, 4217, 4200,
+    4513, 4566, 4461, 4589, 4647, 4827, 5253, 5347, 4343, 4438, 4236, 4237, 4643, 4823,
+    5249, 5343, 4340, 4434, 4215, 4219, 4765, 4705, 4974, 5066, 4627, 4807, 5235, 5329,
+    4330, 4424, 4180, 4626, 4806, 5234, 5328, 4326, 4420, 4182, 4625, 4805, 5233, 5327,
+    4325, 4419, 4184, 4624, 4804, 5232, 5326, 4324, 4418, 4186, 4623, 4803, 5231, 5325,
+    4323, 4417, 4188, 4622, 4802, 5230, 5324, 4322, 4416, 4190, 4621, 4801, 5229, 5323,
+    4321, 4415, 4192, 4620, 4800, 5228, 5322, 4320, 4414, 4194, 4328, 4422, 4177, 4203,
+    4198, 4514, 4567, 4462, 4590, 4648, 4828, 5254, 5348, 4344, 4439, 4239, 4642, 4822,
+    5248, 5342, 4339, 4433, 4213, 4764, 4704, 4973, 5065, 4619, 4799, 5227, 5321, 4319,
+    4413, 4618, 4798, 5226, 5320, 4318, 4412, 4617, 4797, 5225, 5319, 4317, 4411, 4616,
+    4796, 5224, 5318, 4316, 4410, 4615, 4795, 5223, 5317, 4315, 4409, 4614, 4794, 5222,
+    5316, 4314, 4408, 4613, 4793, 5221, 5315, 4313, 4407, 4612, 4792, 5220, 5314, 4312,
+    4406, 4327, 4421, 4202, 4484, 4537, 4599, 4779, 4501, 4554, 4449, 4577, 4604, 4784,
+    5212, 5306, 4500, 4553, 4448, 4576, 4603, 4783, 5211, 5305, 4637, 4817, 4759, 4699,
+    4641, 4821, 5247, 5341, 4763, 4703, 4972, 5064, 4640, 4820, 5246, 5340, 4762, 4702,
+    4971, 5063, 4721, 3761, 3975, 4661, 3701, 4067, 4508, 4561, 4456, 4584, 4755, 4695,
+    4966, 5058, 4065, 3973, 3972, 3964, 3965, 3966, 3967, 3968, 3969, 3970, 3971, 3963,
+    4609, 4789, 5217, 5311, 4505, 4558, 4453, 4581, 4752, 4692, 4963, 5055, 4155, 3956,
+    3955, 3947, 3948, 3949, 3950, 3951, 3952, 3953, 3954, 3946, 4608, 4788, 5216, 5310,
+    3933, 3943, 3939, 3928, 4506, 4559, 4454, 4582, 4753, 4693, 4964, 5056, 4063, 4156,
+    3958, 3959, 4749, 4689, 4960, 5052, 4060, 4152, 3937, 3941, 4606, 4786, 5214, 5308,
+    4739, 4679, 4950, 5042, 4050, 4142, 3908, 4738, 4678, 4949, 5041, 4046, 4138, 3910,
+    4737, 4677, 4948, 5040, 4045, 4137, 3912, 4736, 4676, 4947, 5039, 4044, 4136, 3914,
+    4735, 4675, 4946, 5038, 4043, 4135, 3916, 4734, 4674, 4945, 5037, 4042, 4134, 3918,
+    4733, 4673, 4944, 5036, 4041, 4133, 3920, 4732, 4672, 4943, 5035, 4040, 4132, 3922,
+    4048, 4140, 3905, 3931, 3926, 4507, 4560, 4455, 4583, 4754, 4694, 4965, 5057, 4064,
+    4157, 3961, 4748, 4688, 4959, 5051, 4059, 4151, 3935, 4605, 4785, 5213, 5307, 4731,
+    4671, 4942, 5034, 4039, 4131, 4730, 4670, 4941, 5033, 4038, 4130, 4729, 4669, 4940,
+    5032, 4037, 4129, 4728, 4668, 4939, 5031, 4036, 4128, 4727, 4667, 4938, 5030, 4035,
+    4127, 4726, 4666, 4937, 5029, 4034, 4126, 4725, 4665, 4936, 5028, 4033, 4125, 4724,
+    4664, 4935, 5027, 4032, 4124, 4047, 4139, 3930, 4487, 4540, 4718, 4658, 4503, 4556,
+    4451, 4579, 4723, 4663, 4934, 5026, 4502, 4555, 4450, 4578, 4722, 4662, 4933, 5025,
+    4758, 4698, 4636, 4816, 4761, 4701, 4970, 5062, 4639, 4819, 5245, 5339, 4760, 4700,
+    4969, 5061, 4638, 4818, 5244, 5338, 3502, 3585, 2009, 3635, 2548, 3558, 3586, 2012,
+    3636, 2617, 3588, 3638, 2523, 2010, 2655, 3639, 2097, 3611, 2011, 1962, 1877, 3634,
+    1875, 2566, 2619, 2681, 2861, 2016, 3507, 3559, 2567, 2620, 2682, 2862, 3291, 3385,
+    2018, 2569, 2622, 2800, 2740, 2022, 3508, 3560, 2570, 2623, 2801, 2741, 3013, 3105,
+    2024, 2557, 2609, 1989, 3506, 3557, 2564, 2616, 2006, 2558, 2610, 1992, 3505, 3556,
+    2563, 2615, 2004, 2559, 2611, 1995, 3504, 3555, 2562, 2614, 2002, 2560, 2612, 1998,
+    3503, 3554, 2561, 2613, 2000, 2549, 2601, 1973, 2550, 2602, 1975, 2551, 2603, 1977,
+    2552, 2604, 1979, 2553, 2605, 1981, 2554, 2606, 1983, 2555, 2607, 1985, 2556, 2608,
+    1987, 3646, 2679, 3290, 3826, 2859, 3384, 3527, 3579, 3604, 3627, 3693, 3873, 4299,
+    4393, 3382, 3288, 3287, 3279, 3280, 3281, 3282, 3283, 3284, 3285, 3286, 3278, 3812,
+    3752, 4021, 4113, 3524, 3576, 3601, 3624, 3690, 3870, 4296, 4390, 3474, 3271, 3270,
+    3262, 3263, 3264, 3265, 3266, 3267, 3268, 3269, 3261, 3811, 3751, 4020, 4112, 3242,
+    3258, 3254, 3237, 3525, 3577, 3602, 3625, 3691, 3871, 4297, 4391, 3380, 3475, 3273,
+    3274, 3687, 3867, 4293, 4387, 3377, 3471, 3252, 3256, 3809, 3749, 4018, 4110, 3671,
+    3851, 4279, 4373, 3367, 3461, 3217, 3670, 3850, 4278, 4372, 3363, 3457, 3219, 3669,
+    3849, 4277, 4371, 3362, 3456, 3221, 3668, 3848, 4276, 4370, 3361, 3455, 3223, 3667,
+    3847, 4275, 4369, 3360, 3454, 3225, 3666, 3846, 4274, 4368, 3359, 3453, 3227, 3665,
+    3845, 4273, 4367, 3358, 3452, 3229, 3664, 3844, 4272, 4366, 3357, 3451, 3231, 3365,
+    3459, 3214, 3240, 3235, 3526, 3578, 3603, 3626, 3692, 3872, 4298, 4392, 3381, 3476,
+    3276, 3686, 3866, 4292, 4386, 3376, 3470, 3250, 3808, 3748, 4017, 4109, 3663, 3843,
+    4271, 4365, 3356, 3450, 3662, 3842, 4270, 4364, 3355, 3449, 3661, 3841, 4269, 4363,
+    3354, 3448, 3660, 3840, 4268, 4362, 3353, 3447, 3659, 3839, 4267, 4361, 3352, 3446,
+    3658, 3838, 4266, 4360, 3351, 3445, 3657, 3837, 4265, 4359, 3350, 3444, 3656, 3836,
+    4264, 4358, 3349, 3443, 3364, 3458, 3239, 3496, 3548, 3643, 3823, 3513, 3565, 3590,
+    3613, 3648, 3828, 4256, 4350, 3512, 3564, 3589, 3612, 3647, 3827, 4255, 4349, 3681,
+    3861, 3803, 3743, 3685, 3865, 4291, 4385, 3807, 3747, 4016, 4108, 3684, 3864, 4290,
+    4384, 3806, 3746, 4015, 4107, 3765, 2798, 3012, 3705, 2738, 3104, 3520, 3572, 3597,
+    3620, 3799, 3739, 4010, 4102, 3102, 3010, 3009, 3001, 3002, 3003, 3004, 3005, 3006,
+    3007, 3008, 3000, 3653, 3833, 4261, 4355, 3517, 3569, 3594, 3617, 3796, 3736, 4007,
+    4099, 3192, 2993, 2992, 2984, 2985, 2986, 2987, 2988, 2989, 2990, 2991, 2983, 3652,
+    3832, 4260, 4354, 2970, 2980, 2976, 2965, 3518, 3570, 3595, 3618, 3797, 3737, 4008,
+    4100, 3100, 3193, 2995, 2996, 3793, 3733, 4004, 4096, 3097, 3189, 2974, 2978, 3650,
+    3830, 4258, 4352, 3783, 3723, 3994, 4086, 3087, 3179, 2945, 3782, 3722, 3993, 4085,
+    3083, 3175, 2947, 3781, 3721, 3992, 4084, 3082, 3174, 2949, 3780, 3720, 3991, 4083,
+    3081, 3173, 2951, 3779, 3719, 3990, 4082, 3080, 3172, 2953, 3778, 3718, 3989, 4081,
+    3079, 3171, 2955, 3777, 3717, 3988, 4080, 3078, 3170, 2957, 3776, 3716, 3987, 4079,
+    3077, 3169, 2959, 3085, 3177, 2942, 2968, 2963, 3519, 3571, 3596, 3619, 3798, 3738,
+    4009, 4101, 3101, 3194, 2998, 3792, 3732, 4003, 4095, 3096, 3188, 2972, 3649, 3829,
+    4257, 4351, 3775, 3715, 3986, 4078, 3076, 3168, 3774, 3714, 3985, 4077, 3075, 3167,
+    3773, 3713, 3984, 4076, 3074, 3166, 3772, 3712, 3983, 4075, 3073, 3165, 3771, 3711,
+    3982, 4074, 3072, 3164, 3770, 3710, 3981, 4073, 3071, 3163, 3769, 3709, 3980, 4072,
+    3070, 3162, 3768, 3708, 3979, 4071, 3069, 3161, 3084, 3176, 2967, 3499, 3551, 3762,
+    3702, 3515, 3567, 3592, 3615, 3767, 3707, 3978, 4070, 3514, 3566, 3591, 3614, 3766,
+    3706, 3977, 4069, 3802, 3742, 3680, 3860, 3805, 3745, 4014, 4106, 3683, 3863, 4289,
+    4383, 3804, 3744, 4013, 4105, 3682, 3862, 4288, 4382, 2577, 2528, 2117, 2116, 2177,
+    2630, 2527, 2114, 2113, 2153, 2524, 2107, 2103, 2109, 2088, 2106, 2101, 2656, 2110,
+    2090, 2095, 2105, 2093, 2158, 2134, 2039, 2033, 2030, 2571, 2625, 2159, 2136, 2040,
+    2036, 2485, 2447, 2035, 2178, 2154, 2131, 2125, 2122, 2578, 2632, 2179, 2156, 2132,
+    2128, 2314, 2276, 2127, 2169, 2145, 2067, 2576, 2629, 2176, 2152, 2084, 2170, 2146,
+    2070, 2575, 2628, 2175, 2151, 2082, 2171, 2147, 2073, 2574, 2627, 2174, 2150, 2080,
+    2172, 2148, 2076, 2573, 2626, 2173, 2149, 2078, 2161, 2137, 2051, 2162, 2138, 2053,
+    2163, 2139, 2055, 2164, 2140, 2057, 2165, 2141, 2059, 2166, 2142, 2061, 2167, 2143,
+    2063, 2168, 2144, 2065, 2683, 2038, 2484, 2863, 2032, 2445, 2596, 2649, 2544, 2672,
+    2730, 2910, 3336, 3430, 2521, 2443, 2442, 2434, 2435, 2436, 2437, 2438, 2439, 2440,
+    2441, 2433, 2849, 2789, 3058, 3150, 2593, 2646, 2541, 2669, 2727, 2907, 3333, 3427,
+    2480, 2426, 2425, 2417, 2418, 2419, 2420, 2421, 2422, 2423, 2424, 2416, 2848, 2788,
+    3057, 3149, 2397, 2413, 2409, 2392, 2594, 2647, 2542, 2670, 2728, 2908, 3334, 3428,
+    2519, 2481, 2428, 2429, 2724, 2904, 3330, 3424, 2516, 2477, 2407, 2411, 2846, 2786,
+    3055, 3147, 2708, 2888, 3316, 3410, 2506, 2467, 2372, 2707, 2887, 3315, 3409, 2502,
+    2463, 2374, 2706, 2886, 3314, 3408, 2501, 2462, 2376, 2705, 2885, 3313, 3407, 2500,
+    2461, 2378, 2704, 2884, 3312, 3406, 2499, 2460, 2380, 2703, 2883, 3311, 3405, 2498,
+    2459, 2382, 2702, 2882, 3310, 3404, 2497, 2458, 2384, 2701, 2881, 3309, 3403, 2496,
+    2457, 2386, 2504, 2465, 2369, 2395, 2390, 2595, 2648, 2543, 2671, 2729, 2909, 3335,
+    3429, 2520, 2482, 2431, 2723, 2903, 3329, 3423, 2515, 2476, 2405, 2845, 2785, 3054,
+    3146, 2700, 2880, 3308, 3402, 2495, 2456, 2699, 2879, 3307, 3401, 2494, 2455, 2698,
+    2878, 3306, 3400, 2493, 2454, 2697, 2877, 3305, 3399, 2492, 2453, 2696, 2876, 3304,
+    3398, 2491, 2452, 2695, 2875, 3303, 3397, 2490, 2451, 2694, 2874, 3302, 3396, 2489,
+    2450, 2693, 2873, 3301, 3395, 2488, 2449, 2503, 2464, 2394, 2565, 2618, 2680, 2860,
+    2582, 2635, 2530, 2658, 2685, 2865, 3293, 3387, 2581, 2634, 2529, 2657, 2684, 2864,
+    3292, 3386, 2718, 2898, 2840, 2780, 2722, 2902, 3328, 3422, 2844, 2784, 3053, 3145,
+    2721, 2901, 3327, 3421, 2843, 2783, 3052, 3144, 2802, 2130, 2313, 2742, 2124, 2274,
+    2589, 2642, 2537, 2665, 2836, 2776, 3047, 3139, 2350, 2272, 2271, 2263, 2264, 2265,
+    2266, 2267, 2268, 2269, 2270, 2262, 2690, 2870, 3298, 3392, 2586, 2639, 2534, 2662,
+    2833, 2773, 3044, 3136, 2309, 2255, 2254, 2246, 2247, 2248, 2249, 2250, 2251, 2252,
+    2253, 2245, 2689, 2869, 3297, 3391, 2232, 2242, 2238, 2227, 2587, 2640, 2535, 2663,
+    2834, 2774, 3045, 3137, 2348, 2310, 2257, 2258, 2830, 2770, 3041, 3133, 2345, 2306,
+    2236, 2240, 2687, 2867, 3295, 3389, 2820, 2760, 3031, 3123, 2335, 2296, 2207, 2819,
+    2759, 3030, 3122, 2331, 2292, 2209, 2818, 2758, 3029, 3121, 2330, 2291, 2211, 2817,
+    2757, 3028, 3120, 2329, 2290, 2213, 2816, 2756, 3027, 3119, 2328, 2289, 2215, 2815,
+    2755, 3026, 3118, 2327, 2288, 2217, 2814, 2754, 3025, 3117, 2326, 2287, 2219, 2813,
+    2753, 3024, 3116, 2325, 2286, 2221, 2333, 2294, 2204, 2230, 2225, 2588, 2641, 2536,
+    2664, 2835, 2775, 3046, 3138, 2349, 2311, 2260, 2829, 2769, 3040, 3132, 2344, 2305,
+    2234, 2686, 2866, 3294, 3388, 2812, 2752, 3023, 3115, 2324, 2285, 2811, 2751, 3022,
+    3114, 2323, 2284, 2810, 2750, 3021, 3113, 2322, 2283, 2809, 2749, 3020, 3112, 2321,
+    2282, 2808, 2748, 3019, 3111, 2320, 2281, 2807, 2747, 3018, 3110, 2319, 2280, 2806,
+    2746, 3017, 3109, 2318, 2279, 2805, 2745, 3016, 3108, 2317, 2278, 2332, 2293, 2229,
+    2568, 2621, 2799, 2739, 2584, 2637, 2532, 2660, 2804, 2744, 3015, 3107, 2583, 2636,
+    2531, 2659, 2803, 2743, 3014, 3106, 2839, 2779, 2717, 2897, 2842, 2782, 3051, 3143,
+    2720, 2900, 3326, 3420, 2841, 2781, 3050, 3142, 2719, 2899, 3325, 3419,
 ];
-pub static KKT_DIAG_POS: [u32; 2398usize] = [
-    14676, 14704, 14735, 15915, 861, 15916, 15919, 438, 603, 244, 290, 547, 492, 337,
-    385, 885, 879, 56, 73, 70, 31, 33, 35, 37, 39, 41, 43, 45, 28, 49, 159, 170, 167,
-    134, 136, 138, 140, 142, 144, 146, 148, 131, 152, 697, 739, 709, 708, 707, 706, 705,
-    704, 703, 702, 701, 700, 699, 698, 14768, 14802, 14825, 14845, 870, 852, 862, 14899,
-    14954, 15050, 15147, 15205, 15264, 15364, 15465, 842, 892, 650, 667, 664, 625, 627,
-    629, 631, 633, 635, 637, 639, 622, 643, 791, 802, 799, 766, 768, 770, 772, 774, 776,
-    778, 780, 763, 784, 13681, 13723, 13693, 13692, 13691, 13690, 13689, 13688, 13687,
-    13686, 13685, 13684, 13683, 13682, 14541, 14583, 14613, 14641, 848, 834, 866, 14332,
-    14500, 15568, 15672, 14443, 14387, 15777, 15883, 911, 14649, 14045, 14062, 14059,
-    14020, 14022, 14024, 14026, 14028, 14030, 14032, 14034, 14017, 14038, 13775, 13786,
-    13783, 13750, 13752, 13754, 13756, 13758, 13760, 13762, 13764, 13747, 13768, 12719,
-    12761, 12731, 12730, 12729, 12728, 12727, 12726, 12725, 12724, 12723, 12722, 12721,
-    12720, 13379, 13418, 13341, 13442, 921, 903, 844, 13500, 13680, 14184, 14278, 13619,
-    13559, 13906, 13998, 942, 949, 13083, 13100, 13097, 13058, 13060, 13062, 13064,
-    13066, 13068, 13070, 13072, 13055, 13076, 12813, 12824, 12821, 12788, 12790, 12792,
-    12794, 12796, 12798, 12800, 12802, 12785, 12806, 11750, 11792, 11762, 11761, 11760,
-    11759, 11758, 11757, 11756, 11755, 11754, 11753, 11752, 11751, 12384, 12422, 12448,
-    12472, 929, 934, 917, 12538, 12718, 13222, 13316, 12657, 12597, 12944, 13036, 964,
-    12480, 12114, 12131, 12128, 12089, 12091, 12093, 12095, 12097, 12099, 12101, 12103,
-    12086, 12107, 11844, 11855, 11852, 11819, 11821, 11823, 11825, 11827, 11829, 11831,
-    11833, 11816, 11837, 10788, 10830, 10800, 10799, 10798, 10797, 10796, 10795, 10794,
-    10793, 10792, 10791, 10790, 10789, 11448, 11487, 11410, 11511, 974, 956, 925, 11569,
-    11749, 12253, 12347, 11688, 11628, 11975, 12067, 995, 1002, 11152, 11169, 11166,
-    11127, 11129, 11131, 11133, 11135, 11137, 11139, 11141, 11124, 11145, 10882, 10893,
-    10890, 10857, 10859, 10861, 10863, 10865, 10867, 10869, 10871, 10854, 10875, 9819,
-    9861, 9831, 9830, 9829, 9828, 9827, 9826, 9825, 9824, 9823, 9822, 9821, 9820, 10453,
-    10491, 10517, 10541, 982, 987, 970, 10607, 10787, 11291, 11385, 10726, 10666, 11013,
-    11105, 1017, 10549, 10183, 10200, 10197, 10158, 10160, 10162, 10164, 10166, 10168,
-    10170, 10172, 10155, 10176, 9913, 9924, 9921, 9888, 9890, 9892, 9894, 9896, 9898,
-    9900, 9902, 9885, 9906, 8857, 8899, 8869, 8868, 8867, 8866, 8865, 8864, 8863, 8862,
-    8861, 8860, 8859, 8858, 9517, 9556, 9479, 9580, 1027, 1009, 978, 9638, 9818, 10322,
-    10416, 9757, 9697, 10044, 10136, 1048, 1055, 9221, 9238, 9235, 9196, 9198, 9200,
-    9202, 9204, 9206, 9208, 9210, 9193, 9214, 8951, 8962, 8959, 8926, 8928, 8930, 8932,
-    8934, 8936, 8938, 8940, 8923, 8944, 7888, 7930, 7900, 7899, 7898, 7897, 7896, 7895,
-    7894, 7893, 7892, 7891, 7890, 7889, 8522, 8560, 8586, 8610, 1035, 1040, 1023, 8676,
-    8856, 9360, 9454, 8795, 8735, 9082, 9174, 1070, 8618, 8252, 8269, 8266, 8227, 8229,
-    8231, 8233, 8235, 8237, 8239, 8241, 8224, 8245, 7982, 7993, 7990, 7957, 7959, 7961,
-    7963, 7965, 7967, 7969, 7971, 7954, 7975, 6926, 6968, 6938, 6937, 6936, 6935, 6934,
-    6933, 6932, 6931, 6930, 6929, 6928, 6927, 7586, 7625, 7548, 7649, 1080, 1062, 1031,
-    7707, 7887, 8391, 8485, 7826, 7766, 8113, 8205, 1101, 1108, 7290, 7307, 7304, 7265,
-    7267, 7269, 7271, 7273, 7275, 7277, 7279, 7262, 7283, 7020, 7031, 7028, 6995, 6997,
-    6999, 7001, 7003, 7005, 7007, 7009, 6992, 7013, 5957, 5999, 5969, 5968, 5967, 5966,
-    5965, 5964, 5963, 5962, 5961, 5960, 5959, 5958, 6591, 6629, 6655, 6679, 1088, 1093,
-    1076, 6745, 6925, 7429, 7523, 6864, 6804, 7151, 7243, 1123, 6687, 6321, 6338, 6335,
-    6296, 6298, 6300, 6302, 6304, 6306, 6308, 6310, 6293, 6314, 6051, 6062, 6059, 6026,
-    6028, 6030, 6032, 6034, 6036, 6038, 6040, 6023, 6044, 4995, 5037, 5007, 5006, 5005,
-    5004, 5003, 5002, 5001, 5000, 4999, 4998, 4997, 4996, 5655, 5694, 5617, 5718, 1133,
-    1115, 1084, 5776, 5956, 6460, 6554, 5895, 5835, 6182, 6274, 1154, 1161, 5359, 5376,
-    5373, 5334, 5336, 5338, 5340, 5342, 5344, 5346, 5348, 5331, 5352, 5089, 5100, 5097,
-    5064, 5066, 5068, 5070, 5072, 5074, 5076, 5078, 5061, 5082, 4026, 4068, 4038, 4037,
-    4036, 4035, 4034, 4033, 4032, 4031, 4030, 4029, 4028, 4027, 4660, 4698, 4724, 4748,
-    1141, 1146, 1129, 4814, 4994, 5498, 5592, 4933, 4873, 5220, 5312, 1176, 4756, 4390,
-    4407, 4404, 4365, 4367, 4369, 4371, 4373, 4375, 4377, 4379, 4362, 4383, 4120, 4131,
-    4128, 4095, 4097, 4099, 4101, 4103, 4105, 4107, 4109, 4092, 4113, 3064, 3106, 3076,
-    3075, 3074, 3073, 3072, 3071, 3070, 3069, 3068, 3067, 3066, 3065, 3724, 3763, 3686,
-    3787, 1186, 1168, 1137, 3845, 4025, 4529, 4623, 3964, 3904, 4251, 4343, 1207, 1214,
-    3428, 3445, 3442, 3403, 3405, 3407, 3409, 3411, 3413, 3415, 3417, 3400, 3421, 3158,
-    3169, 3166, 3133, 3135, 3137, 3139, 3141, 3143, 3145, 3147, 3130, 3151, 2095, 2137,
-    2107, 2106, 2105, 2104, 2103, 2102, 2101, 2100, 2099, 2098, 2097, 2096, 2729, 2767,
-    2793, 2817, 1194, 1199, 1182, 2883, 3063, 3567, 3661, 3002, 2942, 3289, 3381, 1229,
-    2825, 2459, 2476, 2473, 2434, 2436, 2438, 2440, 2442, 2444, 2446, 2448, 2431, 2452,
-    2189, 2200, 2197, 2164, 2166, 2168, 2170, 2172, 2174, 2176, 2178, 2161, 2182, 1359,
-    1401, 1371, 1370, 1369, 1368, 1367, 1366, 1365, 1364, 1363, 1362, 1361, 1360, 1793,
-    1832, 1755, 1856, 1299, 1221, 1190, 1914, 2094, 2598, 2692, 2033, 1973, 2320, 2412,
-    1315, 1311, 1612, 1629, 1626, 1587, 1589, 1591, 1593, 1595, 1597, 1599, 1601, 1584,
-    1605, 1453, 1464, 1461, 1428, 1430, 1432, 1434, 1436, 1438, 1440, 1442, 1425, 1446,
-    1231, 1242, 1257, 1256, 1255, 1254, 1253, 1252, 1251, 1250, 1249, 1248, 1247, 1246,
-    1358, 1339, 1302, 1290, 1303, 1289, 1295, 1234, 1237, 1730, 1694, 1245, 1284, 1565,
-    1529, 106, 107, 857, 853, 859, 15918, 15921, 6, 0, 8, 9, 2, 4, 111, 112, 856, 873,
-    858, 851, 872, 855, 865, 735, 741, 711, 713, 715, 717, 719, 721, 723, 725, 727, 729,
-    731, 733, 7, 1, 102, 85, 51, 88, 66, 29, 24, 23, 22, 21, 20, 19, 18, 26, 47, 90, 64,
-    17, 16, 15, 14, 13, 12, 11, 10, 25, 46, 103, 105, 104, 58, 62, 61, 3, 5, 199, 182,
-    154, 185, 163, 132, 127, 126, 125, 124, 123, 122, 121, 129, 150, 187, 161, 120, 119,
-    118, 117, 116, 115, 114, 113, 128, 149, 108, 110, 109, 57, 60, 59, 832, 837, 843,
-    833, 850, 836, 868, 13719, 13725, 13695, 13697, 13699, 13701, 13703, 13705, 13707,
-    13709, 13711, 13713, 13715, 13717, 896, 893, 696, 679, 645, 682, 660, 623, 618, 617,
-    616, 615, 614, 613, 612, 620, 641, 684, 658, 611, 610, 609, 608, 607, 606, 605, 604,
-    619, 640, 736, 738, 737, 652, 656, 655, 894, 895, 831, 814, 786, 817, 795, 764, 759,
-    758, 757, 756, 755, 754, 753, 761, 782, 819, 793, 752, 751, 750, 749, 748, 747, 746,
-    745, 760, 781, 742, 744, 743, 651, 654, 653, 901, 906, 912, 902, 923, 905, 846,
-    12757, 12763, 12733, 12735, 12737, 12739, 12741, 12743, 12745, 12747, 12749, 12751,
-    12753, 12755, 900, 897, 14091, 14074, 14040, 14077, 14055, 14018, 14013, 14012,
-    14011, 14010, 14009, 14008, 14007, 14015, 14036, 14079, 14053, 14006, 14005, 14004,
-    14003, 14002, 14001, 14000, 13999, 14014, 14035, 13720, 13722, 13721, 14047, 14051,
-    14050, 898, 899, 13815, 13798, 13770, 13801, 13779, 13748, 13743, 13742, 13741,
-    13740, 13739, 13738, 13737, 13745, 13766, 13803, 13777, 13736, 13735, 13734, 13733,
-    13732, 13731, 13730, 13729, 13744, 13765, 13726, 13728, 13727, 14046, 14049, 14048,
-    932, 937, 924, 933, 931, 936, 919, 11788, 11794, 11764, 11766, 11768, 11770, 11772,
-    11774, 11776, 11778, 11780, 11782, 11784, 11786, 916, 913, 13129, 13112, 13078,
-    13115, 13093, 13056, 13051, 13050, 13049, 13048, 13047, 13046, 13045, 13053, 13074,
-    13117, 13091, 13044, 13043, 13042, 13041, 13040, 13039, 13038, 13037, 13052, 13073,
-    12758, 12760, 12759, 13085, 13089, 13088, 914, 915, 12853, 12836, 12808, 12839,
-    12817, 12786, 12781, 12780, 12779, 12778, 12777, 12776, 12775, 12783, 12804, 12841,
-    12815, 12774, 12773, 12772, 12771, 12770, 12769, 12768, 12767, 12782, 12803, 12764,
-    12766, 12765, 13084, 13087, 13086, 954, 959, 965, 955, 976, 958, 927, 10826, 10832,
-    10802, 10804, 10806, 10808, 10810, 10812, 10814, 10816, 10818, 10820, 10822, 10824,
-    953, 950, 12160, 12143, 12109, 12146, 12124, 12087, 12082, 12081, 12080, 12079,
-    12078, 12077, 12076, 12084, 12105, 12148, 12122, 12075, 12074, 12073, 12072, 12071,
-    12070, 12069, 12068, 12083, 12104, 11789, 11791, 11790, 12116, 12120, 12119, 951,
-    952, 11884, 11867, 11839, 11870, 11848, 11817, 11812, 11811, 11810, 11809, 11808,
-    11807, 11806, 11814, 11835, 11872, 11846, 11805, 11804, 11803, 11802, 11801, 11800,
-    11799, 11798, 11813, 11834, 11795, 11797, 11796, 12115, 12118, 12117, 985, 990, 977,
-    986, 984, 989, 972, 9857, 9863, 9833, 9835, 9837, 9839, 9841, 9843, 9845, 9847, 9849,
-    9851, 9853, 9855, 969, 966, 11198, 11181, 11147, 11184, 11162, 11125, 11120, 11119,
-    11118, 11117, 11116, 11115, 11114, 11122, 11143, 11186, 11160, 11113, 11112, 11111,
-    11110, 11109, 11108, 11107, 11106, 11121, 11142, 10827, 10829, 10828, 11154, 11158,
-    11157, 967, 968, 10922, 10905, 10877, 10908, 10886, 10855, 10850, 10849, 10848,
-    10847, 10846, 10845, 10844, 10852, 10873, 10910, 10884, 10843, 10842, 10841, 10840,
-    10839, 10838, 10837, 10836, 10851, 10872, 10833, 10835, 10834, 11153, 11156, 11155,
-    1007, 1012, 1018, 1008, 1029, 1011, 980, 8895, 8901, 8871, 8873, 8875, 8877, 8879,
-    8881, 8883, 8885, 8887, 8889, 8891, 8893, 1006, 1003, 10229, 10212, 10178, 10215,
-    10193, 10156, 10151, 10150, 10149, 10148, 10147, 10146, 10145, 10153, 10174, 10217,
-    10191, 10144, 10143, 10142, 10141, 10140, 10139, 10138, 10137, 10152, 10173, 9858,
-    9860, 9859, 10185, 10189, 10188, 1004, 1005, 9953, 9936, 9908, 9939, 9917, 9886,
-    9881, 9880, 9879, 9878, 9877, 9876, 9875, 9883, 9904, 9941, 9915, 9874, 9873, 9872,
-    9871, 9870, 9869, 9868, 9867, 9882, 9903, 9864, 9866, 9865, 10184, 10187, 10186,
-    1038, 1043, 1030, 1039, 1037, 1042, 1025, 7926, 7932, 7902, 7904, 7906, 7908, 7910,
-    7912, 7914, 7916, 7918, 7920, 7922, 7924, 1022, 1019, 9267, 9250, 9216, 9253, 9231,
-    9194, 9189, 9188, 9187, 9186, 9185, 9184, 9183, 9191, 9212, 9255, 9229, 9182, 9181,
-    9180, 9179, 9178, 9177, 9176, 9175, 9190, 9211, 8896, 8898, 8897, 9223, 9227, 9226,
-    1020, 1021, 8991, 8974, 8946, 8977, 8955, 8924, 8919, 8918, 8917, 8916, 8915, 8914,
-    8913, 8921, 8942, 8979, 8953, 8912, 8911, 8910, 8909, 8908, 8907, 8906, 8905, 8920,
-    8941, 8902, 8904, 8903, 9222, 9225, 9224, 1060, 1065, 1071, 1061, 1082, 1064, 1033,
-    6964, 6970, 6940, 6942, 6944, 6946, 6948, 6950, 6952, 6954, 6956, 6958, 6960, 6962,
-    1059, 1056, 8298, 8281, 8247, 8284, 8262, 8225, 8220, 8219, 8218, 8217, 8216, 8215,
-    8214, 8222, 8243, 8286, 8260, 8213, 8212, 8211, 8210, 8209, 8208, 8207, 8206, 8221,
-    8242, 7927, 7929, 7928, 8254, 8258, 8257, 1057, 1058, 8022, 8005, 7977, 8008, 7986,
-    7955, 7950, 7949, 7948, 7947, 7946, 7945, 7944, 7952, 7973, 8010, 7984, 7943, 7942,
-    7941, 7940, 7939, 7938, 7937, 7936, 7951, 7972, 7933, 7935, 7934, 8253, 8256, 8255,
-    1091, 1096, 1083, 1092, 1090, 1095, 1078, 5995, 6001, 5971, 5973, 5975, 5977, 5979,
-    5981, 5983, 5985, 5987, 5989, 5991, 5993, 1075, 1072, 7336, 7319, 7285, 7322, 7300,
-    7263, 7258, 7257, 7256, 7255, 7254, 7253, 7252, 7260, 7281, 7324, 7298, 7251, 7250,
-    7249, 7248, 7247, 7246, 7245, 7244, 7259, 7280, 6965, 6967, 6966, 7292, 7296, 7295,
-    1073, 1074, 7060, 7043, 7015, 7046, 7024, 6993, 6988, 6987, 6986, 6985, 6984, 6983,
-    6982, 6990, 7011, 7048, 7022, 6981, 6980, 6979, 6978, 6977, 6976, 6975, 6974, 6989,
-    7010, 6971, 6973, 6972, 7291, 7294, 7293, 1113, 1118, 1124, 1114, 1135, 1117, 1086,
-    5033, 5039, 5009, 5011, 5013, 5015, 5017, 5019, 5021, 5023, 5025, 5027, 5029, 5031,
-    1112, 1109, 6367, 6350, 6316, 6353, 6331, 6294, 6289, 6288, 6287, 6286, 6285, 6284,
-    6283, 6291, 6312, 6355, 6329, 6282, 6281, 6280, 6279, 6278, 6277, 6276, 6275, 6290,
-    6311, 5996, 5998, 5997, 6323, 6327, 6326, 1110, 1111, 6091, 6074, 6046, 6077, 6055,
-    6024, 6019, 6018, 6017, 6016, 6015, 6014, 6013, 6021, 6042, 6079, 6053, 6012, 6011,
-    6010, 6009, 6008, 6007, 6006, 6005, 6020, 6041, 6002, 6004, 6003, 6322, 6325, 6324,
-    1144, 1149, 1136, 1145, 1143, 1148, 1131, 4064, 4070, 4040, 4042, 4044, 4046, 4048,
-    4050, 4052, 4054, 4056, 4058, 4060, 4062, 1128, 1125, 5405, 5388, 5354, 5391, 5369,
-    5332, 5327, 5326, 5325, 5324, 5323, 5322, 5321, 5329, 5350, 5393, 5367, 5320, 5319,
-    5318, 5317, 5316, 5315, 5314, 5313, 5328, 5349, 5034, 5036, 5035, 5361, 5365, 5364,
-    1126, 1127, 5129, 5112, 5084, 5115, 5093, 5062, 5057, 5056, 5055, 5054, 5053, 5052,
-    5051, 5059, 5080, 5117, 5091, 5050, 5049, 5048, 5047, 5046, 5045, 5044, 5043, 5058,
-    5079, 5040, 5042, 5041, 5360, 5363, 5362, 1166, 1171, 1177, 1167, 1188, 1170, 1139,
-    3102, 3108, 3078, 3080, 3082, 3084, 3086, 3088, 3090, 3092, 3094, 3096, 3098, 3100,
-    1165, 1162, 4436, 4419, 4385, 4422, 4400, 4363, 4358, 4357, 4356, 4355, 4354, 4353,
-    4352, 4360, 4381, 4424, 4398, 4351, 4350, 4349, 4348, 4347, 4346, 4345, 4344, 4359,
-    4380, 4065, 4067, 4066, 4392, 4396, 4395, 1163, 1164, 4160, 4143, 4115, 4146, 4124,
-    4093, 4088, 4087, 4086, 4085, 4084, 4083, 4082, 4090, 4111, 4148, 4122, 4081, 4080,
-    4079, 4078, 4077, 4076, 4075, 4074, 4089, 4110, 4071, 4073, 4072, 4391, 4394, 4393,
-    1197, 1202, 1189, 1198, 1196, 1201, 1184, 2133, 2139, 2109, 2111, 2113, 2115, 2117,
-    2119, 2121, 2123, 2125, 2127, 2129, 2131, 1181, 1178, 3474, 3457, 3423, 3460, 3438,
-    3401, 3396, 3395, 3394, 3393, 3392, 3391, 3390, 3398, 3419, 3462, 3436, 3389, 3388,
-    3387, 3386, 3385, 3384, 3383, 3382, 3397, 3418, 3103, 3105, 3104, 3430, 3434, 3433,
-    1179, 1180, 3198, 3181, 3153, 3184, 3162, 3131, 3126, 3125, 3124, 3123, 3122, 3121,
-    3120, 3128, 3149, 3186, 3160, 3119, 3118, 3117, 3116, 3115, 3114, 3113, 3112, 3127,
-    3148, 3109, 3111, 3110, 3429, 3432, 3431, 1219, 1224, 1230, 1220, 1301, 1223, 1192,
-    1397, 1403, 1373, 1375, 1377, 1379, 1381, 1383, 1385, 1387, 1389, 1391, 1393, 1395,
-    1218, 1215, 2505, 2488, 2454, 2491, 2469, 2432, 2427, 2426, 2425, 2424, 2423, 2422,
-    2421, 2429, 2450, 2493, 2467, 2420, 2419, 2418, 2417, 2416, 2415, 2414, 2413, 2428,
-    2449, 2134, 2136, 2135, 2461, 2465, 2464, 1216, 1217, 2229, 2212, 2184, 2215, 2193,
-    2162, 2157, 2156, 2155, 2154, 2153, 2152, 2151, 2159, 2180, 2217, 2191, 2150, 2149,
-    2148, 2147, 2146, 2145, 2144, 2143, 2158, 2179, 2140, 2142, 2141, 2460, 2463, 2462,
-    1321, 1318, 1307, 1292, 1305, 1294, 1297, 1241, 1288, 1259, 1261, 1263, 1265, 1267,
-    1269, 1271, 1273, 1275, 1277, 1279, 1281, 1232, 1235, 1658, 1641, 1607, 1644, 1622,
-    1585, 1580, 1579, 1578, 1577, 1576, 1575, 1574, 1582, 1603, 1646, 1620, 1573, 1572,
-    1571, 1570, 1569, 1568, 1567, 1566, 1581, 1602, 1398, 1400, 1399, 1614, 1618, 1617,
-    1243, 1282, 1493, 1476, 1448, 1479, 1457, 1426, 1421, 1420, 1419, 1418, 1417, 1416,
-    1415, 1423, 1444, 1481, 1455, 1414, 1413, 1412, 1411, 1410, 1409, 1408, 1407, 1422,
-    1443, 1404, 1406, 1405, 1613, 1616, 1615,
+pub static KKT_DIAG_POS: [u32; 2494usize] = [
+    15430, 15464, 15495, 16723, 871, 16724, 16727, 436, 601, 242, 288, 545, 490, 335,
+    383, 941, 935, 56, 73, 70, 31, 33, 35, 37, 39, 41, 43, 45, 28, 49, 157, 168, 165,
+    132, 134, 136, 138, 140, 142, 144, 146, 129, 150, 602, 608, 883, 910, 913, 918, 891,
+    890, 889, 888, 887, 886, 885, 884, 15544, 15594, 15617, 15637, 880, 862, 872, 15693,
+    15750, 15847, 15945, 16005, 16066, 16167, 16269, 852, 948, 660, 677, 674, 635, 637,
+    639, 641, 643, 645, 647, 649, 632, 653, 757, 768, 765, 732, 734, 736, 738, 740, 742,
+    744, 746, 729, 750, 952, 958, 803, 830, 833, 836, 811, 810, 809, 808, 807, 806, 805,
+    804, 15274, 15331, 15361, 15389, 858, 800, 876, 15047, 15218, 16373, 16478, 15160,
+    15103, 16584, 16691, 1023, 15397, 14757, 14774, 14771, 14732, 14734, 14736, 14738,
+    14740, 14742, 14744, 14746, 14729, 14750, 14485, 14496, 14493, 14460, 14462, 14464,
+    14466, 14468, 14470, 14472, 14474, 14457, 14478, 1024, 1030, 974, 1001, 1004, 1007,
+    982, 981, 980, 979, 978, 977, 976, 975, 14114, 14168, 14061, 14192, 1045, 971, 854,
+    14251, 14434, 14897, 14992, 14372, 14311, 14617, 14710, 1110, 1117, 13801, 13818,
+    13815, 13776, 13778, 13780, 13782, 13784, 13786, 13788, 13790, 13773, 13794, 13529,
+    13540, 13537, 13504, 13506, 13508, 13510, 13512, 13514, 13516, 13518, 13501, 13522,
+    1118, 1124, 1061, 1088, 1091, 1094, 1069, 1068, 1067, 1066, 1065, 1064, 1063, 1062,
+    13125, 13178, 13204, 13228, 1053, 1058, 1041, 13295, 13478, 13941, 14036, 13416,
+    13355, 13661, 13754, 1188, 13236, 12838, 12855, 12852, 12813, 12815, 12817, 12819,
+    12821, 12823, 12825, 12827, 12810, 12831, 12566, 12577, 12574, 12541, 12543, 12545,
+    12547, 12549, 12551, 12553, 12555, 12538, 12559, 1189, 1195, 1139, 1166, 1169, 1172,
+    1147, 1146, 1145, 1144, 1143, 1142, 1141, 1140, 12195, 12249, 12142, 12273, 1210,
+    1136, 1049, 12332, 12515, 12978, 13073, 12453, 12392, 12698, 12791, 1275, 1282,
+    11882, 11899, 11896, 11857, 11859, 11861, 11863, 11865, 11867, 11869, 11871, 11854,
+    11875, 11610, 11621, 11618, 11585, 11587, 11589, 11591, 11593, 11595, 11597, 11599,
+    11582, 11603, 1283, 1289, 1226, 1253, 1256, 1259, 1234, 1233, 1232, 1231, 1230, 1229,
+    1228, 1227, 11206, 11259, 11285, 11309, 1218, 1223, 1206, 11376, 11559, 12022, 12117,
+    11497, 11436, 11742, 11835, 1353, 11317, 10919, 10936, 10933, 10894, 10896, 10898,
+    10900, 10902, 10904, 10906, 10908, 10891, 10912, 10647, 10658, 10655, 10622, 10624,
+    10626, 10628, 10630, 10632, 10634, 10636, 10619, 10640, 1354, 1360, 1304, 1331, 1334,
+    1337, 1312, 1311, 1310, 1309, 1308, 1307, 1306, 1305, 10276, 10330, 10223, 10354,
+    1375, 1301, 1214, 10413, 10596, 11059, 11154, 10534, 10473, 10779, 10872, 1440, 1447,
+    9963, 9980, 9977, 9938, 9940, 9942, 9944, 9946, 9948, 9950, 9952, 9935, 9956, 9691,
+    9702, 9699, 9666, 9668, 9670, 9672, 9674, 9676, 9678, 9680, 9663, 9684, 1448, 1454,
+    1391, 1418, 1421, 1424, 1399, 1398, 1397, 1396, 1395, 1394, 1393, 1392, 9287, 9340,
+    9366, 9390, 1383, 1388, 1371, 9457, 9640, 10103, 10198, 9578, 9517, 9823, 9916, 1518,
+    9398, 9000, 9017, 9014, 8975, 8977, 8979, 8981, 8983, 8985, 8987, 8989, 8972, 8993,
+    8728, 8739, 8736, 8703, 8705, 8707, 8709, 8711, 8713, 8715, 8717, 8700, 8721, 1519,
+    1525, 1469, 1496, 1499, 1502, 1477, 1476, 1475, 1474, 1473, 1472, 1471, 1470, 8357,
+    8411, 8304, 8435, 1540, 1466, 1379, 8494, 8677, 9140, 9235, 8615, 8554, 8860, 8953,
+    1605, 1612, 8044, 8061, 8058, 8019, 8021, 8023, 8025, 8027, 8029, 8031, 8033, 8016,
+    8037, 7772, 7783, 7780, 7747, 7749, 7751, 7753, 7755, 7757, 7759, 7761, 7744, 7765,
+    1613, 1619, 1556, 1583, 1586, 1589, 1564, 1563, 1562, 1561, 1560, 1559, 1558, 1557,
+    7368, 7421, 7447, 7471, 1548, 1553, 1536, 7538, 7721, 8184, 8279, 7659, 7598, 7904,
+    7997, 1683, 7479, 7081, 7098, 7095, 7056, 7058, 7060, 7062, 7064, 7066, 7068, 7070,
+    7053, 7074, 6809, 6820, 6817, 6784, 6786, 6788, 6790, 6792, 6794, 6796, 6798, 6781,
+    6802, 1684, 1690, 1634, 1661, 1664, 1667, 1642, 1641, 1640, 1639, 1638, 1637, 1636,
+    1635, 6438, 6492, 6385, 6516, 1705, 1631, 1544, 6575, 6758, 7221, 7316, 6696, 6635,
+    6941, 7034, 1770, 1777, 6125, 6142, 6139, 6100, 6102, 6104, 6106, 6108, 6110, 6112,
+    6114, 6097, 6118, 5853, 5864, 5861, 5828, 5830, 5832, 5834, 5836, 5838, 5840, 5842,
+    5825, 5846, 1778, 1784, 1721, 1748, 1751, 1754, 1729, 1728, 1727, 1726, 1725, 1724,
+    1723, 1722, 5449, 5502, 5528, 5552, 1713, 1718, 1701, 5619, 5802, 6265, 6360, 5740,
+    5679, 5985, 6078, 1848, 5560, 5162, 5179, 5176, 5137, 5139, 5141, 5143, 5145, 5147,
+    5149, 5151, 5134, 5155, 4890, 4901, 4898, 4865, 4867, 4869, 4871, 4873, 4875, 4877,
+    4879, 4862, 4883, 1849, 1855, 1799, 1826, 1829, 1832, 1807, 1806, 1805, 1804, 1803,
+    1802, 1801, 1800, 4519, 4573, 4466, 4597, 1870, 1796, 1709, 4656, 4839, 5302, 5397,
+    4777, 4716, 5022, 5115, 1935, 1942, 4206, 4223, 4220, 4181, 4183, 4185, 4187, 4189,
+    4191, 4193, 4195, 4178, 4199, 3934, 3945, 3942, 3909, 3911, 3913, 3915, 3917, 3919,
+    3921, 3923, 3906, 3927, 1943, 1949, 1886, 1913, 1916, 1919, 1894, 1893, 1892, 1891,
+    1890, 1889, 1888, 1887, 3530, 3583, 3609, 3633, 1878, 1883, 1866, 3700, 3883, 4346,
+    4441, 3821, 3760, 4066, 4159, 2013, 3641, 3243, 3260, 3257, 3218, 3220, 3222, 3224,
+    3226, 3228, 3230, 3232, 3215, 3236, 2971, 2982, 2979, 2946, 2948, 2950, 2952, 2954,
+    2956, 2958, 2960, 2943, 2964, 2014, 2020, 1964, 1991, 1994, 1997, 1972, 1971, 1970,
+    1969, 1968, 1967, 1966, 1965, 2600, 2654, 2547, 2678, 2096, 1961, 1874, 2737, 2920,
+    3383, 3478, 2858, 2797, 3103, 3196, 2112, 2108, 2398, 2415, 2412, 2373, 2375, 2377,
+    2379, 2381, 2383, 2385, 2387, 2370, 2391, 2233, 2244, 2241, 2208, 2210, 2212, 2214,
+    2216, 2218, 2220, 2222, 2205, 2226, 2029, 2121, 2042, 2069, 2072, 2075, 2050, 2049,
+    2048, 2047, 2046, 2045, 2044, 2043, 2182, 2157, 2099, 2087, 2100, 2086, 2092, 2041,
+    2034, 2522, 2483, 2133, 2126, 2351, 2312, 916, 917, 867, 863, 869, 16726, 16729, 6,
+    0, 8, 9, 2, 4, 109, 110, 866, 929, 868, 861, 882, 865, 875, 605, 607, 611, 613, 909,
+    928, 912, 926, 915, 924, 920, 922, 893, 895, 897, 899, 901, 903, 905, 907, 7, 1, 102,
+    85, 51, 88, 66, 29, 24, 23, 22, 21, 20, 19, 18, 26, 47, 90, 64, 17, 16, 15, 14, 13,
+    12, 11, 10, 25, 46, 103, 105, 104, 58, 62, 61, 3, 5, 197, 180, 152, 183, 161, 130,
+    125, 124, 123, 122, 121, 120, 119, 127, 148, 185, 159, 118, 117, 116, 115, 114, 113,
+    112, 111, 126, 147, 106, 108, 107, 57, 60, 59, 798, 847, 853, 799, 860, 802, 878,
+    955, 957, 961, 963, 829, 846, 832, 844, 835, 842, 838, 840, 813, 815, 817, 819, 821,
+    823, 825, 827, 964, 949, 706, 689, 655, 692, 670, 633, 628, 627, 626, 625, 624, 623,
+    622, 630, 651, 694, 668, 621, 620, 619, 618, 617, 616, 615, 614, 629, 650, 603, 708,
+    707, 662, 666, 665, 950, 951, 797, 780, 752, 783, 761, 730, 725, 724, 723, 722, 721,
+    720, 719, 727, 748, 785, 759, 718, 717, 716, 715, 714, 713, 712, 711, 726, 747, 609,
+    710, 709, 661, 664, 663, 969, 1018, 1036, 970, 1047, 973, 856, 1027, 1029, 1033,
+    1035, 1000, 1017, 1003, 1015, 1006, 1013, 1009, 1011, 984, 986, 988, 990, 992, 994,
+    996, 998, 968, 965, 14803, 14786, 14752, 14789, 14767, 14730, 14725, 14724, 14723,
+    14722, 14721, 14720, 14719, 14727, 14748, 14791, 14765, 14718, 14717, 14716, 14715,
+    14714, 14713, 14712, 14711, 14726, 14747, 953, 14436, 14435, 14759, 14763, 14762,
+    966, 967, 14525, 14508, 14480, 14511, 14489, 14458, 14453, 14452, 14451, 14450,
+    14449, 14448, 14447, 14455, 14476, 14513, 14487, 14446, 14445, 14444, 14443, 14442,
+    14441, 14440, 14439, 14454, 14475, 959, 14438, 14437, 14758, 14761, 14760, 1056,
+    1105, 1048, 1057, 1055, 1060, 1043, 1121, 1123, 1127, 1129, 1087, 1104, 1090, 1102,
+    1093, 1100, 1096, 1098, 1071, 1073, 1075, 1077, 1079, 1081, 1083, 1085, 1040, 1037,
+    13847, 13830, 13796, 13833, 13811, 13774, 13769, 13768, 13767, 13766, 13765, 13764,
+    13763, 13771, 13792, 13835, 13809, 13762, 13761, 13760, 13759, 13758, 13757, 13756,
+    13755, 13770, 13791, 1025, 13480, 13479, 13803, 13807, 13806, 1038, 1039, 13569,
+    13552, 13524, 13555, 13533, 13502, 13497, 13496, 13495, 13494, 13493, 13492, 13491,
+    13499, 13520, 13557, 13531, 13490, 13489, 13488, 13487, 13486, 13485, 13484, 13483,
+    13498, 13519, 1031, 13482, 13481, 13802, 13805, 13804, 1134, 1183, 1201, 1135, 1212,
+    1138, 1051, 1192, 1194, 1198, 1200, 1165, 1182, 1168, 1180, 1171, 1178, 1174, 1176,
+    1149, 1151, 1153, 1155, 1157, 1159, 1161, 1163, 1133, 1130, 12884, 12867, 12833,
+    12870, 12848, 12811, 12806, 12805, 12804, 12803, 12802, 12801, 12800, 12808, 12829,
+    12872, 12846, 12799, 12798, 12797, 12796, 12795, 12794, 12793, 12792, 12807, 12828,
+    1119, 12517, 12516, 12840, 12844, 12843, 1131, 1132, 12606, 12589, 12561, 12592,
+    12570, 12539, 12534, 12533, 12532, 12531, 12530, 12529, 12528, 12536, 12557, 12594,
+    12568, 12527, 12526, 12525, 12524, 12523, 12522, 12521, 12520, 12535, 12556, 1125,
+    12519, 12518, 12839, 12842, 12841, 1221, 1270, 1213, 1222, 1220, 1225, 1208, 1286,
+    1288, 1292, 1294, 1252, 1269, 1255, 1267, 1258, 1265, 1261, 1263, 1236, 1238, 1240,
+    1242, 1244, 1246, 1248, 1250, 1205, 1202, 11928, 11911, 11877, 11914, 11892, 11855,
+    11850, 11849, 11848, 11847, 11846, 11845, 11844, 11852, 11873, 11916, 11890, 11843,
+    11842, 11841, 11840, 11839, 11838, 11837, 11836, 11851, 11872, 1190, 11561, 11560,
+    11884, 11888, 11887, 1203, 1204, 11650, 11633, 11605, 11636, 11614, 11583, 11578,
+    11577, 11576, 11575, 11574, 11573, 11572, 11580, 11601, 11638, 11612, 11571, 11570,
+    11569, 11568, 11567, 11566, 11565, 11564, 11579, 11600, 1196, 11563, 11562, 11883,
+    11886, 11885, 1299, 1348, 1366, 1300, 1377, 1303, 1216, 1357, 1359, 1363, 1365, 1330,
+    1347, 1333, 1345, 1336, 1343, 1339, 1341, 1314, 1316, 1318, 1320, 1322, 1324, 1326,
+    1328, 1298, 1295, 10965, 10948, 10914, 10951, 10929, 10892, 10887, 10886, 10885,
+    10884, 10883, 10882, 10881, 10889, 10910, 10953, 10927, 10880, 10879, 10878, 10877,
+    10876, 10875, 10874, 10873, 10888, 10909, 1284, 10598, 10597, 10921, 10925, 10924,
+    1296, 1297, 10687, 10670, 10642, 10673, 10651, 10620, 10615, 10614, 10613, 10612,
+    10611, 10610, 10609, 10617, 10638, 10675, 10649, 10608, 10607, 10606, 10605, 10604,
+    10603, 10602, 10601, 10616, 10637, 1290, 10600, 10599, 10920, 10923, 10922, 1386,
+    1435, 1378, 1387, 1385, 1390, 1373, 1451, 1453, 1457, 1459, 1417, 1434, 1420, 1432,
+    1423, 1430, 1426, 1428, 1401, 1403, 1405, 1407, 1409, 1411, 1413, 1415, 1370, 1367,
+    10009, 9992, 9958, 9995, 9973, 9936, 9931, 9930, 9929, 9928, 9927, 9926, 9925, 9933,
+    9954, 9997, 9971, 9924, 9923, 9922, 9921, 9920, 9919, 9918, 9917, 9932, 9953, 1355,
+    9642, 9641, 9965, 9969, 9968, 1368, 1369, 9731, 9714, 9686, 9717, 9695, 9664, 9659,
+    9658, 9657, 9656, 9655, 9654, 9653, 9661, 9682, 9719, 9693, 9652, 9651, 9650, 9649,
+    9648, 9647, 9646, 9645, 9660, 9681, 1361, 9644, 9643, 9964, 9967, 9966, 1464, 1513,
+    1531, 1465, 1542, 1468, 1381, 1522, 1524, 1528, 1530, 1495, 1512, 1498, 1510, 1501,
+    1508, 1504, 1506, 1479, 1481, 1483, 1485, 1487, 1489, 1491, 1493, 1463, 1460, 9046,
+    9029, 8995, 9032, 9010, 8973, 8968, 8967, 8966, 8965, 8964, 8963, 8962, 8970, 8991,
+    9034, 9008, 8961, 8960, 8959, 8958, 8957, 8956, 8955, 8954, 8969, 8990, 1449, 8679,
+    8678, 9002, 9006, 9005, 1461, 1462, 8768, 8751, 8723, 8754, 8732, 8701, 8696, 8695,
+    8694, 8693, 8692, 8691, 8690, 8698, 8719, 8756, 8730, 8689, 8688, 8687, 8686, 8685,
+    8684, 8683, 8682, 8697, 8718, 1455, 8681, 8680, 9001, 9004, 9003, 1551, 1600, 1543,
+    1552, 1550, 1555, 1538, 1616, 1618, 1622, 1624, 1582, 1599, 1585, 1597, 1588, 1595,
+    1591, 1593, 1566, 1568, 1570, 1572, 1574, 1576, 1578, 1580, 1535, 1532, 8090, 8073,
+    8039, 8076, 8054, 8017, 8012, 8011, 8010, 8009, 8008, 8007, 8006, 8014, 8035, 8078,
+    8052, 8005, 8004, 8003, 8002, 8001, 8000, 7999, 7998, 8013, 8034, 1520, 7723, 7722,
+    8046, 8050, 8049, 1533, 1534, 7812, 7795, 7767, 7798, 7776, 7745, 7740, 7739, 7738,
+    7737, 7736, 7735, 7734, 7742, 7763, 7800, 7774, 7733, 7732, 7731, 7730, 7729, 7728,
+    7727, 7726, 7741, 7762, 1526, 7725, 7724, 8045, 8048, 8047, 1629, 1678, 1696, 1630,
+    1707, 1633, 1546, 1687, 1689, 1693, 1695, 1660, 1677, 1663, 1675, 1666, 1673, 1669,
+    1671, 1644, 1646, 1648, 1650, 1652, 1654, 1656, 1658, 1628, 1625, 7127, 7110, 7076,
+    7113, 7091, 7054, 7049, 7048, 7047, 7046, 7045, 7044, 7043, 7051, 7072, 7115, 7089,
+    7042, 7041, 7040, 7039, 7038, 7037, 7036, 7035, 7050, 7071, 1614, 6760, 6759, 7083,
+    7087, 7086, 1626, 1627, 6849, 6832, 6804, 6835, 6813, 6782, 6777, 6776, 6775, 6774,
+    6773, 6772, 6771, 6779, 6800, 6837, 6811, 6770, 6769, 6768, 6767, 6766, 6765, 6764,
+    6763, 6778, 6799, 1620, 6762, 6761, 7082, 7085, 7084, 1716, 1765, 1708, 1717, 1715,
+    1720, 1703, 1781, 1783, 1787, 1789, 1747, 1764, 1750, 1762, 1753, 1760, 1756, 1758,
+    1731, 1733, 1735, 1737, 1739, 1741, 1743, 1745, 1700, 1697, 6171, 6154, 6120, 6157,
+    6135, 6098, 6093, 6092, 6091, 6090, 6089, 6088, 6087, 6095, 6116, 6159, 6133, 6086,
+    6085, 6084, 6083, 6082, 6081, 6080, 6079, 6094, 6115, 1685, 5804, 5803, 6127, 6131,
+    6130, 1698, 1699, 5893, 5876, 5848, 5879, 5857, 5826, 5821, 5820, 5819, 5818, 5817,
+    5816, 5815, 5823, 5844, 5881, 5855, 5814, 5813, 5812, 5811, 5810, 5809, 5808, 5807,
+    5822, 5843, 1691, 5806, 5805, 6126, 6129, 6128, 1794, 1843, 1861, 1795, 1872, 1798,
+    1711, 1852, 1854, 1858, 1860, 1825, 1842, 1828, 1840, 1831, 1838, 1834, 1836, 1809,
+    1811, 1813, 1815, 1817, 1819, 1821, 1823, 1793, 1790, 5208, 5191, 5157, 5194, 5172,
+    5135, 5130, 5129, 5128, 5127, 5126, 5125, 5124, 5132, 5153, 5196, 5170, 5123, 5122,
+    5121, 5120, 5119, 5118, 5117, 5116, 5131, 5152, 1779, 4841, 4840, 5164, 5168, 5167,
+    1791, 1792, 4930, 4913, 4885, 4916, 4894, 4863, 4858, 4857, 4856, 4855, 4854, 4853,
+    4852, 4860, 4881, 4918, 4892, 4851, 4850, 4849, 4848, 4847, 4846, 4845, 4844, 4859,
+    4880, 1785, 4843, 4842, 5163, 5166, 5165, 1881, 1930, 1873, 1882, 1880, 1885, 1868,
+    1946, 1948, 1952, 1954, 1912, 1929, 1915, 1927, 1918, 1925, 1921, 1923, 1896, 1898,
+    1900, 1902, 1904, 1906, 1908, 1910, 1865, 1862, 4252, 4235, 4201, 4238, 4216, 4179,
+    4174, 4173, 4172, 4171, 4170, 4169, 4168, 4176, 4197, 4240, 4214, 4167, 4166, 4165,
+    4164, 4163, 4162, 4161, 4160, 4175, 4196, 1850, 3885, 3884, 4208, 4212, 4211, 1863,
+    1864, 3974, 3957, 3929, 3960, 3938, 3907, 3902, 3901, 3900, 3899, 3898, 3897, 3896,
+    3904, 3925, 3962, 3936, 3895, 3894, 3893, 3892, 3891, 3890, 3889, 3888, 3903, 3924,
+    1856, 3887, 3886, 4207, 4210, 4209, 1959, 2008, 2026, 1960, 2098, 1963, 1876, 2017,
+    2019, 2023, 2025, 1990, 2007, 1993, 2005, 1996, 2003, 1999, 2001, 1974, 1976, 1978,
+    1980, 1982, 1984, 1986, 1988, 1958, 1955, 3289, 3272, 3238, 3275, 3253, 3216, 3211,
+    3210, 3209, 3208, 3207, 3206, 3205, 3213, 3234, 3277, 3251, 3204, 3203, 3202, 3201,
+    3200, 3199, 3198, 3197, 3212, 3233, 1944, 2922, 2921, 3245, 3249, 3248, 1956, 1957,
+    3011, 2994, 2966, 2997, 2975, 2944, 2939, 2938, 2937, 2936, 2935, 2934, 2933, 2941,
+    2962, 2999, 2973, 2932, 2931, 2930, 2929, 2928, 2927, 2926, 2925, 2940, 2961, 1950,
+    2924, 2923, 3244, 3247, 3246, 2118, 2115, 2104, 2089, 2102, 2091, 2094, 2031, 2037,
+    2123, 2129, 2068, 2085, 2071, 2083, 2074, 2081, 2077, 2079, 2052, 2054, 2056, 2058,
+    2060, 2062, 2064, 2066, 2027, 2028, 2444, 2427, 2393, 2430, 2408, 2371, 2366, 2365,
+    2364, 2363, 2362, 2361, 2360, 2368, 2389, 2432, 2406, 2359, 2358, 2357, 2356, 2355,
+    2354, 2353, 2352, 2367, 2388, 2015, 2184, 2183, 2400, 2404, 2403, 2119, 2120, 2273,
+    2256, 2228, 2259, 2237, 2206, 2201, 2200, 2199, 2198, 2197, 2196, 2195, 2203, 2224,
+    2261, 2235, 2194, 2193, 2192, 2191, 2190, 2189, 2188, 2187, 2202, 2223, 2021, 2186,
+    2185, 2399, 2402, 2401,
 ];
 /// The model's NLP descriptor (see `sicnav_core::problem`).
 pub static NLP: NlpDescriptor = NlpDescriptor {
@@ -51311,13 +51937,13 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
     n_x: N_X,
     n_p: N_P,
     n_g: N_G,
-    jac_nnz: 9311usize,
-    hess_nnz: 5680usize,
+    jac_nnz: 9919usize,
+    hess_nnz: 6064usize,
     kinds: &[
         BlockKind {
             name: "init",
             n_x: 15usize,
-            n_p: 119usize,
+            n_p: 120usize,
             n_g: 15usize,
             eval: init_eval,
             grad: init_grad,
@@ -51333,9 +51959,9 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
         },
         BlockKind {
             name: "stage",
-            n_x: 34usize,
-            n_p: 123usize,
-            n_g: 21usize,
+            n_x: 38usize,
+            n_p: 124usize,
+            n_g: 27usize,
             eval: stage_eval,
             grad: stage_grad,
             grad_cols: &STAGE_GRAD_COLS,
@@ -51351,7 +51977,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
         BlockKind {
             name: "human",
             n_x: 32usize,
-            n_p: 151usize,
+            n_p: 152usize,
             n_g: 35usize,
             eval: human_eval,
             grad: human_grad,
@@ -51390,428 +52016,428 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             name: "step 0 human 0",
             var_map: &VAR_MAP_2,
             par_map: &PAR_MAP_2,
-            row_offset: 36usize,
-            jac_offset: 84usize,
-            hess_offset: 33usize,
+            row_offset: 42usize,
+            jac_offset: 122usize,
+            hess_offset: 57usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 0 human 1",
             var_map: &VAR_MAP_3,
             par_map: &PAR_MAP_3,
-            row_offset: 71usize,
-            jac_offset: 340usize,
-            hess_offset: 194usize,
+            row_offset: 77usize,
+            jac_offset: 378usize,
+            hess_offset: 218usize,
         },
         BlockInstance {
             kind: 1usize,
             name: "step 1",
             var_map: &VAR_MAP_4,
             par_map: &PAR_MAP_4,
-            row_offset: 106usize,
-            jac_offset: 596usize,
-            hess_offset: 355usize,
+            row_offset: 112usize,
+            jac_offset: 634usize,
+            hess_offset: 379usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 1 human 0",
             var_map: &VAR_MAP_5,
             par_map: &PAR_MAP_5,
-            row_offset: 127usize,
-            jac_offset: 665usize,
-            hess_offset: 388usize,
+            row_offset: 139usize,
+            jac_offset: 741usize,
+            hess_offset: 436usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 1 human 1",
             var_map: &VAR_MAP_6,
             par_map: &PAR_MAP_6,
-            row_offset: 162usize,
-            jac_offset: 921usize,
-            hess_offset: 549usize,
+            row_offset: 174usize,
+            jac_offset: 997usize,
+            hess_offset: 597usize,
         },
         BlockInstance {
             kind: 1usize,
             name: "step 2",
             var_map: &VAR_MAP_7,
             par_map: &PAR_MAP_7,
-            row_offset: 197usize,
-            jac_offset: 1177usize,
-            hess_offset: 710usize,
+            row_offset: 209usize,
+            jac_offset: 1253usize,
+            hess_offset: 758usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 2 human 0",
             var_map: &VAR_MAP_8,
             par_map: &PAR_MAP_8,
-            row_offset: 218usize,
-            jac_offset: 1246usize,
-            hess_offset: 743usize,
+            row_offset: 236usize,
+            jac_offset: 1360usize,
+            hess_offset: 815usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 2 human 1",
             var_map: &VAR_MAP_9,
             par_map: &PAR_MAP_9,
-            row_offset: 253usize,
-            jac_offset: 1502usize,
-            hess_offset: 904usize,
+            row_offset: 271usize,
+            jac_offset: 1616usize,
+            hess_offset: 976usize,
         },
         BlockInstance {
             kind: 1usize,
             name: "step 3",
             var_map: &VAR_MAP_10,
             par_map: &PAR_MAP_10,
-            row_offset: 288usize,
-            jac_offset: 1758usize,
-            hess_offset: 1065usize,
+            row_offset: 306usize,
+            jac_offset: 1872usize,
+            hess_offset: 1137usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 3 human 0",
             var_map: &VAR_MAP_11,
             par_map: &PAR_MAP_11,
-            row_offset: 309usize,
-            jac_offset: 1827usize,
-            hess_offset: 1098usize,
+            row_offset: 333usize,
+            jac_offset: 1979usize,
+            hess_offset: 1194usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 3 human 1",
             var_map: &VAR_MAP_12,
             par_map: &PAR_MAP_12,
-            row_offset: 344usize,
-            jac_offset: 2083usize,
-            hess_offset: 1259usize,
+            row_offset: 368usize,
+            jac_offset: 2235usize,
+            hess_offset: 1355usize,
         },
         BlockInstance {
             kind: 1usize,
             name: "step 4",
             var_map: &VAR_MAP_13,
             par_map: &PAR_MAP_13,
-            row_offset: 379usize,
-            jac_offset: 2339usize,
-            hess_offset: 1420usize,
+            row_offset: 403usize,
+            jac_offset: 2491usize,
+            hess_offset: 1516usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 4 human 0",
             var_map: &VAR_MAP_14,
             par_map: &PAR_MAP_14,
-            row_offset: 400usize,
-            jac_offset: 2408usize,
-            hess_offset: 1453usize,
+            row_offset: 430usize,
+            jac_offset: 2598usize,
+            hess_offset: 1573usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 4 human 1",
             var_map: &VAR_MAP_15,
             par_map: &PAR_MAP_15,
-            row_offset: 435usize,
-            jac_offset: 2664usize,
-            hess_offset: 1614usize,
+            row_offset: 465usize,
+            jac_offset: 2854usize,
+            hess_offset: 1734usize,
         },
         BlockInstance {
             kind: 1usize,
             name: "step 5",
             var_map: &VAR_MAP_16,
             par_map: &PAR_MAP_16,
-            row_offset: 470usize,
-            jac_offset: 2920usize,
-            hess_offset: 1775usize,
+            row_offset: 500usize,
+            jac_offset: 3110usize,
+            hess_offset: 1895usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 5 human 0",
             var_map: &VAR_MAP_17,
             par_map: &PAR_MAP_17,
-            row_offset: 491usize,
-            jac_offset: 2989usize,
-            hess_offset: 1808usize,
+            row_offset: 527usize,
+            jac_offset: 3217usize,
+            hess_offset: 1952usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 5 human 1",
             var_map: &VAR_MAP_18,
             par_map: &PAR_MAP_18,
-            row_offset: 526usize,
-            jac_offset: 3245usize,
-            hess_offset: 1969usize,
+            row_offset: 562usize,
+            jac_offset: 3473usize,
+            hess_offset: 2113usize,
         },
         BlockInstance {
             kind: 1usize,
             name: "step 6",
             var_map: &VAR_MAP_19,
             par_map: &PAR_MAP_19,
-            row_offset: 561usize,
-            jac_offset: 3501usize,
-            hess_offset: 2130usize,
+            row_offset: 597usize,
+            jac_offset: 3729usize,
+            hess_offset: 2274usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 6 human 0",
             var_map: &VAR_MAP_20,
             par_map: &PAR_MAP_20,
-            row_offset: 582usize,
-            jac_offset: 3570usize,
-            hess_offset: 2163usize,
+            row_offset: 624usize,
+            jac_offset: 3836usize,
+            hess_offset: 2331usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 6 human 1",
             var_map: &VAR_MAP_21,
             par_map: &PAR_MAP_21,
-            row_offset: 617usize,
-            jac_offset: 3826usize,
-            hess_offset: 2324usize,
+            row_offset: 659usize,
+            jac_offset: 4092usize,
+            hess_offset: 2492usize,
         },
         BlockInstance {
             kind: 1usize,
             name: "step 7",
             var_map: &VAR_MAP_22,
             par_map: &PAR_MAP_22,
-            row_offset: 652usize,
-            jac_offset: 4082usize,
-            hess_offset: 2485usize,
+            row_offset: 694usize,
+            jac_offset: 4348usize,
+            hess_offset: 2653usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 7 human 0",
             var_map: &VAR_MAP_23,
             par_map: &PAR_MAP_23,
-            row_offset: 673usize,
-            jac_offset: 4151usize,
-            hess_offset: 2518usize,
+            row_offset: 721usize,
+            jac_offset: 4455usize,
+            hess_offset: 2710usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 7 human 1",
             var_map: &VAR_MAP_24,
             par_map: &PAR_MAP_24,
-            row_offset: 708usize,
-            jac_offset: 4407usize,
-            hess_offset: 2679usize,
+            row_offset: 756usize,
+            jac_offset: 4711usize,
+            hess_offset: 2871usize,
         },
         BlockInstance {
             kind: 1usize,
             name: "step 8",
             var_map: &VAR_MAP_25,
             par_map: &PAR_MAP_25,
-            row_offset: 743usize,
-            jac_offset: 4663usize,
-            hess_offset: 2840usize,
+            row_offset: 791usize,
+            jac_offset: 4967usize,
+            hess_offset: 3032usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 8 human 0",
             var_map: &VAR_MAP_26,
             par_map: &PAR_MAP_26,
-            row_offset: 764usize,
-            jac_offset: 4732usize,
-            hess_offset: 2873usize,
+            row_offset: 818usize,
+            jac_offset: 5074usize,
+            hess_offset: 3089usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 8 human 1",
             var_map: &VAR_MAP_27,
             par_map: &PAR_MAP_27,
-            row_offset: 799usize,
-            jac_offset: 4988usize,
-            hess_offset: 3034usize,
+            row_offset: 853usize,
+            jac_offset: 5330usize,
+            hess_offset: 3250usize,
         },
         BlockInstance {
             kind: 1usize,
             name: "step 9",
             var_map: &VAR_MAP_28,
             par_map: &PAR_MAP_28,
-            row_offset: 834usize,
-            jac_offset: 5244usize,
-            hess_offset: 3195usize,
+            row_offset: 888usize,
+            jac_offset: 5586usize,
+            hess_offset: 3411usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 9 human 0",
             var_map: &VAR_MAP_29,
             par_map: &PAR_MAP_29,
-            row_offset: 855usize,
-            jac_offset: 5313usize,
-            hess_offset: 3228usize,
+            row_offset: 915usize,
+            jac_offset: 5693usize,
+            hess_offset: 3468usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 9 human 1",
             var_map: &VAR_MAP_30,
             par_map: &PAR_MAP_30,
-            row_offset: 890usize,
-            jac_offset: 5569usize,
-            hess_offset: 3389usize,
+            row_offset: 950usize,
+            jac_offset: 5949usize,
+            hess_offset: 3629usize,
         },
         BlockInstance {
             kind: 1usize,
             name: "step 10",
             var_map: &VAR_MAP_31,
             par_map: &PAR_MAP_31,
-            row_offset: 925usize,
-            jac_offset: 5825usize,
-            hess_offset: 3550usize,
+            row_offset: 985usize,
+            jac_offset: 6205usize,
+            hess_offset: 3790usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 10 human 0",
             var_map: &VAR_MAP_32,
             par_map: &PAR_MAP_32,
-            row_offset: 946usize,
-            jac_offset: 5894usize,
-            hess_offset: 3583usize,
+            row_offset: 1012usize,
+            jac_offset: 6312usize,
+            hess_offset: 3847usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 10 human 1",
             var_map: &VAR_MAP_33,
             par_map: &PAR_MAP_33,
-            row_offset: 981usize,
-            jac_offset: 6150usize,
-            hess_offset: 3744usize,
+            row_offset: 1047usize,
+            jac_offset: 6568usize,
+            hess_offset: 4008usize,
         },
         BlockInstance {
             kind: 1usize,
             name: "step 11",
             var_map: &VAR_MAP_34,
             par_map: &PAR_MAP_34,
-            row_offset: 1016usize,
-            jac_offset: 6406usize,
-            hess_offset: 3905usize,
+            row_offset: 1082usize,
+            jac_offset: 6824usize,
+            hess_offset: 4169usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 11 human 0",
             var_map: &VAR_MAP_35,
             par_map: &PAR_MAP_35,
-            row_offset: 1037usize,
-            jac_offset: 6475usize,
-            hess_offset: 3938usize,
+            row_offset: 1109usize,
+            jac_offset: 6931usize,
+            hess_offset: 4226usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 11 human 1",
             var_map: &VAR_MAP_36,
             par_map: &PAR_MAP_36,
-            row_offset: 1072usize,
-            jac_offset: 6731usize,
-            hess_offset: 4099usize,
+            row_offset: 1144usize,
+            jac_offset: 7187usize,
+            hess_offset: 4387usize,
         },
         BlockInstance {
             kind: 1usize,
             name: "step 12",
             var_map: &VAR_MAP_37,
             par_map: &PAR_MAP_37,
-            row_offset: 1107usize,
-            jac_offset: 6987usize,
-            hess_offset: 4260usize,
+            row_offset: 1179usize,
+            jac_offset: 7443usize,
+            hess_offset: 4548usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 12 human 0",
             var_map: &VAR_MAP_38,
             par_map: &PAR_MAP_38,
-            row_offset: 1128usize,
-            jac_offset: 7056usize,
-            hess_offset: 4293usize,
+            row_offset: 1206usize,
+            jac_offset: 7550usize,
+            hess_offset: 4605usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 12 human 1",
             var_map: &VAR_MAP_39,
             par_map: &PAR_MAP_39,
-            row_offset: 1163usize,
-            jac_offset: 7312usize,
-            hess_offset: 4454usize,
+            row_offset: 1241usize,
+            jac_offset: 7806usize,
+            hess_offset: 4766usize,
         },
         BlockInstance {
             kind: 1usize,
             name: "step 13",
             var_map: &VAR_MAP_40,
             par_map: &PAR_MAP_40,
-            row_offset: 1198usize,
-            jac_offset: 7568usize,
-            hess_offset: 4615usize,
+            row_offset: 1276usize,
+            jac_offset: 8062usize,
+            hess_offset: 4927usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 13 human 0",
             var_map: &VAR_MAP_41,
             par_map: &PAR_MAP_41,
-            row_offset: 1219usize,
-            jac_offset: 7637usize,
-            hess_offset: 4648usize,
+            row_offset: 1303usize,
+            jac_offset: 8169usize,
+            hess_offset: 4984usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 13 human 1",
             var_map: &VAR_MAP_42,
             par_map: &PAR_MAP_42,
-            row_offset: 1254usize,
-            jac_offset: 7893usize,
-            hess_offset: 4809usize,
+            row_offset: 1338usize,
+            jac_offset: 8425usize,
+            hess_offset: 5145usize,
         },
         BlockInstance {
             kind: 1usize,
             name: "step 14",
             var_map: &VAR_MAP_43,
             par_map: &PAR_MAP_43,
-            row_offset: 1289usize,
-            jac_offset: 8149usize,
-            hess_offset: 4970usize,
+            row_offset: 1373usize,
+            jac_offset: 8681usize,
+            hess_offset: 5306usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 14 human 0",
             var_map: &VAR_MAP_44,
             par_map: &PAR_MAP_44,
-            row_offset: 1310usize,
-            jac_offset: 8218usize,
-            hess_offset: 5003usize,
+            row_offset: 1400usize,
+            jac_offset: 8788usize,
+            hess_offset: 5363usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 14 human 1",
             var_map: &VAR_MAP_45,
             par_map: &PAR_MAP_45,
-            row_offset: 1345usize,
-            jac_offset: 8474usize,
-            hess_offset: 5164usize,
+            row_offset: 1435usize,
+            jac_offset: 9044usize,
+            hess_offset: 5524usize,
         },
         BlockInstance {
             kind: 1usize,
             name: "step 15",
             var_map: &VAR_MAP_46,
             par_map: &PAR_MAP_46,
-            row_offset: 1380usize,
-            jac_offset: 8730usize,
-            hess_offset: 5325usize,
+            row_offset: 1470usize,
+            jac_offset: 9300usize,
+            hess_offset: 5685usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 15 human 0",
             var_map: &VAR_MAP_47,
             par_map: &PAR_MAP_47,
-            row_offset: 1401usize,
-            jac_offset: 8799usize,
-            hess_offset: 5358usize,
+            row_offset: 1497usize,
+            jac_offset: 9407usize,
+            hess_offset: 5742usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 15 human 1",
             var_map: &VAR_MAP_48,
             par_map: &PAR_MAP_48,
-            row_offset: 1436usize,
-            jac_offset: 9055usize,
-            hess_offset: 5519usize,
+            row_offset: 1532usize,
+            jac_offset: 9663usize,
+            hess_offset: 5903usize,
         },
     ],
     bounds,
     kkt: KktPattern {
-        n: 2398usize,
+        n: 2494usize,
         perm: &KKT_PERM,
         ap: &KKT_AP,
         ai: &KKT_AI,

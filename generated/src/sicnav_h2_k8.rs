@@ -16,10 +16,10 @@ pub const DT: f64 = 0.25;
 /// Decision variables.
 pub const N_X: usize = 471usize;
 /// Parameters.
-pub const N_P: usize = 663usize;
+pub const N_P: usize = 664usize;
 /// Constraint rows.
-pub const N_G: usize = 743usize;
-/// `init_eval`: `x: [f64; 15]`, `p: [f64; 119]` -> `out: [f64; 16]` (46 DAG nodes).
+pub const N_G: usize = 791usize;
+/// `init_eval`: `x: [f64; 15]`, `p: [f64; 120]` -> `out: [f64; 16]` (46 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -32,7 +32,7 @@ pub const N_G: usize = 743usize;
 )]
 pub fn init_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 15 && p.len() == 119 && out.len() == 16,
+        x.len() == 15 && p.len() == 120 && out.len() == 16,
         "init_eval: wrong slice lengths"
     );
     out[0] = 0.0;
@@ -52,7 +52,7 @@ pub fn init_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[14] = x[13] - p[18];
     out[15] = x[14] - p[19];
 }
-/// `init_grad`: `x: [f64; 15]`, `p: [f64; 119]` -> `out: [f64; 0]` (0 DAG nodes).
+/// `init_grad`: `x: [f64; 15]`, `p: [f64; 120]` -> `out: [f64; 0]` (0 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -65,11 +65,11 @@ pub fn init_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn init_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 15 && p.len() == 119 && out.is_empty(),
+        x.len() == 15 && p.len() == 120 && out.is_empty(),
         "init_grad: wrong slice lengths"
     );
 }
-/// `init_jac`: `x: [f64; 15]`, `p: [f64; 119]` -> `out: [f64; 15]` (1 DAG nodes).
+/// `init_jac`: `x: [f64; 15]`, `p: [f64; 120]` -> `out: [f64; 15]` (1 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -82,7 +82,7 @@ pub fn init_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn init_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 15 && p.len() == 119 && out.len() == 15,
+        x.len() == 15 && p.len() == 120 && out.len() == 15,
         "init_jac: wrong slice lengths"
     );
     out[0] = 1.0;
@@ -101,7 +101,7 @@ pub fn init_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[13] = 1.0;
     out[14] = 1.0;
 }
-/// `init_hess`: `x: [f64; 15]`, `p: [f64; 135]` -> `out: [f64; 0]` (0 DAG nodes).
+/// `init_hess`: `x: [f64; 15]`, `p: [f64; 136]` -> `out: [f64; 0]` (0 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -114,7 +114,7 @@ pub fn init_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn init_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 15 && p.len() == 135 && out.is_empty(),
+        x.len() == 15 && p.len() == 136 && out.is_empty(),
         "init_hess: wrong slice lengths"
     );
 }
@@ -145,7 +145,7 @@ pub static INIT_ROW_NAMES: [&str; 15usize] = [
     "initial human 1 state 2",
     "initial human 1 state 3",
 ];
-/// `stage_eval`: `x: [f64; 34]`, `p: [f64; 123]` -> `out: [f64; 22]` (586 DAG nodes).
+/// `stage_eval`: `x: [f64; 38]`, `p: [f64; 124]` -> `out: [f64; 28]` (675 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -158,22 +158,22 @@ pub static INIT_ROW_NAMES: [&str; 15usize] = [
 )]
 pub fn stage_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 34 && p.len() == 123 && out.len() == 22,
+        x.len() == 38 && p.len() == 124 && out.len() == 28,
         "stage_eval: wrong slice lengths"
     );
-    let t0 = x[9] - p[119];
-    let t1 = x[10] - p[120];
-    let t2 = p[121] * (t0 * t0 + t1 * t1) + p[113] * (x[14] * x[14]);
-    let t3 = t2 + p[114] * (x[13] * x[13]) + p[115] * (x[15] * x[15]) + x[20] * p[116];
-    let t4 = t3 + p[117] * (x[20] * x[20]) + x[21] * p[116] + p[117] * (x[21] * x[21]);
-    let t5 = t4 + x[22] * p[116] + p[117] * (x[22] * x[22]) + x[23] * p[116];
-    let t6 = t5 + p[117] * (x[23] * x[23]) + x[24] * p[116] + p[117] * (x[24] * x[24]);
-    let t7 = t6 + x[25] * p[116] + p[117] * (x[25] * x[25]) + x[26] * p[116];
-    let t8 = t7 + p[117] * (x[26] * x[26]) + x[27] * p[116] + p[117] * (x[27] * x[27]);
-    let t9 = t8 + x[28] * p[116] + p[117] * (x[28] * x[28]) + x[29] * p[116];
-    let t10 = t9 + p[117] * (x[29] * x[29]) + x[30] * p[116] + p[117] * (x[30] * x[30]);
-    let t11 = t10 + x[31] * p[116] + p[117] * (x[31] * x[31]) + x[32] * p[116];
-    out[0] = t11 + p[117] * (x[32] * x[32]) + x[33] * p[116] + p[117] * (x[33] * x[33]);
+    let t0 = x[9] - p[120];
+    let t1 = x[10] - p[121];
+    let t2 = p[122] * (t0 * t0 + t1 * t1) + p[114] * (x[14] * x[14]);
+    let t3 = t2 + p[115] * (x[13] * x[13]) + p[116] * (x[15] * x[15]) + x[24] * p[117];
+    let t4 = t3 + p[118] * (x[24] * x[24]) + x[25] * p[117] + p[118] * (x[25] * x[25]);
+    let t5 = t4 + x[26] * p[117] + p[118] * (x[26] * x[26]) + x[27] * p[117];
+    let t6 = t5 + p[118] * (x[27] * x[27]) + x[28] * p[117] + p[118] * (x[28] * x[28]);
+    let t7 = t6 + x[29] * p[117] + p[118] * (x[29] * x[29]) + x[30] * p[117];
+    let t8 = t7 + p[118] * (x[30] * x[30]) + x[31] * p[117] + p[118] * (x[31] * x[31]);
+    let t9 = t8 + x[32] * p[117] + p[118] * (x[32] * x[32]) + x[33] * p[117];
+    let t10 = t9 + p[118] * (x[33] * x[33]) + x[34] * p[117] + p[118] * (x[34] * x[34]);
+    let t11 = t10 + x[35] * p[117] + p[118] * (x[35] * x[35]) + x[36] * p[117];
+    out[0] = t11 + p[118] * (x[36] * x[36]) + x[37] * p[117] + p[118] * (x[37] * x[37]);
     let t12 = x[7] * 0.25;
     let t13 = x[2] + x[8] * 0.25;
     out[1] = x[9] - (x[0] + t12 * t13.cos());
@@ -183,280 +183,368 @@ pub fn stage_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[5] = x[13] - x[8];
     out[6] = x[14] - 4.0 * (x[7] - x[3]);
     out[7] = x[15] - 4.0 * (x[8] - x[4]);
-    let t18 = if p[15] != 0.0 {
+    let t16 = p[111] + (p[11] + p[97]);
+    let t17 = t16 * t16;
+    let t19 = if p[15] != 0.0 {
         let t14 = x[9] - x[16];
         let t15 = x[10] - x[17];
-        let t16 = p[111] + (p[11] + p[97]);
-        t14 * t14 + t15 * t15 - t16 * t16
+        t14 * t14 + t15 * t15 - t17
     } else {
         1.0
     };
-    out[8] = x[20] + t18;
-    let t23 = if p[24] != 0.0 {
-        let t19 = x[9] - x[18];
-        let t20 = x[10] - x[19];
-        let t21 = p[111] + (p[20] + p[97]);
-        t19 * t19 + t20 * t20 - t21 * t21
-    } else {
-        1.0
-    };
-    out[9] = x[21] + t23;
-    let t28 = if p[30] != 0.0 {
-        let t24 = x[9] - (p[25] + p[27] * p[122]);
-        let t25 = x[10] - (p[26] + p[28] * p[122]);
-        let t26 = p[111] + (p[29] + p[97]);
-        t24 * t24 + t25 * t25 - t26 * t26
-    } else {
-        1.0
-    };
-    out[10] = x[22] + t28;
-    let t33 = if p[36] != 0.0 {
-        let t29 = x[9] - (p[31] + p[33] * p[122]);
-        let t30 = x[10] - (p[32] + p[34] * p[122]);
-        let t31 = p[111] + (p[35] + p[97]);
-        t29 * t29 + t30 * t30 - t31 * t31
-    } else {
-        1.0
-    };
-    out[11] = x[23] + t33;
-    let t38 = if p[42] != 0.0 {
-        let t34 = x[9] - (p[37] + p[39] * p[122]);
-        let t35 = x[10] - (p[38] + p[40] * p[122]);
-        let t36 = p[111] + (p[41] + p[97]);
-        t34 * t34 + t35 * t35 - t36 * t36
-    } else {
-        1.0
-    };
-    out[12] = x[24] + t38;
-    let t43 = if p[48] != 0.0 {
-        let t39 = x[9] - (p[43] + p[45] * p[122]);
-        let t40 = x[10] - (p[44] + p[46] * p[122]);
-        let t41 = p[111] + (p[47] + p[97]);
-        t39 * t39 + t40 * t40 - t41 * t41
-    } else {
-        1.0
-    };
-    out[13] = x[25] + t43;
-    let t63 = p[97] + p[112];
-    let t64 = t63 * t63;
-    let t66 = if p[53] != 0.0 {
-        let t44 = p[54] * p[54];
-        let t45 = p[51] - p[49];
-        let t46 = x[10] - p[50];
-        let t47 = p[52] - p[50];
-        let t48 = x[9] - p[49];
-        let t49 = t45 * t45 + t47 * t47;
-        let t50 = if 1e-12 > t49 { 1e-12 } else { t49 };
-        let t51 = t50.sqrt();
-        let t52 = (t45 * t46 - t47 * t48) / t51;
-        let t56 = if 0.0 < t44 {
-            let t53 = p[54] * t52;
-            t53 * t53.abs()
+    out[8] = x[24] + t19;
+    let t20 = 0.5 * (x[0] + x[9]);
+    let t22 = 0.5 * (x[1] + x[10]);
+    let t26 = if p[15] != 0.0 {
+        if p[113] != 0.0 {
+            let t21 = t20 - (x[16] - x[18] * 0.125);
+            let t23 = t22 - (x[17] - x[19] * 0.125);
+            t21 * t21 + t23 * t23 - t17
         } else {
-            t52 * t52
-        };
-        let t57 = (t45 * t48 + t47 * t46) / t50;
-        let t58 = -t57;
-        let t59 = t57 - 1.0;
-        let t60 = if t59 > t58 { t59 } else { t58 };
-        let t61 = if 0.0 > t60 { 0.0 } else { t60 };
-        let t62 = t51 * t61;
-        t56 + t62 * t62 - t64
+            1.0
+        }
     } else {
         1.0
     };
-    out[14] = x[26] + t66;
-    let t87 = if p[59] != 0.0 {
-        let t67 = p[60] * p[60];
-        let t68 = p[57] - p[55];
-        let t69 = x[10] - p[56];
-        let t70 = p[58] - p[56];
-        let t71 = x[9] - p[55];
-        let t72 = t68 * t68 + t70 * t70;
-        let t73 = if 1e-12 > t72 { 1e-12 } else { t72 };
-        let t74 = t73.sqrt();
-        let t75 = (t68 * t69 - t70 * t71) / t74;
-        let t79 = if 0.0 < t67 {
-            let t76 = p[60] * t75;
-            t76 * t76.abs()
+    out[9] = x[24] + t26;
+    let t29 = p[111] + (p[20] + p[97]);
+    let t30 = t29 * t29;
+    let t32 = if p[24] != 0.0 {
+        let t27 = x[9] - x[20];
+        let t28 = x[10] - x[21];
+        t27 * t27 + t28 * t28 - t30
+    } else {
+        1.0
+    };
+    out[10] = x[25] + t32;
+    let t37 = if p[24] != 0.0 {
+        if p[113] != 0.0 {
+            let t33 = t20 - (x[20] - x[22] * 0.125);
+            let t34 = t22 - (x[21] - x[23] * 0.125);
+            t33 * t33 + t34 * t34 - t30
         } else {
-            t75 * t75
-        };
-        let t80 = (t68 * t71 + t70 * t69) / t73;
-        let t81 = -t80;
-        let t82 = t80 - 1.0;
-        let t83 = if t82 > t81 { t82 } else { t81 };
-        let t84 = if 0.0 > t83 { 0.0 } else { t83 };
-        let t85 = t74 * t84;
-        t79 + t85 * t85 - t64
+            1.0
+        }
     } else {
         1.0
     };
-    out[15] = x[27] + t87;
-    let t108 = if p[65] != 0.0 {
-        let t88 = p[66] * p[66];
-        let t89 = p[63] - p[61];
-        let t90 = x[10] - p[62];
-        let t91 = p[64] - p[62];
-        let t92 = x[9] - p[61];
-        let t93 = t89 * t89 + t91 * t91;
-        let t94 = if 1e-12 > t93 { 1e-12 } else { t93 };
-        let t95 = t94.sqrt();
-        let t96 = (t89 * t90 - t91 * t92) / t95;
-        let t100 = if 0.0 < t88 {
-            let t97 = p[66] * t96;
-            t97 * t97.abs()
+    out[11] = x[25] + t37;
+    let t38 = p[25] + p[27] * p[123];
+    let t40 = p[26] + p[28] * p[123];
+    let t42 = p[111] + (p[29] + p[97]);
+    let t43 = t42 * t42;
+    let t45 = if p[30] != 0.0 {
+        let t39 = x[9] - t38;
+        let t41 = x[10] - t40;
+        t39 * t39 + t41 * t41 - t43
+    } else {
+        1.0
+    };
+    out[12] = x[26] + t45;
+    let t50 = if p[30] != 0.0 {
+        if p[113] != 0.0 {
+            let t46 = t20 - (t38 - p[27] * 0.125);
+            let t47 = t22 - (t40 - p[28] * 0.125);
+            t46 * t46 + t47 * t47 - t43
         } else {
-            t96 * t96
-        };
-        let t101 = (t89 * t92 + t91 * t90) / t94;
-        let t102 = -t101;
-        let t103 = t101 - 1.0;
-        let t104 = if t103 > t102 { t103 } else { t102 };
-        let t105 = if 0.0 > t104 { 0.0 } else { t104 };
-        let t106 = t95 * t105;
-        t100 + t106 * t106 - t64
+            1.0
+        }
     } else {
         1.0
     };
-    out[16] = x[28] + t108;
-    let t129 = if p[71] != 0.0 {
-        let t109 = p[72] * p[72];
-        let t110 = p[69] - p[67];
-        let t111 = x[10] - p[68];
-        let t112 = p[70] - p[68];
-        let t113 = x[9] - p[67];
-        let t114 = t110 * t110 + t112 * t112;
-        let t115 = if 1e-12 > t114 { 1e-12 } else { t114 };
-        let t116 = t115.sqrt();
-        let t117 = (t110 * t111 - t112 * t113) / t116;
-        let t121 = if 0.0 < t109 {
-            let t118 = p[72] * t117;
-            t118 * t118.abs()
+    out[13] = x[26] + t50;
+    let t51 = p[31] + p[33] * p[123];
+    let t53 = p[32] + p[34] * p[123];
+    let t55 = p[111] + (p[35] + p[97]);
+    let t56 = t55 * t55;
+    let t58 = if p[36] != 0.0 {
+        let t52 = x[9] - t51;
+        let t54 = x[10] - t53;
+        t52 * t52 + t54 * t54 - t56
+    } else {
+        1.0
+    };
+    out[14] = x[27] + t58;
+    let t63 = if p[36] != 0.0 {
+        if p[113] != 0.0 {
+            let t59 = t20 - (t51 - p[33] * 0.125);
+            let t60 = t22 - (t53 - p[34] * 0.125);
+            t59 * t59 + t60 * t60 - t56
         } else {
-            t117 * t117
-        };
-        let t122 = (t110 * t113 + t112 * t111) / t115;
-        let t123 = -t122;
-        let t124 = t122 - 1.0;
-        let t125 = if t124 > t123 { t124 } else { t123 };
-        let t126 = if 0.0 > t125 { 0.0 } else { t125 };
-        let t127 = t116 * t126;
-        t121 + t127 * t127 - t64
+            1.0
+        }
     } else {
         1.0
     };
-    out[17] = x[29] + t129;
-    let t150 = if p[77] != 0.0 {
-        let t130 = p[78] * p[78];
-        let t131 = p[75] - p[73];
-        let t132 = x[10] - p[74];
-        let t133 = p[76] - p[74];
-        let t134 = x[9] - p[73];
-        let t135 = t131 * t131 + t133 * t133;
-        let t136 = if 1e-12 > t135 { 1e-12 } else { t135 };
-        let t137 = t136.sqrt();
-        let t138 = (t131 * t132 - t133 * t134) / t137;
-        let t142 = if 0.0 < t130 {
-            let t139 = p[78] * t138;
-            t139 * t139.abs()
+    out[15] = x[27] + t63;
+    let t64 = p[37] + p[39] * p[123];
+    let t66 = p[38] + p[40] * p[123];
+    let t68 = p[111] + (p[41] + p[97]);
+    let t69 = t68 * t68;
+    let t71 = if p[42] != 0.0 {
+        let t65 = x[9] - t64;
+        let t67 = x[10] - t66;
+        t65 * t65 + t67 * t67 - t69
+    } else {
+        1.0
+    };
+    out[16] = x[28] + t71;
+    let t76 = if p[42] != 0.0 {
+        if p[113] != 0.0 {
+            let t72 = t20 - (t64 - p[39] * 0.125);
+            let t73 = t22 - (t66 - p[40] * 0.125);
+            t72 * t72 + t73 * t73 - t69
         } else {
-            t138 * t138
-        };
-        let t143 = (t131 * t134 + t133 * t132) / t136;
-        let t144 = -t143;
-        let t145 = t143 - 1.0;
-        let t146 = if t145 > t144 { t145 } else { t144 };
-        let t147 = if 0.0 > t146 { 0.0 } else { t146 };
-        let t148 = t137 * t147;
-        t142 + t148 * t148 - t64
+            1.0
+        }
     } else {
         1.0
     };
-    out[18] = x[30] + t150;
-    let t171 = if p[83] != 0.0 {
-        let t151 = p[84] * p[84];
-        let t152 = p[81] - p[79];
-        let t153 = x[10] - p[80];
-        let t154 = p[82] - p[80];
-        let t155 = x[9] - p[79];
-        let t156 = t152 * t152 + t154 * t154;
-        let t157 = if 1e-12 > t156 { 1e-12 } else { t156 };
-        let t158 = t157.sqrt();
-        let t159 = (t152 * t153 - t154 * t155) / t158;
-        let t163 = if 0.0 < t151 {
-            let t160 = p[84] * t159;
-            t160 * t160.abs()
+    out[17] = x[28] + t76;
+    let t77 = p[43] + p[45] * p[123];
+    let t79 = p[44] + p[46] * p[123];
+    let t81 = p[111] + (p[47] + p[97]);
+    let t82 = t81 * t81;
+    let t84 = if p[48] != 0.0 {
+        let t78 = x[9] - t77;
+        let t80 = x[10] - t79;
+        t78 * t78 + t80 * t80 - t82
+    } else {
+        1.0
+    };
+    out[18] = x[29] + t84;
+    let t89 = if p[48] != 0.0 {
+        if p[113] != 0.0 {
+            let t85 = t20 - (t77 - p[45] * 0.125);
+            let t86 = t22 - (t79 - p[46] * 0.125);
+            t85 * t85 + t86 * t86 - t82
         } else {
-            t159 * t159
-        };
-        let t164 = (t152 * t155 + t154 * t153) / t157;
-        let t165 = -t164;
-        let t166 = t164 - 1.0;
-        let t167 = if t166 > t165 { t166 } else { t165 };
-        let t168 = if 0.0 > t167 { 0.0 } else { t167 };
-        let t169 = t158 * t168;
-        t163 + t169 * t169 - t64
+            1.0
+        }
     } else {
         1.0
     };
-    out[19] = x[31] + t171;
-    let t192 = if p[89] != 0.0 {
-        let t172 = p[90] * p[90];
-        let t173 = p[87] - p[85];
-        let t174 = x[10] - p[86];
-        let t175 = p[88] - p[86];
-        let t176 = x[9] - p[85];
-        let t177 = t173 * t173 + t175 * t175;
-        let t178 = if 1e-12 > t177 { 1e-12 } else { t177 };
-        let t179 = t178.sqrt();
-        let t180 = (t173 * t174 - t175 * t176) / t179;
-        let t184 = if 0.0 < t172 {
-            let t181 = p[90] * t180;
-            t181 * t181.abs()
+    out[19] = x[29] + t89;
+    let t109 = p[97] + p[112];
+    let t110 = t109 * t109;
+    let t112 = if p[53] != 0.0 {
+        let t90 = p[54] * p[54];
+        let t91 = p[51] - p[49];
+        let t92 = x[10] - p[50];
+        let t93 = p[52] - p[50];
+        let t94 = x[9] - p[49];
+        let t95 = t91 * t91 + t93 * t93;
+        let t96 = if 1e-12 > t95 { 1e-12 } else { t95 };
+        let t97 = t96.sqrt();
+        let t98 = (t91 * t92 - t93 * t94) / t97;
+        let t102 = if 0.0 < t90 {
+            let t99 = p[54] * t98;
+            t99 * t99.abs()
         } else {
-            t180 * t180
+            t98 * t98
         };
-        let t185 = (t173 * t176 + t175 * t174) / t178;
-        let t186 = -t185;
-        let t187 = t185 - 1.0;
-        let t188 = if t187 > t186 { t187 } else { t186 };
-        let t189 = if 0.0 > t188 { 0.0 } else { t188 };
-        let t190 = t179 * t189;
-        t184 + t190 * t190 - t64
+        let t103 = (t91 * t94 + t93 * t92) / t96;
+        let t104 = -t103;
+        let t105 = t103 - 1.0;
+        let t106 = if t105 > t104 { t105 } else { t104 };
+        let t107 = if 0.0 > t106 { 0.0 } else { t106 };
+        let t108 = t97 * t107;
+        t102 + t108 * t108 - t110
     } else {
         1.0
     };
-    out[20] = x[32] + t192;
-    let t213 = if p[95] != 0.0 {
-        let t193 = p[96] * p[96];
-        let t194 = p[93] - p[91];
-        let t195 = x[10] - p[92];
-        let t196 = p[94] - p[92];
-        let t197 = x[9] - p[91];
-        let t198 = t194 * t194 + t196 * t196;
-        let t199 = if 1e-12 > t198 { 1e-12 } else { t198 };
-        let t200 = t199.sqrt();
-        let t201 = (t194 * t195 - t196 * t197) / t200;
-        let t205 = if 0.0 < t193 {
-            let t202 = p[96] * t201;
-            t202 * t202.abs()
+    out[20] = x[30] + t112;
+    let t133 = if p[59] != 0.0 {
+        let t113 = p[60] * p[60];
+        let t114 = p[57] - p[55];
+        let t115 = x[10] - p[56];
+        let t116 = p[58] - p[56];
+        let t117 = x[9] - p[55];
+        let t118 = t114 * t114 + t116 * t116;
+        let t119 = if 1e-12 > t118 { 1e-12 } else { t118 };
+        let t120 = t119.sqrt();
+        let t121 = (t114 * t115 - t116 * t117) / t120;
+        let t125 = if 0.0 < t113 {
+            let t122 = p[60] * t121;
+            t122 * t122.abs()
         } else {
-            t201 * t201
+            t121 * t121
         };
-        let t206 = (t194 * t197 + t196 * t195) / t199;
-        let t207 = -t206;
-        let t208 = t206 - 1.0;
-        let t209 = if t208 > t207 { t208 } else { t207 };
-        let t210 = if 0.0 > t209 { 0.0 } else { t209 };
-        let t211 = t200 * t210;
-        t205 + t211 * t211 - t64
+        let t126 = (t114 * t117 + t116 * t115) / t119;
+        let t127 = -t126;
+        let t128 = t126 - 1.0;
+        let t129 = if t128 > t127 { t128 } else { t127 };
+        let t130 = if 0.0 > t129 { 0.0 } else { t129 };
+        let t131 = t120 * t130;
+        t125 + t131 * t131 - t110
     } else {
         1.0
     };
-    out[21] = x[33] + t213;
+    out[21] = x[31] + t133;
+    let t154 = if p[65] != 0.0 {
+        let t134 = p[66] * p[66];
+        let t135 = p[63] - p[61];
+        let t136 = x[10] - p[62];
+        let t137 = p[64] - p[62];
+        let t138 = x[9] - p[61];
+        let t139 = t135 * t135 + t137 * t137;
+        let t140 = if 1e-12 > t139 { 1e-12 } else { t139 };
+        let t141 = t140.sqrt();
+        let t142 = (t135 * t136 - t137 * t138) / t141;
+        let t146 = if 0.0 < t134 {
+            let t143 = p[66] * t142;
+            t143 * t143.abs()
+        } else {
+            t142 * t142
+        };
+        let t147 = (t135 * t138 + t137 * t136) / t140;
+        let t148 = -t147;
+        let t149 = t147 - 1.0;
+        let t150 = if t149 > t148 { t149 } else { t148 };
+        let t151 = if 0.0 > t150 { 0.0 } else { t150 };
+        let t152 = t141 * t151;
+        t146 + t152 * t152 - t110
+    } else {
+        1.0
+    };
+    out[22] = x[32] + t154;
+    let t175 = if p[71] != 0.0 {
+        let t155 = p[72] * p[72];
+        let t156 = p[69] - p[67];
+        let t157 = x[10] - p[68];
+        let t158 = p[70] - p[68];
+        let t159 = x[9] - p[67];
+        let t160 = t156 * t156 + t158 * t158;
+        let t161 = if 1e-12 > t160 { 1e-12 } else { t160 };
+        let t162 = t161.sqrt();
+        let t163 = (t156 * t157 - t158 * t159) / t162;
+        let t167 = if 0.0 < t155 {
+            let t164 = p[72] * t163;
+            t164 * t164.abs()
+        } else {
+            t163 * t163
+        };
+        let t168 = (t156 * t159 + t158 * t157) / t161;
+        let t169 = -t168;
+        let t170 = t168 - 1.0;
+        let t171 = if t170 > t169 { t170 } else { t169 };
+        let t172 = if 0.0 > t171 { 0.0 } else { t171 };
+        let t173 = t162 * t172;
+        t167 + t173 * t173 - t110
+    } else {
+        1.0
+    };
+    out[23] = x[33] + t175;
+    let t196 = if p[77] != 0.0 {
+        let t176 = p[78] * p[78];
+        let t177 = p[75] - p[73];
+        let t178 = x[10] - p[74];
+        let t179 = p[76] - p[74];
+        let t180 = x[9] - p[73];
+        let t181 = t177 * t177 + t179 * t179;
+        let t182 = if 1e-12 > t181 { 1e-12 } else { t181 };
+        let t183 = t182.sqrt();
+        let t184 = (t177 * t178 - t179 * t180) / t183;
+        let t188 = if 0.0 < t176 {
+            let t185 = p[78] * t184;
+            t185 * t185.abs()
+        } else {
+            t184 * t184
+        };
+        let t189 = (t177 * t180 + t179 * t178) / t182;
+        let t190 = -t189;
+        let t191 = t189 - 1.0;
+        let t192 = if t191 > t190 { t191 } else { t190 };
+        let t193 = if 0.0 > t192 { 0.0 } else { t192 };
+        let t194 = t183 * t193;
+        t188 + t194 * t194 - t110
+    } else {
+        1.0
+    };
+    out[24] = x[34] + t196;
+    let t217 = if p[83] != 0.0 {
+        let t197 = p[84] * p[84];
+        let t198 = p[81] - p[79];
+        let t199 = x[10] - p[80];
+        let t200 = p[82] - p[80];
+        let t201 = x[9] - p[79];
+        let t202 = t198 * t198 + t200 * t200;
+        let t203 = if 1e-12 > t202 { 1e-12 } else { t202 };
+        let t204 = t203.sqrt();
+        let t205 = (t198 * t199 - t200 * t201) / t204;
+        let t209 = if 0.0 < t197 {
+            let t206 = p[84] * t205;
+            t206 * t206.abs()
+        } else {
+            t205 * t205
+        };
+        let t210 = (t198 * t201 + t200 * t199) / t203;
+        let t211 = -t210;
+        let t212 = t210 - 1.0;
+        let t213 = if t212 > t211 { t212 } else { t211 };
+        let t214 = if 0.0 > t213 { 0.0 } else { t213 };
+        let t215 = t204 * t214;
+        t209 + t215 * t215 - t110
+    } else {
+        1.0
+    };
+    out[25] = x[35] + t217;
+    let t238 = if p[89] != 0.0 {
+        let t218 = p[90] * p[90];
+        let t219 = p[87] - p[85];
+        let t220 = x[10] - p[86];
+        let t221 = p[88] - p[86];
+        let t222 = x[9] - p[85];
+        let t223 = t219 * t219 + t221 * t221;
+        let t224 = if 1e-12 > t223 { 1e-12 } else { t223 };
+        let t225 = t224.sqrt();
+        let t226 = (t219 * t220 - t221 * t222) / t225;
+        let t230 = if 0.0 < t218 {
+            let t227 = p[90] * t226;
+            t227 * t227.abs()
+        } else {
+            t226 * t226
+        };
+        let t231 = (t219 * t222 + t221 * t220) / t224;
+        let t232 = -t231;
+        let t233 = t231 - 1.0;
+        let t234 = if t233 > t232 { t233 } else { t232 };
+        let t235 = if 0.0 > t234 { 0.0 } else { t234 };
+        let t236 = t225 * t235;
+        t230 + t236 * t236 - t110
+    } else {
+        1.0
+    };
+    out[26] = x[36] + t238;
+    let t259 = if p[95] != 0.0 {
+        let t239 = p[96] * p[96];
+        let t240 = p[93] - p[91];
+        let t241 = x[10] - p[92];
+        let t242 = p[94] - p[92];
+        let t243 = x[9] - p[91];
+        let t244 = t240 * t240 + t242 * t242;
+        let t245 = if 1e-12 > t244 { 1e-12 } else { t244 };
+        let t246 = t245.sqrt();
+        let t247 = (t240 * t241 - t242 * t243) / t246;
+        let t251 = if 0.0 < t239 {
+            let t248 = p[96] * t247;
+            t248 * t248.abs()
+        } else {
+            t247 * t247
+        };
+        let t252 = (t240 * t243 + t242 * t241) / t245;
+        let t253 = -t252;
+        let t254 = t252 - 1.0;
+        let t255 = if t254 > t253 { t254 } else { t253 };
+        let t256 = if 0.0 > t255 { 0.0 } else { t255 };
+        let t257 = t246 * t256;
+        t251 + t257 * t257 - t110
+    } else {
+        1.0
+    };
+    out[27] = x[37] + t259;
 }
-/// `stage_grad`: `x: [f64; 34]`, `p: [f64; 123]` -> `out: [f64; 19]` (81 DAG nodes).
+/// `stage_grad`: `x: [f64; 38]`, `p: [f64; 124]` -> `out: [f64; 19]` (81 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -469,32 +557,32 @@ pub fn stage_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn stage_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 34 && p.len() == 123 && out.len() == 19,
+        x.len() == 38 && p.len() == 124 && out.len() == 19,
         "stage_grad: wrong slice lengths"
     );
-    let t0 = x[9] - p[119];
-    out[0] = p[121] * (t0 + t0);
-    let t1 = x[10] - p[120];
-    out[1] = p[121] * (t1 + t1);
-    out[2] = p[114] * (x[13] + x[13]);
-    out[3] = p[113] * (x[14] + x[14]);
-    out[4] = p[115] * (x[15] + x[15]);
-    out[5] = p[116] + p[117] * (x[20] + x[20]);
-    out[6] = p[116] + p[117] * (x[21] + x[21]);
-    out[7] = p[116] + p[117] * (x[22] + x[22]);
-    out[8] = p[116] + p[117] * (x[23] + x[23]);
-    out[9] = p[116] + p[117] * (x[24] + x[24]);
-    out[10] = p[116] + p[117] * (x[25] + x[25]);
-    out[11] = p[116] + p[117] * (x[26] + x[26]);
-    out[12] = p[116] + p[117] * (x[27] + x[27]);
-    out[13] = p[116] + p[117] * (x[28] + x[28]);
-    out[14] = p[116] + p[117] * (x[29] + x[29]);
-    out[15] = p[116] + p[117] * (x[30] + x[30]);
-    out[16] = p[116] + p[117] * (x[31] + x[31]);
-    out[17] = p[116] + p[117] * (x[32] + x[32]);
-    out[18] = p[116] + p[117] * (x[33] + x[33]);
+    let t0 = x[9] - p[120];
+    out[0] = p[122] * (t0 + t0);
+    let t1 = x[10] - p[121];
+    out[1] = p[122] * (t1 + t1);
+    out[2] = p[115] * (x[13] + x[13]);
+    out[3] = p[114] * (x[14] + x[14]);
+    out[4] = p[116] * (x[15] + x[15]);
+    out[5] = p[117] + p[118] * (x[24] + x[24]);
+    out[6] = p[117] + p[118] * (x[25] + x[25]);
+    out[7] = p[117] + p[118] * (x[26] + x[26]);
+    out[8] = p[117] + p[118] * (x[27] + x[27]);
+    out[9] = p[117] + p[118] * (x[28] + x[28]);
+    out[10] = p[117] + p[118] * (x[29] + x[29]);
+    out[11] = p[117] + p[118] * (x[30] + x[30]);
+    out[12] = p[117] + p[118] * (x[31] + x[31]);
+    out[13] = p[117] + p[118] * (x[32] + x[32]);
+    out[14] = p[117] + p[118] * (x[33] + x[33]);
+    out[15] = p[117] + p[118] * (x[34] + x[34]);
+    out[16] = p[117] + p[118] * (x[35] + x[35]);
+    out[17] = p[117] + p[118] * (x[36] + x[36]);
+    out[18] = p[117] + p[118] * (x[37] + x[37]);
 }
-/// `stage_jac`: `x: [f64; 34]`, `p: [f64; 123]` -> `out: [f64; 69]` (731 DAG nodes).
+/// `stage_jac`: `x: [f64; 38]`, `p: [f64; 124]` -> `out: [f64; 107]` (860 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -507,7 +595,7 @@ pub fn stage_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn stage_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 34 && p.len() == 123 && out.len() == 69,
+        x.len() == 38 && p.len() == 124 && out.len() == 107,
         "stage_jac: wrong slice lengths"
     );
     out[0] = -1.0;
@@ -532,19 +620,25 @@ pub fn stage_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[19] = 1.0;
     out[22] = 1.0;
     out[27] = 1.0;
-    out[32] = 1.0;
-    out[35] = 1.0;
-    out[38] = 1.0;
+    out[36] = 1.0;
     out[41] = 1.0;
-    out[44] = 1.0;
-    out[47] = 1.0;
     out[50] = 1.0;
     out[53] = 1.0;
-    out[56] = 1.0;
-    out[59] = 1.0;
-    out[62] = 1.0;
-    out[65] = 1.0;
-    out[68] = 1.0;
+    out[58] = 1.0;
+    out[61] = 1.0;
+    out[66] = 1.0;
+    out[69] = 1.0;
+    out[74] = 1.0;
+    out[77] = 1.0;
+    out[82] = 1.0;
+    out[85] = 1.0;
+    out[88] = 1.0;
+    out[91] = 1.0;
+    out[94] = 1.0;
+    out[97] = 1.0;
+    out[100] = 1.0;
+    out[103] = 1.0;
+    out[106] = 1.0;
     out[6] = -(t0 * t4);
     out[7] = -(0.25 * t2);
     out[8] = -(t0 * t5);
@@ -577,600 +671,842 @@ pub fn stage_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     } else {
         0.0
     };
-    out[28] = if p[24] != 0.0 {
-        let t14 = x[9] - x[18];
-        t14 + t14
-    } else {
-        0.0
-    };
-    out[29] = if p[24] != 0.0 {
-        let t16 = x[10] - x[19];
-        t16 + t16
-    } else {
-        0.0
-    };
-    out[30] = if p[24] != 0.0 {
-        let t18 = x[18] - x[9];
-        t18 + t18
-    } else {
-        0.0
-    };
-    out[31] = if p[24] != 0.0 {
-        let t20 = x[19] - x[10];
-        t20 + t20
-    } else {
-        0.0
-    };
-    out[33] = if p[30] != 0.0 {
-        let t22 = x[9] - (p[25] + p[27] * p[122]);
-        t22 + t22
-    } else {
-        0.0
-    };
-    out[34] = if p[30] != 0.0 {
-        let t24 = x[10] - (p[26] + p[28] * p[122]);
-        t24 + t24
-    } else {
-        0.0
-    };
-    out[36] = if p[36] != 0.0 {
-        let t26 = x[9] - (p[31] + p[33] * p[122]);
-        t26 + t26
-    } else {
-        0.0
-    };
-    out[37] = if p[36] != 0.0 {
-        let t28 = x[10] - (p[32] + p[34] * p[122]);
-        t28 + t28
-    } else {
-        0.0
-    };
-    out[39] = if p[42] != 0.0 {
-        let t30 = x[9] - (p[37] + p[39] * p[122]);
-        t30 + t30
-    } else {
-        0.0
-    };
-    out[40] = if p[42] != 0.0 {
-        let t32 = x[10] - (p[38] + p[40] * p[122]);
-        t32 + t32
-    } else {
-        0.0
-    };
-    out[42] = if p[48] != 0.0 {
-        let t34 = x[9] - (p[43] + p[45] * p[122]);
-        t34 + t34
-    } else {
-        0.0
-    };
-    out[43] = if p[48] != 0.0 {
-        let t36 = x[10] - (p[44] + p[46] * p[122]);
-        t36 + t36
-    } else {
-        0.0
-    };
-    let t38 = p[54] * p[54];
-    let t39: f64 = if 0.0 < t38 { 1.0 } else { 0.0 };
-    let t40 = p[51] - p[49];
-    let t41 = x[10] - p[50];
-    let t42 = p[52] - p[50];
-    let t43 = x[9] - p[49];
-    let t44 = t40 * t40 + t42 * t42;
-    let t45 = if 1e-12 > t44 { 1e-12 } else { t44 };
-    let t46 = t45.sqrt();
-    let t47 = (t40 * t41 - t42 * t43) / t46;
-    let t48 = p[54] * t47;
-    let t49 = t48.abs();
-    let t50 = 1.0 / t46;
-    let t53: f64 = if 0.0 < t48 { 1.0 } else { 0.0 };
-    let t54: f64 = if t48 < 0.0 { 1.0 } else { 0.0 };
-    let t55 = t53 - t54;
-    let t60 = (t40 * t43 + t42 * t41) / t45;
-    let t61 = -t60;
-    let t62 = t60 - 1.0;
-    let t63 = if t62 > t61 { t62 } else { t61 };
-    let t64 = if 0.0 > t63 { 0.0 } else { t63 };
-    let t65 = t46 * t64;
-    let t66: f64 = if t63 < 0.0 { 1.0 } else { 0.0 };
-    let t67: f64 = if t61 < t62 { 1.0 } else { 0.0 };
-    let t68 = 1.0 / t45;
-    out[45] = if p[53] != 0.0 {
-        let t51 = (p[50] - p[52]) * t50;
-        let t59 = if t39 != 0.0 {
-            let t52 = p[54] * t51;
-            t49 * t52 + t48 * (t52 * t55)
+    let t14 = 0.5 * (x[0] + x[9]);
+    let t15 = x[16] - x[18] * 0.125;
+    let t16 = t14 - t15;
+    let t20 = if p[15] != 0.0 {
+        if p[113] != 0.0 {
+            let t17 = 0.5 * t16;
+            t17 + t17
         } else {
-            let t57 = t47 * t51;
-            t57 + t57
-        };
-        let t72 = if t66 != 0.0 {
             0.0
-        } else {
-            let t69 = t40 * t68;
-            if t67 != 0.0 { t69 } else { -t69 }
-        };
-        let t73 = t65 * (t46 * t72);
-        t59 + (t73 + t73)
+        }
     } else {
         0.0
     };
-    out[46] = if p[53] != 0.0 {
-        let t75 = t40 * t50;
-        let t80 = if t39 != 0.0 {
-            let t76 = p[54] * t75;
-            t49 * t76 + t48 * (t76 * t55)
+    out[28] = t20;
+    out[30] = t20;
+    let t21 = 0.5 * (x[1] + x[10]);
+    let t22 = x[17] - x[19] * 0.125;
+    let t23 = t21 - t22;
+    let t27 = if p[15] != 0.0 {
+        if p[113] != 0.0 {
+            let t24 = 0.5 * t23;
+            t24 + t24
         } else {
-            let t78 = t47 * t75;
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[29] = t27;
+    out[31] = t27;
+    out[32] = if p[15] != 0.0 {
+        if p[113] != 0.0 {
+            let t28 = t15 - t14;
+            t28 + t28
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[33] = if p[15] != 0.0 {
+        if p[113] != 0.0 {
+            let t31 = t22 - t21;
+            t31 + t31
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[34] = if p[15] != 0.0 {
+        if p[113] != 0.0 {
+            let t34 = 0.125 * t16;
+            t34 + t34
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[35] = if p[15] != 0.0 {
+        if p[113] != 0.0 {
+            let t37 = 0.125 * t23;
+            t37 + t37
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[37] = if p[24] != 0.0 {
+        let t40 = x[9] - x[20];
+        t40 + t40
+    } else {
+        0.0
+    };
+    out[38] = if p[24] != 0.0 {
+        let t42 = x[10] - x[21];
+        t42 + t42
+    } else {
+        0.0
+    };
+    out[39] = if p[24] != 0.0 {
+        let t44 = x[20] - x[9];
+        t44 + t44
+    } else {
+        0.0
+    };
+    out[40] = if p[24] != 0.0 {
+        let t46 = x[21] - x[10];
+        t46 + t46
+    } else {
+        0.0
+    };
+    let t48 = x[20] - x[22] * 0.125;
+    let t49 = t14 - t48;
+    let t53 = if p[24] != 0.0 {
+        if p[113] != 0.0 {
+            let t50 = 0.5 * t49;
+            t50 + t50
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[42] = t53;
+    out[44] = t53;
+    let t54 = x[21] - x[23] * 0.125;
+    let t55 = t21 - t54;
+    let t59 = if p[24] != 0.0 {
+        if p[113] != 0.0 {
+            let t56 = 0.5 * t55;
+            t56 + t56
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[43] = t59;
+    out[45] = t59;
+    out[46] = if p[24] != 0.0 {
+        if p[113] != 0.0 {
+            let t60 = t48 - t14;
+            t60 + t60
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[47] = if p[24] != 0.0 {
+        if p[113] != 0.0 {
+            let t63 = t54 - t21;
+            t63 + t63
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[48] = if p[24] != 0.0 {
+        if p[113] != 0.0 {
+            let t66 = 0.125 * t49;
+            t66 + t66
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[49] = if p[24] != 0.0 {
+        if p[113] != 0.0 {
+            let t69 = 0.125 * t55;
+            t69 + t69
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    let t72 = p[25] + p[27] * p[123];
+    out[51] = if p[30] != 0.0 {
+        let t73 = x[9] - t72;
+        t73 + t73
+    } else {
+        0.0
+    };
+    let t75 = p[26] + p[28] * p[123];
+    out[52] = if p[30] != 0.0 {
+        let t76 = x[10] - t75;
+        t76 + t76
+    } else {
+        0.0
+    };
+    let t81 = if p[30] != 0.0 {
+        if p[113] != 0.0 {
+            let t78 = 0.5 * (t14 - (t72 - p[27] * 0.125));
             t78 + t78
-        };
-        let t84 = if t66 != 0.0 {
-            0.0
         } else {
-            let t81 = t42 * t68;
-            if t67 != 0.0 { t81 } else { -t81 }
-        };
-        let t85 = t65 * (t46 * t84);
-        t80 + (t85 + t85)
+            0.0
+        }
     } else {
         0.0
     };
-    let t87 = p[60] * p[60];
-    let t88: f64 = if 0.0 < t87 { 1.0 } else { 0.0 };
-    let t89 = p[57] - p[55];
-    let t90 = x[10] - p[56];
-    let t91 = p[58] - p[56];
-    let t92 = x[9] - p[55];
-    let t93 = t89 * t89 + t91 * t91;
-    let t94 = if 1e-12 > t93 { 1e-12 } else { t93 };
-    let t95 = t94.sqrt();
-    let t96 = (t89 * t90 - t91 * t92) / t95;
-    let t97 = p[60] * t96;
-    let t98 = t97.abs();
-    let t99 = 1.0 / t95;
-    let t102: f64 = if 0.0 < t97 { 1.0 } else { 0.0 };
-    let t103: f64 = if t97 < 0.0 { 1.0 } else { 0.0 };
-    let t104 = t102 - t103;
-    let t109 = (t89 * t92 + t91 * t90) / t94;
-    let t110 = -t109;
-    let t111 = t109 - 1.0;
-    let t112 = if t111 > t110 { t111 } else { t110 };
-    let t113 = if 0.0 > t112 { 0.0 } else { t112 };
-    let t114 = t95 * t113;
-    let t115: f64 = if t112 < 0.0 { 1.0 } else { 0.0 };
-    let t116: f64 = if t110 < t111 { 1.0 } else { 0.0 };
-    let t117 = 1.0 / t94;
-    out[48] = if p[59] != 0.0 {
-        let t100 = (p[56] - p[58]) * t99;
-        let t108 = if t88 != 0.0 {
-            let t101 = p[60] * t100;
-            t98 * t101 + t97 * (t101 * t104)
+    out[54] = t81;
+    out[56] = t81;
+    let t85 = if p[30] != 0.0 {
+        if p[113] != 0.0 {
+            let t82 = 0.5 * (t21 - (t75 - p[28] * 0.125));
+            t82 + t82
         } else {
-            let t106 = t96 * t100;
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[55] = t85;
+    out[57] = t85;
+    let t86 = p[31] + p[33] * p[123];
+    out[59] = if p[36] != 0.0 {
+        let t87 = x[9] - t86;
+        t87 + t87
+    } else {
+        0.0
+    };
+    let t89 = p[32] + p[34] * p[123];
+    out[60] = if p[36] != 0.0 {
+        let t90 = x[10] - t89;
+        t90 + t90
+    } else {
+        0.0
+    };
+    let t95 = if p[36] != 0.0 {
+        if p[113] != 0.0 {
+            let t92 = 0.5 * (t14 - (t86 - p[33] * 0.125));
+            t92 + t92
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[62] = t95;
+    out[64] = t95;
+    let t99 = if p[36] != 0.0 {
+        if p[113] != 0.0 {
+            let t96 = 0.5 * (t21 - (t89 - p[34] * 0.125));
+            t96 + t96
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[63] = t99;
+    out[65] = t99;
+    let t100 = p[37] + p[39] * p[123];
+    out[67] = if p[42] != 0.0 {
+        let t101 = x[9] - t100;
+        t101 + t101
+    } else {
+        0.0
+    };
+    let t103 = p[38] + p[40] * p[123];
+    out[68] = if p[42] != 0.0 {
+        let t104 = x[10] - t103;
+        t104 + t104
+    } else {
+        0.0
+    };
+    let t109 = if p[42] != 0.0 {
+        if p[113] != 0.0 {
+            let t106 = 0.5 * (t14 - (t100 - p[39] * 0.125));
             t106 + t106
-        };
-        let t121 = if t115 != 0.0 {
-            0.0
         } else {
-            let t118 = t89 * t117;
-            if t116 != 0.0 { t118 } else { -t118 }
-        };
-        let t122 = t114 * (t95 * t121);
-        t108 + (t122 + t122)
+            0.0
+        }
     } else {
         0.0
     };
-    out[49] = if p[59] != 0.0 {
-        let t124 = t89 * t99;
-        let t129 = if t88 != 0.0 {
-            let t125 = p[60] * t124;
-            t98 * t125 + t97 * (t125 * t104)
+    out[70] = t109;
+    out[72] = t109;
+    let t113 = if p[42] != 0.0 {
+        if p[113] != 0.0 {
+            let t110 = 0.5 * (t21 - (t103 - p[40] * 0.125));
+            t110 + t110
         } else {
-            let t127 = t96 * t124;
-            t127 + t127
-        };
-        let t133 = if t115 != 0.0 {
             0.0
-        } else {
-            let t130 = t91 * t117;
-            if t116 != 0.0 { t130 } else { -t130 }
-        };
-        let t134 = t114 * (t95 * t133);
-        t129 + (t134 + t134)
+        }
     } else {
         0.0
     };
-    let t136 = p[66] * p[66];
-    let t137: f64 = if 0.0 < t136 { 1.0 } else { 0.0 };
-    let t138 = p[63] - p[61];
-    let t139 = x[10] - p[62];
-    let t140 = p[64] - p[62];
-    let t141 = x[9] - p[61];
-    let t142 = t138 * t138 + t140 * t140;
-    let t143 = if 1e-12 > t142 { 1e-12 } else { t142 };
-    let t144 = t143.sqrt();
-    let t145 = (t138 * t139 - t140 * t141) / t144;
-    let t146 = p[66] * t145;
-    let t147 = t146.abs();
-    let t148 = 1.0 / t144;
-    let t151: f64 = if 0.0 < t146 { 1.0 } else { 0.0 };
-    let t152: f64 = if t146 < 0.0 { 1.0 } else { 0.0 };
-    let t153 = t151 - t152;
-    let t158 = (t138 * t141 + t140 * t139) / t143;
-    let t159 = -t158;
-    let t160 = t158 - 1.0;
-    let t161 = if t160 > t159 { t160 } else { t159 };
-    let t162 = if 0.0 > t161 { 0.0 } else { t161 };
-    let t163 = t144 * t162;
-    let t164: f64 = if t161 < 0.0 { 1.0 } else { 0.0 };
-    let t165: f64 = if t159 < t160 { 1.0 } else { 0.0 };
-    let t166 = 1.0 / t143;
-    out[51] = if p[65] != 0.0 {
-        let t149 = (p[62] - p[64]) * t148;
-        let t157 = if t137 != 0.0 {
-            let t150 = p[66] * t149;
-            t147 * t150 + t146 * (t150 * t153)
-        } else {
-            let t155 = t145 * t149;
-            t155 + t155
-        };
-        let t170 = if t164 != 0.0 {
-            0.0
-        } else {
-            let t167 = t138 * t166;
-            if t165 != 0.0 { t167 } else { -t167 }
-        };
-        let t171 = t163 * (t144 * t170);
-        t157 + (t171 + t171)
+    out[71] = t113;
+    out[73] = t113;
+    let t114 = p[43] + p[45] * p[123];
+    out[75] = if p[48] != 0.0 {
+        let t115 = x[9] - t114;
+        t115 + t115
     } else {
         0.0
     };
-    out[52] = if p[65] != 0.0 {
-        let t173 = t138 * t148;
-        let t178 = if t137 != 0.0 {
-            let t174 = p[66] * t173;
-            t147 * t174 + t146 * (t174 * t153)
-        } else {
-            let t176 = t145 * t173;
-            t176 + t176
-        };
-        let t182 = if t164 != 0.0 {
-            0.0
-        } else {
-            let t179 = t140 * t166;
-            if t165 != 0.0 { t179 } else { -t179 }
-        };
-        let t183 = t163 * (t144 * t182);
-        t178 + (t183 + t183)
+    let t117 = p[44] + p[46] * p[123];
+    out[76] = if p[48] != 0.0 {
+        let t118 = x[10] - t117;
+        t118 + t118
     } else {
         0.0
     };
-    let t185 = p[72] * p[72];
-    let t186: f64 = if 0.0 < t185 { 1.0 } else { 0.0 };
-    let t187 = p[69] - p[67];
-    let t188 = x[10] - p[68];
-    let t189 = p[70] - p[68];
-    let t190 = x[9] - p[67];
-    let t191 = t187 * t187 + t189 * t189;
-    let t192 = if 1e-12 > t191 { 1e-12 } else { t191 };
-    let t193 = t192.sqrt();
-    let t194 = (t187 * t188 - t189 * t190) / t193;
-    let t195 = p[72] * t194;
-    let t196 = t195.abs();
-    let t197 = 1.0 / t193;
-    let t200: f64 = if 0.0 < t195 { 1.0 } else { 0.0 };
-    let t201: f64 = if t195 < 0.0 { 1.0 } else { 0.0 };
-    let t202 = t200 - t201;
-    let t207 = (t187 * t190 + t189 * t188) / t192;
-    let t208 = -t207;
-    let t209 = t207 - 1.0;
-    let t210 = if t209 > t208 { t209 } else { t208 };
-    let t211 = if 0.0 > t210 { 0.0 } else { t210 };
-    let t212 = t193 * t211;
-    let t213: f64 = if t210 < 0.0 { 1.0 } else { 0.0 };
-    let t214: f64 = if t208 < t209 { 1.0 } else { 0.0 };
-    let t215 = 1.0 / t192;
-    out[54] = if p[71] != 0.0 {
-        let t198 = (p[68] - p[70]) * t197;
-        let t206 = if t186 != 0.0 {
-            let t199 = p[72] * t198;
-            t196 * t199 + t195 * (t199 * t202)
+    let t123 = if p[48] != 0.0 {
+        if p[113] != 0.0 {
+            let t120 = 0.5 * (t14 - (t114 - p[45] * 0.125));
+            t120 + t120
         } else {
-            let t204 = t194 * t198;
-            t204 + t204
-        };
-        let t219 = if t213 != 0.0 {
             0.0
-        } else {
-            let t216 = t187 * t215;
-            if t214 != 0.0 { t216 } else { -t216 }
-        };
-        let t220 = t212 * (t193 * t219);
-        t206 + (t220 + t220)
+        }
     } else {
         0.0
     };
-    out[55] = if p[71] != 0.0 {
-        let t222 = t187 * t197;
-        let t227 = if t186 != 0.0 {
-            let t223 = p[72] * t222;
-            t196 * t223 + t195 * (t223 * t202)
+    out[78] = t123;
+    out[80] = t123;
+    let t127 = if p[48] != 0.0 {
+        if p[113] != 0.0 {
+            let t124 = 0.5 * (t21 - (t117 - p[46] * 0.125));
+            t124 + t124
         } else {
-            let t225 = t194 * t222;
-            t225 + t225
-        };
-        let t231 = if t213 != 0.0 {
             0.0
-        } else {
-            let t228 = t189 * t215;
-            if t214 != 0.0 { t228 } else { -t228 }
-        };
-        let t232 = t212 * (t193 * t231);
-        t227 + (t232 + t232)
+        }
     } else {
         0.0
     };
-    let t234 = p[78] * p[78];
-    let t235: f64 = if 0.0 < t234 { 1.0 } else { 0.0 };
-    let t236 = p[75] - p[73];
-    let t237 = x[10] - p[74];
-    let t238 = p[76] - p[74];
-    let t239 = x[9] - p[73];
-    let t240 = t236 * t236 + t238 * t238;
-    let t241 = if 1e-12 > t240 { 1e-12 } else { t240 };
-    let t242 = t241.sqrt();
-    let t243 = (t236 * t237 - t238 * t239) / t242;
-    let t244 = p[78] * t243;
-    let t245 = t244.abs();
-    let t246 = 1.0 / t242;
-    let t249: f64 = if 0.0 < t244 { 1.0 } else { 0.0 };
-    let t250: f64 = if t244 < 0.0 { 1.0 } else { 0.0 };
-    let t251 = t249 - t250;
-    let t256 = (t236 * t239 + t238 * t237) / t241;
-    let t257 = -t256;
-    let t258 = t256 - 1.0;
-    let t259 = if t258 > t257 { t258 } else { t257 };
-    let t260 = if 0.0 > t259 { 0.0 } else { t259 };
-    let t261 = t242 * t260;
-    let t262: f64 = if t259 < 0.0 { 1.0 } else { 0.0 };
-    let t263: f64 = if t257 < t258 { 1.0 } else { 0.0 };
-    let t264 = 1.0 / t241;
-    out[57] = if p[77] != 0.0 {
-        let t247 = (p[74] - p[76]) * t246;
-        let t255 = if t235 != 0.0 {
-            let t248 = p[78] * t247;
-            t245 * t248 + t244 * (t248 * t251)
+    out[79] = t127;
+    out[81] = t127;
+    let t128 = p[54] * p[54];
+    let t129: f64 = if 0.0 < t128 { 1.0 } else { 0.0 };
+    let t130 = p[51] - p[49];
+    let t131 = x[10] - p[50];
+    let t132 = p[52] - p[50];
+    let t133 = x[9] - p[49];
+    let t134 = t130 * t130 + t132 * t132;
+    let t135 = if 1e-12 > t134 { 1e-12 } else { t134 };
+    let t136 = t135.sqrt();
+    let t137 = (t130 * t131 - t132 * t133) / t136;
+    let t138 = p[54] * t137;
+    let t139 = t138.abs();
+    let t140 = 1.0 / t136;
+    let t143: f64 = if 0.0 < t138 { 1.0 } else { 0.0 };
+    let t144: f64 = if t138 < 0.0 { 1.0 } else { 0.0 };
+    let t145 = t143 - t144;
+    let t150 = (t130 * t133 + t132 * t131) / t135;
+    let t151 = -t150;
+    let t152 = t150 - 1.0;
+    let t153 = if t152 > t151 { t152 } else { t151 };
+    let t154 = if 0.0 > t153 { 0.0 } else { t153 };
+    let t155 = t136 * t154;
+    let t156: f64 = if t153 < 0.0 { 1.0 } else { 0.0 };
+    let t157: f64 = if t151 < t152 { 1.0 } else { 0.0 };
+    let t158 = 1.0 / t135;
+    out[83] = if p[53] != 0.0 {
+        let t141 = (p[50] - p[52]) * t140;
+        let t149 = if t129 != 0.0 {
+            let t142 = p[54] * t141;
+            t139 * t142 + t138 * (t142 * t145)
         } else {
-            let t253 = t243 * t247;
-            t253 + t253
+            let t147 = t137 * t141;
+            t147 + t147
         };
-        let t268 = if t262 != 0.0 {
+        let t162 = if t156 != 0.0 {
             0.0
         } else {
-            let t265 = t236 * t264;
-            if t263 != 0.0 { t265 } else { -t265 }
+            let t159 = t130 * t158;
+            if t157 != 0.0 { t159 } else { -t159 }
         };
-        let t269 = t261 * (t242 * t268);
-        t255 + (t269 + t269)
+        let t163 = t155 * (t136 * t162);
+        t149 + (t163 + t163)
     } else {
         0.0
     };
-    out[58] = if p[77] != 0.0 {
-        let t271 = t236 * t246;
-        let t276 = if t235 != 0.0 {
-            let t272 = p[78] * t271;
-            t245 * t272 + t244 * (t272 * t251)
+    out[84] = if p[53] != 0.0 {
+        let t165 = t130 * t140;
+        let t170 = if t129 != 0.0 {
+            let t166 = p[54] * t165;
+            t139 * t166 + t138 * (t166 * t145)
         } else {
-            let t274 = t243 * t271;
-            t274 + t274
+            let t168 = t137 * t165;
+            t168 + t168
         };
-        let t280 = if t262 != 0.0 {
+        let t174 = if t156 != 0.0 {
             0.0
         } else {
-            let t277 = t238 * t264;
-            if t263 != 0.0 { t277 } else { -t277 }
+            let t171 = t132 * t158;
+            if t157 != 0.0 { t171 } else { -t171 }
         };
-        let t281 = t261 * (t242 * t280);
-        t276 + (t281 + t281)
+        let t175 = t155 * (t136 * t174);
+        t170 + (t175 + t175)
     } else {
         0.0
     };
-    let t283 = p[84] * p[84];
-    let t284: f64 = if 0.0 < t283 { 1.0 } else { 0.0 };
-    let t285 = p[81] - p[79];
-    let t286 = x[10] - p[80];
-    let t287 = p[82] - p[80];
-    let t288 = x[9] - p[79];
-    let t289 = t285 * t285 + t287 * t287;
-    let t290 = if 1e-12 > t289 { 1e-12 } else { t289 };
-    let t291 = t290.sqrt();
-    let t292 = (t285 * t286 - t287 * t288) / t291;
-    let t293 = p[84] * t292;
-    let t294 = t293.abs();
-    let t295 = 1.0 / t291;
-    let t298: f64 = if 0.0 < t293 { 1.0 } else { 0.0 };
-    let t299: f64 = if t293 < 0.0 { 1.0 } else { 0.0 };
-    let t300 = t298 - t299;
-    let t305 = (t285 * t288 + t287 * t286) / t290;
-    let t306 = -t305;
-    let t307 = t305 - 1.0;
-    let t308 = if t307 > t306 { t307 } else { t306 };
-    let t309 = if 0.0 > t308 { 0.0 } else { t308 };
-    let t310 = t291 * t309;
-    let t311: f64 = if t308 < 0.0 { 1.0 } else { 0.0 };
-    let t312: f64 = if t306 < t307 { 1.0 } else { 0.0 };
-    let t313 = 1.0 / t290;
-    out[60] = if p[83] != 0.0 {
-        let t296 = (p[80] - p[82]) * t295;
-        let t304 = if t284 != 0.0 {
-            let t297 = p[84] * t296;
-            t294 * t297 + t293 * (t297 * t300)
+    let t177 = p[60] * p[60];
+    let t178: f64 = if 0.0 < t177 { 1.0 } else { 0.0 };
+    let t179 = p[57] - p[55];
+    let t180 = x[10] - p[56];
+    let t181 = p[58] - p[56];
+    let t182 = x[9] - p[55];
+    let t183 = t179 * t179 + t181 * t181;
+    let t184 = if 1e-12 > t183 { 1e-12 } else { t183 };
+    let t185 = t184.sqrt();
+    let t186 = (t179 * t180 - t181 * t182) / t185;
+    let t187 = p[60] * t186;
+    let t188 = t187.abs();
+    let t189 = 1.0 / t185;
+    let t192: f64 = if 0.0 < t187 { 1.0 } else { 0.0 };
+    let t193: f64 = if t187 < 0.0 { 1.0 } else { 0.0 };
+    let t194 = t192 - t193;
+    let t199 = (t179 * t182 + t181 * t180) / t184;
+    let t200 = -t199;
+    let t201 = t199 - 1.0;
+    let t202 = if t201 > t200 { t201 } else { t200 };
+    let t203 = if 0.0 > t202 { 0.0 } else { t202 };
+    let t204 = t185 * t203;
+    let t205: f64 = if t202 < 0.0 { 1.0 } else { 0.0 };
+    let t206: f64 = if t200 < t201 { 1.0 } else { 0.0 };
+    let t207 = 1.0 / t184;
+    out[86] = if p[59] != 0.0 {
+        let t190 = (p[56] - p[58]) * t189;
+        let t198 = if t178 != 0.0 {
+            let t191 = p[60] * t190;
+            t188 * t191 + t187 * (t191 * t194)
         } else {
-            let t302 = t292 * t296;
-            t302 + t302
+            let t196 = t186 * t190;
+            t196 + t196
         };
-        let t317 = if t311 != 0.0 {
+        let t211 = if t205 != 0.0 {
             0.0
         } else {
-            let t314 = t285 * t313;
-            if t312 != 0.0 { t314 } else { -t314 }
+            let t208 = t179 * t207;
+            if t206 != 0.0 { t208 } else { -t208 }
         };
-        let t318 = t310 * (t291 * t317);
-        t304 + (t318 + t318)
+        let t212 = t204 * (t185 * t211);
+        t198 + (t212 + t212)
     } else {
         0.0
     };
-    out[61] = if p[83] != 0.0 {
-        let t320 = t285 * t295;
-        let t325 = if t284 != 0.0 {
-            let t321 = p[84] * t320;
-            t294 * t321 + t293 * (t321 * t300)
+    out[87] = if p[59] != 0.0 {
+        let t214 = t179 * t189;
+        let t219 = if t178 != 0.0 {
+            let t215 = p[60] * t214;
+            t188 * t215 + t187 * (t215 * t194)
         } else {
-            let t323 = t292 * t320;
-            t323 + t323
+            let t217 = t186 * t214;
+            t217 + t217
         };
-        let t329 = if t311 != 0.0 {
+        let t223 = if t205 != 0.0 {
             0.0
         } else {
-            let t326 = t287 * t313;
-            if t312 != 0.0 { t326 } else { -t326 }
+            let t220 = t181 * t207;
+            if t206 != 0.0 { t220 } else { -t220 }
         };
-        let t330 = t310 * (t291 * t329);
-        t325 + (t330 + t330)
+        let t224 = t204 * (t185 * t223);
+        t219 + (t224 + t224)
     } else {
         0.0
     };
-    let t332 = p[90] * p[90];
-    let t333: f64 = if 0.0 < t332 { 1.0 } else { 0.0 };
-    let t334 = p[87] - p[85];
-    let t335 = x[10] - p[86];
-    let t336 = p[88] - p[86];
-    let t337 = x[9] - p[85];
-    let t338 = t334 * t334 + t336 * t336;
-    let t339 = if 1e-12 > t338 { 1e-12 } else { t338 };
-    let t340 = t339.sqrt();
-    let t341 = (t334 * t335 - t336 * t337) / t340;
-    let t342 = p[90] * t341;
-    let t343 = t342.abs();
-    let t344 = 1.0 / t340;
-    let t347: f64 = if 0.0 < t342 { 1.0 } else { 0.0 };
-    let t348: f64 = if t342 < 0.0 { 1.0 } else { 0.0 };
-    let t349 = t347 - t348;
-    let t354 = (t334 * t337 + t336 * t335) / t339;
-    let t355 = -t354;
-    let t356 = t354 - 1.0;
-    let t357 = if t356 > t355 { t356 } else { t355 };
-    let t358 = if 0.0 > t357 { 0.0 } else { t357 };
-    let t359 = t340 * t358;
-    let t360: f64 = if t357 < 0.0 { 1.0 } else { 0.0 };
-    let t361: f64 = if t355 < t356 { 1.0 } else { 0.0 };
-    let t362 = 1.0 / t339;
-    out[63] = if p[89] != 0.0 {
-        let t345 = (p[86] - p[88]) * t344;
-        let t353 = if t333 != 0.0 {
-            let t346 = p[90] * t345;
-            t343 * t346 + t342 * (t346 * t349)
+    let t226 = p[66] * p[66];
+    let t227: f64 = if 0.0 < t226 { 1.0 } else { 0.0 };
+    let t228 = p[63] - p[61];
+    let t229 = x[10] - p[62];
+    let t230 = p[64] - p[62];
+    let t231 = x[9] - p[61];
+    let t232 = t228 * t228 + t230 * t230;
+    let t233 = if 1e-12 > t232 { 1e-12 } else { t232 };
+    let t234 = t233.sqrt();
+    let t235 = (t228 * t229 - t230 * t231) / t234;
+    let t236 = p[66] * t235;
+    let t237 = t236.abs();
+    let t238 = 1.0 / t234;
+    let t241: f64 = if 0.0 < t236 { 1.0 } else { 0.0 };
+    let t242: f64 = if t236 < 0.0 { 1.0 } else { 0.0 };
+    let t243 = t241 - t242;
+    let t248 = (t228 * t231 + t230 * t229) / t233;
+    let t249 = -t248;
+    let t250 = t248 - 1.0;
+    let t251 = if t250 > t249 { t250 } else { t249 };
+    let t252 = if 0.0 > t251 { 0.0 } else { t251 };
+    let t253 = t234 * t252;
+    let t254: f64 = if t251 < 0.0 { 1.0 } else { 0.0 };
+    let t255: f64 = if t249 < t250 { 1.0 } else { 0.0 };
+    let t256 = 1.0 / t233;
+    out[89] = if p[65] != 0.0 {
+        let t239 = (p[62] - p[64]) * t238;
+        let t247 = if t227 != 0.0 {
+            let t240 = p[66] * t239;
+            t237 * t240 + t236 * (t240 * t243)
         } else {
-            let t351 = t341 * t345;
-            t351 + t351
+            let t245 = t235 * t239;
+            t245 + t245
         };
-        let t366 = if t360 != 0.0 {
+        let t260 = if t254 != 0.0 {
             0.0
         } else {
-            let t363 = t334 * t362;
-            if t361 != 0.0 { t363 } else { -t363 }
+            let t257 = t228 * t256;
+            if t255 != 0.0 { t257 } else { -t257 }
         };
-        let t367 = t359 * (t340 * t366);
-        t353 + (t367 + t367)
+        let t261 = t253 * (t234 * t260);
+        t247 + (t261 + t261)
     } else {
         0.0
     };
-    out[64] = if p[89] != 0.0 {
-        let t369 = t334 * t344;
-        let t374 = if t333 != 0.0 {
-            let t370 = p[90] * t369;
-            t343 * t370 + t342 * (t370 * t349)
+    out[90] = if p[65] != 0.0 {
+        let t263 = t228 * t238;
+        let t268 = if t227 != 0.0 {
+            let t264 = p[66] * t263;
+            t237 * t264 + t236 * (t264 * t243)
         } else {
-            let t372 = t341 * t369;
-            t372 + t372
+            let t266 = t235 * t263;
+            t266 + t266
         };
-        let t378 = if t360 != 0.0 {
+        let t272 = if t254 != 0.0 {
             0.0
         } else {
-            let t375 = t336 * t362;
-            if t361 != 0.0 { t375 } else { -t375 }
+            let t269 = t230 * t256;
+            if t255 != 0.0 { t269 } else { -t269 }
         };
-        let t379 = t359 * (t340 * t378);
-        t374 + (t379 + t379)
+        let t273 = t253 * (t234 * t272);
+        t268 + (t273 + t273)
     } else {
         0.0
     };
-    let t381 = p[96] * p[96];
-    let t382: f64 = if 0.0 < t381 { 1.0 } else { 0.0 };
-    let t383 = p[93] - p[91];
-    let t384 = x[10] - p[92];
-    let t385 = p[94] - p[92];
-    let t386 = x[9] - p[91];
-    let t387 = t383 * t383 + t385 * t385;
-    let t388 = if 1e-12 > t387 { 1e-12 } else { t387 };
-    let t389 = t388.sqrt();
-    let t390 = (t383 * t384 - t385 * t386) / t389;
-    let t391 = p[96] * t390;
-    let t392 = t391.abs();
-    let t393 = 1.0 / t389;
-    let t396: f64 = if 0.0 < t391 { 1.0 } else { 0.0 };
-    let t397: f64 = if t391 < 0.0 { 1.0 } else { 0.0 };
-    let t398 = t396 - t397;
-    let t403 = (t383 * t386 + t385 * t384) / t388;
-    let t404 = -t403;
-    let t405 = t403 - 1.0;
-    let t406 = if t405 > t404 { t405 } else { t404 };
-    let t407 = if 0.0 > t406 { 0.0 } else { t406 };
-    let t408 = t389 * t407;
-    let t409: f64 = if t406 < 0.0 { 1.0 } else { 0.0 };
-    let t410: f64 = if t404 < t405 { 1.0 } else { 0.0 };
-    let t411 = 1.0 / t388;
-    out[66] = if p[95] != 0.0 {
-        let t394 = (p[92] - p[94]) * t393;
-        let t402 = if t382 != 0.0 {
-            let t395 = p[96] * t394;
-            t392 * t395 + t391 * (t395 * t398)
+    let t275 = p[72] * p[72];
+    let t276: f64 = if 0.0 < t275 { 1.0 } else { 0.0 };
+    let t277 = p[69] - p[67];
+    let t278 = x[10] - p[68];
+    let t279 = p[70] - p[68];
+    let t280 = x[9] - p[67];
+    let t281 = t277 * t277 + t279 * t279;
+    let t282 = if 1e-12 > t281 { 1e-12 } else { t281 };
+    let t283 = t282.sqrt();
+    let t284 = (t277 * t278 - t279 * t280) / t283;
+    let t285 = p[72] * t284;
+    let t286 = t285.abs();
+    let t287 = 1.0 / t283;
+    let t290: f64 = if 0.0 < t285 { 1.0 } else { 0.0 };
+    let t291: f64 = if t285 < 0.0 { 1.0 } else { 0.0 };
+    let t292 = t290 - t291;
+    let t297 = (t277 * t280 + t279 * t278) / t282;
+    let t298 = -t297;
+    let t299 = t297 - 1.0;
+    let t300 = if t299 > t298 { t299 } else { t298 };
+    let t301 = if 0.0 > t300 { 0.0 } else { t300 };
+    let t302 = t283 * t301;
+    let t303: f64 = if t300 < 0.0 { 1.0 } else { 0.0 };
+    let t304: f64 = if t298 < t299 { 1.0 } else { 0.0 };
+    let t305 = 1.0 / t282;
+    out[92] = if p[71] != 0.0 {
+        let t288 = (p[68] - p[70]) * t287;
+        let t296 = if t276 != 0.0 {
+            let t289 = p[72] * t288;
+            t286 * t289 + t285 * (t289 * t292)
         } else {
-            let t400 = t390 * t394;
-            t400 + t400
+            let t294 = t284 * t288;
+            t294 + t294
         };
-        let t415 = if t409 != 0.0 {
+        let t309 = if t303 != 0.0 {
             0.0
         } else {
-            let t412 = t383 * t411;
-            if t410 != 0.0 { t412 } else { -t412 }
+            let t306 = t277 * t305;
+            if t304 != 0.0 { t306 } else { -t306 }
         };
-        let t416 = t408 * (t389 * t415);
-        t402 + (t416 + t416)
+        let t310 = t302 * (t283 * t309);
+        t296 + (t310 + t310)
     } else {
         0.0
     };
-    out[67] = if p[95] != 0.0 {
-        let t418 = t383 * t393;
-        let t423 = if t382 != 0.0 {
-            let t419 = p[96] * t418;
-            t392 * t419 + t391 * (t419 * t398)
+    out[93] = if p[71] != 0.0 {
+        let t312 = t277 * t287;
+        let t317 = if t276 != 0.0 {
+            let t313 = p[72] * t312;
+            t286 * t313 + t285 * (t313 * t292)
         } else {
-            let t421 = t390 * t418;
-            t421 + t421
+            let t315 = t284 * t312;
+            t315 + t315
         };
-        let t427 = if t409 != 0.0 {
+        let t321 = if t303 != 0.0 {
             0.0
         } else {
-            let t424 = t385 * t411;
-            if t410 != 0.0 { t424 } else { -t424 }
+            let t318 = t279 * t305;
+            if t304 != 0.0 { t318 } else { -t318 }
         };
-        let t428 = t408 * (t389 * t427);
-        t423 + (t428 + t428)
+        let t322 = t302 * (t283 * t321);
+        t317 + (t322 + t322)
+    } else {
+        0.0
+    };
+    let t324 = p[78] * p[78];
+    let t325: f64 = if 0.0 < t324 { 1.0 } else { 0.0 };
+    let t326 = p[75] - p[73];
+    let t327 = x[10] - p[74];
+    let t328 = p[76] - p[74];
+    let t329 = x[9] - p[73];
+    let t330 = t326 * t326 + t328 * t328;
+    let t331 = if 1e-12 > t330 { 1e-12 } else { t330 };
+    let t332 = t331.sqrt();
+    let t333 = (t326 * t327 - t328 * t329) / t332;
+    let t334 = p[78] * t333;
+    let t335 = t334.abs();
+    let t336 = 1.0 / t332;
+    let t339: f64 = if 0.0 < t334 { 1.0 } else { 0.0 };
+    let t340: f64 = if t334 < 0.0 { 1.0 } else { 0.0 };
+    let t341 = t339 - t340;
+    let t346 = (t326 * t329 + t328 * t327) / t331;
+    let t347 = -t346;
+    let t348 = t346 - 1.0;
+    let t349 = if t348 > t347 { t348 } else { t347 };
+    let t350 = if 0.0 > t349 { 0.0 } else { t349 };
+    let t351 = t332 * t350;
+    let t352: f64 = if t349 < 0.0 { 1.0 } else { 0.0 };
+    let t353: f64 = if t347 < t348 { 1.0 } else { 0.0 };
+    let t354 = 1.0 / t331;
+    out[95] = if p[77] != 0.0 {
+        let t337 = (p[74] - p[76]) * t336;
+        let t345 = if t325 != 0.0 {
+            let t338 = p[78] * t337;
+            t335 * t338 + t334 * (t338 * t341)
+        } else {
+            let t343 = t333 * t337;
+            t343 + t343
+        };
+        let t358 = if t352 != 0.0 {
+            0.0
+        } else {
+            let t355 = t326 * t354;
+            if t353 != 0.0 { t355 } else { -t355 }
+        };
+        let t359 = t351 * (t332 * t358);
+        t345 + (t359 + t359)
+    } else {
+        0.0
+    };
+    out[96] = if p[77] != 0.0 {
+        let t361 = t326 * t336;
+        let t366 = if t325 != 0.0 {
+            let t362 = p[78] * t361;
+            t335 * t362 + t334 * (t362 * t341)
+        } else {
+            let t364 = t333 * t361;
+            t364 + t364
+        };
+        let t370 = if t352 != 0.0 {
+            0.0
+        } else {
+            let t367 = t328 * t354;
+            if t353 != 0.0 { t367 } else { -t367 }
+        };
+        let t371 = t351 * (t332 * t370);
+        t366 + (t371 + t371)
+    } else {
+        0.0
+    };
+    let t373 = p[84] * p[84];
+    let t374: f64 = if 0.0 < t373 { 1.0 } else { 0.0 };
+    let t375 = p[81] - p[79];
+    let t376 = x[10] - p[80];
+    let t377 = p[82] - p[80];
+    let t378 = x[9] - p[79];
+    let t379 = t375 * t375 + t377 * t377;
+    let t380 = if 1e-12 > t379 { 1e-12 } else { t379 };
+    let t381 = t380.sqrt();
+    let t382 = (t375 * t376 - t377 * t378) / t381;
+    let t383 = p[84] * t382;
+    let t384 = t383.abs();
+    let t385 = 1.0 / t381;
+    let t388: f64 = if 0.0 < t383 { 1.0 } else { 0.0 };
+    let t389: f64 = if t383 < 0.0 { 1.0 } else { 0.0 };
+    let t390 = t388 - t389;
+    let t395 = (t375 * t378 + t377 * t376) / t380;
+    let t396 = -t395;
+    let t397 = t395 - 1.0;
+    let t398 = if t397 > t396 { t397 } else { t396 };
+    let t399 = if 0.0 > t398 { 0.0 } else { t398 };
+    let t400 = t381 * t399;
+    let t401: f64 = if t398 < 0.0 { 1.0 } else { 0.0 };
+    let t402: f64 = if t396 < t397 { 1.0 } else { 0.0 };
+    let t403 = 1.0 / t380;
+    out[98] = if p[83] != 0.0 {
+        let t386 = (p[80] - p[82]) * t385;
+        let t394 = if t374 != 0.0 {
+            let t387 = p[84] * t386;
+            t384 * t387 + t383 * (t387 * t390)
+        } else {
+            let t392 = t382 * t386;
+            t392 + t392
+        };
+        let t407 = if t401 != 0.0 {
+            0.0
+        } else {
+            let t404 = t375 * t403;
+            if t402 != 0.0 { t404 } else { -t404 }
+        };
+        let t408 = t400 * (t381 * t407);
+        t394 + (t408 + t408)
+    } else {
+        0.0
+    };
+    out[99] = if p[83] != 0.0 {
+        let t410 = t375 * t385;
+        let t415 = if t374 != 0.0 {
+            let t411 = p[84] * t410;
+            t384 * t411 + t383 * (t411 * t390)
+        } else {
+            let t413 = t382 * t410;
+            t413 + t413
+        };
+        let t419 = if t401 != 0.0 {
+            0.0
+        } else {
+            let t416 = t377 * t403;
+            if t402 != 0.0 { t416 } else { -t416 }
+        };
+        let t420 = t400 * (t381 * t419);
+        t415 + (t420 + t420)
+    } else {
+        0.0
+    };
+    let t422 = p[90] * p[90];
+    let t423: f64 = if 0.0 < t422 { 1.0 } else { 0.0 };
+    let t424 = p[87] - p[85];
+    let t425 = x[10] - p[86];
+    let t426 = p[88] - p[86];
+    let t427 = x[9] - p[85];
+    let t428 = t424 * t424 + t426 * t426;
+    let t429 = if 1e-12 > t428 { 1e-12 } else { t428 };
+    let t430 = t429.sqrt();
+    let t431 = (t424 * t425 - t426 * t427) / t430;
+    let t432 = p[90] * t431;
+    let t433 = t432.abs();
+    let t434 = 1.0 / t430;
+    let t437: f64 = if 0.0 < t432 { 1.0 } else { 0.0 };
+    let t438: f64 = if t432 < 0.0 { 1.0 } else { 0.0 };
+    let t439 = t437 - t438;
+    let t444 = (t424 * t427 + t426 * t425) / t429;
+    let t445 = -t444;
+    let t446 = t444 - 1.0;
+    let t447 = if t446 > t445 { t446 } else { t445 };
+    let t448 = if 0.0 > t447 { 0.0 } else { t447 };
+    let t449 = t430 * t448;
+    let t450: f64 = if t447 < 0.0 { 1.0 } else { 0.0 };
+    let t451: f64 = if t445 < t446 { 1.0 } else { 0.0 };
+    let t452 = 1.0 / t429;
+    out[101] = if p[89] != 0.0 {
+        let t435 = (p[86] - p[88]) * t434;
+        let t443 = if t423 != 0.0 {
+            let t436 = p[90] * t435;
+            t433 * t436 + t432 * (t436 * t439)
+        } else {
+            let t441 = t431 * t435;
+            t441 + t441
+        };
+        let t456 = if t450 != 0.0 {
+            0.0
+        } else {
+            let t453 = t424 * t452;
+            if t451 != 0.0 { t453 } else { -t453 }
+        };
+        let t457 = t449 * (t430 * t456);
+        t443 + (t457 + t457)
+    } else {
+        0.0
+    };
+    out[102] = if p[89] != 0.0 {
+        let t459 = t424 * t434;
+        let t464 = if t423 != 0.0 {
+            let t460 = p[90] * t459;
+            t433 * t460 + t432 * (t460 * t439)
+        } else {
+            let t462 = t431 * t459;
+            t462 + t462
+        };
+        let t468 = if t450 != 0.0 {
+            0.0
+        } else {
+            let t465 = t426 * t452;
+            if t451 != 0.0 { t465 } else { -t465 }
+        };
+        let t469 = t449 * (t430 * t468);
+        t464 + (t469 + t469)
+    } else {
+        0.0
+    };
+    let t471 = p[96] * p[96];
+    let t472: f64 = if 0.0 < t471 { 1.0 } else { 0.0 };
+    let t473 = p[93] - p[91];
+    let t474 = x[10] - p[92];
+    let t475 = p[94] - p[92];
+    let t476 = x[9] - p[91];
+    let t477 = t473 * t473 + t475 * t475;
+    let t478 = if 1e-12 > t477 { 1e-12 } else { t477 };
+    let t479 = t478.sqrt();
+    let t480 = (t473 * t474 - t475 * t476) / t479;
+    let t481 = p[96] * t480;
+    let t482 = t481.abs();
+    let t483 = 1.0 / t479;
+    let t486: f64 = if 0.0 < t481 { 1.0 } else { 0.0 };
+    let t487: f64 = if t481 < 0.0 { 1.0 } else { 0.0 };
+    let t488 = t486 - t487;
+    let t493 = (t473 * t476 + t475 * t474) / t478;
+    let t494 = -t493;
+    let t495 = t493 - 1.0;
+    let t496 = if t495 > t494 { t495 } else { t494 };
+    let t497 = if 0.0 > t496 { 0.0 } else { t496 };
+    let t498 = t479 * t497;
+    let t499: f64 = if t496 < 0.0 { 1.0 } else { 0.0 };
+    let t500: f64 = if t494 < t495 { 1.0 } else { 0.0 };
+    let t501 = 1.0 / t478;
+    out[104] = if p[95] != 0.0 {
+        let t484 = (p[92] - p[94]) * t483;
+        let t492 = if t472 != 0.0 {
+            let t485 = p[96] * t484;
+            t482 * t485 + t481 * (t485 * t488)
+        } else {
+            let t490 = t480 * t484;
+            t490 + t490
+        };
+        let t505 = if t499 != 0.0 {
+            0.0
+        } else {
+            let t502 = t473 * t501;
+            if t500 != 0.0 { t502 } else { -t502 }
+        };
+        let t506 = t498 * (t479 * t505);
+        t492 + (t506 + t506)
+    } else {
+        0.0
+    };
+    out[105] = if p[95] != 0.0 {
+        let t508 = t473 * t483;
+        let t513 = if t472 != 0.0 {
+            let t509 = p[96] * t508;
+            t482 * t509 + t481 * (t509 * t488)
+        } else {
+            let t511 = t480 * t508;
+            t511 + t511
+        };
+        let t517 = if t499 != 0.0 {
+            0.0
+        } else {
+            let t514 = t475 * t501;
+            if t500 != 0.0 { t514 } else { -t514 }
+        };
+        let t518 = t498 * (t479 * t517);
+        t513 + (t518 + t518)
     } else {
         0.0
     };
 }
-/// `stage_hess`: `x: [f64; 34]`, `p: [f64; 145]` -> `out: [f64; 33]` (928 DAG nodes).
+/// `stage_hess`: `x: [f64; 38]`, `p: [f64; 152]` -> `out: [f64; 57]` (989 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -1183,610 +1519,670 @@ pub fn stage_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 34 && p.len() == 145 && out.len() == 33,
+        x.len() == 38 && p.len() == 152 && out.len() == 57,
         "stage_hess: wrong slice lengths"
     );
-    let t0 = x[7] * 0.25;
-    let t1 = -p[125];
-    let t2 = t0 * t1;
-    let t3 = x[2] + x[8] * 0.25;
-    let t4 = t3.sin();
-    let t5 = -t4;
-    let t6 = -p[124];
-    let t7 = t0 * t6;
-    let t8 = t3.cos();
-    let t9 = t2 * t5 + t7 * -t8;
-    out[0] = t9;
-    out[1] = 0.25 * (t8 * t1 + t4 * p[124]);
-    out[2] = 0.25 * t9;
-    out[3] = 0.25 * (t8 * (0.25 * t1) + t5 * (0.25 * t6));
-    out[4] = 0.25 * (t2 * (0.25 * t5) + t7 * -(0.25 * t8));
-    let t10 = p[93] - p[91];
-    let t11 = p[94] - p[92];
-    let t12 = t10 * t10 + t11 * t11;
-    let t13 = if 1e-12 > t12 { 1e-12 } else { t12 };
-    let t14 = 1.0 / t13;
-    let t15 = x[9] - p[91];
-    let t16 = x[10] - p[92];
-    let t17 = (t10 * t15 + t11 * t16) / t13;
-    let t18 = -t17;
-    let t19 = t17 - 1.0;
-    let t20: f64 = if t18 < t19 { 1.0 } else { 0.0 };
-    let t21 = if t19 > t18 { t19 } else { t18 };
-    let t22: f64 = if t21 < 0.0 { 1.0 } else { 0.0 };
-    let t23 = t13.sqrt();
-    let t24 = if p[95] != 0.0 { p[144] } else { 0.0 };
-    let t31 = if t22 != 0.0 {
+    let t1 = if p[113] != 0.0 { if p[48] != 0.0 { p[143] } else { 0.0 } } else { 0.0 };
+    let t2 = 0.5 * t1;
+    let t4 = if p[113] != 0.0 { if p[42] != 0.0 { p[141] } else { 0.0 } } else { 0.0 };
+    let t5 = 0.5 * t4;
+    let t7 = if p[113] != 0.0 { if p[36] != 0.0 { p[139] } else { 0.0 } } else { 0.0 };
+    let t8 = 0.5 * t7;
+    let t10 = if p[113] != 0.0 { if p[30] != 0.0 { p[137] } else { 0.0 } } else { 0.0 };
+    let t11 = 0.5 * t10;
+    let t12 = t2 + t2 + (t5 + t5) + (t8 + t8) + (t11 + t11);
+    let t14 = if p[113] != 0.0 { if p[24] != 0.0 { p[135] } else { 0.0 } } else { 0.0 };
+    let t15 = 0.5 * t14;
+    let t16 = t15 + t15;
+    let t18 = if p[113] != 0.0 { if p[15] != 0.0 { p[133] } else { 0.0 } } else { 0.0 };
+    let t19 = 0.5 * t18;
+    let t20 = t19 + t19;
+    let t21 = 0.5 * (t12 + t16 + t20);
+    out[0] = t21;
+    out[1] = t21;
+    out[6] = t21;
+    out[7] = t21;
+    let t22 = -t20;
+    out[2] = t22;
+    out[8] = t22;
+    let t23 = 0.125 * t20;
+    out[3] = t23;
+    out[9] = t23;
+    out[20] = t23;
+    out[25] = t23;
+    let t24 = -t16;
+    out[4] = t24;
+    out[10] = t24;
+    let t25 = 0.125 * t16;
+    out[5] = t25;
+    out[11] = t25;
+    out[22] = t25;
+    out[27] = t25;
+    let t26 = x[7] * 0.25;
+    let t27 = -p[126];
+    let t28 = t26 * t27;
+    let t29 = x[2] + x[8] * 0.25;
+    let t30 = t29.sin();
+    let t31 = -t30;
+    let t32 = -p[125];
+    let t33 = t26 * t32;
+    let t34 = t29.cos();
+    let t35 = t28 * t31 + t33 * -t34;
+    out[12] = t35;
+    out[13] = 0.25 * (t34 * t27 + t30 * p[125]);
+    out[14] = 0.25 * t35;
+    out[15] = 0.25 * (t34 * (0.25 * t27) + t31 * (0.25 * t32));
+    out[16] = 0.25 * (t28 * (0.25 * t31) + t33 * -(0.25 * t34));
+    let t36 = p[93] - p[91];
+    let t37 = p[94] - p[92];
+    let t38 = t36 * t36 + t37 * t37;
+    let t39 = if 1e-12 > t38 { 1e-12 } else { t38 };
+    let t40 = 1.0 / t39;
+    let t41 = x[9] - p[91];
+    let t42 = x[10] - p[92];
+    let t43 = (t36 * t41 + t37 * t42) / t39;
+    let t44 = -t43;
+    let t45 = t43 - 1.0;
+    let t46: f64 = if t44 < t45 { 1.0 } else { 0.0 };
+    let t47 = if t45 > t44 { t45 } else { t44 };
+    let t48: f64 = if t47 < 0.0 { 1.0 } else { 0.0 };
+    let t49 = t39.sqrt();
+    let t50 = if p[95] != 0.0 { p[151] } else { 0.0 };
+    let t57 = if t48 != 0.0 {
         0.0
     } else {
-        let t28 = if t22 != 0.0 {
+        let t54 = if t48 != 0.0 {
             0.0
         } else {
-            let t25 = t10 * t14;
-            if t20 != 0.0 { t25 } else { -t25 }
+            let t51 = t36 * t40;
+            if t46 != 0.0 { t51 } else { -t51 }
         };
-        let t29 = t24 * (t23 * t28);
-        t23 * (t29 + t29)
+        let t55 = t50 * (t49 * t54);
+        t49 * (t55 + t55)
     };
-    let t32 = if t20 != 0.0 { t31 } else { 0.0 };
-    let t33 = if t20 != 0.0 { 0.0 } else { t31 };
-    let t34 = t14 * (t32 - t33);
-    let t35 = 1.0 / t23;
-    let t36 = p[96] * p[96];
-    let t37: f64 = if 0.0 < t36 { 1.0 } else { 0.0 };
-    let t38 = if t37 != 0.0 { 0.0 } else { t24 };
-    let t39 = t35 * (p[92] - p[94]);
-    let t40 = t38 * t39;
-    let t41 = if t37 != 0.0 { t24 } else { 0.0 };
-    let t42 = p[96] * ((t10 * t16 - t11 * t15) / t23);
-    let t43: f64 = if 0.0 < t42 { 1.0 } else { 0.0 };
-    let t44: f64 = if t42 < 0.0 { 1.0 } else { 0.0 };
-    let t45 = t43 - t44;
-    let t46 = p[96] * t39;
-    let t47 = t40 + t40 + p[96] * (t41 * (t45 * t46) + t45 * (t41 * t46));
-    let t48 = t35 * t47;
-    let t49 = p[87] - p[85];
-    let t50 = p[88] - p[86];
-    let t51 = t49 * t49 + t50 * t50;
-    let t52 = if 1e-12 > t51 { 1e-12 } else { t51 };
-    let t53 = 1.0 / t52;
-    let t54 = x[9] - p[85];
-    let t55 = x[10] - p[86];
-    let t56 = (t49 * t54 + t50 * t55) / t52;
-    let t57 = -t56;
-    let t58 = t56 - 1.0;
-    let t59: f64 = if t57 < t58 { 1.0 } else { 0.0 };
-    let t60 = if t58 > t57 { t58 } else { t57 };
-    let t61: f64 = if t60 < 0.0 { 1.0 } else { 0.0 };
-    let t62 = t52.sqrt();
-    let t63 = if p[89] != 0.0 { p[143] } else { 0.0 };
-    let t70 = if t61 != 0.0 {
+    let t58 = if t46 != 0.0 { t57 } else { 0.0 };
+    let t59 = if t46 != 0.0 { 0.0 } else { t57 };
+    let t60 = t40 * (t58 - t59);
+    let t61 = 1.0 / t49;
+    let t62 = p[96] * p[96];
+    let t63: f64 = if 0.0 < t62 { 1.0 } else { 0.0 };
+    let t64 = if t63 != 0.0 { 0.0 } else { t50 };
+    let t65 = t61 * (p[92] - p[94]);
+    let t66 = t64 * t65;
+    let t67 = if t63 != 0.0 { t50 } else { 0.0 };
+    let t68 = p[96] * ((t36 * t42 - t37 * t41) / t49);
+    let t69: f64 = if 0.0 < t68 { 1.0 } else { 0.0 };
+    let t70: f64 = if t68 < 0.0 { 1.0 } else { 0.0 };
+    let t71 = t69 - t70;
+    let t72 = p[96] * t65;
+    let t73 = t66 + t66 + p[96] * (t67 * (t71 * t72) + t71 * (t67 * t72));
+    let t74 = t61 * t73;
+    let t75 = p[87] - p[85];
+    let t76 = p[88] - p[86];
+    let t77 = t75 * t75 + t76 * t76;
+    let t78 = if 1e-12 > t77 { 1e-12 } else { t77 };
+    let t79 = 1.0 / t78;
+    let t80 = x[9] - p[85];
+    let t81 = x[10] - p[86];
+    let t82 = (t75 * t80 + t76 * t81) / t78;
+    let t83 = -t82;
+    let t84 = t82 - 1.0;
+    let t85: f64 = if t83 < t84 { 1.0 } else { 0.0 };
+    let t86 = if t84 > t83 { t84 } else { t83 };
+    let t87: f64 = if t86 < 0.0 { 1.0 } else { 0.0 };
+    let t88 = t78.sqrt();
+    let t89 = if p[89] != 0.0 { p[150] } else { 0.0 };
+    let t96 = if t87 != 0.0 {
         0.0
     } else {
-        let t67 = if t61 != 0.0 {
+        let t93 = if t87 != 0.0 {
             0.0
         } else {
-            let t64 = t49 * t53;
-            if t59 != 0.0 { t64 } else { -t64 }
+            let t90 = t75 * t79;
+            if t85 != 0.0 { t90 } else { -t90 }
         };
-        let t68 = t63 * (t62 * t67);
-        t62 * (t68 + t68)
+        let t94 = t89 * (t88 * t93);
+        t88 * (t94 + t94)
     };
-    let t71 = if t59 != 0.0 { t70 } else { 0.0 };
-    let t72 = if t59 != 0.0 { 0.0 } else { t70 };
-    let t73 = t53 * (t71 - t72);
-    let t74 = 1.0 / t62;
-    let t75 = p[90] * p[90];
-    let t76: f64 = if 0.0 < t75 { 1.0 } else { 0.0 };
-    let t77 = if t76 != 0.0 { 0.0 } else { t63 };
-    let t78 = t74 * (p[86] - p[88]);
-    let t79 = t77 * t78;
-    let t80 = if t76 != 0.0 { t63 } else { 0.0 };
-    let t81 = p[90] * ((t49 * t55 - t50 * t54) / t62);
-    let t82: f64 = if 0.0 < t81 { 1.0 } else { 0.0 };
-    let t83: f64 = if t81 < 0.0 { 1.0 } else { 0.0 };
-    let t84 = t82 - t83;
-    let t85 = p[90] * t78;
-    let t86 = t79 + t79 + p[90] * (t80 * (t84 * t85) + t84 * (t80 * t85));
-    let t87 = t74 * t86;
-    let t88 = t10 * t34 + t11 * -t48 + (t49 * t73 + t50 * -t87);
-    let t89 = p[81] - p[79];
-    let t90 = p[82] - p[80];
-    let t91 = t89 * t89 + t90 * t90;
-    let t92 = if 1e-12 > t91 { 1e-12 } else { t91 };
-    let t93 = 1.0 / t92;
-    let t94 = x[9] - p[79];
-    let t95 = x[10] - p[80];
-    let t96 = (t89 * t94 + t90 * t95) / t92;
-    let t97 = -t96;
-    let t98 = t96 - 1.0;
-    let t99: f64 = if t97 < t98 { 1.0 } else { 0.0 };
-    let t100 = if t98 > t97 { t98 } else { t97 };
-    let t101: f64 = if t100 < 0.0 { 1.0 } else { 0.0 };
-    let t102 = t92.sqrt();
-    let t103 = if p[83] != 0.0 { p[142] } else { 0.0 };
-    let t110 = if t101 != 0.0 {
+    let t97 = if t85 != 0.0 { t96 } else { 0.0 };
+    let t98 = if t85 != 0.0 { 0.0 } else { t96 };
+    let t99 = t79 * (t97 - t98);
+    let t100 = 1.0 / t88;
+    let t101 = p[90] * p[90];
+    let t102: f64 = if 0.0 < t101 { 1.0 } else { 0.0 };
+    let t103 = if t102 != 0.0 { 0.0 } else { t89 };
+    let t104 = t100 * (p[86] - p[88]);
+    let t105 = t103 * t104;
+    let t106 = if t102 != 0.0 { t89 } else { 0.0 };
+    let t107 = p[90] * ((t75 * t81 - t76 * t80) / t88);
+    let t108: f64 = if 0.0 < t107 { 1.0 } else { 0.0 };
+    let t109: f64 = if t107 < 0.0 { 1.0 } else { 0.0 };
+    let t110 = t108 - t109;
+    let t111 = p[90] * t104;
+    let t112 = t105 + t105 + p[90] * (t106 * (t110 * t111) + t110 * (t106 * t111));
+    let t113 = t100 * t112;
+    let t114 = t36 * t60 + t37 * -t74 + (t75 * t99 + t76 * -t113);
+    let t115 = p[81] - p[79];
+    let t116 = p[82] - p[80];
+    let t117 = t115 * t115 + t116 * t116;
+    let t118 = if 1e-12 > t117 { 1e-12 } else { t117 };
+    let t119 = 1.0 / t118;
+    let t120 = x[9] - p[79];
+    let t121 = x[10] - p[80];
+    let t122 = (t115 * t120 + t116 * t121) / t118;
+    let t123 = -t122;
+    let t124 = t122 - 1.0;
+    let t125: f64 = if t123 < t124 { 1.0 } else { 0.0 };
+    let t126 = if t124 > t123 { t124 } else { t123 };
+    let t127: f64 = if t126 < 0.0 { 1.0 } else { 0.0 };
+    let t128 = t118.sqrt();
+    let t129 = if p[83] != 0.0 { p[149] } else { 0.0 };
+    let t136 = if t127 != 0.0 {
         0.0
     } else {
-        let t107 = if t101 != 0.0 {
+        let t133 = if t127 != 0.0 {
             0.0
         } else {
-            let t104 = t89 * t93;
-            if t99 != 0.0 { t104 } else { -t104 }
+            let t130 = t115 * t119;
+            if t125 != 0.0 { t130 } else { -t130 }
         };
-        let t108 = t103 * (t102 * t107);
-        t102 * (t108 + t108)
+        let t134 = t129 * (t128 * t133);
+        t128 * (t134 + t134)
     };
-    let t111 = if t99 != 0.0 { t110 } else { 0.0 };
-    let t112 = if t99 != 0.0 { 0.0 } else { t110 };
-    let t113 = t93 * (t111 - t112);
-    let t114 = 1.0 / t102;
-    let t115 = p[84] * p[84];
-    let t116: f64 = if 0.0 < t115 { 1.0 } else { 0.0 };
-    let t117 = if t116 != 0.0 { 0.0 } else { t103 };
-    let t118 = t114 * (p[80] - p[82]);
-    let t119 = t117 * t118;
-    let t120 = if t116 != 0.0 { t103 } else { 0.0 };
-    let t121 = p[84] * ((t89 * t95 - t90 * t94) / t102);
-    let t122: f64 = if 0.0 < t121 { 1.0 } else { 0.0 };
-    let t123: f64 = if t121 < 0.0 { 1.0 } else { 0.0 };
-    let t124 = t122 - t123;
-    let t125 = p[84] * t118;
-    let t126 = t119 + t119 + p[84] * (t120 * (t124 * t125) + t124 * (t120 * t125));
-    let t127 = t114 * t126;
-    let t128 = p[75] - p[73];
-    let t129 = p[76] - p[74];
-    let t130 = t128 * t128 + t129 * t129;
-    let t131 = if 1e-12 > t130 { 1e-12 } else { t130 };
-    let t132 = 1.0 / t131;
-    let t133 = x[9] - p[73];
-    let t134 = x[10] - p[74];
-    let t135 = (t128 * t133 + t129 * t134) / t131;
-    let t136 = -t135;
-    let t137 = t135 - 1.0;
-    let t138: f64 = if t136 < t137 { 1.0 } else { 0.0 };
-    let t139 = if t137 > t136 { t137 } else { t136 };
-    let t140: f64 = if t139 < 0.0 { 1.0 } else { 0.0 };
-    let t141 = t131.sqrt();
-    let t142 = if p[77] != 0.0 { p[141] } else { 0.0 };
-    let t149 = if t140 != 0.0 {
+    let t137 = if t125 != 0.0 { t136 } else { 0.0 };
+    let t138 = if t125 != 0.0 { 0.0 } else { t136 };
+    let t139 = t119 * (t137 - t138);
+    let t140 = 1.0 / t128;
+    let t141 = p[84] * p[84];
+    let t142: f64 = if 0.0 < t141 { 1.0 } else { 0.0 };
+    let t143 = if t142 != 0.0 { 0.0 } else { t129 };
+    let t144 = t140 * (p[80] - p[82]);
+    let t145 = t143 * t144;
+    let t146 = if t142 != 0.0 { t129 } else { 0.0 };
+    let t147 = p[84] * ((t115 * t121 - t116 * t120) / t128);
+    let t148: f64 = if 0.0 < t147 { 1.0 } else { 0.0 };
+    let t149: f64 = if t147 < 0.0 { 1.0 } else { 0.0 };
+    let t150 = t148 - t149;
+    let t151 = p[84] * t144;
+    let t152 = t145 + t145 + p[84] * (t146 * (t150 * t151) + t150 * (t146 * t151));
+    let t153 = t140 * t152;
+    let t154 = p[75] - p[73];
+    let t155 = p[76] - p[74];
+    let t156 = t154 * t154 + t155 * t155;
+    let t157 = if 1e-12 > t156 { 1e-12 } else { t156 };
+    let t158 = 1.0 / t157;
+    let t159 = x[9] - p[73];
+    let t160 = x[10] - p[74];
+    let t161 = (t154 * t159 + t155 * t160) / t157;
+    let t162 = -t161;
+    let t163 = t161 - 1.0;
+    let t164: f64 = if t162 < t163 { 1.0 } else { 0.0 };
+    let t165 = if t163 > t162 { t163 } else { t162 };
+    let t166: f64 = if t165 < 0.0 { 1.0 } else { 0.0 };
+    let t167 = t157.sqrt();
+    let t168 = if p[77] != 0.0 { p[148] } else { 0.0 };
+    let t175 = if t166 != 0.0 {
         0.0
     } else {
-        let t146 = if t140 != 0.0 {
+        let t172 = if t166 != 0.0 {
             0.0
         } else {
-            let t143 = t128 * t132;
-            if t138 != 0.0 { t143 } else { -t143 }
+            let t169 = t154 * t158;
+            if t164 != 0.0 { t169 } else { -t169 }
         };
-        let t147 = t142 * (t141 * t146);
-        t141 * (t147 + t147)
+        let t173 = t168 * (t167 * t172);
+        t167 * (t173 + t173)
     };
-    let t150 = if t138 != 0.0 { t149 } else { 0.0 };
-    let t151 = if t138 != 0.0 { 0.0 } else { t149 };
-    let t152 = t132 * (t150 - t151);
-    let t153 = 1.0 / t141;
-    let t154 = p[78] * p[78];
-    let t155: f64 = if 0.0 < t154 { 1.0 } else { 0.0 };
-    let t156 = if t155 != 0.0 { 0.0 } else { t142 };
-    let t157 = t153 * (p[74] - p[76]);
-    let t158 = t156 * t157;
-    let t159 = if t155 != 0.0 { t142 } else { 0.0 };
-    let t160 = p[78] * ((t128 * t134 - t129 * t133) / t141);
-    let t161: f64 = if 0.0 < t160 { 1.0 } else { 0.0 };
-    let t162: f64 = if t160 < 0.0 { 1.0 } else { 0.0 };
-    let t163 = t161 - t162;
-    let t164 = p[78] * t157;
-    let t165 = t158 + t158 + p[78] * (t159 * (t163 * t164) + t163 * (t159 * t164));
-    let t166 = t153 * t165;
-    let t167 = t88 + (t89 * t113 + t90 * -t127) + (t128 * t152 + t129 * -t166);
-    let t168 = p[69] - p[67];
-    let t169 = p[70] - p[68];
-    let t170 = t168 * t168 + t169 * t169;
-    let t171 = if 1e-12 > t170 { 1e-12 } else { t170 };
-    let t172 = 1.0 / t171;
-    let t173 = x[9] - p[67];
-    let t174 = x[10] - p[68];
-    let t175 = (t168 * t173 + t169 * t174) / t171;
-    let t176 = -t175;
-    let t177 = t175 - 1.0;
-    let t178: f64 = if t176 < t177 { 1.0 } else { 0.0 };
-    let t179 = if t177 > t176 { t177 } else { t176 };
-    let t180: f64 = if t179 < 0.0 { 1.0 } else { 0.0 };
-    let t181 = t171.sqrt();
-    let t182 = if p[71] != 0.0 { p[140] } else { 0.0 };
-    let t189 = if t180 != 0.0 {
+    let t176 = if t164 != 0.0 { t175 } else { 0.0 };
+    let t177 = if t164 != 0.0 { 0.0 } else { t175 };
+    let t178 = t158 * (t176 - t177);
+    let t179 = 1.0 / t167;
+    let t180 = p[78] * p[78];
+    let t181: f64 = if 0.0 < t180 { 1.0 } else { 0.0 };
+    let t182 = if t181 != 0.0 { 0.0 } else { t168 };
+    let t183 = t179 * (p[74] - p[76]);
+    let t184 = t182 * t183;
+    let t185 = if t181 != 0.0 { t168 } else { 0.0 };
+    let t186 = p[78] * ((t154 * t160 - t155 * t159) / t167);
+    let t187: f64 = if 0.0 < t186 { 1.0 } else { 0.0 };
+    let t188: f64 = if t186 < 0.0 { 1.0 } else { 0.0 };
+    let t189 = t187 - t188;
+    let t190 = p[78] * t183;
+    let t191 = t184 + t184 + p[78] * (t185 * (t189 * t190) + t189 * (t185 * t190));
+    let t192 = t179 * t191;
+    let t193 = t114 + (t115 * t139 + t116 * -t153) + (t154 * t178 + t155 * -t192);
+    let t194 = p[69] - p[67];
+    let t195 = p[70] - p[68];
+    let t196 = t194 * t194 + t195 * t195;
+    let t197 = if 1e-12 > t196 { 1e-12 } else { t196 };
+    let t198 = 1.0 / t197;
+    let t199 = x[9] - p[67];
+    let t200 = x[10] - p[68];
+    let t201 = (t194 * t199 + t195 * t200) / t197;
+    let t202 = -t201;
+    let t203 = t201 - 1.0;
+    let t204: f64 = if t202 < t203 { 1.0 } else { 0.0 };
+    let t205 = if t203 > t202 { t203 } else { t202 };
+    let t206: f64 = if t205 < 0.0 { 1.0 } else { 0.0 };
+    let t207 = t197.sqrt();
+    let t208 = if p[71] != 0.0 { p[147] } else { 0.0 };
+    let t215 = if t206 != 0.0 {
         0.0
     } else {
-        let t186 = if t180 != 0.0 {
+        let t212 = if t206 != 0.0 {
             0.0
         } else {
-            let t183 = t168 * t172;
-            if t178 != 0.0 { t183 } else { -t183 }
+            let t209 = t194 * t198;
+            if t204 != 0.0 { t209 } else { -t209 }
         };
-        let t187 = t182 * (t181 * t186);
-        t181 * (t187 + t187)
+        let t213 = t208 * (t207 * t212);
+        t207 * (t213 + t213)
     };
-    let t190 = if t178 != 0.0 { t189 } else { 0.0 };
-    let t191 = if t178 != 0.0 { 0.0 } else { t189 };
-    let t192 = t172 * (t190 - t191);
-    let t193 = 1.0 / t181;
-    let t194 = p[72] * p[72];
-    let t195: f64 = if 0.0 < t194 { 1.0 } else { 0.0 };
-    let t196 = if t195 != 0.0 { 0.0 } else { t182 };
-    let t197 = t193 * (p[68] - p[70]);
-    let t198 = t196 * t197;
-    let t199 = if t195 != 0.0 { t182 } else { 0.0 };
-    let t200 = p[72] * ((t168 * t174 - t169 * t173) / t181);
-    let t201: f64 = if 0.0 < t200 { 1.0 } else { 0.0 };
-    let t202: f64 = if t200 < 0.0 { 1.0 } else { 0.0 };
-    let t203 = t201 - t202;
-    let t204 = p[72] * t197;
-    let t205 = t198 + t198 + p[72] * (t199 * (t203 * t204) + t203 * (t199 * t204));
-    let t206 = t193 * t205;
-    let t207 = p[63] - p[61];
-    let t208 = p[64] - p[62];
-    let t209 = t207 * t207 + t208 * t208;
-    let t210 = if 1e-12 > t209 { 1e-12 } else { t209 };
-    let t211 = 1.0 / t210;
-    let t212 = x[9] - p[61];
-    let t213 = x[10] - p[62];
-    let t214 = (t207 * t212 + t208 * t213) / t210;
-    let t215 = -t214;
-    let t216 = t214 - 1.0;
-    let t217: f64 = if t215 < t216 { 1.0 } else { 0.0 };
-    let t218 = if t216 > t215 { t216 } else { t215 };
-    let t219: f64 = if t218 < 0.0 { 1.0 } else { 0.0 };
-    let t220 = t210.sqrt();
-    let t221 = if p[65] != 0.0 { p[139] } else { 0.0 };
-    let t228 = if t219 != 0.0 {
+    let t216 = if t204 != 0.0 { t215 } else { 0.0 };
+    let t217 = if t204 != 0.0 { 0.0 } else { t215 };
+    let t218 = t198 * (t216 - t217);
+    let t219 = 1.0 / t207;
+    let t220 = p[72] * p[72];
+    let t221: f64 = if 0.0 < t220 { 1.0 } else { 0.0 };
+    let t222 = if t221 != 0.0 { 0.0 } else { t208 };
+    let t223 = t219 * (p[68] - p[70]);
+    let t224 = t222 * t223;
+    let t225 = if t221 != 0.0 { t208 } else { 0.0 };
+    let t226 = p[72] * ((t194 * t200 - t195 * t199) / t207);
+    let t227: f64 = if 0.0 < t226 { 1.0 } else { 0.0 };
+    let t228: f64 = if t226 < 0.0 { 1.0 } else { 0.0 };
+    let t229 = t227 - t228;
+    let t230 = p[72] * t223;
+    let t231 = t224 + t224 + p[72] * (t225 * (t229 * t230) + t229 * (t225 * t230));
+    let t232 = t219 * t231;
+    let t233 = p[63] - p[61];
+    let t234 = p[64] - p[62];
+    let t235 = t233 * t233 + t234 * t234;
+    let t236 = if 1e-12 > t235 { 1e-12 } else { t235 };
+    let t237 = 1.0 / t236;
+    let t238 = x[9] - p[61];
+    let t239 = x[10] - p[62];
+    let t240 = (t233 * t238 + t234 * t239) / t236;
+    let t241 = -t240;
+    let t242 = t240 - 1.0;
+    let t243: f64 = if t241 < t242 { 1.0 } else { 0.0 };
+    let t244 = if t242 > t241 { t242 } else { t241 };
+    let t245: f64 = if t244 < 0.0 { 1.0 } else { 0.0 };
+    let t246 = t236.sqrt();
+    let t247 = if p[65] != 0.0 { p[146] } else { 0.0 };
+    let t254 = if t245 != 0.0 {
         0.0
     } else {
-        let t225 = if t219 != 0.0 {
+        let t251 = if t245 != 0.0 {
             0.0
         } else {
-            let t222 = t207 * t211;
-            if t217 != 0.0 { t222 } else { -t222 }
+            let t248 = t233 * t237;
+            if t243 != 0.0 { t248 } else { -t248 }
         };
-        let t226 = t221 * (t220 * t225);
-        t220 * (t226 + t226)
+        let t252 = t247 * (t246 * t251);
+        t246 * (t252 + t252)
     };
-    let t229 = if t217 != 0.0 { t228 } else { 0.0 };
-    let t230 = if t217 != 0.0 { 0.0 } else { t228 };
-    let t231 = t211 * (t229 - t230);
-    let t232 = 1.0 / t220;
-    let t233 = p[66] * p[66];
-    let t234: f64 = if 0.0 < t233 { 1.0 } else { 0.0 };
-    let t235 = if t234 != 0.0 { 0.0 } else { t221 };
-    let t236 = t232 * (p[62] - p[64]);
-    let t237 = t235 * t236;
-    let t238 = if t234 != 0.0 { t221 } else { 0.0 };
-    let t239 = p[66] * ((t207 * t213 - t208 * t212) / t220);
-    let t240: f64 = if 0.0 < t239 { 1.0 } else { 0.0 };
-    let t241: f64 = if t239 < 0.0 { 1.0 } else { 0.0 };
-    let t242 = t240 - t241;
-    let t243 = p[66] * t236;
-    let t244 = t237 + t237 + p[66] * (t238 * (t242 * t243) + t242 * (t238 * t243));
-    let t245 = t232 * t244;
-    let t246 = t167 + (t168 * t192 + t169 * -t206) + (t207 * t231 + t208 * -t245);
-    let t247 = p[57] - p[55];
-    let t248 = p[58] - p[56];
-    let t249 = t247 * t247 + t248 * t248;
-    let t250 = if 1e-12 > t249 { 1e-12 } else { t249 };
-    let t251 = 1.0 / t250;
-    let t252 = x[9] - p[55];
-    let t253 = x[10] - p[56];
-    let t254 = (t247 * t252 + t248 * t253) / t250;
-    let t255 = -t254;
-    let t256 = t254 - 1.0;
-    let t257: f64 = if t255 < t256 { 1.0 } else { 0.0 };
-    let t258 = if t256 > t255 { t256 } else { t255 };
-    let t259: f64 = if t258 < 0.0 { 1.0 } else { 0.0 };
-    let t260 = t250.sqrt();
-    let t261 = if p[59] != 0.0 { p[138] } else { 0.0 };
-    let t268 = if t259 != 0.0 {
+    let t255 = if t243 != 0.0 { t254 } else { 0.0 };
+    let t256 = if t243 != 0.0 { 0.0 } else { t254 };
+    let t257 = t237 * (t255 - t256);
+    let t258 = 1.0 / t246;
+    let t259 = p[66] * p[66];
+    let t260: f64 = if 0.0 < t259 { 1.0 } else { 0.0 };
+    let t261 = if t260 != 0.0 { 0.0 } else { t247 };
+    let t262 = t258 * (p[62] - p[64]);
+    let t263 = t261 * t262;
+    let t264 = if t260 != 0.0 { t247 } else { 0.0 };
+    let t265 = p[66] * ((t233 * t239 - t234 * t238) / t246);
+    let t266: f64 = if 0.0 < t265 { 1.0 } else { 0.0 };
+    let t267: f64 = if t265 < 0.0 { 1.0 } else { 0.0 };
+    let t268 = t266 - t267;
+    let t269 = p[66] * t262;
+    let t270 = t263 + t263 + p[66] * (t264 * (t268 * t269) + t268 * (t264 * t269));
+    let t271 = t258 * t270;
+    let t272 = t193 + (t194 * t218 + t195 * -t232) + (t233 * t257 + t234 * -t271);
+    let t273 = p[57] - p[55];
+    let t274 = p[58] - p[56];
+    let t275 = t273 * t273 + t274 * t274;
+    let t276 = if 1e-12 > t275 { 1e-12 } else { t275 };
+    let t277 = 1.0 / t276;
+    let t278 = x[9] - p[55];
+    let t279 = x[10] - p[56];
+    let t280 = (t273 * t278 + t274 * t279) / t276;
+    let t281 = -t280;
+    let t282 = t280 - 1.0;
+    let t283: f64 = if t281 < t282 { 1.0 } else { 0.0 };
+    let t284 = if t282 > t281 { t282 } else { t281 };
+    let t285: f64 = if t284 < 0.0 { 1.0 } else { 0.0 };
+    let t286 = t276.sqrt();
+    let t287 = if p[59] != 0.0 { p[145] } else { 0.0 };
+    let t294 = if t285 != 0.0 {
         0.0
     } else {
-        let t265 = if t259 != 0.0 {
+        let t291 = if t285 != 0.0 {
             0.0
         } else {
-            let t262 = t247 * t251;
-            if t257 != 0.0 { t262 } else { -t262 }
+            let t288 = t273 * t277;
+            if t283 != 0.0 { t288 } else { -t288 }
         };
-        let t266 = t261 * (t260 * t265);
-        t260 * (t266 + t266)
+        let t292 = t287 * (t286 * t291);
+        t286 * (t292 + t292)
     };
-    let t269 = if t257 != 0.0 { t268 } else { 0.0 };
-    let t270 = if t257 != 0.0 { 0.0 } else { t268 };
-    let t271 = t251 * (t269 - t270);
-    let t272 = 1.0 / t260;
-    let t273 = p[60] * p[60];
-    let t274: f64 = if 0.0 < t273 { 1.0 } else { 0.0 };
-    let t275 = if t274 != 0.0 { 0.0 } else { t261 };
-    let t276 = t272 * (p[56] - p[58]);
-    let t277 = t275 * t276;
-    let t278 = if t274 != 0.0 { t261 } else { 0.0 };
-    let t279 = p[60] * ((t247 * t253 - t248 * t252) / t260);
-    let t280: f64 = if 0.0 < t279 { 1.0 } else { 0.0 };
-    let t281: f64 = if t279 < 0.0 { 1.0 } else { 0.0 };
-    let t282 = t280 - t281;
-    let t283 = p[60] * t276;
-    let t284 = t277 + t277 + p[60] * (t278 * (t282 * t283) + t282 * (t278 * t283));
-    let t285 = t272 * t284;
-    let t286 = p[51] - p[49];
-    let t287 = p[52] - p[50];
-    let t288 = t286 * t286 + t287 * t287;
-    let t289 = if 1e-12 > t288 { 1e-12 } else { t288 };
-    let t290 = 1.0 / t289;
-    let t291 = x[9] - p[49];
-    let t292 = x[10] - p[50];
-    let t293 = (t286 * t291 + t287 * t292) / t289;
-    let t294 = -t293;
-    let t295 = t293 - 1.0;
-    let t296: f64 = if t294 < t295 { 1.0 } else { 0.0 };
-    let t297 = if t295 > t294 { t295 } else { t294 };
-    let t298: f64 = if t297 < 0.0 { 1.0 } else { 0.0 };
-    let t299 = t289.sqrt();
-    let t300 = if p[53] != 0.0 { p[137] } else { 0.0 };
-    let t307 = if t298 != 0.0 {
+    let t295 = if t283 != 0.0 { t294 } else { 0.0 };
+    let t296 = if t283 != 0.0 { 0.0 } else { t294 };
+    let t297 = t277 * (t295 - t296);
+    let t298 = 1.0 / t286;
+    let t299 = p[60] * p[60];
+    let t300: f64 = if 0.0 < t299 { 1.0 } else { 0.0 };
+    let t301 = if t300 != 0.0 { 0.0 } else { t287 };
+    let t302 = t298 * (p[56] - p[58]);
+    let t303 = t301 * t302;
+    let t304 = if t300 != 0.0 { t287 } else { 0.0 };
+    let t305 = p[60] * ((t273 * t279 - t274 * t278) / t286);
+    let t306: f64 = if 0.0 < t305 { 1.0 } else { 0.0 };
+    let t307: f64 = if t305 < 0.0 { 1.0 } else { 0.0 };
+    let t308 = t306 - t307;
+    let t309 = p[60] * t302;
+    let t310 = t303 + t303 + p[60] * (t304 * (t308 * t309) + t308 * (t304 * t309));
+    let t311 = t298 * t310;
+    let t312 = p[51] - p[49];
+    let t313 = p[52] - p[50];
+    let t314 = t312 * t312 + t313 * t313;
+    let t315 = if 1e-12 > t314 { 1e-12 } else { t314 };
+    let t316 = 1.0 / t315;
+    let t317 = x[9] - p[49];
+    let t318 = x[10] - p[50];
+    let t319 = (t312 * t317 + t313 * t318) / t315;
+    let t320 = -t319;
+    let t321 = t319 - 1.0;
+    let t322: f64 = if t320 < t321 { 1.0 } else { 0.0 };
+    let t323 = if t321 > t320 { t321 } else { t320 };
+    let t324: f64 = if t323 < 0.0 { 1.0 } else { 0.0 };
+    let t325 = t315.sqrt();
+    let t326 = if p[53] != 0.0 { p[144] } else { 0.0 };
+    let t333 = if t324 != 0.0 {
         0.0
     } else {
-        let t304 = if t298 != 0.0 {
+        let t330 = if t324 != 0.0 {
             0.0
         } else {
-            let t301 = t286 * t290;
-            if t296 != 0.0 { t301 } else { -t301 }
+            let t327 = t312 * t316;
+            if t322 != 0.0 { t327 } else { -t327 }
         };
-        let t305 = t300 * (t299 * t304);
-        t299 * (t305 + t305)
+        let t331 = t326 * (t325 * t330);
+        t325 * (t331 + t331)
     };
-    let t308 = if t296 != 0.0 { t307 } else { 0.0 };
-    let t309 = if t296 != 0.0 { 0.0 } else { t307 };
-    let t310 = t290 * (t308 - t309);
-    let t311 = 1.0 / t299;
-    let t312 = p[54] * p[54];
-    let t313: f64 = if 0.0 < t312 { 1.0 } else { 0.0 };
-    let t314 = if t313 != 0.0 { 0.0 } else { t300 };
-    let t315 = t311 * (p[50] - p[52]);
-    let t316 = t314 * t315;
-    let t317 = if t313 != 0.0 { t300 } else { 0.0 };
-    let t318 = p[54] * ((t286 * t292 - t287 * t291) / t299);
-    let t319: f64 = if 0.0 < t318 { 1.0 } else { 0.0 };
-    let t320: f64 = if t318 < 0.0 { 1.0 } else { 0.0 };
-    let t321 = t319 - t320;
-    let t322 = p[54] * t315;
-    let t323 = t316 + t316 + p[54] * (t317 * (t321 * t322) + t321 * (t317 * t322));
-    let t324 = t311 * t323;
-    let t325 = t246 + (t247 * t271 + t248 * -t285) + (t286 * t310 + t287 * -t324);
-    let t326 = if p[48] != 0.0 { p[136] } else { 0.0 };
-    let t327 = t326 + t326;
-    let t328 = if p[42] != 0.0 { p[135] } else { 0.0 };
-    let t329 = t328 + t328;
-    let t330 = if p[36] != 0.0 { p[134] } else { 0.0 };
-    let t331 = t330 + t330;
-    let t332 = if p[30] != 0.0 { p[133] } else { 0.0 };
-    let t333 = t332 + t332;
-    let t334 = if p[24] != 0.0 { p[132] } else { 0.0 };
-    let t335 = t334 + t334;
-    out[17] = t335;
-    out[18] = t335;
-    let t336 = if p[15] != 0.0 { p[131] } else { 0.0 };
-    let t337 = t336 + t336;
-    out[15] = t337;
-    out[16] = t337;
-    let t338 = p[121] * p[123];
-    let t339 = t338 + t338;
-    out[5] = t325 + t327 + t329 + t331 + t333 + t335 + t337 + t339;
-    let t340 = t11 * t34 + t10 * t48 + (t50 * t73 + t49 * t87);
-    let t341 = t340 + (t90 * t113 + t89 * t127) + (t129 * t152 + t128 * t166);
-    let t342 = t341 + (t169 * t192 + t168 * t206) + (t208 * t231 + t207 * t245);
-    out[6] = t342 + (t248 * t271 + t247 * t285) + (t287 * t310 + t286 * t324);
-    let t343 = -t337;
-    out[7] = t343;
-    out[10] = t343;
-    let t344 = -t335;
-    out[8] = t344;
-    out[11] = t344;
-    let t351 = if t22 != 0.0 {
+    let t334 = if t322 != 0.0 { t333 } else { 0.0 };
+    let t335 = if t322 != 0.0 { 0.0 } else { t333 };
+    let t336 = t316 * (t334 - t335);
+    let t337 = 1.0 / t325;
+    let t338 = p[54] * p[54];
+    let t339: f64 = if 0.0 < t338 { 1.0 } else { 0.0 };
+    let t340 = if t339 != 0.0 { 0.0 } else { t326 };
+    let t341 = t337 * (p[50] - p[52]);
+    let t342 = t340 * t341;
+    let t343 = if t339 != 0.0 { t326 } else { 0.0 };
+    let t344 = p[54] * ((t312 * t318 - t313 * t317) / t325);
+    let t345: f64 = if 0.0 < t344 { 1.0 } else { 0.0 };
+    let t346: f64 = if t344 < 0.0 { 1.0 } else { 0.0 };
+    let t347 = t345 - t346;
+    let t348 = p[54] * t341;
+    let t349 = t342 + t342 + p[54] * (t343 * (t347 * t348) + t347 * (t343 * t348));
+    let t350 = t337 * t349;
+    let t351 = t272 + (t273 * t297 + t274 * -t311) + (t312 * t336 + t313 * -t350);
+    let t352 = if p[48] != 0.0 { p[142] } else { 0.0 };
+    let t353 = t352 + t352;
+    let t354 = if p[42] != 0.0 { p[140] } else { 0.0 };
+    let t355 = t354 + t354;
+    let t356 = if p[36] != 0.0 { p[138] } else { 0.0 };
+    let t357 = t356 + t356;
+    let t358 = if p[30] != 0.0 { p[136] } else { 0.0 };
+    let t359 = t358 + t358;
+    let t360 = if p[24] != 0.0 { p[134] } else { 0.0 };
+    let t361 = t360 + t360;
+    let t362 = if p[15] != 0.0 { p[132] } else { 0.0 };
+    let t363 = t362 + t362;
+    let t364 = t351 + t353 + t355 + t357 + t359 + t361 + t21 + t363;
+    let t365 = p[122] * p[124];
+    let t366 = t365 + t365;
+    out[17] = t364 + t366;
+    let t367 = t37 * t60 + t36 * t74 + (t76 * t99 + t75 * t113);
+    let t368 = t367 + (t116 * t139 + t115 * t153) + (t155 * t178 + t154 * t192);
+    let t369 = t368 + (t195 * t218 + t194 * t232) + (t234 * t257 + t233 * t271);
+    out[18] = t369 + (t274 * t297 + t273 * t311) + (t313 * t336 + t312 * t350);
+    let t370 = t22 - t363;
+    out[19] = t370;
+    out[24] = t370;
+    let t371 = t24 - t361;
+    out[21] = t371;
+    out[26] = t371;
+    let t378 = if t48 != 0.0 {
         0.0
     } else {
-        let t348 = if t22 != 0.0 {
+        let t375 = if t48 != 0.0 {
             0.0
         } else {
-            let t345 = t11 * t14;
-            if t20 != 0.0 { t345 } else { -t345 }
+            let t372 = t37 * t40;
+            if t46 != 0.0 { t372 } else { -t372 }
         };
-        let t349 = t24 * (t23 * t348);
-        t23 * (t349 + t349)
+        let t376 = t50 * (t49 * t375);
+        t49 * (t376 + t376)
     };
-    let t352 = if t20 != 0.0 { t351 } else { 0.0 };
-    let t353 = if t20 != 0.0 { 0.0 } else { t351 };
-    let t354 = t10 * t35;
-    let t355 = t38 * t354;
-    let t356 = p[96] * t354;
-    let t357 = t355 + t355 + p[96] * (t41 * (t45 * t356) + t45 * (t41 * t356));
-    let t364 = if t61 != 0.0 {
+    let t379 = if t46 != 0.0 { t378 } else { 0.0 };
+    let t380 = if t46 != 0.0 { 0.0 } else { t378 };
+    let t381 = t36 * t61;
+    let t382 = t64 * t381;
+    let t383 = p[96] * t381;
+    let t384 = t382 + t382 + p[96] * (t67 * (t71 * t383) + t71 * (t67 * t383));
+    let t391 = if t87 != 0.0 {
         0.0
     } else {
-        let t361 = if t61 != 0.0 {
+        let t388 = if t87 != 0.0 {
             0.0
         } else {
-            let t358 = t50 * t53;
-            if t59 != 0.0 { t358 } else { -t358 }
+            let t385 = t76 * t79;
+            if t85 != 0.0 { t385 } else { -t385 }
         };
-        let t362 = t63 * (t62 * t361);
-        t62 * (t362 + t362)
+        let t389 = t89 * (t88 * t388);
+        t88 * (t389 + t389)
     };
-    let t365 = if t59 != 0.0 { t364 } else { 0.0 };
-    let t366 = if t59 != 0.0 { 0.0 } else { t364 };
-    let t367 = t49 * t74;
-    let t368 = t77 * t367;
-    let t369 = p[90] * t367;
-    let t370 = t368 + t368 + p[90] * (t80 * (t84 * t369) + t84 * (t80 * t369));
-    let t371 = t11 * (t14 * (t352 - t353)) + t10 * (t35 * t357)
-        + (t50 * (t53 * (t365 - t366)) + t49 * (t74 * t370));
-    let t378 = if t101 != 0.0 {
+    let t392 = if t85 != 0.0 { t391 } else { 0.0 };
+    let t393 = if t85 != 0.0 { 0.0 } else { t391 };
+    let t394 = t75 * t100;
+    let t395 = t103 * t394;
+    let t396 = p[90] * t394;
+    let t397 = t395 + t395 + p[90] * (t106 * (t110 * t396) + t110 * (t106 * t396));
+    let t398 = t37 * (t40 * (t379 - t380)) + t36 * (t61 * t384)
+        + (t76 * (t79 * (t392 - t393)) + t75 * (t100 * t397));
+    let t405 = if t127 != 0.0 {
         0.0
     } else {
-        let t375 = if t101 != 0.0 {
+        let t402 = if t127 != 0.0 {
             0.0
         } else {
-            let t372 = t90 * t93;
-            if t99 != 0.0 { t372 } else { -t372 }
+            let t399 = t116 * t119;
+            if t125 != 0.0 { t399 } else { -t399 }
         };
-        let t376 = t103 * (t102 * t375);
-        t102 * (t376 + t376)
+        let t403 = t129 * (t128 * t402);
+        t128 * (t403 + t403)
     };
-    let t379 = if t99 != 0.0 { t378 } else { 0.0 };
-    let t380 = if t99 != 0.0 { 0.0 } else { t378 };
-    let t381 = t89 * t114;
-    let t382 = t117 * t381;
-    let t383 = p[84] * t381;
-    let t384 = t382 + t382 + p[84] * (t120 * (t124 * t383) + t124 * (t120 * t383));
-    let t385 = t371 + (t90 * (t93 * (t379 - t380)) + t89 * (t114 * t384));
-    let t392 = if t140 != 0.0 {
+    let t406 = if t125 != 0.0 { t405 } else { 0.0 };
+    let t407 = if t125 != 0.0 { 0.0 } else { t405 };
+    let t408 = t115 * t140;
+    let t409 = t143 * t408;
+    let t410 = p[84] * t408;
+    let t411 = t409 + t409 + p[84] * (t146 * (t150 * t410) + t150 * (t146 * t410));
+    let t412 = t398 + (t116 * (t119 * (t406 - t407)) + t115 * (t140 * t411));
+    let t419 = if t166 != 0.0 {
         0.0
     } else {
-        let t389 = if t140 != 0.0 {
+        let t416 = if t166 != 0.0 {
             0.0
         } else {
-            let t386 = t129 * t132;
-            if t138 != 0.0 { t386 } else { -t386 }
+            let t413 = t155 * t158;
+            if t164 != 0.0 { t413 } else { -t413 }
         };
-        let t390 = t142 * (t141 * t389);
-        t141 * (t390 + t390)
+        let t417 = t168 * (t167 * t416);
+        t167 * (t417 + t417)
     };
-    let t393 = if t138 != 0.0 { t392 } else { 0.0 };
-    let t394 = if t138 != 0.0 { 0.0 } else { t392 };
-    let t395 = t128 * t153;
-    let t396 = t156 * t395;
-    let t397 = p[78] * t395;
-    let t398 = t396 + t396 + p[78] * (t159 * (t163 * t397) + t163 * (t159 * t397));
-    let t399 = t385 + (t129 * (t132 * (t393 - t394)) + t128 * (t153 * t398));
-    let t406 = if t180 != 0.0 {
+    let t420 = if t164 != 0.0 { t419 } else { 0.0 };
+    let t421 = if t164 != 0.0 { 0.0 } else { t419 };
+    let t422 = t154 * t179;
+    let t423 = t182 * t422;
+    let t424 = p[78] * t422;
+    let t425 = t423 + t423 + p[78] * (t185 * (t189 * t424) + t189 * (t185 * t424));
+    let t426 = t412 + (t155 * (t158 * (t420 - t421)) + t154 * (t179 * t425));
+    let t433 = if t206 != 0.0 {
         0.0
     } else {
-        let t403 = if t180 != 0.0 {
+        let t430 = if t206 != 0.0 {
             0.0
         } else {
-            let t400 = t169 * t172;
-            if t178 != 0.0 { t400 } else { -t400 }
+            let t427 = t195 * t198;
+            if t204 != 0.0 { t427 } else { -t427 }
         };
-        let t404 = t182 * (t181 * t403);
-        t181 * (t404 + t404)
+        let t431 = t208 * (t207 * t430);
+        t207 * (t431 + t431)
     };
-    let t407 = if t178 != 0.0 { t406 } else { 0.0 };
-    let t408 = if t178 != 0.0 { 0.0 } else { t406 };
-    let t409 = t168 * t193;
-    let t410 = t196 * t409;
-    let t411 = p[72] * t409;
-    let t412 = t410 + t410 + p[72] * (t199 * (t203 * t411) + t203 * (t199 * t411));
-    let t413 = t399 + (t169 * (t172 * (t407 - t408)) + t168 * (t193 * t412));
-    let t420 = if t219 != 0.0 {
+    let t434 = if t204 != 0.0 { t433 } else { 0.0 };
+    let t435 = if t204 != 0.0 { 0.0 } else { t433 };
+    let t436 = t194 * t219;
+    let t437 = t222 * t436;
+    let t438 = p[72] * t436;
+    let t439 = t437 + t437 + p[72] * (t225 * (t229 * t438) + t229 * (t225 * t438));
+    let t440 = t426 + (t195 * (t198 * (t434 - t435)) + t194 * (t219 * t439));
+    let t447 = if t245 != 0.0 {
         0.0
     } else {
-        let t417 = if t219 != 0.0 {
+        let t444 = if t245 != 0.0 {
             0.0
         } else {
-            let t414 = t208 * t211;
-            if t217 != 0.0 { t414 } else { -t414 }
+            let t441 = t234 * t237;
+            if t243 != 0.0 { t441 } else { -t441 }
         };
-        let t418 = t221 * (t220 * t417);
-        t220 * (t418 + t418)
+        let t445 = t247 * (t246 * t444);
+        t246 * (t445 + t445)
     };
-    let t421 = if t217 != 0.0 { t420 } else { 0.0 };
-    let t422 = if t217 != 0.0 { 0.0 } else { t420 };
-    let t423 = t207 * t232;
-    let t424 = t235 * t423;
-    let t425 = p[66] * t423;
-    let t426 = t424 + t424 + p[66] * (t238 * (t242 * t425) + t242 * (t238 * t425));
-    let t427 = t413 + (t208 * (t211 * (t421 - t422)) + t207 * (t232 * t426));
-    let t434 = if t259 != 0.0 {
+    let t448 = if t243 != 0.0 { t447 } else { 0.0 };
+    let t449 = if t243 != 0.0 { 0.0 } else { t447 };
+    let t450 = t233 * t258;
+    let t451 = t261 * t450;
+    let t452 = p[66] * t450;
+    let t453 = t451 + t451 + p[66] * (t264 * (t268 * t452) + t268 * (t264 * t452));
+    let t454 = t440 + (t234 * (t237 * (t448 - t449)) + t233 * (t258 * t453));
+    let t461 = if t285 != 0.0 {
         0.0
     } else {
-        let t431 = if t259 != 0.0 {
+        let t458 = if t285 != 0.0 {
             0.0
         } else {
-            let t428 = t248 * t251;
-            if t257 != 0.0 { t428 } else { -t428 }
+            let t455 = t274 * t277;
+            if t283 != 0.0 { t455 } else { -t455 }
         };
-        let t432 = t261 * (t260 * t431);
-        t260 * (t432 + t432)
+        let t459 = t287 * (t286 * t458);
+        t286 * (t459 + t459)
     };
-    let t435 = if t257 != 0.0 { t434 } else { 0.0 };
-    let t436 = if t257 != 0.0 { 0.0 } else { t434 };
-    let t437 = t247 * t272;
-    let t438 = t275 * t437;
-    let t439 = p[60] * t437;
-    let t440 = t438 + t438 + p[60] * (t278 * (t282 * t439) + t282 * (t278 * t439));
-    let t441 = t427 + (t248 * (t251 * (t435 - t436)) + t247 * (t272 * t440));
-    let t448 = if t298 != 0.0 {
+    let t462 = if t283 != 0.0 { t461 } else { 0.0 };
+    let t463 = if t283 != 0.0 { 0.0 } else { t461 };
+    let t464 = t273 * t298;
+    let t465 = t301 * t464;
+    let t466 = p[60] * t464;
+    let t467 = t465 + t465 + p[60] * (t304 * (t308 * t466) + t308 * (t304 * t466));
+    let t468 = t454 + (t274 * (t277 * (t462 - t463)) + t273 * (t298 * t467));
+    let t475 = if t324 != 0.0 {
         0.0
     } else {
-        let t445 = if t298 != 0.0 {
+        let t472 = if t324 != 0.0 {
             0.0
         } else {
-            let t442 = t287 * t290;
-            if t296 != 0.0 { t442 } else { -t442 }
+            let t469 = t313 * t316;
+            if t322 != 0.0 { t469 } else { -t469 }
         };
-        let t446 = t300 * (t299 * t445);
-        t299 * (t446 + t446)
+        let t473 = t326 * (t325 * t472);
+        t325 * (t473 + t473)
     };
-    let t449 = if t296 != 0.0 { t448 } else { 0.0 };
-    let t450 = if t296 != 0.0 { 0.0 } else { t448 };
-    let t451 = t286 * t311;
-    let t452 = t314 * t451;
-    let t453 = p[54] * t451;
-    let t454 = t452 + t452 + p[54] * (t317 * (t321 * t453) + t321 * (t317 * t453));
-    let t455 = t441 + (t287 * (t290 * (t449 - t450)) + t286 * (t311 * t454));
-    out[9] = t455 + t327 + t329 + t331 + t333 + t335 + t337 + t339;
-    let t456 = p[114] * p[123];
-    out[12] = t456 + t456;
-    let t457 = p[113] * p[123];
-    out[13] = t457 + t457;
-    let t458 = p[115] * p[123];
-    out[14] = t458 + t458;
-    let t459 = p[117] * p[123];
-    let t460 = t459 + t459;
-    out[19] = t460;
-    out[20] = t460;
-    out[21] = t460;
-    out[22] = t460;
-    out[23] = t460;
-    out[24] = t460;
-    out[25] = t460;
-    out[26] = t460;
-    out[27] = t460;
-    out[28] = t460;
-    out[29] = t460;
-    out[30] = t460;
-    out[31] = t460;
-    out[32] = t460;
+    let t476 = if t322 != 0.0 { t475 } else { 0.0 };
+    let t477 = if t322 != 0.0 { 0.0 } else { t475 };
+    let t478 = t312 * t337;
+    let t479 = t340 * t478;
+    let t480 = p[54] * t478;
+    let t481 = t479 + t479 + p[54] * (t343 * (t347 * t480) + t347 * (t343 * t480));
+    let t482 = t468 + (t313 * (t316 * (t476 - t477)) + t312 * (t337 * t481));
+    let t483 = t482 + t353 + t355 + t357 + t359 + t361 + t21 + t363;
+    out[23] = t483 + t366;
+    let t484 = p[115] * p[124];
+    out[28] = t484 + t484;
+    let t485 = p[114] * p[124];
+    out[29] = t485 + t485;
+    let t486 = p[116] * p[124];
+    out[30] = t486 + t486;
+    let t487 = t18 + t18 + t363;
+    out[31] = t487;
+    out[33] = t487;
+    let t488 = 0.125 * (-t18 - t18);
+    out[32] = t488;
+    out[34] = t488;
+    let t489 = 0.125 * t18;
+    let t490 = 0.125 * (t489 + t489);
+    out[35] = t490;
+    out[36] = t490;
+    let t491 = t14 + t14 + t361;
+    out[37] = t491;
+    out[39] = t491;
+    let t492 = 0.125 * (-t14 - t14);
+    out[38] = t492;
+    out[40] = t492;
+    let t493 = 0.125 * t14;
+    let t494 = 0.125 * (t493 + t493);
+    out[41] = t494;
+    out[42] = t494;
+    let t495 = p[118] * p[124];
+    let t496 = t495 + t495;
+    out[43] = t496;
+    out[44] = t496;
+    out[45] = t496;
+    out[46] = t496;
+    out[47] = t496;
+    out[48] = t496;
+    out[49] = t496;
+    out[50] = t496;
+    out[51] = t496;
+    out[52] = t496;
+    out[53] = t496;
+    out[54] = t496;
+    out[55] = t496;
+    out[56] = t496;
 }
 pub static STAGE_GRAD_COLS: [u32; 19usize] = [
-    9, 10, 13, 14, 15, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33,
+    9, 10, 13, 14, 15, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37,
 ];
-pub static STAGE_JAC_ROWS: [u32; 69usize] = [
+pub static STAGE_JAC_ROWS: [u32; 107usize] = [
     0, 0, 0, 0, 0, 1, 1, 1, 1, 1, 2, 2, 2, 3, 3, 4, 4, 5, 5, 5, 6, 6, 6, 7, 7, 7, 7, 7,
-    8, 8, 8, 8, 8, 9, 9, 9, 10, 10, 10, 11, 11, 11, 12, 12, 12, 13, 13, 13, 14, 14, 14,
-    15, 15, 15, 16, 16, 16, 17, 17, 17, 18, 18, 18, 19, 19, 19, 20, 20, 20,
+    8, 8, 8, 8, 8, 8, 8, 8, 8, 9, 9, 9, 9, 9, 10, 10, 10, 10, 10, 10, 10, 10, 10, 11, 11,
+    11, 12, 12, 12, 12, 12, 13, 13, 13, 14, 14, 14, 14, 14, 15, 15, 15, 16, 16, 16, 16,
+    16, 17, 17, 17, 18, 18, 18, 18, 18, 19, 19, 19, 20, 20, 20, 21, 21, 21, 22, 22, 22,
+    23, 23, 23, 24, 24, 24, 25, 25, 25, 26, 26, 26,
 ];
-pub static STAGE_JAC_COLS: [u32; 69usize] = [
+pub static STAGE_JAC_COLS: [u32; 107usize] = [
     0, 2, 7, 8, 9, 1, 2, 7, 8, 10, 2, 8, 11, 7, 12, 8, 13, 3, 7, 14, 4, 8, 15, 9, 10, 16,
-    17, 20, 9, 10, 18, 19, 21, 9, 10, 22, 9, 10, 23, 9, 10, 24, 9, 10, 25, 9, 10, 26, 9,
-    10, 27, 9, 10, 28, 9, 10, 29, 9, 10, 30, 9, 10, 31, 9, 10, 32, 9, 10, 33,
+    17, 24, 0, 1, 9, 10, 16, 17, 18, 19, 24, 9, 10, 20, 21, 25, 0, 1, 9, 10, 20, 21, 22,
+    23, 25, 9, 10, 26, 0, 1, 9, 10, 26, 9, 10, 27, 0, 1, 9, 10, 27, 9, 10, 28, 0, 1, 9,
+    10, 28, 9, 10, 29, 0, 1, 9, 10, 29, 9, 10, 30, 9, 10, 31, 9, 10, 32, 9, 10, 33, 9,
+    10, 34, 9, 10, 35, 9, 10, 36, 9, 10, 37,
 ];
-pub static STAGE_HESS_ROWS: [u32; 33usize] = [
-    2, 7, 8, 8, 8, 9, 10, 16, 18, 10, 17, 19, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
-    24, 25, 26, 27, 28, 29, 30, 31, 32, 33,
+pub static STAGE_HESS_ROWS: [u32; 57usize] = [
+    0, 9, 16, 18, 20, 22, 1, 10, 17, 19, 21, 23, 2, 7, 8, 8, 8, 9, 10, 16, 18, 20, 22,
+    10, 17, 19, 21, 23, 13, 14, 15, 16, 18, 17, 19, 18, 19, 20, 22, 21, 23, 22, 23, 24,
+    25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37,
 ];
-pub static STAGE_HESS_COLS: [u32; 33usize] = [
-    2, 2, 2, 7, 8, 9, 9, 9, 9, 10, 10, 10, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
-    24, 25, 26, 27, 28, 29, 30, 31, 32, 33,
+pub static STAGE_HESS_COLS: [u32; 57usize] = [
+    0, 0, 0, 0, 0, 0, 1, 1, 1, 1, 1, 1, 2, 2, 2, 7, 8, 9, 9, 9, 9, 9, 9, 10, 10, 10, 10,
+    10, 13, 14, 15, 16, 16, 17, 17, 18, 19, 20, 20, 21, 21, 22, 23, 24, 25, 26, 27, 28,
+    29, 30, 31, 32, 33, 34, 35, 36, 37,
 ];
-pub static STAGE_ROW_KINDS: [u8; 21usize] = [
-    0, 0, 0, 0, 0, 0, 0, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1,
+pub static STAGE_ROW_KINDS: [u8; 27usize] = [
+    0, 0, 0, 0, 0, 0, 0, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1,
 ];
-pub static STAGE_ROW_NAMES: [&str; 21usize] = [
+pub static STAGE_ROW_NAMES: [&str; 27usize] = [
     "robot dynamics 0",
     "robot dynamics 1",
     "robot dynamics 2",
@@ -1795,11 +2191,17 @@ pub static STAGE_ROW_NAMES: [&str; 21usize] = [
     "robot dynamics 5",
     "robot dynamics 6",
     "clearance robot-human 0 (orca)",
+    "clearance robot-human 0 (orca) midpoint",
     "clearance robot-human 1 (orca)",
+    "clearance robot-human 1 (orca) midpoint",
     "clearance robot-human 0 (cv)",
+    "clearance robot-human 0 (cv) midpoint",
     "clearance robot-human 1 (cv)",
+    "clearance robot-human 1 (cv) midpoint",
     "clearance robot-human 2 (cv)",
+    "clearance robot-human 2 (cv) midpoint",
     "clearance robot-human 3 (cv)",
+    "clearance robot-human 3 (cv) midpoint",
     "clearance robot-segment 0",
     "clearance robot-segment 1",
     "clearance robot-segment 2",
@@ -1809,7 +2211,7 @@ pub static STAGE_ROW_NAMES: [&str; 21usize] = [
     "clearance robot-segment 6",
     "clearance robot-segment 7",
 ];
-/// `human_eval`: `x: [f64; 32]`, `p: [f64; 151]` -> `out: [f64; 36]` (3523 DAG nodes).
+/// `human_eval`: `x: [f64; 32]`, `p: [f64; 152]` -> `out: [f64; 36]` (3523 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -1822,7 +2224,7 @@ pub static STAGE_ROW_NAMES: [&str; 21usize] = [
 )]
 pub fn human_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 32 && p.len() == 151 && out.len() == 36,
+        x.len() == 32 && p.len() == 152 && out.len() == 36,
         "human_eval: wrong slice lengths"
     );
     let mut w = [0.0f64; 329];
@@ -1858,7 +2260,7 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     w[1] = t6;
     let t7 = x[26] * 2.0;
     w[2] = t7;
-    let t8 = p[118] * p[119];
+    let t8 = p[119] * p[120];
     w[3] = t8;
     let t9 = p[11] + p[108];
     w[4] = t9;
@@ -1872,7 +2274,7 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     w[8] = t13;
     let t14 = t12 * t12 + t13 * t13;
     w[9] = t14;
-    let t16 = if t8 != 0.0 { p[120] } else { if t11 < t14 { 1.0 } else { 0.0 } };
+    let t16 = if t8 != 0.0 { p[121] } else { if t11 < t14 { 1.0 } else { 0.0 } };
     w[10] = t16;
     let t17 = x[9] - x[3] * x[2].cos();
     w[11] = t17;
@@ -1885,7 +2287,7 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     w[14] = t21;
     let t22 = t18 * t18 + t20 * t20;
     let t27 = if t8 != 0.0 {
-        p[121]
+        p[122]
     } else {
         if t21 < 0.0 {
             let t23 = t11 * t22;
@@ -1910,7 +2312,7 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     w[20] = t35;
     let t36 = t34 - t35;
     w[21] = t36;
-    let t38 = if t8 != 0.0 { p[122] } else { if 0.0 < t36 { 1.0 } else { 0.0 } };
+    let t38 = if t8 != 0.0 { p[123] } else { if 0.0 < t36 { 1.0 } else { 0.0 } };
     w[22] = t38;
     let t39 = if 1e-20 > t14 { 1e-20 } else { t14 };
     let t40 = 1.0 / t39;
@@ -1964,7 +2366,7 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     let t73 = 2.0 * (x[13] - t0 * t6) + x[13] * t7 - x[16] * t72;
     let t74 = p[15] * p[24];
     w[37] = t74;
-    let t75 = p[118] * p[123];
+    let t75 = p[119] * p[124];
     w[38] = t75;
     let t76 = t9 + (p[20] + p[108]);
     w[39] = t76;
@@ -1976,7 +2378,7 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     w[42] = t79;
     let t80 = t78 * t78 + t79 * t79;
     w[43] = t80;
-    let t82 = if t75 != 0.0 { p[124] } else { if t77 < t80 { 1.0 } else { 0.0 } };
+    let t82 = if t75 != 0.0 { p[125] } else { if t77 < t80 { 1.0 } else { 0.0 } };
     w[44] = t82;
     let t83 = x[9] - x[30];
     w[45] = t83;
@@ -1989,7 +2391,7 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     w[48] = t87;
     let t88 = t84 * t84 + t86 * t86;
     let t93 = if t75 != 0.0 {
-        p[125]
+        p[126]
     } else {
         if t87 < 0.0 {
             let t89 = t77 * t88;
@@ -2014,7 +2416,7 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     w[54] = t101;
     let t102 = t100 - t101;
     w[55] = t102;
-    let t104 = if t75 != 0.0 { p[126] } else { if 0.0 < t102 { 1.0 } else { 0.0 } };
+    let t104 = if t75 != 0.0 { p[127] } else { if 0.0 < t102 { 1.0 } else { 0.0 } };
     w[56] = t104;
     let t105 = if 1e-20 > t80 { 1e-20 } else { t80 };
     let t106 = 1.0 / t105;
@@ -5116,7 +5518,7 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     let t2043: f64 = if p[15] != 0.0 { 1.0 } else { 0.0 };
     let t2044: f64 = if t74 != 0.0 { 1.0 } else { 0.0 };
     out[5] = x[15] * (p[107] * 2.0) - x[27] - x[16] * t2043 - x[17] * t2044;
-    let t2045 = p[118] * p[127];
+    let t2045 = p[119] * p[128];
     let t2061 = if p[15] != 0.0 {
         let t2046 = p[104] * t10 - t29;
         let t2048 = t17 * t1883 + t19 * t48;
@@ -5138,11 +5540,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     };
     let t2062 = t2061 + (x[13] * t72 + x[14] * t1890 + x[15] * t2043);
     out[6] = if t2045 != 0.0 {
-        if p[128] != 0.0 { t2062 } else { x[16] }
+        if p[129] != 0.0 { t2062 } else { x[16] }
     } else {
         x[16] * t2062 - p[110]
     };
-    let t2065 = p[118] * p[129];
+    let t2065 = p[119] * p[130];
     let t2081 = if t74 != 0.0 {
         let t2066 = p[104] * t76 - t95;
         let t2068 = t83 * t1897 + t85 * t114;
@@ -5164,11 +5566,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     };
     let t2082 = t2081 + (x[13] * t138 + x[14] * t1904 + x[15] * t2044);
     out[7] = if t2065 != 0.0 {
-        if p[130] != 0.0 { t2082 } else { x[17] }
+        if p[131] != 0.0 { t2082 } else { x[17] }
     } else {
         x[17] * t2082 - p[110]
     };
-    let t2085 = p[118] * p[131];
+    let t2085 = p[119] * p[132];
     let t2086 = p[105] * t9;
     let t2112 = if t311 != 0.0 {
         let t2098 = if t169 != 0.0 {
@@ -5235,11 +5637,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     };
     let t2113 = t2112 + (x[13] * t356 + x[14] * t1921);
     out[8] = if t2085 != 0.0 {
-        if p[132] != 0.0 { t2113 } else { x[18] }
+        if p[133] != 0.0 { t2113 } else { x[18] }
     } else {
         x[18] * t2113 - p[110]
     };
-    let t2116 = p[118] * p[133];
+    let t2116 = p[119] * p[134];
     let t2142 = if t528 != 0.0 {
         let t2128 = if t386 != 0.0 {
             0.0
@@ -5305,11 +5707,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     };
     let t2143 = t2142 + (x[13] * t573 + x[14] * t1938);
     out[9] = if t2116 != 0.0 {
-        if p[134] != 0.0 { t2143 } else { x[19] }
+        if p[135] != 0.0 { t2143 } else { x[19] }
     } else {
         x[19] * t2143 - p[110]
     };
-    let t2146 = p[118] * p[135];
+    let t2146 = p[119] * p[136];
     let t2172 = if t745 != 0.0 {
         let t2158 = if t603 != 0.0 {
             0.0
@@ -5375,11 +5777,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     };
     let t2173 = t2172 + (x[13] * t790 + x[14] * t1955);
     out[10] = if t2146 != 0.0 {
-        if p[136] != 0.0 { t2173 } else { x[20] }
+        if p[137] != 0.0 { t2173 } else { x[20] }
     } else {
         x[20] * t2173 - p[110]
     };
-    let t2176 = p[118] * p[137];
+    let t2176 = p[119] * p[138];
     let t2202 = if t963 != 0.0 {
         let t2188 = if t821 != 0.0 {
             0.0
@@ -5445,11 +5847,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     };
     let t2203 = t2202 + (x[13] * t1008 + x[14] * t1973);
     out[11] = if t2176 != 0.0 {
-        if p[138] != 0.0 { t2203 } else { x[21] }
+        if p[139] != 0.0 { t2203 } else { x[21] }
     } else {
         x[21] * t2203 - p[110]
     };
-    let t2206 = p[118] * p[139];
+    let t2206 = p[119] * p[140];
     let t2232 = if t1180 != 0.0 {
         let t2218 = if t1038 != 0.0 {
             0.0
@@ -5515,11 +5917,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     };
     let t2233 = t2232 + (x[13] * t1225 + x[14] * t1990);
     out[12] = if t2206 != 0.0 {
-        if p[140] != 0.0 { t2233 } else { x[22] }
+        if p[141] != 0.0 { t2233 } else { x[22] }
     } else {
         x[22] * t2233 - p[110]
     };
-    let t2236 = p[118] * p[141];
+    let t2236 = p[119] * p[142];
     let t2262 = if t1397 != 0.0 {
         let t2248 = if t1255 != 0.0 {
             0.0
@@ -5585,11 +5987,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     };
     let t2263 = t2262 + (x[13] * t1442 + x[14] * t2007);
     out[13] = if t2236 != 0.0 {
-        if p[142] != 0.0 { t2263 } else { x[23] }
+        if p[143] != 0.0 { t2263 } else { x[23] }
     } else {
         x[23] * t2263 - p[110]
     };
-    let t2266 = p[118] * p[143];
+    let t2266 = p[119] * p[144];
     let t2292 = if t1614 != 0.0 {
         let t2278 = if t1472 != 0.0 {
             0.0
@@ -5655,11 +6057,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     };
     let t2293 = t2292 + (x[13] * t1659 + x[14] * t2024);
     out[14] = if t2266 != 0.0 {
-        if p[144] != 0.0 { t2293 } else { x[24] }
+        if p[145] != 0.0 { t2293 } else { x[24] }
     } else {
         x[24] * t2293 - p[110]
     };
-    let t2296 = p[118] * p[145];
+    let t2296 = p[119] * p[146];
     let t2322 = if t1832 != 0.0 {
         let t2308 = if t1690 != 0.0 {
             0.0
@@ -5725,87 +6127,87 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
     };
     let t2323 = t2322 + (x[13] * t1877 + x[14] * t2042);
     out[15] = if t2296 != 0.0 {
-        if p[146] != 0.0 { t2323 } else { x[25] }
+        if p[147] != 0.0 { t2323 } else { x[25] }
     } else {
         x[25] * t2323 - p[110]
     };
-    let t2326 = p[118] * p[147];
+    let t2326 = p[119] * p[148];
     let t2327 = p[109] * p[109] - (x[13] * x[13] + x[14] * x[14]);
     out[16] = if t2326 != 0.0 {
-        if p[148] != 0.0 { t2327 } else { x[26] }
+        if p[149] != 0.0 { t2327 } else { x[26] }
     } else {
         x[26] * t2327 - p[110]
     };
-    let t2330 = p[118] * p[149];
+    let t2330 = p[119] * p[150];
     out[17] = if t2330 != 0.0 {
-        if p[150] != 0.0 { x[15] } else { x[27] }
+        if p[151] != 0.0 { x[15] } else { x[27] }
     } else {
         x[15] * x[27] - p[110]
     };
-    let t2333 = p[128] * t2045;
+    let t2333 = p[129] * t2045;
     out[18] = if t2333 != 0.0 { 1.0 } else { t2062 };
-    let t2334 = p[130] * t2065;
+    let t2334 = p[131] * t2065;
     out[19] = if t2334 != 0.0 { 1.0 } else { t2082 };
-    let t2335 = p[132] * t2085;
+    let t2335 = p[133] * t2085;
     out[20] = if t2335 != 0.0 { 1.0 } else { t2113 };
-    let t2336 = p[134] * t2116;
+    let t2336 = p[135] * t2116;
     out[21] = if t2336 != 0.0 { 1.0 } else { t2143 };
-    let t2337 = p[136] * t2146;
+    let t2337 = p[137] * t2146;
     out[22] = if t2337 != 0.0 { 1.0 } else { t2173 };
-    let t2338 = p[138] * t2176;
+    let t2338 = p[139] * t2176;
     out[23] = if t2338 != 0.0 { 1.0 } else { t2203 };
-    let t2339 = p[140] * t2206;
+    let t2339 = p[141] * t2206;
     out[24] = if t2339 != 0.0 { 1.0 } else { t2233 };
-    let t2340 = p[142] * t2236;
+    let t2340 = p[143] * t2236;
     out[25] = if t2340 != 0.0 { 1.0 } else { t2263 };
-    let t2341 = p[144] * t2266;
+    let t2341 = p[145] * t2266;
     out[26] = if t2341 != 0.0 { 1.0 } else { t2293 };
-    let t2342 = p[146] * t2296;
+    let t2342 = p[147] * t2296;
     out[27] = if t2342 != 0.0 { 1.0 } else { t2323 };
-    let t2343 = p[148] * t2326;
+    let t2343 = p[149] * t2326;
     out[28] = if t2343 != 0.0 { 1.0 } else { t2327 };
-    let t2344 = p[150] * t2330;
+    let t2344 = p[151] * t2330;
     out[29] = if t2344 != 0.0 { 1.0 } else { x[15] };
     let t2345 = p[15] * t8;
     out[30] = if t2345 != 0.0 {
-        if p[120] != 0.0 { t41 - 1e-6 } else { t11 - t14 - 1e-6 }
+        if p[121] != 0.0 { t41 - 1e-6 } else { t11 - t14 - 1e-6 }
     } else {
         1.0
     };
-    let t2349 = p[120] * t2345;
+    let t2349 = p[121] * t2345;
     out[31] = if t2349 != 0.0 {
         let t2350 = t21 + t10 * t29;
-        if p[121] != 0.0 { -t2350 } else { t2350 }
+        if p[122] != 0.0 { -t2350 } else { t2350 }
     } else {
         1.0
     };
-    let t2353 = t2349 * (1.0 - p[121]);
+    let t2353 = t2349 * (1.0 - p[122]);
     out[32] = if t2353 != 0.0 {
-        if p[122] != 0.0 { t36 - 1e-6 } else { t35 - t34 - 1e-6 }
+        if p[123] != 0.0 { t36 - 1e-6 } else { t35 - t34 - 1e-6 }
     } else {
         1.0
     };
     let t2357 = t74 * t75;
     out[33] = if t2357 != 0.0 {
-        if p[124] != 0.0 { t107 - 1e-6 } else { t77 - t80 - 1e-6 }
+        if p[125] != 0.0 { t107 - 1e-6 } else { t77 - t80 - 1e-6 }
     } else {
         1.0
     };
-    let t2361 = p[124] * t2357;
+    let t2361 = p[125] * t2357;
     out[34] = if t2361 != 0.0 {
         let t2362 = t87 + t76 * t95;
-        if p[125] != 0.0 { -t2362 } else { t2362 }
+        if p[126] != 0.0 { -t2362 } else { t2362 }
     } else {
         1.0
     };
-    let t2365 = t2361 * (1.0 - p[125]);
+    let t2365 = t2361 * (1.0 - p[126]);
     out[35] = if t2365 != 0.0 {
-        if p[126] != 0.0 { t102 - 1e-6 } else { t101 - t100 - 1e-6 }
+        if p[127] != 0.0 { t102 - 1e-6 } else { t101 - t100 - 1e-6 }
     } else {
         1.0
     };
 }
-/// `human_grad`: `x: [f64; 32]`, `p: [f64; 151]` -> `out: [f64; 0]` (0 DAG nodes).
+/// `human_grad`: `x: [f64; 32]`, `p: [f64; 152]` -> `out: [f64; 0]` (0 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -5818,11 +6220,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 329], out: &mut [f64]) 
 )]
 pub fn human_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 32 && p.len() == 151 && out.is_empty(),
+        x.len() == 32 && p.len() == 152 && out.is_empty(),
         "human_grad: wrong slice lengths"
     );
 }
-/// `human_jac`: `x: [f64; 32]`, `p: [f64; 151]` -> `out: [f64; 256]` (9454 DAG nodes).
+/// `human_jac`: `x: [f64; 32]`, `p: [f64; 152]` -> `out: [f64; 256]` (9454 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -5835,7 +6237,7 @@ pub fn human_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn human_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 32 && p.len() == 151 && out.len() == 256,
+        x.len() == 32 && p.len() == 152 && out.len() == 256,
         "human_jac: wrong slice lengths"
     );
     let mut w = [0.0f64; 1012];
@@ -5867,7 +6269,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     out[4] = 1.0;
     out[2] = -0.25;
     out[5] = -0.25;
-    let t0 = p[118] * p[119];
+    let t0 = p[119] * p[120];
     w[0] = t0;
     let t1 = p[11] + p[108];
     w[1] = t1;
@@ -5879,7 +6281,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     let t5 = x[1] - x[8];
     w[4] = t5;
     let t6 = t4 * t4 + t5 * t5;
-    let t8 = if t0 != 0.0 { p[120] } else { if t3 < t6 { 1.0 } else { 0.0 } };
+    let t8 = if t0 != 0.0 { p[121] } else { if t3 < t6 { 1.0 } else { 0.0 } };
     w[5] = t8;
     let t9 = x[2].cos();
     w[6] = t9;
@@ -5901,7 +6303,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     w[14] = t17;
     let t19 = t13 * t13 + t17 * t17;
     let t24 = if t0 != 0.0 {
-        p[121]
+        p[122]
     } else {
         let t18 = t4 * t13 + t5 * t17;
         if t18 < 0.0 {
@@ -5945,7 +6347,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     let t41 = t30 + t13 * t40;
     w[26] = t41;
     let t45 = if t0 != 0.0 {
-        p[122]
+        p[123]
     } else {
         let t43 = t4 * t17 - t5 * t13;
         if 0.0 < t43 { 1.0 } else { 0.0 }
@@ -6284,7 +6686,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     w[120] = t251;
     let t252 = p[15] * p[24];
     w[121] = t252;
-    let t253 = p[118] * p[123];
+    let t253 = p[119] * p[124];
     w[122] = t253;
     let t254 = t1 + (p[20] + p[108]);
     w[123] = t254;
@@ -6294,7 +6696,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     let t257 = x[29] - x[8];
     w[125] = t257;
     let t258 = t256 * t256 + t257 * t257;
-    let t260 = if t253 != 0.0 { p[124] } else { if t255 < t258 { 1.0 } else { 0.0 } };
+    let t260 = if t253 != 0.0 { p[125] } else { if t255 < t258 { 1.0 } else { 0.0 } };
     w[126] = t260;
     let t261 = x[9] - x[30];
     w[127] = t261;
@@ -6310,7 +6712,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     w[132] = t266;
     let t268 = t263 * t263 + t266 * t266;
     let t273 = if t253 != 0.0 {
-        p[125]
+        p[126]
     } else {
         let t267 = t256 * t263 + t257 * t266;
         if t267 < 0.0 {
@@ -6352,7 +6754,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     let t289 = t278 + t263 * t288;
     w[143] = t289;
     let t293 = if t253 != 0.0 {
-        p[126]
+        p[127]
     } else {
         let t291 = t256 * t266 - t257 * t263;
         if 0.0 < t291 { 1.0 } else { 0.0 }
@@ -16760,7 +17162,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     out[55] = -t5114;
     let t5115: f64 = if t252 != 0.0 { 1.0 } else { 0.0 };
     out[56] = -t5115;
-    let t5116 = p[118] * p[127];
+    let t5116 = p[119] * p[128];
     let t5117 = p[104] * t2 - t26;
     let t5120 = t11 * t4923 + t15 * t3888;
     let t5124 = 4.0 * t2 - t73;
@@ -16806,7 +17208,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5148 = t5147 + (x[13] * t110 + x[14] * t4203);
     out[58] = if t5116 != 0.0 {
-        if p[128] != 0.0 { t5148 } else { 0.0 }
+        if p[129] != 0.0 { t5148 } else { 0.0 }
     } else {
         x[16] * t5148
     };
@@ -16840,7 +17242,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5167 = t5166 + (x[13] * t146 + x[14] * t4215);
     out[59] = if t5116 != 0.0 {
-        if p[128] != 0.0 { t5167 } else { 0.0 }
+        if p[129] != 0.0 { t5167 } else { 0.0 }
     } else {
         x[16] * t5167
     };
@@ -16866,7 +17268,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5186 = t5185 + (x[13] * t173 + x[14] * t4221);
     out[60] = if t5116 != 0.0 {
-        if p[128] != 0.0 { t5186 } else { 0.0 }
+        if p[129] != 0.0 { t5186 } else { 0.0 }
     } else {
         x[16] * t5186
     };
@@ -16892,7 +17294,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5205 = t5204 + (x[13] * t197 + x[14] * t4227);
     out[61] = if t5116 != 0.0 {
-        if p[128] != 0.0 { t5205 } else { 0.0 }
+        if p[129] != 0.0 { t5205 } else { 0.0 }
     } else {
         x[16] * t5205
     };
@@ -16926,7 +17328,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5224 = t5223 + (x[13] * t251 + x[14] * t4239);
     out[62] = if t5116 != 0.0 {
-        if p[128] != 0.0 { t5224 } else { 0.0 }
+        if p[129] != 0.0 { t5224 } else { 0.0 }
     } else {
         x[16] * t5224
     };
@@ -16960,7 +17362,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5243 = t5242 + (x[13] * t2828 + x[14] * t4493);
     out[63] = if t5116 != 0.0 {
-        if p[128] != 0.0 { t5243 } else { 0.0 }
+        if p[129] != 0.0 { t5243 } else { 0.0 }
     } else {
         x[16] * t5243
     };
@@ -16986,7 +17388,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5261 = t5260 + (x[13] * t3453 + x[14] * t4737);
     out[64] = if t5116 != 0.0 {
-        if p[128] != 0.0 { t5261 } else { 0.0 }
+        if p[129] != 0.0 { t5261 } else { 0.0 }
     } else {
         x[16] * t5261
     };
@@ -17011,32 +17413,32 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5278 = t5277 + (x[13] * t3677 + x[14] * t4831);
     out[65] = if t5116 != 0.0 {
-        if p[128] != 0.0 { t5278 } else { 0.0 }
+        if p[129] != 0.0 { t5278 } else { 0.0 }
     } else {
         x[16] * t5278
     };
     out[66] = if t5116 != 0.0 {
-        if p[128] != 0.0 { t3897 } else { 0.0 }
+        if p[129] != 0.0 { t3897 } else { 0.0 }
     } else {
         x[16] * t3897
     };
     out[67] = if t5116 != 0.0 {
-        if p[128] != 0.0 { t4930 } else { 0.0 }
+        if p[129] != 0.0 { t4930 } else { 0.0 }
     } else {
         x[16] * t4930
     };
     out[68] = if t5116 != 0.0 {
-        if p[128] != 0.0 { t5114 } else { 0.0 }
+        if p[129] != 0.0 { t5114 } else { 0.0 }
     } else {
         x[16] * t5114
     };
     out[69] = if t5116 != 0.0 {
-        if p[128] != 0.0 { 0.0 } else { 1.0 }
+        if p[129] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t5289 = if p[15] != 0.0 { -(t5133 * t3896 + t4929 * t5139) } else { 1.0 };
         t5289 + (x[13] * t3897 + x[14] * t4930 + x[15] * t5114)
     };
-    let t5291 = p[118] * p[129];
+    let t5291 = p[119] * p[130];
     let t5292 = p[104] * t254 - t275;
     let t5295 = t261 * t4934 + t264 * t3902;
     let t5299 = 4.0 * t254 - t323;
@@ -17082,7 +17484,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5323 = t5322 + (x[13] * t360 + x[14] * t4255);
     out[70] = if t5291 != 0.0 {
-        if p[130] != 0.0 { t5323 } else { 0.0 }
+        if p[131] != 0.0 { t5323 } else { 0.0 }
     } else {
         x[17] * t5323
     };
@@ -17116,7 +17518,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5342 = t5341 + (x[13] * t2864 + x[14] * t4505);
     out[71] = if t5291 != 0.0 {
-        if p[130] != 0.0 { t5342 } else { 0.0 }
+        if p[131] != 0.0 { t5342 } else { 0.0 }
     } else {
         x[17] * t5342
     };
@@ -17142,7 +17544,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5360 = t5359 + (x[13] * t3472 + x[14] * t4743);
     out[72] = if t5291 != 0.0 {
-        if p[130] != 0.0 { t5360 } else { 0.0 }
+        if p[131] != 0.0 { t5360 } else { 0.0 }
     } else {
         x[17] * t5360
     };
@@ -17167,27 +17569,27 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5377 = t5376 + (x[13] * t3696 + x[14] * t4837);
     out[73] = if t5291 != 0.0 {
-        if p[130] != 0.0 { t5377 } else { 0.0 }
+        if p[131] != 0.0 { t5377 } else { 0.0 }
     } else {
         x[17] * t5377
     };
     out[74] = if t5291 != 0.0 {
-        if p[130] != 0.0 { t3911 } else { 0.0 }
+        if p[131] != 0.0 { t3911 } else { 0.0 }
     } else {
         x[17] * t3911
     };
     out[75] = if t5291 != 0.0 {
-        if p[130] != 0.0 { t4941 } else { 0.0 }
+        if p[131] != 0.0 { t4941 } else { 0.0 }
     } else {
         x[17] * t4941
     };
     out[76] = if t5291 != 0.0 {
-        if p[130] != 0.0 { t5115 } else { 0.0 }
+        if p[131] != 0.0 { t5115 } else { 0.0 }
     } else {
         x[17] * t5115
     };
     out[77] = if t5291 != 0.0 {
-        if p[130] != 0.0 { 0.0 } else { 1.0 }
+        if p[131] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t5388 = if t252 != 0.0 { -(t5308 * t3910 + t4940 * t5314) } else { 1.0 };
         t5388 + (x[13] * t3911 + x[14] * t4941 + x[15] * t5115)
@@ -17222,7 +17624,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5406 = t5405 + (x[13] * t4109 + x[14] * t5089);
     out[78] = if t5291 != 0.0 {
-        if p[130] != 0.0 { t5406 } else { 0.0 }
+        if p[131] != 0.0 { t5406 } else { 0.0 }
     } else {
         x[17] * t5406
     };
@@ -17256,7 +17658,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5425 = t5424 + (x[13] * t4145 + x[14] * t5101);
     out[79] = if t5291 != 0.0 {
-        if p[130] != 0.0 { t5425 } else { 0.0 }
+        if p[131] != 0.0 { t5425 } else { 0.0 }
     } else {
         x[17] * t5425
     };
@@ -17286,7 +17688,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5444 = t5443 + (x[13] * t4166 + x[14] * t5107);
     out[80] = if t5291 != 0.0 {
-        if p[130] != 0.0 { t5444 } else { 0.0 }
+        if p[131] != 0.0 { t5444 } else { 0.0 }
     } else {
         x[17] * t5444
     };
@@ -17312,11 +17714,11 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5463 = t5462 + (x[13] * t4187 + x[14] * t5113);
     out[81] = if t5291 != 0.0 {
-        if p[130] != 0.0 { t5463 } else { 0.0 }
+        if p[131] != 0.0 { t5463 } else { 0.0 }
     } else {
         x[17] * t5463
     };
-    let t5466 = p[118] * p[131];
+    let t5466 = p[119] * p[132];
     let t5467 = p[105] * t1;
     let t5491 = if t392 != 0.0 {
         0.0
@@ -17438,7 +17840,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5519 = t5518 + (x[13] * t665 + x[14] * t4284);
     out[82] = if t5466 != 0.0 {
-        if p[132] != 0.0 { t5519 } else { 0.0 }
+        if p[133] != 0.0 { t5519 } else { 0.0 }
     } else {
         x[18] * t5519
     };
@@ -17504,7 +17906,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5549 = t5548 + (x[13] * t2936 + x[14] * t4534);
     out[83] = if t5466 != 0.0 {
-        if p[132] != 0.0 { t5549 } else { 0.0 }
+        if p[133] != 0.0 { t5549 } else { 0.0 }
     } else {
         x[18] * t5549
     };
@@ -17550,7 +17952,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5569 = t5568 + (x[13] * t3495 + x[14] * t4753);
     out[84] = if t5466 != 0.0 {
-        if p[132] != 0.0 { t5569 } else { 0.0 }
+        if p[133] != 0.0 { t5569 } else { 0.0 }
     } else {
         x[18] * t5569
     };
@@ -17596,27 +17998,27 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5589 = t5588 + (x[13] * t3719 + x[14] * t4847);
     out[85] = if t5466 != 0.0 {
-        if p[132] != 0.0 { t5589 } else { 0.0 }
+        if p[133] != 0.0 { t5589 } else { 0.0 }
     } else {
         x[18] * t5589
     };
     out[86] = if t5466 != 0.0 {
-        if p[132] != 0.0 { t3931 } else { 0.0 }
+        if p[133] != 0.0 { t3931 } else { 0.0 }
     } else {
         x[18] * t3931
     };
     out[87] = if t5466 != 0.0 {
-        if p[132] != 0.0 { t4958 } else { 0.0 }
+        if p[133] != 0.0 { t4958 } else { 0.0 }
     } else {
         x[18] * t4958
     };
     out[88] = if t5466 != 0.0 {
-        if p[132] != 0.0 { 0.0 } else { 1.0 }
+        if p[133] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t5598 = if t540 != 0.0 { -(t5491 * t3930 + t5515 * t4957) } else { 1.0 };
         t5598 + (x[13] * t3931 + x[14] * t4958)
     };
-    let t5600 = p[118] * p[133];
+    let t5600 = p[119] * p[134];
     let t5624 = if t695 != 0.0 {
         0.0
     } else {
@@ -17737,7 +18139,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5652 = t5651 + (x[13] * t968 + x[14] * t4312);
     out[89] = if t5600 != 0.0 {
-        if p[134] != 0.0 { t5652 } else { 0.0 }
+        if p[135] != 0.0 { t5652 } else { 0.0 }
     } else {
         x[19] * t5652
     };
@@ -17803,7 +18205,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5682 = t5681 + (x[13] * t3007 + x[14] * t4562);
     out[90] = if t5600 != 0.0 {
-        if p[134] != 0.0 { t5682 } else { 0.0 }
+        if p[135] != 0.0 { t5682 } else { 0.0 }
     } else {
         x[19] * t5682
     };
@@ -17849,7 +18251,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5702 = t5701 + (x[13] * t3518 + x[14] * t4763);
     out[91] = if t5600 != 0.0 {
-        if p[134] != 0.0 { t5702 } else { 0.0 }
+        if p[135] != 0.0 { t5702 } else { 0.0 }
     } else {
         x[19] * t5702
     };
@@ -17895,27 +18297,27 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5722 = t5721 + (x[13] * t3742 + x[14] * t4857);
     out[92] = if t5600 != 0.0 {
-        if p[134] != 0.0 { t5722 } else { 0.0 }
+        if p[135] != 0.0 { t5722 } else { 0.0 }
     } else {
         x[19] * t5722
     };
     out[93] = if t5600 != 0.0 {
-        if p[134] != 0.0 { t3951 } else { 0.0 }
+        if p[135] != 0.0 { t3951 } else { 0.0 }
     } else {
         x[19] * t3951
     };
     out[94] = if t5600 != 0.0 {
-        if p[134] != 0.0 { t4975 } else { 0.0 }
+        if p[135] != 0.0 { t4975 } else { 0.0 }
     } else {
         x[19] * t4975
     };
     out[95] = if t5600 != 0.0 {
-        if p[134] != 0.0 { 0.0 } else { 1.0 }
+        if p[135] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t5731 = if t843 != 0.0 { -(t5624 * t3950 + t5648 * t4974) } else { 1.0 };
         t5731 + (x[13] * t3951 + x[14] * t4975)
     };
-    let t5733 = p[118] * p[135];
+    let t5733 = p[119] * p[136];
     let t5757 = if t998 != 0.0 {
         0.0
     } else {
@@ -18036,7 +18438,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5785 = t5784 + (x[13] * t1271 + x[14] * t4340);
     out[96] = if t5733 != 0.0 {
-        if p[136] != 0.0 { t5785 } else { 0.0 }
+        if p[137] != 0.0 { t5785 } else { 0.0 }
     } else {
         x[20] * t5785
     };
@@ -18102,7 +18504,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5815 = t5814 + (x[13] * t3078 + x[14] * t4590);
     out[97] = if t5733 != 0.0 {
-        if p[136] != 0.0 { t5815 } else { 0.0 }
+        if p[137] != 0.0 { t5815 } else { 0.0 }
     } else {
         x[20] * t5815
     };
@@ -18148,7 +18550,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5835 = t5834 + (x[13] * t3542 + x[14] * t4774);
     out[98] = if t5733 != 0.0 {
-        if p[136] != 0.0 { t5835 } else { 0.0 }
+        if p[137] != 0.0 { t5835 } else { 0.0 }
     } else {
         x[20] * t5835
     };
@@ -18194,27 +18596,27 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5855 = t5854 + (x[13] * t3766 + x[14] * t4868);
     out[99] = if t5733 != 0.0 {
-        if p[136] != 0.0 { t5855 } else { 0.0 }
+        if p[137] != 0.0 { t5855 } else { 0.0 }
     } else {
         x[20] * t5855
     };
     out[100] = if t5733 != 0.0 {
-        if p[136] != 0.0 { t3971 } else { 0.0 }
+        if p[137] != 0.0 { t3971 } else { 0.0 }
     } else {
         x[20] * t3971
     };
     out[101] = if t5733 != 0.0 {
-        if p[136] != 0.0 { t4992 } else { 0.0 }
+        if p[137] != 0.0 { t4992 } else { 0.0 }
     } else {
         x[20] * t4992
     };
     out[102] = if t5733 != 0.0 {
-        if p[136] != 0.0 { 0.0 } else { 1.0 }
+        if p[137] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t5864 = if t1146 != 0.0 { -(t5757 * t3970 + t5781 * t4991) } else { 1.0 };
         t5864 + (x[13] * t3971 + x[14] * t4992)
     };
-    let t5866 = p[118] * p[137];
+    let t5866 = p[119] * p[138];
     let t5890 = if t1301 != 0.0 {
         0.0
     } else {
@@ -18335,7 +18737,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5918 = t5917 + (x[13] * t1574 + x[14] * t4368);
     out[103] = if t5866 != 0.0 {
-        if p[138] != 0.0 { t5918 } else { 0.0 }
+        if p[139] != 0.0 { t5918 } else { 0.0 }
     } else {
         x[21] * t5918
     };
@@ -18401,7 +18803,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5948 = t5947 + (x[13] * t3149 + x[14] * t4618);
     out[104] = if t5866 != 0.0 {
-        if p[138] != 0.0 { t5948 } else { 0.0 }
+        if p[139] != 0.0 { t5948 } else { 0.0 }
     } else {
         x[21] * t5948
     };
@@ -18447,7 +18849,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5968 = t5967 + (x[13] * t3565 + x[14] * t4784);
     out[105] = if t5866 != 0.0 {
-        if p[138] != 0.0 { t5968 } else { 0.0 }
+        if p[139] != 0.0 { t5968 } else { 0.0 }
     } else {
         x[21] * t5968
     };
@@ -18493,27 +18895,27 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t5988 = t5987 + (x[13] * t3789 + x[14] * t4878);
     out[106] = if t5866 != 0.0 {
-        if p[138] != 0.0 { t5988 } else { 0.0 }
+        if p[139] != 0.0 { t5988 } else { 0.0 }
     } else {
         x[21] * t5988
     };
     out[107] = if t5866 != 0.0 {
-        if p[138] != 0.0 { t3991 } else { 0.0 }
+        if p[139] != 0.0 { t3991 } else { 0.0 }
     } else {
         x[21] * t3991
     };
     out[108] = if t5866 != 0.0 {
-        if p[138] != 0.0 { t5009 } else { 0.0 }
+        if p[139] != 0.0 { t5009 } else { 0.0 }
     } else {
         x[21] * t5009
     };
     out[109] = if t5866 != 0.0 {
-        if p[138] != 0.0 { 0.0 } else { 1.0 }
+        if p[139] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t5997 = if t1449 != 0.0 { -(t5890 * t3990 + t5914 * t5008) } else { 1.0 };
         t5997 + (x[13] * t3991 + x[14] * t5009)
     };
-    let t5999 = p[118] * p[139];
+    let t5999 = p[119] * p[140];
     let t6023 = if t1605 != 0.0 {
         0.0
     } else {
@@ -18634,7 +19036,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t6051 = t6050 + (x[13] * t1878 + x[14] * t4397);
     out[110] = if t5999 != 0.0 {
-        if p[140] != 0.0 { t6051 } else { 0.0 }
+        if p[141] != 0.0 { t6051 } else { 0.0 }
     } else {
         x[22] * t6051
     };
@@ -18700,7 +19102,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t6081 = t6080 + (x[13] * t3221 + x[14] * t4647);
     out[111] = if t5999 != 0.0 {
-        if p[140] != 0.0 { t6081 } else { 0.0 }
+        if p[141] != 0.0 { t6081 } else { 0.0 }
     } else {
         x[22] * t6081
     };
@@ -18746,7 +19148,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t6101 = t6100 + (x[13] * t3588 + x[14] * t4794);
     out[112] = if t5999 != 0.0 {
-        if p[140] != 0.0 { t6101 } else { 0.0 }
+        if p[141] != 0.0 { t6101 } else { 0.0 }
     } else {
         x[22] * t6101
     };
@@ -18792,27 +19194,27 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t6121 = t6120 + (x[13] * t3812 + x[14] * t4888);
     out[113] = if t5999 != 0.0 {
-        if p[140] != 0.0 { t6121 } else { 0.0 }
+        if p[141] != 0.0 { t6121 } else { 0.0 }
     } else {
         x[22] * t6121
     };
     out[114] = if t5999 != 0.0 {
-        if p[140] != 0.0 { t4011 } else { 0.0 }
+        if p[141] != 0.0 { t4011 } else { 0.0 }
     } else {
         x[22] * t4011
     };
     out[115] = if t5999 != 0.0 {
-        if p[140] != 0.0 { t5026 } else { 0.0 }
+        if p[141] != 0.0 { t5026 } else { 0.0 }
     } else {
         x[22] * t5026
     };
     out[116] = if t5999 != 0.0 {
-        if p[140] != 0.0 { 0.0 } else { 1.0 }
+        if p[141] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t6130 = if t1753 != 0.0 { -(t6023 * t4010 + t6047 * t5025) } else { 1.0 };
         t6130 + (x[13] * t4011 + x[14] * t5026)
     };
-    let t6132 = p[118] * p[141];
+    let t6132 = p[119] * p[142];
     let t6156 = if t1908 != 0.0 {
         0.0
     } else {
@@ -18933,7 +19335,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t6184 = t6183 + (x[13] * t2181 + x[14] * t4425);
     out[117] = if t6132 != 0.0 {
-        if p[142] != 0.0 { t6184 } else { 0.0 }
+        if p[143] != 0.0 { t6184 } else { 0.0 }
     } else {
         x[23] * t6184
     };
@@ -18999,7 +19401,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t6214 = t6213 + (x[13] * t3292 + x[14] * t4675);
     out[118] = if t6132 != 0.0 {
-        if p[142] != 0.0 { t6214 } else { 0.0 }
+        if p[143] != 0.0 { t6214 } else { 0.0 }
     } else {
         x[23] * t6214
     };
@@ -19045,7 +19447,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t6234 = t6233 + (x[13] * t3611 + x[14] * t4804);
     out[119] = if t6132 != 0.0 {
-        if p[142] != 0.0 { t6234 } else { 0.0 }
+        if p[143] != 0.0 { t6234 } else { 0.0 }
     } else {
         x[23] * t6234
     };
@@ -19091,27 +19493,27 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t6254 = t6253 + (x[13] * t3835 + x[14] * t4898);
     out[120] = if t6132 != 0.0 {
-        if p[142] != 0.0 { t6254 } else { 0.0 }
+        if p[143] != 0.0 { t6254 } else { 0.0 }
     } else {
         x[23] * t6254
     };
     out[121] = if t6132 != 0.0 {
-        if p[142] != 0.0 { t4031 } else { 0.0 }
+        if p[143] != 0.0 { t4031 } else { 0.0 }
     } else {
         x[23] * t4031
     };
     out[122] = if t6132 != 0.0 {
-        if p[142] != 0.0 { t5043 } else { 0.0 }
+        if p[143] != 0.0 { t5043 } else { 0.0 }
     } else {
         x[23] * t5043
     };
     out[123] = if t6132 != 0.0 {
-        if p[142] != 0.0 { 0.0 } else { 1.0 }
+        if p[143] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t6263 = if t2056 != 0.0 { -(t6156 * t4030 + t6180 * t5042) } else { 1.0 };
         t6263 + (x[13] * t4031 + x[14] * t5043)
     };
-    let t6265 = p[118] * p[143];
+    let t6265 = p[119] * p[144];
     let t6289 = if t2211 != 0.0 {
         0.0
     } else {
@@ -19232,7 +19634,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t6317 = t6316 + (x[13] * t2484 + x[14] * t4453);
     out[124] = if t6265 != 0.0 {
-        if p[144] != 0.0 { t6317 } else { 0.0 }
+        if p[145] != 0.0 { t6317 } else { 0.0 }
     } else {
         x[24] * t6317
     };
@@ -19298,7 +19700,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t6347 = t6346 + (x[13] * t3363 + x[14] * t4703);
     out[125] = if t6265 != 0.0 {
-        if p[144] != 0.0 { t6347 } else { 0.0 }
+        if p[145] != 0.0 { t6347 } else { 0.0 }
     } else {
         x[24] * t6347
     };
@@ -19344,7 +19746,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t6367 = t6366 + (x[13] * t3635 + x[14] * t4815);
     out[126] = if t6265 != 0.0 {
-        if p[144] != 0.0 { t6367 } else { 0.0 }
+        if p[145] != 0.0 { t6367 } else { 0.0 }
     } else {
         x[24] * t6367
     };
@@ -19390,27 +19792,27 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t6387 = t6386 + (x[13] * t3859 + x[14] * t4909);
     out[127] = if t6265 != 0.0 {
-        if p[144] != 0.0 { t6387 } else { 0.0 }
+        if p[145] != 0.0 { t6387 } else { 0.0 }
     } else {
         x[24] * t6387
     };
     out[128] = if t6265 != 0.0 {
-        if p[144] != 0.0 { t4051 } else { 0.0 }
+        if p[145] != 0.0 { t4051 } else { 0.0 }
     } else {
         x[24] * t4051
     };
     out[129] = if t6265 != 0.0 {
-        if p[144] != 0.0 { t5060 } else { 0.0 }
+        if p[145] != 0.0 { t5060 } else { 0.0 }
     } else {
         x[24] * t5060
     };
     out[130] = if t6265 != 0.0 {
-        if p[144] != 0.0 { 0.0 } else { 1.0 }
+        if p[145] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t6396 = if t2359 != 0.0 { -(t6289 * t4050 + t6313 * t5059) } else { 1.0 };
         t6396 + (x[13] * t4051 + x[14] * t5060)
     };
-    let t6398 = p[118] * p[145];
+    let t6398 = p[119] * p[146];
     let t6422 = if t2514 != 0.0 {
         0.0
     } else {
@@ -19531,7 +19933,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t6450 = t6449 + (x[13] * t2787 + x[14] * t4481);
     out[131] = if t6398 != 0.0 {
-        if p[146] != 0.0 { t6450 } else { 0.0 }
+        if p[147] != 0.0 { t6450 } else { 0.0 }
     } else {
         x[25] * t6450
     };
@@ -19597,7 +19999,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t6480 = t6479 + (x[13] * t3434 + x[14] * t4731);
     out[132] = if t6398 != 0.0 {
-        if p[146] != 0.0 { t6480 } else { 0.0 }
+        if p[147] != 0.0 { t6480 } else { 0.0 }
     } else {
         x[25] * t6480
     };
@@ -19643,7 +20045,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t6500 = t6499 + (x[13] * t3658 + x[14] * t4825);
     out[133] = if t6398 != 0.0 {
-        if p[146] != 0.0 { t6500 } else { 0.0 }
+        if p[147] != 0.0 { t6500 } else { 0.0 }
     } else {
         x[25] * t6500
     };
@@ -19689,48 +20091,48 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     };
     let t6520 = t6519 + (x[13] * t3882 + x[14] * t4919);
     out[134] = if t6398 != 0.0 {
-        if p[146] != 0.0 { t6520 } else { 0.0 }
+        if p[147] != 0.0 { t6520 } else { 0.0 }
     } else {
         x[25] * t6520
     };
     out[135] = if t6398 != 0.0 {
-        if p[146] != 0.0 { t4071 } else { 0.0 }
+        if p[147] != 0.0 { t4071 } else { 0.0 }
     } else {
         x[25] * t4071
     };
     out[136] = if t6398 != 0.0 {
-        if p[146] != 0.0 { t5077 } else { 0.0 }
+        if p[147] != 0.0 { t5077 } else { 0.0 }
     } else {
         x[25] * t5077
     };
     out[137] = if t6398 != 0.0 {
-        if p[146] != 0.0 { 0.0 } else { 1.0 }
+        if p[147] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t6529 = if t2662 != 0.0 { -(t6422 * t4070 + t6446 * t5076) } else { 1.0 };
         t6529 + (x[13] * t4071 + x[14] * t5077)
     };
-    let t6531 = p[118] * p[147];
+    let t6531 = p[119] * p[148];
     let t6532 = -(x[13] + x[13]);
     out[138] = if t6531 != 0.0 {
-        if p[148] != 0.0 { t6532 } else { 0.0 }
+        if p[149] != 0.0 { t6532 } else { 0.0 }
     } else {
         x[26] * t6532
     };
     let t6535 = -(x[14] + x[14]);
     out[139] = if t6531 != 0.0 {
-        if p[148] != 0.0 { t6535 } else { 0.0 }
+        if p[149] != 0.0 { t6535 } else { 0.0 }
     } else {
         x[26] * t6535
     };
     out[140] = if t6531 != 0.0 {
-        if p[148] != 0.0 { 0.0 } else { 1.0 }
+        if p[149] != 0.0 { 0.0 } else { 1.0 }
     } else {
         p[109] * p[109] - (x[13] * x[13] + x[14] * x[14])
     };
-    let t6540 = p[118] * p[149];
-    out[141] = if t6540 != 0.0 { if p[150] != 0.0 { 1.0 } else { 0.0 } } else { x[27] };
-    out[142] = if t6540 != 0.0 { if p[150] != 0.0 { 0.0 } else { 1.0 } } else { x[15] };
-    let t6543 = p[128] * t5116;
+    let t6540 = p[119] * p[150];
+    out[141] = if t6540 != 0.0 { if p[151] != 0.0 { 1.0 } else { 0.0 } } else { x[27] };
+    out[142] = if t6540 != 0.0 { if p[151] != 0.0 { 0.0 } else { 1.0 } } else { x[15] };
+    let t6543 = p[129] * t5116;
     out[143] = if t6543 != 0.0 { 0.0 } else { t5148 };
     out[144] = if t6543 != 0.0 { 0.0 } else { t5167 };
     out[145] = if t6543 != 0.0 { 0.0 } else { t5186 };
@@ -19742,7 +20144,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     out[151] = if t6543 != 0.0 { 0.0 } else { t3897 };
     out[152] = if t6543 != 0.0 { 0.0 } else { t4930 };
     out[153] = if t6543 != 0.0 { 0.0 } else { t5114 };
-    let t6544 = p[130] * t5291;
+    let t6544 = p[131] * t5291;
     out[154] = if t6544 != 0.0 { 0.0 } else { t5323 };
     out[155] = if t6544 != 0.0 { 0.0 } else { t5342 };
     out[156] = if t6544 != 0.0 { 0.0 } else { t5360 };
@@ -19754,100 +20156,100 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     out[162] = if t6544 != 0.0 { 0.0 } else { t5425 };
     out[163] = if t6544 != 0.0 { 0.0 } else { t5444 };
     out[164] = if t6544 != 0.0 { 0.0 } else { t5463 };
-    let t6545 = p[132] * t5466;
+    let t6545 = p[133] * t5466;
     out[165] = if t6545 != 0.0 { 0.0 } else { t5519 };
     out[166] = if t6545 != 0.0 { 0.0 } else { t5549 };
     out[167] = if t6545 != 0.0 { 0.0 } else { t5569 };
     out[168] = if t6545 != 0.0 { 0.0 } else { t5589 };
     out[169] = if t6545 != 0.0 { 0.0 } else { t3931 };
     out[170] = if t6545 != 0.0 { 0.0 } else { t4958 };
-    let t6546 = p[134] * t5600;
+    let t6546 = p[135] * t5600;
     out[171] = if t6546 != 0.0 { 0.0 } else { t5652 };
     out[172] = if t6546 != 0.0 { 0.0 } else { t5682 };
     out[173] = if t6546 != 0.0 { 0.0 } else { t5702 };
     out[174] = if t6546 != 0.0 { 0.0 } else { t5722 };
     out[175] = if t6546 != 0.0 { 0.0 } else { t3951 };
     out[176] = if t6546 != 0.0 { 0.0 } else { t4975 };
-    let t6547 = p[136] * t5733;
+    let t6547 = p[137] * t5733;
     out[177] = if t6547 != 0.0 { 0.0 } else { t5785 };
     out[178] = if t6547 != 0.0 { 0.0 } else { t5815 };
     out[179] = if t6547 != 0.0 { 0.0 } else { t5835 };
     out[180] = if t6547 != 0.0 { 0.0 } else { t5855 };
     out[181] = if t6547 != 0.0 { 0.0 } else { t3971 };
     out[182] = if t6547 != 0.0 { 0.0 } else { t4992 };
-    let t6548 = p[138] * t5866;
+    let t6548 = p[139] * t5866;
     out[183] = if t6548 != 0.0 { 0.0 } else { t5918 };
     out[184] = if t6548 != 0.0 { 0.0 } else { t5948 };
     out[185] = if t6548 != 0.0 { 0.0 } else { t5968 };
     out[186] = if t6548 != 0.0 { 0.0 } else { t5988 };
     out[187] = if t6548 != 0.0 { 0.0 } else { t3991 };
     out[188] = if t6548 != 0.0 { 0.0 } else { t5009 };
-    let t6549 = p[140] * t5999;
+    let t6549 = p[141] * t5999;
     out[189] = if t6549 != 0.0 { 0.0 } else { t6051 };
     out[190] = if t6549 != 0.0 { 0.0 } else { t6081 };
     out[191] = if t6549 != 0.0 { 0.0 } else { t6101 };
     out[192] = if t6549 != 0.0 { 0.0 } else { t6121 };
     out[193] = if t6549 != 0.0 { 0.0 } else { t4011 };
     out[194] = if t6549 != 0.0 { 0.0 } else { t5026 };
-    let t6550 = p[142] * t6132;
+    let t6550 = p[143] * t6132;
     out[195] = if t6550 != 0.0 { 0.0 } else { t6184 };
     out[196] = if t6550 != 0.0 { 0.0 } else { t6214 };
     out[197] = if t6550 != 0.0 { 0.0 } else { t6234 };
     out[198] = if t6550 != 0.0 { 0.0 } else { t6254 };
     out[199] = if t6550 != 0.0 { 0.0 } else { t4031 };
     out[200] = if t6550 != 0.0 { 0.0 } else { t5043 };
-    let t6551 = p[144] * t6265;
+    let t6551 = p[145] * t6265;
     out[201] = if t6551 != 0.0 { 0.0 } else { t6317 };
     out[202] = if t6551 != 0.0 { 0.0 } else { t6347 };
     out[203] = if t6551 != 0.0 { 0.0 } else { t6367 };
     out[204] = if t6551 != 0.0 { 0.0 } else { t6387 };
     out[205] = if t6551 != 0.0 { 0.0 } else { t4051 };
     out[206] = if t6551 != 0.0 { 0.0 } else { t5060 };
-    let t6552 = p[146] * t6398;
+    let t6552 = p[147] * t6398;
     out[207] = if t6552 != 0.0 { 0.0 } else { t6450 };
     out[208] = if t6552 != 0.0 { 0.0 } else { t6480 };
     out[209] = if t6552 != 0.0 { 0.0 } else { t6500 };
     out[210] = if t6552 != 0.0 { 0.0 } else { t6520 };
     out[211] = if t6552 != 0.0 { 0.0 } else { t4071 };
     out[212] = if t6552 != 0.0 { 0.0 } else { t5077 };
-    let t6553 = p[148] * t6531;
+    let t6553 = p[149] * t6531;
     out[213] = if t6553 != 0.0 { 0.0 } else { t6532 };
     out[214] = if t6553 != 0.0 { 0.0 } else { t6535 };
-    let t6554 = p[150] * t6540;
+    let t6554 = p[151] * t6540;
     out[215] = if t6554 != 0.0 { 0.0 } else { 1.0 };
     let t6555 = p[15] * t0;
-    out[216] = if t6555 != 0.0 { if p[120] != 0.0 { t52 } else { -t52 } } else { 0.0 };
-    out[217] = if t6555 != 0.0 { if p[120] != 0.0 { t119 } else { -t119 } } else { 0.0 };
-    out[218] = if t6555 != 0.0 { if p[120] != 0.0 { t223 } else { -t223 } } else { 0.0 };
+    out[216] = if t6555 != 0.0 { if p[121] != 0.0 { t52 } else { -t52 } } else { 0.0 };
+    out[217] = if t6555 != 0.0 { if p[121] != 0.0 { t119 } else { -t119 } } else { 0.0 };
+    out[218] = if t6555 != 0.0 { if p[121] != 0.0 { t223 } else { -t223 } } else { 0.0 };
     out[219] = if t6555 != 0.0 {
-        if p[120] != 0.0 { t2801 } else { -t2801 }
+        if p[121] != 0.0 { t2801 } else { -t2801 }
     } else {
         0.0
     };
-    let t6564 = p[120] * t6555;
+    let t6564 = p[121] * t6555;
     let t6565 = t4 * t29;
     out[220] = if t6564 != 0.0 {
         let t6566 = t13 + t6565 + t2 * t37;
-        if p[121] != 0.0 { -t6566 } else { t6566 }
+        if p[122] != 0.0 { -t6566 } else { t6566 }
     } else {
         0.0
     };
     let t6569 = t5 * t29;
     out[221] = if t6564 != 0.0 {
         let t6570 = t17 + t6569 + t2 * t114;
-        if p[121] != 0.0 { -t6570 } else { t6570 }
+        if p[122] != 0.0 { -t6570 } else { t6570 }
     } else {
         0.0
     };
     out[222] = if t6564 != 0.0 {
         let t6573 = t4 * t149 + t5 * t151 + t2 * t155;
-        if p[121] != 0.0 { -t6573 } else { t6573 }
+        if p[122] != 0.0 { -t6573 } else { t6573 }
     } else {
         0.0
     };
     out[223] = if t6564 != 0.0 {
         let t6576 = t4 * t174 + t5 * t147 + t2 * t179;
-        if p[121] != 0.0 { -t6576 } else { t6576 }
+        if p[122] != 0.0 { -t6576 } else { t6576 }
     } else {
         0.0
     };
@@ -19855,7 +20257,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     let t6580 = t4 * p[104];
     out[224] = if t6564 != 0.0 {
         let t6581 = t6579 + t6580 + t2 * t218;
-        if p[121] != 0.0 { -t6581 } else { t6581 }
+        if p[122] != 0.0 { -t6581 } else { t6581 }
     } else {
         0.0
     };
@@ -19863,154 +20265,154 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
     let t6585 = t5 * p[104];
     out[225] = if t6564 != 0.0 {
         let t6586 = t6584 + t6585 + t2 * t2796;
-        if p[121] != 0.0 { -t6586 } else { t6586 }
+        if p[122] != 0.0 { -t6586 } else { t6586 }
     } else {
         0.0
     };
     out[226] = if t6564 != 0.0 {
         let t6589 = t4 + t2 * t3437;
-        if p[121] != 0.0 { -t6589 } else { t6589 }
+        if p[122] != 0.0 { -t6589 } else { t6589 }
     } else {
         0.0
     };
     out[227] = if t6564 != 0.0 {
         let t6592 = t5 + t2 * t3661;
-        if p[121] != 0.0 { -t6592 } else { t6592 }
+        if p[122] != 0.0 { -t6592 } else { t6592 }
     } else {
         0.0
     };
-    let t6595 = t6564 * (1.0 - p[121]);
+    let t6595 = t6564 * (1.0 - p[122]);
     out[228] = if t6595 != 0.0 {
-        if p[122] != 0.0 { t17 - t6569 } else { t6584 + t6569 }
+        if p[123] != 0.0 { t17 - t6569 } else { t6584 + t6569 }
     } else {
         0.0
     };
     out[229] = if t6595 != 0.0 {
-        if p[122] != 0.0 { t6579 + t6565 } else { t13 - t6565 }
+        if p[123] != 0.0 { t6579 + t6565 } else { t13 - t6565 }
     } else {
         0.0
     };
     out[230] = if t6595 != 0.0 {
         let t6602 = t4 * t151;
         let t6603 = t5 * t149;
-        if p[122] != 0.0 { t6602 - t6603 } else { t6603 - t6602 }
+        if p[123] != 0.0 { t6602 - t6603 } else { t6603 - t6602 }
     } else {
         0.0
     };
     out[231] = if t6595 != 0.0 {
         let t6607 = t4 * t147;
         let t6608 = t5 * t174;
-        if p[122] != 0.0 { t6607 - t6608 } else { t6608 - t6607 }
+        if p[123] != 0.0 { t6607 - t6608 } else { t6608 - t6607 }
     } else {
         0.0
     };
     out[232] = if t6595 != 0.0 {
-        if p[122] != 0.0 { t6584 - t6585 } else { t17 + t6585 }
+        if p[123] != 0.0 { t6584 - t6585 } else { t17 + t6585 }
     } else {
         0.0
     };
     out[233] = if t6595 != 0.0 {
-        if p[122] != 0.0 { t13 + t6580 } else { t6579 - t6580 }
+        if p[123] != 0.0 { t13 + t6580 } else { t6579 - t6580 }
     } else {
         0.0
     };
-    out[234] = if t6595 != 0.0 { if p[122] != 0.0 { t89 } else { t5 } } else { 0.0 };
-    out[235] = if t6595 != 0.0 { if p[122] != 0.0 { t4 } else { t64 } } else { 0.0 };
+    out[234] = if t6595 != 0.0 { if p[123] != 0.0 { t89 } else { t5 } } else { 0.0 };
+    out[235] = if t6595 != 0.0 { if p[123] != 0.0 { t4 } else { t64 } } else { 0.0 };
     let t6620 = t252 * t253;
-    out[236] = if t6620 != 0.0 { if p[124] != 0.0 { t301 } else { -t301 } } else { 0.0 };
+    out[236] = if t6620 != 0.0 { if p[125] != 0.0 { t301 } else { -t301 } } else { 0.0 };
     out[237] = if t6620 != 0.0 {
-        if p[124] != 0.0 { t2837 } else { -t2837 }
+        if p[125] != 0.0 { t2837 } else { -t2837 }
     } else {
         0.0
     };
     out[238] = if t6620 != 0.0 {
-        if p[124] != 0.0 { t4081 } else { -t4081 }
+        if p[125] != 0.0 { t4081 } else { -t4081 }
     } else {
         0.0
     };
     out[239] = if t6620 != 0.0 {
-        if p[124] != 0.0 { t4118 } else { -t4118 }
+        if p[125] != 0.0 { t4118 } else { -t4118 }
     } else {
         0.0
     };
-    let t6629 = p[124] * t6620;
+    let t6629 = p[125] * t6620;
     out[240] = if t6629 != 0.0 {
         let t6630 = t262 + t4146 + t254 * t285;
-        if p[125] != 0.0 { -t6630 } else { t6630 }
+        if p[126] != 0.0 { -t6630 } else { t6630 }
     } else {
         0.0
     };
     out[241] = if t6629 != 0.0 {
         let t6633 = t265 + t4167 + t254 * t2832;
-        if p[125] != 0.0 { -t6633 } else { t6633 }
+        if p[126] != 0.0 { -t6633 } else { t6633 }
     } else {
         0.0
     };
     out[242] = if t6629 != 0.0 {
         let t6636 = t256 + t254 * t3456;
-        if p[125] != 0.0 { -t6636 } else { t6636 }
+        if p[126] != 0.0 { -t6636 } else { t6636 }
     } else {
         0.0
     };
     out[243] = if t6629 != 0.0 {
         let t6639 = t257 + t254 * t3680;
-        if p[125] != 0.0 { -t6639 } else { t6639 }
+        if p[126] != 0.0 { -t6639 } else { t6639 }
     } else {
         0.0
     };
     let t6642 = t256 * t29;
     out[244] = if t6629 != 0.0 {
         let t6643 = t263 + t6642 + t254 * t4076;
-        if p[125] != 0.0 { -t6643 } else { t6643 }
+        if p[126] != 0.0 { -t6643 } else { t6643 }
     } else {
         0.0
     };
     let t6646 = t257 * t29;
     out[245] = if t6629 != 0.0 {
         let t6647 = t266 + t6646 + t254 * t4113;
-        if p[125] != 0.0 { -t6647 } else { t6647 }
+        if p[126] != 0.0 { -t6647 } else { t6647 }
     } else {
         0.0
     };
     out[246] = if t6629 != 0.0 {
         let t6650 = t300 + t254 * t4149;
-        if p[125] != 0.0 { -t6650 } else { t6650 }
+        if p[126] != 0.0 { -t6650 } else { t6650 }
     } else {
         0.0
     };
     out[247] = if t6629 != 0.0 {
         let t6653 = t339 + t254 * t4170;
-        if p[125] != 0.0 { -t6653 } else { t6653 }
+        if p[126] != 0.0 { -t6653 } else { t6653 }
     } else {
         0.0
     };
-    let t6656 = t6629 * (1.0 - p[125]);
+    let t6656 = t6629 * (1.0 - p[126]);
     out[248] = if t6656 != 0.0 {
-        if p[126] != 0.0 { t4167 - t265 } else { t265 + t266 }
+        if p[127] != 0.0 { t4167 - t265 } else { t265 + t266 }
     } else {
         0.0
     };
     out[249] = if t6656 != 0.0 {
-        if p[126] != 0.0 { t262 + t263 } else { t4146 - t262 }
+        if p[127] != 0.0 { t262 + t263 } else { t4146 - t262 }
     } else {
         0.0
     };
-    out[250] = if t6656 != 0.0 { if p[126] != 0.0 { t339 } else { t257 } } else { 0.0 };
-    out[251] = if t6656 != 0.0 { if p[126] != 0.0 { t256 } else { t300 } } else { 0.0 };
+    out[250] = if t6656 != 0.0 { if p[127] != 0.0 { t339 } else { t257 } } else { 0.0 };
+    out[251] = if t6656 != 0.0 { if p[127] != 0.0 { t256 } else { t300 } } else { 0.0 };
     out[252] = if t6656 != 0.0 {
-        if p[126] != 0.0 { t266 - t6646 } else { t4167 + t6646 }
+        if p[127] != 0.0 { t266 - t6646 } else { t4167 + t6646 }
     } else {
         0.0
     };
     out[253] = if t6656 != 0.0 {
-        if p[126] != 0.0 { t4146 + t6642 } else { t263 - t6642 }
+        if p[127] != 0.0 { t4146 + t6642 } else { t263 - t6642 }
     } else {
         0.0
     };
-    out[254] = if t6656 != 0.0 { if p[126] != 0.0 { t257 } else { t339 } } else { 0.0 };
-    out[255] = if t6656 != 0.0 { if p[126] != 0.0 { t300 } else { t256 } } else { 0.0 };
+    out[254] = if t6656 != 0.0 { if p[127] != 0.0 { t257 } else { t339 } } else { 0.0 };
+    out[255] = if t6656 != 0.0 { if p[127] != 0.0 { t300 } else { t256 } } else { 0.0 };
 }
-/// `human_hess`: `x: [f64; 32]`, `p: [f64; 187]` -> `out: [f64; 161]` (23147 DAG nodes).
+/// `human_hess`: `x: [f64; 32]`, `p: [f64; 188]` -> `out: [f64; 161]` (23147 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -20023,7 +20425,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1012], out: &mut [f64]) 
 )]
 pub fn human_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 32 && p.len() == 187 && out.len() == 161,
+        x.len() == 32 && p.len() == 188 && out.len() == 161,
         "human_hess: wrong slice lengths"
     );
     let mut w = [0.0f64; 1650];
@@ -20056,10 +20458,10 @@ pub fn human_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64]) {
-    let t0 = p[118] * p[119];
+    let t0 = p[119] * p[120];
     let t1 = p[15] * t0;
-    let t2 = if t1 != 0.0 { p[181] } else { 0.0 };
-    let t3 = if p[120] != 0.0 { t2 } else { 0.0 };
+    let t2 = if t1 != 0.0 { p[182] } else { 0.0 };
+    let t3 = if p[121] != 0.0 { t2 } else { 0.0 };
     let t4 = x[0] - x[7];
     w[0] = t4;
     let t5 = x[1] - x[8];
@@ -20090,7 +20492,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t20 = t19 - p[104] * t4;
     w[11] = t20;
     let t23 = if t0 != 0.0 {
-        p[122]
+        p[123]
     } else {
         let t21 = t4 * t16 - t5 * t20;
         if 0.0 < t21 { 1.0 } else { 0.0 }
@@ -20120,7 +20522,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     w[21] = t40;
     let t42 = t20 * t20 + t16 * t16;
     let t47 = if t0 != 0.0 {
-        p[121]
+        p[122]
     } else {
         let t41 = t4 * t20 + t5 * t16;
         if t41 < 0.0 {
@@ -20132,7 +20534,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
         }
     };
     w[22] = t47;
-    let t49 = if t0 != 0.0 { p[120] } else { if t9 < t6 { 1.0 } else { 0.0 } };
+    let t49 = if t0 != 0.0 { p[121] } else { if t9 < t6 { 1.0 } else { 0.0 } };
     w[23] = t49;
     let t50 = if 1e-24 > t42 { 1e-24 } else { t42 };
     let t51 = t50.sqrt();
@@ -20170,12 +20572,12 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     };
     w[33] = t75;
     let t77 = if t49 != 0.0 { if t47 != 0.0 { -t54 } else { t39 } } else { -t75 };
-    let t78 = p[118] * p[127];
-    let t79 = p[128] * t78;
-    let t80 = if t79 != 0.0 { 0.0 } else { p[169] };
-    let t81 = if t78 != 0.0 { 0.0 } else { p[157] };
+    let t78 = p[119] * p[128];
+    let t79 = p[129] * t78;
+    let t80 = if t79 != 0.0 { 0.0 } else { p[170] };
+    let t81 = if t78 != 0.0 { 0.0 } else { p[158] };
     w[34] = t81;
-    let t83 = if p[128] != 0.0 { if t78 != 0.0 { p[157] } else { 0.0 } } else { 0.0 };
+    let t83 = if p[129] != 0.0 { if t78 != 0.0 { p[158] } else { 0.0 } } else { 0.0 };
     let t84 = t80 + x[16] * t81 + t83;
     w[35] = t84;
     let t85 = if p[15] != 0.0 { t84 } else { 0.0 };
@@ -20213,7 +20615,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     };
     let t108 = x[10] + p[106] * t107;
     w[46] = t108;
-    let t109 = -p[155];
+    let t109 = -p[156];
     w[47] = t109;
     let t111 = if p[15] != 0.0 { x[14] * t84 + x[16] * t109 } else { 0.0 };
     let t112 = t108 * t96 + t111;
@@ -20237,7 +20639,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     };
     let t126 = x[9] + p[106] * t125;
     w[53] = t126;
-    let t127 = -p[154];
+    let t127 = -p[155];
     w[54] = t127;
     let t129 = if p[15] != 0.0 { x[13] * t84 + x[16] * t127 } else { 0.0 };
     let t130 = -(t126 * t96 + t129);
@@ -20259,7 +20661,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t140 = 0.5 / t25;
     w[61] = t140;
     let t142 = if t11 != 0.0 { 0.0 } else { t139 * t140 };
-    let t143 = if p[120] != 0.0 { 0.0 } else { t2 };
+    let t143 = if p[121] != 0.0 { 0.0 } else { t2 };
     let t144: f64 = if t6 < 1e-20 { 1.0 } else { 0.0 };
     w[62] = t144;
     let t145 = t30 * t118 + t28 * t116 + t37 * t136 + t34 * t134;
@@ -20464,11 +20866,11 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t299 = t283 + t57 * t298;
     let t300 = t299 + (t276 * t195 + t64 * t291 + t299);
     let t301 = t120 * t155 + t25 * t243 + 4.0 * -t300 + t8 * t255;
-    let t302 = p[120] * t1;
-    let t303 = if t302 != 0.0 { p[182] } else { 0.0 };
-    let t304 = if p[121] != 0.0 { 0.0 } else { t303 };
+    let t302 = p[121] * t1;
+    let t303 = if t302 != 0.0 { p[183] } else { 0.0 };
+    let t304 = if p[122] != 0.0 { 0.0 } else { t303 };
     w[90] = t304;
-    let t305 = if p[121] != 0.0 { t303 } else { 0.0 };
+    let t305 = if p[122] != 0.0 { t303 } else { 0.0 };
     w[91] = t305;
     let t306 = t304 - t305;
     w[92] = t306;
@@ -20550,10 +20952,10 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t359 = t58 * t298;
     let t360 = t359 + (t272 * t195 + t64 * t287 + t359);
     let t361 = t8 * (-t242 - t240) + 4.0 * -t360 + (t138 * t155 + t25 * t258);
-    let t362 = t302 * (1.0 - p[121]);
-    let t363 = if t362 != 0.0 { p[183] } else { 0.0 };
-    let t364 = if p[122] != 0.0 { 0.0 } else { t363 };
-    let t365 = if p[122] != 0.0 { t363 } else { 0.0 };
+    let t362 = t302 * (1.0 - p[122]);
+    let t363 = if t362 != 0.0 { p[184] } else { 0.0 };
+    let t364 = if p[123] != 0.0 { 0.0 } else { t363 };
+    let t365 = if p[123] != 0.0 { t363 } else { 0.0 };
     let t366 = t364 - t365;
     w[109] = t366;
     let t367 = t16 * t333;
@@ -21591,13 +21993,13 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     };
     let t1051 = t1050 * (p[15] * p[95]);
     w[159] = t1051;
-    let t1052 = p[118] * p[145];
-    let t1053 = p[146] * t1052;
-    let t1054 = if t1053 != 0.0 { 0.0 } else { p[178] };
-    let t1055 = if t1052 != 0.0 { 0.0 } else { p[166] };
+    let t1052 = p[119] * p[146];
+    let t1053 = p[147] * t1052;
+    let t1054 = if t1053 != 0.0 { 0.0 } else { p[179] };
+    let t1055 = if t1052 != 0.0 { 0.0 } else { p[167] };
     w[160] = t1055;
-    let t1057 = if p[146] != 0.0 {
-        if t1052 != 0.0 { p[166] } else { 0.0 }
+    let t1057 = if p[147] != 0.0 {
+        if t1052 != 0.0 { p[167] } else { 0.0 }
     } else {
         0.0
     };
@@ -22848,13 +23250,13 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     };
     let t1802 = t1801 * (p[15] * p[89]);
     w[319] = t1802;
-    let t1803 = p[118] * p[143];
-    let t1804 = p[144] * t1803;
-    let t1805 = if t1804 != 0.0 { 0.0 } else { p[177] };
-    let t1806 = if t1803 != 0.0 { 0.0 } else { p[165] };
+    let t1803 = p[119] * p[144];
+    let t1804 = p[145] * t1803;
+    let t1805 = if t1804 != 0.0 { 0.0 } else { p[178] };
+    let t1806 = if t1803 != 0.0 { 0.0 } else { p[166] };
     w[321] = t1806;
-    let t1808 = if p[144] != 0.0 {
-        if t1803 != 0.0 { p[165] } else { 0.0 }
+    let t1808 = if p[145] != 0.0 {
+        if t1803 != 0.0 { p[166] } else { 0.0 }
     } else {
         0.0
     };
@@ -24026,13 +24428,13 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     };
     let t2553 = t2552 * (p[15] * p[83]);
     w[524] = t2553;
-    let t2554 = p[118] * p[141];
-    let t2555 = p[142] * t2554;
-    let t2556 = if t2555 != 0.0 { 0.0 } else { p[176] };
-    let t2557 = if t2554 != 0.0 { 0.0 } else { p[164] };
+    let t2554 = p[119] * p[142];
+    let t2555 = p[143] * t2554;
+    let t2556 = if t2555 != 0.0 { 0.0 } else { p[177] };
+    let t2557 = if t2554 != 0.0 { 0.0 } else { p[165] };
     w[525] = t2557;
-    let t2559 = if p[142] != 0.0 {
-        if t2554 != 0.0 { p[164] } else { 0.0 }
+    let t2559 = if p[143] != 0.0 {
+        if t2554 != 0.0 { p[165] } else { 0.0 }
     } else {
         0.0
     };
@@ -25350,13 +25752,13 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     };
     let t3304 = t3303 * (p[15] * p[77]);
     w[678] = t3304;
-    let t3305 = p[118] * p[139];
-    let t3306 = p[140] * t3305;
-    let t3307 = if t3306 != 0.0 { 0.0 } else { p[175] };
-    let t3308 = if t3305 != 0.0 { 0.0 } else { p[163] };
+    let t3305 = p[119] * p[140];
+    let t3306 = p[141] * t3305;
+    let t3307 = if t3306 != 0.0 { 0.0 } else { p[176] };
+    let t3308 = if t3305 != 0.0 { 0.0 } else { p[164] };
     w[679] = t3308;
-    let t3310 = if p[140] != 0.0 {
-        if t3305 != 0.0 { p[163] } else { 0.0 }
+    let t3310 = if p[141] != 0.0 {
+        if t3305 != 0.0 { p[164] } else { 0.0 }
     } else {
         0.0
     };
@@ -26749,13 +27151,13 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     };
     let t4055 = t4054 * (p[15] * p[71]);
     w[835] = t4055;
-    let t4056 = p[118] * p[137];
-    let t4057 = p[138] * t4056;
-    let t4058 = if t4057 != 0.0 { 0.0 } else { p[174] };
-    let t4059 = if t4056 != 0.0 { 0.0 } else { p[162] };
+    let t4056 = p[119] * p[138];
+    let t4057 = p[139] * t4056;
+    let t4058 = if t4057 != 0.0 { 0.0 } else { p[175] };
+    let t4059 = if t4056 != 0.0 { 0.0 } else { p[163] };
     w[836] = t4059;
-    let t4061 = if p[138] != 0.0 {
-        if t4056 != 0.0 { p[162] } else { 0.0 }
+    let t4061 = if p[139] != 0.0 {
+        if t4056 != 0.0 { p[163] } else { 0.0 }
     } else {
         0.0
     };
@@ -27946,13 +28348,13 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     };
     let t4806 = t4805 * (p[15] * p[65]);
     w[1004] = t4806;
-    let t4807 = p[118] * p[135];
-    let t4808 = p[136] * t4807;
-    let t4809 = if t4808 != 0.0 { 0.0 } else { p[173] };
-    let t4810 = if t4807 != 0.0 { 0.0 } else { p[161] };
+    let t4807 = p[119] * p[136];
+    let t4808 = p[137] * t4807;
+    let t4809 = if t4808 != 0.0 { 0.0 } else { p[174] };
+    let t4810 = if t4807 != 0.0 { 0.0 } else { p[162] };
     w[1005] = t4810;
-    let t4812 = if p[136] != 0.0 {
-        if t4807 != 0.0 { p[161] } else { 0.0 }
+    let t4812 = if p[137] != 0.0 {
+        if t4807 != 0.0 { p[162] } else { 0.0 }
     } else {
         0.0
     };
@@ -29241,13 +29643,13 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     };
     let t5557 = t5556 * (p[15] * p[59]);
     w[1130] = t5557;
-    let t5558 = p[118] * p[133];
-    let t5559 = p[134] * t5558;
-    let t5560 = if t5559 != 0.0 { 0.0 } else { p[172] };
-    let t5561 = if t5558 != 0.0 { 0.0 } else { p[160] };
+    let t5558 = p[119] * p[134];
+    let t5559 = p[135] * t5558;
+    let t5560 = if t5559 != 0.0 { 0.0 } else { p[173] };
+    let t5561 = if t5558 != 0.0 { 0.0 } else { p[161] };
     w[1131] = t5561;
-    let t5563 = if p[134] != 0.0 {
-        if t5558 != 0.0 { p[160] } else { 0.0 }
+    let t5563 = if p[135] != 0.0 {
+        if t5558 != 0.0 { p[161] } else { 0.0 }
     } else {
         0.0
     };
@@ -30411,13 +30813,13 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     };
     let t6308 = t6307 * (p[15] * p[53]);
     w[1360] = t6308;
-    let t6309 = p[118] * p[131];
-    let t6310 = p[132] * t6309;
-    let t6311 = if t6310 != 0.0 { 0.0 } else { p[171] };
-    let t6312 = if t6309 != 0.0 { 0.0 } else { p[159] };
+    let t6309 = p[119] * p[132];
+    let t6310 = p[133] * t6309;
+    let t6311 = if t6310 != 0.0 { 0.0 } else { p[172] };
+    let t6312 = if t6309 != 0.0 { 0.0 } else { p[160] };
     w[1361] = t6312;
-    let t6314 = if p[132] != 0.0 {
-        if t6309 != 0.0 { p[159] } else { 0.0 }
+    let t6314 = if p[133] != 0.0 {
+        if t6309 != 0.0 { p[160] } else { 0.0 }
     } else {
         0.0
     };
@@ -31604,11 +32006,11 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     w[1462] = t6859;
     let t6860 = 4.0 * t6859 - t6857;
     w[1463] = t6860;
-    let t6861 = p[118] * p[123];
+    let t6861 = p[119] * p[124];
     let t6862 = t6859 * t6859;
     let t6863 = t6848 * t6848 + t6852 * t6852;
     let t6865 = if t6861 != 0.0 {
-        p[124]
+        p[125]
     } else {
         if t6862 < t6863 { 1.0 } else { 0.0 }
     };
@@ -31623,7 +32025,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     w[1468] = t6869;
     let t6871 = t6867 * t6867 + t6869 * t6869;
     let t6876 = if t6861 != 0.0 {
-        p[125]
+        p[126]
     } else {
         let t6870 = t6848 * t6867 + t6852 * t6869;
         if t6870 < 0.0 {
@@ -31643,7 +32045,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t6881 = t6869 * t6880;
     w[1471] = t6881;
     let t6884 = if t6861 != 0.0 {
-        p[126]
+        p[127]
     } else {
         let t6882 = t6848 * t6869 - t6852 * t6867;
         if 0.0 < t6882 { 1.0 } else { 0.0 }
@@ -31684,13 +32086,13 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     w[1481] = t6906;
     let t6907 = p[15] * p[24];
     w[1482] = t6907;
-    let t6908 = p[118] * p[129];
-    let t6909 = p[130] * t6908;
-    let t6910 = if t6909 != 0.0 { 0.0 } else { p[170] };
-    let t6911 = if t6908 != 0.0 { 0.0 } else { p[158] };
+    let t6908 = p[119] * p[130];
+    let t6909 = p[131] * t6908;
+    let t6910 = if t6909 != 0.0 { 0.0 } else { p[171] };
+    let t6911 = if t6908 != 0.0 { 0.0 } else { p[159] };
     w[1483] = t6911;
-    let t6913 = if p[130] != 0.0 {
-        if t6908 != 0.0 { p[158] } else { 0.0 }
+    let t6913 = if p[131] != 0.0 {
+        if t6908 != 0.0 { p[159] } else { 0.0 }
     } else {
         0.0
     };
@@ -32020,10 +32422,10 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t7131 = t7124 + t7130;
     w[1560] = t7131;
     let t7132 = t6907 * t6861;
-    let t7133 = if t7132 != 0.0 { p[184] } else { 0.0 };
-    let t7134 = if p[124] != 0.0 { t7133 } else { 0.0 };
+    let t7133 = if t7132 != 0.0 { p[185] } else { 0.0 };
+    let t7134 = if p[125] != 0.0 { t7133 } else { 0.0 };
     let t7136 = if t6998 != 0.0 { 0.0 } else { t7121 * t6997 };
-    let t7137 = if p[124] != 0.0 { 0.0 } else { t7133 };
+    let t7137 = if p[125] != 0.0 { 0.0 } else { t7133 };
     let t7139 = if t6993 != 0.0 { 0.0 } else { t7127 * t6992 };
     let t7140 = t7134 + t7136 - t7137 + t7139;
     w[1561] = t7140;
@@ -32065,11 +32467,11 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t7161 = t7160 + (t7143 * t7012 + t6899 * t7152 + t7160);
     w[1572] = t7161;
     let t7162 = t7117 * t7000 + t6889 * t7112 + 4.0 * -t7161 + t6859 * t7115;
-    let t7163 = p[124] * t7132;
+    let t7163 = p[125] * t7132;
     w[1573] = t7163;
-    let t7164 = if t7163 != 0.0 { p[185] } else { 0.0 };
-    let t7165 = if p[125] != 0.0 { 0.0 } else { t7164 };
-    let t7166 = if p[125] != 0.0 { t7164 } else { 0.0 };
+    let t7164 = if t7163 != 0.0 { p[186] } else { 0.0 };
+    let t7165 = if p[126] != 0.0 { 0.0 } else { t7164 };
+    let t7166 = if p[126] != 0.0 { t7164 } else { 0.0 };
     let t7167 = t7165 - t7166;
     w[1574] = t7167;
     let t7168 = p[104] * t7167;
@@ -32349,7 +32751,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t7347 = (1e-12 + (t7345 * t7345 + t7346 * t7346)).sqrt();
     let t7348 = 0.5 / t7347;
     w[1627] = t7348;
-    let t7349 = 2.0 * p[154];
+    let t7349 = 2.0 * p[155];
     w[1628] = t7349;
     let t7350 = if p[109] < p[14] { p[109] } else { p[14] };
     let t7351 = t7347 / 0.25;
@@ -32357,7 +32759,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t7353 = t7352 / t7347 / t7347;
     let t7354 = -t7353;
     w[1629] = t7354;
-    let t7355 = 2.0 * p[155];
+    let t7355 = 2.0 * p[156];
     w[1630] = t7355;
     let t7356 = -t7355;
     w[1631] = t7356;
@@ -33594,11 +33996,11 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64])
     let t7494 = t7493 + (t7142 * t7012 + t6899 * t7151 + t7493);
     let t7495 = t6859 * (-t7111 - t7109) + 4.0 * -t7494
         + (t7120 * t7000 + t6889 * t7116);
-    let t7496 = t7163 * (1.0 - p[125]);
-    let t7497 = if t7496 != 0.0 { p[186] } else { 0.0 };
-    let t7498 = if p[126] != 0.0 { 0.0 } else { t7497 };
+    let t7496 = t7163 * (1.0 - p[126]);
+    let t7497 = if t7496 != 0.0 { p[187] } else { 0.0 };
+    let t7498 = if p[127] != 0.0 { 0.0 } else { t7497 };
     w[49] = t7498;
-    let t7499 = if p[126] != 0.0 { t7497 } else { 0.0 };
+    let t7499 = if p[127] != 0.0 { t7497 } else { 0.0 };
     w[91] = t7499;
     let t7500 = t7498 - t7499;
     w[92] = t7500;
@@ -44249,12 +44651,12 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64]
         - (t12226 + (t6902 * t12216 + t12226));
     out[110] = -(t6896 * t12010 - t12009 + t12211 + t12214);
     out[111] = -t12056;
-    let t12227 = p[118] * p[147];
-    let t12228 = p[148] * t12227;
-    let t12229 = if t12228 != 0.0 { 0.0 } else { p[179] };
-    let t12230 = if t12227 != 0.0 { 0.0 } else { p[167] };
-    let t12232 = if p[148] != 0.0 {
-        if t12227 != 0.0 { p[167] } else { 0.0 }
+    let t12227 = p[119] * p[148];
+    let t12228 = p[149] * t12227;
+    let t12229 = if t12228 != 0.0 { 0.0 } else { p[180] };
+    let t12230 = if t12227 != 0.0 { 0.0 } else { p[168] };
+    let t12232 = if p[149] != 0.0 {
+        if t12227 != 0.0 { p[168] } else { 0.0 }
     } else {
         0.0
     };
@@ -44427,8 +44829,8 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64]
     out[144] = t12343 * t81;
     let t12344: f64 = if t6907 != 0.0 { 1.0 } else { 0.0 };
     out[145] = t12344 * t6911;
-    let t12345 = p[118] * p[149];
-    out[146] = if t12345 != 0.0 { 0.0 } else { p[168] };
+    let t12345 = p[119] * p[150];
+    out[146] = if t12345 != 0.0 { 0.0 } else { p[169] };
     let t12346 = if t6907 != 0.0 { t6911 } else { 0.0 };
     let t12347 = p[106] * (t6948 * t12346);
     let t12348 = if t6865 != 0.0 { t12347 } else { 0.0 };
@@ -44438,7 +44840,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64]
     let t12352 = if t6865 != 0.0 { t12351 } else { 0.0 };
     let t12353 = if t6876 != 0.0 { 0.0 } else { t12352 };
     let t12354 = t6926 * t12353 + t6896 * t12349;
-    let t12356 = if t6907 != 0.0 { x[14] * t6911 - p[155] } else { 0.0 };
+    let t12356 = if t6907 != 0.0 { x[14] * t6911 - p[156] } else { 0.0 };
     let t12357 = t6932 * t12350 + t12356;
     let t12358 = if t6865 != 0.0 { t12357 } else { 0.0 };
     let t12359 = if t6876 != 0.0 { 0.0 } else { t12358 };
@@ -44448,7 +44850,7 @@ fn human_hess_part_12(x: &[f64], p: &[f64], w: &mut [f64; 1650], out: &mut [f64]
     let t12363 = if t6884 != 0.0 { 0.0 } else { t12360 };
     let t12364 = t6886 * t12363;
     let t12365 = t12362 - t12364;
-    let t12367 = if t6907 != 0.0 { x[13] * t6911 - p[154] } else { 0.0 };
+    let t12367 = if t6907 != 0.0 { x[13] * t6911 - p[155] } else { 0.0 };
     let t12368 = -(t6956 * t12350 + t12367);
     let t12369 = if t6865 != 0.0 { t12368 } else { 0.0 };
     let t12370 = if t6876 != 0.0 { 0.0 } else { t12369 };
@@ -45350,7 +45752,7 @@ pub static HUMAN_ROW_NAMES: [&str; 35usize] = [
     "ORCA vs other human 0 case region (cut-off circle)",
     "ORCA vs other human 0 case region (leg side)",
 ];
-/// `bounds_eval`: `x: [f64; 0]`, `p: [f64; 663]` -> `out: [f64; 942]` (1166 DAG nodes).
+/// `bounds_eval`: `x: [f64; 0]`, `p: [f64; 664]` -> `out: [f64; 942]` (1166 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -45363,7 +45765,7 @@ pub static HUMAN_ROW_NAMES: [&str; 35usize] = [
 )]
 pub fn bounds_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.is_empty() && p.len() == 663 && out.len() == 942,
+        x.is_empty() && p.len() == 664 && out.len() == 942,
         "bounds_eval: wrong slice lengths"
     );
     let mut w = [0.0f64; 1];
@@ -45544,7 +45946,7 @@ fn bounds_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     out[301] = t0;
     out[358] = t0;
     out[415] = t0;
-    let t1 = p[118] * p[159] * (1.0 - p[160]);
+    let t1 = p[119] * p[160] * (1.0 - p[161]);
     out[43] = 0.0;
     out[44] = 0.0;
     out[45] = 0.0;
@@ -45658,51 +46060,51 @@ fn bounds_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     out[454] = 0.0;
     out[455] = 0.0;
     out[18] = if t1 != 0.0 { -2e19 } else { 0.0 };
-    let t2 = p[118] * p[161] * (1.0 - p[162]);
+    let t2 = p[119] * p[162] * (1.0 - p[163]);
     out[19] = if t2 != 0.0 { -2e19 } else { 0.0 };
-    let t3 = p[118] * p[163] * (1.0 - p[164]);
+    let t3 = p[119] * p[164] * (1.0 - p[165]);
     out[20] = if t3 != 0.0 { -2e19 } else { 0.0 };
-    let t4 = p[118] * p[165] * (1.0 - p[166]);
+    let t4 = p[119] * p[166] * (1.0 - p[167]);
     out[21] = if t4 != 0.0 { -2e19 } else { 0.0 };
-    let t5 = p[118] * p[167] * (1.0 - p[168]);
+    let t5 = p[119] * p[168] * (1.0 - p[169]);
     out[22] = if t5 != 0.0 { -2e19 } else { 0.0 };
-    let t6 = p[118] * p[169] * (1.0 - p[170]);
+    let t6 = p[119] * p[170] * (1.0 - p[171]);
     out[23] = if t6 != 0.0 { -2e19 } else { 0.0 };
-    let t7 = p[118] * p[171] * (1.0 - p[172]);
+    let t7 = p[119] * p[172] * (1.0 - p[173]);
     out[24] = if t7 != 0.0 { -2e19 } else { 0.0 };
-    let t8 = p[118] * p[173] * (1.0 - p[174]);
+    let t8 = p[119] * p[174] * (1.0 - p[175]);
     out[25] = if t8 != 0.0 { -2e19 } else { 0.0 };
-    let t9 = p[118] * p[175] * (1.0 - p[176]);
+    let t9 = p[119] * p[176] * (1.0 - p[177]);
     out[26] = if t9 != 0.0 { -2e19 } else { 0.0 };
-    let t10 = p[118] * p[177] * (1.0 - p[178]);
+    let t10 = p[119] * p[178] * (1.0 - p[179]);
     out[27] = if t10 != 0.0 { -2e19 } else { 0.0 };
-    let t11 = p[118] * p[179] * (1.0 - p[180]);
+    let t11 = p[119] * p[180] * (1.0 - p[181]);
     out[28] = if t11 != 0.0 { -2e19 } else { 0.0 };
-    let t12 = p[118] * p[181] * (1.0 - p[182]);
+    let t12 = p[119] * p[182] * (1.0 - p[183]);
     out[29] = if t12 != 0.0 { -2e19 } else { 0.0 };
-    let t13 = p[118] * p[191] * (1.0 - p[192]);
+    let t13 = p[119] * p[192] * (1.0 - p[193]);
     out[31] = if t13 != 0.0 { -2e19 } else { 0.0 };
-    let t14 = p[118] * p[193] * (1.0 - p[194]);
+    let t14 = p[119] * p[194] * (1.0 - p[195]);
     out[32] = if t14 != 0.0 { -2e19 } else { 0.0 };
-    let t15 = p[118] * p[195] * (1.0 - p[196]);
+    let t15 = p[119] * p[196] * (1.0 - p[197]);
     out[33] = if t15 != 0.0 { -2e19 } else { 0.0 };
-    let t16 = p[118] * p[197] * (1.0 - p[198]);
+    let t16 = p[119] * p[198] * (1.0 - p[199]);
     out[34] = if t16 != 0.0 { -2e19 } else { 0.0 };
-    let t17 = p[118] * p[199] * (1.0 - p[200]);
+    let t17 = p[119] * p[200] * (1.0 - p[201]);
     out[35] = if t17 != 0.0 { -2e19 } else { 0.0 };
-    let t18 = p[118] * p[201] * (1.0 - p[202]);
+    let t18 = p[119] * p[202] * (1.0 - p[203]);
     out[36] = if t18 != 0.0 { -2e19 } else { 0.0 };
-    let t19 = p[118] * p[203] * (1.0 - p[204]);
+    let t19 = p[119] * p[204] * (1.0 - p[205]);
     out[37] = if t19 != 0.0 { -2e19 } else { 0.0 };
-    let t20 = p[118] * p[205] * (1.0 - p[206]);
+    let t20 = p[119] * p[206] * (1.0 - p[207]);
     out[38] = if t20 != 0.0 { -2e19 } else { 0.0 };
-    let t21 = p[118] * p[207] * (1.0 - p[208]);
+    let t21 = p[119] * p[208] * (1.0 - p[209]);
     out[39] = if t21 != 0.0 { -2e19 } else { 0.0 };
-    let t22 = p[118] * p[209] * (1.0 - p[210]);
+    let t22 = p[119] * p[210] * (1.0 - p[211]);
     out[40] = if t22 != 0.0 { -2e19 } else { 0.0 };
-    let t23 = p[118] * p[211] * (1.0 - p[212]);
+    let t23 = p[119] * p[212] * (1.0 - p[213]);
     out[41] = if t23 != 0.0 { -2e19 } else { 0.0 };
-    let t24 = p[118] * p[213] * (1.0 - p[214]);
+    let t24 = p[119] * p[214] * (1.0 - p[215]);
     out[42] = if t24 != 0.0 { -2e19 } else { 0.0 };
     let t25 = -p[102];
     out[62] = t25;
@@ -45730,259 +46132,259 @@ fn bounds_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     out[348] = t26;
     out[405] = t26;
     out[462] = t26;
-    let t27 = p[118] * p[223] * (1.0 - p[224]);
+    let t27 = p[119] * p[224] * (1.0 - p[225]);
     out[75] = if t27 != 0.0 { -2e19 } else { 0.0 };
-    let t28 = p[118] * p[225] * (1.0 - p[226]);
+    let t28 = p[119] * p[226] * (1.0 - p[227]);
     out[76] = if t28 != 0.0 { -2e19 } else { 0.0 };
-    let t29 = p[118] * p[227] * (1.0 - p[228]);
+    let t29 = p[119] * p[228] * (1.0 - p[229]);
     out[77] = if t29 != 0.0 { -2e19 } else { 0.0 };
-    let t30 = p[118] * p[229] * (1.0 - p[230]);
+    let t30 = p[119] * p[230] * (1.0 - p[231]);
     out[78] = if t30 != 0.0 { -2e19 } else { 0.0 };
-    let t31 = p[118] * p[231] * (1.0 - p[232]);
+    let t31 = p[119] * p[232] * (1.0 - p[233]);
     out[79] = if t31 != 0.0 { -2e19 } else { 0.0 };
-    let t32 = p[118] * p[233] * (1.0 - p[234]);
+    let t32 = p[119] * p[234] * (1.0 - p[235]);
     out[80] = if t32 != 0.0 { -2e19 } else { 0.0 };
-    let t33 = p[118] * p[235] * (1.0 - p[236]);
+    let t33 = p[119] * p[236] * (1.0 - p[237]);
     out[81] = if t33 != 0.0 { -2e19 } else { 0.0 };
-    let t34 = p[118] * p[237] * (1.0 - p[238]);
+    let t34 = p[119] * p[238] * (1.0 - p[239]);
     out[82] = if t34 != 0.0 { -2e19 } else { 0.0 };
-    let t35 = p[118] * p[239] * (1.0 - p[240]);
+    let t35 = p[119] * p[240] * (1.0 - p[241]);
     out[83] = if t35 != 0.0 { -2e19 } else { 0.0 };
-    let t36 = p[118] * p[241] * (1.0 - p[242]);
+    let t36 = p[119] * p[242] * (1.0 - p[243]);
     out[84] = if t36 != 0.0 { -2e19 } else { 0.0 };
-    let t37 = p[118] * p[243] * (1.0 - p[244]);
+    let t37 = p[119] * p[244] * (1.0 - p[245]);
     out[85] = if t37 != 0.0 { -2e19 } else { 0.0 };
-    let t38 = p[118] * p[245] * (1.0 - p[246]);
+    let t38 = p[119] * p[246] * (1.0 - p[247]);
     out[86] = if t38 != 0.0 { -2e19 } else { 0.0 };
-    let t39 = p[118] * p[255] * (1.0 - p[256]);
+    let t39 = p[119] * p[256] * (1.0 - p[257]);
     out[88] = if t39 != 0.0 { -2e19 } else { 0.0 };
-    let t40 = p[118] * p[257] * (1.0 - p[258]);
+    let t40 = p[119] * p[258] * (1.0 - p[259]);
     out[89] = if t40 != 0.0 { -2e19 } else { 0.0 };
-    let t41 = p[118] * p[259] * (1.0 - p[260]);
+    let t41 = p[119] * p[260] * (1.0 - p[261]);
     out[90] = if t41 != 0.0 { -2e19 } else { 0.0 };
-    let t42 = p[118] * p[261] * (1.0 - p[262]);
+    let t42 = p[119] * p[262] * (1.0 - p[263]);
     out[91] = if t42 != 0.0 { -2e19 } else { 0.0 };
-    let t43 = p[118] * p[263] * (1.0 - p[264]);
+    let t43 = p[119] * p[264] * (1.0 - p[265]);
     out[92] = if t43 != 0.0 { -2e19 } else { 0.0 };
-    let t44 = p[118] * p[265] * (1.0 - p[266]);
+    let t44 = p[119] * p[266] * (1.0 - p[267]);
     out[93] = if t44 != 0.0 { -2e19 } else { 0.0 };
-    let t45 = p[118] * p[267] * (1.0 - p[268]);
+    let t45 = p[119] * p[268] * (1.0 - p[269]);
     out[94] = if t45 != 0.0 { -2e19 } else { 0.0 };
-    let t46 = p[118] * p[269] * (1.0 - p[270]);
+    let t46 = p[119] * p[270] * (1.0 - p[271]);
     out[95] = if t46 != 0.0 { -2e19 } else { 0.0 };
-    let t47 = p[118] * p[271] * (1.0 - p[272]);
+    let t47 = p[119] * p[272] * (1.0 - p[273]);
     out[96] = if t47 != 0.0 { -2e19 } else { 0.0 };
-    let t48 = p[118] * p[273] * (1.0 - p[274]);
+    let t48 = p[119] * p[274] * (1.0 - p[275]);
     out[97] = if t48 != 0.0 { -2e19 } else { 0.0 };
-    let t49 = p[118] * p[275] * (1.0 - p[276]);
+    let t49 = p[119] * p[276] * (1.0 - p[277]);
     out[98] = if t49 != 0.0 { -2e19 } else { 0.0 };
-    let t50 = p[118] * p[277] * (1.0 - p[278]);
+    let t50 = p[119] * p[278] * (1.0 - p[279]);
     out[99] = if t50 != 0.0 { -2e19 } else { 0.0 };
-    let t51 = p[118] * p[287] * (1.0 - p[288]);
+    let t51 = p[119] * p[288] * (1.0 - p[289]);
     out[132] = if t51 != 0.0 { -2e19 } else { 0.0 };
-    let t52 = p[118] * p[289] * (1.0 - p[290]);
+    let t52 = p[119] * p[290] * (1.0 - p[291]);
     out[133] = if t52 != 0.0 { -2e19 } else { 0.0 };
-    let t53 = p[118] * p[291] * (1.0 - p[292]);
+    let t53 = p[119] * p[292] * (1.0 - p[293]);
     out[134] = if t53 != 0.0 { -2e19 } else { 0.0 };
-    let t54 = p[118] * p[293] * (1.0 - p[294]);
+    let t54 = p[119] * p[294] * (1.0 - p[295]);
     out[135] = if t54 != 0.0 { -2e19 } else { 0.0 };
-    let t55 = p[118] * p[295] * (1.0 - p[296]);
+    let t55 = p[119] * p[296] * (1.0 - p[297]);
     out[136] = if t55 != 0.0 { -2e19 } else { 0.0 };
-    let t56 = p[118] * p[297] * (1.0 - p[298]);
+    let t56 = p[119] * p[298] * (1.0 - p[299]);
     out[137] = if t56 != 0.0 { -2e19 } else { 0.0 };
-    let t57 = p[118] * p[299] * (1.0 - p[300]);
+    let t57 = p[119] * p[300] * (1.0 - p[301]);
     out[138] = if t57 != 0.0 { -2e19 } else { 0.0 };
-    let t58 = p[118] * p[301] * (1.0 - p[302]);
+    let t58 = p[119] * p[302] * (1.0 - p[303]);
     out[139] = if t58 != 0.0 { -2e19 } else { 0.0 };
-    let t59 = p[118] * p[303] * (1.0 - p[304]);
+    let t59 = p[119] * p[304] * (1.0 - p[305]);
     out[140] = if t59 != 0.0 { -2e19 } else { 0.0 };
-    let t60 = p[118] * p[305] * (1.0 - p[306]);
+    let t60 = p[119] * p[306] * (1.0 - p[307]);
     out[141] = if t60 != 0.0 { -2e19 } else { 0.0 };
-    let t61 = p[118] * p[307] * (1.0 - p[308]);
+    let t61 = p[119] * p[308] * (1.0 - p[309]);
     out[142] = if t61 != 0.0 { -2e19 } else { 0.0 };
-    let t62 = p[118] * p[309] * (1.0 - p[310]);
+    let t62 = p[119] * p[310] * (1.0 - p[311]);
     out[143] = if t62 != 0.0 { -2e19 } else { 0.0 };
-    let t63 = p[118] * p[319] * (1.0 - p[320]);
+    let t63 = p[119] * p[320] * (1.0 - p[321]);
     out[145] = if t63 != 0.0 { -2e19 } else { 0.0 };
-    let t64 = p[118] * p[321] * (1.0 - p[322]);
+    let t64 = p[119] * p[322] * (1.0 - p[323]);
     out[146] = if t64 != 0.0 { -2e19 } else { 0.0 };
-    let t65 = p[118] * p[323] * (1.0 - p[324]);
+    let t65 = p[119] * p[324] * (1.0 - p[325]);
     out[147] = if t65 != 0.0 { -2e19 } else { 0.0 };
-    let t66 = p[118] * p[325] * (1.0 - p[326]);
+    let t66 = p[119] * p[326] * (1.0 - p[327]);
     out[148] = if t66 != 0.0 { -2e19 } else { 0.0 };
-    let t67 = p[118] * p[327] * (1.0 - p[328]);
+    let t67 = p[119] * p[328] * (1.0 - p[329]);
     out[149] = if t67 != 0.0 { -2e19 } else { 0.0 };
-    let t68 = p[118] * p[329] * (1.0 - p[330]);
+    let t68 = p[119] * p[330] * (1.0 - p[331]);
     out[150] = if t68 != 0.0 { -2e19 } else { 0.0 };
-    let t69 = p[118] * p[331] * (1.0 - p[332]);
+    let t69 = p[119] * p[332] * (1.0 - p[333]);
     out[151] = if t69 != 0.0 { -2e19 } else { 0.0 };
-    let t70 = p[118] * p[333] * (1.0 - p[334]);
+    let t70 = p[119] * p[334] * (1.0 - p[335]);
     out[152] = if t70 != 0.0 { -2e19 } else { 0.0 };
-    let t71 = p[118] * p[335] * (1.0 - p[336]);
+    let t71 = p[119] * p[336] * (1.0 - p[337]);
     out[153] = if t71 != 0.0 { -2e19 } else { 0.0 };
-    let t72 = p[118] * p[337] * (1.0 - p[338]);
+    let t72 = p[119] * p[338] * (1.0 - p[339]);
     out[154] = if t72 != 0.0 { -2e19 } else { 0.0 };
-    let t73 = p[118] * p[339] * (1.0 - p[340]);
+    let t73 = p[119] * p[340] * (1.0 - p[341]);
     out[155] = if t73 != 0.0 { -2e19 } else { 0.0 };
-    let t74 = p[118] * p[341] * (1.0 - p[342]);
+    let t74 = p[119] * p[342] * (1.0 - p[343]);
     out[156] = if t74 != 0.0 { -2e19 } else { 0.0 };
-    let t75 = p[118] * p[351] * (1.0 - p[352]);
+    let t75 = p[119] * p[352] * (1.0 - p[353]);
     out[189] = if t75 != 0.0 { -2e19 } else { 0.0 };
-    let t76 = p[118] * p[353] * (1.0 - p[354]);
+    let t76 = p[119] * p[354] * (1.0 - p[355]);
     out[190] = if t76 != 0.0 { -2e19 } else { 0.0 };
-    let t77 = p[118] * p[355] * (1.0 - p[356]);
+    let t77 = p[119] * p[356] * (1.0 - p[357]);
     out[191] = if t77 != 0.0 { -2e19 } else { 0.0 };
-    let t78 = p[118] * p[357] * (1.0 - p[358]);
+    let t78 = p[119] * p[358] * (1.0 - p[359]);
     out[192] = if t78 != 0.0 { -2e19 } else { 0.0 };
-    let t79 = p[118] * p[359] * (1.0 - p[360]);
+    let t79 = p[119] * p[360] * (1.0 - p[361]);
     out[193] = if t79 != 0.0 { -2e19 } else { 0.0 };
-    let t80 = p[118] * p[361] * (1.0 - p[362]);
+    let t80 = p[119] * p[362] * (1.0 - p[363]);
     out[194] = if t80 != 0.0 { -2e19 } else { 0.0 };
-    let t81 = p[118] * p[363] * (1.0 - p[364]);
+    let t81 = p[119] * p[364] * (1.0 - p[365]);
     out[195] = if t81 != 0.0 { -2e19 } else { 0.0 };
-    let t82 = p[118] * p[365] * (1.0 - p[366]);
+    let t82 = p[119] * p[366] * (1.0 - p[367]);
     out[196] = if t82 != 0.0 { -2e19 } else { 0.0 };
-    let t83 = p[118] * p[367] * (1.0 - p[368]);
+    let t83 = p[119] * p[368] * (1.0 - p[369]);
     out[197] = if t83 != 0.0 { -2e19 } else { 0.0 };
-    let t84 = p[118] * p[369] * (1.0 - p[370]);
+    let t84 = p[119] * p[370] * (1.0 - p[371]);
     out[198] = if t84 != 0.0 { -2e19 } else { 0.0 };
-    let t85 = p[118] * p[371] * (1.0 - p[372]);
+    let t85 = p[119] * p[372] * (1.0 - p[373]);
     out[199] = if t85 != 0.0 { -2e19 } else { 0.0 };
-    let t86 = p[118] * p[373] * (1.0 - p[374]);
+    let t86 = p[119] * p[374] * (1.0 - p[375]);
     out[200] = if t86 != 0.0 { -2e19 } else { 0.0 };
-    let t87 = p[118] * p[383] * (1.0 - p[384]);
+    let t87 = p[119] * p[384] * (1.0 - p[385]);
     out[202] = if t87 != 0.0 { -2e19 } else { 0.0 };
-    let t88 = p[118] * p[385] * (1.0 - p[386]);
+    let t88 = p[119] * p[386] * (1.0 - p[387]);
     out[203] = if t88 != 0.0 { -2e19 } else { 0.0 };
-    let t89 = p[118] * p[387] * (1.0 - p[388]);
+    let t89 = p[119] * p[388] * (1.0 - p[389]);
     out[204] = if t89 != 0.0 { -2e19 } else { 0.0 };
-    let t90 = p[118] * p[389] * (1.0 - p[390]);
+    let t90 = p[119] * p[390] * (1.0 - p[391]);
     out[205] = if t90 != 0.0 { -2e19 } else { 0.0 };
-    let t91 = p[118] * p[391] * (1.0 - p[392]);
+    let t91 = p[119] * p[392] * (1.0 - p[393]);
     out[206] = if t91 != 0.0 { -2e19 } else { 0.0 };
-    let t92 = p[118] * p[393] * (1.0 - p[394]);
+    let t92 = p[119] * p[394] * (1.0 - p[395]);
     out[207] = if t92 != 0.0 { -2e19 } else { 0.0 };
-    let t93 = p[118] * p[395] * (1.0 - p[396]);
+    let t93 = p[119] * p[396] * (1.0 - p[397]);
     out[208] = if t93 != 0.0 { -2e19 } else { 0.0 };
-    let t94 = p[118] * p[397] * (1.0 - p[398]);
+    let t94 = p[119] * p[398] * (1.0 - p[399]);
     out[209] = if t94 != 0.0 { -2e19 } else { 0.0 };
-    let t95 = p[118] * p[399] * (1.0 - p[400]);
+    let t95 = p[119] * p[400] * (1.0 - p[401]);
     out[210] = if t95 != 0.0 { -2e19 } else { 0.0 };
-    let t96 = p[118] * p[401] * (1.0 - p[402]);
+    let t96 = p[119] * p[402] * (1.0 - p[403]);
     out[211] = if t96 != 0.0 { -2e19 } else { 0.0 };
-    let t97 = p[118] * p[403] * (1.0 - p[404]);
+    let t97 = p[119] * p[404] * (1.0 - p[405]);
     out[212] = if t97 != 0.0 { -2e19 } else { 0.0 };
-    let t98 = p[118] * p[405] * (1.0 - p[406]);
+    let t98 = p[119] * p[406] * (1.0 - p[407]);
     out[213] = if t98 != 0.0 { -2e19 } else { 0.0 };
-    let t99 = p[118] * p[415] * (1.0 - p[416]);
+    let t99 = p[119] * p[416] * (1.0 - p[417]);
     out[246] = if t99 != 0.0 { -2e19 } else { 0.0 };
-    let t100 = p[118] * p[417] * (1.0 - p[418]);
+    let t100 = p[119] * p[418] * (1.0 - p[419]);
     out[247] = if t100 != 0.0 { -2e19 } else { 0.0 };
-    let t101 = p[118] * p[419] * (1.0 - p[420]);
+    let t101 = p[119] * p[420] * (1.0 - p[421]);
     out[248] = if t101 != 0.0 { -2e19 } else { 0.0 };
-    let t102 = p[118] * p[421] * (1.0 - p[422]);
+    let t102 = p[119] * p[422] * (1.0 - p[423]);
     out[249] = if t102 != 0.0 { -2e19 } else { 0.0 };
-    let t103 = p[118] * p[423] * (1.0 - p[424]);
+    let t103 = p[119] * p[424] * (1.0 - p[425]);
     out[250] = if t103 != 0.0 { -2e19 } else { 0.0 };
-    let t104 = p[118] * p[425] * (1.0 - p[426]);
+    let t104 = p[119] * p[426] * (1.0 - p[427]);
     out[251] = if t104 != 0.0 { -2e19 } else { 0.0 };
-    let t105 = p[118] * p[427] * (1.0 - p[428]);
+    let t105 = p[119] * p[428] * (1.0 - p[429]);
     out[252] = if t105 != 0.0 { -2e19 } else { 0.0 };
-    let t106 = p[118] * p[429] * (1.0 - p[430]);
+    let t106 = p[119] * p[430] * (1.0 - p[431]);
     out[253] = if t106 != 0.0 { -2e19 } else { 0.0 };
-    let t107 = p[118] * p[431] * (1.0 - p[432]);
+    let t107 = p[119] * p[432] * (1.0 - p[433]);
     out[254] = if t107 != 0.0 { -2e19 } else { 0.0 };
-    let t108 = p[118] * p[433] * (1.0 - p[434]);
+    let t108 = p[119] * p[434] * (1.0 - p[435]);
     out[255] = if t108 != 0.0 { -2e19 } else { 0.0 };
-    let t109 = p[118] * p[435] * (1.0 - p[436]);
+    let t109 = p[119] * p[436] * (1.0 - p[437]);
     out[256] = if t109 != 0.0 { -2e19 } else { 0.0 };
-    let t110 = p[118] * p[437] * (1.0 - p[438]);
+    let t110 = p[119] * p[438] * (1.0 - p[439]);
     out[257] = if t110 != 0.0 { -2e19 } else { 0.0 };
-    let t111 = p[118] * p[447] * (1.0 - p[448]);
+    let t111 = p[119] * p[448] * (1.0 - p[449]);
     out[259] = if t111 != 0.0 { -2e19 } else { 0.0 };
-    let t112 = p[118] * p[449] * (1.0 - p[450]);
+    let t112 = p[119] * p[450] * (1.0 - p[451]);
     out[260] = if t112 != 0.0 { -2e19 } else { 0.0 };
-    let t113 = p[118] * p[451] * (1.0 - p[452]);
+    let t113 = p[119] * p[452] * (1.0 - p[453]);
     out[261] = if t113 != 0.0 { -2e19 } else { 0.0 };
-    let t114 = p[118] * p[453] * (1.0 - p[454]);
+    let t114 = p[119] * p[454] * (1.0 - p[455]);
     out[262] = if t114 != 0.0 { -2e19 } else { 0.0 };
-    let t115 = p[118] * p[455] * (1.0 - p[456]);
+    let t115 = p[119] * p[456] * (1.0 - p[457]);
     out[263] = if t115 != 0.0 { -2e19 } else { 0.0 };
-    let t116 = p[118] * p[457] * (1.0 - p[458]);
+    let t116 = p[119] * p[458] * (1.0 - p[459]);
     out[264] = if t116 != 0.0 { -2e19 } else { 0.0 };
-    let t117 = p[118] * p[459] * (1.0 - p[460]);
+    let t117 = p[119] * p[460] * (1.0 - p[461]);
     out[265] = if t117 != 0.0 { -2e19 } else { 0.0 };
-    let t118 = p[118] * p[461] * (1.0 - p[462]);
+    let t118 = p[119] * p[462] * (1.0 - p[463]);
     out[266] = if t118 != 0.0 { -2e19 } else { 0.0 };
-    let t119 = p[118] * p[463] * (1.0 - p[464]);
+    let t119 = p[119] * p[464] * (1.0 - p[465]);
     out[267] = if t119 != 0.0 { -2e19 } else { 0.0 };
-    let t120 = p[118] * p[465] * (1.0 - p[466]);
+    let t120 = p[119] * p[466] * (1.0 - p[467]);
     out[268] = if t120 != 0.0 { -2e19 } else { 0.0 };
-    let t121 = p[118] * p[467] * (1.0 - p[468]);
+    let t121 = p[119] * p[468] * (1.0 - p[469]);
     out[269] = if t121 != 0.0 { -2e19 } else { 0.0 };
-    let t122 = p[118] * p[469] * (1.0 - p[470]);
+    let t122 = p[119] * p[470] * (1.0 - p[471]);
     out[270] = if t122 != 0.0 { -2e19 } else { 0.0 };
-    let t123 = p[118] * p[479] * (1.0 - p[480]);
+    let t123 = p[119] * p[480] * (1.0 - p[481]);
     out[303] = if t123 != 0.0 { -2e19 } else { 0.0 };
-    let t124 = p[118] * p[481] * (1.0 - p[482]);
+    let t124 = p[119] * p[482] * (1.0 - p[483]);
     out[304] = if t124 != 0.0 { -2e19 } else { 0.0 };
-    let t125 = p[118] * p[483] * (1.0 - p[484]);
+    let t125 = p[119] * p[484] * (1.0 - p[485]);
     out[305] = if t125 != 0.0 { -2e19 } else { 0.0 };
-    let t126 = p[118] * p[485] * (1.0 - p[486]);
+    let t126 = p[119] * p[486] * (1.0 - p[487]);
     out[306] = if t126 != 0.0 { -2e19 } else { 0.0 };
-    let t127 = p[118] * p[487] * (1.0 - p[488]);
+    let t127 = p[119] * p[488] * (1.0 - p[489]);
     out[307] = if t127 != 0.0 { -2e19 } else { 0.0 };
-    let t128 = p[118] * p[489] * (1.0 - p[490]);
+    let t128 = p[119] * p[490] * (1.0 - p[491]);
     out[308] = if t128 != 0.0 { -2e19 } else { 0.0 };
-    let t129 = p[118] * p[491] * (1.0 - p[492]);
+    let t129 = p[119] * p[492] * (1.0 - p[493]);
     out[309] = if t129 != 0.0 { -2e19 } else { 0.0 };
-    let t130 = p[118] * p[493] * (1.0 - p[494]);
+    let t130 = p[119] * p[494] * (1.0 - p[495]);
     out[310] = if t130 != 0.0 { -2e19 } else { 0.0 };
-    let t131 = p[118] * p[495] * (1.0 - p[496]);
+    let t131 = p[119] * p[496] * (1.0 - p[497]);
     out[311] = if t131 != 0.0 { -2e19 } else { 0.0 };
-    let t132 = p[118] * p[497] * (1.0 - p[498]);
+    let t132 = p[119] * p[498] * (1.0 - p[499]);
     out[312] = if t132 != 0.0 { -2e19 } else { 0.0 };
-    let t133 = p[118] * p[499] * (1.0 - p[500]);
+    let t133 = p[119] * p[500] * (1.0 - p[501]);
     out[313] = if t133 != 0.0 { -2e19 } else { 0.0 };
-    let t134 = p[118] * p[501] * (1.0 - p[502]);
+    let t134 = p[119] * p[502] * (1.0 - p[503]);
     out[314] = if t134 != 0.0 { -2e19 } else { 0.0 };
-    let t135 = p[118] * p[511] * (1.0 - p[512]);
+    let t135 = p[119] * p[512] * (1.0 - p[513]);
     out[316] = if t135 != 0.0 { -2e19 } else { 0.0 };
-    let t136 = p[118] * p[513] * (1.0 - p[514]);
+    let t136 = p[119] * p[514] * (1.0 - p[515]);
     out[317] = if t136 != 0.0 { -2e19 } else { 0.0 };
-    let t137 = p[118] * p[515] * (1.0 - p[516]);
+    let t137 = p[119] * p[516] * (1.0 - p[517]);
     out[318] = if t137 != 0.0 { -2e19 } else { 0.0 };
-    let t138 = p[118] * p[517] * (1.0 - p[518]);
+    let t138 = p[119] * p[518] * (1.0 - p[519]);
     out[319] = if t138 != 0.0 { -2e19 } else { 0.0 };
-    let t139 = p[118] * p[519] * (1.0 - p[520]);
+    let t139 = p[119] * p[520] * (1.0 - p[521]);
     out[320] = if t139 != 0.0 { -2e19 } else { 0.0 };
-    let t140 = p[118] * p[521] * (1.0 - p[522]);
+    let t140 = p[119] * p[522] * (1.0 - p[523]);
     out[321] = if t140 != 0.0 { -2e19 } else { 0.0 };
-    let t141 = p[118] * p[523] * (1.0 - p[524]);
+    let t141 = p[119] * p[524] * (1.0 - p[525]);
     out[322] = if t141 != 0.0 { -2e19 } else { 0.0 };
-    let t142 = p[118] * p[525] * (1.0 - p[526]);
+    let t142 = p[119] * p[526] * (1.0 - p[527]);
     out[323] = if t142 != 0.0 { -2e19 } else { 0.0 };
-    let t143 = p[118] * p[527] * (1.0 - p[528]);
+    let t143 = p[119] * p[528] * (1.0 - p[529]);
     out[324] = if t143 != 0.0 { -2e19 } else { 0.0 };
-    let t144 = p[118] * p[529] * (1.0 - p[530]);
+    let t144 = p[119] * p[530] * (1.0 - p[531]);
     out[325] = if t144 != 0.0 { -2e19 } else { 0.0 };
-    let t145 = p[118] * p[531] * (1.0 - p[532]);
+    let t145 = p[119] * p[532] * (1.0 - p[533]);
     out[326] = if t145 != 0.0 { -2e19 } else { 0.0 };
-    let t146 = p[118] * p[533] * (1.0 - p[534]);
+    let t146 = p[119] * p[534] * (1.0 - p[535]);
     out[327] = if t146 != 0.0 { -2e19 } else { 0.0 };
-    let t147 = p[118] * p[543] * (1.0 - p[544]);
+    let t147 = p[119] * p[544] * (1.0 - p[545]);
     out[360] = if t147 != 0.0 { -2e19 } else { 0.0 };
-    let t148 = p[118] * p[545] * (1.0 - p[546]);
+    let t148 = p[119] * p[546] * (1.0 - p[547]);
     out[361] = if t148 != 0.0 { -2e19 } else { 0.0 };
-    let t149 = p[118] * p[547] * (1.0 - p[548]);
+    let t149 = p[119] * p[548] * (1.0 - p[549]);
     out[362] = if t149 != 0.0 { -2e19 } else { 0.0 };
-    let t150 = p[118] * p[549] * (1.0 - p[550]);
+    let t150 = p[119] * p[550] * (1.0 - p[551]);
     out[363] = if t150 != 0.0 { -2e19 } else { 0.0 };
-    let t151 = p[118] * p[551] * (1.0 - p[552]);
+    let t151 = p[119] * p[552] * (1.0 - p[553]);
     out[364] = if t151 != 0.0 { -2e19 } else { 0.0 };
-    let t152 = p[118] * p[553] * (1.0 - p[554]);
+    let t152 = p[119] * p[554] * (1.0 - p[555]);
     out[365] = if t152 != 0.0 { -2e19 } else { 0.0 };
-    let t153 = p[118] * p[555] * (1.0 - p[556]);
+    let t153 = p[119] * p[556] * (1.0 - p[557]);
     out[366] = if t153 != 0.0 { -2e19 } else { 0.0 };
 }
 /// Part 1 of [`bounds_eval`] (its statements 600..1137).
@@ -45999,87 +46401,87 @@ fn bounds_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 fn bounds_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
-    let t154 = p[118] * p[557] * (1.0 - p[558]);
+    let t154 = p[119] * p[558] * (1.0 - p[559]);
     out[367] = if t154 != 0.0 { -2e19 } else { 0.0 };
-    let t155 = p[118] * p[559] * (1.0 - p[560]);
+    let t155 = p[119] * p[560] * (1.0 - p[561]);
     out[368] = if t155 != 0.0 { -2e19 } else { 0.0 };
-    let t156 = p[118] * p[561] * (1.0 - p[562]);
+    let t156 = p[119] * p[562] * (1.0 - p[563]);
     out[369] = if t156 != 0.0 { -2e19 } else { 0.0 };
-    let t157 = p[118] * p[563] * (1.0 - p[564]);
+    let t157 = p[119] * p[564] * (1.0 - p[565]);
     out[370] = if t157 != 0.0 { -2e19 } else { 0.0 };
-    let t158 = p[118] * p[565] * (1.0 - p[566]);
+    let t158 = p[119] * p[566] * (1.0 - p[567]);
     out[371] = if t158 != 0.0 { -2e19 } else { 0.0 };
-    let t159 = p[118] * p[575] * (1.0 - p[576]);
+    let t159 = p[119] * p[576] * (1.0 - p[577]);
     out[373] = if t159 != 0.0 { -2e19 } else { 0.0 };
-    let t160 = p[118] * p[577] * (1.0 - p[578]);
+    let t160 = p[119] * p[578] * (1.0 - p[579]);
     out[374] = if t160 != 0.0 { -2e19 } else { 0.0 };
-    let t161 = p[118] * p[579] * (1.0 - p[580]);
+    let t161 = p[119] * p[580] * (1.0 - p[581]);
     out[375] = if t161 != 0.0 { -2e19 } else { 0.0 };
-    let t162 = p[118] * p[581] * (1.0 - p[582]);
+    let t162 = p[119] * p[582] * (1.0 - p[583]);
     out[376] = if t162 != 0.0 { -2e19 } else { 0.0 };
-    let t163 = p[118] * p[583] * (1.0 - p[584]);
+    let t163 = p[119] * p[584] * (1.0 - p[585]);
     out[377] = if t163 != 0.0 { -2e19 } else { 0.0 };
-    let t164 = p[118] * p[585] * (1.0 - p[586]);
+    let t164 = p[119] * p[586] * (1.0 - p[587]);
     out[378] = if t164 != 0.0 { -2e19 } else { 0.0 };
-    let t165 = p[118] * p[587] * (1.0 - p[588]);
+    let t165 = p[119] * p[588] * (1.0 - p[589]);
     out[379] = if t165 != 0.0 { -2e19 } else { 0.0 };
-    let t166 = p[118] * p[589] * (1.0 - p[590]);
+    let t166 = p[119] * p[590] * (1.0 - p[591]);
     out[380] = if t166 != 0.0 { -2e19 } else { 0.0 };
-    let t167 = p[118] * p[591] * (1.0 - p[592]);
+    let t167 = p[119] * p[592] * (1.0 - p[593]);
     out[381] = if t167 != 0.0 { -2e19 } else { 0.0 };
-    let t168 = p[118] * p[593] * (1.0 - p[594]);
+    let t168 = p[119] * p[594] * (1.0 - p[595]);
     out[382] = if t168 != 0.0 { -2e19 } else { 0.0 };
-    let t169 = p[118] * p[595] * (1.0 - p[596]);
+    let t169 = p[119] * p[596] * (1.0 - p[597]);
     out[383] = if t169 != 0.0 { -2e19 } else { 0.0 };
-    let t170 = p[118] * p[597] * (1.0 - p[598]);
+    let t170 = p[119] * p[598] * (1.0 - p[599]);
     out[384] = if t170 != 0.0 { -2e19 } else { 0.0 };
-    let t171 = p[118] * p[607] * (1.0 - p[608]);
+    let t171 = p[119] * p[608] * (1.0 - p[609]);
     out[417] = if t171 != 0.0 { -2e19 } else { 0.0 };
-    let t172 = p[118] * p[609] * (1.0 - p[610]);
+    let t172 = p[119] * p[610] * (1.0 - p[611]);
     out[418] = if t172 != 0.0 { -2e19 } else { 0.0 };
-    let t173 = p[118] * p[611] * (1.0 - p[612]);
+    let t173 = p[119] * p[612] * (1.0 - p[613]);
     out[419] = if t173 != 0.0 { -2e19 } else { 0.0 };
-    let t174 = p[118] * p[613] * (1.0 - p[614]);
+    let t174 = p[119] * p[614] * (1.0 - p[615]);
     out[420] = if t174 != 0.0 { -2e19 } else { 0.0 };
-    let t175 = p[118] * p[615] * (1.0 - p[616]);
+    let t175 = p[119] * p[616] * (1.0 - p[617]);
     out[421] = if t175 != 0.0 { -2e19 } else { 0.0 };
-    let t176 = p[118] * p[617] * (1.0 - p[618]);
+    let t176 = p[119] * p[618] * (1.0 - p[619]);
     out[422] = if t176 != 0.0 { -2e19 } else { 0.0 };
-    let t177 = p[118] * p[619] * (1.0 - p[620]);
+    let t177 = p[119] * p[620] * (1.0 - p[621]);
     out[423] = if t177 != 0.0 { -2e19 } else { 0.0 };
-    let t178 = p[118] * p[621] * (1.0 - p[622]);
+    let t178 = p[119] * p[622] * (1.0 - p[623]);
     out[424] = if t178 != 0.0 { -2e19 } else { 0.0 };
-    let t179 = p[118] * p[623] * (1.0 - p[624]);
+    let t179 = p[119] * p[624] * (1.0 - p[625]);
     out[425] = if t179 != 0.0 { -2e19 } else { 0.0 };
-    let t180 = p[118] * p[625] * (1.0 - p[626]);
+    let t180 = p[119] * p[626] * (1.0 - p[627]);
     out[426] = if t180 != 0.0 { -2e19 } else { 0.0 };
-    let t181 = p[118] * p[627] * (1.0 - p[628]);
+    let t181 = p[119] * p[628] * (1.0 - p[629]);
     out[427] = if t181 != 0.0 { -2e19 } else { 0.0 };
-    let t182 = p[118] * p[629] * (1.0 - p[630]);
+    let t182 = p[119] * p[630] * (1.0 - p[631]);
     out[428] = if t182 != 0.0 { -2e19 } else { 0.0 };
-    let t183 = p[118] * p[639] * (1.0 - p[640]);
+    let t183 = p[119] * p[640] * (1.0 - p[641]);
     out[430] = if t183 != 0.0 { -2e19 } else { 0.0 };
-    let t184 = p[118] * p[641] * (1.0 - p[642]);
+    let t184 = p[119] * p[642] * (1.0 - p[643]);
     out[431] = if t184 != 0.0 { -2e19 } else { 0.0 };
-    let t185 = p[118] * p[643] * (1.0 - p[644]);
+    let t185 = p[119] * p[644] * (1.0 - p[645]);
     out[432] = if t185 != 0.0 { -2e19 } else { 0.0 };
-    let t186 = p[118] * p[645] * (1.0 - p[646]);
+    let t186 = p[119] * p[646] * (1.0 - p[647]);
     out[433] = if t186 != 0.0 { -2e19 } else { 0.0 };
-    let t187 = p[118] * p[647] * (1.0 - p[648]);
+    let t187 = p[119] * p[648] * (1.0 - p[649]);
     out[434] = if t187 != 0.0 { -2e19 } else { 0.0 };
-    let t188 = p[118] * p[649] * (1.0 - p[650]);
+    let t188 = p[119] * p[650] * (1.0 - p[651]);
     out[435] = if t188 != 0.0 { -2e19 } else { 0.0 };
-    let t189 = p[118] * p[651] * (1.0 - p[652]);
+    let t189 = p[119] * p[652] * (1.0 - p[653]);
     out[436] = if t189 != 0.0 { -2e19 } else { 0.0 };
-    let t190 = p[118] * p[653] * (1.0 - p[654]);
+    let t190 = p[119] * p[654] * (1.0 - p[655]);
     out[437] = if t190 != 0.0 { -2e19 } else { 0.0 };
-    let t191 = p[118] * p[655] * (1.0 - p[656]);
+    let t191 = p[119] * p[656] * (1.0 - p[657]);
     out[438] = if t191 != 0.0 { -2e19 } else { 0.0 };
-    let t192 = p[118] * p[657] * (1.0 - p[658]);
+    let t192 = p[119] * p[658] * (1.0 - p[659]);
     out[439] = if t192 != 0.0 { -2e19 } else { 0.0 };
-    let t193 = p[118] * p[659] * (1.0 - p[660]);
+    let t193 = p[119] * p[660] * (1.0 - p[661]);
     out[440] = if t193 != 0.0 { -2e19 } else { 0.0 };
-    let t194 = p[118] * p[661] * (1.0 - p[662]);
+    let t194 = p[119] * p[662] * (1.0 - p[663]);
     out[441] = if t194 != 0.0 { -2e19 } else { 0.0 };
     out[471] = 2e19;
     out[472] = 2e19;
@@ -46546,1721 +46948,1819 @@ fn bounds(p: &[f64], xl: &mut [f64], xu: &mut [f64]) {
 pub static VAR_MAP_0: [u32; 15usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14,
 ];
-pub static PAR_MAP_0: [u32; 119usize] = [
+pub static PAR_MAP_0: [u32; 120usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119,
 ];
-pub static VAR_MAP_1: [u32; 34usize] = [
-    0, 1, 2, 3, 4, 5, 6, 15, 16, 57, 58, 59, 60, 61, 62, 63, 64, 65, 68, 69, 43, 44, 45,
-    46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56,
+pub static VAR_MAP_1: [u32; 38usize] = [
+    0, 1, 2, 3, 4, 5, 6, 15, 16, 57, 58, 59, 60, 61, 62, 63, 64, 65, 66, 67, 68, 69, 70,
+    71, 43, 44, 45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56,
 ];
-pub static PAR_MAP_1: [u32; 123usize] = [
+pub static PAR_MAP_1: [u32; 124usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
+    123,
 ];
 pub static VAR_MAP_2: [u32; 32usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 64, 65, 66, 67, 17, 18, 19, 20, 21, 22, 23, 24, 25,
     26, 27, 28, 29, 11, 12, 13, 14,
 ];
-pub static PAR_MAP_2: [u32; 151usize] = [
+pub static PAR_MAP_2: [u32; 152usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 151, 152, 153, 154,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 152, 153, 154,
     155, 156, 157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170, 171,
-    172, 173, 174, 175, 176, 177, 178, 179, 180, 181, 182,
+    172, 173, 174, 175, 176, 177, 178, 179, 180, 181, 182, 183,
 ];
 pub static VAR_MAP_3: [u32; 32usize] = [
     0, 1, 2, 3, 4, 5, 6, 11, 12, 13, 14, 68, 69, 70, 71, 30, 31, 32, 33, 34, 35, 36, 37,
     38, 39, 40, 41, 42, 7, 8, 9, 10,
 ];
-pub static PAR_MAP_3: [u32; 151usize] = [
+pub static PAR_MAP_3: [u32; 152usize] = [
     0, 1, 2, 3, 4, 5, 6, 16, 17, 18, 19, 20, 21, 22, 23, 24, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 183, 184, 185, 186,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 184, 185, 186,
     187, 188, 189, 190, 191, 192, 193, 194, 195, 196, 197, 198, 199, 200, 201, 202, 203,
-    204, 205, 206, 207, 208, 209, 210, 211, 212, 213, 214,
+    204, 205, 206, 207, 208, 209, 210, 211, 212, 213, 214, 215,
 ];
-pub static VAR_MAP_4: [u32; 34usize] = [
-    57, 58, 59, 60, 61, 62, 63, 72, 73, 114, 115, 116, 117, 118, 119, 120, 121, 122, 125,
-    126, 100, 101, 102, 103, 104, 105, 106, 107, 108, 109, 110, 111, 112, 113,
+pub static VAR_MAP_4: [u32; 38usize] = [
+    57, 58, 59, 60, 61, 62, 63, 72, 73, 114, 115, 116, 117, 118, 119, 120, 121, 122, 123,
+    124, 125, 126, 127, 128, 100, 101, 102, 103, 104, 105, 106, 107, 108, 109, 110, 111,
+    112, 113,
 ];
-pub static PAR_MAP_4: [u32; 123usize] = [
+pub static PAR_MAP_4: [u32; 124usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 123, 124, 125, 126,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 124, 125, 126,
+    127,
 ];
 pub static VAR_MAP_5: [u32; 32usize] = [
     57, 58, 59, 60, 61, 62, 63, 64, 65, 66, 67, 121, 122, 123, 124, 74, 75, 76, 77, 78,
     79, 80, 81, 82, 83, 84, 85, 86, 68, 69, 70, 71,
 ];
-pub static PAR_MAP_5: [u32; 151usize] = [
+pub static PAR_MAP_5: [u32; 152usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 215, 216, 217, 218,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 216, 217, 218,
     219, 220, 221, 222, 223, 224, 225, 226, 227, 228, 229, 230, 231, 232, 233, 234, 235,
-    236, 237, 238, 239, 240, 241, 242, 243, 244, 245, 246,
+    236, 237, 238, 239, 240, 241, 242, 243, 244, 245, 246, 247,
 ];
 pub static VAR_MAP_6: [u32; 32usize] = [
     57, 58, 59, 60, 61, 62, 63, 68, 69, 70, 71, 125, 126, 127, 128, 87, 88, 89, 90, 91,
     92, 93, 94, 95, 96, 97, 98, 99, 64, 65, 66, 67,
 ];
-pub static PAR_MAP_6: [u32; 151usize] = [
+pub static PAR_MAP_6: [u32; 152usize] = [
     0, 1, 2, 3, 4, 5, 6, 16, 17, 18, 19, 20, 21, 22, 23, 24, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 247, 248, 249, 250,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 248, 249, 250,
     251, 252, 253, 254, 255, 256, 257, 258, 259, 260, 261, 262, 263, 264, 265, 266, 267,
-    268, 269, 270, 271, 272, 273, 274, 275, 276, 277, 278,
+    268, 269, 270, 271, 272, 273, 274, 275, 276, 277, 278, 279,
 ];
-pub static VAR_MAP_7: [u32; 34usize] = [
+pub static VAR_MAP_7: [u32; 38usize] = [
     114, 115, 116, 117, 118, 119, 120, 129, 130, 171, 172, 173, 174, 175, 176, 177, 178,
-    179, 182, 183, 157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170,
+    179, 180, 181, 182, 183, 184, 185, 157, 158, 159, 160, 161, 162, 163, 164, 165, 166,
+    167, 168, 169, 170,
 ];
-pub static PAR_MAP_7: [u32; 123usize] = [
+pub static PAR_MAP_7: [u32; 124usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 127, 128, 129, 130,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 128, 129, 130,
+    131,
 ];
 pub static VAR_MAP_8: [u32; 32usize] = [
     114, 115, 116, 117, 118, 119, 120, 121, 122, 123, 124, 178, 179, 180, 181, 131, 132,
     133, 134, 135, 136, 137, 138, 139, 140, 141, 142, 143, 125, 126, 127, 128,
 ];
-pub static PAR_MAP_8: [u32; 151usize] = [
+pub static PAR_MAP_8: [u32; 152usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 279, 280, 281, 282,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 280, 281, 282,
     283, 284, 285, 286, 287, 288, 289, 290, 291, 292, 293, 294, 295, 296, 297, 298, 299,
-    300, 301, 302, 303, 304, 305, 306, 307, 308, 309, 310,
+    300, 301, 302, 303, 304, 305, 306, 307, 308, 309, 310, 311,
 ];
 pub static VAR_MAP_9: [u32; 32usize] = [
     114, 115, 116, 117, 118, 119, 120, 125, 126, 127, 128, 182, 183, 184, 185, 144, 145,
     146, 147, 148, 149, 150, 151, 152, 153, 154, 155, 156, 121, 122, 123, 124,
 ];
-pub static PAR_MAP_9: [u32; 151usize] = [
+pub static PAR_MAP_9: [u32; 152usize] = [
     0, 1, 2, 3, 4, 5, 6, 16, 17, 18, 19, 20, 21, 22, 23, 24, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 311, 312, 313, 314,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 312, 313, 314,
     315, 316, 317, 318, 319, 320, 321, 322, 323, 324, 325, 326, 327, 328, 329, 330, 331,
-    332, 333, 334, 335, 336, 337, 338, 339, 340, 341, 342,
+    332, 333, 334, 335, 336, 337, 338, 339, 340, 341, 342, 343,
 ];
-pub static VAR_MAP_10: [u32; 34usize] = [
+pub static VAR_MAP_10: [u32; 38usize] = [
     171, 172, 173, 174, 175, 176, 177, 186, 187, 228, 229, 230, 231, 232, 233, 234, 235,
-    236, 239, 240, 214, 215, 216, 217, 218, 219, 220, 221, 222, 223, 224, 225, 226, 227,
+    236, 237, 238, 239, 240, 241, 242, 214, 215, 216, 217, 218, 219, 220, 221, 222, 223,
+    224, 225, 226, 227,
 ];
-pub static PAR_MAP_10: [u32; 123usize] = [
+pub static PAR_MAP_10: [u32; 124usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 131, 132, 133, 134,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 132, 133, 134,
+    135,
 ];
 pub static VAR_MAP_11: [u32; 32usize] = [
     171, 172, 173, 174, 175, 176, 177, 178, 179, 180, 181, 235, 236, 237, 238, 188, 189,
     190, 191, 192, 193, 194, 195, 196, 197, 198, 199, 200, 182, 183, 184, 185,
 ];
-pub static PAR_MAP_11: [u32; 151usize] = [
+pub static PAR_MAP_11: [u32; 152usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 343, 344, 345, 346,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 344, 345, 346,
     347, 348, 349, 350, 351, 352, 353, 354, 355, 356, 357, 358, 359, 360, 361, 362, 363,
-    364, 365, 366, 367, 368, 369, 370, 371, 372, 373, 374,
+    364, 365, 366, 367, 368, 369, 370, 371, 372, 373, 374, 375,
 ];
 pub static VAR_MAP_12: [u32; 32usize] = [
     171, 172, 173, 174, 175, 176, 177, 182, 183, 184, 185, 239, 240, 241, 242, 201, 202,
     203, 204, 205, 206, 207, 208, 209, 210, 211, 212, 213, 178, 179, 180, 181,
 ];
-pub static PAR_MAP_12: [u32; 151usize] = [
+pub static PAR_MAP_12: [u32; 152usize] = [
     0, 1, 2, 3, 4, 5, 6, 16, 17, 18, 19, 20, 21, 22, 23, 24, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 375, 376, 377, 378,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 376, 377, 378,
     379, 380, 381, 382, 383, 384, 385, 386, 387, 388, 389, 390, 391, 392, 393, 394, 395,
-    396, 397, 398, 399, 400, 401, 402, 403, 404, 405, 406,
+    396, 397, 398, 399, 400, 401, 402, 403, 404, 405, 406, 407,
 ];
-pub static VAR_MAP_13: [u32; 34usize] = [
+pub static VAR_MAP_13: [u32; 38usize] = [
     228, 229, 230, 231, 232, 233, 234, 243, 244, 285, 286, 287, 288, 289, 290, 291, 292,
-    293, 296, 297, 271, 272, 273, 274, 275, 276, 277, 278, 279, 280, 281, 282, 283, 284,
+    293, 294, 295, 296, 297, 298, 299, 271, 272, 273, 274, 275, 276, 277, 278, 279, 280,
+    281, 282, 283, 284,
 ];
-pub static PAR_MAP_13: [u32; 123usize] = [
+pub static PAR_MAP_13: [u32; 124usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 135, 136, 137, 138,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 136, 137, 138,
+    139,
 ];
 pub static VAR_MAP_14: [u32; 32usize] = [
     228, 229, 230, 231, 232, 233, 234, 235, 236, 237, 238, 292, 293, 294, 295, 245, 246,
     247, 248, 249, 250, 251, 252, 253, 254, 255, 256, 257, 239, 240, 241, 242,
 ];
-pub static PAR_MAP_14: [u32; 151usize] = [
+pub static PAR_MAP_14: [u32; 152usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 407, 408, 409, 410,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 408, 409, 410,
     411, 412, 413, 414, 415, 416, 417, 418, 419, 420, 421, 422, 423, 424, 425, 426, 427,
-    428, 429, 430, 431, 432, 433, 434, 435, 436, 437, 438,
+    428, 429, 430, 431, 432, 433, 434, 435, 436, 437, 438, 439,
 ];
 pub static VAR_MAP_15: [u32; 32usize] = [
     228, 229, 230, 231, 232, 233, 234, 239, 240, 241, 242, 296, 297, 298, 299, 258, 259,
     260, 261, 262, 263, 264, 265, 266, 267, 268, 269, 270, 235, 236, 237, 238,
 ];
-pub static PAR_MAP_15: [u32; 151usize] = [
+pub static PAR_MAP_15: [u32; 152usize] = [
     0, 1, 2, 3, 4, 5, 6, 16, 17, 18, 19, 20, 21, 22, 23, 24, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 439, 440, 441, 442,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 440, 441, 442,
     443, 444, 445, 446, 447, 448, 449, 450, 451, 452, 453, 454, 455, 456, 457, 458, 459,
-    460, 461, 462, 463, 464, 465, 466, 467, 468, 469, 470,
+    460, 461, 462, 463, 464, 465, 466, 467, 468, 469, 470, 471,
 ];
-pub static VAR_MAP_16: [u32; 34usize] = [
+pub static VAR_MAP_16: [u32; 38usize] = [
     285, 286, 287, 288, 289, 290, 291, 300, 301, 342, 343, 344, 345, 346, 347, 348, 349,
-    350, 353, 354, 328, 329, 330, 331, 332, 333, 334, 335, 336, 337, 338, 339, 340, 341,
+    350, 351, 352, 353, 354, 355, 356, 328, 329, 330, 331, 332, 333, 334, 335, 336, 337,
+    338, 339, 340, 341,
 ];
-pub static PAR_MAP_16: [u32; 123usize] = [
+pub static PAR_MAP_16: [u32; 124usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 139, 140, 141, 142,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 140, 141, 142,
+    143,
 ];
 pub static VAR_MAP_17: [u32; 32usize] = [
     285, 286, 287, 288, 289, 290, 291, 292, 293, 294, 295, 349, 350, 351, 352, 302, 303,
     304, 305, 306, 307, 308, 309, 310, 311, 312, 313, 314, 296, 297, 298, 299,
 ];
-pub static PAR_MAP_17: [u32; 151usize] = [
+pub static PAR_MAP_17: [u32; 152usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 471, 472, 473, 474,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 472, 473, 474,
     475, 476, 477, 478, 479, 480, 481, 482, 483, 484, 485, 486, 487, 488, 489, 490, 491,
-    492, 493, 494, 495, 496, 497, 498, 499, 500, 501, 502,
+    492, 493, 494, 495, 496, 497, 498, 499, 500, 501, 502, 503,
 ];
 pub static VAR_MAP_18: [u32; 32usize] = [
     285, 286, 287, 288, 289, 290, 291, 296, 297, 298, 299, 353, 354, 355, 356, 315, 316,
     317, 318, 319, 320, 321, 322, 323, 324, 325, 326, 327, 292, 293, 294, 295,
 ];
-pub static PAR_MAP_18: [u32; 151usize] = [
+pub static PAR_MAP_18: [u32; 152usize] = [
     0, 1, 2, 3, 4, 5, 6, 16, 17, 18, 19, 20, 21, 22, 23, 24, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 503, 504, 505, 506,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 504, 505, 506,
     507, 508, 509, 510, 511, 512, 513, 514, 515, 516, 517, 518, 519, 520, 521, 522, 523,
-    524, 525, 526, 527, 528, 529, 530, 531, 532, 533, 534,
+    524, 525, 526, 527, 528, 529, 530, 531, 532, 533, 534, 535,
 ];
-pub static VAR_MAP_19: [u32; 34usize] = [
+pub static VAR_MAP_19: [u32; 38usize] = [
     342, 343, 344, 345, 346, 347, 348, 357, 358, 399, 400, 401, 402, 403, 404, 405, 406,
-    407, 410, 411, 385, 386, 387, 388, 389, 390, 391, 392, 393, 394, 395, 396, 397, 398,
+    407, 408, 409, 410, 411, 412, 413, 385, 386, 387, 388, 389, 390, 391, 392, 393, 394,
+    395, 396, 397, 398,
 ];
-pub static PAR_MAP_19: [u32; 123usize] = [
+pub static PAR_MAP_19: [u32; 124usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 143, 144, 145, 146,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 144, 145, 146,
+    147,
 ];
 pub static VAR_MAP_20: [u32; 32usize] = [
     342, 343, 344, 345, 346, 347, 348, 349, 350, 351, 352, 406, 407, 408, 409, 359, 360,
     361, 362, 363, 364, 365, 366, 367, 368, 369, 370, 371, 353, 354, 355, 356,
 ];
-pub static PAR_MAP_20: [u32; 151usize] = [
+pub static PAR_MAP_20: [u32; 152usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 535, 536, 537, 538,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 536, 537, 538,
     539, 540, 541, 542, 543, 544, 545, 546, 547, 548, 549, 550, 551, 552, 553, 554, 555,
-    556, 557, 558, 559, 560, 561, 562, 563, 564, 565, 566,
+    556, 557, 558, 559, 560, 561, 562, 563, 564, 565, 566, 567,
 ];
 pub static VAR_MAP_21: [u32; 32usize] = [
     342, 343, 344, 345, 346, 347, 348, 353, 354, 355, 356, 410, 411, 412, 413, 372, 373,
     374, 375, 376, 377, 378, 379, 380, 381, 382, 383, 384, 349, 350, 351, 352,
 ];
-pub static PAR_MAP_21: [u32; 151usize] = [
+pub static PAR_MAP_21: [u32; 152usize] = [
     0, 1, 2, 3, 4, 5, 6, 16, 17, 18, 19, 20, 21, 22, 23, 24, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 567, 568, 569, 570,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 568, 569, 570,
     571, 572, 573, 574, 575, 576, 577, 578, 579, 580, 581, 582, 583, 584, 585, 586, 587,
-    588, 589, 590, 591, 592, 593, 594, 595, 596, 597, 598,
+    588, 589, 590, 591, 592, 593, 594, 595, 596, 597, 598, 599,
 ];
-pub static VAR_MAP_22: [u32; 34usize] = [
+pub static VAR_MAP_22: [u32; 38usize] = [
     399, 400, 401, 402, 403, 404, 405, 414, 415, 456, 457, 458, 459, 460, 461, 462, 463,
-    464, 467, 468, 442, 443, 444, 445, 446, 447, 448, 449, 450, 451, 452, 453, 454, 455,
+    464, 465, 466, 467, 468, 469, 470, 442, 443, 444, 445, 446, 447, 448, 449, 450, 451,
+    452, 453, 454, 455,
 ];
-pub static PAR_MAP_22: [u32; 123usize] = [
+pub static PAR_MAP_22: [u32; 124usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 147, 148, 149, 150,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 148, 149, 150,
+    151,
 ];
 pub static VAR_MAP_23: [u32; 32usize] = [
     399, 400, 401, 402, 403, 404, 405, 406, 407, 408, 409, 463, 464, 465, 466, 416, 417,
     418, 419, 420, 421, 422, 423, 424, 425, 426, 427, 428, 410, 411, 412, 413,
 ];
-pub static PAR_MAP_23: [u32; 151usize] = [
+pub static PAR_MAP_23: [u32; 152usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 599, 600, 601, 602,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 600, 601, 602,
     603, 604, 605, 606, 607, 608, 609, 610, 611, 612, 613, 614, 615, 616, 617, 618, 619,
-    620, 621, 622, 623, 624, 625, 626, 627, 628, 629, 630,
+    620, 621, 622, 623, 624, 625, 626, 627, 628, 629, 630, 631,
 ];
 pub static VAR_MAP_24: [u32; 32usize] = [
     399, 400, 401, 402, 403, 404, 405, 410, 411, 412, 413, 467, 468, 469, 470, 429, 430,
     431, 432, 433, 434, 435, 436, 437, 438, 439, 440, 441, 406, 407, 408, 409,
 ];
-pub static PAR_MAP_24: [u32; 151usize] = [
+pub static PAR_MAP_24: [u32; 152usize] = [
     0, 1, 2, 3, 4, 5, 6, 16, 17, 18, 19, 20, 21, 22, 23, 24, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 631, 632, 633, 634,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 632, 633, 634,
     635, 636, 637, 638, 639, 640, 641, 642, 643, 644, 645, 646, 647, 648, 649, 650, 651,
-    652, 653, 654, 655, 656, 657, 658, 659, 660, 661, 662,
+    652, 653, 654, 655, 656, 657, 658, 659, 660, 661, 662, 663,
 ];
-pub static KKT_PERM: [u32; 1214usize] = [
-    479, 508, 482, 542, 483, 543, 478, 507, 480, 481, 533, 532, 531, 530, 529, 528, 527,
-    526, 521, 520, 519, 518, 517, 516, 515, 534, 522, 28, 514, 20, 21, 22, 23, 24, 25,
-    26, 27, 535, 523, 29, 511, 17, 574, 539, 576, 575, 541, 540, 525, 513, 19, 18, 510,
-    512, 524, 509, 536, 538, 537, 471, 472, 571, 573, 572, 484, 485, 568, 567, 566, 565,
-    564, 563, 562, 561, 556, 555, 554, 553, 552, 551, 550, 569, 557, 41, 549, 33, 34, 35,
-    36, 37, 38, 39, 40, 570, 558, 42, 546, 30, 560, 548, 32, 31, 545, 547, 559, 544, 9,
-    10, 13, 14, 7, 12, 11, 8, 624, 623, 622, 621, 620, 619, 618, 617, 612, 611, 610, 609,
-    608, 607, 606, 625, 613, 85, 605, 77, 78, 79, 80, 81, 82, 83, 84, 626, 614, 86, 602,
-    74, 665, 630, 667, 666, 632, 631, 616, 604, 76, 75, 601, 603, 615, 600, 43, 56, 55,
-    54, 53, 52, 51, 50, 49, 48, 47, 46, 45, 495, 496, 497, 498, 499, 500, 501, 502, 503,
-    504, 505, 506, 493, 627, 629, 628, 44, 494, 662, 664, 663, 659, 658, 657, 656, 655,
-    654, 653, 652, 647, 646, 645, 644, 643, 642, 641, 660, 648, 98, 640, 90, 91, 92, 93,
-    94, 95, 96, 97, 661, 649, 99, 637, 87, 651, 639, 89, 88, 636, 638, 650, 635, 577,
-    580, 119, 582, 578, 72, 579, 177, 674, 118, 581, 489, 62, 474, 491, 486, 473, 488,
-    475, 4, 63, 492, 120, 583, 61, 490, 487, 16, 15, 73, 599, 633, 634, 598, 690, 724,
-    725, 689, 668, 671, 176, 673, 669, 129, 670, 781, 815, 816, 780, 234, 765, 175, 672,
-    761, 291, 856, 232, 763, 759, 762, 233, 764, 760, 186, 187, 872, 906, 907, 871, 850,
-    853, 290, 855, 851, 243, 852, 963, 997, 998, 962, 348, 947, 289, 854, 943, 405, 1038,
-    346, 945, 941, 944, 347, 946, 942, 300, 301, 1054, 1088, 1089, 1053, 1032, 1035, 404,
-    1037, 1033, 357, 1034, 442, 1144, 463, 1145, 464, 1130, 443, 1179, 467, 455, 454,
-    453, 452, 451, 450, 449, 448, 447, 446, 445, 444, 1132, 1133, 1134, 1135, 1136, 1137,
-    1138, 1139, 1140, 1141, 1142, 1143, 1180, 468, 1131, 461, 459, 1126, 1128, 462, 1129,
-    403, 1036, 458, 460, 1127, 1125, 415, 414, 1124, 1123, 457, 456, 385, 398, 397, 396,
-    395, 394, 393, 392, 391, 390, 389, 388, 387, 1041, 1042, 1043, 1044, 1045, 1046,
-    1047, 1048, 1049, 1050, 1051, 1052, 1039, 1173, 1175, 1174, 386, 1040, 1208, 1210,
-    1209, 1205, 1204, 1203, 1202, 1201, 1200, 1199, 1198, 1193, 1192, 1191, 1190, 1189,
-    1188, 1187, 1206, 1194, 440, 1186, 432, 433, 434, 435, 436, 437, 438, 439, 1207,
-    1195, 441, 1183, 429, 1197, 1185, 431, 430, 1182, 1184, 1196, 1181, 470, 469, 1170,
-    1169, 1168, 1167, 1166, 1165, 1164, 1163, 1158, 1157, 1156, 1155, 1154, 1153, 1152,
-    1171, 1159, 427, 1151, 419, 420, 421, 422, 423, 424, 425, 426, 1172, 1160, 428, 1148,
-    416, 1211, 1176, 1213, 1212, 1178, 1177, 1162, 1150, 418, 417, 1147, 1149, 1161,
-    1146, 466, 465, 401, 399, 400, 402, 406, 411, 410, 407, 328, 341, 340, 339, 338, 337,
-    336, 335, 334, 333, 332, 331, 330, 950, 951, 952, 953, 954, 955, 956, 957, 958, 959,
-    960, 961, 948, 1082, 1084, 1083, 329, 949, 1117, 1119, 1118, 1114, 1113, 1112, 1111,
-    1110, 1109, 1108, 1107, 1102, 1101, 1100, 1099, 1098, 1097, 1096, 1115, 1103, 383,
-    1095, 375, 376, 377, 378, 379, 380, 381, 382, 1116, 1104, 384, 1092, 372, 1106, 1094,
-    374, 373, 1091, 1093, 1105, 1090, 412, 413, 1079, 1078, 1077, 1076, 1075, 1074, 1073,
-    1072, 1067, 1066, 1065, 1064, 1063, 1062, 1061, 1080, 1068, 370, 1060, 362, 363, 364,
-    365, 366, 367, 368, 369, 1081, 1069, 371, 1057, 359, 1120, 1085, 1122, 1121, 1087,
-    1086, 1071, 1059, 361, 360, 1056, 1058, 1070, 1055, 408, 409, 342, 343, 344, 345,
-    358, 349, 354, 353, 350, 271, 284, 283, 282, 281, 280, 279, 278, 277, 276, 275, 274,
-    273, 859, 860, 861, 862, 863, 864, 865, 866, 867, 868, 869, 870, 857, 991, 993, 992,
-    272, 858, 1026, 1028, 1027, 1023, 1022, 1021, 1020, 1019, 1018, 1017, 1016, 1011,
-    1010, 1009, 1008, 1007, 1006, 1005, 1024, 1012, 326, 1004, 318, 319, 320, 321, 322,
-    323, 324, 325, 1025, 1013, 327, 1001, 315, 1015, 1003, 317, 316, 1000, 1002, 1014,
-    999, 355, 356, 988, 987, 986, 985, 984, 983, 982, 981, 976, 975, 974, 973, 972, 971,
-    970, 989, 977, 313, 969, 305, 306, 307, 308, 309, 310, 311, 312, 990, 978, 314, 966,
-    302, 1029, 994, 1031, 1030, 996, 995, 980, 968, 304, 303, 965, 967, 979, 964, 351,
-    352, 287, 285, 286, 288, 292, 297, 296, 293, 214, 227, 226, 225, 224, 223, 222, 221,
-    220, 219, 218, 217, 216, 768, 769, 770, 771, 772, 773, 774, 775, 776, 777, 778, 779,
-    766, 900, 902, 901, 215, 767, 935, 937, 936, 932, 931, 930, 929, 928, 927, 926, 925,
-    920, 919, 918, 917, 916, 915, 914, 933, 921, 269, 913, 261, 262, 263, 264, 265, 266,
-    267, 268, 934, 922, 270, 910, 258, 924, 912, 260, 259, 909, 911, 923, 908, 298, 299,
-    897, 896, 895, 894, 893, 892, 891, 890, 885, 884, 883, 882, 881, 880, 879, 898, 886,
-    256, 878, 248, 249, 250, 251, 252, 253, 254, 255, 899, 887, 257, 875, 245, 938, 903,
-    940, 939, 905, 904, 889, 877, 247, 246, 874, 876, 888, 873, 294, 295, 228, 229, 230,
-    231, 244, 235, 240, 239, 236, 157, 170, 169, 168, 167, 166, 165, 164, 163, 162, 161,
-    160, 159, 677, 678, 679, 680, 681, 682, 683, 684, 685, 686, 687, 688, 675, 809, 811,
-    810, 158, 676, 844, 846, 845, 841, 840, 839, 838, 837, 836, 835, 834, 829, 828, 827,
-    826, 825, 824, 823, 842, 830, 212, 822, 204, 205, 206, 207, 208, 209, 210, 211, 843,
-    831, 213, 819, 201, 833, 821, 203, 202, 818, 820, 832, 817, 241, 242, 806, 805, 804,
-    803, 802, 801, 800, 799, 794, 793, 792, 791, 790, 789, 788, 807, 795, 199, 787, 191,
-    192, 193, 194, 195, 196, 197, 198, 808, 796, 200, 784, 188, 847, 812, 849, 848, 814,
-    813, 798, 786, 190, 189, 783, 785, 797, 782, 237, 238, 173, 171, 172, 174, 178, 183,
-    182, 179, 100, 113, 112, 111, 110, 109, 108, 107, 106, 105, 104, 103, 102, 586, 587,
-    588, 589, 590, 591, 592, 593, 594, 595, 596, 597, 584, 718, 720, 719, 101, 585, 753,
-    755, 754, 750, 749, 748, 747, 746, 745, 744, 743, 738, 737, 736, 735, 734, 733, 732,
-    751, 739, 155, 731, 147, 148, 149, 150, 151, 152, 153, 154, 752, 740, 156, 728, 144,
-    742, 730, 146, 145, 727, 729, 741, 726, 184, 185, 715, 714, 713, 712, 711, 710, 709,
-    708, 703, 702, 701, 700, 699, 698, 697, 716, 704, 142, 696, 134, 135, 136, 137, 138,
-    139, 140, 141, 717, 705, 143, 693, 131, 756, 721, 758, 757, 723, 722, 707, 695, 133,
-    132, 692, 694, 706, 691, 180, 181, 121, 126, 125, 122, 114, 115, 116, 117, 130, 0, 1,
-    2, 57, 58, 59, 60, 64, 65, 66, 67, 68, 69, 70, 71, 123, 124, 127, 128, 3, 5, 476, 6,
-    477,
+pub static KKT_PERM: [u32; 1262usize] = [
+    479, 514, 482, 548, 483, 549, 478, 513, 480, 481, 539, 538, 537, 536, 535, 534, 533,
+    532, 527, 526, 525, 524, 523, 522, 521, 540, 528, 28, 520, 20, 21, 22, 23, 24, 25,
+    26, 27, 541, 529, 29, 517, 17, 580, 545, 582, 581, 547, 546, 531, 519, 19, 18, 516,
+    518, 530, 515, 542, 544, 543, 577, 579, 578, 484, 485, 574, 573, 572, 571, 570, 569,
+    568, 567, 562, 561, 560, 559, 558, 557, 556, 575, 563, 41, 555, 33, 34, 35, 36, 37,
+    38, 39, 40, 576, 564, 42, 552, 30, 566, 554, 32, 31, 551, 553, 565, 550, 9, 10, 13,
+    14, 7, 12, 11, 8, 43, 639, 493, 494, 44, 674, 495, 496, 636, 635, 634, 633, 632, 631,
+    630, 629, 624, 623, 622, 621, 620, 619, 618, 637, 625, 85, 617, 77, 78, 79, 80, 81,
+    82, 83, 84, 638, 626, 86, 614, 74, 677, 642, 679, 678, 644, 643, 628, 616, 76, 75,
+    613, 615, 627, 612, 641, 640, 676, 675, 671, 670, 669, 668, 667, 666, 665, 664, 659,
+    658, 657, 656, 655, 654, 653, 672, 660, 98, 652, 90, 91, 92, 93, 94, 95, 96, 97, 673,
+    661, 99, 649, 87, 663, 651, 89, 88, 648, 650, 662, 647, 583, 586, 119, 588, 102, 113,
+    112, 111, 110, 109, 108, 107, 106, 602, 603, 604, 605, 606, 607, 608, 609, 594, 103,
+    596, 104, 598, 105, 600, 601, 599, 597, 595, 584, 72, 585, 177, 686, 118, 587, 489,
+    62, 474, 491, 486, 473, 488, 475, 4, 63, 492, 120, 589, 61, 490, 45, 56, 55, 54, 53,
+    52, 51, 50, 49, 505, 506, 507, 508, 509, 510, 511, 512, 497, 46, 499, 47, 501, 471,
+    472, 48, 503, 504, 502, 500, 498, 487, 16, 15, 73, 611, 645, 646, 100, 736, 590, 591,
+    101, 771, 592, 593, 610, 708, 742, 743, 707, 680, 683, 176, 685, 159, 170, 169, 168,
+    167, 166, 165, 164, 163, 699, 700, 701, 702, 703, 704, 705, 706, 691, 160, 693, 161,
+    695, 162, 697, 698, 696, 694, 692, 681, 129, 157, 833, 687, 688, 158, 868, 689, 690,
+    682, 805, 839, 840, 804, 234, 783, 175, 684, 779, 291, 880, 232, 781, 777, 780, 233,
+    782, 216, 227, 226, 225, 224, 223, 222, 221, 220, 796, 797, 798, 799, 800, 801, 802,
+    803, 788, 217, 790, 218, 792, 219, 794, 795, 793, 791, 789, 778, 186, 187, 214, 930,
+    784, 785, 215, 965, 786, 787, 902, 936, 937, 901, 874, 877, 290, 879, 273, 284, 283,
+    282, 281, 280, 279, 278, 277, 893, 894, 895, 896, 897, 898, 899, 900, 885, 274, 887,
+    275, 889, 276, 891, 892, 890, 888, 886, 875, 243, 271, 1027, 881, 882, 272, 1062,
+    883, 884, 876, 999, 1033, 1034, 998, 348, 977, 289, 878, 973, 405, 1074, 346, 975,
+    971, 974, 347, 976, 330, 341, 340, 339, 338, 337, 336, 335, 334, 990, 991, 992, 993,
+    994, 995, 996, 997, 982, 331, 984, 332, 986, 333, 988, 989, 987, 985, 983, 972, 300,
+    301, 328, 1124, 978, 979, 329, 1159, 980, 981, 1096, 1130, 1131, 1095, 1068, 1071,
+    404, 1073, 387, 398, 397, 396, 395, 394, 393, 392, 391, 1087, 1088, 1089, 1090, 1091,
+    1092, 1093, 1094, 1079, 388, 1081, 389, 1083, 390, 1085, 1086, 1084, 1082, 1080,
+    1069, 357, 385, 1221, 1075, 1076, 386, 1256, 1077, 1078, 1070, 1192, 1193, 442, 1172,
+    464, 1173, 463, 444, 455, 454, 453, 452, 451, 450, 449, 448, 1184, 1185, 1186, 1187,
+    1188, 1189, 1190, 1191, 1176, 445, 1178, 446, 1180, 447, 1182, 1183, 1181, 1179,
+    1177, 461, 459, 1168, 1170, 462, 1171, 403, 1072, 458, 460, 1169, 1167, 415, 414,
+    1166, 1165, 1227, 1228, 443, 1174, 468, 1175, 467, 457, 456, 1223, 1222, 1258, 1257,
+    1253, 1252, 1251, 1250, 1249, 1248, 1247, 1246, 1241, 1240, 1239, 1238, 1237, 1236,
+    1235, 1254, 1242, 440, 1234, 432, 433, 434, 435, 436, 437, 438, 439, 1255, 1243, 441,
+    1231, 429, 1245, 1233, 431, 430, 1230, 1232, 1244, 1229, 470, 469, 1218, 1217, 1216,
+    1215, 1214, 1213, 1212, 1211, 1206, 1205, 1204, 1203, 1202, 1201, 1200, 1219, 1207,
+    427, 1199, 419, 420, 421, 422, 423, 424, 425, 426, 1220, 1208, 428, 1196, 416, 1259,
+    1224, 1261, 1260, 1226, 1225, 1210, 1198, 418, 417, 1195, 1197, 1209, 1194, 466, 465,
+    401, 399, 400, 402, 406, 411, 410, 407, 1126, 1125, 1161, 1160, 1156, 1155, 1154,
+    1153, 1152, 1151, 1150, 1149, 1144, 1143, 1142, 1141, 1140, 1139, 1138, 1157, 1145,
+    383, 1137, 375, 376, 377, 378, 379, 380, 381, 382, 1158, 1146, 384, 1134, 372, 1148,
+    1136, 374, 373, 1133, 1135, 1147, 1132, 412, 413, 1121, 1120, 1119, 1118, 1117, 1116,
+    1115, 1114, 1109, 1108, 1107, 1106, 1105, 1104, 1103, 1122, 1110, 370, 1102, 362,
+    363, 364, 365, 366, 367, 368, 369, 1123, 1111, 371, 1099, 359, 1162, 1127, 1164,
+    1163, 1129, 1128, 1113, 1101, 361, 360, 1098, 1100, 1112, 1097, 408, 409, 342, 343,
+    344, 345, 358, 349, 354, 353, 350, 1029, 1028, 1064, 1063, 1059, 1058, 1057, 1056,
+    1055, 1054, 1053, 1052, 1047, 1046, 1045, 1044, 1043, 1042, 1041, 1060, 1048, 326,
+    1040, 318, 319, 320, 321, 322, 323, 324, 325, 1061, 1049, 327, 1037, 315, 1051, 1039,
+    317, 316, 1036, 1038, 1050, 1035, 355, 356, 1024, 1023, 1022, 1021, 1020, 1019, 1018,
+    1017, 1012, 1011, 1010, 1009, 1008, 1007, 1006, 1025, 1013, 313, 1005, 305, 306, 307,
+    308, 309, 310, 311, 312, 1026, 1014, 314, 1002, 302, 1065, 1030, 1067, 1066, 1032,
+    1031, 1016, 1004, 304, 303, 1001, 1003, 1015, 1000, 351, 352, 287, 285, 286, 288,
+    292, 297, 296, 293, 932, 931, 967, 966, 962, 961, 960, 959, 958, 957, 956, 955, 950,
+    949, 948, 947, 946, 945, 944, 963, 951, 269, 943, 261, 262, 263, 264, 265, 266, 267,
+    268, 964, 952, 270, 940, 258, 954, 942, 260, 259, 939, 941, 953, 938, 298, 299, 927,
+    926, 925, 924, 923, 922, 921, 920, 915, 914, 913, 912, 911, 910, 909, 928, 916, 256,
+    908, 248, 249, 250, 251, 252, 253, 254, 255, 929, 917, 257, 905, 245, 968, 933, 970,
+    969, 935, 934, 919, 907, 247, 246, 904, 906, 918, 903, 294, 295, 228, 229, 230, 231,
+    244, 235, 240, 239, 236, 835, 834, 870, 869, 865, 864, 863, 862, 861, 860, 859, 858,
+    853, 852, 851, 850, 849, 848, 847, 866, 854, 212, 846, 204, 205, 206, 207, 208, 209,
+    210, 211, 867, 855, 213, 843, 201, 857, 845, 203, 202, 842, 844, 856, 841, 241, 242,
+    830, 829, 828, 827, 826, 825, 824, 823, 818, 817, 816, 815, 814, 813, 812, 831, 819,
+    199, 811, 191, 192, 193, 194, 195, 196, 197, 198, 832, 820, 200, 808, 188, 871, 836,
+    873, 872, 838, 837, 822, 810, 190, 189, 807, 809, 821, 806, 237, 238, 173, 171, 172,
+    174, 178, 183, 182, 179, 738, 737, 773, 772, 768, 767, 766, 765, 764, 763, 762, 761,
+    756, 755, 754, 753, 752, 751, 750, 769, 757, 155, 749, 147, 148, 149, 150, 151, 152,
+    153, 154, 770, 758, 156, 746, 144, 760, 748, 146, 145, 745, 747, 759, 744, 184, 185,
+    733, 732, 731, 730, 729, 728, 727, 726, 721, 720, 719, 718, 717, 716, 715, 734, 722,
+    142, 714, 134, 135, 136, 137, 138, 139, 140, 141, 735, 723, 143, 711, 131, 774, 739,
+    776, 775, 741, 740, 725, 713, 133, 132, 710, 712, 724, 709, 180, 181, 121, 126, 125,
+    122, 114, 115, 116, 117, 130, 0, 1, 2, 57, 58, 59, 60, 64, 65, 66, 67, 68, 69, 70,
+    71, 123, 124, 127, 128, 3, 5, 476, 6, 477,
 ];
-pub static KKT_AP: [u32; 1215usize] = [
+pub static KKT_AP: [u32; 1263usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 29, 30, 32, 34, 36, 38, 40, 42, 44, 46, 47, 48, 50, 52, 57, 58, 59,
     60, 61, 62, 63, 65, 67, 71, 74, 86, 89, 91, 103, 104, 105, 106, 107, 108, 109, 110,
     111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122, 123, 124, 125, 126, 127,
-    128, 129, 130, 132, 133, 135, 137, 139, 141, 143, 145, 147, 149, 150, 151, 153, 155,
-    160, 162, 164, 168, 171, 183, 186, 188, 200, 245, 291, 338, 386, 439, 493, 548, 604,
-    605, 606, 607, 608, 609, 610, 611, 612, 613, 614, 615, 616, 617, 618, 619, 620, 621,
-    623, 624, 626, 628, 630, 632, 634, 636, 638, 640, 641, 642, 644, 646, 651, 652, 653,
-    654, 655, 656, 657, 659, 661, 665, 668, 680, 683, 685, 697, 698, 699, 700, 701, 702,
-    703, 704, 705, 706, 707, 708, 709, 710, 712, 714, 716, 718, 720, 722, 724, 726, 728,
-    730, 732, 734, 736, 737, 738, 739, 740, 742, 743, 744, 745, 746, 747, 748, 749, 750,
-    751, 752, 753, 754, 755, 756, 757, 758, 759, 760, 761, 762, 764, 765, 767, 769, 771,
-    773, 775, 777, 779, 781, 782, 783, 785, 787, 792, 794, 796, 800, 803, 815, 818, 820,
-    832, 833, 834, 835, 837, 838, 843, 844, 845, 847, 849, 851, 852, 853, 854, 856, 857,
-    858, 859, 860, 862, 863, 866, 867, 869, 871, 873, 874, 880, 886, 893, 894, 895, 896,
-    897, 898, 899, 900, 901, 902, 903, 904, 906, 907, 912, 913, 914, 915, 916, 917, 918,
-    920, 922, 924, 925, 926, 928, 930, 932, 933, 934, 935, 937, 938, 943, 950, 951, 952,
-    953, 954, 955, 956, 957, 959, 960, 965, 966, 967, 968, 969, 970, 971, 973, 975, 977,
-    978, 979, 981, 983, 985, 986, 987, 988, 990, 991, 996, 1003, 1004, 1005, 1006, 1007,
-    1008, 1009, 1010, 1012, 1013, 1018, 1019, 1020, 1021, 1023, 1024, 1026, 1030, 1031,
-    1032, 1034, 1035, 1036, 1037, 1038, 1039, 1040, 1041, 1042, 1043, 1044, 1045, 1046,
-    1048, 1050, 1052, 1054, 1056, 1058, 1060, 1062, 1064, 1066, 1068, 1070, 1071, 1073,
-    1077, 1078, 1079, 1081, 1083, 1084, 1086, 1088, 1090, 1091, 1092, 1094, 1096, 1100,
-    1104, 1107, 1110, 1128, 1147, 1148, 1149, 1150, 1151, 1152, 1153, 1154, 1155, 1156,
-    1157, 1158, 1159, 1160, 1162, 1164, 1166, 1168, 1170, 1172, 1174, 1176, 1178, 1180,
-    1182, 1184, 1186, 1187, 1188, 1189, 1190, 1192, 1193, 1194, 1195, 1196, 1197, 1198,
-    1199, 1200, 1201, 1202, 1203, 1204, 1205, 1206, 1207, 1208, 1209, 1210, 1211, 1212,
-    1214, 1215, 1217, 1219, 1221, 1223, 1225, 1227, 1229, 1231, 1232, 1233, 1235, 1237,
-    1242, 1244, 1246, 1250, 1253, 1265, 1268, 1270, 1282, 1318, 1354, 1355, 1356, 1357,
-    1358, 1359, 1360, 1361, 1362, 1363, 1364, 1365, 1366, 1367, 1368, 1369, 1370, 1371,
-    1373, 1374, 1376, 1378, 1380, 1382, 1384, 1386, 1388, 1390, 1391, 1392, 1394, 1396,
-    1401, 1402, 1403, 1404, 1405, 1406, 1407, 1409, 1411, 1415, 1418, 1430, 1433, 1435,
-    1447, 1483, 1519, 1544, 1582, 1621, 1645, 1703, 1762, 1822, 1883, 1884, 1885, 1886,
-    1887, 1888, 1889, 1890, 1891, 1892, 1893, 1894, 1895, 1896, 1898, 1900, 1902, 1904,
-    1906, 1908, 1910, 1912, 1914, 1916, 1918, 1920, 1922, 1923, 1924, 1925, 1926, 1928,
-    1929, 1930, 1931, 1932, 1933, 1934, 1935, 1936, 1937, 1938, 1939, 1940, 1941, 1942,
-    1943, 1944, 1945, 1946, 1947, 1948, 1950, 1951, 1953, 1955, 1957, 1959, 1961, 1963,
-    1965, 1967, 1968, 1969, 1971, 1973, 1978, 1980, 1982, 1986, 1989, 2001, 2004, 2006,
-    2018, 2109, 2201, 2202, 2203, 2204, 2205, 2206, 2207, 2208, 2209, 2210, 2211, 2212,
-    2213, 2214, 2215, 2216, 2217, 2218, 2220, 2221, 2223, 2225, 2227, 2229, 2231, 2233,
-    2235, 2237, 2238, 2239, 2241, 2243, 2248, 2249, 2250, 2251, 2252, 2253, 2254, 2256,
-    2258, 2262, 2265, 2277, 2280, 2282, 2294, 2387, 2481, 2518, 2556, 2582, 2606, 2614,
-    2672, 2731, 2791, 2852, 2853, 2854, 2855, 2856, 2857, 2858, 2859, 2860, 2861, 2862,
-    2863, 2864, 2865, 2867, 2869, 2871, 2873, 2875, 2877, 2879, 2881, 2883, 2885, 2887,
-    2889, 2891, 2892, 2893, 2894, 2895, 2897, 2898, 2899, 2900, 2901, 2902, 2903, 2904,
-    2905, 2906, 2907, 2908, 2909, 2910, 2911, 2912, 2913, 2914, 2915, 2916, 2917, 2919,
-    2920, 2922, 2924, 2926, 2928, 2930, 2932, 2934, 2936, 2937, 2938, 2940, 2942, 2947,
-    2949, 2951, 2955, 2958, 2970, 2973, 2975, 2987, 3078, 3170, 3171, 3172, 3173, 3174,
-    3175, 3176, 3177, 3178, 3179, 3180, 3181, 3182, 3183, 3184, 3185, 3186, 3187, 3189,
-    3190, 3192, 3194, 3196, 3198, 3200, 3202, 3204, 3206, 3207, 3208, 3210, 3212, 3217,
-    3218, 3219, 3220, 3221, 3222, 3223, 3225, 3227, 3231, 3234, 3246, 3249, 3251, 3263,
-    3356, 3450, 3475, 3513, 3552, 3576, 3634, 3693, 3753, 3814, 3815, 3816, 3817, 3818,
-    3819, 3820, 3821, 3822, 3823, 3824, 3825, 3826, 3827, 3829, 3831, 3833, 3835, 3837,
-    3839, 3841, 3843, 3845, 3847, 3849, 3851, 3853, 3854, 3855, 3856, 3857, 3859, 3860,
-    3861, 3862, 3863, 3864, 3865, 3866, 3867, 3868, 3869, 3870, 3871, 3872, 3873, 3874,
-    3875, 3876, 3877, 3878, 3879, 3881, 3882, 3884, 3886, 3888, 3890, 3892, 3894, 3896,
-    3898, 3899, 3900, 3902, 3904, 3909, 3911, 3913, 3917, 3920, 3932, 3935, 3937, 3949,
-    4040, 4132, 4133, 4134, 4135, 4136, 4137, 4138, 4139, 4140, 4141, 4142, 4143, 4144,
-    4145, 4146, 4147, 4148, 4149, 4151, 4152, 4154, 4156, 4158, 4160, 4162, 4164, 4166,
-    4168, 4169, 4170, 4172, 4174, 4179, 4180, 4181, 4182, 4183, 4184, 4185, 4187, 4189,
-    4193, 4196, 4208, 4211, 4213, 4225, 4318, 4412, 4449, 4487, 4513, 4537, 4545, 4603,
-    4662, 4722, 4783, 4784, 4785, 4786, 4787, 4788, 4789, 4790, 4791, 4792, 4793, 4794,
-    4795, 4796, 4798, 4800, 4802, 4804, 4806, 4808, 4810, 4812, 4814, 4816, 4818, 4820,
-    4822, 4823, 4824, 4825, 4826, 4828, 4829, 4830, 4831, 4832, 4833, 4834, 4835, 4836,
-    4837, 4838, 4839, 4840, 4841, 4842, 4843, 4844, 4845, 4846, 4847, 4848, 4850, 4851,
-    4853, 4855, 4857, 4859, 4861, 4863, 4865, 4867, 4868, 4869, 4871, 4873, 4878, 4880,
-    4882, 4886, 4889, 4901, 4904, 4906, 4918, 5009, 5101, 5102, 5103, 5104, 5105, 5106,
-    5107, 5108, 5109, 5110, 5111, 5112, 5113, 5114, 5115, 5116, 5117, 5118, 5120, 5121,
-    5123, 5125, 5127, 5129, 5131, 5133, 5135, 5137, 5138, 5139, 5141, 5143, 5148, 5149,
-    5150, 5151, 5152, 5153, 5154, 5156, 5158, 5162, 5165, 5177, 5180, 5182, 5194, 5287,
-    5381, 5406, 5444, 5483, 5507, 5565, 5624, 5684, 5745, 5746, 5747, 5748, 5749, 5750,
-    5751, 5752, 5753, 5754, 5755, 5756, 5757, 5758, 5760, 5762, 5764, 5766, 5768, 5770,
-    5772, 5774, 5776, 5778, 5780, 5782, 5784, 5785, 5786, 5787, 5788, 5790, 5791, 5792,
-    5793, 5794, 5795, 5796, 5797, 5798, 5799, 5800, 5801, 5802, 5803, 5804, 5805, 5806,
-    5807, 5808, 5809, 5810, 5812, 5813, 5815, 5817, 5819, 5821, 5823, 5825, 5827, 5829,
-    5830, 5831, 5833, 5835, 5840, 5842, 5844, 5848, 5851, 5863, 5866, 5868, 5880, 5971,
-    6063, 6064, 6065, 6066, 6067, 6068, 6069, 6070, 6071, 6072, 6073, 6074, 6075, 6076,
-    6077, 6078, 6079, 6080, 6082, 6083, 6085, 6087, 6089, 6091, 6093, 6095, 6097, 6099,
-    6100, 6101, 6103, 6105, 6110, 6111, 6112, 6113, 6114, 6115, 6116, 6118, 6120, 6124,
-    6127, 6139, 6142, 6144, 6156, 6249, 6343, 6397, 6452, 6508, 6565, 6606, 6648, 6678,
-    6706, 6714, 6741, 6769, 6800, 6833, 6867, 6890, 6910, 6964, 7019, 7115, 7212, 7270,
-    7329, 7429, 7530, 7633, 7737, 7842, 7948, 7980, 7981, 7983, 7984, 7986,
+    128, 130, 131, 133, 135, 137, 139, 141, 143, 145, 147, 148, 149, 151, 153, 158, 160,
+    162, 166, 169, 181, 184, 186, 198, 243, 289, 336, 384, 437, 491, 546, 602, 603, 604,
+    606, 608, 609, 610, 612, 614, 615, 616, 617, 618, 619, 620, 621, 622, 623, 624, 625,
+    626, 627, 628, 629, 630, 631, 633, 634, 636, 638, 640, 642, 644, 646, 648, 650, 651,
+    652, 654, 656, 661, 662, 663, 664, 665, 666, 667, 669, 671, 675, 678, 690, 693, 695,
+    707, 708, 709, 710, 711, 712, 713, 714, 715, 716, 717, 718, 719, 720, 721, 722, 723,
+    724, 725, 726, 727, 728, 730, 731, 733, 735, 737, 739, 741, 743, 745, 747, 748, 749,
+    751, 753, 758, 760, 762, 766, 769, 781, 784, 786, 798, 799, 800, 801, 803, 804, 805,
+    806, 807, 808, 809, 810, 811, 812, 814, 816, 818, 820, 822, 824, 826, 828, 830, 831,
+    833, 834, 836, 837, 839, 841, 843, 845, 847, 848, 853, 854, 855, 857, 859, 861, 862,
+    863, 864, 866, 867, 868, 869, 870, 872, 873, 876, 877, 879, 881, 883, 884, 885, 886,
+    887, 888, 889, 890, 891, 892, 894, 896, 898, 900, 902, 904, 906, 908, 910, 911, 913,
+    914, 916, 917, 918, 919, 921, 923, 925, 927, 929, 930, 936, 942, 949, 950, 951, 952,
+    953, 954, 956, 958, 959, 960, 962, 964, 965, 966, 967, 968, 969, 970, 971, 972, 974,
+    975, 976, 977, 978, 979, 980, 981, 982, 983, 985, 987, 989, 991, 993, 995, 997, 999,
+    1001, 1002, 1004, 1005, 1007, 1008, 1010, 1012, 1014, 1016, 1018, 1019, 1024, 1025,
+    1026, 1028, 1030, 1031, 1032, 1034, 1036, 1037, 1038, 1039, 1040, 1041, 1042, 1044,
+    1046, 1048, 1049, 1050, 1052, 1054, 1056, 1057, 1058, 1059, 1061, 1062, 1063, 1064,
+    1065, 1066, 1067, 1068, 1069, 1070, 1072, 1074, 1076, 1078, 1080, 1082, 1084, 1086,
+    1088, 1089, 1091, 1092, 1094, 1095, 1097, 1099, 1101, 1103, 1105, 1106, 1111, 1118,
+    1119, 1120, 1122, 1124, 1125, 1126, 1128, 1130, 1131, 1132, 1133, 1134, 1135, 1136,
+    1137, 1139, 1140, 1141, 1142, 1143, 1144, 1145, 1146, 1147, 1148, 1150, 1152, 1154,
+    1156, 1158, 1160, 1162, 1164, 1166, 1167, 1169, 1170, 1172, 1173, 1175, 1177, 1179,
+    1181, 1183, 1184, 1189, 1190, 1191, 1193, 1195, 1196, 1197, 1199, 1201, 1202, 1203,
+    1204, 1205, 1206, 1207, 1209, 1211, 1213, 1214, 1215, 1217, 1219, 1221, 1222, 1223,
+    1224, 1226, 1227, 1228, 1229, 1230, 1231, 1232, 1233, 1234, 1235, 1237, 1239, 1241,
+    1243, 1245, 1247, 1249, 1251, 1253, 1254, 1256, 1257, 1259, 1260, 1262, 1264, 1266,
+    1268, 1270, 1271, 1276, 1283, 1284, 1285, 1287, 1289, 1290, 1291, 1293, 1295, 1296,
+    1297, 1298, 1299, 1300, 1301, 1302, 1304, 1305, 1306, 1307, 1308, 1309, 1310, 1311,
+    1312, 1313, 1315, 1317, 1319, 1321, 1323, 1325, 1327, 1329, 1331, 1332, 1334, 1335,
+    1337, 1338, 1340, 1342, 1344, 1346, 1348, 1349, 1354, 1355, 1356, 1358, 1360, 1361,
+    1362, 1364, 1366, 1367, 1368, 1369, 1370, 1372, 1375, 1378, 1382, 1383, 1384, 1385,
+    1386, 1387, 1388, 1389, 1390, 1391, 1393, 1395, 1397, 1399, 1401, 1403, 1405, 1407,
+    1409, 1410, 1412, 1413, 1415, 1416, 1418, 1420, 1422, 1424, 1426, 1427, 1428, 1430,
+    1432, 1433, 1435, 1437, 1439, 1440, 1441, 1443, 1445, 1449, 1453, 1456, 1459, 1460,
+    1461, 1462, 1464, 1467, 1470, 1474, 1498, 1523, 1524, 1525, 1526, 1527, 1528, 1529,
+    1530, 1531, 1532, 1533, 1534, 1535, 1536, 1537, 1538, 1539, 1540, 1541, 1542, 1543,
+    1544, 1546, 1547, 1549, 1551, 1553, 1555, 1557, 1559, 1561, 1563, 1564, 1565, 1567,
+    1569, 1574, 1576, 1578, 1582, 1585, 1597, 1600, 1602, 1614, 1653, 1692, 1693, 1694,
+    1695, 1696, 1697, 1698, 1699, 1700, 1701, 1702, 1703, 1704, 1705, 1706, 1707, 1708,
+    1709, 1711, 1712, 1714, 1716, 1718, 1720, 1722, 1724, 1726, 1728, 1729, 1730, 1732,
+    1734, 1739, 1740, 1741, 1742, 1743, 1744, 1745, 1747, 1749, 1753, 1756, 1768, 1771,
+    1773, 1785, 1824, 1863, 1888, 1941, 1995, 2019, 2078, 2138, 2199, 2261, 2262, 2263,
+    2264, 2265, 2266, 2267, 2268, 2269, 2270, 2271, 2272, 2273, 2274, 2275, 2276, 2277,
+    2278, 2279, 2280, 2281, 2282, 2284, 2285, 2287, 2289, 2291, 2293, 2295, 2297, 2299,
+    2301, 2302, 2303, 2305, 2307, 2312, 2314, 2316, 2320, 2323, 2335, 2338, 2340, 2352,
+    2444, 2537, 2538, 2539, 2540, 2541, 2542, 2543, 2544, 2545, 2546, 2547, 2548, 2549,
+    2550, 2551, 2552, 2553, 2554, 2556, 2557, 2559, 2561, 2563, 2565, 2567, 2569, 2571,
+    2573, 2574, 2575, 2577, 2579, 2584, 2585, 2586, 2587, 2588, 2589, 2590, 2592, 2594,
+    2598, 2601, 2613, 2616, 2618, 2630, 2724, 2819, 2871, 2924, 2950, 2974, 2982, 3041,
+    3101, 3162, 3224, 3225, 3226, 3227, 3228, 3229, 3230, 3231, 3232, 3233, 3234, 3235,
+    3236, 3237, 3238, 3239, 3240, 3241, 3242, 3243, 3244, 3245, 3247, 3248, 3250, 3252,
+    3254, 3256, 3258, 3260, 3262, 3264, 3265, 3266, 3268, 3270, 3275, 3277, 3279, 3283,
+    3286, 3298, 3301, 3303, 3315, 3407, 3500, 3501, 3502, 3503, 3504, 3505, 3506, 3507,
+    3508, 3509, 3510, 3511, 3512, 3513, 3514, 3515, 3516, 3517, 3519, 3520, 3522, 3524,
+    3526, 3528, 3530, 3532, 3534, 3536, 3537, 3538, 3540, 3542, 3547, 3548, 3549, 3550,
+    3551, 3552, 3553, 3555, 3557, 3561, 3564, 3576, 3579, 3581, 3593, 3687, 3782, 3807,
+    3860, 3914, 3938, 3997, 4057, 4118, 4180, 4181, 4182, 4183, 4184, 4185, 4186, 4187,
+    4188, 4189, 4190, 4191, 4192, 4193, 4194, 4195, 4196, 4197, 4198, 4199, 4200, 4201,
+    4203, 4204, 4206, 4208, 4210, 4212, 4214, 4216, 4218, 4220, 4221, 4222, 4224, 4226,
+    4231, 4233, 4235, 4239, 4242, 4254, 4257, 4259, 4271, 4363, 4456, 4457, 4458, 4459,
+    4460, 4461, 4462, 4463, 4464, 4465, 4466, 4467, 4468, 4469, 4470, 4471, 4472, 4473,
+    4475, 4476, 4478, 4480, 4482, 4484, 4486, 4488, 4490, 4492, 4493, 4494, 4496, 4498,
+    4503, 4504, 4505, 4506, 4507, 4508, 4509, 4511, 4513, 4517, 4520, 4532, 4535, 4537,
+    4549, 4643, 4738, 4790, 4843, 4869, 4893, 4901, 4960, 5020, 5081, 5143, 5144, 5145,
+    5146, 5147, 5148, 5149, 5150, 5151, 5152, 5153, 5154, 5155, 5156, 5157, 5158, 5159,
+    5160, 5161, 5162, 5163, 5164, 5166, 5167, 5169, 5171, 5173, 5175, 5177, 5179, 5181,
+    5183, 5184, 5185, 5187, 5189, 5194, 5196, 5198, 5202, 5205, 5217, 5220, 5222, 5234,
+    5326, 5419, 5420, 5421, 5422, 5423, 5424, 5425, 5426, 5427, 5428, 5429, 5430, 5431,
+    5432, 5433, 5434, 5435, 5436, 5438, 5439, 5441, 5443, 5445, 5447, 5449, 5451, 5453,
+    5455, 5456, 5457, 5459, 5461, 5466, 5467, 5468, 5469, 5470, 5471, 5472, 5474, 5476,
+    5480, 5483, 5495, 5498, 5500, 5512, 5606, 5701, 5726, 5779, 5833, 5857, 5916, 5976,
+    6037, 6099, 6100, 6101, 6102, 6103, 6104, 6105, 6106, 6107, 6108, 6109, 6110, 6111,
+    6112, 6113, 6114, 6115, 6116, 6117, 6118, 6119, 6120, 6122, 6123, 6125, 6127, 6129,
+    6131, 6133, 6135, 6137, 6139, 6140, 6141, 6143, 6145, 6150, 6152, 6154, 6158, 6161,
+    6173, 6176, 6178, 6190, 6282, 6375, 6376, 6377, 6378, 6379, 6380, 6381, 6382, 6383,
+    6384, 6385, 6386, 6387, 6388, 6389, 6390, 6391, 6392, 6394, 6395, 6397, 6399, 6401,
+    6403, 6405, 6407, 6409, 6411, 6412, 6413, 6415, 6417, 6422, 6423, 6424, 6425, 6426,
+    6427, 6428, 6430, 6432, 6436, 6439, 6451, 6454, 6456, 6468, 6562, 6657, 6712, 6768,
+    6825, 6883, 6939, 6996, 7026, 7054, 7062, 7095, 7129, 7160, 7209, 7259, 7282, 7302,
+    7358, 7415, 7512, 7610, 7670, 7731, 7832, 7934, 8038, 8143, 8249, 8356, 8388, 8389,
+    8391, 8392, 8394,
 ];
-pub static KKT_AI: [u32; 7986usize] = [
+pub static KKT_AI: [u32; 8394usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 26, 27, 28, 28, 29, 24, 30, 23, 31, 22, 32, 21, 33, 20, 34, 19, 35, 18,
     36, 37, 38, 38, 39, 39, 40, 37, 38, 39, 40, 41, 42, 43, 44, 45, 46, 47, 41, 48, 41,
     49, 40, 41, 49, 50, 40, 41, 51, 27, 29, 30, 31, 32, 33, 34, 35, 36, 50, 51, 52, 41,
     51, 53, 41, 54, 27, 29, 30, 31, 32, 33, 34, 35, 36, 50, 51, 55, 56, 57, 58, 59, 60,
-    61, 62, 63, 64, 65, 66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81,
-    82, 82, 83, 84, 84, 85, 80, 86, 79, 87, 78, 88, 77, 89, 76, 90, 75, 91, 74, 92, 93,
-    94, 94, 95, 95, 96, 93, 94, 95, 96, 97, 97, 98, 97, 99, 96, 97, 99, 100, 96, 97, 101,
-    83, 85, 86, 87, 88, 89, 90, 91, 92, 100, 101, 102, 97, 101, 103, 97, 104, 83, 85, 86,
-    87, 88, 89, 90, 91, 92, 100, 101, 105, 8, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20,
-    21, 22, 23, 24, 28, 29, 30, 31, 32, 33, 34, 35, 36, 44, 45, 46, 47, 48, 49, 50, 51,
-    52, 53, 54, 55, 57, 58, 98, 99, 100, 102, 105, 106, 9, 10, 11, 12, 13, 14, 15, 16,
-    17, 18, 19, 20, 21, 22, 23, 24, 28, 29, 30, 31, 32, 33, 34, 35, 36, 44, 45, 46, 47,
-    48, 49, 50, 51, 52, 53, 54, 55, 57, 58, 98, 99, 100, 102, 105, 106, 107, 44, 45, 46,
-    47, 48, 49, 50, 52, 55, 62, 63, 64, 66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77,
-    78, 79, 80, 84, 85, 86, 87, 88, 89, 90, 91, 92, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 44, 45, 46, 47, 48, 49, 50, 52, 55, 62, 63, 65, 66, 67, 68, 69, 70,
-    71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 84, 85, 86, 87, 88, 89, 90, 91, 92, 98, 99,
-    100, 101, 102, 103, 104, 105, 106, 107, 108, 109, 6, 7, 10, 11, 12, 13, 14, 15, 16,
-    17, 18, 19, 20, 21, 22, 23, 24, 28, 29, 30, 31, 32, 33, 34, 35, 36, 42, 43, 44, 45,
-    46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 98, 99, 100, 102, 105, 106, 107,
-    108, 109, 110, 4, 5, 42, 43, 44, 45, 46, 47, 48, 49, 50, 52, 55, 61, 62, 63, 66, 67,
-    68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 84, 85, 86, 87, 88, 89, 90, 91,
-    92, 98, 99, 100, 101, 102, 103, 104, 105, 106, 107, 108, 109, 110, 111, 2, 3, 42, 43,
-    44, 45, 46, 47, 48, 49, 50, 52, 55, 61, 62, 63, 66, 67, 68, 69, 70, 71, 72, 73, 74,
-    75, 76, 77, 78, 79, 80, 84, 85, 86, 87, 88, 89, 90, 91, 92, 98, 99, 100, 101, 102,
-    103, 104, 105, 106, 107, 108, 109, 110, 111, 112, 0, 1, 10, 11, 12, 13, 14, 15, 16,
-    17, 18, 19, 20, 21, 22, 23, 24, 28, 29, 30, 31, 32, 33, 34, 35, 36, 42, 43, 44, 45,
-    46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 98, 99, 100, 102, 105, 106, 107,
-    108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122, 123, 124,
-    125, 126, 127, 128, 129, 130, 130, 131, 132, 132, 133, 128, 134, 127, 135, 126, 136,
-    125, 137, 124, 138, 123, 139, 122, 140, 141, 142, 142, 143, 143, 144, 141, 142, 143,
-    144, 145, 146, 147, 148, 149, 150, 151, 145, 152, 145, 153, 144, 145, 153, 154, 144,
-    145, 155, 131, 133, 134, 135, 136, 137, 138, 139, 140, 154, 155, 156, 145, 155, 157,
-    145, 158, 131, 133, 134, 135, 136, 137, 138, 139, 140, 154, 155, 159, 160, 161, 162,
-    163, 164, 165, 166, 167, 168, 169, 170, 171, 172, 172, 173, 171, 174, 170, 175, 169,
-    176, 168, 177, 167, 178, 166, 179, 165, 180, 164, 181, 163, 182, 162, 183, 161, 184,
-    160, 185, 186, 187, 188, 189, 189, 190, 191, 192, 193, 194, 195, 196, 197, 198, 199,
-    200, 201, 202, 203, 204, 205, 206, 207, 208, 209, 210, 210, 211, 212, 212, 213, 208,
-    214, 207, 215, 206, 216, 205, 217, 204, 218, 203, 219, 202, 220, 221, 222, 222, 223,
-    223, 224, 221, 222, 223, 224, 225, 225, 226, 225, 227, 224, 225, 227, 228, 224, 225,
-    229, 211, 213, 214, 215, 216, 217, 218, 219, 220, 228, 229, 230, 225, 229, 231, 225,
-    232, 211, 213, 214, 215, 216, 217, 218, 219, 220, 228, 229, 233, 234, 235, 236, 236,
-    237, 238, 234, 235, 237, 238, 239, 240, 241, 241, 242, 242, 243, 243, 244, 245, 246,
-    247, 246, 248, 249, 250, 251, 252, 252, 253, 254, 253, 254, 255, 256, 256, 257, 257,
-    258, 258, 259, 260, 249, 251, 255, 259, 260, 261, 245, 248, 249, 260, 261, 262, 234,
-    238, 239, 240, 244, 257, 263, 264, 265, 266, 267, 268, 269, 270, 271, 272, 273, 274,
-    274, 275, 276, 272, 273, 275, 276, 277, 278, 279, 280, 281, 282, 283, 283, 284, 284,
-    285, 285, 286, 287, 288, 288, 289, 289, 290, 290, 291, 292, 293, 294, 294, 295, 296,
-    292, 293, 295, 296, 297, 284, 287, 291, 292, 296, 297, 298, 299, 300, 301, 302, 303,
-    304, 305, 305, 306, 307, 303, 304, 306, 307, 308, 309, 310, 311, 312, 313, 314, 314,
-    315, 315, 316, 316, 317, 318, 319, 319, 320, 320, 321, 321, 322, 323, 324, 325, 325,
-    326, 327, 323, 324, 326, 327, 328, 315, 318, 322, 323, 327, 328, 329, 330, 331, 332,
-    333, 334, 335, 336, 336, 337, 338, 334, 335, 337, 338, 339, 340, 341, 342, 342, 343,
-    344, 344, 345, 341, 343, 345, 346, 347, 348, 348, 349, 350, 351, 352, 353, 354, 355,
-    356, 357, 358, 359, 360, 361, 361, 362, 360, 363, 359, 364, 358, 365, 357, 366, 356,
-    367, 355, 368, 354, 369, 353, 370, 352, 371, 351, 372, 350, 373, 374, 374, 375, 347,
-    349, 375, 376, 377, 378, 378, 379, 377, 380, 381, 381, 382, 382, 383, 383, 384, 385,
-    386, 386, 387, 385, 388, 382, 387, 388, 389, 379, 380, 389, 390, 389, 390, 391, 389,
-    390, 392, 345, 346, 362, 363, 364, 365, 366, 367, 368, 369, 370, 371, 372, 373, 375,
-    376, 391, 393, 343, 346, 349, 362, 363, 364, 365, 366, 367, 368, 369, 370, 371, 372,
-    373, 376, 392, 393, 394, 395, 396, 397, 398, 399, 400, 401, 402, 403, 404, 405, 406,
-    407, 407, 408, 406, 409, 405, 410, 404, 411, 403, 412, 402, 413, 401, 414, 400, 415,
-    399, 416, 398, 417, 397, 418, 396, 419, 395, 420, 421, 422, 423, 424, 424, 425, 426,
-    427, 428, 429, 430, 431, 432, 433, 434, 435, 436, 437, 438, 439, 440, 441, 442, 443,
-    444, 445, 445, 446, 447, 447, 448, 443, 449, 442, 450, 441, 451, 440, 452, 439, 453,
-    438, 454, 437, 455, 456, 457, 457, 458, 458, 459, 456, 457, 458, 459, 460, 460, 461,
-    460, 462, 459, 460, 462, 463, 459, 460, 464, 446, 448, 449, 450, 451, 452, 453, 454,
-    455, 463, 464, 465, 460, 464, 466, 460, 467, 446, 448, 449, 450, 451, 452, 453, 454,
-    455, 463, 464, 468, 374, 429, 430, 431, 432, 433, 434, 435, 436, 437, 438, 439, 440,
-    441, 442, 443, 444, 445, 446, 447, 448, 449, 450, 451, 452, 453, 454, 455, 461, 462,
-    463, 464, 465, 466, 467, 469, 348, 429, 430, 431, 432, 433, 434, 435, 436, 437, 438,
-    439, 440, 441, 442, 443, 444, 445, 446, 447, 448, 449, 450, 451, 452, 453, 454, 455,
-    461, 462, 463, 464, 466, 467, 468, 470, 471, 472, 473, 474, 475, 476, 477, 478, 479,
-    480, 481, 482, 483, 484, 485, 486, 487, 487, 488, 489, 489, 490, 485, 491, 484, 492,
-    483, 493, 482, 494, 481, 495, 480, 496, 479, 497, 498, 499, 499, 500, 500, 501, 498,
-    499, 500, 501, 502, 503, 504, 505, 506, 507, 508, 502, 509, 502, 510, 501, 502, 510,
-    511, 501, 502, 512, 488, 490, 491, 492, 493, 494, 495, 496, 497, 511, 512, 513, 502,
-    512, 514, 502, 515, 488, 490, 491, 492, 493, 494, 495, 496, 497, 511, 512, 516, 344,
-    471, 472, 473, 474, 475, 476, 477, 478, 479, 480, 481, 482, 483, 484, 485, 486, 487,
-    488, 489, 490, 491, 492, 493, 494, 495, 496, 497, 509, 510, 511, 512, 513, 514, 515,
-    517, 342, 471, 472, 473, 474, 475, 476, 477, 478, 479, 480, 481, 482, 483, 484, 485,
-    486, 487, 488, 489, 490, 491, 492, 493, 494, 495, 496, 497, 509, 510, 511, 512, 514,
-    515, 516, 518, 340, 388, 389, 390, 391, 392, 422, 423, 427, 428, 464, 465, 466, 467,
-    468, 469, 470, 512, 513, 514, 515, 516, 517, 518, 519, 334, 392, 408, 409, 410, 411,
-    412, 413, 414, 415, 416, 417, 418, 419, 420, 421, 422, 423, 425, 426, 427, 428, 464,
-    465, 466, 467, 468, 469, 470, 512, 513, 514, 515, 516, 517, 518, 519, 520, 338, 391,
-    408, 409, 410, 411, 412, 413, 414, 415, 416, 417, 418, 419, 420, 421, 422, 423, 425,
-    426, 427, 428, 464, 465, 466, 467, 468, 469, 470, 512, 513, 514, 515, 516, 517, 518,
-    519, 520, 521, 335, 380, 422, 423, 427, 428, 464, 465, 466, 467, 468, 469, 470, 512,
-    513, 514, 515, 516, 517, 518, 519, 520, 521, 522, 333, 342, 420, 421, 422, 423, 461,
-    462, 463, 465, 468, 469, 470, 471, 472, 473, 474, 475, 476, 477, 478, 479, 480, 481,
-    482, 483, 484, 485, 489, 490, 491, 492, 493, 494, 495, 496, 497, 503, 504, 505, 506,
-    507, 508, 509, 510, 511, 512, 513, 514, 515, 516, 517, 518, 519, 520, 521, 522, 523,
-    332, 374, 425, 426, 427, 428, 429, 430, 431, 432, 433, 434, 435, 436, 437, 438, 439,
-    440, 441, 442, 443, 447, 448, 449, 450, 451, 452, 453, 454, 455, 461, 462, 463, 464,
-    465, 466, 467, 468, 469, 470, 503, 504, 505, 506, 507, 508, 509, 510, 511, 513, 516,
-    517, 518, 519, 520, 521, 522, 523, 524, 331, 348, 425, 426, 427, 428, 429, 430, 431,
-    432, 433, 434, 435, 436, 437, 438, 439, 440, 441, 442, 443, 447, 448, 449, 450, 451,
-    452, 453, 454, 455, 461, 462, 463, 464, 465, 466, 467, 468, 469, 470, 503, 504, 505,
-    506, 507, 508, 509, 510, 511, 513, 516, 517, 518, 519, 520, 521, 522, 523, 524, 525,
-    330, 344, 420, 421, 422, 423, 461, 462, 463, 465, 468, 469, 470, 471, 472, 473, 474,
-    475, 476, 477, 478, 479, 480, 481, 482, 483, 484, 485, 489, 490, 491, 492, 493, 494,
-    495, 496, 497, 503, 504, 505, 506, 507, 508, 509, 510, 511, 512, 513, 514, 515, 516,
-    517, 518, 519, 520, 521, 522, 523, 524, 525, 526, 527, 528, 529, 530, 531, 532, 533,
-    534, 535, 536, 537, 538, 539, 539, 540, 538, 541, 537, 542, 536, 543, 535, 544, 534,
-    545, 533, 546, 532, 547, 531, 548, 530, 549, 529, 550, 528, 551, 527, 552, 553, 554,
-    555, 556, 556, 557, 558, 559, 560, 561, 562, 563, 564, 565, 566, 567, 568, 569, 570,
-    571, 572, 573, 574, 575, 576, 577, 577, 578, 579, 579, 580, 575, 581, 574, 582, 573,
-    583, 572, 584, 571, 585, 570, 586, 569, 587, 588, 589, 589, 590, 590, 591, 588, 589,
-    590, 591, 592, 592, 593, 592, 594, 591, 592, 594, 595, 591, 592, 596, 578, 580, 581,
-    582, 583, 584, 585, 586, 587, 595, 596, 597, 592, 596, 598, 592, 599, 578, 580, 581,
-    582, 583, 584, 585, 586, 587, 595, 596, 600, 331, 427, 428, 429, 430, 431, 432, 433,
-    434, 435, 436, 437, 438, 439, 440, 441, 442, 443, 447, 448, 449, 450, 451, 452, 453,
-    454, 455, 461, 462, 463, 464, 465, 466, 467, 468, 469, 470, 505, 506, 507, 508, 509,
-    510, 511, 513, 516, 517, 518, 519, 520, 521, 522, 523, 524, 525, 526, 561, 562, 563,
-    564, 565, 566, 567, 568, 569, 570, 571, 572, 573, 574, 575, 576, 577, 578, 579, 580,
-    581, 582, 583, 584, 585, 586, 587, 593, 594, 595, 596, 598, 599, 600, 601, 332, 427,
-    428, 429, 430, 431, 432, 433, 434, 435, 436, 437, 438, 439, 440, 441, 442, 443, 447,
-    448, 449, 450, 451, 452, 453, 454, 455, 461, 462, 463, 464, 465, 466, 467, 468, 469,
-    470, 505, 506, 507, 508, 509, 510, 511, 513, 516, 517, 518, 519, 520, 521, 522, 523,
-    524, 525, 526, 561, 562, 563, 564, 565, 566, 567, 568, 569, 570, 571, 572, 573, 574,
-    575, 576, 577, 578, 579, 580, 581, 582, 583, 584, 585, 586, 587, 593, 594, 595, 596,
-    597, 598, 599, 601, 602, 603, 604, 605, 606, 607, 608, 609, 610, 611, 612, 613, 614,
-    615, 616, 617, 618, 619, 619, 620, 621, 621, 622, 617, 623, 616, 624, 615, 625, 614,
-    626, 613, 627, 612, 628, 611, 629, 630, 631, 631, 632, 632, 633, 630, 631, 632, 633,
-    634, 635, 636, 637, 638, 639, 640, 634, 641, 634, 642, 633, 634, 642, 643, 633, 634,
-    644, 620, 622, 623, 624, 625, 626, 627, 628, 629, 643, 644, 645, 634, 644, 646, 634,
-    647, 620, 622, 623, 624, 625, 626, 627, 628, 629, 643, 644, 648, 333, 422, 423, 461,
-    462, 463, 465, 468, 469, 470, 471, 472, 473, 474, 475, 476, 477, 478, 479, 480, 481,
-    482, 483, 484, 485, 489, 490, 491, 492, 493, 494, 495, 496, 497, 505, 506, 507, 508,
-    509, 510, 511, 512, 513, 514, 515, 516, 517, 518, 519, 520, 521, 522, 523, 524, 525,
-    526, 601, 602, 603, 604, 605, 606, 607, 608, 609, 610, 611, 612, 613, 614, 615, 616,
-    617, 618, 619, 620, 621, 622, 623, 624, 625, 626, 627, 628, 629, 641, 642, 643, 644,
-    646, 647, 648, 649, 330, 422, 423, 461, 462, 463, 465, 468, 469, 470, 471, 472, 473,
-    474, 475, 476, 477, 478, 479, 480, 481, 482, 483, 484, 485, 489, 490, 491, 492, 493,
-    494, 495, 496, 497, 505, 506, 507, 508, 509, 510, 511, 512, 513, 514, 515, 516, 517,
-    518, 519, 520, 521, 522, 523, 524, 525, 526, 601, 602, 603, 604, 605, 606, 607, 608,
-    609, 610, 611, 612, 613, 614, 615, 616, 617, 618, 619, 620, 621, 622, 623, 624, 625,
-    626, 627, 628, 629, 641, 642, 643, 644, 645, 646, 647, 649, 650, 323, 334, 540, 541,
-    542, 543, 544, 545, 546, 547, 548, 549, 550, 551, 552, 553, 554, 555, 557, 558, 559,
-    560, 596, 597, 598, 599, 600, 601, 602, 644, 645, 646, 647, 648, 649, 650, 651, 327,
-    338, 540, 541, 542, 543, 544, 545, 546, 547, 548, 549, 550, 551, 552, 553, 554, 555,
-    557, 558, 559, 560, 596, 597, 598, 599, 600, 601, 602, 644, 645, 646, 647, 648, 649,
-    650, 651, 652, 318, 334, 338, 339, 340, 554, 555, 559, 560, 596, 597, 598, 599, 600,
-    601, 602, 644, 645, 646, 647, 648, 649, 650, 651, 652, 653, 324, 337, 554, 555, 559,
-    560, 596, 597, 598, 599, 600, 601, 602, 644, 645, 646, 647, 648, 649, 650, 651, 652,
-    653, 654, 320, 334, 338, 339, 340, 384, 653, 655, 313, 333, 552, 553, 554, 555, 593,
-    594, 595, 597, 600, 601, 602, 603, 604, 605, 606, 607, 608, 609, 610, 611, 612, 613,
-    614, 615, 616, 617, 621, 622, 623, 624, 625, 626, 627, 628, 629, 635, 636, 637, 638,
-    639, 640, 641, 642, 643, 644, 645, 646, 647, 648, 649, 650, 651, 652, 653, 654, 656,
-    312, 332, 557, 558, 559, 560, 561, 562, 563, 564, 565, 566, 567, 568, 569, 570, 571,
-    572, 573, 574, 575, 579, 580, 581, 582, 583, 584, 585, 586, 587, 593, 594, 595, 596,
-    597, 598, 599, 600, 601, 602, 635, 636, 637, 638, 639, 640, 641, 642, 643, 645, 648,
-    649, 650, 651, 652, 653, 654, 656, 657, 311, 331, 557, 558, 559, 560, 561, 562, 563,
-    564, 565, 566, 567, 568, 569, 570, 571, 572, 573, 574, 575, 579, 580, 581, 582, 583,
-    584, 585, 586, 587, 593, 594, 595, 596, 597, 598, 599, 600, 601, 602, 635, 636, 637,
-    638, 639, 640, 641, 642, 643, 645, 648, 649, 650, 651, 652, 653, 654, 656, 657, 658,
-    310, 330, 552, 553, 554, 555, 593, 594, 595, 597, 600, 601, 602, 603, 604, 605, 606,
-    607, 608, 609, 610, 611, 612, 613, 614, 615, 616, 617, 621, 622, 623, 624, 625, 626,
-    627, 628, 629, 635, 636, 637, 638, 639, 640, 641, 642, 643, 644, 645, 646, 647, 648,
-    649, 650, 651, 652, 653, 654, 656, 657, 658, 659, 660, 661, 662, 663, 664, 665, 666,
-    667, 668, 669, 670, 671, 672, 672, 673, 671, 674, 670, 675, 669, 676, 668, 677, 667,
-    678, 666, 679, 665, 680, 664, 681, 663, 682, 662, 683, 661, 684, 660, 685, 686, 687,
-    688, 689, 689, 690, 691, 692, 693, 694, 695, 696, 697, 698, 699, 700, 701, 702, 703,
-    704, 705, 706, 707, 708, 709, 710, 710, 711, 712, 712, 713, 708, 714, 707, 715, 706,
-    716, 705, 717, 704, 718, 703, 719, 702, 720, 721, 722, 722, 723, 723, 724, 721, 722,
-    723, 724, 725, 725, 726, 725, 727, 724, 725, 727, 728, 724, 725, 729, 711, 713, 714,
-    715, 716, 717, 718, 719, 720, 728, 729, 730, 725, 729, 731, 725, 732, 711, 713, 714,
-    715, 716, 717, 718, 719, 720, 728, 729, 733, 311, 559, 560, 561, 562, 563, 564, 565,
-    566, 567, 568, 569, 570, 571, 572, 573, 574, 575, 579, 580, 581, 582, 583, 584, 585,
-    586, 587, 593, 594, 595, 596, 597, 598, 599, 600, 601, 602, 637, 638, 639, 640, 641,
-    642, 643, 645, 648, 649, 650, 651, 652, 653, 654, 656, 657, 658, 659, 694, 695, 696,
-    697, 698, 699, 700, 701, 702, 703, 704, 705, 706, 707, 708, 709, 710, 711, 712, 713,
-    714, 715, 716, 717, 718, 719, 720, 726, 727, 728, 729, 731, 732, 733, 734, 312, 559,
-    560, 561, 562, 563, 564, 565, 566, 567, 568, 569, 570, 571, 572, 573, 574, 575, 579,
-    580, 581, 582, 583, 584, 585, 586, 587, 593, 594, 595, 596, 597, 598, 599, 600, 601,
-    602, 637, 638, 639, 640, 641, 642, 643, 645, 648, 649, 650, 651, 652, 653, 654, 656,
-    657, 658, 659, 694, 695, 696, 697, 698, 699, 700, 701, 702, 703, 704, 705, 706, 707,
-    708, 709, 710, 711, 712, 713, 714, 715, 716, 717, 718, 719, 720, 726, 727, 728, 729,
-    730, 731, 732, 734, 735, 736, 737, 738, 739, 740, 741, 742, 743, 744, 745, 746, 747,
-    748, 749, 750, 751, 752, 752, 753, 754, 754, 755, 750, 756, 749, 757, 748, 758, 747,
-    759, 746, 760, 745, 761, 744, 762, 763, 764, 764, 765, 765, 766, 763, 764, 765, 766,
-    767, 768, 769, 770, 771, 772, 773, 767, 774, 767, 775, 766, 767, 775, 776, 766, 767,
-    777, 753, 755, 756, 757, 758, 759, 760, 761, 762, 776, 777, 778, 767, 777, 779, 767,
-    780, 753, 755, 756, 757, 758, 759, 760, 761, 762, 776, 777, 781, 313, 554, 555, 593,
-    594, 595, 597, 600, 601, 602, 603, 604, 605, 606, 607, 608, 609, 610, 611, 612, 613,
-    614, 615, 616, 617, 621, 622, 623, 624, 625, 626, 627, 628, 629, 637, 638, 639, 640,
-    641, 642, 643, 644, 645, 646, 647, 648, 649, 650, 651, 652, 653, 654, 656, 657, 658,
-    659, 734, 735, 736, 737, 738, 739, 740, 741, 742, 743, 744, 745, 746, 747, 748, 749,
-    750, 751, 752, 753, 754, 755, 756, 757, 758, 759, 760, 761, 762, 774, 775, 776, 777,
-    779, 780, 781, 782, 310, 554, 555, 593, 594, 595, 597, 600, 601, 602, 603, 604, 605,
-    606, 607, 608, 609, 610, 611, 612, 613, 614, 615, 616, 617, 621, 622, 623, 624, 625,
-    626, 627, 628, 629, 637, 638, 639, 640, 641, 642, 643, 644, 645, 646, 647, 648, 649,
-    650, 651, 652, 653, 654, 656, 657, 658, 659, 734, 735, 736, 737, 738, 739, 740, 741,
-    742, 743, 744, 745, 746, 747, 748, 749, 750, 751, 752, 753, 754, 755, 756, 757, 758,
-    759, 760, 761, 762, 774, 775, 776, 777, 778, 779, 780, 782, 783, 309, 318, 323, 327,
-    328, 329, 687, 688, 692, 693, 729, 730, 731, 732, 733, 734, 735, 777, 778, 779, 780,
-    781, 782, 783, 784, 303, 323, 673, 674, 675, 676, 677, 678, 679, 680, 681, 682, 683,
-    684, 685, 686, 687, 688, 690, 691, 692, 693, 729, 730, 731, 732, 733, 734, 735, 777,
-    778, 779, 780, 781, 782, 783, 784, 785, 307, 327, 673, 674, 675, 676, 677, 678, 679,
-    680, 681, 682, 683, 684, 685, 686, 687, 688, 690, 691, 692, 693, 729, 730, 731, 732,
-    733, 734, 735, 777, 778, 779, 780, 781, 782, 783, 784, 785, 786, 304, 326, 687, 688,
-    692, 693, 729, 730, 731, 732, 733, 734, 735, 777, 778, 779, 780, 781, 782, 783, 784,
-    785, 786, 787, 302, 313, 685, 686, 687, 688, 726, 727, 728, 730, 733, 734, 735, 736,
-    737, 738, 739, 740, 741, 742, 743, 744, 745, 746, 747, 748, 749, 750, 754, 755, 756,
-    757, 758, 759, 760, 761, 762, 768, 769, 770, 771, 772, 773, 774, 775, 776, 777, 778,
-    779, 780, 781, 782, 783, 784, 785, 786, 787, 788, 301, 312, 690, 691, 692, 693, 694,
-    695, 696, 697, 698, 699, 700, 701, 702, 703, 704, 705, 706, 707, 708, 712, 713, 714,
-    715, 716, 717, 718, 719, 720, 726, 727, 728, 729, 730, 731, 732, 733, 734, 735, 768,
-    769, 770, 771, 772, 773, 774, 775, 776, 778, 781, 782, 783, 784, 785, 786, 787, 788,
-    789, 300, 311, 690, 691, 692, 693, 694, 695, 696, 697, 698, 699, 700, 701, 702, 703,
-    704, 705, 706, 707, 708, 712, 713, 714, 715, 716, 717, 718, 719, 720, 726, 727, 728,
-    729, 730, 731, 732, 733, 734, 735, 768, 769, 770, 771, 772, 773, 774, 775, 776, 778,
-    781, 782, 783, 784, 785, 786, 787, 788, 789, 790, 299, 310, 685, 686, 687, 688, 726,
-    727, 728, 730, 733, 734, 735, 736, 737, 738, 739, 740, 741, 742, 743, 744, 745, 746,
-    747, 748, 749, 750, 754, 755, 756, 757, 758, 759, 760, 761, 762, 768, 769, 770, 771,
-    772, 773, 774, 775, 776, 777, 778, 779, 780, 781, 782, 783, 784, 785, 786, 787, 788,
-    789, 790, 791, 792, 793, 794, 795, 796, 797, 798, 799, 800, 801, 802, 803, 804, 804,
-    805, 803, 806, 802, 807, 801, 808, 800, 809, 799, 810, 798, 811, 797, 812, 796, 813,
-    795, 814, 794, 815, 793, 816, 792, 817, 818, 819, 820, 821, 821, 822, 823, 824, 825,
-    826, 827, 828, 829, 830, 831, 832, 833, 834, 835, 836, 837, 838, 839, 840, 841, 842,
-    842, 843, 844, 844, 845, 840, 846, 839, 847, 838, 848, 837, 849, 836, 850, 835, 851,
-    834, 852, 853, 854, 854, 855, 855, 856, 853, 854, 855, 856, 857, 857, 858, 857, 859,
-    856, 857, 859, 860, 856, 857, 861, 843, 845, 846, 847, 848, 849, 850, 851, 852, 860,
-    861, 862, 857, 861, 863, 857, 864, 843, 845, 846, 847, 848, 849, 850, 851, 852, 860,
-    861, 865, 300, 692, 693, 694, 695, 696, 697, 698, 699, 700, 701, 702, 703, 704, 705,
-    706, 707, 708, 712, 713, 714, 715, 716, 717, 718, 719, 720, 726, 727, 728, 729, 730,
-    731, 732, 733, 734, 735, 770, 771, 772, 773, 774, 775, 776, 778, 781, 782, 783, 784,
-    785, 786, 787, 788, 789, 790, 791, 826, 827, 828, 829, 830, 831, 832, 833, 834, 835,
-    836, 837, 838, 839, 840, 841, 842, 843, 844, 845, 846, 847, 848, 849, 850, 851, 852,
-    858, 859, 860, 861, 863, 864, 865, 866, 301, 692, 693, 694, 695, 696, 697, 698, 699,
-    700, 701, 702, 703, 704, 705, 706, 707, 708, 712, 713, 714, 715, 716, 717, 718, 719,
-    720, 726, 727, 728, 729, 730, 731, 732, 733, 734, 735, 770, 771, 772, 773, 774, 775,
-    776, 778, 781, 782, 783, 784, 785, 786, 787, 788, 789, 790, 791, 826, 827, 828, 829,
-    830, 831, 832, 833, 834, 835, 836, 837, 838, 839, 840, 841, 842, 843, 844, 845, 846,
-    847, 848, 849, 850, 851, 852, 858, 859, 860, 861, 862, 863, 864, 866, 867, 868, 869,
-    870, 871, 872, 873, 874, 875, 876, 877, 878, 879, 880, 881, 882, 883, 884, 884, 885,
-    886, 886, 887, 882, 888, 881, 889, 880, 890, 879, 891, 878, 892, 877, 893, 876, 894,
-    895, 896, 896, 897, 897, 898, 895, 896, 897, 898, 899, 900, 901, 902, 903, 904, 905,
-    899, 906, 899, 907, 898, 899, 907, 908, 898, 899, 909, 885, 887, 888, 889, 890, 891,
-    892, 893, 894, 908, 909, 910, 899, 909, 911, 899, 912, 885, 887, 888, 889, 890, 891,
-    892, 893, 894, 908, 909, 913, 302, 687, 688, 726, 727, 728, 730, 733, 734, 735, 736,
-    737, 738, 739, 740, 741, 742, 743, 744, 745, 746, 747, 748, 749, 750, 754, 755, 756,
-    757, 758, 759, 760, 761, 762, 770, 771, 772, 773, 774, 775, 776, 777, 778, 779, 780,
-    781, 782, 783, 784, 785, 786, 787, 788, 789, 790, 791, 866, 867, 868, 869, 870, 871,
-    872, 873, 874, 875, 876, 877, 878, 879, 880, 881, 882, 883, 884, 885, 886, 887, 888,
-    889, 890, 891, 892, 893, 894, 906, 907, 908, 909, 911, 912, 913, 914, 299, 687, 688,
-    726, 727, 728, 730, 733, 734, 735, 736, 737, 738, 739, 740, 741, 742, 743, 744, 745,
-    746, 747, 748, 749, 750, 754, 755, 756, 757, 758, 759, 760, 761, 762, 770, 771, 772,
+    61, 62, 63, 64, 65, 66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 80,
+    81, 82, 82, 83, 78, 84, 77, 85, 76, 86, 75, 87, 74, 88, 73, 89, 72, 90, 91, 92, 92,
+    93, 93, 94, 91, 92, 93, 94, 95, 95, 96, 95, 97, 94, 95, 97, 98, 94, 95, 99, 81, 83,
+    84, 85, 86, 87, 88, 89, 90, 98, 99, 100, 95, 99, 101, 95, 102, 81, 83, 84, 85, 86,
+    87, 88, 89, 90, 98, 99, 103, 8, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22,
+    23, 24, 28, 29, 30, 31, 32, 33, 34, 35, 36, 44, 45, 46, 47, 48, 49, 50, 51, 52, 53,
+    54, 55, 57, 58, 96, 97, 98, 100, 103, 104, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19,
+    20, 21, 22, 23, 24, 28, 29, 30, 31, 32, 33, 34, 35, 36, 44, 45, 46, 47, 48, 49, 50,
+    51, 52, 53, 54, 55, 57, 58, 96, 97, 98, 100, 103, 104, 105, 44, 45, 46, 47, 48, 49,
+    50, 52, 55, 60, 61, 62, 64, 65, 66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78,
+    82, 83, 84, 85, 86, 87, 88, 89, 90, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
+    106, 44, 45, 46, 47, 48, 49, 50, 52, 55, 60, 61, 63, 64, 65, 66, 67, 68, 69, 70, 71,
+    72, 73, 74, 75, 76, 77, 78, 82, 83, 84, 85, 86, 87, 88, 89, 90, 96, 97, 98, 99, 100,
+    101, 102, 103, 104, 105, 106, 107, 6, 7, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20,
+    21, 22, 23, 24, 28, 29, 30, 31, 32, 33, 34, 35, 36, 42, 43, 44, 45, 46, 47, 48, 49,
+    50, 51, 52, 53, 54, 55, 56, 57, 58, 96, 97, 98, 100, 103, 104, 105, 106, 107, 108, 4,
+    5, 42, 43, 44, 45, 46, 47, 48, 49, 50, 52, 55, 59, 60, 61, 64, 65, 66, 67, 68, 69,
+    70, 71, 72, 73, 74, 75, 76, 77, 78, 82, 83, 84, 85, 86, 87, 88, 89, 90, 96, 97, 98,
+    99, 100, 101, 102, 103, 104, 105, 106, 107, 108, 109, 2, 3, 42, 43, 44, 45, 46, 47,
+    48, 49, 50, 52, 55, 59, 60, 61, 64, 65, 66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76,
+    77, 78, 82, 83, 84, 85, 86, 87, 88, 89, 90, 96, 97, 98, 99, 100, 101, 102, 103, 104,
+    105, 106, 107, 108, 109, 110, 0, 1, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21,
+    22, 23, 24, 28, 29, 30, 31, 32, 33, 34, 35, 36, 42, 43, 44, 45, 46, 47, 48, 49, 50,
+    51, 52, 53, 54, 55, 56, 57, 58, 96, 97, 98, 100, 103, 104, 105, 106, 107, 108, 109,
+    110, 111, 112, 113, 112, 114, 112, 115, 116, 117, 116, 118, 116, 119, 120, 121, 122,
+    123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 136, 137, 138,
+    138, 139, 134, 140, 133, 141, 132, 142, 131, 143, 130, 144, 129, 145, 128, 146, 147,
+    148, 148, 149, 149, 150, 147, 148, 149, 150, 151, 152, 153, 154, 155, 156, 157, 151,
+    158, 151, 159, 150, 151, 159, 160, 150, 151, 161, 137, 139, 140, 141, 142, 143, 144,
+    145, 146, 160, 161, 162, 151, 161, 163, 151, 164, 137, 139, 140, 141, 142, 143, 144,
+    145, 146, 160, 161, 165, 166, 167, 168, 169, 170, 171, 172, 173, 174, 175, 176, 177,
+    178, 179, 180, 181, 182, 183, 184, 185, 186, 186, 187, 188, 188, 189, 184, 190, 183,
+    191, 182, 192, 181, 193, 180, 194, 179, 195, 178, 196, 197, 198, 198, 199, 199, 200,
+    197, 198, 199, 200, 201, 201, 202, 201, 203, 200, 201, 203, 204, 200, 201, 205, 187,
+    189, 190, 191, 192, 193, 194, 195, 196, 204, 205, 206, 201, 205, 207, 201, 208, 187,
+    189, 190, 191, 192, 193, 194, 195, 196, 204, 205, 209, 210, 211, 212, 212, 213, 214,
+    215, 216, 217, 218, 219, 220, 221, 222, 222, 223, 221, 224, 220, 225, 219, 226, 218,
+    227, 217, 228, 216, 229, 215, 230, 214, 231, 232, 232, 233, 234, 234, 235, 236, 236,
+    237, 236, 238, 234, 239, 232, 240, 214, 241, 242, 210, 211, 213, 242, 243, 244, 245,
+    245, 246, 246, 247, 247, 248, 249, 250, 251, 250, 252, 253, 254, 255, 256, 256, 257,
+    258, 257, 258, 259, 260, 260, 261, 261, 262, 262, 263, 264, 265, 266, 267, 268, 269,
+    270, 271, 272, 272, 273, 271, 274, 270, 275, 269, 276, 268, 277, 267, 278, 266, 279,
+    265, 280, 264, 281, 282, 282, 283, 284, 284, 285, 286, 287, 288, 288, 289, 288, 290,
+    284, 291, 282, 292, 264, 293, 294, 253, 255, 259, 263, 294, 295, 249, 252, 253, 294,
+    295, 296, 210, 242, 243, 244, 248, 261, 297, 298, 299, 300, 301, 302, 301, 303, 301,
+    304, 305, 306, 305, 307, 305, 308, 309, 310, 311, 312, 313, 314, 315, 316, 316, 317,
+    318, 319, 320, 321, 322, 323, 324, 325, 326, 326, 327, 325, 328, 324, 329, 323, 330,
+    322, 331, 321, 332, 320, 333, 319, 334, 318, 335, 336, 336, 337, 338, 338, 339, 340,
+    340, 341, 340, 342, 338, 343, 336, 344, 318, 345, 346, 314, 315, 317, 346, 347, 348,
+    349, 348, 350, 348, 351, 352, 353, 352, 354, 352, 355, 356, 357, 358, 359, 360, 361,
+    361, 362, 362, 363, 363, 364, 365, 366, 366, 367, 367, 368, 368, 369, 370, 371, 372,
+    372, 373, 374, 375, 376, 377, 378, 379, 380, 381, 382, 382, 383, 381, 384, 380, 385,
+    379, 386, 378, 387, 377, 388, 376, 389, 375, 390, 374, 391, 392, 392, 393, 394, 394,
+    395, 396, 396, 397, 396, 398, 394, 399, 392, 400, 374, 401, 402, 370, 371, 373, 402,
+    403, 362, 365, 369, 370, 402, 403, 404, 405, 406, 405, 407, 405, 408, 409, 410, 409,
+    411, 409, 412, 413, 414, 415, 416, 417, 418, 419, 419, 420, 421, 422, 423, 424, 425,
+    426, 427, 428, 429, 429, 430, 428, 431, 427, 432, 426, 433, 425, 434, 424, 435, 423,
+    436, 422, 437, 421, 438, 439, 439, 440, 441, 441, 442, 443, 443, 444, 443, 445, 441,
+    446, 439, 447, 421, 448, 449, 417, 418, 420, 449, 450, 451, 452, 451, 453, 451, 454,
+    455, 456, 455, 457, 455, 458, 459, 460, 461, 462, 463, 464, 464, 465, 465, 466, 466,
+    467, 468, 469, 469, 470, 470, 471, 471, 472, 473, 474, 475, 475, 476, 477, 478, 479,
+    480, 481, 482, 483, 484, 485, 485, 486, 484, 487, 483, 488, 482, 489, 481, 490, 480,
+    491, 479, 492, 478, 493, 477, 494, 495, 495, 496, 497, 497, 498, 499, 499, 500, 499,
+    501, 497, 502, 495, 503, 477, 504, 505, 473, 474, 476, 505, 506, 465, 468, 472, 473,
+    505, 506, 507, 508, 509, 508, 510, 508, 511, 512, 513, 512, 514, 512, 515, 516, 517,
+    518, 519, 520, 521, 522, 522, 523, 524, 525, 526, 527, 528, 529, 530, 531, 532, 532,
+    533, 531, 534, 530, 535, 529, 536, 528, 537, 527, 538, 526, 539, 525, 540, 524, 541,
+    542, 542, 543, 544, 544, 545, 546, 546, 547, 546, 548, 544, 549, 542, 550, 524, 551,
+    552, 520, 521, 523, 552, 553, 554, 555, 554, 556, 554, 557, 558, 559, 558, 560, 558,
+    561, 562, 563, 564, 565, 565, 566, 564, 566, 567, 565, 567, 568, 563, 566, 568, 569,
+    570, 571, 572, 573, 574, 575, 576, 577, 578, 578, 579, 577, 580, 576, 581, 575, 582,
+    574, 583, 573, 584, 572, 585, 571, 586, 570, 587, 588, 588, 589, 590, 590, 591, 592,
+    592, 593, 592, 594, 590, 595, 588, 596, 570, 597, 598, 599, 599, 600, 598, 601, 602,
+    602, 603, 603, 604, 604, 605, 606, 607, 607, 608, 606, 609, 603, 608, 609, 610, 600,
+    601, 610, 611, 610, 611, 612, 610, 611, 613, 614, 615, 616, 616, 617, 615, 617, 618,
+    616, 618, 619, 614, 617, 619, 620, 566, 567, 568, 579, 580, 581, 582, 583, 584, 585,
+    586, 587, 589, 591, 593, 594, 595, 596, 597, 612, 617, 618, 619, 621, 566, 568, 569,
+    579, 580, 581, 582, 583, 584, 585, 586, 587, 589, 591, 593, 594, 595, 596, 597, 613,
+    617, 619, 620, 621, 622, 623, 624, 625, 626, 627, 628, 629, 630, 631, 632, 633, 634,
+    635, 636, 637, 638, 639, 640, 641, 642, 643, 643, 644, 645, 645, 646, 641, 647, 640,
+    648, 639, 649, 638, 650, 637, 651, 636, 652, 635, 653, 654, 655, 655, 656, 656, 657,
+    654, 655, 656, 657, 658, 658, 659, 658, 660, 657, 658, 660, 661, 657, 658, 662, 644,
+    646, 647, 648, 649, 650, 651, 652, 653, 661, 662, 663, 658, 662, 664, 658, 665, 644,
+    646, 647, 648, 649, 650, 651, 652, 653, 661, 662, 666, 615, 618, 619, 621, 627, 628,
+    629, 630, 631, 632, 633, 634, 635, 636, 637, 638, 639, 640, 641, 642, 643, 644, 645,
+    646, 647, 648, 649, 650, 651, 652, 653, 659, 660, 661, 662, 663, 664, 665, 667, 614,
+    619, 620, 622, 627, 628, 629, 630, 631, 632, 633, 634, 635, 636, 637, 638, 639, 640,
+    641, 642, 643, 644, 645, 646, 647, 648, 649, 650, 651, 652, 653, 659, 660, 661, 662,
+    664, 665, 666, 668, 669, 670, 671, 672, 673, 674, 675, 676, 677, 678, 679, 680, 681,
+    682, 683, 684, 685, 685, 686, 687, 687, 688, 683, 689, 682, 690, 681, 691, 680, 692,
+    679, 693, 678, 694, 677, 695, 696, 697, 697, 698, 698, 699, 696, 697, 698, 699, 700,
+    701, 702, 703, 704, 705, 706, 700, 707, 700, 708, 699, 700, 708, 709, 699, 700, 710,
+    686, 688, 689, 690, 691, 692, 693, 694, 695, 709, 710, 711, 700, 710, 712, 700, 713,
+    686, 688, 689, 690, 691, 692, 693, 694, 695, 709, 710, 714, 564, 567, 568, 621, 669,
+    670, 671, 672, 673, 674, 675, 676, 677, 678, 679, 680, 681, 682, 683, 684, 685, 686,
+    687, 688, 689, 690, 691, 692, 693, 694, 695, 707, 708, 709, 710, 711, 712, 713, 715,
+    563, 568, 569, 622, 669, 670, 671, 672, 673, 674, 675, 676, 677, 678, 679, 680, 681,
+    682, 683, 684, 685, 686, 687, 688, 689, 690, 691, 692, 693, 694, 695, 707, 708, 709,
+    710, 712, 713, 714, 716, 562, 609, 610, 611, 612, 613, 623, 624, 625, 626, 662, 663,
+    664, 665, 666, 667, 668, 710, 711, 712, 713, 714, 715, 716, 717, 520, 533, 534, 535,
+    536, 537, 538, 539, 540, 541, 543, 545, 547, 548, 549, 550, 551, 555, 556, 557, 559,
+    560, 561, 568, 569, 594, 595, 596, 597, 613, 619, 620, 622, 623, 624, 625, 626, 662,
+    663, 664, 665, 666, 667, 668, 710, 711, 712, 713, 714, 715, 716, 717, 718, 533, 534,
+    535, 536, 537, 538, 539, 540, 541, 543, 545, 547, 548, 549, 550, 551, 552, 555, 556,
+    557, 559, 560, 561, 567, 568, 594, 595, 596, 597, 612, 618, 619, 621, 623, 624, 625,
+    626, 662, 663, 664, 665, 666, 667, 668, 710, 711, 712, 713, 714, 715, 716, 717, 718,
+    719, 521, 601, 623, 624, 625, 626, 662, 663, 664, 665, 666, 667, 668, 710, 711, 712,
+    713, 714, 715, 716, 717, 718, 719, 720, 519, 555, 556, 557, 563, 623, 624, 659, 660,
+    661, 663, 666, 667, 668, 669, 670, 671, 672, 673, 674, 675, 676, 677, 678, 679, 680,
+    681, 682, 683, 687, 688, 689, 690, 691, 692, 693, 694, 695, 701, 702, 703, 704, 705,
+    706, 707, 708, 709, 710, 711, 712, 713, 714, 715, 716, 717, 718, 719, 720, 721, 518,
+    559, 560, 561, 615, 625, 626, 627, 628, 629, 630, 631, 632, 633, 634, 635, 636, 637,
+    638, 639, 640, 641, 645, 646, 647, 648, 649, 650, 651, 652, 653, 659, 660, 661, 662,
+    663, 664, 665, 666, 667, 668, 701, 702, 703, 704, 705, 706, 707, 708, 709, 711, 714,
+    715, 716, 717, 718, 719, 720, 721, 722, 517, 559, 560, 561, 614, 625, 626, 627, 628,
+    629, 630, 631, 632, 633, 634, 635, 636, 637, 638, 639, 640, 641, 645, 646, 647, 648,
+    649, 650, 651, 652, 653, 659, 660, 661, 662, 663, 664, 665, 666, 667, 668, 701, 702,
+    703, 704, 705, 706, 707, 708, 709, 711, 714, 715, 716, 717, 718, 719, 720, 721, 722,
+    723, 516, 555, 556, 557, 564, 623, 624, 659, 660, 661, 663, 666, 667, 668, 669, 670,
+    671, 672, 673, 674, 675, 676, 677, 678, 679, 680, 681, 682, 683, 687, 688, 689, 690,
+    691, 692, 693, 694, 695, 701, 702, 703, 704, 705, 706, 707, 708, 709, 710, 711, 712,
+    713, 714, 715, 716, 717, 718, 719, 720, 721, 722, 723, 724, 725, 726, 727, 728, 729,
+    730, 731, 732, 733, 734, 735, 736, 737, 738, 739, 740, 741, 742, 743, 744, 745, 745,
+    746, 747, 747, 748, 743, 749, 742, 750, 741, 751, 740, 752, 739, 753, 738, 754, 737,
+    755, 756, 757, 757, 758, 758, 759, 756, 757, 758, 759, 760, 760, 761, 760, 762, 759,
+    760, 762, 763, 759, 760, 764, 746, 748, 749, 750, 751, 752, 753, 754, 755, 763, 764,
+    765, 760, 764, 766, 760, 767, 746, 748, 749, 750, 751, 752, 753, 754, 755, 763, 764,
+    768, 517, 561, 625, 626, 627, 628, 629, 630, 631, 632, 633, 634, 635, 636, 637, 638,
+    639, 640, 641, 645, 646, 647, 648, 649, 650, 651, 652, 653, 659, 660, 661, 662, 663,
+    664, 665, 666, 667, 668, 703, 704, 705, 706, 707, 708, 709, 711, 714, 715, 716, 717,
+    718, 719, 720, 721, 722, 723, 724, 729, 730, 731, 732, 733, 734, 735, 736, 737, 738,
+    739, 740, 741, 742, 743, 744, 745, 746, 747, 748, 749, 750, 751, 752, 753, 754, 755,
+    761, 762, 763, 764, 766, 767, 768, 769, 518, 561, 625, 626, 627, 628, 629, 630, 631,
+    632, 633, 634, 635, 636, 637, 638, 639, 640, 641, 645, 646, 647, 648, 649, 650, 651,
+    652, 653, 659, 660, 661, 662, 663, 664, 665, 666, 667, 668, 703, 704, 705, 706, 707,
+    708, 709, 711, 714, 715, 716, 717, 718, 719, 720, 721, 722, 723, 724, 729, 730, 731,
+    732, 733, 734, 735, 736, 737, 738, 739, 740, 741, 742, 743, 744, 745, 746, 747, 748,
+    749, 750, 751, 752, 753, 754, 755, 761, 762, 763, 764, 765, 766, 767, 769, 770, 771,
+    772, 773, 774, 775, 776, 777, 778, 779, 780, 781, 782, 783, 784, 785, 786, 787, 787,
+    788, 789, 789, 790, 785, 791, 784, 792, 783, 793, 782, 794, 781, 795, 780, 796, 779,
+    797, 798, 799, 799, 800, 800, 801, 798, 799, 800, 801, 802, 803, 804, 805, 806, 807,
+    808, 802, 809, 802, 810, 801, 802, 810, 811, 801, 802, 812, 788, 790, 791, 792, 793,
+    794, 795, 796, 797, 811, 812, 813, 802, 812, 814, 802, 815, 788, 790, 791, 792, 793,
+    794, 795, 796, 797, 811, 812, 816, 519, 557, 623, 624, 659, 660, 661, 663, 666, 667,
+    668, 669, 670, 671, 672, 673, 674, 675, 676, 677, 678, 679, 680, 681, 682, 683, 687,
+    688, 689, 690, 691, 692, 693, 694, 695, 703, 704, 705, 706, 707, 708, 709, 710, 711,
+    712, 713, 714, 715, 716, 717, 718, 719, 720, 721, 722, 723, 724, 769, 770, 771, 772,
     773, 774, 775, 776, 777, 778, 779, 780, 781, 782, 783, 784, 785, 786, 787, 788, 789,
-    790, 791, 866, 867, 868, 869, 870, 871, 872, 873, 874, 875, 876, 877, 878, 879, 880,
-    881, 882, 883, 884, 885, 886, 887, 888, 889, 890, 891, 892, 893, 894, 906, 907, 908,
-    909, 910, 911, 912, 914, 915, 292, 303, 805, 806, 807, 808, 809, 810, 811, 812, 813,
-    814, 815, 816, 817, 818, 819, 820, 822, 823, 824, 825, 861, 862, 863, 864, 865, 866,
-    867, 909, 910, 911, 912, 913, 914, 915, 916, 296, 307, 805, 806, 807, 808, 809, 810,
-    811, 812, 813, 814, 815, 816, 817, 818, 819, 820, 822, 823, 824, 825, 861, 862, 863,
-    864, 865, 866, 867, 909, 910, 911, 912, 913, 914, 915, 916, 917, 287, 303, 307, 308,
-    309, 819, 820, 824, 825, 861, 862, 863, 864, 865, 866, 867, 909, 910, 911, 912, 913,
-    914, 915, 916, 917, 918, 293, 306, 819, 820, 824, 825, 861, 862, 863, 864, 865, 866,
-    867, 909, 910, 911, 912, 913, 914, 915, 916, 917, 918, 919, 289, 303, 307, 308, 309,
-    317, 918, 920, 282, 302, 817, 818, 819, 820, 858, 859, 860, 862, 865, 866, 867, 868,
-    869, 870, 871, 872, 873, 874, 875, 876, 877, 878, 879, 880, 881, 882, 886, 887, 888,
-    889, 890, 891, 892, 893, 894, 900, 901, 902, 903, 904, 905, 906, 907, 908, 909, 910,
-    911, 912, 913, 914, 915, 916, 917, 918, 919, 921, 281, 301, 822, 823, 824, 825, 826,
-    827, 828, 829, 830, 831, 832, 833, 834, 835, 836, 837, 838, 839, 840, 844, 845, 846,
-    847, 848, 849, 850, 851, 852, 858, 859, 860, 861, 862, 863, 864, 865, 866, 867, 900,
-    901, 902, 903, 904, 905, 906, 907, 908, 910, 913, 914, 915, 916, 917, 918, 919, 921,
-    922, 280, 300, 822, 823, 824, 825, 826, 827, 828, 829, 830, 831, 832, 833, 834, 835,
-    836, 837, 838, 839, 840, 844, 845, 846, 847, 848, 849, 850, 851, 852, 858, 859, 860,
-    861, 862, 863, 864, 865, 866, 867, 900, 901, 902, 903, 904, 905, 906, 907, 908, 910,
-    913, 914, 915, 916, 917, 918, 919, 921, 922, 923, 279, 299, 817, 818, 819, 820, 858,
-    859, 860, 862, 865, 866, 867, 868, 869, 870, 871, 872, 873, 874, 875, 876, 877, 878,
-    879, 880, 881, 882, 886, 887, 888, 889, 890, 891, 892, 893, 894, 900, 901, 902, 903,
-    904, 905, 906, 907, 908, 909, 910, 911, 912, 913, 914, 915, 916, 917, 918, 919, 921,
-    922, 923, 924, 925, 926, 927, 928, 929, 930, 931, 932, 933, 934, 935, 936, 937, 937,
-    938, 936, 939, 935, 940, 934, 941, 933, 942, 932, 943, 931, 944, 930, 945, 929, 946,
-    928, 947, 927, 948, 926, 949, 925, 950, 951, 952, 953, 954, 954, 955, 956, 957, 958,
-    959, 960, 961, 962, 963, 964, 965, 966, 967, 968, 969, 970, 971, 972, 973, 974, 975,
-    975, 976, 977, 977, 978, 973, 979, 972, 980, 971, 981, 970, 982, 969, 983, 968, 984,
-    967, 985, 986, 987, 987, 988, 988, 989, 986, 987, 988, 989, 990, 990, 991, 990, 992,
-    989, 990, 992, 993, 989, 990, 994, 976, 978, 979, 980, 981, 982, 983, 984, 985, 993,
-    994, 995, 990, 994, 996, 990, 997, 976, 978, 979, 980, 981, 982, 983, 984, 985, 993,
-    994, 998, 280, 824, 825, 826, 827, 828, 829, 830, 831, 832, 833, 834, 835, 836, 837,
-    838, 839, 840, 844, 845, 846, 847, 848, 849, 850, 851, 852, 858, 859, 860, 861, 862,
-    863, 864, 865, 866, 867, 902, 903, 904, 905, 906, 907, 908, 910, 913, 914, 915, 916,
-    917, 918, 919, 921, 922, 923, 924, 959, 960, 961, 962, 963, 964, 965, 966, 967, 968,
-    969, 970, 971, 972, 973, 974, 975, 976, 977, 978, 979, 980, 981, 982, 983, 984, 985,
-    991, 992, 993, 994, 996, 997, 998, 999, 281, 824, 825, 826, 827, 828, 829, 830, 831,
-    832, 833, 834, 835, 836, 837, 838, 839, 840, 844, 845, 846, 847, 848, 849, 850, 851,
-    852, 858, 859, 860, 861, 862, 863, 864, 865, 866, 867, 902, 903, 904, 905, 906, 907,
-    908, 910, 913, 914, 915, 916, 917, 918, 919, 921, 922, 923, 924, 959, 960, 961, 962,
-    963, 964, 965, 966, 967, 968, 969, 970, 971, 972, 973, 974, 975, 976, 977, 978, 979,
-    980, 981, 982, 983, 984, 985, 991, 992, 993, 994, 995, 996, 997, 999, 1000, 1001,
-    1002, 1003, 1004, 1005, 1006, 1007, 1008, 1009, 1010, 1011, 1012, 1013, 1014, 1015,
-    1016, 1017, 1017, 1018, 1019, 1019, 1020, 1015, 1021, 1014, 1022, 1013, 1023, 1012,
-    1024, 1011, 1025, 1010, 1026, 1009, 1027, 1028, 1029, 1029, 1030, 1030, 1031, 1028,
-    1029, 1030, 1031, 1032, 1033, 1034, 1035, 1036, 1037, 1038, 1032, 1039, 1032, 1040,
-    1031, 1032, 1040, 1041, 1031, 1032, 1042, 1018, 1020, 1021, 1022, 1023, 1024, 1025,
-    1026, 1027, 1041, 1042, 1043, 1032, 1042, 1044, 1032, 1045, 1018, 1020, 1021, 1022,
-    1023, 1024, 1025, 1026, 1027, 1041, 1042, 1046, 282, 819, 820, 858, 859, 860, 862,
-    865, 866, 867, 868, 869, 870, 871, 872, 873, 874, 875, 876, 877, 878, 879, 880, 881,
-    882, 886, 887, 888, 889, 890, 891, 892, 893, 894, 902, 903, 904, 905, 906, 907, 908,
-    909, 910, 911, 912, 913, 914, 915, 916, 917, 918, 919, 921, 922, 923, 924, 999, 1000,
-    1001, 1002, 1003, 1004, 1005, 1006, 1007, 1008, 1009, 1010, 1011, 1012, 1013, 1014,
-    1015, 1016, 1017, 1018, 1019, 1020, 1021, 1022, 1023, 1024, 1025, 1026, 1027, 1039,
-    1040, 1041, 1042, 1044, 1045, 1046, 1047, 279, 819, 820, 858, 859, 860, 862, 865,
-    866, 867, 868, 869, 870, 871, 872, 873, 874, 875, 876, 877, 878, 879, 880, 881, 882,
-    886, 887, 888, 889, 890, 891, 892, 893, 894, 902, 903, 904, 905, 906, 907, 908, 909,
-    910, 911, 912, 913, 914, 915, 916, 917, 918, 919, 921, 922, 923, 924, 999, 1000,
-    1001, 1002, 1003, 1004, 1005, 1006, 1007, 1008, 1009, 1010, 1011, 1012, 1013, 1014,
-    1015, 1016, 1017, 1018, 1019, 1020, 1021, 1022, 1023, 1024, 1025, 1026, 1027, 1039,
-    1040, 1041, 1042, 1043, 1044, 1045, 1047, 1048, 278, 287, 292, 296, 297, 298, 952,
-    953, 957, 958, 994, 995, 996, 997, 998, 999, 1000, 1042, 1043, 1044, 1045, 1046,
-    1047, 1048, 1049, 272, 292, 938, 939, 940, 941, 942, 943, 944, 945, 946, 947, 948,
-    949, 950, 951, 952, 953, 955, 956, 957, 958, 994, 995, 996, 997, 998, 999, 1000,
-    1042, 1043, 1044, 1045, 1046, 1047, 1048, 1049, 1050, 276, 296, 938, 939, 940, 941,
-    942, 943, 944, 945, 946, 947, 948, 949, 950, 951, 952, 953, 955, 956, 957, 958, 994,
-    995, 996, 997, 998, 999, 1000, 1042, 1043, 1044, 1045, 1046, 1047, 1048, 1049, 1050,
-    1051, 273, 295, 952, 953, 957, 958, 994, 995, 996, 997, 998, 999, 1000, 1042, 1043,
-    1044, 1045, 1046, 1047, 1048, 1049, 1050, 1051, 1052, 271, 282, 950, 951, 952, 953,
-    991, 992, 993, 995, 998, 999, 1000, 1001, 1002, 1003, 1004, 1005, 1006, 1007, 1008,
-    1009, 1010, 1011, 1012, 1013, 1014, 1015, 1019, 1020, 1021, 1022, 1023, 1024, 1025,
-    1026, 1027, 1033, 1034, 1035, 1036, 1037, 1038, 1039, 1040, 1041, 1042, 1043, 1044,
-    1045, 1046, 1047, 1048, 1049, 1050, 1051, 1052, 1053, 270, 281, 955, 956, 957, 958,
-    959, 960, 961, 962, 963, 964, 965, 966, 967, 968, 969, 970, 971, 972, 973, 977, 978,
-    979, 980, 981, 982, 983, 984, 985, 991, 992, 993, 994, 995, 996, 997, 998, 999, 1000,
-    1033, 1034, 1035, 1036, 1037, 1038, 1039, 1040, 1041, 1043, 1046, 1047, 1048, 1049,
-    1050, 1051, 1052, 1053, 1054, 269, 280, 955, 956, 957, 958, 959, 960, 961, 962, 963,
-    964, 965, 966, 967, 968, 969, 970, 971, 972, 973, 977, 978, 979, 980, 981, 982, 983,
-    984, 985, 991, 992, 993, 994, 995, 996, 997, 998, 999, 1000, 1033, 1034, 1035, 1036,
-    1037, 1038, 1039, 1040, 1041, 1043, 1046, 1047, 1048, 1049, 1050, 1051, 1052, 1053,
-    1054, 1055, 268, 279, 950, 951, 952, 953, 991, 992, 993, 995, 998, 999, 1000, 1001,
-    1002, 1003, 1004, 1005, 1006, 1007, 1008, 1009, 1010, 1011, 1012, 1013, 1014, 1015,
-    1019, 1020, 1021, 1022, 1023, 1024, 1025, 1026, 1027, 1033, 1034, 1035, 1036, 1037,
-    1038, 1039, 1040, 1041, 1042, 1043, 1044, 1045, 1046, 1047, 1048, 1049, 1050, 1051,
-    1052, 1053, 1054, 1055, 1056, 1057, 1058, 1059, 1060, 1061, 1062, 1063, 1064, 1065,
-    1066, 1067, 1068, 1069, 1069, 1070, 1068, 1071, 1067, 1072, 1066, 1073, 1065, 1074,
-    1064, 1075, 1063, 1076, 1062, 1077, 1061, 1078, 1060, 1079, 1059, 1080, 1058, 1081,
-    1057, 1082, 1083, 1084, 1085, 1086, 1086, 1087, 1088, 1089, 1090, 1091, 1092, 1093,
-    1094, 1095, 1096, 1097, 1098, 1099, 1100, 1101, 1102, 1103, 1104, 1105, 1106, 1107,
-    1107, 1108, 1109, 1109, 1110, 1105, 1111, 1104, 1112, 1103, 1113, 1102, 1114, 1101,
-    1115, 1100, 1116, 1099, 1117, 1118, 1119, 1119, 1120, 1120, 1121, 1118, 1119, 1120,
-    1121, 1122, 1122, 1123, 1122, 1124, 1121, 1122, 1124, 1125, 1121, 1122, 1126, 1108,
-    1110, 1111, 1112, 1113, 1114, 1115, 1116, 1117, 1125, 1126, 1127, 1122, 1126, 1128,
-    1122, 1129, 1108, 1110, 1111, 1112, 1113, 1114, 1115, 1116, 1117, 1125, 1126, 1130,
-    269, 957, 958, 959, 960, 961, 962, 963, 964, 965, 966, 967, 968, 969, 970, 971, 972,
-    973, 977, 978, 979, 980, 981, 982, 983, 984, 985, 991, 992, 993, 994, 995, 996, 997,
-    998, 999, 1000, 1035, 1036, 1037, 1038, 1039, 1040, 1041, 1043, 1046, 1047, 1048,
-    1049, 1050, 1051, 1052, 1053, 1054, 1055, 1056, 1091, 1092, 1093, 1094, 1095, 1096,
-    1097, 1098, 1099, 1100, 1101, 1102, 1103, 1104, 1105, 1106, 1107, 1108, 1109, 1110,
-    1111, 1112, 1113, 1114, 1115, 1116, 1117, 1123, 1124, 1125, 1126, 1128, 1129, 1130,
-    1131, 270, 957, 958, 959, 960, 961, 962, 963, 964, 965, 966, 967, 968, 969, 970, 971,
-    972, 973, 977, 978, 979, 980, 981, 982, 983, 984, 985, 991, 992, 993, 994, 995, 996,
-    997, 998, 999, 1000, 1035, 1036, 1037, 1038, 1039, 1040, 1041, 1043, 1046, 1047,
-    1048, 1049, 1050, 1051, 1052, 1053, 1054, 1055, 1056, 1091, 1092, 1093, 1094, 1095,
-    1096, 1097, 1098, 1099, 1100, 1101, 1102, 1103, 1104, 1105, 1106, 1107, 1108, 1109,
-    1110, 1111, 1112, 1113, 1114, 1115, 1116, 1117, 1123, 1124, 1125, 1126, 1127, 1128,
-    1129, 1131, 1132, 1133, 1134, 1135, 1136, 1137, 1138, 1139, 1140, 1141, 1142, 1143,
-    1144, 1145, 1146, 1147, 1148, 1149, 1149, 1150, 1151, 1151, 1152, 1147, 1153, 1146,
-    1154, 1145, 1155, 1144, 1156, 1143, 1157, 1142, 1158, 1141, 1159, 1160, 1161, 1161,
-    1162, 1162, 1163, 1160, 1161, 1162, 1163, 1164, 1165, 1166, 1167, 1168, 1169, 1170,
-    1164, 1171, 1164, 1172, 1163, 1164, 1172, 1173, 1163, 1164, 1174, 1150, 1152, 1153,
-    1154, 1155, 1156, 1157, 1158, 1159, 1173, 1174, 1175, 1164, 1174, 1176, 1164, 1177,
-    1150, 1152, 1153, 1154, 1155, 1156, 1157, 1158, 1159, 1173, 1174, 1178, 271, 952,
-    953, 991, 992, 993, 995, 998, 999, 1000, 1001, 1002, 1003, 1004, 1005, 1006, 1007,
-    1008, 1009, 1010, 1011, 1012, 1013, 1014, 1015, 1019, 1020, 1021, 1022, 1023, 1024,
-    1025, 1026, 1027, 1035, 1036, 1037, 1038, 1039, 1040, 1041, 1042, 1043, 1044, 1045,
-    1046, 1047, 1048, 1049, 1050, 1051, 1052, 1053, 1054, 1055, 1056, 1131, 1132, 1133,
-    1134, 1135, 1136, 1137, 1138, 1139, 1140, 1141, 1142, 1143, 1144, 1145, 1146, 1147,
-    1148, 1149, 1150, 1151, 1152, 1153, 1154, 1155, 1156, 1157, 1158, 1159, 1171, 1172,
-    1173, 1174, 1176, 1177, 1178, 1179, 268, 952, 953, 991, 992, 993, 995, 998, 999,
-    1000, 1001, 1002, 1003, 1004, 1005, 1006, 1007, 1008, 1009, 1010, 1011, 1012, 1013,
-    1014, 1015, 1019, 1020, 1021, 1022, 1023, 1024, 1025, 1026, 1027, 1035, 1036, 1037,
-    1038, 1039, 1040, 1041, 1042, 1043, 1044, 1045, 1046, 1047, 1048, 1049, 1050, 1051,
-    1052, 1053, 1054, 1055, 1056, 1131, 1132, 1133, 1134, 1135, 1136, 1137, 1138, 1139,
+    790, 791, 792, 793, 794, 795, 796, 797, 809, 810, 811, 812, 814, 815, 816, 817, 516,
+    557, 623, 624, 659, 660, 661, 663, 666, 667, 668, 669, 670, 671, 672, 673, 674, 675,
+    676, 677, 678, 679, 680, 681, 682, 683, 687, 688, 689, 690, 691, 692, 693, 694, 695,
+    703, 704, 705, 706, 707, 708, 709, 710, 711, 712, 713, 714, 715, 716, 717, 718, 719,
+    720, 721, 722, 723, 724, 769, 770, 771, 772, 773, 774, 775, 776, 777, 778, 779, 780,
+    781, 782, 783, 784, 785, 786, 787, 788, 789, 790, 791, 792, 793, 794, 795, 796, 797,
+    809, 810, 811, 812, 813, 814, 815, 817, 818, 473, 486, 487, 488, 489, 490, 491, 492,
+    493, 494, 496, 498, 500, 501, 502, 503, 504, 509, 510, 511, 513, 514, 515, 520, 548,
+    549, 550, 551, 557, 561, 718, 721, 723, 725, 726, 727, 728, 764, 765, 766, 767, 768,
+    769, 770, 812, 813, 814, 815, 816, 817, 818, 819, 486, 487, 488, 489, 490, 491, 492,
+    493, 494, 496, 498, 500, 501, 502, 503, 504, 505, 509, 510, 511, 513, 514, 515, 548,
+    549, 550, 551, 552, 557, 561, 719, 722, 724, 725, 726, 727, 728, 764, 765, 766, 767,
+    768, 769, 770, 812, 813, 814, 815, 816, 817, 818, 819, 820, 468, 520, 552, 553, 562,
+    725, 726, 727, 728, 764, 765, 766, 767, 768, 769, 770, 812, 813, 814, 815, 816, 817,
+    818, 819, 820, 821, 474, 523, 725, 726, 727, 728, 764, 765, 766, 767, 768, 769, 770,
+    812, 813, 814, 815, 816, 817, 818, 819, 820, 821, 822, 470, 520, 552, 553, 562, 605,
+    821, 823, 463, 509, 510, 511, 519, 725, 726, 761, 762, 763, 765, 768, 769, 770, 771,
+    772, 773, 774, 775, 776, 777, 778, 779, 780, 781, 782, 783, 784, 785, 789, 790, 791,
+    792, 793, 794, 795, 796, 797, 803, 804, 805, 806, 807, 808, 809, 810, 811, 812, 813,
+    814, 815, 816, 817, 818, 819, 820, 821, 822, 824, 462, 513, 514, 515, 518, 727, 728,
+    729, 730, 731, 732, 733, 734, 735, 736, 737, 738, 739, 740, 741, 742, 743, 747, 748,
+    749, 750, 751, 752, 753, 754, 755, 761, 762, 763, 764, 765, 766, 767, 768, 769, 770,
+    803, 804, 805, 806, 807, 808, 809, 810, 811, 813, 816, 817, 818, 819, 820, 821, 822,
+    824, 825, 461, 513, 514, 515, 517, 727, 728, 729, 730, 731, 732, 733, 734, 735, 736,
+    737, 738, 739, 740, 741, 742, 743, 747, 748, 749, 750, 751, 752, 753, 754, 755, 761,
+    762, 763, 764, 765, 766, 767, 768, 769, 770, 803, 804, 805, 806, 807, 808, 809, 810,
+    811, 813, 816, 817, 818, 819, 820, 821, 822, 824, 825, 826, 460, 509, 510, 511, 516,
+    725, 726, 761, 762, 763, 765, 768, 769, 770, 771, 772, 773, 774, 775, 776, 777, 778,
+    779, 780, 781, 782, 783, 784, 785, 789, 790, 791, 792, 793, 794, 795, 796, 797, 803,
+    804, 805, 806, 807, 808, 809, 810, 811, 812, 813, 814, 815, 816, 817, 818, 819, 820,
+    821, 822, 824, 825, 826, 827, 828, 829, 830, 831, 832, 833, 834, 835, 836, 837, 838,
+    839, 840, 841, 842, 843, 844, 845, 846, 847, 848, 848, 849, 850, 850, 851, 846, 852,
+    845, 853, 844, 854, 843, 855, 842, 856, 841, 857, 840, 858, 859, 860, 860, 861, 861,
+    862, 859, 860, 861, 862, 863, 863, 864, 863, 865, 862, 863, 865, 866, 862, 863, 867,
+    849, 851, 852, 853, 854, 855, 856, 857, 858, 866, 867, 868, 863, 867, 869, 863, 870,
+    849, 851, 852, 853, 854, 855, 856, 857, 858, 866, 867, 871, 461, 515, 727, 728, 729,
+    730, 731, 732, 733, 734, 735, 736, 737, 738, 739, 740, 741, 742, 743, 747, 748, 749,
+    750, 751, 752, 753, 754, 755, 761, 762, 763, 764, 765, 766, 767, 768, 769, 770, 805,
+    806, 807, 808, 809, 810, 811, 813, 816, 817, 818, 819, 820, 821, 822, 824, 825, 826,
+    827, 832, 833, 834, 835, 836, 837, 838, 839, 840, 841, 842, 843, 844, 845, 846, 847,
+    848, 849, 850, 851, 852, 853, 854, 855, 856, 857, 858, 864, 865, 866, 867, 869, 870,
+    871, 872, 462, 515, 727, 728, 729, 730, 731, 732, 733, 734, 735, 736, 737, 738, 739,
+    740, 741, 742, 743, 747, 748, 749, 750, 751, 752, 753, 754, 755, 761, 762, 763, 764,
+    765, 766, 767, 768, 769, 770, 805, 806, 807, 808, 809, 810, 811, 813, 816, 817, 818,
+    819, 820, 821, 822, 824, 825, 826, 827, 832, 833, 834, 835, 836, 837, 838, 839, 840,
+    841, 842, 843, 844, 845, 846, 847, 848, 849, 850, 851, 852, 853, 854, 855, 856, 857,
+    858, 864, 865, 866, 867, 868, 869, 870, 872, 873, 874, 875, 876, 877, 878, 879, 880,
+    881, 882, 883, 884, 885, 886, 887, 888, 889, 890, 890, 891, 892, 892, 893, 888, 894,
+    887, 895, 886, 896, 885, 897, 884, 898, 883, 899, 882, 900, 901, 902, 902, 903, 903,
+    904, 901, 902, 903, 904, 905, 906, 907, 908, 909, 910, 911, 905, 912, 905, 913, 904,
+    905, 913, 914, 904, 905, 915, 891, 893, 894, 895, 896, 897, 898, 899, 900, 914, 915,
+    916, 905, 915, 917, 905, 918, 891, 893, 894, 895, 896, 897, 898, 899, 900, 914, 915,
+    919, 463, 511, 725, 726, 761, 762, 763, 765, 768, 769, 770, 771, 772, 773, 774, 775,
+    776, 777, 778, 779, 780, 781, 782, 783, 784, 785, 789, 790, 791, 792, 793, 794, 795,
+    796, 797, 805, 806, 807, 808, 809, 810, 811, 812, 813, 814, 815, 816, 817, 818, 819,
+    820, 821, 822, 824, 825, 826, 827, 872, 873, 874, 875, 876, 877, 878, 879, 880, 881,
+    882, 883, 884, 885, 886, 887, 888, 889, 890, 891, 892, 893, 894, 895, 896, 897, 898,
+    899, 900, 912, 913, 914, 915, 917, 918, 919, 920, 460, 511, 725, 726, 761, 762, 763,
+    765, 768, 769, 770, 771, 772, 773, 774, 775, 776, 777, 778, 779, 780, 781, 782, 783,
+    784, 785, 789, 790, 791, 792, 793, 794, 795, 796, 797, 805, 806, 807, 808, 809, 810,
+    811, 812, 813, 814, 815, 816, 817, 818, 819, 820, 821, 822, 824, 825, 826, 827, 872,
+    873, 874, 875, 876, 877, 878, 879, 880, 881, 882, 883, 884, 885, 886, 887, 888, 889,
+    890, 891, 892, 893, 894, 895, 896, 897, 898, 899, 900, 912, 913, 914, 915, 916, 917,
+    918, 920, 921, 459, 468, 473, 505, 506, 507, 828, 829, 830, 831, 867, 868, 869, 870,
+    871, 872, 873, 915, 916, 917, 918, 919, 920, 921, 922, 417, 430, 431, 432, 433, 434,
+    435, 436, 437, 438, 440, 442, 444, 445, 446, 447, 448, 452, 453, 454, 456, 457, 458,
+    473, 501, 502, 503, 504, 511, 515, 819, 824, 826, 828, 829, 830, 831, 867, 868, 869,
+    870, 871, 872, 873, 915, 916, 917, 918, 919, 920, 921, 922, 923, 430, 431, 432, 433,
+    434, 435, 436, 437, 438, 440, 442, 444, 445, 446, 447, 448, 449, 452, 453, 454, 456,
+    457, 458, 501, 502, 503, 504, 505, 511, 515, 820, 825, 827, 828, 829, 830, 831, 867,
+    868, 869, 870, 871, 872, 873, 915, 916, 917, 918, 919, 920, 921, 922, 923, 924, 418,
+    476, 828, 829, 830, 831, 867, 868, 869, 870, 871, 872, 873, 915, 916, 917, 918, 919,
+    920, 921, 922, 923, 924, 925, 416, 452, 453, 454, 463, 828, 829, 864, 865, 866, 868,
+    871, 872, 873, 874, 875, 876, 877, 878, 879, 880, 881, 882, 883, 884, 885, 886, 887,
+    888, 892, 893, 894, 895, 896, 897, 898, 899, 900, 906, 907, 908, 909, 910, 911, 912,
+    913, 914, 915, 916, 917, 918, 919, 920, 921, 922, 923, 924, 925, 926, 415, 456, 457,
+    458, 462, 830, 831, 832, 833, 834, 835, 836, 837, 838, 839, 840, 841, 842, 843, 844,
+    845, 846, 850, 851, 852, 853, 854, 855, 856, 857, 858, 864, 865, 866, 867, 868, 869,
+    870, 871, 872, 873, 906, 907, 908, 909, 910, 911, 912, 913, 914, 916, 919, 920, 921,
+    922, 923, 924, 925, 926, 927, 414, 456, 457, 458, 461, 830, 831, 832, 833, 834, 835,
+    836, 837, 838, 839, 840, 841, 842, 843, 844, 845, 846, 850, 851, 852, 853, 854, 855,
+    856, 857, 858, 864, 865, 866, 867, 868, 869, 870, 871, 872, 873, 906, 907, 908, 909,
+    910, 911, 912, 913, 914, 916, 919, 920, 921, 922, 923, 924, 925, 926, 927, 928, 413,
+    452, 453, 454, 460, 828, 829, 864, 865, 866, 868, 871, 872, 873, 874, 875, 876, 877,
+    878, 879, 880, 881, 882, 883, 884, 885, 886, 887, 888, 892, 893, 894, 895, 896, 897,
+    898, 899, 900, 906, 907, 908, 909, 910, 911, 912, 913, 914, 915, 916, 917, 918, 919,
+    920, 921, 922, 923, 924, 925, 926, 927, 928, 929, 930, 931, 932, 933, 934, 935, 936,
+    937, 938, 939, 940, 941, 942, 943, 944, 945, 946, 947, 948, 949, 950, 950, 951, 952,
+    952, 953, 948, 954, 947, 955, 946, 956, 945, 957, 944, 958, 943, 959, 942, 960, 961,
+    962, 962, 963, 963, 964, 961, 962, 963, 964, 965, 965, 966, 965, 967, 964, 965, 967,
+    968, 964, 965, 969, 951, 953, 954, 955, 956, 957, 958, 959, 960, 968, 969, 970, 965,
+    969, 971, 965, 972, 951, 953, 954, 955, 956, 957, 958, 959, 960, 968, 969, 973, 414,
+    458, 830, 831, 832, 833, 834, 835, 836, 837, 838, 839, 840, 841, 842, 843, 844, 845,
+    846, 850, 851, 852, 853, 854, 855, 856, 857, 858, 864, 865, 866, 867, 868, 869, 870,
+    871, 872, 873, 908, 909, 910, 911, 912, 913, 914, 916, 919, 920, 921, 922, 923, 924,
+    925, 926, 927, 928, 929, 934, 935, 936, 937, 938, 939, 940, 941, 942, 943, 944, 945,
+    946, 947, 948, 949, 950, 951, 952, 953, 954, 955, 956, 957, 958, 959, 960, 966, 967,
+    968, 969, 971, 972, 973, 974, 415, 458, 830, 831, 832, 833, 834, 835, 836, 837, 838,
+    839, 840, 841, 842, 843, 844, 845, 846, 850, 851, 852, 853, 854, 855, 856, 857, 858,
+    864, 865, 866, 867, 868, 869, 870, 871, 872, 873, 908, 909, 910, 911, 912, 913, 914,
+    916, 919, 920, 921, 922, 923, 924, 925, 926, 927, 928, 929, 934, 935, 936, 937, 938,
+    939, 940, 941, 942, 943, 944, 945, 946, 947, 948, 949, 950, 951, 952, 953, 954, 955,
+    956, 957, 958, 959, 960, 966, 967, 968, 969, 970, 971, 972, 974, 975, 976, 977, 978,
+    979, 980, 981, 982, 983, 984, 985, 986, 987, 988, 989, 990, 991, 992, 992, 993, 994,
+    994, 995, 990, 996, 989, 997, 988, 998, 987, 999, 986, 1000, 985, 1001, 984, 1002,
+    1003, 1004, 1004, 1005, 1005, 1006, 1003, 1004, 1005, 1006, 1007, 1008, 1009, 1010,
+    1011, 1012, 1013, 1007, 1014, 1007, 1015, 1006, 1007, 1015, 1016, 1006, 1007, 1017,
+    993, 995, 996, 997, 998, 999, 1000, 1001, 1002, 1016, 1017, 1018, 1007, 1017, 1019,
+    1007, 1020, 993, 995, 996, 997, 998, 999, 1000, 1001, 1002, 1016, 1017, 1021, 416,
+    454, 828, 829, 864, 865, 866, 868, 871, 872, 873, 874, 875, 876, 877, 878, 879, 880,
+    881, 882, 883, 884, 885, 886, 887, 888, 892, 893, 894, 895, 896, 897, 898, 899, 900,
+    908, 909, 910, 911, 912, 913, 914, 915, 916, 917, 918, 919, 920, 921, 922, 923, 924,
+    925, 926, 927, 928, 929, 974, 975, 976, 977, 978, 979, 980, 981, 982, 983, 984, 985,
+    986, 987, 988, 989, 990, 991, 992, 993, 994, 995, 996, 997, 998, 999, 1000, 1001,
+    1002, 1014, 1015, 1016, 1017, 1019, 1020, 1021, 1022, 413, 454, 828, 829, 864, 865,
+    866, 868, 871, 872, 873, 874, 875, 876, 877, 878, 879, 880, 881, 882, 883, 884, 885,
+    886, 887, 888, 892, 893, 894, 895, 896, 897, 898, 899, 900, 908, 909, 910, 911, 912,
+    913, 914, 915, 916, 917, 918, 919, 920, 921, 922, 923, 924, 925, 926, 927, 928, 929,
+    974, 975, 976, 977, 978, 979, 980, 981, 982, 983, 984, 985, 986, 987, 988, 989, 990,
+    991, 992, 993, 994, 995, 996, 997, 998, 999, 1000, 1001, 1002, 1014, 1015, 1016,
+    1017, 1018, 1019, 1020, 1022, 1023, 370, 383, 384, 385, 386, 387, 388, 389, 390, 391,
+    393, 395, 397, 398, 399, 400, 401, 406, 407, 408, 410, 411, 412, 417, 445, 446, 447,
+    448, 454, 458, 923, 926, 928, 930, 931, 932, 933, 969, 970, 971, 972, 973, 974, 975,
+    1017, 1018, 1019, 1020, 1021, 1022, 1023, 1024, 383, 384, 385, 386, 387, 388, 389,
+    390, 391, 393, 395, 397, 398, 399, 400, 401, 402, 406, 407, 408, 410, 411, 412, 445,
+    446, 447, 448, 449, 454, 458, 924, 927, 929, 930, 931, 932, 933, 969, 970, 971, 972,
+    973, 974, 975, 1017, 1018, 1019, 1020, 1021, 1022, 1023, 1024, 1025, 365, 417, 449,
+    450, 459, 930, 931, 932, 933, 969, 970, 971, 972, 973, 974, 975, 1017, 1018, 1019,
+    1020, 1021, 1022, 1023, 1024, 1025, 1026, 371, 420, 930, 931, 932, 933, 969, 970,
+    971, 972, 973, 974, 975, 1017, 1018, 1019, 1020, 1021, 1022, 1023, 1024, 1025, 1026,
+    1027, 367, 417, 449, 450, 459, 467, 1026, 1028, 360, 406, 407, 408, 416, 930, 931,
+    966, 967, 968, 970, 973, 974, 975, 976, 977, 978, 979, 980, 981, 982, 983, 984, 985,
+    986, 987, 988, 989, 990, 994, 995, 996, 997, 998, 999, 1000, 1001, 1002, 1008, 1009,
+    1010, 1011, 1012, 1013, 1014, 1015, 1016, 1017, 1018, 1019, 1020, 1021, 1022, 1023,
+    1024, 1025, 1026, 1027, 1029, 359, 410, 411, 412, 415, 932, 933, 934, 935, 936, 937,
+    938, 939, 940, 941, 942, 943, 944, 945, 946, 947, 948, 952, 953, 954, 955, 956, 957,
+    958, 959, 960, 966, 967, 968, 969, 970, 971, 972, 973, 974, 975, 1008, 1009, 1010,
+    1011, 1012, 1013, 1014, 1015, 1016, 1018, 1021, 1022, 1023, 1024, 1025, 1026, 1027,
+    1029, 1030, 358, 410, 411, 412, 414, 932, 933, 934, 935, 936, 937, 938, 939, 940,
+    941, 942, 943, 944, 945, 946, 947, 948, 952, 953, 954, 955, 956, 957, 958, 959, 960,
+    966, 967, 968, 969, 970, 971, 972, 973, 974, 975, 1008, 1009, 1010, 1011, 1012, 1013,
+    1014, 1015, 1016, 1018, 1021, 1022, 1023, 1024, 1025, 1026, 1027, 1029, 1030, 1031,
+    357, 406, 407, 408, 413, 930, 931, 966, 967, 968, 970, 973, 974, 975, 976, 977, 978,
+    979, 980, 981, 982, 983, 984, 985, 986, 987, 988, 989, 990, 994, 995, 996, 997, 998,
+    999, 1000, 1001, 1002, 1008, 1009, 1010, 1011, 1012, 1013, 1014, 1015, 1016, 1017,
+    1018, 1019, 1020, 1021, 1022, 1023, 1024, 1025, 1026, 1027, 1029, 1030, 1031, 1032,
+    1033, 1034, 1035, 1036, 1037, 1038, 1039, 1040, 1041, 1042, 1043, 1044, 1045, 1046,
+    1047, 1048, 1049, 1050, 1051, 1052, 1053, 1053, 1054, 1055, 1055, 1056, 1051, 1057,
+    1050, 1058, 1049, 1059, 1048, 1060, 1047, 1061, 1046, 1062, 1045, 1063, 1064, 1065,
+    1065, 1066, 1066, 1067, 1064, 1065, 1066, 1067, 1068, 1068, 1069, 1068, 1070, 1067,
+    1068, 1070, 1071, 1067, 1068, 1072, 1054, 1056, 1057, 1058, 1059, 1060, 1061, 1062,
+    1063, 1071, 1072, 1073, 1068, 1072, 1074, 1068, 1075, 1054, 1056, 1057, 1058, 1059,
+    1060, 1061, 1062, 1063, 1071, 1072, 1076, 358, 412, 932, 933, 934, 935, 936, 937,
+    938, 939, 940, 941, 942, 943, 944, 945, 946, 947, 948, 952, 953, 954, 955, 956, 957,
+    958, 959, 960, 966, 967, 968, 969, 970, 971, 972, 973, 974, 975, 1010, 1011, 1012,
+    1013, 1014, 1015, 1016, 1018, 1021, 1022, 1023, 1024, 1025, 1026, 1027, 1029, 1030,
+    1031, 1032, 1037, 1038, 1039, 1040, 1041, 1042, 1043, 1044, 1045, 1046, 1047, 1048,
+    1049, 1050, 1051, 1052, 1053, 1054, 1055, 1056, 1057, 1058, 1059, 1060, 1061, 1062,
+    1063, 1069, 1070, 1071, 1072, 1074, 1075, 1076, 1077, 359, 412, 932, 933, 934, 935,
+    936, 937, 938, 939, 940, 941, 942, 943, 944, 945, 946, 947, 948, 952, 953, 954, 955,
+    956, 957, 958, 959, 960, 966, 967, 968, 969, 970, 971, 972, 973, 974, 975, 1010,
+    1011, 1012, 1013, 1014, 1015, 1016, 1018, 1021, 1022, 1023, 1024, 1025, 1026, 1027,
+    1029, 1030, 1031, 1032, 1037, 1038, 1039, 1040, 1041, 1042, 1043, 1044, 1045, 1046,
+    1047, 1048, 1049, 1050, 1051, 1052, 1053, 1054, 1055, 1056, 1057, 1058, 1059, 1060,
+    1061, 1062, 1063, 1069, 1070, 1071, 1072, 1073, 1074, 1075, 1077, 1078, 1079, 1080,
+    1081, 1082, 1083, 1084, 1085, 1086, 1087, 1088, 1089, 1090, 1091, 1092, 1093, 1094,
+    1095, 1095, 1096, 1097, 1097, 1098, 1093, 1099, 1092, 1100, 1091, 1101, 1090, 1102,
+    1089, 1103, 1088, 1104, 1087, 1105, 1106, 1107, 1107, 1108, 1108, 1109, 1106, 1107,
+    1108, 1109, 1110, 1111, 1112, 1113, 1114, 1115, 1116, 1110, 1117, 1110, 1118, 1109,
+    1110, 1118, 1119, 1109, 1110, 1120, 1096, 1098, 1099, 1100, 1101, 1102, 1103, 1104,
+    1105, 1119, 1120, 1121, 1110, 1120, 1122, 1110, 1123, 1096, 1098, 1099, 1100, 1101,
+    1102, 1103, 1104, 1105, 1119, 1120, 1124, 360, 408, 930, 931, 966, 967, 968, 970,
+    973, 974, 975, 976, 977, 978, 979, 980, 981, 982, 983, 984, 985, 986, 987, 988, 989,
+    990, 994, 995, 996, 997, 998, 999, 1000, 1001, 1002, 1010, 1011, 1012, 1013, 1014,
+    1015, 1016, 1017, 1018, 1019, 1020, 1021, 1022, 1023, 1024, 1025, 1026, 1027, 1029,
+    1030, 1031, 1032, 1077, 1078, 1079, 1080, 1081, 1082, 1083, 1084, 1085, 1086, 1087,
+    1088, 1089, 1090, 1091, 1092, 1093, 1094, 1095, 1096, 1097, 1098, 1099, 1100, 1101,
+    1102, 1103, 1104, 1105, 1117, 1118, 1119, 1120, 1122, 1123, 1124, 1125, 357, 408,
+    930, 931, 966, 967, 968, 970, 973, 974, 975, 976, 977, 978, 979, 980, 981, 982, 983,
+    984, 985, 986, 987, 988, 989, 990, 994, 995, 996, 997, 998, 999, 1000, 1001, 1002,
+    1010, 1011, 1012, 1013, 1014, 1015, 1016, 1017, 1018, 1019, 1020, 1021, 1022, 1023,
+    1024, 1025, 1026, 1027, 1029, 1030, 1031, 1032, 1077, 1078, 1079, 1080, 1081, 1082,
+    1083, 1084, 1085, 1086, 1087, 1088, 1089, 1090, 1091, 1092, 1093, 1094, 1095, 1096,
+    1097, 1098, 1099, 1100, 1101, 1102, 1103, 1104, 1105, 1117, 1118, 1119, 1120, 1121,
+    1122, 1123, 1125, 1126, 356, 365, 370, 402, 403, 404, 1033, 1034, 1035, 1036, 1072,
+    1073, 1074, 1075, 1076, 1077, 1078, 1120, 1121, 1122, 1123, 1124, 1125, 1126, 1127,
+    314, 327, 328, 329, 330, 331, 332, 333, 334, 335, 337, 339, 341, 342, 343, 344, 345,
+    349, 350, 351, 353, 354, 355, 370, 398, 399, 400, 401, 408, 412, 1024, 1029, 1031,
+    1033, 1034, 1035, 1036, 1072, 1073, 1074, 1075, 1076, 1077, 1078, 1120, 1121, 1122,
+    1123, 1124, 1125, 1126, 1127, 1128, 327, 328, 329, 330, 331, 332, 333, 334, 335, 337,
+    339, 341, 342, 343, 344, 345, 346, 349, 350, 351, 353, 354, 355, 398, 399, 400, 401,
+    402, 408, 412, 1025, 1030, 1032, 1033, 1034, 1035, 1036, 1072, 1073, 1074, 1075,
+    1076, 1077, 1078, 1120, 1121, 1122, 1123, 1124, 1125, 1126, 1127, 1128, 1129, 315,
+    373, 1033, 1034, 1035, 1036, 1072, 1073, 1074, 1075, 1076, 1077, 1078, 1120, 1121,
+    1122, 1123, 1124, 1125, 1126, 1127, 1128, 1129, 1130, 313, 349, 350, 351, 360, 1033,
+    1034, 1069, 1070, 1071, 1073, 1076, 1077, 1078, 1079, 1080, 1081, 1082, 1083, 1084,
+    1085, 1086, 1087, 1088, 1089, 1090, 1091, 1092, 1093, 1097, 1098, 1099, 1100, 1101,
+    1102, 1103, 1104, 1105, 1111, 1112, 1113, 1114, 1115, 1116, 1117, 1118, 1119, 1120,
+    1121, 1122, 1123, 1124, 1125, 1126, 1127, 1128, 1129, 1130, 1131, 312, 353, 354, 355,
+    359, 1035, 1036, 1037, 1038, 1039, 1040, 1041, 1042, 1043, 1044, 1045, 1046, 1047,
+    1048, 1049, 1050, 1051, 1055, 1056, 1057, 1058, 1059, 1060, 1061, 1062, 1063, 1069,
+    1070, 1071, 1072, 1073, 1074, 1075, 1076, 1077, 1078, 1111, 1112, 1113, 1114, 1115,
+    1116, 1117, 1118, 1119, 1121, 1124, 1125, 1126, 1127, 1128, 1129, 1130, 1131, 1132,
+    311, 353, 354, 355, 358, 1035, 1036, 1037, 1038, 1039, 1040, 1041, 1042, 1043, 1044,
+    1045, 1046, 1047, 1048, 1049, 1050, 1051, 1055, 1056, 1057, 1058, 1059, 1060, 1061,
+    1062, 1063, 1069, 1070, 1071, 1072, 1073, 1074, 1075, 1076, 1077, 1078, 1111, 1112,
+    1113, 1114, 1115, 1116, 1117, 1118, 1119, 1121, 1124, 1125, 1126, 1127, 1128, 1129,
+    1130, 1131, 1132, 1133, 310, 349, 350, 351, 357, 1033, 1034, 1069, 1070, 1071, 1073,
+    1076, 1077, 1078, 1079, 1080, 1081, 1082, 1083, 1084, 1085, 1086, 1087, 1088, 1089,
+    1090, 1091, 1092, 1093, 1097, 1098, 1099, 1100, 1101, 1102, 1103, 1104, 1105, 1111,
+    1112, 1113, 1114, 1115, 1116, 1117, 1118, 1119, 1120, 1121, 1122, 1123, 1124, 1125,
+    1126, 1127, 1128, 1129, 1130, 1131, 1132, 1133, 1134, 1135, 1136, 1137, 1138, 1139,
     1140, 1141, 1142, 1143, 1144, 1145, 1146, 1147, 1148, 1149, 1150, 1151, 1152, 1153,
-    1154, 1155, 1156, 1157, 1158, 1159, 1171, 1172, 1173, 1174, 1175, 1176, 1177, 1179,
-    1180, 267, 271, 1082, 1083, 1084, 1085, 1123, 1124, 1125, 1127, 1130, 1131, 1132,
-    1133, 1134, 1135, 1136, 1137, 1138, 1139, 1140, 1141, 1142, 1143, 1144, 1145, 1146,
-    1147, 1151, 1152, 1153, 1154, 1155, 1156, 1157, 1158, 1159, 1165, 1166, 1167, 1168,
-    1169, 1170, 1171, 1172, 1173, 1174, 1175, 1176, 1177, 1178, 1179, 1180, 1181, 266,
-    270, 1087, 1088, 1089, 1090, 1091, 1092, 1093, 1094, 1095, 1096, 1097, 1098, 1099,
-    1100, 1101, 1102, 1103, 1104, 1105, 1109, 1110, 1111, 1112, 1113, 1114, 1115, 1116,
-    1117, 1123, 1124, 1125, 1126, 1127, 1128, 1129, 1130, 1131, 1132, 1165, 1166, 1167,
-    1168, 1169, 1170, 1171, 1172, 1173, 1175, 1178, 1179, 1180, 1181, 1182, 265, 269,
-    1087, 1088, 1089, 1090, 1091, 1092, 1093, 1094, 1095, 1096, 1097, 1098, 1099, 1100,
-    1101, 1102, 1103, 1104, 1105, 1109, 1110, 1111, 1112, 1113, 1114, 1115, 1116, 1117,
-    1123, 1124, 1125, 1126, 1127, 1128, 1129, 1130, 1131, 1132, 1165, 1166, 1167, 1168,
-    1169, 1170, 1171, 1172, 1173, 1175, 1178, 1179, 1180, 1181, 1182, 1183, 264, 268,
-    1082, 1083, 1084, 1085, 1123, 1124, 1125, 1127, 1130, 1131, 1132, 1133, 1134, 1135,
-    1136, 1137, 1138, 1139, 1140, 1141, 1142, 1143, 1144, 1145, 1146, 1147, 1151, 1152,
-    1153, 1154, 1155, 1156, 1157, 1158, 1159, 1165, 1166, 1167, 1168, 1169, 1170, 1171,
-    1172, 1173, 1174, 1175, 1176, 1177, 1178, 1179, 1180, 1181, 1182, 1183, 1184, 234,
-    272, 1070, 1071, 1072, 1073, 1074, 1075, 1076, 1077, 1078, 1079, 1080, 1081, 1082,
-    1083, 1084, 1085, 1087, 1088, 1089, 1090, 1126, 1127, 1128, 1129, 1130, 1131, 1132,
-    1174, 1175, 1176, 1177, 1178, 1179, 1180, 1181, 1182, 1183, 1184, 1185, 238, 276,
-    1070, 1071, 1072, 1073, 1074, 1075, 1076, 1077, 1078, 1079, 1080, 1081, 1082, 1083,
-    1084, 1085, 1087, 1088, 1089, 1090, 1126, 1127, 1128, 1129, 1130, 1131, 1132, 1174,
-    1175, 1176, 1177, 1178, 1179, 1180, 1181, 1182, 1183, 1184, 1185, 1186, 240, 272,
-    276, 277, 278, 1084, 1085, 1089, 1090, 1126, 1127, 1128, 1129, 1130, 1131, 1132,
-    1174, 1175, 1176, 1177, 1178, 1179, 1180, 1181, 1182, 1183, 1184, 1185, 1186, 1187,
-    235, 275, 1084, 1085, 1089, 1090, 1126, 1127, 1128, 1129, 1130, 1131, 1132, 1174,
-    1175, 1176, 1177, 1178, 1179, 1180, 1181, 1182, 1183, 1184, 1185, 1186, 1187, 1188,
-    242, 272, 276, 277, 278, 286, 1187, 1189, 51, 52, 53, 54, 55, 56, 57, 58, 59, 61, 62,
-    63, 101, 102, 103, 104, 105, 106, 107, 108, 109, 110, 111, 112, 113, 249, 1190, 51,
-    52, 53, 54, 55, 56, 57, 58, 60, 61, 62, 63, 101, 102, 103, 104, 105, 106, 107, 108,
-    109, 110, 111, 112, 113, 260, 1190, 1191, 51, 52, 53, 54, 55, 57, 58, 62, 63, 101,
-    102, 103, 104, 105, 106, 107, 108, 109, 110, 111, 112, 113, 249, 250, 251, 260, 261,
-    262, 1190, 1191, 1192, 155, 156, 157, 158, 159, 173, 174, 175, 176, 177, 178, 179,
-    180, 181, 182, 183, 184, 185, 186, 187, 188, 190, 191, 192, 193, 229, 230, 231, 232,
-    233, 234, 249, 1193, 155, 156, 157, 158, 159, 173, 174, 175, 176, 177, 178, 179, 180,
-    181, 182, 183, 184, 185, 186, 187, 188, 190, 191, 192, 193, 229, 230, 231, 232, 233,
-    238, 260, 1193, 1194, 155, 156, 157, 158, 159, 187, 188, 192, 193, 229, 230, 231,
-    232, 233, 234, 238, 239, 240, 251, 263, 1193, 1194, 1195, 155, 156, 157, 158, 159,
-    187, 188, 192, 193, 229, 230, 231, 232, 233, 237, 245, 1193, 1194, 1195, 1196, 7,
-    114, 115, 116, 117, 118, 119, 120, 121, 122, 123, 124, 125, 126, 127, 128, 132, 133,
-    134, 135, 136, 137, 138, 139, 140, 146, 147, 148, 149, 150, 151, 152, 153, 154, 155,
-    156, 157, 158, 159, 185, 186, 187, 188, 226, 227, 228, 230, 233, 267, 1193, 1194,
-    1195, 1196, 1197, 1, 114, 115, 116, 117, 118, 119, 120, 121, 122, 123, 124, 125, 126,
-    127, 128, 132, 133, 134, 135, 136, 137, 138, 139, 140, 146, 147, 148, 149, 150, 151,
-    152, 153, 154, 155, 156, 157, 158, 159, 185, 186, 187, 188, 226, 227, 228, 230, 233,
-    264, 1193, 1194, 1195, 1196, 1197, 1198, 7, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19,
-    20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 48, 49, 50, 51,
-    53, 54, 55, 106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119,
-    120, 121, 122, 123, 124, 125, 126, 127, 128, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 148, 149, 150, 151, 152, 153, 154, 155, 156, 157, 158, 159, 187, 188, 226, 227,
-    228, 230, 233, 1190, 1191, 1192, 1193, 1194, 1195, 1196, 1197, 1198, 1199, 1, 10, 11,
-    12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32,
-    33, 34, 35, 36, 48, 49, 50, 51, 52, 53, 54, 106, 107, 108, 109, 110, 111, 112, 113,
-    114, 115, 116, 117, 118, 119, 120, 121, 122, 123, 124, 125, 126, 127, 128, 132, 133,
-    134, 135, 136, 137, 138, 139, 140, 148, 149, 150, 151, 152, 153, 154, 155, 156, 157,
-    158, 159, 187, 188, 226, 227, 228, 230, 233, 1190, 1191, 1192, 1193, 1194, 1195,
-    1196, 1197, 1198, 1199, 1200, 3, 146, 147, 148, 149, 150, 151, 152, 153, 154, 156,
-    159, 190, 191, 192, 193, 194, 195, 196, 197, 198, 199, 200, 201, 202, 203, 204, 205,
-    206, 207, 208, 212, 213, 214, 215, 216, 217, 218, 219, 220, 226, 227, 228, 229, 230,
-    231, 232, 233, 265, 1193, 1194, 1195, 1196, 1197, 1198, 1199, 1200, 1201, 5, 146,
-    147, 148, 149, 150, 151, 152, 153, 154, 156, 159, 190, 191, 192, 193, 194, 195, 196,
-    197, 198, 199, 200, 201, 202, 203, 204, 205, 206, 207, 208, 212, 213, 214, 215, 216,
-    217, 218, 219, 220, 226, 227, 228, 229, 230, 231, 232, 233, 266, 1193, 1194, 1195,
-    1196, 1197, 1198, 1199, 1200, 1201, 1202, 3, 66, 67, 68, 69, 70, 71, 72, 73, 74, 75,
-    76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86, 87, 88, 89, 90, 91, 92, 98, 99, 100, 101,
-    103, 104, 105, 106, 107, 108, 109, 110, 111, 112, 113, 148, 149, 150, 151, 152, 153,
-    154, 156, 159, 192, 193, 194, 195, 196, 197, 198, 199, 200, 201, 202, 203, 204, 205,
-    206, 207, 208, 212, 213, 214, 215, 216, 217, 218, 219, 220, 226, 227, 228, 229, 230,
-    231, 232, 233, 1190, 1191, 1192, 1193, 1194, 1195, 1196, 1197, 1198, 1199, 1200,
-    1201, 1202, 1203, 5, 66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81,
-    82, 83, 84, 85, 86, 87, 88, 89, 90, 91, 92, 98, 99, 100, 101, 102, 103, 104, 106,
-    107, 108, 109, 110, 111, 112, 113, 148, 149, 150, 151, 152, 153, 154, 156, 159, 192,
-    193, 194, 195, 196, 197, 198, 199, 200, 201, 202, 203, 204, 205, 206, 207, 208, 212,
-    213, 214, 215, 216, 217, 218, 219, 220, 226, 227, 228, 229, 230, 231, 232, 233, 1190,
-    1191, 1192, 1193, 1194, 1195, 1196, 1197, 1198, 1199, 1200, 1201, 1202, 1203, 1204,
-    114, 115, 116, 117, 118, 119, 120, 121, 122, 123, 124, 125, 126, 127, 128, 129, 130,
-    131, 132, 133, 134, 135, 136, 137, 138, 139, 140, 152, 153, 154, 155, 157, 158, 159,
-    267, 1084, 1085, 1123, 1124, 1125, 1127, 1130, 1131, 1132, 1133, 1134, 1135, 1136,
-    1137, 1138, 1139, 1140, 1141, 1142, 1143, 1144, 1145, 1146, 1147, 1151, 1152, 1153,
-    1154, 1155, 1156, 1157, 1158, 1159, 1167, 1168, 1169, 1170, 1171, 1172, 1173, 1174,
-    1175, 1176, 1177, 1178, 1179, 1180, 1181, 1182, 1183, 1184, 1185, 1186, 1187, 1188,
-    1193, 1194, 1195, 1196, 1197, 1198, 1199, 1200, 1201, 1202, 1203, 1204, 1205, 114,
-    115, 116, 117, 118, 119, 120, 121, 122, 123, 124, 125, 126, 127, 128, 129, 130, 131,
-    132, 133, 134, 135, 136, 137, 138, 139, 140, 152, 153, 154, 155, 156, 157, 158, 264,
-    1084, 1085, 1123, 1124, 1125, 1127, 1130, 1131, 1132, 1133, 1134, 1135, 1136, 1137,
-    1138, 1139, 1140, 1141, 1142, 1143, 1144, 1145, 1146, 1147, 1151, 1152, 1153, 1154,
-    1155, 1156, 1157, 1158, 1159, 1167, 1168, 1169, 1170, 1171, 1172, 1173, 1174, 1175,
-    1176, 1177, 1178, 1179, 1180, 1181, 1182, 1183, 1184, 1185, 1186, 1187, 1188, 1193,
-    1194, 1195, 1196, 1197, 1198, 1199, 1200, 1201, 1202, 1203, 1204, 1205, 1206, 194,
-    195, 196, 197, 198, 199, 200, 201, 202, 203, 204, 205, 206, 207, 208, 209, 210, 211,
-    212, 213, 214, 215, 216, 217, 218, 219, 220, 226, 227, 228, 229, 231, 232, 233, 265,
-    1089, 1090, 1091, 1092, 1093, 1094, 1095, 1096, 1097, 1098, 1099, 1100, 1101, 1102,
-    1103, 1104, 1105, 1109, 1110, 1111, 1112, 1113, 1114, 1115, 1116, 1117, 1123, 1124,
-    1125, 1126, 1127, 1128, 1129, 1130, 1131, 1132, 1167, 1168, 1169, 1170, 1171, 1172,
-    1173, 1175, 1178, 1179, 1180, 1181, 1182, 1183, 1184, 1185, 1186, 1187, 1188, 1193,
-    1194, 1195, 1196, 1197, 1198, 1199, 1200, 1201, 1202, 1203, 1204, 1205, 1206, 1207,
-    194, 195, 196, 197, 198, 199, 200, 201, 202, 203, 204, 205, 206, 207, 208, 209, 210,
-    211, 212, 213, 214, 215, 216, 217, 218, 219, 220, 226, 227, 228, 229, 230, 231, 232,
-    266, 1089, 1090, 1091, 1092, 1093, 1094, 1095, 1096, 1097, 1098, 1099, 1100, 1101,
-    1102, 1103, 1104, 1105, 1109, 1110, 1111, 1112, 1113, 1114, 1115, 1116, 1117, 1123,
-    1124, 1125, 1126, 1127, 1128, 1129, 1130, 1131, 1132, 1167, 1168, 1169, 1170, 1171,
+    1154, 1155, 1155, 1156, 1157, 1157, 1158, 1153, 1159, 1152, 1160, 1151, 1161, 1150,
+    1162, 1149, 1163, 1148, 1164, 1147, 1165, 1166, 1167, 1167, 1168, 1168, 1169, 1166,
+    1167, 1168, 1169, 1170, 1170, 1171, 1170, 1172, 1169, 1170, 1172, 1173, 1169, 1170,
+    1174, 1156, 1158, 1159, 1160, 1161, 1162, 1163, 1164, 1165, 1173, 1174, 1175, 1170,
+    1174, 1176, 1170, 1177, 1156, 1158, 1159, 1160, 1161, 1162, 1163, 1164, 1165, 1173,
+    1174, 1178, 311, 355, 1035, 1036, 1037, 1038, 1039, 1040, 1041, 1042, 1043, 1044,
+    1045, 1046, 1047, 1048, 1049, 1050, 1051, 1055, 1056, 1057, 1058, 1059, 1060, 1061,
+    1062, 1063, 1069, 1070, 1071, 1072, 1073, 1074, 1075, 1076, 1077, 1078, 1113, 1114,
+    1115, 1116, 1117, 1118, 1119, 1121, 1124, 1125, 1126, 1127, 1128, 1129, 1130, 1131,
+    1132, 1133, 1134, 1139, 1140, 1141, 1142, 1143, 1144, 1145, 1146, 1147, 1148, 1149,
+    1150, 1151, 1152, 1153, 1154, 1155, 1156, 1157, 1158, 1159, 1160, 1161, 1162, 1163,
+    1164, 1165, 1171, 1172, 1173, 1174, 1176, 1177, 1178, 1179, 312, 355, 1035, 1036,
+    1037, 1038, 1039, 1040, 1041, 1042, 1043, 1044, 1045, 1046, 1047, 1048, 1049, 1050,
+    1051, 1055, 1056, 1057, 1058, 1059, 1060, 1061, 1062, 1063, 1069, 1070, 1071, 1072,
+    1073, 1074, 1075, 1076, 1077, 1078, 1113, 1114, 1115, 1116, 1117, 1118, 1119, 1121,
+    1124, 1125, 1126, 1127, 1128, 1129, 1130, 1131, 1132, 1133, 1134, 1139, 1140, 1141,
+    1142, 1143, 1144, 1145, 1146, 1147, 1148, 1149, 1150, 1151, 1152, 1153, 1154, 1155,
+    1156, 1157, 1158, 1159, 1160, 1161, 1162, 1163, 1164, 1165, 1171, 1172, 1173, 1174,
+    1175, 1176, 1177, 1179, 1180, 1181, 1182, 1183, 1184, 1185, 1186, 1187, 1188, 1189,
+    1190, 1191, 1192, 1193, 1194, 1195, 1196, 1197, 1197, 1198, 1199, 1199, 1200, 1195,
+    1201, 1194, 1202, 1193, 1203, 1192, 1204, 1191, 1205, 1190, 1206, 1189, 1207, 1208,
+    1209, 1209, 1210, 1210, 1211, 1208, 1209, 1210, 1211, 1212, 1213, 1214, 1215, 1216,
+    1217, 1218, 1212, 1219, 1212, 1220, 1211, 1212, 1220, 1221, 1211, 1212, 1222, 1198,
+    1200, 1201, 1202, 1203, 1204, 1205, 1206, 1207, 1221, 1222, 1223, 1212, 1222, 1224,
+    1212, 1225, 1198, 1200, 1201, 1202, 1203, 1204, 1205, 1206, 1207, 1221, 1222, 1226,
+    313, 351, 1033, 1034, 1069, 1070, 1071, 1073, 1076, 1077, 1078, 1079, 1080, 1081,
+    1082, 1083, 1084, 1085, 1086, 1087, 1088, 1089, 1090, 1091, 1092, 1093, 1097, 1098,
+    1099, 1100, 1101, 1102, 1103, 1104, 1105, 1113, 1114, 1115, 1116, 1117, 1118, 1119,
+    1120, 1121, 1122, 1123, 1124, 1125, 1126, 1127, 1128, 1129, 1130, 1131, 1132, 1133,
+    1134, 1179, 1180, 1181, 1182, 1183, 1184, 1185, 1186, 1187, 1188, 1189, 1190, 1191,
+    1192, 1193, 1194, 1195, 1196, 1197, 1198, 1199, 1200, 1201, 1202, 1203, 1204, 1205,
+    1206, 1207, 1219, 1220, 1221, 1222, 1224, 1225, 1226, 1227, 310, 351, 1033, 1034,
+    1069, 1070, 1071, 1073, 1076, 1077, 1078, 1079, 1080, 1081, 1082, 1083, 1084, 1085,
+    1086, 1087, 1088, 1089, 1090, 1091, 1092, 1093, 1097, 1098, 1099, 1100, 1101, 1102,
+    1103, 1104, 1105, 1113, 1114, 1115, 1116, 1117, 1118, 1119, 1120, 1121, 1122, 1123,
+    1124, 1125, 1126, 1127, 1128, 1129, 1130, 1131, 1132, 1133, 1134, 1179, 1180, 1181,
+    1182, 1183, 1184, 1185, 1186, 1187, 1188, 1189, 1190, 1191, 1192, 1193, 1194, 1195,
+    1196, 1197, 1198, 1199, 1200, 1201, 1202, 1203, 1204, 1205, 1206, 1207, 1219, 1220,
+    1221, 1222, 1223, 1224, 1225, 1227, 1228, 302, 303, 304, 309, 313, 1135, 1136, 1171,
     1172, 1173, 1175, 1178, 1179, 1180, 1181, 1182, 1183, 1184, 1185, 1186, 1187, 1188,
-    1193, 1194, 1195, 1196, 1197, 1198, 1199, 1200, 1201, 1202, 1203, 1204, 1205, 1206,
-    1207, 1208, 51, 52, 53, 54, 55, 57, 58, 62, 63, 101, 102, 103, 104, 105, 106, 107,
-    108, 109, 110, 111, 112, 113, 247, 248, 1190, 1191, 1192, 1199, 1200, 1203, 1204,
-    1209, 1210, 1210, 1211, 1212, 1212, 1213,
+    1189, 1190, 1191, 1192, 1193, 1194, 1195, 1199, 1200, 1201, 1202, 1203, 1204, 1205,
+    1206, 1207, 1213, 1214, 1215, 1216, 1217, 1218, 1219, 1220, 1221, 1222, 1223, 1224,
+    1225, 1226, 1227, 1228, 1229, 300, 306, 307, 308, 312, 1137, 1138, 1139, 1140, 1141,
+    1142, 1143, 1144, 1145, 1146, 1147, 1148, 1149, 1150, 1151, 1152, 1153, 1157, 1158,
+    1159, 1160, 1161, 1162, 1163, 1164, 1165, 1171, 1172, 1173, 1174, 1175, 1176, 1177,
+    1178, 1179, 1180, 1213, 1214, 1215, 1216, 1217, 1218, 1219, 1220, 1221, 1223, 1226,
+    1227, 1228, 1229, 1230, 299, 306, 307, 308, 311, 1137, 1138, 1139, 1140, 1141, 1142,
+    1143, 1144, 1145, 1146, 1147, 1148, 1149, 1150, 1151, 1152, 1153, 1157, 1158, 1159,
+    1160, 1161, 1162, 1163, 1164, 1165, 1171, 1172, 1173, 1174, 1175, 1176, 1177, 1178,
+    1179, 1180, 1213, 1214, 1215, 1216, 1217, 1218, 1219, 1220, 1221, 1223, 1226, 1227,
+    1228, 1229, 1230, 1231, 298, 302, 303, 304, 310, 1135, 1136, 1171, 1172, 1173, 1175,
+    1178, 1179, 1180, 1181, 1182, 1183, 1184, 1185, 1186, 1187, 1188, 1189, 1190, 1191,
+    1192, 1193, 1194, 1195, 1199, 1200, 1201, 1202, 1203, 1204, 1205, 1206, 1207, 1213,
+    1214, 1215, 1216, 1217, 1218, 1219, 1220, 1221, 1222, 1223, 1224, 1225, 1226, 1227,
+    1228, 1229, 1230, 1231, 1232, 210, 223, 224, 225, 226, 227, 228, 229, 230, 231, 233,
+    235, 237, 238, 239, 240, 241, 302, 303, 304, 306, 307, 308, 314, 342, 343, 344, 345,
+    351, 355, 1128, 1131, 1133, 1135, 1136, 1137, 1138, 1174, 1175, 1176, 1177, 1178,
+    1179, 1180, 1222, 1223, 1224, 1225, 1226, 1227, 1228, 1229, 1230, 1231, 1232, 1233,
+    223, 224, 225, 226, 227, 228, 229, 230, 231, 233, 235, 237, 238, 239, 240, 241, 242,
+    302, 303, 304, 306, 307, 308, 342, 343, 344, 345, 346, 351, 355, 1129, 1132, 1134,
+    1135, 1136, 1137, 1138, 1174, 1175, 1176, 1177, 1178, 1179, 1180, 1222, 1223, 1224,
+    1225, 1226, 1227, 1228, 1229, 1230, 1231, 1232, 1233, 1234, 244, 314, 346, 347, 356,
+    1135, 1136, 1137, 1138, 1174, 1175, 1176, 1177, 1178, 1179, 1180, 1222, 1223, 1224,
+    1225, 1226, 1227, 1228, 1229, 1230, 1231, 1232, 1233, 1234, 1235, 211, 317, 1135,
+    1136, 1137, 1138, 1174, 1175, 1176, 1177, 1178, 1179, 1180, 1222, 1223, 1224, 1225,
+    1226, 1227, 1228, 1229, 1230, 1231, 1232, 1233, 1234, 1235, 1236, 246, 314, 346, 347,
+    356, 364, 1235, 1237, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 99, 100, 101, 102,
+    103, 104, 105, 106, 107, 108, 109, 110, 111, 115, 119, 253, 286, 290, 291, 292, 293,
+    1238, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 99, 100, 101, 102, 103, 104, 105,
+    106, 107, 108, 109, 110, 111, 115, 119, 287, 290, 291, 292, 293, 294, 1238, 1239, 51,
+    52, 53, 54, 55, 57, 58, 60, 61, 99, 100, 101, 102, 103, 104, 105, 106, 107, 108, 109,
+    110, 111, 253, 254, 255, 294, 295, 296, 1238, 1239, 1240, 113, 114, 115, 117, 118,
+    119, 161, 162, 163, 164, 165, 166, 167, 168, 169, 205, 206, 207, 208, 209, 210, 238,
+    239, 240, 241, 253, 273, 274, 275, 276, 277, 278, 279, 280, 281, 283, 285, 289, 290,
+    291, 292, 293, 304, 308, 1229, 1231, 1233, 1238, 1241, 113, 114, 115, 117, 118, 119,
+    161, 162, 163, 164, 165, 166, 167, 168, 169, 205, 206, 207, 208, 209, 238, 239, 240,
+    241, 242, 273, 274, 275, 276, 277, 278, 279, 280, 281, 283, 285, 289, 290, 291, 292,
+    293, 294, 304, 308, 1230, 1232, 1234, 1239, 1241, 1242, 161, 162, 163, 164, 165, 166,
+    167, 168, 169, 205, 206, 207, 208, 209, 210, 242, 243, 244, 255, 297, 1241, 1242,
+    1243, 161, 162, 163, 164, 165, 166, 167, 168, 169, 205, 206, 207, 208, 209, 213, 249,
+    1241, 1242, 1243, 1244, 7, 113, 114, 115, 120, 121, 122, 123, 124, 125, 126, 127,
+    128, 129, 130, 131, 132, 133, 134, 138, 139, 140, 141, 142, 143, 144, 145, 146, 152,
+    153, 154, 155, 156, 157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 202, 203,
+    204, 206, 209, 309, 1238, 1241, 1242, 1243, 1244, 1245, 1, 113, 114, 115, 120, 121,
+    122, 123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 138, 139, 140, 141,
+    142, 143, 144, 145, 146, 152, 153, 154, 155, 156, 157, 158, 159, 160, 161, 162, 163,
+    164, 165, 166, 167, 202, 203, 204, 206, 209, 298, 1239, 1241, 1242, 1243, 1244, 1245,
+    1246, 7, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28,
+    29, 30, 31, 32, 33, 34, 35, 36, 48, 49, 50, 51, 53, 54, 55, 104, 105, 106, 107, 108,
+    109, 110, 111, 115, 120, 121, 122, 123, 124, 125, 126, 127, 128, 129, 130, 131, 132,
+    133, 134, 138, 139, 140, 141, 142, 143, 144, 145, 146, 154, 155, 156, 157, 158, 159,
+    160, 161, 162, 163, 164, 165, 166, 167, 202, 203, 204, 206, 209, 1238, 1239, 1240,
+    1241, 1242, 1243, 1244, 1245, 1246, 1247, 1, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19,
+    20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 48, 49, 50, 51,
+    52, 53, 54, 104, 105, 106, 107, 108, 109, 110, 111, 115, 120, 121, 122, 123, 124,
+    125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 138, 139, 140, 141, 142, 143, 144,
+    145, 146, 154, 155, 156, 157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 202,
+    203, 204, 206, 209, 1238, 1239, 1240, 1241, 1242, 1243, 1244, 1245, 1246, 1247, 1248,
+    3, 117, 118, 119, 152, 153, 154, 155, 156, 157, 158, 159, 160, 162, 165, 168, 169,
+    170, 171, 172, 173, 174, 175, 176, 177, 178, 179, 180, 181, 182, 183, 184, 188, 189,
+    190, 191, 192, 193, 194, 195, 196, 202, 203, 204, 205, 206, 207, 208, 209, 299, 1238,
+    1241, 1242, 1243, 1244, 1245, 1246, 1247, 1248, 1249, 5, 117, 118, 119, 152, 153,
+    154, 155, 156, 157, 158, 159, 160, 162, 165, 168, 169, 170, 171, 172, 173, 174, 175,
+    176, 177, 178, 179, 180, 181, 182, 183, 184, 188, 189, 190, 191, 192, 193, 194, 195,
+    196, 202, 203, 204, 205, 206, 207, 208, 209, 300, 1239, 1241, 1242, 1243, 1244, 1245,
+    1246, 1247, 1248, 1249, 1250, 3, 64, 65, 66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76,
+    77, 78, 79, 80, 81, 82, 83, 84, 85, 86, 87, 88, 89, 90, 96, 97, 98, 99, 101, 102,
+    103, 104, 105, 106, 107, 108, 109, 110, 111, 119, 154, 155, 156, 157, 158, 159, 160,
+    162, 165, 168, 169, 170, 171, 172, 173, 174, 175, 176, 177, 178, 179, 180, 181, 182,
+    183, 184, 188, 189, 190, 191, 192, 193, 194, 195, 196, 202, 203, 204, 205, 206, 207,
+    208, 209, 1238, 1239, 1240, 1241, 1242, 1243, 1244, 1245, 1246, 1247, 1248, 1249,
+    1250, 1251, 5, 64, 65, 66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80,
+    81, 82, 83, 84, 85, 86, 87, 88, 89, 90, 96, 97, 98, 99, 100, 101, 102, 104, 105, 106,
+    107, 108, 109, 110, 111, 119, 154, 155, 156, 157, 158, 159, 160, 162, 165, 168, 169,
+    170, 171, 172, 173, 174, 175, 176, 177, 178, 179, 180, 181, 182, 183, 184, 188, 189,
+    190, 191, 192, 193, 194, 195, 196, 202, 203, 204, 205, 206, 207, 208, 209, 1238,
+    1239, 1240, 1241, 1242, 1243, 1244, 1245, 1246, 1247, 1248, 1249, 1250, 1251, 1252,
+    120, 121, 122, 123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136,
+    137, 138, 139, 140, 141, 142, 143, 144, 145, 146, 158, 159, 160, 161, 163, 164, 165,
+    304, 309, 1135, 1136, 1171, 1172, 1173, 1175, 1178, 1179, 1180, 1181, 1182, 1183,
+    1184, 1185, 1186, 1187, 1188, 1189, 1190, 1191, 1192, 1193, 1194, 1195, 1199, 1200,
+    1201, 1202, 1203, 1204, 1205, 1206, 1207, 1215, 1216, 1217, 1218, 1219, 1220, 1221,
+    1222, 1223, 1224, 1225, 1226, 1227, 1228, 1229, 1230, 1231, 1232, 1233, 1234, 1235,
+    1236, 1241, 1242, 1243, 1244, 1245, 1246, 1247, 1248, 1249, 1250, 1251, 1252, 1253,
+    120, 121, 122, 123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136,
+    137, 138, 139, 140, 141, 142, 143, 144, 145, 146, 158, 159, 160, 161, 162, 163, 164,
+    298, 304, 1135, 1136, 1171, 1172, 1173, 1175, 1178, 1179, 1180, 1181, 1182, 1183,
+    1184, 1185, 1186, 1187, 1188, 1189, 1190, 1191, 1192, 1193, 1194, 1195, 1199, 1200,
+    1201, 1202, 1203, 1204, 1205, 1206, 1207, 1215, 1216, 1217, 1218, 1219, 1220, 1221,
+    1222, 1223, 1224, 1225, 1226, 1227, 1228, 1229, 1230, 1231, 1232, 1233, 1234, 1235,
+    1236, 1241, 1242, 1243, 1244, 1245, 1246, 1247, 1248, 1249, 1250, 1251, 1252, 1253,
+    1254, 170, 171, 172, 173, 174, 175, 176, 177, 178, 179, 180, 181, 182, 183, 184, 185,
+    186, 187, 188, 189, 190, 191, 192, 193, 194, 195, 196, 202, 203, 204, 205, 207, 208,
+    209, 299, 308, 1137, 1138, 1139, 1140, 1141, 1142, 1143, 1144, 1145, 1146, 1147,
+    1148, 1149, 1150, 1151, 1152, 1153, 1157, 1158, 1159, 1160, 1161, 1162, 1163, 1164,
+    1165, 1171, 1172, 1173, 1174, 1175, 1176, 1177, 1178, 1179, 1180, 1215, 1216, 1217,
+    1218, 1219, 1220, 1221, 1223, 1226, 1227, 1228, 1229, 1230, 1231, 1232, 1233, 1234,
+    1235, 1236, 1241, 1242, 1243, 1244, 1245, 1246, 1247, 1248, 1249, 1250, 1251, 1252,
+    1253, 1254, 1255, 170, 171, 172, 173, 174, 175, 176, 177, 178, 179, 180, 181, 182,
+    183, 184, 185, 186, 187, 188, 189, 190, 191, 192, 193, 194, 195, 196, 202, 203, 204,
+    205, 206, 207, 208, 300, 308, 1137, 1138, 1139, 1140, 1141, 1142, 1143, 1144, 1145,
+    1146, 1147, 1148, 1149, 1150, 1151, 1152, 1153, 1157, 1158, 1159, 1160, 1161, 1162,
+    1163, 1164, 1165, 1171, 1172, 1173, 1174, 1175, 1176, 1177, 1178, 1179, 1180, 1215,
+    1216, 1217, 1218, 1219, 1220, 1221, 1223, 1226, 1227, 1228, 1229, 1230, 1231, 1232,
+    1233, 1234, 1235, 1236, 1241, 1242, 1243, 1244, 1245, 1246, 1247, 1248, 1249, 1250,
+    1251, 1252, 1253, 1254, 1255, 1256, 51, 52, 53, 54, 55, 57, 58, 60, 61, 99, 100, 101,
+    102, 103, 104, 105, 106, 107, 108, 109, 110, 111, 251, 252, 1238, 1239, 1240, 1247,
+    1248, 1251, 1252, 1257, 1258, 1258, 1259, 1260, 1260, 1261,
 ];
-pub static KKT_ETREE: [u32; 1214usize] = [
-    113, 113, 112, 112, 111, 111, 110, 110, 106, 107, 106, 106, 106, 106, 106, 106, 106,
-    106, 36, 35, 34, 33, 32, 31, 30, 1199, 27, 52, 29, 52, 52, 52, 52, 52, 52, 52, 52,
-    41, 39, 40, 41, 48, 110, 110, 106, 106, 106, 106, 49, 50, 51, 52, 53, 54, 55, 106,
-    110, 106, 106, 1190, 1191, 111, 108, 108, 108, 109, 108, 108, 108, 108, 108, 108,
-    108, 108, 92, 91, 90, 89, 88, 87, 86, 1203, 83, 102, 85, 102, 102, 102, 102, 102,
-    102, 102, 102, 97, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105, 106, 107, 108,
-    109, 110, 111, 112, 113, 1190, 1197, 1197, 1197, 1197, 1197, 1197, 1197, 1197, 140,
-    139, 138, 137, 136, 135, 134, 1205, 131, 156, 133, 156, 156, 156, 156, 156, 156, 156,
-    156, 145, 143, 144, 145, 152, 1197, 1197, 1197, 1197, 1197, 1197, 153, 154, 155, 156,
-    157, 158, 159, 1193, 185, 184, 183, 182, 181, 180, 179, 178, 177, 176, 175, 174, 173,
-    1193, 1193, 1193, 1193, 1193, 1193, 1193, 1193, 1193, 1193, 1193, 1193, 1193, 1193,
-    1193, 1193, 190, 1193, 1193, 1193, 1193, 1201, 1201, 1201, 1201, 1201, 1201, 1201,
-    1201, 220, 219, 218, 217, 216, 215, 214, 1207, 211, 230, 213, 230, 230, 230, 230,
-    230, 230, 230, 230, 225, 223, 224, 225, 226, 227, 228, 229, 230, 231, 232, 233, 1193,
-    239, 239, 237, 239, 239, 263, 263, 242, 243, 244, 263, 262, 248, 1209, 262, 261,
-    1192, 261, 253, 255, 255, 261, 257, 258, 259, 261, 261, 262, 263, 1185, 1184, 1183,
-    1182, 1181, 1056, 1055, 1054, 1053, 277, 277, 275, 277, 277, 1050, 1049, 924, 923,
-    922, 921, 284, 285, 286, 298, 298, 289, 290, 291, 298, 297, 297, 295, 297, 297, 298,
-    916, 791, 790, 789, 788, 308, 308, 306, 308, 308, 785, 784, 659, 658, 657, 656, 315,
-    316, 317, 329, 329, 320, 321, 322, 329, 328, 328, 326, 328, 328, 329, 651, 526, 525,
-    524, 523, 339, 339, 337, 339, 339, 520, 519, 346, 343, 346, 345, 346, 393, 376, 349,
-    376, 373, 372, 371, 370, 369, 368, 367, 366, 365, 364, 363, 362, 393, 393, 393, 393,
-    393, 393, 393, 393, 393, 393, 393, 393, 375, 376, 393, 380, 379, 390, 390, 382, 383,
-    384, 389, 388, 387, 389, 389, 390, 391, 392, 393, 394, 469, 420, 419, 418, 417, 416,
-    415, 414, 413, 412, 411, 410, 409, 408, 520, 520, 520, 520, 520, 520, 520, 520, 520,
-    520, 520, 520, 520, 520, 519, 519, 425, 520, 520, 519, 519, 469, 469, 469, 469, 469,
-    469, 469, 469, 455, 454, 453, 452, 451, 450, 449, 469, 446, 465, 448, 465, 465, 465,
-    465, 465, 465, 465, 465, 460, 458, 459, 460, 461, 462, 463, 464, 465, 466, 467, 468,
-    469, 470, 517, 517, 517, 517, 517, 517, 517, 517, 517, 497, 496, 495, 494, 493, 492,
-    491, 517, 488, 513, 490, 513, 513, 513, 513, 513, 513, 513, 513, 502, 500, 501, 502,
-    509, 523, 523, 523, 523, 523, 523, 510, 511, 512, 513, 514, 515, 516, 517, 518, 519,
-    520, 521, 522, 523, 524, 525, 526, 601, 552, 551, 550, 549, 548, 547, 546, 545, 544,
-    543, 542, 541, 540, 651, 651, 651, 651, 651, 651, 651, 651, 651, 651, 651, 651, 651,
-    651, 651, 651, 557, 651, 651, 651, 651, 601, 601, 601, 601, 601, 601, 601, 601, 587,
-    586, 585, 584, 583, 582, 581, 601, 578, 597, 580, 597, 597, 597, 597, 597, 597, 597,
-    597, 592, 590, 591, 592, 593, 594, 595, 596, 597, 598, 599, 600, 601, 602, 649, 649,
-    649, 649, 649, 649, 649, 649, 649, 629, 628, 627, 626, 625, 624, 623, 649, 620, 645,
-    622, 645, 645, 645, 645, 645, 645, 645, 645, 634, 632, 633, 634, 641, 656, 656, 656,
-    656, 656, 656, 642, 643, 644, 645, 646, 647, 648, 649, 650, 651, 652, 653, 654, 655,
-    656, 657, 658, 659, 734, 685, 684, 683, 682, 681, 680, 679, 678, 677, 676, 675, 674,
-    673, 785, 785, 785, 785, 785, 785, 785, 785, 785, 785, 785, 785, 785, 785, 784, 784,
-    690, 785, 785, 784, 784, 734, 734, 734, 734, 734, 734, 734, 734, 720, 719, 718, 717,
-    716, 715, 714, 734, 711, 730, 713, 730, 730, 730, 730, 730, 730, 730, 730, 725, 723,
-    724, 725, 726, 727, 728, 729, 730, 731, 732, 733, 734, 735, 782, 782, 782, 782, 782,
-    782, 782, 782, 782, 762, 761, 760, 759, 758, 757, 756, 782, 753, 778, 755, 778, 778,
-    778, 778, 778, 778, 778, 778, 767, 765, 766, 767, 774, 788, 788, 788, 788, 788, 788,
-    775, 776, 777, 778, 779, 780, 781, 782, 783, 784, 785, 786, 787, 788, 789, 790, 791,
-    866, 817, 816, 815, 814, 813, 812, 811, 810, 809, 808, 807, 806, 805, 916, 916, 916,
-    916, 916, 916, 916, 916, 916, 916, 916, 916, 916, 916, 916, 916, 822, 916, 916, 916,
-    916, 866, 866, 866, 866, 866, 866, 866, 866, 852, 851, 850, 849, 848, 847, 846, 866,
-    843, 862, 845, 862, 862, 862, 862, 862, 862, 862, 862, 857, 855, 856, 857, 858, 859,
-    860, 861, 862, 863, 864, 865, 866, 867, 914, 914, 914, 914, 914, 914, 914, 914, 914,
-    894, 893, 892, 891, 890, 889, 888, 914, 885, 910, 887, 910, 910, 910, 910, 910, 910,
-    910, 910, 899, 897, 898, 899, 906, 921, 921, 921, 921, 921, 921, 907, 908, 909, 910,
-    911, 912, 913, 914, 915, 916, 917, 918, 919, 920, 921, 922, 923, 924, 999, 950, 949,
-    948, 947, 946, 945, 944, 943, 942, 941, 940, 939, 938, 1050, 1050, 1050, 1050, 1050,
-    1050, 1050, 1050, 1050, 1050, 1050, 1050, 1050, 1050, 1049, 1049, 955, 1050, 1050,
-    1049, 1049, 999, 999, 999, 999, 999, 999, 999, 999, 985, 984, 983, 982, 981, 980,
-    979, 999, 976, 995, 978, 995, 995, 995, 995, 995, 995, 995, 995, 990, 988, 989, 990,
-    991, 992, 993, 994, 995, 996, 997, 998, 999, 1000, 1047, 1047, 1047, 1047, 1047,
-    1047, 1047, 1047, 1047, 1027, 1026, 1025, 1024, 1023, 1022, 1021, 1047, 1018, 1043,
-    1020, 1043, 1043, 1043, 1043, 1043, 1043, 1043, 1043, 1032, 1030, 1031, 1032, 1039,
-    1053, 1053, 1053, 1053, 1053, 1053, 1040, 1041, 1042, 1043, 1044, 1045, 1046, 1047,
-    1048, 1049, 1050, 1051, 1052, 1053, 1054, 1055, 1056, 1131, 1082, 1081, 1080, 1079,
-    1078, 1077, 1076, 1075, 1074, 1073, 1072, 1071, 1070, 1185, 1185, 1185, 1185, 1185,
-    1185, 1185, 1185, 1185, 1185, 1185, 1185, 1181, 1181, 1181, 1181, 1087, 1182, 1182,
-    1182, 1182, 1131, 1131, 1131, 1131, 1131, 1131, 1131, 1131, 1117, 1116, 1115, 1114,
-    1113, 1112, 1111, 1131, 1108, 1127, 1110, 1127, 1127, 1127, 1127, 1127, 1127, 1127,
-    1127, 1122, 1120, 1121, 1122, 1123, 1124, 1125, 1126, 1127, 1128, 1129, 1130, 1131,
-    1132, 1179, 1179, 1179, 1179, 1179, 1179, 1179, 1179, 1179, 1159, 1158, 1157, 1156,
-    1155, 1154, 1153, 1179, 1150, 1175, 1152, 1175, 1175, 1175, 1175, 1175, 1175, 1175,
-    1175, 1164, 1162, 1163, 1164, 1171, 1181, 1181, 1181, 1181, 1181, 1181, 1172, 1173,
-    1174, 1175, 1176, 1177, 1178, 1179, 1180, 1181, 1182, 1183, 1184, 1185, 1186, 1187,
-    1188, 1189, 1190, 1191, 1192, 1193, 1194, 1195, 1196, 1197, 1198, 1199, 1200, 1201,
-    1202, 1203, 1204, 1205, 1206, 1207, 1208, 1209, 4294967295, 1211, 4294967295, 1213,
-    4294967295,
+pub static KKT_ETREE: [u32; 1262usize] = [
+    111, 111, 110, 110, 109, 109, 108, 108, 104, 105, 104, 104, 104, 104, 104, 104, 104,
+    104, 36, 35, 34, 33, 32, 31, 30, 1247, 27, 52, 29, 52, 52, 52, 52, 52, 52, 52, 52,
+    41, 39, 40, 41, 48, 108, 108, 104, 104, 104, 104, 49, 50, 51, 52, 53, 54, 55, 104,
+    108, 104, 104, 109, 106, 106, 106, 107, 106, 106, 106, 106, 106, 106, 106, 106, 90,
+    89, 88, 87, 86, 85, 84, 1251, 81, 100, 83, 100, 100, 100, 100, 100, 100, 100, 100,
+    95, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105, 106, 107, 108, 109,
+    110, 111, 1238, 114, 1241, 115, 1238, 118, 1241, 119, 1238, 1245, 1245, 1245, 1245,
+    1245, 1245, 1245, 1245, 146, 145, 144, 143, 142, 141, 140, 1253, 137, 162, 139, 162,
+    162, 162, 162, 162, 162, 162, 162, 151, 149, 150, 151, 158, 1245, 1245, 1245, 1245,
+    1245, 1245, 159, 160, 161, 162, 163, 164, 165, 1241, 1241, 1241, 1241, 1241, 1249,
+    1249, 1249, 1249, 1249, 1249, 1249, 1249, 196, 195, 194, 193, 192, 191, 190, 1255,
+    187, 206, 189, 206, 206, 206, 206, 206, 206, 206, 206, 201, 199, 200, 201, 202, 203,
+    204, 205, 206, 207, 208, 209, 1241, 243, 243, 213, 243, 231, 230, 229, 228, 227, 226,
+    225, 224, 223, 1233, 1233, 1233, 1233, 1233, 1233, 1233, 1233, 241, 233, 240, 235,
+    239, 237, 238, 1233, 1233, 1233, 1233, 243, 297, 297, 246, 247, 248, 297, 296, 252,
+    1257, 296, 295, 1240, 295, 257, 259, 259, 295, 261, 262, 263, 295, 281, 280, 279,
+    278, 277, 276, 275, 274, 273, 1241, 1241, 1241, 1241, 1241, 1241, 1241, 1241, 293,
+    283, 292, 285, 291, 1238, 1239, 289, 290, 1238, 1238, 1238, 1238, 295, 296, 297,
+    1233, 1232, 1231, 1230, 303, 1229, 304, 1229, 307, 1230, 308, 1230, 1229, 1134, 1133,
+    1132, 1131, 347, 347, 317, 347, 335, 334, 333, 332, 331, 330, 329, 328, 327, 1128,
+    1128, 1128, 1128, 1128, 1128, 1128, 1128, 345, 337, 344, 339, 343, 341, 342, 1128,
+    1128, 1128, 1128, 347, 1128, 350, 1128, 351, 1128, 354, 1128, 355, 1128, 1127, 1032,
+    1031, 1030, 1029, 362, 363, 364, 404, 404, 367, 368, 369, 404, 403, 403, 373, 403,
+    391, 390, 389, 388, 387, 386, 385, 384, 383, 1024, 1024, 1024, 1024, 1024, 1024,
+    1024, 1024, 401, 393, 400, 395, 399, 397, 398, 1024, 1024, 1024, 1024, 403, 404,
+    1024, 407, 1024, 408, 1024, 411, 1024, 412, 1024, 929, 928, 927, 926, 450, 450, 420,
+    450, 438, 437, 436, 435, 434, 433, 432, 431, 430, 923, 923, 923, 923, 923, 923, 923,
+    923, 448, 440, 447, 442, 446, 444, 445, 923, 923, 923, 923, 450, 923, 453, 923, 454,
+    923, 457, 923, 458, 923, 922, 827, 826, 825, 824, 465, 466, 467, 507, 507, 470, 471,
+    472, 507, 506, 506, 476, 506, 494, 493, 492, 491, 490, 489, 488, 487, 486, 819, 819,
+    819, 819, 819, 819, 819, 819, 504, 496, 503, 498, 502, 500, 501, 819, 819, 819, 819,
+    506, 507, 819, 510, 819, 511, 819, 514, 819, 515, 819, 724, 723, 722, 721, 553, 553,
+    523, 553, 541, 540, 539, 538, 537, 536, 535, 534, 533, 718, 718, 718, 718, 718, 718,
+    718, 718, 551, 543, 550, 545, 549, 547, 548, 718, 718, 718, 718, 553, 718, 556, 718,
+    557, 718, 560, 718, 561, 718, 717, 569, 567, 566, 567, 568, 569, 621, 587, 586, 585,
+    584, 583, 582, 581, 580, 579, 621, 621, 621, 621, 621, 621, 621, 621, 597, 589, 596,
+    591, 595, 593, 594, 621, 621, 621, 621, 601, 600, 611, 611, 603, 604, 605, 610, 609,
+    608, 610, 610, 611, 612, 613, 621, 620, 618, 617, 618, 619, 620, 621, 622, 667, 717,
+    717, 717, 717, 667, 667, 667, 667, 667, 667, 667, 667, 653, 652, 651, 650, 649, 648,
+    647, 667, 644, 663, 646, 663, 663, 663, 663, 663, 663, 663, 663, 658, 656, 657, 658,
+    659, 660, 661, 662, 663, 664, 665, 666, 667, 668, 715, 715, 715, 715, 715, 715, 715,
+    715, 715, 695, 694, 693, 692, 691, 690, 689, 715, 686, 711, 688, 711, 711, 711, 711,
+    711, 711, 711, 711, 700, 698, 699, 700, 707, 721, 721, 721, 721, 721, 721, 708, 709,
+    710, 711, 712, 713, 714, 715, 716, 717, 718, 719, 720, 721, 722, 723, 724, 769, 819,
+    819, 819, 819, 769, 769, 769, 769, 769, 769, 769, 769, 755, 754, 753, 752, 751, 750,
+    749, 769, 746, 765, 748, 765, 765, 765, 765, 765, 765, 765, 765, 760, 758, 759, 760,
+    761, 762, 763, 764, 765, 766, 767, 768, 769, 770, 817, 817, 817, 817, 817, 817, 817,
+    817, 817, 797, 796, 795, 794, 793, 792, 791, 817, 788, 813, 790, 813, 813, 813, 813,
+    813, 813, 813, 813, 802, 800, 801, 802, 809, 824, 824, 824, 824, 824, 824, 810, 811,
+    812, 813, 814, 815, 816, 817, 818, 819, 820, 821, 822, 823, 824, 825, 826, 827, 872,
+    922, 922, 922, 922, 872, 872, 872, 872, 872, 872, 872, 872, 858, 857, 856, 855, 854,
+    853, 852, 872, 849, 868, 851, 868, 868, 868, 868, 868, 868, 868, 868, 863, 861, 862,
+    863, 864, 865, 866, 867, 868, 869, 870, 871, 872, 873, 920, 920, 920, 920, 920, 920,
+    920, 920, 920, 900, 899, 898, 897, 896, 895, 894, 920, 891, 916, 893, 916, 916, 916,
+    916, 916, 916, 916, 916, 905, 903, 904, 905, 912, 926, 926, 926, 926, 926, 926, 913,
+    914, 915, 916, 917, 918, 919, 920, 921, 922, 923, 924, 925, 926, 927, 928, 929, 974,
+    1024, 1024, 1024, 1024, 974, 974, 974, 974, 974, 974, 974, 974, 960, 959, 958, 957,
+    956, 955, 954, 974, 951, 970, 953, 970, 970, 970, 970, 970, 970, 970, 970, 965, 963,
+    964, 965, 966, 967, 968, 969, 970, 971, 972, 973, 974, 975, 1022, 1022, 1022, 1022,
+    1022, 1022, 1022, 1022, 1022, 1002, 1001, 1000, 999, 998, 997, 996, 1022, 993, 1018,
+    995, 1018, 1018, 1018, 1018, 1018, 1018, 1018, 1018, 1007, 1005, 1006, 1007, 1014,
+    1029, 1029, 1029, 1029, 1029, 1029, 1015, 1016, 1017, 1018, 1019, 1020, 1021, 1022,
+    1023, 1024, 1025, 1026, 1027, 1028, 1029, 1030, 1031, 1032, 1077, 1127, 1127, 1127,
+    1127, 1077, 1077, 1077, 1077, 1077, 1077, 1077, 1077, 1063, 1062, 1061, 1060, 1059,
+    1058, 1057, 1077, 1054, 1073, 1056, 1073, 1073, 1073, 1073, 1073, 1073, 1073, 1073,
+    1068, 1066, 1067, 1068, 1069, 1070, 1071, 1072, 1073, 1074, 1075, 1076, 1077, 1078,
+    1125, 1125, 1125, 1125, 1125, 1125, 1125, 1125, 1125, 1105, 1104, 1103, 1102, 1101,
+    1100, 1099, 1125, 1096, 1121, 1098, 1121, 1121, 1121, 1121, 1121, 1121, 1121, 1121,
+    1110, 1108, 1109, 1110, 1117, 1131, 1131, 1131, 1131, 1131, 1131, 1118, 1119, 1120,
+    1121, 1122, 1123, 1124, 1125, 1126, 1127, 1128, 1129, 1130, 1131, 1132, 1133, 1134,
+    1179, 1229, 1229, 1230, 1230, 1179, 1179, 1179, 1179, 1179, 1179, 1179, 1179, 1165,
+    1164, 1163, 1162, 1161, 1160, 1159, 1179, 1156, 1175, 1158, 1175, 1175, 1175, 1175,
+    1175, 1175, 1175, 1175, 1170, 1168, 1169, 1170, 1171, 1172, 1173, 1174, 1175, 1176,
+    1177, 1178, 1179, 1180, 1227, 1227, 1227, 1227, 1227, 1227, 1227, 1227, 1227, 1207,
+    1206, 1205, 1204, 1203, 1202, 1201, 1227, 1198, 1223, 1200, 1223, 1223, 1223, 1223,
+    1223, 1223, 1223, 1223, 1212, 1210, 1211, 1212, 1219, 1229, 1229, 1229, 1229, 1229,
+    1229, 1220, 1221, 1222, 1223, 1224, 1225, 1226, 1227, 1228, 1229, 1230, 1231, 1232,
+    1233, 1234, 1235, 1236, 1237, 1238, 1239, 1240, 1241, 1242, 1243, 1244, 1245, 1246,
+    1247, 1248, 1249, 1250, 1251, 1252, 1253, 1254, 1255, 1256, 1257, 4294967295, 1259,
+    4294967295, 1261, 4294967295,
 ];
-pub static KKT_LNZ: [u32; 1214usize] = [
+pub static KKT_LNZ: [u32; 1262usize] = [
     1, 3, 1, 3, 1, 3, 1, 3, 1, 1, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4,
     7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 4, 4, 8, 8, 8, 8, 15, 14, 15, 18, 17, 16,
-    15, 14, 4, 8, 8, 1, 1, 4, 8, 8, 1, 1, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2,
-    3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 15, 14, 15, 18, 17, 16, 15, 14, 15,
-    14, 13, 12, 12, 12, 12, 12, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7,
-    8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 4, 4, 8, 8, 8, 8, 15, 14, 15, 18, 17, 16, 15,
-    14, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 4, 4,
-    8, 8, 1, 4, 4, 8, 8, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8,
-    8, 8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 15, 14, 15, 18, 17, 16, 15, 14, 5, 2, 1, 2, 5, 8, 3,
-    1, 2, 2, 2, 2, 1, 1, 2, 5, 1, 3, 1, 1, 1, 1, 1, 2, 2, 2, 5, 8, 9, 13, 3, 3, 3, 3, 3,
-    3, 3, 3, 5, 2, 1, 2, 5, 8, 3, 3, 3, 3, 3, 1, 2, 2, 2, 3, 1, 2, 2, 2, 5, 2, 1, 2, 5,
-    8, 10, 3, 3, 3, 3, 5, 2, 1, 2, 5, 8, 3, 3, 3, 3, 3, 1, 2, 2, 2, 3, 1, 2, 2, 2, 5, 2,
-    1, 2, 5, 8, 10, 3, 3, 3, 3, 5, 2, 1, 2, 5, 8, 3, 1, 3, 4, 3, 4, 6, 1, 3, 4, 1, 1, 1,
-    1, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 3, 4, 6, 1, 1, 1, 2,
-    1, 2, 2, 2, 1, 1, 1, 2, 5, 5, 6, 7, 14, 13, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 2,
-    2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 4, 4, 8, 8, 1, 4, 4, 8, 8, 6, 6, 6, 6, 6, 6, 6, 6,
+    15, 14, 4, 8, 8, 4, 8, 8, 1, 1, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4,
+    7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 15, 14, 15, 18, 17, 16, 15, 14, 15, 14, 13,
+    12, 12, 12, 12, 12, 2, 4, 5, 8, 2, 4, 5, 8, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7,
+    7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 4, 4, 8, 8, 8, 8, 15, 14, 15,
+    18, 17, 16, 15, 14, 8, 8, 8, 8, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4,
+    7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 15, 14, 15, 18, 17, 16, 15, 14, 5, 2, 1, 2,
+    2, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 3, 2, 3, 2, 3, 2, 3, 4, 4, 4, 4,
+    5, 8, 3, 1, 2, 2, 2, 2, 1, 1, 2, 5, 1, 3, 1, 1, 1, 1, 1, 2, 2, 2, 2, 1, 1, 1, 1, 1,
+    1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 3, 2, 3, 2, 3, 1, 1, 2, 3, 4, 4, 4, 4, 5, 8, 9, 13,
+    3, 3, 3, 2, 4, 5, 8, 2, 4, 5, 8, 3, 3, 3, 3, 3, 5, 2, 1, 2, 2, 1, 1, 1, 1, 1, 1, 1,
+    1, 2, 2, 2, 2, 2, 2, 2, 2, 3, 2, 3, 2, 3, 2, 3, 4, 4, 4, 4, 5, 8, 2, 4, 5, 8, 2, 4,
+    5, 8, 3, 3, 3, 3, 3, 1, 2, 2, 2, 3, 1, 2, 2, 2, 5, 2, 1, 2, 2, 1, 1, 1, 1, 1, 1, 1,
+    1, 2, 2, 2, 2, 2, 2, 2, 2, 3, 2, 3, 2, 3, 2, 3, 4, 4, 4, 4, 5, 8, 10, 2, 4, 5, 8, 2,
+    4, 5, 8, 3, 3, 3, 3, 5, 2, 1, 2, 2, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2,
+    3, 2, 3, 2, 3, 2, 3, 4, 4, 4, 4, 5, 8, 2, 4, 5, 8, 2, 4, 5, 8, 3, 3, 3, 3, 3, 1, 2,
+    2, 2, 3, 1, 2, 2, 2, 5, 2, 1, 2, 2, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2,
+    3, 2, 3, 2, 3, 2, 3, 4, 4, 4, 4, 5, 8, 10, 2, 4, 5, 8, 2, 4, 5, 8, 3, 3, 3, 3, 5, 2,
+    1, 2, 2, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 3, 2, 3, 2, 3, 2, 3, 4, 4,
+    4, 4, 5, 8, 2, 4, 5, 8, 2, 4, 5, 8, 3, 3, 3, 2, 5, 7, 8, 8, 2, 1, 1, 1, 1, 1, 1, 1,
+    1, 2, 2, 2, 2, 2, 2, 2, 2, 3, 2, 3, 2, 3, 2, 3, 4, 4, 4, 4, 1, 1, 1, 2, 1, 2, 2, 2,
+    1, 1, 1, 2, 5, 5, 6, 7, 3, 3, 2, 5, 7, 8, 8, 14, 13, 8, 8, 8, 8, 6, 6, 6, 6, 6, 6, 6,
+    6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 15, 14,
+    15, 18, 17, 16, 15, 14, 16, 15, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4,
+    7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 4, 4, 8, 8, 8, 8, 15, 14, 15, 18, 17, 16,
+    15, 14, 14, 13, 13, 15, 14, 13, 13, 13, 13, 13, 8, 8, 8, 8, 6, 6, 6, 6, 6, 6, 6, 6,
     7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 15, 14, 15,
     18, 17, 16, 15, 14, 16, 15, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7,
     8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 4, 4, 8, 8, 8, 8, 15, 14, 15, 18, 17, 16, 15,
-    14, 14, 13, 13, 15, 14, 13, 13, 13, 13, 13, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 2,
-    2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 4, 4, 8, 8, 1, 4, 4, 8, 8, 6, 6, 6, 6, 6, 6, 6, 6,
+    14, 14, 13, 17, 16, 15, 14, 13, 13, 13, 13, 13, 8, 8, 8, 8, 6, 6, 6, 6, 6, 6, 6, 6,
     7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 15, 14, 15,
     18, 17, 16, 15, 14, 16, 15, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7,
     8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 4, 4, 8, 8, 8, 8, 15, 14, 15, 18, 17, 16, 15,
-    14, 14, 13, 17, 16, 15, 14, 13, 13, 13, 13, 13, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1,
-    1, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 4, 4, 8, 8, 1, 4, 4, 8, 8, 6, 6, 6, 6, 6, 6,
-    6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 15, 14,
-    15, 18, 17, 16, 15, 14, 16, 15, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4,
-    7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 4, 4, 8, 8, 8, 8, 15, 14, 15, 18, 17, 16,
-    15, 14, 14, 13, 13, 15, 14, 13, 13, 13, 13, 13, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1,
-    1, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 4, 4, 8, 8, 1, 4, 4, 8, 8, 6, 6, 6, 6, 6, 6,
-    6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 15, 14,
-    15, 18, 17, 16, 15, 14, 16, 15, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4,
-    7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 4, 4, 8, 8, 8, 8, 15, 14, 15, 18, 17, 16,
-    15, 14, 14, 13, 17, 16, 15, 14, 13, 13, 13, 13, 13, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1,
-    1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 4, 4, 8, 8, 1, 4, 4, 8, 8, 6, 6, 6, 6, 6,
-    6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 15,
-    14, 15, 18, 17, 16, 15, 14, 16, 15, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2,
-    3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 4, 4, 8, 8, 8, 8, 15, 14, 15, 18, 17,
-    16, 15, 14, 14, 13, 13, 15, 14, 13, 13, 13, 13, 13, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1,
-    1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 4, 4, 8, 8, 1, 4, 4, 8, 8, 6, 6, 6, 6, 6,
-    6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 15,
-    14, 15, 18, 17, 16, 15, 14, 16, 15, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2,
-    3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 4, 4, 8, 8, 8, 8, 15, 14, 15, 18, 17,
-    16, 15, 14, 14, 13, 13, 13, 13, 13, 20, 19, 18, 17, 16, 19, 18, 17, 16, 15, 14, 13,
-    12, 11, 10, 9, 8, 7, 6, 5, 4, 3, 2, 1, 0, 1, 0, 1, 0,
+    14, 14, 13, 13, 15, 14, 13, 13, 13, 13, 13, 8, 8, 8, 8, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7,
+    7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 15, 14, 15, 18, 17,
+    16, 15, 14, 16, 15, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8,
+    8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 4, 4, 8, 8, 8, 8, 15, 14, 15, 18, 17, 16, 15, 14, 14,
+    13, 17, 16, 15, 14, 13, 13, 13, 13, 13, 8, 8, 8, 8, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7,
+    7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 15, 14, 15, 18, 17,
+    16, 15, 14, 16, 15, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8,
+    8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 4, 4, 8, 8, 8, 8, 15, 14, 15, 18, 17, 16, 15, 14, 14,
+    13, 13, 15, 14, 13, 13, 13, 13, 13, 8, 8, 8, 8, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7,
+    7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 3, 6, 15, 14, 15, 18, 17, 16,
+    15, 14, 16, 15, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8,
+    8, 8, 8, 8, 1, 2, 2, 3, 6, 4, 4, 8, 8, 8, 8, 15, 14, 15, 18, 17, 16, 15, 14, 14, 13,
+    15, 15, 15, 15, 20, 19, 18, 17, 16, 19, 18, 17, 16, 15, 14, 13, 12, 11, 10, 9, 8, 7,
+    6, 5, 4, 3, 2, 1, 0, 1, 0, 1, 0,
 ];
-pub static KKT_HESS_POS: [u32; 2840usize] = [
-    6799, 6796, 6795, 884, 879, 6832, 6865, 6959, 7261, 6866, 7014, 7320, 870, 852, 862,
-    6963, 7018, 7269, 7328, 697, 739, 709, 708, 707, 706, 705, 704, 703, 702, 701, 700,
-    699, 698, 6740, 6767, 6797, 7972, 6735, 6738, 6731, 6732, 7105, 7201, 6714, 6768,
-    6798, 7973, 6762, 6765, 6758, 6759, 7106, 7202, 6741, 6799, 7974, 6787, 6790, 6783,
-    6784, 7107, 7203, 6769, 7979, 7966, 7969, 7962, 7963, 7975, 7976, 7948, 438, 600,
-    434, 435, 7058, 7154, 421, 420, 404, 405, 406, 407, 408, 409, 410, 411, 545, 491,
-    436, 437, 603, 596, 597, 7061, 7157, 583, 582, 566, 567, 568, 569, 570, 571, 572,
-    573, 602, 601, 598, 599, 244, 289, 7054, 7150, 232, 231, 217, 218, 219, 220, 221,
-    222, 223, 224, 541, 487, 335, 382, 290, 7055, 7151, 277, 276, 262, 263, 264, 265,
-    266, 267, 268, 269, 542, 488, 336, 383, 7114, 7050, 7049, 7039, 7040, 7041, 7042,
-    7043, 7044, 7045, 7046, 7037, 7060, 7059, 7056, 7057, 7211, 7146, 7145, 7135, 7136,
-    7137, 7138, 7139, 7140, 7141, 7142, 7133, 7156, 7155, 7152, 7153, 72, 68, 54, 503,
-    449, 297, 344, 547, 546, 543, 544, 492, 489, 490, 337, 384, 385, 6740, 6767, 6797,
-    7972, 6737, 6736, 6733, 6734, 7415, 7515, 6726, 6768, 6798, 7973, 6764, 6763, 6760,
-    6761, 7416, 7516, 6753, 6799, 7974, 6789, 6788, 6785, 6786, 7417, 7517, 6778, 7979,
-    7968, 7967, 7964, 7965, 7977, 7978, 7957, 547, 546, 543, 544, 7370, 7470, 536, 535,
-    525, 526, 527, 528, 529, 530, 531, 532, 545, 602, 541, 542, 492, 489, 490, 7369,
-    7469, 482, 481, 471, 472, 473, 474, 475, 476, 477, 478, 491, 601, 487, 488, 337, 384,
-    7366, 7466, 330, 329, 319, 320, 321, 322, 323, 324, 325, 326, 436, 598, 335, 336,
-    385, 7367, 7467, 377, 376, 366, 367, 368, 369, 370, 371, 372, 373, 437, 599, 382,
-    383, 7428, 7360, 7359, 7349, 7350, 7351, 7352, 7353, 7354, 7355, 7356, 7347, 7368,
-    7371, 7364, 7365, 7529, 7460, 7459, 7449, 7450, 7451, 7452, 7453, 7454, 7455, 7456,
-    7447, 7468, 7471, 7464, 7465, 169, 165, 157, 431, 593, 241, 286, 438, 600, 434, 435,
-    603, 596, 597, 244, 289, 290, 6889, 6883, 6886, 888, 892, 6605, 6646, 6601, 6603,
-    6647, 6645, 6643, 848, 834, 866, 6396, 6564, 6507, 6451, 5745, 5787, 5757, 5756,
-    5755, 5754, 5753, 5752, 5751, 5750, 5749, 5748, 5747, 5746, 6832, 6865, 6887, 6906,
-    6959, 7013, 7108, 7204, 7620, 7723, 6800, 6866, 6888, 6907, 6960, 7014, 7109, 7205,
-    7621, 7724, 6833, 6889, 6908, 6961, 7015, 7110, 7206, 7622, 7725, 6867, 6909, 6962,
-    7016, 7111, 7207, 7623, 7726, 6890, 6963, 7017, 7112, 7208, 7624, 7727, 6944, 6943,
-    6927, 6928, 6929, 6930, 6931, 6932, 6933, 6934, 7265, 7323, 7422, 7522, 7018, 7113,
-    7209, 7625, 7728, 6998, 6997, 6981, 6982, 6983, 6984, 6985, 6986, 6987, 6988, 7266,
-    7324, 7423, 7523, 7114, 7210, 7626, 7729, 7093, 7092, 7078, 7079, 7080, 7081, 7082,
-    7083, 7084, 7085, 7267, 7325, 7424, 7524, 7211, 7627, 7730, 7189, 7188, 7174, 7175,
-    7176, 7177, 7178, 7179, 7180, 7181, 7268, 7326, 7425, 7525, 7632, 7560, 7559, 7549,
-    7550, 7551, 7552, 7553, 7554, 7555, 7556, 7547, 7628, 7629, 7630, 7631, 7736, 7663,
-    7662, 7652, 7653, 7654, 7655, 7656, 7657, 7658, 7659, 7650, 7731, 7732, 7733, 7734,
-    666, 662, 648, 7221, 7279, 7378, 7478, 7269, 7327, 7426, 7526, 7328, 7427, 7527,
-    7428, 7528, 7529, 6832, 6865, 6887, 6906, 7261, 7319, 7418, 7518, 7827, 7932, 6825,
-    6866, 6888, 6907, 7262, 7320, 7419, 7519, 7828, 7933, 6858, 6889, 6908, 7263, 7321,
-    7420, 7520, 7829, 7934, 6876, 6909, 7264, 7322, 7421, 7521, 7830, 7935, 6899, 7269,
-    7327, 7426, 7526, 7835, 7940, 7255, 7254, 7244, 7245, 7246, 7247, 7248, 7249, 7250,
-    7251, 7265, 7266, 7267, 7268, 7328, 7427, 7527, 7836, 7941, 7313, 7312, 7302, 7303,
-    7304, 7305, 7306, 7307, 7308, 7309, 7323, 7324, 7325, 7326, 7428, 7528, 7837, 7942,
-    7410, 7409, 7399, 7400, 7401, 7402, 7403, 7404, 7405, 7406, 7422, 7423, 7424, 7425,
-    7529, 7838, 7943, 7510, 7509, 7499, 7500, 7501, 7502, 7503, 7504, 7505, 7506, 7522,
-    7523, 7524, 7525, 7841, 7767, 7766, 7756, 7757, 7758, 7759, 7760, 7761, 7762, 7763,
-    7754, 7831, 7832, 7833, 7834, 7947, 7872, 7871, 7861, 7862, 7863, 7864, 7865, 7866,
-    7867, 7868, 7859, 7936, 7937, 7938, 7939, 801, 797, 789, 6955, 7009, 7102, 7198,
-    6963, 7017, 7112, 7208, 7018, 7113, 7209, 7114, 7210, 7211, 6677, 6651, 6712, 6709,
-    6713, 5443, 5481, 5561, 5678, 5482, 5739, 5620, 921, 903, 844, 5564, 5744, 5683,
-    5623, 4783, 4825, 4795, 4794, 4793, 4792, 4791, 4790, 4789, 4788, 4787, 4786, 4785,
-    4784, 6605, 6646, 6675, 6702, 6601, 6604, 7616, 7719, 6599, 6600, 6594, 6647, 6676,
-    6703, 6642, 6645, 7617, 7720, 6640, 6641, 6635, 6677, 6704, 6671, 6674, 7618, 7721,
-    6669, 6670, 6664, 6705, 6698, 6701, 7619, 7722, 6696, 6697, 6691, 6396, 6561, 7612,
-    7715, 6394, 6395, 6389, 6388, 6372, 6373, 6374, 6375, 6376, 6377, 6378, 6379, 6505,
-    6450, 7819, 7924, 6564, 7615, 7718, 6559, 6560, 6554, 6553, 6537, 6538, 6539, 6540,
-    6541, 6542, 6543, 6544, 6563, 6562, 7822, 7927, 7632, 7735, 7610, 7611, 7605, 7604,
-    7590, 7591, 7592, 7593, 7594, 7595, 7596, 7597, 7614, 7613, 7839, 7944, 7736, 7713,
-    7714, 7708, 7707, 7693, 7694, 7695, 7696, 7697, 7698, 7699, 7700, 7717, 7716, 7840,
-    7945, 6248, 6244, 6243, 6233, 6234, 6235, 6236, 6237, 6238, 6239, 6240, 6231, 6503,
-    6448, 7817, 7922, 6342, 6337, 6336, 6326, 6327, 6328, 6329, 6330, 6331, 6332, 6333,
-    6324, 6504, 6449, 7818, 7923, 6125, 6121, 6107, 6500, 6445, 7814, 7919, 6507, 6506,
-    7821, 7926, 6451, 7820, 7925, 7841, 7946, 7947, 6605, 6646, 6675, 6702, 6603, 6602,
-    7823, 7928, 6592, 6593, 6587, 6647, 6676, 6703, 6644, 6643, 7824, 7929, 6633, 6634,
-    6628, 6677, 6704, 6673, 6672, 7825, 7930, 6662, 6663, 6657, 6705, 6700, 6699, 7826,
-    7931, 6689, 6690, 6684, 6507, 6506, 7821, 7926, 6490, 6491, 6485, 6484, 6474, 6475,
-    6476, 6477, 6478, 6479, 6480, 6481, 6505, 6563, 7614, 7717, 6451, 7820, 7925, 6435,
-    6436, 6430, 6429, 6419, 6420, 6421, 6422, 6423, 6424, 6425, 6426, 6450, 6562, 7613,
-    7716, 7841, 7946, 7806, 7807, 7801, 7800, 7790, 7791, 7792, 7793, 7794, 7795, 7796,
-    7797, 7819, 7822, 7839, 7840, 7947, 7911, 7912, 7906, 7905, 7895, 7896, 7897, 7898,
-    7899, 7900, 7901, 7902, 7924, 7927, 7944, 7945, 5970, 5966, 5965, 5955, 5956, 5957,
-    5958, 5959, 5960, 5961, 5962, 5953, 6354, 6519, 7572, 7675, 6062, 6057, 6056, 6046,
-    6047, 6048, 6049, 6050, 6051, 6052, 6053, 6044, 6355, 6520, 7573, 7676, 5849, 5845,
-    5837, 6351, 6516, 7569, 7672, 6396, 6561, 7612, 7715, 6564, 7615, 7718, 7632, 7735,
-    7736, 5405, 5385, 5386, 948, 949, 4448, 4485, 4598, 4715, 4486, 4776, 4657, 929, 934,
-    917, 4602, 4782, 4721, 4661, 3814, 3856, 3826, 3825, 3824, 3823, 3822, 3821, 3820,
-    3819, 3818, 3817, 3816, 3815, 5443, 5481, 5442, 5504, 5561, 5738, 6205, 6298, 5440,
-    5441, 5435, 5482, 5480, 5505, 5562, 5739, 6206, 6299, 5478, 5479, 5473, 5405, 5503,
-    5560, 5737, 6204, 6297, 5403, 5404, 5398, 5506, 5563, 5740, 6207, 6300, 5501, 5502,
-    5496, 5564, 5741, 6208, 6301, 5558, 5559, 5553, 5552, 5536, 5537, 5538, 5539, 5540,
-    5541, 5542, 5543, 5681, 5622, 5932, 6023, 5744, 6211, 6304, 5735, 5736, 5730, 5729,
-    5713, 5714, 5715, 5716, 5717, 5718, 5719, 5720, 5743, 5742, 5935, 6026, 6248, 6341,
-    6202, 6203, 6197, 6196, 6182, 6183, 6184, 6185, 6186, 6187, 6188, 6189, 6210, 6209,
-    6212, 6213, 6342, 6295, 6296, 6290, 6289, 6275, 6276, 6277, 6278, 6279, 6280, 6281,
-    6282, 6303, 6302, 6305, 6306, 5286, 5282, 5281, 5271, 5272, 5273, 5274, 5275, 5276,
-    5277, 5278, 5269, 5675, 5616, 5926, 6017, 5380, 5375, 5374, 5364, 5365, 5366, 5367,
-    5368, 5369, 5370, 5371, 5362, 5676, 5617, 5927, 6018, 5163, 5159, 5145, 5672, 5613,
-    5923, 6014, 5683, 5682, 5934, 6025, 5623, 5933, 6024, 5970, 6061, 6062, 5443, 5481,
-    5442, 5504, 5678, 5619, 5929, 6020, 5433, 5434, 5428, 5482, 5480, 5505, 5679, 5620,
-    5930, 6021, 5471, 5472, 5466, 5405, 5503, 5677, 5618, 5928, 6019, 5396, 5397, 5391,
-    5506, 5680, 5621, 5931, 6022, 5494, 5495, 5489, 5683, 5682, 5934, 6025, 5662, 5663,
-    5657, 5656, 5646, 5647, 5648, 5649, 5650, 5651, 5652, 5653, 5681, 5743, 6210, 6303,
-    5623, 5933, 6024, 5603, 5604, 5598, 5597, 5587, 5588, 5589, 5590, 5591, 5592, 5593,
-    5594, 5622, 5742, 6209, 6302, 5970, 6061, 5915, 5916, 5910, 5909, 5899, 5900, 5901,
-    5902, 5903, 5904, 5905, 5906, 5932, 5935, 6212, 6305, 6062, 6006, 6007, 6001, 6000,
-    5990, 5991, 5992, 5993, 5994, 5995, 5996, 5997, 6023, 6026, 6213, 6306, 5008, 5004,
-    5003, 4993, 4994, 4995, 4996, 4997, 4998, 4999, 5000, 4991, 5518, 5695, 6164, 6257,
-    5100, 5095, 5094, 5084, 5085, 5086, 5087, 5088, 5089, 5090, 5091, 5082, 5519, 5696,
-    6165, 6258, 4887, 4883, 4875, 5515, 5692, 6161, 6254, 5564, 5741, 6208, 6301, 5744,
-    6211, 6304, 6248, 6341, 6342, 4512, 4490, 4543, 4540, 4544, 3512, 3550, 3630, 3747,
-    3551, 3808, 3689, 974, 956, 925, 3633, 3813, 3752, 3692, 2852, 2894, 2864, 2863,
-    2862, 2861, 2860, 2859, 2858, 2857, 2856, 2855, 2854, 2853, 4448, 4485, 4510, 4533,
-    4598, 4775, 5242, 5335, 4446, 4447, 4441, 4486, 4511, 4534, 4599, 4776, 5243, 5336,
-    4483, 4484, 4478, 4512, 4535, 4600, 4777, 5244, 5337, 4508, 4509, 4503, 4536, 4601,
-    4778, 5245, 5338, 4531, 4532, 4526, 4602, 4779, 5246, 5339, 4596, 4597, 4591, 4590,
-    4574, 4575, 4576, 4577, 4578, 4579, 4580, 4581, 4719, 4660, 4970, 5061, 4782, 5249,
-    5342, 4773, 4774, 4768, 4767, 4751, 4752, 4753, 4754, 4755, 4756, 4757, 4758, 4781,
-    4780, 4973, 5064, 5286, 5379, 5240, 5241, 5235, 5234, 5220, 5221, 5222, 5223, 5224,
-    5225, 5226, 5227, 5248, 5247, 5250, 5251, 5380, 5333, 5334, 5328, 5327, 5313, 5314,
-    5315, 5316, 5317, 5318, 5319, 5320, 5341, 5340, 5343, 5344, 4317, 4313, 4312, 4302,
-    4303, 4304, 4305, 4306, 4307, 4308, 4309, 4300, 4713, 4654, 4964, 5055, 4411, 4406,
-    4405, 4395, 4396, 4397, 4398, 4399, 4400, 4401, 4402, 4393, 4714, 4655, 4965, 5056,
-    4194, 4190, 4176, 4710, 4651, 4961, 5052, 4721, 4720, 4972, 5063, 4661, 4971, 5062,
-    5008, 5099, 5100, 4448, 4485, 4510, 4533, 4715, 4656, 4966, 5057, 4439, 4440, 4434,
-    4486, 4511, 4534, 4716, 4657, 4967, 5058, 4476, 4477, 4471, 4512, 4535, 4717, 4658,
-    4968, 5059, 4501, 4502, 4496, 4536, 4718, 4659, 4969, 5060, 4524, 4525, 4519, 4721,
-    4720, 4972, 5063, 4700, 4701, 4695, 4694, 4684, 4685, 4686, 4687, 4688, 4689, 4690,
-    4691, 4719, 4781, 5248, 5341, 4661, 4971, 5062, 4641, 4642, 4636, 4635, 4625, 4626,
-    4627, 4628, 4629, 4630, 4631, 4632, 4660, 4780, 5247, 5340, 5008, 5099, 4953, 4954,
-    4948, 4947, 4937, 4938, 4939, 4940, 4941, 4942, 4943, 4944, 4970, 4973, 5250, 5343,
-    5100, 5044, 5045, 5039, 5038, 5028, 5029, 5030, 5031, 5032, 5033, 5034, 5035, 5061,
-    5064, 5251, 5344, 4039, 4035, 4034, 4024, 4025, 4026, 4027, 4028, 4029, 4030, 4031,
-    4022, 4556, 4733, 5202, 5295, 4131, 4126, 4125, 4115, 4116, 4117, 4118, 4119, 4120,
-    4121, 4122, 4113, 4557, 4734, 5203, 5296, 3918, 3914, 3906, 4553, 4730, 5199, 5292,
-    4602, 4779, 5246, 5339, 4782, 5249, 5342, 5286, 5379, 5380, 3474, 3454, 3455, 1001,
-    1002, 2517, 2554, 2667, 2784, 2555, 2845, 2726, 982, 987, 970, 2671, 2851, 2790,
-    2730, 1883, 1925, 1895, 1894, 1893, 1892, 1891, 1890, 1889, 1888, 1887, 1886, 1885,
-    1884, 3512, 3550, 3511, 3573, 3630, 3807, 4274, 4367, 3509, 3510, 3504, 3551, 3549,
-    3574, 3631, 3808, 4275, 4368, 3547, 3548, 3542, 3474, 3572, 3629, 3806, 4273, 4366,
-    3472, 3473, 3467, 3575, 3632, 3809, 4276, 4369, 3570, 3571, 3565, 3633, 3810, 4277,
-    4370, 3627, 3628, 3622, 3621, 3605, 3606, 3607, 3608, 3609, 3610, 3611, 3612, 3750,
-    3691, 4001, 4092, 3813, 4280, 4373, 3804, 3805, 3799, 3798, 3782, 3783, 3784, 3785,
-    3786, 3787, 3788, 3789, 3812, 3811, 4004, 4095, 4317, 4410, 4271, 4272, 4266, 4265,
-    4251, 4252, 4253, 4254, 4255, 4256, 4257, 4258, 4279, 4278, 4281, 4282, 4411, 4364,
-    4365, 4359, 4358, 4344, 4345, 4346, 4347, 4348, 4349, 4350, 4351, 4372, 4371, 4374,
-    4375, 3355, 3351, 3350, 3340, 3341, 3342, 3343, 3344, 3345, 3346, 3347, 3338, 3744,
-    3685, 3995, 4086, 3449, 3444, 3443, 3433, 3434, 3435, 3436, 3437, 3438, 3439, 3440,
-    3431, 3745, 3686, 3996, 4087, 3232, 3228, 3214, 3741, 3682, 3992, 4083, 3752, 3751,
-    4003, 4094, 3692, 4002, 4093, 4039, 4130, 4131, 3512, 3550, 3511, 3573, 3747, 3688,
-    3998, 4089, 3502, 3503, 3497, 3551, 3549, 3574, 3748, 3689, 3999, 4090, 3540, 3541,
-    3535, 3474, 3572, 3746, 3687, 3997, 4088, 3465, 3466, 3460, 3575, 3749, 3690, 4000,
-    4091, 3563, 3564, 3558, 3752, 3751, 4003, 4094, 3731, 3732, 3726, 3725, 3715, 3716,
-    3717, 3718, 3719, 3720, 3721, 3722, 3750, 3812, 4279, 4372, 3692, 4002, 4093, 3672,
-    3673, 3667, 3666, 3656, 3657, 3658, 3659, 3660, 3661, 3662, 3663, 3691, 3811, 4278,
-    4371, 4039, 4130, 3984, 3985, 3979, 3978, 3968, 3969, 3970, 3971, 3972, 3973, 3974,
-    3975, 4001, 4004, 4281, 4374, 4131, 4075, 4076, 4070, 4069, 4059, 4060, 4061, 4062,
-    4063, 4064, 4065, 4066, 4092, 4095, 4282, 4375, 3077, 3073, 3072, 3062, 3063, 3064,
-    3065, 3066, 3067, 3068, 3069, 3060, 3587, 3764, 4233, 4326, 3169, 3164, 3163, 3153,
-    3154, 3155, 3156, 3157, 3158, 3159, 3160, 3151, 3588, 3765, 4234, 4327, 2956, 2952,
-    2944, 3584, 3761, 4230, 4323, 3633, 3810, 4277, 4370, 3813, 4280, 4373, 4317, 4410,
-    4411, 2581, 2559, 2612, 2609, 2613, 1581, 1619, 1699, 1816, 1620, 1877, 1758, 1087,
-    1009, 978, 1702, 1882, 1821, 1761, 1147, 1189, 1159, 1158, 1157, 1156, 1155, 1154,
-    1153, 1152, 1151, 1150, 1149, 1148, 2517, 2554, 2579, 2602, 2667, 2844, 3311, 3404,
-    2515, 2516, 2510, 2555, 2580, 2603, 2668, 2845, 3312, 3405, 2552, 2553, 2547, 2581,
-    2604, 2669, 2846, 3313, 3406, 2577, 2578, 2572, 2605, 2670, 2847, 3314, 3407, 2600,
-    2601, 2595, 2671, 2848, 3315, 3408, 2665, 2666, 2660, 2659, 2643, 2644, 2645, 2646,
-    2647, 2648, 2649, 2650, 2788, 2729, 3039, 3130, 2851, 3318, 3411, 2842, 2843, 2837,
-    2836, 2820, 2821, 2822, 2823, 2824, 2825, 2826, 2827, 2850, 2849, 3042, 3133, 3355,
-    3448, 3309, 3310, 3304, 3303, 3289, 3290, 3291, 3292, 3293, 3294, 3295, 3296, 3317,
-    3316, 3319, 3320, 3449, 3402, 3403, 3397, 3396, 3382, 3383, 3384, 3385, 3386, 3387,
-    3388, 3389, 3410, 3409, 3412, 3413, 2386, 2382, 2381, 2371, 2372, 2373, 2374, 2375,
-    2376, 2377, 2378, 2369, 2782, 2723, 3033, 3124, 2480, 2475, 2474, 2464, 2465, 2466,
-    2467, 2468, 2469, 2470, 2471, 2462, 2783, 2724, 3034, 3125, 2263, 2259, 2245, 2779,
-    2720, 3030, 3121, 2790, 2789, 3041, 3132, 2730, 3040, 3131, 3077, 3168, 3169, 2517,
-    2554, 2579, 2602, 2784, 2725, 3035, 3126, 2508, 2509, 2503, 2555, 2580, 2603, 2785,
-    2726, 3036, 3127, 2545, 2546, 2540, 2581, 2604, 2786, 2727, 3037, 3128, 2570, 2571,
-    2565, 2605, 2787, 2728, 3038, 3129, 2593, 2594, 2588, 2790, 2789, 3041, 3132, 2769,
-    2770, 2764, 2763, 2753, 2754, 2755, 2756, 2757, 2758, 2759, 2760, 2788, 2850, 3317,
-    3410, 2730, 3040, 3131, 2710, 2711, 2705, 2704, 2694, 2695, 2696, 2697, 2698, 2699,
-    2700, 2701, 2729, 2849, 3316, 3409, 3077, 3168, 3022, 3023, 3017, 3016, 3006, 3007,
-    3008, 3009, 3010, 3011, 3012, 3013, 3039, 3042, 3319, 3412, 3169, 3113, 3114, 3108,
-    3107, 3097, 3098, 3099, 3100, 3101, 3102, 3103, 3104, 3130, 3133, 3320, 3413, 2108,
-    2104, 2103, 2093, 2094, 2095, 2096, 2097, 2098, 2099, 2100, 2091, 2625, 2802, 3271,
-    3364, 2200, 2195, 2194, 2184, 2185, 2186, 2187, 2188, 2189, 2190, 2191, 2182, 2626,
-    2803, 3272, 3365, 1987, 1983, 1975, 2622, 2799, 3268, 3361, 2671, 2848, 3315, 3408,
-    2851, 3318, 3411, 3355, 3448, 3449, 1543, 1522, 1521, 1102, 1099, 1146, 1145, 1128,
-    1130, 1127, 1110, 1124, 1091, 1077, 1083, 1022, 1025, 1033, 1072, 1019, 1030, 1045,
-    1044, 1043, 1042, 1041, 1040, 1039, 1038, 1037, 1036, 1035, 1034, 1581, 1619, 1580,
-    1642, 1699, 1876, 2343, 2436, 1579, 1578, 1573, 1620, 1618, 1643, 1700, 1877, 2344,
-    2437, 1617, 1616, 1611, 1543, 1641, 1698, 1875, 2342, 2435, 1542, 1541, 1536, 1644,
-    1701, 1878, 2345, 2438, 1640, 1639, 1634, 1702, 1879, 2346, 2439, 1697, 1696, 1691,
-    1690, 1674, 1675, 1676, 1677, 1678, 1679, 1680, 1681, 1819, 1760, 2070, 2161, 1882,
-    2349, 2442, 1874, 1873, 1868, 1867, 1851, 1852, 1853, 1854, 1855, 1856, 1857, 1858,
-    1881, 1880, 2073, 2164, 2386, 2479, 2341, 2340, 2335, 2334, 2320, 2321, 2322, 2323,
-    2324, 2325, 2326, 2327, 2348, 2347, 2350, 2351, 2480, 2434, 2433, 2428, 2427, 2413,
-    2414, 2415, 2416, 2417, 2418, 2419, 2420, 2441, 2440, 2443, 2444, 1518, 1514, 1513,
-    1503, 1504, 1505, 1506, 1507, 1508, 1509, 1510, 1501, 1814, 1755, 2065, 2156, 1482,
-    1478, 1477, 1467, 1468, 1469, 1470, 1471, 1472, 1473, 1474, 1465, 1813, 1754, 2064,
-    2155, 1416, 1412, 1398, 1810, 1751, 2061, 2152, 1821, 1820, 2072, 2163, 1761, 2071,
-    2162, 2108, 2199, 2200, 1581, 1619, 1580, 1642, 1816, 1757, 2067, 2158, 1572, 1571,
-    1566, 1620, 1618, 1643, 1817, 1758, 2068, 2159, 1610, 1609, 1604, 1543, 1641, 1815,
-    1756, 2066, 2157, 1535, 1534, 1529, 1644, 1818, 1759, 2069, 2160, 1633, 1632, 1627,
-    1821, 1820, 2072, 2163, 1801, 1800, 1795, 1794, 1784, 1785, 1786, 1787, 1788, 1789,
-    1790, 1791, 1819, 1881, 2348, 2441, 1761, 2071, 2162, 1742, 1741, 1736, 1735, 1725,
-    1726, 1727, 1728, 1729, 1730, 1731, 1732, 1760, 1880, 2347, 2440, 2108, 2199, 2054,
-    2053, 2048, 2047, 2037, 2038, 2039, 2040, 2041, 2042, 2043, 2044, 2070, 2073, 2350,
-    2443, 2200, 2145, 2144, 2139, 2138, 2128, 2129, 2130, 2131, 2132, 2133, 2134, 2135,
-    2161, 2164, 2351, 2444, 1353, 1349, 1348, 1338, 1339, 1340, 1341, 1342, 1343, 1344,
-    1345, 1336, 1657, 1834, 2303, 2396, 1317, 1313, 1312, 1302, 1303, 1304, 1305, 1306,
-    1307, 1308, 1309, 1300, 1656, 1833, 2302, 2395, 1251, 1247, 1239, 1653, 1830, 2299,
-    2392, 1702, 1879, 2346, 2439, 1882, 2349, 2442, 2386, 2479, 2480,
+pub static KKT_HESS_POS: [u32; 3032usize] = [
+    7094, 7207, 7352, 7502, 7660, 7818, 7128, 7256, 7408, 7600, 7720, 7920, 7159, 7156,
+    7155, 940, 935, 7208, 7257, 7353, 7505, 7661, 7821, 7258, 7410, 7603, 7722, 7923,
+    880, 862, 872, 7357, 7509, 7414, 7607, 7511, 7609, 7669, 7829, 7730, 7931, 7831,
+    7933, 602, 608, 883, 910, 913, 918, 891, 890, 889, 888, 887, 886, 885, 884, 7094,
+    7127, 7157, 8380, 7082, 7085, 7078, 7079, 7502, 7599, 7062, 7128, 7158, 8381, 7115,
+    7118, 7111, 7112, 7503, 7600, 7095, 7159, 8382, 7147, 7150, 7143, 7144, 7504, 7601,
+    7129, 8387, 8374, 8377, 8370, 8371, 8383, 8384, 8356, 436, 598, 432, 433, 7454, 7551,
+    419, 418, 402, 403, 404, 405, 406, 407, 408, 409, 543, 489, 434, 435, 601, 594, 595,
+    7457, 7554, 581, 580, 564, 565, 566, 567, 568, 569, 570, 571, 600, 599, 596, 597,
+    242, 287, 7450, 7547, 230, 229, 215, 216, 217, 218, 219, 220, 221, 222, 539, 485,
+    333, 380, 288, 7451, 7548, 275, 274, 260, 261, 262, 263, 264, 265, 266, 267, 540,
+    486, 334, 381, 7511, 7446, 7445, 7435, 7436, 7437, 7438, 7439, 7440, 7441, 7442,
+    7433, 7456, 7455, 7452, 7453, 7609, 7543, 7542, 7532, 7533, 7534, 7535, 7536, 7537,
+    7538, 7539, 7530, 7553, 7552, 7549, 7550, 72, 68, 54, 501, 447, 295, 342, 545, 544,
+    541, 542, 490, 487, 488, 335, 382, 383, 7094, 7127, 7157, 8380, 7084, 7083, 7080,
+    7081, 7818, 7919, 7073, 7128, 7158, 8381, 7117, 7116, 7113, 7114, 7819, 7920, 7106,
+    7159, 8382, 7149, 7148, 7145, 7146, 7820, 7921, 7138, 8387, 8376, 8375, 8372, 8373,
+    8385, 8386, 8365, 545, 544, 541, 542, 7772, 7873, 534, 533, 523, 524, 525, 526, 527,
+    528, 529, 530, 543, 600, 539, 540, 490, 487, 488, 7771, 7872, 480, 479, 469, 470,
+    471, 472, 473, 474, 475, 476, 489, 599, 485, 486, 335, 382, 7768, 7869, 328, 327,
+    317, 318, 319, 320, 321, 322, 323, 324, 434, 596, 333, 334, 383, 7769, 7870, 375,
+    374, 364, 365, 366, 367, 368, 369, 370, 371, 435, 597, 380, 381, 7831, 7762, 7761,
+    7751, 7752, 7753, 7754, 7755, 7756, 7757, 7758, 7749, 7770, 7773, 7766, 7767, 7933,
+    7863, 7862, 7852, 7853, 7854, 7855, 7856, 7857, 7858, 7859, 7850, 7871, 7874, 7867,
+    7868, 167, 163, 155, 429, 591, 239, 284, 436, 598, 432, 433, 601, 594, 595, 242, 287,
+    288, 7208, 7206, 7204, 8025, 7205, 8234, 7258, 7255, 7254, 8130, 7253, 8341, 7281,
+    7275, 7278, 944, 948, 6938, 6994, 6934, 8021, 6936, 8230, 6995, 6993, 8126, 6991,
+    8337, 858, 800, 876, 6711, 8017, 6882, 8124, 8037, 8142, 6824, 8228, 6767, 8333,
+    8248, 8355, 952, 958, 803, 830, 833, 836, 811, 810, 809, 808, 807, 806, 805, 804,
+    7208, 7257, 7279, 7298, 7353, 7409, 7505, 7602, 8025, 8129, 7166, 7258, 7280, 7299,
+    7354, 7410, 7506, 7603, 8026, 8130, 7215, 7281, 7300, 7355, 7411, 7507, 7604, 8027,
+    8131, 7259, 7301, 7356, 7412, 7508, 7605, 8028, 8132, 7282, 7357, 7413, 7509, 7606,
+    8029, 8133, 7339, 7338, 7322, 7323, 7324, 7325, 7326, 7327, 7328, 7329, 7665, 7725,
+    7825, 7926, 7414, 7510, 7607, 8030, 8134, 7395, 7394, 7378, 7379, 7380, 7381, 7382,
+    7383, 7384, 7385, 7666, 7726, 7826, 7927, 7511, 7608, 8031, 8135, 7490, 7489, 7475,
+    7476, 7477, 7478, 7479, 7480, 7481, 7482, 7667, 7727, 7827, 7928, 7609, 8032, 8136,
+    7587, 7586, 7572, 7573, 7574, 7575, 7576, 7577, 7578, 7579, 7668, 7728, 7828, 7929,
+    8037, 7964, 7963, 7953, 7954, 7955, 7956, 7957, 7958, 7959, 7960, 7951, 8033, 8034,
+    8035, 8036, 8142, 8068, 8067, 8057, 8058, 8059, 8060, 8061, 8062, 8063, 8064, 8055,
+    8137, 8138, 8139, 8140, 676, 672, 658, 7622, 7682, 7781, 7882, 7669, 7729, 7829,
+    7930, 7730, 7830, 7931, 7831, 7932, 7933, 7208, 7257, 7279, 7298, 7661, 7721, 7821,
+    7922, 8234, 8340, 7175, 7258, 7280, 7299, 7662, 7722, 7822, 7923, 8235, 8341, 7224,
+    7281, 7300, 7663, 7723, 7823, 7924, 8236, 8342, 7268, 7301, 7664, 7724, 7824, 7925,
+    8237, 8343, 7291, 7669, 7729, 7829, 7930, 8242, 8348, 7654, 7653, 7643, 7644, 7645,
+    7646, 7647, 7648, 7649, 7650, 7665, 7666, 7667, 7668, 7730, 7830, 7931, 8243, 8349,
+    7714, 7713, 7703, 7704, 7705, 7706, 7707, 7708, 7709, 7710, 7725, 7726, 7727, 7728,
+    7831, 7932, 8244, 8350, 7813, 7812, 7802, 7803, 7804, 7805, 7806, 7807, 7808, 7809,
+    7825, 7826, 7827, 7828, 7933, 8245, 8351, 7914, 7913, 7903, 7904, 7905, 7906, 7907,
+    7908, 7909, 7910, 7926, 7927, 7928, 7929, 8248, 8173, 8172, 8162, 8163, 8164, 8165,
+    8166, 8167, 8168, 8169, 8160, 8238, 8239, 8240, 8241, 8355, 8279, 8278, 8268, 8269,
+    8270, 8271, 8272, 8273, 8274, 8275, 8266, 8344, 8345, 8346, 8347, 767, 763, 755,
+    7348, 7404, 7499, 7596, 7357, 7413, 7509, 7606, 7414, 7510, 7607, 7511, 7608, 7609,
+    6938, 6913, 6914, 6932, 6915, 6925, 6995, 6969, 6971, 6989, 6970, 6982, 7025, 6999,
+    7060, 7057, 7061, 5778, 5831, 5912, 6518, 6031, 6240, 5832, 6093, 6613, 5972, 6333,
+    1045, 971, 854, 5915, 6521, 6098, 6618, 6561, 6656, 6036, 6245, 5975, 6336, 6281,
+    6374, 1024, 1030, 974, 1001, 1004, 1007, 982, 981, 980, 979, 978, 977, 976, 975,
+    6938, 6994, 7023, 7050, 6934, 6937, 8021, 8125, 6932, 6933, 6927, 6995, 7024, 7051,
+    6990, 6993, 8022, 8126, 6988, 6989, 6983, 7025, 7052, 7019, 7022, 8023, 8127, 7017,
+    7018, 7012, 7053, 7046, 7049, 8024, 8128, 7044, 7045, 7039, 6711, 6879, 8017, 8121,
+    6709, 6710, 6704, 6703, 6687, 6688, 6689, 6690, 6691, 6692, 6693, 6694, 6822, 6766,
+    8226, 8332, 6882, 8020, 8124, 6877, 6878, 6872, 6871, 6855, 6856, 6857, 6858, 6859,
+    6860, 6861, 6862, 6881, 6880, 8229, 8335, 8037, 8141, 8015, 8016, 8010, 8009, 7995,
+    7996, 7997, 7998, 7999, 8000, 8001, 8002, 8019, 8018, 8246, 8352, 8142, 8119, 8120,
+    8114, 8113, 8099, 8100, 8101, 8102, 8103, 8104, 8105, 8106, 8123, 8122, 8247, 8353,
+    6561, 6557, 6556, 6546, 6547, 6548, 6549, 6550, 6551, 6552, 6553, 6544, 6820, 6764,
+    8224, 8330, 6656, 6651, 6650, 6640, 6641, 6642, 6643, 6644, 6645, 6646, 6647, 6638,
+    6821, 6765, 8225, 8331, 6437, 6433, 6419, 6817, 6761, 8221, 8327, 6824, 6823, 8228,
+    8334, 6767, 8227, 8333, 8248, 8354, 8355, 6938, 6994, 7023, 7050, 6936, 6935, 8230,
+    8336, 6925, 6926, 6920, 6995, 7024, 7051, 6992, 6991, 8231, 8337, 6981, 6982, 6976,
+    7025, 7052, 7021, 7020, 8232, 8338, 7010, 7011, 7005, 7053, 7048, 7047, 8233, 8339,
+    7037, 7038, 7032, 6824, 6823, 8228, 8334, 6807, 6808, 6802, 6801, 6791, 6792, 6793,
+    6794, 6795, 6796, 6797, 6798, 6822, 6881, 8019, 8123, 6767, 8227, 8333, 6751, 6752,
+    6746, 6745, 6735, 6736, 6737, 6738, 6739, 6740, 6741, 6742, 6766, 6880, 8018, 8122,
+    8248, 8354, 8213, 8214, 8208, 8207, 8197, 8198, 8199, 8200, 8201, 8202, 8203, 8204,
+    8226, 8229, 8246, 8247, 8355, 8319, 8320, 8314, 8313, 8303, 8304, 8305, 8306, 8307,
+    8308, 8309, 8310, 8332, 8335, 8352, 8353, 6281, 6277, 6276, 6266, 6267, 6268, 6269,
+    6270, 6271, 6272, 6273, 6264, 6669, 6837, 7977, 8081, 6374, 6369, 6368, 6358, 6359,
+    6360, 6361, 6362, 6363, 6364, 6365, 6356, 6670, 6838, 7978, 8082, 6159, 6155, 6147,
+    6666, 6834, 7974, 8078, 6711, 6879, 8017, 8121, 6882, 8020, 8124, 8037, 8141, 8142,
+    5778, 5756, 5757, 5775, 5758, 5768, 5832, 5809, 5811, 5829, 5810, 5822, 5725, 5705,
+    5706, 1116, 1117, 4789, 4841, 4955, 5561, 5074, 5283, 4842, 5136, 5656, 5015, 5376,
+    1053, 1058, 1041, 4959, 5565, 5142, 5662, 5605, 5700, 5080, 5289, 5019, 5380, 5325,
+    5418, 1118, 1124, 1061, 1088, 1091, 1094, 1069, 1068, 1067, 1066, 1065, 1064, 1063,
+    1062, 5778, 5831, 5777, 5854, 5912, 6092, 6518, 6612, 5775, 5776, 5770, 5832, 5830,
+    5855, 5913, 6093, 6519, 6613, 5828, 5829, 5823, 5725, 5853, 5911, 6091, 6517, 6611,
+    5723, 5724, 5718, 5856, 5914, 6094, 6520, 6614, 5851, 5852, 5846, 5915, 6095, 6521,
+    6615, 5909, 5910, 5904, 5903, 5887, 5888, 5889, 5890, 5891, 5892, 5893, 5894, 6034,
+    5974, 6243, 6335, 6098, 6524, 6618, 6089, 6090, 6084, 6083, 6067, 6068, 6069, 6070,
+    6071, 6072, 6073, 6074, 6097, 6096, 6246, 6338, 6561, 6655, 6515, 6516, 6510, 6509,
+    6495, 6496, 6497, 6498, 6499, 6500, 6501, 6502, 6523, 6522, 6525, 6526, 6656, 6609,
+    6610, 6604, 6603, 6589, 6590, 6591, 6592, 6593, 6594, 6595, 6596, 6617, 6616, 6619,
+    6620, 5605, 5601, 5600, 5590, 5591, 5592, 5593, 5594, 5595, 5596, 5597, 5588, 6028,
+    5968, 6237, 6329, 5700, 5695, 5694, 5684, 5685, 5686, 5687, 5688, 5689, 5690, 5691,
+    5682, 6029, 5969, 6238, 6330, 5481, 5477, 5463, 6025, 5965, 6234, 6326, 6036, 6035,
+    6245, 6337, 5975, 6244, 6336, 6281, 6373, 6374, 5778, 5831, 5777, 5854, 6031, 5971,
+    6240, 6332, 5768, 5769, 5763, 5832, 5830, 5855, 6032, 5972, 6241, 6333, 5821, 5822,
+    5816, 5725, 5853, 6030, 5970, 6239, 6331, 5716, 5717, 5711, 5856, 6033, 5973, 6242,
+    6334, 5844, 5845, 5839, 6036, 6035, 6245, 6337, 6015, 6016, 6010, 6009, 5999, 6000,
+    6001, 6002, 6003, 6004, 6005, 6006, 6034, 6097, 6523, 6617, 5975, 6244, 6336, 5955,
+    5956, 5950, 5949, 5939, 5940, 5941, 5942, 5943, 5944, 5945, 5946, 5974, 6096, 6522,
+    6616, 6281, 6373, 6226, 6227, 6221, 6220, 6210, 6211, 6212, 6213, 6214, 6215, 6216,
+    6217, 6243, 6246, 6525, 6619, 6374, 6318, 6319, 6313, 6312, 6302, 6303, 6304, 6305,
+    6306, 6307, 6308, 6309, 6335, 6338, 6526, 6620, 5325, 5321, 5320, 5310, 5311, 5312,
+    5313, 5314, 5315, 5316, 5317, 5308, 5869, 6049, 6477, 6571, 5418, 5413, 5412, 5402,
+    5403, 5404, 5405, 5406, 5407, 5408, 5409, 5400, 5870, 6050, 6478, 6572, 5203, 5199,
+    5191, 5866, 6046, 6474, 6568, 5915, 6095, 6521, 6615, 6098, 6524, 6618, 6561, 6655,
+    6656, 4789, 4768, 4769, 4787, 4770, 4780, 4842, 4820, 4822, 4840, 4821, 4833, 4868,
+    4846, 4899, 4896, 4900, 3859, 3912, 3993, 4599, 4112, 4321, 3913, 4174, 4694, 4053,
+    4414, 1210, 1136, 1049, 3996, 4602, 4179, 4699, 4642, 4737, 4117, 4326, 4056, 4417,
+    4362, 4455, 1189, 1195, 1139, 1166, 1169, 1172, 1147, 1146, 1145, 1144, 1143, 1142,
+    1141, 1140, 4789, 4841, 4866, 4889, 4955, 5135, 5561, 5655, 4787, 4788, 4782, 4842,
+    4867, 4890, 4956, 5136, 5562, 5656, 4839, 4840, 4834, 4868, 4891, 4957, 5137, 5563,
+    5657, 4864, 4865, 4859, 4892, 4958, 5138, 5564, 5658, 4887, 4888, 4882, 4959, 5139,
+    5565, 5659, 4953, 4954, 4948, 4947, 4931, 4932, 4933, 4934, 4935, 4936, 4937, 4938,
+    5078, 5018, 5287, 5379, 5142, 5568, 5662, 5133, 5134, 5128, 5127, 5111, 5112, 5113,
+    5114, 5115, 5116, 5117, 5118, 5141, 5140, 5290, 5382, 5605, 5699, 5559, 5560, 5554,
+    5553, 5539, 5540, 5541, 5542, 5543, 5544, 5545, 5546, 5567, 5566, 5569, 5570, 5700,
+    5653, 5654, 5648, 5647, 5633, 5634, 5635, 5636, 5637, 5638, 5639, 5640, 5661, 5660,
+    5663, 5664, 4642, 4638, 4637, 4627, 4628, 4629, 4630, 4631, 4632, 4633, 4634, 4625,
+    5072, 5012, 5281, 5373, 4737, 4732, 4731, 4721, 4722, 4723, 4724, 4725, 4726, 4727,
+    4728, 4719, 5073, 5013, 5282, 5374, 4518, 4514, 4500, 5069, 5009, 5278, 5370, 5080,
+    5079, 5289, 5381, 5019, 5288, 5380, 5325, 5417, 5418, 4789, 4841, 4866, 4889, 5074,
+    5014, 5283, 5375, 4780, 4781, 4775, 4842, 4867, 4890, 5075, 5015, 5284, 5376, 4832,
+    4833, 4827, 4868, 4891, 5076, 5016, 5285, 5377, 4857, 4858, 4852, 4892, 5077, 5017,
+    5286, 5378, 4880, 4881, 4875, 5080, 5079, 5289, 5381, 5059, 5060, 5054, 5053, 5043,
+    5044, 5045, 5046, 5047, 5048, 5049, 5050, 5078, 5141, 5567, 5661, 5019, 5288, 5380,
+    4999, 5000, 4994, 4993, 4983, 4984, 4985, 4986, 4987, 4988, 4989, 4990, 5018, 5140,
+    5566, 5660, 5325, 5417, 5270, 5271, 5265, 5264, 5254, 5255, 5256, 5257, 5258, 5259,
+    5260, 5261, 5287, 5290, 5569, 5663, 5418, 5362, 5363, 5357, 5356, 5346, 5347, 5348,
+    5349, 5350, 5351, 5352, 5353, 5379, 5382, 5570, 5664, 4362, 4358, 4357, 4347, 4348,
+    4349, 4350, 4351, 4352, 4353, 4354, 4345, 4913, 5093, 5521, 5615, 4455, 4450, 4449,
+    4439, 4440, 4441, 4442, 4443, 4444, 4445, 4446, 4437, 4914, 5094, 5522, 5616, 4240,
+    4236, 4228, 4910, 5090, 5518, 5612, 4959, 5139, 5565, 5659, 5142, 5568, 5662, 5605,
+    5699, 5700, 3859, 3837, 3838, 3856, 3839, 3849, 3913, 3890, 3892, 3910, 3891, 3903,
+    3806, 3786, 3787, 1281, 1282, 2870, 2922, 3036, 3642, 3155, 3364, 2923, 3217, 3737,
+    3096, 3457, 1218, 1223, 1206, 3040, 3646, 3223, 3743, 3686, 3781, 3161, 3370, 3100,
+    3461, 3406, 3499, 1283, 1289, 1226, 1253, 1256, 1259, 1234, 1233, 1232, 1231, 1230,
+    1229, 1228, 1227, 3859, 3912, 3858, 3935, 3993, 4173, 4599, 4693, 3856, 3857, 3851,
+    3913, 3911, 3936, 3994, 4174, 4600, 4694, 3909, 3910, 3904, 3806, 3934, 3992, 4172,
+    4598, 4692, 3804, 3805, 3799, 3937, 3995, 4175, 4601, 4695, 3932, 3933, 3927, 3996,
+    4176, 4602, 4696, 3990, 3991, 3985, 3984, 3968, 3969, 3970, 3971, 3972, 3973, 3974,
+    3975, 4115, 4055, 4324, 4416, 4179, 4605, 4699, 4170, 4171, 4165, 4164, 4148, 4149,
+    4150, 4151, 4152, 4153, 4154, 4155, 4178, 4177, 4327, 4419, 4642, 4736, 4596, 4597,
+    4591, 4590, 4576, 4577, 4578, 4579, 4580, 4581, 4582, 4583, 4604, 4603, 4606, 4607,
+    4737, 4690, 4691, 4685, 4684, 4670, 4671, 4672, 4673, 4674, 4675, 4676, 4677, 4698,
+    4697, 4700, 4701, 3686, 3682, 3681, 3671, 3672, 3673, 3674, 3675, 3676, 3677, 3678,
+    3669, 4109, 4049, 4318, 4410, 3781, 3776, 3775, 3765, 3766, 3767, 3768, 3769, 3770,
+    3771, 3772, 3763, 4110, 4050, 4319, 4411, 3562, 3558, 3544, 4106, 4046, 4315, 4407,
+    4117, 4116, 4326, 4418, 4056, 4325, 4417, 4362, 4454, 4455, 3859, 3912, 3858, 3935,
+    4112, 4052, 4321, 4413, 3849, 3850, 3844, 3913, 3911, 3936, 4113, 4053, 4322, 4414,
+    3902, 3903, 3897, 3806, 3934, 4111, 4051, 4320, 4412, 3797, 3798, 3792, 3937, 4114,
+    4054, 4323, 4415, 3925, 3926, 3920, 4117, 4116, 4326, 4418, 4096, 4097, 4091, 4090,
+    4080, 4081, 4082, 4083, 4084, 4085, 4086, 4087, 4115, 4178, 4604, 4698, 4056, 4325,
+    4417, 4036, 4037, 4031, 4030, 4020, 4021, 4022, 4023, 4024, 4025, 4026, 4027, 4055,
+    4177, 4603, 4697, 4362, 4454, 4307, 4308, 4302, 4301, 4291, 4292, 4293, 4294, 4295,
+    4296, 4297, 4298, 4324, 4327, 4606, 4700, 4455, 4399, 4400, 4394, 4393, 4383, 4384,
+    4385, 4386, 4387, 4388, 4389, 4390, 4416, 4419, 4607, 4701, 3406, 3402, 3401, 3391,
+    3392, 3393, 3394, 3395, 3396, 3397, 3398, 3389, 3950, 4130, 4558, 4652, 3499, 3494,
+    3493, 3483, 3484, 3485, 3486, 3487, 3488, 3489, 3490, 3481, 3951, 4131, 4559, 4653,
+    3284, 3280, 3272, 3947, 4127, 4555, 4649, 3996, 4176, 4602, 4696, 4179, 4605, 4699,
+    4642, 4736, 4737, 2870, 2849, 2850, 2868, 2851, 2861, 2923, 2901, 2903, 2921, 2902,
+    2914, 2949, 2927, 2980, 2977, 2981, 1940, 1993, 2074, 2680, 2193, 2402, 1994, 2255,
+    2775, 2134, 2495, 1436, 1301, 1214, 2077, 2683, 2260, 2780, 2723, 2818, 2198, 2407,
+    2137, 2498, 2443, 2536, 1354, 1360, 1304, 1331, 1334, 1337, 1312, 1311, 1310, 1309,
+    1308, 1307, 1306, 1305, 2870, 2922, 2947, 2970, 3036, 3216, 3642, 3736, 2868, 2869,
+    2863, 2923, 2948, 2971, 3037, 3217, 3643, 3737, 2920, 2921, 2915, 2949, 2972, 3038,
+    3218, 3644, 3738, 2945, 2946, 2940, 2973, 3039, 3219, 3645, 3739, 2968, 2969, 2963,
+    3040, 3220, 3646, 3740, 3034, 3035, 3029, 3028, 3012, 3013, 3014, 3015, 3016, 3017,
+    3018, 3019, 3159, 3099, 3368, 3460, 3223, 3649, 3743, 3214, 3215, 3209, 3208, 3192,
+    3193, 3194, 3195, 3196, 3197, 3198, 3199, 3222, 3221, 3371, 3463, 3686, 3780, 3640,
+    3641, 3635, 3634, 3620, 3621, 3622, 3623, 3624, 3625, 3626, 3627, 3648, 3647, 3650,
+    3651, 3781, 3734, 3735, 3729, 3728, 3714, 3715, 3716, 3717, 3718, 3719, 3720, 3721,
+    3742, 3741, 3744, 3745, 2723, 2719, 2718, 2708, 2709, 2710, 2711, 2712, 2713, 2714,
+    2715, 2706, 3153, 3093, 3362, 3454, 2818, 2813, 2812, 2802, 2803, 2804, 2805, 2806,
+    2807, 2808, 2809, 2800, 3154, 3094, 3363, 3455, 2599, 2595, 2581, 3150, 3090, 3359,
+    3451, 3161, 3160, 3370, 3462, 3100, 3369, 3461, 3406, 3498, 3499, 2870, 2922, 2947,
+    2970, 3155, 3095, 3364, 3456, 2861, 2862, 2856, 2923, 2948, 2971, 3156, 3096, 3365,
+    3457, 2913, 2914, 2908, 2949, 2972, 3157, 3097, 3366, 3458, 2938, 2939, 2933, 2973,
+    3158, 3098, 3367, 3459, 2961, 2962, 2956, 3161, 3160, 3370, 3462, 3140, 3141, 3135,
+    3134, 3124, 3125, 3126, 3127, 3128, 3129, 3130, 3131, 3159, 3222, 3648, 3742, 3100,
+    3369, 3461, 3080, 3081, 3075, 3074, 3064, 3065, 3066, 3067, 3068, 3069, 3070, 3071,
+    3099, 3221, 3647, 3741, 3406, 3498, 3351, 3352, 3346, 3345, 3335, 3336, 3337, 3338,
+    3339, 3340, 3341, 3342, 3368, 3371, 3650, 3744, 3499, 3443, 3444, 3438, 3437, 3427,
+    3428, 3429, 3430, 3431, 3432, 3433, 3434, 3460, 3463, 3651, 3745, 2443, 2439, 2438,
+    2428, 2429, 2430, 2431, 2432, 2433, 2434, 2435, 2426, 2994, 3174, 3602, 3696, 2536,
+    2531, 2530, 2520, 2521, 2522, 2523, 2524, 2525, 2526, 2527, 2518, 2995, 3175, 3603,
+    3697, 2321, 2317, 2309, 2991, 3171, 3599, 3693, 3040, 3220, 3646, 3740, 3223, 3649,
+    3743, 3686, 3780, 3781, 1940, 1920, 1912, 1938, 1919, 1931, 1994, 1973, 1964, 1990,
+    1971, 1983, 1887, 1866, 1865, 1451, 1448, 1522, 1521, 1500, 1827, 1520, 1656, 1497,
+    1475, 1788, 1495, 1617, 1440, 1426, 1432, 1381, 1826, 1374, 1786, 1862, 1823, 1473,
+    1655, 1466, 1615, 1691, 1652, 1369, 1461, 1382, 1409, 1412, 1415, 1390, 1389, 1388,
+    1387, 1386, 1385, 1384, 1383, 1940, 1993, 1939, 2016, 2074, 2254, 2680, 2774, 1938,
+    1937, 1932, 1994, 1992, 2017, 2075, 2255, 2681, 2775, 1991, 1990, 1985, 1887, 2015,
+    2073, 2253, 2679, 2773, 1886, 1885, 1880, 2018, 2076, 2256, 2682, 2776, 2014, 2013,
+    2008, 2077, 2257, 2683, 2777, 2072, 2071, 2066, 2065, 2049, 2050, 2051, 2052, 2053,
+    2054, 2055, 2056, 2196, 2136, 2405, 2497, 2260, 2686, 2780, 2252, 2251, 2246, 2245,
+    2229, 2230, 2231, 2232, 2233, 2234, 2235, 2236, 2259, 2258, 2408, 2500, 2723, 2817,
+    2678, 2677, 2672, 2671, 2657, 2658, 2659, 2660, 2661, 2662, 2663, 2664, 2685, 2684,
+    2687, 2688, 2818, 2772, 2771, 2766, 2765, 2751, 2752, 2753, 2754, 2755, 2756, 2757,
+    2758, 2779, 2778, 2781, 2782, 1862, 1858, 1857, 1847, 1848, 1849, 1850, 1851, 1852,
+    1853, 1854, 1845, 2191, 2131, 2400, 2492, 1823, 1819, 1818, 1808, 1809, 1810, 1811,
+    1812, 1813, 1814, 1815, 1806, 2190, 2130, 2399, 2491, 1754, 1750, 1736, 2187, 2127,
+    2396, 2488, 2198, 2197, 2407, 2499, 2137, 2406, 2498, 2443, 2535, 2536, 1940, 1993,
+    1939, 2016, 2193, 2133, 2402, 2494, 1931, 1930, 1925, 1994, 1992, 2017, 2194, 2134,
+    2403, 2495, 1984, 1983, 1978, 1887, 2015, 2192, 2132, 2401, 2493, 1879, 1878, 1873,
+    2018, 2195, 2135, 2404, 2496, 2007, 2006, 2001, 2198, 2197, 2407, 2499, 2178, 2177,
+    2172, 2171, 2161, 2162, 2163, 2164, 2165, 2166, 2167, 2168, 2196, 2259, 2685, 2779,
+    2137, 2406, 2498, 2118, 2117, 2112, 2111, 2101, 2102, 2103, 2104, 2105, 2106, 2107,
+    2108, 2136, 2258, 2684, 2778, 2443, 2535, 2389, 2388, 2383, 2382, 2372, 2373, 2374,
+    2375, 2376, 2377, 2378, 2379, 2405, 2408, 2687, 2781, 2536, 2481, 2480, 2475, 2474,
+    2464, 2465, 2466, 2467, 2468, 2469, 2470, 2471, 2497, 2500, 2688, 2782, 1691, 1687,
+    1686, 1676, 1677, 1678, 1679, 1680, 1681, 1682, 1683, 1674, 2032, 2212, 2640, 2734,
+    1652, 1648, 1647, 1637, 1638, 1639, 1640, 1641, 1642, 1643, 1644, 1635, 2031, 2211,
+    2639, 2733, 1583, 1579, 1571, 2028, 2208, 2636, 2730, 2077, 2257, 2683, 2777, 2260,
+    2686, 2780, 2723, 2817, 2818,
 ];
-pub static KKT_JAC_POS: [u32; 4663usize] = [
-    6722, 6749, 6792, 7970, 860, 7981, 7984, 386, 548, 200, 245, 493, 439, 302, 349,
-    6739, 6791, 882, 874, 6831, 6766, 6794, 883, 878, 6864, 6793, 875, 6885, 880, 6905,
-    877, 871, 7971, 881, 854, 863, 876, 864, 6817, 6850, 6949, 7003, 734, 6821, 6854,
-    7224, 7282, 740, 6805, 6838, 710, 6806, 6839, 712, 6807, 6840, 714, 6808, 6841, 716,
-    6809, 6842, 718, 6810, 6843, 720, 6811, 6844, 722, 6812, 6845, 724, 6813, 6846, 726,
-    6814, 6847, 728, 6815, 6848, 730, 6816, 6849, 732, 387, 6910, 7019, 549, 6964, 7115,
-    6718, 6745, 6773, 7952, 425, 587, 236, 281, 7053, 101, 100, 92, 93, 94, 95, 96, 97,
-    98, 99, 91, 505, 451, 299, 346, 6715, 6742, 6770, 7949, 422, 584, 233, 278, 7147, 84,
-    83, 75, 76, 77, 78, 79, 80, 81, 82, 74, 504, 450, 298, 345, 55, 71, 67, 50, 6716,
-    6743, 6771, 7950, 423, 585, 234, 279, 7051, 7148, 86, 87, 419, 581, 230, 275, 7048,
-    7144, 65, 69, 502, 448, 296, 343, 403, 565, 216, 261, 7038, 7134, 30, 402, 564, 215,
-    260, 7034, 7130, 32, 401, 563, 214, 259, 7033, 7129, 34, 400, 562, 213, 258, 7032,
-    7128, 36, 399, 561, 212, 257, 7031, 7127, 38, 398, 560, 211, 256, 7030, 7126, 40,
-    397, 559, 210, 255, 7029, 7125, 42, 396, 558, 209, 254, 7028, 7124, 44, 7036, 7132,
-    27, 53, 48, 6717, 6744, 6772, 7951, 424, 586, 235, 280, 7052, 7149, 89, 418, 580,
-    229, 274, 7047, 7143, 63, 501, 447, 295, 342, 395, 557, 208, 253, 7027, 7123, 394,
-    556, 207, 252, 7026, 7122, 393, 555, 206, 251, 7025, 7121, 392, 554, 205, 250, 7024,
-    7120, 391, 553, 204, 249, 7023, 7119, 390, 552, 203, 248, 7022, 7118, 389, 551, 202,
-    247, 7021, 7117, 388, 550, 201, 246, 7020, 7116, 7035, 7131, 52, 6719, 6746, 426,
-    588, 6721, 6748, 6775, 7954, 428, 590, 238, 283, 6720, 6747, 6774, 7953, 427, 589,
-    237, 282, 413, 575, 496, 442, 417, 579, 228, 273, 500, 446, 294, 341, 416, 578, 227,
-    272, 499, 445, 293, 340, 494, 7212, 7329, 440, 7270, 7429, 6730, 6757, 6782, 7961,
-    540, 486, 334, 381, 7363, 198, 197, 189, 190, 191, 192, 193, 194, 195, 196, 188, 433,
-    595, 243, 288, 6727, 6754, 6779, 7958, 537, 483, 331, 378, 7461, 181, 180, 172, 173,
-    174, 175, 176, 177, 178, 179, 171, 432, 594, 242, 287, 158, 168, 164, 153, 6728,
-    6755, 6780, 7959, 538, 484, 332, 379, 7361, 7462, 183, 184, 534, 480, 328, 375, 7358,
-    7458, 162, 166, 430, 592, 240, 285, 524, 470, 318, 365, 7348, 7448, 133, 523, 469,
-    317, 364, 7344, 7444, 135, 522, 468, 316, 363, 7343, 7443, 137, 521, 467, 315, 362,
-    7342, 7442, 139, 520, 466, 314, 361, 7341, 7441, 141, 519, 465, 313, 360, 7340, 7440,
-    143, 518, 464, 312, 359, 7339, 7439, 145, 517, 463, 311, 358, 7338, 7438, 147, 7346,
-    7446, 130, 156, 151, 6729, 6756, 6781, 7960, 539, 485, 333, 380, 7362, 7463, 186,
-    533, 479, 327, 374, 7357, 7457, 160, 429, 591, 239, 284, 516, 462, 310, 357, 7337,
-    7437, 515, 461, 309, 356, 7336, 7436, 514, 460, 308, 355, 7335, 7435, 513, 459, 307,
-    354, 7334, 7434, 512, 458, 306, 353, 7333, 7433, 511, 457, 305, 352, 7332, 7432, 510,
-    456, 304, 351, 7331, 7431, 509, 455, 303, 350, 7330, 7430, 7345, 7445, 155, 6723,
-    6750, 506, 452, 6725, 6752, 6777, 7956, 508, 454, 301, 348, 6724, 6751, 6776, 7955,
-    507, 453, 300, 347, 495, 441, 412, 574, 498, 444, 292, 339, 415, 577, 226, 271, 497,
-    443, 291, 338, 414, 576, 225, 270, 6830, 6881, 838, 886, 6565, 6863, 6882, 841, 887,
-    6606, 6884, 889, 6648, 839, 6678, 890, 849, 6904, 840, 835, 869, 891, 867, 6579,
-    6620, 6345, 6510, 5782, 6583, 6624, 6454, 6399, 5788, 6567, 6608, 5758, 6568, 6609,
-    5760, 6569, 6610, 5762, 6570, 6611, 5764, 6571, 6612, 5766, 6572, 6613, 5768, 6573,
-    6614, 5770, 6574, 6615, 5772, 6575, 6616, 5774, 6576, 6617, 5776, 6577, 6618, 5778,
-    6578, 6619, 5780, 6958, 6343, 7564, 7012, 6508, 7667, 6804, 6837, 6871, 6894, 6948,
-    7002, 7097, 7193, 7563, 695, 694, 686, 687, 688, 689, 690, 691, 692, 693, 685, 7223,
-    7281, 7380, 7480, 6801, 6834, 6868, 6891, 6945, 6999, 7094, 7190, 7664, 678, 677,
-    669, 670, 671, 672, 673, 674, 675, 676, 668, 7222, 7280, 7379, 7479, 649, 665, 661,
-    644, 6802, 6835, 6869, 6892, 6946, 7000, 7095, 7191, 7561, 7665, 680, 681, 6942,
-    6996, 7091, 7187, 7558, 7661, 659, 663, 7220, 7278, 7377, 7477, 6926, 6980, 7077,
-    7173, 7548, 7651, 624, 6925, 6979, 7076, 7172, 7544, 7647, 626, 6924, 6978, 7075,
-    7171, 7543, 7646, 628, 6923, 6977, 7074, 7170, 7542, 7645, 630, 6922, 6976, 7073,
-    7169, 7541, 7644, 632, 6921, 6975, 7072, 7168, 7540, 7643, 634, 6920, 6974, 7071,
-    7167, 7539, 7642, 636, 6919, 6973, 7070, 7166, 7538, 7641, 638, 7546, 7649, 621, 647,
-    642, 6803, 6836, 6870, 6893, 6947, 7001, 7096, 7192, 7562, 7666, 683, 6941, 6995,
-    7090, 7186, 7557, 7660, 657, 7219, 7277, 7376, 7476, 6918, 6972, 7069, 7165, 7537,
-    7640, 6917, 6971, 7068, 7164, 7536, 7639, 6916, 6970, 7067, 7163, 7535, 7638, 6915,
-    6969, 7066, 7162, 7534, 7637, 6914, 6968, 7065, 7161, 7533, 7636, 6913, 6967, 7064,
-    7160, 7532, 7635, 6912, 6966, 7063, 7159, 7531, 7634, 6911, 6965, 7062, 7158, 7530,
-    7633, 7545, 7648, 646, 6818, 6851, 6950, 7004, 6820, 6853, 6873, 6896, 6952, 7006,
-    7099, 7195, 6819, 6852, 6872, 6895, 6951, 7005, 7098, 7194, 6936, 6990, 7214, 7272,
-    6940, 6994, 7089, 7185, 7218, 7276, 7375, 7475, 6939, 6993, 7088, 7184, 7217, 7275,
-    7374, 7474, 7260, 6452, 7771, 7318, 6397, 7876, 6829, 6862, 6880, 6903, 7259, 7317,
-    7414, 7514, 7770, 830, 829, 821, 822, 823, 824, 825, 826, 827, 828, 820, 6957, 7011,
-    7104, 7200, 6826, 6859, 6877, 6900, 7256, 7314, 7411, 7511, 7873, 813, 812, 804, 805,
-    806, 807, 808, 809, 810, 811, 803, 6956, 7010, 7103, 7199, 790, 800, 796, 785, 6827,
-    6860, 6878, 6901, 7257, 7315, 7412, 7512, 7768, 7874, 815, 816, 7253, 7311, 7408,
-    7508, 7765, 7870, 794, 798, 6954, 7008, 7101, 7197, 7243, 7301, 7398, 7498, 7755,
-    7860, 765, 7242, 7300, 7397, 7497, 7751, 7856, 767, 7241, 7299, 7396, 7496, 7750,
-    7855, 769, 7240, 7298, 7395, 7495, 7749, 7854, 771, 7239, 7297, 7394, 7494, 7748,
-    7853, 773, 7238, 7296, 7393, 7493, 7747, 7852, 775, 7237, 7295, 7392, 7492, 7746,
-    7851, 777, 7236, 7294, 7391, 7491, 7745, 7850, 779, 7753, 7858, 762, 788, 783, 6828,
-    6861, 6879, 6902, 7258, 7316, 7413, 7513, 7769, 7875, 818, 7252, 7310, 7407, 7507,
-    7764, 7869, 792, 6953, 7007, 7100, 7196, 7235, 7293, 7390, 7490, 7744, 7849, 7234,
-    7292, 7389, 7489, 7743, 7848, 7233, 7291, 7388, 7488, 7742, 7847, 7232, 7290, 7387,
-    7487, 7741, 7846, 7231, 7289, 7386, 7486, 7740, 7845, 7230, 7288, 7385, 7485, 7739,
-    7844, 7229, 7287, 7384, 7484, 7738, 7843, 7228, 7286, 7383, 7483, 7737, 7842, 7752,
-    7857, 787, 6822, 6855, 7225, 7283, 6824, 6857, 6875, 6898, 7227, 7285, 7382, 7482,
-    6823, 6856, 6874, 6897, 7226, 7284, 7381, 7481, 7213, 7271, 6935, 6989, 7216, 7274,
-    7373, 7473, 6938, 6992, 7087, 7183, 7215, 7273, 7372, 7472, 6937, 6991, 7086, 7182,
-    6566, 6649, 907, 6707, 5406, 6607, 6650, 910, 6708, 5444, 6652, 6710, 5381, 908,
-    5483, 6711, 922, 6679, 909, 904, 847, 6706, 845, 5420, 5458, 5509, 5686, 4820, 5424,
-    5462, 5626, 5567, 4826, 5408, 5446, 4796, 5409, 5447, 4798, 5410, 5448, 4800, 5411,
-    5449, 4802, 5412, 5450, 4804, 5413, 5451, 4806, 5414, 5452, 4808, 5415, 5453, 4810,
-    5416, 5454, 4812, 5417, 5455, 4814, 5418, 5456, 4816, 5419, 5457, 4818, 6344, 5507,
-    6156, 6509, 5684, 6249, 6598, 6639, 6668, 6695, 6393, 6558, 7609, 7712, 6247, 6154,
-    6153, 6145, 6146, 6147, 6148, 6149, 6150, 6151, 6152, 6144, 6502, 6447, 7816, 7921,
-    6595, 6636, 6665, 6692, 6390, 6555, 7606, 7709, 6338, 6137, 6136, 6128, 6129, 6130,
-    6131, 6132, 6133, 6134, 6135, 6127, 6501, 6446, 7815, 7920, 6108, 6124, 6120, 6103,
-    6596, 6637, 6666, 6693, 6391, 6556, 7607, 7710, 6245, 6339, 6139, 6140, 6387, 6552,
-    7603, 7706, 6242, 6335, 6118, 6122, 6499, 6444, 7813, 7918, 6371, 6536, 7589, 7692,
-    6232, 6325, 6083, 6370, 6535, 7588, 7691, 6228, 6321, 6085, 6369, 6534, 7587, 7690,
-    6227, 6320, 6087, 6368, 6533, 7586, 7689, 6226, 6319, 6089, 6367, 6532, 7585, 7688,
-    6225, 6318, 6091, 6366, 6531, 7584, 7687, 6224, 6317, 6093, 6365, 6530, 7583, 7686,
-    6223, 6316, 6095, 6364, 6529, 7582, 7685, 6222, 6315, 6097, 6230, 6323, 6080, 6106,
-    6101, 6597, 6638, 6667, 6694, 6392, 6557, 7608, 7711, 6246, 6340, 6142, 6386, 6551,
-    7602, 7705, 6241, 6334, 6116, 6498, 6443, 7812, 7917, 6363, 6528, 7581, 7684, 6221,
-    6314, 6362, 6527, 7580, 7683, 6220, 6313, 6361, 6526, 7579, 7682, 6219, 6312, 6360,
-    6525, 7578, 7681, 6218, 6311, 6359, 6524, 7577, 7680, 6217, 6310, 6358, 6523, 7576,
-    7679, 6216, 6309, 6357, 6522, 7575, 7678, 6215, 6308, 6356, 6521, 7574, 7677, 6214,
-    6307, 6229, 6322, 6105, 6580, 6621, 6346, 6511, 6582, 6623, 6654, 6681, 6348, 6513,
-    7566, 7669, 6581, 6622, 6653, 6680, 6347, 6512, 7565, 7668, 6381, 6546, 6493, 6438,
-    6385, 6550, 7601, 7704, 6497, 6442, 7811, 7916, 6384, 6549, 7600, 7703, 6496, 6441,
-    7810, 7915, 6453, 5624, 5880, 6398, 5565, 5971, 6591, 6632, 6661, 6688, 6489, 6434,
-    7805, 7910, 5969, 5878, 5877, 5869, 5870, 5871, 5872, 5873, 5874, 5875, 5876, 5868,
-    6353, 6518, 7571, 7674, 6588, 6629, 6658, 6685, 6486, 6431, 7802, 7907, 6058, 5861,
-    5860, 5852, 5853, 5854, 5855, 5856, 5857, 5858, 5859, 5851, 6352, 6517, 7570, 7673,
-    5838, 5848, 5844, 5833, 6589, 6630, 6659, 6686, 6487, 6432, 7803, 7908, 5967, 6059,
-    5863, 5864, 6483, 6428, 7799, 7904, 5964, 6055, 5842, 5846, 6350, 6515, 7568, 7671,
-    6473, 6418, 7789, 7894, 5954, 6045, 5813, 6472, 6417, 7788, 7893, 5950, 6041, 5815,
-    6471, 6416, 7787, 7892, 5949, 6040, 5817, 6470, 6415, 7786, 7891, 5948, 6039, 5819,
-    6469, 6414, 7785, 7890, 5947, 6038, 5821, 6468, 6413, 7784, 7889, 5946, 6037, 5823,
-    6467, 6412, 7783, 7888, 5945, 6036, 5825, 6466, 6411, 7782, 7887, 5944, 6035, 5827,
-    5952, 6043, 5810, 5836, 5831, 6590, 6631, 6660, 6687, 6488, 6433, 7804, 7909, 5968,
-    6060, 5866, 6482, 6427, 7798, 7903, 5963, 6054, 5840, 6349, 6514, 7567, 7670, 6465,
-    6410, 7781, 7886, 5943, 6034, 6464, 6409, 7780, 7885, 5942, 6033, 6463, 6408, 7779,
-    7884, 5941, 6032, 6462, 6407, 7778, 7883, 5940, 6031, 6461, 6406, 7777, 7882, 5939,
-    6030, 6460, 6405, 7776, 7881, 5938, 6029, 6459, 6404, 7775, 7880, 5937, 6028, 6458,
-    6403, 7774, 7879, 5936, 6027, 5951, 6042, 5835, 6584, 6625, 6455, 6400, 6586, 6627,
-    6656, 6683, 6457, 6402, 7773, 7878, 6585, 6626, 6655, 6682, 6456, 6401, 7772, 7877,
-    6492, 6437, 6380, 6545, 6495, 6440, 7809, 7914, 6383, 6548, 7599, 7702, 6494, 6439,
-    7808, 7913, 6382, 6547, 7598, 7701, 5407, 5383, 938, 946, 4412, 5445, 5384, 941, 947,
-    4449, 5382, 944, 4487, 939, 4513, 945, 930, 5484, 940, 935, 920, 943, 918, 4426,
-    4463, 4547, 4724, 3851, 4430, 4467, 4664, 4605, 3857, 4414, 4451, 3827, 4415, 4452,
-    3829, 4416, 4453, 3831, 4417, 4454, 3833, 4418, 4455, 3835, 4419, 4456, 3837, 4420,
-    4457, 3839, 4421, 4458, 3841, 4422, 4459, 3843, 4423, 4460, 3845, 4424, 4461, 3847,
-    4425, 4462, 3849, 5508, 4545, 5194, 5685, 4722, 5287, 5439, 5477, 5402, 5500, 5557,
-    5734, 6201, 6294, 5285, 5192, 5191, 5183, 5184, 5185, 5186, 5187, 5188, 5189, 5190,
-    5182, 5674, 5615, 5925, 6016, 5436, 5474, 5399, 5497, 5554, 5731, 6198, 6291, 5376,
-    5175, 5174, 5166, 5167, 5168, 5169, 5170, 5171, 5172, 5173, 5165, 5673, 5614, 5924,
-    6015, 5146, 5162, 5158, 5141, 5437, 5475, 5400, 5498, 5555, 5732, 6199, 6292, 5283,
-    5377, 5177, 5178, 5551, 5728, 6195, 6288, 5280, 5373, 5156, 5160, 5671, 5612, 5922,
-    6013, 5535, 5712, 6181, 6274, 5270, 5363, 5121, 5534, 5711, 6180, 6273, 5266, 5359,
-    5123, 5533, 5710, 6179, 6272, 5265, 5358, 5125, 5532, 5709, 6178, 6271, 5264, 5357,
-    5127, 5531, 5708, 6177, 6270, 5263, 5356, 5129, 5530, 5707, 6176, 6269, 5262, 5355,
-    5131, 5529, 5706, 6175, 6268, 5261, 5354, 5133, 5528, 5705, 6174, 6267, 5260, 5353,
-    5135, 5268, 5361, 5118, 5144, 5139, 5438, 5476, 5401, 5499, 5556, 5733, 6200, 6293,
-    5284, 5378, 5180, 5550, 5727, 6194, 6287, 5279, 5372, 5154, 5670, 5611, 5921, 6012,
-    5527, 5704, 6173, 6266, 5259, 5352, 5526, 5703, 6172, 6265, 5258, 5351, 5525, 5702,
-    6171, 6264, 5257, 5350, 5524, 5701, 6170, 6263, 5256, 5349, 5523, 5700, 6169, 6262,
-    5255, 5348, 5522, 5699, 6168, 6261, 5254, 5347, 5521, 5698, 6167, 6260, 5253, 5346,
-    5520, 5697, 6166, 6259, 5252, 5345, 5267, 5360, 5143, 5421, 5459, 5510, 5687, 5423,
-    5461, 5388, 5486, 5512, 5689, 6158, 6251, 5422, 5460, 5387, 5485, 5511, 5688, 6157,
-    6250, 5545, 5722, 5665, 5606, 5549, 5726, 6193, 6286, 5669, 5610, 5920, 6011, 5548,
-    5725, 6192, 6285, 5668, 5609, 5919, 6010, 5625, 4662, 4918, 5566, 4603, 5009, 5432,
-    5470, 5395, 5493, 5661, 5602, 5914, 6005, 5007, 4916, 4915, 4907, 4908, 4909, 4910,
-    4911, 4912, 4913, 4914, 4906, 5517, 5694, 6163, 6256, 5429, 5467, 5392, 5490, 5658,
-    5599, 5911, 6002, 5096, 4899, 4898, 4890, 4891, 4892, 4893, 4894, 4895, 4896, 4897,
-    4889, 5516, 5693, 6162, 6255, 4876, 4886, 4882, 4871, 5430, 5468, 5393, 5491, 5659,
-    5600, 5912, 6003, 5005, 5097, 4901, 4902, 5655, 5596, 5908, 5999, 5002, 5093, 4880,
-    4884, 5514, 5691, 6160, 6253, 5645, 5586, 5898, 5989, 4992, 5083, 4851, 5644, 5585,
-    5897, 5988, 4988, 5079, 4853, 5643, 5584, 5896, 5987, 4987, 5078, 4855, 5642, 5583,
-    5895, 5986, 4986, 5077, 4857, 5641, 5582, 5894, 5985, 4985, 5076, 4859, 5640, 5581,
-    5893, 5984, 4984, 5075, 4861, 5639, 5580, 5892, 5983, 4983, 5074, 4863, 5638, 5579,
-    5891, 5982, 4982, 5073, 4865, 4990, 5081, 4848, 4874, 4869, 5431, 5469, 5394, 5492,
-    5660, 5601, 5913, 6004, 5006, 5098, 4904, 5654, 5595, 5907, 5998, 5001, 5092, 4878,
-    5513, 5690, 6159, 6252, 5637, 5578, 5890, 5981, 4981, 5072, 5636, 5577, 5889, 5980,
-    4980, 5071, 5635, 5576, 5888, 5979, 4979, 5070, 5634, 5575, 5887, 5978, 4978, 5069,
-    5633, 5574, 5886, 5977, 4977, 5068, 5632, 5573, 5885, 5976, 4976, 5067, 5631, 5572,
-    5884, 5975, 4975, 5066, 5630, 5571, 5883, 5974, 4974, 5065, 4989, 5080, 4873, 5425,
-    5463, 5627, 5568, 5427, 5465, 5390, 5488, 5629, 5570, 5882, 5973, 5426, 5464, 5389,
-    5487, 5628, 5569, 5881, 5972, 5664, 5605, 5544, 5721, 5667, 5608, 5918, 6009, 5547,
-    5724, 6191, 6284, 5666, 5607, 5917, 6008, 5546, 5723, 6190, 6283, 4413, 4488, 960,
-    4538, 3475, 4450, 4489, 963, 4539, 3513, 4491, 4541, 3450, 961, 3552, 4542, 975,
-    4514, 962, 957, 928, 4537, 926, 3489, 3527, 3578, 3755, 2889, 3493, 3531, 3695, 3636,
-    2895, 3477, 3515, 2865, 3478, 3516, 2867, 3479, 3517, 2869, 3480, 3518, 2871, 3481,
-    3519, 2873, 3482, 3520, 2875, 3483, 3521, 2877, 3484, 3522, 2879, 3485, 3523, 2881,
-    3486, 3524, 2883, 3487, 3525, 2885, 3488, 3526, 2887, 4546, 3576, 4225, 4723, 3753,
-    4318, 4445, 4482, 4507, 4530, 4595, 4772, 5239, 5332, 4316, 4223, 4222, 4214, 4215,
-    4216, 4217, 4218, 4219, 4220, 4221, 4213, 4712, 4653, 4963, 5054, 4442, 4479, 4504,
-    4527, 4592, 4769, 5236, 5329, 4407, 4206, 4205, 4197, 4198, 4199, 4200, 4201, 4202,
-    4203, 4204, 4196, 4711, 4652, 4962, 5053, 4177, 4193, 4189, 4172, 4443, 4480, 4505,
-    4528, 4593, 4770, 5237, 5330, 4314, 4408, 4208, 4209, 4589, 4766, 5233, 5326, 4311,
-    4404, 4187, 4191, 4709, 4650, 4960, 5051, 4573, 4750, 5219, 5312, 4301, 4394, 4152,
-    4572, 4749, 5218, 5311, 4297, 4390, 4154, 4571, 4748, 5217, 5310, 4296, 4389, 4156,
-    4570, 4747, 5216, 5309, 4295, 4388, 4158, 4569, 4746, 5215, 5308, 4294, 4387, 4160,
-    4568, 4745, 5214, 5307, 4293, 4386, 4162, 4567, 4744, 5213, 5306, 4292, 4385, 4164,
-    4566, 4743, 5212, 5305, 4291, 4384, 4166, 4299, 4392, 4149, 4175, 4170, 4444, 4481,
-    4506, 4529, 4594, 4771, 5238, 5331, 4315, 4409, 4211, 4588, 4765, 5232, 5325, 4310,
-    4403, 4185, 4708, 4649, 4959, 5050, 4565, 4742, 5211, 5304, 4290, 4383, 4564, 4741,
-    5210, 5303, 4289, 4382, 4563, 4740, 5209, 5302, 4288, 4381, 4562, 4739, 5208, 5301,
-    4287, 4380, 4561, 4738, 5207, 5300, 4286, 4379, 4560, 4737, 5206, 5299, 4285, 4378,
-    4559, 4736, 5205, 5298, 4284, 4377, 4558, 4735, 5204, 5297, 4283, 4376, 4298, 4391,
-    4174, 4427, 4464, 4548, 4725, 4429, 4466, 4493, 4516, 4550, 4727, 5196, 5289, 4428,
-    4465, 4492, 4515, 4549, 4726, 5195, 5288, 4583, 4760, 4703, 4644, 4587, 4764, 5231,
-    5324, 4707, 4648, 4958, 5049, 4586, 4763, 5230, 5323, 4706, 4647, 4957, 5048, 4663,
-    3693, 3949, 4604, 3634, 4040, 4438, 4475, 4500, 4523, 4699, 4640, 4952, 5043, 4038,
-    3947, 3946, 3938, 3939, 3940, 3941, 3942, 3943, 3944, 3945, 3937, 4555, 4732, 5201,
-    5294, 4435, 4472, 4497, 4520, 4696, 4637, 4949, 5040, 4127, 3930, 3929, 3921, 3922,
-    3923, 3924, 3925, 3926, 3927, 3928, 3920, 4554, 4731, 5200, 5293, 3907, 3917, 3913,
-    3902, 4436, 4473, 4498, 4521, 4697, 4638, 4950, 5041, 4036, 4128, 3932, 3933, 4693,
-    4634, 4946, 5037, 4033, 4124, 3911, 3915, 4552, 4729, 5198, 5291, 4683, 4624, 4936,
-    5027, 4023, 4114, 3882, 4682, 4623, 4935, 5026, 4019, 4110, 3884, 4681, 4622, 4934,
-    5025, 4018, 4109, 3886, 4680, 4621, 4933, 5024, 4017, 4108, 3888, 4679, 4620, 4932,
-    5023, 4016, 4107, 3890, 4678, 4619, 4931, 5022, 4015, 4106, 3892, 4677, 4618, 4930,
-    5021, 4014, 4105, 3894, 4676, 4617, 4929, 5020, 4013, 4104, 3896, 4021, 4112, 3879,
-    3905, 3900, 4437, 4474, 4499, 4522, 4698, 4639, 4951, 5042, 4037, 4129, 3935, 4692,
-    4633, 4945, 5036, 4032, 4123, 3909, 4551, 4728, 5197, 5290, 4675, 4616, 4928, 5019,
-    4012, 4103, 4674, 4615, 4927, 5018, 4011, 4102, 4673, 4614, 4926, 5017, 4010, 4101,
-    4672, 4613, 4925, 5016, 4009, 4100, 4671, 4612, 4924, 5015, 4008, 4099, 4670, 4611,
-    4923, 5014, 4007, 4098, 4669, 4610, 4922, 5013, 4006, 4097, 4668, 4609, 4921, 5012,
-    4005, 4096, 4020, 4111, 3904, 4431, 4468, 4665, 4606, 4433, 4470, 4495, 4518, 4667,
-    4608, 4920, 5011, 4432, 4469, 4494, 4517, 4666, 4607, 4919, 5010, 4702, 4643, 4582,
-    4759, 4705, 4646, 4956, 5047, 4585, 4762, 5229, 5322, 4704, 4645, 4955, 5046, 4584,
-    4761, 5228, 5321, 3476, 3452, 991, 999, 2481, 3514, 3453, 994, 1000, 2518, 3451, 997,
-    2556, 992, 2582, 998, 983, 3553, 993, 988, 973, 996, 971, 2495, 2532, 2616, 2793,
-    1920, 2499, 2536, 2733, 2674, 1926, 2483, 2520, 1896, 2484, 2521, 1898, 2485, 2522,
-    1900, 2486, 2523, 1902, 2487, 2524, 1904, 2488, 2525, 1906, 2489, 2526, 1908, 2490,
-    2527, 1910, 2491, 2528, 1912, 2492, 2529, 1914, 2493, 2530, 1916, 2494, 2531, 1918,
-    3577, 2614, 3263, 3754, 2791, 3356, 3508, 3546, 3471, 3569, 3626, 3803, 4270, 4363,
-    3354, 3261, 3260, 3252, 3253, 3254, 3255, 3256, 3257, 3258, 3259, 3251, 3743, 3684,
-    3994, 4085, 3505, 3543, 3468, 3566, 3623, 3800, 4267, 4360, 3445, 3244, 3243, 3235,
-    3236, 3237, 3238, 3239, 3240, 3241, 3242, 3234, 3742, 3683, 3993, 4084, 3215, 3231,
-    3227, 3210, 3506, 3544, 3469, 3567, 3624, 3801, 4268, 4361, 3352, 3446, 3246, 3247,
-    3620, 3797, 4264, 4357, 3349, 3442, 3225, 3229, 3740, 3681, 3991, 4082, 3604, 3781,
-    4250, 4343, 3339, 3432, 3190, 3603, 3780, 4249, 4342, 3335, 3428, 3192, 3602, 3779,
-    4248, 4341, 3334, 3427, 3194, 3601, 3778, 4247, 4340, 3333, 3426, 3196, 3600, 3777,
-    4246, 4339, 3332, 3425, 3198, 3599, 3776, 4245, 4338, 3331, 3424, 3200, 3598, 3775,
-    4244, 4337, 3330, 3423, 3202, 3597, 3774, 4243, 4336, 3329, 3422, 3204, 3337, 3430,
-    3187, 3213, 3208, 3507, 3545, 3470, 3568, 3625, 3802, 4269, 4362, 3353, 3447, 3249,
-    3619, 3796, 4263, 4356, 3348, 3441, 3223, 3739, 3680, 3990, 4081, 3596, 3773, 4242,
-    4335, 3328, 3421, 3595, 3772, 4241, 4334, 3327, 3420, 3594, 3771, 4240, 4333, 3326,
-    3419, 3593, 3770, 4239, 4332, 3325, 3418, 3592, 3769, 4238, 4331, 3324, 3417, 3591,
-    3768, 4237, 4330, 3323, 3416, 3590, 3767, 4236, 4329, 3322, 3415, 3589, 3766, 4235,
-    4328, 3321, 3414, 3336, 3429, 3212, 3490, 3528, 3579, 3756, 3492, 3530, 3457, 3555,
-    3581, 3758, 4227, 4320, 3491, 3529, 3456, 3554, 3580, 3757, 4226, 4319, 3614, 3791,
-    3734, 3675, 3618, 3795, 4262, 4355, 3738, 3679, 3989, 4080, 3617, 3794, 4261, 4354,
-    3737, 3678, 3988, 4079, 3694, 2731, 2987, 3635, 2672, 3078, 3501, 3539, 3464, 3562,
-    3730, 3671, 3983, 4074, 3076, 2985, 2984, 2976, 2977, 2978, 2979, 2980, 2981, 2982,
-    2983, 2975, 3586, 3763, 4232, 4325, 3498, 3536, 3461, 3559, 3727, 3668, 3980, 4071,
-    3165, 2968, 2967, 2959, 2960, 2961, 2962, 2963, 2964, 2965, 2966, 2958, 3585, 3762,
-    4231, 4324, 2945, 2955, 2951, 2940, 3499, 3537, 3462, 3560, 3728, 3669, 3981, 4072,
-    3074, 3166, 2970, 2971, 3724, 3665, 3977, 4068, 3071, 3162, 2949, 2953, 3583, 3760,
-    4229, 4322, 3714, 3655, 3967, 4058, 3061, 3152, 2920, 3713, 3654, 3966, 4057, 3057,
-    3148, 2922, 3712, 3653, 3965, 4056, 3056, 3147, 2924, 3711, 3652, 3964, 4055, 3055,
-    3146, 2926, 3710, 3651, 3963, 4054, 3054, 3145, 2928, 3709, 3650, 3962, 4053, 3053,
-    3144, 2930, 3708, 3649, 3961, 4052, 3052, 3143, 2932, 3707, 3648, 3960, 4051, 3051,
-    3142, 2934, 3059, 3150, 2917, 2943, 2938, 3500, 3538, 3463, 3561, 3729, 3670, 3982,
-    4073, 3075, 3167, 2973, 3723, 3664, 3976, 4067, 3070, 3161, 2947, 3582, 3759, 4228,
-    4321, 3706, 3647, 3959, 4050, 3050, 3141, 3705, 3646, 3958, 4049, 3049, 3140, 3704,
-    3645, 3957, 4048, 3048, 3139, 3703, 3644, 3956, 4047, 3047, 3138, 3702, 3643, 3955,
-    4046, 3046, 3137, 3701, 3642, 3954, 4045, 3045, 3136, 3700, 3641, 3953, 4044, 3044,
-    3135, 3699, 3640, 3952, 4043, 3043, 3134, 3058, 3149, 2942, 3494, 3532, 3696, 3637,
-    3496, 3534, 3459, 3557, 3698, 3639, 3951, 4042, 3495, 3533, 3458, 3556, 3697, 3638,
-    3950, 4041, 3733, 3674, 3613, 3790, 3736, 3677, 3987, 4078, 3616, 3793, 4260, 4353,
-    3735, 3676, 3986, 4077, 3615, 3792, 4259, 4352, 2482, 2557, 1013, 2607, 1544, 2519,
-    2558, 1016, 2608, 1582, 2560, 2610, 1519, 1014, 1621, 2611, 1088, 2583, 1015, 1010,
-    981, 2606, 979, 1558, 1596, 1647, 1824, 1184, 1562, 1600, 1764, 1705, 1190, 1546,
-    1584, 1160, 1547, 1585, 1162, 1548, 1586, 1164, 1549, 1587, 1166, 1550, 1588, 1168,
-    1551, 1589, 1170, 1552, 1590, 1172, 1553, 1591, 1174, 1554, 1592, 1176, 1555, 1593,
-    1178, 1556, 1594, 1180, 1557, 1595, 1182, 2615, 1645, 2294, 2792, 1822, 2387, 2514,
-    2551, 2576, 2599, 2664, 2841, 3308, 3401, 2385, 2292, 2291, 2283, 2284, 2285, 2286,
-    2287, 2288, 2289, 2290, 2282, 2781, 2722, 3032, 3123, 2511, 2548, 2573, 2596, 2661,
-    2838, 3305, 3398, 2476, 2275, 2274, 2266, 2267, 2268, 2269, 2270, 2271, 2272, 2273,
-    2265, 2780, 2721, 3031, 3122, 2246, 2262, 2258, 2241, 2512, 2549, 2574, 2597, 2662,
-    2839, 3306, 3399, 2383, 2477, 2277, 2278, 2658, 2835, 3302, 3395, 2380, 2473, 2256,
-    2260, 2778, 2719, 3029, 3120, 2642, 2819, 3288, 3381, 2370, 2463, 2221, 2641, 2818,
-    3287, 3380, 2366, 2459, 2223, 2640, 2817, 3286, 3379, 2365, 2458, 2225, 2639, 2816,
-    3285, 3378, 2364, 2457, 2227, 2638, 2815, 3284, 3377, 2363, 2456, 2229, 2637, 2814,
-    3283, 3376, 2362, 2455, 2231, 2636, 2813, 3282, 3375, 2361, 2454, 2233, 2635, 2812,
-    3281, 3374, 2360, 2453, 2235, 2368, 2461, 2218, 2244, 2239, 2513, 2550, 2575, 2598,
-    2663, 2840, 3307, 3400, 2384, 2478, 2280, 2657, 2834, 3301, 3394, 2379, 2472, 2254,
-    2777, 2718, 3028, 3119, 2634, 2811, 3280, 3373, 2359, 2452, 2633, 2810, 3279, 3372,
-    2358, 2451, 2632, 2809, 3278, 3371, 2357, 2450, 2631, 2808, 3277, 3370, 2356, 2449,
-    2630, 2807, 3276, 3369, 2355, 2448, 2629, 2806, 3275, 3368, 2354, 2447, 2628, 2805,
-    3274, 3367, 2353, 2446, 2627, 2804, 3273, 3366, 2352, 2445, 2367, 2460, 2243, 2496,
-    2533, 2617, 2794, 2498, 2535, 2562, 2585, 2619, 2796, 3265, 3358, 2497, 2534, 2561,
-    2584, 2618, 2795, 3264, 3357, 2652, 2829, 2772, 2713, 2656, 2833, 3300, 3393, 2776,
-    2717, 3027, 3118, 2655, 2832, 3299, 3392, 2775, 2716, 3026, 3117, 2732, 1762, 2018,
-    2673, 1703, 2109, 2507, 2544, 2569, 2592, 2768, 2709, 3021, 3112, 2107, 2016, 2015,
-    2007, 2008, 2009, 2010, 2011, 2012, 2013, 2014, 2006, 2624, 2801, 3270, 3363, 2504,
-    2541, 2566, 2589, 2765, 2706, 3018, 3109, 2196, 1999, 1998, 1990, 1991, 1992, 1993,
-    1994, 1995, 1996, 1997, 1989, 2623, 2800, 3269, 3362, 1976, 1986, 1982, 1971, 2505,
-    2542, 2567, 2590, 2766, 2707, 3019, 3110, 2105, 2197, 2001, 2002, 2762, 2703, 3015,
-    3106, 2102, 2193, 1980, 1984, 2621, 2798, 3267, 3360, 2752, 2693, 3005, 3096, 2092,
-    2183, 1951, 2751, 2692, 3004, 3095, 2088, 2179, 1953, 2750, 2691, 3003, 3094, 2087,
-    2178, 1955, 2749, 2690, 3002, 3093, 2086, 2177, 1957, 2748, 2689, 3001, 3092, 2085,
-    2176, 1959, 2747, 2688, 3000, 3091, 2084, 2175, 1961, 2746, 2687, 2999, 3090, 2083,
-    2174, 1963, 2745, 2686, 2998, 3089, 2082, 2173, 1965, 2090, 2181, 1948, 1974, 1969,
-    2506, 2543, 2568, 2591, 2767, 2708, 3020, 3111, 2106, 2198, 2004, 2761, 2702, 3014,
-    3105, 2101, 2192, 1978, 2620, 2797, 3266, 3359, 2744, 2685, 2997, 3088, 2081, 2172,
-    2743, 2684, 2996, 3087, 2080, 2171, 2742, 2683, 2995, 3086, 2079, 2170, 2741, 2682,
-    2994, 3085, 2078, 2169, 2740, 2681, 2993, 3084, 2077, 2168, 2739, 2680, 2992, 3083,
-    2076, 2167, 2738, 2679, 2991, 3082, 2075, 2166, 2737, 2678, 2990, 3081, 2074, 2165,
-    2089, 2180, 1973, 2500, 2537, 2734, 2675, 2502, 2539, 2564, 2587, 2736, 2677, 2989,
-    3080, 2501, 2538, 2563, 2586, 2735, 2676, 2988, 3079, 2771, 2712, 2651, 2828, 2774,
-    2715, 3025, 3116, 2654, 2831, 3298, 3391, 2773, 2714, 3024, 3115, 2653, 2830, 3297,
-    3390, 1545, 1524, 1108, 1107, 1144, 1583, 1523, 1105, 1104, 1126, 1520, 1098, 1094,
-    1100, 1079, 1097, 1092, 1622, 1101, 1081, 1086, 1096, 1084, 1129, 1111, 1027, 1028,
-    1026, 1143, 1125, 1074, 1075, 1073, 1131, 1112, 1046, 1132, 1113, 1048, 1133, 1114,
-    1050, 1134, 1115, 1052, 1135, 1116, 1054, 1136, 1117, 1056, 1137, 1118, 1058, 1138,
-    1119, 1060, 1139, 1120, 1062, 1140, 1121, 1064, 1141, 1122, 1066, 1142, 1123, 1068,
-    1646, 1021, 1483, 1823, 1024, 1447, 1577, 1615, 1540, 1638, 1695, 1872, 2339, 2432,
-    1517, 1445, 1444, 1436, 1437, 1438, 1439, 1440, 1441, 1442, 1443, 1435, 1812, 1753,
-    2063, 2154, 1574, 1612, 1537, 1635, 1692, 1869, 2336, 2429, 1479, 1428, 1427, 1419,
-    1420, 1421, 1422, 1423, 1424, 1425, 1426, 1418, 1811, 1752, 2062, 2153, 1399, 1415,
-    1411, 1394, 1575, 1613, 1538, 1636, 1693, 1870, 2337, 2430, 1515, 1480, 1430, 1431,
-    1689, 1866, 2333, 2426, 1512, 1476, 1409, 1413, 1809, 1750, 2060, 2151, 1673, 1850,
-    2319, 2412, 1502, 1466, 1374, 1672, 1849, 2318, 2411, 1498, 1462, 1376, 1671, 1848,
-    2317, 2410, 1497, 1461, 1378, 1670, 1847, 2316, 2409, 1496, 1460, 1380, 1669, 1846,
-    2315, 2408, 1495, 1459, 1382, 1668, 1845, 2314, 2407, 1494, 1458, 1384, 1667, 1844,
-    2313, 2406, 1493, 1457, 1386, 1666, 1843, 2312, 2405, 1492, 1456, 1388, 1500, 1464,
-    1371, 1397, 1392, 1576, 1614, 1539, 1637, 1694, 1871, 2338, 2431, 1516, 1481, 1433,
-    1688, 1865, 2332, 2425, 1511, 1475, 1407, 1808, 1749, 2059, 2150, 1665, 1842, 2311,
-    2404, 1491, 1455, 1664, 1841, 2310, 2403, 1490, 1454, 1663, 1840, 2309, 2402, 1489,
-    1453, 1662, 1839, 2308, 2401, 1488, 1452, 1661, 1838, 2307, 2400, 1487, 1451, 1660,
-    1837, 2306, 2399, 1486, 1450, 1659, 1836, 2305, 2398, 1485, 1449, 1658, 1835, 2304,
-    2397, 1484, 1448, 1499, 1463, 1396, 1559, 1597, 1648, 1825, 1561, 1599, 1526, 1624,
-    1650, 1827, 2296, 2389, 1560, 1598, 1525, 1623, 1649, 1826, 2295, 2388, 1683, 1860,
-    1803, 1744, 1687, 1864, 2331, 2424, 1807, 1748, 2058, 2149, 1686, 1863, 2330, 2423,
-    1806, 1747, 2057, 2148, 1763, 1032, 1318, 1704, 1071, 1282, 1570, 1608, 1533, 1631,
-    1799, 1740, 2052, 2143, 1352, 1280, 1279, 1271, 1272, 1273, 1274, 1275, 1276, 1277,
-    1278, 1270, 1655, 1832, 2301, 2394, 1567, 1605, 1530, 1628, 1796, 1737, 2049, 2140,
-    1314, 1263, 1262, 1254, 1255, 1256, 1257, 1258, 1259, 1260, 1261, 1253, 1654, 1831,
-    2300, 2393, 1240, 1250, 1246, 1235, 1568, 1606, 1531, 1629, 1797, 1738, 2050, 2141,
-    1350, 1315, 1265, 1266, 1793, 1734, 2046, 2137, 1347, 1311, 1244, 1248, 1652, 1829,
-    2298, 2391, 1783, 1724, 2036, 2127, 1337, 1301, 1215, 1782, 1723, 2035, 2126, 1333,
-    1297, 1217, 1781, 1722, 2034, 2125, 1332, 1296, 1219, 1780, 1721, 2033, 2124, 1331,
-    1295, 1221, 1779, 1720, 2032, 2123, 1330, 1294, 1223, 1778, 1719, 2031, 2122, 1329,
-    1293, 1225, 1777, 1718, 2030, 2121, 1328, 1292, 1227, 1776, 1717, 2029, 2120, 1327,
-    1291, 1229, 1335, 1299, 1212, 1238, 1233, 1569, 1607, 1532, 1630, 1798, 1739, 2051,
-    2142, 1351, 1316, 1268, 1792, 1733, 2045, 2136, 1346, 1310, 1242, 1651, 1828, 2297,
-    2390, 1775, 1716, 2028, 2119, 1326, 1290, 1774, 1715, 2027, 2118, 1325, 1289, 1773,
-    1714, 2026, 2117, 1324, 1288, 1772, 1713, 2025, 2116, 1323, 1287, 1771, 1712, 2024,
-    2115, 1322, 1286, 1770, 1711, 2023, 2114, 1321, 1285, 1769, 1710, 2022, 2113, 1320,
-    1284, 1768, 1709, 2021, 2112, 1319, 1283, 1334, 1298, 1237, 1563, 1601, 1765, 1706,
-    1565, 1603, 1528, 1626, 1767, 1708, 2020, 2111, 1564, 1602, 1527, 1625, 1766, 1707,
-    2019, 2110, 1802, 1743, 1682, 1859, 1805, 1746, 2056, 2147, 1685, 1862, 2329, 2422,
-    1804, 1745, 2055, 2146, 1684, 1861, 2328, 2421,
+pub static KKT_JAC_POS: [u32; 4967usize] = [
+    7089, 7121, 7152, 8378, 870, 8389, 8392, 384, 546, 198, 243, 491, 437, 300, 347,
+    7088, 7151, 938, 930, 7185, 7126, 7154, 939, 934, 7250, 7153, 931, 7277, 936, 7297,
+    933, 881, 8379, 937, 864, 873, 932, 874, 7161, 7210, 7304, 7360, 604, 7086, 7119,
+    7162, 7211, 7305, 7361, 7458, 7555, 606, 7164, 7213, 7612, 7672, 610, 7087, 7120,
+    7165, 7214, 7613, 7673, 7774, 7875, 612, 7194, 7242, 908, 7093, 7125, 7201, 7249,
+    927, 7195, 7243, 911, 7092, 7124, 7200, 7248, 925, 7196, 7244, 914, 7091, 7123, 7199,
+    7247, 923, 7197, 7245, 919, 7090, 7122, 7198, 7246, 921, 7186, 7234, 892, 7187, 7235,
+    894, 7188, 7236, 896, 7189, 7237, 898, 7190, 7238, 900, 7191, 7239, 902, 7192, 7240,
+    904, 7193, 7241, 906, 385, 7302, 7415, 547, 7358, 7512, 7066, 7099, 7133, 8360, 423,
+    585, 234, 279, 7449, 101, 100, 92, 93, 94, 95, 96, 97, 98, 99, 91, 503, 449, 297,
+    344, 7063, 7096, 7130, 8357, 420, 582, 231, 276, 7544, 84, 83, 75, 76, 77, 78, 79,
+    80, 81, 82, 74, 502, 448, 296, 343, 55, 71, 67, 50, 7064, 7097, 7131, 8358, 421, 583,
+    232, 277, 7447, 7545, 86, 87, 417, 579, 228, 273, 7444, 7541, 65, 69, 500, 446, 294,
+    341, 401, 563, 214, 259, 7434, 7531, 30, 400, 562, 213, 258, 7430, 7527, 32, 399,
+    561, 212, 257, 7429, 7526, 34, 398, 560, 211, 256, 7428, 7525, 36, 397, 559, 210,
+    255, 7427, 7524, 38, 396, 558, 209, 254, 7426, 7523, 40, 395, 557, 208, 253, 7425,
+    7522, 42, 394, 556, 207, 252, 7424, 7521, 44, 7432, 7529, 27, 53, 48, 7065, 7098,
+    7132, 8359, 422, 584, 233, 278, 7448, 7546, 89, 416, 578, 227, 272, 7443, 7540, 63,
+    499, 445, 293, 340, 393, 555, 206, 251, 7423, 7520, 392, 554, 205, 250, 7422, 7519,
+    391, 553, 204, 249, 7421, 7518, 390, 552, 203, 248, 7420, 7517, 389, 551, 202, 247,
+    7419, 7516, 388, 550, 201, 246, 7418, 7515, 387, 549, 200, 245, 7417, 7514, 386, 548,
+    199, 244, 7416, 7513, 7431, 7528, 52, 7067, 7100, 424, 586, 7069, 7102, 7135, 8362,
+    426, 588, 236, 281, 7068, 7101, 7134, 8361, 425, 587, 235, 280, 411, 573, 494, 440,
+    415, 577, 226, 271, 498, 444, 292, 339, 414, 576, 225, 270, 497, 443, 291, 338, 492,
+    7610, 7731, 438, 7670, 7832, 7077, 7110, 7142, 8369, 538, 484, 332, 379, 7765, 196,
+    195, 187, 188, 189, 190, 191, 192, 193, 194, 186, 431, 593, 241, 286, 7074, 7107,
+    7139, 8366, 535, 481, 329, 376, 7864, 179, 178, 170, 171, 172, 173, 174, 175, 176,
+    177, 169, 430, 592, 240, 285, 156, 166, 162, 151, 7075, 7108, 7140, 8367, 536, 482,
+    330, 377, 7763, 7865, 181, 182, 532, 478, 326, 373, 7760, 7861, 160, 164, 428, 590,
+    238, 283, 522, 468, 316, 363, 7750, 7851, 131, 521, 467, 315, 362, 7746, 7847, 133,
+    520, 466, 314, 361, 7745, 7846, 135, 519, 465, 313, 360, 7744, 7845, 137, 518, 464,
+    312, 359, 7743, 7844, 139, 517, 463, 311, 358, 7742, 7843, 141, 516, 462, 310, 357,
+    7741, 7842, 143, 515, 461, 309, 356, 7740, 7841, 145, 7748, 7849, 128, 154, 149,
+    7076, 7109, 7141, 8368, 537, 483, 331, 378, 7764, 7866, 184, 531, 477, 325, 372,
+    7759, 7860, 158, 427, 589, 237, 282, 514, 460, 308, 355, 7739, 7840, 513, 459, 307,
+    354, 7738, 7839, 512, 458, 306, 353, 7737, 7838, 511, 457, 305, 352, 7736, 7837, 510,
+    456, 304, 351, 7735, 7836, 509, 455, 303, 350, 7734, 7835, 508, 454, 302, 349, 7733,
+    7834, 507, 453, 301, 348, 7732, 7833, 7747, 7848, 153, 7070, 7103, 504, 450, 7072,
+    7105, 7137, 8364, 506, 452, 299, 346, 7071, 7104, 7136, 8363, 505, 451, 298, 345,
+    493, 439, 410, 572, 496, 442, 290, 337, 413, 575, 224, 269, 495, 441, 289, 336, 412,
+    574, 223, 268, 7180, 7273, 848, 942, 6883, 7233, 7274, 851, 943, 6955, 7276, 945,
+    6996, 849, 7026, 946, 859, 7296, 850, 801, 879, 947, 877, 6901, 6957, 6658, 6827,
+    954, 7202, 7251, 6902, 6958, 6659, 6828, 7968, 8073, 956, 6904, 6960, 6770, 6714,
+    960, 7203, 7252, 6905, 6961, 6771, 6715, 8178, 8284, 962, 6892, 6947, 828, 7184,
+    7232, 6899, 6954, 845, 6893, 6948, 831, 7183, 7231, 6898, 6953, 843, 6894, 6949, 834,
+    7182, 7230, 6897, 6952, 841, 6895, 6950, 837, 7181, 7229, 6896, 6951, 839, 6884,
+    6939, 812, 6885, 6940, 814, 6886, 6941, 816, 6887, 6942, 818, 6888, 6943, 820, 6889,
+    6944, 822, 6890, 6945, 824, 6891, 6946, 826, 7351, 6660, 7969, 7407, 6825, 8072,
+    7170, 7219, 7263, 7286, 7343, 7399, 7494, 7591, 7967, 705, 704, 696, 697, 698, 699,
+    700, 701, 702, 703, 695, 7624, 7684, 7783, 7884, 7167, 7216, 7260, 7283, 7340, 7396,
+    7491, 7588, 8069, 688, 687, 679, 680, 681, 682, 683, 684, 685, 686, 678, 7623, 7683,
+    7782, 7883, 659, 675, 671, 654, 7168, 7217, 7261, 7284, 7341, 7397, 7492, 7589, 7965,
+    8070, 690, 691, 7337, 7393, 7488, 7585, 7962, 8066, 669, 673, 7621, 7681, 7780, 7881,
+    7321, 7377, 7474, 7571, 7952, 8056, 634, 7320, 7376, 7473, 7570, 7948, 8052, 636,
+    7319, 7375, 7472, 7569, 7947, 8051, 638, 7318, 7374, 7471, 7568, 7946, 8050, 640,
+    7317, 7373, 7470, 7567, 7945, 8049, 642, 7316, 7372, 7469, 7566, 7944, 8048, 644,
+    7315, 7371, 7468, 7565, 7943, 8047, 646, 7314, 7370, 7467, 7564, 7942, 8046, 648,
+    7950, 8054, 631, 657, 652, 7169, 7218, 7262, 7285, 7342, 7398, 7493, 7590, 7966,
+    8071, 693, 7336, 7392, 7487, 7584, 7961, 8065, 667, 7620, 7680, 7779, 7880, 7313,
+    7369, 7466, 7563, 7941, 8045, 7312, 7368, 7465, 7562, 7940, 8044, 7311, 7367, 7464,
+    7561, 7939, 8043, 7310, 7366, 7463, 7560, 7938, 8042, 7309, 7365, 7462, 7559, 7937,
+    8041, 7308, 7364, 7461, 7558, 7936, 8040, 7307, 7363, 7460, 7557, 7935, 8039, 7306,
+    7362, 7459, 7556, 7934, 8038, 7949, 8053, 656, 7160, 7209, 7303, 7359, 7172, 7221,
+    7265, 7288, 7345, 7401, 7496, 7593, 7171, 7220, 7264, 7287, 7344, 7400, 7495, 7592,
+    7331, 7387, 7615, 7675, 7335, 7391, 7486, 7583, 7619, 7679, 7778, 7879, 7334, 7390,
+    7485, 7582, 7618, 7678, 7777, 7878, 7659, 6768, 8177, 7719, 6712, 8283, 7179, 7228,
+    7272, 7295, 7658, 7718, 7817, 7918, 8176, 796, 795, 787, 788, 789, 790, 791, 792,
+    793, 794, 786, 7350, 7406, 7501, 7598, 7176, 7225, 7269, 7292, 7655, 7715, 7814,
+    7915, 8280, 779, 778, 770, 771, 772, 773, 774, 775, 776, 777, 769, 7349, 7405, 7500,
+    7597, 756, 766, 762, 751, 7177, 7226, 7270, 7293, 7656, 7716, 7815, 7916, 8174, 8281,
+    781, 782, 7652, 7712, 7811, 7912, 8171, 8277, 760, 764, 7347, 7403, 7498, 7595, 7642,
+    7702, 7801, 7902, 8161, 8267, 731, 7641, 7701, 7800, 7901, 8157, 8263, 733, 7640,
+    7700, 7799, 7900, 8156, 8262, 735, 7639, 7699, 7798, 7899, 8155, 8261, 737, 7638,
+    7698, 7797, 7898, 8154, 8260, 739, 7637, 7697, 7796, 7897, 8153, 8259, 741, 7636,
+    7696, 7795, 7896, 8152, 8258, 743, 7635, 7695, 7794, 7895, 8151, 8257, 745, 8159,
+    8265, 728, 754, 749, 7178, 7227, 7271, 7294, 7657, 7717, 7816, 7917, 8175, 8282, 784,
+    7651, 7711, 7810, 7911, 8170, 8276, 758, 7346, 7402, 7497, 7594, 7634, 7694, 7793,
+    7894, 8150, 8256, 7633, 7693, 7792, 7893, 8149, 8255, 7632, 7692, 7791, 7892, 8148,
+    8254, 7631, 7691, 7790, 7891, 8147, 8253, 7630, 7690, 7789, 7890, 8146, 8252, 7629,
+    7689, 7788, 7889, 8145, 8251, 7628, 7688, 7787, 7888, 8144, 8250, 7627, 7687, 7786,
+    7887, 8143, 8249, 8158, 8264, 753, 7163, 7212, 7611, 7671, 7174, 7223, 7267, 7290,
+    7626, 7686, 7785, 7886, 7173, 7222, 7266, 7289, 7625, 7685, 7784, 7885, 7614, 7674,
+    7330, 7386, 7617, 7677, 7776, 7877, 7333, 7389, 7484, 7581, 7616, 7676, 7775, 7876,
+    7332, 7388, 7483, 7580, 6906, 6997, 1019, 7055, 5726, 6966, 6998, 1022, 7056, 5795,
+    7000, 7058, 5701, 1020, 5833, 7059, 1046, 7027, 1021, 972, 857, 7054, 855, 5744,
+    5797, 5859, 6039, 1026, 6911, 6967, 5745, 5798, 5860, 6040, 6469, 6563, 1028, 5747,
+    5800, 5978, 5918, 1032, 6912, 6968, 5748, 5801, 5979, 5919, 6191, 6283, 1034, 5735,
+    5787, 999, 6910, 6965, 5742, 5794, 1016, 5736, 5788, 1002, 6909, 6964, 5741, 5793,
+    1014, 5737, 5789, 1005, 6908, 6963, 5740, 5792, 1012, 5738, 5790, 1008, 6907, 6962,
+    5739, 5791, 1010, 5727, 5779, 983, 5728, 5780, 985, 5729, 5781, 987, 5730, 5782, 989,
+    5731, 5783, 991, 5732, 5784, 993, 5733, 5785, 995, 5734, 5786, 997, 6661, 5857, 6468,
+    6829, 6037, 6562, 6931, 6987, 7016, 7043, 6708, 6876, 8014, 8118, 6560, 6466, 6465,
+    6457, 6458, 6459, 6460, 6461, 6462, 6463, 6464, 6456, 6819, 6763, 8223, 8329, 6928,
+    6984, 7013, 7040, 6705, 6873, 8011, 8115, 6652, 6449, 6448, 6440, 6441, 6442, 6443,
+    6444, 6445, 6446, 6447, 6439, 6818, 6762, 8222, 8328, 6420, 6436, 6432, 6415, 6929,
+    6985, 7014, 7041, 6706, 6874, 8012, 8116, 6558, 6653, 6451, 6452, 6702, 6870, 8008,
+    8112, 6555, 6649, 6430, 6434, 6816, 6760, 8220, 8326, 6686, 6854, 7994, 8098, 6545,
+    6639, 6395, 6685, 6853, 7993, 8097, 6541, 6635, 6397, 6684, 6852, 7992, 8096, 6540,
+    6634, 6399, 6683, 6851, 7991, 8095, 6539, 6633, 6401, 6682, 6850, 7990, 8094, 6538,
+    6632, 6403, 6681, 6849, 7989, 8093, 6537, 6631, 6405, 6680, 6848, 7988, 8092, 6536,
+    6630, 6407, 6679, 6847, 7987, 8091, 6535, 6629, 6409, 6543, 6637, 6392, 6418, 6413,
+    6930, 6986, 7015, 7042, 6707, 6875, 8013, 8117, 6559, 6654, 6454, 6701, 6869, 8007,
+    8111, 6554, 6648, 6428, 6815, 6759, 8219, 8325, 6678, 6846, 7986, 8090, 6534, 6628,
+    6677, 6845, 7985, 8089, 6533, 6627, 6676, 6844, 7984, 8088, 6532, 6626, 6675, 6843,
+    7983, 8087, 6531, 6625, 6674, 6842, 7982, 8086, 6530, 6624, 6673, 6841, 7981, 8085,
+    6529, 6623, 6672, 6840, 7980, 8084, 6528, 6622, 6671, 6839, 7979, 8083, 6527, 6621,
+    6542, 6636, 6417, 6900, 6956, 6657, 6826, 6917, 6973, 7002, 7029, 6663, 6831, 7971,
+    8075, 6916, 6972, 7001, 7028, 6662, 6830, 7970, 8074, 6696, 6864, 6810, 6754, 6700,
+    6868, 8006, 8110, 6814, 6758, 8218, 8324, 6699, 6867, 8005, 8109, 6813, 6757, 8217,
+    8323, 6772, 5976, 6190, 6716, 5916, 6282, 6924, 6980, 7009, 7036, 6806, 6750, 8212,
+    8318, 6280, 6188, 6187, 6179, 6180, 6181, 6182, 6183, 6184, 6185, 6186, 6178, 6668,
+    6836, 7976, 8080, 6921, 6977, 7006, 7033, 6803, 6747, 8209, 8315, 6370, 6171, 6170,
+    6162, 6163, 6164, 6165, 6166, 6167, 6168, 6169, 6161, 6667, 6835, 7975, 8079, 6148,
+    6158, 6154, 6143, 6922, 6978, 7007, 7034, 6804, 6748, 8210, 8316, 6278, 6371, 6173,
+    6174, 6800, 6744, 8206, 8312, 6275, 6367, 6152, 6156, 6665, 6833, 7973, 8077, 6790,
+    6734, 8196, 8302, 6265, 6357, 6123, 6789, 6733, 8195, 8301, 6261, 6353, 6125, 6788,
+    6732, 8194, 8300, 6260, 6352, 6127, 6787, 6731, 8193, 8299, 6259, 6351, 6129, 6786,
+    6730, 8192, 8298, 6258, 6350, 6131, 6785, 6729, 8191, 8297, 6257, 6349, 6133, 6784,
+    6728, 8190, 8296, 6256, 6348, 6135, 6783, 6727, 8189, 8295, 6255, 6347, 6137, 6263,
+    6355, 6120, 6146, 6141, 6923, 6979, 7008, 7035, 6805, 6749, 8211, 8317, 6279, 6372,
+    6176, 6799, 6743, 8205, 8311, 6274, 6366, 6150, 6664, 6832, 7972, 8076, 6782, 6726,
+    8188, 8294, 6254, 6346, 6781, 6725, 8187, 8293, 6253, 6345, 6780, 6724, 8186, 8292,
+    6252, 6344, 6779, 6723, 8185, 8291, 6251, 6343, 6778, 6722, 8184, 8290, 6250, 6342,
+    6777, 6721, 8183, 8289, 6249, 6341, 6776, 6720, 8182, 8288, 6248, 6340, 6775, 6719,
+    8181, 8287, 6247, 6339, 6262, 6354, 6145, 6903, 6959, 6769, 6713, 6919, 6975, 7004,
+    7031, 6774, 6718, 8180, 8286, 6918, 6974, 7003, 7030, 6773, 6717, 8179, 8285, 6809,
+    6753, 6695, 6863, 6812, 6756, 8216, 8322, 6698, 6866, 8004, 8108, 6811, 6755, 8215,
+    8321, 6697, 6865, 8003, 8107, 5749, 5703, 1106, 1114, 4738, 5806, 5704, 1109, 1115,
+    4806, 5702, 1112, 4843, 1107, 4869, 1113, 1054, 5834, 1108, 1059, 1044, 1111, 1042,
+    4756, 4808, 4903, 5083, 1120, 5754, 5807, 4757, 4809, 4904, 5084, 5513, 5607, 1122,
+    4759, 4811, 5022, 4962, 1126, 5755, 5808, 4760, 4812, 5023, 4963, 5235, 5327, 1128,
+    4747, 4798, 1086, 5753, 5805, 4754, 4805, 1103, 4748, 4799, 1089, 5752, 5804, 4753,
+    4804, 1101, 4749, 4800, 1092, 5751, 5803, 4752, 4803, 1099, 4750, 4801, 1095, 5750,
+    5802, 4751, 4802, 1097, 4739, 4790, 1070, 4740, 4791, 1072, 4741, 4792, 1074, 4742,
+    4793, 1076, 4743, 4794, 1078, 4744, 4795, 1080, 4745, 4796, 1082, 4746, 4797, 1084,
+    5861, 4901, 5512, 6041, 5081, 5606, 5774, 5827, 5722, 5850, 5908, 6088, 6514, 6608,
+    5604, 5510, 5509, 5501, 5502, 5503, 5504, 5505, 5506, 5507, 5508, 5500, 6027, 5967,
+    6236, 6328, 5771, 5824, 5719, 5847, 5905, 6085, 6511, 6605, 5696, 5493, 5492, 5484,
+    5485, 5486, 5487, 5488, 5489, 5490, 5491, 5483, 6026, 5966, 6235, 6327, 5464, 5480,
+    5476, 5459, 5772, 5825, 5720, 5848, 5906, 6086, 6512, 6606, 5602, 5697, 5495, 5496,
+    5902, 6082, 6508, 6602, 5599, 5693, 5474, 5478, 6024, 5964, 6233, 6325, 5886, 6066,
+    6494, 6588, 5589, 5683, 5439, 5885, 6065, 6493, 6587, 5585, 5679, 5441, 5884, 6064,
+    6492, 6586, 5584, 5678, 5443, 5883, 6063, 6491, 6585, 5583, 5677, 5445, 5882, 6062,
+    6490, 6584, 5582, 5676, 5447, 5881, 6061, 6489, 6583, 5581, 5675, 5449, 5880, 6060,
+    6488, 6582, 5580, 5674, 5451, 5879, 6059, 6487, 6581, 5579, 5673, 5453, 5587, 5681,
+    5436, 5462, 5457, 5773, 5826, 5721, 5849, 5907, 6087, 6513, 6607, 5603, 5698, 5498,
+    5901, 6081, 6507, 6601, 5598, 5692, 5472, 6023, 5963, 6232, 6324, 5878, 6058, 6486,
+    6580, 5578, 5672, 5877, 6057, 6485, 6579, 5577, 5671, 5876, 6056, 6484, 6578, 5576,
+    5670, 5875, 6055, 6483, 6577, 5575, 5669, 5874, 6054, 6482, 6576, 5574, 5668, 5873,
+    6053, 6481, 6575, 5573, 5667, 5872, 6052, 6480, 6574, 5572, 5666, 5871, 6051, 6479,
+    6573, 5571, 5665, 5586, 5680, 5461, 5743, 5796, 5858, 6038, 5760, 5813, 5708, 5836,
+    5863, 6043, 6471, 6565, 5759, 5812, 5707, 5835, 5862, 6042, 6470, 6564, 5896, 6076,
+    6018, 5958, 5900, 6080, 6506, 6600, 6022, 5962, 6231, 6323, 5899, 6079, 6505, 6599,
+    6021, 5961, 6230, 6322, 5980, 5020, 5234, 5920, 4960, 5326, 5767, 5820, 5715, 5843,
+    6014, 5954, 6225, 6317, 5324, 5232, 5231, 5223, 5224, 5225, 5226, 5227, 5228, 5229,
+    5230, 5222, 5868, 6048, 6476, 6570, 5764, 5817, 5712, 5840, 6011, 5951, 6222, 6314,
+    5414, 5215, 5214, 5206, 5207, 5208, 5209, 5210, 5211, 5212, 5213, 5205, 5867, 6047,
+    6475, 6569, 5192, 5202, 5198, 5187, 5765, 5818, 5713, 5841, 6012, 5952, 6223, 6315,
+    5322, 5415, 5217, 5218, 6008, 5948, 6219, 6311, 5319, 5411, 5196, 5200, 5865, 6045,
+    6473, 6567, 5998, 5938, 6209, 6301, 5309, 5401, 5167, 5997, 5937, 6208, 6300, 5305,
+    5397, 5169, 5996, 5936, 6207, 6299, 5304, 5396, 5171, 5995, 5935, 6206, 6298, 5303,
+    5395, 5173, 5994, 5934, 6205, 6297, 5302, 5394, 5175, 5993, 5933, 6204, 6296, 5301,
+    5393, 5177, 5992, 5932, 6203, 6295, 5300, 5392, 5179, 5991, 5931, 6202, 6294, 5299,
+    5391, 5181, 5307, 5399, 5164, 5190, 5185, 5766, 5819, 5714, 5842, 6013, 5953, 6224,
+    6316, 5323, 5416, 5220, 6007, 5947, 6218, 6310, 5318, 5410, 5194, 5864, 6044, 6472,
+    6566, 5990, 5930, 6201, 6293, 5298, 5390, 5989, 5929, 6200, 6292, 5297, 5389, 5988,
+    5928, 6199, 6291, 5296, 5388, 5987, 5927, 6198, 6290, 5295, 5387, 5986, 5926, 6197,
+    6289, 5294, 5386, 5985, 5925, 6196, 6288, 5293, 5385, 5984, 5924, 6195, 6287, 5292,
+    5384, 5983, 5923, 6194, 6286, 5291, 5383, 5306, 5398, 5189, 5746, 5799, 5977, 5917,
+    5762, 5815, 5710, 5838, 5982, 5922, 6193, 6285, 5761, 5814, 5709, 5837, 5981, 5921,
+    6192, 6284, 6017, 5957, 5895, 6075, 6020, 5960, 6229, 6321, 5898, 6078, 6504, 6598,
+    6019, 5959, 6228, 6320, 5897, 6077, 6503, 6597, 4761, 4844, 1184, 4894, 3807, 4817,
+    4845, 1187, 4895, 3876, 4847, 4897, 3782, 1185, 3914, 4898, 1211, 4870, 1186, 1137,
+    1052, 4893, 1050, 3825, 3878, 3940, 4120, 1191, 4766, 4818, 3826, 3879, 3941, 4121,
+    4550, 4644, 1193, 3828, 3881, 4059, 3999, 1197, 4767, 4819, 3829, 3882, 4060, 4000,
+    4272, 4364, 1199, 3816, 3868, 1164, 4765, 4816, 3823, 3875, 1181, 3817, 3869, 1167,
+    4764, 4815, 3822, 3874, 1179, 3818, 3870, 1170, 4763, 4814, 3821, 3873, 1177, 3819,
+    3871, 1173, 4762, 4813, 3820, 3872, 1175, 3808, 3860, 1148, 3809, 3861, 1150, 3810,
+    3862, 1152, 3811, 3863, 1154, 3812, 3864, 1156, 3813, 3865, 1158, 3814, 3866, 1160,
+    3815, 3867, 1162, 4905, 3938, 4549, 5085, 4118, 4643, 4786, 4838, 4863, 4886, 4952,
+    5132, 5558, 5652, 4641, 4547, 4546, 4538, 4539, 4540, 4541, 4542, 4543, 4544, 4545,
+    4537, 5071, 5011, 5280, 5372, 4783, 4835, 4860, 4883, 4949, 5129, 5555, 5649, 4733,
+    4530, 4529, 4521, 4522, 4523, 4524, 4525, 4526, 4527, 4528, 4520, 5070, 5010, 5279,
+    5371, 4501, 4517, 4513, 4496, 4784, 4836, 4861, 4884, 4950, 5130, 5556, 5650, 4639,
+    4734, 4532, 4533, 4946, 5126, 5552, 5646, 4636, 4730, 4511, 4515, 5068, 5008, 5277,
+    5369, 4930, 5110, 5538, 5632, 4626, 4720, 4476, 4929, 5109, 5537, 5631, 4622, 4716,
+    4478, 4928, 5108, 5536, 5630, 4621, 4715, 4480, 4927, 5107, 5535, 5629, 4620, 4714,
+    4482, 4926, 5106, 5534, 5628, 4619, 4713, 4484, 4925, 5105, 5533, 5627, 4618, 4712,
+    4486, 4924, 5104, 5532, 5626, 4617, 4711, 4488, 4923, 5103, 5531, 5625, 4616, 4710,
+    4490, 4624, 4718, 4473, 4499, 4494, 4785, 4837, 4862, 4885, 4951, 5131, 5557, 5651,
+    4640, 4735, 4535, 4945, 5125, 5551, 5645, 4635, 4729, 4509, 5067, 5007, 5276, 5368,
+    4922, 5102, 5530, 5624, 4615, 4709, 4921, 5101, 5529, 5623, 4614, 4708, 4920, 5100,
+    5528, 5622, 4613, 4707, 4919, 5099, 5527, 5621, 4612, 4706, 4918, 5098, 5526, 5620,
+    4611, 4705, 4917, 5097, 5525, 5619, 4610, 4704, 4916, 5096, 5524, 5618, 4609, 4703,
+    4915, 5095, 5523, 5617, 4608, 4702, 4623, 4717, 4498, 4755, 4807, 4902, 5082, 4772,
+    4824, 4849, 4872, 4907, 5087, 5515, 5609, 4771, 4823, 4848, 4871, 4906, 5086, 5514,
+    5608, 4940, 5120, 5062, 5002, 4944, 5124, 5550, 5644, 5066, 5006, 5275, 5367, 4943,
+    5123, 5549, 5643, 5065, 5005, 5274, 5366, 5024, 4057, 4271, 4964, 3997, 4363, 4779,
+    4831, 4856, 4879, 5058, 4998, 5269, 5361, 4361, 4269, 4268, 4260, 4261, 4262, 4263,
+    4264, 4265, 4266, 4267, 4259, 4912, 5092, 5520, 5614, 4776, 4828, 4853, 4876, 5055,
+    4995, 5266, 5358, 4451, 4252, 4251, 4243, 4244, 4245, 4246, 4247, 4248, 4249, 4250,
+    4242, 4911, 5091, 5519, 5613, 4229, 4239, 4235, 4224, 4777, 4829, 4854, 4877, 5056,
+    4996, 5267, 5359, 4359, 4452, 4254, 4255, 5052, 4992, 5263, 5355, 4356, 4448, 4233,
+    4237, 4909, 5089, 5517, 5611, 5042, 4982, 5253, 5345, 4346, 4438, 4204, 5041, 4981,
+    5252, 5344, 4342, 4434, 4206, 5040, 4980, 5251, 5343, 4341, 4433, 4208, 5039, 4979,
+    5250, 5342, 4340, 4432, 4210, 5038, 4978, 5249, 5341, 4339, 4431, 4212, 5037, 4977,
+    5248, 5340, 4338, 4430, 4214, 5036, 4976, 5247, 5339, 4337, 4429, 4216, 5035, 4975,
+    5246, 5338, 4336, 4428, 4218, 4344, 4436, 4201, 4227, 4222, 4778, 4830, 4855, 4878,
+    5057, 4997, 5268, 5360, 4360, 4453, 4257, 5051, 4991, 5262, 5354, 4355, 4447, 4231,
+    4908, 5088, 5516, 5610, 5034, 4974, 5245, 5337, 4335, 4427, 5033, 4973, 5244, 5336,
+    4334, 4426, 5032, 4972, 5243, 5335, 4333, 4425, 5031, 4971, 5242, 5334, 4332, 4424,
+    5030, 4970, 5241, 5333, 4331, 4423, 5029, 4969, 5240, 5332, 4330, 4422, 5028, 4968,
+    5239, 5331, 4329, 4421, 5027, 4967, 5238, 5330, 4328, 4420, 4343, 4435, 4226, 4758,
+    4810, 5021, 4961, 4774, 4826, 4851, 4874, 5026, 4966, 5237, 5329, 4773, 4825, 4850,
+    4873, 5025, 4965, 5236, 5328, 5061, 5001, 4939, 5119, 5064, 5004, 5273, 5365, 4942,
+    5122, 5548, 5642, 5063, 5003, 5272, 5364, 4941, 5121, 5547, 5641, 3830, 3784, 1271,
+    1279, 2819, 3887, 3785, 1274, 1280, 2887, 3783, 1277, 2924, 1272, 2950, 1278, 1219,
+    3915, 1273, 1224, 1209, 1276, 1207, 2837, 2889, 2984, 3164, 1285, 3835, 3888, 2838,
+    2890, 2985, 3165, 3594, 3688, 1287, 2840, 2892, 3103, 3043, 1291, 3836, 3889, 2841,
+    2893, 3104, 3044, 3316, 3408, 1293, 2828, 2879, 1251, 3834, 3886, 2835, 2886, 1268,
+    2829, 2880, 1254, 3833, 3885, 2834, 2885, 1266, 2830, 2881, 1257, 3832, 3884, 2833,
+    2884, 1264, 2831, 2882, 1260, 3831, 3883, 2832, 2883, 1262, 2820, 2871, 1235, 2821,
+    2872, 1237, 2822, 2873, 1239, 2823, 2874, 1241, 2824, 2875, 1243, 2825, 2876, 1245,
+    2826, 2877, 1247, 2827, 2878, 1249, 3942, 2982, 3593, 4122, 3162, 3687, 3855, 3908,
+    3803, 3931, 3989, 4169, 4595, 4689, 3685, 3591, 3590, 3582, 3583, 3584, 3585, 3586,
+    3587, 3588, 3589, 3581, 4108, 4048, 4317, 4409, 3852, 3905, 3800, 3928, 3986, 4166,
+    4592, 4686, 3777, 3574, 3573, 3565, 3566, 3567, 3568, 3569, 3570, 3571, 3572, 3564,
+    4107, 4047, 4316, 4408, 3545, 3561, 3557, 3540, 3853, 3906, 3801, 3929, 3987, 4167,
+    4593, 4687, 3683, 3778, 3576, 3577, 3983, 4163, 4589, 4683, 3680, 3774, 3555, 3559,
+    4105, 4045, 4314, 4406, 3967, 4147, 4575, 4669, 3670, 3764, 3520, 3966, 4146, 4574,
+    4668, 3666, 3760, 3522, 3965, 4145, 4573, 4667, 3665, 3759, 3524, 3964, 4144, 4572,
+    4666, 3664, 3758, 3526, 3963, 4143, 4571, 4665, 3663, 3757, 3528, 3962, 4142, 4570,
+    4664, 3662, 3756, 3530, 3961, 4141, 4569, 4663, 3661, 3755, 3532, 3960, 4140, 4568,
+    4662, 3660, 3754, 3534, 3668, 3762, 3517, 3543, 3538, 3854, 3907, 3802, 3930, 3988,
+    4168, 4594, 4688, 3684, 3779, 3579, 3982, 4162, 4588, 4682, 3679, 3773, 3553, 4104,
+    4044, 4313, 4405, 3959, 4139, 4567, 4661, 3659, 3753, 3958, 4138, 4566, 4660, 3658,
+    3752, 3957, 4137, 4565, 4659, 3657, 3751, 3956, 4136, 4564, 4658, 3656, 3750, 3955,
+    4135, 4563, 4657, 3655, 3749, 3954, 4134, 4562, 4656, 3654, 3748, 3953, 4133, 4561,
+    4655, 3653, 3747, 3952, 4132, 4560, 4654, 3652, 3746, 3667, 3761, 3542, 3824, 3877,
+    3939, 4119, 3841, 3894, 3789, 3917, 3944, 4124, 4552, 4646, 3840, 3893, 3788, 3916,
+    3943, 4123, 4551, 4645, 3977, 4157, 4099, 4039, 3981, 4161, 4587, 4681, 4103, 4043,
+    4312, 4404, 3980, 4160, 4586, 4680, 4102, 4042, 4311, 4403, 4061, 3101, 3315, 4001,
+    3041, 3407, 3848, 3901, 3796, 3924, 4095, 4035, 4306, 4398, 3405, 3313, 3312, 3304,
+    3305, 3306, 3307, 3308, 3309, 3310, 3311, 3303, 3949, 4129, 4557, 4651, 3845, 3898,
+    3793, 3921, 4092, 4032, 4303, 4395, 3495, 3296, 3295, 3287, 3288, 3289, 3290, 3291,
+    3292, 3293, 3294, 3286, 3948, 4128, 4556, 4650, 3273, 3283, 3279, 3268, 3846, 3899,
+    3794, 3922, 4093, 4033, 4304, 4396, 3403, 3496, 3298, 3299, 4089, 4029, 4300, 4392,
+    3400, 3492, 3277, 3281, 3946, 4126, 4554, 4648, 4079, 4019, 4290, 4382, 3390, 3482,
+    3248, 4078, 4018, 4289, 4381, 3386, 3478, 3250, 4077, 4017, 4288, 4380, 3385, 3477,
+    3252, 4076, 4016, 4287, 4379, 3384, 3476, 3254, 4075, 4015, 4286, 4378, 3383, 3475,
+    3256, 4074, 4014, 4285, 4377, 3382, 3474, 3258, 4073, 4013, 4284, 4376, 3381, 3473,
+    3260, 4072, 4012, 4283, 4375, 3380, 3472, 3262, 3388, 3480, 3245, 3271, 3266, 3847,
+    3900, 3795, 3923, 4094, 4034, 4305, 4397, 3404, 3497, 3301, 4088, 4028, 4299, 4391,
+    3399, 3491, 3275, 3945, 4125, 4553, 4647, 4071, 4011, 4282, 4374, 3379, 3471, 4070,
+    4010, 4281, 4373, 3378, 3470, 4069, 4009, 4280, 4372, 3377, 3469, 4068, 4008, 4279,
+    4371, 3376, 3468, 4067, 4007, 4278, 4370, 3375, 3467, 4066, 4006, 4277, 4369, 3374,
+    3466, 4065, 4005, 4276, 4368, 3373, 3465, 4064, 4004, 4275, 4367, 3372, 3464, 3387,
+    3479, 3270, 3827, 3880, 4058, 3998, 3843, 3896, 3791, 3919, 4063, 4003, 4274, 4366,
+    3842, 3895, 3790, 3918, 4062, 4002, 4273, 4365, 4098, 4038, 3976, 4156, 4101, 4041,
+    4310, 4402, 3979, 4159, 4585, 4679, 4100, 4040, 4309, 4401, 3978, 4158, 4584, 4678,
+    2842, 2925, 1349, 2975, 1888, 2898, 2926, 1352, 2976, 1957, 2928, 2978, 1863, 1350,
+    1995, 2979, 1437, 2951, 1351, 1302, 1217, 2974, 1215, 1906, 1959, 2021, 2201, 1356,
+    2847, 2899, 1907, 1960, 2022, 2202, 2631, 2725, 1358, 1909, 1962, 2140, 2080, 1362,
+    2848, 2900, 1910, 1963, 2141, 2081, 2353, 2445, 1364, 1897, 1949, 1329, 2846, 2897,
+    1904, 1956, 1346, 1898, 1950, 1332, 2845, 2896, 1903, 1955, 1344, 1899, 1951, 1335,
+    2844, 2895, 1902, 1954, 1342, 1900, 1952, 1338, 2843, 2894, 1901, 1953, 1340, 1889,
+    1941, 1313, 1890, 1942, 1315, 1891, 1943, 1317, 1892, 1944, 1319, 1893, 1945, 1321,
+    1894, 1946, 1323, 1895, 1947, 1325, 1896, 1948, 1327, 2986, 2019, 2630, 3166, 2199,
+    2724, 2867, 2919, 2944, 2967, 3033, 3213, 3639, 3733, 2722, 2628, 2627, 2619, 2620,
+    2621, 2622, 2623, 2624, 2625, 2626, 2618, 3152, 3092, 3361, 3453, 2864, 2916, 2941,
+    2964, 3030, 3210, 3636, 3730, 2814, 2611, 2610, 2602, 2603, 2604, 2605, 2606, 2607,
+    2608, 2609, 2601, 3151, 3091, 3360, 3452, 2582, 2598, 2594, 2577, 2865, 2917, 2942,
+    2965, 3031, 3211, 3637, 3731, 2720, 2815, 2613, 2614, 3027, 3207, 3633, 3727, 2717,
+    2811, 2592, 2596, 3149, 3089, 3358, 3450, 3011, 3191, 3619, 3713, 2707, 2801, 2557,
+    3010, 3190, 3618, 3712, 2703, 2797, 2559, 3009, 3189, 3617, 3711, 2702, 2796, 2561,
+    3008, 3188, 3616, 3710, 2701, 2795, 2563, 3007, 3187, 3615, 3709, 2700, 2794, 2565,
+    3006, 3186, 3614, 3708, 2699, 2793, 2567, 3005, 3185, 3613, 3707, 2698, 2792, 2569,
+    3004, 3184, 3612, 3706, 2697, 2791, 2571, 2705, 2799, 2554, 2580, 2575, 2866, 2918,
+    2943, 2966, 3032, 3212, 3638, 3732, 2721, 2816, 2616, 3026, 3206, 3632, 3726, 2716,
+    2810, 2590, 3148, 3088, 3357, 3449, 3003, 3183, 3611, 3705, 2696, 2790, 3002, 3182,
+    3610, 3704, 2695, 2789, 3001, 3181, 3609, 3703, 2694, 2788, 3000, 3180, 3608, 3702,
+    2693, 2787, 2999, 3179, 3607, 3701, 2692, 2786, 2998, 3178, 3606, 3700, 2691, 2785,
+    2997, 3177, 3605, 3699, 2690, 2784, 2996, 3176, 3604, 3698, 2689, 2783, 2704, 2798,
+    2579, 2836, 2888, 2983, 3163, 2853, 2905, 2930, 2953, 2988, 3168, 3596, 3690, 2852,
+    2904, 2929, 2952, 2987, 3167, 3595, 3689, 3021, 3201, 3143, 3083, 3025, 3205, 3631,
+    3725, 3147, 3087, 3356, 3448, 3024, 3204, 3630, 3724, 3146, 3086, 3355, 3447, 3105,
+    2138, 2352, 3045, 2078, 2444, 2860, 2912, 2937, 2960, 3139, 3079, 3350, 3442, 2442,
+    2350, 2349, 2341, 2342, 2343, 2344, 2345, 2346, 2347, 2348, 2340, 2993, 3173, 3601,
+    3695, 2857, 2909, 2934, 2957, 3136, 3076, 3347, 3439, 2532, 2333, 2332, 2324, 2325,
+    2326, 2327, 2328, 2329, 2330, 2331, 2323, 2992, 3172, 3600, 3694, 2310, 2320, 2316,
+    2305, 2858, 2910, 2935, 2958, 3137, 3077, 3348, 3440, 2440, 2533, 2335, 2336, 3133,
+    3073, 3344, 3436, 2437, 2529, 2314, 2318, 2990, 3170, 3598, 3692, 3123, 3063, 3334,
+    3426, 2427, 2519, 2285, 3122, 3062, 3333, 3425, 2423, 2515, 2287, 3121, 3061, 3332,
+    3424, 2422, 2514, 2289, 3120, 3060, 3331, 3423, 2421, 2513, 2291, 3119, 3059, 3330,
+    3422, 2420, 2512, 2293, 3118, 3058, 3329, 3421, 2419, 2511, 2295, 3117, 3057, 3328,
+    3420, 2418, 2510, 2297, 3116, 3056, 3327, 3419, 2417, 2509, 2299, 2425, 2517, 2282,
+    2308, 2303, 2859, 2911, 2936, 2959, 3138, 3078, 3349, 3441, 2441, 2534, 2338, 3132,
+    3072, 3343, 3435, 2436, 2528, 2312, 2989, 3169, 3597, 3691, 3115, 3055, 3326, 3418,
+    2416, 2508, 3114, 3054, 3325, 3417, 2415, 2507, 3113, 3053, 3324, 3416, 2414, 2506,
+    3112, 3052, 3323, 3415, 2413, 2505, 3111, 3051, 3322, 3414, 2412, 2504, 3110, 3050,
+    3321, 3413, 2411, 2503, 3109, 3049, 3320, 3412, 2410, 2502, 3108, 3048, 3319, 3411,
+    2409, 2501, 2424, 2516, 2307, 2839, 2891, 3102, 3042, 2855, 2907, 2932, 2955, 3107,
+    3047, 3318, 3410, 2854, 2906, 2931, 2954, 3106, 3046, 3317, 3409, 3142, 3082, 3020,
+    3200, 3145, 3085, 3354, 3446, 3023, 3203, 3629, 3723, 3144, 3084, 3353, 3445, 3022,
+    3202, 3628, 3722, 1917, 1868, 1457, 1456, 1517, 1970, 1867, 1454, 1453, 1493, 1864,
+    1447, 1443, 1449, 1428, 1446, 1441, 1996, 1450, 1430, 1435, 1445, 1433, 1498, 1474,
+    1379, 1373, 1370, 1911, 1965, 1499, 1476, 1380, 1376, 1825, 1787, 1375, 1518, 1494,
+    1471, 1465, 1462, 1918, 1972, 1519, 1496, 1472, 1468, 1654, 1616, 1467, 1509, 1485,
+    1407, 1916, 1969, 1516, 1492, 1424, 1510, 1486, 1410, 1915, 1968, 1515, 1491, 1422,
+    1511, 1487, 1413, 1914, 1967, 1514, 1490, 1420, 1512, 1488, 1416, 1913, 1966, 1513,
+    1489, 1418, 1501, 1477, 1391, 1502, 1478, 1393, 1503, 1479, 1395, 1504, 1480, 1397,
+    1505, 1481, 1399, 1506, 1482, 1401, 1507, 1483, 1403, 1508, 1484, 1405, 2023, 1378,
+    1824, 2203, 1372, 1785, 1936, 1989, 1884, 2012, 2070, 2250, 2676, 2770, 1861, 1783,
+    1782, 1774, 1775, 1776, 1777, 1778, 1779, 1780, 1781, 1773, 2189, 2129, 2398, 2490,
+    1933, 1986, 1881, 2009, 2067, 2247, 2673, 2767, 1820, 1766, 1765, 1757, 1758, 1759,
+    1760, 1761, 1762, 1763, 1764, 1756, 2188, 2128, 2397, 2489, 1737, 1753, 1749, 1732,
+    1934, 1987, 1882, 2010, 2068, 2248, 2674, 2768, 1859, 1821, 1768, 1769, 2064, 2244,
+    2670, 2764, 1856, 1817, 1747, 1751, 2186, 2126, 2395, 2487, 2048, 2228, 2656, 2750,
+    1846, 1807, 1712, 2047, 2227, 2655, 2749, 1842, 1803, 1714, 2046, 2226, 2654, 2748,
+    1841, 1802, 1716, 2045, 2225, 2653, 2747, 1840, 1801, 1718, 2044, 2224, 2652, 2746,
+    1839, 1800, 1720, 2043, 2223, 2651, 2745, 1838, 1799, 1722, 2042, 2222, 2650, 2744,
+    1837, 1798, 1724, 2041, 2221, 2649, 2743, 1836, 1797, 1726, 1844, 1805, 1709, 1735,
+    1730, 1935, 1988, 1883, 2011, 2069, 2249, 2675, 2769, 1860, 1822, 1771, 2063, 2243,
+    2669, 2763, 1855, 1816, 1745, 2185, 2125, 2394, 2486, 2040, 2220, 2648, 2742, 1835,
+    1796, 2039, 2219, 2647, 2741, 1834, 1795, 2038, 2218, 2646, 2740, 1833, 1794, 2037,
+    2217, 2645, 2739, 1832, 1793, 2036, 2216, 2644, 2738, 1831, 1792, 2035, 2215, 2643,
+    2737, 1830, 1791, 2034, 2214, 2642, 2736, 1829, 1790, 2033, 2213, 2641, 2735, 1828,
+    1789, 1843, 1804, 1734, 1905, 1958, 2020, 2200, 1922, 1975, 1870, 1998, 2025, 2205,
+    2633, 2727, 1921, 1974, 1869, 1997, 2024, 2204, 2632, 2726, 2058, 2238, 2180, 2120,
+    2062, 2242, 2668, 2762, 2184, 2124, 2393, 2485, 2061, 2241, 2667, 2761, 2183, 2123,
+    2392, 2484, 2142, 1470, 1653, 2082, 1464, 1614, 1929, 1982, 1877, 2005, 2176, 2116,
+    2387, 2479, 1690, 1612, 1611, 1603, 1604, 1605, 1606, 1607, 1608, 1609, 1610, 1602,
+    2030, 2210, 2638, 2732, 1926, 1979, 1874, 2002, 2173, 2113, 2384, 2476, 1649, 1595,
+    1594, 1586, 1587, 1588, 1589, 1590, 1591, 1592, 1593, 1585, 2029, 2209, 2637, 2731,
+    1572, 1582, 1578, 1567, 1927, 1980, 1875, 2003, 2174, 2114, 2385, 2477, 1688, 1650,
+    1597, 1598, 2170, 2110, 2381, 2473, 1685, 1646, 1576, 1580, 2027, 2207, 2635, 2729,
+    2160, 2100, 2371, 2463, 1675, 1636, 1547, 2159, 2099, 2370, 2462, 1671, 1632, 1549,
+    2158, 2098, 2369, 2461, 1670, 1631, 1551, 2157, 2097, 2368, 2460, 1669, 1630, 1553,
+    2156, 2096, 2367, 2459, 1668, 1629, 1555, 2155, 2095, 2366, 2458, 1667, 1628, 1557,
+    2154, 2094, 2365, 2457, 1666, 1627, 1559, 2153, 2093, 2364, 2456, 1665, 1626, 1561,
+    1673, 1634, 1544, 1570, 1565, 1928, 1981, 1876, 2004, 2175, 2115, 2386, 2478, 1689,
+    1651, 1600, 2169, 2109, 2380, 2472, 1684, 1645, 1574, 2026, 2206, 2634, 2728, 2152,
+    2092, 2363, 2455, 1664, 1625, 2151, 2091, 2362, 2454, 1663, 1624, 2150, 2090, 2361,
+    2453, 1662, 1623, 2149, 2089, 2360, 2452, 1661, 1622, 2148, 2088, 2359, 2451, 1660,
+    1621, 2147, 2087, 2358, 2450, 1659, 1620, 2146, 2086, 2357, 2449, 1658, 1619, 2145,
+    2085, 2356, 2448, 1657, 1618, 1672, 1633, 1569, 1908, 1961, 2139, 2079, 1924, 1977,
+    1872, 2000, 2144, 2084, 2355, 2447, 1923, 1976, 1871, 1999, 2143, 2083, 2354, 2446,
+    2179, 2119, 2057, 2237, 2182, 2122, 2391, 2483, 2060, 2240, 2666, 2760, 2181, 2121,
+    2390, 2482, 2059, 2239, 2665, 2759,
 ];
-pub static KKT_DIAG_POS: [u32; 1214usize] = [
-    6740, 6768, 6799, 7979, 861, 7980, 7983, 438, 603, 244, 290, 547, 492, 337, 385, 885,
-    879, 56, 73, 70, 31, 33, 35, 37, 39, 41, 43, 45, 28, 49, 159, 170, 167, 134, 136,
-    138, 140, 142, 144, 146, 148, 131, 152, 697, 739, 709, 708, 707, 706, 705, 704, 703,
-    702, 701, 700, 699, 698, 6832, 6866, 6889, 6909, 870, 852, 862, 6963, 7018, 7114,
-    7211, 7269, 7328, 7428, 7529, 842, 892, 650, 667, 664, 625, 627, 629, 631, 633, 635,
-    637, 639, 622, 643, 791, 802, 799, 766, 768, 770, 772, 774, 776, 778, 780, 763, 784,
-    5745, 5787, 5757, 5756, 5755, 5754, 5753, 5752, 5751, 5750, 5749, 5748, 5747, 5746,
-    6605, 6647, 6677, 6705, 848, 834, 866, 6396, 6564, 7632, 7736, 6507, 6451, 7841,
-    7947, 911, 6713, 6109, 6126, 6123, 6084, 6086, 6088, 6090, 6092, 6094, 6096, 6098,
-    6081, 6102, 5839, 5850, 5847, 5814, 5816, 5818, 5820, 5822, 5824, 5826, 5828, 5811,
-    5832, 4783, 4825, 4795, 4794, 4793, 4792, 4791, 4790, 4789, 4788, 4787, 4786, 4785,
-    4784, 5443, 5482, 5405, 5506, 921, 903, 844, 5564, 5744, 6248, 6342, 5683, 5623,
-    5970, 6062, 942, 949, 5147, 5164, 5161, 5122, 5124, 5126, 5128, 5130, 5132, 5134,
-    5136, 5119, 5140, 4877, 4888, 4885, 4852, 4854, 4856, 4858, 4860, 4862, 4864, 4866,
-    4849, 4870, 3814, 3856, 3826, 3825, 3824, 3823, 3822, 3821, 3820, 3819, 3818, 3817,
-    3816, 3815, 4448, 4486, 4512, 4536, 929, 934, 917, 4602, 4782, 5286, 5380, 4721,
-    4661, 5008, 5100, 964, 4544, 4178, 4195, 4192, 4153, 4155, 4157, 4159, 4161, 4163,
-    4165, 4167, 4150, 4171, 3908, 3919, 3916, 3883, 3885, 3887, 3889, 3891, 3893, 3895,
-    3897, 3880, 3901, 2852, 2894, 2864, 2863, 2862, 2861, 2860, 2859, 2858, 2857, 2856,
-    2855, 2854, 2853, 3512, 3551, 3474, 3575, 974, 956, 925, 3633, 3813, 4317, 4411,
-    3752, 3692, 4039, 4131, 995, 1002, 3216, 3233, 3230, 3191, 3193, 3195, 3197, 3199,
-    3201, 3203, 3205, 3188, 3209, 2946, 2957, 2954, 2921, 2923, 2925, 2927, 2929, 2931,
-    2933, 2935, 2918, 2939, 1883, 1925, 1895, 1894, 1893, 1892, 1891, 1890, 1889, 1888,
-    1887, 1886, 1885, 1884, 2517, 2555, 2581, 2605, 982, 987, 970, 2671, 2851, 3355,
-    3449, 2790, 2730, 3077, 3169, 1017, 2613, 2247, 2264, 2261, 2222, 2224, 2226, 2228,
-    2230, 2232, 2234, 2236, 2219, 2240, 1977, 1988, 1985, 1952, 1954, 1956, 1958, 1960,
-    1962, 1964, 1966, 1949, 1970, 1147, 1189, 1159, 1158, 1157, 1156, 1155, 1154, 1153,
-    1152, 1151, 1150, 1149, 1148, 1581, 1620, 1543, 1644, 1087, 1009, 978, 1702, 1882,
-    2386, 2480, 1821, 1761, 2108, 2200, 1103, 1099, 1400, 1417, 1414, 1375, 1377, 1379,
-    1381, 1383, 1385, 1387, 1389, 1372, 1393, 1241, 1252, 1249, 1216, 1218, 1220, 1222,
-    1224, 1226, 1228, 1230, 1213, 1234, 1019, 1030, 1045, 1044, 1043, 1042, 1041, 1040,
-    1039, 1038, 1037, 1036, 1035, 1034, 1146, 1127, 1090, 1078, 1091, 1077, 1083, 1022,
-    1025, 1518, 1482, 1033, 1072, 1353, 1317, 106, 107, 857, 853, 859, 7982, 7985, 6, 0,
-    8, 9, 2, 4, 111, 112, 856, 873, 858, 851, 872, 855, 865, 735, 741, 711, 713, 715,
-    717, 719, 721, 723, 725, 727, 729, 731, 733, 7, 1, 102, 85, 51, 88, 66, 29, 24, 23,
-    22, 21, 20, 19, 18, 26, 47, 90, 64, 17, 16, 15, 14, 13, 12, 11, 10, 25, 46, 103, 105,
-    104, 58, 62, 61, 3, 5, 199, 182, 154, 185, 163, 132, 127, 126, 125, 124, 123, 122,
-    121, 129, 150, 187, 161, 120, 119, 118, 117, 116, 115, 114, 113, 128, 149, 108, 110,
-    109, 57, 60, 59, 832, 837, 843, 833, 850, 836, 868, 5783, 5789, 5759, 5761, 5763,
-    5765, 5767, 5769, 5771, 5773, 5775, 5777, 5779, 5781, 896, 893, 696, 679, 645, 682,
-    660, 623, 618, 617, 616, 615, 614, 613, 612, 620, 641, 684, 658, 611, 610, 609, 608,
-    607, 606, 605, 604, 619, 640, 736, 738, 737, 652, 656, 655, 894, 895, 831, 814, 786,
-    817, 795, 764, 759, 758, 757, 756, 755, 754, 753, 761, 782, 819, 793, 752, 751, 750,
-    749, 748, 747, 746, 745, 760, 781, 742, 744, 743, 651, 654, 653, 901, 906, 912, 902,
-    923, 905, 846, 4821, 4827, 4797, 4799, 4801, 4803, 4805, 4807, 4809, 4811, 4813,
-    4815, 4817, 4819, 900, 897, 6155, 6138, 6104, 6141, 6119, 6082, 6077, 6076, 6075,
-    6074, 6073, 6072, 6071, 6079, 6100, 6143, 6117, 6070, 6069, 6068, 6067, 6066, 6065,
-    6064, 6063, 6078, 6099, 5784, 5786, 5785, 6111, 6115, 6114, 898, 899, 5879, 5862,
-    5834, 5865, 5843, 5812, 5807, 5806, 5805, 5804, 5803, 5802, 5801, 5809, 5830, 5867,
-    5841, 5800, 5799, 5798, 5797, 5796, 5795, 5794, 5793, 5808, 5829, 5790, 5792, 5791,
-    6110, 6113, 6112, 932, 937, 924, 933, 931, 936, 919, 3852, 3858, 3828, 3830, 3832,
-    3834, 3836, 3838, 3840, 3842, 3844, 3846, 3848, 3850, 916, 913, 5193, 5176, 5142,
-    5179, 5157, 5120, 5115, 5114, 5113, 5112, 5111, 5110, 5109, 5117, 5138, 5181, 5155,
-    5108, 5107, 5106, 5105, 5104, 5103, 5102, 5101, 5116, 5137, 4822, 4824, 4823, 5149,
-    5153, 5152, 914, 915, 4917, 4900, 4872, 4903, 4881, 4850, 4845, 4844, 4843, 4842,
-    4841, 4840, 4839, 4847, 4868, 4905, 4879, 4838, 4837, 4836, 4835, 4834, 4833, 4832,
-    4831, 4846, 4867, 4828, 4830, 4829, 5148, 5151, 5150, 954, 959, 965, 955, 976, 958,
-    927, 2890, 2896, 2866, 2868, 2870, 2872, 2874, 2876, 2878, 2880, 2882, 2884, 2886,
-    2888, 953, 950, 4224, 4207, 4173, 4210, 4188, 4151, 4146, 4145, 4144, 4143, 4142,
-    4141, 4140, 4148, 4169, 4212, 4186, 4139, 4138, 4137, 4136, 4135, 4134, 4133, 4132,
-    4147, 4168, 3853, 3855, 3854, 4180, 4184, 4183, 951, 952, 3948, 3931, 3903, 3934,
-    3912, 3881, 3876, 3875, 3874, 3873, 3872, 3871, 3870, 3878, 3899, 3936, 3910, 3869,
-    3868, 3867, 3866, 3865, 3864, 3863, 3862, 3877, 3898, 3859, 3861, 3860, 4179, 4182,
-    4181, 985, 990, 977, 986, 984, 989, 972, 1921, 1927, 1897, 1899, 1901, 1903, 1905,
-    1907, 1909, 1911, 1913, 1915, 1917, 1919, 969, 966, 3262, 3245, 3211, 3248, 3226,
-    3189, 3184, 3183, 3182, 3181, 3180, 3179, 3178, 3186, 3207, 3250, 3224, 3177, 3176,
-    3175, 3174, 3173, 3172, 3171, 3170, 3185, 3206, 2891, 2893, 2892, 3218, 3222, 3221,
-    967, 968, 2986, 2969, 2941, 2972, 2950, 2919, 2914, 2913, 2912, 2911, 2910, 2909,
-    2908, 2916, 2937, 2974, 2948, 2907, 2906, 2905, 2904, 2903, 2902, 2901, 2900, 2915,
-    2936, 2897, 2899, 2898, 3217, 3220, 3219, 1007, 1012, 1018, 1008, 1089, 1011, 980,
-    1185, 1191, 1161, 1163, 1165, 1167, 1169, 1171, 1173, 1175, 1177, 1179, 1181, 1183,
-    1006, 1003, 2293, 2276, 2242, 2279, 2257, 2220, 2215, 2214, 2213, 2212, 2211, 2210,
-    2209, 2217, 2238, 2281, 2255, 2208, 2207, 2206, 2205, 2204, 2203, 2202, 2201, 2216,
-    2237, 1922, 1924, 1923, 2249, 2253, 2252, 1004, 1005, 2017, 2000, 1972, 2003, 1981,
-    1950, 1945, 1944, 1943, 1942, 1941, 1940, 1939, 1947, 1968, 2005, 1979, 1938, 1937,
-    1936, 1935, 1934, 1933, 1932, 1931, 1946, 1967, 1928, 1930, 1929, 2248, 2251, 2250,
-    1109, 1106, 1095, 1080, 1093, 1082, 1085, 1029, 1076, 1047, 1049, 1051, 1053, 1055,
-    1057, 1059, 1061, 1063, 1065, 1067, 1069, 1020, 1023, 1446, 1429, 1395, 1432, 1410,
-    1373, 1368, 1367, 1366, 1365, 1364, 1363, 1362, 1370, 1391, 1434, 1408, 1361, 1360,
-    1359, 1358, 1357, 1356, 1355, 1354, 1369, 1390, 1186, 1188, 1187, 1402, 1406, 1405,
-    1031, 1070, 1281, 1264, 1236, 1267, 1245, 1214, 1209, 1208, 1207, 1206, 1205, 1204,
-    1203, 1211, 1232, 1269, 1243, 1202, 1201, 1200, 1199, 1198, 1197, 1196, 1195, 1210,
-    1231, 1192, 1194, 1193, 1401, 1404, 1403,
+pub static KKT_DIAG_POS: [u32; 1262usize] = [
+    7094, 7128, 7159, 8387, 871, 8388, 8391, 436, 601, 242, 288, 545, 490, 335, 383, 941,
+    935, 56, 73, 70, 31, 33, 35, 37, 39, 41, 43, 45, 28, 49, 157, 168, 165, 132, 134,
+    136, 138, 140, 142, 144, 146, 129, 150, 602, 608, 883, 910, 913, 918, 891, 890, 889,
+    888, 887, 886, 885, 884, 7208, 7258, 7281, 7301, 880, 862, 872, 7357, 7414, 7511,
+    7609, 7669, 7730, 7831, 7933, 852, 948, 660, 677, 674, 635, 637, 639, 641, 643, 645,
+    647, 649, 632, 653, 757, 768, 765, 732, 734, 736, 738, 740, 742, 744, 746, 729, 750,
+    952, 958, 803, 830, 833, 836, 811, 810, 809, 808, 807, 806, 805, 804, 6938, 6995,
+    7025, 7053, 858, 800, 876, 6711, 6882, 8037, 8142, 6824, 6767, 8248, 8355, 1023,
+    7061, 6421, 6438, 6435, 6396, 6398, 6400, 6402, 6404, 6406, 6408, 6410, 6393, 6414,
+    6149, 6160, 6157, 6124, 6126, 6128, 6130, 6132, 6134, 6136, 6138, 6121, 6142, 1024,
+    1030, 974, 1001, 1004, 1007, 982, 981, 980, 979, 978, 977, 976, 975, 5778, 5832,
+    5725, 5856, 1045, 971, 854, 5915, 6098, 6561, 6656, 6036, 5975, 6281, 6374, 1110,
+    1117, 5465, 5482, 5479, 5440, 5442, 5444, 5446, 5448, 5450, 5452, 5454, 5437, 5458,
+    5193, 5204, 5201, 5168, 5170, 5172, 5174, 5176, 5178, 5180, 5182, 5165, 5186, 1118,
+    1124, 1061, 1088, 1091, 1094, 1069, 1068, 1067, 1066, 1065, 1064, 1063, 1062, 4789,
+    4842, 4868, 4892, 1053, 1058, 1041, 4959, 5142, 5605, 5700, 5080, 5019, 5325, 5418,
+    1188, 4900, 4502, 4519, 4516, 4477, 4479, 4481, 4483, 4485, 4487, 4489, 4491, 4474,
+    4495, 4230, 4241, 4238, 4205, 4207, 4209, 4211, 4213, 4215, 4217, 4219, 4202, 4223,
+    1189, 1195, 1139, 1166, 1169, 1172, 1147, 1146, 1145, 1144, 1143, 1142, 1141, 1140,
+    3859, 3913, 3806, 3937, 1210, 1136, 1049, 3996, 4179, 4642, 4737, 4117, 4056, 4362,
+    4455, 1275, 1282, 3546, 3563, 3560, 3521, 3523, 3525, 3527, 3529, 3531, 3533, 3535,
+    3518, 3539, 3274, 3285, 3282, 3249, 3251, 3253, 3255, 3257, 3259, 3261, 3263, 3246,
+    3267, 1283, 1289, 1226, 1253, 1256, 1259, 1234, 1233, 1232, 1231, 1230, 1229, 1228,
+    1227, 2870, 2923, 2949, 2973, 1218, 1223, 1206, 3040, 3223, 3686, 3781, 3161, 3100,
+    3406, 3499, 1353, 2981, 2583, 2600, 2597, 2558, 2560, 2562, 2564, 2566, 2568, 2570,
+    2572, 2555, 2576, 2311, 2322, 2319, 2286, 2288, 2290, 2292, 2294, 2296, 2298, 2300,
+    2283, 2304, 1354, 1360, 1304, 1331, 1334, 1337, 1312, 1311, 1310, 1309, 1308, 1307,
+    1306, 1305, 1940, 1994, 1887, 2018, 1436, 1301, 1214, 2077, 2260, 2723, 2818, 2198,
+    2137, 2443, 2536, 1452, 1448, 1738, 1755, 1752, 1713, 1715, 1717, 1719, 1721, 1723,
+    1725, 1727, 1710, 1731, 1573, 1584, 1581, 1548, 1550, 1552, 1554, 1556, 1558, 1560,
+    1562, 1545, 1566, 1369, 1461, 1382, 1409, 1412, 1415, 1390, 1389, 1388, 1387, 1386,
+    1385, 1384, 1383, 1522, 1497, 1439, 1427, 1440, 1426, 1432, 1381, 1374, 1862, 1823,
+    1473, 1466, 1691, 1652, 916, 917, 867, 863, 869, 8390, 8393, 6, 0, 8, 9, 2, 4, 109,
+    110, 866, 929, 868, 861, 882, 865, 875, 605, 607, 611, 613, 909, 928, 912, 926, 915,
+    924, 920, 922, 893, 895, 897, 899, 901, 903, 905, 907, 7, 1, 102, 85, 51, 88, 66, 29,
+    24, 23, 22, 21, 20, 19, 18, 26, 47, 90, 64, 17, 16, 15, 14, 13, 12, 11, 10, 25, 46,
+    103, 105, 104, 58, 62, 61, 3, 5, 197, 180, 152, 183, 161, 130, 125, 124, 123, 122,
+    121, 120, 119, 127, 148, 185, 159, 118, 117, 116, 115, 114, 113, 112, 111, 126, 147,
+    106, 108, 107, 57, 60, 59, 798, 847, 853, 799, 860, 802, 878, 955, 957, 961, 963,
+    829, 846, 832, 844, 835, 842, 838, 840, 813, 815, 817, 819, 821, 823, 825, 827, 964,
+    949, 706, 689, 655, 692, 670, 633, 628, 627, 626, 625, 624, 623, 622, 630, 651, 694,
+    668, 621, 620, 619, 618, 617, 616, 615, 614, 629, 650, 603, 708, 707, 662, 666, 665,
+    950, 951, 797, 780, 752, 783, 761, 730, 725, 724, 723, 722, 721, 720, 719, 727, 748,
+    785, 759, 718, 717, 716, 715, 714, 713, 712, 711, 726, 747, 609, 710, 709, 661, 664,
+    663, 969, 1018, 1036, 970, 1047, 973, 856, 1027, 1029, 1033, 1035, 1000, 1017, 1003,
+    1015, 1006, 1013, 1009, 1011, 984, 986, 988, 990, 992, 994, 996, 998, 968, 965, 6467,
+    6450, 6416, 6453, 6431, 6394, 6389, 6388, 6387, 6386, 6385, 6384, 6383, 6391, 6412,
+    6455, 6429, 6382, 6381, 6380, 6379, 6378, 6377, 6376, 6375, 6390, 6411, 953, 6100,
+    6099, 6423, 6427, 6426, 966, 967, 6189, 6172, 6144, 6175, 6153, 6122, 6117, 6116,
+    6115, 6114, 6113, 6112, 6111, 6119, 6140, 6177, 6151, 6110, 6109, 6108, 6107, 6106,
+    6105, 6104, 6103, 6118, 6139, 959, 6102, 6101, 6422, 6425, 6424, 1056, 1105, 1048,
+    1057, 1055, 1060, 1043, 1121, 1123, 1127, 1129, 1087, 1104, 1090, 1102, 1093, 1100,
+    1096, 1098, 1071, 1073, 1075, 1077, 1079, 1081, 1083, 1085, 1040, 1037, 5511, 5494,
+    5460, 5497, 5475, 5438, 5433, 5432, 5431, 5430, 5429, 5428, 5427, 5435, 5456, 5499,
+    5473, 5426, 5425, 5424, 5423, 5422, 5421, 5420, 5419, 5434, 5455, 1025, 5144, 5143,
+    5467, 5471, 5470, 1038, 1039, 5233, 5216, 5188, 5219, 5197, 5166, 5161, 5160, 5159,
+    5158, 5157, 5156, 5155, 5163, 5184, 5221, 5195, 5154, 5153, 5152, 5151, 5150, 5149,
+    5148, 5147, 5162, 5183, 1031, 5146, 5145, 5466, 5469, 5468, 1134, 1183, 1201, 1135,
+    1212, 1138, 1051, 1192, 1194, 1198, 1200, 1165, 1182, 1168, 1180, 1171, 1178, 1174,
+    1176, 1149, 1151, 1153, 1155, 1157, 1159, 1161, 1163, 1133, 1130, 4548, 4531, 4497,
+    4534, 4512, 4475, 4470, 4469, 4468, 4467, 4466, 4465, 4464, 4472, 4493, 4536, 4510,
+    4463, 4462, 4461, 4460, 4459, 4458, 4457, 4456, 4471, 4492, 1119, 4181, 4180, 4504,
+    4508, 4507, 1131, 1132, 4270, 4253, 4225, 4256, 4234, 4203, 4198, 4197, 4196, 4195,
+    4194, 4193, 4192, 4200, 4221, 4258, 4232, 4191, 4190, 4189, 4188, 4187, 4186, 4185,
+    4184, 4199, 4220, 1125, 4183, 4182, 4503, 4506, 4505, 1221, 1270, 1213, 1222, 1220,
+    1225, 1208, 1286, 1288, 1292, 1294, 1252, 1269, 1255, 1267, 1258, 1265, 1261, 1263,
+    1236, 1238, 1240, 1242, 1244, 1246, 1248, 1250, 1205, 1202, 3592, 3575, 3541, 3578,
+    3556, 3519, 3514, 3513, 3512, 3511, 3510, 3509, 3508, 3516, 3537, 3580, 3554, 3507,
+    3506, 3505, 3504, 3503, 3502, 3501, 3500, 3515, 3536, 1190, 3225, 3224, 3548, 3552,
+    3551, 1203, 1204, 3314, 3297, 3269, 3300, 3278, 3247, 3242, 3241, 3240, 3239, 3238,
+    3237, 3236, 3244, 3265, 3302, 3276, 3235, 3234, 3233, 3232, 3231, 3230, 3229, 3228,
+    3243, 3264, 1196, 3227, 3226, 3547, 3550, 3549, 1299, 1348, 1366, 1300, 1438, 1303,
+    1216, 1357, 1359, 1363, 1365, 1330, 1347, 1333, 1345, 1336, 1343, 1339, 1341, 1314,
+    1316, 1318, 1320, 1322, 1324, 1326, 1328, 1298, 1295, 2629, 2612, 2578, 2615, 2593,
+    2556, 2551, 2550, 2549, 2548, 2547, 2546, 2545, 2553, 2574, 2617, 2591, 2544, 2543,
+    2542, 2541, 2540, 2539, 2538, 2537, 2552, 2573, 1284, 2262, 2261, 2585, 2589, 2588,
+    1296, 1297, 2351, 2334, 2306, 2337, 2315, 2284, 2279, 2278, 2277, 2276, 2275, 2274,
+    2273, 2281, 2302, 2339, 2313, 2272, 2271, 2270, 2269, 2268, 2267, 2266, 2265, 2280,
+    2301, 1290, 2264, 2263, 2584, 2587, 2586, 1458, 1455, 1444, 1429, 1442, 1431, 1434,
+    1371, 1377, 1463, 1469, 1408, 1425, 1411, 1423, 1414, 1421, 1417, 1419, 1392, 1394,
+    1396, 1398, 1400, 1402, 1404, 1406, 1367, 1368, 1784, 1767, 1733, 1770, 1748, 1711,
+    1706, 1705, 1704, 1703, 1702, 1701, 1700, 1708, 1729, 1772, 1746, 1699, 1698, 1697,
+    1696, 1695, 1694, 1693, 1692, 1707, 1728, 1355, 1524, 1523, 1740, 1744, 1743, 1459,
+    1460, 1613, 1596, 1568, 1599, 1577, 1546, 1541, 1540, 1539, 1538, 1537, 1536, 1535,
+    1543, 1564, 1601, 1575, 1534, 1533, 1532, 1531, 1530, 1529, 1528, 1527, 1542, 1563,
+    1361, 1526, 1525, 1739, 1742, 1741,
 ];
 /// The model's NLP descriptor (see `sicnav_core::problem`).
 pub static NLP: NlpDescriptor = NlpDescriptor {
@@ -48270,13 +48770,13 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
     n_x: N_X,
     n_p: N_P,
     n_g: N_G,
-    jac_nnz: 4663usize,
-    hess_nnz: 2840usize,
+    jac_nnz: 4967usize,
+    hess_nnz: 3032usize,
     kinds: &[
         BlockKind {
             name: "init",
             n_x: 15usize,
-            n_p: 119usize,
+            n_p: 120usize,
             n_g: 15usize,
             eval: init_eval,
             grad: init_grad,
@@ -48292,9 +48792,9 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
         },
         BlockKind {
             name: "stage",
-            n_x: 34usize,
-            n_p: 123usize,
-            n_g: 21usize,
+            n_x: 38usize,
+            n_p: 124usize,
+            n_g: 27usize,
             eval: stage_eval,
             grad: stage_grad,
             grad_cols: &STAGE_GRAD_COLS,
@@ -48310,7 +48810,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
         BlockKind {
             name: "human",
             n_x: 32usize,
-            n_p: 151usize,
+            n_p: 152usize,
             n_g: 35usize,
             eval: human_eval,
             grad: human_grad,
@@ -48349,212 +48849,212 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             name: "step 0 human 0",
             var_map: &VAR_MAP_2,
             par_map: &PAR_MAP_2,
-            row_offset: 36usize,
-            jac_offset: 84usize,
-            hess_offset: 33usize,
+            row_offset: 42usize,
+            jac_offset: 122usize,
+            hess_offset: 57usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 0 human 1",
             var_map: &VAR_MAP_3,
             par_map: &PAR_MAP_3,
-            row_offset: 71usize,
-            jac_offset: 340usize,
-            hess_offset: 194usize,
+            row_offset: 77usize,
+            jac_offset: 378usize,
+            hess_offset: 218usize,
         },
         BlockInstance {
             kind: 1usize,
             name: "step 1",
             var_map: &VAR_MAP_4,
             par_map: &PAR_MAP_4,
-            row_offset: 106usize,
-            jac_offset: 596usize,
-            hess_offset: 355usize,
+            row_offset: 112usize,
+            jac_offset: 634usize,
+            hess_offset: 379usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 1 human 0",
             var_map: &VAR_MAP_5,
             par_map: &PAR_MAP_5,
-            row_offset: 127usize,
-            jac_offset: 665usize,
-            hess_offset: 388usize,
+            row_offset: 139usize,
+            jac_offset: 741usize,
+            hess_offset: 436usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 1 human 1",
             var_map: &VAR_MAP_6,
             par_map: &PAR_MAP_6,
-            row_offset: 162usize,
-            jac_offset: 921usize,
-            hess_offset: 549usize,
+            row_offset: 174usize,
+            jac_offset: 997usize,
+            hess_offset: 597usize,
         },
         BlockInstance {
             kind: 1usize,
             name: "step 2",
             var_map: &VAR_MAP_7,
             par_map: &PAR_MAP_7,
-            row_offset: 197usize,
-            jac_offset: 1177usize,
-            hess_offset: 710usize,
+            row_offset: 209usize,
+            jac_offset: 1253usize,
+            hess_offset: 758usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 2 human 0",
             var_map: &VAR_MAP_8,
             par_map: &PAR_MAP_8,
-            row_offset: 218usize,
-            jac_offset: 1246usize,
-            hess_offset: 743usize,
+            row_offset: 236usize,
+            jac_offset: 1360usize,
+            hess_offset: 815usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 2 human 1",
             var_map: &VAR_MAP_9,
             par_map: &PAR_MAP_9,
-            row_offset: 253usize,
-            jac_offset: 1502usize,
-            hess_offset: 904usize,
+            row_offset: 271usize,
+            jac_offset: 1616usize,
+            hess_offset: 976usize,
         },
         BlockInstance {
             kind: 1usize,
             name: "step 3",
             var_map: &VAR_MAP_10,
             par_map: &PAR_MAP_10,
-            row_offset: 288usize,
-            jac_offset: 1758usize,
-            hess_offset: 1065usize,
+            row_offset: 306usize,
+            jac_offset: 1872usize,
+            hess_offset: 1137usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 3 human 0",
             var_map: &VAR_MAP_11,
             par_map: &PAR_MAP_11,
-            row_offset: 309usize,
-            jac_offset: 1827usize,
-            hess_offset: 1098usize,
+            row_offset: 333usize,
+            jac_offset: 1979usize,
+            hess_offset: 1194usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 3 human 1",
             var_map: &VAR_MAP_12,
             par_map: &PAR_MAP_12,
-            row_offset: 344usize,
-            jac_offset: 2083usize,
-            hess_offset: 1259usize,
+            row_offset: 368usize,
+            jac_offset: 2235usize,
+            hess_offset: 1355usize,
         },
         BlockInstance {
             kind: 1usize,
             name: "step 4",
             var_map: &VAR_MAP_13,
             par_map: &PAR_MAP_13,
-            row_offset: 379usize,
-            jac_offset: 2339usize,
-            hess_offset: 1420usize,
+            row_offset: 403usize,
+            jac_offset: 2491usize,
+            hess_offset: 1516usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 4 human 0",
             var_map: &VAR_MAP_14,
             par_map: &PAR_MAP_14,
-            row_offset: 400usize,
-            jac_offset: 2408usize,
-            hess_offset: 1453usize,
+            row_offset: 430usize,
+            jac_offset: 2598usize,
+            hess_offset: 1573usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 4 human 1",
             var_map: &VAR_MAP_15,
             par_map: &PAR_MAP_15,
-            row_offset: 435usize,
-            jac_offset: 2664usize,
-            hess_offset: 1614usize,
+            row_offset: 465usize,
+            jac_offset: 2854usize,
+            hess_offset: 1734usize,
         },
         BlockInstance {
             kind: 1usize,
             name: "step 5",
             var_map: &VAR_MAP_16,
             par_map: &PAR_MAP_16,
-            row_offset: 470usize,
-            jac_offset: 2920usize,
-            hess_offset: 1775usize,
+            row_offset: 500usize,
+            jac_offset: 3110usize,
+            hess_offset: 1895usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 5 human 0",
             var_map: &VAR_MAP_17,
             par_map: &PAR_MAP_17,
-            row_offset: 491usize,
-            jac_offset: 2989usize,
-            hess_offset: 1808usize,
+            row_offset: 527usize,
+            jac_offset: 3217usize,
+            hess_offset: 1952usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 5 human 1",
             var_map: &VAR_MAP_18,
             par_map: &PAR_MAP_18,
-            row_offset: 526usize,
-            jac_offset: 3245usize,
-            hess_offset: 1969usize,
+            row_offset: 562usize,
+            jac_offset: 3473usize,
+            hess_offset: 2113usize,
         },
         BlockInstance {
             kind: 1usize,
             name: "step 6",
             var_map: &VAR_MAP_19,
             par_map: &PAR_MAP_19,
-            row_offset: 561usize,
-            jac_offset: 3501usize,
-            hess_offset: 2130usize,
+            row_offset: 597usize,
+            jac_offset: 3729usize,
+            hess_offset: 2274usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 6 human 0",
             var_map: &VAR_MAP_20,
             par_map: &PAR_MAP_20,
-            row_offset: 582usize,
-            jac_offset: 3570usize,
-            hess_offset: 2163usize,
+            row_offset: 624usize,
+            jac_offset: 3836usize,
+            hess_offset: 2331usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 6 human 1",
             var_map: &VAR_MAP_21,
             par_map: &PAR_MAP_21,
-            row_offset: 617usize,
-            jac_offset: 3826usize,
-            hess_offset: 2324usize,
+            row_offset: 659usize,
+            jac_offset: 4092usize,
+            hess_offset: 2492usize,
         },
         BlockInstance {
             kind: 1usize,
             name: "step 7",
             var_map: &VAR_MAP_22,
             par_map: &PAR_MAP_22,
-            row_offset: 652usize,
-            jac_offset: 4082usize,
-            hess_offset: 2485usize,
+            row_offset: 694usize,
+            jac_offset: 4348usize,
+            hess_offset: 2653usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 7 human 0",
             var_map: &VAR_MAP_23,
             par_map: &PAR_MAP_23,
-            row_offset: 673usize,
-            jac_offset: 4151usize,
-            hess_offset: 2518usize,
+            row_offset: 721usize,
+            jac_offset: 4455usize,
+            hess_offset: 2710usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 7 human 1",
             var_map: &VAR_MAP_24,
             par_map: &PAR_MAP_24,
-            row_offset: 708usize,
-            jac_offset: 4407usize,
-            hess_offset: 2679usize,
+            row_offset: 756usize,
+            jac_offset: 4711usize,
+            hess_offset: 2871usize,
         },
     ],
     bounds,
     kkt: KktPattern {
-        n: 1214usize,
+        n: 1262usize,
         perm: &KKT_PERM,
         ap: &KKT_AP,
         ai: &KKT_AI,

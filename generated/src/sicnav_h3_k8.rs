@@ -16,10 +16,10 @@ pub const DT: f64 = 0.25;
 /// Decision variables.
 pub const N_X: usize = 643usize;
 /// Parameters.
-pub const N_P: usize = 1072usize;
+pub const N_P: usize = 1073usize;
 /// Constraint rows.
-pub const N_G: usize = 1155usize;
-/// `init_eval`: `x: [f64; 19]`, `p: [f64; 128]` -> `out: [f64; 20]` (58 DAG nodes).
+pub const N_G: usize = 1211usize;
+/// `init_eval`: `x: [f64; 19]`, `p: [f64; 129]` -> `out: [f64; 20]` (58 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -32,7 +32,7 @@ pub const N_G: usize = 1155usize;
 )]
 pub fn init_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 19 && p.len() == 128 && out.len() == 20,
+        x.len() == 19 && p.len() == 129 && out.len() == 20,
         "init_eval: wrong slice lengths"
     );
     out[0] = 0.0;
@@ -56,7 +56,7 @@ pub fn init_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[18] = x[17] - p[27];
     out[19] = x[18] - p[28];
 }
-/// `init_grad`: `x: [f64; 19]`, `p: [f64; 128]` -> `out: [f64; 0]` (0 DAG nodes).
+/// `init_grad`: `x: [f64; 19]`, `p: [f64; 129]` -> `out: [f64; 0]` (0 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -69,11 +69,11 @@ pub fn init_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn init_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 19 && p.len() == 128 && out.is_empty(),
+        x.len() == 19 && p.len() == 129 && out.is_empty(),
         "init_grad: wrong slice lengths"
     );
 }
-/// `init_jac`: `x: [f64; 19]`, `p: [f64; 128]` -> `out: [f64; 19]` (1 DAG nodes).
+/// `init_jac`: `x: [f64; 19]`, `p: [f64; 129]` -> `out: [f64; 19]` (1 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -86,7 +86,7 @@ pub fn init_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn init_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 19 && p.len() == 128 && out.len() == 19,
+        x.len() == 19 && p.len() == 129 && out.len() == 19,
         "init_jac: wrong slice lengths"
     );
     out[0] = 1.0;
@@ -109,7 +109,7 @@ pub fn init_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[17] = 1.0;
     out[18] = 1.0;
 }
-/// `init_hess`: `x: [f64; 19]`, `p: [f64; 148]` -> `out: [f64; 0]` (0 DAG nodes).
+/// `init_hess`: `x: [f64; 19]`, `p: [f64; 149]` -> `out: [f64; 0]` (0 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -122,7 +122,7 @@ pub fn init_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn init_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 19 && p.len() == 148 && out.is_empty(),
+        x.len() == 19 && p.len() == 149 && out.is_empty(),
         "init_hess: wrong slice lengths"
     );
 }
@@ -159,7 +159,7 @@ pub static INIT_ROW_NAMES: [&str; 19usize] = [
     "initial human 2 state 2",
     "initial human 2 state 3",
 ];
-/// `stage_eval`: `x: [f64; 37]`, `p: [f64; 132]` -> `out: [f64; 23]` (607 DAG nodes).
+/// `stage_eval`: `x: [f64; 43]`, `p: [f64; 133]` -> `out: [f64; 30]` (711 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -172,23 +172,23 @@ pub static INIT_ROW_NAMES: [&str; 19usize] = [
 )]
 pub fn stage_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 37 && p.len() == 132 && out.len() == 23,
+        x.len() == 43 && p.len() == 133 && out.len() == 30,
         "stage_eval: wrong slice lengths"
     );
-    let t0 = x[9] - p[128];
-    let t1 = x[10] - p[129];
-    let t2 = p[130] * (t0 * t0 + t1 * t1) + p[122] * (x[14] * x[14]);
-    let t3 = t2 + p[123] * (x[13] * x[13]) + p[124] * (x[15] * x[15]) + x[22] * p[125];
-    let t4 = t3 + p[126] * (x[22] * x[22]) + x[23] * p[125] + p[126] * (x[23] * x[23]);
-    let t5 = t4 + x[24] * p[125] + p[126] * (x[24] * x[24]) + x[25] * p[125];
-    let t6 = t5 + p[126] * (x[25] * x[25]) + x[26] * p[125] + p[126] * (x[26] * x[26]);
-    let t7 = t6 + x[27] * p[125] + p[126] * (x[27] * x[27]) + x[28] * p[125];
-    let t8 = t7 + p[126] * (x[28] * x[28]) + x[29] * p[125] + p[126] * (x[29] * x[29]);
-    let t9 = t8 + x[30] * p[125] + p[126] * (x[30] * x[30]) + x[31] * p[125];
-    let t10 = t9 + p[126] * (x[31] * x[31]) + x[32] * p[125] + p[126] * (x[32] * x[32]);
-    let t11 = t10 + x[33] * p[125] + p[126] * (x[33] * x[33]) + x[34] * p[125];
-    let t12 = t11 + p[126] * (x[34] * x[34]) + x[35] * p[125] + p[126] * (x[35] * x[35]);
-    out[0] = t12 + x[36] * p[125] + p[126] * (x[36] * x[36]);
+    let t0 = x[9] - p[129];
+    let t1 = x[10] - p[130];
+    let t2 = p[131] * (t0 * t0 + t1 * t1) + p[123] * (x[14] * x[14]);
+    let t3 = t2 + p[124] * (x[13] * x[13]) + p[125] * (x[15] * x[15]) + x[28] * p[126];
+    let t4 = t3 + p[127] * (x[28] * x[28]) + x[29] * p[126] + p[127] * (x[29] * x[29]);
+    let t5 = t4 + x[30] * p[126] + p[127] * (x[30] * x[30]) + x[31] * p[126];
+    let t6 = t5 + p[127] * (x[31] * x[31]) + x[32] * p[126] + p[127] * (x[32] * x[32]);
+    let t7 = t6 + x[33] * p[126] + p[127] * (x[33] * x[33]) + x[34] * p[126];
+    let t8 = t7 + p[127] * (x[34] * x[34]) + x[35] * p[126] + p[127] * (x[35] * x[35]);
+    let t9 = t8 + x[36] * p[126] + p[127] * (x[36] * x[36]) + x[37] * p[126];
+    let t10 = t9 + p[127] * (x[37] * x[37]) + x[38] * p[126] + p[127] * (x[38] * x[38]);
+    let t11 = t10 + x[39] * p[126] + p[127] * (x[39] * x[39]) + x[40] * p[126];
+    let t12 = t11 + p[127] * (x[40] * x[40]) + x[41] * p[126] + p[127] * (x[41] * x[41]);
+    out[0] = t12 + x[42] * p[126] + p[127] * (x[42] * x[42]);
     let t13 = x[7] * 0.25;
     let t14 = x[2] + x[8] * 0.25;
     out[1] = x[9] - (x[0] + t13 * t14.cos());
@@ -198,289 +198,390 @@ pub fn stage_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[5] = x[13] - x[8];
     out[6] = x[14] - 4.0 * (x[7] - x[3]);
     out[7] = x[15] - 4.0 * (x[8] - x[4]);
-    let t19 = if p[15] != 0.0 {
+    let t17 = p[120] + (p[11] + p[106]);
+    let t18 = t17 * t17;
+    let t20 = if p[15] != 0.0 {
         let t15 = x[9] - x[16];
         let t16 = x[10] - x[17];
-        let t17 = p[120] + (p[11] + p[106]);
-        t15 * t15 + t16 * t16 - t17 * t17
+        t15 * t15 + t16 * t16 - t18
     } else {
         1.0
     };
-    out[8] = x[22] + t19;
-    let t24 = if p[24] != 0.0 {
-        let t20 = x[9] - x[18];
-        let t21 = x[10] - x[19];
-        let t22 = p[120] + (p[20] + p[106]);
-        t20 * t20 + t21 * t21 - t22 * t22
-    } else {
-        1.0
-    };
-    out[9] = x[23] + t24;
-    let t29 = if p[33] != 0.0 {
-        let t25 = x[9] - x[20];
-        let t26 = x[10] - x[21];
-        let t27 = p[120] + (p[29] + p[106]);
-        t25 * t25 + t26 * t26 - t27 * t27
-    } else {
-        1.0
-    };
-    out[10] = x[24] + t29;
-    let t34 = if p[39] != 0.0 {
-        let t30 = x[9] - (p[34] + p[36] * p[131]);
-        let t31 = x[10] - (p[35] + p[37] * p[131]);
-        let t32 = p[120] + (p[38] + p[106]);
-        t30 * t30 + t31 * t31 - t32 * t32
-    } else {
-        1.0
-    };
-    out[11] = x[25] + t34;
-    let t39 = if p[45] != 0.0 {
-        let t35 = x[9] - (p[40] + p[42] * p[131]);
-        let t36 = x[10] - (p[41] + p[43] * p[131]);
-        let t37 = p[120] + (p[44] + p[106]);
-        t35 * t35 + t36 * t36 - t37 * t37
-    } else {
-        1.0
-    };
-    out[12] = x[26] + t39;
-    let t44 = if p[51] != 0.0 {
-        let t40 = x[9] - (p[46] + p[48] * p[131]);
-        let t41 = x[10] - (p[47] + p[49] * p[131]);
-        let t42 = p[120] + (p[50] + p[106]);
-        t40 * t40 + t41 * t41 - t42 * t42
-    } else {
-        1.0
-    };
-    out[13] = x[27] + t44;
-    let t49 = if p[57] != 0.0 {
-        let t45 = x[9] - (p[52] + p[54] * p[131]);
-        let t46 = x[10] - (p[53] + p[55] * p[131]);
-        let t47 = p[120] + (p[56] + p[106]);
-        t45 * t45 + t46 * t46 - t47 * t47
-    } else {
-        1.0
-    };
-    out[14] = x[28] + t49;
-    let t69 = p[106] + p[121];
-    let t70 = t69 * t69;
-    let t72 = if p[62] != 0.0 {
-        let t50 = p[63] * p[63];
-        let t51 = p[60] - p[58];
-        let t52 = x[10] - p[59];
-        let t53 = p[61] - p[59];
-        let t54 = x[9] - p[58];
-        let t55 = t51 * t51 + t53 * t53;
-        let t56 = if 1e-12 > t55 { 1e-12 } else { t55 };
-        let t57 = t56.sqrt();
-        let t58 = (t51 * t52 - t53 * t54) / t57;
-        let t62 = if 0.0 < t50 {
-            let t59 = p[63] * t58;
-            t59 * t59.abs()
+    out[8] = x[28] + t20;
+    let t21 = 0.5 * (x[0] + x[9]);
+    let t23 = 0.5 * (x[1] + x[10]);
+    let t27 = if p[15] != 0.0 {
+        if p[122] != 0.0 {
+            let t22 = t21 - (x[16] - x[18] * 0.125);
+            let t24 = t23 - (x[17] - x[19] * 0.125);
+            t22 * t22 + t24 * t24 - t18
         } else {
-            t58 * t58
-        };
-        let t63 = (t51 * t54 + t53 * t52) / t56;
-        let t64 = -t63;
-        let t65 = t63 - 1.0;
-        let t66 = if t65 > t64 { t65 } else { t64 };
-        let t67 = if 0.0 > t66 { 0.0 } else { t66 };
-        let t68 = t57 * t67;
-        t62 + t68 * t68 - t70
+            1.0
+        }
     } else {
         1.0
     };
-    out[15] = x[29] + t72;
-    let t93 = if p[68] != 0.0 {
-        let t73 = p[69] * p[69];
-        let t74 = p[66] - p[64];
-        let t75 = x[10] - p[65];
-        let t76 = p[67] - p[65];
-        let t77 = x[9] - p[64];
-        let t78 = t74 * t74 + t76 * t76;
-        let t79 = if 1e-12 > t78 { 1e-12 } else { t78 };
-        let t80 = t79.sqrt();
-        let t81 = (t74 * t75 - t76 * t77) / t80;
-        let t85 = if 0.0 < t73 {
-            let t82 = p[69] * t81;
-            t82 * t82.abs()
+    out[9] = x[28] + t27;
+    let t30 = p[120] + (p[20] + p[106]);
+    let t31 = t30 * t30;
+    let t33 = if p[24] != 0.0 {
+        let t28 = x[9] - x[20];
+        let t29 = x[10] - x[21];
+        t28 * t28 + t29 * t29 - t31
+    } else {
+        1.0
+    };
+    out[10] = x[29] + t33;
+    let t38 = if p[24] != 0.0 {
+        if p[122] != 0.0 {
+            let t34 = t21 - (x[20] - x[22] * 0.125);
+            let t35 = t23 - (x[21] - x[23] * 0.125);
+            t34 * t34 + t35 * t35 - t31
         } else {
-            t81 * t81
-        };
-        let t86 = (t74 * t77 + t76 * t75) / t79;
-        let t87 = -t86;
-        let t88 = t86 - 1.0;
-        let t89 = if t88 > t87 { t88 } else { t87 };
-        let t90 = if 0.0 > t89 { 0.0 } else { t89 };
-        let t91 = t80 * t90;
-        t85 + t91 * t91 - t70
+            1.0
+        }
     } else {
         1.0
     };
-    out[16] = x[30] + t93;
-    let t114 = if p[74] != 0.0 {
-        let t94 = p[75] * p[75];
-        let t95 = p[72] - p[70];
-        let t96 = x[10] - p[71];
-        let t97 = p[73] - p[71];
-        let t98 = x[9] - p[70];
-        let t99 = t95 * t95 + t97 * t97;
-        let t100 = if 1e-12 > t99 { 1e-12 } else { t99 };
-        let t101 = t100.sqrt();
-        let t102 = (t95 * t96 - t97 * t98) / t101;
-        let t106 = if 0.0 < t94 {
-            let t103 = p[75] * t102;
-            t103 * t103.abs()
+    out[11] = x[29] + t38;
+    let t41 = p[120] + (p[29] + p[106]);
+    let t42 = t41 * t41;
+    let t44 = if p[33] != 0.0 {
+        let t39 = x[9] - x[24];
+        let t40 = x[10] - x[25];
+        t39 * t39 + t40 * t40 - t42
+    } else {
+        1.0
+    };
+    out[12] = x[30] + t44;
+    let t49 = if p[33] != 0.0 {
+        if p[122] != 0.0 {
+            let t45 = t21 - (x[24] - x[26] * 0.125);
+            let t46 = t23 - (x[25] - x[27] * 0.125);
+            t45 * t45 + t46 * t46 - t42
         } else {
-            t102 * t102
-        };
-        let t107 = (t95 * t98 + t97 * t96) / t100;
-        let t108 = -t107;
-        let t109 = t107 - 1.0;
-        let t110 = if t109 > t108 { t109 } else { t108 };
-        let t111 = if 0.0 > t110 { 0.0 } else { t110 };
-        let t112 = t101 * t111;
-        t106 + t112 * t112 - t70
+            1.0
+        }
     } else {
         1.0
     };
-    out[17] = x[31] + t114;
-    let t135 = if p[80] != 0.0 {
-        let t115 = p[81] * p[81];
-        let t116 = p[78] - p[76];
-        let t117 = x[10] - p[77];
-        let t118 = p[79] - p[77];
-        let t119 = x[9] - p[76];
-        let t120 = t116 * t116 + t118 * t118;
-        let t121 = if 1e-12 > t120 { 1e-12 } else { t120 };
-        let t122 = t121.sqrt();
-        let t123 = (t116 * t117 - t118 * t119) / t122;
-        let t127 = if 0.0 < t115 {
-            let t124 = p[81] * t123;
-            t124 * t124.abs()
+    out[13] = x[30] + t49;
+    let t50 = p[34] + p[36] * p[132];
+    let t52 = p[35] + p[37] * p[132];
+    let t54 = p[120] + (p[38] + p[106]);
+    let t55 = t54 * t54;
+    let t57 = if p[39] != 0.0 {
+        let t51 = x[9] - t50;
+        let t53 = x[10] - t52;
+        t51 * t51 + t53 * t53 - t55
+    } else {
+        1.0
+    };
+    out[14] = x[31] + t57;
+    let t62 = if p[39] != 0.0 {
+        if p[122] != 0.0 {
+            let t58 = t21 - (t50 - p[36] * 0.125);
+            let t59 = t23 - (t52 - p[37] * 0.125);
+            t58 * t58 + t59 * t59 - t55
         } else {
-            t123 * t123
-        };
-        let t128 = (t116 * t119 + t118 * t117) / t121;
-        let t129 = -t128;
-        let t130 = t128 - 1.0;
-        let t131 = if t130 > t129 { t130 } else { t129 };
-        let t132 = if 0.0 > t131 { 0.0 } else { t131 };
-        let t133 = t122 * t132;
-        t127 + t133 * t133 - t70
+            1.0
+        }
     } else {
         1.0
     };
-    out[18] = x[32] + t135;
-    let t156 = if p[86] != 0.0 {
-        let t136 = p[87] * p[87];
-        let t137 = p[84] - p[82];
-        let t138 = x[10] - p[83];
-        let t139 = p[85] - p[83];
-        let t140 = x[9] - p[82];
-        let t141 = t137 * t137 + t139 * t139;
-        let t142 = if 1e-12 > t141 { 1e-12 } else { t141 };
-        let t143 = t142.sqrt();
-        let t144 = (t137 * t138 - t139 * t140) / t143;
-        let t148 = if 0.0 < t136 {
-            let t145 = p[87] * t144;
-            t145 * t145.abs()
+    out[15] = x[31] + t62;
+    let t63 = p[40] + p[42] * p[132];
+    let t65 = p[41] + p[43] * p[132];
+    let t67 = p[120] + (p[44] + p[106]);
+    let t68 = t67 * t67;
+    let t70 = if p[45] != 0.0 {
+        let t64 = x[9] - t63;
+        let t66 = x[10] - t65;
+        t64 * t64 + t66 * t66 - t68
+    } else {
+        1.0
+    };
+    out[16] = x[32] + t70;
+    let t75 = if p[45] != 0.0 {
+        if p[122] != 0.0 {
+            let t71 = t21 - (t63 - p[42] * 0.125);
+            let t72 = t23 - (t65 - p[43] * 0.125);
+            t71 * t71 + t72 * t72 - t68
         } else {
-            t144 * t144
-        };
-        let t149 = (t137 * t140 + t139 * t138) / t142;
-        let t150 = -t149;
-        let t151 = t149 - 1.0;
-        let t152 = if t151 > t150 { t151 } else { t150 };
-        let t153 = if 0.0 > t152 { 0.0 } else { t152 };
-        let t154 = t143 * t153;
-        t148 + t154 * t154 - t70
+            1.0
+        }
     } else {
         1.0
     };
-    out[19] = x[33] + t156;
-    let t177 = if p[92] != 0.0 {
-        let t157 = p[93] * p[93];
-        let t158 = p[90] - p[88];
-        let t159 = x[10] - p[89];
-        let t160 = p[91] - p[89];
-        let t161 = x[9] - p[88];
-        let t162 = t158 * t158 + t160 * t160;
-        let t163 = if 1e-12 > t162 { 1e-12 } else { t162 };
-        let t164 = t163.sqrt();
-        let t165 = (t158 * t159 - t160 * t161) / t164;
-        let t169 = if 0.0 < t157 {
-            let t166 = p[93] * t165;
-            t166 * t166.abs()
+    out[17] = x[32] + t75;
+    let t76 = p[46] + p[48] * p[132];
+    let t78 = p[47] + p[49] * p[132];
+    let t80 = p[120] + (p[50] + p[106]);
+    let t81 = t80 * t80;
+    let t83 = if p[51] != 0.0 {
+        let t77 = x[9] - t76;
+        let t79 = x[10] - t78;
+        t77 * t77 + t79 * t79 - t81
+    } else {
+        1.0
+    };
+    out[18] = x[33] + t83;
+    let t88 = if p[51] != 0.0 {
+        if p[122] != 0.0 {
+            let t84 = t21 - (t76 - p[48] * 0.125);
+            let t85 = t23 - (t78 - p[49] * 0.125);
+            t84 * t84 + t85 * t85 - t81
         } else {
-            t165 * t165
-        };
-        let t170 = (t158 * t161 + t160 * t159) / t163;
-        let t171 = -t170;
-        let t172 = t170 - 1.0;
-        let t173 = if t172 > t171 { t172 } else { t171 };
-        let t174 = if 0.0 > t173 { 0.0 } else { t173 };
-        let t175 = t164 * t174;
-        t169 + t175 * t175 - t70
+            1.0
+        }
     } else {
         1.0
     };
-    out[20] = x[34] + t177;
-    let t198 = if p[98] != 0.0 {
-        let t178 = p[99] * p[99];
-        let t179 = p[96] - p[94];
-        let t180 = x[10] - p[95];
-        let t181 = p[97] - p[95];
-        let t182 = x[9] - p[94];
-        let t183 = t179 * t179 + t181 * t181;
-        let t184 = if 1e-12 > t183 { 1e-12 } else { t183 };
-        let t185 = t184.sqrt();
-        let t186 = (t179 * t180 - t181 * t182) / t185;
-        let t190 = if 0.0 < t178 {
-            let t187 = p[99] * t186;
-            t187 * t187.abs()
+    out[19] = x[33] + t88;
+    let t89 = p[52] + p[54] * p[132];
+    let t91 = p[53] + p[55] * p[132];
+    let t93 = p[120] + (p[56] + p[106]);
+    let t94 = t93 * t93;
+    let t96 = if p[57] != 0.0 {
+        let t90 = x[9] - t89;
+        let t92 = x[10] - t91;
+        t90 * t90 + t92 * t92 - t94
+    } else {
+        1.0
+    };
+    out[20] = x[34] + t96;
+    let t101 = if p[57] != 0.0 {
+        if p[122] != 0.0 {
+            let t97 = t21 - (t89 - p[54] * 0.125);
+            let t98 = t23 - (t91 - p[55] * 0.125);
+            t97 * t97 + t98 * t98 - t94
         } else {
-            t186 * t186
-        };
-        let t191 = (t179 * t182 + t181 * t180) / t184;
-        let t192 = -t191;
-        let t193 = t191 - 1.0;
-        let t194 = if t193 > t192 { t193 } else { t192 };
-        let t195 = if 0.0 > t194 { 0.0 } else { t194 };
-        let t196 = t185 * t195;
-        t190 + t196 * t196 - t70
+            1.0
+        }
     } else {
         1.0
     };
-    out[21] = x[35] + t198;
-    let t219 = if p[104] != 0.0 {
-        let t199 = p[105] * p[105];
-        let t200 = p[102] - p[100];
-        let t201 = x[10] - p[101];
-        let t202 = p[103] - p[101];
-        let t203 = x[9] - p[100];
-        let t204 = t200 * t200 + t202 * t202;
-        let t205 = if 1e-12 > t204 { 1e-12 } else { t204 };
-        let t206 = t205.sqrt();
-        let t207 = (t200 * t201 - t202 * t203) / t206;
-        let t211 = if 0.0 < t199 {
-            let t208 = p[105] * t207;
-            t208 * t208.abs()
+    out[21] = x[34] + t101;
+    let t121 = p[106] + p[121];
+    let t122 = t121 * t121;
+    let t124 = if p[62] != 0.0 {
+        let t102 = p[63] * p[63];
+        let t103 = p[60] - p[58];
+        let t104 = x[10] - p[59];
+        let t105 = p[61] - p[59];
+        let t106 = x[9] - p[58];
+        let t107 = t103 * t103 + t105 * t105;
+        let t108 = if 1e-12 > t107 { 1e-12 } else { t107 };
+        let t109 = t108.sqrt();
+        let t110 = (t103 * t104 - t105 * t106) / t109;
+        let t114 = if 0.0 < t102 {
+            let t111 = p[63] * t110;
+            t111 * t111.abs()
         } else {
-            t207 * t207
+            t110 * t110
         };
-        let t212 = (t200 * t203 + t202 * t201) / t205;
-        let t213 = -t212;
-        let t214 = t212 - 1.0;
-        let t215 = if t214 > t213 { t214 } else { t213 };
-        let t216 = if 0.0 > t215 { 0.0 } else { t215 };
-        let t217 = t206 * t216;
-        t211 + t217 * t217 - t70
+        let t115 = (t103 * t106 + t105 * t104) / t108;
+        let t116 = -t115;
+        let t117 = t115 - 1.0;
+        let t118 = if t117 > t116 { t117 } else { t116 };
+        let t119 = if 0.0 > t118 { 0.0 } else { t118 };
+        let t120 = t109 * t119;
+        t114 + t120 * t120 - t122
     } else {
         1.0
     };
-    out[22] = x[36] + t219;
+    out[22] = x[35] + t124;
+    let t145 = if p[68] != 0.0 {
+        let t125 = p[69] * p[69];
+        let t126 = p[66] - p[64];
+        let t127 = x[10] - p[65];
+        let t128 = p[67] - p[65];
+        let t129 = x[9] - p[64];
+        let t130 = t126 * t126 + t128 * t128;
+        let t131 = if 1e-12 > t130 { 1e-12 } else { t130 };
+        let t132 = t131.sqrt();
+        let t133 = (t126 * t127 - t128 * t129) / t132;
+        let t137 = if 0.0 < t125 {
+            let t134 = p[69] * t133;
+            t134 * t134.abs()
+        } else {
+            t133 * t133
+        };
+        let t138 = (t126 * t129 + t128 * t127) / t131;
+        let t139 = -t138;
+        let t140 = t138 - 1.0;
+        let t141 = if t140 > t139 { t140 } else { t139 };
+        let t142 = if 0.0 > t141 { 0.0 } else { t141 };
+        let t143 = t132 * t142;
+        t137 + t143 * t143 - t122
+    } else {
+        1.0
+    };
+    out[23] = x[36] + t145;
+    let t166 = if p[74] != 0.0 {
+        let t146 = p[75] * p[75];
+        let t147 = p[72] - p[70];
+        let t148 = x[10] - p[71];
+        let t149 = p[73] - p[71];
+        let t150 = x[9] - p[70];
+        let t151 = t147 * t147 + t149 * t149;
+        let t152 = if 1e-12 > t151 { 1e-12 } else { t151 };
+        let t153 = t152.sqrt();
+        let t154 = (t147 * t148 - t149 * t150) / t153;
+        let t158 = if 0.0 < t146 {
+            let t155 = p[75] * t154;
+            t155 * t155.abs()
+        } else {
+            t154 * t154
+        };
+        let t159 = (t147 * t150 + t149 * t148) / t152;
+        let t160 = -t159;
+        let t161 = t159 - 1.0;
+        let t162 = if t161 > t160 { t161 } else { t160 };
+        let t163 = if 0.0 > t162 { 0.0 } else { t162 };
+        let t164 = t153 * t163;
+        t158 + t164 * t164 - t122
+    } else {
+        1.0
+    };
+    out[24] = x[37] + t166;
+    let t187 = if p[80] != 0.0 {
+        let t167 = p[81] * p[81];
+        let t168 = p[78] - p[76];
+        let t169 = x[10] - p[77];
+        let t170 = p[79] - p[77];
+        let t171 = x[9] - p[76];
+        let t172 = t168 * t168 + t170 * t170;
+        let t173 = if 1e-12 > t172 { 1e-12 } else { t172 };
+        let t174 = t173.sqrt();
+        let t175 = (t168 * t169 - t170 * t171) / t174;
+        let t179 = if 0.0 < t167 {
+            let t176 = p[81] * t175;
+            t176 * t176.abs()
+        } else {
+            t175 * t175
+        };
+        let t180 = (t168 * t171 + t170 * t169) / t173;
+        let t181 = -t180;
+        let t182 = t180 - 1.0;
+        let t183 = if t182 > t181 { t182 } else { t181 };
+        let t184 = if 0.0 > t183 { 0.0 } else { t183 };
+        let t185 = t174 * t184;
+        t179 + t185 * t185 - t122
+    } else {
+        1.0
+    };
+    out[25] = x[38] + t187;
+    let t208 = if p[86] != 0.0 {
+        let t188 = p[87] * p[87];
+        let t189 = p[84] - p[82];
+        let t190 = x[10] - p[83];
+        let t191 = p[85] - p[83];
+        let t192 = x[9] - p[82];
+        let t193 = t189 * t189 + t191 * t191;
+        let t194 = if 1e-12 > t193 { 1e-12 } else { t193 };
+        let t195 = t194.sqrt();
+        let t196 = (t189 * t190 - t191 * t192) / t195;
+        let t200 = if 0.0 < t188 {
+            let t197 = p[87] * t196;
+            t197 * t197.abs()
+        } else {
+            t196 * t196
+        };
+        let t201 = (t189 * t192 + t191 * t190) / t194;
+        let t202 = -t201;
+        let t203 = t201 - 1.0;
+        let t204 = if t203 > t202 { t203 } else { t202 };
+        let t205 = if 0.0 > t204 { 0.0 } else { t204 };
+        let t206 = t195 * t205;
+        t200 + t206 * t206 - t122
+    } else {
+        1.0
+    };
+    out[26] = x[39] + t208;
+    let t229 = if p[92] != 0.0 {
+        let t209 = p[93] * p[93];
+        let t210 = p[90] - p[88];
+        let t211 = x[10] - p[89];
+        let t212 = p[91] - p[89];
+        let t213 = x[9] - p[88];
+        let t214 = t210 * t210 + t212 * t212;
+        let t215 = if 1e-12 > t214 { 1e-12 } else { t214 };
+        let t216 = t215.sqrt();
+        let t217 = (t210 * t211 - t212 * t213) / t216;
+        let t221 = if 0.0 < t209 {
+            let t218 = p[93] * t217;
+            t218 * t218.abs()
+        } else {
+            t217 * t217
+        };
+        let t222 = (t210 * t213 + t212 * t211) / t215;
+        let t223 = -t222;
+        let t224 = t222 - 1.0;
+        let t225 = if t224 > t223 { t224 } else { t223 };
+        let t226 = if 0.0 > t225 { 0.0 } else { t225 };
+        let t227 = t216 * t226;
+        t221 + t227 * t227 - t122
+    } else {
+        1.0
+    };
+    out[27] = x[40] + t229;
+    let t250 = if p[98] != 0.0 {
+        let t230 = p[99] * p[99];
+        let t231 = p[96] - p[94];
+        let t232 = x[10] - p[95];
+        let t233 = p[97] - p[95];
+        let t234 = x[9] - p[94];
+        let t235 = t231 * t231 + t233 * t233;
+        let t236 = if 1e-12 > t235 { 1e-12 } else { t235 };
+        let t237 = t236.sqrt();
+        let t238 = (t231 * t232 - t233 * t234) / t237;
+        let t242 = if 0.0 < t230 {
+            let t239 = p[99] * t238;
+            t239 * t239.abs()
+        } else {
+            t238 * t238
+        };
+        let t243 = (t231 * t234 + t233 * t232) / t236;
+        let t244 = -t243;
+        let t245 = t243 - 1.0;
+        let t246 = if t245 > t244 { t245 } else { t244 };
+        let t247 = if 0.0 > t246 { 0.0 } else { t246 };
+        let t248 = t237 * t247;
+        t242 + t248 * t248 - t122
+    } else {
+        1.0
+    };
+    out[28] = x[41] + t250;
+    let t271 = if p[104] != 0.0 {
+        let t251 = p[105] * p[105];
+        let t252 = p[102] - p[100];
+        let t253 = x[10] - p[101];
+        let t254 = p[103] - p[101];
+        let t255 = x[9] - p[100];
+        let t256 = t252 * t252 + t254 * t254;
+        let t257 = if 1e-12 > t256 { 1e-12 } else { t256 };
+        let t258 = t257.sqrt();
+        let t259 = (t252 * t253 - t254 * t255) / t258;
+        let t263 = if 0.0 < t251 {
+            let t260 = p[105] * t259;
+            t260 * t260.abs()
+        } else {
+            t259 * t259
+        };
+        let t264 = (t252 * t255 + t254 * t253) / t257;
+        let t265 = -t264;
+        let t266 = t264 - 1.0;
+        let t267 = if t266 > t265 { t266 } else { t265 };
+        let t268 = if 0.0 > t267 { 0.0 } else { t267 };
+        let t269 = t258 * t268;
+        t263 + t269 * t269 - t122
+    } else {
+        1.0
+    };
+    out[29] = x[42] + t271;
 }
-/// `stage_grad`: `x: [f64; 37]`, `p: [f64; 132]` -> `out: [f64; 20]` (85 DAG nodes).
+/// `stage_grad`: `x: [f64; 43]`, `p: [f64; 133]` -> `out: [f64; 20]` (85 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -493,33 +594,33 @@ pub fn stage_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn stage_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 37 && p.len() == 132 && out.len() == 20,
+        x.len() == 43 && p.len() == 133 && out.len() == 20,
         "stage_grad: wrong slice lengths"
     );
-    let t0 = x[9] - p[128];
-    out[0] = p[130] * (t0 + t0);
-    let t1 = x[10] - p[129];
-    out[1] = p[130] * (t1 + t1);
-    out[2] = p[123] * (x[13] + x[13]);
-    out[3] = p[122] * (x[14] + x[14]);
-    out[4] = p[124] * (x[15] + x[15]);
-    out[5] = p[125] + p[126] * (x[22] + x[22]);
-    out[6] = p[125] + p[126] * (x[23] + x[23]);
-    out[7] = p[125] + p[126] * (x[24] + x[24]);
-    out[8] = p[125] + p[126] * (x[25] + x[25]);
-    out[9] = p[125] + p[126] * (x[26] + x[26]);
-    out[10] = p[125] + p[126] * (x[27] + x[27]);
-    out[11] = p[125] + p[126] * (x[28] + x[28]);
-    out[12] = p[125] + p[126] * (x[29] + x[29]);
-    out[13] = p[125] + p[126] * (x[30] + x[30]);
-    out[14] = p[125] + p[126] * (x[31] + x[31]);
-    out[15] = p[125] + p[126] * (x[32] + x[32]);
-    out[16] = p[125] + p[126] * (x[33] + x[33]);
-    out[17] = p[125] + p[126] * (x[34] + x[34]);
-    out[18] = p[125] + p[126] * (x[35] + x[35]);
-    out[19] = p[125] + p[126] * (x[36] + x[36]);
+    let t0 = x[9] - p[129];
+    out[0] = p[131] * (t0 + t0);
+    let t1 = x[10] - p[130];
+    out[1] = p[131] * (t1 + t1);
+    out[2] = p[124] * (x[13] + x[13]);
+    out[3] = p[123] * (x[14] + x[14]);
+    out[4] = p[125] * (x[15] + x[15]);
+    out[5] = p[126] + p[127] * (x[28] + x[28]);
+    out[6] = p[126] + p[127] * (x[29] + x[29]);
+    out[7] = p[126] + p[127] * (x[30] + x[30]);
+    out[8] = p[126] + p[127] * (x[31] + x[31]);
+    out[9] = p[126] + p[127] * (x[32] + x[32]);
+    out[10] = p[126] + p[127] * (x[33] + x[33]);
+    out[11] = p[126] + p[127] * (x[34] + x[34]);
+    out[12] = p[126] + p[127] * (x[35] + x[35]);
+    out[13] = p[126] + p[127] * (x[36] + x[36]);
+    out[14] = p[126] + p[127] * (x[37] + x[37]);
+    out[15] = p[126] + p[127] * (x[38] + x[38]);
+    out[16] = p[126] + p[127] * (x[39] + x[39]);
+    out[17] = p[126] + p[127] * (x[40] + x[40]);
+    out[18] = p[126] + p[127] * (x[41] + x[41]);
+    out[19] = p[126] + p[127] * (x[42] + x[42]);
 }
-/// `stage_jac`: `x: [f64; 37]`, `p: [f64; 132]` -> `out: [f64; 74]` (746 DAG nodes).
+/// `stage_jac`: `x: [f64; 43]`, `p: [f64; 133]` -> `out: [f64; 121]` (907 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -532,7 +633,7 @@ pub fn stage_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn stage_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 37 && p.len() == 132 && out.len() == 74,
+        x.len() == 43 && p.len() == 133 && out.len() == 121,
         "stage_jac: wrong slice lengths"
     );
     out[0] = -1.0;
@@ -557,20 +658,27 @@ pub fn stage_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[19] = 1.0;
     out[22] = 1.0;
     out[27] = 1.0;
-    out[32] = 1.0;
-    out[37] = 1.0;
-    out[40] = 1.0;
-    out[43] = 1.0;
-    out[46] = 1.0;
-    out[49] = 1.0;
-    out[52] = 1.0;
+    out[36] = 1.0;
+    out[41] = 1.0;
+    out[50] = 1.0;
     out[55] = 1.0;
-    out[58] = 1.0;
-    out[61] = 1.0;
     out[64] = 1.0;
     out[67] = 1.0;
-    out[70] = 1.0;
-    out[73] = 1.0;
+    out[72] = 1.0;
+    out[75] = 1.0;
+    out[80] = 1.0;
+    out[83] = 1.0;
+    out[88] = 1.0;
+    out[91] = 1.0;
+    out[96] = 1.0;
+    out[99] = 1.0;
+    out[102] = 1.0;
+    out[105] = 1.0;
+    out[108] = 1.0;
+    out[111] = 1.0;
+    out[114] = 1.0;
+    out[117] = 1.0;
+    out[120] = 1.0;
     out[6] = -(t0 * t4);
     out[7] = -(0.25 * t2);
     out[8] = -(t0 * t5);
@@ -603,624 +711,934 @@ pub fn stage_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     } else {
         0.0
     };
-    out[28] = if p[24] != 0.0 {
-        let t14 = x[9] - x[18];
-        t14 + t14
+    let t14 = 0.5 * (x[0] + x[9]);
+    let t15 = x[16] - x[18] * 0.125;
+    let t16 = t14 - t15;
+    let t20 = if p[15] != 0.0 {
+        if p[122] != 0.0 {
+            let t17 = 0.5 * t16;
+            t17 + t17
+        } else {
+            0.0
+        }
     } else {
         0.0
     };
-    out[29] = if p[24] != 0.0 {
-        let t16 = x[10] - x[19];
-        t16 + t16
+    out[28] = t20;
+    out[30] = t20;
+    let t21 = 0.5 * (x[1] + x[10]);
+    let t22 = x[17] - x[19] * 0.125;
+    let t23 = t21 - t22;
+    let t27 = if p[15] != 0.0 {
+        if p[122] != 0.0 {
+            let t24 = 0.5 * t23;
+            t24 + t24
+        } else {
+            0.0
+        }
     } else {
         0.0
     };
-    out[30] = if p[24] != 0.0 {
-        let t18 = x[18] - x[9];
-        t18 + t18
+    out[29] = t27;
+    out[31] = t27;
+    out[32] = if p[15] != 0.0 {
+        if p[122] != 0.0 {
+            let t28 = t15 - t14;
+            t28 + t28
+        } else {
+            0.0
+        }
     } else {
         0.0
     };
-    out[31] = if p[24] != 0.0 {
-        let t20 = x[19] - x[10];
-        t20 + t20
+    out[33] = if p[15] != 0.0 {
+        if p[122] != 0.0 {
+            let t31 = t22 - t21;
+            t31 + t31
+        } else {
+            0.0
+        }
     } else {
         0.0
     };
-    out[33] = if p[33] != 0.0 {
-        let t22 = x[9] - x[20];
-        t22 + t22
+    out[34] = if p[15] != 0.0 {
+        if p[122] != 0.0 {
+            let t34 = 0.125 * t16;
+            t34 + t34
+        } else {
+            0.0
+        }
     } else {
         0.0
     };
-    out[34] = if p[33] != 0.0 {
-        let t24 = x[10] - x[21];
-        t24 + t24
+    out[35] = if p[15] != 0.0 {
+        if p[122] != 0.0 {
+            let t37 = 0.125 * t23;
+            t37 + t37
+        } else {
+            0.0
+        }
     } else {
         0.0
     };
-    out[35] = if p[33] != 0.0 {
-        let t26 = x[20] - x[9];
-        t26 + t26
-    } else {
-        0.0
-    };
-    out[36] = if p[33] != 0.0 {
-        let t28 = x[21] - x[10];
-        t28 + t28
-    } else {
-        0.0
-    };
-    out[38] = if p[39] != 0.0 {
-        let t30 = x[9] - (p[34] + p[36] * p[131]);
-        t30 + t30
-    } else {
-        0.0
-    };
-    out[39] = if p[39] != 0.0 {
-        let t32 = x[10] - (p[35] + p[37] * p[131]);
-        t32 + t32
-    } else {
-        0.0
-    };
-    out[41] = if p[45] != 0.0 {
-        let t34 = x[9] - (p[40] + p[42] * p[131]);
-        t34 + t34
-    } else {
-        0.0
-    };
-    out[42] = if p[45] != 0.0 {
-        let t36 = x[10] - (p[41] + p[43] * p[131]);
-        t36 + t36
-    } else {
-        0.0
-    };
-    out[44] = if p[51] != 0.0 {
-        let t38 = x[9] - (p[46] + p[48] * p[131]);
-        t38 + t38
-    } else {
-        0.0
-    };
-    out[45] = if p[51] != 0.0 {
-        let t40 = x[10] - (p[47] + p[49] * p[131]);
+    out[37] = if p[24] != 0.0 {
+        let t40 = x[9] - x[20];
         t40 + t40
     } else {
         0.0
     };
-    out[47] = if p[57] != 0.0 {
-        let t42 = x[9] - (p[52] + p[54] * p[131]);
+    out[38] = if p[24] != 0.0 {
+        let t42 = x[10] - x[21];
         t42 + t42
     } else {
         0.0
     };
-    out[48] = if p[57] != 0.0 {
-        let t44 = x[10] - (p[53] + p[55] * p[131]);
+    out[39] = if p[24] != 0.0 {
+        let t44 = x[20] - x[9];
         t44 + t44
     } else {
         0.0
     };
-    let t46 = p[63] * p[63];
-    let t47: f64 = if 0.0 < t46 { 1.0 } else { 0.0 };
-    let t48 = p[60] - p[58];
-    let t49 = x[10] - p[59];
-    let t50 = p[61] - p[59];
-    let t51 = x[9] - p[58];
-    let t52 = t48 * t48 + t50 * t50;
-    let t53 = if 1e-12 > t52 { 1e-12 } else { t52 };
-    let t54 = t53.sqrt();
-    let t55 = (t48 * t49 - t50 * t51) / t54;
-    let t56 = p[63] * t55;
-    let t57 = t56.abs();
-    let t58 = 1.0 / t54;
-    let t61: f64 = if 0.0 < t56 { 1.0 } else { 0.0 };
-    let t62: f64 = if t56 < 0.0 { 1.0 } else { 0.0 };
-    let t63 = t61 - t62;
-    let t68 = (t48 * t51 + t50 * t49) / t53;
-    let t69 = -t68;
-    let t70 = t68 - 1.0;
-    let t71 = if t70 > t69 { t70 } else { t69 };
-    let t72 = if 0.0 > t71 { 0.0 } else { t71 };
-    let t73 = t54 * t72;
-    let t74: f64 = if t71 < 0.0 { 1.0 } else { 0.0 };
-    let t75: f64 = if t69 < t70 { 1.0 } else { 0.0 };
-    let t76 = 1.0 / t53;
-    out[50] = if p[62] != 0.0 {
-        let t59 = (p[59] - p[61]) * t58;
-        let t67 = if t47 != 0.0 {
-            let t60 = p[63] * t59;
-            t57 * t60 + t56 * (t60 * t63)
-        } else {
-            let t65 = t55 * t59;
-            t65 + t65
-        };
-        let t80 = if t74 != 0.0 {
-            0.0
-        } else {
-            let t77 = t48 * t76;
-            if t75 != 0.0 { t77 } else { -t77 }
-        };
-        let t81 = t73 * (t54 * t80);
-        t67 + (t81 + t81)
+    out[40] = if p[24] != 0.0 {
+        let t46 = x[21] - x[10];
+        t46 + t46
     } else {
         0.0
     };
-    out[51] = if p[62] != 0.0 {
-        let t83 = t48 * t58;
-        let t88 = if t47 != 0.0 {
-            let t84 = p[63] * t83;
-            t57 * t84 + t56 * (t84 * t63)
+    let t48 = x[20] - x[22] * 0.125;
+    let t49 = t14 - t48;
+    let t53 = if p[24] != 0.0 {
+        if p[122] != 0.0 {
+            let t50 = 0.5 * t49;
+            t50 + t50
         } else {
-            let t86 = t55 * t83;
-            t86 + t86
-        };
-        let t92 = if t74 != 0.0 {
             0.0
-        } else {
-            let t89 = t50 * t76;
-            if t75 != 0.0 { t89 } else { -t89 }
-        };
-        let t93 = t73 * (t54 * t92);
-        t88 + (t93 + t93)
+        }
     } else {
         0.0
     };
-    let t95 = p[69] * p[69];
-    let t96: f64 = if 0.0 < t95 { 1.0 } else { 0.0 };
-    let t97 = p[66] - p[64];
-    let t98 = x[10] - p[65];
-    let t99 = p[67] - p[65];
-    let t100 = x[9] - p[64];
-    let t101 = t97 * t97 + t99 * t99;
-    let t102 = if 1e-12 > t101 { 1e-12 } else { t101 };
-    let t103 = t102.sqrt();
-    let t104 = (t97 * t98 - t99 * t100) / t103;
-    let t105 = p[69] * t104;
-    let t106 = t105.abs();
-    let t107 = 1.0 / t103;
-    let t110: f64 = if 0.0 < t105 { 1.0 } else { 0.0 };
-    let t111: f64 = if t105 < 0.0 { 1.0 } else { 0.0 };
-    let t112 = t110 - t111;
-    let t117 = (t97 * t100 + t99 * t98) / t102;
-    let t118 = -t117;
-    let t119 = t117 - 1.0;
-    let t120 = if t119 > t118 { t119 } else { t118 };
-    let t121 = if 0.0 > t120 { 0.0 } else { t120 };
-    let t122 = t103 * t121;
-    let t123: f64 = if t120 < 0.0 { 1.0 } else { 0.0 };
-    let t124: f64 = if t118 < t119 { 1.0 } else { 0.0 };
-    let t125 = 1.0 / t102;
-    out[53] = if p[68] != 0.0 {
-        let t108 = (p[65] - p[67]) * t107;
-        let t116 = if t96 != 0.0 {
-            let t109 = p[69] * t108;
-            t106 * t109 + t105 * (t109 * t112)
+    out[42] = t53;
+    out[44] = t53;
+    let t54 = x[21] - x[23] * 0.125;
+    let t55 = t21 - t54;
+    let t59 = if p[24] != 0.0 {
+        if p[122] != 0.0 {
+            let t56 = 0.5 * t55;
+            t56 + t56
         } else {
-            let t114 = t104 * t108;
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[43] = t59;
+    out[45] = t59;
+    out[46] = if p[24] != 0.0 {
+        if p[122] != 0.0 {
+            let t60 = t48 - t14;
+            t60 + t60
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[47] = if p[24] != 0.0 {
+        if p[122] != 0.0 {
+            let t63 = t54 - t21;
+            t63 + t63
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[48] = if p[24] != 0.0 {
+        if p[122] != 0.0 {
+            let t66 = 0.125 * t49;
+            t66 + t66
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[49] = if p[24] != 0.0 {
+        if p[122] != 0.0 {
+            let t69 = 0.125 * t55;
+            t69 + t69
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[51] = if p[33] != 0.0 {
+        let t72 = x[9] - x[24];
+        t72 + t72
+    } else {
+        0.0
+    };
+    out[52] = if p[33] != 0.0 {
+        let t74 = x[10] - x[25];
+        t74 + t74
+    } else {
+        0.0
+    };
+    out[53] = if p[33] != 0.0 {
+        let t76 = x[24] - x[9];
+        t76 + t76
+    } else {
+        0.0
+    };
+    out[54] = if p[33] != 0.0 {
+        let t78 = x[25] - x[10];
+        t78 + t78
+    } else {
+        0.0
+    };
+    let t80 = x[24] - x[26] * 0.125;
+    let t81 = t14 - t80;
+    let t85 = if p[33] != 0.0 {
+        if p[122] != 0.0 {
+            let t82 = 0.5 * t81;
+            t82 + t82
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[56] = t85;
+    out[58] = t85;
+    let t86 = x[25] - x[27] * 0.125;
+    let t87 = t21 - t86;
+    let t91 = if p[33] != 0.0 {
+        if p[122] != 0.0 {
+            let t88 = 0.5 * t87;
+            t88 + t88
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[57] = t91;
+    out[59] = t91;
+    out[60] = if p[33] != 0.0 {
+        if p[122] != 0.0 {
+            let t92 = t80 - t14;
+            t92 + t92
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[61] = if p[33] != 0.0 {
+        if p[122] != 0.0 {
+            let t95 = t86 - t21;
+            t95 + t95
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[62] = if p[33] != 0.0 {
+        if p[122] != 0.0 {
+            let t98 = 0.125 * t81;
+            t98 + t98
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[63] = if p[33] != 0.0 {
+        if p[122] != 0.0 {
+            let t101 = 0.125 * t87;
+            t101 + t101
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    let t104 = p[34] + p[36] * p[132];
+    out[65] = if p[39] != 0.0 {
+        let t105 = x[9] - t104;
+        t105 + t105
+    } else {
+        0.0
+    };
+    let t107 = p[35] + p[37] * p[132];
+    out[66] = if p[39] != 0.0 {
+        let t108 = x[10] - t107;
+        t108 + t108
+    } else {
+        0.0
+    };
+    let t113 = if p[39] != 0.0 {
+        if p[122] != 0.0 {
+            let t110 = 0.5 * (t14 - (t104 - p[36] * 0.125));
+            t110 + t110
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[68] = t113;
+    out[70] = t113;
+    let t117 = if p[39] != 0.0 {
+        if p[122] != 0.0 {
+            let t114 = 0.5 * (t21 - (t107 - p[37] * 0.125));
             t114 + t114
-        };
-        let t129 = if t123 != 0.0 {
-            0.0
         } else {
-            let t126 = t97 * t125;
-            if t124 != 0.0 { t126 } else { -t126 }
-        };
-        let t130 = t122 * (t103 * t129);
-        t116 + (t130 + t130)
+            0.0
+        }
     } else {
         0.0
     };
-    out[54] = if p[68] != 0.0 {
-        let t132 = t97 * t107;
-        let t137 = if t96 != 0.0 {
-            let t133 = p[69] * t132;
-            t106 * t133 + t105 * (t133 * t112)
-        } else {
-            let t135 = t104 * t132;
-            t135 + t135
-        };
-        let t141 = if t123 != 0.0 {
-            0.0
-        } else {
-            let t138 = t99 * t125;
-            if t124 != 0.0 { t138 } else { -t138 }
-        };
-        let t142 = t122 * (t103 * t141);
-        t137 + (t142 + t142)
+    out[69] = t117;
+    out[71] = t117;
+    let t118 = p[40] + p[42] * p[132];
+    out[73] = if p[45] != 0.0 {
+        let t119 = x[9] - t118;
+        t119 + t119
     } else {
         0.0
     };
-    let t144 = p[75] * p[75];
-    let t145: f64 = if 0.0 < t144 { 1.0 } else { 0.0 };
-    let t146 = p[72] - p[70];
-    let t147 = x[10] - p[71];
-    let t148 = p[73] - p[71];
-    let t149 = x[9] - p[70];
-    let t150 = t146 * t146 + t148 * t148;
-    let t151 = if 1e-12 > t150 { 1e-12 } else { t150 };
-    let t152 = t151.sqrt();
-    let t153 = (t146 * t147 - t148 * t149) / t152;
-    let t154 = p[75] * t153;
-    let t155 = t154.abs();
-    let t156 = 1.0 / t152;
-    let t159: f64 = if 0.0 < t154 { 1.0 } else { 0.0 };
-    let t160: f64 = if t154 < 0.0 { 1.0 } else { 0.0 };
-    let t161 = t159 - t160;
-    let t166 = (t146 * t149 + t148 * t147) / t151;
-    let t167 = -t166;
-    let t168 = t166 - 1.0;
-    let t169 = if t168 > t167 { t168 } else { t167 };
-    let t170 = if 0.0 > t169 { 0.0 } else { t169 };
-    let t171 = t152 * t170;
-    let t172: f64 = if t169 < 0.0 { 1.0 } else { 0.0 };
-    let t173: f64 = if t167 < t168 { 1.0 } else { 0.0 };
-    let t174 = 1.0 / t151;
-    out[56] = if p[74] != 0.0 {
-        let t157 = (p[71] - p[73]) * t156;
-        let t165 = if t145 != 0.0 {
-            let t158 = p[75] * t157;
-            t155 * t158 + t154 * (t158 * t161)
-        } else {
-            let t163 = t153 * t157;
-            t163 + t163
-        };
-        let t178 = if t172 != 0.0 {
-            0.0
-        } else {
-            let t175 = t146 * t174;
-            if t173 != 0.0 { t175 } else { -t175 }
-        };
-        let t179 = t171 * (t152 * t178);
-        t165 + (t179 + t179)
+    let t121 = p[41] + p[43] * p[132];
+    out[74] = if p[45] != 0.0 {
+        let t122 = x[10] - t121;
+        t122 + t122
     } else {
         0.0
     };
-    out[57] = if p[74] != 0.0 {
-        let t181 = t146 * t156;
-        let t186 = if t145 != 0.0 {
-            let t182 = p[75] * t181;
-            t155 * t182 + t154 * (t182 * t161)
+    let t127 = if p[45] != 0.0 {
+        if p[122] != 0.0 {
+            let t124 = 0.5 * (t14 - (t118 - p[42] * 0.125));
+            t124 + t124
         } else {
-            let t184 = t153 * t181;
-            t184 + t184
-        };
-        let t190 = if t172 != 0.0 {
             0.0
-        } else {
-            let t187 = t148 * t174;
-            if t173 != 0.0 { t187 } else { -t187 }
-        };
-        let t191 = t171 * (t152 * t190);
-        t186 + (t191 + t191)
+        }
     } else {
         0.0
     };
-    let t193 = p[81] * p[81];
-    let t194: f64 = if 0.0 < t193 { 1.0 } else { 0.0 };
-    let t195 = p[78] - p[76];
-    let t196 = x[10] - p[77];
-    let t197 = p[79] - p[77];
-    let t198 = x[9] - p[76];
-    let t199 = t195 * t195 + t197 * t197;
-    let t200 = if 1e-12 > t199 { 1e-12 } else { t199 };
-    let t201 = t200.sqrt();
-    let t202 = (t195 * t196 - t197 * t198) / t201;
-    let t203 = p[81] * t202;
-    let t204 = t203.abs();
-    let t205 = 1.0 / t201;
-    let t208: f64 = if 0.0 < t203 { 1.0 } else { 0.0 };
-    let t209: f64 = if t203 < 0.0 { 1.0 } else { 0.0 };
-    let t210 = t208 - t209;
-    let t215 = (t195 * t198 + t197 * t196) / t200;
-    let t216 = -t215;
-    let t217 = t215 - 1.0;
-    let t218 = if t217 > t216 { t217 } else { t216 };
-    let t219 = if 0.0 > t218 { 0.0 } else { t218 };
-    let t220 = t201 * t219;
-    let t221: f64 = if t218 < 0.0 { 1.0 } else { 0.0 };
-    let t222: f64 = if t216 < t217 { 1.0 } else { 0.0 };
-    let t223 = 1.0 / t200;
-    out[59] = if p[80] != 0.0 {
-        let t206 = (p[77] - p[79]) * t205;
-        let t214 = if t194 != 0.0 {
-            let t207 = p[81] * t206;
-            t204 * t207 + t203 * (t207 * t210)
+    out[76] = t127;
+    out[78] = t127;
+    let t131 = if p[45] != 0.0 {
+        if p[122] != 0.0 {
+            let t128 = 0.5 * (t21 - (t121 - p[43] * 0.125));
+            t128 + t128
         } else {
-            let t212 = t202 * t206;
-            t212 + t212
-        };
-        let t227 = if t221 != 0.0 {
             0.0
-        } else {
-            let t224 = t195 * t223;
-            if t222 != 0.0 { t224 } else { -t224 }
-        };
-        let t228 = t220 * (t201 * t227);
-        t214 + (t228 + t228)
+        }
     } else {
         0.0
     };
-    out[60] = if p[80] != 0.0 {
-        let t230 = t195 * t205;
-        let t235 = if t194 != 0.0 {
-            let t231 = p[81] * t230;
-            t204 * t231 + t203 * (t231 * t210)
-        } else {
-            let t233 = t202 * t230;
-            t233 + t233
-        };
-        let t239 = if t221 != 0.0 {
-            0.0
-        } else {
-            let t236 = t197 * t223;
-            if t222 != 0.0 { t236 } else { -t236 }
-        };
-        let t240 = t220 * (t201 * t239);
-        t235 + (t240 + t240)
+    out[77] = t131;
+    out[79] = t131;
+    let t132 = p[46] + p[48] * p[132];
+    out[81] = if p[51] != 0.0 {
+        let t133 = x[9] - t132;
+        t133 + t133
     } else {
         0.0
     };
-    let t242 = p[87] * p[87];
-    let t243: f64 = if 0.0 < t242 { 1.0 } else { 0.0 };
-    let t244 = p[84] - p[82];
-    let t245 = x[10] - p[83];
-    let t246 = p[85] - p[83];
-    let t247 = x[9] - p[82];
-    let t248 = t244 * t244 + t246 * t246;
-    let t249 = if 1e-12 > t248 { 1e-12 } else { t248 };
-    let t250 = t249.sqrt();
-    let t251 = (t244 * t245 - t246 * t247) / t250;
-    let t252 = p[87] * t251;
-    let t253 = t252.abs();
-    let t254 = 1.0 / t250;
-    let t257: f64 = if 0.0 < t252 { 1.0 } else { 0.0 };
-    let t258: f64 = if t252 < 0.0 { 1.0 } else { 0.0 };
-    let t259 = t257 - t258;
-    let t264 = (t244 * t247 + t246 * t245) / t249;
-    let t265 = -t264;
-    let t266 = t264 - 1.0;
-    let t267 = if t266 > t265 { t266 } else { t265 };
-    let t268 = if 0.0 > t267 { 0.0 } else { t267 };
-    let t269 = t250 * t268;
-    let t270: f64 = if t267 < 0.0 { 1.0 } else { 0.0 };
-    let t271: f64 = if t265 < t266 { 1.0 } else { 0.0 };
-    let t272 = 1.0 / t249;
-    out[62] = if p[86] != 0.0 {
-        let t255 = (p[83] - p[85]) * t254;
-        let t263 = if t243 != 0.0 {
-            let t256 = p[87] * t255;
-            t253 * t256 + t252 * (t256 * t259)
-        } else {
-            let t261 = t251 * t255;
-            t261 + t261
-        };
-        let t276 = if t270 != 0.0 {
-            0.0
-        } else {
-            let t273 = t244 * t272;
-            if t271 != 0.0 { t273 } else { -t273 }
-        };
-        let t277 = t269 * (t250 * t276);
-        t263 + (t277 + t277)
+    let t135 = p[47] + p[49] * p[132];
+    out[82] = if p[51] != 0.0 {
+        let t136 = x[10] - t135;
+        t136 + t136
     } else {
         0.0
     };
-    out[63] = if p[86] != 0.0 {
-        let t279 = t244 * t254;
-        let t284 = if t243 != 0.0 {
-            let t280 = p[87] * t279;
-            t253 * t280 + t252 * (t280 * t259)
+    let t141 = if p[51] != 0.0 {
+        if p[122] != 0.0 {
+            let t138 = 0.5 * (t14 - (t132 - p[48] * 0.125));
+            t138 + t138
         } else {
-            let t282 = t251 * t279;
-            t282 + t282
-        };
-        let t288 = if t270 != 0.0 {
             0.0
-        } else {
-            let t285 = t246 * t272;
-            if t271 != 0.0 { t285 } else { -t285 }
-        };
-        let t289 = t269 * (t250 * t288);
-        t284 + (t289 + t289)
+        }
     } else {
         0.0
     };
-    let t291 = p[93] * p[93];
-    let t292: f64 = if 0.0 < t291 { 1.0 } else { 0.0 };
-    let t293 = p[90] - p[88];
-    let t294 = x[10] - p[89];
-    let t295 = p[91] - p[89];
-    let t296 = x[9] - p[88];
-    let t297 = t293 * t293 + t295 * t295;
-    let t298 = if 1e-12 > t297 { 1e-12 } else { t297 };
-    let t299 = t298.sqrt();
-    let t300 = (t293 * t294 - t295 * t296) / t299;
-    let t301 = p[93] * t300;
-    let t302 = t301.abs();
-    let t303 = 1.0 / t299;
-    let t306: f64 = if 0.0 < t301 { 1.0 } else { 0.0 };
-    let t307: f64 = if t301 < 0.0 { 1.0 } else { 0.0 };
-    let t308 = t306 - t307;
-    let t313 = (t293 * t296 + t295 * t294) / t298;
-    let t314 = -t313;
-    let t315 = t313 - 1.0;
-    let t316 = if t315 > t314 { t315 } else { t314 };
-    let t317 = if 0.0 > t316 { 0.0 } else { t316 };
-    let t318 = t299 * t317;
-    let t319: f64 = if t316 < 0.0 { 1.0 } else { 0.0 };
-    let t320: f64 = if t314 < t315 { 1.0 } else { 0.0 };
-    let t321 = 1.0 / t298;
-    out[65] = if p[92] != 0.0 {
-        let t304 = (p[89] - p[91]) * t303;
-        let t312 = if t292 != 0.0 {
-            let t305 = p[93] * t304;
-            t302 * t305 + t301 * (t305 * t308)
+    out[84] = t141;
+    out[86] = t141;
+    let t145 = if p[51] != 0.0 {
+        if p[122] != 0.0 {
+            let t142 = 0.5 * (t21 - (t135 - p[49] * 0.125));
+            t142 + t142
         } else {
-            let t310 = t300 * t304;
-            t310 + t310
-        };
-        let t325 = if t319 != 0.0 {
             0.0
-        } else {
-            let t322 = t293 * t321;
-            if t320 != 0.0 { t322 } else { -t322 }
-        };
-        let t326 = t318 * (t299 * t325);
-        t312 + (t326 + t326)
+        }
     } else {
         0.0
     };
-    out[66] = if p[92] != 0.0 {
-        let t328 = t293 * t303;
-        let t333 = if t292 != 0.0 {
-            let t329 = p[93] * t328;
-            t302 * t329 + t301 * (t329 * t308)
-        } else {
-            let t331 = t300 * t328;
-            t331 + t331
-        };
-        let t337 = if t319 != 0.0 {
-            0.0
-        } else {
-            let t334 = t295 * t321;
-            if t320 != 0.0 { t334 } else { -t334 }
-        };
-        let t338 = t318 * (t299 * t337);
-        t333 + (t338 + t338)
+    out[85] = t145;
+    out[87] = t145;
+    let t146 = p[52] + p[54] * p[132];
+    out[89] = if p[57] != 0.0 {
+        let t147 = x[9] - t146;
+        t147 + t147
     } else {
         0.0
     };
-    let t340 = p[99] * p[99];
-    let t341: f64 = if 0.0 < t340 { 1.0 } else { 0.0 };
-    let t342 = p[96] - p[94];
-    let t343 = x[10] - p[95];
-    let t344 = p[97] - p[95];
-    let t345 = x[9] - p[94];
-    let t346 = t342 * t342 + t344 * t344;
-    let t347 = if 1e-12 > t346 { 1e-12 } else { t346 };
-    let t348 = t347.sqrt();
-    let t349 = (t342 * t343 - t344 * t345) / t348;
-    let t350 = p[99] * t349;
-    let t351 = t350.abs();
-    let t352 = 1.0 / t348;
-    let t355: f64 = if 0.0 < t350 { 1.0 } else { 0.0 };
-    let t356: f64 = if t350 < 0.0 { 1.0 } else { 0.0 };
-    let t357 = t355 - t356;
-    let t362 = (t342 * t345 + t344 * t343) / t347;
-    let t363 = -t362;
-    let t364 = t362 - 1.0;
-    let t365 = if t364 > t363 { t364 } else { t363 };
-    let t366 = if 0.0 > t365 { 0.0 } else { t365 };
-    let t367 = t348 * t366;
-    let t368: f64 = if t365 < 0.0 { 1.0 } else { 0.0 };
-    let t369: f64 = if t363 < t364 { 1.0 } else { 0.0 };
-    let t370 = 1.0 / t347;
-    out[68] = if p[98] != 0.0 {
-        let t353 = (p[95] - p[97]) * t352;
-        let t361 = if t341 != 0.0 {
-            let t354 = p[99] * t353;
-            t351 * t354 + t350 * (t354 * t357)
-        } else {
-            let t359 = t349 * t353;
-            t359 + t359
-        };
-        let t374 = if t368 != 0.0 {
-            0.0
-        } else {
-            let t371 = t342 * t370;
-            if t369 != 0.0 { t371 } else { -t371 }
-        };
-        let t375 = t367 * (t348 * t374);
-        t361 + (t375 + t375)
+    let t149 = p[53] + p[55] * p[132];
+    out[90] = if p[57] != 0.0 {
+        let t150 = x[10] - t149;
+        t150 + t150
     } else {
         0.0
     };
-    out[69] = if p[98] != 0.0 {
-        let t377 = t342 * t352;
-        let t382 = if t341 != 0.0 {
-            let t378 = p[99] * t377;
-            t351 * t378 + t350 * (t378 * t357)
+    let t155 = if p[57] != 0.0 {
+        if p[122] != 0.0 {
+            let t152 = 0.5 * (t14 - (t146 - p[54] * 0.125));
+            t152 + t152
         } else {
-            let t380 = t349 * t377;
-            t380 + t380
-        };
-        let t386 = if t368 != 0.0 {
             0.0
-        } else {
-            let t383 = t344 * t370;
-            if t369 != 0.0 { t383 } else { -t383 }
-        };
-        let t387 = t367 * (t348 * t386);
-        t382 + (t387 + t387)
+        }
     } else {
         0.0
     };
-    let t389 = p[105] * p[105];
-    let t390: f64 = if 0.0 < t389 { 1.0 } else { 0.0 };
-    let t391 = p[102] - p[100];
-    let t392 = x[10] - p[101];
-    let t393 = p[103] - p[101];
-    let t394 = x[9] - p[100];
-    let t395 = t391 * t391 + t393 * t393;
-    let t396 = if 1e-12 > t395 { 1e-12 } else { t395 };
-    let t397 = t396.sqrt();
-    let t398 = (t391 * t392 - t393 * t394) / t397;
-    let t399 = p[105] * t398;
-    let t400 = t399.abs();
-    let t401 = 1.0 / t397;
-    let t404: f64 = if 0.0 < t399 { 1.0 } else { 0.0 };
-    let t405: f64 = if t399 < 0.0 { 1.0 } else { 0.0 };
-    let t406 = t404 - t405;
-    let t411 = (t391 * t394 + t393 * t392) / t396;
-    let t412 = -t411;
-    let t413 = t411 - 1.0;
-    let t414 = if t413 > t412 { t413 } else { t412 };
-    let t415 = if 0.0 > t414 { 0.0 } else { t414 };
-    let t416 = t397 * t415;
-    let t417: f64 = if t414 < 0.0 { 1.0 } else { 0.0 };
-    let t418: f64 = if t412 < t413 { 1.0 } else { 0.0 };
-    let t419 = 1.0 / t396;
-    out[71] = if p[104] != 0.0 {
-        let t402 = (p[101] - p[103]) * t401;
-        let t410 = if t390 != 0.0 {
-            let t403 = p[105] * t402;
-            t400 * t403 + t399 * (t403 * t406)
+    out[92] = t155;
+    out[94] = t155;
+    let t159 = if p[57] != 0.0 {
+        if p[122] != 0.0 {
+            let t156 = 0.5 * (t21 - (t149 - p[55] * 0.125));
+            t156 + t156
         } else {
-            let t408 = t398 * t402;
-            t408 + t408
-        };
-        let t423 = if t417 != 0.0 {
             0.0
-        } else {
-            let t420 = t391 * t419;
-            if t418 != 0.0 { t420 } else { -t420 }
-        };
-        let t424 = t416 * (t397 * t423);
-        t410 + (t424 + t424)
+        }
     } else {
         0.0
     };
-    out[72] = if p[104] != 0.0 {
-        let t426 = t391 * t401;
-        let t431 = if t390 != 0.0 {
-            let t427 = p[105] * t426;
-            t400 * t427 + t399 * (t427 * t406)
+    out[93] = t159;
+    out[95] = t159;
+    let t160 = p[63] * p[63];
+    let t161: f64 = if 0.0 < t160 { 1.0 } else { 0.0 };
+    let t162 = p[60] - p[58];
+    let t163 = x[10] - p[59];
+    let t164 = p[61] - p[59];
+    let t165 = x[9] - p[58];
+    let t166 = t162 * t162 + t164 * t164;
+    let t167 = if 1e-12 > t166 { 1e-12 } else { t166 };
+    let t168 = t167.sqrt();
+    let t169 = (t162 * t163 - t164 * t165) / t168;
+    let t170 = p[63] * t169;
+    let t171 = t170.abs();
+    let t172 = 1.0 / t168;
+    let t175: f64 = if 0.0 < t170 { 1.0 } else { 0.0 };
+    let t176: f64 = if t170 < 0.0 { 1.0 } else { 0.0 };
+    let t177 = t175 - t176;
+    let t182 = (t162 * t165 + t164 * t163) / t167;
+    let t183 = -t182;
+    let t184 = t182 - 1.0;
+    let t185 = if t184 > t183 { t184 } else { t183 };
+    let t186 = if 0.0 > t185 { 0.0 } else { t185 };
+    let t187 = t168 * t186;
+    let t188: f64 = if t185 < 0.0 { 1.0 } else { 0.0 };
+    let t189: f64 = if t183 < t184 { 1.0 } else { 0.0 };
+    let t190 = 1.0 / t167;
+    out[97] = if p[62] != 0.0 {
+        let t173 = (p[59] - p[61]) * t172;
+        let t181 = if t161 != 0.0 {
+            let t174 = p[63] * t173;
+            t171 * t174 + t170 * (t174 * t177)
         } else {
-            let t429 = t398 * t426;
-            t429 + t429
+            let t179 = t169 * t173;
+            t179 + t179
         };
-        let t435 = if t417 != 0.0 {
+        let t194 = if t188 != 0.0 {
             0.0
         } else {
-            let t432 = t393 * t419;
-            if t418 != 0.0 { t432 } else { -t432 }
+            let t191 = t162 * t190;
+            if t189 != 0.0 { t191 } else { -t191 }
         };
-        let t436 = t416 * (t397 * t435);
-        t431 + (t436 + t436)
+        let t195 = t187 * (t168 * t194);
+        t181 + (t195 + t195)
+    } else {
+        0.0
+    };
+    out[98] = if p[62] != 0.0 {
+        let t197 = t162 * t172;
+        let t202 = if t161 != 0.0 {
+            let t198 = p[63] * t197;
+            t171 * t198 + t170 * (t198 * t177)
+        } else {
+            let t200 = t169 * t197;
+            t200 + t200
+        };
+        let t206 = if t188 != 0.0 {
+            0.0
+        } else {
+            let t203 = t164 * t190;
+            if t189 != 0.0 { t203 } else { -t203 }
+        };
+        let t207 = t187 * (t168 * t206);
+        t202 + (t207 + t207)
+    } else {
+        0.0
+    };
+    let t209 = p[69] * p[69];
+    let t210: f64 = if 0.0 < t209 { 1.0 } else { 0.0 };
+    let t211 = p[66] - p[64];
+    let t212 = x[10] - p[65];
+    let t213 = p[67] - p[65];
+    let t214 = x[9] - p[64];
+    let t215 = t211 * t211 + t213 * t213;
+    let t216 = if 1e-12 > t215 { 1e-12 } else { t215 };
+    let t217 = t216.sqrt();
+    let t218 = (t211 * t212 - t213 * t214) / t217;
+    let t219 = p[69] * t218;
+    let t220 = t219.abs();
+    let t221 = 1.0 / t217;
+    let t224: f64 = if 0.0 < t219 { 1.0 } else { 0.0 };
+    let t225: f64 = if t219 < 0.0 { 1.0 } else { 0.0 };
+    let t226 = t224 - t225;
+    let t231 = (t211 * t214 + t213 * t212) / t216;
+    let t232 = -t231;
+    let t233 = t231 - 1.0;
+    let t234 = if t233 > t232 { t233 } else { t232 };
+    let t235 = if 0.0 > t234 { 0.0 } else { t234 };
+    let t236 = t217 * t235;
+    let t237: f64 = if t234 < 0.0 { 1.0 } else { 0.0 };
+    let t238: f64 = if t232 < t233 { 1.0 } else { 0.0 };
+    let t239 = 1.0 / t216;
+    out[100] = if p[68] != 0.0 {
+        let t222 = (p[65] - p[67]) * t221;
+        let t230 = if t210 != 0.0 {
+            let t223 = p[69] * t222;
+            t220 * t223 + t219 * (t223 * t226)
+        } else {
+            let t228 = t218 * t222;
+            t228 + t228
+        };
+        let t243 = if t237 != 0.0 {
+            0.0
+        } else {
+            let t240 = t211 * t239;
+            if t238 != 0.0 { t240 } else { -t240 }
+        };
+        let t244 = t236 * (t217 * t243);
+        t230 + (t244 + t244)
+    } else {
+        0.0
+    };
+    out[101] = if p[68] != 0.0 {
+        let t246 = t211 * t221;
+        let t251 = if t210 != 0.0 {
+            let t247 = p[69] * t246;
+            t220 * t247 + t219 * (t247 * t226)
+        } else {
+            let t249 = t218 * t246;
+            t249 + t249
+        };
+        let t255 = if t237 != 0.0 {
+            0.0
+        } else {
+            let t252 = t213 * t239;
+            if t238 != 0.0 { t252 } else { -t252 }
+        };
+        let t256 = t236 * (t217 * t255);
+        t251 + (t256 + t256)
+    } else {
+        0.0
+    };
+    let t258 = p[75] * p[75];
+    let t259: f64 = if 0.0 < t258 { 1.0 } else { 0.0 };
+    let t260 = p[72] - p[70];
+    let t261 = x[10] - p[71];
+    let t262 = p[73] - p[71];
+    let t263 = x[9] - p[70];
+    let t264 = t260 * t260 + t262 * t262;
+    let t265 = if 1e-12 > t264 { 1e-12 } else { t264 };
+    let t266 = t265.sqrt();
+    let t267 = (t260 * t261 - t262 * t263) / t266;
+    let t268 = p[75] * t267;
+    let t269 = t268.abs();
+    let t270 = 1.0 / t266;
+    let t273: f64 = if 0.0 < t268 { 1.0 } else { 0.0 };
+    let t274: f64 = if t268 < 0.0 { 1.0 } else { 0.0 };
+    let t275 = t273 - t274;
+    let t280 = (t260 * t263 + t262 * t261) / t265;
+    let t281 = -t280;
+    let t282 = t280 - 1.0;
+    let t283 = if t282 > t281 { t282 } else { t281 };
+    let t284 = if 0.0 > t283 { 0.0 } else { t283 };
+    let t285 = t266 * t284;
+    let t286: f64 = if t283 < 0.0 { 1.0 } else { 0.0 };
+    let t287: f64 = if t281 < t282 { 1.0 } else { 0.0 };
+    let t288 = 1.0 / t265;
+    out[103] = if p[74] != 0.0 {
+        let t271 = (p[71] - p[73]) * t270;
+        let t279 = if t259 != 0.0 {
+            let t272 = p[75] * t271;
+            t269 * t272 + t268 * (t272 * t275)
+        } else {
+            let t277 = t267 * t271;
+            t277 + t277
+        };
+        let t292 = if t286 != 0.0 {
+            0.0
+        } else {
+            let t289 = t260 * t288;
+            if t287 != 0.0 { t289 } else { -t289 }
+        };
+        let t293 = t285 * (t266 * t292);
+        t279 + (t293 + t293)
+    } else {
+        0.0
+    };
+    out[104] = if p[74] != 0.0 {
+        let t295 = t260 * t270;
+        let t300 = if t259 != 0.0 {
+            let t296 = p[75] * t295;
+            t269 * t296 + t268 * (t296 * t275)
+        } else {
+            let t298 = t267 * t295;
+            t298 + t298
+        };
+        let t304 = if t286 != 0.0 {
+            0.0
+        } else {
+            let t301 = t262 * t288;
+            if t287 != 0.0 { t301 } else { -t301 }
+        };
+        let t305 = t285 * (t266 * t304);
+        t300 + (t305 + t305)
+    } else {
+        0.0
+    };
+    let t307 = p[81] * p[81];
+    let t308: f64 = if 0.0 < t307 { 1.0 } else { 0.0 };
+    let t309 = p[78] - p[76];
+    let t310 = x[10] - p[77];
+    let t311 = p[79] - p[77];
+    let t312 = x[9] - p[76];
+    let t313 = t309 * t309 + t311 * t311;
+    let t314 = if 1e-12 > t313 { 1e-12 } else { t313 };
+    let t315 = t314.sqrt();
+    let t316 = (t309 * t310 - t311 * t312) / t315;
+    let t317 = p[81] * t316;
+    let t318 = t317.abs();
+    let t319 = 1.0 / t315;
+    let t322: f64 = if 0.0 < t317 { 1.0 } else { 0.0 };
+    let t323: f64 = if t317 < 0.0 { 1.0 } else { 0.0 };
+    let t324 = t322 - t323;
+    let t329 = (t309 * t312 + t311 * t310) / t314;
+    let t330 = -t329;
+    let t331 = t329 - 1.0;
+    let t332 = if t331 > t330 { t331 } else { t330 };
+    let t333 = if 0.0 > t332 { 0.0 } else { t332 };
+    let t334 = t315 * t333;
+    let t335: f64 = if t332 < 0.0 { 1.0 } else { 0.0 };
+    let t336: f64 = if t330 < t331 { 1.0 } else { 0.0 };
+    let t337 = 1.0 / t314;
+    out[106] = if p[80] != 0.0 {
+        let t320 = (p[77] - p[79]) * t319;
+        let t328 = if t308 != 0.0 {
+            let t321 = p[81] * t320;
+            t318 * t321 + t317 * (t321 * t324)
+        } else {
+            let t326 = t316 * t320;
+            t326 + t326
+        };
+        let t341 = if t335 != 0.0 {
+            0.0
+        } else {
+            let t338 = t309 * t337;
+            if t336 != 0.0 { t338 } else { -t338 }
+        };
+        let t342 = t334 * (t315 * t341);
+        t328 + (t342 + t342)
+    } else {
+        0.0
+    };
+    out[107] = if p[80] != 0.0 {
+        let t344 = t309 * t319;
+        let t349 = if t308 != 0.0 {
+            let t345 = p[81] * t344;
+            t318 * t345 + t317 * (t345 * t324)
+        } else {
+            let t347 = t316 * t344;
+            t347 + t347
+        };
+        let t353 = if t335 != 0.0 {
+            0.0
+        } else {
+            let t350 = t311 * t337;
+            if t336 != 0.0 { t350 } else { -t350 }
+        };
+        let t354 = t334 * (t315 * t353);
+        t349 + (t354 + t354)
+    } else {
+        0.0
+    };
+    let t356 = p[87] * p[87];
+    let t357: f64 = if 0.0 < t356 { 1.0 } else { 0.0 };
+    let t358 = p[84] - p[82];
+    let t359 = x[10] - p[83];
+    let t360 = p[85] - p[83];
+    let t361 = x[9] - p[82];
+    let t362 = t358 * t358 + t360 * t360;
+    let t363 = if 1e-12 > t362 { 1e-12 } else { t362 };
+    let t364 = t363.sqrt();
+    let t365 = (t358 * t359 - t360 * t361) / t364;
+    let t366 = p[87] * t365;
+    let t367 = t366.abs();
+    let t368 = 1.0 / t364;
+    let t371: f64 = if 0.0 < t366 { 1.0 } else { 0.0 };
+    let t372: f64 = if t366 < 0.0 { 1.0 } else { 0.0 };
+    let t373 = t371 - t372;
+    let t378 = (t358 * t361 + t360 * t359) / t363;
+    let t379 = -t378;
+    let t380 = t378 - 1.0;
+    let t381 = if t380 > t379 { t380 } else { t379 };
+    let t382 = if 0.0 > t381 { 0.0 } else { t381 };
+    let t383 = t364 * t382;
+    let t384: f64 = if t381 < 0.0 { 1.0 } else { 0.0 };
+    let t385: f64 = if t379 < t380 { 1.0 } else { 0.0 };
+    let t386 = 1.0 / t363;
+    out[109] = if p[86] != 0.0 {
+        let t369 = (p[83] - p[85]) * t368;
+        let t377 = if t357 != 0.0 {
+            let t370 = p[87] * t369;
+            t367 * t370 + t366 * (t370 * t373)
+        } else {
+            let t375 = t365 * t369;
+            t375 + t375
+        };
+        let t390 = if t384 != 0.0 {
+            0.0
+        } else {
+            let t387 = t358 * t386;
+            if t385 != 0.0 { t387 } else { -t387 }
+        };
+        let t391 = t383 * (t364 * t390);
+        t377 + (t391 + t391)
+    } else {
+        0.0
+    };
+    out[110] = if p[86] != 0.0 {
+        let t393 = t358 * t368;
+        let t398 = if t357 != 0.0 {
+            let t394 = p[87] * t393;
+            t367 * t394 + t366 * (t394 * t373)
+        } else {
+            let t396 = t365 * t393;
+            t396 + t396
+        };
+        let t402 = if t384 != 0.0 {
+            0.0
+        } else {
+            let t399 = t360 * t386;
+            if t385 != 0.0 { t399 } else { -t399 }
+        };
+        let t403 = t383 * (t364 * t402);
+        t398 + (t403 + t403)
+    } else {
+        0.0
+    };
+    let t405 = p[93] * p[93];
+    let t406: f64 = if 0.0 < t405 { 1.0 } else { 0.0 };
+    let t407 = p[90] - p[88];
+    let t408 = x[10] - p[89];
+    let t409 = p[91] - p[89];
+    let t410 = x[9] - p[88];
+    let t411 = t407 * t407 + t409 * t409;
+    let t412 = if 1e-12 > t411 { 1e-12 } else { t411 };
+    let t413 = t412.sqrt();
+    let t414 = (t407 * t408 - t409 * t410) / t413;
+    let t415 = p[93] * t414;
+    let t416 = t415.abs();
+    let t417 = 1.0 / t413;
+    let t420: f64 = if 0.0 < t415 { 1.0 } else { 0.0 };
+    let t421: f64 = if t415 < 0.0 { 1.0 } else { 0.0 };
+    let t422 = t420 - t421;
+    let t427 = (t407 * t410 + t409 * t408) / t412;
+    let t428 = -t427;
+    let t429 = t427 - 1.0;
+    let t430 = if t429 > t428 { t429 } else { t428 };
+    let t431 = if 0.0 > t430 { 0.0 } else { t430 };
+    let t432 = t413 * t431;
+    let t433: f64 = if t430 < 0.0 { 1.0 } else { 0.0 };
+    let t434: f64 = if t428 < t429 { 1.0 } else { 0.0 };
+    let t435 = 1.0 / t412;
+    out[112] = if p[92] != 0.0 {
+        let t418 = (p[89] - p[91]) * t417;
+        let t426 = if t406 != 0.0 {
+            let t419 = p[93] * t418;
+            t416 * t419 + t415 * (t419 * t422)
+        } else {
+            let t424 = t414 * t418;
+            t424 + t424
+        };
+        let t439 = if t433 != 0.0 {
+            0.0
+        } else {
+            let t436 = t407 * t435;
+            if t434 != 0.0 { t436 } else { -t436 }
+        };
+        let t440 = t432 * (t413 * t439);
+        t426 + (t440 + t440)
+    } else {
+        0.0
+    };
+    out[113] = if p[92] != 0.0 {
+        let t442 = t407 * t417;
+        let t447 = if t406 != 0.0 {
+            let t443 = p[93] * t442;
+            t416 * t443 + t415 * (t443 * t422)
+        } else {
+            let t445 = t414 * t442;
+            t445 + t445
+        };
+        let t451 = if t433 != 0.0 {
+            0.0
+        } else {
+            let t448 = t409 * t435;
+            if t434 != 0.0 { t448 } else { -t448 }
+        };
+        let t452 = t432 * (t413 * t451);
+        t447 + (t452 + t452)
+    } else {
+        0.0
+    };
+    let t454 = p[99] * p[99];
+    let t455: f64 = if 0.0 < t454 { 1.0 } else { 0.0 };
+    let t456 = p[96] - p[94];
+    let t457 = x[10] - p[95];
+    let t458 = p[97] - p[95];
+    let t459 = x[9] - p[94];
+    let t460 = t456 * t456 + t458 * t458;
+    let t461 = if 1e-12 > t460 { 1e-12 } else { t460 };
+    let t462 = t461.sqrt();
+    let t463 = (t456 * t457 - t458 * t459) / t462;
+    let t464 = p[99] * t463;
+    let t465 = t464.abs();
+    let t466 = 1.0 / t462;
+    let t469: f64 = if 0.0 < t464 { 1.0 } else { 0.0 };
+    let t470: f64 = if t464 < 0.0 { 1.0 } else { 0.0 };
+    let t471 = t469 - t470;
+    let t476 = (t456 * t459 + t458 * t457) / t461;
+    let t477 = -t476;
+    let t478 = t476 - 1.0;
+    let t479 = if t478 > t477 { t478 } else { t477 };
+    let t480 = if 0.0 > t479 { 0.0 } else { t479 };
+    let t481 = t462 * t480;
+    let t482: f64 = if t479 < 0.0 { 1.0 } else { 0.0 };
+    let t483: f64 = if t477 < t478 { 1.0 } else { 0.0 };
+    let t484 = 1.0 / t461;
+    out[115] = if p[98] != 0.0 {
+        let t467 = (p[95] - p[97]) * t466;
+        let t475 = if t455 != 0.0 {
+            let t468 = p[99] * t467;
+            t465 * t468 + t464 * (t468 * t471)
+        } else {
+            let t473 = t463 * t467;
+            t473 + t473
+        };
+        let t488 = if t482 != 0.0 {
+            0.0
+        } else {
+            let t485 = t456 * t484;
+            if t483 != 0.0 { t485 } else { -t485 }
+        };
+        let t489 = t481 * (t462 * t488);
+        t475 + (t489 + t489)
+    } else {
+        0.0
+    };
+    out[116] = if p[98] != 0.0 {
+        let t491 = t456 * t466;
+        let t496 = if t455 != 0.0 {
+            let t492 = p[99] * t491;
+            t465 * t492 + t464 * (t492 * t471)
+        } else {
+            let t494 = t463 * t491;
+            t494 + t494
+        };
+        let t500 = if t482 != 0.0 {
+            0.0
+        } else {
+            let t497 = t458 * t484;
+            if t483 != 0.0 { t497 } else { -t497 }
+        };
+        let t501 = t481 * (t462 * t500);
+        t496 + (t501 + t501)
+    } else {
+        0.0
+    };
+    let t503 = p[105] * p[105];
+    let t504: f64 = if 0.0 < t503 { 1.0 } else { 0.0 };
+    let t505 = p[102] - p[100];
+    let t506 = x[10] - p[101];
+    let t507 = p[103] - p[101];
+    let t508 = x[9] - p[100];
+    let t509 = t505 * t505 + t507 * t507;
+    let t510 = if 1e-12 > t509 { 1e-12 } else { t509 };
+    let t511 = t510.sqrt();
+    let t512 = (t505 * t506 - t507 * t508) / t511;
+    let t513 = p[105] * t512;
+    let t514 = t513.abs();
+    let t515 = 1.0 / t511;
+    let t518: f64 = if 0.0 < t513 { 1.0 } else { 0.0 };
+    let t519: f64 = if t513 < 0.0 { 1.0 } else { 0.0 };
+    let t520 = t518 - t519;
+    let t525 = (t505 * t508 + t507 * t506) / t510;
+    let t526 = -t525;
+    let t527 = t525 - 1.0;
+    let t528 = if t527 > t526 { t527 } else { t526 };
+    let t529 = if 0.0 > t528 { 0.0 } else { t528 };
+    let t530 = t511 * t529;
+    let t531: f64 = if t528 < 0.0 { 1.0 } else { 0.0 };
+    let t532: f64 = if t526 < t527 { 1.0 } else { 0.0 };
+    let t533 = 1.0 / t510;
+    out[118] = if p[104] != 0.0 {
+        let t516 = (p[101] - p[103]) * t515;
+        let t524 = if t504 != 0.0 {
+            let t517 = p[105] * t516;
+            t514 * t517 + t513 * (t517 * t520)
+        } else {
+            let t522 = t512 * t516;
+            t522 + t522
+        };
+        let t537 = if t531 != 0.0 {
+            0.0
+        } else {
+            let t534 = t505 * t533;
+            if t532 != 0.0 { t534 } else { -t534 }
+        };
+        let t538 = t530 * (t511 * t537);
+        t524 + (t538 + t538)
+    } else {
+        0.0
+    };
+    out[119] = if p[104] != 0.0 {
+        let t540 = t505 * t515;
+        let t545 = if t504 != 0.0 {
+            let t541 = p[105] * t540;
+            t514 * t541 + t513 * (t541 * t520)
+        } else {
+            let t543 = t512 * t540;
+            t543 + t543
+        };
+        let t549 = if t531 != 0.0 {
+            0.0
+        } else {
+            let t546 = t507 * t533;
+            if t532 != 0.0 { t546 } else { -t546 }
+        };
+        let t550 = t530 * (t511 * t549);
+        t545 + (t550 + t550)
     } else {
         0.0
     };
 }
-/// `stage_hess`: `x: [f64; 37]`, `p: [f64; 155]` -> `out: [f64; 38]` (935 DAG nodes).
+/// `stage_hess`: `x: [f64; 43]`, `p: [f64; 163]` -> `out: [f64; 72]` (1012 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -1233,622 +1651,701 @@ pub fn stage_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 37 && p.len() == 155 && out.len() == 38,
+        x.len() == 43 && p.len() == 163 && out.len() == 72,
         "stage_hess: wrong slice lengths"
     );
-    let t0 = x[7] * 0.25;
-    let t1 = -p[134];
-    let t2 = t0 * t1;
-    let t3 = x[2] + x[8] * 0.25;
-    let t4 = t3.sin();
-    let t5 = -t4;
-    let t6 = -p[133];
-    let t7 = t0 * t6;
-    let t8 = t3.cos();
-    let t9 = t2 * t5 + t7 * -t8;
-    out[0] = t9;
-    out[1] = 0.25 * (t8 * t1 + t4 * p[133]);
-    out[2] = 0.25 * t9;
-    out[3] = 0.25 * (t8 * (0.25 * t1) + t5 * (0.25 * t6));
-    out[4] = 0.25 * (t2 * (0.25 * t5) + t7 * -(0.25 * t8));
-    let t10 = p[102] - p[100];
-    let t11 = p[103] - p[101];
-    let t12 = t10 * t10 + t11 * t11;
-    let t13 = if 1e-12 > t12 { 1e-12 } else { t12 };
-    let t14 = 1.0 / t13;
-    let t15 = x[9] - p[100];
-    let t16 = x[10] - p[101];
-    let t17 = (t10 * t15 + t11 * t16) / t13;
-    let t18 = -t17;
-    let t19 = t17 - 1.0;
-    let t20: f64 = if t18 < t19 { 1.0 } else { 0.0 };
-    let t21 = if t19 > t18 { t19 } else { t18 };
-    let t22: f64 = if t21 < 0.0 { 1.0 } else { 0.0 };
-    let t23 = t13.sqrt();
-    let t24 = if p[104] != 0.0 { p[154] } else { 0.0 };
-    let t31 = if t22 != 0.0 {
+    let t1 = if p[122] != 0.0 { if p[57] != 0.0 { p[154] } else { 0.0 } } else { 0.0 };
+    let t2 = 0.5 * t1;
+    let t4 = if p[122] != 0.0 { if p[51] != 0.0 { p[152] } else { 0.0 } } else { 0.0 };
+    let t5 = 0.5 * t4;
+    let t7 = if p[122] != 0.0 { if p[45] != 0.0 { p[150] } else { 0.0 } } else { 0.0 };
+    let t8 = 0.5 * t7;
+    let t10 = if p[122] != 0.0 { if p[39] != 0.0 { p[148] } else { 0.0 } } else { 0.0 };
+    let t11 = 0.5 * t10;
+    let t12 = t2 + t2 + (t5 + t5) + (t8 + t8) + (t11 + t11);
+    let t14 = if p[122] != 0.0 { if p[33] != 0.0 { p[146] } else { 0.0 } } else { 0.0 };
+    let t15 = 0.5 * t14;
+    let t16 = t15 + t15;
+    let t18 = if p[122] != 0.0 { if p[24] != 0.0 { p[144] } else { 0.0 } } else { 0.0 };
+    let t19 = 0.5 * t18;
+    let t20 = t19 + t19;
+    let t22 = if p[122] != 0.0 { if p[15] != 0.0 { p[142] } else { 0.0 } } else { 0.0 };
+    let t23 = 0.5 * t22;
+    let t24 = t23 + t23;
+    let t25 = 0.5 * (t12 + t16 + t20 + t24);
+    out[0] = t25;
+    out[1] = t25;
+    out[8] = t25;
+    out[9] = t25;
+    let t26 = -t24;
+    out[2] = t26;
+    out[10] = t26;
+    let t27 = 0.125 * t24;
+    out[3] = t27;
+    out[11] = t27;
+    out[24] = t27;
+    out[31] = t27;
+    let t28 = -t20;
+    out[4] = t28;
+    out[12] = t28;
+    let t29 = 0.125 * t20;
+    out[5] = t29;
+    out[13] = t29;
+    out[26] = t29;
+    out[33] = t29;
+    let t30 = -t16;
+    out[6] = t30;
+    out[14] = t30;
+    let t31 = 0.125 * t16;
+    out[7] = t31;
+    out[15] = t31;
+    out[28] = t31;
+    out[35] = t31;
+    let t32 = x[7] * 0.25;
+    let t33 = -p[135];
+    let t34 = t32 * t33;
+    let t35 = x[2] + x[8] * 0.25;
+    let t36 = t35.sin();
+    let t37 = -t36;
+    let t38 = -p[134];
+    let t39 = t32 * t38;
+    let t40 = t35.cos();
+    let t41 = t34 * t37 + t39 * -t40;
+    out[16] = t41;
+    out[17] = 0.25 * (t40 * t33 + t36 * p[134]);
+    out[18] = 0.25 * t41;
+    out[19] = 0.25 * (t40 * (0.25 * t33) + t37 * (0.25 * t38));
+    out[20] = 0.25 * (t34 * (0.25 * t37) + t39 * -(0.25 * t40));
+    let t42 = p[102] - p[100];
+    let t43 = p[103] - p[101];
+    let t44 = t42 * t42 + t43 * t43;
+    let t45 = if 1e-12 > t44 { 1e-12 } else { t44 };
+    let t46 = 1.0 / t45;
+    let t47 = x[9] - p[100];
+    let t48 = x[10] - p[101];
+    let t49 = (t42 * t47 + t43 * t48) / t45;
+    let t50 = -t49;
+    let t51 = t49 - 1.0;
+    let t52: f64 = if t50 < t51 { 1.0 } else { 0.0 };
+    let t53 = if t51 > t50 { t51 } else { t50 };
+    let t54: f64 = if t53 < 0.0 { 1.0 } else { 0.0 };
+    let t55 = t45.sqrt();
+    let t56 = if p[104] != 0.0 { p[162] } else { 0.0 };
+    let t63 = if t54 != 0.0 {
         0.0
     } else {
-        let t28 = if t22 != 0.0 {
+        let t60 = if t54 != 0.0 {
             0.0
         } else {
-            let t25 = t10 * t14;
-            if t20 != 0.0 { t25 } else { -t25 }
+            let t57 = t42 * t46;
+            if t52 != 0.0 { t57 } else { -t57 }
         };
-        let t29 = t24 * (t23 * t28);
-        t23 * (t29 + t29)
+        let t61 = t56 * (t55 * t60);
+        t55 * (t61 + t61)
     };
-    let t32 = if t20 != 0.0 { t31 } else { 0.0 };
-    let t33 = if t20 != 0.0 { 0.0 } else { t31 };
-    let t34 = t14 * (t32 - t33);
-    let t35 = 1.0 / t23;
-    let t36 = p[105] * p[105];
-    let t37: f64 = if 0.0 < t36 { 1.0 } else { 0.0 };
-    let t38 = if t37 != 0.0 { 0.0 } else { t24 };
-    let t39 = t35 * (p[101] - p[103]);
-    let t40 = t38 * t39;
-    let t41 = if t37 != 0.0 { t24 } else { 0.0 };
-    let t42 = p[105] * ((t10 * t16 - t11 * t15) / t23);
-    let t43: f64 = if 0.0 < t42 { 1.0 } else { 0.0 };
-    let t44: f64 = if t42 < 0.0 { 1.0 } else { 0.0 };
-    let t45 = t43 - t44;
-    let t46 = p[105] * t39;
-    let t47 = t40 + t40 + p[105] * (t41 * (t45 * t46) + t45 * (t41 * t46));
-    let t48 = t35 * t47;
-    let t49 = p[96] - p[94];
-    let t50 = p[97] - p[95];
-    let t51 = t49 * t49 + t50 * t50;
-    let t52 = if 1e-12 > t51 { 1e-12 } else { t51 };
-    let t53 = 1.0 / t52;
-    let t54 = x[9] - p[94];
-    let t55 = x[10] - p[95];
-    let t56 = (t49 * t54 + t50 * t55) / t52;
-    let t57 = -t56;
-    let t58 = t56 - 1.0;
-    let t59: f64 = if t57 < t58 { 1.0 } else { 0.0 };
-    let t60 = if t58 > t57 { t58 } else { t57 };
-    let t61: f64 = if t60 < 0.0 { 1.0 } else { 0.0 };
-    let t62 = t52.sqrt();
-    let t63 = if p[98] != 0.0 { p[153] } else { 0.0 };
-    let t70 = if t61 != 0.0 {
+    let t64 = if t52 != 0.0 { t63 } else { 0.0 };
+    let t65 = if t52 != 0.0 { 0.0 } else { t63 };
+    let t66 = t46 * (t64 - t65);
+    let t67 = 1.0 / t55;
+    let t68 = p[105] * p[105];
+    let t69: f64 = if 0.0 < t68 { 1.0 } else { 0.0 };
+    let t70 = if t69 != 0.0 { 0.0 } else { t56 };
+    let t71 = t67 * (p[101] - p[103]);
+    let t72 = t70 * t71;
+    let t73 = if t69 != 0.0 { t56 } else { 0.0 };
+    let t74 = p[105] * ((t42 * t48 - t43 * t47) / t55);
+    let t75: f64 = if 0.0 < t74 { 1.0 } else { 0.0 };
+    let t76: f64 = if t74 < 0.0 { 1.0 } else { 0.0 };
+    let t77 = t75 - t76;
+    let t78 = p[105] * t71;
+    let t79 = t72 + t72 + p[105] * (t73 * (t77 * t78) + t77 * (t73 * t78));
+    let t80 = t67 * t79;
+    let t81 = p[96] - p[94];
+    let t82 = p[97] - p[95];
+    let t83 = t81 * t81 + t82 * t82;
+    let t84 = if 1e-12 > t83 { 1e-12 } else { t83 };
+    let t85 = 1.0 / t84;
+    let t86 = x[9] - p[94];
+    let t87 = x[10] - p[95];
+    let t88 = (t81 * t86 + t82 * t87) / t84;
+    let t89 = -t88;
+    let t90 = t88 - 1.0;
+    let t91: f64 = if t89 < t90 { 1.0 } else { 0.0 };
+    let t92 = if t90 > t89 { t90 } else { t89 };
+    let t93: f64 = if t92 < 0.0 { 1.0 } else { 0.0 };
+    let t94 = t84.sqrt();
+    let t95 = if p[98] != 0.0 { p[161] } else { 0.0 };
+    let t102 = if t93 != 0.0 {
         0.0
     } else {
-        let t67 = if t61 != 0.0 {
+        let t99 = if t93 != 0.0 {
             0.0
         } else {
-            let t64 = t49 * t53;
-            if t59 != 0.0 { t64 } else { -t64 }
+            let t96 = t81 * t85;
+            if t91 != 0.0 { t96 } else { -t96 }
         };
-        let t68 = t63 * (t62 * t67);
-        t62 * (t68 + t68)
+        let t100 = t95 * (t94 * t99);
+        t94 * (t100 + t100)
     };
-    let t71 = if t59 != 0.0 { t70 } else { 0.0 };
-    let t72 = if t59 != 0.0 { 0.0 } else { t70 };
-    let t73 = t53 * (t71 - t72);
-    let t74 = 1.0 / t62;
-    let t75 = p[99] * p[99];
-    let t76: f64 = if 0.0 < t75 { 1.0 } else { 0.0 };
-    let t77 = if t76 != 0.0 { 0.0 } else { t63 };
-    let t78 = t74 * (p[95] - p[97]);
-    let t79 = t77 * t78;
-    let t80 = if t76 != 0.0 { t63 } else { 0.0 };
-    let t81 = p[99] * ((t49 * t55 - t50 * t54) / t62);
-    let t82: f64 = if 0.0 < t81 { 1.0 } else { 0.0 };
-    let t83: f64 = if t81 < 0.0 { 1.0 } else { 0.0 };
-    let t84 = t82 - t83;
-    let t85 = p[99] * t78;
-    let t86 = t79 + t79 + p[99] * (t80 * (t84 * t85) + t84 * (t80 * t85));
-    let t87 = t74 * t86;
-    let t88 = t10 * t34 + t11 * -t48 + (t49 * t73 + t50 * -t87);
-    let t89 = p[90] - p[88];
-    let t90 = p[91] - p[89];
-    let t91 = t89 * t89 + t90 * t90;
-    let t92 = if 1e-12 > t91 { 1e-12 } else { t91 };
-    let t93 = 1.0 / t92;
-    let t94 = x[9] - p[88];
-    let t95 = x[10] - p[89];
-    let t96 = (t89 * t94 + t90 * t95) / t92;
-    let t97 = -t96;
-    let t98 = t96 - 1.0;
-    let t99: f64 = if t97 < t98 { 1.0 } else { 0.0 };
-    let t100 = if t98 > t97 { t98 } else { t97 };
-    let t101: f64 = if t100 < 0.0 { 1.0 } else { 0.0 };
-    let t102 = t92.sqrt();
-    let t103 = if p[92] != 0.0 { p[152] } else { 0.0 };
-    let t110 = if t101 != 0.0 {
+    let t103 = if t91 != 0.0 { t102 } else { 0.0 };
+    let t104 = if t91 != 0.0 { 0.0 } else { t102 };
+    let t105 = t85 * (t103 - t104);
+    let t106 = 1.0 / t94;
+    let t107 = p[99] * p[99];
+    let t108: f64 = if 0.0 < t107 { 1.0 } else { 0.0 };
+    let t109 = if t108 != 0.0 { 0.0 } else { t95 };
+    let t110 = t106 * (p[95] - p[97]);
+    let t111 = t109 * t110;
+    let t112 = if t108 != 0.0 { t95 } else { 0.0 };
+    let t113 = p[99] * ((t81 * t87 - t82 * t86) / t94);
+    let t114: f64 = if 0.0 < t113 { 1.0 } else { 0.0 };
+    let t115: f64 = if t113 < 0.0 { 1.0 } else { 0.0 };
+    let t116 = t114 - t115;
+    let t117 = p[99] * t110;
+    let t118 = t111 + t111 + p[99] * (t112 * (t116 * t117) + t116 * (t112 * t117));
+    let t119 = t106 * t118;
+    let t120 = t42 * t66 + t43 * -t80 + (t81 * t105 + t82 * -t119);
+    let t121 = p[90] - p[88];
+    let t122 = p[91] - p[89];
+    let t123 = t121 * t121 + t122 * t122;
+    let t124 = if 1e-12 > t123 { 1e-12 } else { t123 };
+    let t125 = 1.0 / t124;
+    let t126 = x[9] - p[88];
+    let t127 = x[10] - p[89];
+    let t128 = (t121 * t126 + t122 * t127) / t124;
+    let t129 = -t128;
+    let t130 = t128 - 1.0;
+    let t131: f64 = if t129 < t130 { 1.0 } else { 0.0 };
+    let t132 = if t130 > t129 { t130 } else { t129 };
+    let t133: f64 = if t132 < 0.0 { 1.0 } else { 0.0 };
+    let t134 = t124.sqrt();
+    let t135 = if p[92] != 0.0 { p[160] } else { 0.0 };
+    let t142 = if t133 != 0.0 {
         0.0
     } else {
-        let t107 = if t101 != 0.0 {
+        let t139 = if t133 != 0.0 {
             0.0
         } else {
-            let t104 = t89 * t93;
-            if t99 != 0.0 { t104 } else { -t104 }
+            let t136 = t121 * t125;
+            if t131 != 0.0 { t136 } else { -t136 }
         };
-        let t108 = t103 * (t102 * t107);
-        t102 * (t108 + t108)
+        let t140 = t135 * (t134 * t139);
+        t134 * (t140 + t140)
     };
-    let t111 = if t99 != 0.0 { t110 } else { 0.0 };
-    let t112 = if t99 != 0.0 { 0.0 } else { t110 };
-    let t113 = t93 * (t111 - t112);
-    let t114 = 1.0 / t102;
-    let t115 = p[93] * p[93];
-    let t116: f64 = if 0.0 < t115 { 1.0 } else { 0.0 };
-    let t117 = if t116 != 0.0 { 0.0 } else { t103 };
-    let t118 = t114 * (p[89] - p[91]);
-    let t119 = t117 * t118;
-    let t120 = if t116 != 0.0 { t103 } else { 0.0 };
-    let t121 = p[93] * ((t89 * t95 - t90 * t94) / t102);
-    let t122: f64 = if 0.0 < t121 { 1.0 } else { 0.0 };
-    let t123: f64 = if t121 < 0.0 { 1.0 } else { 0.0 };
-    let t124 = t122 - t123;
-    let t125 = p[93] * t118;
-    let t126 = t119 + t119 + p[93] * (t120 * (t124 * t125) + t124 * (t120 * t125));
-    let t127 = t114 * t126;
-    let t128 = p[84] - p[82];
-    let t129 = p[85] - p[83];
-    let t130 = t128 * t128 + t129 * t129;
-    let t131 = if 1e-12 > t130 { 1e-12 } else { t130 };
-    let t132 = 1.0 / t131;
-    let t133 = x[9] - p[82];
-    let t134 = x[10] - p[83];
-    let t135 = (t128 * t133 + t129 * t134) / t131;
-    let t136 = -t135;
-    let t137 = t135 - 1.0;
-    let t138: f64 = if t136 < t137 { 1.0 } else { 0.0 };
-    let t139 = if t137 > t136 { t137 } else { t136 };
-    let t140: f64 = if t139 < 0.0 { 1.0 } else { 0.0 };
-    let t141 = t131.sqrt();
-    let t142 = if p[86] != 0.0 { p[151] } else { 0.0 };
-    let t149 = if t140 != 0.0 {
+    let t143 = if t131 != 0.0 { t142 } else { 0.0 };
+    let t144 = if t131 != 0.0 { 0.0 } else { t142 };
+    let t145 = t125 * (t143 - t144);
+    let t146 = 1.0 / t134;
+    let t147 = p[93] * p[93];
+    let t148: f64 = if 0.0 < t147 { 1.0 } else { 0.0 };
+    let t149 = if t148 != 0.0 { 0.0 } else { t135 };
+    let t150 = t146 * (p[89] - p[91]);
+    let t151 = t149 * t150;
+    let t152 = if t148 != 0.0 { t135 } else { 0.0 };
+    let t153 = p[93] * ((t121 * t127 - t122 * t126) / t134);
+    let t154: f64 = if 0.0 < t153 { 1.0 } else { 0.0 };
+    let t155: f64 = if t153 < 0.0 { 1.0 } else { 0.0 };
+    let t156 = t154 - t155;
+    let t157 = p[93] * t150;
+    let t158 = t151 + t151 + p[93] * (t152 * (t156 * t157) + t156 * (t152 * t157));
+    let t159 = t146 * t158;
+    let t160 = p[84] - p[82];
+    let t161 = p[85] - p[83];
+    let t162 = t160 * t160 + t161 * t161;
+    let t163 = if 1e-12 > t162 { 1e-12 } else { t162 };
+    let t164 = 1.0 / t163;
+    let t165 = x[9] - p[82];
+    let t166 = x[10] - p[83];
+    let t167 = (t160 * t165 + t161 * t166) / t163;
+    let t168 = -t167;
+    let t169 = t167 - 1.0;
+    let t170: f64 = if t168 < t169 { 1.0 } else { 0.0 };
+    let t171 = if t169 > t168 { t169 } else { t168 };
+    let t172: f64 = if t171 < 0.0 { 1.0 } else { 0.0 };
+    let t173 = t163.sqrt();
+    let t174 = if p[86] != 0.0 { p[159] } else { 0.0 };
+    let t181 = if t172 != 0.0 {
         0.0
     } else {
-        let t146 = if t140 != 0.0 {
+        let t178 = if t172 != 0.0 {
             0.0
         } else {
-            let t143 = t128 * t132;
-            if t138 != 0.0 { t143 } else { -t143 }
+            let t175 = t160 * t164;
+            if t170 != 0.0 { t175 } else { -t175 }
         };
-        let t147 = t142 * (t141 * t146);
-        t141 * (t147 + t147)
+        let t179 = t174 * (t173 * t178);
+        t173 * (t179 + t179)
     };
-    let t150 = if t138 != 0.0 { t149 } else { 0.0 };
-    let t151 = if t138 != 0.0 { 0.0 } else { t149 };
-    let t152 = t132 * (t150 - t151);
-    let t153 = 1.0 / t141;
-    let t154 = p[87] * p[87];
-    let t155: f64 = if 0.0 < t154 { 1.0 } else { 0.0 };
-    let t156 = if t155 != 0.0 { 0.0 } else { t142 };
-    let t157 = t153 * (p[83] - p[85]);
-    let t158 = t156 * t157;
-    let t159 = if t155 != 0.0 { t142 } else { 0.0 };
-    let t160 = p[87] * ((t128 * t134 - t129 * t133) / t141);
-    let t161: f64 = if 0.0 < t160 { 1.0 } else { 0.0 };
-    let t162: f64 = if t160 < 0.0 { 1.0 } else { 0.0 };
-    let t163 = t161 - t162;
-    let t164 = p[87] * t157;
-    let t165 = t158 + t158 + p[87] * (t159 * (t163 * t164) + t163 * (t159 * t164));
-    let t166 = t153 * t165;
-    let t167 = t88 + (t89 * t113 + t90 * -t127) + (t128 * t152 + t129 * -t166);
-    let t168 = p[78] - p[76];
-    let t169 = p[79] - p[77];
-    let t170 = t168 * t168 + t169 * t169;
-    let t171 = if 1e-12 > t170 { 1e-12 } else { t170 };
-    let t172 = 1.0 / t171;
-    let t173 = x[9] - p[76];
-    let t174 = x[10] - p[77];
-    let t175 = (t168 * t173 + t169 * t174) / t171;
-    let t176 = -t175;
-    let t177 = t175 - 1.0;
-    let t178: f64 = if t176 < t177 { 1.0 } else { 0.0 };
-    let t179 = if t177 > t176 { t177 } else { t176 };
-    let t180: f64 = if t179 < 0.0 { 1.0 } else { 0.0 };
-    let t181 = t171.sqrt();
-    let t182 = if p[80] != 0.0 { p[150] } else { 0.0 };
-    let t189 = if t180 != 0.0 {
+    let t182 = if t170 != 0.0 { t181 } else { 0.0 };
+    let t183 = if t170 != 0.0 { 0.0 } else { t181 };
+    let t184 = t164 * (t182 - t183);
+    let t185 = 1.0 / t173;
+    let t186 = p[87] * p[87];
+    let t187: f64 = if 0.0 < t186 { 1.0 } else { 0.0 };
+    let t188 = if t187 != 0.0 { 0.0 } else { t174 };
+    let t189 = t185 * (p[83] - p[85]);
+    let t190 = t188 * t189;
+    let t191 = if t187 != 0.0 { t174 } else { 0.0 };
+    let t192 = p[87] * ((t160 * t166 - t161 * t165) / t173);
+    let t193: f64 = if 0.0 < t192 { 1.0 } else { 0.0 };
+    let t194: f64 = if t192 < 0.0 { 1.0 } else { 0.0 };
+    let t195 = t193 - t194;
+    let t196 = p[87] * t189;
+    let t197 = t190 + t190 + p[87] * (t191 * (t195 * t196) + t195 * (t191 * t196));
+    let t198 = t185 * t197;
+    let t199 = t120 + (t121 * t145 + t122 * -t159) + (t160 * t184 + t161 * -t198);
+    let t200 = p[78] - p[76];
+    let t201 = p[79] - p[77];
+    let t202 = t200 * t200 + t201 * t201;
+    let t203 = if 1e-12 > t202 { 1e-12 } else { t202 };
+    let t204 = 1.0 / t203;
+    let t205 = x[9] - p[76];
+    let t206 = x[10] - p[77];
+    let t207 = (t200 * t205 + t201 * t206) / t203;
+    let t208 = -t207;
+    let t209 = t207 - 1.0;
+    let t210: f64 = if t208 < t209 { 1.0 } else { 0.0 };
+    let t211 = if t209 > t208 { t209 } else { t208 };
+    let t212: f64 = if t211 < 0.0 { 1.0 } else { 0.0 };
+    let t213 = t203.sqrt();
+    let t214 = if p[80] != 0.0 { p[158] } else { 0.0 };
+    let t221 = if t212 != 0.0 {
         0.0
     } else {
-        let t186 = if t180 != 0.0 {
+        let t218 = if t212 != 0.0 {
             0.0
         } else {
-            let t183 = t168 * t172;
-            if t178 != 0.0 { t183 } else { -t183 }
+            let t215 = t200 * t204;
+            if t210 != 0.0 { t215 } else { -t215 }
         };
-        let t187 = t182 * (t181 * t186);
-        t181 * (t187 + t187)
+        let t219 = t214 * (t213 * t218);
+        t213 * (t219 + t219)
     };
-    let t190 = if t178 != 0.0 { t189 } else { 0.0 };
-    let t191 = if t178 != 0.0 { 0.0 } else { t189 };
-    let t192 = t172 * (t190 - t191);
-    let t193 = 1.0 / t181;
-    let t194 = p[81] * p[81];
-    let t195: f64 = if 0.0 < t194 { 1.0 } else { 0.0 };
-    let t196 = if t195 != 0.0 { 0.0 } else { t182 };
-    let t197 = t193 * (p[77] - p[79]);
-    let t198 = t196 * t197;
-    let t199 = if t195 != 0.0 { t182 } else { 0.0 };
-    let t200 = p[81] * ((t168 * t174 - t169 * t173) / t181);
-    let t201: f64 = if 0.0 < t200 { 1.0 } else { 0.0 };
-    let t202: f64 = if t200 < 0.0 { 1.0 } else { 0.0 };
-    let t203 = t201 - t202;
-    let t204 = p[81] * t197;
-    let t205 = t198 + t198 + p[81] * (t199 * (t203 * t204) + t203 * (t199 * t204));
-    let t206 = t193 * t205;
-    let t207 = p[72] - p[70];
-    let t208 = p[73] - p[71];
-    let t209 = t207 * t207 + t208 * t208;
-    let t210 = if 1e-12 > t209 { 1e-12 } else { t209 };
-    let t211 = 1.0 / t210;
-    let t212 = x[9] - p[70];
-    let t213 = x[10] - p[71];
-    let t214 = (t207 * t212 + t208 * t213) / t210;
-    let t215 = -t214;
-    let t216 = t214 - 1.0;
-    let t217: f64 = if t215 < t216 { 1.0 } else { 0.0 };
-    let t218 = if t216 > t215 { t216 } else { t215 };
-    let t219: f64 = if t218 < 0.0 { 1.0 } else { 0.0 };
-    let t220 = t210.sqrt();
-    let t221 = if p[74] != 0.0 { p[149] } else { 0.0 };
-    let t228 = if t219 != 0.0 {
+    let t222 = if t210 != 0.0 { t221 } else { 0.0 };
+    let t223 = if t210 != 0.0 { 0.0 } else { t221 };
+    let t224 = t204 * (t222 - t223);
+    let t225 = 1.0 / t213;
+    let t226 = p[81] * p[81];
+    let t227: f64 = if 0.0 < t226 { 1.0 } else { 0.0 };
+    let t228 = if t227 != 0.0 { 0.0 } else { t214 };
+    let t229 = t225 * (p[77] - p[79]);
+    let t230 = t228 * t229;
+    let t231 = if t227 != 0.0 { t214 } else { 0.0 };
+    let t232 = p[81] * ((t200 * t206 - t201 * t205) / t213);
+    let t233: f64 = if 0.0 < t232 { 1.0 } else { 0.0 };
+    let t234: f64 = if t232 < 0.0 { 1.0 } else { 0.0 };
+    let t235 = t233 - t234;
+    let t236 = p[81] * t229;
+    let t237 = t230 + t230 + p[81] * (t231 * (t235 * t236) + t235 * (t231 * t236));
+    let t238 = t225 * t237;
+    let t239 = p[72] - p[70];
+    let t240 = p[73] - p[71];
+    let t241 = t239 * t239 + t240 * t240;
+    let t242 = if 1e-12 > t241 { 1e-12 } else { t241 };
+    let t243 = 1.0 / t242;
+    let t244 = x[9] - p[70];
+    let t245 = x[10] - p[71];
+    let t246 = (t239 * t244 + t240 * t245) / t242;
+    let t247 = -t246;
+    let t248 = t246 - 1.0;
+    let t249: f64 = if t247 < t248 { 1.0 } else { 0.0 };
+    let t250 = if t248 > t247 { t248 } else { t247 };
+    let t251: f64 = if t250 < 0.0 { 1.0 } else { 0.0 };
+    let t252 = t242.sqrt();
+    let t253 = if p[74] != 0.0 { p[157] } else { 0.0 };
+    let t260 = if t251 != 0.0 {
         0.0
     } else {
-        let t225 = if t219 != 0.0 {
+        let t257 = if t251 != 0.0 {
             0.0
         } else {
-            let t222 = t207 * t211;
-            if t217 != 0.0 { t222 } else { -t222 }
+            let t254 = t239 * t243;
+            if t249 != 0.0 { t254 } else { -t254 }
         };
-        let t226 = t221 * (t220 * t225);
-        t220 * (t226 + t226)
+        let t258 = t253 * (t252 * t257);
+        t252 * (t258 + t258)
     };
-    let t229 = if t217 != 0.0 { t228 } else { 0.0 };
-    let t230 = if t217 != 0.0 { 0.0 } else { t228 };
-    let t231 = t211 * (t229 - t230);
-    let t232 = 1.0 / t220;
-    let t233 = p[75] * p[75];
-    let t234: f64 = if 0.0 < t233 { 1.0 } else { 0.0 };
-    let t235 = if t234 != 0.0 { 0.0 } else { t221 };
-    let t236 = t232 * (p[71] - p[73]);
-    let t237 = t235 * t236;
-    let t238 = if t234 != 0.0 { t221 } else { 0.0 };
-    let t239 = p[75] * ((t207 * t213 - t208 * t212) / t220);
-    let t240: f64 = if 0.0 < t239 { 1.0 } else { 0.0 };
-    let t241: f64 = if t239 < 0.0 { 1.0 } else { 0.0 };
-    let t242 = t240 - t241;
-    let t243 = p[75] * t236;
-    let t244 = t237 + t237 + p[75] * (t238 * (t242 * t243) + t242 * (t238 * t243));
-    let t245 = t232 * t244;
-    let t246 = t167 + (t168 * t192 + t169 * -t206) + (t207 * t231 + t208 * -t245);
-    let t247 = p[66] - p[64];
-    let t248 = p[67] - p[65];
-    let t249 = t247 * t247 + t248 * t248;
-    let t250 = if 1e-12 > t249 { 1e-12 } else { t249 };
-    let t251 = 1.0 / t250;
-    let t252 = x[9] - p[64];
-    let t253 = x[10] - p[65];
-    let t254 = (t247 * t252 + t248 * t253) / t250;
-    let t255 = -t254;
-    let t256 = t254 - 1.0;
-    let t257: f64 = if t255 < t256 { 1.0 } else { 0.0 };
-    let t258 = if t256 > t255 { t256 } else { t255 };
-    let t259: f64 = if t258 < 0.0 { 1.0 } else { 0.0 };
-    let t260 = t250.sqrt();
-    let t261 = if p[68] != 0.0 { p[148] } else { 0.0 };
-    let t268 = if t259 != 0.0 {
+    let t261 = if t249 != 0.0 { t260 } else { 0.0 };
+    let t262 = if t249 != 0.0 { 0.0 } else { t260 };
+    let t263 = t243 * (t261 - t262);
+    let t264 = 1.0 / t252;
+    let t265 = p[75] * p[75];
+    let t266: f64 = if 0.0 < t265 { 1.0 } else { 0.0 };
+    let t267 = if t266 != 0.0 { 0.0 } else { t253 };
+    let t268 = t264 * (p[71] - p[73]);
+    let t269 = t267 * t268;
+    let t270 = if t266 != 0.0 { t253 } else { 0.0 };
+    let t271 = p[75] * ((t239 * t245 - t240 * t244) / t252);
+    let t272: f64 = if 0.0 < t271 { 1.0 } else { 0.0 };
+    let t273: f64 = if t271 < 0.0 { 1.0 } else { 0.0 };
+    let t274 = t272 - t273;
+    let t275 = p[75] * t268;
+    let t276 = t269 + t269 + p[75] * (t270 * (t274 * t275) + t274 * (t270 * t275));
+    let t277 = t264 * t276;
+    let t278 = t199 + (t200 * t224 + t201 * -t238) + (t239 * t263 + t240 * -t277);
+    let t279 = p[66] - p[64];
+    let t280 = p[67] - p[65];
+    let t281 = t279 * t279 + t280 * t280;
+    let t282 = if 1e-12 > t281 { 1e-12 } else { t281 };
+    let t283 = 1.0 / t282;
+    let t284 = x[9] - p[64];
+    let t285 = x[10] - p[65];
+    let t286 = (t279 * t284 + t280 * t285) / t282;
+    let t287 = -t286;
+    let t288 = t286 - 1.0;
+    let t289: f64 = if t287 < t288 { 1.0 } else { 0.0 };
+    let t290 = if t288 > t287 { t288 } else { t287 };
+    let t291: f64 = if t290 < 0.0 { 1.0 } else { 0.0 };
+    let t292 = t282.sqrt();
+    let t293 = if p[68] != 0.0 { p[156] } else { 0.0 };
+    let t300 = if t291 != 0.0 {
         0.0
     } else {
-        let t265 = if t259 != 0.0 {
+        let t297 = if t291 != 0.0 {
             0.0
         } else {
-            let t262 = t247 * t251;
-            if t257 != 0.0 { t262 } else { -t262 }
+            let t294 = t279 * t283;
+            if t289 != 0.0 { t294 } else { -t294 }
         };
-        let t266 = t261 * (t260 * t265);
-        t260 * (t266 + t266)
+        let t298 = t293 * (t292 * t297);
+        t292 * (t298 + t298)
     };
-    let t269 = if t257 != 0.0 { t268 } else { 0.0 };
-    let t270 = if t257 != 0.0 { 0.0 } else { t268 };
-    let t271 = t251 * (t269 - t270);
-    let t272 = 1.0 / t260;
-    let t273 = p[69] * p[69];
-    let t274: f64 = if 0.0 < t273 { 1.0 } else { 0.0 };
-    let t275 = if t274 != 0.0 { 0.0 } else { t261 };
-    let t276 = t272 * (p[65] - p[67]);
-    let t277 = t275 * t276;
-    let t278 = if t274 != 0.0 { t261 } else { 0.0 };
-    let t279 = p[69] * ((t247 * t253 - t248 * t252) / t260);
-    let t280: f64 = if 0.0 < t279 { 1.0 } else { 0.0 };
-    let t281: f64 = if t279 < 0.0 { 1.0 } else { 0.0 };
-    let t282 = t280 - t281;
-    let t283 = p[69] * t276;
-    let t284 = t277 + t277 + p[69] * (t278 * (t282 * t283) + t282 * (t278 * t283));
-    let t285 = t272 * t284;
-    let t286 = p[60] - p[58];
-    let t287 = p[61] - p[59];
-    let t288 = t286 * t286 + t287 * t287;
-    let t289 = if 1e-12 > t288 { 1e-12 } else { t288 };
-    let t290 = 1.0 / t289;
-    let t291 = x[9] - p[58];
-    let t292 = x[10] - p[59];
-    let t293 = (t286 * t291 + t287 * t292) / t289;
-    let t294 = -t293;
-    let t295 = t293 - 1.0;
-    let t296: f64 = if t294 < t295 { 1.0 } else { 0.0 };
-    let t297 = if t295 > t294 { t295 } else { t294 };
-    let t298: f64 = if t297 < 0.0 { 1.0 } else { 0.0 };
-    let t299 = t289.sqrt();
-    let t300 = if p[62] != 0.0 { p[147] } else { 0.0 };
-    let t307 = if t298 != 0.0 {
+    let t301 = if t289 != 0.0 { t300 } else { 0.0 };
+    let t302 = if t289 != 0.0 { 0.0 } else { t300 };
+    let t303 = t283 * (t301 - t302);
+    let t304 = 1.0 / t292;
+    let t305 = p[69] * p[69];
+    let t306: f64 = if 0.0 < t305 { 1.0 } else { 0.0 };
+    let t307 = if t306 != 0.0 { 0.0 } else { t293 };
+    let t308 = t304 * (p[65] - p[67]);
+    let t309 = t307 * t308;
+    let t310 = if t306 != 0.0 { t293 } else { 0.0 };
+    let t311 = p[69] * ((t279 * t285 - t280 * t284) / t292);
+    let t312: f64 = if 0.0 < t311 { 1.0 } else { 0.0 };
+    let t313: f64 = if t311 < 0.0 { 1.0 } else { 0.0 };
+    let t314 = t312 - t313;
+    let t315 = p[69] * t308;
+    let t316 = t309 + t309 + p[69] * (t310 * (t314 * t315) + t314 * (t310 * t315));
+    let t317 = t304 * t316;
+    let t318 = p[60] - p[58];
+    let t319 = p[61] - p[59];
+    let t320 = t318 * t318 + t319 * t319;
+    let t321 = if 1e-12 > t320 { 1e-12 } else { t320 };
+    let t322 = 1.0 / t321;
+    let t323 = x[9] - p[58];
+    let t324 = x[10] - p[59];
+    let t325 = (t318 * t323 + t319 * t324) / t321;
+    let t326 = -t325;
+    let t327 = t325 - 1.0;
+    let t328: f64 = if t326 < t327 { 1.0 } else { 0.0 };
+    let t329 = if t327 > t326 { t327 } else { t326 };
+    let t330: f64 = if t329 < 0.0 { 1.0 } else { 0.0 };
+    let t331 = t321.sqrt();
+    let t332 = if p[62] != 0.0 { p[155] } else { 0.0 };
+    let t339 = if t330 != 0.0 {
         0.0
     } else {
-        let t304 = if t298 != 0.0 {
+        let t336 = if t330 != 0.0 {
             0.0
         } else {
-            let t301 = t286 * t290;
-            if t296 != 0.0 { t301 } else { -t301 }
+            let t333 = t318 * t322;
+            if t328 != 0.0 { t333 } else { -t333 }
         };
-        let t305 = t300 * (t299 * t304);
-        t299 * (t305 + t305)
+        let t337 = t332 * (t331 * t336);
+        t331 * (t337 + t337)
     };
-    let t308 = if t296 != 0.0 { t307 } else { 0.0 };
-    let t309 = if t296 != 0.0 { 0.0 } else { t307 };
-    let t310 = t290 * (t308 - t309);
-    let t311 = 1.0 / t299;
-    let t312 = p[63] * p[63];
-    let t313: f64 = if 0.0 < t312 { 1.0 } else { 0.0 };
-    let t314 = if t313 != 0.0 { 0.0 } else { t300 };
-    let t315 = t311 * (p[59] - p[61]);
-    let t316 = t314 * t315;
-    let t317 = if t313 != 0.0 { t300 } else { 0.0 };
-    let t318 = p[63] * ((t286 * t292 - t287 * t291) / t299);
-    let t319: f64 = if 0.0 < t318 { 1.0 } else { 0.0 };
-    let t320: f64 = if t318 < 0.0 { 1.0 } else { 0.0 };
-    let t321 = t319 - t320;
-    let t322 = p[63] * t315;
-    let t323 = t316 + t316 + p[63] * (t317 * (t321 * t322) + t321 * (t317 * t322));
-    let t324 = t311 * t323;
-    let t325 = t246 + (t247 * t271 + t248 * -t285) + (t286 * t310 + t287 * -t324);
-    let t326 = if p[57] != 0.0 { p[146] } else { 0.0 };
-    let t327 = t326 + t326;
-    let t328 = if p[51] != 0.0 { p[145] } else { 0.0 };
-    let t329 = t328 + t328;
-    let t330 = if p[45] != 0.0 { p[144] } else { 0.0 };
-    let t331 = t330 + t330;
-    let t332 = if p[39] != 0.0 { p[143] } else { 0.0 };
-    let t333 = t332 + t332;
-    let t334 = if p[33] != 0.0 { p[142] } else { 0.0 };
-    let t335 = t334 + t334;
-    out[21] = t335;
-    out[22] = t335;
-    let t336 = if p[24] != 0.0 { p[141] } else { 0.0 };
-    let t337 = t336 + t336;
-    out[19] = t337;
-    out[20] = t337;
-    let t338 = if p[15] != 0.0 { p[140] } else { 0.0 };
-    let t339 = t338 + t338;
-    out[17] = t339;
-    out[18] = t339;
-    let t340 = t325 + t327 + t329 + t331 + t333 + t335 + t337 + t339;
-    let t341 = p[130] * p[132];
-    let t342 = t341 + t341;
-    out[5] = t340 + t342;
-    let t343 = t11 * t34 + t10 * t48 + (t50 * t73 + t49 * t87);
-    let t344 = t343 + (t90 * t113 + t89 * t127) + (t129 * t152 + t128 * t166);
-    let t345 = t344 + (t169 * t192 + t168 * t206) + (t208 * t231 + t207 * t245);
-    out[6] = t345 + (t248 * t271 + t247 * t285) + (t287 * t310 + t286 * t324);
-    let t346 = -t339;
-    out[7] = t346;
-    out[11] = t346;
-    let t347 = -t337;
-    out[8] = t347;
-    out[12] = t347;
-    let t348 = -t335;
-    out[9] = t348;
-    out[13] = t348;
-    let t355 = if t22 != 0.0 {
+    let t340 = if t328 != 0.0 { t339 } else { 0.0 };
+    let t341 = if t328 != 0.0 { 0.0 } else { t339 };
+    let t342 = t322 * (t340 - t341);
+    let t343 = 1.0 / t331;
+    let t344 = p[63] * p[63];
+    let t345: f64 = if 0.0 < t344 { 1.0 } else { 0.0 };
+    let t346 = if t345 != 0.0 { 0.0 } else { t332 };
+    let t347 = t343 * (p[59] - p[61]);
+    let t348 = t346 * t347;
+    let t349 = if t345 != 0.0 { t332 } else { 0.0 };
+    let t350 = p[63] * ((t318 * t324 - t319 * t323) / t331);
+    let t351: f64 = if 0.0 < t350 { 1.0 } else { 0.0 };
+    let t352: f64 = if t350 < 0.0 { 1.0 } else { 0.0 };
+    let t353 = t351 - t352;
+    let t354 = p[63] * t347;
+    let t355 = t348 + t348 + p[63] * (t349 * (t353 * t354) + t353 * (t349 * t354));
+    let t356 = t343 * t355;
+    let t357 = t278 + (t279 * t303 + t280 * -t317) + (t318 * t342 + t319 * -t356);
+    let t358 = if p[57] != 0.0 { p[153] } else { 0.0 };
+    let t359 = t358 + t358;
+    let t360 = if p[51] != 0.0 { p[151] } else { 0.0 };
+    let t361 = t360 + t360;
+    let t362 = if p[45] != 0.0 { p[149] } else { 0.0 };
+    let t363 = t362 + t362;
+    let t364 = if p[39] != 0.0 { p[147] } else { 0.0 };
+    let t365 = t364 + t364;
+    let t366 = if p[33] != 0.0 { p[145] } else { 0.0 };
+    let t367 = t366 + t366;
+    let t368 = if p[24] != 0.0 { p[143] } else { 0.0 };
+    let t369 = t368 + t368;
+    let t370 = t357 + t359 + t361 + t363 + t365 + t367 + t369 + t25;
+    let t371 = if p[15] != 0.0 { p[141] } else { 0.0 };
+    let t372 = t371 + t371;
+    let t373 = p[131] * p[133];
+    let t374 = t373 + t373;
+    out[21] = t370 + t372 + t374;
+    let t375 = t43 * t66 + t42 * t80 + (t82 * t105 + t81 * t119);
+    let t376 = t375 + (t122 * t145 + t121 * t159) + (t161 * t184 + t160 * t198);
+    let t377 = t376 + (t201 * t224 + t200 * t238) + (t240 * t263 + t239 * t277);
+    out[22] = t377 + (t280 * t303 + t279 * t317) + (t319 * t342 + t318 * t356);
+    let t378 = t26 - t372;
+    out[23] = t378;
+    out[30] = t378;
+    let t379 = t28 - t369;
+    out[25] = t379;
+    out[32] = t379;
+    let t380 = t30 - t367;
+    out[27] = t380;
+    out[34] = t380;
+    let t387 = if t54 != 0.0 {
         0.0
     } else {
-        let t352 = if t22 != 0.0 {
+        let t384 = if t54 != 0.0 {
             0.0
         } else {
-            let t349 = t11 * t14;
-            if t20 != 0.0 { t349 } else { -t349 }
+            let t381 = t43 * t46;
+            if t52 != 0.0 { t381 } else { -t381 }
         };
-        let t353 = t24 * (t23 * t352);
-        t23 * (t353 + t353)
+        let t385 = t56 * (t55 * t384);
+        t55 * (t385 + t385)
     };
-    let t356 = if t20 != 0.0 { t355 } else { 0.0 };
-    let t357 = if t20 != 0.0 { 0.0 } else { t355 };
-    let t358 = t10 * t35;
-    let t359 = t38 * t358;
-    let t360 = p[105] * t358;
-    let t361 = t359 + t359 + p[105] * (t41 * (t45 * t360) + t45 * (t41 * t360));
-    let t368 = if t61 != 0.0 {
+    let t388 = if t52 != 0.0 { t387 } else { 0.0 };
+    let t389 = if t52 != 0.0 { 0.0 } else { t387 };
+    let t390 = t42 * t67;
+    let t391 = t70 * t390;
+    let t392 = p[105] * t390;
+    let t393 = t391 + t391 + p[105] * (t73 * (t77 * t392) + t77 * (t73 * t392));
+    let t400 = if t93 != 0.0 {
         0.0
     } else {
-        let t365 = if t61 != 0.0 {
+        let t397 = if t93 != 0.0 {
             0.0
         } else {
-            let t362 = t50 * t53;
-            if t59 != 0.0 { t362 } else { -t362 }
+            let t394 = t82 * t85;
+            if t91 != 0.0 { t394 } else { -t394 }
         };
-        let t366 = t63 * (t62 * t365);
-        t62 * (t366 + t366)
+        let t398 = t95 * (t94 * t397);
+        t94 * (t398 + t398)
     };
-    let t369 = if t59 != 0.0 { t368 } else { 0.0 };
-    let t370 = if t59 != 0.0 { 0.0 } else { t368 };
-    let t371 = t49 * t74;
-    let t372 = t77 * t371;
-    let t373 = p[99] * t371;
-    let t374 = t372 + t372 + p[99] * (t80 * (t84 * t373) + t84 * (t80 * t373));
-    let t375 = t11 * (t14 * (t356 - t357)) + t10 * (t35 * t361)
-        + (t50 * (t53 * (t369 - t370)) + t49 * (t74 * t374));
-    let t382 = if t101 != 0.0 {
+    let t401 = if t91 != 0.0 { t400 } else { 0.0 };
+    let t402 = if t91 != 0.0 { 0.0 } else { t400 };
+    let t403 = t81 * t106;
+    let t404 = t109 * t403;
+    let t405 = p[99] * t403;
+    let t406 = t404 + t404 + p[99] * (t112 * (t116 * t405) + t116 * (t112 * t405));
+    let t407 = t43 * (t46 * (t388 - t389)) + t42 * (t67 * t393)
+        + (t82 * (t85 * (t401 - t402)) + t81 * (t106 * t406));
+    let t414 = if t133 != 0.0 {
         0.0
     } else {
-        let t379 = if t101 != 0.0 {
+        let t411 = if t133 != 0.0 {
             0.0
         } else {
-            let t376 = t90 * t93;
-            if t99 != 0.0 { t376 } else { -t376 }
+            let t408 = t122 * t125;
+            if t131 != 0.0 { t408 } else { -t408 }
         };
-        let t380 = t103 * (t102 * t379);
-        t102 * (t380 + t380)
+        let t412 = t135 * (t134 * t411);
+        t134 * (t412 + t412)
     };
-    let t383 = if t99 != 0.0 { t382 } else { 0.0 };
-    let t384 = if t99 != 0.0 { 0.0 } else { t382 };
-    let t385 = t89 * t114;
-    let t386 = t117 * t385;
-    let t387 = p[93] * t385;
-    let t388 = t386 + t386 + p[93] * (t120 * (t124 * t387) + t124 * (t120 * t387));
-    let t389 = t375 + (t90 * (t93 * (t383 - t384)) + t89 * (t114 * t388));
-    let t396 = if t140 != 0.0 {
+    let t415 = if t131 != 0.0 { t414 } else { 0.0 };
+    let t416 = if t131 != 0.0 { 0.0 } else { t414 };
+    let t417 = t121 * t146;
+    let t418 = t149 * t417;
+    let t419 = p[93] * t417;
+    let t420 = t418 + t418 + p[93] * (t152 * (t156 * t419) + t156 * (t152 * t419));
+    let t421 = t407 + (t122 * (t125 * (t415 - t416)) + t121 * (t146 * t420));
+    let t428 = if t172 != 0.0 {
         0.0
     } else {
-        let t393 = if t140 != 0.0 {
+        let t425 = if t172 != 0.0 {
             0.0
         } else {
-            let t390 = t129 * t132;
-            if t138 != 0.0 { t390 } else { -t390 }
+            let t422 = t161 * t164;
+            if t170 != 0.0 { t422 } else { -t422 }
         };
-        let t394 = t142 * (t141 * t393);
-        t141 * (t394 + t394)
+        let t426 = t174 * (t173 * t425);
+        t173 * (t426 + t426)
     };
-    let t397 = if t138 != 0.0 { t396 } else { 0.0 };
-    let t398 = if t138 != 0.0 { 0.0 } else { t396 };
-    let t399 = t128 * t153;
-    let t400 = t156 * t399;
-    let t401 = p[87] * t399;
-    let t402 = t400 + t400 + p[87] * (t159 * (t163 * t401) + t163 * (t159 * t401));
-    let t403 = t389 + (t129 * (t132 * (t397 - t398)) + t128 * (t153 * t402));
-    let t410 = if t180 != 0.0 {
+    let t429 = if t170 != 0.0 { t428 } else { 0.0 };
+    let t430 = if t170 != 0.0 { 0.0 } else { t428 };
+    let t431 = t160 * t185;
+    let t432 = t188 * t431;
+    let t433 = p[87] * t431;
+    let t434 = t432 + t432 + p[87] * (t191 * (t195 * t433) + t195 * (t191 * t433));
+    let t435 = t421 + (t161 * (t164 * (t429 - t430)) + t160 * (t185 * t434));
+    let t442 = if t212 != 0.0 {
         0.0
     } else {
-        let t407 = if t180 != 0.0 {
+        let t439 = if t212 != 0.0 {
             0.0
         } else {
-            let t404 = t169 * t172;
-            if t178 != 0.0 { t404 } else { -t404 }
+            let t436 = t201 * t204;
+            if t210 != 0.0 { t436 } else { -t436 }
         };
-        let t408 = t182 * (t181 * t407);
-        t181 * (t408 + t408)
+        let t440 = t214 * (t213 * t439);
+        t213 * (t440 + t440)
     };
-    let t411 = if t178 != 0.0 { t410 } else { 0.0 };
-    let t412 = if t178 != 0.0 { 0.0 } else { t410 };
-    let t413 = t168 * t193;
-    let t414 = t196 * t413;
-    let t415 = p[81] * t413;
-    let t416 = t414 + t414 + p[81] * (t199 * (t203 * t415) + t203 * (t199 * t415));
-    let t417 = t403 + (t169 * (t172 * (t411 - t412)) + t168 * (t193 * t416));
-    let t424 = if t219 != 0.0 {
+    let t443 = if t210 != 0.0 { t442 } else { 0.0 };
+    let t444 = if t210 != 0.0 { 0.0 } else { t442 };
+    let t445 = t200 * t225;
+    let t446 = t228 * t445;
+    let t447 = p[81] * t445;
+    let t448 = t446 + t446 + p[81] * (t231 * (t235 * t447) + t235 * (t231 * t447));
+    let t449 = t435 + (t201 * (t204 * (t443 - t444)) + t200 * (t225 * t448));
+    let t456 = if t251 != 0.0 {
         0.0
     } else {
-        let t421 = if t219 != 0.0 {
+        let t453 = if t251 != 0.0 {
             0.0
         } else {
-            let t418 = t208 * t211;
-            if t217 != 0.0 { t418 } else { -t418 }
+            let t450 = t240 * t243;
+            if t249 != 0.0 { t450 } else { -t450 }
         };
-        let t422 = t221 * (t220 * t421);
-        t220 * (t422 + t422)
+        let t454 = t253 * (t252 * t453);
+        t252 * (t454 + t454)
     };
-    let t425 = if t217 != 0.0 { t424 } else { 0.0 };
-    let t426 = if t217 != 0.0 { 0.0 } else { t424 };
-    let t427 = t207 * t232;
-    let t428 = t235 * t427;
-    let t429 = p[75] * t427;
-    let t430 = t428 + t428 + p[75] * (t238 * (t242 * t429) + t242 * (t238 * t429));
-    let t431 = t417 + (t208 * (t211 * (t425 - t426)) + t207 * (t232 * t430));
-    let t438 = if t259 != 0.0 {
+    let t457 = if t249 != 0.0 { t456 } else { 0.0 };
+    let t458 = if t249 != 0.0 { 0.0 } else { t456 };
+    let t459 = t239 * t264;
+    let t460 = t267 * t459;
+    let t461 = p[75] * t459;
+    let t462 = t460 + t460 + p[75] * (t270 * (t274 * t461) + t274 * (t270 * t461));
+    let t463 = t449 + (t240 * (t243 * (t457 - t458)) + t239 * (t264 * t462));
+    let t470 = if t291 != 0.0 {
         0.0
     } else {
-        let t435 = if t259 != 0.0 {
+        let t467 = if t291 != 0.0 {
             0.0
         } else {
-            let t432 = t248 * t251;
-            if t257 != 0.0 { t432 } else { -t432 }
+            let t464 = t280 * t283;
+            if t289 != 0.0 { t464 } else { -t464 }
         };
-        let t436 = t261 * (t260 * t435);
-        t260 * (t436 + t436)
+        let t468 = t293 * (t292 * t467);
+        t292 * (t468 + t468)
     };
-    let t439 = if t257 != 0.0 { t438 } else { 0.0 };
-    let t440 = if t257 != 0.0 { 0.0 } else { t438 };
-    let t441 = t247 * t272;
-    let t442 = t275 * t441;
-    let t443 = p[69] * t441;
-    let t444 = t442 + t442 + p[69] * (t278 * (t282 * t443) + t282 * (t278 * t443));
-    let t445 = t431 + (t248 * (t251 * (t439 - t440)) + t247 * (t272 * t444));
-    let t452 = if t298 != 0.0 {
+    let t471 = if t289 != 0.0 { t470 } else { 0.0 };
+    let t472 = if t289 != 0.0 { 0.0 } else { t470 };
+    let t473 = t279 * t304;
+    let t474 = t307 * t473;
+    let t475 = p[69] * t473;
+    let t476 = t474 + t474 + p[69] * (t310 * (t314 * t475) + t314 * (t310 * t475));
+    let t477 = t463 + (t280 * (t283 * (t471 - t472)) + t279 * (t304 * t476));
+    let t484 = if t330 != 0.0 {
         0.0
     } else {
-        let t449 = if t298 != 0.0 {
+        let t481 = if t330 != 0.0 {
             0.0
         } else {
-            let t446 = t287 * t290;
-            if t296 != 0.0 { t446 } else { -t446 }
+            let t478 = t319 * t322;
+            if t328 != 0.0 { t478 } else { -t478 }
         };
-        let t450 = t300 * (t299 * t449);
-        t299 * (t450 + t450)
+        let t482 = t332 * (t331 * t481);
+        t331 * (t482 + t482)
     };
-    let t453 = if t296 != 0.0 { t452 } else { 0.0 };
-    let t454 = if t296 != 0.0 { 0.0 } else { t452 };
-    let t455 = t286 * t311;
-    let t456 = t314 * t455;
-    let t457 = p[63] * t455;
-    let t458 = t456 + t456 + p[63] * (t317 * (t321 * t457) + t321 * (t317 * t457));
-    let t459 = t445 + (t287 * (t290 * (t453 - t454)) + t286 * (t311 * t458));
-    let t460 = t459 + t327 + t329 + t331 + t333 + t335 + t337 + t339;
-    out[10] = t460 + t342;
-    let t461 = p[123] * p[132];
-    out[14] = t461 + t461;
-    let t462 = p[122] * p[132];
-    out[15] = t462 + t462;
-    let t463 = p[124] * p[132];
-    out[16] = t463 + t463;
-    let t464 = p[126] * p[132];
-    let t465 = t464 + t464;
-    out[23] = t465;
-    out[24] = t465;
-    out[25] = t465;
-    out[26] = t465;
-    out[27] = t465;
-    out[28] = t465;
-    out[29] = t465;
-    out[30] = t465;
-    out[31] = t465;
-    out[32] = t465;
-    out[33] = t465;
-    out[34] = t465;
-    out[35] = t465;
-    out[36] = t465;
-    out[37] = t465;
+    let t485 = if t328 != 0.0 { t484 } else { 0.0 };
+    let t486 = if t328 != 0.0 { 0.0 } else { t484 };
+    let t487 = t318 * t343;
+    let t488 = t346 * t487;
+    let t489 = p[63] * t487;
+    let t490 = t488 + t488 + p[63] * (t349 * (t353 * t489) + t353 * (t349 * t489));
+    let t491 = t477 + (t319 * (t322 * (t485 - t486)) + t318 * (t343 * t490));
+    let t492 = t491 + t359 + t361 + t363 + t365 + t367 + t369 + t25;
+    out[29] = t492 + t372 + t374;
+    let t493 = p[124] * p[133];
+    out[36] = t493 + t493;
+    let t494 = p[123] * p[133];
+    out[37] = t494 + t494;
+    let t495 = p[125] * p[133];
+    out[38] = t495 + t495;
+    let t496 = t22 + t22 + t372;
+    out[39] = t496;
+    out[41] = t496;
+    let t497 = 0.125 * (-t22 - t22);
+    out[40] = t497;
+    out[42] = t497;
+    let t498 = 0.125 * t22;
+    let t499 = 0.125 * (t498 + t498);
+    out[43] = t499;
+    out[44] = t499;
+    let t500 = t18 + t18 + t369;
+    out[45] = t500;
+    out[47] = t500;
+    let t501 = 0.125 * (-t18 - t18);
+    out[46] = t501;
+    out[48] = t501;
+    let t502 = 0.125 * t18;
+    let t503 = 0.125 * (t502 + t502);
+    out[49] = t503;
+    out[50] = t503;
+    let t504 = t14 + t14 + t367;
+    out[51] = t504;
+    out[53] = t504;
+    let t505 = 0.125 * (-t14 - t14);
+    out[52] = t505;
+    out[54] = t505;
+    let t506 = 0.125 * t14;
+    let t507 = 0.125 * (t506 + t506);
+    out[55] = t507;
+    out[56] = t507;
+    let t508 = p[127] * p[133];
+    let t509 = t508 + t508;
+    out[57] = t509;
+    out[58] = t509;
+    out[59] = t509;
+    out[60] = t509;
+    out[61] = t509;
+    out[62] = t509;
+    out[63] = t509;
+    out[64] = t509;
+    out[65] = t509;
+    out[66] = t509;
+    out[67] = t509;
+    out[68] = t509;
+    out[69] = t509;
+    out[70] = t509;
+    out[71] = t509;
 }
 pub static STAGE_GRAD_COLS: [u32; 20usize] = [
-    9, 10, 13, 14, 15, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36,
+    9, 10, 13, 14, 15, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42,
 ];
-pub static STAGE_JAC_ROWS: [u32; 74usize] = [
+pub static STAGE_JAC_ROWS: [u32; 121usize] = [
     0, 0, 0, 0, 0, 1, 1, 1, 1, 1, 2, 2, 2, 3, 3, 4, 4, 5, 5, 5, 6, 6, 6, 7, 7, 7, 7, 7,
-    8, 8, 8, 8, 8, 9, 9, 9, 9, 9, 10, 10, 10, 11, 11, 11, 12, 12, 12, 13, 13, 13, 14, 14,
-    14, 15, 15, 15, 16, 16, 16, 17, 17, 17, 18, 18, 18, 19, 19, 19, 20, 20, 20, 21, 21,
-    21,
+    8, 8, 8, 8, 8, 8, 8, 8, 8, 9, 9, 9, 9, 9, 10, 10, 10, 10, 10, 10, 10, 10, 10, 11, 11,
+    11, 11, 11, 12, 12, 12, 12, 12, 12, 12, 12, 12, 13, 13, 13, 14, 14, 14, 14, 14, 15,
+    15, 15, 16, 16, 16, 16, 16, 17, 17, 17, 18, 18, 18, 18, 18, 19, 19, 19, 20, 20, 20,
+    20, 20, 21, 21, 21, 22, 22, 22, 23, 23, 23, 24, 24, 24, 25, 25, 25, 26, 26, 26, 27,
+    27, 27, 28, 28, 28,
 ];
-pub static STAGE_JAC_COLS: [u32; 74usize] = [
+pub static STAGE_JAC_COLS: [u32; 121usize] = [
     0, 2, 7, 8, 9, 1, 2, 7, 8, 10, 2, 8, 11, 7, 12, 8, 13, 3, 7, 14, 4, 8, 15, 9, 10, 16,
-    17, 22, 9, 10, 18, 19, 23, 9, 10, 20, 21, 24, 9, 10, 25, 9, 10, 26, 9, 10, 27, 9, 10,
-    28, 9, 10, 29, 9, 10, 30, 9, 10, 31, 9, 10, 32, 9, 10, 33, 9, 10, 34, 9, 10, 35, 9,
-    10, 36,
+    17, 28, 0, 1, 9, 10, 16, 17, 18, 19, 28, 9, 10, 20, 21, 29, 0, 1, 9, 10, 20, 21, 22,
+    23, 29, 9, 10, 24, 25, 30, 0, 1, 9, 10, 24, 25, 26, 27, 30, 9, 10, 31, 0, 1, 9, 10,
+    31, 9, 10, 32, 0, 1, 9, 10, 32, 9, 10, 33, 0, 1, 9, 10, 33, 9, 10, 34, 0, 1, 9, 10,
+    34, 9, 10, 35, 9, 10, 36, 9, 10, 37, 9, 10, 38, 9, 10, 39, 9, 10, 40, 9, 10, 41, 9,
+    10, 42,
 ];
-pub static STAGE_HESS_ROWS: [u32; 38usize] = [
-    2, 7, 8, 8, 8, 9, 10, 16, 18, 20, 10, 17, 19, 21, 13, 14, 15, 16, 17, 18, 19, 20, 21,
-    22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36,
+pub static STAGE_HESS_ROWS: [u32; 72usize] = [
+    0, 9, 16, 18, 20, 22, 24, 26, 1, 10, 17, 19, 21, 23, 25, 27, 2, 7, 8, 8, 8, 9, 10,
+    16, 18, 20, 22, 24, 26, 10, 17, 19, 21, 23, 25, 27, 13, 14, 15, 16, 18, 17, 19, 18,
+    19, 20, 22, 21, 23, 22, 23, 24, 26, 25, 27, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35,
+    36, 37, 38, 39, 40, 41, 42,
 ];
-pub static STAGE_HESS_COLS: [u32; 38usize] = [
-    2, 2, 2, 7, 8, 9, 9, 9, 9, 9, 10, 10, 10, 10, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22,
-    23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36,
+pub static STAGE_HESS_COLS: [u32; 72usize] = [
+    0, 0, 0, 0, 0, 0, 0, 0, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 7, 8, 9, 9, 9, 9, 9, 9, 9,
+    9, 10, 10, 10, 10, 10, 10, 10, 13, 14, 15, 16, 16, 17, 17, 18, 19, 20, 20, 21, 21,
+    22, 23, 24, 24, 25, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40,
+    41, 42,
 ];
-pub static STAGE_ROW_KINDS: [u8; 22usize] = [
-    0, 0, 0, 0, 0, 0, 0, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1,
+pub static STAGE_ROW_KINDS: [u8; 29usize] = [
+    0, 0, 0, 0, 0, 0, 0, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1,
 ];
-pub static STAGE_ROW_NAMES: [&str; 22usize] = [
+pub static STAGE_ROW_NAMES: [&str; 29usize] = [
     "robot dynamics 0",
     "robot dynamics 1",
     "robot dynamics 2",
@@ -1857,12 +2354,19 @@ pub static STAGE_ROW_NAMES: [&str; 22usize] = [
     "robot dynamics 5",
     "robot dynamics 6",
     "clearance robot-human 0 (orca)",
+    "clearance robot-human 0 (orca) midpoint",
     "clearance robot-human 1 (orca)",
+    "clearance robot-human 1 (orca) midpoint",
     "clearance robot-human 2 (orca)",
+    "clearance robot-human 2 (orca) midpoint",
     "clearance robot-human 0 (cv)",
+    "clearance robot-human 0 (cv) midpoint",
     "clearance robot-human 1 (cv)",
+    "clearance robot-human 1 (cv) midpoint",
     "clearance robot-human 2 (cv)",
+    "clearance robot-human 2 (cv) midpoint",
     "clearance robot-human 3 (cv)",
+    "clearance robot-human 3 (cv) midpoint",
     "clearance robot-segment 0",
     "clearance robot-segment 1",
     "clearance robot-segment 2",
@@ -1872,7 +2376,7 @@ pub static STAGE_ROW_NAMES: [&str; 22usize] = [
     "clearance robot-segment 6",
     "clearance robot-segment 7",
 ];
-/// `human_eval`: `x: [f64; 37]`, `p: [f64; 166]` -> `out: [f64; 41]` (3705 DAG nodes).
+/// `human_eval`: `x: [f64; 37]`, `p: [f64; 167]` -> `out: [f64; 41]` (3705 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -1885,7 +2389,7 @@ pub static STAGE_ROW_NAMES: [&str; 22usize] = [
 )]
 pub fn human_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 37 && p.len() == 166 && out.len() == 41,
+        x.len() == 37 && p.len() == 167 && out.len() == 41,
         "human_eval: wrong slice lengths"
     );
     let mut w = [0.0f64; 358];
@@ -1921,7 +2425,7 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 358], out: &mut [f64]) 
     w[1] = t6;
     let t7 = x[27] * 2.0;
     w[2] = t7;
-    let t8 = p[127] * p[128];
+    let t8 = p[128] * p[129];
     w[3] = t8;
     let t9 = p[11] + p[117];
     w[4] = t9;
@@ -1935,7 +2439,7 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 358], out: &mut [f64]) 
     w[8] = t13;
     let t14 = t12 * t12 + t13 * t13;
     w[9] = t14;
-    let t16 = if t8 != 0.0 { p[129] } else { if t11 < t14 { 1.0 } else { 0.0 } };
+    let t16 = if t8 != 0.0 { p[130] } else { if t11 < t14 { 1.0 } else { 0.0 } };
     w[10] = t16;
     let t17 = x[9] - x[3] * x[2].cos();
     w[11] = t17;
@@ -1948,7 +2452,7 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 358], out: &mut [f64]) 
     w[14] = t21;
     let t22 = t18 * t18 + t20 * t20;
     let t27 = if t8 != 0.0 {
-        p[130]
+        p[131]
     } else {
         if t21 < 0.0 {
             let t23 = t11 * t22;
@@ -1973,7 +2477,7 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 358], out: &mut [f64]) 
     w[20] = t35;
     let t36 = t34 - t35;
     w[21] = t36;
-    let t38 = if t8 != 0.0 { p[131] } else { if 0.0 < t36 { 1.0 } else { 0.0 } };
+    let t38 = if t8 != 0.0 { p[132] } else { if 0.0 < t36 { 1.0 } else { 0.0 } };
     w[22] = t38;
     let t39 = if 1e-20 > t14 { 1e-20 } else { t14 };
     let t40 = 1.0 / t39;
@@ -2027,7 +2531,7 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 358], out: &mut [f64]) 
     let t73 = 2.0 * (x[13] - t0 * t6) + x[13] * t7 - x[16] * t72;
     let t74 = p[15] * p[24];
     w[37] = t74;
-    let t75 = p[127] * p[132];
+    let t75 = p[128] * p[133];
     w[38] = t75;
     let t76 = t9 + (p[20] + p[117]);
     w[39] = t76;
@@ -2039,7 +2543,7 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 358], out: &mut [f64]) 
     w[42] = t79;
     let t80 = t78 * t78 + t79 * t79;
     w[43] = t80;
-    let t82 = if t75 != 0.0 { p[133] } else { if t77 < t80 { 1.0 } else { 0.0 } };
+    let t82 = if t75 != 0.0 { p[134] } else { if t77 < t80 { 1.0 } else { 0.0 } };
     w[44] = t82;
     let t83 = x[9] - x[31];
     w[45] = t83;
@@ -2052,7 +2556,7 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 358], out: &mut [f64]) 
     w[48] = t87;
     let t88 = t84 * t84 + t86 * t86;
     let t93 = if t75 != 0.0 {
-        p[134]
+        p[135]
     } else {
         if t87 < 0.0 {
             let t89 = t77 * t88;
@@ -2077,7 +2581,7 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 358], out: &mut [f64]) 
     w[54] = t101;
     let t102 = t100 - t101;
     w[55] = t102;
-    let t104 = if t75 != 0.0 { p[135] } else { if 0.0 < t102 { 1.0 } else { 0.0 } };
+    let t104 = if t75 != 0.0 { p[136] } else { if 0.0 < t102 { 1.0 } else { 0.0 } };
     w[56] = t104;
     let t105 = if 1e-20 > t80 { 1e-20 } else { t80 };
     let t106 = 1.0 / t105;
@@ -2130,7 +2634,7 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 358], out: &mut [f64]) 
     w[70] = t138;
     let t139 = p[15] * p[33];
     w[71] = t139;
-    let t140 = p[127] * p[136];
+    let t140 = p[128] * p[137];
     w[72] = t140;
     let t141 = t9 + (p[29] + p[117]);
     w[73] = t141;
@@ -2142,7 +2646,7 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 358], out: &mut [f64]) 
     w[76] = t144;
     let t145 = t143 * t143 + t144 * t144;
     w[77] = t145;
-    let t147 = if t140 != 0.0 { p[137] } else { if t142 < t145 { 1.0 } else { 0.0 } };
+    let t147 = if t140 != 0.0 { p[138] } else { if t142 < t145 { 1.0 } else { 0.0 } };
     w[78] = t147;
     let t148 = x[9] - x[35];
     w[79] = t148;
@@ -2155,7 +2659,7 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 358], out: &mut [f64]) 
     w[82] = t152;
     let t153 = t149 * t149 + t151 * t151;
     let t158 = if t140 != 0.0 {
-        p[138]
+        p[139]
     } else {
         if t152 < 0.0 {
             let t154 = t142 * t153;
@@ -2180,7 +2684,7 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 358], out: &mut [f64]) 
     w[88] = t166;
     let t167 = t165 - t166;
     w[89] = t167;
-    let t169 = if t140 != 0.0 { p[139] } else { if 0.0 < t167 { 1.0 } else { 0.0 } };
+    let t169 = if t140 != 0.0 { p[140] } else { if 0.0 < t167 { 1.0 } else { 0.0 } };
     w[90] = t169;
     let t170 = if 1e-20 > t145 { 1e-20 } else { t145 };
     let t171 = 1.0 / t170;
@@ -5320,7 +5824,7 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 358], out: &mut [f64]) 
     let t2123 = x[15] * (p[116] * 2.0) - x[28] - x[16] * t2121 - x[17] * t2122;
     let t2124: f64 = if t139 != 0.0 { 1.0 } else { 0.0 };
     out[5] = t2123 - x[18] * t2124;
-    let t2125 = p[127] * p[140];
+    let t2125 = p[128] * p[141];
     let t2141 = if p[15] != 0.0 {
         let t2126 = p[113] * t10 - t29;
         let t2128 = t17 * t1948 + t19 * t48;
@@ -5342,11 +5846,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 358], out: &mut [f64]) 
     };
     let t2142 = t2141 + (x[13] * t72 + x[14] * t1955 + x[15] * t2121);
     out[6] = if t2125 != 0.0 {
-        if p[141] != 0.0 { t2142 } else { x[16] }
+        if p[142] != 0.0 { t2142 } else { x[16] }
     } else {
         x[16] * t2142 - p[119]
     };
-    let t2145 = p[127] * p[142];
+    let t2145 = p[128] * p[143];
     let t2161 = if t74 != 0.0 {
         let t2146 = p[113] * t76 - t95;
         let t2148 = t83 * t1962 + t85 * t114;
@@ -5368,11 +5872,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 358], out: &mut [f64]) 
     };
     let t2162 = t2161 + (x[13] * t138 + x[14] * t1969 + x[15] * t2122);
     out[7] = if t2145 != 0.0 {
-        if p[143] != 0.0 { t2162 } else { x[17] }
+        if p[144] != 0.0 { t2162 } else { x[17] }
     } else {
         x[17] * t2162 - p[119]
     };
-    let t2165 = p[127] * p[144];
+    let t2165 = p[128] * p[145];
     let t2181 = if t139 != 0.0 {
         let t2166 = p[113] * t141 - t160;
         let t2168 = t148 * t1975 + t150 * t179;
@@ -5394,11 +5898,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 358], out: &mut [f64]) 
     };
     let t2182 = t2181 + (x[13] * t203 + x[14] * t1982 + x[15] * t2124);
     out[8] = if t2165 != 0.0 {
-        if p[145] != 0.0 { t2182 } else { x[18] }
+        if p[146] != 0.0 { t2182 } else { x[18] }
     } else {
         x[18] * t2182 - p[119]
     };
-    let t2185 = p[127] * p[146];
+    let t2185 = p[128] * p[147];
     let t2186 = p[114] * t9;
     let t2212 = if t376 != 0.0 {
         let t2198 = if t234 != 0.0 {
@@ -5465,11 +5969,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 358], out: &mut [f64]) 
     };
     let t2213 = t2212 + (x[13] * t421 + x[14] * t1999);
     out[9] = if t2185 != 0.0 {
-        if p[147] != 0.0 { t2213 } else { x[19] }
+        if p[148] != 0.0 { t2213 } else { x[19] }
     } else {
         x[19] * t2213 - p[119]
     };
-    let t2216 = p[127] * p[148];
+    let t2216 = p[128] * p[149];
     let t2242 = if t593 != 0.0 {
         let t2228 = if t451 != 0.0 {
             0.0
@@ -5535,11 +6039,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 358], out: &mut [f64]) 
     };
     let t2243 = t2242 + (x[13] * t638 + x[14] * t2016);
     out[10] = if t2216 != 0.0 {
-        if p[149] != 0.0 { t2243 } else { x[20] }
+        if p[150] != 0.0 { t2243 } else { x[20] }
     } else {
         x[20] * t2243 - p[119]
     };
-    let t2246 = p[127] * p[150];
+    let t2246 = p[128] * p[151];
     let t2272 = if t811 != 0.0 {
         let t2258 = if t669 != 0.0 {
             0.0
@@ -5605,11 +6109,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 358], out: &mut [f64]) 
     };
     let t2273 = t2272 + (x[13] * t856 + x[14] * t2034);
     out[11] = if t2246 != 0.0 {
-        if p[151] != 0.0 { t2273 } else { x[21] }
+        if p[152] != 0.0 { t2273 } else { x[21] }
     } else {
         x[21] * t2273 - p[119]
     };
-    let t2276 = p[127] * p[152];
+    let t2276 = p[128] * p[153];
     let t2302 = if t1028 != 0.0 {
         let t2288 = if t886 != 0.0 {
             0.0
@@ -5675,11 +6179,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 358], out: &mut [f64]) 
     };
     let t2303 = t2302 + (x[13] * t1073 + x[14] * t2051);
     out[12] = if t2276 != 0.0 {
-        if p[153] != 0.0 { t2303 } else { x[22] }
+        if p[154] != 0.0 { t2303 } else { x[22] }
     } else {
         x[22] * t2303 - p[119]
     };
-    let t2306 = p[127] * p[154];
+    let t2306 = p[128] * p[155];
     let t2332 = if t1245 != 0.0 {
         let t2318 = if t1103 != 0.0 {
             0.0
@@ -5745,11 +6249,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 358], out: &mut [f64]) 
     };
     let t2333 = t2332 + (x[13] * t1290 + x[14] * t2068);
     out[13] = if t2306 != 0.0 {
-        if p[155] != 0.0 { t2333 } else { x[23] }
+        if p[156] != 0.0 { t2333 } else { x[23] }
     } else {
         x[23] * t2333 - p[119]
     };
-    let t2336 = p[127] * p[156];
+    let t2336 = p[128] * p[157];
     let t2362 = if t1462 != 0.0 {
         let t2348 = if t1320 != 0.0 {
             0.0
@@ -5815,11 +6319,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 358], out: &mut [f64]) 
     };
     let t2363 = t2362 + (x[13] * t1507 + x[14] * t2085);
     out[14] = if t2336 != 0.0 {
-        if p[157] != 0.0 { t2363 } else { x[24] }
+        if p[158] != 0.0 { t2363 } else { x[24] }
     } else {
         x[24] * t2363 - p[119]
     };
-    let t2366 = p[127] * p[158];
+    let t2366 = p[128] * p[159];
     let t2392 = if t1680 != 0.0 {
         let t2378 = if t1538 != 0.0 {
             0.0
@@ -5885,11 +6389,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 358], out: &mut [f64]) 
     };
     let t2393 = t2392 + (x[13] * t1725 + x[14] * t2103);
     out[15] = if t2366 != 0.0 {
-        if p[159] != 0.0 { t2393 } else { x[25] }
+        if p[160] != 0.0 { t2393 } else { x[25] }
     } else {
         x[25] * t2393 - p[119]
     };
-    let t2396 = p[127] * p[160];
+    let t2396 = p[128] * p[161];
     let t2422 = if t1897 != 0.0 {
         let t2408 = if t1755 != 0.0 {
             0.0
@@ -5955,108 +6459,108 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 358], out: &mut [f64]) 
     };
     let t2423 = t2422 + (x[13] * t1942 + x[14] * t2120);
     out[16] = if t2396 != 0.0 {
-        if p[161] != 0.0 { t2423 } else { x[26] }
+        if p[162] != 0.0 { t2423 } else { x[26] }
     } else {
         x[26] * t2423 - p[119]
     };
-    let t2426 = p[127] * p[162];
+    let t2426 = p[128] * p[163];
     let t2427 = p[118] * p[118] - (x[13] * x[13] + x[14] * x[14]);
     out[17] = if t2426 != 0.0 {
-        if p[163] != 0.0 { t2427 } else { x[27] }
+        if p[164] != 0.0 { t2427 } else { x[27] }
     } else {
         x[27] * t2427 - p[119]
     };
-    let t2430 = p[127] * p[164];
+    let t2430 = p[128] * p[165];
     out[18] = if t2430 != 0.0 {
-        if p[165] != 0.0 { x[15] } else { x[28] }
+        if p[166] != 0.0 { x[15] } else { x[28] }
     } else {
         x[15] * x[28] - p[119]
     };
-    let t2433 = p[141] * t2125;
+    let t2433 = p[142] * t2125;
     out[19] = if t2433 != 0.0 { 1.0 } else { t2142 };
-    let t2434 = p[143] * t2145;
+    let t2434 = p[144] * t2145;
     out[20] = if t2434 != 0.0 { 1.0 } else { t2162 };
-    let t2435 = p[145] * t2165;
+    let t2435 = p[146] * t2165;
     out[21] = if t2435 != 0.0 { 1.0 } else { t2182 };
-    let t2436 = p[147] * t2185;
+    let t2436 = p[148] * t2185;
     out[22] = if t2436 != 0.0 { 1.0 } else { t2213 };
-    let t2437 = p[149] * t2216;
+    let t2437 = p[150] * t2216;
     out[23] = if t2437 != 0.0 { 1.0 } else { t2243 };
-    let t2438 = p[151] * t2246;
+    let t2438 = p[152] * t2246;
     out[24] = if t2438 != 0.0 { 1.0 } else { t2273 };
-    let t2439 = p[153] * t2276;
+    let t2439 = p[154] * t2276;
     out[25] = if t2439 != 0.0 { 1.0 } else { t2303 };
-    let t2440 = p[155] * t2306;
+    let t2440 = p[156] * t2306;
     out[26] = if t2440 != 0.0 { 1.0 } else { t2333 };
-    let t2441 = p[157] * t2336;
+    let t2441 = p[158] * t2336;
     out[27] = if t2441 != 0.0 { 1.0 } else { t2363 };
-    let t2442 = p[159] * t2366;
+    let t2442 = p[160] * t2366;
     out[28] = if t2442 != 0.0 { 1.0 } else { t2393 };
-    let t2443 = p[161] * t2396;
+    let t2443 = p[162] * t2396;
     out[29] = if t2443 != 0.0 { 1.0 } else { t2423 };
-    let t2444 = p[163] * t2426;
+    let t2444 = p[164] * t2426;
     out[30] = if t2444 != 0.0 { 1.0 } else { t2427 };
-    let t2445 = p[165] * t2430;
+    let t2445 = p[166] * t2430;
     out[31] = if t2445 != 0.0 { 1.0 } else { x[15] };
     let t2446 = p[15] * t8;
     out[32] = if t2446 != 0.0 {
-        if p[129] != 0.0 { t41 - 1e-6 } else { t11 - t14 - 1e-6 }
+        if p[130] != 0.0 { t41 - 1e-6 } else { t11 - t14 - 1e-6 }
     } else {
         1.0
     };
-    let t2450 = p[129] * t2446;
+    let t2450 = p[130] * t2446;
     out[33] = if t2450 != 0.0 {
         let t2451 = t21 + t10 * t29;
-        if p[130] != 0.0 { -t2451 } else { t2451 }
+        if p[131] != 0.0 { -t2451 } else { t2451 }
     } else {
         1.0
     };
-    let t2454 = t2450 * (1.0 - p[130]);
+    let t2454 = t2450 * (1.0 - p[131]);
     out[34] = if t2454 != 0.0 {
-        if p[131] != 0.0 { t36 - 1e-6 } else { t35 - t34 - 1e-6 }
+        if p[132] != 0.0 { t36 - 1e-6 } else { t35 - t34 - 1e-6 }
     } else {
         1.0
     };
     let t2458 = t74 * t75;
     out[35] = if t2458 != 0.0 {
-        if p[133] != 0.0 { t107 - 1e-6 } else { t77 - t80 - 1e-6 }
+        if p[134] != 0.0 { t107 - 1e-6 } else { t77 - t80 - 1e-6 }
     } else {
         1.0
     };
-    let t2462 = p[133] * t2458;
+    let t2462 = p[134] * t2458;
     out[36] = if t2462 != 0.0 {
         let t2463 = t87 + t76 * t95;
-        if p[134] != 0.0 { -t2463 } else { t2463 }
+        if p[135] != 0.0 { -t2463 } else { t2463 }
     } else {
         1.0
     };
-    let t2466 = t2462 * (1.0 - p[134]);
+    let t2466 = t2462 * (1.0 - p[135]);
     out[37] = if t2466 != 0.0 {
-        if p[135] != 0.0 { t102 - 1e-6 } else { t101 - t100 - 1e-6 }
+        if p[136] != 0.0 { t102 - 1e-6 } else { t101 - t100 - 1e-6 }
     } else {
         1.0
     };
     let t2470 = t139 * t140;
     out[38] = if t2470 != 0.0 {
-        if p[137] != 0.0 { t172 - 1e-6 } else { t142 - t145 - 1e-6 }
+        if p[138] != 0.0 { t172 - 1e-6 } else { t142 - t145 - 1e-6 }
     } else {
         1.0
     };
-    let t2474 = p[137] * t2470;
+    let t2474 = p[138] * t2470;
     out[39] = if t2474 != 0.0 {
         let t2475 = t152 + t141 * t160;
-        if p[138] != 0.0 { -t2475 } else { t2475 }
+        if p[139] != 0.0 { -t2475 } else { t2475 }
     } else {
         1.0
     };
-    let t2478 = t2474 * (1.0 - p[138]);
+    let t2478 = t2474 * (1.0 - p[139]);
     out[40] = if t2478 != 0.0 {
-        if p[139] != 0.0 { t167 - 1e-6 } else { t166 - t165 - 1e-6 }
+        if p[140] != 0.0 { t167 - 1e-6 } else { t166 - t165 - 1e-6 }
     } else {
         1.0
     };
 }
-/// `human_grad`: `x: [f64; 37]`, `p: [f64; 166]` -> `out: [f64; 0]` (0 DAG nodes).
+/// `human_grad`: `x: [f64; 37]`, `p: [f64; 167]` -> `out: [f64; 0]` (0 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -6069,11 +6573,11 @@ fn human_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 358], out: &mut [f64]) 
 )]
 pub fn human_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 37 && p.len() == 166 && out.is_empty(),
+        x.len() == 37 && p.len() == 167 && out.is_empty(),
         "human_grad: wrong slice lengths"
     );
 }
-/// `human_jac`: `x: [f64; 37]`, `p: [f64; 166]` -> `out: [f64; 310]` (10478 DAG nodes).
+/// `human_jac`: `x: [f64; 37]`, `p: [f64; 167]` -> `out: [f64; 310]` (10478 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -6086,7 +6590,7 @@ pub fn human_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn human_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 37 && p.len() == 166 && out.len() == 310,
+        x.len() == 37 && p.len() == 167 && out.len() == 310,
         "human_jac: wrong slice lengths"
     );
     let mut w = [0.0f64; 1121];
@@ -6119,7 +6623,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     out[4] = 1.0;
     out[2] = -0.25;
     out[5] = -0.25;
-    let t0 = p[127] * p[128];
+    let t0 = p[128] * p[129];
     w[0] = t0;
     let t1 = p[11] + p[117];
     w[1] = t1;
@@ -6131,7 +6635,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t5 = x[1] - x[8];
     w[4] = t5;
     let t6 = t4 * t4 + t5 * t5;
-    let t8 = if t0 != 0.0 { p[129] } else { if t3 < t6 { 1.0 } else { 0.0 } };
+    let t8 = if t0 != 0.0 { p[130] } else { if t3 < t6 { 1.0 } else { 0.0 } };
     w[5] = t8;
     let t9 = x[2].cos();
     w[6] = t9;
@@ -6153,7 +6657,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     w[14] = t17;
     let t19 = t13 * t13 + t17 * t17;
     let t24 = if t0 != 0.0 {
-        p[130]
+        p[131]
     } else {
         let t18 = t4 * t13 + t5 * t17;
         if t18 < 0.0 {
@@ -6197,7 +6701,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t41 = t30 + t13 * t40;
     w[26] = t41;
     let t45 = if t0 != 0.0 {
-        p[131]
+        p[132]
     } else {
         let t43 = t4 * t17 - t5 * t13;
         if 0.0 < t43 { 1.0 } else { 0.0 }
@@ -6536,7 +7040,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     w[120] = t251;
     let t252 = p[15] * p[24];
     w[121] = t252;
-    let t253 = p[127] * p[132];
+    let t253 = p[128] * p[133];
     w[122] = t253;
     let t254 = t1 + (p[20] + p[117]);
     w[123] = t254;
@@ -6546,7 +7050,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t257 = x[30] - x[8];
     w[125] = t257;
     let t258 = t256 * t256 + t257 * t257;
-    let t260 = if t253 != 0.0 { p[133] } else { if t255 < t258 { 1.0 } else { 0.0 } };
+    let t260 = if t253 != 0.0 { p[134] } else { if t255 < t258 { 1.0 } else { 0.0 } };
     w[126] = t260;
     let t261 = x[9] - x[31];
     w[127] = t261;
@@ -6562,7 +7066,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     w[132] = t266;
     let t268 = t263 * t263 + t266 * t266;
     let t273 = if t253 != 0.0 {
-        p[134]
+        p[135]
     } else {
         let t267 = t256 * t263 + t257 * t266;
         if t267 < 0.0 {
@@ -6604,7 +7108,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t289 = t278 + t263 * t288;
     w[143] = t289;
     let t293 = if t253 != 0.0 {
-        p[135]
+        p[136]
     } else {
         let t291 = t256 * t266 - t257 * t263;
         if 0.0 < t291 { 1.0 } else { 0.0 }
@@ -6726,7 +7230,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     w[183] = t361;
     let t362 = p[15] * p[33];
     w[184] = t362;
-    let t363 = p[127] * p[136];
+    let t363 = p[128] * p[137];
     w[185] = t363;
     let t364 = t1 + (p[29] + p[117]);
     w[186] = t364;
@@ -6736,7 +7240,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t367 = x[34] - x[8];
     w[188] = t367;
     let t368 = t366 * t366 + t367 * t367;
-    let t370 = if t363 != 0.0 { p[137] } else { if t365 < t368 { 1.0 } else { 0.0 } };
+    let t370 = if t363 != 0.0 { p[138] } else { if t365 < t368 { 1.0 } else { 0.0 } };
     w[189] = t370;
     let t371 = x[9] - x[35];
     w[190] = t371;
@@ -6752,7 +7256,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     w[195] = t376;
     let t378 = t373 * t373 + t376 * t376;
     let t383 = if t363 != 0.0 {
-        p[138]
+        p[139]
     } else {
         let t377 = t366 * t373 + t367 * t376;
         if t377 < 0.0 {
@@ -6794,7 +7298,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t399 = t388 + t373 * t398;
     w[206] = t399;
     let t403 = if t363 != 0.0 {
-        p[139]
+        p[140]
     } else {
         let t401 = t366 * t376 - t367 * t373;
         if 0.0 < t401 { 1.0 } else { 0.0 }
@@ -17594,7 +18098,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     out[66] = -t5519;
     let t5520: f64 = if t362 != 0.0 { 1.0 } else { 0.0 };
     out[67] = -t5520;
-    let t5521 = p[127] * p[140];
+    let t5521 = p[128] * p[141];
     let t5522 = p[113] * t2 - t26;
     let t5525 = t11 * t5280 + t15 * t4073;
     let t5529 = 4.0 * t2 - t73;
@@ -17640,7 +18144,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     };
     let t5553 = t5552 + (x[13] * t110 + x[14] * t4518);
     out[69] = if t5521 != 0.0 {
-        if p[141] != 0.0 { t5553 } else { 0.0 }
+        if p[142] != 0.0 { t5553 } else { 0.0 }
     } else {
         x[16] * t5553
     };
@@ -17674,7 +18178,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     };
     let t5572 = t5571 + (x[13] * t146 + x[14] * t4530);
     out[70] = if t5521 != 0.0 {
-        if p[141] != 0.0 { t5572 } else { 0.0 }
+        if p[142] != 0.0 { t5572 } else { 0.0 }
     } else {
         x[16] * t5572
     };
@@ -17700,7 +18204,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     };
     let t5591 = t5590 + (x[13] * t173 + x[14] * t4536);
     out[71] = if t5521 != 0.0 {
-        if p[141] != 0.0 { t5591 } else { 0.0 }
+        if p[142] != 0.0 { t5591 } else { 0.0 }
     } else {
         x[16] * t5591
     };
@@ -17726,7 +18230,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     };
     let t5610 = t5609 + (x[13] * t197 + x[14] * t4542);
     out[72] = if t5521 != 0.0 {
-        if p[141] != 0.0 { t5610 } else { 0.0 }
+        if p[142] != 0.0 { t5610 } else { 0.0 }
     } else {
         x[16] * t5610
     };
@@ -17760,7 +18264,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     };
     let t5629 = t5628 + (x[13] * t251 + x[14] * t4554);
     out[73] = if t5521 != 0.0 {
-        if p[141] != 0.0 { t5629 } else { 0.0 }
+        if p[142] != 0.0 { t5629 } else { 0.0 }
     } else {
         x[16] * t5629
     };
@@ -17794,7 +18298,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     };
     let t5648 = t5647 + (x[13] * t2938 + x[14] * t4825);
     out[74] = if t5521 != 0.0 {
-        if p[141] != 0.0 { t5648 } else { 0.0 }
+        if p[142] != 0.0 { t5648 } else { 0.0 }
     } else {
         x[16] * t5648
     };
@@ -17820,7 +18324,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     };
     let t5666 = t5665 + (x[13] * t3600 + x[14] * t5082);
     out[75] = if t5521 != 0.0 {
-        if p[141] != 0.0 { t5666 } else { 0.0 }
+        if p[142] != 0.0 { t5666 } else { 0.0 }
     } else {
         x[16] * t5666
     };
@@ -17845,32 +18349,32 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     };
     let t5683 = t5682 + (x[13] * t3843 + x[14] * t5182);
     out[76] = if t5521 != 0.0 {
-        if p[141] != 0.0 { t5683 } else { 0.0 }
+        if p[142] != 0.0 { t5683 } else { 0.0 }
     } else {
         x[16] * t5683
     };
     out[77] = if t5521 != 0.0 {
-        if p[141] != 0.0 { t4082 } else { 0.0 }
+        if p[142] != 0.0 { t4082 } else { 0.0 }
     } else {
         x[16] * t4082
     };
     out[78] = if t5521 != 0.0 {
-        if p[141] != 0.0 { t5287 } else { 0.0 }
+        if p[142] != 0.0 { t5287 } else { 0.0 }
     } else {
         x[16] * t5287
     };
     out[79] = if t5521 != 0.0 {
-        if p[141] != 0.0 { t5518 } else { 0.0 }
+        if p[142] != 0.0 { t5518 } else { 0.0 }
     } else {
         x[16] * t5518
     };
     out[80] = if t5521 != 0.0 {
-        if p[141] != 0.0 { 0.0 } else { 1.0 }
+        if p[142] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t5694 = if p[15] != 0.0 { -(t5538 * t4081 + t5286 * t5544) } else { 1.0 };
         t5694 + (x[13] * t4082 + x[14] * t5287 + x[15] * t5518)
     };
-    let t5696 = p[127] * p[142];
+    let t5696 = p[128] * p[143];
     let t5697 = p[113] * t254 - t275;
     let t5700 = t261 * t5291 + t264 * t4087;
     let t5704 = 4.0 * t254 - t323;
@@ -17916,7 +18420,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     };
     let t5728 = t5727 + (x[13] * t360 + x[14] * t4570);
     out[81] = if t5696 != 0.0 {
-        if p[143] != 0.0 { t5728 } else { 0.0 }
+        if p[144] != 0.0 { t5728 } else { 0.0 }
     } else {
         x[17] * t5728
     };
@@ -17950,7 +18454,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     };
     let t5747 = t5746 + (x[13] * t2974 + x[14] * t4837);
     out[82] = if t5696 != 0.0 {
-        if p[143] != 0.0 { t5747 } else { 0.0 }
+        if p[144] != 0.0 { t5747 } else { 0.0 }
     } else {
         x[17] * t5747
     };
@@ -17976,7 +18480,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     };
     let t5765 = t5764 + (x[13] * t3619 + x[14] * t5088);
     out[83] = if t5696 != 0.0 {
-        if p[143] != 0.0 { t5765 } else { 0.0 }
+        if p[144] != 0.0 { t5765 } else { 0.0 }
     } else {
         x[17] * t5765
     };
@@ -18001,27 +18505,27 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     };
     let t5782 = t5781 + (x[13] * t3862 + x[14] * t5188);
     out[84] = if t5696 != 0.0 {
-        if p[143] != 0.0 { t5782 } else { 0.0 }
+        if p[144] != 0.0 { t5782 } else { 0.0 }
     } else {
         x[17] * t5782
     };
     out[85] = if t5696 != 0.0 {
-        if p[143] != 0.0 { t4096 } else { 0.0 }
+        if p[144] != 0.0 { t4096 } else { 0.0 }
     } else {
         x[17] * t4096
     };
     out[86] = if t5696 != 0.0 {
-        if p[143] != 0.0 { t5298 } else { 0.0 }
+        if p[144] != 0.0 { t5298 } else { 0.0 }
     } else {
         x[17] * t5298
     };
     out[87] = if t5696 != 0.0 {
-        if p[143] != 0.0 { t5519 } else { 0.0 }
+        if p[144] != 0.0 { t5519 } else { 0.0 }
     } else {
         x[17] * t5519
     };
     out[88] = if t5696 != 0.0 {
-        if p[143] != 0.0 { 0.0 } else { 1.0 }
+        if p[144] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t5793 = if t252 != 0.0 { -(t5713 * t4095 + t5297 * t5719) } else { 1.0 };
         t5793 + (x[13] * t4096 + x[14] * t5298 + x[15] * t5519)
@@ -18056,7 +18560,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     };
     let t5811 = t5810 + (x[13] * t4308 + x[14] * t5457);
     out[89] = if t5696 != 0.0 {
-        if p[143] != 0.0 { t5811 } else { 0.0 }
+        if p[144] != 0.0 { t5811 } else { 0.0 }
     } else {
         x[17] * t5811
     };
@@ -18090,7 +18594,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     };
     let t5830 = t5829 + (x[13] * t4344 + x[14] * t5469);
     out[90] = if t5696 != 0.0 {
-        if p[143] != 0.0 { t5830 } else { 0.0 }
+        if p[144] != 0.0 { t5830 } else { 0.0 }
     } else {
         x[17] * t5830
     };
@@ -18120,7 +18624,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     };
     let t5849 = t5848 + (x[13] * t4365 + x[14] * t5475);
     out[91] = if t5696 != 0.0 {
-        if p[143] != 0.0 { t5849 } else { 0.0 }
+        if p[144] != 0.0 { t5849 } else { 0.0 }
     } else {
         x[17] * t5849
     };
@@ -18146,11 +18650,11 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     };
     let t5868 = t5867 + (x[13] * t4386 + x[14] * t5481);
     out[92] = if t5696 != 0.0 {
-        if p[143] != 0.0 { t5868 } else { 0.0 }
+        if p[144] != 0.0 { t5868 } else { 0.0 }
     } else {
         x[17] * t5868
     };
-    let t5871 = p[127] * p[144];
+    let t5871 = p[128] * p[145];
     let t5872 = p[113] * t364 - t385;
     let t5875 = t371 * t5302 + t374 * t4101;
     let t5879 = 4.0 * t364 - t433;
@@ -18196,7 +18700,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     };
     let t5903 = t5902 + (x[13] * t470 + x[14] * t4587);
     out[93] = if t5871 != 0.0 {
-        if p[145] != 0.0 { t5903 } else { 0.0 }
+        if p[146] != 0.0 { t5903 } else { 0.0 }
     } else {
         x[18] * t5903
     };
@@ -18230,7 +18734,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     };
     let t5922 = t5921 + (x[13] * t3011 + x[14] * t4850);
     out[94] = if t5871 != 0.0 {
-        if p[145] != 0.0 { t5922 } else { 0.0 }
+        if p[146] != 0.0 { t5922 } else { 0.0 }
     } else {
         x[18] * t5922
     };
@@ -18256,7 +18760,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     };
     let t5940 = t5939 + (x[13] * t3638 + x[14] * t5094);
     out[95] = if t5871 != 0.0 {
-        if p[145] != 0.0 { t5940 } else { 0.0 }
+        if p[146] != 0.0 { t5940 } else { 0.0 }
     } else {
         x[18] * t5940
     };
@@ -18281,27 +18785,27 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     };
     let t5957 = t5956 + (x[13] * t3881 + x[14] * t5194);
     out[96] = if t5871 != 0.0 {
-        if p[145] != 0.0 { t5957 } else { 0.0 }
+        if p[146] != 0.0 { t5957 } else { 0.0 }
     } else {
         x[18] * t5957
     };
     out[97] = if t5871 != 0.0 {
-        if p[145] != 0.0 { t4110 } else { 0.0 }
+        if p[146] != 0.0 { t4110 } else { 0.0 }
     } else {
         x[18] * t4110
     };
     out[98] = if t5871 != 0.0 {
-        if p[145] != 0.0 { t5309 } else { 0.0 }
+        if p[146] != 0.0 { t5309 } else { 0.0 }
     } else {
         x[18] * t5309
     };
     out[99] = if t5871 != 0.0 {
-        if p[145] != 0.0 { t5520 } else { 0.0 }
+        if p[146] != 0.0 { t5520 } else { 0.0 }
     } else {
         x[18] * t5520
     };
     out[100] = if t5871 != 0.0 {
-        if p[145] != 0.0 { 0.0 } else { 1.0 }
+        if p[146] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t5968 = if t362 != 0.0 { -(t5888 * t4109 + t5308 * t5894) } else { 1.0 };
         t5968 + (x[13] * t4110 + x[14] * t5309 + x[15] * t5520)
@@ -18336,7 +18840,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     };
     let t5986 = t5985 + (x[13] * t4424 + x[14] * t5493);
     out[101] = if t5871 != 0.0 {
-        if p[145] != 0.0 { t5986 } else { 0.0 }
+        if p[146] != 0.0 { t5986 } else { 0.0 }
     } else {
         x[18] * t5986
     };
@@ -18371,7 +18875,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t6005 = t6004 + (x[13] * t4460 + x[14] * t5505);
     w[19] = t6005;
     out[102] = if t5871 != 0.0 {
-        if p[145] != 0.0 { t6005 } else { 0.0 }
+        if p[146] != 0.0 { t6005 } else { 0.0 }
     } else {
         x[18] * t6005
     };
@@ -18402,7 +18906,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t6024 = t6023 + (x[13] * t4481 + x[14] * t5511);
     w[20] = t6024;
     out[103] = if t5871 != 0.0 {
-        if p[145] != 0.0 { t6024 } else { 0.0 }
+        if p[146] != 0.0 { t6024 } else { 0.0 }
     } else {
         x[18] * t6024
     };
@@ -18429,11 +18933,11 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t6043 = t6042 + (x[13] * t4502 + x[14] * t5517);
     w[21] = t6043;
     out[104] = if t5871 != 0.0 {
-        if p[145] != 0.0 { t6043 } else { 0.0 }
+        if p[146] != 0.0 { t6043 } else { 0.0 }
     } else {
         x[18] * t6043
     };
-    let t6046 = p[127] * p[146];
+    let t6046 = p[128] * p[147];
     w[24] = t6046;
     let t6047 = p[114] * t1;
     let t6071 = if t501 != 0.0 {
@@ -18557,7 +19061,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t6099 = t6098 + (x[13] * t774 + x[14] * t4615);
     w[25] = t6099;
     out[105] = if t6046 != 0.0 {
-        if p[147] != 0.0 { t6099 } else { 0.0 }
+        if p[148] != 0.0 { t6099 } else { 0.0 }
     } else {
         x[19] * t6099
     };
@@ -18624,7 +19128,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t6129 = t6128 + (x[13] * t3082 + x[14] * t4878);
     w[26] = t6129;
     out[106] = if t6046 != 0.0 {
-        if p[147] != 0.0 { t6129 } else { 0.0 }
+        if p[148] != 0.0 { t6129 } else { 0.0 }
     } else {
         x[19] * t6129
     };
@@ -18671,7 +19175,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t6149 = t6148 + (x[13] * t3661 + x[14] * t5104);
     w[27] = t6149;
     out[107] = if t6046 != 0.0 {
-        if p[147] != 0.0 { t6149 } else { 0.0 }
+        if p[148] != 0.0 { t6149 } else { 0.0 }
     } else {
         x[19] * t6149
     };
@@ -18718,27 +19222,27 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t6169 = t6168 + (x[13] * t3904 + x[14] * t5204);
     w[28] = t6169;
     out[108] = if t6046 != 0.0 {
-        if p[147] != 0.0 { t6169 } else { 0.0 }
+        if p[148] != 0.0 { t6169 } else { 0.0 }
     } else {
         x[19] * t6169
     };
     out[109] = if t6046 != 0.0 {
-        if p[147] != 0.0 { t4130 } else { 0.0 }
+        if p[148] != 0.0 { t4130 } else { 0.0 }
     } else {
         x[19] * t4130
     };
     out[110] = if t6046 != 0.0 {
-        if p[147] != 0.0 { t5326 } else { 0.0 }
+        if p[148] != 0.0 { t5326 } else { 0.0 }
     } else {
         x[19] * t5326
     };
     out[111] = if t6046 != 0.0 {
-        if p[147] != 0.0 { 0.0 } else { 1.0 }
+        if p[148] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t6178 = if t649 != 0.0 { -(t6071 * t4129 + t6095 * t5325) } else { 1.0 };
         t6178 + (x[13] * t4130 + x[14] * t5326)
     };
-    let t6180 = p[127] * p[148];
+    let t6180 = p[128] * p[149];
     w[29] = t6180;
     let t6204 = if t804 != 0.0 {
         0.0
@@ -18861,7 +19365,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t6232 = t6231 + (x[13] * t1077 + x[14] * t4643);
     w[30] = t6232;
     out[112] = if t6180 != 0.0 {
-        if p[149] != 0.0 { t6232 } else { 0.0 }
+        if p[150] != 0.0 { t6232 } else { 0.0 }
     } else {
         x[20] * t6232
     };
@@ -18928,7 +19432,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t6262 = t6261 + (x[13] * t3153 + x[14] * t4906);
     w[32] = t6262;
     out[113] = if t6180 != 0.0 {
-        if p[149] != 0.0 { t6262 } else { 0.0 }
+        if p[150] != 0.0 { t6262 } else { 0.0 }
     } else {
         x[20] * t6262
     };
@@ -18975,7 +19479,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t6282 = t6281 + (x[13] * t3685 + x[14] * t5115);
     w[33] = t6282;
     out[114] = if t6180 != 0.0 {
-        if p[149] != 0.0 { t6282 } else { 0.0 }
+        if p[150] != 0.0 { t6282 } else { 0.0 }
     } else {
         x[20] * t6282
     };
@@ -19022,27 +19526,27 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t6302 = t6301 + (x[13] * t3928 + x[14] * t5215);
     w[34] = t6302;
     out[115] = if t6180 != 0.0 {
-        if p[149] != 0.0 { t6302 } else { 0.0 }
+        if p[150] != 0.0 { t6302 } else { 0.0 }
     } else {
         x[20] * t6302
     };
     out[116] = if t6180 != 0.0 {
-        if p[149] != 0.0 { t4150 } else { 0.0 }
+        if p[150] != 0.0 { t4150 } else { 0.0 }
     } else {
         x[20] * t4150
     };
     out[117] = if t6180 != 0.0 {
-        if p[149] != 0.0 { t5343 } else { 0.0 }
+        if p[150] != 0.0 { t5343 } else { 0.0 }
     } else {
         x[20] * t5343
     };
     out[118] = if t6180 != 0.0 {
-        if p[149] != 0.0 { 0.0 } else { 1.0 }
+        if p[150] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t6311 = if t952 != 0.0 { -(t6204 * t4149 + t6228 * t5342) } else { 1.0 };
         t6311 + (x[13] * t4150 + x[14] * t5343)
     };
-    let t6313 = p[127] * p[150];
+    let t6313 = p[128] * p[151];
     w[35] = t6313;
     let t6337 = if t1107 != 0.0 {
         0.0
@@ -19165,7 +19669,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t6365 = t6364 + (x[13] * t1380 + x[14] * t4671);
     w[36] = t6365;
     out[119] = if t6313 != 0.0 {
-        if p[151] != 0.0 { t6365 } else { 0.0 }
+        if p[152] != 0.0 { t6365 } else { 0.0 }
     } else {
         x[21] * t6365
     };
@@ -19232,7 +19736,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t6395 = t6394 + (x[13] * t3224 + x[14] * t4934);
     w[37] = t6395;
     out[120] = if t6313 != 0.0 {
-        if p[151] != 0.0 { t6395 } else { 0.0 }
+        if p[152] != 0.0 { t6395 } else { 0.0 }
     } else {
         x[21] * t6395
     };
@@ -19279,7 +19783,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t6415 = t6414 + (x[13] * t3708 + x[14] * t5125);
     w[39] = t6415;
     out[121] = if t6313 != 0.0 {
-        if p[151] != 0.0 { t6415 } else { 0.0 }
+        if p[152] != 0.0 { t6415 } else { 0.0 }
     } else {
         x[21] * t6415
     };
@@ -19326,27 +19830,27 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t6435 = t6434 + (x[13] * t3951 + x[14] * t5225);
     w[40] = t6435;
     out[122] = if t6313 != 0.0 {
-        if p[151] != 0.0 { t6435 } else { 0.0 }
+        if p[152] != 0.0 { t6435 } else { 0.0 }
     } else {
         x[21] * t6435
     };
     out[123] = if t6313 != 0.0 {
-        if p[151] != 0.0 { t4170 } else { 0.0 }
+        if p[152] != 0.0 { t4170 } else { 0.0 }
     } else {
         x[21] * t4170
     };
     out[124] = if t6313 != 0.0 {
-        if p[151] != 0.0 { t5360 } else { 0.0 }
+        if p[152] != 0.0 { t5360 } else { 0.0 }
     } else {
         x[21] * t5360
     };
     out[125] = if t6313 != 0.0 {
-        if p[151] != 0.0 { 0.0 } else { 1.0 }
+        if p[152] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t6444 = if t1255 != 0.0 { -(t6337 * t4169 + t6361 * t5359) } else { 1.0 };
         t6444 + (x[13] * t4170 + x[14] * t5360)
     };
-    let t6446 = p[127] * p[152];
+    let t6446 = p[128] * p[153];
     w[42] = t6446;
     let t6470 = if t1411 != 0.0 {
         0.0
@@ -19469,7 +19973,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t6498 = t6497 + (x[13] * t1684 + x[14] * t4700);
     w[43] = t6498;
     out[126] = if t6446 != 0.0 {
-        if p[153] != 0.0 { t6498 } else { 0.0 }
+        if p[154] != 0.0 { t6498 } else { 0.0 }
     } else {
         x[22] * t6498
     };
@@ -19536,7 +20040,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t6528 = t6527 + (x[13] * t3296 + x[14] * t4963);
     w[44] = t6528;
     out[127] = if t6446 != 0.0 {
-        if p[153] != 0.0 { t6528 } else { 0.0 }
+        if p[154] != 0.0 { t6528 } else { 0.0 }
     } else {
         x[22] * t6528
     };
@@ -19583,7 +20087,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t6548 = t6547 + (x[13] * t3731 + x[14] * t5135);
     w[45] = t6548;
     out[128] = if t6446 != 0.0 {
-        if p[153] != 0.0 { t6548 } else { 0.0 }
+        if p[154] != 0.0 { t6548 } else { 0.0 }
     } else {
         x[22] * t6548
     };
@@ -19630,27 +20134,27 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t6568 = t6567 + (x[13] * t3974 + x[14] * t5235);
     w[46] = t6568;
     out[129] = if t6446 != 0.0 {
-        if p[153] != 0.0 { t6568 } else { 0.0 }
+        if p[154] != 0.0 { t6568 } else { 0.0 }
     } else {
         x[22] * t6568
     };
     out[130] = if t6446 != 0.0 {
-        if p[153] != 0.0 { t4190 } else { 0.0 }
+        if p[154] != 0.0 { t4190 } else { 0.0 }
     } else {
         x[22] * t4190
     };
     out[131] = if t6446 != 0.0 {
-        if p[153] != 0.0 { t5377 } else { 0.0 }
+        if p[154] != 0.0 { t5377 } else { 0.0 }
     } else {
         x[22] * t5377
     };
     out[132] = if t6446 != 0.0 {
-        if p[153] != 0.0 { 0.0 } else { 1.0 }
+        if p[154] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t6577 = if t1559 != 0.0 { -(t6470 * t4189 + t6494 * t5376) } else { 1.0 };
         t6577 + (x[13] * t4190 + x[14] * t5377)
     };
-    let t6579 = p[127] * p[154];
+    let t6579 = p[128] * p[155];
     w[47] = t6579;
     let t6603 = if t1714 != 0.0 {
         0.0
@@ -19773,7 +20277,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t6631 = t6630 + (x[13] * t1987 + x[14] * t4728);
     w[48] = t6631;
     out[133] = if t6579 != 0.0 {
-        if p[155] != 0.0 { t6631 } else { 0.0 }
+        if p[156] != 0.0 { t6631 } else { 0.0 }
     } else {
         x[23] * t6631
     };
@@ -19840,7 +20344,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t6661 = t6660 + (x[13] * t3367 + x[14] * t4991);
     w[49] = t6661;
     out[134] = if t6579 != 0.0 {
-        if p[155] != 0.0 { t6661 } else { 0.0 }
+        if p[156] != 0.0 { t6661 } else { 0.0 }
     } else {
         x[23] * t6661
     };
@@ -19887,7 +20391,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t6681 = t6680 + (x[13] * t3754 + x[14] * t5145);
     w[50] = t6681;
     out[135] = if t6579 != 0.0 {
-        if p[155] != 0.0 { t6681 } else { 0.0 }
+        if p[156] != 0.0 { t6681 } else { 0.0 }
     } else {
         x[23] * t6681
     };
@@ -19934,27 +20438,27 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t6701 = t6700 + (x[13] * t3997 + x[14] * t5245);
     w[51] = t6701;
     out[136] = if t6579 != 0.0 {
-        if p[155] != 0.0 { t6701 } else { 0.0 }
+        if p[156] != 0.0 { t6701 } else { 0.0 }
     } else {
         x[23] * t6701
     };
     out[137] = if t6579 != 0.0 {
-        if p[155] != 0.0 { t4210 } else { 0.0 }
+        if p[156] != 0.0 { t4210 } else { 0.0 }
     } else {
         x[23] * t4210
     };
     out[138] = if t6579 != 0.0 {
-        if p[155] != 0.0 { t5394 } else { 0.0 }
+        if p[156] != 0.0 { t5394 } else { 0.0 }
     } else {
         x[23] * t5394
     };
     out[139] = if t6579 != 0.0 {
-        if p[155] != 0.0 { 0.0 } else { 1.0 }
+        if p[156] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t6710 = if t1862 != 0.0 { -(t6603 * t4209 + t6627 * t5393) } else { 1.0 };
         t6710 + (x[13] * t4210 + x[14] * t5394)
     };
-    let t6712 = p[127] * p[156];
+    let t6712 = p[128] * p[157];
     w[52] = t6712;
     let t6736 = if t2017 != 0.0 {
         0.0
@@ -20077,7 +20581,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t6764 = t6763 + (x[13] * t2290 + x[14] * t4756);
     w[54] = t6764;
     out[140] = if t6712 != 0.0 {
-        if p[157] != 0.0 { t6764 } else { 0.0 }
+        if p[158] != 0.0 { t6764 } else { 0.0 }
     } else {
         x[24] * t6764
     };
@@ -20144,7 +20648,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t6794 = t6793 + (x[13] * t3438 + x[14] * t5019);
     w[55] = t6794;
     out[141] = if t6712 != 0.0 {
-        if p[157] != 0.0 { t6794 } else { 0.0 }
+        if p[158] != 0.0 { t6794 } else { 0.0 }
     } else {
         x[24] * t6794
     };
@@ -20191,7 +20695,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t6814 = t6813 + (x[13] * t3778 + x[14] * t5156);
     w[56] = t6814;
     out[142] = if t6712 != 0.0 {
-        if p[157] != 0.0 { t6814 } else { 0.0 }
+        if p[158] != 0.0 { t6814 } else { 0.0 }
     } else {
         x[24] * t6814
     };
@@ -20238,27 +20742,27 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t6834 = t6833 + (x[13] * t4021 + x[14] * t5256);
     w[57] = t6834;
     out[143] = if t6712 != 0.0 {
-        if p[157] != 0.0 { t6834 } else { 0.0 }
+        if p[158] != 0.0 { t6834 } else { 0.0 }
     } else {
         x[24] * t6834
     };
     out[144] = if t6712 != 0.0 {
-        if p[157] != 0.0 { t4230 } else { 0.0 }
+        if p[158] != 0.0 { t4230 } else { 0.0 }
     } else {
         x[24] * t4230
     };
     out[145] = if t6712 != 0.0 {
-        if p[157] != 0.0 { t5411 } else { 0.0 }
+        if p[158] != 0.0 { t5411 } else { 0.0 }
     } else {
         x[24] * t5411
     };
     out[146] = if t6712 != 0.0 {
-        if p[157] != 0.0 { 0.0 } else { 1.0 }
+        if p[158] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t6843 = if t2165 != 0.0 { -(t6736 * t4229 + t6760 * t5410) } else { 1.0 };
         t6843 + (x[13] * t4230 + x[14] * t5411)
     };
-    let t6845 = p[127] * p[158];
+    let t6845 = p[128] * p[159];
     w[58] = t6845;
     let t6869 = if t2320 != 0.0 {
         0.0
@@ -20381,7 +20885,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t6897 = t6896 + (x[13] * t2593 + x[14] * t4784);
     w[59] = t6897;
     out[147] = if t6845 != 0.0 {
-        if p[159] != 0.0 { t6897 } else { 0.0 }
+        if p[160] != 0.0 { t6897 } else { 0.0 }
     } else {
         x[25] * t6897
     };
@@ -20448,7 +20952,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t6927 = t6926 + (x[13] * t3509 + x[14] * t5047);
     w[61] = t6927;
     out[148] = if t6845 != 0.0 {
-        if p[159] != 0.0 { t6927 } else { 0.0 }
+        if p[160] != 0.0 { t6927 } else { 0.0 }
     } else {
         x[25] * t6927
     };
@@ -20495,7 +20999,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t6947 = t6946 + (x[13] * t3801 + x[14] * t5166);
     w[62] = t6947;
     out[149] = if t6845 != 0.0 {
-        if p[159] != 0.0 { t6947 } else { 0.0 }
+        if p[160] != 0.0 { t6947 } else { 0.0 }
     } else {
         x[25] * t6947
     };
@@ -20542,27 +21046,27 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t6967 = t6966 + (x[13] * t4044 + x[14] * t5266);
     w[63] = t6967;
     out[150] = if t6845 != 0.0 {
-        if p[159] != 0.0 { t6967 } else { 0.0 }
+        if p[160] != 0.0 { t6967 } else { 0.0 }
     } else {
         x[25] * t6967
     };
     out[151] = if t6845 != 0.0 {
-        if p[159] != 0.0 { t4250 } else { 0.0 }
+        if p[160] != 0.0 { t4250 } else { 0.0 }
     } else {
         x[25] * t4250
     };
     out[152] = if t6845 != 0.0 {
-        if p[159] != 0.0 { t5428 } else { 0.0 }
+        if p[160] != 0.0 { t5428 } else { 0.0 }
     } else {
         x[25] * t5428
     };
     out[153] = if t6845 != 0.0 {
-        if p[159] != 0.0 { 0.0 } else { 1.0 }
+        if p[160] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t6976 = if t2468 != 0.0 { -(t6869 * t4249 + t6893 * t5427) } else { 1.0 };
         t6976 + (x[13] * t4250 + x[14] * t5428)
     };
-    let t6978 = p[127] * p[160];
+    let t6978 = p[128] * p[161];
     w[65] = t6978;
     let t7002 = if t2624 != 0.0 {
         0.0
@@ -20685,7 +21189,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t7030 = t7029 + (x[13] * t2897 + x[14] * t4813);
     w[66] = t7030;
     out[154] = if t6978 != 0.0 {
-        if p[161] != 0.0 { t7030 } else { 0.0 }
+        if p[162] != 0.0 { t7030 } else { 0.0 }
     } else {
         x[26] * t7030
     };
@@ -20752,7 +21256,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t7060 = t7059 + (x[13] * t3581 + x[14] * t5076);
     w[68] = t7060;
     out[155] = if t6978 != 0.0 {
-        if p[161] != 0.0 { t7060 } else { 0.0 }
+        if p[162] != 0.0 { t7060 } else { 0.0 }
     } else {
         x[26] * t7060
     };
@@ -20799,7 +21303,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t7080 = t7079 + (x[13] * t3824 + x[14] * t5176);
     w[69] = t7080;
     out[156] = if t6978 != 0.0 {
-        if p[161] != 0.0 { t7080 } else { 0.0 }
+        if p[162] != 0.0 { t7080 } else { 0.0 }
     } else {
         x[26] * t7080
     };
@@ -20846,52 +21350,52 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t7100 = t7099 + (x[13] * t4067 + x[14] * t5276);
     w[70] = t7100;
     out[157] = if t6978 != 0.0 {
-        if p[161] != 0.0 { t7100 } else { 0.0 }
+        if p[162] != 0.0 { t7100 } else { 0.0 }
     } else {
         x[26] * t7100
     };
     out[158] = if t6978 != 0.0 {
-        if p[161] != 0.0 { t4270 } else { 0.0 }
+        if p[162] != 0.0 { t4270 } else { 0.0 }
     } else {
         x[26] * t4270
     };
     out[159] = if t6978 != 0.0 {
-        if p[161] != 0.0 { t5445 } else { 0.0 }
+        if p[162] != 0.0 { t5445 } else { 0.0 }
     } else {
         x[26] * t5445
     };
     out[160] = if t6978 != 0.0 {
-        if p[161] != 0.0 { 0.0 } else { 1.0 }
+        if p[162] != 0.0 { 0.0 } else { 1.0 }
     } else {
         let t7109 = if t2772 != 0.0 { -(t7002 * t4269 + t7026 * t5444) } else { 1.0 };
         t7109 + (x[13] * t4270 + x[14] * t5445)
     };
-    let t7111 = p[127] * p[162];
+    let t7111 = p[128] * p[163];
     w[71] = t7111;
     let t7112 = -(x[13] + x[13]);
     w[72] = t7112;
     out[161] = if t7111 != 0.0 {
-        if p[163] != 0.0 { t7112 } else { 0.0 }
+        if p[164] != 0.0 { t7112 } else { 0.0 }
     } else {
         x[27] * t7112
     };
     let t7115 = -(x[14] + x[14]);
     w[73] = t7115;
     out[162] = if t7111 != 0.0 {
-        if p[163] != 0.0 { t7115 } else { 0.0 }
+        if p[164] != 0.0 { t7115 } else { 0.0 }
     } else {
         x[27] * t7115
     };
     out[163] = if t7111 != 0.0 {
-        if p[163] != 0.0 { 0.0 } else { 1.0 }
+        if p[164] != 0.0 { 0.0 } else { 1.0 }
     } else {
         p[118] * p[118] - (x[13] * x[13] + x[14] * x[14])
     };
-    let t7120 = p[127] * p[164];
+    let t7120 = p[128] * p[165];
     w[74] = t7120;
-    out[164] = if t7120 != 0.0 { if p[165] != 0.0 { 1.0 } else { 0.0 } } else { x[28] };
-    out[165] = if t7120 != 0.0 { if p[165] != 0.0 { 0.0 } else { 1.0 } } else { x[15] };
-    let t7123 = p[141] * t5521;
+    out[164] = if t7120 != 0.0 { if p[166] != 0.0 { 1.0 } else { 0.0 } } else { x[28] };
+    out[165] = if t7120 != 0.0 { if p[166] != 0.0 { 0.0 } else { 1.0 } } else { x[15] };
+    let t7123 = p[142] * t5521;
     out[166] = if t7123 != 0.0 { 0.0 } else { t5553 };
     out[167] = if t7123 != 0.0 { 0.0 } else { t5572 };
     out[168] = if t7123 != 0.0 { 0.0 } else { t5591 };
@@ -20903,7 +21407,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     out[174] = if t7123 != 0.0 { 0.0 } else { t4082 };
     out[175] = if t7123 != 0.0 { 0.0 } else { t5287 };
     out[176] = if t7123 != 0.0 { 0.0 } else { t5518 };
-    let t7124 = p[143] * t5696;
+    let t7124 = p[144] * t5696;
     out[177] = if t7124 != 0.0 { 0.0 } else { t5728 };
     out[178] = if t7124 != 0.0 { 0.0 } else { t5747 };
     out[179] = if t7124 != 0.0 { 0.0 } else { t5765 };
@@ -20915,7 +21419,7 @@ fn human_jac_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     out[185] = if t7124 != 0.0 { 0.0 } else { t5830 };
     out[186] = if t7124 != 0.0 { 0.0 } else { t5849 };
     out[187] = if t7124 != 0.0 { 0.0 } else { t5868 };
-    let t7125 = p[145] * t5871;
+    let t7125 = p[146] * t5871;
     w[75] = t7125;
     out[188] = if t7125 != 0.0 { 0.0 } else { t5903 };
     out[189] = if t7125 != 0.0 { 0.0 } else { t5922 };
@@ -21086,100 +21590,100 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     out[196] = if t7125 != 0.0 { 0.0 } else { t6005 };
     out[197] = if t7125 != 0.0 { 0.0 } else { t6024 };
     out[198] = if t7125 != 0.0 { 0.0 } else { t6043 };
-    let t7126 = p[147] * t6046;
+    let t7126 = p[148] * t6046;
     out[199] = if t7126 != 0.0 { 0.0 } else { t6099 };
     out[200] = if t7126 != 0.0 { 0.0 } else { t6129 };
     out[201] = if t7126 != 0.0 { 0.0 } else { t6149 };
     out[202] = if t7126 != 0.0 { 0.0 } else { t6169 };
     out[203] = if t7126 != 0.0 { 0.0 } else { t4130 };
     out[204] = if t7126 != 0.0 { 0.0 } else { t5326 };
-    let t7127 = p[149] * t6180;
+    let t7127 = p[150] * t6180;
     out[205] = if t7127 != 0.0 { 0.0 } else { t6232 };
     out[206] = if t7127 != 0.0 { 0.0 } else { t6262 };
     out[207] = if t7127 != 0.0 { 0.0 } else { t6282 };
     out[208] = if t7127 != 0.0 { 0.0 } else { t6302 };
     out[209] = if t7127 != 0.0 { 0.0 } else { t4150 };
     out[210] = if t7127 != 0.0 { 0.0 } else { t5343 };
-    let t7128 = p[151] * t6313;
+    let t7128 = p[152] * t6313;
     out[211] = if t7128 != 0.0 { 0.0 } else { t6365 };
     out[212] = if t7128 != 0.0 { 0.0 } else { t6395 };
     out[213] = if t7128 != 0.0 { 0.0 } else { t6415 };
     out[214] = if t7128 != 0.0 { 0.0 } else { t6435 };
     out[215] = if t7128 != 0.0 { 0.0 } else { t4170 };
     out[216] = if t7128 != 0.0 { 0.0 } else { t5360 };
-    let t7129 = p[153] * t6446;
+    let t7129 = p[154] * t6446;
     out[217] = if t7129 != 0.0 { 0.0 } else { t6498 };
     out[218] = if t7129 != 0.0 { 0.0 } else { t6528 };
     out[219] = if t7129 != 0.0 { 0.0 } else { t6548 };
     out[220] = if t7129 != 0.0 { 0.0 } else { t6568 };
     out[221] = if t7129 != 0.0 { 0.0 } else { t4190 };
     out[222] = if t7129 != 0.0 { 0.0 } else { t5377 };
-    let t7130 = p[155] * t6579;
+    let t7130 = p[156] * t6579;
     out[223] = if t7130 != 0.0 { 0.0 } else { t6631 };
     out[224] = if t7130 != 0.0 { 0.0 } else { t6661 };
     out[225] = if t7130 != 0.0 { 0.0 } else { t6681 };
     out[226] = if t7130 != 0.0 { 0.0 } else { t6701 };
     out[227] = if t7130 != 0.0 { 0.0 } else { t4210 };
     out[228] = if t7130 != 0.0 { 0.0 } else { t5394 };
-    let t7131 = p[157] * t6712;
+    let t7131 = p[158] * t6712;
     out[229] = if t7131 != 0.0 { 0.0 } else { t6764 };
     out[230] = if t7131 != 0.0 { 0.0 } else { t6794 };
     out[231] = if t7131 != 0.0 { 0.0 } else { t6814 };
     out[232] = if t7131 != 0.0 { 0.0 } else { t6834 };
     out[233] = if t7131 != 0.0 { 0.0 } else { t4230 };
     out[234] = if t7131 != 0.0 { 0.0 } else { t5411 };
-    let t7132 = p[159] * t6845;
+    let t7132 = p[160] * t6845;
     out[235] = if t7132 != 0.0 { 0.0 } else { t6897 };
     out[236] = if t7132 != 0.0 { 0.0 } else { t6927 };
     out[237] = if t7132 != 0.0 { 0.0 } else { t6947 };
     out[238] = if t7132 != 0.0 { 0.0 } else { t6967 };
     out[239] = if t7132 != 0.0 { 0.0 } else { t4250 };
     out[240] = if t7132 != 0.0 { 0.0 } else { t5428 };
-    let t7133 = p[161] * t6978;
+    let t7133 = p[162] * t6978;
     out[241] = if t7133 != 0.0 { 0.0 } else { t7030 };
     out[242] = if t7133 != 0.0 { 0.0 } else { t7060 };
     out[243] = if t7133 != 0.0 { 0.0 } else { t7080 };
     out[244] = if t7133 != 0.0 { 0.0 } else { t7100 };
     out[245] = if t7133 != 0.0 { 0.0 } else { t4270 };
     out[246] = if t7133 != 0.0 { 0.0 } else { t5445 };
-    let t7134 = p[163] * t7111;
+    let t7134 = p[164] * t7111;
     out[247] = if t7134 != 0.0 { 0.0 } else { t7112 };
     out[248] = if t7134 != 0.0 { 0.0 } else { t7115 };
-    let t7135 = p[165] * t7120;
+    let t7135 = p[166] * t7120;
     out[249] = if t7135 != 0.0 { 0.0 } else { 1.0 };
     let t7136 = p[15] * t0;
-    out[250] = if t7136 != 0.0 { if p[129] != 0.0 { t52 } else { -t52 } } else { 0.0 };
-    out[251] = if t7136 != 0.0 { if p[129] != 0.0 { t119 } else { -t119 } } else { 0.0 };
-    out[252] = if t7136 != 0.0 { if p[129] != 0.0 { t223 } else { -t223 } } else { 0.0 };
+    out[250] = if t7136 != 0.0 { if p[130] != 0.0 { t52 } else { -t52 } } else { 0.0 };
+    out[251] = if t7136 != 0.0 { if p[130] != 0.0 { t119 } else { -t119 } } else { 0.0 };
+    out[252] = if t7136 != 0.0 { if p[130] != 0.0 { t223 } else { -t223 } } else { 0.0 };
     out[253] = if t7136 != 0.0 {
-        if p[129] != 0.0 { t2911 } else { -t2911 }
+        if p[130] != 0.0 { t2911 } else { -t2911 }
     } else {
         0.0
     };
-    let t7145 = p[129] * t7136;
+    let t7145 = p[130] * t7136;
     let t7146 = t4 * t29;
     out[254] = if t7145 != 0.0 {
         let t7147 = t13 + t7146 + t2 * t37;
-        if p[130] != 0.0 { -t7147 } else { t7147 }
+        if p[131] != 0.0 { -t7147 } else { t7147 }
     } else {
         0.0
     };
     let t7150 = t5 * t29;
     out[255] = if t7145 != 0.0 {
         let t7151 = t17 + t7150 + t2 * t114;
-        if p[130] != 0.0 { -t7151 } else { t7151 }
+        if p[131] != 0.0 { -t7151 } else { t7151 }
     } else {
         0.0
     };
     out[256] = if t7145 != 0.0 {
         let t7154 = t4 * t149 + t5 * t151 + t2 * t155;
-        if p[130] != 0.0 { -t7154 } else { t7154 }
+        if p[131] != 0.0 { -t7154 } else { t7154 }
     } else {
         0.0
     };
     out[257] = if t7145 != 0.0 {
         let t7157 = t4 * t174 + t5 * t147 + t2 * t179;
-        if p[130] != 0.0 { -t7157 } else { t7157 }
+        if p[131] != 0.0 { -t7157 } else { t7157 }
     } else {
         0.0
     };
@@ -21187,7 +21691,7 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t7161 = t4 * p[113];
     out[258] = if t7145 != 0.0 {
         let t7162 = t7160 + t7161 + t2 * t218;
-        if p[130] != 0.0 { -t7162 } else { t7162 }
+        if p[131] != 0.0 { -t7162 } else { t7162 }
     } else {
         0.0
     };
@@ -21195,247 +21699,247 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
     let t7166 = t5 * p[113];
     out[259] = if t7145 != 0.0 {
         let t7167 = t7165 + t7166 + t2 * t2906;
-        if p[130] != 0.0 { -t7167 } else { t7167 }
+        if p[131] != 0.0 { -t7167 } else { t7167 }
     } else {
         0.0
     };
     out[260] = if t7145 != 0.0 {
         let t7170 = t4 + t2 * t3584;
-        if p[130] != 0.0 { -t7170 } else { t7170 }
+        if p[131] != 0.0 { -t7170 } else { t7170 }
     } else {
         0.0
     };
     out[261] = if t7145 != 0.0 {
         let t7173 = t5 + t2 * t3827;
-        if p[130] != 0.0 { -t7173 } else { t7173 }
+        if p[131] != 0.0 { -t7173 } else { t7173 }
     } else {
         0.0
     };
-    let t7176 = t7145 * (1.0 - p[130]);
+    let t7176 = t7145 * (1.0 - p[131]);
     out[262] = if t7176 != 0.0 {
-        if p[131] != 0.0 { t17 - t7150 } else { t7165 + t7150 }
+        if p[132] != 0.0 { t17 - t7150 } else { t7165 + t7150 }
     } else {
         0.0
     };
     out[263] = if t7176 != 0.0 {
-        if p[131] != 0.0 { t7160 + t7146 } else { t13 - t7146 }
+        if p[132] != 0.0 { t7160 + t7146 } else { t13 - t7146 }
     } else {
         0.0
     };
     out[264] = if t7176 != 0.0 {
         let t7183 = t4 * t151;
         let t7184 = t5 * t149;
-        if p[131] != 0.0 { t7183 - t7184 } else { t7184 - t7183 }
+        if p[132] != 0.0 { t7183 - t7184 } else { t7184 - t7183 }
     } else {
         0.0
     };
     out[265] = if t7176 != 0.0 {
         let t7188 = t4 * t147;
         let t7189 = t5 * t174;
-        if p[131] != 0.0 { t7188 - t7189 } else { t7189 - t7188 }
+        if p[132] != 0.0 { t7188 - t7189 } else { t7189 - t7188 }
     } else {
         0.0
     };
     out[266] = if t7176 != 0.0 {
-        if p[131] != 0.0 { t7165 - t7166 } else { t17 + t7166 }
+        if p[132] != 0.0 { t7165 - t7166 } else { t17 + t7166 }
     } else {
         0.0
     };
     out[267] = if t7176 != 0.0 {
-        if p[131] != 0.0 { t13 + t7161 } else { t7160 - t7161 }
+        if p[132] != 0.0 { t13 + t7161 } else { t7160 - t7161 }
     } else {
         0.0
     };
-    out[268] = if t7176 != 0.0 { if p[131] != 0.0 { t89 } else { t5 } } else { 0.0 };
-    out[269] = if t7176 != 0.0 { if p[131] != 0.0 { t4 } else { t64 } } else { 0.0 };
+    out[268] = if t7176 != 0.0 { if p[132] != 0.0 { t89 } else { t5 } } else { 0.0 };
+    out[269] = if t7176 != 0.0 { if p[132] != 0.0 { t4 } else { t64 } } else { 0.0 };
     let t7201 = t252 * t253;
-    out[270] = if t7201 != 0.0 { if p[133] != 0.0 { t301 } else { -t301 } } else { 0.0 };
+    out[270] = if t7201 != 0.0 { if p[134] != 0.0 { t301 } else { -t301 } } else { 0.0 };
     out[271] = if t7201 != 0.0 {
-        if p[133] != 0.0 { t2947 } else { -t2947 }
+        if p[134] != 0.0 { t2947 } else { -t2947 }
     } else {
         0.0
     };
     out[272] = if t7201 != 0.0 {
-        if p[133] != 0.0 { t4280 } else { -t4280 }
+        if p[134] != 0.0 { t4280 } else { -t4280 }
     } else {
         0.0
     };
     out[273] = if t7201 != 0.0 {
-        if p[133] != 0.0 { t4317 } else { -t4317 }
+        if p[134] != 0.0 { t4317 } else { -t4317 }
     } else {
         0.0
     };
-    let t7210 = p[133] * t7201;
+    let t7210 = p[134] * t7201;
     out[274] = if t7210 != 0.0 {
         let t7211 = t262 + t4345 + t254 * t285;
-        if p[134] != 0.0 { -t7211 } else { t7211 }
+        if p[135] != 0.0 { -t7211 } else { t7211 }
     } else {
         0.0
     };
     out[275] = if t7210 != 0.0 {
         let t7214 = t265 + t4366 + t254 * t2942;
-        if p[134] != 0.0 { -t7214 } else { t7214 }
+        if p[135] != 0.0 { -t7214 } else { t7214 }
     } else {
         0.0
     };
     out[276] = if t7210 != 0.0 {
         let t7217 = t256 + t254 * t3603;
-        if p[134] != 0.0 { -t7217 } else { t7217 }
+        if p[135] != 0.0 { -t7217 } else { t7217 }
     } else {
         0.0
     };
     out[277] = if t7210 != 0.0 {
         let t7220 = t257 + t254 * t3846;
-        if p[134] != 0.0 { -t7220 } else { t7220 }
+        if p[135] != 0.0 { -t7220 } else { t7220 }
     } else {
         0.0
     };
     let t7223 = t256 * t29;
     out[278] = if t7210 != 0.0 {
         let t7224 = t263 + t7223 + t254 * t4275;
-        if p[134] != 0.0 { -t7224 } else { t7224 }
+        if p[135] != 0.0 { -t7224 } else { t7224 }
     } else {
         0.0
     };
     let t7227 = t257 * t29;
     out[279] = if t7210 != 0.0 {
         let t7228 = t266 + t7227 + t254 * t4312;
-        if p[134] != 0.0 { -t7228 } else { t7228 }
+        if p[135] != 0.0 { -t7228 } else { t7228 }
     } else {
         0.0
     };
     out[280] = if t7210 != 0.0 {
         let t7231 = t300 + t254 * t4348;
-        if p[134] != 0.0 { -t7231 } else { t7231 }
+        if p[135] != 0.0 { -t7231 } else { t7231 }
     } else {
         0.0
     };
     out[281] = if t7210 != 0.0 {
         let t7234 = t339 + t254 * t4369;
-        if p[134] != 0.0 { -t7234 } else { t7234 }
+        if p[135] != 0.0 { -t7234 } else { t7234 }
     } else {
         0.0
     };
-    let t7237 = t7210 * (1.0 - p[134]);
+    let t7237 = t7210 * (1.0 - p[135]);
     out[282] = if t7237 != 0.0 {
-        if p[135] != 0.0 { t4366 - t265 } else { t265 + t266 }
+        if p[136] != 0.0 { t4366 - t265 } else { t265 + t266 }
     } else {
         0.0
     };
     out[283] = if t7237 != 0.0 {
-        if p[135] != 0.0 { t262 + t263 } else { t4345 - t262 }
+        if p[136] != 0.0 { t262 + t263 } else { t4345 - t262 }
     } else {
         0.0
     };
-    out[284] = if t7237 != 0.0 { if p[135] != 0.0 { t339 } else { t257 } } else { 0.0 };
-    out[285] = if t7237 != 0.0 { if p[135] != 0.0 { t256 } else { t300 } } else { 0.0 };
+    out[284] = if t7237 != 0.0 { if p[136] != 0.0 { t339 } else { t257 } } else { 0.0 };
+    out[285] = if t7237 != 0.0 { if p[136] != 0.0 { t256 } else { t300 } } else { 0.0 };
     out[286] = if t7237 != 0.0 {
-        if p[135] != 0.0 { t266 - t7227 } else { t4366 + t7227 }
+        if p[136] != 0.0 { t266 - t7227 } else { t4366 + t7227 }
     } else {
         0.0
     };
     out[287] = if t7237 != 0.0 {
-        if p[135] != 0.0 { t4345 + t7223 } else { t263 - t7223 }
+        if p[136] != 0.0 { t4345 + t7223 } else { t263 - t7223 }
     } else {
         0.0
     };
-    out[288] = if t7237 != 0.0 { if p[135] != 0.0 { t257 } else { t339 } } else { 0.0 };
-    out[289] = if t7237 != 0.0 { if p[135] != 0.0 { t300 } else { t256 } } else { 0.0 };
+    out[288] = if t7237 != 0.0 { if p[136] != 0.0 { t257 } else { t339 } } else { 0.0 };
+    out[289] = if t7237 != 0.0 { if p[136] != 0.0 { t300 } else { t256 } } else { 0.0 };
     let t7254 = t362 * t363;
-    out[290] = if t7254 != 0.0 { if p[137] != 0.0 { t411 } else { -t411 } } else { 0.0 };
+    out[290] = if t7254 != 0.0 { if p[138] != 0.0 { t411 } else { -t411 } } else { 0.0 };
     out[291] = if t7254 != 0.0 {
-        if p[137] != 0.0 { t2984 } else { -t2984 }
+        if p[138] != 0.0 { t2984 } else { -t2984 }
     } else {
         0.0
     };
     out[292] = if t7254 != 0.0 {
-        if p[137] != 0.0 { t4396 } else { -t4396 }
+        if p[138] != 0.0 { t4396 } else { -t4396 }
     } else {
         0.0
     };
     out[293] = if t7254 != 0.0 {
-        if p[137] != 0.0 { t4433 } else { -t4433 }
+        if p[138] != 0.0 { t4433 } else { -t4433 }
     } else {
         0.0
     };
-    let t7263 = p[137] * t7254;
+    let t7263 = p[138] * t7254;
     out[294] = if t7263 != 0.0 {
         let t7264 = t372 + t4461 + t364 * t395;
-        if p[138] != 0.0 { -t7264 } else { t7264 }
+        if p[139] != 0.0 { -t7264 } else { t7264 }
     } else {
         0.0
     };
     out[295] = if t7263 != 0.0 {
         let t7267 = t375 + t4482 + t364 * t2979;
-        if p[138] != 0.0 { -t7267 } else { t7267 }
+        if p[139] != 0.0 { -t7267 } else { t7267 }
     } else {
         0.0
     };
     out[296] = if t7263 != 0.0 {
         let t7270 = t366 + t364 * t3622;
-        if p[138] != 0.0 { -t7270 } else { t7270 }
+        if p[139] != 0.0 { -t7270 } else { t7270 }
     } else {
         0.0
     };
     out[297] = if t7263 != 0.0 {
         let t7273 = t367 + t364 * t3865;
-        if p[138] != 0.0 { -t7273 } else { t7273 }
+        if p[139] != 0.0 { -t7273 } else { t7273 }
     } else {
         0.0
     };
     let t7276 = t366 * t29;
     out[298] = if t7263 != 0.0 {
         let t7277 = t373 + t7276 + t364 * t4391;
-        if p[138] != 0.0 { -t7277 } else { t7277 }
+        if p[139] != 0.0 { -t7277 } else { t7277 }
     } else {
         0.0
     };
     let t7280 = t367 * t29;
     out[299] = if t7263 != 0.0 {
         let t7281 = t376 + t7280 + t364 * t4428;
-        if p[138] != 0.0 { -t7281 } else { t7281 }
+        if p[139] != 0.0 { -t7281 } else { t7281 }
     } else {
         0.0
     };
     out[300] = if t7263 != 0.0 {
         let t7284 = t410 + t364 * t4464;
-        if p[138] != 0.0 { -t7284 } else { t7284 }
+        if p[139] != 0.0 { -t7284 } else { t7284 }
     } else {
         0.0
     };
     out[301] = if t7263 != 0.0 {
         let t7287 = t449 + t364 * t4485;
-        if p[138] != 0.0 { -t7287 } else { t7287 }
+        if p[139] != 0.0 { -t7287 } else { t7287 }
     } else {
         0.0
     };
-    let t7290 = t7263 * (1.0 - p[138]);
+    let t7290 = t7263 * (1.0 - p[139]);
     out[302] = if t7290 != 0.0 {
-        if p[139] != 0.0 { t4482 - t375 } else { t375 + t376 }
+        if p[140] != 0.0 { t4482 - t375 } else { t375 + t376 }
     } else {
         0.0
     };
     out[303] = if t7290 != 0.0 {
-        if p[139] != 0.0 { t372 + t373 } else { t4461 - t372 }
+        if p[140] != 0.0 { t372 + t373 } else { t4461 - t372 }
     } else {
         0.0
     };
-    out[304] = if t7290 != 0.0 { if p[139] != 0.0 { t449 } else { t367 } } else { 0.0 };
-    out[305] = if t7290 != 0.0 { if p[139] != 0.0 { t366 } else { t410 } } else { 0.0 };
+    out[304] = if t7290 != 0.0 { if p[140] != 0.0 { t449 } else { t367 } } else { 0.0 };
+    out[305] = if t7290 != 0.0 { if p[140] != 0.0 { t366 } else { t410 } } else { 0.0 };
     out[306] = if t7290 != 0.0 {
-        if p[139] != 0.0 { t376 - t7280 } else { t4482 + t7280 }
+        if p[140] != 0.0 { t376 - t7280 } else { t4482 + t7280 }
     } else {
         0.0
     };
     out[307] = if t7290 != 0.0 {
-        if p[139] != 0.0 { t4461 + t7276 } else { t373 - t7276 }
+        if p[140] != 0.0 { t4461 + t7276 } else { t373 - t7276 }
     } else {
         0.0
     };
-    out[308] = if t7290 != 0.0 { if p[139] != 0.0 { t367 } else { t449 } } else { 0.0 };
-    out[309] = if t7290 != 0.0 { if p[139] != 0.0 { t410 } else { t366 } } else { 0.0 };
+    out[308] = if t7290 != 0.0 { if p[140] != 0.0 { t367 } else { t449 } } else { 0.0 };
+    out[309] = if t7290 != 0.0 { if p[140] != 0.0 { t410 } else { t366 } } else { 0.0 };
 }
-/// `human_hess`: `x: [f64; 37]`, `p: [f64; 207]` -> `out: [f64; 206]` (26267 DAG nodes).
+/// `human_hess`: `x: [f64; 37]`, `p: [f64; 208]` -> `out: [f64; 206]` (26267 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -21448,7 +21952,7 @@ fn human_jac_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1121], out: &mut [f64]) 
 )]
 pub fn human_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 37 && p.len() == 207 && out.len() == 206,
+        x.len() == 37 && p.len() == 208 && out.len() == 206,
         "human_hess: wrong slice lengths"
     );
     let mut w = [0.0f64; 1721];
@@ -21482,10 +21986,10 @@ pub fn human_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]) {
-    let t0 = p[127] * p[128];
+    let t0 = p[128] * p[129];
     let t1 = p[15] * t0;
-    let t2 = if t1 != 0.0 { p[198] } else { 0.0 };
-    let t3 = if p[129] != 0.0 { t2 } else { 0.0 };
+    let t2 = if t1 != 0.0 { p[199] } else { 0.0 };
+    let t3 = if p[130] != 0.0 { t2 } else { 0.0 };
     let t4 = x[0] - x[7];
     w[0] = t4;
     let t5 = x[1] - x[8];
@@ -21516,7 +22020,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t20 = t19 - p[113] * t4;
     w[11] = t20;
     let t23 = if t0 != 0.0 {
-        p[131]
+        p[132]
     } else {
         let t21 = t4 * t16 - t5 * t20;
         if 0.0 < t21 { 1.0 } else { 0.0 }
@@ -21546,7 +22050,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     w[21] = t40;
     let t42 = t20 * t20 + t16 * t16;
     let t47 = if t0 != 0.0 {
-        p[130]
+        p[131]
     } else {
         let t41 = t4 * t20 + t5 * t16;
         if t41 < 0.0 {
@@ -21558,7 +22062,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
         }
     };
     w[22] = t47;
-    let t49 = if t0 != 0.0 { p[129] } else { if t9 < t6 { 1.0 } else { 0.0 } };
+    let t49 = if t0 != 0.0 { p[130] } else { if t9 < t6 { 1.0 } else { 0.0 } };
     w[23] = t49;
     let t50 = if 1e-24 > t42 { 1e-24 } else { t42 };
     let t51 = t50.sqrt();
@@ -21596,12 +22100,12 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     };
     w[33] = t75;
     let t77 = if t49 != 0.0 { if t47 != 0.0 { -t54 } else { t39 } } else { -t75 };
-    let t78 = p[127] * p[140];
-    let t79 = p[141] * t78;
-    let t80 = if t79 != 0.0 { 0.0 } else { p[185] };
-    let t81 = if t78 != 0.0 { 0.0 } else { p[172] };
+    let t78 = p[128] * p[141];
+    let t79 = p[142] * t78;
+    let t80 = if t79 != 0.0 { 0.0 } else { p[186] };
+    let t81 = if t78 != 0.0 { 0.0 } else { p[173] };
     w[34] = t81;
-    let t83 = if p[141] != 0.0 { if t78 != 0.0 { p[172] } else { 0.0 } } else { 0.0 };
+    let t83 = if p[142] != 0.0 { if t78 != 0.0 { p[173] } else { 0.0 } } else { 0.0 };
     let t84 = t80 + x[16] * t81 + t83;
     w[35] = t84;
     let t85 = if p[15] != 0.0 { t84 } else { 0.0 };
@@ -21639,7 +22143,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     };
     let t108 = x[10] + p[115] * t107;
     w[46] = t108;
-    let t109 = -p[170];
+    let t109 = -p[171];
     w[47] = t109;
     let t111 = if p[15] != 0.0 { x[14] * t84 + x[16] * t109 } else { 0.0 };
     let t112 = t108 * t96 + t111;
@@ -21663,7 +22167,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     };
     let t126 = x[9] + p[115] * t125;
     w[53] = t126;
-    let t127 = -p[169];
+    let t127 = -p[170];
     w[54] = t127;
     let t129 = if p[15] != 0.0 { x[13] * t84 + x[16] * t127 } else { 0.0 };
     let t130 = -(t126 * t96 + t129);
@@ -21685,7 +22189,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t140 = 0.5 / t25;
     w[61] = t140;
     let t142 = if t11 != 0.0 { 0.0 } else { t139 * t140 };
-    let t143 = if p[129] != 0.0 { 0.0 } else { t2 };
+    let t143 = if p[130] != 0.0 { 0.0 } else { t2 };
     let t144: f64 = if t6 < 1e-20 { 1.0 } else { 0.0 };
     w[62] = t144;
     let t145 = t30 * t118 + t28 * t116 + t37 * t136 + t34 * t134;
@@ -21890,11 +22394,11 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t299 = t283 + t57 * t298;
     let t300 = t299 + (t276 * t195 + t64 * t291 + t299);
     let t301 = t120 * t155 + t25 * t243 + 4.0 * -t300 + t8 * t255;
-    let t302 = p[129] * t1;
-    let t303 = if t302 != 0.0 { p[199] } else { 0.0 };
-    let t304 = if p[130] != 0.0 { 0.0 } else { t303 };
+    let t302 = p[130] * t1;
+    let t303 = if t302 != 0.0 { p[200] } else { 0.0 };
+    let t304 = if p[131] != 0.0 { 0.0 } else { t303 };
     w[90] = t304;
-    let t305 = if p[130] != 0.0 { t303 } else { 0.0 };
+    let t305 = if p[131] != 0.0 { t303 } else { 0.0 };
     w[91] = t305;
     let t306 = t304 - t305;
     w[92] = t306;
@@ -21976,10 +22480,10 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t359 = t58 * t298;
     let t360 = t359 + (t272 * t195 + t64 * t287 + t359);
     let t361 = t8 * (-t242 - t240) + 4.0 * -t360 + (t138 * t155 + t25 * t258);
-    let t362 = t302 * (1.0 - p[130]);
-    let t363 = if t362 != 0.0 { p[200] } else { 0.0 };
-    let t364 = if p[131] != 0.0 { 0.0 } else { t363 };
-    let t365 = if p[131] != 0.0 { t363 } else { 0.0 };
+    let t362 = t302 * (1.0 - p[131]);
+    let t363 = if t362 != 0.0 { p[201] } else { 0.0 };
+    let t364 = if p[132] != 0.0 { 0.0 } else { t363 };
+    let t365 = if p[132] != 0.0 { t363 } else { 0.0 };
     let t366 = t364 - t365;
     w[109] = t366;
     let t367 = t16 * t333;
@@ -23018,13 +23522,13 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     };
     let t1051 = t1050 * (p[15] * p[104]);
     w[159] = t1051;
-    let t1052 = p[127] * p[160];
-    let t1053 = p[161] * t1052;
-    let t1054 = if t1053 != 0.0 { 0.0 } else { p[195] };
-    let t1055 = if t1052 != 0.0 { 0.0 } else { p[182] };
+    let t1052 = p[128] * p[161];
+    let t1053 = p[162] * t1052;
+    let t1054 = if t1053 != 0.0 { 0.0 } else { p[196] };
+    let t1055 = if t1052 != 0.0 { 0.0 } else { p[183] };
     w[160] = t1055;
-    let t1057 = if p[161] != 0.0 {
-        if t1052 != 0.0 { p[182] } else { 0.0 }
+    let t1057 = if p[162] != 0.0 {
+        if t1052 != 0.0 { p[183] } else { 0.0 }
     } else {
         0.0
     };
@@ -24275,13 +24779,13 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     };
     let t1802 = t1801 * (p[15] * p[98]);
     w[319] = t1802;
-    let t1803 = p[127] * p[158];
-    let t1804 = p[159] * t1803;
-    let t1805 = if t1804 != 0.0 { 0.0 } else { p[194] };
-    let t1806 = if t1803 != 0.0 { 0.0 } else { p[181] };
+    let t1803 = p[128] * p[159];
+    let t1804 = p[160] * t1803;
+    let t1805 = if t1804 != 0.0 { 0.0 } else { p[195] };
+    let t1806 = if t1803 != 0.0 { 0.0 } else { p[182] };
     w[321] = t1806;
-    let t1808 = if p[159] != 0.0 {
-        if t1803 != 0.0 { p[181] } else { 0.0 }
+    let t1808 = if p[160] != 0.0 {
+        if t1803 != 0.0 { p[182] } else { 0.0 }
     } else {
         0.0
     };
@@ -25453,13 +25957,13 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     };
     let t2553 = t2552 * (p[15] * p[92]);
     w[524] = t2553;
-    let t2554 = p[127] * p[156];
-    let t2555 = p[157] * t2554;
-    let t2556 = if t2555 != 0.0 { 0.0 } else { p[193] };
-    let t2557 = if t2554 != 0.0 { 0.0 } else { p[180] };
+    let t2554 = p[128] * p[157];
+    let t2555 = p[158] * t2554;
+    let t2556 = if t2555 != 0.0 { 0.0 } else { p[194] };
+    let t2557 = if t2554 != 0.0 { 0.0 } else { p[181] };
     w[525] = t2557;
-    let t2559 = if p[157] != 0.0 {
-        if t2554 != 0.0 { p[180] } else { 0.0 }
+    let t2559 = if p[158] != 0.0 {
+        if t2554 != 0.0 { p[181] } else { 0.0 }
     } else {
         0.0
     };
@@ -26777,13 +27281,13 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     };
     let t3304 = t3303 * (p[15] * p[86]);
     w[678] = t3304;
-    let t3305 = p[127] * p[154];
-    let t3306 = p[155] * t3305;
-    let t3307 = if t3306 != 0.0 { 0.0 } else { p[192] };
-    let t3308 = if t3305 != 0.0 { 0.0 } else { p[179] };
+    let t3305 = p[128] * p[155];
+    let t3306 = p[156] * t3305;
+    let t3307 = if t3306 != 0.0 { 0.0 } else { p[193] };
+    let t3308 = if t3305 != 0.0 { 0.0 } else { p[180] };
     w[679] = t3308;
-    let t3310 = if p[155] != 0.0 {
-        if t3305 != 0.0 { p[179] } else { 0.0 }
+    let t3310 = if p[156] != 0.0 {
+        if t3305 != 0.0 { p[180] } else { 0.0 }
     } else {
         0.0
     };
@@ -28176,13 +28680,13 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     };
     let t4055 = t4054 * (p[15] * p[80]);
     w[835] = t4055;
-    let t4056 = p[127] * p[152];
-    let t4057 = p[153] * t4056;
-    let t4058 = if t4057 != 0.0 { 0.0 } else { p[191] };
-    let t4059 = if t4056 != 0.0 { 0.0 } else { p[178] };
+    let t4056 = p[128] * p[153];
+    let t4057 = p[154] * t4056;
+    let t4058 = if t4057 != 0.0 { 0.0 } else { p[192] };
+    let t4059 = if t4056 != 0.0 { 0.0 } else { p[179] };
     w[836] = t4059;
-    let t4061 = if p[153] != 0.0 {
-        if t4056 != 0.0 { p[178] } else { 0.0 }
+    let t4061 = if p[154] != 0.0 {
+        if t4056 != 0.0 { p[179] } else { 0.0 }
     } else {
         0.0
     };
@@ -29373,13 +29877,13 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     };
     let t4806 = t4805 * (p[15] * p[74]);
     w[1004] = t4806;
-    let t4807 = p[127] * p[150];
-    let t4808 = p[151] * t4807;
-    let t4809 = if t4808 != 0.0 { 0.0 } else { p[190] };
-    let t4810 = if t4807 != 0.0 { 0.0 } else { p[177] };
+    let t4807 = p[128] * p[151];
+    let t4808 = p[152] * t4807;
+    let t4809 = if t4808 != 0.0 { 0.0 } else { p[191] };
+    let t4810 = if t4807 != 0.0 { 0.0 } else { p[178] };
     w[1005] = t4810;
-    let t4812 = if p[151] != 0.0 {
-        if t4807 != 0.0 { p[177] } else { 0.0 }
+    let t4812 = if p[152] != 0.0 {
+        if t4807 != 0.0 { p[178] } else { 0.0 }
     } else {
         0.0
     };
@@ -30668,13 +31172,13 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     };
     let t5557 = t5556 * (p[15] * p[68]);
     w[1130] = t5557;
-    let t5558 = p[127] * p[148];
-    let t5559 = p[149] * t5558;
-    let t5560 = if t5559 != 0.0 { 0.0 } else { p[189] };
-    let t5561 = if t5558 != 0.0 { 0.0 } else { p[176] };
+    let t5558 = p[128] * p[149];
+    let t5559 = p[150] * t5558;
+    let t5560 = if t5559 != 0.0 { 0.0 } else { p[190] };
+    let t5561 = if t5558 != 0.0 { 0.0 } else { p[177] };
     w[1131] = t5561;
-    let t5563 = if p[149] != 0.0 {
-        if t5558 != 0.0 { p[176] } else { 0.0 }
+    let t5563 = if p[150] != 0.0 {
+        if t5558 != 0.0 { p[177] } else { 0.0 }
     } else {
         0.0
     };
@@ -31838,13 +32342,13 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     };
     let t6308 = t6307 * (p[15] * p[62]);
     w[1360] = t6308;
-    let t6309 = p[127] * p[146];
-    let t6310 = p[147] * t6309;
-    let t6311 = if t6310 != 0.0 { 0.0 } else { p[188] };
-    let t6312 = if t6309 != 0.0 { 0.0 } else { p[175] };
+    let t6309 = p[128] * p[147];
+    let t6310 = p[148] * t6309;
+    let t6311 = if t6310 != 0.0 { 0.0 } else { p[189] };
+    let t6312 = if t6309 != 0.0 { 0.0 } else { p[176] };
     w[1361] = t6312;
-    let t6314 = if p[147] != 0.0 {
-        if t6309 != 0.0 { p[175] } else { 0.0 }
+    let t6314 = if p[148] != 0.0 {
+        if t6309 != 0.0 { p[176] } else { 0.0 }
     } else {
         0.0
     };
@@ -32928,11 +33432,11 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     w[1478] = t6859;
     let t6860 = 4.0 * t6859 - t6857;
     w[1479] = t6860;
-    let t6861 = p[127] * p[136];
+    let t6861 = p[128] * p[137];
     let t6862 = t6859 * t6859;
     let t6863 = t6848 * t6848 + t6852 * t6852;
     let t6865 = if t6861 != 0.0 {
-        p[137]
+        p[138]
     } else {
         if t6862 < t6863 { 1.0 } else { 0.0 }
     };
@@ -32947,7 +33451,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     w[1484] = t6869;
     let t6871 = t6867 * t6867 + t6869 * t6869;
     let t6876 = if t6861 != 0.0 {
-        p[138]
+        p[139]
     } else {
         let t6870 = t6848 * t6867 + t6852 * t6869;
         if t6870 < 0.0 {
@@ -32967,7 +33471,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t6881 = t6869 * t6880;
     w[1487] = t6881;
     let t6884 = if t6861 != 0.0 {
-        p[139]
+        p[140]
     } else {
         let t6882 = t6848 * t6869 - t6852 * t6867;
         if 0.0 < t6882 { 1.0 } else { 0.0 }
@@ -33008,13 +33512,13 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     w[1497] = t6906;
     let t6907 = p[15] * p[33];
     w[1498] = t6907;
-    let t6908 = p[127] * p[144];
-    let t6909 = p[145] * t6908;
-    let t6910 = if t6909 != 0.0 { 0.0 } else { p[187] };
-    let t6911 = if t6908 != 0.0 { 0.0 } else { p[174] };
+    let t6908 = p[128] * p[145];
+    let t6909 = p[146] * t6908;
+    let t6910 = if t6909 != 0.0 { 0.0 } else { p[188] };
+    let t6911 = if t6908 != 0.0 { 0.0 } else { p[175] };
     w[1499] = t6911;
-    let t6913 = if p[145] != 0.0 {
-        if t6908 != 0.0 { p[174] } else { 0.0 }
+    let t6913 = if p[146] != 0.0 {
+        if t6908 != 0.0 { p[175] } else { 0.0 }
     } else {
         0.0
     };
@@ -33344,10 +33848,10 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t7131 = t7124 + t7130;
     w[1576] = t7131;
     let t7132 = t6907 * t6861;
-    let t7133 = if t7132 != 0.0 { p[204] } else { 0.0 };
-    let t7134 = if p[137] != 0.0 { t7133 } else { 0.0 };
+    let t7133 = if t7132 != 0.0 { p[205] } else { 0.0 };
+    let t7134 = if p[138] != 0.0 { t7133 } else { 0.0 };
     let t7136 = if t6998 != 0.0 { 0.0 } else { t7121 * t6997 };
-    let t7137 = if p[137] != 0.0 { 0.0 } else { t7133 };
+    let t7137 = if p[138] != 0.0 { 0.0 } else { t7133 };
     let t7139 = if t6993 != 0.0 { 0.0 } else { t7127 * t6992 };
     let t7140 = t7134 + t7136 - t7137 + t7139;
     w[1577] = t7140;
@@ -33389,11 +33893,11 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t7161 = t7160 + (t7143 * t7012 + t6899 * t7152 + t7160);
     w[1588] = t7161;
     let t7162 = t7117 * t7000 + t6889 * t7112 + 4.0 * -t7161 + t6859 * t7115;
-    let t7163 = p[137] * t7132;
+    let t7163 = p[138] * t7132;
     w[1589] = t7163;
-    let t7164 = if t7163 != 0.0 { p[205] } else { 0.0 };
-    let t7165 = if p[138] != 0.0 { 0.0 } else { t7164 };
-    let t7166 = if p[138] != 0.0 { t7164 } else { 0.0 };
+    let t7164 = if t7163 != 0.0 { p[206] } else { 0.0 };
+    let t7165 = if p[139] != 0.0 { 0.0 } else { t7164 };
+    let t7166 = if p[139] != 0.0 { t7164 } else { 0.0 };
     let t7167 = t7165 - t7166;
     w[1590] = t7167;
     let t7168 = p[113] * t7167;
@@ -33491,12 +33995,12 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     w[1625] = t7220;
     let t7221 = 4.0 * t7220 - t7218;
     w[1626] = t7221;
-    let t7222 = p[127] * p[132];
+    let t7222 = p[128] * p[133];
     w[1627] = t7222;
     let t7223 = t7220 * t7220;
     let t7224 = t7209 * t7209 + t7213 * t7213;
     let t7226 = if t7222 != 0.0 {
-        p[133]
+        p[134]
     } else {
         if t7223 < t7224 { 1.0 } else { 0.0 }
     };
@@ -33511,7 +34015,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     w[1632] = t7230;
     let t7232 = t7228 * t7228 + t7230 * t7230;
     let t7237 = if t7222 != 0.0 {
-        p[134]
+        p[135]
     } else {
         let t7231 = t7209 * t7228 + t7213 * t7230;
         if t7231 < 0.0 {
@@ -33533,7 +34037,7 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t7242 = t7230 * t7241;
     w[1637] = t7242;
     let t7245 = if t7222 != 0.0 {
-        p[135]
+        p[136]
     } else {
         let t7243 = t7209 * t7230 - t7213 * t7228;
         if 0.0 < t7243 { 1.0 } else { 0.0 }
@@ -33577,13 +34081,13 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     w[1650] = t7267;
     let t7268 = p[15] * p[24];
     w[1651] = t7268;
-    let t7269 = p[127] * p[142];
-    let t7270 = p[143] * t7269;
-    let t7271 = if t7270 != 0.0 { 0.0 } else { p[186] };
-    let t7272 = if t7269 != 0.0 { 0.0 } else { p[173] };
+    let t7269 = p[128] * p[143];
+    let t7270 = p[144] * t7269;
+    let t7271 = if t7270 != 0.0 { 0.0 } else { p[187] };
+    let t7272 = if t7269 != 0.0 { 0.0 } else { p[174] };
     w[1652] = t7272;
-    let t7274 = if p[143] != 0.0 {
-        if t7269 != 0.0 { p[173] } else { 0.0 }
+    let t7274 = if p[144] != 0.0 {
+        if t7269 != 0.0 { p[174] } else { 0.0 }
     } else {
         0.0
     };
@@ -34798,10 +35302,10 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     };
     let t7492 = t7485 + t7491;
     let t7493 = t7268 * t7222;
-    let t7494 = if t7493 != 0.0 { p[201] } else { 0.0 };
-    let t7495 = if p[133] != 0.0 { t7494 } else { 0.0 };
+    let t7494 = if t7493 != 0.0 { p[202] } else { 0.0 };
+    let t7495 = if p[134] != 0.0 { t7494 } else { 0.0 };
     let t7497 = if t7359 != 0.0 { 0.0 } else { t7482 * t7358 };
-    let t7498 = if p[133] != 0.0 { 0.0 } else { t7494 };
+    let t7498 = if p[134] != 0.0 { 0.0 } else { t7494 };
     let t7500 = if t7354 != 0.0 { 0.0 } else { t7488 * t7353 };
     let t7501 = t7495 + t7497 - t7498 + t7500;
     w[212] = t7501;
@@ -34840,10 +35344,10 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t7521 = t7511 + t7211 * t7520;
     let t7522 = t7521 + (t7504 * t7373 + t7260 * t7513 + t7521);
     let t7523 = t7478 * t7361 + t7250 * t7473 + 4.0 * -t7522 + t7220 * t7476;
-    let t7524 = p[133] * t7493;
-    let t7525 = if t7524 != 0.0 { p[202] } else { 0.0 };
-    let t7526 = if p[134] != 0.0 { 0.0 } else { t7525 };
-    let t7527 = if p[134] != 0.0 { t7525 } else { 0.0 };
+    let t7524 = p[134] * t7493;
+    let t7525 = if t7524 != 0.0 { p[203] } else { 0.0 };
+    let t7526 = if p[135] != 0.0 { 0.0 } else { t7525 };
+    let t7527 = if p[135] != 0.0 { t7525 } else { 0.0 };
     let t7528 = t7526 - t7527;
     w[236] = t7528;
     let t7529 = p[113] * t7528;
@@ -35092,7 +35596,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t7708 = (1e-12 + (t7706 * t7706 + t7707 * t7707)).sqrt();
     let t7709 = 0.5 / t7708;
     w[373] = t7709;
-    let t7710 = 2.0 * p[169];
+    let t7710 = 2.0 * p[170];
     w[374] = t7710;
     let t7711 = if p[118] < p[14] { p[118] } else { p[14] };
     let t7712 = t7708 / 0.25;
@@ -35100,7 +35604,7 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t7714 = t7713 / t7708 / t7708;
     let t7715 = -t7714;
     w[376] = t7715;
-    let t7716 = 2.0 * p[170];
+    let t7716 = 2.0 * p[171];
     w[380] = t7716;
     let t7717 = -t7716;
     w[381] = t7717;
@@ -35266,11 +35770,11 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t7855 = t7854 + (t7142 * t7012 + t6899 * t7151 + t7854);
     let t7856 = t6859 * (-t7111 - t7109) + 4.0 * -t7855
         + (t7120 * t7000 + t6889 * t7116);
-    let t7857 = t7163 * (1.0 - p[138]);
-    let t7858 = if t7857 != 0.0 { p[206] } else { 0.0 };
-    let t7859 = if p[139] != 0.0 { 0.0 } else { t7858 };
+    let t7857 = t7163 * (1.0 - p[139]);
+    let t7858 = if t7857 != 0.0 { p[207] } else { 0.0 };
+    let t7859 = if p[140] != 0.0 { 0.0 } else { t7858 };
     w[405] = t7859;
-    let t7860 = if p[139] != 0.0 { t7858 } else { 0.0 };
+    let t7860 = if p[140] != 0.0 { t7858 } else { 0.0 };
     w[411] = t7860;
     let t7861 = t7859 - t7860;
     w[419] = t7861;
@@ -35284,11 +35788,11 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64])
     let t7869 = t7868 + (t7503 * t7373 + t7260 * t7512 + t7868);
     let t7870 = t7220 * (-t7472 - t7470) + 4.0 * -t7869
         + (t7481 * t7361 + t7250 * t7477);
-    let t7871 = t7524 * (1.0 - p[134]);
-    let t7872 = if t7871 != 0.0 { p[203] } else { 0.0 };
-    let t7873 = if p[135] != 0.0 { 0.0 } else { t7872 };
+    let t7871 = t7524 * (1.0 - p[135]);
+    let t7872 = if t7871 != 0.0 { p[204] } else { 0.0 };
+    let t7873 = if p[136] != 0.0 { 0.0 } else { t7872 };
     w[420] = t7873;
-    let t7874 = if p[135] != 0.0 { t7872 } else { 0.0 };
+    let t7874 = if p[136] != 0.0 { t7872 } else { 0.0 };
     w[423] = t7874;
     let t7875 = t7873 - t7874;
     w[424] = t7875;
@@ -47514,12 +48018,12 @@ fn human_hess_part_13(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
         - (t13014 + (t6902 * t13004 + t13014));
     out[130] = -(t6896 * t12693 - t12692 + t12999 + t13002);
     out[131] = -t12739;
-    let t13015 = p[127] * p[162];
-    let t13016 = p[163] * t13015;
-    let t13017 = if t13016 != 0.0 { 0.0 } else { p[196] };
-    let t13018 = if t13015 != 0.0 { 0.0 } else { p[183] };
-    let t13020 = if p[163] != 0.0 {
-        if t13015 != 0.0 { p[183] } else { 0.0 }
+    let t13015 = p[128] * p[163];
+    let t13016 = p[164] * t13015;
+    let t13017 = if t13016 != 0.0 { 0.0 } else { p[197] };
+    let t13018 = if t13015 != 0.0 { 0.0 } else { p[184] };
+    let t13020 = if p[164] != 0.0 {
+        if t13015 != 0.0 { p[184] } else { 0.0 }
     } else {
         0.0
     };
@@ -47817,8 +48321,8 @@ fn human_hess_part_13(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     out[175] = t13222 * t7272;
     let t13223: f64 = if t6907 != 0.0 { 1.0 } else { 0.0 };
     out[176] = t13223 * t6911;
-    let t13224 = p[127] * p[164];
-    out[177] = if t13224 != 0.0 { 0.0 } else { p[184] };
+    let t13224 = p[128] * p[165];
+    out[177] = if t13224 != 0.0 { 0.0 } else { p[185] };
     let t13225 = if t7268 != 0.0 { t7272 } else { 0.0 };
     let t13226 = p[115] * (t7309 * t13225);
     let t13227 = if t7226 != 0.0 { t13226 } else { 0.0 };
@@ -47828,7 +48332,7 @@ fn human_hess_part_13(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     let t13231 = if t7226 != 0.0 { t13230 } else { 0.0 };
     let t13232 = if t7237 != 0.0 { 0.0 } else { t13231 };
     let t13233 = t7287 * t13232 + t7257 * t13228;
-    let t13235 = if t7268 != 0.0 { x[14] * t7272 - p[170] } else { 0.0 };
+    let t13235 = if t7268 != 0.0 { x[14] * t7272 - p[171] } else { 0.0 };
     let t13236 = t7293 * t13229 + t13235;
     let t13237 = if t7226 != 0.0 { t13236 } else { 0.0 };
     let t13238 = if t7237 != 0.0 { 0.0 } else { t13237 };
@@ -47838,7 +48342,7 @@ fn human_hess_part_13(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     let t13242 = if t7245 != 0.0 { 0.0 } else { t13239 };
     let t13243 = t7247 * t13242;
     let t13244 = t13241 - t13243;
-    let t13246 = if t7268 != 0.0 { x[13] * t7272 - p[169] } else { 0.0 };
+    let t13246 = if t7268 != 0.0 { x[13] * t7272 - p[170] } else { 0.0 };
     let t13247 = -(t7317 * t13229 + t13246);
     let t13248 = if t7226 != 0.0 { t13247 } else { 0.0 };
     let t13249 = if t7237 != 0.0 { 0.0 } else { t13248 };
@@ -47943,7 +48447,7 @@ fn human_hess_part_13(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     let t13312 = if t6865 != 0.0 { t13311 } else { 0.0 };
     let t13313 = if t6876 != 0.0 { 0.0 } else { t13312 };
     let t13314 = t6926 * t13313 + t6896 * t13309;
-    let t13316 = if t6907 != 0.0 { x[14] * t6911 - p[170] } else { 0.0 };
+    let t13316 = if t6907 != 0.0 { x[14] * t6911 - p[171] } else { 0.0 };
     let t13317 = t6932 * t13310 + t13316;
     let t13318 = if t6865 != 0.0 { t13317 } else { 0.0 };
     let t13319 = if t6876 != 0.0 { 0.0 } else { t13318 };
@@ -47953,7 +48457,7 @@ fn human_hess_part_13(x: &[f64], p: &[f64], w: &mut [f64; 1721], out: &mut [f64]
     let t13323 = if t6884 != 0.0 { 0.0 } else { t13320 };
     let t13324 = t6886 * t13323;
     let t13325 = t13322 - t13324;
-    let t13327 = if t6907 != 0.0 { x[13] * t6911 - p[169] } else { 0.0 };
+    let t13327 = if t6907 != 0.0 { x[13] * t6911 - p[170] } else { 0.0 };
     let t13328 = -(t6956 * t13310 + t13327);
     let t13329 = if t6865 != 0.0 { t13328 } else { 0.0 };
     let t13330 = if t6876 != 0.0 { 0.0 } else { t13329 };
@@ -49643,7 +50147,7 @@ pub static HUMAN_ROW_NAMES: [&str; 40usize] = [
     "ORCA vs other human 1 case region (cut-off circle)",
     "ORCA vs other human 1 case region (leg side)",
 ];
-/// `bounds_eval`: `x: [f64; 0]`, `p: [f64; 1072]` -> `out: [f64; 1286]` (1886 DAG nodes).
+/// `bounds_eval`: `x: [f64; 0]`, `p: [f64; 1073]` -> `out: [f64; 1286]` (1886 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -49656,7 +50160,7 @@ pub static HUMAN_ROW_NAMES: [&str; 40usize] = [
 )]
 pub fn bounds_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.is_empty() && p.len() == 1072 && out.len() == 1286,
+        x.is_empty() && p.len() == 1073 && out.len() == 1286,
         "bounds_eval: wrong slice lengths"
     );
     let mut w = [0.0f64; 1];
@@ -49882,7 +50386,7 @@ fn bounds_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     out[410] = t0;
     out[488] = t0;
     out[566] = t0;
-    let t1 = p[127] * p[172] * (1.0 - p[173]);
+    let t1 = p[128] * p[173] * (1.0 - p[174]);
     out[63] = 0.0;
     out[64] = 0.0;
     out[65] = 0.0;
@@ -50004,81 +50508,81 @@ fn bounds_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     out[622] = 0.0;
     out[623] = 0.0;
     out[22] = if t1 != 0.0 { -2e19 } else { 0.0 };
-    let t2 = p[127] * p[174] * (1.0 - p[175]);
+    let t2 = p[128] * p[175] * (1.0 - p[176]);
     out[23] = if t2 != 0.0 { -2e19 } else { 0.0 };
-    let t3 = p[127] * p[176] * (1.0 - p[177]);
+    let t3 = p[128] * p[177] * (1.0 - p[178]);
     out[24] = if t3 != 0.0 { -2e19 } else { 0.0 };
-    let t4 = p[127] * p[178] * (1.0 - p[179]);
+    let t4 = p[128] * p[179] * (1.0 - p[180]);
     out[25] = if t4 != 0.0 { -2e19 } else { 0.0 };
-    let t5 = p[127] * p[180] * (1.0 - p[181]);
+    let t5 = p[128] * p[181] * (1.0 - p[182]);
     out[26] = if t5 != 0.0 { -2e19 } else { 0.0 };
-    let t6 = p[127] * p[182] * (1.0 - p[183]);
+    let t6 = p[128] * p[183] * (1.0 - p[184]);
     out[27] = if t6 != 0.0 { -2e19 } else { 0.0 };
-    let t7 = p[127] * p[184] * (1.0 - p[185]);
+    let t7 = p[128] * p[185] * (1.0 - p[186]);
     out[28] = if t7 != 0.0 { -2e19 } else { 0.0 };
-    let t8 = p[127] * p[186] * (1.0 - p[187]);
+    let t8 = p[128] * p[187] * (1.0 - p[188]);
     out[29] = if t8 != 0.0 { -2e19 } else { 0.0 };
-    let t9 = p[127] * p[188] * (1.0 - p[189]);
+    let t9 = p[128] * p[189] * (1.0 - p[190]);
     out[30] = if t9 != 0.0 { -2e19 } else { 0.0 };
-    let t10 = p[127] * p[190] * (1.0 - p[191]);
+    let t10 = p[128] * p[191] * (1.0 - p[192]);
     out[31] = if t10 != 0.0 { -2e19 } else { 0.0 };
-    let t11 = p[127] * p[192] * (1.0 - p[193]);
+    let t11 = p[128] * p[193] * (1.0 - p[194]);
     out[32] = if t11 != 0.0 { -2e19 } else { 0.0 };
-    let t12 = p[127] * p[194] * (1.0 - p[195]);
+    let t12 = p[128] * p[195] * (1.0 - p[196]);
     out[33] = if t12 != 0.0 { -2e19 } else { 0.0 };
-    let t13 = p[127] * p[196] * (1.0 - p[197]);
+    let t13 = p[128] * p[197] * (1.0 - p[198]);
     out[34] = if t13 != 0.0 { -2e19 } else { 0.0 };
-    let t14 = p[127] * p[210] * (1.0 - p[211]);
+    let t14 = p[128] * p[211] * (1.0 - p[212]);
     out[36] = if t14 != 0.0 { -2e19 } else { 0.0 };
-    let t15 = p[127] * p[212] * (1.0 - p[213]);
+    let t15 = p[128] * p[213] * (1.0 - p[214]);
     out[37] = if t15 != 0.0 { -2e19 } else { 0.0 };
-    let t16 = p[127] * p[214] * (1.0 - p[215]);
+    let t16 = p[128] * p[215] * (1.0 - p[216]);
     out[38] = if t16 != 0.0 { -2e19 } else { 0.0 };
-    let t17 = p[127] * p[216] * (1.0 - p[217]);
+    let t17 = p[128] * p[217] * (1.0 - p[218]);
     out[39] = if t17 != 0.0 { -2e19 } else { 0.0 };
-    let t18 = p[127] * p[218] * (1.0 - p[219]);
+    let t18 = p[128] * p[219] * (1.0 - p[220]);
     out[40] = if t18 != 0.0 { -2e19 } else { 0.0 };
-    let t19 = p[127] * p[220] * (1.0 - p[221]);
+    let t19 = p[128] * p[221] * (1.0 - p[222]);
     out[41] = if t19 != 0.0 { -2e19 } else { 0.0 };
-    let t20 = p[127] * p[222] * (1.0 - p[223]);
+    let t20 = p[128] * p[223] * (1.0 - p[224]);
     out[42] = if t20 != 0.0 { -2e19 } else { 0.0 };
-    let t21 = p[127] * p[224] * (1.0 - p[225]);
+    let t21 = p[128] * p[225] * (1.0 - p[226]);
     out[43] = if t21 != 0.0 { -2e19 } else { 0.0 };
-    let t22 = p[127] * p[226] * (1.0 - p[227]);
+    let t22 = p[128] * p[227] * (1.0 - p[228]);
     out[44] = if t22 != 0.0 { -2e19 } else { 0.0 };
-    let t23 = p[127] * p[228] * (1.0 - p[229]);
+    let t23 = p[128] * p[229] * (1.0 - p[230]);
     out[45] = if t23 != 0.0 { -2e19 } else { 0.0 };
-    let t24 = p[127] * p[230] * (1.0 - p[231]);
+    let t24 = p[128] * p[231] * (1.0 - p[232]);
     out[46] = if t24 != 0.0 { -2e19 } else { 0.0 };
-    let t25 = p[127] * p[232] * (1.0 - p[233]);
+    let t25 = p[128] * p[233] * (1.0 - p[234]);
     out[47] = if t25 != 0.0 { -2e19 } else { 0.0 };
-    let t26 = p[127] * p[234] * (1.0 - p[235]);
+    let t26 = p[128] * p[235] * (1.0 - p[236]);
     out[48] = if t26 != 0.0 { -2e19 } else { 0.0 };
-    let t27 = p[127] * p[248] * (1.0 - p[249]);
+    let t27 = p[128] * p[249] * (1.0 - p[250]);
     out[50] = if t27 != 0.0 { -2e19 } else { 0.0 };
-    let t28 = p[127] * p[250] * (1.0 - p[251]);
+    let t28 = p[128] * p[251] * (1.0 - p[252]);
     out[51] = if t28 != 0.0 { -2e19 } else { 0.0 };
-    let t29 = p[127] * p[252] * (1.0 - p[253]);
+    let t29 = p[128] * p[253] * (1.0 - p[254]);
     out[52] = if t29 != 0.0 { -2e19 } else { 0.0 };
-    let t30 = p[127] * p[254] * (1.0 - p[255]);
+    let t30 = p[128] * p[255] * (1.0 - p[256]);
     out[53] = if t30 != 0.0 { -2e19 } else { 0.0 };
-    let t31 = p[127] * p[256] * (1.0 - p[257]);
+    let t31 = p[128] * p[257] * (1.0 - p[258]);
     out[54] = if t31 != 0.0 { -2e19 } else { 0.0 };
-    let t32 = p[127] * p[258] * (1.0 - p[259]);
+    let t32 = p[128] * p[259] * (1.0 - p[260]);
     out[55] = if t32 != 0.0 { -2e19 } else { 0.0 };
-    let t33 = p[127] * p[260] * (1.0 - p[261]);
+    let t33 = p[128] * p[261] * (1.0 - p[262]);
     out[56] = if t33 != 0.0 { -2e19 } else { 0.0 };
-    let t34 = p[127] * p[262] * (1.0 - p[263]);
+    let t34 = p[128] * p[263] * (1.0 - p[264]);
     out[57] = if t34 != 0.0 { -2e19 } else { 0.0 };
-    let t35 = p[127] * p[264] * (1.0 - p[265]);
+    let t35 = p[128] * p[265] * (1.0 - p[266]);
     out[58] = if t35 != 0.0 { -2e19 } else { 0.0 };
-    let t36 = p[127] * p[266] * (1.0 - p[267]);
+    let t36 = p[128] * p[267] * (1.0 - p[268]);
     out[59] = if t36 != 0.0 { -2e19 } else { 0.0 };
-    let t37 = p[127] * p[268] * (1.0 - p[269]);
+    let t37 = p[128] * p[269] * (1.0 - p[270]);
     out[60] = if t37 != 0.0 { -2e19 } else { 0.0 };
-    let t38 = p[127] * p[270] * (1.0 - p[271]);
+    let t38 = p[128] * p[271] * (1.0 - p[272]);
     out[61] = if t38 != 0.0 { -2e19 } else { 0.0 };
-    let t39 = p[127] * p[272] * (1.0 - p[273]);
+    let t39 = p[128] * p[273] * (1.0 - p[274]);
     out[62] = if t39 != 0.0 { -2e19 } else { 0.0 };
     let t40 = -p[111];
     out[83] = t40;
@@ -50106,177 +50610,177 @@ fn bounds_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     out[474] = t41;
     out[552] = t41;
     out[630] = t41;
-    let t42 = p[127] * p[286] * (1.0 - p[287]);
+    let t42 = p[128] * p[287] * (1.0 - p[288]);
     out[100] = if t42 != 0.0 { -2e19 } else { 0.0 };
-    let t43 = p[127] * p[288] * (1.0 - p[289]);
+    let t43 = p[128] * p[289] * (1.0 - p[290]);
     out[101] = if t43 != 0.0 { -2e19 } else { 0.0 };
-    let t44 = p[127] * p[290] * (1.0 - p[291]);
+    let t44 = p[128] * p[291] * (1.0 - p[292]);
     out[102] = if t44 != 0.0 { -2e19 } else { 0.0 };
-    let t45 = p[127] * p[292] * (1.0 - p[293]);
+    let t45 = p[128] * p[293] * (1.0 - p[294]);
     out[103] = if t45 != 0.0 { -2e19 } else { 0.0 };
-    let t46 = p[127] * p[294] * (1.0 - p[295]);
+    let t46 = p[128] * p[295] * (1.0 - p[296]);
     out[104] = if t46 != 0.0 { -2e19 } else { 0.0 };
-    let t47 = p[127] * p[296] * (1.0 - p[297]);
+    let t47 = p[128] * p[297] * (1.0 - p[298]);
     out[105] = if t47 != 0.0 { -2e19 } else { 0.0 };
-    let t48 = p[127] * p[298] * (1.0 - p[299]);
+    let t48 = p[128] * p[299] * (1.0 - p[300]);
     out[106] = if t48 != 0.0 { -2e19 } else { 0.0 };
-    let t49 = p[127] * p[300] * (1.0 - p[301]);
+    let t49 = p[128] * p[301] * (1.0 - p[302]);
     out[107] = if t49 != 0.0 { -2e19 } else { 0.0 };
-    let t50 = p[127] * p[302] * (1.0 - p[303]);
+    let t50 = p[128] * p[303] * (1.0 - p[304]);
     out[108] = if t50 != 0.0 { -2e19 } else { 0.0 };
-    let t51 = p[127] * p[304] * (1.0 - p[305]);
+    let t51 = p[128] * p[305] * (1.0 - p[306]);
     out[109] = if t51 != 0.0 { -2e19 } else { 0.0 };
-    let t52 = p[127] * p[306] * (1.0 - p[307]);
+    let t52 = p[128] * p[307] * (1.0 - p[308]);
     out[110] = if t52 != 0.0 { -2e19 } else { 0.0 };
-    let t53 = p[127] * p[308] * (1.0 - p[309]);
+    let t53 = p[128] * p[309] * (1.0 - p[310]);
     out[111] = if t53 != 0.0 { -2e19 } else { 0.0 };
-    let t54 = p[127] * p[310] * (1.0 - p[311]);
+    let t54 = p[128] * p[311] * (1.0 - p[312]);
     out[112] = if t54 != 0.0 { -2e19 } else { 0.0 };
-    let t55 = p[127] * p[324] * (1.0 - p[325]);
+    let t55 = p[128] * p[325] * (1.0 - p[326]);
     out[114] = if t55 != 0.0 { -2e19 } else { 0.0 };
-    let t56 = p[127] * p[326] * (1.0 - p[327]);
+    let t56 = p[128] * p[327] * (1.0 - p[328]);
     out[115] = if t56 != 0.0 { -2e19 } else { 0.0 };
-    let t57 = p[127] * p[328] * (1.0 - p[329]);
+    let t57 = p[128] * p[329] * (1.0 - p[330]);
     out[116] = if t57 != 0.0 { -2e19 } else { 0.0 };
-    let t58 = p[127] * p[330] * (1.0 - p[331]);
+    let t58 = p[128] * p[331] * (1.0 - p[332]);
     out[117] = if t58 != 0.0 { -2e19 } else { 0.0 };
-    let t59 = p[127] * p[332] * (1.0 - p[333]);
+    let t59 = p[128] * p[333] * (1.0 - p[334]);
     out[118] = if t59 != 0.0 { -2e19 } else { 0.0 };
-    let t60 = p[127] * p[334] * (1.0 - p[335]);
+    let t60 = p[128] * p[335] * (1.0 - p[336]);
     out[119] = if t60 != 0.0 { -2e19 } else { 0.0 };
-    let t61 = p[127] * p[336] * (1.0 - p[337]);
+    let t61 = p[128] * p[337] * (1.0 - p[338]);
     out[120] = if t61 != 0.0 { -2e19 } else { 0.0 };
-    let t62 = p[127] * p[338] * (1.0 - p[339]);
+    let t62 = p[128] * p[339] * (1.0 - p[340]);
     out[121] = if t62 != 0.0 { -2e19 } else { 0.0 };
-    let t63 = p[127] * p[340] * (1.0 - p[341]);
+    let t63 = p[128] * p[341] * (1.0 - p[342]);
     out[122] = if t63 != 0.0 { -2e19 } else { 0.0 };
-    let t64 = p[127] * p[342] * (1.0 - p[343]);
+    let t64 = p[128] * p[343] * (1.0 - p[344]);
     out[123] = if t64 != 0.0 { -2e19 } else { 0.0 };
-    let t65 = p[127] * p[344] * (1.0 - p[345]);
+    let t65 = p[128] * p[345] * (1.0 - p[346]);
     out[124] = if t65 != 0.0 { -2e19 } else { 0.0 };
-    let t66 = p[127] * p[346] * (1.0 - p[347]);
+    let t66 = p[128] * p[347] * (1.0 - p[348]);
     out[125] = if t66 != 0.0 { -2e19 } else { 0.0 };
-    let t67 = p[127] * p[348] * (1.0 - p[349]);
+    let t67 = p[128] * p[349] * (1.0 - p[350]);
     out[126] = if t67 != 0.0 { -2e19 } else { 0.0 };
-    let t68 = p[127] * p[362] * (1.0 - p[363]);
+    let t68 = p[128] * p[363] * (1.0 - p[364]);
     out[128] = if t68 != 0.0 { -2e19 } else { 0.0 };
-    let t69 = p[127] * p[364] * (1.0 - p[365]);
+    let t69 = p[128] * p[365] * (1.0 - p[366]);
     out[129] = if t69 != 0.0 { -2e19 } else { 0.0 };
-    let t70 = p[127] * p[366] * (1.0 - p[367]);
+    let t70 = p[128] * p[367] * (1.0 - p[368]);
     out[130] = if t70 != 0.0 { -2e19 } else { 0.0 };
-    let t71 = p[127] * p[368] * (1.0 - p[369]);
+    let t71 = p[128] * p[369] * (1.0 - p[370]);
     out[131] = if t71 != 0.0 { -2e19 } else { 0.0 };
-    let t72 = p[127] * p[370] * (1.0 - p[371]);
+    let t72 = p[128] * p[371] * (1.0 - p[372]);
     out[132] = if t72 != 0.0 { -2e19 } else { 0.0 };
-    let t73 = p[127] * p[372] * (1.0 - p[373]);
+    let t73 = p[128] * p[373] * (1.0 - p[374]);
     out[133] = if t73 != 0.0 { -2e19 } else { 0.0 };
-    let t74 = p[127] * p[374] * (1.0 - p[375]);
+    let t74 = p[128] * p[375] * (1.0 - p[376]);
     out[134] = if t74 != 0.0 { -2e19 } else { 0.0 };
-    let t75 = p[127] * p[376] * (1.0 - p[377]);
+    let t75 = p[128] * p[377] * (1.0 - p[378]);
     out[135] = if t75 != 0.0 { -2e19 } else { 0.0 };
-    let t76 = p[127] * p[378] * (1.0 - p[379]);
+    let t76 = p[128] * p[379] * (1.0 - p[380]);
     out[136] = if t76 != 0.0 { -2e19 } else { 0.0 };
-    let t77 = p[127] * p[380] * (1.0 - p[381]);
+    let t77 = p[128] * p[381] * (1.0 - p[382]);
     out[137] = if t77 != 0.0 { -2e19 } else { 0.0 };
-    let t78 = p[127] * p[382] * (1.0 - p[383]);
+    let t78 = p[128] * p[383] * (1.0 - p[384]);
     out[138] = if t78 != 0.0 { -2e19 } else { 0.0 };
-    let t79 = p[127] * p[384] * (1.0 - p[385]);
+    let t79 = p[128] * p[385] * (1.0 - p[386]);
     out[139] = if t79 != 0.0 { -2e19 } else { 0.0 };
-    let t80 = p[127] * p[386] * (1.0 - p[387]);
+    let t80 = p[128] * p[387] * (1.0 - p[388]);
     out[140] = if t80 != 0.0 { -2e19 } else { 0.0 };
-    let t81 = p[127] * p[400] * (1.0 - p[401]);
+    let t81 = p[128] * p[401] * (1.0 - p[402]);
     out[178] = if t81 != 0.0 { -2e19 } else { 0.0 };
-    let t82 = p[127] * p[402] * (1.0 - p[403]);
+    let t82 = p[128] * p[403] * (1.0 - p[404]);
     out[179] = if t82 != 0.0 { -2e19 } else { 0.0 };
-    let t83 = p[127] * p[404] * (1.0 - p[405]);
+    let t83 = p[128] * p[405] * (1.0 - p[406]);
     out[180] = if t83 != 0.0 { -2e19 } else { 0.0 };
-    let t84 = p[127] * p[406] * (1.0 - p[407]);
+    let t84 = p[128] * p[407] * (1.0 - p[408]);
     out[181] = if t84 != 0.0 { -2e19 } else { 0.0 };
-    let t85 = p[127] * p[408] * (1.0 - p[409]);
+    let t85 = p[128] * p[409] * (1.0 - p[410]);
     out[182] = if t85 != 0.0 { -2e19 } else { 0.0 };
-    let t86 = p[127] * p[410] * (1.0 - p[411]);
+    let t86 = p[128] * p[411] * (1.0 - p[412]);
     out[183] = if t86 != 0.0 { -2e19 } else { 0.0 };
-    let t87 = p[127] * p[412] * (1.0 - p[413]);
+    let t87 = p[128] * p[413] * (1.0 - p[414]);
     out[184] = if t87 != 0.0 { -2e19 } else { 0.0 };
-    let t88 = p[127] * p[414] * (1.0 - p[415]);
+    let t88 = p[128] * p[415] * (1.0 - p[416]);
     out[185] = if t88 != 0.0 { -2e19 } else { 0.0 };
-    let t89 = p[127] * p[416] * (1.0 - p[417]);
+    let t89 = p[128] * p[417] * (1.0 - p[418]);
     out[186] = if t89 != 0.0 { -2e19 } else { 0.0 };
-    let t90 = p[127] * p[418] * (1.0 - p[419]);
+    let t90 = p[128] * p[419] * (1.0 - p[420]);
     out[187] = if t90 != 0.0 { -2e19 } else { 0.0 };
-    let t91 = p[127] * p[420] * (1.0 - p[421]);
+    let t91 = p[128] * p[421] * (1.0 - p[422]);
     out[188] = if t91 != 0.0 { -2e19 } else { 0.0 };
-    let t92 = p[127] * p[422] * (1.0 - p[423]);
+    let t92 = p[128] * p[423] * (1.0 - p[424]);
     out[189] = if t92 != 0.0 { -2e19 } else { 0.0 };
-    let t93 = p[127] * p[424] * (1.0 - p[425]);
+    let t93 = p[128] * p[425] * (1.0 - p[426]);
     out[190] = if t93 != 0.0 { -2e19 } else { 0.0 };
-    let t94 = p[127] * p[438] * (1.0 - p[439]);
+    let t94 = p[128] * p[439] * (1.0 - p[440]);
     out[192] = if t94 != 0.0 { -2e19 } else { 0.0 };
-    let t95 = p[127] * p[440] * (1.0 - p[441]);
+    let t95 = p[128] * p[441] * (1.0 - p[442]);
     out[193] = if t95 != 0.0 { -2e19 } else { 0.0 };
-    let t96 = p[127] * p[442] * (1.0 - p[443]);
+    let t96 = p[128] * p[443] * (1.0 - p[444]);
     out[194] = if t96 != 0.0 { -2e19 } else { 0.0 };
-    let t97 = p[127] * p[444] * (1.0 - p[445]);
+    let t97 = p[128] * p[445] * (1.0 - p[446]);
     out[195] = if t97 != 0.0 { -2e19 } else { 0.0 };
-    let t98 = p[127] * p[446] * (1.0 - p[447]);
+    let t98 = p[128] * p[447] * (1.0 - p[448]);
     out[196] = if t98 != 0.0 { -2e19 } else { 0.0 };
-    let t99 = p[127] * p[448] * (1.0 - p[449]);
+    let t99 = p[128] * p[449] * (1.0 - p[450]);
     out[197] = if t99 != 0.0 { -2e19 } else { 0.0 };
-    let t100 = p[127] * p[450] * (1.0 - p[451]);
+    let t100 = p[128] * p[451] * (1.0 - p[452]);
     out[198] = if t100 != 0.0 { -2e19 } else { 0.0 };
-    let t101 = p[127] * p[452] * (1.0 - p[453]);
+    let t101 = p[128] * p[453] * (1.0 - p[454]);
     out[199] = if t101 != 0.0 { -2e19 } else { 0.0 };
-    let t102 = p[127] * p[454] * (1.0 - p[455]);
+    let t102 = p[128] * p[455] * (1.0 - p[456]);
     out[200] = if t102 != 0.0 { -2e19 } else { 0.0 };
-    let t103 = p[127] * p[456] * (1.0 - p[457]);
+    let t103 = p[128] * p[457] * (1.0 - p[458]);
     out[201] = if t103 != 0.0 { -2e19 } else { 0.0 };
-    let t104 = p[127] * p[458] * (1.0 - p[459]);
+    let t104 = p[128] * p[459] * (1.0 - p[460]);
     out[202] = if t104 != 0.0 { -2e19 } else { 0.0 };
-    let t105 = p[127] * p[460] * (1.0 - p[461]);
+    let t105 = p[128] * p[461] * (1.0 - p[462]);
     out[203] = if t105 != 0.0 { -2e19 } else { 0.0 };
-    let t106 = p[127] * p[462] * (1.0 - p[463]);
+    let t106 = p[128] * p[463] * (1.0 - p[464]);
     out[204] = if t106 != 0.0 { -2e19 } else { 0.0 };
-    let t107 = p[127] * p[476] * (1.0 - p[477]);
+    let t107 = p[128] * p[477] * (1.0 - p[478]);
     out[206] = if t107 != 0.0 { -2e19 } else { 0.0 };
-    let t108 = p[127] * p[478] * (1.0 - p[479]);
+    let t108 = p[128] * p[479] * (1.0 - p[480]);
     out[207] = if t108 != 0.0 { -2e19 } else { 0.0 };
-    let t109 = p[127] * p[480] * (1.0 - p[481]);
+    let t109 = p[128] * p[481] * (1.0 - p[482]);
     out[208] = if t109 != 0.0 { -2e19 } else { 0.0 };
-    let t110 = p[127] * p[482] * (1.0 - p[483]);
+    let t110 = p[128] * p[483] * (1.0 - p[484]);
     out[209] = if t110 != 0.0 { -2e19 } else { 0.0 };
-    let t111 = p[127] * p[484] * (1.0 - p[485]);
+    let t111 = p[128] * p[485] * (1.0 - p[486]);
     out[210] = if t111 != 0.0 { -2e19 } else { 0.0 };
-    let t112 = p[127] * p[486] * (1.0 - p[487]);
+    let t112 = p[128] * p[487] * (1.0 - p[488]);
     out[211] = if t112 != 0.0 { -2e19 } else { 0.0 };
-    let t113 = p[127] * p[488] * (1.0 - p[489]);
+    let t113 = p[128] * p[489] * (1.0 - p[490]);
     out[212] = if t113 != 0.0 { -2e19 } else { 0.0 };
-    let t114 = p[127] * p[490] * (1.0 - p[491]);
+    let t114 = p[128] * p[491] * (1.0 - p[492]);
     out[213] = if t114 != 0.0 { -2e19 } else { 0.0 };
-    let t115 = p[127] * p[492] * (1.0 - p[493]);
+    let t115 = p[128] * p[493] * (1.0 - p[494]);
     out[214] = if t115 != 0.0 { -2e19 } else { 0.0 };
-    let t116 = p[127] * p[494] * (1.0 - p[495]);
+    let t116 = p[128] * p[495] * (1.0 - p[496]);
     out[215] = if t116 != 0.0 { -2e19 } else { 0.0 };
-    let t117 = p[127] * p[496] * (1.0 - p[497]);
+    let t117 = p[128] * p[497] * (1.0 - p[498]);
     out[216] = if t117 != 0.0 { -2e19 } else { 0.0 };
-    let t118 = p[127] * p[498] * (1.0 - p[499]);
+    let t118 = p[128] * p[499] * (1.0 - p[500]);
     out[217] = if t118 != 0.0 { -2e19 } else { 0.0 };
-    let t119 = p[127] * p[500] * (1.0 - p[501]);
+    let t119 = p[128] * p[501] * (1.0 - p[502]);
     out[218] = if t119 != 0.0 { -2e19 } else { 0.0 };
-    let t120 = p[127] * p[514] * (1.0 - p[515]);
+    let t120 = p[128] * p[515] * (1.0 - p[516]);
     out[256] = if t120 != 0.0 { -2e19 } else { 0.0 };
-    let t121 = p[127] * p[516] * (1.0 - p[517]);
+    let t121 = p[128] * p[517] * (1.0 - p[518]);
     out[257] = if t121 != 0.0 { -2e19 } else { 0.0 };
-    let t122 = p[127] * p[518] * (1.0 - p[519]);
+    let t122 = p[128] * p[519] * (1.0 - p[520]);
     out[258] = if t122 != 0.0 { -2e19 } else { 0.0 };
-    let t123 = p[127] * p[520] * (1.0 - p[521]);
+    let t123 = p[128] * p[521] * (1.0 - p[522]);
     out[259] = if t123 != 0.0 { -2e19 } else { 0.0 };
-    let t124 = p[127] * p[522] * (1.0 - p[523]);
+    let t124 = p[128] * p[523] * (1.0 - p[524]);
     out[260] = if t124 != 0.0 { -2e19 } else { 0.0 };
-    let t125 = p[127] * p[524] * (1.0 - p[525]);
+    let t125 = p[128] * p[525] * (1.0 - p[526]);
     out[261] = if t125 != 0.0 { -2e19 } else { 0.0 };
-    let t126 = p[127] * p[526] * (1.0 - p[527]);
+    let t126 = p[128] * p[527] * (1.0 - p[528]);
     out[262] = if t126 != 0.0 { -2e19 } else { 0.0 };
-    let t127 = p[127] * p[528] * (1.0 - p[529]);
+    let t127 = p[128] * p[529] * (1.0 - p[530]);
     out[263] = if t127 != 0.0 { -2e19 } else { 0.0 };
 }
 /// Part 1 of [`bounds_eval`] (its statements 600..1200).
@@ -50293,379 +50797,379 @@ fn bounds_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 fn bounds_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
-    let t128 = p[127] * p[530] * (1.0 - p[531]);
+    let t128 = p[128] * p[531] * (1.0 - p[532]);
     out[264] = if t128 != 0.0 { -2e19 } else { 0.0 };
-    let t129 = p[127] * p[532] * (1.0 - p[533]);
+    let t129 = p[128] * p[533] * (1.0 - p[534]);
     out[265] = if t129 != 0.0 { -2e19 } else { 0.0 };
-    let t130 = p[127] * p[534] * (1.0 - p[535]);
+    let t130 = p[128] * p[535] * (1.0 - p[536]);
     out[266] = if t130 != 0.0 { -2e19 } else { 0.0 };
-    let t131 = p[127] * p[536] * (1.0 - p[537]);
+    let t131 = p[128] * p[537] * (1.0 - p[538]);
     out[267] = if t131 != 0.0 { -2e19 } else { 0.0 };
-    let t132 = p[127] * p[538] * (1.0 - p[539]);
+    let t132 = p[128] * p[539] * (1.0 - p[540]);
     out[268] = if t132 != 0.0 { -2e19 } else { 0.0 };
-    let t133 = p[127] * p[552] * (1.0 - p[553]);
+    let t133 = p[128] * p[553] * (1.0 - p[554]);
     out[270] = if t133 != 0.0 { -2e19 } else { 0.0 };
-    let t134 = p[127] * p[554] * (1.0 - p[555]);
+    let t134 = p[128] * p[555] * (1.0 - p[556]);
     out[271] = if t134 != 0.0 { -2e19 } else { 0.0 };
-    let t135 = p[127] * p[556] * (1.0 - p[557]);
+    let t135 = p[128] * p[557] * (1.0 - p[558]);
     out[272] = if t135 != 0.0 { -2e19 } else { 0.0 };
-    let t136 = p[127] * p[558] * (1.0 - p[559]);
+    let t136 = p[128] * p[559] * (1.0 - p[560]);
     out[273] = if t136 != 0.0 { -2e19 } else { 0.0 };
-    let t137 = p[127] * p[560] * (1.0 - p[561]);
+    let t137 = p[128] * p[561] * (1.0 - p[562]);
     out[274] = if t137 != 0.0 { -2e19 } else { 0.0 };
-    let t138 = p[127] * p[562] * (1.0 - p[563]);
+    let t138 = p[128] * p[563] * (1.0 - p[564]);
     out[275] = if t138 != 0.0 { -2e19 } else { 0.0 };
-    let t139 = p[127] * p[564] * (1.0 - p[565]);
+    let t139 = p[128] * p[565] * (1.0 - p[566]);
     out[276] = if t139 != 0.0 { -2e19 } else { 0.0 };
-    let t140 = p[127] * p[566] * (1.0 - p[567]);
+    let t140 = p[128] * p[567] * (1.0 - p[568]);
     out[277] = if t140 != 0.0 { -2e19 } else { 0.0 };
-    let t141 = p[127] * p[568] * (1.0 - p[569]);
+    let t141 = p[128] * p[569] * (1.0 - p[570]);
     out[278] = if t141 != 0.0 { -2e19 } else { 0.0 };
-    let t142 = p[127] * p[570] * (1.0 - p[571]);
+    let t142 = p[128] * p[571] * (1.0 - p[572]);
     out[279] = if t142 != 0.0 { -2e19 } else { 0.0 };
-    let t143 = p[127] * p[572] * (1.0 - p[573]);
+    let t143 = p[128] * p[573] * (1.0 - p[574]);
     out[280] = if t143 != 0.0 { -2e19 } else { 0.0 };
-    let t144 = p[127] * p[574] * (1.0 - p[575]);
+    let t144 = p[128] * p[575] * (1.0 - p[576]);
     out[281] = if t144 != 0.0 { -2e19 } else { 0.0 };
-    let t145 = p[127] * p[576] * (1.0 - p[577]);
+    let t145 = p[128] * p[577] * (1.0 - p[578]);
     out[282] = if t145 != 0.0 { -2e19 } else { 0.0 };
-    let t146 = p[127] * p[590] * (1.0 - p[591]);
+    let t146 = p[128] * p[591] * (1.0 - p[592]);
     out[284] = if t146 != 0.0 { -2e19 } else { 0.0 };
-    let t147 = p[127] * p[592] * (1.0 - p[593]);
+    let t147 = p[128] * p[593] * (1.0 - p[594]);
     out[285] = if t147 != 0.0 { -2e19 } else { 0.0 };
-    let t148 = p[127] * p[594] * (1.0 - p[595]);
+    let t148 = p[128] * p[595] * (1.0 - p[596]);
     out[286] = if t148 != 0.0 { -2e19 } else { 0.0 };
-    let t149 = p[127] * p[596] * (1.0 - p[597]);
+    let t149 = p[128] * p[597] * (1.0 - p[598]);
     out[287] = if t149 != 0.0 { -2e19 } else { 0.0 };
-    let t150 = p[127] * p[598] * (1.0 - p[599]);
+    let t150 = p[128] * p[599] * (1.0 - p[600]);
     out[288] = if t150 != 0.0 { -2e19 } else { 0.0 };
-    let t151 = p[127] * p[600] * (1.0 - p[601]);
+    let t151 = p[128] * p[601] * (1.0 - p[602]);
     out[289] = if t151 != 0.0 { -2e19 } else { 0.0 };
-    let t152 = p[127] * p[602] * (1.0 - p[603]);
+    let t152 = p[128] * p[603] * (1.0 - p[604]);
     out[290] = if t152 != 0.0 { -2e19 } else { 0.0 };
-    let t153 = p[127] * p[604] * (1.0 - p[605]);
+    let t153 = p[128] * p[605] * (1.0 - p[606]);
     out[291] = if t153 != 0.0 { -2e19 } else { 0.0 };
-    let t154 = p[127] * p[606] * (1.0 - p[607]);
+    let t154 = p[128] * p[607] * (1.0 - p[608]);
     out[292] = if t154 != 0.0 { -2e19 } else { 0.0 };
-    let t155 = p[127] * p[608] * (1.0 - p[609]);
+    let t155 = p[128] * p[609] * (1.0 - p[610]);
     out[293] = if t155 != 0.0 { -2e19 } else { 0.0 };
-    let t156 = p[127] * p[610] * (1.0 - p[611]);
+    let t156 = p[128] * p[611] * (1.0 - p[612]);
     out[294] = if t156 != 0.0 { -2e19 } else { 0.0 };
-    let t157 = p[127] * p[612] * (1.0 - p[613]);
+    let t157 = p[128] * p[613] * (1.0 - p[614]);
     out[295] = if t157 != 0.0 { -2e19 } else { 0.0 };
-    let t158 = p[127] * p[614] * (1.0 - p[615]);
+    let t158 = p[128] * p[615] * (1.0 - p[616]);
     out[296] = if t158 != 0.0 { -2e19 } else { 0.0 };
-    let t159 = p[127] * p[628] * (1.0 - p[629]);
+    let t159 = p[128] * p[629] * (1.0 - p[630]);
     out[334] = if t159 != 0.0 { -2e19 } else { 0.0 };
-    let t160 = p[127] * p[630] * (1.0 - p[631]);
+    let t160 = p[128] * p[631] * (1.0 - p[632]);
     out[335] = if t160 != 0.0 { -2e19 } else { 0.0 };
-    let t161 = p[127] * p[632] * (1.0 - p[633]);
+    let t161 = p[128] * p[633] * (1.0 - p[634]);
     out[336] = if t161 != 0.0 { -2e19 } else { 0.0 };
-    let t162 = p[127] * p[634] * (1.0 - p[635]);
+    let t162 = p[128] * p[635] * (1.0 - p[636]);
     out[337] = if t162 != 0.0 { -2e19 } else { 0.0 };
-    let t163 = p[127] * p[636] * (1.0 - p[637]);
+    let t163 = p[128] * p[637] * (1.0 - p[638]);
     out[338] = if t163 != 0.0 { -2e19 } else { 0.0 };
-    let t164 = p[127] * p[638] * (1.0 - p[639]);
+    let t164 = p[128] * p[639] * (1.0 - p[640]);
     out[339] = if t164 != 0.0 { -2e19 } else { 0.0 };
-    let t165 = p[127] * p[640] * (1.0 - p[641]);
+    let t165 = p[128] * p[641] * (1.0 - p[642]);
     out[340] = if t165 != 0.0 { -2e19 } else { 0.0 };
-    let t166 = p[127] * p[642] * (1.0 - p[643]);
+    let t166 = p[128] * p[643] * (1.0 - p[644]);
     out[341] = if t166 != 0.0 { -2e19 } else { 0.0 };
-    let t167 = p[127] * p[644] * (1.0 - p[645]);
+    let t167 = p[128] * p[645] * (1.0 - p[646]);
     out[342] = if t167 != 0.0 { -2e19 } else { 0.0 };
-    let t168 = p[127] * p[646] * (1.0 - p[647]);
+    let t168 = p[128] * p[647] * (1.0 - p[648]);
     out[343] = if t168 != 0.0 { -2e19 } else { 0.0 };
-    let t169 = p[127] * p[648] * (1.0 - p[649]);
+    let t169 = p[128] * p[649] * (1.0 - p[650]);
     out[344] = if t169 != 0.0 { -2e19 } else { 0.0 };
-    let t170 = p[127] * p[650] * (1.0 - p[651]);
+    let t170 = p[128] * p[651] * (1.0 - p[652]);
     out[345] = if t170 != 0.0 { -2e19 } else { 0.0 };
-    let t171 = p[127] * p[652] * (1.0 - p[653]);
+    let t171 = p[128] * p[653] * (1.0 - p[654]);
     out[346] = if t171 != 0.0 { -2e19 } else { 0.0 };
-    let t172 = p[127] * p[666] * (1.0 - p[667]);
+    let t172 = p[128] * p[667] * (1.0 - p[668]);
     out[348] = if t172 != 0.0 { -2e19 } else { 0.0 };
-    let t173 = p[127] * p[668] * (1.0 - p[669]);
+    let t173 = p[128] * p[669] * (1.0 - p[670]);
     out[349] = if t173 != 0.0 { -2e19 } else { 0.0 };
-    let t174 = p[127] * p[670] * (1.0 - p[671]);
+    let t174 = p[128] * p[671] * (1.0 - p[672]);
     out[350] = if t174 != 0.0 { -2e19 } else { 0.0 };
-    let t175 = p[127] * p[672] * (1.0 - p[673]);
+    let t175 = p[128] * p[673] * (1.0 - p[674]);
     out[351] = if t175 != 0.0 { -2e19 } else { 0.0 };
-    let t176 = p[127] * p[674] * (1.0 - p[675]);
+    let t176 = p[128] * p[675] * (1.0 - p[676]);
     out[352] = if t176 != 0.0 { -2e19 } else { 0.0 };
-    let t177 = p[127] * p[676] * (1.0 - p[677]);
+    let t177 = p[128] * p[677] * (1.0 - p[678]);
     out[353] = if t177 != 0.0 { -2e19 } else { 0.0 };
-    let t178 = p[127] * p[678] * (1.0 - p[679]);
+    let t178 = p[128] * p[679] * (1.0 - p[680]);
     out[354] = if t178 != 0.0 { -2e19 } else { 0.0 };
-    let t179 = p[127] * p[680] * (1.0 - p[681]);
+    let t179 = p[128] * p[681] * (1.0 - p[682]);
     out[355] = if t179 != 0.0 { -2e19 } else { 0.0 };
-    let t180 = p[127] * p[682] * (1.0 - p[683]);
+    let t180 = p[128] * p[683] * (1.0 - p[684]);
     out[356] = if t180 != 0.0 { -2e19 } else { 0.0 };
-    let t181 = p[127] * p[684] * (1.0 - p[685]);
+    let t181 = p[128] * p[685] * (1.0 - p[686]);
     out[357] = if t181 != 0.0 { -2e19 } else { 0.0 };
-    let t182 = p[127] * p[686] * (1.0 - p[687]);
+    let t182 = p[128] * p[687] * (1.0 - p[688]);
     out[358] = if t182 != 0.0 { -2e19 } else { 0.0 };
-    let t183 = p[127] * p[688] * (1.0 - p[689]);
+    let t183 = p[128] * p[689] * (1.0 - p[690]);
     out[359] = if t183 != 0.0 { -2e19 } else { 0.0 };
-    let t184 = p[127] * p[690] * (1.0 - p[691]);
+    let t184 = p[128] * p[691] * (1.0 - p[692]);
     out[360] = if t184 != 0.0 { -2e19 } else { 0.0 };
-    let t185 = p[127] * p[704] * (1.0 - p[705]);
+    let t185 = p[128] * p[705] * (1.0 - p[706]);
     out[362] = if t185 != 0.0 { -2e19 } else { 0.0 };
-    let t186 = p[127] * p[706] * (1.0 - p[707]);
+    let t186 = p[128] * p[707] * (1.0 - p[708]);
     out[363] = if t186 != 0.0 { -2e19 } else { 0.0 };
-    let t187 = p[127] * p[708] * (1.0 - p[709]);
+    let t187 = p[128] * p[709] * (1.0 - p[710]);
     out[364] = if t187 != 0.0 { -2e19 } else { 0.0 };
-    let t188 = p[127] * p[710] * (1.0 - p[711]);
+    let t188 = p[128] * p[711] * (1.0 - p[712]);
     out[365] = if t188 != 0.0 { -2e19 } else { 0.0 };
-    let t189 = p[127] * p[712] * (1.0 - p[713]);
+    let t189 = p[128] * p[713] * (1.0 - p[714]);
     out[366] = if t189 != 0.0 { -2e19 } else { 0.0 };
-    let t190 = p[127] * p[714] * (1.0 - p[715]);
+    let t190 = p[128] * p[715] * (1.0 - p[716]);
     out[367] = if t190 != 0.0 { -2e19 } else { 0.0 };
-    let t191 = p[127] * p[716] * (1.0 - p[717]);
+    let t191 = p[128] * p[717] * (1.0 - p[718]);
     out[368] = if t191 != 0.0 { -2e19 } else { 0.0 };
-    let t192 = p[127] * p[718] * (1.0 - p[719]);
+    let t192 = p[128] * p[719] * (1.0 - p[720]);
     out[369] = if t192 != 0.0 { -2e19 } else { 0.0 };
-    let t193 = p[127] * p[720] * (1.0 - p[721]);
+    let t193 = p[128] * p[721] * (1.0 - p[722]);
     out[370] = if t193 != 0.0 { -2e19 } else { 0.0 };
-    let t194 = p[127] * p[722] * (1.0 - p[723]);
+    let t194 = p[128] * p[723] * (1.0 - p[724]);
     out[371] = if t194 != 0.0 { -2e19 } else { 0.0 };
-    let t195 = p[127] * p[724] * (1.0 - p[725]);
+    let t195 = p[128] * p[725] * (1.0 - p[726]);
     out[372] = if t195 != 0.0 { -2e19 } else { 0.0 };
-    let t196 = p[127] * p[726] * (1.0 - p[727]);
+    let t196 = p[128] * p[727] * (1.0 - p[728]);
     out[373] = if t196 != 0.0 { -2e19 } else { 0.0 };
-    let t197 = p[127] * p[728] * (1.0 - p[729]);
+    let t197 = p[128] * p[729] * (1.0 - p[730]);
     out[374] = if t197 != 0.0 { -2e19 } else { 0.0 };
-    let t198 = p[127] * p[742] * (1.0 - p[743]);
+    let t198 = p[128] * p[743] * (1.0 - p[744]);
     out[412] = if t198 != 0.0 { -2e19 } else { 0.0 };
-    let t199 = p[127] * p[744] * (1.0 - p[745]);
+    let t199 = p[128] * p[745] * (1.0 - p[746]);
     out[413] = if t199 != 0.0 { -2e19 } else { 0.0 };
-    let t200 = p[127] * p[746] * (1.0 - p[747]);
+    let t200 = p[128] * p[747] * (1.0 - p[748]);
     out[414] = if t200 != 0.0 { -2e19 } else { 0.0 };
-    let t201 = p[127] * p[748] * (1.0 - p[749]);
+    let t201 = p[128] * p[749] * (1.0 - p[750]);
     out[415] = if t201 != 0.0 { -2e19 } else { 0.0 };
-    let t202 = p[127] * p[750] * (1.0 - p[751]);
+    let t202 = p[128] * p[751] * (1.0 - p[752]);
     out[416] = if t202 != 0.0 { -2e19 } else { 0.0 };
-    let t203 = p[127] * p[752] * (1.0 - p[753]);
+    let t203 = p[128] * p[753] * (1.0 - p[754]);
     out[417] = if t203 != 0.0 { -2e19 } else { 0.0 };
-    let t204 = p[127] * p[754] * (1.0 - p[755]);
+    let t204 = p[128] * p[755] * (1.0 - p[756]);
     out[418] = if t204 != 0.0 { -2e19 } else { 0.0 };
-    let t205 = p[127] * p[756] * (1.0 - p[757]);
+    let t205 = p[128] * p[757] * (1.0 - p[758]);
     out[419] = if t205 != 0.0 { -2e19 } else { 0.0 };
-    let t206 = p[127] * p[758] * (1.0 - p[759]);
+    let t206 = p[128] * p[759] * (1.0 - p[760]);
     out[420] = if t206 != 0.0 { -2e19 } else { 0.0 };
-    let t207 = p[127] * p[760] * (1.0 - p[761]);
+    let t207 = p[128] * p[761] * (1.0 - p[762]);
     out[421] = if t207 != 0.0 { -2e19 } else { 0.0 };
-    let t208 = p[127] * p[762] * (1.0 - p[763]);
+    let t208 = p[128] * p[763] * (1.0 - p[764]);
     out[422] = if t208 != 0.0 { -2e19 } else { 0.0 };
-    let t209 = p[127] * p[764] * (1.0 - p[765]);
+    let t209 = p[128] * p[765] * (1.0 - p[766]);
     out[423] = if t209 != 0.0 { -2e19 } else { 0.0 };
-    let t210 = p[127] * p[766] * (1.0 - p[767]);
+    let t210 = p[128] * p[767] * (1.0 - p[768]);
     out[424] = if t210 != 0.0 { -2e19 } else { 0.0 };
-    let t211 = p[127] * p[780] * (1.0 - p[781]);
+    let t211 = p[128] * p[781] * (1.0 - p[782]);
     out[426] = if t211 != 0.0 { -2e19 } else { 0.0 };
-    let t212 = p[127] * p[782] * (1.0 - p[783]);
+    let t212 = p[128] * p[783] * (1.0 - p[784]);
     out[427] = if t212 != 0.0 { -2e19 } else { 0.0 };
-    let t213 = p[127] * p[784] * (1.0 - p[785]);
+    let t213 = p[128] * p[785] * (1.0 - p[786]);
     out[428] = if t213 != 0.0 { -2e19 } else { 0.0 };
-    let t214 = p[127] * p[786] * (1.0 - p[787]);
+    let t214 = p[128] * p[787] * (1.0 - p[788]);
     out[429] = if t214 != 0.0 { -2e19 } else { 0.0 };
-    let t215 = p[127] * p[788] * (1.0 - p[789]);
+    let t215 = p[128] * p[789] * (1.0 - p[790]);
     out[430] = if t215 != 0.0 { -2e19 } else { 0.0 };
-    let t216 = p[127] * p[790] * (1.0 - p[791]);
+    let t216 = p[128] * p[791] * (1.0 - p[792]);
     out[431] = if t216 != 0.0 { -2e19 } else { 0.0 };
-    let t217 = p[127] * p[792] * (1.0 - p[793]);
+    let t217 = p[128] * p[793] * (1.0 - p[794]);
     out[432] = if t217 != 0.0 { -2e19 } else { 0.0 };
-    let t218 = p[127] * p[794] * (1.0 - p[795]);
+    let t218 = p[128] * p[795] * (1.0 - p[796]);
     out[433] = if t218 != 0.0 { -2e19 } else { 0.0 };
-    let t219 = p[127] * p[796] * (1.0 - p[797]);
+    let t219 = p[128] * p[797] * (1.0 - p[798]);
     out[434] = if t219 != 0.0 { -2e19 } else { 0.0 };
-    let t220 = p[127] * p[798] * (1.0 - p[799]);
+    let t220 = p[128] * p[799] * (1.0 - p[800]);
     out[435] = if t220 != 0.0 { -2e19 } else { 0.0 };
-    let t221 = p[127] * p[800] * (1.0 - p[801]);
+    let t221 = p[128] * p[801] * (1.0 - p[802]);
     out[436] = if t221 != 0.0 { -2e19 } else { 0.0 };
-    let t222 = p[127] * p[802] * (1.0 - p[803]);
+    let t222 = p[128] * p[803] * (1.0 - p[804]);
     out[437] = if t222 != 0.0 { -2e19 } else { 0.0 };
-    let t223 = p[127] * p[804] * (1.0 - p[805]);
+    let t223 = p[128] * p[805] * (1.0 - p[806]);
     out[438] = if t223 != 0.0 { -2e19 } else { 0.0 };
-    let t224 = p[127] * p[818] * (1.0 - p[819]);
+    let t224 = p[128] * p[819] * (1.0 - p[820]);
     out[440] = if t224 != 0.0 { -2e19 } else { 0.0 };
-    let t225 = p[127] * p[820] * (1.0 - p[821]);
+    let t225 = p[128] * p[821] * (1.0 - p[822]);
     out[441] = if t225 != 0.0 { -2e19 } else { 0.0 };
-    let t226 = p[127] * p[822] * (1.0 - p[823]);
+    let t226 = p[128] * p[823] * (1.0 - p[824]);
     out[442] = if t226 != 0.0 { -2e19 } else { 0.0 };
-    let t227 = p[127] * p[824] * (1.0 - p[825]);
+    let t227 = p[128] * p[825] * (1.0 - p[826]);
     out[443] = if t227 != 0.0 { -2e19 } else { 0.0 };
-    let t228 = p[127] * p[826] * (1.0 - p[827]);
+    let t228 = p[128] * p[827] * (1.0 - p[828]);
     out[444] = if t228 != 0.0 { -2e19 } else { 0.0 };
-    let t229 = p[127] * p[828] * (1.0 - p[829]);
+    let t229 = p[128] * p[829] * (1.0 - p[830]);
     out[445] = if t229 != 0.0 { -2e19 } else { 0.0 };
-    let t230 = p[127] * p[830] * (1.0 - p[831]);
+    let t230 = p[128] * p[831] * (1.0 - p[832]);
     out[446] = if t230 != 0.0 { -2e19 } else { 0.0 };
-    let t231 = p[127] * p[832] * (1.0 - p[833]);
+    let t231 = p[128] * p[833] * (1.0 - p[834]);
     out[447] = if t231 != 0.0 { -2e19 } else { 0.0 };
-    let t232 = p[127] * p[834] * (1.0 - p[835]);
+    let t232 = p[128] * p[835] * (1.0 - p[836]);
     out[448] = if t232 != 0.0 { -2e19 } else { 0.0 };
-    let t233 = p[127] * p[836] * (1.0 - p[837]);
+    let t233 = p[128] * p[837] * (1.0 - p[838]);
     out[449] = if t233 != 0.0 { -2e19 } else { 0.0 };
-    let t234 = p[127] * p[838] * (1.0 - p[839]);
+    let t234 = p[128] * p[839] * (1.0 - p[840]);
     out[450] = if t234 != 0.0 { -2e19 } else { 0.0 };
-    let t235 = p[127] * p[840] * (1.0 - p[841]);
+    let t235 = p[128] * p[841] * (1.0 - p[842]);
     out[451] = if t235 != 0.0 { -2e19 } else { 0.0 };
-    let t236 = p[127] * p[842] * (1.0 - p[843]);
+    let t236 = p[128] * p[843] * (1.0 - p[844]);
     out[452] = if t236 != 0.0 { -2e19 } else { 0.0 };
-    let t237 = p[127] * p[856] * (1.0 - p[857]);
+    let t237 = p[128] * p[857] * (1.0 - p[858]);
     out[490] = if t237 != 0.0 { -2e19 } else { 0.0 };
-    let t238 = p[127] * p[858] * (1.0 - p[859]);
+    let t238 = p[128] * p[859] * (1.0 - p[860]);
     out[491] = if t238 != 0.0 { -2e19 } else { 0.0 };
-    let t239 = p[127] * p[860] * (1.0 - p[861]);
+    let t239 = p[128] * p[861] * (1.0 - p[862]);
     out[492] = if t239 != 0.0 { -2e19 } else { 0.0 };
-    let t240 = p[127] * p[862] * (1.0 - p[863]);
+    let t240 = p[128] * p[863] * (1.0 - p[864]);
     out[493] = if t240 != 0.0 { -2e19 } else { 0.0 };
-    let t241 = p[127] * p[864] * (1.0 - p[865]);
+    let t241 = p[128] * p[865] * (1.0 - p[866]);
     out[494] = if t241 != 0.0 { -2e19 } else { 0.0 };
-    let t242 = p[127] * p[866] * (1.0 - p[867]);
+    let t242 = p[128] * p[867] * (1.0 - p[868]);
     out[495] = if t242 != 0.0 { -2e19 } else { 0.0 };
-    let t243 = p[127] * p[868] * (1.0 - p[869]);
+    let t243 = p[128] * p[869] * (1.0 - p[870]);
     out[496] = if t243 != 0.0 { -2e19 } else { 0.0 };
-    let t244 = p[127] * p[870] * (1.0 - p[871]);
+    let t244 = p[128] * p[871] * (1.0 - p[872]);
     out[497] = if t244 != 0.0 { -2e19 } else { 0.0 };
-    let t245 = p[127] * p[872] * (1.0 - p[873]);
+    let t245 = p[128] * p[873] * (1.0 - p[874]);
     out[498] = if t245 != 0.0 { -2e19 } else { 0.0 };
-    let t246 = p[127] * p[874] * (1.0 - p[875]);
+    let t246 = p[128] * p[875] * (1.0 - p[876]);
     out[499] = if t246 != 0.0 { -2e19 } else { 0.0 };
-    let t247 = p[127] * p[876] * (1.0 - p[877]);
+    let t247 = p[128] * p[877] * (1.0 - p[878]);
     out[500] = if t247 != 0.0 { -2e19 } else { 0.0 };
-    let t248 = p[127] * p[878] * (1.0 - p[879]);
+    let t248 = p[128] * p[879] * (1.0 - p[880]);
     out[501] = if t248 != 0.0 { -2e19 } else { 0.0 };
-    let t249 = p[127] * p[880] * (1.0 - p[881]);
+    let t249 = p[128] * p[881] * (1.0 - p[882]);
     out[502] = if t249 != 0.0 { -2e19 } else { 0.0 };
-    let t250 = p[127] * p[894] * (1.0 - p[895]);
+    let t250 = p[128] * p[895] * (1.0 - p[896]);
     out[504] = if t250 != 0.0 { -2e19 } else { 0.0 };
-    let t251 = p[127] * p[896] * (1.0 - p[897]);
+    let t251 = p[128] * p[897] * (1.0 - p[898]);
     out[505] = if t251 != 0.0 { -2e19 } else { 0.0 };
-    let t252 = p[127] * p[898] * (1.0 - p[899]);
+    let t252 = p[128] * p[899] * (1.0 - p[900]);
     out[506] = if t252 != 0.0 { -2e19 } else { 0.0 };
-    let t253 = p[127] * p[900] * (1.0 - p[901]);
+    let t253 = p[128] * p[901] * (1.0 - p[902]);
     out[507] = if t253 != 0.0 { -2e19 } else { 0.0 };
-    let t254 = p[127] * p[902] * (1.0 - p[903]);
+    let t254 = p[128] * p[903] * (1.0 - p[904]);
     out[508] = if t254 != 0.0 { -2e19 } else { 0.0 };
-    let t255 = p[127] * p[904] * (1.0 - p[905]);
+    let t255 = p[128] * p[905] * (1.0 - p[906]);
     out[509] = if t255 != 0.0 { -2e19 } else { 0.0 };
-    let t256 = p[127] * p[906] * (1.0 - p[907]);
+    let t256 = p[128] * p[907] * (1.0 - p[908]);
     out[510] = if t256 != 0.0 { -2e19 } else { 0.0 };
-    let t257 = p[127] * p[908] * (1.0 - p[909]);
+    let t257 = p[128] * p[909] * (1.0 - p[910]);
     out[511] = if t257 != 0.0 { -2e19 } else { 0.0 };
-    let t258 = p[127] * p[910] * (1.0 - p[911]);
+    let t258 = p[128] * p[911] * (1.0 - p[912]);
     out[512] = if t258 != 0.0 { -2e19 } else { 0.0 };
-    let t259 = p[127] * p[912] * (1.0 - p[913]);
+    let t259 = p[128] * p[913] * (1.0 - p[914]);
     out[513] = if t259 != 0.0 { -2e19 } else { 0.0 };
-    let t260 = p[127] * p[914] * (1.0 - p[915]);
+    let t260 = p[128] * p[915] * (1.0 - p[916]);
     out[514] = if t260 != 0.0 { -2e19 } else { 0.0 };
-    let t261 = p[127] * p[916] * (1.0 - p[917]);
+    let t261 = p[128] * p[917] * (1.0 - p[918]);
     out[515] = if t261 != 0.0 { -2e19 } else { 0.0 };
-    let t262 = p[127] * p[918] * (1.0 - p[919]);
+    let t262 = p[128] * p[919] * (1.0 - p[920]);
     out[516] = if t262 != 0.0 { -2e19 } else { 0.0 };
-    let t263 = p[127] * p[932] * (1.0 - p[933]);
+    let t263 = p[128] * p[933] * (1.0 - p[934]);
     out[518] = if t263 != 0.0 { -2e19 } else { 0.0 };
-    let t264 = p[127] * p[934] * (1.0 - p[935]);
+    let t264 = p[128] * p[935] * (1.0 - p[936]);
     out[519] = if t264 != 0.0 { -2e19 } else { 0.0 };
-    let t265 = p[127] * p[936] * (1.0 - p[937]);
+    let t265 = p[128] * p[937] * (1.0 - p[938]);
     out[520] = if t265 != 0.0 { -2e19 } else { 0.0 };
-    let t266 = p[127] * p[938] * (1.0 - p[939]);
+    let t266 = p[128] * p[939] * (1.0 - p[940]);
     out[521] = if t266 != 0.0 { -2e19 } else { 0.0 };
-    let t267 = p[127] * p[940] * (1.0 - p[941]);
+    let t267 = p[128] * p[941] * (1.0 - p[942]);
     out[522] = if t267 != 0.0 { -2e19 } else { 0.0 };
-    let t268 = p[127] * p[942] * (1.0 - p[943]);
+    let t268 = p[128] * p[943] * (1.0 - p[944]);
     out[523] = if t268 != 0.0 { -2e19 } else { 0.0 };
-    let t269 = p[127] * p[944] * (1.0 - p[945]);
+    let t269 = p[128] * p[945] * (1.0 - p[946]);
     out[524] = if t269 != 0.0 { -2e19 } else { 0.0 };
-    let t270 = p[127] * p[946] * (1.0 - p[947]);
+    let t270 = p[128] * p[947] * (1.0 - p[948]);
     out[525] = if t270 != 0.0 { -2e19 } else { 0.0 };
-    let t271 = p[127] * p[948] * (1.0 - p[949]);
+    let t271 = p[128] * p[949] * (1.0 - p[950]);
     out[526] = if t271 != 0.0 { -2e19 } else { 0.0 };
-    let t272 = p[127] * p[950] * (1.0 - p[951]);
+    let t272 = p[128] * p[951] * (1.0 - p[952]);
     out[527] = if t272 != 0.0 { -2e19 } else { 0.0 };
-    let t273 = p[127] * p[952] * (1.0 - p[953]);
+    let t273 = p[128] * p[953] * (1.0 - p[954]);
     out[528] = if t273 != 0.0 { -2e19 } else { 0.0 };
-    let t274 = p[127] * p[954] * (1.0 - p[955]);
+    let t274 = p[128] * p[955] * (1.0 - p[956]);
     out[529] = if t274 != 0.0 { -2e19 } else { 0.0 };
-    let t275 = p[127] * p[956] * (1.0 - p[957]);
+    let t275 = p[128] * p[957] * (1.0 - p[958]);
     out[530] = if t275 != 0.0 { -2e19 } else { 0.0 };
-    let t276 = p[127] * p[970] * (1.0 - p[971]);
+    let t276 = p[128] * p[971] * (1.0 - p[972]);
     out[568] = if t276 != 0.0 { -2e19 } else { 0.0 };
-    let t277 = p[127] * p[972] * (1.0 - p[973]);
+    let t277 = p[128] * p[973] * (1.0 - p[974]);
     out[569] = if t277 != 0.0 { -2e19 } else { 0.0 };
-    let t278 = p[127] * p[974] * (1.0 - p[975]);
+    let t278 = p[128] * p[975] * (1.0 - p[976]);
     out[570] = if t278 != 0.0 { -2e19 } else { 0.0 };
-    let t279 = p[127] * p[976] * (1.0 - p[977]);
+    let t279 = p[128] * p[977] * (1.0 - p[978]);
     out[571] = if t279 != 0.0 { -2e19 } else { 0.0 };
-    let t280 = p[127] * p[978] * (1.0 - p[979]);
+    let t280 = p[128] * p[979] * (1.0 - p[980]);
     out[572] = if t280 != 0.0 { -2e19 } else { 0.0 };
-    let t281 = p[127] * p[980] * (1.0 - p[981]);
+    let t281 = p[128] * p[981] * (1.0 - p[982]);
     out[573] = if t281 != 0.0 { -2e19 } else { 0.0 };
-    let t282 = p[127] * p[982] * (1.0 - p[983]);
+    let t282 = p[128] * p[983] * (1.0 - p[984]);
     out[574] = if t282 != 0.0 { -2e19 } else { 0.0 };
-    let t283 = p[127] * p[984] * (1.0 - p[985]);
+    let t283 = p[128] * p[985] * (1.0 - p[986]);
     out[575] = if t283 != 0.0 { -2e19 } else { 0.0 };
-    let t284 = p[127] * p[986] * (1.0 - p[987]);
+    let t284 = p[128] * p[987] * (1.0 - p[988]);
     out[576] = if t284 != 0.0 { -2e19 } else { 0.0 };
-    let t285 = p[127] * p[988] * (1.0 - p[989]);
+    let t285 = p[128] * p[989] * (1.0 - p[990]);
     out[577] = if t285 != 0.0 { -2e19 } else { 0.0 };
-    let t286 = p[127] * p[990] * (1.0 - p[991]);
+    let t286 = p[128] * p[991] * (1.0 - p[992]);
     out[578] = if t286 != 0.0 { -2e19 } else { 0.0 };
-    let t287 = p[127] * p[992] * (1.0 - p[993]);
+    let t287 = p[128] * p[993] * (1.0 - p[994]);
     out[579] = if t287 != 0.0 { -2e19 } else { 0.0 };
-    let t288 = p[127] * p[994] * (1.0 - p[995]);
+    let t288 = p[128] * p[995] * (1.0 - p[996]);
     out[580] = if t288 != 0.0 { -2e19 } else { 0.0 };
-    let t289 = p[127] * p[1008] * (1.0 - p[1009]);
+    let t289 = p[128] * p[1009] * (1.0 - p[1010]);
     out[582] = if t289 != 0.0 { -2e19 } else { 0.0 };
-    let t290 = p[127] * p[1010] * (1.0 - p[1011]);
+    let t290 = p[128] * p[1011] * (1.0 - p[1012]);
     out[583] = if t290 != 0.0 { -2e19 } else { 0.0 };
-    let t291 = p[127] * p[1012] * (1.0 - p[1013]);
+    let t291 = p[128] * p[1013] * (1.0 - p[1014]);
     out[584] = if t291 != 0.0 { -2e19 } else { 0.0 };
-    let t292 = p[127] * p[1014] * (1.0 - p[1015]);
+    let t292 = p[128] * p[1015] * (1.0 - p[1016]);
     out[585] = if t292 != 0.0 { -2e19 } else { 0.0 };
-    let t293 = p[127] * p[1016] * (1.0 - p[1017]);
+    let t293 = p[128] * p[1017] * (1.0 - p[1018]);
     out[586] = if t293 != 0.0 { -2e19 } else { 0.0 };
-    let t294 = p[127] * p[1018] * (1.0 - p[1019]);
+    let t294 = p[128] * p[1019] * (1.0 - p[1020]);
     out[587] = if t294 != 0.0 { -2e19 } else { 0.0 };
-    let t295 = p[127] * p[1020] * (1.0 - p[1021]);
+    let t295 = p[128] * p[1021] * (1.0 - p[1022]);
     out[588] = if t295 != 0.0 { -2e19 } else { 0.0 };
-    let t296 = p[127] * p[1022] * (1.0 - p[1023]);
+    let t296 = p[128] * p[1023] * (1.0 - p[1024]);
     out[589] = if t296 != 0.0 { -2e19 } else { 0.0 };
-    let t297 = p[127] * p[1024] * (1.0 - p[1025]);
+    let t297 = p[128] * p[1025] * (1.0 - p[1026]);
     out[590] = if t297 != 0.0 { -2e19 } else { 0.0 };
-    let t298 = p[127] * p[1026] * (1.0 - p[1027]);
+    let t298 = p[128] * p[1027] * (1.0 - p[1028]);
     out[591] = if t298 != 0.0 { -2e19 } else { 0.0 };
-    let t299 = p[127] * p[1028] * (1.0 - p[1029]);
+    let t299 = p[128] * p[1029] * (1.0 - p[1030]);
     out[592] = if t299 != 0.0 { -2e19 } else { 0.0 };
-    let t300 = p[127] * p[1030] * (1.0 - p[1031]);
+    let t300 = p[128] * p[1031] * (1.0 - p[1032]);
     out[593] = if t300 != 0.0 { -2e19 } else { 0.0 };
-    let t301 = p[127] * p[1032] * (1.0 - p[1033]);
+    let t301 = p[128] * p[1033] * (1.0 - p[1034]);
     out[594] = if t301 != 0.0 { -2e19 } else { 0.0 };
-    let t302 = p[127] * p[1046] * (1.0 - p[1047]);
+    let t302 = p[128] * p[1047] * (1.0 - p[1048]);
     out[596] = if t302 != 0.0 { -2e19 } else { 0.0 };
-    let t303 = p[127] * p[1048] * (1.0 - p[1049]);
+    let t303 = p[128] * p[1049] * (1.0 - p[1050]);
     out[597] = if t303 != 0.0 { -2e19 } else { 0.0 };
-    let t304 = p[127] * p[1050] * (1.0 - p[1051]);
+    let t304 = p[128] * p[1051] * (1.0 - p[1052]);
     out[598] = if t304 != 0.0 { -2e19 } else { 0.0 };
-    let t305 = p[127] * p[1052] * (1.0 - p[1053]);
+    let t305 = p[128] * p[1053] * (1.0 - p[1054]);
     out[599] = if t305 != 0.0 { -2e19 } else { 0.0 };
-    let t306 = p[127] * p[1054] * (1.0 - p[1055]);
+    let t306 = p[128] * p[1055] * (1.0 - p[1056]);
     out[600] = if t306 != 0.0 { -2e19 } else { 0.0 };
-    let t307 = p[127] * p[1056] * (1.0 - p[1057]);
+    let t307 = p[128] * p[1057] * (1.0 - p[1058]);
     out[601] = if t307 != 0.0 { -2e19 } else { 0.0 };
-    let t308 = p[127] * p[1058] * (1.0 - p[1059]);
+    let t308 = p[128] * p[1059] * (1.0 - p[1060]);
     out[602] = if t308 != 0.0 { -2e19 } else { 0.0 };
-    let t309 = p[127] * p[1060] * (1.0 - p[1061]);
+    let t309 = p[128] * p[1061] * (1.0 - p[1062]);
     out[603] = if t309 != 0.0 { -2e19 } else { 0.0 };
-    let t310 = p[127] * p[1062] * (1.0 - p[1063]);
+    let t310 = p[128] * p[1063] * (1.0 - p[1064]);
     out[604] = if t310 != 0.0 { -2e19 } else { 0.0 };
-    let t311 = p[127] * p[1064] * (1.0 - p[1065]);
+    let t311 = p[128] * p[1065] * (1.0 - p[1066]);
     out[605] = if t311 != 0.0 { -2e19 } else { 0.0 };
-    let t312 = p[127] * p[1066] * (1.0 - p[1067]);
+    let t312 = p[128] * p[1067] * (1.0 - p[1068]);
     out[606] = if t312 != 0.0 { -2e19 } else { 0.0 };
-    let t313 = p[127] * p[1068] * (1.0 - p[1069]);
+    let t313 = p[128] * p[1069] * (1.0 - p[1070]);
     out[607] = if t313 != 0.0 { -2e19 } else { 0.0 };
-    let t314 = p[127] * p[1070] * (1.0 - p[1071]);
+    let t314 = p[128] * p[1071] * (1.0 - p[1072]);
     out[608] = if t314 != 0.0 { -2e19 } else { 0.0 };
     out[643] = 2e19;
     out[644] = 2e19;
@@ -51319,2941 +51823,3048 @@ fn bounds(p: &[f64], xl: &mut [f64], xu: &mut [f64]) {
 pub static VAR_MAP_0: [u32; 19usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18,
 ];
-pub static PAR_MAP_0: [u32; 128usize] = [
+pub static PAR_MAP_0: [u32; 129usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 126, 127,
+    123, 124, 125, 126, 127, 128,
 ];
-pub static VAR_MAP_1: [u32; 37usize] = [
-    0, 1, 2, 3, 4, 5, 6, 19, 20, 78, 79, 80, 81, 82, 83, 84, 85, 86, 89, 90, 93, 94, 63,
-    64, 65, 66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77,
+pub static VAR_MAP_1: [u32; 43usize] = [
+    0, 1, 2, 3, 4, 5, 6, 19, 20, 78, 79, 80, 81, 82, 83, 84, 85, 86, 87, 88, 89, 90, 91,
+    92, 93, 94, 95, 96, 63, 64, 65, 66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77,
 ];
-pub static PAR_MAP_1: [u32; 132usize] = [
+pub static PAR_MAP_1: [u32; 133usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 126, 127, 128, 129, 130, 131,
+    123, 124, 125, 126, 127, 128, 129, 130, 131, 132,
 ];
 pub static VAR_MAP_2: [u32; 37usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 85, 86, 87, 88, 21, 22, 23, 24, 25, 26, 27, 28, 29,
     30, 31, 32, 33, 34, 11, 12, 13, 14, 15, 16, 17, 18,
 ];
-pub static PAR_MAP_2: [u32; 166usize] = [
+pub static PAR_MAP_2: [u32; 167usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 126, 127, 160, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170, 171,
+    123, 124, 125, 126, 127, 128, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170, 171,
     172, 173, 174, 175, 176, 177, 178, 179, 180, 181, 182, 183, 184, 185, 186, 187, 188,
-    189, 190, 191, 192, 193, 194, 195, 196, 197,
+    189, 190, 191, 192, 193, 194, 195, 196, 197, 198,
 ];
 pub static VAR_MAP_3: [u32; 37usize] = [
     0, 1, 2, 3, 4, 5, 6, 11, 12, 13, 14, 89, 90, 91, 92, 35, 36, 37, 38, 39, 40, 41, 42,
     43, 44, 45, 46, 47, 48, 7, 8, 9, 10, 15, 16, 17, 18,
 ];
-pub static PAR_MAP_3: [u32; 166usize] = [
+pub static PAR_MAP_3: [u32; 167usize] = [
     0, 1, 2, 3, 4, 5, 6, 16, 17, 18, 19, 20, 21, 22, 23, 24, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 126, 127, 198, 199, 200, 201, 202, 203, 204, 205, 206, 207, 208, 209,
+    123, 124, 125, 126, 127, 128, 199, 200, 201, 202, 203, 204, 205, 206, 207, 208, 209,
     210, 211, 212, 213, 214, 215, 216, 217, 218, 219, 220, 221, 222, 223, 224, 225, 226,
-    227, 228, 229, 230, 231, 232, 233, 234, 235,
+    227, 228, 229, 230, 231, 232, 233, 234, 235, 236,
 ];
 pub static VAR_MAP_4: [u32; 37usize] = [
     0, 1, 2, 3, 4, 5, 6, 15, 16, 17, 18, 93, 94, 95, 96, 49, 50, 51, 52, 53, 54, 55, 56,
     57, 58, 59, 60, 61, 62, 7, 8, 9, 10, 11, 12, 13, 14,
 ];
-pub static PAR_MAP_4: [u32; 166usize] = [
+pub static PAR_MAP_4: [u32; 167usize] = [
     0, 1, 2, 3, 4, 5, 6, 25, 26, 27, 28, 29, 30, 31, 32, 33, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 126, 127, 236, 237, 238, 239, 240, 241, 242, 243, 244, 245, 246, 247,
+    123, 124, 125, 126, 127, 128, 237, 238, 239, 240, 241, 242, 243, 244, 245, 246, 247,
     248, 249, 250, 251, 252, 253, 254, 255, 256, 257, 258, 259, 260, 261, 262, 263, 264,
-    265, 266, 267, 268, 269, 270, 271, 272, 273,
+    265, 266, 267, 268, 269, 270, 271, 272, 273, 274,
 ];
-pub static VAR_MAP_5: [u32; 37usize] = [
-    78, 79, 80, 81, 82, 83, 84, 97, 98, 156, 157, 158, 159, 160, 161, 162, 163, 164, 167,
-    168, 171, 172, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154,
-    155,
+pub static VAR_MAP_5: [u32; 43usize] = [
+    78, 79, 80, 81, 82, 83, 84, 97, 98, 156, 157, 158, 159, 160, 161, 162, 163, 164, 165,
+    166, 167, 168, 169, 170, 171, 172, 173, 174, 141, 142, 143, 144, 145, 146, 147, 148,
+    149, 150, 151, 152, 153, 154, 155,
 ];
-pub static PAR_MAP_5: [u32; 132usize] = [
+pub static PAR_MAP_5: [u32; 133usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 126, 127, 132, 133, 134, 135,
+    123, 124, 125, 126, 127, 128, 133, 134, 135, 136,
 ];
 pub static VAR_MAP_6: [u32; 37usize] = [
     78, 79, 80, 81, 82, 83, 84, 85, 86, 87, 88, 163, 164, 165, 166, 99, 100, 101, 102,
     103, 104, 105, 106, 107, 108, 109, 110, 111, 112, 89, 90, 91, 92, 93, 94, 95, 96,
 ];
-pub static PAR_MAP_6: [u32; 166usize] = [
+pub static PAR_MAP_6: [u32; 167usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 126, 127, 274, 275, 276, 277, 278, 279, 280, 281, 282, 283, 284, 285,
+    123, 124, 125, 126, 127, 128, 275, 276, 277, 278, 279, 280, 281, 282, 283, 284, 285,
     286, 287, 288, 289, 290, 291, 292, 293, 294, 295, 296, 297, 298, 299, 300, 301, 302,
-    303, 304, 305, 306, 307, 308, 309, 310, 311,
+    303, 304, 305, 306, 307, 308, 309, 310, 311, 312,
 ];
 pub static VAR_MAP_7: [u32; 37usize] = [
     78, 79, 80, 81, 82, 83, 84, 89, 90, 91, 92, 167, 168, 169, 170, 113, 114, 115, 116,
     117, 118, 119, 120, 121, 122, 123, 124, 125, 126, 85, 86, 87, 88, 93, 94, 95, 96,
 ];
-pub static PAR_MAP_7: [u32; 166usize] = [
+pub static PAR_MAP_7: [u32; 167usize] = [
     0, 1, 2, 3, 4, 5, 6, 16, 17, 18, 19, 20, 21, 22, 23, 24, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 126, 127, 312, 313, 314, 315, 316, 317, 318, 319, 320, 321, 322, 323,
+    123, 124, 125, 126, 127, 128, 313, 314, 315, 316, 317, 318, 319, 320, 321, 322, 323,
     324, 325, 326, 327, 328, 329, 330, 331, 332, 333, 334, 335, 336, 337, 338, 339, 340,
-    341, 342, 343, 344, 345, 346, 347, 348, 349,
+    341, 342, 343, 344, 345, 346, 347, 348, 349, 350,
 ];
 pub static VAR_MAP_8: [u32; 37usize] = [
     78, 79, 80, 81, 82, 83, 84, 93, 94, 95, 96, 171, 172, 173, 174, 127, 128, 129, 130,
     131, 132, 133, 134, 135, 136, 137, 138, 139, 140, 85, 86, 87, 88, 89, 90, 91, 92,
 ];
-pub static PAR_MAP_8: [u32; 166usize] = [
+pub static PAR_MAP_8: [u32; 167usize] = [
     0, 1, 2, 3, 4, 5, 6, 25, 26, 27, 28, 29, 30, 31, 32, 33, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 126, 127, 350, 351, 352, 353, 354, 355, 356, 357, 358, 359, 360, 361,
+    123, 124, 125, 126, 127, 128, 351, 352, 353, 354, 355, 356, 357, 358, 359, 360, 361,
     362, 363, 364, 365, 366, 367, 368, 369, 370, 371, 372, 373, 374, 375, 376, 377, 378,
-    379, 380, 381, 382, 383, 384, 385, 386, 387,
+    379, 380, 381, 382, 383, 384, 385, 386, 387, 388,
 ];
-pub static VAR_MAP_9: [u32; 37usize] = [
+pub static VAR_MAP_9: [u32; 43usize] = [
     156, 157, 158, 159, 160, 161, 162, 175, 176, 234, 235, 236, 237, 238, 239, 240, 241,
-    242, 245, 246, 249, 250, 219, 220, 221, 222, 223, 224, 225, 226, 227, 228, 229, 230,
-    231, 232, 233,
+    242, 243, 244, 245, 246, 247, 248, 249, 250, 251, 252, 219, 220, 221, 222, 223, 224,
+    225, 226, 227, 228, 229, 230, 231, 232, 233,
 ];
-pub static PAR_MAP_9: [u32; 132usize] = [
+pub static PAR_MAP_9: [u32; 133usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 126, 127, 136, 137, 138, 139,
+    123, 124, 125, 126, 127, 128, 137, 138, 139, 140,
 ];
 pub static VAR_MAP_10: [u32; 37usize] = [
     156, 157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 241, 242, 243, 244, 177, 178,
     179, 180, 181, 182, 183, 184, 185, 186, 187, 188, 189, 190, 167, 168, 169, 170, 171,
     172, 173, 174,
 ];
-pub static PAR_MAP_10: [u32; 166usize] = [
+pub static PAR_MAP_10: [u32; 167usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 126, 127, 388, 389, 390, 391, 392, 393, 394, 395, 396, 397, 398, 399,
+    123, 124, 125, 126, 127, 128, 389, 390, 391, 392, 393, 394, 395, 396, 397, 398, 399,
     400, 401, 402, 403, 404, 405, 406, 407, 408, 409, 410, 411, 412, 413, 414, 415, 416,
-    417, 418, 419, 420, 421, 422, 423, 424, 425,
+    417, 418, 419, 420, 421, 422, 423, 424, 425, 426,
 ];
 pub static VAR_MAP_11: [u32; 37usize] = [
     156, 157, 158, 159, 160, 161, 162, 167, 168, 169, 170, 245, 246, 247, 248, 191, 192,
     193, 194, 195, 196, 197, 198, 199, 200, 201, 202, 203, 204, 163, 164, 165, 166, 171,
     172, 173, 174,
 ];
-pub static PAR_MAP_11: [u32; 166usize] = [
+pub static PAR_MAP_11: [u32; 167usize] = [
     0, 1, 2, 3, 4, 5, 6, 16, 17, 18, 19, 20, 21, 22, 23, 24, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 126, 127, 426, 427, 428, 429, 430, 431, 432, 433, 434, 435, 436, 437,
+    123, 124, 125, 126, 127, 128, 427, 428, 429, 430, 431, 432, 433, 434, 435, 436, 437,
     438, 439, 440, 441, 442, 443, 444, 445, 446, 447, 448, 449, 450, 451, 452, 453, 454,
-    455, 456, 457, 458, 459, 460, 461, 462, 463,
+    455, 456, 457, 458, 459, 460, 461, 462, 463, 464,
 ];
 pub static VAR_MAP_12: [u32; 37usize] = [
     156, 157, 158, 159, 160, 161, 162, 171, 172, 173, 174, 249, 250, 251, 252, 205, 206,
     207, 208, 209, 210, 211, 212, 213, 214, 215, 216, 217, 218, 163, 164, 165, 166, 167,
     168, 169, 170,
 ];
-pub static PAR_MAP_12: [u32; 166usize] = [
+pub static PAR_MAP_12: [u32; 167usize] = [
     0, 1, 2, 3, 4, 5, 6, 25, 26, 27, 28, 29, 30, 31, 32, 33, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 126, 127, 464, 465, 466, 467, 468, 469, 470, 471, 472, 473, 474, 475,
+    123, 124, 125, 126, 127, 128, 465, 466, 467, 468, 469, 470, 471, 472, 473, 474, 475,
     476, 477, 478, 479, 480, 481, 482, 483, 484, 485, 486, 487, 488, 489, 490, 491, 492,
-    493, 494, 495, 496, 497, 498, 499, 500, 501,
+    493, 494, 495, 496, 497, 498, 499, 500, 501, 502,
 ];
-pub static VAR_MAP_13: [u32; 37usize] = [
+pub static VAR_MAP_13: [u32; 43usize] = [
     234, 235, 236, 237, 238, 239, 240, 253, 254, 312, 313, 314, 315, 316, 317, 318, 319,
-    320, 323, 324, 327, 328, 297, 298, 299, 300, 301, 302, 303, 304, 305, 306, 307, 308,
-    309, 310, 311,
+    320, 321, 322, 323, 324, 325, 326, 327, 328, 329, 330, 297, 298, 299, 300, 301, 302,
+    303, 304, 305, 306, 307, 308, 309, 310, 311,
 ];
-pub static PAR_MAP_13: [u32; 132usize] = [
+pub static PAR_MAP_13: [u32; 133usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 126, 127, 140, 141, 142, 143,
+    123, 124, 125, 126, 127, 128, 141, 142, 143, 144,
 ];
 pub static VAR_MAP_14: [u32; 37usize] = [
     234, 235, 236, 237, 238, 239, 240, 241, 242, 243, 244, 319, 320, 321, 322, 255, 256,
     257, 258, 259, 260, 261, 262, 263, 264, 265, 266, 267, 268, 245, 246, 247, 248, 249,
     250, 251, 252,
 ];
-pub static PAR_MAP_14: [u32; 166usize] = [
+pub static PAR_MAP_14: [u32; 167usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 126, 127, 502, 503, 504, 505, 506, 507, 508, 509, 510, 511, 512, 513,
+    123, 124, 125, 126, 127, 128, 503, 504, 505, 506, 507, 508, 509, 510, 511, 512, 513,
     514, 515, 516, 517, 518, 519, 520, 521, 522, 523, 524, 525, 526, 527, 528, 529, 530,
-    531, 532, 533, 534, 535, 536, 537, 538, 539,
+    531, 532, 533, 534, 535, 536, 537, 538, 539, 540,
 ];
 pub static VAR_MAP_15: [u32; 37usize] = [
     234, 235, 236, 237, 238, 239, 240, 245, 246, 247, 248, 323, 324, 325, 326, 269, 270,
     271, 272, 273, 274, 275, 276, 277, 278, 279, 280, 281, 282, 241, 242, 243, 244, 249,
     250, 251, 252,
 ];
-pub static PAR_MAP_15: [u32; 166usize] = [
+pub static PAR_MAP_15: [u32; 167usize] = [
     0, 1, 2, 3, 4, 5, 6, 16, 17, 18, 19, 20, 21, 22, 23, 24, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 126, 127, 540, 541, 542, 543, 544, 545, 546, 547, 548, 549, 550, 551,
+    123, 124, 125, 126, 127, 128, 541, 542, 543, 544, 545, 546, 547, 548, 549, 550, 551,
     552, 553, 554, 555, 556, 557, 558, 559, 560, 561, 562, 563, 564, 565, 566, 567, 568,
-    569, 570, 571, 572, 573, 574, 575, 576, 577,
+    569, 570, 571, 572, 573, 574, 575, 576, 577, 578,
 ];
 pub static VAR_MAP_16: [u32; 37usize] = [
     234, 235, 236, 237, 238, 239, 240, 249, 250, 251, 252, 327, 328, 329, 330, 283, 284,
     285, 286, 287, 288, 289, 290, 291, 292, 293, 294, 295, 296, 241, 242, 243, 244, 245,
     246, 247, 248,
 ];
-pub static PAR_MAP_16: [u32; 166usize] = [
+pub static PAR_MAP_16: [u32; 167usize] = [
     0, 1, 2, 3, 4, 5, 6, 25, 26, 27, 28, 29, 30, 31, 32, 33, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 126, 127, 578, 579, 580, 581, 582, 583, 584, 585, 586, 587, 588, 589,
+    123, 124, 125, 126, 127, 128, 579, 580, 581, 582, 583, 584, 585, 586, 587, 588, 589,
     590, 591, 592, 593, 594, 595, 596, 597, 598, 599, 600, 601, 602, 603, 604, 605, 606,
-    607, 608, 609, 610, 611, 612, 613, 614, 615,
+    607, 608, 609, 610, 611, 612, 613, 614, 615, 616,
 ];
-pub static VAR_MAP_17: [u32; 37usize] = [
+pub static VAR_MAP_17: [u32; 43usize] = [
     312, 313, 314, 315, 316, 317, 318, 331, 332, 390, 391, 392, 393, 394, 395, 396, 397,
-    398, 401, 402, 405, 406, 375, 376, 377, 378, 379, 380, 381, 382, 383, 384, 385, 386,
-    387, 388, 389,
+    398, 399, 400, 401, 402, 403, 404, 405, 406, 407, 408, 375, 376, 377, 378, 379, 380,
+    381, 382, 383, 384, 385, 386, 387, 388, 389,
 ];
-pub static PAR_MAP_17: [u32; 132usize] = [
+pub static PAR_MAP_17: [u32; 133usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 126, 127, 144, 145, 146, 147,
+    123, 124, 125, 126, 127, 128, 145, 146, 147, 148,
 ];
 pub static VAR_MAP_18: [u32; 37usize] = [
     312, 313, 314, 315, 316, 317, 318, 319, 320, 321, 322, 397, 398, 399, 400, 333, 334,
     335, 336, 337, 338, 339, 340, 341, 342, 343, 344, 345, 346, 323, 324, 325, 326, 327,
     328, 329, 330,
 ];
-pub static PAR_MAP_18: [u32; 166usize] = [
+pub static PAR_MAP_18: [u32; 167usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 126, 127, 616, 617, 618, 619, 620, 621, 622, 623, 624, 625, 626, 627,
+    123, 124, 125, 126, 127, 128, 617, 618, 619, 620, 621, 622, 623, 624, 625, 626, 627,
     628, 629, 630, 631, 632, 633, 634, 635, 636, 637, 638, 639, 640, 641, 642, 643, 644,
-    645, 646, 647, 648, 649, 650, 651, 652, 653,
+    645, 646, 647, 648, 649, 650, 651, 652, 653, 654,
 ];
 pub static VAR_MAP_19: [u32; 37usize] = [
     312, 313, 314, 315, 316, 317, 318, 323, 324, 325, 326, 401, 402, 403, 404, 347, 348,
     349, 350, 351, 352, 353, 354, 355, 356, 357, 358, 359, 360, 319, 320, 321, 322, 327,
     328, 329, 330,
 ];
-pub static PAR_MAP_19: [u32; 166usize] = [
+pub static PAR_MAP_19: [u32; 167usize] = [
     0, 1, 2, 3, 4, 5, 6, 16, 17, 18, 19, 20, 21, 22, 23, 24, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 126, 127, 654, 655, 656, 657, 658, 659, 660, 661, 662, 663, 664, 665,
+    123, 124, 125, 126, 127, 128, 655, 656, 657, 658, 659, 660, 661, 662, 663, 664, 665,
     666, 667, 668, 669, 670, 671, 672, 673, 674, 675, 676, 677, 678, 679, 680, 681, 682,
-    683, 684, 685, 686, 687, 688, 689, 690, 691,
+    683, 684, 685, 686, 687, 688, 689, 690, 691, 692,
 ];
 pub static VAR_MAP_20: [u32; 37usize] = [
     312, 313, 314, 315, 316, 317, 318, 327, 328, 329, 330, 405, 406, 407, 408, 361, 362,
     363, 364, 365, 366, 367, 368, 369, 370, 371, 372, 373, 374, 319, 320, 321, 322, 323,
     324, 325, 326,
 ];
-pub static PAR_MAP_20: [u32; 166usize] = [
+pub static PAR_MAP_20: [u32; 167usize] = [
     0, 1, 2, 3, 4, 5, 6, 25, 26, 27, 28, 29, 30, 31, 32, 33, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 126, 127, 692, 693, 694, 695, 696, 697, 698, 699, 700, 701, 702, 703,
+    123, 124, 125, 126, 127, 128, 693, 694, 695, 696, 697, 698, 699, 700, 701, 702, 703,
     704, 705, 706, 707, 708, 709, 710, 711, 712, 713, 714, 715, 716, 717, 718, 719, 720,
-    721, 722, 723, 724, 725, 726, 727, 728, 729,
+    721, 722, 723, 724, 725, 726, 727, 728, 729, 730,
 ];
-pub static VAR_MAP_21: [u32; 37usize] = [
+pub static VAR_MAP_21: [u32; 43usize] = [
     390, 391, 392, 393, 394, 395, 396, 409, 410, 468, 469, 470, 471, 472, 473, 474, 475,
-    476, 479, 480, 483, 484, 453, 454, 455, 456, 457, 458, 459, 460, 461, 462, 463, 464,
-    465, 466, 467,
+    476, 477, 478, 479, 480, 481, 482, 483, 484, 485, 486, 453, 454, 455, 456, 457, 458,
+    459, 460, 461, 462, 463, 464, 465, 466, 467,
 ];
-pub static PAR_MAP_21: [u32; 132usize] = [
+pub static PAR_MAP_21: [u32; 133usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 126, 127, 148, 149, 150, 151,
+    123, 124, 125, 126, 127, 128, 149, 150, 151, 152,
 ];
 pub static VAR_MAP_22: [u32; 37usize] = [
     390, 391, 392, 393, 394, 395, 396, 397, 398, 399, 400, 475, 476, 477, 478, 411, 412,
     413, 414, 415, 416, 417, 418, 419, 420, 421, 422, 423, 424, 401, 402, 403, 404, 405,
     406, 407, 408,
 ];
-pub static PAR_MAP_22: [u32; 166usize] = [
+pub static PAR_MAP_22: [u32; 167usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 126, 127, 730, 731, 732, 733, 734, 735, 736, 737, 738, 739, 740, 741,
+    123, 124, 125, 126, 127, 128, 731, 732, 733, 734, 735, 736, 737, 738, 739, 740, 741,
     742, 743, 744, 745, 746, 747, 748, 749, 750, 751, 752, 753, 754, 755, 756, 757, 758,
-    759, 760, 761, 762, 763, 764, 765, 766, 767,
+    759, 760, 761, 762, 763, 764, 765, 766, 767, 768,
 ];
 pub static VAR_MAP_23: [u32; 37usize] = [
     390, 391, 392, 393, 394, 395, 396, 401, 402, 403, 404, 479, 480, 481, 482, 425, 426,
     427, 428, 429, 430, 431, 432, 433, 434, 435, 436, 437, 438, 397, 398, 399, 400, 405,
     406, 407, 408,
 ];
-pub static PAR_MAP_23: [u32; 166usize] = [
+pub static PAR_MAP_23: [u32; 167usize] = [
     0, 1, 2, 3, 4, 5, 6, 16, 17, 18, 19, 20, 21, 22, 23, 24, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 126, 127, 768, 769, 770, 771, 772, 773, 774, 775, 776, 777, 778, 779,
+    123, 124, 125, 126, 127, 128, 769, 770, 771, 772, 773, 774, 775, 776, 777, 778, 779,
     780, 781, 782, 783, 784, 785, 786, 787, 788, 789, 790, 791, 792, 793, 794, 795, 796,
-    797, 798, 799, 800, 801, 802, 803, 804, 805,
+    797, 798, 799, 800, 801, 802, 803, 804, 805, 806,
 ];
 pub static VAR_MAP_24: [u32; 37usize] = [
     390, 391, 392, 393, 394, 395, 396, 405, 406, 407, 408, 483, 484, 485, 486, 439, 440,
     441, 442, 443, 444, 445, 446, 447, 448, 449, 450, 451, 452, 397, 398, 399, 400, 401,
     402, 403, 404,
 ];
-pub static PAR_MAP_24: [u32; 166usize] = [
+pub static PAR_MAP_24: [u32; 167usize] = [
     0, 1, 2, 3, 4, 5, 6, 25, 26, 27, 28, 29, 30, 31, 32, 33, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 126, 127, 806, 807, 808, 809, 810, 811, 812, 813, 814, 815, 816, 817,
+    123, 124, 125, 126, 127, 128, 807, 808, 809, 810, 811, 812, 813, 814, 815, 816, 817,
     818, 819, 820, 821, 822, 823, 824, 825, 826, 827, 828, 829, 830, 831, 832, 833, 834,
-    835, 836, 837, 838, 839, 840, 841, 842, 843,
+    835, 836, 837, 838, 839, 840, 841, 842, 843, 844,
 ];
-pub static VAR_MAP_25: [u32; 37usize] = [
+pub static VAR_MAP_25: [u32; 43usize] = [
     468, 469, 470, 471, 472, 473, 474, 487, 488, 546, 547, 548, 549, 550, 551, 552, 553,
-    554, 557, 558, 561, 562, 531, 532, 533, 534, 535, 536, 537, 538, 539, 540, 541, 542,
-    543, 544, 545,
+    554, 555, 556, 557, 558, 559, 560, 561, 562, 563, 564, 531, 532, 533, 534, 535, 536,
+    537, 538, 539, 540, 541, 542, 543, 544, 545,
 ];
-pub static PAR_MAP_25: [u32; 132usize] = [
+pub static PAR_MAP_25: [u32; 133usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 126, 127, 152, 153, 154, 155,
+    123, 124, 125, 126, 127, 128, 153, 154, 155, 156,
 ];
 pub static VAR_MAP_26: [u32; 37usize] = [
     468, 469, 470, 471, 472, 473, 474, 475, 476, 477, 478, 553, 554, 555, 556, 489, 490,
     491, 492, 493, 494, 495, 496, 497, 498, 499, 500, 501, 502, 479, 480, 481, 482, 483,
     484, 485, 486,
 ];
-pub static PAR_MAP_26: [u32; 166usize] = [
+pub static PAR_MAP_26: [u32; 167usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 126, 127, 844, 845, 846, 847, 848, 849, 850, 851, 852, 853, 854, 855,
+    123, 124, 125, 126, 127, 128, 845, 846, 847, 848, 849, 850, 851, 852, 853, 854, 855,
     856, 857, 858, 859, 860, 861, 862, 863, 864, 865, 866, 867, 868, 869, 870, 871, 872,
-    873, 874, 875, 876, 877, 878, 879, 880, 881,
+    873, 874, 875, 876, 877, 878, 879, 880, 881, 882,
 ];
 pub static VAR_MAP_27: [u32; 37usize] = [
     468, 469, 470, 471, 472, 473, 474, 479, 480, 481, 482, 557, 558, 559, 560, 503, 504,
     505, 506, 507, 508, 509, 510, 511, 512, 513, 514, 515, 516, 475, 476, 477, 478, 483,
     484, 485, 486,
 ];
-pub static PAR_MAP_27: [u32; 166usize] = [
+pub static PAR_MAP_27: [u32; 167usize] = [
     0, 1, 2, 3, 4, 5, 6, 16, 17, 18, 19, 20, 21, 22, 23, 24, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 126, 127, 882, 883, 884, 885, 886, 887, 888, 889, 890, 891, 892, 893,
+    123, 124, 125, 126, 127, 128, 883, 884, 885, 886, 887, 888, 889, 890, 891, 892, 893,
     894, 895, 896, 897, 898, 899, 900, 901, 902, 903, 904, 905, 906, 907, 908, 909, 910,
-    911, 912, 913, 914, 915, 916, 917, 918, 919,
+    911, 912, 913, 914, 915, 916, 917, 918, 919, 920,
 ];
 pub static VAR_MAP_28: [u32; 37usize] = [
     468, 469, 470, 471, 472, 473, 474, 483, 484, 485, 486, 561, 562, 563, 564, 517, 518,
     519, 520, 521, 522, 523, 524, 525, 526, 527, 528, 529, 530, 475, 476, 477, 478, 479,
     480, 481, 482,
 ];
-pub static PAR_MAP_28: [u32; 166usize] = [
+pub static PAR_MAP_28: [u32; 167usize] = [
     0, 1, 2, 3, 4, 5, 6, 25, 26, 27, 28, 29, 30, 31, 32, 33, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 126, 127, 920, 921, 922, 923, 924, 925, 926, 927, 928, 929, 930, 931,
+    123, 124, 125, 126, 127, 128, 921, 922, 923, 924, 925, 926, 927, 928, 929, 930, 931,
     932, 933, 934, 935, 936, 937, 938, 939, 940, 941, 942, 943, 944, 945, 946, 947, 948,
-    949, 950, 951, 952, 953, 954, 955, 956, 957,
+    949, 950, 951, 952, 953, 954, 955, 956, 957, 958,
 ];
-pub static VAR_MAP_29: [u32; 37usize] = [
+pub static VAR_MAP_29: [u32; 43usize] = [
     546, 547, 548, 549, 550, 551, 552, 565, 566, 624, 625, 626, 627, 628, 629, 630, 631,
-    632, 635, 636, 639, 640, 609, 610, 611, 612, 613, 614, 615, 616, 617, 618, 619, 620,
-    621, 622, 623,
+    632, 633, 634, 635, 636, 637, 638, 639, 640, 641, 642, 609, 610, 611, 612, 613, 614,
+    615, 616, 617, 618, 619, 620, 621, 622, 623,
 ];
-pub static PAR_MAP_29: [u32; 132usize] = [
+pub static PAR_MAP_29: [u32; 133usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 126, 127, 156, 157, 158, 159,
+    123, 124, 125, 126, 127, 128, 157, 158, 159, 160,
 ];
 pub static VAR_MAP_30: [u32; 37usize] = [
     546, 547, 548, 549, 550, 551, 552, 553, 554, 555, 556, 631, 632, 633, 634, 567, 568,
     569, 570, 571, 572, 573, 574, 575, 576, 577, 578, 579, 580, 557, 558, 559, 560, 561,
     562, 563, 564,
 ];
-pub static PAR_MAP_30: [u32; 166usize] = [
+pub static PAR_MAP_30: [u32; 167usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 126, 127, 958, 959, 960, 961, 962, 963, 964, 965, 966, 967, 968, 969,
+    123, 124, 125, 126, 127, 128, 959, 960, 961, 962, 963, 964, 965, 966, 967, 968, 969,
     970, 971, 972, 973, 974, 975, 976, 977, 978, 979, 980, 981, 982, 983, 984, 985, 986,
-    987, 988, 989, 990, 991, 992, 993, 994, 995,
+    987, 988, 989, 990, 991, 992, 993, 994, 995, 996,
 ];
 pub static VAR_MAP_31: [u32; 37usize] = [
     546, 547, 548, 549, 550, 551, 552, 557, 558, 559, 560, 635, 636, 637, 638, 581, 582,
     583, 584, 585, 586, 587, 588, 589, 590, 591, 592, 593, 594, 553, 554, 555, 556, 561,
     562, 563, 564,
 ];
-pub static PAR_MAP_31: [u32; 166usize] = [
+pub static PAR_MAP_31: [u32; 167usize] = [
     0, 1, 2, 3, 4, 5, 6, 16, 17, 18, 19, 20, 21, 22, 23, 24, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 126, 127, 996, 997, 998, 999, 1000, 1001, 1002, 1003, 1004, 1005,
+    123, 124, 125, 126, 127, 128, 997, 998, 999, 1000, 1001, 1002, 1003, 1004, 1005,
     1006, 1007, 1008, 1009, 1010, 1011, 1012, 1013, 1014, 1015, 1016, 1017, 1018, 1019,
     1020, 1021, 1022, 1023, 1024, 1025, 1026, 1027, 1028, 1029, 1030, 1031, 1032, 1033,
+    1034,
 ];
 pub static VAR_MAP_32: [u32; 37usize] = [
     546, 547, 548, 549, 550, 551, 552, 561, 562, 563, 564, 639, 640, 641, 642, 595, 596,
     597, 598, 599, 600, 601, 602, 603, 604, 605, 606, 607, 608, 553, 554, 555, 556, 557,
     558, 559, 560,
 ];
-pub static PAR_MAP_32: [u32; 166usize] = [
+pub static PAR_MAP_32: [u32; 167usize] = [
     0, 1, 2, 3, 4, 5, 6, 25, 26, 27, 28, 29, 30, 31, 32, 33, 7, 8, 9, 10, 11, 12, 13, 14,
     15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 126, 127, 1034, 1035, 1036, 1037, 1038, 1039, 1040, 1041, 1042, 1043,
+    123, 124, 125, 126, 127, 128, 1035, 1036, 1037, 1038, 1039, 1040, 1041, 1042, 1043,
     1044, 1045, 1046, 1047, 1048, 1049, 1050, 1051, 1052, 1053, 1054, 1055, 1056, 1057,
     1058, 1059, 1060, 1061, 1062, 1063, 1064, 1065, 1066, 1067, 1068, 1069, 1070, 1071,
+    1072,
 ];
-pub static KKT_PERM: [u32; 1798usize] = [
-    1514, 1517, 551, 1519, 1515, 487, 1536, 1537, 1577, 1576, 1617, 1616, 1474, 1475,
-    1434, 1435, 1395, 1394, 474, 1378, 394, 1234, 1374, 552, 1520, 472, 1376, 1372, 1375,
-    473, 1377, 1373, 409, 410, 1232, 1230, 1233, 395, 1235, 1231, 331, 1252, 1253, 1293,
-    1292, 1333, 1332, 1190, 1191, 1150, 1151, 1111, 1110, 318, 1094, 238, 950, 1090, 396,
-    1236, 316, 1092, 1088, 1091, 317, 1093, 1089, 253, 254, 948, 946, 949, 239, 951, 947,
-    175, 968, 969, 1009, 1008, 1049, 1048, 906, 907, 866, 867, 827, 826, 804, 807, 161,
-    809, 805, 97, 806, 240, 952, 160, 808, 665, 83, 646, 667, 662, 645, 664, 647, 4, 84,
-    668, 162, 810, 82, 666, 663, 20, 19, 98, 658, 764, 940, 863, 942, 941, 865, 864, 943,
-    903, 945, 944, 905, 904, 659, 765, 654, 724, 900, 860, 902, 901, 862, 861, 655, 725,
-    651, 685, 650, 684, 758, 718, 760, 759, 720, 719, 801, 761, 803, 802, 763, 762, 798,
-    721, 800, 799, 723, 722, 652, 653, 712, 711, 710, 709, 708, 707, 706, 705, 699, 698,
-    697, 696, 695, 694, 693, 713, 700, 33, 692, 25, 26, 27, 28, 29, 30, 31, 32, 715, 717,
-    716, 714, 701, 34, 688, 21, 702, 689, 22, 24, 691, 704, 23, 687, 690, 703, 686, 656,
-    657, 752, 751, 750, 749, 748, 747, 746, 745, 739, 738, 737, 736, 735, 734, 733, 753,
-    740, 47, 732, 39, 40, 41, 42, 43, 44, 45, 46, 755, 757, 756, 754, 741, 48, 728, 35,
-    742, 729, 36, 38, 731, 744, 37, 727, 730, 743, 726, 660, 661, 792, 791, 790, 789,
-    788, 787, 786, 785, 779, 778, 777, 776, 775, 774, 773, 793, 780, 61, 772, 53, 54, 55,
-    56, 57, 58, 59, 60, 643, 644, 795, 797, 796, 794, 781, 62, 768, 49, 782, 769, 50, 52,
-    771, 784, 51, 767, 770, 783, 766, 9, 13, 14, 17, 18, 10, 7, 8, 12, 11, 16, 15, 854,
-    853, 852, 851, 850, 849, 848, 847, 841, 840, 839, 838, 837, 836, 835, 855, 842, 111,
-    834, 103, 104, 105, 106, 107, 108, 109, 110, 63, 77, 76, 75, 74, 73, 72, 71, 70, 69,
-    68, 67, 66, 672, 673, 674, 675, 676, 677, 678, 679, 680, 681, 682, 683, 669, 857,
-    859, 858, 856, 843, 112, 830, 99, 844, 831, 100, 102, 833, 846, 101, 829, 832, 845,
-    828, 894, 893, 892, 891, 890, 889, 888, 887, 881, 880, 879, 878, 877, 876, 875, 895,
-    882, 125, 874, 117, 118, 119, 120, 121, 122, 123, 124, 64, 670, 897, 899, 898, 896,
-    883, 126, 870, 113, 884, 871, 114, 116, 873, 886, 115, 869, 872, 885, 868, 934, 933,
-    932, 931, 930, 929, 928, 927, 921, 920, 919, 918, 917, 916, 915, 935, 922, 139, 914,
-    131, 132, 133, 134, 135, 136, 137, 138, 65, 671, 937, 939, 938, 936, 923, 140, 910,
-    127, 924, 911, 128, 130, 913, 926, 129, 909, 912, 925, 908, 87, 91, 92, 95, 96, 88,
-    0, 1, 2, 78, 79, 80, 81, 3, 85, 86, 90, 89, 94, 93, 1042, 1002, 1044, 1043, 1004,
-    1003, 1085, 1045, 1087, 1086, 1047, 1046, 1082, 1005, 1084, 1083, 1007, 1006, 996,
-    995, 994, 993, 992, 991, 990, 989, 983, 982, 981, 980, 979, 978, 977, 997, 984, 189,
-    976, 181, 182, 183, 184, 185, 186, 187, 188, 141, 155, 154, 153, 152, 151, 150, 149,
-    148, 147, 146, 145, 144, 814, 815, 816, 817, 818, 819, 820, 821, 822, 823, 824, 825,
-    811, 999, 1001, 1000, 998, 985, 190, 972, 177, 986, 973, 178, 180, 975, 988, 179,
-    971, 974, 987, 970, 1036, 1035, 1034, 1033, 1032, 1031, 1030, 1029, 1023, 1022, 1021,
-    1020, 1019, 1018, 1017, 1037, 1024, 203, 1016, 195, 196, 197, 198, 199, 200, 201,
-    202, 142, 812, 1039, 1041, 1040, 1038, 1025, 204, 1012, 191, 1026, 1013, 192, 194,
-    1015, 1028, 193, 1011, 1014, 1027, 1010, 1076, 1075, 1074, 1073, 1072, 1071, 1070,
-    1069, 1063, 1062, 1061, 1060, 1059, 1058, 1057, 1077, 1064, 217, 1056, 209, 210, 211,
-    212, 213, 214, 215, 216, 143, 813, 1079, 1081, 1080, 1078, 1065, 218, 1052, 205,
-    1066, 1053, 206, 208, 1055, 1068, 207, 1051, 1054, 1067, 1050, 165, 166, 169, 173,
-    174, 170, 171, 172, 167, 168, 164, 163, 156, 157, 159, 158, 1184, 1144, 1186, 1185,
-    1146, 1145, 1227, 1187, 1229, 1228, 1189, 1188, 1224, 1147, 1226, 1225, 1149, 1148,
-    1138, 1137, 1136, 1135, 1134, 1133, 1132, 1131, 1125, 1124, 1123, 1122, 1121, 1120,
-    1119, 1139, 1126, 267, 1118, 259, 260, 261, 262, 263, 264, 265, 266, 219, 233, 232,
-    231, 230, 229, 228, 227, 226, 225, 224, 223, 222, 956, 957, 958, 959, 960, 961, 962,
-    963, 964, 965, 966, 967, 953, 1141, 1143, 1142, 1140, 1127, 268, 1114, 255, 1128,
-    1115, 256, 258, 1117, 1130, 257, 1113, 1116, 1129, 1112, 1178, 1177, 1176, 1175,
-    1174, 1173, 1172, 1171, 1165, 1164, 1163, 1162, 1161, 1160, 1159, 1179, 1166, 281,
-    1158, 273, 274, 275, 276, 277, 278, 279, 280, 220, 954, 1181, 1183, 1182, 1180, 1167,
-    282, 1154, 269, 1168, 1155, 270, 272, 1157, 1170, 271, 1153, 1156, 1169, 1152, 1218,
-    1217, 1216, 1215, 1214, 1213, 1212, 1211, 1205, 1204, 1203, 1202, 1201, 1200, 1199,
-    1219, 1206, 295, 1198, 287, 288, 289, 290, 291, 292, 293, 294, 221, 955, 1221, 1223,
-    1222, 1220, 1207, 296, 1194, 283, 1208, 1195, 284, 286, 1197, 1210, 285, 1193, 1196,
-    1209, 1192, 243, 244, 247, 248, 251, 252, 176, 234, 235, 237, 236, 241, 242, 246,
-    245, 250, 249, 1326, 1286, 1328, 1327, 1288, 1287, 1369, 1329, 1371, 1370, 1331,
-    1330, 1366, 1289, 1368, 1367, 1291, 1290, 1280, 1279, 1278, 1277, 1276, 1275, 1274,
-    1273, 1267, 1266, 1265, 1264, 1263, 1262, 1261, 1281, 1268, 345, 1260, 337, 338, 339,
-    340, 341, 342, 343, 344, 297, 311, 310, 309, 308, 307, 306, 305, 304, 303, 302, 301,
-    300, 1098, 1099, 1100, 1101, 1102, 1103, 1104, 1105, 1106, 1107, 1108, 1109, 1095,
-    1283, 1285, 1284, 1282, 1269, 346, 1256, 333, 1270, 1257, 334, 336, 1259, 1272, 335,
-    1255, 1258, 1271, 1254, 1320, 1319, 1318, 1317, 1316, 1315, 1314, 1313, 1307, 1306,
-    1305, 1304, 1303, 1302, 1301, 1321, 1308, 359, 1300, 351, 352, 353, 354, 355, 356,
-    357, 358, 298, 1096, 1323, 1325, 1324, 1322, 1309, 360, 1296, 347, 1310, 1297, 348,
-    350, 1299, 1312, 349, 1295, 1298, 1311, 1294, 1360, 1359, 1358, 1357, 1356, 1355,
-    1354, 1353, 1347, 1346, 1345, 1344, 1343, 1342, 1341, 1361, 1348, 373, 1340, 365,
-    366, 367, 368, 369, 370, 371, 372, 299, 1097, 1363, 1365, 1364, 1362, 1349, 374,
-    1336, 361, 1350, 1337, 362, 364, 1339, 1352, 363, 1335, 1338, 1351, 1334, 321, 325,
-    326, 329, 330, 322, 327, 328, 323, 324, 320, 319, 312, 313, 315, 314, 1468, 1428,
-    1470, 1469, 1430, 1429, 1511, 1471, 1513, 1512, 1473, 1472, 1508, 1431, 1510, 1509,
-    1433, 1432, 1422, 1421, 1420, 1419, 1418, 1417, 1416, 1415, 1409, 1408, 1407, 1406,
-    1405, 1404, 1403, 1423, 1410, 423, 1402, 415, 416, 417, 418, 419, 420, 421, 422, 375,
-    389, 388, 387, 386, 385, 384, 383, 382, 381, 380, 379, 378, 1240, 1241, 1242, 1243,
-    1244, 1245, 1246, 1247, 1248, 1249, 1250, 1251, 1237, 1425, 1427, 1426, 1424, 1411,
-    424, 1398, 411, 1412, 1399, 412, 414, 1401, 1414, 413, 1397, 1400, 1413, 1396, 1462,
-    1461, 1460, 1459, 1458, 1457, 1456, 1455, 1449, 1448, 1447, 1446, 1445, 1444, 1443,
-    1463, 1450, 437, 1442, 429, 430, 431, 432, 433, 434, 435, 436, 376, 1238, 1465, 1467,
-    1466, 1464, 1451, 438, 1438, 425, 1452, 1439, 426, 428, 1441, 1454, 427, 1437, 1440,
-    1453, 1436, 1502, 1501, 1500, 1499, 1498, 1497, 1496, 1495, 1489, 1488, 1487, 1486,
-    1485, 1484, 1483, 1503, 1490, 451, 1482, 443, 444, 445, 446, 447, 448, 449, 450, 377,
-    1239, 1505, 1507, 1506, 1504, 1491, 452, 1478, 439, 1492, 1479, 440, 442, 1481, 1494,
-    441, 1477, 1480, 1493, 1476, 399, 400, 403, 404, 407, 408, 332, 390, 391, 393, 392,
-    397, 398, 402, 401, 406, 405, 1610, 1570, 1612, 1611, 1572, 1571, 1653, 1613, 1655,
-    1654, 1615, 1614, 1650, 1573, 1652, 1651, 1575, 1574, 1564, 1563, 1562, 1561, 1560,
-    1559, 1558, 1557, 1551, 1550, 1549, 1548, 1547, 1546, 1545, 1565, 1552, 501, 1544,
-    493, 494, 495, 496, 497, 498, 499, 500, 453, 467, 466, 465, 464, 463, 462, 461, 460,
-    459, 458, 457, 456, 1382, 1383, 1384, 1385, 1386, 1387, 1388, 1389, 1390, 1391, 1392,
-    1393, 1379, 1567, 1569, 1568, 1566, 1553, 502, 1540, 489, 1554, 1541, 490, 492, 1543,
-    1556, 491, 1539, 1542, 1555, 1538, 1604, 1603, 1602, 1601, 1600, 1599, 1598, 1597,
-    1591, 1590, 1589, 1588, 1587, 1586, 1585, 1605, 1592, 515, 1584, 507, 508, 509, 510,
-    511, 512, 513, 514, 454, 1380, 1607, 1609, 1608, 1606, 1593, 516, 1580, 503, 1594,
-    1581, 504, 506, 1583, 1596, 505, 1579, 1582, 1595, 1578, 1644, 1643, 1642, 1641,
-    1640, 1639, 1638, 1637, 1631, 1630, 1629, 1628, 1627, 1626, 1625, 1645, 1632, 529,
-    1624, 521, 522, 523, 524, 525, 526, 527, 528, 455, 1381, 1647, 1649, 1648, 1646,
-    1633, 530, 1620, 517, 1634, 1621, 518, 520, 1623, 1636, 519, 1619, 1622, 1635, 1618,
-    477, 481, 482, 485, 486, 478, 483, 484, 479, 480, 476, 475, 468, 469, 471, 609, 1678,
-    631, 1679, 632, 1663, 610, 1718, 635, 1719, 636, 1664, 611, 1758, 639, 623, 622, 621,
-    620, 619, 618, 617, 616, 615, 614, 613, 612, 1666, 1667, 1668, 1669, 1670, 1671,
-    1672, 1673, 1674, 1675, 1676, 1677, 1759, 640, 1665, 629, 627, 1659, 1661, 630, 1662,
-    550, 1518, 626, 628, 1660, 1658, 566, 565, 1657, 1656, 625, 624, 1516, 1752, 1712,
-    1754, 1753, 1714, 1713, 1795, 1755, 1797, 1796, 1757, 1756, 1792, 1715, 1794, 1793,
-    1717, 1716, 1706, 1705, 1704, 1703, 1702, 1701, 1700, 1699, 1693, 1692, 1691, 1690,
-    1689, 1688, 1687, 1707, 1694, 579, 1686, 571, 572, 573, 574, 575, 576, 577, 578, 531,
-    545, 544, 543, 542, 541, 540, 539, 538, 537, 536, 535, 534, 1524, 1525, 1526, 1527,
-    1528, 1529, 1530, 1531, 1532, 1533, 1534, 1535, 1521, 1709, 1711, 1710, 1708, 1695,
-    580, 1682, 567, 1696, 1683, 568, 570, 1685, 1698, 569, 1681, 1684, 1697, 1680, 1746,
-    1745, 1744, 1743, 1742, 1741, 1740, 1739, 1733, 1732, 1731, 1730, 1729, 1728, 1727,
-    1747, 1734, 593, 1726, 585, 586, 587, 588, 589, 590, 591, 592, 532, 1522, 1749, 1751,
-    1750, 1748, 1735, 594, 1722, 581, 1736, 1723, 582, 584, 1725, 1738, 583, 1721, 1724,
-    1737, 1720, 1786, 1785, 1784, 1783, 1782, 1781, 1780, 1779, 1773, 1772, 1771, 1770,
-    1769, 1768, 1767, 1787, 1774, 607, 1766, 599, 600, 601, 602, 603, 604, 605, 606, 533,
-    1523, 1789, 1791, 1790, 1788, 1775, 608, 1762, 595, 1776, 1763, 596, 598, 1765, 1778,
-    597, 1761, 1764, 1777, 1760, 470, 488, 546, 547, 548, 553, 554, 555, 556, 557, 558,
-    559, 560, 561, 562, 563, 564, 633, 634, 637, 638, 641, 642, 549, 5, 648, 6, 649,
+pub static KKT_PERM: [u32; 1854usize] = [
+    1437, 1436, 1477, 1476, 1517, 1516, 1260, 1258, 1261, 395, 1263, 378, 389, 388, 387,
+    386, 385, 384, 383, 382, 1279, 1280, 1281, 1282, 1283, 1284, 1285, 1286, 1271, 379,
+    1273, 380, 1275, 381, 1277, 1278, 1276, 1274, 1272, 1259, 331, 375, 1467, 1265, 1266,
+    376, 1507, 1267, 1268, 377, 1547, 1269, 1270, 1367, 1368, 1327, 1328, 1287, 1288,
+    318, 1115, 238, 964, 1111, 396, 1264, 316, 1113, 1109, 1112, 317, 1114, 300, 311,
+    310, 309, 308, 307, 306, 305, 304, 1130, 1131, 1132, 1133, 1134, 1135, 1136, 1137,
+    1122, 301, 1124, 302, 1126, 303, 1128, 1129, 1127, 1125, 1123, 1110, 253, 254, 297,
+    1318, 1116, 1117, 298, 1358, 1118, 1119, 299, 1398, 1120, 1121, 1139, 1138, 1179,
+    1178, 1219, 1218, 962, 960, 963, 239, 965, 222, 233, 232, 231, 230, 229, 228, 227,
+    226, 981, 982, 983, 984, 985, 986, 987, 988, 973, 223, 975, 224, 977, 225, 979, 980,
+    978, 976, 974, 961, 175, 219, 1169, 967, 968, 220, 1209, 969, 970, 221, 1249, 971,
+    972, 1069, 1070, 1029, 1030, 989, 990, 141, 1020, 818, 819, 840, 841, 142, 1060, 820,
+    821, 881, 880, 143, 1100, 822, 823, 921, 920, 868, 867, 866, 865, 864, 863, 862, 861,
+    855, 854, 853, 852, 851, 850, 849, 869, 856, 111, 848, 103, 104, 105, 106, 107, 108,
+    109, 110, 873, 872, 870, 857, 112, 844, 99, 858, 845, 100, 102, 847, 860, 101, 843,
+    846, 859, 842, 908, 907, 906, 905, 904, 903, 902, 901, 895, 894, 893, 892, 891, 890,
+    889, 909, 896, 125, 888, 117, 118, 119, 120, 121, 122, 123, 124, 913, 912, 910, 897,
+    126, 884, 113, 898, 885, 114, 116, 887, 900, 115, 883, 886, 899, 882, 948, 947, 946,
+    945, 944, 943, 942, 941, 935, 934, 933, 932, 931, 930, 929, 949, 936, 139, 928, 131,
+    132, 133, 134, 135, 136, 137, 138, 953, 952, 950, 937, 140, 924, 127, 938, 925, 128,
+    130, 927, 940, 129, 923, 926, 939, 922, 811, 814, 161, 816, 144, 155, 154, 153, 152,
+    151, 150, 149, 148, 832, 833, 834, 835, 836, 837, 838, 839, 824, 145, 826, 146, 828,
+    147, 830, 831, 829, 827, 825, 812, 97, 813, 240, 966, 160, 815, 665, 83, 646, 667,
+    662, 645, 664, 647, 4, 84, 668, 162, 817, 82, 666, 66, 77, 76, 75, 74, 73, 72, 71,
+    70, 683, 684, 685, 686, 687, 688, 689, 690, 675, 67, 677, 68, 679, 643, 644, 69, 681,
+    682, 680, 678, 676, 663, 20, 19, 98, 63, 871, 669, 670, 64, 911, 671, 672, 65, 951,
+    673, 674, 658, 771, 954, 877, 956, 955, 879, 878, 957, 917, 959, 958, 919, 918, 659,
+    772, 654, 731, 914, 874, 916, 915, 876, 875, 655, 732, 651, 692, 650, 691, 765, 725,
+    767, 766, 727, 726, 808, 768, 810, 809, 770, 769, 805, 728, 807, 806, 730, 729, 652,
+    653, 719, 718, 717, 716, 715, 714, 713, 712, 706, 705, 704, 703, 702, 701, 700, 720,
+    707, 33, 699, 25, 26, 27, 28, 29, 30, 31, 32, 722, 724, 723, 721, 708, 34, 695, 21,
+    709, 696, 22, 24, 698, 711, 23, 694, 697, 710, 693, 656, 657, 759, 758, 757, 756,
+    755, 754, 753, 752, 746, 745, 744, 743, 742, 741, 740, 760, 747, 47, 739, 39, 40, 41,
+    42, 43, 44, 45, 46, 762, 764, 763, 761, 748, 48, 735, 35, 749, 736, 36, 38, 738, 751,
+    37, 734, 737, 750, 733, 660, 661, 799, 798, 797, 796, 795, 794, 793, 792, 786, 785,
+    784, 783, 782, 781, 780, 800, 787, 61, 779, 53, 54, 55, 56, 57, 58, 59, 60, 802, 804,
+    803, 801, 788, 62, 775, 49, 789, 776, 50, 52, 778, 791, 51, 774, 777, 790, 773, 9,
+    13, 14, 17, 18, 10, 7, 8, 12, 11, 16, 15, 0, 1, 2, 3, 80, 87, 88, 91, 92, 95, 96, 81,
+    93, 94, 89, 90, 78, 85, 86, 79, 1063, 1023, 1065, 1064, 1025, 1024, 1106, 1066, 1108,
+    1107, 1068, 1067, 1103, 1026, 1105, 1104, 1028, 1027, 1017, 1016, 1015, 1014, 1013,
+    1012, 1011, 1010, 1004, 1003, 1002, 1001, 1000, 999, 998, 1018, 1005, 189, 997, 181,
+    182, 183, 184, 185, 186, 187, 188, 1022, 1021, 1019, 1006, 190, 993, 177, 1007, 994,
+    178, 180, 996, 1009, 179, 992, 995, 1008, 991, 1057, 1056, 1055, 1054, 1053, 1052,
+    1051, 1050, 1044, 1043, 1042, 1041, 1040, 1039, 1038, 1058, 1045, 203, 1037, 195,
+    196, 197, 198, 199, 200, 201, 202, 1062, 1061, 1059, 1046, 204, 1033, 191, 1047,
+    1034, 192, 194, 1036, 1049, 193, 1032, 1035, 1048, 1031, 1097, 1096, 1095, 1094,
+    1093, 1092, 1091, 1090, 1084, 1083, 1082, 1081, 1080, 1079, 1078, 1098, 1085, 217,
+    1077, 209, 210, 211, 212, 213, 214, 215, 216, 1102, 1101, 1099, 1086, 218, 1073, 205,
+    1087, 1074, 206, 208, 1076, 1089, 207, 1072, 1075, 1088, 1071, 165, 166, 169, 170,
+    173, 174, 164, 163, 168, 167, 172, 171, 156, 157, 159, 158, 1212, 1172, 1214, 1213,
+    1174, 1173, 1255, 1215, 1257, 1256, 1217, 1216, 1252, 1175, 1254, 1253, 1177, 1176,
+    1166, 1165, 1164, 1163, 1162, 1161, 1160, 1159, 1153, 1152, 1151, 1150, 1149, 1148,
+    1147, 1167, 1154, 267, 1146, 259, 260, 261, 262, 263, 264, 265, 266, 1171, 1170,
+    1168, 1155, 268, 1142, 255, 1156, 1143, 256, 258, 1145, 1158, 257, 1141, 1144, 1157,
+    1140, 1206, 1205, 1204, 1203, 1202, 1201, 1200, 1199, 1193, 1192, 1191, 1190, 1189,
+    1188, 1187, 1207, 1194, 281, 1186, 273, 274, 275, 276, 277, 278, 279, 280, 1211,
+    1210, 1208, 1195, 282, 1182, 269, 1196, 1183, 270, 272, 1185, 1198, 271, 1181, 1184,
+    1197, 1180, 1246, 1245, 1244, 1243, 1242, 1241, 1240, 1239, 1233, 1232, 1231, 1230,
+    1229, 1228, 1227, 1247, 1234, 295, 1226, 287, 288, 289, 290, 291, 292, 293, 294,
+    1251, 1250, 1248, 1235, 296, 1222, 283, 1236, 1223, 284, 286, 1225, 1238, 285, 1221,
+    1224, 1237, 1220, 243, 247, 248, 251, 252, 244, 249, 250, 245, 246, 241, 242, 176,
+    234, 235, 237, 236, 1361, 1321, 1363, 1362, 1323, 1322, 1404, 1364, 1406, 1405, 1366,
+    1365, 1401, 1324, 1403, 1402, 1326, 1325, 1315, 1314, 1313, 1312, 1311, 1310, 1309,
+    1308, 1302, 1301, 1300, 1299, 1298, 1297, 1296, 1316, 1303, 345, 1295, 337, 338, 339,
+    340, 341, 342, 343, 344, 1320, 1319, 1317, 1304, 346, 1291, 333, 1305, 1292, 334,
+    336, 1294, 1307, 335, 1290, 1293, 1306, 1289, 1355, 1354, 1353, 1352, 1351, 1350,
+    1349, 1348, 1342, 1341, 1340, 1339, 1338, 1337, 1336, 1356, 1343, 359, 1335, 351,
+    352, 353, 354, 355, 356, 357, 358, 1360, 1359, 1357, 1344, 360, 1331, 347, 1345,
+    1332, 348, 350, 1334, 1347, 349, 1330, 1333, 1346, 1329, 1395, 1394, 1393, 1392,
+    1391, 1390, 1389, 1388, 1382, 1381, 1380, 1379, 1378, 1377, 1376, 1396, 1383, 373,
+    1375, 365, 366, 367, 368, 369, 370, 371, 372, 1400, 1399, 1397, 1384, 374, 1371, 361,
+    1385, 1372, 362, 364, 1374, 1387, 363, 1370, 1373, 1386, 1369, 321, 322, 325, 326,
+    329, 330, 320, 319, 324, 323, 328, 327, 312, 313, 315, 314, 1510, 1470, 1512, 1511,
+    1472, 1471, 1553, 1513, 1555, 1554, 1515, 1514, 1550, 1473, 1552, 1551, 1475, 1474,
+    1464, 1463, 1462, 1461, 1460, 1459, 1458, 1457, 1451, 1450, 1449, 1448, 1447, 1446,
+    1445, 1465, 1452, 423, 1444, 415, 416, 417, 418, 419, 420, 421, 422, 1469, 1468,
+    1466, 1453, 424, 1440, 411, 1454, 1441, 412, 414, 1443, 1456, 413, 1439, 1442, 1455,
+    1438, 1504, 1503, 1502, 1501, 1500, 1499, 1498, 1497, 1491, 1490, 1489, 1488, 1487,
+    1486, 1485, 1505, 1492, 437, 1484, 429, 430, 431, 432, 433, 434, 435, 436, 1509,
+    1508, 1506, 1493, 438, 1480, 425, 1494, 1481, 426, 428, 1483, 1496, 427, 1479, 1482,
+    1495, 1478, 1544, 1543, 1542, 1541, 1540, 1539, 1538, 1537, 1531, 1530, 1529, 1528,
+    1527, 1526, 1525, 1545, 1532, 451, 1524, 443, 444, 445, 446, 447, 448, 449, 450,
+    1549, 1548, 1546, 1533, 452, 1520, 439, 1534, 1521, 440, 442, 1523, 1536, 441, 1519,
+    1522, 1535, 1518, 399, 400, 403, 407, 408, 404, 405, 406, 401, 402, 397, 398, 474,
+    1413, 394, 1262, 1409, 552, 1562, 472, 1411, 1407, 1410, 473, 1412, 456, 467, 466,
+    465, 464, 463, 462, 461, 460, 1428, 1429, 1430, 1431, 1432, 1433, 1434, 1435, 1420,
+    457, 1422, 458, 1424, 459, 1426, 1427, 1425, 1423, 1421, 1408, 409, 410, 1665, 1666,
+    1625, 1626, 1586, 1556, 1559, 551, 1561, 534, 545, 544, 543, 542, 541, 540, 539, 538,
+    1577, 1578, 1579, 1580, 1581, 1582, 1583, 1584, 1569, 535, 1571, 536, 1573, 537,
+    1575, 1576, 1574, 1572, 1570, 1557, 487, 531, 1765, 1563, 1564, 532, 1805, 1565,
+    1566, 533, 1845, 1567, 1568, 1585, 1558, 1734, 1735, 609, 1712, 632, 1713, 631, 1774,
+    1775, 610, 1714, 636, 1715, 635, 612, 623, 622, 621, 620, 619, 618, 617, 616, 1726,
+    1727, 1728, 1729, 1730, 1731, 1732, 1733, 1718, 613, 1720, 614, 1722, 615, 1724,
+    1725, 1723, 1721, 1719, 629, 627, 1708, 1710, 630, 1711, 550, 1560, 626, 628, 1709,
+    1707, 566, 565, 1706, 1705, 1814, 1815, 611, 1716, 640, 1717, 639, 625, 624, 1808,
+    1768, 1810, 1809, 1770, 1769, 1851, 1811, 1853, 1852, 1813, 1812, 1848, 1771, 1850,
+    1849, 1773, 1772, 1762, 1761, 1760, 1759, 1758, 1757, 1756, 1755, 1749, 1748, 1747,
+    1746, 1745, 1744, 1743, 1763, 1750, 579, 1742, 571, 572, 573, 574, 575, 576, 577,
+    578, 1767, 1766, 1764, 1751, 580, 1738, 567, 1752, 1739, 568, 570, 1741, 1754, 569,
+    1737, 1740, 1753, 1736, 1802, 1801, 1800, 1799, 1798, 1797, 1796, 1795, 1789, 1788,
+    1787, 1786, 1785, 1784, 1783, 1803, 1790, 593, 1782, 585, 586, 587, 588, 589, 590,
+    591, 592, 1807, 1806, 1804, 1791, 594, 1778, 581, 1792, 1779, 582, 584, 1781, 1794,
+    583, 1777, 1780, 1793, 1776, 1842, 1841, 1840, 1839, 1838, 1837, 1836, 1835, 1829,
+    1828, 1827, 1826, 1825, 1824, 1823, 1843, 1830, 607, 1822, 599, 600, 601, 602, 603,
+    604, 605, 606, 1847, 1846, 1844, 1831, 608, 1818, 595, 1832, 1819, 596, 598, 1821,
+    1834, 597, 1817, 1820, 1833, 1816, 633, 634, 637, 638, 642, 641, 548, 553, 546, 549,
+    547, 554, 558, 557, 562, 561, 488, 453, 1616, 1414, 1415, 454, 1656, 1416, 1417, 455,
+    1696, 1418, 1419, 1659, 1619, 1661, 1660, 1621, 1620, 1702, 1662, 1704, 1703, 1664,
+    1663, 1699, 1622, 1701, 1700, 1624, 1623, 1613, 1612, 1611, 1610, 1609, 1608, 1607,
+    1606, 1600, 1599, 1598, 1597, 1596, 1595, 1594, 1614, 1601, 501, 1593, 493, 494, 495,
+    496, 497, 498, 499, 500, 1618, 1617, 1615, 1602, 502, 1589, 489, 1603, 1590, 490,
+    492, 1592, 1605, 491, 1588, 1591, 1604, 1587, 1653, 1652, 1651, 1650, 1649, 1648,
+    1647, 1646, 1640, 1639, 1638, 1637, 1636, 1635, 1634, 1654, 1641, 515, 1633, 507,
+    508, 509, 510, 511, 512, 513, 514, 1658, 1657, 1655, 1642, 516, 1629, 503, 1643,
+    1630, 504, 506, 1632, 1645, 505, 1628, 1631, 1644, 1627, 1693, 1692, 1691, 1690,
+    1689, 1688, 1687, 1686, 1680, 1679, 1678, 1677, 1676, 1675, 1674, 1694, 1681, 529,
+    1673, 521, 522, 523, 524, 525, 526, 527, 528, 1698, 1697, 1695, 1682, 530, 1669, 517,
+    1683, 1670, 518, 520, 1672, 1685, 519, 1668, 1671, 1684, 1667, 332, 390, 391, 393,
+    468, 469, 470, 471, 475, 476, 477, 478, 479, 480, 481, 482, 483, 484, 485, 486, 555,
+    556, 559, 560, 563, 564, 392, 5, 648, 6, 649,
 ];
-pub static KKT_AP: [u32; 1799usize] = [
-    0, 1, 2, 3, 5, 6, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 26, 28, 30,
-    31, 32, 34, 36, 38, 39, 40, 41, 43, 44, 49, 56, 57, 58, 59, 60, 62, 63, 68, 69, 70,
-    71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 83, 85, 87, 88, 89, 91, 93, 95, 96, 97,
-    98, 100, 101, 106, 113, 114, 115, 116, 117, 119, 120, 125, 126, 127, 128, 129, 130,
-    131, 132, 133, 134, 135, 136, 137, 138, 139, 140, 142, 143, 148, 149, 150, 152, 154,
-    156, 157, 158, 159, 161, 162, 163, 164, 165, 167, 168, 171, 172, 174, 176, 178, 179,
-    185, 191, 198, 199, 200, 201, 202, 203, 204, 205, 206, 207, 208, 209, 210, 211, 212,
-    213, 214, 215, 216, 217, 218, 219, 220, 221, 222, 223, 224, 225, 226, 227, 228, 229,
-    230, 231, 232, 233, 234, 235, 236, 237, 238, 239, 240, 241, 242, 243, 244, 245, 246,
-    247, 248, 249, 250, 251, 252, 253, 254, 255, 256, 257, 258, 259, 260, 261, 262, 263,
-    264, 265, 267, 268, 270, 272, 274, 276, 278, 280, 282, 284, 285, 286, 287, 288, 289,
-    291, 293, 298, 300, 302, 306, 309, 312, 314, 317, 330, 333, 335, 348, 349, 350, 351,
-    352, 353, 354, 355, 356, 357, 358, 359, 360, 361, 362, 363, 364, 365, 366, 367, 369,
-    370, 372, 374, 376, 378, 380, 382, 384, 386, 387, 388, 389, 390, 391, 393, 395, 400,
-    402, 404, 408, 411, 414, 416, 419, 432, 435, 437, 450, 451, 452, 453, 454, 455, 456,
-    457, 458, 459, 460, 461, 462, 463, 464, 465, 466, 467, 468, 469, 471, 472, 474, 476,
-    478, 480, 482, 484, 486, 488, 489, 490, 491, 492, 493, 494, 495, 497, 499, 504, 506,
-    508, 512, 515, 518, 520, 523, 536, 539, 541, 554, 611, 669, 728, 788, 849, 911, 980,
-    1050, 1121, 1193, 1266, 1340, 1341, 1342, 1343, 1344, 1345, 1346, 1347, 1348, 1349,
-    1350, 1351, 1352, 1353, 1354, 1355, 1356, 1357, 1359, 1360, 1362, 1364, 1366, 1368,
-    1370, 1372, 1374, 1376, 1377, 1378, 1379, 1380, 1381, 1382, 1383, 1384, 1385, 1386,
-    1387, 1388, 1389, 1391, 1393, 1395, 1397, 1399, 1401, 1403, 1405, 1407, 1409, 1411,
-    1413, 1415, 1416, 1417, 1418, 1419, 1420, 1422, 1424, 1429, 1431, 1433, 1437, 1440,
-    1443, 1445, 1448, 1461, 1464, 1466, 1479, 1480, 1481, 1482, 1483, 1484, 1485, 1486,
-    1487, 1488, 1489, 1490, 1491, 1492, 1493, 1494, 1495, 1496, 1498, 1499, 1501, 1503,
-    1505, 1507, 1509, 1511, 1513, 1515, 1516, 1518, 1519, 1520, 1521, 1522, 1523, 1525,
-    1527, 1532, 1534, 1536, 1540, 1543, 1546, 1548, 1551, 1564, 1567, 1569, 1582, 1583,
-    1584, 1585, 1586, 1587, 1588, 1589, 1590, 1591, 1592, 1593, 1594, 1595, 1596, 1597,
-    1598, 1599, 1601, 1602, 1604, 1606, 1608, 1610, 1612, 1614, 1616, 1618, 1619, 1621,
-    1622, 1623, 1624, 1625, 1626, 1628, 1630, 1635, 1637, 1639, 1643, 1646, 1649, 1651,
-    1654, 1667, 1670, 1672, 1685, 1791, 1898, 2006, 2115, 2225, 2336, 2381, 2427, 2475,
-    2523, 2572, 2608, 2641, 2686, 2760, 2835, 2911, 2988, 3066, 3145, 3146, 3147, 3148,
-    3149, 3150, 3151, 3152, 3153, 3154, 3155, 3156, 3157, 3158, 3159, 3160, 3161, 3162,
-    3163, 3164, 3165, 3166, 3167, 3168, 3169, 3170, 3171, 3172, 3173, 3174, 3175, 3176,
-    3177, 3178, 3179, 3180, 3182, 3183, 3185, 3187, 3189, 3191, 3193, 3195, 3197, 3199,
-    3200, 3201, 3202, 3203, 3204, 3205, 3206, 3207, 3208, 3209, 3210, 3211, 3212, 3214,
-    3216, 3218, 3220, 3222, 3224, 3226, 3228, 3230, 3232, 3234, 3236, 3238, 3239, 3240,
-    3241, 3242, 3243, 3245, 3247, 3252, 3254, 3256, 3260, 3263, 3266, 3268, 3271, 3284,
-    3287, 3289, 3302, 3303, 3304, 3305, 3306, 3307, 3308, 3309, 3310, 3311, 3312, 3313,
-    3314, 3315, 3316, 3317, 3318, 3319, 3321, 3322, 3324, 3326, 3328, 3330, 3332, 3334,
-    3336, 3338, 3339, 3341, 3342, 3343, 3344, 3345, 3346, 3348, 3350, 3355, 3357, 3359,
-    3363, 3366, 3369, 3371, 3374, 3387, 3390, 3392, 3405, 3406, 3407, 3408, 3409, 3410,
-    3411, 3412, 3413, 3414, 3415, 3416, 3417, 3418, 3419, 3420, 3421, 3422, 3424, 3425,
-    3427, 3429, 3431, 3433, 3435, 3437, 3439, 3441, 3442, 3444, 3445, 3446, 3447, 3448,
-    3449, 3451, 3453, 3458, 3460, 3462, 3466, 3469, 3472, 3474, 3477, 3490, 3493, 3495,
-    3508, 3618, 3729, 3841, 3954, 4068, 4183, 4253, 4324, 4396, 4469, 4543, 4618, 4672,
-    4727, 4765, 4807, 4808, 4809, 4810, 4811, 4812, 4813, 4814, 4815, 4816, 4817, 4818,
-    4819, 4820, 4821, 4822, 4823, 4824, 4825, 4826, 4827, 4828, 4829, 4830, 4831, 4832,
-    4833, 4834, 4835, 4836, 4837, 4838, 4839, 4840, 4841, 4842, 4844, 4845, 4847, 4849,
-    4851, 4853, 4855, 4857, 4859, 4861, 4862, 4863, 4864, 4865, 4866, 4867, 4868, 4869,
-    4870, 4871, 4872, 4873, 4874, 4876, 4878, 4880, 4882, 4884, 4886, 4888, 4890, 4892,
-    4894, 4896, 4898, 4900, 4901, 4902, 4903, 4904, 4905, 4907, 4909, 4914, 4916, 4918,
-    4922, 4925, 4928, 4930, 4933, 4946, 4949, 4951, 4964, 4965, 4966, 4967, 4968, 4969,
-    4970, 4971, 4972, 4973, 4974, 4975, 4976, 4977, 4978, 4979, 4980, 4981, 4983, 4984,
-    4986, 4988, 4990, 4992, 4994, 4996, 4998, 5000, 5001, 5003, 5004, 5005, 5006, 5007,
-    5008, 5010, 5012, 5017, 5019, 5021, 5025, 5028, 5031, 5033, 5036, 5049, 5052, 5054,
-    5067, 5068, 5069, 5070, 5071, 5072, 5073, 5074, 5075, 5076, 5077, 5078, 5079, 5080,
-    5081, 5082, 5083, 5084, 5086, 5087, 5089, 5091, 5093, 5095, 5097, 5099, 5101, 5103,
-    5104, 5106, 5107, 5108, 5109, 5110, 5111, 5113, 5115, 5120, 5122, 5124, 5128, 5131,
-    5134, 5136, 5139, 5152, 5155, 5157, 5170, 5280, 5391, 5503, 5616, 5730, 5845, 5853,
-    5901, 5950, 5982, 6019, 6093, 6168, 6244, 6321, 6399, 6478, 6479, 6480, 6481, 6482,
-    6483, 6484, 6485, 6486, 6487, 6488, 6489, 6490, 6491, 6492, 6493, 6494, 6495, 6496,
-    6497, 6498, 6499, 6500, 6501, 6502, 6503, 6504, 6505, 6506, 6507, 6508, 6509, 6510,
-    6511, 6512, 6513, 6515, 6516, 6518, 6520, 6522, 6524, 6526, 6528, 6530, 6532, 6533,
-    6534, 6535, 6536, 6537, 6538, 6539, 6540, 6541, 6542, 6543, 6544, 6545, 6547, 6549,
-    6551, 6553, 6555, 6557, 6559, 6561, 6563, 6565, 6567, 6569, 6571, 6572, 6573, 6574,
-    6575, 6576, 6578, 6580, 6585, 6587, 6589, 6593, 6596, 6599, 6601, 6604, 6617, 6620,
-    6622, 6635, 6636, 6637, 6638, 6639, 6640, 6641, 6642, 6643, 6644, 6645, 6646, 6647,
-    6648, 6649, 6650, 6651, 6652, 6654, 6655, 6657, 6659, 6661, 6663, 6665, 6667, 6669,
-    6671, 6672, 6674, 6675, 6676, 6677, 6678, 6679, 6681, 6683, 6688, 6690, 6692, 6696,
-    6699, 6702, 6704, 6707, 6720, 6723, 6725, 6738, 6739, 6740, 6741, 6742, 6743, 6744,
-    6745, 6746, 6747, 6748, 6749, 6750, 6751, 6752, 6753, 6754, 6755, 6757, 6758, 6760,
-    6762, 6764, 6766, 6768, 6770, 6772, 6774, 6775, 6777, 6778, 6779, 6780, 6781, 6782,
-    6784, 6786, 6791, 6793, 6795, 6799, 6802, 6805, 6807, 6810, 6823, 6826, 6828, 6841,
-    6951, 7062, 7174, 7287, 7401, 7516, 7586, 7657, 7729, 7802, 7876, 7951, 8005, 8060,
-    8098, 8140, 8141, 8142, 8143, 8144, 8145, 8146, 8147, 8148, 8149, 8150, 8151, 8152,
-    8153, 8154, 8155, 8156, 8157, 8158, 8159, 8160, 8161, 8162, 8163, 8164, 8165, 8166,
-    8167, 8168, 8169, 8170, 8171, 8172, 8173, 8174, 8175, 8177, 8178, 8180, 8182, 8184,
-    8186, 8188, 8190, 8192, 8194, 8195, 8196, 8197, 8198, 8199, 8200, 8201, 8202, 8203,
-    8204, 8205, 8206, 8207, 8209, 8211, 8213, 8215, 8217, 8219, 8221, 8223, 8225, 8227,
-    8229, 8231, 8233, 8234, 8235, 8236, 8237, 8238, 8240, 8242, 8247, 8249, 8251, 8255,
-    8258, 8261, 8263, 8266, 8279, 8282, 8284, 8297, 8298, 8299, 8300, 8301, 8302, 8303,
-    8304, 8305, 8306, 8307, 8308, 8309, 8310, 8311, 8312, 8313, 8314, 8316, 8317, 8319,
-    8321, 8323, 8325, 8327, 8329, 8331, 8333, 8334, 8336, 8337, 8338, 8339, 8340, 8341,
-    8343, 8345, 8350, 8352, 8354, 8358, 8361, 8364, 8366, 8369, 8382, 8385, 8387, 8400,
-    8401, 8402, 8403, 8404, 8405, 8406, 8407, 8408, 8409, 8410, 8411, 8412, 8413, 8414,
-    8415, 8416, 8417, 8419, 8420, 8422, 8424, 8426, 8428, 8430, 8432, 8434, 8436, 8437,
-    8439, 8440, 8441, 8442, 8443, 8444, 8446, 8448, 8453, 8455, 8457, 8461, 8464, 8467,
-    8469, 8472, 8485, 8488, 8490, 8503, 8613, 8724, 8836, 8949, 9063, 9178, 9186, 9234,
-    9283, 9315, 9352, 9426, 9501, 9577, 9654, 9732, 9811, 9812, 9813, 9814, 9815, 9816,
-    9817, 9818, 9819, 9820, 9821, 9822, 9823, 9824, 9825, 9826, 9827, 9828, 9829, 9830,
-    9831, 9832, 9833, 9834, 9835, 9836, 9837, 9838, 9839, 9840, 9841, 9842, 9843, 9844,
-    9845, 9846, 9848, 9849, 9851, 9853, 9855, 9857, 9859, 9861, 9863, 9865, 9866, 9867,
-    9868, 9869, 9870, 9871, 9872, 9873, 9874, 9875, 9876, 9877, 9878, 9880, 9882, 9884,
-    9886, 9888, 9890, 9892, 9894, 9896, 9898, 9900, 9902, 9904, 9905, 9906, 9907, 9908,
-    9909, 9911, 9913, 9918, 9920, 9922, 9926, 9929, 9932, 9934, 9937, 9950, 9953, 9955,
-    9968, 9969, 9970, 9971, 9972, 9973, 9974, 9975, 9976, 9977, 9978, 9979, 9980, 9981,
-    9982, 9983, 9984, 9985, 9987, 9988, 9990, 9992, 9994, 9996, 9998, 10000, 10002,
-    10004, 10005, 10007, 10008, 10009, 10010, 10011, 10012, 10014, 10016, 10021, 10023,
-    10025, 10029, 10032, 10035, 10037, 10040, 10053, 10056, 10058, 10071, 10072, 10073,
-    10074, 10075, 10076, 10077, 10078, 10079, 10080, 10081, 10082, 10083, 10084, 10085,
-    10086, 10087, 10088, 10090, 10091, 10093, 10095, 10097, 10099, 10101, 10103, 10105,
-    10107, 10108, 10110, 10111, 10112, 10113, 10114, 10115, 10117, 10119, 10124, 10126,
-    10128, 10132, 10135, 10138, 10140, 10143, 10156, 10159, 10161, 10174, 10284, 10395,
-    10507, 10620, 10734, 10849, 10919, 10990, 11062, 11135, 11209, 11284, 11338, 11393,
-    11431, 11432, 11433, 11435, 11436, 11438, 11442, 11443, 11444, 11446, 11447, 11449,
-    11453, 11454, 11455, 11457, 11458, 11459, 11460, 11461, 11462, 11463, 11464, 11465,
-    11466, 11467, 11468, 11469, 11471, 11473, 11475, 11477, 11479, 11481, 11483, 11485,
-    11487, 11489, 11491, 11493, 11494, 11496, 11500, 11501, 11502, 11504, 11506, 11507,
-    11509, 11511, 11513, 11514, 11515, 11517, 11519, 11523, 11527, 11530, 11533, 11553,
-    11574, 11575, 11576, 11577, 11578, 11579, 11580, 11581, 11582, 11583, 11584, 11585,
-    11586, 11587, 11588, 11589, 11590, 11591, 11592, 11593, 11594, 11595, 11596, 11597,
-    11598, 11599, 11600, 11601, 11602, 11603, 11604, 11605, 11606, 11607, 11608, 11609,
-    11610, 11612, 11613, 11615, 11617, 11619, 11621, 11623, 11625, 11627, 11629, 11630,
-    11631, 11632, 11633, 11634, 11635, 11636, 11637, 11638, 11639, 11640, 11641, 11642,
-    11644, 11646, 11648, 11650, 11652, 11654, 11656, 11658, 11660, 11662, 11664, 11666,
-    11668, 11669, 11670, 11671, 11672, 11673, 11675, 11677, 11682, 11684, 11686, 11690,
-    11693, 11696, 11698, 11701, 11714, 11717, 11719, 11732, 11733, 11734, 11735, 11736,
-    11737, 11738, 11739, 11740, 11741, 11742, 11743, 11744, 11745, 11746, 11747, 11748,
-    11749, 11751, 11752, 11754, 11756, 11758, 11760, 11762, 11764, 11766, 11768, 11769,
-    11771, 11772, 11773, 11774, 11775, 11776, 11778, 11780, 11785, 11787, 11789, 11793,
-    11796, 11799, 11801, 11804, 11817, 11820, 11822, 11835, 11836, 11837, 11838, 11839,
-    11840, 11841, 11842, 11843, 11844, 11845, 11846, 11847, 11848, 11849, 11850, 11851,
-    11852, 11854, 11855, 11857, 11859, 11861, 11863, 11865, 11867, 11869, 11871, 11872,
-    11874, 11875, 11876, 11877, 11878, 11879, 11881, 11883, 11888, 11890, 11892, 11896,
-    11899, 11902, 11904, 11907, 11920, 11923, 11925, 11938, 11980, 11988, 12030, 12073,
-    12103, 12170, 12238, 12353, 12469, 12540, 12612, 12731, 12851, 12926, 13002, 13125,
-    13249, 13303, 13357, 13411, 13465, 13519, 13573, 13618, 13619, 13621, 13622, 13624,
+pub static KKT_AP: [u32; 1855usize] = [
+    0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 23, 25, 27,
+    29, 31, 33, 35, 37, 39, 40, 42, 43, 45, 46, 48, 50, 52, 54, 56, 57, 62, 63, 64, 66,
+    68, 69, 70, 72, 74, 75, 76, 78, 80, 81, 82, 83, 84, 85, 86, 87, 89, 91, 93, 94, 95,
+    97, 99, 101, 102, 103, 104, 106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 117,
+    119, 121, 123, 125, 127, 129, 131, 133, 134, 136, 137, 139, 140, 142, 144, 146, 148,
+    150, 151, 156, 163, 164, 165, 167, 169, 170, 171, 173, 175, 176, 177, 179, 181, 182,
+    183, 184, 185, 186, 187, 188, 189, 190, 191, 193, 194, 195, 196, 197, 198, 199, 200,
+    201, 202, 204, 206, 208, 210, 212, 214, 216, 218, 220, 221, 223, 224, 226, 227, 229,
+    231, 233, 235, 237, 238, 243, 244, 245, 247, 249, 250, 251, 253, 255, 256, 257, 259,
+    261, 262, 263, 264, 265, 266, 267, 268, 269, 271, 273, 274, 275, 276, 277, 279, 281,
+    282, 283, 284, 285, 287, 289, 290, 291, 292, 293, 294, 295, 296, 297, 298, 299, 300,
+    301, 302, 303, 304, 305, 306, 307, 308, 310, 311, 313, 315, 317, 319, 321, 323, 325,
+    327, 328, 329, 330, 331, 333, 335, 340, 342, 344, 348, 351, 354, 356, 359, 372, 375,
+    377, 390, 391, 392, 393, 394, 395, 396, 397, 398, 399, 400, 401, 402, 403, 404, 405,
+    406, 407, 409, 410, 412, 414, 416, 418, 420, 422, 424, 426, 427, 428, 429, 430, 432,
+    434, 439, 441, 443, 447, 450, 453, 455, 458, 471, 474, 476, 489, 490, 491, 492, 493,
+    494, 495, 496, 497, 498, 499, 500, 501, 502, 503, 504, 505, 506, 508, 509, 511, 513,
+    515, 517, 519, 521, 523, 525, 526, 527, 528, 529, 531, 533, 538, 540, 542, 546, 549,
+    552, 554, 557, 570, 573, 575, 588, 589, 590, 591, 593, 594, 595, 596, 597, 598, 599,
+    600, 601, 602, 604, 606, 608, 610, 612, 614, 616, 618, 620, 621, 623, 624, 626, 627,
+    629, 631, 633, 635, 637, 638, 643, 644, 645, 647, 649, 651, 652, 653, 654, 656, 657,
+    658, 659, 660, 662, 663, 666, 667, 669, 671, 673, 674, 675, 676, 677, 678, 679, 680,
+    681, 682, 684, 686, 688, 690, 692, 694, 696, 698, 700, 701, 703, 704, 706, 707, 708,
+    709, 711, 713, 715, 717, 719, 720, 726, 732, 739, 740, 741, 743, 745, 746, 747, 749,
+    751, 752, 753, 755, 757, 758, 759, 760, 761, 762, 763, 764, 765, 766, 767, 768, 769,
+    770, 771, 772, 773, 774, 775, 776, 777, 778, 779, 780, 781, 782, 783, 784, 785, 786,
+    787, 788, 789, 790, 791, 792, 793, 794, 795, 796, 797, 798, 799, 800, 801, 802, 803,
+    804, 805, 806, 807, 808, 809, 810, 811, 812, 813, 814, 815, 816, 817, 818, 819, 820,
+    821, 822, 823, 824, 826, 827, 829, 831, 833, 835, 837, 839, 841, 843, 844, 845, 846,
+    847, 848, 850, 852, 857, 859, 861, 865, 868, 871, 873, 876, 889, 892, 894, 907, 908,
+    909, 910, 911, 912, 913, 914, 915, 916, 917, 918, 919, 920, 921, 922, 923, 924, 925,
+    926, 928, 929, 931, 933, 935, 937, 939, 941, 943, 945, 946, 947, 948, 949, 950, 952,
+    954, 959, 961, 963, 967, 970, 973, 975, 978, 991, 994, 996, 1009, 1010, 1011, 1012,
+    1013, 1014, 1015, 1016, 1017, 1018, 1019, 1020, 1021, 1022, 1023, 1024, 1025, 1026,
+    1027, 1028, 1030, 1031, 1033, 1035, 1037, 1039, 1041, 1043, 1045, 1047, 1048, 1049,
+    1050, 1051, 1052, 1054, 1056, 1061, 1063, 1065, 1069, 1072, 1075, 1077, 1080, 1093,
+    1096, 1098, 1111, 1168, 1226, 1285, 1345, 1406, 1468, 1537, 1607, 1678, 1750, 1823,
+    1897, 1943, 1990, 2032, 2071, 2099, 2211, 2324, 2438, 2553, 2669, 2786, 2817, 2891,
+    2966, 3042, 3119, 3188, 3267, 3347, 3419, 3420, 3421, 3422, 3423, 3424, 3425, 3426,
+    3427, 3428, 3429, 3430, 3431, 3432, 3433, 3434, 3435, 3436, 3437, 3438, 3439, 3440,
+    3441, 3442, 3443, 3444, 3445, 3446, 3447, 3448, 3449, 3450, 3451, 3452, 3453, 3454,
+    3456, 3457, 3459, 3461, 3463, 3465, 3467, 3469, 3471, 3473, 3474, 3475, 3476, 3477,
+    3479, 3481, 3486, 3488, 3490, 3494, 3497, 3500, 3502, 3505, 3518, 3521, 3523, 3536,
+    3537, 3538, 3539, 3540, 3541, 3542, 3543, 3544, 3545, 3546, 3547, 3548, 3549, 3550,
+    3551, 3552, 3553, 3555, 3556, 3558, 3560, 3562, 3564, 3566, 3568, 3570, 3572, 3573,
+    3574, 3575, 3576, 3578, 3580, 3585, 3587, 3589, 3593, 3596, 3599, 3601, 3604, 3617,
+    3620, 3622, 3635, 3636, 3637, 3638, 3639, 3640, 3641, 3642, 3643, 3644, 3645, 3646,
+    3647, 3648, 3649, 3650, 3651, 3652, 3654, 3655, 3657, 3659, 3661, 3663, 3665, 3667,
+    3669, 3671, 3672, 3673, 3674, 3675, 3677, 3679, 3684, 3686, 3688, 3692, 3695, 3698,
+    3700, 3703, 3716, 3719, 3721, 3734, 3845, 3957, 4070, 4184, 4299, 4415, 4487, 4560,
+    4634, 4709, 4785, 4862, 4931, 5001, 5039, 5081, 5082, 5083, 5084, 5085, 5086, 5087,
+    5088, 5089, 5090, 5091, 5092, 5093, 5094, 5095, 5096, 5097, 5098, 5099, 5100, 5101,
+    5102, 5103, 5104, 5105, 5106, 5107, 5108, 5109, 5110, 5111, 5112, 5113, 5114, 5115,
+    5116, 5118, 5119, 5121, 5123, 5125, 5127, 5129, 5131, 5133, 5135, 5136, 5137, 5138,
+    5139, 5141, 5143, 5148, 5150, 5152, 5156, 5159, 5162, 5164, 5167, 5180, 5183, 5185,
+    5198, 5199, 5200, 5201, 5202, 5203, 5204, 5205, 5206, 5207, 5208, 5209, 5210, 5211,
+    5212, 5213, 5214, 5215, 5217, 5218, 5220, 5222, 5224, 5226, 5228, 5230, 5232, 5234,
+    5235, 5236, 5237, 5238, 5240, 5242, 5247, 5249, 5251, 5255, 5258, 5261, 5263, 5266,
+    5279, 5282, 5284, 5297, 5298, 5299, 5300, 5301, 5302, 5303, 5304, 5305, 5306, 5307,
+    5308, 5309, 5310, 5311, 5312, 5313, 5314, 5316, 5317, 5319, 5321, 5323, 5325, 5327,
+    5329, 5331, 5333, 5334, 5335, 5336, 5337, 5339, 5341, 5346, 5348, 5350, 5354, 5357,
+    5360, 5362, 5365, 5378, 5381, 5383, 5396, 5507, 5619, 5732, 5846, 5961, 6077, 6149,
+    6222, 6296, 6371, 6447, 6524, 6532, 6601, 6671, 6709, 6752, 6753, 6754, 6755, 6756,
+    6757, 6758, 6759, 6760, 6761, 6762, 6763, 6764, 6765, 6766, 6767, 6768, 6769, 6770,
+    6771, 6772, 6773, 6774, 6775, 6776, 6777, 6778, 6779, 6780, 6781, 6782, 6783, 6784,
+    6785, 6786, 6787, 6789, 6790, 6792, 6794, 6796, 6798, 6800, 6802, 6804, 6806, 6807,
+    6808, 6809, 6810, 6812, 6814, 6819, 6821, 6823, 6827, 6830, 6833, 6835, 6838, 6851,
+    6854, 6856, 6869, 6870, 6871, 6872, 6873, 6874, 6875, 6876, 6877, 6878, 6879, 6880,
+    6881, 6882, 6883, 6884, 6885, 6886, 6888, 6889, 6891, 6893, 6895, 6897, 6899, 6901,
+    6903, 6905, 6906, 6907, 6908, 6909, 6911, 6913, 6918, 6920, 6922, 6926, 6929, 6932,
+    6934, 6937, 6950, 6953, 6955, 6968, 6969, 6970, 6971, 6972, 6973, 6974, 6975, 6976,
+    6977, 6978, 6979, 6980, 6981, 6982, 6983, 6984, 6985, 6987, 6988, 6990, 6992, 6994,
+    6996, 6998, 7000, 7002, 7004, 7005, 7006, 7007, 7008, 7010, 7012, 7017, 7019, 7021,
+    7025, 7028, 7031, 7033, 7036, 7049, 7052, 7054, 7067, 7178, 7290, 7403, 7517, 7632,
+    7748, 7820, 7893, 7967, 8042, 8118, 8195, 8264, 8334, 8372, 8414, 8415, 8416, 8417,
+    8418, 8419, 8420, 8421, 8422, 8423, 8424, 8425, 8426, 8427, 8428, 8429, 8430, 8431,
+    8432, 8433, 8434, 8435, 8436, 8437, 8438, 8439, 8440, 8441, 8442, 8443, 8444, 8445,
+    8446, 8447, 8448, 8449, 8451, 8452, 8454, 8456, 8458, 8460, 8462, 8464, 8466, 8468,
+    8469, 8470, 8471, 8472, 8474, 8476, 8481, 8483, 8485, 8489, 8492, 8495, 8497, 8500,
+    8513, 8516, 8518, 8531, 8532, 8533, 8534, 8535, 8536, 8537, 8538, 8539, 8540, 8541,
+    8542, 8543, 8544, 8545, 8546, 8547, 8548, 8550, 8551, 8553, 8555, 8557, 8559, 8561,
+    8563, 8565, 8567, 8568, 8569, 8570, 8571, 8573, 8575, 8580, 8582, 8584, 8588, 8591,
+    8594, 8596, 8599, 8612, 8615, 8617, 8630, 8631, 8632, 8633, 8634, 8635, 8636, 8637,
+    8638, 8639, 8640, 8641, 8642, 8643, 8644, 8645, 8646, 8647, 8649, 8650, 8652, 8654,
+    8656, 8658, 8660, 8662, 8664, 8666, 8667, 8668, 8669, 8670, 8672, 8674, 8679, 8681,
+    8683, 8687, 8690, 8693, 8695, 8698, 8711, 8714, 8716, 8729, 8840, 8952, 9065, 9179,
+    9294, 9410, 9482, 9555, 9629, 9704, 9780, 9857, 9858, 9860, 9862, 9864, 9865, 9866,
+    9868, 9870, 9872, 9873, 9874, 9875, 9877, 9878, 9879, 9880, 9881, 9882, 9883, 9884,
+    9885, 9886, 9888, 9890, 9892, 9894, 9896, 9898, 9900, 9902, 9904, 9905, 9907, 9908,
+    9910, 9911, 9913, 9915, 9917, 9919, 9921, 9922, 9927, 9934, 9935, 9936, 9937, 9938,
+    9939, 9940, 9941, 9942, 9944, 9945, 9946, 9947, 9948, 9949, 9950, 9951, 9952, 9953,
+    9955, 9957, 9959, 9961, 9963, 9965, 9967, 9969, 9971, 9972, 9974, 9975, 9977, 9978,
+    9980, 9982, 9984, 9986, 9988, 9989, 9994, 9995, 9996, 9998, 10000, 10001, 10002,
+    10004, 10006, 10007, 10008, 10010, 10012, 10013, 10014, 10015, 10016, 10017, 10019,
+    10022, 10025, 10029, 10030, 10031, 10032, 10034, 10037, 10040, 10044, 10045, 10046,
+    10047, 10048, 10049, 10050, 10051, 10052, 10053, 10055, 10057, 10059, 10061, 10063,
+    10065, 10067, 10069, 10071, 10072, 10074, 10075, 10077, 10078, 10080, 10082, 10084,
+    10086, 10088, 10089, 10090, 10092, 10094, 10095, 10097, 10099, 10101, 10102, 10103,
+    10105, 10107, 10111, 10115, 10118, 10121, 10122, 10123, 10124, 10126, 10129, 10132,
+    10136, 10163, 10191, 10192, 10193, 10194, 10195, 10196, 10197, 10198, 10199, 10200,
+    10201, 10202, 10203, 10204, 10205, 10206, 10207, 10208, 10209, 10210, 10211, 10212,
+    10213, 10214, 10215, 10216, 10217, 10218, 10219, 10220, 10221, 10222, 10223, 10224,
+    10225, 10226, 10228, 10229, 10231, 10233, 10235, 10237, 10239, 10241, 10243, 10245,
+    10246, 10247, 10248, 10249, 10251, 10253, 10258, 10260, 10262, 10266, 10269, 10272,
+    10274, 10277, 10290, 10293, 10295, 10308, 10309, 10310, 10311, 10312, 10313, 10314,
+    10315, 10316, 10317, 10318, 10319, 10320, 10321, 10322, 10323, 10324, 10325, 10327,
+    10328, 10330, 10332, 10334, 10336, 10338, 10340, 10342, 10344, 10345, 10346, 10347,
+    10348, 10350, 10352, 10357, 10359, 10361, 10365, 10368, 10371, 10373, 10376, 10389,
+    10392, 10394, 10407, 10408, 10409, 10410, 10411, 10412, 10413, 10414, 10415, 10416,
+    10417, 10418, 10419, 10420, 10421, 10422, 10423, 10424, 10426, 10427, 10429, 10431,
+    10433, 10435, 10437, 10439, 10441, 10443, 10444, 10445, 10446, 10447, 10449, 10451,
+    10456, 10458, 10460, 10464, 10467, 10470, 10472, 10475, 10488, 10491, 10493, 10506,
+    10548, 10590, 10632, 10674, 10716, 10758, 10792, 10864, 10932, 10965, 11035, 11111,
+    11188, 11266, 11345, 11425, 11432, 11433, 11434, 11436, 11438, 11439, 11440, 11442,
+    11444, 11445, 11446, 11448, 11450, 11451, 11452, 11453, 11454, 11455, 11456, 11457,
+    11458, 11459, 11460, 11461, 11462, 11463, 11464, 11465, 11466, 11467, 11468, 11469,
+    11470, 11471, 11472, 11473, 11474, 11475, 11476, 11477, 11478, 11479, 11480, 11481,
+    11482, 11483, 11484, 11485, 11487, 11488, 11490, 11492, 11494, 11496, 11498, 11500,
+    11502, 11504, 11505, 11506, 11507, 11508, 11510, 11512, 11517, 11519, 11521, 11525,
+    11528, 11531, 11533, 11536, 11549, 11552, 11554, 11567, 11568, 11569, 11570, 11571,
+    11572, 11573, 11574, 11575, 11576, 11577, 11578, 11579, 11580, 11581, 11582, 11583,
+    11584, 11586, 11587, 11589, 11591, 11593, 11595, 11597, 11599, 11601, 11603, 11604,
+    11605, 11606, 11607, 11609, 11611, 11616, 11618, 11620, 11624, 11627, 11630, 11632,
+    11635, 11648, 11651, 11653, 11666, 11667, 11668, 11669, 11670, 11671, 11672, 11673,
+    11674, 11675, 11676, 11677, 11678, 11679, 11680, 11681, 11682, 11683, 11685, 11686,
+    11688, 11690, 11692, 11694, 11696, 11698, 11700, 11702, 11703, 11704, 11705, 11706,
+    11708, 11710, 11715, 11717, 11719, 11723, 11726, 11729, 11731, 11734, 11747, 11750,
+    11752, 11765, 11773, 11842, 11912, 11950, 12011, 12073, 12103, 12130, 12200, 12271,
+    12387, 12504, 12578, 12653, 12773, 12894, 12972, 13051, 13175, 13300, 13427, 13555,
+    13684, 13814, 13945, 14077, 14126, 14127, 14129, 14130, 14132,
 ];
-pub static KKT_AI: [u32; 13624usize] = [
-    0, 1, 2, 2, 3, 4, 0, 1, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 18,
-    19, 19, 20, 20, 21, 22, 23, 23, 24, 24, 25, 25, 26, 27, 28, 29, 29, 30, 31, 27, 28,
-    30, 31, 32, 19, 22, 26, 27, 31, 32, 33, 34, 35, 36, 37, 37, 38, 39, 35, 36, 38, 39,
-    40, 41, 42, 43, 44, 45, 46, 47, 48, 49, 50, 51, 52, 53, 53, 54, 54, 55, 55, 56, 57,
-    58, 58, 59, 59, 60, 60, 61, 62, 63, 64, 64, 65, 66, 62, 63, 65, 66, 67, 54, 57, 61,
-    62, 66, 67, 68, 69, 70, 71, 72, 72, 73, 74, 70, 71, 73, 74, 75, 76, 77, 78, 79, 80,
-    81, 82, 83, 84, 85, 86, 87, 88, 89, 90, 90, 91, 92, 88, 89, 91, 92, 93, 94, 95, 95,
-    96, 96, 97, 97, 98, 99, 100, 101, 100, 102, 103, 104, 105, 106, 106, 107, 108, 107,
-    108, 109, 110, 110, 111, 111, 112, 112, 113, 114, 103, 105, 109, 113, 114, 115, 99,
-    102, 103, 114, 115, 116, 88, 92, 93, 94, 98, 111, 117, 118, 119, 120, 121, 122, 123,
-    124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139, 140,
-    141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 155, 156, 157,
-    158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170, 171, 172, 173, 174,
-    175, 176, 177, 178, 179, 180, 181, 182, 183, 184, 184, 185, 186, 186, 187, 182, 188,
-    181, 189, 180, 190, 179, 191, 178, 192, 177, 193, 176, 194, 195, 196, 197, 198, 199,
-    199, 200, 200, 201, 198, 199, 200, 201, 202, 202, 203, 202, 204, 201, 202, 204, 205,
-    201, 202, 206, 202, 206, 207, 202, 208, 201, 202, 209, 185, 187, 188, 189, 190, 191,
-    192, 193, 194, 205, 206, 209, 210, 202, 209, 211, 202, 212, 185, 187, 188, 189, 190,
-    191, 192, 193, 194, 205, 206, 209, 213, 214, 215, 216, 217, 218, 219, 220, 221, 222,
-    223, 224, 225, 226, 227, 228, 229, 230, 231, 232, 232, 233, 234, 234, 235, 230, 236,
-    229, 237, 228, 238, 227, 239, 226, 240, 225, 241, 224, 242, 243, 244, 245, 246, 247,
-    247, 248, 248, 249, 246, 247, 248, 249, 250, 250, 251, 250, 252, 249, 250, 252, 253,
-    249, 250, 254, 250, 254, 255, 250, 256, 249, 250, 257, 233, 235, 236, 237, 238, 239,
-    240, 241, 242, 253, 254, 257, 258, 250, 257, 259, 250, 260, 233, 235, 236, 237, 238,
-    239, 240, 241, 242, 253, 254, 257, 261, 262, 263, 264, 265, 266, 267, 268, 269, 270,
-    271, 272, 273, 274, 275, 276, 277, 278, 279, 280, 280, 281, 282, 282, 283, 278, 284,
-    277, 285, 276, 286, 275, 287, 274, 288, 273, 289, 272, 290, 291, 292, 293, 294, 295,
-    296, 297, 297, 298, 298, 299, 296, 297, 298, 299, 300, 300, 301, 300, 302, 299, 300,
-    302, 303, 299, 300, 304, 300, 304, 305, 300, 306, 299, 300, 307, 281, 283, 284, 285,
-    286, 287, 288, 289, 290, 303, 304, 307, 308, 300, 307, 309, 300, 310, 281, 283, 284,
-    285, 286, 287, 288, 289, 290, 303, 304, 307, 311, 150, 151, 152, 153, 162, 163, 164,
-    165, 166, 168, 169, 170, 171, 172, 173, 174, 175, 176, 177, 178, 179, 180, 181, 182,
-    186, 187, 188, 189, 190, 191, 192, 193, 194, 196, 197, 203, 204, 205, 206, 207, 208,
-    209, 210, 211, 212, 213, 257, 258, 259, 260, 261, 307, 308, 309, 310, 311, 312, 150,
-    151, 152, 153, 156, 157, 158, 159, 209, 210, 211, 212, 213, 214, 216, 217, 218, 219,
-    220, 221, 222, 223, 224, 225, 226, 227, 228, 229, 230, 234, 235, 236, 237, 238, 239,
-    240, 241, 242, 244, 245, 251, 252, 253, 254, 255, 256, 257, 258, 259, 260, 261, 304,
-    305, 306, 308, 311, 312, 313, 150, 151, 152, 153, 156, 157, 158, 159, 209, 210, 211,
-    212, 213, 215, 216, 217, 218, 219, 220, 221, 222, 223, 224, 225, 226, 227, 228, 229,
-    230, 234, 235, 236, 237, 238, 239, 240, 241, 242, 244, 245, 251, 252, 253, 254, 255,
-    256, 257, 258, 259, 260, 261, 304, 305, 306, 308, 311, 312, 313, 314, 156, 157, 158,
-    159, 162, 163, 164, 165, 206, 207, 208, 210, 213, 254, 255, 256, 258, 261, 262, 264,
-    265, 266, 267, 268, 269, 270, 271, 272, 273, 274, 275, 276, 277, 278, 282, 283, 284,
-    285, 286, 287, 288, 289, 290, 294, 295, 301, 302, 303, 304, 305, 306, 307, 308, 309,
-    310, 311, 312, 313, 314, 315, 156, 157, 158, 159, 162, 163, 164, 165, 206, 207, 208,
-    210, 213, 254, 255, 256, 258, 261, 263, 264, 265, 266, 267, 268, 269, 270, 271, 272,
-    273, 274, 275, 276, 277, 278, 282, 283, 284, 285, 286, 287, 288, 289, 290, 294, 295,
-    301, 302, 303, 304, 305, 306, 307, 308, 309, 310, 311, 312, 313, 314, 315, 316, 150,
-    151, 152, 153, 162, 163, 164, 165, 167, 168, 169, 170, 171, 172, 173, 174, 175, 176,
-    177, 178, 179, 180, 181, 182, 186, 187, 188, 189, 190, 191, 192, 193, 194, 196, 197,
-    203, 204, 205, 206, 207, 208, 209, 210, 211, 212, 213, 257, 258, 259, 260, 261, 307,
-    308, 309, 310, 311, 312, 313, 314, 315, 316, 317, 146, 147, 148, 149, 150, 151, 152,
-    153, 160, 161, 162, 163, 164, 165, 168, 169, 170, 171, 172, 173, 174, 175, 176, 177,
-    178, 179, 180, 181, 182, 186, 187, 188, 189, 190, 191, 192, 193, 194, 195, 196, 197,
-    203, 204, 205, 206, 207, 208, 209, 210, 211, 212, 213, 257, 258, 259, 260, 261, 307,
-    308, 309, 310, 311, 312, 313, 314, 315, 316, 317, 318, 144, 145, 148, 149, 150, 151,
-    152, 153, 160, 161, 162, 163, 164, 165, 168, 169, 170, 171, 172, 173, 174, 175, 176,
-    177, 178, 179, 180, 181, 182, 186, 187, 188, 189, 190, 191, 192, 193, 194, 195, 196,
-    197, 203, 204, 205, 206, 207, 208, 209, 210, 211, 212, 213, 257, 258, 259, 260, 261,
-    307, 308, 309, 310, 311, 312, 313, 314, 315, 316, 317, 318, 319, 142, 143, 148, 149,
-    150, 151, 152, 153, 154, 155, 156, 157, 158, 159, 209, 210, 211, 212, 213, 216, 217,
-    218, 219, 220, 221, 222, 223, 224, 225, 226, 227, 228, 229, 230, 234, 235, 236, 237,
-    238, 239, 240, 241, 242, 243, 244, 245, 251, 252, 253, 254, 255, 256, 257, 258, 259,
-    260, 261, 304, 305, 306, 308, 311, 312, 313, 314, 315, 316, 317, 318, 319, 320, 134,
-    135, 148, 149, 150, 151, 152, 153, 154, 155, 156, 157, 158, 159, 209, 210, 211, 212,
-    213, 216, 217, 218, 219, 220, 221, 222, 223, 224, 225, 226, 227, 228, 229, 230, 234,
-    235, 236, 237, 238, 239, 240, 241, 242, 243, 244, 245, 251, 252, 253, 254, 255, 256,
-    257, 258, 259, 260, 261, 304, 305, 306, 308, 311, 312, 313, 314, 315, 316, 317, 318,
-    319, 320, 321, 132, 133, 154, 155, 156, 157, 158, 159, 160, 161, 162, 163, 164, 165,
-    206, 207, 208, 210, 213, 254, 255, 256, 258, 261, 264, 265, 266, 267, 268, 269, 270,
-    271, 272, 273, 274, 275, 276, 277, 278, 282, 283, 284, 285, 286, 287, 288, 289, 290,
-    293, 294, 295, 301, 302, 303, 304, 305, 306, 307, 308, 309, 310, 311, 312, 313, 314,
-    315, 316, 317, 318, 319, 320, 321, 322, 118, 119, 154, 155, 156, 157, 158, 159, 160,
-    161, 162, 163, 164, 165, 206, 207, 208, 210, 213, 254, 255, 256, 258, 261, 264, 265,
-    266, 267, 268, 269, 270, 271, 272, 273, 274, 275, 276, 277, 278, 282, 283, 284, 285,
-    286, 287, 288, 289, 290, 293, 294, 295, 301, 302, 303, 304, 305, 306, 307, 308, 309,
-    310, 311, 312, 313, 314, 315, 316, 317, 318, 319, 320, 321, 322, 323, 324, 325, 326,
-    327, 328, 329, 330, 331, 332, 333, 334, 335, 336, 337, 338, 339, 340, 340, 341, 342,
-    342, 343, 338, 344, 337, 345, 336, 346, 335, 347, 334, 348, 333, 349, 332, 350, 351,
-    352, 353, 354, 355, 356, 357, 358, 359, 360, 361, 362, 363, 363, 364, 362, 365, 361,
-    366, 360, 367, 359, 368, 358, 369, 357, 370, 356, 371, 355, 372, 354, 373, 353, 374,
-    352, 375, 351, 376, 377, 378, 379, 380, 381, 381, 382, 382, 383, 380, 381, 382, 383,
-    384, 384, 385, 384, 386, 383, 384, 386, 387, 383, 384, 388, 384, 388, 389, 384, 390,
-    383, 384, 391, 341, 343, 344, 345, 346, 347, 348, 349, 350, 387, 388, 391, 392, 384,
-    391, 393, 384, 394, 341, 343, 344, 345, 346, 347, 348, 349, 350, 387, 388, 391, 395,
-    396, 397, 398, 399, 400, 401, 402, 403, 404, 405, 406, 407, 408, 409, 410, 411, 412,
-    412, 413, 414, 414, 415, 410, 416, 409, 417, 408, 418, 407, 419, 406, 420, 405, 421,
-    404, 422, 423, 423, 424, 425, 426, 427, 428, 429, 429, 430, 430, 431, 428, 429, 430,
-    431, 432, 432, 433, 432, 434, 431, 432, 434, 435, 431, 432, 436, 432, 436, 437, 432,
-    438, 431, 432, 439, 413, 415, 416, 417, 418, 419, 420, 421, 422, 435, 436, 439, 440,
-    432, 439, 441, 432, 442, 413, 415, 416, 417, 418, 419, 420, 421, 422, 435, 436, 439,
-    443, 444, 445, 446, 447, 448, 449, 450, 451, 452, 453, 454, 455, 456, 457, 458, 459,
-    460, 460, 461, 462, 462, 463, 458, 464, 457, 465, 456, 466, 455, 467, 454, 468, 453,
-    469, 452, 470, 471, 471, 472, 473, 474, 475, 476, 477, 477, 478, 478, 479, 476, 477,
-    478, 479, 480, 480, 481, 480, 482, 479, 480, 482, 483, 479, 480, 484, 480, 484, 485,
-    480, 486, 479, 480, 487, 461, 463, 464, 465, 466, 467, 468, 469, 470, 483, 484, 487,
-    488, 480, 487, 489, 480, 490, 461, 463, 464, 465, 466, 467, 468, 469, 470, 483, 484,
-    487, 491, 122, 123, 124, 125, 138, 139, 140, 141, 147, 168, 169, 170, 171, 172, 173,
-    174, 175, 176, 177, 178, 179, 180, 181, 182, 183, 184, 185, 186, 187, 188, 189, 190,
-    191, 192, 193, 194, 203, 204, 205, 206, 207, 208, 209, 211, 212, 213, 312, 313, 314,
-    315, 316, 317, 318, 319, 320, 321, 322, 323, 324, 325, 326, 327, 328, 329, 330, 331,
-    332, 333, 334, 335, 336, 337, 338, 342, 343, 344, 345, 346, 347, 348, 349, 350, 378,
-    379, 385, 386, 387, 388, 389, 390, 391, 392, 393, 394, 395, 439, 440, 441, 442, 443,
-    487, 488, 489, 490, 491, 492, 128, 129, 130, 131, 135, 138, 139, 140, 141, 216, 217,
-    218, 219, 220, 221, 222, 223, 224, 225, 226, 227, 228, 229, 230, 231, 232, 233, 234,
-    235, 236, 237, 238, 239, 240, 241, 242, 251, 252, 253, 254, 255, 256, 257, 259, 260,
-    261, 312, 313, 314, 315, 316, 317, 318, 319, 320, 321, 322, 323, 391, 392, 393, 394,
-    395, 396, 397, 398, 399, 400, 401, 402, 403, 404, 405, 406, 407, 408, 409, 410, 414,
-    415, 416, 417, 418, 419, 420, 421, 422, 426, 427, 433, 434, 435, 436, 437, 438, 439,
-    440, 441, 442, 443, 484, 485, 486, 488, 491, 492, 493, 128, 129, 130, 131, 138, 139,
-    140, 141, 143, 216, 217, 218, 219, 220, 221, 222, 223, 224, 225, 226, 227, 228, 229,
-    230, 231, 232, 233, 234, 235, 236, 237, 238, 239, 240, 241, 242, 251, 252, 253, 254,
-    255, 256, 257, 258, 259, 260, 312, 313, 314, 315, 316, 317, 318, 319, 320, 321, 322,
-    323, 391, 392, 393, 394, 395, 396, 397, 398, 399, 400, 401, 402, 403, 404, 405, 406,
-    407, 408, 409, 410, 414, 415, 416, 417, 418, 419, 420, 421, 422, 426, 427, 433, 434,
-    435, 436, 437, 438, 439, 440, 441, 442, 443, 484, 485, 486, 488, 491, 492, 493, 494,
-    119, 122, 123, 124, 125, 128, 129, 130, 131, 264, 265, 266, 267, 268, 269, 270, 271,
-    272, 273, 274, 275, 276, 277, 278, 279, 280, 281, 282, 283, 284, 285, 286, 287, 288,
-    289, 290, 301, 302, 303, 304, 305, 306, 307, 309, 310, 311, 312, 313, 314, 315, 316,
-    317, 318, 319, 320, 321, 322, 323, 388, 389, 390, 392, 395, 436, 437, 438, 440, 443,
-    444, 445, 446, 447, 448, 449, 450, 451, 452, 453, 454, 455, 456, 457, 458, 462, 463,
-    464, 465, 466, 467, 468, 469, 470, 474, 475, 481, 482, 483, 484, 485, 486, 487, 488,
-    489, 490, 491, 492, 493, 494, 495, 122, 123, 124, 125, 128, 129, 130, 131, 133, 264,
-    265, 266, 267, 268, 269, 270, 271, 272, 273, 274, 275, 276, 277, 278, 279, 280, 281,
-    282, 283, 284, 285, 286, 287, 288, 289, 290, 301, 302, 303, 304, 305, 306, 307, 308,
-    309, 310, 312, 313, 314, 315, 316, 317, 318, 319, 320, 321, 322, 323, 388, 389, 390,
-    392, 395, 436, 437, 438, 440, 443, 444, 445, 446, 447, 448, 449, 450, 451, 452, 453,
-    454, 455, 456, 457, 458, 462, 463, 464, 465, 466, 467, 468, 469, 470, 474, 475, 481,
-    482, 483, 484, 485, 486, 487, 488, 489, 490, 491, 492, 493, 494, 495, 496, 122, 123,
-    124, 125, 138, 139, 140, 141, 145, 168, 169, 170, 171, 172, 173, 174, 175, 176, 177,
-    178, 179, 180, 181, 182, 183, 184, 185, 186, 187, 188, 189, 190, 191, 192, 193, 194,
-    203, 204, 205, 206, 207, 208, 209, 210, 211, 212, 312, 313, 314, 315, 316, 317, 318,
-    319, 320, 321, 322, 323, 324, 325, 326, 327, 328, 329, 330, 331, 332, 333, 334, 335,
-    336, 337, 338, 342, 343, 344, 345, 346, 347, 348, 349, 350, 378, 379, 385, 386, 387,
-    388, 389, 390, 391, 392, 393, 394, 395, 439, 440, 441, 442, 443, 487, 488, 489, 490,
-    491, 492, 493, 494, 495, 496, 497, 103, 195, 196, 197, 203, 204, 205, 210, 213, 243,
-    244, 245, 251, 252, 253, 258, 261, 291, 293, 294, 295, 301, 302, 303, 308, 311, 312,
-    313, 314, 315, 316, 317, 318, 319, 320, 321, 322, 323, 492, 493, 494, 495, 496, 497,
-    498, 114, 195, 196, 197, 203, 204, 205, 210, 213, 243, 244, 245, 251, 252, 253, 258,
-    261, 292, 293, 294, 295, 301, 302, 303, 308, 311, 312, 313, 314, 315, 316, 317, 318,
-    319, 320, 321, 322, 323, 492, 493, 494, 495, 496, 497, 498, 499, 103, 104, 105, 114,
-    115, 116, 196, 197, 203, 204, 205, 210, 213, 244, 245, 251, 252, 253, 258, 261, 294,
-    295, 301, 302, 303, 308, 311, 312, 313, 314, 315, 316, 317, 318, 319, 320, 321, 322,
-    323, 492, 493, 494, 495, 496, 497, 498, 499, 500, 88, 103, 364, 365, 366, 367, 368,
-    369, 370, 371, 372, 373, 374, 375, 376, 377, 378, 379, 385, 386, 387, 392, 395, 424,
-    425, 426, 427, 433, 434, 435, 440, 443, 472, 473, 474, 475, 481, 482, 483, 488, 491,
-    492, 493, 494, 495, 496, 497, 501, 92, 114, 364, 365, 366, 367, 368, 369, 370, 371,
-    372, 373, 374, 375, 376, 377, 378, 379, 385, 386, 387, 392, 395, 424, 425, 426, 427,
-    433, 434, 435, 440, 443, 472, 473, 474, 475, 481, 482, 483, 488, 491, 492, 493, 494,
-    495, 496, 497, 501, 502, 88, 92, 93, 94, 105, 117, 378, 379, 385, 386, 387, 392, 395,
-    426, 427, 433, 434, 435, 440, 443, 474, 475, 481, 482, 483, 488, 491, 492, 493, 494,
-    495, 496, 497, 501, 502, 503, 91, 99, 378, 379, 385, 386, 387, 392, 395, 426, 427,
-    433, 434, 435, 440, 443, 474, 475, 481, 482, 483, 488, 491, 492, 493, 494, 495, 496,
-    497, 501, 502, 503, 504, 101, 102, 196, 197, 203, 204, 205, 210, 213, 244, 245, 251,
-    252, 253, 258, 261, 294, 295, 301, 302, 303, 308, 311, 312, 313, 314, 315, 316, 317,
-    318, 319, 320, 321, 322, 323, 492, 493, 494, 495, 496, 497, 498, 499, 500, 505, 87,
-    120, 121, 122, 123, 124, 125, 136, 137, 138, 139, 140, 141, 147, 324, 325, 326, 327,
-    328, 329, 330, 331, 332, 333, 334, 335, 336, 337, 338, 342, 343, 344, 345, 346, 347,
-    348, 349, 350, 376, 377, 378, 379, 385, 386, 387, 388, 389, 390, 391, 392, 393, 394,
-    395, 439, 440, 441, 442, 443, 487, 488, 489, 490, 491, 492, 493, 494, 495, 496, 497,
-    501, 502, 503, 504, 506, 86, 120, 121, 122, 123, 124, 125, 136, 137, 138, 139, 140,
-    141, 145, 324, 325, 326, 327, 328, 329, 330, 331, 332, 333, 334, 335, 336, 337, 338,
-    342, 343, 344, 345, 346, 347, 348, 349, 350, 376, 377, 378, 379, 385, 386, 387, 388,
-    389, 390, 391, 392, 393, 394, 395, 439, 440, 441, 442, 443, 487, 488, 489, 490, 491,
-    492, 493, 494, 495, 496, 497, 501, 502, 503, 504, 506, 507, 85, 126, 127, 128, 129,
-    130, 131, 136, 137, 138, 139, 140, 141, 143, 391, 392, 393, 394, 395, 396, 397, 398,
-    399, 400, 401, 402, 403, 404, 405, 406, 407, 408, 409, 410, 414, 415, 416, 417, 418,
-    419, 420, 421, 422, 424, 425, 426, 427, 433, 434, 435, 436, 437, 438, 439, 440, 441,
-    442, 443, 484, 485, 486, 488, 491, 492, 493, 494, 495, 496, 497, 501, 502, 503, 504,
-    506, 507, 508, 84, 126, 127, 128, 129, 130, 131, 135, 136, 137, 138, 139, 140, 141,
-    391, 392, 393, 394, 395, 396, 397, 398, 399, 400, 401, 402, 403, 404, 405, 406, 407,
-    408, 409, 410, 414, 415, 416, 417, 418, 419, 420, 421, 422, 424, 425, 426, 427, 433,
-    434, 435, 436, 437, 438, 439, 440, 441, 442, 443, 484, 485, 486, 488, 491, 492, 493,
-    494, 495, 496, 497, 501, 502, 503, 504, 506, 507, 508, 509, 83, 120, 121, 122, 123,
-    124, 125, 126, 127, 128, 129, 130, 131, 133, 388, 389, 390, 392, 395, 436, 437, 438,
-    440, 443, 444, 445, 446, 447, 448, 449, 450, 451, 452, 453, 454, 455, 456, 457, 458,
-    462, 463, 464, 465, 466, 467, 468, 469, 470, 472, 473, 474, 475, 481, 482, 483, 484,
-    485, 486, 487, 488, 489, 490, 491, 492, 493, 494, 495, 496, 497, 501, 502, 503, 504,
-    506, 507, 508, 509, 510, 82, 119, 120, 121, 122, 123, 124, 125, 126, 127, 128, 129,
-    130, 131, 388, 389, 390, 392, 395, 436, 437, 438, 440, 443, 444, 445, 446, 447, 448,
-    449, 450, 451, 452, 453, 454, 455, 456, 457, 458, 462, 463, 464, 465, 466, 467, 468,
-    469, 470, 472, 473, 474, 475, 481, 482, 483, 484, 485, 486, 487, 488, 489, 490, 491,
-    492, 493, 494, 495, 496, 497, 501, 502, 503, 504, 506, 507, 508, 509, 510, 511, 512,
-    513, 514, 515, 516, 517, 518, 519, 520, 521, 522, 523, 524, 525, 526, 527, 528, 529,
-    530, 531, 532, 533, 534, 535, 536, 537, 538, 539, 540, 541, 542, 543, 544, 545, 546,
-    546, 547, 548, 548, 549, 544, 550, 543, 551, 542, 552, 541, 553, 540, 554, 539, 555,
-    538, 556, 557, 558, 559, 560, 561, 562, 563, 564, 565, 566, 567, 568, 569, 569, 570,
-    568, 571, 567, 572, 566, 573, 565, 574, 564, 575, 563, 576, 562, 577, 561, 578, 560,
-    579, 559, 580, 558, 581, 557, 582, 583, 584, 585, 586, 587, 587, 588, 588, 589, 586,
-    587, 588, 589, 590, 590, 591, 590, 592, 589, 590, 592, 593, 589, 590, 594, 590, 594,
-    595, 590, 596, 589, 590, 597, 547, 549, 550, 551, 552, 553, 554, 555, 556, 593, 594,
-    597, 598, 590, 597, 599, 590, 600, 547, 549, 550, 551, 552, 553, 554, 555, 556, 593,
-    594, 597, 601, 602, 603, 604, 605, 606, 607, 608, 609, 610, 611, 612, 613, 614, 615,
-    616, 617, 618, 618, 619, 620, 620, 621, 616, 622, 615, 623, 614, 624, 613, 625, 612,
-    626, 611, 627, 610, 628, 629, 629, 630, 631, 632, 633, 634, 635, 635, 636, 636, 637,
-    634, 635, 636, 637, 638, 638, 639, 638, 640, 637, 638, 640, 641, 637, 638, 642, 638,
-    642, 643, 638, 644, 637, 638, 645, 619, 621, 622, 623, 624, 625, 626, 627, 628, 641,
-    642, 645, 646, 638, 645, 647, 638, 648, 619, 621, 622, 623, 624, 625, 626, 627, 628,
-    641, 642, 645, 649, 650, 651, 652, 653, 654, 655, 656, 657, 658, 659, 660, 661, 662,
-    663, 664, 665, 666, 666, 667, 668, 668, 669, 664, 670, 663, 671, 662, 672, 661, 673,
-    660, 674, 659, 675, 658, 676, 677, 677, 678, 679, 680, 681, 682, 683, 683, 684, 684,
-    685, 682, 683, 684, 685, 686, 686, 687, 686, 688, 685, 686, 688, 689, 685, 686, 690,
-    686, 690, 691, 686, 692, 685, 686, 693, 667, 669, 670, 671, 672, 673, 674, 675, 676,
-    689, 690, 693, 694, 686, 693, 695, 686, 696, 667, 669, 670, 671, 672, 673, 674, 675,
-    676, 689, 690, 693, 697, 87, 324, 325, 326, 327, 328, 329, 330, 331, 332, 333, 334,
-    335, 336, 337, 338, 339, 340, 341, 342, 343, 344, 345, 346, 347, 348, 349, 350, 385,
-    386, 387, 388, 389, 390, 391, 393, 394, 395, 492, 493, 494, 495, 496, 497, 501, 502,
-    503, 504, 506, 507, 508, 509, 510, 511, 514, 515, 516, 517, 526, 527, 528, 529, 530,
-    531, 532, 533, 534, 535, 536, 537, 538, 539, 540, 541, 542, 543, 544, 548, 549, 550,
-    551, 552, 553, 554, 555, 556, 584, 585, 591, 592, 593, 594, 595, 596, 597, 598, 599,
-    600, 601, 645, 646, 647, 648, 649, 693, 694, 695, 696, 697, 698, 86, 324, 325, 326,
-    327, 328, 329, 330, 331, 332, 333, 334, 335, 336, 337, 338, 339, 340, 341, 342, 343,
-    344, 345, 346, 347, 348, 349, 350, 385, 386, 387, 388, 389, 390, 391, 392, 393, 394,
-    492, 493, 494, 495, 496, 497, 501, 502, 503, 504, 506, 507, 508, 509, 510, 511, 514,
-    515, 516, 517, 526, 527, 528, 529, 530, 531, 532, 533, 534, 535, 536, 537, 538, 539,
-    540, 541, 542, 543, 544, 548, 549, 550, 551, 552, 553, 554, 555, 556, 584, 585, 591,
-    592, 593, 594, 595, 596, 597, 598, 599, 600, 601, 645, 646, 647, 648, 649, 693, 694,
-    695, 696, 697, 698, 699, 84, 396, 397, 398, 399, 400, 401, 402, 403, 404, 405, 406,
-    407, 408, 409, 410, 411, 412, 413, 414, 415, 416, 417, 418, 419, 420, 421, 422, 433,
-    434, 435, 436, 437, 438, 439, 441, 442, 443, 492, 493, 494, 495, 496, 497, 501, 502,
-    503, 504, 506, 507, 508, 509, 510, 511, 514, 515, 516, 517, 520, 521, 522, 523, 597,
-    598, 599, 600, 601, 602, 603, 604, 605, 606, 607, 608, 609, 610, 611, 612, 613, 614,
-    615, 616, 620, 621, 622, 623, 624, 625, 626, 627, 628, 632, 633, 639, 640, 641, 642,
-    643, 644, 645, 646, 647, 648, 649, 690, 691, 692, 694, 697, 698, 699, 700, 82, 444,
-    445, 446, 447, 448, 449, 450, 451, 452, 453, 454, 455, 456, 457, 458, 459, 460, 461,
-    462, 463, 464, 465, 466, 467, 468, 469, 470, 481, 482, 483, 484, 485, 486, 487, 489,
-    490, 491, 492, 493, 494, 495, 496, 497, 501, 502, 503, 504, 506, 507, 508, 509, 510,
-    511, 520, 521, 522, 523, 526, 527, 528, 529, 594, 595, 596, 598, 601, 642, 643, 644,
-    646, 649, 650, 651, 652, 653, 654, 655, 656, 657, 658, 659, 660, 661, 662, 663, 664,
-    668, 669, 670, 671, 672, 673, 674, 675, 676, 680, 681, 687, 688, 689, 690, 691, 692,
-    693, 694, 695, 696, 697, 698, 699, 700, 701, 83, 444, 445, 446, 447, 448, 449, 450,
+pub static KKT_AI: [u32; 14132usize] = [
+    0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 19, 20, 18,
+    21, 17, 22, 16, 23, 15, 24, 14, 25, 13, 26, 12, 27, 11, 28, 29, 29, 30, 31, 31, 32,
+    33, 33, 34, 33, 35, 31, 36, 29, 37, 11, 38, 39, 7, 8, 10, 39, 40, 41, 42, 41, 43, 41,
+    44, 45, 46, 45, 47, 45, 48, 49, 50, 49, 51, 49, 52, 53, 54, 55, 56, 57, 58, 59, 59,
+    60, 60, 61, 61, 62, 63, 64, 64, 65, 65, 66, 66, 67, 68, 69, 70, 70, 71, 72, 73, 74,
+    75, 76, 77, 78, 79, 80, 80, 81, 79, 82, 78, 83, 77, 84, 76, 85, 75, 86, 74, 87, 73,
+    88, 72, 89, 90, 90, 91, 92, 92, 93, 94, 94, 95, 94, 96, 92, 97, 90, 98, 72, 99, 100,
+    68, 69, 71, 100, 101, 60, 63, 67, 68, 100, 101, 102, 103, 104, 103, 105, 103, 106,
+    107, 108, 107, 109, 107, 110, 111, 112, 111, 113, 111, 114, 115, 116, 117, 118, 119,
+    120, 121, 122, 123, 124, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 134,
+    135, 133, 136, 132, 137, 131, 138, 130, 139, 129, 140, 128, 141, 127, 142, 126, 143,
+    144, 144, 145, 146, 146, 147, 148, 148, 149, 148, 150, 146, 151, 144, 152, 126, 153,
+    154, 122, 123, 125, 154, 155, 156, 157, 156, 158, 156, 159, 160, 161, 160, 162, 160,
+    163, 164, 165, 164, 166, 164, 167, 168, 169, 170, 171, 172, 173, 174, 175, 174, 176,
+    174, 177, 178, 179, 180, 181, 180, 182, 180, 183, 184, 185, 186, 187, 186, 188, 186,
+    189, 190, 191, 192, 193, 194, 195, 196, 197, 198, 199, 200, 201, 202, 203, 204, 205,
+    206, 207, 208, 208, 209, 210, 210, 211, 206, 212, 205, 213, 204, 214, 203, 215, 202,
+    216, 201, 217, 200, 218, 219, 220, 221, 222, 222, 223, 223, 224, 221, 222, 223, 224,
+    225, 225, 226, 225, 227, 224, 225, 227, 228, 224, 225, 229, 225, 229, 230, 225, 231,
+    224, 225, 232, 209, 211, 212, 213, 214, 215, 216, 217, 218, 228, 229, 232, 233, 225,
+    232, 234, 225, 235, 209, 211, 212, 213, 214, 215, 216, 217, 218, 228, 229, 232, 236,
+    237, 238, 239, 240, 241, 242, 243, 244, 245, 246, 247, 248, 249, 250, 251, 252, 253,
+    253, 254, 255, 255, 256, 251, 257, 250, 258, 249, 259, 248, 260, 247, 261, 246, 262,
+    245, 263, 264, 265, 266, 267, 267, 268, 268, 269, 266, 267, 268, 269, 270, 270, 271,
+    270, 272, 269, 270, 272, 273, 269, 270, 274, 270, 274, 275, 270, 276, 269, 270, 277,
+    254, 256, 257, 258, 259, 260, 261, 262, 263, 273, 274, 277, 278, 270, 277, 279, 270,
+    280, 254, 256, 257, 258, 259, 260, 261, 262, 263, 273, 274, 277, 281, 282, 283, 284,
+    285, 286, 287, 288, 289, 290, 291, 292, 293, 294, 295, 296, 297, 298, 298, 299, 300,
+    300, 301, 296, 302, 295, 303, 294, 304, 293, 305, 292, 306, 291, 307, 290, 308, 309,
+    310, 311, 312, 312, 313, 313, 314, 311, 312, 313, 314, 315, 315, 316, 315, 317, 314,
+    315, 317, 318, 314, 315, 319, 315, 319, 320, 315, 321, 314, 315, 322, 299, 301, 302,
+    303, 304, 305, 306, 307, 308, 318, 319, 322, 323, 315, 322, 324, 315, 325, 299, 301,
+    302, 303, 304, 305, 306, 307, 308, 318, 319, 322, 326, 327, 328, 329, 329, 330, 331,
+    332, 333, 334, 335, 336, 337, 338, 339, 339, 340, 338, 341, 337, 342, 336, 343, 335,
+    344, 334, 345, 333, 346, 332, 347, 331, 348, 349, 349, 350, 351, 351, 352, 353, 353,
+    354, 353, 355, 351, 356, 349, 357, 331, 358, 359, 327, 328, 330, 359, 360, 361, 362,
+    362, 363, 363, 364, 364, 365, 366, 367, 368, 367, 369, 370, 371, 372, 373, 373, 374,
+    375, 374, 375, 376, 377, 377, 378, 378, 379, 379, 380, 381, 382, 383, 384, 385, 386,
+    387, 388, 389, 389, 390, 388, 391, 387, 392, 386, 393, 385, 394, 384, 395, 383, 396,
+    382, 397, 381, 398, 399, 399, 400, 401, 401, 402, 403, 404, 405, 405, 406, 405, 407,
+    401, 408, 399, 409, 381, 410, 411, 370, 372, 376, 380, 411, 412, 366, 369, 370, 411,
+    412, 413, 327, 359, 360, 361, 365, 378, 414, 415, 416, 415, 417, 415, 418, 419, 420,
+    419, 421, 419, 422, 423, 424, 423, 425, 423, 426, 427, 428, 429, 430, 431, 432, 433,
+    434, 435, 436, 437, 438, 439, 440, 441, 442, 443, 444, 445, 446, 447, 448, 449, 450,
     451, 452, 453, 454, 455, 456, 457, 458, 459, 460, 461, 462, 463, 464, 465, 466, 467,
-    468, 469, 470, 481, 482, 483, 484, 485, 486, 487, 488, 489, 490, 492, 493, 494, 495,
-    496, 497, 501, 502, 503, 504, 506, 507, 508, 509, 510, 511, 520, 521, 522, 523, 526,
-    527, 528, 529, 594, 595, 596, 598, 601, 642, 643, 644, 646, 649, 650, 651, 652, 653,
-    654, 655, 656, 657, 658, 659, 660, 661, 662, 663, 664, 668, 669, 670, 671, 672, 673,
-    674, 675, 676, 680, 681, 687, 688, 689, 690, 691, 692, 693, 694, 695, 696, 697, 698,
-    699, 700, 701, 702, 85, 396, 397, 398, 399, 400, 401, 402, 403, 404, 405, 406, 407,
-    408, 409, 410, 411, 412, 413, 414, 415, 416, 417, 418, 419, 420, 421, 422, 433, 434,
-    435, 436, 437, 438, 439, 440, 441, 442, 492, 493, 494, 495, 496, 497, 501, 502, 503,
-    504, 506, 507, 508, 509, 510, 511, 514, 515, 516, 517, 520, 521, 522, 523, 597, 598,
-    599, 600, 601, 602, 603, 604, 605, 606, 607, 608, 609, 610, 611, 612, 613, 614, 615,
-    616, 620, 621, 622, 623, 624, 625, 626, 627, 628, 632, 633, 639, 640, 641, 642, 643,
-    644, 645, 646, 647, 648, 649, 690, 691, 692, 694, 697, 698, 699, 700, 701, 702, 703,
-    81, 82, 518, 519, 520, 521, 522, 523, 524, 525, 526, 527, 528, 529, 594, 595, 596,
-    598, 601, 642, 643, 644, 646, 649, 650, 651, 652, 653, 654, 655, 656, 657, 658, 659,
-    660, 661, 662, 663, 664, 668, 669, 670, 671, 672, 673, 674, 675, 676, 678, 679, 680,
-    681, 687, 688, 689, 690, 691, 692, 693, 694, 695, 696, 697, 698, 699, 700, 701, 702,
-    703, 704, 80, 83, 518, 519, 520, 521, 522, 523, 524, 525, 526, 527, 528, 529, 594,
-    595, 596, 598, 601, 642, 643, 644, 646, 649, 650, 651, 652, 653, 654, 655, 656, 657,
-    658, 659, 660, 661, 662, 663, 664, 668, 669, 670, 671, 672, 673, 674, 675, 676, 678,
-    679, 680, 681, 687, 688, 689, 690, 691, 692, 693, 694, 695, 696, 697, 698, 699, 700,
-    701, 702, 703, 704, 705, 79, 84, 512, 513, 514, 515, 516, 517, 518, 519, 520, 521,
-    522, 523, 597, 598, 599, 600, 601, 602, 603, 604, 605, 606, 607, 608, 609, 610, 611,
-    612, 613, 614, 615, 616, 620, 621, 622, 623, 624, 625, 626, 627, 628, 630, 631, 632,
-    633, 639, 640, 641, 642, 643, 644, 645, 646, 647, 648, 649, 690, 691, 692, 694, 697,
-    698, 699, 700, 701, 702, 703, 704, 705, 706, 78, 85, 512, 513, 514, 515, 516, 517,
-    518, 519, 520, 521, 522, 523, 597, 598, 599, 600, 601, 602, 603, 604, 605, 606, 607,
-    608, 609, 610, 611, 612, 613, 614, 615, 616, 620, 621, 622, 623, 624, 625, 626, 627,
-    628, 630, 631, 632, 633, 639, 640, 641, 642, 643, 644, 645, 646, 647, 648, 649, 690,
-    691, 692, 694, 697, 698, 699, 700, 701, 702, 703, 704, 705, 706, 707, 77, 86, 512,
-    513, 514, 515, 516, 517, 524, 525, 526, 527, 528, 529, 530, 531, 532, 533, 534, 535,
-    536, 537, 538, 539, 540, 541, 542, 543, 544, 548, 549, 550, 551, 552, 553, 554, 555,
-    556, 582, 583, 584, 585, 591, 592, 593, 594, 595, 596, 597, 598, 599, 600, 601, 645,
-    646, 647, 648, 649, 693, 694, 695, 696, 697, 698, 699, 700, 701, 702, 703, 704, 705,
-    706, 707, 708, 76, 87, 512, 513, 514, 515, 516, 517, 524, 525, 526, 527, 528, 529,
-    530, 531, 532, 533, 534, 535, 536, 537, 538, 539, 540, 541, 542, 543, 544, 548, 549,
-    550, 551, 552, 553, 554, 555, 556, 582, 583, 584, 585, 591, 592, 593, 594, 595, 596,
-    597, 598, 599, 600, 601, 645, 646, 647, 648, 649, 693, 694, 695, 696, 697, 698, 699,
-    700, 701, 702, 703, 704, 705, 706, 707, 708, 709, 70, 88, 570, 571, 572, 573, 574,
-    575, 576, 577, 578, 579, 580, 581, 582, 583, 584, 585, 591, 592, 593, 598, 601, 630,
-    631, 632, 633, 639, 640, 641, 646, 649, 678, 679, 680, 681, 687, 688, 689, 694, 697,
-    698, 699, 700, 701, 702, 703, 704, 705, 706, 707, 708, 709, 710, 74, 92, 570, 571,
-    572, 573, 574, 575, 576, 577, 578, 579, 580, 581, 582, 583, 584, 585, 591, 592, 593,
-    598, 601, 630, 631, 632, 633, 639, 640, 641, 646, 649, 678, 679, 680, 681, 687, 688,
-    689, 694, 697, 698, 699, 700, 701, 702, 703, 704, 705, 706, 707, 708, 709, 710, 711,
-    73, 89, 584, 585, 591, 592, 593, 598, 601, 632, 633, 639, 640, 641, 646, 649, 680,
-    681, 687, 688, 689, 694, 697, 698, 699, 700, 701, 702, 703, 704, 705, 706, 707, 708,
-    709, 710, 711, 712, 69, 70, 74, 75, 94, 584, 585, 591, 592, 593, 598, 601, 632, 633,
-    639, 640, 641, 646, 649, 680, 681, 687, 688, 689, 694, 697, 698, 699, 700, 701, 702,
-    703, 704, 705, 706, 707, 708, 709, 710, 711, 712, 713, 714, 715, 716, 717, 718, 719,
-    720, 721, 722, 723, 724, 725, 726, 727, 728, 729, 730, 731, 732, 733, 734, 735, 736,
-    737, 738, 739, 740, 741, 742, 743, 744, 745, 746, 747, 748, 748, 749, 750, 750, 751,
-    746, 752, 745, 753, 744, 754, 743, 755, 742, 756, 741, 757, 740, 758, 759, 760, 761,
-    762, 763, 764, 765, 766, 767, 768, 769, 770, 771, 771, 772, 770, 773, 769, 774, 768,
-    775, 767, 776, 766, 777, 765, 778, 764, 779, 763, 780, 762, 781, 761, 782, 760, 783,
-    759, 784, 785, 786, 787, 788, 789, 789, 790, 790, 791, 788, 789, 790, 791, 792, 792,
-    793, 792, 794, 791, 792, 794, 795, 791, 792, 796, 792, 796, 797, 792, 798, 791, 792,
-    799, 749, 751, 752, 753, 754, 755, 756, 757, 758, 795, 796, 799, 800, 792, 799, 801,
-    792, 802, 749, 751, 752, 753, 754, 755, 756, 757, 758, 795, 796, 799, 803, 804, 805,
-    806, 807, 808, 809, 810, 811, 812, 813, 814, 815, 816, 817, 818, 819, 820, 820, 821,
-    822, 822, 823, 818, 824, 817, 825, 816, 826, 815, 827, 814, 828, 813, 829, 812, 830,
-    831, 831, 832, 833, 834, 835, 836, 837, 837, 838, 838, 839, 836, 837, 838, 839, 840,
-    840, 841, 840, 842, 839, 840, 842, 843, 839, 840, 844, 840, 844, 845, 840, 846, 839,
-    840, 847, 821, 823, 824, 825, 826, 827, 828, 829, 830, 843, 844, 847, 848, 840, 847,
-    849, 840, 850, 821, 823, 824, 825, 826, 827, 828, 829, 830, 843, 844, 847, 851, 852,
-    853, 854, 855, 856, 857, 858, 859, 860, 861, 862, 863, 864, 865, 866, 867, 868, 868,
-    869, 870, 870, 871, 866, 872, 865, 873, 864, 874, 863, 875, 862, 876, 861, 877, 860,
-    878, 879, 879, 880, 881, 882, 883, 884, 885, 885, 886, 886, 887, 884, 885, 886, 887,
-    888, 888, 889, 888, 890, 887, 888, 890, 891, 887, 888, 892, 888, 892, 893, 888, 894,
-    887, 888, 895, 869, 871, 872, 873, 874, 875, 876, 877, 878, 891, 892, 895, 896, 888,
-    895, 897, 888, 898, 869, 871, 872, 873, 874, 875, 876, 877, 878, 891, 892, 895, 899,
-    76, 530, 531, 532, 533, 534, 535, 536, 537, 538, 539, 540, 541, 542, 543, 544, 545,
-    546, 547, 548, 549, 550, 551, 552, 553, 554, 555, 556, 591, 592, 593, 594, 595, 596,
-    597, 599, 600, 601, 698, 699, 700, 701, 702, 703, 704, 705, 706, 707, 708, 709, 710,
-    711, 712, 713, 716, 717, 718, 719, 728, 729, 730, 731, 732, 733, 734, 735, 736, 737,
-    738, 739, 740, 741, 742, 743, 744, 745, 746, 750, 751, 752, 753, 754, 755, 756, 757,
-    758, 786, 787, 793, 794, 795, 796, 797, 798, 799, 800, 801, 802, 803, 847, 848, 849,
-    850, 851, 895, 896, 897, 898, 899, 900, 77, 530, 531, 532, 533, 534, 535, 536, 537,
-    538, 539, 540, 541, 542, 543, 544, 545, 546, 547, 548, 549, 550, 551, 552, 553, 554,
-    555, 556, 591, 592, 593, 594, 595, 596, 597, 598, 599, 600, 698, 699, 700, 701, 702,
-    703, 704, 705, 706, 707, 708, 709, 710, 711, 712, 713, 716, 717, 718, 719, 728, 729,
-    730, 731, 732, 733, 734, 735, 736, 737, 738, 739, 740, 741, 742, 743, 744, 745, 746,
-    750, 751, 752, 753, 754, 755, 756, 757, 758, 786, 787, 793, 794, 795, 796, 797, 798,
-    799, 800, 801, 802, 803, 847, 848, 849, 850, 851, 895, 896, 897, 898, 899, 900, 901,
-    79, 602, 603, 604, 605, 606, 607, 608, 609, 610, 611, 612, 613, 614, 615, 616, 617,
-    618, 619, 620, 621, 622, 623, 624, 625, 626, 627, 628, 639, 640, 641, 642, 643, 644,
-    645, 647, 648, 649, 698, 699, 700, 701, 702, 703, 704, 705, 706, 707, 708, 709, 710,
-    711, 712, 713, 716, 717, 718, 719, 722, 723, 724, 725, 799, 800, 801, 802, 803, 804,
-    805, 806, 807, 808, 809, 810, 811, 812, 813, 814, 815, 816, 817, 818, 822, 823, 824,
-    825, 826, 827, 828, 829, 830, 834, 835, 841, 842, 843, 844, 845, 846, 847, 848, 849,
-    850, 851, 892, 893, 894, 896, 899, 900, 901, 902, 78, 602, 603, 604, 605, 606, 607,
+    468, 469, 470, 471, 472, 473, 474, 475, 476, 477, 478, 479, 480, 481, 482, 483, 484,
+    485, 486, 487, 488, 489, 490, 491, 492, 493, 493, 494, 495, 495, 496, 491, 497, 490,
+    498, 489, 499, 488, 500, 487, 501, 486, 502, 485, 503, 504, 505, 506, 507, 508, 508,
+    509, 509, 510, 507, 508, 509, 510, 511, 511, 512, 511, 513, 510, 511, 513, 514, 510,
+    511, 515, 511, 515, 516, 511, 517, 510, 511, 518, 494, 496, 497, 498, 499, 500, 501,
+    502, 503, 514, 515, 518, 519, 511, 518, 520, 511, 521, 494, 496, 497, 498, 499, 500,
+    501, 502, 503, 514, 515, 518, 522, 523, 524, 525, 526, 527, 528, 529, 530, 531, 532,
+    533, 534, 535, 536, 537, 538, 539, 540, 541, 541, 542, 543, 543, 544, 539, 545, 538,
+    546, 537, 547, 536, 548, 535, 549, 534, 550, 533, 551, 552, 553, 554, 555, 556, 556,
+    557, 557, 558, 555, 556, 557, 558, 559, 559, 560, 559, 561, 558, 559, 561, 562, 558,
+    559, 563, 559, 563, 564, 559, 565, 558, 559, 566, 542, 544, 545, 546, 547, 548, 549,
+    550, 551, 562, 563, 566, 567, 559, 566, 568, 559, 569, 542, 544, 545, 546, 547, 548,
+    549, 550, 551, 562, 563, 566, 570, 571, 572, 573, 574, 575, 576, 577, 578, 579, 580,
+    581, 582, 583, 584, 585, 586, 587, 588, 589, 589, 590, 591, 591, 592, 587, 593, 586,
+    594, 585, 595, 584, 596, 583, 597, 582, 598, 581, 599, 600, 601, 602, 603, 604, 604,
+    605, 605, 606, 603, 604, 605, 606, 607, 607, 608, 607, 609, 606, 607, 609, 610, 606,
+    607, 611, 607, 611, 612, 607, 613, 606, 607, 614, 590, 592, 593, 594, 595, 596, 597,
+    598, 599, 610, 611, 614, 615, 607, 614, 616, 607, 617, 590, 592, 593, 594, 595, 596,
+    597, 598, 599, 610, 611, 614, 618, 459, 460, 461, 462, 471, 472, 473, 474, 475, 477,
+    478, 479, 480, 481, 482, 483, 484, 485, 486, 487, 488, 489, 490, 491, 495, 496, 497,
+    498, 499, 500, 501, 502, 503, 505, 506, 512, 513, 514, 515, 516, 517, 518, 519, 520,
+    521, 522, 566, 567, 568, 569, 570, 614, 615, 616, 617, 618, 619, 459, 460, 461, 462,
+    465, 466, 467, 468, 518, 519, 520, 521, 522, 523, 525, 526, 527, 528, 529, 530, 531,
+    532, 533, 534, 535, 536, 537, 538, 539, 543, 544, 545, 546, 547, 548, 549, 550, 551,
+    553, 554, 560, 561, 562, 563, 564, 565, 566, 567, 568, 569, 570, 611, 612, 613, 615,
+    618, 619, 620, 459, 460, 461, 462, 465, 466, 467, 468, 518, 519, 520, 521, 522, 524,
+    525, 526, 527, 528, 529, 530, 531, 532, 533, 534, 535, 536, 537, 538, 539, 543, 544,
+    545, 546, 547, 548, 549, 550, 551, 553, 554, 560, 561, 562, 563, 564, 565, 566, 567,
+    568, 569, 570, 611, 612, 613, 615, 618, 619, 620, 621, 465, 466, 467, 468, 471, 472,
+    473, 474, 515, 516, 517, 519, 522, 563, 564, 565, 567, 570, 571, 573, 574, 575, 576,
+    577, 578, 579, 580, 581, 582, 583, 584, 585, 586, 587, 591, 592, 593, 594, 595, 596,
+    597, 598, 599, 601, 602, 608, 609, 610, 611, 612, 613, 614, 615, 616, 617, 618, 619,
+    620, 621, 622, 465, 466, 467, 468, 471, 472, 473, 474, 515, 516, 517, 519, 522, 563,
+    564, 565, 567, 570, 572, 573, 574, 575, 576, 577, 578, 579, 580, 581, 582, 583, 584,
+    585, 586, 587, 591, 592, 593, 594, 595, 596, 597, 598, 599, 601, 602, 608, 609, 610,
+    611, 612, 613, 614, 615, 616, 617, 618, 619, 620, 621, 622, 623, 459, 460, 461, 462,
+    471, 472, 473, 474, 476, 477, 478, 479, 480, 481, 482, 483, 484, 485, 486, 487, 488,
+    489, 490, 491, 495, 496, 497, 498, 499, 500, 501, 502, 503, 505, 506, 512, 513, 514,
+    515, 516, 517, 518, 519, 520, 521, 522, 566, 567, 568, 569, 570, 614, 615, 616, 617,
+    618, 619, 620, 621, 622, 623, 624, 455, 456, 457, 458, 459, 460, 461, 462, 469, 470,
+    471, 472, 473, 474, 477, 478, 479, 480, 481, 482, 483, 484, 485, 486, 487, 488, 489,
+    490, 491, 495, 496, 497, 498, 499, 500, 501, 502, 503, 504, 505, 506, 512, 513, 514,
+    515, 516, 517, 518, 519, 520, 521, 522, 566, 567, 568, 569, 570, 614, 615, 616, 617,
+    618, 619, 620, 621, 622, 623, 624, 625, 453, 454, 457, 458, 459, 460, 461, 462, 469,
+    470, 471, 472, 473, 474, 477, 478, 479, 480, 481, 482, 483, 484, 485, 486, 487, 488,
+    489, 490, 491, 495, 496, 497, 498, 499, 500, 501, 502, 503, 504, 505, 506, 512, 513,
+    514, 515, 516, 517, 518, 519, 520, 521, 522, 566, 567, 568, 569, 570, 614, 615, 616,
+    617, 618, 619, 620, 621, 622, 623, 624, 625, 626, 451, 452, 457, 458, 459, 460, 461,
+    462, 463, 464, 465, 466, 467, 468, 518, 519, 520, 521, 522, 525, 526, 527, 528, 529,
+    530, 531, 532, 533, 534, 535, 536, 537, 538, 539, 543, 544, 545, 546, 547, 548, 549,
+    550, 551, 552, 553, 554, 560, 561, 562, 563, 564, 565, 566, 567, 568, 569, 570, 611,
+    612, 613, 615, 618, 619, 620, 621, 622, 623, 624, 625, 626, 627, 443, 444, 457, 458,
+    459, 460, 461, 462, 463, 464, 465, 466, 467, 468, 518, 519, 520, 521, 522, 525, 526,
+    527, 528, 529, 530, 531, 532, 533, 534, 535, 536, 537, 538, 539, 543, 544, 545, 546,
+    547, 548, 549, 550, 551, 552, 553, 554, 560, 561, 562, 563, 564, 565, 566, 567, 568,
+    569, 570, 611, 612, 613, 615, 618, 619, 620, 621, 622, 623, 624, 625, 626, 627, 628,
+    441, 442, 463, 464, 465, 466, 467, 468, 469, 470, 471, 472, 473, 474, 515, 516, 517,
+    519, 522, 563, 564, 565, 567, 570, 573, 574, 575, 576, 577, 578, 579, 580, 581, 582,
+    583, 584, 585, 586, 587, 591, 592, 593, 594, 595, 596, 597, 598, 599, 600, 601, 602,
     608, 609, 610, 611, 612, 613, 614, 615, 616, 617, 618, 619, 620, 621, 622, 623, 624,
-    625, 626, 627, 628, 639, 640, 641, 642, 643, 644, 645, 646, 647, 648, 698, 699, 700,
-    701, 702, 703, 704, 705, 706, 707, 708, 709, 710, 711, 712, 713, 716, 717, 718, 719,
-    722, 723, 724, 725, 799, 800, 801, 802, 803, 804, 805, 806, 807, 808, 809, 810, 811,
-    812, 813, 814, 815, 816, 817, 818, 822, 823, 824, 825, 826, 827, 828, 829, 830, 834,
-    835, 841, 842, 843, 844, 845, 846, 847, 848, 849, 850, 851, 892, 893, 894, 896, 899,
-    900, 901, 902, 903, 81, 650, 651, 652, 653, 654, 655, 656, 657, 658, 659, 660, 661,
-    662, 663, 664, 665, 666, 667, 668, 669, 670, 671, 672, 673, 674, 675, 676, 687, 688,
-    689, 690, 691, 692, 693, 695, 696, 697, 698, 699, 700, 701, 702, 703, 704, 705, 706,
-    707, 708, 709, 710, 711, 712, 713, 722, 723, 724, 725, 728, 729, 730, 731, 796, 797,
-    798, 800, 803, 844, 845, 846, 848, 851, 852, 853, 854, 855, 856, 857, 858, 859, 860,
-    861, 862, 863, 864, 865, 866, 870, 871, 872, 873, 874, 875, 876, 877, 878, 882, 883,
-    889, 890, 891, 892, 893, 894, 895, 896, 897, 898, 899, 900, 901, 902, 903, 904, 80,
-    650, 651, 652, 653, 654, 655, 656, 657, 658, 659, 660, 661, 662, 663, 664, 665, 666,
-    667, 668, 669, 670, 671, 672, 673, 674, 675, 676, 687, 688, 689, 690, 691, 692, 693,
-    694, 695, 696, 698, 699, 700, 701, 702, 703, 704, 705, 706, 707, 708, 709, 710, 711,
-    712, 713, 722, 723, 724, 725, 728, 729, 730, 731, 796, 797, 798, 800, 803, 844, 845,
-    846, 848, 851, 852, 853, 854, 855, 856, 857, 858, 859, 860, 861, 862, 863, 864, 865,
-    866, 870, 871, 872, 873, 874, 875, 876, 877, 878, 882, 883, 889, 890, 891, 892, 893,
-    894, 895, 896, 897, 898, 899, 900, 901, 902, 903, 904, 905, 56, 69, 70, 74, 75, 96,
-    713, 906, 62, 70, 772, 773, 774, 775, 776, 777, 778, 779, 780, 781, 782, 783, 784,
-    785, 786, 787, 793, 794, 795, 800, 803, 832, 833, 834, 835, 841, 842, 843, 848, 851,
-    880, 881, 882, 883, 889, 890, 891, 896, 899, 900, 901, 902, 903, 904, 905, 907, 66,
-    74, 772, 773, 774, 775, 776, 777, 778, 779, 780, 781, 782, 783, 784, 785, 786, 787,
-    793, 794, 795, 800, 803, 832, 833, 834, 835, 841, 842, 843, 848, 851, 880, 881, 882,
-    883, 889, 890, 891, 896, 899, 900, 901, 902, 903, 904, 905, 907, 908, 65, 71, 786,
-    787, 793, 794, 795, 800, 803, 834, 835, 841, 842, 843, 848, 851, 882, 883, 889, 890,
-    891, 896, 899, 900, 901, 902, 903, 904, 905, 907, 908, 909, 57, 62, 66, 67, 68, 69,
-    786, 787, 793, 794, 795, 800, 803, 834, 835, 841, 842, 843, 848, 851, 882, 883, 889,
-    890, 891, 896, 899, 900, 901, 902, 903, 904, 905, 907, 908, 909, 910, 52, 76, 714,
-    715, 716, 717, 718, 719, 726, 727, 728, 729, 730, 731, 732, 733, 734, 735, 736, 737,
-    738, 739, 740, 741, 742, 743, 744, 745, 746, 750, 751, 752, 753, 754, 755, 756, 757,
-    758, 784, 785, 786, 787, 793, 794, 795, 796, 797, 798, 799, 800, 801, 802, 803, 847,
-    848, 849, 850, 851, 895, 896, 897, 898, 899, 900, 901, 902, 903, 904, 905, 907, 908,
-    909, 910, 911, 51, 77, 714, 715, 716, 717, 718, 719, 726, 727, 728, 729, 730, 731,
-    732, 733, 734, 735, 736, 737, 738, 739, 740, 741, 742, 743, 744, 745, 746, 750, 751,
-    752, 753, 754, 755, 756, 757, 758, 784, 785, 786, 787, 793, 794, 795, 796, 797, 798,
-    799, 800, 801, 802, 803, 847, 848, 849, 850, 851, 895, 896, 897, 898, 899, 900, 901,
-    902, 903, 904, 905, 907, 908, 909, 910, 911, 912, 50, 78, 714, 715, 716, 717, 718,
-    719, 720, 721, 722, 723, 724, 725, 799, 800, 801, 802, 803, 804, 805, 806, 807, 808,
-    809, 810, 811, 812, 813, 814, 815, 816, 817, 818, 822, 823, 824, 825, 826, 827, 828,
-    829, 830, 832, 833, 834, 835, 841, 842, 843, 844, 845, 846, 847, 848, 849, 850, 851,
-    892, 893, 894, 896, 899, 900, 901, 902, 903, 904, 905, 907, 908, 909, 910, 911, 912,
-    913, 49, 79, 714, 715, 716, 717, 718, 719, 720, 721, 722, 723, 724, 725, 799, 800,
-    801, 802, 803, 804, 805, 806, 807, 808, 809, 810, 811, 812, 813, 814, 815, 816, 817,
-    818, 822, 823, 824, 825, 826, 827, 828, 829, 830, 832, 833, 834, 835, 841, 842, 843,
-    844, 845, 846, 847, 848, 849, 850, 851, 892, 893, 894, 896, 899, 900, 901, 902, 903,
-    904, 905, 907, 908, 909, 910, 911, 912, 913, 914, 48, 80, 720, 721, 722, 723, 724,
-    725, 726, 727, 728, 729, 730, 731, 796, 797, 798, 800, 803, 844, 845, 846, 848, 851,
-    852, 853, 854, 855, 856, 857, 858, 859, 860, 861, 862, 863, 864, 865, 866, 870, 871,
-    872, 873, 874, 875, 876, 877, 878, 880, 881, 882, 883, 889, 890, 891, 892, 893, 894,
-    895, 896, 897, 898, 899, 900, 901, 902, 903, 904, 905, 907, 908, 909, 910, 911, 912,
-    913, 914, 915, 47, 81, 720, 721, 722, 723, 724, 725, 726, 727, 728, 729, 730, 731,
-    796, 797, 798, 800, 803, 844, 845, 846, 848, 851, 852, 853, 854, 855, 856, 857, 858,
-    859, 860, 861, 862, 863, 864, 865, 866, 870, 871, 872, 873, 874, 875, 876, 877, 878,
-    880, 881, 882, 883, 889, 890, 891, 892, 893, 894, 895, 896, 897, 898, 899, 900, 901,
-    902, 903, 904, 905, 907, 908, 909, 910, 911, 912, 913, 914, 915, 916, 917, 918, 919,
-    920, 921, 922, 923, 924, 925, 926, 927, 928, 929, 930, 931, 932, 933, 934, 935, 936,
-    937, 938, 939, 940, 941, 942, 943, 944, 945, 946, 947, 948, 949, 950, 951, 951, 952,
-    953, 953, 954, 949, 955, 948, 956, 947, 957, 946, 958, 945, 959, 944, 960, 943, 961,
-    962, 963, 964, 965, 966, 967, 968, 969, 970, 971, 972, 973, 974, 974, 975, 973, 976,
-    972, 977, 971, 978, 970, 979, 969, 980, 968, 981, 967, 982, 966, 983, 965, 984, 964,
-    985, 963, 986, 962, 987, 988, 989, 990, 991, 992, 992, 993, 993, 994, 991, 992, 993,
-    994, 995, 995, 996, 995, 997, 994, 995, 997, 998, 994, 995, 999, 995, 999, 1000, 995,
-    1001, 994, 995, 1002, 952, 954, 955, 956, 957, 958, 959, 960, 961, 998, 999, 1002,
-    1003, 995, 1002, 1004, 995, 1005, 952, 954, 955, 956, 957, 958, 959, 960, 961, 998,
-    999, 1002, 1006, 1007, 1008, 1009, 1010, 1011, 1012, 1013, 1014, 1015, 1016, 1017,
-    1018, 1019, 1020, 1021, 1022, 1023, 1023, 1024, 1025, 1025, 1026, 1021, 1027, 1020,
-    1028, 1019, 1029, 1018, 1030, 1017, 1031, 1016, 1032, 1015, 1033, 1034, 1034, 1035,
-    1036, 1037, 1038, 1039, 1040, 1040, 1041, 1041, 1042, 1039, 1040, 1041, 1042, 1043,
-    1043, 1044, 1043, 1045, 1042, 1043, 1045, 1046, 1042, 1043, 1047, 1043, 1047, 1048,
-    1043, 1049, 1042, 1043, 1050, 1024, 1026, 1027, 1028, 1029, 1030, 1031, 1032, 1033,
-    1046, 1047, 1050, 1051, 1043, 1050, 1052, 1043, 1053, 1024, 1026, 1027, 1028, 1029,
-    1030, 1031, 1032, 1033, 1046, 1047, 1050, 1054, 1055, 1056, 1057, 1058, 1059, 1060,
-    1061, 1062, 1063, 1064, 1065, 1066, 1067, 1068, 1069, 1070, 1071, 1071, 1072, 1073,
-    1073, 1074, 1069, 1075, 1068, 1076, 1067, 1077, 1066, 1078, 1065, 1079, 1064, 1080,
-    1063, 1081, 1082, 1082, 1083, 1084, 1085, 1086, 1087, 1088, 1088, 1089, 1089, 1090,
-    1087, 1088, 1089, 1090, 1091, 1091, 1092, 1091, 1093, 1090, 1091, 1093, 1094, 1090,
-    1091, 1095, 1091, 1095, 1096, 1091, 1097, 1090, 1091, 1098, 1072, 1074, 1075, 1076,
-    1077, 1078, 1079, 1080, 1081, 1094, 1095, 1098, 1099, 1091, 1098, 1100, 1091, 1101,
-    1072, 1074, 1075, 1076, 1077, 1078, 1079, 1080, 1081, 1094, 1095, 1098, 1102, 52,
-    732, 733, 734, 735, 736, 737, 738, 739, 740, 741, 742, 743, 744, 745, 746, 747, 748,
-    749, 750, 751, 752, 753, 754, 755, 756, 757, 758, 793, 794, 795, 796, 797, 798, 799,
-    801, 802, 803, 900, 901, 902, 903, 904, 905, 907, 908, 909, 910, 911, 912, 913, 914,
-    915, 916, 919, 920, 921, 922, 931, 932, 933, 934, 935, 936, 937, 938, 939, 940, 941,
-    942, 943, 944, 945, 946, 947, 948, 949, 953, 954, 955, 956, 957, 958, 959, 960, 961,
-    989, 990, 996, 997, 998, 999, 1000, 1001, 1002, 1003, 1004, 1005, 1006, 1050, 1051,
-    1052, 1053, 1054, 1098, 1099, 1100, 1101, 1102, 1103, 49, 804, 805, 806, 807, 808,
-    809, 810, 811, 812, 813, 814, 815, 816, 817, 818, 819, 820, 821, 822, 823, 824, 825,
-    826, 827, 828, 829, 830, 841, 842, 843, 844, 845, 846, 847, 849, 850, 851, 900, 901,
-    902, 903, 904, 905, 907, 908, 909, 910, 911, 912, 913, 914, 915, 916, 919, 920, 921,
-    922, 925, 926, 927, 928, 1002, 1003, 1004, 1005, 1006, 1007, 1008, 1009, 1010, 1011,
-    1012, 1013, 1014, 1015, 1016, 1017, 1018, 1019, 1020, 1021, 1025, 1026, 1027, 1028,
-    1029, 1030, 1031, 1032, 1033, 1037, 1038, 1044, 1045, 1046, 1047, 1048, 1049, 1050,
-    1051, 1052, 1053, 1054, 1095, 1096, 1097, 1099, 1102, 1103, 1104, 50, 804, 805, 806,
-    807, 808, 809, 810, 811, 812, 813, 814, 815, 816, 817, 818, 819, 820, 821, 822, 823,
-    824, 825, 826, 827, 828, 829, 830, 841, 842, 843, 844, 845, 846, 847, 848, 849, 850,
-    900, 901, 902, 903, 904, 905, 907, 908, 909, 910, 911, 912, 913, 914, 915, 916, 919,
-    920, 921, 922, 925, 926, 927, 928, 1002, 1003, 1004, 1005, 1006, 1007, 1008, 1009,
-    1010, 1011, 1012, 1013, 1014, 1015, 1016, 1017, 1018, 1019, 1020, 1021, 1025, 1026,
-    1027, 1028, 1029, 1030, 1031, 1032, 1033, 1037, 1038, 1044, 1045, 1046, 1047, 1048,
-    1049, 1050, 1051, 1052, 1053, 1054, 1095, 1096, 1097, 1099, 1102, 1103, 1104, 1105,
-    47, 852, 853, 854, 855, 856, 857, 858, 859, 860, 861, 862, 863, 864, 865, 866, 867,
-    868, 869, 870, 871, 872, 873, 874, 875, 876, 877, 878, 889, 890, 891, 892, 893, 894,
-    895, 897, 898, 899, 900, 901, 902, 903, 904, 905, 907, 908, 909, 910, 911, 912, 913,
-    914, 915, 916, 925, 926, 927, 928, 931, 932, 933, 934, 999, 1000, 1001, 1003, 1006,
-    1047, 1048, 1049, 1051, 1054, 1055, 1056, 1057, 1058, 1059, 1060, 1061, 1062, 1063,
-    1064, 1065, 1066, 1067, 1068, 1069, 1073, 1074, 1075, 1076, 1077, 1078, 1079, 1080,
-    1081, 1085, 1086, 1092, 1093, 1094, 1095, 1096, 1097, 1098, 1099, 1100, 1101, 1102,
-    1103, 1104, 1105, 1106, 48, 852, 853, 854, 855, 856, 857, 858, 859, 860, 861, 862,
-    863, 864, 865, 866, 867, 868, 869, 870, 871, 872, 873, 874, 875, 876, 877, 878, 889,
-    890, 891, 892, 893, 894, 895, 896, 897, 898, 900, 901, 902, 903, 904, 905, 907, 908,
-    909, 910, 911, 912, 913, 914, 915, 916, 925, 926, 927, 928, 931, 932, 933, 934, 999,
-    1000, 1001, 1003, 1006, 1047, 1048, 1049, 1051, 1054, 1055, 1056, 1057, 1058, 1059,
-    1060, 1061, 1062, 1063, 1064, 1065, 1066, 1067, 1068, 1069, 1073, 1074, 1075, 1076,
-    1077, 1078, 1079, 1080, 1081, 1085, 1086, 1092, 1093, 1094, 1095, 1096, 1097, 1098,
-    1099, 1100, 1101, 1102, 1103, 1104, 1105, 1106, 1107, 51, 732, 733, 734, 735, 736,
-    737, 738, 739, 740, 741, 742, 743, 744, 745, 746, 747, 748, 749, 750, 751, 752, 753,
-    754, 755, 756, 757, 758, 793, 794, 795, 796, 797, 798, 799, 800, 801, 802, 900, 901,
-    902, 903, 904, 905, 907, 908, 909, 910, 911, 912, 913, 914, 915, 916, 919, 920, 921,
-    922, 931, 932, 933, 934, 935, 936, 937, 938, 939, 940, 941, 942, 943, 944, 945, 946,
-    947, 948, 949, 953, 954, 955, 956, 957, 958, 959, 960, 961, 989, 990, 996, 997, 998,
-    999, 1000, 1001, 1002, 1003, 1004, 1005, 1006, 1050, 1051, 1052, 1053, 1054, 1098,
-    1099, 1100, 1101, 1102, 1103, 1104, 1105, 1106, 1107, 1108, 46, 47, 923, 924, 925,
-    926, 927, 928, 929, 930, 931, 932, 933, 934, 999, 1000, 1001, 1003, 1006, 1047, 1048,
-    1049, 1051, 1054, 1055, 1056, 1057, 1058, 1059, 1060, 1061, 1062, 1063, 1064, 1065,
-    1066, 1067, 1068, 1069, 1073, 1074, 1075, 1076, 1077, 1078, 1079, 1080, 1081, 1083,
-    1084, 1085, 1086, 1092, 1093, 1094, 1095, 1096, 1097, 1098, 1099, 1100, 1101, 1102,
-    1103, 1104, 1105, 1106, 1107, 1108, 1109, 45, 48, 923, 924, 925, 926, 927, 928, 929,
-    930, 931, 932, 933, 934, 999, 1000, 1001, 1003, 1006, 1047, 1048, 1049, 1051, 1054,
-    1055, 1056, 1057, 1058, 1059, 1060, 1061, 1062, 1063, 1064, 1065, 1066, 1067, 1068,
-    1069, 1073, 1074, 1075, 1076, 1077, 1078, 1079, 1080, 1081, 1083, 1084, 1085, 1086,
-    1092, 1093, 1094, 1095, 1096, 1097, 1098, 1099, 1100, 1101, 1102, 1103, 1104, 1105,
-    1106, 1107, 1108, 1109, 1110, 44, 49, 917, 918, 919, 920, 921, 922, 923, 924, 925,
-    926, 927, 928, 1002, 1003, 1004, 1005, 1006, 1007, 1008, 1009, 1010, 1011, 1012,
-    1013, 1014, 1015, 1016, 1017, 1018, 1019, 1020, 1021, 1025, 1026, 1027, 1028, 1029,
-    1030, 1031, 1032, 1033, 1035, 1036, 1037, 1038, 1044, 1045, 1046, 1047, 1048, 1049,
-    1050, 1051, 1052, 1053, 1054, 1095, 1096, 1097, 1099, 1102, 1103, 1104, 1105, 1106,
-    1107, 1108, 1109, 1110, 1111, 43, 50, 917, 918, 919, 920, 921, 922, 923, 924, 925,
-    926, 927, 928, 1002, 1003, 1004, 1005, 1006, 1007, 1008, 1009, 1010, 1011, 1012,
-    1013, 1014, 1015, 1016, 1017, 1018, 1019, 1020, 1021, 1025, 1026, 1027, 1028, 1029,
-    1030, 1031, 1032, 1033, 1035, 1036, 1037, 1038, 1044, 1045, 1046, 1047, 1048, 1049,
-    1050, 1051, 1052, 1053, 1054, 1095, 1096, 1097, 1099, 1102, 1103, 1104, 1105, 1106,
-    1107, 1108, 1109, 1110, 1111, 1112, 42, 51, 917, 918, 919, 920, 921, 922, 929, 930,
+    625, 626, 627, 628, 629, 427, 428, 463, 464, 465, 466, 467, 468, 469, 470, 471, 472,
+    473, 474, 515, 516, 517, 519, 522, 563, 564, 565, 567, 570, 573, 574, 575, 576, 577,
+    578, 579, 580, 581, 582, 583, 584, 585, 586, 587, 591, 592, 593, 594, 595, 596, 597,
+    598, 599, 600, 601, 602, 608, 609, 610, 611, 612, 613, 614, 615, 616, 617, 618, 619,
+    620, 621, 622, 623, 624, 625, 626, 627, 628, 629, 630, 370, 403, 407, 408, 409, 410,
+    418, 422, 426, 504, 505, 506, 512, 513, 514, 519, 522, 552, 553, 554, 560, 561, 562,
+    567, 570, 600, 601, 602, 608, 609, 610, 615, 618, 619, 620, 621, 622, 623, 624, 625,
+    626, 627, 628, 629, 630, 631, 404, 407, 408, 409, 410, 411, 418, 422, 426, 504, 505,
+    506, 512, 513, 514, 519, 522, 552, 553, 554, 560, 561, 562, 567, 570, 600, 601, 602,
+    608, 609, 610, 615, 618, 619, 620, 621, 622, 623, 624, 625, 626, 627, 628, 629, 630,
+    631, 632, 370, 371, 372, 411, 412, 413, 505, 506, 512, 513, 514, 519, 522, 553, 554,
+    560, 561, 562, 567, 570, 601, 602, 608, 609, 610, 615, 618, 619, 620, 621, 622, 623,
+    624, 625, 626, 627, 628, 629, 630, 631, 632, 633, 368, 369, 505, 506, 512, 513, 514,
+    519, 522, 553, 554, 560, 561, 562, 567, 570, 601, 602, 608, 609, 610, 615, 618, 619,
+    620, 621, 622, 623, 624, 625, 626, 627, 628, 629, 630, 631, 632, 633, 634, 219, 220,
+    226, 227, 228, 233, 236, 264, 265, 271, 272, 273, 278, 281, 309, 310, 316, 317, 318,
+    323, 326, 327, 359, 360, 361, 372, 414, 635, 192, 193, 194, 195, 196, 197, 198, 199,
+    200, 201, 202, 203, 204, 205, 206, 210, 211, 212, 213, 214, 215, 216, 217, 218, 219,
+    220, 226, 227, 228, 229, 230, 231, 232, 233, 234, 235, 236, 277, 278, 279, 280, 281,
+    322, 323, 324, 325, 326, 418, 431, 432, 433, 434, 447, 448, 449, 450, 456, 477, 478,
+    479, 480, 481, 482, 483, 484, 485, 486, 487, 488, 489, 490, 491, 492, 493, 494, 495,
+    496, 497, 498, 499, 500, 501, 502, 503, 512, 513, 514, 515, 516, 517, 518, 520, 521,
+    522, 619, 620, 621, 622, 623, 624, 625, 626, 627, 628, 629, 630, 631, 632, 633, 634,
+    635, 636, 192, 193, 194, 195, 196, 197, 198, 199, 200, 201, 202, 203, 204, 205, 206,
+    210, 211, 212, 213, 214, 215, 216, 217, 218, 219, 220, 226, 227, 228, 229, 230, 231,
+    232, 233, 234, 235, 236, 277, 278, 279, 280, 281, 322, 323, 324, 325, 326, 418, 431,
+    432, 433, 434, 447, 448, 449, 450, 454, 477, 478, 479, 480, 481, 482, 483, 484, 485,
+    486, 487, 488, 489, 490, 491, 492, 493, 494, 495, 496, 497, 498, 499, 500, 501, 502,
+    503, 512, 513, 514, 515, 516, 517, 518, 519, 520, 521, 619, 620, 621, 622, 623, 624,
+    625, 626, 627, 628, 629, 630, 631, 632, 633, 634, 635, 636, 637, 232, 233, 234, 235,
+    236, 237, 238, 239, 240, 241, 242, 243, 244, 245, 246, 247, 248, 249, 250, 251, 255,
+    256, 257, 258, 259, 260, 261, 262, 263, 264, 265, 271, 272, 273, 274, 275, 276, 277,
+    278, 279, 280, 281, 319, 320, 321, 323, 326, 422, 437, 438, 439, 440, 444, 447, 448,
+    449, 450, 525, 526, 527, 528, 529, 530, 531, 532, 533, 534, 535, 536, 537, 538, 539,
+    540, 541, 542, 543, 544, 545, 546, 547, 548, 549, 550, 551, 560, 561, 562, 563, 564,
+    565, 566, 568, 569, 570, 619, 620, 621, 622, 623, 624, 625, 626, 627, 628, 629, 630,
+    631, 632, 633, 634, 635, 636, 637, 638, 232, 233, 234, 235, 236, 237, 238, 239, 240,
+    241, 242, 243, 244, 245, 246, 247, 248, 249, 250, 251, 255, 256, 257, 258, 259, 260,
+    261, 262, 263, 264, 265, 271, 272, 273, 274, 275, 276, 277, 278, 279, 280, 281, 319,
+    320, 321, 323, 326, 422, 437, 438, 439, 440, 447, 448, 449, 450, 452, 525, 526, 527,
+    528, 529, 530, 531, 532, 533, 534, 535, 536, 537, 538, 539, 540, 541, 542, 543, 544,
+    545, 546, 547, 548, 549, 550, 551, 560, 561, 562, 563, 564, 565, 566, 567, 568, 569,
+    619, 620, 621, 622, 623, 624, 625, 626, 627, 628, 629, 630, 631, 632, 633, 634, 635,
+    636, 637, 638, 639, 229, 230, 231, 233, 236, 274, 275, 276, 278, 281, 282, 283, 284,
+    285, 286, 287, 288, 289, 290, 291, 292, 293, 294, 295, 296, 300, 301, 302, 303, 304,
+    305, 306, 307, 308, 309, 310, 316, 317, 318, 319, 320, 321, 322, 323, 324, 325, 326,
+    426, 428, 431, 432, 433, 434, 437, 438, 439, 440, 573, 574, 575, 576, 577, 578, 579,
+    580, 581, 582, 583, 584, 585, 586, 587, 588, 589, 590, 591, 592, 593, 594, 595, 596,
+    597, 598, 599, 608, 609, 610, 611, 612, 613, 614, 616, 617, 618, 619, 620, 621, 622,
+    623, 624, 625, 626, 627, 628, 629, 630, 631, 632, 633, 634, 635, 636, 637, 638, 639,
+    640, 229, 230, 231, 233, 236, 274, 275, 276, 278, 281, 282, 283, 284, 285, 286, 287,
+    288, 289, 290, 291, 292, 293, 294, 295, 296, 300, 301, 302, 303, 304, 305, 306, 307,
+    308, 309, 310, 316, 317, 318, 319, 320, 321, 322, 323, 324, 325, 326, 426, 431, 432,
+    433, 434, 437, 438, 439, 440, 442, 573, 574, 575, 576, 577, 578, 579, 580, 581, 582,
+    583, 584, 585, 586, 587, 588, 589, 590, 591, 592, 593, 594, 595, 596, 597, 598, 599,
+    608, 609, 610, 611, 612, 613, 614, 615, 616, 617, 619, 620, 621, 622, 623, 624, 625,
+    626, 627, 628, 629, 630, 631, 632, 633, 634, 635, 636, 637, 638, 639, 640, 641, 219,
+    220, 226, 227, 228, 233, 236, 264, 265, 271, 272, 273, 278, 281, 309, 310, 316, 317,
+    318, 323, 326, 330, 366, 635, 636, 637, 638, 639, 640, 641, 642, 191, 229, 230, 231,
+    233, 236, 274, 275, 276, 278, 281, 282, 283, 284, 285, 286, 287, 288, 289, 290, 291,
+    292, 293, 294, 295, 296, 300, 301, 302, 303, 304, 305, 306, 307, 308, 309, 310, 316,
+    317, 318, 319, 320, 321, 322, 323, 324, 325, 326, 424, 425, 426, 428, 429, 430, 431,
+    432, 433, 434, 435, 436, 437, 438, 439, 440, 631, 635, 636, 637, 638, 639, 640, 641,
+    642, 643, 190, 229, 230, 231, 233, 236, 274, 275, 276, 278, 281, 282, 283, 284, 285,
+    286, 287, 288, 289, 290, 291, 292, 293, 294, 295, 296, 300, 301, 302, 303, 304, 305,
+    306, 307, 308, 309, 310, 316, 317, 318, 319, 320, 321, 322, 323, 324, 325, 326, 424,
+    425, 426, 429, 430, 431, 432, 433, 434, 435, 436, 437, 438, 439, 440, 442, 632, 635,
+    636, 637, 638, 639, 640, 641, 642, 643, 644, 185, 232, 233, 234, 235, 236, 237, 238,
+    239, 240, 241, 242, 243, 244, 245, 246, 247, 248, 249, 250, 251, 255, 256, 257, 258,
+    259, 260, 261, 262, 263, 264, 265, 271, 272, 273, 274, 275, 276, 277, 278, 279, 280,
+    281, 319, 320, 321, 323, 326, 420, 421, 422, 435, 436, 437, 438, 439, 440, 444, 445,
+    446, 447, 448, 449, 450, 631, 635, 636, 637, 638, 639, 640, 641, 642, 643, 644, 645,
+    184, 232, 233, 234, 235, 236, 237, 238, 239, 240, 241, 242, 243, 244, 245, 246, 247,
+    248, 249, 250, 251, 255, 256, 257, 258, 259, 260, 261, 262, 263, 264, 265, 271, 272,
+    273, 274, 275, 276, 277, 278, 279, 280, 281, 319, 320, 321, 323, 326, 420, 421, 422,
+    435, 436, 437, 438, 439, 440, 445, 446, 447, 448, 449, 450, 452, 632, 635, 636, 637,
+    638, 639, 640, 641, 642, 643, 644, 645, 646, 177, 183, 189, 219, 220, 226, 227, 228,
+    233, 236, 264, 265, 271, 272, 273, 278, 281, 309, 310, 316, 317, 318, 323, 326, 327,
+    355, 356, 357, 358, 370, 390, 391, 392, 393, 394, 395, 396, 397, 398, 400, 402, 406,
+    407, 408, 409, 410, 416, 417, 418, 420, 421, 422, 424, 425, 426, 631, 635, 636, 637,
+    638, 639, 640, 641, 642, 643, 644, 645, 646, 647, 178, 192, 193, 194, 195, 196, 197,
+    198, 199, 200, 201, 202, 203, 204, 205, 206, 210, 211, 212, 213, 214, 215, 216, 217,
+    218, 219, 220, 226, 227, 228, 229, 230, 231, 232, 233, 234, 235, 236, 277, 278, 279,
+    280, 281, 322, 323, 324, 325, 326, 416, 417, 418, 429, 430, 431, 432, 433, 434, 445,
+    446, 447, 448, 449, 450, 456, 631, 635, 636, 637, 638, 639, 640, 641, 642, 643, 644,
+    645, 646, 647, 648, 179, 192, 193, 194, 195, 196, 197, 198, 199, 200, 201, 202, 203,
+    204, 205, 206, 210, 211, 212, 213, 214, 215, 216, 217, 218, 219, 220, 226, 227, 228,
+    229, 230, 231, 232, 233, 234, 235, 236, 277, 278, 279, 280, 281, 322, 323, 324, 325,
+    326, 416, 417, 418, 429, 430, 431, 432, 433, 434, 445, 446, 447, 448, 449, 450, 454,
+    632, 635, 636, 637, 638, 639, 640, 641, 642, 643, 644, 645, 646, 647, 648, 649, 177,
+    183, 189, 219, 220, 226, 227, 228, 233, 236, 264, 265, 271, 272, 273, 278, 281, 309,
+    310, 316, 317, 318, 323, 326, 355, 356, 357, 358, 359, 390, 391, 392, 393, 394, 395,
+    396, 397, 398, 400, 402, 406, 407, 408, 409, 410, 411, 416, 417, 418, 420, 421, 422,
+    424, 425, 426, 632, 635, 636, 637, 638, 639, 640, 641, 642, 643, 644, 645, 646, 647,
+    648, 649, 650, 651, 652, 653, 654, 655, 656, 657, 658, 659, 660, 661, 662, 663, 664,
+    665, 666, 667, 668, 669, 670, 671, 672, 673, 674, 675, 676, 677, 678, 679, 680, 681,
+    682, 683, 684, 685, 685, 686, 687, 687, 688, 683, 689, 682, 690, 681, 691, 680, 692,
+    679, 693, 678, 694, 677, 695, 696, 697, 698, 699, 699, 700, 700, 701, 698, 699, 700,
+    701, 702, 702, 703, 702, 704, 701, 702, 704, 705, 701, 702, 706, 702, 706, 707, 702,
+    708, 701, 702, 709, 686, 688, 689, 690, 691, 692, 693, 694, 695, 705, 706, 709, 710,
+    702, 709, 711, 702, 712, 686, 688, 689, 690, 691, 692, 693, 694, 695, 705, 706, 709,
+    713, 714, 715, 716, 717, 718, 719, 720, 721, 722, 723, 724, 725, 726, 727, 728, 729,
+    730, 730, 731, 732, 732, 733, 728, 734, 727, 735, 726, 736, 725, 737, 724, 738, 723,
+    739, 722, 740, 741, 742, 743, 744, 744, 745, 745, 746, 743, 744, 745, 746, 747, 747,
+    748, 747, 749, 746, 747, 749, 750, 746, 747, 751, 747, 751, 752, 747, 753, 746, 747,
+    754, 731, 733, 734, 735, 736, 737, 738, 739, 740, 750, 751, 754, 755, 747, 754, 756,
+    747, 757, 731, 733, 734, 735, 736, 737, 738, 739, 740, 750, 751, 754, 758, 759, 760,
+    761, 762, 763, 764, 765, 766, 767, 768, 769, 770, 771, 772, 773, 774, 775, 775, 776,
+    777, 777, 778, 773, 779, 772, 780, 771, 781, 770, 782, 769, 783, 768, 784, 767, 785,
+    786, 787, 788, 789, 789, 790, 790, 791, 788, 789, 790, 791, 792, 792, 793, 792, 794,
+    791, 792, 794, 795, 791, 792, 796, 792, 796, 797, 792, 798, 791, 792, 799, 776, 778,
+    779, 780, 781, 782, 783, 784, 785, 795, 796, 799, 800, 792, 799, 801, 792, 802, 776,
+    778, 779, 780, 781, 782, 783, 784, 785, 795, 796, 799, 803, 177, 178, 192, 193, 194,
+    195, 196, 197, 198, 199, 200, 201, 202, 203, 204, 205, 206, 207, 208, 209, 210, 211,
+    212, 213, 214, 215, 216, 217, 218, 226, 227, 228, 229, 230, 231, 232, 234, 235, 236,
+    635, 636, 637, 638, 639, 640, 641, 642, 643, 644, 645, 646, 647, 648, 649, 650, 653,
+    654, 655, 656, 665, 666, 667, 668, 669, 670, 671, 672, 673, 674, 675, 676, 677, 678,
+    679, 680, 681, 682, 683, 687, 688, 689, 690, 691, 692, 693, 694, 695, 696, 697, 703,
+    704, 705, 706, 707, 708, 709, 710, 711, 712, 713, 754, 755, 756, 757, 758, 799, 800,
+    801, 802, 803, 804, 177, 179, 192, 193, 194, 195, 196, 197, 198, 199, 200, 201, 202,
+    203, 204, 205, 206, 207, 208, 209, 210, 211, 212, 213, 214, 215, 216, 217, 218, 226,
+    227, 228, 229, 230, 231, 232, 233, 234, 235, 635, 636, 637, 638, 639, 640, 641, 642,
+    643, 644, 645, 646, 647, 648, 649, 650, 653, 654, 655, 656, 665, 666, 667, 668, 669,
+    670, 671, 672, 673, 674, 675, 676, 677, 678, 679, 680, 681, 682, 683, 687, 688, 689,
+    690, 691, 692, 693, 694, 695, 696, 697, 703, 704, 705, 706, 707, 708, 709, 710, 711,
+    712, 713, 754, 755, 756, 757, 758, 799, 800, 801, 802, 803, 804, 805, 183, 185, 237,
+    238, 239, 240, 241, 242, 243, 244, 245, 246, 247, 248, 249, 250, 251, 252, 253, 254,
+    255, 256, 257, 258, 259, 260, 261, 262, 263, 271, 272, 273, 274, 275, 276, 277, 279,
+    280, 281, 635, 636, 637, 638, 639, 640, 641, 642, 643, 644, 645, 646, 647, 648, 649,
+    650, 653, 654, 655, 656, 659, 660, 661, 662, 709, 710, 711, 712, 713, 714, 715, 716,
+    717, 718, 719, 720, 721, 722, 723, 724, 725, 726, 727, 728, 732, 733, 734, 735, 736,
+    737, 738, 739, 740, 741, 742, 748, 749, 750, 751, 752, 753, 754, 755, 756, 757, 758,
+    796, 797, 798, 800, 803, 804, 805, 806, 183, 184, 237, 238, 239, 240, 241, 242, 243,
+    244, 245, 246, 247, 248, 249, 250, 251, 252, 253, 254, 255, 256, 257, 258, 259, 260,
+    261, 262, 263, 271, 272, 273, 274, 275, 276, 277, 278, 279, 280, 635, 636, 637, 638,
+    639, 640, 641, 642, 643, 644, 645, 646, 647, 648, 649, 650, 653, 654, 655, 656, 659,
+    660, 661, 662, 709, 710, 711, 712, 713, 714, 715, 716, 717, 718, 719, 720, 721, 722,
+    723, 724, 725, 726, 727, 728, 732, 733, 734, 735, 736, 737, 738, 739, 740, 741, 742,
+    748, 749, 750, 751, 752, 753, 754, 755, 756, 757, 758, 796, 797, 798, 800, 803, 804,
+    805, 806, 807, 189, 191, 282, 283, 284, 285, 286, 287, 288, 289, 290, 291, 292, 293,
+    294, 295, 296, 297, 298, 299, 300, 301, 302, 303, 304, 305, 306, 307, 308, 316, 317,
+    318, 319, 320, 321, 322, 324, 325, 326, 635, 636, 637, 638, 639, 640, 641, 642, 643,
+    644, 645, 646, 647, 648, 649, 650, 659, 660, 661, 662, 665, 666, 667, 668, 706, 707,
+    708, 710, 713, 751, 752, 753, 755, 758, 759, 760, 761, 762, 763, 764, 765, 766, 767,
+    768, 769, 770, 771, 772, 773, 777, 778, 779, 780, 781, 782, 783, 784, 785, 786, 787,
+    793, 794, 795, 796, 797, 798, 799, 800, 801, 802, 803, 804, 805, 806, 807, 808, 189,
+    190, 282, 283, 284, 285, 286, 287, 288, 289, 290, 291, 292, 293, 294, 295, 296, 297,
+    298, 299, 300, 301, 302, 303, 304, 305, 306, 307, 308, 316, 317, 318, 319, 320, 321,
+    322, 323, 324, 325, 635, 636, 637, 638, 639, 640, 641, 642, 643, 644, 645, 646, 647,
+    648, 649, 650, 659, 660, 661, 662, 665, 666, 667, 668, 706, 707, 708, 710, 713, 751,
+    752, 753, 755, 758, 759, 760, 761, 762, 763, 764, 765, 766, 767, 768, 769, 770, 771,
+    772, 773, 777, 778, 779, 780, 781, 782, 783, 784, 785, 786, 787, 793, 794, 795, 796,
+    797, 798, 799, 800, 801, 802, 803, 804, 805, 806, 807, 808, 809, 173, 175, 176, 177,
+    179, 650, 651, 652, 653, 654, 655, 656, 663, 664, 665, 666, 667, 668, 669, 670, 671,
+    672, 673, 674, 675, 676, 677, 678, 679, 680, 681, 682, 683, 687, 688, 689, 690, 691,
+    692, 693, 694, 695, 696, 697, 703, 704, 705, 706, 707, 708, 709, 710, 711, 712, 713,
+    754, 755, 756, 757, 758, 799, 800, 801, 802, 803, 804, 805, 806, 807, 808, 809, 810,
+    172, 175, 176, 177, 178, 647, 651, 652, 653, 654, 655, 656, 663, 664, 665, 666, 667,
+    668, 669, 670, 671, 672, 673, 674, 675, 676, 677, 678, 679, 680, 681, 682, 683, 687,
+    688, 689, 690, 691, 692, 693, 694, 695, 696, 697, 703, 704, 705, 706, 707, 708, 709,
+    710, 711, 712, 713, 754, 755, 756, 757, 758, 799, 800, 801, 802, 803, 804, 805, 806,
+    807, 808, 809, 810, 811, 171, 181, 182, 183, 184, 650, 651, 652, 653, 654, 655, 656,
+    657, 658, 659, 660, 661, 662, 709, 710, 711, 712, 713, 714, 715, 716, 717, 718, 719,
+    720, 721, 722, 723, 724, 725, 726, 727, 728, 732, 733, 734, 735, 736, 737, 738, 739,
+    740, 741, 742, 748, 749, 750, 751, 752, 753, 754, 755, 756, 757, 758, 796, 797, 798,
+    800, 803, 804, 805, 806, 807, 808, 809, 810, 811, 812, 170, 181, 182, 183, 185, 647,
+    651, 652, 653, 654, 655, 656, 657, 658, 659, 660, 661, 662, 709, 710, 711, 712, 713,
+    714, 715, 716, 717, 718, 719, 720, 721, 722, 723, 724, 725, 726, 727, 728, 732, 733,
+    734, 735, 736, 737, 738, 739, 740, 741, 742, 748, 749, 750, 751, 752, 753, 754, 755,
+    756, 757, 758, 796, 797, 798, 800, 803, 804, 805, 806, 807, 808, 809, 810, 811, 812,
+    813, 169, 187, 188, 189, 190, 650, 657, 658, 659, 660, 661, 662, 663, 664, 665, 666,
+    667, 668, 706, 707, 708, 710, 713, 751, 752, 753, 755, 758, 759, 760, 761, 762, 763,
+    764, 765, 766, 767, 768, 769, 770, 771, 772, 773, 777, 778, 779, 780, 781, 782, 783,
+    784, 785, 786, 787, 793, 794, 795, 796, 797, 798, 799, 800, 801, 802, 803, 804, 805,
+    806, 807, 808, 809, 810, 811, 812, 813, 814, 168, 187, 188, 189, 191, 647, 657, 658,
+    659, 660, 661, 662, 663, 664, 665, 666, 667, 668, 706, 707, 708, 710, 713, 751, 752,
+    753, 755, 758, 759, 760, 761, 762, 763, 764, 765, 766, 767, 768, 769, 770, 771, 772,
+    773, 777, 778, 779, 780, 781, 782, 783, 784, 785, 786, 787, 793, 794, 795, 796, 797,
+    798, 799, 800, 801, 802, 803, 804, 805, 806, 807, 808, 809, 810, 811, 812, 813, 814,
+    815, 122, 150, 151, 152, 153, 159, 163, 167, 175, 176, 177, 181, 182, 183, 187, 188,
+    189, 327, 340, 341, 342, 343, 344, 345, 346, 347, 348, 350, 352, 354, 355, 356, 357,
+    358, 647, 696, 697, 703, 704, 705, 710, 713, 741, 742, 748, 749, 750, 755, 758, 786,
+    787, 793, 794, 795, 800, 803, 804, 805, 806, 807, 808, 809, 810, 811, 812, 813, 814,
+    815, 816, 150, 151, 152, 153, 154, 159, 163, 167, 175, 176, 177, 181, 182, 183, 187,
+    188, 189, 340, 341, 342, 343, 344, 345, 346, 347, 348, 350, 352, 354, 355, 356, 357,
+    358, 359, 650, 696, 697, 703, 704, 705, 710, 713, 741, 742, 748, 749, 750, 755, 758,
+    786, 787, 793, 794, 795, 800, 803, 804, 805, 806, 807, 808, 809, 810, 811, 812, 813,
+    814, 815, 816, 817, 125, 328, 696, 697, 703, 704, 705, 710, 713, 741, 742, 748, 749,
+    750, 755, 758, 786, 787, 793, 794, 795, 800, 803, 804, 805, 806, 807, 808, 809, 810,
+    811, 812, 813, 814, 815, 816, 817, 818, 121, 122, 154, 155, 361, 696, 697, 703, 704,
+    705, 710, 713, 741, 742, 748, 749, 750, 755, 758, 786, 787, 793, 794, 795, 800, 803,
+    804, 805, 806, 807, 808, 809, 810, 811, 812, 813, 814, 815, 816, 817, 818, 819, 820,
+    821, 822, 823, 824, 825, 826, 827, 828, 829, 830, 831, 832, 833, 834, 835, 836, 837,
+    838, 839, 840, 841, 842, 843, 844, 845, 846, 847, 848, 849, 850, 851, 852, 853, 854,
+    854, 855, 856, 856, 857, 852, 858, 851, 859, 850, 860, 849, 861, 848, 862, 847, 863,
+    846, 864, 865, 866, 867, 868, 868, 869, 869, 870, 867, 868, 869, 870, 871, 871, 872,
+    871, 873, 870, 871, 873, 874, 870, 871, 875, 871, 875, 876, 871, 877, 870, 871, 878,
+    855, 857, 858, 859, 860, 861, 862, 863, 864, 874, 875, 878, 879, 871, 878, 880, 871,
+    881, 855, 857, 858, 859, 860, 861, 862, 863, 864, 874, 875, 878, 882, 883, 884, 885,
+    886, 887, 888, 889, 890, 891, 892, 893, 894, 895, 896, 897, 898, 899, 899, 900, 901,
+    901, 902, 897, 903, 896, 904, 895, 905, 894, 906, 893, 907, 892, 908, 891, 909, 910,
+    911, 912, 913, 913, 914, 914, 915, 912, 913, 914, 915, 916, 916, 917, 916, 918, 915,
+    916, 918, 919, 915, 916, 920, 916, 920, 921, 916, 922, 915, 916, 923, 900, 902, 903,
+    904, 905, 906, 907, 908, 909, 919, 920, 923, 924, 916, 923, 925, 916, 926, 900, 902,
+    903, 904, 905, 906, 907, 908, 909, 919, 920, 923, 927, 928, 929, 930, 931, 932, 933,
+    934, 935, 936, 937, 938, 939, 940, 941, 942, 943, 944, 944, 945, 946, 946, 947, 942,
+    948, 941, 949, 940, 950, 939, 951, 938, 952, 937, 953, 936, 954, 955, 956, 957, 958,
+    958, 959, 959, 960, 957, 958, 959, 960, 961, 961, 962, 961, 963, 960, 961, 963, 964,
+    960, 961, 965, 961, 965, 966, 961, 967, 960, 961, 968, 945, 947, 948, 949, 950, 951,
+    952, 953, 954, 964, 965, 968, 969, 961, 968, 970, 961, 971, 945, 947, 948, 949, 950,
+    951, 952, 953, 954, 964, 965, 968, 972, 159, 172, 669, 670, 671, 672, 673, 674, 675,
+    676, 677, 678, 679, 680, 681, 682, 683, 684, 685, 686, 687, 688, 689, 690, 691, 692,
+    693, 694, 695, 703, 704, 705, 706, 707, 708, 709, 711, 712, 713, 804, 805, 806, 807,
+    808, 809, 810, 811, 812, 813, 814, 815, 816, 817, 818, 819, 822, 823, 824, 825, 834,
+    835, 836, 837, 838, 839, 840, 841, 842, 843, 844, 845, 846, 847, 848, 849, 850, 851,
+    852, 856, 857, 858, 859, 860, 861, 862, 863, 864, 865, 866, 872, 873, 874, 875, 876,
+    877, 878, 879, 880, 881, 882, 923, 924, 925, 926, 927, 968, 969, 970, 971, 972, 973,
+    163, 170, 714, 715, 716, 717, 718, 719, 720, 721, 722, 723, 724, 725, 726, 727, 728,
+    729, 730, 731, 732, 733, 734, 735, 736, 737, 738, 739, 740, 748, 749, 750, 751, 752,
+    753, 754, 756, 757, 758, 804, 805, 806, 807, 808, 809, 810, 811, 812, 813, 814, 815,
+    816, 817, 818, 819, 822, 823, 824, 825, 828, 829, 830, 831, 878, 879, 880, 881, 882,
+    883, 884, 885, 886, 887, 888, 889, 890, 891, 892, 893, 894, 895, 896, 897, 901, 902,
+    903, 904, 905, 906, 907, 908, 909, 910, 911, 917, 918, 919, 920, 921, 922, 923, 924,
+    925, 926, 927, 965, 966, 967, 969, 972, 973, 974, 163, 171, 714, 715, 716, 717, 718,
+    719, 720, 721, 722, 723, 724, 725, 726, 727, 728, 729, 730, 731, 732, 733, 734, 735,
+    736, 737, 738, 739, 740, 748, 749, 750, 751, 752, 753, 754, 755, 756, 757, 804, 805,
+    806, 807, 808, 809, 810, 811, 812, 813, 814, 815, 816, 817, 818, 819, 822, 823, 824,
+    825, 828, 829, 830, 831, 878, 879, 880, 881, 882, 883, 884, 885, 886, 887, 888, 889,
+    890, 891, 892, 893, 894, 895, 896, 897, 901, 902, 903, 904, 905, 906, 907, 908, 909,
+    910, 911, 917, 918, 919, 920, 921, 922, 923, 924, 925, 926, 927, 965, 966, 967, 969,
+    972, 973, 974, 975, 167, 168, 759, 760, 761, 762, 763, 764, 765, 766, 767, 768, 769,
+    770, 771, 772, 773, 774, 775, 776, 777, 778, 779, 780, 781, 782, 783, 784, 785, 793,
+    794, 795, 796, 797, 798, 799, 801, 802, 803, 804, 805, 806, 807, 808, 809, 810, 811,
+    812, 813, 814, 815, 816, 817, 818, 819, 828, 829, 830, 831, 834, 835, 836, 837, 875,
+    876, 877, 879, 882, 920, 921, 922, 924, 927, 928, 929, 930, 931, 932, 933, 934, 935,
+    936, 937, 938, 939, 940, 941, 942, 946, 947, 948, 949, 950, 951, 952, 953, 954, 955,
+    956, 962, 963, 964, 965, 966, 967, 968, 969, 970, 971, 972, 973, 974, 975, 976, 167,
+    169, 759, 760, 761, 762, 763, 764, 765, 766, 767, 768, 769, 770, 771, 772, 773, 774,
+    775, 776, 777, 778, 779, 780, 781, 782, 783, 784, 785, 793, 794, 795, 796, 797, 798,
+    799, 800, 801, 802, 804, 805, 806, 807, 808, 809, 810, 811, 812, 813, 814, 815, 816,
+    817, 818, 819, 828, 829, 830, 831, 834, 835, 836, 837, 875, 876, 877, 879, 882, 920,
+    921, 922, 924, 927, 928, 929, 930, 931, 932, 933, 934, 935, 936, 937, 938, 939, 940,
+    941, 942, 946, 947, 948, 949, 950, 951, 952, 953, 954, 955, 956, 962, 963, 964, 965,
+    966, 967, 968, 969, 970, 971, 972, 973, 974, 975, 976, 977, 159, 173, 669, 670, 671,
+    672, 673, 674, 675, 676, 677, 678, 679, 680, 681, 682, 683, 684, 685, 686, 687, 688,
+    689, 690, 691, 692, 693, 694, 695, 703, 704, 705, 706, 707, 708, 709, 710, 711, 712,
+    804, 805, 806, 807, 808, 809, 810, 811, 812, 813, 814, 815, 816, 817, 818, 819, 822,
+    823, 824, 825, 834, 835, 836, 837, 838, 839, 840, 841, 842, 843, 844, 845, 846, 847,
+    848, 849, 850, 851, 852, 856, 857, 858, 859, 860, 861, 862, 863, 864, 865, 866, 872,
+    873, 874, 875, 876, 877, 878, 879, 880, 881, 882, 923, 924, 925, 926, 927, 968, 969,
+    970, 971, 972, 973, 974, 975, 976, 977, 978, 120, 165, 166, 167, 168, 816, 826, 827,
+    828, 829, 830, 831, 832, 833, 834, 835, 836, 837, 875, 876, 877, 879, 882, 920, 921,
+    922, 924, 927, 928, 929, 930, 931, 932, 933, 934, 935, 936, 937, 938, 939, 940, 941,
+    942, 946, 947, 948, 949, 950, 951, 952, 953, 954, 955, 956, 962, 963, 964, 965, 966,
+    967, 968, 969, 970, 971, 972, 973, 974, 975, 976, 977, 978, 979, 119, 165, 166, 167,
+    169, 817, 826, 827, 828, 829, 830, 831, 832, 833, 834, 835, 836, 837, 875, 876, 877,
+    879, 882, 920, 921, 922, 924, 927, 928, 929, 930, 931, 932, 933, 934, 935, 936, 937,
+    938, 939, 940, 941, 942, 946, 947, 948, 949, 950, 951, 952, 953, 954, 955, 956, 962,
+    963, 964, 965, 966, 967, 968, 969, 970, 971, 972, 973, 974, 975, 976, 977, 978, 979,
+    980, 118, 161, 162, 163, 170, 816, 820, 821, 822, 823, 824, 825, 826, 827, 828, 829,
+    830, 831, 878, 879, 880, 881, 882, 883, 884, 885, 886, 887, 888, 889, 890, 891, 892,
+    893, 894, 895, 896, 897, 901, 902, 903, 904, 905, 906, 907, 908, 909, 910, 911, 917,
+    918, 919, 920, 921, 922, 923, 924, 925, 926, 927, 965, 966, 967, 969, 972, 973, 974,
+    975, 976, 977, 978, 979, 980, 981, 117, 161, 162, 163, 171, 817, 820, 821, 822, 823,
+    824, 825, 826, 827, 828, 829, 830, 831, 878, 879, 880, 881, 882, 883, 884, 885, 886,
+    887, 888, 889, 890, 891, 892, 893, 894, 895, 896, 897, 901, 902, 903, 904, 905, 906,
+    907, 908, 909, 910, 911, 917, 918, 919, 920, 921, 922, 923, 924, 925, 926, 927, 965,
+    966, 967, 969, 972, 973, 974, 975, 976, 977, 978, 979, 980, 981, 982, 116, 157, 158,
+    159, 172, 816, 820, 821, 822, 823, 824, 825, 832, 833, 834, 835, 836, 837, 838, 839,
+    840, 841, 842, 843, 844, 845, 846, 847, 848, 849, 850, 851, 852, 856, 857, 858, 859,
+    860, 861, 862, 863, 864, 865, 866, 872, 873, 874, 875, 876, 877, 878, 879, 880, 881,
+    882, 923, 924, 925, 926, 927, 968, 969, 970, 971, 972, 973, 974, 975, 976, 977, 978,
+    979, 980, 981, 982, 983, 115, 157, 158, 159, 173, 817, 820, 821, 822, 823, 824, 825,
+    832, 833, 834, 835, 836, 837, 838, 839, 840, 841, 842, 843, 844, 845, 846, 847, 848,
+    849, 850, 851, 852, 856, 857, 858, 859, 860, 861, 862, 863, 864, 865, 866, 872, 873,
+    874, 875, 876, 877, 878, 879, 880, 881, 882, 923, 924, 925, 926, 927, 968, 969, 970,
+    971, 972, 973, 974, 975, 976, 977, 978, 979, 980, 981, 982, 983, 984, 62, 121, 122,
+    154, 155, 363, 819, 985, 68, 96, 97, 98, 99, 106, 110, 114, 122, 135, 136, 137, 138,
+    139, 140, 141, 142, 143, 145, 147, 149, 150, 151, 152, 153, 157, 158, 159, 161, 162,
+    163, 165, 166, 167, 816, 865, 866, 872, 873, 874, 879, 882, 910, 911, 917, 918, 919,
+    924, 927, 955, 956, 962, 963, 964, 969, 972, 973, 974, 975, 976, 977, 978, 979, 980,
+    981, 982, 983, 984, 986, 96, 97, 98, 99, 100, 106, 110, 114, 135, 136, 137, 138, 139,
+    140, 141, 142, 143, 145, 147, 149, 150, 151, 152, 153, 154, 157, 158, 159, 161, 162,
+    163, 165, 166, 167, 817, 865, 866, 872, 873, 874, 879, 882, 910, 911, 917, 918, 919,
+    924, 927, 955, 956, 962, 963, 964, 969, 972, 973, 974, 975, 976, 977, 978, 979, 980,
+    981, 982, 983, 984, 986, 987, 71, 123, 865, 866, 872, 873, 874, 879, 882, 910, 911,
+    917, 918, 919, 924, 927, 955, 956, 962, 963, 964, 969, 972, 973, 974, 975, 976, 977,
+    978, 979, 980, 981, 982, 983, 984, 986, 987, 988, 63, 68, 100, 101, 102, 121, 865,
+    866, 872, 873, 874, 879, 882, 910, 911, 917, 918, 919, 924, 927, 955, 956, 962, 963,
+    964, 969, 972, 973, 974, 975, 976, 977, 978, 979, 980, 981, 982, 983, 984, 986, 987,
+    988, 989, 990, 991, 992, 993, 994, 995, 996, 997, 998, 999, 1000, 1001, 1002, 1003,
+    1004, 1005, 1006, 1007, 1008, 1009, 1010, 1011, 1012, 1013, 1014, 1015, 1016, 1017,
+    1018, 1019, 1020, 1021, 1022, 1023, 1024, 1024, 1025, 1026, 1026, 1027, 1022, 1028,
+    1021, 1029, 1020, 1030, 1019, 1031, 1018, 1032, 1017, 1033, 1016, 1034, 1035, 1036,
+    1037, 1038, 1038, 1039, 1039, 1040, 1037, 1038, 1039, 1040, 1041, 1041, 1042, 1041,
+    1043, 1040, 1041, 1043, 1044, 1040, 1041, 1045, 1041, 1045, 1046, 1041, 1047, 1040,
+    1041, 1048, 1025, 1027, 1028, 1029, 1030, 1031, 1032, 1033, 1034, 1044, 1045, 1048,
+    1049, 1041, 1048, 1050, 1041, 1051, 1025, 1027, 1028, 1029, 1030, 1031, 1032, 1033,
+    1034, 1044, 1045, 1048, 1052, 1053, 1054, 1055, 1056, 1057, 1058, 1059, 1060, 1061,
+    1062, 1063, 1064, 1065, 1066, 1067, 1068, 1069, 1069, 1070, 1071, 1071, 1072, 1067,
+    1073, 1066, 1074, 1065, 1075, 1064, 1076, 1063, 1077, 1062, 1078, 1061, 1079, 1080,
+    1081, 1082, 1083, 1083, 1084, 1084, 1085, 1082, 1083, 1084, 1085, 1086, 1086, 1087,
+    1086, 1088, 1085, 1086, 1088, 1089, 1085, 1086, 1090, 1086, 1090, 1091, 1086, 1092,
+    1085, 1086, 1093, 1070, 1072, 1073, 1074, 1075, 1076, 1077, 1078, 1079, 1089, 1090,
+    1093, 1094, 1086, 1093, 1095, 1086, 1096, 1070, 1072, 1073, 1074, 1075, 1076, 1077,
+    1078, 1079, 1089, 1090, 1093, 1097, 1098, 1099, 1100, 1101, 1102, 1103, 1104, 1105,
+    1106, 1107, 1108, 1109, 1110, 1111, 1112, 1113, 1114, 1114, 1115, 1116, 1116, 1117,
+    1112, 1118, 1111, 1119, 1110, 1120, 1109, 1121, 1108, 1122, 1107, 1123, 1106, 1124,
+    1125, 1126, 1127, 1128, 1128, 1129, 1129, 1130, 1127, 1128, 1129, 1130, 1131, 1131,
+    1132, 1131, 1133, 1130, 1131, 1133, 1134, 1130, 1131, 1135, 1131, 1135, 1136, 1131,
+    1137, 1130, 1131, 1138, 1115, 1117, 1118, 1119, 1120, 1121, 1122, 1123, 1124, 1134,
+    1135, 1138, 1139, 1131, 1138, 1140, 1131, 1141, 1115, 1117, 1118, 1119, 1120, 1121,
+    1122, 1123, 1124, 1134, 1135, 1138, 1142, 106, 116, 838, 839, 840, 841, 842, 843,
+    844, 845, 846, 847, 848, 849, 850, 851, 852, 853, 854, 855, 856, 857, 858, 859, 860,
+    861, 862, 863, 864, 872, 873, 874, 875, 876, 877, 878, 880, 881, 882, 973, 974, 975,
+    976, 977, 978, 979, 980, 981, 982, 983, 984, 986, 987, 988, 989, 992, 993, 994, 995,
+    1004, 1005, 1006, 1007, 1008, 1009, 1010, 1011, 1012, 1013, 1014, 1015, 1016, 1017,
+    1018, 1019, 1020, 1021, 1022, 1026, 1027, 1028, 1029, 1030, 1031, 1032, 1033, 1034,
+    1035, 1036, 1042, 1043, 1044, 1045, 1046, 1047, 1048, 1049, 1050, 1051, 1052, 1093,
+    1094, 1095, 1096, 1097, 1138, 1139, 1140, 1141, 1142, 1143, 106, 115, 838, 839, 840,
+    841, 842, 843, 844, 845, 846, 847, 848, 849, 850, 851, 852, 853, 854, 855, 856, 857,
+    858, 859, 860, 861, 862, 863, 864, 872, 873, 874, 875, 876, 877, 878, 879, 880, 881,
+    973, 974, 975, 976, 977, 978, 979, 980, 981, 982, 983, 984, 986, 987, 988, 989, 992,
+    993, 994, 995, 1004, 1005, 1006, 1007, 1008, 1009, 1010, 1011, 1012, 1013, 1014,
+    1015, 1016, 1017, 1018, 1019, 1020, 1021, 1022, 1026, 1027, 1028, 1029, 1030, 1031,
+    1032, 1033, 1034, 1035, 1036, 1042, 1043, 1044, 1045, 1046, 1047, 1048, 1049, 1050,
+    1051, 1052, 1093, 1094, 1095, 1096, 1097, 1138, 1139, 1140, 1141, 1142, 1143, 1144,
+    110, 118, 883, 884, 885, 886, 887, 888, 889, 890, 891, 892, 893, 894, 895, 896, 897,
+    898, 899, 900, 901, 902, 903, 904, 905, 906, 907, 908, 909, 917, 918, 919, 920, 921,
+    922, 923, 925, 926, 927, 973, 974, 975, 976, 977, 978, 979, 980, 981, 982, 983, 984,
+    986, 987, 988, 989, 992, 993, 994, 995, 998, 999, 1000, 1001, 1048, 1049, 1050, 1051,
+    1052, 1053, 1054, 1055, 1056, 1057, 1058, 1059, 1060, 1061, 1062, 1063, 1064, 1065,
+    1066, 1067, 1071, 1072, 1073, 1074, 1075, 1076, 1077, 1078, 1079, 1080, 1081, 1087,
+    1088, 1089, 1090, 1091, 1092, 1093, 1094, 1095, 1096, 1097, 1135, 1136, 1137, 1139,
+    1142, 1143, 1144, 1145, 110, 117, 883, 884, 885, 886, 887, 888, 889, 890, 891, 892,
+    893, 894, 895, 896, 897, 898, 899, 900, 901, 902, 903, 904, 905, 906, 907, 908, 909,
+    917, 918, 919, 920, 921, 922, 923, 924, 925, 926, 973, 974, 975, 976, 977, 978, 979,
+    980, 981, 982, 983, 984, 986, 987, 988, 989, 992, 993, 994, 995, 998, 999, 1000,
+    1001, 1048, 1049, 1050, 1051, 1052, 1053, 1054, 1055, 1056, 1057, 1058, 1059, 1060,
+    1061, 1062, 1063, 1064, 1065, 1066, 1067, 1071, 1072, 1073, 1074, 1075, 1076, 1077,
+    1078, 1079, 1080, 1081, 1087, 1088, 1089, 1090, 1091, 1092, 1093, 1094, 1095, 1096,
+    1097, 1135, 1136, 1137, 1139, 1142, 1143, 1144, 1145, 1146, 114, 120, 928, 929, 930,
     931, 932, 933, 934, 935, 936, 937, 938, 939, 940, 941, 942, 943, 944, 945, 946, 947,
-    948, 949, 953, 954, 955, 956, 957, 958, 959, 960, 961, 987, 988, 989, 990, 996, 997,
-    998, 999, 1000, 1001, 1002, 1003, 1004, 1005, 1006, 1050, 1051, 1052, 1053, 1054,
+    948, 949, 950, 951, 952, 953, 954, 962, 963, 964, 965, 966, 967, 968, 970, 971, 972,
+    973, 974, 975, 976, 977, 978, 979, 980, 981, 982, 983, 984, 986, 987, 988, 989, 998,
+    999, 1000, 1001, 1004, 1005, 1006, 1007, 1045, 1046, 1047, 1049, 1052, 1090, 1091,
+    1092, 1094, 1097, 1098, 1099, 1100, 1101, 1102, 1103, 1104, 1105, 1106, 1107, 1108,
+    1109, 1110, 1111, 1112, 1116, 1117, 1118, 1119, 1120, 1121, 1122, 1123, 1124, 1125,
+    1126, 1132, 1133, 1134, 1135, 1136, 1137, 1138, 1139, 1140, 1141, 1142, 1143, 1144,
+    1145, 1146, 1147, 114, 119, 928, 929, 930, 931, 932, 933, 934, 935, 936, 937, 938,
+    939, 940, 941, 942, 943, 944, 945, 946, 947, 948, 949, 950, 951, 952, 953, 954, 962,
+    963, 964, 965, 966, 967, 968, 969, 970, 971, 973, 974, 975, 976, 977, 978, 979, 980,
+    981, 982, 983, 984, 986, 987, 988, 989, 998, 999, 1000, 1001, 1004, 1005, 1006, 1007,
+    1045, 1046, 1047, 1049, 1052, 1090, 1091, 1092, 1094, 1097, 1098, 1099, 1100, 1101,
+    1102, 1103, 1104, 1105, 1106, 1107, 1108, 1109, 1110, 1111, 1112, 1116, 1117, 1118,
+    1119, 1120, 1121, 1122, 1123, 1124, 1125, 1126, 1132, 1133, 1134, 1135, 1136, 1137,
+    1138, 1139, 1140, 1141, 1142, 1143, 1144, 1145, 1146, 1147, 1148, 58, 104, 105, 106,
+    115, 987, 990, 991, 992, 993, 994, 995, 1002, 1003, 1004, 1005, 1006, 1007, 1008,
+    1009, 1010, 1011, 1012, 1013, 1014, 1015, 1016, 1017, 1018, 1019, 1020, 1021, 1022,
+    1026, 1027, 1028, 1029, 1030, 1031, 1032, 1033, 1034, 1035, 1036, 1042, 1043, 1044,
+    1045, 1046, 1047, 1048, 1049, 1050, 1051, 1052, 1093, 1094, 1095, 1096, 1097, 1138,
+    1139, 1140, 1141, 1142, 1143, 1144, 1145, 1146, 1147, 1148, 1149, 57, 104, 105, 106,
+    116, 986, 990, 991, 992, 993, 994, 995, 1002, 1003, 1004, 1005, 1006, 1007, 1008,
+    1009, 1010, 1011, 1012, 1013, 1014, 1015, 1016, 1017, 1018, 1019, 1020, 1021, 1022,
+    1026, 1027, 1028, 1029, 1030, 1031, 1032, 1033, 1034, 1035, 1036, 1042, 1043, 1044,
+    1045, 1046, 1047, 1048, 1049, 1050, 1051, 1052, 1093, 1094, 1095, 1096, 1097, 1138,
+    1139, 1140, 1141, 1142, 1143, 1144, 1145, 1146, 1147, 1148, 1149, 1150, 56, 108, 109,
+    110, 117, 987, 990, 991, 992, 993, 994, 995, 996, 997, 998, 999, 1000, 1001, 1048,
+    1049, 1050, 1051, 1052, 1053, 1054, 1055, 1056, 1057, 1058, 1059, 1060, 1061, 1062,
+    1063, 1064, 1065, 1066, 1067, 1071, 1072, 1073, 1074, 1075, 1076, 1077, 1078, 1079,
+    1080, 1081, 1087, 1088, 1089, 1090, 1091, 1092, 1093, 1094, 1095, 1096, 1097, 1135,
+    1136, 1137, 1139, 1142, 1143, 1144, 1145, 1146, 1147, 1148, 1149, 1150, 1151, 55,
+    108, 109, 110, 118, 986, 990, 991, 992, 993, 994, 995, 996, 997, 998, 999, 1000,
+    1001, 1048, 1049, 1050, 1051, 1052, 1053, 1054, 1055, 1056, 1057, 1058, 1059, 1060,
+    1061, 1062, 1063, 1064, 1065, 1066, 1067, 1071, 1072, 1073, 1074, 1075, 1076, 1077,
+    1078, 1079, 1080, 1081, 1087, 1088, 1089, 1090, 1091, 1092, 1093, 1094, 1095, 1096,
+    1097, 1135, 1136, 1137, 1139, 1142, 1143, 1144, 1145, 1146, 1147, 1148, 1149, 1150,
+    1151, 1152, 54, 112, 113, 114, 119, 987, 996, 997, 998, 999, 1000, 1001, 1002, 1003,
+    1004, 1005, 1006, 1007, 1045, 1046, 1047, 1049, 1052, 1090, 1091, 1092, 1094, 1097,
     1098, 1099, 1100, 1101, 1102, 1103, 1104, 1105, 1106, 1107, 1108, 1109, 1110, 1111,
-    1112, 1113, 41, 52, 917, 918, 919, 920, 921, 922, 929, 930, 931, 932, 933, 934, 935,
-    936, 937, 938, 939, 940, 941, 942, 943, 944, 945, 946, 947, 948, 949, 953, 954, 955,
-    956, 957, 958, 959, 960, 961, 987, 988, 989, 990, 996, 997, 998, 999, 1000, 1001,
-    1002, 1003, 1004, 1005, 1006, 1050, 1051, 1052, 1053, 1054, 1098, 1099, 1100, 1101,
-    1102, 1103, 1104, 1105, 1106, 1107, 1108, 1109, 1110, 1111, 1112, 1113, 1114, 35, 62,
-    975, 976, 977, 978, 979, 980, 981, 982, 983, 984, 985, 986, 987, 988, 989, 990, 996,
-    997, 998, 1003, 1006, 1035, 1036, 1037, 1038, 1044, 1045, 1046, 1051, 1054, 1083,
-    1084, 1085, 1086, 1092, 1093, 1094, 1099, 1102, 1103, 1104, 1105, 1106, 1107, 1108,
-    1109, 1110, 1111, 1112, 1113, 1114, 1115, 39, 66, 975, 976, 977, 978, 979, 980, 981,
-    982, 983, 984, 985, 986, 987, 988, 989, 990, 996, 997, 998, 1003, 1006, 1035, 1036,
-    1037, 1038, 1044, 1045, 1046, 1051, 1054, 1083, 1084, 1085, 1086, 1092, 1093, 1094,
-    1099, 1102, 1103, 1104, 1105, 1106, 1107, 1108, 1109, 1110, 1111, 1112, 1113, 1114,
-    1115, 1116, 38, 63, 989, 990, 996, 997, 998, 1003, 1006, 1037, 1038, 1044, 1045,
-    1046, 1051, 1054, 1085, 1086, 1092, 1093, 1094, 1099, 1102, 1103, 1104, 1105, 1106,
-    1107, 1108, 1109, 1110, 1111, 1112, 1113, 1114, 1115, 1116, 1117, 34, 35, 39, 40, 57,
-    989, 990, 996, 997, 998, 1003, 1006, 1037, 1038, 1044, 1045, 1046, 1051, 1054, 1085,
-    1086, 1092, 1093, 1094, 1099, 1102, 1103, 1104, 1105, 1106, 1107, 1108, 1109, 1110,
-    1111, 1112, 1113, 1114, 1115, 1116, 1117, 1118, 1119, 1120, 1121, 1122, 1123, 1124,
-    1125, 1126, 1127, 1128, 1129, 1130, 1131, 1132, 1133, 1134, 1135, 1136, 1137, 1138,
-    1139, 1140, 1141, 1142, 1143, 1144, 1145, 1146, 1147, 1148, 1149, 1150, 1151, 1152,
-    1153, 1153, 1154, 1155, 1155, 1156, 1151, 1157, 1150, 1158, 1149, 1159, 1148, 1160,
-    1147, 1161, 1146, 1162, 1145, 1163, 1164, 1165, 1166, 1167, 1168, 1169, 1170, 1171,
-    1172, 1173, 1174, 1175, 1176, 1176, 1177, 1175, 1178, 1174, 1179, 1173, 1180, 1172,
-    1181, 1171, 1182, 1170, 1183, 1169, 1184, 1168, 1185, 1167, 1186, 1166, 1187, 1165,
-    1188, 1164, 1189, 1190, 1191, 1192, 1193, 1194, 1194, 1195, 1195, 1196, 1193, 1194,
-    1195, 1196, 1197, 1197, 1198, 1197, 1199, 1196, 1197, 1199, 1200, 1196, 1197, 1201,
-    1197, 1201, 1202, 1197, 1203, 1196, 1197, 1204, 1154, 1156, 1157, 1158, 1159, 1160,
-    1161, 1162, 1163, 1200, 1201, 1204, 1205, 1197, 1204, 1206, 1197, 1207, 1154, 1156,
-    1157, 1158, 1159, 1160, 1161, 1162, 1163, 1200, 1201, 1204, 1208, 1209, 1210, 1211,
-    1212, 1213, 1214, 1215, 1216, 1217, 1218, 1219, 1220, 1221, 1222, 1223, 1224, 1225,
-    1225, 1226, 1227, 1227, 1228, 1223, 1229, 1222, 1230, 1221, 1231, 1220, 1232, 1219,
-    1233, 1218, 1234, 1217, 1235, 1236, 1236, 1237, 1238, 1239, 1240, 1241, 1242, 1242,
-    1243, 1243, 1244, 1241, 1242, 1243, 1244, 1245, 1245, 1246, 1245, 1247, 1244, 1245,
-    1247, 1248, 1244, 1245, 1249, 1245, 1249, 1250, 1245, 1251, 1244, 1245, 1252, 1226,
-    1228, 1229, 1230, 1231, 1232, 1233, 1234, 1235, 1248, 1249, 1252, 1253, 1245, 1252,
-    1254, 1245, 1255, 1226, 1228, 1229, 1230, 1231, 1232, 1233, 1234, 1235, 1248, 1249,
-    1252, 1256, 1257, 1258, 1259, 1260, 1261, 1262, 1263, 1264, 1265, 1266, 1267, 1268,
-    1269, 1270, 1271, 1272, 1273, 1273, 1274, 1275, 1275, 1276, 1271, 1277, 1270, 1278,
-    1269, 1279, 1268, 1280, 1267, 1281, 1266, 1282, 1265, 1283, 1284, 1284, 1285, 1286,
-    1287, 1288, 1289, 1290, 1290, 1291, 1291, 1292, 1289, 1290, 1291, 1292, 1293, 1293,
-    1294, 1293, 1295, 1292, 1293, 1295, 1296, 1292, 1293, 1297, 1293, 1297, 1298, 1293,
-    1299, 1292, 1293, 1300, 1274, 1276, 1277, 1278, 1279, 1280, 1281, 1282, 1283, 1296,
-    1297, 1300, 1301, 1293, 1300, 1302, 1293, 1303, 1274, 1276, 1277, 1278, 1279, 1280,
-    1281, 1282, 1283, 1296, 1297, 1300, 1304, 41, 935, 936, 937, 938, 939, 940, 941, 942,
-    943, 944, 945, 946, 947, 948, 949, 950, 951, 952, 953, 954, 955, 956, 957, 958, 959,
-    960, 961, 996, 997, 998, 999, 1000, 1001, 1002, 1004, 1005, 1006, 1103, 1104, 1105,
-    1106, 1107, 1108, 1109, 1110, 1111, 1112, 1113, 1114, 1115, 1116, 1117, 1118, 1121,
-    1122, 1123, 1124, 1133, 1134, 1135, 1136, 1137, 1138, 1139, 1140, 1141, 1142, 1143,
-    1144, 1145, 1146, 1147, 1148, 1149, 1150, 1151, 1155, 1156, 1157, 1158, 1159, 1160,
-    1161, 1162, 1163, 1191, 1192, 1198, 1199, 1200, 1201, 1202, 1203, 1204, 1205, 1206,
-    1207, 1208, 1252, 1253, 1254, 1255, 1256, 1300, 1301, 1302, 1303, 1304, 1305, 42,
-    935, 936, 937, 938, 939, 940, 941, 942, 943, 944, 945, 946, 947, 948, 949, 950, 951,
-    952, 953, 954, 955, 956, 957, 958, 959, 960, 961, 996, 997, 998, 999, 1000, 1001,
-    1002, 1003, 1004, 1005, 1103, 1104, 1105, 1106, 1107, 1108, 1109, 1110, 1111, 1112,
-    1113, 1114, 1115, 1116, 1117, 1118, 1121, 1122, 1123, 1124, 1133, 1134, 1135, 1136,
-    1137, 1138, 1139, 1140, 1141, 1142, 1143, 1144, 1145, 1146, 1147, 1148, 1149, 1150,
-    1151, 1155, 1156, 1157, 1158, 1159, 1160, 1161, 1162, 1163, 1191, 1192, 1198, 1199,
-    1200, 1201, 1202, 1203, 1204, 1205, 1206, 1207, 1208, 1252, 1253, 1254, 1255, 1256,
-    1300, 1301, 1302, 1303, 1304, 1305, 1306, 44, 1007, 1008, 1009, 1010, 1011, 1012,
-    1013, 1014, 1015, 1016, 1017, 1018, 1019, 1020, 1021, 1022, 1023, 1024, 1025, 1026,
-    1027, 1028, 1029, 1030, 1031, 1032, 1033, 1044, 1045, 1046, 1047, 1048, 1049, 1050,
-    1052, 1053, 1054, 1103, 1104, 1105, 1106, 1107, 1108, 1109, 1110, 1111, 1112, 1113,
-    1114, 1115, 1116, 1117, 1118, 1121, 1122, 1123, 1124, 1127, 1128, 1129, 1130, 1204,
-    1205, 1206, 1207, 1208, 1209, 1210, 1211, 1212, 1213, 1214, 1215, 1216, 1217, 1218,
-    1219, 1220, 1221, 1222, 1223, 1227, 1228, 1229, 1230, 1231, 1232, 1233, 1234, 1235,
-    1239, 1240, 1246, 1247, 1248, 1249, 1250, 1251, 1252, 1253, 1254, 1255, 1256, 1297,
-    1298, 1299, 1301, 1304, 1305, 1306, 1307, 43, 1007, 1008, 1009, 1010, 1011, 1012,
-    1013, 1014, 1015, 1016, 1017, 1018, 1019, 1020, 1021, 1022, 1023, 1024, 1025, 1026,
-    1027, 1028, 1029, 1030, 1031, 1032, 1033, 1044, 1045, 1046, 1047, 1048, 1049, 1050,
-    1051, 1052, 1053, 1103, 1104, 1105, 1106, 1107, 1108, 1109, 1110, 1111, 1112, 1113,
-    1114, 1115, 1116, 1117, 1118, 1121, 1122, 1123, 1124, 1127, 1128, 1129, 1130, 1204,
-    1205, 1206, 1207, 1208, 1209, 1210, 1211, 1212, 1213, 1214, 1215, 1216, 1217, 1218,
-    1219, 1220, 1221, 1222, 1223, 1227, 1228, 1229, 1230, 1231, 1232, 1233, 1234, 1235,
-    1239, 1240, 1246, 1247, 1248, 1249, 1250, 1251, 1252, 1253, 1254, 1255, 1256, 1297,
-    1298, 1299, 1301, 1304, 1305, 1306, 1307, 1308, 46, 1055, 1056, 1057, 1058, 1059,
-    1060, 1061, 1062, 1063, 1064, 1065, 1066, 1067, 1068, 1069, 1070, 1071, 1072, 1073,
-    1074, 1075, 1076, 1077, 1078, 1079, 1080, 1081, 1092, 1093, 1094, 1095, 1096, 1097,
-    1098, 1100, 1101, 1102, 1103, 1104, 1105, 1106, 1107, 1108, 1109, 1110, 1111, 1112,
-    1113, 1114, 1115, 1116, 1117, 1118, 1127, 1128, 1129, 1130, 1133, 1134, 1135, 1136,
-    1201, 1202, 1203, 1205, 1208, 1249, 1250, 1251, 1253, 1256, 1257, 1258, 1259, 1260,
-    1261, 1262, 1263, 1264, 1265, 1266, 1267, 1268, 1269, 1270, 1271, 1275, 1276, 1277,
-    1278, 1279, 1280, 1281, 1282, 1283, 1287, 1288, 1294, 1295, 1296, 1297, 1298, 1299,
-    1300, 1301, 1302, 1303, 1304, 1305, 1306, 1307, 1308, 1309, 45, 1055, 1056, 1057,
-    1058, 1059, 1060, 1061, 1062, 1063, 1064, 1065, 1066, 1067, 1068, 1069, 1070, 1071,
-    1072, 1073, 1074, 1075, 1076, 1077, 1078, 1079, 1080, 1081, 1092, 1093, 1094, 1095,
-    1096, 1097, 1098, 1099, 1100, 1101, 1103, 1104, 1105, 1106, 1107, 1108, 1109, 1110,
-    1111, 1112, 1113, 1114, 1115, 1116, 1117, 1118, 1127, 1128, 1129, 1130, 1133, 1134,
-    1135, 1136, 1201, 1202, 1203, 1205, 1208, 1249, 1250, 1251, 1253, 1256, 1257, 1258,
-    1259, 1260, 1261, 1262, 1263, 1264, 1265, 1266, 1267, 1268, 1269, 1270, 1271, 1275,
-    1276, 1277, 1278, 1279, 1280, 1281, 1282, 1283, 1287, 1288, 1294, 1295, 1296, 1297,
-    1298, 1299, 1300, 1301, 1302, 1303, 1304, 1305, 1306, 1307, 1308, 1309, 1310, 21, 34,
-    35, 39, 40, 59, 1118, 1311, 27, 35, 1177, 1178, 1179, 1180, 1181, 1182, 1183, 1184,
-    1185, 1186, 1187, 1188, 1189, 1190, 1191, 1192, 1198, 1199, 1200, 1205, 1208, 1237,
-    1238, 1239, 1240, 1246, 1247, 1248, 1253, 1256, 1285, 1286, 1287, 1288, 1294, 1295,
-    1296, 1301, 1304, 1305, 1306, 1307, 1308, 1309, 1310, 1312, 31, 39, 1177, 1178, 1179,
-    1180, 1181, 1182, 1183, 1184, 1185, 1186, 1187, 1188, 1189, 1190, 1191, 1192, 1198,
-    1199, 1200, 1205, 1208, 1237, 1238, 1239, 1240, 1246, 1247, 1248, 1253, 1256, 1285,
-    1286, 1287, 1288, 1294, 1295, 1296, 1301, 1304, 1305, 1306, 1307, 1308, 1309, 1310,
-    1312, 1313, 30, 36, 1191, 1192, 1198, 1199, 1200, 1205, 1208, 1239, 1240, 1246, 1247,
-    1248, 1253, 1256, 1287, 1288, 1294, 1295, 1296, 1301, 1304, 1305, 1306, 1307, 1308,
-    1309, 1310, 1312, 1313, 1314, 22, 27, 31, 32, 33, 34, 1191, 1192, 1198, 1199, 1200,
-    1205, 1208, 1239, 1240, 1246, 1247, 1248, 1253, 1256, 1287, 1288, 1294, 1295, 1296,
-    1301, 1304, 1305, 1306, 1307, 1308, 1309, 1310, 1312, 1313, 1314, 1315, 17, 41, 1119,
-    1120, 1121, 1122, 1123, 1124, 1131, 1132, 1133, 1134, 1135, 1136, 1137, 1138, 1139,
-    1140, 1141, 1142, 1143, 1144, 1145, 1146, 1147, 1148, 1149, 1150, 1151, 1155, 1156,
-    1157, 1158, 1159, 1160, 1161, 1162, 1163, 1189, 1190, 1191, 1192, 1198, 1199, 1200,
-    1201, 1202, 1203, 1204, 1205, 1206, 1207, 1208, 1252, 1253, 1254, 1255, 1256, 1300,
-    1301, 1302, 1303, 1304, 1305, 1306, 1307, 1308, 1309, 1310, 1312, 1313, 1314, 1315,
-    1316, 16, 42, 1119, 1120, 1121, 1122, 1123, 1124, 1131, 1132, 1133, 1134, 1135, 1136,
-    1137, 1138, 1139, 1140, 1141, 1142, 1143, 1144, 1145, 1146, 1147, 1148, 1149, 1150,
-    1151, 1155, 1156, 1157, 1158, 1159, 1160, 1161, 1162, 1163, 1189, 1190, 1191, 1192,
-    1198, 1199, 1200, 1201, 1202, 1203, 1204, 1205, 1206, 1207, 1208, 1252, 1253, 1254,
-    1255, 1256, 1300, 1301, 1302, 1303, 1304, 1305, 1306, 1307, 1308, 1309, 1310, 1312,
-    1313, 1314, 1315, 1316, 1317, 15, 43, 1119, 1120, 1121, 1122, 1123, 1124, 1125, 1126,
-    1127, 1128, 1129, 1130, 1204, 1205, 1206, 1207, 1208, 1209, 1210, 1211, 1212, 1213,
-    1214, 1215, 1216, 1217, 1218, 1219, 1220, 1221, 1222, 1223, 1227, 1228, 1229, 1230,
-    1231, 1232, 1233, 1234, 1235, 1237, 1238, 1239, 1240, 1246, 1247, 1248, 1249, 1250,
-    1251, 1252, 1253, 1254, 1255, 1256, 1297, 1298, 1299, 1301, 1304, 1305, 1306, 1307,
-    1308, 1309, 1310, 1312, 1313, 1314, 1315, 1316, 1317, 1318, 14, 44, 1119, 1120, 1121,
-    1122, 1123, 1124, 1125, 1126, 1127, 1128, 1129, 1130, 1204, 1205, 1206, 1207, 1208,
-    1209, 1210, 1211, 1212, 1213, 1214, 1215, 1216, 1217, 1218, 1219, 1220, 1221, 1222,
-    1223, 1227, 1228, 1229, 1230, 1231, 1232, 1233, 1234, 1235, 1237, 1238, 1239, 1240,
-    1246, 1247, 1248, 1249, 1250, 1251, 1252, 1253, 1254, 1255, 1256, 1297, 1298, 1299,
-    1301, 1304, 1305, 1306, 1307, 1308, 1309, 1310, 1312, 1313, 1314, 1315, 1316, 1317,
-    1318, 1319, 13, 45, 1125, 1126, 1127, 1128, 1129, 1130, 1131, 1132, 1133, 1134, 1135,
-    1136, 1201, 1202, 1203, 1205, 1208, 1249, 1250, 1251, 1253, 1256, 1257, 1258, 1259,
-    1260, 1261, 1262, 1263, 1264, 1265, 1266, 1267, 1268, 1269, 1270, 1271, 1275, 1276,
-    1277, 1278, 1279, 1280, 1281, 1282, 1283, 1285, 1286, 1287, 1288, 1294, 1295, 1296,
-    1297, 1298, 1299, 1300, 1301, 1302, 1303, 1304, 1305, 1306, 1307, 1308, 1309, 1310,
-    1312, 1313, 1314, 1315, 1316, 1317, 1318, 1319, 1320, 12, 46, 1125, 1126, 1127, 1128,
-    1129, 1130, 1131, 1132, 1133, 1134, 1135, 1136, 1201, 1202, 1203, 1205, 1208, 1249,
-    1250, 1251, 1253, 1256, 1257, 1258, 1259, 1260, 1261, 1262, 1263, 1264, 1265, 1266,
-    1267, 1268, 1269, 1270, 1271, 1275, 1276, 1277, 1278, 1279, 1280, 1281, 1282, 1283,
-    1285, 1286, 1287, 1288, 1294, 1295, 1296, 1297, 1298, 1299, 1300, 1301, 1302, 1303,
-    1304, 1305, 1306, 1307, 1308, 1309, 1310, 1312, 1313, 1314, 1315, 1316, 1317, 1318,
-    1319, 1320, 1321, 1322, 1323, 1324, 1325, 1326, 1327, 1328, 1329, 1330, 1331, 1332,
-    1333, 1334, 1335, 1336, 1337, 1338, 1339, 1340, 1341, 1342, 1343, 1344, 1345, 1346,
-    1347, 1348, 1349, 1350, 1351, 1352, 1353, 1354, 1355, 1356, 1356, 1357, 1358, 1358,
-    1359, 1354, 1360, 1353, 1361, 1352, 1362, 1351, 1363, 1350, 1364, 1349, 1365, 1348,
-    1366, 1367, 1368, 1369, 1370, 1371, 1372, 1373, 1374, 1375, 1376, 1377, 1378, 1379,
-    1379, 1380, 1378, 1381, 1377, 1382, 1376, 1383, 1375, 1384, 1374, 1385, 1373, 1386,
-    1372, 1387, 1371, 1388, 1370, 1389, 1369, 1390, 1368, 1391, 1367, 1392, 1393, 1394,
-    1395, 1396, 1397, 1397, 1398, 1398, 1399, 1396, 1397, 1398, 1399, 1400, 1400, 1401,
-    1400, 1402, 1399, 1400, 1402, 1403, 1399, 1400, 1404, 1400, 1404, 1405, 1400, 1406,
-    1399, 1400, 1407, 1357, 1359, 1360, 1361, 1362, 1363, 1364, 1365, 1366, 1403, 1404,
-    1407, 1408, 1400, 1407, 1409, 1400, 1410, 1357, 1359, 1360, 1361, 1362, 1363, 1364,
-    1365, 1366, 1403, 1404, 1407, 1411, 1412, 1413, 1414, 1415, 1416, 1417, 1418, 1419,
-    1420, 1421, 1422, 1423, 1424, 1425, 1426, 1427, 1428, 1428, 1429, 1430, 1430, 1431,
-    1426, 1432, 1425, 1433, 1424, 1434, 1423, 1435, 1422, 1436, 1421, 1437, 1420, 1438,
-    1439, 1439, 1440, 1441, 1442, 1443, 1444, 1445, 1445, 1446, 1446, 1447, 1444, 1445,
-    1446, 1447, 1448, 1448, 1449, 1448, 1450, 1447, 1448, 1450, 1451, 1447, 1448, 1452,
-    1448, 1452, 1453, 1448, 1454, 1447, 1448, 1455, 1429, 1431, 1432, 1433, 1434, 1435,
-    1436, 1437, 1438, 1451, 1452, 1455, 1456, 1448, 1455, 1457, 1448, 1458, 1429, 1431,
-    1432, 1433, 1434, 1435, 1436, 1437, 1438, 1451, 1452, 1455, 1459, 1460, 1461, 1462,
-    1463, 1464, 1465, 1466, 1467, 1468, 1469, 1470, 1471, 1472, 1473, 1474, 1475, 1476,
-    1476, 1477, 1478, 1478, 1479, 1474, 1480, 1473, 1481, 1472, 1482, 1471, 1483, 1470,
-    1484, 1469, 1485, 1468, 1486, 1487, 1487, 1488, 1489, 1490, 1491, 1492, 1493, 1493,
-    1494, 1494, 1495, 1492, 1493, 1494, 1495, 1496, 1496, 1497, 1496, 1498, 1495, 1496,
-    1498, 1499, 1495, 1496, 1500, 1496, 1500, 1501, 1496, 1502, 1495, 1496, 1503, 1477,
-    1479, 1480, 1481, 1482, 1483, 1484, 1485, 1486, 1499, 1500, 1503, 1504, 1496, 1503,
-    1505, 1496, 1506, 1477, 1479, 1480, 1481, 1482, 1483, 1484, 1485, 1486, 1499, 1500,
-    1503, 1507, 17, 1137, 1138, 1139, 1140, 1141, 1142, 1143, 1144, 1145, 1146, 1147,
+    1112, 1116, 1117, 1118, 1119, 1120, 1121, 1122, 1123, 1124, 1125, 1126, 1132, 1133,
+    1134, 1135, 1136, 1137, 1138, 1139, 1140, 1141, 1142, 1143, 1144, 1145, 1146, 1147,
+    1148, 1149, 1150, 1151, 1152, 1153, 53, 112, 113, 114, 120, 986, 996, 997, 998, 999,
+    1000, 1001, 1002, 1003, 1004, 1005, 1006, 1007, 1045, 1046, 1047, 1049, 1052, 1090,
+    1091, 1092, 1094, 1097, 1098, 1099, 1100, 1101, 1102, 1103, 1104, 1105, 1106, 1107,
+    1108, 1109, 1110, 1111, 1112, 1116, 1117, 1118, 1119, 1120, 1121, 1122, 1123, 1124,
+    1125, 1126, 1132, 1133, 1134, 1135, 1136, 1137, 1138, 1139, 1140, 1141, 1142, 1143,
+    1144, 1145, 1146, 1147, 1148, 1149, 1150, 1151, 1152, 1153, 1154, 7, 35, 36, 37, 38,
+    44, 48, 52, 68, 81, 82, 83, 84, 85, 86, 87, 88, 89, 91, 93, 95, 96, 97, 98, 99, 104,
+    105, 106, 108, 109, 110, 112, 113, 114, 986, 1035, 1036, 1042, 1043, 1044, 1049,
+    1052, 1080, 1081, 1087, 1088, 1089, 1094, 1097, 1125, 1126, 1132, 1133, 1134, 1139,
+    1142, 1143, 1144, 1145, 1146, 1147, 1148, 1149, 1150, 1151, 1152, 1153, 1154, 1155,
+    35, 36, 37, 38, 39, 44, 48, 52, 81, 82, 83, 84, 85, 86, 87, 88, 89, 91, 93, 95, 96,
+    97, 98, 99, 100, 104, 105, 106, 108, 109, 110, 112, 113, 114, 987, 1035, 1036, 1042,
+    1043, 1044, 1049, 1052, 1080, 1081, 1087, 1088, 1089, 1094, 1097, 1125, 1126, 1132,
+    1133, 1134, 1139, 1142, 1143, 1144, 1145, 1146, 1147, 1148, 1149, 1150, 1151, 1152,
+    1153, 1154, 1155, 1156, 10, 69, 1035, 1036, 1042, 1043, 1044, 1049, 1052, 1080, 1081,
+    1087, 1088, 1089, 1094, 1097, 1125, 1126, 1132, 1133, 1134, 1139, 1142, 1143, 1144,
+    1145, 1146, 1147, 1148, 1149, 1150, 1151, 1152, 1153, 1154, 1155, 1156, 1157, 6, 7,
+    39, 40, 63, 1035, 1036, 1042, 1043, 1044, 1049, 1052, 1080, 1081, 1087, 1088, 1089,
+    1094, 1097, 1125, 1126, 1132, 1133, 1134, 1139, 1142, 1143, 1144, 1145, 1146, 1147,
     1148, 1149, 1150, 1151, 1152, 1153, 1154, 1155, 1156, 1157, 1158, 1159, 1160, 1161,
-    1162, 1163, 1198, 1199, 1200, 1201, 1202, 1203, 1204, 1206, 1207, 1208, 1305, 1306,
-    1307, 1308, 1309, 1310, 1312, 1313, 1314, 1315, 1316, 1317, 1318, 1319, 1320, 1321,
-    1324, 1325, 1326, 1327, 1336, 1337, 1338, 1339, 1340, 1341, 1342, 1343, 1344, 1345,
-    1346, 1347, 1348, 1349, 1350, 1351, 1352, 1353, 1354, 1358, 1359, 1360, 1361, 1362,
-    1363, 1364, 1365, 1366, 1394, 1395, 1401, 1402, 1403, 1404, 1405, 1406, 1407, 1408,
-    1409, 1410, 1411, 1455, 1456, 1457, 1458, 1459, 1503, 1504, 1505, 1506, 1507, 1508,
-    14, 1209, 1210, 1211, 1212, 1213, 1214, 1215, 1216, 1217, 1218, 1219, 1220, 1221,
-    1222, 1223, 1224, 1225, 1226, 1227, 1228, 1229, 1230, 1231, 1232, 1233, 1234, 1235,
-    1246, 1247, 1248, 1249, 1250, 1251, 1252, 1254, 1255, 1256, 1305, 1306, 1307, 1308,
-    1309, 1310, 1312, 1313, 1314, 1315, 1316, 1317, 1318, 1319, 1320, 1321, 1324, 1325,
-    1326, 1327, 1330, 1331, 1332, 1333, 1407, 1408, 1409, 1410, 1411, 1412, 1413, 1414,
-    1415, 1416, 1417, 1418, 1419, 1420, 1421, 1422, 1423, 1424, 1425, 1426, 1430, 1431,
-    1432, 1433, 1434, 1435, 1436, 1437, 1438, 1442, 1443, 1449, 1450, 1451, 1452, 1453,
-    1454, 1455, 1456, 1457, 1458, 1459, 1500, 1501, 1502, 1504, 1507, 1508, 1509, 15,
-    1209, 1210, 1211, 1212, 1213, 1214, 1215, 1216, 1217, 1218, 1219, 1220, 1221, 1222,
-    1223, 1224, 1225, 1226, 1227, 1228, 1229, 1230, 1231, 1232, 1233, 1234, 1235, 1246,
-    1247, 1248, 1249, 1250, 1251, 1252, 1253, 1254, 1255, 1305, 1306, 1307, 1308, 1309,
-    1310, 1312, 1313, 1314, 1315, 1316, 1317, 1318, 1319, 1320, 1321, 1324, 1325, 1326,
-    1327, 1330, 1331, 1332, 1333, 1407, 1408, 1409, 1410, 1411, 1412, 1413, 1414, 1415,
-    1416, 1417, 1418, 1419, 1420, 1421, 1422, 1423, 1424, 1425, 1426, 1430, 1431, 1432,
-    1433, 1434, 1435, 1436, 1437, 1438, 1442, 1443, 1449, 1450, 1451, 1452, 1453, 1454,
-    1455, 1456, 1457, 1458, 1459, 1500, 1501, 1502, 1504, 1507, 1508, 1509, 1510, 12,
-    1257, 1258, 1259, 1260, 1261, 1262, 1263, 1264, 1265, 1266, 1267, 1268, 1269, 1270,
-    1271, 1272, 1273, 1274, 1275, 1276, 1277, 1278, 1279, 1280, 1281, 1282, 1283, 1294,
-    1295, 1296, 1297, 1298, 1299, 1300, 1302, 1303, 1304, 1305, 1306, 1307, 1308, 1309,
-    1310, 1312, 1313, 1314, 1315, 1316, 1317, 1318, 1319, 1320, 1321, 1330, 1331, 1332,
-    1333, 1336, 1337, 1338, 1339, 1404, 1405, 1406, 1408, 1411, 1452, 1453, 1454, 1456,
-    1459, 1460, 1461, 1462, 1463, 1464, 1465, 1466, 1467, 1468, 1469, 1470, 1471, 1472,
-    1473, 1474, 1478, 1479, 1480, 1481, 1482, 1483, 1484, 1485, 1486, 1490, 1491, 1497,
-    1498, 1499, 1500, 1501, 1502, 1503, 1504, 1505, 1506, 1507, 1508, 1509, 1510, 1511,
-    13, 1257, 1258, 1259, 1260, 1261, 1262, 1263, 1264, 1265, 1266, 1267, 1268, 1269,
-    1270, 1271, 1272, 1273, 1274, 1275, 1276, 1277, 1278, 1279, 1280, 1281, 1282, 1283,
-    1294, 1295, 1296, 1297, 1298, 1299, 1300, 1301, 1302, 1303, 1305, 1306, 1307, 1308,
-    1309, 1310, 1312, 1313, 1314, 1315, 1316, 1317, 1318, 1319, 1320, 1321, 1330, 1331,
-    1332, 1333, 1336, 1337, 1338, 1339, 1404, 1405, 1406, 1408, 1411, 1452, 1453, 1454,
-    1456, 1459, 1460, 1461, 1462, 1463, 1464, 1465, 1466, 1467, 1468, 1469, 1470, 1471,
-    1472, 1473, 1474, 1478, 1479, 1480, 1481, 1482, 1483, 1484, 1485, 1486, 1490, 1491,
-    1497, 1498, 1499, 1500, 1501, 1502, 1503, 1504, 1505, 1506, 1507, 1508, 1509, 1510,
-    1511, 1512, 16, 1137, 1138, 1139, 1140, 1141, 1142, 1143, 1144, 1145, 1146, 1147,
-    1148, 1149, 1150, 1151, 1152, 1153, 1154, 1155, 1156, 1157, 1158, 1159, 1160, 1161,
-    1162, 1163, 1198, 1199, 1200, 1201, 1202, 1203, 1204, 1205, 1206, 1207, 1305, 1306,
-    1307, 1308, 1309, 1310, 1312, 1313, 1314, 1315, 1316, 1317, 1318, 1319, 1320, 1321,
-    1324, 1325, 1326, 1327, 1336, 1337, 1338, 1339, 1340, 1341, 1342, 1343, 1344, 1345,
-    1346, 1347, 1348, 1349, 1350, 1351, 1352, 1353, 1354, 1358, 1359, 1360, 1361, 1362,
-    1363, 1364, 1365, 1366, 1394, 1395, 1401, 1402, 1403, 1404, 1405, 1406, 1407, 1408,
-    1409, 1410, 1411, 1455, 1456, 1457, 1458, 1459, 1503, 1504, 1505, 1506, 1507, 1508,
-    1509, 1510, 1511, 1512, 1513, 11, 12, 1328, 1329, 1330, 1331, 1332, 1333, 1334, 1335,
-    1336, 1337, 1338, 1339, 1404, 1405, 1406, 1408, 1411, 1452, 1453, 1454, 1456, 1459,
-    1460, 1461, 1462, 1463, 1464, 1465, 1466, 1467, 1468, 1469, 1470, 1471, 1472, 1473,
-    1474, 1478, 1479, 1480, 1481, 1482, 1483, 1484, 1485, 1486, 1488, 1489, 1490, 1491,
-    1497, 1498, 1499, 1500, 1501, 1502, 1503, 1504, 1505, 1506, 1507, 1508, 1509, 1510,
-    1511, 1512, 1513, 1514, 10, 13, 1328, 1329, 1330, 1331, 1332, 1333, 1334, 1335, 1336,
-    1337, 1338, 1339, 1404, 1405, 1406, 1408, 1411, 1452, 1453, 1454, 1456, 1459, 1460,
-    1461, 1462, 1463, 1464, 1465, 1466, 1467, 1468, 1469, 1470, 1471, 1472, 1473, 1474,
-    1478, 1479, 1480, 1481, 1482, 1483, 1484, 1485, 1486, 1488, 1489, 1490, 1491, 1497,
-    1498, 1499, 1500, 1501, 1502, 1503, 1504, 1505, 1506, 1507, 1508, 1509, 1510, 1511,
-    1512, 1513, 1514, 1515, 9, 14, 1322, 1323, 1324, 1325, 1326, 1327, 1328, 1329, 1330,
-    1331, 1332, 1333, 1407, 1408, 1409, 1410, 1411, 1412, 1413, 1414, 1415, 1416, 1417,
-    1418, 1419, 1420, 1421, 1422, 1423, 1424, 1425, 1426, 1430, 1431, 1432, 1433, 1434,
-    1435, 1436, 1437, 1438, 1440, 1441, 1442, 1443, 1449, 1450, 1451, 1452, 1453, 1454,
-    1455, 1456, 1457, 1458, 1459, 1500, 1501, 1502, 1504, 1507, 1508, 1509, 1510, 1511,
-    1512, 1513, 1514, 1515, 1516, 8, 15, 1322, 1323, 1324, 1325, 1326, 1327, 1328, 1329,
-    1330, 1331, 1332, 1333, 1407, 1408, 1409, 1410, 1411, 1412, 1413, 1414, 1415, 1416,
-    1417, 1418, 1419, 1420, 1421, 1422, 1423, 1424, 1425, 1426, 1430, 1431, 1432, 1433,
-    1434, 1435, 1436, 1437, 1438, 1440, 1441, 1442, 1443, 1449, 1450, 1451, 1452, 1453,
-    1454, 1455, 1456, 1457, 1458, 1459, 1500, 1501, 1502, 1504, 1507, 1508, 1509, 1510,
-    1511, 1512, 1513, 1514, 1515, 1516, 1517, 7, 16, 1322, 1323, 1324, 1325, 1326, 1327,
-    1334, 1335, 1336, 1337, 1338, 1339, 1340, 1341, 1342, 1343, 1344, 1345, 1346, 1347,
-    1348, 1349, 1350, 1351, 1352, 1353, 1354, 1358, 1359, 1360, 1361, 1362, 1363, 1364,
-    1365, 1366, 1392, 1393, 1394, 1395, 1401, 1402, 1403, 1404, 1405, 1406, 1407, 1408,
-    1409, 1410, 1411, 1455, 1456, 1457, 1458, 1459, 1503, 1504, 1505, 1506, 1507, 1508,
-    1509, 1510, 1511, 1512, 1513, 1514, 1515, 1516, 1517, 1518, 6, 17, 1322, 1323, 1324,
-    1325, 1326, 1327, 1334, 1335, 1336, 1337, 1338, 1339, 1340, 1341, 1342, 1343, 1344,
-    1345, 1346, 1347, 1348, 1349, 1350, 1351, 1352, 1353, 1354, 1358, 1359, 1360, 1361,
-    1362, 1363, 1364, 1365, 1366, 1392, 1393, 1394, 1395, 1401, 1402, 1403, 1404, 1405,
-    1406, 1407, 1408, 1409, 1410, 1411, 1455, 1456, 1457, 1458, 1459, 1503, 1504, 1505,
-    1506, 1507, 1508, 1509, 1510, 1511, 1512, 1513, 1514, 1515, 1516, 1517, 1518, 1519,
-    0, 27, 1380, 1381, 1382, 1383, 1384, 1385, 1386, 1387, 1388, 1389, 1390, 1391, 1392,
-    1393, 1394, 1395, 1401, 1402, 1403, 1408, 1411, 1440, 1441, 1442, 1443, 1449, 1450,
-    1451, 1456, 1459, 1488, 1489, 1490, 1491, 1497, 1498, 1499, 1504, 1507, 1508, 1509,
-    1510, 1511, 1512, 1513, 1514, 1515, 1516, 1517, 1518, 1519, 1520, 4, 31, 1380, 1381,
-    1382, 1383, 1384, 1385, 1386, 1387, 1388, 1389, 1390, 1391, 1392, 1393, 1394, 1395,
-    1401, 1402, 1403, 1408, 1411, 1440, 1441, 1442, 1443, 1449, 1450, 1451, 1456, 1459,
-    1488, 1489, 1490, 1491, 1497, 1498, 1499, 1504, 1507, 1508, 1509, 1510, 1511, 1512,
-    1513, 1514, 1515, 1516, 1517, 1518, 1519, 1520, 1521, 3, 28, 1394, 1395, 1401, 1402,
-    1403, 1408, 1411, 1442, 1443, 1449, 1450, 1451, 1456, 1459, 1490, 1491, 1497, 1498,
-    1499, 1504, 1507, 1508, 1509, 1510, 1511, 1512, 1513, 1514, 1515, 1516, 1517, 1518,
-    1519, 1520, 1521, 1522, 1523, 1524, 1524, 1525, 1526, 1526, 1527, 1523, 1525, 1527,
-    1528, 1529, 1530, 1530, 1531, 1532, 1532, 1533, 1529, 1531, 1533, 1534, 1535, 1536,
-    1536, 1537, 1538, 1539, 1540, 1541, 1542, 1543, 1544, 1545, 1546, 1547, 1548, 1549,
-    1549, 1550, 1548, 1551, 1547, 1552, 1546, 1553, 1545, 1554, 1544, 1555, 1543, 1556,
-    1542, 1557, 1541, 1558, 1540, 1559, 1539, 1560, 1538, 1561, 1562, 1562, 1563, 1535,
-    1537, 1563, 1564, 1565, 1566, 1566, 1567, 1565, 1568, 1569, 1569, 1570, 1570, 1571,
-    1571, 1572, 1573, 1574, 1574, 1575, 1573, 1576, 1570, 1575, 1576, 1577, 1567, 1568,
-    1577, 1578, 1577, 1578, 1579, 1577, 1578, 1580, 1527, 1528, 1533, 1534, 1550, 1551,
-    1552, 1553, 1554, 1555, 1556, 1557, 1558, 1559, 1560, 1561, 1563, 1564, 1579, 1581,
-    1525, 1528, 1531, 1534, 1537, 1550, 1551, 1552, 1553, 1554, 1555, 1556, 1557, 1558,
-    1559, 1560, 1561, 1564, 1580, 1581, 1582, 1583, 1584, 1585, 1586, 1587, 1588, 1589,
-    1590, 1591, 1592, 1593, 1594, 1595, 1596, 1597, 1598, 1599, 1600, 1601, 1602, 1603,
-    1604, 1605, 1606, 1607, 1608, 1609, 1610, 1611, 1612, 1613, 1614, 1615, 1616, 1617,
-    1618, 1618, 1619, 1620, 1620, 1621, 1616, 1622, 1615, 1623, 1614, 1624, 1613, 1625,
-    1612, 1626, 1611, 1627, 1610, 1628, 1629, 1630, 1631, 1632, 1633, 1634, 1635, 1636,
-    1637, 1638, 1639, 1640, 1641, 1641, 1642, 1640, 1643, 1639, 1644, 1638, 1645, 1637,
-    1646, 1636, 1647, 1635, 1648, 1634, 1649, 1633, 1650, 1632, 1651, 1631, 1652, 1630,
-    1653, 1629, 1654, 1655, 1656, 1657, 1658, 1659, 1659, 1660, 1660, 1661, 1658, 1659,
-    1660, 1661, 1662, 1662, 1663, 1662, 1664, 1661, 1662, 1664, 1665, 1661, 1662, 1666,
-    1662, 1666, 1667, 1662, 1668, 1661, 1662, 1669, 1619, 1621, 1622, 1623, 1624, 1625,
-    1626, 1627, 1628, 1665, 1666, 1669, 1670, 1662, 1669, 1671, 1662, 1672, 1619, 1621,
-    1622, 1623, 1624, 1625, 1626, 1627, 1628, 1665, 1666, 1669, 1673, 1674, 1675, 1676,
-    1677, 1678, 1679, 1680, 1681, 1682, 1683, 1684, 1685, 1686, 1687, 1688, 1689, 1690,
-    1690, 1691, 1692, 1692, 1693, 1688, 1694, 1687, 1695, 1686, 1696, 1685, 1697, 1684,
-    1698, 1683, 1699, 1682, 1700, 1701, 1701, 1702, 1703, 1704, 1705, 1706, 1707, 1707,
-    1708, 1708, 1709, 1706, 1707, 1708, 1709, 1710, 1710, 1711, 1710, 1712, 1709, 1710,
-    1712, 1713, 1709, 1710, 1714, 1710, 1714, 1715, 1710, 1716, 1709, 1710, 1717, 1691,
-    1693, 1694, 1695, 1696, 1697, 1698, 1699, 1700, 1713, 1714, 1717, 1718, 1710, 1717,
-    1719, 1710, 1720, 1691, 1693, 1694, 1695, 1696, 1697, 1698, 1699, 1700, 1713, 1714,
-    1717, 1721, 1722, 1723, 1724, 1725, 1726, 1727, 1728, 1729, 1730, 1731, 1732, 1733,
-    1734, 1735, 1736, 1737, 1738, 1738, 1739, 1740, 1740, 1741, 1736, 1742, 1735, 1743,
-    1734, 1744, 1733, 1745, 1732, 1746, 1731, 1747, 1730, 1748, 1749, 1749, 1750, 1751,
-    1752, 1753, 1754, 1755, 1755, 1756, 1756, 1757, 1754, 1755, 1756, 1757, 1758, 1758,
-    1759, 1758, 1760, 1757, 1758, 1760, 1761, 1757, 1758, 1762, 1758, 1762, 1763, 1758,
-    1764, 1757, 1758, 1765, 1739, 1741, 1742, 1743, 1744, 1745, 1746, 1747, 1748, 1761,
-    1762, 1765, 1766, 1758, 1765, 1767, 1758, 1768, 1739, 1741, 1742, 1743, 1744, 1745,
-    1746, 1747, 1748, 1761, 1762, 1765, 1769, 0, 4, 5, 22, 1394, 1395, 1401, 1402, 1403,
-    1408, 1411, 1442, 1443, 1449, 1450, 1451, 1456, 1459, 1490, 1491, 1497, 1498, 1499,
-    1504, 1507, 1508, 1509, 1510, 1511, 1512, 1513, 1514, 1515, 1516, 1517, 1518, 1519,
-    1520, 1521, 1522, 1583, 1770, 0, 4, 5, 24, 1572, 1583, 1770, 1771, 0, 1580, 1642,
-    1643, 1644, 1645, 1646, 1647, 1648, 1649, 1650, 1651, 1652, 1653, 1654, 1655, 1656,
-    1657, 1663, 1664, 1665, 1670, 1673, 1702, 1703, 1704, 1705, 1711, 1712, 1713, 1718,
-    1721, 1750, 1751, 1752, 1753, 1759, 1760, 1761, 1766, 1769, 1772, 4, 1579, 1642,
-    1643, 1644, 1645, 1646, 1647, 1648, 1649, 1650, 1651, 1652, 1653, 1654, 1655, 1656,
-    1657, 1663, 1664, 1665, 1670, 1673, 1702, 1703, 1704, 1705, 1711, 1712, 1713, 1718,
-    1721, 1750, 1751, 1752, 1753, 1759, 1760, 1761, 1766, 1769, 1772, 1773, 1576, 1577,
-    1578, 1579, 1580, 1583, 1656, 1657, 1663, 1664, 1665, 1670, 1673, 1704, 1705, 1711,
-    1712, 1713, 1718, 1721, 1752, 1753, 1759, 1760, 1761, 1766, 1769, 1772, 1773, 1774,
-    6, 1524, 1584, 1585, 1586, 1587, 1588, 1589, 1596, 1597, 1598, 1599, 1600, 1601,
-    1602, 1603, 1604, 1605, 1606, 1607, 1608, 1609, 1610, 1611, 1612, 1613, 1614, 1615,
-    1616, 1620, 1621, 1622, 1623, 1624, 1625, 1626, 1627, 1628, 1654, 1655, 1656, 1657,
-    1663, 1664, 1665, 1666, 1667, 1668, 1669, 1670, 1671, 1672, 1673, 1717, 1718, 1719,
-    1720, 1721, 1765, 1766, 1767, 1768, 1769, 1772, 1773, 1774, 1775, 7, 1526, 1584,
-    1585, 1586, 1587, 1588, 1589, 1596, 1597, 1598, 1599, 1600, 1601, 1602, 1603, 1604,
-    1605, 1606, 1607, 1608, 1609, 1610, 1611, 1612, 1613, 1614, 1615, 1616, 1620, 1621,
-    1622, 1623, 1624, 1625, 1626, 1627, 1628, 1654, 1655, 1656, 1657, 1663, 1664, 1665,
-    1666, 1667, 1668, 1669, 1670, 1671, 1672, 1673, 1717, 1718, 1719, 1720, 1721, 1765,
-    1766, 1767, 1768, 1769, 1772, 1773, 1774, 1775, 1776, 6, 1340, 1341, 1342, 1343,
-    1344, 1345, 1346, 1347, 1348, 1349, 1350, 1351, 1352, 1353, 1354, 1355, 1356, 1357,
-    1358, 1359, 1360, 1361, 1362, 1363, 1364, 1365, 1366, 1401, 1402, 1403, 1404, 1405,
-    1406, 1407, 1409, 1410, 1411, 1508, 1509, 1510, 1511, 1512, 1513, 1514, 1515, 1516,
-    1517, 1518, 1519, 1520, 1521, 1522, 1586, 1587, 1588, 1589, 1598, 1599, 1600, 1601,
-    1602, 1603, 1604, 1605, 1606, 1607, 1608, 1609, 1610, 1611, 1612, 1613, 1614, 1615,
-    1616, 1620, 1621, 1622, 1623, 1624, 1625, 1626, 1627, 1628, 1656, 1657, 1663, 1664,
-    1665, 1666, 1667, 1668, 1669, 1670, 1671, 1672, 1673, 1717, 1718, 1719, 1720, 1721,
-    1765, 1766, 1767, 1768, 1769, 1770, 1772, 1773, 1774, 1775, 1776, 1777, 7, 1340,
-    1341, 1342, 1343, 1344, 1345, 1346, 1347, 1348, 1349, 1350, 1351, 1352, 1353, 1354,
-    1355, 1356, 1357, 1358, 1359, 1360, 1361, 1362, 1363, 1364, 1365, 1366, 1401, 1402,
-    1403, 1404, 1405, 1406, 1407, 1408, 1409, 1410, 1508, 1509, 1510, 1511, 1512, 1513,
-    1514, 1515, 1516, 1517, 1518, 1519, 1520, 1521, 1522, 1586, 1587, 1588, 1589, 1598,
-    1599, 1600, 1601, 1602, 1603, 1604, 1605, 1606, 1607, 1608, 1609, 1610, 1611, 1612,
-    1613, 1614, 1615, 1616, 1620, 1621, 1622, 1623, 1624, 1625, 1626, 1627, 1628, 1656,
-    1657, 1663, 1664, 1665, 1666, 1667, 1668, 1669, 1670, 1671, 1672, 1673, 1717, 1718,
-    1719, 1720, 1721, 1765, 1766, 1767, 1768, 1769, 1770, 1772, 1773, 1774, 1775, 1776,
-    1777, 1778, 9, 1530, 1584, 1585, 1586, 1587, 1588, 1589, 1590, 1591, 1592, 1593,
-    1594, 1595, 1669, 1670, 1671, 1672, 1673, 1674, 1675, 1676, 1677, 1678, 1679, 1680,
-    1681, 1682, 1683, 1684, 1685, 1686, 1687, 1688, 1692, 1693, 1694, 1695, 1696, 1697,
-    1698, 1699, 1700, 1702, 1703, 1704, 1705, 1711, 1712, 1713, 1714, 1715, 1716, 1717,
-    1718, 1719, 1720, 1721, 1762, 1763, 1764, 1766, 1769, 1772, 1773, 1774, 1775, 1776,
-    1777, 1778, 1779, 8, 1532, 1584, 1585, 1586, 1587, 1588, 1589, 1590, 1591, 1592,
-    1593, 1594, 1595, 1669, 1670, 1671, 1672, 1673, 1674, 1675, 1676, 1677, 1678, 1679,
-    1680, 1681, 1682, 1683, 1684, 1685, 1686, 1687, 1688, 1692, 1693, 1694, 1695, 1696,
-    1697, 1698, 1699, 1700, 1702, 1703, 1704, 1705, 1711, 1712, 1713, 1714, 1715, 1716,
-    1717, 1718, 1719, 1720, 1721, 1762, 1763, 1764, 1766, 1769, 1772, 1773, 1774, 1775,
-    1776, 1777, 1778, 1779, 1780, 9, 1412, 1413, 1414, 1415, 1416, 1417, 1418, 1419,
-    1420, 1421, 1422, 1423, 1424, 1425, 1426, 1427, 1428, 1429, 1430, 1431, 1432, 1433,
-    1434, 1435, 1436, 1437, 1438, 1449, 1450, 1451, 1452, 1453, 1454, 1455, 1457, 1458,
-    1459, 1508, 1509, 1510, 1511, 1512, 1513, 1514, 1515, 1516, 1517, 1518, 1519, 1520,
-    1521, 1522, 1586, 1587, 1588, 1589, 1592, 1593, 1594, 1595, 1669, 1670, 1671, 1672,
-    1673, 1674, 1675, 1676, 1677, 1678, 1679, 1680, 1681, 1682, 1683, 1684, 1685, 1686,
-    1687, 1688, 1692, 1693, 1694, 1695, 1696, 1697, 1698, 1699, 1700, 1704, 1705, 1711,
-    1712, 1713, 1714, 1715, 1716, 1717, 1718, 1719, 1720, 1721, 1762, 1763, 1764, 1766,
-    1769, 1770, 1772, 1773, 1774, 1775, 1776, 1777, 1778, 1779, 1780, 1781, 8, 1412,
-    1413, 1414, 1415, 1416, 1417, 1418, 1419, 1420, 1421, 1422, 1423, 1424, 1425, 1426,
-    1427, 1428, 1429, 1430, 1431, 1432, 1433, 1434, 1435, 1436, 1437, 1438, 1449, 1450,
-    1451, 1452, 1453, 1454, 1455, 1456, 1457, 1458, 1508, 1509, 1510, 1511, 1512, 1513,
-    1514, 1515, 1516, 1517, 1518, 1519, 1520, 1521, 1522, 1586, 1587, 1588, 1589, 1592,
-    1593, 1594, 1595, 1669, 1670, 1671, 1672, 1673, 1674, 1675, 1676, 1677, 1678, 1679,
-    1680, 1681, 1682, 1683, 1684, 1685, 1686, 1687, 1688, 1692, 1693, 1694, 1695, 1696,
-    1697, 1698, 1699, 1700, 1704, 1705, 1711, 1712, 1713, 1714, 1715, 1716, 1717, 1718,
-    1719, 1720, 1721, 1762, 1763, 1764, 1766, 1769, 1770, 1772, 1773, 1774, 1775, 1776,
-    1777, 1778, 1779, 1780, 1781, 1782, 11, 1536, 1590, 1591, 1592, 1593, 1594, 1595,
-    1596, 1597, 1598, 1599, 1600, 1601, 1666, 1667, 1668, 1670, 1673, 1714, 1715, 1716,
-    1718, 1721, 1722, 1723, 1724, 1725, 1726, 1727, 1728, 1729, 1730, 1731, 1732, 1733,
-    1734, 1735, 1736, 1740, 1741, 1742, 1743, 1744, 1745, 1746, 1747, 1748, 1750, 1751,
-    1752, 1753, 1759, 1760, 1761, 1762, 1763, 1764, 1765, 1766, 1767, 1768, 1769, 1772,
-    1773, 1774, 1775, 1776, 1777, 1778, 1779, 1780, 1781, 1782, 1783, 10, 1562, 1590,
-    1591, 1592, 1593, 1594, 1595, 1596, 1597, 1598, 1599, 1600, 1601, 1666, 1667, 1668,
-    1670, 1673, 1714, 1715, 1716, 1718, 1721, 1722, 1723, 1724, 1725, 1726, 1727, 1728,
-    1729, 1730, 1731, 1732, 1733, 1734, 1735, 1736, 1740, 1741, 1742, 1743, 1744, 1745,
-    1746, 1747, 1748, 1750, 1751, 1752, 1753, 1759, 1760, 1761, 1762, 1763, 1764, 1765,
-    1766, 1767, 1768, 1769, 1772, 1773, 1774, 1775, 1776, 1777, 1778, 1779, 1780, 1781,
-    1782, 1783, 1784, 11, 1460, 1461, 1462, 1463, 1464, 1465, 1466, 1467, 1468, 1469,
-    1470, 1471, 1472, 1473, 1474, 1475, 1476, 1477, 1478, 1479, 1480, 1481, 1482, 1483,
-    1484, 1485, 1486, 1497, 1498, 1499, 1500, 1501, 1502, 1503, 1505, 1506, 1507, 1508,
-    1509, 1510, 1511, 1512, 1513, 1514, 1515, 1516, 1517, 1518, 1519, 1520, 1521, 1522,
-    1592, 1593, 1594, 1595, 1598, 1599, 1600, 1601, 1666, 1667, 1668, 1670, 1673, 1714,
-    1715, 1716, 1718, 1721, 1722, 1723, 1724, 1725, 1726, 1727, 1728, 1729, 1730, 1731,
-    1732, 1733, 1734, 1735, 1736, 1740, 1741, 1742, 1743, 1744, 1745, 1746, 1747, 1748,
-    1752, 1753, 1759, 1760, 1761, 1762, 1763, 1764, 1765, 1766, 1767, 1768, 1769, 1770,
-    1772, 1773, 1774, 1775, 1776, 1777, 1778, 1779, 1780, 1781, 1782, 1783, 1784, 1785,
-    10, 1460, 1461, 1462, 1463, 1464, 1465, 1466, 1467, 1468, 1469, 1470, 1471, 1472,
-    1473, 1474, 1475, 1476, 1477, 1478, 1479, 1480, 1481, 1482, 1483, 1484, 1485, 1486,
-    1497, 1498, 1499, 1500, 1501, 1502, 1503, 1504, 1505, 1506, 1508, 1509, 1510, 1511,
-    1512, 1513, 1514, 1515, 1516, 1517, 1518, 1519, 1520, 1521, 1522, 1592, 1593, 1594,
-    1595, 1598, 1599, 1600, 1601, 1666, 1667, 1668, 1670, 1673, 1714, 1715, 1716, 1718,
-    1721, 1722, 1723, 1724, 1725, 1726, 1727, 1728, 1729, 1730, 1731, 1732, 1733, 1734,
-    1735, 1736, 1740, 1741, 1742, 1743, 1744, 1745, 1746, 1747, 1748, 1752, 1753, 1759,
-    1760, 1761, 1762, 1763, 1764, 1765, 1766, 1767, 1768, 1769, 1770, 1772, 1773, 1774,
-    1775, 1776, 1777, 1778, 1779, 1780, 1781, 1782, 1783, 1784, 1785, 1786, 1524, 1602,
-    1603, 1604, 1605, 1606, 1607, 1608, 1609, 1610, 1611, 1612, 1613, 1614, 1615, 1616,
-    1617, 1618, 1619, 1620, 1621, 1622, 1623, 1624, 1625, 1626, 1627, 1628, 1663, 1664,
-    1665, 1666, 1667, 1668, 1669, 1671, 1672, 1673, 1772, 1773, 1774, 1775, 1776, 1777,
-    1778, 1779, 1780, 1781, 1782, 1783, 1784, 1785, 1786, 1787, 1526, 1602, 1603, 1604,
-    1605, 1606, 1607, 1608, 1609, 1610, 1611, 1612, 1613, 1614, 1615, 1616, 1617, 1618,
-    1619, 1620, 1621, 1622, 1623, 1624, 1625, 1626, 1627, 1628, 1663, 1664, 1665, 1666,
-    1667, 1668, 1669, 1670, 1671, 1672, 1772, 1773, 1774, 1775, 1776, 1777, 1778, 1779,
-    1780, 1781, 1782, 1783, 1784, 1785, 1786, 1788, 1530, 1674, 1675, 1676, 1677, 1678,
+    1162, 1163, 1164, 1165, 1166, 1167, 1168, 1169, 1170, 1171, 1172, 1173, 1174, 1175,
+    1176, 1177, 1178, 1179, 1180, 1181, 1182, 1183, 1184, 1185, 1186, 1187, 1188, 1189,
+    1190, 1191, 1192, 1193, 1193, 1194, 1195, 1195, 1196, 1191, 1197, 1190, 1198, 1189,
+    1199, 1188, 1200, 1187, 1201, 1186, 1202, 1185, 1203, 1204, 1205, 1206, 1207, 1207,
+    1208, 1208, 1209, 1206, 1207, 1208, 1209, 1210, 1210, 1211, 1210, 1212, 1209, 1210,
+    1212, 1213, 1209, 1210, 1214, 1210, 1214, 1215, 1210, 1216, 1209, 1210, 1217, 1194,
+    1196, 1197, 1198, 1199, 1200, 1201, 1202, 1203, 1213, 1214, 1217, 1218, 1210, 1217,
+    1219, 1210, 1220, 1194, 1196, 1197, 1198, 1199, 1200, 1201, 1202, 1203, 1213, 1214,
+    1217, 1221, 1222, 1223, 1224, 1225, 1226, 1227, 1228, 1229, 1230, 1231, 1232, 1233,
+    1234, 1235, 1236, 1237, 1238, 1238, 1239, 1240, 1240, 1241, 1236, 1242, 1235, 1243,
+    1234, 1244, 1233, 1245, 1232, 1246, 1231, 1247, 1230, 1248, 1249, 1250, 1251, 1252,
+    1252, 1253, 1253, 1254, 1251, 1252, 1253, 1254, 1255, 1255, 1256, 1255, 1257, 1254,
+    1255, 1257, 1258, 1254, 1255, 1259, 1255, 1259, 1260, 1255, 1261, 1254, 1255, 1262,
+    1239, 1241, 1242, 1243, 1244, 1245, 1246, 1247, 1248, 1258, 1259, 1262, 1263, 1255,
+    1262, 1264, 1255, 1265, 1239, 1241, 1242, 1243, 1244, 1245, 1246, 1247, 1248, 1258,
+    1259, 1262, 1266, 1267, 1268, 1269, 1270, 1271, 1272, 1273, 1274, 1275, 1276, 1277,
+    1278, 1279, 1280, 1281, 1282, 1283, 1283, 1284, 1285, 1285, 1286, 1281, 1287, 1280,
+    1288, 1279, 1289, 1278, 1290, 1277, 1291, 1276, 1292, 1275, 1293, 1294, 1295, 1296,
+    1297, 1297, 1298, 1298, 1299, 1296, 1297, 1298, 1299, 1300, 1300, 1301, 1300, 1302,
+    1299, 1300, 1302, 1303, 1299, 1300, 1304, 1300, 1304, 1305, 1300, 1306, 1299, 1300,
+    1307, 1284, 1286, 1287, 1288, 1289, 1290, 1291, 1292, 1293, 1303, 1304, 1307, 1308,
+    1300, 1307, 1309, 1300, 1310, 1284, 1286, 1287, 1288, 1289, 1290, 1291, 1292, 1293,
+    1303, 1304, 1307, 1311, 44, 57, 1008, 1009, 1010, 1011, 1012, 1013, 1014, 1015, 1016,
+    1017, 1018, 1019, 1020, 1021, 1022, 1023, 1024, 1025, 1026, 1027, 1028, 1029, 1030,
+    1031, 1032, 1033, 1034, 1042, 1043, 1044, 1045, 1046, 1047, 1048, 1050, 1051, 1052,
+    1143, 1144, 1145, 1146, 1147, 1148, 1149, 1150, 1151, 1152, 1153, 1154, 1155, 1156,
+    1157, 1158, 1161, 1162, 1163, 1164, 1173, 1174, 1175, 1176, 1177, 1178, 1179, 1180,
+    1181, 1182, 1183, 1184, 1185, 1186, 1187, 1188, 1189, 1190, 1191, 1195, 1196, 1197,
+    1198, 1199, 1200, 1201, 1202, 1203, 1204, 1205, 1211, 1212, 1213, 1214, 1215, 1216,
+    1217, 1218, 1219, 1220, 1221, 1262, 1263, 1264, 1265, 1266, 1307, 1308, 1309, 1310,
+    1311, 1312, 44, 58, 1008, 1009, 1010, 1011, 1012, 1013, 1014, 1015, 1016, 1017, 1018,
+    1019, 1020, 1021, 1022, 1023, 1024, 1025, 1026, 1027, 1028, 1029, 1030, 1031, 1032,
+    1033, 1034, 1042, 1043, 1044, 1045, 1046, 1047, 1048, 1049, 1050, 1051, 1143, 1144,
+    1145, 1146, 1147, 1148, 1149, 1150, 1151, 1152, 1153, 1154, 1155, 1156, 1157, 1158,
+    1161, 1162, 1163, 1164, 1173, 1174, 1175, 1176, 1177, 1178, 1179, 1180, 1181, 1182,
+    1183, 1184, 1185, 1186, 1187, 1188, 1189, 1190, 1191, 1195, 1196, 1197, 1198, 1199,
+    1200, 1201, 1202, 1203, 1204, 1205, 1211, 1212, 1213, 1214, 1215, 1216, 1217, 1218,
+    1219, 1220, 1221, 1262, 1263, 1264, 1265, 1266, 1307, 1308, 1309, 1310, 1311, 1312,
+    1313, 48, 55, 1053, 1054, 1055, 1056, 1057, 1058, 1059, 1060, 1061, 1062, 1063, 1064,
+    1065, 1066, 1067, 1068, 1069, 1070, 1071, 1072, 1073, 1074, 1075, 1076, 1077, 1078,
+    1079, 1087, 1088, 1089, 1090, 1091, 1092, 1093, 1095, 1096, 1097, 1143, 1144, 1145,
+    1146, 1147, 1148, 1149, 1150, 1151, 1152, 1153, 1154, 1155, 1156, 1157, 1158, 1161,
+    1162, 1163, 1164, 1167, 1168, 1169, 1170, 1217, 1218, 1219, 1220, 1221, 1222, 1223,
+    1224, 1225, 1226, 1227, 1228, 1229, 1230, 1231, 1232, 1233, 1234, 1235, 1236, 1240,
+    1241, 1242, 1243, 1244, 1245, 1246, 1247, 1248, 1249, 1250, 1256, 1257, 1258, 1259,
+    1260, 1261, 1262, 1263, 1264, 1265, 1266, 1304, 1305, 1306, 1308, 1311, 1312, 1313,
+    1314, 52, 53, 1098, 1099, 1100, 1101, 1102, 1103, 1104, 1105, 1106, 1107, 1108, 1109,
+    1110, 1111, 1112, 1113, 1114, 1115, 1116, 1117, 1118, 1119, 1120, 1121, 1122, 1123,
+    1124, 1132, 1133, 1134, 1135, 1136, 1137, 1138, 1140, 1141, 1142, 1143, 1144, 1145,
+    1146, 1147, 1148, 1149, 1150, 1151, 1152, 1153, 1154, 1155, 1156, 1157, 1158, 1167,
+    1168, 1169, 1170, 1173, 1174, 1175, 1176, 1214, 1215, 1216, 1218, 1221, 1259, 1260,
+    1261, 1263, 1266, 1267, 1268, 1269, 1270, 1271, 1272, 1273, 1274, 1275, 1276, 1277,
+    1278, 1279, 1280, 1281, 1285, 1286, 1287, 1288, 1289, 1290, 1291, 1292, 1293, 1294,
+    1295, 1301, 1302, 1303, 1304, 1305, 1306, 1307, 1308, 1309, 1310, 1311, 1312, 1313,
+    1314, 1315, 52, 54, 1098, 1099, 1100, 1101, 1102, 1103, 1104, 1105, 1106, 1107, 1108,
+    1109, 1110, 1111, 1112, 1113, 1114, 1115, 1116, 1117, 1118, 1119, 1120, 1121, 1122,
+    1123, 1124, 1132, 1133, 1134, 1135, 1136, 1137, 1138, 1139, 1140, 1141, 1143, 1144,
+    1145, 1146, 1147, 1148, 1149, 1150, 1151, 1152, 1153, 1154, 1155, 1156, 1157, 1158,
+    1167, 1168, 1169, 1170, 1173, 1174, 1175, 1176, 1214, 1215, 1216, 1218, 1221, 1259,
+    1260, 1261, 1263, 1266, 1267, 1268, 1269, 1270, 1271, 1272, 1273, 1274, 1275, 1276,
+    1277, 1278, 1279, 1280, 1281, 1285, 1286, 1287, 1288, 1289, 1290, 1291, 1292, 1293,
+    1294, 1295, 1301, 1302, 1303, 1304, 1305, 1306, 1307, 1308, 1309, 1310, 1311, 1312,
+    1313, 1314, 1315, 1316, 48, 56, 1053, 1054, 1055, 1056, 1057, 1058, 1059, 1060, 1061,
+    1062, 1063, 1064, 1065, 1066, 1067, 1068, 1069, 1070, 1071, 1072, 1073, 1074, 1075,
+    1076, 1077, 1078, 1079, 1087, 1088, 1089, 1090, 1091, 1092, 1093, 1094, 1095, 1096,
+    1143, 1144, 1145, 1146, 1147, 1148, 1149, 1150, 1151, 1152, 1153, 1154, 1155, 1156,
+    1157, 1158, 1161, 1162, 1163, 1164, 1167, 1168, 1169, 1170, 1217, 1218, 1219, 1220,
+    1221, 1222, 1223, 1224, 1225, 1226, 1227, 1228, 1229, 1230, 1231, 1232, 1233, 1234,
+    1235, 1236, 1240, 1241, 1242, 1243, 1244, 1245, 1246, 1247, 1248, 1249, 1250, 1256,
+    1257, 1258, 1259, 1260, 1261, 1262, 1263, 1264, 1265, 1266, 1304, 1305, 1306, 1308,
+    1311, 1312, 1313, 1314, 1315, 1316, 1317, 5, 50, 51, 52, 53, 1155, 1165, 1166, 1167,
+    1168, 1169, 1170, 1171, 1172, 1173, 1174, 1175, 1176, 1214, 1215, 1216, 1218, 1221,
+    1259, 1260, 1261, 1263, 1266, 1267, 1268, 1269, 1270, 1271, 1272, 1273, 1274, 1275,
+    1276, 1277, 1278, 1279, 1280, 1281, 1285, 1286, 1287, 1288, 1289, 1290, 1291, 1292,
+    1293, 1294, 1295, 1301, 1302, 1303, 1304, 1305, 1306, 1307, 1308, 1309, 1310, 1311,
+    1312, 1313, 1314, 1315, 1316, 1317, 1318, 4, 50, 51, 52, 54, 1156, 1165, 1166, 1167,
+    1168, 1169, 1170, 1171, 1172, 1173, 1174, 1175, 1176, 1214, 1215, 1216, 1218, 1221,
+    1259, 1260, 1261, 1263, 1266, 1267, 1268, 1269, 1270, 1271, 1272, 1273, 1274, 1275,
+    1276, 1277, 1278, 1279, 1280, 1281, 1285, 1286, 1287, 1288, 1289, 1290, 1291, 1292,
+    1293, 1294, 1295, 1301, 1302, 1303, 1304, 1305, 1306, 1307, 1308, 1309, 1310, 1311,
+    1312, 1313, 1314, 1315, 1316, 1317, 1318, 1319, 3, 46, 47, 48, 55, 1155, 1159, 1160,
+    1161, 1162, 1163, 1164, 1165, 1166, 1167, 1168, 1169, 1170, 1217, 1218, 1219, 1220,
+    1221, 1222, 1223, 1224, 1225, 1226, 1227, 1228, 1229, 1230, 1231, 1232, 1233, 1234,
+    1235, 1236, 1240, 1241, 1242, 1243, 1244, 1245, 1246, 1247, 1248, 1249, 1250, 1256,
+    1257, 1258, 1259, 1260, 1261, 1262, 1263, 1264, 1265, 1266, 1304, 1305, 1306, 1308,
+    1311, 1312, 1313, 1314, 1315, 1316, 1317, 1318, 1319, 1320, 2, 46, 47, 48, 56, 1156,
+    1159, 1160, 1161, 1162, 1163, 1164, 1165, 1166, 1167, 1168, 1169, 1170, 1217, 1218,
+    1219, 1220, 1221, 1222, 1223, 1224, 1225, 1226, 1227, 1228, 1229, 1230, 1231, 1232,
+    1233, 1234, 1235, 1236, 1240, 1241, 1242, 1243, 1244, 1245, 1246, 1247, 1248, 1249,
+    1250, 1256, 1257, 1258, 1259, 1260, 1261, 1262, 1263, 1264, 1265, 1266, 1304, 1305,
+    1306, 1308, 1311, 1312, 1313, 1314, 1315, 1316, 1317, 1318, 1319, 1320, 1321, 1, 42,
+    43, 44, 57, 1155, 1159, 1160, 1161, 1162, 1163, 1164, 1171, 1172, 1173, 1174, 1175,
+    1176, 1177, 1178, 1179, 1180, 1181, 1182, 1183, 1184, 1185, 1186, 1187, 1188, 1189,
+    1190, 1191, 1195, 1196, 1197, 1198, 1199, 1200, 1201, 1202, 1203, 1204, 1205, 1211,
+    1212, 1213, 1214, 1215, 1216, 1217, 1218, 1219, 1220, 1221, 1262, 1263, 1264, 1265,
+    1266, 1307, 1308, 1309, 1310, 1311, 1312, 1313, 1314, 1315, 1316, 1317, 1318, 1319,
+    1320, 1321, 1322, 0, 42, 43, 44, 58, 1156, 1159, 1160, 1161, 1162, 1163, 1164, 1171,
+    1172, 1173, 1174, 1175, 1176, 1177, 1178, 1179, 1180, 1181, 1182, 1183, 1184, 1185,
+    1186, 1187, 1188, 1189, 1190, 1191, 1195, 1196, 1197, 1198, 1199, 1200, 1201, 1202,
+    1203, 1204, 1205, 1211, 1212, 1213, 1214, 1215, 1216, 1217, 1218, 1219, 1220, 1221,
+    1262, 1263, 1264, 1265, 1266, 1307, 1308, 1309, 1310, 1311, 1312, 1313, 1314, 1315,
+    1316, 1317, 1318, 1319, 1320, 1321, 1322, 1323, 1324, 1324, 1325, 1325, 1326, 1326,
+    1327, 1328, 1329, 1329, 1330, 1330, 1331, 1331, 1332, 1333, 1334, 1335, 1335, 1336,
+    1337, 1338, 1339, 1340, 1341, 1342, 1343, 1344, 1345, 1345, 1346, 1344, 1347, 1343,
+    1348, 1342, 1349, 1341, 1350, 1340, 1351, 1339, 1352, 1338, 1353, 1337, 1354, 1355,
+    1355, 1356, 1357, 1357, 1358, 1359, 1359, 1360, 1359, 1361, 1357, 1362, 1355, 1363,
+    1337, 1364, 1365, 1333, 1334, 1336, 1365, 1366, 1325, 1328, 1332, 1333, 1365, 1366,
+    1367, 1368, 1369, 1370, 1371, 1372, 1373, 1374, 1375, 1375, 1376, 1377, 1378, 1379,
+    1380, 1381, 1382, 1383, 1384, 1385, 1385, 1386, 1384, 1387, 1383, 1388, 1382, 1389,
+    1381, 1390, 1380, 1391, 1379, 1392, 1378, 1393, 1377, 1394, 1395, 1395, 1396, 1397,
+    1397, 1398, 1399, 1399, 1400, 1399, 1401, 1397, 1402, 1395, 1403, 1377, 1404, 1405,
+    1373, 1374, 1376, 1405, 1406, 1407, 1408, 1407, 1409, 1407, 1410, 1411, 1412, 1411,
+    1413, 1411, 1414, 1415, 1416, 1415, 1417, 1415, 1418, 1419, 1420, 1421, 1422, 1423,
+    1423, 1424, 1422, 1424, 1425, 1423, 1425, 1426, 1421, 1424, 1426, 1427, 1428, 1429,
+    1430, 1430, 1431, 1429, 1431, 1432, 1430, 1432, 1433, 1428, 1431, 1433, 1434, 1435,
+    1436, 1437, 1438, 1439, 1440, 1441, 1442, 1443, 1443, 1444, 1442, 1445, 1441, 1446,
+    1440, 1447, 1439, 1448, 1438, 1449, 1437, 1450, 1436, 1451, 1435, 1452, 1453, 1453,
+    1454, 1455, 1455, 1456, 1457, 1457, 1458, 1457, 1459, 1455, 1460, 1453, 1461, 1435,
+    1462, 1463, 1464, 1464, 1465, 1463, 1466, 1467, 1467, 1468, 1468, 1469, 1469, 1470,
+    1471, 1472, 1472, 1473, 1471, 1474, 1468, 1473, 1474, 1475, 1465, 1466, 1475, 1476,
+    1475, 1476, 1477, 1475, 1476, 1478, 1479, 1480, 1481, 1481, 1482, 1480, 1482, 1483,
+    1481, 1483, 1484, 1479, 1482, 1484, 1485, 1424, 1425, 1426, 1431, 1432, 1433, 1444,
+    1445, 1446, 1447, 1448, 1449, 1450, 1451, 1452, 1454, 1456, 1458, 1459, 1460, 1461,
+    1462, 1477, 1482, 1483, 1484, 1486, 1424, 1426, 1427, 1431, 1433, 1434, 1444, 1445,
+    1446, 1447, 1448, 1449, 1450, 1451, 1452, 1454, 1456, 1458, 1459, 1460, 1461, 1462,
+    1478, 1482, 1484, 1485, 1486, 1487, 1488, 1489, 1490, 1491, 1492, 1493, 1494, 1495,
+    1496, 1497, 1498, 1499, 1500, 1501, 1502, 1503, 1504, 1505, 1506, 1507, 1508, 1509,
+    1510, 1511, 1512, 1513, 1514, 1515, 1516, 1517, 1518, 1519, 1520, 1521, 1522, 1522,
+    1523, 1524, 1524, 1525, 1520, 1526, 1519, 1527, 1518, 1528, 1517, 1529, 1516, 1530,
+    1515, 1531, 1514, 1532, 1533, 1534, 1535, 1536, 1536, 1537, 1537, 1538, 1535, 1536,
+    1537, 1538, 1539, 1539, 1540, 1539, 1541, 1538, 1539, 1541, 1542, 1538, 1539, 1543,
+    1539, 1543, 1544, 1539, 1545, 1538, 1539, 1546, 1523, 1525, 1526, 1527, 1528, 1529,
+    1530, 1531, 1532, 1542, 1543, 1546, 1547, 1539, 1546, 1548, 1539, 1549, 1523, 1525,
+    1526, 1527, 1528, 1529, 1530, 1531, 1532, 1542, 1543, 1546, 1550, 1551, 1552, 1553,
+    1554, 1555, 1556, 1557, 1558, 1559, 1560, 1561, 1562, 1563, 1564, 1565, 1566, 1567,
+    1567, 1568, 1569, 1569, 1570, 1565, 1571, 1564, 1572, 1563, 1573, 1562, 1574, 1561,
+    1575, 1560, 1576, 1559, 1577, 1578, 1579, 1580, 1581, 1581, 1582, 1582, 1583, 1580,
+    1581, 1582, 1583, 1584, 1584, 1585, 1584, 1586, 1583, 1584, 1586, 1587, 1583, 1584,
+    1588, 1584, 1588, 1589, 1584, 1590, 1583, 1584, 1591, 1568, 1570, 1571, 1572, 1573,
+    1574, 1575, 1576, 1577, 1587, 1588, 1591, 1592, 1584, 1591, 1593, 1584, 1594, 1568,
+    1570, 1571, 1572, 1573, 1574, 1575, 1576, 1577, 1587, 1588, 1591, 1595, 1596, 1597,
+    1598, 1599, 1600, 1601, 1602, 1603, 1604, 1605, 1606, 1607, 1608, 1609, 1610, 1611,
+    1612, 1612, 1613, 1614, 1614, 1615, 1610, 1616, 1609, 1617, 1608, 1618, 1607, 1619,
+    1606, 1620, 1605, 1621, 1604, 1622, 1623, 1624, 1625, 1626, 1626, 1627, 1627, 1628,
+    1625, 1626, 1627, 1628, 1629, 1629, 1630, 1629, 1631, 1628, 1629, 1631, 1632, 1628,
+    1629, 1633, 1629, 1633, 1634, 1629, 1635, 1628, 1629, 1636, 1613, 1615, 1616, 1617,
+    1618, 1619, 1620, 1621, 1622, 1632, 1633, 1636, 1637, 1629, 1636, 1638, 1629, 1639,
+    1613, 1615, 1616, 1617, 1618, 1619, 1620, 1621, 1622, 1632, 1633, 1636, 1640, 1421,
+    1426, 1427, 1487, 1506, 1507, 1508, 1509, 1510, 1511, 1512, 1513, 1514, 1515, 1516,
+    1517, 1518, 1519, 1520, 1521, 1522, 1523, 1524, 1525, 1526, 1527, 1528, 1529, 1530,
+    1531, 1532, 1540, 1541, 1542, 1543, 1544, 1545, 1546, 1548, 1549, 1550, 1641, 1422,
+    1425, 1426, 1486, 1506, 1507, 1508, 1509, 1510, 1511, 1512, 1513, 1514, 1515, 1516,
+    1517, 1518, 1519, 1520, 1521, 1522, 1523, 1524, 1525, 1526, 1527, 1528, 1529, 1530,
+    1531, 1532, 1540, 1541, 1542, 1543, 1544, 1545, 1546, 1547, 1548, 1549, 1642, 1428,
+    1433, 1434, 1487, 1551, 1552, 1553, 1554, 1555, 1556, 1557, 1558, 1559, 1560, 1561,
+    1562, 1563, 1564, 1565, 1566, 1567, 1568, 1569, 1570, 1571, 1572, 1573, 1574, 1575,
+    1576, 1577, 1585, 1586, 1587, 1588, 1589, 1590, 1591, 1593, 1594, 1595, 1643, 1429,
+    1432, 1433, 1486, 1551, 1552, 1553, 1554, 1555, 1556, 1557, 1558, 1559, 1560, 1561,
+    1562, 1563, 1564, 1565, 1566, 1567, 1568, 1569, 1570, 1571, 1572, 1573, 1574, 1575,
+    1576, 1577, 1585, 1586, 1587, 1588, 1589, 1590, 1591, 1592, 1593, 1594, 1644, 1480,
+    1483, 1484, 1486, 1596, 1597, 1598, 1599, 1600, 1601, 1602, 1603, 1604, 1605, 1606,
+    1607, 1608, 1609, 1610, 1611, 1612, 1613, 1614, 1615, 1616, 1617, 1618, 1619, 1620,
+    1621, 1622, 1630, 1631, 1632, 1633, 1634, 1635, 1636, 1637, 1638, 1639, 1645, 1479,
+    1484, 1485, 1487, 1596, 1597, 1598, 1599, 1600, 1601, 1602, 1603, 1604, 1605, 1606,
+    1607, 1608, 1609, 1610, 1611, 1612, 1613, 1614, 1615, 1616, 1617, 1618, 1619, 1620,
+    1621, 1622, 1630, 1631, 1632, 1633, 1634, 1635, 1636, 1638, 1639, 1640, 1646, 1420,
+    1474, 1475, 1476, 1477, 1478, 1533, 1534, 1540, 1541, 1542, 1547, 1550, 1578, 1579,
+    1585, 1586, 1587, 1592, 1595, 1623, 1624, 1630, 1631, 1632, 1637, 1640, 1641, 1642,
+    1643, 1644, 1645, 1646, 1647, 1408, 1409, 1410, 1419, 1421, 1488, 1489, 1490, 1491,
+    1492, 1493, 1500, 1501, 1502, 1503, 1504, 1505, 1506, 1507, 1508, 1509, 1510, 1511,
+    1512, 1513, 1514, 1515, 1516, 1517, 1518, 1519, 1520, 1524, 1525, 1526, 1527, 1528,
+    1529, 1530, 1531, 1532, 1533, 1534, 1540, 1541, 1542, 1543, 1544, 1545, 1546, 1547,
+    1548, 1549, 1550, 1591, 1592, 1593, 1594, 1595, 1636, 1637, 1638, 1639, 1640, 1641,
+    1642, 1643, 1644, 1645, 1646, 1647, 1648, 1373, 1386, 1387, 1388, 1389, 1390, 1391,
+    1392, 1393, 1394, 1396, 1398, 1400, 1401, 1402, 1403, 1404, 1408, 1409, 1410, 1412,
+    1413, 1414, 1416, 1417, 1418, 1426, 1427, 1433, 1434, 1459, 1460, 1461, 1462, 1478,
+    1484, 1485, 1487, 1533, 1534, 1540, 1541, 1542, 1547, 1550, 1578, 1579, 1585, 1586,
+    1587, 1592, 1595, 1623, 1624, 1630, 1631, 1632, 1637, 1640, 1641, 1642, 1643, 1644,
+    1645, 1646, 1647, 1648, 1649, 1374, 1466, 1533, 1534, 1540, 1541, 1542, 1547, 1550,
+    1578, 1579, 1585, 1586, 1587, 1592, 1595, 1623, 1624, 1630, 1631, 1632, 1637, 1640,
+    1641, 1642, 1643, 1644, 1645, 1646, 1647, 1648, 1649, 1650, 1386, 1387, 1388, 1389,
+    1390, 1391, 1392, 1393, 1394, 1396, 1398, 1400, 1401, 1402, 1403, 1404, 1405, 1408,
+    1409, 1410, 1412, 1413, 1414, 1416, 1417, 1418, 1425, 1426, 1432, 1433, 1459, 1460,
+    1461, 1462, 1477, 1483, 1484, 1486, 1533, 1534, 1540, 1541, 1542, 1547, 1550, 1578,
+    1579, 1585, 1586, 1587, 1592, 1595, 1623, 1624, 1630, 1631, 1632, 1637, 1640, 1641,
+    1642, 1643, 1644, 1645, 1646, 1647, 1648, 1649, 1650, 1651, 1372, 1408, 1409, 1410,
+    1422, 1488, 1489, 1490, 1491, 1492, 1493, 1500, 1501, 1502, 1503, 1504, 1505, 1506,
+    1507, 1508, 1509, 1510, 1511, 1512, 1513, 1514, 1515, 1516, 1517, 1518, 1519, 1520,
+    1524, 1525, 1526, 1527, 1528, 1529, 1530, 1531, 1532, 1533, 1534, 1540, 1541, 1542,
+    1543, 1544, 1545, 1546, 1547, 1548, 1549, 1550, 1591, 1592, 1593, 1594, 1595, 1636,
+    1637, 1638, 1639, 1640, 1641, 1642, 1643, 1644, 1645, 1646, 1647, 1648, 1649, 1650,
+    1651, 1652, 1371, 1412, 1413, 1414, 1429, 1488, 1489, 1490, 1491, 1492, 1493, 1494,
+    1495, 1496, 1497, 1498, 1499, 1546, 1547, 1548, 1549, 1550, 1551, 1552, 1553, 1554,
+    1555, 1556, 1557, 1558, 1559, 1560, 1561, 1562, 1563, 1564, 1565, 1569, 1570, 1571,
+    1572, 1573, 1574, 1575, 1576, 1577, 1578, 1579, 1585, 1586, 1587, 1588, 1589, 1590,
+    1591, 1592, 1593, 1594, 1595, 1633, 1634, 1635, 1637, 1640, 1641, 1642, 1643, 1644,
+    1645, 1646, 1647, 1648, 1649, 1650, 1651, 1652, 1653, 1370, 1412, 1413, 1414, 1428,
+    1488, 1489, 1490, 1491, 1492, 1493, 1494, 1495, 1496, 1497, 1498, 1499, 1546, 1547,
+    1548, 1549, 1550, 1551, 1552, 1553, 1554, 1555, 1556, 1557, 1558, 1559, 1560, 1561,
+    1562, 1563, 1564, 1565, 1569, 1570, 1571, 1572, 1573, 1574, 1575, 1576, 1577, 1578,
+    1579, 1585, 1586, 1587, 1588, 1589, 1590, 1591, 1592, 1593, 1594, 1595, 1633, 1634,
+    1635, 1637, 1640, 1641, 1642, 1643, 1644, 1645, 1646, 1647, 1648, 1649, 1650, 1651,
+    1652, 1653, 1654, 1369, 1416, 1417, 1418, 1480, 1494, 1495, 1496, 1497, 1498, 1499,
+    1500, 1501, 1502, 1503, 1504, 1505, 1543, 1544, 1545, 1547, 1550, 1588, 1589, 1590,
+    1592, 1595, 1596, 1597, 1598, 1599, 1600, 1601, 1602, 1603, 1604, 1605, 1606, 1607,
+    1608, 1609, 1610, 1614, 1615, 1616, 1617, 1618, 1619, 1620, 1621, 1622, 1623, 1624,
+    1630, 1631, 1632, 1633, 1634, 1635, 1636, 1637, 1638, 1639, 1640, 1641, 1642, 1643,
+    1644, 1645, 1646, 1647, 1648, 1649, 1650, 1651, 1652, 1653, 1654, 1655, 1368, 1416,
+    1417, 1418, 1479, 1494, 1495, 1496, 1497, 1498, 1499, 1500, 1501, 1502, 1503, 1504,
+    1505, 1543, 1544, 1545, 1547, 1550, 1588, 1589, 1590, 1592, 1595, 1596, 1597, 1598,
+    1599, 1600, 1601, 1602, 1603, 1604, 1605, 1606, 1607, 1608, 1609, 1610, 1614, 1615,
+    1616, 1617, 1618, 1619, 1620, 1621, 1622, 1623, 1624, 1630, 1631, 1632, 1633, 1634,
+    1635, 1636, 1637, 1638, 1639, 1640, 1641, 1642, 1643, 1644, 1645, 1646, 1647, 1648,
+    1649, 1650, 1651, 1652, 1653, 1654, 1655, 1656, 1330, 1373, 1405, 1406, 1420, 1470,
+    1657, 1658, 1659, 1658, 1660, 1658, 1661, 1662, 1663, 1662, 1664, 1662, 1665, 1666,
+    1667, 1666, 1668, 1666, 1669, 1670, 1671, 1672, 1673, 1674, 1675, 1676, 1677, 1678,
     1679, 1680, 1681, 1682, 1683, 1684, 1685, 1686, 1687, 1688, 1689, 1690, 1691, 1692,
-    1693, 1694, 1695, 1696, 1697, 1698, 1699, 1700, 1711, 1712, 1713, 1714, 1715, 1716,
-    1717, 1719, 1720, 1721, 1772, 1773, 1774, 1775, 1776, 1777, 1778, 1779, 1780, 1781,
-    1782, 1783, 1784, 1785, 1786, 1789, 1532, 1674, 1675, 1676, 1677, 1678, 1679, 1680,
-    1681, 1682, 1683, 1684, 1685, 1686, 1687, 1688, 1689, 1690, 1691, 1692, 1693, 1694,
-    1695, 1696, 1697, 1698, 1699, 1700, 1711, 1712, 1713, 1714, 1715, 1716, 1717, 1718,
-    1719, 1720, 1772, 1773, 1774, 1775, 1776, 1777, 1778, 1779, 1780, 1781, 1782, 1783,
-    1784, 1785, 1786, 1790, 1536, 1722, 1723, 1724, 1725, 1726, 1727, 1728, 1729, 1730,
-    1731, 1732, 1733, 1734, 1735, 1736, 1737, 1738, 1739, 1740, 1741, 1742, 1743, 1744,
-    1745, 1746, 1747, 1748, 1759, 1760, 1761, 1762, 1763, 1764, 1765, 1767, 1768, 1769,
-    1772, 1773, 1774, 1775, 1776, 1777, 1778, 1779, 1780, 1781, 1782, 1783, 1784, 1785,
-    1786, 1791, 1562, 1722, 1723, 1724, 1725, 1726, 1727, 1728, 1729, 1730, 1731, 1732,
+    1693, 1694, 1695, 1696, 1697, 1698, 1699, 1700, 1701, 1702, 1703, 1704, 1704, 1705,
+    1706, 1706, 1707, 1702, 1708, 1701, 1709, 1700, 1710, 1699, 1711, 1698, 1712, 1697,
+    1713, 1696, 1714, 1715, 1716, 1717, 1718, 1718, 1719, 1719, 1720, 1717, 1718, 1719,
+    1720, 1721, 1721, 1722, 1721, 1723, 1720, 1721, 1723, 1724, 1720, 1721, 1725, 1721,
+    1725, 1726, 1721, 1727, 1720, 1721, 1728, 1705, 1707, 1708, 1709, 1710, 1711, 1712,
+    1713, 1714, 1724, 1725, 1728, 1729, 1721, 1728, 1730, 1721, 1731, 1705, 1707, 1708,
+    1709, 1710, 1711, 1712, 1713, 1714, 1724, 1725, 1728, 1732, 1733, 1734, 1735, 1736,
+    1737, 1738, 1739, 1740, 1741, 1742, 1743, 1744, 1745, 1746, 1747, 1748, 1749, 1749,
+    1750, 1751, 1751, 1752, 1747, 1753, 1746, 1754, 1745, 1755, 1744, 1756, 1743, 1757,
+    1742, 1758, 1741, 1759, 1760, 1761, 1762, 1763, 1763, 1764, 1764, 1765, 1762, 1763,
+    1764, 1765, 1766, 1766, 1767, 1766, 1768, 1765, 1766, 1768, 1769, 1765, 1766, 1770,
+    1766, 1770, 1771, 1766, 1772, 1765, 1766, 1773, 1750, 1752, 1753, 1754, 1755, 1756,
+    1757, 1758, 1759, 1769, 1770, 1773, 1774, 1766, 1773, 1775, 1766, 1776, 1750, 1752,
+    1753, 1754, 1755, 1756, 1757, 1758, 1759, 1769, 1770, 1773, 1777, 1778, 1779, 1780,
+    1781, 1782, 1783, 1784, 1785, 1786, 1787, 1788, 1789, 1790, 1791, 1792, 1793, 1794,
+    1794, 1795, 1796, 1796, 1797, 1792, 1798, 1791, 1799, 1790, 1800, 1789, 1801, 1788,
+    1802, 1787, 1803, 1786, 1804, 1805, 1806, 1807, 1808, 1808, 1809, 1809, 1810, 1807,
+    1808, 1809, 1810, 1811, 1811, 1812, 1811, 1813, 1810, 1811, 1813, 1814, 1810, 1811,
+    1815, 1811, 1815, 1816, 1811, 1817, 1810, 1811, 1818, 1795, 1797, 1798, 1799, 1800,
+    1801, 1802, 1803, 1804, 1814, 1815, 1818, 1819, 1811, 1818, 1820, 1811, 1821, 1795,
+    1797, 1798, 1799, 1800, 1801, 1802, 1803, 1804, 1814, 1815, 1818, 1822, 6, 7, 39, 40,
+    65, 1158, 1327, 1823, 7, 20, 21, 22, 23, 24, 25, 26, 27, 28, 30, 32, 34, 35, 36, 37,
+    38, 42, 43, 44, 46, 47, 48, 50, 51, 52, 1155, 1204, 1205, 1211, 1212, 1213, 1218,
+    1221, 1249, 1250, 1256, 1257, 1258, 1263, 1266, 1294, 1295, 1301, 1302, 1303, 1308,
+    1311, 1312, 1313, 1314, 1315, 1316, 1317, 1318, 1319, 1320, 1321, 1322, 1323, 1333,
+    1361, 1362, 1363, 1364, 1661, 1665, 1669, 1824, 20, 21, 22, 23, 24, 25, 26, 27, 28,
+    30, 32, 34, 35, 36, 37, 38, 39, 42, 43, 44, 46, 47, 48, 50, 51, 52, 1156, 1204, 1205,
+    1211, 1212, 1213, 1218, 1221, 1249, 1250, 1256, 1257, 1258, 1263, 1266, 1294, 1295,
+    1301, 1302, 1303, 1308, 1311, 1312, 1313, 1314, 1315, 1316, 1317, 1318, 1319, 1320,
+    1321, 1322, 1323, 1361, 1362, 1363, 1364, 1365, 1661, 1665, 1669, 1824, 1825, 8,
+    1204, 1205, 1211, 1212, 1213, 1218, 1221, 1249, 1250, 1256, 1257, 1258, 1263, 1266,
+    1294, 1295, 1301, 1302, 1303, 1308, 1311, 1312, 1313, 1314, 1315, 1316, 1317, 1318,
+    1319, 1320, 1321, 1322, 1323, 1336, 1824, 1825, 1826, 1333, 1346, 1347, 1348, 1349,
+    1350, 1351, 1352, 1353, 1354, 1356, 1358, 1360, 1361, 1362, 1363, 1364, 1373, 1401,
+    1402, 1403, 1404, 1410, 1414, 1418, 1648, 1649, 1654, 1656, 1659, 1660, 1661, 1663,
+    1664, 1665, 1667, 1668, 1669, 1715, 1716, 1722, 1723, 1724, 1729, 1732, 1760, 1761,
+    1767, 1768, 1769, 1774, 1777, 1805, 1806, 1812, 1813, 1814, 1819, 1822, 1824, 1827,
+    1346, 1347, 1348, 1349, 1350, 1351, 1352, 1353, 1354, 1356, 1358, 1360, 1361, 1362,
+    1363, 1364, 1365, 1401, 1402, 1403, 1404, 1405, 1410, 1414, 1418, 1651, 1652, 1653,
+    1655, 1659, 1660, 1661, 1663, 1664, 1665, 1667, 1668, 1669, 1715, 1716, 1722, 1723,
+    1724, 1729, 1732, 1760, 1761, 1767, 1768, 1769, 1774, 1777, 1805, 1806, 1812, 1813,
+    1814, 1819, 1822, 1825, 1827, 1828, 1328, 1373, 1405, 1406, 1420, 1657, 1715, 1716,
+    1722, 1723, 1724, 1729, 1732, 1760, 1761, 1767, 1768, 1769, 1774, 1777, 1805, 1806,
+    1812, 1813, 1814, 1819, 1822, 1827, 1828, 1829, 1334, 1376, 1715, 1716, 1722, 1723,
+    1724, 1729, 1732, 1760, 1761, 1767, 1768, 1769, 1774, 1777, 1805, 1806, 1812, 1813,
+    1814, 1819, 1822, 1827, 1828, 1829, 1830, 1, 1419, 1659, 1660, 1661, 1670, 1671,
+    1672, 1673, 1674, 1675, 1682, 1683, 1684, 1685, 1686, 1687, 1688, 1689, 1690, 1691,
+    1692, 1693, 1694, 1695, 1696, 1697, 1698, 1699, 1700, 1701, 1702, 1706, 1707, 1708,
+    1709, 1710, 1711, 1712, 1713, 1714, 1715, 1716, 1722, 1723, 1724, 1725, 1726, 1727,
+    1728, 1729, 1730, 1731, 1732, 1773, 1774, 1775, 1776, 1777, 1818, 1819, 1820, 1821,
+    1822, 1824, 1827, 1828, 1829, 1830, 1831, 0, 1372, 1659, 1660, 1661, 1670, 1671,
+    1672, 1673, 1674, 1675, 1682, 1683, 1684, 1685, 1686, 1687, 1688, 1689, 1690, 1691,
+    1692, 1693, 1694, 1695, 1696, 1697, 1698, 1699, 1700, 1701, 1702, 1706, 1707, 1708,
+    1709, 1710, 1711, 1712, 1713, 1714, 1715, 1716, 1722, 1723, 1724, 1725, 1726, 1727,
+    1728, 1729, 1730, 1731, 1732, 1773, 1774, 1775, 1776, 1777, 1818, 1819, 1820, 1821,
+    1822, 1825, 1827, 1828, 1829, 1830, 1831, 1832, 1, 1177, 1178, 1179, 1180, 1181,
+    1182, 1183, 1184, 1185, 1186, 1187, 1188, 1189, 1190, 1191, 1192, 1193, 1194, 1195,
+    1196, 1197, 1198, 1199, 1200, 1201, 1202, 1203, 1211, 1212, 1213, 1214, 1215, 1216,
+    1217, 1219, 1220, 1221, 1312, 1313, 1314, 1315, 1316, 1317, 1318, 1319, 1320, 1321,
+    1322, 1323, 1661, 1672, 1673, 1674, 1675, 1684, 1685, 1686, 1687, 1688, 1689, 1690,
+    1691, 1692, 1693, 1694, 1695, 1696, 1697, 1698, 1699, 1700, 1701, 1702, 1706, 1707,
+    1708, 1709, 1710, 1711, 1712, 1713, 1714, 1715, 1716, 1722, 1723, 1724, 1725, 1726,
+    1727, 1728, 1729, 1730, 1731, 1732, 1773, 1774, 1775, 1776, 1777, 1818, 1819, 1820,
+    1821, 1822, 1824, 1825, 1826, 1827, 1828, 1829, 1830, 1831, 1832, 1833, 0, 1177,
+    1178, 1179, 1180, 1181, 1182, 1183, 1184, 1185, 1186, 1187, 1188, 1189, 1190, 1191,
+    1192, 1193, 1194, 1195, 1196, 1197, 1198, 1199, 1200, 1201, 1202, 1203, 1211, 1212,
+    1213, 1214, 1215, 1216, 1217, 1218, 1219, 1220, 1312, 1313, 1314, 1315, 1316, 1317,
+    1318, 1319, 1320, 1321, 1322, 1323, 1661, 1672, 1673, 1674, 1675, 1684, 1685, 1686,
+    1687, 1688, 1689, 1690, 1691, 1692, 1693, 1694, 1695, 1696, 1697, 1698, 1699, 1700,
+    1701, 1702, 1706, 1707, 1708, 1709, 1710, 1711, 1712, 1713, 1714, 1715, 1716, 1722,
+    1723, 1724, 1725, 1726, 1727, 1728, 1729, 1730, 1731, 1732, 1773, 1774, 1775, 1776,
+    1777, 1818, 1819, 1820, 1821, 1822, 1824, 1825, 1826, 1827, 1828, 1829, 1830, 1831,
+    1832, 1833, 1834, 3, 1370, 1663, 1664, 1665, 1670, 1671, 1672, 1673, 1674, 1675,
+    1676, 1677, 1678, 1679, 1680, 1681, 1728, 1729, 1730, 1731, 1732, 1733, 1734, 1735,
+    1736, 1737, 1738, 1739, 1740, 1741, 1742, 1743, 1744, 1745, 1746, 1747, 1751, 1752,
+    1753, 1754, 1755, 1756, 1757, 1758, 1759, 1760, 1761, 1767, 1768, 1769, 1770, 1771,
+    1772, 1773, 1774, 1775, 1776, 1777, 1815, 1816, 1817, 1819, 1822, 1824, 1827, 1828,
+    1829, 1830, 1831, 1832, 1833, 1834, 1835, 2, 1371, 1663, 1664, 1665, 1670, 1671,
+    1672, 1673, 1674, 1675, 1676, 1677, 1678, 1679, 1680, 1681, 1728, 1729, 1730, 1731,
+    1732, 1733, 1734, 1735, 1736, 1737, 1738, 1739, 1740, 1741, 1742, 1743, 1744, 1745,
+    1746, 1747, 1751, 1752, 1753, 1754, 1755, 1756, 1757, 1758, 1759, 1760, 1761, 1767,
+    1768, 1769, 1770, 1771, 1772, 1773, 1774, 1775, 1776, 1777, 1815, 1816, 1817, 1819,
+    1822, 1825, 1827, 1828, 1829, 1830, 1831, 1832, 1833, 1834, 1835, 1836, 3, 1222,
+    1223, 1224, 1225, 1226, 1227, 1228, 1229, 1230, 1231, 1232, 1233, 1234, 1235, 1236,
+    1237, 1238, 1239, 1240, 1241, 1242, 1243, 1244, 1245, 1246, 1247, 1248, 1256, 1257,
+    1258, 1259, 1260, 1261, 1262, 1264, 1265, 1266, 1312, 1313, 1314, 1315, 1316, 1317,
+    1318, 1319, 1320, 1321, 1322, 1323, 1665, 1672, 1673, 1674, 1675, 1678, 1679, 1680,
+    1681, 1728, 1729, 1730, 1731, 1732, 1733, 1734, 1735, 1736, 1737, 1738, 1739, 1740,
+    1741, 1742, 1743, 1744, 1745, 1746, 1747, 1751, 1752, 1753, 1754, 1755, 1756, 1757,
+    1758, 1759, 1760, 1761, 1767, 1768, 1769, 1770, 1771, 1772, 1773, 1774, 1775, 1776,
+    1777, 1815, 1816, 1817, 1819, 1822, 1824, 1825, 1826, 1827, 1828, 1829, 1830, 1831,
+    1832, 1833, 1834, 1835, 1836, 1837, 2, 1222, 1223, 1224, 1225, 1226, 1227, 1228,
+    1229, 1230, 1231, 1232, 1233, 1234, 1235, 1236, 1237, 1238, 1239, 1240, 1241, 1242,
+    1243, 1244, 1245, 1246, 1247, 1248, 1256, 1257, 1258, 1259, 1260, 1261, 1262, 1263,
+    1264, 1265, 1312, 1313, 1314, 1315, 1316, 1317, 1318, 1319, 1320, 1321, 1322, 1323,
+    1665, 1672, 1673, 1674, 1675, 1678, 1679, 1680, 1681, 1728, 1729, 1730, 1731, 1732,
     1733, 1734, 1735, 1736, 1737, 1738, 1739, 1740, 1741, 1742, 1743, 1744, 1745, 1746,
-    1747, 1748, 1759, 1760, 1761, 1762, 1763, 1764, 1765, 1766, 1767, 1768, 1772, 1773,
-    1774, 1775, 1776, 1777, 1778, 1779, 1780, 1781, 1782, 1783, 1784, 1785, 1786, 1792,
-    1, 1568, 1656, 1657, 1663, 1664, 1665, 1670, 1673, 1704, 1705, 1711, 1712, 1713,
-    1718, 1721, 1752, 1753, 1759, 1760, 1761, 1766, 1769, 1772, 1773, 1774, 1775, 1776,
+    1747, 1751, 1752, 1753, 1754, 1755, 1756, 1757, 1758, 1759, 1760, 1761, 1767, 1768,
+    1769, 1770, 1771, 1772, 1773, 1774, 1775, 1776, 1777, 1815, 1816, 1817, 1819, 1822,
+    1824, 1825, 1826, 1827, 1828, 1829, 1830, 1831, 1832, 1833, 1834, 1835, 1836, 1837,
+    1838, 5, 1368, 1667, 1668, 1669, 1676, 1677, 1678, 1679, 1680, 1681, 1682, 1683,
+    1684, 1685, 1686, 1687, 1725, 1726, 1727, 1729, 1732, 1770, 1771, 1772, 1774, 1777,
+    1778, 1779, 1780, 1781, 1782, 1783, 1784, 1785, 1786, 1787, 1788, 1789, 1790, 1791,
+    1792, 1796, 1797, 1798, 1799, 1800, 1801, 1802, 1803, 1804, 1805, 1806, 1812, 1813,
+    1814, 1815, 1816, 1817, 1818, 1819, 1820, 1821, 1822, 1824, 1827, 1828, 1829, 1830,
+    1831, 1832, 1833, 1834, 1835, 1836, 1837, 1838, 1839, 4, 1369, 1667, 1668, 1669,
+    1676, 1677, 1678, 1679, 1680, 1681, 1682, 1683, 1684, 1685, 1686, 1687, 1725, 1726,
+    1727, 1729, 1732, 1770, 1771, 1772, 1774, 1777, 1778, 1779, 1780, 1781, 1782, 1783,
+    1784, 1785, 1786, 1787, 1788, 1789, 1790, 1791, 1792, 1796, 1797, 1798, 1799, 1800,
+    1801, 1802, 1803, 1804, 1805, 1806, 1812, 1813, 1814, 1815, 1816, 1817, 1818, 1819,
+    1820, 1821, 1822, 1825, 1827, 1828, 1829, 1830, 1831, 1832, 1833, 1834, 1835, 1836,
+    1837, 1838, 1839, 1840, 5, 1267, 1268, 1269, 1270, 1271, 1272, 1273, 1274, 1275,
+    1276, 1277, 1278, 1279, 1280, 1281, 1282, 1283, 1284, 1285, 1286, 1287, 1288, 1289,
+    1290, 1291, 1292, 1293, 1301, 1302, 1303, 1304, 1305, 1306, 1307, 1309, 1310, 1311,
+    1312, 1313, 1314, 1315, 1316, 1317, 1318, 1319, 1320, 1321, 1322, 1323, 1669, 1678,
+    1679, 1680, 1681, 1684, 1685, 1686, 1687, 1725, 1726, 1727, 1729, 1732, 1770, 1771,
+    1772, 1774, 1777, 1778, 1779, 1780, 1781, 1782, 1783, 1784, 1785, 1786, 1787, 1788,
+    1789, 1790, 1791, 1792, 1796, 1797, 1798, 1799, 1800, 1801, 1802, 1803, 1804, 1805,
+    1806, 1812, 1813, 1814, 1815, 1816, 1817, 1818, 1819, 1820, 1821, 1822, 1824, 1825,
+    1826, 1827, 1828, 1829, 1830, 1831, 1832, 1833, 1834, 1835, 1836, 1837, 1838, 1839,
+    1840, 1841, 4, 1267, 1268, 1269, 1270, 1271, 1272, 1273, 1274, 1275, 1276, 1277,
+    1278, 1279, 1280, 1281, 1282, 1283, 1284, 1285, 1286, 1287, 1288, 1289, 1290, 1291,
+    1292, 1293, 1301, 1302, 1303, 1304, 1305, 1306, 1307, 1308, 1309, 1310, 1312, 1313,
+    1314, 1315, 1316, 1317, 1318, 1319, 1320, 1321, 1322, 1323, 1669, 1678, 1679, 1680,
+    1681, 1684, 1685, 1686, 1687, 1725, 1726, 1727, 1729, 1732, 1770, 1771, 1772, 1774,
     1777, 1778, 1779, 1780, 1781, 1782, 1783, 1784, 1785, 1786, 1787, 1788, 1789, 1790,
-    1791, 1792, 1793, 1794, 1794, 1795, 1796, 1796, 1797,
+    1791, 1792, 1796, 1797, 1798, 1799, 1800, 1801, 1802, 1803, 1804, 1805, 1806, 1812,
+    1813, 1814, 1815, 1816, 1817, 1818, 1819, 1820, 1821, 1822, 1824, 1825, 1826, 1827,
+    1828, 1829, 1830, 1831, 1832, 1833, 1834, 1835, 1836, 1837, 1838, 1839, 1840, 1841,
+    1842, 1410, 1419, 1490, 1491, 1492, 1493, 1502, 1503, 1504, 1505, 1506, 1507, 1508,
+    1509, 1510, 1511, 1512, 1513, 1514, 1515, 1516, 1517, 1518, 1519, 1520, 1524, 1525,
+    1526, 1527, 1528, 1529, 1530, 1531, 1532, 1533, 1534, 1540, 1541, 1542, 1543, 1544,
+    1545, 1546, 1547, 1548, 1549, 1550, 1591, 1592, 1593, 1594, 1595, 1636, 1637, 1638,
+    1639, 1640, 1641, 1642, 1643, 1644, 1645, 1646, 1647, 1648, 1649, 1650, 1651, 1652,
+    1653, 1654, 1655, 1656, 1688, 1689, 1690, 1691, 1692, 1693, 1694, 1695, 1696, 1697,
+    1698, 1699, 1700, 1701, 1702, 1703, 1704, 1705, 1706, 1707, 1708, 1709, 1710, 1711,
+    1712, 1713, 1714, 1722, 1723, 1724, 1725, 1726, 1727, 1728, 1730, 1731, 1732, 1827,
+    1828, 1829, 1830, 1831, 1832, 1833, 1834, 1835, 1836, 1837, 1838, 1839, 1840, 1841,
+    1842, 1843, 1372, 1410, 1490, 1491, 1492, 1493, 1502, 1503, 1504, 1505, 1506, 1507,
+    1508, 1509, 1510, 1511, 1512, 1513, 1514, 1515, 1516, 1517, 1518, 1519, 1520, 1524,
+    1525, 1526, 1527, 1528, 1529, 1530, 1531, 1532, 1533, 1534, 1540, 1541, 1542, 1543,
+    1544, 1545, 1546, 1547, 1548, 1549, 1550, 1591, 1592, 1593, 1594, 1595, 1636, 1637,
+    1638, 1639, 1640, 1641, 1642, 1643, 1644, 1645, 1646, 1647, 1648, 1649, 1650, 1651,
+    1652, 1653, 1654, 1655, 1656, 1688, 1689, 1690, 1691, 1692, 1693, 1694, 1695, 1696,
+    1697, 1698, 1699, 1700, 1701, 1702, 1703, 1704, 1705, 1706, 1707, 1708, 1709, 1710,
+    1711, 1712, 1713, 1714, 1722, 1723, 1724, 1725, 1726, 1727, 1728, 1729, 1730, 1731,
+    1827, 1828, 1829, 1830, 1831, 1832, 1833, 1834, 1835, 1836, 1837, 1838, 1839, 1840,
+    1841, 1842, 1843, 1844, 1370, 1414, 1490, 1491, 1492, 1493, 1496, 1497, 1498, 1499,
+    1546, 1547, 1548, 1549, 1550, 1551, 1552, 1553, 1554, 1555, 1556, 1557, 1558, 1559,
+    1560, 1561, 1562, 1563, 1564, 1565, 1569, 1570, 1571, 1572, 1573, 1574, 1575, 1576,
+    1577, 1578, 1579, 1585, 1586, 1587, 1588, 1589, 1590, 1591, 1592, 1593, 1594, 1595,
+    1633, 1634, 1635, 1637, 1640, 1641, 1642, 1643, 1644, 1645, 1646, 1647, 1648, 1649,
+    1650, 1651, 1652, 1653, 1654, 1655, 1656, 1733, 1734, 1735, 1736, 1737, 1738, 1739,
+    1740, 1741, 1742, 1743, 1744, 1745, 1746, 1747, 1748, 1749, 1750, 1751, 1752, 1753,
+    1754, 1755, 1756, 1757, 1758, 1759, 1767, 1768, 1769, 1770, 1771, 1772, 1773, 1775,
+    1776, 1777, 1827, 1828, 1829, 1830, 1831, 1832, 1833, 1834, 1835, 1836, 1837, 1838,
+    1839, 1840, 1841, 1842, 1843, 1844, 1845, 1371, 1414, 1490, 1491, 1492, 1493, 1496,
+    1497, 1498, 1499, 1546, 1547, 1548, 1549, 1550, 1551, 1552, 1553, 1554, 1555, 1556,
+    1557, 1558, 1559, 1560, 1561, 1562, 1563, 1564, 1565, 1569, 1570, 1571, 1572, 1573,
+    1574, 1575, 1576, 1577, 1578, 1579, 1585, 1586, 1587, 1588, 1589, 1590, 1591, 1592,
+    1593, 1594, 1595, 1633, 1634, 1635, 1637, 1640, 1641, 1642, 1643, 1644, 1645, 1646,
+    1647, 1648, 1649, 1650, 1651, 1652, 1653, 1654, 1655, 1656, 1733, 1734, 1735, 1736,
+    1737, 1738, 1739, 1740, 1741, 1742, 1743, 1744, 1745, 1746, 1747, 1748, 1749, 1750,
+    1751, 1752, 1753, 1754, 1755, 1756, 1757, 1758, 1759, 1767, 1768, 1769, 1770, 1771,
+    1772, 1773, 1774, 1775, 1776, 1827, 1828, 1829, 1830, 1831, 1832, 1833, 1834, 1835,
+    1836, 1837, 1838, 1839, 1840, 1841, 1842, 1843, 1844, 1845, 1846, 1368, 1418, 1496,
+    1497, 1498, 1499, 1502, 1503, 1504, 1505, 1543, 1544, 1545, 1547, 1550, 1588, 1589,
+    1590, 1592, 1595, 1596, 1597, 1598, 1599, 1600, 1601, 1602, 1603, 1604, 1605, 1606,
+    1607, 1608, 1609, 1610, 1614, 1615, 1616, 1617, 1618, 1619, 1620, 1621, 1622, 1623,
+    1624, 1630, 1631, 1632, 1633, 1634, 1635, 1636, 1637, 1638, 1639, 1640, 1641, 1642,
+    1643, 1644, 1645, 1646, 1647, 1648, 1649, 1650, 1651, 1652, 1653, 1654, 1655, 1656,
+    1778, 1779, 1780, 1781, 1782, 1783, 1784, 1785, 1786, 1787, 1788, 1789, 1790, 1791,
+    1792, 1793, 1794, 1795, 1796, 1797, 1798, 1799, 1800, 1801, 1802, 1803, 1804, 1812,
+    1813, 1814, 1815, 1816, 1817, 1818, 1820, 1821, 1822, 1827, 1828, 1829, 1830, 1831,
+    1832, 1833, 1834, 1835, 1836, 1837, 1838, 1839, 1840, 1841, 1842, 1843, 1844, 1845,
+    1846, 1847, 1369, 1418, 1496, 1497, 1498, 1499, 1502, 1503, 1504, 1505, 1543, 1544,
+    1545, 1547, 1550, 1588, 1589, 1590, 1592, 1595, 1596, 1597, 1598, 1599, 1600, 1601,
+    1602, 1603, 1604, 1605, 1606, 1607, 1608, 1609, 1610, 1614, 1615, 1616, 1617, 1618,
+    1619, 1620, 1621, 1622, 1623, 1624, 1630, 1631, 1632, 1633, 1634, 1635, 1636, 1637,
+    1638, 1639, 1640, 1641, 1642, 1643, 1644, 1645, 1646, 1647, 1648, 1649, 1650, 1651,
+    1652, 1653, 1654, 1655, 1656, 1778, 1779, 1780, 1781, 1782, 1783, 1784, 1785, 1786,
+    1787, 1788, 1789, 1790, 1791, 1792, 1793, 1794, 1795, 1796, 1797, 1798, 1799, 1800,
+    1801, 1802, 1803, 1804, 1812, 1813, 1814, 1815, 1816, 1817, 1818, 1819, 1820, 1821,
+    1827, 1828, 1829, 1830, 1831, 1832, 1833, 1834, 1835, 1836, 1837, 1838, 1839, 1840,
+    1841, 1842, 1843, 1844, 1845, 1846, 1847, 1848, 6, 1204, 1205, 1211, 1212, 1213,
+    1218, 1221, 1249, 1250, 1256, 1257, 1258, 1263, 1266, 1294, 1295, 1301, 1302, 1303,
+    1308, 1311, 1312, 1313, 1314, 1315, 1316, 1317, 1318, 1319, 1320, 1321, 1322, 1323,
+    1328, 1333, 1365, 1366, 1367, 1824, 1825, 1826, 1833, 1834, 1837, 1838, 1841, 1842,
+    1849, 1850, 1850, 1851, 1852, 1852, 1853,
 ];
-pub static KKT_ETREE: [u32; 1798usize] = [
-    5, 5, 3, 5, 5, 1520, 1519, 1518, 1517, 1516, 1515, 1514, 1321, 1320, 1319, 1318,
-    1317, 1316, 19, 20, 21, 33, 33, 24, 25, 26, 33, 32, 32, 30, 32, 32, 33, 1311, 1118,
-    40, 40, 38, 40, 40, 1115, 1114, 1113, 1112, 1111, 1110, 1109, 916, 915, 914, 913,
-    912, 911, 54, 55, 56, 68, 68, 59, 60, 61, 68, 67, 67, 65, 67, 67, 68, 906, 713, 75,
-    75, 73, 75, 75, 710, 709, 708, 707, 706, 705, 704, 511, 510, 509, 508, 507, 506, 93,
-    93, 91, 93, 93, 117, 117, 96, 97, 98, 117, 116, 102, 505, 116, 115, 500, 115, 107,
-    109, 109, 115, 111, 112, 113, 115, 115, 116, 117, 498, 323, 323, 506, 506, 492, 492,
-    492, 492, 508, 508, 493, 493, 493, 493, 322, 322, 321, 321, 506, 506, 492, 492, 492,
-    492, 320, 320, 319, 319, 318, 318, 318, 318, 312, 312, 312, 312, 320, 320, 313, 313,
-    313, 313, 318, 318, 312, 312, 312, 312, 312, 317, 312, 312, 312, 312, 312, 312, 312,
-    312, 194, 193, 192, 191, 190, 189, 188, 492, 185, 210, 187, 210, 210, 210, 210, 210,
-    210, 210, 210, 318, 312, 312, 202, 200, 201, 202, 203, 204, 205, 206, 207, 208, 209,
-    210, 211, 212, 213, 312, 313, 314, 313, 313, 313, 313, 313, 313, 313, 313, 242, 241,
-    240, 239, 238, 237, 236, 493, 233, 258, 235, 258, 258, 258, 258, 258, 258, 258, 258,
-    320, 313, 313, 250, 248, 249, 250, 251, 252, 253, 254, 255, 256, 257, 258, 259, 260,
-    261, 312, 315, 316, 315, 315, 315, 315, 315, 315, 315, 315, 290, 289, 288, 287, 286,
-    285, 284, 495, 281, 308, 283, 308, 308, 308, 308, 308, 308, 308, 308, 498, 499, 322,
-    315, 315, 300, 298, 299, 300, 301, 302, 303, 304, 305, 306, 307, 308, 309, 310, 311,
-    312, 313, 314, 315, 316, 317, 318, 319, 320, 321, 322, 323, 492, 492, 492, 492, 492,
-    492, 492, 492, 492, 350, 349, 348, 347, 346, 345, 344, 698, 341, 392, 343, 392, 392,
-    392, 392, 392, 392, 392, 392, 376, 375, 374, 373, 372, 371, 370, 369, 368, 367, 366,
-    365, 364, 501, 501, 501, 501, 501, 501, 501, 501, 501, 501, 501, 501, 501, 501, 492,
-    492, 384, 382, 383, 384, 385, 386, 387, 388, 389, 390, 391, 392, 393, 394, 395, 492,
-    493, 493, 493, 493, 493, 493, 493, 493, 422, 421, 420, 419, 418, 417, 416, 700, 413,
-    440, 415, 440, 440, 440, 440, 440, 440, 440, 440, 424, 501, 501, 493, 493, 432, 430,
-    431, 432, 433, 434, 435, 436, 437, 438, 439, 440, 441, 442, 443, 492, 495, 495, 495,
-    495, 495, 495, 495, 495, 470, 469, 468, 467, 466, 465, 464, 701, 461, 488, 463, 488,
-    488, 488, 488, 488, 488, 488, 488, 472, 501, 501, 495, 495, 480, 478, 479, 480, 481,
-    482, 483, 484, 485, 486, 487, 488, 489, 490, 491, 492, 493, 494, 495, 496, 497, 498,
-    499, 500, 501, 502, 503, 504, 505, 506, 507, 508, 509, 510, 511, 698, 706, 706, 698,
-    698, 698, 698, 704, 704, 700, 700, 700, 700, 704, 704, 698, 698, 698, 698, 698, 698,
-    698, 698, 698, 698, 698, 698, 556, 555, 554, 553, 552, 551, 550, 900, 547, 598, 549,
-    598, 598, 598, 598, 598, 598, 598, 598, 582, 581, 580, 579, 578, 577, 576, 575, 574,
-    573, 572, 571, 570, 710, 710, 710, 710, 710, 710, 710, 710, 710, 710, 710, 710, 708,
-    708, 698, 698, 590, 588, 589, 590, 591, 592, 593, 594, 595, 596, 597, 598, 599, 600,
-    601, 698, 700, 700, 700, 700, 700, 700, 700, 700, 628, 627, 626, 625, 624, 623, 622,
-    902, 619, 646, 621, 646, 646, 646, 646, 646, 646, 646, 646, 630, 706, 706, 700, 700,
-    638, 636, 637, 638, 639, 640, 641, 642, 643, 644, 645, 646, 647, 648, 649, 698, 701,
-    701, 701, 701, 701, 701, 701, 701, 676, 675, 674, 673, 672, 671, 670, 904, 667, 694,
-    669, 694, 694, 694, 694, 694, 694, 694, 694, 678, 704, 704, 701, 701, 686, 684, 685,
-    686, 687, 688, 689, 690, 691, 692, 693, 694, 695, 696, 697, 698, 699, 700, 701, 702,
-    703, 704, 705, 706, 707, 708, 709, 710, 711, 712, 713, 900, 911, 911, 900, 900, 900,
-    900, 913, 913, 902, 902, 902, 902, 911, 911, 900, 900, 900, 900, 900, 900, 900, 900,
-    900, 900, 900, 900, 758, 757, 756, 755, 754, 753, 752, 1103, 749, 800, 751, 800, 800,
-    800, 800, 800, 800, 800, 800, 784, 783, 782, 781, 780, 779, 778, 777, 776, 775, 774,
-    773, 772, 907, 907, 907, 907, 907, 907, 907, 907, 907, 907, 907, 907, 907, 907, 900,
-    900, 792, 790, 791, 792, 793, 794, 795, 796, 797, 798, 799, 800, 801, 802, 803, 900,
-    902, 902, 902, 902, 902, 902, 902, 902, 830, 829, 828, 827, 826, 825, 824, 1104, 821,
-    848, 823, 848, 848, 848, 848, 848, 848, 848, 848, 832, 907, 907, 902, 902, 840, 838,
-    839, 840, 841, 842, 843, 844, 845, 846, 847, 848, 849, 850, 851, 900, 904, 904, 904,
-    904, 904, 904, 904, 904, 878, 877, 876, 875, 874, 873, 872, 1106, 869, 896, 871, 896,
-    896, 896, 896, 896, 896, 896, 896, 880, 907, 907, 904, 904, 888, 886, 887, 888, 889,
-    890, 891, 892, 893, 894, 895, 896, 897, 898, 899, 900, 901, 902, 903, 904, 905, 906,
-    907, 908, 909, 910, 911, 912, 913, 914, 915, 916, 1103, 1111, 1111, 1103, 1103, 1103,
-    1103, 1109, 1109, 1104, 1104, 1104, 1104, 1109, 1109, 1103, 1103, 1103, 1103, 1103,
-    1103, 1103, 1103, 1103, 1103, 1103, 1103, 961, 960, 959, 958, 957, 956, 955, 1305,
-    952, 1003, 954, 1003, 1003, 1003, 1003, 1003, 1003, 1003, 1003, 987, 986, 985, 984,
-    983, 982, 981, 980, 979, 978, 977, 976, 975, 1115, 1115, 1115, 1115, 1115, 1115,
-    1115, 1115, 1115, 1115, 1115, 1115, 1113, 1113, 1103, 1103, 995, 993, 994, 995, 996,
-    997, 998, 999, 1000, 1001, 1002, 1003, 1004, 1005, 1006, 1103, 1104, 1104, 1104,
-    1104, 1104, 1104, 1104, 1104, 1033, 1032, 1031, 1030, 1029, 1028, 1027, 1307, 1024,
-    1051, 1026, 1051, 1051, 1051, 1051, 1051, 1051, 1051, 1051, 1035, 1111, 1111, 1104,
-    1104, 1043, 1041, 1042, 1043, 1044, 1045, 1046, 1047, 1048, 1049, 1050, 1051, 1052,
-    1053, 1054, 1103, 1106, 1106, 1106, 1106, 1106, 1106, 1106, 1106, 1081, 1080, 1079,
-    1078, 1077, 1076, 1075, 1309, 1072, 1099, 1074, 1099, 1099, 1099, 1099, 1099, 1099,
-    1099, 1099, 1083, 1109, 1109, 1106, 1106, 1091, 1089, 1090, 1091, 1092, 1093, 1094,
-    1095, 1096, 1097, 1098, 1099, 1100, 1101, 1102, 1103, 1104, 1105, 1106, 1107, 1108,
-    1109, 1110, 1111, 1112, 1113, 1114, 1115, 1116, 1117, 1118, 1305, 1316, 1316, 1305,
-    1305, 1305, 1305, 1318, 1318, 1307, 1307, 1307, 1307, 1316, 1316, 1305, 1305, 1305,
-    1305, 1305, 1305, 1305, 1305, 1305, 1305, 1305, 1305, 1163, 1162, 1161, 1160, 1159,
-    1158, 1157, 1508, 1154, 1205, 1156, 1205, 1205, 1205, 1205, 1205, 1205, 1205, 1205,
-    1189, 1188, 1187, 1186, 1185, 1184, 1183, 1182, 1181, 1180, 1179, 1178, 1177, 1312,
-    1312, 1312, 1312, 1312, 1312, 1312, 1312, 1312, 1312, 1312, 1312, 1312, 1312, 1305,
-    1305, 1197, 1195, 1196, 1197, 1198, 1199, 1200, 1201, 1202, 1203, 1204, 1205, 1206,
-    1207, 1208, 1305, 1307, 1307, 1307, 1307, 1307, 1307, 1307, 1307, 1235, 1234, 1233,
-    1232, 1231, 1230, 1229, 1509, 1226, 1253, 1228, 1253, 1253, 1253, 1253, 1253, 1253,
-    1253, 1253, 1237, 1312, 1312, 1307, 1307, 1245, 1243, 1244, 1245, 1246, 1247, 1248,
-    1249, 1250, 1251, 1252, 1253, 1254, 1255, 1256, 1305, 1309, 1309, 1309, 1309, 1309,
-    1309, 1309, 1309, 1283, 1282, 1281, 1280, 1279, 1278, 1277, 1511, 1274, 1301, 1276,
-    1301, 1301, 1301, 1301, 1301, 1301, 1301, 1301, 1285, 1312, 1312, 1309, 1309, 1293,
-    1291, 1292, 1293, 1294, 1295, 1296, 1297, 1298, 1299, 1300, 1301, 1302, 1303, 1304,
-    1305, 1306, 1307, 1308, 1309, 1310, 1311, 1312, 1313, 1314, 1315, 1316, 1317, 1318,
-    1319, 1320, 1321, 1508, 1516, 1516, 1508, 1508, 1508, 1508, 1514, 1514, 1509, 1509,
-    1509, 1509, 1514, 1514, 1508, 1508, 1508, 1508, 1508, 1508, 1508, 1508, 1508, 1508,
-    1508, 1508, 1366, 1365, 1364, 1363, 1362, 1361, 1360, 1777, 1357, 1408, 1359, 1408,
-    1408, 1408, 1408, 1408, 1408, 1408, 1408, 1392, 1391, 1390, 1389, 1388, 1387, 1386,
-    1385, 1384, 1383, 1382, 1381, 1380, 1520, 1520, 1520, 1520, 1520, 1520, 1520, 1520,
-    1520, 1520, 1520, 1520, 1518, 1518, 1508, 1508, 1400, 1398, 1399, 1400, 1401, 1402,
-    1403, 1404, 1405, 1406, 1407, 1408, 1409, 1410, 1411, 1508, 1509, 1509, 1509, 1509,
-    1509, 1509, 1509, 1509, 1438, 1437, 1436, 1435, 1434, 1433, 1432, 1781, 1429, 1456,
-    1431, 1456, 1456, 1456, 1456, 1456, 1456, 1456, 1456, 1440, 1516, 1516, 1509, 1509,
-    1448, 1446, 1447, 1448, 1449, 1450, 1451, 1452, 1453, 1454, 1455, 1456, 1457, 1458,
-    1459, 1508, 1511, 1511, 1511, 1511, 1511, 1511, 1511, 1511, 1486, 1485, 1484, 1483,
-    1482, 1481, 1480, 1785, 1477, 1504, 1479, 1504, 1504, 1504, 1504, 1504, 1504, 1504,
-    1504, 1488, 1514, 1514, 1511, 1511, 1496, 1494, 1495, 1496, 1497, 1498, 1499, 1500,
-    1501, 1502, 1503, 1504, 1505, 1506, 1507, 1508, 1509, 1510, 1511, 1512, 1513, 1514,
-    1515, 1516, 1517, 1518, 1519, 1520, 1521, 1522, 1770, 1528, 1525, 1528, 1527, 1528,
-    1581, 1534, 1531, 1534, 1533, 1534, 1581, 1564, 1537, 1564, 1561, 1560, 1559, 1558,
-    1557, 1556, 1555, 1554, 1553, 1552, 1551, 1550, 1581, 1581, 1581, 1581, 1581, 1581,
-    1581, 1581, 1581, 1581, 1581, 1581, 1563, 1564, 1581, 1568, 1567, 1578, 1578, 1570,
-    1571, 1572, 1577, 1576, 1575, 1577, 1577, 1578, 1579, 1580, 1581, 1582, 1771, 1770,
-    1775, 1775, 1775, 1775, 1775, 1775, 1779, 1779, 1779, 1779, 1779, 1779, 1775, 1775,
-    1775, 1775, 1775, 1775, 1775, 1775, 1775, 1775, 1775, 1775, 1775, 1775, 1628, 1627,
-    1626, 1625, 1624, 1623, 1622, 1787, 1619, 1670, 1621, 1670, 1670, 1670, 1670, 1670,
-    1670, 1670, 1670, 1654, 1653, 1652, 1651, 1650, 1649, 1648, 1647, 1646, 1645, 1644,
-    1643, 1642, 1772, 1772, 1772, 1772, 1772, 1772, 1772, 1772, 1772, 1772, 1772, 1772,
-    1772, 1772, 1772, 1772, 1662, 1660, 1661, 1662, 1663, 1664, 1665, 1666, 1667, 1668,
-    1669, 1670, 1671, 1672, 1673, 1772, 1779, 1779, 1779, 1779, 1779, 1779, 1779, 1779,
-    1700, 1699, 1698, 1697, 1696, 1695, 1694, 1789, 1691, 1718, 1693, 1718, 1718, 1718,
-    1718, 1718, 1718, 1718, 1718, 1702, 1772, 1772, 1772, 1772, 1710, 1708, 1709, 1710,
-    1711, 1712, 1713, 1714, 1715, 1716, 1717, 1718, 1719, 1720, 1721, 1772, 1783, 1783,
-    1783, 1783, 1783, 1783, 1783, 1783, 1748, 1747, 1746, 1745, 1744, 1743, 1742, 1791,
-    1739, 1766, 1741, 1766, 1766, 1766, 1766, 1766, 1766, 1766, 1766, 1750, 1772, 1772,
-    1772, 1772, 1758, 1756, 1757, 1758, 1759, 1760, 1761, 1762, 1763, 1764, 1765, 1766,
-    1767, 1768, 1769, 1772, 1771, 1772, 1773, 1774, 1775, 1776, 1777, 1778, 1779, 1780,
-    1781, 1782, 1783, 1784, 1785, 1786, 1787, 1788, 1789, 1790, 1791, 1792, 1793,
-    4294967295, 1795, 4294967295, 1797, 4294967295,
+pub static KKT_ETREE: [u32; 1854usize] = [
+    1323, 1322, 1321, 1320, 1319, 1318, 1158, 40, 40, 10, 40, 28, 27, 26, 25, 24, 23, 22,
+    21, 20, 1824, 1824, 1824, 1824, 1824, 1824, 1824, 1824, 38, 30, 37, 32, 36, 34, 35,
+    1155, 1155, 1155, 1155, 40, 1155, 43, 1322, 44, 1155, 47, 1320, 48, 1155, 51, 1318,
+    52, 1155, 1154, 1153, 1152, 1151, 1150, 1149, 60, 61, 62, 102, 102, 65, 66, 67, 102,
+    101, 101, 71, 101, 89, 88, 87, 86, 85, 84, 83, 82, 81, 1155, 1155, 1155, 1155, 1155,
+    1155, 1155, 1155, 99, 91, 98, 93, 97, 95, 96, 986, 986, 986, 986, 101, 102, 985, 105,
+    1149, 106, 986, 109, 1151, 110, 986, 113, 1153, 114, 986, 984, 983, 982, 981, 980,
+    979, 819, 155, 155, 125, 155, 143, 142, 141, 140, 139, 138, 137, 136, 135, 986, 986,
+    986, 986, 986, 986, 986, 986, 153, 145, 152, 147, 151, 149, 150, 816, 816, 816, 816,
+    155, 816, 158, 983, 159, 816, 162, 981, 163, 816, 166, 979, 167, 816, 815, 814, 813,
+    812, 811, 810, 176, 810, 177, 647, 648, 649, 182, 812, 183, 647, 646, 645, 188, 814,
+    189, 647, 644, 643, 636, 636, 636, 636, 636, 636, 636, 636, 218, 217, 216, 215, 214,
+    213, 212, 804, 209, 233, 211, 233, 233, 233, 233, 233, 233, 233, 233, 635, 635, 225,
+    223, 224, 225, 226, 227, 228, 229, 230, 231, 232, 233, 234, 235, 236, 635, 638, 638,
+    638, 638, 638, 638, 638, 638, 263, 262, 261, 260, 259, 258, 257, 806, 254, 278, 256,
+    278, 278, 278, 278, 278, 278, 278, 278, 635, 635, 270, 268, 269, 270, 271, 272, 273,
+    274, 275, 276, 277, 278, 279, 280, 281, 635, 640, 640, 640, 640, 640, 640, 640, 640,
+    308, 307, 306, 305, 304, 303, 302, 808, 299, 323, 301, 323, 323, 323, 323, 323, 323,
+    323, 323, 635, 635, 315, 313, 314, 315, 316, 317, 318, 319, 320, 321, 322, 323, 324,
+    325, 326, 635, 360, 360, 330, 360, 348, 347, 346, 345, 344, 343, 342, 341, 340, 816,
+    816, 816, 816, 816, 816, 816, 816, 358, 350, 357, 352, 356, 354, 355, 647, 647, 647,
+    647, 360, 414, 414, 363, 364, 365, 414, 413, 369, 634, 413, 412, 633, 412, 374, 376,
+    376, 412, 378, 379, 380, 412, 398, 397, 396, 395, 394, 393, 392, 391, 390, 647, 647,
+    647, 647, 647, 647, 647, 647, 410, 400, 409, 402, 408, 631, 632, 406, 407, 631, 631,
+    631, 631, 412, 413, 414, 631, 417, 647, 418, 631, 421, 645, 422, 631, 425, 643, 426,
+    631, 630, 630, 643, 643, 636, 636, 636, 636, 643, 643, 638, 638, 638, 638, 629, 629,
+    628, 628, 645, 645, 636, 636, 636, 636, 627, 627, 626, 626, 625, 625, 625, 625, 619,
+    619, 619, 619, 627, 627, 620, 620, 620, 620, 625, 625, 619, 619, 619, 619, 619, 624,
+    619, 619, 619, 619, 619, 619, 619, 619, 503, 502, 501, 500, 499, 498, 497, 636, 494,
+    519, 496, 519, 519, 519, 519, 519, 519, 519, 519, 625, 619, 619, 511, 509, 510, 511,
+    512, 513, 514, 515, 516, 517, 518, 519, 520, 521, 522, 619, 620, 621, 620, 620, 620,
+    620, 620, 620, 620, 620, 551, 550, 549, 548, 547, 546, 545, 638, 542, 567, 544, 567,
+    567, 567, 567, 567, 567, 567, 567, 627, 620, 620, 559, 557, 558, 559, 560, 561, 562,
+    563, 564, 565, 566, 567, 568, 569, 570, 619, 622, 623, 622, 622, 622, 622, 622, 622,
+    622, 622, 599, 598, 597, 596, 595, 594, 593, 640, 590, 615, 592, 615, 615, 615, 615,
+    615, 615, 615, 615, 629, 622, 622, 607, 605, 606, 607, 608, 609, 610, 611, 612, 613,
+    614, 615, 616, 617, 618, 619, 620, 621, 622, 623, 624, 625, 626, 627, 628, 629, 630,
+    631, 632, 633, 634, 635, 636, 637, 638, 639, 640, 641, 642, 643, 644, 645, 646, 647,
+    648, 649, 650, 804, 810, 810, 804, 804, 804, 804, 812, 812, 806, 806, 806, 806, 810,
+    810, 804, 804, 804, 804, 804, 804, 804, 804, 804, 804, 804, 804, 695, 694, 693, 692,
+    691, 690, 689, 973, 686, 710, 688, 710, 710, 710, 710, 710, 710, 710, 710, 804, 804,
+    702, 700, 701, 702, 703, 704, 705, 706, 707, 708, 709, 710, 711, 712, 713, 804, 806,
+    806, 806, 806, 806, 806, 806, 806, 740, 739, 738, 737, 736, 735, 734, 974, 731, 755,
+    733, 755, 755, 755, 755, 755, 755, 755, 755, 806, 806, 747, 745, 746, 747, 748, 749,
+    750, 751, 752, 753, 754, 755, 756, 757, 758, 804, 808, 808, 808, 808, 808, 808, 808,
+    808, 785, 784, 783, 782, 781, 780, 779, 976, 776, 800, 778, 800, 800, 800, 800, 800,
+    800, 800, 800, 808, 808, 792, 790, 791, 792, 793, 794, 795, 796, 797, 798, 799, 800,
+    801, 802, 803, 804, 805, 806, 807, 808, 809, 810, 811, 812, 813, 814, 815, 816, 817,
+    818, 819, 973, 981, 981, 973, 973, 973, 973, 979, 979, 974, 974, 974, 974, 979, 979,
+    973, 973, 973, 973, 973, 973, 973, 973, 973, 973, 973, 973, 864, 863, 862, 861, 860,
+    859, 858, 1143, 855, 879, 857, 879, 879, 879, 879, 879, 879, 879, 879, 973, 973, 871,
+    869, 870, 871, 872, 873, 874, 875, 876, 877, 878, 879, 880, 881, 882, 973, 974, 974,
+    974, 974, 974, 974, 974, 974, 909, 908, 907, 906, 905, 904, 903, 1145, 900, 924, 902,
+    924, 924, 924, 924, 924, 924, 924, 924, 974, 974, 916, 914, 915, 916, 917, 918, 919,
+    920, 921, 922, 923, 924, 925, 926, 927, 973, 976, 976, 976, 976, 976, 976, 976, 976,
+    954, 953, 952, 951, 950, 949, 948, 1147, 945, 969, 947, 969, 969, 969, 969, 969, 969,
+    969, 969, 976, 976, 961, 959, 960, 961, 962, 963, 964, 965, 966, 967, 968, 969, 970,
+    971, 972, 973, 974, 975, 976, 977, 978, 979, 980, 981, 982, 983, 984, 985, 986, 987,
+    988, 989, 1143, 1149, 1149, 1143, 1143, 1143, 1143, 1151, 1151, 1145, 1145, 1145,
+    1145, 1149, 1149, 1143, 1143, 1143, 1143, 1143, 1143, 1143, 1143, 1143, 1143, 1143,
+    1143, 1034, 1033, 1032, 1031, 1030, 1029, 1028, 1312, 1025, 1049, 1027, 1049, 1049,
+    1049, 1049, 1049, 1049, 1049, 1049, 1143, 1143, 1041, 1039, 1040, 1041, 1042, 1043,
+    1044, 1045, 1046, 1047, 1048, 1049, 1050, 1051, 1052, 1143, 1145, 1145, 1145, 1145,
+    1145, 1145, 1145, 1145, 1079, 1078, 1077, 1076, 1075, 1074, 1073, 1314, 1070, 1094,
+    1072, 1094, 1094, 1094, 1094, 1094, 1094, 1094, 1094, 1145, 1145, 1086, 1084, 1085,
+    1086, 1087, 1088, 1089, 1090, 1091, 1092, 1093, 1094, 1095, 1096, 1097, 1143, 1147,
+    1147, 1147, 1147, 1147, 1147, 1147, 1147, 1124, 1123, 1122, 1121, 1120, 1119, 1118,
+    1315, 1115, 1139, 1117, 1139, 1139, 1139, 1139, 1139, 1139, 1139, 1139, 1147, 1147,
+    1131, 1129, 1130, 1131, 1132, 1133, 1134, 1135, 1136, 1137, 1138, 1139, 1140, 1141,
+    1142, 1143, 1144, 1145, 1146, 1147, 1148, 1149, 1150, 1151, 1152, 1153, 1154, 1155,
+    1156, 1157, 1158, 1312, 1320, 1320, 1312, 1312, 1312, 1312, 1318, 1318, 1314, 1314,
+    1314, 1314, 1318, 1318, 1312, 1312, 1312, 1312, 1312, 1312, 1312, 1312, 1312, 1312,
+    1312, 1312, 1203, 1202, 1201, 1200, 1199, 1198, 1197, 1833, 1194, 1218, 1196, 1218,
+    1218, 1218, 1218, 1218, 1218, 1218, 1218, 1312, 1312, 1210, 1208, 1209, 1210, 1211,
+    1212, 1213, 1214, 1215, 1216, 1217, 1218, 1219, 1220, 1221, 1312, 1314, 1314, 1314,
+    1314, 1314, 1314, 1314, 1314, 1248, 1247, 1246, 1245, 1244, 1243, 1242, 1837, 1239,
+    1263, 1241, 1263, 1263, 1263, 1263, 1263, 1263, 1263, 1263, 1314, 1314, 1255, 1253,
+    1254, 1255, 1256, 1257, 1258, 1259, 1260, 1261, 1262, 1263, 1264, 1265, 1266, 1312,
+    1315, 1315, 1315, 1315, 1315, 1315, 1315, 1315, 1293, 1292, 1291, 1290, 1289, 1288,
+    1287, 1841, 1284, 1308, 1286, 1308, 1308, 1308, 1308, 1308, 1308, 1308, 1308, 1315,
+    1315, 1300, 1298, 1299, 1300, 1301, 1302, 1303, 1304, 1305, 1306, 1307, 1308, 1309,
+    1310, 1311, 1312, 1313, 1314, 1315, 1316, 1317, 1318, 1319, 1320, 1321, 1322, 1323,
+    1823, 1325, 1326, 1327, 1367, 1367, 1330, 1331, 1332, 1367, 1366, 1366, 1336, 1366,
+    1354, 1353, 1352, 1351, 1350, 1349, 1348, 1347, 1346, 1827, 1827, 1827, 1827, 1827,
+    1827, 1827, 1827, 1364, 1356, 1363, 1358, 1362, 1360, 1361, 1824, 1824, 1824, 1824,
+    1366, 1367, 1657, 1656, 1655, 1654, 1653, 1652, 1406, 1406, 1376, 1406, 1394, 1393,
+    1392, 1391, 1390, 1389, 1388, 1387, 1386, 1649, 1649, 1649, 1649, 1649, 1649, 1649,
+    1649, 1404, 1396, 1403, 1398, 1402, 1400, 1401, 1649, 1649, 1649, 1649, 1406, 1649,
+    1409, 1648, 1410, 1648, 1413, 1649, 1414, 1649, 1417, 1649, 1418, 1649, 1648, 1647,
+    1427, 1425, 1424, 1425, 1426, 1427, 1486, 1434, 1432, 1431, 1432, 1433, 1434, 1486,
+    1452, 1451, 1450, 1449, 1448, 1447, 1446, 1445, 1444, 1486, 1486, 1486, 1486, 1486,
+    1486, 1486, 1486, 1462, 1454, 1461, 1456, 1460, 1458, 1459, 1486, 1486, 1486, 1486,
+    1466, 1465, 1476, 1476, 1468, 1469, 1470, 1475, 1474, 1473, 1475, 1475, 1476, 1477,
+    1478, 1486, 1485, 1483, 1482, 1483, 1484, 1485, 1486, 1487, 1641, 1648, 1648, 1648,
+    1648, 1648, 1648, 1653, 1653, 1653, 1653, 1653, 1653, 1648, 1648, 1648, 1648, 1648,
+    1648, 1641, 1641, 1641, 1641, 1641, 1641, 1641, 1641, 1532, 1531, 1530, 1529, 1528,
+    1527, 1526, 1641, 1523, 1547, 1525, 1547, 1547, 1547, 1547, 1547, 1547, 1547, 1547,
+    1647, 1647, 1539, 1537, 1538, 1539, 1540, 1541, 1542, 1543, 1544, 1545, 1546, 1547,
+    1548, 1549, 1550, 1641, 1643, 1643, 1643, 1643, 1643, 1643, 1643, 1643, 1577, 1576,
+    1575, 1574, 1573, 1572, 1571, 1643, 1568, 1592, 1570, 1592, 1592, 1592, 1592, 1592,
+    1592, 1592, 1592, 1647, 1647, 1584, 1582, 1583, 1584, 1585, 1586, 1587, 1588, 1589,
+    1590, 1591, 1592, 1593, 1594, 1595, 1643, 1645, 1645, 1645, 1645, 1645, 1645, 1645,
+    1645, 1622, 1621, 1620, 1619, 1618, 1617, 1616, 1645, 1613, 1637, 1615, 1637, 1637,
+    1637, 1637, 1637, 1637, 1637, 1637, 1647, 1647, 1629, 1627, 1628, 1629, 1630, 1631,
+    1632, 1633, 1634, 1635, 1636, 1637, 1638, 1639, 1640, 1645, 1642, 1643, 1644, 1645,
+    1646, 1647, 1648, 1649, 1650, 1651, 1652, 1653, 1654, 1655, 1656, 1657, 1823, 1660,
+    1827, 1661, 1824, 1664, 1827, 1665, 1824, 1668, 1827, 1669, 1824, 1831, 1831, 1831,
+    1831, 1831, 1831, 1835, 1835, 1835, 1835, 1835, 1835, 1831, 1831, 1831, 1831, 1831,
+    1831, 1831, 1831, 1831, 1831, 1831, 1831, 1831, 1831, 1714, 1713, 1712, 1711, 1710,
+    1709, 1708, 1843, 1705, 1729, 1707, 1729, 1729, 1729, 1729, 1729, 1729, 1729, 1729,
+    1827, 1827, 1721, 1719, 1720, 1721, 1722, 1723, 1724, 1725, 1726, 1727, 1728, 1729,
+    1730, 1731, 1732, 1827, 1835, 1835, 1835, 1835, 1835, 1835, 1835, 1835, 1759, 1758,
+    1757, 1756, 1755, 1754, 1753, 1845, 1750, 1774, 1752, 1774, 1774, 1774, 1774, 1774,
+    1774, 1774, 1774, 1827, 1827, 1766, 1764, 1765, 1766, 1767, 1768, 1769, 1770, 1771,
+    1772, 1773, 1774, 1775, 1776, 1777, 1827, 1839, 1839, 1839, 1839, 1839, 1839, 1839,
+    1839, 1804, 1803, 1802, 1801, 1800, 1799, 1798, 1847, 1795, 1819, 1797, 1819, 1819,
+    1819, 1819, 1819, 1819, 1819, 1819, 1827, 1827, 1811, 1809, 1810, 1811, 1812, 1813,
+    1814, 1815, 1816, 1817, 1818, 1819, 1820, 1821, 1822, 1827, 1824, 1825, 1826, 1827,
+    1828, 1829, 1830, 1831, 1832, 1833, 1834, 1835, 1836, 1837, 1838, 1839, 1840, 1841,
+    1842, 1843, 1844, 1845, 1846, 1847, 1848, 1849, 4294967295, 1851, 4294967295, 1853,
+    4294967295,
 ];
-pub static KKT_LNZ: [u32; 1798usize] = [
-    5, 2, 1, 2, 5, 8, 3, 3, 3, 3, 3, 3, 3, 3, 3, 3, 3, 3, 1, 2, 2, 2, 3, 1, 2, 2, 2, 5,
-    2, 1, 2, 5, 8, 10, 3, 5, 2, 1, 2, 5, 8, 3, 3, 3, 3, 3, 3, 3, 3, 3, 3, 3, 3, 1, 2, 2,
-    2, 3, 1, 2, 2, 2, 5, 2, 1, 2, 5, 8, 10, 3, 5, 2, 1, 2, 5, 8, 3, 3, 3, 3, 3, 3, 3, 3,
-    3, 3, 3, 3, 5, 2, 1, 2, 5, 8, 3, 1, 2, 2, 2, 2, 1, 1, 2, 5, 1, 3, 1, 1, 1, 1, 1, 2,
-    2, 2, 5, 8, 9, 13, 1, 3, 4, 4, 8, 8, 8, 8, 4, 4, 8, 8, 8, 8, 1, 3, 1, 3, 4, 4, 8, 8,
-    8, 8, 1, 3, 1, 3, 1, 3, 4, 4, 8, 8, 8, 8, 4, 4, 8, 8, 8, 8, 4, 4, 8, 8, 8, 8, 1, 1,
-    6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 4,
-    8, 8, 1, 2, 2, 4, 9, 18, 17, 18, 21, 20, 19, 22, 21, 20, 19, 18, 1, 1, 6, 6, 6, 6, 6,
-    6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 4, 8, 8, 1, 2, 2,
-    4, 9, 18, 17, 18, 21, 20, 19, 22, 21, 20, 19, 18, 1, 1, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7,
-    7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 1, 4, 8, 8, 1, 2, 2, 4, 9, 18,
-    17, 18, 21, 20, 19, 22, 21, 20, 19, 18, 21, 20, 19, 18, 17, 16, 16, 16, 16, 16, 16,
-    16, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8,
-    1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 4, 4, 8,
-    8, 1, 2, 2, 4, 9, 18, 17, 18, 21, 20, 19, 22, 21, 20, 19, 18, 6, 6, 6, 6, 6, 6, 6, 6,
-    7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 4, 4, 8, 8, 1, 2, 2, 4,
-    9, 18, 17, 18, 21, 20, 19, 22, 21, 20, 19, 18, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7,
-    7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 4, 4, 8, 8, 1, 2, 2, 4, 9, 18, 17, 18,
-    21, 20, 19, 22, 21, 20, 19, 18, 25, 24, 23, 22, 21, 20, 24, 23, 22, 21, 20, 19, 18,
-    17, 17, 17, 17, 17, 17, 17, 4, 4, 8, 8, 8, 8, 4, 4, 8, 8, 8, 8, 4, 4, 8, 8, 8, 8, 6,
-    6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 1,
-    1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 4, 4, 8, 8, 1,
-    2, 2, 4, 9, 18, 17, 18, 21, 20, 19, 22, 21, 20, 19, 18, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7,
-    7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 4, 4, 8, 8, 1, 2, 2, 4, 9, 18,
-    17, 18, 21, 20, 19, 22, 21, 20, 19, 18, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7,
-    2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 4, 4, 8, 8, 1, 2, 2, 4, 9, 18, 17, 18, 21, 20,
+pub static KKT_LNZ: [u32; 1854usize] = [
+    3, 3, 3, 3, 3, 3, 3, 5, 2, 1, 2, 2, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2,
+    3, 2, 3, 2, 3, 2, 3, 4, 4, 4, 4, 5, 8, 2, 4, 5, 8, 2, 4, 5, 8, 2, 4, 5, 8, 3, 3, 3,
+    3, 3, 3, 1, 2, 2, 2, 3, 1, 2, 2, 2, 5, 2, 1, 2, 2, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2,
+    2, 2, 2, 2, 2, 3, 2, 3, 2, 3, 2, 3, 4, 4, 4, 4, 5, 8, 10, 2, 4, 5, 8, 2, 4, 5, 8, 2,
+    4, 5, 8, 3, 3, 3, 3, 3, 3, 3, 5, 2, 1, 2, 2, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2,
+    2, 2, 2, 3, 2, 3, 2, 3, 2, 3, 4, 4, 4, 4, 5, 8, 2, 4, 5, 8, 2, 4, 5, 8, 2, 4, 5, 8,
+    3, 3, 3, 3, 3, 3, 2, 4, 5, 8, 3, 3, 2, 4, 5, 8, 3, 3, 2, 4, 5, 8, 3, 3, 6, 6, 6, 6,
+    6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2,
+    4, 9, 18, 17, 18, 21, 20, 19, 22, 21, 20, 19, 18, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7,
+    7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 4, 9, 18, 17, 18, 21, 20,
+    19, 22, 21, 20, 19, 18, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8,
+    8, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 4, 9, 18, 17, 18, 21, 20, 19, 22, 21, 20, 19, 18,
+    5, 2, 1, 2, 2, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 3, 2, 3, 2, 3, 2, 3,
+    4, 4, 4, 4, 5, 8, 3, 1, 2, 2, 2, 2, 1, 1, 2, 5, 1, 3, 1, 1, 1, 1, 1, 2, 2, 2, 2, 1,
+    1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 3, 2, 3, 2, 3, 1, 1, 2, 3, 4, 4, 4, 4,
+    5, 8, 9, 13, 2, 4, 5, 8, 2, 4, 5, 8, 2, 4, 5, 8, 1, 3, 4, 4, 8, 8, 8, 8, 4, 4, 8, 8,
+    8, 8, 1, 3, 1, 3, 4, 4, 8, 8, 8, 8, 1, 3, 1, 3, 1, 3, 4, 4, 8, 8, 8, 8, 4, 4, 8, 8,
+    8, 8, 4, 4, 8, 8, 8, 8, 1, 1, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4,
+    7, 8, 8, 8, 8, 8, 8, 8, 8, 4, 8, 8, 1, 2, 2, 4, 9, 18, 17, 18, 21, 20, 19, 22, 21,
+    20, 19, 18, 1, 1, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8,
+    8, 8, 8, 8, 8, 4, 8, 8, 1, 2, 2, 4, 9, 18, 17, 18, 21, 20, 19, 22, 21, 20, 19, 18, 1,
+    1, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8,
+    4, 8, 8, 1, 2, 2, 4, 9, 18, 17, 18, 21, 20, 19, 22, 21, 20, 19, 18, 21, 20, 19, 18,
+    17, 16, 16, 16, 16, 16, 16, 16, 24, 23, 22, 21, 26, 25, 24, 23, 22, 21, 20, 19, 19,
+    19, 19, 19, 20, 19, 18, 17, 4, 4, 8, 8, 8, 8, 4, 4, 8, 8, 8, 8, 4, 4, 8, 8, 8, 8, 6,
+    6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 8, 8,
+    1, 2, 2, 4, 9, 18, 17, 18, 21, 20, 19, 22, 21, 20, 19, 18, 6, 6, 6, 6, 6, 6, 6, 6, 7,
+    7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 4, 9, 18, 17,
+    18, 21, 20, 19, 22, 21, 20, 19, 18, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2,
+    3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 4, 9, 18, 17, 18, 21, 20, 19, 22, 21,
+    20, 19, 18, 22, 21, 20, 19, 18, 17, 17, 17, 17, 17, 17, 17, 19, 18, 17, 17, 4, 4, 8,
+    8, 8, 8, 4, 4, 8, 8, 8, 8, 4, 4, 8, 8, 8, 8, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7,
+    7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 4, 9, 18, 17, 18, 21, 20,
+    19, 22, 21, 20, 19, 18, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8,
+    8, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 4, 9, 18, 17, 18, 21, 20, 19, 22, 21, 20, 19, 18,
+    6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 8,
+    8, 1, 2, 2, 4, 9, 18, 17, 18, 21, 20, 19, 22, 21, 20, 19, 18, 22, 21, 20, 19, 18, 17,
+    17, 17, 17, 17, 17, 17, 21, 20, 19, 18, 17, 4, 4, 8, 8, 8, 8, 4, 4, 8, 8, 8, 8, 4, 4,
+    8, 8, 8, 8, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8,
+    8, 8, 8, 8, 8, 1, 2, 2, 4, 9, 18, 17, 18, 21, 20, 19, 22, 21, 20, 19, 18, 6, 6, 6, 6,
+    6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2,
+    4, 9, 18, 17, 18, 21, 20, 19, 22, 21, 20, 19, 18, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7,
+    7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 4, 9, 18, 17, 18, 21, 20,
     19, 22, 21, 20, 19, 18, 22, 21, 20, 19, 18, 17, 17, 17, 17, 17, 17, 17, 19, 18, 17,
     17, 4, 4, 8, 8, 8, 8, 4, 4, 8, 8, 8, 8, 4, 4, 8, 8, 8, 8, 6, 6, 6, 6, 6, 6, 6, 6, 7,
-    7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1,
-    1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 4, 4, 8, 8, 1, 2, 2, 4, 9, 18, 17, 18,
-    21, 20, 19, 22, 21, 20, 19, 18, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4,
-    7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 4, 4, 8, 8, 1, 2, 2, 4, 9, 18, 17, 18, 21, 20, 19, 22,
-    21, 20, 19, 18, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8,
-    8, 8, 8, 8, 1, 4, 4, 8, 8, 1, 2, 2, 4, 9, 18, 17, 18, 21, 20, 19, 22, 21, 20, 19, 18,
-    22, 21, 20, 19, 18, 17, 21, 20, 19, 18, 17, 17, 17, 17, 17, 17, 17, 4, 4, 8, 8, 8, 8,
-    4, 4, 8, 8, 8, 8, 4, 4, 8, 8, 8, 8, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2,
-    3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2,
-    2, 2, 2, 2, 2, 2, 2, 2, 4, 4, 8, 8, 1, 2, 2, 4, 9, 18, 17, 18, 21, 20, 19, 22, 21,
+    7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 4, 9, 18, 17,
+    18, 21, 20, 19, 22, 21, 20, 19, 18, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2,
+    3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 4, 9, 18, 17, 18, 21, 20, 19, 22, 21,
     20, 19, 18, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8,
-    8, 8, 8, 1, 4, 4, 8, 8, 1, 2, 2, 4, 9, 18, 17, 18, 21, 20, 19, 22, 21, 20, 19, 18, 6,
-    6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 4,
-    4, 8, 8, 1, 2, 2, 4, 9, 18, 17, 18, 21, 20, 19, 22, 21, 20, 19, 18, 22, 21, 20, 19,
-    18, 17, 17, 17, 17, 17, 17, 17, 19, 18, 17, 17, 4, 4, 8, 8, 8, 8, 4, 4, 8, 8, 8, 8,
-    4, 4, 8, 8, 8, 8, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8,
-    8, 8, 8, 8, 8, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2,
-    2, 2, 4, 4, 8, 8, 1, 2, 2, 4, 9, 18, 17, 18, 21, 20, 19, 22, 21, 20, 19, 18, 6, 6, 6,
-    6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 4, 4, 8,
-    8, 1, 2, 2, 4, 9, 18, 17, 18, 21, 20, 19, 22, 21, 20, 19, 18, 6, 6, 6, 6, 6, 6, 6, 6,
-    7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 4, 4, 8, 8, 1, 2, 2, 4,
-    9, 18, 17, 18, 21, 20, 19, 22, 21, 20, 19, 18, 22, 21, 20, 19, 18, 17, 21, 20, 19,
-    18, 17, 17, 17, 17, 17, 17, 17, 4, 4, 8, 8, 8, 8, 4, 4, 8, 8, 8, 8, 4, 4, 8, 8, 8, 8,
-    6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1,
-    1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 4, 4, 8, 8,
-    1, 2, 2, 4, 9, 18, 17, 18, 21, 20, 19, 22, 21, 20, 19, 18, 6, 6, 6, 6, 6, 6, 6, 6, 7,
-    7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 4, 4, 8, 8, 1, 2, 2, 4, 9,
-    18, 17, 18, 21, 20, 19, 22, 21, 20, 19, 18, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7,
-    7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 4, 4, 8, 8, 1, 2, 2, 4, 9, 18, 17, 18, 21,
-    20, 19, 22, 21, 20, 19, 18, 22, 21, 20, 19, 18, 17, 17, 17, 17, 17, 17, 17, 19, 18,
-    17, 1, 3, 4, 3, 4, 6, 1, 3, 4, 3, 4, 6, 1, 3, 4, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1,
-    2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 3, 4, 6, 1, 1, 1, 2, 1, 2, 2, 2, 1, 1, 1, 2, 5,
-    5, 6, 7, 18, 17, 3, 4, 4, 8, 8, 8, 8, 4, 4, 8, 8, 8, 8, 4, 4, 8, 8, 8, 8, 6, 6, 6, 6,
-    6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 1, 1, 1, 1,
-    1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 4, 4, 8, 8, 1, 2, 2, 4,
-    9, 18, 17, 18, 21, 20, 19, 22, 21, 20, 19, 18, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7,
-    7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 4, 4, 8, 8, 1, 2, 2, 4, 9, 18, 17, 18,
+    8, 8, 8, 8, 8, 1, 2, 2, 4, 9, 18, 17, 18, 21, 20, 19, 22, 21, 20, 19, 18, 22, 21, 20,
+    19, 18, 17, 17, 17, 17, 17, 17, 17, 1, 2, 2, 2, 3, 1, 2, 2, 2, 5, 2, 1, 2, 2, 1, 1,
+    1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 3, 2, 3, 2, 3, 2, 3, 4, 4, 4, 4, 5, 8, 10,
+    3, 3, 3, 3, 3, 5, 2, 1, 2, 2, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 3, 2,
+    3, 2, 3, 2, 3, 4, 4, 4, 4, 5, 8, 2, 4, 5, 8, 2, 4, 5, 8, 2, 4, 5, 8, 3, 3, 3, 3, 2,
+    5, 7, 8, 8, 3, 3, 2, 5, 7, 8, 8, 2, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2,
+    3, 2, 3, 2, 3, 2, 3, 4, 4, 4, 4, 1, 1, 1, 2, 1, 2, 2, 2, 1, 1, 1, 2, 5, 5, 6, 7, 3,
+    3, 2, 5, 7, 8, 8, 18, 17, 4, 4, 8, 8, 8, 8, 4, 4, 8, 8, 8, 8, 4, 4, 8, 8, 8, 8, 6, 6,
+    6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 8, 8, 1,
+    2, 2, 4, 9, 18, 17, 18, 21, 20, 19, 22, 21, 20, 19, 18, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7,
+    7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 4, 9, 18, 17, 18,
     21, 20, 19, 22, 21, 20, 19, 18, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4,
-    7, 8, 8, 8, 8, 8, 8, 8, 8, 1, 4, 4, 8, 8, 1, 2, 2, 4, 9, 18, 17, 18, 21, 20, 19, 22,
-    21, 20, 19, 18, 17, 22, 21, 20, 19, 18, 17, 16, 15, 14, 13, 12, 11, 10, 9, 8, 7, 6,
-    5, 4, 3, 2, 1, 0, 1, 0, 1, 0,
+    7, 8, 8, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 4, 9, 18, 17, 18, 21, 20, 19, 22, 21, 20,
+    19, 18, 22, 21, 20, 19, 18, 17, 17, 19, 19, 18, 17, 17, 17, 17, 17, 17, 21, 2, 4, 5,
+    8, 2, 4, 5, 8, 2, 4, 5, 8, 4, 4, 8, 8, 8, 8, 4, 4, 8, 8, 8, 8, 4, 4, 8, 8, 8, 8, 6,
+    6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 8, 8,
+    1, 2, 2, 4, 9, 18, 17, 18, 21, 20, 19, 22, 21, 20, 19, 18, 6, 6, 6, 6, 6, 6, 6, 6, 7,
+    7, 7, 7, 7, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 4, 9, 18, 17,
+    18, 21, 20, 19, 22, 21, 20, 19, 18, 6, 6, 6, 6, 6, 6, 6, 6, 7, 7, 7, 7, 7, 7, 7, 2,
+    3, 4, 7, 8, 8, 8, 8, 8, 8, 8, 8, 8, 8, 1, 2, 2, 4, 9, 18, 17, 18, 21, 20, 19, 22, 21,
+    20, 19, 18, 26, 25, 24, 23, 22, 21, 20, 19, 18, 17, 16, 15, 14, 13, 12, 11, 10, 9, 8,
+    7, 6, 5, 4, 3, 2, 1, 0, 1, 0, 1, 0,
 ];
-pub static KKT_HESS_POS: [u32; 5248usize] = [
-    2474, 2432, 2431, 189, 184, 2522, 2570, 2755, 2980, 3135, 2571, 2830, 2905, 3058,
-    175, 157, 167, 2759, 2834, 2987, 2910, 3144, 3065, 1376, 1515, 1618, 1388, 1387,
-    1386, 1385, 1384, 1383, 1382, 1381, 1380, 1379, 1378, 1377, 2380, 2425, 2472, 2682,
-    2368, 2369, 2362, 2367, 2374, 2379, 2342, 2426, 2473, 2683, 2413, 2414, 2407, 2412,
-    2419, 2424, 2387, 2474, 2684, 2460, 2461, 2454, 2459, 2466, 2471, 2437, 2685, 2670,
-    2671, 2664, 2669, 2676, 2681, 2647, 979, 1048, 973, 978, 1737, 2277, 954, 958, 955,
-    941, 942, 943, 944, 945, 946, 947, 948, 1189, 1118, 974, 975, 1334, 1261, 976, 977,
-    1049, 1042, 1047, 1738, 2278, 1023, 1027, 1024, 1010, 1011, 1012, 1013, 1014, 1015,
-    1016, 1017, 1190, 1119, 1043, 1044, 1335, 1262, 1045, 1046, 610, 905, 1731, 2271,
-    591, 595, 592, 579, 580, 581, 582, 583, 584, 585, 586, 1183, 1112, 667, 725, 1328,
-    1255, 784, 844, 910, 1736, 2276, 886, 890, 887, 874, 875, 876, 877, 878, 879, 880,
-    881, 1188, 1117, 906, 907, 1333, 1260, 908, 909, 1790, 1723, 1727, 1724, 1713, 1714,
-    1715, 1716, 1717, 1718, 1719, 1720, 1711, 1740, 1739, 1732, 1733, 1742, 1741, 1734,
-    1735, 2335, 2263, 2267, 2264, 2253, 2254, 2255, 2256, 2257, 2258, 2259, 2260, 2251,
-    2280, 2279, 2272, 2273, 2282, 2281, 2274, 2275, 303, 315, 307, 295, 1135, 1064, 619,
-    677, 1280, 1207, 736, 796, 1192, 1191, 1184, 1185, 1120, 1113, 1114, 668, 726, 727,
-    1339, 1338, 1331, 1332, 1265, 1258, 1259, 787, 847, 848, 2380, 2425, 2472, 2682,
-    2371, 2370, 2363, 2364, 2375, 2376, 2350, 2426, 2473, 2683, 2416, 2415, 2408, 2409,
-    2420, 2421, 2395, 2474, 2684, 2463, 2462, 2455, 2456, 2467, 2468, 2444, 2685, 2673,
-    2672, 2665, 2666, 2677, 2678, 2654, 1192, 1191, 1184, 1185, 1846, 1953, 1169, 1173,
-    1170, 1156, 1157, 1158, 1159, 1160, 1161, 1162, 1163, 1189, 1190, 1183, 1188, 1337,
-    1264, 1186, 1187, 1120, 1113, 1114, 1845, 1952, 1098, 1102, 1099, 1085, 1086, 1087,
-    1088, 1089, 1090, 1091, 1092, 1118, 1119, 1112, 1117, 1336, 1263, 1115, 1116, 668,
-    726, 1838, 1945, 653, 657, 654, 641, 642, 643, 644, 645, 646, 647, 648, 974, 1043,
-    667, 906, 1329, 1256, 785, 845, 727, 1839, 1946, 711, 715, 712, 699, 700, 701, 702,
-    703, 704, 705, 706, 975, 1044, 725, 907, 1330, 1257, 786, 846, 1897, 1829, 1833,
-    1830, 1819, 1820, 1821, 1822, 1823, 1824, 1825, 1826, 1817, 1843, 1844, 1837, 1842,
-    1848, 1847, 1840, 1841, 2005, 1936, 1940, 1937, 1926, 1927, 1928, 1929, 1930, 1931,
-    1932, 1933, 1924, 1950, 1951, 1944, 1949, 1955, 1954, 1947, 1948, 405, 417, 409, 397,
-    963, 1032, 600, 895, 1285, 1212, 741, 801, 979, 1048, 973, 978, 1049, 1042, 1047,
-    610, 905, 910, 1339, 1338, 1331, 1332, 1265, 1258, 1259, 787, 847, 848, 2380, 2425,
-    2472, 2682, 2373, 2372, 2365, 2366, 2377, 2378, 2359, 2426, 2473, 2683, 2418, 2417,
-    2410, 2411, 2422, 2423, 2404, 2474, 2684, 2465, 2464, 2457, 2458, 2469, 2470, 2451,
-    2685, 2675, 2674, 2667, 2668, 2679, 2680, 2661, 1339, 1338, 1331, 1332, 2063, 2172,
-    1319, 1323, 1320, 1306, 1307, 1308, 1309, 1310, 1311, 1312, 1313, 1334, 1335, 1328,
-    1333, 1337, 1336, 1329, 1330, 1265, 1258, 1259, 2062, 2171, 1246, 1250, 1247, 1233,
-    1234, 1235, 1236, 1237, 1238, 1239, 1240, 1261, 1262, 1255, 1260, 1264, 1263, 1256,
-    1257, 787, 847, 2055, 2164, 775, 779, 776, 763, 764, 765, 766, 767, 768, 769, 770,
-    976, 1045, 784, 908, 1186, 1115, 785, 786, 848, 2056, 2165, 835, 839, 836, 823, 824,
-    825, 826, 827, 828, 829, 830, 977, 1046, 844, 909, 1187, 1116, 845, 846, 2114, 2044,
-    2048, 2045, 2034, 2035, 2036, 2037, 2038, 2039, 2040, 2041, 2032, 2058, 2059, 2052,
-    2057, 2061, 2060, 2053, 2054, 2224, 2153, 2157, 2154, 2143, 2144, 2145, 2146, 2147,
-    2148, 2149, 2150, 2141, 2167, 2168, 2161, 2166, 2170, 2169, 2162, 2163, 509, 521,
-    513, 501, 968, 1037, 605, 900, 1178, 1107, 662, 720, 979, 1048, 973, 978, 1049, 1042,
-    1047, 610, 905, 910, 1192, 1191, 1184, 1185, 1120, 1113, 1114, 668, 726, 727, 2607,
-    2574, 2577, 193, 197, 4671, 4725, 4670, 4667, 4665, 4726, 4723, 4722, 4720, 153, 139,
-    171, 4617, 4542, 4395, 4468, 4252, 4323, 3199, 3338, 3441, 3211, 3210, 3209, 3208,
-    3207, 3206, 3205, 3204, 3203, 3202, 3201, 3200, 2522, 2570, 2605, 2637, 2755, 2829,
-    2516, 2521, 3552, 3662, 2495, 2571, 2606, 2638, 2756, 2830, 2564, 2569, 3553, 3663,
-    2543, 2607, 2639, 2757, 2831, 2599, 2604, 3554, 3664, 2582, 2640, 2758, 2832, 2631,
-    2636, 3555, 3665, 2614, 2759, 2833, 2749, 2754, 3556, 3666, 2730, 2734, 2731, 2716,
-    2717, 2718, 2719, 2720, 2721, 2722, 2723, 2984, 2908, 2750, 2751, 3139, 3061, 2752,
-    2753, 2834, 2823, 2828, 3557, 3667, 2804, 2808, 2805, 2790, 2791, 2792, 2793, 2794,
-    2795, 2796, 2797, 2985, 2909, 2824, 2825, 3140, 3062, 2826, 2827, 1790, 2330, 3546,
-    3656, 1771, 1775, 1772, 1759, 1760, 1761, 1762, 1763, 1764, 1765, 1766, 2974, 2898,
-    1896, 2003, 3129, 3051, 2111, 2220, 2335, 3551, 3661, 2311, 2315, 2312, 2299, 2300,
-    2301, 2302, 2303, 2304, 2305, 2306, 2979, 2903, 2331, 2332, 3134, 3056, 2333, 2334,
-    3617, 3538, 3542, 3539, 3528, 3529, 3530, 3531, 3532, 3533, 3534, 3535, 3526, 3559,
-    3558, 3547, 3548, 3561, 3560, 3549, 3550, 3728, 3648, 3652, 3649, 3638, 3639, 3640,
-    3641, 3642, 3643, 3644, 3645, 3636, 3669, 3668, 3657, 3658, 3671, 3670, 3659, 3660,
-    1434, 1446, 1438, 1426, 2925, 2849, 1849, 1956, 3080, 3002, 2064, 2173, 2987, 2986,
-    2975, 2976, 2910, 2899, 2900, 1897, 2004, 2005, 3144, 3143, 3132, 3133, 3065, 3054,
-    3055, 2114, 2223, 2224, 2522, 2570, 2605, 2637, 2980, 2904, 2517, 2518, 3773, 4112,
-    2504, 2571, 2606, 2638, 2981, 2905, 2565, 2566, 3774, 4113, 2552, 2607, 2639, 2982,
-    2906, 2600, 2601, 3775, 4114, 2589, 2640, 2983, 2907, 2632, 2633, 3776, 4115, 2621,
-    2987, 2986, 2975, 2976, 3780, 4119, 2960, 2964, 2961, 2946, 2947, 2948, 2949, 2950,
-    2951, 2952, 2953, 2984, 2985, 2974, 2979, 3142, 3064, 2977, 2978, 2910, 2899, 2900,
-    3779, 4118, 2884, 2888, 2885, 2870, 2871, 2872, 2873, 2874, 2875, 2876, 2877, 2908,
-    2909, 2898, 2903, 3141, 3063, 2901, 2902, 1897, 2004, 3768, 4107, 1882, 1886, 1883,
-    1870, 1871, 1872, 1873, 1874, 1875, 1876, 1877, 2750, 2824, 1896, 2331, 3130, 3052,
-    2112, 2221, 2005, 3769, 4108, 1989, 1993, 1990, 1977, 1978, 1979, 1980, 1981, 1982,
-    1983, 1984, 2751, 2825, 2003, 2332, 3131, 3053, 2113, 2222, 3840, 3759, 3763, 3760,
-    3749, 3750, 3751, 3752, 3753, 3754, 3755, 3756, 3747, 3777, 3778, 3767, 3772, 3782,
-    3781, 3770, 3771, 4182, 4098, 4102, 4099, 4088, 4089, 4090, 4091, 4092, 4093, 4094,
-    4095, 4086, 4116, 4117, 4106, 4111, 4121, 4120, 4109, 4110, 1537, 1549, 1541, 1529,
-    2739, 2813, 1780, 2320, 3085, 3007, 2069, 2178, 2759, 2833, 2749, 2754, 2834, 2823,
-    2828, 1790, 2330, 2335, 3144, 3143, 3132, 3133, 3065, 3054, 3055, 2114, 2223, 2224,
-    2522, 2570, 2605, 2637, 3135, 3057, 2519, 2520, 3885, 3998, 2513, 2571, 2606, 2638,
-    3136, 3058, 2567, 2568, 3886, 3999, 2561, 2607, 2639, 3137, 3059, 2602, 2603, 3887,
-    4000, 2596, 2640, 3138, 3060, 2634, 2635, 3888, 4001, 2628, 3144, 3143, 3132, 3133,
-    3894, 4007, 3120, 3124, 3121, 3106, 3107, 3108, 3109, 3110, 3111, 3112, 3113, 3139,
-    3140, 3129, 3134, 3142, 3141, 3130, 3131, 3065, 3054, 3055, 3893, 4006, 3042, 3046,
-    3043, 3028, 3029, 3030, 3031, 3032, 3033, 3034, 3035, 3061, 3062, 3051, 3056, 3064,
-    3063, 3052, 3053, 2114, 2223, 3882, 3995, 2102, 2106, 2103, 2090, 2091, 2092, 2093,
-    2094, 2095, 2096, 2097, 2752, 2826, 2111, 2333, 2977, 2901, 2112, 2113, 2224, 3883,
-    3996, 2211, 2215, 2212, 2199, 2200, 2201, 2202, 2203, 2204, 2205, 2206, 2753, 2827,
-    2220, 2334, 2978, 2902, 2221, 2222, 3953, 3871, 3875, 3872, 3861, 3862, 3863, 3864,
-    3865, 3866, 3867, 3868, 3859, 3889, 3890, 3879, 3884, 3892, 3891, 3880, 3881, 4067,
-    3984, 3988, 3985, 3974, 3975, 3976, 3977, 3978, 3979, 3980, 3981, 3972, 4002, 4003,
-    3992, 3997, 4005, 4004, 3993, 3994, 1640, 1652, 1644, 1632, 2744, 2818, 1785, 2325,
-    2969, 2893, 1891, 1998, 2759, 2833, 2749, 2754, 2834, 2823, 2828, 1790, 2330, 2335,
-    2987, 2986, 2975, 2976, 2910, 2899, 2900, 1897, 2004, 2005, 4806, 4768, 5851, 5849,
-    5852, 5900, 5948, 6088, 6313, 6468, 5949, 6163, 6238, 6391, 84, 116, 149, 6092, 6167,
-    6320, 6243, 6477, 6398, 4861, 5000, 5103, 4873, 4872, 4871, 4870, 4869, 4868, 4867,
-    4866, 4865, 4864, 4863, 4862, 4671, 4725, 4803, 4762, 4670, 4669, 4659, 4660, 5220,
-    5330, 4638, 4726, 4804, 4763, 4724, 4723, 4713, 4714, 5221, 5331, 4692, 4806, 4805,
-    4802, 4801, 4791, 4792, 5223, 5333, 4774, 4764, 4761, 4760, 4750, 4751, 5222, 5332,
-    4733, 4617, 4616, 4606, 4607, 5219, 5329, 4587, 4591, 4588, 4573, 4574, 4575, 4576,
-    4577, 4578, 4579, 4580, 4614, 4615, 4608, 4611, 4612, 4613, 4609, 4610, 4542, 4532,
-    4533, 5218, 5328, 4513, 4517, 4514, 4499, 4500, 4501, 4502, 4503, 4504, 4505, 4506,
-    4540, 4541, 4534, 4537, 4538, 4539, 4535, 4536, 3617, 3727, 5208, 5318, 3598, 3602,
-    3599, 3586, 3587, 3588, 3589, 3590, 3591, 3592, 3593, 4387, 4459, 3838, 4177, 4246,
-    4316, 3950, 4063, 3728, 5209, 5319, 3708, 3712, 3709, 3696, 3697, 3698, 3699, 3700,
-    3701, 3702, 3703, 4388, 4460, 3839, 4178, 4247, 4317, 3951, 4064, 5279, 5200, 5204,
-    5201, 5190, 5191, 5192, 5193, 5194, 5195, 5196, 5197, 5188, 5216, 5217, 5210, 5213,
-    5214, 5215, 5211, 5212, 5390, 5310, 5314, 5311, 5300, 5301, 5302, 5303, 5304, 5305,
-    5306, 5307, 5298, 5326, 5327, 5320, 5323, 5324, 5325, 5321, 5322, 3257, 3269, 3261,
-    3249, 4338, 4410, 3791, 4130, 4197, 4267, 3903, 4016, 4395, 4467, 4389, 4392, 4468,
-    4461, 4464, 3840, 4179, 4182, 4252, 4322, 4249, 4250, 4323, 4319, 4320, 3953, 4066,
-    4067, 4671, 4725, 4803, 4762, 4667, 4668, 4661, 4664, 5441, 5553, 4647, 4726, 4804,
-    4763, 4721, 4722, 4715, 4718, 5442, 5554, 4701, 4806, 4805, 4799, 4800, 4793, 4796,
-    5444, 5556, 4781, 4764, 4758, 4759, 4752, 4755, 5443, 5555, 4740, 4395, 4467, 4389,
-    4392, 5437, 5549, 4373, 4377, 4374, 4359, 4360, 4361, 4362, 4363, 4364, 4365, 4366,
-    4614, 4540, 4387, 4388, 4393, 4394, 4390, 4391, 4468, 4461, 4464, 5438, 5550, 4445,
-    4449, 4446, 4431, 4432, 4433, 4434, 4435, 4436, 4437, 4438, 4615, 4541, 4459, 4460,
-    4465, 4466, 4462, 4463, 3840, 4179, 5431, 5543, 3824, 3828, 3825, 3812, 3813, 3814,
-    3815, 3816, 3817, 3818, 3819, 4608, 4534, 3838, 3839, 4248, 4318, 3952, 4065, 4182,
-    5434, 5546, 4163, 4167, 4164, 4151, 4152, 4153, 4154, 4155, 4156, 4157, 4158, 4611,
-    4537, 4177, 4178, 4251, 4321, 4180, 4181, 5502, 5421, 5425, 5422, 5411, 5412, 5413,
-    5414, 5415, 5416, 5417, 5418, 5409, 5440, 5439, 5429, 5430, 5435, 5436, 5432, 5433,
-    5615, 5533, 5537, 5534, 5523, 5524, 5525, 5526, 5527, 5528, 5529, 5530, 5521, 5552,
-    5551, 5541, 5542, 5547, 5548, 5544, 5545, 3360, 3372, 3364, 3352, 4596, 4522, 3607,
-    3717, 4202, 4272, 3908, 4021, 4617, 4616, 4606, 4607, 4542, 4532, 4533, 3617, 3727,
-    3728, 4252, 4322, 4249, 4250, 4323, 4319, 4320, 3953, 4066, 4067, 4671, 4725, 4803,
-    4762, 4665, 4666, 4662, 4663, 5666, 5780, 4656, 4726, 4804, 4763, 4719, 4720, 4716,
-    4717, 5667, 5781, 4710, 4806, 4805, 4797, 4798, 4794, 4795, 5669, 5783, 4788, 4764,
-    4756, 4757, 4753, 4754, 5668, 5782, 4747, 4252, 4322, 4249, 4250, 5660, 5774, 4237,
-    4241, 4238, 4223, 4224, 4225, 4226, 4227, 4228, 4229, 4230, 4612, 4538, 4246, 4247,
-    4393, 4465, 4248, 4251, 4323, 4319, 4320, 5661, 5775, 4307, 4311, 4308, 4293, 4294,
-    4295, 4296, 4297, 4298, 4299, 4300, 4613, 4539, 4316, 4317, 4394, 4466, 4318, 4321,
-    3953, 4066, 5657, 5771, 3941, 3945, 3942, 3929, 3930, 3931, 3932, 3933, 3934, 3935,
-    3936, 4609, 4535, 3950, 3951, 4390, 4462, 3952, 4180, 4067, 5658, 5772, 4054, 4058,
-    4055, 4042, 4043, 4044, 4045, 4046, 4047, 4048, 4049, 4610, 4536, 4063, 4064, 4391,
-    4463, 4065, 4181, 5729, 5646, 5650, 5647, 5636, 5637, 5638, 5639, 5640, 5641, 5642,
-    5643, 5634, 5665, 5664, 5654, 5655, 5662, 5663, 5656, 5659, 5844, 5760, 5764, 5761,
-    5750, 5751, 5752, 5753, 5754, 5755, 5756, 5757, 5748, 5779, 5778, 5768, 5769, 5776,
-    5777, 5770, 5773, 3463, 3475, 3467, 3455, 4601, 4527, 3612, 3722, 4382, 4454, 3833,
-    4172, 4617, 4616, 4606, 4607, 4542, 4532, 4533, 3617, 3727, 3728, 4395, 4467, 4389,
-    4392, 4468, 4461, 4464, 3840, 4179, 4182, 6018, 5985, 5986, 111, 112, 8004, 8058,
-    8003, 8000, 7998, 8059, 8056, 8055, 8053, 92, 97, 80, 7950, 7875, 7728, 7801, 7585,
-    7656, 6532, 6671, 6774, 6544, 6543, 6542, 6541, 6540, 6539, 6538, 6537, 6536, 6535,
-    6534, 6533, 5900, 5948, 6015, 5979, 6088, 6162, 5894, 5895, 6885, 7445, 5873, 5949,
-    6016, 5980, 6089, 6163, 5942, 5943, 6886, 7446, 5921, 6018, 6017, 6091, 6165, 6009,
-    6010, 6888, 7448, 5992, 5981, 6090, 6164, 5973, 5974, 6887, 7447, 5956, 6092, 6166,
-    6082, 6083, 6889, 7449, 6063, 6067, 6064, 6049, 6050, 6051, 6052, 6053, 6054, 6055,
-    6056, 6317, 6241, 6084, 6085, 6472, 6394, 6086, 6087, 6167, 6156, 6157, 6890, 7450,
-    6137, 6141, 6138, 6123, 6124, 6125, 6126, 6127, 6128, 6129, 6130, 6318, 6242, 6158,
-    6159, 6473, 6395, 6160, 6161, 5279, 5389, 6879, 7439, 5260, 5264, 5261, 5248, 5249,
-    5250, 5251, 5252, 5253, 5254, 5255, 6307, 6231, 5500, 5612, 6462, 6384, 5725, 5839,
-    5390, 6880, 7440, 5370, 5374, 5371, 5358, 5359, 5360, 5361, 5362, 5363, 5364, 5365,
-    6308, 6232, 5501, 5613, 6463, 6385, 5726, 5840, 6950, 6871, 6875, 6872, 6861, 6862,
-    6863, 6864, 6865, 6866, 6867, 6868, 6859, 6892, 6891, 6881, 6882, 6894, 6893, 6883,
-    6884, 7515, 7431, 7435, 7432, 7421, 7422, 7423, 7424, 7425, 7426, 7427, 7428, 7419,
-    7452, 7451, 7441, 7442, 7454, 7453, 7443, 7444, 4919, 4931, 4923, 4911, 6258, 6182,
-    5453, 5565, 6413, 6335, 5678, 5792, 6320, 6319, 6309, 6310, 6243, 6233, 6234, 5502,
-    5614, 5615, 6477, 6476, 6466, 6467, 6398, 6388, 6389, 5729, 5843, 5844, 5900, 5948,
-    6015, 5979, 6313, 6237, 5896, 5897, 6995, 7106, 5882, 5949, 6016, 5980, 6314, 6238,
-    5944, 5945, 6996, 7107, 5930, 6018, 6017, 6316, 6240, 6011, 6012, 6998, 7109, 5999,
-    5981, 6315, 6239, 5975, 5976, 6997, 7108, 5963, 6320, 6319, 6309, 6310, 7002, 7113,
-    6293, 6297, 6294, 6279, 6280, 6281, 6282, 6283, 6284, 6285, 6286, 6317, 6318, 6307,
-    6308, 6475, 6397, 6311, 6312, 6243, 6233, 6234, 7001, 7112, 6217, 6221, 6218, 6203,
-    6204, 6205, 6206, 6207, 6208, 6209, 6210, 6241, 6242, 6231, 6232, 6474, 6396, 6235,
-    6236, 5502, 5614, 6991, 7102, 5486, 5490, 5487, 5474, 5475, 5476, 5477, 5478, 5479,
-    5480, 5481, 6084, 6158, 5500, 5501, 6464, 6386, 5727, 5841, 5615, 6992, 7103, 5598,
-    5602, 5599, 5586, 5587, 5588, 5589, 5590, 5591, 5592, 5593, 6085, 6159, 5612, 5613,
-    6465, 6387, 5728, 5842, 7061, 6981, 6985, 6982, 6971, 6972, 6973, 6974, 6975, 6976,
-    6977, 6978, 6969, 6999, 7000, 6989, 6990, 7004, 7003, 6993, 6994, 7173, 7092, 7096,
-    7093, 7082, 7083, 7084, 7085, 7086, 7087, 7088, 7089, 7080, 7110, 7111, 7100, 7101,
-    7115, 7114, 7104, 7105, 5022, 5034, 5026, 5014, 6072, 6146, 5269, 5379, 6418, 6340,
-    5683, 5797, 6092, 6166, 6082, 6083, 6167, 6156, 6157, 5279, 5389, 5390, 6477, 6476,
-    6466, 6467, 6398, 6388, 6389, 5729, 5843, 5844, 5900, 5948, 6015, 5979, 6468, 6390,
-    5898, 5899, 7218, 7331, 5891, 5949, 6016, 5980, 6469, 6391, 5946, 5947, 7219, 7332,
-    5939, 6018, 6017, 6471, 6393, 6013, 6014, 7221, 7334, 6006, 5981, 6470, 6392, 5977,
-    5978, 7220, 7333, 5970, 6477, 6476, 6466, 6467, 7227, 7340, 6453, 6457, 6454, 6439,
-    6440, 6441, 6442, 6443, 6444, 6445, 6446, 6472, 6473, 6462, 6463, 6475, 6474, 6464,
-    6465, 6398, 6388, 6389, 7226, 7339, 6375, 6379, 6376, 6361, 6362, 6363, 6364, 6365,
-    6366, 6367, 6368, 6394, 6395, 6384, 6385, 6397, 6396, 6386, 6387, 5729, 5843, 7216,
-    7329, 5716, 5720, 5717, 5704, 5705, 5706, 5707, 5708, 5709, 5710, 5711, 6086, 6160,
-    5725, 5726, 6311, 6235, 5727, 5728, 5844, 7217, 7330, 5830, 5834, 5831, 5818, 5819,
-    5820, 5821, 5822, 5823, 5824, 5825, 6087, 6161, 5839, 5840, 6312, 6236, 5841, 5842,
-    7286, 7204, 7208, 7205, 7194, 7195, 7196, 7197, 7198, 7199, 7200, 7201, 7192, 7222,
-    7223, 7212, 7213, 7225, 7224, 7214, 7215, 7400, 7317, 7321, 7318, 7307, 7308, 7309,
-    7310, 7311, 7312, 7313, 7314, 7305, 7335, 7336, 7325, 7326, 7338, 7337, 7327, 7328,
-    5125, 5137, 5129, 5117, 6077, 6151, 5274, 5384, 6302, 6226, 5495, 5607, 6092, 6166,
-    6082, 6083, 6167, 6156, 6157, 5279, 5389, 5390, 6320, 6319, 6309, 6310, 6243, 6233,
-    6234, 5502, 5614, 5615, 8139, 8101, 9184, 9182, 9185, 9233, 9281, 9421, 9646, 9801,
-    9282, 9496, 9571, 9724, 27, 59, 88, 9425, 9500, 9653, 9576, 9810, 9731, 8194, 8333,
-    8436, 8206, 8205, 8204, 8203, 8202, 8201, 8200, 8199, 8198, 8197, 8196, 8195, 8004,
-    8058, 8136, 8095, 8003, 8002, 7992, 7997, 8553, 8663, 7971, 8059, 8137, 8096, 8057,
-    8056, 8046, 8051, 8554, 8664, 8025, 8139, 8138, 8135, 8134, 8124, 8129, 8556, 8666,
-    8107, 8097, 8094, 8093, 8083, 8088, 8555, 8665, 8066, 7950, 7949, 7939, 7944, 8552,
-    8662, 7920, 7924, 7921, 7906, 7907, 7908, 7909, 7910, 7911, 7912, 7913, 7947, 7948,
-    7940, 7941, 7945, 7946, 7942, 7943, 7875, 7865, 7870, 8551, 8661, 7846, 7850, 7847,
-    7832, 7833, 7834, 7835, 7836, 7837, 7838, 7839, 7873, 7874, 7866, 7867, 7871, 7872,
-    7868, 7869, 6950, 7510, 8541, 8651, 6931, 6935, 6932, 6919, 6920, 6921, 6922, 6923,
-    6924, 6925, 6926, 7720, 7792, 7060, 7171, 7579, 7649, 7283, 7396, 7515, 8546, 8656,
-    7491, 7495, 7492, 7479, 7480, 7481, 7482, 7483, 7484, 7485, 7486, 7725, 7797, 7511,
-    7512, 7584, 7654, 7513, 7514, 8612, 8533, 8537, 8534, 8523, 8524, 8525, 8526, 8527,
-    8528, 8529, 8530, 8521, 8549, 8550, 8542, 8543, 8547, 8548, 8544, 8545, 8723, 8643,
-    8647, 8644, 8633, 8634, 8635, 8636, 8637, 8638, 8639, 8640, 8631, 8659, 8660, 8652,
-    8653, 8657, 8658, 8654, 8655, 6590, 6602, 6594, 6582, 7671, 7743, 7013, 7124, 7530,
-    7600, 7236, 7349, 7728, 7800, 7721, 7722, 7801, 7793, 7794, 7061, 7172, 7173, 7585,
-    7655, 7582, 7583, 7656, 7652, 7653, 7286, 7399, 7400, 8004, 8058, 8136, 8095, 8000,
-    8001, 7993, 7994, 8774, 8886, 7980, 8059, 8137, 8096, 8054, 8055, 8047, 8048, 8775,
-    8887, 8034, 8139, 8138, 8132, 8133, 8125, 8126, 8777, 8889, 8114, 8097, 8091, 8092,
-    8084, 8085, 8776, 8888, 8073, 7728, 7800, 7721, 7722, 8770, 8882, 7706, 7710, 7707,
-    7692, 7693, 7694, 7695, 7696, 7697, 7698, 7699, 7947, 7873, 7720, 7725, 7726, 7727,
-    7723, 7724, 7801, 7793, 7794, 8771, 8883, 7778, 7782, 7779, 7764, 7765, 7766, 7767,
-    7768, 7769, 7770, 7771, 7948, 7874, 7792, 7797, 7798, 7799, 7795, 7796, 7061, 7172,
-    8763, 8875, 7046, 7050, 7047, 7034, 7035, 7036, 7037, 7038, 7039, 7040, 7041, 7940,
-    7866, 7060, 7511, 7580, 7650, 7284, 7397, 7173, 8764, 8876, 7157, 7161, 7158, 7145,
-    7146, 7147, 7148, 7149, 7150, 7151, 7152, 7941, 7867, 7171, 7512, 7581, 7651, 7285,
-    7398, 8835, 8754, 8758, 8755, 8744, 8745, 8746, 8747, 8748, 8749, 8750, 8751, 8742,
-    8773, 8772, 8762, 8767, 8768, 8769, 8765, 8766, 8948, 8866, 8870, 8867, 8856, 8857,
-    8858, 8859, 8860, 8861, 8862, 8863, 8854, 8885, 8884, 8874, 8879, 8880, 8881, 8877,
-    8878, 6693, 6705, 6697, 6685, 7929, 7855, 6940, 7500, 7535, 7605, 7241, 7354, 7950,
-    7949, 7939, 7944, 7875, 7865, 7870, 6950, 7510, 7515, 7585, 7655, 7582, 7583, 7656,
-    7652, 7653, 7286, 7399, 7400, 8004, 8058, 8136, 8095, 7998, 7999, 7995, 7996, 8999,
-    9113, 7989, 8059, 8137, 8096, 8052, 8053, 8049, 8050, 9000, 9114, 8043, 8139, 8138,
-    8130, 8131, 8127, 8128, 9002, 9116, 8121, 8097, 8089, 8090, 8086, 8087, 9001, 9115,
-    8080, 7585, 7655, 7582, 7583, 8993, 9107, 7570, 7574, 7571, 7556, 7557, 7558, 7559,
-    7560, 7561, 7562, 7563, 7945, 7871, 7579, 7584, 7726, 7798, 7580, 7581, 7656, 7652,
-    7653, 8994, 9108, 7640, 7644, 7641, 7626, 7627, 7628, 7629, 7630, 7631, 7632, 7633,
-    7946, 7872, 7649, 7654, 7727, 7799, 7650, 7651, 7286, 7399, 8990, 9104, 7274, 7278,
-    7275, 7262, 7263, 7264, 7265, 7266, 7267, 7268, 7269, 7942, 7868, 7283, 7513, 7723,
-    7795, 7284, 7285, 7400, 8991, 9105, 7387, 7391, 7388, 7375, 7376, 7377, 7378, 7379,
-    7380, 7381, 7382, 7943, 7869, 7396, 7514, 7724, 7796, 7397, 7398, 9062, 8979, 8983,
-    8980, 8969, 8970, 8971, 8972, 8973, 8974, 8975, 8976, 8967, 8998, 8997, 8987, 8992,
-    8995, 8996, 8988, 8989, 9177, 9093, 9097, 9094, 9083, 9084, 9085, 9086, 9087, 9088,
-    9089, 9090, 9081, 9112, 9111, 9101, 9106, 9109, 9110, 9102, 9103, 6796, 6808, 6800,
-    6788, 7934, 7860, 6945, 7505, 7715, 7787, 7055, 7166, 7950, 7949, 7939, 7944, 7875,
-    7865, 7870, 6950, 7510, 7515, 7728, 7800, 7721, 7722, 7801, 7793, 7794, 7061, 7172,
-    7173, 9351, 9318, 9319, 54, 55, 11337, 11391, 11336, 11333, 11331, 11392, 11389,
-    11388, 11386, 35, 40, 23, 11283, 11208, 11061, 11134, 10918, 10989, 9865, 10004,
-    10107, 9877, 9876, 9875, 9874, 9873, 9872, 9871, 9870, 9869, 9868, 9867, 9866, 9233,
-    9281, 9348, 9312, 9421, 9495, 9227, 9228, 10218, 10778, 9206, 9282, 9349, 9313, 9422,
-    9496, 9275, 9276, 10219, 10779, 9254, 9351, 9350, 9424, 9498, 9342, 9343, 10221,
-    10781, 9325, 9314, 9423, 9497, 9306, 9307, 10220, 10780, 9289, 9425, 9499, 9415,
-    9416, 10222, 10782, 9396, 9400, 9397, 9382, 9383, 9384, 9385, 9386, 9387, 9388, 9389,
-    9650, 9574, 9417, 9418, 9805, 9727, 9419, 9420, 9500, 9489, 9490, 10223, 10783, 9470,
-    9474, 9471, 9456, 9457, 9458, 9459, 9460, 9461, 9462, 9463, 9651, 9575, 9491, 9492,
-    9806, 9728, 9493, 9494, 8612, 8722, 10212, 10772, 8593, 8597, 8594, 8581, 8582, 8583,
-    8584, 8585, 8586, 8587, 8588, 9640, 9564, 8833, 8945, 9795, 9717, 9058, 9172, 8723,
-    10213, 10773, 8703, 8707, 8704, 8691, 8692, 8693, 8694, 8695, 8696, 8697, 8698, 9641,
-    9565, 8834, 8946, 9796, 9718, 9059, 9173, 10283, 10204, 10208, 10205, 10194, 10195,
-    10196, 10197, 10198, 10199, 10200, 10201, 10192, 10225, 10224, 10214, 10215, 10227,
-    10226, 10216, 10217, 10848, 10764, 10768, 10765, 10754, 10755, 10756, 10757, 10758,
-    10759, 10760, 10761, 10752, 10785, 10784, 10774, 10775, 10787, 10786, 10776, 10777,
-    8252, 8264, 8256, 8244, 9591, 9515, 8786, 8898, 9746, 9668, 9011, 9125, 9653, 9652,
-    9642, 9643, 9576, 9566, 9567, 8835, 8947, 8948, 9810, 9809, 9799, 9800, 9731, 9721,
-    9722, 9062, 9176, 9177, 9233, 9281, 9348, 9312, 9646, 9570, 9229, 9230, 10328, 10439,
-    9215, 9282, 9349, 9313, 9647, 9571, 9277, 9278, 10329, 10440, 9263, 9351, 9350, 9649,
-    9573, 9344, 9345, 10331, 10442, 9332, 9314, 9648, 9572, 9308, 9309, 10330, 10441,
-    9296, 9653, 9652, 9642, 9643, 10335, 10446, 9626, 9630, 9627, 9612, 9613, 9614, 9615,
-    9616, 9617, 9618, 9619, 9650, 9651, 9640, 9641, 9808, 9730, 9644, 9645, 9576, 9566,
-    9567, 10334, 10445, 9550, 9554, 9551, 9536, 9537, 9538, 9539, 9540, 9541, 9542, 9543,
-    9574, 9575, 9564, 9565, 9807, 9729, 9568, 9569, 8835, 8947, 10324, 10435, 8819, 8823,
-    8820, 8807, 8808, 8809, 8810, 8811, 8812, 8813, 8814, 9417, 9491, 8833, 8834, 9797,
-    9719, 9060, 9174, 8948, 10325, 10436, 8931, 8935, 8932, 8919, 8920, 8921, 8922, 8923,
-    8924, 8925, 8926, 9418, 9492, 8945, 8946, 9798, 9720, 9061, 9175, 10394, 10314,
-    10318, 10315, 10304, 10305, 10306, 10307, 10308, 10309, 10310, 10311, 10302, 10332,
-    10333, 10322, 10323, 10337, 10336, 10326, 10327, 10506, 10425, 10429, 10426, 10415,
-    10416, 10417, 10418, 10419, 10420, 10421, 10422, 10413, 10443, 10444, 10433, 10434,
-    10448, 10447, 10437, 10438, 8355, 8367, 8359, 8347, 9405, 9479, 8602, 8712, 9751,
-    9673, 9016, 9130, 9425, 9499, 9415, 9416, 9500, 9489, 9490, 8612, 8722, 8723, 9810,
-    9809, 9799, 9800, 9731, 9721, 9722, 9062, 9176, 9177, 9233, 9281, 9348, 9312, 9801,
-    9723, 9231, 9232, 10551, 10664, 9224, 9282, 9349, 9313, 9802, 9724, 9279, 9280,
-    10552, 10665, 9272, 9351, 9350, 9804, 9726, 9346, 9347, 10554, 10667, 9339, 9314,
-    9803, 9725, 9310, 9311, 10553, 10666, 9303, 9810, 9809, 9799, 9800, 10560, 10673,
-    9786, 9790, 9787, 9772, 9773, 9774, 9775, 9776, 9777, 9778, 9779, 9805, 9806, 9795,
-    9796, 9808, 9807, 9797, 9798, 9731, 9721, 9722, 10559, 10672, 9708, 9712, 9709, 9694,
-    9695, 9696, 9697, 9698, 9699, 9700, 9701, 9727, 9728, 9717, 9718, 9730, 9729, 9719,
-    9720, 9062, 9176, 10549, 10662, 9049, 9053, 9050, 9037, 9038, 9039, 9040, 9041, 9042,
-    9043, 9044, 9419, 9493, 9058, 9059, 9644, 9568, 9060, 9061, 9177, 10550, 10663, 9163,
-    9167, 9164, 9151, 9152, 9153, 9154, 9155, 9156, 9157, 9158, 9420, 9494, 9172, 9173,
-    9645, 9569, 9174, 9175, 10619, 10537, 10541, 10538, 10527, 10528, 10529, 10530,
-    10531, 10532, 10533, 10534, 10525, 10555, 10556, 10545, 10546, 10558, 10557, 10547,
-    10548, 10733, 10650, 10654, 10651, 10640, 10641, 10642, 10643, 10644, 10645, 10646,
-    10647, 10638, 10668, 10669, 10658, 10659, 10671, 10670, 10660, 10661, 8458, 8470,
-    8462, 8450, 9410, 9484, 8607, 8717, 9635, 9559, 8828, 8940, 9425, 9499, 9415, 9416,
-    9500, 9489, 9490, 8612, 8722, 8723, 9653, 9652, 9642, 9643, 9576, 9566, 9567, 8835,
-    8947, 8948, 11979, 11940, 11986, 11982, 11987, 12029, 12071, 12166, 12532, 12914,
-    12072, 12234, 12604, 12990, 11510, 2, 31, 12169, 12237, 12539, 12611, 12925, 13001,
-    11629, 11768, 11871, 11641, 11640, 11639, 11638, 11637, 11636, 11635, 11634, 11633,
-    11632, 11631, 11630, 11337, 11391, 11975, 11428, 11336, 11335, 11325, 11330, 12288,
-    12403, 11304, 11392, 11976, 11429, 11390, 11389, 11379, 11384, 12289, 12404, 11358,
-    11979, 11977, 11974, 11973, 11963, 11968, 12346, 12461, 11946, 11430, 11427, 11426,
-    11416, 11421, 12290, 12405, 11399, 11283, 11282, 11272, 11277, 12287, 12402, 11253,
-    11257, 11254, 11239, 11240, 11241, 11242, 11243, 11244, 11245, 11246, 11280, 11281,
-    11273, 11274, 11278, 11279, 11275, 11276, 11208, 11198, 11203, 12286, 12401, 11179,
-    11183, 11180, 11165, 11166, 11167, 11168, 11169, 11170, 11171, 11172, 11206, 11207,
-    11199, 11200, 11204, 11205, 11201, 11202, 10283, 10843, 12276, 12391, 10264, 10268,
-    10265, 10252, 10253, 10254, 10255, 10256, 10257, 10258, 10259, 11053, 11125, 10393,
-    10504, 10912, 10982, 10616, 10729, 10848, 12281, 12396, 10824, 10828, 10825, 10812,
-    10813, 10814, 10815, 10816, 10817, 10818, 10819, 11058, 11130, 10844, 10845, 10917,
-    10987, 10846, 10847, 12352, 12268, 12272, 12269, 12258, 12259, 12260, 12261, 12262,
-    12263, 12264, 12265, 12256, 12284, 12285, 12277, 12278, 12282, 12283, 12279, 12280,
-    12468, 12383, 12387, 12384, 12373, 12374, 12375, 12376, 12377, 12378, 12379, 12380,
-    12371, 12399, 12400, 12392, 12393, 12397, 12398, 12394, 12395, 9923, 9935, 9927,
-    9915, 11004, 11076, 10346, 10457, 10863, 10933, 10569, 10682, 11061, 11133, 11054,
-    11055, 11134, 11126, 11127, 10394, 10505, 10506, 10918, 10988, 10915, 10916, 10989,
-    10985, 10986, 10619, 10732, 10733, 11337, 11391, 11975, 11428, 11333, 11334, 11326,
-    11327, 12662, 12781, 11313, 11392, 11976, 11429, 11387, 11388, 11380, 11381, 12663,
-    12782, 11367, 11979, 11977, 11971, 11972, 11964, 11965, 12720, 12839, 11953, 11430,
-    11424, 11425, 11417, 11418, 12664, 12783, 11406, 11061, 11133, 11054, 11055, 12658,
-    12777, 11039, 11043, 11040, 11025, 11026, 11027, 11028, 11029, 11030, 11031, 11032,
-    11280, 11206, 11053, 11058, 11059, 11060, 11056, 11057, 11134, 11126, 11127, 12659,
-    12778, 11111, 11115, 11112, 11097, 11098, 11099, 11100, 11101, 11102, 11103, 11104,
-    11281, 11207, 11125, 11130, 11131, 11132, 11128, 11129, 10394, 10505, 12651, 12770,
-    10379, 10383, 10380, 10367, 10368, 10369, 10370, 10371, 10372, 10373, 10374, 11273,
-    11199, 10393, 10844, 10913, 10983, 10617, 10730, 10506, 12652, 12771, 10490, 10494,
-    10491, 10478, 10479, 10480, 10481, 10482, 10483, 10484, 10485, 11274, 11200, 10504,
-    10845, 10914, 10984, 10618, 10731, 12730, 12642, 12646, 12643, 12632, 12633, 12634,
-    12635, 12636, 12637, 12638, 12639, 12630, 12661, 12660, 12650, 12655, 12656, 12657,
-    12653, 12654, 12850, 12761, 12765, 12762, 12751, 12752, 12753, 12754, 12755, 12756,
-    12757, 12758, 12749, 12780, 12779, 12769, 12774, 12775, 12776, 12772, 12773, 10026,
-    10038, 10030, 10018, 11262, 11188, 10273, 10833, 10868, 10938, 10574, 10687, 11283,
-    11282, 11272, 11277, 11208, 11198, 11203, 10283, 10843, 10848, 10918, 10988, 10915,
-    10916, 10989, 10985, 10986, 10619, 10732, 10733, 11337, 11391, 11975, 11428, 11331,
-    11332, 11328, 11329, 13052, 13175, 11322, 11392, 11976, 11429, 11385, 11386, 11382,
-    11383, 13053, 13176, 11376, 11979, 11977, 11969, 11970, 11966, 11967, 13110, 13233,
-    11960, 11430, 11422, 11423, 11419, 11420, 13054, 13177, 11413, 10918, 10988, 10915,
-    10916, 13046, 13169, 10903, 10907, 10904, 10889, 10890, 10891, 10892, 10893, 10894,
-    10895, 10896, 11278, 11204, 10912, 10917, 11059, 11131, 10913, 10914, 10989, 10985,
-    10986, 13047, 13170, 10973, 10977, 10974, 10959, 10960, 10961, 10962, 10963, 10964,
-    10965, 10966, 11279, 11205, 10982, 10987, 11060, 11132, 10983, 10984, 10619, 10732,
-    13043, 13166, 10607, 10611, 10608, 10595, 10596, 10597, 10598, 10599, 10600, 10601,
-    10602, 11275, 11201, 10616, 10846, 11056, 11128, 10617, 10618, 10733, 13044, 13167,
-    10720, 10724, 10721, 10708, 10709, 10710, 10711, 10712, 10713, 10714, 10715, 11276,
-    11202, 10729, 10847, 11057, 11129, 10730, 10731, 13124, 13032, 13036, 13033, 13022,
-    13023, 13024, 13025, 13026, 13027, 13028, 13029, 13020, 13051, 13050, 13040, 13045,
-    13048, 13049, 13041, 13042, 13248, 13155, 13159, 13156, 13145, 13146, 13147, 13148,
-    13149, 13150, 13151, 13152, 13143, 13174, 13173, 13163, 13168, 13171, 13172, 13164,
-    13165, 10129, 10141, 10133, 10121, 11267, 11193, 10278, 10838, 11048, 11120, 10388,
-    10499, 11283, 11282, 11272, 11277, 11208, 11198, 11203, 10283, 10843, 10848, 11061,
-    11133, 11054, 11055, 11134, 11126, 11127, 10394, 10505, 10506, 12102, 12075, 12074,
-    11525, 11522, 11573, 11572, 11553, 11555, 11557, 11552, 11533, 11535, 11549, 11514,
-    11500, 11506, 11434, 11437, 11445, 11448, 11456, 11495, 11431, 11442, 11453, 11468,
-    11467, 11466, 11465, 11464, 11463, 11462, 11461, 11460, 11459, 11458, 11457, 12029,
-    12071, 12100, 13596, 12166, 12233, 12347, 12462, 13287, 13341, 12008, 12072, 12101,
-    13597, 12167, 12234, 12348, 12463, 13288, 13342, 12050, 12102, 13598, 12168, 12235,
-    12349, 12464, 13289, 13343, 12083, 13617, 13599, 13600, 13601, 13602, 13611, 13612,
-    13579, 12169, 12236, 12350, 12465, 13290, 13344, 12147, 12151, 12148, 12133, 12134,
-    12135, 12136, 12137, 12138, 12139, 12140, 12535, 12606, 12724, 12843, 12917, 12992,
-    13114, 13237, 12237, 12351, 12466, 13291, 13345, 12214, 12218, 12215, 12200, 12201,
-    12202, 12203, 12204, 12205, 12206, 12207, 12536, 12607, 12725, 12844, 12918, 12993,
-    13115, 13238, 12352, 12467, 13292, 13346, 12327, 12331, 12328, 12315, 12316, 12317,
-    12318, 12319, 12320, 12321, 12322, 12537, 12608, 12726, 12845, 12919, 12994, 13116,
-    13239, 12468, 13293, 13347, 12442, 12446, 12443, 12430, 12431, 12432, 12433, 12434,
-    12435, 12436, 12437, 12538, 12609, 12727, 12846, 12920, 12995, 13117, 13240, 13302,
-    13279, 13283, 13280, 13269, 13270, 13271, 13272, 13273, 13274, 13275, 13276, 13267,
-    13294, 13295, 13296, 13297, 13298, 13299, 13300, 13301, 13356, 13333, 13337, 13334,
-    13323, 13324, 13325, 13326, 13327, 13328, 13329, 13330, 13321, 13348, 13349, 13350,
-    13351, 13352, 13353, 13354, 13355, 11687, 11699, 11691, 11679, 12483, 12554, 12673,
-    12792, 12865, 12940, 13063, 13186, 12539, 12610, 12728, 12847, 12611, 12729, 12848,
-    12730, 12849, 12850, 12925, 13000, 13122, 13245, 13001, 13123, 13246, 13124, 13247,
-    13248, 12029, 12071, 12100, 13596, 12532, 12603, 12721, 12840, 13395, 13449, 12017,
-    12072, 12101, 13597, 12533, 12604, 12722, 12841, 13396, 13450, 12059, 12102, 13598,
-    12534, 12605, 12723, 12842, 13397, 13451, 12090, 13617, 13603, 13604, 13605, 13606,
-    13613, 13614, 13586, 12539, 12610, 12728, 12847, 13402, 13456, 12518, 12522, 12519,
-    12504, 12505, 12506, 12507, 12508, 12509, 12510, 12511, 12535, 12536, 12537, 12538,
-    12921, 12996, 13118, 13241, 12611, 12729, 12848, 13403, 13457, 12589, 12593, 12590,
-    12575, 12576, 12577, 12578, 12579, 12580, 12581, 12582, 12606, 12607, 12608, 12609,
-    12922, 12997, 13119, 13242, 12730, 12849, 13404, 13458, 12706, 12710, 12707, 12694,
-    12695, 12696, 12697, 12698, 12699, 12700, 12701, 12724, 12725, 12726, 12727, 12923,
-    12998, 13120, 13243, 12850, 13405, 13459, 12825, 12829, 12826, 12813, 12814, 12815,
-    12816, 12817, 12818, 12819, 12820, 12843, 12844, 12845, 12846, 12924, 12999, 13121,
-    13244, 13410, 13387, 13391, 13388, 13377, 13378, 13379, 13380, 13381, 13382, 13383,
-    13384, 13375, 13398, 13399, 13400, 13401, 13406, 13407, 13408, 13409, 13464, 13441,
-    13445, 13442, 13431, 13432, 13433, 13434, 13435, 13436, 13437, 13438, 13429, 13452,
-    13453, 13454, 13455, 13460, 13461, 13462, 13463, 11790, 11802, 11794, 11782, 12156,
-    12223, 12336, 12451, 12870, 12945, 13068, 13191, 12169, 12236, 12350, 12465, 12237,
-    12351, 12466, 12352, 12467, 12468, 12925, 13000, 13122, 13245, 13001, 13123, 13246,
-    13124, 13247, 13248, 12029, 12071, 12100, 13596, 12914, 12989, 13111, 13234, 13503,
-    13557, 12026, 12072, 12101, 13597, 12915, 12990, 13112, 13235, 13504, 13558, 12068,
-    12102, 13598, 12916, 12991, 13113, 13236, 13505, 13559, 12097, 13617, 13607, 13608,
-    13609, 13610, 13615, 13616, 13593, 12925, 13000, 13122, 13245, 13514, 13568, 12905,
-    12909, 12906, 12891, 12892, 12893, 12894, 12895, 12896, 12897, 12898, 12917, 12918,
-    12919, 12920, 12921, 12922, 12923, 12924, 13001, 13123, 13246, 13515, 13569, 12980,
-    12984, 12981, 12966, 12967, 12968, 12969, 12970, 12971, 12972, 12973, 12992, 12993,
-    12994, 12995, 12996, 12997, 12998, 12999, 13124, 13247, 13516, 13570, 13101, 13105,
-    13102, 13089, 13090, 13091, 13092, 13093, 13094, 13095, 13096, 13114, 13115, 13116,
-    13117, 13118, 13119, 13120, 13121, 13248, 13517, 13571, 13224, 13228, 13225, 13212,
-    13213, 13214, 13215, 13216, 13217, 13218, 13219, 13237, 13238, 13239, 13240, 13241,
-    13242, 13243, 13244, 13518, 13495, 13499, 13496, 13485, 13486, 13487, 13488, 13489,
-    13490, 13491, 13492, 13483, 13506, 13507, 13508, 13509, 13510, 13511, 13512, 13513,
-    13572, 13549, 13553, 13550, 13539, 13540, 13541, 13542, 13543, 13544, 13545, 13546,
-    13537, 13560, 13561, 13562, 13563, 13564, 13565, 13566, 13567, 11893, 11905, 11897,
-    11885, 12161, 12228, 12341, 12456, 12527, 12598, 12715, 12834, 12169, 12236, 12350,
-    12465, 12237, 12351, 12466, 12352, 12467, 12468, 12539, 12610, 12728, 12847, 12611,
-    12729, 12848, 12730, 12849, 12850,
+pub static KKT_HESS_POS: [u32; 5520usize] = [
+    1942, 3174, 3252, 2205, 3030, 2430, 2881, 2659, 1989, 3402, 3331, 2318, 3106, 2545,
+    2955, 2776, 2031, 1995, 1994, 730, 725, 3187, 3415, 3265, 3176, 3185, 3178, 3183,
+    3180, 3418, 3417, 3405, 3414, 3407, 3412, 3409, 670, 652, 662, 3266, 3254, 3346,
+    3334, 2210, 2323, 3041, 3034, 3118, 3111, 2437, 2552, 2890, 2887, 2965, 2962, 2668,
+    2785, 739, 745, 751, 673, 700, 703, 708, 681, 680, 679, 678, 677, 676, 675, 674,
+    1942, 1988, 2029, 2067, 1936, 1937, 1930, 1935, 2205, 2317, 1911, 1989, 2030, 2068,
+    1982, 1983, 1976, 1981, 2206, 2318, 1957, 2031, 2069, 2023, 2024, 2017, 2022, 2207,
+    2319, 2000, 2070, 2061, 2062, 2055, 2060, 2208, 2320, 2038, 1536, 1605, 1530, 1535,
+    2199, 2311, 1511, 1515, 1512, 1498, 1499, 1500, 1501, 1502, 1503, 1504, 1505, 1746,
+    1675, 1531, 1532, 1891, 1818, 1533, 1534, 1606, 1599, 1604, 2200, 2312, 1580, 1584,
+    1581, 1567, 1568, 1569, 1570, 1571, 1572, 1573, 1574, 1747, 1676, 1600, 1601, 1892,
+    1819, 1602, 1603, 1167, 1462, 2193, 2305, 1148, 1152, 1149, 1136, 1137, 1138, 1139,
+    1140, 1141, 1142, 1143, 1740, 1669, 1224, 1282, 1885, 1812, 1341, 1401, 1467, 2198,
+    2310, 1443, 1447, 1444, 1431, 1432, 1433, 1434, 1435, 1436, 1437, 1438, 1745, 1674,
+    1463, 1464, 1890, 1817, 1465, 1466, 2210, 2185, 2189, 2186, 2175, 2176, 2177, 2178,
+    2179, 2180, 2181, 2182, 2173, 2202, 2201, 2194, 2195, 2204, 2203, 2196, 2197, 2323,
+    2297, 2301, 2298, 2287, 2288, 2289, 2290, 2291, 2292, 2293, 2294, 2285, 2314, 2313,
+    2306, 2307, 2316, 2315, 2308, 2309, 862, 874, 866, 854, 1692, 1621, 1176, 1234, 1837,
+    1764, 1293, 1353, 1749, 1748, 1741, 1742, 1677, 1670, 1671, 1225, 1283, 1284, 1896,
+    1895, 1888, 1889, 1822, 1815, 1816, 1344, 1404, 1405, 1942, 1988, 2029, 2067, 1939,
+    1938, 1931, 1932, 2430, 2544, 1919, 1989, 2030, 2068, 1985, 1984, 1977, 1978, 2431,
+    2545, 1965, 2031, 2069, 2026, 2025, 2018, 2019, 2432, 2546, 2007, 2070, 2064, 2063,
+    2056, 2057, 2433, 2547, 2045, 1749, 1748, 1741, 1742, 2427, 2541, 1726, 1730, 1727,
+    1713, 1714, 1715, 1716, 1717, 1718, 1719, 1720, 1746, 1747, 1740, 1745, 1894, 1821,
+    1743, 1744, 1677, 1670, 1671, 2426, 2540, 1655, 1659, 1656, 1642, 1643, 1644, 1645,
+    1646, 1647, 1648, 1649, 1675, 1676, 1669, 1674, 1893, 1820, 1672, 1673, 1225, 1283,
+    2419, 2533, 1210, 1214, 1211, 1198, 1199, 1200, 1201, 1202, 1203, 1204, 1205, 1531,
+    1600, 1224, 1463, 1886, 1813, 1342, 1402, 1284, 2420, 2534, 1268, 1272, 1269, 1256,
+    1257, 1258, 1259, 1260, 1261, 1262, 1263, 1532, 1601, 1282, 1464, 1887, 1814, 1343,
+    1403, 2437, 2410, 2414, 2411, 2400, 2401, 2402, 2403, 2404, 2405, 2406, 2407, 2398,
+    2424, 2425, 2418, 2423, 2429, 2428, 2421, 2422, 2552, 2524, 2528, 2525, 2514, 2515,
+    2516, 2517, 2518, 2519, 2520, 2521, 2512, 2538, 2539, 2532, 2537, 2543, 2542, 2535,
+    2536, 964, 976, 968, 956, 1520, 1589, 1157, 1452, 1842, 1769, 1298, 1358, 1536, 1605,
+    1530, 1535, 1606, 1599, 1604, 1167, 1462, 1467, 1896, 1895, 1888, 1889, 1822, 1815,
+    1816, 1344, 1404, 1405, 1942, 1988, 2029, 2067, 1941, 1940, 1933, 1934, 2659, 2775,
+    1927, 1989, 2030, 2068, 1987, 1986, 1979, 1980, 2660, 2776, 1973, 2031, 2069, 2028,
+    2027, 2020, 2021, 2661, 2777, 2014, 2070, 2066, 2065, 2058, 2059, 2662, 2778, 2052,
+    1896, 1895, 1888, 1889, 2658, 2774, 1876, 1880, 1877, 1863, 1864, 1865, 1866, 1867,
+    1868, 1869, 1870, 1891, 1892, 1885, 1890, 1894, 1893, 1886, 1887, 1822, 1815, 1816,
+    2657, 2773, 1803, 1807, 1804, 1790, 1791, 1792, 1793, 1794, 1795, 1796, 1797, 1818,
+    1819, 1812, 1817, 1821, 1820, 1813, 1814, 1344, 1404, 2650, 2766, 1332, 1336, 1333,
+    1320, 1321, 1322, 1323, 1324, 1325, 1326, 1327, 1533, 1602, 1341, 1465, 1743, 1672,
+    1342, 1343, 1405, 2651, 2767, 1392, 1396, 1393, 1380, 1381, 1382, 1383, 1384, 1385,
+    1386, 1387, 1534, 1603, 1401, 1466, 1744, 1673, 1402, 1403, 2668, 2639, 2643, 2640,
+    2629, 2630, 2631, 2632, 2633, 2634, 2635, 2636, 2627, 2653, 2654, 2647, 2652, 2656,
+    2655, 2648, 2649, 2785, 2755, 2759, 2756, 2745, 2746, 2747, 2748, 2749, 2750, 2751,
+    2752, 2743, 2769, 2770, 2763, 2768, 2772, 2771, 2764, 2765, 1066, 1078, 1070, 1058,
+    1525, 1594, 1162, 1457, 1735, 1664, 1219, 1277, 1536, 1605, 1530, 1535, 1606, 1599,
+    1604, 1167, 1462, 1467, 1749, 1748, 1741, 1742, 1677, 1670, 1671, 1225, 1283, 1284,
+    3187, 4896, 4492, 3785, 4639, 4008, 4790, 4235, 3418, 4965, 4420, 3899, 4565, 4124,
+    4714, 4353, 2098, 2094, 2097, 734, 738, 4930, 4999, 4925, 4918, 4927, 4920, 4929,
+    4922, 5000, 4993, 4988, 4995, 4990, 4997, 4992, 648, 590, 666, 4559, 4552, 4486,
+    4481, 3844, 3956, 4708, 4701, 4633, 4628, 4069, 4183, 4861, 4854, 4784, 4779, 4298,
+    4414, 267, 275, 283, 593, 620, 623, 626, 601, 600, 599, 598, 597, 596, 595, 594,
+    3187, 3415, 3175, 3182, 3265, 3344, 3176, 3177, 3785, 3896, 3126, 3418, 3403, 3410,
+    3416, 3417, 3404, 3405, 3788, 3899, 3354, 2098, 2809, 3253, 3332, 2209, 2321, 3773,
+    3884, 2075, 2816, 3260, 3339, 2810, 2811, 3780, 3891, 2790, 3266, 3345, 3254, 3255,
+    3786, 3897, 3217, 3221, 3218, 3205, 3206, 3207, 3208, 3209, 3210, 3211, 3212, 3263,
+    3264, 3256, 3257, 3261, 3262, 3258, 3259, 3346, 3333, 3334, 3787, 3898, 3296, 3300,
+    3297, 3284, 3285, 3286, 3287, 3288, 3289, 3290, 3291, 3342, 3343, 3335, 3336, 3340,
+    3341, 3337, 3338, 2210, 2322, 3774, 3885, 2127, 2131, 2128, 2115, 2116, 2117, 2118,
+    2119, 2120, 2121, 2122, 3032, 3108, 2435, 2549, 2883, 2957, 2664, 2780, 2323, 3775,
+    3886, 2239, 2243, 2240, 2227, 2228, 2229, 2230, 2231, 2232, 2233, 2234, 3033, 3109,
+    2436, 2550, 2884, 2958, 2665, 2781, 3844, 3765, 3769, 3766, 3755, 3756, 3757, 3758,
+    3759, 3760, 3761, 3762, 3753, 3783, 3784, 3776, 3777, 3781, 3782, 3778, 3779, 3956,
+    3876, 3880, 3877, 3866, 3867, 3868, 3869, 3870, 3871, 3872, 3873, 3864, 3894, 3895,
+    3887, 3888, 3892, 3893, 3889, 3890, 345, 357, 349, 337, 2967, 3043, 2324, 2438, 2818,
+    2892, 2553, 2669, 3041, 3117, 3034, 3035, 3118, 3110, 3111, 2437, 2551, 2552, 2890,
+    2964, 2887, 2888, 2965, 2961, 2962, 2668, 2784, 2785, 3187, 3415, 3175, 3182, 3185,
+    3186, 3178, 3179, 4008, 4121, 3133, 3418, 3403, 3410, 3413, 3414, 3406, 3407, 4011,
+    4124, 3361, 2098, 2809, 3031, 3107, 2434, 2548, 3996, 4109, 2082, 2816, 3038, 3114,
+    2812, 2813, 4003, 4116, 2797, 3041, 3117, 3034, 3035, 4006, 4119, 3000, 3004, 3001,
+    2988, 2989, 2990, 2991, 2992, 2993, 2994, 2995, 3263, 3342, 3032, 3033, 3039, 3040,
+    3036, 3037, 3118, 3110, 3111, 4007, 4120, 3076, 3080, 3077, 3064, 3065, 3066, 3067,
+    3068, 3069, 3070, 3071, 3264, 3343, 3108, 3109, 3115, 3116, 3112, 3113, 2437, 2551,
+    3999, 4112, 2357, 2361, 2358, 2345, 2346, 2347, 2348, 2349, 2350, 2351, 2352, 3256,
+    3335, 2435, 2436, 2885, 2959, 2666, 2782, 2552, 4000, 4113, 2471, 2475, 2472, 2459,
+    2460, 2461, 2462, 2463, 2464, 2465, 2466, 3257, 3336, 2549, 2550, 2886, 2960, 2667,
+    2783, 4069, 3988, 3992, 3989, 3978, 3979, 3980, 3981, 3982, 3983, 3984, 3985, 3976,
+    4009, 4010, 3997, 3998, 4004, 4005, 4001, 4002, 4183, 4101, 4105, 4102, 4091, 4092,
+    4093, 4094, 4095, 4096, 4097, 4098, 4089, 4122, 4123, 4110, 4111, 4117, 4118, 4114,
+    4115, 444, 456, 448, 436, 3226, 3305, 2136, 2248, 2823, 2897, 2558, 2674, 3266, 3345,
+    3254, 3255, 3346, 3333, 3334, 2210, 2322, 2323, 2890, 2964, 2887, 2888, 2965, 2961,
+    2962, 2668, 2784, 2785, 3187, 3415, 3175, 3182, 3183, 3184, 3180, 3181, 4235, 4350,
+    3140, 3418, 3403, 3410, 3411, 3412, 3408, 3409, 4238, 4353, 3368, 2098, 2809, 2882,
+    2956, 2663, 2779, 4223, 4338, 2089, 2816, 2889, 2963, 2814, 2815, 4230, 4345, 2804,
+    2890, 2964, 2887, 2888, 4231, 4346, 2856, 2860, 2857, 2844, 2845, 2846, 2847, 2848,
+    2849, 2850, 2851, 3261, 3340, 2883, 2884, 3039, 3115, 2885, 2886, 2965, 2961, 2962,
+    4232, 4347, 2930, 2934, 2931, 2918, 2919, 2920, 2921, 2922, 2923, 2924, 2925, 3262,
+    3341, 2957, 2958, 3040, 3116, 2959, 2960, 2668, 2784, 4228, 4343, 2591, 2595, 2592,
+    2579, 2580, 2581, 2582, 2583, 2584, 2585, 2586, 3258, 3337, 2664, 2665, 3036, 3112,
+    2666, 2667, 2785, 4229, 4344, 2707, 2711, 2708, 2695, 2696, 2697, 2698, 2699, 2700,
+    2701, 2702, 3259, 3338, 2780, 2781, 3037, 3113, 2782, 2783, 4298, 4215, 4219, 4216,
+    4205, 4206, 4207, 4208, 4209, 4210, 4211, 4212, 4203, 4236, 4237, 4224, 4225, 4233,
+    4234, 4226, 4227, 4414, 4330, 4334, 4331, 4320, 4321, 4322, 4323, 4324, 4325, 4326,
+    4327, 4318, 4351, 4352, 4339, 4340, 4348, 4349, 4341, 4342, 543, 555, 547, 535, 3231,
+    3310, 2141, 2253, 3009, 3085, 2366, 2480, 3266, 3345, 3254, 3255, 3346, 3333, 3334,
+    2210, 2322, 2323, 3041, 3117, 3034, 3035, 3118, 3110, 3111, 2437, 2551, 2552, 4930,
+    6566, 6376, 5447, 6227, 5558, 6082, 5783, 5000, 6635, 6452, 6013, 6301, 5671, 6154,
+    5898, 5080, 5042, 6530, 6528, 6531, 6600, 6669, 6598, 6588, 6596, 6589, 6594, 6591,
+    6670, 6668, 6662, 6666, 6659, 6664, 6661, 90, 190, 644, 6446, 6436, 6523, 6517, 5506,
+    6076, 6295, 6288, 6370, 6363, 5618, 5731, 6148, 6145, 6221, 6218, 5845, 5960, 243,
+    249, 255, 193, 220, 223, 226, 201, 200, 199, 198, 197, 196, 195, 194, 4930, 4999,
+    5077, 5036, 4925, 4924, 4918, 4919, 5447, 6012, 4901, 5000, 5078, 5037, 4994, 4993,
+    4987, 4988, 5448, 6013, 4970, 5080, 5079, 5072, 5071, 5065, 5066, 5450, 6015, 5048,
+    5038, 5031, 5030, 5024, 5025, 5449, 6014, 5007, 4559, 4558, 4552, 4553, 5442, 6007,
+    4533, 4537, 4534, 4521, 4522, 4523, 4524, 4525, 4526, 4527, 4528, 4706, 4632, 4554,
+    4555, 4857, 4781, 4556, 4557, 4486, 4480, 4481, 5441, 6006, 4461, 4465, 4462, 4449,
+    4450, 4451, 4452, 4453, 4454, 4455, 4456, 4705, 4631, 4482, 4483, 4856, 4780, 4484,
+    4485, 3844, 3955, 5435, 6000, 3825, 3829, 3826, 3813, 3814, 3815, 3816, 3817, 3818,
+    3819, 3820, 4699, 4625, 4067, 4180, 4850, 4774, 4294, 4409, 3956, 5436, 6001, 3936,
+    3940, 3937, 3924, 3925, 3926, 3927, 3928, 3929, 3930, 3931, 4700, 4626, 4068, 4181,
+    4851, 4775, 4295, 4410, 5506, 5427, 5431, 5428, 5417, 5418, 5419, 5420, 5421, 5422,
+    5423, 5424, 5415, 5444, 5443, 5437, 5438, 5446, 5445, 5439, 5440, 6076, 5992, 5996,
+    5993, 5982, 5983, 5984, 5985, 5986, 5987, 5988, 5989, 5980, 6009, 6008, 6002, 6003,
+    6011, 6010, 6004, 6005, 3491, 3503, 3495, 3483, 4652, 4578, 4020, 4133, 4803, 4727,
+    4247, 4362, 4708, 4707, 4701, 4702, 4633, 4627, 4628, 4069, 4182, 4183, 4861, 4860,
+    4854, 4855, 4784, 4778, 4779, 4298, 4413, 4414, 4930, 4999, 5077, 5036, 4927, 4926,
+    4920, 4921, 5558, 5670, 4908, 5000, 5078, 5037, 4996, 4995, 4989, 4990, 5559, 5671,
+    4977, 5080, 5079, 5074, 5073, 5067, 5068, 5561, 5673, 5055, 5038, 5033, 5032, 5026,
+    5027, 5560, 5672, 5014, 4708, 4707, 4701, 4702, 5555, 5667, 4685, 4689, 4686, 4673,
+    4674, 4675, 4676, 4677, 4678, 4679, 4680, 4706, 4705, 4699, 4700, 4859, 4783, 4703,
+    4704, 4633, 4627, 4628, 5554, 5666, 4611, 4615, 4612, 4599, 4600, 4601, 4602, 4603,
+    4604, 4605, 4606, 4632, 4631, 4625, 4626, 4858, 4782, 4629, 4630, 4069, 4182, 5548,
+    5660, 4053, 4057, 4054, 4041, 4042, 4043, 4044, 4045, 4046, 4047, 4048, 4554, 4482,
+    4067, 4068, 4852, 4776, 4296, 4411, 4183, 5549, 5661, 4166, 4170, 4167, 4154, 4155,
+    4156, 4157, 4158, 4159, 4160, 4161, 4555, 4483, 4180, 4181, 4853, 4777, 4297, 4412,
+    5618, 5538, 5542, 5539, 5528, 5529, 5530, 5531, 5532, 5533, 5534, 5535, 5526, 5553,
+    5552, 5546, 5547, 5557, 5556, 5550, 5551, 5731, 5650, 5654, 5651, 5640, 5641, 5642,
+    5643, 5644, 5645, 5646, 5647, 5638, 5665, 5664, 5658, 5659, 5669, 5668, 5662, 5663,
+    3590, 3602, 3594, 3582, 4542, 4470, 3834, 3945, 4808, 4732, 4252, 4367, 4559, 4558,
+    4552, 4553, 4486, 4480, 4481, 3844, 3955, 3956, 4861, 4860, 4854, 4855, 4784, 4778,
+    4779, 4298, 4413, 4414, 4930, 4999, 5077, 5036, 4929, 4928, 4922, 4923, 5783, 5897,
+    4915, 5000, 5078, 5037, 4998, 4997, 4991, 4992, 5784, 5898, 4984, 5080, 5079, 5076,
+    5075, 5069, 5070, 5786, 5900, 5062, 5038, 5035, 5034, 5028, 5029, 5785, 5899, 5021,
+    4861, 4860, 4854, 4855, 5782, 5896, 4841, 4845, 4842, 4829, 4830, 4831, 4832, 4833,
+    4834, 4835, 4836, 4857, 4856, 4850, 4851, 4859, 4858, 4852, 4853, 4784, 4778, 4779,
+    5781, 5895, 4765, 4769, 4766, 4753, 4754, 4755, 4756, 4757, 4758, 4759, 4760, 4781,
+    4780, 4774, 4775, 4783, 4782, 4776, 4777, 4298, 4413, 5775, 5889, 4285, 4289, 4286,
+    4273, 4274, 4275, 4276, 4277, 4278, 4279, 4280, 4556, 4484, 4294, 4295, 4703, 4629,
+    4296, 4297, 4414, 5776, 5890, 4400, 4404, 4401, 4388, 4389, 4390, 4391, 4392, 4393,
+    4394, 4395, 4557, 4485, 4409, 4410, 4704, 4630, 4411, 4412, 5845, 5763, 5767, 5764,
+    5753, 5754, 5755, 5756, 5757, 5758, 5759, 5760, 5751, 5778, 5777, 5771, 5772, 5780,
+    5779, 5773, 5774, 5960, 5877, 5881, 5878, 5867, 5868, 5869, 5870, 5871, 5872, 5873,
+    5874, 5865, 5892, 5891, 5885, 5886, 5894, 5893, 5887, 5888, 3689, 3701, 3693, 3681,
+    4547, 4475, 3839, 3950, 4694, 4620, 4062, 4175, 4559, 4558, 4552, 4553, 4486, 4480,
+    4481, 3844, 3955, 3956, 4708, 4707, 4701, 4702, 4633, 4627, 4628, 4069, 4182, 4183,
+    6600, 8229, 7825, 7118, 7972, 7341, 8123, 7568, 6670, 8298, 7753, 7230, 7898, 7455,
+    8047, 7684, 6751, 6712, 6713, 161, 162, 8263, 8332, 8258, 8251, 8260, 8253, 8262,
+    8255, 8333, 8326, 8321, 8328, 8323, 8330, 8325, 98, 103, 86, 7892, 7885, 7819, 7814,
+    7177, 7289, 8041, 8034, 7966, 7961, 7402, 7516, 8194, 8187, 8117, 8112, 7631, 7747,
+    163, 169, 175, 106, 133, 136, 139, 114, 113, 112, 111, 110, 109, 108, 107, 6600,
+    6669, 6748, 6706, 6598, 6599, 6588, 6593, 7118, 7229, 6571, 6670, 6749, 6707, 6667,
+    6668, 6657, 6662, 7119, 7230, 6640, 6751, 6750, 6746, 6747, 6736, 6741, 7121, 7232,
+    6719, 6708, 6704, 6705, 6694, 6699, 7120, 7231, 6677, 6446, 6522, 6436, 6441, 7116,
+    7227, 6417, 6421, 6418, 6405, 6406, 6407, 6408, 6409, 6410, 6411, 6412, 6444, 6445,
+    6437, 6438, 6442, 6443, 6439, 6440, 6523, 6512, 6517, 7117, 7228, 6493, 6497, 6494,
+    6481, 6482, 6483, 6484, 6485, 6486, 6487, 6488, 6520, 6521, 6513, 6514, 6518, 6519,
+    6515, 6516, 5506, 6071, 7106, 7217, 5487, 5491, 5488, 5475, 5476, 5477, 5478, 5479,
+    5480, 5481, 5482, 6287, 6361, 5617, 5729, 6142, 6214, 5842, 5956, 6076, 7111, 7222,
+    6052, 6056, 6053, 6040, 6041, 6042, 6043, 6044, 6045, 6046, 6047, 6292, 6366, 6072,
+    6073, 6147, 6219, 6074, 6075, 7177, 7098, 7102, 7099, 7088, 7089, 7090, 7091, 7092,
+    7093, 7094, 7095, 7086, 7114, 7115, 7107, 7108, 7112, 7113, 7109, 7110, 7289, 7209,
+    7213, 7210, 7199, 7200, 7201, 7202, 7203, 7204, 7205, 7206, 7197, 7225, 7226, 7218,
+    7219, 7223, 7224, 7220, 7221, 5153, 5165, 5157, 5145, 6240, 6314, 5570, 5682, 6095,
+    6167, 5795, 5909, 6295, 6369, 6288, 6289, 6370, 6362, 6363, 5618, 5730, 5731, 6148,
+    6220, 6145, 6146, 6221, 6217, 6218, 5845, 5959, 5960, 6600, 6669, 6748, 6706, 6596,
+    6597, 6589, 6590, 7341, 7454, 6578, 6670, 6749, 6707, 6665, 6666, 6658, 6659, 7342,
+    7455, 6647, 6751, 6750, 6744, 6745, 6737, 6738, 7344, 7457, 6726, 6708, 6702, 6703,
+    6695, 6696, 7343, 7456, 6684, 6295, 6369, 6288, 6289, 7337, 7450, 6273, 6277, 6274,
+    6261, 6262, 6263, 6264, 6265, 6266, 6267, 6268, 6444, 6520, 6287, 6292, 6293, 6294,
+    6290, 6291, 6370, 6362, 6363, 7338, 7451, 6347, 6351, 6348, 6335, 6336, 6337, 6338,
+    6339, 6340, 6341, 6342, 6445, 6521, 6361, 6366, 6367, 6368, 6364, 6365, 5618, 5730,
+    7330, 7443, 5603, 5607, 5604, 5591, 5592, 5593, 5594, 5595, 5596, 5597, 5598, 6437,
+    6513, 5617, 6072, 6143, 6215, 5843, 5957, 5731, 7331, 7444, 5715, 5719, 5716, 5703,
+    5704, 5705, 5706, 5707, 5708, 5709, 5710, 6438, 6514, 5729, 6073, 6144, 6216, 5844,
+    5958, 7402, 7321, 7325, 7322, 7311, 7312, 7313, 7314, 7315, 7316, 7317, 7318, 7309,
+    7339, 7340, 7329, 7334, 7335, 7336, 7332, 7333, 7516, 7434, 7438, 7435, 7424, 7425,
+    7426, 7427, 7428, 7429, 7430, 7431, 7422, 7452, 7453, 7442, 7447, 7448, 7449, 7445,
+    7446, 5252, 5264, 5256, 5244, 6426, 6502, 5496, 6061, 6100, 6172, 5800, 5914, 6446,
+    6522, 6436, 6441, 6523, 6512, 6517, 5506, 6071, 6076, 6148, 6220, 6145, 6146, 6221,
+    6217, 6218, 5845, 5959, 5960, 6600, 6669, 6748, 6706, 6594, 6595, 6591, 6592, 7568,
+    7683, 6585, 6670, 6749, 6707, 6663, 6664, 6660, 6661, 7569, 7684, 6654, 6751, 6750,
+    6742, 6743, 6739, 6740, 7571, 7686, 6733, 6708, 6700, 6701, 6697, 6698, 7570, 7685,
+    6691, 6148, 6220, 6145, 6146, 7562, 7677, 6133, 6137, 6134, 6121, 6122, 6123, 6124,
+    6125, 6126, 6127, 6128, 6442, 6518, 6142, 6147, 6293, 6367, 6143, 6144, 6221, 6217,
+    6218, 7563, 7678, 6205, 6209, 6206, 6193, 6194, 6195, 6196, 6197, 6198, 6199, 6200,
+    6443, 6519, 6214, 6219, 6294, 6368, 6215, 6216, 5845, 5959, 7559, 7674, 5833, 5837,
+    5834, 5821, 5822, 5823, 5824, 5825, 5826, 5827, 5828, 6439, 6515, 5842, 6074, 6290,
+    6364, 5843, 5844, 5960, 7560, 7675, 5947, 5951, 5948, 5935, 5936, 5937, 5938, 5939,
+    5940, 5941, 5942, 6440, 6516, 5956, 6075, 6291, 6365, 5957, 5958, 7631, 7548, 7552,
+    7549, 7538, 7539, 7540, 7541, 7542, 7543, 7544, 7545, 7536, 7566, 7567, 7556, 7561,
+    7564, 7565, 7557, 7558, 7747, 7663, 7667, 7664, 7653, 7654, 7655, 7656, 7657, 7658,
+    7659, 7660, 7651, 7681, 7682, 7671, 7676, 7679, 7680, 7672, 7673, 5351, 5363, 5355,
+    5343, 6431, 6507, 5501, 6066, 6282, 6356, 5612, 5724, 6446, 6522, 6436, 6441, 6523,
+    6512, 6517, 5506, 6071, 6076, 6295, 6369, 6288, 6289, 6370, 6362, 6363, 5618, 5730,
+    5731, 8263, 11799, 9709, 8780, 9560, 9003, 9415, 9116, 8333, 11868, 9785, 8892, 9634,
+    9346, 9487, 9231, 8413, 8375, 11770, 11768, 11772, 11841, 11910, 11831, 11821, 11829,
+    11823, 11827, 11824, 11911, 11901, 11891, 11899, 11895, 11897, 11894, 9861, 9, 94,
+    9779, 9769, 9856, 9846, 8839, 8951, 9628, 9622, 9703, 9699, 9064, 9409, 9481, 9478,
+    9554, 9551, 9178, 9293, 62, 68, 74, 12, 39, 42, 45, 20, 19, 18, 17, 16, 15, 14, 13,
+    8263, 8332, 8410, 8369, 8258, 8257, 8251, 8252, 8780, 8891, 8234, 8333, 8411, 8370,
+    8327, 8326, 8320, 8321, 8781, 8892, 8303, 8413, 8412, 8405, 8404, 8398, 8399, 8783,
+    8894, 8381, 8371, 8364, 8363, 8357, 8358, 8782, 8893, 8340, 7892, 7891, 7885, 7886,
+    8775, 8886, 7866, 7870, 7867, 7854, 7855, 7856, 7857, 7858, 7859, 7860, 7861, 8039,
+    7965, 7887, 7888, 8190, 8114, 7889, 7890, 7819, 7813, 7814, 8774, 8885, 7794, 7798,
+    7795, 7782, 7783, 7784, 7785, 7786, 7787, 7788, 7789, 8038, 7964, 7815, 7816, 8189,
+    8113, 7817, 7818, 7177, 7288, 8768, 8879, 7158, 7162, 7159, 7146, 7147, 7148, 7149,
+    7150, 7151, 7152, 7153, 8032, 7958, 7400, 7513, 8183, 8107, 7627, 7742, 7289, 8769,
+    8880, 7269, 7273, 7270, 7257, 7258, 7259, 7260, 7261, 7262, 7263, 7264, 8033, 7959,
+    7401, 7514, 8184, 8108, 7628, 7743, 8839, 8760, 8764, 8761, 8750, 8751, 8752, 8753,
+    8754, 8755, 8756, 8757, 8748, 8777, 8776, 8770, 8771, 8779, 8778, 8772, 8773, 8951,
+    8871, 8875, 8872, 8861, 8862, 8863, 8864, 8865, 8866, 8867, 8868, 8859, 8888, 8887,
+    8881, 8882, 8890, 8889, 8883, 8884, 6824, 6836, 6828, 6816, 7985, 7911, 7353, 7466,
+    8136, 8060, 7580, 7695, 8041, 8040, 8034, 8035, 7966, 7960, 7961, 7402, 7515, 7516,
+    8194, 8193, 8187, 8188, 8117, 8111, 8112, 7631, 7746, 7747, 8263, 8332, 8410, 8369,
+    8260, 8259, 8253, 8254, 9003, 9345, 8241, 8333, 8411, 8370, 8329, 8328, 8322, 8323,
+    9004, 9346, 8310, 8413, 8412, 8407, 8406, 8400, 8401, 9006, 9348, 8388, 8371, 8366,
+    8365, 8359, 8360, 9005, 9347, 8347, 8041, 8040, 8034, 8035, 9000, 9342, 8018, 8022,
+    8019, 8006, 8007, 8008, 8009, 8010, 8011, 8012, 8013, 8039, 8038, 8032, 8033, 8192,
+    8116, 8036, 8037, 7966, 7960, 7961, 8999, 9341, 7944, 7948, 7945, 7932, 7933, 7934,
+    7935, 7936, 7937, 7938, 7939, 7965, 7964, 7958, 7959, 8191, 8115, 7962, 7963, 7402,
+    7515, 8993, 9335, 7386, 7390, 7387, 7374, 7375, 7376, 7377, 7378, 7379, 7380, 7381,
+    7887, 7815, 7400, 7401, 8185, 8109, 7629, 7744, 7516, 8994, 9336, 7499, 7503, 7500,
+    7487, 7488, 7489, 7490, 7491, 7492, 7493, 7494, 7888, 7816, 7513, 7514, 8186, 8110,
+    7630, 7745, 9064, 8983, 8987, 8984, 8973, 8974, 8975, 8976, 8977, 8978, 8979, 8980,
+    8971, 8998, 8997, 8991, 8992, 9002, 9001, 8995, 8996, 9409, 9325, 9329, 9326, 9315,
+    9316, 9317, 9318, 9319, 9320, 9321, 9322, 9313, 9340, 9339, 9333, 9334, 9344, 9343,
+    9337, 9338, 6923, 6935, 6927, 6915, 7875, 7803, 7167, 7278, 8141, 8065, 7585, 7700,
+    7892, 7891, 7885, 7886, 7819, 7813, 7814, 7177, 7288, 7289, 8194, 8193, 8187, 8188,
+    8117, 8111, 8112, 7631, 7746, 7747, 8263, 8332, 8410, 8369, 8262, 8261, 8255, 8256,
+    9116, 9230, 8248, 8333, 8411, 8370, 8331, 8330, 8324, 8325, 9117, 9231, 8317, 8413,
+    8412, 8409, 8408, 8402, 8403, 9119, 9233, 8395, 8371, 8368, 8367, 8361, 8362, 9118,
+    9232, 8354, 8194, 8193, 8187, 8188, 9115, 9229, 8174, 8178, 8175, 8162, 8163, 8164,
+    8165, 8166, 8167, 8168, 8169, 8190, 8189, 8183, 8184, 8192, 8191, 8185, 8186, 8117,
+    8111, 8112, 9114, 9228, 8098, 8102, 8099, 8086, 8087, 8088, 8089, 8090, 8091, 8092,
+    8093, 8114, 8113, 8107, 8108, 8116, 8115, 8109, 8110, 7631, 7746, 9108, 9222, 7618,
+    7622, 7619, 7606, 7607, 7608, 7609, 7610, 7611, 7612, 7613, 7889, 7817, 7627, 7628,
+    8036, 7962, 7629, 7630, 7747, 9109, 9223, 7733, 7737, 7734, 7721, 7722, 7723, 7724,
+    7725, 7726, 7727, 7728, 7890, 7818, 7742, 7743, 8037, 7963, 7744, 7745, 9178, 9096,
+    9100, 9097, 9086, 9087, 9088, 9089, 9090, 9091, 9092, 9093, 9084, 9111, 9110, 9104,
+    9105, 9113, 9112, 9106, 9107, 9293, 9210, 9214, 9211, 9200, 9201, 9202, 9203, 9204,
+    9205, 9206, 9207, 9198, 9225, 9224, 9218, 9219, 9227, 9226, 9220, 9221, 7022, 7034,
+    7026, 7014, 7880, 7808, 7172, 7283, 8027, 7953, 7395, 7508, 7892, 7891, 7885, 7886,
+    7819, 7813, 7814, 7177, 7288, 7289, 8041, 8040, 8034, 8035, 7966, 7960, 7961, 7402,
+    7515, 7516, 11841, 12009, 12194, 12377, 12568, 12759, 12958, 13157, 11911, 12070,
+    12264, 12494, 12642, 12880, 13036, 13282, 14125, 14114, 14115, 9932, 9933, 12010,
+    12071, 12195, 12380, 12569, 12762, 12959, 13160, 12072, 12266, 12497, 12644, 12883,
+    13038, 13285, 9869, 9874, 9857, 12199, 12384, 12270, 12501, 12386, 12503, 12577,
+    12770, 12652, 12891, 12772, 12893, 12971, 13172, 13050, 13297, 13174, 13299, 11432,
+    11438, 11444, 9877, 9904, 9907, 9910, 9885, 9884, 9883, 9882, 9881, 9880, 9879, 9878,
+    11841, 11910, 14116, 11947, 11831, 11832, 11821, 11822, 12377, 12493, 11804, 11911,
+    14117, 11948, 11900, 11901, 11890, 11891, 12378, 12494, 11873, 14125, 14118, 14109,
+    14110, 14099, 14100, 14119, 14120, 14082, 11949, 11944, 11945, 11934, 11935, 12379,
+    12495, 11917, 9779, 9855, 9769, 9770, 12319, 12435, 9750, 9754, 9751, 9738, 9739,
+    9740, 9741, 9742, 9743, 9744, 9745, 9777, 9778, 9771, 9774, 9775, 9776, 9772, 9773,
+    9856, 9845, 9846, 12320, 12436, 9826, 9830, 9827, 9814, 9815, 9816, 9817, 9818, 9819,
+    9820, 9821, 9853, 9854, 9847, 9850, 9851, 9852, 9848, 9849, 8839, 8950, 12309, 12425,
+    8820, 8824, 8821, 8808, 8809, 8810, 8811, 8812, 8813, 8814, 8815, 9620, 9694, 9062,
+    9404, 9475, 9547, 9175, 9289, 8951, 12310, 12426, 8931, 8935, 8932, 8919, 8920, 8921,
+    8922, 8923, 8924, 8925, 8926, 9621, 9695, 9063, 9405, 9476, 9548, 9176, 9290, 12386,
+    12301, 12305, 12302, 12291, 12292, 12293, 12294, 12295, 12296, 12297, 12298, 12289,
+    12317, 12318, 12311, 12314, 12315, 12316, 12312, 12313, 12503, 12417, 12421, 12418,
+    12407, 12408, 12409, 12410, 12411, 12412, 12413, 12414, 12405, 12433, 12434, 12427,
+    12430, 12431, 12432, 12428, 12429, 8486, 8498, 8490, 8478, 9573, 9647, 9015, 9357,
+    9428, 9500, 9128, 9242, 9628, 9702, 9622, 9625, 9703, 9696, 9699, 9064, 9406, 9409,
+    9481, 9553, 9478, 9479, 9554, 9550, 9551, 9178, 9292, 9293, 11841, 11910, 14116,
+    11947, 11829, 11830, 11823, 11826, 12759, 12879, 11811, 11911, 14117, 11948, 11898,
+    11899, 11892, 11895, 12760, 12880, 11880, 14125, 14118, 14107, 14108, 14101, 14104,
+    14121, 14122, 14089, 11949, 11942, 11943, 11936, 11939, 12761, 12881, 11924, 9628,
+    9702, 9622, 9625, 12699, 12819, 9606, 9610, 9607, 9594, 9595, 9596, 9597, 9598, 9599,
+    9600, 9601, 9777, 9853, 9620, 9621, 9626, 9627, 9623, 9624, 9703, 9696, 9699, 12700,
+    12820, 9680, 9684, 9681, 9668, 9669, 9670, 9671, 9672, 9673, 9674, 9675, 9778, 9854,
+    9694, 9695, 9700, 9701, 9697, 9698, 9064, 9406, 12693, 12813, 9048, 9052, 9049, 9036,
+    9037, 9038, 9039, 9040, 9041, 9042, 9043, 9771, 9847, 9062, 9063, 9477, 9549, 9177,
+    9291, 9409, 12696, 12816, 9390, 9394, 9391, 9378, 9379, 9380, 9381, 9382, 9383, 9384,
+    9385, 9774, 9850, 9404, 9405, 9480, 9552, 9407, 9408, 12772, 12683, 12687, 12684,
+    12673, 12674, 12675, 12676, 12677, 12678, 12679, 12680, 12671, 12701, 12702, 12691,
+    12692, 12697, 12698, 12694, 12695, 12893, 12803, 12807, 12804, 12793, 12794, 12795,
+    12796, 12797, 12798, 12799, 12800, 12791, 12821, 12822, 12811, 12812, 12817, 12818,
+    12814, 12815, 8585, 8597, 8589, 8577, 9759, 9835, 8829, 8940, 9433, 9505, 9133, 9247,
+    9779, 9855, 9769, 9770, 9856, 9845, 9846, 8839, 8950, 8951, 9481, 9553, 9478, 9479,
+    9554, 9550, 9551, 9178, 9292, 9293, 11841, 11910, 14116, 11947, 11827, 11828, 11824,
+    11825, 13157, 13281, 11818, 11911, 14117, 11948, 11896, 11897, 11893, 11894, 13158,
+    13282, 11887, 14125, 14118, 14105, 14106, 14102, 14103, 14123, 14124, 14096, 11949,
+    11940, 11941, 11937, 11938, 13159, 13283, 11931, 9481, 9553, 9478, 9479, 13095,
+    13219, 9466, 9470, 9467, 9454, 9455, 9456, 9457, 9458, 9459, 9460, 9461, 9775, 9851,
+    9475, 9476, 9626, 9700, 9477, 9480, 9554, 9550, 9551, 13096, 13220, 9538, 9542, 9539,
+    9526, 9527, 9528, 9529, 9530, 9531, 9532, 9533, 9776, 9852, 9547, 9548, 9627, 9701,
+    9549, 9552, 9178, 9292, 13092, 13216, 9166, 9170, 9167, 9154, 9155, 9156, 9157, 9158,
+    9159, 9160, 9161, 9772, 9848, 9175, 9176, 9623, 9697, 9177, 9407, 9293, 13093, 13217,
+    9280, 9284, 9281, 9268, 9269, 9270, 9271, 9272, 9273, 9274, 9275, 9773, 9849, 9289,
+    9290, 9624, 9698, 9291, 9408, 13174, 13081, 13085, 13082, 13071, 13072, 13073, 13074,
+    13075, 13076, 13077, 13078, 13069, 13099, 13100, 13089, 13090, 13097, 13098, 13091,
+    13094, 13299, 13205, 13209, 13206, 13195, 13196, 13197, 13198, 13199, 13200, 13201,
+    13202, 13193, 13223, 13224, 13213, 13214, 13221, 13222, 13215, 13218, 8684, 8696,
+    8688, 8676, 9764, 9840, 8834, 8945, 9615, 9689, 9057, 9399, 9779, 9855, 9769, 9770,
+    9856, 9845, 9846, 8839, 8950, 8951, 9628, 9702, 9622, 9625, 9703, 9696, 9699, 9064,
+    9406, 9409, 12010, 11976, 11975, 13410, 11977, 13665, 11978, 13924, 12072, 12036,
+    12037, 13538, 12038, 13795, 12039, 14056, 12102, 12076, 12078, 11428, 11431, 10931,
+    11032, 10930, 13365, 11260, 13620, 11417, 13879, 11034, 11109, 13494, 11185, 13751,
+    11340, 14012, 10098, 9941, 9865, 10863, 13364, 11110, 13495, 13426, 13554, 11265,
+    13625, 11187, 13753, 13683, 13813, 11424, 13886, 11344, 14016, 13944, 14076, 9994,
+    10000, 10006, 9944, 9971, 9974, 9977, 9952, 9951, 9950, 9949, 9948, 9947, 9946, 9945,
+    12010, 12071, 12100, 12126, 12195, 12265, 12380, 12496, 13410, 13537, 11992, 12072,
+    12101, 12127, 12196, 12266, 12381, 12497, 13411, 13538, 12053, 12102, 12128, 12197,
+    12267, 12382, 12498, 13412, 13539, 12083, 12129, 12198, 12268, 12383, 12499, 13413,
+    13540, 12109, 12199, 12269, 12384, 12500, 13414, 13541, 12175, 12179, 12176, 12163,
+    12164, 12165, 12166, 12167, 12168, 12169, 12170, 12573, 12647, 12766, 12886, 12963,
+    13041, 13164, 13288, 12270, 12385, 12501, 13415, 13542, 12245, 12249, 12246, 12233,
+    12234, 12235, 12236, 12237, 12238, 12239, 12240, 12574, 12648, 12767, 12887, 12964,
+    13042, 13165, 13289, 12386, 12502, 13416, 13543, 12358, 12362, 12359, 12346, 12347,
+    12348, 12349, 12350, 12351, 12352, 12353, 12575, 12649, 12768, 12888, 12965, 13043,
+    13166, 13290, 12503, 13417, 13544, 12474, 12478, 12475, 12462, 12463, 12464, 12465,
+    12466, 12467, 12468, 12469, 12576, 12650, 12769, 12889, 12966, 13044, 13167, 13291,
+    13426, 13402, 13406, 13403, 13392, 13393, 13394, 13395, 13396, 13397, 13398, 13399,
+    13390, 13418, 13419, 13420, 13421, 13422, 13423, 13424, 13425, 13554, 13529, 13533,
+    13530, 13519, 13520, 13521, 13522, 13523, 13524, 13525, 13526, 13517, 13545, 13546,
+    13547, 13548, 13549, 13550, 13551, 13552, 11522, 11534, 11526, 11514, 12521, 12595,
+    12712, 12832, 12911, 12989, 13110, 13234, 12577, 12651, 12770, 12890, 12652, 12771,
+    12891, 12772, 12892, 12893, 12971, 13049, 13172, 13296, 13050, 13173, 13297, 13174,
+    13298, 13299, 12010, 12071, 12100, 12126, 12569, 12643, 12762, 12882, 13665, 13794,
+    11999, 12072, 12101, 12127, 12570, 12644, 12763, 12883, 13666, 13795, 12060, 12102,
+    12128, 12571, 12645, 12764, 12884, 13667, 13796, 12090, 12129, 12572, 12646, 12765,
+    12885, 13668, 13797, 12116, 12577, 12651, 12770, 12890, 13673, 13802, 12554, 12558,
+    12555, 12542, 12543, 12544, 12545, 12546, 12547, 12548, 12549, 12573, 12574, 12575,
+    12576, 12967, 13045, 13168, 13292, 12652, 12771, 12891, 13674, 13803, 12628, 12632,
+    12629, 12616, 12617, 12618, 12619, 12620, 12621, 12622, 12623, 12647, 12648, 12649,
+    12650, 12968, 13046, 13169, 13293, 12772, 12892, 13675, 13804, 12745, 12749, 12746,
+    12733, 12734, 12735, 12736, 12737, 12738, 12739, 12740, 12766, 12767, 12768, 12769,
+    12969, 13047, 13170, 13294, 12893, 13676, 13805, 12865, 12869, 12866, 12853, 12854,
+    12855, 12856, 12857, 12858, 12859, 12860, 12886, 12887, 12888, 12889, 12970, 13048,
+    13171, 13295, 13683, 13657, 13661, 13658, 13647, 13648, 13649, 13650, 13651, 13652,
+    13653, 13654, 13645, 13669, 13670, 13671, 13672, 13677, 13678, 13679, 13680, 13813,
+    13786, 13790, 13787, 13776, 13777, 13778, 13779, 13780, 13781, 13782, 13783, 13774,
+    13798, 13799, 13800, 13801, 13806, 13807, 13808, 13809, 11621, 11633, 11625, 11613,
+    12184, 12254, 12367, 12483, 12916, 12994, 13115, 13239, 12199, 12269, 12384, 12500,
+    12270, 12385, 12501, 12386, 12502, 12503, 12971, 13049, 13172, 13296, 13050, 13173,
+    13297, 13174, 13298, 13299, 12010, 12071, 12100, 12126, 12959, 13037, 13160, 13284,
+    13924, 14055, 12006, 12072, 12101, 12127, 12960, 13038, 13161, 13285, 13925, 14056,
+    12067, 12102, 12128, 12961, 13039, 13162, 13286, 13926, 14057, 12097, 12129, 12962,
+    13040, 13163, 13287, 13927, 14058, 12123, 12971, 13049, 13172, 13296, 13936, 14067,
+    12949, 12953, 12950, 12937, 12938, 12939, 12940, 12941, 12942, 12943, 12944, 12963,
+    12964, 12965, 12966, 12967, 12968, 12969, 12970, 13050, 13173, 13297, 13937, 14068,
+    13027, 13031, 13028, 13015, 13016, 13017, 13018, 13019, 13020, 13021, 13022, 13041,
+    13042, 13043, 13044, 13045, 13046, 13047, 13048, 13174, 13298, 13938, 14069, 13148,
+    13152, 13149, 13136, 13137, 13138, 13139, 13140, 13141, 13142, 13143, 13164, 13165,
+    13166, 13167, 13168, 13169, 13170, 13171, 13299, 13939, 14070, 13272, 13276, 13273,
+    13260, 13261, 13262, 13263, 13264, 13265, 13266, 13267, 13288, 13289, 13290, 13291,
+    13292, 13293, 13294, 13295, 13944, 13916, 13920, 13917, 13906, 13907, 13908, 13909,
+    13910, 13911, 13912, 13913, 13904, 13928, 13929, 13930, 13931, 13932, 13933, 13934,
+    13935, 14076, 14047, 14051, 14048, 14037, 14038, 14039, 14040, 14041, 14042, 14043,
+    14044, 14035, 14059, 14060, 14061, 14062, 14063, 14064, 14065, 14066, 11720, 11732,
+    11724, 11712, 12189, 12259, 12372, 12488, 12563, 12637, 12754, 12874, 12199, 12269,
+    12384, 12500, 12270, 12385, 12501, 12386, 12502, 12503, 12577, 12651, 12770, 12890,
+    12652, 12771, 12891, 12772, 12892, 12893, 10931, 10901, 10891, 10923, 10893, 10925,
+    10900, 10928, 11034, 11002, 10991, 11025, 10993, 11027, 11000, 11028, 10791, 10761,
+    10760, 10113, 10110, 10190, 10189, 10165, 10509, 10168, 10593, 10188, 10719, 10162,
+    10137, 10551, 10140, 10635, 10160, 10677, 10102, 10088, 10094, 10028, 10508, 10021,
+    10549, 10547, 10589, 10043, 10592, 10036, 10633, 10631, 10673, 10135, 10718, 10128,
+    10675, 10757, 10715, 10016, 10031, 10123, 10044, 10071, 10074, 10077, 10052, 10051,
+    10050, 10049, 10048, 10047, 10046, 10045, 10931, 11032, 10929, 10963, 10930, 11107,
+    13365, 13492, 10923, 10924, 10906, 11034, 11030, 11033, 11031, 11109, 13367, 13494,
+    11024, 11025, 11007, 10791, 10961, 10862, 11105, 13363, 13490, 10785, 10786, 10768,
+    10964, 10962, 11108, 13366, 13493, 10955, 10956, 10938, 10863, 11106, 13364, 13491,
+    10856, 10857, 10837, 10841, 10838, 10825, 10826, 10827, 10828, 10829, 10830, 10831,
+    10832, 11259, 11182, 13619, 13748, 11416, 11337, 13878, 14009, 11110, 13368, 13495,
+    11099, 11100, 11080, 11084, 11081, 11068, 11069, 11070, 11071, 11072, 11073, 11074,
+    11075, 11263, 11186, 13623, 13752, 11420, 11341, 13882, 14013, 13426, 13553, 13357,
+    13358, 13338, 13342, 13339, 13326, 13327, 13328, 13329, 13330, 13331, 13332, 13333,
+    13370, 13369, 13681, 13810, 13372, 13371, 13940, 14071, 13554, 13484, 13485, 13465,
+    13469, 13466, 13453, 13454, 13455, 13456, 13457, 13458, 13459, 13460, 13497, 13496,
+    13682, 13811, 13499, 13498, 13941, 14072, 10547, 10539, 10543, 10540, 10529, 10530,
+    10531, 10532, 10533, 10534, 10535, 10536, 10527, 11252, 11175, 13612, 13741, 11409,
+    11330, 13871, 14002, 10589, 10581, 10585, 10582, 10571, 10572, 10573, 10574, 10575,
+    10576, 10577, 10578, 10569, 11253, 11176, 13613, 13742, 11410, 11331, 13872, 14003,
+    10263, 10275, 10267, 10255, 11205, 11128, 13565, 13694, 11362, 11283, 13824, 13955,
+    11265, 11264, 13625, 13754, 11187, 13624, 13753, 13683, 13812, 13813, 11424, 11423,
+    13886, 14017, 11344, 13885, 14016, 13944, 14075, 14076, 10931, 11032, 10929, 10963,
+    11260, 11183, 13620, 13749, 10925, 10926, 10913, 11034, 11030, 11033, 11262, 11185,
+    13622, 13751, 11026, 11027, 11014, 10791, 10961, 11258, 11181, 13618, 13747, 10787,
+    10788, 10775, 10964, 11261, 11184, 13621, 13750, 10957, 10958, 10945, 11265, 11264,
+    13625, 13754, 11254, 11255, 11238, 11242, 11239, 11226, 11227, 11228, 11229, 11230,
+    11231, 11232, 11233, 11259, 11263, 13370, 13497, 11422, 11343, 13884, 14015, 11187,
+    13624, 13753, 11177, 11178, 11161, 11165, 11162, 11149, 11150, 11151, 11152, 11153,
+    11154, 11155, 11156, 11182, 11186, 13369, 13496, 11421, 11342, 13883, 14014, 13683,
+    13812, 13614, 13615, 13598, 13602, 13599, 13586, 13587, 13588, 13589, 13590, 13591,
+    13592, 13593, 13619, 13623, 13681, 13682, 13627, 13626, 13942, 14073, 13813, 13743,
+    13744, 13727, 13731, 13728, 13715, 13716, 13717, 13718, 13719, 13720, 13721, 13722,
+    13748, 13752, 13810, 13811, 13756, 13755, 13943, 14074, 10631, 10623, 10627, 10624,
+    10613, 10614, 10615, 10616, 10617, 10618, 10619, 10620, 10611, 10858, 11101, 13359,
+    13486, 11411, 11332, 13873, 14004, 10673, 10665, 10669, 10666, 10655, 10656, 10657,
+    10658, 10659, 10660, 10661, 10662, 10653, 10859, 11102, 13360, 13487, 11412, 11333,
+    13874, 14005, 10362, 10374, 10366, 10354, 10846, 11089, 13347, 13474, 11367, 11288,
+    13829, 13960, 10863, 11106, 13364, 13491, 11110, 13368, 13495, 13426, 13553, 13554,
+    11424, 11423, 13886, 14017, 11344, 13885, 14016, 13944, 14075, 14076, 10931, 11032,
+    10929, 10963, 11417, 11338, 13879, 14010, 10928, 10927, 10920, 11034, 11030, 11033,
+    11419, 11340, 13881, 14012, 11029, 11028, 11021, 10791, 10961, 11415, 11336, 13877,
+    14008, 10790, 10789, 10782, 10964, 11418, 11339, 13880, 14011, 10960, 10959, 10952,
+    11424, 11423, 13886, 14017, 11414, 11413, 11400, 11404, 11401, 11388, 11389, 11390,
+    11391, 11392, 11393, 11394, 11395, 11416, 11420, 13372, 13499, 11422, 11421, 13627,
+    13756, 11344, 13885, 14016, 11335, 11334, 11321, 11325, 11322, 11309, 11310, 11311,
+    11312, 11313, 11314, 11315, 11316, 11337, 11341, 13371, 13498, 11343, 11342, 13626,
+    13755, 13944, 14075, 13876, 13875, 13862, 13866, 13863, 13850, 13851, 13852, 13853,
+    13854, 13855, 13856, 13857, 13878, 13882, 13940, 13941, 13884, 13883, 13942, 13943,
+    14076, 14007, 14006, 13993, 13997, 13994, 13981, 13982, 13983, 13984, 13985, 13986,
+    13987, 13988, 14009, 14013, 14071, 14072, 14015, 14014, 14073, 14074, 10757, 10749,
+    10753, 10750, 10739, 10740, 10741, 10742, 10743, 10744, 10745, 10746, 10737, 10861,
+    11104, 13362, 13489, 11257, 11180, 13617, 13746, 10715, 10707, 10711, 10708, 10697,
+    10698, 10699, 10700, 10701, 10702, 10703, 10704, 10695, 10860, 11103, 13361, 13488,
+    11256, 11179, 13616, 13745, 10461, 10473, 10465, 10453, 10851, 11094, 13352, 13479,
+    11247, 11170, 13607, 13736, 10863, 11106, 13364, 13491, 11110, 13368, 13495, 13426,
+    13553, 13554, 11265, 11264, 13625, 13754, 11187, 13624, 13753, 13683, 13812, 13813,
 ];
-pub static KKT_JAC_POS: [u32; 8051usize] = [
-    2353, 2398, 2428, 2641, 165, 13619, 13622, 911, 980, 562, 857, 1121, 1050, 624, 682,
-    1266, 1193, 746, 806, 2336, 2427, 187, 179, 2476, 2381, 2430, 188, 183, 2524, 2429,
-    180, 2576, 185, 2609, 182, 176, 2642, 186, 159, 168, 181, 169, 2489, 2537, 2724,
-    2798, 1413, 2498, 2546, 2954, 2878, 1516, 2507, 2555, 3114, 3036, 1619, 2477, 2525,
-    1389, 2478, 2526, 1391, 2479, 2527, 1393, 2480, 2528, 1395, 2481, 2529, 1397, 2482,
-    2530, 1399, 2483, 2531, 1401, 2484, 2532, 1403, 2485, 2533, 1405, 2486, 2534, 1407,
-    2487, 2535, 1409, 2488, 2536, 1411, 912, 2699, 1693, 981, 2773, 2233, 2344, 2389,
-    2439, 2649, 962, 1031, 599, 894, 1730, 344, 346, 345, 336, 337, 338, 339, 340, 341,
-    342, 343, 335, 1139, 1068, 623, 681, 1284, 1211, 740, 800, 2343, 2388, 2438, 2648,
-    959, 1028, 596, 891, 2268, 326, 328, 327, 318, 319, 320, 321, 322, 323, 324, 325,
-    317, 1136, 1065, 620, 678, 1283, 1210, 739, 799, 296, 302, 314, 306, 291, 2341, 2386,
-    2436, 2646, 953, 1022, 590, 885, 1722, 2262, 300, 304, 960, 1029, 597, 892, 1728,
-    2269, 330, 331, 1137, 1066, 621, 679, 956, 1025, 593, 888, 1725, 2265, 309, 310,
-    1281, 1208, 737, 797, 940, 1009, 578, 873, 1712, 2252, 268, 939, 1008, 577, 872,
-    1708, 2248, 270, 938, 1007, 576, 871, 1707, 2247, 272, 937, 1006, 575, 870, 1706,
-    2246, 274, 936, 1005, 574, 869, 1705, 2245, 276, 935, 1004, 573, 868, 1704, 2244,
-    278, 934, 1003, 572, 867, 1703, 2243, 280, 933, 1002, 571, 866, 1702, 2242, 282,
-    1710, 2250, 265, 294, 289, 2340, 2385, 2435, 2645, 952, 1021, 589, 884, 1721, 2261,
-    298, 961, 1030, 598, 893, 1729, 2270, 333, 1138, 1067, 622, 680, 957, 1026, 594, 889,
-    1726, 2266, 312, 1282, 1209, 738, 798, 932, 1001, 570, 865, 1701, 2241, 931, 1000,
-    569, 864, 1700, 2240, 930, 999, 568, 863, 1699, 2239, 929, 998, 567, 862, 1698, 2238,
-    928, 997, 566, 861, 1697, 2237, 927, 996, 565, 860, 1696, 2236, 926, 995, 564, 859,
-    1695, 2235, 925, 994, 563, 858, 1694, 2234, 1709, 2249, 293, 2337, 2382, 949, 1018,
-    2339, 2384, 2434, 2644, 951, 1020, 588, 883, 2338, 2383, 2433, 2643, 950, 1019, 587,
-    882, 914, 983, 1124, 1053, 918, 987, 557, 852, 1128, 1057, 614, 672, 917, 986, 556,
-    851, 1127, 1056, 613, 671, 920, 989, 1275, 1202, 924, 993, 561, 856, 1279, 1206, 735,
-    795, 923, 992, 560, 855, 1278, 1205, 734, 794, 1122, 2918, 1795, 1051, 2848, 1906,
-    2352, 2397, 2446, 2656, 1177, 1106, 661, 719, 1836, 446, 448, 447, 438, 439, 440,
-    441, 442, 443, 444, 445, 437, 967, 1036, 604, 899, 1289, 1216, 745, 805, 2351, 2396,
-    2445, 2655, 1174, 1103, 658, 716, 1941, 428, 430, 429, 420, 421, 422, 423, 424, 425,
-    426, 427, 419, 964, 1033, 601, 896, 1288, 1215, 744, 804, 398, 404, 416, 408, 393,
-    2349, 2394, 2443, 2653, 1168, 1097, 652, 710, 1828, 1935, 402, 406, 1175, 1104, 659,
-    717, 1834, 1942, 432, 433, 965, 1034, 602, 897, 1171, 1100, 655, 713, 1831, 1938,
-    411, 412, 1286, 1213, 742, 802, 1155, 1084, 640, 698, 1818, 1925, 370, 1154, 1083,
-    639, 697, 1814, 1921, 372, 1153, 1082, 638, 696, 1813, 1920, 374, 1152, 1081, 637,
-    695, 1812, 1919, 376, 1151, 1080, 636, 694, 1811, 1918, 378, 1150, 1079, 635, 693,
-    1810, 1917, 380, 1149, 1078, 634, 692, 1809, 1916, 382, 1148, 1077, 633, 691, 1808,
-    1915, 384, 1816, 1923, 367, 396, 391, 2348, 2393, 2442, 2652, 1167, 1096, 651, 709,
-    1827, 1934, 400, 1176, 1105, 660, 718, 1835, 1943, 435, 966, 1035, 603, 898, 1172,
-    1101, 656, 714, 1832, 1939, 414, 1287, 1214, 743, 803, 1147, 1076, 632, 690, 1807,
-    1914, 1146, 1075, 631, 689, 1806, 1913, 1145, 1074, 630, 688, 1805, 1912, 1144, 1073,
-    629, 687, 1804, 1911, 1143, 1072, 628, 686, 1803, 1910, 1142, 1071, 627, 685, 1802,
-    1909, 1141, 1070, 626, 684, 1801, 1908, 1140, 1069, 625, 683, 1800, 1907, 1815, 1922,
-    395, 2345, 2390, 1164, 1093, 2347, 2392, 2441, 2651, 1166, 1095, 650, 708, 2346,
-    2391, 2440, 2650, 1165, 1094, 649, 707, 1123, 1052, 913, 982, 1126, 1055, 612, 670,
-    916, 985, 555, 850, 1125, 1054, 611, 669, 915, 984, 554, 849, 1130, 1059, 1269, 1196,
-    1134, 1063, 618, 676, 1273, 1200, 731, 791, 1133, 1062, 617, 675, 1272, 1199, 730,
-    790, 1267, 3067, 2006, 1194, 3001, 2123, 2361, 2406, 2453, 2663, 1327, 1254, 783,
-    843, 2051, 550, 552, 551, 542, 543, 544, 545, 546, 547, 548, 549, 541, 972, 1041,
-    609, 904, 1182, 1111, 666, 724, 2360, 2405, 2452, 2662, 1324, 1251, 780, 840, 2158,
-    532, 534, 533, 524, 525, 526, 527, 528, 529, 530, 531, 523, 969, 1038, 606, 901,
-    1181, 1110, 665, 723, 502, 508, 520, 512, 497, 2358, 2403, 2450, 2660, 1318, 1245,
-    774, 834, 2043, 2152, 506, 510, 1325, 1252, 781, 841, 2049, 2159, 536, 537, 970,
-    1039, 607, 902, 1321, 1248, 777, 837, 2046, 2155, 515, 516, 1179, 1108, 663, 721,
-    1305, 1232, 762, 822, 2033, 2142, 472, 1304, 1231, 761, 821, 2029, 2138, 474, 1303,
-    1230, 760, 820, 2028, 2137, 476, 1302, 1229, 759, 819, 2027, 2136, 478, 1301, 1228,
-    758, 818, 2026, 2135, 480, 1300, 1227, 757, 817, 2025, 2134, 482, 1299, 1226, 756,
-    816, 2024, 2133, 484, 1298, 1225, 755, 815, 2023, 2132, 486, 2031, 2140, 469, 500,
-    495, 2357, 2402, 2449, 2659, 1317, 1244, 773, 833, 2042, 2151, 504, 1326, 1253, 782,
-    842, 2050, 2160, 539, 971, 1040, 608, 903, 1322, 1249, 778, 838, 2047, 2156, 518,
-    1180, 1109, 664, 722, 1297, 1224, 754, 814, 2022, 2131, 1296, 1223, 753, 813, 2021,
-    2130, 1295, 1222, 752, 812, 2020, 2129, 1294, 1221, 751, 811, 2019, 2128, 1293, 1220,
-    750, 810, 2018, 2127, 1292, 1219, 749, 809, 2017, 2126, 1291, 1218, 748, 808, 2016,
-    2125, 1290, 1217, 747, 807, 2015, 2124, 2030, 2139, 499, 2354, 2399, 1314, 1241,
-    2356, 2401, 2448, 2658, 1316, 1243, 772, 832, 2355, 2400, 2447, 2657, 1315, 1242,
-    771, 831, 1274, 1201, 919, 988, 1277, 1204, 733, 793, 922, 991, 559, 854, 1276, 1203,
-    732, 792, 921, 990, 558, 853, 1268, 1195, 1129, 1058, 1271, 1198, 729, 789, 1132,
-    1061, 616, 674, 1270, 1197, 728, 788, 1131, 1060, 615, 673, 2475, 2572, 143, 191,
-    4619, 2523, 2573, 146, 192, 4673, 2575, 194, 4769, 144, 4728, 195, 154, 2608, 145,
-    140, 174, 196, 172, 4632, 4686, 4581, 4507, 3236, 4641, 4695, 4367, 4439, 3339, 4650,
-    4704, 4231, 4301, 3442, 4620, 4674, 3212, 4621, 4675, 3214, 4622, 4676, 3216, 4623,
-    4677, 3218, 4624, 4678, 3220, 4625, 4679, 3222, 4626, 4680, 3224, 4627, 4681, 3226,
-    4628, 4682, 3228, 4629, 4683, 3230, 4630, 4684, 3232, 4631, 4685, 3234, 2686, 4544,
-    3508, 2760, 4470, 3618, 2497, 2545, 2584, 2616, 2738, 2812, 1779, 2319, 3545, 1475,
-    1477, 1476, 1467, 1468, 1469, 1470, 1471, 1472, 1473, 1474, 1466, 2929, 2853, 1853,
-    1960, 3084, 3006, 2068, 2177, 2496, 2544, 2583, 2615, 2735, 2809, 1776, 2316, 3653,
-    1457, 1459, 1458, 1449, 1450, 1451, 1452, 1453, 1454, 1455, 1456, 1448, 2926, 2850,
-    1850, 1957, 3083, 3005, 2067, 2176, 1427, 1433, 1445, 1437, 1422, 2494, 2542, 2581,
-    2613, 2729, 2803, 1770, 2310, 3537, 3647, 1431, 1435, 2736, 2810, 1777, 2317, 3543,
-    3654, 1461, 1462, 2927, 2851, 1851, 1958, 2732, 2806, 1773, 2313, 3540, 3650, 1440,
-    1441, 3081, 3003, 2065, 2174, 2715, 2789, 1758, 2298, 3527, 3637, 1360, 2714, 2788,
-    1757, 2297, 3523, 3633, 1362, 2713, 2787, 1756, 2296, 3522, 3632, 1364, 2712, 2786,
-    1755, 2295, 3521, 3631, 1366, 2711, 2785, 1754, 2294, 3520, 3630, 1368, 2710, 2784,
-    1753, 2293, 3519, 3629, 1370, 2709, 2783, 1752, 2292, 3518, 3628, 1372, 2708, 2782,
-    1751, 2291, 3517, 3627, 1374, 3525, 3635, 1357, 1425, 1420, 2493, 2541, 2580, 2612,
-    2728, 2802, 1769, 2309, 3536, 3646, 1429, 2737, 2811, 1778, 2318, 3544, 3655, 1464,
-    2928, 2852, 1852, 1959, 2733, 2807, 1774, 2314, 3541, 3651, 1443, 3082, 3004, 2066,
-    2175, 2707, 2781, 1750, 2290, 3516, 3626, 2706, 2780, 1749, 2289, 3515, 3625, 2705,
-    2779, 1748, 2288, 3514, 3624, 2704, 2778, 1747, 2287, 3513, 3623, 2703, 2777, 1746,
-    2286, 3512, 3622, 2702, 2776, 1745, 2285, 3511, 3621, 2701, 2775, 1744, 2284, 3510,
-    3620, 2700, 2774, 1743, 2283, 3509, 3619, 3524, 3634, 1424, 2490, 2538, 2725, 2799,
-    2492, 2540, 2579, 2611, 2727, 2801, 1768, 2308, 2491, 2539, 2578, 2610, 2726, 2800,
-    1767, 2307, 2694, 2768, 2920, 2843, 2698, 2772, 1692, 2232, 2924, 2847, 1799, 1905,
-    2697, 2771, 1691, 2231, 2923, 2846, 1798, 1904, 2688, 2762, 3069, 2990, 2692, 2766,
-    1688, 2228, 3073, 2994, 2010, 2118, 2691, 2765, 1687, 2227, 3072, 2993, 2009, 2117,
-    2911, 4325, 3729, 2835, 4397, 4068, 2506, 2554, 2591, 2623, 2968, 2892, 1890, 1997,
-    3766, 1578, 1580, 1579, 1570, 1571, 1572, 1573, 1574, 1575, 1576, 1577, 1569, 2743,
-    2817, 1784, 2324, 3089, 3011, 2073, 2182, 2505, 2553, 2590, 2622, 2965, 2889, 1887,
-    1994, 4103, 1560, 1562, 1561, 1552, 1553, 1554, 1555, 1556, 1557, 1558, 1559, 1551,
-    2740, 2814, 1781, 2321, 3088, 3010, 2072, 2181, 1530, 1536, 1548, 1540, 1525, 2503,
-    2551, 2588, 2620, 2959, 2883, 1881, 1988, 3758, 4097, 1534, 1538, 2966, 2890, 1888,
-    1995, 3764, 4104, 1564, 1565, 2741, 2815, 1782, 2322, 2962, 2886, 1884, 1991, 3761,
-    4100, 1543, 1544, 3086, 3008, 2070, 2179, 2945, 2869, 1869, 1976, 3748, 4087, 1499,
-    2944, 2868, 1868, 1975, 3744, 4083, 1501, 2943, 2867, 1867, 1974, 3743, 4082, 1503,
-    2942, 2866, 1866, 1973, 3742, 4081, 1505, 2941, 2865, 1865, 1972, 3741, 4080, 1507,
-    2940, 2864, 1864, 1971, 3740, 4079, 1509, 2939, 2863, 1863, 1970, 3739, 4078, 1511,
-    2938, 2862, 1862, 1969, 3738, 4077, 1513, 3746, 4085, 1496, 1528, 1523, 2502, 2550,
-    2587, 2619, 2958, 2882, 1880, 1987, 3757, 4096, 1532, 2967, 2891, 1889, 1996, 3765,
-    4105, 1567, 2742, 2816, 1783, 2323, 2963, 2887, 1885, 1992, 3762, 4101, 1546, 3087,
-    3009, 2071, 2180, 2937, 2861, 1861, 1968, 3737, 4076, 2936, 2860, 1860, 1967, 3736,
-    4075, 2935, 2859, 1859, 1966, 3735, 4074, 2934, 2858, 1858, 1965, 3734, 4073, 2933,
-    2857, 1857, 1964, 3733, 4072, 2932, 2856, 1856, 1963, 3732, 4071, 2931, 2855, 1855,
-    1962, 3731, 4070, 2930, 2854, 1854, 1961, 3730, 4069, 3745, 4084, 1527, 2499, 2547,
-    2955, 2879, 2501, 2549, 2586, 2618, 2957, 2881, 1879, 1986, 2500, 2548, 2585, 2617,
-    2956, 2880, 1878, 1985, 2919, 2842, 2693, 2767, 2922, 2845, 1797, 1903, 2696, 2770,
-    1690, 2230, 2921, 2844, 1796, 1902, 2695, 2769, 1689, 2229, 2913, 2837, 3075, 2996,
-    2917, 2841, 1794, 1901, 3079, 3000, 2014, 2122, 2916, 2840, 1793, 1900, 3078, 2999,
-    2013, 2121, 3066, 4184, 3841, 2988, 4254, 3954, 2515, 2563, 2598, 2630, 3128, 3050,
-    2110, 2219, 3878, 1681, 1683, 1682, 1673, 1674, 1675, 1676, 1677, 1678, 1679, 1680,
-    1672, 2748, 2822, 1789, 2329, 2973, 2897, 1895, 2002, 2514, 2562, 2597, 2629, 3125,
-    3047, 2107, 2216, 3989, 1663, 1665, 1664, 1655, 1656, 1657, 1658, 1659, 1660, 1661,
-    1662, 1654, 2745, 2819, 1786, 2326, 2972, 2896, 1894, 2001, 1633, 1639, 1651, 1643,
-    1628, 2512, 2560, 2595, 2627, 3119, 3041, 2101, 2210, 3870, 3983, 1637, 1641, 3126,
-    3048, 2108, 2217, 3876, 3990, 1667, 1668, 2746, 2820, 1787, 2327, 3122, 3044, 2104,
-    2213, 3873, 3986, 1646, 1647, 2970, 2894, 1892, 1999, 3105, 3027, 2089, 2198, 3860,
-    3973, 1602, 3104, 3026, 2088, 2197, 3856, 3969, 1604, 3103, 3025, 2087, 2196, 3855,
-    3968, 1606, 3102, 3024, 2086, 2195, 3854, 3967, 1608, 3101, 3023, 2085, 2194, 3853,
-    3966, 1610, 3100, 3022, 2084, 2193, 3852, 3965, 1612, 3099, 3021, 2083, 2192, 3851,
-    3964, 1614, 3098, 3020, 2082, 2191, 3850, 3963, 1616, 3858, 3971, 1599, 1631, 1626,
-    2511, 2559, 2594, 2626, 3118, 3040, 2100, 2209, 3869, 3982, 1635, 3127, 3049, 2109,
-    2218, 3877, 3991, 1670, 2747, 2821, 1788, 2328, 3123, 3045, 2105, 2214, 3874, 3987,
-    1649, 2971, 2895, 1893, 2000, 3097, 3019, 2081, 2190, 3849, 3962, 3096, 3018, 2080,
-    2189, 3848, 3961, 3095, 3017, 2079, 2188, 3847, 3960, 3094, 3016, 2078, 2187, 3846,
-    3959, 3093, 3015, 2077, 2186, 3845, 3958, 3092, 3014, 2076, 2185, 3844, 3957, 3091,
-    3013, 2075, 2184, 3843, 3956, 3090, 3012, 2074, 2183, 3842, 3955, 3857, 3970, 1630,
-    2508, 2556, 3115, 3037, 2510, 2558, 2593, 2625, 3117, 3039, 2099, 2208, 2509, 2557,
-    2592, 2624, 3116, 3038, 2098, 2207, 3068, 2989, 2687, 2761, 3071, 2992, 2008, 2116,
-    2690, 2764, 1686, 2226, 3070, 2991, 2007, 2115, 2689, 2763, 1685, 2225, 3074, 2995,
-    2912, 2836, 3077, 2998, 2012, 2120, 2915, 2839, 1792, 1899, 3076, 2997, 2011, 2119,
-    2914, 2838, 1791, 1898, 4618, 4766, 120, 5847, 5854, 4672, 4767, 123, 5848, 5902,
-    4765, 5846, 5987, 121, 5951, 5845, 85, 4727, 122, 117, 152, 5850, 150, 5867, 5915,
-    6057, 6131, 4898, 5876, 5924, 6287, 6211, 5001, 5885, 5933, 6447, 6369, 5104, 5855,
-    5903, 4874, 5856, 5904, 4876, 5857, 5905, 4878, 5858, 5906, 4880, 5859, 5907, 4882,
-    5860, 5908, 4884, 5861, 5909, 4886, 5862, 5910, 4888, 5863, 5911, 4890, 5864, 5912,
-    4892, 5865, 5913, 4894, 5866, 5914, 4896, 4543, 6020, 5170, 4469, 6094, 5280, 4640,
-    4694, 4776, 4735, 4595, 4521, 3606, 3716, 5207, 3298, 3300, 3299, 3290, 3291, 3292,
-    3293, 3294, 3295, 3296, 3297, 3289, 4342, 4414, 3795, 4134, 4201, 4271, 3907, 4020,
-    4639, 4693, 4775, 4734, 4592, 4518, 3603, 3713, 5315, 3280, 3282, 3281, 3272, 3273,
-    3274, 3275, 3276, 3277, 3278, 3279, 3271, 4339, 4411, 3792, 4131, 4200, 4270, 3906,
-    4019, 3250, 3256, 3268, 3260, 3245, 4637, 4691, 4773, 4732, 4586, 4512, 3597, 3707,
-    5199, 5309, 3254, 3258, 4593, 4519, 3604, 3714, 5205, 5316, 3284, 3285, 4340, 4412,
-    3793, 4132, 4589, 4515, 3600, 3710, 5202, 5312, 3263, 3264, 4198, 4268, 3904, 4017,
-    4572, 4498, 3585, 3695, 5189, 5299, 3183, 4571, 4497, 3584, 3694, 5185, 5295, 3185,
-    4570, 4496, 3583, 3693, 5184, 5294, 3187, 4569, 4495, 3582, 3692, 5183, 5293, 3189,
-    4568, 4494, 3581, 3691, 5182, 5292, 3191, 4567, 4493, 3580, 3690, 5181, 5291, 3193,
-    4566, 4492, 3579, 3689, 5180, 5290, 3195, 4565, 4491, 3578, 3688, 5179, 5289, 3197,
-    5187, 5297, 3180, 3248, 3243, 4636, 4690, 4772, 4731, 4585, 4511, 3596, 3706, 5198,
-    5308, 3252, 4594, 4520, 3605, 3715, 5206, 5317, 3287, 4341, 4413, 3794, 4133, 4590,
-    4516, 3601, 3711, 5203, 5313, 3266, 4199, 4269, 3905, 4018, 4564, 4490, 3577, 3687,
-    5178, 5288, 4563, 4489, 3576, 3686, 5177, 5287, 4562, 4488, 3575, 3685, 5176, 5286,
-    4561, 4487, 3574, 3684, 5175, 5285, 4560, 4486, 3573, 3683, 5174, 5284, 4559, 4485,
-    3572, 3682, 5173, 5283, 4558, 4484, 3571, 3681, 5172, 5282, 4557, 4483, 3570, 3680,
-    5171, 5281, 5186, 5296, 3247, 4633, 4687, 4582, 4508, 4635, 4689, 4771, 4730, 4584,
-    4510, 3595, 3705, 4634, 4688, 4770, 4729, 4583, 4509, 3594, 3704, 4546, 4472, 4327,
-    4399, 4550, 4476, 3565, 3675, 4331, 4403, 3786, 4125, 4549, 4475, 3564, 3674, 4330,
-    4402, 3785, 4124, 4552, 4478, 4192, 4262, 4556, 4482, 3569, 3679, 4196, 4266, 3902,
-    4015, 4555, 4481, 3568, 3678, 4195, 4265, 3901, 4014, 4324, 6245, 5391, 4396, 6169,
-    5503, 4649, 4703, 4783, 4742, 4381, 4453, 3832, 4171, 5428, 3401, 3403, 3402, 3393,
-    3394, 3395, 3396, 3397, 3398, 3399, 3400, 3392, 4600, 4526, 3611, 3721, 4206, 4276,
-    3912, 4025, 4648, 4702, 4782, 4741, 4378, 4450, 3829, 4168, 5538, 3383, 3385, 3384,
-    3375, 3376, 3377, 3378, 3379, 3380, 3381, 3382, 3374, 4597, 4523, 3608, 3718, 4205,
-    4275, 3911, 4024, 3353, 3359, 3371, 3363, 3348, 4646, 4700, 4780, 4739, 4372, 4444,
-    3823, 4162, 5420, 5532, 3357, 3361, 4379, 4451, 3830, 4169, 5426, 5539, 3387, 3388,
-    4598, 4524, 3609, 3719, 4375, 4447, 3826, 4165, 5423, 5535, 3366, 3367, 4203, 4273,
-    3909, 4022, 4358, 4430, 3811, 4150, 5410, 5522, 3322, 4357, 4429, 3810, 4149, 5406,
-    5518, 3324, 4356, 4428, 3809, 4148, 5405, 5517, 3326, 4355, 4427, 3808, 4147, 5404,
-    5516, 3328, 4354, 4426, 3807, 4146, 5403, 5515, 3330, 4353, 4425, 3806, 4145, 5402,
-    5514, 3332, 4352, 4424, 3805, 4144, 5401, 5513, 3334, 4351, 4423, 3804, 4143, 5400,
-    5512, 3336, 5408, 5520, 3319, 3351, 3346, 4645, 4699, 4779, 4738, 4371, 4443, 3822,
-    4161, 5419, 5531, 3355, 4380, 4452, 3831, 4170, 5427, 5540, 3390, 4599, 4525, 3610,
-    3720, 4376, 4448, 3827, 4166, 5424, 5536, 3369, 4204, 4274, 3910, 4023, 4350, 4422,
-    3803, 4142, 5399, 5511, 4349, 4421, 3802, 4141, 5398, 5510, 4348, 4420, 3801, 4140,
-    5397, 5509, 4347, 4419, 3800, 4139, 5396, 5508, 4346, 4418, 3799, 4138, 5395, 5507,
-    4345, 4417, 3798, 4137, 5394, 5506, 4344, 4416, 3797, 4136, 5393, 5505, 4343, 4415,
-    3796, 4135, 5392, 5504, 5407, 5519, 3350, 4642, 4696, 4368, 4440, 4644, 4698, 4778,
-    4737, 4370, 4442, 3821, 4160, 4643, 4697, 4777, 4736, 4369, 4441, 3820, 4159, 4326,
-    4398, 4545, 4471, 4329, 4401, 3784, 4123, 4548, 4474, 3563, 3673, 4328, 4400, 3783,
-    4122, 4547, 4473, 3562, 3672, 4333, 4405, 4186, 4256, 4337, 4409, 3790, 4129, 4190,
-    4260, 3898, 4011, 4336, 4408, 3789, 4128, 4189, 4259, 3897, 4010, 4183, 6400, 5616,
-    4253, 6322, 5730, 4658, 4712, 4790, 4749, 4245, 4315, 3949, 4062, 5653, 3504, 3506,
-    3505, 3496, 3497, 3498, 3499, 3500, 3501, 3502, 3503, 3495, 4605, 4531, 3616, 3726,
-    4386, 4458, 3837, 4176, 4657, 4711, 4789, 4748, 4242, 4312, 3946, 4059, 5765, 3486,
-    3488, 3487, 3478, 3479, 3480, 3481, 3482, 3483, 3484, 3485, 3477, 4602, 4528, 3613,
-    3723, 4385, 4457, 3836, 4175, 3456, 3462, 3474, 3466, 3451, 4655, 4709, 4787, 4746,
-    4236, 4306, 3940, 4053, 5645, 5759, 3460, 3464, 4243, 4313, 3947, 4060, 5651, 5766,
-    3490, 3491, 4603, 4529, 3614, 3724, 4239, 4309, 3943, 4056, 5648, 5762, 3469, 3470,
-    4383, 4455, 3834, 4173, 4222, 4292, 3928, 4041, 5635, 5749, 3425, 4221, 4291, 3927,
-    4040, 5631, 5745, 3427, 4220, 4290, 3926, 4039, 5630, 5744, 3429, 4219, 4289, 3925,
-    4038, 5629, 5743, 3431, 4218, 4288, 3924, 4037, 5628, 5742, 3433, 4217, 4287, 3923,
-    4036, 5627, 5741, 3435, 4216, 4286, 3922, 4035, 5626, 5740, 3437, 4215, 4285, 3921,
-    4034, 5625, 5739, 3439, 5633, 5747, 3422, 3454, 3449, 4654, 4708, 4786, 4745, 4235,
-    4305, 3939, 4052, 5644, 5758, 3458, 4244, 4314, 3948, 4061, 5652, 5767, 3493, 4604,
-    4530, 3615, 3725, 4240, 4310, 3944, 4057, 5649, 5763, 3472, 4384, 4456, 3835, 4174,
-    4214, 4284, 3920, 4033, 5624, 5738, 4213, 4283, 3919, 4032, 5623, 5737, 4212, 4282,
-    3918, 4031, 5622, 5736, 4211, 4281, 3917, 4030, 5621, 5735, 4210, 4280, 3916, 4029,
-    5620, 5734, 4209, 4279, 3915, 4028, 5619, 5733, 4208, 4278, 3914, 4027, 5618, 5732,
-    4207, 4277, 3913, 4026, 5617, 5731, 5632, 5746, 3453, 4651, 4705, 4232, 4302, 4653,
-    4707, 4785, 4744, 4234, 4304, 3938, 4051, 4652, 4706, 4784, 4743, 4233, 4303, 3937,
-    4050, 4191, 4261, 4551, 4477, 4194, 4264, 3900, 4013, 4554, 4480, 3567, 3677, 4193,
-    4263, 3899, 4012, 4553, 4479, 3566, 3676, 4185, 4255, 4332, 4404, 4188, 4258, 3896,
-    4009, 4335, 4407, 3788, 4127, 4187, 4257, 3895, 4008, 4334, 4406, 3787, 4126, 5853,
-    5983, 101, 109, 7952, 5901, 5984, 104, 110, 8006, 5982, 107, 8102, 102, 8061, 108,
-    93, 5950, 103, 98, 83, 106, 81, 7965, 8019, 7914, 7840, 6569, 7974, 8028, 7700, 7772,
-    6672, 7983, 8037, 7564, 7634, 6775, 7953, 8007, 6545, 7954, 8008, 6547, 7955, 8009,
-    6549, 7956, 8010, 6551, 7957, 8011, 6553, 7958, 8012, 6555, 7959, 8013, 6557, 7960,
-    8014, 6559, 7961, 8015, 6561, 7962, 8016, 6563, 7963, 8017, 6565, 7964, 8018, 6567,
-    6019, 7877, 6841, 6093, 7803, 7401, 5875, 5923, 5994, 5958, 6071, 6145, 5268, 5378,
-    6878, 4960, 4962, 4961, 4952, 4953, 4954, 4955, 4956, 4957, 4958, 4959, 4951, 6262,
-    6186, 5457, 5569, 6417, 6339, 5682, 5796, 5874, 5922, 5993, 5957, 6068, 6142, 5265,
-    5375, 7436, 4942, 4944, 4943, 4934, 4935, 4936, 4937, 4938, 4939, 4940, 4941, 4933,
-    6259, 6183, 5454, 5566, 6416, 6338, 5681, 5795, 4912, 4918, 4930, 4922, 4907, 5872,
-    5920, 5991, 5955, 6062, 6136, 5259, 5369, 6870, 7430, 4916, 4920, 6069, 6143, 5266,
-    5376, 6876, 7437, 4946, 4947, 6260, 6184, 5455, 5567, 6065, 6139, 5262, 5372, 6873,
-    7433, 4925, 4926, 6414, 6336, 5679, 5793, 6048, 6122, 5247, 5357, 6860, 7420, 4845,
-    6047, 6121, 5246, 5356, 6856, 7416, 4847, 6046, 6120, 5245, 5355, 6855, 7415, 4849,
-    6045, 6119, 5244, 5354, 6854, 7414, 4851, 6044, 6118, 5243, 5353, 6853, 7413, 4853,
-    6043, 6117, 5242, 5352, 6852, 7412, 4855, 6042, 6116, 5241, 5351, 6851, 7411, 4857,
-    6041, 6115, 5240, 5350, 6850, 7410, 4859, 6858, 7418, 4842, 4910, 4905, 5871, 5919,
-    5990, 5954, 6061, 6135, 5258, 5368, 6869, 7429, 4914, 6070, 6144, 5267, 5377, 6877,
-    7438, 4949, 6261, 6185, 5456, 5568, 6066, 6140, 5263, 5373, 6874, 7434, 4928, 6415,
-    6337, 5680, 5794, 6040, 6114, 5239, 5349, 6849, 7409, 6039, 6113, 5238, 5348, 6848,
-    7408, 6038, 6112, 5237, 5347, 6847, 7407, 6037, 6111, 5236, 5346, 6846, 7406, 6036,
-    6110, 5235, 5345, 6845, 7405, 6035, 6109, 5234, 5344, 6844, 7404, 6034, 6108, 5233,
-    5343, 6843, 7403, 6033, 6107, 5232, 5342, 6842, 7402, 6857, 7417, 4909, 5868, 5916,
-    6058, 6132, 5870, 5918, 5989, 5953, 6060, 6134, 5257, 5367, 5869, 5917, 5988, 5952,
-    6059, 6133, 5256, 5366, 6022, 6096, 6247, 6171, 6026, 6100, 5227, 5337, 6251, 6175,
-    5448, 5560, 6025, 6099, 5226, 5336, 6250, 6174, 5447, 5559, 6028, 6102, 6408, 6330,
-    6032, 6106, 5231, 5341, 6412, 6334, 5677, 5791, 6031, 6105, 5230, 5340, 6411, 6333,
-    5676, 5790, 6244, 7658, 6951, 6168, 7730, 7062, 5884, 5932, 6001, 5965, 6301, 6225,
-    5494, 5606, 6988, 5063, 5065, 5064, 5055, 5056, 5057, 5058, 5059, 5060, 5061, 5062,
-    5054, 6076, 6150, 5273, 5383, 6422, 6344, 5687, 5801, 5883, 5931, 6000, 5964, 6298,
-    6222, 5491, 5603, 7097, 5045, 5047, 5046, 5037, 5038, 5039, 5040, 5041, 5042, 5043,
-    5044, 5036, 6073, 6147, 5270, 5380, 6421, 6343, 5686, 5800, 5015, 5021, 5033, 5025,
-    5010, 5881, 5929, 5998, 5962, 6292, 6216, 5485, 5597, 6980, 7091, 5019, 5023, 6299,
-    6223, 5492, 5604, 6986, 7098, 5049, 5050, 6074, 6148, 5271, 5381, 6295, 6219, 5488,
-    5600, 6983, 7094, 5028, 5029, 6419, 6341, 5684, 5798, 6278, 6202, 5473, 5585, 6970,
-    7081, 4984, 6277, 6201, 5472, 5584, 6966, 7077, 4986, 6276, 6200, 5471, 5583, 6965,
-    7076, 4988, 6275, 6199, 5470, 5582, 6964, 7075, 4990, 6274, 6198, 5469, 5581, 6963,
-    7074, 4992, 6273, 6197, 5468, 5580, 6962, 7073, 4994, 6272, 6196, 5467, 5579, 6961,
-    7072, 4996, 6271, 6195, 5466, 5578, 6960, 7071, 4998, 6968, 7079, 4981, 5013, 5008,
-    5880, 5928, 5997, 5961, 6291, 6215, 5484, 5596, 6979, 7090, 5017, 6300, 6224, 5493,
-    5605, 6987, 7099, 5052, 6075, 6149, 5272, 5382, 6296, 6220, 5489, 5601, 6984, 7095,
-    5031, 6420, 6342, 5685, 5799, 6270, 6194, 5465, 5577, 6959, 7070, 6269, 6193, 5464,
-    5576, 6958, 7069, 6268, 6192, 5463, 5575, 6957, 7068, 6267, 6191, 5462, 5574, 6956,
-    7067, 6266, 6190, 5461, 5573, 6955, 7066, 6265, 6189, 5460, 5572, 6954, 7065, 6264,
-    6188, 5459, 5571, 6953, 7064, 6263, 6187, 5458, 5570, 6952, 7063, 6967, 7078, 5012,
-    5877, 5925, 6288, 6212, 5879, 5927, 5996, 5960, 6290, 6214, 5483, 5595, 5878, 5926,
-    5995, 5959, 6289, 6213, 5482, 5594, 6246, 6170, 6021, 6095, 6249, 6173, 5446, 5558,
-    6024, 6098, 5225, 5335, 6248, 6172, 5445, 5557, 6023, 6097, 5224, 5334, 6253, 6177,
-    6402, 6324, 6257, 6181, 5452, 5564, 6406, 6328, 5673, 5787, 6256, 6180, 5451, 5563,
-    6405, 6327, 5672, 5786, 6399, 7517, 7174, 6321, 7587, 7287, 5893, 5941, 6008, 5972,
-    6461, 6383, 5724, 5838, 7211, 5166, 5168, 5167, 5158, 5159, 5160, 5161, 5162, 5163,
-    5164, 5165, 5157, 6081, 6155, 5278, 5388, 6306, 6230, 5499, 5611, 5892, 5940, 6007,
-    5971, 6458, 6380, 5721, 5835, 7322, 5148, 5150, 5149, 5140, 5141, 5142, 5143, 5144,
-    5145, 5146, 5147, 5139, 6078, 6152, 5275, 5385, 6305, 6229, 5498, 5610, 5118, 5124,
-    5136, 5128, 5113, 5890, 5938, 6005, 5969, 6452, 6374, 5715, 5829, 7203, 7316, 5122,
-    5126, 6459, 6381, 5722, 5836, 7209, 7323, 5152, 5153, 6079, 6153, 5276, 5386, 6455,
-    6377, 5718, 5832, 7206, 7319, 5131, 5132, 6303, 6227, 5496, 5608, 6438, 6360, 5703,
-    5817, 7193, 7306, 5087, 6437, 6359, 5702, 5816, 7189, 7302, 5089, 6436, 6358, 5701,
-    5815, 7188, 7301, 5091, 6435, 6357, 5700, 5814, 7187, 7300, 5093, 6434, 6356, 5699,
-    5813, 7186, 7299, 5095, 6433, 6355, 5698, 5812, 7185, 7298, 5097, 6432, 6354, 5697,
-    5811, 7184, 7297, 5099, 6431, 6353, 5696, 5810, 7183, 7296, 5101, 7191, 7304, 5084,
-    5116, 5111, 5889, 5937, 6004, 5968, 6451, 6373, 5714, 5828, 7202, 7315, 5120, 6460,
-    6382, 5723, 5837, 7210, 7324, 5155, 6080, 6154, 5277, 5387, 6456, 6378, 5719, 5833,
-    7207, 7320, 5134, 6304, 6228, 5497, 5609, 6430, 6352, 5695, 5809, 7182, 7295, 6429,
-    6351, 5694, 5808, 7181, 7294, 6428, 6350, 5693, 5807, 7180, 7293, 6427, 6349, 5692,
-    5806, 7179, 7292, 6426, 6348, 5691, 5805, 7178, 7291, 6425, 6347, 5690, 5804, 7177,
-    7290, 6424, 6346, 5689, 5803, 7176, 7289, 6423, 6345, 5688, 5802, 7175, 7288, 7190,
-    7303, 5115, 5886, 5934, 6448, 6370, 5888, 5936, 6003, 5967, 6450, 6372, 5713, 5827,
-    5887, 5935, 6002, 5966, 6449, 6371, 5712, 5826, 6407, 6329, 6027, 6101, 6410, 6332,
-    5675, 5789, 6030, 6104, 5229, 5339, 6409, 6331, 5674, 5788, 6029, 6103, 5228, 5338,
-    6401, 6323, 6252, 6176, 6404, 6326, 5671, 5785, 6255, 6179, 5450, 5562, 6403, 6325,
-    5670, 5784, 6254, 6178, 5449, 5561, 7951, 8099, 63, 9180, 9187, 8005, 8100, 66, 9181,
-    9235, 8098, 9179, 9320, 64, 9284, 9178, 28, 8060, 65, 60, 91, 9183, 89, 9200, 9248,
-    9390, 9464, 8231, 9209, 9257, 9620, 9544, 8334, 9218, 9266, 9780, 9702, 8437, 9188,
-    9236, 8207, 9189, 9237, 8209, 9190, 9238, 8211, 9191, 9239, 8213, 9192, 9240, 8215,
-    9193, 9241, 8217, 9194, 9242, 8219, 9195, 9243, 8221, 9196, 9244, 8223, 9197, 9245,
-    8225, 9198, 9246, 8227, 9199, 9247, 8229, 7876, 9353, 8503, 7802, 9427, 8613, 7973,
-    8027, 8109, 8068, 7928, 7854, 6939, 7499, 8540, 6631, 6633, 6632, 6623, 6624, 6625,
-    6626, 6627, 6628, 6629, 6630, 6622, 7675, 7747, 7017, 7128, 7534, 7604, 7240, 7353,
-    7972, 8026, 8108, 8067, 7925, 7851, 6936, 7496, 8648, 6613, 6615, 6614, 6605, 6606,
-    6607, 6608, 6609, 6610, 6611, 6612, 6604, 7672, 7744, 7014, 7125, 7533, 7603, 7239,
-    7352, 6583, 6589, 6601, 6593, 6578, 7970, 8024, 8106, 8065, 7919, 7845, 6930, 7490,
-    8532, 8642, 6587, 6591, 7926, 7852, 6937, 7497, 8538, 8649, 6617, 6618, 7673, 7745,
-    7015, 7126, 7922, 7848, 6933, 7493, 8535, 8645, 6596, 6597, 7531, 7601, 7237, 7350,
-    7905, 7831, 6918, 7478, 8522, 8632, 6516, 7904, 7830, 6917, 7477, 8518, 8628, 6518,
-    7903, 7829, 6916, 7476, 8517, 8627, 6520, 7902, 7828, 6915, 7475, 8516, 8626, 6522,
-    7901, 7827, 6914, 7474, 8515, 8625, 6524, 7900, 7826, 6913, 7473, 8514, 8624, 6526,
-    7899, 7825, 6912, 7472, 8513, 8623, 6528, 7898, 7824, 6911, 7471, 8512, 8622, 6530,
-    8520, 8630, 6513, 6581, 6576, 7969, 8023, 8105, 8064, 7918, 7844, 6929, 7489, 8531,
-    8641, 6585, 7927, 7853, 6938, 7498, 8539, 8650, 6620, 7674, 7746, 7016, 7127, 7923,
-    7849, 6934, 7494, 8536, 8646, 6599, 7532, 7602, 7238, 7351, 7897, 7823, 6910, 7470,
-    8511, 8621, 7896, 7822, 6909, 7469, 8510, 8620, 7895, 7821, 6908, 7468, 8509, 8619,
-    7894, 7820, 6907, 7467, 8508, 8618, 7893, 7819, 6906, 7466, 8507, 8617, 7892, 7818,
-    6905, 7465, 8506, 8616, 7891, 7817, 6904, 7464, 8505, 8615, 7890, 7816, 6903, 7463,
-    8504, 8614, 8519, 8629, 6580, 7966, 8020, 7915, 7841, 7968, 8022, 8104, 8063, 7917,
-    7843, 6928, 7488, 7967, 8021, 8103, 8062, 7916, 7842, 6927, 7487, 7879, 7805, 7660,
-    7732, 7883, 7809, 6898, 7458, 7664, 7736, 7008, 7119, 7882, 7808, 6897, 7457, 7663,
-    7735, 7007, 7118, 7885, 7811, 7525, 7595, 7889, 7815, 6902, 7462, 7529, 7599, 7235,
-    7348, 7888, 7814, 6901, 7461, 7528, 7598, 7234, 7347, 7657, 9578, 8724, 7729, 9502,
-    8836, 7982, 8036, 8116, 8075, 7714, 7786, 7054, 7165, 8761, 6734, 6736, 6735, 6726,
-    6727, 6728, 6729, 6730, 6731, 6732, 6733, 6725, 7933, 7859, 6944, 7504, 7539, 7609,
-    7245, 7358, 7981, 8035, 8115, 8074, 7711, 7783, 7051, 7162, 8871, 6716, 6718, 6717,
-    6708, 6709, 6710, 6711, 6712, 6713, 6714, 6715, 6707, 7930, 7856, 6941, 7501, 7538,
-    7608, 7244, 7357, 6686, 6692, 6704, 6696, 6681, 7979, 8033, 8113, 8072, 7705, 7777,
-    7045, 7156, 8753, 8865, 6690, 6694, 7712, 7784, 7052, 7163, 8759, 8872, 6720, 6721,
-    7931, 7857, 6942, 7502, 7708, 7780, 7048, 7159, 8756, 8868, 6699, 6700, 7536, 7606,
-    7242, 7355, 7691, 7763, 7033, 7144, 8743, 8855, 6655, 7690, 7762, 7032, 7143, 8739,
-    8851, 6657, 7689, 7761, 7031, 7142, 8738, 8850, 6659, 7688, 7760, 7030, 7141, 8737,
-    8849, 6661, 7687, 7759, 7029, 7140, 8736, 8848, 6663, 7686, 7758, 7028, 7139, 8735,
-    8847, 6665, 7685, 7757, 7027, 7138, 8734, 8846, 6667, 7684, 7756, 7026, 7137, 8733,
-    8845, 6669, 8741, 8853, 6652, 6684, 6679, 7978, 8032, 8112, 8071, 7704, 7776, 7044,
-    7155, 8752, 8864, 6688, 7713, 7785, 7053, 7164, 8760, 8873, 6723, 7932, 7858, 6943,
-    7503, 7709, 7781, 7049, 7160, 8757, 8869, 6702, 7537, 7607, 7243, 7356, 7683, 7755,
-    7025, 7136, 8732, 8844, 7682, 7754, 7024, 7135, 8731, 8843, 7681, 7753, 7023, 7134,
-    8730, 8842, 7680, 7752, 7022, 7133, 8729, 8841, 7679, 7751, 7021, 7132, 8728, 8840,
-    7678, 7750, 7020, 7131, 8727, 8839, 7677, 7749, 7019, 7130, 8726, 8838, 7676, 7748,
-    7018, 7129, 8725, 8837, 8740, 8852, 6683, 7975, 8029, 7701, 7773, 7977, 8031, 8111,
-    8070, 7703, 7775, 7043, 7154, 7976, 8030, 8110, 8069, 7702, 7774, 7042, 7153, 7659,
-    7731, 7878, 7804, 7662, 7734, 7006, 7117, 7881, 7807, 6896, 7456, 7661, 7733, 7005,
-    7116, 7880, 7806, 6895, 7455, 7666, 7738, 7519, 7589, 7670, 7742, 7012, 7123, 7523,
-    7593, 7231, 7344, 7669, 7741, 7011, 7122, 7522, 7592, 7230, 7343, 7516, 9733, 8949,
-    7586, 9655, 9063, 7991, 8045, 8123, 8082, 7578, 7648, 7282, 7395, 8986, 6837, 6839,
-    6838, 6829, 6830, 6831, 6832, 6833, 6834, 6835, 6836, 6828, 7938, 7864, 6949, 7509,
-    7719, 7791, 7059, 7170, 7990, 8044, 8122, 8081, 7575, 7645, 7279, 7392, 9098, 6819,
-    6821, 6820, 6811, 6812, 6813, 6814, 6815, 6816, 6817, 6818, 6810, 7935, 7861, 6946,
-    7506, 7718, 7790, 7058, 7169, 6789, 6795, 6807, 6799, 6784, 7988, 8042, 8120, 8079,
-    7569, 7639, 7273, 7386, 8978, 9092, 6793, 6797, 7576, 7646, 7280, 7393, 8984, 9099,
-    6823, 6824, 7936, 7862, 6947, 7507, 7572, 7642, 7276, 7389, 8981, 9095, 6802, 6803,
-    7716, 7788, 7056, 7167, 7555, 7625, 7261, 7374, 8968, 9082, 6758, 7554, 7624, 7260,
-    7373, 8964, 9078, 6760, 7553, 7623, 7259, 7372, 8963, 9077, 6762, 7552, 7622, 7258,
-    7371, 8962, 9076, 6764, 7551, 7621, 7257, 7370, 8961, 9075, 6766, 7550, 7620, 7256,
-    7369, 8960, 9074, 6768, 7549, 7619, 7255, 7368, 8959, 9073, 6770, 7548, 7618, 7254,
-    7367, 8958, 9072, 6772, 8966, 9080, 6755, 6787, 6782, 7987, 8041, 8119, 8078, 7568,
-    7638, 7272, 7385, 8977, 9091, 6791, 7577, 7647, 7281, 7394, 8985, 9100, 6826, 7937,
-    7863, 6948, 7508, 7573, 7643, 7277, 7390, 8982, 9096, 6805, 7717, 7789, 7057, 7168,
-    7547, 7617, 7253, 7366, 8957, 9071, 7546, 7616, 7252, 7365, 8956, 9070, 7545, 7615,
-    7251, 7364, 8955, 9069, 7544, 7614, 7250, 7363, 8954, 9068, 7543, 7613, 7249, 7362,
-    8953, 9067, 7542, 7612, 7248, 7361, 8952, 9066, 7541, 7611, 7247, 7360, 8951, 9065,
-    7540, 7610, 7246, 7359, 8950, 9064, 8965, 9079, 6786, 7984, 8038, 7565, 7635, 7986,
-    8040, 8118, 8077, 7567, 7637, 7271, 7384, 7985, 8039, 8117, 8076, 7566, 7636, 7270,
-    7383, 7524, 7594, 7884, 7810, 7527, 7597, 7233, 7346, 7887, 7813, 6900, 7460, 7526,
-    7596, 7232, 7345, 7886, 7812, 6899, 7459, 7518, 7588, 7665, 7737, 7521, 7591, 7229,
-    7342, 7668, 7740, 7010, 7121, 7520, 7590, 7228, 7341, 7667, 7739, 7009, 7120, 9186,
-    9316, 44, 52, 11285, 9234, 9317, 47, 53, 11339, 9315, 50, 11941, 45, 11394, 51, 36,
-    9283, 46, 41, 26, 49, 24, 11298, 11352, 11247, 11173, 9902, 11307, 11361, 11033,
-    11105, 10005, 11316, 11370, 10897, 10967, 10108, 11286, 11340, 9878, 11287, 11341,
-    9880, 11288, 11342, 9882, 11289, 11343, 9884, 11290, 11344, 9886, 11291, 11345, 9888,
-    11292, 11346, 9890, 11293, 11347, 9892, 11294, 11348, 9894, 11295, 11349, 9896,
-    11296, 11350, 9898, 11297, 11351, 9900, 9352, 11210, 10174, 9426, 11136, 10734, 9208,
-    9256, 9327, 9291, 9404, 9478, 8601, 8711, 10211, 8293, 8295, 8294, 8285, 8286, 8287,
-    8288, 8289, 8290, 8291, 8292, 8284, 9595, 9519, 8790, 8902, 9750, 9672, 9015, 9129,
-    9207, 9255, 9326, 9290, 9401, 9475, 8598, 8708, 10769, 8275, 8277, 8276, 8267, 8268,
-    8269, 8270, 8271, 8272, 8273, 8274, 8266, 9592, 9516, 8787, 8899, 9749, 9671, 9014,
-    9128, 8245, 8251, 8263, 8255, 8240, 9205, 9253, 9324, 9288, 9395, 9469, 8592, 8702,
-    10203, 10763, 8249, 8253, 9402, 9476, 8599, 8709, 10209, 10770, 8279, 8280, 9593,
-    9517, 8788, 8900, 9398, 9472, 8595, 8705, 10206, 10766, 8258, 8259, 9747, 9669, 9012,
-    9126, 9381, 9455, 8580, 8690, 10193, 10753, 8178, 9380, 9454, 8579, 8689, 10189,
-    10749, 8180, 9379, 9453, 8578, 8688, 10188, 10748, 8182, 9378, 9452, 8577, 8687,
-    10187, 10747, 8184, 9377, 9451, 8576, 8686, 10186, 10746, 8186, 9376, 9450, 8575,
-    8685, 10185, 10745, 8188, 9375, 9449, 8574, 8684, 10184, 10744, 8190, 9374, 9448,
-    8573, 8683, 10183, 10743, 8192, 10191, 10751, 8175, 8243, 8238, 9204, 9252, 9323,
-    9287, 9394, 9468, 8591, 8701, 10202, 10762, 8247, 9403, 9477, 8600, 8710, 10210,
-    10771, 8282, 9594, 9518, 8789, 8901, 9399, 9473, 8596, 8706, 10207, 10767, 8261,
-    9748, 9670, 9013, 9127, 9373, 9447, 8572, 8682, 10182, 10742, 9372, 9446, 8571, 8681,
-    10181, 10741, 9371, 9445, 8570, 8680, 10180, 10740, 9370, 9444, 8569, 8679, 10179,
-    10739, 9369, 9443, 8568, 8678, 10178, 10738, 9368, 9442, 8567, 8677, 10177, 10737,
-    9367, 9441, 8566, 8676, 10176, 10736, 9366, 9440, 8565, 8675, 10175, 10735, 10190,
-    10750, 8242, 9201, 9249, 9391, 9465, 9203, 9251, 9322, 9286, 9393, 9467, 8590, 8700,
-    9202, 9250, 9321, 9285, 9392, 9466, 8589, 8699, 9355, 9429, 9580, 9504, 9359, 9433,
-    8560, 8670, 9584, 9508, 8781, 8893, 9358, 9432, 8559, 8669, 9583, 9507, 8780, 8892,
-    9361, 9435, 9741, 9663, 9365, 9439, 8564, 8674, 9745, 9667, 9010, 9124, 9364, 9438,
-    8563, 8673, 9744, 9666, 9009, 9123, 9577, 10991, 10284, 9501, 11063, 10395, 9217,
-    9265, 9334, 9298, 9634, 9558, 8827, 8939, 10321, 8396, 8398, 8397, 8388, 8389, 8390,
-    8391, 8392, 8393, 8394, 8395, 8387, 9409, 9483, 8606, 8716, 9755, 9677, 9020, 9134,
-    9216, 9264, 9333, 9297, 9631, 9555, 8824, 8936, 10430, 8378, 8380, 8379, 8370, 8371,
-    8372, 8373, 8374, 8375, 8376, 8377, 8369, 9406, 9480, 8603, 8713, 9754, 9676, 9019,
-    9133, 8348, 8354, 8366, 8358, 8343, 9214, 9262, 9331, 9295, 9625, 9549, 8818, 8930,
-    10313, 10424, 8352, 8356, 9632, 9556, 8825, 8937, 10319, 10431, 8382, 8383, 9407,
-    9481, 8604, 8714, 9628, 9552, 8821, 8933, 10316, 10427, 8361, 8362, 9752, 9674, 9017,
-    9131, 9611, 9535, 8806, 8918, 10303, 10414, 8317, 9610, 9534, 8805, 8917, 10299,
-    10410, 8319, 9609, 9533, 8804, 8916, 10298, 10409, 8321, 9608, 9532, 8803, 8915,
-    10297, 10408, 8323, 9607, 9531, 8802, 8914, 10296, 10407, 8325, 9606, 9530, 8801,
-    8913, 10295, 10406, 8327, 9605, 9529, 8800, 8912, 10294, 10405, 8329, 9604, 9528,
-    8799, 8911, 10293, 10404, 8331, 10301, 10412, 8314, 8346, 8341, 9213, 9261, 9330,
-    9294, 9624, 9548, 8817, 8929, 10312, 10423, 8350, 9633, 9557, 8826, 8938, 10320,
-    10432, 8385, 9408, 9482, 8605, 8715, 9629, 9553, 8822, 8934, 10317, 10428, 8364,
-    9753, 9675, 9018, 9132, 9603, 9527, 8798, 8910, 10292, 10403, 9602, 9526, 8797, 8909,
-    10291, 10402, 9601, 9525, 8796, 8908, 10290, 10401, 9600, 9524, 8795, 8907, 10289,
-    10400, 9599, 9523, 8794, 8906, 10288, 10399, 9598, 9522, 8793, 8905, 10287, 10398,
-    9597, 9521, 8792, 8904, 10286, 10397, 9596, 9520, 8791, 8903, 10285, 10396, 10300,
-    10411, 8345, 9210, 9258, 9621, 9545, 9212, 9260, 9329, 9293, 9623, 9547, 8816, 8928,
-    9211, 9259, 9328, 9292, 9622, 9546, 8815, 8927, 9579, 9503, 9354, 9428, 9582, 9506,
-    8779, 8891, 9357, 9431, 8558, 8668, 9581, 9505, 8778, 8890, 9356, 9430, 8557, 8667,
-    9586, 9510, 9735, 9657, 9590, 9514, 8785, 8897, 9739, 9661, 9006, 9120, 9589, 9513,
-    8784, 8896, 9738, 9660, 9005, 9119, 9732, 10850, 10507, 9654, 10920, 10620, 9226,
-    9274, 9341, 9305, 9794, 9716, 9057, 9171, 10544, 8499, 8501, 8500, 8491, 8492, 8493,
-    8494, 8495, 8496, 8497, 8498, 8490, 9414, 9488, 8611, 8721, 9639, 9563, 8832, 8944,
-    9225, 9273, 9340, 9304, 9791, 9713, 9054, 9168, 10655, 8481, 8483, 8482, 8473, 8474,
-    8475, 8476, 8477, 8478, 8479, 8480, 8472, 9411, 9485, 8608, 8718, 9638, 9562, 8831,
-    8943, 8451, 8457, 8469, 8461, 8446, 9223, 9271, 9338, 9302, 9785, 9707, 9048, 9162,
-    10536, 10649, 8455, 8459, 9792, 9714, 9055, 9169, 10542, 10656, 8485, 8486, 9412,
-    9486, 8609, 8719, 9788, 9710, 9051, 9165, 10539, 10652, 8464, 8465, 9636, 9560, 8829,
-    8941, 9771, 9693, 9036, 9150, 10526, 10639, 8420, 9770, 9692, 9035, 9149, 10522,
-    10635, 8422, 9769, 9691, 9034, 9148, 10521, 10634, 8424, 9768, 9690, 9033, 9147,
-    10520, 10633, 8426, 9767, 9689, 9032, 9146, 10519, 10632, 8428, 9766, 9688, 9031,
-    9145, 10518, 10631, 8430, 9765, 9687, 9030, 9144, 10517, 10630, 8432, 9764, 9686,
-    9029, 9143, 10516, 10629, 8434, 10524, 10637, 8417, 8449, 8444, 9222, 9270, 9337,
-    9301, 9784, 9706, 9047, 9161, 10535, 10648, 8453, 9793, 9715, 9056, 9170, 10543,
-    10657, 8488, 9413, 9487, 8610, 8720, 9789, 9711, 9052, 9166, 10540, 10653, 8467,
-    9637, 9561, 8830, 8942, 9763, 9685, 9028, 9142, 10515, 10628, 9762, 9684, 9027, 9141,
-    10514, 10627, 9761, 9683, 9026, 9140, 10513, 10626, 9760, 9682, 9025, 9139, 10512,
-    10625, 9759, 9681, 9024, 9138, 10511, 10624, 9758, 9680, 9023, 9137, 10510, 10623,
-    9757, 9679, 9022, 9136, 10509, 10622, 9756, 9678, 9021, 9135, 10508, 10621, 10523,
-    10636, 8448, 9219, 9267, 9781, 9703, 9221, 9269, 9336, 9300, 9783, 9705, 9046, 9160,
-    9220, 9268, 9335, 9299, 9782, 9704, 9045, 9159, 9740, 9662, 9360, 9434, 9743, 9665,
-    9008, 9122, 9363, 9437, 8562, 8672, 9742, 9664, 9007, 9121, 9362, 9436, 8561, 8671,
-    9734, 9656, 9585, 9509, 9737, 9659, 9004, 9118, 9588, 9512, 8783, 8895, 9736, 9658,
-    9003, 9117, 9587, 9511, 8782, 8894, 11284, 11938, 6, 11980, 11988, 11338, 11939, 9,
-    11981, 12030, 11978, 11985, 12078, 7, 13573, 11984, 11511, 11393, 8, 3, 34, 11983,
-    32, 12002, 12044, 12141, 12208, 11666, 12011, 12053, 12512, 12583, 11769, 12020,
-    12062, 12899, 12974, 11872, 11990, 12032, 11642, 11991, 12033, 11644, 11992, 12034,
-    11646, 11993, 12035, 11648, 11994, 12036, 11650, 11995, 12037, 11652, 11996, 12038,
-    11654, 11997, 12039, 11656, 11998, 12040, 11658, 11999, 12041, 11660, 12000, 12042,
-    11662, 12001, 12043, 11664, 11209, 12103, 12238, 11135, 12170, 12353, 11306, 11360,
-    11948, 11401, 11261, 11187, 10272, 10832, 12275, 9964, 9966, 9965, 9956, 9957, 9958,
-    9959, 9960, 9961, 9962, 9963, 9955, 11008, 11080, 10350, 10461, 10867, 10937, 10573,
-    10686, 11305, 11359, 11947, 11400, 11258, 11184, 10269, 10829, 12388, 9946, 9948,
-    9947, 9938, 9939, 9940, 9941, 9942, 9943, 9944, 9945, 9937, 11005, 11077, 10347,
-    10458, 10866, 10936, 10572, 10685, 9916, 9922, 9934, 9926, 9911, 11303, 11357, 11945,
-    11398, 11252, 11178, 10263, 10823, 12267, 12382, 9920, 9924, 11259, 11185, 10270,
-    10830, 12273, 12389, 9950, 9951, 11006, 11078, 10348, 10459, 11255, 11181, 10266,
-    10826, 12270, 12385, 9929, 9930, 10864, 10934, 10570, 10683, 11238, 11164, 10251,
-    10811, 12257, 12372, 9849, 11237, 11163, 10250, 10810, 12253, 12368, 9851, 11236,
-    11162, 10249, 10809, 12252, 12367, 9853, 11235, 11161, 10248, 10808, 12251, 12366,
-    9855, 11234, 11160, 10247, 10807, 12250, 12365, 9857, 11233, 11159, 10246, 10806,
-    12249, 12364, 9859, 11232, 11158, 10245, 10805, 12248, 12363, 9861, 11231, 11157,
-    10244, 10804, 12247, 12362, 9863, 12255, 12370, 9846, 9914, 9909, 11302, 11356,
-    11944, 11397, 11251, 11177, 10262, 10822, 12266, 12381, 9918, 11260, 11186, 10271,
-    10831, 12274, 12390, 9953, 11007, 11079, 10349, 10460, 11256, 11182, 10267, 10827,
-    12271, 12386, 9932, 10865, 10935, 10571, 10684, 11230, 11156, 10243, 10803, 12246,
-    12361, 11229, 11155, 10242, 10802, 12245, 12360, 11228, 11154, 10241, 10801, 12244,
-    12359, 11227, 11153, 10240, 10800, 12243, 12358, 11226, 11152, 10239, 10799, 12242,
-    12357, 11225, 11151, 10238, 10798, 12241, 12356, 11224, 11150, 10237, 10797, 12240,
-    12355, 11223, 11149, 10236, 10796, 12239, 12354, 12254, 12369, 9913, 11299, 11353,
-    11248, 11174, 11301, 11355, 11943, 11396, 11250, 11176, 10261, 10821, 11300, 11354,
-    11942, 11395, 11249, 11175, 10260, 10820, 11212, 11138, 10993, 11065, 11216, 11142,
-    10231, 10791, 10997, 11069, 10341, 10452, 11215, 11141, 10230, 10790, 10996, 11068,
-    10340, 10451, 11218, 11144, 10858, 10928, 11222, 11148, 10235, 10795, 10862, 10932,
-    10568, 10681, 11221, 11147, 10234, 10794, 10861, 10931, 10567, 10680, 10990, 12469,
-    12612, 11062, 12540, 12731, 11315, 11369, 11955, 11408, 11047, 11119, 10387, 10498,
-    12649, 10067, 10069, 10068, 10059, 10060, 10061, 10062, 10063, 10064, 10065, 10066,
-    10058, 11266, 11192, 10277, 10837, 10872, 10942, 10578, 10691, 11314, 11368, 11954,
-    11407, 11044, 11116, 10384, 10495, 12766, 10049, 10051, 10050, 10041, 10042, 10043,
-    10044, 10045, 10046, 10047, 10048, 10040, 11263, 11189, 10274, 10834, 10871, 10941,
-    10577, 10690, 10019, 10025, 10037, 10029, 10014, 11312, 11366, 11952, 11405, 11038,
-    11110, 10378, 10489, 12641, 12760, 10023, 10027, 11045, 11117, 10385, 10496, 12647,
-    12767, 10053, 10054, 11264, 11190, 10275, 10835, 11041, 11113, 10381, 10492, 12644,
-    12763, 10032, 10033, 10869, 10939, 10575, 10688, 11024, 11096, 10366, 10477, 12631,
-    12750, 9988, 11023, 11095, 10365, 10476, 12627, 12746, 9990, 11022, 11094, 10364,
-    10475, 12626, 12745, 9992, 11021, 11093, 10363, 10474, 12625, 12744, 9994, 11020,
-    11092, 10362, 10473, 12624, 12743, 9996, 11019, 11091, 10361, 10472, 12623, 12742,
-    9998, 11018, 11090, 10360, 10471, 12622, 12741, 10000, 11017, 11089, 10359, 10470,
-    12621, 12740, 10002, 12629, 12748, 9985, 10017, 10012, 11311, 11365, 11951, 11404,
-    11037, 11109, 10377, 10488, 12640, 12759, 10021, 11046, 11118, 10386, 10497, 12648,
-    12768, 10056, 11265, 11191, 10276, 10836, 11042, 11114, 10382, 10493, 12645, 12764,
-    10035, 10870, 10940, 10576, 10689, 11016, 11088, 10358, 10469, 12620, 12739, 11015,
-    11087, 10357, 10468, 12619, 12738, 11014, 11086, 10356, 10467, 12618, 12737, 11013,
-    11085, 10355, 10466, 12617, 12736, 11012, 11084, 10354, 10465, 12616, 12735, 11011,
-    11083, 10353, 10464, 12615, 12734, 11010, 11082, 10352, 10463, 12614, 12733, 11009,
-    11081, 10351, 10462, 12613, 12732, 12628, 12747, 10016, 11308, 11362, 11034, 11106,
-    11310, 11364, 11950, 11403, 11036, 11108, 10376, 10487, 11309, 11363, 11949, 11402,
-    11035, 11107, 10375, 10486, 10992, 11064, 11211, 11137, 10995, 11067, 10339, 10450,
-    11214, 11140, 10229, 10789, 10994, 11066, 10338, 10449, 11213, 11139, 10228, 10788,
-    10999, 11071, 10852, 10922, 11003, 11075, 10345, 10456, 10856, 10926, 10564, 10677,
-    11002, 11074, 10344, 10455, 10855, 10925, 10563, 10676, 10849, 12851, 13002, 10919,
-    12926, 13125, 11324, 11378, 11962, 11415, 10911, 10981, 10615, 10728, 13039, 10170,
-    10172, 10171, 10162, 10163, 10164, 10165, 10166, 10167, 10168, 10169, 10161, 11271,
-    11197, 10282, 10842, 11052, 11124, 10392, 10503, 11323, 11377, 11961, 11414, 10908,
-    10978, 10612, 10725, 13160, 10152, 10154, 10153, 10144, 10145, 10146, 10147, 10148,
-    10149, 10150, 10151, 10143, 11268, 11194, 10279, 10839, 11051, 11123, 10391, 10502,
-    10122, 10128, 10140, 10132, 10117, 11321, 11375, 11959, 11412, 10902, 10972, 10606,
-    10719, 13031, 13154, 10126, 10130, 10909, 10979, 10613, 10726, 13037, 13161, 10156,
-    10157, 11269, 11195, 10280, 10840, 10905, 10975, 10609, 10722, 13034, 13157, 10135,
-    10136, 11049, 11121, 10389, 10500, 10888, 10958, 10594, 10707, 13021, 13144, 10091,
-    10887, 10957, 10593, 10706, 13017, 13140, 10093, 10886, 10956, 10592, 10705, 13016,
-    13139, 10095, 10885, 10955, 10591, 10704, 13015, 13138, 10097, 10884, 10954, 10590,
-    10703, 13014, 13137, 10099, 10883, 10953, 10589, 10702, 13013, 13136, 10101, 10882,
-    10952, 10588, 10701, 13012, 13135, 10103, 10881, 10951, 10587, 10700, 13011, 13134,
-    10105, 13019, 13142, 10088, 10120, 10115, 11320, 11374, 11958, 11411, 10901, 10971,
-    10605, 10718, 13030, 13153, 10124, 10910, 10980, 10614, 10727, 13038, 13162, 10159,
-    11270, 11196, 10281, 10841, 10906, 10976, 10610, 10723, 13035, 13158, 10138, 11050,
-    11122, 10390, 10501, 10880, 10950, 10586, 10699, 13010, 13133, 10879, 10949, 10585,
-    10698, 13009, 13132, 10878, 10948, 10584, 10697, 13008, 13131, 10877, 10947, 10583,
-    10696, 13007, 13130, 10876, 10946, 10582, 10695, 13006, 13129, 10875, 10945, 10581,
-    10694, 13005, 13128, 10874, 10944, 10580, 10693, 13004, 13127, 10873, 10943, 10579,
-    10692, 13003, 13126, 13018, 13141, 10119, 11317, 11371, 10898, 10968, 11319, 11373,
-    11957, 11410, 10900, 10970, 10604, 10717, 11318, 11372, 11956, 11409, 10899, 10969,
-    10603, 10716, 10857, 10927, 11217, 11143, 10860, 10930, 10566, 10679, 11220, 11146,
-    10233, 10793, 10859, 10929, 10565, 10678, 11219, 11145, 10232, 10792, 10851, 10921,
-    10998, 11070, 10854, 10924, 10562, 10675, 11001, 11073, 10343, 10454, 10853, 10923,
-    10561, 10674, 11000, 11072, 10342, 10453, 11989, 12077, 11531, 11530, 11571, 12031,
-    12076, 11528, 11527, 11551, 12073, 11521, 11517, 11523, 11502, 11520, 11515, 13574,
-    11524, 11504, 11509, 11519, 11507, 11554, 11534, 11439, 11440, 11438, 11556, 11536,
-    11450, 11451, 11449, 11570, 11550, 11497, 11498, 11496, 11558, 11537, 11469, 11559,
-    11538, 11471, 11560, 11539, 11473, 11561, 11540, 11475, 11562, 11541, 11477, 11563,
-    11542, 11479, 11564, 11543, 11481, 11565, 11544, 11483, 11566, 11545, 11485, 11567,
-    11546, 11487, 11568, 11547, 11489, 11569, 11548, 11491, 12104, 11433, 13249, 12171,
-    11436, 13303, 12010, 12052, 12085, 13581, 12155, 12222, 12335, 12450, 13286, 11728,
-    11730, 11729, 11720, 11721, 11722, 11723, 11724, 11725, 11726, 11727, 11719, 12487,
-    12558, 12677, 12796, 12869, 12944, 13067, 13190, 12009, 12051, 12084, 13580, 12152,
-    12219, 12332, 12447, 13338, 11710, 11712, 11711, 11702, 11703, 11704, 11705, 11706,
-    11707, 11708, 11709, 11701, 12484, 12555, 12674, 12793, 12868, 12943, 13066, 13189,
-    11680, 11686, 11698, 11690, 11675, 12007, 12049, 12082, 13578, 12146, 12213, 12326,
-    12441, 13278, 13332, 11684, 11688, 12153, 12220, 12333, 12448, 13284, 13339, 11714,
-    11715, 12485, 12556, 12675, 12794, 12149, 12216, 12329, 12444, 13281, 13335, 11693,
-    11694, 12866, 12941, 13064, 13187, 12132, 12199, 12314, 12429, 13268, 13322, 11613,
-    12131, 12198, 12313, 12428, 13264, 13318, 11615, 12130, 12197, 12312, 12427, 13263,
-    13317, 11617, 12129, 12196, 12311, 12426, 13262, 13316, 11619, 12128, 12195, 12310,
-    12425, 13261, 13315, 11621, 12127, 12194, 12309, 12424, 13260, 13314, 11623, 12126,
-    12193, 12308, 12423, 13259, 13313, 11625, 12125, 12192, 12307, 12422, 13258, 13312,
-    11627, 13266, 13320, 11610, 11678, 11673, 12006, 12048, 12081, 13577, 12145, 12212,
-    12325, 12440, 13277, 13331, 11682, 12154, 12221, 12334, 12449, 13285, 13340, 11717,
-    12486, 12557, 12676, 12795, 12150, 12217, 12330, 12445, 13282, 13336, 11696, 12867,
-    12942, 13065, 13188, 12124, 12191, 12306, 12421, 13257, 13311, 12123, 12190, 12305,
-    12420, 13256, 13310, 12122, 12189, 12304, 12419, 13255, 13309, 12121, 12188, 12303,
-    12418, 13254, 13308, 12120, 12187, 12302, 12417, 13253, 13307, 12119, 12186, 12301,
-    12416, 13252, 13306, 12118, 12185, 12300, 12415, 13251, 13305, 12117, 12184, 12299,
-    12414, 13250, 13304, 13265, 13319, 11677, 12003, 12045, 12142, 12209, 12005, 12047,
-    12080, 13576, 12144, 12211, 12324, 12439, 12004, 12046, 12079, 13575, 12143, 12210,
-    12323, 12438, 12106, 12173, 12472, 12543, 12110, 12177, 12294, 12409, 12476, 12547,
-    12668, 12787, 12109, 12176, 12293, 12408, 12475, 12546, 12667, 12786, 12112, 12179,
-    12860, 12935, 12116, 12183, 12298, 12413, 12864, 12939, 13062, 13185, 12115, 12182,
-    12297, 12412, 12863, 12938, 13061, 13184, 12470, 11444, 13357, 12541, 11447, 13411,
-    12019, 12061, 12092, 13588, 12526, 12597, 12714, 12833, 13394, 11831, 11833, 11832,
-    11823, 11824, 11825, 11826, 11827, 11828, 11829, 11830, 11822, 12160, 12227, 12340,
-    12455, 12874, 12949, 13072, 13195, 12018, 12060, 12091, 13587, 12523, 12594, 12711,
-    12830, 13446, 11813, 11815, 11814, 11805, 11806, 11807, 11808, 11809, 11810, 11811,
-    11812, 11804, 12157, 12224, 12337, 12452, 12873, 12948, 13071, 13194, 11783, 11789,
-    11801, 11793, 11778, 12016, 12058, 12089, 13585, 12517, 12588, 12705, 12824, 13386,
-    13440, 11787, 11791, 12524, 12595, 12712, 12831, 13392, 13447, 11817, 11818, 12158,
-    12225, 12338, 12453, 12520, 12591, 12708, 12827, 13389, 13443, 11796, 11797, 12871,
-    12946, 13069, 13192, 12503, 12574, 12693, 12812, 13376, 13430, 11752, 12502, 12573,
-    12692, 12811, 13372, 13426, 11754, 12501, 12572, 12691, 12810, 13371, 13425, 11756,
-    12500, 12571, 12690, 12809, 13370, 13424, 11758, 12499, 12570, 12689, 12808, 13369,
-    13423, 11760, 12498, 12569, 12688, 12807, 13368, 13422, 11762, 12497, 12568, 12687,
-    12806, 13367, 13421, 11764, 12496, 12567, 12686, 12805, 13366, 13420, 11766, 13374,
-    13428, 11749, 11781, 11776, 12015, 12057, 12088, 13584, 12516, 12587, 12704, 12823,
-    13385, 13439, 11785, 12525, 12596, 12713, 12832, 13393, 13448, 11820, 12159, 12226,
-    12339, 12454, 12521, 12592, 12709, 12828, 13390, 13444, 11799, 12872, 12947, 13070,
-    13193, 12495, 12566, 12685, 12804, 13365, 13419, 12494, 12565, 12684, 12803, 13364,
-    13418, 12493, 12564, 12683, 12802, 13363, 13417, 12492, 12563, 12682, 12801, 13362,
-    13416, 12491, 12562, 12681, 12800, 13361, 13415, 12490, 12561, 12680, 12799, 13360,
-    13414, 12489, 12560, 12679, 12798, 13359, 13413, 12488, 12559, 12678, 12797, 13358,
-    13412, 13373, 13427, 11780, 12012, 12054, 12513, 12584, 12014, 12056, 12087, 13583,
-    12515, 12586, 12703, 12822, 12013, 12055, 12086, 13582, 12514, 12585, 12702, 12821,
-    12471, 12542, 12105, 12172, 12474, 12545, 12666, 12785, 12108, 12175, 12292, 12407,
-    12473, 12544, 12665, 12784, 12107, 12174, 12291, 12406, 12478, 12549, 12854, 12929,
-    12482, 12553, 12672, 12791, 12858, 12933, 13058, 13181, 12481, 12552, 12671, 12790,
-    12857, 12932, 13057, 13180, 12852, 11455, 13465, 12927, 11494, 13519, 12028, 12070,
-    12099, 13595, 12913, 12988, 13109, 13232, 13502, 11934, 11936, 11935, 11926, 11927,
-    11928, 11929, 11930, 11931, 11932, 11933, 11925, 12165, 12232, 12345, 12460, 12531,
-    12602, 12719, 12838, 12027, 12069, 12098, 13594, 12910, 12985, 13106, 13229, 13554,
-    11916, 11918, 11917, 11908, 11909, 11910, 11911, 11912, 11913, 11914, 11915, 11907,
-    12162, 12229, 12342, 12457, 12530, 12601, 12718, 12837, 11886, 11892, 11904, 11896,
-    11881, 12025, 12067, 12096, 13592, 12904, 12979, 13100, 13223, 13494, 13548, 11890,
-    11894, 12911, 12986, 13107, 13230, 13500, 13555, 11920, 11921, 12163, 12230, 12343,
-    12458, 12907, 12982, 13103, 13226, 13497, 13551, 11899, 11900, 12528, 12599, 12716,
-    12835, 12890, 12965, 13088, 13211, 13484, 13538, 11855, 12889, 12964, 13087, 13210,
-    13480, 13534, 11857, 12888, 12963, 13086, 13209, 13479, 13533, 11859, 12887, 12962,
-    13085, 13208, 13478, 13532, 11861, 12886, 12961, 13084, 13207, 13477, 13531, 11863,
-    12885, 12960, 13083, 13206, 13476, 13530, 11865, 12884, 12959, 13082, 13205, 13475,
-    13529, 11867, 12883, 12958, 13081, 13204, 13474, 13528, 11869, 13482, 13536, 11852,
-    11884, 11879, 12024, 12066, 12095, 13591, 12903, 12978, 13099, 13222, 13493, 13547,
-    11888, 12912, 12987, 13108, 13231, 13501, 13556, 11923, 12164, 12231, 12344, 12459,
-    12908, 12983, 13104, 13227, 13498, 13552, 11902, 12529, 12600, 12717, 12836, 12882,
-    12957, 13080, 13203, 13473, 13527, 12881, 12956, 13079, 13202, 13472, 13526, 12880,
-    12955, 13078, 13201, 13471, 13525, 12879, 12954, 13077, 13200, 13470, 13524, 12878,
-    12953, 13076, 13199, 13469, 13523, 12877, 12952, 13075, 13198, 13468, 13522, 12876,
-    12951, 13074, 13197, 13467, 13521, 12875, 12950, 13073, 13196, 13466, 13520, 13481,
-    13535, 11883, 12021, 12063, 12900, 12975, 12023, 12065, 12094, 13590, 12902, 12977,
-    13098, 13221, 12022, 12064, 12093, 13589, 12901, 12976, 13097, 13220, 12859, 12934,
-    12111, 12178, 12862, 12937, 13060, 13183, 12114, 12181, 12296, 12411, 12861, 12936,
-    13059, 13182, 12113, 12180, 12295, 12410, 12853, 12928, 12477, 12548, 12856, 12931,
-    13056, 13179, 12480, 12551, 12670, 12789, 12855, 12930, 13055, 13178, 12479, 12550,
-    12669, 12788,
+pub static KKT_JAC_POS: [u32; 8427usize] = [
+    1898, 1943, 1991, 2032, 660, 14127, 14130, 1468, 1537, 1119, 1414, 1678, 1607, 1181,
+    1239, 1823, 1750, 1303, 1363, 1897, 1990, 728, 720, 3148, 1948, 1993, 729, 724, 3392,
+    1992, 721, 2096, 726, 2808, 723, 671, 2033, 727, 654, 663, 722, 664, 3166, 3394,
+    3237, 3316, 741, 1903, 1949, 3167, 3395, 3238, 3317, 2146, 2258, 743, 3169, 3397,
+    3015, 3091, 747, 1904, 1950, 3170, 3398, 3016, 3092, 2371, 2485, 749, 3172, 3400,
+    2866, 2940, 753, 1905, 1951, 3173, 3401, 2867, 2941, 2600, 2716, 755, 3157, 3384,
+    698, 1902, 1947, 3164, 3391, 717, 3158, 3385, 701, 1901, 1946, 3163, 3390, 715, 3159,
+    3386, 704, 1900, 1945, 3162, 3389, 713, 3160, 3387, 709, 1899, 1944, 3161, 3388, 711,
+    3149, 3376, 682, 3150, 3377, 684, 3151, 3378, 686, 3152, 3379, 688, 3153, 3380, 690,
+    3154, 3381, 692, 3155, 3382, 694, 3156, 3383, 696, 1469, 3251, 2155, 1538, 3330,
+    2267, 1913, 1959, 2002, 2040, 1519, 1588, 1156, 1451, 2192, 903, 905, 904, 895, 896,
+    897, 898, 899, 900, 901, 902, 894, 1696, 1625, 1180, 1238, 1841, 1768, 1297, 1357,
+    1912, 1958, 2001, 2039, 1516, 1585, 1153, 1448, 2302, 885, 887, 886, 877, 878, 879,
+    880, 881, 882, 883, 884, 876, 1693, 1622, 1177, 1235, 1840, 1767, 1296, 1356, 855,
+    861, 873, 865, 850, 1910, 1956, 1999, 2037, 1510, 1579, 1147, 1442, 2184, 2296, 859,
+    863, 1517, 1586, 1154, 1449, 2190, 2303, 889, 890, 1694, 1623, 1178, 1236, 1513,
+    1582, 1150, 1445, 2187, 2299, 868, 869, 1838, 1765, 1294, 1354, 1497, 1566, 1135,
+    1430, 2174, 2286, 827, 1496, 1565, 1134, 1429, 2170, 2282, 829, 1495, 1564, 1133,
+    1428, 2169, 2281, 831, 1494, 1563, 1132, 1427, 2168, 2280, 833, 1493, 1562, 1131,
+    1426, 2167, 2279, 835, 1492, 1561, 1130, 1425, 2166, 2278, 837, 1491, 1560, 1129,
+    1424, 2165, 2277, 839, 1490, 1559, 1128, 1423, 2164, 2276, 841, 2172, 2284, 824, 853,
+    848, 1909, 1955, 1998, 2036, 1509, 1578, 1146, 1441, 2183, 2295, 857, 1518, 1587,
+    1155, 1450, 2191, 2304, 892, 1695, 1624, 1179, 1237, 1514, 1583, 1151, 1446, 2188,
+    2300, 871, 1839, 1766, 1295, 1355, 1489, 1558, 1127, 1422, 2163, 2275, 1488, 1557,
+    1126, 1421, 2162, 2274, 1487, 1556, 1125, 1420, 2161, 2273, 1486, 1555, 1124, 1419,
+    2160, 2272, 1485, 1554, 1123, 1418, 2159, 2271, 1484, 1553, 1122, 1417, 2158, 2270,
+    1483, 1552, 1121, 1416, 2157, 2269, 1482, 1551, 1120, 1415, 2156, 2268, 2171, 2283,
+    852, 1906, 1952, 1506, 1575, 1908, 1954, 1997, 2035, 1508, 1577, 1145, 1440, 1907,
+    1953, 1996, 2034, 1507, 1576, 1144, 1439, 1471, 1540, 1681, 1610, 1475, 1544, 1114,
+    1409, 1685, 1614, 1171, 1229, 1474, 1543, 1113, 1408, 1684, 1613, 1170, 1228, 1477,
+    1546, 1832, 1759, 1481, 1550, 1118, 1413, 1836, 1763, 1292, 1352, 1480, 1549, 1117,
+    1412, 1835, 1762, 1291, 1351, 1679, 3023, 2376, 1608, 3105, 2494, 1921, 1967, 2009,
+    2047, 1734, 1663, 1218, 1276, 2417, 1005, 1007, 1006, 997, 998, 999, 1000, 1001,
+    1002, 1003, 1004, 996, 1524, 1593, 1161, 1456, 1846, 1773, 1302, 1362, 1920, 1966,
+    2008, 2046, 1731, 1660, 1215, 1273, 2529, 987, 989, 988, 979, 980, 981, 982, 983,
+    984, 985, 986, 978, 1521, 1590, 1158, 1453, 1845, 1772, 1301, 1361, 957, 963, 975,
+    967, 952, 1918, 1964, 2006, 2044, 1725, 1654, 1209, 1267, 2409, 2523, 961, 965, 1732,
+    1661, 1216, 1274, 2415, 2530, 991, 992, 1522, 1591, 1159, 1454, 1728, 1657, 1212,
+    1270, 2412, 2526, 970, 971, 1843, 1770, 1299, 1359, 1712, 1641, 1197, 1255, 2399,
+    2513, 929, 1711, 1640, 1196, 1254, 2395, 2509, 931, 1710, 1639, 1195, 1253, 2394,
+    2508, 933, 1709, 1638, 1194, 1252, 2393, 2507, 935, 1708, 1637, 1193, 1251, 2392,
+    2506, 937, 1707, 1636, 1192, 1250, 2391, 2505, 939, 1706, 1635, 1191, 1249, 2390,
+    2504, 941, 1705, 1634, 1190, 1248, 2389, 2503, 943, 2397, 2511, 926, 955, 950, 1917,
+    1963, 2005, 2043, 1724, 1653, 1208, 1266, 2408, 2522, 959, 1733, 1662, 1217, 1275,
+    2416, 2531, 994, 1523, 1592, 1160, 1455, 1729, 1658, 1213, 1271, 2413, 2527, 973,
+    1844, 1771, 1300, 1360, 1704, 1633, 1189, 1247, 2388, 2502, 1703, 1632, 1188, 1246,
+    2387, 2501, 1702, 1631, 1187, 1245, 2386, 2500, 1701, 1630, 1186, 1244, 2385, 2499,
+    1700, 1629, 1185, 1243, 2384, 2498, 1699, 1628, 1184, 1242, 2383, 2497, 1698, 1627,
+    1183, 1241, 2382, 2496, 1697, 1626, 1182, 1240, 2381, 2495, 2396, 2510, 954, 1914,
+    1960, 1721, 1650, 1916, 1962, 2004, 2042, 1723, 1652, 1207, 1265, 1915, 1961, 2003,
+    2041, 1722, 1651, 1206, 1264, 1680, 1609, 1470, 1539, 1683, 1612, 1169, 1227, 1473,
+    1542, 1112, 1407, 1682, 1611, 1168, 1226, 1472, 1541, 1111, 1406, 1687, 1616, 1826,
+    1753, 1691, 1620, 1175, 1233, 1830, 1757, 1288, 1348, 1690, 1619, 1174, 1232, 1829,
+    1756, 1287, 1347, 1824, 2868, 2601, 1751, 2954, 2725, 1929, 1975, 2016, 2054, 1884,
+    1811, 1340, 1400, 2646, 1107, 1109, 1108, 1099, 1100, 1101, 1102, 1103, 1104, 1105,
+    1106, 1098, 1529, 1598, 1166, 1461, 1739, 1668, 1223, 1281, 1928, 1974, 2015, 2053,
+    1881, 1808, 1337, 1397, 2760, 1089, 1091, 1090, 1081, 1082, 1083, 1084, 1085, 1086,
+    1087, 1088, 1080, 1526, 1595, 1163, 1458, 1738, 1667, 1222, 1280, 1059, 1065, 1077,
+    1069, 1054, 1926, 1972, 2013, 2051, 1875, 1802, 1331, 1391, 2638, 2754, 1063, 1067,
+    1882, 1809, 1338, 1398, 2644, 2761, 1093, 1094, 1527, 1596, 1164, 1459, 1878, 1805,
+    1334, 1394, 2641, 2757, 1072, 1073, 1736, 1665, 1220, 1278, 1862, 1789, 1319, 1379,
+    2628, 2744, 1031, 1861, 1788, 1318, 1378, 2624, 2740, 1033, 1860, 1787, 1317, 1377,
+    2623, 2739, 1035, 1859, 1786, 1316, 1376, 2622, 2738, 1037, 1858, 1785, 1315, 1375,
+    2621, 2737, 1039, 1857, 1784, 1314, 1374, 2620, 2736, 1041, 1856, 1783, 1313, 1373,
+    2619, 2735, 1043, 1855, 1782, 1312, 1372, 2618, 2734, 1045, 2626, 2742, 1028, 1057,
+    1052, 1925, 1971, 2012, 2050, 1874, 1801, 1330, 1390, 2637, 2753, 1061, 1883, 1810,
+    1339, 1399, 2645, 2762, 1096, 1528, 1597, 1165, 1460, 1879, 1806, 1335, 1395, 2642,
+    2758, 1075, 1737, 1666, 1221, 1279, 1854, 1781, 1311, 1371, 2617, 2733, 1853, 1780,
+    1310, 1370, 2616, 2732, 1852, 1779, 1309, 1369, 2615, 2731, 1851, 1778, 1308, 1368,
+    2614, 2730, 1850, 1777, 1307, 1367, 2613, 2729, 1849, 1776, 1306, 1366, 2612, 2728,
+    1848, 1775, 1305, 1365, 2611, 2727, 1847, 1774, 1304, 1364, 2610, 2726, 2625, 2741,
+    1056, 1922, 1968, 1871, 1798, 1924, 1970, 2011, 2049, 1873, 1800, 1329, 1389, 1923,
+    1969, 2010, 2048, 1872, 1799, 1328, 1388, 1831, 1758, 1476, 1545, 1834, 1761, 1290,
+    1350, 1479, 1548, 1116, 1411, 1833, 1760, 1289, 1349, 1478, 1547, 1115, 1410, 1825,
+    1752, 1686, 1615, 1828, 1755, 1286, 1346, 1689, 1618, 1173, 1231, 1827, 1754, 1285,
+    1345, 1688, 1617, 1172, 1230, 3143, 2092, 638, 732, 4879, 3375, 2093, 641, 733, 4964,
+    2095, 735, 5043, 639, 5002, 736, 649, 2807, 640, 591, 669, 737, 667, 4871, 4940,
+    4489, 4417, 269, 3119, 3347, 4872, 4941, 4490, 4418, 3734, 3845, 271, 4874, 4943,
+    4636, 4562, 277, 3120, 3348, 4875, 4944, 4637, 4563, 3957, 4070, 279, 4877, 4946,
+    4787, 4711, 285, 3121, 3349, 4878, 4947, 4788, 4712, 4184, 4299, 287, 4888, 4956,
+    618, 3147, 3374, 4895, 4963, 635, 4889, 4957, 621, 3146, 3373, 4894, 4962, 633, 4890,
+    4958, 624, 3145, 3372, 4893, 4961, 631, 4891, 4959, 627, 3144, 3371, 4892, 4960, 629,
+    4880, 4948, 602, 4881, 4949, 604, 4882, 4950, 606, 4883, 4951, 608, 4884, 4952, 610,
+    4885, 4953, 612, 4886, 4954, 614, 4887, 4955, 616, 3188, 4491, 3735, 3267, 4419,
+    3846, 3128, 3356, 2077, 2792, 3225, 3304, 2135, 2247, 3772, 386, 388, 387, 378, 379,
+    380, 381, 382, 383, 384, 385, 377, 2971, 3047, 2328, 2442, 2822, 2896, 2557, 2673,
+    3127, 3355, 2076, 2791, 3222, 3301, 2132, 2244, 3881, 368, 370, 369, 360, 361, 362,
+    363, 364, 365, 366, 367, 359, 2968, 3044, 2325, 2439, 2821, 2895, 2556, 2672, 338,
+    344, 356, 348, 333, 3125, 3353, 2074, 2789, 3216, 3295, 2126, 2238, 3764, 3875, 342,
+    346, 3223, 3302, 2133, 2245, 3770, 3882, 372, 373, 2969, 3045, 2326, 2440, 3219,
+    3298, 2129, 2241, 3767, 3878, 351, 352, 2819, 2893, 2554, 2670, 3204, 3283, 2114,
+    2226, 3754, 3865, 311, 3203, 3282, 2113, 2225, 3750, 3861, 313, 3202, 3281, 2112,
+    2224, 3749, 3860, 315, 3201, 3280, 2111, 2223, 3748, 3859, 317, 3200, 3279, 2110,
+    2222, 3747, 3858, 319, 3199, 3278, 2109, 2221, 3746, 3857, 321, 3198, 3277, 2108,
+    2220, 3745, 3856, 323, 3197, 3276, 2107, 2219, 3744, 3855, 325, 3752, 3863, 308, 336,
+    331, 3124, 3352, 2073, 2788, 3215, 3294, 2125, 2237, 3763, 3874, 340, 3224, 3303,
+    2134, 2246, 3771, 3883, 375, 2970, 3046, 2327, 2441, 3220, 3299, 2130, 2242, 3768,
+    3879, 354, 2820, 2894, 2555, 2671, 3196, 3275, 2106, 2218, 3743, 3854, 3195, 3274,
+    2105, 2217, 3742, 3853, 3194, 3273, 2104, 2216, 3741, 3852, 3193, 3272, 2103, 2215,
+    3740, 3851, 3192, 3271, 2102, 2214, 3739, 3850, 3191, 3270, 2101, 2213, 3738, 3849,
+    3190, 3269, 2100, 2212, 3737, 3848, 3189, 3268, 2099, 2211, 3736, 3847, 3751, 3862,
+    335, 3165, 3393, 3236, 3315, 3123, 3351, 2072, 2787, 3214, 3293, 2124, 2236, 3122,
+    3350, 2071, 2786, 3213, 3292, 2123, 2235, 3246, 3325, 3025, 3100, 3250, 3329, 2154,
+    2266, 3029, 3104, 2380, 2493, 3249, 3328, 2153, 2265, 3028, 3103, 2379, 2492, 3240,
+    3319, 2870, 2943, 3244, 3323, 2150, 2262, 2874, 2947, 2605, 2720, 3243, 3322, 2149,
+    2261, 2873, 2946, 2604, 2719, 2966, 4638, 3958, 3042, 4564, 4071, 3135, 3363, 2084,
+    2799, 3008, 3084, 2365, 2479, 3995, 485, 487, 486, 477, 478, 479, 480, 481, 482, 483,
+    484, 476, 3230, 3309, 2140, 2252, 2827, 2901, 2562, 2678, 3134, 3362, 2083, 2798,
+    3005, 3081, 2362, 2476, 4106, 467, 469, 468, 459, 460, 461, 462, 463, 464, 465, 466,
+    458, 3227, 3306, 2137, 2249, 2826, 2900, 2561, 2677, 437, 443, 455, 447, 432, 3132,
+    3360, 2081, 2796, 2999, 3075, 2356, 2470, 3987, 4100, 441, 445, 3006, 3082, 2363,
+    2477, 3993, 4107, 471, 472, 3228, 3307, 2138, 2250, 3002, 3078, 2359, 2473, 3990,
+    4103, 450, 451, 2824, 2898, 2559, 2675, 2987, 3063, 2344, 2458, 3977, 4090, 410,
+    2986, 3062, 2343, 2457, 3973, 4086, 412, 2985, 3061, 2342, 2456, 3972, 4085, 414,
+    2984, 3060, 2341, 2455, 3971, 4084, 416, 2983, 3059, 2340, 2454, 3970, 4083, 418,
+    2982, 3058, 2339, 2453, 3969, 4082, 420, 2981, 3057, 2338, 2452, 3968, 4081, 422,
+    2980, 3056, 2337, 2451, 3967, 4080, 424, 3975, 4088, 407, 435, 430, 3131, 3359, 2080,
+    2795, 2998, 3074, 2355, 2469, 3986, 4099, 439, 3007, 3083, 2364, 2478, 3994, 4108,
+    474, 3229, 3308, 2139, 2251, 3003, 3079, 2360, 2474, 3991, 4104, 453, 2825, 2899,
+    2560, 2676, 2979, 3055, 2336, 2450, 3966, 4079, 2978, 3054, 2335, 2449, 3965, 4078,
+    2977, 3053, 2334, 2448, 3964, 4077, 2976, 3052, 2333, 2447, 3963, 4076, 2975, 3051,
+    2332, 2446, 3962, 4075, 2974, 3050, 2331, 2445, 3961, 4074, 2973, 3049, 2330, 2444,
+    3960, 4073, 2972, 3048, 2329, 2443, 3959, 4072, 3974, 4087, 434, 3168, 3396, 3014,
+    3090, 3130, 3358, 2079, 2794, 2997, 3073, 2354, 2468, 3129, 3357, 2078, 2793, 2996,
+    3072, 2353, 2467, 3024, 3099, 3245, 3324, 3027, 3102, 2378, 2491, 3248, 3327, 2152,
+    2264, 3026, 3101, 2377, 2490, 3247, 3326, 2151, 2263, 3018, 3094, 2876, 2949, 3022,
+    3098, 2375, 2489, 2880, 2953, 2609, 2724, 3021, 3097, 2374, 2488, 2879, 2952, 2608,
+    2723, 2817, 4789, 4185, 2891, 4713, 4300, 3142, 3370, 2091, 2806, 2864, 2938, 2599,
+    2715, 4222, 584, 586, 585, 576, 577, 578, 579, 580, 581, 582, 583, 575, 3235, 3314,
+    2145, 2257, 3013, 3089, 2370, 2484, 3141, 3369, 2090, 2805, 2861, 2935, 2596, 2712,
+    4335, 566, 568, 567, 558, 559, 560, 561, 562, 563, 564, 565, 557, 3232, 3311, 2142,
+    2254, 3012, 3088, 2369, 2483, 536, 542, 554, 546, 531, 3139, 3367, 2088, 2803, 2855,
+    2929, 2590, 2706, 4214, 4329, 540, 544, 2862, 2936, 2597, 2713, 4220, 4336, 570, 571,
+    3233, 3312, 2143, 2255, 2858, 2932, 2593, 2709, 4217, 4332, 549, 550, 3010, 3086,
+    2367, 2481, 2843, 2917, 2578, 2694, 4204, 4319, 509, 2842, 2916, 2577, 2693, 4200,
+    4315, 511, 2841, 2915, 2576, 2692, 4199, 4314, 513, 2840, 2914, 2575, 2691, 4198,
+    4313, 515, 2839, 2913, 2574, 2690, 4197, 4312, 517, 2838, 2912, 2573, 2689, 4196,
+    4311, 519, 2837, 2911, 2572, 2688, 4195, 4310, 521, 2836, 2910, 2571, 2687, 4194,
+    4309, 523, 4202, 4317, 506, 534, 529, 3138, 3366, 2087, 2802, 2854, 2928, 2589, 2705,
+    4213, 4328, 538, 2863, 2937, 2598, 2714, 4221, 4337, 573, 3234, 3313, 2144, 2256,
+    2859, 2933, 2594, 2710, 4218, 4333, 552, 3011, 3087, 2368, 2482, 2835, 2909, 2570,
+    2686, 4193, 4308, 2834, 2908, 2569, 2685, 4192, 4307, 2833, 2907, 2568, 2684, 4191,
+    4306, 2832, 2906, 2567, 2683, 4190, 4305, 2831, 2905, 2566, 2682, 4189, 4304, 2830,
+    2904, 2565, 2681, 4188, 4303, 2829, 2903, 2564, 2680, 4187, 4302, 2828, 2902, 2563,
+    2679, 4186, 4301, 4201, 4316, 533, 3171, 3399, 2865, 2939, 3137, 3365, 2086, 2801,
+    2853, 2927, 2588, 2704, 3136, 3364, 2085, 2800, 2852, 2926, 2587, 2703, 2869, 2942,
+    3239, 3318, 2872, 2945, 2603, 2718, 3242, 3321, 2148, 2260, 2871, 2944, 2602, 2717,
+    3241, 3320, 2147, 2259, 2875, 2948, 3017, 3093, 2878, 2951, 2607, 2722, 3020, 3096,
+    2373, 2487, 2877, 2950, 2606, 2721, 3019, 3095, 2372, 2486, 4862, 5040, 238, 6526,
+    6540, 4935, 5041, 241, 6527, 6625, 5039, 6525, 6714, 239, 6672, 6524, 91, 5001, 240,
+    191, 647, 6529, 645, 6558, 6627, 6373, 6449, 245, 4867, 4936, 6559, 6628, 6374, 6450,
+    5396, 5961, 247, 6561, 6630, 6224, 6298, 251, 4868, 4937, 6562, 6631, 6225, 6299,
+    5507, 5619, 253, 6564, 6633, 6079, 6151, 257, 4869, 4938, 6565, 6634, 6080, 6152,
+    5732, 5846, 259, 6549, 6617, 218, 4866, 4934, 6556, 6624, 235, 6550, 6618, 221, 4865,
+    4933, 6555, 6623, 233, 6551, 6619, 224, 4864, 4932, 6554, 6622, 231, 6552, 6620, 227,
+    4863, 4931, 6553, 6621, 229, 6541, 6609, 202, 6542, 6610, 204, 6543, 6611, 206, 6544,
+    6612, 208, 6545, 6613, 210, 6546, 6614, 212, 6547, 6615, 214, 6548, 6616, 216, 4487,
+    6375, 5397, 4415, 6451, 5962, 4903, 4972, 5050, 5009, 4541, 4469, 3833, 3944, 5434,
+    3532, 3534, 3533, 3524, 3525, 3526, 3527, 3528, 3529, 3530, 3531, 3523, 4656, 4582,
+    4024, 4137, 4807, 4731, 4251, 4366, 4902, 4971, 5049, 5008, 4538, 4466, 3830, 3941,
+    5997, 3514, 3516, 3515, 3506, 3507, 3508, 3509, 3510, 3511, 3512, 3513, 3505, 4653,
+    4579, 4021, 4134, 4806, 4730, 4250, 4365, 3484, 3490, 3502, 3494, 3479, 4900, 4969,
+    5047, 5006, 4532, 4460, 3824, 3935, 5426, 5991, 3488, 3492, 4539, 4467, 3831, 3942,
+    5432, 5998, 3518, 3519, 4654, 4580, 4022, 4135, 4535, 4463, 3827, 3938, 5429, 5994,
+    3497, 3498, 4804, 4728, 4248, 4363, 4520, 4448, 3812, 3923, 5416, 5981, 3457, 4519,
+    4447, 3811, 3922, 5412, 5977, 3459, 4518, 4446, 3810, 3921, 5411, 5976, 3461, 4517,
+    4445, 3809, 3920, 5410, 5975, 3463, 4516, 4444, 3808, 3919, 5409, 5974, 3465, 4515,
+    4443, 3807, 3918, 5408, 5973, 3467, 4514, 4442, 3806, 3917, 5407, 5972, 3469, 4513,
+    4441, 3805, 3916, 5406, 5971, 3471, 5414, 5979, 3454, 3482, 3477, 4899, 4968, 5046,
+    5005, 4531, 4459, 3823, 3934, 5425, 5990, 3486, 4540, 4468, 3832, 3943, 5433, 5999,
+    3521, 4655, 4581, 4023, 4136, 4536, 4464, 3828, 3939, 5430, 5995, 3500, 4805, 4729,
+    4249, 4364, 4512, 4440, 3804, 3915, 5405, 5970, 4511, 4439, 3803, 3914, 5404, 5969,
+    4510, 4438, 3802, 3913, 5403, 5968, 4509, 4437, 3801, 3912, 5402, 5967, 4508, 4436,
+    3800, 3911, 5401, 5966, 4507, 4435, 3799, 3910, 5400, 5965, 4506, 4434, 3798, 3909,
+    5399, 5964, 4505, 4433, 3797, 3908, 5398, 5963, 5413, 5978, 3481, 4870, 4939, 4488,
+    4416, 4898, 4967, 5045, 5004, 4530, 4458, 3822, 3933, 4897, 4966, 5044, 5003, 4529,
+    4457, 3821, 3932, 4494, 4422, 4641, 4567, 4498, 4426, 3792, 3903, 4645, 4571, 4015,
+    4128, 4497, 4425, 3791, 3902, 4644, 4570, 4014, 4127, 4500, 4428, 4798, 4722, 4504,
+    4432, 3796, 3907, 4802, 4726, 4246, 4361, 4503, 4431, 3795, 3906, 4801, 4725, 4245,
+    4360, 4634, 6226, 5508, 4560, 6300, 5620, 4910, 4979, 5057, 5016, 4693, 4619, 4061,
+    4174, 5545, 3631, 3633, 3632, 3623, 3624, 3625, 3626, 3627, 3628, 3629, 3630, 3622,
+    4546, 4474, 3838, 3949, 4812, 4736, 4256, 4371, 4909, 4978, 5056, 5015, 4690, 4616,
+    4058, 4171, 5655, 3613, 3615, 3614, 3605, 3606, 3607, 3608, 3609, 3610, 3611, 3612,
+    3604, 4543, 4471, 3835, 3946, 4811, 4735, 4255, 4370, 3583, 3589, 3601, 3593, 3578,
+    4907, 4976, 5054, 5013, 4684, 4610, 4052, 4165, 5537, 5649, 3587, 3591, 4691, 4617,
+    4059, 4172, 5543, 5656, 3617, 3618, 4544, 4472, 3836, 3947, 4687, 4613, 4055, 4168,
+    5540, 5652, 3596, 3597, 4809, 4733, 4253, 4368, 4672, 4598, 4040, 4153, 5527, 5639,
+    3556, 4671, 4597, 4039, 4152, 5523, 5635, 3558, 4670, 4596, 4038, 4151, 5522, 5634,
+    3560, 4669, 4595, 4037, 4150, 5521, 5633, 3562, 4668, 4594, 4036, 4149, 5520, 5632,
+    3564, 4667, 4593, 4035, 4148, 5519, 5631, 3566, 4666, 4592, 4034, 4147, 5518, 5630,
+    3568, 4665, 4591, 4033, 4146, 5517, 5629, 3570, 5525, 5637, 3553, 3581, 3576, 4906,
+    4975, 5053, 5012, 4683, 4609, 4051, 4164, 5536, 5648, 3585, 4692, 4618, 4060, 4173,
+    5544, 5657, 3620, 4545, 4473, 3837, 3948, 4688, 4614, 4056, 4169, 5541, 5653, 3599,
+    4810, 4734, 4254, 4369, 4664, 4590, 4032, 4145, 5516, 5628, 4663, 4589, 4031, 4144,
+    5515, 5627, 4662, 4588, 4030, 4143, 5514, 5626, 4661, 4587, 4029, 4142, 5513, 5625,
+    4660, 4586, 4028, 4141, 5512, 5624, 4659, 4585, 4027, 4140, 5511, 5623, 4658, 4584,
+    4026, 4139, 5510, 5622, 4657, 4583, 4025, 4138, 5509, 5621, 5524, 5636, 3580, 4873,
+    4942, 4635, 4561, 4905, 4974, 5052, 5011, 4682, 4608, 4050, 4163, 4904, 4973, 5051,
+    5010, 4681, 4607, 4049, 4162, 4640, 4566, 4493, 4421, 4643, 4569, 4013, 4126, 4496,
+    4424, 3790, 3901, 4642, 4568, 4012, 4125, 4495, 4423, 3789, 3900, 4647, 4573, 4792,
+    4716, 4651, 4577, 4019, 4132, 4796, 4720, 4242, 4357, 4650, 4576, 4018, 4131, 4795,
+    4719, 4241, 4356, 4785, 6081, 5733, 4709, 6153, 5847, 4917, 4986, 5064, 5023, 4849,
+    4773, 4293, 4408, 5770, 3730, 3732, 3731, 3722, 3723, 3724, 3725, 3726, 3727, 3728,
+    3729, 3721, 4551, 4479, 3843, 3954, 4698, 4624, 4066, 4179, 4916, 4985, 5063, 5022,
+    4846, 4770, 4290, 4405, 5882, 3712, 3714, 3713, 3704, 3705, 3706, 3707, 3708, 3709,
+    3710, 3711, 3703, 4548, 4476, 3840, 3951, 4697, 4623, 4065, 4178, 3682, 3688, 3700,
+    3692, 3677, 4914, 4983, 5061, 5020, 4840, 4764, 4284, 4399, 5762, 5876, 3686, 3690,
+    4847, 4771, 4291, 4406, 5768, 5883, 3716, 3717, 4549, 4477, 3841, 3952, 4843, 4767,
+    4287, 4402, 5765, 5879, 3695, 3696, 4695, 4621, 4063, 4176, 4828, 4752, 4272, 4387,
+    5752, 5866, 3655, 4827, 4751, 4271, 4386, 5748, 5862, 3657, 4826, 4750, 4270, 4385,
+    5747, 5861, 3659, 4825, 4749, 4269, 4384, 5746, 5860, 3661, 4824, 4748, 4268, 4383,
+    5745, 5859, 3663, 4823, 4747, 4267, 4382, 5744, 5858, 3665, 4822, 4746, 4266, 4381,
+    5743, 5857, 3667, 4821, 4745, 4265, 4380, 5742, 5856, 3669, 5750, 5864, 3652, 3680,
+    3675, 4913, 4982, 5060, 5019, 4839, 4763, 4283, 4398, 5761, 5875, 3684, 4848, 4772,
+    4292, 4407, 5769, 5884, 3719, 4550, 4478, 3842, 3953, 4844, 4768, 4288, 4403, 5766,
+    5880, 3698, 4696, 4622, 4064, 4177, 4820, 4744, 4264, 4379, 5741, 5855, 4819, 4743,
+    4263, 4378, 5740, 5854, 4818, 4742, 4262, 4377, 5739, 5853, 4817, 4741, 4261, 4376,
+    5738, 5852, 4816, 4740, 4260, 4375, 5737, 5851, 4815, 4739, 4259, 4374, 5736, 5850,
+    4814, 4738, 4258, 4373, 5735, 5849, 4813, 4737, 4257, 4372, 5734, 5848, 5749, 5863,
+    3679, 4876, 4945, 4786, 4710, 4912, 4981, 5059, 5018, 4838, 4762, 4282, 4397, 4911,
+    4980, 5058, 5017, 4837, 4761, 4281, 4396, 4797, 4721, 4499, 4427, 4800, 4724, 4244,
+    4359, 4502, 4430, 3794, 3905, 4799, 4723, 4243, 4358, 4501, 4429, 3793, 3904, 4791,
+    4715, 4646, 4572, 4794, 4718, 4240, 4355, 4649, 4575, 4017, 4130, 4793, 4717, 4239,
+    4354, 4648, 4574, 4016, 4129, 6532, 6710, 151, 159, 8203, 6605, 6711, 154, 160, 8288,
+    6709, 157, 8376, 152, 8335, 158, 99, 6671, 153, 104, 89, 156, 87, 8221, 8290, 7822,
+    7750, 165, 6537, 6606, 8222, 8291, 7823, 7751, 7067, 7178, 167, 8224, 8293, 7969,
+    7895, 171, 6538, 6607, 8225, 8294, 7970, 7896, 7290, 7403, 173, 8227, 8296, 8120,
+    8044, 177, 6539, 6608, 8228, 8297, 8121, 8045, 7517, 7632, 179, 8212, 8280, 131,
+    6536, 6604, 8219, 8287, 148, 8213, 8281, 134, 6535, 6603, 8218, 8286, 146, 8214,
+    8282, 137, 6534, 6602, 8217, 8285, 144, 8215, 8283, 140, 6533, 6601, 8216, 8284, 142,
+    8204, 8272, 115, 8205, 8273, 117, 8206, 8274, 119, 8207, 8275, 121, 8208, 8276, 123,
+    8209, 8277, 125, 8210, 8278, 127, 8211, 8279, 129, 6371, 7824, 7068, 6447, 7752,
+    7179, 6573, 6642, 6721, 6679, 6425, 6501, 5495, 6060, 7105, 5194, 5196, 5195, 5186,
+    5187, 5188, 5189, 5190, 5191, 5192, 5193, 5185, 6244, 6318, 5574, 5686, 6099, 6171,
+    5799, 5913, 6572, 6641, 6720, 6678, 6422, 6498, 5492, 6057, 7214, 5176, 5178, 5177,
+    5168, 5169, 5170, 5171, 5172, 5173, 5174, 5175, 5167, 6241, 6315, 5571, 5683, 6098,
+    6170, 5798, 5912, 5146, 5152, 5164, 5156, 5141, 6570, 6639, 6718, 6676, 6416, 6492,
+    5486, 6051, 7097, 7208, 5150, 5154, 6423, 6499, 5493, 6058, 7103, 7215, 5180, 5181,
+    6242, 6316, 5572, 5684, 6419, 6495, 5489, 6054, 7100, 7211, 5159, 5160, 6096, 6168,
+    5796, 5910, 6404, 6480, 5474, 6039, 7087, 7198, 5119, 6403, 6479, 5473, 6038, 7083,
+    7194, 5121, 6402, 6478, 5472, 6037, 7082, 7193, 5123, 6401, 6477, 5471, 6036, 7081,
+    7192, 5125, 6400, 6476, 5470, 6035, 7080, 7191, 5127, 6399, 6475, 5469, 6034, 7079,
+    7190, 5129, 6398, 6474, 5468, 6033, 7078, 7189, 5131, 6397, 6473, 5467, 6032, 7077,
+    7188, 5133, 7085, 7196, 5116, 5144, 5139, 6569, 6638, 6717, 6675, 6415, 6491, 5485,
+    6050, 7096, 7207, 5148, 6424, 6500, 5494, 6059, 7104, 7216, 5183, 6243, 6317, 5573,
+    5685, 6420, 6496, 5490, 6055, 7101, 7212, 5162, 6097, 6169, 5797, 5911, 6396, 6472,
+    5466, 6031, 7076, 7187, 6395, 6471, 5465, 6030, 7075, 7186, 6394, 6470, 5464, 6029,
+    7074, 7185, 6393, 6469, 5463, 6028, 7073, 7184, 6392, 6468, 5462, 6027, 7072, 7183,
+    6391, 6467, 5461, 6026, 7071, 7182, 6390, 6466, 5460, 6025, 7070, 7181, 6389, 6465,
+    5459, 6024, 7069, 7180, 7084, 7195, 5143, 6557, 6626, 6372, 6448, 6568, 6637, 6716,
+    6674, 6414, 6490, 5484, 6049, 6567, 6636, 6715, 6673, 6413, 6489, 5483, 6048, 6378,
+    6454, 6229, 6303, 6382, 6458, 5454, 6019, 6233, 6307, 5565, 5677, 6381, 6457, 5453,
+    6018, 6232, 6306, 5564, 5676, 6384, 6460, 6090, 6162, 6388, 6464, 5458, 6023, 6094,
+    6166, 5794, 5908, 6387, 6463, 5457, 6022, 6093, 6165, 5793, 5907, 6222, 7971, 7291,
+    6296, 7897, 7404, 6580, 6649, 6728, 6686, 6281, 6355, 5611, 5723, 7328, 5293, 5295,
+    5294, 5285, 5286, 5287, 5288, 5289, 5290, 5291, 5292, 5284, 6430, 6506, 5500, 6065,
+    6104, 6176, 5804, 5918, 6579, 6648, 6727, 6685, 6278, 6352, 5608, 5720, 7439, 5275,
+    5277, 5276, 5267, 5268, 5269, 5270, 5271, 5272, 5273, 5274, 5266, 6427, 6503, 5497,
+    6062, 6103, 6175, 5803, 5917, 5245, 5251, 5263, 5255, 5240, 6577, 6646, 6725, 6683,
+    6272, 6346, 5602, 5714, 7320, 7433, 5249, 5253, 6279, 6353, 5609, 5721, 7326, 7440,
+    5279, 5280, 6428, 6504, 5498, 6063, 6275, 6349, 5605, 5717, 7323, 7436, 5258, 5259,
+    6101, 6173, 5801, 5915, 6260, 6334, 5590, 5702, 7310, 7423, 5218, 6259, 6333, 5589,
+    5701, 7306, 7419, 5220, 6258, 6332, 5588, 5700, 7305, 7418, 5222, 6257, 6331, 5587,
+    5699, 7304, 7417, 5224, 6256, 6330, 5586, 5698, 7303, 7416, 5226, 6255, 6329, 5585,
+    5697, 7302, 7415, 5228, 6254, 6328, 5584, 5696, 7301, 7414, 5230, 6253, 6327, 5583,
+    5695, 7300, 7413, 5232, 7308, 7421, 5215, 5243, 5238, 6576, 6645, 6724, 6682, 6271,
+    6345, 5601, 5713, 7319, 7432, 5247, 6280, 6354, 5610, 5722, 7327, 7441, 5282, 6429,
+    6505, 5499, 6064, 6276, 6350, 5606, 5718, 7324, 7437, 5261, 6102, 6174, 5802, 5916,
+    6252, 6326, 5582, 5694, 7299, 7412, 6251, 6325, 5581, 5693, 7298, 7411, 6250, 6324,
+    5580, 5692, 7297, 7410, 6249, 6323, 5579, 5691, 7296, 7409, 6248, 6322, 5578, 5690,
+    7295, 7408, 6247, 6321, 5577, 5689, 7294, 7407, 6246, 6320, 5576, 5688, 7293, 7406,
+    6245, 6319, 5575, 5687, 7292, 7405, 7307, 7420, 5242, 6560, 6629, 6223, 6297, 6575,
+    6644, 6723, 6681, 6270, 6344, 5600, 5712, 6574, 6643, 6722, 6680, 6269, 6343, 5599,
+    5711, 6228, 6302, 6377, 6453, 6231, 6305, 5563, 5675, 6380, 6456, 5452, 6017, 6230,
+    6304, 5562, 5674, 6379, 6455, 5451, 6016, 6235, 6309, 6084, 6156, 6239, 6313, 5569,
+    5681, 6088, 6160, 5790, 5904, 6238, 6312, 5568, 5680, 6087, 6159, 5789, 5903, 6077,
+    8122, 7518, 6149, 8046, 7633, 6587, 6656, 6735, 6693, 6141, 6213, 5841, 5955, 7555,
+    5392, 5394, 5393, 5384, 5385, 5386, 5387, 5388, 5389, 5390, 5391, 5383, 6435, 6511,
+    5505, 6070, 6286, 6360, 5616, 5728, 6586, 6655, 6734, 6692, 6138, 6210, 5838, 5952,
+    7668, 5374, 5376, 5375, 5366, 5367, 5368, 5369, 5370, 5371, 5372, 5373, 5365, 6432,
+    6508, 5502, 6067, 6285, 6359, 5615, 5727, 5344, 5350, 5362, 5354, 5339, 6584, 6653,
+    6732, 6690, 6132, 6204, 5832, 5946, 7547, 7662, 5348, 5352, 6139, 6211, 5839, 5953,
+    7553, 7669, 5378, 5379, 6433, 6509, 5503, 6068, 6135, 6207, 5835, 5949, 7550, 7665,
+    5357, 5358, 6283, 6357, 5613, 5725, 6120, 6192, 5820, 5934, 7537, 7652, 5317, 6119,
+    6191, 5819, 5933, 7533, 7648, 5319, 6118, 6190, 5818, 5932, 7532, 7647, 5321, 6117,
+    6189, 5817, 5931, 7531, 7646, 5323, 6116, 6188, 5816, 5930, 7530, 7645, 5325, 6115,
+    6187, 5815, 5929, 7529, 7644, 5327, 6114, 6186, 5814, 5928, 7528, 7643, 5329, 6113,
+    6185, 5813, 5927, 7527, 7642, 5331, 7535, 7650, 5314, 5342, 5337, 6583, 6652, 6731,
+    6689, 6131, 6203, 5831, 5945, 7546, 7661, 5346, 6140, 6212, 5840, 5954, 7554, 7670,
+    5381, 6434, 6510, 5504, 6069, 6136, 6208, 5836, 5950, 7551, 7666, 5360, 6284, 6358,
+    5614, 5726, 6112, 6184, 5812, 5926, 7526, 7641, 6111, 6183, 5811, 5925, 7525, 7640,
+    6110, 6182, 5810, 5924, 7524, 7639, 6109, 6181, 5809, 5923, 7523, 7638, 6108, 6180,
+    5808, 5922, 7522, 7637, 6107, 6179, 5807, 5921, 7521, 7636, 6106, 6178, 5806, 5920,
+    7520, 7635, 6105, 6177, 5805, 5919, 7519, 7634, 7534, 7649, 5341, 6563, 6632, 6078,
+    6150, 6582, 6651, 6730, 6688, 6130, 6202, 5830, 5944, 6581, 6650, 6729, 6687, 6129,
+    6201, 5829, 5943, 6089, 6161, 6383, 6459, 6092, 6164, 5792, 5906, 6386, 6462, 5456,
+    6021, 6091, 6163, 5791, 5905, 6385, 6461, 5455, 6020, 6083, 6155, 6234, 6308, 6086,
+    6158, 5788, 5902, 6237, 6311, 5567, 5679, 6085, 6157, 5787, 5901, 6236, 6310, 5566,
+    5678, 8195, 8373, 57, 11766, 11773, 8268, 8374, 60, 11767, 11858, 8372, 11765, 14077,
+    58, 11912, 11771, 9862, 8334, 59, 10, 97, 11769, 95, 11791, 11860, 9706, 9782, 64,
+    8200, 8269, 11792, 11861, 9707, 9783, 8729, 8840, 66, 11794, 11863, 9557, 9631, 70,
+    8201, 8270, 11795, 11864, 9558, 9632, 8952, 9294, 72, 11797, 11866, 9412, 9484, 76,
+    8202, 8271, 11798, 11867, 9413, 9485, 9065, 9179, 78, 11782, 11850, 37, 8199, 8267,
+    11789, 11857, 54, 11783, 11851, 40, 8198, 8266, 11788, 11856, 52, 11784, 11852, 43,
+    8197, 8265, 11787, 11855, 50, 11785, 11853, 46, 8196, 8264, 11786, 11854, 48, 11774,
+    11842, 21, 11775, 11843, 23, 11776, 11844, 25, 11777, 11845, 27, 11778, 11846, 29,
+    11779, 11847, 31, 11780, 11848, 33, 11781, 11849, 35, 7820, 9708, 8730, 7748, 9784,
+    8841, 8236, 8305, 8383, 8342, 7874, 7802, 7166, 7277, 8767, 6865, 6867, 6866, 6857,
+    6858, 6859, 6860, 6861, 6862, 6863, 6864, 6856, 7989, 7915, 7357, 7470, 8140, 8064,
+    7584, 7699, 8235, 8304, 8382, 8341, 7871, 7799, 7163, 7274, 8876, 6847, 6849, 6848,
+    6839, 6840, 6841, 6842, 6843, 6844, 6845, 6846, 6838, 7986, 7912, 7354, 7467, 8139,
+    8063, 7583, 7698, 6817, 6823, 6835, 6827, 6812, 8233, 8302, 8380, 8339, 7865, 7793,
+    7157, 7268, 8759, 8870, 6821, 6825, 7872, 7800, 7164, 7275, 8765, 8877, 6851, 6852,
+    7987, 7913, 7355, 7468, 7868, 7796, 7160, 7271, 8762, 8873, 6830, 6831, 8137, 8061,
+    7581, 7696, 7853, 7781, 7145, 7256, 8749, 8860, 6790, 7852, 7780, 7144, 7255, 8745,
+    8856, 6792, 7851, 7779, 7143, 7254, 8744, 8855, 6794, 7850, 7778, 7142, 7253, 8743,
+    8854, 6796, 7849, 7777, 7141, 7252, 8742, 8853, 6798, 7848, 7776, 7140, 7251, 8741,
+    8852, 6800, 7847, 7775, 7139, 7250, 8740, 8851, 6802, 7846, 7774, 7138, 7249, 8739,
+    8850, 6804, 8747, 8858, 6787, 6815, 6810, 8232, 8301, 8379, 8338, 7864, 7792, 7156,
+    7267, 8758, 8869, 6819, 7873, 7801, 7165, 7276, 8766, 8878, 6854, 7988, 7914, 7356,
+    7469, 7869, 7797, 7161, 7272, 8763, 8874, 6833, 8138, 8062, 7582, 7697, 7845, 7773,
+    7137, 7248, 8738, 8849, 7844, 7772, 7136, 7247, 8737, 8848, 7843, 7771, 7135, 7246,
+    8736, 8847, 7842, 7770, 7134, 7245, 8735, 8846, 7841, 7769, 7133, 7244, 8734, 8845,
+    7840, 7768, 7132, 7243, 8733, 8844, 7839, 7767, 7131, 7242, 8732, 8843, 7838, 7766,
+    7130, 7241, 8731, 8842, 8746, 8857, 6814, 8220, 8289, 7821, 7749, 8231, 8300, 8378,
+    8337, 7863, 7791, 7155, 7266, 8230, 8299, 8377, 8336, 7862, 7790, 7154, 7265, 7827,
+    7755, 7974, 7900, 7831, 7759, 7125, 7236, 7978, 7904, 7348, 7461, 7830, 7758, 7124,
+    7235, 7977, 7903, 7347, 7460, 7833, 7761, 8131, 8055, 7837, 7765, 7129, 7240, 8135,
+    8059, 7579, 7694, 7836, 7764, 7128, 7239, 8134, 8058, 7578, 7693, 7967, 9559, 8953,
+    7893, 9633, 9295, 8243, 8312, 8390, 8349, 8026, 7952, 7394, 7507, 8990, 6964, 6966,
+    6965, 6956, 6957, 6958, 6959, 6960, 6961, 6962, 6963, 6955, 7879, 7807, 7171, 7282,
+    8145, 8069, 7589, 7704, 8242, 8311, 8389, 8348, 8023, 7949, 7391, 7504, 9330, 6946,
+    6948, 6947, 6938, 6939, 6940, 6941, 6942, 6943, 6944, 6945, 6937, 7876, 7804, 7168,
+    7279, 8144, 8068, 7588, 7703, 6916, 6922, 6934, 6926, 6911, 8240, 8309, 8387, 8346,
+    8017, 7943, 7385, 7498, 8982, 9324, 6920, 6924, 8024, 7950, 7392, 7505, 8988, 9331,
+    6950, 6951, 7877, 7805, 7169, 7280, 8020, 7946, 7388, 7501, 8985, 9327, 6929, 6930,
+    8142, 8066, 7586, 7701, 8005, 7931, 7373, 7486, 8972, 9314, 6889, 8004, 7930, 7372,
+    7485, 8968, 9310, 6891, 8003, 7929, 7371, 7484, 8967, 9309, 6893, 8002, 7928, 7370,
+    7483, 8966, 9308, 6895, 8001, 7927, 7369, 7482, 8965, 9307, 6897, 8000, 7926, 7368,
+    7481, 8964, 9306, 6899, 7999, 7925, 7367, 7480, 8963, 9305, 6901, 7998, 7924, 7366,
+    7479, 8962, 9304, 6903, 8970, 9312, 6886, 6914, 6909, 8239, 8308, 8386, 8345, 8016,
+    7942, 7384, 7497, 8981, 9323, 6918, 8025, 7951, 7393, 7506, 8989, 9332, 6953, 7878,
+    7806, 7170, 7281, 8021, 7947, 7389, 7502, 8986, 9328, 6932, 8143, 8067, 7587, 7702,
+    7997, 7923, 7365, 7478, 8961, 9303, 7996, 7922, 7364, 7477, 8960, 9302, 7995, 7921,
+    7363, 7476, 8959, 9301, 7994, 7920, 7362, 7475, 8958, 9300, 7993, 7919, 7361, 7474,
+    8957, 9299, 7992, 7918, 7360, 7473, 8956, 9298, 7991, 7917, 7359, 7472, 8955, 9297,
+    7990, 7916, 7358, 7471, 8954, 9296, 8969, 9311, 6913, 8223, 8292, 7968, 7894, 8238,
+    8307, 8385, 8344, 8015, 7941, 7383, 7496, 8237, 8306, 8384, 8343, 8014, 7940, 7382,
+    7495, 7973, 7899, 7826, 7754, 7976, 7902, 7346, 7459, 7829, 7757, 7123, 7234, 7975,
+    7901, 7345, 7458, 7828, 7756, 7122, 7233, 7980, 7906, 8125, 8049, 7984, 7910, 7352,
+    7465, 8129, 8053, 7575, 7690, 7983, 7909, 7351, 7464, 8128, 8052, 7574, 7689, 8118,
+    9414, 9066, 8042, 9486, 9180, 8250, 8319, 8397, 8356, 8182, 8106, 7626, 7741, 9103,
+    7063, 7065, 7064, 7055, 7056, 7057, 7058, 7059, 7060, 7061, 7062, 7054, 7884, 7812,
+    7176, 7287, 8031, 7957, 7399, 7512, 8249, 8318, 8396, 8355, 8179, 8103, 7623, 7738,
+    9215, 7045, 7047, 7046, 7037, 7038, 7039, 7040, 7041, 7042, 7043, 7044, 7036, 7881,
+    7809, 7173, 7284, 8030, 7956, 7398, 7511, 7015, 7021, 7033, 7025, 7010, 8247, 8316,
+    8394, 8353, 8173, 8097, 7617, 7732, 9095, 9209, 7019, 7023, 8180, 8104, 7624, 7739,
+    9101, 9216, 7049, 7050, 7882, 7810, 7174, 7285, 8176, 8100, 7620, 7735, 9098, 9212,
+    7028, 7029, 8028, 7954, 7396, 7509, 8161, 8085, 7605, 7720, 9085, 9199, 6988, 8160,
+    8084, 7604, 7719, 9081, 9195, 6990, 8159, 8083, 7603, 7718, 9080, 9194, 6992, 8158,
+    8082, 7602, 7717, 9079, 9193, 6994, 8157, 8081, 7601, 7716, 9078, 9192, 6996, 8156,
+    8080, 7600, 7715, 9077, 9191, 6998, 8155, 8079, 7599, 7714, 9076, 9190, 7000, 8154,
+    8078, 7598, 7713, 9075, 9189, 7002, 9083, 9197, 6985, 7013, 7008, 8246, 8315, 8393,
+    8352, 8172, 8096, 7616, 7731, 9094, 9208, 7017, 8181, 8105, 7625, 7740, 9102, 9217,
+    7052, 7883, 7811, 7175, 7286, 8177, 8101, 7621, 7736, 9099, 9213, 7031, 8029, 7955,
+    7397, 7510, 8153, 8077, 7597, 7712, 9074, 9188, 8152, 8076, 7596, 7711, 9073, 9187,
+    8151, 8075, 7595, 7710, 9072, 9186, 8150, 8074, 7594, 7709, 9071, 9185, 8149, 8073,
+    7593, 7708, 9070, 9184, 8148, 8072, 7592, 7707, 9069, 9183, 8147, 8071, 7591, 7706,
+    9068, 9182, 8146, 8070, 7590, 7705, 9067, 9181, 9082, 9196, 7012, 8226, 8295, 8119,
+    8043, 8245, 8314, 8392, 8351, 8171, 8095, 7615, 7730, 8244, 8313, 8391, 8350, 8170,
+    8094, 7614, 7729, 8130, 8054, 7832, 7760, 8133, 8057, 7577, 7692, 7835, 7763, 7127,
+    7238, 8132, 8056, 7576, 7691, 7834, 7762, 7126, 7237, 8124, 8048, 7979, 7905, 8127,
+    8051, 7573, 7688, 7982, 7908, 7350, 7463, 8126, 8050, 7572, 7687, 7981, 7907, 7349,
+    7462, 11833, 14112, 9922, 9930, 11950, 11906, 14113, 9925, 9931, 12027, 14111, 9928,
+    12073, 9923, 12103, 9929, 9870, 11946, 9924, 9875, 9860, 9927, 9858, 11980, 12041,
+    12133, 12203, 11434, 11838, 11907, 11981, 12042, 12134, 12204, 12321, 12437, 11436,
+    11983, 12044, 12507, 12581, 11440, 11839, 11908, 11984, 12045, 12508, 12582, 12703,
+    12823, 11442, 11986, 12047, 12897, 12975, 11446, 11840, 11909, 11987, 12048, 12898,
+    12976, 13101, 13225, 11448, 11959, 12019, 9902, 11837, 11905, 11966, 12026, 9919,
+    11960, 12020, 9905, 11836, 11904, 11965, 12025, 9917, 11961, 12021, 9908, 11835,
+    11903, 11964, 12024, 9915, 11962, 12022, 9911, 11834, 11902, 11963, 12023, 9913,
+    11951, 12011, 9886, 11952, 12012, 9888, 11953, 12013, 9890, 11954, 12014, 9892,
+    11955, 12015, 9894, 11956, 12016, 9896, 11957, 12017, 9898, 11958, 12018, 9900, 9704,
+    12130, 12271, 9780, 12200, 12387, 11806, 11875, 14084, 11919, 9758, 9834, 8828, 8939,
+    12308, 8527, 8529, 8528, 8519, 8520, 8521, 8522, 8523, 8524, 8525, 8526, 8518, 9577,
+    9651, 9019, 9361, 9432, 9504, 9132, 9246, 11805, 11874, 14083, 11918, 9755, 9831,
+    8825, 8936, 12422, 8509, 8511, 8510, 8501, 8502, 8503, 8504, 8505, 8506, 8507, 8508,
+    8500, 9574, 9648, 9016, 9358, 9431, 9503, 9131, 9245, 8479, 8485, 8497, 8489, 8474,
+    11803, 11872, 14081, 11916, 9749, 9825, 8819, 8930, 12300, 12416, 8483, 8487, 9756,
+    9832, 8826, 8937, 12306, 12423, 8513, 8514, 9575, 9649, 9017, 9359, 9752, 9828, 8822,
+    8933, 12303, 12419, 8492, 8493, 9429, 9501, 9129, 9243, 9737, 9813, 8807, 8918,
+    12290, 12406, 8452, 9736, 9812, 8806, 8917, 12286, 12402, 8454, 9735, 9811, 8805,
+    8916, 12285, 12401, 8456, 9734, 9810, 8804, 8915, 12284, 12400, 8458, 9733, 9809,
+    8803, 8914, 12283, 12399, 8460, 9732, 9808, 8802, 8913, 12282, 12398, 8462, 9731,
+    9807, 8801, 8912, 12281, 12397, 8464, 9730, 9806, 8800, 8911, 12280, 12396, 8466,
+    12288, 12404, 8449, 8477, 8472, 11802, 11871, 14080, 11915, 9748, 9824, 8818, 8929,
+    12299, 12415, 8481, 9757, 9833, 8827, 8938, 12307, 12424, 8516, 9576, 9650, 9018,
+    9360, 9753, 9829, 8823, 8934, 12304, 12420, 8495, 9430, 9502, 9130, 9244, 9729, 9805,
+    8799, 8910, 12279, 12395, 9728, 9804, 8798, 8909, 12278, 12394, 9727, 9803, 8797,
+    8908, 12277, 12393, 9726, 9802, 8796, 8907, 12276, 12392, 9725, 9801, 8795, 8906,
+    12275, 12391, 9724, 9800, 8794, 8905, 12274, 12390, 9723, 9799, 8793, 8904, 12273,
+    12389, 9722, 9798, 8792, 8903, 12272, 12388, 12287, 12403, 8476, 11790, 11859, 9705,
+    9781, 11801, 11870, 14079, 11914, 9747, 9823, 8817, 8928, 11800, 11869, 14078, 11913,
+    9746, 9822, 8816, 8927, 9711, 9787, 9562, 9636, 9715, 9791, 8787, 8898, 9566, 9640,
+    9010, 9352, 9714, 9790, 8786, 8897, 9565, 9639, 9009, 9351, 9717, 9793, 9423, 9495,
+    9721, 9797, 8791, 8902, 9427, 9499, 9127, 9241, 9720, 9796, 8790, 8901, 9426, 9498,
+    9126, 9240, 9555, 12504, 12653, 9629, 12578, 12773, 11813, 11882, 14091, 11926, 9614,
+    9688, 9056, 9398, 12690, 8626, 8628, 8627, 8618, 8619, 8620, 8621, 8622, 8623, 8624,
+    8625, 8617, 9763, 9839, 8833, 8944, 9437, 9509, 9137, 9251, 11812, 11881, 14090,
+    11925, 9611, 9685, 9053, 9395, 12808, 8608, 8610, 8609, 8600, 8601, 8602, 8603, 8604,
+    8605, 8606, 8607, 8599, 9760, 9836, 8830, 8941, 9436, 9508, 9136, 9250, 8578, 8584,
+    8596, 8588, 8573, 11810, 11879, 14088, 11923, 9605, 9679, 9047, 9389, 12682, 12802,
+    8582, 8586, 9612, 9686, 9054, 9396, 12688, 12809, 8612, 8613, 9761, 9837, 8831, 8942,
+    9608, 9682, 9050, 9392, 12685, 12805, 8591, 8592, 9434, 9506, 9134, 9248, 9593, 9667,
+    9035, 9377, 12672, 12792, 8551, 9592, 9666, 9034, 9376, 12668, 12788, 8553, 9591,
+    9665, 9033, 9375, 12667, 12787, 8555, 9590, 9664, 9032, 9374, 12666, 12786, 8557,
+    9589, 9663, 9031, 9373, 12665, 12785, 8559, 9588, 9662, 9030, 9372, 12664, 12784,
+    8561, 9587, 9661, 9029, 9371, 12663, 12783, 8563, 9586, 9660, 9028, 9370, 12662,
+    12782, 8565, 12670, 12790, 8548, 8576, 8571, 11809, 11878, 14087, 11922, 9604, 9678,
+    9046, 9388, 12681, 12801, 8580, 9613, 9687, 9055, 9397, 12689, 12810, 8615, 9762,
+    9838, 8832, 8943, 9609, 9683, 9051, 9393, 12686, 12806, 8594, 9435, 9507, 9135, 9249,
+    9585, 9659, 9027, 9369, 12661, 12781, 9584, 9658, 9026, 9368, 12660, 12780, 9583,
+    9657, 9025, 9367, 12659, 12779, 9582, 9656, 9024, 9366, 12658, 12778, 9581, 9655,
+    9023, 9365, 12657, 12777, 9580, 9654, 9022, 9364, 12656, 12776, 9579, 9653, 9021,
+    9363, 12655, 12775, 9578, 9652, 9020, 9362, 12654, 12774, 12669, 12789, 8575, 11793,
+    11862, 9556, 9630, 11808, 11877, 14086, 11921, 9603, 9677, 9045, 9387, 11807, 11876,
+    14085, 11920, 9602, 9676, 9044, 9386, 9561, 9635, 9710, 9786, 9564, 9638, 9008, 9350,
+    9713, 9789, 8785, 8896, 9563, 9637, 9007, 9349, 9712, 9788, 8784, 8895, 9568, 9642,
+    9417, 9489, 9572, 9646, 9014, 9356, 9421, 9493, 9123, 9237, 9571, 9645, 9013, 9355,
+    9420, 9492, 9122, 9236, 9410, 12894, 13051, 9482, 12972, 13175, 11820, 11889, 14098,
+    11933, 9474, 9546, 9174, 9288, 13088, 8725, 8727, 8726, 8717, 8718, 8719, 8720, 8721,
+    8722, 8723, 8724, 8716, 9768, 9844, 8838, 8949, 9619, 9693, 9061, 9403, 11819, 11888,
+    14097, 11932, 9471, 9543, 9171, 9285, 13210, 8707, 8709, 8708, 8699, 8700, 8701,
+    8702, 8703, 8704, 8705, 8706, 8698, 9765, 9841, 8835, 8946, 9618, 9692, 9060, 9402,
+    8677, 8683, 8695, 8687, 8672, 11817, 11886, 14095, 11930, 9465, 9537, 9165, 9279,
+    13080, 13204, 8681, 8685, 9472, 9544, 9172, 9286, 13086, 13211, 8711, 8712, 9766,
+    9842, 8836, 8947, 9468, 9540, 9168, 9282, 13083, 13207, 8690, 8691, 9616, 9690, 9058,
+    9400, 9453, 9525, 9153, 9267, 13070, 13194, 8650, 9452, 9524, 9152, 9266, 13066,
+    13190, 8652, 9451, 9523, 9151, 9265, 13065, 13189, 8654, 9450, 9522, 9150, 9264,
+    13064, 13188, 8656, 9449, 9521, 9149, 9263, 13063, 13187, 8658, 9448, 9520, 9148,
+    9262, 13062, 13186, 8660, 9447, 9519, 9147, 9261, 13061, 13185, 8662, 9446, 9518,
+    9146, 9260, 13060, 13184, 8664, 13068, 13192, 8647, 8675, 8670, 11816, 11885, 14094,
+    11929, 9464, 9536, 9164, 9278, 13079, 13203, 8679, 9473, 9545, 9173, 9287, 13087,
+    13212, 8714, 9767, 9843, 8837, 8948, 9469, 9541, 9169, 9283, 13084, 13208, 8693,
+    9617, 9691, 9059, 9401, 9445, 9517, 9145, 9259, 13059, 13183, 9444, 9516, 9144, 9258,
+    13058, 13182, 9443, 9515, 9143, 9257, 13057, 13181, 9442, 9514, 9142, 9256, 13056,
+    13180, 9441, 9513, 9141, 9255, 13055, 13179, 9440, 9512, 9140, 9254, 13054, 13178,
+    9439, 9511, 9139, 9253, 13053, 13177, 9438, 9510, 9138, 9252, 13052, 13176, 13067,
+    13191, 8674, 11796, 11865, 9411, 9483, 11815, 11884, 14093, 11928, 9463, 9535, 9163,
+    9277, 11814, 11883, 14092, 11927, 9462, 9534, 9162, 9276, 9422, 9494, 9716, 9792,
+    9425, 9497, 9125, 9239, 9719, 9795, 8789, 8900, 9424, 9496, 9124, 9238, 9718, 9794,
+    8788, 8899, 9416, 9488, 9567, 9641, 9419, 9491, 9121, 9235, 9570, 9644, 9012, 9354,
+    9418, 9490, 9120, 9234, 9569, 9643, 9011, 9353, 11967, 12074, 9989, 11426, 10864,
+    12032, 12075, 9992, 11427, 10981, 12077, 11429, 10758, 9990, 10932, 11430, 10099,
+    12104, 9991, 9942, 9868, 11425, 9866, 10882, 10983, 10793, 11037, 9996, 11972, 12033,
+    10883, 10984, 10794, 11038, 13300, 13428, 9998, 10885, 10986, 11190, 11113, 10002,
+    11973, 12034, 10886, 10987, 11191, 11114, 13556, 13685, 10004, 10888, 10989, 11347,
+    11268, 10008, 11974, 12035, 10889, 10990, 11348, 11269, 13815, 13946, 10010, 10873,
+    10973, 9969, 11971, 12031, 10880, 10980, 9986, 10874, 10974, 9972, 11970, 12030,
+    10879, 10979, 9984, 10875, 10975, 9975, 11969, 12029, 10878, 10978, 9982, 10876,
+    10976, 9978, 11968, 12028, 10877, 10977, 9980, 10865, 10965, 9953, 10866, 10966,
+    9955, 10867, 10967, 9957, 10868, 10968, 9959, 10869, 10969, 9961, 10870, 10970, 9963,
+    10871, 10971, 9965, 10872, 10972, 9967, 12131, 10795, 13301, 12201, 11035, 13427,
+    11994, 12055, 12085, 12111, 12183, 12253, 12366, 12482, 13409, 11563, 11565, 11564,
+    11555, 11556, 11557, 11558, 11559, 11560, 11561, 11562, 11554, 12525, 12599, 12716,
+    12836, 12915, 12993, 13114, 13238, 11993, 12054, 12084, 12110, 12180, 12250, 12363,
+    12479, 13534, 11545, 11547, 11546, 11537, 11538, 11539, 11540, 11541, 11542, 11543,
+    11544, 11536, 12522, 12596, 12713, 12833, 12914, 12992, 13113, 13237, 11515, 11521,
+    11533, 11525, 11510, 11991, 12052, 12082, 12108, 12174, 12244, 12357, 12473, 13401,
+    13528, 11519, 11523, 12181, 12251, 12364, 12480, 13407, 13535, 11549, 11550, 12523,
+    12597, 12714, 12834, 12177, 12247, 12360, 12476, 13404, 13531, 11528, 11529, 12912,
+    12990, 13111, 13235, 12162, 12232, 12345, 12461, 13391, 13518, 11488, 12161, 12231,
+    12344, 12460, 13387, 13514, 11490, 12160, 12230, 12343, 12459, 13386, 13513, 11492,
+    12159, 12229, 12342, 12458, 13385, 13512, 11494, 12158, 12228, 12341, 12457, 13384,
+    13511, 11496, 12157, 12227, 12340, 12456, 13383, 13510, 11498, 12156, 12226, 12339,
+    12455, 13382, 13509, 11500, 12155, 12225, 12338, 12454, 13381, 13508, 11502, 13389,
+    13516, 11485, 11513, 11508, 11990, 12051, 12081, 12107, 12173, 12243, 12356, 12472,
+    13400, 13527, 11517, 12182, 12252, 12365, 12481, 13408, 13536, 11552, 12524, 12598,
+    12715, 12835, 12178, 12248, 12361, 12477, 13405, 13532, 11531, 12913, 12991, 13112,
+    13236, 12154, 12224, 12337, 12453, 13380, 13507, 12153, 12223, 12336, 12452, 13379,
+    13506, 12152, 12222, 12335, 12451, 13378, 13505, 12151, 12221, 12334, 12450, 13377,
+    13504, 12150, 12220, 12333, 12449, 13376, 13503, 12149, 12219, 12332, 12448, 13375,
+    13502, 12148, 12218, 12331, 12447, 13374, 13501, 12147, 12217, 12330, 12446, 13373,
+    13500, 13388, 13515, 11512, 11979, 12040, 12132, 12202, 11989, 12050, 12080, 12106,
+    12172, 12242, 12355, 12471, 11988, 12049, 12079, 12105, 12171, 12241, 12354, 12470,
+    12136, 12206, 12510, 12584, 12140, 12210, 12325, 12441, 12514, 12588, 12707, 12827,
+    12139, 12209, 12324, 12440, 12513, 12587, 12706, 12826, 12142, 12212, 12906, 12984,
+    12146, 12216, 12329, 12445, 12910, 12988, 13109, 13233, 12145, 12215, 12328, 12444,
+    12909, 12987, 13108, 13232, 12505, 11188, 13555, 12579, 11111, 13684, 12001, 12062,
+    12092, 12118, 12562, 12636, 12753, 12873, 13664, 11662, 11664, 11663, 11654, 11655,
+    11656, 11657, 11658, 11659, 11660, 11661, 11653, 12188, 12258, 12371, 12487, 12920,
+    12998, 13119, 13243, 12000, 12061, 12091, 12117, 12559, 12633, 12750, 12870, 13791,
+    11644, 11646, 11645, 11636, 11637, 11638, 11639, 11640, 11641, 11642, 11643, 11635,
+    12185, 12255, 12368, 12484, 12919, 12997, 13118, 13242, 11614, 11620, 11632, 11624,
+    11609, 11998, 12059, 12089, 12115, 12553, 12627, 12744, 12864, 13656, 13785, 11618,
+    11622, 12560, 12634, 12751, 12871, 13662, 13792, 11648, 11649, 12186, 12256, 12369,
+    12485, 12556, 12630, 12747, 12867, 13659, 13788, 11627, 11628, 12917, 12995, 13116,
+    13240, 12541, 12615, 12732, 12852, 13646, 13775, 11587, 12540, 12614, 12731, 12851,
+    13642, 13771, 11589, 12539, 12613, 12730, 12850, 13641, 13770, 11591, 12538, 12612,
+    12729, 12849, 13640, 13769, 11593, 12537, 12611, 12728, 12848, 13639, 13768, 11595,
+    12536, 12610, 12727, 12847, 13638, 13767, 11597, 12535, 12609, 12726, 12846, 13637,
+    13766, 11599, 12534, 12608, 12725, 12845, 13636, 13765, 11601, 13644, 13773, 11584,
+    11612, 11607, 11997, 12058, 12088, 12114, 12552, 12626, 12743, 12863, 13655, 13784,
+    11616, 12561, 12635, 12752, 12872, 13663, 13793, 11651, 12187, 12257, 12370, 12486,
+    12557, 12631, 12748, 12868, 13660, 13789, 11630, 12918, 12996, 13117, 13241, 12533,
+    12607, 12724, 12844, 13635, 13764, 12532, 12606, 12723, 12843, 13634, 13763, 12531,
+    12605, 12722, 12842, 13633, 13762, 12530, 12604, 12721, 12841, 13632, 13761, 12529,
+    12603, 12720, 12840, 13631, 13760, 12528, 12602, 12719, 12839, 13630, 13759, 12527,
+    12601, 12718, 12838, 13629, 13758, 12526, 12600, 12717, 12837, 13628, 13757, 13643,
+    13772, 11611, 11982, 12043, 12506, 12580, 11996, 12057, 12087, 12113, 12551, 12625,
+    12742, 12862, 11995, 12056, 12086, 12112, 12550, 12624, 12741, 12861, 12509, 12583,
+    12135, 12205, 12512, 12586, 12705, 12825, 12138, 12208, 12323, 12439, 12511, 12585,
+    12704, 12824, 12137, 12207, 12322, 12438, 12516, 12590, 12900, 12978, 12520, 12594,
+    12711, 12831, 12904, 12982, 13105, 13229, 12519, 12593, 12710, 12830, 12903, 12981,
+    13104, 13228, 12895, 11345, 13814, 12973, 11266, 13945, 12008, 12069, 12099, 12125,
+    12957, 13035, 13156, 13280, 13923, 11761, 11763, 11762, 11753, 11754, 11755, 11756,
+    11757, 11758, 11759, 11760, 11752, 12193, 12263, 12376, 12492, 12567, 12641, 12758,
+    12878, 12007, 12068, 12098, 12124, 12954, 13032, 13153, 13277, 14052, 11743, 11745,
+    11744, 11735, 11736, 11737, 11738, 11739, 11740, 11741, 11742, 11734, 12190, 12260,
+    12373, 12489, 12566, 12640, 12757, 12877, 11713, 11719, 11731, 11723, 11708, 12005,
+    12066, 12096, 12122, 12948, 13026, 13147, 13271, 13915, 14046, 11717, 11721, 12955,
+    13033, 13154, 13278, 13921, 14053, 11747, 11748, 12191, 12261, 12374, 12490, 12951,
+    13029, 13150, 13274, 13918, 14049, 11726, 11727, 12564, 12638, 12755, 12875, 12936,
+    13014, 13135, 13259, 13905, 14036, 11686, 12935, 13013, 13134, 13258, 13901, 14032,
+    11688, 12934, 13012, 13133, 13257, 13900, 14031, 11690, 12933, 13011, 13132, 13256,
+    13899, 14030, 11692, 12932, 13010, 13131, 13255, 13898, 14029, 11694, 12931, 13009,
+    13130, 13254, 13897, 14028, 11696, 12930, 13008, 13129, 13253, 13896, 14027, 11698,
+    12929, 13007, 13128, 13252, 13895, 14026, 11700, 13903, 14034, 11683, 11711, 11706,
+    12004, 12065, 12095, 12121, 12947, 13025, 13146, 13270, 13914, 14045, 11715, 12956,
+    13034, 13155, 13279, 13922, 14054, 11750, 12192, 12262, 12375, 12491, 12952, 13030,
+    13151, 13275, 13919, 14050, 11729, 12565, 12639, 12756, 12876, 12928, 13006, 13127,
+    13251, 13894, 14025, 12927, 13005, 13126, 13250, 13893, 14024, 12926, 13004, 13125,
+    13249, 13892, 14023, 12925, 13003, 13124, 13248, 13891, 14022, 12924, 13002, 13123,
+    13247, 13890, 14021, 12923, 13001, 13122, 13246, 13889, 14020, 12922, 13000, 13121,
+    13245, 13888, 14019, 12921, 12999, 13120, 13244, 13887, 14018, 13902, 14033, 11710,
+    11985, 12046, 12896, 12974, 12003, 12064, 12094, 12120, 12946, 13024, 13145, 13269,
+    12002, 12063, 12093, 12119, 12945, 13023, 13144, 13268, 12905, 12983, 12141, 12211,
+    12908, 12986, 13107, 13231, 12144, 12214, 12327, 12443, 12907, 12985, 13106, 13230,
+    12143, 12213, 12326, 12442, 12899, 12977, 12515, 12589, 12902, 12980, 13103, 13227,
+    12518, 12592, 12709, 12829, 12901, 12979, 13102, 13226, 12517, 12591, 12708, 12828,
+    10898, 10763, 10119, 10118, 10185, 10999, 10762, 10116, 10115, 10158, 10759, 10109,
+    10105, 10111, 10090, 10108, 10103, 10933, 10112, 10092, 10097, 10107, 10095, 10163,
+    10136, 10026, 10020, 10017, 10890, 10992, 10164, 10138, 10027, 10023, 10507, 10550,
+    10022, 10166, 10139, 10041, 10035, 10032, 10892, 10994, 10167, 10141, 10042, 10038,
+    10591, 10634, 10037, 10186, 10159, 10133, 10127, 10124, 10899, 11001, 10187, 10161,
+    10134, 10130, 10717, 10676, 10129, 10177, 10150, 10069, 10897, 10998, 10184, 10157,
+    10086, 10178, 10151, 10072, 10896, 10997, 10183, 10156, 10084, 10179, 10152, 10075,
+    10895, 10996, 10182, 10155, 10082, 10180, 10153, 10078, 10894, 10995, 10181, 10154,
+    10080, 10169, 10142, 10053, 10170, 10143, 10055, 10171, 10144, 10057, 10172, 10145,
+    10059, 10173, 10146, 10061, 10174, 10147, 10063, 10175, 10148, 10065, 10176, 10149,
+    10067, 10796, 10025, 10506, 11039, 10019, 10548, 10908, 11009, 10770, 10940, 10845,
+    11088, 13346, 13473, 10546, 10304, 10306, 10305, 10296, 10297, 10298, 10299, 10300,
+    10301, 10302, 10303, 10295, 11209, 11132, 13569, 13698, 11366, 11287, 13828, 13959,
+    10907, 11008, 10769, 10939, 10842, 11085, 13343, 13470, 10586, 10286, 10288, 10287,
+    10278, 10279, 10280, 10281, 10282, 10283, 10284, 10285, 10277, 11206, 11129, 13566,
+    13695, 11365, 11286, 13827, 13958, 10256, 10262, 10274, 10266, 10251, 10905, 11006,
+    10767, 10937, 10836, 11079, 13337, 13464, 10538, 10580, 10260, 10264, 10843, 11086,
+    13344, 13471, 10544, 10587, 10290, 10291, 11207, 11130, 13567, 13696, 10839, 11082,
+    13340, 13467, 10541, 10583, 10269, 10270, 11363, 11284, 13825, 13956, 10824, 11067,
+    13325, 13452, 10528, 10570, 10229, 10823, 11066, 13324, 13451, 10524, 10566, 10231,
+    10822, 11065, 13323, 13450, 10523, 10565, 10233, 10821, 11064, 13322, 13449, 10522,
+    10564, 10235, 10820, 11063, 13321, 13448, 10521, 10563, 10237, 10819, 11062, 13320,
+    13447, 10520, 10562, 10239, 10818, 11061, 13319, 13446, 10519, 10561, 10241, 10817,
+    11060, 13318, 13445, 10518, 10560, 10243, 10526, 10568, 10226, 10254, 10249, 10904,
+    11005, 10766, 10936, 10835, 11078, 13336, 13463, 10537, 10579, 10258, 10844, 11087,
+    13345, 13472, 10545, 10588, 10293, 11208, 11131, 13568, 13697, 10840, 11083, 13341,
+    13468, 10542, 10584, 10272, 11364, 11285, 13826, 13957, 10816, 11059, 13317, 13444,
+    10517, 10559, 10815, 11058, 13316, 13443, 10516, 10558, 10814, 11057, 13315, 13442,
+    10515, 10557, 10813, 11056, 13314, 13441, 10514, 10556, 10812, 11055, 13313, 13440,
+    10513, 10555, 10811, 11054, 13312, 13439, 10512, 10554, 10810, 11053, 13311, 13438,
+    10511, 10553, 10809, 11052, 13310, 13437, 10510, 10552, 10525, 10567, 10253, 10881,
+    10982, 10792, 11036, 10903, 11004, 10765, 10935, 10834, 11077, 13335, 13462, 10902,
+    11003, 10764, 10934, 10833, 11076, 13334, 13461, 10798, 11041, 11194, 11117, 10802,
+    11045, 13305, 13432, 11198, 11121, 13560, 13689, 10801, 11044, 13304, 13431, 11197,
+    11120, 13559, 13688, 10804, 11047, 11357, 11278, 10808, 11051, 13309, 13436, 11361,
+    11282, 13823, 13954, 10807, 11050, 13308, 13435, 11360, 11281, 13822, 13953, 11192,
+    10040, 10590, 11115, 10034, 10632, 10915, 11016, 10777, 10947, 11246, 11169, 13606,
+    13735, 10630, 10403, 10405, 10404, 10395, 10396, 10397, 10398, 10399, 10400, 10401,
+    10402, 10394, 10850, 11093, 13351, 13478, 11371, 11292, 13833, 13964, 10914, 11015,
+    10776, 10946, 11243, 11166, 13603, 13732, 10670, 10385, 10387, 10386, 10377, 10378,
+    10379, 10380, 10381, 10382, 10383, 10384, 10376, 10847, 11090, 13348, 13475, 11370,
+    11291, 13832, 13963, 10355, 10361, 10373, 10365, 10350, 10912, 11013, 10774, 10944,
+    11237, 11160, 13597, 13726, 10622, 10664, 10359, 10363, 11244, 11167, 13604, 13733,
+    10628, 10671, 10389, 10390, 10848, 11091, 13349, 13476, 11240, 11163, 13600, 13729,
+    10625, 10667, 10368, 10369, 11368, 11289, 13830, 13961, 11225, 11148, 13585, 13714,
+    10612, 10654, 10328, 11224, 11147, 13584, 13713, 10608, 10650, 10330, 11223, 11146,
+    13583, 13712, 10607, 10649, 10332, 11222, 11145, 13582, 13711, 10606, 10648, 10334,
+    11221, 11144, 13581, 13710, 10605, 10647, 10336, 11220, 11143, 13580, 13709, 10604,
+    10646, 10338, 11219, 11142, 13579, 13708, 10603, 10645, 10340, 11218, 11141, 13578,
+    13707, 10602, 10644, 10342, 10610, 10652, 10325, 10353, 10348, 10911, 11012, 10773,
+    10943, 11236, 11159, 13596, 13725, 10621, 10663, 10357, 11245, 11168, 13605, 13734,
+    10629, 10672, 10392, 10849, 11092, 13350, 13477, 11241, 11164, 13601, 13730, 10626,
+    10668, 10371, 11369, 11290, 13831, 13962, 11217, 11140, 13577, 13706, 10601, 10643,
+    11216, 11139, 13576, 13705, 10600, 10642, 11215, 11138, 13575, 13704, 10599, 10641,
+    11214, 11137, 13574, 13703, 10598, 10640, 11213, 11136, 13573, 13702, 10597, 10639,
+    11212, 11135, 13572, 13701, 10596, 10638, 11211, 11134, 13571, 13700, 10595, 10637,
+    11210, 11133, 13570, 13699, 10594, 10636, 10609, 10651, 10352, 10884, 10985, 11189,
+    11112, 10910, 11011, 10772, 10942, 11235, 11158, 13595, 13724, 10909, 11010, 10771,
+    10941, 11234, 11157, 13594, 13723, 11193, 11116, 10797, 11040, 11196, 11119, 13558,
+    13687, 10800, 11043, 13303, 13430, 11195, 11118, 13557, 13686, 10799, 11042, 13302,
+    13429, 11200, 11123, 11351, 11272, 11204, 11127, 13564, 13693, 11355, 11276, 13819,
+    13950, 11203, 11126, 13563, 13692, 11354, 11275, 13818, 13949, 11349, 10132, 10716,
+    11270, 10126, 10674, 10922, 11023, 10784, 10954, 11408, 11329, 13870, 14001, 10756,
+    10502, 10504, 10503, 10494, 10495, 10496, 10497, 10498, 10499, 10500, 10501, 10493,
+    10855, 11098, 13356, 13483, 11251, 11174, 13611, 13740, 10921, 11022, 10783, 10953,
+    11405, 11326, 13867, 13998, 10712, 10484, 10486, 10485, 10476, 10477, 10478, 10479,
+    10480, 10481, 10482, 10483, 10475, 10852, 11095, 13353, 13480, 11250, 11173, 13610,
+    13739, 10454, 10460, 10472, 10464, 10449, 10919, 11020, 10781, 10951, 11399, 11320,
+    13861, 13992, 10748, 10706, 10458, 10462, 11406, 11327, 13868, 13999, 10754, 10713,
+    10488, 10489, 10853, 11096, 13354, 13481, 11402, 11323, 13864, 13995, 10751, 10709,
+    10467, 10468, 11248, 11171, 13608, 13737, 11387, 11308, 13849, 13980, 10738, 10696,
+    10427, 11386, 11307, 13848, 13979, 10734, 10692, 10429, 11385, 11306, 13847, 13978,
+    10733, 10691, 10431, 11384, 11305, 13846, 13977, 10732, 10690, 10433, 11383, 11304,
+    13845, 13976, 10731, 10689, 10435, 11382, 11303, 13844, 13975, 10730, 10688, 10437,
+    11381, 11302, 13843, 13974, 10729, 10687, 10439, 11380, 11301, 13842, 13973, 10728,
+    10686, 10441, 10736, 10694, 10424, 10452, 10447, 10918, 11019, 10780, 10950, 11398,
+    11319, 13860, 13991, 10747, 10705, 10456, 11407, 11328, 13869, 14000, 10755, 10714,
+    10491, 10854, 11097, 13355, 13482, 11403, 11324, 13865, 13996, 10752, 10710, 10470,
+    11249, 11172, 13609, 13738, 11379, 11300, 13841, 13972, 10727, 10685, 11378, 11299,
+    13840, 13971, 10726, 10684, 11377, 11298, 13839, 13970, 10725, 10683, 11376, 11297,
+    13838, 13969, 10724, 10682, 11375, 11296, 13837, 13968, 10723, 10681, 11374, 11295,
+    13836, 13967, 10722, 10680, 11373, 11294, 13835, 13966, 10721, 10679, 11372, 11293,
+    13834, 13965, 10720, 10678, 10735, 10693, 10451, 10887, 10988, 11346, 11267, 10917,
+    11018, 10779, 10949, 11397, 11318, 13859, 13990, 10916, 11017, 10778, 10948, 11396,
+    11317, 13858, 13989, 11356, 11277, 10803, 11046, 11359, 11280, 13821, 13952, 10806,
+    11049, 13307, 13434, 11358, 11279, 13820, 13951, 10805, 11048, 13306, 13433, 11350,
+    11271, 11199, 11122, 11353, 11274, 13817, 13948, 11202, 11125, 13562, 13691, 11352,
+    11273, 13816, 13947, 11201, 11124, 13561, 13690,
 ];
-pub static KKT_DIAG_POS: [u32; 1798usize] = [
-    2380, 2426, 2474, 2685, 166, 13618, 13621, 979, 1049, 610, 910, 1192, 1120, 668, 727,
-    1339, 1265, 787, 848, 190, 184, 297, 305, 316, 308, 269, 271, 273, 275, 277, 279,
-    281, 283, 266, 290, 399, 407, 418, 410, 371, 373, 375, 377, 379, 381, 383, 385, 368,
-    392, 503, 511, 522, 514, 473, 475, 477, 479, 481, 483, 485, 487, 470, 496, 1376,
-    1515, 1618, 1388, 1387, 1386, 1385, 1384, 1383, 1382, 1381, 1380, 1379, 1378, 1377,
-    2522, 2571, 2607, 2640, 175, 157, 167, 2759, 2834, 1790, 2335, 2987, 2910, 1897,
-    2005, 3144, 3065, 2114, 2224, 147, 197, 1428, 1436, 1447, 1439, 1361, 1363, 1365,
-    1367, 1369, 1371, 1373, 1375, 1358, 1421, 1531, 1539, 1550, 1542, 1500, 1502, 1504,
-    1506, 1508, 1510, 1512, 1514, 1497, 1524, 1634, 1642, 1653, 1645, 1603, 1605, 1607,
-    1609, 1611, 1613, 1615, 1617, 1600, 1627, 3199, 3338, 3441, 3211, 3210, 3209, 3208,
-    3207, 3206, 3205, 3204, 3203, 3202, 3201, 3200, 4671, 4726, 4806, 4764, 153, 139,
-    171, 4617, 4542, 3617, 3728, 4395, 4468, 3840, 4182, 4252, 4323, 3953, 4067, 124,
-    5852, 3251, 3259, 3270, 3262, 3184, 3186, 3188, 3190, 3192, 3194, 3196, 3198, 3181,
-    3244, 3354, 3362, 3373, 3365, 3323, 3325, 3327, 3329, 3331, 3333, 3335, 3337, 3320,
-    3347, 3457, 3465, 3476, 3468, 3426, 3428, 3430, 3432, 3434, 3436, 3438, 3440, 3423,
-    3450, 4861, 5000, 5103, 4873, 4872, 4871, 4870, 4869, 4868, 4867, 4866, 4865, 4864,
-    4863, 4862, 5900, 5949, 6018, 5981, 84, 116, 149, 6092, 6167, 5279, 5390, 6320, 6243,
-    5502, 5615, 6477, 6398, 5729, 5844, 105, 112, 4913, 4921, 4932, 4924, 4846, 4848,
-    4850, 4852, 4854, 4856, 4858, 4860, 4843, 4906, 5016, 5024, 5035, 5027, 4985, 4987,
-    4989, 4991, 4993, 4995, 4997, 4999, 4982, 5009, 5119, 5127, 5138, 5130, 5088, 5090,
-    5092, 5094, 5096, 5098, 5100, 5102, 5085, 5112, 6532, 6671, 6774, 6544, 6543, 6542,
-    6541, 6540, 6539, 6538, 6537, 6536, 6535, 6534, 6533, 8004, 8059, 8139, 8097, 92, 97,
-    80, 7950, 7875, 6950, 7515, 7728, 7801, 7061, 7173, 7585, 7656, 7286, 7400, 67, 9185,
-    6584, 6592, 6603, 6595, 6517, 6519, 6521, 6523, 6525, 6527, 6529, 6531, 6514, 6577,
-    6687, 6695, 6706, 6698, 6656, 6658, 6660, 6662, 6664, 6666, 6668, 6670, 6653, 6680,
-    6790, 6798, 6809, 6801, 6759, 6761, 6763, 6765, 6767, 6769, 6771, 6773, 6756, 6783,
-    8194, 8333, 8436, 8206, 8205, 8204, 8203, 8202, 8201, 8200, 8199, 8198, 8197, 8196,
-    8195, 9233, 9282, 9351, 9314, 27, 59, 88, 9425, 9500, 8612, 8723, 9653, 9576, 8835,
-    8948, 9810, 9731, 9062, 9177, 48, 55, 8246, 8254, 8265, 8257, 8179, 8181, 8183, 8185,
-    8187, 8189, 8191, 8193, 8176, 8239, 8349, 8357, 8368, 8360, 8318, 8320, 8322, 8324,
-    8326, 8328, 8330, 8332, 8315, 8342, 8452, 8460, 8471, 8463, 8421, 8423, 8425, 8427,
-    8429, 8431, 8433, 8435, 8418, 8445, 9865, 10004, 10107, 9877, 9876, 9875, 9874, 9873,
-    9872, 9871, 9870, 9869, 9868, 9867, 9866, 11337, 11392, 11979, 11430, 35, 40, 23,
-    11283, 11208, 10283, 10848, 11061, 11134, 10394, 10506, 10918, 10989, 10619, 10733,
-    10, 11987, 9917, 9925, 9936, 9928, 9850, 9852, 9854, 9856, 9858, 9860, 9862, 9864,
-    9847, 9910, 10020, 10028, 10039, 10031, 9989, 9991, 9993, 9995, 9997, 9999, 10001,
-    10003, 9986, 10013, 10123, 10131, 10142, 10134, 10092, 10094, 10096, 10098, 10100,
-    10102, 10104, 10106, 10089, 10116, 11629, 11768, 11871, 11641, 11640, 11639, 11638,
-    11637, 11636, 11635, 11634, 11633, 11632, 11631, 11630, 12029, 12072, 12102, 13617,
-    11510, 2, 31, 12169, 12237, 12352, 12468, 12539, 12611, 12730, 12850, 12925, 13001,
-    13124, 13248, 11526, 11522, 11681, 11689, 11700, 11692, 11614, 11616, 11618, 11620,
-    11622, 11624, 11626, 11628, 11611, 11674, 11784, 11792, 11803, 11795, 11753, 11755,
-    11757, 11759, 11761, 11763, 11765, 11767, 11750, 11777, 11887, 11895, 11906, 11898,
-    11856, 11858, 11860, 11862, 11864, 11866, 11868, 11870, 11853, 11880, 11431, 11442,
-    11453, 11468, 11467, 11466, 11465, 11464, 11463, 11462, 11461, 11460, 11459, 11458,
-    11457, 11573, 11552, 11513, 11501, 11514, 11500, 11506, 11434, 11437, 13302, 13356,
-    11445, 11448, 13410, 13464, 11456, 11495, 13518, 13572, 488, 489, 162, 158, 164,
-    13620, 13623, 226, 224, 246, 247, 214, 222, 348, 349, 198, 212, 450, 451, 161, 178,
-    163, 156, 177, 160, 170, 1414, 1517, 1620, 1390, 1392, 1394, 1396, 1398, 1400, 1402,
-    1404, 1406, 1408, 1410, 1412, 227, 225, 347, 329, 292, 301, 332, 311, 267, 262, 261,
-    260, 259, 258, 257, 256, 264, 288, 299, 334, 313, 255, 254, 253, 252, 251, 250, 249,
-    248, 263, 287, 284, 286, 285, 229, 233, 232, 241, 245, 244, 215, 223, 449, 431, 394,
-    403, 434, 413, 369, 364, 363, 362, 361, 360, 359, 358, 366, 390, 401, 436, 415, 357,
-    356, 355, 354, 353, 352, 351, 350, 365, 389, 386, 388, 387, 228, 231, 230, 235, 239,
-    238, 199, 213, 553, 535, 498, 507, 538, 517, 471, 466, 465, 464, 463, 462, 461, 460,
-    468, 494, 505, 540, 519, 459, 458, 457, 456, 455, 454, 453, 452, 467, 493, 490, 492,
-    491, 240, 243, 242, 234, 237, 236, 137, 142, 148, 138, 155, 141, 173, 3237, 3340,
-    3443, 3213, 3215, 3217, 3219, 3221, 3223, 3225, 3227, 3229, 3231, 3233, 3235, 136,
-    135, 1478, 1460, 1423, 1432, 1463, 1442, 1359, 1354, 1353, 1352, 1351, 1350, 1349,
-    1348, 1356, 1419, 1430, 1465, 1444, 1347, 1346, 1345, 1344, 1343, 1342, 1341, 1340,
-    1355, 1418, 1415, 1417, 1416, 217, 221, 220, 201, 205, 204, 133, 134, 1581, 1563,
-    1526, 1535, 1566, 1545, 1498, 1493, 1492, 1491, 1490, 1489, 1488, 1487, 1495, 1522,
-    1533, 1568, 1547, 1486, 1485, 1484, 1483, 1482, 1481, 1480, 1479, 1494, 1521, 1518,
-    1520, 1519, 216, 219, 218, 207, 211, 210, 131, 132, 1684, 1666, 1629, 1638, 1669,
-    1648, 1601, 1596, 1595, 1594, 1593, 1592, 1591, 1590, 1598, 1625, 1636, 1671, 1650,
-    1589, 1588, 1587, 1586, 1585, 1584, 1583, 1582, 1597, 1624, 1621, 1623, 1622, 200,
-    203, 202, 206, 209, 208, 114, 119, 113, 115, 86, 118, 151, 4899, 5002, 5105, 4875,
-    4877, 4879, 4881, 4883, 4885, 4887, 4889, 4891, 4893, 4895, 4897, 125, 126, 3301,
-    3283, 3246, 3255, 3286, 3265, 3182, 3177, 3176, 3175, 3174, 3173, 3172, 3171, 3179,
-    3242, 3253, 3288, 3267, 3170, 3169, 3168, 3167, 3166, 3165, 3164, 3163, 3178, 3241,
-    3238, 3240, 3239, 3146, 3150, 3149, 3158, 3162, 3161, 128, 127, 3404, 3386, 3349,
-    3358, 3389, 3368, 3321, 3316, 3315, 3314, 3313, 3312, 3311, 3310, 3318, 3345, 3356,
-    3391, 3370, 3309, 3308, 3307, 3306, 3305, 3304, 3303, 3302, 3317, 3344, 3341, 3343,
-    3342, 3145, 3148, 3147, 3152, 3156, 3155, 130, 129, 3507, 3489, 3452, 3461, 3492,
-    3471, 3424, 3419, 3418, 3417, 3416, 3415, 3414, 3413, 3421, 3448, 3459, 3494, 3473,
-    3412, 3411, 3410, 3409, 3408, 3407, 3406, 3405, 3420, 3447, 3444, 3446, 3445, 3157,
-    3160, 3159, 3151, 3154, 3153, 95, 100, 87, 96, 94, 99, 82, 6570, 6673, 6776, 6546,
-    6548, 6550, 6552, 6554, 6556, 6558, 6560, 6562, 6564, 6566, 6568, 79, 78, 4963, 4945,
-    4908, 4917, 4948, 4927, 4844, 4839, 4838, 4837, 4836, 4835, 4834, 4833, 4841, 4904,
-    4915, 4950, 4929, 4832, 4831, 4830, 4829, 4828, 4827, 4826, 4825, 4840, 4903, 4900,
-    4902, 4901, 4808, 4812, 4811, 4820, 4824, 4823, 76, 77, 5066, 5048, 5011, 5020, 5051,
-    5030, 4983, 4978, 4977, 4976, 4975, 4974, 4973, 4972, 4980, 5007, 5018, 5053, 5032,
-    4971, 4970, 4969, 4968, 4967, 4966, 4965, 4964, 4979, 5006, 5003, 5005, 5004, 4807,
-    4810, 4809, 4814, 4818, 4817, 74, 75, 5169, 5151, 5114, 5123, 5154, 5133, 5086, 5081,
-    5080, 5079, 5078, 5077, 5076, 5075, 5083, 5110, 5121, 5156, 5135, 5074, 5073, 5072,
-    5071, 5070, 5069, 5068, 5067, 5082, 5109, 5106, 5108, 5107, 4819, 4822, 4821, 4813,
-    4816, 4815, 57, 62, 56, 58, 29, 61, 90, 8232, 8335, 8438, 8208, 8210, 8212, 8214,
-    8216, 8218, 8220, 8222, 8224, 8226, 8228, 8230, 68, 69, 6634, 6616, 6579, 6588, 6619,
-    6598, 6515, 6510, 6509, 6508, 6507, 6506, 6505, 6504, 6512, 6575, 6586, 6621, 6600,
-    6503, 6502, 6501, 6500, 6499, 6498, 6497, 6496, 6511, 6574, 6571, 6573, 6572, 6479,
-    6483, 6482, 6491, 6495, 6494, 71, 70, 6737, 6719, 6682, 6691, 6722, 6701, 6654, 6649,
-    6648, 6647, 6646, 6645, 6644, 6643, 6651, 6678, 6689, 6724, 6703, 6642, 6641, 6640,
-    6639, 6638, 6637, 6636, 6635, 6650, 6677, 6674, 6676, 6675, 6478, 6481, 6480, 6485,
-    6489, 6488, 73, 72, 6840, 6822, 6785, 6794, 6825, 6804, 6757, 6752, 6751, 6750, 6749,
-    6748, 6747, 6746, 6754, 6781, 6792, 6827, 6806, 6745, 6744, 6743, 6742, 6741, 6740,
-    6739, 6738, 6753, 6780, 6777, 6779, 6778, 6490, 6493, 6492, 6484, 6487, 6486, 38, 43,
-    30, 39, 37, 42, 25, 9903, 10006, 10109, 9879, 9881, 9883, 9885, 9887, 9889, 9891,
-    9893, 9895, 9897, 9899, 9901, 22, 21, 8296, 8278, 8241, 8250, 8281, 8260, 8177, 8172,
-    8171, 8170, 8169, 8168, 8167, 8166, 8174, 8237, 8248, 8283, 8262, 8165, 8164, 8163,
-    8162, 8161, 8160, 8159, 8158, 8173, 8236, 8233, 8235, 8234, 8141, 8145, 8144, 8153,
-    8157, 8156, 19, 20, 8399, 8381, 8344, 8353, 8384, 8363, 8316, 8311, 8310, 8309, 8308,
-    8307, 8306, 8305, 8313, 8340, 8351, 8386, 8365, 8304, 8303, 8302, 8301, 8300, 8299,
-    8298, 8297, 8312, 8339, 8336, 8338, 8337, 8140, 8143, 8142, 8147, 8151, 8150, 17, 18,
-    8502, 8484, 8447, 8456, 8487, 8466, 8419, 8414, 8413, 8412, 8411, 8410, 8409, 8408,
-    8416, 8443, 8454, 8489, 8468, 8407, 8406, 8405, 8404, 8403, 8402, 8401, 8400, 8415,
-    8442, 8439, 8441, 8440, 8152, 8155, 8154, 8146, 8149, 8148, 0, 5, 11574, 1, 11512, 4,
-    33, 11667, 11770, 11873, 11643, 11645, 11647, 11649, 11651, 11653, 11655, 11657,
-    11659, 11661, 11663, 11665, 11, 12, 9967, 9949, 9912, 9921, 9952, 9931, 9848, 9843,
-    9842, 9841, 9840, 9839, 9838, 9837, 9845, 9908, 9919, 9954, 9933, 9836, 9835, 9834,
-    9833, 9832, 9831, 9830, 9829, 9844, 9907, 9904, 9906, 9905, 9812, 9816, 9815, 9824,
-    9828, 9827, 14, 13, 10070, 10052, 10015, 10024, 10055, 10034, 9987, 9982, 9981, 9980,
-    9979, 9978, 9977, 9976, 9984, 10011, 10022, 10057, 10036, 9975, 9974, 9973, 9972,
-    9971, 9970, 9969, 9968, 9983, 10010, 10007, 10009, 10008, 9811, 9814, 9813, 9818,
-    9822, 9821, 16, 15, 10173, 10155, 10118, 10127, 10158, 10137, 10090, 10085, 10084,
-    10083, 10082, 10081, 10080, 10079, 10087, 10114, 10125, 10160, 10139, 10078, 10077,
-    10076, 10075, 10074, 10073, 10072, 10071, 10086, 10113, 10110, 10112, 10111, 9823,
-    9826, 9825, 9817, 9820, 9819, 11532, 11529, 11518, 11503, 11516, 11505, 11508, 11441,
-    11452, 11499, 11470, 11472, 11474, 11476, 11478, 11480, 11482, 11484, 11486, 11488,
-    11490, 11492, 11432, 11435, 11731, 11713, 11676, 11685, 11716, 11695, 11612, 11607,
-    11606, 11605, 11604, 11603, 11602, 11601, 11609, 11672, 11683, 11718, 11697, 11600,
-    11599, 11598, 11597, 11596, 11595, 11594, 11593, 11608, 11671, 11668, 11670, 11669,
-    11576, 11580, 11579, 11588, 11592, 11591, 11443, 11446, 11834, 11816, 11779, 11788,
-    11819, 11798, 11751, 11746, 11745, 11744, 11743, 11742, 11741, 11740, 11748, 11775,
-    11786, 11821, 11800, 11739, 11738, 11737, 11736, 11735, 11734, 11733, 11732, 11747,
-    11774, 11771, 11773, 11772, 11575, 11578, 11577, 11582, 11586, 11585, 11454, 11493,
-    11937, 11919, 11882, 11891, 11922, 11901, 11854, 11849, 11848, 11847, 11846, 11845,
-    11844, 11843, 11851, 11878, 11889, 11924, 11903, 11842, 11841, 11840, 11839, 11838,
-    11837, 11836, 11835, 11850, 11877, 11874, 11876, 11875, 11587, 11590, 11589, 11581,
-    11584, 11583,
+pub static KKT_DIAG_POS: [u32; 1854usize] = [
+    1942, 1989, 2031, 2070, 661, 14126, 14129, 1536, 1606, 1167, 1467, 1749, 1677, 1225,
+    1284, 1896, 1822, 1344, 1405, 731, 725, 856, 864, 875, 867, 828, 830, 832, 834, 836,
+    838, 840, 842, 825, 849, 958, 966, 977, 969, 930, 932, 934, 936, 938, 940, 942, 944,
+    927, 951, 1060, 1068, 1079, 1071, 1032, 1034, 1036, 1038, 1040, 1042, 1044, 1046,
+    1029, 1053, 739, 745, 751, 673, 700, 703, 708, 681, 680, 679, 678, 677, 676, 675,
+    674, 3187, 3418, 2098, 2816, 670, 652, 662, 3266, 3346, 2210, 2323, 3041, 3118, 2437,
+    2552, 2890, 2965, 2668, 2785, 642, 738, 339, 347, 358, 350, 312, 314, 316, 318, 320,
+    322, 324, 326, 309, 332, 438, 446, 457, 449, 411, 413, 415, 417, 419, 421, 423, 425,
+    408, 431, 537, 545, 556, 548, 510, 512, 514, 516, 518, 520, 522, 524, 507, 530, 267,
+    275, 283, 593, 620, 623, 626, 601, 600, 599, 598, 597, 596, 595, 594, 4930, 5000,
+    5080, 5038, 648, 590, 666, 4559, 4486, 3844, 3956, 4708, 4633, 4069, 4183, 4861,
+    4784, 4298, 4414, 242, 6531, 3485, 3493, 3504, 3496, 3458, 3460, 3462, 3464, 3466,
+    3468, 3470, 3472, 3455, 3478, 3584, 3592, 3603, 3595, 3557, 3559, 3561, 3563, 3565,
+    3567, 3569, 3571, 3554, 3577, 3683, 3691, 3702, 3694, 3656, 3658, 3660, 3662, 3664,
+    3666, 3668, 3670, 3653, 3676, 243, 249, 255, 193, 220, 223, 226, 201, 200, 199, 198,
+    197, 196, 195, 194, 6600, 6670, 6751, 6708, 90, 190, 644, 6446, 6523, 5506, 6076,
+    6295, 6370, 5618, 5731, 6148, 6221, 5845, 5960, 155, 162, 5147, 5155, 5166, 5158,
+    5120, 5122, 5124, 5126, 5128, 5130, 5132, 5134, 5117, 5140, 5246, 5254, 5265, 5257,
+    5219, 5221, 5223, 5225, 5227, 5229, 5231, 5233, 5216, 5239, 5345, 5353, 5364, 5356,
+    5318, 5320, 5322, 5324, 5326, 5328, 5330, 5332, 5315, 5338, 163, 169, 175, 106, 133,
+    136, 139, 114, 113, 112, 111, 110, 109, 108, 107, 8263, 8333, 8413, 8371, 98, 103,
+    86, 7892, 7819, 7177, 7289, 8041, 7966, 7402, 7516, 8194, 8117, 7631, 7747, 61,
+    11772, 6818, 6826, 6837, 6829, 6791, 6793, 6795, 6797, 6799, 6801, 6803, 6805, 6788,
+    6811, 6917, 6925, 6936, 6928, 6890, 6892, 6894, 6896, 6898, 6900, 6902, 6904, 6887,
+    6910, 7016, 7024, 7035, 7027, 6989, 6991, 6993, 6995, 6997, 6999, 7001, 7003, 6986,
+    7009, 62, 68, 74, 12, 39, 42, 45, 20, 19, 18, 17, 16, 15, 14, 13, 11841, 11911,
+    14125, 11949, 9861, 9, 94, 9779, 9856, 8839, 8951, 9628, 9703, 9064, 9409, 9481,
+    9554, 9178, 9293, 9926, 9933, 8480, 8488, 8499, 8491, 8453, 8455, 8457, 8459, 8461,
+    8463, 8465, 8467, 8450, 8473, 8579, 8587, 8598, 8590, 8552, 8554, 8556, 8558, 8560,
+    8562, 8564, 8566, 8549, 8572, 8678, 8686, 8697, 8689, 8651, 8653, 8655, 8657, 8659,
+    8661, 8663, 8665, 8648, 8671, 11432, 11438, 11444, 9877, 9904, 9907, 9910, 9885,
+    9884, 9883, 9882, 9881, 9880, 9879, 9878, 12010, 12072, 12102, 12129, 9869, 9874,
+    9857, 12199, 12270, 12386, 12503, 12577, 12652, 12772, 12893, 12971, 13050, 13174,
+    13299, 9993, 11431, 11516, 11524, 11535, 11527, 11489, 11491, 11493, 11495, 11497,
+    11499, 11501, 11503, 11486, 11509, 11615, 11623, 11634, 11626, 11588, 11590, 11592,
+    11594, 11596, 11598, 11600, 11602, 11585, 11608, 11714, 11722, 11733, 11725, 11687,
+    11689, 11691, 11693, 11695, 11697, 11699, 11701, 11684, 11707, 9994, 10000, 10006,
+    9944, 9971, 9974, 9977, 9952, 9951, 9950, 9949, 9948, 9947, 9946, 9945, 10931, 11034,
+    10791, 10964, 10098, 9941, 9865, 10863, 11110, 13426, 13554, 11265, 11187, 13683,
+    13813, 11424, 11344, 13944, 14076, 10114, 10110, 10257, 10265, 10276, 10268, 10230,
+    10232, 10234, 10236, 10238, 10240, 10242, 10244, 10227, 10250, 10356, 10364, 10375,
+    10367, 10329, 10331, 10333, 10335, 10337, 10339, 10341, 10343, 10326, 10349, 10455,
+    10463, 10474, 10466, 10428, 10430, 10432, 10434, 10436, 10438, 10440, 10442, 10425,
+    10448, 10016, 10031, 10123, 10044, 10071, 10074, 10077, 10052, 10051, 10050, 10049,
+    10048, 10047, 10046, 10045, 10190, 10162, 10101, 10089, 10102, 10088, 10094, 10028,
+    10021, 10547, 10589, 10043, 10036, 10631, 10673, 10135, 10128, 10757, 10715, 706,
+    707, 657, 653, 659, 14128, 14131, 785, 783, 805, 806, 773, 781, 907, 908, 757, 771,
+    1009, 1010, 656, 719, 658, 651, 672, 655, 665, 742, 744, 748, 750, 754, 756, 699,
+    718, 702, 716, 705, 714, 710, 712, 683, 685, 687, 689, 691, 693, 695, 697, 786, 784,
+    906, 888, 851, 860, 891, 870, 826, 821, 820, 819, 818, 817, 816, 815, 823, 847, 858,
+    893, 872, 814, 813, 812, 811, 810, 809, 808, 807, 822, 846, 843, 845, 844, 788, 792,
+    791, 800, 804, 803, 774, 782, 1008, 990, 953, 962, 993, 972, 928, 923, 922, 921, 920,
+    919, 918, 917, 925, 949, 960, 995, 974, 916, 915, 914, 913, 912, 911, 910, 909, 924,
+    948, 945, 947, 946, 787, 790, 789, 794, 798, 797, 758, 772, 1110, 1092, 1055, 1064,
+    1095, 1074, 1030, 1025, 1024, 1023, 1022, 1021, 1020, 1019, 1027, 1051, 1062, 1097,
+    1076, 1018, 1017, 1016, 1015, 1014, 1013, 1012, 1011, 1026, 1050, 1047, 1049, 1048,
+    799, 802, 801, 793, 796, 795, 588, 637, 643, 589, 650, 592, 668, 270, 272, 278, 280,
+    286, 288, 619, 636, 622, 634, 625, 632, 628, 630, 603, 605, 607, 609, 611, 613, 615,
+    617, 273, 274, 389, 371, 334, 343, 374, 353, 310, 305, 304, 303, 302, 301, 300, 299,
+    307, 330, 341, 376, 355, 298, 297, 296, 295, 294, 293, 292, 291, 306, 329, 740, 328,
+    327, 776, 780, 779, 760, 764, 763, 282, 281, 488, 470, 433, 442, 473, 452, 409, 404,
+    403, 402, 401, 400, 399, 398, 406, 429, 440, 475, 454, 397, 396, 395, 394, 393, 392,
+    391, 390, 405, 428, 746, 427, 426, 775, 778, 777, 766, 770, 769, 290, 289, 587, 569,
+    532, 541, 572, 551, 508, 503, 502, 501, 500, 499, 498, 497, 505, 528, 539, 574, 553,
+    496, 495, 494, 493, 492, 491, 490, 489, 504, 527, 752, 526, 525, 759, 762, 761, 765,
+    768, 767, 188, 237, 187, 189, 92, 192, 646, 246, 248, 252, 254, 258, 260, 219, 236,
+    222, 234, 225, 232, 228, 230, 203, 205, 207, 209, 211, 213, 215, 217, 265, 266, 3535,
+    3517, 3480, 3489, 3520, 3499, 3456, 3451, 3450, 3449, 3448, 3447, 3446, 3445, 3453,
+    3476, 3487, 3522, 3501, 3444, 3443, 3442, 3441, 3440, 3439, 3438, 3437, 3452, 3475,
+    268, 3474, 3473, 3420, 3424, 3423, 3432, 3436, 3435, 263, 264, 3634, 3616, 3579,
+    3588, 3619, 3598, 3555, 3550, 3549, 3548, 3547, 3546, 3545, 3544, 3552, 3575, 3586,
+    3621, 3600, 3543, 3542, 3541, 3540, 3539, 3538, 3537, 3536, 3551, 3574, 276, 3573,
+    3572, 3419, 3422, 3421, 3426, 3430, 3429, 261, 262, 3733, 3715, 3678, 3687, 3718,
+    3697, 3654, 3649, 3648, 3647, 3646, 3645, 3644, 3643, 3651, 3674, 3685, 3720, 3699,
+    3642, 3641, 3640, 3639, 3638, 3637, 3636, 3635, 3650, 3673, 284, 3672, 3671, 3431,
+    3434, 3433, 3425, 3428, 3427, 101, 150, 93, 102, 100, 105, 88, 166, 168, 172, 174,
+    178, 180, 132, 149, 135, 147, 138, 145, 141, 143, 116, 118, 120, 122, 124, 126, 128,
+    130, 182, 181, 5197, 5179, 5142, 5151, 5182, 5161, 5118, 5113, 5112, 5111, 5110,
+    5109, 5108, 5107, 5115, 5138, 5149, 5184, 5163, 5106, 5105, 5104, 5103, 5102, 5101,
+    5100, 5099, 5114, 5137, 244, 5136, 5135, 5082, 5086, 5085, 5094, 5098, 5097, 184,
+    183, 5296, 5278, 5241, 5250, 5281, 5260, 5217, 5212, 5211, 5210, 5209, 5208, 5207,
+    5206, 5214, 5237, 5248, 5283, 5262, 5205, 5204, 5203, 5202, 5201, 5200, 5199, 5198,
+    5213, 5236, 250, 5235, 5234, 5081, 5084, 5083, 5088, 5092, 5091, 186, 185, 5395,
+    5377, 5340, 5349, 5380, 5359, 5316, 5311, 5310, 5309, 5308, 5307, 5306, 5305, 5313,
+    5336, 5347, 5382, 5361, 5304, 5303, 5302, 5301, 5300, 5299, 5298, 5297, 5312, 5335,
+    256, 5334, 5333, 5093, 5096, 5095, 5087, 5090, 5089, 7, 56, 6, 8, 9863, 11, 96, 65,
+    67, 71, 73, 77, 79, 38, 55, 41, 53, 44, 51, 47, 49, 22, 24, 26, 28, 30, 32, 34, 36,
+    84, 85, 6868, 6850, 6813, 6822, 6853, 6832, 6789, 6784, 6783, 6782, 6781, 6780, 6779,
+    6778, 6786, 6809, 6820, 6855, 6834, 6777, 6776, 6775, 6774, 6773, 6772, 6771, 6770,
+    6785, 6808, 164, 6807, 6806, 6753, 6757, 6756, 6765, 6769, 6768, 82, 83, 6967, 6949,
+    6912, 6921, 6952, 6931, 6888, 6883, 6882, 6881, 6880, 6879, 6878, 6877, 6885, 6908,
+    6919, 6954, 6933, 6876, 6875, 6874, 6873, 6872, 6871, 6870, 6869, 6884, 6907, 170,
+    6906, 6905, 6752, 6755, 6754, 6759, 6763, 6762, 80, 81, 7066, 7048, 7011, 7020, 7051,
+    7030, 6987, 6982, 6981, 6980, 6979, 6978, 6977, 6976, 6984, 7007, 7018, 7053, 7032,
+    6975, 6974, 6973, 6972, 6971, 6970, 6969, 6968, 6983, 7006, 176, 7005, 7004, 6764,
+    6767, 6766, 6758, 6761, 6760, 9872, 9921, 9864, 9873, 9871, 9876, 9859, 11435, 11437,
+    11441, 11443, 11447, 11449, 9903, 9920, 9906, 9918, 9909, 9916, 9912, 9914, 9887,
+    9889, 9891, 9893, 9895, 9897, 9899, 9901, 1, 0, 8530, 8512, 8475, 8484, 8515, 8494,
+    8451, 8446, 8445, 8444, 8443, 8442, 8441, 8440, 8448, 8471, 8482, 8517, 8496, 8439,
+    8438, 8437, 8436, 8435, 8434, 8433, 8432, 8447, 8470, 63, 8469, 8468, 8415, 8419,
+    8418, 8427, 8431, 8430, 3, 2, 8629, 8611, 8574, 8583, 8614, 8593, 8550, 8545, 8544,
+    8543, 8542, 8541, 8540, 8539, 8547, 8570, 8581, 8616, 8595, 8538, 8537, 8536, 8535,
+    8534, 8533, 8532, 8531, 8546, 8569, 69, 8568, 8567, 8414, 8417, 8416, 8421, 8425,
+    8424, 5, 4, 8728, 8710, 8673, 8682, 8713, 8692, 8649, 8644, 8643, 8642, 8641, 8640,
+    8639, 8638, 8646, 8669, 8680, 8715, 8694, 8637, 8636, 8635, 8634, 8633, 8632, 8631,
+    8630, 8645, 8668, 75, 8667, 8666, 8426, 8429, 8428, 8420, 8423, 8422, 9939, 9988,
+    10013, 9940, 10100, 9943, 9867, 9997, 9999, 10003, 10005, 10009, 10011, 9970, 9987,
+    9973, 9985, 9976, 9983, 9979, 9981, 9954, 9956, 9958, 9960, 9962, 9964, 9966, 9968,
+    10012, 9938, 11566, 11548, 11511, 11520, 11551, 11530, 11487, 11482, 11481, 11480,
+    11479, 11478, 11477, 11476, 11484, 11507, 11518, 11553, 11532, 11475, 11474, 11473,
+    11472, 11471, 11470, 11469, 11468, 11483, 11506, 11433, 11505, 11504, 11451, 11455,
+    11454, 11463, 11467, 11466, 9936, 9937, 11665, 11647, 11610, 11619, 11650, 11629,
+    11586, 11581, 11580, 11579, 11578, 11577, 11576, 11575, 11583, 11606, 11617, 11652,
+    11631, 11574, 11573, 11572, 11571, 11570, 11569, 11568, 11567, 11582, 11605, 11439,
+    11604, 11603, 11450, 11453, 11452, 11457, 11461, 11460, 9934, 9935, 11764, 11746,
+    11709, 11718, 11749, 11728, 11685, 11680, 11679, 11678, 11677, 11676, 11675, 11674,
+    11682, 11705, 11716, 11751, 11730, 11673, 11672, 11671, 11670, 11669, 11668, 11667,
+    11666, 11681, 11704, 11445, 11703, 11702, 11462, 11465, 11464, 11456, 11459, 11458,
+    10120, 10117, 10106, 10091, 10104, 10093, 10096, 10018, 10024, 10033, 10039, 10125,
+    10131, 10070, 10087, 10073, 10085, 10076, 10083, 10079, 10081, 10054, 10056, 10058,
+    10060, 10062, 10064, 10066, 10068, 10014, 10015, 10307, 10289, 10252, 10261, 10292,
+    10271, 10228, 10223, 10222, 10221, 10220, 10219, 10218, 10217, 10225, 10248, 10259,
+    10294, 10273, 10216, 10215, 10214, 10213, 10212, 10211, 10210, 10209, 10224, 10247,
+    9995, 10246, 10245, 10192, 10196, 10195, 10204, 10208, 10207, 10029, 10030, 10406,
+    10388, 10351, 10360, 10391, 10370, 10327, 10322, 10321, 10320, 10319, 10318, 10317,
+    10316, 10324, 10347, 10358, 10393, 10372, 10315, 10314, 10313, 10312, 10311, 10310,
+    10309, 10308, 10323, 10346, 10001, 10345, 10344, 10191, 10194, 10193, 10198, 10202,
+    10201, 10121, 10122, 10505, 10487, 10450, 10459, 10490, 10469, 10426, 10421, 10420,
+    10419, 10418, 10417, 10416, 10415, 10423, 10446, 10457, 10492, 10471, 10414, 10413,
+    10412, 10411, 10410, 10409, 10408, 10407, 10422, 10445, 10007, 10444, 10443, 10203,
+    10206, 10205, 10197, 10200, 10199,
 ];
 /// The model's NLP descriptor (see `sicnav_core::problem`).
 pub static NLP: NlpDescriptor = NlpDescriptor {
@@ -54263,13 +54874,13 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
     n_x: N_X,
     n_p: N_P,
     n_g: N_G,
-    jac_nnz: 8051usize,
-    hess_nnz: 5248usize,
+    jac_nnz: 8427usize,
+    hess_nnz: 5520usize,
     kinds: &[
         BlockKind {
             name: "init",
             n_x: 19usize,
-            n_p: 128usize,
+            n_p: 129usize,
             n_g: 19usize,
             eval: init_eval,
             grad: init_grad,
@@ -54285,9 +54896,9 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
         },
         BlockKind {
             name: "stage",
-            n_x: 37usize,
-            n_p: 132usize,
-            n_g: 22usize,
+            n_x: 43usize,
+            n_p: 133usize,
+            n_g: 29usize,
             eval: stage_eval,
             grad: stage_grad,
             grad_cols: &STAGE_GRAD_COLS,
@@ -54303,7 +54914,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
         BlockKind {
             name: "human",
             n_x: 37usize,
-            n_p: 166usize,
+            n_p: 167usize,
             n_g: 40usize,
             eval: human_eval,
             grad: human_grad,
@@ -54342,284 +54953,284 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             name: "step 0 human 0",
             var_map: &VAR_MAP_2,
             par_map: &PAR_MAP_2,
-            row_offset: 41usize,
-            jac_offset: 93usize,
-            hess_offset: 38usize,
+            row_offset: 48usize,
+            jac_offset: 140usize,
+            hess_offset: 72usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 0 human 1",
             var_map: &VAR_MAP_3,
             par_map: &PAR_MAP_3,
-            row_offset: 81usize,
-            jac_offset: 403usize,
-            hess_offset: 244usize,
+            row_offset: 88usize,
+            jac_offset: 450usize,
+            hess_offset: 278usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 0 human 2",
             var_map: &VAR_MAP_4,
             par_map: &PAR_MAP_4,
-            row_offset: 121usize,
-            jac_offset: 713usize,
-            hess_offset: 450usize,
+            row_offset: 128usize,
+            jac_offset: 760usize,
+            hess_offset: 484usize,
         },
         BlockInstance {
             kind: 1usize,
             name: "step 1",
             var_map: &VAR_MAP_5,
             par_map: &PAR_MAP_5,
-            row_offset: 161usize,
-            jac_offset: 1023usize,
-            hess_offset: 656usize,
+            row_offset: 168usize,
+            jac_offset: 1070usize,
+            hess_offset: 690usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 1 human 0",
             var_map: &VAR_MAP_6,
             par_map: &PAR_MAP_6,
-            row_offset: 183usize,
-            jac_offset: 1097usize,
-            hess_offset: 694usize,
+            row_offset: 197usize,
+            jac_offset: 1191usize,
+            hess_offset: 762usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 1 human 1",
             var_map: &VAR_MAP_7,
             par_map: &PAR_MAP_7,
-            row_offset: 223usize,
-            jac_offset: 1407usize,
-            hess_offset: 900usize,
+            row_offset: 237usize,
+            jac_offset: 1501usize,
+            hess_offset: 968usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 1 human 2",
             var_map: &VAR_MAP_8,
             par_map: &PAR_MAP_8,
-            row_offset: 263usize,
-            jac_offset: 1717usize,
-            hess_offset: 1106usize,
+            row_offset: 277usize,
+            jac_offset: 1811usize,
+            hess_offset: 1174usize,
         },
         BlockInstance {
             kind: 1usize,
             name: "step 2",
             var_map: &VAR_MAP_9,
             par_map: &PAR_MAP_9,
-            row_offset: 303usize,
-            jac_offset: 2027usize,
-            hess_offset: 1312usize,
+            row_offset: 317usize,
+            jac_offset: 2121usize,
+            hess_offset: 1380usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 2 human 0",
             var_map: &VAR_MAP_10,
             par_map: &PAR_MAP_10,
-            row_offset: 325usize,
-            jac_offset: 2101usize,
-            hess_offset: 1350usize,
+            row_offset: 346usize,
+            jac_offset: 2242usize,
+            hess_offset: 1452usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 2 human 1",
             var_map: &VAR_MAP_11,
             par_map: &PAR_MAP_11,
-            row_offset: 365usize,
-            jac_offset: 2411usize,
-            hess_offset: 1556usize,
+            row_offset: 386usize,
+            jac_offset: 2552usize,
+            hess_offset: 1658usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 2 human 2",
             var_map: &VAR_MAP_12,
             par_map: &PAR_MAP_12,
-            row_offset: 405usize,
-            jac_offset: 2721usize,
-            hess_offset: 1762usize,
+            row_offset: 426usize,
+            jac_offset: 2862usize,
+            hess_offset: 1864usize,
         },
         BlockInstance {
             kind: 1usize,
             name: "step 3",
             var_map: &VAR_MAP_13,
             par_map: &PAR_MAP_13,
-            row_offset: 445usize,
-            jac_offset: 3031usize,
-            hess_offset: 1968usize,
+            row_offset: 466usize,
+            jac_offset: 3172usize,
+            hess_offset: 2070usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 3 human 0",
             var_map: &VAR_MAP_14,
             par_map: &PAR_MAP_14,
-            row_offset: 467usize,
-            jac_offset: 3105usize,
-            hess_offset: 2006usize,
+            row_offset: 495usize,
+            jac_offset: 3293usize,
+            hess_offset: 2142usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 3 human 1",
             var_map: &VAR_MAP_15,
             par_map: &PAR_MAP_15,
-            row_offset: 507usize,
-            jac_offset: 3415usize,
-            hess_offset: 2212usize,
+            row_offset: 535usize,
+            jac_offset: 3603usize,
+            hess_offset: 2348usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 3 human 2",
             var_map: &VAR_MAP_16,
             par_map: &PAR_MAP_16,
-            row_offset: 547usize,
-            jac_offset: 3725usize,
-            hess_offset: 2418usize,
+            row_offset: 575usize,
+            jac_offset: 3913usize,
+            hess_offset: 2554usize,
         },
         BlockInstance {
             kind: 1usize,
             name: "step 4",
             var_map: &VAR_MAP_17,
             par_map: &PAR_MAP_17,
-            row_offset: 587usize,
-            jac_offset: 4035usize,
-            hess_offset: 2624usize,
+            row_offset: 615usize,
+            jac_offset: 4223usize,
+            hess_offset: 2760usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 4 human 0",
             var_map: &VAR_MAP_18,
             par_map: &PAR_MAP_18,
-            row_offset: 609usize,
-            jac_offset: 4109usize,
-            hess_offset: 2662usize,
+            row_offset: 644usize,
+            jac_offset: 4344usize,
+            hess_offset: 2832usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 4 human 1",
             var_map: &VAR_MAP_19,
             par_map: &PAR_MAP_19,
-            row_offset: 649usize,
-            jac_offset: 4419usize,
-            hess_offset: 2868usize,
+            row_offset: 684usize,
+            jac_offset: 4654usize,
+            hess_offset: 3038usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 4 human 2",
             var_map: &VAR_MAP_20,
             par_map: &PAR_MAP_20,
-            row_offset: 689usize,
-            jac_offset: 4729usize,
-            hess_offset: 3074usize,
+            row_offset: 724usize,
+            jac_offset: 4964usize,
+            hess_offset: 3244usize,
         },
         BlockInstance {
             kind: 1usize,
             name: "step 5",
             var_map: &VAR_MAP_21,
             par_map: &PAR_MAP_21,
-            row_offset: 729usize,
-            jac_offset: 5039usize,
-            hess_offset: 3280usize,
+            row_offset: 764usize,
+            jac_offset: 5274usize,
+            hess_offset: 3450usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 5 human 0",
             var_map: &VAR_MAP_22,
             par_map: &PAR_MAP_22,
-            row_offset: 751usize,
-            jac_offset: 5113usize,
-            hess_offset: 3318usize,
+            row_offset: 793usize,
+            jac_offset: 5395usize,
+            hess_offset: 3522usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 5 human 1",
             var_map: &VAR_MAP_23,
             par_map: &PAR_MAP_23,
-            row_offset: 791usize,
-            jac_offset: 5423usize,
-            hess_offset: 3524usize,
+            row_offset: 833usize,
+            jac_offset: 5705usize,
+            hess_offset: 3728usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 5 human 2",
             var_map: &VAR_MAP_24,
             par_map: &PAR_MAP_24,
-            row_offset: 831usize,
-            jac_offset: 5733usize,
-            hess_offset: 3730usize,
+            row_offset: 873usize,
+            jac_offset: 6015usize,
+            hess_offset: 3934usize,
         },
         BlockInstance {
             kind: 1usize,
             name: "step 6",
             var_map: &VAR_MAP_25,
             par_map: &PAR_MAP_25,
-            row_offset: 871usize,
-            jac_offset: 6043usize,
-            hess_offset: 3936usize,
+            row_offset: 913usize,
+            jac_offset: 6325usize,
+            hess_offset: 4140usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 6 human 0",
             var_map: &VAR_MAP_26,
             par_map: &PAR_MAP_26,
-            row_offset: 893usize,
-            jac_offset: 6117usize,
-            hess_offset: 3974usize,
+            row_offset: 942usize,
+            jac_offset: 6446usize,
+            hess_offset: 4212usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 6 human 1",
             var_map: &VAR_MAP_27,
             par_map: &PAR_MAP_27,
-            row_offset: 933usize,
-            jac_offset: 6427usize,
-            hess_offset: 4180usize,
+            row_offset: 982usize,
+            jac_offset: 6756usize,
+            hess_offset: 4418usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 6 human 2",
             var_map: &VAR_MAP_28,
             par_map: &PAR_MAP_28,
-            row_offset: 973usize,
-            jac_offset: 6737usize,
-            hess_offset: 4386usize,
+            row_offset: 1022usize,
+            jac_offset: 7066usize,
+            hess_offset: 4624usize,
         },
         BlockInstance {
             kind: 1usize,
             name: "step 7",
             var_map: &VAR_MAP_29,
             par_map: &PAR_MAP_29,
-            row_offset: 1013usize,
-            jac_offset: 7047usize,
-            hess_offset: 4592usize,
+            row_offset: 1062usize,
+            jac_offset: 7376usize,
+            hess_offset: 4830usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 7 human 0",
             var_map: &VAR_MAP_30,
             par_map: &PAR_MAP_30,
-            row_offset: 1035usize,
-            jac_offset: 7121usize,
-            hess_offset: 4630usize,
+            row_offset: 1091usize,
+            jac_offset: 7497usize,
+            hess_offset: 4902usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 7 human 1",
             var_map: &VAR_MAP_31,
             par_map: &PAR_MAP_31,
-            row_offset: 1075usize,
-            jac_offset: 7431usize,
-            hess_offset: 4836usize,
+            row_offset: 1131usize,
+            jac_offset: 7807usize,
+            hess_offset: 5108usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 7 human 2",
             var_map: &VAR_MAP_32,
             par_map: &PAR_MAP_32,
-            row_offset: 1115usize,
-            jac_offset: 7741usize,
-            hess_offset: 5042usize,
+            row_offset: 1171usize,
+            jac_offset: 8117usize,
+            hess_offset: 5314usize,
         },
     ],
     bounds,
     kkt: KktPattern {
-        n: 1798usize,
+        n: 1854usize,
         perm: &KKT_PERM,
         ap: &KKT_AP,
         ai: &KKT_AI,

@@ -33,7 +33,7 @@
 //! (inactive), the other sign condition staying a constraint. A piece is a
 //! smooth NLP without complementarity; the runtime chooses the pieces.
 use sicnav_core::layout::{Layout, CASE_FLAGS, NH, NU, NX_ROBOT, STAGE_PARAMS};
-use sicnav_core::model::{pref_velocity, robot_step, sided_dist_sq_point_segment};
+use sicnav_core::model::{pref_velocity, robot_step, sided_dist_sq_point_segment, step_midpoints};
 use sicnav_core::orca::{
     agent_case, agent_case_margins, agent_line_in_case, segment_line, AgentCase,
 };
@@ -98,7 +98,7 @@ pub struct StageLocal {
     pub u: usize,
     /// `x_{t+1}`.
     pub xn: usize,
-    /// `p_{t+1}^j` of ORCA human j.
+    /// `h_{t+1}^j = (p, v)` of ORCA human j.
     pub human: Vec<usize>,
     /// First clearance slack.
     pub sigma: usize,
@@ -114,8 +114,8 @@ impl StageLocal {
             x: 0,
             u,
             xn,
-            human: (0..l.n_orca).map(|j| base + 2 * j).collect(),
-            sigma: base + 2 * l.n_orca,
+            human: (0..l.n_orca).map(|j| base + NH * j).collect(),
+            sigma: base + NH * l.n_orca,
         }
     }
 }
@@ -161,16 +161,18 @@ pub fn stage_block<S: Real>(l: &Layout, dt: f64, x: &[S], p: &[S]) -> Rows<S> {
         rows.eq(xn[i] - v, format!("robot dynamics {i}"));
     }
 
-    // ---- clearance at t+1
+    // ---- clearance at t+1, and at the step's midpoint (same slack)
     let pr = [xn[0], xn[1]];
+    let pr_prev = [xt[0], xt[1]];
     let rr = p[c.robot_radius];
     let mut ci = 0;
-    // robot-human clearance: (position, radius, active flag, name)
+    // robot-human clearance: (position, velocity, radius, active flag, name)
     let humans = (0..l.n_orca)
         .map(|j| {
             let (b, q) = (o.human[j], l.p_orca(j));
             (
                 [x[b], x[b + 1]],
+                [x[b + 2], x[b + 3]],
                 p[q + 4],
                 p[q + 8],
                 format!("clearance robot-human {j} (orca)"),
@@ -181,15 +183,22 @@ pub fn stage_block<S: Real>(l: &Layout, dt: f64, x: &[S], p: &[S]) -> Rows<S> {
             let ph = [p[q] + t_next * p[q + 2], p[q + 1] + t_next * p[q + 3]];
             (
                 ph,
+                [p[q + 2], p[q + 3]],
                 p[q + 4],
                 p[q + 5],
                 format!("clearance robot-human {k} (cv)"),
             )
         }));
-    for (ph, rh, on, name) in humans {
+    for (ph, vh, rh, on, name) in humans {
         let rsum = rr + rh + p[c.human_margin];
         let d = v2::norm_sq(v2::sub(pr, ph)) - rsum.sq();
-        rows.ineq(S::if_else(on, d, one) + sig[ci], name);
+        rows.ineq(S::if_else(on, d, one) + sig[ci], name.clone());
+        let (mr, mh) = step_midpoints(pr_prev, pr, ph, vh, dt);
+        let dm = v2::norm_sq(v2::sub(mr, mh)) - rsum.sq();
+        rows.ineq(
+            S::if_else(on, S::if_else(p[c.midpoint_clearance], dm, one), one) + sig[ci],
+            format!("{name} midpoint"),
+        );
         ci += 1;
     }
     for s in 0..l.n_seg {

@@ -151,6 +151,11 @@ pub struct Clearance {
     /// inside the segment (a wall cannot be crossed between two steps); off:
     /// the plain distance, symmetric about the segment.
     pub one_sided_segments: bool,
+    /// Also keep the robot-human clearance at the middle of every step (robot
+    /// on its chord, humans at their step velocity), with the same slack as
+    /// the row at the step's end: two sampled instants 0.25 s apart miss
+    /// contacts of a relative motion that passes between them.
+    pub midpoint: bool,
 }
 
 impl Default for Clearance {
@@ -159,6 +164,7 @@ impl Default for Clearance {
             human_margin: 0.02,
             segment_margin: 0.05,
             one_sided_segments: true,
+            midpoint: true,
             human_range: 8.0,
         }
     }

@@ -66,6 +66,8 @@ pub struct Common {
     pub tau_relax: usize,
     pub human_margin: usize,
     pub segment_margin: usize,
+    /// 1: robot-human clearance also at the midpoint of every step.
+    pub midpoint_clearance: usize,
     pub w_v_dot: usize,
     pub w_omega: usize,
     pub w_omega_dot: usize,
@@ -154,6 +156,7 @@ impl Layout {
             tau_relax: take(1),
             human_margin: take(1),
             segment_margin: take(1),
+            midpoint_clearance: take(1),
             w_v_dot: take(1),
             w_omega: take(1),
             w_omega_dot: take(1),
@@ -248,9 +251,9 @@ impl Layout {
     }
 
     /// Size of the robot stage kernel's local variable vector:
-    /// `[x_t, u_t, x_{t+1}, (p_{t+1}^j) for each ORCA human j, sigma]`.
+    /// `[x_t, u_t, x_{t+1}, (h_{t+1}^j) for each ORCA human j, sigma]`.
     pub fn stage_local_len(&self) -> usize {
-        2 * NX_ROBOT + NU + 2 * self.n_orca + self.n_coll
+        2 * NX_ROBOT + NU + NH * self.n_orca + self.n_coll
     }
 
     /// The global indices of the robot stage kernel's local variables at step t.
@@ -260,7 +263,7 @@ impl Layout {
         m.extend(self.u(t)..self.u(t) + NU);
         m.extend(self.x(t + 1)..self.x(t + 1) + NX_ROBOT);
         for j in 0..self.n_orca {
-            m.extend(self.h(j, t + 1)..self.h(j, t + 1) + 2);
+            m.extend(self.h(j, t + 1)..self.h(j, t + 1) + NH);
         }
         m.extend(self.sigma(t)..self.sigma(t) + self.n_coll);
         m

@@ -53,6 +53,32 @@ pub fn sided_dist_sq_point_segment<S: Real>(p: [S; 2], a: [S; 2], b: [S; 2], sid
     beyond.sq() + sided
 }
 
+/// The robot's and a human's positions at the middle of the step that ends at
+/// `t+1`, in the MPC model: the unicycle moves on the chord from `p_t` to
+/// `p_{t+1}` (its heading and speed are constant over the step), a human at its
+/// step velocity `v_{t+1}` (`p_{t+1} = p_t + dt v_{t+1}`), so the midpoint is
+/// `p_{t+1} - dt/2 v_{t+1}`; returns `(robot, human)`.
+pub fn step_midpoints<S: Real>(
+    robot_prev: [S; 2],
+    robot_next: [S; 2],
+    human_next: [S; 2],
+    human_vel: [S; 2],
+    dt: f64,
+) -> ([S; 2], [S; 2]) {
+    let half = S::cst(0.5);
+    let hdt = S::cst(0.5 * dt);
+    (
+        [
+            half * (robot_prev[0] + robot_next[0]),
+            half * (robot_prev[1] + robot_next[1]),
+        ],
+        [
+            human_next[0] - hdt * human_vel[0],
+            human_next[1] - hdt * human_vel[1],
+        ],
+    )
+}
+
 /// The side (`+1` left of `a -> b`, `-1` right, `0` on its line within
 /// `1e-6` m or degenerate) of `p` for [`sided_dist_sq_point_segment`].
 pub fn segment_side(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
@@ -83,6 +109,26 @@ pub fn pref_velocity<S: Real>(pos: [S; 2], goal: [S; 2], speed: S, v_max: S, dt:
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn midpoints_catch_a_pass_between_two_instants() {
+        // A human walks at 1.5 m/s past a robot driving at 0.95 m/s the other
+        // way, 0.4 m apart laterally: clear at both instants, in contact midway.
+        let dt = 0.25;
+        let x0 = [0.0, 0.0, 0.0, 0.95, 0.0, 0.0, 0.0];
+        let x1 = robot_step(&x0, &[0.95, 0.0], dt);
+        let vh = [-1.5, 0.0];
+        let h0 = [0.30625, 0.4];
+        let h1 = [h0[0] + dt * vh[0], h0[1] + dt * vh[1]];
+        let r = 0.25 + 0.25;
+        let d = |a: [f64; 2], b: [f64; 2]| v2::norm_sq(v2::sub(a, b)).sqrt();
+        assert!(d([x0[0], x0[1]], h0) > r && d([x1[0], x1[1]], h1) > r);
+        let (mr, mh) = step_midpoints([x0[0], x0[1]], [x1[0], x1[1]], h1, vh, dt);
+        assert!(d(mr, mh) < r, "{}", d(mr, mh));
+        // the midpoints are the positions at t + dt/2 of both linear motions
+        assert!((mr[0] - 0.5 * dt * 0.95).abs() < 1e-12 && mr[1].abs() < 1e-12);
+        assert!((mh[0] - (h0[0] + 0.5 * dt * vh[0])).abs() < 1e-12);
+    }
 
     #[test]
     fn sided_clearance_keeps_the_robot_on_its_side() {

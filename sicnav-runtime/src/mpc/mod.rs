@@ -16,10 +16,12 @@ use sicnav_core::config::{ConfigError, Formulation, ModelConfig};
 use sicnav_core::layout::{Layout, CASE_FLAGS, NH, NU, NX_ROBOT, STAGE_PARAMS};
 use sicnav_core::model::{
     dist_sq_point_segment, pref_velocity, robot_step, segment_side, sided_dist_sq_point_segment,
+    step_midpoints,
 };
 use sicnav_core::nav::{HumanObs, Observation, Segment};
 use sicnav_core::orca::agent_case;
 use sicnav_core::problem::NlpDescriptor;
+use sicnav_core::real::v2;
 use std::time::Duration;
 
 /// Largest difference (m/s) between a predicted human velocity and the exact
@@ -463,6 +465,8 @@ impl Mpc {
         set(p, c.tau_relax, cfg.solver.tau_final);
         set(p, c.human_margin, cfg.clearance.human_margin);
         set(p, c.segment_margin, cfg.clearance.segment_margin);
+        let mid = if cfg.clearance.midpoint { 1.0 } else { 0.0 };
+        set(p, c.midpoint_clearance, mid);
         set(p, c.w_v_dot, w.v_dot);
         set(p, c.w_omega, w.omega);
         set(p, c.w_omega_dot, w.omega_dot);
@@ -693,28 +697,41 @@ impl Mpc {
         let l = self.lay.clone();
         let c = l.common;
         let p = &self.p;
+        let dt = self.cfg.sizes.dt;
+        let mid = p[c.midpoint_clearance] != 0.0;
         for t in 0..l.horizon {
-            let xn = l.x(t + 1);
+            let (xp, xn) = (l.x(t), l.x(t + 1));
             let pr = [self.x[xn], self.x[xn + 1]];
+            let pr_prev = [self.x[xp], self.x[xp + 1]];
             let rr = p[c.robot_radius];
             let mut ci = 0;
             let mut put = |x: &mut Vec<f64>, d: f64| {
                 x[l.sigma(t) + ci] = (-d).max(0.0) + 1e-3;
                 ci += 1;
             };
+            // The smaller of the step-end and midpoint clearance rows.
+            let human_row = |ph: [f64; 2], vh: [f64; 2], rsum: f64| {
+                let end = v2::norm_sq(v2::sub(pr, ph)) - rsum * rsum;
+                if !mid {
+                    return end;
+                }
+                let (mr, mh) = step_midpoints(pr_prev, pr, ph, vh, dt);
+                end.min(v2::norm_sq(v2::sub(mr, mh)) - rsum * rsum)
+            };
             for j in 0..l.n_orca {
                 let q = l.p_orca(j);
                 let h = l.h(j, t + 1);
-                let d = (pr[0] - self.x[h]).powi(2) + (pr[1] - self.x[h + 1]).powi(2)
-                    - (rr + p[q + 4] + p[c.human_margin]).powi(2);
+                let x = &self.x;
+                let rsum = rr + p[q + 4] + p[c.human_margin];
+                let d = human_row([x[h], x[h + 1]], [x[h + 2], x[h + 3]], rsum);
                 put(&mut self.x, if p[q + 8] != 0.0 { d } else { 1.0 });
             }
-            let tn = (t + 1) as f64 * self.cfg.sizes.dt;
+            let tn = (t + 1) as f64 * dt;
             for k in 0..l.n_cv {
                 let q = l.p_cv(k);
                 let ph = [p[q] + tn * p[q + 2], p[q + 1] + tn * p[q + 3]];
-                let d = (pr[0] - ph[0]).powi(2) + (pr[1] - ph[1]).powi(2)
-                    - (rr + p[q + 4] + p[c.human_margin]).powi(2);
+                let rsum = rr + p[q + 4] + p[c.human_margin];
+                let d = human_row(ph, [p[q + 2], p[q + 3]], rsum);
                 put(&mut self.x, if p[q + 5] != 0.0 { d } else { 1.0 });
             }
             for s in 0..l.n_seg {
