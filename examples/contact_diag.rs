@@ -1,0 +1,121 @@
+//! Where do the corridor's robot-human contacts at control instants come from?
+//!
+//! Runs the corridor scenarios at noise 0 with a planner wrapped so that every
+//! cycle's observation and answer are kept, and compares each cycle's one-step
+//! prediction (robot plan and predicted humans at `t + dt`) with the next
+//! observation (the truth at noise 0). Prints the prediction errors and, for
+//! every instant that starts inside a human, what the previous cycle expected.
+//!
+//! `cargo run --release --example contact_diag -- [model] [scenarios]`
+use sicnav_core::nav::{Observation, PlanOutput, Planner};
+use sicnav_sim::scenario::ScenarioKind;
+use sicnav_sim::world::{run_episode, WorldConfig};
+
+struct Recorder {
+    inner: Box<dyn Planner>,
+    log: Vec<(Observation, PlanOutput)>,
+}
+
+impl Planner for Recorder {
+    fn name(&self) -> &str {
+        self.inner.name()
+    }
+    fn reset(&mut self) {
+        self.inner.reset();
+        self.log.clear();
+    }
+    fn plan(&mut self, obs: &Observation) -> PlanOutput {
+        let out = self.inner.plan(obs);
+        self.log.push((obs.clone(), out.clone()));
+        out
+    }
+}
+
+fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
+    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt()
+}
+
+fn quantiles(mut v: Vec<f64>) -> String {
+    if v.is_empty() {
+        return "-".into();
+    }
+    v.sort_by(|a, b| a.total_cmp(b));
+    let q = |f: f64| v[((v.len() - 1) as f64 * f) as usize];
+    format!(
+        "median {:.4} p90 {:.4} p99 {:.4} max {:.4} (n {})",
+        q(0.5),
+        q(0.9),
+        q(0.99),
+        q(1.0),
+        v.len()
+    )
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let model = args.get(1).map(String::as_str).unwrap_or("sicnav_h2_k8");
+    let n: usize = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(200);
+    let mut rec = Recorder {
+        inner: Box::new(sicnav_runtime::mpc::MpcPlanner::new(model).expect("model")),
+        log: Vec::new(),
+    };
+    let cfg = WorldConfig::default();
+    let (mut robot_err, mut human_err, mut human_err_near) = (vec![], vec![], vec![]);
+    let mut contacts = 0;
+    for i in 0..n {
+        let sc = ScenarioKind::Corridor.generate(0, i);
+        rec.reset();
+        let _ = run_episode(&sc, &mut rec, &cfg, 0.0, i as u64, false);
+        for w in rec.log.windows(2) {
+            let ((o0, out), (o1, _)) = (&w[0], &w[1]);
+            let r1 = [o1.robot.x, o1.robot.y];
+            let plan1 = out.robot_plan.get(1).copied();
+            if let Some(p) = plan1 {
+                robot_err.push(dist(p, r1));
+            }
+            for h in &o1.humans {
+                let pred = out
+                    .human_predictions
+                    .iter()
+                    .find(|(id, _)| *id == h.id)
+                    .and_then(|(_, ps)| ps.get(1).copied());
+                let near = dist(h.position, r1) < 1.5;
+                if let Some(ph) = pred {
+                    let e = dist(ph, h.position);
+                    human_err.push(e);
+                    if near {
+                        human_err_near.push(e);
+                    }
+                }
+                let clear = dist(h.position, r1) - o1.robot_radius - h.radius;
+                if clear < 0.0 {
+                    contacts += 1;
+                    let was = o0.humans.iter().find(|g| g.id == h.id);
+                    println!(
+                        "scenario {i} t {:.2}: clearance {clear:.3} | previous cycle {:?} it {} | robot step error {:.3} | human {} predicted {} error {:.3} | predicted clearance {:.3} | speeds robot {:.2} human {:.2}",
+                        o1.time,
+                        out.status,
+                        out.iterations,
+                        plan1.map(|p| dist(p, r1)).unwrap_or(f64::NAN),
+                        h.id,
+                        pred.is_some(),
+                        pred.map(|p| dist(p, h.position)).unwrap_or(f64::NAN),
+                        match (plan1, pred) {
+                            (Some(p), Some(q)) => dist(p, q) - o1.robot_radius - h.radius,
+                            _ => f64::NAN,
+                        },
+                        o0.robot.v,
+                        was.map(|g| g.velocity[0].hypot(g.velocity[1])).unwrap_or(f64::NAN),
+                    );
+                }
+            }
+        }
+    }
+    println!("instants inside a human: {contacts}");
+    println!("robot one-step error: {}", quantiles(robot_err));
+    println!(
+        "human one-step error (predicted humans): {}",
+        quantiles(human_err)
+    );
+    println!("  of humans within 1.5 m: {}", quantiles(human_err_near));
+}
