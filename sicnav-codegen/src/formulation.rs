@@ -356,8 +356,9 @@ pub fn human_block<S: Real>(l: &Layout, dt: f64, x: &[S], p: &[S]) -> Rows<S> {
             &format!("ORCA vs other human {m}"),
         ));
     }
-    for s in 0..l.n_seg {
-        let q = l.p_seg(s);
+    // this human's own lower-level segments (its nearest, packed per human)
+    for s in 0..l.n_seg_orca {
+        let q = l.p_orca_seg(0, s);
         let (line, rvo_on) = segment_line(
             pos,
             vel,

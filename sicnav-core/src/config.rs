@@ -61,6 +61,17 @@ pub struct Sizes {
     pub n_cv: usize,
     /// Static line-segment slots.
     pub n_seg: usize,
+    /// Segments in each ORCA human's lower level: the nearest to that human,
+    /// chosen when the parameters are packed (capped at `n_seg`). Segment
+    /// half-planes are the bulk of a lower level (8 of them cost half of an
+    /// interior-point iteration of `sicnav_h2_k8`), while RVO2 itself only
+    /// considers obstacles within `tau_obst * v_max + r` (about 1 m).
+    #[serde(default = "default_n_seg_orca")]
+    pub n_seg_orca: usize,
+}
+
+fn default_n_seg_orca() -> usize {
+    3
 }
 
 /// Robot model and limits.

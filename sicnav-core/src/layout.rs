@@ -9,7 +9,7 @@
 //! sigma_{t+1} (n_coll), x_{t+1} (7), h_{t+1}^j (4) for each j]`.
 //! `x_t = (x, y, theta, v, omega, v_dot, omega_dot)`, `h = (px, py, vx, vy)`,
 //! `lambda` are the lower-level multipliers (order: robot, other ORCA humans,
-//! segments, speed, `xi >= 0`), `sigma` the clearance slacks (order: ORCA
+//! its `n_seg_orca` segments, speed, `xi >= 0`), `sigma` the clearance slacks (order: ORCA
 //! humans, constant-velocity humans, segments).
 //!
 //! ## Parameters `p`
@@ -28,8 +28,12 @@ pub const NX_ROBOT: usize = 7;
 pub const NU: usize = 2;
 /// Human state size.
 pub const NH: usize = 4;
-/// Parameters per ORCA human slot: `h0 (4), radius, goal (2), speed, active`.
+/// Parameters per ORCA human slot: `h0 (4), radius, goal (2), speed, active`,
+/// followed by the slot's [`Layout::n_seg_orca`] lower-level segments
+/// ([`HSEG_PARAMS`] each; [`Layout::orca_slot_len`] in all).
 pub const ORCA_SLOT_PARAMS: usize = 9;
+/// Parameters per segment of an ORCA human's lower level: `a (2), b (2), active`.
+pub const HSEG_PARAMS: usize = 5;
 /// Parameters per constant-velocity human slot: `p0 (2), v0 (2), radius, active`.
 pub const CV_SLOT_PARAMS: usize = 6;
 /// Parameters per segment slot: `a (2), b (2), active, side` (the robot's
@@ -89,8 +93,11 @@ pub struct Layout {
     pub n_orca: usize,
     /// Constant-velocity humans.
     pub n_cv: usize,
-    /// Segment slots.
+    /// Segment slots (robot clearance).
     pub n_seg: usize,
+    /// Segments in each ORCA human's lower level (its nearest, chosen per
+    /// human at packing time; at most `n_seg`).
+    pub n_seg_orca: usize,
     /// Lower-level constraints (= multipliers) per ORCA human and step.
     pub n_ll: usize,
     /// Clearance constraints per step.
@@ -115,12 +122,24 @@ impl Layout {
             cfg.sizes.n_orca,
             cfg.sizes.n_cv,
             cfg.sizes.n_seg,
+            cfg.sizes.n_seg_orca,
         )
     }
 
-    /// The layout for explicit sizes.
-    pub fn from_sizes(horizon: usize, n_orca: usize, n_cv: usize, n_seg: usize) -> Layout {
-        let n_ll = if n_orca > 0 { n_orca + n_seg + 2 } else { 0 };
+    /// The layout for explicit sizes (`n_seg_orca` is capped at `n_seg`).
+    pub fn from_sizes(
+        horizon: usize,
+        n_orca: usize,
+        n_cv: usize,
+        n_seg: usize,
+        n_seg_orca: usize,
+    ) -> Layout {
+        let n_seg_orca = n_seg_orca.min(n_seg);
+        let n_ll = if n_orca > 0 {
+            n_orca + n_seg_orca + 2
+        } else {
+            0
+        };
         let n_coll = n_orca + n_cv + n_seg;
         let n_init = NX_ROBOT + NH * n_orca;
         let n_step = NU + n_orca * (1 + n_ll) + n_coll + NX_ROBOT + NH * n_orca;
@@ -132,7 +151,7 @@ impl Layout {
             o
         };
         let x0 = take(NX_ROBOT);
-        let orca_slots = take(ORCA_SLOT_PARAMS * n_orca);
+        let orca_slots = take((ORCA_SLOT_PARAMS + HSEG_PARAMS * n_seg_orca) * n_orca);
         let cv_slots = take(CV_SLOT_PARAMS * n_cv);
         let seg_slots = take(SEG_SLOT_PARAMS * n_seg);
         let common = Common {
@@ -172,6 +191,7 @@ impl Layout {
             n_orca,
             n_cv,
             n_seg,
+            n_seg_orca,
             n_ll,
             n_coll,
             n_init,
@@ -214,9 +234,18 @@ impl Layout {
     pub fn sigma(&self, t: usize) -> usize {
         self.u(t) + NU + self.n_orca * (1 + self.n_ll)
     }
+    /// Parameters per ORCA human slot, its lower-level segments included.
+    pub fn orca_slot_len(&self) -> usize {
+        ORCA_SLOT_PARAMS + HSEG_PARAMS * self.n_seg_orca
+    }
     /// Offset of ORCA human slot j's parameters.
     pub fn p_orca(&self, j: usize) -> usize {
-        self.common.orca_slots + ORCA_SLOT_PARAMS * j
+        self.common.orca_slots + self.orca_slot_len() * j
+    }
+    /// Offset of lower-level segment s of ORCA human slot j
+    /// (`a (2), b (2), active`).
+    pub fn p_orca_seg(&self, j: usize, s: usize) -> usize {
+        self.p_orca(j) + ORCA_SLOT_PARAMS + HSEG_PARAMS * s
     }
     /// Offset of constant-velocity slot k's parameters.
     pub fn p_cv(&self, k: usize) -> usize {
@@ -311,7 +340,7 @@ impl Layout {
         let mut m: Vec<usize> = (0..self.common.len).collect();
         let order: Vec<usize> = std::iter::once(j).chain(self.others(j)).collect();
         for (local, &global) in order.iter().enumerate() {
-            for f in 0..ORCA_SLOT_PARAMS {
+            for f in 0..self.orca_slot_len() {
                 m[self.p_orca(local) + f] = self.p_orca(global) + f;
             }
         }
@@ -333,7 +362,7 @@ mod tests {
     #[test]
     fn every_variable_has_exactly_one_home() {
         for (k, no, ncv, ns) in [(8, 2, 4, 8), (3, 1, 0, 0), (5, 0, 6, 2), (4, 3, 1, 1)] {
-            let l = Layout::from_sizes(k, no, ncv, ns);
+            let l = Layout::from_sizes(k, no, ncv, ns, 2);
             let mut seen = vec![0u32; l.n_x];
             for i in l.init_var_map() {
                 seen[i] += 1;
@@ -367,12 +396,15 @@ mod tests {
 
     #[test]
     fn human_par_map_puts_self_first() {
-        let l = Layout::from_sizes(4, 3, 1, 2);
+        let l = Layout::from_sizes(4, 3, 1, 2, 1);
         let m = l.human_par_map(1, 2);
         assert_eq!(m.len(), l.common.len + l.freeze_len());
         assert_eq!(m[l.common.len], l.p_case(1, 2));
         assert_eq!(l.p_case(2, 3) + 3 * CASE_FLAGS + 2 * l.n_ll, l.n_p);
         assert_eq!(m[l.p_orca(0)], l.p_orca(1));
+        // the lower-level segments travel with their human
+        assert_eq!(m[l.p_orca_seg(0, 0) + 4], l.p_orca_seg(1, 0) + 4);
+        assert_eq!(l.orca_slot_len(), ORCA_SLOT_PARAMS + HSEG_PARAMS);
         assert_eq!(m[l.p_orca(1)], l.p_orca(0));
         assert_eq!(m[l.p_orca(2) + 3], l.p_orca(2) + 3);
         assert_eq!(m[l.common.tau_relax], l.common.tau_relax);

@@ -13,7 +13,7 @@ pub use planner::MpcPlanner;
 use crate::solver::{Info, Ipm, Settings, SetupError, Status};
 use orca_qp::{affine_constraints, solve_orca_qp, OrcaQp, OrcaScene, OrcaSolution};
 use sicnav_core::config::{ConfigError, Formulation, ModelConfig};
-use sicnav_core::layout::{Layout, CASE_FLAGS, NH, NU, NX_ROBOT, STAGE_PARAMS};
+use sicnav_core::layout::{Layout, CASE_FLAGS, HSEG_PARAMS, NH, NU, NX_ROBOT, STAGE_PARAMS};
 use sicnav_core::model::{
     dist_sq_point_segment, pref_velocity, robot_step, segment_side, sided_dist_sq_point_segment,
     step_midpoints,
@@ -184,6 +184,17 @@ pub fn find_model(name: &str) -> Result<&'static NlpDescriptor, MpcError> {
     })
 }
 
+/// The finite segments of `segments`, nearest to `point` first, at most `n`.
+fn nearest_segments(segments: &[Segment], point: [f64; 2], n: usize) -> Vec<Segment> {
+    let mut v: Vec<(f64, Segment)> = segments
+        .iter()
+        .filter(|s| finite2(s[0]) && finite2(s[1]))
+        .map(|s| (dist_sq_point_segment(point, s[0], s[1]), *s))
+        .collect();
+    v.sort_by(|a, b| a.0.total_cmp(&b.0));
+    v.into_iter().take(n).map(|s| s.1).collect()
+}
+
 fn finite2(v: [f64; 2]) -> bool {
     v[0].is_finite() && v[1].is_finite()
 }
@@ -322,15 +333,7 @@ impl Mpc {
 
     /// The segments used, nearest first, at most `n_seg` (non-finite ones dropped).
     pub fn select_segments(&self, obs: &Observation) -> Vec<Segment> {
-        let rp = [obs.robot.x, obs.robot.y];
-        let mut segs: Vec<(f64, Segment)> = obs
-            .segments
-            .iter()
-            .filter(|s| finite2(s[0]) && finite2(s[1]))
-            .map(|s| (dist_sq_point_segment(rp, s[0], s[1]), *s))
-            .collect();
-        segs.sort_by(|a, b| a.0.total_cmp(&b.0));
-        segs.into_iter().take(self.lay.n_seg).map(|s| s.1).collect()
+        nearest_segments(&obs.segments, [obs.robot.x, obs.robot.y], self.lay.n_seg)
     }
 
     /// The robot state as used (clamped so that the first input is feasible).
@@ -416,17 +419,31 @@ impl Mpc {
                 Role::Ignored => {}
             }
         }
-        let segs = {
-            let rp = [x0[0], x0[1]];
-            let mut v: Vec<(f64, Segment)> = obs
-                .segments
-                .iter()
-                .filter(|s| finite2(s[0]) && finite2(s[1]))
-                .map(|s| (dist_sq_point_segment(rp, s[0], s[1]), *s))
-                .collect();
-            v.sort_by(|a, b| a.0.total_cmp(&b.0));
-            v.into_iter().take(l.n_seg).map(|s| s.1).collect::<Vec<_>>()
-        };
+        let segs = nearest_segments(&obs.segments, [x0[0], x0[1]], l.n_seg);
+        // each ORCA human's lower level sees its own nearest segments
+        for j in 0..l.n_orca {
+            let q = l.p_orca(j);
+            let near = if p[q + 8] != 0.0 {
+                nearest_segments(&obs.segments, [p[q], p[q + 1]], l.n_seg_orca)
+            } else {
+                Vec::new()
+            };
+            for s in 0..l.n_seg_orca {
+                let r = l.p_orca_seg(j, s);
+                let v = match near.get(s) {
+                    Some(g) => [g[0][0], g[0][1], g[1][0], g[1][1], 1.0],
+                    None => {
+                        // a unit segment far away (finite geometry when unused)
+                        let fp = [
+                            far[0] + 50.0 + 3.0 * s as f64,
+                            far[1] + 60.0 + 3.0 * j as f64,
+                        ];
+                        [fp[0], fp[1], fp[0] + 1.0, fp[1], 0.0]
+                    }
+                };
+                p[r..r + HSEG_PARAMS].copy_from_slice(&v);
+            }
+        }
         for s in 0..l.n_seg {
             let q = l.p_seg(s);
             match segs.get(s) {
@@ -552,9 +569,9 @@ impl Mpc {
         let dt = self.cfg.sizes.dt;
         let p = &self.p;
         let robot = self.robot_agent(x, t);
-        let segs: Vec<([f64; 2], [f64; 2], bool)> = (0..l.n_seg)
+        let segs: Vec<([f64; 2], [f64; 2], bool)> = (0..l.n_seg_orca)
             .map(|s| {
-                let q = l.p_seg(s);
+                let q = l.p_orca_seg(j, s);
                 ([p[q], p[q + 1]], [p[q + 2], p[q + 3]], p[q + 4] != 0.0)
             })
             .collect();
