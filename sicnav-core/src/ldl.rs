@@ -3,9 +3,10 @@
 //! elimination tree).
 //!
 //! The symbolic part ([`etree`]) runs once, in the code generator; its results
-//! (elimination tree and column counts) are constants of the generated model,
-//! so the runtime only runs [`LdlNumeric::factor`] and [`LdlNumeric::solve`],
-//! which never allocate.
+//! (elimination tree and column counts) are constants of the generated model.
+//! [`LdlNumeric::new`] derives from them, once per solver, the pattern of every
+//! row of L, so [`LdlNumeric::factor`] and [`LdlNumeric::solve`] are
+//! arithmetic on fixed index lists and never allocate.
 //!
 //! The matrix is given as its upper triangle in CSC form (`ap`, `ai`, `ax`),
 //! rows sorted within each column, every diagonal entry present.
@@ -56,21 +57,24 @@ pub fn etree(n: usize, ap: &[u32], ai: &[u32]) -> Result<(Vec<u32>, Vec<u32>), S
     Ok((tree, lnz))
 }
 
-/// Numeric LDL^T workspace for one fixed structure. Allocated once.
+/// Numeric LDL^T workspace for one fixed structure. Allocated once, with the
+/// pattern of every row of L (which columns, where they go), so that a
+/// factorisation is arithmetic only: no elimination-tree walks or markers.
 #[derive(Clone, Debug)]
 pub struct LdlNumeric {
     n: usize,
-    etree: Vec<u32>,
     lp: Vec<usize>,
     li: Vec<u32>,
     lx: Vec<f64>,
     d: Vec<f64>,
     dinv: Vec<f64>,
-    y_marker: Vec<bool>,
-    y_idx: Vec<u32>,
-    elim: Vec<u32>,
-    next: Vec<usize>,
-    y_vals: Vec<f64>,
+    /// Row k of L: entries `row_ptr[k]..row_ptr[k+1]` of `row_col`
+    /// (columns, ascending: a topological order of the elimination tree) and
+    /// `row_pos` (their positions in `li`/`lx`).
+    row_ptr: Vec<usize>,
+    row_col: Vec<u32>,
+    row_pos: Vec<u32>,
+    y: Vec<f64>,
 }
 
 /// A factorisation failure: a zero (or non-finite) pivot.
@@ -78,27 +82,59 @@ pub struct LdlNumeric {
 pub struct ZeroPivot(pub usize);
 
 impl LdlNumeric {
-    /// Sizes the workspace from the symbolic results.
-    pub fn new(etree: &[u32], lnz: &[u32]) -> LdlNumeric {
+    /// Sizes the workspace from the symbolic results `(etree, lnz)` of the
+    /// upper triangle `(ap, ai)` and computes the row patterns of L (one
+    /// elimination-tree reach per row, once).
+    pub fn new(etree: &[u32], lnz: &[u32], ap: &[u32], ai: &[u32]) -> LdlNumeric {
         let n = etree.len();
         let mut lp = vec![0usize; n + 1];
         for i in 0..n {
             lp[i + 1] = lp[i] + lnz[i] as usize;
         }
         let nnz = lp[n];
+        let mut li = vec![0u32; nnz];
+        let mut next: Vec<usize> = lp[..n].to_vec();
+        let mut mark = vec![NONE; n];
+        let (mut row_ptr, mut row_col, mut row_pos) = (
+            Vec::with_capacity(n + 1),
+            Vec::with_capacity(nnz),
+            Vec::with_capacity(nnz),
+        );
+        row_ptr.push(0);
+        let mut cols: Vec<u32> = Vec::with_capacity(n);
+        for k in 0..n {
+            cols.clear();
+            mark[k] = k as u32;
+            for &b in &ai[ap[k] as usize..ap[k + 1] as usize] {
+                // the reach of b in the elimination tree, up to k
+                let mut i = b;
+                while i != NONE && (i as usize) < k && mark[i as usize] != k as u32 {
+                    mark[i as usize] = k as u32;
+                    cols.push(i);
+                    i = etree[i as usize];
+                }
+            }
+            cols.sort_unstable();
+            for &c in &cols {
+                let pos = next[c as usize];
+                next[c as usize] += 1;
+                li[pos] = k as u32;
+                row_col.push(c);
+                row_pos.push(pos as u32);
+            }
+            row_ptr.push(row_col.len());
+        }
         LdlNumeric {
             n,
-            etree: etree.to_vec(),
             lp,
-            li: vec![0; nnz],
+            li,
             lx: vec![0.0; nnz],
             d: vec![0.0; n],
             dinv: vec![0.0; n],
-            y_marker: vec![false; n],
-            y_idx: vec![0; n],
-            elim: vec![0; n],
-            next: vec![0; n],
-            y_vals: vec![0.0; n],
+            row_ptr,
+            row_col,
+            row_pos,
+            y: vec![0.0; n],
         }
     }
 
@@ -112,63 +148,36 @@ impl LdlNumeric {
         self.lp[self.n]
     }
 
-    /// Factors the matrix; returns the number of positive pivots of D
-    /// (the inertia: positive count, the rest negative).
+    /// Factors the matrix (the structure given to [`Self::new`], values `ax`);
+    /// returns the number of positive pivots of D (the inertia: positive
+    /// count, the rest negative).
     pub fn factor(&mut self, ap: &[u32], ai: &[u32], ax: &[f64]) -> Result<usize, ZeroPivot> {
         let n = self.n;
-        for i in 0..n {
-            self.y_marker[i] = false;
-            self.y_vals[i] = 0.0;
-            self.d[i] = 0.0;
-            self.next[i] = self.lp[i];
-        }
+        debug_assert_eq!(ap.len(), n + 1);
         let mut positive = 0;
         for k in 0..n {
-            let mut nnz_y = 0usize;
+            let mut dk = 0.0;
             for p in ap[k] as usize..ap[k + 1] as usize {
                 let b = ai[p] as usize;
                 if b == k {
-                    self.d[k] = ax[p];
-                    continue;
-                }
-                self.y_vals[b] = ax[p];
-                if !self.y_marker[b] {
-                    self.y_marker[b] = true;
-                    self.elim[0] = b as u32;
-                    let mut n_e = 1usize;
-                    let mut nx = self.etree[b];
-                    while nx != NONE && (nx as usize) < k {
-                        if self.y_marker[nx as usize] {
-                            break;
-                        }
-                        self.y_marker[nx as usize] = true;
-                        self.elim[n_e] = nx;
-                        n_e += 1;
-                        nx = self.etree[nx as usize];
-                    }
-                    while n_e > 0 {
-                        n_e -= 1;
-                        self.y_idx[nnz_y] = self.elim[n_e];
-                        nnz_y += 1;
-                    }
+                    dk = ax[p];
+                } else {
+                    self.y[b] = ax[p];
                 }
             }
-            for i in (0..nnz_y).rev() {
-                let c = self.y_idx[i] as usize;
-                let tmp = self.next[c];
-                let yc = self.y_vals[c];
-                for j in self.lp[c]..tmp {
-                    self.y_vals[self.li[j] as usize] -= self.lx[j] * yc;
+            for q in self.row_ptr[k]..self.row_ptr[k + 1] {
+                let c = self.row_col[q] as usize;
+                let pos = self.row_pos[q] as usize;
+                let yc = self.y[c];
+                self.y[c] = 0.0;
+                for j in self.lp[c]..pos {
+                    self.y[self.li[j] as usize] -= self.lx[j] * yc;
                 }
-                self.li[tmp] = k as u32;
                 let l = yc * self.dinv[c];
-                self.lx[tmp] = l;
-                self.d[k] -= yc * l;
-                self.next[c] += 1;
-                self.y_vals[c] = 0.0;
-                self.y_marker[c] = false;
+                self.lx[pos] = l;
+                dk -= yc * l;
             }
-            let dk = self.d[k];
+            self.d[k] = dk;
             if dk == 0.0 || !dk.is_finite() {
                 return Err(ZeroPivot(k));
             }
@@ -238,8 +247,9 @@ mod tests {
     fn solves_random_quasidefinite_systems() {
         let mut r = Lcg(7);
         for trial in 0..50 {
-            let n1 = 3 + trial % 7;
-            let n2 = 1 + trial % 4;
+            // up to 45 x 45, with fill and deep elimination trees
+            let n1 = 3 + (trial * 7) % 37;
+            let n2 = 1 + trial % 9;
             let n = n1 + n2;
             let mut a = vec![vec![0.0; n]; n];
             // [[P + I, J^T], [J, -I]] with sparse random P, J
@@ -265,7 +275,7 @@ mod tests {
             }
             let (ap, ai, ax) = to_upper_csc(&a);
             let (tree, lnz) = etree(n, &ap, &ai).unwrap();
-            let mut f = LdlNumeric::new(&tree, &lnz);
+            let mut f = LdlNumeric::new(&tree, &lnz, &ap, &ai);
             let pos = f.factor(&ap, &ai, &ax).unwrap();
             assert_eq!(pos, n1, "inertia");
             let b: Vec<f64> = (0..n).map(|_| r.next()).collect();
@@ -285,12 +295,10 @@ mod tests {
             etree(2, &[0, 1, 2], &[0, 0]),
             Err(SymbolicError::MissingDiagonal(1))
         );
-        let (tree, lnz) = etree(2, &[0, 1, 3], &[0, 0, 1]).unwrap();
-        let mut f = LdlNumeric::new(&tree, &lnz);
+        let (ap, ai) = ([0u32, 1, 3], [0u32, 0, 1]);
+        let (tree, lnz) = etree(2, &ap, &ai).unwrap();
+        let mut f = LdlNumeric::new(&tree, &lnz, &ap, &ai);
         // [[1, 1], [1, 1]] is singular
-        assert_eq!(
-            f.factor(&[0, 1, 3], &[0, 0, 1], &[1.0, 1.0, 1.0]),
-            Err(ZeroPivot(1))
-        );
+        assert_eq!(f.factor(&ap, &ai, &[1.0, 1.0, 1.0]), Err(ZeroPivot(1)));
     }
 }

@@ -188,6 +188,13 @@ pub struct Ipm {
     dw_last: f64,
 }
 
+/// Static primal regularisation of the KKT matrix. Without it a variable
+/// that enters the NLP only linearly (the terminal speed: one dynamics row,
+/// no cost) is a zero pivot whenever the ordering eliminates it before its
+/// row, and every iteration paid a failed factorisation before the inertia
+/// correction (2.3 factorisations per iteration instead of 1.2).
+const STATIC_DW: f64 = 1e-10;
+
 impl Ipm {
     /// Sets up the workspace for a generated model.
     pub fn new(nlp: &'static NlpDescriptor) -> Result<Ipm, SetupError> {
@@ -229,7 +236,7 @@ impl Ipm {
             jac: z(nlp.jac_nnz),
             hess: z(nlp.hess_nnz),
             ax: z(nnz),
-            ldl: LdlNumeric::new(k.etree, k.lnz),
+            ldl: LdlNumeric::new(k.etree, k.lnz, k.ap, k.ai),
             rhs: z(n + m),
             sol: z(n + m),
             tmp: z(n + m),
@@ -367,7 +374,7 @@ impl Ipm {
             self.ax[pos as usize] += self.jac[q];
         }
         for i in 0..self.n {
-            self.ax[k.diag_pos[i] as usize] += self.diag[i] + dw;
+            self.ax[k.diag_pos[i] as usize] += self.diag[i] + dw + STATIC_DW;
         }
         for r in 0..self.m {
             self.ax[k.diag_pos[self.n + r] as usize] += self.diag[self.n + r] - dc;
@@ -604,8 +611,9 @@ impl Ipm {
             }
             // inertia correction
             let mut dw = 0.0;
-            // a tiny static regularisation keeps the matrix quasi-definite
-            // (any pivot order is then stable); refinement removes its effect
+            // tiny static regularisations (STATIC_DW on the primal diagonal,
+            // dc on the dual one) keep the matrix quasi-definite, so any pivot
+            // order works
             let mut dc = 1e-9;
             let mut ok = false;
             for attempt in 0..30 {
