@@ -55,6 +55,8 @@ fn main() {
     let args: Vec<String> = std::env::args().collect();
     let model = args.get(1).map(String::as_str).unwrap_or("sicnav_h2_k8");
     let n: usize = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(200);
+    // `-- model N show`: print every cycle of scenario N-1 instead
+    let show = args.get(3).is_some_and(|s| s == "show");
     let mut rec = Recorder {
         inner: Box::new(sicnav_runtime::mpc::MpcPlanner::new(model).expect("model")),
         log: Vec::new(),
@@ -63,9 +65,33 @@ fn main() {
     let (mut robot_err, mut human_err, mut human_err_near) = (vec![], vec![], vec![]);
     let mut contacts = 0;
     for i in 0..n {
+        if show && i + 1 != n {
+            continue;
+        }
         let sc = ScenarioKind::Corridor.generate(0, i);
         rec.reset();
         let _ = run_episode(&sc, &mut rec, &cfg, 0.0, i as u64, false);
+        if show {
+            println!("goal {:?}", sc.robot_goal);
+            for (o, out) in &rec.log {
+                let hs: Vec<String> = o
+                    .humans
+                    .iter()
+                    .map(|h| {
+                        format!(
+                            "({:.2},{:.2} v {:.2},{:.2})",
+                            h.position[0], h.position[1], h.velocity[0], h.velocity[1]
+                        )
+                    })
+                    .collect();
+                println!(
+                    "t {:5.2} robot ({:.2},{:.2}) th {:.2} v {:.2} | cmd {:.2} {:.2} {:?} it {} | {}",
+                    o.time, o.robot.x, o.robot.y, o.robot.theta, o.robot.v,
+                    out.command.v, out.command.omega, out.status, out.iterations, hs.join(" ")
+                );
+            }
+            return;
+        }
         for w in rec.log.windows(2) {
             let ((o0, out), (o1, _)) = (&w[0], &w[1]);
             let r1 = [o1.robot.x, o1.robot.y];

@@ -95,8 +95,9 @@ fn solution_document_has_the_contracted_shape() {
             assert_eq!(hs[0]["pref_velocities"].as_array().unwrap().len(), k);
             let m = hs[0]["multipliers"].as_array().unwrap();
             assert_eq!(m.len(), k);
-            // robot, (no other orca human), 8 segment slots, speed, xi
-            assert_eq!(m[0].as_array().unwrap().len(), 2 + 8 + 2);
+            // robot, the other orca slot (unused), each of the 2 segments
+            // used, speed, xi
+            assert_eq!(m[0].as_array().unwrap().len(), 2 + 2 + 2);
         }
     }
 }

@@ -16,7 +16,7 @@ pub const DT: f64 = 0.25;
 /// Decision variables.
 pub const N_X: usize = 191usize;
 /// Parameters.
-pub const N_P: usize = 146usize;
+pub const N_P: usize = 170usize;
 /// Constraint rows.
 pub const N_G: usize = 223usize;
 /// `init_eval`: `x: [f64; 7]`, `p: [f64; 114]` -> `out: [f64; 8]` (22 DAG nodes).
@@ -116,7 +116,7 @@ pub static INIT_ROW_NAMES: [&str; 7usize] = [
     "initial robot v_dot",
     "initial robot omega_dot",
 ];
-/// `stage_eval`: `x: [f64; 30]`, `p: [f64; 118]` -> `out: [f64; 28]` (683 DAG nodes).
+/// `stage_eval`: `x: [f64; 30]`, `p: [f64; 121]` -> `out: [f64; 28]` (694 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -129,397 +129,398 @@ pub static INIT_ROW_NAMES: [&str; 7usize] = [
 )]
 pub fn stage_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 30 && p.len() == 118 && out.len() == 28,
+        x.len() == 30 && p.len() == 121 && out.len() == 28,
         "stage_eval: wrong slice lengths"
     );
-    let t0 = x[9] - p[114];
-    let t1 = x[10] - p[115];
-    let t2 = p[116] * (t0 * t0 + t1 * t1) + p[108] * (x[14] * x[14]);
-    let t3 = t2 + p[109] * (x[13] * x[13]) + p[110] * (x[15] * x[15]) + x[16] * p[111];
-    let t4 = t3 + p[112] * (x[16] * x[16]) + x[17] * p[111] + p[112] * (x[17] * x[17]);
-    let t5 = t4 + x[18] * p[111] + p[112] * (x[18] * x[18]) + x[19] * p[111];
-    let t6 = t5 + p[112] * (x[19] * x[19]) + x[20] * p[111] + p[112] * (x[20] * x[20]);
-    let t7 = t6 + x[21] * p[111] + p[112] * (x[21] * x[21]) + x[22] * p[111];
-    let t8 = t7 + p[112] * (x[22] * x[22]) + x[23] * p[111] + p[112] * (x[23] * x[23]);
-    let t9 = t8 + x[24] * p[111] + p[112] * (x[24] * x[24]) + x[25] * p[111];
-    let t10 = t9 + p[112] * (x[25] * x[25]) + x[26] * p[111] + p[112] * (x[26] * x[26]);
-    let t11 = t10 + x[27] * p[111] + p[112] * (x[27] * x[27]) + x[28] * p[111];
-    out[0] = t11 + p[112] * (x[28] * x[28]) + x[29] * p[111] + p[112] * (x[29] * x[29]);
-    let t12 = x[7] * 0.25;
-    let t13 = x[2] + x[8] * 0.25;
-    out[1] = x[9] - (x[0] + t12 * t13.cos());
-    out[2] = x[10] - (x[1] + t12 * t13.sin());
-    out[3] = x[11] - t13;
+    let t0 = p[118] * (1.0 - (p[119] * x[11].cos() + p[120] * x[11].sin()));
+    let t1 = x[9] - p[114];
+    let t2 = x[10] - p[115];
+    let t3 = t0 + p[116] * (t1 * t1 + t2 * t2) + p[108] * (x[14] * x[14]);
+    let t4 = t3 + p[109] * (x[13] * x[13]) + p[110] * (x[15] * x[15]) + x[16] * p[111];
+    let t5 = t4 + p[112] * (x[16] * x[16]) + x[17] * p[111] + p[112] * (x[17] * x[17]);
+    let t6 = t5 + x[18] * p[111] + p[112] * (x[18] * x[18]) + x[19] * p[111];
+    let t7 = t6 + p[112] * (x[19] * x[19]) + x[20] * p[111] + p[112] * (x[20] * x[20]);
+    let t8 = t7 + x[21] * p[111] + p[112] * (x[21] * x[21]) + x[22] * p[111];
+    let t9 = t8 + p[112] * (x[22] * x[22]) + x[23] * p[111] + p[112] * (x[23] * x[23]);
+    let t10 = t9 + x[24] * p[111] + p[112] * (x[24] * x[24]) + x[25] * p[111];
+    let t11 = t10 + p[112] * (x[25] * x[25]) + x[26] * p[111] + p[112] * (x[26] * x[26]);
+    let t12 = t11 + x[27] * p[111] + p[112] * (x[27] * x[27]) + x[28] * p[111];
+    out[0] = t12 + p[112] * (x[28] * x[28]) + x[29] * p[111] + p[112] * (x[29] * x[29]);
+    let t13 = x[7] * 0.25;
+    let t14 = x[2] + x[8] * 0.25;
+    out[1] = x[9] - (x[0] + t13 * t14.cos());
+    out[2] = x[10] - (x[1] + t13 * t14.sin());
+    out[3] = x[11] - t14;
     out[4] = x[12] - x[7];
     out[5] = x[13] - x[8];
     out[6] = x[14] - 4.0 * (x[7] - x[3]);
     out[7] = x[15] - 4.0 * (x[8] - x[4]);
-    let t14 = p[7] + p[9] * p[117];
-    let t16 = p[8] + p[10] * p[117];
-    let t18 = p[105] + (p[11] + p[91]);
-    let t19 = t18 * t18;
-    let t21 = if p[12] != 0.0 {
-        let t15 = x[9] - t14;
-        let t17 = x[10] - t16;
-        t15 * t15 + t17 * t17 - t19
+    let t15 = p[7] + p[9] * p[117];
+    let t17 = p[8] + p[10] * p[117];
+    let t19 = p[105] + (p[11] + p[91]);
+    let t20 = t19 * t19;
+    let t22 = if p[12] != 0.0 {
+        let t16 = x[9] - t15;
+        let t18 = x[10] - t17;
+        t16 * t16 + t18 * t18 - t20
     } else {
         1.0
     };
-    out[8] = x[16] + t21;
-    let t22 = 0.5 * (x[0] + x[9]);
-    let t24 = 0.5 * (x[1] + x[10]);
-    let t28 = if p[12] != 0.0 {
+    out[8] = x[16] + t22;
+    let t23 = 0.5 * (x[0] + x[9]);
+    let t25 = 0.5 * (x[1] + x[10]);
+    let t29 = if p[12] != 0.0 {
         if p[107] != 0.0 {
-            let t23 = t22 - (t14 - p[9] * 0.125);
-            let t25 = t24 - (t16 - p[10] * 0.125);
-            t23 * t23 + t25 * t25 - t19
+            let t24 = t23 - (t15 - p[9] * 0.125);
+            let t26 = t25 - (t17 - p[10] * 0.125);
+            t24 * t24 + t26 * t26 - t20
         } else {
             1.0
         }
     } else {
         1.0
     };
-    out[9] = x[16] + t28;
-    let t29 = p[13] + p[15] * p[117];
-    let t31 = p[14] + p[16] * p[117];
-    let t33 = p[105] + (p[17] + p[91]);
-    let t34 = t33 * t33;
-    let t36 = if p[18] != 0.0 {
-        let t30 = x[9] - t29;
-        let t32 = x[10] - t31;
-        t30 * t30 + t32 * t32 - t34
+    out[9] = x[16] + t29;
+    let t30 = p[13] + p[15] * p[117];
+    let t32 = p[14] + p[16] * p[117];
+    let t34 = p[105] + (p[17] + p[91]);
+    let t35 = t34 * t34;
+    let t37 = if p[18] != 0.0 {
+        let t31 = x[9] - t30;
+        let t33 = x[10] - t32;
+        t31 * t31 + t33 * t33 - t35
     } else {
         1.0
     };
-    out[10] = x[17] + t36;
-    let t41 = if p[18] != 0.0 {
+    out[10] = x[17] + t37;
+    let t42 = if p[18] != 0.0 {
         if p[107] != 0.0 {
-            let t37 = t22 - (t29 - p[15] * 0.125);
-            let t38 = t24 - (t31 - p[16] * 0.125);
-            t37 * t37 + t38 * t38 - t34
+            let t38 = t23 - (t30 - p[15] * 0.125);
+            let t39 = t25 - (t32 - p[16] * 0.125);
+            t38 * t38 + t39 * t39 - t35
         } else {
             1.0
         }
     } else {
         1.0
     };
-    out[11] = x[17] + t41;
-    let t42 = p[19] + p[21] * p[117];
-    let t44 = p[20] + p[22] * p[117];
-    let t46 = p[105] + (p[23] + p[91]);
-    let t47 = t46 * t46;
-    let t49 = if p[24] != 0.0 {
-        let t43 = x[9] - t42;
-        let t45 = x[10] - t44;
-        t43 * t43 + t45 * t45 - t47
+    out[11] = x[17] + t42;
+    let t43 = p[19] + p[21] * p[117];
+    let t45 = p[20] + p[22] * p[117];
+    let t47 = p[105] + (p[23] + p[91]);
+    let t48 = t47 * t47;
+    let t50 = if p[24] != 0.0 {
+        let t44 = x[9] - t43;
+        let t46 = x[10] - t45;
+        t44 * t44 + t46 * t46 - t48
     } else {
         1.0
     };
-    out[12] = x[18] + t49;
-    let t54 = if p[24] != 0.0 {
+    out[12] = x[18] + t50;
+    let t55 = if p[24] != 0.0 {
         if p[107] != 0.0 {
-            let t50 = t22 - (t42 - p[21] * 0.125);
-            let t51 = t24 - (t44 - p[22] * 0.125);
-            t50 * t50 + t51 * t51 - t47
+            let t51 = t23 - (t43 - p[21] * 0.125);
+            let t52 = t25 - (t45 - p[22] * 0.125);
+            t51 * t51 + t52 * t52 - t48
         } else {
             1.0
         }
     } else {
         1.0
     };
-    out[13] = x[18] + t54;
-    let t55 = p[25] + p[27] * p[117];
-    let t57 = p[26] + p[28] * p[117];
-    let t59 = p[105] + (p[29] + p[91]);
-    let t60 = t59 * t59;
-    let t62 = if p[30] != 0.0 {
-        let t56 = x[9] - t55;
-        let t58 = x[10] - t57;
-        t56 * t56 + t58 * t58 - t60
+    out[13] = x[18] + t55;
+    let t56 = p[25] + p[27] * p[117];
+    let t58 = p[26] + p[28] * p[117];
+    let t60 = p[105] + (p[29] + p[91]);
+    let t61 = t60 * t60;
+    let t63 = if p[30] != 0.0 {
+        let t57 = x[9] - t56;
+        let t59 = x[10] - t58;
+        t57 * t57 + t59 * t59 - t61
     } else {
         1.0
     };
-    out[14] = x[19] + t62;
-    let t67 = if p[30] != 0.0 {
+    out[14] = x[19] + t63;
+    let t68 = if p[30] != 0.0 {
         if p[107] != 0.0 {
-            let t63 = t22 - (t55 - p[27] * 0.125);
-            let t64 = t24 - (t57 - p[28] * 0.125);
-            t63 * t63 + t64 * t64 - t60
+            let t64 = t23 - (t56 - p[27] * 0.125);
+            let t65 = t25 - (t58 - p[28] * 0.125);
+            t64 * t64 + t65 * t65 - t61
         } else {
             1.0
         }
     } else {
         1.0
     };
-    out[15] = x[19] + t67;
-    let t68 = p[31] + p[33] * p[117];
-    let t70 = p[32] + p[34] * p[117];
-    let t72 = p[105] + (p[35] + p[91]);
-    let t73 = t72 * t72;
-    let t75 = if p[36] != 0.0 {
-        let t69 = x[9] - t68;
-        let t71 = x[10] - t70;
-        t69 * t69 + t71 * t71 - t73
+    out[15] = x[19] + t68;
+    let t69 = p[31] + p[33] * p[117];
+    let t71 = p[32] + p[34] * p[117];
+    let t73 = p[105] + (p[35] + p[91]);
+    let t74 = t73 * t73;
+    let t76 = if p[36] != 0.0 {
+        let t70 = x[9] - t69;
+        let t72 = x[10] - t71;
+        t70 * t70 + t72 * t72 - t74
     } else {
         1.0
     };
-    out[16] = x[20] + t75;
-    let t80 = if p[36] != 0.0 {
+    out[16] = x[20] + t76;
+    let t81 = if p[36] != 0.0 {
         if p[107] != 0.0 {
-            let t76 = t22 - (t68 - p[33] * 0.125);
-            let t77 = t24 - (t70 - p[34] * 0.125);
-            t76 * t76 + t77 * t77 - t73
+            let t77 = t23 - (t69 - p[33] * 0.125);
+            let t78 = t25 - (t71 - p[34] * 0.125);
+            t77 * t77 + t78 * t78 - t74
         } else {
             1.0
         }
     } else {
         1.0
     };
-    out[17] = x[20] + t80;
-    let t81 = p[37] + p[39] * p[117];
-    let t83 = p[38] + p[40] * p[117];
-    let t85 = p[105] + (p[41] + p[91]);
-    let t86 = t85 * t85;
-    let t88 = if p[42] != 0.0 {
-        let t82 = x[9] - t81;
-        let t84 = x[10] - t83;
-        t82 * t82 + t84 * t84 - t86
+    out[17] = x[20] + t81;
+    let t82 = p[37] + p[39] * p[117];
+    let t84 = p[38] + p[40] * p[117];
+    let t86 = p[105] + (p[41] + p[91]);
+    let t87 = t86 * t86;
+    let t89 = if p[42] != 0.0 {
+        let t83 = x[9] - t82;
+        let t85 = x[10] - t84;
+        t83 * t83 + t85 * t85 - t87
     } else {
         1.0
     };
-    out[18] = x[21] + t88;
-    let t93 = if p[42] != 0.0 {
+    out[18] = x[21] + t89;
+    let t94 = if p[42] != 0.0 {
         if p[107] != 0.0 {
-            let t89 = t22 - (t81 - p[39] * 0.125);
-            let t90 = t24 - (t83 - p[40] * 0.125);
-            t89 * t89 + t90 * t90 - t86
+            let t90 = t23 - (t82 - p[39] * 0.125);
+            let t91 = t25 - (t84 - p[40] * 0.125);
+            t90 * t90 + t91 * t91 - t87
         } else {
             1.0
         }
     } else {
         1.0
     };
-    out[19] = x[21] + t93;
-    let t113 = p[91] + p[106];
-    let t114 = t113 * t113;
-    let t116 = if p[47] != 0.0 {
-        let t94 = p[48] * p[48];
-        let t95 = p[45] - p[43];
-        let t96 = x[10] - p[44];
-        let t97 = p[46] - p[44];
-        let t98 = x[9] - p[43];
-        let t99 = t95 * t95 + t97 * t97;
-        let t100 = if 1e-12 > t99 { 1e-12 } else { t99 };
-        let t101 = t100.sqrt();
-        let t102 = (t95 * t96 - t97 * t98) / t101;
-        let t106 = if 0.0 < t94 {
-            let t103 = p[48] * t102;
-            t103 * t103.abs()
+    out[19] = x[21] + t94;
+    let t114 = p[91] + p[106];
+    let t115 = t114 * t114;
+    let t117 = if p[47] != 0.0 {
+        let t95 = p[48] * p[48];
+        let t96 = p[45] - p[43];
+        let t97 = x[10] - p[44];
+        let t98 = p[46] - p[44];
+        let t99 = x[9] - p[43];
+        let t100 = t96 * t96 + t98 * t98;
+        let t101 = if 1e-12 > t100 { 1e-12 } else { t100 };
+        let t102 = t101.sqrt();
+        let t103 = (t96 * t97 - t98 * t99) / t102;
+        let t107 = if 0.0 < t95 {
+            let t104 = p[48] * t103;
+            t104 * t104.abs()
         } else {
-            t102 * t102
+            t103 * t103
         };
-        let t107 = (t95 * t98 + t97 * t96) / t100;
-        let t108 = -t107;
-        let t109 = t107 - 1.0;
-        let t110 = if t109 > t108 { t109 } else { t108 };
-        let t111 = if 0.0 > t110 { 0.0 } else { t110 };
-        let t112 = t101 * t111;
-        t106 + t112 * t112 - t114
+        let t108 = (t96 * t99 + t98 * t97) / t101;
+        let t109 = -t108;
+        let t110 = t108 - 1.0;
+        let t111 = if t110 > t109 { t110 } else { t109 };
+        let t112 = if 0.0 > t111 { 0.0 } else { t111 };
+        let t113 = t102 * t112;
+        t107 + t113 * t113 - t115
     } else {
         1.0
     };
-    out[20] = x[22] + t116;
-    let t137 = if p[53] != 0.0 {
-        let t117 = p[54] * p[54];
-        let t118 = p[51] - p[49];
-        let t119 = x[10] - p[50];
-        let t120 = p[52] - p[50];
-        let t121 = x[9] - p[49];
-        let t122 = t118 * t118 + t120 * t120;
-        let t123 = if 1e-12 > t122 { 1e-12 } else { t122 };
-        let t124 = t123.sqrt();
-        let t125 = (t118 * t119 - t120 * t121) / t124;
-        let t129 = if 0.0 < t117 {
-            let t126 = p[54] * t125;
-            t126 * t126.abs()
+    out[20] = x[22] + t117;
+    let t138 = if p[53] != 0.0 {
+        let t118 = p[54] * p[54];
+        let t119 = p[51] - p[49];
+        let t120 = x[10] - p[50];
+        let t121 = p[52] - p[50];
+        let t122 = x[9] - p[49];
+        let t123 = t119 * t119 + t121 * t121;
+        let t124 = if 1e-12 > t123 { 1e-12 } else { t123 };
+        let t125 = t124.sqrt();
+        let t126 = (t119 * t120 - t121 * t122) / t125;
+        let t130 = if 0.0 < t118 {
+            let t127 = p[54] * t126;
+            t127 * t127.abs()
         } else {
-            t125 * t125
+            t126 * t126
         };
-        let t130 = (t118 * t121 + t120 * t119) / t123;
-        let t131 = -t130;
-        let t132 = t130 - 1.0;
-        let t133 = if t132 > t131 { t132 } else { t131 };
-        let t134 = if 0.0 > t133 { 0.0 } else { t133 };
-        let t135 = t124 * t134;
-        t129 + t135 * t135 - t114
+        let t131 = (t119 * t122 + t121 * t120) / t124;
+        let t132 = -t131;
+        let t133 = t131 - 1.0;
+        let t134 = if t133 > t132 { t133 } else { t132 };
+        let t135 = if 0.0 > t134 { 0.0 } else { t134 };
+        let t136 = t125 * t135;
+        t130 + t136 * t136 - t115
     } else {
         1.0
     };
-    out[21] = x[23] + t137;
-    let t158 = if p[59] != 0.0 {
-        let t138 = p[60] * p[60];
-        let t139 = p[57] - p[55];
-        let t140 = x[10] - p[56];
-        let t141 = p[58] - p[56];
-        let t142 = x[9] - p[55];
-        let t143 = t139 * t139 + t141 * t141;
-        let t144 = if 1e-12 > t143 { 1e-12 } else { t143 };
-        let t145 = t144.sqrt();
-        let t146 = (t139 * t140 - t141 * t142) / t145;
-        let t150 = if 0.0 < t138 {
-            let t147 = p[60] * t146;
-            t147 * t147.abs()
+    out[21] = x[23] + t138;
+    let t159 = if p[59] != 0.0 {
+        let t139 = p[60] * p[60];
+        let t140 = p[57] - p[55];
+        let t141 = x[10] - p[56];
+        let t142 = p[58] - p[56];
+        let t143 = x[9] - p[55];
+        let t144 = t140 * t140 + t142 * t142;
+        let t145 = if 1e-12 > t144 { 1e-12 } else { t144 };
+        let t146 = t145.sqrt();
+        let t147 = (t140 * t141 - t142 * t143) / t146;
+        let t151 = if 0.0 < t139 {
+            let t148 = p[60] * t147;
+            t148 * t148.abs()
         } else {
-            t146 * t146
+            t147 * t147
         };
-        let t151 = (t139 * t142 + t141 * t140) / t144;
-        let t152 = -t151;
-        let t153 = t151 - 1.0;
-        let t154 = if t153 > t152 { t153 } else { t152 };
-        let t155 = if 0.0 > t154 { 0.0 } else { t154 };
-        let t156 = t145 * t155;
-        t150 + t156 * t156 - t114
+        let t152 = (t140 * t143 + t142 * t141) / t145;
+        let t153 = -t152;
+        let t154 = t152 - 1.0;
+        let t155 = if t154 > t153 { t154 } else { t153 };
+        let t156 = if 0.0 > t155 { 0.0 } else { t155 };
+        let t157 = t146 * t156;
+        t151 + t157 * t157 - t115
     } else {
         1.0
     };
-    out[22] = x[24] + t158;
-    let t179 = if p[65] != 0.0 {
-        let t159 = p[66] * p[66];
-        let t160 = p[63] - p[61];
-        let t161 = x[10] - p[62];
-        let t162 = p[64] - p[62];
-        let t163 = x[9] - p[61];
-        let t164 = t160 * t160 + t162 * t162;
-        let t165 = if 1e-12 > t164 { 1e-12 } else { t164 };
-        let t166 = t165.sqrt();
-        let t167 = (t160 * t161 - t162 * t163) / t166;
-        let t171 = if 0.0 < t159 {
-            let t168 = p[66] * t167;
-            t168 * t168.abs()
+    out[22] = x[24] + t159;
+    let t180 = if p[65] != 0.0 {
+        let t160 = p[66] * p[66];
+        let t161 = p[63] - p[61];
+        let t162 = x[10] - p[62];
+        let t163 = p[64] - p[62];
+        let t164 = x[9] - p[61];
+        let t165 = t161 * t161 + t163 * t163;
+        let t166 = if 1e-12 > t165 { 1e-12 } else { t165 };
+        let t167 = t166.sqrt();
+        let t168 = (t161 * t162 - t163 * t164) / t167;
+        let t172 = if 0.0 < t160 {
+            let t169 = p[66] * t168;
+            t169 * t169.abs()
         } else {
-            t167 * t167
+            t168 * t168
         };
-        let t172 = (t160 * t163 + t162 * t161) / t165;
-        let t173 = -t172;
-        let t174 = t172 - 1.0;
-        let t175 = if t174 > t173 { t174 } else { t173 };
-        let t176 = if 0.0 > t175 { 0.0 } else { t175 };
-        let t177 = t166 * t176;
-        t171 + t177 * t177 - t114
+        let t173 = (t161 * t164 + t163 * t162) / t166;
+        let t174 = -t173;
+        let t175 = t173 - 1.0;
+        let t176 = if t175 > t174 { t175 } else { t174 };
+        let t177 = if 0.0 > t176 { 0.0 } else { t176 };
+        let t178 = t167 * t177;
+        t172 + t178 * t178 - t115
     } else {
         1.0
     };
-    out[23] = x[25] + t179;
-    let t200 = if p[71] != 0.0 {
-        let t180 = p[72] * p[72];
-        let t181 = p[69] - p[67];
-        let t182 = x[10] - p[68];
-        let t183 = p[70] - p[68];
-        let t184 = x[9] - p[67];
-        let t185 = t181 * t181 + t183 * t183;
-        let t186 = if 1e-12 > t185 { 1e-12 } else { t185 };
-        let t187 = t186.sqrt();
-        let t188 = (t181 * t182 - t183 * t184) / t187;
-        let t192 = if 0.0 < t180 {
-            let t189 = p[72] * t188;
-            t189 * t189.abs()
+    out[23] = x[25] + t180;
+    let t201 = if p[71] != 0.0 {
+        let t181 = p[72] * p[72];
+        let t182 = p[69] - p[67];
+        let t183 = x[10] - p[68];
+        let t184 = p[70] - p[68];
+        let t185 = x[9] - p[67];
+        let t186 = t182 * t182 + t184 * t184;
+        let t187 = if 1e-12 > t186 { 1e-12 } else { t186 };
+        let t188 = t187.sqrt();
+        let t189 = (t182 * t183 - t184 * t185) / t188;
+        let t193 = if 0.0 < t181 {
+            let t190 = p[72] * t189;
+            t190 * t190.abs()
         } else {
-            t188 * t188
+            t189 * t189
         };
-        let t193 = (t181 * t184 + t183 * t182) / t186;
-        let t194 = -t193;
-        let t195 = t193 - 1.0;
-        let t196 = if t195 > t194 { t195 } else { t194 };
-        let t197 = if 0.0 > t196 { 0.0 } else { t196 };
-        let t198 = t187 * t197;
-        t192 + t198 * t198 - t114
+        let t194 = (t182 * t185 + t184 * t183) / t187;
+        let t195 = -t194;
+        let t196 = t194 - 1.0;
+        let t197 = if t196 > t195 { t196 } else { t195 };
+        let t198 = if 0.0 > t197 { 0.0 } else { t197 };
+        let t199 = t188 * t198;
+        t193 + t199 * t199 - t115
     } else {
         1.0
     };
-    out[24] = x[26] + t200;
-    let t221 = if p[77] != 0.0 {
-        let t201 = p[78] * p[78];
-        let t202 = p[75] - p[73];
-        let t203 = x[10] - p[74];
-        let t204 = p[76] - p[74];
-        let t205 = x[9] - p[73];
-        let t206 = t202 * t202 + t204 * t204;
-        let t207 = if 1e-12 > t206 { 1e-12 } else { t206 };
-        let t208 = t207.sqrt();
-        let t209 = (t202 * t203 - t204 * t205) / t208;
-        let t213 = if 0.0 < t201 {
-            let t210 = p[78] * t209;
-            t210 * t210.abs()
+    out[24] = x[26] + t201;
+    let t222 = if p[77] != 0.0 {
+        let t202 = p[78] * p[78];
+        let t203 = p[75] - p[73];
+        let t204 = x[10] - p[74];
+        let t205 = p[76] - p[74];
+        let t206 = x[9] - p[73];
+        let t207 = t203 * t203 + t205 * t205;
+        let t208 = if 1e-12 > t207 { 1e-12 } else { t207 };
+        let t209 = t208.sqrt();
+        let t210 = (t203 * t204 - t205 * t206) / t209;
+        let t214 = if 0.0 < t202 {
+            let t211 = p[78] * t210;
+            t211 * t211.abs()
         } else {
-            t209 * t209
+            t210 * t210
         };
-        let t214 = (t202 * t205 + t204 * t203) / t207;
-        let t215 = -t214;
-        let t216 = t214 - 1.0;
-        let t217 = if t216 > t215 { t216 } else { t215 };
-        let t218 = if 0.0 > t217 { 0.0 } else { t217 };
-        let t219 = t208 * t218;
-        t213 + t219 * t219 - t114
+        let t215 = (t203 * t206 + t205 * t204) / t208;
+        let t216 = -t215;
+        let t217 = t215 - 1.0;
+        let t218 = if t217 > t216 { t217 } else { t216 };
+        let t219 = if 0.0 > t218 { 0.0 } else { t218 };
+        let t220 = t209 * t219;
+        t214 + t220 * t220 - t115
     } else {
         1.0
     };
-    out[25] = x[27] + t221;
-    let t242 = if p[83] != 0.0 {
-        let t222 = p[84] * p[84];
-        let t223 = p[81] - p[79];
-        let t224 = x[10] - p[80];
-        let t225 = p[82] - p[80];
-        let t226 = x[9] - p[79];
-        let t227 = t223 * t223 + t225 * t225;
-        let t228 = if 1e-12 > t227 { 1e-12 } else { t227 };
-        let t229 = t228.sqrt();
-        let t230 = (t223 * t224 - t225 * t226) / t229;
-        let t234 = if 0.0 < t222 {
-            let t231 = p[84] * t230;
-            t231 * t231.abs()
+    out[25] = x[27] + t222;
+    let t243 = if p[83] != 0.0 {
+        let t223 = p[84] * p[84];
+        let t224 = p[81] - p[79];
+        let t225 = x[10] - p[80];
+        let t226 = p[82] - p[80];
+        let t227 = x[9] - p[79];
+        let t228 = t224 * t224 + t226 * t226;
+        let t229 = if 1e-12 > t228 { 1e-12 } else { t228 };
+        let t230 = t229.sqrt();
+        let t231 = (t224 * t225 - t226 * t227) / t230;
+        let t235 = if 0.0 < t223 {
+            let t232 = p[84] * t231;
+            t232 * t232.abs()
         } else {
-            t230 * t230
+            t231 * t231
         };
-        let t235 = (t223 * t226 + t225 * t224) / t228;
-        let t236 = -t235;
-        let t237 = t235 - 1.0;
-        let t238 = if t237 > t236 { t237 } else { t236 };
-        let t239 = if 0.0 > t238 { 0.0 } else { t238 };
-        let t240 = t229 * t239;
-        t234 + t240 * t240 - t114
+        let t236 = (t224 * t227 + t226 * t225) / t229;
+        let t237 = -t236;
+        let t238 = t236 - 1.0;
+        let t239 = if t238 > t237 { t238 } else { t237 };
+        let t240 = if 0.0 > t239 { 0.0 } else { t239 };
+        let t241 = t230 * t240;
+        t235 + t241 * t241 - t115
     } else {
         1.0
     };
-    out[26] = x[28] + t242;
-    let t263 = if p[89] != 0.0 {
-        let t243 = p[90] * p[90];
-        let t244 = p[87] - p[85];
-        let t245 = x[10] - p[86];
-        let t246 = p[88] - p[86];
-        let t247 = x[9] - p[85];
-        let t248 = t244 * t244 + t246 * t246;
-        let t249 = if 1e-12 > t248 { 1e-12 } else { t248 };
-        let t250 = t249.sqrt();
-        let t251 = (t244 * t245 - t246 * t247) / t250;
-        let t255 = if 0.0 < t243 {
-            let t252 = p[90] * t251;
-            t252 * t252.abs()
+    out[26] = x[28] + t243;
+    let t264 = if p[89] != 0.0 {
+        let t244 = p[90] * p[90];
+        let t245 = p[87] - p[85];
+        let t246 = x[10] - p[86];
+        let t247 = p[88] - p[86];
+        let t248 = x[9] - p[85];
+        let t249 = t245 * t245 + t247 * t247;
+        let t250 = if 1e-12 > t249 { 1e-12 } else { t249 };
+        let t251 = t250.sqrt();
+        let t252 = (t245 * t246 - t247 * t248) / t251;
+        let t256 = if 0.0 < t244 {
+            let t253 = p[90] * t252;
+            t253 * t253.abs()
         } else {
-            t251 * t251
+            t252 * t252
         };
-        let t256 = (t244 * t247 + t246 * t245) / t249;
-        let t257 = -t256;
-        let t258 = t256 - 1.0;
-        let t259 = if t258 > t257 { t258 } else { t257 };
-        let t260 = if 0.0 > t259 { 0.0 } else { t259 };
-        let t261 = t250 * t260;
-        t255 + t261 * t261 - t114
+        let t257 = (t245 * t248 + t247 * t246) / t250;
+        let t258 = -t257;
+        let t259 = t257 - 1.0;
+        let t260 = if t259 > t258 { t259 } else { t258 };
+        let t261 = if 0.0 > t260 { 0.0 } else { t260 };
+        let t262 = t251 * t261;
+        t256 + t262 * t262 - t115
     } else {
         1.0
     };
-    out[27] = x[29] + t263;
+    out[27] = x[29] + t264;
 }
-/// `stage_grad`: `x: [f64; 30]`, `p: [f64; 118]` -> `out: [f64; 19]` (81 DAG nodes).
+/// `stage_grad`: `x: [f64; 30]`, `p: [f64; 121]` -> `out: [f64; 20]` (93 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -532,32 +533,34 @@ pub fn stage_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn stage_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 30 && p.len() == 118 && out.len() == 19,
+        x.len() == 30 && p.len() == 121 && out.len() == 20,
         "stage_grad: wrong slice lengths"
     );
     let t0 = x[9] - p[114];
     out[0] = p[116] * (t0 + t0);
     let t1 = x[10] - p[115];
     out[1] = p[116] * (t1 + t1);
-    out[2] = p[109] * (x[13] + x[13]);
-    out[3] = p[108] * (x[14] + x[14]);
-    out[4] = p[110] * (x[15] + x[15]);
-    out[5] = p[111] + p[112] * (x[16] + x[16]);
-    out[6] = p[111] + p[112] * (x[17] + x[17]);
-    out[7] = p[111] + p[112] * (x[18] + x[18]);
-    out[8] = p[111] + p[112] * (x[19] + x[19]);
-    out[9] = p[111] + p[112] * (x[20] + x[20]);
-    out[10] = p[111] + p[112] * (x[21] + x[21]);
-    out[11] = p[111] + p[112] * (x[22] + x[22]);
-    out[12] = p[111] + p[112] * (x[23] + x[23]);
-    out[13] = p[111] + p[112] * (x[24] + x[24]);
-    out[14] = p[111] + p[112] * (x[25] + x[25]);
-    out[15] = p[111] + p[112] * (x[26] + x[26]);
-    out[16] = p[111] + p[112] * (x[27] + x[27]);
-    out[17] = p[111] + p[112] * (x[28] + x[28]);
-    out[18] = p[111] + p[112] * (x[29] + x[29]);
+    let t2 = -(p[119] * -x[11].sin() + x[11].cos() * p[120]);
+    out[2] = p[118] * t2;
+    out[3] = p[109] * (x[13] + x[13]);
+    out[4] = p[108] * (x[14] + x[14]);
+    out[5] = p[110] * (x[15] + x[15]);
+    out[6] = p[111] + p[112] * (x[16] + x[16]);
+    out[7] = p[111] + p[112] * (x[17] + x[17]);
+    out[8] = p[111] + p[112] * (x[18] + x[18]);
+    out[9] = p[111] + p[112] * (x[19] + x[19]);
+    out[10] = p[111] + p[112] * (x[20] + x[20]);
+    out[11] = p[111] + p[112] * (x[21] + x[21]);
+    out[12] = p[111] + p[112] * (x[22] + x[22]);
+    out[13] = p[111] + p[112] * (x[23] + x[23]);
+    out[14] = p[111] + p[112] * (x[24] + x[24]);
+    out[15] = p[111] + p[112] * (x[25] + x[25]);
+    out[16] = p[111] + p[112] * (x[26] + x[26]);
+    out[17] = p[111] + p[112] * (x[27] + x[27]);
+    out[18] = p[111] + p[112] * (x[28] + x[28]);
+    out[19] = p[111] + p[112] * (x[29] + x[29]);
 }
-/// `stage_jac`: `x: [f64; 30]`, `p: [f64; 118]` -> `out: [f64; 95]` (824 DAG nodes).
+/// `stage_jac`: `x: [f64; 30]`, `p: [f64; 121]` -> `out: [f64; 95]` (824 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -570,7 +573,7 @@ pub fn stage_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn stage_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 30 && p.len() == 118 && out.len() == 95,
+        x.len() == 30 && p.len() == 121 && out.len() == 95,
         "stage_jac: wrong slice lengths"
     );
     out[0] = -1.0;
@@ -1373,7 +1376,7 @@ pub fn stage_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
         0.0
     };
 }
-/// `stage_hess`: `x: [f64; 30]`, `p: [f64; 146]` -> `out: [f64; 29]` (966 DAG nodes).
+/// `stage_hess`: `x: [f64; 30]`, `p: [f64; 149]` -> `out: [f64; 30]` (981 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -1386,21 +1389,21 @@ pub fn stage_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 30 && p.len() == 146 && out.len() == 29,
+        x.len() == 30 && p.len() == 149 && out.len() == 30,
         "stage_hess: wrong slice lengths"
     );
-    let t1 = if p[107] != 0.0 { if p[42] != 0.0 { p[137] } else { 0.0 } } else { 0.0 };
+    let t1 = if p[107] != 0.0 { if p[42] != 0.0 { p[140] } else { 0.0 } } else { 0.0 };
     let t2 = 0.5 * t1;
-    let t4 = if p[107] != 0.0 { if p[36] != 0.0 { p[135] } else { 0.0 } } else { 0.0 };
+    let t4 = if p[107] != 0.0 { if p[36] != 0.0 { p[138] } else { 0.0 } } else { 0.0 };
     let t5 = 0.5 * t4;
-    let t7 = if p[107] != 0.0 { if p[30] != 0.0 { p[133] } else { 0.0 } } else { 0.0 };
+    let t7 = if p[107] != 0.0 { if p[30] != 0.0 { p[136] } else { 0.0 } } else { 0.0 };
     let t8 = 0.5 * t7;
-    let t10 = if p[107] != 0.0 { if p[24] != 0.0 { p[131] } else { 0.0 } } else { 0.0 };
+    let t10 = if p[107] != 0.0 { if p[24] != 0.0 { p[134] } else { 0.0 } } else { 0.0 };
     let t11 = 0.5 * t10;
     let t12 = t2 + t2 + (t5 + t5) + (t8 + t8) + (t11 + t11);
-    let t14 = if p[107] != 0.0 { if p[18] != 0.0 { p[129] } else { 0.0 } } else { 0.0 };
+    let t14 = if p[107] != 0.0 { if p[18] != 0.0 { p[132] } else { 0.0 } } else { 0.0 };
     let t15 = 0.5 * t14;
-    let t17 = if p[107] != 0.0 { if p[12] != 0.0 { p[127] } else { 0.0 } } else { 0.0 };
+    let t17 = if p[107] != 0.0 { if p[12] != 0.0 { p[130] } else { 0.0 } } else { 0.0 };
     let t18 = 0.5 * t17;
     let t19 = 0.5 * (t12 + (t15 + t15) + (t18 + t18));
     out[0] = t19;
@@ -1408,17 +1411,17 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[2] = t19;
     out[3] = t19;
     let t20 = x[7] * 0.25;
-    let t21 = -p[120];
+    let t21 = -p[123];
     let t22 = t20 * t21;
     let t23 = x[2] + x[8] * 0.25;
     let t24 = t23.sin();
     let t25 = -t24;
-    let t26 = -p[119];
+    let t26 = -p[122];
     let t27 = t20 * t26;
     let t28 = t23.cos();
     let t29 = t22 * t25 + t27 * -t28;
     out[4] = t29;
-    out[5] = 0.25 * (t28 * t21 + t24 * p[119]);
+    out[5] = 0.25 * (t28 * t21 + t24 * p[122]);
     out[6] = 0.25 * t29;
     out[7] = 0.25 * (t28 * (0.25 * t21) + t25 * (0.25 * t26));
     out[8] = 0.25 * (t22 * (0.25 * t25) + t27 * -(0.25 * t28));
@@ -1436,7 +1439,7 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t41 = if t39 > t38 { t39 } else { t38 };
     let t42: f64 = if t41 < 0.0 { 1.0 } else { 0.0 };
     let t43 = t33.sqrt();
-    let t44 = if p[89] != 0.0 { p[145] } else { 0.0 };
+    let t44 = if p[89] != 0.0 { p[148] } else { 0.0 };
     let t51 = if t42 != 0.0 {
         0.0
     } else {
@@ -1480,7 +1483,7 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t80 = if t78 > t77 { t78 } else { t77 };
     let t81: f64 = if t80 < 0.0 { 1.0 } else { 0.0 };
     let t82 = t72.sqrt();
-    let t83 = if p[83] != 0.0 { p[144] } else { 0.0 };
+    let t83 = if p[83] != 0.0 { p[147] } else { 0.0 };
     let t90 = if t81 != 0.0 {
         0.0
     } else {
@@ -1525,7 +1528,7 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t120 = if t118 > t117 { t118 } else { t117 };
     let t121: f64 = if t120 < 0.0 { 1.0 } else { 0.0 };
     let t122 = t112.sqrt();
-    let t123 = if p[77] != 0.0 { p[143] } else { 0.0 };
+    let t123 = if p[77] != 0.0 { p[146] } else { 0.0 };
     let t130 = if t121 != 0.0 {
         0.0
     } else {
@@ -1569,7 +1572,7 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t159 = if t157 > t156 { t157 } else { t156 };
     let t160: f64 = if t159 < 0.0 { 1.0 } else { 0.0 };
     let t161 = t151.sqrt();
-    let t162 = if p[71] != 0.0 { p[142] } else { 0.0 };
+    let t162 = if p[71] != 0.0 { p[145] } else { 0.0 };
     let t169 = if t160 != 0.0 {
         0.0
     } else {
@@ -1614,7 +1617,7 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t199 = if t197 > t196 { t197 } else { t196 };
     let t200: f64 = if t199 < 0.0 { 1.0 } else { 0.0 };
     let t201 = t191.sqrt();
-    let t202 = if p[65] != 0.0 { p[141] } else { 0.0 };
+    let t202 = if p[65] != 0.0 { p[144] } else { 0.0 };
     let t209 = if t200 != 0.0 {
         0.0
     } else {
@@ -1658,7 +1661,7 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t238 = if t236 > t235 { t236 } else { t235 };
     let t239: f64 = if t238 < 0.0 { 1.0 } else { 0.0 };
     let t240 = t230.sqrt();
-    let t241 = if p[59] != 0.0 { p[140] } else { 0.0 };
+    let t241 = if p[59] != 0.0 { p[143] } else { 0.0 };
     let t248 = if t239 != 0.0 {
         0.0
     } else {
@@ -1703,7 +1706,7 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t278 = if t276 > t275 { t276 } else { t275 };
     let t279: f64 = if t278 < 0.0 { 1.0 } else { 0.0 };
     let t280 = t270.sqrt();
-    let t281 = if p[53] != 0.0 { p[139] } else { 0.0 };
+    let t281 = if p[53] != 0.0 { p[142] } else { 0.0 };
     let t288 = if t279 != 0.0 {
         0.0
     } else {
@@ -1747,7 +1750,7 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t317 = if t315 > t314 { t315 } else { t314 };
     let t318: f64 = if t317 < 0.0 { 1.0 } else { 0.0 };
     let t319 = t309.sqrt();
-    let t320 = if p[47] != 0.0 { p[138] } else { 0.0 };
+    let t320 = if p[47] != 0.0 { p[141] } else { 0.0 };
     let t327 = if t318 != 0.0 {
         0.0
     } else {
@@ -1778,20 +1781,20 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t343 = t336 + t336 + p[48] * (t337 * (t341 * t342) + t341 * (t337 * t342));
     let t344 = t331 * t343;
     let t345 = t266 + (t267 * t291 + t268 * -t305) + (t306 * t330 + t307 * -t344);
-    let t346 = if p[42] != 0.0 { p[136] } else { 0.0 };
+    let t346 = if p[42] != 0.0 { p[139] } else { 0.0 };
     let t347 = t346 + t346;
-    let t348 = if p[36] != 0.0 { p[134] } else { 0.0 };
+    let t348 = if p[36] != 0.0 { p[137] } else { 0.0 };
     let t349 = t348 + t348;
-    let t350 = if p[30] != 0.0 { p[132] } else { 0.0 };
+    let t350 = if p[30] != 0.0 { p[135] } else { 0.0 };
     let t351 = t350 + t350;
-    let t352 = if p[24] != 0.0 { p[130] } else { 0.0 };
+    let t352 = if p[24] != 0.0 { p[133] } else { 0.0 };
     let t353 = t352 + t352;
-    let t354 = if p[18] != 0.0 { p[128] } else { 0.0 };
+    let t354 = if p[18] != 0.0 { p[131] } else { 0.0 };
     let t355 = t354 + t354;
-    let t356 = if p[12] != 0.0 { p[126] } else { 0.0 };
+    let t356 = if p[12] != 0.0 { p[129] } else { 0.0 };
     let t357 = t356 + t356;
     let t358 = t345 + t347 + t349 + t351 + t353 + t355 + t19 + t357;
-    let t359 = p[116] * p[118];
+    let t359 = p[116] * p[121];
     let t360 = t359 + t359;
     out[9] = t358 + t360;
     let t361 = t31 * t54 + t30 * t68 + (t70 * t93 + t69 * t107);
@@ -1952,31 +1955,33 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t474 = t460 + (t307 * (t310 * (t468 - t469)) + t306 * (t331 * t473));
     let t475 = t474 + t347 + t349 + t351 + t353 + t355 + t19 + t357;
     out[11] = t475 + t360;
-    let t476 = p[109] * p[118];
-    out[12] = t476 + t476;
-    let t477 = p[108] * p[118];
+    let t476 = -(p[118] * p[121]);
+    out[12] = p[120] * t476 * -x[11].sin() + p[119] * t476 * -x[11].cos();
+    let t477 = p[109] * p[121];
     out[13] = t477 + t477;
-    let t478 = p[110] * p[118];
+    let t478 = p[108] * p[121];
     out[14] = t478 + t478;
-    let t479 = p[112] * p[118];
-    let t480 = t479 + t479;
-    out[15] = t480;
-    out[16] = t480;
-    out[17] = t480;
-    out[18] = t480;
-    out[19] = t480;
-    out[20] = t480;
-    out[21] = t480;
-    out[22] = t480;
-    out[23] = t480;
-    out[24] = t480;
-    out[25] = t480;
-    out[26] = t480;
-    out[27] = t480;
-    out[28] = t480;
+    let t479 = p[110] * p[121];
+    out[15] = t479 + t479;
+    let t480 = p[112] * p[121];
+    let t481 = t480 + t480;
+    out[16] = t481;
+    out[17] = t481;
+    out[18] = t481;
+    out[19] = t481;
+    out[20] = t481;
+    out[21] = t481;
+    out[22] = t481;
+    out[23] = t481;
+    out[24] = t481;
+    out[25] = t481;
+    out[26] = t481;
+    out[27] = t481;
+    out[28] = t481;
+    out[29] = t481;
 }
-pub static STAGE_GRAD_COLS: [u32; 19usize] = [
-    9, 10, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29,
+pub static STAGE_GRAD_COLS: [u32; 20usize] = [
+    9, 10, 11, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29,
 ];
 pub static STAGE_JAC_ROWS: [u32; 95usize] = [
     0, 0, 0, 0, 0, 1, 1, 1, 1, 1, 2, 2, 2, 3, 3, 4, 4, 5, 5, 5, 6, 6, 6, 7, 7, 7, 8, 8,
@@ -1991,13 +1996,13 @@ pub static STAGE_JAC_COLS: [u32; 95usize] = [
     0, 1, 9, 10, 19, 9, 10, 20, 0, 1, 9, 10, 20, 9, 10, 21, 0, 1, 9, 10, 21, 9, 10, 22,
     9, 10, 23, 9, 10, 24, 9, 10, 25, 9, 10, 26, 9, 10, 27, 9, 10, 28, 9, 10, 29,
 ];
-pub static STAGE_HESS_ROWS: [u32; 29usize] = [
-    0, 9, 1, 10, 2, 7, 8, 8, 8, 9, 10, 10, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
-    24, 25, 26, 27, 28, 29,
+pub static STAGE_HESS_ROWS: [u32; 30usize] = [
+    0, 9, 1, 10, 2, 7, 8, 8, 8, 9, 10, 10, 11, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22,
+    23, 24, 25, 26, 27, 28, 29,
 ];
-pub static STAGE_HESS_COLS: [u32; 29usize] = [
-    0, 0, 1, 1, 2, 2, 2, 7, 8, 9, 9, 10, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24,
-    25, 26, 27, 28, 29,
+pub static STAGE_HESS_COLS: [u32; 30usize] = [
+    0, 0, 1, 1, 2, 2, 2, 7, 8, 9, 9, 10, 11, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
+    24, 25, 26, 27, 28, 29,
 ];
 pub static STAGE_ROW_KINDS: [u8; 27usize] = [
     0, 0, 0, 0, 0, 0, 0, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1,
@@ -2031,7 +2036,7 @@ pub static STAGE_ROW_NAMES: [&str; 27usize] = [
     "clearance robot-segment 6",
     "clearance robot-segment 7",
 ];
-/// `bounds_eval`: `x: [f64; 0]`, `p: [f64; 146]` -> `out: [f64; 382]` (12 DAG nodes).
+/// `bounds_eval`: `x: [f64; 0]`, `p: [f64; 170]` -> `out: [f64; 382]` (12 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -2044,7 +2049,7 @@ pub static STAGE_ROW_NAMES: [&str; 27usize] = [
 )]
 pub fn bounds_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.is_empty() && p.len() == 146 && out.len() == 382,
+        x.is_empty() && p.len() == 170 && out.len() == 382,
         "bounds_eval: wrong slice lengths"
     );
     out[0] = -2e19;
@@ -2452,97 +2457,97 @@ pub static VAR_MAP_1: [u32; 30usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 23, 24, 25, 26, 27, 28, 29, 9, 10, 11, 12, 13, 14, 15, 16,
     17, 18, 19, 20, 21, 22,
 ];
-pub static PAR_MAP_1: [u32; 118usize] = [
+pub static PAR_MAP_1: [u32; 121usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117,
+    106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120,
 ];
 pub static VAR_MAP_2: [u32; 30usize] = [
     23, 24, 25, 26, 27, 28, 29, 30, 31, 46, 47, 48, 49, 50, 51, 52, 32, 33, 34, 35, 36,
     37, 38, 39, 40, 41, 42, 43, 44, 45,
 ];
-pub static PAR_MAP_2: [u32; 118usize] = [
+pub static PAR_MAP_2: [u32; 121usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 118, 119, 120, 121,
+    106, 107, 108, 109, 110, 111, 112, 113, 121, 122, 123, 124, 125, 126, 127,
 ];
 pub static VAR_MAP_3: [u32; 30usize] = [
     46, 47, 48, 49, 50, 51, 52, 53, 54, 69, 70, 71, 72, 73, 74, 75, 55, 56, 57, 58, 59,
     60, 61, 62, 63, 64, 65, 66, 67, 68,
 ];
-pub static PAR_MAP_3: [u32; 118usize] = [
+pub static PAR_MAP_3: [u32; 121usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 122, 123, 124, 125,
+    106, 107, 108, 109, 110, 111, 112, 113, 128, 129, 130, 131, 132, 133, 134,
 ];
 pub static VAR_MAP_4: [u32; 30usize] = [
     69, 70, 71, 72, 73, 74, 75, 76, 77, 92, 93, 94, 95, 96, 97, 98, 78, 79, 80, 81, 82,
     83, 84, 85, 86, 87, 88, 89, 90, 91,
 ];
-pub static PAR_MAP_4: [u32; 118usize] = [
+pub static PAR_MAP_4: [u32; 121usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 126, 127, 128, 129,
+    106, 107, 108, 109, 110, 111, 112, 113, 135, 136, 137, 138, 139, 140, 141,
 ];
 pub static VAR_MAP_5: [u32; 30usize] = [
     92, 93, 94, 95, 96, 97, 98, 99, 100, 115, 116, 117, 118, 119, 120, 121, 101, 102,
     103, 104, 105, 106, 107, 108, 109, 110, 111, 112, 113, 114,
 ];
-pub static PAR_MAP_5: [u32; 118usize] = [
+pub static PAR_MAP_5: [u32; 121usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 130, 131, 132, 133,
+    106, 107, 108, 109, 110, 111, 112, 113, 142, 143, 144, 145, 146, 147, 148,
 ];
 pub static VAR_MAP_6: [u32; 30usize] = [
     115, 116, 117, 118, 119, 120, 121, 122, 123, 138, 139, 140, 141, 142, 143, 144, 124,
     125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137,
 ];
-pub static PAR_MAP_6: [u32; 118usize] = [
+pub static PAR_MAP_6: [u32; 121usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 134, 135, 136, 137,
+    106, 107, 108, 109, 110, 111, 112, 113, 149, 150, 151, 152, 153, 154, 155,
 ];
 pub static VAR_MAP_7: [u32; 30usize] = [
     138, 139, 140, 141, 142, 143, 144, 145, 146, 161, 162, 163, 164, 165, 166, 167, 147,
     148, 149, 150, 151, 152, 153, 154, 155, 156, 157, 158, 159, 160,
 ];
-pub static PAR_MAP_7: [u32; 118usize] = [
+pub static PAR_MAP_7: [u32; 121usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 138, 139, 140, 141,
+    106, 107, 108, 109, 110, 111, 112, 113, 156, 157, 158, 159, 160, 161, 162,
 ];
 pub static VAR_MAP_8: [u32; 30usize] = [
     161, 162, 163, 164, 165, 166, 167, 168, 169, 184, 185, 186, 187, 188, 189, 190, 170,
     171, 172, 173, 174, 175, 176, 177, 178, 179, 180, 181, 182, 183,
 ];
-pub static PAR_MAP_8: [u32; 118usize] = [
+pub static PAR_MAP_8: [u32; 121usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 107, 108, 109, 110, 111, 112, 113, 142, 143, 144, 145,
+    106, 107, 108, 109, 110, 111, 112, 113, 163, 164, 165, 166, 167, 168, 169,
 ];
 pub static KKT_PERM: [u32; 414usize] = [
     167, 366, 142, 337, 335, 143, 338, 118, 309, 144, 339, 119, 310, 121, 312, 96, 283,
@@ -2712,22 +2717,22 @@ pub static KKT_LNZ: [u32; 414usize] = [
     5, 5, 5, 5, 2, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 3, 2, 3, 2, 3, 2, 3,
     2, 3, 2, 3, 4, 4, 4, 4, 4, 4, 5, 6, 5, 4, 3, 2, 1, 0, 1, 0, 1, 0,
 ];
-pub static KKT_HESS_POS: [u32; 232usize] = [
-    160, 290, 152, 260, 169, 181, 175, 182, 176, 300, 299, 269, 84, 62, 76, 89, 116, 119,
-    122, 125, 130, 97, 96, 95, 94, 93, 92, 91, 90, 300, 398, 269, 428, 311, 310, 318,
-    317, 319, 406, 436, 437, 48, 66, 80, 185, 212, 215, 218, 221, 224, 193, 192, 191,
-    190, 189, 188, 187, 186, 406, 541, 437, 571, 442, 454, 448, 455, 449, 549, 579, 580,
-    41, 52, 44, 322, 349, 352, 355, 358, 361, 330, 329, 328, 327, 326, 325, 324, 323,
-    549, 678, 580, 708, 591, 590, 598, 597, 599, 686, 716, 717, 26, 30, 37, 465, 492,
-    495, 498, 501, 504, 473, 472, 471, 470, 469, 468, 467, 466, 686, 821, 717, 851, 722,
-    734, 728, 735, 729, 829, 859, 860, 19, 458, 22, 602, 629, 632, 635, 638, 641, 610,
-    609, 608, 607, 606, 605, 604, 603, 829, 1101, 860, 1131, 871, 870, 878, 877, 879,
-    1109, 1139, 1140, 4, 8, 15, 745, 772, 775, 778, 781, 784, 753, 752, 751, 750, 749,
-    748, 747, 746, 1109, 1181, 1140, 1212, 1145, 1150, 1220, 1221, 1222, 1182, 1213,
-    1214, 895, 738, 0, 1025, 1052, 1055, 1058, 1061, 1064, 1033, 1032, 1031, 1030, 1029,
-    1028, 1027, 1026, 1182, 1158, 1214, 1189, 1016, 1022, 1015, 1021, 1010, 978, 999,
-    1000, 899, 880, 891, 904, 931, 934, 937, 940, 943, 912, 911, 910, 909, 908, 907, 906,
-    905,
+pub static KKT_HESS_POS: [u32; 240usize] = [
+    160, 290, 152, 260, 169, 181, 175, 182, 176, 300, 299, 269, 311, 84, 62, 76, 89, 116,
+    119, 122, 125, 130, 97, 96, 95, 94, 93, 92, 91, 90, 300, 398, 269, 428, 311, 310,
+    318, 317, 319, 406, 436, 437, 442, 48, 66, 80, 185, 212, 215, 218, 221, 224, 193,
+    192, 191, 190, 189, 188, 187, 186, 406, 541, 437, 571, 442, 454, 448, 455, 449, 549,
+    579, 580, 591, 41, 52, 44, 322, 349, 352, 355, 358, 361, 330, 329, 328, 327, 326,
+    325, 324, 323, 549, 678, 580, 708, 591, 590, 598, 597, 599, 686, 716, 717, 722, 26,
+    30, 37, 465, 492, 495, 498, 501, 504, 473, 472, 471, 470, 469, 468, 467, 466, 686,
+    821, 717, 851, 722, 734, 728, 735, 729, 829, 859, 860, 871, 19, 458, 22, 602, 629,
+    632, 635, 638, 641, 610, 609, 608, 607, 606, 605, 604, 603, 829, 1101, 860, 1131,
+    871, 870, 878, 877, 879, 1109, 1139, 1140, 1145, 4, 8, 15, 745, 772, 775, 778, 781,
+    784, 753, 752, 751, 750, 749, 748, 747, 746, 1109, 1181, 1140, 1212, 1145, 1150,
+    1220, 1221, 1222, 1182, 1213, 1214, 1016, 895, 738, 0, 1025, 1052, 1055, 1058, 1061,
+    1064, 1033, 1032, 1031, 1030, 1029, 1028, 1027, 1026, 1182, 1158, 1214, 1189, 1016,
+    1022, 1015, 1021, 1010, 978, 999, 1000, 898, 899, 880, 891, 904, 931, 934, 937, 940,
+    943, 912, 911, 910, 909, 908, 907, 906, 905,
 ];
 pub static KKT_JAC_POS: [u32; 767usize] = [
     153, 145, 165, 60, 74, 1224, 1227, 163, 168, 180, 174, 291, 161, 167, 179, 173, 261,
@@ -2814,7 +2819,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
     n_p: N_P,
     n_g: N_G,
     jac_nnz: 767usize,
-    hess_nnz: 232usize,
+    hess_nnz: 240usize,
     kinds: &[
         BlockKind {
             name: "init",
@@ -2836,7 +2841,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
         BlockKind {
             name: "stage",
             n_x: 30usize,
-            n_p: 118usize,
+            n_p: 121usize,
             n_g: 27usize,
             eval: stage_eval,
             grad: stage_grad,
@@ -2877,7 +2882,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_2,
             row_offset: 34usize,
             jac_offset: 102usize,
-            hess_offset: 29usize,
+            hess_offset: 30usize,
         },
         BlockInstance {
             kind: 1usize,
@@ -2886,7 +2891,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_3,
             row_offset: 61usize,
             jac_offset: 197usize,
-            hess_offset: 58usize,
+            hess_offset: 60usize,
         },
         BlockInstance {
             kind: 1usize,
@@ -2895,7 +2900,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_4,
             row_offset: 88usize,
             jac_offset: 292usize,
-            hess_offset: 87usize,
+            hess_offset: 90usize,
         },
         BlockInstance {
             kind: 1usize,
@@ -2904,7 +2909,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_5,
             row_offset: 115usize,
             jac_offset: 387usize,
-            hess_offset: 116usize,
+            hess_offset: 120usize,
         },
         BlockInstance {
             kind: 1usize,
@@ -2913,7 +2918,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_6,
             row_offset: 142usize,
             jac_offset: 482usize,
-            hess_offset: 145usize,
+            hess_offset: 150usize,
         },
         BlockInstance {
             kind: 1usize,
@@ -2922,7 +2927,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_7,
             row_offset: 169usize,
             jac_offset: 577usize,
-            hess_offset: 174usize,
+            hess_offset: 180usize,
         },
         BlockInstance {
             kind: 1usize,
@@ -2931,7 +2936,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_8,
             row_offset: 196usize,
             jac_offset: 672usize,
-            hess_offset: 203usize,
+            hess_offset: 210usize,
         },
     ],
     bounds,

@@ -16,7 +16,7 @@ pub const DT: f64 = 0.25;
 /// Decision variables.
 pub const N_X: usize = 275usize;
 /// Parameters.
-pub const N_P: usize = 286usize;
+pub const N_P: usize = 310usize;
 /// Constraint rows.
 pub const N_G: usize = 371usize;
 /// `init_eval`: `x: [f64; 11]`, `p: [f64; 126]` -> `out: [f64; 12]` (34 DAG nodes).
@@ -129,7 +129,7 @@ pub static INIT_ROW_NAMES: [&str; 11usize] = [
     "initial human 0 state 2",
     "initial human 0 state 3",
 ];
-/// `stage_eval`: `x: [f64; 33]`, `p: [f64; 130]` -> `out: [f64; 26]` (639 DAG nodes).
+/// `stage_eval`: `x: [f64; 33]`, `p: [f64; 133]` -> `out: [f64; 26]` (650 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -142,371 +142,372 @@ pub static INIT_ROW_NAMES: [&str; 11usize] = [
 )]
 pub fn stage_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 33 && p.len() == 130 && out.len() == 26,
+        x.len() == 33 && p.len() == 133 && out.len() == 26,
         "stage_eval: wrong slice lengths"
     );
-    let t0 = x[9] - p[126];
-    let t1 = x[10] - p[127];
-    let t2 = p[128] * (t0 * t0 + t1 * t1) + p[120] * (x[14] * x[14]);
-    let t3 = t2 + p[121] * (x[13] * x[13]) + p[122] * (x[15] * x[15]) + x[20] * p[123];
-    let t4 = t3 + p[124] * (x[20] * x[20]) + x[21] * p[123] + p[124] * (x[21] * x[21]);
-    let t5 = t4 + x[22] * p[123] + p[124] * (x[22] * x[22]) + x[23] * p[123];
-    let t6 = t5 + p[124] * (x[23] * x[23]) + x[24] * p[123] + p[124] * (x[24] * x[24]);
-    let t7 = t6 + x[25] * p[123] + p[124] * (x[25] * x[25]) + x[26] * p[123];
-    let t8 = t7 + p[124] * (x[26] * x[26]) + x[27] * p[123] + p[124] * (x[27] * x[27]);
-    let t9 = t8 + x[28] * p[123] + p[124] * (x[28] * x[28]) + x[29] * p[123];
-    let t10 = t9 + p[124] * (x[29] * x[29]) + x[30] * p[123] + p[124] * (x[30] * x[30]);
-    let t11 = t10 + x[31] * p[123] + p[124] * (x[31] * x[31]) + x[32] * p[123];
-    out[0] = t11 + p[124] * (x[32] * x[32]);
-    let t12 = x[7] * 0.25;
-    let t13 = x[2] + x[8] * 0.25;
-    out[1] = x[9] - (x[0] + t12 * t13.cos());
-    out[2] = x[10] - (x[1] + t12 * t13.sin());
-    out[3] = x[11] - t13;
+    let t0 = p[130] * (1.0 - (p[131] * x[11].cos() + p[132] * x[11].sin()));
+    let t1 = x[9] - p[126];
+    let t2 = x[10] - p[127];
+    let t3 = t0 + p[128] * (t1 * t1 + t2 * t2) + p[120] * (x[14] * x[14]);
+    let t4 = t3 + p[121] * (x[13] * x[13]) + p[122] * (x[15] * x[15]) + x[20] * p[123];
+    let t5 = t4 + p[124] * (x[20] * x[20]) + x[21] * p[123] + p[124] * (x[21] * x[21]);
+    let t6 = t5 + x[22] * p[123] + p[124] * (x[22] * x[22]) + x[23] * p[123];
+    let t7 = t6 + p[124] * (x[23] * x[23]) + x[24] * p[123] + p[124] * (x[24] * x[24]);
+    let t8 = t7 + x[25] * p[123] + p[124] * (x[25] * x[25]) + x[26] * p[123];
+    let t9 = t8 + p[124] * (x[26] * x[26]) + x[27] * p[123] + p[124] * (x[27] * x[27]);
+    let t10 = t9 + x[28] * p[123] + p[124] * (x[28] * x[28]) + x[29] * p[123];
+    let t11 = t10 + p[124] * (x[29] * x[29]) + x[30] * p[123] + p[124] * (x[30] * x[30]);
+    let t12 = t11 + x[31] * p[123] + p[124] * (x[31] * x[31]) + x[32] * p[123];
+    out[0] = t12 + p[124] * (x[32] * x[32]);
+    let t13 = x[7] * 0.25;
+    let t14 = x[2] + x[8] * 0.25;
+    out[1] = x[9] - (x[0] + t13 * t14.cos());
+    out[2] = x[10] - (x[1] + t13 * t14.sin());
+    out[3] = x[11] - t14;
     out[4] = x[12] - x[7];
     out[5] = x[13] - x[8];
     out[6] = x[14] - 4.0 * (x[7] - x[3]);
     out[7] = x[15] - 4.0 * (x[8] - x[4]);
-    let t16 = p[117] + (p[11] + p[103]);
-    let t17 = t16 * t16;
-    let t19 = if p[15] != 0.0 {
-        let t14 = x[9] - x[16];
-        let t15 = x[10] - x[17];
-        t14 * t14 + t15 * t15 - t17
+    let t17 = p[117] + (p[11] + p[103]);
+    let t18 = t17 * t17;
+    let t20 = if p[15] != 0.0 {
+        let t15 = x[9] - x[16];
+        let t16 = x[10] - x[17];
+        t15 * t15 + t16 * t16 - t18
     } else {
         1.0
     };
-    out[8] = x[20] + t19;
-    let t20 = 0.5 * (x[0] + x[9]);
-    let t22 = 0.5 * (x[1] + x[10]);
-    let t26 = if p[15] != 0.0 {
+    out[8] = x[20] + t20;
+    let t21 = 0.5 * (x[0] + x[9]);
+    let t23 = 0.5 * (x[1] + x[10]);
+    let t27 = if p[15] != 0.0 {
         if p[119] != 0.0 {
-            let t21 = t20 - (x[16] - x[18] * 0.125);
-            let t23 = t22 - (x[17] - x[19] * 0.125);
-            t21 * t21 + t23 * t23 - t17
+            let t22 = t21 - (x[16] - x[18] * 0.125);
+            let t24 = t23 - (x[17] - x[19] * 0.125);
+            t22 * t22 + t24 * t24 - t18
         } else {
             1.0
         }
     } else {
         1.0
     };
-    out[9] = x[20] + t26;
-    let t27 = p[31] + p[33] * p[129];
-    let t29 = p[32] + p[34] * p[129];
-    let t31 = p[117] + (p[35] + p[103]);
-    let t32 = t31 * t31;
-    let t34 = if p[36] != 0.0 {
-        let t28 = x[9] - t27;
-        let t30 = x[10] - t29;
-        t28 * t28 + t30 * t30 - t32
+    out[9] = x[20] + t27;
+    let t28 = p[31] + p[33] * p[129];
+    let t30 = p[32] + p[34] * p[129];
+    let t32 = p[117] + (p[35] + p[103]);
+    let t33 = t32 * t32;
+    let t35 = if p[36] != 0.0 {
+        let t29 = x[9] - t28;
+        let t31 = x[10] - t30;
+        t29 * t29 + t31 * t31 - t33
     } else {
         1.0
     };
-    out[10] = x[21] + t34;
-    let t39 = if p[36] != 0.0 {
+    out[10] = x[21] + t35;
+    let t40 = if p[36] != 0.0 {
         if p[119] != 0.0 {
-            let t35 = t20 - (t27 - p[33] * 0.125);
-            let t36 = t22 - (t29 - p[34] * 0.125);
-            t35 * t35 + t36 * t36 - t32
+            let t36 = t21 - (t28 - p[33] * 0.125);
+            let t37 = t23 - (t30 - p[34] * 0.125);
+            t36 * t36 + t37 * t37 - t33
         } else {
             1.0
         }
     } else {
         1.0
     };
-    out[11] = x[21] + t39;
-    let t40 = p[37] + p[39] * p[129];
-    let t42 = p[38] + p[40] * p[129];
-    let t44 = p[117] + (p[41] + p[103]);
-    let t45 = t44 * t44;
-    let t47 = if p[42] != 0.0 {
-        let t41 = x[9] - t40;
-        let t43 = x[10] - t42;
-        t41 * t41 + t43 * t43 - t45
+    out[11] = x[21] + t40;
+    let t41 = p[37] + p[39] * p[129];
+    let t43 = p[38] + p[40] * p[129];
+    let t45 = p[117] + (p[41] + p[103]);
+    let t46 = t45 * t45;
+    let t48 = if p[42] != 0.0 {
+        let t42 = x[9] - t41;
+        let t44 = x[10] - t43;
+        t42 * t42 + t44 * t44 - t46
     } else {
         1.0
     };
-    out[12] = x[22] + t47;
-    let t52 = if p[42] != 0.0 {
+    out[12] = x[22] + t48;
+    let t53 = if p[42] != 0.0 {
         if p[119] != 0.0 {
-            let t48 = t20 - (t40 - p[39] * 0.125);
-            let t49 = t22 - (t42 - p[40] * 0.125);
-            t48 * t48 + t49 * t49 - t45
+            let t49 = t21 - (t41 - p[39] * 0.125);
+            let t50 = t23 - (t43 - p[40] * 0.125);
+            t49 * t49 + t50 * t50 - t46
         } else {
             1.0
         }
     } else {
         1.0
     };
-    out[13] = x[22] + t52;
-    let t53 = p[43] + p[45] * p[129];
-    let t55 = p[44] + p[46] * p[129];
-    let t57 = p[117] + (p[47] + p[103]);
-    let t58 = t57 * t57;
-    let t60 = if p[48] != 0.0 {
-        let t54 = x[9] - t53;
-        let t56 = x[10] - t55;
-        t54 * t54 + t56 * t56 - t58
+    out[13] = x[22] + t53;
+    let t54 = p[43] + p[45] * p[129];
+    let t56 = p[44] + p[46] * p[129];
+    let t58 = p[117] + (p[47] + p[103]);
+    let t59 = t58 * t58;
+    let t61 = if p[48] != 0.0 {
+        let t55 = x[9] - t54;
+        let t57 = x[10] - t56;
+        t55 * t55 + t57 * t57 - t59
     } else {
         1.0
     };
-    out[14] = x[23] + t60;
-    let t65 = if p[48] != 0.0 {
+    out[14] = x[23] + t61;
+    let t66 = if p[48] != 0.0 {
         if p[119] != 0.0 {
-            let t61 = t20 - (t53 - p[45] * 0.125);
-            let t62 = t22 - (t55 - p[46] * 0.125);
-            t61 * t61 + t62 * t62 - t58
+            let t62 = t21 - (t54 - p[45] * 0.125);
+            let t63 = t23 - (t56 - p[46] * 0.125);
+            t62 * t62 + t63 * t63 - t59
         } else {
             1.0
         }
     } else {
         1.0
     };
-    out[15] = x[23] + t65;
-    let t66 = p[49] + p[51] * p[129];
-    let t68 = p[50] + p[52] * p[129];
-    let t70 = p[117] + (p[53] + p[103]);
-    let t71 = t70 * t70;
-    let t73 = if p[54] != 0.0 {
-        let t67 = x[9] - t66;
-        let t69 = x[10] - t68;
-        t67 * t67 + t69 * t69 - t71
+    out[15] = x[23] + t66;
+    let t67 = p[49] + p[51] * p[129];
+    let t69 = p[50] + p[52] * p[129];
+    let t71 = p[117] + (p[53] + p[103]);
+    let t72 = t71 * t71;
+    let t74 = if p[54] != 0.0 {
+        let t68 = x[9] - t67;
+        let t70 = x[10] - t69;
+        t68 * t68 + t70 * t70 - t72
     } else {
         1.0
     };
-    out[16] = x[24] + t73;
-    let t78 = if p[54] != 0.0 {
+    out[16] = x[24] + t74;
+    let t79 = if p[54] != 0.0 {
         if p[119] != 0.0 {
-            let t74 = t20 - (t66 - p[51] * 0.125);
-            let t75 = t22 - (t68 - p[52] * 0.125);
-            t74 * t74 + t75 * t75 - t71
+            let t75 = t21 - (t67 - p[51] * 0.125);
+            let t76 = t23 - (t69 - p[52] * 0.125);
+            t75 * t75 + t76 * t76 - t72
         } else {
             1.0
         }
     } else {
         1.0
     };
-    out[17] = x[24] + t78;
-    let t98 = p[103] + p[118];
-    let t99 = t98 * t98;
-    let t101 = if p[59] != 0.0 {
-        let t79 = p[60] * p[60];
-        let t80 = p[57] - p[55];
-        let t81 = x[10] - p[56];
-        let t82 = p[58] - p[56];
-        let t83 = x[9] - p[55];
-        let t84 = t80 * t80 + t82 * t82;
-        let t85 = if 1e-12 > t84 { 1e-12 } else { t84 };
-        let t86 = t85.sqrt();
-        let t87 = (t80 * t81 - t82 * t83) / t86;
-        let t91 = if 0.0 < t79 {
-            let t88 = p[60] * t87;
-            t88 * t88.abs()
+    out[17] = x[24] + t79;
+    let t99 = p[103] + p[118];
+    let t100 = t99 * t99;
+    let t102 = if p[59] != 0.0 {
+        let t80 = p[60] * p[60];
+        let t81 = p[57] - p[55];
+        let t82 = x[10] - p[56];
+        let t83 = p[58] - p[56];
+        let t84 = x[9] - p[55];
+        let t85 = t81 * t81 + t83 * t83;
+        let t86 = if 1e-12 > t85 { 1e-12 } else { t85 };
+        let t87 = t86.sqrt();
+        let t88 = (t81 * t82 - t83 * t84) / t87;
+        let t92 = if 0.0 < t80 {
+            let t89 = p[60] * t88;
+            t89 * t89.abs()
         } else {
-            t87 * t87
+            t88 * t88
         };
-        let t92 = (t80 * t83 + t82 * t81) / t85;
-        let t93 = -t92;
-        let t94 = t92 - 1.0;
-        let t95 = if t94 > t93 { t94 } else { t93 };
-        let t96 = if 0.0 > t95 { 0.0 } else { t95 };
-        let t97 = t86 * t96;
-        t91 + t97 * t97 - t99
+        let t93 = (t81 * t84 + t83 * t82) / t86;
+        let t94 = -t93;
+        let t95 = t93 - 1.0;
+        let t96 = if t95 > t94 { t95 } else { t94 };
+        let t97 = if 0.0 > t96 { 0.0 } else { t96 };
+        let t98 = t87 * t97;
+        t92 + t98 * t98 - t100
     } else {
         1.0
     };
-    out[18] = x[25] + t101;
-    let t122 = if p[65] != 0.0 {
-        let t102 = p[66] * p[66];
-        let t103 = p[63] - p[61];
-        let t104 = x[10] - p[62];
-        let t105 = p[64] - p[62];
-        let t106 = x[9] - p[61];
-        let t107 = t103 * t103 + t105 * t105;
-        let t108 = if 1e-12 > t107 { 1e-12 } else { t107 };
-        let t109 = t108.sqrt();
-        let t110 = (t103 * t104 - t105 * t106) / t109;
-        let t114 = if 0.0 < t102 {
-            let t111 = p[66] * t110;
-            t111 * t111.abs()
+    out[18] = x[25] + t102;
+    let t123 = if p[65] != 0.0 {
+        let t103 = p[66] * p[66];
+        let t104 = p[63] - p[61];
+        let t105 = x[10] - p[62];
+        let t106 = p[64] - p[62];
+        let t107 = x[9] - p[61];
+        let t108 = t104 * t104 + t106 * t106;
+        let t109 = if 1e-12 > t108 { 1e-12 } else { t108 };
+        let t110 = t109.sqrt();
+        let t111 = (t104 * t105 - t106 * t107) / t110;
+        let t115 = if 0.0 < t103 {
+            let t112 = p[66] * t111;
+            t112 * t112.abs()
         } else {
-            t110 * t110
+            t111 * t111
         };
-        let t115 = (t103 * t106 + t105 * t104) / t108;
-        let t116 = -t115;
-        let t117 = t115 - 1.0;
-        let t118 = if t117 > t116 { t117 } else { t116 };
-        let t119 = if 0.0 > t118 { 0.0 } else { t118 };
-        let t120 = t109 * t119;
-        t114 + t120 * t120 - t99
+        let t116 = (t104 * t107 + t106 * t105) / t109;
+        let t117 = -t116;
+        let t118 = t116 - 1.0;
+        let t119 = if t118 > t117 { t118 } else { t117 };
+        let t120 = if 0.0 > t119 { 0.0 } else { t119 };
+        let t121 = t110 * t120;
+        t115 + t121 * t121 - t100
     } else {
         1.0
     };
-    out[19] = x[26] + t122;
-    let t143 = if p[71] != 0.0 {
-        let t123 = p[72] * p[72];
-        let t124 = p[69] - p[67];
-        let t125 = x[10] - p[68];
-        let t126 = p[70] - p[68];
-        let t127 = x[9] - p[67];
-        let t128 = t124 * t124 + t126 * t126;
-        let t129 = if 1e-12 > t128 { 1e-12 } else { t128 };
-        let t130 = t129.sqrt();
-        let t131 = (t124 * t125 - t126 * t127) / t130;
-        let t135 = if 0.0 < t123 {
-            let t132 = p[72] * t131;
-            t132 * t132.abs()
+    out[19] = x[26] + t123;
+    let t144 = if p[71] != 0.0 {
+        let t124 = p[72] * p[72];
+        let t125 = p[69] - p[67];
+        let t126 = x[10] - p[68];
+        let t127 = p[70] - p[68];
+        let t128 = x[9] - p[67];
+        let t129 = t125 * t125 + t127 * t127;
+        let t130 = if 1e-12 > t129 { 1e-12 } else { t129 };
+        let t131 = t130.sqrt();
+        let t132 = (t125 * t126 - t127 * t128) / t131;
+        let t136 = if 0.0 < t124 {
+            let t133 = p[72] * t132;
+            t133 * t133.abs()
         } else {
-            t131 * t131
+            t132 * t132
         };
-        let t136 = (t124 * t127 + t126 * t125) / t129;
-        let t137 = -t136;
-        let t138 = t136 - 1.0;
-        let t139 = if t138 > t137 { t138 } else { t137 };
-        let t140 = if 0.0 > t139 { 0.0 } else { t139 };
-        let t141 = t130 * t140;
-        t135 + t141 * t141 - t99
+        let t137 = (t125 * t128 + t127 * t126) / t130;
+        let t138 = -t137;
+        let t139 = t137 - 1.0;
+        let t140 = if t139 > t138 { t139 } else { t138 };
+        let t141 = if 0.0 > t140 { 0.0 } else { t140 };
+        let t142 = t131 * t141;
+        t136 + t142 * t142 - t100
     } else {
         1.0
     };
-    out[20] = x[27] + t143;
-    let t164 = if p[77] != 0.0 {
-        let t144 = p[78] * p[78];
-        let t145 = p[75] - p[73];
-        let t146 = x[10] - p[74];
-        let t147 = p[76] - p[74];
-        let t148 = x[9] - p[73];
-        let t149 = t145 * t145 + t147 * t147;
-        let t150 = if 1e-12 > t149 { 1e-12 } else { t149 };
-        let t151 = t150.sqrt();
-        let t152 = (t145 * t146 - t147 * t148) / t151;
-        let t156 = if 0.0 < t144 {
-            let t153 = p[78] * t152;
-            t153 * t153.abs()
+    out[20] = x[27] + t144;
+    let t165 = if p[77] != 0.0 {
+        let t145 = p[78] * p[78];
+        let t146 = p[75] - p[73];
+        let t147 = x[10] - p[74];
+        let t148 = p[76] - p[74];
+        let t149 = x[9] - p[73];
+        let t150 = t146 * t146 + t148 * t148;
+        let t151 = if 1e-12 > t150 { 1e-12 } else { t150 };
+        let t152 = t151.sqrt();
+        let t153 = (t146 * t147 - t148 * t149) / t152;
+        let t157 = if 0.0 < t145 {
+            let t154 = p[78] * t153;
+            t154 * t154.abs()
         } else {
-            t152 * t152
+            t153 * t153
         };
-        let t157 = (t145 * t148 + t147 * t146) / t150;
-        let t158 = -t157;
-        let t159 = t157 - 1.0;
-        let t160 = if t159 > t158 { t159 } else { t158 };
-        let t161 = if 0.0 > t160 { 0.0 } else { t160 };
-        let t162 = t151 * t161;
-        t156 + t162 * t162 - t99
+        let t158 = (t146 * t149 + t148 * t147) / t151;
+        let t159 = -t158;
+        let t160 = t158 - 1.0;
+        let t161 = if t160 > t159 { t160 } else { t159 };
+        let t162 = if 0.0 > t161 { 0.0 } else { t161 };
+        let t163 = t152 * t162;
+        t157 + t163 * t163 - t100
     } else {
         1.0
     };
-    out[21] = x[28] + t164;
-    let t185 = if p[83] != 0.0 {
-        let t165 = p[84] * p[84];
-        let t166 = p[81] - p[79];
-        let t167 = x[10] - p[80];
-        let t168 = p[82] - p[80];
-        let t169 = x[9] - p[79];
-        let t170 = t166 * t166 + t168 * t168;
-        let t171 = if 1e-12 > t170 { 1e-12 } else { t170 };
-        let t172 = t171.sqrt();
-        let t173 = (t166 * t167 - t168 * t169) / t172;
-        let t177 = if 0.0 < t165 {
-            let t174 = p[84] * t173;
-            t174 * t174.abs()
+    out[21] = x[28] + t165;
+    let t186 = if p[83] != 0.0 {
+        let t166 = p[84] * p[84];
+        let t167 = p[81] - p[79];
+        let t168 = x[10] - p[80];
+        let t169 = p[82] - p[80];
+        let t170 = x[9] - p[79];
+        let t171 = t167 * t167 + t169 * t169;
+        let t172 = if 1e-12 > t171 { 1e-12 } else { t171 };
+        let t173 = t172.sqrt();
+        let t174 = (t167 * t168 - t169 * t170) / t173;
+        let t178 = if 0.0 < t166 {
+            let t175 = p[84] * t174;
+            t175 * t175.abs()
         } else {
-            t173 * t173
+            t174 * t174
         };
-        let t178 = (t166 * t169 + t168 * t167) / t171;
-        let t179 = -t178;
-        let t180 = t178 - 1.0;
-        let t181 = if t180 > t179 { t180 } else { t179 };
-        let t182 = if 0.0 > t181 { 0.0 } else { t181 };
-        let t183 = t172 * t182;
-        t177 + t183 * t183 - t99
+        let t179 = (t167 * t170 + t169 * t168) / t172;
+        let t180 = -t179;
+        let t181 = t179 - 1.0;
+        let t182 = if t181 > t180 { t181 } else { t180 };
+        let t183 = if 0.0 > t182 { 0.0 } else { t182 };
+        let t184 = t173 * t183;
+        t178 + t184 * t184 - t100
     } else {
         1.0
     };
-    out[22] = x[29] + t185;
-    let t206 = if p[89] != 0.0 {
-        let t186 = p[90] * p[90];
-        let t187 = p[87] - p[85];
-        let t188 = x[10] - p[86];
-        let t189 = p[88] - p[86];
-        let t190 = x[9] - p[85];
-        let t191 = t187 * t187 + t189 * t189;
-        let t192 = if 1e-12 > t191 { 1e-12 } else { t191 };
-        let t193 = t192.sqrt();
-        let t194 = (t187 * t188 - t189 * t190) / t193;
-        let t198 = if 0.0 < t186 {
-            let t195 = p[90] * t194;
-            t195 * t195.abs()
+    out[22] = x[29] + t186;
+    let t207 = if p[89] != 0.0 {
+        let t187 = p[90] * p[90];
+        let t188 = p[87] - p[85];
+        let t189 = x[10] - p[86];
+        let t190 = p[88] - p[86];
+        let t191 = x[9] - p[85];
+        let t192 = t188 * t188 + t190 * t190;
+        let t193 = if 1e-12 > t192 { 1e-12 } else { t192 };
+        let t194 = t193.sqrt();
+        let t195 = (t188 * t189 - t190 * t191) / t194;
+        let t199 = if 0.0 < t187 {
+            let t196 = p[90] * t195;
+            t196 * t196.abs()
         } else {
-            t194 * t194
+            t195 * t195
         };
-        let t199 = (t187 * t190 + t189 * t188) / t192;
-        let t200 = -t199;
-        let t201 = t199 - 1.0;
-        let t202 = if t201 > t200 { t201 } else { t200 };
-        let t203 = if 0.0 > t202 { 0.0 } else { t202 };
-        let t204 = t193 * t203;
-        t198 + t204 * t204 - t99
+        let t200 = (t188 * t191 + t190 * t189) / t193;
+        let t201 = -t200;
+        let t202 = t200 - 1.0;
+        let t203 = if t202 > t201 { t202 } else { t201 };
+        let t204 = if 0.0 > t203 { 0.0 } else { t203 };
+        let t205 = t194 * t204;
+        t199 + t205 * t205 - t100
     } else {
         1.0
     };
-    out[23] = x[30] + t206;
-    let t227 = if p[95] != 0.0 {
-        let t207 = p[96] * p[96];
-        let t208 = p[93] - p[91];
-        let t209 = x[10] - p[92];
-        let t210 = p[94] - p[92];
-        let t211 = x[9] - p[91];
-        let t212 = t208 * t208 + t210 * t210;
-        let t213 = if 1e-12 > t212 { 1e-12 } else { t212 };
-        let t214 = t213.sqrt();
-        let t215 = (t208 * t209 - t210 * t211) / t214;
-        let t219 = if 0.0 < t207 {
-            let t216 = p[96] * t215;
-            t216 * t216.abs()
+    out[23] = x[30] + t207;
+    let t228 = if p[95] != 0.0 {
+        let t208 = p[96] * p[96];
+        let t209 = p[93] - p[91];
+        let t210 = x[10] - p[92];
+        let t211 = p[94] - p[92];
+        let t212 = x[9] - p[91];
+        let t213 = t209 * t209 + t211 * t211;
+        let t214 = if 1e-12 > t213 { 1e-12 } else { t213 };
+        let t215 = t214.sqrt();
+        let t216 = (t209 * t210 - t211 * t212) / t215;
+        let t220 = if 0.0 < t208 {
+            let t217 = p[96] * t216;
+            t217 * t217.abs()
         } else {
-            t215 * t215
+            t216 * t216
         };
-        let t220 = (t208 * t211 + t210 * t209) / t213;
-        let t221 = -t220;
-        let t222 = t220 - 1.0;
-        let t223 = if t222 > t221 { t222 } else { t221 };
-        let t224 = if 0.0 > t223 { 0.0 } else { t223 };
-        let t225 = t214 * t224;
-        t219 + t225 * t225 - t99
+        let t221 = (t209 * t212 + t211 * t210) / t214;
+        let t222 = -t221;
+        let t223 = t221 - 1.0;
+        let t224 = if t223 > t222 { t223 } else { t222 };
+        let t225 = if 0.0 > t224 { 0.0 } else { t224 };
+        let t226 = t215 * t225;
+        t220 + t226 * t226 - t100
     } else {
         1.0
     };
-    out[24] = x[31] + t227;
-    let t248 = if p[101] != 0.0 {
-        let t228 = p[102] * p[102];
-        let t229 = p[99] - p[97];
-        let t230 = x[10] - p[98];
-        let t231 = p[100] - p[98];
-        let t232 = x[9] - p[97];
-        let t233 = t229 * t229 + t231 * t231;
-        let t234 = if 1e-12 > t233 { 1e-12 } else { t233 };
-        let t235 = t234.sqrt();
-        let t236 = (t229 * t230 - t231 * t232) / t235;
-        let t240 = if 0.0 < t228 {
-            let t237 = p[102] * t236;
-            t237 * t237.abs()
+    out[24] = x[31] + t228;
+    let t249 = if p[101] != 0.0 {
+        let t229 = p[102] * p[102];
+        let t230 = p[99] - p[97];
+        let t231 = x[10] - p[98];
+        let t232 = p[100] - p[98];
+        let t233 = x[9] - p[97];
+        let t234 = t230 * t230 + t232 * t232;
+        let t235 = if 1e-12 > t234 { 1e-12 } else { t234 };
+        let t236 = t235.sqrt();
+        let t237 = (t230 * t231 - t232 * t233) / t236;
+        let t241 = if 0.0 < t229 {
+            let t238 = p[102] * t237;
+            t238 * t238.abs()
         } else {
-            t236 * t236
+            t237 * t237
         };
-        let t241 = (t229 * t232 + t231 * t230) / t234;
-        let t242 = -t241;
-        let t243 = t241 - 1.0;
-        let t244 = if t243 > t242 { t243 } else { t242 };
-        let t245 = if 0.0 > t244 { 0.0 } else { t244 };
-        let t246 = t235 * t245;
-        t240 + t246 * t246 - t99
+        let t242 = (t230 * t233 + t232 * t231) / t235;
+        let t243 = -t242;
+        let t244 = t242 - 1.0;
+        let t245 = if t244 > t243 { t244 } else { t243 };
+        let t246 = if 0.0 > t245 { 0.0 } else { t245 };
+        let t247 = t236 * t246;
+        t241 + t247 * t247 - t100
     } else {
         1.0
     };
-    out[25] = x[32] + t248;
+    out[25] = x[32] + t249;
 }
-/// `stage_grad`: `x: [f64; 33]`, `p: [f64; 130]` -> `out: [f64; 18]` (77 DAG nodes).
+/// `stage_grad`: `x: [f64; 33]`, `p: [f64; 133]` -> `out: [f64; 19]` (89 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -519,31 +520,33 @@ pub fn stage_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn stage_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 33 && p.len() == 130 && out.len() == 18,
+        x.len() == 33 && p.len() == 133 && out.len() == 19,
         "stage_grad: wrong slice lengths"
     );
     let t0 = x[9] - p[126];
     out[0] = p[128] * (t0 + t0);
     let t1 = x[10] - p[127];
     out[1] = p[128] * (t1 + t1);
-    out[2] = p[121] * (x[13] + x[13]);
-    out[3] = p[120] * (x[14] + x[14]);
-    out[4] = p[122] * (x[15] + x[15]);
-    out[5] = p[123] + p[124] * (x[20] + x[20]);
-    out[6] = p[123] + p[124] * (x[21] + x[21]);
-    out[7] = p[123] + p[124] * (x[22] + x[22]);
-    out[8] = p[123] + p[124] * (x[23] + x[23]);
-    out[9] = p[123] + p[124] * (x[24] + x[24]);
-    out[10] = p[123] + p[124] * (x[25] + x[25]);
-    out[11] = p[123] + p[124] * (x[26] + x[26]);
-    out[12] = p[123] + p[124] * (x[27] + x[27]);
-    out[13] = p[123] + p[124] * (x[28] + x[28]);
-    out[14] = p[123] + p[124] * (x[29] + x[29]);
-    out[15] = p[123] + p[124] * (x[30] + x[30]);
-    out[16] = p[123] + p[124] * (x[31] + x[31]);
-    out[17] = p[123] + p[124] * (x[32] + x[32]);
+    let t2 = -(p[131] * -x[11].sin() + x[11].cos() * p[132]);
+    out[2] = p[130] * t2;
+    out[3] = p[121] * (x[13] + x[13]);
+    out[4] = p[120] * (x[14] + x[14]);
+    out[5] = p[122] * (x[15] + x[15]);
+    out[6] = p[123] + p[124] * (x[20] + x[20]);
+    out[7] = p[123] + p[124] * (x[21] + x[21]);
+    out[8] = p[123] + p[124] * (x[22] + x[22]);
+    out[9] = p[123] + p[124] * (x[23] + x[23]);
+    out[10] = p[123] + p[124] * (x[24] + x[24]);
+    out[11] = p[123] + p[124] * (x[25] + x[25]);
+    out[12] = p[123] + p[124] * (x[26] + x[26]);
+    out[13] = p[123] + p[124] * (x[27] + x[27]);
+    out[14] = p[123] + p[124] * (x[28] + x[28]);
+    out[15] = p[123] + p[124] * (x[29] + x[29]);
+    out[16] = p[123] + p[124] * (x[30] + x[30]);
+    out[17] = p[123] + p[124] * (x[31] + x[31]);
+    out[18] = p[123] + p[124] * (x[32] + x[32]);
 }
-/// `stage_jac`: `x: [f64; 33]`, `p: [f64; 130]` -> `out: [f64; 93]` (813 DAG nodes).
+/// `stage_jac`: `x: [f64; 33]`, `p: [f64; 133]` -> `out: [f64; 93]` (813 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -556,7 +559,7 @@ pub fn stage_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn stage_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 33 && p.len() == 130 && out.len() == 93,
+        x.len() == 33 && p.len() == 133 && out.len() == 93,
         "stage_jac: wrong slice lengths"
     );
     out[0] = -1.0;
@@ -1373,7 +1376,7 @@ pub fn stage_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
         0.0
     };
 }
-/// `stage_hess`: `x: [f64; 33]`, `p: [f64; 156]` -> `out: [f64; 42]` (966 DAG nodes).
+/// `stage_hess`: `x: [f64; 33]`, `p: [f64; 159]` -> `out: [f64; 43]` (981 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -1386,19 +1389,19 @@ pub fn stage_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 33 && p.len() == 156 && out.len() == 42,
+        x.len() == 33 && p.len() == 159 && out.len() == 43,
         "stage_hess: wrong slice lengths"
     );
-    let t1 = if p[119] != 0.0 { if p[54] != 0.0 { p[147] } else { 0.0 } } else { 0.0 };
+    let t1 = if p[119] != 0.0 { if p[54] != 0.0 { p[150] } else { 0.0 } } else { 0.0 };
     let t2 = 0.5 * t1;
-    let t4 = if p[119] != 0.0 { if p[48] != 0.0 { p[145] } else { 0.0 } } else { 0.0 };
+    let t4 = if p[119] != 0.0 { if p[48] != 0.0 { p[148] } else { 0.0 } } else { 0.0 };
     let t5 = 0.5 * t4;
-    let t7 = if p[119] != 0.0 { if p[42] != 0.0 { p[143] } else { 0.0 } } else { 0.0 };
+    let t7 = if p[119] != 0.0 { if p[42] != 0.0 { p[146] } else { 0.0 } } else { 0.0 };
     let t8 = 0.5 * t7;
-    let t10 = if p[119] != 0.0 { if p[36] != 0.0 { p[141] } else { 0.0 } } else { 0.0 };
+    let t10 = if p[119] != 0.0 { if p[36] != 0.0 { p[144] } else { 0.0 } } else { 0.0 };
     let t11 = 0.5 * t10;
     let t12 = t2 + t2 + (t5 + t5) + (t8 + t8) + (t11 + t11);
-    let t14 = if p[119] != 0.0 { if p[15] != 0.0 { p[139] } else { 0.0 } } else { 0.0 };
+    let t14 = if p[119] != 0.0 { if p[15] != 0.0 { p[142] } else { 0.0 } } else { 0.0 };
     let t15 = 0.5 * t14;
     let t16 = t15 + t15;
     let t17 = 0.5 * (t12 + t16);
@@ -1415,17 +1418,17 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[16] = t19;
     out[19] = t19;
     let t20 = x[7] * 0.25;
-    let t21 = -p[132];
+    let t21 = -p[135];
     let t22 = t20 * t21;
     let t23 = x[2] + x[8] * 0.25;
     let t24 = t23.sin();
     let t25 = -t24;
-    let t26 = -p[131];
+    let t26 = -p[134];
     let t27 = t20 * t26;
     let t28 = t23.cos();
     let t29 = t22 * t25 + t27 * -t28;
     out[8] = t29;
-    out[9] = 0.25 * (t28 * t21 + t24 * p[131]);
+    out[9] = 0.25 * (t28 * t21 + t24 * p[134]);
     out[10] = 0.25 * t29;
     out[11] = 0.25 * (t28 * (0.25 * t21) + t25 * (0.25 * t26));
     out[12] = 0.25 * (t22 * (0.25 * t25) + t27 * -(0.25 * t28));
@@ -1443,7 +1446,7 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t41 = if t39 > t38 { t39 } else { t38 };
     let t42: f64 = if t41 < 0.0 { 1.0 } else { 0.0 };
     let t43 = t33.sqrt();
-    let t44 = if p[101] != 0.0 { p[155] } else { 0.0 };
+    let t44 = if p[101] != 0.0 { p[158] } else { 0.0 };
     let t51 = if t42 != 0.0 {
         0.0
     } else {
@@ -1487,7 +1490,7 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t80 = if t78 > t77 { t78 } else { t77 };
     let t81: f64 = if t80 < 0.0 { 1.0 } else { 0.0 };
     let t82 = t72.sqrt();
-    let t83 = if p[95] != 0.0 { p[154] } else { 0.0 };
+    let t83 = if p[95] != 0.0 { p[157] } else { 0.0 };
     let t90 = if t81 != 0.0 {
         0.0
     } else {
@@ -1532,7 +1535,7 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t120 = if t118 > t117 { t118 } else { t117 };
     let t121: f64 = if t120 < 0.0 { 1.0 } else { 0.0 };
     let t122 = t112.sqrt();
-    let t123 = if p[89] != 0.0 { p[153] } else { 0.0 };
+    let t123 = if p[89] != 0.0 { p[156] } else { 0.0 };
     let t130 = if t121 != 0.0 {
         0.0
     } else {
@@ -1576,7 +1579,7 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t159 = if t157 > t156 { t157 } else { t156 };
     let t160: f64 = if t159 < 0.0 { 1.0 } else { 0.0 };
     let t161 = t151.sqrt();
-    let t162 = if p[83] != 0.0 { p[152] } else { 0.0 };
+    let t162 = if p[83] != 0.0 { p[155] } else { 0.0 };
     let t169 = if t160 != 0.0 {
         0.0
     } else {
@@ -1621,7 +1624,7 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t199 = if t197 > t196 { t197 } else { t196 };
     let t200: f64 = if t199 < 0.0 { 1.0 } else { 0.0 };
     let t201 = t191.sqrt();
-    let t202 = if p[77] != 0.0 { p[151] } else { 0.0 };
+    let t202 = if p[77] != 0.0 { p[154] } else { 0.0 };
     let t209 = if t200 != 0.0 {
         0.0
     } else {
@@ -1665,7 +1668,7 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t238 = if t236 > t235 { t236 } else { t235 };
     let t239: f64 = if t238 < 0.0 { 1.0 } else { 0.0 };
     let t240 = t230.sqrt();
-    let t241 = if p[71] != 0.0 { p[150] } else { 0.0 };
+    let t241 = if p[71] != 0.0 { p[153] } else { 0.0 };
     let t248 = if t239 != 0.0 {
         0.0
     } else {
@@ -1710,7 +1713,7 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t278 = if t276 > t275 { t276 } else { t275 };
     let t279: f64 = if t278 < 0.0 { 1.0 } else { 0.0 };
     let t280 = t270.sqrt();
-    let t281 = if p[65] != 0.0 { p[149] } else { 0.0 };
+    let t281 = if p[65] != 0.0 { p[152] } else { 0.0 };
     let t288 = if t279 != 0.0 {
         0.0
     } else {
@@ -1754,7 +1757,7 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t317 = if t315 > t314 { t315 } else { t314 };
     let t318: f64 = if t317 < 0.0 { 1.0 } else { 0.0 };
     let t319 = t309.sqrt();
-    let t320 = if p[59] != 0.0 { p[148] } else { 0.0 };
+    let t320 = if p[59] != 0.0 { p[151] } else { 0.0 };
     let t327 = if t318 != 0.0 {
         0.0
     } else {
@@ -1785,17 +1788,17 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t343 = t336 + t336 + p[60] * (t337 * (t341 * t342) + t341 * (t337 * t342));
     let t344 = t331 * t343;
     let t345 = t266 + (t267 * t291 + t268 * -t305) + (t306 * t330 + t307 * -t344);
-    let t346 = if p[54] != 0.0 { p[146] } else { 0.0 };
+    let t346 = if p[54] != 0.0 { p[149] } else { 0.0 };
     let t347 = t346 + t346;
-    let t348 = if p[48] != 0.0 { p[144] } else { 0.0 };
+    let t348 = if p[48] != 0.0 { p[147] } else { 0.0 };
     let t349 = t348 + t348;
-    let t350 = if p[42] != 0.0 { p[142] } else { 0.0 };
+    let t350 = if p[42] != 0.0 { p[145] } else { 0.0 };
     let t351 = t350 + t350;
-    let t352 = if p[36] != 0.0 { p[140] } else { 0.0 };
+    let t352 = if p[36] != 0.0 { p[143] } else { 0.0 };
     let t353 = t352 + t352;
-    let t354 = if p[15] != 0.0 { p[138] } else { 0.0 };
+    let t354 = if p[15] != 0.0 { p[141] } else { 0.0 };
     let t355 = t354 + t354;
-    let t356 = p[128] * p[130];
+    let t356 = p[128] * p[133];
     let t357 = t356 + t356;
     out[13] = t345 + t347 + t349 + t351 + t353 + t17 + t355 + t357;
     let t358 = t31 * t54 + t30 * t68 + (t70 * t93 + t69 * t107);
@@ -1958,40 +1961,42 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t471 = t469 + t469 + p[60] * (t337 * (t341 * t470) + t341 * (t337 * t470));
     let t472 = t458 + (t307 * (t310 * (t466 - t467)) + t306 * (t331 * t471));
     out[17] = t472 + t347 + t349 + t351 + t353 + t17 + t355 + t357;
-    let t473 = p[121] * p[130];
-    out[20] = t473 + t473;
-    let t474 = p[120] * p[130];
+    let t473 = -(p[130] * p[133]);
+    out[20] = p[132] * t473 * -x[11].sin() + p[131] * t473 * -x[11].cos();
+    let t474 = p[121] * p[133];
     out[21] = t474 + t474;
-    let t475 = p[122] * p[130];
+    let t475 = p[120] * p[133];
     out[22] = t475 + t475;
-    let t476 = t14 + t14 + t355;
-    out[23] = t476;
-    out[25] = t476;
-    let t477 = 0.125 * (-t14 - t14);
+    let t476 = p[122] * p[133];
+    out[23] = t476 + t476;
+    let t477 = t14 + t14 + t355;
     out[24] = t477;
     out[26] = t477;
-    let t478 = 0.125 * t14;
-    let t479 = 0.125 * (t478 + t478);
-    out[27] = t479;
-    out[28] = t479;
-    let t480 = p[124] * p[130];
-    let t481 = t480 + t480;
-    out[29] = t481;
-    out[30] = t481;
-    out[31] = t481;
-    out[32] = t481;
-    out[33] = t481;
-    out[34] = t481;
-    out[35] = t481;
-    out[36] = t481;
-    out[37] = t481;
-    out[38] = t481;
-    out[39] = t481;
-    out[40] = t481;
-    out[41] = t481;
+    let t478 = 0.125 * (-t14 - t14);
+    out[25] = t478;
+    out[27] = t478;
+    let t479 = 0.125 * t14;
+    let t480 = 0.125 * (t479 + t479);
+    out[28] = t480;
+    out[29] = t480;
+    let t481 = p[124] * p[133];
+    let t482 = t481 + t481;
+    out[30] = t482;
+    out[31] = t482;
+    out[32] = t482;
+    out[33] = t482;
+    out[34] = t482;
+    out[35] = t482;
+    out[36] = t482;
+    out[37] = t482;
+    out[38] = t482;
+    out[39] = t482;
+    out[40] = t482;
+    out[41] = t482;
+    out[42] = t482;
 }
-pub static STAGE_GRAD_COLS: [u32; 18usize] = [
-    9, 10, 13, 14, 15, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32,
+pub static STAGE_GRAD_COLS: [u32; 19usize] = [
+    9, 10, 11, 13, 14, 15, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32,
 ];
 pub static STAGE_JAC_ROWS: [u32; 93usize] = [
     0, 0, 0, 0, 0, 1, 1, 1, 1, 1, 2, 2, 2, 3, 3, 4, 4, 5, 5, 5, 6, 6, 6, 7, 7, 7, 7, 7,
@@ -2005,13 +2010,13 @@ pub static STAGE_JAC_COLS: [u32; 93usize] = [
     9, 10, 22, 9, 10, 23, 0, 1, 9, 10, 23, 9, 10, 24, 0, 1, 9, 10, 24, 9, 10, 25, 9, 10,
     26, 9, 10, 27, 9, 10, 28, 9, 10, 29, 9, 10, 30, 9, 10, 31, 9, 10, 32,
 ];
-pub static STAGE_HESS_ROWS: [u32; 42usize] = [
-    0, 9, 16, 18, 1, 10, 17, 19, 2, 7, 8, 8, 8, 9, 10, 16, 18, 10, 17, 19, 13, 14, 15,
-    16, 18, 17, 19, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32,
+pub static STAGE_HESS_ROWS: [u32; 43usize] = [
+    0, 9, 16, 18, 1, 10, 17, 19, 2, 7, 8, 8, 8, 9, 10, 16, 18, 10, 17, 19, 11, 13, 14,
+    15, 16, 18, 17, 19, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32,
 ];
-pub static STAGE_HESS_COLS: [u32; 42usize] = [
-    0, 0, 0, 0, 1, 1, 1, 1, 2, 2, 2, 7, 8, 9, 9, 9, 9, 10, 10, 10, 13, 14, 15, 16, 16,
-    17, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32,
+pub static STAGE_HESS_COLS: [u32; 43usize] = [
+    0, 0, 0, 0, 1, 1, 1, 1, 2, 2, 2, 7, 8, 9, 9, 9, 9, 10, 10, 10, 11, 13, 14, 15, 16,
+    16, 17, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32,
 ];
 pub static STAGE_ROW_KINDS: [u8; 25usize] = [
     0, 0, 0, 0, 0, 0, 0, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1,
@@ -18029,7 +18034,7 @@ pub static HUMAN_ROW_NAMES: [&str; 20usize] = [
     "ORCA vs robot case region (cut-off circle)",
     "ORCA vs robot case region (leg side)",
 ];
-/// `bounds_eval`: `x: [f64; 0]`, `p: [f64; 286]` -> `out: [f64; 550]` (302 DAG nodes).
+/// `bounds_eval`: `x: [f64; 0]`, `p: [f64; 310]` -> `out: [f64; 550]` (302 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -18042,7 +18047,7 @@ pub static HUMAN_ROW_NAMES: [&str; 20usize] = [
 )]
 pub fn bounds_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.is_empty() && p.len() == 286 && out.len() == 550,
+        x.is_empty() && p.len() == 310 && out.len() == 550,
         "bounds_eval: wrong slice lengths"
     );
     let mut w = [0.0f64; 1];
@@ -18179,7 +18184,7 @@ fn bounds_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     out[177] = t0;
     out[210] = t0;
     out[243] = t0;
-    let t1 = p[125] * p[162] * (1.0 - p[163]);
+    let t1 = p[125] * p[186] * (1.0 - p[187]);
     out[20] = 0.0;
     out[21] = 0.0;
     out[22] = 0.0;
@@ -18285,15 +18290,15 @@ fn bounds_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     out[262] = 0.0;
     out[263] = 0.0;
     out[14] = if t1 != 0.0 { -2e19 } else { 0.0 };
-    let t2 = p[125] * p[164] * (1.0 - p[165]);
+    let t2 = p[125] * p[188] * (1.0 - p[189]);
     out[15] = if t2 != 0.0 { -2e19 } else { 0.0 };
-    let t3 = p[125] * p[166] * (1.0 - p[167]);
+    let t3 = p[125] * p[190] * (1.0 - p[191]);
     out[16] = if t3 != 0.0 { -2e19 } else { 0.0 };
-    let t4 = p[125] * p[168] * (1.0 - p[169]);
+    let t4 = p[125] * p[192] * (1.0 - p[193]);
     out[17] = if t4 != 0.0 { -2e19 } else { 0.0 };
-    let t5 = p[125] * p[170] * (1.0 - p[171]);
+    let t5 = p[125] * p[194] * (1.0 - p[195]);
     out[18] = if t5 != 0.0 { -2e19 } else { 0.0 };
-    let t6 = p[125] * p[172] * (1.0 - p[173]);
+    let t6 = p[125] * p[196] * (1.0 - p[197]);
     out[19] = if t6 != 0.0 { -2e19 } else { 0.0 };
     let t7 = -p[108];
     out[38] = t7;
@@ -18321,89 +18326,89 @@ fn bounds_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     out[204] = t8;
     out[237] = t8;
     out[270] = t8;
-    let t9 = p[125] * p[178] * (1.0 - p[179]);
+    let t9 = p[125] * p[202] * (1.0 - p[203]);
     out[47] = if t9 != 0.0 { -2e19 } else { 0.0 };
-    let t10 = p[125] * p[180] * (1.0 - p[181]);
+    let t10 = p[125] * p[204] * (1.0 - p[205]);
     out[48] = if t10 != 0.0 { -2e19 } else { 0.0 };
-    let t11 = p[125] * p[182] * (1.0 - p[183]);
+    let t11 = p[125] * p[206] * (1.0 - p[207]);
     out[49] = if t11 != 0.0 { -2e19 } else { 0.0 };
-    let t12 = p[125] * p[184] * (1.0 - p[185]);
+    let t12 = p[125] * p[208] * (1.0 - p[209]);
     out[50] = if t12 != 0.0 { -2e19 } else { 0.0 };
-    let t13 = p[125] * p[186] * (1.0 - p[187]);
+    let t13 = p[125] * p[210] * (1.0 - p[211]);
     out[51] = if t13 != 0.0 { -2e19 } else { 0.0 };
-    let t14 = p[125] * p[188] * (1.0 - p[189]);
+    let t14 = p[125] * p[212] * (1.0 - p[213]);
     out[52] = if t14 != 0.0 { -2e19 } else { 0.0 };
-    let t15 = p[125] * p[194] * (1.0 - p[195]);
+    let t15 = p[125] * p[218] * (1.0 - p[219]);
     out[80] = if t15 != 0.0 { -2e19 } else { 0.0 };
-    let t16 = p[125] * p[196] * (1.0 - p[197]);
+    let t16 = p[125] * p[220] * (1.0 - p[221]);
     out[81] = if t16 != 0.0 { -2e19 } else { 0.0 };
-    let t17 = p[125] * p[198] * (1.0 - p[199]);
+    let t17 = p[125] * p[222] * (1.0 - p[223]);
     out[82] = if t17 != 0.0 { -2e19 } else { 0.0 };
-    let t18 = p[125] * p[200] * (1.0 - p[201]);
+    let t18 = p[125] * p[224] * (1.0 - p[225]);
     out[83] = if t18 != 0.0 { -2e19 } else { 0.0 };
-    let t19 = p[125] * p[202] * (1.0 - p[203]);
+    let t19 = p[125] * p[226] * (1.0 - p[227]);
     out[84] = if t19 != 0.0 { -2e19 } else { 0.0 };
-    let t20 = p[125] * p[204] * (1.0 - p[205]);
+    let t20 = p[125] * p[228] * (1.0 - p[229]);
     out[85] = if t20 != 0.0 { -2e19 } else { 0.0 };
-    let t21 = p[125] * p[210] * (1.0 - p[211]);
+    let t21 = p[125] * p[234] * (1.0 - p[235]);
     out[113] = if t21 != 0.0 { -2e19 } else { 0.0 };
-    let t22 = p[125] * p[212] * (1.0 - p[213]);
+    let t22 = p[125] * p[236] * (1.0 - p[237]);
     out[114] = if t22 != 0.0 { -2e19 } else { 0.0 };
-    let t23 = p[125] * p[214] * (1.0 - p[215]);
+    let t23 = p[125] * p[238] * (1.0 - p[239]);
     out[115] = if t23 != 0.0 { -2e19 } else { 0.0 };
-    let t24 = p[125] * p[216] * (1.0 - p[217]);
+    let t24 = p[125] * p[240] * (1.0 - p[241]);
     out[116] = if t24 != 0.0 { -2e19 } else { 0.0 };
-    let t25 = p[125] * p[218] * (1.0 - p[219]);
+    let t25 = p[125] * p[242] * (1.0 - p[243]);
     out[117] = if t25 != 0.0 { -2e19 } else { 0.0 };
-    let t26 = p[125] * p[220] * (1.0 - p[221]);
+    let t26 = p[125] * p[244] * (1.0 - p[245]);
     out[118] = if t26 != 0.0 { -2e19 } else { 0.0 };
-    let t27 = p[125] * p[226] * (1.0 - p[227]);
+    let t27 = p[125] * p[250] * (1.0 - p[251]);
     out[146] = if t27 != 0.0 { -2e19 } else { 0.0 };
-    let t28 = p[125] * p[228] * (1.0 - p[229]);
+    let t28 = p[125] * p[252] * (1.0 - p[253]);
     out[147] = if t28 != 0.0 { -2e19 } else { 0.0 };
-    let t29 = p[125] * p[230] * (1.0 - p[231]);
+    let t29 = p[125] * p[254] * (1.0 - p[255]);
     out[148] = if t29 != 0.0 { -2e19 } else { 0.0 };
-    let t30 = p[125] * p[232] * (1.0 - p[233]);
+    let t30 = p[125] * p[256] * (1.0 - p[257]);
     out[149] = if t30 != 0.0 { -2e19 } else { 0.0 };
-    let t31 = p[125] * p[234] * (1.0 - p[235]);
+    let t31 = p[125] * p[258] * (1.0 - p[259]);
     out[150] = if t31 != 0.0 { -2e19 } else { 0.0 };
-    let t32 = p[125] * p[236] * (1.0 - p[237]);
+    let t32 = p[125] * p[260] * (1.0 - p[261]);
     out[151] = if t32 != 0.0 { -2e19 } else { 0.0 };
-    let t33 = p[125] * p[242] * (1.0 - p[243]);
+    let t33 = p[125] * p[266] * (1.0 - p[267]);
     out[179] = if t33 != 0.0 { -2e19 } else { 0.0 };
-    let t34 = p[125] * p[244] * (1.0 - p[245]);
+    let t34 = p[125] * p[268] * (1.0 - p[269]);
     out[180] = if t34 != 0.0 { -2e19 } else { 0.0 };
-    let t35 = p[125] * p[246] * (1.0 - p[247]);
+    let t35 = p[125] * p[270] * (1.0 - p[271]);
     out[181] = if t35 != 0.0 { -2e19 } else { 0.0 };
-    let t36 = p[125] * p[248] * (1.0 - p[249]);
+    let t36 = p[125] * p[272] * (1.0 - p[273]);
     out[182] = if t36 != 0.0 { -2e19 } else { 0.0 };
-    let t37 = p[125] * p[250] * (1.0 - p[251]);
+    let t37 = p[125] * p[274] * (1.0 - p[275]);
     out[183] = if t37 != 0.0 { -2e19 } else { 0.0 };
-    let t38 = p[125] * p[252] * (1.0 - p[253]);
+    let t38 = p[125] * p[276] * (1.0 - p[277]);
     out[184] = if t38 != 0.0 { -2e19 } else { 0.0 };
-    let t39 = p[125] * p[258] * (1.0 - p[259]);
+    let t39 = p[125] * p[282] * (1.0 - p[283]);
     out[212] = if t39 != 0.0 { -2e19 } else { 0.0 };
-    let t40 = p[125] * p[260] * (1.0 - p[261]);
+    let t40 = p[125] * p[284] * (1.0 - p[285]);
     out[213] = if t40 != 0.0 { -2e19 } else { 0.0 };
-    let t41 = p[125] * p[262] * (1.0 - p[263]);
+    let t41 = p[125] * p[286] * (1.0 - p[287]);
     out[214] = if t41 != 0.0 { -2e19 } else { 0.0 };
-    let t42 = p[125] * p[264] * (1.0 - p[265]);
+    let t42 = p[125] * p[288] * (1.0 - p[289]);
     out[215] = if t42 != 0.0 { -2e19 } else { 0.0 };
-    let t43 = p[125] * p[266] * (1.0 - p[267]);
+    let t43 = p[125] * p[290] * (1.0 - p[291]);
     out[216] = if t43 != 0.0 { -2e19 } else { 0.0 };
-    let t44 = p[125] * p[268] * (1.0 - p[269]);
+    let t44 = p[125] * p[292] * (1.0 - p[293]);
     out[217] = if t44 != 0.0 { -2e19 } else { 0.0 };
-    let t45 = p[125] * p[274] * (1.0 - p[275]);
+    let t45 = p[125] * p[298] * (1.0 - p[299]);
     out[245] = if t45 != 0.0 { -2e19 } else { 0.0 };
-    let t46 = p[125] * p[276] * (1.0 - p[277]);
+    let t46 = p[125] * p[300] * (1.0 - p[301]);
     out[246] = if t46 != 0.0 { -2e19 } else { 0.0 };
-    let t47 = p[125] * p[278] * (1.0 - p[279]);
+    let t47 = p[125] * p[302] * (1.0 - p[303]);
     out[247] = if t47 != 0.0 { -2e19 } else { 0.0 };
-    let t48 = p[125] * p[280] * (1.0 - p[281]);
+    let t48 = p[125] * p[304] * (1.0 - p[305]);
     out[248] = if t48 != 0.0 { -2e19 } else { 0.0 };
-    let t49 = p[125] * p[282] * (1.0 - p[283]);
+    let t49 = p[125] * p[306] * (1.0 - p[307]);
     out[249] = if t49 != 0.0 { -2e19 } else { 0.0 };
-    let t50 = p[125] * p[284] * (1.0 - p[285]);
+    let t50 = p[125] * p[308] * (1.0 - p[309]);
     out[250] = if t50 != 0.0 { -2e19 } else { 0.0 };
     out[275] = 2e19;
     out[276] = 2e19;
@@ -18700,14 +18705,14 @@ pub static VAR_MAP_1: [u32; 33usize] = [
     0, 1, 2, 3, 4, 5, 6, 11, 12, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 20, 21, 22,
     23, 24, 25, 26, 27, 28, 29, 30, 31, 32,
 ];
-pub static PAR_MAP_1: [u32; 130usize] = [
+pub static PAR_MAP_1: [u32; 133usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 126, 127, 128, 129,
+    123, 124, 125, 126, 127, 128, 129, 130, 131, 132,
 ];
 pub static VAR_MAP_2: [u32; 22usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 40, 41, 42, 43, 13, 14, 15, 16, 17, 18, 19,
@@ -18719,21 +18724,21 @@ pub static PAR_MAP_2: [u32; 142usize] = [
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170, 171,
-    172, 173,
+    123, 124, 125, 182, 183, 184, 185, 186, 187, 188, 189, 190, 191, 192, 193, 194, 195,
+    196, 197,
 ];
 pub static VAR_MAP_3: [u32; 33usize] = [
     33, 34, 35, 36, 37, 38, 39, 44, 45, 66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 53,
     54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
 ];
-pub static PAR_MAP_3: [u32; 130usize] = [
+pub static PAR_MAP_3: [u32; 133usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 130, 131, 132, 133,
+    123, 124, 125, 133, 134, 135, 136, 137, 138, 139,
 ];
 pub static VAR_MAP_4: [u32; 22usize] = [
     33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 73, 74, 75, 76, 46, 47, 48, 49, 50, 51,
@@ -18746,21 +18751,21 @@ pub static PAR_MAP_4: [u32; 142usize] = [
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 174, 175, 176, 177, 178, 179, 180, 181, 182, 183, 184, 185, 186, 187,
-    188, 189,
+    123, 124, 125, 198, 199, 200, 201, 202, 203, 204, 205, 206, 207, 208, 209, 210, 211,
+    212, 213,
 ];
 pub static VAR_MAP_5: [u32; 33usize] = [
     66, 67, 68, 69, 70, 71, 72, 77, 78, 99, 100, 101, 102, 103, 104, 105, 106, 107, 108,
     109, 86, 87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98,
 ];
-pub static PAR_MAP_5: [u32; 130usize] = [
+pub static PAR_MAP_5: [u32; 133usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 134, 135, 136, 137,
+    123, 124, 125, 140, 141, 142, 143, 144, 145, 146,
 ];
 pub static VAR_MAP_6: [u32; 22usize] = [
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 106, 107, 108, 109, 79, 80, 81, 82, 83,
@@ -18773,21 +18778,21 @@ pub static PAR_MAP_6: [u32; 142usize] = [
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 190, 191, 192, 193, 194, 195, 196, 197, 198, 199, 200, 201, 202, 203,
-    204, 205,
+    123, 124, 125, 214, 215, 216, 217, 218, 219, 220, 221, 222, 223, 224, 225, 226, 227,
+    228, 229,
 ];
 pub static VAR_MAP_7: [u32; 33usize] = [
     99, 100, 101, 102, 103, 104, 105, 110, 111, 132, 133, 134, 135, 136, 137, 138, 139,
     140, 141, 142, 119, 120, 121, 122, 123, 124, 125, 126, 127, 128, 129, 130, 131,
 ];
-pub static PAR_MAP_7: [u32; 130usize] = [
+pub static PAR_MAP_7: [u32; 133usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 138, 139, 140, 141,
+    123, 124, 125, 147, 148, 149, 150, 151, 152, 153,
 ];
 pub static VAR_MAP_8: [u32; 22usize] = [
     99, 100, 101, 102, 103, 104, 105, 106, 107, 108, 109, 139, 140, 141, 142, 112, 113,
@@ -18800,21 +18805,21 @@ pub static PAR_MAP_8: [u32; 142usize] = [
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 206, 207, 208, 209, 210, 211, 212, 213, 214, 215, 216, 217, 218, 219,
-    220, 221,
+    123, 124, 125, 230, 231, 232, 233, 234, 235, 236, 237, 238, 239, 240, 241, 242, 243,
+    244, 245,
 ];
 pub static VAR_MAP_9: [u32; 33usize] = [
     132, 133, 134, 135, 136, 137, 138, 143, 144, 165, 166, 167, 168, 169, 170, 171, 172,
     173, 174, 175, 152, 153, 154, 155, 156, 157, 158, 159, 160, 161, 162, 163, 164,
 ];
-pub static PAR_MAP_9: [u32; 130usize] = [
+pub static PAR_MAP_9: [u32; 133usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 142, 143, 144, 145,
+    123, 124, 125, 154, 155, 156, 157, 158, 159, 160,
 ];
 pub static VAR_MAP_10: [u32; 22usize] = [
     132, 133, 134, 135, 136, 137, 138, 139, 140, 141, 142, 172, 173, 174, 175, 145, 146,
@@ -18827,21 +18832,21 @@ pub static PAR_MAP_10: [u32; 142usize] = [
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 222, 223, 224, 225, 226, 227, 228, 229, 230, 231, 232, 233, 234, 235,
-    236, 237,
+    123, 124, 125, 246, 247, 248, 249, 250, 251, 252, 253, 254, 255, 256, 257, 258, 259,
+    260, 261,
 ];
 pub static VAR_MAP_11: [u32; 33usize] = [
     165, 166, 167, 168, 169, 170, 171, 176, 177, 198, 199, 200, 201, 202, 203, 204, 205,
     206, 207, 208, 185, 186, 187, 188, 189, 190, 191, 192, 193, 194, 195, 196, 197,
 ];
-pub static PAR_MAP_11: [u32; 130usize] = [
+pub static PAR_MAP_11: [u32; 133usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 146, 147, 148, 149,
+    123, 124, 125, 161, 162, 163, 164, 165, 166, 167,
 ];
 pub static VAR_MAP_12: [u32; 22usize] = [
     165, 166, 167, 168, 169, 170, 171, 172, 173, 174, 175, 205, 206, 207, 208, 178, 179,
@@ -18854,21 +18859,21 @@ pub static PAR_MAP_12: [u32; 142usize] = [
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 238, 239, 240, 241, 242, 243, 244, 245, 246, 247, 248, 249, 250, 251,
-    252, 253,
+    123, 124, 125, 262, 263, 264, 265, 266, 267, 268, 269, 270, 271, 272, 273, 274, 275,
+    276, 277,
 ];
 pub static VAR_MAP_13: [u32; 33usize] = [
     198, 199, 200, 201, 202, 203, 204, 209, 210, 231, 232, 233, 234, 235, 236, 237, 238,
     239, 240, 241, 218, 219, 220, 221, 222, 223, 224, 225, 226, 227, 228, 229, 230,
 ];
-pub static PAR_MAP_13: [u32; 130usize] = [
+pub static PAR_MAP_13: [u32; 133usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 150, 151, 152, 153,
+    123, 124, 125, 168, 169, 170, 171, 172, 173, 174,
 ];
 pub static VAR_MAP_14: [u32; 22usize] = [
     198, 199, 200, 201, 202, 203, 204, 205, 206, 207, 208, 238, 239, 240, 241, 211, 212,
@@ -18881,21 +18886,21 @@ pub static PAR_MAP_14: [u32; 142usize] = [
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 254, 255, 256, 257, 258, 259, 260, 261, 262, 263, 264, 265, 266, 267,
-    268, 269,
+    123, 124, 125, 278, 279, 280, 281, 282, 283, 284, 285, 286, 287, 288, 289, 290, 291,
+    292, 293,
 ];
 pub static VAR_MAP_15: [u32; 33usize] = [
     231, 232, 233, 234, 235, 236, 237, 242, 243, 264, 265, 266, 267, 268, 269, 270, 271,
     272, 273, 274, 251, 252, 253, 254, 255, 256, 257, 258, 259, 260, 261, 262, 263,
 ];
-pub static PAR_MAP_15: [u32; 130usize] = [
+pub static PAR_MAP_15: [u32; 133usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 154, 155, 156, 157,
+    123, 124, 125, 175, 176, 177, 178, 179, 180, 181,
 ];
 pub static VAR_MAP_16: [u32; 22usize] = [
     231, 232, 233, 234, 235, 236, 237, 238, 239, 240, 241, 271, 272, 273, 274, 244, 245,
@@ -18908,8 +18913,8 @@ pub static PAR_MAP_16: [u32; 142usize] = [
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 270, 271, 272, 273, 274, 275, 276, 277, 278, 279, 280, 281, 282, 283,
-    284, 285,
+    123, 124, 125, 294, 295, 296, 297, 298, 299, 300, 301, 302, 303, 304, 305, 306, 307,
+    308, 309,
 ];
 pub static KKT_PERM: [u32; 646usize] = [
     282, 311, 283, 312, 327, 321, 19, 315, 13, 284, 285, 325, 324, 323, 319, 318, 326,
@@ -19238,78 +19243,78 @@ pub static KKT_LNZ: [u32; 646usize] = [
     12, 11, 12, 11, 10, 10, 9, 9, 11, 11, 10, 9, 9, 6, 6, 6, 7, 7, 2, 3, 4, 7, 8, 8, 8,
     8, 8, 12, 11, 13, 12, 11, 10, 9, 8, 7, 6, 5, 4, 3, 2, 1, 0, 1, 0, 1, 0,
 ];
-pub static KKT_HESS_POS: [u32; 1024usize] = [
+pub static KKT_HESS_POS: [u32; 1032usize] = [
     244, 2724, 3054, 2841, 265, 2758, 2799, 2887, 285, 282, 281, 223, 218, 2737, 2771,
-    3069, 2858, 2772, 2815, 2904, 163, 145, 155, 3081, 3074, 2818, 2907, 2863, 2909, 138,
-    166, 193, 196, 201, 174, 173, 172, 171, 170, 169, 168, 167, 244, 264, 283, 299, 236,
-    235, 230, 234, 2841, 2886, 231, 265, 284, 300, 256, 255, 250, 254, 2842, 2887, 251,
-    285, 301, 276, 275, 270, 274, 2843, 2888, 271, 302, 296, 295, 290, 294, 2844, 2889,
-    291, 137, 136, 131, 135, 2839, 2884, 132, 123, 124, 125, 114, 109, 113, 2838, 2883,
-    110, 101, 102, 103, 60, 88, 2833, 2878, 65, 53, 54, 55, 92, 2837, 2882, 89, 81, 82,
-    83, 2863, 2834, 2829, 2830, 2831, 2827, 2909, 2879, 2874, 2875, 2876, 2872, 62, 12,
-    2737, 2731, 2732, 2969, 2772, 2766, 2765, 3018, 2784, 2776, 2916, 2913, 2917, 2589,
-    2629, 2672, 2952, 2630, 2628, 3001, 383, 317, 159, 2675, 2955, 2549, 2999, 2977,
-    3026, 370, 320, 347, 350, 353, 328, 327, 326, 325, 324, 323, 322, 321, 2737, 2771,
-    2782, 2791, 3069, 2814, 2858, 2903, 2969, 3017, 2922, 2772, 2783, 2792, 3070, 2815,
-    2859, 2904, 2970, 3018, 2923, 2784, 2793, 3071, 2816, 2860, 2905, 2971, 3019, 2924,
-    2794, 3072, 2817, 2861, 2906, 2972, 3020, 2925, 3081, 3073, 3074, 3075, 3077, 3078,
-    3076, 3062, 3063, 3064, 2818, 2862, 2907, 2973, 3021, 2926, 2807, 2808, 2809, 2863,
-    2908, 2974, 3022, 2927, 2851, 2852, 2853, 2909, 2975, 3023, 2928, 2896, 2897, 2898,
-    2977, 2976, 2965, 2966, 2967, 2963, 3026, 3024, 3013, 3014, 3015, 3011, 2919, 311,
-    2589, 2576, 2577, 2585, 2630, 2617, 2616, 2626, 2524, 2512, 2514, 2340, 2343, 2279,
-    2319, 2369, 2444, 2320, 2318, 2488, 455, 388, 379, 2372, 2447, 2239, 2486, 2464,
-    2508, 441, 391, 418, 421, 424, 399, 398, 397, 396, 395, 394, 393, 392, 2589, 2629,
-    2587, 2644, 2672, 2588, 2952, 3000, 2585, 2586, 2582, 2630, 2627, 2645, 2673, 2628,
-    2953, 3001, 2625, 2626, 2622, 2524, 2642, 2670, 2548, 2950, 2998, 2522, 2523, 2519,
-    2646, 2674, 2643, 2954, 3002, 2640, 2641, 2637, 2675, 2671, 2955, 3003, 2668, 2669,
-    2665, 2658, 2659, 2660, 2549, 2951, 2999, 2546, 2547, 2543, 2536, 2537, 2538, 2977,
-    3025, 2948, 2949, 2945, 2938, 2939, 2940, 3026, 2996, 2997, 2993, 2986, 2987, 2988,
-    2464, 2461, 2457, 2458, 2459, 2455, 2508, 2504, 2500, 2501, 2502, 2498, 2413, 2381,
-    2279, 2266, 2267, 2275, 2320, 2306, 2307, 2316, 2214, 2203, 2204, 526, 527, 1926,
-    1964, 2057, 2132, 1965, 2030, 2176, 463, 468, 451, 2062, 2137, 2033, 2179, 2154,
-    2198, 528, 471, 498, 501, 504, 479, 478, 477, 476, 475, 474, 473, 472, 2279, 2319,
-    2277, 2334, 2369, 2278, 2444, 2487, 2275, 2276, 2272, 2320, 2317, 2335, 2370, 2318,
-    2445, 2488, 2315, 2316, 2312, 2214, 2332, 2367, 2238, 2442, 2485, 2212, 2213, 2209,
-    2336, 2371, 2333, 2446, 2489, 2330, 2331, 2327, 2372, 2368, 2447, 2490, 2365, 2366,
-    2362, 2355, 2356, 2357, 2239, 2443, 2486, 2236, 2237, 2233, 2226, 2227, 2228, 2464,
-    2507, 2440, 2441, 2437, 2430, 2431, 2432, 2508, 2483, 2484, 2480, 2473, 2474, 2475,
-    2154, 2151, 2147, 2148, 2149, 2145, 2198, 2194, 2190, 2191, 2192, 2188, 2103, 2071,
-    1926, 1915, 1916, 1924, 1965, 1954, 1953, 1963, 1982, 1969, 2004, 2001, 2005, 1666,
-    1706, 1749, 1824, 1707, 1705, 1868, 604, 537, 459, 1752, 1827, 1626, 1866, 1844,
-    1888, 590, 540, 567, 570, 573, 548, 547, 546, 545, 544, 543, 542, 541, 1926, 1964,
-    1980, 1994, 2057, 2029, 2132, 2175, 1924, 1925, 1921, 1965, 1981, 1995, 2058, 2030,
-    2133, 2176, 1962, 1963, 1959, 1982, 1996, 2059, 2031, 2134, 2177, 1978, 1979, 1975,
-    1997, 2060, 2032, 2135, 2178, 1992, 1993, 1989, 2062, 2061, 2137, 2180, 2055, 2056,
-    2052, 2045, 2046, 2047, 2033, 2136, 2179, 2027, 2028, 2024, 2017, 2018, 2019, 2154,
-    2197, 2130, 2131, 2127, 2120, 2121, 2122, 2198, 2173, 2174, 2170, 2163, 2164, 2165,
-    1844, 1841, 1837, 1838, 1839, 1835, 1888, 1884, 1880, 1881, 1882, 1878, 1793, 1761,
-    1666, 1653, 1654, 1662, 1707, 1693, 1694, 1703, 1601, 1590, 1591, 675, 676, 1313,
-    1351, 1444, 1519, 1352, 1417, 1563, 612, 617, 600, 1449, 1524, 1420, 1566, 1541,
-    1585, 677, 620, 647, 650, 653, 628, 627, 626, 625, 624, 623, 622, 621, 1666, 1706,
-    1664, 1721, 1749, 1665, 1824, 1867, 1662, 1663, 1659, 1707, 1704, 1722, 1750, 1705,
-    1825, 1868, 1702, 1703, 1699, 1601, 1719, 1747, 1625, 1822, 1865, 1599, 1600, 1596,
-    1723, 1751, 1720, 1826, 1869, 1717, 1718, 1714, 1752, 1748, 1827, 1870, 1745, 1746,
-    1742, 1735, 1736, 1737, 1626, 1823, 1866, 1623, 1624, 1620, 1613, 1614, 1615, 1844,
-    1887, 1820, 1821, 1817, 1810, 1811, 1812, 1888, 1863, 1864, 1860, 1853, 1854, 1855,
-    1541, 1538, 1534, 1535, 1536, 1532, 1585, 1581, 1577, 1578, 1579, 1575, 1490, 1458,
-    1313, 1302, 1303, 1311, 1352, 1341, 1340, 1350, 1369, 1356, 1391, 1388, 1392, 1053,
-    1093, 1136, 1211, 1094, 1092, 1255, 801, 686, 608, 1139, 1214, 1013, 1253, 1231,
-    1275, 739, 689, 716, 719, 722, 697, 696, 695, 694, 693, 692, 691, 690, 1313, 1351,
-    1367, 1381, 1444, 1416, 1519, 1562, 1311, 1312, 1308, 1352, 1368, 1382, 1445, 1417,
-    1520, 1563, 1349, 1350, 1346, 1369, 1383, 1446, 1418, 1521, 1564, 1365, 1366, 1362,
-    1384, 1447, 1419, 1522, 1565, 1379, 1380, 1376, 1449, 1448, 1524, 1567, 1442, 1443,
-    1439, 1432, 1433, 1434, 1420, 1523, 1566, 1414, 1415, 1411, 1404, 1405, 1406, 1541,
-    1584, 1517, 1518, 1514, 1507, 1508, 1509, 1585, 1560, 1561, 1557, 1550, 1551, 1552,
-    1231, 1228, 1224, 1225, 1226, 1222, 1275, 1271, 1267, 1268, 1269, 1265, 1180, 1148,
-    1053, 1041, 1040, 1050, 1094, 1081, 1079, 1089, 988, 976, 975, 816, 813, 881, 880,
-    879, 955, 859, 857, 934, 805, 791, 797, 838, 954, 831, 932, 972, 951, 826, 747, 774,
-    777, 780, 755, 754, 753, 752, 751, 750, 749, 748, 1053, 1093, 1051, 1108, 1136, 1052,
-    1211, 1254, 1050, 1049, 1046, 1094, 1091, 1109, 1137, 1092, 1212, 1255, 1090, 1089,
-    1086, 988, 1106, 1134, 1012, 1209, 1252, 987, 986, 983, 1110, 1138, 1107, 1213, 1256,
-    1105, 1104, 1101, 1139, 1135, 1214, 1257, 1133, 1132, 1129, 1122, 1123, 1124, 1013,
-    1210, 1253, 1011, 1010, 1007, 1000, 1001, 1002, 1231, 1274, 1208, 1207, 1204, 1197,
-    1198, 1199, 1275, 1251, 1250, 1247, 1240, 1241, 1242, 972, 969, 965, 966, 967, 963,
-    951, 948, 944, 945, 946, 942, 922, 890,
+    3069, 2858, 2772, 2815, 2904, 2784, 163, 145, 155, 3081, 3074, 2818, 2907, 2863,
+    2909, 138, 166, 193, 196, 201, 174, 173, 172, 171, 170, 169, 168, 167, 244, 264, 283,
+    299, 236, 235, 230, 234, 2841, 2886, 231, 265, 284, 300, 256, 255, 250, 254, 2842,
+    2887, 251, 285, 301, 276, 275, 270, 274, 2843, 2888, 271, 302, 296, 295, 290, 294,
+    2844, 2889, 291, 137, 136, 131, 135, 2839, 2884, 132, 123, 124, 125, 114, 109, 113,
+    2838, 2883, 110, 101, 102, 103, 60, 88, 2833, 2878, 65, 53, 54, 55, 92, 2837, 2882,
+    89, 81, 82, 83, 2863, 2834, 2829, 2830, 2831, 2827, 2909, 2879, 2874, 2875, 2876,
+    2872, 62, 12, 2737, 2731, 2732, 2969, 2772, 2766, 2765, 3018, 2784, 2776, 2916, 2913,
+    2917, 2589, 2629, 2672, 2952, 2630, 2628, 3001, 2524, 383, 317, 159, 2675, 2955,
+    2549, 2999, 2977, 3026, 370, 320, 347, 350, 353, 328, 327, 326, 325, 324, 323, 322,
+    321, 2737, 2771, 2782, 2791, 3069, 2814, 2858, 2903, 2969, 3017, 2922, 2772, 2783,
+    2792, 3070, 2815, 2859, 2904, 2970, 3018, 2923, 2784, 2793, 3071, 2816, 2860, 2905,
+    2971, 3019, 2924, 2794, 3072, 2817, 2861, 2906, 2972, 3020, 2925, 3081, 3073, 3074,
+    3075, 3077, 3078, 3076, 3062, 3063, 3064, 2818, 2862, 2907, 2973, 3021, 2926, 2807,
+    2808, 2809, 2863, 2908, 2974, 3022, 2927, 2851, 2852, 2853, 2909, 2975, 3023, 2928,
+    2896, 2897, 2898, 2977, 2976, 2965, 2966, 2967, 2963, 3026, 3024, 3013, 3014, 3015,
+    3011, 2919, 311, 2589, 2576, 2577, 2585, 2630, 2617, 2616, 2626, 2524, 2512, 2514,
+    2340, 2343, 2279, 2319, 2369, 2444, 2320, 2318, 2488, 2214, 455, 388, 379, 2372,
+    2447, 2239, 2486, 2464, 2508, 441, 391, 418, 421, 424, 399, 398, 397, 396, 395, 394,
+    393, 392, 2589, 2629, 2587, 2644, 2672, 2588, 2952, 3000, 2585, 2586, 2582, 2630,
+    2627, 2645, 2673, 2628, 2953, 3001, 2625, 2626, 2622, 2524, 2642, 2670, 2548, 2950,
+    2998, 2522, 2523, 2519, 2646, 2674, 2643, 2954, 3002, 2640, 2641, 2637, 2675, 2671,
+    2955, 3003, 2668, 2669, 2665, 2658, 2659, 2660, 2549, 2951, 2999, 2546, 2547, 2543,
+    2536, 2537, 2538, 2977, 3025, 2948, 2949, 2945, 2938, 2939, 2940, 3026, 2996, 2997,
+    2993, 2986, 2987, 2988, 2464, 2461, 2457, 2458, 2459, 2455, 2508, 2504, 2500, 2501,
+    2502, 2498, 2413, 2381, 2279, 2266, 2267, 2275, 2320, 2306, 2307, 2316, 2214, 2203,
+    2204, 526, 527, 1926, 1964, 2057, 2132, 1965, 2030, 2176, 1982, 463, 468, 451, 2062,
+    2137, 2033, 2179, 2154, 2198, 528, 471, 498, 501, 504, 479, 478, 477, 476, 475, 474,
+    473, 472, 2279, 2319, 2277, 2334, 2369, 2278, 2444, 2487, 2275, 2276, 2272, 2320,
+    2317, 2335, 2370, 2318, 2445, 2488, 2315, 2316, 2312, 2214, 2332, 2367, 2238, 2442,
+    2485, 2212, 2213, 2209, 2336, 2371, 2333, 2446, 2489, 2330, 2331, 2327, 2372, 2368,
+    2447, 2490, 2365, 2366, 2362, 2355, 2356, 2357, 2239, 2443, 2486, 2236, 2237, 2233,
+    2226, 2227, 2228, 2464, 2507, 2440, 2441, 2437, 2430, 2431, 2432, 2508, 2483, 2484,
+    2480, 2473, 2474, 2475, 2154, 2151, 2147, 2148, 2149, 2145, 2198, 2194, 2190, 2191,
+    2192, 2188, 2103, 2071, 1926, 1915, 1916, 1924, 1965, 1954, 1953, 1963, 1982, 1969,
+    2004, 2001, 2005, 1666, 1706, 1749, 1824, 1707, 1705, 1868, 1601, 604, 537, 459,
+    1752, 1827, 1626, 1866, 1844, 1888, 590, 540, 567, 570, 573, 548, 547, 546, 545, 544,
+    543, 542, 541, 1926, 1964, 1980, 1994, 2057, 2029, 2132, 2175, 1924, 1925, 1921,
+    1965, 1981, 1995, 2058, 2030, 2133, 2176, 1962, 1963, 1959, 1982, 1996, 2059, 2031,
+    2134, 2177, 1978, 1979, 1975, 1997, 2060, 2032, 2135, 2178, 1992, 1993, 1989, 2062,
+    2061, 2137, 2180, 2055, 2056, 2052, 2045, 2046, 2047, 2033, 2136, 2179, 2027, 2028,
+    2024, 2017, 2018, 2019, 2154, 2197, 2130, 2131, 2127, 2120, 2121, 2122, 2198, 2173,
+    2174, 2170, 2163, 2164, 2165, 1844, 1841, 1837, 1838, 1839, 1835, 1888, 1884, 1880,
+    1881, 1882, 1878, 1793, 1761, 1666, 1653, 1654, 1662, 1707, 1693, 1694, 1703, 1601,
+    1590, 1591, 675, 676, 1313, 1351, 1444, 1519, 1352, 1417, 1563, 1369, 612, 617, 600,
+    1449, 1524, 1420, 1566, 1541, 1585, 677, 620, 647, 650, 653, 628, 627, 626, 625, 624,
+    623, 622, 621, 1666, 1706, 1664, 1721, 1749, 1665, 1824, 1867, 1662, 1663, 1659,
+    1707, 1704, 1722, 1750, 1705, 1825, 1868, 1702, 1703, 1699, 1601, 1719, 1747, 1625,
+    1822, 1865, 1599, 1600, 1596, 1723, 1751, 1720, 1826, 1869, 1717, 1718, 1714, 1752,
+    1748, 1827, 1870, 1745, 1746, 1742, 1735, 1736, 1737, 1626, 1823, 1866, 1623, 1624,
+    1620, 1613, 1614, 1615, 1844, 1887, 1820, 1821, 1817, 1810, 1811, 1812, 1888, 1863,
+    1864, 1860, 1853, 1854, 1855, 1541, 1538, 1534, 1535, 1536, 1532, 1585, 1581, 1577,
+    1578, 1579, 1575, 1490, 1458, 1313, 1302, 1303, 1311, 1352, 1341, 1340, 1350, 1369,
+    1356, 1391, 1388, 1392, 1053, 1093, 1136, 1211, 1094, 1092, 1255, 988, 801, 686, 608,
+    1139, 1214, 1013, 1253, 1231, 1275, 739, 689, 716, 719, 722, 697, 696, 695, 694, 693,
+    692, 691, 690, 1313, 1351, 1367, 1381, 1444, 1416, 1519, 1562, 1311, 1312, 1308,
+    1352, 1368, 1382, 1445, 1417, 1520, 1563, 1349, 1350, 1346, 1369, 1383, 1446, 1418,
+    1521, 1564, 1365, 1366, 1362, 1384, 1447, 1419, 1522, 1565, 1379, 1380, 1376, 1449,
+    1448, 1524, 1567, 1442, 1443, 1439, 1432, 1433, 1434, 1420, 1523, 1566, 1414, 1415,
+    1411, 1404, 1405, 1406, 1541, 1584, 1517, 1518, 1514, 1507, 1508, 1509, 1585, 1560,
+    1561, 1557, 1550, 1551, 1552, 1231, 1228, 1224, 1225, 1226, 1222, 1275, 1271, 1267,
+    1268, 1269, 1265, 1180, 1148, 1053, 1041, 1040, 1050, 1094, 1081, 1079, 1089, 988,
+    976, 975, 816, 813, 881, 880, 879, 955, 859, 857, 934, 804, 805, 791, 797, 838, 954,
+    831, 932, 972, 951, 826, 747, 774, 777, 780, 755, 754, 753, 752, 751, 750, 749, 748,
+    1053, 1093, 1051, 1108, 1136, 1052, 1211, 1254, 1050, 1049, 1046, 1094, 1091, 1109,
+    1137, 1092, 1212, 1255, 1090, 1089, 1086, 988, 1106, 1134, 1012, 1209, 1252, 987,
+    986, 983, 1110, 1138, 1107, 1213, 1256, 1105, 1104, 1101, 1139, 1135, 1214, 1257,
+    1133, 1132, 1129, 1122, 1123, 1124, 1013, 1210, 1253, 1011, 1010, 1007, 1000, 1001,
+    1002, 1231, 1274, 1208, 1207, 1204, 1197, 1198, 1199, 1275, 1251, 1250, 1247, 1240,
+    1241, 1242, 972, 969, 965, 966, 967, 963, 951, 948, 944, 945, 946, 942, 922, 890,
 ];
 pub static KKT_JAC_POS: [u32; 1771usize] = [
     239, 258, 278, 297, 153, 3083, 3086, 115, 93, 46, 74, 238, 277, 221, 213, 2707, 263,
@@ -19486,7 +19491,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
     n_p: N_P,
     n_g: N_G,
     jac_nnz: 1771usize,
-    hess_nnz: 1024usize,
+    hess_nnz: 1032usize,
     kinds: &[
         BlockKind {
             name: "init",
@@ -19508,7 +19513,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
         BlockKind {
             name: "stage",
             n_x: 33usize,
-            n_p: 130usize,
+            n_p: 133usize,
             n_g: 25usize,
             eval: stage_eval,
             grad: stage_grad,
@@ -19566,7 +19571,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_2,
             row_offset: 36usize,
             jac_offset: 104usize,
-            hess_offset: 42usize,
+            hess_offset: 43usize,
         },
         BlockInstance {
             kind: 1usize,
@@ -19575,7 +19580,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_3,
             row_offset: 56usize,
             jac_offset: 231usize,
-            hess_offset: 128usize,
+            hess_offset: 129usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -19584,7 +19589,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_4,
             row_offset: 81usize,
             jac_offset: 324usize,
-            hess_offset: 170usize,
+            hess_offset: 172usize,
         },
         BlockInstance {
             kind: 1usize,
@@ -19593,7 +19598,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_5,
             row_offset: 101usize,
             jac_offset: 451usize,
-            hess_offset: 256usize,
+            hess_offset: 258usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -19602,7 +19607,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_6,
             row_offset: 126usize,
             jac_offset: 544usize,
-            hess_offset: 298usize,
+            hess_offset: 301usize,
         },
         BlockInstance {
             kind: 1usize,
@@ -19611,7 +19616,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_7,
             row_offset: 146usize,
             jac_offset: 671usize,
-            hess_offset: 384usize,
+            hess_offset: 387usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -19620,7 +19625,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_8,
             row_offset: 171usize,
             jac_offset: 764usize,
-            hess_offset: 426usize,
+            hess_offset: 430usize,
         },
         BlockInstance {
             kind: 1usize,
@@ -19629,7 +19634,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_9,
             row_offset: 191usize,
             jac_offset: 891usize,
-            hess_offset: 512usize,
+            hess_offset: 516usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -19638,7 +19643,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_10,
             row_offset: 216usize,
             jac_offset: 984usize,
-            hess_offset: 554usize,
+            hess_offset: 559usize,
         },
         BlockInstance {
             kind: 1usize,
@@ -19647,7 +19652,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_11,
             row_offset: 236usize,
             jac_offset: 1111usize,
-            hess_offset: 640usize,
+            hess_offset: 645usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -19656,7 +19661,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_12,
             row_offset: 261usize,
             jac_offset: 1204usize,
-            hess_offset: 682usize,
+            hess_offset: 688usize,
         },
         BlockInstance {
             kind: 1usize,
@@ -19665,7 +19670,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_13,
             row_offset: 281usize,
             jac_offset: 1331usize,
-            hess_offset: 768usize,
+            hess_offset: 774usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -19674,7 +19679,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_14,
             row_offset: 306usize,
             jac_offset: 1424usize,
-            hess_offset: 810usize,
+            hess_offset: 817usize,
         },
         BlockInstance {
             kind: 1usize,
@@ -19683,7 +19688,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_15,
             row_offset: 326usize,
             jac_offset: 1551usize,
-            hess_offset: 896usize,
+            hess_offset: 903usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -19692,7 +19697,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_16,
             row_offset: 351usize,
             jac_offset: 1644usize,
-            hess_offset: 938usize,
+            hess_offset: 946usize,
         },
     ],
     bounds,

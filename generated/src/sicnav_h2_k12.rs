@@ -16,7 +16,7 @@ pub const DT: f64 = 0.25;
 /// Decision variables.
 pub const N_X: usize = 579usize;
 /// Parameters.
-pub const N_P: usize = 726usize;
+pub const N_P: usize = 762usize;
 /// Constraint rows.
 pub const N_G: usize = 939usize;
 /// `init_eval`: `x: [f64; 15]`, `p: [f64; 150]` -> `out: [f64; 16]` (46 DAG nodes).
@@ -145,7 +145,7 @@ pub static INIT_ROW_NAMES: [&str; 15usize] = [
     "initial human 1 state 2",
     "initial human 1 state 3",
 ];
-/// `stage_eval`: `x: [f64; 38]`, `p: [f64; 154]` -> `out: [f64; 28]` (675 DAG nodes).
+/// `stage_eval`: `x: [f64; 38]`, `p: [f64; 157]` -> `out: [f64; 28]` (686 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -158,393 +158,394 @@ pub static INIT_ROW_NAMES: [&str; 15usize] = [
 )]
 pub fn stage_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 38 && p.len() == 154 && out.len() == 28,
+        x.len() == 38 && p.len() == 157 && out.len() == 28,
         "stage_eval: wrong slice lengths"
     );
-    let t0 = x[9] - p[150];
-    let t1 = x[10] - p[151];
-    let t2 = p[152] * (t0 * t0 + t1 * t1) + p[144] * (x[14] * x[14]);
-    let t3 = t2 + p[145] * (x[13] * x[13]) + p[146] * (x[15] * x[15]) + x[24] * p[147];
-    let t4 = t3 + p[148] * (x[24] * x[24]) + x[25] * p[147] + p[148] * (x[25] * x[25]);
-    let t5 = t4 + x[26] * p[147] + p[148] * (x[26] * x[26]) + x[27] * p[147];
-    let t6 = t5 + p[148] * (x[27] * x[27]) + x[28] * p[147] + p[148] * (x[28] * x[28]);
-    let t7 = t6 + x[29] * p[147] + p[148] * (x[29] * x[29]) + x[30] * p[147];
-    let t8 = t7 + p[148] * (x[30] * x[30]) + x[31] * p[147] + p[148] * (x[31] * x[31]);
-    let t9 = t8 + x[32] * p[147] + p[148] * (x[32] * x[32]) + x[33] * p[147];
-    let t10 = t9 + p[148] * (x[33] * x[33]) + x[34] * p[147] + p[148] * (x[34] * x[34]);
-    let t11 = t10 + x[35] * p[147] + p[148] * (x[35] * x[35]) + x[36] * p[147];
-    out[0] = t11 + p[148] * (x[36] * x[36]) + x[37] * p[147] + p[148] * (x[37] * x[37]);
-    let t12 = x[7] * 0.25;
-    let t13 = x[2] + x[8] * 0.25;
-    out[1] = x[9] - (x[0] + t12 * t13.cos());
-    out[2] = x[10] - (x[1] + t12 * t13.sin());
-    out[3] = x[11] - t13;
+    let t0 = p[154] * (1.0 - (p[155] * x[11].cos() + p[156] * x[11].sin()));
+    let t1 = x[9] - p[150];
+    let t2 = x[10] - p[151];
+    let t3 = t0 + p[152] * (t1 * t1 + t2 * t2) + p[144] * (x[14] * x[14]);
+    let t4 = t3 + p[145] * (x[13] * x[13]) + p[146] * (x[15] * x[15]) + x[24] * p[147];
+    let t5 = t4 + p[148] * (x[24] * x[24]) + x[25] * p[147] + p[148] * (x[25] * x[25]);
+    let t6 = t5 + x[26] * p[147] + p[148] * (x[26] * x[26]) + x[27] * p[147];
+    let t7 = t6 + p[148] * (x[27] * x[27]) + x[28] * p[147] + p[148] * (x[28] * x[28]);
+    let t8 = t7 + x[29] * p[147] + p[148] * (x[29] * x[29]) + x[30] * p[147];
+    let t9 = t8 + p[148] * (x[30] * x[30]) + x[31] * p[147] + p[148] * (x[31] * x[31]);
+    let t10 = t9 + x[32] * p[147] + p[148] * (x[32] * x[32]) + x[33] * p[147];
+    let t11 = t10 + p[148] * (x[33] * x[33]) + x[34] * p[147] + p[148] * (x[34] * x[34]);
+    let t12 = t11 + x[35] * p[147] + p[148] * (x[35] * x[35]) + x[36] * p[147];
+    out[0] = t12 + p[148] * (x[36] * x[36]) + x[37] * p[147] + p[148] * (x[37] * x[37]);
+    let t13 = x[7] * 0.25;
+    let t14 = x[2] + x[8] * 0.25;
+    out[1] = x[9] - (x[0] + t13 * t14.cos());
+    out[2] = x[10] - (x[1] + t13 * t14.sin());
+    out[3] = x[11] - t14;
     out[4] = x[12] - x[7];
     out[5] = x[13] - x[8];
     out[6] = x[14] - 4.0 * (x[7] - x[3]);
     out[7] = x[15] - 4.0 * (x[8] - x[4]);
-    let t16 = p[141] + (p[11] + p[127]);
-    let t17 = t16 * t16;
-    let t19 = if p[15] != 0.0 {
-        let t14 = x[9] - x[16];
-        let t15 = x[10] - x[17];
-        t14 * t14 + t15 * t15 - t17
+    let t17 = p[141] + (p[11] + p[127]);
+    let t18 = t17 * t17;
+    let t20 = if p[15] != 0.0 {
+        let t15 = x[9] - x[16];
+        let t16 = x[10] - x[17];
+        t15 * t15 + t16 * t16 - t18
     } else {
         1.0
     };
-    out[8] = x[24] + t19;
-    let t20 = 0.5 * (x[0] + x[9]);
-    let t22 = 0.5 * (x[1] + x[10]);
-    let t26 = if p[15] != 0.0 {
+    out[8] = x[24] + t20;
+    let t21 = 0.5 * (x[0] + x[9]);
+    let t23 = 0.5 * (x[1] + x[10]);
+    let t27 = if p[15] != 0.0 {
         if p[143] != 0.0 {
-            let t21 = t20 - (x[16] - x[18] * 0.125);
-            let t23 = t22 - (x[17] - x[19] * 0.125);
-            t21 * t21 + t23 * t23 - t17
+            let t22 = t21 - (x[16] - x[18] * 0.125);
+            let t24 = t23 - (x[17] - x[19] * 0.125);
+            t22 * t22 + t24 * t24 - t18
         } else {
             1.0
         }
     } else {
         1.0
     };
-    out[9] = x[24] + t26;
-    let t29 = p[141] + (p[35] + p[127]);
-    let t30 = t29 * t29;
-    let t32 = if p[39] != 0.0 {
-        let t27 = x[9] - x[20];
-        let t28 = x[10] - x[21];
-        t27 * t27 + t28 * t28 - t30
+    out[9] = x[24] + t27;
+    let t30 = p[141] + (p[35] + p[127]);
+    let t31 = t30 * t30;
+    let t33 = if p[39] != 0.0 {
+        let t28 = x[9] - x[20];
+        let t29 = x[10] - x[21];
+        t28 * t28 + t29 * t29 - t31
     } else {
         1.0
     };
-    out[10] = x[25] + t32;
-    let t37 = if p[39] != 0.0 {
+    out[10] = x[25] + t33;
+    let t38 = if p[39] != 0.0 {
         if p[143] != 0.0 {
-            let t33 = t20 - (x[20] - x[22] * 0.125);
-            let t34 = t22 - (x[21] - x[23] * 0.125);
-            t33 * t33 + t34 * t34 - t30
+            let t34 = t21 - (x[20] - x[22] * 0.125);
+            let t35 = t23 - (x[21] - x[23] * 0.125);
+            t34 * t34 + t35 * t35 - t31
         } else {
             1.0
         }
     } else {
         1.0
     };
-    out[11] = x[25] + t37;
-    let t38 = p[55] + p[57] * p[153];
-    let t40 = p[56] + p[58] * p[153];
-    let t42 = p[141] + (p[59] + p[127]);
-    let t43 = t42 * t42;
-    let t45 = if p[60] != 0.0 {
-        let t39 = x[9] - t38;
-        let t41 = x[10] - t40;
-        t39 * t39 + t41 * t41 - t43
+    out[11] = x[25] + t38;
+    let t39 = p[55] + p[57] * p[153];
+    let t41 = p[56] + p[58] * p[153];
+    let t43 = p[141] + (p[59] + p[127]);
+    let t44 = t43 * t43;
+    let t46 = if p[60] != 0.0 {
+        let t40 = x[9] - t39;
+        let t42 = x[10] - t41;
+        t40 * t40 + t42 * t42 - t44
     } else {
         1.0
     };
-    out[12] = x[26] + t45;
-    let t50 = if p[60] != 0.0 {
+    out[12] = x[26] + t46;
+    let t51 = if p[60] != 0.0 {
         if p[143] != 0.0 {
-            let t46 = t20 - (t38 - p[57] * 0.125);
-            let t47 = t22 - (t40 - p[58] * 0.125);
-            t46 * t46 + t47 * t47 - t43
+            let t47 = t21 - (t39 - p[57] * 0.125);
+            let t48 = t23 - (t41 - p[58] * 0.125);
+            t47 * t47 + t48 * t48 - t44
         } else {
             1.0
         }
     } else {
         1.0
     };
-    out[13] = x[26] + t50;
-    let t51 = p[61] + p[63] * p[153];
-    let t53 = p[62] + p[64] * p[153];
-    let t55 = p[141] + (p[65] + p[127]);
-    let t56 = t55 * t55;
-    let t58 = if p[66] != 0.0 {
-        let t52 = x[9] - t51;
-        let t54 = x[10] - t53;
-        t52 * t52 + t54 * t54 - t56
+    out[13] = x[26] + t51;
+    let t52 = p[61] + p[63] * p[153];
+    let t54 = p[62] + p[64] * p[153];
+    let t56 = p[141] + (p[65] + p[127]);
+    let t57 = t56 * t56;
+    let t59 = if p[66] != 0.0 {
+        let t53 = x[9] - t52;
+        let t55 = x[10] - t54;
+        t53 * t53 + t55 * t55 - t57
     } else {
         1.0
     };
-    out[14] = x[27] + t58;
-    let t63 = if p[66] != 0.0 {
+    out[14] = x[27] + t59;
+    let t64 = if p[66] != 0.0 {
         if p[143] != 0.0 {
-            let t59 = t20 - (t51 - p[63] * 0.125);
-            let t60 = t22 - (t53 - p[64] * 0.125);
-            t59 * t59 + t60 * t60 - t56
+            let t60 = t21 - (t52 - p[63] * 0.125);
+            let t61 = t23 - (t54 - p[64] * 0.125);
+            t60 * t60 + t61 * t61 - t57
         } else {
             1.0
         }
     } else {
         1.0
     };
-    out[15] = x[27] + t63;
-    let t64 = p[67] + p[69] * p[153];
-    let t66 = p[68] + p[70] * p[153];
-    let t68 = p[141] + (p[71] + p[127]);
-    let t69 = t68 * t68;
-    let t71 = if p[72] != 0.0 {
-        let t65 = x[9] - t64;
-        let t67 = x[10] - t66;
-        t65 * t65 + t67 * t67 - t69
+    out[15] = x[27] + t64;
+    let t65 = p[67] + p[69] * p[153];
+    let t67 = p[68] + p[70] * p[153];
+    let t69 = p[141] + (p[71] + p[127]);
+    let t70 = t69 * t69;
+    let t72 = if p[72] != 0.0 {
+        let t66 = x[9] - t65;
+        let t68 = x[10] - t67;
+        t66 * t66 + t68 * t68 - t70
     } else {
         1.0
     };
-    out[16] = x[28] + t71;
-    let t76 = if p[72] != 0.0 {
+    out[16] = x[28] + t72;
+    let t77 = if p[72] != 0.0 {
         if p[143] != 0.0 {
-            let t72 = t20 - (t64 - p[69] * 0.125);
-            let t73 = t22 - (t66 - p[70] * 0.125);
-            t72 * t72 + t73 * t73 - t69
+            let t73 = t21 - (t65 - p[69] * 0.125);
+            let t74 = t23 - (t67 - p[70] * 0.125);
+            t73 * t73 + t74 * t74 - t70
         } else {
             1.0
         }
     } else {
         1.0
     };
-    out[17] = x[28] + t76;
-    let t77 = p[73] + p[75] * p[153];
-    let t79 = p[74] + p[76] * p[153];
-    let t81 = p[141] + (p[77] + p[127]);
-    let t82 = t81 * t81;
-    let t84 = if p[78] != 0.0 {
-        let t78 = x[9] - t77;
-        let t80 = x[10] - t79;
-        t78 * t78 + t80 * t80 - t82
+    out[17] = x[28] + t77;
+    let t78 = p[73] + p[75] * p[153];
+    let t80 = p[74] + p[76] * p[153];
+    let t82 = p[141] + (p[77] + p[127]);
+    let t83 = t82 * t82;
+    let t85 = if p[78] != 0.0 {
+        let t79 = x[9] - t78;
+        let t81 = x[10] - t80;
+        t79 * t79 + t81 * t81 - t83
     } else {
         1.0
     };
-    out[18] = x[29] + t84;
-    let t89 = if p[78] != 0.0 {
+    out[18] = x[29] + t85;
+    let t90 = if p[78] != 0.0 {
         if p[143] != 0.0 {
-            let t85 = t20 - (t77 - p[75] * 0.125);
-            let t86 = t22 - (t79 - p[76] * 0.125);
-            t85 * t85 + t86 * t86 - t82
+            let t86 = t21 - (t78 - p[75] * 0.125);
+            let t87 = t23 - (t80 - p[76] * 0.125);
+            t86 * t86 + t87 * t87 - t83
         } else {
             1.0
         }
     } else {
         1.0
     };
-    out[19] = x[29] + t89;
-    let t109 = p[127] + p[142];
-    let t110 = t109 * t109;
-    let t112 = if p[83] != 0.0 {
-        let t90 = p[84] * p[84];
-        let t91 = p[81] - p[79];
-        let t92 = x[10] - p[80];
-        let t93 = p[82] - p[80];
-        let t94 = x[9] - p[79];
-        let t95 = t91 * t91 + t93 * t93;
-        let t96 = if 1e-12 > t95 { 1e-12 } else { t95 };
-        let t97 = t96.sqrt();
-        let t98 = (t91 * t92 - t93 * t94) / t97;
-        let t102 = if 0.0 < t90 {
-            let t99 = p[84] * t98;
-            t99 * t99.abs()
+    out[19] = x[29] + t90;
+    let t110 = p[127] + p[142];
+    let t111 = t110 * t110;
+    let t113 = if p[83] != 0.0 {
+        let t91 = p[84] * p[84];
+        let t92 = p[81] - p[79];
+        let t93 = x[10] - p[80];
+        let t94 = p[82] - p[80];
+        let t95 = x[9] - p[79];
+        let t96 = t92 * t92 + t94 * t94;
+        let t97 = if 1e-12 > t96 { 1e-12 } else { t96 };
+        let t98 = t97.sqrt();
+        let t99 = (t92 * t93 - t94 * t95) / t98;
+        let t103 = if 0.0 < t91 {
+            let t100 = p[84] * t99;
+            t100 * t100.abs()
         } else {
-            t98 * t98
+            t99 * t99
         };
-        let t103 = (t91 * t94 + t93 * t92) / t96;
-        let t104 = -t103;
-        let t105 = t103 - 1.0;
-        let t106 = if t105 > t104 { t105 } else { t104 };
-        let t107 = if 0.0 > t106 { 0.0 } else { t106 };
-        let t108 = t97 * t107;
-        t102 + t108 * t108 - t110
+        let t104 = (t92 * t95 + t94 * t93) / t97;
+        let t105 = -t104;
+        let t106 = t104 - 1.0;
+        let t107 = if t106 > t105 { t106 } else { t105 };
+        let t108 = if 0.0 > t107 { 0.0 } else { t107 };
+        let t109 = t98 * t108;
+        t103 + t109 * t109 - t111
     } else {
         1.0
     };
-    out[20] = x[30] + t112;
-    let t133 = if p[89] != 0.0 {
-        let t113 = p[90] * p[90];
-        let t114 = p[87] - p[85];
-        let t115 = x[10] - p[86];
-        let t116 = p[88] - p[86];
-        let t117 = x[9] - p[85];
-        let t118 = t114 * t114 + t116 * t116;
-        let t119 = if 1e-12 > t118 { 1e-12 } else { t118 };
-        let t120 = t119.sqrt();
-        let t121 = (t114 * t115 - t116 * t117) / t120;
-        let t125 = if 0.0 < t113 {
-            let t122 = p[90] * t121;
-            t122 * t122.abs()
+    out[20] = x[30] + t113;
+    let t134 = if p[89] != 0.0 {
+        let t114 = p[90] * p[90];
+        let t115 = p[87] - p[85];
+        let t116 = x[10] - p[86];
+        let t117 = p[88] - p[86];
+        let t118 = x[9] - p[85];
+        let t119 = t115 * t115 + t117 * t117;
+        let t120 = if 1e-12 > t119 { 1e-12 } else { t119 };
+        let t121 = t120.sqrt();
+        let t122 = (t115 * t116 - t117 * t118) / t121;
+        let t126 = if 0.0 < t114 {
+            let t123 = p[90] * t122;
+            t123 * t123.abs()
         } else {
-            t121 * t121
+            t122 * t122
         };
-        let t126 = (t114 * t117 + t116 * t115) / t119;
-        let t127 = -t126;
-        let t128 = t126 - 1.0;
-        let t129 = if t128 > t127 { t128 } else { t127 };
-        let t130 = if 0.0 > t129 { 0.0 } else { t129 };
-        let t131 = t120 * t130;
-        t125 + t131 * t131 - t110
+        let t127 = (t115 * t118 + t117 * t116) / t120;
+        let t128 = -t127;
+        let t129 = t127 - 1.0;
+        let t130 = if t129 > t128 { t129 } else { t128 };
+        let t131 = if 0.0 > t130 { 0.0 } else { t130 };
+        let t132 = t121 * t131;
+        t126 + t132 * t132 - t111
     } else {
         1.0
     };
-    out[21] = x[31] + t133;
-    let t154 = if p[95] != 0.0 {
-        let t134 = p[96] * p[96];
-        let t135 = p[93] - p[91];
-        let t136 = x[10] - p[92];
-        let t137 = p[94] - p[92];
-        let t138 = x[9] - p[91];
-        let t139 = t135 * t135 + t137 * t137;
-        let t140 = if 1e-12 > t139 { 1e-12 } else { t139 };
-        let t141 = t140.sqrt();
-        let t142 = (t135 * t136 - t137 * t138) / t141;
-        let t146 = if 0.0 < t134 {
-            let t143 = p[96] * t142;
-            t143 * t143.abs()
+    out[21] = x[31] + t134;
+    let t155 = if p[95] != 0.0 {
+        let t135 = p[96] * p[96];
+        let t136 = p[93] - p[91];
+        let t137 = x[10] - p[92];
+        let t138 = p[94] - p[92];
+        let t139 = x[9] - p[91];
+        let t140 = t136 * t136 + t138 * t138;
+        let t141 = if 1e-12 > t140 { 1e-12 } else { t140 };
+        let t142 = t141.sqrt();
+        let t143 = (t136 * t137 - t138 * t139) / t142;
+        let t147 = if 0.0 < t135 {
+            let t144 = p[96] * t143;
+            t144 * t144.abs()
         } else {
-            t142 * t142
+            t143 * t143
         };
-        let t147 = (t135 * t138 + t137 * t136) / t140;
-        let t148 = -t147;
-        let t149 = t147 - 1.0;
-        let t150 = if t149 > t148 { t149 } else { t148 };
-        let t151 = if 0.0 > t150 { 0.0 } else { t150 };
-        let t152 = t141 * t151;
-        t146 + t152 * t152 - t110
+        let t148 = (t136 * t139 + t138 * t137) / t141;
+        let t149 = -t148;
+        let t150 = t148 - 1.0;
+        let t151 = if t150 > t149 { t150 } else { t149 };
+        let t152 = if 0.0 > t151 { 0.0 } else { t151 };
+        let t153 = t142 * t152;
+        t147 + t153 * t153 - t111
     } else {
         1.0
     };
-    out[22] = x[32] + t154;
-    let t175 = if p[101] != 0.0 {
-        let t155 = p[102] * p[102];
-        let t156 = p[99] - p[97];
-        let t157 = x[10] - p[98];
-        let t158 = p[100] - p[98];
-        let t159 = x[9] - p[97];
-        let t160 = t156 * t156 + t158 * t158;
-        let t161 = if 1e-12 > t160 { 1e-12 } else { t160 };
-        let t162 = t161.sqrt();
-        let t163 = (t156 * t157 - t158 * t159) / t162;
-        let t167 = if 0.0 < t155 {
-            let t164 = p[102] * t163;
-            t164 * t164.abs()
+    out[22] = x[32] + t155;
+    let t176 = if p[101] != 0.0 {
+        let t156 = p[102] * p[102];
+        let t157 = p[99] - p[97];
+        let t158 = x[10] - p[98];
+        let t159 = p[100] - p[98];
+        let t160 = x[9] - p[97];
+        let t161 = t157 * t157 + t159 * t159;
+        let t162 = if 1e-12 > t161 { 1e-12 } else { t161 };
+        let t163 = t162.sqrt();
+        let t164 = (t157 * t158 - t159 * t160) / t163;
+        let t168 = if 0.0 < t156 {
+            let t165 = p[102] * t164;
+            t165 * t165.abs()
         } else {
-            t163 * t163
+            t164 * t164
         };
-        let t168 = (t156 * t159 + t158 * t157) / t161;
-        let t169 = -t168;
-        let t170 = t168 - 1.0;
-        let t171 = if t170 > t169 { t170 } else { t169 };
-        let t172 = if 0.0 > t171 { 0.0 } else { t171 };
-        let t173 = t162 * t172;
-        t167 + t173 * t173 - t110
+        let t169 = (t157 * t160 + t159 * t158) / t162;
+        let t170 = -t169;
+        let t171 = t169 - 1.0;
+        let t172 = if t171 > t170 { t171 } else { t170 };
+        let t173 = if 0.0 > t172 { 0.0 } else { t172 };
+        let t174 = t163 * t173;
+        t168 + t174 * t174 - t111
     } else {
         1.0
     };
-    out[23] = x[33] + t175;
-    let t196 = if p[107] != 0.0 {
-        let t176 = p[108] * p[108];
-        let t177 = p[105] - p[103];
-        let t178 = x[10] - p[104];
-        let t179 = p[106] - p[104];
-        let t180 = x[9] - p[103];
-        let t181 = t177 * t177 + t179 * t179;
-        let t182 = if 1e-12 > t181 { 1e-12 } else { t181 };
-        let t183 = t182.sqrt();
-        let t184 = (t177 * t178 - t179 * t180) / t183;
-        let t188 = if 0.0 < t176 {
-            let t185 = p[108] * t184;
-            t185 * t185.abs()
+    out[23] = x[33] + t176;
+    let t197 = if p[107] != 0.0 {
+        let t177 = p[108] * p[108];
+        let t178 = p[105] - p[103];
+        let t179 = x[10] - p[104];
+        let t180 = p[106] - p[104];
+        let t181 = x[9] - p[103];
+        let t182 = t178 * t178 + t180 * t180;
+        let t183 = if 1e-12 > t182 { 1e-12 } else { t182 };
+        let t184 = t183.sqrt();
+        let t185 = (t178 * t179 - t180 * t181) / t184;
+        let t189 = if 0.0 < t177 {
+            let t186 = p[108] * t185;
+            t186 * t186.abs()
         } else {
-            t184 * t184
+            t185 * t185
         };
-        let t189 = (t177 * t180 + t179 * t178) / t182;
-        let t190 = -t189;
-        let t191 = t189 - 1.0;
-        let t192 = if t191 > t190 { t191 } else { t190 };
-        let t193 = if 0.0 > t192 { 0.0 } else { t192 };
-        let t194 = t183 * t193;
-        t188 + t194 * t194 - t110
+        let t190 = (t178 * t181 + t180 * t179) / t183;
+        let t191 = -t190;
+        let t192 = t190 - 1.0;
+        let t193 = if t192 > t191 { t192 } else { t191 };
+        let t194 = if 0.0 > t193 { 0.0 } else { t193 };
+        let t195 = t184 * t194;
+        t189 + t195 * t195 - t111
     } else {
         1.0
     };
-    out[24] = x[34] + t196;
-    let t217 = if p[113] != 0.0 {
-        let t197 = p[114] * p[114];
-        let t198 = p[111] - p[109];
-        let t199 = x[10] - p[110];
-        let t200 = p[112] - p[110];
-        let t201 = x[9] - p[109];
-        let t202 = t198 * t198 + t200 * t200;
-        let t203 = if 1e-12 > t202 { 1e-12 } else { t202 };
-        let t204 = t203.sqrt();
-        let t205 = (t198 * t199 - t200 * t201) / t204;
-        let t209 = if 0.0 < t197 {
-            let t206 = p[114] * t205;
-            t206 * t206.abs()
+    out[24] = x[34] + t197;
+    let t218 = if p[113] != 0.0 {
+        let t198 = p[114] * p[114];
+        let t199 = p[111] - p[109];
+        let t200 = x[10] - p[110];
+        let t201 = p[112] - p[110];
+        let t202 = x[9] - p[109];
+        let t203 = t199 * t199 + t201 * t201;
+        let t204 = if 1e-12 > t203 { 1e-12 } else { t203 };
+        let t205 = t204.sqrt();
+        let t206 = (t199 * t200 - t201 * t202) / t205;
+        let t210 = if 0.0 < t198 {
+            let t207 = p[114] * t206;
+            t207 * t207.abs()
         } else {
-            t205 * t205
+            t206 * t206
         };
-        let t210 = (t198 * t201 + t200 * t199) / t203;
-        let t211 = -t210;
-        let t212 = t210 - 1.0;
-        let t213 = if t212 > t211 { t212 } else { t211 };
-        let t214 = if 0.0 > t213 { 0.0 } else { t213 };
-        let t215 = t204 * t214;
-        t209 + t215 * t215 - t110
+        let t211 = (t199 * t202 + t201 * t200) / t204;
+        let t212 = -t211;
+        let t213 = t211 - 1.0;
+        let t214 = if t213 > t212 { t213 } else { t212 };
+        let t215 = if 0.0 > t214 { 0.0 } else { t214 };
+        let t216 = t205 * t215;
+        t210 + t216 * t216 - t111
     } else {
         1.0
     };
-    out[25] = x[35] + t217;
-    let t238 = if p[119] != 0.0 {
-        let t218 = p[120] * p[120];
-        let t219 = p[117] - p[115];
-        let t220 = x[10] - p[116];
-        let t221 = p[118] - p[116];
-        let t222 = x[9] - p[115];
-        let t223 = t219 * t219 + t221 * t221;
-        let t224 = if 1e-12 > t223 { 1e-12 } else { t223 };
-        let t225 = t224.sqrt();
-        let t226 = (t219 * t220 - t221 * t222) / t225;
-        let t230 = if 0.0 < t218 {
-            let t227 = p[120] * t226;
-            t227 * t227.abs()
+    out[25] = x[35] + t218;
+    let t239 = if p[119] != 0.0 {
+        let t219 = p[120] * p[120];
+        let t220 = p[117] - p[115];
+        let t221 = x[10] - p[116];
+        let t222 = p[118] - p[116];
+        let t223 = x[9] - p[115];
+        let t224 = t220 * t220 + t222 * t222;
+        let t225 = if 1e-12 > t224 { 1e-12 } else { t224 };
+        let t226 = t225.sqrt();
+        let t227 = (t220 * t221 - t222 * t223) / t226;
+        let t231 = if 0.0 < t219 {
+            let t228 = p[120] * t227;
+            t228 * t228.abs()
         } else {
-            t226 * t226
+            t227 * t227
         };
-        let t231 = (t219 * t222 + t221 * t220) / t224;
-        let t232 = -t231;
-        let t233 = t231 - 1.0;
-        let t234 = if t233 > t232 { t233 } else { t232 };
-        let t235 = if 0.0 > t234 { 0.0 } else { t234 };
-        let t236 = t225 * t235;
-        t230 + t236 * t236 - t110
+        let t232 = (t220 * t223 + t222 * t221) / t225;
+        let t233 = -t232;
+        let t234 = t232 - 1.0;
+        let t235 = if t234 > t233 { t234 } else { t233 };
+        let t236 = if 0.0 > t235 { 0.0 } else { t235 };
+        let t237 = t226 * t236;
+        t231 + t237 * t237 - t111
     } else {
         1.0
     };
-    out[26] = x[36] + t238;
-    let t259 = if p[125] != 0.0 {
-        let t239 = p[126] * p[126];
-        let t240 = p[123] - p[121];
-        let t241 = x[10] - p[122];
-        let t242 = p[124] - p[122];
-        let t243 = x[9] - p[121];
-        let t244 = t240 * t240 + t242 * t242;
-        let t245 = if 1e-12 > t244 { 1e-12 } else { t244 };
-        let t246 = t245.sqrt();
-        let t247 = (t240 * t241 - t242 * t243) / t246;
-        let t251 = if 0.0 < t239 {
-            let t248 = p[126] * t247;
-            t248 * t248.abs()
+    out[26] = x[36] + t239;
+    let t260 = if p[125] != 0.0 {
+        let t240 = p[126] * p[126];
+        let t241 = p[123] - p[121];
+        let t242 = x[10] - p[122];
+        let t243 = p[124] - p[122];
+        let t244 = x[9] - p[121];
+        let t245 = t241 * t241 + t243 * t243;
+        let t246 = if 1e-12 > t245 { 1e-12 } else { t245 };
+        let t247 = t246.sqrt();
+        let t248 = (t241 * t242 - t243 * t244) / t247;
+        let t252 = if 0.0 < t240 {
+            let t249 = p[126] * t248;
+            t249 * t249.abs()
         } else {
-            t247 * t247
+            t248 * t248
         };
-        let t252 = (t240 * t243 + t242 * t241) / t245;
-        let t253 = -t252;
-        let t254 = t252 - 1.0;
-        let t255 = if t254 > t253 { t254 } else { t253 };
-        let t256 = if 0.0 > t255 { 0.0 } else { t255 };
-        let t257 = t246 * t256;
-        t251 + t257 * t257 - t110
+        let t253 = (t241 * t244 + t243 * t242) / t246;
+        let t254 = -t253;
+        let t255 = t253 - 1.0;
+        let t256 = if t255 > t254 { t255 } else { t254 };
+        let t257 = if 0.0 > t256 { 0.0 } else { t256 };
+        let t258 = t247 * t257;
+        t252 + t258 * t258 - t111
     } else {
         1.0
     };
-    out[27] = x[37] + t259;
+    out[27] = x[37] + t260;
 }
-/// `stage_grad`: `x: [f64; 38]`, `p: [f64; 154]` -> `out: [f64; 19]` (81 DAG nodes).
+/// `stage_grad`: `x: [f64; 38]`, `p: [f64; 157]` -> `out: [f64; 20]` (93 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -557,32 +558,34 @@ pub fn stage_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn stage_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 38 && p.len() == 154 && out.len() == 19,
+        x.len() == 38 && p.len() == 157 && out.len() == 20,
         "stage_grad: wrong slice lengths"
     );
     let t0 = x[9] - p[150];
     out[0] = p[152] * (t0 + t0);
     let t1 = x[10] - p[151];
     out[1] = p[152] * (t1 + t1);
-    out[2] = p[145] * (x[13] + x[13]);
-    out[3] = p[144] * (x[14] + x[14]);
-    out[4] = p[146] * (x[15] + x[15]);
-    out[5] = p[147] + p[148] * (x[24] + x[24]);
-    out[6] = p[147] + p[148] * (x[25] + x[25]);
-    out[7] = p[147] + p[148] * (x[26] + x[26]);
-    out[8] = p[147] + p[148] * (x[27] + x[27]);
-    out[9] = p[147] + p[148] * (x[28] + x[28]);
-    out[10] = p[147] + p[148] * (x[29] + x[29]);
-    out[11] = p[147] + p[148] * (x[30] + x[30]);
-    out[12] = p[147] + p[148] * (x[31] + x[31]);
-    out[13] = p[147] + p[148] * (x[32] + x[32]);
-    out[14] = p[147] + p[148] * (x[33] + x[33]);
-    out[15] = p[147] + p[148] * (x[34] + x[34]);
-    out[16] = p[147] + p[148] * (x[35] + x[35]);
-    out[17] = p[147] + p[148] * (x[36] + x[36]);
-    out[18] = p[147] + p[148] * (x[37] + x[37]);
+    let t2 = -(p[155] * -x[11].sin() + x[11].cos() * p[156]);
+    out[2] = p[154] * t2;
+    out[3] = p[145] * (x[13] + x[13]);
+    out[4] = p[144] * (x[14] + x[14]);
+    out[5] = p[146] * (x[15] + x[15]);
+    out[6] = p[147] + p[148] * (x[24] + x[24]);
+    out[7] = p[147] + p[148] * (x[25] + x[25]);
+    out[8] = p[147] + p[148] * (x[26] + x[26]);
+    out[9] = p[147] + p[148] * (x[27] + x[27]);
+    out[10] = p[147] + p[148] * (x[28] + x[28]);
+    out[11] = p[147] + p[148] * (x[29] + x[29]);
+    out[12] = p[147] + p[148] * (x[30] + x[30]);
+    out[13] = p[147] + p[148] * (x[31] + x[31]);
+    out[14] = p[147] + p[148] * (x[32] + x[32]);
+    out[15] = p[147] + p[148] * (x[33] + x[33]);
+    out[16] = p[147] + p[148] * (x[34] + x[34]);
+    out[17] = p[147] + p[148] * (x[35] + x[35]);
+    out[18] = p[147] + p[148] * (x[36] + x[36]);
+    out[19] = p[147] + p[148] * (x[37] + x[37]);
 }
-/// `stage_jac`: `x: [f64; 38]`, `p: [f64; 154]` -> `out: [f64; 107]` (860 DAG nodes).
+/// `stage_jac`: `x: [f64; 38]`, `p: [f64; 157]` -> `out: [f64; 107]` (860 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -595,7 +598,7 @@ pub fn stage_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn stage_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 38 && p.len() == 154 && out.len() == 107,
+        x.len() == 38 && p.len() == 157 && out.len() == 107,
         "stage_jac: wrong slice lengths"
     );
     out[0] = -1.0;
@@ -1506,7 +1509,7 @@ pub fn stage_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
         0.0
     };
 }
-/// `stage_hess`: `x: [f64; 38]`, `p: [f64; 182]` -> `out: [f64; 57]` (989 DAG nodes).
+/// `stage_hess`: `x: [f64; 38]`, `p: [f64; 185]` -> `out: [f64; 58]` (1004 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -1519,22 +1522,22 @@ pub fn stage_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 38 && p.len() == 182 && out.len() == 57,
+        x.len() == 38 && p.len() == 185 && out.len() == 58,
         "stage_hess: wrong slice lengths"
     );
-    let t1 = if p[143] != 0.0 { if p[78] != 0.0 { p[173] } else { 0.0 } } else { 0.0 };
+    let t1 = if p[143] != 0.0 { if p[78] != 0.0 { p[176] } else { 0.0 } } else { 0.0 };
     let t2 = 0.5 * t1;
-    let t4 = if p[143] != 0.0 { if p[72] != 0.0 { p[171] } else { 0.0 } } else { 0.0 };
+    let t4 = if p[143] != 0.0 { if p[72] != 0.0 { p[174] } else { 0.0 } } else { 0.0 };
     let t5 = 0.5 * t4;
-    let t7 = if p[143] != 0.0 { if p[66] != 0.0 { p[169] } else { 0.0 } } else { 0.0 };
+    let t7 = if p[143] != 0.0 { if p[66] != 0.0 { p[172] } else { 0.0 } } else { 0.0 };
     let t8 = 0.5 * t7;
-    let t10 = if p[143] != 0.0 { if p[60] != 0.0 { p[167] } else { 0.0 } } else { 0.0 };
+    let t10 = if p[143] != 0.0 { if p[60] != 0.0 { p[170] } else { 0.0 } } else { 0.0 };
     let t11 = 0.5 * t10;
     let t12 = t2 + t2 + (t5 + t5) + (t8 + t8) + (t11 + t11);
-    let t14 = if p[143] != 0.0 { if p[39] != 0.0 { p[165] } else { 0.0 } } else { 0.0 };
+    let t14 = if p[143] != 0.0 { if p[39] != 0.0 { p[168] } else { 0.0 } } else { 0.0 };
     let t15 = 0.5 * t14;
     let t16 = t15 + t15;
-    let t18 = if p[143] != 0.0 { if p[15] != 0.0 { p[163] } else { 0.0 } } else { 0.0 };
+    let t18 = if p[143] != 0.0 { if p[15] != 0.0 { p[166] } else { 0.0 } } else { 0.0 };
     let t19 = 0.5 * t18;
     let t20 = t19 + t19;
     let t21 = 0.5 * (t12 + t16 + t20);
@@ -1559,17 +1562,17 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[22] = t25;
     out[27] = t25;
     let t26 = x[7] * 0.25;
-    let t27 = -p[156];
+    let t27 = -p[159];
     let t28 = t26 * t27;
     let t29 = x[2] + x[8] * 0.25;
     let t30 = t29.sin();
     let t31 = -t30;
-    let t32 = -p[155];
+    let t32 = -p[158];
     let t33 = t26 * t32;
     let t34 = t29.cos();
     let t35 = t28 * t31 + t33 * -t34;
     out[12] = t35;
-    out[13] = 0.25 * (t34 * t27 + t30 * p[155]);
+    out[13] = 0.25 * (t34 * t27 + t30 * p[158]);
     out[14] = 0.25 * t35;
     out[15] = 0.25 * (t34 * (0.25 * t27) + t31 * (0.25 * t32));
     out[16] = 0.25 * (t28 * (0.25 * t31) + t33 * -(0.25 * t34));
@@ -1587,7 +1590,7 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t47 = if t45 > t44 { t45 } else { t44 };
     let t48: f64 = if t47 < 0.0 { 1.0 } else { 0.0 };
     let t49 = t39.sqrt();
-    let t50 = if p[125] != 0.0 { p[181] } else { 0.0 };
+    let t50 = if p[125] != 0.0 { p[184] } else { 0.0 };
     let t57 = if t48 != 0.0 {
         0.0
     } else {
@@ -1631,7 +1634,7 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t86 = if t84 > t83 { t84 } else { t83 };
     let t87: f64 = if t86 < 0.0 { 1.0 } else { 0.0 };
     let t88 = t78.sqrt();
-    let t89 = if p[119] != 0.0 { p[180] } else { 0.0 };
+    let t89 = if p[119] != 0.0 { p[183] } else { 0.0 };
     let t96 = if t87 != 0.0 {
         0.0
     } else {
@@ -1676,7 +1679,7 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t126 = if t124 > t123 { t124 } else { t123 };
     let t127: f64 = if t126 < 0.0 { 1.0 } else { 0.0 };
     let t128 = t118.sqrt();
-    let t129 = if p[113] != 0.0 { p[179] } else { 0.0 };
+    let t129 = if p[113] != 0.0 { p[182] } else { 0.0 };
     let t136 = if t127 != 0.0 {
         0.0
     } else {
@@ -1720,7 +1723,7 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t165 = if t163 > t162 { t163 } else { t162 };
     let t166: f64 = if t165 < 0.0 { 1.0 } else { 0.0 };
     let t167 = t157.sqrt();
-    let t168 = if p[107] != 0.0 { p[178] } else { 0.0 };
+    let t168 = if p[107] != 0.0 { p[181] } else { 0.0 };
     let t175 = if t166 != 0.0 {
         0.0
     } else {
@@ -1765,7 +1768,7 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t205 = if t203 > t202 { t203 } else { t202 };
     let t206: f64 = if t205 < 0.0 { 1.0 } else { 0.0 };
     let t207 = t197.sqrt();
-    let t208 = if p[101] != 0.0 { p[177] } else { 0.0 };
+    let t208 = if p[101] != 0.0 { p[180] } else { 0.0 };
     let t215 = if t206 != 0.0 {
         0.0
     } else {
@@ -1809,7 +1812,7 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t244 = if t242 > t241 { t242 } else { t241 };
     let t245: f64 = if t244 < 0.0 { 1.0 } else { 0.0 };
     let t246 = t236.sqrt();
-    let t247 = if p[95] != 0.0 { p[176] } else { 0.0 };
+    let t247 = if p[95] != 0.0 { p[179] } else { 0.0 };
     let t254 = if t245 != 0.0 {
         0.0
     } else {
@@ -1854,7 +1857,7 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t284 = if t282 > t281 { t282 } else { t281 };
     let t285: f64 = if t284 < 0.0 { 1.0 } else { 0.0 };
     let t286 = t276.sqrt();
-    let t287 = if p[89] != 0.0 { p[175] } else { 0.0 };
+    let t287 = if p[89] != 0.0 { p[178] } else { 0.0 };
     let t294 = if t285 != 0.0 {
         0.0
     } else {
@@ -1898,7 +1901,7 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t323 = if t321 > t320 { t321 } else { t320 };
     let t324: f64 = if t323 < 0.0 { 1.0 } else { 0.0 };
     let t325 = t315.sqrt();
-    let t326 = if p[83] != 0.0 { p[174] } else { 0.0 };
+    let t326 = if p[83] != 0.0 { p[177] } else { 0.0 };
     let t333 = if t324 != 0.0 {
         0.0
     } else {
@@ -1929,20 +1932,20 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t349 = t342 + t342 + p[84] * (t343 * (t347 * t348) + t347 * (t343 * t348));
     let t350 = t337 * t349;
     let t351 = t272 + (t273 * t297 + t274 * -t311) + (t312 * t336 + t313 * -t350);
-    let t352 = if p[78] != 0.0 { p[172] } else { 0.0 };
+    let t352 = if p[78] != 0.0 { p[175] } else { 0.0 };
     let t353 = t352 + t352;
-    let t354 = if p[72] != 0.0 { p[170] } else { 0.0 };
+    let t354 = if p[72] != 0.0 { p[173] } else { 0.0 };
     let t355 = t354 + t354;
-    let t356 = if p[66] != 0.0 { p[168] } else { 0.0 };
+    let t356 = if p[66] != 0.0 { p[171] } else { 0.0 };
     let t357 = t356 + t356;
-    let t358 = if p[60] != 0.0 { p[166] } else { 0.0 };
+    let t358 = if p[60] != 0.0 { p[169] } else { 0.0 };
     let t359 = t358 + t358;
-    let t360 = if p[39] != 0.0 { p[164] } else { 0.0 };
+    let t360 = if p[39] != 0.0 { p[167] } else { 0.0 };
     let t361 = t360 + t360;
-    let t362 = if p[15] != 0.0 { p[162] } else { 0.0 };
+    let t362 = if p[15] != 0.0 { p[165] } else { 0.0 };
     let t363 = t362 + t362;
     let t364 = t351 + t353 + t355 + t357 + t359 + t361 + t21 + t363;
-    let t365 = p[152] * p[154];
+    let t365 = p[152] * p[157];
     let t366 = t365 + t365;
     out[17] = t364 + t366;
     let t367 = t37 * t60 + t36 * t74 + (t76 * t99 + t75 * t113);
@@ -2109,51 +2112,53 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t482 = t468 + (t313 * (t316 * (t476 - t477)) + t312 * (t337 * t481));
     let t483 = t482 + t353 + t355 + t357 + t359 + t361 + t21 + t363;
     out[23] = t483 + t366;
-    let t484 = p[145] * p[154];
-    out[28] = t484 + t484;
-    let t485 = p[144] * p[154];
+    let t484 = -(p[154] * p[157]);
+    out[28] = p[156] * t484 * -x[11].sin() + p[155] * t484 * -x[11].cos();
+    let t485 = p[145] * p[157];
     out[29] = t485 + t485;
-    let t486 = p[146] * p[154];
+    let t486 = p[144] * p[157];
     out[30] = t486 + t486;
-    let t487 = t18 + t18 + t363;
-    out[31] = t487;
-    out[33] = t487;
-    let t488 = 0.125 * (-t18 - t18);
+    let t487 = p[146] * p[157];
+    out[31] = t487 + t487;
+    let t488 = t18 + t18 + t363;
     out[32] = t488;
     out[34] = t488;
-    let t489 = 0.125 * t18;
-    let t490 = 0.125 * (t489 + t489);
-    out[35] = t490;
-    out[36] = t490;
-    let t491 = t14 + t14 + t361;
+    let t489 = 0.125 * (-t18 - t18);
+    out[33] = t489;
+    out[35] = t489;
+    let t490 = 0.125 * t18;
+    let t491 = 0.125 * (t490 + t490);
+    out[36] = t491;
     out[37] = t491;
-    out[39] = t491;
-    let t492 = 0.125 * (-t14 - t14);
+    let t492 = t14 + t14 + t361;
     out[38] = t492;
     out[40] = t492;
-    let t493 = 0.125 * t14;
-    let t494 = 0.125 * (t493 + t493);
-    out[41] = t494;
-    out[42] = t494;
-    let t495 = p[148] * p[154];
-    let t496 = t495 + t495;
-    out[43] = t496;
-    out[44] = t496;
-    out[45] = t496;
-    out[46] = t496;
-    out[47] = t496;
-    out[48] = t496;
-    out[49] = t496;
-    out[50] = t496;
-    out[51] = t496;
-    out[52] = t496;
-    out[53] = t496;
-    out[54] = t496;
-    out[55] = t496;
-    out[56] = t496;
+    let t493 = 0.125 * (-t14 - t14);
+    out[39] = t493;
+    out[41] = t493;
+    let t494 = 0.125 * t14;
+    let t495 = 0.125 * (t494 + t494);
+    out[42] = t495;
+    out[43] = t495;
+    let t496 = p[148] * p[157];
+    let t497 = t496 + t496;
+    out[44] = t497;
+    out[45] = t497;
+    out[46] = t497;
+    out[47] = t497;
+    out[48] = t497;
+    out[49] = t497;
+    out[50] = t497;
+    out[51] = t497;
+    out[52] = t497;
+    out[53] = t497;
+    out[54] = t497;
+    out[55] = t497;
+    out[56] = t497;
+    out[57] = t497;
 }
-pub static STAGE_GRAD_COLS: [u32; 19usize] = [
-    9, 10, 13, 14, 15, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37,
+pub static STAGE_GRAD_COLS: [u32; 20usize] = [
+    9, 10, 11, 13, 14, 15, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37,
 ];
 pub static STAGE_JAC_ROWS: [u32; 107usize] = [
     0, 0, 0, 0, 0, 1, 1, 1, 1, 1, 2, 2, 2, 3, 3, 4, 4, 5, 5, 5, 6, 6, 6, 7, 7, 7, 7, 7,
@@ -2169,15 +2174,15 @@ pub static STAGE_JAC_COLS: [u32; 107usize] = [
     10, 28, 9, 10, 29, 0, 1, 9, 10, 29, 9, 10, 30, 9, 10, 31, 9, 10, 32, 9, 10, 33, 9,
     10, 34, 9, 10, 35, 9, 10, 36, 9, 10, 37,
 ];
-pub static STAGE_HESS_ROWS: [u32; 57usize] = [
+pub static STAGE_HESS_ROWS: [u32; 58usize] = [
     0, 9, 16, 18, 20, 22, 1, 10, 17, 19, 21, 23, 2, 7, 8, 8, 8, 9, 10, 16, 18, 20, 22,
-    10, 17, 19, 21, 23, 13, 14, 15, 16, 18, 17, 19, 18, 19, 20, 22, 21, 23, 22, 23, 24,
-    25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37,
+    10, 17, 19, 21, 23, 11, 13, 14, 15, 16, 18, 17, 19, 18, 19, 20, 22, 21, 23, 22, 23,
+    24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37,
 ];
-pub static STAGE_HESS_COLS: [u32; 57usize] = [
+pub static STAGE_HESS_COLS: [u32; 58usize] = [
     0, 0, 0, 0, 0, 0, 1, 1, 1, 1, 1, 1, 2, 2, 2, 7, 8, 9, 9, 9, 9, 9, 9, 10, 10, 10, 10,
-    10, 13, 14, 15, 16, 16, 17, 17, 18, 19, 20, 20, 21, 21, 22, 23, 24, 25, 26, 27, 28,
-    29, 30, 31, 32, 33, 34, 35, 36, 37,
+    10, 11, 13, 14, 15, 16, 16, 17, 17, 18, 19, 20, 20, 21, 21, 22, 23, 24, 25, 26, 27,
+    28, 29, 30, 31, 32, 33, 34, 35, 36, 37,
 ];
 pub static STAGE_ROW_KINDS: [u8; 27usize] = [
     0, 0, 0, 0, 0, 0, 0, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1,
@@ -22196,7 +22201,7 @@ pub static HUMAN_ROW_NAMES: [&str; 25usize] = [
     "ORCA vs other human 0 case region (cut-off circle)",
     "ORCA vs other human 0 case region (leg side)",
 ];
-/// `bounds_eval`: `x: [f64; 0]`, `p: [f64; 726]` -> `out: [f64; 1158]` (1022 DAG nodes).
+/// `bounds_eval`: `x: [f64; 0]`, `p: [f64; 762]` -> `out: [f64; 1158]` (1022 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -22209,7 +22214,7 @@ pub static HUMAN_ROW_NAMES: [&str; 25usize] = [
 )]
 pub fn bounds_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.is_empty() && p.len() == 726 && out.len() == 1158,
+        x.is_empty() && p.len() == 762 && out.len() == 1158,
         "bounds_eval: wrong slice lengths"
     );
     let mut w = [0.0f64; 1];
@@ -22463,7 +22468,7 @@ fn bounds_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     out[439] = t0;
     out[486] = t0;
     out[533] = t0;
-    let t1 = p[149] * p[206] * (1.0 - p[207]);
+    let t1 = p[149] * p[242] * (1.0 - p[243]);
     out[33] = 0.0;
     out[34] = 0.0;
     out[35] = 0.0;
@@ -22633,31 +22638,31 @@ fn bounds_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     out[562] = 0.0;
     out[563] = 0.0;
     out[18] = if t1 != 0.0 { -2e19 } else { 0.0 };
-    let t2 = p[149] * p[208] * (1.0 - p[209]);
+    let t2 = p[149] * p[244] * (1.0 - p[245]);
     out[19] = if t2 != 0.0 { -2e19 } else { 0.0 };
-    let t3 = p[149] * p[210] * (1.0 - p[211]);
+    let t3 = p[149] * p[246] * (1.0 - p[247]);
     out[20] = if t3 != 0.0 { -2e19 } else { 0.0 };
-    let t4 = p[149] * p[212] * (1.0 - p[213]);
+    let t4 = p[149] * p[248] * (1.0 - p[249]);
     out[21] = if t4 != 0.0 { -2e19 } else { 0.0 };
-    let t5 = p[149] * p[214] * (1.0 - p[215]);
+    let t5 = p[149] * p[250] * (1.0 - p[251]);
     out[22] = if t5 != 0.0 { -2e19 } else { 0.0 };
-    let t6 = p[149] * p[216] * (1.0 - p[217]);
+    let t6 = p[149] * p[252] * (1.0 - p[253]);
     out[23] = if t6 != 0.0 { -2e19 } else { 0.0 };
-    let t7 = p[149] * p[218] * (1.0 - p[219]);
+    let t7 = p[149] * p[254] * (1.0 - p[255]);
     out[24] = if t7 != 0.0 { -2e19 } else { 0.0 };
-    let t8 = p[149] * p[228] * (1.0 - p[229]);
+    let t8 = p[149] * p[264] * (1.0 - p[265]);
     out[26] = if t8 != 0.0 { -2e19 } else { 0.0 };
-    let t9 = p[149] * p[230] * (1.0 - p[231]);
+    let t9 = p[149] * p[266] * (1.0 - p[267]);
     out[27] = if t9 != 0.0 { -2e19 } else { 0.0 };
-    let t10 = p[149] * p[232] * (1.0 - p[233]);
+    let t10 = p[149] * p[268] * (1.0 - p[269]);
     out[28] = if t10 != 0.0 { -2e19 } else { 0.0 };
-    let t11 = p[149] * p[234] * (1.0 - p[235]);
+    let t11 = p[149] * p[270] * (1.0 - p[271]);
     out[29] = if t11 != 0.0 { -2e19 } else { 0.0 };
-    let t12 = p[149] * p[236] * (1.0 - p[237]);
+    let t12 = p[149] * p[272] * (1.0 - p[273]);
     out[30] = if t12 != 0.0 { -2e19 } else { 0.0 };
-    let t13 = p[149] * p[238] * (1.0 - p[239]);
+    let t13 = p[149] * p[274] * (1.0 - p[275]);
     out[31] = if t13 != 0.0 { -2e19 } else { 0.0 };
-    let t14 = p[149] * p[240] * (1.0 - p[241]);
+    let t14 = p[149] * p[276] * (1.0 - p[277]);
     out[32] = if t14 != 0.0 { -2e19 } else { 0.0 };
     let t15 = -p[132];
     out[52] = t15;
@@ -22697,139 +22702,139 @@ fn bounds_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     out[476] = t16;
     out[523] = t16;
     out[570] = t16;
-    let t17 = p[149] * p[250] * (1.0 - p[251]);
+    let t17 = p[149] * p[286] * (1.0 - p[287]);
     out[65] = if t17 != 0.0 { -2e19 } else { 0.0 };
-    let t18 = p[149] * p[252] * (1.0 - p[253]);
+    let t18 = p[149] * p[288] * (1.0 - p[289]);
     out[66] = if t18 != 0.0 { -2e19 } else { 0.0 };
-    let t19 = p[149] * p[254] * (1.0 - p[255]);
+    let t19 = p[149] * p[290] * (1.0 - p[291]);
     out[67] = if t19 != 0.0 { -2e19 } else { 0.0 };
-    let t20 = p[149] * p[256] * (1.0 - p[257]);
+    let t20 = p[149] * p[292] * (1.0 - p[293]);
     out[68] = if t20 != 0.0 { -2e19 } else { 0.0 };
-    let t21 = p[149] * p[258] * (1.0 - p[259]);
+    let t21 = p[149] * p[294] * (1.0 - p[295]);
     out[69] = if t21 != 0.0 { -2e19 } else { 0.0 };
-    let t22 = p[149] * p[260] * (1.0 - p[261]);
+    let t22 = p[149] * p[296] * (1.0 - p[297]);
     out[70] = if t22 != 0.0 { -2e19 } else { 0.0 };
-    let t23 = p[149] * p[262] * (1.0 - p[263]);
+    let t23 = p[149] * p[298] * (1.0 - p[299]);
     out[71] = if t23 != 0.0 { -2e19 } else { 0.0 };
-    let t24 = p[149] * p[272] * (1.0 - p[273]);
+    let t24 = p[149] * p[308] * (1.0 - p[309]);
     out[73] = if t24 != 0.0 { -2e19 } else { 0.0 };
-    let t25 = p[149] * p[274] * (1.0 - p[275]);
+    let t25 = p[149] * p[310] * (1.0 - p[311]);
     out[74] = if t25 != 0.0 { -2e19 } else { 0.0 };
-    let t26 = p[149] * p[276] * (1.0 - p[277]);
+    let t26 = p[149] * p[312] * (1.0 - p[313]);
     out[75] = if t26 != 0.0 { -2e19 } else { 0.0 };
-    let t27 = p[149] * p[278] * (1.0 - p[279]);
+    let t27 = p[149] * p[314] * (1.0 - p[315]);
     out[76] = if t27 != 0.0 { -2e19 } else { 0.0 };
-    let t28 = p[149] * p[280] * (1.0 - p[281]);
+    let t28 = p[149] * p[316] * (1.0 - p[317]);
     out[77] = if t28 != 0.0 { -2e19 } else { 0.0 };
-    let t29 = p[149] * p[282] * (1.0 - p[283]);
+    let t29 = p[149] * p[318] * (1.0 - p[319]);
     out[78] = if t29 != 0.0 { -2e19 } else { 0.0 };
-    let t30 = p[149] * p[284] * (1.0 - p[285]);
+    let t30 = p[149] * p[320] * (1.0 - p[321]);
     out[79] = if t30 != 0.0 { -2e19 } else { 0.0 };
-    let t31 = p[149] * p[294] * (1.0 - p[295]);
+    let t31 = p[149] * p[330] * (1.0 - p[331]);
     out[112] = if t31 != 0.0 { -2e19 } else { 0.0 };
-    let t32 = p[149] * p[296] * (1.0 - p[297]);
+    let t32 = p[149] * p[332] * (1.0 - p[333]);
     out[113] = if t32 != 0.0 { -2e19 } else { 0.0 };
-    let t33 = p[149] * p[298] * (1.0 - p[299]);
+    let t33 = p[149] * p[334] * (1.0 - p[335]);
     out[114] = if t33 != 0.0 { -2e19 } else { 0.0 };
-    let t34 = p[149] * p[300] * (1.0 - p[301]);
+    let t34 = p[149] * p[336] * (1.0 - p[337]);
     out[115] = if t34 != 0.0 { -2e19 } else { 0.0 };
-    let t35 = p[149] * p[302] * (1.0 - p[303]);
+    let t35 = p[149] * p[338] * (1.0 - p[339]);
     out[116] = if t35 != 0.0 { -2e19 } else { 0.0 };
-    let t36 = p[149] * p[304] * (1.0 - p[305]);
+    let t36 = p[149] * p[340] * (1.0 - p[341]);
     out[117] = if t36 != 0.0 { -2e19 } else { 0.0 };
-    let t37 = p[149] * p[306] * (1.0 - p[307]);
+    let t37 = p[149] * p[342] * (1.0 - p[343]);
     out[118] = if t37 != 0.0 { -2e19 } else { 0.0 };
-    let t38 = p[149] * p[316] * (1.0 - p[317]);
+    let t38 = p[149] * p[352] * (1.0 - p[353]);
     out[120] = if t38 != 0.0 { -2e19 } else { 0.0 };
-    let t39 = p[149] * p[318] * (1.0 - p[319]);
+    let t39 = p[149] * p[354] * (1.0 - p[355]);
     out[121] = if t39 != 0.0 { -2e19 } else { 0.0 };
-    let t40 = p[149] * p[320] * (1.0 - p[321]);
+    let t40 = p[149] * p[356] * (1.0 - p[357]);
     out[122] = if t40 != 0.0 { -2e19 } else { 0.0 };
-    let t41 = p[149] * p[322] * (1.0 - p[323]);
+    let t41 = p[149] * p[358] * (1.0 - p[359]);
     out[123] = if t41 != 0.0 { -2e19 } else { 0.0 };
-    let t42 = p[149] * p[324] * (1.0 - p[325]);
+    let t42 = p[149] * p[360] * (1.0 - p[361]);
     out[124] = if t42 != 0.0 { -2e19 } else { 0.0 };
-    let t43 = p[149] * p[326] * (1.0 - p[327]);
+    let t43 = p[149] * p[362] * (1.0 - p[363]);
     out[125] = if t43 != 0.0 { -2e19 } else { 0.0 };
-    let t44 = p[149] * p[328] * (1.0 - p[329]);
+    let t44 = p[149] * p[364] * (1.0 - p[365]);
     out[126] = if t44 != 0.0 { -2e19 } else { 0.0 };
-    let t45 = p[149] * p[338] * (1.0 - p[339]);
+    let t45 = p[149] * p[374] * (1.0 - p[375]);
     out[159] = if t45 != 0.0 { -2e19 } else { 0.0 };
-    let t46 = p[149] * p[340] * (1.0 - p[341]);
+    let t46 = p[149] * p[376] * (1.0 - p[377]);
     out[160] = if t46 != 0.0 { -2e19 } else { 0.0 };
-    let t47 = p[149] * p[342] * (1.0 - p[343]);
+    let t47 = p[149] * p[378] * (1.0 - p[379]);
     out[161] = if t47 != 0.0 { -2e19 } else { 0.0 };
-    let t48 = p[149] * p[344] * (1.0 - p[345]);
+    let t48 = p[149] * p[380] * (1.0 - p[381]);
     out[162] = if t48 != 0.0 { -2e19 } else { 0.0 };
-    let t49 = p[149] * p[346] * (1.0 - p[347]);
+    let t49 = p[149] * p[382] * (1.0 - p[383]);
     out[163] = if t49 != 0.0 { -2e19 } else { 0.0 };
-    let t50 = p[149] * p[348] * (1.0 - p[349]);
+    let t50 = p[149] * p[384] * (1.0 - p[385]);
     out[164] = if t50 != 0.0 { -2e19 } else { 0.0 };
-    let t51 = p[149] * p[350] * (1.0 - p[351]);
+    let t51 = p[149] * p[386] * (1.0 - p[387]);
     out[165] = if t51 != 0.0 { -2e19 } else { 0.0 };
-    let t52 = p[149] * p[360] * (1.0 - p[361]);
+    let t52 = p[149] * p[396] * (1.0 - p[397]);
     out[167] = if t52 != 0.0 { -2e19 } else { 0.0 };
-    let t53 = p[149] * p[362] * (1.0 - p[363]);
+    let t53 = p[149] * p[398] * (1.0 - p[399]);
     out[168] = if t53 != 0.0 { -2e19 } else { 0.0 };
-    let t54 = p[149] * p[364] * (1.0 - p[365]);
+    let t54 = p[149] * p[400] * (1.0 - p[401]);
     out[169] = if t54 != 0.0 { -2e19 } else { 0.0 };
-    let t55 = p[149] * p[366] * (1.0 - p[367]);
+    let t55 = p[149] * p[402] * (1.0 - p[403]);
     out[170] = if t55 != 0.0 { -2e19 } else { 0.0 };
-    let t56 = p[149] * p[368] * (1.0 - p[369]);
+    let t56 = p[149] * p[404] * (1.0 - p[405]);
     out[171] = if t56 != 0.0 { -2e19 } else { 0.0 };
-    let t57 = p[149] * p[370] * (1.0 - p[371]);
+    let t57 = p[149] * p[406] * (1.0 - p[407]);
     out[172] = if t57 != 0.0 { -2e19 } else { 0.0 };
-    let t58 = p[149] * p[372] * (1.0 - p[373]);
+    let t58 = p[149] * p[408] * (1.0 - p[409]);
     out[173] = if t58 != 0.0 { -2e19 } else { 0.0 };
-    let t59 = p[149] * p[382] * (1.0 - p[383]);
+    let t59 = p[149] * p[418] * (1.0 - p[419]);
     out[206] = if t59 != 0.0 { -2e19 } else { 0.0 };
-    let t60 = p[149] * p[384] * (1.0 - p[385]);
+    let t60 = p[149] * p[420] * (1.0 - p[421]);
     out[207] = if t60 != 0.0 { -2e19 } else { 0.0 };
-    let t61 = p[149] * p[386] * (1.0 - p[387]);
+    let t61 = p[149] * p[422] * (1.0 - p[423]);
     out[208] = if t61 != 0.0 { -2e19 } else { 0.0 };
-    let t62 = p[149] * p[388] * (1.0 - p[389]);
+    let t62 = p[149] * p[424] * (1.0 - p[425]);
     out[209] = if t62 != 0.0 { -2e19 } else { 0.0 };
-    let t63 = p[149] * p[390] * (1.0 - p[391]);
+    let t63 = p[149] * p[426] * (1.0 - p[427]);
     out[210] = if t63 != 0.0 { -2e19 } else { 0.0 };
-    let t64 = p[149] * p[392] * (1.0 - p[393]);
+    let t64 = p[149] * p[428] * (1.0 - p[429]);
     out[211] = if t64 != 0.0 { -2e19 } else { 0.0 };
-    let t65 = p[149] * p[394] * (1.0 - p[395]);
+    let t65 = p[149] * p[430] * (1.0 - p[431]);
     out[212] = if t65 != 0.0 { -2e19 } else { 0.0 };
-    let t66 = p[149] * p[404] * (1.0 - p[405]);
+    let t66 = p[149] * p[440] * (1.0 - p[441]);
     out[214] = if t66 != 0.0 { -2e19 } else { 0.0 };
-    let t67 = p[149] * p[406] * (1.0 - p[407]);
+    let t67 = p[149] * p[442] * (1.0 - p[443]);
     out[215] = if t67 != 0.0 { -2e19 } else { 0.0 };
-    let t68 = p[149] * p[408] * (1.0 - p[409]);
+    let t68 = p[149] * p[444] * (1.0 - p[445]);
     out[216] = if t68 != 0.0 { -2e19 } else { 0.0 };
-    let t69 = p[149] * p[410] * (1.0 - p[411]);
+    let t69 = p[149] * p[446] * (1.0 - p[447]);
     out[217] = if t69 != 0.0 { -2e19 } else { 0.0 };
-    let t70 = p[149] * p[412] * (1.0 - p[413]);
+    let t70 = p[149] * p[448] * (1.0 - p[449]);
     out[218] = if t70 != 0.0 { -2e19 } else { 0.0 };
-    let t71 = p[149] * p[414] * (1.0 - p[415]);
+    let t71 = p[149] * p[450] * (1.0 - p[451]);
     out[219] = if t71 != 0.0 { -2e19 } else { 0.0 };
-    let t72 = p[149] * p[416] * (1.0 - p[417]);
+    let t72 = p[149] * p[452] * (1.0 - p[453]);
     out[220] = if t72 != 0.0 { -2e19 } else { 0.0 };
-    let t73 = p[149] * p[426] * (1.0 - p[427]);
+    let t73 = p[149] * p[462] * (1.0 - p[463]);
     out[253] = if t73 != 0.0 { -2e19 } else { 0.0 };
-    let t74 = p[149] * p[428] * (1.0 - p[429]);
+    let t74 = p[149] * p[464] * (1.0 - p[465]);
     out[254] = if t74 != 0.0 { -2e19 } else { 0.0 };
-    let t75 = p[149] * p[430] * (1.0 - p[431]);
+    let t75 = p[149] * p[466] * (1.0 - p[467]);
     out[255] = if t75 != 0.0 { -2e19 } else { 0.0 };
-    let t76 = p[149] * p[432] * (1.0 - p[433]);
+    let t76 = p[149] * p[468] * (1.0 - p[469]);
     out[256] = if t76 != 0.0 { -2e19 } else { 0.0 };
-    let t77 = p[149] * p[434] * (1.0 - p[435]);
+    let t77 = p[149] * p[470] * (1.0 - p[471]);
     out[257] = if t77 != 0.0 { -2e19 } else { 0.0 };
-    let t78 = p[149] * p[436] * (1.0 - p[437]);
+    let t78 = p[149] * p[472] * (1.0 - p[473]);
     out[258] = if t78 != 0.0 { -2e19 } else { 0.0 };
-    let t79 = p[149] * p[438] * (1.0 - p[439]);
+    let t79 = p[149] * p[474] * (1.0 - p[475]);
     out[259] = if t79 != 0.0 { -2e19 } else { 0.0 };
-    let t80 = p[149] * p[448] * (1.0 - p[449]);
+    let t80 = p[149] * p[484] * (1.0 - p[485]);
     out[261] = if t80 != 0.0 { -2e19 } else { 0.0 };
-    let t81 = p[149] * p[450] * (1.0 - p[451]);
+    let t81 = p[149] * p[486] * (1.0 - p[487]);
     out[262] = if t81 != 0.0 { -2e19 } else { 0.0 };
-    let t82 = p[149] * p[452] * (1.0 - p[453]);
+    let t82 = p[149] * p[488] * (1.0 - p[489]);
     out[263] = if t82 != 0.0 { -2e19 } else { 0.0 };
-    let t83 = p[149] * p[454] * (1.0 - p[455]);
+    let t83 = p[149] * p[490] * (1.0 - p[491]);
     out[264] = if t83 != 0.0 { -2e19 } else { 0.0 };
 }
 /// Part 1 of [`bounds_eval`] (its statements 600..1200).
@@ -22846,179 +22851,179 @@ fn bounds_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 fn bounds_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
-    let t84 = p[149] * p[456] * (1.0 - p[457]);
+    let t84 = p[149] * p[492] * (1.0 - p[493]);
     out[265] = if t84 != 0.0 { -2e19 } else { 0.0 };
-    let t85 = p[149] * p[458] * (1.0 - p[459]);
+    let t85 = p[149] * p[494] * (1.0 - p[495]);
     out[266] = if t85 != 0.0 { -2e19 } else { 0.0 };
-    let t86 = p[149] * p[460] * (1.0 - p[461]);
+    let t86 = p[149] * p[496] * (1.0 - p[497]);
     out[267] = if t86 != 0.0 { -2e19 } else { 0.0 };
-    let t87 = p[149] * p[470] * (1.0 - p[471]);
+    let t87 = p[149] * p[506] * (1.0 - p[507]);
     out[300] = if t87 != 0.0 { -2e19 } else { 0.0 };
-    let t88 = p[149] * p[472] * (1.0 - p[473]);
+    let t88 = p[149] * p[508] * (1.0 - p[509]);
     out[301] = if t88 != 0.0 { -2e19 } else { 0.0 };
-    let t89 = p[149] * p[474] * (1.0 - p[475]);
+    let t89 = p[149] * p[510] * (1.0 - p[511]);
     out[302] = if t89 != 0.0 { -2e19 } else { 0.0 };
-    let t90 = p[149] * p[476] * (1.0 - p[477]);
+    let t90 = p[149] * p[512] * (1.0 - p[513]);
     out[303] = if t90 != 0.0 { -2e19 } else { 0.0 };
-    let t91 = p[149] * p[478] * (1.0 - p[479]);
+    let t91 = p[149] * p[514] * (1.0 - p[515]);
     out[304] = if t91 != 0.0 { -2e19 } else { 0.0 };
-    let t92 = p[149] * p[480] * (1.0 - p[481]);
+    let t92 = p[149] * p[516] * (1.0 - p[517]);
     out[305] = if t92 != 0.0 { -2e19 } else { 0.0 };
-    let t93 = p[149] * p[482] * (1.0 - p[483]);
+    let t93 = p[149] * p[518] * (1.0 - p[519]);
     out[306] = if t93 != 0.0 { -2e19 } else { 0.0 };
-    let t94 = p[149] * p[492] * (1.0 - p[493]);
+    let t94 = p[149] * p[528] * (1.0 - p[529]);
     out[308] = if t94 != 0.0 { -2e19 } else { 0.0 };
-    let t95 = p[149] * p[494] * (1.0 - p[495]);
+    let t95 = p[149] * p[530] * (1.0 - p[531]);
     out[309] = if t95 != 0.0 { -2e19 } else { 0.0 };
-    let t96 = p[149] * p[496] * (1.0 - p[497]);
+    let t96 = p[149] * p[532] * (1.0 - p[533]);
     out[310] = if t96 != 0.0 { -2e19 } else { 0.0 };
-    let t97 = p[149] * p[498] * (1.0 - p[499]);
+    let t97 = p[149] * p[534] * (1.0 - p[535]);
     out[311] = if t97 != 0.0 { -2e19 } else { 0.0 };
-    let t98 = p[149] * p[500] * (1.0 - p[501]);
+    let t98 = p[149] * p[536] * (1.0 - p[537]);
     out[312] = if t98 != 0.0 { -2e19 } else { 0.0 };
-    let t99 = p[149] * p[502] * (1.0 - p[503]);
+    let t99 = p[149] * p[538] * (1.0 - p[539]);
     out[313] = if t99 != 0.0 { -2e19 } else { 0.0 };
-    let t100 = p[149] * p[504] * (1.0 - p[505]);
+    let t100 = p[149] * p[540] * (1.0 - p[541]);
     out[314] = if t100 != 0.0 { -2e19 } else { 0.0 };
-    let t101 = p[149] * p[514] * (1.0 - p[515]);
+    let t101 = p[149] * p[550] * (1.0 - p[551]);
     out[347] = if t101 != 0.0 { -2e19 } else { 0.0 };
-    let t102 = p[149] * p[516] * (1.0 - p[517]);
+    let t102 = p[149] * p[552] * (1.0 - p[553]);
     out[348] = if t102 != 0.0 { -2e19 } else { 0.0 };
-    let t103 = p[149] * p[518] * (1.0 - p[519]);
+    let t103 = p[149] * p[554] * (1.0 - p[555]);
     out[349] = if t103 != 0.0 { -2e19 } else { 0.0 };
-    let t104 = p[149] * p[520] * (1.0 - p[521]);
+    let t104 = p[149] * p[556] * (1.0 - p[557]);
     out[350] = if t104 != 0.0 { -2e19 } else { 0.0 };
-    let t105 = p[149] * p[522] * (1.0 - p[523]);
+    let t105 = p[149] * p[558] * (1.0 - p[559]);
     out[351] = if t105 != 0.0 { -2e19 } else { 0.0 };
-    let t106 = p[149] * p[524] * (1.0 - p[525]);
+    let t106 = p[149] * p[560] * (1.0 - p[561]);
     out[352] = if t106 != 0.0 { -2e19 } else { 0.0 };
-    let t107 = p[149] * p[526] * (1.0 - p[527]);
+    let t107 = p[149] * p[562] * (1.0 - p[563]);
     out[353] = if t107 != 0.0 { -2e19 } else { 0.0 };
-    let t108 = p[149] * p[536] * (1.0 - p[537]);
+    let t108 = p[149] * p[572] * (1.0 - p[573]);
     out[355] = if t108 != 0.0 { -2e19 } else { 0.0 };
-    let t109 = p[149] * p[538] * (1.0 - p[539]);
+    let t109 = p[149] * p[574] * (1.0 - p[575]);
     out[356] = if t109 != 0.0 { -2e19 } else { 0.0 };
-    let t110 = p[149] * p[540] * (1.0 - p[541]);
+    let t110 = p[149] * p[576] * (1.0 - p[577]);
     out[357] = if t110 != 0.0 { -2e19 } else { 0.0 };
-    let t111 = p[149] * p[542] * (1.0 - p[543]);
+    let t111 = p[149] * p[578] * (1.0 - p[579]);
     out[358] = if t111 != 0.0 { -2e19 } else { 0.0 };
-    let t112 = p[149] * p[544] * (1.0 - p[545]);
+    let t112 = p[149] * p[580] * (1.0 - p[581]);
     out[359] = if t112 != 0.0 { -2e19 } else { 0.0 };
-    let t113 = p[149] * p[546] * (1.0 - p[547]);
+    let t113 = p[149] * p[582] * (1.0 - p[583]);
     out[360] = if t113 != 0.0 { -2e19 } else { 0.0 };
-    let t114 = p[149] * p[548] * (1.0 - p[549]);
+    let t114 = p[149] * p[584] * (1.0 - p[585]);
     out[361] = if t114 != 0.0 { -2e19 } else { 0.0 };
-    let t115 = p[149] * p[558] * (1.0 - p[559]);
+    let t115 = p[149] * p[594] * (1.0 - p[595]);
     out[394] = if t115 != 0.0 { -2e19 } else { 0.0 };
-    let t116 = p[149] * p[560] * (1.0 - p[561]);
+    let t116 = p[149] * p[596] * (1.0 - p[597]);
     out[395] = if t116 != 0.0 { -2e19 } else { 0.0 };
-    let t117 = p[149] * p[562] * (1.0 - p[563]);
+    let t117 = p[149] * p[598] * (1.0 - p[599]);
     out[396] = if t117 != 0.0 { -2e19 } else { 0.0 };
-    let t118 = p[149] * p[564] * (1.0 - p[565]);
+    let t118 = p[149] * p[600] * (1.0 - p[601]);
     out[397] = if t118 != 0.0 { -2e19 } else { 0.0 };
-    let t119 = p[149] * p[566] * (1.0 - p[567]);
+    let t119 = p[149] * p[602] * (1.0 - p[603]);
     out[398] = if t119 != 0.0 { -2e19 } else { 0.0 };
-    let t120 = p[149] * p[568] * (1.0 - p[569]);
+    let t120 = p[149] * p[604] * (1.0 - p[605]);
     out[399] = if t120 != 0.0 { -2e19 } else { 0.0 };
-    let t121 = p[149] * p[570] * (1.0 - p[571]);
+    let t121 = p[149] * p[606] * (1.0 - p[607]);
     out[400] = if t121 != 0.0 { -2e19 } else { 0.0 };
-    let t122 = p[149] * p[580] * (1.0 - p[581]);
+    let t122 = p[149] * p[616] * (1.0 - p[617]);
     out[402] = if t122 != 0.0 { -2e19 } else { 0.0 };
-    let t123 = p[149] * p[582] * (1.0 - p[583]);
+    let t123 = p[149] * p[618] * (1.0 - p[619]);
     out[403] = if t123 != 0.0 { -2e19 } else { 0.0 };
-    let t124 = p[149] * p[584] * (1.0 - p[585]);
+    let t124 = p[149] * p[620] * (1.0 - p[621]);
     out[404] = if t124 != 0.0 { -2e19 } else { 0.0 };
-    let t125 = p[149] * p[586] * (1.0 - p[587]);
+    let t125 = p[149] * p[622] * (1.0 - p[623]);
     out[405] = if t125 != 0.0 { -2e19 } else { 0.0 };
-    let t126 = p[149] * p[588] * (1.0 - p[589]);
+    let t126 = p[149] * p[624] * (1.0 - p[625]);
     out[406] = if t126 != 0.0 { -2e19 } else { 0.0 };
-    let t127 = p[149] * p[590] * (1.0 - p[591]);
+    let t127 = p[149] * p[626] * (1.0 - p[627]);
     out[407] = if t127 != 0.0 { -2e19 } else { 0.0 };
-    let t128 = p[149] * p[592] * (1.0 - p[593]);
+    let t128 = p[149] * p[628] * (1.0 - p[629]);
     out[408] = if t128 != 0.0 { -2e19 } else { 0.0 };
-    let t129 = p[149] * p[602] * (1.0 - p[603]);
+    let t129 = p[149] * p[638] * (1.0 - p[639]);
     out[441] = if t129 != 0.0 { -2e19 } else { 0.0 };
-    let t130 = p[149] * p[604] * (1.0 - p[605]);
+    let t130 = p[149] * p[640] * (1.0 - p[641]);
     out[442] = if t130 != 0.0 { -2e19 } else { 0.0 };
-    let t131 = p[149] * p[606] * (1.0 - p[607]);
+    let t131 = p[149] * p[642] * (1.0 - p[643]);
     out[443] = if t131 != 0.0 { -2e19 } else { 0.0 };
-    let t132 = p[149] * p[608] * (1.0 - p[609]);
+    let t132 = p[149] * p[644] * (1.0 - p[645]);
     out[444] = if t132 != 0.0 { -2e19 } else { 0.0 };
-    let t133 = p[149] * p[610] * (1.0 - p[611]);
+    let t133 = p[149] * p[646] * (1.0 - p[647]);
     out[445] = if t133 != 0.0 { -2e19 } else { 0.0 };
-    let t134 = p[149] * p[612] * (1.0 - p[613]);
+    let t134 = p[149] * p[648] * (1.0 - p[649]);
     out[446] = if t134 != 0.0 { -2e19 } else { 0.0 };
-    let t135 = p[149] * p[614] * (1.0 - p[615]);
+    let t135 = p[149] * p[650] * (1.0 - p[651]);
     out[447] = if t135 != 0.0 { -2e19 } else { 0.0 };
-    let t136 = p[149] * p[624] * (1.0 - p[625]);
+    let t136 = p[149] * p[660] * (1.0 - p[661]);
     out[449] = if t136 != 0.0 { -2e19 } else { 0.0 };
-    let t137 = p[149] * p[626] * (1.0 - p[627]);
+    let t137 = p[149] * p[662] * (1.0 - p[663]);
     out[450] = if t137 != 0.0 { -2e19 } else { 0.0 };
-    let t138 = p[149] * p[628] * (1.0 - p[629]);
+    let t138 = p[149] * p[664] * (1.0 - p[665]);
     out[451] = if t138 != 0.0 { -2e19 } else { 0.0 };
-    let t139 = p[149] * p[630] * (1.0 - p[631]);
+    let t139 = p[149] * p[666] * (1.0 - p[667]);
     out[452] = if t139 != 0.0 { -2e19 } else { 0.0 };
-    let t140 = p[149] * p[632] * (1.0 - p[633]);
+    let t140 = p[149] * p[668] * (1.0 - p[669]);
     out[453] = if t140 != 0.0 { -2e19 } else { 0.0 };
-    let t141 = p[149] * p[634] * (1.0 - p[635]);
+    let t141 = p[149] * p[670] * (1.0 - p[671]);
     out[454] = if t141 != 0.0 { -2e19 } else { 0.0 };
-    let t142 = p[149] * p[636] * (1.0 - p[637]);
+    let t142 = p[149] * p[672] * (1.0 - p[673]);
     out[455] = if t142 != 0.0 { -2e19 } else { 0.0 };
-    let t143 = p[149] * p[646] * (1.0 - p[647]);
+    let t143 = p[149] * p[682] * (1.0 - p[683]);
     out[488] = if t143 != 0.0 { -2e19 } else { 0.0 };
-    let t144 = p[149] * p[648] * (1.0 - p[649]);
+    let t144 = p[149] * p[684] * (1.0 - p[685]);
     out[489] = if t144 != 0.0 { -2e19 } else { 0.0 };
-    let t145 = p[149] * p[650] * (1.0 - p[651]);
+    let t145 = p[149] * p[686] * (1.0 - p[687]);
     out[490] = if t145 != 0.0 { -2e19 } else { 0.0 };
-    let t146 = p[149] * p[652] * (1.0 - p[653]);
+    let t146 = p[149] * p[688] * (1.0 - p[689]);
     out[491] = if t146 != 0.0 { -2e19 } else { 0.0 };
-    let t147 = p[149] * p[654] * (1.0 - p[655]);
+    let t147 = p[149] * p[690] * (1.0 - p[691]);
     out[492] = if t147 != 0.0 { -2e19 } else { 0.0 };
-    let t148 = p[149] * p[656] * (1.0 - p[657]);
+    let t148 = p[149] * p[692] * (1.0 - p[693]);
     out[493] = if t148 != 0.0 { -2e19 } else { 0.0 };
-    let t149 = p[149] * p[658] * (1.0 - p[659]);
+    let t149 = p[149] * p[694] * (1.0 - p[695]);
     out[494] = if t149 != 0.0 { -2e19 } else { 0.0 };
-    let t150 = p[149] * p[668] * (1.0 - p[669]);
+    let t150 = p[149] * p[704] * (1.0 - p[705]);
     out[496] = if t150 != 0.0 { -2e19 } else { 0.0 };
-    let t151 = p[149] * p[670] * (1.0 - p[671]);
+    let t151 = p[149] * p[706] * (1.0 - p[707]);
     out[497] = if t151 != 0.0 { -2e19 } else { 0.0 };
-    let t152 = p[149] * p[672] * (1.0 - p[673]);
+    let t152 = p[149] * p[708] * (1.0 - p[709]);
     out[498] = if t152 != 0.0 { -2e19 } else { 0.0 };
-    let t153 = p[149] * p[674] * (1.0 - p[675]);
+    let t153 = p[149] * p[710] * (1.0 - p[711]);
     out[499] = if t153 != 0.0 { -2e19 } else { 0.0 };
-    let t154 = p[149] * p[676] * (1.0 - p[677]);
+    let t154 = p[149] * p[712] * (1.0 - p[713]);
     out[500] = if t154 != 0.0 { -2e19 } else { 0.0 };
-    let t155 = p[149] * p[678] * (1.0 - p[679]);
+    let t155 = p[149] * p[714] * (1.0 - p[715]);
     out[501] = if t155 != 0.0 { -2e19 } else { 0.0 };
-    let t156 = p[149] * p[680] * (1.0 - p[681]);
+    let t156 = p[149] * p[716] * (1.0 - p[717]);
     out[502] = if t156 != 0.0 { -2e19 } else { 0.0 };
-    let t157 = p[149] * p[690] * (1.0 - p[691]);
+    let t157 = p[149] * p[726] * (1.0 - p[727]);
     out[535] = if t157 != 0.0 { -2e19 } else { 0.0 };
-    let t158 = p[149] * p[692] * (1.0 - p[693]);
+    let t158 = p[149] * p[728] * (1.0 - p[729]);
     out[536] = if t158 != 0.0 { -2e19 } else { 0.0 };
-    let t159 = p[149] * p[694] * (1.0 - p[695]);
+    let t159 = p[149] * p[730] * (1.0 - p[731]);
     out[537] = if t159 != 0.0 { -2e19 } else { 0.0 };
-    let t160 = p[149] * p[696] * (1.0 - p[697]);
+    let t160 = p[149] * p[732] * (1.0 - p[733]);
     out[538] = if t160 != 0.0 { -2e19 } else { 0.0 };
-    let t161 = p[149] * p[698] * (1.0 - p[699]);
+    let t161 = p[149] * p[734] * (1.0 - p[735]);
     out[539] = if t161 != 0.0 { -2e19 } else { 0.0 };
-    let t162 = p[149] * p[700] * (1.0 - p[701]);
+    let t162 = p[149] * p[736] * (1.0 - p[737]);
     out[540] = if t162 != 0.0 { -2e19 } else { 0.0 };
-    let t163 = p[149] * p[702] * (1.0 - p[703]);
+    let t163 = p[149] * p[738] * (1.0 - p[739]);
     out[541] = if t163 != 0.0 { -2e19 } else { 0.0 };
-    let t164 = p[149] * p[712] * (1.0 - p[713]);
+    let t164 = p[149] * p[748] * (1.0 - p[749]);
     out[543] = if t164 != 0.0 { -2e19 } else { 0.0 };
-    let t165 = p[149] * p[714] * (1.0 - p[715]);
+    let t165 = p[149] * p[750] * (1.0 - p[751]);
     out[544] = if t165 != 0.0 { -2e19 } else { 0.0 };
-    let t166 = p[149] * p[716] * (1.0 - p[717]);
+    let t166 = p[149] * p[752] * (1.0 - p[753]);
     out[545] = if t166 != 0.0 { -2e19 } else { 0.0 };
-    let t167 = p[149] * p[718] * (1.0 - p[719]);
+    let t167 = p[149] * p[754] * (1.0 - p[755]);
     out[546] = if t167 != 0.0 { -2e19 } else { 0.0 };
-    let t168 = p[149] * p[720] * (1.0 - p[721]);
+    let t168 = p[149] * p[756] * (1.0 - p[757]);
     out[547] = if t168 != 0.0 { -2e19 } else { 0.0 };
-    let t169 = p[149] * p[722] * (1.0 - p[723]);
+    let t169 = p[149] * p[758] * (1.0 - p[759]);
     out[548] = if t169 != 0.0 { -2e19 } else { 0.0 };
-    let t170 = p[149] * p[724] * (1.0 - p[725]);
+    let t170 = p[149] * p[760] * (1.0 - p[761]);
     out[549] = if t170 != 0.0 { -2e19 } else { 0.0 };
     out[579] = 2e19;
     out[580] = 2e19;
@@ -23614,7 +23619,7 @@ pub static VAR_MAP_1: [u32; 38usize] = [
     0, 1, 2, 3, 4, 5, 6, 15, 16, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60,
     61, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44, 45, 46,
 ];
-pub static PAR_MAP_1: [u32; 154usize] = [
+pub static PAR_MAP_1: [u32; 157usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -23622,7 +23627,7 @@ pub static PAR_MAP_1: [u32; 154usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 155, 156,
 ];
 pub static VAR_MAP_2: [u32; 27usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 54, 55, 56, 57, 17, 18, 19, 20, 21, 22, 23, 24, 11,
@@ -23636,8 +23641,8 @@ pub static PAR_MAP_2: [u32; 172usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 198, 199, 200, 201, 202, 203, 204,
-    205, 206, 207, 208, 209, 210, 211, 212, 213, 214, 215, 216, 217, 218, 219,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 234, 235, 236, 237, 238, 239, 240,
+    241, 242, 243, 244, 245, 246, 247, 248, 249, 250, 251, 252, 253, 254, 255,
 ];
 pub static VAR_MAP_3: [u32; 27usize] = [
     0, 1, 2, 3, 4, 5, 6, 11, 12, 13, 14, 58, 59, 60, 61, 25, 26, 27, 28, 29, 30, 31, 32,
@@ -23651,14 +23656,14 @@ pub static PAR_MAP_3: [u32; 172usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 220, 221, 222, 223, 224, 225, 226,
-    227, 228, 229, 230, 231, 232, 233, 234, 235, 236, 237, 238, 239, 240, 241,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 256, 257, 258, 259, 260, 261, 262,
+    263, 264, 265, 266, 267, 268, 269, 270, 271, 272, 273, 274, 275, 276, 277,
 ];
 pub static VAR_MAP_4: [u32; 38usize] = [
     47, 48, 49, 50, 51, 52, 53, 62, 63, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104,
     105, 106, 107, 108, 80, 81, 82, 83, 84, 85, 86, 87, 88, 89, 90, 91, 92, 93,
 ];
-pub static PAR_MAP_4: [u32; 154usize] = [
+pub static PAR_MAP_4: [u32; 157usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -23666,7 +23671,7 @@ pub static PAR_MAP_4: [u32; 154usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 154, 155, 156, 157,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 157, 158, 159, 160, 161, 162, 163,
 ];
 pub static VAR_MAP_5: [u32; 27usize] = [
     47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 101, 102, 103, 104, 64, 65, 66, 67, 68,
@@ -23680,8 +23685,8 @@ pub static PAR_MAP_5: [u32; 172usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 242, 243, 244, 245, 246, 247, 248,
-    249, 250, 251, 252, 253, 254, 255, 256, 257, 258, 259, 260, 261, 262, 263,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 278, 279, 280, 281, 282, 283, 284,
+    285, 286, 287, 288, 289, 290, 291, 292, 293, 294, 295, 296, 297, 298, 299,
 ];
 pub static VAR_MAP_6: [u32; 27usize] = [
     47, 48, 49, 50, 51, 52, 53, 58, 59, 60, 61, 105, 106, 107, 108, 72, 73, 74, 75, 76,
@@ -23695,15 +23700,15 @@ pub static PAR_MAP_6: [u32; 172usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 264, 265, 266, 267, 268, 269, 270,
-    271, 272, 273, 274, 275, 276, 277, 278, 279, 280, 281, 282, 283, 284, 285,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 300, 301, 302, 303, 304, 305, 306,
+    307, 308, 309, 310, 311, 312, 313, 314, 315, 316, 317, 318, 319, 320, 321,
 ];
 pub static VAR_MAP_7: [u32; 38usize] = [
     94, 95, 96, 97, 98, 99, 100, 109, 110, 141, 142, 143, 144, 145, 146, 147, 148, 149,
     150, 151, 152, 153, 154, 155, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137,
     138, 139, 140,
 ];
-pub static PAR_MAP_7: [u32; 154usize] = [
+pub static PAR_MAP_7: [u32; 157usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -23711,7 +23716,7 @@ pub static PAR_MAP_7: [u32; 154usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 158, 159, 160, 161,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 164, 165, 166, 167, 168, 169, 170,
 ];
 pub static VAR_MAP_8: [u32; 27usize] = [
     94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 148, 149, 150, 151, 111, 112, 113,
@@ -23725,8 +23730,8 @@ pub static PAR_MAP_8: [u32; 172usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 286, 287, 288, 289, 290, 291, 292,
-    293, 294, 295, 296, 297, 298, 299, 300, 301, 302, 303, 304, 305, 306, 307,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 322, 323, 324, 325, 326, 327, 328,
+    329, 330, 331, 332, 333, 334, 335, 336, 337, 338, 339, 340, 341, 342, 343,
 ];
 pub static VAR_MAP_9: [u32; 27usize] = [
     94, 95, 96, 97, 98, 99, 100, 105, 106, 107, 108, 152, 153, 154, 155, 119, 120, 121,
@@ -23740,15 +23745,15 @@ pub static PAR_MAP_9: [u32; 172usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 308, 309, 310, 311, 312, 313, 314,
-    315, 316, 317, 318, 319, 320, 321, 322, 323, 324, 325, 326, 327, 328, 329,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 344, 345, 346, 347, 348, 349, 350,
+    351, 352, 353, 354, 355, 356, 357, 358, 359, 360, 361, 362, 363, 364, 365,
 ];
 pub static VAR_MAP_10: [u32; 38usize] = [
     141, 142, 143, 144, 145, 146, 147, 156, 157, 188, 189, 190, 191, 192, 193, 194, 195,
     196, 197, 198, 199, 200, 201, 202, 174, 175, 176, 177, 178, 179, 180, 181, 182, 183,
     184, 185, 186, 187,
 ];
-pub static PAR_MAP_10: [u32; 154usize] = [
+pub static PAR_MAP_10: [u32; 157usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -23756,7 +23761,7 @@ pub static PAR_MAP_10: [u32; 154usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 162, 163, 164, 165,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 171, 172, 173, 174, 175, 176, 177,
 ];
 pub static VAR_MAP_11: [u32; 27usize] = [
     141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 195, 196, 197, 198, 158, 159,
@@ -23770,8 +23775,8 @@ pub static PAR_MAP_11: [u32; 172usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 330, 331, 332, 333, 334, 335, 336,
-    337, 338, 339, 340, 341, 342, 343, 344, 345, 346, 347, 348, 349, 350, 351,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 366, 367, 368, 369, 370, 371, 372,
+    373, 374, 375, 376, 377, 378, 379, 380, 381, 382, 383, 384, 385, 386, 387,
 ];
 pub static VAR_MAP_12: [u32; 27usize] = [
     141, 142, 143, 144, 145, 146, 147, 152, 153, 154, 155, 199, 200, 201, 202, 166, 167,
@@ -23785,15 +23790,15 @@ pub static PAR_MAP_12: [u32; 172usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 352, 353, 354, 355, 356, 357, 358,
-    359, 360, 361, 362, 363, 364, 365, 366, 367, 368, 369, 370, 371, 372, 373,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 388, 389, 390, 391, 392, 393, 394,
+    395, 396, 397, 398, 399, 400, 401, 402, 403, 404, 405, 406, 407, 408, 409,
 ];
 pub static VAR_MAP_13: [u32; 38usize] = [
     188, 189, 190, 191, 192, 193, 194, 203, 204, 235, 236, 237, 238, 239, 240, 241, 242,
     243, 244, 245, 246, 247, 248, 249, 221, 222, 223, 224, 225, 226, 227, 228, 229, 230,
     231, 232, 233, 234,
 ];
-pub static PAR_MAP_13: [u32; 154usize] = [
+pub static PAR_MAP_13: [u32; 157usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -23801,7 +23806,7 @@ pub static PAR_MAP_13: [u32; 154usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 166, 167, 168, 169,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 178, 179, 180, 181, 182, 183, 184,
 ];
 pub static VAR_MAP_14: [u32; 27usize] = [
     188, 189, 190, 191, 192, 193, 194, 195, 196, 197, 198, 242, 243, 244, 245, 205, 206,
@@ -23815,8 +23820,8 @@ pub static PAR_MAP_14: [u32; 172usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 374, 375, 376, 377, 378, 379, 380,
-    381, 382, 383, 384, 385, 386, 387, 388, 389, 390, 391, 392, 393, 394, 395,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 410, 411, 412, 413, 414, 415, 416,
+    417, 418, 419, 420, 421, 422, 423, 424, 425, 426, 427, 428, 429, 430, 431,
 ];
 pub static VAR_MAP_15: [u32; 27usize] = [
     188, 189, 190, 191, 192, 193, 194, 199, 200, 201, 202, 246, 247, 248, 249, 213, 214,
@@ -23830,15 +23835,15 @@ pub static PAR_MAP_15: [u32; 172usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 396, 397, 398, 399, 400, 401, 402,
-    403, 404, 405, 406, 407, 408, 409, 410, 411, 412, 413, 414, 415, 416, 417,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 432, 433, 434, 435, 436, 437, 438,
+    439, 440, 441, 442, 443, 444, 445, 446, 447, 448, 449, 450, 451, 452, 453,
 ];
 pub static VAR_MAP_16: [u32; 38usize] = [
     235, 236, 237, 238, 239, 240, 241, 250, 251, 282, 283, 284, 285, 286, 287, 288, 289,
     290, 291, 292, 293, 294, 295, 296, 268, 269, 270, 271, 272, 273, 274, 275, 276, 277,
     278, 279, 280, 281,
 ];
-pub static PAR_MAP_16: [u32; 154usize] = [
+pub static PAR_MAP_16: [u32; 157usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -23846,7 +23851,7 @@ pub static PAR_MAP_16: [u32; 154usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 170, 171, 172, 173,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 185, 186, 187, 188, 189, 190, 191,
 ];
 pub static VAR_MAP_17: [u32; 27usize] = [
     235, 236, 237, 238, 239, 240, 241, 242, 243, 244, 245, 289, 290, 291, 292, 252, 253,
@@ -23860,8 +23865,8 @@ pub static PAR_MAP_17: [u32; 172usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 418, 419, 420, 421, 422, 423, 424,
-    425, 426, 427, 428, 429, 430, 431, 432, 433, 434, 435, 436, 437, 438, 439,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 454, 455, 456, 457, 458, 459, 460,
+    461, 462, 463, 464, 465, 466, 467, 468, 469, 470, 471, 472, 473, 474, 475,
 ];
 pub static VAR_MAP_18: [u32; 27usize] = [
     235, 236, 237, 238, 239, 240, 241, 246, 247, 248, 249, 293, 294, 295, 296, 260, 261,
@@ -23875,15 +23880,15 @@ pub static PAR_MAP_18: [u32; 172usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 440, 441, 442, 443, 444, 445, 446,
-    447, 448, 449, 450, 451, 452, 453, 454, 455, 456, 457, 458, 459, 460, 461,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 476, 477, 478, 479, 480, 481, 482,
+    483, 484, 485, 486, 487, 488, 489, 490, 491, 492, 493, 494, 495, 496, 497,
 ];
 pub static VAR_MAP_19: [u32; 38usize] = [
     282, 283, 284, 285, 286, 287, 288, 297, 298, 329, 330, 331, 332, 333, 334, 335, 336,
     337, 338, 339, 340, 341, 342, 343, 315, 316, 317, 318, 319, 320, 321, 322, 323, 324,
     325, 326, 327, 328,
 ];
-pub static PAR_MAP_19: [u32; 154usize] = [
+pub static PAR_MAP_19: [u32; 157usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -23891,7 +23896,7 @@ pub static PAR_MAP_19: [u32; 154usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 174, 175, 176, 177,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 192, 193, 194, 195, 196, 197, 198,
 ];
 pub static VAR_MAP_20: [u32; 27usize] = [
     282, 283, 284, 285, 286, 287, 288, 289, 290, 291, 292, 336, 337, 338, 339, 299, 300,
@@ -23905,8 +23910,8 @@ pub static PAR_MAP_20: [u32; 172usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 462, 463, 464, 465, 466, 467, 468,
-    469, 470, 471, 472, 473, 474, 475, 476, 477, 478, 479, 480, 481, 482, 483,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 498, 499, 500, 501, 502, 503, 504,
+    505, 506, 507, 508, 509, 510, 511, 512, 513, 514, 515, 516, 517, 518, 519,
 ];
 pub static VAR_MAP_21: [u32; 27usize] = [
     282, 283, 284, 285, 286, 287, 288, 293, 294, 295, 296, 340, 341, 342, 343, 307, 308,
@@ -23920,15 +23925,15 @@ pub static PAR_MAP_21: [u32; 172usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 484, 485, 486, 487, 488, 489, 490,
-    491, 492, 493, 494, 495, 496, 497, 498, 499, 500, 501, 502, 503, 504, 505,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 520, 521, 522, 523, 524, 525, 526,
+    527, 528, 529, 530, 531, 532, 533, 534, 535, 536, 537, 538, 539, 540, 541,
 ];
 pub static VAR_MAP_22: [u32; 38usize] = [
     329, 330, 331, 332, 333, 334, 335, 344, 345, 376, 377, 378, 379, 380, 381, 382, 383,
     384, 385, 386, 387, 388, 389, 390, 362, 363, 364, 365, 366, 367, 368, 369, 370, 371,
     372, 373, 374, 375,
 ];
-pub static PAR_MAP_22: [u32; 154usize] = [
+pub static PAR_MAP_22: [u32; 157usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -23936,7 +23941,7 @@ pub static PAR_MAP_22: [u32; 154usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 178, 179, 180, 181,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 199, 200, 201, 202, 203, 204, 205,
 ];
 pub static VAR_MAP_23: [u32; 27usize] = [
     329, 330, 331, 332, 333, 334, 335, 336, 337, 338, 339, 383, 384, 385, 386, 346, 347,
@@ -23950,8 +23955,8 @@ pub static PAR_MAP_23: [u32; 172usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 506, 507, 508, 509, 510, 511, 512,
-    513, 514, 515, 516, 517, 518, 519, 520, 521, 522, 523, 524, 525, 526, 527,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 542, 543, 544, 545, 546, 547, 548,
+    549, 550, 551, 552, 553, 554, 555, 556, 557, 558, 559, 560, 561, 562, 563,
 ];
 pub static VAR_MAP_24: [u32; 27usize] = [
     329, 330, 331, 332, 333, 334, 335, 340, 341, 342, 343, 387, 388, 389, 390, 354, 355,
@@ -23965,15 +23970,15 @@ pub static PAR_MAP_24: [u32; 172usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 528, 529, 530, 531, 532, 533, 534,
-    535, 536, 537, 538, 539, 540, 541, 542, 543, 544, 545, 546, 547, 548, 549,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 564, 565, 566, 567, 568, 569, 570,
+    571, 572, 573, 574, 575, 576, 577, 578, 579, 580, 581, 582, 583, 584, 585,
 ];
 pub static VAR_MAP_25: [u32; 38usize] = [
     376, 377, 378, 379, 380, 381, 382, 391, 392, 423, 424, 425, 426, 427, 428, 429, 430,
     431, 432, 433, 434, 435, 436, 437, 409, 410, 411, 412, 413, 414, 415, 416, 417, 418,
     419, 420, 421, 422,
 ];
-pub static PAR_MAP_25: [u32; 154usize] = [
+pub static PAR_MAP_25: [u32; 157usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -23981,7 +23986,7 @@ pub static PAR_MAP_25: [u32; 154usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 182, 183, 184, 185,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 206, 207, 208, 209, 210, 211, 212,
 ];
 pub static VAR_MAP_26: [u32; 27usize] = [
     376, 377, 378, 379, 380, 381, 382, 383, 384, 385, 386, 430, 431, 432, 433, 393, 394,
@@ -23995,8 +24000,8 @@ pub static PAR_MAP_26: [u32; 172usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 550, 551, 552, 553, 554, 555, 556,
-    557, 558, 559, 560, 561, 562, 563, 564, 565, 566, 567, 568, 569, 570, 571,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 586, 587, 588, 589, 590, 591, 592,
+    593, 594, 595, 596, 597, 598, 599, 600, 601, 602, 603, 604, 605, 606, 607,
 ];
 pub static VAR_MAP_27: [u32; 27usize] = [
     376, 377, 378, 379, 380, 381, 382, 387, 388, 389, 390, 434, 435, 436, 437, 401, 402,
@@ -24010,15 +24015,15 @@ pub static PAR_MAP_27: [u32; 172usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 572, 573, 574, 575, 576, 577, 578,
-    579, 580, 581, 582, 583, 584, 585, 586, 587, 588, 589, 590, 591, 592, 593,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 608, 609, 610, 611, 612, 613, 614,
+    615, 616, 617, 618, 619, 620, 621, 622, 623, 624, 625, 626, 627, 628, 629,
 ];
 pub static VAR_MAP_28: [u32; 38usize] = [
     423, 424, 425, 426, 427, 428, 429, 438, 439, 470, 471, 472, 473, 474, 475, 476, 477,
     478, 479, 480, 481, 482, 483, 484, 456, 457, 458, 459, 460, 461, 462, 463, 464, 465,
     466, 467, 468, 469,
 ];
-pub static PAR_MAP_28: [u32; 154usize] = [
+pub static PAR_MAP_28: [u32; 157usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -24026,7 +24031,7 @@ pub static PAR_MAP_28: [u32; 154usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 186, 187, 188, 189,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 213, 214, 215, 216, 217, 218, 219,
 ];
 pub static VAR_MAP_29: [u32; 27usize] = [
     423, 424, 425, 426, 427, 428, 429, 430, 431, 432, 433, 477, 478, 479, 480, 440, 441,
@@ -24040,8 +24045,8 @@ pub static PAR_MAP_29: [u32; 172usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 594, 595, 596, 597, 598, 599, 600,
-    601, 602, 603, 604, 605, 606, 607, 608, 609, 610, 611, 612, 613, 614, 615,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 630, 631, 632, 633, 634, 635, 636,
+    637, 638, 639, 640, 641, 642, 643, 644, 645, 646, 647, 648, 649, 650, 651,
 ];
 pub static VAR_MAP_30: [u32; 27usize] = [
     423, 424, 425, 426, 427, 428, 429, 434, 435, 436, 437, 481, 482, 483, 484, 448, 449,
@@ -24055,15 +24060,15 @@ pub static PAR_MAP_30: [u32; 172usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 616, 617, 618, 619, 620, 621, 622,
-    623, 624, 625, 626, 627, 628, 629, 630, 631, 632, 633, 634, 635, 636, 637,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 652, 653, 654, 655, 656, 657, 658,
+    659, 660, 661, 662, 663, 664, 665, 666, 667, 668, 669, 670, 671, 672, 673,
 ];
 pub static VAR_MAP_31: [u32; 38usize] = [
     470, 471, 472, 473, 474, 475, 476, 485, 486, 517, 518, 519, 520, 521, 522, 523, 524,
     525, 526, 527, 528, 529, 530, 531, 503, 504, 505, 506, 507, 508, 509, 510, 511, 512,
     513, 514, 515, 516,
 ];
-pub static PAR_MAP_31: [u32; 154usize] = [
+pub static PAR_MAP_31: [u32; 157usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -24071,7 +24076,7 @@ pub static PAR_MAP_31: [u32; 154usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 190, 191, 192, 193,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 220, 221, 222, 223, 224, 225, 226,
 ];
 pub static VAR_MAP_32: [u32; 27usize] = [
     470, 471, 472, 473, 474, 475, 476, 477, 478, 479, 480, 524, 525, 526, 527, 487, 488,
@@ -24085,8 +24090,8 @@ pub static PAR_MAP_32: [u32; 172usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 638, 639, 640, 641, 642, 643, 644,
-    645, 646, 647, 648, 649, 650, 651, 652, 653, 654, 655, 656, 657, 658, 659,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 674, 675, 676, 677, 678, 679, 680,
+    681, 682, 683, 684, 685, 686, 687, 688, 689, 690, 691, 692, 693, 694, 695,
 ];
 pub static VAR_MAP_33: [u32; 27usize] = [
     470, 471, 472, 473, 474, 475, 476, 481, 482, 483, 484, 528, 529, 530, 531, 495, 496,
@@ -24100,15 +24105,15 @@ pub static PAR_MAP_33: [u32; 172usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 660, 661, 662, 663, 664, 665, 666,
-    667, 668, 669, 670, 671, 672, 673, 674, 675, 676, 677, 678, 679, 680, 681,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 696, 697, 698, 699, 700, 701, 702,
+    703, 704, 705, 706, 707, 708, 709, 710, 711, 712, 713, 714, 715, 716, 717,
 ];
 pub static VAR_MAP_34: [u32; 38usize] = [
     517, 518, 519, 520, 521, 522, 523, 532, 533, 564, 565, 566, 567, 568, 569, 570, 571,
     572, 573, 574, 575, 576, 577, 578, 550, 551, 552, 553, 554, 555, 556, 557, 558, 559,
     560, 561, 562, 563,
 ];
-pub static PAR_MAP_34: [u32; 154usize] = [
+pub static PAR_MAP_34: [u32; 157usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -24116,7 +24121,7 @@ pub static PAR_MAP_34: [u32; 154usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 194, 195, 196, 197,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 227, 228, 229, 230, 231, 232, 233,
 ];
 pub static VAR_MAP_35: [u32; 27usize] = [
     517, 518, 519, 520, 521, 522, 523, 524, 525, 526, 527, 571, 572, 573, 574, 534, 535,
@@ -24130,8 +24135,8 @@ pub static PAR_MAP_35: [u32; 172usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 682, 683, 684, 685, 686, 687, 688,
-    689, 690, 691, 692, 693, 694, 695, 696, 697, 698, 699, 700, 701, 702, 703,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 718, 719, 720, 721, 722, 723, 724,
+    725, 726, 727, 728, 729, 730, 731, 732, 733, 734, 735, 736, 737, 738, 739,
 ];
 pub static VAR_MAP_36: [u32; 27usize] = [
     517, 518, 519, 520, 521, 522, 523, 528, 529, 530, 531, 575, 576, 577, 578, 542, 543,
@@ -24145,8 +24150,8 @@ pub static PAR_MAP_36: [u32; 172usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 704, 705, 706, 707, 708, 709, 710,
-    711, 712, 713, 714, 715, 716, 717, 718, 719, 720, 721, 722, 723, 724, 725,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 740, 741, 742, 743, 744, 745, 746,
+    747, 748, 749, 750, 751, 752, 753, 754, 755, 756, 757, 758, 759, 760, 761,
 ];
 pub static KKT_PERM: [u32; 1518usize] = [
     587, 622, 590, 646, 591, 647, 586, 621, 588, 589, 637, 636, 635, 630, 629, 638, 631,
@@ -25130,20 +25135,20 @@ pub static KKT_LNZ: [u32; 1518usize] = [
     8, 15, 14, 15, 18, 17, 16, 15, 14, 14, 13, 15, 15, 15, 15, 20, 19, 18, 17, 16, 19,
     18, 17, 16, 15, 14, 13, 12, 11, 10, 9, 8, 7, 6, 5, 4, 3, 2, 1, 0, 1, 0, 1, 0,
 ];
-pub static KKT_HESS_POS: [u32; 3828usize] = [
+pub static KKT_HESS_POS: [u32; 3840usize] = [
     8682, 8795, 8925, 9030, 9143, 9256, 8716, 8844, 8966, 9098, 9188, 9328, 8747, 8744,
     8743, 700, 695, 8796, 8845, 8926, 9033, 9144, 9259, 8846, 8968, 9101, 9190, 9331,
-    640, 622, 632, 8930, 9037, 8972, 9105, 9039, 9107, 9152, 9267, 9198, 9339, 9269,
-    9341, 422, 428, 643, 670, 673, 678, 651, 650, 649, 648, 647, 646, 645, 644, 8682,
-    8715, 8745, 9668, 8670, 8673, 8666, 8667, 9030, 9097, 8650, 8716, 8746, 9669, 8703,
-    8706, 8699, 8700, 9031, 9098, 8683, 8747, 9670, 8735, 8738, 8731, 8732, 9032, 9099,
-    8717, 9675, 9662, 9665, 9658, 9659, 9671, 9672, 9644, 301, 418, 297, 298, 8997, 9064,
-    284, 283, 272, 273, 274, 378, 339, 299, 300, 421, 414, 415, 9000, 9067, 401, 400,
-    389, 390, 391, 420, 419, 416, 417, 167, 197, 8993, 9060, 155, 154, 145, 146, 147,
-    374, 335, 228, 260, 198, 8994, 9061, 185, 184, 175, 176, 177, 375, 336, 229, 261,
-    9039, 8989, 8988, 8983, 8984, 8985, 8981, 8999, 8998, 8995, 8996, 9107, 9056, 9055,
-    9050, 9051, 9052, 9048, 9066, 9065, 9062, 9063, 52, 48, 34, 351, 312, 205, 237, 380,
-    379, 376, 377, 340, 337, 338, 230, 262, 263, 8682, 8715, 8745, 9668, 8672, 8671,
+    8869, 640, 622, 632, 8930, 9037, 8972, 9105, 9039, 9107, 9152, 9267, 9198, 9339,
+    9269, 9341, 422, 428, 643, 670, 673, 678, 651, 650, 649, 648, 647, 646, 645, 644,
+    8682, 8715, 8745, 9668, 8670, 8673, 8666, 8667, 9030, 9097, 8650, 8716, 8746, 9669,
+    8703, 8706, 8699, 8700, 9031, 9098, 8683, 8747, 9670, 8735, 8738, 8731, 8732, 9032,
+    9099, 8717, 9675, 9662, 9665, 9658, 9659, 9671, 9672, 9644, 301, 418, 297, 298, 8997,
+    9064, 284, 283, 272, 273, 274, 378, 339, 299, 300, 421, 414, 415, 9000, 9067, 401,
+    400, 389, 390, 391, 420, 419, 416, 417, 167, 197, 8993, 9060, 155, 154, 145, 146,
+    147, 374, 335, 228, 260, 198, 8994, 9061, 185, 184, 175, 176, 177, 375, 336, 229,
+    261, 9039, 8989, 8988, 8983, 8984, 8985, 8981, 8999, 8998, 8995, 8996, 9107, 9056,
+    9055, 9050, 9051, 9052, 9048, 9066, 9065, 9062, 9063, 52, 48, 34, 351, 312, 205, 237,
+    380, 379, 376, 377, 340, 337, 338, 230, 262, 263, 8682, 8715, 8745, 9668, 8672, 8671,
     8668, 8669, 9256, 9327, 8661, 8716, 8746, 9669, 8705, 8704, 8701, 8702, 9257, 9328,
     8694, 8747, 9670, 8737, 8736, 8733, 8734, 9258, 9329, 8726, 9675, 9664, 9663, 9660,
     9661, 9673, 9674, 9653, 380, 379, 376, 377, 9225, 9296, 369, 368, 363, 364, 365, 378,
@@ -25154,255 +25159,255 @@ pub static KKT_HESS_POS: [u32; 3828usize] = [
     9297, 9290, 9291, 117, 113, 105, 294, 411, 164, 194, 301, 418, 297, 298, 421, 414,
     415, 167, 197, 198, 8796, 8794, 8792, 9403, 8793, 9552, 8846, 8843, 8842, 9478, 8841,
     9629, 8869, 8863, 8866, 704, 708, 8526, 8582, 8522, 9399, 8524, 9548, 8583, 8581,
-    9474, 8579, 9625, 618, 560, 636, 8344, 9395, 8470, 9472, 9415, 9490, 8427, 9546,
-    8385, 9621, 9566, 9643, 712, 718, 563, 590, 593, 596, 571, 570, 569, 568, 567, 566,
-    565, 564, 8796, 8845, 8867, 8886, 8926, 8967, 9033, 9100, 9403, 9477, 8754, 8846,
-    8868, 8887, 8927, 8968, 9034, 9101, 9404, 9478, 8803, 8869, 8888, 8928, 8969, 9035,
-    9102, 9405, 9479, 8847, 8889, 8929, 8970, 9036, 9103, 9406, 9480, 8870, 8930, 8971,
-    9037, 9104, 9407, 9481, 8912, 8911, 8900, 8901, 8902, 9148, 9193, 9263, 9334, 8972,
-    9038, 9105, 9408, 9482, 8953, 8952, 8941, 8942, 8943, 9149, 9194, 9264, 9335, 9039,
-    9106, 9409, 9483, 9018, 9017, 9008, 9009, 9010, 9150, 9195, 9265, 9336, 9107, 9410,
-    9484, 9085, 9084, 9075, 9076, 9077, 9151, 9196, 9266, 9337, 9415, 9357, 9356, 9351,
-    9352, 9353, 9349, 9411, 9412, 9413, 9414, 9490, 9431, 9430, 9425, 9426, 9427, 9423,
-    9485, 9486, 9487, 9488, 476, 472, 458, 9120, 9165, 9234, 9305, 9152, 9197, 9267,
-    9338, 9198, 9268, 9339, 9269, 9340, 9341, 8796, 8845, 8867, 8886, 9144, 9189, 9259,
-    9330, 9552, 9628, 8763, 8846, 8868, 8887, 9145, 9190, 9260, 9331, 9553, 9629, 8812,
-    8869, 8888, 9146, 9191, 9261, 9332, 9554, 9630, 8856, 8889, 9147, 9192, 9262, 9333,
-    9555, 9631, 8879, 9152, 9197, 9267, 9338, 9560, 9636, 9137, 9136, 9131, 9132, 9133,
-    9148, 9149, 9150, 9151, 9198, 9268, 9339, 9561, 9637, 9182, 9181, 9176, 9177, 9178,
-    9193, 9194, 9195, 9196, 9269, 9340, 9562, 9638, 9251, 9250, 9245, 9246, 9247, 9263,
-    9264, 9265, 9266, 9341, 9563, 9639, 9322, 9321, 9316, 9317, 9318, 9334, 9335, 9336,
-    9337, 9566, 9506, 9505, 9500, 9501, 9502, 9498, 9556, 9557, 9558, 9559, 9643, 9582,
-    9581, 9576, 9577, 9578, 9574, 9632, 9633, 9634, 9635, 537, 533, 525, 8921, 8962,
-    9027, 9094, 8930, 8971, 9037, 9104, 8972, 9038, 9105, 9039, 9106, 9107, 8526, 8501,
-    8502, 8520, 8503, 8513, 8583, 8557, 8559, 8577, 8558, 8570, 8613, 8587, 8648, 8645,
-    8649, 7666, 7719, 7785, 8211, 7874, 8023, 7720, 7921, 8276, 7830, 8086, 805, 731,
-    614, 7788, 8214, 7926, 8281, 8239, 8304, 7879, 8028, 7833, 8089, 8049, 8112, 784,
-    790, 734, 761, 764, 767, 742, 741, 740, 739, 738, 737, 736, 735, 8526, 8582, 8611,
-    8638, 8522, 8525, 9399, 9473, 8520, 8521, 8515, 8583, 8612, 8639, 8578, 8581, 9400,
-    9474, 8576, 8577, 8571, 8613, 8640, 8607, 8610, 9401, 9475, 8605, 8606, 8600, 8641,
-    8634, 8637, 9402, 9476, 8632, 8633, 8627, 8344, 8467, 9395, 9469, 8342, 8343, 8337,
-    8336, 8325, 8326, 8327, 8425, 8384, 9544, 9620, 8470, 9398, 9472, 8465, 8466, 8460,
-    8459, 8448, 8449, 8450, 8469, 8468, 9547, 9623, 9415, 9489, 9393, 9394, 9388, 9387,
-    9378, 9379, 9380, 9397, 9396, 9564, 9640, 9490, 9467, 9468, 9462, 9461, 9452, 9453,
-    9454, 9471, 9470, 9565, 9641, 8239, 8235, 8234, 8229, 8230, 8231, 8227, 8423, 8382,
-    9542, 9618, 8304, 8299, 8298, 8293, 8294, 8295, 8291, 8424, 8383, 9543, 9619, 8155,
-    8151, 8137, 8420, 8379, 9539, 9615, 8427, 8426, 9546, 9622, 8385, 9545, 9621, 9566,
-    9642, 9643, 8526, 8582, 8611, 8638, 8524, 8523, 9548, 9624, 8513, 8514, 8508, 8583,
-    8612, 8639, 8580, 8579, 9549, 9625, 8569, 8570, 8564, 8613, 8640, 8609, 8608, 9550,
-    9626, 8598, 8599, 8593, 8641, 8636, 8635, 9551, 9627, 8625, 8626, 8620, 8427, 8426,
-    9546, 9622, 8410, 8411, 8405, 8404, 8399, 8400, 8401, 8425, 8469, 9397, 9471, 8385,
-    9545, 9621, 8369, 8370, 8364, 8363, 8358, 8359, 8360, 8384, 8468, 9396, 9470, 9566,
-    9642, 9531, 9532, 9526, 9525, 9520, 9521, 9522, 9544, 9547, 9564, 9565, 9643, 9607,
-    9608, 9602, 9601, 9596, 9597, 9598, 9620, 9623, 9640, 9641, 8049, 8045, 8044, 8039,
-    8040, 8041, 8037, 8317, 8440, 9370, 9444, 8112, 8107, 8106, 8101, 8102, 8103, 8099,
-    8318, 8441, 9371, 9445, 7967, 7963, 7955, 8314, 8437, 9367, 9441, 8344, 8467, 9395,
-    9469, 8470, 9398, 9472, 9415, 9489, 9490, 7666, 7644, 7645, 7663, 7646, 7656, 7720,
-    7697, 7699, 7717, 7698, 7710, 7613, 7593, 7594, 876, 877, 6917, 6969, 7068, 7494,
-    7157, 7306, 6970, 7204, 7559, 7113, 7369, 813, 818, 801, 7072, 7498, 7210, 7565,
-    7523, 7588, 7163, 7312, 7117, 7373, 7333, 7396, 878, 884, 821, 848, 851, 854, 829,
-    828, 827, 826, 825, 824, 823, 822, 7666, 7719, 7665, 7742, 7785, 7920, 8211, 8275,
-    7663, 7664, 7658, 7720, 7718, 7743, 7786, 7921, 8212, 8276, 7716, 7717, 7711, 7613,
-    7741, 7784, 7919, 8210, 8274, 7611, 7612, 7606, 7744, 7787, 7922, 8213, 8277, 7739,
-    7740, 7734, 7788, 7923, 8214, 8278, 7782, 7783, 7777, 7776, 7765, 7766, 7767, 7877,
-    7832, 8026, 8088, 7926, 8217, 8281, 7917, 7918, 7912, 7911, 7900, 7901, 7902, 7925,
-    7924, 8029, 8091, 8239, 8303, 8208, 8209, 8203, 8202, 8193, 8194, 8195, 8216, 8215,
-    8218, 8219, 8304, 8272, 8273, 8267, 8266, 8257, 8258, 8259, 8280, 8279, 8282, 8283,
-    7523, 7519, 7518, 7513, 7514, 7515, 7511, 7871, 7826, 8020, 8082, 7588, 7583, 7582,
-    7577, 7578, 7579, 7575, 7872, 7827, 8021, 8083, 7439, 7435, 7421, 7868, 7823, 8017,
-    8079, 7879, 7878, 8028, 8090, 7833, 8027, 8089, 8049, 8111, 8112, 7666, 7719, 7665,
-    7742, 7874, 7829, 8023, 8085, 7656, 7657, 7651, 7720, 7718, 7743, 7875, 7830, 8024,
-    8086, 7709, 7710, 7704, 7613, 7741, 7873, 7828, 8022, 8084, 7604, 7605, 7599, 7744,
-    7876, 7831, 8025, 8087, 7732, 7733, 7727, 7879, 7878, 8028, 8090, 7858, 7859, 7853,
-    7852, 7847, 7848, 7849, 7877, 7925, 8216, 8280, 7833, 8027, 8089, 7813, 7814, 7808,
-    7807, 7802, 7803, 7804, 7832, 7924, 8215, 8279, 8049, 8111, 8009, 8010, 8004, 8003,
-    7998, 7999, 8000, 8026, 8029, 8218, 8282, 8112, 8071, 8072, 8066, 8065, 8060, 8061,
-    8062, 8088, 8091, 8219, 8283, 7333, 7329, 7328, 7323, 7324, 7325, 7321, 7757, 7892,
-    8185, 8249, 7396, 7391, 7390, 7385, 7386, 7387, 7383, 7758, 7893, 8186, 8250, 7251,
-    7247, 7239, 7754, 7889, 8182, 8246, 7788, 7923, 8214, 8278, 7926, 8217, 8281, 8239,
-    8303, 8304, 6917, 6896, 6897, 6915, 6898, 6908, 6970, 6948, 6950, 6968, 6949, 6961,
-    6996, 6974, 7027, 7024, 7028, 6227, 6280, 6346, 6772, 6435, 6584, 6281, 6482, 6837,
-    6391, 6647, 970, 896, 809, 6349, 6775, 6487, 6842, 6800, 6865, 6440, 6589, 6394,
-    6650, 6610, 6673, 949, 955, 899, 926, 929, 932, 907, 906, 905, 904, 903, 902, 901,
-    900, 6917, 6969, 6994, 7017, 7068, 7203, 7494, 7558, 6915, 6916, 6910, 6970, 6995,
-    7018, 7069, 7204, 7495, 7559, 6967, 6968, 6962, 6996, 7019, 7070, 7205, 7496, 7560,
-    6992, 6993, 6987, 7020, 7071, 7206, 7497, 7561, 7015, 7016, 7010, 7072, 7207, 7498,
-    7562, 7066, 7067, 7061, 7060, 7049, 7050, 7051, 7161, 7116, 7310, 7372, 7210, 7501,
-    7565, 7201, 7202, 7196, 7195, 7184, 7185, 7186, 7209, 7208, 7313, 7375, 7523, 7587,
-    7492, 7493, 7487, 7486, 7477, 7478, 7479, 7500, 7499, 7502, 7503, 7588, 7556, 7557,
-    7551, 7550, 7541, 7542, 7543, 7564, 7563, 7566, 7567, 6800, 6796, 6795, 6790, 6791,
-    6792, 6788, 7155, 7110, 7304, 7366, 6865, 6860, 6859, 6854, 6855, 6856, 6852, 7156,
-    7111, 7305, 7367, 6716, 6712, 6698, 7152, 7107, 7301, 7363, 7163, 7162, 7312, 7374,
-    7117, 7311, 7373, 7333, 7395, 7396, 6917, 6969, 6994, 7017, 7157, 7112, 7306, 7368,
-    6908, 6909, 6903, 6970, 6995, 7018, 7158, 7113, 7307, 7369, 6960, 6961, 6955, 6996,
-    7019, 7159, 7114, 7308, 7370, 6985, 6986, 6980, 7020, 7160, 7115, 7309, 7371, 7008,
-    7009, 7003, 7163, 7162, 7312, 7374, 7142, 7143, 7137, 7136, 7131, 7132, 7133, 7161,
-    7209, 7500, 7564, 7117, 7311, 7373, 7097, 7098, 7092, 7091, 7086, 7087, 7088, 7116,
-    7208, 7499, 7563, 7333, 7395, 7293, 7294, 7288, 7287, 7282, 7283, 7284, 7310, 7313,
-    7502, 7566, 7396, 7355, 7356, 7350, 7349, 7344, 7345, 7346, 7372, 7375, 7503, 7567,
-    6610, 6606, 6605, 6600, 6601, 6602, 6598, 7041, 7176, 7469, 7533, 6673, 6668, 6667,
-    6662, 6663, 6664, 6660, 7042, 7177, 7470, 7534, 6528, 6524, 6516, 7038, 7173, 7466,
-    7530, 7072, 7207, 7498, 7562, 7210, 7501, 7565, 7523, 7587, 7588, 6227, 6205, 6206,
-    6224, 6207, 6217, 6281, 6258, 6260, 6278, 6259, 6271, 6174, 6154, 6155, 1041, 1042,
-    5478, 5530, 5629, 6055, 5718, 5867, 5531, 5765, 6120, 5674, 5930, 978, 983, 966,
-    5633, 6059, 5771, 6126, 6084, 6149, 5724, 5873, 5678, 5934, 5894, 5957, 1043, 1049,
-    986, 1013, 1016, 1019, 994, 993, 992, 991, 990, 989, 988, 987, 6227, 6280, 6226,
-    6303, 6346, 6481, 6772, 6836, 6224, 6225, 6219, 6281, 6279, 6304, 6347, 6482, 6773,
-    6837, 6277, 6278, 6272, 6174, 6302, 6345, 6480, 6771, 6835, 6172, 6173, 6167, 6305,
-    6348, 6483, 6774, 6838, 6300, 6301, 6295, 6349, 6484, 6775, 6839, 6343, 6344, 6338,
-    6337, 6326, 6327, 6328, 6438, 6393, 6587, 6649, 6487, 6778, 6842, 6478, 6479, 6473,
-    6472, 6461, 6462, 6463, 6486, 6485, 6590, 6652, 6800, 6864, 6769, 6770, 6764, 6763,
-    6754, 6755, 6756, 6777, 6776, 6779, 6780, 6865, 6833, 6834, 6828, 6827, 6818, 6819,
-    6820, 6841, 6840, 6843, 6844, 6084, 6080, 6079, 6074, 6075, 6076, 6072, 6432, 6387,
-    6581, 6643, 6149, 6144, 6143, 6138, 6139, 6140, 6136, 6433, 6388, 6582, 6644, 6000,
-    5996, 5982, 6429, 6384, 6578, 6640, 6440, 6439, 6589, 6651, 6394, 6588, 6650, 6610,
-    6672, 6673, 6227, 6280, 6226, 6303, 6435, 6390, 6584, 6646, 6217, 6218, 6212, 6281,
-    6279, 6304, 6436, 6391, 6585, 6647, 6270, 6271, 6265, 6174, 6302, 6434, 6389, 6583,
-    6645, 6165, 6166, 6160, 6305, 6437, 6392, 6586, 6648, 6293, 6294, 6288, 6440, 6439,
-    6589, 6651, 6419, 6420, 6414, 6413, 6408, 6409, 6410, 6438, 6486, 6777, 6841, 6394,
-    6588, 6650, 6374, 6375, 6369, 6368, 6363, 6364, 6365, 6393, 6485, 6776, 6840, 6610,
-    6672, 6570, 6571, 6565, 6564, 6559, 6560, 6561, 6587, 6590, 6779, 6843, 6673, 6632,
-    6633, 6627, 6626, 6621, 6622, 6623, 6649, 6652, 6780, 6844, 5894, 5890, 5889, 5884,
-    5885, 5886, 5882, 6318, 6453, 6746, 6810, 5957, 5952, 5951, 5946, 5947, 5948, 5944,
-    6319, 6454, 6747, 6811, 5812, 5808, 5800, 6315, 6450, 6743, 6807, 6349, 6484, 6775,
-    6839, 6487, 6778, 6842, 6800, 6864, 6865, 5478, 5457, 5458, 5476, 5459, 5469, 5531,
-    5509, 5511, 5529, 5510, 5522, 5557, 5535, 5588, 5585, 5589, 4788, 4841, 4907, 5333,
-    4996, 5145, 4842, 5043, 5398, 4952, 5208, 1135, 1061, 974, 4910, 5336, 5048, 5403,
-    5361, 5426, 5001, 5150, 4955, 5211, 5171, 5234, 1114, 1120, 1064, 1091, 1094, 1097,
-    1072, 1071, 1070, 1069, 1068, 1067, 1066, 1065, 5478, 5530, 5555, 5578, 5629, 5764,
-    6055, 6119, 5476, 5477, 5471, 5531, 5556, 5579, 5630, 5765, 6056, 6120, 5528, 5529,
-    5523, 5557, 5580, 5631, 5766, 6057, 6121, 5553, 5554, 5548, 5581, 5632, 5767, 6058,
-    6122, 5576, 5577, 5571, 5633, 5768, 6059, 6123, 5627, 5628, 5622, 5621, 5610, 5611,
-    5612, 5722, 5677, 5871, 5933, 5771, 6062, 6126, 5762, 5763, 5757, 5756, 5745, 5746,
-    5747, 5770, 5769, 5874, 5936, 6084, 6148, 6053, 6054, 6048, 6047, 6038, 6039, 6040,
-    6061, 6060, 6063, 6064, 6149, 6117, 6118, 6112, 6111, 6102, 6103, 6104, 6125, 6124,
-    6127, 6128, 5361, 5357, 5356, 5351, 5352, 5353, 5349, 5716, 5671, 5865, 5927, 5426,
-    5421, 5420, 5415, 5416, 5417, 5413, 5717, 5672, 5866, 5928, 5277, 5273, 5259, 5713,
-    5668, 5862, 5924, 5724, 5723, 5873, 5935, 5678, 5872, 5934, 5894, 5956, 5957, 5478,
-    5530, 5555, 5578, 5718, 5673, 5867, 5929, 5469, 5470, 5464, 5531, 5556, 5579, 5719,
-    5674, 5868, 5930, 5521, 5522, 5516, 5557, 5580, 5720, 5675, 5869, 5931, 5546, 5547,
-    5541, 5581, 5721, 5676, 5870, 5932, 5569, 5570, 5564, 5724, 5723, 5873, 5935, 5703,
-    5704, 5698, 5697, 5692, 5693, 5694, 5722, 5770, 6061, 6125, 5678, 5872, 5934, 5658,
-    5659, 5653, 5652, 5647, 5648, 5649, 5677, 5769, 6060, 6124, 5894, 5956, 5854, 5855,
-    5849, 5848, 5843, 5844, 5845, 5871, 5874, 6063, 6127, 5957, 5916, 5917, 5911, 5910,
-    5905, 5906, 5907, 5933, 5936, 6064, 6128, 5171, 5167, 5166, 5161, 5162, 5163, 5159,
-    5602, 5737, 6030, 6094, 5234, 5229, 5228, 5223, 5224, 5225, 5221, 5603, 5738, 6031,
-    6095, 5089, 5085, 5077, 5599, 5734, 6027, 6091, 5633, 5768, 6059, 6123, 5771, 6062,
-    6126, 6084, 6148, 6149, 4788, 4766, 4767, 4785, 4768, 4778, 4842, 4819, 4821, 4839,
-    4820, 4832, 4735, 4715, 4716, 1206, 1207, 4039, 4091, 4190, 4616, 4279, 4428, 4092,
-    4326, 4681, 4235, 4491, 1143, 1148, 1131, 4194, 4620, 4332, 4687, 4645, 4710, 4285,
-    4434, 4239, 4495, 4455, 4518, 1208, 1214, 1151, 1178, 1181, 1184, 1159, 1158, 1157,
-    1156, 1155, 1154, 1153, 1152, 4788, 4841, 4787, 4864, 4907, 5042, 5333, 5397, 4785,
-    4786, 4780, 4842, 4840, 4865, 4908, 5043, 5334, 5398, 4838, 4839, 4833, 4735, 4863,
-    4906, 5041, 5332, 5396, 4733, 4734, 4728, 4866, 4909, 5044, 5335, 5399, 4861, 4862,
-    4856, 4910, 5045, 5336, 5400, 4904, 4905, 4899, 4898, 4887, 4888, 4889, 4999, 4954,
-    5148, 5210, 5048, 5339, 5403, 5039, 5040, 5034, 5033, 5022, 5023, 5024, 5047, 5046,
-    5151, 5213, 5361, 5425, 5330, 5331, 5325, 5324, 5315, 5316, 5317, 5338, 5337, 5340,
-    5341, 5426, 5394, 5395, 5389, 5388, 5379, 5380, 5381, 5402, 5401, 5404, 5405, 4645,
-    4641, 4640, 4635, 4636, 4637, 4633, 4993, 4948, 5142, 5204, 4710, 4705, 4704, 4699,
-    4700, 4701, 4697, 4994, 4949, 5143, 5205, 4561, 4557, 4543, 4990, 4945, 5139, 5201,
-    5001, 5000, 5150, 5212, 4955, 5149, 5211, 5171, 5233, 5234, 4788, 4841, 4787, 4864,
-    4996, 4951, 5145, 5207, 4778, 4779, 4773, 4842, 4840, 4865, 4997, 4952, 5146, 5208,
-    4831, 4832, 4826, 4735, 4863, 4995, 4950, 5144, 5206, 4726, 4727, 4721, 4866, 4998,
-    4953, 5147, 5209, 4854, 4855, 4849, 5001, 5000, 5150, 5212, 4980, 4981, 4975, 4974,
-    4969, 4970, 4971, 4999, 5047, 5338, 5402, 4955, 5149, 5211, 4935, 4936, 4930, 4929,
-    4924, 4925, 4926, 4954, 5046, 5337, 5401, 5171, 5233, 5131, 5132, 5126, 5125, 5120,
-    5121, 5122, 5148, 5151, 5340, 5404, 5234, 5193, 5194, 5188, 5187, 5182, 5183, 5184,
-    5210, 5213, 5341, 5405, 4455, 4451, 4450, 4445, 4446, 4447, 4443, 4879, 5014, 5307,
-    5371, 4518, 4513, 4512, 4507, 4508, 4509, 4505, 4880, 5015, 5308, 5372, 4373, 4369,
-    4361, 4876, 5011, 5304, 5368, 4910, 5045, 5336, 5400, 5048, 5339, 5403, 5361, 5425,
-    5426, 4039, 4018, 4019, 4037, 4020, 4030, 4092, 4070, 4072, 4090, 4071, 4083, 4118,
-    4096, 4149, 4146, 4150, 3349, 3402, 3468, 3894, 3557, 3706, 3403, 3604, 3959, 3513,
-    3769, 1300, 1226, 1139, 3471, 3897, 3609, 3964, 3922, 3987, 3562, 3711, 3516, 3772,
-    3732, 3795, 1279, 1285, 1229, 1256, 1259, 1262, 1237, 1236, 1235, 1234, 1233, 1232,
-    1231, 1230, 4039, 4091, 4116, 4139, 4190, 4325, 4616, 4680, 4037, 4038, 4032, 4092,
-    4117, 4140, 4191, 4326, 4617, 4681, 4089, 4090, 4084, 4118, 4141, 4192, 4327, 4618,
-    4682, 4114, 4115, 4109, 4142, 4193, 4328, 4619, 4683, 4137, 4138, 4132, 4194, 4329,
-    4620, 4684, 4188, 4189, 4183, 4182, 4171, 4172, 4173, 4283, 4238, 4432, 4494, 4332,
-    4623, 4687, 4323, 4324, 4318, 4317, 4306, 4307, 4308, 4331, 4330, 4435, 4497, 4645,
-    4709, 4614, 4615, 4609, 4608, 4599, 4600, 4601, 4622, 4621, 4624, 4625, 4710, 4678,
-    4679, 4673, 4672, 4663, 4664, 4665, 4686, 4685, 4688, 4689, 3922, 3918, 3917, 3912,
-    3913, 3914, 3910, 4277, 4232, 4426, 4488, 3987, 3982, 3981, 3976, 3977, 3978, 3974,
-    4278, 4233, 4427, 4489, 3838, 3834, 3820, 4274, 4229, 4423, 4485, 4285, 4284, 4434,
-    4496, 4239, 4433, 4495, 4455, 4517, 4518, 4039, 4091, 4116, 4139, 4279, 4234, 4428,
-    4490, 4030, 4031, 4025, 4092, 4117, 4140, 4280, 4235, 4429, 4491, 4082, 4083, 4077,
-    4118, 4141, 4281, 4236, 4430, 4492, 4107, 4108, 4102, 4142, 4282, 4237, 4431, 4493,
-    4130, 4131, 4125, 4285, 4284, 4434, 4496, 4264, 4265, 4259, 4258, 4253, 4254, 4255,
-    4283, 4331, 4622, 4686, 4239, 4433, 4495, 4219, 4220, 4214, 4213, 4208, 4209, 4210,
-    4238, 4330, 4621, 4685, 4455, 4517, 4415, 4416, 4410, 4409, 4404, 4405, 4406, 4432,
-    4435, 4624, 4688, 4518, 4477, 4478, 4472, 4471, 4466, 4467, 4468, 4494, 4497, 4625,
-    4689, 3732, 3728, 3727, 3722, 3723, 3724, 3720, 4163, 4298, 4591, 4655, 3795, 3790,
-    3789, 3784, 3785, 3786, 3782, 4164, 4299, 4592, 4656, 3650, 3646, 3638, 4160, 4295,
-    4588, 4652, 4194, 4329, 4620, 4684, 4332, 4623, 4687, 4645, 4709, 4710, 3349, 3327,
-    3328, 3346, 3329, 3339, 3403, 3380, 3382, 3400, 3381, 3393, 3296, 3276, 3277, 1371,
-    1372, 2600, 2652, 2751, 3177, 2840, 2989, 2653, 2887, 3242, 2796, 3052, 1308, 1313,
-    1296, 2755, 3181, 2893, 3248, 3206, 3271, 2846, 2995, 2800, 3056, 3016, 3079, 1373,
-    1379, 1316, 1343, 1346, 1349, 1324, 1323, 1322, 1321, 1320, 1319, 1318, 1317, 3349,
-    3402, 3348, 3425, 3468, 3603, 3894, 3958, 3346, 3347, 3341, 3403, 3401, 3426, 3469,
-    3604, 3895, 3959, 3399, 3400, 3394, 3296, 3424, 3467, 3602, 3893, 3957, 3294, 3295,
-    3289, 3427, 3470, 3605, 3896, 3960, 3422, 3423, 3417, 3471, 3606, 3897, 3961, 3465,
-    3466, 3460, 3459, 3448, 3449, 3450, 3560, 3515, 3709, 3771, 3609, 3900, 3964, 3600,
-    3601, 3595, 3594, 3583, 3584, 3585, 3608, 3607, 3712, 3774, 3922, 3986, 3891, 3892,
-    3886, 3885, 3876, 3877, 3878, 3899, 3898, 3901, 3902, 3987, 3955, 3956, 3950, 3949,
-    3940, 3941, 3942, 3963, 3962, 3965, 3966, 3206, 3202, 3201, 3196, 3197, 3198, 3194,
-    3554, 3509, 3703, 3765, 3271, 3266, 3265, 3260, 3261, 3262, 3258, 3555, 3510, 3704,
-    3766, 3122, 3118, 3104, 3551, 3506, 3700, 3762, 3562, 3561, 3711, 3773, 3516, 3710,
-    3772, 3732, 3794, 3795, 3349, 3402, 3348, 3425, 3557, 3512, 3706, 3768, 3339, 3340,
-    3334, 3403, 3401, 3426, 3558, 3513, 3707, 3769, 3392, 3393, 3387, 3296, 3424, 3556,
-    3511, 3705, 3767, 3287, 3288, 3282, 3427, 3559, 3514, 3708, 3770, 3415, 3416, 3410,
-    3562, 3561, 3711, 3773, 3541, 3542, 3536, 3535, 3530, 3531, 3532, 3560, 3608, 3899,
-    3963, 3516, 3710, 3772, 3496, 3497, 3491, 3490, 3485, 3486, 3487, 3515, 3607, 3898,
-    3962, 3732, 3794, 3692, 3693, 3687, 3686, 3681, 3682, 3683, 3709, 3712, 3901, 3965,
-    3795, 3754, 3755, 3749, 3748, 3743, 3744, 3745, 3771, 3774, 3902, 3966, 3016, 3012,
-    3011, 3006, 3007, 3008, 3004, 3440, 3575, 3868, 3932, 3079, 3074, 3073, 3068, 3069,
-    3070, 3066, 3441, 3576, 3869, 3933, 2934, 2930, 2922, 3437, 3572, 3865, 3929, 3471,
-    3606, 3897, 3961, 3609, 3900, 3964, 3922, 3986, 3987, 2600, 2579, 2580, 2598, 2581,
-    2591, 2653, 2631, 2633, 2651, 2632, 2644, 2679, 2657, 2710, 2707, 2711, 1910, 1963,
-    2029, 2455, 2118, 2267, 1964, 2165, 2520, 2074, 2330, 1526, 1391, 1304, 2032, 2458,
-    2170, 2525, 2483, 2548, 2123, 2272, 2077, 2333, 2293, 2356, 1444, 1450, 1394, 1421,
-    1424, 1427, 1402, 1401, 1400, 1399, 1398, 1397, 1396, 1395, 2600, 2652, 2677, 2700,
-    2751, 2886, 3177, 3241, 2598, 2599, 2593, 2653, 2678, 2701, 2752, 2887, 3178, 3242,
-    2650, 2651, 2645, 2679, 2702, 2753, 2888, 3179, 3243, 2675, 2676, 2670, 2703, 2754,
-    2889, 3180, 3244, 2698, 2699, 2693, 2755, 2890, 3181, 3245, 2749, 2750, 2744, 2743,
-    2732, 2733, 2734, 2844, 2799, 2993, 3055, 2893, 3184, 3248, 2884, 2885, 2879, 2878,
-    2867, 2868, 2869, 2892, 2891, 2996, 3058, 3206, 3270, 3175, 3176, 3170, 3169, 3160,
-    3161, 3162, 3183, 3182, 3185, 3186, 3271, 3239, 3240, 3234, 3233, 3224, 3225, 3226,
-    3247, 3246, 3249, 3250, 2483, 2479, 2478, 2473, 2474, 2475, 2471, 2838, 2793, 2987,
-    3049, 2548, 2543, 2542, 2537, 2538, 2539, 2535, 2839, 2794, 2988, 3050, 2399, 2395,
-    2381, 2835, 2790, 2984, 3046, 2846, 2845, 2995, 3057, 2800, 2994, 3056, 3016, 3078,
-    3079, 2600, 2652, 2677, 2700, 2840, 2795, 2989, 3051, 2591, 2592, 2586, 2653, 2678,
-    2701, 2841, 2796, 2990, 3052, 2643, 2644, 2638, 2679, 2702, 2842, 2797, 2991, 3053,
-    2668, 2669, 2663, 2703, 2843, 2798, 2992, 3054, 2691, 2692, 2686, 2846, 2845, 2995,
-    3057, 2825, 2826, 2820, 2819, 2814, 2815, 2816, 2844, 2892, 3183, 3247, 2800, 2994,
-    3056, 2780, 2781, 2775, 2774, 2769, 2770, 2771, 2799, 2891, 3182, 3246, 3016, 3078,
-    2976, 2977, 2971, 2970, 2965, 2966, 2967, 2993, 2996, 3185, 3249, 3079, 3038, 3039,
-    3033, 3032, 3027, 3028, 3029, 3055, 3058, 3186, 3250, 2293, 2289, 2288, 2283, 2284,
-    2285, 2281, 2724, 2859, 3152, 3216, 2356, 2351, 2350, 2345, 2346, 2347, 2343, 2725,
-    2860, 3153, 3217, 2211, 2207, 2199, 2721, 2856, 3149, 3213, 2755, 2890, 3181, 3245,
-    2893, 3184, 3248, 3206, 3270, 3271, 1910, 1890, 1882, 1908, 1889, 1901, 1964, 1943,
-    1934, 1960, 1941, 1953, 1857, 1836, 1835, 1541, 1538, 1612, 1611, 1590, 1812, 1610,
-    1701, 1587, 1565, 1788, 1585, 1677, 1530, 1516, 1522, 1471, 1811, 1464, 1786, 1832,
-    1808, 1563, 1700, 1556, 1675, 1721, 1697, 1459, 1551, 1472, 1499, 1502, 1505, 1480,
-    1479, 1478, 1477, 1476, 1475, 1474, 1473, 1910, 1963, 1909, 1986, 2029, 2164, 2455,
-    2519, 1908, 1907, 1902, 1964, 1962, 1987, 2030, 2165, 2456, 2520, 1961, 1960, 1955,
-    1857, 1985, 2028, 2163, 2454, 2518, 1856, 1855, 1850, 1988, 2031, 2166, 2457, 2521,
-    1984, 1983, 1978, 2032, 2167, 2458, 2522, 2027, 2026, 2021, 2020, 2009, 2010, 2011,
-    2121, 2076, 2270, 2332, 2170, 2461, 2525, 2162, 2161, 2156, 2155, 2144, 2145, 2146,
-    2169, 2168, 2273, 2335, 2483, 2547, 2453, 2452, 2447, 2446, 2437, 2438, 2439, 2460,
-    2459, 2462, 2463, 2548, 2517, 2516, 2511, 2510, 2501, 2502, 2503, 2524, 2523, 2526,
-    2527, 1832, 1828, 1827, 1822, 1823, 1824, 1820, 2116, 2071, 2265, 2327, 1808, 1804,
-    1803, 1798, 1799, 1800, 1796, 2115, 2070, 2264, 2326, 1764, 1760, 1746, 2112, 2067,
-    2261, 2323, 2123, 2122, 2272, 2334, 2077, 2271, 2333, 2293, 2355, 2356, 1910, 1963,
-    1909, 1986, 2118, 2073, 2267, 2329, 1901, 1900, 1895, 1964, 1962, 1987, 2119, 2074,
-    2268, 2330, 1954, 1953, 1948, 1857, 1985, 2117, 2072, 2266, 2328, 1849, 1848, 1843,
-    1988, 2120, 2075, 2269, 2331, 1977, 1976, 1971, 2123, 2122, 2272, 2334, 2103, 2102,
-    2097, 2096, 2091, 2092, 2093, 2121, 2169, 2460, 2524, 2077, 2271, 2333, 2058, 2057,
-    2052, 2051, 2046, 2047, 2048, 2076, 2168, 2459, 2523, 2293, 2355, 2254, 2253, 2248,
-    2247, 2242, 2243, 2244, 2270, 2273, 2462, 2526, 2356, 2316, 2315, 2310, 2309, 2304,
-    2305, 2306, 2332, 2335, 2463, 2527, 1721, 1717, 1716, 1711, 1712, 1713, 1709, 2002,
-    2137, 2430, 2494, 1697, 1693, 1692, 1687, 1688, 1689, 1685, 2001, 2136, 2429, 2493,
-    1653, 1649, 1641, 1998, 2133, 2426, 2490, 2032, 2167, 2458, 2522, 2170, 2461, 2525,
-    2483, 2547, 2548,
+    9474, 8579, 9625, 8613, 618, 560, 636, 8344, 9395, 8470, 9472, 9415, 9490, 8427,
+    9546, 8385, 9621, 9566, 9643, 712, 718, 563, 590, 593, 596, 571, 570, 569, 568, 567,
+    566, 565, 564, 8796, 8845, 8867, 8886, 8926, 8967, 9033, 9100, 9403, 9477, 8754,
+    8846, 8868, 8887, 8927, 8968, 9034, 9101, 9404, 9478, 8803, 8869, 8888, 8928, 8969,
+    9035, 9102, 9405, 9479, 8847, 8889, 8929, 8970, 9036, 9103, 9406, 9480, 8870, 8930,
+    8971, 9037, 9104, 9407, 9481, 8912, 8911, 8900, 8901, 8902, 9148, 9193, 9263, 9334,
+    8972, 9038, 9105, 9408, 9482, 8953, 8952, 8941, 8942, 8943, 9149, 9194, 9264, 9335,
+    9039, 9106, 9409, 9483, 9018, 9017, 9008, 9009, 9010, 9150, 9195, 9265, 9336, 9107,
+    9410, 9484, 9085, 9084, 9075, 9076, 9077, 9151, 9196, 9266, 9337, 9415, 9357, 9356,
+    9351, 9352, 9353, 9349, 9411, 9412, 9413, 9414, 9490, 9431, 9430, 9425, 9426, 9427,
+    9423, 9485, 9486, 9487, 9488, 476, 472, 458, 9120, 9165, 9234, 9305, 9152, 9197,
+    9267, 9338, 9198, 9268, 9339, 9269, 9340, 9341, 8796, 8845, 8867, 8886, 9144, 9189,
+    9259, 9330, 9552, 9628, 8763, 8846, 8868, 8887, 9145, 9190, 9260, 9331, 9553, 9629,
+    8812, 8869, 8888, 9146, 9191, 9261, 9332, 9554, 9630, 8856, 8889, 9147, 9192, 9262,
+    9333, 9555, 9631, 8879, 9152, 9197, 9267, 9338, 9560, 9636, 9137, 9136, 9131, 9132,
+    9133, 9148, 9149, 9150, 9151, 9198, 9268, 9339, 9561, 9637, 9182, 9181, 9176, 9177,
+    9178, 9193, 9194, 9195, 9196, 9269, 9340, 9562, 9638, 9251, 9250, 9245, 9246, 9247,
+    9263, 9264, 9265, 9266, 9341, 9563, 9639, 9322, 9321, 9316, 9317, 9318, 9334, 9335,
+    9336, 9337, 9566, 9506, 9505, 9500, 9501, 9502, 9498, 9556, 9557, 9558, 9559, 9643,
+    9582, 9581, 9576, 9577, 9578, 9574, 9632, 9633, 9634, 9635, 537, 533, 525, 8921,
+    8962, 9027, 9094, 8930, 8971, 9037, 9104, 8972, 9038, 9105, 9039, 9106, 9107, 8526,
+    8501, 8502, 8520, 8503, 8513, 8583, 8557, 8559, 8577, 8558, 8570, 8613, 8587, 8648,
+    8645, 8649, 7666, 7719, 7785, 8211, 7874, 8023, 7720, 7921, 8276, 7830, 8086, 7613,
+    805, 731, 614, 7788, 8214, 7926, 8281, 8239, 8304, 7879, 8028, 7833, 8089, 8049,
+    8112, 784, 790, 734, 761, 764, 767, 742, 741, 740, 739, 738, 737, 736, 735, 8526,
+    8582, 8611, 8638, 8522, 8525, 9399, 9473, 8520, 8521, 8515, 8583, 8612, 8639, 8578,
+    8581, 9400, 9474, 8576, 8577, 8571, 8613, 8640, 8607, 8610, 9401, 9475, 8605, 8606,
+    8600, 8641, 8634, 8637, 9402, 9476, 8632, 8633, 8627, 8344, 8467, 9395, 9469, 8342,
+    8343, 8337, 8336, 8325, 8326, 8327, 8425, 8384, 9544, 9620, 8470, 9398, 9472, 8465,
+    8466, 8460, 8459, 8448, 8449, 8450, 8469, 8468, 9547, 9623, 9415, 9489, 9393, 9394,
+    9388, 9387, 9378, 9379, 9380, 9397, 9396, 9564, 9640, 9490, 9467, 9468, 9462, 9461,
+    9452, 9453, 9454, 9471, 9470, 9565, 9641, 8239, 8235, 8234, 8229, 8230, 8231, 8227,
+    8423, 8382, 9542, 9618, 8304, 8299, 8298, 8293, 8294, 8295, 8291, 8424, 8383, 9543,
+    9619, 8155, 8151, 8137, 8420, 8379, 9539, 9615, 8427, 8426, 9546, 9622, 8385, 9545,
+    9621, 9566, 9642, 9643, 8526, 8582, 8611, 8638, 8524, 8523, 9548, 9624, 8513, 8514,
+    8508, 8583, 8612, 8639, 8580, 8579, 9549, 9625, 8569, 8570, 8564, 8613, 8640, 8609,
+    8608, 9550, 9626, 8598, 8599, 8593, 8641, 8636, 8635, 9551, 9627, 8625, 8626, 8620,
+    8427, 8426, 9546, 9622, 8410, 8411, 8405, 8404, 8399, 8400, 8401, 8425, 8469, 9397,
+    9471, 8385, 9545, 9621, 8369, 8370, 8364, 8363, 8358, 8359, 8360, 8384, 8468, 9396,
+    9470, 9566, 9642, 9531, 9532, 9526, 9525, 9520, 9521, 9522, 9544, 9547, 9564, 9565,
+    9643, 9607, 9608, 9602, 9601, 9596, 9597, 9598, 9620, 9623, 9640, 9641, 8049, 8045,
+    8044, 8039, 8040, 8041, 8037, 8317, 8440, 9370, 9444, 8112, 8107, 8106, 8101, 8102,
+    8103, 8099, 8318, 8441, 9371, 9445, 7967, 7963, 7955, 8314, 8437, 9367, 9441, 8344,
+    8467, 9395, 9469, 8470, 9398, 9472, 9415, 9489, 9490, 7666, 7644, 7645, 7663, 7646,
+    7656, 7720, 7697, 7699, 7717, 7698, 7710, 7613, 7593, 7594, 876, 877, 6917, 6969,
+    7068, 7494, 7157, 7306, 6970, 7204, 7559, 7113, 7369, 6996, 813, 818, 801, 7072,
+    7498, 7210, 7565, 7523, 7588, 7163, 7312, 7117, 7373, 7333, 7396, 878, 884, 821, 848,
+    851, 854, 829, 828, 827, 826, 825, 824, 823, 822, 7666, 7719, 7665, 7742, 7785, 7920,
+    8211, 8275, 7663, 7664, 7658, 7720, 7718, 7743, 7786, 7921, 8212, 8276, 7716, 7717,
+    7711, 7613, 7741, 7784, 7919, 8210, 8274, 7611, 7612, 7606, 7744, 7787, 7922, 8213,
+    8277, 7739, 7740, 7734, 7788, 7923, 8214, 8278, 7782, 7783, 7777, 7776, 7765, 7766,
+    7767, 7877, 7832, 8026, 8088, 7926, 8217, 8281, 7917, 7918, 7912, 7911, 7900, 7901,
+    7902, 7925, 7924, 8029, 8091, 8239, 8303, 8208, 8209, 8203, 8202, 8193, 8194, 8195,
+    8216, 8215, 8218, 8219, 8304, 8272, 8273, 8267, 8266, 8257, 8258, 8259, 8280, 8279,
+    8282, 8283, 7523, 7519, 7518, 7513, 7514, 7515, 7511, 7871, 7826, 8020, 8082, 7588,
+    7583, 7582, 7577, 7578, 7579, 7575, 7872, 7827, 8021, 8083, 7439, 7435, 7421, 7868,
+    7823, 8017, 8079, 7879, 7878, 8028, 8090, 7833, 8027, 8089, 8049, 8111, 8112, 7666,
+    7719, 7665, 7742, 7874, 7829, 8023, 8085, 7656, 7657, 7651, 7720, 7718, 7743, 7875,
+    7830, 8024, 8086, 7709, 7710, 7704, 7613, 7741, 7873, 7828, 8022, 8084, 7604, 7605,
+    7599, 7744, 7876, 7831, 8025, 8087, 7732, 7733, 7727, 7879, 7878, 8028, 8090, 7858,
+    7859, 7853, 7852, 7847, 7848, 7849, 7877, 7925, 8216, 8280, 7833, 8027, 8089, 7813,
+    7814, 7808, 7807, 7802, 7803, 7804, 7832, 7924, 8215, 8279, 8049, 8111, 8009, 8010,
+    8004, 8003, 7998, 7999, 8000, 8026, 8029, 8218, 8282, 8112, 8071, 8072, 8066, 8065,
+    8060, 8061, 8062, 8088, 8091, 8219, 8283, 7333, 7329, 7328, 7323, 7324, 7325, 7321,
+    7757, 7892, 8185, 8249, 7396, 7391, 7390, 7385, 7386, 7387, 7383, 7758, 7893, 8186,
+    8250, 7251, 7247, 7239, 7754, 7889, 8182, 8246, 7788, 7923, 8214, 8278, 7926, 8217,
+    8281, 8239, 8303, 8304, 6917, 6896, 6897, 6915, 6898, 6908, 6970, 6948, 6950, 6968,
+    6949, 6961, 6996, 6974, 7027, 7024, 7028, 6227, 6280, 6346, 6772, 6435, 6584, 6281,
+    6482, 6837, 6391, 6647, 6174, 970, 896, 809, 6349, 6775, 6487, 6842, 6800, 6865,
+    6440, 6589, 6394, 6650, 6610, 6673, 949, 955, 899, 926, 929, 932, 907, 906, 905, 904,
+    903, 902, 901, 900, 6917, 6969, 6994, 7017, 7068, 7203, 7494, 7558, 6915, 6916, 6910,
+    6970, 6995, 7018, 7069, 7204, 7495, 7559, 6967, 6968, 6962, 6996, 7019, 7070, 7205,
+    7496, 7560, 6992, 6993, 6987, 7020, 7071, 7206, 7497, 7561, 7015, 7016, 7010, 7072,
+    7207, 7498, 7562, 7066, 7067, 7061, 7060, 7049, 7050, 7051, 7161, 7116, 7310, 7372,
+    7210, 7501, 7565, 7201, 7202, 7196, 7195, 7184, 7185, 7186, 7209, 7208, 7313, 7375,
+    7523, 7587, 7492, 7493, 7487, 7486, 7477, 7478, 7479, 7500, 7499, 7502, 7503, 7588,
+    7556, 7557, 7551, 7550, 7541, 7542, 7543, 7564, 7563, 7566, 7567, 6800, 6796, 6795,
+    6790, 6791, 6792, 6788, 7155, 7110, 7304, 7366, 6865, 6860, 6859, 6854, 6855, 6856,
+    6852, 7156, 7111, 7305, 7367, 6716, 6712, 6698, 7152, 7107, 7301, 7363, 7163, 7162,
+    7312, 7374, 7117, 7311, 7373, 7333, 7395, 7396, 6917, 6969, 6994, 7017, 7157, 7112,
+    7306, 7368, 6908, 6909, 6903, 6970, 6995, 7018, 7158, 7113, 7307, 7369, 6960, 6961,
+    6955, 6996, 7019, 7159, 7114, 7308, 7370, 6985, 6986, 6980, 7020, 7160, 7115, 7309,
+    7371, 7008, 7009, 7003, 7163, 7162, 7312, 7374, 7142, 7143, 7137, 7136, 7131, 7132,
+    7133, 7161, 7209, 7500, 7564, 7117, 7311, 7373, 7097, 7098, 7092, 7091, 7086, 7087,
+    7088, 7116, 7208, 7499, 7563, 7333, 7395, 7293, 7294, 7288, 7287, 7282, 7283, 7284,
+    7310, 7313, 7502, 7566, 7396, 7355, 7356, 7350, 7349, 7344, 7345, 7346, 7372, 7375,
+    7503, 7567, 6610, 6606, 6605, 6600, 6601, 6602, 6598, 7041, 7176, 7469, 7533, 6673,
+    6668, 6667, 6662, 6663, 6664, 6660, 7042, 7177, 7470, 7534, 6528, 6524, 6516, 7038,
+    7173, 7466, 7530, 7072, 7207, 7498, 7562, 7210, 7501, 7565, 7523, 7587, 7588, 6227,
+    6205, 6206, 6224, 6207, 6217, 6281, 6258, 6260, 6278, 6259, 6271, 6174, 6154, 6155,
+    1041, 1042, 5478, 5530, 5629, 6055, 5718, 5867, 5531, 5765, 6120, 5674, 5930, 5557,
+    978, 983, 966, 5633, 6059, 5771, 6126, 6084, 6149, 5724, 5873, 5678, 5934, 5894,
+    5957, 1043, 1049, 986, 1013, 1016, 1019, 994, 993, 992, 991, 990, 989, 988, 987,
+    6227, 6280, 6226, 6303, 6346, 6481, 6772, 6836, 6224, 6225, 6219, 6281, 6279, 6304,
+    6347, 6482, 6773, 6837, 6277, 6278, 6272, 6174, 6302, 6345, 6480, 6771, 6835, 6172,
+    6173, 6167, 6305, 6348, 6483, 6774, 6838, 6300, 6301, 6295, 6349, 6484, 6775, 6839,
+    6343, 6344, 6338, 6337, 6326, 6327, 6328, 6438, 6393, 6587, 6649, 6487, 6778, 6842,
+    6478, 6479, 6473, 6472, 6461, 6462, 6463, 6486, 6485, 6590, 6652, 6800, 6864, 6769,
+    6770, 6764, 6763, 6754, 6755, 6756, 6777, 6776, 6779, 6780, 6865, 6833, 6834, 6828,
+    6827, 6818, 6819, 6820, 6841, 6840, 6843, 6844, 6084, 6080, 6079, 6074, 6075, 6076,
+    6072, 6432, 6387, 6581, 6643, 6149, 6144, 6143, 6138, 6139, 6140, 6136, 6433, 6388,
+    6582, 6644, 6000, 5996, 5982, 6429, 6384, 6578, 6640, 6440, 6439, 6589, 6651, 6394,
+    6588, 6650, 6610, 6672, 6673, 6227, 6280, 6226, 6303, 6435, 6390, 6584, 6646, 6217,
+    6218, 6212, 6281, 6279, 6304, 6436, 6391, 6585, 6647, 6270, 6271, 6265, 6174, 6302,
+    6434, 6389, 6583, 6645, 6165, 6166, 6160, 6305, 6437, 6392, 6586, 6648, 6293, 6294,
+    6288, 6440, 6439, 6589, 6651, 6419, 6420, 6414, 6413, 6408, 6409, 6410, 6438, 6486,
+    6777, 6841, 6394, 6588, 6650, 6374, 6375, 6369, 6368, 6363, 6364, 6365, 6393, 6485,
+    6776, 6840, 6610, 6672, 6570, 6571, 6565, 6564, 6559, 6560, 6561, 6587, 6590, 6779,
+    6843, 6673, 6632, 6633, 6627, 6626, 6621, 6622, 6623, 6649, 6652, 6780, 6844, 5894,
+    5890, 5889, 5884, 5885, 5886, 5882, 6318, 6453, 6746, 6810, 5957, 5952, 5951, 5946,
+    5947, 5948, 5944, 6319, 6454, 6747, 6811, 5812, 5808, 5800, 6315, 6450, 6743, 6807,
+    6349, 6484, 6775, 6839, 6487, 6778, 6842, 6800, 6864, 6865, 5478, 5457, 5458, 5476,
+    5459, 5469, 5531, 5509, 5511, 5529, 5510, 5522, 5557, 5535, 5588, 5585, 5589, 4788,
+    4841, 4907, 5333, 4996, 5145, 4842, 5043, 5398, 4952, 5208, 4735, 1135, 1061, 974,
+    4910, 5336, 5048, 5403, 5361, 5426, 5001, 5150, 4955, 5211, 5171, 5234, 1114, 1120,
+    1064, 1091, 1094, 1097, 1072, 1071, 1070, 1069, 1068, 1067, 1066, 1065, 5478, 5530,
+    5555, 5578, 5629, 5764, 6055, 6119, 5476, 5477, 5471, 5531, 5556, 5579, 5630, 5765,
+    6056, 6120, 5528, 5529, 5523, 5557, 5580, 5631, 5766, 6057, 6121, 5553, 5554, 5548,
+    5581, 5632, 5767, 6058, 6122, 5576, 5577, 5571, 5633, 5768, 6059, 6123, 5627, 5628,
+    5622, 5621, 5610, 5611, 5612, 5722, 5677, 5871, 5933, 5771, 6062, 6126, 5762, 5763,
+    5757, 5756, 5745, 5746, 5747, 5770, 5769, 5874, 5936, 6084, 6148, 6053, 6054, 6048,
+    6047, 6038, 6039, 6040, 6061, 6060, 6063, 6064, 6149, 6117, 6118, 6112, 6111, 6102,
+    6103, 6104, 6125, 6124, 6127, 6128, 5361, 5357, 5356, 5351, 5352, 5353, 5349, 5716,
+    5671, 5865, 5927, 5426, 5421, 5420, 5415, 5416, 5417, 5413, 5717, 5672, 5866, 5928,
+    5277, 5273, 5259, 5713, 5668, 5862, 5924, 5724, 5723, 5873, 5935, 5678, 5872, 5934,
+    5894, 5956, 5957, 5478, 5530, 5555, 5578, 5718, 5673, 5867, 5929, 5469, 5470, 5464,
+    5531, 5556, 5579, 5719, 5674, 5868, 5930, 5521, 5522, 5516, 5557, 5580, 5720, 5675,
+    5869, 5931, 5546, 5547, 5541, 5581, 5721, 5676, 5870, 5932, 5569, 5570, 5564, 5724,
+    5723, 5873, 5935, 5703, 5704, 5698, 5697, 5692, 5693, 5694, 5722, 5770, 6061, 6125,
+    5678, 5872, 5934, 5658, 5659, 5653, 5652, 5647, 5648, 5649, 5677, 5769, 6060, 6124,
+    5894, 5956, 5854, 5855, 5849, 5848, 5843, 5844, 5845, 5871, 5874, 6063, 6127, 5957,
+    5916, 5917, 5911, 5910, 5905, 5906, 5907, 5933, 5936, 6064, 6128, 5171, 5167, 5166,
+    5161, 5162, 5163, 5159, 5602, 5737, 6030, 6094, 5234, 5229, 5228, 5223, 5224, 5225,
+    5221, 5603, 5738, 6031, 6095, 5089, 5085, 5077, 5599, 5734, 6027, 6091, 5633, 5768,
+    6059, 6123, 5771, 6062, 6126, 6084, 6148, 6149, 4788, 4766, 4767, 4785, 4768, 4778,
+    4842, 4819, 4821, 4839, 4820, 4832, 4735, 4715, 4716, 1206, 1207, 4039, 4091, 4190,
+    4616, 4279, 4428, 4092, 4326, 4681, 4235, 4491, 4118, 1143, 1148, 1131, 4194, 4620,
+    4332, 4687, 4645, 4710, 4285, 4434, 4239, 4495, 4455, 4518, 1208, 1214, 1151, 1178,
+    1181, 1184, 1159, 1158, 1157, 1156, 1155, 1154, 1153, 1152, 4788, 4841, 4787, 4864,
+    4907, 5042, 5333, 5397, 4785, 4786, 4780, 4842, 4840, 4865, 4908, 5043, 5334, 5398,
+    4838, 4839, 4833, 4735, 4863, 4906, 5041, 5332, 5396, 4733, 4734, 4728, 4866, 4909,
+    5044, 5335, 5399, 4861, 4862, 4856, 4910, 5045, 5336, 5400, 4904, 4905, 4899, 4898,
+    4887, 4888, 4889, 4999, 4954, 5148, 5210, 5048, 5339, 5403, 5039, 5040, 5034, 5033,
+    5022, 5023, 5024, 5047, 5046, 5151, 5213, 5361, 5425, 5330, 5331, 5325, 5324, 5315,
+    5316, 5317, 5338, 5337, 5340, 5341, 5426, 5394, 5395, 5389, 5388, 5379, 5380, 5381,
+    5402, 5401, 5404, 5405, 4645, 4641, 4640, 4635, 4636, 4637, 4633, 4993, 4948, 5142,
+    5204, 4710, 4705, 4704, 4699, 4700, 4701, 4697, 4994, 4949, 5143, 5205, 4561, 4557,
+    4543, 4990, 4945, 5139, 5201, 5001, 5000, 5150, 5212, 4955, 5149, 5211, 5171, 5233,
+    5234, 4788, 4841, 4787, 4864, 4996, 4951, 5145, 5207, 4778, 4779, 4773, 4842, 4840,
+    4865, 4997, 4952, 5146, 5208, 4831, 4832, 4826, 4735, 4863, 4995, 4950, 5144, 5206,
+    4726, 4727, 4721, 4866, 4998, 4953, 5147, 5209, 4854, 4855, 4849, 5001, 5000, 5150,
+    5212, 4980, 4981, 4975, 4974, 4969, 4970, 4971, 4999, 5047, 5338, 5402, 4955, 5149,
+    5211, 4935, 4936, 4930, 4929, 4924, 4925, 4926, 4954, 5046, 5337, 5401, 5171, 5233,
+    5131, 5132, 5126, 5125, 5120, 5121, 5122, 5148, 5151, 5340, 5404, 5234, 5193, 5194,
+    5188, 5187, 5182, 5183, 5184, 5210, 5213, 5341, 5405, 4455, 4451, 4450, 4445, 4446,
+    4447, 4443, 4879, 5014, 5307, 5371, 4518, 4513, 4512, 4507, 4508, 4509, 4505, 4880,
+    5015, 5308, 5372, 4373, 4369, 4361, 4876, 5011, 5304, 5368, 4910, 5045, 5336, 5400,
+    5048, 5339, 5403, 5361, 5425, 5426, 4039, 4018, 4019, 4037, 4020, 4030, 4092, 4070,
+    4072, 4090, 4071, 4083, 4118, 4096, 4149, 4146, 4150, 3349, 3402, 3468, 3894, 3557,
+    3706, 3403, 3604, 3959, 3513, 3769, 3296, 1300, 1226, 1139, 3471, 3897, 3609, 3964,
+    3922, 3987, 3562, 3711, 3516, 3772, 3732, 3795, 1279, 1285, 1229, 1256, 1259, 1262,
+    1237, 1236, 1235, 1234, 1233, 1232, 1231, 1230, 4039, 4091, 4116, 4139, 4190, 4325,
+    4616, 4680, 4037, 4038, 4032, 4092, 4117, 4140, 4191, 4326, 4617, 4681, 4089, 4090,
+    4084, 4118, 4141, 4192, 4327, 4618, 4682, 4114, 4115, 4109, 4142, 4193, 4328, 4619,
+    4683, 4137, 4138, 4132, 4194, 4329, 4620, 4684, 4188, 4189, 4183, 4182, 4171, 4172,
+    4173, 4283, 4238, 4432, 4494, 4332, 4623, 4687, 4323, 4324, 4318, 4317, 4306, 4307,
+    4308, 4331, 4330, 4435, 4497, 4645, 4709, 4614, 4615, 4609, 4608, 4599, 4600, 4601,
+    4622, 4621, 4624, 4625, 4710, 4678, 4679, 4673, 4672, 4663, 4664, 4665, 4686, 4685,
+    4688, 4689, 3922, 3918, 3917, 3912, 3913, 3914, 3910, 4277, 4232, 4426, 4488, 3987,
+    3982, 3981, 3976, 3977, 3978, 3974, 4278, 4233, 4427, 4489, 3838, 3834, 3820, 4274,
+    4229, 4423, 4485, 4285, 4284, 4434, 4496, 4239, 4433, 4495, 4455, 4517, 4518, 4039,
+    4091, 4116, 4139, 4279, 4234, 4428, 4490, 4030, 4031, 4025, 4092, 4117, 4140, 4280,
+    4235, 4429, 4491, 4082, 4083, 4077, 4118, 4141, 4281, 4236, 4430, 4492, 4107, 4108,
+    4102, 4142, 4282, 4237, 4431, 4493, 4130, 4131, 4125, 4285, 4284, 4434, 4496, 4264,
+    4265, 4259, 4258, 4253, 4254, 4255, 4283, 4331, 4622, 4686, 4239, 4433, 4495, 4219,
+    4220, 4214, 4213, 4208, 4209, 4210, 4238, 4330, 4621, 4685, 4455, 4517, 4415, 4416,
+    4410, 4409, 4404, 4405, 4406, 4432, 4435, 4624, 4688, 4518, 4477, 4478, 4472, 4471,
+    4466, 4467, 4468, 4494, 4497, 4625, 4689, 3732, 3728, 3727, 3722, 3723, 3724, 3720,
+    4163, 4298, 4591, 4655, 3795, 3790, 3789, 3784, 3785, 3786, 3782, 4164, 4299, 4592,
+    4656, 3650, 3646, 3638, 4160, 4295, 4588, 4652, 4194, 4329, 4620, 4684, 4332, 4623,
+    4687, 4645, 4709, 4710, 3349, 3327, 3328, 3346, 3329, 3339, 3403, 3380, 3382, 3400,
+    3381, 3393, 3296, 3276, 3277, 1371, 1372, 2600, 2652, 2751, 3177, 2840, 2989, 2653,
+    2887, 3242, 2796, 3052, 2679, 1308, 1313, 1296, 2755, 3181, 2893, 3248, 3206, 3271,
+    2846, 2995, 2800, 3056, 3016, 3079, 1373, 1379, 1316, 1343, 1346, 1349, 1324, 1323,
+    1322, 1321, 1320, 1319, 1318, 1317, 3349, 3402, 3348, 3425, 3468, 3603, 3894, 3958,
+    3346, 3347, 3341, 3403, 3401, 3426, 3469, 3604, 3895, 3959, 3399, 3400, 3394, 3296,
+    3424, 3467, 3602, 3893, 3957, 3294, 3295, 3289, 3427, 3470, 3605, 3896, 3960, 3422,
+    3423, 3417, 3471, 3606, 3897, 3961, 3465, 3466, 3460, 3459, 3448, 3449, 3450, 3560,
+    3515, 3709, 3771, 3609, 3900, 3964, 3600, 3601, 3595, 3594, 3583, 3584, 3585, 3608,
+    3607, 3712, 3774, 3922, 3986, 3891, 3892, 3886, 3885, 3876, 3877, 3878, 3899, 3898,
+    3901, 3902, 3987, 3955, 3956, 3950, 3949, 3940, 3941, 3942, 3963, 3962, 3965, 3966,
+    3206, 3202, 3201, 3196, 3197, 3198, 3194, 3554, 3509, 3703, 3765, 3271, 3266, 3265,
+    3260, 3261, 3262, 3258, 3555, 3510, 3704, 3766, 3122, 3118, 3104, 3551, 3506, 3700,
+    3762, 3562, 3561, 3711, 3773, 3516, 3710, 3772, 3732, 3794, 3795, 3349, 3402, 3348,
+    3425, 3557, 3512, 3706, 3768, 3339, 3340, 3334, 3403, 3401, 3426, 3558, 3513, 3707,
+    3769, 3392, 3393, 3387, 3296, 3424, 3556, 3511, 3705, 3767, 3287, 3288, 3282, 3427,
+    3559, 3514, 3708, 3770, 3415, 3416, 3410, 3562, 3561, 3711, 3773, 3541, 3542, 3536,
+    3535, 3530, 3531, 3532, 3560, 3608, 3899, 3963, 3516, 3710, 3772, 3496, 3497, 3491,
+    3490, 3485, 3486, 3487, 3515, 3607, 3898, 3962, 3732, 3794, 3692, 3693, 3687, 3686,
+    3681, 3682, 3683, 3709, 3712, 3901, 3965, 3795, 3754, 3755, 3749, 3748, 3743, 3744,
+    3745, 3771, 3774, 3902, 3966, 3016, 3012, 3011, 3006, 3007, 3008, 3004, 3440, 3575,
+    3868, 3932, 3079, 3074, 3073, 3068, 3069, 3070, 3066, 3441, 3576, 3869, 3933, 2934,
+    2930, 2922, 3437, 3572, 3865, 3929, 3471, 3606, 3897, 3961, 3609, 3900, 3964, 3922,
+    3986, 3987, 2600, 2579, 2580, 2598, 2581, 2591, 2653, 2631, 2633, 2651, 2632, 2644,
+    2679, 2657, 2710, 2707, 2711, 1910, 1963, 2029, 2455, 2118, 2267, 1964, 2165, 2520,
+    2074, 2330, 1857, 1526, 1391, 1304, 2032, 2458, 2170, 2525, 2483, 2548, 2123, 2272,
+    2077, 2333, 2293, 2356, 1444, 1450, 1394, 1421, 1424, 1427, 1402, 1401, 1400, 1399,
+    1398, 1397, 1396, 1395, 2600, 2652, 2677, 2700, 2751, 2886, 3177, 3241, 2598, 2599,
+    2593, 2653, 2678, 2701, 2752, 2887, 3178, 3242, 2650, 2651, 2645, 2679, 2702, 2753,
+    2888, 3179, 3243, 2675, 2676, 2670, 2703, 2754, 2889, 3180, 3244, 2698, 2699, 2693,
+    2755, 2890, 3181, 3245, 2749, 2750, 2744, 2743, 2732, 2733, 2734, 2844, 2799, 2993,
+    3055, 2893, 3184, 3248, 2884, 2885, 2879, 2878, 2867, 2868, 2869, 2892, 2891, 2996,
+    3058, 3206, 3270, 3175, 3176, 3170, 3169, 3160, 3161, 3162, 3183, 3182, 3185, 3186,
+    3271, 3239, 3240, 3234, 3233, 3224, 3225, 3226, 3247, 3246, 3249, 3250, 2483, 2479,
+    2478, 2473, 2474, 2475, 2471, 2838, 2793, 2987, 3049, 2548, 2543, 2542, 2537, 2538,
+    2539, 2535, 2839, 2794, 2988, 3050, 2399, 2395, 2381, 2835, 2790, 2984, 3046, 2846,
+    2845, 2995, 3057, 2800, 2994, 3056, 3016, 3078, 3079, 2600, 2652, 2677, 2700, 2840,
+    2795, 2989, 3051, 2591, 2592, 2586, 2653, 2678, 2701, 2841, 2796, 2990, 3052, 2643,
+    2644, 2638, 2679, 2702, 2842, 2797, 2991, 3053, 2668, 2669, 2663, 2703, 2843, 2798,
+    2992, 3054, 2691, 2692, 2686, 2846, 2845, 2995, 3057, 2825, 2826, 2820, 2819, 2814,
+    2815, 2816, 2844, 2892, 3183, 3247, 2800, 2994, 3056, 2780, 2781, 2775, 2774, 2769,
+    2770, 2771, 2799, 2891, 3182, 3246, 3016, 3078, 2976, 2977, 2971, 2970, 2965, 2966,
+    2967, 2993, 2996, 3185, 3249, 3079, 3038, 3039, 3033, 3032, 3027, 3028, 3029, 3055,
+    3058, 3186, 3250, 2293, 2289, 2288, 2283, 2284, 2285, 2281, 2724, 2859, 3152, 3216,
+    2356, 2351, 2350, 2345, 2346, 2347, 2343, 2725, 2860, 3153, 3217, 2211, 2207, 2199,
+    2721, 2856, 3149, 3213, 2755, 2890, 3181, 3245, 2893, 3184, 3248, 3206, 3270, 3271,
+    1910, 1890, 1882, 1908, 1889, 1901, 1964, 1943, 1934, 1960, 1941, 1953, 1857, 1836,
+    1835, 1541, 1538, 1612, 1611, 1590, 1812, 1610, 1701, 1587, 1565, 1788, 1585, 1677,
+    1529, 1530, 1516, 1522, 1471, 1811, 1464, 1786, 1832, 1808, 1563, 1700, 1556, 1675,
+    1721, 1697, 1459, 1551, 1472, 1499, 1502, 1505, 1480, 1479, 1478, 1477, 1476, 1475,
+    1474, 1473, 1910, 1963, 1909, 1986, 2029, 2164, 2455, 2519, 1908, 1907, 1902, 1964,
+    1962, 1987, 2030, 2165, 2456, 2520, 1961, 1960, 1955, 1857, 1985, 2028, 2163, 2454,
+    2518, 1856, 1855, 1850, 1988, 2031, 2166, 2457, 2521, 1984, 1983, 1978, 2032, 2167,
+    2458, 2522, 2027, 2026, 2021, 2020, 2009, 2010, 2011, 2121, 2076, 2270, 2332, 2170,
+    2461, 2525, 2162, 2161, 2156, 2155, 2144, 2145, 2146, 2169, 2168, 2273, 2335, 2483,
+    2547, 2453, 2452, 2447, 2446, 2437, 2438, 2439, 2460, 2459, 2462, 2463, 2548, 2517,
+    2516, 2511, 2510, 2501, 2502, 2503, 2524, 2523, 2526, 2527, 1832, 1828, 1827, 1822,
+    1823, 1824, 1820, 2116, 2071, 2265, 2327, 1808, 1804, 1803, 1798, 1799, 1800, 1796,
+    2115, 2070, 2264, 2326, 1764, 1760, 1746, 2112, 2067, 2261, 2323, 2123, 2122, 2272,
+    2334, 2077, 2271, 2333, 2293, 2355, 2356, 1910, 1963, 1909, 1986, 2118, 2073, 2267,
+    2329, 1901, 1900, 1895, 1964, 1962, 1987, 2119, 2074, 2268, 2330, 1954, 1953, 1948,
+    1857, 1985, 2117, 2072, 2266, 2328, 1849, 1848, 1843, 1988, 2120, 2075, 2269, 2331,
+    1977, 1976, 1971, 2123, 2122, 2272, 2334, 2103, 2102, 2097, 2096, 2091, 2092, 2093,
+    2121, 2169, 2460, 2524, 2077, 2271, 2333, 2058, 2057, 2052, 2051, 2046, 2047, 2048,
+    2076, 2168, 2459, 2523, 2293, 2355, 2254, 2253, 2248, 2247, 2242, 2243, 2244, 2270,
+    2273, 2462, 2526, 2356, 2316, 2315, 2310, 2309, 2304, 2305, 2306, 2332, 2335, 2463,
+    2527, 1721, 1717, 1716, 1711, 1712, 1713, 1709, 2002, 2137, 2430, 2494, 1697, 1693,
+    1692, 1687, 1688, 1689, 1685, 2001, 2136, 2429, 2493, 1653, 1649, 1641, 1998, 2133,
+    2426, 2490, 2032, 2167, 2458, 2522, 2170, 2461, 2525, 2483, 2547, 2548,
 ];
 pub static KKT_JAC_POS: [u32; 5643usize] = [
     8677, 8709, 8740, 9666, 630, 9677, 9680, 264, 381, 138, 168, 341, 302, 210, 242,
@@ -25918,7 +25923,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
     n_p: N_P,
     n_g: N_G,
     jac_nnz: 5643usize,
-    hess_nnz: 3828usize,
+    hess_nnz: 3840usize,
     kinds: &[
         BlockKind {
             name: "init",
@@ -25940,7 +25945,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
         BlockKind {
             name: "stage",
             n_x: 38usize,
-            n_p: 154usize,
+            n_p: 157usize,
             n_g: 27usize,
             eval: stage_eval,
             grad: stage_grad,
@@ -25998,7 +26003,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_2,
             row_offset: 42usize,
             jac_offset: 122usize,
-            hess_offset: 57usize,
+            hess_offset: 58usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -26007,7 +26012,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_3,
             row_offset: 67usize,
             jac_offset: 303usize,
-            hess_offset: 188usize,
+            hess_offset: 189usize,
         },
         BlockInstance {
             kind: 1usize,
@@ -26016,7 +26021,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_4,
             row_offset: 92usize,
             jac_offset: 484usize,
-            hess_offset: 319usize,
+            hess_offset: 320usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -26025,7 +26030,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_5,
             row_offset: 119usize,
             jac_offset: 591usize,
-            hess_offset: 376usize,
+            hess_offset: 378usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -26034,7 +26039,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_6,
             row_offset: 144usize,
             jac_offset: 772usize,
-            hess_offset: 507usize,
+            hess_offset: 509usize,
         },
         BlockInstance {
             kind: 1usize,
@@ -26043,7 +26048,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_7,
             row_offset: 169usize,
             jac_offset: 953usize,
-            hess_offset: 638usize,
+            hess_offset: 640usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -26052,7 +26057,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_8,
             row_offset: 196usize,
             jac_offset: 1060usize,
-            hess_offset: 695usize,
+            hess_offset: 698usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -26061,7 +26066,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_9,
             row_offset: 221usize,
             jac_offset: 1241usize,
-            hess_offset: 826usize,
+            hess_offset: 829usize,
         },
         BlockInstance {
             kind: 1usize,
@@ -26070,7 +26075,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_10,
             row_offset: 246usize,
             jac_offset: 1422usize,
-            hess_offset: 957usize,
+            hess_offset: 960usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -26079,7 +26084,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_11,
             row_offset: 273usize,
             jac_offset: 1529usize,
-            hess_offset: 1014usize,
+            hess_offset: 1018usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -26088,7 +26093,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_12,
             row_offset: 298usize,
             jac_offset: 1710usize,
-            hess_offset: 1145usize,
+            hess_offset: 1149usize,
         },
         BlockInstance {
             kind: 1usize,
@@ -26097,7 +26102,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_13,
             row_offset: 323usize,
             jac_offset: 1891usize,
-            hess_offset: 1276usize,
+            hess_offset: 1280usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -26106,7 +26111,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_14,
             row_offset: 350usize,
             jac_offset: 1998usize,
-            hess_offset: 1333usize,
+            hess_offset: 1338usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -26115,7 +26120,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_15,
             row_offset: 375usize,
             jac_offset: 2179usize,
-            hess_offset: 1464usize,
+            hess_offset: 1469usize,
         },
         BlockInstance {
             kind: 1usize,
@@ -26124,7 +26129,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_16,
             row_offset: 400usize,
             jac_offset: 2360usize,
-            hess_offset: 1595usize,
+            hess_offset: 1600usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -26133,7 +26138,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_17,
             row_offset: 427usize,
             jac_offset: 2467usize,
-            hess_offset: 1652usize,
+            hess_offset: 1658usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -26142,7 +26147,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_18,
             row_offset: 452usize,
             jac_offset: 2648usize,
-            hess_offset: 1783usize,
+            hess_offset: 1789usize,
         },
         BlockInstance {
             kind: 1usize,
@@ -26151,7 +26156,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_19,
             row_offset: 477usize,
             jac_offset: 2829usize,
-            hess_offset: 1914usize,
+            hess_offset: 1920usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -26160,7 +26165,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_20,
             row_offset: 504usize,
             jac_offset: 2936usize,
-            hess_offset: 1971usize,
+            hess_offset: 1978usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -26169,7 +26174,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_21,
             row_offset: 529usize,
             jac_offset: 3117usize,
-            hess_offset: 2102usize,
+            hess_offset: 2109usize,
         },
         BlockInstance {
             kind: 1usize,
@@ -26178,7 +26183,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_22,
             row_offset: 554usize,
             jac_offset: 3298usize,
-            hess_offset: 2233usize,
+            hess_offset: 2240usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -26187,7 +26192,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_23,
             row_offset: 581usize,
             jac_offset: 3405usize,
-            hess_offset: 2290usize,
+            hess_offset: 2298usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -26196,7 +26201,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_24,
             row_offset: 606usize,
             jac_offset: 3586usize,
-            hess_offset: 2421usize,
+            hess_offset: 2429usize,
         },
         BlockInstance {
             kind: 1usize,
@@ -26205,7 +26210,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_25,
             row_offset: 631usize,
             jac_offset: 3767usize,
-            hess_offset: 2552usize,
+            hess_offset: 2560usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -26214,7 +26219,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_26,
             row_offset: 658usize,
             jac_offset: 3874usize,
-            hess_offset: 2609usize,
+            hess_offset: 2618usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -26223,7 +26228,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_27,
             row_offset: 683usize,
             jac_offset: 4055usize,
-            hess_offset: 2740usize,
+            hess_offset: 2749usize,
         },
         BlockInstance {
             kind: 1usize,
@@ -26232,7 +26237,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_28,
             row_offset: 708usize,
             jac_offset: 4236usize,
-            hess_offset: 2871usize,
+            hess_offset: 2880usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -26241,7 +26246,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_29,
             row_offset: 735usize,
             jac_offset: 4343usize,
-            hess_offset: 2928usize,
+            hess_offset: 2938usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -26250,7 +26255,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_30,
             row_offset: 760usize,
             jac_offset: 4524usize,
-            hess_offset: 3059usize,
+            hess_offset: 3069usize,
         },
         BlockInstance {
             kind: 1usize,
@@ -26259,7 +26264,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_31,
             row_offset: 785usize,
             jac_offset: 4705usize,
-            hess_offset: 3190usize,
+            hess_offset: 3200usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -26268,7 +26273,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_32,
             row_offset: 812usize,
             jac_offset: 4812usize,
-            hess_offset: 3247usize,
+            hess_offset: 3258usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -26277,7 +26282,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_33,
             row_offset: 837usize,
             jac_offset: 4993usize,
-            hess_offset: 3378usize,
+            hess_offset: 3389usize,
         },
         BlockInstance {
             kind: 1usize,
@@ -26286,7 +26291,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_34,
             row_offset: 862usize,
             jac_offset: 5174usize,
-            hess_offset: 3509usize,
+            hess_offset: 3520usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -26295,7 +26300,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_35,
             row_offset: 889usize,
             jac_offset: 5281usize,
-            hess_offset: 3566usize,
+            hess_offset: 3578usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -26304,7 +26309,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_36,
             row_offset: 914usize,
             jac_offset: 5462usize,
-            hess_offset: 3697usize,
+            hess_offset: 3709usize,
         },
     ],
     bounds,

@@ -16,7 +16,7 @@ pub const DT: f64 = 0.25;
 /// Decision variables.
 pub const N_X: usize = 767usize;
 /// Parameters.
-pub const N_P: usize = 918usize;
+pub const N_P: usize = 966usize;
 /// Constraint rows.
 pub const N_G: usize = 1247usize;
 /// `init_eval`: `x: [f64; 15]`, `p: [f64; 150]` -> `out: [f64; 16]` (46 DAG nodes).
@@ -145,7 +145,7 @@ pub static INIT_ROW_NAMES: [&str; 15usize] = [
     "initial human 1 state 2",
     "initial human 1 state 3",
 ];
-/// `stage_eval`: `x: [f64; 38]`, `p: [f64; 154]` -> `out: [f64; 28]` (675 DAG nodes).
+/// `stage_eval`: `x: [f64; 38]`, `p: [f64; 157]` -> `out: [f64; 28]` (686 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -158,393 +158,394 @@ pub static INIT_ROW_NAMES: [&str; 15usize] = [
 )]
 pub fn stage_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 38 && p.len() == 154 && out.len() == 28,
+        x.len() == 38 && p.len() == 157 && out.len() == 28,
         "stage_eval: wrong slice lengths"
     );
-    let t0 = x[9] - p[150];
-    let t1 = x[10] - p[151];
-    let t2 = p[152] * (t0 * t0 + t1 * t1) + p[144] * (x[14] * x[14]);
-    let t3 = t2 + p[145] * (x[13] * x[13]) + p[146] * (x[15] * x[15]) + x[24] * p[147];
-    let t4 = t3 + p[148] * (x[24] * x[24]) + x[25] * p[147] + p[148] * (x[25] * x[25]);
-    let t5 = t4 + x[26] * p[147] + p[148] * (x[26] * x[26]) + x[27] * p[147];
-    let t6 = t5 + p[148] * (x[27] * x[27]) + x[28] * p[147] + p[148] * (x[28] * x[28]);
-    let t7 = t6 + x[29] * p[147] + p[148] * (x[29] * x[29]) + x[30] * p[147];
-    let t8 = t7 + p[148] * (x[30] * x[30]) + x[31] * p[147] + p[148] * (x[31] * x[31]);
-    let t9 = t8 + x[32] * p[147] + p[148] * (x[32] * x[32]) + x[33] * p[147];
-    let t10 = t9 + p[148] * (x[33] * x[33]) + x[34] * p[147] + p[148] * (x[34] * x[34]);
-    let t11 = t10 + x[35] * p[147] + p[148] * (x[35] * x[35]) + x[36] * p[147];
-    out[0] = t11 + p[148] * (x[36] * x[36]) + x[37] * p[147] + p[148] * (x[37] * x[37]);
-    let t12 = x[7] * 0.25;
-    let t13 = x[2] + x[8] * 0.25;
-    out[1] = x[9] - (x[0] + t12 * t13.cos());
-    out[2] = x[10] - (x[1] + t12 * t13.sin());
-    out[3] = x[11] - t13;
+    let t0 = p[154] * (1.0 - (p[155] * x[11].cos() + p[156] * x[11].sin()));
+    let t1 = x[9] - p[150];
+    let t2 = x[10] - p[151];
+    let t3 = t0 + p[152] * (t1 * t1 + t2 * t2) + p[144] * (x[14] * x[14]);
+    let t4 = t3 + p[145] * (x[13] * x[13]) + p[146] * (x[15] * x[15]) + x[24] * p[147];
+    let t5 = t4 + p[148] * (x[24] * x[24]) + x[25] * p[147] + p[148] * (x[25] * x[25]);
+    let t6 = t5 + x[26] * p[147] + p[148] * (x[26] * x[26]) + x[27] * p[147];
+    let t7 = t6 + p[148] * (x[27] * x[27]) + x[28] * p[147] + p[148] * (x[28] * x[28]);
+    let t8 = t7 + x[29] * p[147] + p[148] * (x[29] * x[29]) + x[30] * p[147];
+    let t9 = t8 + p[148] * (x[30] * x[30]) + x[31] * p[147] + p[148] * (x[31] * x[31]);
+    let t10 = t9 + x[32] * p[147] + p[148] * (x[32] * x[32]) + x[33] * p[147];
+    let t11 = t10 + p[148] * (x[33] * x[33]) + x[34] * p[147] + p[148] * (x[34] * x[34]);
+    let t12 = t11 + x[35] * p[147] + p[148] * (x[35] * x[35]) + x[36] * p[147];
+    out[0] = t12 + p[148] * (x[36] * x[36]) + x[37] * p[147] + p[148] * (x[37] * x[37]);
+    let t13 = x[7] * 0.25;
+    let t14 = x[2] + x[8] * 0.25;
+    out[1] = x[9] - (x[0] + t13 * t14.cos());
+    out[2] = x[10] - (x[1] + t13 * t14.sin());
+    out[3] = x[11] - t14;
     out[4] = x[12] - x[7];
     out[5] = x[13] - x[8];
     out[6] = x[14] - 4.0 * (x[7] - x[3]);
     out[7] = x[15] - 4.0 * (x[8] - x[4]);
-    let t16 = p[141] + (p[11] + p[127]);
-    let t17 = t16 * t16;
-    let t19 = if p[15] != 0.0 {
-        let t14 = x[9] - x[16];
-        let t15 = x[10] - x[17];
-        t14 * t14 + t15 * t15 - t17
+    let t17 = p[141] + (p[11] + p[127]);
+    let t18 = t17 * t17;
+    let t20 = if p[15] != 0.0 {
+        let t15 = x[9] - x[16];
+        let t16 = x[10] - x[17];
+        t15 * t15 + t16 * t16 - t18
     } else {
         1.0
     };
-    out[8] = x[24] + t19;
-    let t20 = 0.5 * (x[0] + x[9]);
-    let t22 = 0.5 * (x[1] + x[10]);
-    let t26 = if p[15] != 0.0 {
+    out[8] = x[24] + t20;
+    let t21 = 0.5 * (x[0] + x[9]);
+    let t23 = 0.5 * (x[1] + x[10]);
+    let t27 = if p[15] != 0.0 {
         if p[143] != 0.0 {
-            let t21 = t20 - (x[16] - x[18] * 0.125);
-            let t23 = t22 - (x[17] - x[19] * 0.125);
-            t21 * t21 + t23 * t23 - t17
+            let t22 = t21 - (x[16] - x[18] * 0.125);
+            let t24 = t23 - (x[17] - x[19] * 0.125);
+            t22 * t22 + t24 * t24 - t18
         } else {
             1.0
         }
     } else {
         1.0
     };
-    out[9] = x[24] + t26;
-    let t29 = p[141] + (p[35] + p[127]);
-    let t30 = t29 * t29;
-    let t32 = if p[39] != 0.0 {
-        let t27 = x[9] - x[20];
-        let t28 = x[10] - x[21];
-        t27 * t27 + t28 * t28 - t30
+    out[9] = x[24] + t27;
+    let t30 = p[141] + (p[35] + p[127]);
+    let t31 = t30 * t30;
+    let t33 = if p[39] != 0.0 {
+        let t28 = x[9] - x[20];
+        let t29 = x[10] - x[21];
+        t28 * t28 + t29 * t29 - t31
     } else {
         1.0
     };
-    out[10] = x[25] + t32;
-    let t37 = if p[39] != 0.0 {
+    out[10] = x[25] + t33;
+    let t38 = if p[39] != 0.0 {
         if p[143] != 0.0 {
-            let t33 = t20 - (x[20] - x[22] * 0.125);
-            let t34 = t22 - (x[21] - x[23] * 0.125);
-            t33 * t33 + t34 * t34 - t30
+            let t34 = t21 - (x[20] - x[22] * 0.125);
+            let t35 = t23 - (x[21] - x[23] * 0.125);
+            t34 * t34 + t35 * t35 - t31
         } else {
             1.0
         }
     } else {
         1.0
     };
-    out[11] = x[25] + t37;
-    let t38 = p[55] + p[57] * p[153];
-    let t40 = p[56] + p[58] * p[153];
-    let t42 = p[141] + (p[59] + p[127]);
-    let t43 = t42 * t42;
-    let t45 = if p[60] != 0.0 {
-        let t39 = x[9] - t38;
-        let t41 = x[10] - t40;
-        t39 * t39 + t41 * t41 - t43
+    out[11] = x[25] + t38;
+    let t39 = p[55] + p[57] * p[153];
+    let t41 = p[56] + p[58] * p[153];
+    let t43 = p[141] + (p[59] + p[127]);
+    let t44 = t43 * t43;
+    let t46 = if p[60] != 0.0 {
+        let t40 = x[9] - t39;
+        let t42 = x[10] - t41;
+        t40 * t40 + t42 * t42 - t44
     } else {
         1.0
     };
-    out[12] = x[26] + t45;
-    let t50 = if p[60] != 0.0 {
+    out[12] = x[26] + t46;
+    let t51 = if p[60] != 0.0 {
         if p[143] != 0.0 {
-            let t46 = t20 - (t38 - p[57] * 0.125);
-            let t47 = t22 - (t40 - p[58] * 0.125);
-            t46 * t46 + t47 * t47 - t43
+            let t47 = t21 - (t39 - p[57] * 0.125);
+            let t48 = t23 - (t41 - p[58] * 0.125);
+            t47 * t47 + t48 * t48 - t44
         } else {
             1.0
         }
     } else {
         1.0
     };
-    out[13] = x[26] + t50;
-    let t51 = p[61] + p[63] * p[153];
-    let t53 = p[62] + p[64] * p[153];
-    let t55 = p[141] + (p[65] + p[127]);
-    let t56 = t55 * t55;
-    let t58 = if p[66] != 0.0 {
-        let t52 = x[9] - t51;
-        let t54 = x[10] - t53;
-        t52 * t52 + t54 * t54 - t56
+    out[13] = x[26] + t51;
+    let t52 = p[61] + p[63] * p[153];
+    let t54 = p[62] + p[64] * p[153];
+    let t56 = p[141] + (p[65] + p[127]);
+    let t57 = t56 * t56;
+    let t59 = if p[66] != 0.0 {
+        let t53 = x[9] - t52;
+        let t55 = x[10] - t54;
+        t53 * t53 + t55 * t55 - t57
     } else {
         1.0
     };
-    out[14] = x[27] + t58;
-    let t63 = if p[66] != 0.0 {
+    out[14] = x[27] + t59;
+    let t64 = if p[66] != 0.0 {
         if p[143] != 0.0 {
-            let t59 = t20 - (t51 - p[63] * 0.125);
-            let t60 = t22 - (t53 - p[64] * 0.125);
-            t59 * t59 + t60 * t60 - t56
+            let t60 = t21 - (t52 - p[63] * 0.125);
+            let t61 = t23 - (t54 - p[64] * 0.125);
+            t60 * t60 + t61 * t61 - t57
         } else {
             1.0
         }
     } else {
         1.0
     };
-    out[15] = x[27] + t63;
-    let t64 = p[67] + p[69] * p[153];
-    let t66 = p[68] + p[70] * p[153];
-    let t68 = p[141] + (p[71] + p[127]);
-    let t69 = t68 * t68;
-    let t71 = if p[72] != 0.0 {
-        let t65 = x[9] - t64;
-        let t67 = x[10] - t66;
-        t65 * t65 + t67 * t67 - t69
+    out[15] = x[27] + t64;
+    let t65 = p[67] + p[69] * p[153];
+    let t67 = p[68] + p[70] * p[153];
+    let t69 = p[141] + (p[71] + p[127]);
+    let t70 = t69 * t69;
+    let t72 = if p[72] != 0.0 {
+        let t66 = x[9] - t65;
+        let t68 = x[10] - t67;
+        t66 * t66 + t68 * t68 - t70
     } else {
         1.0
     };
-    out[16] = x[28] + t71;
-    let t76 = if p[72] != 0.0 {
+    out[16] = x[28] + t72;
+    let t77 = if p[72] != 0.0 {
         if p[143] != 0.0 {
-            let t72 = t20 - (t64 - p[69] * 0.125);
-            let t73 = t22 - (t66 - p[70] * 0.125);
-            t72 * t72 + t73 * t73 - t69
+            let t73 = t21 - (t65 - p[69] * 0.125);
+            let t74 = t23 - (t67 - p[70] * 0.125);
+            t73 * t73 + t74 * t74 - t70
         } else {
             1.0
         }
     } else {
         1.0
     };
-    out[17] = x[28] + t76;
-    let t77 = p[73] + p[75] * p[153];
-    let t79 = p[74] + p[76] * p[153];
-    let t81 = p[141] + (p[77] + p[127]);
-    let t82 = t81 * t81;
-    let t84 = if p[78] != 0.0 {
-        let t78 = x[9] - t77;
-        let t80 = x[10] - t79;
-        t78 * t78 + t80 * t80 - t82
+    out[17] = x[28] + t77;
+    let t78 = p[73] + p[75] * p[153];
+    let t80 = p[74] + p[76] * p[153];
+    let t82 = p[141] + (p[77] + p[127]);
+    let t83 = t82 * t82;
+    let t85 = if p[78] != 0.0 {
+        let t79 = x[9] - t78;
+        let t81 = x[10] - t80;
+        t79 * t79 + t81 * t81 - t83
     } else {
         1.0
     };
-    out[18] = x[29] + t84;
-    let t89 = if p[78] != 0.0 {
+    out[18] = x[29] + t85;
+    let t90 = if p[78] != 0.0 {
         if p[143] != 0.0 {
-            let t85 = t20 - (t77 - p[75] * 0.125);
-            let t86 = t22 - (t79 - p[76] * 0.125);
-            t85 * t85 + t86 * t86 - t82
+            let t86 = t21 - (t78 - p[75] * 0.125);
+            let t87 = t23 - (t80 - p[76] * 0.125);
+            t86 * t86 + t87 * t87 - t83
         } else {
             1.0
         }
     } else {
         1.0
     };
-    out[19] = x[29] + t89;
-    let t109 = p[127] + p[142];
-    let t110 = t109 * t109;
-    let t112 = if p[83] != 0.0 {
-        let t90 = p[84] * p[84];
-        let t91 = p[81] - p[79];
-        let t92 = x[10] - p[80];
-        let t93 = p[82] - p[80];
-        let t94 = x[9] - p[79];
-        let t95 = t91 * t91 + t93 * t93;
-        let t96 = if 1e-12 > t95 { 1e-12 } else { t95 };
-        let t97 = t96.sqrt();
-        let t98 = (t91 * t92 - t93 * t94) / t97;
-        let t102 = if 0.0 < t90 {
-            let t99 = p[84] * t98;
-            t99 * t99.abs()
+    out[19] = x[29] + t90;
+    let t110 = p[127] + p[142];
+    let t111 = t110 * t110;
+    let t113 = if p[83] != 0.0 {
+        let t91 = p[84] * p[84];
+        let t92 = p[81] - p[79];
+        let t93 = x[10] - p[80];
+        let t94 = p[82] - p[80];
+        let t95 = x[9] - p[79];
+        let t96 = t92 * t92 + t94 * t94;
+        let t97 = if 1e-12 > t96 { 1e-12 } else { t96 };
+        let t98 = t97.sqrt();
+        let t99 = (t92 * t93 - t94 * t95) / t98;
+        let t103 = if 0.0 < t91 {
+            let t100 = p[84] * t99;
+            t100 * t100.abs()
         } else {
-            t98 * t98
+            t99 * t99
         };
-        let t103 = (t91 * t94 + t93 * t92) / t96;
-        let t104 = -t103;
-        let t105 = t103 - 1.0;
-        let t106 = if t105 > t104 { t105 } else { t104 };
-        let t107 = if 0.0 > t106 { 0.0 } else { t106 };
-        let t108 = t97 * t107;
-        t102 + t108 * t108 - t110
+        let t104 = (t92 * t95 + t94 * t93) / t97;
+        let t105 = -t104;
+        let t106 = t104 - 1.0;
+        let t107 = if t106 > t105 { t106 } else { t105 };
+        let t108 = if 0.0 > t107 { 0.0 } else { t107 };
+        let t109 = t98 * t108;
+        t103 + t109 * t109 - t111
     } else {
         1.0
     };
-    out[20] = x[30] + t112;
-    let t133 = if p[89] != 0.0 {
-        let t113 = p[90] * p[90];
-        let t114 = p[87] - p[85];
-        let t115 = x[10] - p[86];
-        let t116 = p[88] - p[86];
-        let t117 = x[9] - p[85];
-        let t118 = t114 * t114 + t116 * t116;
-        let t119 = if 1e-12 > t118 { 1e-12 } else { t118 };
-        let t120 = t119.sqrt();
-        let t121 = (t114 * t115 - t116 * t117) / t120;
-        let t125 = if 0.0 < t113 {
-            let t122 = p[90] * t121;
-            t122 * t122.abs()
+    out[20] = x[30] + t113;
+    let t134 = if p[89] != 0.0 {
+        let t114 = p[90] * p[90];
+        let t115 = p[87] - p[85];
+        let t116 = x[10] - p[86];
+        let t117 = p[88] - p[86];
+        let t118 = x[9] - p[85];
+        let t119 = t115 * t115 + t117 * t117;
+        let t120 = if 1e-12 > t119 { 1e-12 } else { t119 };
+        let t121 = t120.sqrt();
+        let t122 = (t115 * t116 - t117 * t118) / t121;
+        let t126 = if 0.0 < t114 {
+            let t123 = p[90] * t122;
+            t123 * t123.abs()
         } else {
-            t121 * t121
+            t122 * t122
         };
-        let t126 = (t114 * t117 + t116 * t115) / t119;
-        let t127 = -t126;
-        let t128 = t126 - 1.0;
-        let t129 = if t128 > t127 { t128 } else { t127 };
-        let t130 = if 0.0 > t129 { 0.0 } else { t129 };
-        let t131 = t120 * t130;
-        t125 + t131 * t131 - t110
+        let t127 = (t115 * t118 + t117 * t116) / t120;
+        let t128 = -t127;
+        let t129 = t127 - 1.0;
+        let t130 = if t129 > t128 { t129 } else { t128 };
+        let t131 = if 0.0 > t130 { 0.0 } else { t130 };
+        let t132 = t121 * t131;
+        t126 + t132 * t132 - t111
     } else {
         1.0
     };
-    out[21] = x[31] + t133;
-    let t154 = if p[95] != 0.0 {
-        let t134 = p[96] * p[96];
-        let t135 = p[93] - p[91];
-        let t136 = x[10] - p[92];
-        let t137 = p[94] - p[92];
-        let t138 = x[9] - p[91];
-        let t139 = t135 * t135 + t137 * t137;
-        let t140 = if 1e-12 > t139 { 1e-12 } else { t139 };
-        let t141 = t140.sqrt();
-        let t142 = (t135 * t136 - t137 * t138) / t141;
-        let t146 = if 0.0 < t134 {
-            let t143 = p[96] * t142;
-            t143 * t143.abs()
+    out[21] = x[31] + t134;
+    let t155 = if p[95] != 0.0 {
+        let t135 = p[96] * p[96];
+        let t136 = p[93] - p[91];
+        let t137 = x[10] - p[92];
+        let t138 = p[94] - p[92];
+        let t139 = x[9] - p[91];
+        let t140 = t136 * t136 + t138 * t138;
+        let t141 = if 1e-12 > t140 { 1e-12 } else { t140 };
+        let t142 = t141.sqrt();
+        let t143 = (t136 * t137 - t138 * t139) / t142;
+        let t147 = if 0.0 < t135 {
+            let t144 = p[96] * t143;
+            t144 * t144.abs()
         } else {
-            t142 * t142
+            t143 * t143
         };
-        let t147 = (t135 * t138 + t137 * t136) / t140;
-        let t148 = -t147;
-        let t149 = t147 - 1.0;
-        let t150 = if t149 > t148 { t149 } else { t148 };
-        let t151 = if 0.0 > t150 { 0.0 } else { t150 };
-        let t152 = t141 * t151;
-        t146 + t152 * t152 - t110
+        let t148 = (t136 * t139 + t138 * t137) / t141;
+        let t149 = -t148;
+        let t150 = t148 - 1.0;
+        let t151 = if t150 > t149 { t150 } else { t149 };
+        let t152 = if 0.0 > t151 { 0.0 } else { t151 };
+        let t153 = t142 * t152;
+        t147 + t153 * t153 - t111
     } else {
         1.0
     };
-    out[22] = x[32] + t154;
-    let t175 = if p[101] != 0.0 {
-        let t155 = p[102] * p[102];
-        let t156 = p[99] - p[97];
-        let t157 = x[10] - p[98];
-        let t158 = p[100] - p[98];
-        let t159 = x[9] - p[97];
-        let t160 = t156 * t156 + t158 * t158;
-        let t161 = if 1e-12 > t160 { 1e-12 } else { t160 };
-        let t162 = t161.sqrt();
-        let t163 = (t156 * t157 - t158 * t159) / t162;
-        let t167 = if 0.0 < t155 {
-            let t164 = p[102] * t163;
-            t164 * t164.abs()
+    out[22] = x[32] + t155;
+    let t176 = if p[101] != 0.0 {
+        let t156 = p[102] * p[102];
+        let t157 = p[99] - p[97];
+        let t158 = x[10] - p[98];
+        let t159 = p[100] - p[98];
+        let t160 = x[9] - p[97];
+        let t161 = t157 * t157 + t159 * t159;
+        let t162 = if 1e-12 > t161 { 1e-12 } else { t161 };
+        let t163 = t162.sqrt();
+        let t164 = (t157 * t158 - t159 * t160) / t163;
+        let t168 = if 0.0 < t156 {
+            let t165 = p[102] * t164;
+            t165 * t165.abs()
         } else {
-            t163 * t163
+            t164 * t164
         };
-        let t168 = (t156 * t159 + t158 * t157) / t161;
-        let t169 = -t168;
-        let t170 = t168 - 1.0;
-        let t171 = if t170 > t169 { t170 } else { t169 };
-        let t172 = if 0.0 > t171 { 0.0 } else { t171 };
-        let t173 = t162 * t172;
-        t167 + t173 * t173 - t110
+        let t169 = (t157 * t160 + t159 * t158) / t162;
+        let t170 = -t169;
+        let t171 = t169 - 1.0;
+        let t172 = if t171 > t170 { t171 } else { t170 };
+        let t173 = if 0.0 > t172 { 0.0 } else { t172 };
+        let t174 = t163 * t173;
+        t168 + t174 * t174 - t111
     } else {
         1.0
     };
-    out[23] = x[33] + t175;
-    let t196 = if p[107] != 0.0 {
-        let t176 = p[108] * p[108];
-        let t177 = p[105] - p[103];
-        let t178 = x[10] - p[104];
-        let t179 = p[106] - p[104];
-        let t180 = x[9] - p[103];
-        let t181 = t177 * t177 + t179 * t179;
-        let t182 = if 1e-12 > t181 { 1e-12 } else { t181 };
-        let t183 = t182.sqrt();
-        let t184 = (t177 * t178 - t179 * t180) / t183;
-        let t188 = if 0.0 < t176 {
-            let t185 = p[108] * t184;
-            t185 * t185.abs()
+    out[23] = x[33] + t176;
+    let t197 = if p[107] != 0.0 {
+        let t177 = p[108] * p[108];
+        let t178 = p[105] - p[103];
+        let t179 = x[10] - p[104];
+        let t180 = p[106] - p[104];
+        let t181 = x[9] - p[103];
+        let t182 = t178 * t178 + t180 * t180;
+        let t183 = if 1e-12 > t182 { 1e-12 } else { t182 };
+        let t184 = t183.sqrt();
+        let t185 = (t178 * t179 - t180 * t181) / t184;
+        let t189 = if 0.0 < t177 {
+            let t186 = p[108] * t185;
+            t186 * t186.abs()
         } else {
-            t184 * t184
+            t185 * t185
         };
-        let t189 = (t177 * t180 + t179 * t178) / t182;
-        let t190 = -t189;
-        let t191 = t189 - 1.0;
-        let t192 = if t191 > t190 { t191 } else { t190 };
-        let t193 = if 0.0 > t192 { 0.0 } else { t192 };
-        let t194 = t183 * t193;
-        t188 + t194 * t194 - t110
+        let t190 = (t178 * t181 + t180 * t179) / t183;
+        let t191 = -t190;
+        let t192 = t190 - 1.0;
+        let t193 = if t192 > t191 { t192 } else { t191 };
+        let t194 = if 0.0 > t193 { 0.0 } else { t193 };
+        let t195 = t184 * t194;
+        t189 + t195 * t195 - t111
     } else {
         1.0
     };
-    out[24] = x[34] + t196;
-    let t217 = if p[113] != 0.0 {
-        let t197 = p[114] * p[114];
-        let t198 = p[111] - p[109];
-        let t199 = x[10] - p[110];
-        let t200 = p[112] - p[110];
-        let t201 = x[9] - p[109];
-        let t202 = t198 * t198 + t200 * t200;
-        let t203 = if 1e-12 > t202 { 1e-12 } else { t202 };
-        let t204 = t203.sqrt();
-        let t205 = (t198 * t199 - t200 * t201) / t204;
-        let t209 = if 0.0 < t197 {
-            let t206 = p[114] * t205;
-            t206 * t206.abs()
+    out[24] = x[34] + t197;
+    let t218 = if p[113] != 0.0 {
+        let t198 = p[114] * p[114];
+        let t199 = p[111] - p[109];
+        let t200 = x[10] - p[110];
+        let t201 = p[112] - p[110];
+        let t202 = x[9] - p[109];
+        let t203 = t199 * t199 + t201 * t201;
+        let t204 = if 1e-12 > t203 { 1e-12 } else { t203 };
+        let t205 = t204.sqrt();
+        let t206 = (t199 * t200 - t201 * t202) / t205;
+        let t210 = if 0.0 < t198 {
+            let t207 = p[114] * t206;
+            t207 * t207.abs()
         } else {
-            t205 * t205
+            t206 * t206
         };
-        let t210 = (t198 * t201 + t200 * t199) / t203;
-        let t211 = -t210;
-        let t212 = t210 - 1.0;
-        let t213 = if t212 > t211 { t212 } else { t211 };
-        let t214 = if 0.0 > t213 { 0.0 } else { t213 };
-        let t215 = t204 * t214;
-        t209 + t215 * t215 - t110
+        let t211 = (t199 * t202 + t201 * t200) / t204;
+        let t212 = -t211;
+        let t213 = t211 - 1.0;
+        let t214 = if t213 > t212 { t213 } else { t212 };
+        let t215 = if 0.0 > t214 { 0.0 } else { t214 };
+        let t216 = t205 * t215;
+        t210 + t216 * t216 - t111
     } else {
         1.0
     };
-    out[25] = x[35] + t217;
-    let t238 = if p[119] != 0.0 {
-        let t218 = p[120] * p[120];
-        let t219 = p[117] - p[115];
-        let t220 = x[10] - p[116];
-        let t221 = p[118] - p[116];
-        let t222 = x[9] - p[115];
-        let t223 = t219 * t219 + t221 * t221;
-        let t224 = if 1e-12 > t223 { 1e-12 } else { t223 };
-        let t225 = t224.sqrt();
-        let t226 = (t219 * t220 - t221 * t222) / t225;
-        let t230 = if 0.0 < t218 {
-            let t227 = p[120] * t226;
-            t227 * t227.abs()
+    out[25] = x[35] + t218;
+    let t239 = if p[119] != 0.0 {
+        let t219 = p[120] * p[120];
+        let t220 = p[117] - p[115];
+        let t221 = x[10] - p[116];
+        let t222 = p[118] - p[116];
+        let t223 = x[9] - p[115];
+        let t224 = t220 * t220 + t222 * t222;
+        let t225 = if 1e-12 > t224 { 1e-12 } else { t224 };
+        let t226 = t225.sqrt();
+        let t227 = (t220 * t221 - t222 * t223) / t226;
+        let t231 = if 0.0 < t219 {
+            let t228 = p[120] * t227;
+            t228 * t228.abs()
         } else {
-            t226 * t226
+            t227 * t227
         };
-        let t231 = (t219 * t222 + t221 * t220) / t224;
-        let t232 = -t231;
-        let t233 = t231 - 1.0;
-        let t234 = if t233 > t232 { t233 } else { t232 };
-        let t235 = if 0.0 > t234 { 0.0 } else { t234 };
-        let t236 = t225 * t235;
-        t230 + t236 * t236 - t110
+        let t232 = (t220 * t223 + t222 * t221) / t225;
+        let t233 = -t232;
+        let t234 = t232 - 1.0;
+        let t235 = if t234 > t233 { t234 } else { t233 };
+        let t236 = if 0.0 > t235 { 0.0 } else { t235 };
+        let t237 = t226 * t236;
+        t231 + t237 * t237 - t111
     } else {
         1.0
     };
-    out[26] = x[36] + t238;
-    let t259 = if p[125] != 0.0 {
-        let t239 = p[126] * p[126];
-        let t240 = p[123] - p[121];
-        let t241 = x[10] - p[122];
-        let t242 = p[124] - p[122];
-        let t243 = x[9] - p[121];
-        let t244 = t240 * t240 + t242 * t242;
-        let t245 = if 1e-12 > t244 { 1e-12 } else { t244 };
-        let t246 = t245.sqrt();
-        let t247 = (t240 * t241 - t242 * t243) / t246;
-        let t251 = if 0.0 < t239 {
-            let t248 = p[126] * t247;
-            t248 * t248.abs()
+    out[26] = x[36] + t239;
+    let t260 = if p[125] != 0.0 {
+        let t240 = p[126] * p[126];
+        let t241 = p[123] - p[121];
+        let t242 = x[10] - p[122];
+        let t243 = p[124] - p[122];
+        let t244 = x[9] - p[121];
+        let t245 = t241 * t241 + t243 * t243;
+        let t246 = if 1e-12 > t245 { 1e-12 } else { t245 };
+        let t247 = t246.sqrt();
+        let t248 = (t241 * t242 - t243 * t244) / t247;
+        let t252 = if 0.0 < t240 {
+            let t249 = p[126] * t248;
+            t249 * t249.abs()
         } else {
-            t247 * t247
+            t248 * t248
         };
-        let t252 = (t240 * t243 + t242 * t241) / t245;
-        let t253 = -t252;
-        let t254 = t252 - 1.0;
-        let t255 = if t254 > t253 { t254 } else { t253 };
-        let t256 = if 0.0 > t255 { 0.0 } else { t255 };
-        let t257 = t246 * t256;
-        t251 + t257 * t257 - t110
+        let t253 = (t241 * t244 + t243 * t242) / t246;
+        let t254 = -t253;
+        let t255 = t253 - 1.0;
+        let t256 = if t255 > t254 { t255 } else { t254 };
+        let t257 = if 0.0 > t256 { 0.0 } else { t256 };
+        let t258 = t247 * t257;
+        t252 + t258 * t258 - t111
     } else {
         1.0
     };
-    out[27] = x[37] + t259;
+    out[27] = x[37] + t260;
 }
-/// `stage_grad`: `x: [f64; 38]`, `p: [f64; 154]` -> `out: [f64; 19]` (81 DAG nodes).
+/// `stage_grad`: `x: [f64; 38]`, `p: [f64; 157]` -> `out: [f64; 20]` (93 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -557,32 +558,34 @@ pub fn stage_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn stage_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 38 && p.len() == 154 && out.len() == 19,
+        x.len() == 38 && p.len() == 157 && out.len() == 20,
         "stage_grad: wrong slice lengths"
     );
     let t0 = x[9] - p[150];
     out[0] = p[152] * (t0 + t0);
     let t1 = x[10] - p[151];
     out[1] = p[152] * (t1 + t1);
-    out[2] = p[145] * (x[13] + x[13]);
-    out[3] = p[144] * (x[14] + x[14]);
-    out[4] = p[146] * (x[15] + x[15]);
-    out[5] = p[147] + p[148] * (x[24] + x[24]);
-    out[6] = p[147] + p[148] * (x[25] + x[25]);
-    out[7] = p[147] + p[148] * (x[26] + x[26]);
-    out[8] = p[147] + p[148] * (x[27] + x[27]);
-    out[9] = p[147] + p[148] * (x[28] + x[28]);
-    out[10] = p[147] + p[148] * (x[29] + x[29]);
-    out[11] = p[147] + p[148] * (x[30] + x[30]);
-    out[12] = p[147] + p[148] * (x[31] + x[31]);
-    out[13] = p[147] + p[148] * (x[32] + x[32]);
-    out[14] = p[147] + p[148] * (x[33] + x[33]);
-    out[15] = p[147] + p[148] * (x[34] + x[34]);
-    out[16] = p[147] + p[148] * (x[35] + x[35]);
-    out[17] = p[147] + p[148] * (x[36] + x[36]);
-    out[18] = p[147] + p[148] * (x[37] + x[37]);
+    let t2 = -(p[155] * -x[11].sin() + x[11].cos() * p[156]);
+    out[2] = p[154] * t2;
+    out[3] = p[145] * (x[13] + x[13]);
+    out[4] = p[144] * (x[14] + x[14]);
+    out[5] = p[146] * (x[15] + x[15]);
+    out[6] = p[147] + p[148] * (x[24] + x[24]);
+    out[7] = p[147] + p[148] * (x[25] + x[25]);
+    out[8] = p[147] + p[148] * (x[26] + x[26]);
+    out[9] = p[147] + p[148] * (x[27] + x[27]);
+    out[10] = p[147] + p[148] * (x[28] + x[28]);
+    out[11] = p[147] + p[148] * (x[29] + x[29]);
+    out[12] = p[147] + p[148] * (x[30] + x[30]);
+    out[13] = p[147] + p[148] * (x[31] + x[31]);
+    out[14] = p[147] + p[148] * (x[32] + x[32]);
+    out[15] = p[147] + p[148] * (x[33] + x[33]);
+    out[16] = p[147] + p[148] * (x[34] + x[34]);
+    out[17] = p[147] + p[148] * (x[35] + x[35]);
+    out[18] = p[147] + p[148] * (x[36] + x[36]);
+    out[19] = p[147] + p[148] * (x[37] + x[37]);
 }
-/// `stage_jac`: `x: [f64; 38]`, `p: [f64; 154]` -> `out: [f64; 107]` (860 DAG nodes).
+/// `stage_jac`: `x: [f64; 38]`, `p: [f64; 157]` -> `out: [f64; 107]` (860 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -595,7 +598,7 @@ pub fn stage_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn stage_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 38 && p.len() == 154 && out.len() == 107,
+        x.len() == 38 && p.len() == 157 && out.len() == 107,
         "stage_jac: wrong slice lengths"
     );
     out[0] = -1.0;
@@ -1506,7 +1509,7 @@ pub fn stage_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
         0.0
     };
 }
-/// `stage_hess`: `x: [f64; 38]`, `p: [f64; 182]` -> `out: [f64; 57]` (989 DAG nodes).
+/// `stage_hess`: `x: [f64; 38]`, `p: [f64; 185]` -> `out: [f64; 58]` (1004 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -1519,22 +1522,22 @@ pub fn stage_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 38 && p.len() == 182 && out.len() == 57,
+        x.len() == 38 && p.len() == 185 && out.len() == 58,
         "stage_hess: wrong slice lengths"
     );
-    let t1 = if p[143] != 0.0 { if p[78] != 0.0 { p[173] } else { 0.0 } } else { 0.0 };
+    let t1 = if p[143] != 0.0 { if p[78] != 0.0 { p[176] } else { 0.0 } } else { 0.0 };
     let t2 = 0.5 * t1;
-    let t4 = if p[143] != 0.0 { if p[72] != 0.0 { p[171] } else { 0.0 } } else { 0.0 };
+    let t4 = if p[143] != 0.0 { if p[72] != 0.0 { p[174] } else { 0.0 } } else { 0.0 };
     let t5 = 0.5 * t4;
-    let t7 = if p[143] != 0.0 { if p[66] != 0.0 { p[169] } else { 0.0 } } else { 0.0 };
+    let t7 = if p[143] != 0.0 { if p[66] != 0.0 { p[172] } else { 0.0 } } else { 0.0 };
     let t8 = 0.5 * t7;
-    let t10 = if p[143] != 0.0 { if p[60] != 0.0 { p[167] } else { 0.0 } } else { 0.0 };
+    let t10 = if p[143] != 0.0 { if p[60] != 0.0 { p[170] } else { 0.0 } } else { 0.0 };
     let t11 = 0.5 * t10;
     let t12 = t2 + t2 + (t5 + t5) + (t8 + t8) + (t11 + t11);
-    let t14 = if p[143] != 0.0 { if p[39] != 0.0 { p[165] } else { 0.0 } } else { 0.0 };
+    let t14 = if p[143] != 0.0 { if p[39] != 0.0 { p[168] } else { 0.0 } } else { 0.0 };
     let t15 = 0.5 * t14;
     let t16 = t15 + t15;
-    let t18 = if p[143] != 0.0 { if p[15] != 0.0 { p[163] } else { 0.0 } } else { 0.0 };
+    let t18 = if p[143] != 0.0 { if p[15] != 0.0 { p[166] } else { 0.0 } } else { 0.0 };
     let t19 = 0.5 * t18;
     let t20 = t19 + t19;
     let t21 = 0.5 * (t12 + t16 + t20);
@@ -1559,17 +1562,17 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[22] = t25;
     out[27] = t25;
     let t26 = x[7] * 0.25;
-    let t27 = -p[156];
+    let t27 = -p[159];
     let t28 = t26 * t27;
     let t29 = x[2] + x[8] * 0.25;
     let t30 = t29.sin();
     let t31 = -t30;
-    let t32 = -p[155];
+    let t32 = -p[158];
     let t33 = t26 * t32;
     let t34 = t29.cos();
     let t35 = t28 * t31 + t33 * -t34;
     out[12] = t35;
-    out[13] = 0.25 * (t34 * t27 + t30 * p[155]);
+    out[13] = 0.25 * (t34 * t27 + t30 * p[158]);
     out[14] = 0.25 * t35;
     out[15] = 0.25 * (t34 * (0.25 * t27) + t31 * (0.25 * t32));
     out[16] = 0.25 * (t28 * (0.25 * t31) + t33 * -(0.25 * t34));
@@ -1587,7 +1590,7 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t47 = if t45 > t44 { t45 } else { t44 };
     let t48: f64 = if t47 < 0.0 { 1.0 } else { 0.0 };
     let t49 = t39.sqrt();
-    let t50 = if p[125] != 0.0 { p[181] } else { 0.0 };
+    let t50 = if p[125] != 0.0 { p[184] } else { 0.0 };
     let t57 = if t48 != 0.0 {
         0.0
     } else {
@@ -1631,7 +1634,7 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t86 = if t84 > t83 { t84 } else { t83 };
     let t87: f64 = if t86 < 0.0 { 1.0 } else { 0.0 };
     let t88 = t78.sqrt();
-    let t89 = if p[119] != 0.0 { p[180] } else { 0.0 };
+    let t89 = if p[119] != 0.0 { p[183] } else { 0.0 };
     let t96 = if t87 != 0.0 {
         0.0
     } else {
@@ -1676,7 +1679,7 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t126 = if t124 > t123 { t124 } else { t123 };
     let t127: f64 = if t126 < 0.0 { 1.0 } else { 0.0 };
     let t128 = t118.sqrt();
-    let t129 = if p[113] != 0.0 { p[179] } else { 0.0 };
+    let t129 = if p[113] != 0.0 { p[182] } else { 0.0 };
     let t136 = if t127 != 0.0 {
         0.0
     } else {
@@ -1720,7 +1723,7 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t165 = if t163 > t162 { t163 } else { t162 };
     let t166: f64 = if t165 < 0.0 { 1.0 } else { 0.0 };
     let t167 = t157.sqrt();
-    let t168 = if p[107] != 0.0 { p[178] } else { 0.0 };
+    let t168 = if p[107] != 0.0 { p[181] } else { 0.0 };
     let t175 = if t166 != 0.0 {
         0.0
     } else {
@@ -1765,7 +1768,7 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t205 = if t203 > t202 { t203 } else { t202 };
     let t206: f64 = if t205 < 0.0 { 1.0 } else { 0.0 };
     let t207 = t197.sqrt();
-    let t208 = if p[101] != 0.0 { p[177] } else { 0.0 };
+    let t208 = if p[101] != 0.0 { p[180] } else { 0.0 };
     let t215 = if t206 != 0.0 {
         0.0
     } else {
@@ -1809,7 +1812,7 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t244 = if t242 > t241 { t242 } else { t241 };
     let t245: f64 = if t244 < 0.0 { 1.0 } else { 0.0 };
     let t246 = t236.sqrt();
-    let t247 = if p[95] != 0.0 { p[176] } else { 0.0 };
+    let t247 = if p[95] != 0.0 { p[179] } else { 0.0 };
     let t254 = if t245 != 0.0 {
         0.0
     } else {
@@ -1854,7 +1857,7 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t284 = if t282 > t281 { t282 } else { t281 };
     let t285: f64 = if t284 < 0.0 { 1.0 } else { 0.0 };
     let t286 = t276.sqrt();
-    let t287 = if p[89] != 0.0 { p[175] } else { 0.0 };
+    let t287 = if p[89] != 0.0 { p[178] } else { 0.0 };
     let t294 = if t285 != 0.0 {
         0.0
     } else {
@@ -1898,7 +1901,7 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t323 = if t321 > t320 { t321 } else { t320 };
     let t324: f64 = if t323 < 0.0 { 1.0 } else { 0.0 };
     let t325 = t315.sqrt();
-    let t326 = if p[83] != 0.0 { p[174] } else { 0.0 };
+    let t326 = if p[83] != 0.0 { p[177] } else { 0.0 };
     let t333 = if t324 != 0.0 {
         0.0
     } else {
@@ -1929,20 +1932,20 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t349 = t342 + t342 + p[84] * (t343 * (t347 * t348) + t347 * (t343 * t348));
     let t350 = t337 * t349;
     let t351 = t272 + (t273 * t297 + t274 * -t311) + (t312 * t336 + t313 * -t350);
-    let t352 = if p[78] != 0.0 { p[172] } else { 0.0 };
+    let t352 = if p[78] != 0.0 { p[175] } else { 0.0 };
     let t353 = t352 + t352;
-    let t354 = if p[72] != 0.0 { p[170] } else { 0.0 };
+    let t354 = if p[72] != 0.0 { p[173] } else { 0.0 };
     let t355 = t354 + t354;
-    let t356 = if p[66] != 0.0 { p[168] } else { 0.0 };
+    let t356 = if p[66] != 0.0 { p[171] } else { 0.0 };
     let t357 = t356 + t356;
-    let t358 = if p[60] != 0.0 { p[166] } else { 0.0 };
+    let t358 = if p[60] != 0.0 { p[169] } else { 0.0 };
     let t359 = t358 + t358;
-    let t360 = if p[39] != 0.0 { p[164] } else { 0.0 };
+    let t360 = if p[39] != 0.0 { p[167] } else { 0.0 };
     let t361 = t360 + t360;
-    let t362 = if p[15] != 0.0 { p[162] } else { 0.0 };
+    let t362 = if p[15] != 0.0 { p[165] } else { 0.0 };
     let t363 = t362 + t362;
     let t364 = t351 + t353 + t355 + t357 + t359 + t361 + t21 + t363;
-    let t365 = p[152] * p[154];
+    let t365 = p[152] * p[157];
     let t366 = t365 + t365;
     out[17] = t364 + t366;
     let t367 = t37 * t60 + t36 * t74 + (t76 * t99 + t75 * t113);
@@ -2109,51 +2112,53 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t482 = t468 + (t313 * (t316 * (t476 - t477)) + t312 * (t337 * t481));
     let t483 = t482 + t353 + t355 + t357 + t359 + t361 + t21 + t363;
     out[23] = t483 + t366;
-    let t484 = p[145] * p[154];
-    out[28] = t484 + t484;
-    let t485 = p[144] * p[154];
+    let t484 = -(p[154] * p[157]);
+    out[28] = p[156] * t484 * -x[11].sin() + p[155] * t484 * -x[11].cos();
+    let t485 = p[145] * p[157];
     out[29] = t485 + t485;
-    let t486 = p[146] * p[154];
+    let t486 = p[144] * p[157];
     out[30] = t486 + t486;
-    let t487 = t18 + t18 + t363;
-    out[31] = t487;
-    out[33] = t487;
-    let t488 = 0.125 * (-t18 - t18);
+    let t487 = p[146] * p[157];
+    out[31] = t487 + t487;
+    let t488 = t18 + t18 + t363;
     out[32] = t488;
     out[34] = t488;
-    let t489 = 0.125 * t18;
-    let t490 = 0.125 * (t489 + t489);
-    out[35] = t490;
-    out[36] = t490;
-    let t491 = t14 + t14 + t361;
+    let t489 = 0.125 * (-t18 - t18);
+    out[33] = t489;
+    out[35] = t489;
+    let t490 = 0.125 * t18;
+    let t491 = 0.125 * (t490 + t490);
+    out[36] = t491;
     out[37] = t491;
-    out[39] = t491;
-    let t492 = 0.125 * (-t14 - t14);
+    let t492 = t14 + t14 + t361;
     out[38] = t492;
     out[40] = t492;
-    let t493 = 0.125 * t14;
-    let t494 = 0.125 * (t493 + t493);
-    out[41] = t494;
-    out[42] = t494;
-    let t495 = p[148] * p[154];
-    let t496 = t495 + t495;
-    out[43] = t496;
-    out[44] = t496;
-    out[45] = t496;
-    out[46] = t496;
-    out[47] = t496;
-    out[48] = t496;
-    out[49] = t496;
-    out[50] = t496;
-    out[51] = t496;
-    out[52] = t496;
-    out[53] = t496;
-    out[54] = t496;
-    out[55] = t496;
-    out[56] = t496;
+    let t493 = 0.125 * (-t14 - t14);
+    out[39] = t493;
+    out[41] = t493;
+    let t494 = 0.125 * t14;
+    let t495 = 0.125 * (t494 + t494);
+    out[42] = t495;
+    out[43] = t495;
+    let t496 = p[148] * p[157];
+    let t497 = t496 + t496;
+    out[44] = t497;
+    out[45] = t497;
+    out[46] = t497;
+    out[47] = t497;
+    out[48] = t497;
+    out[49] = t497;
+    out[50] = t497;
+    out[51] = t497;
+    out[52] = t497;
+    out[53] = t497;
+    out[54] = t497;
+    out[55] = t497;
+    out[56] = t497;
+    out[57] = t497;
 }
-pub static STAGE_GRAD_COLS: [u32; 19usize] = [
-    9, 10, 13, 14, 15, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37,
+pub static STAGE_GRAD_COLS: [u32; 20usize] = [
+    9, 10, 11, 13, 14, 15, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37,
 ];
 pub static STAGE_JAC_ROWS: [u32; 107usize] = [
     0, 0, 0, 0, 0, 1, 1, 1, 1, 1, 2, 2, 2, 3, 3, 4, 4, 5, 5, 5, 6, 6, 6, 7, 7, 7, 7, 7,
@@ -2169,15 +2174,15 @@ pub static STAGE_JAC_COLS: [u32; 107usize] = [
     10, 28, 9, 10, 29, 0, 1, 9, 10, 29, 9, 10, 30, 9, 10, 31, 9, 10, 32, 9, 10, 33, 9,
     10, 34, 9, 10, 35, 9, 10, 36, 9, 10, 37,
 ];
-pub static STAGE_HESS_ROWS: [u32; 57usize] = [
+pub static STAGE_HESS_ROWS: [u32; 58usize] = [
     0, 9, 16, 18, 20, 22, 1, 10, 17, 19, 21, 23, 2, 7, 8, 8, 8, 9, 10, 16, 18, 20, 22,
-    10, 17, 19, 21, 23, 13, 14, 15, 16, 18, 17, 19, 18, 19, 20, 22, 21, 23, 22, 23, 24,
-    25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37,
+    10, 17, 19, 21, 23, 11, 13, 14, 15, 16, 18, 17, 19, 18, 19, 20, 22, 21, 23, 22, 23,
+    24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37,
 ];
-pub static STAGE_HESS_COLS: [u32; 57usize] = [
+pub static STAGE_HESS_COLS: [u32; 58usize] = [
     0, 0, 0, 0, 0, 0, 1, 1, 1, 1, 1, 1, 2, 2, 2, 7, 8, 9, 9, 9, 9, 9, 9, 10, 10, 10, 10,
-    10, 13, 14, 15, 16, 16, 17, 17, 18, 19, 20, 20, 21, 21, 22, 23, 24, 25, 26, 27, 28,
-    29, 30, 31, 32, 33, 34, 35, 36, 37,
+    10, 11, 13, 14, 15, 16, 16, 17, 17, 18, 19, 20, 20, 21, 21, 22, 23, 24, 25, 26, 27,
+    28, 29, 30, 31, 32, 33, 34, 35, 36, 37,
 ];
 pub static STAGE_ROW_KINDS: [u8; 27usize] = [
     0, 0, 0, 0, 0, 0, 0, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1,
@@ -22196,7 +22201,7 @@ pub static HUMAN_ROW_NAMES: [&str; 25usize] = [
     "ORCA vs other human 0 case region (cut-off circle)",
     "ORCA vs other human 0 case region (leg side)",
 ];
-/// `bounds_eval`: `x: [f64; 0]`, `p: [f64; 918]` -> `out: [f64; 1534]` (1358 DAG nodes).
+/// `bounds_eval`: `x: [f64; 0]`, `p: [f64; 966]` -> `out: [f64; 1534]` (1358 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -22209,7 +22214,7 @@ pub static HUMAN_ROW_NAMES: [&str; 25usize] = [
 )]
 pub fn bounds_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.is_empty() && p.len() == 918 && out.len() == 1534,
+        x.is_empty() && p.len() == 966 && out.len() == 1534,
         "bounds_eval: wrong slice lengths"
     );
     let mut w = [0.0f64; 1];
@@ -22535,7 +22540,7 @@ fn bounds_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     out[627] = t0;
     out[674] = t0;
     out[721] = t0;
-    let t1 = p[149] * p[222] * (1.0 - p[223]);
+    let t1 = p[149] * p[270] * (1.0 - p[271]);
     out[33] = 0.0;
     out[34] = 0.0;
     out[35] = 0.0;
@@ -22761,31 +22766,31 @@ fn bounds_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     out[750] = 0.0;
     out[751] = 0.0;
     out[18] = if t1 != 0.0 { -2e19 } else { 0.0 };
-    let t2 = p[149] * p[224] * (1.0 - p[225]);
+    let t2 = p[149] * p[272] * (1.0 - p[273]);
     out[19] = if t2 != 0.0 { -2e19 } else { 0.0 };
-    let t3 = p[149] * p[226] * (1.0 - p[227]);
+    let t3 = p[149] * p[274] * (1.0 - p[275]);
     out[20] = if t3 != 0.0 { -2e19 } else { 0.0 };
-    let t4 = p[149] * p[228] * (1.0 - p[229]);
+    let t4 = p[149] * p[276] * (1.0 - p[277]);
     out[21] = if t4 != 0.0 { -2e19 } else { 0.0 };
-    let t5 = p[149] * p[230] * (1.0 - p[231]);
+    let t5 = p[149] * p[278] * (1.0 - p[279]);
     out[22] = if t5 != 0.0 { -2e19 } else { 0.0 };
-    let t6 = p[149] * p[232] * (1.0 - p[233]);
+    let t6 = p[149] * p[280] * (1.0 - p[281]);
     out[23] = if t6 != 0.0 { -2e19 } else { 0.0 };
-    let t7 = p[149] * p[234] * (1.0 - p[235]);
+    let t7 = p[149] * p[282] * (1.0 - p[283]);
     out[24] = if t7 != 0.0 { -2e19 } else { 0.0 };
-    let t8 = p[149] * p[244] * (1.0 - p[245]);
+    let t8 = p[149] * p[292] * (1.0 - p[293]);
     out[26] = if t8 != 0.0 { -2e19 } else { 0.0 };
-    let t9 = p[149] * p[246] * (1.0 - p[247]);
+    let t9 = p[149] * p[294] * (1.0 - p[295]);
     out[27] = if t9 != 0.0 { -2e19 } else { 0.0 };
-    let t10 = p[149] * p[248] * (1.0 - p[249]);
+    let t10 = p[149] * p[296] * (1.0 - p[297]);
     out[28] = if t10 != 0.0 { -2e19 } else { 0.0 };
-    let t11 = p[149] * p[250] * (1.0 - p[251]);
+    let t11 = p[149] * p[298] * (1.0 - p[299]);
     out[29] = if t11 != 0.0 { -2e19 } else { 0.0 };
-    let t12 = p[149] * p[252] * (1.0 - p[253]);
+    let t12 = p[149] * p[300] * (1.0 - p[301]);
     out[30] = if t12 != 0.0 { -2e19 } else { 0.0 };
-    let t13 = p[149] * p[254] * (1.0 - p[255]);
+    let t13 = p[149] * p[302] * (1.0 - p[303]);
     out[31] = if t13 != 0.0 { -2e19 } else { 0.0 };
-    let t14 = p[149] * p[256] * (1.0 - p[257]);
+    let t14 = p[149] * p[304] * (1.0 - p[305]);
     out[32] = if t14 != 0.0 { -2e19 } else { 0.0 };
     let t15 = -p[132];
     out[52] = t15;
@@ -22854,425 +22859,425 @@ fn bounds_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     out[664] = t16;
     out[711] = t16;
     out[758] = t16;
-    let t17 = p[149] * p[266] * (1.0 - p[267]);
+    let t17 = p[149] * p[314] * (1.0 - p[315]);
     out[65] = if t17 != 0.0 { -2e19 } else { 0.0 };
-    let t18 = p[149] * p[268] * (1.0 - p[269]);
+    let t18 = p[149] * p[316] * (1.0 - p[317]);
     out[66] = if t18 != 0.0 { -2e19 } else { 0.0 };
-    let t19 = p[149] * p[270] * (1.0 - p[271]);
+    let t19 = p[149] * p[318] * (1.0 - p[319]);
     out[67] = if t19 != 0.0 { -2e19 } else { 0.0 };
-    let t20 = p[149] * p[272] * (1.0 - p[273]);
+    let t20 = p[149] * p[320] * (1.0 - p[321]);
     out[68] = if t20 != 0.0 { -2e19 } else { 0.0 };
-    let t21 = p[149] * p[274] * (1.0 - p[275]);
+    let t21 = p[149] * p[322] * (1.0 - p[323]);
     out[69] = if t21 != 0.0 { -2e19 } else { 0.0 };
-    let t22 = p[149] * p[276] * (1.0 - p[277]);
+    let t22 = p[149] * p[324] * (1.0 - p[325]);
     out[70] = if t22 != 0.0 { -2e19 } else { 0.0 };
-    let t23 = p[149] * p[278] * (1.0 - p[279]);
+    let t23 = p[149] * p[326] * (1.0 - p[327]);
     out[71] = if t23 != 0.0 { -2e19 } else { 0.0 };
-    let t24 = p[149] * p[288] * (1.0 - p[289]);
+    let t24 = p[149] * p[336] * (1.0 - p[337]);
     out[73] = if t24 != 0.0 { -2e19 } else { 0.0 };
-    let t25 = p[149] * p[290] * (1.0 - p[291]);
+    let t25 = p[149] * p[338] * (1.0 - p[339]);
     out[74] = if t25 != 0.0 { -2e19 } else { 0.0 };
-    let t26 = p[149] * p[292] * (1.0 - p[293]);
+    let t26 = p[149] * p[340] * (1.0 - p[341]);
     out[75] = if t26 != 0.0 { -2e19 } else { 0.0 };
-    let t27 = p[149] * p[294] * (1.0 - p[295]);
+    let t27 = p[149] * p[342] * (1.0 - p[343]);
     out[76] = if t27 != 0.0 { -2e19 } else { 0.0 };
-    let t28 = p[149] * p[296] * (1.0 - p[297]);
+    let t28 = p[149] * p[344] * (1.0 - p[345]);
     out[77] = if t28 != 0.0 { -2e19 } else { 0.0 };
-    let t29 = p[149] * p[298] * (1.0 - p[299]);
+    let t29 = p[149] * p[346] * (1.0 - p[347]);
     out[78] = if t29 != 0.0 { -2e19 } else { 0.0 };
-    let t30 = p[149] * p[300] * (1.0 - p[301]);
+    let t30 = p[149] * p[348] * (1.0 - p[349]);
     out[79] = if t30 != 0.0 { -2e19 } else { 0.0 };
-    let t31 = p[149] * p[310] * (1.0 - p[311]);
+    let t31 = p[149] * p[358] * (1.0 - p[359]);
     out[112] = if t31 != 0.0 { -2e19 } else { 0.0 };
-    let t32 = p[149] * p[312] * (1.0 - p[313]);
+    let t32 = p[149] * p[360] * (1.0 - p[361]);
     out[113] = if t32 != 0.0 { -2e19 } else { 0.0 };
-    let t33 = p[149] * p[314] * (1.0 - p[315]);
+    let t33 = p[149] * p[362] * (1.0 - p[363]);
     out[114] = if t33 != 0.0 { -2e19 } else { 0.0 };
-    let t34 = p[149] * p[316] * (1.0 - p[317]);
+    let t34 = p[149] * p[364] * (1.0 - p[365]);
     out[115] = if t34 != 0.0 { -2e19 } else { 0.0 };
-    let t35 = p[149] * p[318] * (1.0 - p[319]);
+    let t35 = p[149] * p[366] * (1.0 - p[367]);
     out[116] = if t35 != 0.0 { -2e19 } else { 0.0 };
-    let t36 = p[149] * p[320] * (1.0 - p[321]);
+    let t36 = p[149] * p[368] * (1.0 - p[369]);
     out[117] = if t36 != 0.0 { -2e19 } else { 0.0 };
-    let t37 = p[149] * p[322] * (1.0 - p[323]);
+    let t37 = p[149] * p[370] * (1.0 - p[371]);
     out[118] = if t37 != 0.0 { -2e19 } else { 0.0 };
-    let t38 = p[149] * p[332] * (1.0 - p[333]);
+    let t38 = p[149] * p[380] * (1.0 - p[381]);
     out[120] = if t38 != 0.0 { -2e19 } else { 0.0 };
-    let t39 = p[149] * p[334] * (1.0 - p[335]);
+    let t39 = p[149] * p[382] * (1.0 - p[383]);
     out[121] = if t39 != 0.0 { -2e19 } else { 0.0 };
-    let t40 = p[149] * p[336] * (1.0 - p[337]);
+    let t40 = p[149] * p[384] * (1.0 - p[385]);
     out[122] = if t40 != 0.0 { -2e19 } else { 0.0 };
-    let t41 = p[149] * p[338] * (1.0 - p[339]);
+    let t41 = p[149] * p[386] * (1.0 - p[387]);
     out[123] = if t41 != 0.0 { -2e19 } else { 0.0 };
-    let t42 = p[149] * p[340] * (1.0 - p[341]);
+    let t42 = p[149] * p[388] * (1.0 - p[389]);
     out[124] = if t42 != 0.0 { -2e19 } else { 0.0 };
-    let t43 = p[149] * p[342] * (1.0 - p[343]);
+    let t43 = p[149] * p[390] * (1.0 - p[391]);
     out[125] = if t43 != 0.0 { -2e19 } else { 0.0 };
-    let t44 = p[149] * p[344] * (1.0 - p[345]);
+    let t44 = p[149] * p[392] * (1.0 - p[393]);
     out[126] = if t44 != 0.0 { -2e19 } else { 0.0 };
-    let t45 = p[149] * p[354] * (1.0 - p[355]);
+    let t45 = p[149] * p[402] * (1.0 - p[403]);
     out[159] = if t45 != 0.0 { -2e19 } else { 0.0 };
-    let t46 = p[149] * p[356] * (1.0 - p[357]);
+    let t46 = p[149] * p[404] * (1.0 - p[405]);
     out[160] = if t46 != 0.0 { -2e19 } else { 0.0 };
-    let t47 = p[149] * p[358] * (1.0 - p[359]);
+    let t47 = p[149] * p[406] * (1.0 - p[407]);
     out[161] = if t47 != 0.0 { -2e19 } else { 0.0 };
-    let t48 = p[149] * p[360] * (1.0 - p[361]);
+    let t48 = p[149] * p[408] * (1.0 - p[409]);
     out[162] = if t48 != 0.0 { -2e19 } else { 0.0 };
-    let t49 = p[149] * p[362] * (1.0 - p[363]);
+    let t49 = p[149] * p[410] * (1.0 - p[411]);
     out[163] = if t49 != 0.0 { -2e19 } else { 0.0 };
-    let t50 = p[149] * p[364] * (1.0 - p[365]);
+    let t50 = p[149] * p[412] * (1.0 - p[413]);
     out[164] = if t50 != 0.0 { -2e19 } else { 0.0 };
-    let t51 = p[149] * p[366] * (1.0 - p[367]);
+    let t51 = p[149] * p[414] * (1.0 - p[415]);
     out[165] = if t51 != 0.0 { -2e19 } else { 0.0 };
-    let t52 = p[149] * p[376] * (1.0 - p[377]);
+    let t52 = p[149] * p[424] * (1.0 - p[425]);
     out[167] = if t52 != 0.0 { -2e19 } else { 0.0 };
-    let t53 = p[149] * p[378] * (1.0 - p[379]);
+    let t53 = p[149] * p[426] * (1.0 - p[427]);
     out[168] = if t53 != 0.0 { -2e19 } else { 0.0 };
-    let t54 = p[149] * p[380] * (1.0 - p[381]);
+    let t54 = p[149] * p[428] * (1.0 - p[429]);
     out[169] = if t54 != 0.0 { -2e19 } else { 0.0 };
-    let t55 = p[149] * p[382] * (1.0 - p[383]);
+    let t55 = p[149] * p[430] * (1.0 - p[431]);
     out[170] = if t55 != 0.0 { -2e19 } else { 0.0 };
-    let t56 = p[149] * p[384] * (1.0 - p[385]);
+    let t56 = p[149] * p[432] * (1.0 - p[433]);
     out[171] = if t56 != 0.0 { -2e19 } else { 0.0 };
-    let t57 = p[149] * p[386] * (1.0 - p[387]);
+    let t57 = p[149] * p[434] * (1.0 - p[435]);
     out[172] = if t57 != 0.0 { -2e19 } else { 0.0 };
-    let t58 = p[149] * p[388] * (1.0 - p[389]);
+    let t58 = p[149] * p[436] * (1.0 - p[437]);
     out[173] = if t58 != 0.0 { -2e19 } else { 0.0 };
-    let t59 = p[149] * p[398] * (1.0 - p[399]);
+    let t59 = p[149] * p[446] * (1.0 - p[447]);
     out[206] = if t59 != 0.0 { -2e19 } else { 0.0 };
-    let t60 = p[149] * p[400] * (1.0 - p[401]);
+    let t60 = p[149] * p[448] * (1.0 - p[449]);
     out[207] = if t60 != 0.0 { -2e19 } else { 0.0 };
-    let t61 = p[149] * p[402] * (1.0 - p[403]);
+    let t61 = p[149] * p[450] * (1.0 - p[451]);
     out[208] = if t61 != 0.0 { -2e19 } else { 0.0 };
-    let t62 = p[149] * p[404] * (1.0 - p[405]);
+    let t62 = p[149] * p[452] * (1.0 - p[453]);
     out[209] = if t62 != 0.0 { -2e19 } else { 0.0 };
-    let t63 = p[149] * p[406] * (1.0 - p[407]);
+    let t63 = p[149] * p[454] * (1.0 - p[455]);
     out[210] = if t63 != 0.0 { -2e19 } else { 0.0 };
-    let t64 = p[149] * p[408] * (1.0 - p[409]);
+    let t64 = p[149] * p[456] * (1.0 - p[457]);
     out[211] = if t64 != 0.0 { -2e19 } else { 0.0 };
-    let t65 = p[149] * p[410] * (1.0 - p[411]);
+    let t65 = p[149] * p[458] * (1.0 - p[459]);
     out[212] = if t65 != 0.0 { -2e19 } else { 0.0 };
-    let t66 = p[149] * p[420] * (1.0 - p[421]);
+    let t66 = p[149] * p[468] * (1.0 - p[469]);
     out[214] = if t66 != 0.0 { -2e19 } else { 0.0 };
-    let t67 = p[149] * p[422] * (1.0 - p[423]);
+    let t67 = p[149] * p[470] * (1.0 - p[471]);
     out[215] = if t67 != 0.0 { -2e19 } else { 0.0 };
-    let t68 = p[149] * p[424] * (1.0 - p[425]);
+    let t68 = p[149] * p[472] * (1.0 - p[473]);
     out[216] = if t68 != 0.0 { -2e19 } else { 0.0 };
-    let t69 = p[149] * p[426] * (1.0 - p[427]);
+    let t69 = p[149] * p[474] * (1.0 - p[475]);
     out[217] = if t69 != 0.0 { -2e19 } else { 0.0 };
-    let t70 = p[149] * p[428] * (1.0 - p[429]);
+    let t70 = p[149] * p[476] * (1.0 - p[477]);
     out[218] = if t70 != 0.0 { -2e19 } else { 0.0 };
-    let t71 = p[149] * p[430] * (1.0 - p[431]);
+    let t71 = p[149] * p[478] * (1.0 - p[479]);
     out[219] = if t71 != 0.0 { -2e19 } else { 0.0 };
-    let t72 = p[149] * p[432] * (1.0 - p[433]);
+    let t72 = p[149] * p[480] * (1.0 - p[481]);
     out[220] = if t72 != 0.0 { -2e19 } else { 0.0 };
-    let t73 = p[149] * p[442] * (1.0 - p[443]);
+    let t73 = p[149] * p[490] * (1.0 - p[491]);
     out[253] = if t73 != 0.0 { -2e19 } else { 0.0 };
-    let t74 = p[149] * p[444] * (1.0 - p[445]);
+    let t74 = p[149] * p[492] * (1.0 - p[493]);
     out[254] = if t74 != 0.0 { -2e19 } else { 0.0 };
-    let t75 = p[149] * p[446] * (1.0 - p[447]);
+    let t75 = p[149] * p[494] * (1.0 - p[495]);
     out[255] = if t75 != 0.0 { -2e19 } else { 0.0 };
-    let t76 = p[149] * p[448] * (1.0 - p[449]);
+    let t76 = p[149] * p[496] * (1.0 - p[497]);
     out[256] = if t76 != 0.0 { -2e19 } else { 0.0 };
-    let t77 = p[149] * p[450] * (1.0 - p[451]);
+    let t77 = p[149] * p[498] * (1.0 - p[499]);
     out[257] = if t77 != 0.0 { -2e19 } else { 0.0 };
-    let t78 = p[149] * p[452] * (1.0 - p[453]);
+    let t78 = p[149] * p[500] * (1.0 - p[501]);
     out[258] = if t78 != 0.0 { -2e19 } else { 0.0 };
-    let t79 = p[149] * p[454] * (1.0 - p[455]);
+    let t79 = p[149] * p[502] * (1.0 - p[503]);
     out[259] = if t79 != 0.0 { -2e19 } else { 0.0 };
-    let t80 = p[149] * p[464] * (1.0 - p[465]);
+    let t80 = p[149] * p[512] * (1.0 - p[513]);
     out[261] = if t80 != 0.0 { -2e19 } else { 0.0 };
-    let t81 = p[149] * p[466] * (1.0 - p[467]);
+    let t81 = p[149] * p[514] * (1.0 - p[515]);
     out[262] = if t81 != 0.0 { -2e19 } else { 0.0 };
-    let t82 = p[149] * p[468] * (1.0 - p[469]);
+    let t82 = p[149] * p[516] * (1.0 - p[517]);
     out[263] = if t82 != 0.0 { -2e19 } else { 0.0 };
-    let t83 = p[149] * p[470] * (1.0 - p[471]);
+    let t83 = p[149] * p[518] * (1.0 - p[519]);
     out[264] = if t83 != 0.0 { -2e19 } else { 0.0 };
-    let t84 = p[149] * p[472] * (1.0 - p[473]);
+    let t84 = p[149] * p[520] * (1.0 - p[521]);
     out[265] = if t84 != 0.0 { -2e19 } else { 0.0 };
-    let t85 = p[149] * p[474] * (1.0 - p[475]);
+    let t85 = p[149] * p[522] * (1.0 - p[523]);
     out[266] = if t85 != 0.0 { -2e19 } else { 0.0 };
-    let t86 = p[149] * p[476] * (1.0 - p[477]);
+    let t86 = p[149] * p[524] * (1.0 - p[525]);
     out[267] = if t86 != 0.0 { -2e19 } else { 0.0 };
-    let t87 = p[149] * p[486] * (1.0 - p[487]);
+    let t87 = p[149] * p[534] * (1.0 - p[535]);
     out[300] = if t87 != 0.0 { -2e19 } else { 0.0 };
-    let t88 = p[149] * p[488] * (1.0 - p[489]);
+    let t88 = p[149] * p[536] * (1.0 - p[537]);
     out[301] = if t88 != 0.0 { -2e19 } else { 0.0 };
-    let t89 = p[149] * p[490] * (1.0 - p[491]);
+    let t89 = p[149] * p[538] * (1.0 - p[539]);
     out[302] = if t89 != 0.0 { -2e19 } else { 0.0 };
-    let t90 = p[149] * p[492] * (1.0 - p[493]);
+    let t90 = p[149] * p[540] * (1.0 - p[541]);
     out[303] = if t90 != 0.0 { -2e19 } else { 0.0 };
-    let t91 = p[149] * p[494] * (1.0 - p[495]);
+    let t91 = p[149] * p[542] * (1.0 - p[543]);
     out[304] = if t91 != 0.0 { -2e19 } else { 0.0 };
-    let t92 = p[149] * p[496] * (1.0 - p[497]);
+    let t92 = p[149] * p[544] * (1.0 - p[545]);
     out[305] = if t92 != 0.0 { -2e19 } else { 0.0 };
-    let t93 = p[149] * p[498] * (1.0 - p[499]);
+    let t93 = p[149] * p[546] * (1.0 - p[547]);
     out[306] = if t93 != 0.0 { -2e19 } else { 0.0 };
-    let t94 = p[149] * p[508] * (1.0 - p[509]);
+    let t94 = p[149] * p[556] * (1.0 - p[557]);
     out[308] = if t94 != 0.0 { -2e19 } else { 0.0 };
-    let t95 = p[149] * p[510] * (1.0 - p[511]);
+    let t95 = p[149] * p[558] * (1.0 - p[559]);
     out[309] = if t95 != 0.0 { -2e19 } else { 0.0 };
-    let t96 = p[149] * p[512] * (1.0 - p[513]);
+    let t96 = p[149] * p[560] * (1.0 - p[561]);
     out[310] = if t96 != 0.0 { -2e19 } else { 0.0 };
-    let t97 = p[149] * p[514] * (1.0 - p[515]);
+    let t97 = p[149] * p[562] * (1.0 - p[563]);
     out[311] = if t97 != 0.0 { -2e19 } else { 0.0 };
-    let t98 = p[149] * p[516] * (1.0 - p[517]);
+    let t98 = p[149] * p[564] * (1.0 - p[565]);
     out[312] = if t98 != 0.0 { -2e19 } else { 0.0 };
-    let t99 = p[149] * p[518] * (1.0 - p[519]);
+    let t99 = p[149] * p[566] * (1.0 - p[567]);
     out[313] = if t99 != 0.0 { -2e19 } else { 0.0 };
-    let t100 = p[149] * p[520] * (1.0 - p[521]);
+    let t100 = p[149] * p[568] * (1.0 - p[569]);
     out[314] = if t100 != 0.0 { -2e19 } else { 0.0 };
-    let t101 = p[149] * p[530] * (1.0 - p[531]);
+    let t101 = p[149] * p[578] * (1.0 - p[579]);
     out[347] = if t101 != 0.0 { -2e19 } else { 0.0 };
-    let t102 = p[149] * p[532] * (1.0 - p[533]);
+    let t102 = p[149] * p[580] * (1.0 - p[581]);
     out[348] = if t102 != 0.0 { -2e19 } else { 0.0 };
-    let t103 = p[149] * p[534] * (1.0 - p[535]);
+    let t103 = p[149] * p[582] * (1.0 - p[583]);
     out[349] = if t103 != 0.0 { -2e19 } else { 0.0 };
-    let t104 = p[149] * p[536] * (1.0 - p[537]);
+    let t104 = p[149] * p[584] * (1.0 - p[585]);
     out[350] = if t104 != 0.0 { -2e19 } else { 0.0 };
-    let t105 = p[149] * p[538] * (1.0 - p[539]);
+    let t105 = p[149] * p[586] * (1.0 - p[587]);
     out[351] = if t105 != 0.0 { -2e19 } else { 0.0 };
-    let t106 = p[149] * p[540] * (1.0 - p[541]);
+    let t106 = p[149] * p[588] * (1.0 - p[589]);
     out[352] = if t106 != 0.0 { -2e19 } else { 0.0 };
-    let t107 = p[149] * p[542] * (1.0 - p[543]);
+    let t107 = p[149] * p[590] * (1.0 - p[591]);
     out[353] = if t107 != 0.0 { -2e19 } else { 0.0 };
-    let t108 = p[149] * p[552] * (1.0 - p[553]);
+    let t108 = p[149] * p[600] * (1.0 - p[601]);
     out[355] = if t108 != 0.0 { -2e19 } else { 0.0 };
-    let t109 = p[149] * p[554] * (1.0 - p[555]);
+    let t109 = p[149] * p[602] * (1.0 - p[603]);
     out[356] = if t109 != 0.0 { -2e19 } else { 0.0 };
-    let t110 = p[149] * p[556] * (1.0 - p[557]);
+    let t110 = p[149] * p[604] * (1.0 - p[605]);
     out[357] = if t110 != 0.0 { -2e19 } else { 0.0 };
-    let t111 = p[149] * p[558] * (1.0 - p[559]);
+    let t111 = p[149] * p[606] * (1.0 - p[607]);
     out[358] = if t111 != 0.0 { -2e19 } else { 0.0 };
-    let t112 = p[149] * p[560] * (1.0 - p[561]);
+    let t112 = p[149] * p[608] * (1.0 - p[609]);
     out[359] = if t112 != 0.0 { -2e19 } else { 0.0 };
-    let t113 = p[149] * p[562] * (1.0 - p[563]);
+    let t113 = p[149] * p[610] * (1.0 - p[611]);
     out[360] = if t113 != 0.0 { -2e19 } else { 0.0 };
-    let t114 = p[149] * p[564] * (1.0 - p[565]);
+    let t114 = p[149] * p[612] * (1.0 - p[613]);
     out[361] = if t114 != 0.0 { -2e19 } else { 0.0 };
-    let t115 = p[149] * p[574] * (1.0 - p[575]);
+    let t115 = p[149] * p[622] * (1.0 - p[623]);
     out[394] = if t115 != 0.0 { -2e19 } else { 0.0 };
-    let t116 = p[149] * p[576] * (1.0 - p[577]);
+    let t116 = p[149] * p[624] * (1.0 - p[625]);
     out[395] = if t116 != 0.0 { -2e19 } else { 0.0 };
-    let t117 = p[149] * p[578] * (1.0 - p[579]);
+    let t117 = p[149] * p[626] * (1.0 - p[627]);
     out[396] = if t117 != 0.0 { -2e19 } else { 0.0 };
-    let t118 = p[149] * p[580] * (1.0 - p[581]);
+    let t118 = p[149] * p[628] * (1.0 - p[629]);
     out[397] = if t118 != 0.0 { -2e19 } else { 0.0 };
-    let t119 = p[149] * p[582] * (1.0 - p[583]);
+    let t119 = p[149] * p[630] * (1.0 - p[631]);
     out[398] = if t119 != 0.0 { -2e19 } else { 0.0 };
-    let t120 = p[149] * p[584] * (1.0 - p[585]);
+    let t120 = p[149] * p[632] * (1.0 - p[633]);
     out[399] = if t120 != 0.0 { -2e19 } else { 0.0 };
-    let t121 = p[149] * p[586] * (1.0 - p[587]);
+    let t121 = p[149] * p[634] * (1.0 - p[635]);
     out[400] = if t121 != 0.0 { -2e19 } else { 0.0 };
-    let t122 = p[149] * p[596] * (1.0 - p[597]);
+    let t122 = p[149] * p[644] * (1.0 - p[645]);
     out[402] = if t122 != 0.0 { -2e19 } else { 0.0 };
-    let t123 = p[149] * p[598] * (1.0 - p[599]);
+    let t123 = p[149] * p[646] * (1.0 - p[647]);
     out[403] = if t123 != 0.0 { -2e19 } else { 0.0 };
-    let t124 = p[149] * p[600] * (1.0 - p[601]);
+    let t124 = p[149] * p[648] * (1.0 - p[649]);
     out[404] = if t124 != 0.0 { -2e19 } else { 0.0 };
-    let t125 = p[149] * p[602] * (1.0 - p[603]);
+    let t125 = p[149] * p[650] * (1.0 - p[651]);
     out[405] = if t125 != 0.0 { -2e19 } else { 0.0 };
-    let t126 = p[149] * p[604] * (1.0 - p[605]);
+    let t126 = p[149] * p[652] * (1.0 - p[653]);
     out[406] = if t126 != 0.0 { -2e19 } else { 0.0 };
-    let t127 = p[149] * p[606] * (1.0 - p[607]);
+    let t127 = p[149] * p[654] * (1.0 - p[655]);
     out[407] = if t127 != 0.0 { -2e19 } else { 0.0 };
-    let t128 = p[149] * p[608] * (1.0 - p[609]);
+    let t128 = p[149] * p[656] * (1.0 - p[657]);
     out[408] = if t128 != 0.0 { -2e19 } else { 0.0 };
-    let t129 = p[149] * p[618] * (1.0 - p[619]);
+    let t129 = p[149] * p[666] * (1.0 - p[667]);
     out[441] = if t129 != 0.0 { -2e19 } else { 0.0 };
-    let t130 = p[149] * p[620] * (1.0 - p[621]);
+    let t130 = p[149] * p[668] * (1.0 - p[669]);
     out[442] = if t130 != 0.0 { -2e19 } else { 0.0 };
-    let t131 = p[149] * p[622] * (1.0 - p[623]);
+    let t131 = p[149] * p[670] * (1.0 - p[671]);
     out[443] = if t131 != 0.0 { -2e19 } else { 0.0 };
-    let t132 = p[149] * p[624] * (1.0 - p[625]);
+    let t132 = p[149] * p[672] * (1.0 - p[673]);
     out[444] = if t132 != 0.0 { -2e19 } else { 0.0 };
-    let t133 = p[149] * p[626] * (1.0 - p[627]);
+    let t133 = p[149] * p[674] * (1.0 - p[675]);
     out[445] = if t133 != 0.0 { -2e19 } else { 0.0 };
-    let t134 = p[149] * p[628] * (1.0 - p[629]);
+    let t134 = p[149] * p[676] * (1.0 - p[677]);
     out[446] = if t134 != 0.0 { -2e19 } else { 0.0 };
-    let t135 = p[149] * p[630] * (1.0 - p[631]);
+    let t135 = p[149] * p[678] * (1.0 - p[679]);
     out[447] = if t135 != 0.0 { -2e19 } else { 0.0 };
-    let t136 = p[149] * p[640] * (1.0 - p[641]);
+    let t136 = p[149] * p[688] * (1.0 - p[689]);
     out[449] = if t136 != 0.0 { -2e19 } else { 0.0 };
-    let t137 = p[149] * p[642] * (1.0 - p[643]);
+    let t137 = p[149] * p[690] * (1.0 - p[691]);
     out[450] = if t137 != 0.0 { -2e19 } else { 0.0 };
-    let t138 = p[149] * p[644] * (1.0 - p[645]);
+    let t138 = p[149] * p[692] * (1.0 - p[693]);
     out[451] = if t138 != 0.0 { -2e19 } else { 0.0 };
-    let t139 = p[149] * p[646] * (1.0 - p[647]);
+    let t139 = p[149] * p[694] * (1.0 - p[695]);
     out[452] = if t139 != 0.0 { -2e19 } else { 0.0 };
-    let t140 = p[149] * p[648] * (1.0 - p[649]);
+    let t140 = p[149] * p[696] * (1.0 - p[697]);
     out[453] = if t140 != 0.0 { -2e19 } else { 0.0 };
-    let t141 = p[149] * p[650] * (1.0 - p[651]);
+    let t141 = p[149] * p[698] * (1.0 - p[699]);
     out[454] = if t141 != 0.0 { -2e19 } else { 0.0 };
-    let t142 = p[149] * p[652] * (1.0 - p[653]);
+    let t142 = p[149] * p[700] * (1.0 - p[701]);
     out[455] = if t142 != 0.0 { -2e19 } else { 0.0 };
-    let t143 = p[149] * p[662] * (1.0 - p[663]);
+    let t143 = p[149] * p[710] * (1.0 - p[711]);
     out[488] = if t143 != 0.0 { -2e19 } else { 0.0 };
-    let t144 = p[149] * p[664] * (1.0 - p[665]);
+    let t144 = p[149] * p[712] * (1.0 - p[713]);
     out[489] = if t144 != 0.0 { -2e19 } else { 0.0 };
-    let t145 = p[149] * p[666] * (1.0 - p[667]);
+    let t145 = p[149] * p[714] * (1.0 - p[715]);
     out[490] = if t145 != 0.0 { -2e19 } else { 0.0 };
-    let t146 = p[149] * p[668] * (1.0 - p[669]);
+    let t146 = p[149] * p[716] * (1.0 - p[717]);
     out[491] = if t146 != 0.0 { -2e19 } else { 0.0 };
-    let t147 = p[149] * p[670] * (1.0 - p[671]);
+    let t147 = p[149] * p[718] * (1.0 - p[719]);
     out[492] = if t147 != 0.0 { -2e19 } else { 0.0 };
-    let t148 = p[149] * p[672] * (1.0 - p[673]);
+    let t148 = p[149] * p[720] * (1.0 - p[721]);
     out[493] = if t148 != 0.0 { -2e19 } else { 0.0 };
-    let t149 = p[149] * p[674] * (1.0 - p[675]);
+    let t149 = p[149] * p[722] * (1.0 - p[723]);
     out[494] = if t149 != 0.0 { -2e19 } else { 0.0 };
-    let t150 = p[149] * p[684] * (1.0 - p[685]);
+    let t150 = p[149] * p[732] * (1.0 - p[733]);
     out[496] = if t150 != 0.0 { -2e19 } else { 0.0 };
-    let t151 = p[149] * p[686] * (1.0 - p[687]);
+    let t151 = p[149] * p[734] * (1.0 - p[735]);
     out[497] = if t151 != 0.0 { -2e19 } else { 0.0 };
-    let t152 = p[149] * p[688] * (1.0 - p[689]);
+    let t152 = p[149] * p[736] * (1.0 - p[737]);
     out[498] = if t152 != 0.0 { -2e19 } else { 0.0 };
-    let t153 = p[149] * p[690] * (1.0 - p[691]);
+    let t153 = p[149] * p[738] * (1.0 - p[739]);
     out[499] = if t153 != 0.0 { -2e19 } else { 0.0 };
-    let t154 = p[149] * p[692] * (1.0 - p[693]);
+    let t154 = p[149] * p[740] * (1.0 - p[741]);
     out[500] = if t154 != 0.0 { -2e19 } else { 0.0 };
-    let t155 = p[149] * p[694] * (1.0 - p[695]);
+    let t155 = p[149] * p[742] * (1.0 - p[743]);
     out[501] = if t155 != 0.0 { -2e19 } else { 0.0 };
-    let t156 = p[149] * p[696] * (1.0 - p[697]);
+    let t156 = p[149] * p[744] * (1.0 - p[745]);
     out[502] = if t156 != 0.0 { -2e19 } else { 0.0 };
-    let t157 = p[149] * p[706] * (1.0 - p[707]);
+    let t157 = p[149] * p[754] * (1.0 - p[755]);
     out[535] = if t157 != 0.0 { -2e19 } else { 0.0 };
-    let t158 = p[149] * p[708] * (1.0 - p[709]);
+    let t158 = p[149] * p[756] * (1.0 - p[757]);
     out[536] = if t158 != 0.0 { -2e19 } else { 0.0 };
-    let t159 = p[149] * p[710] * (1.0 - p[711]);
+    let t159 = p[149] * p[758] * (1.0 - p[759]);
     out[537] = if t159 != 0.0 { -2e19 } else { 0.0 };
-    let t160 = p[149] * p[712] * (1.0 - p[713]);
+    let t160 = p[149] * p[760] * (1.0 - p[761]);
     out[538] = if t160 != 0.0 { -2e19 } else { 0.0 };
-    let t161 = p[149] * p[714] * (1.0 - p[715]);
+    let t161 = p[149] * p[762] * (1.0 - p[763]);
     out[539] = if t161 != 0.0 { -2e19 } else { 0.0 };
-    let t162 = p[149] * p[716] * (1.0 - p[717]);
+    let t162 = p[149] * p[764] * (1.0 - p[765]);
     out[540] = if t162 != 0.0 { -2e19 } else { 0.0 };
-    let t163 = p[149] * p[718] * (1.0 - p[719]);
+    let t163 = p[149] * p[766] * (1.0 - p[767]);
     out[541] = if t163 != 0.0 { -2e19 } else { 0.0 };
-    let t164 = p[149] * p[728] * (1.0 - p[729]);
+    let t164 = p[149] * p[776] * (1.0 - p[777]);
     out[543] = if t164 != 0.0 { -2e19 } else { 0.0 };
-    let t165 = p[149] * p[730] * (1.0 - p[731]);
+    let t165 = p[149] * p[778] * (1.0 - p[779]);
     out[544] = if t165 != 0.0 { -2e19 } else { 0.0 };
-    let t166 = p[149] * p[732] * (1.0 - p[733]);
+    let t166 = p[149] * p[780] * (1.0 - p[781]);
     out[545] = if t166 != 0.0 { -2e19 } else { 0.0 };
-    let t167 = p[149] * p[734] * (1.0 - p[735]);
+    let t167 = p[149] * p[782] * (1.0 - p[783]);
     out[546] = if t167 != 0.0 { -2e19 } else { 0.0 };
-    let t168 = p[149] * p[736] * (1.0 - p[737]);
+    let t168 = p[149] * p[784] * (1.0 - p[785]);
     out[547] = if t168 != 0.0 { -2e19 } else { 0.0 };
-    let t169 = p[149] * p[738] * (1.0 - p[739]);
+    let t169 = p[149] * p[786] * (1.0 - p[787]);
     out[548] = if t169 != 0.0 { -2e19 } else { 0.0 };
-    let t170 = p[149] * p[740] * (1.0 - p[741]);
+    let t170 = p[149] * p[788] * (1.0 - p[789]);
     out[549] = if t170 != 0.0 { -2e19 } else { 0.0 };
-    let t171 = p[149] * p[750] * (1.0 - p[751]);
+    let t171 = p[149] * p[798] * (1.0 - p[799]);
     out[582] = if t171 != 0.0 { -2e19 } else { 0.0 };
-    let t172 = p[149] * p[752] * (1.0 - p[753]);
+    let t172 = p[149] * p[800] * (1.0 - p[801]);
     out[583] = if t172 != 0.0 { -2e19 } else { 0.0 };
-    let t173 = p[149] * p[754] * (1.0 - p[755]);
+    let t173 = p[149] * p[802] * (1.0 - p[803]);
     out[584] = if t173 != 0.0 { -2e19 } else { 0.0 };
-    let t174 = p[149] * p[756] * (1.0 - p[757]);
+    let t174 = p[149] * p[804] * (1.0 - p[805]);
     out[585] = if t174 != 0.0 { -2e19 } else { 0.0 };
-    let t175 = p[149] * p[758] * (1.0 - p[759]);
+    let t175 = p[149] * p[806] * (1.0 - p[807]);
     out[586] = if t175 != 0.0 { -2e19 } else { 0.0 };
-    let t176 = p[149] * p[760] * (1.0 - p[761]);
+    let t176 = p[149] * p[808] * (1.0 - p[809]);
     out[587] = if t176 != 0.0 { -2e19 } else { 0.0 };
-    let t177 = p[149] * p[762] * (1.0 - p[763]);
+    let t177 = p[149] * p[810] * (1.0 - p[811]);
     out[588] = if t177 != 0.0 { -2e19 } else { 0.0 };
-    let t178 = p[149] * p[772] * (1.0 - p[773]);
+    let t178 = p[149] * p[820] * (1.0 - p[821]);
     out[590] = if t178 != 0.0 { -2e19 } else { 0.0 };
-    let t179 = p[149] * p[774] * (1.0 - p[775]);
+    let t179 = p[149] * p[822] * (1.0 - p[823]);
     out[591] = if t179 != 0.0 { -2e19 } else { 0.0 };
-    let t180 = p[149] * p[776] * (1.0 - p[777]);
+    let t180 = p[149] * p[824] * (1.0 - p[825]);
     out[592] = if t180 != 0.0 { -2e19 } else { 0.0 };
-    let t181 = p[149] * p[778] * (1.0 - p[779]);
+    let t181 = p[149] * p[826] * (1.0 - p[827]);
     out[593] = if t181 != 0.0 { -2e19 } else { 0.0 };
-    let t182 = p[149] * p[780] * (1.0 - p[781]);
+    let t182 = p[149] * p[828] * (1.0 - p[829]);
     out[594] = if t182 != 0.0 { -2e19 } else { 0.0 };
-    let t183 = p[149] * p[782] * (1.0 - p[783]);
+    let t183 = p[149] * p[830] * (1.0 - p[831]);
     out[595] = if t183 != 0.0 { -2e19 } else { 0.0 };
-    let t184 = p[149] * p[784] * (1.0 - p[785]);
+    let t184 = p[149] * p[832] * (1.0 - p[833]);
     out[596] = if t184 != 0.0 { -2e19 } else { 0.0 };
-    let t185 = p[149] * p[794] * (1.0 - p[795]);
+    let t185 = p[149] * p[842] * (1.0 - p[843]);
     out[629] = if t185 != 0.0 { -2e19 } else { 0.0 };
-    let t186 = p[149] * p[796] * (1.0 - p[797]);
+    let t186 = p[149] * p[844] * (1.0 - p[845]);
     out[630] = if t186 != 0.0 { -2e19 } else { 0.0 };
-    let t187 = p[149] * p[798] * (1.0 - p[799]);
+    let t187 = p[149] * p[846] * (1.0 - p[847]);
     out[631] = if t187 != 0.0 { -2e19 } else { 0.0 };
-    let t188 = p[149] * p[800] * (1.0 - p[801]);
+    let t188 = p[149] * p[848] * (1.0 - p[849]);
     out[632] = if t188 != 0.0 { -2e19 } else { 0.0 };
-    let t189 = p[149] * p[802] * (1.0 - p[803]);
+    let t189 = p[149] * p[850] * (1.0 - p[851]);
     out[633] = if t189 != 0.0 { -2e19 } else { 0.0 };
-    let t190 = p[149] * p[804] * (1.0 - p[805]);
+    let t190 = p[149] * p[852] * (1.0 - p[853]);
     out[634] = if t190 != 0.0 { -2e19 } else { 0.0 };
-    let t191 = p[149] * p[806] * (1.0 - p[807]);
+    let t191 = p[149] * p[854] * (1.0 - p[855]);
     out[635] = if t191 != 0.0 { -2e19 } else { 0.0 };
-    let t192 = p[149] * p[816] * (1.0 - p[817]);
+    let t192 = p[149] * p[864] * (1.0 - p[865]);
     out[637] = if t192 != 0.0 { -2e19 } else { 0.0 };
-    let t193 = p[149] * p[818] * (1.0 - p[819]);
+    let t193 = p[149] * p[866] * (1.0 - p[867]);
     out[638] = if t193 != 0.0 { -2e19 } else { 0.0 };
-    let t194 = p[149] * p[820] * (1.0 - p[821]);
+    let t194 = p[149] * p[868] * (1.0 - p[869]);
     out[639] = if t194 != 0.0 { -2e19 } else { 0.0 };
-    let t195 = p[149] * p[822] * (1.0 - p[823]);
+    let t195 = p[149] * p[870] * (1.0 - p[871]);
     out[640] = if t195 != 0.0 { -2e19 } else { 0.0 };
-    let t196 = p[149] * p[824] * (1.0 - p[825]);
+    let t196 = p[149] * p[872] * (1.0 - p[873]);
     out[641] = if t196 != 0.0 { -2e19 } else { 0.0 };
-    let t197 = p[149] * p[826] * (1.0 - p[827]);
+    let t197 = p[149] * p[874] * (1.0 - p[875]);
     out[642] = if t197 != 0.0 { -2e19 } else { 0.0 };
-    let t198 = p[149] * p[828] * (1.0 - p[829]);
+    let t198 = p[149] * p[876] * (1.0 - p[877]);
     out[643] = if t198 != 0.0 { -2e19 } else { 0.0 };
-    let t199 = p[149] * p[838] * (1.0 - p[839]);
+    let t199 = p[149] * p[886] * (1.0 - p[887]);
     out[676] = if t199 != 0.0 { -2e19 } else { 0.0 };
-    let t200 = p[149] * p[840] * (1.0 - p[841]);
+    let t200 = p[149] * p[888] * (1.0 - p[889]);
     out[677] = if t200 != 0.0 { -2e19 } else { 0.0 };
-    let t201 = p[149] * p[842] * (1.0 - p[843]);
+    let t201 = p[149] * p[890] * (1.0 - p[891]);
     out[678] = if t201 != 0.0 { -2e19 } else { 0.0 };
-    let t202 = p[149] * p[844] * (1.0 - p[845]);
+    let t202 = p[149] * p[892] * (1.0 - p[893]);
     out[679] = if t202 != 0.0 { -2e19 } else { 0.0 };
-    let t203 = p[149] * p[846] * (1.0 - p[847]);
+    let t203 = p[149] * p[894] * (1.0 - p[895]);
     out[680] = if t203 != 0.0 { -2e19 } else { 0.0 };
-    let t204 = p[149] * p[848] * (1.0 - p[849]);
+    let t204 = p[149] * p[896] * (1.0 - p[897]);
     out[681] = if t204 != 0.0 { -2e19 } else { 0.0 };
-    let t205 = p[149] * p[850] * (1.0 - p[851]);
+    let t205 = p[149] * p[898] * (1.0 - p[899]);
     out[682] = if t205 != 0.0 { -2e19 } else { 0.0 };
-    let t206 = p[149] * p[860] * (1.0 - p[861]);
+    let t206 = p[149] * p[908] * (1.0 - p[909]);
     out[684] = if t206 != 0.0 { -2e19 } else { 0.0 };
-    let t207 = p[149] * p[862] * (1.0 - p[863]);
+    let t207 = p[149] * p[910] * (1.0 - p[911]);
     out[685] = if t207 != 0.0 { -2e19 } else { 0.0 };
-    let t208 = p[149] * p[864] * (1.0 - p[865]);
+    let t208 = p[149] * p[912] * (1.0 - p[913]);
     out[686] = if t208 != 0.0 { -2e19 } else { 0.0 };
-    let t209 = p[149] * p[866] * (1.0 - p[867]);
+    let t209 = p[149] * p[914] * (1.0 - p[915]);
     out[687] = if t209 != 0.0 { -2e19 } else { 0.0 };
-    let t210 = p[149] * p[868] * (1.0 - p[869]);
+    let t210 = p[149] * p[916] * (1.0 - p[917]);
     out[688] = if t210 != 0.0 { -2e19 } else { 0.0 };
-    let t211 = p[149] * p[870] * (1.0 - p[871]);
+    let t211 = p[149] * p[918] * (1.0 - p[919]);
     out[689] = if t211 != 0.0 { -2e19 } else { 0.0 };
-    let t212 = p[149] * p[872] * (1.0 - p[873]);
+    let t212 = p[149] * p[920] * (1.0 - p[921]);
     out[690] = if t212 != 0.0 { -2e19 } else { 0.0 };
-    let t213 = p[149] * p[882] * (1.0 - p[883]);
+    let t213 = p[149] * p[930] * (1.0 - p[931]);
     out[723] = if t213 != 0.0 { -2e19 } else { 0.0 };
-    let t214 = p[149] * p[884] * (1.0 - p[885]);
+    let t214 = p[149] * p[932] * (1.0 - p[933]);
     out[724] = if t214 != 0.0 { -2e19 } else { 0.0 };
-    let t215 = p[149] * p[886] * (1.0 - p[887]);
+    let t215 = p[149] * p[934] * (1.0 - p[935]);
     out[725] = if t215 != 0.0 { -2e19 } else { 0.0 };
-    let t216 = p[149] * p[888] * (1.0 - p[889]);
+    let t216 = p[149] * p[936] * (1.0 - p[937]);
     out[726] = if t216 != 0.0 { -2e19 } else { 0.0 };
-    let t217 = p[149] * p[890] * (1.0 - p[891]);
+    let t217 = p[149] * p[938] * (1.0 - p[939]);
     out[727] = if t217 != 0.0 { -2e19 } else { 0.0 };
-    let t218 = p[149] * p[892] * (1.0 - p[893]);
+    let t218 = p[149] * p[940] * (1.0 - p[941]);
     out[728] = if t218 != 0.0 { -2e19 } else { 0.0 };
-    let t219 = p[149] * p[894] * (1.0 - p[895]);
+    let t219 = p[149] * p[942] * (1.0 - p[943]);
     out[729] = if t219 != 0.0 { -2e19 } else { 0.0 };
-    let t220 = p[149] * p[904] * (1.0 - p[905]);
+    let t220 = p[149] * p[952] * (1.0 - p[953]);
     out[731] = if t220 != 0.0 { -2e19 } else { 0.0 };
-    let t221 = p[149] * p[906] * (1.0 - p[907]);
+    let t221 = p[149] * p[954] * (1.0 - p[955]);
     out[732] = if t221 != 0.0 { -2e19 } else { 0.0 };
-    let t222 = p[149] * p[908] * (1.0 - p[909]);
+    let t222 = p[149] * p[956] * (1.0 - p[957]);
     out[733] = if t222 != 0.0 { -2e19 } else { 0.0 };
-    let t223 = p[149] * p[910] * (1.0 - p[911]);
+    let t223 = p[149] * p[958] * (1.0 - p[959]);
     out[734] = if t223 != 0.0 { -2e19 } else { 0.0 };
-    let t224 = p[149] * p[912] * (1.0 - p[913]);
+    let t224 = p[149] * p[960] * (1.0 - p[961]);
     out[735] = if t224 != 0.0 { -2e19 } else { 0.0 };
-    let t225 = p[149] * p[914] * (1.0 - p[915]);
+    let t225 = p[149] * p[962] * (1.0 - p[963]);
     out[736] = if t225 != 0.0 { -2e19 } else { 0.0 };
-    let t226 = p[149] * p[916] * (1.0 - p[917]);
+    let t226 = p[149] * p[964] * (1.0 - p[965]);
     out[737] = if t226 != 0.0 { -2e19 } else { 0.0 };
     out[767] = 2e19;
     out[768] = 2e19;
@@ -24048,7 +24053,7 @@ pub static VAR_MAP_1: [u32; 38usize] = [
     0, 1, 2, 3, 4, 5, 6, 15, 16, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60,
     61, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44, 45, 46,
 ];
-pub static PAR_MAP_1: [u32; 154usize] = [
+pub static PAR_MAP_1: [u32; 157usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -24056,7 +24061,7 @@ pub static PAR_MAP_1: [u32; 154usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 155, 156,
 ];
 pub static VAR_MAP_2: [u32; 27usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 54, 55, 56, 57, 17, 18, 19, 20, 21, 22, 23, 24, 11,
@@ -24070,8 +24075,8 @@ pub static PAR_MAP_2: [u32; 172usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 214, 215, 216, 217, 218, 219, 220,
-    221, 222, 223, 224, 225, 226, 227, 228, 229, 230, 231, 232, 233, 234, 235,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 262, 263, 264, 265, 266, 267, 268,
+    269, 270, 271, 272, 273, 274, 275, 276, 277, 278, 279, 280, 281, 282, 283,
 ];
 pub static VAR_MAP_3: [u32; 27usize] = [
     0, 1, 2, 3, 4, 5, 6, 11, 12, 13, 14, 58, 59, 60, 61, 25, 26, 27, 28, 29, 30, 31, 32,
@@ -24085,14 +24090,14 @@ pub static PAR_MAP_3: [u32; 172usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 236, 237, 238, 239, 240, 241, 242,
-    243, 244, 245, 246, 247, 248, 249, 250, 251, 252, 253, 254, 255, 256, 257,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 284, 285, 286, 287, 288, 289, 290,
+    291, 292, 293, 294, 295, 296, 297, 298, 299, 300, 301, 302, 303, 304, 305,
 ];
 pub static VAR_MAP_4: [u32; 38usize] = [
     47, 48, 49, 50, 51, 52, 53, 62, 63, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104,
     105, 106, 107, 108, 80, 81, 82, 83, 84, 85, 86, 87, 88, 89, 90, 91, 92, 93,
 ];
-pub static PAR_MAP_4: [u32; 154usize] = [
+pub static PAR_MAP_4: [u32; 157usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -24100,7 +24105,7 @@ pub static PAR_MAP_4: [u32; 154usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 154, 155, 156, 157,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 157, 158, 159, 160, 161, 162, 163,
 ];
 pub static VAR_MAP_5: [u32; 27usize] = [
     47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 101, 102, 103, 104, 64, 65, 66, 67, 68,
@@ -24114,8 +24119,8 @@ pub static PAR_MAP_5: [u32; 172usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 258, 259, 260, 261, 262, 263, 264,
-    265, 266, 267, 268, 269, 270, 271, 272, 273, 274, 275, 276, 277, 278, 279,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 306, 307, 308, 309, 310, 311, 312,
+    313, 314, 315, 316, 317, 318, 319, 320, 321, 322, 323, 324, 325, 326, 327,
 ];
 pub static VAR_MAP_6: [u32; 27usize] = [
     47, 48, 49, 50, 51, 52, 53, 58, 59, 60, 61, 105, 106, 107, 108, 72, 73, 74, 75, 76,
@@ -24129,15 +24134,15 @@ pub static PAR_MAP_6: [u32; 172usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 280, 281, 282, 283, 284, 285, 286,
-    287, 288, 289, 290, 291, 292, 293, 294, 295, 296, 297, 298, 299, 300, 301,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 328, 329, 330, 331, 332, 333, 334,
+    335, 336, 337, 338, 339, 340, 341, 342, 343, 344, 345, 346, 347, 348, 349,
 ];
 pub static VAR_MAP_7: [u32; 38usize] = [
     94, 95, 96, 97, 98, 99, 100, 109, 110, 141, 142, 143, 144, 145, 146, 147, 148, 149,
     150, 151, 152, 153, 154, 155, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137,
     138, 139, 140,
 ];
-pub static PAR_MAP_7: [u32; 154usize] = [
+pub static PAR_MAP_7: [u32; 157usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -24145,7 +24150,7 @@ pub static PAR_MAP_7: [u32; 154usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 158, 159, 160, 161,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 164, 165, 166, 167, 168, 169, 170,
 ];
 pub static VAR_MAP_8: [u32; 27usize] = [
     94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 148, 149, 150, 151, 111, 112, 113,
@@ -24159,8 +24164,8 @@ pub static PAR_MAP_8: [u32; 172usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 302, 303, 304, 305, 306, 307, 308,
-    309, 310, 311, 312, 313, 314, 315, 316, 317, 318, 319, 320, 321, 322, 323,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 350, 351, 352, 353, 354, 355, 356,
+    357, 358, 359, 360, 361, 362, 363, 364, 365, 366, 367, 368, 369, 370, 371,
 ];
 pub static VAR_MAP_9: [u32; 27usize] = [
     94, 95, 96, 97, 98, 99, 100, 105, 106, 107, 108, 152, 153, 154, 155, 119, 120, 121,
@@ -24174,15 +24179,15 @@ pub static PAR_MAP_9: [u32; 172usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 324, 325, 326, 327, 328, 329, 330,
-    331, 332, 333, 334, 335, 336, 337, 338, 339, 340, 341, 342, 343, 344, 345,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 372, 373, 374, 375, 376, 377, 378,
+    379, 380, 381, 382, 383, 384, 385, 386, 387, 388, 389, 390, 391, 392, 393,
 ];
 pub static VAR_MAP_10: [u32; 38usize] = [
     141, 142, 143, 144, 145, 146, 147, 156, 157, 188, 189, 190, 191, 192, 193, 194, 195,
     196, 197, 198, 199, 200, 201, 202, 174, 175, 176, 177, 178, 179, 180, 181, 182, 183,
     184, 185, 186, 187,
 ];
-pub static PAR_MAP_10: [u32; 154usize] = [
+pub static PAR_MAP_10: [u32; 157usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -24190,7 +24195,7 @@ pub static PAR_MAP_10: [u32; 154usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 162, 163, 164, 165,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 171, 172, 173, 174, 175, 176, 177,
 ];
 pub static VAR_MAP_11: [u32; 27usize] = [
     141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 195, 196, 197, 198, 158, 159,
@@ -24204,8 +24209,8 @@ pub static PAR_MAP_11: [u32; 172usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 346, 347, 348, 349, 350, 351, 352,
-    353, 354, 355, 356, 357, 358, 359, 360, 361, 362, 363, 364, 365, 366, 367,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 394, 395, 396, 397, 398, 399, 400,
+    401, 402, 403, 404, 405, 406, 407, 408, 409, 410, 411, 412, 413, 414, 415,
 ];
 pub static VAR_MAP_12: [u32; 27usize] = [
     141, 142, 143, 144, 145, 146, 147, 152, 153, 154, 155, 199, 200, 201, 202, 166, 167,
@@ -24219,15 +24224,15 @@ pub static PAR_MAP_12: [u32; 172usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 368, 369, 370, 371, 372, 373, 374,
-    375, 376, 377, 378, 379, 380, 381, 382, 383, 384, 385, 386, 387, 388, 389,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 416, 417, 418, 419, 420, 421, 422,
+    423, 424, 425, 426, 427, 428, 429, 430, 431, 432, 433, 434, 435, 436, 437,
 ];
 pub static VAR_MAP_13: [u32; 38usize] = [
     188, 189, 190, 191, 192, 193, 194, 203, 204, 235, 236, 237, 238, 239, 240, 241, 242,
     243, 244, 245, 246, 247, 248, 249, 221, 222, 223, 224, 225, 226, 227, 228, 229, 230,
     231, 232, 233, 234,
 ];
-pub static PAR_MAP_13: [u32; 154usize] = [
+pub static PAR_MAP_13: [u32; 157usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -24235,7 +24240,7 @@ pub static PAR_MAP_13: [u32; 154usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 166, 167, 168, 169,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 178, 179, 180, 181, 182, 183, 184,
 ];
 pub static VAR_MAP_14: [u32; 27usize] = [
     188, 189, 190, 191, 192, 193, 194, 195, 196, 197, 198, 242, 243, 244, 245, 205, 206,
@@ -24249,8 +24254,8 @@ pub static PAR_MAP_14: [u32; 172usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 390, 391, 392, 393, 394, 395, 396,
-    397, 398, 399, 400, 401, 402, 403, 404, 405, 406, 407, 408, 409, 410, 411,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 438, 439, 440, 441, 442, 443, 444,
+    445, 446, 447, 448, 449, 450, 451, 452, 453, 454, 455, 456, 457, 458, 459,
 ];
 pub static VAR_MAP_15: [u32; 27usize] = [
     188, 189, 190, 191, 192, 193, 194, 199, 200, 201, 202, 246, 247, 248, 249, 213, 214,
@@ -24264,15 +24269,15 @@ pub static PAR_MAP_15: [u32; 172usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 412, 413, 414, 415, 416, 417, 418,
-    419, 420, 421, 422, 423, 424, 425, 426, 427, 428, 429, 430, 431, 432, 433,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 460, 461, 462, 463, 464, 465, 466,
+    467, 468, 469, 470, 471, 472, 473, 474, 475, 476, 477, 478, 479, 480, 481,
 ];
 pub static VAR_MAP_16: [u32; 38usize] = [
     235, 236, 237, 238, 239, 240, 241, 250, 251, 282, 283, 284, 285, 286, 287, 288, 289,
     290, 291, 292, 293, 294, 295, 296, 268, 269, 270, 271, 272, 273, 274, 275, 276, 277,
     278, 279, 280, 281,
 ];
-pub static PAR_MAP_16: [u32; 154usize] = [
+pub static PAR_MAP_16: [u32; 157usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -24280,7 +24285,7 @@ pub static PAR_MAP_16: [u32; 154usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 170, 171, 172, 173,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 185, 186, 187, 188, 189, 190, 191,
 ];
 pub static VAR_MAP_17: [u32; 27usize] = [
     235, 236, 237, 238, 239, 240, 241, 242, 243, 244, 245, 289, 290, 291, 292, 252, 253,
@@ -24294,8 +24299,8 @@ pub static PAR_MAP_17: [u32; 172usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 434, 435, 436, 437, 438, 439, 440,
-    441, 442, 443, 444, 445, 446, 447, 448, 449, 450, 451, 452, 453, 454, 455,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 482, 483, 484, 485, 486, 487, 488,
+    489, 490, 491, 492, 493, 494, 495, 496, 497, 498, 499, 500, 501, 502, 503,
 ];
 pub static VAR_MAP_18: [u32; 27usize] = [
     235, 236, 237, 238, 239, 240, 241, 246, 247, 248, 249, 293, 294, 295, 296, 260, 261,
@@ -24309,15 +24314,15 @@ pub static PAR_MAP_18: [u32; 172usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 456, 457, 458, 459, 460, 461, 462,
-    463, 464, 465, 466, 467, 468, 469, 470, 471, 472, 473, 474, 475, 476, 477,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 504, 505, 506, 507, 508, 509, 510,
+    511, 512, 513, 514, 515, 516, 517, 518, 519, 520, 521, 522, 523, 524, 525,
 ];
 pub static VAR_MAP_19: [u32; 38usize] = [
     282, 283, 284, 285, 286, 287, 288, 297, 298, 329, 330, 331, 332, 333, 334, 335, 336,
     337, 338, 339, 340, 341, 342, 343, 315, 316, 317, 318, 319, 320, 321, 322, 323, 324,
     325, 326, 327, 328,
 ];
-pub static PAR_MAP_19: [u32; 154usize] = [
+pub static PAR_MAP_19: [u32; 157usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -24325,7 +24330,7 @@ pub static PAR_MAP_19: [u32; 154usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 174, 175, 176, 177,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 192, 193, 194, 195, 196, 197, 198,
 ];
 pub static VAR_MAP_20: [u32; 27usize] = [
     282, 283, 284, 285, 286, 287, 288, 289, 290, 291, 292, 336, 337, 338, 339, 299, 300,
@@ -24339,8 +24344,8 @@ pub static PAR_MAP_20: [u32; 172usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 478, 479, 480, 481, 482, 483, 484,
-    485, 486, 487, 488, 489, 490, 491, 492, 493, 494, 495, 496, 497, 498, 499,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 526, 527, 528, 529, 530, 531, 532,
+    533, 534, 535, 536, 537, 538, 539, 540, 541, 542, 543, 544, 545, 546, 547,
 ];
 pub static VAR_MAP_21: [u32; 27usize] = [
     282, 283, 284, 285, 286, 287, 288, 293, 294, 295, 296, 340, 341, 342, 343, 307, 308,
@@ -24354,15 +24359,15 @@ pub static PAR_MAP_21: [u32; 172usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 500, 501, 502, 503, 504, 505, 506,
-    507, 508, 509, 510, 511, 512, 513, 514, 515, 516, 517, 518, 519, 520, 521,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 548, 549, 550, 551, 552, 553, 554,
+    555, 556, 557, 558, 559, 560, 561, 562, 563, 564, 565, 566, 567, 568, 569,
 ];
 pub static VAR_MAP_22: [u32; 38usize] = [
     329, 330, 331, 332, 333, 334, 335, 344, 345, 376, 377, 378, 379, 380, 381, 382, 383,
     384, 385, 386, 387, 388, 389, 390, 362, 363, 364, 365, 366, 367, 368, 369, 370, 371,
     372, 373, 374, 375,
 ];
-pub static PAR_MAP_22: [u32; 154usize] = [
+pub static PAR_MAP_22: [u32; 157usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -24370,7 +24375,7 @@ pub static PAR_MAP_22: [u32; 154usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 178, 179, 180, 181,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 199, 200, 201, 202, 203, 204, 205,
 ];
 pub static VAR_MAP_23: [u32; 27usize] = [
     329, 330, 331, 332, 333, 334, 335, 336, 337, 338, 339, 383, 384, 385, 386, 346, 347,
@@ -24384,8 +24389,8 @@ pub static PAR_MAP_23: [u32; 172usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 522, 523, 524, 525, 526, 527, 528,
-    529, 530, 531, 532, 533, 534, 535, 536, 537, 538, 539, 540, 541, 542, 543,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 570, 571, 572, 573, 574, 575, 576,
+    577, 578, 579, 580, 581, 582, 583, 584, 585, 586, 587, 588, 589, 590, 591,
 ];
 pub static VAR_MAP_24: [u32; 27usize] = [
     329, 330, 331, 332, 333, 334, 335, 340, 341, 342, 343, 387, 388, 389, 390, 354, 355,
@@ -24399,15 +24404,15 @@ pub static PAR_MAP_24: [u32; 172usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 544, 545, 546, 547, 548, 549, 550,
-    551, 552, 553, 554, 555, 556, 557, 558, 559, 560, 561, 562, 563, 564, 565,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 592, 593, 594, 595, 596, 597, 598,
+    599, 600, 601, 602, 603, 604, 605, 606, 607, 608, 609, 610, 611, 612, 613,
 ];
 pub static VAR_MAP_25: [u32; 38usize] = [
     376, 377, 378, 379, 380, 381, 382, 391, 392, 423, 424, 425, 426, 427, 428, 429, 430,
     431, 432, 433, 434, 435, 436, 437, 409, 410, 411, 412, 413, 414, 415, 416, 417, 418,
     419, 420, 421, 422,
 ];
-pub static PAR_MAP_25: [u32; 154usize] = [
+pub static PAR_MAP_25: [u32; 157usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -24415,7 +24420,7 @@ pub static PAR_MAP_25: [u32; 154usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 182, 183, 184, 185,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 206, 207, 208, 209, 210, 211, 212,
 ];
 pub static VAR_MAP_26: [u32; 27usize] = [
     376, 377, 378, 379, 380, 381, 382, 383, 384, 385, 386, 430, 431, 432, 433, 393, 394,
@@ -24429,8 +24434,8 @@ pub static PAR_MAP_26: [u32; 172usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 566, 567, 568, 569, 570, 571, 572,
-    573, 574, 575, 576, 577, 578, 579, 580, 581, 582, 583, 584, 585, 586, 587,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 614, 615, 616, 617, 618, 619, 620,
+    621, 622, 623, 624, 625, 626, 627, 628, 629, 630, 631, 632, 633, 634, 635,
 ];
 pub static VAR_MAP_27: [u32; 27usize] = [
     376, 377, 378, 379, 380, 381, 382, 387, 388, 389, 390, 434, 435, 436, 437, 401, 402,
@@ -24444,15 +24449,15 @@ pub static PAR_MAP_27: [u32; 172usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 588, 589, 590, 591, 592, 593, 594,
-    595, 596, 597, 598, 599, 600, 601, 602, 603, 604, 605, 606, 607, 608, 609,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 636, 637, 638, 639, 640, 641, 642,
+    643, 644, 645, 646, 647, 648, 649, 650, 651, 652, 653, 654, 655, 656, 657,
 ];
 pub static VAR_MAP_28: [u32; 38usize] = [
     423, 424, 425, 426, 427, 428, 429, 438, 439, 470, 471, 472, 473, 474, 475, 476, 477,
     478, 479, 480, 481, 482, 483, 484, 456, 457, 458, 459, 460, 461, 462, 463, 464, 465,
     466, 467, 468, 469,
 ];
-pub static PAR_MAP_28: [u32; 154usize] = [
+pub static PAR_MAP_28: [u32; 157usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -24460,7 +24465,7 @@ pub static PAR_MAP_28: [u32; 154usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 186, 187, 188, 189,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 213, 214, 215, 216, 217, 218, 219,
 ];
 pub static VAR_MAP_29: [u32; 27usize] = [
     423, 424, 425, 426, 427, 428, 429, 430, 431, 432, 433, 477, 478, 479, 480, 440, 441,
@@ -24474,8 +24479,8 @@ pub static PAR_MAP_29: [u32; 172usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 610, 611, 612, 613, 614, 615, 616,
-    617, 618, 619, 620, 621, 622, 623, 624, 625, 626, 627, 628, 629, 630, 631,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 658, 659, 660, 661, 662, 663, 664,
+    665, 666, 667, 668, 669, 670, 671, 672, 673, 674, 675, 676, 677, 678, 679,
 ];
 pub static VAR_MAP_30: [u32; 27usize] = [
     423, 424, 425, 426, 427, 428, 429, 434, 435, 436, 437, 481, 482, 483, 484, 448, 449,
@@ -24489,15 +24494,15 @@ pub static PAR_MAP_30: [u32; 172usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 632, 633, 634, 635, 636, 637, 638,
-    639, 640, 641, 642, 643, 644, 645, 646, 647, 648, 649, 650, 651, 652, 653,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 680, 681, 682, 683, 684, 685, 686,
+    687, 688, 689, 690, 691, 692, 693, 694, 695, 696, 697, 698, 699, 700, 701,
 ];
 pub static VAR_MAP_31: [u32; 38usize] = [
     470, 471, 472, 473, 474, 475, 476, 485, 486, 517, 518, 519, 520, 521, 522, 523, 524,
     525, 526, 527, 528, 529, 530, 531, 503, 504, 505, 506, 507, 508, 509, 510, 511, 512,
     513, 514, 515, 516,
 ];
-pub static PAR_MAP_31: [u32; 154usize] = [
+pub static PAR_MAP_31: [u32; 157usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -24505,7 +24510,7 @@ pub static PAR_MAP_31: [u32; 154usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 190, 191, 192, 193,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 220, 221, 222, 223, 224, 225, 226,
 ];
 pub static VAR_MAP_32: [u32; 27usize] = [
     470, 471, 472, 473, 474, 475, 476, 477, 478, 479, 480, 524, 525, 526, 527, 487, 488,
@@ -24519,8 +24524,8 @@ pub static PAR_MAP_32: [u32; 172usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 654, 655, 656, 657, 658, 659, 660,
-    661, 662, 663, 664, 665, 666, 667, 668, 669, 670, 671, 672, 673, 674, 675,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 702, 703, 704, 705, 706, 707, 708,
+    709, 710, 711, 712, 713, 714, 715, 716, 717, 718, 719, 720, 721, 722, 723,
 ];
 pub static VAR_MAP_33: [u32; 27usize] = [
     470, 471, 472, 473, 474, 475, 476, 481, 482, 483, 484, 528, 529, 530, 531, 495, 496,
@@ -24534,15 +24539,15 @@ pub static PAR_MAP_33: [u32; 172usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 676, 677, 678, 679, 680, 681, 682,
-    683, 684, 685, 686, 687, 688, 689, 690, 691, 692, 693, 694, 695, 696, 697,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 724, 725, 726, 727, 728, 729, 730,
+    731, 732, 733, 734, 735, 736, 737, 738, 739, 740, 741, 742, 743, 744, 745,
 ];
 pub static VAR_MAP_34: [u32; 38usize] = [
     517, 518, 519, 520, 521, 522, 523, 532, 533, 564, 565, 566, 567, 568, 569, 570, 571,
     572, 573, 574, 575, 576, 577, 578, 550, 551, 552, 553, 554, 555, 556, 557, 558, 559,
     560, 561, 562, 563,
 ];
-pub static PAR_MAP_34: [u32; 154usize] = [
+pub static PAR_MAP_34: [u32; 157usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -24550,7 +24555,7 @@ pub static PAR_MAP_34: [u32; 154usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 194, 195, 196, 197,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 227, 228, 229, 230, 231, 232, 233,
 ];
 pub static VAR_MAP_35: [u32; 27usize] = [
     517, 518, 519, 520, 521, 522, 523, 524, 525, 526, 527, 571, 572, 573, 574, 534, 535,
@@ -24564,8 +24569,8 @@ pub static PAR_MAP_35: [u32; 172usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 698, 699, 700, 701, 702, 703, 704,
-    705, 706, 707, 708, 709, 710, 711, 712, 713, 714, 715, 716, 717, 718, 719,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 746, 747, 748, 749, 750, 751, 752,
+    753, 754, 755, 756, 757, 758, 759, 760, 761, 762, 763, 764, 765, 766, 767,
 ];
 pub static VAR_MAP_36: [u32; 27usize] = [
     517, 518, 519, 520, 521, 522, 523, 528, 529, 530, 531, 575, 576, 577, 578, 542, 543,
@@ -24579,15 +24584,15 @@ pub static PAR_MAP_36: [u32; 172usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 720, 721, 722, 723, 724, 725, 726,
-    727, 728, 729, 730, 731, 732, 733, 734, 735, 736, 737, 738, 739, 740, 741,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 768, 769, 770, 771, 772, 773, 774,
+    775, 776, 777, 778, 779, 780, 781, 782, 783, 784, 785, 786, 787, 788, 789,
 ];
 pub static VAR_MAP_37: [u32; 38usize] = [
     564, 565, 566, 567, 568, 569, 570, 579, 580, 611, 612, 613, 614, 615, 616, 617, 618,
     619, 620, 621, 622, 623, 624, 625, 597, 598, 599, 600, 601, 602, 603, 604, 605, 606,
     607, 608, 609, 610,
 ];
-pub static PAR_MAP_37: [u32; 154usize] = [
+pub static PAR_MAP_37: [u32; 157usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -24595,7 +24600,7 @@ pub static PAR_MAP_37: [u32; 154usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 198, 199, 200, 201,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 234, 235, 236, 237, 238, 239, 240,
 ];
 pub static VAR_MAP_38: [u32; 27usize] = [
     564, 565, 566, 567, 568, 569, 570, 571, 572, 573, 574, 618, 619, 620, 621, 581, 582,
@@ -24609,8 +24614,8 @@ pub static PAR_MAP_38: [u32; 172usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 742, 743, 744, 745, 746, 747, 748,
-    749, 750, 751, 752, 753, 754, 755, 756, 757, 758, 759, 760, 761, 762, 763,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 790, 791, 792, 793, 794, 795, 796,
+    797, 798, 799, 800, 801, 802, 803, 804, 805, 806, 807, 808, 809, 810, 811,
 ];
 pub static VAR_MAP_39: [u32; 27usize] = [
     564, 565, 566, 567, 568, 569, 570, 575, 576, 577, 578, 622, 623, 624, 625, 589, 590,
@@ -24624,15 +24629,15 @@ pub static PAR_MAP_39: [u32; 172usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 764, 765, 766, 767, 768, 769, 770,
-    771, 772, 773, 774, 775, 776, 777, 778, 779, 780, 781, 782, 783, 784, 785,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 812, 813, 814, 815, 816, 817, 818,
+    819, 820, 821, 822, 823, 824, 825, 826, 827, 828, 829, 830, 831, 832, 833,
 ];
 pub static VAR_MAP_40: [u32; 38usize] = [
     611, 612, 613, 614, 615, 616, 617, 626, 627, 658, 659, 660, 661, 662, 663, 664, 665,
     666, 667, 668, 669, 670, 671, 672, 644, 645, 646, 647, 648, 649, 650, 651, 652, 653,
     654, 655, 656, 657,
 ];
-pub static PAR_MAP_40: [u32; 154usize] = [
+pub static PAR_MAP_40: [u32; 157usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -24640,7 +24645,7 @@ pub static PAR_MAP_40: [u32; 154usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 202, 203, 204, 205,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 241, 242, 243, 244, 245, 246, 247,
 ];
 pub static VAR_MAP_41: [u32; 27usize] = [
     611, 612, 613, 614, 615, 616, 617, 618, 619, 620, 621, 665, 666, 667, 668, 628, 629,
@@ -24654,8 +24659,8 @@ pub static PAR_MAP_41: [u32; 172usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 786, 787, 788, 789, 790, 791, 792,
-    793, 794, 795, 796, 797, 798, 799, 800, 801, 802, 803, 804, 805, 806, 807,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 834, 835, 836, 837, 838, 839, 840,
+    841, 842, 843, 844, 845, 846, 847, 848, 849, 850, 851, 852, 853, 854, 855,
 ];
 pub static VAR_MAP_42: [u32; 27usize] = [
     611, 612, 613, 614, 615, 616, 617, 622, 623, 624, 625, 669, 670, 671, 672, 636, 637,
@@ -24669,15 +24674,15 @@ pub static PAR_MAP_42: [u32; 172usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 808, 809, 810, 811, 812, 813, 814,
-    815, 816, 817, 818, 819, 820, 821, 822, 823, 824, 825, 826, 827, 828, 829,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 856, 857, 858, 859, 860, 861, 862,
+    863, 864, 865, 866, 867, 868, 869, 870, 871, 872, 873, 874, 875, 876, 877,
 ];
 pub static VAR_MAP_43: [u32; 38usize] = [
     658, 659, 660, 661, 662, 663, 664, 673, 674, 705, 706, 707, 708, 709, 710, 711, 712,
     713, 714, 715, 716, 717, 718, 719, 691, 692, 693, 694, 695, 696, 697, 698, 699, 700,
     701, 702, 703, 704,
 ];
-pub static PAR_MAP_43: [u32; 154usize] = [
+pub static PAR_MAP_43: [u32; 157usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -24685,7 +24690,7 @@ pub static PAR_MAP_43: [u32; 154usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 206, 207, 208, 209,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 248, 249, 250, 251, 252, 253, 254,
 ];
 pub static VAR_MAP_44: [u32; 27usize] = [
     658, 659, 660, 661, 662, 663, 664, 665, 666, 667, 668, 712, 713, 714, 715, 675, 676,
@@ -24699,8 +24704,8 @@ pub static PAR_MAP_44: [u32; 172usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 830, 831, 832, 833, 834, 835, 836,
-    837, 838, 839, 840, 841, 842, 843, 844, 845, 846, 847, 848, 849, 850, 851,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 878, 879, 880, 881, 882, 883, 884,
+    885, 886, 887, 888, 889, 890, 891, 892, 893, 894, 895, 896, 897, 898, 899,
 ];
 pub static VAR_MAP_45: [u32; 27usize] = [
     658, 659, 660, 661, 662, 663, 664, 669, 670, 671, 672, 716, 717, 718, 719, 683, 684,
@@ -24714,15 +24719,15 @@ pub static PAR_MAP_45: [u32; 172usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 852, 853, 854, 855, 856, 857, 858,
-    859, 860, 861, 862, 863, 864, 865, 866, 867, 868, 869, 870, 871, 872, 873,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 900, 901, 902, 903, 904, 905, 906,
+    907, 908, 909, 910, 911, 912, 913, 914, 915, 916, 917, 918, 919, 920, 921,
 ];
 pub static VAR_MAP_46: [u32; 38usize] = [
     705, 706, 707, 708, 709, 710, 711, 720, 721, 752, 753, 754, 755, 756, 757, 758, 759,
     760, 761, 762, 763, 764, 765, 766, 738, 739, 740, 741, 742, 743, 744, 745, 746, 747,
     748, 749, 750, 751,
 ];
-pub static PAR_MAP_46: [u32; 154usize] = [
+pub static PAR_MAP_46: [u32; 157usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -24730,7 +24735,7 @@ pub static PAR_MAP_46: [u32; 154usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 210, 211, 212, 213,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 255, 256, 257, 258, 259, 260, 261,
 ];
 pub static VAR_MAP_47: [u32; 27usize] = [
     705, 706, 707, 708, 709, 710, 711, 712, 713, 714, 715, 759, 760, 761, 762, 722, 723,
@@ -24744,8 +24749,8 @@ pub static PAR_MAP_47: [u32; 172usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 874, 875, 876, 877, 878, 879, 880,
-    881, 882, 883, 884, 885, 886, 887, 888, 889, 890, 891, 892, 893, 894, 895,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 922, 923, 924, 925, 926, 927, 928,
+    929, 930, 931, 932, 933, 934, 935, 936, 937, 938, 939, 940, 941, 942, 943,
 ];
 pub static VAR_MAP_48: [u32; 27usize] = [
     705, 706, 707, 708, 709, 710, 711, 716, 717, 718, 719, 763, 764, 765, 766, 730, 731,
@@ -24759,8 +24764,8 @@ pub static PAR_MAP_48: [u32; 172usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 896, 897, 898, 899, 900, 901, 902,
-    903, 904, 905, 906, 907, 908, 909, 910, 911, 912, 913, 914, 915, 916, 917,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 944, 945, 946, 947, 948, 949, 950,
+    951, 952, 953, 954, 955, 956, 957, 958, 959, 960, 961, 962, 963, 964, 965,
 ];
 pub static KKT_PERM: [u32; 2014usize] = [
     775, 810, 778, 834, 779, 835, 774, 809, 776, 777, 825, 824, 823, 818, 817, 826, 819,
@@ -26118,296 +26123,297 @@ pub static KKT_LNZ: [u32; 2014usize] = [
     8, 8, 8, 15, 14, 15, 18, 17, 16, 15, 14, 14, 13, 15, 15, 15, 15, 20, 19, 18, 17, 16,
     19, 18, 17, 16, 15, 14, 13, 12, 11, 10, 9, 8, 7, 6, 5, 4, 3, 2, 1, 0, 1, 0, 1, 0,
 ];
-pub static KKT_HESS_POS: [u32; 5104usize] = [
+pub static KKT_HESS_POS: [u32; 5120usize] = [
     11890, 12003, 12133, 12238, 12351, 12464, 11924, 12052, 12174, 12306, 12396, 12536,
     11955, 11952, 11951, 700, 695, 12004, 12053, 12134, 12241, 12352, 12467, 12054,
-    12176, 12309, 12398, 12539, 640, 622, 632, 12138, 12245, 12180, 12313, 12247, 12315,
-    12360, 12475, 12406, 12547, 12477, 12549, 422, 428, 643, 670, 673, 678, 651, 650,
-    649, 648, 647, 646, 645, 644, 11890, 11923, 11953, 12876, 11878, 11881, 11874, 11875,
-    12238, 12305, 11858, 11924, 11954, 12877, 11911, 11914, 11907, 11908, 12239, 12306,
-    11891, 11955, 12878, 11943, 11946, 11939, 11940, 12240, 12307, 11925, 12883, 12870,
-    12873, 12866, 12867, 12879, 12880, 12852, 301, 418, 297, 298, 12205, 12272, 284, 283,
-    272, 273, 274, 378, 339, 299, 300, 421, 414, 415, 12208, 12275, 401, 400, 389, 390,
-    391, 420, 419, 416, 417, 167, 197, 12201, 12268, 155, 154, 145, 146, 147, 374, 335,
-    228, 260, 198, 12202, 12269, 185, 184, 175, 176, 177, 375, 336, 229, 261, 12247,
-    12197, 12196, 12191, 12192, 12193, 12189, 12207, 12206, 12203, 12204, 12315, 12264,
-    12263, 12258, 12259, 12260, 12256, 12274, 12273, 12270, 12271, 52, 48, 34, 351, 312,
-    205, 237, 380, 379, 376, 377, 340, 337, 338, 230, 262, 263, 11890, 11923, 11953,
-    12876, 11880, 11879, 11876, 11877, 12464, 12535, 11869, 11924, 11954, 12877, 11913,
-    11912, 11909, 11910, 12465, 12536, 11902, 11955, 12878, 11945, 11944, 11941, 11942,
-    12466, 12537, 11934, 12883, 12872, 12871, 12868, 12869, 12881, 12882, 12861, 380,
-    379, 376, 377, 12433, 12504, 369, 368, 363, 364, 365, 378, 420, 374, 375, 340, 337,
-    338, 12432, 12503, 330, 329, 324, 325, 326, 339, 419, 335, 336, 230, 262, 12429,
+    12176, 12309, 12398, 12539, 12077, 640, 622, 632, 12138, 12245, 12180, 12313, 12247,
+    12315, 12360, 12475, 12406, 12547, 12477, 12549, 422, 428, 643, 670, 673, 678, 651,
+    650, 649, 648, 647, 646, 645, 644, 11890, 11923, 11953, 12876, 11878, 11881, 11874,
+    11875, 12238, 12305, 11858, 11924, 11954, 12877, 11911, 11914, 11907, 11908, 12239,
+    12306, 11891, 11955, 12878, 11943, 11946, 11939, 11940, 12240, 12307, 11925, 12883,
+    12870, 12873, 12866, 12867, 12879, 12880, 12852, 301, 418, 297, 298, 12205, 12272,
+    284, 283, 272, 273, 274, 378, 339, 299, 300, 421, 414, 415, 12208, 12275, 401, 400,
+    389, 390, 391, 420, 419, 416, 417, 167, 197, 12201, 12268, 155, 154, 145, 146, 147,
+    374, 335, 228, 260, 198, 12202, 12269, 185, 184, 175, 176, 177, 375, 336, 229, 261,
+    12247, 12197, 12196, 12191, 12192, 12193, 12189, 12207, 12206, 12203, 12204, 12315,
+    12264, 12263, 12258, 12259, 12260, 12256, 12274, 12273, 12270, 12271, 52, 48, 34,
+    351, 312, 205, 237, 380, 379, 376, 377, 340, 337, 338, 230, 262, 263, 11890, 11923,
+    11953, 12876, 11880, 11879, 11876, 11877, 12464, 12535, 11869, 11924, 11954, 12877,
+    11913, 11912, 11909, 11910, 12465, 12536, 11902, 11955, 12878, 11945, 11944, 11941,
+    11942, 12466, 12537, 11934, 12883, 12872, 12871, 12868, 12869, 12881, 12882, 12861,
+    380, 379, 376, 377, 12433, 12504, 369, 368, 363, 364, 365, 378, 420, 374, 375, 340,
+    337, 338, 12432, 12503, 330, 329, 324, 325, 326, 339, 419, 335, 336, 230, 262, 12429,
     12500, 223, 222, 217, 218, 219, 299, 416, 228, 229, 263, 12430, 12501, 255, 254, 249,
     250, 251, 300, 417, 260, 261, 12477, 12423, 12422, 12417, 12418, 12419, 12415, 12431,
     12434, 12427, 12428, 12549, 12494, 12493, 12488, 12489, 12490, 12486, 12502, 12505,
     12498, 12499, 117, 113, 105, 294, 411, 164, 194, 301, 418, 297, 298, 421, 414, 415,
     167, 197, 198, 12004, 12002, 12000, 12611, 12001, 12760, 12054, 12051, 12050, 12686,
     12049, 12837, 12077, 12071, 12074, 704, 708, 11734, 11790, 11730, 12607, 11732,
-    12756, 11791, 11789, 12682, 11787, 12833, 618, 560, 636, 11552, 12603, 11678, 12680,
-    12623, 12698, 11635, 12754, 11593, 12829, 12774, 12851, 712, 718, 563, 590, 593, 596,
-    571, 570, 569, 568, 567, 566, 565, 564, 12004, 12053, 12075, 12094, 12134, 12175,
-    12241, 12308, 12611, 12685, 11962, 12054, 12076, 12095, 12135, 12176, 12242, 12309,
-    12612, 12686, 12011, 12077, 12096, 12136, 12177, 12243, 12310, 12613, 12687, 12055,
-    12097, 12137, 12178, 12244, 12311, 12614, 12688, 12078, 12138, 12179, 12245, 12312,
-    12615, 12689, 12120, 12119, 12108, 12109, 12110, 12356, 12401, 12471, 12542, 12180,
-    12246, 12313, 12616, 12690, 12161, 12160, 12149, 12150, 12151, 12357, 12402, 12472,
-    12543, 12247, 12314, 12617, 12691, 12226, 12225, 12216, 12217, 12218, 12358, 12403,
-    12473, 12544, 12315, 12618, 12692, 12293, 12292, 12283, 12284, 12285, 12359, 12404,
-    12474, 12545, 12623, 12565, 12564, 12559, 12560, 12561, 12557, 12619, 12620, 12621,
-    12622, 12698, 12639, 12638, 12633, 12634, 12635, 12631, 12693, 12694, 12695, 12696,
-    476, 472, 458, 12328, 12373, 12442, 12513, 12360, 12405, 12475, 12546, 12406, 12476,
-    12547, 12477, 12548, 12549, 12004, 12053, 12075, 12094, 12352, 12397, 12467, 12538,
-    12760, 12836, 11971, 12054, 12076, 12095, 12353, 12398, 12468, 12539, 12761, 12837,
-    12020, 12077, 12096, 12354, 12399, 12469, 12540, 12762, 12838, 12064, 12097, 12355,
-    12400, 12470, 12541, 12763, 12839, 12087, 12360, 12405, 12475, 12546, 12768, 12844,
-    12345, 12344, 12339, 12340, 12341, 12356, 12357, 12358, 12359, 12406, 12476, 12547,
-    12769, 12845, 12390, 12389, 12384, 12385, 12386, 12401, 12402, 12403, 12404, 12477,
-    12548, 12770, 12846, 12459, 12458, 12453, 12454, 12455, 12471, 12472, 12473, 12474,
-    12549, 12771, 12847, 12530, 12529, 12524, 12525, 12526, 12542, 12543, 12544, 12545,
-    12774, 12714, 12713, 12708, 12709, 12710, 12706, 12764, 12765, 12766, 12767, 12851,
-    12790, 12789, 12784, 12785, 12786, 12782, 12840, 12841, 12842, 12843, 537, 533, 525,
-    12129, 12170, 12235, 12302, 12138, 12179, 12245, 12312, 12180, 12246, 12313, 12247,
-    12314, 12315, 11734, 11709, 11710, 11728, 11711, 11721, 11791, 11765, 11767, 11785,
-    11766, 11778, 11821, 11795, 11856, 11853, 11857, 10874, 10927, 10993, 11419, 11082,
-    11231, 10928, 11129, 11484, 11038, 11294, 805, 731, 614, 10996, 11422, 11134, 11489,
-    11447, 11512, 11087, 11236, 11041, 11297, 11257, 11320, 784, 790, 734, 761, 764, 767,
-    742, 741, 740, 739, 738, 737, 736, 735, 11734, 11790, 11819, 11846, 11730, 11733,
-    12607, 12681, 11728, 11729, 11723, 11791, 11820, 11847, 11786, 11789, 12608, 12682,
-    11784, 11785, 11779, 11821, 11848, 11815, 11818, 12609, 12683, 11813, 11814, 11808,
-    11849, 11842, 11845, 12610, 12684, 11840, 11841, 11835, 11552, 11675, 12603, 12677,
-    11550, 11551, 11545, 11544, 11533, 11534, 11535, 11633, 11592, 12752, 12828, 11678,
-    12606, 12680, 11673, 11674, 11668, 11667, 11656, 11657, 11658, 11677, 11676, 12755,
-    12831, 12623, 12697, 12601, 12602, 12596, 12595, 12586, 12587, 12588, 12605, 12604,
-    12772, 12848, 12698, 12675, 12676, 12670, 12669, 12660, 12661, 12662, 12679, 12678,
-    12773, 12849, 11447, 11443, 11442, 11437, 11438, 11439, 11435, 11631, 11590, 12750,
-    12826, 11512, 11507, 11506, 11501, 11502, 11503, 11499, 11632, 11591, 12751, 12827,
-    11363, 11359, 11345, 11628, 11587, 12747, 12823, 11635, 11634, 12754, 12830, 11593,
-    12753, 12829, 12774, 12850, 12851, 11734, 11790, 11819, 11846, 11732, 11731, 12756,
-    12832, 11721, 11722, 11716, 11791, 11820, 11847, 11788, 11787, 12757, 12833, 11777,
-    11778, 11772, 11821, 11848, 11817, 11816, 12758, 12834, 11806, 11807, 11801, 11849,
-    11844, 11843, 12759, 12835, 11833, 11834, 11828, 11635, 11634, 12754, 12830, 11618,
-    11619, 11613, 11612, 11607, 11608, 11609, 11633, 11677, 12605, 12679, 11593, 12753,
-    12829, 11577, 11578, 11572, 11571, 11566, 11567, 11568, 11592, 11676, 12604, 12678,
-    12774, 12850, 12739, 12740, 12734, 12733, 12728, 12729, 12730, 12752, 12755, 12772,
-    12773, 12851, 12815, 12816, 12810, 12809, 12804, 12805, 12806, 12828, 12831, 12848,
-    12849, 11257, 11253, 11252, 11247, 11248, 11249, 11245, 11525, 11648, 12578, 12652,
-    11320, 11315, 11314, 11309, 11310, 11311, 11307, 11526, 11649, 12579, 12653, 11175,
-    11171, 11163, 11522, 11645, 12575, 12649, 11552, 11675, 12603, 12677, 11678, 12606,
-    12680, 12623, 12697, 12698, 10874, 10852, 10853, 10871, 10854, 10864, 10928, 10905,
-    10907, 10925, 10906, 10918, 10821, 10801, 10802, 876, 877, 10125, 10177, 10276,
-    10702, 10365, 10514, 10178, 10412, 10767, 10321, 10577, 813, 818, 801, 10280, 10706,
-    10418, 10773, 10731, 10796, 10371, 10520, 10325, 10581, 10541, 10604, 878, 884, 821,
-    848, 851, 854, 829, 828, 827, 826, 825, 824, 823, 822, 10874, 10927, 10873, 10950,
-    10993, 11128, 11419, 11483, 10871, 10872, 10866, 10928, 10926, 10951, 10994, 11129,
-    11420, 11484, 10924, 10925, 10919, 10821, 10949, 10992, 11127, 11418, 11482, 10819,
-    10820, 10814, 10952, 10995, 11130, 11421, 11485, 10947, 10948, 10942, 10996, 11131,
-    11422, 11486, 10990, 10991, 10985, 10984, 10973, 10974, 10975, 11085, 11040, 11234,
-    11296, 11134, 11425, 11489, 11125, 11126, 11120, 11119, 11108, 11109, 11110, 11133,
-    11132, 11237, 11299, 11447, 11511, 11416, 11417, 11411, 11410, 11401, 11402, 11403,
-    11424, 11423, 11426, 11427, 11512, 11480, 11481, 11475, 11474, 11465, 11466, 11467,
-    11488, 11487, 11490, 11491, 10731, 10727, 10726, 10721, 10722, 10723, 10719, 11079,
-    11034, 11228, 11290, 10796, 10791, 10790, 10785, 10786, 10787, 10783, 11080, 11035,
-    11229, 11291, 10647, 10643, 10629, 11076, 11031, 11225, 11287, 11087, 11086, 11236,
-    11298, 11041, 11235, 11297, 11257, 11319, 11320, 10874, 10927, 10873, 10950, 11082,
-    11037, 11231, 11293, 10864, 10865, 10859, 10928, 10926, 10951, 11083, 11038, 11232,
-    11294, 10917, 10918, 10912, 10821, 10949, 11081, 11036, 11230, 11292, 10812, 10813,
-    10807, 10952, 11084, 11039, 11233, 11295, 10940, 10941, 10935, 11087, 11086, 11236,
-    11298, 11066, 11067, 11061, 11060, 11055, 11056, 11057, 11085, 11133, 11424, 11488,
-    11041, 11235, 11297, 11021, 11022, 11016, 11015, 11010, 11011, 11012, 11040, 11132,
-    11423, 11487, 11257, 11319, 11217, 11218, 11212, 11211, 11206, 11207, 11208, 11234,
-    11237, 11426, 11490, 11320, 11279, 11280, 11274, 11273, 11268, 11269, 11270, 11296,
-    11299, 11427, 11491, 10541, 10537, 10536, 10531, 10532, 10533, 10529, 10965, 11100,
-    11393, 11457, 10604, 10599, 10598, 10593, 10594, 10595, 10591, 10966, 11101, 11394,
-    11458, 10459, 10455, 10447, 10962, 11097, 11390, 11454, 10996, 11131, 11422, 11486,
-    11134, 11425, 11489, 11447, 11511, 11512, 10125, 10104, 10105, 10123, 10106, 10116,
-    10178, 10156, 10158, 10176, 10157, 10169, 10204, 10182, 10235, 10232, 10236, 9435,
-    9488, 9554, 9980, 9643, 9792, 9489, 9690, 10045, 9599, 9855, 970, 896, 809, 9557,
-    9983, 9695, 10050, 10008, 10073, 9648, 9797, 9602, 9858, 9818, 9881, 949, 955, 899,
-    926, 929, 932, 907, 906, 905, 904, 903, 902, 901, 900, 10125, 10177, 10202, 10225,
-    10276, 10411, 10702, 10766, 10123, 10124, 10118, 10178, 10203, 10226, 10277, 10412,
-    10703, 10767, 10175, 10176, 10170, 10204, 10227, 10278, 10413, 10704, 10768, 10200,
-    10201, 10195, 10228, 10279, 10414, 10705, 10769, 10223, 10224, 10218, 10280, 10415,
-    10706, 10770, 10274, 10275, 10269, 10268, 10257, 10258, 10259, 10369, 10324, 10518,
-    10580, 10418, 10709, 10773, 10409, 10410, 10404, 10403, 10392, 10393, 10394, 10417,
-    10416, 10521, 10583, 10731, 10795, 10700, 10701, 10695, 10694, 10685, 10686, 10687,
-    10708, 10707, 10710, 10711, 10796, 10764, 10765, 10759, 10758, 10749, 10750, 10751,
-    10772, 10771, 10774, 10775, 10008, 10004, 10003, 9998, 9999, 10000, 9996, 10363,
-    10318, 10512, 10574, 10073, 10068, 10067, 10062, 10063, 10064, 10060, 10364, 10319,
-    10513, 10575, 9924, 9920, 9906, 10360, 10315, 10509, 10571, 10371, 10370, 10520,
-    10582, 10325, 10519, 10581, 10541, 10603, 10604, 10125, 10177, 10202, 10225, 10365,
-    10320, 10514, 10576, 10116, 10117, 10111, 10178, 10203, 10226, 10366, 10321, 10515,
-    10577, 10168, 10169, 10163, 10204, 10227, 10367, 10322, 10516, 10578, 10193, 10194,
-    10188, 10228, 10368, 10323, 10517, 10579, 10216, 10217, 10211, 10371, 10370, 10520,
-    10582, 10350, 10351, 10345, 10344, 10339, 10340, 10341, 10369, 10417, 10708, 10772,
-    10325, 10519, 10581, 10305, 10306, 10300, 10299, 10294, 10295, 10296, 10324, 10416,
-    10707, 10771, 10541, 10603, 10501, 10502, 10496, 10495, 10490, 10491, 10492, 10518,
-    10521, 10710, 10774, 10604, 10563, 10564, 10558, 10557, 10552, 10553, 10554, 10580,
-    10583, 10711, 10775, 9818, 9814, 9813, 9808, 9809, 9810, 9806, 10249, 10384, 10677,
-    10741, 9881, 9876, 9875, 9870, 9871, 9872, 9868, 10250, 10385, 10678, 10742, 9736,
-    9732, 9724, 10246, 10381, 10674, 10738, 10280, 10415, 10706, 10770, 10418, 10709,
-    10773, 10731, 10795, 10796, 9435, 9413, 9414, 9432, 9415, 9425, 9489, 9466, 9468,
-    9486, 9467, 9479, 9382, 9362, 9363, 1041, 1042, 8686, 8738, 8837, 9263, 8926, 9075,
-    8739, 8973, 9328, 8882, 9138, 978, 983, 966, 8841, 9267, 8979, 9334, 9292, 9357,
-    8932, 9081, 8886, 9142, 9102, 9165, 1043, 1049, 986, 1013, 1016, 1019, 994, 993, 992,
-    991, 990, 989, 988, 987, 9435, 9488, 9434, 9511, 9554, 9689, 9980, 10044, 9432, 9433,
-    9427, 9489, 9487, 9512, 9555, 9690, 9981, 10045, 9485, 9486, 9480, 9382, 9510, 9553,
-    9688, 9979, 10043, 9380, 9381, 9375, 9513, 9556, 9691, 9982, 10046, 9508, 9509, 9503,
-    9557, 9692, 9983, 10047, 9551, 9552, 9546, 9545, 9534, 9535, 9536, 9646, 9601, 9795,
-    9857, 9695, 9986, 10050, 9686, 9687, 9681, 9680, 9669, 9670, 9671, 9694, 9693, 9798,
-    9860, 10008, 10072, 9977, 9978, 9972, 9971, 9962, 9963, 9964, 9985, 9984, 9987, 9988,
-    10073, 10041, 10042, 10036, 10035, 10026, 10027, 10028, 10049, 10048, 10051, 10052,
-    9292, 9288, 9287, 9282, 9283, 9284, 9280, 9640, 9595, 9789, 9851, 9357, 9352, 9351,
-    9346, 9347, 9348, 9344, 9641, 9596, 9790, 9852, 9208, 9204, 9190, 9637, 9592, 9786,
-    9848, 9648, 9647, 9797, 9859, 9602, 9796, 9858, 9818, 9880, 9881, 9435, 9488, 9434,
-    9511, 9643, 9598, 9792, 9854, 9425, 9426, 9420, 9489, 9487, 9512, 9644, 9599, 9793,
-    9855, 9478, 9479, 9473, 9382, 9510, 9642, 9597, 9791, 9853, 9373, 9374, 9368, 9513,
-    9645, 9600, 9794, 9856, 9501, 9502, 9496, 9648, 9647, 9797, 9859, 9627, 9628, 9622,
-    9621, 9616, 9617, 9618, 9646, 9694, 9985, 10049, 9602, 9796, 9858, 9582, 9583, 9577,
-    9576, 9571, 9572, 9573, 9601, 9693, 9984, 10048, 9818, 9880, 9778, 9779, 9773, 9772,
-    9767, 9768, 9769, 9795, 9798, 9987, 10051, 9881, 9840, 9841, 9835, 9834, 9829, 9830,
-    9831, 9857, 9860, 9988, 10052, 9102, 9098, 9097, 9092, 9093, 9094, 9090, 9526, 9661,
-    9954, 10018, 9165, 9160, 9159, 9154, 9155, 9156, 9152, 9527, 9662, 9955, 10019, 9020,
-    9016, 9008, 9523, 9658, 9951, 10015, 9557, 9692, 9983, 10047, 9695, 9986, 10050,
-    10008, 10072, 10073, 8686, 8665, 8666, 8684, 8667, 8677, 8739, 8717, 8719, 8737,
-    8718, 8730, 8765, 8743, 8796, 8793, 8797, 7996, 8049, 8115, 8541, 8204, 8353, 8050,
-    8251, 8606, 8160, 8416, 1135, 1061, 974, 8118, 8544, 8256, 8611, 8569, 8634, 8209,
-    8358, 8163, 8419, 8379, 8442, 1114, 1120, 1064, 1091, 1094, 1097, 1072, 1071, 1070,
-    1069, 1068, 1067, 1066, 1065, 8686, 8738, 8763, 8786, 8837, 8972, 9263, 9327, 8684,
-    8685, 8679, 8739, 8764, 8787, 8838, 8973, 9264, 9328, 8736, 8737, 8731, 8765, 8788,
-    8839, 8974, 9265, 9329, 8761, 8762, 8756, 8789, 8840, 8975, 9266, 9330, 8784, 8785,
-    8779, 8841, 8976, 9267, 9331, 8835, 8836, 8830, 8829, 8818, 8819, 8820, 8930, 8885,
-    9079, 9141, 8979, 9270, 9334, 8970, 8971, 8965, 8964, 8953, 8954, 8955, 8978, 8977,
-    9082, 9144, 9292, 9356, 9261, 9262, 9256, 9255, 9246, 9247, 9248, 9269, 9268, 9271,
-    9272, 9357, 9325, 9326, 9320, 9319, 9310, 9311, 9312, 9333, 9332, 9335, 9336, 8569,
-    8565, 8564, 8559, 8560, 8561, 8557, 8924, 8879, 9073, 9135, 8634, 8629, 8628, 8623,
-    8624, 8625, 8621, 8925, 8880, 9074, 9136, 8485, 8481, 8467, 8921, 8876, 9070, 9132,
-    8932, 8931, 9081, 9143, 8886, 9080, 9142, 9102, 9164, 9165, 8686, 8738, 8763, 8786,
-    8926, 8881, 9075, 9137, 8677, 8678, 8672, 8739, 8764, 8787, 8927, 8882, 9076, 9138,
-    8729, 8730, 8724, 8765, 8788, 8928, 8883, 9077, 9139, 8754, 8755, 8749, 8789, 8929,
-    8884, 9078, 9140, 8777, 8778, 8772, 8932, 8931, 9081, 9143, 8911, 8912, 8906, 8905,
-    8900, 8901, 8902, 8930, 8978, 9269, 9333, 8886, 9080, 9142, 8866, 8867, 8861, 8860,
-    8855, 8856, 8857, 8885, 8977, 9268, 9332, 9102, 9164, 9062, 9063, 9057, 9056, 9051,
-    9052, 9053, 9079, 9082, 9271, 9335, 9165, 9124, 9125, 9119, 9118, 9113, 9114, 9115,
-    9141, 9144, 9272, 9336, 8379, 8375, 8374, 8369, 8370, 8371, 8367, 8810, 8945, 9238,
-    9302, 8442, 8437, 8436, 8431, 8432, 8433, 8429, 8811, 8946, 9239, 9303, 8297, 8293,
-    8285, 8807, 8942, 9235, 9299, 8841, 8976, 9267, 9331, 8979, 9270, 9334, 9292, 9356,
-    9357, 7996, 7974, 7975, 7993, 7976, 7986, 8050, 8027, 8029, 8047, 8028, 8040, 7943,
-    7923, 7924, 1206, 1207, 7247, 7299, 7398, 7824, 7487, 7636, 7300, 7534, 7889, 7443,
-    7699, 1143, 1148, 1131, 7402, 7828, 7540, 7895, 7853, 7918, 7493, 7642, 7447, 7703,
-    7663, 7726, 1208, 1214, 1151, 1178, 1181, 1184, 1159, 1158, 1157, 1156, 1155, 1154,
-    1153, 1152, 7996, 8049, 7995, 8072, 8115, 8250, 8541, 8605, 7993, 7994, 7988, 8050,
-    8048, 8073, 8116, 8251, 8542, 8606, 8046, 8047, 8041, 7943, 8071, 8114, 8249, 8540,
-    8604, 7941, 7942, 7936, 8074, 8117, 8252, 8543, 8607, 8069, 8070, 8064, 8118, 8253,
-    8544, 8608, 8112, 8113, 8107, 8106, 8095, 8096, 8097, 8207, 8162, 8356, 8418, 8256,
-    8547, 8611, 8247, 8248, 8242, 8241, 8230, 8231, 8232, 8255, 8254, 8359, 8421, 8569,
-    8633, 8538, 8539, 8533, 8532, 8523, 8524, 8525, 8546, 8545, 8548, 8549, 8634, 8602,
-    8603, 8597, 8596, 8587, 8588, 8589, 8610, 8609, 8612, 8613, 7853, 7849, 7848, 7843,
-    7844, 7845, 7841, 8201, 8156, 8350, 8412, 7918, 7913, 7912, 7907, 7908, 7909, 7905,
-    8202, 8157, 8351, 8413, 7769, 7765, 7751, 8198, 8153, 8347, 8409, 8209, 8208, 8358,
-    8420, 8163, 8357, 8419, 8379, 8441, 8442, 7996, 8049, 7995, 8072, 8204, 8159, 8353,
-    8415, 7986, 7987, 7981, 8050, 8048, 8073, 8205, 8160, 8354, 8416, 8039, 8040, 8034,
-    7943, 8071, 8203, 8158, 8352, 8414, 7934, 7935, 7929, 8074, 8206, 8161, 8355, 8417,
-    8062, 8063, 8057, 8209, 8208, 8358, 8420, 8188, 8189, 8183, 8182, 8177, 8178, 8179,
-    8207, 8255, 8546, 8610, 8163, 8357, 8419, 8143, 8144, 8138, 8137, 8132, 8133, 8134,
-    8162, 8254, 8545, 8609, 8379, 8441, 8339, 8340, 8334, 8333, 8328, 8329, 8330, 8356,
-    8359, 8548, 8612, 8442, 8401, 8402, 8396, 8395, 8390, 8391, 8392, 8418, 8421, 8549,
-    8613, 7663, 7659, 7658, 7653, 7654, 7655, 7651, 8087, 8222, 8515, 8579, 7726, 7721,
-    7720, 7715, 7716, 7717, 7713, 8088, 8223, 8516, 8580, 7581, 7577, 7569, 8084, 8219,
-    8512, 8576, 8118, 8253, 8544, 8608, 8256, 8547, 8611, 8569, 8633, 8634, 7247, 7226,
-    7227, 7245, 7228, 7238, 7300, 7278, 7280, 7298, 7279, 7291, 7326, 7304, 7357, 7354,
-    7358, 6557, 6610, 6676, 7102, 6765, 6914, 6611, 6812, 7167, 6721, 6977, 1300, 1226,
-    1139, 6679, 7105, 6817, 7172, 7130, 7195, 6770, 6919, 6724, 6980, 6940, 7003, 1279,
-    1285, 1229, 1256, 1259, 1262, 1237, 1236, 1235, 1234, 1233, 1232, 1231, 1230, 7247,
-    7299, 7324, 7347, 7398, 7533, 7824, 7888, 7245, 7246, 7240, 7300, 7325, 7348, 7399,
-    7534, 7825, 7889, 7297, 7298, 7292, 7326, 7349, 7400, 7535, 7826, 7890, 7322, 7323,
-    7317, 7350, 7401, 7536, 7827, 7891, 7345, 7346, 7340, 7402, 7537, 7828, 7892, 7396,
-    7397, 7391, 7390, 7379, 7380, 7381, 7491, 7446, 7640, 7702, 7540, 7831, 7895, 7531,
-    7532, 7526, 7525, 7514, 7515, 7516, 7539, 7538, 7643, 7705, 7853, 7917, 7822, 7823,
-    7817, 7816, 7807, 7808, 7809, 7830, 7829, 7832, 7833, 7918, 7886, 7887, 7881, 7880,
-    7871, 7872, 7873, 7894, 7893, 7896, 7897, 7130, 7126, 7125, 7120, 7121, 7122, 7118,
-    7485, 7440, 7634, 7696, 7195, 7190, 7189, 7184, 7185, 7186, 7182, 7486, 7441, 7635,
-    7697, 7046, 7042, 7028, 7482, 7437, 7631, 7693, 7493, 7492, 7642, 7704, 7447, 7641,
-    7703, 7663, 7725, 7726, 7247, 7299, 7324, 7347, 7487, 7442, 7636, 7698, 7238, 7239,
-    7233, 7300, 7325, 7348, 7488, 7443, 7637, 7699, 7290, 7291, 7285, 7326, 7349, 7489,
-    7444, 7638, 7700, 7315, 7316, 7310, 7350, 7490, 7445, 7639, 7701, 7338, 7339, 7333,
-    7493, 7492, 7642, 7704, 7472, 7473, 7467, 7466, 7461, 7462, 7463, 7491, 7539, 7830,
-    7894, 7447, 7641, 7703, 7427, 7428, 7422, 7421, 7416, 7417, 7418, 7446, 7538, 7829,
-    7893, 7663, 7725, 7623, 7624, 7618, 7617, 7612, 7613, 7614, 7640, 7643, 7832, 7896,
-    7726, 7685, 7686, 7680, 7679, 7674, 7675, 7676, 7702, 7705, 7833, 7897, 6940, 6936,
-    6935, 6930, 6931, 6932, 6928, 7371, 7506, 7799, 7863, 7003, 6998, 6997, 6992, 6993,
-    6994, 6990, 7372, 7507, 7800, 7864, 6858, 6854, 6846, 7368, 7503, 7796, 7860, 7402,
-    7537, 7828, 7892, 7540, 7831, 7895, 7853, 7917, 7918, 6557, 6535, 6536, 6554, 6537,
-    6547, 6611, 6588, 6590, 6608, 6589, 6601, 6504, 6484, 6485, 1371, 1372, 5808, 5860,
-    5959, 6385, 6048, 6197, 5861, 6095, 6450, 6004, 6260, 1308, 1313, 1296, 5963, 6389,
-    6101, 6456, 6414, 6479, 6054, 6203, 6008, 6264, 6224, 6287, 1373, 1379, 1316, 1343,
-    1346, 1349, 1324, 1323, 1322, 1321, 1320, 1319, 1318, 1317, 6557, 6610, 6556, 6633,
-    6676, 6811, 7102, 7166, 6554, 6555, 6549, 6611, 6609, 6634, 6677, 6812, 7103, 7167,
-    6607, 6608, 6602, 6504, 6632, 6675, 6810, 7101, 7165, 6502, 6503, 6497, 6635, 6678,
-    6813, 7104, 7168, 6630, 6631, 6625, 6679, 6814, 7105, 7169, 6673, 6674, 6668, 6667,
-    6656, 6657, 6658, 6768, 6723, 6917, 6979, 6817, 7108, 7172, 6808, 6809, 6803, 6802,
-    6791, 6792, 6793, 6816, 6815, 6920, 6982, 7130, 7194, 7099, 7100, 7094, 7093, 7084,
-    7085, 7086, 7107, 7106, 7109, 7110, 7195, 7163, 7164, 7158, 7157, 7148, 7149, 7150,
-    7171, 7170, 7173, 7174, 6414, 6410, 6409, 6404, 6405, 6406, 6402, 6762, 6717, 6911,
-    6973, 6479, 6474, 6473, 6468, 6469, 6470, 6466, 6763, 6718, 6912, 6974, 6330, 6326,
-    6312, 6759, 6714, 6908, 6970, 6770, 6769, 6919, 6981, 6724, 6918, 6980, 6940, 7002,
-    7003, 6557, 6610, 6556, 6633, 6765, 6720, 6914, 6976, 6547, 6548, 6542, 6611, 6609,
-    6634, 6766, 6721, 6915, 6977, 6600, 6601, 6595, 6504, 6632, 6764, 6719, 6913, 6975,
-    6495, 6496, 6490, 6635, 6767, 6722, 6916, 6978, 6623, 6624, 6618, 6770, 6769, 6919,
-    6981, 6749, 6750, 6744, 6743, 6738, 6739, 6740, 6768, 6816, 7107, 7171, 6724, 6918,
-    6980, 6704, 6705, 6699, 6698, 6693, 6694, 6695, 6723, 6815, 7106, 7170, 6940, 7002,
-    6900, 6901, 6895, 6894, 6889, 6890, 6891, 6917, 6920, 7109, 7173, 7003, 6962, 6963,
-    6957, 6956, 6951, 6952, 6953, 6979, 6982, 7110, 7174, 6224, 6220, 6219, 6214, 6215,
-    6216, 6212, 6648, 6783, 7076, 7140, 6287, 6282, 6281, 6276, 6277, 6278, 6274, 6649,
-    6784, 7077, 7141, 6142, 6138, 6130, 6645, 6780, 7073, 7137, 6679, 6814, 7105, 7169,
-    6817, 7108, 7172, 7130, 7194, 7195, 5808, 5787, 5788, 5806, 5789, 5799, 5861, 5839,
-    5841, 5859, 5840, 5852, 5887, 5865, 5918, 5915, 5919, 5118, 5171, 5237, 5663, 5326,
-    5475, 5172, 5373, 5728, 5282, 5538, 1465, 1391, 1304, 5240, 5666, 5378, 5733, 5691,
-    5756, 5331, 5480, 5285, 5541, 5501, 5564, 1444, 1450, 1394, 1421, 1424, 1427, 1402,
-    1401, 1400, 1399, 1398, 1397, 1396, 1395, 5808, 5860, 5885, 5908, 5959, 6094, 6385,
-    6449, 5806, 5807, 5801, 5861, 5886, 5909, 5960, 6095, 6386, 6450, 5858, 5859, 5853,
-    5887, 5910, 5961, 6096, 6387, 6451, 5883, 5884, 5878, 5911, 5962, 6097, 6388, 6452,
-    5906, 5907, 5901, 5963, 6098, 6389, 6453, 5957, 5958, 5952, 5951, 5940, 5941, 5942,
-    6052, 6007, 6201, 6263, 6101, 6392, 6456, 6092, 6093, 6087, 6086, 6075, 6076, 6077,
-    6100, 6099, 6204, 6266, 6414, 6478, 6383, 6384, 6378, 6377, 6368, 6369, 6370, 6391,
-    6390, 6393, 6394, 6479, 6447, 6448, 6442, 6441, 6432, 6433, 6434, 6455, 6454, 6457,
-    6458, 5691, 5687, 5686, 5681, 5682, 5683, 5679, 6046, 6001, 6195, 6257, 5756, 5751,
-    5750, 5745, 5746, 5747, 5743, 6047, 6002, 6196, 6258, 5607, 5603, 5589, 6043, 5998,
-    6192, 6254, 6054, 6053, 6203, 6265, 6008, 6202, 6264, 6224, 6286, 6287, 5808, 5860,
-    5885, 5908, 6048, 6003, 6197, 6259, 5799, 5800, 5794, 5861, 5886, 5909, 6049, 6004,
-    6198, 6260, 5851, 5852, 5846, 5887, 5910, 6050, 6005, 6199, 6261, 5876, 5877, 5871,
-    5911, 6051, 6006, 6200, 6262, 5899, 5900, 5894, 6054, 6053, 6203, 6265, 6033, 6034,
-    6028, 6027, 6022, 6023, 6024, 6052, 6100, 6391, 6455, 6008, 6202, 6264, 5988, 5989,
-    5983, 5982, 5977, 5978, 5979, 6007, 6099, 6390, 6454, 6224, 6286, 6184, 6185, 6179,
-    6178, 6173, 6174, 6175, 6201, 6204, 6393, 6457, 6287, 6246, 6247, 6241, 6240, 6235,
-    6236, 6237, 6263, 6266, 6394, 6458, 5501, 5497, 5496, 5491, 5492, 5493, 5489, 5932,
-    6067, 6360, 6424, 5564, 5559, 5558, 5553, 5554, 5555, 5551, 5933, 6068, 6361, 6425,
-    5419, 5415, 5407, 5929, 6064, 6357, 6421, 5963, 6098, 6389, 6453, 6101, 6392, 6456,
-    6414, 6478, 6479, 5118, 5096, 5097, 5115, 5098, 5108, 5172, 5149, 5151, 5169, 5150,
-    5162, 5065, 5045, 5046, 1536, 1537, 4369, 4421, 4520, 4946, 4609, 4758, 4422, 4656,
-    5011, 4565, 4821, 1473, 1478, 1461, 4524, 4950, 4662, 5017, 4975, 5040, 4615, 4764,
-    4569, 4825, 4785, 4848, 1538, 1544, 1481, 1508, 1511, 1514, 1489, 1488, 1487, 1486,
-    1485, 1484, 1483, 1482, 5118, 5171, 5117, 5194, 5237, 5372, 5663, 5727, 5115, 5116,
-    5110, 5172, 5170, 5195, 5238, 5373, 5664, 5728, 5168, 5169, 5163, 5065, 5193, 5236,
-    5371, 5662, 5726, 5063, 5064, 5058, 5196, 5239, 5374, 5665, 5729, 5191, 5192, 5186,
-    5240, 5375, 5666, 5730, 5234, 5235, 5229, 5228, 5217, 5218, 5219, 5329, 5284, 5478,
-    5540, 5378, 5669, 5733, 5369, 5370, 5364, 5363, 5352, 5353, 5354, 5377, 5376, 5481,
-    5543, 5691, 5755, 5660, 5661, 5655, 5654, 5645, 5646, 5647, 5668, 5667, 5670, 5671,
-    5756, 5724, 5725, 5719, 5718, 5709, 5710, 5711, 5732, 5731, 5734, 5735, 4975, 4971,
-    4970, 4965, 4966, 4967, 4963, 5323, 5278, 5472, 5534, 5040, 5035, 5034, 5029, 5030,
-    5031, 5027, 5324, 5279, 5473, 5535, 4891, 4887, 4873, 5320, 5275, 5469, 5531, 5331,
-    5330, 5480, 5542, 5285, 5479, 5541, 5501, 5563, 5564, 5118, 5171, 5117, 5194, 5326,
-    5281, 5475, 5537, 5108, 5109, 5103, 5172, 5170, 5195, 5327, 5282, 5476, 5538, 5161,
-    5162, 5156, 5065, 5193, 5325, 5280, 5474, 5536, 5056, 5057, 5051, 5196, 5328, 5283,
-    5477, 5539, 5184, 5185, 5179, 5331, 5330, 5480, 5542, 5310, 5311, 5305, 5304, 5299,
-    5300, 5301, 5329, 5377, 5668, 5732, 5285, 5479, 5541, 5265, 5266, 5260, 5259, 5254,
-    5255, 5256, 5284, 5376, 5667, 5731, 5501, 5563, 5461, 5462, 5456, 5455, 5450, 5451,
-    5452, 5478, 5481, 5670, 5734, 5564, 5523, 5524, 5518, 5517, 5512, 5513, 5514, 5540,
-    5543, 5671, 5735, 4785, 4781, 4780, 4775, 4776, 4777, 4773, 5209, 5344, 5637, 5701,
-    4848, 4843, 4842, 4837, 4838, 4839, 4835, 5210, 5345, 5638, 5702, 4703, 4699, 4691,
-    5206, 5341, 5634, 5698, 5240, 5375, 5666, 5730, 5378, 5669, 5733, 5691, 5755, 5756,
-    4369, 4348, 4349, 4367, 4350, 4360, 4422, 4400, 4402, 4420, 4401, 4413, 4448, 4426,
-    4479, 4476, 4480, 3679, 3732, 3798, 4224, 3887, 4036, 3733, 3934, 4289, 3843, 4099,
+    12756, 11791, 11789, 12682, 11787, 12833, 11821, 618, 560, 636, 11552, 12603, 11678,
+    12680, 12623, 12698, 11635, 12754, 11593, 12829, 12774, 12851, 712, 718, 563, 590,
+    593, 596, 571, 570, 569, 568, 567, 566, 565, 564, 12004, 12053, 12075, 12094, 12134,
+    12175, 12241, 12308, 12611, 12685, 11962, 12054, 12076, 12095, 12135, 12176, 12242,
+    12309, 12612, 12686, 12011, 12077, 12096, 12136, 12177, 12243, 12310, 12613, 12687,
+    12055, 12097, 12137, 12178, 12244, 12311, 12614, 12688, 12078, 12138, 12179, 12245,
+    12312, 12615, 12689, 12120, 12119, 12108, 12109, 12110, 12356, 12401, 12471, 12542,
+    12180, 12246, 12313, 12616, 12690, 12161, 12160, 12149, 12150, 12151, 12357, 12402,
+    12472, 12543, 12247, 12314, 12617, 12691, 12226, 12225, 12216, 12217, 12218, 12358,
+    12403, 12473, 12544, 12315, 12618, 12692, 12293, 12292, 12283, 12284, 12285, 12359,
+    12404, 12474, 12545, 12623, 12565, 12564, 12559, 12560, 12561, 12557, 12619, 12620,
+    12621, 12622, 12698, 12639, 12638, 12633, 12634, 12635, 12631, 12693, 12694, 12695,
+    12696, 476, 472, 458, 12328, 12373, 12442, 12513, 12360, 12405, 12475, 12546, 12406,
+    12476, 12547, 12477, 12548, 12549, 12004, 12053, 12075, 12094, 12352, 12397, 12467,
+    12538, 12760, 12836, 11971, 12054, 12076, 12095, 12353, 12398, 12468, 12539, 12761,
+    12837, 12020, 12077, 12096, 12354, 12399, 12469, 12540, 12762, 12838, 12064, 12097,
+    12355, 12400, 12470, 12541, 12763, 12839, 12087, 12360, 12405, 12475, 12546, 12768,
+    12844, 12345, 12344, 12339, 12340, 12341, 12356, 12357, 12358, 12359, 12406, 12476,
+    12547, 12769, 12845, 12390, 12389, 12384, 12385, 12386, 12401, 12402, 12403, 12404,
+    12477, 12548, 12770, 12846, 12459, 12458, 12453, 12454, 12455, 12471, 12472, 12473,
+    12474, 12549, 12771, 12847, 12530, 12529, 12524, 12525, 12526, 12542, 12543, 12544,
+    12545, 12774, 12714, 12713, 12708, 12709, 12710, 12706, 12764, 12765, 12766, 12767,
+    12851, 12790, 12789, 12784, 12785, 12786, 12782, 12840, 12841, 12842, 12843, 537,
+    533, 525, 12129, 12170, 12235, 12302, 12138, 12179, 12245, 12312, 12180, 12246,
+    12313, 12247, 12314, 12315, 11734, 11709, 11710, 11728, 11711, 11721, 11791, 11765,
+    11767, 11785, 11766, 11778, 11821, 11795, 11856, 11853, 11857, 10874, 10927, 10993,
+    11419, 11082, 11231, 10928, 11129, 11484, 11038, 11294, 10821, 805, 731, 614, 10996,
+    11422, 11134, 11489, 11447, 11512, 11087, 11236, 11041, 11297, 11257, 11320, 784,
+    790, 734, 761, 764, 767, 742, 741, 740, 739, 738, 737, 736, 735, 11734, 11790, 11819,
+    11846, 11730, 11733, 12607, 12681, 11728, 11729, 11723, 11791, 11820, 11847, 11786,
+    11789, 12608, 12682, 11784, 11785, 11779, 11821, 11848, 11815, 11818, 12609, 12683,
+    11813, 11814, 11808, 11849, 11842, 11845, 12610, 12684, 11840, 11841, 11835, 11552,
+    11675, 12603, 12677, 11550, 11551, 11545, 11544, 11533, 11534, 11535, 11633, 11592,
+    12752, 12828, 11678, 12606, 12680, 11673, 11674, 11668, 11667, 11656, 11657, 11658,
+    11677, 11676, 12755, 12831, 12623, 12697, 12601, 12602, 12596, 12595, 12586, 12587,
+    12588, 12605, 12604, 12772, 12848, 12698, 12675, 12676, 12670, 12669, 12660, 12661,
+    12662, 12679, 12678, 12773, 12849, 11447, 11443, 11442, 11437, 11438, 11439, 11435,
+    11631, 11590, 12750, 12826, 11512, 11507, 11506, 11501, 11502, 11503, 11499, 11632,
+    11591, 12751, 12827, 11363, 11359, 11345, 11628, 11587, 12747, 12823, 11635, 11634,
+    12754, 12830, 11593, 12753, 12829, 12774, 12850, 12851, 11734, 11790, 11819, 11846,
+    11732, 11731, 12756, 12832, 11721, 11722, 11716, 11791, 11820, 11847, 11788, 11787,
+    12757, 12833, 11777, 11778, 11772, 11821, 11848, 11817, 11816, 12758, 12834, 11806,
+    11807, 11801, 11849, 11844, 11843, 12759, 12835, 11833, 11834, 11828, 11635, 11634,
+    12754, 12830, 11618, 11619, 11613, 11612, 11607, 11608, 11609, 11633, 11677, 12605,
+    12679, 11593, 12753, 12829, 11577, 11578, 11572, 11571, 11566, 11567, 11568, 11592,
+    11676, 12604, 12678, 12774, 12850, 12739, 12740, 12734, 12733, 12728, 12729, 12730,
+    12752, 12755, 12772, 12773, 12851, 12815, 12816, 12810, 12809, 12804, 12805, 12806,
+    12828, 12831, 12848, 12849, 11257, 11253, 11252, 11247, 11248, 11249, 11245, 11525,
+    11648, 12578, 12652, 11320, 11315, 11314, 11309, 11310, 11311, 11307, 11526, 11649,
+    12579, 12653, 11175, 11171, 11163, 11522, 11645, 12575, 12649, 11552, 11675, 12603,
+    12677, 11678, 12606, 12680, 12623, 12697, 12698, 10874, 10852, 10853, 10871, 10854,
+    10864, 10928, 10905, 10907, 10925, 10906, 10918, 10821, 10801, 10802, 876, 877,
+    10125, 10177, 10276, 10702, 10365, 10514, 10178, 10412, 10767, 10321, 10577, 10204,
+    813, 818, 801, 10280, 10706, 10418, 10773, 10731, 10796, 10371, 10520, 10325, 10581,
+    10541, 10604, 878, 884, 821, 848, 851, 854, 829, 828, 827, 826, 825, 824, 823, 822,
+    10874, 10927, 10873, 10950, 10993, 11128, 11419, 11483, 10871, 10872, 10866, 10928,
+    10926, 10951, 10994, 11129, 11420, 11484, 10924, 10925, 10919, 10821, 10949, 10992,
+    11127, 11418, 11482, 10819, 10820, 10814, 10952, 10995, 11130, 11421, 11485, 10947,
+    10948, 10942, 10996, 11131, 11422, 11486, 10990, 10991, 10985, 10984, 10973, 10974,
+    10975, 11085, 11040, 11234, 11296, 11134, 11425, 11489, 11125, 11126, 11120, 11119,
+    11108, 11109, 11110, 11133, 11132, 11237, 11299, 11447, 11511, 11416, 11417, 11411,
+    11410, 11401, 11402, 11403, 11424, 11423, 11426, 11427, 11512, 11480, 11481, 11475,
+    11474, 11465, 11466, 11467, 11488, 11487, 11490, 11491, 10731, 10727, 10726, 10721,
+    10722, 10723, 10719, 11079, 11034, 11228, 11290, 10796, 10791, 10790, 10785, 10786,
+    10787, 10783, 11080, 11035, 11229, 11291, 10647, 10643, 10629, 11076, 11031, 11225,
+    11287, 11087, 11086, 11236, 11298, 11041, 11235, 11297, 11257, 11319, 11320, 10874,
+    10927, 10873, 10950, 11082, 11037, 11231, 11293, 10864, 10865, 10859, 10928, 10926,
+    10951, 11083, 11038, 11232, 11294, 10917, 10918, 10912, 10821, 10949, 11081, 11036,
+    11230, 11292, 10812, 10813, 10807, 10952, 11084, 11039, 11233, 11295, 10940, 10941,
+    10935, 11087, 11086, 11236, 11298, 11066, 11067, 11061, 11060, 11055, 11056, 11057,
+    11085, 11133, 11424, 11488, 11041, 11235, 11297, 11021, 11022, 11016, 11015, 11010,
+    11011, 11012, 11040, 11132, 11423, 11487, 11257, 11319, 11217, 11218, 11212, 11211,
+    11206, 11207, 11208, 11234, 11237, 11426, 11490, 11320, 11279, 11280, 11274, 11273,
+    11268, 11269, 11270, 11296, 11299, 11427, 11491, 10541, 10537, 10536, 10531, 10532,
+    10533, 10529, 10965, 11100, 11393, 11457, 10604, 10599, 10598, 10593, 10594, 10595,
+    10591, 10966, 11101, 11394, 11458, 10459, 10455, 10447, 10962, 11097, 11390, 11454,
+    10996, 11131, 11422, 11486, 11134, 11425, 11489, 11447, 11511, 11512, 10125, 10104,
+    10105, 10123, 10106, 10116, 10178, 10156, 10158, 10176, 10157, 10169, 10204, 10182,
+    10235, 10232, 10236, 9435, 9488, 9554, 9980, 9643, 9792, 9489, 9690, 10045, 9599,
+    9855, 9382, 970, 896, 809, 9557, 9983, 9695, 10050, 10008, 10073, 9648, 9797, 9602,
+    9858, 9818, 9881, 949, 955, 899, 926, 929, 932, 907, 906, 905, 904, 903, 902, 901,
+    900, 10125, 10177, 10202, 10225, 10276, 10411, 10702, 10766, 10123, 10124, 10118,
+    10178, 10203, 10226, 10277, 10412, 10703, 10767, 10175, 10176, 10170, 10204, 10227,
+    10278, 10413, 10704, 10768, 10200, 10201, 10195, 10228, 10279, 10414, 10705, 10769,
+    10223, 10224, 10218, 10280, 10415, 10706, 10770, 10274, 10275, 10269, 10268, 10257,
+    10258, 10259, 10369, 10324, 10518, 10580, 10418, 10709, 10773, 10409, 10410, 10404,
+    10403, 10392, 10393, 10394, 10417, 10416, 10521, 10583, 10731, 10795, 10700, 10701,
+    10695, 10694, 10685, 10686, 10687, 10708, 10707, 10710, 10711, 10796, 10764, 10765,
+    10759, 10758, 10749, 10750, 10751, 10772, 10771, 10774, 10775, 10008, 10004, 10003,
+    9998, 9999, 10000, 9996, 10363, 10318, 10512, 10574, 10073, 10068, 10067, 10062,
+    10063, 10064, 10060, 10364, 10319, 10513, 10575, 9924, 9920, 9906, 10360, 10315,
+    10509, 10571, 10371, 10370, 10520, 10582, 10325, 10519, 10581, 10541, 10603, 10604,
+    10125, 10177, 10202, 10225, 10365, 10320, 10514, 10576, 10116, 10117, 10111, 10178,
+    10203, 10226, 10366, 10321, 10515, 10577, 10168, 10169, 10163, 10204, 10227, 10367,
+    10322, 10516, 10578, 10193, 10194, 10188, 10228, 10368, 10323, 10517, 10579, 10216,
+    10217, 10211, 10371, 10370, 10520, 10582, 10350, 10351, 10345, 10344, 10339, 10340,
+    10341, 10369, 10417, 10708, 10772, 10325, 10519, 10581, 10305, 10306, 10300, 10299,
+    10294, 10295, 10296, 10324, 10416, 10707, 10771, 10541, 10603, 10501, 10502, 10496,
+    10495, 10490, 10491, 10492, 10518, 10521, 10710, 10774, 10604, 10563, 10564, 10558,
+    10557, 10552, 10553, 10554, 10580, 10583, 10711, 10775, 9818, 9814, 9813, 9808, 9809,
+    9810, 9806, 10249, 10384, 10677, 10741, 9881, 9876, 9875, 9870, 9871, 9872, 9868,
+    10250, 10385, 10678, 10742, 9736, 9732, 9724, 10246, 10381, 10674, 10738, 10280,
+    10415, 10706, 10770, 10418, 10709, 10773, 10731, 10795, 10796, 9435, 9413, 9414,
+    9432, 9415, 9425, 9489, 9466, 9468, 9486, 9467, 9479, 9382, 9362, 9363, 1041, 1042,
+    8686, 8738, 8837, 9263, 8926, 9075, 8739, 8973, 9328, 8882, 9138, 8765, 978, 983,
+    966, 8841, 9267, 8979, 9334, 9292, 9357, 8932, 9081, 8886, 9142, 9102, 9165, 1043,
+    1049, 986, 1013, 1016, 1019, 994, 993, 992, 991, 990, 989, 988, 987, 9435, 9488,
+    9434, 9511, 9554, 9689, 9980, 10044, 9432, 9433, 9427, 9489, 9487, 9512, 9555, 9690,
+    9981, 10045, 9485, 9486, 9480, 9382, 9510, 9553, 9688, 9979, 10043, 9380, 9381, 9375,
+    9513, 9556, 9691, 9982, 10046, 9508, 9509, 9503, 9557, 9692, 9983, 10047, 9551, 9552,
+    9546, 9545, 9534, 9535, 9536, 9646, 9601, 9795, 9857, 9695, 9986, 10050, 9686, 9687,
+    9681, 9680, 9669, 9670, 9671, 9694, 9693, 9798, 9860, 10008, 10072, 9977, 9978, 9972,
+    9971, 9962, 9963, 9964, 9985, 9984, 9987, 9988, 10073, 10041, 10042, 10036, 10035,
+    10026, 10027, 10028, 10049, 10048, 10051, 10052, 9292, 9288, 9287, 9282, 9283, 9284,
+    9280, 9640, 9595, 9789, 9851, 9357, 9352, 9351, 9346, 9347, 9348, 9344, 9641, 9596,
+    9790, 9852, 9208, 9204, 9190, 9637, 9592, 9786, 9848, 9648, 9647, 9797, 9859, 9602,
+    9796, 9858, 9818, 9880, 9881, 9435, 9488, 9434, 9511, 9643, 9598, 9792, 9854, 9425,
+    9426, 9420, 9489, 9487, 9512, 9644, 9599, 9793, 9855, 9478, 9479, 9473, 9382, 9510,
+    9642, 9597, 9791, 9853, 9373, 9374, 9368, 9513, 9645, 9600, 9794, 9856, 9501, 9502,
+    9496, 9648, 9647, 9797, 9859, 9627, 9628, 9622, 9621, 9616, 9617, 9618, 9646, 9694,
+    9985, 10049, 9602, 9796, 9858, 9582, 9583, 9577, 9576, 9571, 9572, 9573, 9601, 9693,
+    9984, 10048, 9818, 9880, 9778, 9779, 9773, 9772, 9767, 9768, 9769, 9795, 9798, 9987,
+    10051, 9881, 9840, 9841, 9835, 9834, 9829, 9830, 9831, 9857, 9860, 9988, 10052, 9102,
+    9098, 9097, 9092, 9093, 9094, 9090, 9526, 9661, 9954, 10018, 9165, 9160, 9159, 9154,
+    9155, 9156, 9152, 9527, 9662, 9955, 10019, 9020, 9016, 9008, 9523, 9658, 9951, 10015,
+    9557, 9692, 9983, 10047, 9695, 9986, 10050, 10008, 10072, 10073, 8686, 8665, 8666,
+    8684, 8667, 8677, 8739, 8717, 8719, 8737, 8718, 8730, 8765, 8743, 8796, 8793, 8797,
+    7996, 8049, 8115, 8541, 8204, 8353, 8050, 8251, 8606, 8160, 8416, 7943, 1135, 1061,
+    974, 8118, 8544, 8256, 8611, 8569, 8634, 8209, 8358, 8163, 8419, 8379, 8442, 1114,
+    1120, 1064, 1091, 1094, 1097, 1072, 1071, 1070, 1069, 1068, 1067, 1066, 1065, 8686,
+    8738, 8763, 8786, 8837, 8972, 9263, 9327, 8684, 8685, 8679, 8739, 8764, 8787, 8838,
+    8973, 9264, 9328, 8736, 8737, 8731, 8765, 8788, 8839, 8974, 9265, 9329, 8761, 8762,
+    8756, 8789, 8840, 8975, 9266, 9330, 8784, 8785, 8779, 8841, 8976, 9267, 9331, 8835,
+    8836, 8830, 8829, 8818, 8819, 8820, 8930, 8885, 9079, 9141, 8979, 9270, 9334, 8970,
+    8971, 8965, 8964, 8953, 8954, 8955, 8978, 8977, 9082, 9144, 9292, 9356, 9261, 9262,
+    9256, 9255, 9246, 9247, 9248, 9269, 9268, 9271, 9272, 9357, 9325, 9326, 9320, 9319,
+    9310, 9311, 9312, 9333, 9332, 9335, 9336, 8569, 8565, 8564, 8559, 8560, 8561, 8557,
+    8924, 8879, 9073, 9135, 8634, 8629, 8628, 8623, 8624, 8625, 8621, 8925, 8880, 9074,
+    9136, 8485, 8481, 8467, 8921, 8876, 9070, 9132, 8932, 8931, 9081, 9143, 8886, 9080,
+    9142, 9102, 9164, 9165, 8686, 8738, 8763, 8786, 8926, 8881, 9075, 9137, 8677, 8678,
+    8672, 8739, 8764, 8787, 8927, 8882, 9076, 9138, 8729, 8730, 8724, 8765, 8788, 8928,
+    8883, 9077, 9139, 8754, 8755, 8749, 8789, 8929, 8884, 9078, 9140, 8777, 8778, 8772,
+    8932, 8931, 9081, 9143, 8911, 8912, 8906, 8905, 8900, 8901, 8902, 8930, 8978, 9269,
+    9333, 8886, 9080, 9142, 8866, 8867, 8861, 8860, 8855, 8856, 8857, 8885, 8977, 9268,
+    9332, 9102, 9164, 9062, 9063, 9057, 9056, 9051, 9052, 9053, 9079, 9082, 9271, 9335,
+    9165, 9124, 9125, 9119, 9118, 9113, 9114, 9115, 9141, 9144, 9272, 9336, 8379, 8375,
+    8374, 8369, 8370, 8371, 8367, 8810, 8945, 9238, 9302, 8442, 8437, 8436, 8431, 8432,
+    8433, 8429, 8811, 8946, 9239, 9303, 8297, 8293, 8285, 8807, 8942, 9235, 9299, 8841,
+    8976, 9267, 9331, 8979, 9270, 9334, 9292, 9356, 9357, 7996, 7974, 7975, 7993, 7976,
+    7986, 8050, 8027, 8029, 8047, 8028, 8040, 7943, 7923, 7924, 1206, 1207, 7247, 7299,
+    7398, 7824, 7487, 7636, 7300, 7534, 7889, 7443, 7699, 7326, 1143, 1148, 1131, 7402,
+    7828, 7540, 7895, 7853, 7918, 7493, 7642, 7447, 7703, 7663, 7726, 1208, 1214, 1151,
+    1178, 1181, 1184, 1159, 1158, 1157, 1156, 1155, 1154, 1153, 1152, 7996, 8049, 7995,
+    8072, 8115, 8250, 8541, 8605, 7993, 7994, 7988, 8050, 8048, 8073, 8116, 8251, 8542,
+    8606, 8046, 8047, 8041, 7943, 8071, 8114, 8249, 8540, 8604, 7941, 7942, 7936, 8074,
+    8117, 8252, 8543, 8607, 8069, 8070, 8064, 8118, 8253, 8544, 8608, 8112, 8113, 8107,
+    8106, 8095, 8096, 8097, 8207, 8162, 8356, 8418, 8256, 8547, 8611, 8247, 8248, 8242,
+    8241, 8230, 8231, 8232, 8255, 8254, 8359, 8421, 8569, 8633, 8538, 8539, 8533, 8532,
+    8523, 8524, 8525, 8546, 8545, 8548, 8549, 8634, 8602, 8603, 8597, 8596, 8587, 8588,
+    8589, 8610, 8609, 8612, 8613, 7853, 7849, 7848, 7843, 7844, 7845, 7841, 8201, 8156,
+    8350, 8412, 7918, 7913, 7912, 7907, 7908, 7909, 7905, 8202, 8157, 8351, 8413, 7769,
+    7765, 7751, 8198, 8153, 8347, 8409, 8209, 8208, 8358, 8420, 8163, 8357, 8419, 8379,
+    8441, 8442, 7996, 8049, 7995, 8072, 8204, 8159, 8353, 8415, 7986, 7987, 7981, 8050,
+    8048, 8073, 8205, 8160, 8354, 8416, 8039, 8040, 8034, 7943, 8071, 8203, 8158, 8352,
+    8414, 7934, 7935, 7929, 8074, 8206, 8161, 8355, 8417, 8062, 8063, 8057, 8209, 8208,
+    8358, 8420, 8188, 8189, 8183, 8182, 8177, 8178, 8179, 8207, 8255, 8546, 8610, 8163,
+    8357, 8419, 8143, 8144, 8138, 8137, 8132, 8133, 8134, 8162, 8254, 8545, 8609, 8379,
+    8441, 8339, 8340, 8334, 8333, 8328, 8329, 8330, 8356, 8359, 8548, 8612, 8442, 8401,
+    8402, 8396, 8395, 8390, 8391, 8392, 8418, 8421, 8549, 8613, 7663, 7659, 7658, 7653,
+    7654, 7655, 7651, 8087, 8222, 8515, 8579, 7726, 7721, 7720, 7715, 7716, 7717, 7713,
+    8088, 8223, 8516, 8580, 7581, 7577, 7569, 8084, 8219, 8512, 8576, 8118, 8253, 8544,
+    8608, 8256, 8547, 8611, 8569, 8633, 8634, 7247, 7226, 7227, 7245, 7228, 7238, 7300,
+    7278, 7280, 7298, 7279, 7291, 7326, 7304, 7357, 7354, 7358, 6557, 6610, 6676, 7102,
+    6765, 6914, 6611, 6812, 7167, 6721, 6977, 6504, 1300, 1226, 1139, 6679, 7105, 6817,
+    7172, 7130, 7195, 6770, 6919, 6724, 6980, 6940, 7003, 1279, 1285, 1229, 1256, 1259,
+    1262, 1237, 1236, 1235, 1234, 1233, 1232, 1231, 1230, 7247, 7299, 7324, 7347, 7398,
+    7533, 7824, 7888, 7245, 7246, 7240, 7300, 7325, 7348, 7399, 7534, 7825, 7889, 7297,
+    7298, 7292, 7326, 7349, 7400, 7535, 7826, 7890, 7322, 7323, 7317, 7350, 7401, 7536,
+    7827, 7891, 7345, 7346, 7340, 7402, 7537, 7828, 7892, 7396, 7397, 7391, 7390, 7379,
+    7380, 7381, 7491, 7446, 7640, 7702, 7540, 7831, 7895, 7531, 7532, 7526, 7525, 7514,
+    7515, 7516, 7539, 7538, 7643, 7705, 7853, 7917, 7822, 7823, 7817, 7816, 7807, 7808,
+    7809, 7830, 7829, 7832, 7833, 7918, 7886, 7887, 7881, 7880, 7871, 7872, 7873, 7894,
+    7893, 7896, 7897, 7130, 7126, 7125, 7120, 7121, 7122, 7118, 7485, 7440, 7634, 7696,
+    7195, 7190, 7189, 7184, 7185, 7186, 7182, 7486, 7441, 7635, 7697, 7046, 7042, 7028,
+    7482, 7437, 7631, 7693, 7493, 7492, 7642, 7704, 7447, 7641, 7703, 7663, 7725, 7726,
+    7247, 7299, 7324, 7347, 7487, 7442, 7636, 7698, 7238, 7239, 7233, 7300, 7325, 7348,
+    7488, 7443, 7637, 7699, 7290, 7291, 7285, 7326, 7349, 7489, 7444, 7638, 7700, 7315,
+    7316, 7310, 7350, 7490, 7445, 7639, 7701, 7338, 7339, 7333, 7493, 7492, 7642, 7704,
+    7472, 7473, 7467, 7466, 7461, 7462, 7463, 7491, 7539, 7830, 7894, 7447, 7641, 7703,
+    7427, 7428, 7422, 7421, 7416, 7417, 7418, 7446, 7538, 7829, 7893, 7663, 7725, 7623,
+    7624, 7618, 7617, 7612, 7613, 7614, 7640, 7643, 7832, 7896, 7726, 7685, 7686, 7680,
+    7679, 7674, 7675, 7676, 7702, 7705, 7833, 7897, 6940, 6936, 6935, 6930, 6931, 6932,
+    6928, 7371, 7506, 7799, 7863, 7003, 6998, 6997, 6992, 6993, 6994, 6990, 7372, 7507,
+    7800, 7864, 6858, 6854, 6846, 7368, 7503, 7796, 7860, 7402, 7537, 7828, 7892, 7540,
+    7831, 7895, 7853, 7917, 7918, 6557, 6535, 6536, 6554, 6537, 6547, 6611, 6588, 6590,
+    6608, 6589, 6601, 6504, 6484, 6485, 1371, 1372, 5808, 5860, 5959, 6385, 6048, 6197,
+    5861, 6095, 6450, 6004, 6260, 5887, 1308, 1313, 1296, 5963, 6389, 6101, 6456, 6414,
+    6479, 6054, 6203, 6008, 6264, 6224, 6287, 1373, 1379, 1316, 1343, 1346, 1349, 1324,
+    1323, 1322, 1321, 1320, 1319, 1318, 1317, 6557, 6610, 6556, 6633, 6676, 6811, 7102,
+    7166, 6554, 6555, 6549, 6611, 6609, 6634, 6677, 6812, 7103, 7167, 6607, 6608, 6602,
+    6504, 6632, 6675, 6810, 7101, 7165, 6502, 6503, 6497, 6635, 6678, 6813, 7104, 7168,
+    6630, 6631, 6625, 6679, 6814, 7105, 7169, 6673, 6674, 6668, 6667, 6656, 6657, 6658,
+    6768, 6723, 6917, 6979, 6817, 7108, 7172, 6808, 6809, 6803, 6802, 6791, 6792, 6793,
+    6816, 6815, 6920, 6982, 7130, 7194, 7099, 7100, 7094, 7093, 7084, 7085, 7086, 7107,
+    7106, 7109, 7110, 7195, 7163, 7164, 7158, 7157, 7148, 7149, 7150, 7171, 7170, 7173,
+    7174, 6414, 6410, 6409, 6404, 6405, 6406, 6402, 6762, 6717, 6911, 6973, 6479, 6474,
+    6473, 6468, 6469, 6470, 6466, 6763, 6718, 6912, 6974, 6330, 6326, 6312, 6759, 6714,
+    6908, 6970, 6770, 6769, 6919, 6981, 6724, 6918, 6980, 6940, 7002, 7003, 6557, 6610,
+    6556, 6633, 6765, 6720, 6914, 6976, 6547, 6548, 6542, 6611, 6609, 6634, 6766, 6721,
+    6915, 6977, 6600, 6601, 6595, 6504, 6632, 6764, 6719, 6913, 6975, 6495, 6496, 6490,
+    6635, 6767, 6722, 6916, 6978, 6623, 6624, 6618, 6770, 6769, 6919, 6981, 6749, 6750,
+    6744, 6743, 6738, 6739, 6740, 6768, 6816, 7107, 7171, 6724, 6918, 6980, 6704, 6705,
+    6699, 6698, 6693, 6694, 6695, 6723, 6815, 7106, 7170, 6940, 7002, 6900, 6901, 6895,
+    6894, 6889, 6890, 6891, 6917, 6920, 7109, 7173, 7003, 6962, 6963, 6957, 6956, 6951,
+    6952, 6953, 6979, 6982, 7110, 7174, 6224, 6220, 6219, 6214, 6215, 6216, 6212, 6648,
+    6783, 7076, 7140, 6287, 6282, 6281, 6276, 6277, 6278, 6274, 6649, 6784, 7077, 7141,
+    6142, 6138, 6130, 6645, 6780, 7073, 7137, 6679, 6814, 7105, 7169, 6817, 7108, 7172,
+    7130, 7194, 7195, 5808, 5787, 5788, 5806, 5789, 5799, 5861, 5839, 5841, 5859, 5840,
+    5852, 5887, 5865, 5918, 5915, 5919, 5118, 5171, 5237, 5663, 5326, 5475, 5172, 5373,
+    5728, 5282, 5538, 5065, 1465, 1391, 1304, 5240, 5666, 5378, 5733, 5691, 5756, 5331,
+    5480, 5285, 5541, 5501, 5564, 1444, 1450, 1394, 1421, 1424, 1427, 1402, 1401, 1400,
+    1399, 1398, 1397, 1396, 1395, 5808, 5860, 5885, 5908, 5959, 6094, 6385, 6449, 5806,
+    5807, 5801, 5861, 5886, 5909, 5960, 6095, 6386, 6450, 5858, 5859, 5853, 5887, 5910,
+    5961, 6096, 6387, 6451, 5883, 5884, 5878, 5911, 5962, 6097, 6388, 6452, 5906, 5907,
+    5901, 5963, 6098, 6389, 6453, 5957, 5958, 5952, 5951, 5940, 5941, 5942, 6052, 6007,
+    6201, 6263, 6101, 6392, 6456, 6092, 6093, 6087, 6086, 6075, 6076, 6077, 6100, 6099,
+    6204, 6266, 6414, 6478, 6383, 6384, 6378, 6377, 6368, 6369, 6370, 6391, 6390, 6393,
+    6394, 6479, 6447, 6448, 6442, 6441, 6432, 6433, 6434, 6455, 6454, 6457, 6458, 5691,
+    5687, 5686, 5681, 5682, 5683, 5679, 6046, 6001, 6195, 6257, 5756, 5751, 5750, 5745,
+    5746, 5747, 5743, 6047, 6002, 6196, 6258, 5607, 5603, 5589, 6043, 5998, 6192, 6254,
+    6054, 6053, 6203, 6265, 6008, 6202, 6264, 6224, 6286, 6287, 5808, 5860, 5885, 5908,
+    6048, 6003, 6197, 6259, 5799, 5800, 5794, 5861, 5886, 5909, 6049, 6004, 6198, 6260,
+    5851, 5852, 5846, 5887, 5910, 6050, 6005, 6199, 6261, 5876, 5877, 5871, 5911, 6051,
+    6006, 6200, 6262, 5899, 5900, 5894, 6054, 6053, 6203, 6265, 6033, 6034, 6028, 6027,
+    6022, 6023, 6024, 6052, 6100, 6391, 6455, 6008, 6202, 6264, 5988, 5989, 5983, 5982,
+    5977, 5978, 5979, 6007, 6099, 6390, 6454, 6224, 6286, 6184, 6185, 6179, 6178, 6173,
+    6174, 6175, 6201, 6204, 6393, 6457, 6287, 6246, 6247, 6241, 6240, 6235, 6236, 6237,
+    6263, 6266, 6394, 6458, 5501, 5497, 5496, 5491, 5492, 5493, 5489, 5932, 6067, 6360,
+    6424, 5564, 5559, 5558, 5553, 5554, 5555, 5551, 5933, 6068, 6361, 6425, 5419, 5415,
+    5407, 5929, 6064, 6357, 6421, 5963, 6098, 6389, 6453, 6101, 6392, 6456, 6414, 6478,
+    6479, 5118, 5096, 5097, 5115, 5098, 5108, 5172, 5149, 5151, 5169, 5150, 5162, 5065,
+    5045, 5046, 1536, 1537, 4369, 4421, 4520, 4946, 4609, 4758, 4422, 4656, 5011, 4565,
+    4821, 4448, 1473, 1478, 1461, 4524, 4950, 4662, 5017, 4975, 5040, 4615, 4764, 4569,
+    4825, 4785, 4848, 1538, 1544, 1481, 1508, 1511, 1514, 1489, 1488, 1487, 1486, 1485,
+    1484, 1483, 1482, 5118, 5171, 5117, 5194, 5237, 5372, 5663, 5727, 5115, 5116, 5110,
+    5172, 5170, 5195, 5238, 5373, 5664, 5728, 5168, 5169, 5163, 5065, 5193, 5236, 5371,
+    5662, 5726, 5063, 5064, 5058, 5196, 5239, 5374, 5665, 5729, 5191, 5192, 5186, 5240,
+    5375, 5666, 5730, 5234, 5235, 5229, 5228, 5217, 5218, 5219, 5329, 5284, 5478, 5540,
+    5378, 5669, 5733, 5369, 5370, 5364, 5363, 5352, 5353, 5354, 5377, 5376, 5481, 5543,
+    5691, 5755, 5660, 5661, 5655, 5654, 5645, 5646, 5647, 5668, 5667, 5670, 5671, 5756,
+    5724, 5725, 5719, 5718, 5709, 5710, 5711, 5732, 5731, 5734, 5735, 4975, 4971, 4970,
+    4965, 4966, 4967, 4963, 5323, 5278, 5472, 5534, 5040, 5035, 5034, 5029, 5030, 5031,
+    5027, 5324, 5279, 5473, 5535, 4891, 4887, 4873, 5320, 5275, 5469, 5531, 5331, 5330,
+    5480, 5542, 5285, 5479, 5541, 5501, 5563, 5564, 5118, 5171, 5117, 5194, 5326, 5281,
+    5475, 5537, 5108, 5109, 5103, 5172, 5170, 5195, 5327, 5282, 5476, 5538, 5161, 5162,
+    5156, 5065, 5193, 5325, 5280, 5474, 5536, 5056, 5057, 5051, 5196, 5328, 5283, 5477,
+    5539, 5184, 5185, 5179, 5331, 5330, 5480, 5542, 5310, 5311, 5305, 5304, 5299, 5300,
+    5301, 5329, 5377, 5668, 5732, 5285, 5479, 5541, 5265, 5266, 5260, 5259, 5254, 5255,
+    5256, 5284, 5376, 5667, 5731, 5501, 5563, 5461, 5462, 5456, 5455, 5450, 5451, 5452,
+    5478, 5481, 5670, 5734, 5564, 5523, 5524, 5518, 5517, 5512, 5513, 5514, 5540, 5543,
+    5671, 5735, 4785, 4781, 4780, 4775, 4776, 4777, 4773, 5209, 5344, 5637, 5701, 4848,
+    4843, 4842, 4837, 4838, 4839, 4835, 5210, 5345, 5638, 5702, 4703, 4699, 4691, 5206,
+    5341, 5634, 5698, 5240, 5375, 5666, 5730, 5378, 5669, 5733, 5691, 5755, 5756, 4369,
+    4348, 4349, 4367, 4350, 4360, 4422, 4400, 4402, 4420, 4401, 4413, 4448, 4426, 4479,
+    4476, 4480, 3679, 3732, 3798, 4224, 3887, 4036, 3733, 3934, 4289, 3843, 4099, 3626,
     1630, 1556, 1469, 3801, 4227, 3939, 4294, 4252, 4317, 3892, 4041, 3846, 4102, 4062,
     4125, 1609, 1615, 1559, 1586, 1589, 1592, 1567, 1566, 1565, 1564, 1563, 1562, 1561,
     1560, 4369, 4421, 4446, 4469, 4520, 4655, 4946, 5010, 4367, 4368, 4362, 4422, 4447,
@@ -26430,74 +26436,74 @@ pub static KKT_HESS_POS: [u32; 5104usize] = [
     4114, 4115, 4116, 4112, 4494, 4629, 4922, 4986, 3980, 3976, 3968, 4490, 4625, 4918,
     4982, 4524, 4659, 4950, 5014, 4662, 4953, 5017, 4975, 5039, 5040, 3679, 3657, 3658,
     3676, 3659, 3669, 3733, 3710, 3712, 3730, 3711, 3723, 3626, 3606, 3607, 1701, 1702,
-    2930, 2982, 3081, 3507, 3170, 3319, 2983, 3217, 3572, 3126, 3382, 1638, 1643, 1626,
-    3085, 3511, 3223, 3578, 3536, 3601, 3176, 3325, 3130, 3386, 3346, 3409, 1703, 1709,
-    1646, 1673, 1676, 1679, 1654, 1653, 1652, 1651, 1650, 1649, 1648, 1647, 3679, 3732,
-    3678, 3755, 3798, 3933, 4224, 4288, 3676, 3677, 3671, 3733, 3731, 3756, 3799, 3934,
-    4225, 4289, 3729, 3730, 3724, 3626, 3754, 3797, 3932, 4223, 4287, 3624, 3625, 3619,
-    3757, 3800, 3935, 4226, 4290, 3752, 3753, 3747, 3801, 3936, 4227, 4291, 3795, 3796,
-    3790, 3789, 3778, 3779, 3780, 3890, 3845, 4039, 4101, 3939, 4230, 4294, 3930, 3931,
-    3925, 3924, 3913, 3914, 3915, 3938, 3937, 4042, 4104, 4252, 4316, 4221, 4222, 4216,
-    4215, 4206, 4207, 4208, 4229, 4228, 4231, 4232, 4317, 4285, 4286, 4280, 4279, 4270,
-    4271, 4272, 4293, 4292, 4295, 4296, 3536, 3532, 3531, 3526, 3527, 3528, 3524, 3884,
-    3839, 4033, 4095, 3601, 3596, 3595, 3590, 3591, 3592, 3588, 3885, 3840, 4034, 4096,
-    3452, 3448, 3434, 3881, 3836, 4030, 4092, 3892, 3891, 4041, 4103, 3846, 4040, 4102,
-    4062, 4124, 4125, 3679, 3732, 3678, 3755, 3887, 3842, 4036, 4098, 3669, 3670, 3664,
-    3733, 3731, 3756, 3888, 3843, 4037, 4099, 3722, 3723, 3717, 3626, 3754, 3886, 3841,
-    4035, 4097, 3617, 3618, 3612, 3757, 3889, 3844, 4038, 4100, 3745, 3746, 3740, 3892,
-    3891, 4041, 4103, 3871, 3872, 3866, 3865, 3860, 3861, 3862, 3890, 3938, 4229, 4293,
-    3846, 4040, 4102, 3826, 3827, 3821, 3820, 3815, 3816, 3817, 3845, 3937, 4228, 4292,
-    4062, 4124, 4022, 4023, 4017, 4016, 4011, 4012, 4013, 4039, 4042, 4231, 4295, 4125,
-    4084, 4085, 4079, 4078, 4073, 4074, 4075, 4101, 4104, 4232, 4296, 3346, 3342, 3341,
-    3336, 3337, 3338, 3334, 3770, 3905, 4198, 4262, 3409, 3404, 3403, 3398, 3399, 3400,
-    3396, 3771, 3906, 4199, 4263, 3264, 3260, 3252, 3767, 3902, 4195, 4259, 3801, 3936,
-    4227, 4291, 3939, 4230, 4294, 4252, 4316, 4317, 2930, 2909, 2910, 2928, 2911, 2921,
-    2983, 2961, 2963, 2981, 2962, 2974, 3009, 2987, 3040, 3037, 3041, 2240, 2293, 2359,
-    2785, 2448, 2597, 2294, 2495, 2850, 2404, 2660, 1856, 1721, 1634, 2362, 2788, 2500,
-    2855, 2813, 2878, 2453, 2602, 2407, 2663, 2623, 2686, 1774, 1780, 1724, 1751, 1754,
-    1757, 1732, 1731, 1730, 1729, 1728, 1727, 1726, 1725, 2930, 2982, 3007, 3030, 3081,
-    3216, 3507, 3571, 2928, 2929, 2923, 2983, 3008, 3031, 3082, 3217, 3508, 3572, 2980,
-    2981, 2975, 3009, 3032, 3083, 3218, 3509, 3573, 3005, 3006, 3000, 3033, 3084, 3219,
-    3510, 3574, 3028, 3029, 3023, 3085, 3220, 3511, 3575, 3079, 3080, 3074, 3073, 3062,
-    3063, 3064, 3174, 3129, 3323, 3385, 3223, 3514, 3578, 3214, 3215, 3209, 3208, 3197,
-    3198, 3199, 3222, 3221, 3326, 3388, 3536, 3600, 3505, 3506, 3500, 3499, 3490, 3491,
-    3492, 3513, 3512, 3515, 3516, 3601, 3569, 3570, 3564, 3563, 3554, 3555, 3556, 3577,
-    3576, 3579, 3580, 2813, 2809, 2808, 2803, 2804, 2805, 2801, 3168, 3123, 3317, 3379,
-    2878, 2873, 2872, 2867, 2868, 2869, 2865, 3169, 3124, 3318, 3380, 2729, 2725, 2711,
-    3165, 3120, 3314, 3376, 3176, 3175, 3325, 3387, 3130, 3324, 3386, 3346, 3408, 3409,
-    2930, 2982, 3007, 3030, 3170, 3125, 3319, 3381, 2921, 2922, 2916, 2983, 3008, 3031,
-    3171, 3126, 3320, 3382, 2973, 2974, 2968, 3009, 3032, 3172, 3127, 3321, 3383, 2998,
-    2999, 2993, 3033, 3173, 3128, 3322, 3384, 3021, 3022, 3016, 3176, 3175, 3325, 3387,
-    3155, 3156, 3150, 3149, 3144, 3145, 3146, 3174, 3222, 3513, 3577, 3130, 3324, 3386,
-    3110, 3111, 3105, 3104, 3099, 3100, 3101, 3129, 3221, 3512, 3576, 3346, 3408, 3306,
-    3307, 3301, 3300, 3295, 3296, 3297, 3323, 3326, 3515, 3579, 3409, 3368, 3369, 3363,
-    3362, 3357, 3358, 3359, 3385, 3388, 3516, 3580, 2623, 2619, 2618, 2613, 2614, 2615,
-    2611, 3054, 3189, 3482, 3546, 2686, 2681, 2680, 2675, 2676, 2677, 2673, 3055, 3190,
-    3483, 3547, 2541, 2537, 2529, 3051, 3186, 3479, 3543, 3085, 3220, 3511, 3575, 3223,
-    3514, 3578, 3536, 3600, 3601, 2240, 2220, 2212, 2238, 2219, 2231, 2294, 2273, 2264,
-    2290, 2271, 2283, 2187, 2166, 2165, 1871, 1868, 1942, 1941, 1920, 2142, 1940, 2031,
-    1917, 1895, 2118, 1915, 2007, 1860, 1846, 1852, 1801, 2141, 1794, 2116, 2162, 2138,
-    1893, 2030, 1886, 2005, 2051, 2027, 1789, 1881, 1802, 1829, 1832, 1835, 1810, 1809,
-    1808, 1807, 1806, 1805, 1804, 1803, 2240, 2293, 2239, 2316, 2359, 2494, 2785, 2849,
-    2238, 2237, 2232, 2294, 2292, 2317, 2360, 2495, 2786, 2850, 2291, 2290, 2285, 2187,
-    2315, 2358, 2493, 2784, 2848, 2186, 2185, 2180, 2318, 2361, 2496, 2787, 2851, 2314,
-    2313, 2308, 2362, 2497, 2788, 2852, 2357, 2356, 2351, 2350, 2339, 2340, 2341, 2451,
-    2406, 2600, 2662, 2500, 2791, 2855, 2492, 2491, 2486, 2485, 2474, 2475, 2476, 2499,
-    2498, 2603, 2665, 2813, 2877, 2783, 2782, 2777, 2776, 2767, 2768, 2769, 2790, 2789,
-    2792, 2793, 2878, 2847, 2846, 2841, 2840, 2831, 2832, 2833, 2854, 2853, 2856, 2857,
-    2162, 2158, 2157, 2152, 2153, 2154, 2150, 2446, 2401, 2595, 2657, 2138, 2134, 2133,
-    2128, 2129, 2130, 2126, 2445, 2400, 2594, 2656, 2094, 2090, 2076, 2442, 2397, 2591,
-    2653, 2453, 2452, 2602, 2664, 2407, 2601, 2663, 2623, 2685, 2686, 2240, 2293, 2239,
-    2316, 2448, 2403, 2597, 2659, 2231, 2230, 2225, 2294, 2292, 2317, 2449, 2404, 2598,
-    2660, 2284, 2283, 2278, 2187, 2315, 2447, 2402, 2596, 2658, 2179, 2178, 2173, 2318,
-    2450, 2405, 2599, 2661, 2307, 2306, 2301, 2453, 2452, 2602, 2664, 2433, 2432, 2427,
-    2426, 2421, 2422, 2423, 2451, 2499, 2790, 2854, 2407, 2601, 2663, 2388, 2387, 2382,
-    2381, 2376, 2377, 2378, 2406, 2498, 2789, 2853, 2623, 2685, 2584, 2583, 2578, 2577,
-    2572, 2573, 2574, 2600, 2603, 2792, 2856, 2686, 2646, 2645, 2640, 2639, 2634, 2635,
-    2636, 2662, 2665, 2793, 2857, 2051, 2047, 2046, 2041, 2042, 2043, 2039, 2332, 2467,
-    2760, 2824, 2027, 2023, 2022, 2017, 2018, 2019, 2015, 2331, 2466, 2759, 2823, 1983,
-    1979, 1971, 2328, 2463, 2756, 2820, 2362, 2497, 2788, 2852, 2500, 2791, 2855, 2813,
-    2877, 2878,
+    2930, 2982, 3081, 3507, 3170, 3319, 2983, 3217, 3572, 3126, 3382, 3009, 1638, 1643,
+    1626, 3085, 3511, 3223, 3578, 3536, 3601, 3176, 3325, 3130, 3386, 3346, 3409, 1703,
+    1709, 1646, 1673, 1676, 1679, 1654, 1653, 1652, 1651, 1650, 1649, 1648, 1647, 3679,
+    3732, 3678, 3755, 3798, 3933, 4224, 4288, 3676, 3677, 3671, 3733, 3731, 3756, 3799,
+    3934, 4225, 4289, 3729, 3730, 3724, 3626, 3754, 3797, 3932, 4223, 4287, 3624, 3625,
+    3619, 3757, 3800, 3935, 4226, 4290, 3752, 3753, 3747, 3801, 3936, 4227, 4291, 3795,
+    3796, 3790, 3789, 3778, 3779, 3780, 3890, 3845, 4039, 4101, 3939, 4230, 4294, 3930,
+    3931, 3925, 3924, 3913, 3914, 3915, 3938, 3937, 4042, 4104, 4252, 4316, 4221, 4222,
+    4216, 4215, 4206, 4207, 4208, 4229, 4228, 4231, 4232, 4317, 4285, 4286, 4280, 4279,
+    4270, 4271, 4272, 4293, 4292, 4295, 4296, 3536, 3532, 3531, 3526, 3527, 3528, 3524,
+    3884, 3839, 4033, 4095, 3601, 3596, 3595, 3590, 3591, 3592, 3588, 3885, 3840, 4034,
+    4096, 3452, 3448, 3434, 3881, 3836, 4030, 4092, 3892, 3891, 4041, 4103, 3846, 4040,
+    4102, 4062, 4124, 4125, 3679, 3732, 3678, 3755, 3887, 3842, 4036, 4098, 3669, 3670,
+    3664, 3733, 3731, 3756, 3888, 3843, 4037, 4099, 3722, 3723, 3717, 3626, 3754, 3886,
+    3841, 4035, 4097, 3617, 3618, 3612, 3757, 3889, 3844, 4038, 4100, 3745, 3746, 3740,
+    3892, 3891, 4041, 4103, 3871, 3872, 3866, 3865, 3860, 3861, 3862, 3890, 3938, 4229,
+    4293, 3846, 4040, 4102, 3826, 3827, 3821, 3820, 3815, 3816, 3817, 3845, 3937, 4228,
+    4292, 4062, 4124, 4022, 4023, 4017, 4016, 4011, 4012, 4013, 4039, 4042, 4231, 4295,
+    4125, 4084, 4085, 4079, 4078, 4073, 4074, 4075, 4101, 4104, 4232, 4296, 3346, 3342,
+    3341, 3336, 3337, 3338, 3334, 3770, 3905, 4198, 4262, 3409, 3404, 3403, 3398, 3399,
+    3400, 3396, 3771, 3906, 4199, 4263, 3264, 3260, 3252, 3767, 3902, 4195, 4259, 3801,
+    3936, 4227, 4291, 3939, 4230, 4294, 4252, 4316, 4317, 2930, 2909, 2910, 2928, 2911,
+    2921, 2983, 2961, 2963, 2981, 2962, 2974, 3009, 2987, 3040, 3037, 3041, 2240, 2293,
+    2359, 2785, 2448, 2597, 2294, 2495, 2850, 2404, 2660, 2187, 1856, 1721, 1634, 2362,
+    2788, 2500, 2855, 2813, 2878, 2453, 2602, 2407, 2663, 2623, 2686, 1774, 1780, 1724,
+    1751, 1754, 1757, 1732, 1731, 1730, 1729, 1728, 1727, 1726, 1725, 2930, 2982, 3007,
+    3030, 3081, 3216, 3507, 3571, 2928, 2929, 2923, 2983, 3008, 3031, 3082, 3217, 3508,
+    3572, 2980, 2981, 2975, 3009, 3032, 3083, 3218, 3509, 3573, 3005, 3006, 3000, 3033,
+    3084, 3219, 3510, 3574, 3028, 3029, 3023, 3085, 3220, 3511, 3575, 3079, 3080, 3074,
+    3073, 3062, 3063, 3064, 3174, 3129, 3323, 3385, 3223, 3514, 3578, 3214, 3215, 3209,
+    3208, 3197, 3198, 3199, 3222, 3221, 3326, 3388, 3536, 3600, 3505, 3506, 3500, 3499,
+    3490, 3491, 3492, 3513, 3512, 3515, 3516, 3601, 3569, 3570, 3564, 3563, 3554, 3555,
+    3556, 3577, 3576, 3579, 3580, 2813, 2809, 2808, 2803, 2804, 2805, 2801, 3168, 3123,
+    3317, 3379, 2878, 2873, 2872, 2867, 2868, 2869, 2865, 3169, 3124, 3318, 3380, 2729,
+    2725, 2711, 3165, 3120, 3314, 3376, 3176, 3175, 3325, 3387, 3130, 3324, 3386, 3346,
+    3408, 3409, 2930, 2982, 3007, 3030, 3170, 3125, 3319, 3381, 2921, 2922, 2916, 2983,
+    3008, 3031, 3171, 3126, 3320, 3382, 2973, 2974, 2968, 3009, 3032, 3172, 3127, 3321,
+    3383, 2998, 2999, 2993, 3033, 3173, 3128, 3322, 3384, 3021, 3022, 3016, 3176, 3175,
+    3325, 3387, 3155, 3156, 3150, 3149, 3144, 3145, 3146, 3174, 3222, 3513, 3577, 3130,
+    3324, 3386, 3110, 3111, 3105, 3104, 3099, 3100, 3101, 3129, 3221, 3512, 3576, 3346,
+    3408, 3306, 3307, 3301, 3300, 3295, 3296, 3297, 3323, 3326, 3515, 3579, 3409, 3368,
+    3369, 3363, 3362, 3357, 3358, 3359, 3385, 3388, 3516, 3580, 2623, 2619, 2618, 2613,
+    2614, 2615, 2611, 3054, 3189, 3482, 3546, 2686, 2681, 2680, 2675, 2676, 2677, 2673,
+    3055, 3190, 3483, 3547, 2541, 2537, 2529, 3051, 3186, 3479, 3543, 3085, 3220, 3511,
+    3575, 3223, 3514, 3578, 3536, 3600, 3601, 2240, 2220, 2212, 2238, 2219, 2231, 2294,
+    2273, 2264, 2290, 2271, 2283, 2187, 2166, 2165, 1871, 1868, 1942, 1941, 1920, 2142,
+    1940, 2031, 1917, 1895, 2118, 1915, 2007, 1859, 1860, 1846, 1852, 1801, 2141, 1794,
+    2116, 2162, 2138, 1893, 2030, 1886, 2005, 2051, 2027, 1789, 1881, 1802, 1829, 1832,
+    1835, 1810, 1809, 1808, 1807, 1806, 1805, 1804, 1803, 2240, 2293, 2239, 2316, 2359,
+    2494, 2785, 2849, 2238, 2237, 2232, 2294, 2292, 2317, 2360, 2495, 2786, 2850, 2291,
+    2290, 2285, 2187, 2315, 2358, 2493, 2784, 2848, 2186, 2185, 2180, 2318, 2361, 2496,
+    2787, 2851, 2314, 2313, 2308, 2362, 2497, 2788, 2852, 2357, 2356, 2351, 2350, 2339,
+    2340, 2341, 2451, 2406, 2600, 2662, 2500, 2791, 2855, 2492, 2491, 2486, 2485, 2474,
+    2475, 2476, 2499, 2498, 2603, 2665, 2813, 2877, 2783, 2782, 2777, 2776, 2767, 2768,
+    2769, 2790, 2789, 2792, 2793, 2878, 2847, 2846, 2841, 2840, 2831, 2832, 2833, 2854,
+    2853, 2856, 2857, 2162, 2158, 2157, 2152, 2153, 2154, 2150, 2446, 2401, 2595, 2657,
+    2138, 2134, 2133, 2128, 2129, 2130, 2126, 2445, 2400, 2594, 2656, 2094, 2090, 2076,
+    2442, 2397, 2591, 2653, 2453, 2452, 2602, 2664, 2407, 2601, 2663, 2623, 2685, 2686,
+    2240, 2293, 2239, 2316, 2448, 2403, 2597, 2659, 2231, 2230, 2225, 2294, 2292, 2317,
+    2449, 2404, 2598, 2660, 2284, 2283, 2278, 2187, 2315, 2447, 2402, 2596, 2658, 2179,
+    2178, 2173, 2318, 2450, 2405, 2599, 2661, 2307, 2306, 2301, 2453, 2452, 2602, 2664,
+    2433, 2432, 2427, 2426, 2421, 2422, 2423, 2451, 2499, 2790, 2854, 2407, 2601, 2663,
+    2388, 2387, 2382, 2381, 2376, 2377, 2378, 2406, 2498, 2789, 2853, 2623, 2685, 2584,
+    2583, 2578, 2577, 2572, 2573, 2574, 2600, 2603, 2792, 2856, 2686, 2646, 2645, 2640,
+    2639, 2634, 2635, 2636, 2662, 2665, 2793, 2857, 2051, 2047, 2046, 2041, 2042, 2043,
+    2039, 2332, 2467, 2760, 2824, 2027, 2023, 2022, 2017, 2018, 2019, 2015, 2331, 2466,
+    2759, 2823, 1983, 1979, 1971, 2328, 2463, 2756, 2820, 2362, 2497, 2788, 2852, 2500,
+    2791, 2855, 2813, 2877, 2878,
 ];
 pub static KKT_JAC_POS: [u32; 7519usize] = [
     11885, 11917, 11948, 12874, 630, 12885, 12888, 264, 381, 138, 168, 341, 302, 210,
@@ -27207,7 +27213,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
     n_p: N_P,
     n_g: N_G,
     jac_nnz: 7519usize,
-    hess_nnz: 5104usize,
+    hess_nnz: 5120usize,
     kinds: &[
         BlockKind {
             name: "init",
@@ -27229,7 +27235,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
         BlockKind {
             name: "stage",
             n_x: 38usize,
-            n_p: 154usize,
+            n_p: 157usize,
             n_g: 27usize,
             eval: stage_eval,
             grad: stage_grad,
@@ -27287,7 +27293,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_2,
             row_offset: 42usize,
             jac_offset: 122usize,
-            hess_offset: 57usize,
+            hess_offset: 58usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -27296,7 +27302,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_3,
             row_offset: 67usize,
             jac_offset: 303usize,
-            hess_offset: 188usize,
+            hess_offset: 189usize,
         },
         BlockInstance {
             kind: 1usize,
@@ -27305,7 +27311,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_4,
             row_offset: 92usize,
             jac_offset: 484usize,
-            hess_offset: 319usize,
+            hess_offset: 320usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -27314,7 +27320,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_5,
             row_offset: 119usize,
             jac_offset: 591usize,
-            hess_offset: 376usize,
+            hess_offset: 378usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -27323,7 +27329,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_6,
             row_offset: 144usize,
             jac_offset: 772usize,
-            hess_offset: 507usize,
+            hess_offset: 509usize,
         },
         BlockInstance {
             kind: 1usize,
@@ -27332,7 +27338,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_7,
             row_offset: 169usize,
             jac_offset: 953usize,
-            hess_offset: 638usize,
+            hess_offset: 640usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -27341,7 +27347,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_8,
             row_offset: 196usize,
             jac_offset: 1060usize,
-            hess_offset: 695usize,
+            hess_offset: 698usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -27350,7 +27356,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_9,
             row_offset: 221usize,
             jac_offset: 1241usize,
-            hess_offset: 826usize,
+            hess_offset: 829usize,
         },
         BlockInstance {
             kind: 1usize,
@@ -27359,7 +27365,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_10,
             row_offset: 246usize,
             jac_offset: 1422usize,
-            hess_offset: 957usize,
+            hess_offset: 960usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -27368,7 +27374,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_11,
             row_offset: 273usize,
             jac_offset: 1529usize,
-            hess_offset: 1014usize,
+            hess_offset: 1018usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -27377,7 +27383,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_12,
             row_offset: 298usize,
             jac_offset: 1710usize,
-            hess_offset: 1145usize,
+            hess_offset: 1149usize,
         },
         BlockInstance {
             kind: 1usize,
@@ -27386,7 +27392,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_13,
             row_offset: 323usize,
             jac_offset: 1891usize,
-            hess_offset: 1276usize,
+            hess_offset: 1280usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -27395,7 +27401,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_14,
             row_offset: 350usize,
             jac_offset: 1998usize,
-            hess_offset: 1333usize,
+            hess_offset: 1338usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -27404,7 +27410,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_15,
             row_offset: 375usize,
             jac_offset: 2179usize,
-            hess_offset: 1464usize,
+            hess_offset: 1469usize,
         },
         BlockInstance {
             kind: 1usize,
@@ -27413,7 +27419,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_16,
             row_offset: 400usize,
             jac_offset: 2360usize,
-            hess_offset: 1595usize,
+            hess_offset: 1600usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -27422,7 +27428,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_17,
             row_offset: 427usize,
             jac_offset: 2467usize,
-            hess_offset: 1652usize,
+            hess_offset: 1658usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -27431,7 +27437,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_18,
             row_offset: 452usize,
             jac_offset: 2648usize,
-            hess_offset: 1783usize,
+            hess_offset: 1789usize,
         },
         BlockInstance {
             kind: 1usize,
@@ -27440,7 +27446,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_19,
             row_offset: 477usize,
             jac_offset: 2829usize,
-            hess_offset: 1914usize,
+            hess_offset: 1920usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -27449,7 +27455,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_20,
             row_offset: 504usize,
             jac_offset: 2936usize,
-            hess_offset: 1971usize,
+            hess_offset: 1978usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -27458,7 +27464,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_21,
             row_offset: 529usize,
             jac_offset: 3117usize,
-            hess_offset: 2102usize,
+            hess_offset: 2109usize,
         },
         BlockInstance {
             kind: 1usize,
@@ -27467,7 +27473,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_22,
             row_offset: 554usize,
             jac_offset: 3298usize,
-            hess_offset: 2233usize,
+            hess_offset: 2240usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -27476,7 +27482,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_23,
             row_offset: 581usize,
             jac_offset: 3405usize,
-            hess_offset: 2290usize,
+            hess_offset: 2298usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -27485,7 +27491,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_24,
             row_offset: 606usize,
             jac_offset: 3586usize,
-            hess_offset: 2421usize,
+            hess_offset: 2429usize,
         },
         BlockInstance {
             kind: 1usize,
@@ -27494,7 +27500,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_25,
             row_offset: 631usize,
             jac_offset: 3767usize,
-            hess_offset: 2552usize,
+            hess_offset: 2560usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -27503,7 +27509,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_26,
             row_offset: 658usize,
             jac_offset: 3874usize,
-            hess_offset: 2609usize,
+            hess_offset: 2618usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -27512,7 +27518,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_27,
             row_offset: 683usize,
             jac_offset: 4055usize,
-            hess_offset: 2740usize,
+            hess_offset: 2749usize,
         },
         BlockInstance {
             kind: 1usize,
@@ -27521,7 +27527,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_28,
             row_offset: 708usize,
             jac_offset: 4236usize,
-            hess_offset: 2871usize,
+            hess_offset: 2880usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -27530,7 +27536,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_29,
             row_offset: 735usize,
             jac_offset: 4343usize,
-            hess_offset: 2928usize,
+            hess_offset: 2938usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -27539,7 +27545,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_30,
             row_offset: 760usize,
             jac_offset: 4524usize,
-            hess_offset: 3059usize,
+            hess_offset: 3069usize,
         },
         BlockInstance {
             kind: 1usize,
@@ -27548,7 +27554,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_31,
             row_offset: 785usize,
             jac_offset: 4705usize,
-            hess_offset: 3190usize,
+            hess_offset: 3200usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -27557,7 +27563,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_32,
             row_offset: 812usize,
             jac_offset: 4812usize,
-            hess_offset: 3247usize,
+            hess_offset: 3258usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -27566,7 +27572,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_33,
             row_offset: 837usize,
             jac_offset: 4993usize,
-            hess_offset: 3378usize,
+            hess_offset: 3389usize,
         },
         BlockInstance {
             kind: 1usize,
@@ -27575,7 +27581,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_34,
             row_offset: 862usize,
             jac_offset: 5174usize,
-            hess_offset: 3509usize,
+            hess_offset: 3520usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -27584,7 +27590,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_35,
             row_offset: 889usize,
             jac_offset: 5281usize,
-            hess_offset: 3566usize,
+            hess_offset: 3578usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -27593,7 +27599,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_36,
             row_offset: 914usize,
             jac_offset: 5462usize,
-            hess_offset: 3697usize,
+            hess_offset: 3709usize,
         },
         BlockInstance {
             kind: 1usize,
@@ -27602,7 +27608,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_37,
             row_offset: 939usize,
             jac_offset: 5643usize,
-            hess_offset: 3828usize,
+            hess_offset: 3840usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -27611,7 +27617,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_38,
             row_offset: 966usize,
             jac_offset: 5750usize,
-            hess_offset: 3885usize,
+            hess_offset: 3898usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -27620,7 +27626,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_39,
             row_offset: 991usize,
             jac_offset: 5931usize,
-            hess_offset: 4016usize,
+            hess_offset: 4029usize,
         },
         BlockInstance {
             kind: 1usize,
@@ -27629,7 +27635,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_40,
             row_offset: 1016usize,
             jac_offset: 6112usize,
-            hess_offset: 4147usize,
+            hess_offset: 4160usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -27638,7 +27644,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_41,
             row_offset: 1043usize,
             jac_offset: 6219usize,
-            hess_offset: 4204usize,
+            hess_offset: 4218usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -27647,7 +27653,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_42,
             row_offset: 1068usize,
             jac_offset: 6400usize,
-            hess_offset: 4335usize,
+            hess_offset: 4349usize,
         },
         BlockInstance {
             kind: 1usize,
@@ -27656,7 +27662,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_43,
             row_offset: 1093usize,
             jac_offset: 6581usize,
-            hess_offset: 4466usize,
+            hess_offset: 4480usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -27665,7 +27671,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_44,
             row_offset: 1120usize,
             jac_offset: 6688usize,
-            hess_offset: 4523usize,
+            hess_offset: 4538usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -27674,7 +27680,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_45,
             row_offset: 1145usize,
             jac_offset: 6869usize,
-            hess_offset: 4654usize,
+            hess_offset: 4669usize,
         },
         BlockInstance {
             kind: 1usize,
@@ -27683,7 +27689,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_46,
             row_offset: 1170usize,
             jac_offset: 7050usize,
-            hess_offset: 4785usize,
+            hess_offset: 4800usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -27692,7 +27698,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_47,
             row_offset: 1197usize,
             jac_offset: 7157usize,
-            hess_offset: 4842usize,
+            hess_offset: 4858usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -27701,7 +27707,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_48,
             row_offset: 1222usize,
             jac_offset: 7338usize,
-            hess_offset: 4973usize,
+            hess_offset: 4989usize,
         },
     ],
     bounds,

@@ -16,7 +16,7 @@ pub const DT: f64 = 0.25;
 /// Decision variables.
 pub const N_X: usize = 391usize;
 /// Parameters.
-pub const N_P: usize = 534usize;
+pub const N_P: usize = 558usize;
 /// Constraint rows.
 pub const N_G: usize = 631usize;
 /// `init_eval`: `x: [f64; 15]`, `p: [f64; 150]` -> `out: [f64; 16]` (46 DAG nodes).
@@ -145,7 +145,7 @@ pub static INIT_ROW_NAMES: [&str; 15usize] = [
     "initial human 1 state 2",
     "initial human 1 state 3",
 ];
-/// `stage_eval`: `x: [f64; 38]`, `p: [f64; 154]` -> `out: [f64; 28]` (675 DAG nodes).
+/// `stage_eval`: `x: [f64; 38]`, `p: [f64; 157]` -> `out: [f64; 28]` (686 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -158,393 +158,394 @@ pub static INIT_ROW_NAMES: [&str; 15usize] = [
 )]
 pub fn stage_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 38 && p.len() == 154 && out.len() == 28,
+        x.len() == 38 && p.len() == 157 && out.len() == 28,
         "stage_eval: wrong slice lengths"
     );
-    let t0 = x[9] - p[150];
-    let t1 = x[10] - p[151];
-    let t2 = p[152] * (t0 * t0 + t1 * t1) + p[144] * (x[14] * x[14]);
-    let t3 = t2 + p[145] * (x[13] * x[13]) + p[146] * (x[15] * x[15]) + x[24] * p[147];
-    let t4 = t3 + p[148] * (x[24] * x[24]) + x[25] * p[147] + p[148] * (x[25] * x[25]);
-    let t5 = t4 + x[26] * p[147] + p[148] * (x[26] * x[26]) + x[27] * p[147];
-    let t6 = t5 + p[148] * (x[27] * x[27]) + x[28] * p[147] + p[148] * (x[28] * x[28]);
-    let t7 = t6 + x[29] * p[147] + p[148] * (x[29] * x[29]) + x[30] * p[147];
-    let t8 = t7 + p[148] * (x[30] * x[30]) + x[31] * p[147] + p[148] * (x[31] * x[31]);
-    let t9 = t8 + x[32] * p[147] + p[148] * (x[32] * x[32]) + x[33] * p[147];
-    let t10 = t9 + p[148] * (x[33] * x[33]) + x[34] * p[147] + p[148] * (x[34] * x[34]);
-    let t11 = t10 + x[35] * p[147] + p[148] * (x[35] * x[35]) + x[36] * p[147];
-    out[0] = t11 + p[148] * (x[36] * x[36]) + x[37] * p[147] + p[148] * (x[37] * x[37]);
-    let t12 = x[7] * 0.25;
-    let t13 = x[2] + x[8] * 0.25;
-    out[1] = x[9] - (x[0] + t12 * t13.cos());
-    out[2] = x[10] - (x[1] + t12 * t13.sin());
-    out[3] = x[11] - t13;
+    let t0 = p[154] * (1.0 - (p[155] * x[11].cos() + p[156] * x[11].sin()));
+    let t1 = x[9] - p[150];
+    let t2 = x[10] - p[151];
+    let t3 = t0 + p[152] * (t1 * t1 + t2 * t2) + p[144] * (x[14] * x[14]);
+    let t4 = t3 + p[145] * (x[13] * x[13]) + p[146] * (x[15] * x[15]) + x[24] * p[147];
+    let t5 = t4 + p[148] * (x[24] * x[24]) + x[25] * p[147] + p[148] * (x[25] * x[25]);
+    let t6 = t5 + x[26] * p[147] + p[148] * (x[26] * x[26]) + x[27] * p[147];
+    let t7 = t6 + p[148] * (x[27] * x[27]) + x[28] * p[147] + p[148] * (x[28] * x[28]);
+    let t8 = t7 + x[29] * p[147] + p[148] * (x[29] * x[29]) + x[30] * p[147];
+    let t9 = t8 + p[148] * (x[30] * x[30]) + x[31] * p[147] + p[148] * (x[31] * x[31]);
+    let t10 = t9 + x[32] * p[147] + p[148] * (x[32] * x[32]) + x[33] * p[147];
+    let t11 = t10 + p[148] * (x[33] * x[33]) + x[34] * p[147] + p[148] * (x[34] * x[34]);
+    let t12 = t11 + x[35] * p[147] + p[148] * (x[35] * x[35]) + x[36] * p[147];
+    out[0] = t12 + p[148] * (x[36] * x[36]) + x[37] * p[147] + p[148] * (x[37] * x[37]);
+    let t13 = x[7] * 0.25;
+    let t14 = x[2] + x[8] * 0.25;
+    out[1] = x[9] - (x[0] + t13 * t14.cos());
+    out[2] = x[10] - (x[1] + t13 * t14.sin());
+    out[3] = x[11] - t14;
     out[4] = x[12] - x[7];
     out[5] = x[13] - x[8];
     out[6] = x[14] - 4.0 * (x[7] - x[3]);
     out[7] = x[15] - 4.0 * (x[8] - x[4]);
-    let t16 = p[141] + (p[11] + p[127]);
-    let t17 = t16 * t16;
-    let t19 = if p[15] != 0.0 {
-        let t14 = x[9] - x[16];
-        let t15 = x[10] - x[17];
-        t14 * t14 + t15 * t15 - t17
+    let t17 = p[141] + (p[11] + p[127]);
+    let t18 = t17 * t17;
+    let t20 = if p[15] != 0.0 {
+        let t15 = x[9] - x[16];
+        let t16 = x[10] - x[17];
+        t15 * t15 + t16 * t16 - t18
     } else {
         1.0
     };
-    out[8] = x[24] + t19;
-    let t20 = 0.5 * (x[0] + x[9]);
-    let t22 = 0.5 * (x[1] + x[10]);
-    let t26 = if p[15] != 0.0 {
+    out[8] = x[24] + t20;
+    let t21 = 0.5 * (x[0] + x[9]);
+    let t23 = 0.5 * (x[1] + x[10]);
+    let t27 = if p[15] != 0.0 {
         if p[143] != 0.0 {
-            let t21 = t20 - (x[16] - x[18] * 0.125);
-            let t23 = t22 - (x[17] - x[19] * 0.125);
-            t21 * t21 + t23 * t23 - t17
+            let t22 = t21 - (x[16] - x[18] * 0.125);
+            let t24 = t23 - (x[17] - x[19] * 0.125);
+            t22 * t22 + t24 * t24 - t18
         } else {
             1.0
         }
     } else {
         1.0
     };
-    out[9] = x[24] + t26;
-    let t29 = p[141] + (p[35] + p[127]);
-    let t30 = t29 * t29;
-    let t32 = if p[39] != 0.0 {
-        let t27 = x[9] - x[20];
-        let t28 = x[10] - x[21];
-        t27 * t27 + t28 * t28 - t30
+    out[9] = x[24] + t27;
+    let t30 = p[141] + (p[35] + p[127]);
+    let t31 = t30 * t30;
+    let t33 = if p[39] != 0.0 {
+        let t28 = x[9] - x[20];
+        let t29 = x[10] - x[21];
+        t28 * t28 + t29 * t29 - t31
     } else {
         1.0
     };
-    out[10] = x[25] + t32;
-    let t37 = if p[39] != 0.0 {
+    out[10] = x[25] + t33;
+    let t38 = if p[39] != 0.0 {
         if p[143] != 0.0 {
-            let t33 = t20 - (x[20] - x[22] * 0.125);
-            let t34 = t22 - (x[21] - x[23] * 0.125);
-            t33 * t33 + t34 * t34 - t30
+            let t34 = t21 - (x[20] - x[22] * 0.125);
+            let t35 = t23 - (x[21] - x[23] * 0.125);
+            t34 * t34 + t35 * t35 - t31
         } else {
             1.0
         }
     } else {
         1.0
     };
-    out[11] = x[25] + t37;
-    let t38 = p[55] + p[57] * p[153];
-    let t40 = p[56] + p[58] * p[153];
-    let t42 = p[141] + (p[59] + p[127]);
-    let t43 = t42 * t42;
-    let t45 = if p[60] != 0.0 {
-        let t39 = x[9] - t38;
-        let t41 = x[10] - t40;
-        t39 * t39 + t41 * t41 - t43
+    out[11] = x[25] + t38;
+    let t39 = p[55] + p[57] * p[153];
+    let t41 = p[56] + p[58] * p[153];
+    let t43 = p[141] + (p[59] + p[127]);
+    let t44 = t43 * t43;
+    let t46 = if p[60] != 0.0 {
+        let t40 = x[9] - t39;
+        let t42 = x[10] - t41;
+        t40 * t40 + t42 * t42 - t44
     } else {
         1.0
     };
-    out[12] = x[26] + t45;
-    let t50 = if p[60] != 0.0 {
+    out[12] = x[26] + t46;
+    let t51 = if p[60] != 0.0 {
         if p[143] != 0.0 {
-            let t46 = t20 - (t38 - p[57] * 0.125);
-            let t47 = t22 - (t40 - p[58] * 0.125);
-            t46 * t46 + t47 * t47 - t43
+            let t47 = t21 - (t39 - p[57] * 0.125);
+            let t48 = t23 - (t41 - p[58] * 0.125);
+            t47 * t47 + t48 * t48 - t44
         } else {
             1.0
         }
     } else {
         1.0
     };
-    out[13] = x[26] + t50;
-    let t51 = p[61] + p[63] * p[153];
-    let t53 = p[62] + p[64] * p[153];
-    let t55 = p[141] + (p[65] + p[127]);
-    let t56 = t55 * t55;
-    let t58 = if p[66] != 0.0 {
-        let t52 = x[9] - t51;
-        let t54 = x[10] - t53;
-        t52 * t52 + t54 * t54 - t56
+    out[13] = x[26] + t51;
+    let t52 = p[61] + p[63] * p[153];
+    let t54 = p[62] + p[64] * p[153];
+    let t56 = p[141] + (p[65] + p[127]);
+    let t57 = t56 * t56;
+    let t59 = if p[66] != 0.0 {
+        let t53 = x[9] - t52;
+        let t55 = x[10] - t54;
+        t53 * t53 + t55 * t55 - t57
     } else {
         1.0
     };
-    out[14] = x[27] + t58;
-    let t63 = if p[66] != 0.0 {
+    out[14] = x[27] + t59;
+    let t64 = if p[66] != 0.0 {
         if p[143] != 0.0 {
-            let t59 = t20 - (t51 - p[63] * 0.125);
-            let t60 = t22 - (t53 - p[64] * 0.125);
-            t59 * t59 + t60 * t60 - t56
+            let t60 = t21 - (t52 - p[63] * 0.125);
+            let t61 = t23 - (t54 - p[64] * 0.125);
+            t60 * t60 + t61 * t61 - t57
         } else {
             1.0
         }
     } else {
         1.0
     };
-    out[15] = x[27] + t63;
-    let t64 = p[67] + p[69] * p[153];
-    let t66 = p[68] + p[70] * p[153];
-    let t68 = p[141] + (p[71] + p[127]);
-    let t69 = t68 * t68;
-    let t71 = if p[72] != 0.0 {
-        let t65 = x[9] - t64;
-        let t67 = x[10] - t66;
-        t65 * t65 + t67 * t67 - t69
+    out[15] = x[27] + t64;
+    let t65 = p[67] + p[69] * p[153];
+    let t67 = p[68] + p[70] * p[153];
+    let t69 = p[141] + (p[71] + p[127]);
+    let t70 = t69 * t69;
+    let t72 = if p[72] != 0.0 {
+        let t66 = x[9] - t65;
+        let t68 = x[10] - t67;
+        t66 * t66 + t68 * t68 - t70
     } else {
         1.0
     };
-    out[16] = x[28] + t71;
-    let t76 = if p[72] != 0.0 {
+    out[16] = x[28] + t72;
+    let t77 = if p[72] != 0.0 {
         if p[143] != 0.0 {
-            let t72 = t20 - (t64 - p[69] * 0.125);
-            let t73 = t22 - (t66 - p[70] * 0.125);
-            t72 * t72 + t73 * t73 - t69
+            let t73 = t21 - (t65 - p[69] * 0.125);
+            let t74 = t23 - (t67 - p[70] * 0.125);
+            t73 * t73 + t74 * t74 - t70
         } else {
             1.0
         }
     } else {
         1.0
     };
-    out[17] = x[28] + t76;
-    let t77 = p[73] + p[75] * p[153];
-    let t79 = p[74] + p[76] * p[153];
-    let t81 = p[141] + (p[77] + p[127]);
-    let t82 = t81 * t81;
-    let t84 = if p[78] != 0.0 {
-        let t78 = x[9] - t77;
-        let t80 = x[10] - t79;
-        t78 * t78 + t80 * t80 - t82
+    out[17] = x[28] + t77;
+    let t78 = p[73] + p[75] * p[153];
+    let t80 = p[74] + p[76] * p[153];
+    let t82 = p[141] + (p[77] + p[127]);
+    let t83 = t82 * t82;
+    let t85 = if p[78] != 0.0 {
+        let t79 = x[9] - t78;
+        let t81 = x[10] - t80;
+        t79 * t79 + t81 * t81 - t83
     } else {
         1.0
     };
-    out[18] = x[29] + t84;
-    let t89 = if p[78] != 0.0 {
+    out[18] = x[29] + t85;
+    let t90 = if p[78] != 0.0 {
         if p[143] != 0.0 {
-            let t85 = t20 - (t77 - p[75] * 0.125);
-            let t86 = t22 - (t79 - p[76] * 0.125);
-            t85 * t85 + t86 * t86 - t82
+            let t86 = t21 - (t78 - p[75] * 0.125);
+            let t87 = t23 - (t80 - p[76] * 0.125);
+            t86 * t86 + t87 * t87 - t83
         } else {
             1.0
         }
     } else {
         1.0
     };
-    out[19] = x[29] + t89;
-    let t109 = p[127] + p[142];
-    let t110 = t109 * t109;
-    let t112 = if p[83] != 0.0 {
-        let t90 = p[84] * p[84];
-        let t91 = p[81] - p[79];
-        let t92 = x[10] - p[80];
-        let t93 = p[82] - p[80];
-        let t94 = x[9] - p[79];
-        let t95 = t91 * t91 + t93 * t93;
-        let t96 = if 1e-12 > t95 { 1e-12 } else { t95 };
-        let t97 = t96.sqrt();
-        let t98 = (t91 * t92 - t93 * t94) / t97;
-        let t102 = if 0.0 < t90 {
-            let t99 = p[84] * t98;
-            t99 * t99.abs()
+    out[19] = x[29] + t90;
+    let t110 = p[127] + p[142];
+    let t111 = t110 * t110;
+    let t113 = if p[83] != 0.0 {
+        let t91 = p[84] * p[84];
+        let t92 = p[81] - p[79];
+        let t93 = x[10] - p[80];
+        let t94 = p[82] - p[80];
+        let t95 = x[9] - p[79];
+        let t96 = t92 * t92 + t94 * t94;
+        let t97 = if 1e-12 > t96 { 1e-12 } else { t96 };
+        let t98 = t97.sqrt();
+        let t99 = (t92 * t93 - t94 * t95) / t98;
+        let t103 = if 0.0 < t91 {
+            let t100 = p[84] * t99;
+            t100 * t100.abs()
         } else {
-            t98 * t98
+            t99 * t99
         };
-        let t103 = (t91 * t94 + t93 * t92) / t96;
-        let t104 = -t103;
-        let t105 = t103 - 1.0;
-        let t106 = if t105 > t104 { t105 } else { t104 };
-        let t107 = if 0.0 > t106 { 0.0 } else { t106 };
-        let t108 = t97 * t107;
-        t102 + t108 * t108 - t110
+        let t104 = (t92 * t95 + t94 * t93) / t97;
+        let t105 = -t104;
+        let t106 = t104 - 1.0;
+        let t107 = if t106 > t105 { t106 } else { t105 };
+        let t108 = if 0.0 > t107 { 0.0 } else { t107 };
+        let t109 = t98 * t108;
+        t103 + t109 * t109 - t111
     } else {
         1.0
     };
-    out[20] = x[30] + t112;
-    let t133 = if p[89] != 0.0 {
-        let t113 = p[90] * p[90];
-        let t114 = p[87] - p[85];
-        let t115 = x[10] - p[86];
-        let t116 = p[88] - p[86];
-        let t117 = x[9] - p[85];
-        let t118 = t114 * t114 + t116 * t116;
-        let t119 = if 1e-12 > t118 { 1e-12 } else { t118 };
-        let t120 = t119.sqrt();
-        let t121 = (t114 * t115 - t116 * t117) / t120;
-        let t125 = if 0.0 < t113 {
-            let t122 = p[90] * t121;
-            t122 * t122.abs()
+    out[20] = x[30] + t113;
+    let t134 = if p[89] != 0.0 {
+        let t114 = p[90] * p[90];
+        let t115 = p[87] - p[85];
+        let t116 = x[10] - p[86];
+        let t117 = p[88] - p[86];
+        let t118 = x[9] - p[85];
+        let t119 = t115 * t115 + t117 * t117;
+        let t120 = if 1e-12 > t119 { 1e-12 } else { t119 };
+        let t121 = t120.sqrt();
+        let t122 = (t115 * t116 - t117 * t118) / t121;
+        let t126 = if 0.0 < t114 {
+            let t123 = p[90] * t122;
+            t123 * t123.abs()
         } else {
-            t121 * t121
+            t122 * t122
         };
-        let t126 = (t114 * t117 + t116 * t115) / t119;
-        let t127 = -t126;
-        let t128 = t126 - 1.0;
-        let t129 = if t128 > t127 { t128 } else { t127 };
-        let t130 = if 0.0 > t129 { 0.0 } else { t129 };
-        let t131 = t120 * t130;
-        t125 + t131 * t131 - t110
+        let t127 = (t115 * t118 + t117 * t116) / t120;
+        let t128 = -t127;
+        let t129 = t127 - 1.0;
+        let t130 = if t129 > t128 { t129 } else { t128 };
+        let t131 = if 0.0 > t130 { 0.0 } else { t130 };
+        let t132 = t121 * t131;
+        t126 + t132 * t132 - t111
     } else {
         1.0
     };
-    out[21] = x[31] + t133;
-    let t154 = if p[95] != 0.0 {
-        let t134 = p[96] * p[96];
-        let t135 = p[93] - p[91];
-        let t136 = x[10] - p[92];
-        let t137 = p[94] - p[92];
-        let t138 = x[9] - p[91];
-        let t139 = t135 * t135 + t137 * t137;
-        let t140 = if 1e-12 > t139 { 1e-12 } else { t139 };
-        let t141 = t140.sqrt();
-        let t142 = (t135 * t136 - t137 * t138) / t141;
-        let t146 = if 0.0 < t134 {
-            let t143 = p[96] * t142;
-            t143 * t143.abs()
+    out[21] = x[31] + t134;
+    let t155 = if p[95] != 0.0 {
+        let t135 = p[96] * p[96];
+        let t136 = p[93] - p[91];
+        let t137 = x[10] - p[92];
+        let t138 = p[94] - p[92];
+        let t139 = x[9] - p[91];
+        let t140 = t136 * t136 + t138 * t138;
+        let t141 = if 1e-12 > t140 { 1e-12 } else { t140 };
+        let t142 = t141.sqrt();
+        let t143 = (t136 * t137 - t138 * t139) / t142;
+        let t147 = if 0.0 < t135 {
+            let t144 = p[96] * t143;
+            t144 * t144.abs()
         } else {
-            t142 * t142
+            t143 * t143
         };
-        let t147 = (t135 * t138 + t137 * t136) / t140;
-        let t148 = -t147;
-        let t149 = t147 - 1.0;
-        let t150 = if t149 > t148 { t149 } else { t148 };
-        let t151 = if 0.0 > t150 { 0.0 } else { t150 };
-        let t152 = t141 * t151;
-        t146 + t152 * t152 - t110
+        let t148 = (t136 * t139 + t138 * t137) / t141;
+        let t149 = -t148;
+        let t150 = t148 - 1.0;
+        let t151 = if t150 > t149 { t150 } else { t149 };
+        let t152 = if 0.0 > t151 { 0.0 } else { t151 };
+        let t153 = t142 * t152;
+        t147 + t153 * t153 - t111
     } else {
         1.0
     };
-    out[22] = x[32] + t154;
-    let t175 = if p[101] != 0.0 {
-        let t155 = p[102] * p[102];
-        let t156 = p[99] - p[97];
-        let t157 = x[10] - p[98];
-        let t158 = p[100] - p[98];
-        let t159 = x[9] - p[97];
-        let t160 = t156 * t156 + t158 * t158;
-        let t161 = if 1e-12 > t160 { 1e-12 } else { t160 };
-        let t162 = t161.sqrt();
-        let t163 = (t156 * t157 - t158 * t159) / t162;
-        let t167 = if 0.0 < t155 {
-            let t164 = p[102] * t163;
-            t164 * t164.abs()
+    out[22] = x[32] + t155;
+    let t176 = if p[101] != 0.0 {
+        let t156 = p[102] * p[102];
+        let t157 = p[99] - p[97];
+        let t158 = x[10] - p[98];
+        let t159 = p[100] - p[98];
+        let t160 = x[9] - p[97];
+        let t161 = t157 * t157 + t159 * t159;
+        let t162 = if 1e-12 > t161 { 1e-12 } else { t161 };
+        let t163 = t162.sqrt();
+        let t164 = (t157 * t158 - t159 * t160) / t163;
+        let t168 = if 0.0 < t156 {
+            let t165 = p[102] * t164;
+            t165 * t165.abs()
         } else {
-            t163 * t163
+            t164 * t164
         };
-        let t168 = (t156 * t159 + t158 * t157) / t161;
-        let t169 = -t168;
-        let t170 = t168 - 1.0;
-        let t171 = if t170 > t169 { t170 } else { t169 };
-        let t172 = if 0.0 > t171 { 0.0 } else { t171 };
-        let t173 = t162 * t172;
-        t167 + t173 * t173 - t110
+        let t169 = (t157 * t160 + t159 * t158) / t162;
+        let t170 = -t169;
+        let t171 = t169 - 1.0;
+        let t172 = if t171 > t170 { t171 } else { t170 };
+        let t173 = if 0.0 > t172 { 0.0 } else { t172 };
+        let t174 = t163 * t173;
+        t168 + t174 * t174 - t111
     } else {
         1.0
     };
-    out[23] = x[33] + t175;
-    let t196 = if p[107] != 0.0 {
-        let t176 = p[108] * p[108];
-        let t177 = p[105] - p[103];
-        let t178 = x[10] - p[104];
-        let t179 = p[106] - p[104];
-        let t180 = x[9] - p[103];
-        let t181 = t177 * t177 + t179 * t179;
-        let t182 = if 1e-12 > t181 { 1e-12 } else { t181 };
-        let t183 = t182.sqrt();
-        let t184 = (t177 * t178 - t179 * t180) / t183;
-        let t188 = if 0.0 < t176 {
-            let t185 = p[108] * t184;
-            t185 * t185.abs()
+    out[23] = x[33] + t176;
+    let t197 = if p[107] != 0.0 {
+        let t177 = p[108] * p[108];
+        let t178 = p[105] - p[103];
+        let t179 = x[10] - p[104];
+        let t180 = p[106] - p[104];
+        let t181 = x[9] - p[103];
+        let t182 = t178 * t178 + t180 * t180;
+        let t183 = if 1e-12 > t182 { 1e-12 } else { t182 };
+        let t184 = t183.sqrt();
+        let t185 = (t178 * t179 - t180 * t181) / t184;
+        let t189 = if 0.0 < t177 {
+            let t186 = p[108] * t185;
+            t186 * t186.abs()
         } else {
-            t184 * t184
+            t185 * t185
         };
-        let t189 = (t177 * t180 + t179 * t178) / t182;
-        let t190 = -t189;
-        let t191 = t189 - 1.0;
-        let t192 = if t191 > t190 { t191 } else { t190 };
-        let t193 = if 0.0 > t192 { 0.0 } else { t192 };
-        let t194 = t183 * t193;
-        t188 + t194 * t194 - t110
+        let t190 = (t178 * t181 + t180 * t179) / t183;
+        let t191 = -t190;
+        let t192 = t190 - 1.0;
+        let t193 = if t192 > t191 { t192 } else { t191 };
+        let t194 = if 0.0 > t193 { 0.0 } else { t193 };
+        let t195 = t184 * t194;
+        t189 + t195 * t195 - t111
     } else {
         1.0
     };
-    out[24] = x[34] + t196;
-    let t217 = if p[113] != 0.0 {
-        let t197 = p[114] * p[114];
-        let t198 = p[111] - p[109];
-        let t199 = x[10] - p[110];
-        let t200 = p[112] - p[110];
-        let t201 = x[9] - p[109];
-        let t202 = t198 * t198 + t200 * t200;
-        let t203 = if 1e-12 > t202 { 1e-12 } else { t202 };
-        let t204 = t203.sqrt();
-        let t205 = (t198 * t199 - t200 * t201) / t204;
-        let t209 = if 0.0 < t197 {
-            let t206 = p[114] * t205;
-            t206 * t206.abs()
+    out[24] = x[34] + t197;
+    let t218 = if p[113] != 0.0 {
+        let t198 = p[114] * p[114];
+        let t199 = p[111] - p[109];
+        let t200 = x[10] - p[110];
+        let t201 = p[112] - p[110];
+        let t202 = x[9] - p[109];
+        let t203 = t199 * t199 + t201 * t201;
+        let t204 = if 1e-12 > t203 { 1e-12 } else { t203 };
+        let t205 = t204.sqrt();
+        let t206 = (t199 * t200 - t201 * t202) / t205;
+        let t210 = if 0.0 < t198 {
+            let t207 = p[114] * t206;
+            t207 * t207.abs()
         } else {
-            t205 * t205
+            t206 * t206
         };
-        let t210 = (t198 * t201 + t200 * t199) / t203;
-        let t211 = -t210;
-        let t212 = t210 - 1.0;
-        let t213 = if t212 > t211 { t212 } else { t211 };
-        let t214 = if 0.0 > t213 { 0.0 } else { t213 };
-        let t215 = t204 * t214;
-        t209 + t215 * t215 - t110
+        let t211 = (t199 * t202 + t201 * t200) / t204;
+        let t212 = -t211;
+        let t213 = t211 - 1.0;
+        let t214 = if t213 > t212 { t213 } else { t212 };
+        let t215 = if 0.0 > t214 { 0.0 } else { t214 };
+        let t216 = t205 * t215;
+        t210 + t216 * t216 - t111
     } else {
         1.0
     };
-    out[25] = x[35] + t217;
-    let t238 = if p[119] != 0.0 {
-        let t218 = p[120] * p[120];
-        let t219 = p[117] - p[115];
-        let t220 = x[10] - p[116];
-        let t221 = p[118] - p[116];
-        let t222 = x[9] - p[115];
-        let t223 = t219 * t219 + t221 * t221;
-        let t224 = if 1e-12 > t223 { 1e-12 } else { t223 };
-        let t225 = t224.sqrt();
-        let t226 = (t219 * t220 - t221 * t222) / t225;
-        let t230 = if 0.0 < t218 {
-            let t227 = p[120] * t226;
-            t227 * t227.abs()
+    out[25] = x[35] + t218;
+    let t239 = if p[119] != 0.0 {
+        let t219 = p[120] * p[120];
+        let t220 = p[117] - p[115];
+        let t221 = x[10] - p[116];
+        let t222 = p[118] - p[116];
+        let t223 = x[9] - p[115];
+        let t224 = t220 * t220 + t222 * t222;
+        let t225 = if 1e-12 > t224 { 1e-12 } else { t224 };
+        let t226 = t225.sqrt();
+        let t227 = (t220 * t221 - t222 * t223) / t226;
+        let t231 = if 0.0 < t219 {
+            let t228 = p[120] * t227;
+            t228 * t228.abs()
         } else {
-            t226 * t226
+            t227 * t227
         };
-        let t231 = (t219 * t222 + t221 * t220) / t224;
-        let t232 = -t231;
-        let t233 = t231 - 1.0;
-        let t234 = if t233 > t232 { t233 } else { t232 };
-        let t235 = if 0.0 > t234 { 0.0 } else { t234 };
-        let t236 = t225 * t235;
-        t230 + t236 * t236 - t110
+        let t232 = (t220 * t223 + t222 * t221) / t225;
+        let t233 = -t232;
+        let t234 = t232 - 1.0;
+        let t235 = if t234 > t233 { t234 } else { t233 };
+        let t236 = if 0.0 > t235 { 0.0 } else { t235 };
+        let t237 = t226 * t236;
+        t231 + t237 * t237 - t111
     } else {
         1.0
     };
-    out[26] = x[36] + t238;
-    let t259 = if p[125] != 0.0 {
-        let t239 = p[126] * p[126];
-        let t240 = p[123] - p[121];
-        let t241 = x[10] - p[122];
-        let t242 = p[124] - p[122];
-        let t243 = x[9] - p[121];
-        let t244 = t240 * t240 + t242 * t242;
-        let t245 = if 1e-12 > t244 { 1e-12 } else { t244 };
-        let t246 = t245.sqrt();
-        let t247 = (t240 * t241 - t242 * t243) / t246;
-        let t251 = if 0.0 < t239 {
-            let t248 = p[126] * t247;
-            t248 * t248.abs()
+    out[26] = x[36] + t239;
+    let t260 = if p[125] != 0.0 {
+        let t240 = p[126] * p[126];
+        let t241 = p[123] - p[121];
+        let t242 = x[10] - p[122];
+        let t243 = p[124] - p[122];
+        let t244 = x[9] - p[121];
+        let t245 = t241 * t241 + t243 * t243;
+        let t246 = if 1e-12 > t245 { 1e-12 } else { t245 };
+        let t247 = t246.sqrt();
+        let t248 = (t241 * t242 - t243 * t244) / t247;
+        let t252 = if 0.0 < t240 {
+            let t249 = p[126] * t248;
+            t249 * t249.abs()
         } else {
-            t247 * t247
+            t248 * t248
         };
-        let t252 = (t240 * t243 + t242 * t241) / t245;
-        let t253 = -t252;
-        let t254 = t252 - 1.0;
-        let t255 = if t254 > t253 { t254 } else { t253 };
-        let t256 = if 0.0 > t255 { 0.0 } else { t255 };
-        let t257 = t246 * t256;
-        t251 + t257 * t257 - t110
+        let t253 = (t241 * t244 + t243 * t242) / t246;
+        let t254 = -t253;
+        let t255 = t253 - 1.0;
+        let t256 = if t255 > t254 { t255 } else { t254 };
+        let t257 = if 0.0 > t256 { 0.0 } else { t256 };
+        let t258 = t247 * t257;
+        t252 + t258 * t258 - t111
     } else {
         1.0
     };
-    out[27] = x[37] + t259;
+    out[27] = x[37] + t260;
 }
-/// `stage_grad`: `x: [f64; 38]`, `p: [f64; 154]` -> `out: [f64; 19]` (81 DAG nodes).
+/// `stage_grad`: `x: [f64; 38]`, `p: [f64; 157]` -> `out: [f64; 20]` (93 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -557,32 +558,34 @@ pub fn stage_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn stage_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 38 && p.len() == 154 && out.len() == 19,
+        x.len() == 38 && p.len() == 157 && out.len() == 20,
         "stage_grad: wrong slice lengths"
     );
     let t0 = x[9] - p[150];
     out[0] = p[152] * (t0 + t0);
     let t1 = x[10] - p[151];
     out[1] = p[152] * (t1 + t1);
-    out[2] = p[145] * (x[13] + x[13]);
-    out[3] = p[144] * (x[14] + x[14]);
-    out[4] = p[146] * (x[15] + x[15]);
-    out[5] = p[147] + p[148] * (x[24] + x[24]);
-    out[6] = p[147] + p[148] * (x[25] + x[25]);
-    out[7] = p[147] + p[148] * (x[26] + x[26]);
-    out[8] = p[147] + p[148] * (x[27] + x[27]);
-    out[9] = p[147] + p[148] * (x[28] + x[28]);
-    out[10] = p[147] + p[148] * (x[29] + x[29]);
-    out[11] = p[147] + p[148] * (x[30] + x[30]);
-    out[12] = p[147] + p[148] * (x[31] + x[31]);
-    out[13] = p[147] + p[148] * (x[32] + x[32]);
-    out[14] = p[147] + p[148] * (x[33] + x[33]);
-    out[15] = p[147] + p[148] * (x[34] + x[34]);
-    out[16] = p[147] + p[148] * (x[35] + x[35]);
-    out[17] = p[147] + p[148] * (x[36] + x[36]);
-    out[18] = p[147] + p[148] * (x[37] + x[37]);
+    let t2 = -(p[155] * -x[11].sin() + x[11].cos() * p[156]);
+    out[2] = p[154] * t2;
+    out[3] = p[145] * (x[13] + x[13]);
+    out[4] = p[144] * (x[14] + x[14]);
+    out[5] = p[146] * (x[15] + x[15]);
+    out[6] = p[147] + p[148] * (x[24] + x[24]);
+    out[7] = p[147] + p[148] * (x[25] + x[25]);
+    out[8] = p[147] + p[148] * (x[26] + x[26]);
+    out[9] = p[147] + p[148] * (x[27] + x[27]);
+    out[10] = p[147] + p[148] * (x[28] + x[28]);
+    out[11] = p[147] + p[148] * (x[29] + x[29]);
+    out[12] = p[147] + p[148] * (x[30] + x[30]);
+    out[13] = p[147] + p[148] * (x[31] + x[31]);
+    out[14] = p[147] + p[148] * (x[32] + x[32]);
+    out[15] = p[147] + p[148] * (x[33] + x[33]);
+    out[16] = p[147] + p[148] * (x[34] + x[34]);
+    out[17] = p[147] + p[148] * (x[35] + x[35]);
+    out[18] = p[147] + p[148] * (x[36] + x[36]);
+    out[19] = p[147] + p[148] * (x[37] + x[37]);
 }
-/// `stage_jac`: `x: [f64; 38]`, `p: [f64; 154]` -> `out: [f64; 107]` (860 DAG nodes).
+/// `stage_jac`: `x: [f64; 38]`, `p: [f64; 157]` -> `out: [f64; 107]` (860 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -595,7 +598,7 @@ pub fn stage_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn stage_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 38 && p.len() == 154 && out.len() == 107,
+        x.len() == 38 && p.len() == 157 && out.len() == 107,
         "stage_jac: wrong slice lengths"
     );
     out[0] = -1.0;
@@ -1506,7 +1509,7 @@ pub fn stage_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
         0.0
     };
 }
-/// `stage_hess`: `x: [f64; 38]`, `p: [f64; 182]` -> `out: [f64; 57]` (989 DAG nodes).
+/// `stage_hess`: `x: [f64; 38]`, `p: [f64; 185]` -> `out: [f64; 58]` (1004 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -1519,22 +1522,22 @@ pub fn stage_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 38 && p.len() == 182 && out.len() == 57,
+        x.len() == 38 && p.len() == 185 && out.len() == 58,
         "stage_hess: wrong slice lengths"
     );
-    let t1 = if p[143] != 0.0 { if p[78] != 0.0 { p[173] } else { 0.0 } } else { 0.0 };
+    let t1 = if p[143] != 0.0 { if p[78] != 0.0 { p[176] } else { 0.0 } } else { 0.0 };
     let t2 = 0.5 * t1;
-    let t4 = if p[143] != 0.0 { if p[72] != 0.0 { p[171] } else { 0.0 } } else { 0.0 };
+    let t4 = if p[143] != 0.0 { if p[72] != 0.0 { p[174] } else { 0.0 } } else { 0.0 };
     let t5 = 0.5 * t4;
-    let t7 = if p[143] != 0.0 { if p[66] != 0.0 { p[169] } else { 0.0 } } else { 0.0 };
+    let t7 = if p[143] != 0.0 { if p[66] != 0.0 { p[172] } else { 0.0 } } else { 0.0 };
     let t8 = 0.5 * t7;
-    let t10 = if p[143] != 0.0 { if p[60] != 0.0 { p[167] } else { 0.0 } } else { 0.0 };
+    let t10 = if p[143] != 0.0 { if p[60] != 0.0 { p[170] } else { 0.0 } } else { 0.0 };
     let t11 = 0.5 * t10;
     let t12 = t2 + t2 + (t5 + t5) + (t8 + t8) + (t11 + t11);
-    let t14 = if p[143] != 0.0 { if p[39] != 0.0 { p[165] } else { 0.0 } } else { 0.0 };
+    let t14 = if p[143] != 0.0 { if p[39] != 0.0 { p[168] } else { 0.0 } } else { 0.0 };
     let t15 = 0.5 * t14;
     let t16 = t15 + t15;
-    let t18 = if p[143] != 0.0 { if p[15] != 0.0 { p[163] } else { 0.0 } } else { 0.0 };
+    let t18 = if p[143] != 0.0 { if p[15] != 0.0 { p[166] } else { 0.0 } } else { 0.0 };
     let t19 = 0.5 * t18;
     let t20 = t19 + t19;
     let t21 = 0.5 * (t12 + t16 + t20);
@@ -1559,17 +1562,17 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[22] = t25;
     out[27] = t25;
     let t26 = x[7] * 0.25;
-    let t27 = -p[156];
+    let t27 = -p[159];
     let t28 = t26 * t27;
     let t29 = x[2] + x[8] * 0.25;
     let t30 = t29.sin();
     let t31 = -t30;
-    let t32 = -p[155];
+    let t32 = -p[158];
     let t33 = t26 * t32;
     let t34 = t29.cos();
     let t35 = t28 * t31 + t33 * -t34;
     out[12] = t35;
-    out[13] = 0.25 * (t34 * t27 + t30 * p[155]);
+    out[13] = 0.25 * (t34 * t27 + t30 * p[158]);
     out[14] = 0.25 * t35;
     out[15] = 0.25 * (t34 * (0.25 * t27) + t31 * (0.25 * t32));
     out[16] = 0.25 * (t28 * (0.25 * t31) + t33 * -(0.25 * t34));
@@ -1587,7 +1590,7 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t47 = if t45 > t44 { t45 } else { t44 };
     let t48: f64 = if t47 < 0.0 { 1.0 } else { 0.0 };
     let t49 = t39.sqrt();
-    let t50 = if p[125] != 0.0 { p[181] } else { 0.0 };
+    let t50 = if p[125] != 0.0 { p[184] } else { 0.0 };
     let t57 = if t48 != 0.0 {
         0.0
     } else {
@@ -1631,7 +1634,7 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t86 = if t84 > t83 { t84 } else { t83 };
     let t87: f64 = if t86 < 0.0 { 1.0 } else { 0.0 };
     let t88 = t78.sqrt();
-    let t89 = if p[119] != 0.0 { p[180] } else { 0.0 };
+    let t89 = if p[119] != 0.0 { p[183] } else { 0.0 };
     let t96 = if t87 != 0.0 {
         0.0
     } else {
@@ -1676,7 +1679,7 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t126 = if t124 > t123 { t124 } else { t123 };
     let t127: f64 = if t126 < 0.0 { 1.0 } else { 0.0 };
     let t128 = t118.sqrt();
-    let t129 = if p[113] != 0.0 { p[179] } else { 0.0 };
+    let t129 = if p[113] != 0.0 { p[182] } else { 0.0 };
     let t136 = if t127 != 0.0 {
         0.0
     } else {
@@ -1720,7 +1723,7 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t165 = if t163 > t162 { t163 } else { t162 };
     let t166: f64 = if t165 < 0.0 { 1.0 } else { 0.0 };
     let t167 = t157.sqrt();
-    let t168 = if p[107] != 0.0 { p[178] } else { 0.0 };
+    let t168 = if p[107] != 0.0 { p[181] } else { 0.0 };
     let t175 = if t166 != 0.0 {
         0.0
     } else {
@@ -1765,7 +1768,7 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t205 = if t203 > t202 { t203 } else { t202 };
     let t206: f64 = if t205 < 0.0 { 1.0 } else { 0.0 };
     let t207 = t197.sqrt();
-    let t208 = if p[101] != 0.0 { p[177] } else { 0.0 };
+    let t208 = if p[101] != 0.0 { p[180] } else { 0.0 };
     let t215 = if t206 != 0.0 {
         0.0
     } else {
@@ -1809,7 +1812,7 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t244 = if t242 > t241 { t242 } else { t241 };
     let t245: f64 = if t244 < 0.0 { 1.0 } else { 0.0 };
     let t246 = t236.sqrt();
-    let t247 = if p[95] != 0.0 { p[176] } else { 0.0 };
+    let t247 = if p[95] != 0.0 { p[179] } else { 0.0 };
     let t254 = if t245 != 0.0 {
         0.0
     } else {
@@ -1854,7 +1857,7 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t284 = if t282 > t281 { t282 } else { t281 };
     let t285: f64 = if t284 < 0.0 { 1.0 } else { 0.0 };
     let t286 = t276.sqrt();
-    let t287 = if p[89] != 0.0 { p[175] } else { 0.0 };
+    let t287 = if p[89] != 0.0 { p[178] } else { 0.0 };
     let t294 = if t285 != 0.0 {
         0.0
     } else {
@@ -1898,7 +1901,7 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t323 = if t321 > t320 { t321 } else { t320 };
     let t324: f64 = if t323 < 0.0 { 1.0 } else { 0.0 };
     let t325 = t315.sqrt();
-    let t326 = if p[83] != 0.0 { p[174] } else { 0.0 };
+    let t326 = if p[83] != 0.0 { p[177] } else { 0.0 };
     let t333 = if t324 != 0.0 {
         0.0
     } else {
@@ -1929,20 +1932,20 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t349 = t342 + t342 + p[84] * (t343 * (t347 * t348) + t347 * (t343 * t348));
     let t350 = t337 * t349;
     let t351 = t272 + (t273 * t297 + t274 * -t311) + (t312 * t336 + t313 * -t350);
-    let t352 = if p[78] != 0.0 { p[172] } else { 0.0 };
+    let t352 = if p[78] != 0.0 { p[175] } else { 0.0 };
     let t353 = t352 + t352;
-    let t354 = if p[72] != 0.0 { p[170] } else { 0.0 };
+    let t354 = if p[72] != 0.0 { p[173] } else { 0.0 };
     let t355 = t354 + t354;
-    let t356 = if p[66] != 0.0 { p[168] } else { 0.0 };
+    let t356 = if p[66] != 0.0 { p[171] } else { 0.0 };
     let t357 = t356 + t356;
-    let t358 = if p[60] != 0.0 { p[166] } else { 0.0 };
+    let t358 = if p[60] != 0.0 { p[169] } else { 0.0 };
     let t359 = t358 + t358;
-    let t360 = if p[39] != 0.0 { p[164] } else { 0.0 };
+    let t360 = if p[39] != 0.0 { p[167] } else { 0.0 };
     let t361 = t360 + t360;
-    let t362 = if p[15] != 0.0 { p[162] } else { 0.0 };
+    let t362 = if p[15] != 0.0 { p[165] } else { 0.0 };
     let t363 = t362 + t362;
     let t364 = t351 + t353 + t355 + t357 + t359 + t361 + t21 + t363;
-    let t365 = p[152] * p[154];
+    let t365 = p[152] * p[157];
     let t366 = t365 + t365;
     out[17] = t364 + t366;
     let t367 = t37 * t60 + t36 * t74 + (t76 * t99 + t75 * t113);
@@ -2109,51 +2112,53 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t482 = t468 + (t313 * (t316 * (t476 - t477)) + t312 * (t337 * t481));
     let t483 = t482 + t353 + t355 + t357 + t359 + t361 + t21 + t363;
     out[23] = t483 + t366;
-    let t484 = p[145] * p[154];
-    out[28] = t484 + t484;
-    let t485 = p[144] * p[154];
+    let t484 = -(p[154] * p[157]);
+    out[28] = p[156] * t484 * -x[11].sin() + p[155] * t484 * -x[11].cos();
+    let t485 = p[145] * p[157];
     out[29] = t485 + t485;
-    let t486 = p[146] * p[154];
+    let t486 = p[144] * p[157];
     out[30] = t486 + t486;
-    let t487 = t18 + t18 + t363;
-    out[31] = t487;
-    out[33] = t487;
-    let t488 = 0.125 * (-t18 - t18);
+    let t487 = p[146] * p[157];
+    out[31] = t487 + t487;
+    let t488 = t18 + t18 + t363;
     out[32] = t488;
     out[34] = t488;
-    let t489 = 0.125 * t18;
-    let t490 = 0.125 * (t489 + t489);
-    out[35] = t490;
-    out[36] = t490;
-    let t491 = t14 + t14 + t361;
+    let t489 = 0.125 * (-t18 - t18);
+    out[33] = t489;
+    out[35] = t489;
+    let t490 = 0.125 * t18;
+    let t491 = 0.125 * (t490 + t490);
+    out[36] = t491;
     out[37] = t491;
-    out[39] = t491;
-    let t492 = 0.125 * (-t14 - t14);
+    let t492 = t14 + t14 + t361;
     out[38] = t492;
     out[40] = t492;
-    let t493 = 0.125 * t14;
-    let t494 = 0.125 * (t493 + t493);
-    out[41] = t494;
-    out[42] = t494;
-    let t495 = p[148] * p[154];
-    let t496 = t495 + t495;
-    out[43] = t496;
-    out[44] = t496;
-    out[45] = t496;
-    out[46] = t496;
-    out[47] = t496;
-    out[48] = t496;
-    out[49] = t496;
-    out[50] = t496;
-    out[51] = t496;
-    out[52] = t496;
-    out[53] = t496;
-    out[54] = t496;
-    out[55] = t496;
-    out[56] = t496;
+    let t493 = 0.125 * (-t14 - t14);
+    out[39] = t493;
+    out[41] = t493;
+    let t494 = 0.125 * t14;
+    let t495 = 0.125 * (t494 + t494);
+    out[42] = t495;
+    out[43] = t495;
+    let t496 = p[148] * p[157];
+    let t497 = t496 + t496;
+    out[44] = t497;
+    out[45] = t497;
+    out[46] = t497;
+    out[47] = t497;
+    out[48] = t497;
+    out[49] = t497;
+    out[50] = t497;
+    out[51] = t497;
+    out[52] = t497;
+    out[53] = t497;
+    out[54] = t497;
+    out[55] = t497;
+    out[56] = t497;
+    out[57] = t497;
 }
-pub static STAGE_GRAD_COLS: [u32; 19usize] = [
-    9, 10, 13, 14, 15, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37,
+pub static STAGE_GRAD_COLS: [u32; 20usize] = [
+    9, 10, 11, 13, 14, 15, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37,
 ];
 pub static STAGE_JAC_ROWS: [u32; 107usize] = [
     0, 0, 0, 0, 0, 1, 1, 1, 1, 1, 2, 2, 2, 3, 3, 4, 4, 5, 5, 5, 6, 6, 6, 7, 7, 7, 7, 7,
@@ -2169,15 +2174,15 @@ pub static STAGE_JAC_COLS: [u32; 107usize] = [
     10, 28, 9, 10, 29, 0, 1, 9, 10, 29, 9, 10, 30, 9, 10, 31, 9, 10, 32, 9, 10, 33, 9,
     10, 34, 9, 10, 35, 9, 10, 36, 9, 10, 37,
 ];
-pub static STAGE_HESS_ROWS: [u32; 57usize] = [
+pub static STAGE_HESS_ROWS: [u32; 58usize] = [
     0, 9, 16, 18, 20, 22, 1, 10, 17, 19, 21, 23, 2, 7, 8, 8, 8, 9, 10, 16, 18, 20, 22,
-    10, 17, 19, 21, 23, 13, 14, 15, 16, 18, 17, 19, 18, 19, 20, 22, 21, 23, 22, 23, 24,
-    25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37,
+    10, 17, 19, 21, 23, 11, 13, 14, 15, 16, 18, 17, 19, 18, 19, 20, 22, 21, 23, 22, 23,
+    24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37,
 ];
-pub static STAGE_HESS_COLS: [u32; 57usize] = [
+pub static STAGE_HESS_COLS: [u32; 58usize] = [
     0, 0, 0, 0, 0, 0, 1, 1, 1, 1, 1, 1, 2, 2, 2, 7, 8, 9, 9, 9, 9, 9, 9, 10, 10, 10, 10,
-    10, 13, 14, 15, 16, 16, 17, 17, 18, 19, 20, 20, 21, 21, 22, 23, 24, 25, 26, 27, 28,
-    29, 30, 31, 32, 33, 34, 35, 36, 37,
+    10, 11, 13, 14, 15, 16, 16, 17, 17, 18, 19, 20, 20, 21, 21, 22, 23, 24, 25, 26, 27,
+    28, 29, 30, 31, 32, 33, 34, 35, 36, 37,
 ];
 pub static STAGE_ROW_KINDS: [u8; 27usize] = [
     0, 0, 0, 0, 0, 0, 0, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1,
@@ -22196,7 +22201,7 @@ pub static HUMAN_ROW_NAMES: [&str; 25usize] = [
     "ORCA vs other human 0 case region (cut-off circle)",
     "ORCA vs other human 0 case region (leg side)",
 ];
-/// `bounds_eval`: `x: [f64; 0]`, `p: [f64; 534]` -> `out: [f64; 782]` (686 DAG nodes).
+/// `bounds_eval`: `x: [f64; 0]`, `p: [f64; 558]` -> `out: [f64; 782]` (686 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -22209,7 +22214,7 @@ pub static HUMAN_ROW_NAMES: [&str; 25usize] = [
 )]
 pub fn bounds_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.is_empty() && p.len() == 534 && out.len() == 782,
+        x.is_empty() && p.len() == 558 && out.len() == 782,
         "bounds_eval: wrong slice lengths"
     );
     let mut w = [0.0f64; 1];
@@ -22390,7 +22395,7 @@ fn bounds_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     out[251] = t0;
     out[298] = t0;
     out[345] = t0;
-    let t1 = p[149] * p[190] * (1.0 - p[191]);
+    let t1 = p[149] * p[214] * (1.0 - p[215]);
     out[33] = 0.0;
     out[34] = 0.0;
     out[35] = 0.0;
@@ -22504,31 +22509,31 @@ fn bounds_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     out[374] = 0.0;
     out[375] = 0.0;
     out[18] = if t1 != 0.0 { -2e19 } else { 0.0 };
-    let t2 = p[149] * p[192] * (1.0 - p[193]);
+    let t2 = p[149] * p[216] * (1.0 - p[217]);
     out[19] = if t2 != 0.0 { -2e19 } else { 0.0 };
-    let t3 = p[149] * p[194] * (1.0 - p[195]);
+    let t3 = p[149] * p[218] * (1.0 - p[219]);
     out[20] = if t3 != 0.0 { -2e19 } else { 0.0 };
-    let t4 = p[149] * p[196] * (1.0 - p[197]);
+    let t4 = p[149] * p[220] * (1.0 - p[221]);
     out[21] = if t4 != 0.0 { -2e19 } else { 0.0 };
-    let t5 = p[149] * p[198] * (1.0 - p[199]);
+    let t5 = p[149] * p[222] * (1.0 - p[223]);
     out[22] = if t5 != 0.0 { -2e19 } else { 0.0 };
-    let t6 = p[149] * p[200] * (1.0 - p[201]);
+    let t6 = p[149] * p[224] * (1.0 - p[225]);
     out[23] = if t6 != 0.0 { -2e19 } else { 0.0 };
-    let t7 = p[149] * p[202] * (1.0 - p[203]);
+    let t7 = p[149] * p[226] * (1.0 - p[227]);
     out[24] = if t7 != 0.0 { -2e19 } else { 0.0 };
-    let t8 = p[149] * p[212] * (1.0 - p[213]);
+    let t8 = p[149] * p[236] * (1.0 - p[237]);
     out[26] = if t8 != 0.0 { -2e19 } else { 0.0 };
-    let t9 = p[149] * p[214] * (1.0 - p[215]);
+    let t9 = p[149] * p[238] * (1.0 - p[239]);
     out[27] = if t9 != 0.0 { -2e19 } else { 0.0 };
-    let t10 = p[149] * p[216] * (1.0 - p[217]);
+    let t10 = p[149] * p[240] * (1.0 - p[241]);
     out[28] = if t10 != 0.0 { -2e19 } else { 0.0 };
-    let t11 = p[149] * p[218] * (1.0 - p[219]);
+    let t11 = p[149] * p[242] * (1.0 - p[243]);
     out[29] = if t11 != 0.0 { -2e19 } else { 0.0 };
-    let t12 = p[149] * p[220] * (1.0 - p[221]);
+    let t12 = p[149] * p[244] * (1.0 - p[245]);
     out[30] = if t12 != 0.0 { -2e19 } else { 0.0 };
-    let t13 = p[149] * p[222] * (1.0 - p[223]);
+    let t13 = p[149] * p[246] * (1.0 - p[247]);
     out[31] = if t13 != 0.0 { -2e19 } else { 0.0 };
-    let t14 = p[149] * p[224] * (1.0 - p[225]);
+    let t14 = p[149] * p[248] * (1.0 - p[249]);
     out[32] = if t14 != 0.0 { -2e19 } else { 0.0 };
     let t15 = -p[132];
     out[52] = t15;
@@ -22556,201 +22561,201 @@ fn bounds_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     out[288] = t16;
     out[335] = t16;
     out[382] = t16;
-    let t17 = p[149] * p[234] * (1.0 - p[235]);
+    let t17 = p[149] * p[258] * (1.0 - p[259]);
     out[65] = if t17 != 0.0 { -2e19 } else { 0.0 };
-    let t18 = p[149] * p[236] * (1.0 - p[237]);
+    let t18 = p[149] * p[260] * (1.0 - p[261]);
     out[66] = if t18 != 0.0 { -2e19 } else { 0.0 };
-    let t19 = p[149] * p[238] * (1.0 - p[239]);
+    let t19 = p[149] * p[262] * (1.0 - p[263]);
     out[67] = if t19 != 0.0 { -2e19 } else { 0.0 };
-    let t20 = p[149] * p[240] * (1.0 - p[241]);
+    let t20 = p[149] * p[264] * (1.0 - p[265]);
     out[68] = if t20 != 0.0 { -2e19 } else { 0.0 };
-    let t21 = p[149] * p[242] * (1.0 - p[243]);
+    let t21 = p[149] * p[266] * (1.0 - p[267]);
     out[69] = if t21 != 0.0 { -2e19 } else { 0.0 };
-    let t22 = p[149] * p[244] * (1.0 - p[245]);
+    let t22 = p[149] * p[268] * (1.0 - p[269]);
     out[70] = if t22 != 0.0 { -2e19 } else { 0.0 };
-    let t23 = p[149] * p[246] * (1.0 - p[247]);
+    let t23 = p[149] * p[270] * (1.0 - p[271]);
     out[71] = if t23 != 0.0 { -2e19 } else { 0.0 };
-    let t24 = p[149] * p[256] * (1.0 - p[257]);
+    let t24 = p[149] * p[280] * (1.0 - p[281]);
     out[73] = if t24 != 0.0 { -2e19 } else { 0.0 };
-    let t25 = p[149] * p[258] * (1.0 - p[259]);
+    let t25 = p[149] * p[282] * (1.0 - p[283]);
     out[74] = if t25 != 0.0 { -2e19 } else { 0.0 };
-    let t26 = p[149] * p[260] * (1.0 - p[261]);
+    let t26 = p[149] * p[284] * (1.0 - p[285]);
     out[75] = if t26 != 0.0 { -2e19 } else { 0.0 };
-    let t27 = p[149] * p[262] * (1.0 - p[263]);
+    let t27 = p[149] * p[286] * (1.0 - p[287]);
     out[76] = if t27 != 0.0 { -2e19 } else { 0.0 };
-    let t28 = p[149] * p[264] * (1.0 - p[265]);
+    let t28 = p[149] * p[288] * (1.0 - p[289]);
     out[77] = if t28 != 0.0 { -2e19 } else { 0.0 };
-    let t29 = p[149] * p[266] * (1.0 - p[267]);
+    let t29 = p[149] * p[290] * (1.0 - p[291]);
     out[78] = if t29 != 0.0 { -2e19 } else { 0.0 };
-    let t30 = p[149] * p[268] * (1.0 - p[269]);
+    let t30 = p[149] * p[292] * (1.0 - p[293]);
     out[79] = if t30 != 0.0 { -2e19 } else { 0.0 };
-    let t31 = p[149] * p[278] * (1.0 - p[279]);
+    let t31 = p[149] * p[302] * (1.0 - p[303]);
     out[112] = if t31 != 0.0 { -2e19 } else { 0.0 };
-    let t32 = p[149] * p[280] * (1.0 - p[281]);
+    let t32 = p[149] * p[304] * (1.0 - p[305]);
     out[113] = if t32 != 0.0 { -2e19 } else { 0.0 };
-    let t33 = p[149] * p[282] * (1.0 - p[283]);
+    let t33 = p[149] * p[306] * (1.0 - p[307]);
     out[114] = if t33 != 0.0 { -2e19 } else { 0.0 };
-    let t34 = p[149] * p[284] * (1.0 - p[285]);
+    let t34 = p[149] * p[308] * (1.0 - p[309]);
     out[115] = if t34 != 0.0 { -2e19 } else { 0.0 };
-    let t35 = p[149] * p[286] * (1.0 - p[287]);
+    let t35 = p[149] * p[310] * (1.0 - p[311]);
     out[116] = if t35 != 0.0 { -2e19 } else { 0.0 };
-    let t36 = p[149] * p[288] * (1.0 - p[289]);
+    let t36 = p[149] * p[312] * (1.0 - p[313]);
     out[117] = if t36 != 0.0 { -2e19 } else { 0.0 };
-    let t37 = p[149] * p[290] * (1.0 - p[291]);
+    let t37 = p[149] * p[314] * (1.0 - p[315]);
     out[118] = if t37 != 0.0 { -2e19 } else { 0.0 };
-    let t38 = p[149] * p[300] * (1.0 - p[301]);
+    let t38 = p[149] * p[324] * (1.0 - p[325]);
     out[120] = if t38 != 0.0 { -2e19 } else { 0.0 };
-    let t39 = p[149] * p[302] * (1.0 - p[303]);
+    let t39 = p[149] * p[326] * (1.0 - p[327]);
     out[121] = if t39 != 0.0 { -2e19 } else { 0.0 };
-    let t40 = p[149] * p[304] * (1.0 - p[305]);
+    let t40 = p[149] * p[328] * (1.0 - p[329]);
     out[122] = if t40 != 0.0 { -2e19 } else { 0.0 };
-    let t41 = p[149] * p[306] * (1.0 - p[307]);
+    let t41 = p[149] * p[330] * (1.0 - p[331]);
     out[123] = if t41 != 0.0 { -2e19 } else { 0.0 };
-    let t42 = p[149] * p[308] * (1.0 - p[309]);
+    let t42 = p[149] * p[332] * (1.0 - p[333]);
     out[124] = if t42 != 0.0 { -2e19 } else { 0.0 };
-    let t43 = p[149] * p[310] * (1.0 - p[311]);
+    let t43 = p[149] * p[334] * (1.0 - p[335]);
     out[125] = if t43 != 0.0 { -2e19 } else { 0.0 };
-    let t44 = p[149] * p[312] * (1.0 - p[313]);
+    let t44 = p[149] * p[336] * (1.0 - p[337]);
     out[126] = if t44 != 0.0 { -2e19 } else { 0.0 };
-    let t45 = p[149] * p[322] * (1.0 - p[323]);
+    let t45 = p[149] * p[346] * (1.0 - p[347]);
     out[159] = if t45 != 0.0 { -2e19 } else { 0.0 };
-    let t46 = p[149] * p[324] * (1.0 - p[325]);
+    let t46 = p[149] * p[348] * (1.0 - p[349]);
     out[160] = if t46 != 0.0 { -2e19 } else { 0.0 };
-    let t47 = p[149] * p[326] * (1.0 - p[327]);
+    let t47 = p[149] * p[350] * (1.0 - p[351]);
     out[161] = if t47 != 0.0 { -2e19 } else { 0.0 };
-    let t48 = p[149] * p[328] * (1.0 - p[329]);
+    let t48 = p[149] * p[352] * (1.0 - p[353]);
     out[162] = if t48 != 0.0 { -2e19 } else { 0.0 };
-    let t49 = p[149] * p[330] * (1.0 - p[331]);
+    let t49 = p[149] * p[354] * (1.0 - p[355]);
     out[163] = if t49 != 0.0 { -2e19 } else { 0.0 };
-    let t50 = p[149] * p[332] * (1.0 - p[333]);
+    let t50 = p[149] * p[356] * (1.0 - p[357]);
     out[164] = if t50 != 0.0 { -2e19 } else { 0.0 };
-    let t51 = p[149] * p[334] * (1.0 - p[335]);
+    let t51 = p[149] * p[358] * (1.0 - p[359]);
     out[165] = if t51 != 0.0 { -2e19 } else { 0.0 };
-    let t52 = p[149] * p[344] * (1.0 - p[345]);
+    let t52 = p[149] * p[368] * (1.0 - p[369]);
     out[167] = if t52 != 0.0 { -2e19 } else { 0.0 };
-    let t53 = p[149] * p[346] * (1.0 - p[347]);
+    let t53 = p[149] * p[370] * (1.0 - p[371]);
     out[168] = if t53 != 0.0 { -2e19 } else { 0.0 };
-    let t54 = p[149] * p[348] * (1.0 - p[349]);
+    let t54 = p[149] * p[372] * (1.0 - p[373]);
     out[169] = if t54 != 0.0 { -2e19 } else { 0.0 };
-    let t55 = p[149] * p[350] * (1.0 - p[351]);
+    let t55 = p[149] * p[374] * (1.0 - p[375]);
     out[170] = if t55 != 0.0 { -2e19 } else { 0.0 };
-    let t56 = p[149] * p[352] * (1.0 - p[353]);
+    let t56 = p[149] * p[376] * (1.0 - p[377]);
     out[171] = if t56 != 0.0 { -2e19 } else { 0.0 };
-    let t57 = p[149] * p[354] * (1.0 - p[355]);
+    let t57 = p[149] * p[378] * (1.0 - p[379]);
     out[172] = if t57 != 0.0 { -2e19 } else { 0.0 };
-    let t58 = p[149] * p[356] * (1.0 - p[357]);
+    let t58 = p[149] * p[380] * (1.0 - p[381]);
     out[173] = if t58 != 0.0 { -2e19 } else { 0.0 };
-    let t59 = p[149] * p[366] * (1.0 - p[367]);
+    let t59 = p[149] * p[390] * (1.0 - p[391]);
     out[206] = if t59 != 0.0 { -2e19 } else { 0.0 };
-    let t60 = p[149] * p[368] * (1.0 - p[369]);
+    let t60 = p[149] * p[392] * (1.0 - p[393]);
     out[207] = if t60 != 0.0 { -2e19 } else { 0.0 };
-    let t61 = p[149] * p[370] * (1.0 - p[371]);
+    let t61 = p[149] * p[394] * (1.0 - p[395]);
     out[208] = if t61 != 0.0 { -2e19 } else { 0.0 };
-    let t62 = p[149] * p[372] * (1.0 - p[373]);
+    let t62 = p[149] * p[396] * (1.0 - p[397]);
     out[209] = if t62 != 0.0 { -2e19 } else { 0.0 };
-    let t63 = p[149] * p[374] * (1.0 - p[375]);
+    let t63 = p[149] * p[398] * (1.0 - p[399]);
     out[210] = if t63 != 0.0 { -2e19 } else { 0.0 };
-    let t64 = p[149] * p[376] * (1.0 - p[377]);
+    let t64 = p[149] * p[400] * (1.0 - p[401]);
     out[211] = if t64 != 0.0 { -2e19 } else { 0.0 };
-    let t65 = p[149] * p[378] * (1.0 - p[379]);
+    let t65 = p[149] * p[402] * (1.0 - p[403]);
     out[212] = if t65 != 0.0 { -2e19 } else { 0.0 };
-    let t66 = p[149] * p[388] * (1.0 - p[389]);
+    let t66 = p[149] * p[412] * (1.0 - p[413]);
     out[214] = if t66 != 0.0 { -2e19 } else { 0.0 };
-    let t67 = p[149] * p[390] * (1.0 - p[391]);
+    let t67 = p[149] * p[414] * (1.0 - p[415]);
     out[215] = if t67 != 0.0 { -2e19 } else { 0.0 };
-    let t68 = p[149] * p[392] * (1.0 - p[393]);
+    let t68 = p[149] * p[416] * (1.0 - p[417]);
     out[216] = if t68 != 0.0 { -2e19 } else { 0.0 };
-    let t69 = p[149] * p[394] * (1.0 - p[395]);
+    let t69 = p[149] * p[418] * (1.0 - p[419]);
     out[217] = if t69 != 0.0 { -2e19 } else { 0.0 };
-    let t70 = p[149] * p[396] * (1.0 - p[397]);
+    let t70 = p[149] * p[420] * (1.0 - p[421]);
     out[218] = if t70 != 0.0 { -2e19 } else { 0.0 };
-    let t71 = p[149] * p[398] * (1.0 - p[399]);
+    let t71 = p[149] * p[422] * (1.0 - p[423]);
     out[219] = if t71 != 0.0 { -2e19 } else { 0.0 };
-    let t72 = p[149] * p[400] * (1.0 - p[401]);
+    let t72 = p[149] * p[424] * (1.0 - p[425]);
     out[220] = if t72 != 0.0 { -2e19 } else { 0.0 };
-    let t73 = p[149] * p[410] * (1.0 - p[411]);
+    let t73 = p[149] * p[434] * (1.0 - p[435]);
     out[253] = if t73 != 0.0 { -2e19 } else { 0.0 };
-    let t74 = p[149] * p[412] * (1.0 - p[413]);
+    let t74 = p[149] * p[436] * (1.0 - p[437]);
     out[254] = if t74 != 0.0 { -2e19 } else { 0.0 };
-    let t75 = p[149] * p[414] * (1.0 - p[415]);
+    let t75 = p[149] * p[438] * (1.0 - p[439]);
     out[255] = if t75 != 0.0 { -2e19 } else { 0.0 };
-    let t76 = p[149] * p[416] * (1.0 - p[417]);
+    let t76 = p[149] * p[440] * (1.0 - p[441]);
     out[256] = if t76 != 0.0 { -2e19 } else { 0.0 };
-    let t77 = p[149] * p[418] * (1.0 - p[419]);
+    let t77 = p[149] * p[442] * (1.0 - p[443]);
     out[257] = if t77 != 0.0 { -2e19 } else { 0.0 };
-    let t78 = p[149] * p[420] * (1.0 - p[421]);
+    let t78 = p[149] * p[444] * (1.0 - p[445]);
     out[258] = if t78 != 0.0 { -2e19 } else { 0.0 };
-    let t79 = p[149] * p[422] * (1.0 - p[423]);
+    let t79 = p[149] * p[446] * (1.0 - p[447]);
     out[259] = if t79 != 0.0 { -2e19 } else { 0.0 };
-    let t80 = p[149] * p[432] * (1.0 - p[433]);
+    let t80 = p[149] * p[456] * (1.0 - p[457]);
     out[261] = if t80 != 0.0 { -2e19 } else { 0.0 };
-    let t81 = p[149] * p[434] * (1.0 - p[435]);
+    let t81 = p[149] * p[458] * (1.0 - p[459]);
     out[262] = if t81 != 0.0 { -2e19 } else { 0.0 };
-    let t82 = p[149] * p[436] * (1.0 - p[437]);
+    let t82 = p[149] * p[460] * (1.0 - p[461]);
     out[263] = if t82 != 0.0 { -2e19 } else { 0.0 };
-    let t83 = p[149] * p[438] * (1.0 - p[439]);
+    let t83 = p[149] * p[462] * (1.0 - p[463]);
     out[264] = if t83 != 0.0 { -2e19 } else { 0.0 };
-    let t84 = p[149] * p[440] * (1.0 - p[441]);
+    let t84 = p[149] * p[464] * (1.0 - p[465]);
     out[265] = if t84 != 0.0 { -2e19 } else { 0.0 };
-    let t85 = p[149] * p[442] * (1.0 - p[443]);
+    let t85 = p[149] * p[466] * (1.0 - p[467]);
     out[266] = if t85 != 0.0 { -2e19 } else { 0.0 };
-    let t86 = p[149] * p[444] * (1.0 - p[445]);
+    let t86 = p[149] * p[468] * (1.0 - p[469]);
     out[267] = if t86 != 0.0 { -2e19 } else { 0.0 };
-    let t87 = p[149] * p[454] * (1.0 - p[455]);
+    let t87 = p[149] * p[478] * (1.0 - p[479]);
     out[300] = if t87 != 0.0 { -2e19 } else { 0.0 };
-    let t88 = p[149] * p[456] * (1.0 - p[457]);
+    let t88 = p[149] * p[480] * (1.0 - p[481]);
     out[301] = if t88 != 0.0 { -2e19 } else { 0.0 };
-    let t89 = p[149] * p[458] * (1.0 - p[459]);
+    let t89 = p[149] * p[482] * (1.0 - p[483]);
     out[302] = if t89 != 0.0 { -2e19 } else { 0.0 };
-    let t90 = p[149] * p[460] * (1.0 - p[461]);
+    let t90 = p[149] * p[484] * (1.0 - p[485]);
     out[303] = if t90 != 0.0 { -2e19 } else { 0.0 };
-    let t91 = p[149] * p[462] * (1.0 - p[463]);
+    let t91 = p[149] * p[486] * (1.0 - p[487]);
     out[304] = if t91 != 0.0 { -2e19 } else { 0.0 };
-    let t92 = p[149] * p[464] * (1.0 - p[465]);
+    let t92 = p[149] * p[488] * (1.0 - p[489]);
     out[305] = if t92 != 0.0 { -2e19 } else { 0.0 };
-    let t93 = p[149] * p[466] * (1.0 - p[467]);
+    let t93 = p[149] * p[490] * (1.0 - p[491]);
     out[306] = if t93 != 0.0 { -2e19 } else { 0.0 };
-    let t94 = p[149] * p[476] * (1.0 - p[477]);
+    let t94 = p[149] * p[500] * (1.0 - p[501]);
     out[308] = if t94 != 0.0 { -2e19 } else { 0.0 };
-    let t95 = p[149] * p[478] * (1.0 - p[479]);
+    let t95 = p[149] * p[502] * (1.0 - p[503]);
     out[309] = if t95 != 0.0 { -2e19 } else { 0.0 };
-    let t96 = p[149] * p[480] * (1.0 - p[481]);
+    let t96 = p[149] * p[504] * (1.0 - p[505]);
     out[310] = if t96 != 0.0 { -2e19 } else { 0.0 };
-    let t97 = p[149] * p[482] * (1.0 - p[483]);
+    let t97 = p[149] * p[506] * (1.0 - p[507]);
     out[311] = if t97 != 0.0 { -2e19 } else { 0.0 };
-    let t98 = p[149] * p[484] * (1.0 - p[485]);
+    let t98 = p[149] * p[508] * (1.0 - p[509]);
     out[312] = if t98 != 0.0 { -2e19 } else { 0.0 };
-    let t99 = p[149] * p[486] * (1.0 - p[487]);
+    let t99 = p[149] * p[510] * (1.0 - p[511]);
     out[313] = if t99 != 0.0 { -2e19 } else { 0.0 };
-    let t100 = p[149] * p[488] * (1.0 - p[489]);
+    let t100 = p[149] * p[512] * (1.0 - p[513]);
     out[314] = if t100 != 0.0 { -2e19 } else { 0.0 };
-    let t101 = p[149] * p[498] * (1.0 - p[499]);
+    let t101 = p[149] * p[522] * (1.0 - p[523]);
     out[347] = if t101 != 0.0 { -2e19 } else { 0.0 };
-    let t102 = p[149] * p[500] * (1.0 - p[501]);
+    let t102 = p[149] * p[524] * (1.0 - p[525]);
     out[348] = if t102 != 0.0 { -2e19 } else { 0.0 };
-    let t103 = p[149] * p[502] * (1.0 - p[503]);
+    let t103 = p[149] * p[526] * (1.0 - p[527]);
     out[349] = if t103 != 0.0 { -2e19 } else { 0.0 };
-    let t104 = p[149] * p[504] * (1.0 - p[505]);
+    let t104 = p[149] * p[528] * (1.0 - p[529]);
     out[350] = if t104 != 0.0 { -2e19 } else { 0.0 };
-    let t105 = p[149] * p[506] * (1.0 - p[507]);
+    let t105 = p[149] * p[530] * (1.0 - p[531]);
     out[351] = if t105 != 0.0 { -2e19 } else { 0.0 };
-    let t106 = p[149] * p[508] * (1.0 - p[509]);
+    let t106 = p[149] * p[532] * (1.0 - p[533]);
     out[352] = if t106 != 0.0 { -2e19 } else { 0.0 };
-    let t107 = p[149] * p[510] * (1.0 - p[511]);
+    let t107 = p[149] * p[534] * (1.0 - p[535]);
     out[353] = if t107 != 0.0 { -2e19 } else { 0.0 };
-    let t108 = p[149] * p[520] * (1.0 - p[521]);
+    let t108 = p[149] * p[544] * (1.0 - p[545]);
     out[355] = if t108 != 0.0 { -2e19 } else { 0.0 };
-    let t109 = p[149] * p[522] * (1.0 - p[523]);
+    let t109 = p[149] * p[546] * (1.0 - p[547]);
     out[356] = if t109 != 0.0 { -2e19 } else { 0.0 };
-    let t110 = p[149] * p[524] * (1.0 - p[525]);
+    let t110 = p[149] * p[548] * (1.0 - p[549]);
     out[357] = if t110 != 0.0 { -2e19 } else { 0.0 };
-    let t111 = p[149] * p[526] * (1.0 - p[527]);
+    let t111 = p[149] * p[550] * (1.0 - p[551]);
     out[358] = if t111 != 0.0 { -2e19 } else { 0.0 };
-    let t112 = p[149] * p[528] * (1.0 - p[529]);
+    let t112 = p[149] * p[552] * (1.0 - p[553]);
     out[359] = if t112 != 0.0 { -2e19 } else { 0.0 };
-    let t113 = p[149] * p[530] * (1.0 - p[531]);
+    let t113 = p[149] * p[554] * (1.0 - p[555]);
     out[360] = if t113 != 0.0 { -2e19 } else { 0.0 };
-    let t114 = p[149] * p[532] * (1.0 - p[533]);
+    let t114 = p[149] * p[556] * (1.0 - p[557]);
     out[361] = if t114 != 0.0 { -2e19 } else { 0.0 };
     out[391] = 2e19;
     out[392] = 2e19;
@@ -23166,7 +23171,7 @@ pub static VAR_MAP_1: [u32; 38usize] = [
     0, 1, 2, 3, 4, 5, 6, 15, 16, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60,
     61, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44, 45, 46,
 ];
-pub static PAR_MAP_1: [u32; 154usize] = [
+pub static PAR_MAP_1: [u32; 157usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -23174,7 +23179,7 @@ pub static PAR_MAP_1: [u32; 154usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 155, 156,
 ];
 pub static VAR_MAP_2: [u32; 27usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 54, 55, 56, 57, 17, 18, 19, 20, 21, 22, 23, 24, 11,
@@ -23188,8 +23193,8 @@ pub static PAR_MAP_2: [u32; 172usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 182, 183, 184, 185, 186, 187, 188,
-    189, 190, 191, 192, 193, 194, 195, 196, 197, 198, 199, 200, 201, 202, 203,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 206, 207, 208, 209, 210, 211, 212,
+    213, 214, 215, 216, 217, 218, 219, 220, 221, 222, 223, 224, 225, 226, 227,
 ];
 pub static VAR_MAP_3: [u32; 27usize] = [
     0, 1, 2, 3, 4, 5, 6, 11, 12, 13, 14, 58, 59, 60, 61, 25, 26, 27, 28, 29, 30, 31, 32,
@@ -23203,14 +23208,14 @@ pub static PAR_MAP_3: [u32; 172usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 204, 205, 206, 207, 208, 209, 210,
-    211, 212, 213, 214, 215, 216, 217, 218, 219, 220, 221, 222, 223, 224, 225,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 228, 229, 230, 231, 232, 233, 234,
+    235, 236, 237, 238, 239, 240, 241, 242, 243, 244, 245, 246, 247, 248, 249,
 ];
 pub static VAR_MAP_4: [u32; 38usize] = [
     47, 48, 49, 50, 51, 52, 53, 62, 63, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104,
     105, 106, 107, 108, 80, 81, 82, 83, 84, 85, 86, 87, 88, 89, 90, 91, 92, 93,
 ];
-pub static PAR_MAP_4: [u32; 154usize] = [
+pub static PAR_MAP_4: [u32; 157usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -23218,7 +23223,7 @@ pub static PAR_MAP_4: [u32; 154usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 154, 155, 156, 157,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 157, 158, 159, 160, 161, 162, 163,
 ];
 pub static VAR_MAP_5: [u32; 27usize] = [
     47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 101, 102, 103, 104, 64, 65, 66, 67, 68,
@@ -23232,8 +23237,8 @@ pub static PAR_MAP_5: [u32; 172usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 226, 227, 228, 229, 230, 231, 232,
-    233, 234, 235, 236, 237, 238, 239, 240, 241, 242, 243, 244, 245, 246, 247,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 250, 251, 252, 253, 254, 255, 256,
+    257, 258, 259, 260, 261, 262, 263, 264, 265, 266, 267, 268, 269, 270, 271,
 ];
 pub static VAR_MAP_6: [u32; 27usize] = [
     47, 48, 49, 50, 51, 52, 53, 58, 59, 60, 61, 105, 106, 107, 108, 72, 73, 74, 75, 76,
@@ -23247,15 +23252,15 @@ pub static PAR_MAP_6: [u32; 172usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 248, 249, 250, 251, 252, 253, 254,
-    255, 256, 257, 258, 259, 260, 261, 262, 263, 264, 265, 266, 267, 268, 269,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 272, 273, 274, 275, 276, 277, 278,
+    279, 280, 281, 282, 283, 284, 285, 286, 287, 288, 289, 290, 291, 292, 293,
 ];
 pub static VAR_MAP_7: [u32; 38usize] = [
     94, 95, 96, 97, 98, 99, 100, 109, 110, 141, 142, 143, 144, 145, 146, 147, 148, 149,
     150, 151, 152, 153, 154, 155, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137,
     138, 139, 140,
 ];
-pub static PAR_MAP_7: [u32; 154usize] = [
+pub static PAR_MAP_7: [u32; 157usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -23263,7 +23268,7 @@ pub static PAR_MAP_7: [u32; 154usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 158, 159, 160, 161,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 164, 165, 166, 167, 168, 169, 170,
 ];
 pub static VAR_MAP_8: [u32; 27usize] = [
     94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 148, 149, 150, 151, 111, 112, 113,
@@ -23277,8 +23282,8 @@ pub static PAR_MAP_8: [u32; 172usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 270, 271, 272, 273, 274, 275, 276,
-    277, 278, 279, 280, 281, 282, 283, 284, 285, 286, 287, 288, 289, 290, 291,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 294, 295, 296, 297, 298, 299, 300,
+    301, 302, 303, 304, 305, 306, 307, 308, 309, 310, 311, 312, 313, 314, 315,
 ];
 pub static VAR_MAP_9: [u32; 27usize] = [
     94, 95, 96, 97, 98, 99, 100, 105, 106, 107, 108, 152, 153, 154, 155, 119, 120, 121,
@@ -23292,15 +23297,15 @@ pub static PAR_MAP_9: [u32; 172usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 292, 293, 294, 295, 296, 297, 298,
-    299, 300, 301, 302, 303, 304, 305, 306, 307, 308, 309, 310, 311, 312, 313,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 316, 317, 318, 319, 320, 321, 322,
+    323, 324, 325, 326, 327, 328, 329, 330, 331, 332, 333, 334, 335, 336, 337,
 ];
 pub static VAR_MAP_10: [u32; 38usize] = [
     141, 142, 143, 144, 145, 146, 147, 156, 157, 188, 189, 190, 191, 192, 193, 194, 195,
     196, 197, 198, 199, 200, 201, 202, 174, 175, 176, 177, 178, 179, 180, 181, 182, 183,
     184, 185, 186, 187,
 ];
-pub static PAR_MAP_10: [u32; 154usize] = [
+pub static PAR_MAP_10: [u32; 157usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -23308,7 +23313,7 @@ pub static PAR_MAP_10: [u32; 154usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 162, 163, 164, 165,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 171, 172, 173, 174, 175, 176, 177,
 ];
 pub static VAR_MAP_11: [u32; 27usize] = [
     141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 195, 196, 197, 198, 158, 159,
@@ -23322,8 +23327,8 @@ pub static PAR_MAP_11: [u32; 172usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 314, 315, 316, 317, 318, 319, 320,
-    321, 322, 323, 324, 325, 326, 327, 328, 329, 330, 331, 332, 333, 334, 335,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 338, 339, 340, 341, 342, 343, 344,
+    345, 346, 347, 348, 349, 350, 351, 352, 353, 354, 355, 356, 357, 358, 359,
 ];
 pub static VAR_MAP_12: [u32; 27usize] = [
     141, 142, 143, 144, 145, 146, 147, 152, 153, 154, 155, 199, 200, 201, 202, 166, 167,
@@ -23337,15 +23342,15 @@ pub static PAR_MAP_12: [u32; 172usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 336, 337, 338, 339, 340, 341, 342,
-    343, 344, 345, 346, 347, 348, 349, 350, 351, 352, 353, 354, 355, 356, 357,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 360, 361, 362, 363, 364, 365, 366,
+    367, 368, 369, 370, 371, 372, 373, 374, 375, 376, 377, 378, 379, 380, 381,
 ];
 pub static VAR_MAP_13: [u32; 38usize] = [
     188, 189, 190, 191, 192, 193, 194, 203, 204, 235, 236, 237, 238, 239, 240, 241, 242,
     243, 244, 245, 246, 247, 248, 249, 221, 222, 223, 224, 225, 226, 227, 228, 229, 230,
     231, 232, 233, 234,
 ];
-pub static PAR_MAP_13: [u32; 154usize] = [
+pub static PAR_MAP_13: [u32; 157usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -23353,7 +23358,7 @@ pub static PAR_MAP_13: [u32; 154usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 166, 167, 168, 169,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 178, 179, 180, 181, 182, 183, 184,
 ];
 pub static VAR_MAP_14: [u32; 27usize] = [
     188, 189, 190, 191, 192, 193, 194, 195, 196, 197, 198, 242, 243, 244, 245, 205, 206,
@@ -23367,8 +23372,8 @@ pub static PAR_MAP_14: [u32; 172usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 358, 359, 360, 361, 362, 363, 364,
-    365, 366, 367, 368, 369, 370, 371, 372, 373, 374, 375, 376, 377, 378, 379,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 382, 383, 384, 385, 386, 387, 388,
+    389, 390, 391, 392, 393, 394, 395, 396, 397, 398, 399, 400, 401, 402, 403,
 ];
 pub static VAR_MAP_15: [u32; 27usize] = [
     188, 189, 190, 191, 192, 193, 194, 199, 200, 201, 202, 246, 247, 248, 249, 213, 214,
@@ -23382,15 +23387,15 @@ pub static PAR_MAP_15: [u32; 172usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 380, 381, 382, 383, 384, 385, 386,
-    387, 388, 389, 390, 391, 392, 393, 394, 395, 396, 397, 398, 399, 400, 401,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 404, 405, 406, 407, 408, 409, 410,
+    411, 412, 413, 414, 415, 416, 417, 418, 419, 420, 421, 422, 423, 424, 425,
 ];
 pub static VAR_MAP_16: [u32; 38usize] = [
     235, 236, 237, 238, 239, 240, 241, 250, 251, 282, 283, 284, 285, 286, 287, 288, 289,
     290, 291, 292, 293, 294, 295, 296, 268, 269, 270, 271, 272, 273, 274, 275, 276, 277,
     278, 279, 280, 281,
 ];
-pub static PAR_MAP_16: [u32; 154usize] = [
+pub static PAR_MAP_16: [u32; 157usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -23398,7 +23403,7 @@ pub static PAR_MAP_16: [u32; 154usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 170, 171, 172, 173,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 185, 186, 187, 188, 189, 190, 191,
 ];
 pub static VAR_MAP_17: [u32; 27usize] = [
     235, 236, 237, 238, 239, 240, 241, 242, 243, 244, 245, 289, 290, 291, 292, 252, 253,
@@ -23412,8 +23417,8 @@ pub static PAR_MAP_17: [u32; 172usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 402, 403, 404, 405, 406, 407, 408,
-    409, 410, 411, 412, 413, 414, 415, 416, 417, 418, 419, 420, 421, 422, 423,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 426, 427, 428, 429, 430, 431, 432,
+    433, 434, 435, 436, 437, 438, 439, 440, 441, 442, 443, 444, 445, 446, 447,
 ];
 pub static VAR_MAP_18: [u32; 27usize] = [
     235, 236, 237, 238, 239, 240, 241, 246, 247, 248, 249, 293, 294, 295, 296, 260, 261,
@@ -23427,15 +23432,15 @@ pub static PAR_MAP_18: [u32; 172usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 424, 425, 426, 427, 428, 429, 430,
-    431, 432, 433, 434, 435, 436, 437, 438, 439, 440, 441, 442, 443, 444, 445,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 448, 449, 450, 451, 452, 453, 454,
+    455, 456, 457, 458, 459, 460, 461, 462, 463, 464, 465, 466, 467, 468, 469,
 ];
 pub static VAR_MAP_19: [u32; 38usize] = [
     282, 283, 284, 285, 286, 287, 288, 297, 298, 329, 330, 331, 332, 333, 334, 335, 336,
     337, 338, 339, 340, 341, 342, 343, 315, 316, 317, 318, 319, 320, 321, 322, 323, 324,
     325, 326, 327, 328,
 ];
-pub static PAR_MAP_19: [u32; 154usize] = [
+pub static PAR_MAP_19: [u32; 157usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -23443,7 +23448,7 @@ pub static PAR_MAP_19: [u32; 154usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 174, 175, 176, 177,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 192, 193, 194, 195, 196, 197, 198,
 ];
 pub static VAR_MAP_20: [u32; 27usize] = [
     282, 283, 284, 285, 286, 287, 288, 289, 290, 291, 292, 336, 337, 338, 339, 299, 300,
@@ -23457,8 +23462,8 @@ pub static PAR_MAP_20: [u32; 172usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 446, 447, 448, 449, 450, 451, 452,
-    453, 454, 455, 456, 457, 458, 459, 460, 461, 462, 463, 464, 465, 466, 467,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 470, 471, 472, 473, 474, 475, 476,
+    477, 478, 479, 480, 481, 482, 483, 484, 485, 486, 487, 488, 489, 490, 491,
 ];
 pub static VAR_MAP_21: [u32; 27usize] = [
     282, 283, 284, 285, 286, 287, 288, 293, 294, 295, 296, 340, 341, 342, 343, 307, 308,
@@ -23472,15 +23477,15 @@ pub static PAR_MAP_21: [u32; 172usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 468, 469, 470, 471, 472, 473, 474,
-    475, 476, 477, 478, 479, 480, 481, 482, 483, 484, 485, 486, 487, 488, 489,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 492, 493, 494, 495, 496, 497, 498,
+    499, 500, 501, 502, 503, 504, 505, 506, 507, 508, 509, 510, 511, 512, 513,
 ];
 pub static VAR_MAP_22: [u32; 38usize] = [
     329, 330, 331, 332, 333, 334, 335, 344, 345, 376, 377, 378, 379, 380, 381, 382, 383,
     384, 385, 386, 387, 388, 389, 390, 362, 363, 364, 365, 366, 367, 368, 369, 370, 371,
     372, 373, 374, 375,
 ];
-pub static PAR_MAP_22: [u32; 154usize] = [
+pub static PAR_MAP_22: [u32; 157usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -23488,7 +23493,7 @@ pub static PAR_MAP_22: [u32; 154usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 178, 179, 180, 181,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 199, 200, 201, 202, 203, 204, 205,
 ];
 pub static VAR_MAP_23: [u32; 27usize] = [
     329, 330, 331, 332, 333, 334, 335, 336, 337, 338, 339, 383, 384, 385, 386, 346, 347,
@@ -23502,8 +23507,8 @@ pub static PAR_MAP_23: [u32; 172usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 490, 491, 492, 493, 494, 495, 496,
-    497, 498, 499, 500, 501, 502, 503, 504, 505, 506, 507, 508, 509, 510, 511,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 514, 515, 516, 517, 518, 519, 520,
+    521, 522, 523, 524, 525, 526, 527, 528, 529, 530, 531, 532, 533, 534, 535,
 ];
 pub static VAR_MAP_24: [u32; 27usize] = [
     329, 330, 331, 332, 333, 334, 335, 340, 341, 342, 343, 387, 388, 389, 390, 354, 355,
@@ -23517,8 +23522,8 @@ pub static PAR_MAP_24: [u32; 172usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
-    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 512, 513, 514, 515, 516, 517, 518,
-    519, 520, 521, 522, 523, 524, 525, 526, 527, 528, 529, 530, 531, 532, 533,
+    140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 536, 537, 538, 539, 540, 541, 542,
+    543, 544, 545, 546, 547, 548, 549, 550, 551, 552, 553, 554, 555, 556, 557,
 ];
 pub static KKT_PERM: [u32; 1022usize] = [
     399, 434, 402, 458, 403, 459, 398, 433, 400, 401, 449, 448, 447, 442, 441, 450, 443,
@@ -24132,20 +24137,20 @@ pub static KKT_LNZ: [u32; 1022usize] = [
     8, 8, 8, 15, 14, 15, 18, 17, 16, 15, 14, 14, 13, 15, 15, 15, 15, 20, 19, 18, 17, 16,
     19, 18, 17, 16, 15, 14, 13, 12, 11, 10, 9, 8, 7, 6, 5, 4, 3, 2, 1, 0, 1, 0, 1, 0,
 ];
-pub static KKT_HESS_POS: [u32; 2552usize] = [
+pub static KKT_HESS_POS: [u32; 2560usize] = [
     5474, 5587, 5717, 5822, 5935, 6048, 5508, 5636, 5758, 5890, 5980, 6120, 5539, 5536,
     5535, 700, 695, 5588, 5637, 5718, 5825, 5936, 6051, 5638, 5760, 5893, 5982, 6123,
-    640, 622, 632, 5722, 5829, 5764, 5897, 5831, 5899, 5944, 6059, 5990, 6131, 6061,
-    6133, 422, 428, 643, 670, 673, 678, 651, 650, 649, 648, 647, 646, 645, 644, 5474,
-    5507, 5537, 6460, 5462, 5465, 5458, 5459, 5822, 5889, 5442, 5508, 5538, 6461, 5495,
-    5498, 5491, 5492, 5823, 5890, 5475, 5539, 6462, 5527, 5530, 5523, 5524, 5824, 5891,
-    5509, 6467, 6454, 6457, 6450, 6451, 6463, 6464, 6436, 301, 418, 297, 298, 5789, 5856,
-    284, 283, 272, 273, 274, 378, 339, 299, 300, 421, 414, 415, 5792, 5859, 401, 400,
-    389, 390, 391, 420, 419, 416, 417, 167, 197, 5785, 5852, 155, 154, 145, 146, 147,
-    374, 335, 228, 260, 198, 5786, 5853, 185, 184, 175, 176, 177, 375, 336, 229, 261,
-    5831, 5781, 5780, 5775, 5776, 5777, 5773, 5791, 5790, 5787, 5788, 5899, 5848, 5847,
-    5842, 5843, 5844, 5840, 5858, 5857, 5854, 5855, 52, 48, 34, 351, 312, 205, 237, 380,
-    379, 376, 377, 340, 337, 338, 230, 262, 263, 5474, 5507, 5537, 6460, 5464, 5463,
+    5661, 640, 622, 632, 5722, 5829, 5764, 5897, 5831, 5899, 5944, 6059, 5990, 6131,
+    6061, 6133, 422, 428, 643, 670, 673, 678, 651, 650, 649, 648, 647, 646, 645, 644,
+    5474, 5507, 5537, 6460, 5462, 5465, 5458, 5459, 5822, 5889, 5442, 5508, 5538, 6461,
+    5495, 5498, 5491, 5492, 5823, 5890, 5475, 5539, 6462, 5527, 5530, 5523, 5524, 5824,
+    5891, 5509, 6467, 6454, 6457, 6450, 6451, 6463, 6464, 6436, 301, 418, 297, 298, 5789,
+    5856, 284, 283, 272, 273, 274, 378, 339, 299, 300, 421, 414, 415, 5792, 5859, 401,
+    400, 389, 390, 391, 420, 419, 416, 417, 167, 197, 5785, 5852, 155, 154, 145, 146,
+    147, 374, 335, 228, 260, 198, 5786, 5853, 185, 184, 175, 176, 177, 375, 336, 229,
+    261, 5831, 5781, 5780, 5775, 5776, 5777, 5773, 5791, 5790, 5787, 5788, 5899, 5848,
+    5847, 5842, 5843, 5844, 5840, 5858, 5857, 5854, 5855, 52, 48, 34, 351, 312, 205, 237,
+    380, 379, 376, 377, 340, 337, 338, 230, 262, 263, 5474, 5507, 5537, 6460, 5464, 5463,
     5460, 5461, 6048, 6119, 5453, 5508, 5538, 6461, 5497, 5496, 5493, 5494, 6049, 6120,
     5486, 5539, 6462, 5529, 5528, 5525, 5526, 6050, 6121, 5518, 6467, 6456, 6455, 6452,
     6453, 6465, 6466, 6445, 380, 379, 376, 377, 6017, 6088, 369, 368, 363, 364, 365, 378,
@@ -24156,164 +24161,164 @@ pub static KKT_HESS_POS: [u32; 2552usize] = [
     6089, 6082, 6083, 117, 113, 105, 294, 411, 164, 194, 301, 418, 297, 298, 421, 414,
     415, 167, 197, 198, 5588, 5586, 5584, 6195, 5585, 6344, 5638, 5635, 5634, 6270, 5633,
     6421, 5661, 5655, 5658, 704, 708, 5318, 5374, 5314, 6191, 5316, 6340, 5375, 5373,
-    6266, 5371, 6417, 618, 560, 636, 5136, 6187, 5262, 6264, 6207, 6282, 5219, 6338,
-    5177, 6413, 6358, 6435, 712, 718, 563, 590, 593, 596, 571, 570, 569, 568, 567, 566,
-    565, 564, 5588, 5637, 5659, 5678, 5718, 5759, 5825, 5892, 6195, 6269, 5546, 5638,
-    5660, 5679, 5719, 5760, 5826, 5893, 6196, 6270, 5595, 5661, 5680, 5720, 5761, 5827,
-    5894, 6197, 6271, 5639, 5681, 5721, 5762, 5828, 5895, 6198, 6272, 5662, 5722, 5763,
-    5829, 5896, 6199, 6273, 5704, 5703, 5692, 5693, 5694, 5940, 5985, 6055, 6126, 5764,
-    5830, 5897, 6200, 6274, 5745, 5744, 5733, 5734, 5735, 5941, 5986, 6056, 6127, 5831,
-    5898, 6201, 6275, 5810, 5809, 5800, 5801, 5802, 5942, 5987, 6057, 6128, 5899, 6202,
-    6276, 5877, 5876, 5867, 5868, 5869, 5943, 5988, 6058, 6129, 6207, 6149, 6148, 6143,
-    6144, 6145, 6141, 6203, 6204, 6205, 6206, 6282, 6223, 6222, 6217, 6218, 6219, 6215,
-    6277, 6278, 6279, 6280, 476, 472, 458, 5912, 5957, 6026, 6097, 5944, 5989, 6059,
-    6130, 5990, 6060, 6131, 6061, 6132, 6133, 5588, 5637, 5659, 5678, 5936, 5981, 6051,
-    6122, 6344, 6420, 5555, 5638, 5660, 5679, 5937, 5982, 6052, 6123, 6345, 6421, 5604,
-    5661, 5680, 5938, 5983, 6053, 6124, 6346, 6422, 5648, 5681, 5939, 5984, 6054, 6125,
-    6347, 6423, 5671, 5944, 5989, 6059, 6130, 6352, 6428, 5929, 5928, 5923, 5924, 5925,
-    5940, 5941, 5942, 5943, 5990, 6060, 6131, 6353, 6429, 5974, 5973, 5968, 5969, 5970,
-    5985, 5986, 5987, 5988, 6061, 6132, 6354, 6430, 6043, 6042, 6037, 6038, 6039, 6055,
-    6056, 6057, 6058, 6133, 6355, 6431, 6114, 6113, 6108, 6109, 6110, 6126, 6127, 6128,
-    6129, 6358, 6298, 6297, 6292, 6293, 6294, 6290, 6348, 6349, 6350, 6351, 6435, 6374,
-    6373, 6368, 6369, 6370, 6366, 6424, 6425, 6426, 6427, 537, 533, 525, 5713, 5754,
-    5819, 5886, 5722, 5763, 5829, 5896, 5764, 5830, 5897, 5831, 5898, 5899, 5318, 5293,
-    5294, 5312, 5295, 5305, 5375, 5349, 5351, 5369, 5350, 5362, 5405, 5379, 5440, 5437,
-    5441, 4458, 4511, 4577, 5003, 4666, 4815, 4512, 4713, 5068, 4622, 4878, 805, 731,
-    614, 4580, 5006, 4718, 5073, 5031, 5096, 4671, 4820, 4625, 4881, 4841, 4904, 784,
-    790, 734, 761, 764, 767, 742, 741, 740, 739, 738, 737, 736, 735, 5318, 5374, 5403,
-    5430, 5314, 5317, 6191, 6265, 5312, 5313, 5307, 5375, 5404, 5431, 5370, 5373, 6192,
-    6266, 5368, 5369, 5363, 5405, 5432, 5399, 5402, 6193, 6267, 5397, 5398, 5392, 5433,
-    5426, 5429, 6194, 6268, 5424, 5425, 5419, 5136, 5259, 6187, 6261, 5134, 5135, 5129,
-    5128, 5117, 5118, 5119, 5217, 5176, 6336, 6412, 5262, 6190, 6264, 5257, 5258, 5252,
-    5251, 5240, 5241, 5242, 5261, 5260, 6339, 6415, 6207, 6281, 6185, 6186, 6180, 6179,
-    6170, 6171, 6172, 6189, 6188, 6356, 6432, 6282, 6259, 6260, 6254, 6253, 6244, 6245,
-    6246, 6263, 6262, 6357, 6433, 5031, 5027, 5026, 5021, 5022, 5023, 5019, 5215, 5174,
-    6334, 6410, 5096, 5091, 5090, 5085, 5086, 5087, 5083, 5216, 5175, 6335, 6411, 4947,
-    4943, 4929, 5212, 5171, 6331, 6407, 5219, 5218, 6338, 6414, 5177, 6337, 6413, 6358,
-    6434, 6435, 5318, 5374, 5403, 5430, 5316, 5315, 6340, 6416, 5305, 5306, 5300, 5375,
-    5404, 5431, 5372, 5371, 6341, 6417, 5361, 5362, 5356, 5405, 5432, 5401, 5400, 6342,
-    6418, 5390, 5391, 5385, 5433, 5428, 5427, 6343, 6419, 5417, 5418, 5412, 5219, 5218,
-    6338, 6414, 5202, 5203, 5197, 5196, 5191, 5192, 5193, 5217, 5261, 6189, 6263, 5177,
-    6337, 6413, 5161, 5162, 5156, 5155, 5150, 5151, 5152, 5176, 5260, 6188, 6262, 6358,
-    6434, 6323, 6324, 6318, 6317, 6312, 6313, 6314, 6336, 6339, 6356, 6357, 6435, 6399,
-    6400, 6394, 6393, 6388, 6389, 6390, 6412, 6415, 6432, 6433, 4841, 4837, 4836, 4831,
-    4832, 4833, 4829, 5109, 5232, 6162, 6236, 4904, 4899, 4898, 4893, 4894, 4895, 4891,
-    5110, 5233, 6163, 6237, 4759, 4755, 4747, 5106, 5229, 6159, 6233, 5136, 5259, 6187,
-    6261, 5262, 6190, 6264, 6207, 6281, 6282, 4458, 4436, 4437, 4455, 4438, 4448, 4512,
-    4489, 4491, 4509, 4490, 4502, 4405, 4385, 4386, 876, 877, 3709, 3761, 3860, 4286,
-    3949, 4098, 3762, 3996, 4351, 3905, 4161, 813, 818, 801, 3864, 4290, 4002, 4357,
-    4315, 4380, 3955, 4104, 3909, 4165, 4125, 4188, 878, 884, 821, 848, 851, 854, 829,
-    828, 827, 826, 825, 824, 823, 822, 4458, 4511, 4457, 4534, 4577, 4712, 5003, 5067,
-    4455, 4456, 4450, 4512, 4510, 4535, 4578, 4713, 5004, 5068, 4508, 4509, 4503, 4405,
-    4533, 4576, 4711, 5002, 5066, 4403, 4404, 4398, 4536, 4579, 4714, 5005, 5069, 4531,
-    4532, 4526, 4580, 4715, 5006, 5070, 4574, 4575, 4569, 4568, 4557, 4558, 4559, 4669,
-    4624, 4818, 4880, 4718, 5009, 5073, 4709, 4710, 4704, 4703, 4692, 4693, 4694, 4717,
-    4716, 4821, 4883, 5031, 5095, 5000, 5001, 4995, 4994, 4985, 4986, 4987, 5008, 5007,
-    5010, 5011, 5096, 5064, 5065, 5059, 5058, 5049, 5050, 5051, 5072, 5071, 5074, 5075,
-    4315, 4311, 4310, 4305, 4306, 4307, 4303, 4663, 4618, 4812, 4874, 4380, 4375, 4374,
-    4369, 4370, 4371, 4367, 4664, 4619, 4813, 4875, 4231, 4227, 4213, 4660, 4615, 4809,
-    4871, 4671, 4670, 4820, 4882, 4625, 4819, 4881, 4841, 4903, 4904, 4458, 4511, 4457,
-    4534, 4666, 4621, 4815, 4877, 4448, 4449, 4443, 4512, 4510, 4535, 4667, 4622, 4816,
-    4878, 4501, 4502, 4496, 4405, 4533, 4665, 4620, 4814, 4876, 4396, 4397, 4391, 4536,
-    4668, 4623, 4817, 4879, 4524, 4525, 4519, 4671, 4670, 4820, 4882, 4650, 4651, 4645,
-    4644, 4639, 4640, 4641, 4669, 4717, 5008, 5072, 4625, 4819, 4881, 4605, 4606, 4600,
-    4599, 4594, 4595, 4596, 4624, 4716, 5007, 5071, 4841, 4903, 4801, 4802, 4796, 4795,
-    4790, 4791, 4792, 4818, 4821, 5010, 5074, 4904, 4863, 4864, 4858, 4857, 4852, 4853,
-    4854, 4880, 4883, 5011, 5075, 4125, 4121, 4120, 4115, 4116, 4117, 4113, 4549, 4684,
-    4977, 5041, 4188, 4183, 4182, 4177, 4178, 4179, 4175, 4550, 4685, 4978, 5042, 4043,
-    4039, 4031, 4546, 4681, 4974, 5038, 4580, 4715, 5006, 5070, 4718, 5009, 5073, 5031,
-    5095, 5096, 3709, 3688, 3689, 3707, 3690, 3700, 3762, 3740, 3742, 3760, 3741, 3753,
-    3788, 3766, 3819, 3816, 3820, 3019, 3072, 3138, 3564, 3227, 3376, 3073, 3274, 3629,
-    3183, 3439, 970, 896, 809, 3141, 3567, 3279, 3634, 3592, 3657, 3232, 3381, 3186,
-    3442, 3402, 3465, 949, 955, 899, 926, 929, 932, 907, 906, 905, 904, 903, 902, 901,
-    900, 3709, 3761, 3786, 3809, 3860, 3995, 4286, 4350, 3707, 3708, 3702, 3762, 3787,
-    3810, 3861, 3996, 4287, 4351, 3759, 3760, 3754, 3788, 3811, 3862, 3997, 4288, 4352,
-    3784, 3785, 3779, 3812, 3863, 3998, 4289, 4353, 3807, 3808, 3802, 3864, 3999, 4290,
-    4354, 3858, 3859, 3853, 3852, 3841, 3842, 3843, 3953, 3908, 4102, 4164, 4002, 4293,
-    4357, 3993, 3994, 3988, 3987, 3976, 3977, 3978, 4001, 4000, 4105, 4167, 4315, 4379,
-    4284, 4285, 4279, 4278, 4269, 4270, 4271, 4292, 4291, 4294, 4295, 4380, 4348, 4349,
-    4343, 4342, 4333, 4334, 4335, 4356, 4355, 4358, 4359, 3592, 3588, 3587, 3582, 3583,
-    3584, 3580, 3947, 3902, 4096, 4158, 3657, 3652, 3651, 3646, 3647, 3648, 3644, 3948,
-    3903, 4097, 4159, 3508, 3504, 3490, 3944, 3899, 4093, 4155, 3955, 3954, 4104, 4166,
-    3909, 4103, 4165, 4125, 4187, 4188, 3709, 3761, 3786, 3809, 3949, 3904, 4098, 4160,
-    3700, 3701, 3695, 3762, 3787, 3810, 3950, 3905, 4099, 4161, 3752, 3753, 3747, 3788,
-    3811, 3951, 3906, 4100, 4162, 3777, 3778, 3772, 3812, 3952, 3907, 4101, 4163, 3800,
-    3801, 3795, 3955, 3954, 4104, 4166, 3934, 3935, 3929, 3928, 3923, 3924, 3925, 3953,
-    4001, 4292, 4356, 3909, 4103, 4165, 3889, 3890, 3884, 3883, 3878, 3879, 3880, 3908,
-    4000, 4291, 4355, 4125, 4187, 4085, 4086, 4080, 4079, 4074, 4075, 4076, 4102, 4105,
-    4294, 4358, 4188, 4147, 4148, 4142, 4141, 4136, 4137, 4138, 4164, 4167, 4295, 4359,
-    3402, 3398, 3397, 3392, 3393, 3394, 3390, 3833, 3968, 4261, 4325, 3465, 3460, 3459,
-    3454, 3455, 3456, 3452, 3834, 3969, 4262, 4326, 3320, 3316, 3308, 3830, 3965, 4258,
-    4322, 3864, 3999, 4290, 4354, 4002, 4293, 4357, 4315, 4379, 4380, 3019, 2997, 2998,
-    3016, 2999, 3009, 3073, 3050, 3052, 3070, 3051, 3063, 2966, 2946, 2947, 1041, 1042,
-    2270, 2322, 2421, 2847, 2510, 2659, 2323, 2557, 2912, 2466, 2722, 978, 983, 966,
-    2425, 2851, 2563, 2918, 2876, 2941, 2516, 2665, 2470, 2726, 2686, 2749, 1043, 1049,
-    986, 1013, 1016, 1019, 994, 993, 992, 991, 990, 989, 988, 987, 3019, 3072, 3018,
-    3095, 3138, 3273, 3564, 3628, 3016, 3017, 3011, 3073, 3071, 3096, 3139, 3274, 3565,
-    3629, 3069, 3070, 3064, 2966, 3094, 3137, 3272, 3563, 3627, 2964, 2965, 2959, 3097,
-    3140, 3275, 3566, 3630, 3092, 3093, 3087, 3141, 3276, 3567, 3631, 3135, 3136, 3130,
-    3129, 3118, 3119, 3120, 3230, 3185, 3379, 3441, 3279, 3570, 3634, 3270, 3271, 3265,
-    3264, 3253, 3254, 3255, 3278, 3277, 3382, 3444, 3592, 3656, 3561, 3562, 3556, 3555,
-    3546, 3547, 3548, 3569, 3568, 3571, 3572, 3657, 3625, 3626, 3620, 3619, 3610, 3611,
-    3612, 3633, 3632, 3635, 3636, 2876, 2872, 2871, 2866, 2867, 2868, 2864, 3224, 3179,
-    3373, 3435, 2941, 2936, 2935, 2930, 2931, 2932, 2928, 3225, 3180, 3374, 3436, 2792,
-    2788, 2774, 3221, 3176, 3370, 3432, 3232, 3231, 3381, 3443, 3186, 3380, 3442, 3402,
-    3464, 3465, 3019, 3072, 3018, 3095, 3227, 3182, 3376, 3438, 3009, 3010, 3004, 3073,
-    3071, 3096, 3228, 3183, 3377, 3439, 3062, 3063, 3057, 2966, 3094, 3226, 3181, 3375,
-    3437, 2957, 2958, 2952, 3097, 3229, 3184, 3378, 3440, 3085, 3086, 3080, 3232, 3231,
-    3381, 3443, 3211, 3212, 3206, 3205, 3200, 3201, 3202, 3230, 3278, 3569, 3633, 3186,
-    3380, 3442, 3166, 3167, 3161, 3160, 3155, 3156, 3157, 3185, 3277, 3568, 3632, 3402,
-    3464, 3362, 3363, 3357, 3356, 3351, 3352, 3353, 3379, 3382, 3571, 3635, 3465, 3424,
-    3425, 3419, 3418, 3413, 3414, 3415, 3441, 3444, 3572, 3636, 2686, 2682, 2681, 2676,
-    2677, 2678, 2674, 3110, 3245, 3538, 3602, 2749, 2744, 2743, 2738, 2739, 2740, 2736,
-    3111, 3246, 3539, 3603, 2604, 2600, 2592, 3107, 3242, 3535, 3599, 3141, 3276, 3567,
-    3631, 3279, 3570, 3634, 3592, 3656, 3657, 2270, 2249, 2250, 2268, 2251, 2261, 2323,
-    2301, 2303, 2321, 2302, 2314, 2349, 2327, 2380, 2377, 2381, 1580, 1633, 1699, 2125,
-    1788, 1937, 1634, 1835, 2190, 1744, 2000, 1196, 1061, 974, 1702, 2128, 1840, 2195,
-    2153, 2218, 1793, 1942, 1747, 2003, 1963, 2026, 1114, 1120, 1064, 1091, 1094, 1097,
-    1072, 1071, 1070, 1069, 1068, 1067, 1066, 1065, 2270, 2322, 2347, 2370, 2421, 2556,
-    2847, 2911, 2268, 2269, 2263, 2323, 2348, 2371, 2422, 2557, 2848, 2912, 2320, 2321,
-    2315, 2349, 2372, 2423, 2558, 2849, 2913, 2345, 2346, 2340, 2373, 2424, 2559, 2850,
-    2914, 2368, 2369, 2363, 2425, 2560, 2851, 2915, 2419, 2420, 2414, 2413, 2402, 2403,
-    2404, 2514, 2469, 2663, 2725, 2563, 2854, 2918, 2554, 2555, 2549, 2548, 2537, 2538,
-    2539, 2562, 2561, 2666, 2728, 2876, 2940, 2845, 2846, 2840, 2839, 2830, 2831, 2832,
-    2853, 2852, 2855, 2856, 2941, 2909, 2910, 2904, 2903, 2894, 2895, 2896, 2917, 2916,
-    2919, 2920, 2153, 2149, 2148, 2143, 2144, 2145, 2141, 2508, 2463, 2657, 2719, 2218,
-    2213, 2212, 2207, 2208, 2209, 2205, 2509, 2464, 2658, 2720, 2069, 2065, 2051, 2505,
-    2460, 2654, 2716, 2516, 2515, 2665, 2727, 2470, 2664, 2726, 2686, 2748, 2749, 2270,
-    2322, 2347, 2370, 2510, 2465, 2659, 2721, 2261, 2262, 2256, 2323, 2348, 2371, 2511,
-    2466, 2660, 2722, 2313, 2314, 2308, 2349, 2372, 2512, 2467, 2661, 2723, 2338, 2339,
-    2333, 2373, 2513, 2468, 2662, 2724, 2361, 2362, 2356, 2516, 2515, 2665, 2727, 2495,
-    2496, 2490, 2489, 2484, 2485, 2486, 2514, 2562, 2853, 2917, 2470, 2664, 2726, 2450,
-    2451, 2445, 2444, 2439, 2440, 2441, 2469, 2561, 2852, 2916, 2686, 2748, 2646, 2647,
-    2641, 2640, 2635, 2636, 2637, 2663, 2666, 2855, 2919, 2749, 2708, 2709, 2703, 2702,
-    2697, 2698, 2699, 2725, 2728, 2856, 2920, 1963, 1959, 1958, 1953, 1954, 1955, 1951,
-    2394, 2529, 2822, 2886, 2026, 2021, 2020, 2015, 2016, 2017, 2013, 2395, 2530, 2823,
-    2887, 1881, 1877, 1869, 2391, 2526, 2819, 2883, 2425, 2560, 2851, 2915, 2563, 2854,
-    2918, 2876, 2940, 2941, 1580, 1560, 1552, 1578, 1559, 1571, 1634, 1613, 1604, 1630,
-    1611, 1623, 1527, 1506, 1505, 1211, 1208, 1282, 1281, 1260, 1482, 1280, 1371, 1257,
-    1235, 1458, 1255, 1347, 1200, 1186, 1192, 1141, 1481, 1134, 1456, 1502, 1478, 1233,
-    1370, 1226, 1345, 1391, 1367, 1129, 1221, 1142, 1169, 1172, 1175, 1150, 1149, 1148,
-    1147, 1146, 1145, 1144, 1143, 1580, 1633, 1579, 1656, 1699, 1834, 2125, 2189, 1578,
-    1577, 1572, 1634, 1632, 1657, 1700, 1835, 2126, 2190, 1631, 1630, 1625, 1527, 1655,
-    1698, 1833, 2124, 2188, 1526, 1525, 1520, 1658, 1701, 1836, 2127, 2191, 1654, 1653,
-    1648, 1702, 1837, 2128, 2192, 1697, 1696, 1691, 1690, 1679, 1680, 1681, 1791, 1746,
-    1940, 2002, 1840, 2131, 2195, 1832, 1831, 1826, 1825, 1814, 1815, 1816, 1839, 1838,
-    1943, 2005, 2153, 2217, 2123, 2122, 2117, 2116, 2107, 2108, 2109, 2130, 2129, 2132,
-    2133, 2218, 2187, 2186, 2181, 2180, 2171, 2172, 2173, 2194, 2193, 2196, 2197, 1502,
-    1498, 1497, 1492, 1493, 1494, 1490, 1786, 1741, 1935, 1997, 1478, 1474, 1473, 1468,
-    1469, 1470, 1466, 1785, 1740, 1934, 1996, 1434, 1430, 1416, 1782, 1737, 1931, 1993,
-    1793, 1792, 1942, 2004, 1747, 1941, 2003, 1963, 2025, 2026, 1580, 1633, 1579, 1656,
-    1788, 1743, 1937, 1999, 1571, 1570, 1565, 1634, 1632, 1657, 1789, 1744, 1938, 2000,
-    1624, 1623, 1618, 1527, 1655, 1787, 1742, 1936, 1998, 1519, 1518, 1513, 1658, 1790,
-    1745, 1939, 2001, 1647, 1646, 1641, 1793, 1792, 1942, 2004, 1773, 1772, 1767, 1766,
-    1761, 1762, 1763, 1791, 1839, 2130, 2194, 1747, 1941, 2003, 1728, 1727, 1722, 1721,
-    1716, 1717, 1718, 1746, 1838, 2129, 2193, 1963, 2025, 1924, 1923, 1918, 1917, 1912,
-    1913, 1914, 1940, 1943, 2132, 2196, 2026, 1986, 1985, 1980, 1979, 1974, 1975, 1976,
-    2002, 2005, 2133, 2197, 1391, 1387, 1386, 1381, 1382, 1383, 1379, 1672, 1807, 2100,
-    2164, 1367, 1363, 1362, 1357, 1358, 1359, 1355, 1671, 1806, 2099, 2163, 1323, 1319,
-    1311, 1668, 1803, 2096, 2160, 1702, 1837, 2128, 2192, 1840, 2131, 2195, 2153, 2217,
-    2218,
+    6266, 5371, 6417, 5405, 618, 560, 636, 5136, 6187, 5262, 6264, 6207, 6282, 5219,
+    6338, 5177, 6413, 6358, 6435, 712, 718, 563, 590, 593, 596, 571, 570, 569, 568, 567,
+    566, 565, 564, 5588, 5637, 5659, 5678, 5718, 5759, 5825, 5892, 6195, 6269, 5546,
+    5638, 5660, 5679, 5719, 5760, 5826, 5893, 6196, 6270, 5595, 5661, 5680, 5720, 5761,
+    5827, 5894, 6197, 6271, 5639, 5681, 5721, 5762, 5828, 5895, 6198, 6272, 5662, 5722,
+    5763, 5829, 5896, 6199, 6273, 5704, 5703, 5692, 5693, 5694, 5940, 5985, 6055, 6126,
+    5764, 5830, 5897, 6200, 6274, 5745, 5744, 5733, 5734, 5735, 5941, 5986, 6056, 6127,
+    5831, 5898, 6201, 6275, 5810, 5809, 5800, 5801, 5802, 5942, 5987, 6057, 6128, 5899,
+    6202, 6276, 5877, 5876, 5867, 5868, 5869, 5943, 5988, 6058, 6129, 6207, 6149, 6148,
+    6143, 6144, 6145, 6141, 6203, 6204, 6205, 6206, 6282, 6223, 6222, 6217, 6218, 6219,
+    6215, 6277, 6278, 6279, 6280, 476, 472, 458, 5912, 5957, 6026, 6097, 5944, 5989,
+    6059, 6130, 5990, 6060, 6131, 6061, 6132, 6133, 5588, 5637, 5659, 5678, 5936, 5981,
+    6051, 6122, 6344, 6420, 5555, 5638, 5660, 5679, 5937, 5982, 6052, 6123, 6345, 6421,
+    5604, 5661, 5680, 5938, 5983, 6053, 6124, 6346, 6422, 5648, 5681, 5939, 5984, 6054,
+    6125, 6347, 6423, 5671, 5944, 5989, 6059, 6130, 6352, 6428, 5929, 5928, 5923, 5924,
+    5925, 5940, 5941, 5942, 5943, 5990, 6060, 6131, 6353, 6429, 5974, 5973, 5968, 5969,
+    5970, 5985, 5986, 5987, 5988, 6061, 6132, 6354, 6430, 6043, 6042, 6037, 6038, 6039,
+    6055, 6056, 6057, 6058, 6133, 6355, 6431, 6114, 6113, 6108, 6109, 6110, 6126, 6127,
+    6128, 6129, 6358, 6298, 6297, 6292, 6293, 6294, 6290, 6348, 6349, 6350, 6351, 6435,
+    6374, 6373, 6368, 6369, 6370, 6366, 6424, 6425, 6426, 6427, 537, 533, 525, 5713,
+    5754, 5819, 5886, 5722, 5763, 5829, 5896, 5764, 5830, 5897, 5831, 5898, 5899, 5318,
+    5293, 5294, 5312, 5295, 5305, 5375, 5349, 5351, 5369, 5350, 5362, 5405, 5379, 5440,
+    5437, 5441, 4458, 4511, 4577, 5003, 4666, 4815, 4512, 4713, 5068, 4622, 4878, 4405,
+    805, 731, 614, 4580, 5006, 4718, 5073, 5031, 5096, 4671, 4820, 4625, 4881, 4841,
+    4904, 784, 790, 734, 761, 764, 767, 742, 741, 740, 739, 738, 737, 736, 735, 5318,
+    5374, 5403, 5430, 5314, 5317, 6191, 6265, 5312, 5313, 5307, 5375, 5404, 5431, 5370,
+    5373, 6192, 6266, 5368, 5369, 5363, 5405, 5432, 5399, 5402, 6193, 6267, 5397, 5398,
+    5392, 5433, 5426, 5429, 6194, 6268, 5424, 5425, 5419, 5136, 5259, 6187, 6261, 5134,
+    5135, 5129, 5128, 5117, 5118, 5119, 5217, 5176, 6336, 6412, 5262, 6190, 6264, 5257,
+    5258, 5252, 5251, 5240, 5241, 5242, 5261, 5260, 6339, 6415, 6207, 6281, 6185, 6186,
+    6180, 6179, 6170, 6171, 6172, 6189, 6188, 6356, 6432, 6282, 6259, 6260, 6254, 6253,
+    6244, 6245, 6246, 6263, 6262, 6357, 6433, 5031, 5027, 5026, 5021, 5022, 5023, 5019,
+    5215, 5174, 6334, 6410, 5096, 5091, 5090, 5085, 5086, 5087, 5083, 5216, 5175, 6335,
+    6411, 4947, 4943, 4929, 5212, 5171, 6331, 6407, 5219, 5218, 6338, 6414, 5177, 6337,
+    6413, 6358, 6434, 6435, 5318, 5374, 5403, 5430, 5316, 5315, 6340, 6416, 5305, 5306,
+    5300, 5375, 5404, 5431, 5372, 5371, 6341, 6417, 5361, 5362, 5356, 5405, 5432, 5401,
+    5400, 6342, 6418, 5390, 5391, 5385, 5433, 5428, 5427, 6343, 6419, 5417, 5418, 5412,
+    5219, 5218, 6338, 6414, 5202, 5203, 5197, 5196, 5191, 5192, 5193, 5217, 5261, 6189,
+    6263, 5177, 6337, 6413, 5161, 5162, 5156, 5155, 5150, 5151, 5152, 5176, 5260, 6188,
+    6262, 6358, 6434, 6323, 6324, 6318, 6317, 6312, 6313, 6314, 6336, 6339, 6356, 6357,
+    6435, 6399, 6400, 6394, 6393, 6388, 6389, 6390, 6412, 6415, 6432, 6433, 4841, 4837,
+    4836, 4831, 4832, 4833, 4829, 5109, 5232, 6162, 6236, 4904, 4899, 4898, 4893, 4894,
+    4895, 4891, 5110, 5233, 6163, 6237, 4759, 4755, 4747, 5106, 5229, 6159, 6233, 5136,
+    5259, 6187, 6261, 5262, 6190, 6264, 6207, 6281, 6282, 4458, 4436, 4437, 4455, 4438,
+    4448, 4512, 4489, 4491, 4509, 4490, 4502, 4405, 4385, 4386, 876, 877, 3709, 3761,
+    3860, 4286, 3949, 4098, 3762, 3996, 4351, 3905, 4161, 3788, 813, 818, 801, 3864,
+    4290, 4002, 4357, 4315, 4380, 3955, 4104, 3909, 4165, 4125, 4188, 878, 884, 821, 848,
+    851, 854, 829, 828, 827, 826, 825, 824, 823, 822, 4458, 4511, 4457, 4534, 4577, 4712,
+    5003, 5067, 4455, 4456, 4450, 4512, 4510, 4535, 4578, 4713, 5004, 5068, 4508, 4509,
+    4503, 4405, 4533, 4576, 4711, 5002, 5066, 4403, 4404, 4398, 4536, 4579, 4714, 5005,
+    5069, 4531, 4532, 4526, 4580, 4715, 5006, 5070, 4574, 4575, 4569, 4568, 4557, 4558,
+    4559, 4669, 4624, 4818, 4880, 4718, 5009, 5073, 4709, 4710, 4704, 4703, 4692, 4693,
+    4694, 4717, 4716, 4821, 4883, 5031, 5095, 5000, 5001, 4995, 4994, 4985, 4986, 4987,
+    5008, 5007, 5010, 5011, 5096, 5064, 5065, 5059, 5058, 5049, 5050, 5051, 5072, 5071,
+    5074, 5075, 4315, 4311, 4310, 4305, 4306, 4307, 4303, 4663, 4618, 4812, 4874, 4380,
+    4375, 4374, 4369, 4370, 4371, 4367, 4664, 4619, 4813, 4875, 4231, 4227, 4213, 4660,
+    4615, 4809, 4871, 4671, 4670, 4820, 4882, 4625, 4819, 4881, 4841, 4903, 4904, 4458,
+    4511, 4457, 4534, 4666, 4621, 4815, 4877, 4448, 4449, 4443, 4512, 4510, 4535, 4667,
+    4622, 4816, 4878, 4501, 4502, 4496, 4405, 4533, 4665, 4620, 4814, 4876, 4396, 4397,
+    4391, 4536, 4668, 4623, 4817, 4879, 4524, 4525, 4519, 4671, 4670, 4820, 4882, 4650,
+    4651, 4645, 4644, 4639, 4640, 4641, 4669, 4717, 5008, 5072, 4625, 4819, 4881, 4605,
+    4606, 4600, 4599, 4594, 4595, 4596, 4624, 4716, 5007, 5071, 4841, 4903, 4801, 4802,
+    4796, 4795, 4790, 4791, 4792, 4818, 4821, 5010, 5074, 4904, 4863, 4864, 4858, 4857,
+    4852, 4853, 4854, 4880, 4883, 5011, 5075, 4125, 4121, 4120, 4115, 4116, 4117, 4113,
+    4549, 4684, 4977, 5041, 4188, 4183, 4182, 4177, 4178, 4179, 4175, 4550, 4685, 4978,
+    5042, 4043, 4039, 4031, 4546, 4681, 4974, 5038, 4580, 4715, 5006, 5070, 4718, 5009,
+    5073, 5031, 5095, 5096, 3709, 3688, 3689, 3707, 3690, 3700, 3762, 3740, 3742, 3760,
+    3741, 3753, 3788, 3766, 3819, 3816, 3820, 3019, 3072, 3138, 3564, 3227, 3376, 3073,
+    3274, 3629, 3183, 3439, 2966, 970, 896, 809, 3141, 3567, 3279, 3634, 3592, 3657,
+    3232, 3381, 3186, 3442, 3402, 3465, 949, 955, 899, 926, 929, 932, 907, 906, 905, 904,
+    903, 902, 901, 900, 3709, 3761, 3786, 3809, 3860, 3995, 4286, 4350, 3707, 3708, 3702,
+    3762, 3787, 3810, 3861, 3996, 4287, 4351, 3759, 3760, 3754, 3788, 3811, 3862, 3997,
+    4288, 4352, 3784, 3785, 3779, 3812, 3863, 3998, 4289, 4353, 3807, 3808, 3802, 3864,
+    3999, 4290, 4354, 3858, 3859, 3853, 3852, 3841, 3842, 3843, 3953, 3908, 4102, 4164,
+    4002, 4293, 4357, 3993, 3994, 3988, 3987, 3976, 3977, 3978, 4001, 4000, 4105, 4167,
+    4315, 4379, 4284, 4285, 4279, 4278, 4269, 4270, 4271, 4292, 4291, 4294, 4295, 4380,
+    4348, 4349, 4343, 4342, 4333, 4334, 4335, 4356, 4355, 4358, 4359, 3592, 3588, 3587,
+    3582, 3583, 3584, 3580, 3947, 3902, 4096, 4158, 3657, 3652, 3651, 3646, 3647, 3648,
+    3644, 3948, 3903, 4097, 4159, 3508, 3504, 3490, 3944, 3899, 4093, 4155, 3955, 3954,
+    4104, 4166, 3909, 4103, 4165, 4125, 4187, 4188, 3709, 3761, 3786, 3809, 3949, 3904,
+    4098, 4160, 3700, 3701, 3695, 3762, 3787, 3810, 3950, 3905, 4099, 4161, 3752, 3753,
+    3747, 3788, 3811, 3951, 3906, 4100, 4162, 3777, 3778, 3772, 3812, 3952, 3907, 4101,
+    4163, 3800, 3801, 3795, 3955, 3954, 4104, 4166, 3934, 3935, 3929, 3928, 3923, 3924,
+    3925, 3953, 4001, 4292, 4356, 3909, 4103, 4165, 3889, 3890, 3884, 3883, 3878, 3879,
+    3880, 3908, 4000, 4291, 4355, 4125, 4187, 4085, 4086, 4080, 4079, 4074, 4075, 4076,
+    4102, 4105, 4294, 4358, 4188, 4147, 4148, 4142, 4141, 4136, 4137, 4138, 4164, 4167,
+    4295, 4359, 3402, 3398, 3397, 3392, 3393, 3394, 3390, 3833, 3968, 4261, 4325, 3465,
+    3460, 3459, 3454, 3455, 3456, 3452, 3834, 3969, 4262, 4326, 3320, 3316, 3308, 3830,
+    3965, 4258, 4322, 3864, 3999, 4290, 4354, 4002, 4293, 4357, 4315, 4379, 4380, 3019,
+    2997, 2998, 3016, 2999, 3009, 3073, 3050, 3052, 3070, 3051, 3063, 2966, 2946, 2947,
+    1041, 1042, 2270, 2322, 2421, 2847, 2510, 2659, 2323, 2557, 2912, 2466, 2722, 2349,
+    978, 983, 966, 2425, 2851, 2563, 2918, 2876, 2941, 2516, 2665, 2470, 2726, 2686,
+    2749, 1043, 1049, 986, 1013, 1016, 1019, 994, 993, 992, 991, 990, 989, 988, 987,
+    3019, 3072, 3018, 3095, 3138, 3273, 3564, 3628, 3016, 3017, 3011, 3073, 3071, 3096,
+    3139, 3274, 3565, 3629, 3069, 3070, 3064, 2966, 3094, 3137, 3272, 3563, 3627, 2964,
+    2965, 2959, 3097, 3140, 3275, 3566, 3630, 3092, 3093, 3087, 3141, 3276, 3567, 3631,
+    3135, 3136, 3130, 3129, 3118, 3119, 3120, 3230, 3185, 3379, 3441, 3279, 3570, 3634,
+    3270, 3271, 3265, 3264, 3253, 3254, 3255, 3278, 3277, 3382, 3444, 3592, 3656, 3561,
+    3562, 3556, 3555, 3546, 3547, 3548, 3569, 3568, 3571, 3572, 3657, 3625, 3626, 3620,
+    3619, 3610, 3611, 3612, 3633, 3632, 3635, 3636, 2876, 2872, 2871, 2866, 2867, 2868,
+    2864, 3224, 3179, 3373, 3435, 2941, 2936, 2935, 2930, 2931, 2932, 2928, 3225, 3180,
+    3374, 3436, 2792, 2788, 2774, 3221, 3176, 3370, 3432, 3232, 3231, 3381, 3443, 3186,
+    3380, 3442, 3402, 3464, 3465, 3019, 3072, 3018, 3095, 3227, 3182, 3376, 3438, 3009,
+    3010, 3004, 3073, 3071, 3096, 3228, 3183, 3377, 3439, 3062, 3063, 3057, 2966, 3094,
+    3226, 3181, 3375, 3437, 2957, 2958, 2952, 3097, 3229, 3184, 3378, 3440, 3085, 3086,
+    3080, 3232, 3231, 3381, 3443, 3211, 3212, 3206, 3205, 3200, 3201, 3202, 3230, 3278,
+    3569, 3633, 3186, 3380, 3442, 3166, 3167, 3161, 3160, 3155, 3156, 3157, 3185, 3277,
+    3568, 3632, 3402, 3464, 3362, 3363, 3357, 3356, 3351, 3352, 3353, 3379, 3382, 3571,
+    3635, 3465, 3424, 3425, 3419, 3418, 3413, 3414, 3415, 3441, 3444, 3572, 3636, 2686,
+    2682, 2681, 2676, 2677, 2678, 2674, 3110, 3245, 3538, 3602, 2749, 2744, 2743, 2738,
+    2739, 2740, 2736, 3111, 3246, 3539, 3603, 2604, 2600, 2592, 3107, 3242, 3535, 3599,
+    3141, 3276, 3567, 3631, 3279, 3570, 3634, 3592, 3656, 3657, 2270, 2249, 2250, 2268,
+    2251, 2261, 2323, 2301, 2303, 2321, 2302, 2314, 2349, 2327, 2380, 2377, 2381, 1580,
+    1633, 1699, 2125, 1788, 1937, 1634, 1835, 2190, 1744, 2000, 1527, 1196, 1061, 974,
+    1702, 2128, 1840, 2195, 2153, 2218, 1793, 1942, 1747, 2003, 1963, 2026, 1114, 1120,
+    1064, 1091, 1094, 1097, 1072, 1071, 1070, 1069, 1068, 1067, 1066, 1065, 2270, 2322,
+    2347, 2370, 2421, 2556, 2847, 2911, 2268, 2269, 2263, 2323, 2348, 2371, 2422, 2557,
+    2848, 2912, 2320, 2321, 2315, 2349, 2372, 2423, 2558, 2849, 2913, 2345, 2346, 2340,
+    2373, 2424, 2559, 2850, 2914, 2368, 2369, 2363, 2425, 2560, 2851, 2915, 2419, 2420,
+    2414, 2413, 2402, 2403, 2404, 2514, 2469, 2663, 2725, 2563, 2854, 2918, 2554, 2555,
+    2549, 2548, 2537, 2538, 2539, 2562, 2561, 2666, 2728, 2876, 2940, 2845, 2846, 2840,
+    2839, 2830, 2831, 2832, 2853, 2852, 2855, 2856, 2941, 2909, 2910, 2904, 2903, 2894,
+    2895, 2896, 2917, 2916, 2919, 2920, 2153, 2149, 2148, 2143, 2144, 2145, 2141, 2508,
+    2463, 2657, 2719, 2218, 2213, 2212, 2207, 2208, 2209, 2205, 2509, 2464, 2658, 2720,
+    2069, 2065, 2051, 2505, 2460, 2654, 2716, 2516, 2515, 2665, 2727, 2470, 2664, 2726,
+    2686, 2748, 2749, 2270, 2322, 2347, 2370, 2510, 2465, 2659, 2721, 2261, 2262, 2256,
+    2323, 2348, 2371, 2511, 2466, 2660, 2722, 2313, 2314, 2308, 2349, 2372, 2512, 2467,
+    2661, 2723, 2338, 2339, 2333, 2373, 2513, 2468, 2662, 2724, 2361, 2362, 2356, 2516,
+    2515, 2665, 2727, 2495, 2496, 2490, 2489, 2484, 2485, 2486, 2514, 2562, 2853, 2917,
+    2470, 2664, 2726, 2450, 2451, 2445, 2444, 2439, 2440, 2441, 2469, 2561, 2852, 2916,
+    2686, 2748, 2646, 2647, 2641, 2640, 2635, 2636, 2637, 2663, 2666, 2855, 2919, 2749,
+    2708, 2709, 2703, 2702, 2697, 2698, 2699, 2725, 2728, 2856, 2920, 1963, 1959, 1958,
+    1953, 1954, 1955, 1951, 2394, 2529, 2822, 2886, 2026, 2021, 2020, 2015, 2016, 2017,
+    2013, 2395, 2530, 2823, 2887, 1881, 1877, 1869, 2391, 2526, 2819, 2883, 2425, 2560,
+    2851, 2915, 2563, 2854, 2918, 2876, 2940, 2941, 1580, 1560, 1552, 1578, 1559, 1571,
+    1634, 1613, 1604, 1630, 1611, 1623, 1527, 1506, 1505, 1211, 1208, 1282, 1281, 1260,
+    1482, 1280, 1371, 1257, 1235, 1458, 1255, 1347, 1199, 1200, 1186, 1192, 1141, 1481,
+    1134, 1456, 1502, 1478, 1233, 1370, 1226, 1345, 1391, 1367, 1129, 1221, 1142, 1169,
+    1172, 1175, 1150, 1149, 1148, 1147, 1146, 1145, 1144, 1143, 1580, 1633, 1579, 1656,
+    1699, 1834, 2125, 2189, 1578, 1577, 1572, 1634, 1632, 1657, 1700, 1835, 2126, 2190,
+    1631, 1630, 1625, 1527, 1655, 1698, 1833, 2124, 2188, 1526, 1525, 1520, 1658, 1701,
+    1836, 2127, 2191, 1654, 1653, 1648, 1702, 1837, 2128, 2192, 1697, 1696, 1691, 1690,
+    1679, 1680, 1681, 1791, 1746, 1940, 2002, 1840, 2131, 2195, 1832, 1831, 1826, 1825,
+    1814, 1815, 1816, 1839, 1838, 1943, 2005, 2153, 2217, 2123, 2122, 2117, 2116, 2107,
+    2108, 2109, 2130, 2129, 2132, 2133, 2218, 2187, 2186, 2181, 2180, 2171, 2172, 2173,
+    2194, 2193, 2196, 2197, 1502, 1498, 1497, 1492, 1493, 1494, 1490, 1786, 1741, 1935,
+    1997, 1478, 1474, 1473, 1468, 1469, 1470, 1466, 1785, 1740, 1934, 1996, 1434, 1430,
+    1416, 1782, 1737, 1931, 1993, 1793, 1792, 1942, 2004, 1747, 1941, 2003, 1963, 2025,
+    2026, 1580, 1633, 1579, 1656, 1788, 1743, 1937, 1999, 1571, 1570, 1565, 1634, 1632,
+    1657, 1789, 1744, 1938, 2000, 1624, 1623, 1618, 1527, 1655, 1787, 1742, 1936, 1998,
+    1519, 1518, 1513, 1658, 1790, 1745, 1939, 2001, 1647, 1646, 1641, 1793, 1792, 1942,
+    2004, 1773, 1772, 1767, 1766, 1761, 1762, 1763, 1791, 1839, 2130, 2194, 1747, 1941,
+    2003, 1728, 1727, 1722, 1721, 1716, 1717, 1718, 1746, 1838, 2129, 2193, 1963, 2025,
+    1924, 1923, 1918, 1917, 1912, 1913, 1914, 1940, 1943, 2132, 2196, 2026, 1986, 1985,
+    1980, 1979, 1974, 1975, 1976, 2002, 2005, 2133, 2197, 1391, 1387, 1386, 1381, 1382,
+    1383, 1379, 1672, 1807, 2100, 2164, 1367, 1363, 1362, 1357, 1358, 1359, 1355, 1671,
+    1806, 2099, 2163, 1323, 1319, 1311, 1668, 1803, 2096, 2160, 1702, 1837, 2128, 2192,
+    1840, 2131, 2195, 2153, 2217, 2218,
 ];
 pub static KKT_JAC_POS: [u32; 3767usize] = [
     5469, 5501, 5532, 6458, 630, 6469, 6472, 264, 381, 138, 168, 341, 302, 210, 242,
@@ -24660,7 +24665,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
     n_p: N_P,
     n_g: N_G,
     jac_nnz: 3767usize,
-    hess_nnz: 2552usize,
+    hess_nnz: 2560usize,
     kinds: &[
         BlockKind {
             name: "init",
@@ -24682,7 +24687,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
         BlockKind {
             name: "stage",
             n_x: 38usize,
-            n_p: 154usize,
+            n_p: 157usize,
             n_g: 27usize,
             eval: stage_eval,
             grad: stage_grad,
@@ -24740,7 +24745,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_2,
             row_offset: 42usize,
             jac_offset: 122usize,
-            hess_offset: 57usize,
+            hess_offset: 58usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -24749,7 +24754,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_3,
             row_offset: 67usize,
             jac_offset: 303usize,
-            hess_offset: 188usize,
+            hess_offset: 189usize,
         },
         BlockInstance {
             kind: 1usize,
@@ -24758,7 +24763,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_4,
             row_offset: 92usize,
             jac_offset: 484usize,
-            hess_offset: 319usize,
+            hess_offset: 320usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -24767,7 +24772,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_5,
             row_offset: 119usize,
             jac_offset: 591usize,
-            hess_offset: 376usize,
+            hess_offset: 378usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -24776,7 +24781,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_6,
             row_offset: 144usize,
             jac_offset: 772usize,
-            hess_offset: 507usize,
+            hess_offset: 509usize,
         },
         BlockInstance {
             kind: 1usize,
@@ -24785,7 +24790,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_7,
             row_offset: 169usize,
             jac_offset: 953usize,
-            hess_offset: 638usize,
+            hess_offset: 640usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -24794,7 +24799,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_8,
             row_offset: 196usize,
             jac_offset: 1060usize,
-            hess_offset: 695usize,
+            hess_offset: 698usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -24803,7 +24808,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_9,
             row_offset: 221usize,
             jac_offset: 1241usize,
-            hess_offset: 826usize,
+            hess_offset: 829usize,
         },
         BlockInstance {
             kind: 1usize,
@@ -24812,7 +24817,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_10,
             row_offset: 246usize,
             jac_offset: 1422usize,
-            hess_offset: 957usize,
+            hess_offset: 960usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -24821,7 +24826,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_11,
             row_offset: 273usize,
             jac_offset: 1529usize,
-            hess_offset: 1014usize,
+            hess_offset: 1018usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -24830,7 +24835,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_12,
             row_offset: 298usize,
             jac_offset: 1710usize,
-            hess_offset: 1145usize,
+            hess_offset: 1149usize,
         },
         BlockInstance {
             kind: 1usize,
@@ -24839,7 +24844,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_13,
             row_offset: 323usize,
             jac_offset: 1891usize,
-            hess_offset: 1276usize,
+            hess_offset: 1280usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -24848,7 +24853,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_14,
             row_offset: 350usize,
             jac_offset: 1998usize,
-            hess_offset: 1333usize,
+            hess_offset: 1338usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -24857,7 +24862,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_15,
             row_offset: 375usize,
             jac_offset: 2179usize,
-            hess_offset: 1464usize,
+            hess_offset: 1469usize,
         },
         BlockInstance {
             kind: 1usize,
@@ -24866,7 +24871,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_16,
             row_offset: 400usize,
             jac_offset: 2360usize,
-            hess_offset: 1595usize,
+            hess_offset: 1600usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -24875,7 +24880,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_17,
             row_offset: 427usize,
             jac_offset: 2467usize,
-            hess_offset: 1652usize,
+            hess_offset: 1658usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -24884,7 +24889,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_18,
             row_offset: 452usize,
             jac_offset: 2648usize,
-            hess_offset: 1783usize,
+            hess_offset: 1789usize,
         },
         BlockInstance {
             kind: 1usize,
@@ -24893,7 +24898,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_19,
             row_offset: 477usize,
             jac_offset: 2829usize,
-            hess_offset: 1914usize,
+            hess_offset: 1920usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -24902,7 +24907,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_20,
             row_offset: 504usize,
             jac_offset: 2936usize,
-            hess_offset: 1971usize,
+            hess_offset: 1978usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -24911,7 +24916,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_21,
             row_offset: 529usize,
             jac_offset: 3117usize,
-            hess_offset: 2102usize,
+            hess_offset: 2109usize,
         },
         BlockInstance {
             kind: 1usize,
@@ -24920,7 +24925,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_22,
             row_offset: 554usize,
             jac_offset: 3298usize,
-            hess_offset: 2233usize,
+            hess_offset: 2240usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -24929,7 +24934,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_23,
             row_offset: 581usize,
             jac_offset: 3405usize,
-            hess_offset: 2290usize,
+            hess_offset: 2298usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -24938,7 +24943,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_24,
             row_offset: 606usize,
             jac_offset: 3586usize,
-            hess_offset: 2421usize,
+            hess_offset: 2429usize,
         },
     ],
     bounds,

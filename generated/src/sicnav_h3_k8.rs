@@ -16,7 +16,7 @@ pub const DT: f64 = 0.25;
 /// Decision variables.
 pub const N_X: usize = 523usize;
 /// Parameters.
-pub const N_P: usize = 878usize;
+pub const N_P: usize = 902usize;
 /// Constraint rows.
 pub const N_G: usize = 971usize;
 /// `init_eval`: `x: [f64; 19]`, `p: [f64; 174]` -> `out: [f64; 20]` (58 DAG nodes).
@@ -159,7 +159,7 @@ pub static INIT_ROW_NAMES: [&str; 19usize] = [
     "initial human 2 state 2",
     "initial human 2 state 3",
 ];
-/// `stage_eval`: `x: [f64; 43]`, `p: [f64; 178]` -> `out: [f64; 30]` (711 DAG nodes).
+/// `stage_eval`: `x: [f64; 43]`, `p: [f64; 181]` -> `out: [f64; 30]` (722 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -172,416 +172,417 @@ pub static INIT_ROW_NAMES: [&str; 19usize] = [
 )]
 pub fn stage_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 43 && p.len() == 178 && out.len() == 30,
+        x.len() == 43 && p.len() == 181 && out.len() == 30,
         "stage_eval: wrong slice lengths"
     );
-    let t0 = x[9] - p[174];
-    let t1 = x[10] - p[175];
-    let t2 = p[176] * (t0 * t0 + t1 * t1) + p[168] * (x[14] * x[14]);
-    let t3 = t2 + p[169] * (x[13] * x[13]) + p[170] * (x[15] * x[15]) + x[28] * p[171];
-    let t4 = t3 + p[172] * (x[28] * x[28]) + x[29] * p[171] + p[172] * (x[29] * x[29]);
-    let t5 = t4 + x[30] * p[171] + p[172] * (x[30] * x[30]) + x[31] * p[171];
-    let t6 = t5 + p[172] * (x[31] * x[31]) + x[32] * p[171] + p[172] * (x[32] * x[32]);
-    let t7 = t6 + x[33] * p[171] + p[172] * (x[33] * x[33]) + x[34] * p[171];
-    let t8 = t7 + p[172] * (x[34] * x[34]) + x[35] * p[171] + p[172] * (x[35] * x[35]);
-    let t9 = t8 + x[36] * p[171] + p[172] * (x[36] * x[36]) + x[37] * p[171];
-    let t10 = t9 + p[172] * (x[37] * x[37]) + x[38] * p[171] + p[172] * (x[38] * x[38]);
-    let t11 = t10 + x[39] * p[171] + p[172] * (x[39] * x[39]) + x[40] * p[171];
-    let t12 = t11 + p[172] * (x[40] * x[40]) + x[41] * p[171] + p[172] * (x[41] * x[41]);
-    out[0] = t12 + x[42] * p[171] + p[172] * (x[42] * x[42]);
-    let t13 = x[7] * 0.25;
-    let t14 = x[2] + x[8] * 0.25;
-    out[1] = x[9] - (x[0] + t13 * t14.cos());
-    out[2] = x[10] - (x[1] + t13 * t14.sin());
-    out[3] = x[11] - t14;
+    let t0 = p[178] * (1.0 - (p[179] * x[11].cos() + p[180] * x[11].sin()));
+    let t1 = x[9] - p[174];
+    let t2 = x[10] - p[175];
+    let t3 = t0 + p[176] * (t1 * t1 + t2 * t2) + p[168] * (x[14] * x[14]);
+    let t4 = t3 + p[169] * (x[13] * x[13]) + p[170] * (x[15] * x[15]) + x[28] * p[171];
+    let t5 = t4 + p[172] * (x[28] * x[28]) + x[29] * p[171] + p[172] * (x[29] * x[29]);
+    let t6 = t5 + x[30] * p[171] + p[172] * (x[30] * x[30]) + x[31] * p[171];
+    let t7 = t6 + p[172] * (x[31] * x[31]) + x[32] * p[171] + p[172] * (x[32] * x[32]);
+    let t8 = t7 + x[33] * p[171] + p[172] * (x[33] * x[33]) + x[34] * p[171];
+    let t9 = t8 + p[172] * (x[34] * x[34]) + x[35] * p[171] + p[172] * (x[35] * x[35]);
+    let t10 = t9 + x[36] * p[171] + p[172] * (x[36] * x[36]) + x[37] * p[171];
+    let t11 = t10 + p[172] * (x[37] * x[37]) + x[38] * p[171] + p[172] * (x[38] * x[38]);
+    let t12 = t11 + x[39] * p[171] + p[172] * (x[39] * x[39]) + x[40] * p[171];
+    let t13 = t12 + p[172] * (x[40] * x[40]) + x[41] * p[171] + p[172] * (x[41] * x[41]);
+    out[0] = t13 + x[42] * p[171] + p[172] * (x[42] * x[42]);
+    let t14 = x[7] * 0.25;
+    let t15 = x[2] + x[8] * 0.25;
+    out[1] = x[9] - (x[0] + t14 * t15.cos());
+    out[2] = x[10] - (x[1] + t14 * t15.sin());
+    out[3] = x[11] - t15;
     out[4] = x[12] - x[7];
     out[5] = x[13] - x[8];
     out[6] = x[14] - 4.0 * (x[7] - x[3]);
     out[7] = x[15] - 4.0 * (x[8] - x[4]);
-    let t17 = p[165] + (p[11] + p[151]);
-    let t18 = t17 * t17;
-    let t20 = if p[15] != 0.0 {
-        let t15 = x[9] - x[16];
-        let t16 = x[10] - x[17];
-        t15 * t15 + t16 * t16 - t18
+    let t18 = p[165] + (p[11] + p[151]);
+    let t19 = t18 * t18;
+    let t21 = if p[15] != 0.0 {
+        let t16 = x[9] - x[16];
+        let t17 = x[10] - x[17];
+        t16 * t16 + t17 * t17 - t19
     } else {
         1.0
     };
-    out[8] = x[28] + t20;
-    let t21 = 0.5 * (x[0] + x[9]);
-    let t23 = 0.5 * (x[1] + x[10]);
-    let t27 = if p[15] != 0.0 {
+    out[8] = x[28] + t21;
+    let t22 = 0.5 * (x[0] + x[9]);
+    let t24 = 0.5 * (x[1] + x[10]);
+    let t28 = if p[15] != 0.0 {
         if p[167] != 0.0 {
-            let t22 = t21 - (x[16] - x[18] * 0.125);
-            let t24 = t23 - (x[17] - x[19] * 0.125);
-            t22 * t22 + t24 * t24 - t18
+            let t23 = t22 - (x[16] - x[18] * 0.125);
+            let t25 = t24 - (x[17] - x[19] * 0.125);
+            t23 * t23 + t25 * t25 - t19
         } else {
             1.0
         }
     } else {
         1.0
     };
-    out[9] = x[28] + t27;
-    let t30 = p[165] + (p[35] + p[151]);
-    let t31 = t30 * t30;
-    let t33 = if p[39] != 0.0 {
-        let t28 = x[9] - x[20];
-        let t29 = x[10] - x[21];
-        t28 * t28 + t29 * t29 - t31
+    out[9] = x[28] + t28;
+    let t31 = p[165] + (p[35] + p[151]);
+    let t32 = t31 * t31;
+    let t34 = if p[39] != 0.0 {
+        let t29 = x[9] - x[20];
+        let t30 = x[10] - x[21];
+        t29 * t29 + t30 * t30 - t32
     } else {
         1.0
     };
-    out[10] = x[29] + t33;
-    let t38 = if p[39] != 0.0 {
+    out[10] = x[29] + t34;
+    let t39 = if p[39] != 0.0 {
         if p[167] != 0.0 {
-            let t34 = t21 - (x[20] - x[22] * 0.125);
-            let t35 = t23 - (x[21] - x[23] * 0.125);
-            t34 * t34 + t35 * t35 - t31
+            let t35 = t22 - (x[20] - x[22] * 0.125);
+            let t36 = t24 - (x[21] - x[23] * 0.125);
+            t35 * t35 + t36 * t36 - t32
         } else {
             1.0
         }
     } else {
         1.0
     };
-    out[11] = x[29] + t38;
-    let t41 = p[165] + (p[59] + p[151]);
-    let t42 = t41 * t41;
-    let t44 = if p[63] != 0.0 {
-        let t39 = x[9] - x[24];
-        let t40 = x[10] - x[25];
-        t39 * t39 + t40 * t40 - t42
+    out[11] = x[29] + t39;
+    let t42 = p[165] + (p[59] + p[151]);
+    let t43 = t42 * t42;
+    let t45 = if p[63] != 0.0 {
+        let t40 = x[9] - x[24];
+        let t41 = x[10] - x[25];
+        t40 * t40 + t41 * t41 - t43
     } else {
         1.0
     };
-    out[12] = x[30] + t44;
-    let t49 = if p[63] != 0.0 {
+    out[12] = x[30] + t45;
+    let t50 = if p[63] != 0.0 {
         if p[167] != 0.0 {
-            let t45 = t21 - (x[24] - x[26] * 0.125);
-            let t46 = t23 - (x[25] - x[27] * 0.125);
-            t45 * t45 + t46 * t46 - t42
+            let t46 = t22 - (x[24] - x[26] * 0.125);
+            let t47 = t24 - (x[25] - x[27] * 0.125);
+            t46 * t46 + t47 * t47 - t43
         } else {
             1.0
         }
     } else {
         1.0
     };
-    out[13] = x[30] + t49;
-    let t50 = p[79] + p[81] * p[177];
-    let t52 = p[80] + p[82] * p[177];
-    let t54 = p[165] + (p[83] + p[151]);
-    let t55 = t54 * t54;
-    let t57 = if p[84] != 0.0 {
-        let t51 = x[9] - t50;
-        let t53 = x[10] - t52;
-        t51 * t51 + t53 * t53 - t55
+    out[13] = x[30] + t50;
+    let t51 = p[79] + p[81] * p[177];
+    let t53 = p[80] + p[82] * p[177];
+    let t55 = p[165] + (p[83] + p[151]);
+    let t56 = t55 * t55;
+    let t58 = if p[84] != 0.0 {
+        let t52 = x[9] - t51;
+        let t54 = x[10] - t53;
+        t52 * t52 + t54 * t54 - t56
     } else {
         1.0
     };
-    out[14] = x[31] + t57;
-    let t62 = if p[84] != 0.0 {
+    out[14] = x[31] + t58;
+    let t63 = if p[84] != 0.0 {
         if p[167] != 0.0 {
-            let t58 = t21 - (t50 - p[81] * 0.125);
-            let t59 = t23 - (t52 - p[82] * 0.125);
-            t58 * t58 + t59 * t59 - t55
+            let t59 = t22 - (t51 - p[81] * 0.125);
+            let t60 = t24 - (t53 - p[82] * 0.125);
+            t59 * t59 + t60 * t60 - t56
         } else {
             1.0
         }
     } else {
         1.0
     };
-    out[15] = x[31] + t62;
-    let t63 = p[85] + p[87] * p[177];
-    let t65 = p[86] + p[88] * p[177];
-    let t67 = p[165] + (p[89] + p[151]);
-    let t68 = t67 * t67;
-    let t70 = if p[90] != 0.0 {
-        let t64 = x[9] - t63;
-        let t66 = x[10] - t65;
-        t64 * t64 + t66 * t66 - t68
+    out[15] = x[31] + t63;
+    let t64 = p[85] + p[87] * p[177];
+    let t66 = p[86] + p[88] * p[177];
+    let t68 = p[165] + (p[89] + p[151]);
+    let t69 = t68 * t68;
+    let t71 = if p[90] != 0.0 {
+        let t65 = x[9] - t64;
+        let t67 = x[10] - t66;
+        t65 * t65 + t67 * t67 - t69
     } else {
         1.0
     };
-    out[16] = x[32] + t70;
-    let t75 = if p[90] != 0.0 {
+    out[16] = x[32] + t71;
+    let t76 = if p[90] != 0.0 {
         if p[167] != 0.0 {
-            let t71 = t21 - (t63 - p[87] * 0.125);
-            let t72 = t23 - (t65 - p[88] * 0.125);
-            t71 * t71 + t72 * t72 - t68
+            let t72 = t22 - (t64 - p[87] * 0.125);
+            let t73 = t24 - (t66 - p[88] * 0.125);
+            t72 * t72 + t73 * t73 - t69
         } else {
             1.0
         }
     } else {
         1.0
     };
-    out[17] = x[32] + t75;
-    let t76 = p[91] + p[93] * p[177];
-    let t78 = p[92] + p[94] * p[177];
-    let t80 = p[165] + (p[95] + p[151]);
-    let t81 = t80 * t80;
-    let t83 = if p[96] != 0.0 {
-        let t77 = x[9] - t76;
-        let t79 = x[10] - t78;
-        t77 * t77 + t79 * t79 - t81
+    out[17] = x[32] + t76;
+    let t77 = p[91] + p[93] * p[177];
+    let t79 = p[92] + p[94] * p[177];
+    let t81 = p[165] + (p[95] + p[151]);
+    let t82 = t81 * t81;
+    let t84 = if p[96] != 0.0 {
+        let t78 = x[9] - t77;
+        let t80 = x[10] - t79;
+        t78 * t78 + t80 * t80 - t82
     } else {
         1.0
     };
-    out[18] = x[33] + t83;
-    let t88 = if p[96] != 0.0 {
+    out[18] = x[33] + t84;
+    let t89 = if p[96] != 0.0 {
         if p[167] != 0.0 {
-            let t84 = t21 - (t76 - p[93] * 0.125);
-            let t85 = t23 - (t78 - p[94] * 0.125);
-            t84 * t84 + t85 * t85 - t81
+            let t85 = t22 - (t77 - p[93] * 0.125);
+            let t86 = t24 - (t79 - p[94] * 0.125);
+            t85 * t85 + t86 * t86 - t82
         } else {
             1.0
         }
     } else {
         1.0
     };
-    out[19] = x[33] + t88;
-    let t89 = p[97] + p[99] * p[177];
-    let t91 = p[98] + p[100] * p[177];
-    let t93 = p[165] + (p[101] + p[151]);
-    let t94 = t93 * t93;
-    let t96 = if p[102] != 0.0 {
-        let t90 = x[9] - t89;
-        let t92 = x[10] - t91;
-        t90 * t90 + t92 * t92 - t94
+    out[19] = x[33] + t89;
+    let t90 = p[97] + p[99] * p[177];
+    let t92 = p[98] + p[100] * p[177];
+    let t94 = p[165] + (p[101] + p[151]);
+    let t95 = t94 * t94;
+    let t97 = if p[102] != 0.0 {
+        let t91 = x[9] - t90;
+        let t93 = x[10] - t92;
+        t91 * t91 + t93 * t93 - t95
     } else {
         1.0
     };
-    out[20] = x[34] + t96;
-    let t101 = if p[102] != 0.0 {
+    out[20] = x[34] + t97;
+    let t102 = if p[102] != 0.0 {
         if p[167] != 0.0 {
-            let t97 = t21 - (t89 - p[99] * 0.125);
-            let t98 = t23 - (t91 - p[100] * 0.125);
-            t97 * t97 + t98 * t98 - t94
+            let t98 = t22 - (t90 - p[99] * 0.125);
+            let t99 = t24 - (t92 - p[100] * 0.125);
+            t98 * t98 + t99 * t99 - t95
         } else {
             1.0
         }
     } else {
         1.0
     };
-    out[21] = x[34] + t101;
-    let t121 = p[151] + p[166];
-    let t122 = t121 * t121;
-    let t124 = if p[107] != 0.0 {
-        let t102 = p[108] * p[108];
-        let t103 = p[105] - p[103];
-        let t104 = x[10] - p[104];
-        let t105 = p[106] - p[104];
-        let t106 = x[9] - p[103];
-        let t107 = t103 * t103 + t105 * t105;
-        let t108 = if 1e-12 > t107 { 1e-12 } else { t107 };
-        let t109 = t108.sqrt();
-        let t110 = (t103 * t104 - t105 * t106) / t109;
-        let t114 = if 0.0 < t102 {
-            let t111 = p[108] * t110;
-            t111 * t111.abs()
+    out[21] = x[34] + t102;
+    let t122 = p[151] + p[166];
+    let t123 = t122 * t122;
+    let t125 = if p[107] != 0.0 {
+        let t103 = p[108] * p[108];
+        let t104 = p[105] - p[103];
+        let t105 = x[10] - p[104];
+        let t106 = p[106] - p[104];
+        let t107 = x[9] - p[103];
+        let t108 = t104 * t104 + t106 * t106;
+        let t109 = if 1e-12 > t108 { 1e-12 } else { t108 };
+        let t110 = t109.sqrt();
+        let t111 = (t104 * t105 - t106 * t107) / t110;
+        let t115 = if 0.0 < t103 {
+            let t112 = p[108] * t111;
+            t112 * t112.abs()
         } else {
-            t110 * t110
+            t111 * t111
         };
-        let t115 = (t103 * t106 + t105 * t104) / t108;
-        let t116 = -t115;
-        let t117 = t115 - 1.0;
-        let t118 = if t117 > t116 { t117 } else { t116 };
-        let t119 = if 0.0 > t118 { 0.0 } else { t118 };
-        let t120 = t109 * t119;
-        t114 + t120 * t120 - t122
+        let t116 = (t104 * t107 + t106 * t105) / t109;
+        let t117 = -t116;
+        let t118 = t116 - 1.0;
+        let t119 = if t118 > t117 { t118 } else { t117 };
+        let t120 = if 0.0 > t119 { 0.0 } else { t119 };
+        let t121 = t110 * t120;
+        t115 + t121 * t121 - t123
     } else {
         1.0
     };
-    out[22] = x[35] + t124;
-    let t145 = if p[113] != 0.0 {
-        let t125 = p[114] * p[114];
-        let t126 = p[111] - p[109];
-        let t127 = x[10] - p[110];
-        let t128 = p[112] - p[110];
-        let t129 = x[9] - p[109];
-        let t130 = t126 * t126 + t128 * t128;
-        let t131 = if 1e-12 > t130 { 1e-12 } else { t130 };
-        let t132 = t131.sqrt();
-        let t133 = (t126 * t127 - t128 * t129) / t132;
-        let t137 = if 0.0 < t125 {
-            let t134 = p[114] * t133;
-            t134 * t134.abs()
+    out[22] = x[35] + t125;
+    let t146 = if p[113] != 0.0 {
+        let t126 = p[114] * p[114];
+        let t127 = p[111] - p[109];
+        let t128 = x[10] - p[110];
+        let t129 = p[112] - p[110];
+        let t130 = x[9] - p[109];
+        let t131 = t127 * t127 + t129 * t129;
+        let t132 = if 1e-12 > t131 { 1e-12 } else { t131 };
+        let t133 = t132.sqrt();
+        let t134 = (t127 * t128 - t129 * t130) / t133;
+        let t138 = if 0.0 < t126 {
+            let t135 = p[114] * t134;
+            t135 * t135.abs()
         } else {
-            t133 * t133
+            t134 * t134
         };
-        let t138 = (t126 * t129 + t128 * t127) / t131;
-        let t139 = -t138;
-        let t140 = t138 - 1.0;
-        let t141 = if t140 > t139 { t140 } else { t139 };
-        let t142 = if 0.0 > t141 { 0.0 } else { t141 };
-        let t143 = t132 * t142;
-        t137 + t143 * t143 - t122
+        let t139 = (t127 * t130 + t129 * t128) / t132;
+        let t140 = -t139;
+        let t141 = t139 - 1.0;
+        let t142 = if t141 > t140 { t141 } else { t140 };
+        let t143 = if 0.0 > t142 { 0.0 } else { t142 };
+        let t144 = t133 * t143;
+        t138 + t144 * t144 - t123
     } else {
         1.0
     };
-    out[23] = x[36] + t145;
-    let t166 = if p[119] != 0.0 {
-        let t146 = p[120] * p[120];
-        let t147 = p[117] - p[115];
-        let t148 = x[10] - p[116];
-        let t149 = p[118] - p[116];
-        let t150 = x[9] - p[115];
-        let t151 = t147 * t147 + t149 * t149;
-        let t152 = if 1e-12 > t151 { 1e-12 } else { t151 };
-        let t153 = t152.sqrt();
-        let t154 = (t147 * t148 - t149 * t150) / t153;
-        let t158 = if 0.0 < t146 {
-            let t155 = p[120] * t154;
-            t155 * t155.abs()
+    out[23] = x[36] + t146;
+    let t167 = if p[119] != 0.0 {
+        let t147 = p[120] * p[120];
+        let t148 = p[117] - p[115];
+        let t149 = x[10] - p[116];
+        let t150 = p[118] - p[116];
+        let t151 = x[9] - p[115];
+        let t152 = t148 * t148 + t150 * t150;
+        let t153 = if 1e-12 > t152 { 1e-12 } else { t152 };
+        let t154 = t153.sqrt();
+        let t155 = (t148 * t149 - t150 * t151) / t154;
+        let t159 = if 0.0 < t147 {
+            let t156 = p[120] * t155;
+            t156 * t156.abs()
         } else {
-            t154 * t154
+            t155 * t155
         };
-        let t159 = (t147 * t150 + t149 * t148) / t152;
-        let t160 = -t159;
-        let t161 = t159 - 1.0;
-        let t162 = if t161 > t160 { t161 } else { t160 };
-        let t163 = if 0.0 > t162 { 0.0 } else { t162 };
-        let t164 = t153 * t163;
-        t158 + t164 * t164 - t122
+        let t160 = (t148 * t151 + t150 * t149) / t153;
+        let t161 = -t160;
+        let t162 = t160 - 1.0;
+        let t163 = if t162 > t161 { t162 } else { t161 };
+        let t164 = if 0.0 > t163 { 0.0 } else { t163 };
+        let t165 = t154 * t164;
+        t159 + t165 * t165 - t123
     } else {
         1.0
     };
-    out[24] = x[37] + t166;
-    let t187 = if p[125] != 0.0 {
-        let t167 = p[126] * p[126];
-        let t168 = p[123] - p[121];
-        let t169 = x[10] - p[122];
-        let t170 = p[124] - p[122];
-        let t171 = x[9] - p[121];
-        let t172 = t168 * t168 + t170 * t170;
-        let t173 = if 1e-12 > t172 { 1e-12 } else { t172 };
-        let t174 = t173.sqrt();
-        let t175 = (t168 * t169 - t170 * t171) / t174;
-        let t179 = if 0.0 < t167 {
-            let t176 = p[126] * t175;
-            t176 * t176.abs()
+    out[24] = x[37] + t167;
+    let t188 = if p[125] != 0.0 {
+        let t168 = p[126] * p[126];
+        let t169 = p[123] - p[121];
+        let t170 = x[10] - p[122];
+        let t171 = p[124] - p[122];
+        let t172 = x[9] - p[121];
+        let t173 = t169 * t169 + t171 * t171;
+        let t174 = if 1e-12 > t173 { 1e-12 } else { t173 };
+        let t175 = t174.sqrt();
+        let t176 = (t169 * t170 - t171 * t172) / t175;
+        let t180 = if 0.0 < t168 {
+            let t177 = p[126] * t176;
+            t177 * t177.abs()
         } else {
-            t175 * t175
+            t176 * t176
         };
-        let t180 = (t168 * t171 + t170 * t169) / t173;
-        let t181 = -t180;
-        let t182 = t180 - 1.0;
-        let t183 = if t182 > t181 { t182 } else { t181 };
-        let t184 = if 0.0 > t183 { 0.0 } else { t183 };
-        let t185 = t174 * t184;
-        t179 + t185 * t185 - t122
+        let t181 = (t169 * t172 + t171 * t170) / t174;
+        let t182 = -t181;
+        let t183 = t181 - 1.0;
+        let t184 = if t183 > t182 { t183 } else { t182 };
+        let t185 = if 0.0 > t184 { 0.0 } else { t184 };
+        let t186 = t175 * t185;
+        t180 + t186 * t186 - t123
     } else {
         1.0
     };
-    out[25] = x[38] + t187;
-    let t208 = if p[131] != 0.0 {
-        let t188 = p[132] * p[132];
-        let t189 = p[129] - p[127];
-        let t190 = x[10] - p[128];
-        let t191 = p[130] - p[128];
-        let t192 = x[9] - p[127];
-        let t193 = t189 * t189 + t191 * t191;
-        let t194 = if 1e-12 > t193 { 1e-12 } else { t193 };
-        let t195 = t194.sqrt();
-        let t196 = (t189 * t190 - t191 * t192) / t195;
-        let t200 = if 0.0 < t188 {
-            let t197 = p[132] * t196;
-            t197 * t197.abs()
+    out[25] = x[38] + t188;
+    let t209 = if p[131] != 0.0 {
+        let t189 = p[132] * p[132];
+        let t190 = p[129] - p[127];
+        let t191 = x[10] - p[128];
+        let t192 = p[130] - p[128];
+        let t193 = x[9] - p[127];
+        let t194 = t190 * t190 + t192 * t192;
+        let t195 = if 1e-12 > t194 { 1e-12 } else { t194 };
+        let t196 = t195.sqrt();
+        let t197 = (t190 * t191 - t192 * t193) / t196;
+        let t201 = if 0.0 < t189 {
+            let t198 = p[132] * t197;
+            t198 * t198.abs()
         } else {
-            t196 * t196
+            t197 * t197
         };
-        let t201 = (t189 * t192 + t191 * t190) / t194;
-        let t202 = -t201;
-        let t203 = t201 - 1.0;
-        let t204 = if t203 > t202 { t203 } else { t202 };
-        let t205 = if 0.0 > t204 { 0.0 } else { t204 };
-        let t206 = t195 * t205;
-        t200 + t206 * t206 - t122
+        let t202 = (t190 * t193 + t192 * t191) / t195;
+        let t203 = -t202;
+        let t204 = t202 - 1.0;
+        let t205 = if t204 > t203 { t204 } else { t203 };
+        let t206 = if 0.0 > t205 { 0.0 } else { t205 };
+        let t207 = t196 * t206;
+        t201 + t207 * t207 - t123
     } else {
         1.0
     };
-    out[26] = x[39] + t208;
-    let t229 = if p[137] != 0.0 {
-        let t209 = p[138] * p[138];
-        let t210 = p[135] - p[133];
-        let t211 = x[10] - p[134];
-        let t212 = p[136] - p[134];
-        let t213 = x[9] - p[133];
-        let t214 = t210 * t210 + t212 * t212;
-        let t215 = if 1e-12 > t214 { 1e-12 } else { t214 };
-        let t216 = t215.sqrt();
-        let t217 = (t210 * t211 - t212 * t213) / t216;
-        let t221 = if 0.0 < t209 {
-            let t218 = p[138] * t217;
-            t218 * t218.abs()
+    out[26] = x[39] + t209;
+    let t230 = if p[137] != 0.0 {
+        let t210 = p[138] * p[138];
+        let t211 = p[135] - p[133];
+        let t212 = x[10] - p[134];
+        let t213 = p[136] - p[134];
+        let t214 = x[9] - p[133];
+        let t215 = t211 * t211 + t213 * t213;
+        let t216 = if 1e-12 > t215 { 1e-12 } else { t215 };
+        let t217 = t216.sqrt();
+        let t218 = (t211 * t212 - t213 * t214) / t217;
+        let t222 = if 0.0 < t210 {
+            let t219 = p[138] * t218;
+            t219 * t219.abs()
         } else {
-            t217 * t217
+            t218 * t218
         };
-        let t222 = (t210 * t213 + t212 * t211) / t215;
-        let t223 = -t222;
-        let t224 = t222 - 1.0;
-        let t225 = if t224 > t223 { t224 } else { t223 };
-        let t226 = if 0.0 > t225 { 0.0 } else { t225 };
-        let t227 = t216 * t226;
-        t221 + t227 * t227 - t122
+        let t223 = (t211 * t214 + t213 * t212) / t216;
+        let t224 = -t223;
+        let t225 = t223 - 1.0;
+        let t226 = if t225 > t224 { t225 } else { t224 };
+        let t227 = if 0.0 > t226 { 0.0 } else { t226 };
+        let t228 = t217 * t227;
+        t222 + t228 * t228 - t123
     } else {
         1.0
     };
-    out[27] = x[40] + t229;
-    let t250 = if p[143] != 0.0 {
-        let t230 = p[144] * p[144];
-        let t231 = p[141] - p[139];
-        let t232 = x[10] - p[140];
-        let t233 = p[142] - p[140];
-        let t234 = x[9] - p[139];
-        let t235 = t231 * t231 + t233 * t233;
-        let t236 = if 1e-12 > t235 { 1e-12 } else { t235 };
-        let t237 = t236.sqrt();
-        let t238 = (t231 * t232 - t233 * t234) / t237;
-        let t242 = if 0.0 < t230 {
-            let t239 = p[144] * t238;
-            t239 * t239.abs()
+    out[27] = x[40] + t230;
+    let t251 = if p[143] != 0.0 {
+        let t231 = p[144] * p[144];
+        let t232 = p[141] - p[139];
+        let t233 = x[10] - p[140];
+        let t234 = p[142] - p[140];
+        let t235 = x[9] - p[139];
+        let t236 = t232 * t232 + t234 * t234;
+        let t237 = if 1e-12 > t236 { 1e-12 } else { t236 };
+        let t238 = t237.sqrt();
+        let t239 = (t232 * t233 - t234 * t235) / t238;
+        let t243 = if 0.0 < t231 {
+            let t240 = p[144] * t239;
+            t240 * t240.abs()
         } else {
-            t238 * t238
+            t239 * t239
         };
-        let t243 = (t231 * t234 + t233 * t232) / t236;
-        let t244 = -t243;
-        let t245 = t243 - 1.0;
-        let t246 = if t245 > t244 { t245 } else { t244 };
-        let t247 = if 0.0 > t246 { 0.0 } else { t246 };
-        let t248 = t237 * t247;
-        t242 + t248 * t248 - t122
+        let t244 = (t232 * t235 + t234 * t233) / t237;
+        let t245 = -t244;
+        let t246 = t244 - 1.0;
+        let t247 = if t246 > t245 { t246 } else { t245 };
+        let t248 = if 0.0 > t247 { 0.0 } else { t247 };
+        let t249 = t238 * t248;
+        t243 + t249 * t249 - t123
     } else {
         1.0
     };
-    out[28] = x[41] + t250;
-    let t271 = if p[149] != 0.0 {
-        let t251 = p[150] * p[150];
-        let t252 = p[147] - p[145];
-        let t253 = x[10] - p[146];
-        let t254 = p[148] - p[146];
-        let t255 = x[9] - p[145];
-        let t256 = t252 * t252 + t254 * t254;
-        let t257 = if 1e-12 > t256 { 1e-12 } else { t256 };
-        let t258 = t257.sqrt();
-        let t259 = (t252 * t253 - t254 * t255) / t258;
-        let t263 = if 0.0 < t251 {
-            let t260 = p[150] * t259;
-            t260 * t260.abs()
+    out[28] = x[41] + t251;
+    let t272 = if p[149] != 0.0 {
+        let t252 = p[150] * p[150];
+        let t253 = p[147] - p[145];
+        let t254 = x[10] - p[146];
+        let t255 = p[148] - p[146];
+        let t256 = x[9] - p[145];
+        let t257 = t253 * t253 + t255 * t255;
+        let t258 = if 1e-12 > t257 { 1e-12 } else { t257 };
+        let t259 = t258.sqrt();
+        let t260 = (t253 * t254 - t255 * t256) / t259;
+        let t264 = if 0.0 < t252 {
+            let t261 = p[150] * t260;
+            t261 * t261.abs()
         } else {
-            t259 * t259
+            t260 * t260
         };
-        let t264 = (t252 * t255 + t254 * t253) / t257;
-        let t265 = -t264;
-        let t266 = t264 - 1.0;
-        let t267 = if t266 > t265 { t266 } else { t265 };
-        let t268 = if 0.0 > t267 { 0.0 } else { t267 };
-        let t269 = t258 * t268;
-        t263 + t269 * t269 - t122
+        let t265 = (t253 * t256 + t255 * t254) / t258;
+        let t266 = -t265;
+        let t267 = t265 - 1.0;
+        let t268 = if t267 > t266 { t267 } else { t266 };
+        let t269 = if 0.0 > t268 { 0.0 } else { t268 };
+        let t270 = t259 * t269;
+        t264 + t270 * t270 - t123
     } else {
         1.0
     };
-    out[29] = x[42] + t271;
+    out[29] = x[42] + t272;
 }
-/// `stage_grad`: `x: [f64; 43]`, `p: [f64; 178]` -> `out: [f64; 20]` (85 DAG nodes).
+/// `stage_grad`: `x: [f64; 43]`, `p: [f64; 181]` -> `out: [f64; 21]` (97 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -594,33 +595,35 @@ pub fn stage_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn stage_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 43 && p.len() == 178 && out.len() == 20,
+        x.len() == 43 && p.len() == 181 && out.len() == 21,
         "stage_grad: wrong slice lengths"
     );
     let t0 = x[9] - p[174];
     out[0] = p[176] * (t0 + t0);
     let t1 = x[10] - p[175];
     out[1] = p[176] * (t1 + t1);
-    out[2] = p[169] * (x[13] + x[13]);
-    out[3] = p[168] * (x[14] + x[14]);
-    out[4] = p[170] * (x[15] + x[15]);
-    out[5] = p[171] + p[172] * (x[28] + x[28]);
-    out[6] = p[171] + p[172] * (x[29] + x[29]);
-    out[7] = p[171] + p[172] * (x[30] + x[30]);
-    out[8] = p[171] + p[172] * (x[31] + x[31]);
-    out[9] = p[171] + p[172] * (x[32] + x[32]);
-    out[10] = p[171] + p[172] * (x[33] + x[33]);
-    out[11] = p[171] + p[172] * (x[34] + x[34]);
-    out[12] = p[171] + p[172] * (x[35] + x[35]);
-    out[13] = p[171] + p[172] * (x[36] + x[36]);
-    out[14] = p[171] + p[172] * (x[37] + x[37]);
-    out[15] = p[171] + p[172] * (x[38] + x[38]);
-    out[16] = p[171] + p[172] * (x[39] + x[39]);
-    out[17] = p[171] + p[172] * (x[40] + x[40]);
-    out[18] = p[171] + p[172] * (x[41] + x[41]);
-    out[19] = p[171] + p[172] * (x[42] + x[42]);
+    let t2 = -(p[179] * -x[11].sin() + x[11].cos() * p[180]);
+    out[2] = p[178] * t2;
+    out[3] = p[169] * (x[13] + x[13]);
+    out[4] = p[168] * (x[14] + x[14]);
+    out[5] = p[170] * (x[15] + x[15]);
+    out[6] = p[171] + p[172] * (x[28] + x[28]);
+    out[7] = p[171] + p[172] * (x[29] + x[29]);
+    out[8] = p[171] + p[172] * (x[30] + x[30]);
+    out[9] = p[171] + p[172] * (x[31] + x[31]);
+    out[10] = p[171] + p[172] * (x[32] + x[32]);
+    out[11] = p[171] + p[172] * (x[33] + x[33]);
+    out[12] = p[171] + p[172] * (x[34] + x[34]);
+    out[13] = p[171] + p[172] * (x[35] + x[35]);
+    out[14] = p[171] + p[172] * (x[36] + x[36]);
+    out[15] = p[171] + p[172] * (x[37] + x[37]);
+    out[16] = p[171] + p[172] * (x[38] + x[38]);
+    out[17] = p[171] + p[172] * (x[39] + x[39]);
+    out[18] = p[171] + p[172] * (x[40] + x[40]);
+    out[19] = p[171] + p[172] * (x[41] + x[41]);
+    out[20] = p[171] + p[172] * (x[42] + x[42]);
 }
-/// `stage_jac`: `x: [f64; 43]`, `p: [f64; 178]` -> `out: [f64; 121]` (907 DAG nodes).
+/// `stage_jac`: `x: [f64; 43]`, `p: [f64; 181]` -> `out: [f64; 121]` (907 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -633,7 +636,7 @@ pub fn stage_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn stage_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 43 && p.len() == 178 && out.len() == 121,
+        x.len() == 43 && p.len() == 181 && out.len() == 121,
         "stage_jac: wrong slice lengths"
     );
     out[0] = -1.0;
@@ -1638,7 +1641,7 @@ pub fn stage_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
         0.0
     };
 }
-/// `stage_hess`: `x: [f64; 43]`, `p: [f64; 208]` -> `out: [f64; 72]` (1012 DAG nodes).
+/// `stage_hess`: `x: [f64; 43]`, `p: [f64; 211]` -> `out: [f64; 73]` (1027 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -1651,25 +1654,25 @@ pub fn stage_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 43 && p.len() == 208 && out.len() == 72,
+        x.len() == 43 && p.len() == 211 && out.len() == 73,
         "stage_hess: wrong slice lengths"
     );
-    let t1 = if p[167] != 0.0 { if p[102] != 0.0 { p[199] } else { 0.0 } } else { 0.0 };
+    let t1 = if p[167] != 0.0 { if p[102] != 0.0 { p[202] } else { 0.0 } } else { 0.0 };
     let t2 = 0.5 * t1;
-    let t4 = if p[167] != 0.0 { if p[96] != 0.0 { p[197] } else { 0.0 } } else { 0.0 };
+    let t4 = if p[167] != 0.0 { if p[96] != 0.0 { p[200] } else { 0.0 } } else { 0.0 };
     let t5 = 0.5 * t4;
-    let t7 = if p[167] != 0.0 { if p[90] != 0.0 { p[195] } else { 0.0 } } else { 0.0 };
+    let t7 = if p[167] != 0.0 { if p[90] != 0.0 { p[198] } else { 0.0 } } else { 0.0 };
     let t8 = 0.5 * t7;
-    let t10 = if p[167] != 0.0 { if p[84] != 0.0 { p[193] } else { 0.0 } } else { 0.0 };
+    let t10 = if p[167] != 0.0 { if p[84] != 0.0 { p[196] } else { 0.0 } } else { 0.0 };
     let t11 = 0.5 * t10;
     let t12 = t2 + t2 + (t5 + t5) + (t8 + t8) + (t11 + t11);
-    let t14 = if p[167] != 0.0 { if p[63] != 0.0 { p[191] } else { 0.0 } } else { 0.0 };
+    let t14 = if p[167] != 0.0 { if p[63] != 0.0 { p[194] } else { 0.0 } } else { 0.0 };
     let t15 = 0.5 * t14;
     let t16 = t15 + t15;
-    let t18 = if p[167] != 0.0 { if p[39] != 0.0 { p[189] } else { 0.0 } } else { 0.0 };
+    let t18 = if p[167] != 0.0 { if p[39] != 0.0 { p[192] } else { 0.0 } } else { 0.0 };
     let t19 = 0.5 * t18;
     let t20 = t19 + t19;
-    let t22 = if p[167] != 0.0 { if p[15] != 0.0 { p[187] } else { 0.0 } } else { 0.0 };
+    let t22 = if p[167] != 0.0 { if p[15] != 0.0 { p[190] } else { 0.0 } } else { 0.0 };
     let t23 = 0.5 * t22;
     let t24 = t23 + t23;
     let t25 = 0.5 * (t12 + t16 + t20 + t24);
@@ -1702,17 +1705,17 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[28] = t31;
     out[35] = t31;
     let t32 = x[7] * 0.25;
-    let t33 = -p[180];
+    let t33 = -p[183];
     let t34 = t32 * t33;
     let t35 = x[2] + x[8] * 0.25;
     let t36 = t35.sin();
     let t37 = -t36;
-    let t38 = -p[179];
+    let t38 = -p[182];
     let t39 = t32 * t38;
     let t40 = t35.cos();
     let t41 = t34 * t37 + t39 * -t40;
     out[16] = t41;
-    out[17] = 0.25 * (t40 * t33 + t36 * p[179]);
+    out[17] = 0.25 * (t40 * t33 + t36 * p[182]);
     out[18] = 0.25 * t41;
     out[19] = 0.25 * (t40 * (0.25 * t33) + t37 * (0.25 * t38));
     out[20] = 0.25 * (t34 * (0.25 * t37) + t39 * -(0.25 * t40));
@@ -1730,7 +1733,7 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t53 = if t51 > t50 { t51 } else { t50 };
     let t54: f64 = if t53 < 0.0 { 1.0 } else { 0.0 };
     let t55 = t45.sqrt();
-    let t56 = if p[149] != 0.0 { p[207] } else { 0.0 };
+    let t56 = if p[149] != 0.0 { p[210] } else { 0.0 };
     let t63 = if t54 != 0.0 {
         0.0
     } else {
@@ -1774,7 +1777,7 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t92 = if t90 > t89 { t90 } else { t89 };
     let t93: f64 = if t92 < 0.0 { 1.0 } else { 0.0 };
     let t94 = t84.sqrt();
-    let t95 = if p[143] != 0.0 { p[206] } else { 0.0 };
+    let t95 = if p[143] != 0.0 { p[209] } else { 0.0 };
     let t102 = if t93 != 0.0 {
         0.0
     } else {
@@ -1819,7 +1822,7 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t132 = if t130 > t129 { t130 } else { t129 };
     let t133: f64 = if t132 < 0.0 { 1.0 } else { 0.0 };
     let t134 = t124.sqrt();
-    let t135 = if p[137] != 0.0 { p[205] } else { 0.0 };
+    let t135 = if p[137] != 0.0 { p[208] } else { 0.0 };
     let t142 = if t133 != 0.0 {
         0.0
     } else {
@@ -1863,7 +1866,7 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t171 = if t169 > t168 { t169 } else { t168 };
     let t172: f64 = if t171 < 0.0 { 1.0 } else { 0.0 };
     let t173 = t163.sqrt();
-    let t174 = if p[131] != 0.0 { p[204] } else { 0.0 };
+    let t174 = if p[131] != 0.0 { p[207] } else { 0.0 };
     let t181 = if t172 != 0.0 {
         0.0
     } else {
@@ -1908,7 +1911,7 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t211 = if t209 > t208 { t209 } else { t208 };
     let t212: f64 = if t211 < 0.0 { 1.0 } else { 0.0 };
     let t213 = t203.sqrt();
-    let t214 = if p[125] != 0.0 { p[203] } else { 0.0 };
+    let t214 = if p[125] != 0.0 { p[206] } else { 0.0 };
     let t221 = if t212 != 0.0 {
         0.0
     } else {
@@ -1952,7 +1955,7 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t250 = if t248 > t247 { t248 } else { t247 };
     let t251: f64 = if t250 < 0.0 { 1.0 } else { 0.0 };
     let t252 = t242.sqrt();
-    let t253 = if p[119] != 0.0 { p[202] } else { 0.0 };
+    let t253 = if p[119] != 0.0 { p[205] } else { 0.0 };
     let t260 = if t251 != 0.0 {
         0.0
     } else {
@@ -1997,7 +2000,7 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t290 = if t288 > t287 { t288 } else { t287 };
     let t291: f64 = if t290 < 0.0 { 1.0 } else { 0.0 };
     let t292 = t282.sqrt();
-    let t293 = if p[113] != 0.0 { p[201] } else { 0.0 };
+    let t293 = if p[113] != 0.0 { p[204] } else { 0.0 };
     let t300 = if t291 != 0.0 {
         0.0
     } else {
@@ -2041,7 +2044,7 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t329 = if t327 > t326 { t327 } else { t326 };
     let t330: f64 = if t329 < 0.0 { 1.0 } else { 0.0 };
     let t331 = t321.sqrt();
-    let t332 = if p[107] != 0.0 { p[200] } else { 0.0 };
+    let t332 = if p[107] != 0.0 { p[203] } else { 0.0 };
     let t339 = if t330 != 0.0 {
         0.0
     } else {
@@ -2072,22 +2075,22 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t355 = t348 + t348 + p[108] * (t349 * (t353 * t354) + t353 * (t349 * t354));
     let t356 = t343 * t355;
     let t357 = t278 + (t279 * t303 + t280 * -t317) + (t318 * t342 + t319 * -t356);
-    let t358 = if p[102] != 0.0 { p[198] } else { 0.0 };
+    let t358 = if p[102] != 0.0 { p[201] } else { 0.0 };
     let t359 = t358 + t358;
-    let t360 = if p[96] != 0.0 { p[196] } else { 0.0 };
+    let t360 = if p[96] != 0.0 { p[199] } else { 0.0 };
     let t361 = t360 + t360;
-    let t362 = if p[90] != 0.0 { p[194] } else { 0.0 };
+    let t362 = if p[90] != 0.0 { p[197] } else { 0.0 };
     let t363 = t362 + t362;
-    let t364 = if p[84] != 0.0 { p[192] } else { 0.0 };
+    let t364 = if p[84] != 0.0 { p[195] } else { 0.0 };
     let t365 = t364 + t364;
-    let t366 = if p[63] != 0.0 { p[190] } else { 0.0 };
+    let t366 = if p[63] != 0.0 { p[193] } else { 0.0 };
     let t367 = t366 + t366;
-    let t368 = if p[39] != 0.0 { p[188] } else { 0.0 };
+    let t368 = if p[39] != 0.0 { p[191] } else { 0.0 };
     let t369 = t368 + t368;
     let t370 = t357 + t359 + t361 + t363 + t365 + t367 + t369 + t25;
-    let t371 = if p[15] != 0.0 { p[186] } else { 0.0 };
+    let t371 = if p[15] != 0.0 { p[189] } else { 0.0 };
     let t372 = t371 + t371;
-    let t373 = p[176] * p[178];
+    let t373 = p[176] * p[181];
     let t374 = t373 + t373;
     out[21] = t370 + t372 + t374;
     let t375 = t43 * t66 + t42 * t80 + (t82 * t105 + t81 * t119);
@@ -2257,62 +2260,64 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t491 = t477 + (t319 * (t322 * (t485 - t486)) + t318 * (t343 * t490));
     let t492 = t491 + t359 + t361 + t363 + t365 + t367 + t369 + t25;
     out[29] = t492 + t372 + t374;
-    let t493 = p[169] * p[178];
-    out[36] = t493 + t493;
-    let t494 = p[168] * p[178];
+    let t493 = -(p[178] * p[181]);
+    out[36] = p[180] * t493 * -x[11].sin() + p[179] * t493 * -x[11].cos();
+    let t494 = p[169] * p[181];
     out[37] = t494 + t494;
-    let t495 = p[170] * p[178];
+    let t495 = p[168] * p[181];
     out[38] = t495 + t495;
-    let t496 = t22 + t22 + t372;
-    out[39] = t496;
-    out[41] = t496;
-    let t497 = 0.125 * (-t22 - t22);
+    let t496 = p[170] * p[181];
+    out[39] = t496 + t496;
+    let t497 = t22 + t22 + t372;
     out[40] = t497;
     out[42] = t497;
-    let t498 = 0.125 * t22;
-    let t499 = 0.125 * (t498 + t498);
-    out[43] = t499;
-    out[44] = t499;
-    let t500 = t18 + t18 + t369;
+    let t498 = 0.125 * (-t22 - t22);
+    out[41] = t498;
+    out[43] = t498;
+    let t499 = 0.125 * t22;
+    let t500 = 0.125 * (t499 + t499);
+    out[44] = t500;
     out[45] = t500;
-    out[47] = t500;
-    let t501 = 0.125 * (-t18 - t18);
+    let t501 = t18 + t18 + t369;
     out[46] = t501;
     out[48] = t501;
-    let t502 = 0.125 * t18;
-    let t503 = 0.125 * (t502 + t502);
-    out[49] = t503;
-    out[50] = t503;
-    let t504 = t14 + t14 + t367;
+    let t502 = 0.125 * (-t18 - t18);
+    out[47] = t502;
+    out[49] = t502;
+    let t503 = 0.125 * t18;
+    let t504 = 0.125 * (t503 + t503);
+    out[50] = t504;
     out[51] = t504;
-    out[53] = t504;
-    let t505 = 0.125 * (-t14 - t14);
+    let t505 = t14 + t14 + t367;
     out[52] = t505;
     out[54] = t505;
-    let t506 = 0.125 * t14;
-    let t507 = 0.125 * (t506 + t506);
-    out[55] = t507;
-    out[56] = t507;
-    let t508 = p[172] * p[178];
-    let t509 = t508 + t508;
-    out[57] = t509;
-    out[58] = t509;
-    out[59] = t509;
-    out[60] = t509;
-    out[61] = t509;
-    out[62] = t509;
-    out[63] = t509;
-    out[64] = t509;
-    out[65] = t509;
-    out[66] = t509;
-    out[67] = t509;
-    out[68] = t509;
-    out[69] = t509;
-    out[70] = t509;
-    out[71] = t509;
+    let t506 = 0.125 * (-t14 - t14);
+    out[53] = t506;
+    out[55] = t506;
+    let t507 = 0.125 * t14;
+    let t508 = 0.125 * (t507 + t507);
+    out[56] = t508;
+    out[57] = t508;
+    let t509 = p[172] * p[181];
+    let t510 = t509 + t509;
+    out[58] = t510;
+    out[59] = t510;
+    out[60] = t510;
+    out[61] = t510;
+    out[62] = t510;
+    out[63] = t510;
+    out[64] = t510;
+    out[65] = t510;
+    out[66] = t510;
+    out[67] = t510;
+    out[68] = t510;
+    out[69] = t510;
+    out[70] = t510;
+    out[71] = t510;
+    out[72] = t510;
 }
-pub static STAGE_GRAD_COLS: [u32; 20usize] = [
-    9, 10, 13, 14, 15, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42,
+pub static STAGE_GRAD_COLS: [u32; 21usize] = [
+    9, 10, 11, 13, 14, 15, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42,
 ];
 pub static STAGE_JAC_ROWS: [u32; 121usize] = [
     0, 0, 0, 0, 0, 1, 1, 1, 1, 1, 2, 2, 2, 3, 3, 4, 4, 5, 5, 5, 6, 6, 6, 7, 7, 7, 7, 7,
@@ -2330,17 +2335,17 @@ pub static STAGE_JAC_COLS: [u32; 121usize] = [
     34, 9, 10, 35, 9, 10, 36, 9, 10, 37, 9, 10, 38, 9, 10, 39, 9, 10, 40, 9, 10, 41, 9,
     10, 42,
 ];
-pub static STAGE_HESS_ROWS: [u32; 72usize] = [
+pub static STAGE_HESS_ROWS: [u32; 73usize] = [
     0, 9, 16, 18, 20, 22, 24, 26, 1, 10, 17, 19, 21, 23, 25, 27, 2, 7, 8, 8, 8, 9, 10,
-    16, 18, 20, 22, 24, 26, 10, 17, 19, 21, 23, 25, 27, 13, 14, 15, 16, 18, 17, 19, 18,
-    19, 20, 22, 21, 23, 22, 23, 24, 26, 25, 27, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35,
-    36, 37, 38, 39, 40, 41, 42,
+    16, 18, 20, 22, 24, 26, 10, 17, 19, 21, 23, 25, 27, 11, 13, 14, 15, 16, 18, 17, 19,
+    18, 19, 20, 22, 21, 23, 22, 23, 24, 26, 25, 27, 26, 27, 28, 29, 30, 31, 32, 33, 34,
+    35, 36, 37, 38, 39, 40, 41, 42,
 ];
-pub static STAGE_HESS_COLS: [u32; 72usize] = [
+pub static STAGE_HESS_COLS: [u32; 73usize] = [
     0, 0, 0, 0, 0, 0, 0, 0, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 7, 8, 9, 9, 9, 9, 9, 9, 9,
-    9, 10, 10, 10, 10, 10, 10, 10, 13, 14, 15, 16, 16, 17, 17, 18, 19, 20, 20, 21, 21,
-    22, 23, 24, 24, 25, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40,
-    41, 42,
+    9, 10, 10, 10, 10, 10, 10, 10, 11, 13, 14, 15, 16, 16, 17, 17, 18, 19, 20, 20, 21,
+    21, 22, 23, 24, 24, 25, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39,
+    40, 41, 42,
 ];
 pub static STAGE_ROW_KINDS: [u8; 29usize] = [
     0, 0, 0, 0, 0, 0, 0, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1,
@@ -27159,7 +27164,7 @@ pub static HUMAN_ROW_NAMES: [&str; 30usize] = [
     "ORCA vs other human 1 case region (cut-off circle)",
     "ORCA vs other human 1 case region (leg side)",
 ];
-/// `bounds_eval`: `x: [f64; 0]`, `p: [f64; 878]` -> `out: [f64; 1046]` (1166 DAG nodes).
+/// `bounds_eval`: `x: [f64; 0]`, `p: [f64; 902]` -> `out: [f64; 1046]` (1166 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -27172,7 +27177,7 @@ pub static HUMAN_ROW_NAMES: [&str; 30usize] = [
 )]
 pub fn bounds_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.is_empty() && p.len() == 878 && out.len() == 1046,
+        x.is_empty() && p.len() == 902 && out.len() == 1046,
         "bounds_eval: wrong slice lengths"
     );
     let mut w = [0.0f64; 1];
@@ -27398,7 +27403,7 @@ fn bounds_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     out[335] = t0;
     out[398] = t0;
     out[461] = t0;
-    let t1 = p[173] * p[218] * (1.0 - p[219]);
+    let t1 = p[173] * p[242] * (1.0 - p[243]);
     out[48] = 0.0;
     out[49] = 0.0;
     out[50] = 0.0;
@@ -27520,51 +27525,51 @@ fn bounds_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     out[502] = 0.0;
     out[503] = 0.0;
     out[22] = if t1 != 0.0 { -2e19 } else { 0.0 };
-    let t2 = p[173] * p[220] * (1.0 - p[221]);
+    let t2 = p[173] * p[244] * (1.0 - p[245]);
     out[23] = if t2 != 0.0 { -2e19 } else { 0.0 };
-    let t3 = p[173] * p[222] * (1.0 - p[223]);
+    let t3 = p[173] * p[246] * (1.0 - p[247]);
     out[24] = if t3 != 0.0 { -2e19 } else { 0.0 };
-    let t4 = p[173] * p[224] * (1.0 - p[225]);
+    let t4 = p[173] * p[248] * (1.0 - p[249]);
     out[25] = if t4 != 0.0 { -2e19 } else { 0.0 };
-    let t5 = p[173] * p[226] * (1.0 - p[227]);
+    let t5 = p[173] * p[250] * (1.0 - p[251]);
     out[26] = if t5 != 0.0 { -2e19 } else { 0.0 };
-    let t6 = p[173] * p[228] * (1.0 - p[229]);
+    let t6 = p[173] * p[252] * (1.0 - p[253]);
     out[27] = if t6 != 0.0 { -2e19 } else { 0.0 };
-    let t7 = p[173] * p[230] * (1.0 - p[231]);
+    let t7 = p[173] * p[254] * (1.0 - p[255]);
     out[28] = if t7 != 0.0 { -2e19 } else { 0.0 };
-    let t8 = p[173] * p[232] * (1.0 - p[233]);
+    let t8 = p[173] * p[256] * (1.0 - p[257]);
     out[29] = if t8 != 0.0 { -2e19 } else { 0.0 };
-    let t9 = p[173] * p[246] * (1.0 - p[247]);
+    let t9 = p[173] * p[270] * (1.0 - p[271]);
     out[31] = if t9 != 0.0 { -2e19 } else { 0.0 };
-    let t10 = p[173] * p[248] * (1.0 - p[249]);
+    let t10 = p[173] * p[272] * (1.0 - p[273]);
     out[32] = if t10 != 0.0 { -2e19 } else { 0.0 };
-    let t11 = p[173] * p[250] * (1.0 - p[251]);
+    let t11 = p[173] * p[274] * (1.0 - p[275]);
     out[33] = if t11 != 0.0 { -2e19 } else { 0.0 };
-    let t12 = p[173] * p[252] * (1.0 - p[253]);
+    let t12 = p[173] * p[276] * (1.0 - p[277]);
     out[34] = if t12 != 0.0 { -2e19 } else { 0.0 };
-    let t13 = p[173] * p[254] * (1.0 - p[255]);
+    let t13 = p[173] * p[278] * (1.0 - p[279]);
     out[35] = if t13 != 0.0 { -2e19 } else { 0.0 };
-    let t14 = p[173] * p[256] * (1.0 - p[257]);
+    let t14 = p[173] * p[280] * (1.0 - p[281]);
     out[36] = if t14 != 0.0 { -2e19 } else { 0.0 };
-    let t15 = p[173] * p[258] * (1.0 - p[259]);
+    let t15 = p[173] * p[282] * (1.0 - p[283]);
     out[37] = if t15 != 0.0 { -2e19 } else { 0.0 };
-    let t16 = p[173] * p[260] * (1.0 - p[261]);
+    let t16 = p[173] * p[284] * (1.0 - p[285]);
     out[38] = if t16 != 0.0 { -2e19 } else { 0.0 };
-    let t17 = p[173] * p[274] * (1.0 - p[275]);
+    let t17 = p[173] * p[298] * (1.0 - p[299]);
     out[40] = if t17 != 0.0 { -2e19 } else { 0.0 };
-    let t18 = p[173] * p[276] * (1.0 - p[277]);
+    let t18 = p[173] * p[300] * (1.0 - p[301]);
     out[41] = if t18 != 0.0 { -2e19 } else { 0.0 };
-    let t19 = p[173] * p[278] * (1.0 - p[279]);
+    let t19 = p[173] * p[302] * (1.0 - p[303]);
     out[42] = if t19 != 0.0 { -2e19 } else { 0.0 };
-    let t20 = p[173] * p[280] * (1.0 - p[281]);
+    let t20 = p[173] * p[304] * (1.0 - p[305]);
     out[43] = if t20 != 0.0 { -2e19 } else { 0.0 };
-    let t21 = p[173] * p[282] * (1.0 - p[283]);
+    let t21 = p[173] * p[306] * (1.0 - p[307]);
     out[44] = if t21 != 0.0 { -2e19 } else { 0.0 };
-    let t22 = p[173] * p[284] * (1.0 - p[285]);
+    let t22 = p[173] * p[308] * (1.0 - p[309]);
     out[45] = if t22 != 0.0 { -2e19 } else { 0.0 };
-    let t23 = p[173] * p[286] * (1.0 - p[287]);
+    let t23 = p[173] * p[310] * (1.0 - p[311]);
     out[46] = if t23 != 0.0 { -2e19 } else { 0.0 };
-    let t24 = p[173] * p[288] * (1.0 - p[289]);
+    let t24 = p[173] * p[312] * (1.0 - p[313]);
     out[47] = if t24 != 0.0 { -2e19 } else { 0.0 };
     let t25 = -p[156];
     out[68] = t25;
@@ -27592,207 +27597,207 @@ fn bounds_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     out[384] = t26;
     out[447] = t26;
     out[510] = t26;
-    let t27 = p[173] * p[302] * (1.0 - p[303]);
+    let t27 = p[173] * p[326] * (1.0 - p[327]);
     out[85] = if t27 != 0.0 { -2e19 } else { 0.0 };
-    let t28 = p[173] * p[304] * (1.0 - p[305]);
+    let t28 = p[173] * p[328] * (1.0 - p[329]);
     out[86] = if t28 != 0.0 { -2e19 } else { 0.0 };
-    let t29 = p[173] * p[306] * (1.0 - p[307]);
+    let t29 = p[173] * p[330] * (1.0 - p[331]);
     out[87] = if t29 != 0.0 { -2e19 } else { 0.0 };
-    let t30 = p[173] * p[308] * (1.0 - p[309]);
+    let t30 = p[173] * p[332] * (1.0 - p[333]);
     out[88] = if t30 != 0.0 { -2e19 } else { 0.0 };
-    let t31 = p[173] * p[310] * (1.0 - p[311]);
+    let t31 = p[173] * p[334] * (1.0 - p[335]);
     out[89] = if t31 != 0.0 { -2e19 } else { 0.0 };
-    let t32 = p[173] * p[312] * (1.0 - p[313]);
+    let t32 = p[173] * p[336] * (1.0 - p[337]);
     out[90] = if t32 != 0.0 { -2e19 } else { 0.0 };
-    let t33 = p[173] * p[314] * (1.0 - p[315]);
+    let t33 = p[173] * p[338] * (1.0 - p[339]);
     out[91] = if t33 != 0.0 { -2e19 } else { 0.0 };
-    let t34 = p[173] * p[316] * (1.0 - p[317]);
+    let t34 = p[173] * p[340] * (1.0 - p[341]);
     out[92] = if t34 != 0.0 { -2e19 } else { 0.0 };
-    let t35 = p[173] * p[330] * (1.0 - p[331]);
+    let t35 = p[173] * p[354] * (1.0 - p[355]);
     out[94] = if t35 != 0.0 { -2e19 } else { 0.0 };
-    let t36 = p[173] * p[332] * (1.0 - p[333]);
+    let t36 = p[173] * p[356] * (1.0 - p[357]);
     out[95] = if t36 != 0.0 { -2e19 } else { 0.0 };
-    let t37 = p[173] * p[334] * (1.0 - p[335]);
+    let t37 = p[173] * p[358] * (1.0 - p[359]);
     out[96] = if t37 != 0.0 { -2e19 } else { 0.0 };
-    let t38 = p[173] * p[336] * (1.0 - p[337]);
+    let t38 = p[173] * p[360] * (1.0 - p[361]);
     out[97] = if t38 != 0.0 { -2e19 } else { 0.0 };
-    let t39 = p[173] * p[338] * (1.0 - p[339]);
+    let t39 = p[173] * p[362] * (1.0 - p[363]);
     out[98] = if t39 != 0.0 { -2e19 } else { 0.0 };
-    let t40 = p[173] * p[340] * (1.0 - p[341]);
+    let t40 = p[173] * p[364] * (1.0 - p[365]);
     out[99] = if t40 != 0.0 { -2e19 } else { 0.0 };
-    let t41 = p[173] * p[342] * (1.0 - p[343]);
+    let t41 = p[173] * p[366] * (1.0 - p[367]);
     out[100] = if t41 != 0.0 { -2e19 } else { 0.0 };
-    let t42 = p[173] * p[344] * (1.0 - p[345]);
+    let t42 = p[173] * p[368] * (1.0 - p[369]);
     out[101] = if t42 != 0.0 { -2e19 } else { 0.0 };
-    let t43 = p[173] * p[358] * (1.0 - p[359]);
+    let t43 = p[173] * p[382] * (1.0 - p[383]);
     out[103] = if t43 != 0.0 { -2e19 } else { 0.0 };
-    let t44 = p[173] * p[360] * (1.0 - p[361]);
+    let t44 = p[173] * p[384] * (1.0 - p[385]);
     out[104] = if t44 != 0.0 { -2e19 } else { 0.0 };
-    let t45 = p[173] * p[362] * (1.0 - p[363]);
+    let t45 = p[173] * p[386] * (1.0 - p[387]);
     out[105] = if t45 != 0.0 { -2e19 } else { 0.0 };
-    let t46 = p[173] * p[364] * (1.0 - p[365]);
+    let t46 = p[173] * p[388] * (1.0 - p[389]);
     out[106] = if t46 != 0.0 { -2e19 } else { 0.0 };
-    let t47 = p[173] * p[366] * (1.0 - p[367]);
+    let t47 = p[173] * p[390] * (1.0 - p[391]);
     out[107] = if t47 != 0.0 { -2e19 } else { 0.0 };
-    let t48 = p[173] * p[368] * (1.0 - p[369]);
+    let t48 = p[173] * p[392] * (1.0 - p[393]);
     out[108] = if t48 != 0.0 { -2e19 } else { 0.0 };
-    let t49 = p[173] * p[370] * (1.0 - p[371]);
+    let t49 = p[173] * p[394] * (1.0 - p[395]);
     out[109] = if t49 != 0.0 { -2e19 } else { 0.0 };
-    let t50 = p[173] * p[372] * (1.0 - p[373]);
+    let t50 = p[173] * p[396] * (1.0 - p[397]);
     out[110] = if t50 != 0.0 { -2e19 } else { 0.0 };
-    let t51 = p[173] * p[386] * (1.0 - p[387]);
+    let t51 = p[173] * p[410] * (1.0 - p[411]);
     out[148] = if t51 != 0.0 { -2e19 } else { 0.0 };
-    let t52 = p[173] * p[388] * (1.0 - p[389]);
+    let t52 = p[173] * p[412] * (1.0 - p[413]);
     out[149] = if t52 != 0.0 { -2e19 } else { 0.0 };
-    let t53 = p[173] * p[390] * (1.0 - p[391]);
+    let t53 = p[173] * p[414] * (1.0 - p[415]);
     out[150] = if t53 != 0.0 { -2e19 } else { 0.0 };
-    let t54 = p[173] * p[392] * (1.0 - p[393]);
+    let t54 = p[173] * p[416] * (1.0 - p[417]);
     out[151] = if t54 != 0.0 { -2e19 } else { 0.0 };
-    let t55 = p[173] * p[394] * (1.0 - p[395]);
+    let t55 = p[173] * p[418] * (1.0 - p[419]);
     out[152] = if t55 != 0.0 { -2e19 } else { 0.0 };
-    let t56 = p[173] * p[396] * (1.0 - p[397]);
+    let t56 = p[173] * p[420] * (1.0 - p[421]);
     out[153] = if t56 != 0.0 { -2e19 } else { 0.0 };
-    let t57 = p[173] * p[398] * (1.0 - p[399]);
+    let t57 = p[173] * p[422] * (1.0 - p[423]);
     out[154] = if t57 != 0.0 { -2e19 } else { 0.0 };
-    let t58 = p[173] * p[400] * (1.0 - p[401]);
+    let t58 = p[173] * p[424] * (1.0 - p[425]);
     out[155] = if t58 != 0.0 { -2e19 } else { 0.0 };
-    let t59 = p[173] * p[414] * (1.0 - p[415]);
+    let t59 = p[173] * p[438] * (1.0 - p[439]);
     out[157] = if t59 != 0.0 { -2e19 } else { 0.0 };
-    let t60 = p[173] * p[416] * (1.0 - p[417]);
+    let t60 = p[173] * p[440] * (1.0 - p[441]);
     out[158] = if t60 != 0.0 { -2e19 } else { 0.0 };
-    let t61 = p[173] * p[418] * (1.0 - p[419]);
+    let t61 = p[173] * p[442] * (1.0 - p[443]);
     out[159] = if t61 != 0.0 { -2e19 } else { 0.0 };
-    let t62 = p[173] * p[420] * (1.0 - p[421]);
+    let t62 = p[173] * p[444] * (1.0 - p[445]);
     out[160] = if t62 != 0.0 { -2e19 } else { 0.0 };
-    let t63 = p[173] * p[422] * (1.0 - p[423]);
+    let t63 = p[173] * p[446] * (1.0 - p[447]);
     out[161] = if t63 != 0.0 { -2e19 } else { 0.0 };
-    let t64 = p[173] * p[424] * (1.0 - p[425]);
+    let t64 = p[173] * p[448] * (1.0 - p[449]);
     out[162] = if t64 != 0.0 { -2e19 } else { 0.0 };
-    let t65 = p[173] * p[426] * (1.0 - p[427]);
+    let t65 = p[173] * p[450] * (1.0 - p[451]);
     out[163] = if t65 != 0.0 { -2e19 } else { 0.0 };
-    let t66 = p[173] * p[428] * (1.0 - p[429]);
+    let t66 = p[173] * p[452] * (1.0 - p[453]);
     out[164] = if t66 != 0.0 { -2e19 } else { 0.0 };
-    let t67 = p[173] * p[442] * (1.0 - p[443]);
+    let t67 = p[173] * p[466] * (1.0 - p[467]);
     out[166] = if t67 != 0.0 { -2e19 } else { 0.0 };
-    let t68 = p[173] * p[444] * (1.0 - p[445]);
+    let t68 = p[173] * p[468] * (1.0 - p[469]);
     out[167] = if t68 != 0.0 { -2e19 } else { 0.0 };
-    let t69 = p[173] * p[446] * (1.0 - p[447]);
+    let t69 = p[173] * p[470] * (1.0 - p[471]);
     out[168] = if t69 != 0.0 { -2e19 } else { 0.0 };
-    let t70 = p[173] * p[448] * (1.0 - p[449]);
+    let t70 = p[173] * p[472] * (1.0 - p[473]);
     out[169] = if t70 != 0.0 { -2e19 } else { 0.0 };
-    let t71 = p[173] * p[450] * (1.0 - p[451]);
+    let t71 = p[173] * p[474] * (1.0 - p[475]);
     out[170] = if t71 != 0.0 { -2e19 } else { 0.0 };
-    let t72 = p[173] * p[452] * (1.0 - p[453]);
+    let t72 = p[173] * p[476] * (1.0 - p[477]);
     out[171] = if t72 != 0.0 { -2e19 } else { 0.0 };
-    let t73 = p[173] * p[454] * (1.0 - p[455]);
+    let t73 = p[173] * p[478] * (1.0 - p[479]);
     out[172] = if t73 != 0.0 { -2e19 } else { 0.0 };
-    let t74 = p[173] * p[456] * (1.0 - p[457]);
+    let t74 = p[173] * p[480] * (1.0 - p[481]);
     out[173] = if t74 != 0.0 { -2e19 } else { 0.0 };
-    let t75 = p[173] * p[470] * (1.0 - p[471]);
+    let t75 = p[173] * p[494] * (1.0 - p[495]);
     out[211] = if t75 != 0.0 { -2e19 } else { 0.0 };
-    let t76 = p[173] * p[472] * (1.0 - p[473]);
+    let t76 = p[173] * p[496] * (1.0 - p[497]);
     out[212] = if t76 != 0.0 { -2e19 } else { 0.0 };
-    let t77 = p[173] * p[474] * (1.0 - p[475]);
+    let t77 = p[173] * p[498] * (1.0 - p[499]);
     out[213] = if t77 != 0.0 { -2e19 } else { 0.0 };
-    let t78 = p[173] * p[476] * (1.0 - p[477]);
+    let t78 = p[173] * p[500] * (1.0 - p[501]);
     out[214] = if t78 != 0.0 { -2e19 } else { 0.0 };
-    let t79 = p[173] * p[478] * (1.0 - p[479]);
+    let t79 = p[173] * p[502] * (1.0 - p[503]);
     out[215] = if t79 != 0.0 { -2e19 } else { 0.0 };
-    let t80 = p[173] * p[480] * (1.0 - p[481]);
+    let t80 = p[173] * p[504] * (1.0 - p[505]);
     out[216] = if t80 != 0.0 { -2e19 } else { 0.0 };
-    let t81 = p[173] * p[482] * (1.0 - p[483]);
+    let t81 = p[173] * p[506] * (1.0 - p[507]);
     out[217] = if t81 != 0.0 { -2e19 } else { 0.0 };
-    let t82 = p[173] * p[484] * (1.0 - p[485]);
+    let t82 = p[173] * p[508] * (1.0 - p[509]);
     out[218] = if t82 != 0.0 { -2e19 } else { 0.0 };
-    let t83 = p[173] * p[498] * (1.0 - p[499]);
+    let t83 = p[173] * p[522] * (1.0 - p[523]);
     out[220] = if t83 != 0.0 { -2e19 } else { 0.0 };
-    let t84 = p[173] * p[500] * (1.0 - p[501]);
+    let t84 = p[173] * p[524] * (1.0 - p[525]);
     out[221] = if t84 != 0.0 { -2e19 } else { 0.0 };
-    let t85 = p[173] * p[502] * (1.0 - p[503]);
+    let t85 = p[173] * p[526] * (1.0 - p[527]);
     out[222] = if t85 != 0.0 { -2e19 } else { 0.0 };
-    let t86 = p[173] * p[504] * (1.0 - p[505]);
+    let t86 = p[173] * p[528] * (1.0 - p[529]);
     out[223] = if t86 != 0.0 { -2e19 } else { 0.0 };
-    let t87 = p[173] * p[506] * (1.0 - p[507]);
+    let t87 = p[173] * p[530] * (1.0 - p[531]);
     out[224] = if t87 != 0.0 { -2e19 } else { 0.0 };
-    let t88 = p[173] * p[508] * (1.0 - p[509]);
+    let t88 = p[173] * p[532] * (1.0 - p[533]);
     out[225] = if t88 != 0.0 { -2e19 } else { 0.0 };
-    let t89 = p[173] * p[510] * (1.0 - p[511]);
+    let t89 = p[173] * p[534] * (1.0 - p[535]);
     out[226] = if t89 != 0.0 { -2e19 } else { 0.0 };
-    let t90 = p[173] * p[512] * (1.0 - p[513]);
+    let t90 = p[173] * p[536] * (1.0 - p[537]);
     out[227] = if t90 != 0.0 { -2e19 } else { 0.0 };
-    let t91 = p[173] * p[526] * (1.0 - p[527]);
+    let t91 = p[173] * p[550] * (1.0 - p[551]);
     out[229] = if t91 != 0.0 { -2e19 } else { 0.0 };
-    let t92 = p[173] * p[528] * (1.0 - p[529]);
+    let t92 = p[173] * p[552] * (1.0 - p[553]);
     out[230] = if t92 != 0.0 { -2e19 } else { 0.0 };
-    let t93 = p[173] * p[530] * (1.0 - p[531]);
+    let t93 = p[173] * p[554] * (1.0 - p[555]);
     out[231] = if t93 != 0.0 { -2e19 } else { 0.0 };
-    let t94 = p[173] * p[532] * (1.0 - p[533]);
+    let t94 = p[173] * p[556] * (1.0 - p[557]);
     out[232] = if t94 != 0.0 { -2e19 } else { 0.0 };
-    let t95 = p[173] * p[534] * (1.0 - p[535]);
+    let t95 = p[173] * p[558] * (1.0 - p[559]);
     out[233] = if t95 != 0.0 { -2e19 } else { 0.0 };
-    let t96 = p[173] * p[536] * (1.0 - p[537]);
+    let t96 = p[173] * p[560] * (1.0 - p[561]);
     out[234] = if t96 != 0.0 { -2e19 } else { 0.0 };
-    let t97 = p[173] * p[538] * (1.0 - p[539]);
+    let t97 = p[173] * p[562] * (1.0 - p[563]);
     out[235] = if t97 != 0.0 { -2e19 } else { 0.0 };
-    let t98 = p[173] * p[540] * (1.0 - p[541]);
+    let t98 = p[173] * p[564] * (1.0 - p[565]);
     out[236] = if t98 != 0.0 { -2e19 } else { 0.0 };
-    let t99 = p[173] * p[554] * (1.0 - p[555]);
+    let t99 = p[173] * p[578] * (1.0 - p[579]);
     out[274] = if t99 != 0.0 { -2e19 } else { 0.0 };
-    let t100 = p[173] * p[556] * (1.0 - p[557]);
+    let t100 = p[173] * p[580] * (1.0 - p[581]);
     out[275] = if t100 != 0.0 { -2e19 } else { 0.0 };
-    let t101 = p[173] * p[558] * (1.0 - p[559]);
+    let t101 = p[173] * p[582] * (1.0 - p[583]);
     out[276] = if t101 != 0.0 { -2e19 } else { 0.0 };
-    let t102 = p[173] * p[560] * (1.0 - p[561]);
+    let t102 = p[173] * p[584] * (1.0 - p[585]);
     out[277] = if t102 != 0.0 { -2e19 } else { 0.0 };
-    let t103 = p[173] * p[562] * (1.0 - p[563]);
+    let t103 = p[173] * p[586] * (1.0 - p[587]);
     out[278] = if t103 != 0.0 { -2e19 } else { 0.0 };
-    let t104 = p[173] * p[564] * (1.0 - p[565]);
+    let t104 = p[173] * p[588] * (1.0 - p[589]);
     out[279] = if t104 != 0.0 { -2e19 } else { 0.0 };
-    let t105 = p[173] * p[566] * (1.0 - p[567]);
+    let t105 = p[173] * p[590] * (1.0 - p[591]);
     out[280] = if t105 != 0.0 { -2e19 } else { 0.0 };
-    let t106 = p[173] * p[568] * (1.0 - p[569]);
+    let t106 = p[173] * p[592] * (1.0 - p[593]);
     out[281] = if t106 != 0.0 { -2e19 } else { 0.0 };
-    let t107 = p[173] * p[582] * (1.0 - p[583]);
+    let t107 = p[173] * p[606] * (1.0 - p[607]);
     out[283] = if t107 != 0.0 { -2e19 } else { 0.0 };
-    let t108 = p[173] * p[584] * (1.0 - p[585]);
+    let t108 = p[173] * p[608] * (1.0 - p[609]);
     out[284] = if t108 != 0.0 { -2e19 } else { 0.0 };
-    let t109 = p[173] * p[586] * (1.0 - p[587]);
+    let t109 = p[173] * p[610] * (1.0 - p[611]);
     out[285] = if t109 != 0.0 { -2e19 } else { 0.0 };
-    let t110 = p[173] * p[588] * (1.0 - p[589]);
+    let t110 = p[173] * p[612] * (1.0 - p[613]);
     out[286] = if t110 != 0.0 { -2e19 } else { 0.0 };
-    let t111 = p[173] * p[590] * (1.0 - p[591]);
+    let t111 = p[173] * p[614] * (1.0 - p[615]);
     out[287] = if t111 != 0.0 { -2e19 } else { 0.0 };
-    let t112 = p[173] * p[592] * (1.0 - p[593]);
+    let t112 = p[173] * p[616] * (1.0 - p[617]);
     out[288] = if t112 != 0.0 { -2e19 } else { 0.0 };
-    let t113 = p[173] * p[594] * (1.0 - p[595]);
+    let t113 = p[173] * p[618] * (1.0 - p[619]);
     out[289] = if t113 != 0.0 { -2e19 } else { 0.0 };
-    let t114 = p[173] * p[596] * (1.0 - p[597]);
+    let t114 = p[173] * p[620] * (1.0 - p[621]);
     out[290] = if t114 != 0.0 { -2e19 } else { 0.0 };
-    let t115 = p[173] * p[610] * (1.0 - p[611]);
+    let t115 = p[173] * p[634] * (1.0 - p[635]);
     out[292] = if t115 != 0.0 { -2e19 } else { 0.0 };
-    let t116 = p[173] * p[612] * (1.0 - p[613]);
+    let t116 = p[173] * p[636] * (1.0 - p[637]);
     out[293] = if t116 != 0.0 { -2e19 } else { 0.0 };
-    let t117 = p[173] * p[614] * (1.0 - p[615]);
+    let t117 = p[173] * p[638] * (1.0 - p[639]);
     out[294] = if t117 != 0.0 { -2e19 } else { 0.0 };
-    let t118 = p[173] * p[616] * (1.0 - p[617]);
+    let t118 = p[173] * p[640] * (1.0 - p[641]);
     out[295] = if t118 != 0.0 { -2e19 } else { 0.0 };
-    let t119 = p[173] * p[618] * (1.0 - p[619]);
+    let t119 = p[173] * p[642] * (1.0 - p[643]);
     out[296] = if t119 != 0.0 { -2e19 } else { 0.0 };
-    let t120 = p[173] * p[620] * (1.0 - p[621]);
+    let t120 = p[173] * p[644] * (1.0 - p[645]);
     out[297] = if t120 != 0.0 { -2e19 } else { 0.0 };
-    let t121 = p[173] * p[622] * (1.0 - p[623]);
+    let t121 = p[173] * p[646] * (1.0 - p[647]);
     out[298] = if t121 != 0.0 { -2e19 } else { 0.0 };
-    let t122 = p[173] * p[624] * (1.0 - p[625]);
+    let t122 = p[173] * p[648] * (1.0 - p[649]);
     out[299] = if t122 != 0.0 { -2e19 } else { 0.0 };
-    let t123 = p[173] * p[638] * (1.0 - p[639]);
+    let t123 = p[173] * p[662] * (1.0 - p[663]);
     out[337] = if t123 != 0.0 { -2e19 } else { 0.0 };
-    let t124 = p[173] * p[640] * (1.0 - p[641]);
+    let t124 = p[173] * p[664] * (1.0 - p[665]);
     out[338] = if t124 != 0.0 { -2e19 } else { 0.0 };
-    let t125 = p[173] * p[642] * (1.0 - p[643]);
+    let t125 = p[173] * p[666] * (1.0 - p[667]);
     out[339] = if t125 != 0.0 { -2e19 } else { 0.0 };
-    let t126 = p[173] * p[644] * (1.0 - p[645]);
+    let t126 = p[173] * p[668] * (1.0 - p[669]);
     out[340] = if t126 != 0.0 { -2e19 } else { 0.0 };
-    let t127 = p[173] * p[646] * (1.0 - p[647]);
+    let t127 = p[173] * p[670] * (1.0 - p[671]);
     out[341] = if t127 != 0.0 { -2e19 } else { 0.0 };
 }
 /// Part 1 of [`bounds_eval`] (its statements 600..1200).
@@ -27809,139 +27814,139 @@ fn bounds_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 fn bounds_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
-    let t128 = p[173] * p[648] * (1.0 - p[649]);
+    let t128 = p[173] * p[672] * (1.0 - p[673]);
     out[342] = if t128 != 0.0 { -2e19 } else { 0.0 };
-    let t129 = p[173] * p[650] * (1.0 - p[651]);
+    let t129 = p[173] * p[674] * (1.0 - p[675]);
     out[343] = if t129 != 0.0 { -2e19 } else { 0.0 };
-    let t130 = p[173] * p[652] * (1.0 - p[653]);
+    let t130 = p[173] * p[676] * (1.0 - p[677]);
     out[344] = if t130 != 0.0 { -2e19 } else { 0.0 };
-    let t131 = p[173] * p[666] * (1.0 - p[667]);
+    let t131 = p[173] * p[690] * (1.0 - p[691]);
     out[346] = if t131 != 0.0 { -2e19 } else { 0.0 };
-    let t132 = p[173] * p[668] * (1.0 - p[669]);
+    let t132 = p[173] * p[692] * (1.0 - p[693]);
     out[347] = if t132 != 0.0 { -2e19 } else { 0.0 };
-    let t133 = p[173] * p[670] * (1.0 - p[671]);
+    let t133 = p[173] * p[694] * (1.0 - p[695]);
     out[348] = if t133 != 0.0 { -2e19 } else { 0.0 };
-    let t134 = p[173] * p[672] * (1.0 - p[673]);
+    let t134 = p[173] * p[696] * (1.0 - p[697]);
     out[349] = if t134 != 0.0 { -2e19 } else { 0.0 };
-    let t135 = p[173] * p[674] * (1.0 - p[675]);
+    let t135 = p[173] * p[698] * (1.0 - p[699]);
     out[350] = if t135 != 0.0 { -2e19 } else { 0.0 };
-    let t136 = p[173] * p[676] * (1.0 - p[677]);
+    let t136 = p[173] * p[700] * (1.0 - p[701]);
     out[351] = if t136 != 0.0 { -2e19 } else { 0.0 };
-    let t137 = p[173] * p[678] * (1.0 - p[679]);
+    let t137 = p[173] * p[702] * (1.0 - p[703]);
     out[352] = if t137 != 0.0 { -2e19 } else { 0.0 };
-    let t138 = p[173] * p[680] * (1.0 - p[681]);
+    let t138 = p[173] * p[704] * (1.0 - p[705]);
     out[353] = if t138 != 0.0 { -2e19 } else { 0.0 };
-    let t139 = p[173] * p[694] * (1.0 - p[695]);
+    let t139 = p[173] * p[718] * (1.0 - p[719]);
     out[355] = if t139 != 0.0 { -2e19 } else { 0.0 };
-    let t140 = p[173] * p[696] * (1.0 - p[697]);
+    let t140 = p[173] * p[720] * (1.0 - p[721]);
     out[356] = if t140 != 0.0 { -2e19 } else { 0.0 };
-    let t141 = p[173] * p[698] * (1.0 - p[699]);
+    let t141 = p[173] * p[722] * (1.0 - p[723]);
     out[357] = if t141 != 0.0 { -2e19 } else { 0.0 };
-    let t142 = p[173] * p[700] * (1.0 - p[701]);
+    let t142 = p[173] * p[724] * (1.0 - p[725]);
     out[358] = if t142 != 0.0 { -2e19 } else { 0.0 };
-    let t143 = p[173] * p[702] * (1.0 - p[703]);
+    let t143 = p[173] * p[726] * (1.0 - p[727]);
     out[359] = if t143 != 0.0 { -2e19 } else { 0.0 };
-    let t144 = p[173] * p[704] * (1.0 - p[705]);
+    let t144 = p[173] * p[728] * (1.0 - p[729]);
     out[360] = if t144 != 0.0 { -2e19 } else { 0.0 };
-    let t145 = p[173] * p[706] * (1.0 - p[707]);
+    let t145 = p[173] * p[730] * (1.0 - p[731]);
     out[361] = if t145 != 0.0 { -2e19 } else { 0.0 };
-    let t146 = p[173] * p[708] * (1.0 - p[709]);
+    let t146 = p[173] * p[732] * (1.0 - p[733]);
     out[362] = if t146 != 0.0 { -2e19 } else { 0.0 };
-    let t147 = p[173] * p[722] * (1.0 - p[723]);
+    let t147 = p[173] * p[746] * (1.0 - p[747]);
     out[400] = if t147 != 0.0 { -2e19 } else { 0.0 };
-    let t148 = p[173] * p[724] * (1.0 - p[725]);
+    let t148 = p[173] * p[748] * (1.0 - p[749]);
     out[401] = if t148 != 0.0 { -2e19 } else { 0.0 };
-    let t149 = p[173] * p[726] * (1.0 - p[727]);
+    let t149 = p[173] * p[750] * (1.0 - p[751]);
     out[402] = if t149 != 0.0 { -2e19 } else { 0.0 };
-    let t150 = p[173] * p[728] * (1.0 - p[729]);
+    let t150 = p[173] * p[752] * (1.0 - p[753]);
     out[403] = if t150 != 0.0 { -2e19 } else { 0.0 };
-    let t151 = p[173] * p[730] * (1.0 - p[731]);
+    let t151 = p[173] * p[754] * (1.0 - p[755]);
     out[404] = if t151 != 0.0 { -2e19 } else { 0.0 };
-    let t152 = p[173] * p[732] * (1.0 - p[733]);
+    let t152 = p[173] * p[756] * (1.0 - p[757]);
     out[405] = if t152 != 0.0 { -2e19 } else { 0.0 };
-    let t153 = p[173] * p[734] * (1.0 - p[735]);
+    let t153 = p[173] * p[758] * (1.0 - p[759]);
     out[406] = if t153 != 0.0 { -2e19 } else { 0.0 };
-    let t154 = p[173] * p[736] * (1.0 - p[737]);
+    let t154 = p[173] * p[760] * (1.0 - p[761]);
     out[407] = if t154 != 0.0 { -2e19 } else { 0.0 };
-    let t155 = p[173] * p[750] * (1.0 - p[751]);
+    let t155 = p[173] * p[774] * (1.0 - p[775]);
     out[409] = if t155 != 0.0 { -2e19 } else { 0.0 };
-    let t156 = p[173] * p[752] * (1.0 - p[753]);
+    let t156 = p[173] * p[776] * (1.0 - p[777]);
     out[410] = if t156 != 0.0 { -2e19 } else { 0.0 };
-    let t157 = p[173] * p[754] * (1.0 - p[755]);
+    let t157 = p[173] * p[778] * (1.0 - p[779]);
     out[411] = if t157 != 0.0 { -2e19 } else { 0.0 };
-    let t158 = p[173] * p[756] * (1.0 - p[757]);
+    let t158 = p[173] * p[780] * (1.0 - p[781]);
     out[412] = if t158 != 0.0 { -2e19 } else { 0.0 };
-    let t159 = p[173] * p[758] * (1.0 - p[759]);
+    let t159 = p[173] * p[782] * (1.0 - p[783]);
     out[413] = if t159 != 0.0 { -2e19 } else { 0.0 };
-    let t160 = p[173] * p[760] * (1.0 - p[761]);
+    let t160 = p[173] * p[784] * (1.0 - p[785]);
     out[414] = if t160 != 0.0 { -2e19 } else { 0.0 };
-    let t161 = p[173] * p[762] * (1.0 - p[763]);
+    let t161 = p[173] * p[786] * (1.0 - p[787]);
     out[415] = if t161 != 0.0 { -2e19 } else { 0.0 };
-    let t162 = p[173] * p[764] * (1.0 - p[765]);
+    let t162 = p[173] * p[788] * (1.0 - p[789]);
     out[416] = if t162 != 0.0 { -2e19 } else { 0.0 };
-    let t163 = p[173] * p[778] * (1.0 - p[779]);
+    let t163 = p[173] * p[802] * (1.0 - p[803]);
     out[418] = if t163 != 0.0 { -2e19 } else { 0.0 };
-    let t164 = p[173] * p[780] * (1.0 - p[781]);
+    let t164 = p[173] * p[804] * (1.0 - p[805]);
     out[419] = if t164 != 0.0 { -2e19 } else { 0.0 };
-    let t165 = p[173] * p[782] * (1.0 - p[783]);
+    let t165 = p[173] * p[806] * (1.0 - p[807]);
     out[420] = if t165 != 0.0 { -2e19 } else { 0.0 };
-    let t166 = p[173] * p[784] * (1.0 - p[785]);
+    let t166 = p[173] * p[808] * (1.0 - p[809]);
     out[421] = if t166 != 0.0 { -2e19 } else { 0.0 };
-    let t167 = p[173] * p[786] * (1.0 - p[787]);
+    let t167 = p[173] * p[810] * (1.0 - p[811]);
     out[422] = if t167 != 0.0 { -2e19 } else { 0.0 };
-    let t168 = p[173] * p[788] * (1.0 - p[789]);
+    let t168 = p[173] * p[812] * (1.0 - p[813]);
     out[423] = if t168 != 0.0 { -2e19 } else { 0.0 };
-    let t169 = p[173] * p[790] * (1.0 - p[791]);
+    let t169 = p[173] * p[814] * (1.0 - p[815]);
     out[424] = if t169 != 0.0 { -2e19 } else { 0.0 };
-    let t170 = p[173] * p[792] * (1.0 - p[793]);
+    let t170 = p[173] * p[816] * (1.0 - p[817]);
     out[425] = if t170 != 0.0 { -2e19 } else { 0.0 };
-    let t171 = p[173] * p[806] * (1.0 - p[807]);
+    let t171 = p[173] * p[830] * (1.0 - p[831]);
     out[463] = if t171 != 0.0 { -2e19 } else { 0.0 };
-    let t172 = p[173] * p[808] * (1.0 - p[809]);
+    let t172 = p[173] * p[832] * (1.0 - p[833]);
     out[464] = if t172 != 0.0 { -2e19 } else { 0.0 };
-    let t173 = p[173] * p[810] * (1.0 - p[811]);
+    let t173 = p[173] * p[834] * (1.0 - p[835]);
     out[465] = if t173 != 0.0 { -2e19 } else { 0.0 };
-    let t174 = p[173] * p[812] * (1.0 - p[813]);
+    let t174 = p[173] * p[836] * (1.0 - p[837]);
     out[466] = if t174 != 0.0 { -2e19 } else { 0.0 };
-    let t175 = p[173] * p[814] * (1.0 - p[815]);
+    let t175 = p[173] * p[838] * (1.0 - p[839]);
     out[467] = if t175 != 0.0 { -2e19 } else { 0.0 };
-    let t176 = p[173] * p[816] * (1.0 - p[817]);
+    let t176 = p[173] * p[840] * (1.0 - p[841]);
     out[468] = if t176 != 0.0 { -2e19 } else { 0.0 };
-    let t177 = p[173] * p[818] * (1.0 - p[819]);
+    let t177 = p[173] * p[842] * (1.0 - p[843]);
     out[469] = if t177 != 0.0 { -2e19 } else { 0.0 };
-    let t178 = p[173] * p[820] * (1.0 - p[821]);
+    let t178 = p[173] * p[844] * (1.0 - p[845]);
     out[470] = if t178 != 0.0 { -2e19 } else { 0.0 };
-    let t179 = p[173] * p[834] * (1.0 - p[835]);
+    let t179 = p[173] * p[858] * (1.0 - p[859]);
     out[472] = if t179 != 0.0 { -2e19 } else { 0.0 };
-    let t180 = p[173] * p[836] * (1.0 - p[837]);
+    let t180 = p[173] * p[860] * (1.0 - p[861]);
     out[473] = if t180 != 0.0 { -2e19 } else { 0.0 };
-    let t181 = p[173] * p[838] * (1.0 - p[839]);
+    let t181 = p[173] * p[862] * (1.0 - p[863]);
     out[474] = if t181 != 0.0 { -2e19 } else { 0.0 };
-    let t182 = p[173] * p[840] * (1.0 - p[841]);
+    let t182 = p[173] * p[864] * (1.0 - p[865]);
     out[475] = if t182 != 0.0 { -2e19 } else { 0.0 };
-    let t183 = p[173] * p[842] * (1.0 - p[843]);
+    let t183 = p[173] * p[866] * (1.0 - p[867]);
     out[476] = if t183 != 0.0 { -2e19 } else { 0.0 };
-    let t184 = p[173] * p[844] * (1.0 - p[845]);
+    let t184 = p[173] * p[868] * (1.0 - p[869]);
     out[477] = if t184 != 0.0 { -2e19 } else { 0.0 };
-    let t185 = p[173] * p[846] * (1.0 - p[847]);
+    let t185 = p[173] * p[870] * (1.0 - p[871]);
     out[478] = if t185 != 0.0 { -2e19 } else { 0.0 };
-    let t186 = p[173] * p[848] * (1.0 - p[849]);
+    let t186 = p[173] * p[872] * (1.0 - p[873]);
     out[479] = if t186 != 0.0 { -2e19 } else { 0.0 };
-    let t187 = p[173] * p[862] * (1.0 - p[863]);
+    let t187 = p[173] * p[886] * (1.0 - p[887]);
     out[481] = if t187 != 0.0 { -2e19 } else { 0.0 };
-    let t188 = p[173] * p[864] * (1.0 - p[865]);
+    let t188 = p[173] * p[888] * (1.0 - p[889]);
     out[482] = if t188 != 0.0 { -2e19 } else { 0.0 };
-    let t189 = p[173] * p[866] * (1.0 - p[867]);
+    let t189 = p[173] * p[890] * (1.0 - p[891]);
     out[483] = if t189 != 0.0 { -2e19 } else { 0.0 };
-    let t190 = p[173] * p[868] * (1.0 - p[869]);
+    let t190 = p[173] * p[892] * (1.0 - p[893]);
     out[484] = if t190 != 0.0 { -2e19 } else { 0.0 };
-    let t191 = p[173] * p[870] * (1.0 - p[871]);
+    let t191 = p[173] * p[894] * (1.0 - p[895]);
     out[485] = if t191 != 0.0 { -2e19 } else { 0.0 };
-    let t192 = p[173] * p[872] * (1.0 - p[873]);
+    let t192 = p[173] * p[896] * (1.0 - p[897]);
     out[486] = if t192 != 0.0 { -2e19 } else { 0.0 };
-    let t193 = p[173] * p[874] * (1.0 - p[875]);
+    let t193 = p[173] * p[898] * (1.0 - p[899]);
     out[487] = if t193 != 0.0 { -2e19 } else { 0.0 };
-    let t194 = p[173] * p[876] * (1.0 - p[877]);
+    let t194 = p[173] * p[900] * (1.0 - p[901]);
     out[488] = if t194 != 0.0 { -2e19 } else { 0.0 };
     out[523] = 2e19;
     out[524] = 2e19;
@@ -28490,7 +28495,7 @@ pub static VAR_MAP_1: [u32; 43usize] = [
     0, 1, 2, 3, 4, 5, 6, 19, 20, 63, 64, 65, 66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76,
     77, 78, 79, 80, 81, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62,
 ];
-pub static PAR_MAP_1: [u32; 178usize] = [
+pub static PAR_MAP_1: [u32; 181usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -28500,7 +28505,7 @@ pub static PAR_MAP_1: [u32; 178usize] = [
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
     140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 155, 156,
     157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170, 171, 172, 173,
-    174, 175, 176, 177,
+    174, 175, 176, 177, 178, 179, 180,
 ];
 pub static VAR_MAP_2: [u32; 32usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 70, 71, 72, 73, 21, 22, 23, 24, 25, 26, 27, 28, 29,
@@ -28516,8 +28521,8 @@ pub static PAR_MAP_2: [u32; 202usize] = [
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
     140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 155, 156,
     157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170, 171, 172, 173,
-    206, 207, 208, 209, 210, 211, 212, 213, 214, 215, 216, 217, 218, 219, 220, 221, 222,
-    223, 224, 225, 226, 227, 228, 229, 230, 231, 232, 233,
+    230, 231, 232, 233, 234, 235, 236, 237, 238, 239, 240, 241, 242, 243, 244, 245, 246,
+    247, 248, 249, 250, 251, 252, 253, 254, 255, 256, 257,
 ];
 pub static VAR_MAP_3: [u32; 32usize] = [
     0, 1, 2, 3, 4, 5, 6, 11, 12, 13, 14, 74, 75, 76, 77, 30, 31, 32, 33, 34, 35, 36, 37,
@@ -28533,8 +28538,8 @@ pub static PAR_MAP_3: [u32; 202usize] = [
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
     140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 155, 156,
     157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170, 171, 172, 173,
-    234, 235, 236, 237, 238, 239, 240, 241, 242, 243, 244, 245, 246, 247, 248, 249, 250,
-    251, 252, 253, 254, 255, 256, 257, 258, 259, 260, 261,
+    258, 259, 260, 261, 262, 263, 264, 265, 266, 267, 268, 269, 270, 271, 272, 273, 274,
+    275, 276, 277, 278, 279, 280, 281, 282, 283, 284, 285,
 ];
 pub static VAR_MAP_4: [u32; 32usize] = [
     0, 1, 2, 3, 4, 5, 6, 15, 16, 17, 18, 78, 79, 80, 81, 39, 40, 41, 42, 43, 44, 45, 46,
@@ -28550,15 +28555,15 @@ pub static PAR_MAP_4: [u32; 202usize] = [
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
     140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 155, 156,
     157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170, 171, 172, 173,
-    262, 263, 264, 265, 266, 267, 268, 269, 270, 271, 272, 273, 274, 275, 276, 277, 278,
-    279, 280, 281, 282, 283, 284, 285, 286, 287, 288, 289,
+    286, 287, 288, 289, 290, 291, 292, 293, 294, 295, 296, 297, 298, 299, 300, 301, 302,
+    303, 304, 305, 306, 307, 308, 309, 310, 311, 312, 313,
 ];
 pub static VAR_MAP_5: [u32; 43usize] = [
     63, 64, 65, 66, 67, 68, 69, 82, 83, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135,
     136, 137, 138, 139, 140, 141, 142, 143, 144, 111, 112, 113, 114, 115, 116, 117, 118,
     119, 120, 121, 122, 123, 124, 125,
 ];
-pub static PAR_MAP_5: [u32; 178usize] = [
+pub static PAR_MAP_5: [u32; 181usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -28568,7 +28573,7 @@ pub static PAR_MAP_5: [u32; 178usize] = [
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
     140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 155, 156,
     157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170, 171, 172, 173,
-    178, 179, 180, 181,
+    181, 182, 183, 184, 185, 186, 187,
 ];
 pub static VAR_MAP_6: [u32; 32usize] = [
     63, 64, 65, 66, 67, 68, 69, 70, 71, 72, 73, 133, 134, 135, 136, 84, 85, 86, 87, 88,
@@ -28584,8 +28589,8 @@ pub static PAR_MAP_6: [u32; 202usize] = [
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
     140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 155, 156,
     157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170, 171, 172, 173,
-    290, 291, 292, 293, 294, 295, 296, 297, 298, 299, 300, 301, 302, 303, 304, 305, 306,
-    307, 308, 309, 310, 311, 312, 313, 314, 315, 316, 317,
+    314, 315, 316, 317, 318, 319, 320, 321, 322, 323, 324, 325, 326, 327, 328, 329, 330,
+    331, 332, 333, 334, 335, 336, 337, 338, 339, 340, 341,
 ];
 pub static VAR_MAP_7: [u32; 32usize] = [
     63, 64, 65, 66, 67, 68, 69, 74, 75, 76, 77, 137, 138, 139, 140, 93, 94, 95, 96, 97,
@@ -28601,8 +28606,8 @@ pub static PAR_MAP_7: [u32; 202usize] = [
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
     140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 155, 156,
     157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170, 171, 172, 173,
-    318, 319, 320, 321, 322, 323, 324, 325, 326, 327, 328, 329, 330, 331, 332, 333, 334,
-    335, 336, 337, 338, 339, 340, 341, 342, 343, 344, 345,
+    342, 343, 344, 345, 346, 347, 348, 349, 350, 351, 352, 353, 354, 355, 356, 357, 358,
+    359, 360, 361, 362, 363, 364, 365, 366, 367, 368, 369,
 ];
 pub static VAR_MAP_8: [u32; 32usize] = [
     63, 64, 65, 66, 67, 68, 69, 78, 79, 80, 81, 141, 142, 143, 144, 102, 103, 104, 105,
@@ -28618,15 +28623,15 @@ pub static PAR_MAP_8: [u32; 202usize] = [
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
     140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 155, 156,
     157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170, 171, 172, 173,
-    346, 347, 348, 349, 350, 351, 352, 353, 354, 355, 356, 357, 358, 359, 360, 361, 362,
-    363, 364, 365, 366, 367, 368, 369, 370, 371, 372, 373,
+    370, 371, 372, 373, 374, 375, 376, 377, 378, 379, 380, 381, 382, 383, 384, 385, 386,
+    387, 388, 389, 390, 391, 392, 393, 394, 395, 396, 397,
 ];
 pub static VAR_MAP_9: [u32; 43usize] = [
     126, 127, 128, 129, 130, 131, 132, 145, 146, 189, 190, 191, 192, 193, 194, 195, 196,
     197, 198, 199, 200, 201, 202, 203, 204, 205, 206, 207, 174, 175, 176, 177, 178, 179,
     180, 181, 182, 183, 184, 185, 186, 187, 188,
 ];
-pub static PAR_MAP_9: [u32; 178usize] = [
+pub static PAR_MAP_9: [u32; 181usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -28636,7 +28641,7 @@ pub static PAR_MAP_9: [u32; 178usize] = [
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
     140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 155, 156,
     157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170, 171, 172, 173,
-    182, 183, 184, 185,
+    188, 189, 190, 191, 192, 193, 194,
 ];
 pub static VAR_MAP_10: [u32; 32usize] = [
     126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 196, 197, 198, 199, 147, 148,
@@ -28652,8 +28657,8 @@ pub static PAR_MAP_10: [u32; 202usize] = [
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
     140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 155, 156,
     157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170, 171, 172, 173,
-    374, 375, 376, 377, 378, 379, 380, 381, 382, 383, 384, 385, 386, 387, 388, 389, 390,
-    391, 392, 393, 394, 395, 396, 397, 398, 399, 400, 401,
+    398, 399, 400, 401, 402, 403, 404, 405, 406, 407, 408, 409, 410, 411, 412, 413, 414,
+    415, 416, 417, 418, 419, 420, 421, 422, 423, 424, 425,
 ];
 pub static VAR_MAP_11: [u32; 32usize] = [
     126, 127, 128, 129, 130, 131, 132, 137, 138, 139, 140, 200, 201, 202, 203, 156, 157,
@@ -28669,8 +28674,8 @@ pub static PAR_MAP_11: [u32; 202usize] = [
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
     140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 155, 156,
     157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170, 171, 172, 173,
-    402, 403, 404, 405, 406, 407, 408, 409, 410, 411, 412, 413, 414, 415, 416, 417, 418,
-    419, 420, 421, 422, 423, 424, 425, 426, 427, 428, 429,
+    426, 427, 428, 429, 430, 431, 432, 433, 434, 435, 436, 437, 438, 439, 440, 441, 442,
+    443, 444, 445, 446, 447, 448, 449, 450, 451, 452, 453,
 ];
 pub static VAR_MAP_12: [u32; 32usize] = [
     126, 127, 128, 129, 130, 131, 132, 141, 142, 143, 144, 204, 205, 206, 207, 165, 166,
@@ -28686,15 +28691,15 @@ pub static PAR_MAP_12: [u32; 202usize] = [
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
     140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 155, 156,
     157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170, 171, 172, 173,
-    430, 431, 432, 433, 434, 435, 436, 437, 438, 439, 440, 441, 442, 443, 444, 445, 446,
-    447, 448, 449, 450, 451, 452, 453, 454, 455, 456, 457,
+    454, 455, 456, 457, 458, 459, 460, 461, 462, 463, 464, 465, 466, 467, 468, 469, 470,
+    471, 472, 473, 474, 475, 476, 477, 478, 479, 480, 481,
 ];
 pub static VAR_MAP_13: [u32; 43usize] = [
     189, 190, 191, 192, 193, 194, 195, 208, 209, 252, 253, 254, 255, 256, 257, 258, 259,
     260, 261, 262, 263, 264, 265, 266, 267, 268, 269, 270, 237, 238, 239, 240, 241, 242,
     243, 244, 245, 246, 247, 248, 249, 250, 251,
 ];
-pub static PAR_MAP_13: [u32; 178usize] = [
+pub static PAR_MAP_13: [u32; 181usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -28704,7 +28709,7 @@ pub static PAR_MAP_13: [u32; 178usize] = [
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
     140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 155, 156,
     157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170, 171, 172, 173,
-    186, 187, 188, 189,
+    195, 196, 197, 198, 199, 200, 201,
 ];
 pub static VAR_MAP_14: [u32; 32usize] = [
     189, 190, 191, 192, 193, 194, 195, 196, 197, 198, 199, 259, 260, 261, 262, 210, 211,
@@ -28720,8 +28725,8 @@ pub static PAR_MAP_14: [u32; 202usize] = [
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
     140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 155, 156,
     157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170, 171, 172, 173,
-    458, 459, 460, 461, 462, 463, 464, 465, 466, 467, 468, 469, 470, 471, 472, 473, 474,
-    475, 476, 477, 478, 479, 480, 481, 482, 483, 484, 485,
+    482, 483, 484, 485, 486, 487, 488, 489, 490, 491, 492, 493, 494, 495, 496, 497, 498,
+    499, 500, 501, 502, 503, 504, 505, 506, 507, 508, 509,
 ];
 pub static VAR_MAP_15: [u32; 32usize] = [
     189, 190, 191, 192, 193, 194, 195, 200, 201, 202, 203, 263, 264, 265, 266, 219, 220,
@@ -28737,8 +28742,8 @@ pub static PAR_MAP_15: [u32; 202usize] = [
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
     140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 155, 156,
     157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170, 171, 172, 173,
-    486, 487, 488, 489, 490, 491, 492, 493, 494, 495, 496, 497, 498, 499, 500, 501, 502,
-    503, 504, 505, 506, 507, 508, 509, 510, 511, 512, 513,
+    510, 511, 512, 513, 514, 515, 516, 517, 518, 519, 520, 521, 522, 523, 524, 525, 526,
+    527, 528, 529, 530, 531, 532, 533, 534, 535, 536, 537,
 ];
 pub static VAR_MAP_16: [u32; 32usize] = [
     189, 190, 191, 192, 193, 194, 195, 204, 205, 206, 207, 267, 268, 269, 270, 228, 229,
@@ -28754,15 +28759,15 @@ pub static PAR_MAP_16: [u32; 202usize] = [
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
     140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 155, 156,
     157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170, 171, 172, 173,
-    514, 515, 516, 517, 518, 519, 520, 521, 522, 523, 524, 525, 526, 527, 528, 529, 530,
-    531, 532, 533, 534, 535, 536, 537, 538, 539, 540, 541,
+    538, 539, 540, 541, 542, 543, 544, 545, 546, 547, 548, 549, 550, 551, 552, 553, 554,
+    555, 556, 557, 558, 559, 560, 561, 562, 563, 564, 565,
 ];
 pub static VAR_MAP_17: [u32; 43usize] = [
     252, 253, 254, 255, 256, 257, 258, 271, 272, 315, 316, 317, 318, 319, 320, 321, 322,
     323, 324, 325, 326, 327, 328, 329, 330, 331, 332, 333, 300, 301, 302, 303, 304, 305,
     306, 307, 308, 309, 310, 311, 312, 313, 314,
 ];
-pub static PAR_MAP_17: [u32; 178usize] = [
+pub static PAR_MAP_17: [u32; 181usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -28772,7 +28777,7 @@ pub static PAR_MAP_17: [u32; 178usize] = [
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
     140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 155, 156,
     157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170, 171, 172, 173,
-    190, 191, 192, 193,
+    202, 203, 204, 205, 206, 207, 208,
 ];
 pub static VAR_MAP_18: [u32; 32usize] = [
     252, 253, 254, 255, 256, 257, 258, 259, 260, 261, 262, 322, 323, 324, 325, 273, 274,
@@ -28788,8 +28793,8 @@ pub static PAR_MAP_18: [u32; 202usize] = [
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
     140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 155, 156,
     157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170, 171, 172, 173,
-    542, 543, 544, 545, 546, 547, 548, 549, 550, 551, 552, 553, 554, 555, 556, 557, 558,
-    559, 560, 561, 562, 563, 564, 565, 566, 567, 568, 569,
+    566, 567, 568, 569, 570, 571, 572, 573, 574, 575, 576, 577, 578, 579, 580, 581, 582,
+    583, 584, 585, 586, 587, 588, 589, 590, 591, 592, 593,
 ];
 pub static VAR_MAP_19: [u32; 32usize] = [
     252, 253, 254, 255, 256, 257, 258, 263, 264, 265, 266, 326, 327, 328, 329, 282, 283,
@@ -28805,8 +28810,8 @@ pub static PAR_MAP_19: [u32; 202usize] = [
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
     140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 155, 156,
     157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170, 171, 172, 173,
-    570, 571, 572, 573, 574, 575, 576, 577, 578, 579, 580, 581, 582, 583, 584, 585, 586,
-    587, 588, 589, 590, 591, 592, 593, 594, 595, 596, 597,
+    594, 595, 596, 597, 598, 599, 600, 601, 602, 603, 604, 605, 606, 607, 608, 609, 610,
+    611, 612, 613, 614, 615, 616, 617, 618, 619, 620, 621,
 ];
 pub static VAR_MAP_20: [u32; 32usize] = [
     252, 253, 254, 255, 256, 257, 258, 267, 268, 269, 270, 330, 331, 332, 333, 291, 292,
@@ -28822,15 +28827,15 @@ pub static PAR_MAP_20: [u32; 202usize] = [
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
     140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 155, 156,
     157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170, 171, 172, 173,
-    598, 599, 600, 601, 602, 603, 604, 605, 606, 607, 608, 609, 610, 611, 612, 613, 614,
-    615, 616, 617, 618, 619, 620, 621, 622, 623, 624, 625,
+    622, 623, 624, 625, 626, 627, 628, 629, 630, 631, 632, 633, 634, 635, 636, 637, 638,
+    639, 640, 641, 642, 643, 644, 645, 646, 647, 648, 649,
 ];
 pub static VAR_MAP_21: [u32; 43usize] = [
     315, 316, 317, 318, 319, 320, 321, 334, 335, 378, 379, 380, 381, 382, 383, 384, 385,
     386, 387, 388, 389, 390, 391, 392, 393, 394, 395, 396, 363, 364, 365, 366, 367, 368,
     369, 370, 371, 372, 373, 374, 375, 376, 377,
 ];
-pub static PAR_MAP_21: [u32; 178usize] = [
+pub static PAR_MAP_21: [u32; 181usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -28840,7 +28845,7 @@ pub static PAR_MAP_21: [u32; 178usize] = [
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
     140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 155, 156,
     157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170, 171, 172, 173,
-    194, 195, 196, 197,
+    209, 210, 211, 212, 213, 214, 215,
 ];
 pub static VAR_MAP_22: [u32; 32usize] = [
     315, 316, 317, 318, 319, 320, 321, 322, 323, 324, 325, 385, 386, 387, 388, 336, 337,
@@ -28856,8 +28861,8 @@ pub static PAR_MAP_22: [u32; 202usize] = [
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
     140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 155, 156,
     157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170, 171, 172, 173,
-    626, 627, 628, 629, 630, 631, 632, 633, 634, 635, 636, 637, 638, 639, 640, 641, 642,
-    643, 644, 645, 646, 647, 648, 649, 650, 651, 652, 653,
+    650, 651, 652, 653, 654, 655, 656, 657, 658, 659, 660, 661, 662, 663, 664, 665, 666,
+    667, 668, 669, 670, 671, 672, 673, 674, 675, 676, 677,
 ];
 pub static VAR_MAP_23: [u32; 32usize] = [
     315, 316, 317, 318, 319, 320, 321, 326, 327, 328, 329, 389, 390, 391, 392, 345, 346,
@@ -28873,8 +28878,8 @@ pub static PAR_MAP_23: [u32; 202usize] = [
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
     140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 155, 156,
     157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170, 171, 172, 173,
-    654, 655, 656, 657, 658, 659, 660, 661, 662, 663, 664, 665, 666, 667, 668, 669, 670,
-    671, 672, 673, 674, 675, 676, 677, 678, 679, 680, 681,
+    678, 679, 680, 681, 682, 683, 684, 685, 686, 687, 688, 689, 690, 691, 692, 693, 694,
+    695, 696, 697, 698, 699, 700, 701, 702, 703, 704, 705,
 ];
 pub static VAR_MAP_24: [u32; 32usize] = [
     315, 316, 317, 318, 319, 320, 321, 330, 331, 332, 333, 393, 394, 395, 396, 354, 355,
@@ -28890,15 +28895,15 @@ pub static PAR_MAP_24: [u32; 202usize] = [
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
     140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 155, 156,
     157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170, 171, 172, 173,
-    682, 683, 684, 685, 686, 687, 688, 689, 690, 691, 692, 693, 694, 695, 696, 697, 698,
-    699, 700, 701, 702, 703, 704, 705, 706, 707, 708, 709,
+    706, 707, 708, 709, 710, 711, 712, 713, 714, 715, 716, 717, 718, 719, 720, 721, 722,
+    723, 724, 725, 726, 727, 728, 729, 730, 731, 732, 733,
 ];
 pub static VAR_MAP_25: [u32; 43usize] = [
     378, 379, 380, 381, 382, 383, 384, 397, 398, 441, 442, 443, 444, 445, 446, 447, 448,
     449, 450, 451, 452, 453, 454, 455, 456, 457, 458, 459, 426, 427, 428, 429, 430, 431,
     432, 433, 434, 435, 436, 437, 438, 439, 440,
 ];
-pub static PAR_MAP_25: [u32; 178usize] = [
+pub static PAR_MAP_25: [u32; 181usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -28908,7 +28913,7 @@ pub static PAR_MAP_25: [u32; 178usize] = [
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
     140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 155, 156,
     157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170, 171, 172, 173,
-    198, 199, 200, 201,
+    216, 217, 218, 219, 220, 221, 222,
 ];
 pub static VAR_MAP_26: [u32; 32usize] = [
     378, 379, 380, 381, 382, 383, 384, 385, 386, 387, 388, 448, 449, 450, 451, 399, 400,
@@ -28924,8 +28929,8 @@ pub static PAR_MAP_26: [u32; 202usize] = [
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
     140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 155, 156,
     157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170, 171, 172, 173,
-    710, 711, 712, 713, 714, 715, 716, 717, 718, 719, 720, 721, 722, 723, 724, 725, 726,
-    727, 728, 729, 730, 731, 732, 733, 734, 735, 736, 737,
+    734, 735, 736, 737, 738, 739, 740, 741, 742, 743, 744, 745, 746, 747, 748, 749, 750,
+    751, 752, 753, 754, 755, 756, 757, 758, 759, 760, 761,
 ];
 pub static VAR_MAP_27: [u32; 32usize] = [
     378, 379, 380, 381, 382, 383, 384, 389, 390, 391, 392, 452, 453, 454, 455, 408, 409,
@@ -28941,8 +28946,8 @@ pub static PAR_MAP_27: [u32; 202usize] = [
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
     140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 155, 156,
     157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170, 171, 172, 173,
-    738, 739, 740, 741, 742, 743, 744, 745, 746, 747, 748, 749, 750, 751, 752, 753, 754,
-    755, 756, 757, 758, 759, 760, 761, 762, 763, 764, 765,
+    762, 763, 764, 765, 766, 767, 768, 769, 770, 771, 772, 773, 774, 775, 776, 777, 778,
+    779, 780, 781, 782, 783, 784, 785, 786, 787, 788, 789,
 ];
 pub static VAR_MAP_28: [u32; 32usize] = [
     378, 379, 380, 381, 382, 383, 384, 393, 394, 395, 396, 456, 457, 458, 459, 417, 418,
@@ -28958,15 +28963,15 @@ pub static PAR_MAP_28: [u32; 202usize] = [
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
     140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 155, 156,
     157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170, 171, 172, 173,
-    766, 767, 768, 769, 770, 771, 772, 773, 774, 775, 776, 777, 778, 779, 780, 781, 782,
-    783, 784, 785, 786, 787, 788, 789, 790, 791, 792, 793,
+    790, 791, 792, 793, 794, 795, 796, 797, 798, 799, 800, 801, 802, 803, 804, 805, 806,
+    807, 808, 809, 810, 811, 812, 813, 814, 815, 816, 817,
 ];
 pub static VAR_MAP_29: [u32; 43usize] = [
     441, 442, 443, 444, 445, 446, 447, 460, 461, 504, 505, 506, 507, 508, 509, 510, 511,
     512, 513, 514, 515, 516, 517, 518, 519, 520, 521, 522, 489, 490, 491, 492, 493, 494,
     495, 496, 497, 498, 499, 500, 501, 502, 503,
 ];
-pub static PAR_MAP_29: [u32; 178usize] = [
+pub static PAR_MAP_29: [u32; 181usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -28976,7 +28981,7 @@ pub static PAR_MAP_29: [u32; 178usize] = [
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
     140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 155, 156,
     157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170, 171, 172, 173,
-    202, 203, 204, 205,
+    223, 224, 225, 226, 227, 228, 229,
 ];
 pub static VAR_MAP_30: [u32; 32usize] = [
     441, 442, 443, 444, 445, 446, 447, 448, 449, 450, 451, 511, 512, 513, 514, 462, 463,
@@ -28992,8 +28997,8 @@ pub static PAR_MAP_30: [u32; 202usize] = [
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
     140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 155, 156,
     157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170, 171, 172, 173,
-    794, 795, 796, 797, 798, 799, 800, 801, 802, 803, 804, 805, 806, 807, 808, 809, 810,
-    811, 812, 813, 814, 815, 816, 817, 818, 819, 820, 821,
+    818, 819, 820, 821, 822, 823, 824, 825, 826, 827, 828, 829, 830, 831, 832, 833, 834,
+    835, 836, 837, 838, 839, 840, 841, 842, 843, 844, 845,
 ];
 pub static VAR_MAP_31: [u32; 32usize] = [
     441, 442, 443, 444, 445, 446, 447, 452, 453, 454, 455, 515, 516, 517, 518, 471, 472,
@@ -29009,8 +29014,8 @@ pub static PAR_MAP_31: [u32; 202usize] = [
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
     140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 155, 156,
     157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170, 171, 172, 173,
-    822, 823, 824, 825, 826, 827, 828, 829, 830, 831, 832, 833, 834, 835, 836, 837, 838,
-    839, 840, 841, 842, 843, 844, 845, 846, 847, 848, 849,
+    846, 847, 848, 849, 850, 851, 852, 853, 854, 855, 856, 857, 858, 859, 860, 861, 862,
+    863, 864, 865, 866, 867, 868, 869, 870, 871, 872, 873,
 ];
 pub static VAR_MAP_32: [u32; 32usize] = [
     441, 442, 443, 444, 445, 446, 447, 456, 457, 458, 459, 519, 520, 521, 522, 480, 481,
@@ -29026,8 +29031,8 @@ pub static PAR_MAP_32: [u32; 202usize] = [
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 139,
     140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 155, 156,
     157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170, 171, 172, 173,
-    850, 851, 852, 853, 854, 855, 856, 857, 858, 859, 860, 861, 862, 863, 864, 865, 866,
-    867, 868, 869, 870, 871, 872, 873, 874, 875, 876, 877,
+    874, 875, 876, 877, 878, 879, 880, 881, 882, 883, 884, 885, 886, 887, 888, 889, 890,
+    891, 892, 893, 894, 895, 896, 897, 898, 899, 900, 901,
 ];
 pub static KKT_PERM: [u32; 1494usize] = [
     1167, 1166, 1197, 1196, 1227, 1226, 1020, 1018, 1021, 320, 1023, 303, 314, 313, 312,
@@ -30090,359 +30095,360 @@ pub static KKT_LNZ: [u32; 1494usize] = [
     22, 21, 20, 19, 18, 26, 25, 24, 23, 22, 21, 20, 19, 18, 17, 16, 15, 14, 13, 12, 11,
     10, 9, 8, 7, 6, 5, 4, 3, 2, 1, 0, 1, 0, 1, 0,
 ];
-pub static KKT_HESS_POS: [u32; 4800usize] = [
+pub static KKT_HESS_POS: [u32; 4808usize] = [
     1582, 2574, 2637, 1815, 2445, 1980, 2326, 2149, 1629, 2772, 2701, 1898, 2506, 2065,
     2385, 2236, 1671, 1635, 1634, 640, 635, 2587, 2785, 2650, 2576, 2585, 2578, 2583,
-    2580, 2788, 2787, 2775, 2784, 2777, 2782, 2779, 580, 562, 572, 2651, 2639, 2716,
-    2704, 1820, 1903, 2456, 2449, 2518, 2511, 1987, 2072, 2335, 2332, 2395, 2392, 2158,
-    2245, 649, 655, 661, 583, 610, 613, 618, 591, 590, 589, 588, 587, 586, 585, 584,
-    1582, 1628, 1669, 1707, 1577, 1576, 1570, 1575, 1815, 1897, 1551, 1629, 1670, 1708,
-    1623, 1622, 1616, 1621, 1816, 1898, 1597, 1671, 1709, 1664, 1663, 1657, 1662, 1817,
-    1899, 1640, 1710, 1702, 1701, 1695, 1700, 1818, 1900, 1678, 1306, 1305, 1299, 1304,
-    1810, 1892, 1280, 1284, 1281, 1272, 1273, 1274, 1417, 1361, 1300, 1301, 1532, 1474,
-    1302, 1303, 1251, 1245, 1250, 1809, 1891, 1226, 1230, 1227, 1218, 1219, 1220, 1416,
-    1360, 1246, 1247, 1531, 1473, 1248, 1249, 972, 1192, 1803, 1885, 953, 957, 954, 946,
-    947, 948, 1410, 1354, 1014, 1057, 1525, 1467, 1101, 1146, 1197, 1808, 1890, 1173,
-    1177, 1174, 1166, 1167, 1168, 1415, 1359, 1193, 1194, 1530, 1472, 1195, 1196, 1820,
-    1795, 1799, 1796, 1790, 1791, 1792, 1788, 1812, 1811, 1804, 1805, 1814, 1813, 1806,
-    1807, 1903, 1877, 1881, 1878, 1872, 1873, 1874, 1870, 1894, 1893, 1886, 1887, 1896,
-    1895, 1888, 1889, 752, 764, 756, 744, 1377, 1321, 981, 1024, 1492, 1434, 1068, 1113,
-    1419, 1418, 1411, 1412, 1362, 1355, 1356, 1015, 1058, 1059, 1536, 1535, 1528, 1529,
-    1477, 1470, 1471, 1104, 1149, 1150, 1582, 1628, 1669, 1707, 1579, 1578, 1571, 1572,
-    1980, 2064, 1559, 1629, 1670, 1708, 1625, 1624, 1617, 1618, 1981, 2065, 1605, 1671,
-    1709, 1666, 1665, 1658, 1659, 1982, 2066, 1647, 1710, 1704, 1703, 1696, 1697, 1983,
-    2067, 1685, 1419, 1418, 1411, 1412, 1977, 2061, 1396, 1400, 1397, 1388, 1389, 1390,
-    1417, 1416, 1410, 1415, 1534, 1476, 1413, 1414, 1362, 1355, 1356, 1976, 2060, 1340,
-    1344, 1341, 1332, 1333, 1334, 1361, 1360, 1354, 1359, 1533, 1475, 1357, 1358, 1015,
-    1058, 1969, 2053, 1000, 1004, 1001, 993, 994, 995, 1300, 1246, 1014, 1193, 1526,
-    1468, 1102, 1147, 1059, 1970, 2054, 1043, 1047, 1044, 1036, 1037, 1038, 1301, 1247,
-    1057, 1194, 1527, 1469, 1103, 1148, 1987, 1960, 1964, 1961, 1955, 1956, 1957, 1953,
-    1975, 1974, 1968, 1973, 1979, 1978, 1971, 1972, 2072, 2044, 2048, 2045, 2039, 2040,
-    2041, 2037, 2059, 2058, 2052, 2057, 2063, 2062, 2055, 2056, 824, 836, 828, 816, 1289,
-    1235, 962, 1182, 1497, 1439, 1073, 1118, 1306, 1305, 1299, 1304, 1251, 1245, 1250,
-    972, 1192, 1197, 1536, 1535, 1528, 1529, 1477, 1470, 1471, 1104, 1149, 1150, 1582,
-    1628, 1669, 1707, 1581, 1580, 1573, 1574, 2149, 2235, 1567, 1629, 1670, 1708, 1627,
-    1626, 1619, 1620, 2150, 2236, 1613, 1671, 1709, 1668, 1667, 1660, 1661, 2151, 2237,
-    1654, 1710, 1706, 1705, 1698, 1699, 2152, 2238, 1692, 1536, 1535, 1528, 1529, 2148,
-    2234, 1516, 1520, 1517, 1508, 1509, 1510, 1532, 1531, 1525, 1530, 1534, 1533, 1526,
-    1527, 1477, 1470, 1471, 2147, 2233, 1458, 1462, 1459, 1450, 1451, 1452, 1474, 1473,
-    1467, 1472, 1476, 1475, 1468, 1469, 1104, 1149, 2140, 2226, 1092, 1096, 1093, 1085,
-    1086, 1087, 1302, 1248, 1101, 1195, 1413, 1357, 1102, 1103, 1150, 2141, 2227, 1137,
-    1141, 1138, 1130, 1131, 1132, 1303, 1249, 1146, 1196, 1414, 1358, 1147, 1148, 2158,
-    2129, 2133, 2130, 2124, 2125, 2126, 2122, 2144, 2143, 2137, 2142, 2146, 2145, 2138,
-    2139, 2245, 2215, 2219, 2216, 2210, 2211, 2212, 2208, 2230, 2229, 2223, 2228, 2232,
-    2231, 2224, 2225, 896, 908, 900, 888, 1294, 1240, 967, 1187, 1405, 1349, 1009, 1052,
-    1306, 1305, 1299, 1304, 1251, 1245, 1250, 972, 1192, 1197, 1419, 1418, 1411, 1412,
-    1362, 1355, 1356, 1015, 1058, 1059, 2587, 3906, 3577, 3050, 3694, 3213, 3815, 3380,
-    2788, 3975, 3520, 3134, 3635, 3299, 3754, 3468, 1738, 1734, 1737, 644, 648, 3940,
-    4009, 3935, 3928, 3937, 3930, 3939, 3932, 4010, 4003, 3998, 4005, 4000, 4007, 4002,
-    558, 500, 576, 3629, 3622, 3571, 3566, 3094, 3176, 3748, 3741, 3688, 3683, 3259,
-    3343, 3871, 3864, 3809, 3804, 3428, 3514, 267, 275, 283, 503, 530, 533, 536, 511,
-    510, 509, 508, 507, 506, 505, 504, 2587, 2785, 2575, 2582, 2650, 2714, 2576, 2577,
-    3050, 3131, 2526, 2788, 2773, 2780, 2786, 2787, 2774, 2775, 3053, 3134, 2724, 1738,
-    2269, 2638, 2702, 1819, 1901, 3038, 3119, 1715, 2276, 2645, 2709, 2270, 2271, 3045,
-    3126, 2250, 2651, 2715, 2639, 2640, 3051, 3132, 2602, 2606, 2603, 2595, 2596, 2597,
-    2648, 2649, 2641, 2642, 2646, 2647, 2643, 2644, 2716, 2703, 2704, 3052, 3133, 2666,
-    2670, 2667, 2659, 2660, 2661, 2712, 2713, 2705, 2706, 2710, 2711, 2707, 2708, 1820,
-    1902, 3039, 3120, 1752, 1756, 1753, 1745, 1746, 1747, 2447, 2508, 1985, 2069, 2328,
-    2387, 2154, 2240, 1903, 3040, 3121, 1834, 1838, 1835, 1827, 1828, 1829, 2448, 2509,
-    1986, 2070, 2329, 2388, 2155, 2241, 3094, 3030, 3034, 3031, 3025, 3026, 3027, 3023,
-    3048, 3049, 3041, 3042, 3046, 3047, 3043, 3044, 3176, 3111, 3115, 3112, 3106, 3107,
-    3108, 3104, 3129, 3130, 3122, 3123, 3127, 3128, 3124, 3125, 325, 337, 329, 317, 2397,
-    2458, 1904, 1988, 2278, 2337, 2073, 2159, 2456, 2517, 2449, 2450, 2518, 2510, 2511,
-    1987, 2071, 2072, 2335, 2394, 2332, 2333, 2395, 2391, 2392, 2158, 2244, 2245, 2587,
-    2785, 2575, 2582, 2585, 2586, 2578, 2579, 3213, 3296, 2533, 2788, 2773, 2780, 2783,
-    2784, 2776, 2777, 3216, 3299, 2731, 1738, 2269, 2446, 2507, 1984, 2068, 3201, 3284,
-    1722, 2276, 2453, 2514, 2272, 2273, 3208, 3291, 2257, 2456, 2517, 2449, 2450, 3211,
-    3294, 2415, 2419, 2416, 2408, 2409, 2410, 2648, 2712, 2447, 2448, 2454, 2455, 2451,
-    2452, 2518, 2510, 2511, 3212, 3295, 2476, 2480, 2477, 2469, 2470, 2471, 2649, 2713,
-    2508, 2509, 2515, 2516, 2512, 2513, 1987, 2071, 3204, 3287, 1922, 1926, 1923, 1915,
-    1916, 1917, 2641, 2705, 1985, 1986, 2330, 2389, 2156, 2242, 2072, 3205, 3288, 2006,
-    2010, 2007, 1999, 2000, 2001, 2642, 2706, 2069, 2070, 2331, 2390, 2157, 2243, 3259,
-    3193, 3197, 3194, 3188, 3189, 3190, 3186, 3214, 3215, 3202, 3203, 3209, 3210, 3206,
-    3207, 3343, 3276, 3280, 3277, 3271, 3272, 3273, 3269, 3297, 3298, 3285, 3286, 3292,
-    3293, 3289, 3290, 394, 406, 398, 386, 2611, 2675, 1761, 1843, 2283, 2342, 2078, 2164,
-    2651, 2715, 2639, 2640, 2716, 2703, 2704, 1820, 1902, 1903, 2335, 2394, 2332, 2333,
-    2395, 2391, 2392, 2158, 2244, 2245, 2587, 2785, 2575, 2582, 2583, 2584, 2580, 2581,
-    3380, 3465, 2540, 2788, 2773, 2780, 2781, 2782, 2778, 2779, 3383, 3468, 2738, 1738,
-    2269, 2327, 2386, 2153, 2239, 3368, 3453, 1729, 2276, 2334, 2393, 2274, 2275, 3375,
-    3460, 2264, 2335, 2394, 2332, 2333, 3376, 3461, 2301, 2305, 2302, 2294, 2295, 2296,
-    2646, 2710, 2328, 2329, 2454, 2515, 2330, 2331, 2395, 2391, 2392, 3377, 3462, 2360,
-    2364, 2361, 2353, 2354, 2355, 2647, 2711, 2387, 2388, 2455, 2516, 2389, 2390, 2158,
-    2244, 3373, 3458, 2096, 2100, 2097, 2089, 2090, 2091, 2643, 2707, 2154, 2155, 2451,
-    2512, 2156, 2157, 2245, 3374, 3459, 2182, 2186, 2183, 2175, 2176, 2177, 2644, 2708,
-    2240, 2241, 2452, 2513, 2242, 2243, 3428, 3360, 3364, 3361, 3355, 3356, 3357, 3353,
-    3381, 3382, 3369, 3370, 3378, 3379, 3371, 3372, 3514, 3445, 3449, 3446, 3440, 3441,
-    3442, 3438, 3466, 3467, 3454, 3455, 3463, 3464, 3456, 3457, 463, 475, 467, 455, 2616,
-    2680, 1766, 1848, 2424, 2485, 1931, 2015, 2651, 2715, 2639, 2640, 2716, 2703, 2704,
-    1820, 1902, 1903, 2456, 2517, 2449, 2450, 2518, 2510, 2511, 1987, 2071, 2072, 3940,
-    5216, 5056, 4352, 4937, 4433, 4822, 4598, 4010, 5285, 5117, 4768, 4996, 4516, 4879,
-    4683, 4090, 4052, 5180, 5178, 5181, 5250, 5319, 5248, 5238, 5246, 5239, 5244, 5241,
-    5320, 5318, 5312, 5316, 5309, 5314, 5311, 90, 190, 554, 5111, 5101, 5173, 5167, 4396,
-    4816, 4990, 4983, 5050, 5043, 4478, 4561, 4873, 4870, 4931, 4928, 4645, 4730, 243,
-    249, 255, 193, 220, 223, 226, 201, 200, 199, 198, 197, 196, 195, 194, 3940, 4009,
-    4087, 4046, 3935, 3934, 3928, 3929, 4352, 4767, 3911, 4010, 4088, 4047, 4004, 4003,
-    3997, 3998, 4353, 4768, 3980, 4090, 4089, 4082, 4081, 4075, 4076, 4355, 4770, 4058,
-    4048, 4041, 4040, 4034, 4035, 4354, 4769, 4017, 3629, 3628, 3622, 3623, 4347, 4762,
-    3603, 3607, 3604, 3596, 3597, 3598, 3746, 3687, 3624, 3625, 3867, 3806, 3626, 3627,
-    3571, 3565, 3566, 4346, 4761, 3546, 3550, 3547, 3539, 3540, 3541, 3745, 3686, 3567,
-    3568, 3866, 3805, 3569, 3570, 3094, 3175, 4340, 4755, 3075, 3079, 3076, 3068, 3069,
-    3070, 3739, 3680, 3257, 3340, 3860, 3799, 3424, 3509, 3176, 4341, 4756, 3156, 3160,
-    3157, 3149, 3150, 3151, 3740, 3681, 3258, 3341, 3861, 3800, 3425, 3510, 4396, 4332,
-    4336, 4333, 4327, 4328, 4329, 4325, 4349, 4348, 4342, 4343, 4351, 4350, 4344, 4345,
-    4816, 4747, 4751, 4748, 4742, 4743, 4744, 4740, 4764, 4763, 4757, 4758, 4766, 4765,
-    4759, 4760, 2841, 2853, 2845, 2833, 3707, 3648, 3225, 3308, 3828, 3767, 3392, 3477,
-    3748, 3747, 3741, 3742, 3688, 3682, 3683, 3259, 3342, 3343, 3871, 3870, 3864, 3865,
-    3809, 3803, 3804, 3428, 3513, 3514, 3940, 4009, 4087, 4046, 3937, 3936, 3930, 3931,
-    4433, 4515, 3918, 4010, 4088, 4047, 4006, 4005, 3999, 4000, 4434, 4516, 3987, 4090,
-    4089, 4084, 4083, 4077, 4078, 4436, 4518, 4065, 4048, 4043, 4042, 4036, 4037, 4435,
-    4517, 4024, 3748, 3747, 3741, 3742, 4430, 4512, 3725, 3729, 3726, 3718, 3719, 3720,
-    3746, 3745, 3739, 3740, 3869, 3808, 3743, 3744, 3688, 3682, 3683, 4429, 4511, 3666,
-    3670, 3667, 3659, 3660, 3661, 3687, 3686, 3680, 3681, 3868, 3807, 3684, 3685, 3259,
-    3342, 4423, 4505, 3243, 3247, 3244, 3236, 3237, 3238, 3624, 3567, 3257, 3258, 3862,
-    3801, 3426, 3511, 3343, 4424, 4506, 3326, 3330, 3327, 3319, 3320, 3321, 3625, 3568,
-    3340, 3341, 3863, 3802, 3427, 3512, 4478, 4413, 4417, 4414, 4408, 4409, 4410, 4406,
-    4428, 4427, 4421, 4422, 4432, 4431, 4425, 4426, 4561, 4495, 4499, 4496, 4490, 4491,
-    4492, 4488, 4510, 4509, 4503, 4504, 4514, 4513, 4507, 4508, 2910, 2922, 2914, 2902,
-    3612, 3555, 3084, 3165, 3833, 3772, 3397, 3482, 3629, 3628, 3622, 3623, 3571, 3565,
-    3566, 3094, 3175, 3176, 3871, 3870, 3864, 3865, 3809, 3803, 3804, 3428, 3513, 3514,
-    3940, 4009, 4087, 4046, 3939, 3938, 3932, 3933, 4598, 4682, 3925, 4010, 4088, 4047,
-    4008, 4007, 4001, 4002, 4599, 4683, 3994, 4090, 4089, 4086, 4085, 4079, 4080, 4601,
-    4685, 4072, 4048, 4045, 4044, 4038, 4039, 4600, 4684, 4031, 3871, 3870, 3864, 3865,
-    4597, 4681, 3851, 3855, 3852, 3844, 3845, 3846, 3867, 3866, 3860, 3861, 3869, 3868,
-    3862, 3863, 3809, 3803, 3804, 4596, 4680, 3790, 3794, 3791, 3783, 3784, 3785, 3806,
-    3805, 3799, 3800, 3808, 3807, 3801, 3802, 3428, 3513, 4590, 4674, 3415, 3419, 3416,
-    3408, 3409, 3410, 3626, 3569, 3424, 3425, 3743, 3684, 3426, 3427, 3514, 4591, 4675,
-    3500, 3504, 3501, 3493, 3494, 3495, 3627, 3570, 3509, 3510, 3744, 3685, 3511, 3512,
-    4645, 4578, 4582, 4579, 4573, 4574, 4575, 4571, 4593, 4592, 4586, 4587, 4595, 4594,
-    4588, 4589, 4730, 4662, 4666, 4663, 4657, 4658, 4659, 4655, 4677, 4676, 4670, 4671,
-    4679, 4678, 4672, 4673, 2979, 2991, 2983, 2971, 3617, 3560, 3089, 3170, 3734, 3675,
-    3252, 3335, 3629, 3628, 3622, 3623, 3571, 3565, 3566, 3094, 3175, 3176, 3748, 3747,
-    3741, 3742, 3688, 3682, 3683, 3259, 3342, 3343, 5250, 6519, 6190, 5663, 6307, 5826,
-    6428, 5993, 5320, 6588, 6133, 5745, 6248, 5910, 6367, 6079, 5401, 5362, 5363, 161,
-    162, 6553, 6622, 6548, 6541, 6550, 6543, 6552, 6545, 6623, 6616, 6611, 6618, 6613,
-    6620, 6615, 98, 103, 86, 6242, 6235, 6184, 6179, 5707, 5789, 6361, 6354, 6301, 6296,
-    5872, 5956, 6484, 6477, 6422, 6417, 6041, 6127, 163, 169, 175, 106, 133, 136, 139,
-    114, 113, 112, 111, 110, 109, 108, 107, 5250, 5319, 5398, 5356, 5248, 5249, 5238,
-    5243, 5663, 5744, 5221, 5320, 5399, 5357, 5317, 5318, 5307, 5312, 5664, 5745, 5290,
-    5401, 5400, 5396, 5397, 5386, 5391, 5666, 5747, 5369, 5358, 5354, 5355, 5344, 5349,
-    5665, 5746, 5327, 5111, 5172, 5101, 5106, 5661, 5742, 5082, 5086, 5083, 5075, 5076,
-    5077, 5109, 5110, 5102, 5103, 5107, 5108, 5104, 5105, 5173, 5162, 5167, 5662, 5743,
-    5143, 5147, 5144, 5136, 5137, 5138, 5170, 5171, 5163, 5164, 5168, 5169, 5165, 5166,
-    4396, 4811, 5651, 5732, 4377, 4381, 4378, 4370, 4371, 4372, 4982, 5041, 4477, 4559,
-    4867, 4924, 4642, 4726, 4816, 5656, 5737, 4792, 4796, 4793, 4785, 4786, 4787, 4987,
-    5046, 4812, 4813, 4872, 4929, 4814, 4815, 5707, 5643, 5647, 5644, 5638, 5639, 5640,
-    5636, 5659, 5660, 5652, 5653, 5657, 5658, 5654, 5655, 5789, 5724, 5728, 5725, 5719,
-    5720, 5721, 5717, 5740, 5741, 5733, 5734, 5738, 5739, 5735, 5736, 4143, 4155, 4147,
-    4135, 4950, 5009, 4445, 4527, 4835, 4892, 4610, 4694, 4990, 5049, 4983, 4984, 5050,
-    5042, 5043, 4478, 4560, 4561, 4873, 4930, 4870, 4871, 4931, 4927, 4928, 4645, 4729,
-    4730, 5250, 5319, 5398, 5356, 5246, 5247, 5239, 5240, 5826, 5909, 5228, 5320, 5399,
-    5357, 5315, 5316, 5308, 5309, 5827, 5910, 5297, 5401, 5400, 5394, 5395, 5387, 5388,
-    5829, 5912, 5376, 5358, 5352, 5353, 5345, 5346, 5828, 5911, 5334, 4990, 5049, 4983,
-    4984, 5822, 5905, 4968, 4972, 4969, 4961, 4962, 4963, 5109, 5170, 4982, 4987, 4988,
-    4989, 4985, 4986, 5050, 5042, 5043, 5823, 5906, 5027, 5031, 5028, 5020, 5021, 5022,
-    5110, 5171, 5041, 5046, 5047, 5048, 5044, 5045, 4478, 4560, 5815, 5898, 4463, 4467,
-    4464, 4456, 4457, 4458, 5102, 5163, 4477, 4812, 4868, 4925, 4643, 4727, 4561, 5816,
-    5899, 4545, 4549, 4546, 4538, 4539, 4540, 5103, 5164, 4559, 4813, 4869, 4926, 4644,
-    4728, 5872, 5806, 5810, 5807, 5801, 5802, 5803, 5799, 5824, 5825, 5814, 5819, 5820,
-    5821, 5817, 5818, 5956, 5889, 5893, 5890, 5884, 5885, 5886, 5882, 5907, 5908, 5897,
-    5902, 5903, 5904, 5900, 5901, 4212, 4224, 4216, 4204, 5091, 5152, 4386, 4801, 4840,
-    4897, 4615, 4699, 5111, 5172, 5101, 5106, 5173, 5162, 5167, 4396, 4811, 4816, 4873,
-    4930, 4870, 4871, 4931, 4927, 4928, 4645, 4729, 4730, 5250, 5319, 5398, 5356, 5244,
-    5245, 5241, 5242, 5993, 6078, 5235, 5320, 5399, 5357, 5313, 5314, 5310, 5311, 5994,
-    6079, 5304, 5401, 5400, 5392, 5393, 5389, 5390, 5996, 6081, 5383, 5358, 5350, 5351,
-    5347, 5348, 5995, 6080, 5341, 4873, 4930, 4870, 4871, 5987, 6072, 4858, 4862, 4859,
-    4851, 4852, 4853, 5107, 5168, 4867, 4872, 4988, 5047, 4868, 4869, 4931, 4927, 4928,
-    5988, 6073, 4915, 4919, 4916, 4908, 4909, 4910, 5108, 5169, 4924, 4929, 4989, 5048,
-    4925, 4926, 4645, 4729, 5984, 6069, 4633, 4637, 4634, 4626, 4627, 4628, 5104, 5165,
-    4642, 4814, 4985, 5044, 4643, 4644, 4730, 5985, 6070, 4717, 4721, 4718, 4710, 4711,
-    4712, 5105, 5166, 4726, 4815, 4986, 5045, 4727, 4728, 6041, 5973, 5977, 5974, 5968,
-    5969, 5970, 5966, 5991, 5992, 5981, 5986, 5989, 5990, 5982, 5983, 6127, 6058, 6062,
-    6059, 6053, 6054, 6055, 6051, 6076, 6077, 6066, 6071, 6074, 6075, 6067, 6068, 4281,
-    4293, 4285, 4273, 5096, 5157, 4391, 4806, 4977, 5036, 4472, 4554, 5111, 5172, 5101,
-    5106, 5173, 5162, 5167, 4396, 4811, 4816, 4990, 5049, 4983, 4984, 5050, 5042, 5043,
-    4478, 4560, 4561, 6553, 9369, 7669, 6965, 7550, 7128, 7435, 7211, 6623, 9438, 7730,
-    7047, 7609, 7381, 7492, 7296, 6703, 6665, 9340, 9338, 9342, 9411, 9480, 9401, 9391,
-    9399, 9393, 9397, 9394, 9481, 9471, 9461, 9469, 9465, 9467, 9464, 7791, 9, 94, 7724,
-    7714, 7786, 7776, 7009, 7091, 7603, 7597, 7663, 7659, 7174, 7429, 7486, 7483, 7544,
-    7541, 7258, 7343, 62, 68, 74, 12, 39, 42, 45, 20, 19, 18, 17, 16, 15, 14, 13, 6553,
-    6622, 6700, 6659, 6548, 6547, 6541, 6542, 6965, 7046, 6524, 6623, 6701, 6660, 6617,
-    6616, 6610, 6611, 6966, 7047, 6593, 6703, 6702, 6695, 6694, 6688, 6689, 6968, 7049,
-    6671, 6661, 6654, 6653, 6647, 6648, 6967, 7048, 6630, 6242, 6241, 6235, 6236, 6960,
-    7041, 6216, 6220, 6217, 6209, 6210, 6211, 6359, 6300, 6237, 6238, 6480, 6419, 6239,
-    6240, 6184, 6178, 6179, 6959, 7040, 6159, 6163, 6160, 6152, 6153, 6154, 6358, 6299,
-    6180, 6181, 6479, 6418, 6182, 6183, 5707, 5788, 6953, 7034, 5688, 5692, 5689, 5681,
-    5682, 5683, 6352, 6293, 5870, 5953, 6473, 6412, 6037, 6122, 5789, 6954, 7035, 5769,
-    5773, 5770, 5762, 5763, 5764, 6353, 6294, 5871, 5954, 6474, 6413, 6038, 6123, 7009,
-    6945, 6949, 6946, 6940, 6941, 6942, 6938, 6962, 6961, 6955, 6956, 6964, 6963, 6957,
-    6958, 7091, 7026, 7030, 7027, 7021, 7022, 7023, 7019, 7043, 7042, 7036, 7037, 7045,
-    7044, 7038, 7039, 5454, 5466, 5458, 5446, 6320, 6261, 5838, 5921, 6441, 6380, 6005,
-    6090, 6361, 6360, 6354, 6355, 6301, 6295, 6296, 5872, 5955, 5956, 6484, 6483, 6477,
-    6478, 6422, 6416, 6417, 6041, 6126, 6127, 6553, 6622, 6700, 6659, 6550, 6549, 6543,
-    6544, 7128, 7380, 6531, 6623, 6701, 6660, 6619, 6618, 6612, 6613, 7129, 7381, 6600,
-    6703, 6702, 6697, 6696, 6690, 6691, 7131, 7383, 6678, 6661, 6656, 6655, 6649, 6650,
-    7130, 7382, 6637, 6361, 6360, 6354, 6355, 7125, 7377, 6338, 6342, 6339, 6331, 6332,
-    6333, 6359, 6358, 6352, 6353, 6482, 6421, 6356, 6357, 6301, 6295, 6296, 7124, 7376,
-    6279, 6283, 6280, 6272, 6273, 6274, 6300, 6299, 6293, 6294, 6481, 6420, 6297, 6298,
-    5872, 5955, 7118, 7370, 5856, 5860, 5857, 5849, 5850, 5851, 6237, 6180, 5870, 5871,
-    6475, 6414, 6039, 6124, 5956, 7119, 7371, 5939, 5943, 5940, 5932, 5933, 5934, 6238,
-    6181, 5953, 5954, 6476, 6415, 6040, 6125, 7174, 7108, 7112, 7109, 7103, 7104, 7105,
-    7101, 7123, 7122, 7116, 7117, 7127, 7126, 7120, 7121, 7429, 7360, 7364, 7361, 7355,
-    7356, 7357, 7353, 7375, 7374, 7368, 7369, 7379, 7378, 7372, 7373, 5523, 5535, 5527,
-    5515, 6225, 6168, 5697, 5778, 6446, 6385, 6010, 6095, 6242, 6241, 6235, 6236, 6184,
-    6178, 6179, 5707, 5788, 5789, 6484, 6483, 6477, 6478, 6422, 6416, 6417, 6041, 6126,
-    6127, 6553, 6622, 6700, 6659, 6552, 6551, 6545, 6546, 7211, 7295, 6538, 6623, 6701,
-    6660, 6621, 6620, 6614, 6615, 7212, 7296, 6607, 6703, 6702, 6699, 6698, 6692, 6693,
-    7214, 7298, 6685, 6661, 6658, 6657, 6651, 6652, 7213, 7297, 6644, 6484, 6483, 6477,
-    6478, 7210, 7294, 6464, 6468, 6465, 6457, 6458, 6459, 6480, 6479, 6473, 6474, 6482,
-    6481, 6475, 6476, 6422, 6416, 6417, 7209, 7293, 6403, 6407, 6404, 6396, 6397, 6398,
-    6419, 6418, 6412, 6413, 6421, 6420, 6414, 6415, 6041, 6126, 7203, 7287, 6028, 6032,
-    6029, 6021, 6022, 6023, 6239, 6182, 6037, 6038, 6356, 6297, 6039, 6040, 6127, 7204,
-    7288, 6113, 6117, 6114, 6106, 6107, 6108, 6240, 6183, 6122, 6123, 6357, 6298, 6124,
-    6125, 7258, 7191, 7195, 7192, 7186, 7187, 7188, 7184, 7206, 7205, 7199, 7200, 7208,
-    7207, 7201, 7202, 7343, 7275, 7279, 7276, 7270, 7271, 7272, 7268, 7290, 7289, 7283,
-    7284, 7292, 7291, 7285, 7286, 5592, 5604, 5596, 5584, 6230, 6173, 5702, 5783, 6347,
-    6288, 5865, 5948, 6242, 6241, 6235, 6236, 6184, 6178, 6179, 5707, 5788, 5789, 6361,
-    6360, 6354, 6355, 6301, 6295, 6296, 5872, 5955, 5956, 9411, 9579, 9749, 9887, 10033,
-    10179, 10333, 10487, 9481, 9640, 9804, 9974, 10092, 10270, 10396, 10582, 11245,
-    11234, 11235, 7862, 7863, 9580, 9641, 9750, 9890, 10034, 10182, 10334, 10490, 9642,
-    9806, 9977, 10094, 10273, 10398, 10585, 7799, 7804, 7787, 9754, 9894, 9810, 9981,
-    9896, 9983, 10042, 10190, 10102, 10281, 10192, 10283, 10346, 10502, 10410, 10597,
-    10504, 10599, 9092, 9098, 9104, 7807, 7834, 7837, 7840, 7815, 7814, 7813, 7812, 7811,
-    7810, 7809, 7808, 9411, 9480, 11236, 9517, 9401, 9402, 9391, 9392, 9887, 9973, 9374,
-    9481, 11237, 9518, 9470, 9471, 9460, 9461, 9888, 9974, 9443, 11245, 11238, 11229,
-    11230, 11219, 11220, 11239, 11240, 11202, 9519, 9514, 9515, 9504, 9505, 9889, 9975,
-    9487, 7724, 7785, 7714, 7715, 9844, 9930, 7695, 7699, 7696, 7688, 7689, 7690, 7722,
-    7723, 7716, 7719, 7720, 7721, 7717, 7718, 7786, 7775, 7776, 9845, 9931, 7756, 7760,
-    7757, 7749, 7750, 7751, 7783, 7784, 7777, 7780, 7781, 7782, 7778, 7779, 7009, 7090,
-    9834, 9920, 6990, 6994, 6991, 6983, 6984, 6985, 7595, 7654, 7172, 7424, 7480, 7537,
-    7255, 7339, 7091, 9835, 9921, 7071, 7075, 7072, 7064, 7065, 7066, 7596, 7655, 7173,
-    7425, 7481, 7538, 7256, 7340, 9896, 9826, 9830, 9827, 9821, 9822, 9823, 9819, 9842,
-    9843, 9836, 9839, 9840, 9841, 9837, 9838, 9983, 9912, 9916, 9913, 9907, 9908, 9909,
-    9905, 9928, 9929, 9922, 9925, 9926, 9927, 9923, 9924, 6756, 6768, 6760, 6748, 7563,
-    7622, 7140, 7392, 7448, 7505, 7223, 7307, 7603, 7662, 7597, 7600, 7663, 7656, 7659,
-    7174, 7426, 7429, 7486, 7543, 7483, 7484, 7544, 7540, 7541, 7258, 7342, 7343, 9411,
-    9480, 11236, 9517, 9399, 9400, 9393, 9396, 10179, 10269, 9381, 9481, 11237, 9518,
-    9468, 9469, 9462, 9465, 10180, 10270, 9450, 11245, 11238, 11227, 11228, 11221, 11224,
-    11241, 11242, 11209, 9519, 9512, 9513, 9506, 9509, 10181, 10271, 9494, 7603, 7662,
-    7597, 7600, 10134, 10224, 7581, 7585, 7582, 7574, 7575, 7576, 7722, 7783, 7595, 7596,
-    7601, 7602, 7598, 7599, 7663, 7656, 7659, 10135, 10225, 7640, 7644, 7641, 7633, 7634,
-    7635, 7723, 7784, 7654, 7655, 7660, 7661, 7657, 7658, 7174, 7426, 10128, 10218, 7158,
-    7162, 7159, 7151, 7152, 7153, 7716, 7777, 7172, 7173, 7482, 7539, 7257, 7341, 7429,
-    10131, 10221, 7410, 7414, 7411, 7403, 7404, 7405, 7719, 7780, 7424, 7425, 7485, 7542,
-    7427, 7428, 10192, 10118, 10122, 10119, 10113, 10114, 10115, 10111, 10136, 10137,
-    10126, 10127, 10132, 10133, 10129, 10130, 10283, 10208, 10212, 10209, 10203, 10204,
-    10205, 10201, 10226, 10227, 10216, 10217, 10222, 10223, 10219, 10220, 6825, 6837,
-    6829, 6817, 7704, 7765, 6999, 7080, 7453, 7510, 7228, 7312, 7724, 7785, 7714, 7715,
-    7786, 7775, 7776, 7009, 7090, 7091, 7486, 7543, 7483, 7484, 7544, 7540, 7541, 7258,
-    7342, 7343, 9411, 9480, 11236, 9517, 9397, 9398, 9394, 9395, 10487, 10581, 9388,
-    9481, 11237, 9518, 9466, 9467, 9463, 9464, 10488, 10582, 9457, 11245, 11238, 11225,
-    11226, 11222, 11223, 11243, 11244, 11216, 9519, 9510, 9511, 9507, 9508, 10489, 10583,
-    9501, 7486, 7543, 7483, 7484, 10440, 10534, 7471, 7475, 7472, 7464, 7465, 7466, 7720,
-    7781, 7480, 7481, 7601, 7660, 7482, 7485, 7544, 7540, 7541, 10441, 10535, 7528, 7532,
-    7529, 7521, 7522, 7523, 7721, 7782, 7537, 7538, 7602, 7661, 7539, 7542, 7258, 7342,
-    10437, 10531, 7246, 7250, 7247, 7239, 7240, 7241, 7717, 7778, 7255, 7256, 7598, 7657,
-    7257, 7427, 7343, 10438, 10532, 7330, 7334, 7331, 7323, 7324, 7325, 7718, 7779, 7339,
-    7340, 7599, 7658, 7341, 7428, 10504, 10426, 10430, 10427, 10421, 10422, 10423, 10419,
-    10444, 10445, 10434, 10435, 10442, 10443, 10436, 10439, 10599, 10520, 10524, 10521,
-    10515, 10516, 10517, 10513, 10538, 10539, 10528, 10529, 10536, 10537, 10530, 10533,
-    6894, 6906, 6898, 6886, 7709, 7770, 7004, 7085, 7590, 7649, 7167, 7419, 7724, 7785,
-    7714, 7715, 7786, 7775, 7776, 7009, 7090, 7091, 7603, 7662, 7597, 7600, 7663, 7656,
-    7659, 7174, 7426, 7429, 9580, 9545, 9546, 10680, 9547, 10875, 9548, 11074, 9642,
-    9607, 9606, 10778, 9608, 10975, 9609, 11176, 9672, 9646, 9648, 9088, 9091, 8666,
-    8767, 8827, 10650, 8950, 10845, 9077, 11044, 8769, 8766, 10749, 8890, 10946, 9015,
-    11147, 8028, 7871, 7795, 8830, 10653, 8598, 10746, 10696, 10794, 8955, 10850, 8892,
-    10948, 10893, 10993, 9084, 11051, 9019, 11151, 11094, 11196, 7924, 7930, 7936, 7874,
-    7901, 7904, 7907, 7882, 7881, 7880, 7879, 7878, 7877, 7876, 7875, 9580, 9641, 9670,
-    9696, 9750, 9805, 9890, 9976, 10680, 10777, 9562, 9642, 9671, 9697, 9751, 9806, 9891,
-    9977, 10681, 10778, 9623, 9672, 9698, 9752, 9807, 9892, 9978, 10682, 10779, 9653,
-    9699, 9753, 9808, 9893, 9979, 10683, 10780, 9679, 9754, 9809, 9894, 9980, 10684,
-    10781, 9730, 9734, 9731, 9723, 9724, 9725, 10038, 10097, 10186, 10276, 10338, 10401,
-    10494, 10588, 9810, 9895, 9981, 10685, 10782, 9785, 9789, 9786, 9778, 9779, 9780,
-    10039, 10098, 10187, 10277, 10339, 10402, 10495, 10589, 9896, 9982, 10686, 10783,
-    9868, 9872, 9869, 9861, 9862, 9863, 10040, 10099, 10188, 10278, 10340, 10403, 10496,
-    10590, 9983, 10687, 10784, 9954, 9958, 9955, 9947, 9948, 9949, 10041, 10100, 10189,
-    10279, 10341, 10404, 10497, 10591, 10696, 10672, 10676, 10673, 10667, 10668, 10669,
-    10665, 10688, 10689, 10690, 10691, 10692, 10693, 10694, 10695, 10794, 10769, 10773,
-    10770, 10764, 10765, 10766, 10762, 10785, 10786, 10787, 10788, 10789, 10790, 10791,
-    10792, 9162, 9174, 9166, 9154, 10001, 10060, 10147, 10237, 10301, 10364, 10455,
-    10549, 10042, 10101, 10190, 10280, 10102, 10191, 10281, 10192, 10282, 10283, 10346,
-    10409, 10502, 10596, 10410, 10503, 10597, 10504, 10598, 10599, 9580, 9641, 9670,
-    9696, 10034, 10093, 10182, 10272, 10875, 10974, 9569, 9642, 9671, 9697, 10035, 10094,
-    10183, 10273, 10876, 10975, 9630, 9672, 9698, 10036, 10095, 10184, 10274, 10877,
-    10976, 9660, 9699, 10037, 10096, 10185, 10275, 10878, 10977, 9686, 10042, 10101,
-    10190, 10280, 10883, 10982, 10019, 10023, 10020, 10012, 10013, 10014, 10038, 10039,
-    10040, 10041, 10342, 10405, 10498, 10592, 10102, 10191, 10281, 10884, 10983, 10078,
-    10082, 10079, 10071, 10072, 10073, 10097, 10098, 10099, 10100, 10343, 10406, 10499,
-    10593, 10192, 10282, 10885, 10984, 10165, 10169, 10166, 10158, 10159, 10160, 10186,
-    10187, 10188, 10189, 10344, 10407, 10500, 10594, 10283, 10886, 10985, 10255, 10259,
-    10256, 10248, 10249, 10250, 10276, 10277, 10278, 10279, 10345, 10408, 10501, 10595,
-    10893, 10867, 10871, 10868, 10862, 10863, 10864, 10860, 10879, 10880, 10881, 10882,
-    10887, 10888, 10889, 10890, 10993, 10966, 10970, 10967, 10961, 10962, 10963, 10959,
-    10978, 10979, 10980, 10981, 10986, 10987, 10988, 10989, 9231, 9243, 9235, 9223, 9739,
-    9794, 9877, 9963, 10306, 10369, 10460, 10554, 9754, 9809, 9894, 9980, 9810, 9895,
-    9981, 9896, 9982, 9983, 10346, 10409, 10502, 10596, 10410, 10503, 10597, 10504,
-    10598, 10599, 9580, 9641, 9670, 9696, 10334, 10397, 10490, 10584, 11074, 11175, 9576,
-    9642, 9671, 9697, 10335, 10398, 10491, 10585, 11075, 11176, 9637, 9672, 9698, 10336,
-    10399, 10492, 10586, 11076, 11177, 9667, 9699, 10337, 10400, 10493, 10587, 11077,
-    11178, 9693, 10346, 10409, 10502, 10596, 11086, 11187, 10324, 10328, 10325, 10317,
-    10318, 10319, 10338, 10339, 10340, 10341, 10342, 10343, 10344, 10345, 10410, 10503,
-    10597, 11087, 11188, 10387, 10391, 10388, 10380, 10381, 10382, 10401, 10402, 10403,
-    10404, 10405, 10406, 10407, 10408, 10504, 10598, 11088, 11189, 10478, 10482, 10479,
-    10471, 10472, 10473, 10494, 10495, 10496, 10497, 10498, 10499, 10500, 10501, 10599,
-    11089, 11190, 10572, 10576, 10573, 10565, 10566, 10567, 10588, 10589, 10590, 10591,
-    10592, 10593, 10594, 10595, 11094, 11066, 11070, 11067, 11061, 11062, 11063, 11059,
-    11078, 11079, 11080, 11081, 11082, 11083, 11084, 11085, 11196, 11167, 11171, 11168,
-    11162, 11163, 11164, 11160, 11179, 11180, 11181, 11182, 11183, 11184, 11185, 11186,
-    9300, 9312, 9304, 9292, 9744, 9799, 9882, 9968, 10028, 10087, 10174, 10264, 9754,
-    9809, 9894, 9980, 9810, 9895, 9981, 9896, 9982, 9983, 10042, 10101, 10190, 10280,
-    10102, 10191, 10281, 10192, 10282, 10283, 8666, 8636, 8626, 8658, 8628, 8660, 8635,
-    8663, 8769, 8737, 8726, 8760, 8728, 8762, 8735, 8763, 8541, 8511, 8510, 8043, 8040,
-    8120, 8119, 8095, 8349, 8098, 8403, 8118, 8484, 8092, 8067, 8376, 8070, 8430, 8090,
-    8457, 8032, 8018, 8024, 7958, 8348, 7951, 8374, 8372, 8399, 7973, 8402, 7966, 8428,
-    8426, 8453, 8065, 8483, 8058, 8455, 8507, 8480, 7946, 7961, 8053, 7974, 8001, 8004,
-    8007, 7982, 7981, 7980, 7979, 7978, 7977, 7976, 7975, 8666, 8767, 8664, 8698, 8827,
-    8665, 10650, 10747, 8658, 8659, 8641, 8769, 8765, 8768, 8829, 8766, 10652, 10749,
-    8759, 8760, 8742, 8541, 8696, 8825, 8597, 10648, 10745, 8535, 8536, 8518, 8699, 8828,
-    8697, 10651, 10748, 8690, 8691, 8673, 8830, 8826, 10653, 10750, 8819, 8820, 8800,
-    8804, 8801, 8793, 8794, 8795, 8953, 8891, 10848, 10947, 9080, 9016, 11047, 11148,
-    8598, 10649, 10746, 8591, 8592, 8572, 8576, 8573, 8565, 8566, 8567, 8949, 8887,
-    10844, 10943, 9076, 9012, 11043, 11144, 10696, 10793, 10642, 10643, 10623, 10627,
-    10624, 10616, 10617, 10618, 10655, 10654, 10891, 10990, 10657, 10656, 11090, 11191,
-    10794, 10739, 10740, 10720, 10724, 10721, 10713, 10714, 10715, 10752, 10751, 10892,
-    10991, 10754, 10753, 11091, 11192, 8372, 8364, 8368, 8365, 8359, 8360, 8361, 8357,
-    8942, 8880, 10837, 10936, 9069, 9005, 11036, 11137, 8399, 8391, 8395, 8392, 8386,
-    8387, 8388, 8384, 8943, 8881, 10838, 10937, 9070, 9006, 11037, 11138, 8173, 8185,
-    8177, 8165, 8910, 8848, 10805, 10904, 9037, 8973, 11004, 11105, 8955, 8954, 10850,
-    10949, 8892, 10849, 10948, 10893, 10992, 10993, 9084, 9083, 11051, 11152, 9019,
-    11050, 11151, 11094, 11195, 11196, 8666, 8767, 8664, 8698, 8950, 8888, 10845, 10944,
-    8660, 8661, 8648, 8769, 8765, 8768, 8952, 8890, 10847, 10946, 8761, 8762, 8749, 8541,
-    8696, 8948, 8886, 10843, 10942, 8537, 8538, 8525, 8699, 8951, 8889, 10846, 10945,
-    8692, 8693, 8680, 8955, 8954, 10850, 10949, 8944, 8945, 8928, 8932, 8929, 8921, 8922,
-    8923, 8953, 8949, 10655, 10752, 9082, 9018, 11049, 11150, 8892, 10849, 10948, 8882,
-    8883, 8866, 8870, 8867, 8859, 8860, 8861, 8891, 8887, 10654, 10751, 9081, 9017,
-    11048, 11149, 10893, 10992, 10839, 10840, 10823, 10827, 10824, 10816, 10817, 10818,
-    10848, 10844, 10891, 10892, 10852, 10851, 11092, 11193, 10993, 10938, 10939, 10922,
-    10926, 10923, 10915, 10916, 10917, 10947, 10943, 10990, 10991, 10951, 10950, 11093,
-    11194, 8426, 8418, 8422, 8419, 8413, 8414, 8415, 8411, 8821, 8593, 10644, 10741,
-    9071, 9007, 11038, 11139, 8453, 8445, 8449, 8446, 8440, 8441, 8442, 8438, 8822, 8594,
-    10645, 10742, 9072, 9008, 11039, 11140, 8242, 8254, 8246, 8234, 8809, 8581, 10632,
-    10729, 9042, 8978, 11009, 11110, 8830, 8826, 10653, 10750, 8598, 10649, 10746, 10696,
-    10793, 10794, 9084, 9083, 11051, 11152, 9019, 11050, 11151, 11094, 11195, 11196,
-    8666, 8767, 8664, 8698, 9077, 9013, 11044, 11145, 8663, 8662, 8655, 8769, 8765, 8768,
-    9079, 9015, 11046, 11147, 8764, 8763, 8756, 8541, 8696, 9075, 9011, 11042, 11143,
-    8540, 8539, 8532, 8699, 9078, 9014, 11045, 11146, 8695, 8694, 8687, 9084, 9083,
-    11051, 11152, 9074, 9073, 9060, 9064, 9061, 9053, 9054, 9055, 9080, 9076, 10657,
-    10754, 9082, 9081, 10852, 10951, 9019, 11050, 11151, 9010, 9009, 8996, 9000, 8997,
-    8989, 8990, 8991, 9016, 9012, 10656, 10753, 9018, 9017, 10851, 10950, 11094, 11195,
-    11041, 11040, 11027, 11031, 11028, 11020, 11021, 11022, 11047, 11043, 11090, 11091,
-    11049, 11048, 11092, 11093, 11196, 11142, 11141, 11128, 11132, 11129, 11121, 11122,
-    11123, 11148, 11144, 11191, 11192, 11150, 11149, 11193, 11194, 8507, 8499, 8503,
-    8500, 8494, 8495, 8496, 8492, 8824, 8596, 10647, 10744, 8947, 8885, 10842, 10941,
-    8480, 8472, 8476, 8473, 8467, 8468, 8469, 8465, 8823, 8595, 10646, 10743, 8946, 8884,
-    10841, 10940, 8311, 8323, 8315, 8303, 8814, 8586, 10637, 10734, 8937, 8875, 10832,
-    10931, 8830, 8826, 10653, 10750, 8598, 10649, 10746, 10696, 10793, 10794, 8955, 8954,
-    10850, 10949, 8892, 10849, 10948, 10893, 10992, 10993,
+    2580, 2788, 2787, 2775, 2784, 2777, 2782, 2779, 1738, 580, 562, 572, 2651, 2639,
+    2716, 2704, 1820, 1903, 2456, 2449, 2518, 2511, 1987, 2072, 2335, 2332, 2395, 2392,
+    2158, 2245, 649, 655, 661, 583, 610, 613, 618, 591, 590, 589, 588, 587, 586, 585,
+    584, 1582, 1628, 1669, 1707, 1577, 1576, 1570, 1575, 1815, 1897, 1551, 1629, 1670,
+    1708, 1623, 1622, 1616, 1621, 1816, 1898, 1597, 1671, 1709, 1664, 1663, 1657, 1662,
+    1817, 1899, 1640, 1710, 1702, 1701, 1695, 1700, 1818, 1900, 1678, 1306, 1305, 1299,
+    1304, 1810, 1892, 1280, 1284, 1281, 1272, 1273, 1274, 1417, 1361, 1300, 1301, 1532,
+    1474, 1302, 1303, 1251, 1245, 1250, 1809, 1891, 1226, 1230, 1227, 1218, 1219, 1220,
+    1416, 1360, 1246, 1247, 1531, 1473, 1248, 1249, 972, 1192, 1803, 1885, 953, 957, 954,
+    946, 947, 948, 1410, 1354, 1014, 1057, 1525, 1467, 1101, 1146, 1197, 1808, 1890,
+    1173, 1177, 1174, 1166, 1167, 1168, 1415, 1359, 1193, 1194, 1530, 1472, 1195, 1196,
+    1820, 1795, 1799, 1796, 1790, 1791, 1792, 1788, 1812, 1811, 1804, 1805, 1814, 1813,
+    1806, 1807, 1903, 1877, 1881, 1878, 1872, 1873, 1874, 1870, 1894, 1893, 1886, 1887,
+    1896, 1895, 1888, 1889, 752, 764, 756, 744, 1377, 1321, 981, 1024, 1492, 1434, 1068,
+    1113, 1419, 1418, 1411, 1412, 1362, 1355, 1356, 1015, 1058, 1059, 1536, 1535, 1528,
+    1529, 1477, 1470, 1471, 1104, 1149, 1150, 1582, 1628, 1669, 1707, 1579, 1578, 1571,
+    1572, 1980, 2064, 1559, 1629, 1670, 1708, 1625, 1624, 1617, 1618, 1981, 2065, 1605,
+    1671, 1709, 1666, 1665, 1658, 1659, 1982, 2066, 1647, 1710, 1704, 1703, 1696, 1697,
+    1983, 2067, 1685, 1419, 1418, 1411, 1412, 1977, 2061, 1396, 1400, 1397, 1388, 1389,
+    1390, 1417, 1416, 1410, 1415, 1534, 1476, 1413, 1414, 1362, 1355, 1356, 1976, 2060,
+    1340, 1344, 1341, 1332, 1333, 1334, 1361, 1360, 1354, 1359, 1533, 1475, 1357, 1358,
+    1015, 1058, 1969, 2053, 1000, 1004, 1001, 993, 994, 995, 1300, 1246, 1014, 1193,
+    1526, 1468, 1102, 1147, 1059, 1970, 2054, 1043, 1047, 1044, 1036, 1037, 1038, 1301,
+    1247, 1057, 1194, 1527, 1469, 1103, 1148, 1987, 1960, 1964, 1961, 1955, 1956, 1957,
+    1953, 1975, 1974, 1968, 1973, 1979, 1978, 1971, 1972, 2072, 2044, 2048, 2045, 2039,
+    2040, 2041, 2037, 2059, 2058, 2052, 2057, 2063, 2062, 2055, 2056, 824, 836, 828, 816,
+    1289, 1235, 962, 1182, 1497, 1439, 1073, 1118, 1306, 1305, 1299, 1304, 1251, 1245,
+    1250, 972, 1192, 1197, 1536, 1535, 1528, 1529, 1477, 1470, 1471, 1104, 1149, 1150,
+    1582, 1628, 1669, 1707, 1581, 1580, 1573, 1574, 2149, 2235, 1567, 1629, 1670, 1708,
+    1627, 1626, 1619, 1620, 2150, 2236, 1613, 1671, 1709, 1668, 1667, 1660, 1661, 2151,
+    2237, 1654, 1710, 1706, 1705, 1698, 1699, 2152, 2238, 1692, 1536, 1535, 1528, 1529,
+    2148, 2234, 1516, 1520, 1517, 1508, 1509, 1510, 1532, 1531, 1525, 1530, 1534, 1533,
+    1526, 1527, 1477, 1470, 1471, 2147, 2233, 1458, 1462, 1459, 1450, 1451, 1452, 1474,
+    1473, 1467, 1472, 1476, 1475, 1468, 1469, 1104, 1149, 2140, 2226, 1092, 1096, 1093,
+    1085, 1086, 1087, 1302, 1248, 1101, 1195, 1413, 1357, 1102, 1103, 1150, 2141, 2227,
+    1137, 1141, 1138, 1130, 1131, 1132, 1303, 1249, 1146, 1196, 1414, 1358, 1147, 1148,
+    2158, 2129, 2133, 2130, 2124, 2125, 2126, 2122, 2144, 2143, 2137, 2142, 2146, 2145,
+    2138, 2139, 2245, 2215, 2219, 2216, 2210, 2211, 2212, 2208, 2230, 2229, 2223, 2228,
+    2232, 2231, 2224, 2225, 896, 908, 900, 888, 1294, 1240, 967, 1187, 1405, 1349, 1009,
+    1052, 1306, 1305, 1299, 1304, 1251, 1245, 1250, 972, 1192, 1197, 1419, 1418, 1411,
+    1412, 1362, 1355, 1356, 1015, 1058, 1059, 2587, 3906, 3577, 3050, 3694, 3213, 3815,
+    3380, 2788, 3975, 3520, 3134, 3635, 3299, 3754, 3468, 1738, 1734, 1737, 644, 648,
+    3940, 4009, 3935, 3928, 3937, 3930, 3939, 3932, 4010, 4003, 3998, 4005, 4000, 4007,
+    4002, 4090, 558, 500, 576, 3629, 3622, 3571, 3566, 3094, 3176, 3748, 3741, 3688,
+    3683, 3259, 3343, 3871, 3864, 3809, 3804, 3428, 3514, 267, 275, 283, 503, 530, 533,
+    536, 511, 510, 509, 508, 507, 506, 505, 504, 2587, 2785, 2575, 2582, 2650, 2714,
+    2576, 2577, 3050, 3131, 2526, 2788, 2773, 2780, 2786, 2787, 2774, 2775, 3053, 3134,
+    2724, 1738, 2269, 2638, 2702, 1819, 1901, 3038, 3119, 1715, 2276, 2645, 2709, 2270,
+    2271, 3045, 3126, 2250, 2651, 2715, 2639, 2640, 3051, 3132, 2602, 2606, 2603, 2595,
+    2596, 2597, 2648, 2649, 2641, 2642, 2646, 2647, 2643, 2644, 2716, 2703, 2704, 3052,
+    3133, 2666, 2670, 2667, 2659, 2660, 2661, 2712, 2713, 2705, 2706, 2710, 2711, 2707,
+    2708, 1820, 1902, 3039, 3120, 1752, 1756, 1753, 1745, 1746, 1747, 2447, 2508, 1985,
+    2069, 2328, 2387, 2154, 2240, 1903, 3040, 3121, 1834, 1838, 1835, 1827, 1828, 1829,
+    2448, 2509, 1986, 2070, 2329, 2388, 2155, 2241, 3094, 3030, 3034, 3031, 3025, 3026,
+    3027, 3023, 3048, 3049, 3041, 3042, 3046, 3047, 3043, 3044, 3176, 3111, 3115, 3112,
+    3106, 3107, 3108, 3104, 3129, 3130, 3122, 3123, 3127, 3128, 3124, 3125, 325, 337,
+    329, 317, 2397, 2458, 1904, 1988, 2278, 2337, 2073, 2159, 2456, 2517, 2449, 2450,
+    2518, 2510, 2511, 1987, 2071, 2072, 2335, 2394, 2332, 2333, 2395, 2391, 2392, 2158,
+    2244, 2245, 2587, 2785, 2575, 2582, 2585, 2586, 2578, 2579, 3213, 3296, 2533, 2788,
+    2773, 2780, 2783, 2784, 2776, 2777, 3216, 3299, 2731, 1738, 2269, 2446, 2507, 1984,
+    2068, 3201, 3284, 1722, 2276, 2453, 2514, 2272, 2273, 3208, 3291, 2257, 2456, 2517,
+    2449, 2450, 3211, 3294, 2415, 2419, 2416, 2408, 2409, 2410, 2648, 2712, 2447, 2448,
+    2454, 2455, 2451, 2452, 2518, 2510, 2511, 3212, 3295, 2476, 2480, 2477, 2469, 2470,
+    2471, 2649, 2713, 2508, 2509, 2515, 2516, 2512, 2513, 1987, 2071, 3204, 3287, 1922,
+    1926, 1923, 1915, 1916, 1917, 2641, 2705, 1985, 1986, 2330, 2389, 2156, 2242, 2072,
+    3205, 3288, 2006, 2010, 2007, 1999, 2000, 2001, 2642, 2706, 2069, 2070, 2331, 2390,
+    2157, 2243, 3259, 3193, 3197, 3194, 3188, 3189, 3190, 3186, 3214, 3215, 3202, 3203,
+    3209, 3210, 3206, 3207, 3343, 3276, 3280, 3277, 3271, 3272, 3273, 3269, 3297, 3298,
+    3285, 3286, 3292, 3293, 3289, 3290, 394, 406, 398, 386, 2611, 2675, 1761, 1843, 2283,
+    2342, 2078, 2164, 2651, 2715, 2639, 2640, 2716, 2703, 2704, 1820, 1902, 1903, 2335,
+    2394, 2332, 2333, 2395, 2391, 2392, 2158, 2244, 2245, 2587, 2785, 2575, 2582, 2583,
+    2584, 2580, 2581, 3380, 3465, 2540, 2788, 2773, 2780, 2781, 2782, 2778, 2779, 3383,
+    3468, 2738, 1738, 2269, 2327, 2386, 2153, 2239, 3368, 3453, 1729, 2276, 2334, 2393,
+    2274, 2275, 3375, 3460, 2264, 2335, 2394, 2332, 2333, 3376, 3461, 2301, 2305, 2302,
+    2294, 2295, 2296, 2646, 2710, 2328, 2329, 2454, 2515, 2330, 2331, 2395, 2391, 2392,
+    3377, 3462, 2360, 2364, 2361, 2353, 2354, 2355, 2647, 2711, 2387, 2388, 2455, 2516,
+    2389, 2390, 2158, 2244, 3373, 3458, 2096, 2100, 2097, 2089, 2090, 2091, 2643, 2707,
+    2154, 2155, 2451, 2512, 2156, 2157, 2245, 3374, 3459, 2182, 2186, 2183, 2175, 2176,
+    2177, 2644, 2708, 2240, 2241, 2452, 2513, 2242, 2243, 3428, 3360, 3364, 3361, 3355,
+    3356, 3357, 3353, 3381, 3382, 3369, 3370, 3378, 3379, 3371, 3372, 3514, 3445, 3449,
+    3446, 3440, 3441, 3442, 3438, 3466, 3467, 3454, 3455, 3463, 3464, 3456, 3457, 463,
+    475, 467, 455, 2616, 2680, 1766, 1848, 2424, 2485, 1931, 2015, 2651, 2715, 2639,
+    2640, 2716, 2703, 2704, 1820, 1902, 1903, 2456, 2517, 2449, 2450, 2518, 2510, 2511,
+    1987, 2071, 2072, 3940, 5216, 5056, 4352, 4937, 4433, 4822, 4598, 4010, 5285, 5117,
+    4768, 4996, 4516, 4879, 4683, 4090, 4052, 5180, 5178, 5181, 5250, 5319, 5248, 5238,
+    5246, 5239, 5244, 5241, 5320, 5318, 5312, 5316, 5309, 5314, 5311, 5401, 90, 190, 554,
+    5111, 5101, 5173, 5167, 4396, 4816, 4990, 4983, 5050, 5043, 4478, 4561, 4873, 4870,
+    4931, 4928, 4645, 4730, 243, 249, 255, 193, 220, 223, 226, 201, 200, 199, 198, 197,
+    196, 195, 194, 3940, 4009, 4087, 4046, 3935, 3934, 3928, 3929, 4352, 4767, 3911,
+    4010, 4088, 4047, 4004, 4003, 3997, 3998, 4353, 4768, 3980, 4090, 4089, 4082, 4081,
+    4075, 4076, 4355, 4770, 4058, 4048, 4041, 4040, 4034, 4035, 4354, 4769, 4017, 3629,
+    3628, 3622, 3623, 4347, 4762, 3603, 3607, 3604, 3596, 3597, 3598, 3746, 3687, 3624,
+    3625, 3867, 3806, 3626, 3627, 3571, 3565, 3566, 4346, 4761, 3546, 3550, 3547, 3539,
+    3540, 3541, 3745, 3686, 3567, 3568, 3866, 3805, 3569, 3570, 3094, 3175, 4340, 4755,
+    3075, 3079, 3076, 3068, 3069, 3070, 3739, 3680, 3257, 3340, 3860, 3799, 3424, 3509,
+    3176, 4341, 4756, 3156, 3160, 3157, 3149, 3150, 3151, 3740, 3681, 3258, 3341, 3861,
+    3800, 3425, 3510, 4396, 4332, 4336, 4333, 4327, 4328, 4329, 4325, 4349, 4348, 4342,
+    4343, 4351, 4350, 4344, 4345, 4816, 4747, 4751, 4748, 4742, 4743, 4744, 4740, 4764,
+    4763, 4757, 4758, 4766, 4765, 4759, 4760, 2841, 2853, 2845, 2833, 3707, 3648, 3225,
+    3308, 3828, 3767, 3392, 3477, 3748, 3747, 3741, 3742, 3688, 3682, 3683, 3259, 3342,
+    3343, 3871, 3870, 3864, 3865, 3809, 3803, 3804, 3428, 3513, 3514, 3940, 4009, 4087,
+    4046, 3937, 3936, 3930, 3931, 4433, 4515, 3918, 4010, 4088, 4047, 4006, 4005, 3999,
+    4000, 4434, 4516, 3987, 4090, 4089, 4084, 4083, 4077, 4078, 4436, 4518, 4065, 4048,
+    4043, 4042, 4036, 4037, 4435, 4517, 4024, 3748, 3747, 3741, 3742, 4430, 4512, 3725,
+    3729, 3726, 3718, 3719, 3720, 3746, 3745, 3739, 3740, 3869, 3808, 3743, 3744, 3688,
+    3682, 3683, 4429, 4511, 3666, 3670, 3667, 3659, 3660, 3661, 3687, 3686, 3680, 3681,
+    3868, 3807, 3684, 3685, 3259, 3342, 4423, 4505, 3243, 3247, 3244, 3236, 3237, 3238,
+    3624, 3567, 3257, 3258, 3862, 3801, 3426, 3511, 3343, 4424, 4506, 3326, 3330, 3327,
+    3319, 3320, 3321, 3625, 3568, 3340, 3341, 3863, 3802, 3427, 3512, 4478, 4413, 4417,
+    4414, 4408, 4409, 4410, 4406, 4428, 4427, 4421, 4422, 4432, 4431, 4425, 4426, 4561,
+    4495, 4499, 4496, 4490, 4491, 4492, 4488, 4510, 4509, 4503, 4504, 4514, 4513, 4507,
+    4508, 2910, 2922, 2914, 2902, 3612, 3555, 3084, 3165, 3833, 3772, 3397, 3482, 3629,
+    3628, 3622, 3623, 3571, 3565, 3566, 3094, 3175, 3176, 3871, 3870, 3864, 3865, 3809,
+    3803, 3804, 3428, 3513, 3514, 3940, 4009, 4087, 4046, 3939, 3938, 3932, 3933, 4598,
+    4682, 3925, 4010, 4088, 4047, 4008, 4007, 4001, 4002, 4599, 4683, 3994, 4090, 4089,
+    4086, 4085, 4079, 4080, 4601, 4685, 4072, 4048, 4045, 4044, 4038, 4039, 4600, 4684,
+    4031, 3871, 3870, 3864, 3865, 4597, 4681, 3851, 3855, 3852, 3844, 3845, 3846, 3867,
+    3866, 3860, 3861, 3869, 3868, 3862, 3863, 3809, 3803, 3804, 4596, 4680, 3790, 3794,
+    3791, 3783, 3784, 3785, 3806, 3805, 3799, 3800, 3808, 3807, 3801, 3802, 3428, 3513,
+    4590, 4674, 3415, 3419, 3416, 3408, 3409, 3410, 3626, 3569, 3424, 3425, 3743, 3684,
+    3426, 3427, 3514, 4591, 4675, 3500, 3504, 3501, 3493, 3494, 3495, 3627, 3570, 3509,
+    3510, 3744, 3685, 3511, 3512, 4645, 4578, 4582, 4579, 4573, 4574, 4575, 4571, 4593,
+    4592, 4586, 4587, 4595, 4594, 4588, 4589, 4730, 4662, 4666, 4663, 4657, 4658, 4659,
+    4655, 4677, 4676, 4670, 4671, 4679, 4678, 4672, 4673, 2979, 2991, 2983, 2971, 3617,
+    3560, 3089, 3170, 3734, 3675, 3252, 3335, 3629, 3628, 3622, 3623, 3571, 3565, 3566,
+    3094, 3175, 3176, 3748, 3747, 3741, 3742, 3688, 3682, 3683, 3259, 3342, 3343, 5250,
+    6519, 6190, 5663, 6307, 5826, 6428, 5993, 5320, 6588, 6133, 5745, 6248, 5910, 6367,
+    6079, 5401, 5362, 5363, 161, 162, 6553, 6622, 6548, 6541, 6550, 6543, 6552, 6545,
+    6623, 6616, 6611, 6618, 6613, 6620, 6615, 6703, 98, 103, 86, 6242, 6235, 6184, 6179,
+    5707, 5789, 6361, 6354, 6301, 6296, 5872, 5956, 6484, 6477, 6422, 6417, 6041, 6127,
+    163, 169, 175, 106, 133, 136, 139, 114, 113, 112, 111, 110, 109, 108, 107, 5250,
+    5319, 5398, 5356, 5248, 5249, 5238, 5243, 5663, 5744, 5221, 5320, 5399, 5357, 5317,
+    5318, 5307, 5312, 5664, 5745, 5290, 5401, 5400, 5396, 5397, 5386, 5391, 5666, 5747,
+    5369, 5358, 5354, 5355, 5344, 5349, 5665, 5746, 5327, 5111, 5172, 5101, 5106, 5661,
+    5742, 5082, 5086, 5083, 5075, 5076, 5077, 5109, 5110, 5102, 5103, 5107, 5108, 5104,
+    5105, 5173, 5162, 5167, 5662, 5743, 5143, 5147, 5144, 5136, 5137, 5138, 5170, 5171,
+    5163, 5164, 5168, 5169, 5165, 5166, 4396, 4811, 5651, 5732, 4377, 4381, 4378, 4370,
+    4371, 4372, 4982, 5041, 4477, 4559, 4867, 4924, 4642, 4726, 4816, 5656, 5737, 4792,
+    4796, 4793, 4785, 4786, 4787, 4987, 5046, 4812, 4813, 4872, 4929, 4814, 4815, 5707,
+    5643, 5647, 5644, 5638, 5639, 5640, 5636, 5659, 5660, 5652, 5653, 5657, 5658, 5654,
+    5655, 5789, 5724, 5728, 5725, 5719, 5720, 5721, 5717, 5740, 5741, 5733, 5734, 5738,
+    5739, 5735, 5736, 4143, 4155, 4147, 4135, 4950, 5009, 4445, 4527, 4835, 4892, 4610,
+    4694, 4990, 5049, 4983, 4984, 5050, 5042, 5043, 4478, 4560, 4561, 4873, 4930, 4870,
+    4871, 4931, 4927, 4928, 4645, 4729, 4730, 5250, 5319, 5398, 5356, 5246, 5247, 5239,
+    5240, 5826, 5909, 5228, 5320, 5399, 5357, 5315, 5316, 5308, 5309, 5827, 5910, 5297,
+    5401, 5400, 5394, 5395, 5387, 5388, 5829, 5912, 5376, 5358, 5352, 5353, 5345, 5346,
+    5828, 5911, 5334, 4990, 5049, 4983, 4984, 5822, 5905, 4968, 4972, 4969, 4961, 4962,
+    4963, 5109, 5170, 4982, 4987, 4988, 4989, 4985, 4986, 5050, 5042, 5043, 5823, 5906,
+    5027, 5031, 5028, 5020, 5021, 5022, 5110, 5171, 5041, 5046, 5047, 5048, 5044, 5045,
+    4478, 4560, 5815, 5898, 4463, 4467, 4464, 4456, 4457, 4458, 5102, 5163, 4477, 4812,
+    4868, 4925, 4643, 4727, 4561, 5816, 5899, 4545, 4549, 4546, 4538, 4539, 4540, 5103,
+    5164, 4559, 4813, 4869, 4926, 4644, 4728, 5872, 5806, 5810, 5807, 5801, 5802, 5803,
+    5799, 5824, 5825, 5814, 5819, 5820, 5821, 5817, 5818, 5956, 5889, 5893, 5890, 5884,
+    5885, 5886, 5882, 5907, 5908, 5897, 5902, 5903, 5904, 5900, 5901, 4212, 4224, 4216,
+    4204, 5091, 5152, 4386, 4801, 4840, 4897, 4615, 4699, 5111, 5172, 5101, 5106, 5173,
+    5162, 5167, 4396, 4811, 4816, 4873, 4930, 4870, 4871, 4931, 4927, 4928, 4645, 4729,
+    4730, 5250, 5319, 5398, 5356, 5244, 5245, 5241, 5242, 5993, 6078, 5235, 5320, 5399,
+    5357, 5313, 5314, 5310, 5311, 5994, 6079, 5304, 5401, 5400, 5392, 5393, 5389, 5390,
+    5996, 6081, 5383, 5358, 5350, 5351, 5347, 5348, 5995, 6080, 5341, 4873, 4930, 4870,
+    4871, 5987, 6072, 4858, 4862, 4859, 4851, 4852, 4853, 5107, 5168, 4867, 4872, 4988,
+    5047, 4868, 4869, 4931, 4927, 4928, 5988, 6073, 4915, 4919, 4916, 4908, 4909, 4910,
+    5108, 5169, 4924, 4929, 4989, 5048, 4925, 4926, 4645, 4729, 5984, 6069, 4633, 4637,
+    4634, 4626, 4627, 4628, 5104, 5165, 4642, 4814, 4985, 5044, 4643, 4644, 4730, 5985,
+    6070, 4717, 4721, 4718, 4710, 4711, 4712, 5105, 5166, 4726, 4815, 4986, 5045, 4727,
+    4728, 6041, 5973, 5977, 5974, 5968, 5969, 5970, 5966, 5991, 5992, 5981, 5986, 5989,
+    5990, 5982, 5983, 6127, 6058, 6062, 6059, 6053, 6054, 6055, 6051, 6076, 6077, 6066,
+    6071, 6074, 6075, 6067, 6068, 4281, 4293, 4285, 4273, 5096, 5157, 4391, 4806, 4977,
+    5036, 4472, 4554, 5111, 5172, 5101, 5106, 5173, 5162, 5167, 4396, 4811, 4816, 4990,
+    5049, 4983, 4984, 5050, 5042, 5043, 4478, 4560, 4561, 6553, 9369, 7669, 6965, 7550,
+    7128, 7435, 7211, 6623, 9438, 7730, 7047, 7609, 7381, 7492, 7296, 6703, 6665, 9340,
+    9338, 9342, 9411, 9480, 9401, 9391, 9399, 9393, 9397, 9394, 9481, 9471, 9461, 9469,
+    9465, 9467, 9464, 11245, 7791, 9, 94, 7724, 7714, 7786, 7776, 7009, 7091, 7603, 7597,
+    7663, 7659, 7174, 7429, 7486, 7483, 7544, 7541, 7258, 7343, 62, 68, 74, 12, 39, 42,
+    45, 20, 19, 18, 17, 16, 15, 14, 13, 6553, 6622, 6700, 6659, 6548, 6547, 6541, 6542,
+    6965, 7046, 6524, 6623, 6701, 6660, 6617, 6616, 6610, 6611, 6966, 7047, 6593, 6703,
+    6702, 6695, 6694, 6688, 6689, 6968, 7049, 6671, 6661, 6654, 6653, 6647, 6648, 6967,
+    7048, 6630, 6242, 6241, 6235, 6236, 6960, 7041, 6216, 6220, 6217, 6209, 6210, 6211,
+    6359, 6300, 6237, 6238, 6480, 6419, 6239, 6240, 6184, 6178, 6179, 6959, 7040, 6159,
+    6163, 6160, 6152, 6153, 6154, 6358, 6299, 6180, 6181, 6479, 6418, 6182, 6183, 5707,
+    5788, 6953, 7034, 5688, 5692, 5689, 5681, 5682, 5683, 6352, 6293, 5870, 5953, 6473,
+    6412, 6037, 6122, 5789, 6954, 7035, 5769, 5773, 5770, 5762, 5763, 5764, 6353, 6294,
+    5871, 5954, 6474, 6413, 6038, 6123, 7009, 6945, 6949, 6946, 6940, 6941, 6942, 6938,
+    6962, 6961, 6955, 6956, 6964, 6963, 6957, 6958, 7091, 7026, 7030, 7027, 7021, 7022,
+    7023, 7019, 7043, 7042, 7036, 7037, 7045, 7044, 7038, 7039, 5454, 5466, 5458, 5446,
+    6320, 6261, 5838, 5921, 6441, 6380, 6005, 6090, 6361, 6360, 6354, 6355, 6301, 6295,
+    6296, 5872, 5955, 5956, 6484, 6483, 6477, 6478, 6422, 6416, 6417, 6041, 6126, 6127,
+    6553, 6622, 6700, 6659, 6550, 6549, 6543, 6544, 7128, 7380, 6531, 6623, 6701, 6660,
+    6619, 6618, 6612, 6613, 7129, 7381, 6600, 6703, 6702, 6697, 6696, 6690, 6691, 7131,
+    7383, 6678, 6661, 6656, 6655, 6649, 6650, 7130, 7382, 6637, 6361, 6360, 6354, 6355,
+    7125, 7377, 6338, 6342, 6339, 6331, 6332, 6333, 6359, 6358, 6352, 6353, 6482, 6421,
+    6356, 6357, 6301, 6295, 6296, 7124, 7376, 6279, 6283, 6280, 6272, 6273, 6274, 6300,
+    6299, 6293, 6294, 6481, 6420, 6297, 6298, 5872, 5955, 7118, 7370, 5856, 5860, 5857,
+    5849, 5850, 5851, 6237, 6180, 5870, 5871, 6475, 6414, 6039, 6124, 5956, 7119, 7371,
+    5939, 5943, 5940, 5932, 5933, 5934, 6238, 6181, 5953, 5954, 6476, 6415, 6040, 6125,
+    7174, 7108, 7112, 7109, 7103, 7104, 7105, 7101, 7123, 7122, 7116, 7117, 7127, 7126,
+    7120, 7121, 7429, 7360, 7364, 7361, 7355, 7356, 7357, 7353, 7375, 7374, 7368, 7369,
+    7379, 7378, 7372, 7373, 5523, 5535, 5527, 5515, 6225, 6168, 5697, 5778, 6446, 6385,
+    6010, 6095, 6242, 6241, 6235, 6236, 6184, 6178, 6179, 5707, 5788, 5789, 6484, 6483,
+    6477, 6478, 6422, 6416, 6417, 6041, 6126, 6127, 6553, 6622, 6700, 6659, 6552, 6551,
+    6545, 6546, 7211, 7295, 6538, 6623, 6701, 6660, 6621, 6620, 6614, 6615, 7212, 7296,
+    6607, 6703, 6702, 6699, 6698, 6692, 6693, 7214, 7298, 6685, 6661, 6658, 6657, 6651,
+    6652, 7213, 7297, 6644, 6484, 6483, 6477, 6478, 7210, 7294, 6464, 6468, 6465, 6457,
+    6458, 6459, 6480, 6479, 6473, 6474, 6482, 6481, 6475, 6476, 6422, 6416, 6417, 7209,
+    7293, 6403, 6407, 6404, 6396, 6397, 6398, 6419, 6418, 6412, 6413, 6421, 6420, 6414,
+    6415, 6041, 6126, 7203, 7287, 6028, 6032, 6029, 6021, 6022, 6023, 6239, 6182, 6037,
+    6038, 6356, 6297, 6039, 6040, 6127, 7204, 7288, 6113, 6117, 6114, 6106, 6107, 6108,
+    6240, 6183, 6122, 6123, 6357, 6298, 6124, 6125, 7258, 7191, 7195, 7192, 7186, 7187,
+    7188, 7184, 7206, 7205, 7199, 7200, 7208, 7207, 7201, 7202, 7343, 7275, 7279, 7276,
+    7270, 7271, 7272, 7268, 7290, 7289, 7283, 7284, 7292, 7291, 7285, 7286, 5592, 5604,
+    5596, 5584, 6230, 6173, 5702, 5783, 6347, 6288, 5865, 5948, 6242, 6241, 6235, 6236,
+    6184, 6178, 6179, 5707, 5788, 5789, 6361, 6360, 6354, 6355, 6301, 6295, 6296, 5872,
+    5955, 5956, 9411, 9579, 9749, 9887, 10033, 10179, 10333, 10487, 9481, 9640, 9804,
+    9974, 10092, 10270, 10396, 10582, 11245, 11234, 11235, 7862, 7863, 9580, 9641, 9750,
+    9890, 10034, 10182, 10334, 10490, 9642, 9806, 9977, 10094, 10273, 10398, 10585, 9672,
+    7799, 7804, 7787, 9754, 9894, 9810, 9981, 9896, 9983, 10042, 10190, 10102, 10281,
+    10192, 10283, 10346, 10502, 10410, 10597, 10504, 10599, 9092, 9098, 9104, 7807, 7834,
+    7837, 7840, 7815, 7814, 7813, 7812, 7811, 7810, 7809, 7808, 9411, 9480, 11236, 9517,
+    9401, 9402, 9391, 9392, 9887, 9973, 9374, 9481, 11237, 9518, 9470, 9471, 9460, 9461,
+    9888, 9974, 9443, 11245, 11238, 11229, 11230, 11219, 11220, 11239, 11240, 11202,
+    9519, 9514, 9515, 9504, 9505, 9889, 9975, 9487, 7724, 7785, 7714, 7715, 9844, 9930,
+    7695, 7699, 7696, 7688, 7689, 7690, 7722, 7723, 7716, 7719, 7720, 7721, 7717, 7718,
+    7786, 7775, 7776, 9845, 9931, 7756, 7760, 7757, 7749, 7750, 7751, 7783, 7784, 7777,
+    7780, 7781, 7782, 7778, 7779, 7009, 7090, 9834, 9920, 6990, 6994, 6991, 6983, 6984,
+    6985, 7595, 7654, 7172, 7424, 7480, 7537, 7255, 7339, 7091, 9835, 9921, 7071, 7075,
+    7072, 7064, 7065, 7066, 7596, 7655, 7173, 7425, 7481, 7538, 7256, 7340, 9896, 9826,
+    9830, 9827, 9821, 9822, 9823, 9819, 9842, 9843, 9836, 9839, 9840, 9841, 9837, 9838,
+    9983, 9912, 9916, 9913, 9907, 9908, 9909, 9905, 9928, 9929, 9922, 9925, 9926, 9927,
+    9923, 9924, 6756, 6768, 6760, 6748, 7563, 7622, 7140, 7392, 7448, 7505, 7223, 7307,
+    7603, 7662, 7597, 7600, 7663, 7656, 7659, 7174, 7426, 7429, 7486, 7543, 7483, 7484,
+    7544, 7540, 7541, 7258, 7342, 7343, 9411, 9480, 11236, 9517, 9399, 9400, 9393, 9396,
+    10179, 10269, 9381, 9481, 11237, 9518, 9468, 9469, 9462, 9465, 10180, 10270, 9450,
+    11245, 11238, 11227, 11228, 11221, 11224, 11241, 11242, 11209, 9519, 9512, 9513,
+    9506, 9509, 10181, 10271, 9494, 7603, 7662, 7597, 7600, 10134, 10224, 7581, 7585,
+    7582, 7574, 7575, 7576, 7722, 7783, 7595, 7596, 7601, 7602, 7598, 7599, 7663, 7656,
+    7659, 10135, 10225, 7640, 7644, 7641, 7633, 7634, 7635, 7723, 7784, 7654, 7655, 7660,
+    7661, 7657, 7658, 7174, 7426, 10128, 10218, 7158, 7162, 7159, 7151, 7152, 7153, 7716,
+    7777, 7172, 7173, 7482, 7539, 7257, 7341, 7429, 10131, 10221, 7410, 7414, 7411, 7403,
+    7404, 7405, 7719, 7780, 7424, 7425, 7485, 7542, 7427, 7428, 10192, 10118, 10122,
+    10119, 10113, 10114, 10115, 10111, 10136, 10137, 10126, 10127, 10132, 10133, 10129,
+    10130, 10283, 10208, 10212, 10209, 10203, 10204, 10205, 10201, 10226, 10227, 10216,
+    10217, 10222, 10223, 10219, 10220, 6825, 6837, 6829, 6817, 7704, 7765, 6999, 7080,
+    7453, 7510, 7228, 7312, 7724, 7785, 7714, 7715, 7786, 7775, 7776, 7009, 7090, 7091,
+    7486, 7543, 7483, 7484, 7544, 7540, 7541, 7258, 7342, 7343, 9411, 9480, 11236, 9517,
+    9397, 9398, 9394, 9395, 10487, 10581, 9388, 9481, 11237, 9518, 9466, 9467, 9463,
+    9464, 10488, 10582, 9457, 11245, 11238, 11225, 11226, 11222, 11223, 11243, 11244,
+    11216, 9519, 9510, 9511, 9507, 9508, 10489, 10583, 9501, 7486, 7543, 7483, 7484,
+    10440, 10534, 7471, 7475, 7472, 7464, 7465, 7466, 7720, 7781, 7480, 7481, 7601, 7660,
+    7482, 7485, 7544, 7540, 7541, 10441, 10535, 7528, 7532, 7529, 7521, 7522, 7523, 7721,
+    7782, 7537, 7538, 7602, 7661, 7539, 7542, 7258, 7342, 10437, 10531, 7246, 7250, 7247,
+    7239, 7240, 7241, 7717, 7778, 7255, 7256, 7598, 7657, 7257, 7427, 7343, 10438, 10532,
+    7330, 7334, 7331, 7323, 7324, 7325, 7718, 7779, 7339, 7340, 7599, 7658, 7341, 7428,
+    10504, 10426, 10430, 10427, 10421, 10422, 10423, 10419, 10444, 10445, 10434, 10435,
+    10442, 10443, 10436, 10439, 10599, 10520, 10524, 10521, 10515, 10516, 10517, 10513,
+    10538, 10539, 10528, 10529, 10536, 10537, 10530, 10533, 6894, 6906, 6898, 6886, 7709,
+    7770, 7004, 7085, 7590, 7649, 7167, 7419, 7724, 7785, 7714, 7715, 7786, 7775, 7776,
+    7009, 7090, 7091, 7603, 7662, 7597, 7600, 7663, 7656, 7659, 7174, 7426, 7429, 9580,
+    9545, 9546, 10680, 9547, 10875, 9548, 11074, 9642, 9607, 9606, 10778, 9608, 10975,
+    9609, 11176, 9672, 9646, 9648, 9088, 9091, 8666, 8767, 8827, 10650, 8950, 10845,
+    9077, 11044, 8769, 8766, 10749, 8890, 10946, 9015, 11147, 8541, 8028, 7871, 7795,
+    8830, 10653, 8598, 10746, 10696, 10794, 8955, 10850, 8892, 10948, 10893, 10993, 9084,
+    11051, 9019, 11151, 11094, 11196, 7924, 7930, 7936, 7874, 7901, 7904, 7907, 7882,
+    7881, 7880, 7879, 7878, 7877, 7876, 7875, 9580, 9641, 9670, 9696, 9750, 9805, 9890,
+    9976, 10680, 10777, 9562, 9642, 9671, 9697, 9751, 9806, 9891, 9977, 10681, 10778,
+    9623, 9672, 9698, 9752, 9807, 9892, 9978, 10682, 10779, 9653, 9699, 9753, 9808, 9893,
+    9979, 10683, 10780, 9679, 9754, 9809, 9894, 9980, 10684, 10781, 9730, 9734, 9731,
+    9723, 9724, 9725, 10038, 10097, 10186, 10276, 10338, 10401, 10494, 10588, 9810, 9895,
+    9981, 10685, 10782, 9785, 9789, 9786, 9778, 9779, 9780, 10039, 10098, 10187, 10277,
+    10339, 10402, 10495, 10589, 9896, 9982, 10686, 10783, 9868, 9872, 9869, 9861, 9862,
+    9863, 10040, 10099, 10188, 10278, 10340, 10403, 10496, 10590, 9983, 10687, 10784,
+    9954, 9958, 9955, 9947, 9948, 9949, 10041, 10100, 10189, 10279, 10341, 10404, 10497,
+    10591, 10696, 10672, 10676, 10673, 10667, 10668, 10669, 10665, 10688, 10689, 10690,
+    10691, 10692, 10693, 10694, 10695, 10794, 10769, 10773, 10770, 10764, 10765, 10766,
+    10762, 10785, 10786, 10787, 10788, 10789, 10790, 10791, 10792, 9162, 9174, 9166,
+    9154, 10001, 10060, 10147, 10237, 10301, 10364, 10455, 10549, 10042, 10101, 10190,
+    10280, 10102, 10191, 10281, 10192, 10282, 10283, 10346, 10409, 10502, 10596, 10410,
+    10503, 10597, 10504, 10598, 10599, 9580, 9641, 9670, 9696, 10034, 10093, 10182,
+    10272, 10875, 10974, 9569, 9642, 9671, 9697, 10035, 10094, 10183, 10273, 10876,
+    10975, 9630, 9672, 9698, 10036, 10095, 10184, 10274, 10877, 10976, 9660, 9699, 10037,
+    10096, 10185, 10275, 10878, 10977, 9686, 10042, 10101, 10190, 10280, 10883, 10982,
+    10019, 10023, 10020, 10012, 10013, 10014, 10038, 10039, 10040, 10041, 10342, 10405,
+    10498, 10592, 10102, 10191, 10281, 10884, 10983, 10078, 10082, 10079, 10071, 10072,
+    10073, 10097, 10098, 10099, 10100, 10343, 10406, 10499, 10593, 10192, 10282, 10885,
+    10984, 10165, 10169, 10166, 10158, 10159, 10160, 10186, 10187, 10188, 10189, 10344,
+    10407, 10500, 10594, 10283, 10886, 10985, 10255, 10259, 10256, 10248, 10249, 10250,
+    10276, 10277, 10278, 10279, 10345, 10408, 10501, 10595, 10893, 10867, 10871, 10868,
+    10862, 10863, 10864, 10860, 10879, 10880, 10881, 10882, 10887, 10888, 10889, 10890,
+    10993, 10966, 10970, 10967, 10961, 10962, 10963, 10959, 10978, 10979, 10980, 10981,
+    10986, 10987, 10988, 10989, 9231, 9243, 9235, 9223, 9739, 9794, 9877, 9963, 10306,
+    10369, 10460, 10554, 9754, 9809, 9894, 9980, 9810, 9895, 9981, 9896, 9982, 9983,
+    10346, 10409, 10502, 10596, 10410, 10503, 10597, 10504, 10598, 10599, 9580, 9641,
+    9670, 9696, 10334, 10397, 10490, 10584, 11074, 11175, 9576, 9642, 9671, 9697, 10335,
+    10398, 10491, 10585, 11075, 11176, 9637, 9672, 9698, 10336, 10399, 10492, 10586,
+    11076, 11177, 9667, 9699, 10337, 10400, 10493, 10587, 11077, 11178, 9693, 10346,
+    10409, 10502, 10596, 11086, 11187, 10324, 10328, 10325, 10317, 10318, 10319, 10338,
+    10339, 10340, 10341, 10342, 10343, 10344, 10345, 10410, 10503, 10597, 11087, 11188,
+    10387, 10391, 10388, 10380, 10381, 10382, 10401, 10402, 10403, 10404, 10405, 10406,
+    10407, 10408, 10504, 10598, 11088, 11189, 10478, 10482, 10479, 10471, 10472, 10473,
+    10494, 10495, 10496, 10497, 10498, 10499, 10500, 10501, 10599, 11089, 11190, 10572,
+    10576, 10573, 10565, 10566, 10567, 10588, 10589, 10590, 10591, 10592, 10593, 10594,
+    10595, 11094, 11066, 11070, 11067, 11061, 11062, 11063, 11059, 11078, 11079, 11080,
+    11081, 11082, 11083, 11084, 11085, 11196, 11167, 11171, 11168, 11162, 11163, 11164,
+    11160, 11179, 11180, 11181, 11182, 11183, 11184, 11185, 11186, 9300, 9312, 9304,
+    9292, 9744, 9799, 9882, 9968, 10028, 10087, 10174, 10264, 9754, 9809, 9894, 9980,
+    9810, 9895, 9981, 9896, 9982, 9983, 10042, 10101, 10190, 10280, 10102, 10191, 10281,
+    10192, 10282, 10283, 8666, 8636, 8626, 8658, 8628, 8660, 8635, 8663, 8769, 8737,
+    8726, 8760, 8728, 8762, 8735, 8763, 8541, 8511, 8510, 8043, 8040, 8120, 8119, 8095,
+    8349, 8098, 8403, 8118, 8484, 8092, 8067, 8376, 8070, 8430, 8090, 8457, 8031, 8032,
+    8018, 8024, 7958, 8348, 7951, 8374, 8372, 8399, 7973, 8402, 7966, 8428, 8426, 8453,
+    8065, 8483, 8058, 8455, 8507, 8480, 7946, 7961, 8053, 7974, 8001, 8004, 8007, 7982,
+    7981, 7980, 7979, 7978, 7977, 7976, 7975, 8666, 8767, 8664, 8698, 8827, 8665, 10650,
+    10747, 8658, 8659, 8641, 8769, 8765, 8768, 8829, 8766, 10652, 10749, 8759, 8760,
+    8742, 8541, 8696, 8825, 8597, 10648, 10745, 8535, 8536, 8518, 8699, 8828, 8697,
+    10651, 10748, 8690, 8691, 8673, 8830, 8826, 10653, 10750, 8819, 8820, 8800, 8804,
+    8801, 8793, 8794, 8795, 8953, 8891, 10848, 10947, 9080, 9016, 11047, 11148, 8598,
+    10649, 10746, 8591, 8592, 8572, 8576, 8573, 8565, 8566, 8567, 8949, 8887, 10844,
+    10943, 9076, 9012, 11043, 11144, 10696, 10793, 10642, 10643, 10623, 10627, 10624,
+    10616, 10617, 10618, 10655, 10654, 10891, 10990, 10657, 10656, 11090, 11191, 10794,
+    10739, 10740, 10720, 10724, 10721, 10713, 10714, 10715, 10752, 10751, 10892, 10991,
+    10754, 10753, 11091, 11192, 8372, 8364, 8368, 8365, 8359, 8360, 8361, 8357, 8942,
+    8880, 10837, 10936, 9069, 9005, 11036, 11137, 8399, 8391, 8395, 8392, 8386, 8387,
+    8388, 8384, 8943, 8881, 10838, 10937, 9070, 9006, 11037, 11138, 8173, 8185, 8177,
+    8165, 8910, 8848, 10805, 10904, 9037, 8973, 11004, 11105, 8955, 8954, 10850, 10949,
+    8892, 10849, 10948, 10893, 10992, 10993, 9084, 9083, 11051, 11152, 9019, 11050,
+    11151, 11094, 11195, 11196, 8666, 8767, 8664, 8698, 8950, 8888, 10845, 10944, 8660,
+    8661, 8648, 8769, 8765, 8768, 8952, 8890, 10847, 10946, 8761, 8762, 8749, 8541, 8696,
+    8948, 8886, 10843, 10942, 8537, 8538, 8525, 8699, 8951, 8889, 10846, 10945, 8692,
+    8693, 8680, 8955, 8954, 10850, 10949, 8944, 8945, 8928, 8932, 8929, 8921, 8922, 8923,
+    8953, 8949, 10655, 10752, 9082, 9018, 11049, 11150, 8892, 10849, 10948, 8882, 8883,
+    8866, 8870, 8867, 8859, 8860, 8861, 8891, 8887, 10654, 10751, 9081, 9017, 11048,
+    11149, 10893, 10992, 10839, 10840, 10823, 10827, 10824, 10816, 10817, 10818, 10848,
+    10844, 10891, 10892, 10852, 10851, 11092, 11193, 10993, 10938, 10939, 10922, 10926,
+    10923, 10915, 10916, 10917, 10947, 10943, 10990, 10991, 10951, 10950, 11093, 11194,
+    8426, 8418, 8422, 8419, 8413, 8414, 8415, 8411, 8821, 8593, 10644, 10741, 9071, 9007,
+    11038, 11139, 8453, 8445, 8449, 8446, 8440, 8441, 8442, 8438, 8822, 8594, 10645,
+    10742, 9072, 9008, 11039, 11140, 8242, 8254, 8246, 8234, 8809, 8581, 10632, 10729,
+    9042, 8978, 11009, 11110, 8830, 8826, 10653, 10750, 8598, 10649, 10746, 10696, 10793,
+    10794, 9084, 9083, 11051, 11152, 9019, 11050, 11151, 11094, 11195, 11196, 8666, 8767,
+    8664, 8698, 9077, 9013, 11044, 11145, 8663, 8662, 8655, 8769, 8765, 8768, 9079, 9015,
+    11046, 11147, 8764, 8763, 8756, 8541, 8696, 9075, 9011, 11042, 11143, 8540, 8539,
+    8532, 8699, 9078, 9014, 11045, 11146, 8695, 8694, 8687, 9084, 9083, 11051, 11152,
+    9074, 9073, 9060, 9064, 9061, 9053, 9054, 9055, 9080, 9076, 10657, 10754, 9082, 9081,
+    10852, 10951, 9019, 11050, 11151, 9010, 9009, 8996, 9000, 8997, 8989, 8990, 8991,
+    9016, 9012, 10656, 10753, 9018, 9017, 10851, 10950, 11094, 11195, 11041, 11040,
+    11027, 11031, 11028, 11020, 11021, 11022, 11047, 11043, 11090, 11091, 11049, 11048,
+    11092, 11093, 11196, 11142, 11141, 11128, 11132, 11129, 11121, 11122, 11123, 11148,
+    11144, 11191, 11192, 11150, 11149, 11193, 11194, 8507, 8499, 8503, 8500, 8494, 8495,
+    8496, 8492, 8824, 8596, 10647, 10744, 8947, 8885, 10842, 10941, 8480, 8472, 8476,
+    8473, 8467, 8468, 8469, 8465, 8823, 8595, 10646, 10743, 8946, 8884, 10841, 10940,
+    8311, 8323, 8315, 8303, 8814, 8586, 10637, 10734, 8937, 8875, 10832, 10931, 8830,
+    8826, 10653, 10750, 8598, 10649, 10746, 10696, 10793, 10794, 8955, 8954, 10850,
+    10949, 8892, 10849, 10948, 10893, 10992, 10993,
 ];
 pub static KKT_JAC_POS: [u32; 6627usize] = [
     1538, 1583, 1631, 1672, 570, 11247, 11250, 1252, 1198, 939, 1159, 1363, 1307, 986,
@@ -31035,7 +31041,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
     n_p: N_P,
     n_g: N_G,
     jac_nnz: 6627usize,
-    hess_nnz: 4800usize,
+    hess_nnz: 4808usize,
     kinds: &[
         BlockKind {
             name: "init",
@@ -31057,7 +31063,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
         BlockKind {
             name: "stage",
             n_x: 43usize,
-            n_p: 178usize,
+            n_p: 181usize,
             n_g: 29usize,
             eval: stage_eval,
             grad: stage_grad,
@@ -31115,7 +31121,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_2,
             row_offset: 48usize,
             jac_offset: 140usize,
-            hess_offset: 72usize,
+            hess_offset: 73usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -31124,7 +31130,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_3,
             row_offset: 78usize,
             jac_offset: 375usize,
-            hess_offset: 248usize,
+            hess_offset: 249usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -31133,7 +31139,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_4,
             row_offset: 108usize,
             jac_offset: 610usize,
-            hess_offset: 424usize,
+            hess_offset: 425usize,
         },
         BlockInstance {
             kind: 1usize,
@@ -31142,7 +31148,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_5,
             row_offset: 138usize,
             jac_offset: 845usize,
-            hess_offset: 600usize,
+            hess_offset: 601usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -31151,7 +31157,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_6,
             row_offset: 167usize,
             jac_offset: 966usize,
-            hess_offset: 672usize,
+            hess_offset: 674usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -31160,7 +31166,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_7,
             row_offset: 197usize,
             jac_offset: 1201usize,
-            hess_offset: 848usize,
+            hess_offset: 850usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -31169,7 +31175,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_8,
             row_offset: 227usize,
             jac_offset: 1436usize,
-            hess_offset: 1024usize,
+            hess_offset: 1026usize,
         },
         BlockInstance {
             kind: 1usize,
@@ -31178,7 +31184,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_9,
             row_offset: 257usize,
             jac_offset: 1671usize,
-            hess_offset: 1200usize,
+            hess_offset: 1202usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -31187,7 +31193,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_10,
             row_offset: 286usize,
             jac_offset: 1792usize,
-            hess_offset: 1272usize,
+            hess_offset: 1275usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -31196,7 +31202,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_11,
             row_offset: 316usize,
             jac_offset: 2027usize,
-            hess_offset: 1448usize,
+            hess_offset: 1451usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -31205,7 +31211,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_12,
             row_offset: 346usize,
             jac_offset: 2262usize,
-            hess_offset: 1624usize,
+            hess_offset: 1627usize,
         },
         BlockInstance {
             kind: 1usize,
@@ -31214,7 +31220,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_13,
             row_offset: 376usize,
             jac_offset: 2497usize,
-            hess_offset: 1800usize,
+            hess_offset: 1803usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -31223,7 +31229,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_14,
             row_offset: 405usize,
             jac_offset: 2618usize,
-            hess_offset: 1872usize,
+            hess_offset: 1876usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -31232,7 +31238,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_15,
             row_offset: 435usize,
             jac_offset: 2853usize,
-            hess_offset: 2048usize,
+            hess_offset: 2052usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -31241,7 +31247,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_16,
             row_offset: 465usize,
             jac_offset: 3088usize,
-            hess_offset: 2224usize,
+            hess_offset: 2228usize,
         },
         BlockInstance {
             kind: 1usize,
@@ -31250,7 +31256,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_17,
             row_offset: 495usize,
             jac_offset: 3323usize,
-            hess_offset: 2400usize,
+            hess_offset: 2404usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -31259,7 +31265,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_18,
             row_offset: 524usize,
             jac_offset: 3444usize,
-            hess_offset: 2472usize,
+            hess_offset: 2477usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -31268,7 +31274,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_19,
             row_offset: 554usize,
             jac_offset: 3679usize,
-            hess_offset: 2648usize,
+            hess_offset: 2653usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -31277,7 +31283,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_20,
             row_offset: 584usize,
             jac_offset: 3914usize,
-            hess_offset: 2824usize,
+            hess_offset: 2829usize,
         },
         BlockInstance {
             kind: 1usize,
@@ -31286,7 +31292,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_21,
             row_offset: 614usize,
             jac_offset: 4149usize,
-            hess_offset: 3000usize,
+            hess_offset: 3005usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -31295,7 +31301,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_22,
             row_offset: 643usize,
             jac_offset: 4270usize,
-            hess_offset: 3072usize,
+            hess_offset: 3078usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -31304,7 +31310,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_23,
             row_offset: 673usize,
             jac_offset: 4505usize,
-            hess_offset: 3248usize,
+            hess_offset: 3254usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -31313,7 +31319,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_24,
             row_offset: 703usize,
             jac_offset: 4740usize,
-            hess_offset: 3424usize,
+            hess_offset: 3430usize,
         },
         BlockInstance {
             kind: 1usize,
@@ -31322,7 +31328,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_25,
             row_offset: 733usize,
             jac_offset: 4975usize,
-            hess_offset: 3600usize,
+            hess_offset: 3606usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -31331,7 +31337,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_26,
             row_offset: 762usize,
             jac_offset: 5096usize,
-            hess_offset: 3672usize,
+            hess_offset: 3679usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -31340,7 +31346,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_27,
             row_offset: 792usize,
             jac_offset: 5331usize,
-            hess_offset: 3848usize,
+            hess_offset: 3855usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -31349,7 +31355,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_28,
             row_offset: 822usize,
             jac_offset: 5566usize,
-            hess_offset: 4024usize,
+            hess_offset: 4031usize,
         },
         BlockInstance {
             kind: 1usize,
@@ -31358,7 +31364,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_29,
             row_offset: 852usize,
             jac_offset: 5801usize,
-            hess_offset: 4200usize,
+            hess_offset: 4207usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -31367,7 +31373,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_30,
             row_offset: 881usize,
             jac_offset: 5922usize,
-            hess_offset: 4272usize,
+            hess_offset: 4280usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -31376,7 +31382,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_31,
             row_offset: 911usize,
             jac_offset: 6157usize,
-            hess_offset: 4448usize,
+            hess_offset: 4456usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -31385,7 +31391,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_32,
             row_offset: 941usize,
             jac_offset: 6392usize,
-            hess_offset: 4624usize,
+            hess_offset: 4632usize,
         },
     ],
     bounds,

@@ -16,7 +16,7 @@ pub const DT: f64 = 0.25;
 /// Decision variables.
 pub const N_X: usize = 671usize;
 /// Parameters.
-pub const N_P: usize = 1318usize;
+pub const N_P: usize = 1342usize;
 /// Constraint rows.
 pub const N_G: usize = 1391usize;
 /// `init_eval`: `x: [f64; 23]`, `p: [f64; 198]` -> `out: [f64; 24]` (70 DAG nodes).
@@ -171,7 +171,7 @@ pub static INIT_ROW_NAMES: [&str; 23usize] = [
     "initial human 3 state 2",
     "initial human 3 state 3",
 ];
-/// `stage_eval`: `x: [f64; 48]`, `p: [f64; 202]` -> `out: [f64; 32]` (747 DAG nodes).
+/// `stage_eval`: `x: [f64; 48]`, `p: [f64; 205]` -> `out: [f64; 32]` (758 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -184,439 +184,440 @@ pub static INIT_ROW_NAMES: [&str; 23usize] = [
 )]
 pub fn stage_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 48 && p.len() == 202 && out.len() == 32,
+        x.len() == 48 && p.len() == 205 && out.len() == 32,
         "stage_eval: wrong slice lengths"
     );
-    let t0 = x[9] - p[198];
-    let t1 = x[10] - p[199];
-    let t2 = p[200] * (t0 * t0 + t1 * t1) + p[192] * (x[14] * x[14]);
-    let t3 = t2 + p[193] * (x[13] * x[13]) + p[194] * (x[15] * x[15]) + x[32] * p[195];
-    let t4 = t3 + p[196] * (x[32] * x[32]) + x[33] * p[195] + p[196] * (x[33] * x[33]);
-    let t5 = t4 + x[34] * p[195] + p[196] * (x[34] * x[34]) + x[35] * p[195];
-    let t6 = t5 + p[196] * (x[35] * x[35]) + x[36] * p[195] + p[196] * (x[36] * x[36]);
-    let t7 = t6 + x[37] * p[195] + p[196] * (x[37] * x[37]) + x[38] * p[195];
-    let t8 = t7 + p[196] * (x[38] * x[38]) + x[39] * p[195] + p[196] * (x[39] * x[39]);
-    let t9 = t8 + x[40] * p[195] + p[196] * (x[40] * x[40]) + x[41] * p[195];
-    let t10 = t9 + p[196] * (x[41] * x[41]) + x[42] * p[195] + p[196] * (x[42] * x[42]);
-    let t11 = t10 + x[43] * p[195] + p[196] * (x[43] * x[43]) + x[44] * p[195];
-    let t12 = t11 + p[196] * (x[44] * x[44]) + x[45] * p[195] + p[196] * (x[45] * x[45]);
-    let t13 = t12 + x[46] * p[195] + p[196] * (x[46] * x[46]) + x[47] * p[195];
-    out[0] = t13 + p[196] * (x[47] * x[47]);
-    let t14 = x[7] * 0.25;
-    let t15 = x[2] + x[8] * 0.25;
-    out[1] = x[9] - (x[0] + t14 * t15.cos());
-    out[2] = x[10] - (x[1] + t14 * t15.sin());
-    out[3] = x[11] - t15;
+    let t0 = p[202] * (1.0 - (p[203] * x[11].cos() + p[204] * x[11].sin()));
+    let t1 = x[9] - p[198];
+    let t2 = x[10] - p[199];
+    let t3 = t0 + p[200] * (t1 * t1 + t2 * t2) + p[192] * (x[14] * x[14]);
+    let t4 = t3 + p[193] * (x[13] * x[13]) + p[194] * (x[15] * x[15]) + x[32] * p[195];
+    let t5 = t4 + p[196] * (x[32] * x[32]) + x[33] * p[195] + p[196] * (x[33] * x[33]);
+    let t6 = t5 + x[34] * p[195] + p[196] * (x[34] * x[34]) + x[35] * p[195];
+    let t7 = t6 + p[196] * (x[35] * x[35]) + x[36] * p[195] + p[196] * (x[36] * x[36]);
+    let t8 = t7 + x[37] * p[195] + p[196] * (x[37] * x[37]) + x[38] * p[195];
+    let t9 = t8 + p[196] * (x[38] * x[38]) + x[39] * p[195] + p[196] * (x[39] * x[39]);
+    let t10 = t9 + x[40] * p[195] + p[196] * (x[40] * x[40]) + x[41] * p[195];
+    let t11 = t10 + p[196] * (x[41] * x[41]) + x[42] * p[195] + p[196] * (x[42] * x[42]);
+    let t12 = t11 + x[43] * p[195] + p[196] * (x[43] * x[43]) + x[44] * p[195];
+    let t13 = t12 + p[196] * (x[44] * x[44]) + x[45] * p[195] + p[196] * (x[45] * x[45]);
+    let t14 = t13 + x[46] * p[195] + p[196] * (x[46] * x[46]) + x[47] * p[195];
+    out[0] = t14 + p[196] * (x[47] * x[47]);
+    let t15 = x[7] * 0.25;
+    let t16 = x[2] + x[8] * 0.25;
+    out[1] = x[9] - (x[0] + t15 * t16.cos());
+    out[2] = x[10] - (x[1] + t15 * t16.sin());
+    out[3] = x[11] - t16;
     out[4] = x[12] - x[7];
     out[5] = x[13] - x[8];
     out[6] = x[14] - 4.0 * (x[7] - x[3]);
     out[7] = x[15] - 4.0 * (x[8] - x[4]);
-    let t18 = p[189] + (p[11] + p[175]);
-    let t19 = t18 * t18;
-    let t21 = if p[15] != 0.0 {
-        let t16 = x[9] - x[16];
-        let t17 = x[10] - x[17];
-        t16 * t16 + t17 * t17 - t19
+    let t19 = p[189] + (p[11] + p[175]);
+    let t20 = t19 * t19;
+    let t22 = if p[15] != 0.0 {
+        let t17 = x[9] - x[16];
+        let t18 = x[10] - x[17];
+        t17 * t17 + t18 * t18 - t20
     } else {
         1.0
     };
-    out[8] = x[32] + t21;
-    let t22 = 0.5 * (x[0] + x[9]);
-    let t24 = 0.5 * (x[1] + x[10]);
-    let t28 = if p[15] != 0.0 {
+    out[8] = x[32] + t22;
+    let t23 = 0.5 * (x[0] + x[9]);
+    let t25 = 0.5 * (x[1] + x[10]);
+    let t29 = if p[15] != 0.0 {
         if p[191] != 0.0 {
-            let t23 = t22 - (x[16] - x[18] * 0.125);
-            let t25 = t24 - (x[17] - x[19] * 0.125);
-            t23 * t23 + t25 * t25 - t19
+            let t24 = t23 - (x[16] - x[18] * 0.125);
+            let t26 = t25 - (x[17] - x[19] * 0.125);
+            t24 * t24 + t26 * t26 - t20
         } else {
             1.0
         }
     } else {
         1.0
     };
-    out[9] = x[32] + t28;
-    let t31 = p[189] + (p[35] + p[175]);
-    let t32 = t31 * t31;
-    let t34 = if p[39] != 0.0 {
-        let t29 = x[9] - x[20];
-        let t30 = x[10] - x[21];
-        t29 * t29 + t30 * t30 - t32
+    out[9] = x[32] + t29;
+    let t32 = p[189] + (p[35] + p[175]);
+    let t33 = t32 * t32;
+    let t35 = if p[39] != 0.0 {
+        let t30 = x[9] - x[20];
+        let t31 = x[10] - x[21];
+        t30 * t30 + t31 * t31 - t33
     } else {
         1.0
     };
-    out[10] = x[33] + t34;
-    let t39 = if p[39] != 0.0 {
+    out[10] = x[33] + t35;
+    let t40 = if p[39] != 0.0 {
         if p[191] != 0.0 {
-            let t35 = t22 - (x[20] - x[22] * 0.125);
-            let t36 = t24 - (x[21] - x[23] * 0.125);
-            t35 * t35 + t36 * t36 - t32
+            let t36 = t23 - (x[20] - x[22] * 0.125);
+            let t37 = t25 - (x[21] - x[23] * 0.125);
+            t36 * t36 + t37 * t37 - t33
         } else {
             1.0
         }
     } else {
         1.0
     };
-    out[11] = x[33] + t39;
-    let t42 = p[189] + (p[59] + p[175]);
-    let t43 = t42 * t42;
-    let t45 = if p[63] != 0.0 {
-        let t40 = x[9] - x[24];
-        let t41 = x[10] - x[25];
-        t40 * t40 + t41 * t41 - t43
+    out[11] = x[33] + t40;
+    let t43 = p[189] + (p[59] + p[175]);
+    let t44 = t43 * t43;
+    let t46 = if p[63] != 0.0 {
+        let t41 = x[9] - x[24];
+        let t42 = x[10] - x[25];
+        t41 * t41 + t42 * t42 - t44
     } else {
         1.0
     };
-    out[12] = x[34] + t45;
-    let t50 = if p[63] != 0.0 {
+    out[12] = x[34] + t46;
+    let t51 = if p[63] != 0.0 {
         if p[191] != 0.0 {
-            let t46 = t22 - (x[24] - x[26] * 0.125);
-            let t47 = t24 - (x[25] - x[27] * 0.125);
-            t46 * t46 + t47 * t47 - t43
+            let t47 = t23 - (x[24] - x[26] * 0.125);
+            let t48 = t25 - (x[25] - x[27] * 0.125);
+            t47 * t47 + t48 * t48 - t44
         } else {
             1.0
         }
     } else {
         1.0
     };
-    out[13] = x[34] + t50;
-    let t53 = p[189] + (p[83] + p[175]);
-    let t54 = t53 * t53;
-    let t56 = if p[87] != 0.0 {
-        let t51 = x[9] - x[28];
-        let t52 = x[10] - x[29];
-        t51 * t51 + t52 * t52 - t54
+    out[13] = x[34] + t51;
+    let t54 = p[189] + (p[83] + p[175]);
+    let t55 = t54 * t54;
+    let t57 = if p[87] != 0.0 {
+        let t52 = x[9] - x[28];
+        let t53 = x[10] - x[29];
+        t52 * t52 + t53 * t53 - t55
     } else {
         1.0
     };
-    out[14] = x[35] + t56;
-    let t61 = if p[87] != 0.0 {
+    out[14] = x[35] + t57;
+    let t62 = if p[87] != 0.0 {
         if p[191] != 0.0 {
-            let t57 = t22 - (x[28] - x[30] * 0.125);
-            let t58 = t24 - (x[29] - x[31] * 0.125);
-            t57 * t57 + t58 * t58 - t54
+            let t58 = t23 - (x[28] - x[30] * 0.125);
+            let t59 = t25 - (x[29] - x[31] * 0.125);
+            t58 * t58 + t59 * t59 - t55
         } else {
             1.0
         }
     } else {
         1.0
     };
-    out[15] = x[35] + t61;
-    let t62 = p[103] + p[105] * p[201];
-    let t64 = p[104] + p[106] * p[201];
-    let t66 = p[189] + (p[107] + p[175]);
-    let t67 = t66 * t66;
-    let t69 = if p[108] != 0.0 {
-        let t63 = x[9] - t62;
-        let t65 = x[10] - t64;
-        t63 * t63 + t65 * t65 - t67
+    out[15] = x[35] + t62;
+    let t63 = p[103] + p[105] * p[201];
+    let t65 = p[104] + p[106] * p[201];
+    let t67 = p[189] + (p[107] + p[175]);
+    let t68 = t67 * t67;
+    let t70 = if p[108] != 0.0 {
+        let t64 = x[9] - t63;
+        let t66 = x[10] - t65;
+        t64 * t64 + t66 * t66 - t68
     } else {
         1.0
     };
-    out[16] = x[36] + t69;
-    let t74 = if p[108] != 0.0 {
+    out[16] = x[36] + t70;
+    let t75 = if p[108] != 0.0 {
         if p[191] != 0.0 {
-            let t70 = t22 - (t62 - p[105] * 0.125);
-            let t71 = t24 - (t64 - p[106] * 0.125);
-            t70 * t70 + t71 * t71 - t67
+            let t71 = t23 - (t63 - p[105] * 0.125);
+            let t72 = t25 - (t65 - p[106] * 0.125);
+            t71 * t71 + t72 * t72 - t68
         } else {
             1.0
         }
     } else {
         1.0
     };
-    out[17] = x[36] + t74;
-    let t75 = p[109] + p[111] * p[201];
-    let t77 = p[110] + p[112] * p[201];
-    let t79 = p[189] + (p[113] + p[175]);
-    let t80 = t79 * t79;
-    let t82 = if p[114] != 0.0 {
-        let t76 = x[9] - t75;
-        let t78 = x[10] - t77;
-        t76 * t76 + t78 * t78 - t80
+    out[17] = x[36] + t75;
+    let t76 = p[109] + p[111] * p[201];
+    let t78 = p[110] + p[112] * p[201];
+    let t80 = p[189] + (p[113] + p[175]);
+    let t81 = t80 * t80;
+    let t83 = if p[114] != 0.0 {
+        let t77 = x[9] - t76;
+        let t79 = x[10] - t78;
+        t77 * t77 + t79 * t79 - t81
     } else {
         1.0
     };
-    out[18] = x[37] + t82;
-    let t87 = if p[114] != 0.0 {
+    out[18] = x[37] + t83;
+    let t88 = if p[114] != 0.0 {
         if p[191] != 0.0 {
-            let t83 = t22 - (t75 - p[111] * 0.125);
-            let t84 = t24 - (t77 - p[112] * 0.125);
-            t83 * t83 + t84 * t84 - t80
+            let t84 = t23 - (t76 - p[111] * 0.125);
+            let t85 = t25 - (t78 - p[112] * 0.125);
+            t84 * t84 + t85 * t85 - t81
         } else {
             1.0
         }
     } else {
         1.0
     };
-    out[19] = x[37] + t87;
-    let t88 = p[115] + p[117] * p[201];
-    let t90 = p[116] + p[118] * p[201];
-    let t92 = p[189] + (p[119] + p[175]);
-    let t93 = t92 * t92;
-    let t95 = if p[120] != 0.0 {
-        let t89 = x[9] - t88;
-        let t91 = x[10] - t90;
-        t89 * t89 + t91 * t91 - t93
+    out[19] = x[37] + t88;
+    let t89 = p[115] + p[117] * p[201];
+    let t91 = p[116] + p[118] * p[201];
+    let t93 = p[189] + (p[119] + p[175]);
+    let t94 = t93 * t93;
+    let t96 = if p[120] != 0.0 {
+        let t90 = x[9] - t89;
+        let t92 = x[10] - t91;
+        t90 * t90 + t92 * t92 - t94
     } else {
         1.0
     };
-    out[20] = x[38] + t95;
-    let t100 = if p[120] != 0.0 {
+    out[20] = x[38] + t96;
+    let t101 = if p[120] != 0.0 {
         if p[191] != 0.0 {
-            let t96 = t22 - (t88 - p[117] * 0.125);
-            let t97 = t24 - (t90 - p[118] * 0.125);
-            t96 * t96 + t97 * t97 - t93
+            let t97 = t23 - (t89 - p[117] * 0.125);
+            let t98 = t25 - (t91 - p[118] * 0.125);
+            t97 * t97 + t98 * t98 - t94
         } else {
             1.0
         }
     } else {
         1.0
     };
-    out[21] = x[38] + t100;
-    let t101 = p[121] + p[123] * p[201];
-    let t103 = p[122] + p[124] * p[201];
-    let t105 = p[189] + (p[125] + p[175]);
-    let t106 = t105 * t105;
-    let t108 = if p[126] != 0.0 {
-        let t102 = x[9] - t101;
-        let t104 = x[10] - t103;
-        t102 * t102 + t104 * t104 - t106
+    out[21] = x[38] + t101;
+    let t102 = p[121] + p[123] * p[201];
+    let t104 = p[122] + p[124] * p[201];
+    let t106 = p[189] + (p[125] + p[175]);
+    let t107 = t106 * t106;
+    let t109 = if p[126] != 0.0 {
+        let t103 = x[9] - t102;
+        let t105 = x[10] - t104;
+        t103 * t103 + t105 * t105 - t107
     } else {
         1.0
     };
-    out[22] = x[39] + t108;
-    let t113 = if p[126] != 0.0 {
+    out[22] = x[39] + t109;
+    let t114 = if p[126] != 0.0 {
         if p[191] != 0.0 {
-            let t109 = t22 - (t101 - p[123] * 0.125);
-            let t110 = t24 - (t103 - p[124] * 0.125);
-            t109 * t109 + t110 * t110 - t106
+            let t110 = t23 - (t102 - p[123] * 0.125);
+            let t111 = t25 - (t104 - p[124] * 0.125);
+            t110 * t110 + t111 * t111 - t107
         } else {
             1.0
         }
     } else {
         1.0
     };
-    out[23] = x[39] + t113;
-    let t133 = p[175] + p[190];
-    let t134 = t133 * t133;
-    let t136 = if p[131] != 0.0 {
-        let t114 = p[132] * p[132];
-        let t115 = p[129] - p[127];
-        let t116 = x[10] - p[128];
-        let t117 = p[130] - p[128];
-        let t118 = x[9] - p[127];
-        let t119 = t115 * t115 + t117 * t117;
-        let t120 = if 1e-12 > t119 { 1e-12 } else { t119 };
-        let t121 = t120.sqrt();
-        let t122 = (t115 * t116 - t117 * t118) / t121;
-        let t126 = if 0.0 < t114 {
-            let t123 = p[132] * t122;
-            t123 * t123.abs()
+    out[23] = x[39] + t114;
+    let t134 = p[175] + p[190];
+    let t135 = t134 * t134;
+    let t137 = if p[131] != 0.0 {
+        let t115 = p[132] * p[132];
+        let t116 = p[129] - p[127];
+        let t117 = x[10] - p[128];
+        let t118 = p[130] - p[128];
+        let t119 = x[9] - p[127];
+        let t120 = t116 * t116 + t118 * t118;
+        let t121 = if 1e-12 > t120 { 1e-12 } else { t120 };
+        let t122 = t121.sqrt();
+        let t123 = (t116 * t117 - t118 * t119) / t122;
+        let t127 = if 0.0 < t115 {
+            let t124 = p[132] * t123;
+            t124 * t124.abs()
         } else {
-            t122 * t122
+            t123 * t123
         };
-        let t127 = (t115 * t118 + t117 * t116) / t120;
-        let t128 = -t127;
-        let t129 = t127 - 1.0;
-        let t130 = if t129 > t128 { t129 } else { t128 };
-        let t131 = if 0.0 > t130 { 0.0 } else { t130 };
-        let t132 = t121 * t131;
-        t126 + t132 * t132 - t134
+        let t128 = (t116 * t119 + t118 * t117) / t121;
+        let t129 = -t128;
+        let t130 = t128 - 1.0;
+        let t131 = if t130 > t129 { t130 } else { t129 };
+        let t132 = if 0.0 > t131 { 0.0 } else { t131 };
+        let t133 = t122 * t132;
+        t127 + t133 * t133 - t135
     } else {
         1.0
     };
-    out[24] = x[40] + t136;
-    let t157 = if p[137] != 0.0 {
-        let t137 = p[138] * p[138];
-        let t138 = p[135] - p[133];
-        let t139 = x[10] - p[134];
-        let t140 = p[136] - p[134];
-        let t141 = x[9] - p[133];
-        let t142 = t138 * t138 + t140 * t140;
-        let t143 = if 1e-12 > t142 { 1e-12 } else { t142 };
-        let t144 = t143.sqrt();
-        let t145 = (t138 * t139 - t140 * t141) / t144;
-        let t149 = if 0.0 < t137 {
-            let t146 = p[138] * t145;
-            t146 * t146.abs()
+    out[24] = x[40] + t137;
+    let t158 = if p[137] != 0.0 {
+        let t138 = p[138] * p[138];
+        let t139 = p[135] - p[133];
+        let t140 = x[10] - p[134];
+        let t141 = p[136] - p[134];
+        let t142 = x[9] - p[133];
+        let t143 = t139 * t139 + t141 * t141;
+        let t144 = if 1e-12 > t143 { 1e-12 } else { t143 };
+        let t145 = t144.sqrt();
+        let t146 = (t139 * t140 - t141 * t142) / t145;
+        let t150 = if 0.0 < t138 {
+            let t147 = p[138] * t146;
+            t147 * t147.abs()
         } else {
-            t145 * t145
+            t146 * t146
         };
-        let t150 = (t138 * t141 + t140 * t139) / t143;
-        let t151 = -t150;
-        let t152 = t150 - 1.0;
-        let t153 = if t152 > t151 { t152 } else { t151 };
-        let t154 = if 0.0 > t153 { 0.0 } else { t153 };
-        let t155 = t144 * t154;
-        t149 + t155 * t155 - t134
+        let t151 = (t139 * t142 + t141 * t140) / t144;
+        let t152 = -t151;
+        let t153 = t151 - 1.0;
+        let t154 = if t153 > t152 { t153 } else { t152 };
+        let t155 = if 0.0 > t154 { 0.0 } else { t154 };
+        let t156 = t145 * t155;
+        t150 + t156 * t156 - t135
     } else {
         1.0
     };
-    out[25] = x[41] + t157;
-    let t178 = if p[143] != 0.0 {
-        let t158 = p[144] * p[144];
-        let t159 = p[141] - p[139];
-        let t160 = x[10] - p[140];
-        let t161 = p[142] - p[140];
-        let t162 = x[9] - p[139];
-        let t163 = t159 * t159 + t161 * t161;
-        let t164 = if 1e-12 > t163 { 1e-12 } else { t163 };
-        let t165 = t164.sqrt();
-        let t166 = (t159 * t160 - t161 * t162) / t165;
-        let t170 = if 0.0 < t158 {
-            let t167 = p[144] * t166;
-            t167 * t167.abs()
+    out[25] = x[41] + t158;
+    let t179 = if p[143] != 0.0 {
+        let t159 = p[144] * p[144];
+        let t160 = p[141] - p[139];
+        let t161 = x[10] - p[140];
+        let t162 = p[142] - p[140];
+        let t163 = x[9] - p[139];
+        let t164 = t160 * t160 + t162 * t162;
+        let t165 = if 1e-12 > t164 { 1e-12 } else { t164 };
+        let t166 = t165.sqrt();
+        let t167 = (t160 * t161 - t162 * t163) / t166;
+        let t171 = if 0.0 < t159 {
+            let t168 = p[144] * t167;
+            t168 * t168.abs()
         } else {
-            t166 * t166
+            t167 * t167
         };
-        let t171 = (t159 * t162 + t161 * t160) / t164;
-        let t172 = -t171;
-        let t173 = t171 - 1.0;
-        let t174 = if t173 > t172 { t173 } else { t172 };
-        let t175 = if 0.0 > t174 { 0.0 } else { t174 };
-        let t176 = t165 * t175;
-        t170 + t176 * t176 - t134
+        let t172 = (t160 * t163 + t162 * t161) / t165;
+        let t173 = -t172;
+        let t174 = t172 - 1.0;
+        let t175 = if t174 > t173 { t174 } else { t173 };
+        let t176 = if 0.0 > t175 { 0.0 } else { t175 };
+        let t177 = t166 * t176;
+        t171 + t177 * t177 - t135
     } else {
         1.0
     };
-    out[26] = x[42] + t178;
-    let t199 = if p[149] != 0.0 {
-        let t179 = p[150] * p[150];
-        let t180 = p[147] - p[145];
-        let t181 = x[10] - p[146];
-        let t182 = p[148] - p[146];
-        let t183 = x[9] - p[145];
-        let t184 = t180 * t180 + t182 * t182;
-        let t185 = if 1e-12 > t184 { 1e-12 } else { t184 };
-        let t186 = t185.sqrt();
-        let t187 = (t180 * t181 - t182 * t183) / t186;
-        let t191 = if 0.0 < t179 {
-            let t188 = p[150] * t187;
-            t188 * t188.abs()
+    out[26] = x[42] + t179;
+    let t200 = if p[149] != 0.0 {
+        let t180 = p[150] * p[150];
+        let t181 = p[147] - p[145];
+        let t182 = x[10] - p[146];
+        let t183 = p[148] - p[146];
+        let t184 = x[9] - p[145];
+        let t185 = t181 * t181 + t183 * t183;
+        let t186 = if 1e-12 > t185 { 1e-12 } else { t185 };
+        let t187 = t186.sqrt();
+        let t188 = (t181 * t182 - t183 * t184) / t187;
+        let t192 = if 0.0 < t180 {
+            let t189 = p[150] * t188;
+            t189 * t189.abs()
         } else {
-            t187 * t187
+            t188 * t188
         };
-        let t192 = (t180 * t183 + t182 * t181) / t185;
-        let t193 = -t192;
-        let t194 = t192 - 1.0;
-        let t195 = if t194 > t193 { t194 } else { t193 };
-        let t196 = if 0.0 > t195 { 0.0 } else { t195 };
-        let t197 = t186 * t196;
-        t191 + t197 * t197 - t134
+        let t193 = (t181 * t184 + t183 * t182) / t186;
+        let t194 = -t193;
+        let t195 = t193 - 1.0;
+        let t196 = if t195 > t194 { t195 } else { t194 };
+        let t197 = if 0.0 > t196 { 0.0 } else { t196 };
+        let t198 = t187 * t197;
+        t192 + t198 * t198 - t135
     } else {
         1.0
     };
-    out[27] = x[43] + t199;
-    let t220 = if p[155] != 0.0 {
-        let t200 = p[156] * p[156];
-        let t201 = p[153] - p[151];
-        let t202 = x[10] - p[152];
-        let t203 = p[154] - p[152];
-        let t204 = x[9] - p[151];
-        let t205 = t201 * t201 + t203 * t203;
-        let t206 = if 1e-12 > t205 { 1e-12 } else { t205 };
-        let t207 = t206.sqrt();
-        let t208 = (t201 * t202 - t203 * t204) / t207;
-        let t212 = if 0.0 < t200 {
-            let t209 = p[156] * t208;
-            t209 * t209.abs()
+    out[27] = x[43] + t200;
+    let t221 = if p[155] != 0.0 {
+        let t201 = p[156] * p[156];
+        let t202 = p[153] - p[151];
+        let t203 = x[10] - p[152];
+        let t204 = p[154] - p[152];
+        let t205 = x[9] - p[151];
+        let t206 = t202 * t202 + t204 * t204;
+        let t207 = if 1e-12 > t206 { 1e-12 } else { t206 };
+        let t208 = t207.sqrt();
+        let t209 = (t202 * t203 - t204 * t205) / t208;
+        let t213 = if 0.0 < t201 {
+            let t210 = p[156] * t209;
+            t210 * t210.abs()
         } else {
-            t208 * t208
+            t209 * t209
         };
-        let t213 = (t201 * t204 + t203 * t202) / t206;
-        let t214 = -t213;
-        let t215 = t213 - 1.0;
-        let t216 = if t215 > t214 { t215 } else { t214 };
-        let t217 = if 0.0 > t216 { 0.0 } else { t216 };
-        let t218 = t207 * t217;
-        t212 + t218 * t218 - t134
+        let t214 = (t202 * t205 + t204 * t203) / t207;
+        let t215 = -t214;
+        let t216 = t214 - 1.0;
+        let t217 = if t216 > t215 { t216 } else { t215 };
+        let t218 = if 0.0 > t217 { 0.0 } else { t217 };
+        let t219 = t208 * t218;
+        t213 + t219 * t219 - t135
     } else {
         1.0
     };
-    out[28] = x[44] + t220;
-    let t241 = if p[161] != 0.0 {
-        let t221 = p[162] * p[162];
-        let t222 = p[159] - p[157];
-        let t223 = x[10] - p[158];
-        let t224 = p[160] - p[158];
-        let t225 = x[9] - p[157];
-        let t226 = t222 * t222 + t224 * t224;
-        let t227 = if 1e-12 > t226 { 1e-12 } else { t226 };
-        let t228 = t227.sqrt();
-        let t229 = (t222 * t223 - t224 * t225) / t228;
-        let t233 = if 0.0 < t221 {
-            let t230 = p[162] * t229;
-            t230 * t230.abs()
+    out[28] = x[44] + t221;
+    let t242 = if p[161] != 0.0 {
+        let t222 = p[162] * p[162];
+        let t223 = p[159] - p[157];
+        let t224 = x[10] - p[158];
+        let t225 = p[160] - p[158];
+        let t226 = x[9] - p[157];
+        let t227 = t223 * t223 + t225 * t225;
+        let t228 = if 1e-12 > t227 { 1e-12 } else { t227 };
+        let t229 = t228.sqrt();
+        let t230 = (t223 * t224 - t225 * t226) / t229;
+        let t234 = if 0.0 < t222 {
+            let t231 = p[162] * t230;
+            t231 * t231.abs()
         } else {
-            t229 * t229
+            t230 * t230
         };
-        let t234 = (t222 * t225 + t224 * t223) / t227;
-        let t235 = -t234;
-        let t236 = t234 - 1.0;
-        let t237 = if t236 > t235 { t236 } else { t235 };
-        let t238 = if 0.0 > t237 { 0.0 } else { t237 };
-        let t239 = t228 * t238;
-        t233 + t239 * t239 - t134
+        let t235 = (t223 * t226 + t225 * t224) / t228;
+        let t236 = -t235;
+        let t237 = t235 - 1.0;
+        let t238 = if t237 > t236 { t237 } else { t236 };
+        let t239 = if 0.0 > t238 { 0.0 } else { t238 };
+        let t240 = t229 * t239;
+        t234 + t240 * t240 - t135
     } else {
         1.0
     };
-    out[29] = x[45] + t241;
-    let t262 = if p[167] != 0.0 {
-        let t242 = p[168] * p[168];
-        let t243 = p[165] - p[163];
-        let t244 = x[10] - p[164];
-        let t245 = p[166] - p[164];
-        let t246 = x[9] - p[163];
-        let t247 = t243 * t243 + t245 * t245;
-        let t248 = if 1e-12 > t247 { 1e-12 } else { t247 };
-        let t249 = t248.sqrt();
-        let t250 = (t243 * t244 - t245 * t246) / t249;
-        let t254 = if 0.0 < t242 {
-            let t251 = p[168] * t250;
-            t251 * t251.abs()
+    out[29] = x[45] + t242;
+    let t263 = if p[167] != 0.0 {
+        let t243 = p[168] * p[168];
+        let t244 = p[165] - p[163];
+        let t245 = x[10] - p[164];
+        let t246 = p[166] - p[164];
+        let t247 = x[9] - p[163];
+        let t248 = t244 * t244 + t246 * t246;
+        let t249 = if 1e-12 > t248 { 1e-12 } else { t248 };
+        let t250 = t249.sqrt();
+        let t251 = (t244 * t245 - t246 * t247) / t250;
+        let t255 = if 0.0 < t243 {
+            let t252 = p[168] * t251;
+            t252 * t252.abs()
         } else {
-            t250 * t250
+            t251 * t251
         };
-        let t255 = (t243 * t246 + t245 * t244) / t248;
-        let t256 = -t255;
-        let t257 = t255 - 1.0;
-        let t258 = if t257 > t256 { t257 } else { t256 };
-        let t259 = if 0.0 > t258 { 0.0 } else { t258 };
-        let t260 = t249 * t259;
-        t254 + t260 * t260 - t134
+        let t256 = (t244 * t247 + t246 * t245) / t249;
+        let t257 = -t256;
+        let t258 = t256 - 1.0;
+        let t259 = if t258 > t257 { t258 } else { t257 };
+        let t260 = if 0.0 > t259 { 0.0 } else { t259 };
+        let t261 = t250 * t260;
+        t255 + t261 * t261 - t135
     } else {
         1.0
     };
-    out[30] = x[46] + t262;
-    let t283 = if p[173] != 0.0 {
-        let t263 = p[174] * p[174];
-        let t264 = p[171] - p[169];
-        let t265 = x[10] - p[170];
-        let t266 = p[172] - p[170];
-        let t267 = x[9] - p[169];
-        let t268 = t264 * t264 + t266 * t266;
-        let t269 = if 1e-12 > t268 { 1e-12 } else { t268 };
-        let t270 = t269.sqrt();
-        let t271 = (t264 * t265 - t266 * t267) / t270;
-        let t275 = if 0.0 < t263 {
-            let t272 = p[174] * t271;
-            t272 * t272.abs()
+    out[30] = x[46] + t263;
+    let t284 = if p[173] != 0.0 {
+        let t264 = p[174] * p[174];
+        let t265 = p[171] - p[169];
+        let t266 = x[10] - p[170];
+        let t267 = p[172] - p[170];
+        let t268 = x[9] - p[169];
+        let t269 = t265 * t265 + t267 * t267;
+        let t270 = if 1e-12 > t269 { 1e-12 } else { t269 };
+        let t271 = t270.sqrt();
+        let t272 = (t265 * t266 - t267 * t268) / t271;
+        let t276 = if 0.0 < t264 {
+            let t273 = p[174] * t272;
+            t273 * t273.abs()
         } else {
-            t271 * t271
+            t272 * t272
         };
-        let t276 = (t264 * t267 + t266 * t265) / t269;
-        let t277 = -t276;
-        let t278 = t276 - 1.0;
-        let t279 = if t278 > t277 { t278 } else { t277 };
-        let t280 = if 0.0 > t279 { 0.0 } else { t279 };
-        let t281 = t270 * t280;
-        t275 + t281 * t281 - t134
+        let t277 = (t265 * t268 + t267 * t266) / t270;
+        let t278 = -t277;
+        let t279 = t277 - 1.0;
+        let t280 = if t279 > t278 { t279 } else { t278 };
+        let t281 = if 0.0 > t280 { 0.0 } else { t280 };
+        let t282 = t271 * t281;
+        t276 + t282 * t282 - t135
     } else {
         1.0
     };
-    out[31] = x[47] + t283;
+    out[31] = x[47] + t284;
 }
-/// `stage_grad`: `x: [f64; 48]`, `p: [f64; 202]` -> `out: [f64; 21]` (89 DAG nodes).
+/// `stage_grad`: `x: [f64; 48]`, `p: [f64; 205]` -> `out: [f64; 22]` (101 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -629,34 +630,36 @@ pub fn stage_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn stage_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 48 && p.len() == 202 && out.len() == 21,
+        x.len() == 48 && p.len() == 205 && out.len() == 22,
         "stage_grad: wrong slice lengths"
     );
     let t0 = x[9] - p[198];
     out[0] = p[200] * (t0 + t0);
     let t1 = x[10] - p[199];
     out[1] = p[200] * (t1 + t1);
-    out[2] = p[193] * (x[13] + x[13]);
-    out[3] = p[192] * (x[14] + x[14]);
-    out[4] = p[194] * (x[15] + x[15]);
-    out[5] = p[195] + p[196] * (x[32] + x[32]);
-    out[6] = p[195] + p[196] * (x[33] + x[33]);
-    out[7] = p[195] + p[196] * (x[34] + x[34]);
-    out[8] = p[195] + p[196] * (x[35] + x[35]);
-    out[9] = p[195] + p[196] * (x[36] + x[36]);
-    out[10] = p[195] + p[196] * (x[37] + x[37]);
-    out[11] = p[195] + p[196] * (x[38] + x[38]);
-    out[12] = p[195] + p[196] * (x[39] + x[39]);
-    out[13] = p[195] + p[196] * (x[40] + x[40]);
-    out[14] = p[195] + p[196] * (x[41] + x[41]);
-    out[15] = p[195] + p[196] * (x[42] + x[42]);
-    out[16] = p[195] + p[196] * (x[43] + x[43]);
-    out[17] = p[195] + p[196] * (x[44] + x[44]);
-    out[18] = p[195] + p[196] * (x[45] + x[45]);
-    out[19] = p[195] + p[196] * (x[46] + x[46]);
-    out[20] = p[195] + p[196] * (x[47] + x[47]);
+    let t2 = -(p[203] * -x[11].sin() + x[11].cos() * p[204]);
+    out[2] = p[202] * t2;
+    out[3] = p[193] * (x[13] + x[13]);
+    out[4] = p[192] * (x[14] + x[14]);
+    out[5] = p[194] * (x[15] + x[15]);
+    out[6] = p[195] + p[196] * (x[32] + x[32]);
+    out[7] = p[195] + p[196] * (x[33] + x[33]);
+    out[8] = p[195] + p[196] * (x[34] + x[34]);
+    out[9] = p[195] + p[196] * (x[35] + x[35]);
+    out[10] = p[195] + p[196] * (x[36] + x[36]);
+    out[11] = p[195] + p[196] * (x[37] + x[37]);
+    out[12] = p[195] + p[196] * (x[38] + x[38]);
+    out[13] = p[195] + p[196] * (x[39] + x[39]);
+    out[14] = p[195] + p[196] * (x[40] + x[40]);
+    out[15] = p[195] + p[196] * (x[41] + x[41]);
+    out[16] = p[195] + p[196] * (x[42] + x[42]);
+    out[17] = p[195] + p[196] * (x[43] + x[43]);
+    out[18] = p[195] + p[196] * (x[44] + x[44]);
+    out[19] = p[195] + p[196] * (x[45] + x[45]);
+    out[20] = p[195] + p[196] * (x[46] + x[46]);
+    out[21] = p[195] + p[196] * (x[47] + x[47]);
 }
-/// `stage_jac`: `x: [f64; 48]`, `p: [f64; 202]` -> `out: [f64; 135]` (954 DAG nodes).
+/// `stage_jac`: `x: [f64; 48]`, `p: [f64; 205]` -> `out: [f64; 135]` (954 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -669,7 +672,7 @@ pub fn stage_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn stage_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 48 && p.len() == 202 && out.len() == 135,
+        x.len() == 48 && p.len() == 205 && out.len() == 135,
         "stage_jac: wrong slice lengths"
     );
     out[0] = -1.0;
@@ -1768,7 +1771,7 @@ pub fn stage_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
         0.0
     };
 }
-/// `stage_hess`: `x: [f64; 48]`, `p: [f64; 234]` -> `out: [f64; 87]` (1035 DAG nodes).
+/// `stage_hess`: `x: [f64; 48]`, `p: [f64; 237]` -> `out: [f64; 88]` (1050 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -1781,28 +1784,28 @@ pub fn stage_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 48 && p.len() == 234 && out.len() == 87,
+        x.len() == 48 && p.len() == 237 && out.len() == 88,
         "stage_hess: wrong slice lengths"
     );
-    let t1 = if p[191] != 0.0 { if p[126] != 0.0 { p[225] } else { 0.0 } } else { 0.0 };
+    let t1 = if p[191] != 0.0 { if p[126] != 0.0 { p[228] } else { 0.0 } } else { 0.0 };
     let t2 = 0.5 * t1;
-    let t4 = if p[191] != 0.0 { if p[120] != 0.0 { p[223] } else { 0.0 } } else { 0.0 };
+    let t4 = if p[191] != 0.0 { if p[120] != 0.0 { p[226] } else { 0.0 } } else { 0.0 };
     let t5 = 0.5 * t4;
-    let t7 = if p[191] != 0.0 { if p[114] != 0.0 { p[221] } else { 0.0 } } else { 0.0 };
+    let t7 = if p[191] != 0.0 { if p[114] != 0.0 { p[224] } else { 0.0 } } else { 0.0 };
     let t8 = 0.5 * t7;
-    let t10 = if p[191] != 0.0 { if p[108] != 0.0 { p[219] } else { 0.0 } } else { 0.0 };
+    let t10 = if p[191] != 0.0 { if p[108] != 0.0 { p[222] } else { 0.0 } } else { 0.0 };
     let t11 = 0.5 * t10;
     let t12 = t2 + t2 + (t5 + t5) + (t8 + t8) + (t11 + t11);
-    let t14 = if p[191] != 0.0 { if p[87] != 0.0 { p[217] } else { 0.0 } } else { 0.0 };
+    let t14 = if p[191] != 0.0 { if p[87] != 0.0 { p[220] } else { 0.0 } } else { 0.0 };
     let t15 = 0.5 * t14;
     let t16 = t15 + t15;
-    let t18 = if p[191] != 0.0 { if p[63] != 0.0 { p[215] } else { 0.0 } } else { 0.0 };
+    let t18 = if p[191] != 0.0 { if p[63] != 0.0 { p[218] } else { 0.0 } } else { 0.0 };
     let t19 = 0.5 * t18;
     let t20 = t19 + t19;
-    let t22 = if p[191] != 0.0 { if p[39] != 0.0 { p[213] } else { 0.0 } } else { 0.0 };
+    let t22 = if p[191] != 0.0 { if p[39] != 0.0 { p[216] } else { 0.0 } } else { 0.0 };
     let t23 = 0.5 * t22;
     let t24 = t23 + t23;
-    let t26 = if p[191] != 0.0 { if p[15] != 0.0 { p[211] } else { 0.0 } } else { 0.0 };
+    let t26 = if p[191] != 0.0 { if p[15] != 0.0 { p[214] } else { 0.0 } } else { 0.0 };
     let t27 = 0.5 * t26;
     let t28 = t27 + t27;
     let t29 = 0.5 * (t12 + t16 + t20 + t24 + t28);
@@ -1843,17 +1846,17 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[34] = t37;
     out[43] = t37;
     let t38 = x[7] * 0.25;
-    let t39 = -p[204];
+    let t39 = -p[207];
     let t40 = t38 * t39;
     let t41 = x[2] + x[8] * 0.25;
     let t42 = t41.sin();
     let t43 = -t42;
-    let t44 = -p[203];
+    let t44 = -p[206];
     let t45 = t38 * t44;
     let t46 = t41.cos();
     let t47 = t40 * t43 + t45 * -t46;
     out[20] = t47;
-    out[21] = 0.25 * (t46 * t39 + t42 * p[203]);
+    out[21] = 0.25 * (t46 * t39 + t42 * p[206]);
     out[22] = 0.25 * t47;
     out[23] = 0.25 * (t46 * (0.25 * t39) + t43 * (0.25 * t44));
     out[24] = 0.25 * (t40 * (0.25 * t43) + t45 * -(0.25 * t46));
@@ -1871,7 +1874,7 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t59 = if t57 > t56 { t57 } else { t56 };
     let t60: f64 = if t59 < 0.0 { 1.0 } else { 0.0 };
     let t61 = t51.sqrt();
-    let t62 = if p[173] != 0.0 { p[233] } else { 0.0 };
+    let t62 = if p[173] != 0.0 { p[236] } else { 0.0 };
     let t69 = if t60 != 0.0 {
         0.0
     } else {
@@ -1915,7 +1918,7 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t98 = if t96 > t95 { t96 } else { t95 };
     let t99: f64 = if t98 < 0.0 { 1.0 } else { 0.0 };
     let t100 = t90.sqrt();
-    let t101 = if p[167] != 0.0 { p[232] } else { 0.0 };
+    let t101 = if p[167] != 0.0 { p[235] } else { 0.0 };
     let t108 = if t99 != 0.0 {
         0.0
     } else {
@@ -1960,7 +1963,7 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t138 = if t136 > t135 { t136 } else { t135 };
     let t139: f64 = if t138 < 0.0 { 1.0 } else { 0.0 };
     let t140 = t130.sqrt();
-    let t141 = if p[161] != 0.0 { p[231] } else { 0.0 };
+    let t141 = if p[161] != 0.0 { p[234] } else { 0.0 };
     let t148 = if t139 != 0.0 {
         0.0
     } else {
@@ -2004,7 +2007,7 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t177 = if t175 > t174 { t175 } else { t174 };
     let t178: f64 = if t177 < 0.0 { 1.0 } else { 0.0 };
     let t179 = t169.sqrt();
-    let t180 = if p[155] != 0.0 { p[230] } else { 0.0 };
+    let t180 = if p[155] != 0.0 { p[233] } else { 0.0 };
     let t187 = if t178 != 0.0 {
         0.0
     } else {
@@ -2049,7 +2052,7 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t217 = if t215 > t214 { t215 } else { t214 };
     let t218: f64 = if t217 < 0.0 { 1.0 } else { 0.0 };
     let t219 = t209.sqrt();
-    let t220 = if p[149] != 0.0 { p[229] } else { 0.0 };
+    let t220 = if p[149] != 0.0 { p[232] } else { 0.0 };
     let t227 = if t218 != 0.0 {
         0.0
     } else {
@@ -2093,7 +2096,7 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t256 = if t254 > t253 { t254 } else { t253 };
     let t257: f64 = if t256 < 0.0 { 1.0 } else { 0.0 };
     let t258 = t248.sqrt();
-    let t259 = if p[143] != 0.0 { p[228] } else { 0.0 };
+    let t259 = if p[143] != 0.0 { p[231] } else { 0.0 };
     let t266 = if t257 != 0.0 {
         0.0
     } else {
@@ -2138,7 +2141,7 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t296 = if t294 > t293 { t294 } else { t293 };
     let t297: f64 = if t296 < 0.0 { 1.0 } else { 0.0 };
     let t298 = t288.sqrt();
-    let t299 = if p[137] != 0.0 { p[227] } else { 0.0 };
+    let t299 = if p[137] != 0.0 { p[230] } else { 0.0 };
     let t306 = if t297 != 0.0 {
         0.0
     } else {
@@ -2182,7 +2185,7 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t335 = if t333 > t332 { t333 } else { t332 };
     let t336: f64 = if t335 < 0.0 { 1.0 } else { 0.0 };
     let t337 = t327.sqrt();
-    let t338 = if p[131] != 0.0 { p[226] } else { 0.0 };
+    let t338 = if p[131] != 0.0 { p[229] } else { 0.0 };
     let t345 = if t336 != 0.0 {
         0.0
     } else {
@@ -2213,24 +2216,24 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t361 = t354 + t354 + p[132] * (t355 * (t359 * t360) + t359 * (t355 * t360));
     let t362 = t349 * t361;
     let t363 = t284 + (t285 * t309 + t286 * -t323) + (t324 * t348 + t325 * -t362);
-    let t364 = if p[126] != 0.0 { p[224] } else { 0.0 };
+    let t364 = if p[126] != 0.0 { p[227] } else { 0.0 };
     let t365 = t364 + t364;
-    let t366 = if p[120] != 0.0 { p[222] } else { 0.0 };
+    let t366 = if p[120] != 0.0 { p[225] } else { 0.0 };
     let t367 = t366 + t366;
-    let t368 = if p[114] != 0.0 { p[220] } else { 0.0 };
+    let t368 = if p[114] != 0.0 { p[223] } else { 0.0 };
     let t369 = t368 + t368;
-    let t370 = if p[108] != 0.0 { p[218] } else { 0.0 };
+    let t370 = if p[108] != 0.0 { p[221] } else { 0.0 };
     let t371 = t370 + t370;
-    let t372 = if p[87] != 0.0 { p[216] } else { 0.0 };
+    let t372 = if p[87] != 0.0 { p[219] } else { 0.0 };
     let t373 = t372 + t372;
-    let t374 = if p[63] != 0.0 { p[214] } else { 0.0 };
+    let t374 = if p[63] != 0.0 { p[217] } else { 0.0 };
     let t375 = t374 + t374;
-    let t376 = if p[39] != 0.0 { p[212] } else { 0.0 };
+    let t376 = if p[39] != 0.0 { p[215] } else { 0.0 };
     let t377 = t376 + t376;
     let t378 = t363 + t365 + t367 + t369 + t371 + t373 + t375 + t377;
-    let t379 = if p[15] != 0.0 { p[210] } else { 0.0 };
+    let t379 = if p[15] != 0.0 { p[213] } else { 0.0 };
     let t380 = t379 + t379;
-    let t381 = p[200] * p[202];
+    let t381 = p[200] * p[205];
     let t382 = t381 + t381;
     out[25] = t378 + t29 + t380 + t382;
     let t383 = t49 * t72 + t48 * t86 + (t88 * t111 + t87 * t125);
@@ -2403,73 +2406,75 @@ pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t500 = t486 + (t325 * (t328 * (t494 - t495)) + t324 * (t349 * t499));
     let t501 = t500 + t365 + t367 + t369 + t371 + t373 + t375 + t377;
     out[35] = t501 + t29 + t380 + t382;
-    let t502 = p[193] * p[202];
-    out[44] = t502 + t502;
-    let t503 = p[192] * p[202];
+    let t502 = -(p[202] * p[205]);
+    out[44] = p[204] * t502 * -x[11].sin() + p[203] * t502 * -x[11].cos();
+    let t503 = p[193] * p[205];
     out[45] = t503 + t503;
-    let t504 = p[194] * p[202];
+    let t504 = p[192] * p[205];
     out[46] = t504 + t504;
-    let t505 = t26 + t26 + t380;
-    out[47] = t505;
-    out[49] = t505;
-    let t506 = 0.125 * (-t26 - t26);
+    let t505 = p[194] * p[205];
+    out[47] = t505 + t505;
+    let t506 = t26 + t26 + t380;
     out[48] = t506;
     out[50] = t506;
-    let t507 = 0.125 * t26;
-    let t508 = 0.125 * (t507 + t507);
-    out[51] = t508;
-    out[52] = t508;
-    let t509 = t22 + t22 + t377;
+    let t507 = 0.125 * (-t26 - t26);
+    out[49] = t507;
+    out[51] = t507;
+    let t508 = 0.125 * t26;
+    let t509 = 0.125 * (t508 + t508);
+    out[52] = t509;
     out[53] = t509;
-    out[55] = t509;
-    let t510 = 0.125 * (-t22 - t22);
+    let t510 = t22 + t22 + t377;
     out[54] = t510;
     out[56] = t510;
-    let t511 = 0.125 * t22;
-    let t512 = 0.125 * (t511 + t511);
-    out[57] = t512;
-    out[58] = t512;
-    let t513 = t18 + t18 + t375;
+    let t511 = 0.125 * (-t22 - t22);
+    out[55] = t511;
+    out[57] = t511;
+    let t512 = 0.125 * t22;
+    let t513 = 0.125 * (t512 + t512);
+    out[58] = t513;
     out[59] = t513;
-    out[61] = t513;
-    let t514 = 0.125 * (-t18 - t18);
+    let t514 = t18 + t18 + t375;
     out[60] = t514;
     out[62] = t514;
-    let t515 = 0.125 * t18;
-    let t516 = 0.125 * (t515 + t515);
-    out[63] = t516;
-    out[64] = t516;
-    let t517 = t14 + t14 + t373;
+    let t515 = 0.125 * (-t18 - t18);
+    out[61] = t515;
+    out[63] = t515;
+    let t516 = 0.125 * t18;
+    let t517 = 0.125 * (t516 + t516);
+    out[64] = t517;
     out[65] = t517;
-    out[67] = t517;
-    let t518 = 0.125 * (-t14 - t14);
+    let t518 = t14 + t14 + t373;
     out[66] = t518;
     out[68] = t518;
-    let t519 = 0.125 * t14;
-    let t520 = 0.125 * (t519 + t519);
-    out[69] = t520;
-    out[70] = t520;
-    let t521 = p[196] * p[202];
-    let t522 = t521 + t521;
-    out[71] = t522;
-    out[72] = t522;
-    out[73] = t522;
-    out[74] = t522;
-    out[75] = t522;
-    out[76] = t522;
-    out[77] = t522;
-    out[78] = t522;
-    out[79] = t522;
-    out[80] = t522;
-    out[81] = t522;
-    out[82] = t522;
-    out[83] = t522;
-    out[84] = t522;
-    out[85] = t522;
-    out[86] = t522;
+    let t519 = 0.125 * (-t14 - t14);
+    out[67] = t519;
+    out[69] = t519;
+    let t520 = 0.125 * t14;
+    let t521 = 0.125 * (t520 + t520);
+    out[70] = t521;
+    out[71] = t521;
+    let t522 = p[196] * p[205];
+    let t523 = t522 + t522;
+    out[72] = t523;
+    out[73] = t523;
+    out[74] = t523;
+    out[75] = t523;
+    out[76] = t523;
+    out[77] = t523;
+    out[78] = t523;
+    out[79] = t523;
+    out[80] = t523;
+    out[81] = t523;
+    out[82] = t523;
+    out[83] = t523;
+    out[84] = t523;
+    out[85] = t523;
+    out[86] = t523;
+    out[87] = t523;
 }
-pub static STAGE_GRAD_COLS: [u32; 21usize] = [
-    9, 10, 13, 14, 15, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44, 45, 46, 47,
+pub static STAGE_GRAD_COLS: [u32; 22usize] = [
+    9, 10, 11, 13, 14, 15, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44, 45, 46, 47,
 ];
 pub static STAGE_JAC_ROWS: [u32; 135usize] = [
     0, 0, 0, 0, 0, 1, 1, 1, 1, 1, 2, 2, 2, 3, 3, 4, 4, 5, 5, 5, 6, 6, 6, 7, 7, 7, 7, 7,
@@ -2487,17 +2492,18 @@ pub static STAGE_JAC_COLS: [u32; 135usize] = [
     10, 38, 0, 1, 9, 10, 38, 9, 10, 39, 0, 1, 9, 10, 39, 9, 10, 40, 9, 10, 41, 9, 10, 42,
     9, 10, 43, 9, 10, 44, 9, 10, 45, 9, 10, 46, 9, 10, 47,
 ];
-pub static STAGE_HESS_ROWS: [u32; 87usize] = [
+pub static STAGE_HESS_ROWS: [u32; 88usize] = [
     0, 9, 16, 18, 20, 22, 24, 26, 28, 30, 1, 10, 17, 19, 21, 23, 25, 27, 29, 31, 2, 7, 8,
-    8, 8, 9, 10, 16, 18, 20, 22, 24, 26, 28, 30, 10, 17, 19, 21, 23, 25, 27, 29, 31, 13,
-    14, 15, 16, 18, 17, 19, 18, 19, 20, 22, 21, 23, 22, 23, 24, 26, 25, 27, 26, 27, 28,
-    30, 29, 31, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44, 45, 46, 47,
+    8, 8, 9, 10, 16, 18, 20, 22, 24, 26, 28, 30, 10, 17, 19, 21, 23, 25, 27, 29, 31, 11,
+    13, 14, 15, 16, 18, 17, 19, 18, 19, 20, 22, 21, 23, 22, 23, 24, 26, 25, 27, 26, 27,
+    28, 30, 29, 31, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44, 45, 46,
+    47,
 ];
-pub static STAGE_HESS_COLS: [u32; 87usize] = [
+pub static STAGE_HESS_COLS: [u32; 88usize] = [
     0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 7, 8, 9, 9, 9,
-    9, 9, 9, 9, 9, 9, 9, 10, 10, 10, 10, 10, 10, 10, 10, 10, 13, 14, 15, 16, 16, 17, 17,
-    18, 19, 20, 20, 21, 21, 22, 23, 24, 24, 25, 25, 26, 27, 28, 28, 29, 29, 30, 31, 32,
-    33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44, 45, 46, 47,
+    9, 9, 9, 9, 9, 9, 9, 10, 10, 10, 10, 10, 10, 10, 10, 10, 11, 13, 14, 15, 16, 16, 17,
+    17, 18, 19, 20, 20, 21, 21, 22, 23, 24, 24, 25, 25, 26, 27, 28, 28, 29, 29, 30, 31,
+    32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44, 45, 46, 47,
 ];
 pub static STAGE_ROW_KINDS: [u8; 31usize] = [
     0, 0, 0, 0, 0, 0, 0, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1,
@@ -31303,7 +31309,7 @@ pub static HUMAN_ROW_NAMES: [&str; 35usize] = [
     "ORCA vs other human 2 case region (cut-off circle)",
     "ORCA vs other human 2 case region (leg side)",
 ];
-/// `bounds_eval`: `x: [f64; 0]`, `p: [f64; 1318]` -> `out: [f64; 1342]` (1742 DAG nodes).
+/// `bounds_eval`: `x: [f64; 0]`, `p: [f64; 1342]` -> `out: [f64; 1342]` (1742 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -31316,7 +31322,7 @@ pub static HUMAN_ROW_NAMES: [&str; 35usize] = [
 )]
 pub fn bounds_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.is_empty() && p.len() == 1318 && out.len() == 1342,
+        x.is_empty() && p.len() == 1342 && out.len() == 1342,
         "bounds_eval: wrong slice lengths"
     );
     let mut w = [0.0f64; 1];
@@ -31586,7 +31592,7 @@ fn bounds_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     out[429] = t0;
     out[510] = t0;
     out[591] = t0;
-    let t1 = p[197] * p[246] * (1.0 - p[247]);
+    let t1 = p[197] * p[270] * (1.0 - p[271]);
     out[65] = 0.0;
     out[66] = 0.0;
     out[67] = 0.0;
@@ -31716,75 +31722,75 @@ fn bounds_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     out[646] = 0.0;
     out[647] = 0.0;
     out[26] = if t1 != 0.0 { -2e19 } else { 0.0 };
-    let t2 = p[197] * p[248] * (1.0 - p[249]);
+    let t2 = p[197] * p[272] * (1.0 - p[273]);
     out[27] = if t2 != 0.0 { -2e19 } else { 0.0 };
-    let t3 = p[197] * p[250] * (1.0 - p[251]);
+    let t3 = p[197] * p[274] * (1.0 - p[275]);
     out[28] = if t3 != 0.0 { -2e19 } else { 0.0 };
-    let t4 = p[197] * p[252] * (1.0 - p[253]);
+    let t4 = p[197] * p[276] * (1.0 - p[277]);
     out[29] = if t4 != 0.0 { -2e19 } else { 0.0 };
-    let t5 = p[197] * p[254] * (1.0 - p[255]);
+    let t5 = p[197] * p[278] * (1.0 - p[279]);
     out[30] = if t5 != 0.0 { -2e19 } else { 0.0 };
-    let t6 = p[197] * p[256] * (1.0 - p[257]);
+    let t6 = p[197] * p[280] * (1.0 - p[281]);
     out[31] = if t6 != 0.0 { -2e19 } else { 0.0 };
-    let t7 = p[197] * p[258] * (1.0 - p[259]);
+    let t7 = p[197] * p[282] * (1.0 - p[283]);
     out[32] = if t7 != 0.0 { -2e19 } else { 0.0 };
-    let t8 = p[197] * p[260] * (1.0 - p[261]);
+    let t8 = p[197] * p[284] * (1.0 - p[285]);
     out[33] = if t8 != 0.0 { -2e19 } else { 0.0 };
-    let t9 = p[197] * p[262] * (1.0 - p[263]);
+    let t9 = p[197] * p[286] * (1.0 - p[287]);
     out[34] = if t9 != 0.0 { -2e19 } else { 0.0 };
-    let t10 = p[197] * p[280] * (1.0 - p[281]);
+    let t10 = p[197] * p[304] * (1.0 - p[305]);
     out[36] = if t10 != 0.0 { -2e19 } else { 0.0 };
-    let t11 = p[197] * p[282] * (1.0 - p[283]);
+    let t11 = p[197] * p[306] * (1.0 - p[307]);
     out[37] = if t11 != 0.0 { -2e19 } else { 0.0 };
-    let t12 = p[197] * p[284] * (1.0 - p[285]);
+    let t12 = p[197] * p[308] * (1.0 - p[309]);
     out[38] = if t12 != 0.0 { -2e19 } else { 0.0 };
-    let t13 = p[197] * p[286] * (1.0 - p[287]);
+    let t13 = p[197] * p[310] * (1.0 - p[311]);
     out[39] = if t13 != 0.0 { -2e19 } else { 0.0 };
-    let t14 = p[197] * p[288] * (1.0 - p[289]);
+    let t14 = p[197] * p[312] * (1.0 - p[313]);
     out[40] = if t14 != 0.0 { -2e19 } else { 0.0 };
-    let t15 = p[197] * p[290] * (1.0 - p[291]);
+    let t15 = p[197] * p[314] * (1.0 - p[315]);
     out[41] = if t15 != 0.0 { -2e19 } else { 0.0 };
-    let t16 = p[197] * p[292] * (1.0 - p[293]);
+    let t16 = p[197] * p[316] * (1.0 - p[317]);
     out[42] = if t16 != 0.0 { -2e19 } else { 0.0 };
-    let t17 = p[197] * p[294] * (1.0 - p[295]);
+    let t17 = p[197] * p[318] * (1.0 - p[319]);
     out[43] = if t17 != 0.0 { -2e19 } else { 0.0 };
-    let t18 = p[197] * p[296] * (1.0 - p[297]);
+    let t18 = p[197] * p[320] * (1.0 - p[321]);
     out[44] = if t18 != 0.0 { -2e19 } else { 0.0 };
-    let t19 = p[197] * p[314] * (1.0 - p[315]);
+    let t19 = p[197] * p[338] * (1.0 - p[339]);
     out[46] = if t19 != 0.0 { -2e19 } else { 0.0 };
-    let t20 = p[197] * p[316] * (1.0 - p[317]);
+    let t20 = p[197] * p[340] * (1.0 - p[341]);
     out[47] = if t20 != 0.0 { -2e19 } else { 0.0 };
-    let t21 = p[197] * p[318] * (1.0 - p[319]);
+    let t21 = p[197] * p[342] * (1.0 - p[343]);
     out[48] = if t21 != 0.0 { -2e19 } else { 0.0 };
-    let t22 = p[197] * p[320] * (1.0 - p[321]);
+    let t22 = p[197] * p[344] * (1.0 - p[345]);
     out[49] = if t22 != 0.0 { -2e19 } else { 0.0 };
-    let t23 = p[197] * p[322] * (1.0 - p[323]);
+    let t23 = p[197] * p[346] * (1.0 - p[347]);
     out[50] = if t23 != 0.0 { -2e19 } else { 0.0 };
-    let t24 = p[197] * p[324] * (1.0 - p[325]);
+    let t24 = p[197] * p[348] * (1.0 - p[349]);
     out[51] = if t24 != 0.0 { -2e19 } else { 0.0 };
-    let t25 = p[197] * p[326] * (1.0 - p[327]);
+    let t25 = p[197] * p[350] * (1.0 - p[351]);
     out[52] = if t25 != 0.0 { -2e19 } else { 0.0 };
-    let t26 = p[197] * p[328] * (1.0 - p[329]);
+    let t26 = p[197] * p[352] * (1.0 - p[353]);
     out[53] = if t26 != 0.0 { -2e19 } else { 0.0 };
-    let t27 = p[197] * p[330] * (1.0 - p[331]);
+    let t27 = p[197] * p[354] * (1.0 - p[355]);
     out[54] = if t27 != 0.0 { -2e19 } else { 0.0 };
-    let t28 = p[197] * p[348] * (1.0 - p[349]);
+    let t28 = p[197] * p[372] * (1.0 - p[373]);
     out[56] = if t28 != 0.0 { -2e19 } else { 0.0 };
-    let t29 = p[197] * p[350] * (1.0 - p[351]);
+    let t29 = p[197] * p[374] * (1.0 - p[375]);
     out[57] = if t29 != 0.0 { -2e19 } else { 0.0 };
-    let t30 = p[197] * p[352] * (1.0 - p[353]);
+    let t30 = p[197] * p[376] * (1.0 - p[377]);
     out[58] = if t30 != 0.0 { -2e19 } else { 0.0 };
-    let t31 = p[197] * p[354] * (1.0 - p[355]);
+    let t31 = p[197] * p[378] * (1.0 - p[379]);
     out[59] = if t31 != 0.0 { -2e19 } else { 0.0 };
-    let t32 = p[197] * p[356] * (1.0 - p[357]);
+    let t32 = p[197] * p[380] * (1.0 - p[381]);
     out[60] = if t32 != 0.0 { -2e19 } else { 0.0 };
-    let t33 = p[197] * p[358] * (1.0 - p[359]);
+    let t33 = p[197] * p[382] * (1.0 - p[383]);
     out[61] = if t33 != 0.0 { -2e19 } else { 0.0 };
-    let t34 = p[197] * p[360] * (1.0 - p[361]);
+    let t34 = p[197] * p[384] * (1.0 - p[385]);
     out[62] = if t34 != 0.0 { -2e19 } else { 0.0 };
-    let t35 = p[197] * p[362] * (1.0 - p[363]);
+    let t35 = p[197] * p[386] * (1.0 - p[387]);
     out[63] = if t35 != 0.0 { -2e19 } else { 0.0 };
-    let t36 = p[197] * p[364] * (1.0 - p[365]);
+    let t36 = p[197] * p[388] * (1.0 - p[389]);
     out[64] = if t36 != 0.0 { -2e19 } else { 0.0 };
     let t37 = -p[180];
     out[86] = t37;
@@ -31812,131 +31818,131 @@ fn bounds_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     out[492] = t38;
     out[573] = t38;
     out[654] = t38;
-    let t39 = p[197] * p[382] * (1.0 - p[383]);
+    let t39 = p[197] * p[406] * (1.0 - p[407]);
     out[107] = if t39 != 0.0 { -2e19 } else { 0.0 };
-    let t40 = p[197] * p[384] * (1.0 - p[385]);
+    let t40 = p[197] * p[408] * (1.0 - p[409]);
     out[108] = if t40 != 0.0 { -2e19 } else { 0.0 };
-    let t41 = p[197] * p[386] * (1.0 - p[387]);
+    let t41 = p[197] * p[410] * (1.0 - p[411]);
     out[109] = if t41 != 0.0 { -2e19 } else { 0.0 };
-    let t42 = p[197] * p[388] * (1.0 - p[389]);
+    let t42 = p[197] * p[412] * (1.0 - p[413]);
     out[110] = if t42 != 0.0 { -2e19 } else { 0.0 };
-    let t43 = p[197] * p[390] * (1.0 - p[391]);
+    let t43 = p[197] * p[414] * (1.0 - p[415]);
     out[111] = if t43 != 0.0 { -2e19 } else { 0.0 };
-    let t44 = p[197] * p[392] * (1.0 - p[393]);
+    let t44 = p[197] * p[416] * (1.0 - p[417]);
     out[112] = if t44 != 0.0 { -2e19 } else { 0.0 };
-    let t45 = p[197] * p[394] * (1.0 - p[395]);
+    let t45 = p[197] * p[418] * (1.0 - p[419]);
     out[113] = if t45 != 0.0 { -2e19 } else { 0.0 };
-    let t46 = p[197] * p[396] * (1.0 - p[397]);
+    let t46 = p[197] * p[420] * (1.0 - p[421]);
     out[114] = if t46 != 0.0 { -2e19 } else { 0.0 };
-    let t47 = p[197] * p[398] * (1.0 - p[399]);
+    let t47 = p[197] * p[422] * (1.0 - p[423]);
     out[115] = if t47 != 0.0 { -2e19 } else { 0.0 };
-    let t48 = p[197] * p[416] * (1.0 - p[417]);
+    let t48 = p[197] * p[440] * (1.0 - p[441]);
     out[117] = if t48 != 0.0 { -2e19 } else { 0.0 };
-    let t49 = p[197] * p[418] * (1.0 - p[419]);
+    let t49 = p[197] * p[442] * (1.0 - p[443]);
     out[118] = if t49 != 0.0 { -2e19 } else { 0.0 };
-    let t50 = p[197] * p[420] * (1.0 - p[421]);
+    let t50 = p[197] * p[444] * (1.0 - p[445]);
     out[119] = if t50 != 0.0 { -2e19 } else { 0.0 };
-    let t51 = p[197] * p[422] * (1.0 - p[423]);
+    let t51 = p[197] * p[446] * (1.0 - p[447]);
     out[120] = if t51 != 0.0 { -2e19 } else { 0.0 };
-    let t52 = p[197] * p[424] * (1.0 - p[425]);
+    let t52 = p[197] * p[448] * (1.0 - p[449]);
     out[121] = if t52 != 0.0 { -2e19 } else { 0.0 };
-    let t53 = p[197] * p[426] * (1.0 - p[427]);
+    let t53 = p[197] * p[450] * (1.0 - p[451]);
     out[122] = if t53 != 0.0 { -2e19 } else { 0.0 };
-    let t54 = p[197] * p[428] * (1.0 - p[429]);
+    let t54 = p[197] * p[452] * (1.0 - p[453]);
     out[123] = if t54 != 0.0 { -2e19 } else { 0.0 };
-    let t55 = p[197] * p[430] * (1.0 - p[431]);
+    let t55 = p[197] * p[454] * (1.0 - p[455]);
     out[124] = if t55 != 0.0 { -2e19 } else { 0.0 };
-    let t56 = p[197] * p[432] * (1.0 - p[433]);
+    let t56 = p[197] * p[456] * (1.0 - p[457]);
     out[125] = if t56 != 0.0 { -2e19 } else { 0.0 };
-    let t57 = p[197] * p[450] * (1.0 - p[451]);
+    let t57 = p[197] * p[474] * (1.0 - p[475]);
     out[127] = if t57 != 0.0 { -2e19 } else { 0.0 };
-    let t58 = p[197] * p[452] * (1.0 - p[453]);
+    let t58 = p[197] * p[476] * (1.0 - p[477]);
     out[128] = if t58 != 0.0 { -2e19 } else { 0.0 };
-    let t59 = p[197] * p[454] * (1.0 - p[455]);
+    let t59 = p[197] * p[478] * (1.0 - p[479]);
     out[129] = if t59 != 0.0 { -2e19 } else { 0.0 };
-    let t60 = p[197] * p[456] * (1.0 - p[457]);
+    let t60 = p[197] * p[480] * (1.0 - p[481]);
     out[130] = if t60 != 0.0 { -2e19 } else { 0.0 };
-    let t61 = p[197] * p[458] * (1.0 - p[459]);
+    let t61 = p[197] * p[482] * (1.0 - p[483]);
     out[131] = if t61 != 0.0 { -2e19 } else { 0.0 };
-    let t62 = p[197] * p[460] * (1.0 - p[461]);
+    let t62 = p[197] * p[484] * (1.0 - p[485]);
     out[132] = if t62 != 0.0 { -2e19 } else { 0.0 };
-    let t63 = p[197] * p[462] * (1.0 - p[463]);
+    let t63 = p[197] * p[486] * (1.0 - p[487]);
     out[133] = if t63 != 0.0 { -2e19 } else { 0.0 };
-    let t64 = p[197] * p[464] * (1.0 - p[465]);
+    let t64 = p[197] * p[488] * (1.0 - p[489]);
     out[134] = if t64 != 0.0 { -2e19 } else { 0.0 };
-    let t65 = p[197] * p[466] * (1.0 - p[467]);
+    let t65 = p[197] * p[490] * (1.0 - p[491]);
     out[135] = if t65 != 0.0 { -2e19 } else { 0.0 };
-    let t66 = p[197] * p[484] * (1.0 - p[485]);
+    let t66 = p[197] * p[508] * (1.0 - p[509]);
     out[137] = if t66 != 0.0 { -2e19 } else { 0.0 };
-    let t67 = p[197] * p[486] * (1.0 - p[487]);
+    let t67 = p[197] * p[510] * (1.0 - p[511]);
     out[138] = if t67 != 0.0 { -2e19 } else { 0.0 };
-    let t68 = p[197] * p[488] * (1.0 - p[489]);
+    let t68 = p[197] * p[512] * (1.0 - p[513]);
     out[139] = if t68 != 0.0 { -2e19 } else { 0.0 };
-    let t69 = p[197] * p[490] * (1.0 - p[491]);
+    let t69 = p[197] * p[514] * (1.0 - p[515]);
     out[140] = if t69 != 0.0 { -2e19 } else { 0.0 };
-    let t70 = p[197] * p[492] * (1.0 - p[493]);
+    let t70 = p[197] * p[516] * (1.0 - p[517]);
     out[141] = if t70 != 0.0 { -2e19 } else { 0.0 };
-    let t71 = p[197] * p[494] * (1.0 - p[495]);
+    let t71 = p[197] * p[518] * (1.0 - p[519]);
     out[142] = if t71 != 0.0 { -2e19 } else { 0.0 };
-    let t72 = p[197] * p[496] * (1.0 - p[497]);
+    let t72 = p[197] * p[520] * (1.0 - p[521]);
     out[143] = if t72 != 0.0 { -2e19 } else { 0.0 };
-    let t73 = p[197] * p[498] * (1.0 - p[499]);
+    let t73 = p[197] * p[522] * (1.0 - p[523]);
     out[144] = if t73 != 0.0 { -2e19 } else { 0.0 };
-    let t74 = p[197] * p[500] * (1.0 - p[501]);
+    let t74 = p[197] * p[524] * (1.0 - p[525]);
     out[145] = if t74 != 0.0 { -2e19 } else { 0.0 };
-    let t75 = p[197] * p[518] * (1.0 - p[519]);
+    let t75 = p[197] * p[542] * (1.0 - p[543]);
     out[188] = if t75 != 0.0 { -2e19 } else { 0.0 };
-    let t76 = p[197] * p[520] * (1.0 - p[521]);
+    let t76 = p[197] * p[544] * (1.0 - p[545]);
     out[189] = if t76 != 0.0 { -2e19 } else { 0.0 };
-    let t77 = p[197] * p[522] * (1.0 - p[523]);
+    let t77 = p[197] * p[546] * (1.0 - p[547]);
     out[190] = if t77 != 0.0 { -2e19 } else { 0.0 };
-    let t78 = p[197] * p[524] * (1.0 - p[525]);
+    let t78 = p[197] * p[548] * (1.0 - p[549]);
     out[191] = if t78 != 0.0 { -2e19 } else { 0.0 };
-    let t79 = p[197] * p[526] * (1.0 - p[527]);
+    let t79 = p[197] * p[550] * (1.0 - p[551]);
     out[192] = if t79 != 0.0 { -2e19 } else { 0.0 };
-    let t80 = p[197] * p[528] * (1.0 - p[529]);
+    let t80 = p[197] * p[552] * (1.0 - p[553]);
     out[193] = if t80 != 0.0 { -2e19 } else { 0.0 };
-    let t81 = p[197] * p[530] * (1.0 - p[531]);
+    let t81 = p[197] * p[554] * (1.0 - p[555]);
     out[194] = if t81 != 0.0 { -2e19 } else { 0.0 };
-    let t82 = p[197] * p[532] * (1.0 - p[533]);
+    let t82 = p[197] * p[556] * (1.0 - p[557]);
     out[195] = if t82 != 0.0 { -2e19 } else { 0.0 };
-    let t83 = p[197] * p[534] * (1.0 - p[535]);
+    let t83 = p[197] * p[558] * (1.0 - p[559]);
     out[196] = if t83 != 0.0 { -2e19 } else { 0.0 };
-    let t84 = p[197] * p[552] * (1.0 - p[553]);
+    let t84 = p[197] * p[576] * (1.0 - p[577]);
     out[198] = if t84 != 0.0 { -2e19 } else { 0.0 };
-    let t85 = p[197] * p[554] * (1.0 - p[555]);
+    let t85 = p[197] * p[578] * (1.0 - p[579]);
     out[199] = if t85 != 0.0 { -2e19 } else { 0.0 };
-    let t86 = p[197] * p[556] * (1.0 - p[557]);
+    let t86 = p[197] * p[580] * (1.0 - p[581]);
     out[200] = if t86 != 0.0 { -2e19 } else { 0.0 };
-    let t87 = p[197] * p[558] * (1.0 - p[559]);
+    let t87 = p[197] * p[582] * (1.0 - p[583]);
     out[201] = if t87 != 0.0 { -2e19 } else { 0.0 };
-    let t88 = p[197] * p[560] * (1.0 - p[561]);
+    let t88 = p[197] * p[584] * (1.0 - p[585]);
     out[202] = if t88 != 0.0 { -2e19 } else { 0.0 };
-    let t89 = p[197] * p[562] * (1.0 - p[563]);
+    let t89 = p[197] * p[586] * (1.0 - p[587]);
     out[203] = if t89 != 0.0 { -2e19 } else { 0.0 };
-    let t90 = p[197] * p[564] * (1.0 - p[565]);
+    let t90 = p[197] * p[588] * (1.0 - p[589]);
     out[204] = if t90 != 0.0 { -2e19 } else { 0.0 };
-    let t91 = p[197] * p[566] * (1.0 - p[567]);
+    let t91 = p[197] * p[590] * (1.0 - p[591]);
     out[205] = if t91 != 0.0 { -2e19 } else { 0.0 };
-    let t92 = p[197] * p[568] * (1.0 - p[569]);
+    let t92 = p[197] * p[592] * (1.0 - p[593]);
     out[206] = if t92 != 0.0 { -2e19 } else { 0.0 };
-    let t93 = p[197] * p[586] * (1.0 - p[587]);
+    let t93 = p[197] * p[610] * (1.0 - p[611]);
     out[208] = if t93 != 0.0 { -2e19 } else { 0.0 };
-    let t94 = p[197] * p[588] * (1.0 - p[589]);
+    let t94 = p[197] * p[612] * (1.0 - p[613]);
     out[209] = if t94 != 0.0 { -2e19 } else { 0.0 };
-    let t95 = p[197] * p[590] * (1.0 - p[591]);
+    let t95 = p[197] * p[614] * (1.0 - p[615]);
     out[210] = if t95 != 0.0 { -2e19 } else { 0.0 };
-    let t96 = p[197] * p[592] * (1.0 - p[593]);
+    let t96 = p[197] * p[616] * (1.0 - p[617]);
     out[211] = if t96 != 0.0 { -2e19 } else { 0.0 };
-    let t97 = p[197] * p[594] * (1.0 - p[595]);
+    let t97 = p[197] * p[618] * (1.0 - p[619]);
     out[212] = if t97 != 0.0 { -2e19 } else { 0.0 };
-    let t98 = p[197] * p[596] * (1.0 - p[597]);
+    let t98 = p[197] * p[620] * (1.0 - p[621]);
     out[213] = if t98 != 0.0 { -2e19 } else { 0.0 };
-    let t99 = p[197] * p[598] * (1.0 - p[599]);
+    let t99 = p[197] * p[622] * (1.0 - p[623]);
     out[214] = if t99 != 0.0 { -2e19 } else { 0.0 };
-    let t100 = p[197] * p[600] * (1.0 - p[601]);
+    let t100 = p[197] * p[624] * (1.0 - p[625]);
     out[215] = if t100 != 0.0 { -2e19 } else { 0.0 };
-    let t101 = p[197] * p[602] * (1.0 - p[603]);
+    let t101 = p[197] * p[626] * (1.0 - p[627]);
     out[216] = if t101 != 0.0 { -2e19 } else { 0.0 };
 }
 /// Part 1 of [`bounds_eval`] (its statements 600..1200).
@@ -31953,383 +31959,383 @@ fn bounds_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 fn bounds_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
-    let t102 = p[197] * p[620] * (1.0 - p[621]);
+    let t102 = p[197] * p[644] * (1.0 - p[645]);
     out[218] = if t102 != 0.0 { -2e19 } else { 0.0 };
-    let t103 = p[197] * p[622] * (1.0 - p[623]);
+    let t103 = p[197] * p[646] * (1.0 - p[647]);
     out[219] = if t103 != 0.0 { -2e19 } else { 0.0 };
-    let t104 = p[197] * p[624] * (1.0 - p[625]);
+    let t104 = p[197] * p[648] * (1.0 - p[649]);
     out[220] = if t104 != 0.0 { -2e19 } else { 0.0 };
-    let t105 = p[197] * p[626] * (1.0 - p[627]);
+    let t105 = p[197] * p[650] * (1.0 - p[651]);
     out[221] = if t105 != 0.0 { -2e19 } else { 0.0 };
-    let t106 = p[197] * p[628] * (1.0 - p[629]);
+    let t106 = p[197] * p[652] * (1.0 - p[653]);
     out[222] = if t106 != 0.0 { -2e19 } else { 0.0 };
-    let t107 = p[197] * p[630] * (1.0 - p[631]);
+    let t107 = p[197] * p[654] * (1.0 - p[655]);
     out[223] = if t107 != 0.0 { -2e19 } else { 0.0 };
-    let t108 = p[197] * p[632] * (1.0 - p[633]);
+    let t108 = p[197] * p[656] * (1.0 - p[657]);
     out[224] = if t108 != 0.0 { -2e19 } else { 0.0 };
-    let t109 = p[197] * p[634] * (1.0 - p[635]);
+    let t109 = p[197] * p[658] * (1.0 - p[659]);
     out[225] = if t109 != 0.0 { -2e19 } else { 0.0 };
-    let t110 = p[197] * p[636] * (1.0 - p[637]);
+    let t110 = p[197] * p[660] * (1.0 - p[661]);
     out[226] = if t110 != 0.0 { -2e19 } else { 0.0 };
-    let t111 = p[197] * p[654] * (1.0 - p[655]);
+    let t111 = p[197] * p[678] * (1.0 - p[679]);
     out[269] = if t111 != 0.0 { -2e19 } else { 0.0 };
-    let t112 = p[197] * p[656] * (1.0 - p[657]);
+    let t112 = p[197] * p[680] * (1.0 - p[681]);
     out[270] = if t112 != 0.0 { -2e19 } else { 0.0 };
-    let t113 = p[197] * p[658] * (1.0 - p[659]);
+    let t113 = p[197] * p[682] * (1.0 - p[683]);
     out[271] = if t113 != 0.0 { -2e19 } else { 0.0 };
-    let t114 = p[197] * p[660] * (1.0 - p[661]);
+    let t114 = p[197] * p[684] * (1.0 - p[685]);
     out[272] = if t114 != 0.0 { -2e19 } else { 0.0 };
-    let t115 = p[197] * p[662] * (1.0 - p[663]);
+    let t115 = p[197] * p[686] * (1.0 - p[687]);
     out[273] = if t115 != 0.0 { -2e19 } else { 0.0 };
-    let t116 = p[197] * p[664] * (1.0 - p[665]);
+    let t116 = p[197] * p[688] * (1.0 - p[689]);
     out[274] = if t116 != 0.0 { -2e19 } else { 0.0 };
-    let t117 = p[197] * p[666] * (1.0 - p[667]);
+    let t117 = p[197] * p[690] * (1.0 - p[691]);
     out[275] = if t117 != 0.0 { -2e19 } else { 0.0 };
-    let t118 = p[197] * p[668] * (1.0 - p[669]);
+    let t118 = p[197] * p[692] * (1.0 - p[693]);
     out[276] = if t118 != 0.0 { -2e19 } else { 0.0 };
-    let t119 = p[197] * p[670] * (1.0 - p[671]);
+    let t119 = p[197] * p[694] * (1.0 - p[695]);
     out[277] = if t119 != 0.0 { -2e19 } else { 0.0 };
-    let t120 = p[197] * p[688] * (1.0 - p[689]);
+    let t120 = p[197] * p[712] * (1.0 - p[713]);
     out[279] = if t120 != 0.0 { -2e19 } else { 0.0 };
-    let t121 = p[197] * p[690] * (1.0 - p[691]);
+    let t121 = p[197] * p[714] * (1.0 - p[715]);
     out[280] = if t121 != 0.0 { -2e19 } else { 0.0 };
-    let t122 = p[197] * p[692] * (1.0 - p[693]);
+    let t122 = p[197] * p[716] * (1.0 - p[717]);
     out[281] = if t122 != 0.0 { -2e19 } else { 0.0 };
-    let t123 = p[197] * p[694] * (1.0 - p[695]);
+    let t123 = p[197] * p[718] * (1.0 - p[719]);
     out[282] = if t123 != 0.0 { -2e19 } else { 0.0 };
-    let t124 = p[197] * p[696] * (1.0 - p[697]);
+    let t124 = p[197] * p[720] * (1.0 - p[721]);
     out[283] = if t124 != 0.0 { -2e19 } else { 0.0 };
-    let t125 = p[197] * p[698] * (1.0 - p[699]);
+    let t125 = p[197] * p[722] * (1.0 - p[723]);
     out[284] = if t125 != 0.0 { -2e19 } else { 0.0 };
-    let t126 = p[197] * p[700] * (1.0 - p[701]);
+    let t126 = p[197] * p[724] * (1.0 - p[725]);
     out[285] = if t126 != 0.0 { -2e19 } else { 0.0 };
-    let t127 = p[197] * p[702] * (1.0 - p[703]);
+    let t127 = p[197] * p[726] * (1.0 - p[727]);
     out[286] = if t127 != 0.0 { -2e19 } else { 0.0 };
-    let t128 = p[197] * p[704] * (1.0 - p[705]);
+    let t128 = p[197] * p[728] * (1.0 - p[729]);
     out[287] = if t128 != 0.0 { -2e19 } else { 0.0 };
-    let t129 = p[197] * p[722] * (1.0 - p[723]);
+    let t129 = p[197] * p[746] * (1.0 - p[747]);
     out[289] = if t129 != 0.0 { -2e19 } else { 0.0 };
-    let t130 = p[197] * p[724] * (1.0 - p[725]);
+    let t130 = p[197] * p[748] * (1.0 - p[749]);
     out[290] = if t130 != 0.0 { -2e19 } else { 0.0 };
-    let t131 = p[197] * p[726] * (1.0 - p[727]);
+    let t131 = p[197] * p[750] * (1.0 - p[751]);
     out[291] = if t131 != 0.0 { -2e19 } else { 0.0 };
-    let t132 = p[197] * p[728] * (1.0 - p[729]);
+    let t132 = p[197] * p[752] * (1.0 - p[753]);
     out[292] = if t132 != 0.0 { -2e19 } else { 0.0 };
-    let t133 = p[197] * p[730] * (1.0 - p[731]);
+    let t133 = p[197] * p[754] * (1.0 - p[755]);
     out[293] = if t133 != 0.0 { -2e19 } else { 0.0 };
-    let t134 = p[197] * p[732] * (1.0 - p[733]);
+    let t134 = p[197] * p[756] * (1.0 - p[757]);
     out[294] = if t134 != 0.0 { -2e19 } else { 0.0 };
-    let t135 = p[197] * p[734] * (1.0 - p[735]);
+    let t135 = p[197] * p[758] * (1.0 - p[759]);
     out[295] = if t135 != 0.0 { -2e19 } else { 0.0 };
-    let t136 = p[197] * p[736] * (1.0 - p[737]);
+    let t136 = p[197] * p[760] * (1.0 - p[761]);
     out[296] = if t136 != 0.0 { -2e19 } else { 0.0 };
-    let t137 = p[197] * p[738] * (1.0 - p[739]);
+    let t137 = p[197] * p[762] * (1.0 - p[763]);
     out[297] = if t137 != 0.0 { -2e19 } else { 0.0 };
-    let t138 = p[197] * p[756] * (1.0 - p[757]);
+    let t138 = p[197] * p[780] * (1.0 - p[781]);
     out[299] = if t138 != 0.0 { -2e19 } else { 0.0 };
-    let t139 = p[197] * p[758] * (1.0 - p[759]);
+    let t139 = p[197] * p[782] * (1.0 - p[783]);
     out[300] = if t139 != 0.0 { -2e19 } else { 0.0 };
-    let t140 = p[197] * p[760] * (1.0 - p[761]);
+    let t140 = p[197] * p[784] * (1.0 - p[785]);
     out[301] = if t140 != 0.0 { -2e19 } else { 0.0 };
-    let t141 = p[197] * p[762] * (1.0 - p[763]);
+    let t141 = p[197] * p[786] * (1.0 - p[787]);
     out[302] = if t141 != 0.0 { -2e19 } else { 0.0 };
-    let t142 = p[197] * p[764] * (1.0 - p[765]);
+    let t142 = p[197] * p[788] * (1.0 - p[789]);
     out[303] = if t142 != 0.0 { -2e19 } else { 0.0 };
-    let t143 = p[197] * p[766] * (1.0 - p[767]);
+    let t143 = p[197] * p[790] * (1.0 - p[791]);
     out[304] = if t143 != 0.0 { -2e19 } else { 0.0 };
-    let t144 = p[197] * p[768] * (1.0 - p[769]);
+    let t144 = p[197] * p[792] * (1.0 - p[793]);
     out[305] = if t144 != 0.0 { -2e19 } else { 0.0 };
-    let t145 = p[197] * p[770] * (1.0 - p[771]);
+    let t145 = p[197] * p[794] * (1.0 - p[795]);
     out[306] = if t145 != 0.0 { -2e19 } else { 0.0 };
-    let t146 = p[197] * p[772] * (1.0 - p[773]);
+    let t146 = p[197] * p[796] * (1.0 - p[797]);
     out[307] = if t146 != 0.0 { -2e19 } else { 0.0 };
-    let t147 = p[197] * p[790] * (1.0 - p[791]);
+    let t147 = p[197] * p[814] * (1.0 - p[815]);
     out[350] = if t147 != 0.0 { -2e19 } else { 0.0 };
-    let t148 = p[197] * p[792] * (1.0 - p[793]);
+    let t148 = p[197] * p[816] * (1.0 - p[817]);
     out[351] = if t148 != 0.0 { -2e19 } else { 0.0 };
-    let t149 = p[197] * p[794] * (1.0 - p[795]);
+    let t149 = p[197] * p[818] * (1.0 - p[819]);
     out[352] = if t149 != 0.0 { -2e19 } else { 0.0 };
-    let t150 = p[197] * p[796] * (1.0 - p[797]);
+    let t150 = p[197] * p[820] * (1.0 - p[821]);
     out[353] = if t150 != 0.0 { -2e19 } else { 0.0 };
-    let t151 = p[197] * p[798] * (1.0 - p[799]);
+    let t151 = p[197] * p[822] * (1.0 - p[823]);
     out[354] = if t151 != 0.0 { -2e19 } else { 0.0 };
-    let t152 = p[197] * p[800] * (1.0 - p[801]);
+    let t152 = p[197] * p[824] * (1.0 - p[825]);
     out[355] = if t152 != 0.0 { -2e19 } else { 0.0 };
-    let t153 = p[197] * p[802] * (1.0 - p[803]);
+    let t153 = p[197] * p[826] * (1.0 - p[827]);
     out[356] = if t153 != 0.0 { -2e19 } else { 0.0 };
-    let t154 = p[197] * p[804] * (1.0 - p[805]);
+    let t154 = p[197] * p[828] * (1.0 - p[829]);
     out[357] = if t154 != 0.0 { -2e19 } else { 0.0 };
-    let t155 = p[197] * p[806] * (1.0 - p[807]);
+    let t155 = p[197] * p[830] * (1.0 - p[831]);
     out[358] = if t155 != 0.0 { -2e19 } else { 0.0 };
-    let t156 = p[197] * p[824] * (1.0 - p[825]);
+    let t156 = p[197] * p[848] * (1.0 - p[849]);
     out[360] = if t156 != 0.0 { -2e19 } else { 0.0 };
-    let t157 = p[197] * p[826] * (1.0 - p[827]);
+    let t157 = p[197] * p[850] * (1.0 - p[851]);
     out[361] = if t157 != 0.0 { -2e19 } else { 0.0 };
-    let t158 = p[197] * p[828] * (1.0 - p[829]);
+    let t158 = p[197] * p[852] * (1.0 - p[853]);
     out[362] = if t158 != 0.0 { -2e19 } else { 0.0 };
-    let t159 = p[197] * p[830] * (1.0 - p[831]);
+    let t159 = p[197] * p[854] * (1.0 - p[855]);
     out[363] = if t159 != 0.0 { -2e19 } else { 0.0 };
-    let t160 = p[197] * p[832] * (1.0 - p[833]);
+    let t160 = p[197] * p[856] * (1.0 - p[857]);
     out[364] = if t160 != 0.0 { -2e19 } else { 0.0 };
-    let t161 = p[197] * p[834] * (1.0 - p[835]);
+    let t161 = p[197] * p[858] * (1.0 - p[859]);
     out[365] = if t161 != 0.0 { -2e19 } else { 0.0 };
-    let t162 = p[197] * p[836] * (1.0 - p[837]);
+    let t162 = p[197] * p[860] * (1.0 - p[861]);
     out[366] = if t162 != 0.0 { -2e19 } else { 0.0 };
-    let t163 = p[197] * p[838] * (1.0 - p[839]);
+    let t163 = p[197] * p[862] * (1.0 - p[863]);
     out[367] = if t163 != 0.0 { -2e19 } else { 0.0 };
-    let t164 = p[197] * p[840] * (1.0 - p[841]);
+    let t164 = p[197] * p[864] * (1.0 - p[865]);
     out[368] = if t164 != 0.0 { -2e19 } else { 0.0 };
-    let t165 = p[197] * p[858] * (1.0 - p[859]);
+    let t165 = p[197] * p[882] * (1.0 - p[883]);
     out[370] = if t165 != 0.0 { -2e19 } else { 0.0 };
-    let t166 = p[197] * p[860] * (1.0 - p[861]);
+    let t166 = p[197] * p[884] * (1.0 - p[885]);
     out[371] = if t166 != 0.0 { -2e19 } else { 0.0 };
-    let t167 = p[197] * p[862] * (1.0 - p[863]);
+    let t167 = p[197] * p[886] * (1.0 - p[887]);
     out[372] = if t167 != 0.0 { -2e19 } else { 0.0 };
-    let t168 = p[197] * p[864] * (1.0 - p[865]);
+    let t168 = p[197] * p[888] * (1.0 - p[889]);
     out[373] = if t168 != 0.0 { -2e19 } else { 0.0 };
-    let t169 = p[197] * p[866] * (1.0 - p[867]);
+    let t169 = p[197] * p[890] * (1.0 - p[891]);
     out[374] = if t169 != 0.0 { -2e19 } else { 0.0 };
-    let t170 = p[197] * p[868] * (1.0 - p[869]);
+    let t170 = p[197] * p[892] * (1.0 - p[893]);
     out[375] = if t170 != 0.0 { -2e19 } else { 0.0 };
-    let t171 = p[197] * p[870] * (1.0 - p[871]);
+    let t171 = p[197] * p[894] * (1.0 - p[895]);
     out[376] = if t171 != 0.0 { -2e19 } else { 0.0 };
-    let t172 = p[197] * p[872] * (1.0 - p[873]);
+    let t172 = p[197] * p[896] * (1.0 - p[897]);
     out[377] = if t172 != 0.0 { -2e19 } else { 0.0 };
-    let t173 = p[197] * p[874] * (1.0 - p[875]);
+    let t173 = p[197] * p[898] * (1.0 - p[899]);
     out[378] = if t173 != 0.0 { -2e19 } else { 0.0 };
-    let t174 = p[197] * p[892] * (1.0 - p[893]);
+    let t174 = p[197] * p[916] * (1.0 - p[917]);
     out[380] = if t174 != 0.0 { -2e19 } else { 0.0 };
-    let t175 = p[197] * p[894] * (1.0 - p[895]);
+    let t175 = p[197] * p[918] * (1.0 - p[919]);
     out[381] = if t175 != 0.0 { -2e19 } else { 0.0 };
-    let t176 = p[197] * p[896] * (1.0 - p[897]);
+    let t176 = p[197] * p[920] * (1.0 - p[921]);
     out[382] = if t176 != 0.0 { -2e19 } else { 0.0 };
-    let t177 = p[197] * p[898] * (1.0 - p[899]);
+    let t177 = p[197] * p[922] * (1.0 - p[923]);
     out[383] = if t177 != 0.0 { -2e19 } else { 0.0 };
-    let t178 = p[197] * p[900] * (1.0 - p[901]);
+    let t178 = p[197] * p[924] * (1.0 - p[925]);
     out[384] = if t178 != 0.0 { -2e19 } else { 0.0 };
-    let t179 = p[197] * p[902] * (1.0 - p[903]);
+    let t179 = p[197] * p[926] * (1.0 - p[927]);
     out[385] = if t179 != 0.0 { -2e19 } else { 0.0 };
-    let t180 = p[197] * p[904] * (1.0 - p[905]);
+    let t180 = p[197] * p[928] * (1.0 - p[929]);
     out[386] = if t180 != 0.0 { -2e19 } else { 0.0 };
-    let t181 = p[197] * p[906] * (1.0 - p[907]);
+    let t181 = p[197] * p[930] * (1.0 - p[931]);
     out[387] = if t181 != 0.0 { -2e19 } else { 0.0 };
-    let t182 = p[197] * p[908] * (1.0 - p[909]);
+    let t182 = p[197] * p[932] * (1.0 - p[933]);
     out[388] = if t182 != 0.0 { -2e19 } else { 0.0 };
-    let t183 = p[197] * p[926] * (1.0 - p[927]);
+    let t183 = p[197] * p[950] * (1.0 - p[951]);
     out[431] = if t183 != 0.0 { -2e19 } else { 0.0 };
-    let t184 = p[197] * p[928] * (1.0 - p[929]);
+    let t184 = p[197] * p[952] * (1.0 - p[953]);
     out[432] = if t184 != 0.0 { -2e19 } else { 0.0 };
-    let t185 = p[197] * p[930] * (1.0 - p[931]);
+    let t185 = p[197] * p[954] * (1.0 - p[955]);
     out[433] = if t185 != 0.0 { -2e19 } else { 0.0 };
-    let t186 = p[197] * p[932] * (1.0 - p[933]);
+    let t186 = p[197] * p[956] * (1.0 - p[957]);
     out[434] = if t186 != 0.0 { -2e19 } else { 0.0 };
-    let t187 = p[197] * p[934] * (1.0 - p[935]);
+    let t187 = p[197] * p[958] * (1.0 - p[959]);
     out[435] = if t187 != 0.0 { -2e19 } else { 0.0 };
-    let t188 = p[197] * p[936] * (1.0 - p[937]);
+    let t188 = p[197] * p[960] * (1.0 - p[961]);
     out[436] = if t188 != 0.0 { -2e19 } else { 0.0 };
-    let t189 = p[197] * p[938] * (1.0 - p[939]);
+    let t189 = p[197] * p[962] * (1.0 - p[963]);
     out[437] = if t189 != 0.0 { -2e19 } else { 0.0 };
-    let t190 = p[197] * p[940] * (1.0 - p[941]);
+    let t190 = p[197] * p[964] * (1.0 - p[965]);
     out[438] = if t190 != 0.0 { -2e19 } else { 0.0 };
-    let t191 = p[197] * p[942] * (1.0 - p[943]);
+    let t191 = p[197] * p[966] * (1.0 - p[967]);
     out[439] = if t191 != 0.0 { -2e19 } else { 0.0 };
-    let t192 = p[197] * p[960] * (1.0 - p[961]);
+    let t192 = p[197] * p[984] * (1.0 - p[985]);
     out[441] = if t192 != 0.0 { -2e19 } else { 0.0 };
-    let t193 = p[197] * p[962] * (1.0 - p[963]);
+    let t193 = p[197] * p[986] * (1.0 - p[987]);
     out[442] = if t193 != 0.0 { -2e19 } else { 0.0 };
-    let t194 = p[197] * p[964] * (1.0 - p[965]);
+    let t194 = p[197] * p[988] * (1.0 - p[989]);
     out[443] = if t194 != 0.0 { -2e19 } else { 0.0 };
-    let t195 = p[197] * p[966] * (1.0 - p[967]);
+    let t195 = p[197] * p[990] * (1.0 - p[991]);
     out[444] = if t195 != 0.0 { -2e19 } else { 0.0 };
-    let t196 = p[197] * p[968] * (1.0 - p[969]);
+    let t196 = p[197] * p[992] * (1.0 - p[993]);
     out[445] = if t196 != 0.0 { -2e19 } else { 0.0 };
-    let t197 = p[197] * p[970] * (1.0 - p[971]);
+    let t197 = p[197] * p[994] * (1.0 - p[995]);
     out[446] = if t197 != 0.0 { -2e19 } else { 0.0 };
-    let t198 = p[197] * p[972] * (1.0 - p[973]);
+    let t198 = p[197] * p[996] * (1.0 - p[997]);
     out[447] = if t198 != 0.0 { -2e19 } else { 0.0 };
-    let t199 = p[197] * p[974] * (1.0 - p[975]);
+    let t199 = p[197] * p[998] * (1.0 - p[999]);
     out[448] = if t199 != 0.0 { -2e19 } else { 0.0 };
-    let t200 = p[197] * p[976] * (1.0 - p[977]);
+    let t200 = p[197] * p[1000] * (1.0 - p[1001]);
     out[449] = if t200 != 0.0 { -2e19 } else { 0.0 };
-    let t201 = p[197] * p[994] * (1.0 - p[995]);
+    let t201 = p[197] * p[1018] * (1.0 - p[1019]);
     out[451] = if t201 != 0.0 { -2e19 } else { 0.0 };
-    let t202 = p[197] * p[996] * (1.0 - p[997]);
+    let t202 = p[197] * p[1020] * (1.0 - p[1021]);
     out[452] = if t202 != 0.0 { -2e19 } else { 0.0 };
-    let t203 = p[197] * p[998] * (1.0 - p[999]);
+    let t203 = p[197] * p[1022] * (1.0 - p[1023]);
     out[453] = if t203 != 0.0 { -2e19 } else { 0.0 };
-    let t204 = p[197] * p[1000] * (1.0 - p[1001]);
+    let t204 = p[197] * p[1024] * (1.0 - p[1025]);
     out[454] = if t204 != 0.0 { -2e19 } else { 0.0 };
-    let t205 = p[197] * p[1002] * (1.0 - p[1003]);
+    let t205 = p[197] * p[1026] * (1.0 - p[1027]);
     out[455] = if t205 != 0.0 { -2e19 } else { 0.0 };
-    let t206 = p[197] * p[1004] * (1.0 - p[1005]);
+    let t206 = p[197] * p[1028] * (1.0 - p[1029]);
     out[456] = if t206 != 0.0 { -2e19 } else { 0.0 };
-    let t207 = p[197] * p[1006] * (1.0 - p[1007]);
+    let t207 = p[197] * p[1030] * (1.0 - p[1031]);
     out[457] = if t207 != 0.0 { -2e19 } else { 0.0 };
-    let t208 = p[197] * p[1008] * (1.0 - p[1009]);
+    let t208 = p[197] * p[1032] * (1.0 - p[1033]);
     out[458] = if t208 != 0.0 { -2e19 } else { 0.0 };
-    let t209 = p[197] * p[1010] * (1.0 - p[1011]);
+    let t209 = p[197] * p[1034] * (1.0 - p[1035]);
     out[459] = if t209 != 0.0 { -2e19 } else { 0.0 };
-    let t210 = p[197] * p[1028] * (1.0 - p[1029]);
+    let t210 = p[197] * p[1052] * (1.0 - p[1053]);
     out[461] = if t210 != 0.0 { -2e19 } else { 0.0 };
-    let t211 = p[197] * p[1030] * (1.0 - p[1031]);
+    let t211 = p[197] * p[1054] * (1.0 - p[1055]);
     out[462] = if t211 != 0.0 { -2e19 } else { 0.0 };
-    let t212 = p[197] * p[1032] * (1.0 - p[1033]);
+    let t212 = p[197] * p[1056] * (1.0 - p[1057]);
     out[463] = if t212 != 0.0 { -2e19 } else { 0.0 };
-    let t213 = p[197] * p[1034] * (1.0 - p[1035]);
+    let t213 = p[197] * p[1058] * (1.0 - p[1059]);
     out[464] = if t213 != 0.0 { -2e19 } else { 0.0 };
-    let t214 = p[197] * p[1036] * (1.0 - p[1037]);
+    let t214 = p[197] * p[1060] * (1.0 - p[1061]);
     out[465] = if t214 != 0.0 { -2e19 } else { 0.0 };
-    let t215 = p[197] * p[1038] * (1.0 - p[1039]);
+    let t215 = p[197] * p[1062] * (1.0 - p[1063]);
     out[466] = if t215 != 0.0 { -2e19 } else { 0.0 };
-    let t216 = p[197] * p[1040] * (1.0 - p[1041]);
+    let t216 = p[197] * p[1064] * (1.0 - p[1065]);
     out[467] = if t216 != 0.0 { -2e19 } else { 0.0 };
-    let t217 = p[197] * p[1042] * (1.0 - p[1043]);
+    let t217 = p[197] * p[1066] * (1.0 - p[1067]);
     out[468] = if t217 != 0.0 { -2e19 } else { 0.0 };
-    let t218 = p[197] * p[1044] * (1.0 - p[1045]);
+    let t218 = p[197] * p[1068] * (1.0 - p[1069]);
     out[469] = if t218 != 0.0 { -2e19 } else { 0.0 };
-    let t219 = p[197] * p[1062] * (1.0 - p[1063]);
+    let t219 = p[197] * p[1086] * (1.0 - p[1087]);
     out[512] = if t219 != 0.0 { -2e19 } else { 0.0 };
-    let t220 = p[197] * p[1064] * (1.0 - p[1065]);
+    let t220 = p[197] * p[1088] * (1.0 - p[1089]);
     out[513] = if t220 != 0.0 { -2e19 } else { 0.0 };
-    let t221 = p[197] * p[1066] * (1.0 - p[1067]);
+    let t221 = p[197] * p[1090] * (1.0 - p[1091]);
     out[514] = if t221 != 0.0 { -2e19 } else { 0.0 };
-    let t222 = p[197] * p[1068] * (1.0 - p[1069]);
+    let t222 = p[197] * p[1092] * (1.0 - p[1093]);
     out[515] = if t222 != 0.0 { -2e19 } else { 0.0 };
-    let t223 = p[197] * p[1070] * (1.0 - p[1071]);
+    let t223 = p[197] * p[1094] * (1.0 - p[1095]);
     out[516] = if t223 != 0.0 { -2e19 } else { 0.0 };
-    let t224 = p[197] * p[1072] * (1.0 - p[1073]);
+    let t224 = p[197] * p[1096] * (1.0 - p[1097]);
     out[517] = if t224 != 0.0 { -2e19 } else { 0.0 };
-    let t225 = p[197] * p[1074] * (1.0 - p[1075]);
+    let t225 = p[197] * p[1098] * (1.0 - p[1099]);
     out[518] = if t225 != 0.0 { -2e19 } else { 0.0 };
-    let t226 = p[197] * p[1076] * (1.0 - p[1077]);
+    let t226 = p[197] * p[1100] * (1.0 - p[1101]);
     out[519] = if t226 != 0.0 { -2e19 } else { 0.0 };
-    let t227 = p[197] * p[1078] * (1.0 - p[1079]);
+    let t227 = p[197] * p[1102] * (1.0 - p[1103]);
     out[520] = if t227 != 0.0 { -2e19 } else { 0.0 };
-    let t228 = p[197] * p[1096] * (1.0 - p[1097]);
+    let t228 = p[197] * p[1120] * (1.0 - p[1121]);
     out[522] = if t228 != 0.0 { -2e19 } else { 0.0 };
-    let t229 = p[197] * p[1098] * (1.0 - p[1099]);
+    let t229 = p[197] * p[1122] * (1.0 - p[1123]);
     out[523] = if t229 != 0.0 { -2e19 } else { 0.0 };
-    let t230 = p[197] * p[1100] * (1.0 - p[1101]);
+    let t230 = p[197] * p[1124] * (1.0 - p[1125]);
     out[524] = if t230 != 0.0 { -2e19 } else { 0.0 };
-    let t231 = p[197] * p[1102] * (1.0 - p[1103]);
+    let t231 = p[197] * p[1126] * (1.0 - p[1127]);
     out[525] = if t231 != 0.0 { -2e19 } else { 0.0 };
-    let t232 = p[197] * p[1104] * (1.0 - p[1105]);
+    let t232 = p[197] * p[1128] * (1.0 - p[1129]);
     out[526] = if t232 != 0.0 { -2e19 } else { 0.0 };
-    let t233 = p[197] * p[1106] * (1.0 - p[1107]);
+    let t233 = p[197] * p[1130] * (1.0 - p[1131]);
     out[527] = if t233 != 0.0 { -2e19 } else { 0.0 };
-    let t234 = p[197] * p[1108] * (1.0 - p[1109]);
+    let t234 = p[197] * p[1132] * (1.0 - p[1133]);
     out[528] = if t234 != 0.0 { -2e19 } else { 0.0 };
-    let t235 = p[197] * p[1110] * (1.0 - p[1111]);
+    let t235 = p[197] * p[1134] * (1.0 - p[1135]);
     out[529] = if t235 != 0.0 { -2e19 } else { 0.0 };
-    let t236 = p[197] * p[1112] * (1.0 - p[1113]);
+    let t236 = p[197] * p[1136] * (1.0 - p[1137]);
     out[530] = if t236 != 0.0 { -2e19 } else { 0.0 };
-    let t237 = p[197] * p[1130] * (1.0 - p[1131]);
+    let t237 = p[197] * p[1154] * (1.0 - p[1155]);
     out[532] = if t237 != 0.0 { -2e19 } else { 0.0 };
-    let t238 = p[197] * p[1132] * (1.0 - p[1133]);
+    let t238 = p[197] * p[1156] * (1.0 - p[1157]);
     out[533] = if t238 != 0.0 { -2e19 } else { 0.0 };
-    let t239 = p[197] * p[1134] * (1.0 - p[1135]);
+    let t239 = p[197] * p[1158] * (1.0 - p[1159]);
     out[534] = if t239 != 0.0 { -2e19 } else { 0.0 };
-    let t240 = p[197] * p[1136] * (1.0 - p[1137]);
+    let t240 = p[197] * p[1160] * (1.0 - p[1161]);
     out[535] = if t240 != 0.0 { -2e19 } else { 0.0 };
-    let t241 = p[197] * p[1138] * (1.0 - p[1139]);
+    let t241 = p[197] * p[1162] * (1.0 - p[1163]);
     out[536] = if t241 != 0.0 { -2e19 } else { 0.0 };
-    let t242 = p[197] * p[1140] * (1.0 - p[1141]);
+    let t242 = p[197] * p[1164] * (1.0 - p[1165]);
     out[537] = if t242 != 0.0 { -2e19 } else { 0.0 };
-    let t243 = p[197] * p[1142] * (1.0 - p[1143]);
+    let t243 = p[197] * p[1166] * (1.0 - p[1167]);
     out[538] = if t243 != 0.0 { -2e19 } else { 0.0 };
-    let t244 = p[197] * p[1144] * (1.0 - p[1145]);
+    let t244 = p[197] * p[1168] * (1.0 - p[1169]);
     out[539] = if t244 != 0.0 { -2e19 } else { 0.0 };
-    let t245 = p[197] * p[1146] * (1.0 - p[1147]);
+    let t245 = p[197] * p[1170] * (1.0 - p[1171]);
     out[540] = if t245 != 0.0 { -2e19 } else { 0.0 };
-    let t246 = p[197] * p[1164] * (1.0 - p[1165]);
+    let t246 = p[197] * p[1188] * (1.0 - p[1189]);
     out[542] = if t246 != 0.0 { -2e19 } else { 0.0 };
-    let t247 = p[197] * p[1166] * (1.0 - p[1167]);
+    let t247 = p[197] * p[1190] * (1.0 - p[1191]);
     out[543] = if t247 != 0.0 { -2e19 } else { 0.0 };
-    let t248 = p[197] * p[1168] * (1.0 - p[1169]);
+    let t248 = p[197] * p[1192] * (1.0 - p[1193]);
     out[544] = if t248 != 0.0 { -2e19 } else { 0.0 };
-    let t249 = p[197] * p[1170] * (1.0 - p[1171]);
+    let t249 = p[197] * p[1194] * (1.0 - p[1195]);
     out[545] = if t249 != 0.0 { -2e19 } else { 0.0 };
-    let t250 = p[197] * p[1172] * (1.0 - p[1173]);
+    let t250 = p[197] * p[1196] * (1.0 - p[1197]);
     out[546] = if t250 != 0.0 { -2e19 } else { 0.0 };
-    let t251 = p[197] * p[1174] * (1.0 - p[1175]);
+    let t251 = p[197] * p[1198] * (1.0 - p[1199]);
     out[547] = if t251 != 0.0 { -2e19 } else { 0.0 };
-    let t252 = p[197] * p[1176] * (1.0 - p[1177]);
+    let t252 = p[197] * p[1200] * (1.0 - p[1201]);
     out[548] = if t252 != 0.0 { -2e19 } else { 0.0 };
-    let t253 = p[197] * p[1178] * (1.0 - p[1179]);
+    let t253 = p[197] * p[1202] * (1.0 - p[1203]);
     out[549] = if t253 != 0.0 { -2e19 } else { 0.0 };
-    let t254 = p[197] * p[1180] * (1.0 - p[1181]);
+    let t254 = p[197] * p[1204] * (1.0 - p[1205]);
     out[550] = if t254 != 0.0 { -2e19 } else { 0.0 };
-    let t255 = p[197] * p[1198] * (1.0 - p[1199]);
+    let t255 = p[197] * p[1222] * (1.0 - p[1223]);
     out[593] = if t255 != 0.0 { -2e19 } else { 0.0 };
-    let t256 = p[197] * p[1200] * (1.0 - p[1201]);
+    let t256 = p[197] * p[1224] * (1.0 - p[1225]);
     out[594] = if t256 != 0.0 { -2e19 } else { 0.0 };
-    let t257 = p[197] * p[1202] * (1.0 - p[1203]);
+    let t257 = p[197] * p[1226] * (1.0 - p[1227]);
     out[595] = if t257 != 0.0 { -2e19 } else { 0.0 };
-    let t258 = p[197] * p[1204] * (1.0 - p[1205]);
+    let t258 = p[197] * p[1228] * (1.0 - p[1229]);
     out[596] = if t258 != 0.0 { -2e19 } else { 0.0 };
-    let t259 = p[197] * p[1206] * (1.0 - p[1207]);
+    let t259 = p[197] * p[1230] * (1.0 - p[1231]);
     out[597] = if t259 != 0.0 { -2e19 } else { 0.0 };
-    let t260 = p[197] * p[1208] * (1.0 - p[1209]);
+    let t260 = p[197] * p[1232] * (1.0 - p[1233]);
     out[598] = if t260 != 0.0 { -2e19 } else { 0.0 };
-    let t261 = p[197] * p[1210] * (1.0 - p[1211]);
+    let t261 = p[197] * p[1234] * (1.0 - p[1235]);
     out[599] = if t261 != 0.0 { -2e19 } else { 0.0 };
-    let t262 = p[197] * p[1212] * (1.0 - p[1213]);
+    let t262 = p[197] * p[1236] * (1.0 - p[1237]);
     out[600] = if t262 != 0.0 { -2e19 } else { 0.0 };
-    let t263 = p[197] * p[1214] * (1.0 - p[1215]);
+    let t263 = p[197] * p[1238] * (1.0 - p[1239]);
     out[601] = if t263 != 0.0 { -2e19 } else { 0.0 };
-    let t264 = p[197] * p[1232] * (1.0 - p[1233]);
+    let t264 = p[197] * p[1256] * (1.0 - p[1257]);
     out[603] = if t264 != 0.0 { -2e19 } else { 0.0 };
-    let t265 = p[197] * p[1234] * (1.0 - p[1235]);
+    let t265 = p[197] * p[1258] * (1.0 - p[1259]);
     out[604] = if t265 != 0.0 { -2e19 } else { 0.0 };
-    let t266 = p[197] * p[1236] * (1.0 - p[1237]);
+    let t266 = p[197] * p[1260] * (1.0 - p[1261]);
     out[605] = if t266 != 0.0 { -2e19 } else { 0.0 };
-    let t267 = p[197] * p[1238] * (1.0 - p[1239]);
+    let t267 = p[197] * p[1262] * (1.0 - p[1263]);
     out[606] = if t267 != 0.0 { -2e19 } else { 0.0 };
-    let t268 = p[197] * p[1240] * (1.0 - p[1241]);
+    let t268 = p[197] * p[1264] * (1.0 - p[1265]);
     out[607] = if t268 != 0.0 { -2e19 } else { 0.0 };
-    let t269 = p[197] * p[1242] * (1.0 - p[1243]);
+    let t269 = p[197] * p[1266] * (1.0 - p[1267]);
     out[608] = if t269 != 0.0 { -2e19 } else { 0.0 };
-    let t270 = p[197] * p[1244] * (1.0 - p[1245]);
+    let t270 = p[197] * p[1268] * (1.0 - p[1269]);
     out[609] = if t270 != 0.0 { -2e19 } else { 0.0 };
-    let t271 = p[197] * p[1246] * (1.0 - p[1247]);
+    let t271 = p[197] * p[1270] * (1.0 - p[1271]);
     out[610] = if t271 != 0.0 { -2e19 } else { 0.0 };
-    let t272 = p[197] * p[1248] * (1.0 - p[1249]);
+    let t272 = p[197] * p[1272] * (1.0 - p[1273]);
     out[611] = if t272 != 0.0 { -2e19 } else { 0.0 };
-    let t273 = p[197] * p[1266] * (1.0 - p[1267]);
+    let t273 = p[197] * p[1290] * (1.0 - p[1291]);
     out[613] = if t273 != 0.0 { -2e19 } else { 0.0 };
-    let t274 = p[197] * p[1268] * (1.0 - p[1269]);
+    let t274 = p[197] * p[1292] * (1.0 - p[1293]);
     out[614] = if t274 != 0.0 { -2e19 } else { 0.0 };
-    let t275 = p[197] * p[1270] * (1.0 - p[1271]);
+    let t275 = p[197] * p[1294] * (1.0 - p[1295]);
     out[615] = if t275 != 0.0 { -2e19 } else { 0.0 };
-    let t276 = p[197] * p[1272] * (1.0 - p[1273]);
+    let t276 = p[197] * p[1296] * (1.0 - p[1297]);
     out[616] = if t276 != 0.0 { -2e19 } else { 0.0 };
-    let t277 = p[197] * p[1274] * (1.0 - p[1275]);
+    let t277 = p[197] * p[1298] * (1.0 - p[1299]);
     out[617] = if t277 != 0.0 { -2e19 } else { 0.0 };
-    let t278 = p[197] * p[1276] * (1.0 - p[1277]);
+    let t278 = p[197] * p[1300] * (1.0 - p[1301]);
     out[618] = if t278 != 0.0 { -2e19 } else { 0.0 };
-    let t279 = p[197] * p[1278] * (1.0 - p[1279]);
+    let t279 = p[197] * p[1302] * (1.0 - p[1303]);
     out[619] = if t279 != 0.0 { -2e19 } else { 0.0 };
-    let t280 = p[197] * p[1280] * (1.0 - p[1281]);
+    let t280 = p[197] * p[1304] * (1.0 - p[1305]);
     out[620] = if t280 != 0.0 { -2e19 } else { 0.0 };
-    let t281 = p[197] * p[1282] * (1.0 - p[1283]);
+    let t281 = p[197] * p[1306] * (1.0 - p[1307]);
     out[621] = if t281 != 0.0 { -2e19 } else { 0.0 };
-    let t282 = p[197] * p[1300] * (1.0 - p[1301]);
+    let t282 = p[197] * p[1324] * (1.0 - p[1325]);
     out[623] = if t282 != 0.0 { -2e19 } else { 0.0 };
-    let t283 = p[197] * p[1302] * (1.0 - p[1303]);
+    let t283 = p[197] * p[1326] * (1.0 - p[1327]);
     out[624] = if t283 != 0.0 { -2e19 } else { 0.0 };
-    let t284 = p[197] * p[1304] * (1.0 - p[1305]);
+    let t284 = p[197] * p[1328] * (1.0 - p[1329]);
     out[625] = if t284 != 0.0 { -2e19 } else { 0.0 };
-    let t285 = p[197] * p[1306] * (1.0 - p[1307]);
+    let t285 = p[197] * p[1330] * (1.0 - p[1331]);
     out[626] = if t285 != 0.0 { -2e19 } else { 0.0 };
-    let t286 = p[197] * p[1308] * (1.0 - p[1309]);
+    let t286 = p[197] * p[1332] * (1.0 - p[1333]);
     out[627] = if t286 != 0.0 { -2e19 } else { 0.0 };
-    let t287 = p[197] * p[1310] * (1.0 - p[1311]);
+    let t287 = p[197] * p[1334] * (1.0 - p[1335]);
     out[628] = if t287 != 0.0 { -2e19 } else { 0.0 };
-    let t288 = p[197] * p[1312] * (1.0 - p[1313]);
+    let t288 = p[197] * p[1336] * (1.0 - p[1337]);
     out[629] = if t288 != 0.0 { -2e19 } else { 0.0 };
-    let t289 = p[197] * p[1314] * (1.0 - p[1315]);
+    let t289 = p[197] * p[1338] * (1.0 - p[1339]);
     out[630] = if t289 != 0.0 { -2e19 } else { 0.0 };
-    let t290 = p[197] * p[1316] * (1.0 - p[1317]);
+    let t290 = p[197] * p[1340] * (1.0 - p[1341]);
     out[631] = if t290 != 0.0 { -2e19 } else { 0.0 };
     out[671] = 2e19;
     out[672] = 2e19;
@@ -33029,7 +33035,7 @@ pub static VAR_MAP_1: [u32; 48usize] = [
     95, 96, 97, 98, 99, 100, 101, 102, 103, 65, 66, 67, 68, 69, 70, 71, 72, 73, 74, 75,
     76, 77, 78, 79, 80,
 ];
-pub static PAR_MAP_1: [u32; 202usize] = [
+pub static PAR_MAP_1: [u32; 205usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -33040,7 +33046,7 @@ pub static PAR_MAP_1: [u32; 202usize] = [
     140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 155, 156,
     157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170, 171, 172, 173,
     174, 175, 176, 177, 178, 179, 180, 181, 182, 183, 184, 185, 186, 187, 188, 189, 190,
-    191, 192, 193, 194, 195, 196, 197, 198, 199, 200, 201,
+    191, 192, 193, 194, 195, 196, 197, 198, 199, 200, 201, 202, 203, 204,
 ];
 pub static VAR_MAP_2: [u32; 37usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 88, 89, 90, 91, 25, 26, 27, 28, 29, 30, 31, 32, 33,
@@ -33057,9 +33063,9 @@ pub static PAR_MAP_2: [u32; 232usize] = [
     140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 155, 156,
     157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170, 171, 172, 173,
     174, 175, 176, 177, 178, 179, 180, 181, 182, 183, 184, 185, 186, 187, 188, 189, 190,
-    191, 192, 193, 194, 195, 196, 197, 230, 231, 232, 233, 234, 235, 236, 237, 238, 239,
-    240, 241, 242, 243, 244, 245, 246, 247, 248, 249, 250, 251, 252, 253, 254, 255, 256,
-    257, 258, 259, 260, 261, 262, 263,
+    191, 192, 193, 194, 195, 196, 197, 254, 255, 256, 257, 258, 259, 260, 261, 262, 263,
+    264, 265, 266, 267, 268, 269, 270, 271, 272, 273, 274, 275, 276, 277, 278, 279, 280,
+    281, 282, 283, 284, 285, 286, 287,
 ];
 pub static VAR_MAP_3: [u32; 37usize] = [
     0, 1, 2, 3, 4, 5, 6, 11, 12, 13, 14, 92, 93, 94, 95, 35, 36, 37, 38, 39, 40, 41, 42,
@@ -33076,9 +33082,9 @@ pub static PAR_MAP_3: [u32; 232usize] = [
     140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 155, 156,
     157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170, 171, 172, 173,
     174, 175, 176, 177, 178, 179, 180, 181, 182, 183, 184, 185, 186, 187, 188, 189, 190,
-    191, 192, 193, 194, 195, 196, 197, 264, 265, 266, 267, 268, 269, 270, 271, 272, 273,
-    274, 275, 276, 277, 278, 279, 280, 281, 282, 283, 284, 285, 286, 287, 288, 289, 290,
-    291, 292, 293, 294, 295, 296, 297,
+    191, 192, 193, 194, 195, 196, 197, 288, 289, 290, 291, 292, 293, 294, 295, 296, 297,
+    298, 299, 300, 301, 302, 303, 304, 305, 306, 307, 308, 309, 310, 311, 312, 313, 314,
+    315, 316, 317, 318, 319, 320, 321,
 ];
 pub static VAR_MAP_4: [u32; 37usize] = [
     0, 1, 2, 3, 4, 5, 6, 15, 16, 17, 18, 96, 97, 98, 99, 45, 46, 47, 48, 49, 50, 51, 52,
@@ -33095,9 +33101,9 @@ pub static PAR_MAP_4: [u32; 232usize] = [
     140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 155, 156,
     157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170, 171, 172, 173,
     174, 175, 176, 177, 178, 179, 180, 181, 182, 183, 184, 185, 186, 187, 188, 189, 190,
-    191, 192, 193, 194, 195, 196, 197, 298, 299, 300, 301, 302, 303, 304, 305, 306, 307,
-    308, 309, 310, 311, 312, 313, 314, 315, 316, 317, 318, 319, 320, 321, 322, 323, 324,
-    325, 326, 327, 328, 329, 330, 331,
+    191, 192, 193, 194, 195, 196, 197, 322, 323, 324, 325, 326, 327, 328, 329, 330, 331,
+    332, 333, 334, 335, 336, 337, 338, 339, 340, 341, 342, 343, 344, 345, 346, 347, 348,
+    349, 350, 351, 352, 353, 354, 355,
 ];
 pub static VAR_MAP_5: [u32; 37usize] = [
     0, 1, 2, 3, 4, 5, 6, 19, 20, 21, 22, 100, 101, 102, 103, 55, 56, 57, 58, 59, 60, 61,
@@ -33114,16 +33120,16 @@ pub static PAR_MAP_5: [u32; 232usize] = [
     140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 155, 156,
     157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170, 171, 172, 173,
     174, 175, 176, 177, 178, 179, 180, 181, 182, 183, 184, 185, 186, 187, 188, 189, 190,
-    191, 192, 193, 194, 195, 196, 197, 332, 333, 334, 335, 336, 337, 338, 339, 340, 341,
-    342, 343, 344, 345, 346, 347, 348, 349, 350, 351, 352, 353, 354, 355, 356, 357, 358,
-    359, 360, 361, 362, 363, 364, 365,
+    191, 192, 193, 194, 195, 196, 197, 356, 357, 358, 359, 360, 361, 362, 363, 364, 365,
+    366, 367, 368, 369, 370, 371, 372, 373, 374, 375, 376, 377, 378, 379, 380, 381, 382,
+    383, 384, 385, 386, 387, 388, 389,
 ];
 pub static VAR_MAP_6: [u32; 48usize] = [
     81, 82, 83, 84, 85, 86, 87, 104, 105, 162, 163, 164, 165, 166, 167, 168, 169, 170,
     171, 172, 173, 174, 175, 176, 177, 178, 179, 180, 181, 182, 183, 184, 146, 147, 148,
     149, 150, 151, 152, 153, 154, 155, 156, 157, 158, 159, 160, 161,
 ];
-pub static PAR_MAP_6: [u32; 202usize] = [
+pub static PAR_MAP_6: [u32; 205usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -33134,7 +33140,7 @@ pub static PAR_MAP_6: [u32; 202usize] = [
     140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 155, 156,
     157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170, 171, 172, 173,
     174, 175, 176, 177, 178, 179, 180, 181, 182, 183, 184, 185, 186, 187, 188, 189, 190,
-    191, 192, 193, 194, 195, 196, 197, 202, 203, 204, 205,
+    191, 192, 193, 194, 195, 196, 197, 205, 206, 207, 208, 209, 210, 211,
 ];
 pub static VAR_MAP_7: [u32; 37usize] = [
     81, 82, 83, 84, 85, 86, 87, 88, 89, 90, 91, 169, 170, 171, 172, 106, 107, 108, 109,
@@ -33151,9 +33157,9 @@ pub static PAR_MAP_7: [u32; 232usize] = [
     140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 155, 156,
     157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170, 171, 172, 173,
     174, 175, 176, 177, 178, 179, 180, 181, 182, 183, 184, 185, 186, 187, 188, 189, 190,
-    191, 192, 193, 194, 195, 196, 197, 366, 367, 368, 369, 370, 371, 372, 373, 374, 375,
-    376, 377, 378, 379, 380, 381, 382, 383, 384, 385, 386, 387, 388, 389, 390, 391, 392,
-    393, 394, 395, 396, 397, 398, 399,
+    191, 192, 193, 194, 195, 196, 197, 390, 391, 392, 393, 394, 395, 396, 397, 398, 399,
+    400, 401, 402, 403, 404, 405, 406, 407, 408, 409, 410, 411, 412, 413, 414, 415, 416,
+    417, 418, 419, 420, 421, 422, 423,
 ];
 pub static VAR_MAP_8: [u32; 37usize] = [
     81, 82, 83, 84, 85, 86, 87, 92, 93, 94, 95, 173, 174, 175, 176, 116, 117, 118, 119,
@@ -33170,9 +33176,9 @@ pub static PAR_MAP_8: [u32; 232usize] = [
     140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 155, 156,
     157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170, 171, 172, 173,
     174, 175, 176, 177, 178, 179, 180, 181, 182, 183, 184, 185, 186, 187, 188, 189, 190,
-    191, 192, 193, 194, 195, 196, 197, 400, 401, 402, 403, 404, 405, 406, 407, 408, 409,
-    410, 411, 412, 413, 414, 415, 416, 417, 418, 419, 420, 421, 422, 423, 424, 425, 426,
-    427, 428, 429, 430, 431, 432, 433,
+    191, 192, 193, 194, 195, 196, 197, 424, 425, 426, 427, 428, 429, 430, 431, 432, 433,
+    434, 435, 436, 437, 438, 439, 440, 441, 442, 443, 444, 445, 446, 447, 448, 449, 450,
+    451, 452, 453, 454, 455, 456, 457,
 ];
 pub static VAR_MAP_9: [u32; 37usize] = [
     81, 82, 83, 84, 85, 86, 87, 96, 97, 98, 99, 177, 178, 179, 180, 126, 127, 128, 129,
@@ -33189,9 +33195,9 @@ pub static PAR_MAP_9: [u32; 232usize] = [
     140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 155, 156,
     157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170, 171, 172, 173,
     174, 175, 176, 177, 178, 179, 180, 181, 182, 183, 184, 185, 186, 187, 188, 189, 190,
-    191, 192, 193, 194, 195, 196, 197, 434, 435, 436, 437, 438, 439, 440, 441, 442, 443,
-    444, 445, 446, 447, 448, 449, 450, 451, 452, 453, 454, 455, 456, 457, 458, 459, 460,
-    461, 462, 463, 464, 465, 466, 467,
+    191, 192, 193, 194, 195, 196, 197, 458, 459, 460, 461, 462, 463, 464, 465, 466, 467,
+    468, 469, 470, 471, 472, 473, 474, 475, 476, 477, 478, 479, 480, 481, 482, 483, 484,
+    485, 486, 487, 488, 489, 490, 491,
 ];
 pub static VAR_MAP_10: [u32; 37usize] = [
     81, 82, 83, 84, 85, 86, 87, 100, 101, 102, 103, 181, 182, 183, 184, 136, 137, 138,
@@ -33208,16 +33214,16 @@ pub static PAR_MAP_10: [u32; 232usize] = [
     140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 155, 156,
     157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170, 171, 172, 173,
     174, 175, 176, 177, 178, 179, 180, 181, 182, 183, 184, 185, 186, 187, 188, 189, 190,
-    191, 192, 193, 194, 195, 196, 197, 468, 469, 470, 471, 472, 473, 474, 475, 476, 477,
-    478, 479, 480, 481, 482, 483, 484, 485, 486, 487, 488, 489, 490, 491, 492, 493, 494,
-    495, 496, 497, 498, 499, 500, 501,
+    191, 192, 193, 194, 195, 196, 197, 492, 493, 494, 495, 496, 497, 498, 499, 500, 501,
+    502, 503, 504, 505, 506, 507, 508, 509, 510, 511, 512, 513, 514, 515, 516, 517, 518,
+    519, 520, 521, 522, 523, 524, 525,
 ];
 pub static VAR_MAP_11: [u32; 48usize] = [
     162, 163, 164, 165, 166, 167, 168, 185, 186, 243, 244, 245, 246, 247, 248, 249, 250,
     251, 252, 253, 254, 255, 256, 257, 258, 259, 260, 261, 262, 263, 264, 265, 227, 228,
     229, 230, 231, 232, 233, 234, 235, 236, 237, 238, 239, 240, 241, 242,
 ];
-pub static PAR_MAP_11: [u32; 202usize] = [
+pub static PAR_MAP_11: [u32; 205usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -33228,7 +33234,7 @@ pub static PAR_MAP_11: [u32; 202usize] = [
     140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 155, 156,
     157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170, 171, 172, 173,
     174, 175, 176, 177, 178, 179, 180, 181, 182, 183, 184, 185, 186, 187, 188, 189, 190,
-    191, 192, 193, 194, 195, 196, 197, 206, 207, 208, 209,
+    191, 192, 193, 194, 195, 196, 197, 212, 213, 214, 215, 216, 217, 218,
 ];
 pub static VAR_MAP_12: [u32; 37usize] = [
     162, 163, 164, 165, 166, 167, 168, 169, 170, 171, 172, 250, 251, 252, 253, 187, 188,
@@ -33246,9 +33252,9 @@ pub static PAR_MAP_12: [u32; 232usize] = [
     140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 155, 156,
     157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170, 171, 172, 173,
     174, 175, 176, 177, 178, 179, 180, 181, 182, 183, 184, 185, 186, 187, 188, 189, 190,
-    191, 192, 193, 194, 195, 196, 197, 502, 503, 504, 505, 506, 507, 508, 509, 510, 511,
-    512, 513, 514, 515, 516, 517, 518, 519, 520, 521, 522, 523, 524, 525, 526, 527, 528,
-    529, 530, 531, 532, 533, 534, 535,
+    191, 192, 193, 194, 195, 196, 197, 526, 527, 528, 529, 530, 531, 532, 533, 534, 535,
+    536, 537, 538, 539, 540, 541, 542, 543, 544, 545, 546, 547, 548, 549, 550, 551, 552,
+    553, 554, 555, 556, 557, 558, 559,
 ];
 pub static VAR_MAP_13: [u32; 37usize] = [
     162, 163, 164, 165, 166, 167, 168, 173, 174, 175, 176, 254, 255, 256, 257, 197, 198,
@@ -33266,9 +33272,9 @@ pub static PAR_MAP_13: [u32; 232usize] = [
     140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 155, 156,
     157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170, 171, 172, 173,
     174, 175, 176, 177, 178, 179, 180, 181, 182, 183, 184, 185, 186, 187, 188, 189, 190,
-    191, 192, 193, 194, 195, 196, 197, 536, 537, 538, 539, 540, 541, 542, 543, 544, 545,
-    546, 547, 548, 549, 550, 551, 552, 553, 554, 555, 556, 557, 558, 559, 560, 561, 562,
-    563, 564, 565, 566, 567, 568, 569,
+    191, 192, 193, 194, 195, 196, 197, 560, 561, 562, 563, 564, 565, 566, 567, 568, 569,
+    570, 571, 572, 573, 574, 575, 576, 577, 578, 579, 580, 581, 582, 583, 584, 585, 586,
+    587, 588, 589, 590, 591, 592, 593,
 ];
 pub static VAR_MAP_14: [u32; 37usize] = [
     162, 163, 164, 165, 166, 167, 168, 177, 178, 179, 180, 258, 259, 260, 261, 207, 208,
@@ -33286,9 +33292,9 @@ pub static PAR_MAP_14: [u32; 232usize] = [
     140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 155, 156,
     157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170, 171, 172, 173,
     174, 175, 176, 177, 178, 179, 180, 181, 182, 183, 184, 185, 186, 187, 188, 189, 190,
-    191, 192, 193, 194, 195, 196, 197, 570, 571, 572, 573, 574, 575, 576, 577, 578, 579,
-    580, 581, 582, 583, 584, 585, 586, 587, 588, 589, 590, 591, 592, 593, 594, 595, 596,
-    597, 598, 599, 600, 601, 602, 603,
+    191, 192, 193, 194, 195, 196, 197, 594, 595, 596, 597, 598, 599, 600, 601, 602, 603,
+    604, 605, 606, 607, 608, 609, 610, 611, 612, 613, 614, 615, 616, 617, 618, 619, 620,
+    621, 622, 623, 624, 625, 626, 627,
 ];
 pub static VAR_MAP_15: [u32; 37usize] = [
     162, 163, 164, 165, 166, 167, 168, 181, 182, 183, 184, 262, 263, 264, 265, 217, 218,
@@ -33306,16 +33312,16 @@ pub static PAR_MAP_15: [u32; 232usize] = [
     140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 155, 156,
     157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170, 171, 172, 173,
     174, 175, 176, 177, 178, 179, 180, 181, 182, 183, 184, 185, 186, 187, 188, 189, 190,
-    191, 192, 193, 194, 195, 196, 197, 604, 605, 606, 607, 608, 609, 610, 611, 612, 613,
-    614, 615, 616, 617, 618, 619, 620, 621, 622, 623, 624, 625, 626, 627, 628, 629, 630,
-    631, 632, 633, 634, 635, 636, 637,
+    191, 192, 193, 194, 195, 196, 197, 628, 629, 630, 631, 632, 633, 634, 635, 636, 637,
+    638, 639, 640, 641, 642, 643, 644, 645, 646, 647, 648, 649, 650, 651, 652, 653, 654,
+    655, 656, 657, 658, 659, 660, 661,
 ];
 pub static VAR_MAP_16: [u32; 48usize] = [
     243, 244, 245, 246, 247, 248, 249, 266, 267, 324, 325, 326, 327, 328, 329, 330, 331,
     332, 333, 334, 335, 336, 337, 338, 339, 340, 341, 342, 343, 344, 345, 346, 308, 309,
     310, 311, 312, 313, 314, 315, 316, 317, 318, 319, 320, 321, 322, 323,
 ];
-pub static PAR_MAP_16: [u32; 202usize] = [
+pub static PAR_MAP_16: [u32; 205usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -33326,7 +33332,7 @@ pub static PAR_MAP_16: [u32; 202usize] = [
     140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 155, 156,
     157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170, 171, 172, 173,
     174, 175, 176, 177, 178, 179, 180, 181, 182, 183, 184, 185, 186, 187, 188, 189, 190,
-    191, 192, 193, 194, 195, 196, 197, 210, 211, 212, 213,
+    191, 192, 193, 194, 195, 196, 197, 219, 220, 221, 222, 223, 224, 225,
 ];
 pub static VAR_MAP_17: [u32; 37usize] = [
     243, 244, 245, 246, 247, 248, 249, 250, 251, 252, 253, 331, 332, 333, 334, 268, 269,
@@ -33344,9 +33350,9 @@ pub static PAR_MAP_17: [u32; 232usize] = [
     140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 155, 156,
     157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170, 171, 172, 173,
     174, 175, 176, 177, 178, 179, 180, 181, 182, 183, 184, 185, 186, 187, 188, 189, 190,
-    191, 192, 193, 194, 195, 196, 197, 638, 639, 640, 641, 642, 643, 644, 645, 646, 647,
-    648, 649, 650, 651, 652, 653, 654, 655, 656, 657, 658, 659, 660, 661, 662, 663, 664,
-    665, 666, 667, 668, 669, 670, 671,
+    191, 192, 193, 194, 195, 196, 197, 662, 663, 664, 665, 666, 667, 668, 669, 670, 671,
+    672, 673, 674, 675, 676, 677, 678, 679, 680, 681, 682, 683, 684, 685, 686, 687, 688,
+    689, 690, 691, 692, 693, 694, 695,
 ];
 pub static VAR_MAP_18: [u32; 37usize] = [
     243, 244, 245, 246, 247, 248, 249, 254, 255, 256, 257, 335, 336, 337, 338, 278, 279,
@@ -33364,9 +33370,9 @@ pub static PAR_MAP_18: [u32; 232usize] = [
     140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 155, 156,
     157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170, 171, 172, 173,
     174, 175, 176, 177, 178, 179, 180, 181, 182, 183, 184, 185, 186, 187, 188, 189, 190,
-    191, 192, 193, 194, 195, 196, 197, 672, 673, 674, 675, 676, 677, 678, 679, 680, 681,
-    682, 683, 684, 685, 686, 687, 688, 689, 690, 691, 692, 693, 694, 695, 696, 697, 698,
-    699, 700, 701, 702, 703, 704, 705,
+    191, 192, 193, 194, 195, 196, 197, 696, 697, 698, 699, 700, 701, 702, 703, 704, 705,
+    706, 707, 708, 709, 710, 711, 712, 713, 714, 715, 716, 717, 718, 719, 720, 721, 722,
+    723, 724, 725, 726, 727, 728, 729,
 ];
 pub static VAR_MAP_19: [u32; 37usize] = [
     243, 244, 245, 246, 247, 248, 249, 258, 259, 260, 261, 339, 340, 341, 342, 288, 289,
@@ -33384,9 +33390,9 @@ pub static PAR_MAP_19: [u32; 232usize] = [
     140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 155, 156,
     157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170, 171, 172, 173,
     174, 175, 176, 177, 178, 179, 180, 181, 182, 183, 184, 185, 186, 187, 188, 189, 190,
-    191, 192, 193, 194, 195, 196, 197, 706, 707, 708, 709, 710, 711, 712, 713, 714, 715,
-    716, 717, 718, 719, 720, 721, 722, 723, 724, 725, 726, 727, 728, 729, 730, 731, 732,
-    733, 734, 735, 736, 737, 738, 739,
+    191, 192, 193, 194, 195, 196, 197, 730, 731, 732, 733, 734, 735, 736, 737, 738, 739,
+    740, 741, 742, 743, 744, 745, 746, 747, 748, 749, 750, 751, 752, 753, 754, 755, 756,
+    757, 758, 759, 760, 761, 762, 763,
 ];
 pub static VAR_MAP_20: [u32; 37usize] = [
     243, 244, 245, 246, 247, 248, 249, 262, 263, 264, 265, 343, 344, 345, 346, 298, 299,
@@ -33404,16 +33410,16 @@ pub static PAR_MAP_20: [u32; 232usize] = [
     140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 155, 156,
     157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170, 171, 172, 173,
     174, 175, 176, 177, 178, 179, 180, 181, 182, 183, 184, 185, 186, 187, 188, 189, 190,
-    191, 192, 193, 194, 195, 196, 197, 740, 741, 742, 743, 744, 745, 746, 747, 748, 749,
-    750, 751, 752, 753, 754, 755, 756, 757, 758, 759, 760, 761, 762, 763, 764, 765, 766,
-    767, 768, 769, 770, 771, 772, 773,
+    191, 192, 193, 194, 195, 196, 197, 764, 765, 766, 767, 768, 769, 770, 771, 772, 773,
+    774, 775, 776, 777, 778, 779, 780, 781, 782, 783, 784, 785, 786, 787, 788, 789, 790,
+    791, 792, 793, 794, 795, 796, 797,
 ];
 pub static VAR_MAP_21: [u32; 48usize] = [
     324, 325, 326, 327, 328, 329, 330, 347, 348, 405, 406, 407, 408, 409, 410, 411, 412,
     413, 414, 415, 416, 417, 418, 419, 420, 421, 422, 423, 424, 425, 426, 427, 389, 390,
     391, 392, 393, 394, 395, 396, 397, 398, 399, 400, 401, 402, 403, 404,
 ];
-pub static PAR_MAP_21: [u32; 202usize] = [
+pub static PAR_MAP_21: [u32; 205usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -33424,7 +33430,7 @@ pub static PAR_MAP_21: [u32; 202usize] = [
     140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 155, 156,
     157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170, 171, 172, 173,
     174, 175, 176, 177, 178, 179, 180, 181, 182, 183, 184, 185, 186, 187, 188, 189, 190,
-    191, 192, 193, 194, 195, 196, 197, 214, 215, 216, 217,
+    191, 192, 193, 194, 195, 196, 197, 226, 227, 228, 229, 230, 231, 232,
 ];
 pub static VAR_MAP_22: [u32; 37usize] = [
     324, 325, 326, 327, 328, 329, 330, 331, 332, 333, 334, 412, 413, 414, 415, 349, 350,
@@ -33442,9 +33448,9 @@ pub static PAR_MAP_22: [u32; 232usize] = [
     140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 155, 156,
     157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170, 171, 172, 173,
     174, 175, 176, 177, 178, 179, 180, 181, 182, 183, 184, 185, 186, 187, 188, 189, 190,
-    191, 192, 193, 194, 195, 196, 197, 774, 775, 776, 777, 778, 779, 780, 781, 782, 783,
-    784, 785, 786, 787, 788, 789, 790, 791, 792, 793, 794, 795, 796, 797, 798, 799, 800,
-    801, 802, 803, 804, 805, 806, 807,
+    191, 192, 193, 194, 195, 196, 197, 798, 799, 800, 801, 802, 803, 804, 805, 806, 807,
+    808, 809, 810, 811, 812, 813, 814, 815, 816, 817, 818, 819, 820, 821, 822, 823, 824,
+    825, 826, 827, 828, 829, 830, 831,
 ];
 pub static VAR_MAP_23: [u32; 37usize] = [
     324, 325, 326, 327, 328, 329, 330, 335, 336, 337, 338, 416, 417, 418, 419, 359, 360,
@@ -33462,9 +33468,9 @@ pub static PAR_MAP_23: [u32; 232usize] = [
     140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 155, 156,
     157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170, 171, 172, 173,
     174, 175, 176, 177, 178, 179, 180, 181, 182, 183, 184, 185, 186, 187, 188, 189, 190,
-    191, 192, 193, 194, 195, 196, 197, 808, 809, 810, 811, 812, 813, 814, 815, 816, 817,
-    818, 819, 820, 821, 822, 823, 824, 825, 826, 827, 828, 829, 830, 831, 832, 833, 834,
-    835, 836, 837, 838, 839, 840, 841,
+    191, 192, 193, 194, 195, 196, 197, 832, 833, 834, 835, 836, 837, 838, 839, 840, 841,
+    842, 843, 844, 845, 846, 847, 848, 849, 850, 851, 852, 853, 854, 855, 856, 857, 858,
+    859, 860, 861, 862, 863, 864, 865,
 ];
 pub static VAR_MAP_24: [u32; 37usize] = [
     324, 325, 326, 327, 328, 329, 330, 339, 340, 341, 342, 420, 421, 422, 423, 369, 370,
@@ -33482,9 +33488,9 @@ pub static PAR_MAP_24: [u32; 232usize] = [
     140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 155, 156,
     157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170, 171, 172, 173,
     174, 175, 176, 177, 178, 179, 180, 181, 182, 183, 184, 185, 186, 187, 188, 189, 190,
-    191, 192, 193, 194, 195, 196, 197, 842, 843, 844, 845, 846, 847, 848, 849, 850, 851,
-    852, 853, 854, 855, 856, 857, 858, 859, 860, 861, 862, 863, 864, 865, 866, 867, 868,
-    869, 870, 871, 872, 873, 874, 875,
+    191, 192, 193, 194, 195, 196, 197, 866, 867, 868, 869, 870, 871, 872, 873, 874, 875,
+    876, 877, 878, 879, 880, 881, 882, 883, 884, 885, 886, 887, 888, 889, 890, 891, 892,
+    893, 894, 895, 896, 897, 898, 899,
 ];
 pub static VAR_MAP_25: [u32; 37usize] = [
     324, 325, 326, 327, 328, 329, 330, 343, 344, 345, 346, 424, 425, 426, 427, 379, 380,
@@ -33502,16 +33508,16 @@ pub static PAR_MAP_25: [u32; 232usize] = [
     140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 155, 156,
     157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170, 171, 172, 173,
     174, 175, 176, 177, 178, 179, 180, 181, 182, 183, 184, 185, 186, 187, 188, 189, 190,
-    191, 192, 193, 194, 195, 196, 197, 876, 877, 878, 879, 880, 881, 882, 883, 884, 885,
-    886, 887, 888, 889, 890, 891, 892, 893, 894, 895, 896, 897, 898, 899, 900, 901, 902,
-    903, 904, 905, 906, 907, 908, 909,
+    191, 192, 193, 194, 195, 196, 197, 900, 901, 902, 903, 904, 905, 906, 907, 908, 909,
+    910, 911, 912, 913, 914, 915, 916, 917, 918, 919, 920, 921, 922, 923, 924, 925, 926,
+    927, 928, 929, 930, 931, 932, 933,
 ];
 pub static VAR_MAP_26: [u32; 48usize] = [
     405, 406, 407, 408, 409, 410, 411, 428, 429, 486, 487, 488, 489, 490, 491, 492, 493,
     494, 495, 496, 497, 498, 499, 500, 501, 502, 503, 504, 505, 506, 507, 508, 470, 471,
     472, 473, 474, 475, 476, 477, 478, 479, 480, 481, 482, 483, 484, 485,
 ];
-pub static PAR_MAP_26: [u32; 202usize] = [
+pub static PAR_MAP_26: [u32; 205usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -33522,7 +33528,7 @@ pub static PAR_MAP_26: [u32; 202usize] = [
     140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 155, 156,
     157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170, 171, 172, 173,
     174, 175, 176, 177, 178, 179, 180, 181, 182, 183, 184, 185, 186, 187, 188, 189, 190,
-    191, 192, 193, 194, 195, 196, 197, 218, 219, 220, 221,
+    191, 192, 193, 194, 195, 196, 197, 233, 234, 235, 236, 237, 238, 239,
 ];
 pub static VAR_MAP_27: [u32; 37usize] = [
     405, 406, 407, 408, 409, 410, 411, 412, 413, 414, 415, 493, 494, 495, 496, 430, 431,
@@ -33540,9 +33546,9 @@ pub static PAR_MAP_27: [u32; 232usize] = [
     140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 155, 156,
     157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170, 171, 172, 173,
     174, 175, 176, 177, 178, 179, 180, 181, 182, 183, 184, 185, 186, 187, 188, 189, 190,
-    191, 192, 193, 194, 195, 196, 197, 910, 911, 912, 913, 914, 915, 916, 917, 918, 919,
-    920, 921, 922, 923, 924, 925, 926, 927, 928, 929, 930, 931, 932, 933, 934, 935, 936,
-    937, 938, 939, 940, 941, 942, 943,
+    191, 192, 193, 194, 195, 196, 197, 934, 935, 936, 937, 938, 939, 940, 941, 942, 943,
+    944, 945, 946, 947, 948, 949, 950, 951, 952, 953, 954, 955, 956, 957, 958, 959, 960,
+    961, 962, 963, 964, 965, 966, 967,
 ];
 pub static VAR_MAP_28: [u32; 37usize] = [
     405, 406, 407, 408, 409, 410, 411, 416, 417, 418, 419, 497, 498, 499, 500, 440, 441,
@@ -33560,9 +33566,9 @@ pub static PAR_MAP_28: [u32; 232usize] = [
     140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 155, 156,
     157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170, 171, 172, 173,
     174, 175, 176, 177, 178, 179, 180, 181, 182, 183, 184, 185, 186, 187, 188, 189, 190,
-    191, 192, 193, 194, 195, 196, 197, 944, 945, 946, 947, 948, 949, 950, 951, 952, 953,
-    954, 955, 956, 957, 958, 959, 960, 961, 962, 963, 964, 965, 966, 967, 968, 969, 970,
-    971, 972, 973, 974, 975, 976, 977,
+    191, 192, 193, 194, 195, 196, 197, 968, 969, 970, 971, 972, 973, 974, 975, 976, 977,
+    978, 979, 980, 981, 982, 983, 984, 985, 986, 987, 988, 989, 990, 991, 992, 993, 994,
+    995, 996, 997, 998, 999, 1000, 1001,
 ];
 pub static VAR_MAP_29: [u32; 37usize] = [
     405, 406, 407, 408, 409, 410, 411, 420, 421, 422, 423, 501, 502, 503, 504, 450, 451,
@@ -33580,9 +33586,9 @@ pub static PAR_MAP_29: [u32; 232usize] = [
     140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 155, 156,
     157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170, 171, 172, 173,
     174, 175, 176, 177, 178, 179, 180, 181, 182, 183, 184, 185, 186, 187, 188, 189, 190,
-    191, 192, 193, 194, 195, 196, 197, 978, 979, 980, 981, 982, 983, 984, 985, 986, 987,
-    988, 989, 990, 991, 992, 993, 994, 995, 996, 997, 998, 999, 1000, 1001, 1002, 1003,
-    1004, 1005, 1006, 1007, 1008, 1009, 1010, 1011,
+    191, 192, 193, 194, 195, 196, 197, 1002, 1003, 1004, 1005, 1006, 1007, 1008, 1009,
+    1010, 1011, 1012, 1013, 1014, 1015, 1016, 1017, 1018, 1019, 1020, 1021, 1022, 1023,
+    1024, 1025, 1026, 1027, 1028, 1029, 1030, 1031, 1032, 1033, 1034, 1035,
 ];
 pub static VAR_MAP_30: [u32; 37usize] = [
     405, 406, 407, 408, 409, 410, 411, 424, 425, 426, 427, 505, 506, 507, 508, 460, 461,
@@ -33600,16 +33606,16 @@ pub static PAR_MAP_30: [u32; 232usize] = [
     140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 155, 156,
     157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170, 171, 172, 173,
     174, 175, 176, 177, 178, 179, 180, 181, 182, 183, 184, 185, 186, 187, 188, 189, 190,
-    191, 192, 193, 194, 195, 196, 197, 1012, 1013, 1014, 1015, 1016, 1017, 1018, 1019,
-    1020, 1021, 1022, 1023, 1024, 1025, 1026, 1027, 1028, 1029, 1030, 1031, 1032, 1033,
-    1034, 1035, 1036, 1037, 1038, 1039, 1040, 1041, 1042, 1043, 1044, 1045,
+    191, 192, 193, 194, 195, 196, 197, 1036, 1037, 1038, 1039, 1040, 1041, 1042, 1043,
+    1044, 1045, 1046, 1047, 1048, 1049, 1050, 1051, 1052, 1053, 1054, 1055, 1056, 1057,
+    1058, 1059, 1060, 1061, 1062, 1063, 1064, 1065, 1066, 1067, 1068, 1069,
 ];
 pub static VAR_MAP_31: [u32; 48usize] = [
     486, 487, 488, 489, 490, 491, 492, 509, 510, 567, 568, 569, 570, 571, 572, 573, 574,
     575, 576, 577, 578, 579, 580, 581, 582, 583, 584, 585, 586, 587, 588, 589, 551, 552,
     553, 554, 555, 556, 557, 558, 559, 560, 561, 562, 563, 564, 565, 566,
 ];
-pub static PAR_MAP_31: [u32; 202usize] = [
+pub static PAR_MAP_31: [u32; 205usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -33620,7 +33626,7 @@ pub static PAR_MAP_31: [u32; 202usize] = [
     140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 155, 156,
     157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170, 171, 172, 173,
     174, 175, 176, 177, 178, 179, 180, 181, 182, 183, 184, 185, 186, 187, 188, 189, 190,
-    191, 192, 193, 194, 195, 196, 197, 222, 223, 224, 225,
+    191, 192, 193, 194, 195, 196, 197, 240, 241, 242, 243, 244, 245, 246,
 ];
 pub static VAR_MAP_32: [u32; 37usize] = [
     486, 487, 488, 489, 490, 491, 492, 493, 494, 495, 496, 574, 575, 576, 577, 511, 512,
@@ -33638,9 +33644,9 @@ pub static PAR_MAP_32: [u32; 232usize] = [
     140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 155, 156,
     157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170, 171, 172, 173,
     174, 175, 176, 177, 178, 179, 180, 181, 182, 183, 184, 185, 186, 187, 188, 189, 190,
-    191, 192, 193, 194, 195, 196, 197, 1046, 1047, 1048, 1049, 1050, 1051, 1052, 1053,
-    1054, 1055, 1056, 1057, 1058, 1059, 1060, 1061, 1062, 1063, 1064, 1065, 1066, 1067,
-    1068, 1069, 1070, 1071, 1072, 1073, 1074, 1075, 1076, 1077, 1078, 1079,
+    191, 192, 193, 194, 195, 196, 197, 1070, 1071, 1072, 1073, 1074, 1075, 1076, 1077,
+    1078, 1079, 1080, 1081, 1082, 1083, 1084, 1085, 1086, 1087, 1088, 1089, 1090, 1091,
+    1092, 1093, 1094, 1095, 1096, 1097, 1098, 1099, 1100, 1101, 1102, 1103,
 ];
 pub static VAR_MAP_33: [u32; 37usize] = [
     486, 487, 488, 489, 490, 491, 492, 497, 498, 499, 500, 578, 579, 580, 581, 521, 522,
@@ -33658,9 +33664,9 @@ pub static PAR_MAP_33: [u32; 232usize] = [
     140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 155, 156,
     157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170, 171, 172, 173,
     174, 175, 176, 177, 178, 179, 180, 181, 182, 183, 184, 185, 186, 187, 188, 189, 190,
-    191, 192, 193, 194, 195, 196, 197, 1080, 1081, 1082, 1083, 1084, 1085, 1086, 1087,
-    1088, 1089, 1090, 1091, 1092, 1093, 1094, 1095, 1096, 1097, 1098, 1099, 1100, 1101,
-    1102, 1103, 1104, 1105, 1106, 1107, 1108, 1109, 1110, 1111, 1112, 1113,
+    191, 192, 193, 194, 195, 196, 197, 1104, 1105, 1106, 1107, 1108, 1109, 1110, 1111,
+    1112, 1113, 1114, 1115, 1116, 1117, 1118, 1119, 1120, 1121, 1122, 1123, 1124, 1125,
+    1126, 1127, 1128, 1129, 1130, 1131, 1132, 1133, 1134, 1135, 1136, 1137,
 ];
 pub static VAR_MAP_34: [u32; 37usize] = [
     486, 487, 488, 489, 490, 491, 492, 501, 502, 503, 504, 582, 583, 584, 585, 531, 532,
@@ -33678,9 +33684,9 @@ pub static PAR_MAP_34: [u32; 232usize] = [
     140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 155, 156,
     157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170, 171, 172, 173,
     174, 175, 176, 177, 178, 179, 180, 181, 182, 183, 184, 185, 186, 187, 188, 189, 190,
-    191, 192, 193, 194, 195, 196, 197, 1114, 1115, 1116, 1117, 1118, 1119, 1120, 1121,
-    1122, 1123, 1124, 1125, 1126, 1127, 1128, 1129, 1130, 1131, 1132, 1133, 1134, 1135,
-    1136, 1137, 1138, 1139, 1140, 1141, 1142, 1143, 1144, 1145, 1146, 1147,
+    191, 192, 193, 194, 195, 196, 197, 1138, 1139, 1140, 1141, 1142, 1143, 1144, 1145,
+    1146, 1147, 1148, 1149, 1150, 1151, 1152, 1153, 1154, 1155, 1156, 1157, 1158, 1159,
+    1160, 1161, 1162, 1163, 1164, 1165, 1166, 1167, 1168, 1169, 1170, 1171,
 ];
 pub static VAR_MAP_35: [u32; 37usize] = [
     486, 487, 488, 489, 490, 491, 492, 505, 506, 507, 508, 586, 587, 588, 589, 541, 542,
@@ -33698,16 +33704,16 @@ pub static PAR_MAP_35: [u32; 232usize] = [
     140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 155, 156,
     157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170, 171, 172, 173,
     174, 175, 176, 177, 178, 179, 180, 181, 182, 183, 184, 185, 186, 187, 188, 189, 190,
-    191, 192, 193, 194, 195, 196, 197, 1148, 1149, 1150, 1151, 1152, 1153, 1154, 1155,
-    1156, 1157, 1158, 1159, 1160, 1161, 1162, 1163, 1164, 1165, 1166, 1167, 1168, 1169,
-    1170, 1171, 1172, 1173, 1174, 1175, 1176, 1177, 1178, 1179, 1180, 1181,
+    191, 192, 193, 194, 195, 196, 197, 1172, 1173, 1174, 1175, 1176, 1177, 1178, 1179,
+    1180, 1181, 1182, 1183, 1184, 1185, 1186, 1187, 1188, 1189, 1190, 1191, 1192, 1193,
+    1194, 1195, 1196, 1197, 1198, 1199, 1200, 1201, 1202, 1203, 1204, 1205,
 ];
 pub static VAR_MAP_36: [u32; 48usize] = [
     567, 568, 569, 570, 571, 572, 573, 590, 591, 648, 649, 650, 651, 652, 653, 654, 655,
     656, 657, 658, 659, 660, 661, 662, 663, 664, 665, 666, 667, 668, 669, 670, 632, 633,
     634, 635, 636, 637, 638, 639, 640, 641, 642, 643, 644, 645, 646, 647,
 ];
-pub static PAR_MAP_36: [u32; 202usize] = [
+pub static PAR_MAP_36: [u32; 205usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -33718,7 +33724,7 @@ pub static PAR_MAP_36: [u32; 202usize] = [
     140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 155, 156,
     157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170, 171, 172, 173,
     174, 175, 176, 177, 178, 179, 180, 181, 182, 183, 184, 185, 186, 187, 188, 189, 190,
-    191, 192, 193, 194, 195, 196, 197, 226, 227, 228, 229,
+    191, 192, 193, 194, 195, 196, 197, 247, 248, 249, 250, 251, 252, 253,
 ];
 pub static VAR_MAP_37: [u32; 37usize] = [
     567, 568, 569, 570, 571, 572, 573, 574, 575, 576, 577, 655, 656, 657, 658, 592, 593,
@@ -33736,9 +33742,9 @@ pub static PAR_MAP_37: [u32; 232usize] = [
     140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 155, 156,
     157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170, 171, 172, 173,
     174, 175, 176, 177, 178, 179, 180, 181, 182, 183, 184, 185, 186, 187, 188, 189, 190,
-    191, 192, 193, 194, 195, 196, 197, 1182, 1183, 1184, 1185, 1186, 1187, 1188, 1189,
-    1190, 1191, 1192, 1193, 1194, 1195, 1196, 1197, 1198, 1199, 1200, 1201, 1202, 1203,
-    1204, 1205, 1206, 1207, 1208, 1209, 1210, 1211, 1212, 1213, 1214, 1215,
+    191, 192, 193, 194, 195, 196, 197, 1206, 1207, 1208, 1209, 1210, 1211, 1212, 1213,
+    1214, 1215, 1216, 1217, 1218, 1219, 1220, 1221, 1222, 1223, 1224, 1225, 1226, 1227,
+    1228, 1229, 1230, 1231, 1232, 1233, 1234, 1235, 1236, 1237, 1238, 1239,
 ];
 pub static VAR_MAP_38: [u32; 37usize] = [
     567, 568, 569, 570, 571, 572, 573, 578, 579, 580, 581, 659, 660, 661, 662, 602, 603,
@@ -33756,9 +33762,9 @@ pub static PAR_MAP_38: [u32; 232usize] = [
     140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 155, 156,
     157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170, 171, 172, 173,
     174, 175, 176, 177, 178, 179, 180, 181, 182, 183, 184, 185, 186, 187, 188, 189, 190,
-    191, 192, 193, 194, 195, 196, 197, 1216, 1217, 1218, 1219, 1220, 1221, 1222, 1223,
-    1224, 1225, 1226, 1227, 1228, 1229, 1230, 1231, 1232, 1233, 1234, 1235, 1236, 1237,
-    1238, 1239, 1240, 1241, 1242, 1243, 1244, 1245, 1246, 1247, 1248, 1249,
+    191, 192, 193, 194, 195, 196, 197, 1240, 1241, 1242, 1243, 1244, 1245, 1246, 1247,
+    1248, 1249, 1250, 1251, 1252, 1253, 1254, 1255, 1256, 1257, 1258, 1259, 1260, 1261,
+    1262, 1263, 1264, 1265, 1266, 1267, 1268, 1269, 1270, 1271, 1272, 1273,
 ];
 pub static VAR_MAP_39: [u32; 37usize] = [
     567, 568, 569, 570, 571, 572, 573, 582, 583, 584, 585, 663, 664, 665, 666, 612, 613,
@@ -33776,9 +33782,9 @@ pub static PAR_MAP_39: [u32; 232usize] = [
     140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 155, 156,
     157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170, 171, 172, 173,
     174, 175, 176, 177, 178, 179, 180, 181, 182, 183, 184, 185, 186, 187, 188, 189, 190,
-    191, 192, 193, 194, 195, 196, 197, 1250, 1251, 1252, 1253, 1254, 1255, 1256, 1257,
-    1258, 1259, 1260, 1261, 1262, 1263, 1264, 1265, 1266, 1267, 1268, 1269, 1270, 1271,
-    1272, 1273, 1274, 1275, 1276, 1277, 1278, 1279, 1280, 1281, 1282, 1283,
+    191, 192, 193, 194, 195, 196, 197, 1274, 1275, 1276, 1277, 1278, 1279, 1280, 1281,
+    1282, 1283, 1284, 1285, 1286, 1287, 1288, 1289, 1290, 1291, 1292, 1293, 1294, 1295,
+    1296, 1297, 1298, 1299, 1300, 1301, 1302, 1303, 1304, 1305, 1306, 1307,
 ];
 pub static VAR_MAP_40: [u32; 37usize] = [
     567, 568, 569, 570, 571, 572, 573, 586, 587, 588, 589, 667, 668, 669, 670, 622, 623,
@@ -33796,9 +33802,9 @@ pub static PAR_MAP_40: [u32; 232usize] = [
     140, 141, 142, 143, 144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 155, 156,
     157, 158, 159, 160, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170, 171, 172, 173,
     174, 175, 176, 177, 178, 179, 180, 181, 182, 183, 184, 185, 186, 187, 188, 189, 190,
-    191, 192, 193, 194, 195, 196, 197, 1284, 1285, 1286, 1287, 1288, 1289, 1290, 1291,
-    1292, 1293, 1294, 1295, 1296, 1297, 1298, 1299, 1300, 1301, 1302, 1303, 1304, 1305,
-    1306, 1307, 1308, 1309, 1310, 1311, 1312, 1313, 1314, 1315, 1316, 1317,
+    191, 192, 193, 194, 195, 196, 197, 1308, 1309, 1310, 1311, 1312, 1313, 1314, 1315,
+    1316, 1317, 1318, 1319, 1320, 1321, 1322, 1323, 1324, 1325, 1326, 1327, 1328, 1329,
+    1330, 1331, 1332, 1333, 1334, 1335, 1336, 1337, 1338, 1339, 1340, 1341,
 ];
 pub static KKT_PERM: [u32; 2062usize] = [
     678, 725, 679, 726, 690, 830, 691, 831, 686, 795, 687, 796, 682, 760, 683, 761, 740,
@@ -35469,24 +35475,24 @@ pub static KKT_LNZ: [u32; 2062usize] = [
     24, 23, 22, 31, 30, 29, 28, 27, 26, 25, 24, 23, 22, 21, 20, 19, 18, 17, 16, 15, 14,
     13, 12, 11, 10, 9, 8, 7, 6, 5, 4, 3, 2, 1, 0, 1, 0, 1, 0,
 ];
-pub static KKT_HESS_POS: [u32; 7768usize] = [
+pub static KKT_HESS_POS: [u32; 7776usize] = [
     14542, 14777, 14987, 15158, 15339, 15444, 15631, 15816, 16011, 16204, 14602, 14850,
     15056, 15265, 17387, 15554, 15707, 15930, 16091, 16322, 14655, 14652, 14651, 2087,
     2082, 14778, 14851, 14988, 15162, 15340, 15448, 15632, 15820, 16012, 16208, 14852,
-    15058, 15269, 17389, 15558, 15709, 15934, 16093, 16326, 2027, 2009, 2019, 14992,
-    15166, 15062, 15273, 15168, 15275, 15348, 15456, 17415, 17398, 15457, 15567, 15643,
-    15831, 15720, 15945, 15833, 15947, 16027, 16223, 16108, 16341, 16225, 16343, 14108,
-    14114, 14120, 14126, 2030, 2057, 2060, 2065, 2038, 2037, 2036, 2035, 2034, 2033,
-    2032, 2031, 14542, 14601, 14653, 14702, 14531, 14530, 14516, 14517, 15158, 15264,
-    14489, 14602, 14654, 14703, 14590, 14589, 14575, 14576, 15159, 15265, 14548, 14655,
-    14704, 14646, 14645, 14631, 14632, 15160, 15266, 14607, 14705, 14699, 14698, 14684,
-    14685, 15161, 15267, 14660, 1427, 1426, 1412, 1413, 15104, 15210, 1373, 1376, 1375,
-    1374, 1365, 1366, 1367, 1421, 1420, 1414, 1419, 1423, 1422, 1415, 1416, 1425, 1424,
-    1417, 1418, 1350, 1336, 1337, 15103, 15209, 1297, 1300, 1299, 1298, 1289, 1290, 1291,
-    1345, 1344, 1338, 1343, 1347, 1346, 1339, 1340, 1349, 1348, 1341, 1342, 433, 487,
-    15089, 15195, 400, 403, 402, 401, 393, 394, 395, 971, 901, 542, 832, 1114, 1042, 598,
-    655, 1261, 1187, 713, 772, 488, 15090, 15196, 454, 457, 456, 455, 447, 448, 449, 972,
-    902, 543, 833, 1115, 1043, 599, 656, 1262, 1188, 714, 773, 15168, 15084, 15087,
+    15058, 15269, 17389, 15558, 15709, 15934, 16093, 16326, 14889, 2027, 2009, 2019,
+    14992, 15166, 15062, 15273, 15168, 15275, 15348, 15456, 17415, 17398, 15457, 15567,
+    15643, 15831, 15720, 15945, 15833, 15947, 16027, 16223, 16108, 16341, 16225, 16343,
+    14108, 14114, 14120, 14126, 2030, 2057, 2060, 2065, 2038, 2037, 2036, 2035, 2034,
+    2033, 2032, 2031, 14542, 14601, 14653, 14702, 14531, 14530, 14516, 14517, 15158,
+    15264, 14489, 14602, 14654, 14703, 14590, 14589, 14575, 14576, 15159, 15265, 14548,
+    14655, 14704, 14646, 14645, 14631, 14632, 15160, 15266, 14607, 14705, 14699, 14698,
+    14684, 14685, 15161, 15267, 14660, 1427, 1426, 1412, 1413, 15104, 15210, 1373, 1376,
+    1375, 1374, 1365, 1366, 1367, 1421, 1420, 1414, 1419, 1423, 1422, 1415, 1416, 1425,
+    1424, 1417, 1418, 1350, 1336, 1337, 15103, 15209, 1297, 1300, 1299, 1298, 1289, 1290,
+    1291, 1345, 1344, 1338, 1343, 1347, 1346, 1339, 1340, 1349, 1348, 1341, 1342, 433,
+    487, 15089, 15195, 400, 403, 402, 401, 393, 394, 395, 971, 901, 542, 832, 1114, 1042,
+    598, 655, 1261, 1187, 713, 772, 488, 15090, 15196, 454, 457, 456, 455, 447, 448, 449,
+    972, 902, 543, 833, 1115, 1043, 599, 656, 1262, 1188, 714, 773, 15168, 15084, 15087,
     15086, 15085, 15079, 15080, 15081, 15077, 15098, 15097, 15091, 15096, 15100, 15099,
     15092, 15093, 15102, 15101, 15094, 15095, 15275, 15190, 15193, 15192, 15191, 15185,
     15186, 15187, 15183, 15204, 15203, 15197, 15202, 15206, 15205, 15198, 15199, 15208,
@@ -35544,531 +35550,532 @@ pub static KKT_HESS_POS: [u32; 7768usize] = [
     1046, 601, 658, 659, 14778, 14732, 14733, 16443, 14736, 16682, 14735, 16925, 14734,
     17172, 14852, 14805, 14806, 16563, 14809, 16804, 14808, 17049, 14807, 17298, 14889,
     14855, 14858, 2091, 2095, 12467, 12539, 13535, 16398, 14006, 16637, 13845, 16880,
-    13688, 17127, 12540, 13612, 16518, 14089, 16759, 13926, 17004, 13767, 17253, 2005,
-    1947, 2023, 13547, 16410, 13624, 16530, 16462, 16582, 14024, 16655, 14107, 16777,
-    16703, 16825, 13861, 16896, 13942, 17020, 16948, 17072, 13702, 17141, 13781, 17267,
-    17197, 17323, 1436, 1442, 1448, 1454, 1950, 1977, 1980, 1983, 1958, 1957, 1956, 1955,
-    1954, 1953, 1952, 1951, 14778, 14851, 14887, 14920, 14988, 15057, 15162, 15268,
-    16443, 16562, 14753, 14852, 14888, 14921, 14989, 15058, 15163, 15269, 16444, 16563,
-    14826, 14889, 14922, 14990, 15059, 15164, 15270, 16445, 16564, 14863, 14923, 14991,
-    15060, 15165, 15271, 16446, 16565, 14896, 14992, 15061, 15166, 15272, 16447, 16566,
-    14948, 14951, 14950, 14949, 14941, 14942, 14943, 15344, 17392, 15452, 15561, 15636,
-    15712, 15824, 15937, 16016, 16096, 16212, 16329, 15062, 15167, 15273, 16448, 16567,
-    15017, 15020, 15019, 15018, 15010, 15011, 15012, 15345, 17393, 15453, 15562, 15637,
-    15713, 15825, 15938, 16017, 16097, 16213, 16330, 15168, 15274, 16449, 16568, 15125,
-    15128, 15127, 15126, 15118, 15119, 15120, 15346, 17394, 15454, 15563, 15638, 15714,
-    15826, 15939, 16018, 16098, 16214, 16331, 15275, 16450, 16569, 15231, 15234, 15233,
-    15232, 15224, 15225, 15226, 15347, 17395, 15455, 15564, 15639, 15715, 15827, 15940,
-    16019, 16099, 16215, 16332, 16462, 16438, 16441, 16440, 16439, 16433, 16434, 16435,
-    16431, 16451, 17407, 16452, 16453, 16454, 16455, 16456, 16457, 16458, 16459, 16460,
-    16461, 16582, 16557, 16560, 16559, 16558, 16552, 16553, 16554, 16550, 16570, 17408,
-    16571, 16572, 16573, 16574, 16575, 16576, 16577, 16578, 16579, 16580, 14185, 14191,
-    14187, 14186, 14181, 15283, 17331, 15394, 15503, 15575, 15651, 15766, 15879, 15955,
-    16035, 16154, 16271, 15348, 17396, 15456, 15565, 17415, 17397, 17398, 15457, 15566,
-    15567, 15643, 15719, 15831, 15944, 15720, 15832, 15945, 15833, 15946, 15947, 16027,
-    16107, 16223, 16340, 16108, 16224, 16341, 16225, 16342, 16343, 14778, 14851, 14887,
-    14920, 15340, 17388, 15448, 15557, 16682, 16803, 14760, 14852, 14888, 14921, 15341,
-    17389, 15449, 15558, 16683, 16804, 14833, 14889, 14922, 15342, 17390, 15450, 15559,
-    16684, 16805, 14870, 14923, 15343, 17391, 15451, 15560, 16685, 16806, 14903, 15348,
-    17396, 15456, 15565, 16690, 16811, 15311, 15314, 15313, 15312, 15304, 15305, 15306,
-    15344, 15345, 15346, 15347, 15640, 15716, 15828, 15941, 16020, 16100, 16216, 16333,
-    17415, 17397, 17398, 17409, 17410, 17359, 17362, 17361, 17360, 17352, 17353, 17354,
-    17392, 17393, 17394, 17395, 17399, 17400, 17401, 17402, 17403, 17404, 17405, 17406,
-    15457, 15566, 16691, 16812, 15420, 15423, 15422, 15421, 15413, 15414, 15415, 15452,
-    15453, 15454, 15455, 15641, 15717, 15829, 15942, 16021, 16101, 16217, 16334, 15567,
-    16692, 16813, 15529, 15532, 15531, 15530, 15522, 15523, 15524, 15561, 15562, 15563,
-    15564, 15642, 15718, 15830, 15943, 16022, 16102, 16218, 16335, 16703, 16677, 16680,
-    16679, 16678, 16672, 16673, 16674, 16670, 16686, 16687, 16688, 16689, 16693, 16694,
-    16695, 16696, 16697, 16698, 16699, 16700, 16825, 16798, 16801, 16800, 16799, 16793,
-    16794, 16795, 16791, 16807, 16808, 16809, 16810, 16814, 16815, 16816, 16817, 16818,
-    16819, 16820, 16821, 14270, 14276, 14272, 14271, 14266, 14962, 15031, 15137, 15243,
-    15580, 15656, 15771, 15884, 15960, 16040, 16159, 16276, 14992, 15061, 15166, 15272,
-    15062, 15167, 15273, 15168, 15274, 15275, 15643, 15719, 15831, 15944, 15720, 15832,
-    15945, 15833, 15946, 15947, 16027, 16107, 16223, 16340, 16108, 16224, 16341, 16225,
-    16342, 16343, 14778, 14851, 14887, 14920, 15632, 15708, 15820, 15933, 16925, 17048,
-    14767, 14852, 14888, 14921, 15633, 15709, 15821, 15934, 16926, 17049, 14840, 14889,
-    14922, 15634, 15710, 15822, 15935, 16927, 17050, 14877, 14923, 15635, 15711, 15823,
-    15936, 16928, 17051, 14910, 15643, 15719, 15831, 15944, 16936, 17059, 15614, 15617,
-    15616, 15615, 15607, 15608, 15609, 15636, 15637, 15638, 15639, 15640, 17399, 15641,
-    15642, 16023, 16103, 16219, 16336, 15720, 15832, 15945, 16937, 17060, 15690, 15693,
-    15692, 15691, 15683, 15684, 15685, 15712, 15713, 15714, 15715, 15716, 17400, 15717,
-    15718, 16024, 16104, 16220, 16337, 15833, 15946, 16938, 17061, 15801, 15804, 15803,
-    15802, 15794, 15795, 15796, 15824, 15825, 15826, 15827, 15828, 17401, 15829, 15830,
-    16025, 16105, 16221, 16338, 15947, 16939, 17062, 15914, 15917, 15916, 15915, 15907,
-    15908, 15909, 15937, 15938, 15939, 15940, 15941, 17402, 15942, 15943, 16026, 16106,
-    16222, 16339, 16948, 16920, 16923, 16922, 16921, 16915, 16916, 16917, 16913, 16929,
-    16930, 16931, 16932, 16933, 17411, 16934, 16935, 16940, 16941, 16942, 16943, 17072,
-    17043, 17046, 17045, 17044, 17038, 17039, 17040, 17036, 17052, 17053, 17054, 17055,
-    17056, 17412, 17057, 17058, 17063, 17064, 17065, 17066, 14361, 14367, 14363, 14362,
-    14357, 14973, 15042, 15146, 15252, 15325, 17373, 15432, 15541, 15965, 16045, 16164,
-    16281, 14992, 15061, 15166, 15272, 15062, 15167, 15273, 15168, 15274, 15275, 15348,
-    17396, 15456, 15565, 17415, 17397, 17398, 15457, 15566, 15567, 16027, 16107, 16223,
-    16340, 16108, 16224, 16341, 16225, 16342, 16343, 14778, 14851, 14887, 14920, 16012,
-    16092, 16208, 16325, 17172, 17297, 14774, 14852, 14888, 14921, 16013, 16093, 16209,
-    16326, 17173, 17298, 14847, 14889, 14922, 16014, 16094, 16210, 16327, 17174, 17299,
-    14884, 14923, 16015, 16095, 16211, 16328, 17175, 17300, 14917, 16027, 16107, 16223,
-    16340, 17187, 17312, 16005, 16008, 16007, 16006, 15998, 15999, 16000, 16016, 16017,
-    16018, 16019, 16020, 17403, 16021, 16022, 16023, 16024, 16025, 16026, 16108, 16224,
-    16341, 17188, 17313, 16085, 16088, 16087, 16086, 16078, 16079, 16080, 16096, 16097,
-    16098, 16099, 16100, 17404, 16101, 16102, 16103, 16104, 16105, 16106, 16225, 16342,
-    17189, 17314, 16198, 16201, 16200, 16199, 16191, 16192, 16193, 16212, 16213, 16214,
-    16215, 16216, 17405, 16217, 16218, 16219, 16220, 16221, 16222, 16343, 17190, 17315,
-    16315, 16318, 16317, 16316, 16308, 16309, 16310, 16329, 16330, 16331, 16332, 16333,
-    17406, 16334, 16335, 16336, 16337, 16338, 16339, 17197, 17167, 17170, 17169, 17168,
-    17162, 17163, 17164, 17160, 17176, 17177, 17178, 17179, 17180, 17413, 17181, 17182,
-    17183, 17184, 17185, 17186, 17323, 17292, 17295, 17294, 17293, 17287, 17288, 17289,
-    17285, 17301, 17302, 17303, 17304, 17305, 17414, 17306, 17307, 17308, 17309, 17310,
-    17311, 14458, 14464, 14460, 14459, 14454, 14984, 15053, 15155, 15261, 15336, 17384,
-    15441, 15550, 15628, 15704, 15813, 15926, 14992, 15061, 15166, 15272, 15062, 15167,
-    15273, 15168, 15274, 15275, 15348, 17396, 15456, 15565, 17415, 17397, 17398, 15457,
+    13688, 17127, 12540, 13612, 16518, 14089, 16759, 13926, 17004, 13767, 17253, 12577,
+    2005, 1947, 2023, 13547, 16410, 13624, 16530, 16462, 16582, 14024, 16655, 14107,
+    16777, 16703, 16825, 13861, 16896, 13942, 17020, 16948, 17072, 13702, 17141, 13781,
+    17267, 17197, 17323, 1436, 1442, 1448, 1454, 1950, 1977, 1980, 1983, 1958, 1957,
+    1956, 1955, 1954, 1953, 1952, 1951, 14778, 14851, 14887, 14920, 14988, 15057, 15162,
+    15268, 16443, 16562, 14753, 14852, 14888, 14921, 14989, 15058, 15163, 15269, 16444,
+    16563, 14826, 14889, 14922, 14990, 15059, 15164, 15270, 16445, 16564, 14863, 14923,
+    14991, 15060, 15165, 15271, 16446, 16565, 14896, 14992, 15061, 15166, 15272, 16447,
+    16566, 14948, 14951, 14950, 14949, 14941, 14942, 14943, 15344, 17392, 15452, 15561,
+    15636, 15712, 15824, 15937, 16016, 16096, 16212, 16329, 15062, 15167, 15273, 16448,
+    16567, 15017, 15020, 15019, 15018, 15010, 15011, 15012, 15345, 17393, 15453, 15562,
+    15637, 15713, 15825, 15938, 16017, 16097, 16213, 16330, 15168, 15274, 16449, 16568,
+    15125, 15128, 15127, 15126, 15118, 15119, 15120, 15346, 17394, 15454, 15563, 15638,
+    15714, 15826, 15939, 16018, 16098, 16214, 16331, 15275, 16450, 16569, 15231, 15234,
+    15233, 15232, 15224, 15225, 15226, 15347, 17395, 15455, 15564, 15639, 15715, 15827,
+    15940, 16019, 16099, 16215, 16332, 16462, 16438, 16441, 16440, 16439, 16433, 16434,
+    16435, 16431, 16451, 17407, 16452, 16453, 16454, 16455, 16456, 16457, 16458, 16459,
+    16460, 16461, 16582, 16557, 16560, 16559, 16558, 16552, 16553, 16554, 16550, 16570,
+    17408, 16571, 16572, 16573, 16574, 16575, 16576, 16577, 16578, 16579, 16580, 14185,
+    14191, 14187, 14186, 14181, 15283, 17331, 15394, 15503, 15575, 15651, 15766, 15879,
+    15955, 16035, 16154, 16271, 15348, 17396, 15456, 15565, 17415, 17397, 17398, 15457,
     15566, 15567, 15643, 15719, 15831, 15944, 15720, 15832, 15945, 15833, 15946, 15947,
-    12467, 12466, 12465, 12711, 12462, 13460, 12463, 13026, 12464, 13241, 12540, 12538,
-    12537, 12816, 12534, 12921, 12535, 13134, 12536, 13351, 12577, 12571, 12574, 2098,
-    2102, 11883, 11970, 11882, 12707, 11876, 13456, 11878, 13022, 11880, 13237, 11971,
-    11968, 12812, 11962, 12917, 11964, 13130, 11966, 13347, 1871, 1814, 2001, 11796,
-    12706, 11717, 12809, 12715, 12820, 11337, 13449, 11264, 12908, 13471, 12926, 11486,
-    13017, 11411, 13123, 13033, 13141, 11639, 13234, 11562, 13342, 13250, 13360, 2110,
-    2116, 2122, 2128, 1817, 1844, 1847, 1850, 1825, 1824, 1823, 1822, 1821, 1820, 1819,
-    1818, 12467, 12539, 12575, 12608, 13535, 13611, 16398, 16517, 12711, 12815, 12412,
-    12540, 12576, 12609, 13536, 13612, 16399, 16518, 12712, 12816, 12484, 12577, 12610,
-    13537, 13613, 16400, 16519, 12713, 12817, 12545, 12611, 13538, 13614, 16401, 16520,
-    12714, 12818, 12582, 13547, 13623, 16410, 16529, 13539, 13540, 13495, 13498, 13497,
-    13496, 13488, 13489, 13490, 14018, 14100, 16649, 16770, 13857, 13937, 16892, 17015,
-    13700, 13778, 17139, 17264, 13624, 16411, 16530, 13615, 13616, 13571, 13574, 13573,
-    13572, 13564, 13565, 13566, 14019, 14101, 16650, 16771, 13858, 13938, 16893, 17016,
-    13701, 13779, 17140, 17265, 16462, 16581, 16402, 16403, 16365, 16368, 16367, 16366,
-    16358, 16359, 16360, 16416, 16417, 16701, 16822, 16414, 16415, 16944, 17067, 16412,
-    16413, 17191, 17316, 16582, 16521, 16522, 16484, 16487, 16486, 16485, 16477, 16478,
-    16479, 16535, 16536, 16702, 16823, 16533, 16534, 16945, 17068, 16531, 16532, 17192,
-    17317, 12715, 12632, 12635, 12634, 12633, 12627, 12628, 12629, 12625, 14010, 14092,
-    16641, 16762, 13849, 13929, 16884, 17007, 13692, 13770, 17131, 17256, 12820, 12736,
-    12739, 12738, 12737, 12731, 12732, 12733, 12729, 14011, 14093, 16642, 16763, 13850,
-    13930, 16885, 17008, 13693, 13771, 17132, 17257, 1513, 1519, 1515, 1514, 1509, 13949,
-    14031, 16587, 16708, 13788, 13868, 16830, 16953, 13631, 13709, 17077, 17202, 14024,
-    14106, 16655, 16776, 14107, 16656, 16777, 16703, 16824, 16825, 13861, 13941, 16896,
-    17019, 13942, 16897, 17020, 16948, 17071, 17072, 13702, 13780, 17141, 17266, 13781,
-    17142, 17267, 17197, 17322, 17323, 12467, 12539, 12575, 12608, 14006, 14088, 16637,
-    16758, 13460, 12920, 12419, 12540, 12576, 12609, 14007, 14089, 16638, 16759, 13461,
-    12921, 12491, 12577, 12610, 14008, 14090, 16639, 16760, 13462, 12922, 12552, 12611,
-    14009, 14091, 16640, 16761, 13463, 12923, 12589, 14024, 14106, 16655, 16776, 14017,
-    14012, 13977, 13980, 13979, 13978, 13970, 13971, 13972, 14018, 14019, 16416, 16535,
-    14022, 14023, 16898, 17021, 14020, 14021, 17145, 17270, 14107, 16656, 16777, 14099,
-    14094, 14059, 14062, 14061, 14060, 14052, 14053, 14054, 14100, 14101, 16417, 16536,
-    14104, 14105, 16899, 17022, 14102, 14103, 17146, 17271, 16703, 16824, 16648, 16643,
-    16613, 16616, 16615, 16614, 16606, 16607, 16608, 16649, 16650, 16701, 16702, 16653,
-    16654, 16946, 17069, 16651, 16652, 17193, 17318, 16825, 16769, 16764, 16734, 16737,
-    16736, 16735, 16727, 16728, 16729, 16770, 16771, 16822, 16823, 16774, 16775, 16947,
-    17070, 16772, 16773, 17194, 17319, 13471, 13381, 13384, 13383, 13382, 13376, 13377,
-    13378, 13374, 13546, 13622, 16409, 16528, 13856, 13936, 16891, 17014, 13699, 13777,
-    17138, 17263, 12926, 12841, 12844, 12843, 12842, 12836, 12837, 12838, 12834, 13541,
-    13617, 16404, 16523, 13851, 13931, 16886, 17009, 13694, 13772, 17133, 17258, 1598,
-    1604, 1600, 1599, 1594, 13509, 13585, 16377, 16496, 13793, 13873, 16835, 16958,
-    13636, 13714, 17082, 17207, 13547, 13623, 16410, 16529, 13624, 16411, 16530, 16462,
-    16581, 16582, 13861, 13941, 16896, 17019, 13942, 16897, 17020, 16948, 17071, 17072,
-    13702, 13780, 17141, 17266, 13781, 17142, 17267, 17197, 17322, 17323, 12467, 12539,
-    12575, 12608, 13845, 13925, 16880, 17003, 13026, 13133, 12426, 12540, 12576, 12609,
-    13846, 13926, 16881, 17004, 13027, 13134, 12498, 12577, 12610, 13847, 13927, 16882,
-    17005, 13028, 13135, 12559, 12611, 13848, 13928, 16883, 17006, 13029, 13136, 12596,
-    13861, 13941, 16896, 17019, 13852, 13853, 13827, 13830, 13829, 13828, 13820, 13821,
-    13822, 13857, 13858, 16414, 16533, 14022, 14104, 16653, 16774, 13859, 13860, 17143,
-    17268, 13942, 16897, 17020, 13932, 13933, 13907, 13910, 13909, 13908, 13900, 13901,
-    13902, 13937, 13938, 16415, 16534, 14023, 14105, 16654, 16775, 13939, 13940, 17144,
-    17269, 16948, 17071, 16887, 16888, 16865, 16868, 16867, 16866, 16858, 16859, 16860,
-    16892, 16893, 16944, 16945, 16898, 16899, 16946, 16947, 16894, 16895, 17195, 17320,
-    17072, 17010, 17011, 16988, 16991, 16990, 16989, 16981, 16982, 16983, 17015, 17016,
-    17067, 17068, 17021, 17022, 17069, 17070, 17017, 17018, 17196, 17321, 13033, 12947,
-    12950, 12949, 12948, 12942, 12943, 12944, 12940, 13542, 13618, 16405, 16524, 14013,
-    14095, 16644, 16765, 13695, 13773, 17134, 17259, 13141, 13054, 13057, 13056, 13055,
-    13049, 13050, 13051, 13047, 13543, 13619, 16406, 16525, 14014, 14096, 16645, 16766,
-    13696, 13774, 17135, 17260, 1689, 1695, 1691, 1690, 1685, 13520, 13596, 16386, 16505,
-    13991, 14073, 16625, 16746, 13641, 13719, 17087, 17212, 13547, 13623, 16410, 16529,
-    13624, 16411, 16530, 16462, 16581, 16582, 14024, 14106, 16655, 16776, 14107, 16656,
-    16777, 16703, 16824, 16825, 13702, 13780, 17141, 17266, 13781, 17142, 17267, 17197,
-    17322, 17323, 12467, 12539, 12575, 12608, 13688, 13766, 17127, 17252, 13241, 13350,
-    12433, 12540, 12576, 12609, 13689, 13767, 17128, 17253, 13242, 13351, 12505, 12577,
-    12610, 13690, 13768, 17129, 17254, 13243, 13352, 12566, 12611, 13691, 13769, 17130,
-    17255, 13244, 13353, 12603, 13702, 13780, 17141, 17266, 13697, 13698, 13681, 13684,
-    13683, 13682, 13674, 13675, 13676, 13700, 13701, 16412, 16531, 14020, 14102, 16651,
-    16772, 13859, 13939, 16894, 17017, 13781, 17142, 17267, 13775, 13776, 13759, 13762,
-    13761, 13760, 13752, 13753, 13754, 13778, 13779, 16413, 16532, 14021, 14103, 16652,
-    16773, 13860, 13940, 16895, 17018, 17197, 17322, 17136, 17137, 17121, 17124, 17123,
-    17122, 17114, 17115, 17116, 17139, 17140, 17191, 17192, 17145, 17146, 17193, 17194,
-    17143, 17144, 17195, 17196, 17323, 17261, 17262, 17246, 17249, 17248, 17247, 17239,
-    17240, 17241, 17264, 17265, 17316, 17317, 17270, 17271, 17318, 17319, 17268, 17269,
-    17320, 17321, 13250, 13162, 13165, 13164, 13163, 13157, 13158, 13159, 13155, 13544,
-    13620, 16407, 16526, 14015, 14097, 16646, 16767, 13854, 13934, 16889, 17012, 13360,
-    13271, 13274, 13273, 13272, 13266, 13267, 13268, 13264, 13545, 13621, 16408, 16527,
-    14016, 14098, 16647, 16768, 13855, 13935, 16890, 17013, 1786, 1792, 1788, 1787, 1782,
-    13531, 13607, 16395, 16514, 14002, 14084, 16634, 16755, 13841, 13921, 16877, 17000,
-    13547, 13623, 16410, 16529, 13624, 16411, 16530, 16462, 16581, 16582, 14024, 14106,
-    16655, 16776, 14107, 16656, 16777, 16703, 16824, 16825, 13861, 13941, 16896, 17019,
-    13942, 16897, 17020, 16948, 17071, 17072, 11883, 12120, 11835, 11874, 11838, 11868,
-    11837, 11870, 11836, 11872, 11971, 12217, 11922, 11954, 11925, 11956, 11924, 11958,
-    11923, 11960, 12024, 11975, 11976, 1942, 1943, 12121, 12218, 12104, 12119, 12110,
-    12113, 12108, 12115, 12106, 12117, 12219, 12202, 12209, 12208, 12211, 12206, 12213,
-    12204, 12215, 1879, 1884, 1867, 9512, 11152, 9585, 10460, 11192, 10492, 9965, 10561,
-    10044, 10659, 10589, 10687, 9810, 10754, 9887, 10854, 10786, 10886, 9659, 10951,
-    9734, 11053, 10987, 11089, 2142, 2148, 2154, 2160, 1887, 1914, 1917, 1920, 1895,
-    1894, 1893, 1892, 1891, 1890, 1889, 1888, 11883, 11970, 12022, 12392, 11882, 11881,
-    12707, 12811, 11874, 11867, 11843, 11971, 12023, 12393, 11969, 11968, 12708, 12812,
-    11961, 11954, 11930, 12024, 12394, 12021, 12020, 12709, 12813, 12013, 12006, 11982,
-    12395, 12391, 12390, 12710, 12814, 12383, 12376, 12352, 11796, 11795, 12706, 12810,
-    11788, 11781, 11742, 11745, 11744, 11743, 11735, 11736, 11737, 11790, 11789, 13455,
-    12915, 11792, 11791, 13021, 13128, 11794, 11793, 13236, 13345, 11717, 12705, 12809,
-    11710, 11703, 11664, 11667, 11666, 11665, 11657, 11658, 11659, 11712, 11711, 13454,
-    12914, 11714, 11713, 13020, 13127, 11716, 11715, 13235, 13344, 12715, 12819, 12698,
-    12691, 12658, 12661, 12660, 12659, 12651, 12652, 12653, 12700, 12699, 13464, 12924,
-    12702, 12701, 13030, 13137, 12704, 12703, 13245, 13354, 12820, 12802, 12795, 12762,
-    12765, 12764, 12763, 12755, 12756, 12757, 12804, 12803, 13465, 12925, 12806, 12805,
-    13031, 13138, 12808, 12807, 13246, 13355, 11192, 11180, 11183, 11182, 11181, 11175,
-    11176, 11177, 11173, 11335, 11263, 13447, 12907, 11482, 11408, 13013, 13120, 11633,
-    11557, 13228, 13337, 10492, 10487, 10490, 10489, 10488, 10482, 10483, 10484, 10480,
-    11328, 11256, 13440, 12900, 11475, 11401, 13006, 13113, 11626, 11550, 13221, 13330,
-    10098, 10104, 10100, 10099, 10094, 11272, 11200, 13390, 12850, 11419, 11345, 12956,
-    13063, 11570, 11494, 13171, 13280, 11337, 11336, 13449, 12909, 11264, 13448, 12908,
-    13471, 13466, 12926, 11486, 11485, 13017, 13124, 11411, 13016, 13123, 13033, 13140,
-    13141, 11639, 11638, 13234, 13343, 11562, 13233, 13342, 13250, 13359, 13360, 11883,
-    11970, 12022, 12392, 11876, 11875, 13456, 12916, 11868, 11869, 11850, 11971, 12023,
-    12393, 11963, 11962, 13457, 12917, 11955, 11956, 11937, 12024, 12394, 12015, 12014,
-    13458, 12918, 12007, 12008, 11989, 12395, 12385, 12384, 13459, 12919, 12377, 12378,
-    12359, 11337, 11336, 13449, 12909, 11329, 11330, 11300, 11303, 11302, 11301, 11293,
-    11294, 11295, 11790, 11712, 12700, 12804, 11484, 11410, 13015, 13122, 11635, 11559,
-    13230, 13339, 11264, 13448, 12908, 11257, 11258, 11228, 11231, 11230, 11229, 11221,
-    11222, 11223, 11789, 11711, 12699, 12803, 11483, 11409, 13014, 13121, 11634, 11558,
-    13229, 13338, 13471, 13466, 13441, 13442, 13416, 13419, 13418, 13417, 13409, 13410,
-    13411, 13455, 13454, 13464, 13465, 13451, 13450, 13467, 13468, 13453, 13452, 13469,
-    13470, 12926, 12901, 12902, 12876, 12879, 12878, 12877, 12869, 12870, 12871, 12915,
-    12914, 12924, 12925, 12911, 12910, 13032, 13139, 12913, 12912, 13247, 13356, 10589,
-    10583, 10586, 10585, 10584, 10578, 10579, 10580, 10576, 11782, 11704, 12692, 12796,
-    11476, 11402, 13007, 13114, 11627, 11551, 13222, 13331, 10687, 10680, 10683, 10682,
-    10681, 10675, 10676, 10677, 10673, 11783, 11705, 12693, 12797, 11477, 11403, 13008,
-    13115, 11628, 11552, 13223, 13332, 10183, 10189, 10185, 10184, 10179, 11756, 11678,
-    12670, 12774, 11424, 11350, 12961, 13068, 11575, 11499, 13176, 13285, 11796, 11795,
-    12706, 12810, 11717, 12705, 12809, 12715, 12819, 12820, 11486, 11485, 13017, 13124,
-    11411, 13016, 13123, 13033, 13140, 13141, 11639, 11638, 13234, 13343, 11562, 13233,
-    13342, 13250, 13359, 13360, 11883, 11970, 12022, 12392, 11878, 11877, 13022, 13129,
-    11870, 11871, 11857, 11971, 12023, 12393, 11965, 11964, 13023, 13130, 11957, 11958,
-    11944, 12024, 12394, 12017, 12016, 13024, 13131, 12009, 12010, 11996, 12395, 12387,
-    12386, 13025, 13132, 12379, 12380, 12366, 11486, 11485, 13017, 13124, 11478, 11479,
-    11458, 11461, 11460, 11459, 11451, 11452, 11453, 11792, 11714, 12702, 12806, 11484,
-    11483, 13451, 12911, 11637, 11561, 13232, 13341, 11411, 13016, 13123, 11404, 11405,
-    11384, 11387, 11386, 11385, 11377, 11378, 11379, 11791, 11713, 12701, 12805, 11410,
-    11409, 13450, 12910, 11636, 11560, 13231, 13340, 13033, 13140, 13009, 13010, 12991,
-    12994, 12993, 12992, 12984, 12985, 12986, 13021, 13020, 13030, 13031, 13015, 13014,
-    13467, 13032, 13019, 13018, 13248, 13357, 13141, 13116, 13117, 13098, 13101, 13100,
-    13099, 13091, 13092, 13093, 13128, 13127, 13137, 13138, 13122, 13121, 13468, 13139,
-    13126, 13125, 13249, 13358, 10786, 10778, 10781, 10780, 10779, 10773, 10774, 10775,
-    10771, 11784, 11706, 12694, 12798, 11331, 11259, 13443, 12903, 11629, 11553, 13224,
-    13333, 10886, 10877, 10880, 10879, 10878, 10872, 10873, 10874, 10870, 11785, 11707,
-    12695, 12799, 11332, 11260, 13444, 12904, 11630, 11554, 13225, 13334, 10274, 10280,
-    10276, 10275, 10270, 11767, 11689, 12679, 12783, 11314, 11242, 13428, 12888, 11580,
-    11504, 13181, 13290, 11796, 11795, 12706, 12810, 11717, 12705, 12809, 12715, 12819,
-    12820, 11337, 11336, 13449, 12909, 11264, 13448, 12908, 13471, 13466, 12926, 11639,
-    11638, 13234, 13343, 11562, 13233, 13342, 13250, 13359, 13360, 11883, 11970, 12022,
-    12392, 11880, 11879, 13237, 13346, 11872, 11873, 11864, 11971, 12023, 12393, 11967,
-    11966, 13238, 13347, 11959, 11960, 11951, 12024, 12394, 12019, 12018, 13239, 13348,
-    12011, 12012, 12003, 12395, 12389, 12388, 13240, 13349, 12381, 12382, 12373, 11639,
-    11638, 13234, 13343, 11631, 11632, 11620, 11623, 11622, 11621, 11613, 11614, 11615,
-    11794, 11716, 12704, 12808, 11635, 11634, 13453, 12913, 11637, 11636, 13019, 13126,
-    11562, 13233, 13342, 11555, 11556, 11544, 11547, 11546, 11545, 11537, 11538, 11539,
-    11793, 11715, 12703, 12807, 11559, 11558, 13452, 12912, 11561, 11560, 13018, 13125,
-    13250, 13359, 13226, 13227, 13215, 13218, 13217, 13216, 13208, 13209, 13210, 13236,
-    13235, 13245, 13246, 13230, 13229, 13469, 13247, 13232, 13231, 13248, 13249, 13360,
-    13335, 13336, 13324, 13327, 13326, 13325, 13317, 13318, 13319, 13345, 13344, 13354,
-    13355, 13339, 13338, 13470, 13356, 13341, 13340, 13357, 13358, 10987, 10977, 10980,
-    10979, 10978, 10972, 10973, 10974, 10970, 11786, 11708, 12696, 12800, 11333, 11261,
-    13445, 12905, 11480, 11406, 13011, 13118, 11089, 11078, 11081, 11080, 11079, 11073,
-    11074, 11075, 11071, 11787, 11709, 12697, 12801, 11334, 11262, 13446, 12906, 11481,
-    11407, 13012, 13119, 10371, 10377, 10373, 10372, 10367, 11778, 11700, 12688, 12792,
-    11325, 11253, 13437, 12897, 11472, 11398, 13003, 13110, 11796, 11795, 12706, 12810,
-    11717, 12705, 12809, 12715, 12819, 12820, 11337, 11336, 13449, 12909, 11264, 13448,
-    12908, 13471, 13466, 12926, 11486, 11485, 13017, 13124, 11411, 13016, 13123, 13033,
-    13140, 13141, 12121, 12063, 12067, 12096, 12064, 12103, 12065, 12099, 12066, 12101,
-    12219, 12161, 12164, 12194, 12160, 12195, 12162, 12197, 12163, 12199, 12279, 12223,
-    12344, 12341, 12345, 7574, 7698, 8251, 8677, 7774, 9398, 7929, 8980, 8088, 9187,
-    7700, 8171, 8779, 7697, 8880, 7853, 9085, 8010, 9294, 2776, 2176, 1875, 8260, 8686,
-    8177, 8785, 8712, 8813, 7777, 9401, 7492, 8877, 9440, 8915, 7934, 8985, 7855, 9087,
-    9018, 9122, 8095, 9194, 8014, 9298, 9227, 9333, 2229, 2235, 2241, 2247, 2179, 2206,
-    2209, 2212, 2187, 2186, 2185, 2184, 2183, 2182, 2181, 2180, 12121, 12218, 12277,
-    12334, 12104, 12105, 12119, 12112, 12096, 12097, 12072, 12219, 12278, 12335, 12201,
-    12202, 12216, 12209, 12193, 12194, 12169, 12279, 12336, 12261, 12262, 12276, 12269,
-    12253, 12254, 12229, 12337, 12318, 12319, 12333, 12326, 12310, 12311, 12286, 9512,
-    9584, 11152, 10459, 9504, 9505, 9465, 9468, 9467, 9466, 9458, 9459, 9460, 9959,
-    10037, 10555, 10652, 9806, 9882, 10750, 10849, 9657, 9731, 10949, 11050, 9585, 11153,
-    10460, 9576, 9577, 9537, 9540, 9539, 9538, 9530, 9531, 9532, 9960, 10038, 10556,
-    10653, 9807, 9883, 10751, 10850, 9658, 9732, 10950, 11051, 11192, 11185, 11144,
-    11145, 11111, 11114, 11113, 11112, 11104, 11105, 11106, 11158, 11159, 11186, 11187,
-    11156, 11157, 11188, 11189, 11154, 11155, 11190, 11191, 10492, 10451, 10452, 10418,
-    10421, 10420, 10419, 10411, 10412, 10413, 10465, 10466, 10588, 10685, 10463, 10464,
-    10783, 10882, 10461, 10462, 10982, 11083, 8712, 8707, 8710, 8709, 8708, 8702, 8703,
-    8704, 8700, 9951, 10029, 10547, 10644, 9798, 9874, 10742, 10841, 9649, 9723, 10941,
-    11042, 8813, 8807, 8810, 8809, 8808, 8802, 8803, 8804, 8800, 9952, 10030, 10548,
-    10645, 9799, 9875, 10743, 10842, 9650, 9724, 10942, 11043, 8314, 8320, 8316, 8315,
-    8310, 9895, 9973, 10497, 10594, 9742, 9818, 10692, 10791, 9593, 9667, 10891, 10992,
-    9965, 10043, 10561, 10658, 10044, 10562, 10659, 10589, 10686, 10687, 9810, 9886,
+    16027, 16107, 16223, 16340, 16108, 16224, 16341, 16225, 16342, 16343, 14778, 14851,
+    14887, 14920, 15340, 17388, 15448, 15557, 16682, 16803, 14760, 14852, 14888, 14921,
+    15341, 17389, 15449, 15558, 16683, 16804, 14833, 14889, 14922, 15342, 17390, 15450,
+    15559, 16684, 16805, 14870, 14923, 15343, 17391, 15451, 15560, 16685, 16806, 14903,
+    15348, 17396, 15456, 15565, 16690, 16811, 15311, 15314, 15313, 15312, 15304, 15305,
+    15306, 15344, 15345, 15346, 15347, 15640, 15716, 15828, 15941, 16020, 16100, 16216,
+    16333, 17415, 17397, 17398, 17409, 17410, 17359, 17362, 17361, 17360, 17352, 17353,
+    17354, 17392, 17393, 17394, 17395, 17399, 17400, 17401, 17402, 17403, 17404, 17405,
+    17406, 15457, 15566, 16691, 16812, 15420, 15423, 15422, 15421, 15413, 15414, 15415,
+    15452, 15453, 15454, 15455, 15641, 15717, 15829, 15942, 16021, 16101, 16217, 16334,
+    15567, 16692, 16813, 15529, 15532, 15531, 15530, 15522, 15523, 15524, 15561, 15562,
+    15563, 15564, 15642, 15718, 15830, 15943, 16022, 16102, 16218, 16335, 16703, 16677,
+    16680, 16679, 16678, 16672, 16673, 16674, 16670, 16686, 16687, 16688, 16689, 16693,
+    16694, 16695, 16696, 16697, 16698, 16699, 16700, 16825, 16798, 16801, 16800, 16799,
+    16793, 16794, 16795, 16791, 16807, 16808, 16809, 16810, 16814, 16815, 16816, 16817,
+    16818, 16819, 16820, 16821, 14270, 14276, 14272, 14271, 14266, 14962, 15031, 15137,
+    15243, 15580, 15656, 15771, 15884, 15960, 16040, 16159, 16276, 14992, 15061, 15166,
+    15272, 15062, 15167, 15273, 15168, 15274, 15275, 15643, 15719, 15831, 15944, 15720,
+    15832, 15945, 15833, 15946, 15947, 16027, 16107, 16223, 16340, 16108, 16224, 16341,
+    16225, 16342, 16343, 14778, 14851, 14887, 14920, 15632, 15708, 15820, 15933, 16925,
+    17048, 14767, 14852, 14888, 14921, 15633, 15709, 15821, 15934, 16926, 17049, 14840,
+    14889, 14922, 15634, 15710, 15822, 15935, 16927, 17050, 14877, 14923, 15635, 15711,
+    15823, 15936, 16928, 17051, 14910, 15643, 15719, 15831, 15944, 16936, 17059, 15614,
+    15617, 15616, 15615, 15607, 15608, 15609, 15636, 15637, 15638, 15639, 15640, 17399,
+    15641, 15642, 16023, 16103, 16219, 16336, 15720, 15832, 15945, 16937, 17060, 15690,
+    15693, 15692, 15691, 15683, 15684, 15685, 15712, 15713, 15714, 15715, 15716, 17400,
+    15717, 15718, 16024, 16104, 16220, 16337, 15833, 15946, 16938, 17061, 15801, 15804,
+    15803, 15802, 15794, 15795, 15796, 15824, 15825, 15826, 15827, 15828, 17401, 15829,
+    15830, 16025, 16105, 16221, 16338, 15947, 16939, 17062, 15914, 15917, 15916, 15915,
+    15907, 15908, 15909, 15937, 15938, 15939, 15940, 15941, 17402, 15942, 15943, 16026,
+    16106, 16222, 16339, 16948, 16920, 16923, 16922, 16921, 16915, 16916, 16917, 16913,
+    16929, 16930, 16931, 16932, 16933, 17411, 16934, 16935, 16940, 16941, 16942, 16943,
+    17072, 17043, 17046, 17045, 17044, 17038, 17039, 17040, 17036, 17052, 17053, 17054,
+    17055, 17056, 17412, 17057, 17058, 17063, 17064, 17065, 17066, 14361, 14367, 14363,
+    14362, 14357, 14973, 15042, 15146, 15252, 15325, 17373, 15432, 15541, 15965, 16045,
+    16164, 16281, 14992, 15061, 15166, 15272, 15062, 15167, 15273, 15168, 15274, 15275,
+    15348, 17396, 15456, 15565, 17415, 17397, 17398, 15457, 15566, 15567, 16027, 16107,
+    16223, 16340, 16108, 16224, 16341, 16225, 16342, 16343, 14778, 14851, 14887, 14920,
+    16012, 16092, 16208, 16325, 17172, 17297, 14774, 14852, 14888, 14921, 16013, 16093,
+    16209, 16326, 17173, 17298, 14847, 14889, 14922, 16014, 16094, 16210, 16327, 17174,
+    17299, 14884, 14923, 16015, 16095, 16211, 16328, 17175, 17300, 14917, 16027, 16107,
+    16223, 16340, 17187, 17312, 16005, 16008, 16007, 16006, 15998, 15999, 16000, 16016,
+    16017, 16018, 16019, 16020, 17403, 16021, 16022, 16023, 16024, 16025, 16026, 16108,
+    16224, 16341, 17188, 17313, 16085, 16088, 16087, 16086, 16078, 16079, 16080, 16096,
+    16097, 16098, 16099, 16100, 17404, 16101, 16102, 16103, 16104, 16105, 16106, 16225,
+    16342, 17189, 17314, 16198, 16201, 16200, 16199, 16191, 16192, 16193, 16212, 16213,
+    16214, 16215, 16216, 17405, 16217, 16218, 16219, 16220, 16221, 16222, 16343, 17190,
+    17315, 16315, 16318, 16317, 16316, 16308, 16309, 16310, 16329, 16330, 16331, 16332,
+    16333, 17406, 16334, 16335, 16336, 16337, 16338, 16339, 17197, 17167, 17170, 17169,
+    17168, 17162, 17163, 17164, 17160, 17176, 17177, 17178, 17179, 17180, 17413, 17181,
+    17182, 17183, 17184, 17185, 17186, 17323, 17292, 17295, 17294, 17293, 17287, 17288,
+    17289, 17285, 17301, 17302, 17303, 17304, 17305, 17414, 17306, 17307, 17308, 17309,
+    17310, 17311, 14458, 14464, 14460, 14459, 14454, 14984, 15053, 15155, 15261, 15336,
+    17384, 15441, 15550, 15628, 15704, 15813, 15926, 14992, 15061, 15166, 15272, 15062,
+    15167, 15273, 15168, 15274, 15275, 15348, 17396, 15456, 15565, 17415, 17397, 17398,
+    15457, 15566, 15567, 15643, 15719, 15831, 15944, 15720, 15832, 15945, 15833, 15946,
+    15947, 12467, 12466, 12465, 12711, 12462, 13460, 12463, 13026, 12464, 13241, 12540,
+    12538, 12537, 12816, 12534, 12921, 12535, 13134, 12536, 13351, 12577, 12571, 12574,
+    2098, 2102, 11883, 11970, 11882, 12707, 11876, 13456, 11878, 13022, 11880, 13237,
+    11971, 11968, 12812, 11962, 12917, 11964, 13130, 11966, 13347, 12024, 1871, 1814,
+    2001, 11796, 12706, 11717, 12809, 12715, 12820, 11337, 13449, 11264, 12908, 13471,
+    12926, 11486, 13017, 11411, 13123, 13033, 13141, 11639, 13234, 11562, 13342, 13250,
+    13360, 2110, 2116, 2122, 2128, 1817, 1844, 1847, 1850, 1825, 1824, 1823, 1822, 1821,
+    1820, 1819, 1818, 12467, 12539, 12575, 12608, 13535, 13611, 16398, 16517, 12711,
+    12815, 12412, 12540, 12576, 12609, 13536, 13612, 16399, 16518, 12712, 12816, 12484,
+    12577, 12610, 13537, 13613, 16400, 16519, 12713, 12817, 12545, 12611, 13538, 13614,
+    16401, 16520, 12714, 12818, 12582, 13547, 13623, 16410, 16529, 13539, 13540, 13495,
+    13498, 13497, 13496, 13488, 13489, 13490, 14018, 14100, 16649, 16770, 13857, 13937,
+    16892, 17015, 13700, 13778, 17139, 17264, 13624, 16411, 16530, 13615, 13616, 13571,
+    13574, 13573, 13572, 13564, 13565, 13566, 14019, 14101, 16650, 16771, 13858, 13938,
+    16893, 17016, 13701, 13779, 17140, 17265, 16462, 16581, 16402, 16403, 16365, 16368,
+    16367, 16366, 16358, 16359, 16360, 16416, 16417, 16701, 16822, 16414, 16415, 16944,
+    17067, 16412, 16413, 17191, 17316, 16582, 16521, 16522, 16484, 16487, 16486, 16485,
+    16477, 16478, 16479, 16535, 16536, 16702, 16823, 16533, 16534, 16945, 17068, 16531,
+    16532, 17192, 17317, 12715, 12632, 12635, 12634, 12633, 12627, 12628, 12629, 12625,
+    14010, 14092, 16641, 16762, 13849, 13929, 16884, 17007, 13692, 13770, 17131, 17256,
+    12820, 12736, 12739, 12738, 12737, 12731, 12732, 12733, 12729, 14011, 14093, 16642,
+    16763, 13850, 13930, 16885, 17008, 13693, 13771, 17132, 17257, 1513, 1519, 1515,
+    1514, 1509, 13949, 14031, 16587, 16708, 13788, 13868, 16830, 16953, 13631, 13709,
+    17077, 17202, 14024, 14106, 16655, 16776, 14107, 16656, 16777, 16703, 16824, 16825,
+    13861, 13941, 16896, 17019, 13942, 16897, 17020, 16948, 17071, 17072, 13702, 13780,
+    17141, 17266, 13781, 17142, 17267, 17197, 17322, 17323, 12467, 12539, 12575, 12608,
+    14006, 14088, 16637, 16758, 13460, 12920, 12419, 12540, 12576, 12609, 14007, 14089,
+    16638, 16759, 13461, 12921, 12491, 12577, 12610, 14008, 14090, 16639, 16760, 13462,
+    12922, 12552, 12611, 14009, 14091, 16640, 16761, 13463, 12923, 12589, 14024, 14106,
+    16655, 16776, 14017, 14012, 13977, 13980, 13979, 13978, 13970, 13971, 13972, 14018,
+    14019, 16416, 16535, 14022, 14023, 16898, 17021, 14020, 14021, 17145, 17270, 14107,
+    16656, 16777, 14099, 14094, 14059, 14062, 14061, 14060, 14052, 14053, 14054, 14100,
+    14101, 16417, 16536, 14104, 14105, 16899, 17022, 14102, 14103, 17146, 17271, 16703,
+    16824, 16648, 16643, 16613, 16616, 16615, 16614, 16606, 16607, 16608, 16649, 16650,
+    16701, 16702, 16653, 16654, 16946, 17069, 16651, 16652, 17193, 17318, 16825, 16769,
+    16764, 16734, 16737, 16736, 16735, 16727, 16728, 16729, 16770, 16771, 16822, 16823,
+    16774, 16775, 16947, 17070, 16772, 16773, 17194, 17319, 13471, 13381, 13384, 13383,
+    13382, 13376, 13377, 13378, 13374, 13546, 13622, 16409, 16528, 13856, 13936, 16891,
+    17014, 13699, 13777, 17138, 17263, 12926, 12841, 12844, 12843, 12842, 12836, 12837,
+    12838, 12834, 13541, 13617, 16404, 16523, 13851, 13931, 16886, 17009, 13694, 13772,
+    17133, 17258, 1598, 1604, 1600, 1599, 1594, 13509, 13585, 16377, 16496, 13793, 13873,
+    16835, 16958, 13636, 13714, 17082, 17207, 13547, 13623, 16410, 16529, 13624, 16411,
+    16530, 16462, 16581, 16582, 13861, 13941, 16896, 17019, 13942, 16897, 17020, 16948,
+    17071, 17072, 13702, 13780, 17141, 17266, 13781, 17142, 17267, 17197, 17322, 17323,
+    12467, 12539, 12575, 12608, 13845, 13925, 16880, 17003, 13026, 13133, 12426, 12540,
+    12576, 12609, 13846, 13926, 16881, 17004, 13027, 13134, 12498, 12577, 12610, 13847,
+    13927, 16882, 17005, 13028, 13135, 12559, 12611, 13848, 13928, 16883, 17006, 13029,
+    13136, 12596, 13861, 13941, 16896, 17019, 13852, 13853, 13827, 13830, 13829, 13828,
+    13820, 13821, 13822, 13857, 13858, 16414, 16533, 14022, 14104, 16653, 16774, 13859,
+    13860, 17143, 17268, 13942, 16897, 17020, 13932, 13933, 13907, 13910, 13909, 13908,
+    13900, 13901, 13902, 13937, 13938, 16415, 16534, 14023, 14105, 16654, 16775, 13939,
+    13940, 17144, 17269, 16948, 17071, 16887, 16888, 16865, 16868, 16867, 16866, 16858,
+    16859, 16860, 16892, 16893, 16944, 16945, 16898, 16899, 16946, 16947, 16894, 16895,
+    17195, 17320, 17072, 17010, 17011, 16988, 16991, 16990, 16989, 16981, 16982, 16983,
+    17015, 17016, 17067, 17068, 17021, 17022, 17069, 17070, 17017, 17018, 17196, 17321,
+    13033, 12947, 12950, 12949, 12948, 12942, 12943, 12944, 12940, 13542, 13618, 16405,
+    16524, 14013, 14095, 16644, 16765, 13695, 13773, 17134, 17259, 13141, 13054, 13057,
+    13056, 13055, 13049, 13050, 13051, 13047, 13543, 13619, 16406, 16525, 14014, 14096,
+    16645, 16766, 13696, 13774, 17135, 17260, 1689, 1695, 1691, 1690, 1685, 13520, 13596,
+    16386, 16505, 13991, 14073, 16625, 16746, 13641, 13719, 17087, 17212, 13547, 13623,
+    16410, 16529, 13624, 16411, 16530, 16462, 16581, 16582, 14024, 14106, 16655, 16776,
+    14107, 16656, 16777, 16703, 16824, 16825, 13702, 13780, 17141, 17266, 13781, 17142,
+    17267, 17197, 17322, 17323, 12467, 12539, 12575, 12608, 13688, 13766, 17127, 17252,
+    13241, 13350, 12433, 12540, 12576, 12609, 13689, 13767, 17128, 17253, 13242, 13351,
+    12505, 12577, 12610, 13690, 13768, 17129, 17254, 13243, 13352, 12566, 12611, 13691,
+    13769, 17130, 17255, 13244, 13353, 12603, 13702, 13780, 17141, 17266, 13697, 13698,
+    13681, 13684, 13683, 13682, 13674, 13675, 13676, 13700, 13701, 16412, 16531, 14020,
+    14102, 16651, 16772, 13859, 13939, 16894, 17017, 13781, 17142, 17267, 13775, 13776,
+    13759, 13762, 13761, 13760, 13752, 13753, 13754, 13778, 13779, 16413, 16532, 14021,
+    14103, 16652, 16773, 13860, 13940, 16895, 17018, 17197, 17322, 17136, 17137, 17121,
+    17124, 17123, 17122, 17114, 17115, 17116, 17139, 17140, 17191, 17192, 17145, 17146,
+    17193, 17194, 17143, 17144, 17195, 17196, 17323, 17261, 17262, 17246, 17249, 17248,
+    17247, 17239, 17240, 17241, 17264, 17265, 17316, 17317, 17270, 17271, 17318, 17319,
+    17268, 17269, 17320, 17321, 13250, 13162, 13165, 13164, 13163, 13157, 13158, 13159,
+    13155, 13544, 13620, 16407, 16526, 14015, 14097, 16646, 16767, 13854, 13934, 16889,
+    17012, 13360, 13271, 13274, 13273, 13272, 13266, 13267, 13268, 13264, 13545, 13621,
+    16408, 16527, 14016, 14098, 16647, 16768, 13855, 13935, 16890, 17013, 1786, 1792,
+    1788, 1787, 1782, 13531, 13607, 16395, 16514, 14002, 14084, 16634, 16755, 13841,
+    13921, 16877, 17000, 13547, 13623, 16410, 16529, 13624, 16411, 16530, 16462, 16581,
+    16582, 14024, 14106, 16655, 16776, 14107, 16656, 16777, 16703, 16824, 16825, 13861,
+    13941, 16896, 17019, 13942, 16897, 17020, 16948, 17071, 17072, 11883, 12120, 11835,
+    11874, 11838, 11868, 11837, 11870, 11836, 11872, 11971, 12217, 11922, 11954, 11925,
+    11956, 11924, 11958, 11923, 11960, 12024, 11975, 11976, 1942, 1943, 12121, 12218,
+    12104, 12119, 12110, 12113, 12108, 12115, 12106, 12117, 12219, 12202, 12209, 12208,
+    12211, 12206, 12213, 12204, 12215, 12279, 1879, 1884, 1867, 9512, 11152, 9585, 10460,
+    11192, 10492, 9965, 10561, 10044, 10659, 10589, 10687, 9810, 10754, 9887, 10854,
+    10786, 10886, 9659, 10951, 9734, 11053, 10987, 11089, 2142, 2148, 2154, 2160, 1887,
+    1914, 1917, 1920, 1895, 1894, 1893, 1892, 1891, 1890, 1889, 1888, 11883, 11970,
+    12022, 12392, 11882, 11881, 12707, 12811, 11874, 11867, 11843, 11971, 12023, 12393,
+    11969, 11968, 12708, 12812, 11961, 11954, 11930, 12024, 12394, 12021, 12020, 12709,
+    12813, 12013, 12006, 11982, 12395, 12391, 12390, 12710, 12814, 12383, 12376, 12352,
+    11796, 11795, 12706, 12810, 11788, 11781, 11742, 11745, 11744, 11743, 11735, 11736,
+    11737, 11790, 11789, 13455, 12915, 11792, 11791, 13021, 13128, 11794, 11793, 13236,
+    13345, 11717, 12705, 12809, 11710, 11703, 11664, 11667, 11666, 11665, 11657, 11658,
+    11659, 11712, 11711, 13454, 12914, 11714, 11713, 13020, 13127, 11716, 11715, 13235,
+    13344, 12715, 12819, 12698, 12691, 12658, 12661, 12660, 12659, 12651, 12652, 12653,
+    12700, 12699, 13464, 12924, 12702, 12701, 13030, 13137, 12704, 12703, 13245, 13354,
+    12820, 12802, 12795, 12762, 12765, 12764, 12763, 12755, 12756, 12757, 12804, 12803,
+    13465, 12925, 12806, 12805, 13031, 13138, 12808, 12807, 13246, 13355, 11192, 11180,
+    11183, 11182, 11181, 11175, 11176, 11177, 11173, 11335, 11263, 13447, 12907, 11482,
+    11408, 13013, 13120, 11633, 11557, 13228, 13337, 10492, 10487, 10490, 10489, 10488,
+    10482, 10483, 10484, 10480, 11328, 11256, 13440, 12900, 11475, 11401, 13006, 13113,
+    11626, 11550, 13221, 13330, 10098, 10104, 10100, 10099, 10094, 11272, 11200, 13390,
+    12850, 11419, 11345, 12956, 13063, 11570, 11494, 13171, 13280, 11337, 11336, 13449,
+    12909, 11264, 13448, 12908, 13471, 13466, 12926, 11486, 11485, 13017, 13124, 11411,
+    13016, 13123, 13033, 13140, 13141, 11639, 11638, 13234, 13343, 11562, 13233, 13342,
+    13250, 13359, 13360, 11883, 11970, 12022, 12392, 11876, 11875, 13456, 12916, 11868,
+    11869, 11850, 11971, 12023, 12393, 11963, 11962, 13457, 12917, 11955, 11956, 11937,
+    12024, 12394, 12015, 12014, 13458, 12918, 12007, 12008, 11989, 12395, 12385, 12384,
+    13459, 12919, 12377, 12378, 12359, 11337, 11336, 13449, 12909, 11329, 11330, 11300,
+    11303, 11302, 11301, 11293, 11294, 11295, 11790, 11712, 12700, 12804, 11484, 11410,
+    13015, 13122, 11635, 11559, 13230, 13339, 11264, 13448, 12908, 11257, 11258, 11228,
+    11231, 11230, 11229, 11221, 11222, 11223, 11789, 11711, 12699, 12803, 11483, 11409,
+    13014, 13121, 11634, 11558, 13229, 13338, 13471, 13466, 13441, 13442, 13416, 13419,
+    13418, 13417, 13409, 13410, 13411, 13455, 13454, 13464, 13465, 13451, 13450, 13467,
+    13468, 13453, 13452, 13469, 13470, 12926, 12901, 12902, 12876, 12879, 12878, 12877,
+    12869, 12870, 12871, 12915, 12914, 12924, 12925, 12911, 12910, 13032, 13139, 12913,
+    12912, 13247, 13356, 10589, 10583, 10586, 10585, 10584, 10578, 10579, 10580, 10576,
+    11782, 11704, 12692, 12796, 11476, 11402, 13007, 13114, 11627, 11551, 13222, 13331,
+    10687, 10680, 10683, 10682, 10681, 10675, 10676, 10677, 10673, 11783, 11705, 12693,
+    12797, 11477, 11403, 13008, 13115, 11628, 11552, 13223, 13332, 10183, 10189, 10185,
+    10184, 10179, 11756, 11678, 12670, 12774, 11424, 11350, 12961, 13068, 11575, 11499,
+    13176, 13285, 11796, 11795, 12706, 12810, 11717, 12705, 12809, 12715, 12819, 12820,
+    11486, 11485, 13017, 13124, 11411, 13016, 13123, 13033, 13140, 13141, 11639, 11638,
+    13234, 13343, 11562, 13233, 13342, 13250, 13359, 13360, 11883, 11970, 12022, 12392,
+    11878, 11877, 13022, 13129, 11870, 11871, 11857, 11971, 12023, 12393, 11965, 11964,
+    13023, 13130, 11957, 11958, 11944, 12024, 12394, 12017, 12016, 13024, 13131, 12009,
+    12010, 11996, 12395, 12387, 12386, 13025, 13132, 12379, 12380, 12366, 11486, 11485,
+    13017, 13124, 11478, 11479, 11458, 11461, 11460, 11459, 11451, 11452, 11453, 11792,
+    11714, 12702, 12806, 11484, 11483, 13451, 12911, 11637, 11561, 13232, 13341, 11411,
+    13016, 13123, 11404, 11405, 11384, 11387, 11386, 11385, 11377, 11378, 11379, 11791,
+    11713, 12701, 12805, 11410, 11409, 13450, 12910, 11636, 11560, 13231, 13340, 13033,
+    13140, 13009, 13010, 12991, 12994, 12993, 12992, 12984, 12985, 12986, 13021, 13020,
+    13030, 13031, 13015, 13014, 13467, 13032, 13019, 13018, 13248, 13357, 13141, 13116,
+    13117, 13098, 13101, 13100, 13099, 13091, 13092, 13093, 13128, 13127, 13137, 13138,
+    13122, 13121, 13468, 13139, 13126, 13125, 13249, 13358, 10786, 10778, 10781, 10780,
+    10779, 10773, 10774, 10775, 10771, 11784, 11706, 12694, 12798, 11331, 11259, 13443,
+    12903, 11629, 11553, 13224, 13333, 10886, 10877, 10880, 10879, 10878, 10872, 10873,
+    10874, 10870, 11785, 11707, 12695, 12799, 11332, 11260, 13444, 12904, 11630, 11554,
+    13225, 13334, 10274, 10280, 10276, 10275, 10270, 11767, 11689, 12679, 12783, 11314,
+    11242, 13428, 12888, 11580, 11504, 13181, 13290, 11796, 11795, 12706, 12810, 11717,
+    12705, 12809, 12715, 12819, 12820, 11337, 11336, 13449, 12909, 11264, 13448, 12908,
+    13471, 13466, 12926, 11639, 11638, 13234, 13343, 11562, 13233, 13342, 13250, 13359,
+    13360, 11883, 11970, 12022, 12392, 11880, 11879, 13237, 13346, 11872, 11873, 11864,
+    11971, 12023, 12393, 11967, 11966, 13238, 13347, 11959, 11960, 11951, 12024, 12394,
+    12019, 12018, 13239, 13348, 12011, 12012, 12003, 12395, 12389, 12388, 13240, 13349,
+    12381, 12382, 12373, 11639, 11638, 13234, 13343, 11631, 11632, 11620, 11623, 11622,
+    11621, 11613, 11614, 11615, 11794, 11716, 12704, 12808, 11635, 11634, 13453, 12913,
+    11637, 11636, 13019, 13126, 11562, 13233, 13342, 11555, 11556, 11544, 11547, 11546,
+    11545, 11537, 11538, 11539, 11793, 11715, 12703, 12807, 11559, 11558, 13452, 12912,
+    11561, 11560, 13018, 13125, 13250, 13359, 13226, 13227, 13215, 13218, 13217, 13216,
+    13208, 13209, 13210, 13236, 13235, 13245, 13246, 13230, 13229, 13469, 13247, 13232,
+    13231, 13248, 13249, 13360, 13335, 13336, 13324, 13327, 13326, 13325, 13317, 13318,
+    13319, 13345, 13344, 13354, 13355, 13339, 13338, 13470, 13356, 13341, 13340, 13357,
+    13358, 10987, 10977, 10980, 10979, 10978, 10972, 10973, 10974, 10970, 11786, 11708,
+    12696, 12800, 11333, 11261, 13445, 12905, 11480, 11406, 13011, 13118, 11089, 11078,
+    11081, 11080, 11079, 11073, 11074, 11075, 11071, 11787, 11709, 12697, 12801, 11334,
+    11262, 13446, 12906, 11481, 11407, 13012, 13119, 10371, 10377, 10373, 10372, 10367,
+    11778, 11700, 12688, 12792, 11325, 11253, 13437, 12897, 11472, 11398, 13003, 13110,
+    11796, 11795, 12706, 12810, 11717, 12705, 12809, 12715, 12819, 12820, 11337, 11336,
+    13449, 12909, 11264, 13448, 12908, 13471, 13466, 12926, 11486, 11485, 13017, 13124,
+    11411, 13016, 13123, 13033, 13140, 13141, 12121, 12063, 12067, 12096, 12064, 12103,
+    12065, 12099, 12066, 12101, 12219, 12161, 12164, 12194, 12160, 12195, 12162, 12197,
+    12163, 12199, 12279, 12223, 12344, 12341, 12345, 7574, 7698, 8251, 8677, 7774, 9398,
+    7929, 8980, 8088, 9187, 7700, 8171, 8779, 7697, 8880, 7853, 9085, 8010, 9294, 7419,
+    2776, 2176, 1875, 8260, 8686, 8177, 8785, 8712, 8813, 7777, 9401, 7492, 8877, 9440,
+    8915, 7934, 8985, 7855, 9087, 9018, 9122, 8095, 9194, 8014, 9298, 9227, 9333, 2229,
+    2235, 2241, 2247, 2179, 2206, 2209, 2212, 2187, 2186, 2185, 2184, 2183, 2182, 2181,
+    2180, 12121, 12218, 12277, 12334, 12104, 12105, 12119, 12112, 12096, 12097, 12072,
+    12219, 12278, 12335, 12201, 12202, 12216, 12209, 12193, 12194, 12169, 12279, 12336,
+    12261, 12262, 12276, 12269, 12253, 12254, 12229, 12337, 12318, 12319, 12333, 12326,
+    12310, 12311, 12286, 9512, 9584, 11152, 10459, 9504, 9505, 9465, 9468, 9467, 9466,
+    9458, 9459, 9460, 9959, 10037, 10555, 10652, 9806, 9882, 10750, 10849, 9657, 9731,
+    10949, 11050, 9585, 11153, 10460, 9576, 9577, 9537, 9540, 9539, 9538, 9530, 9531,
+    9532, 9960, 10038, 10556, 10653, 9807, 9883, 10751, 10850, 9658, 9732, 10950, 11051,
+    11192, 11185, 11144, 11145, 11111, 11114, 11113, 11112, 11104, 11105, 11106, 11158,
+    11159, 11186, 11187, 11156, 11157, 11188, 11189, 11154, 11155, 11190, 11191, 10492,
+    10451, 10452, 10418, 10421, 10420, 10419, 10411, 10412, 10413, 10465, 10466, 10588,
+    10685, 10463, 10464, 10783, 10882, 10461, 10462, 10982, 11083, 8712, 8707, 8710,
+    8709, 8708, 8702, 8703, 8704, 8700, 9951, 10029, 10547, 10644, 9798, 9874, 10742,
+    10841, 9649, 9723, 10941, 11042, 8813, 8807, 8810, 8809, 8808, 8802, 8803, 8804,
+    8800, 9952, 10030, 10548, 10645, 9799, 9875, 10743, 10842, 9650, 9724, 10942, 11043,
+    8314, 8320, 8316, 8315, 8310, 9895, 9973, 10497, 10594, 9742, 9818, 10692, 10791,
+    9593, 9667, 10891, 10992, 9965, 10043, 10561, 10658, 10044, 10562, 10659, 10589,
+    10686, 10687, 9810, 9886, 10754, 10853, 9887, 10755, 10854, 10786, 10885, 10886,
+    9659, 9733, 10951, 11052, 9734, 10952, 11053, 10987, 11088, 11089, 12121, 12218,
+    12277, 12334, 12110, 12111, 12113, 12114, 12103, 12098, 12079, 12219, 12278, 12335,
+    12207, 12208, 12210, 12211, 12200, 12195, 12176, 12279, 12336, 12267, 12268, 12270,
+    12271, 12260, 12255, 12236, 12337, 12324, 12325, 12327, 12328, 12317, 12312, 12293,
+    9965, 10043, 10561, 10658, 9958, 9953, 9923, 9926, 9925, 9924, 9916, 9917, 9918,
+    9959, 9960, 11158, 10465, 9963, 9964, 10756, 10855, 9961, 9962, 10955, 11056, 10044,
+    10562, 10659, 10036, 10031, 10001, 10004, 10003, 10002, 9994, 9995, 9996, 10037,
+    10038, 11159, 10466, 10041, 10042, 10757, 10856, 10039, 10040, 10956, 11057, 10589,
+    10686, 10554, 10549, 10523, 10526, 10525, 10524, 10516, 10517, 10518, 10555, 10556,
+    11186, 10588, 10559, 10560, 10784, 10883, 10557, 10558, 10983, 11084, 10687, 10651,
+    10646, 10620, 10623, 10622, 10621, 10613, 10614, 10615, 10652, 10653, 11187, 10685,
+    10656, 10657, 10785, 10884, 10654, 10655, 10984, 11085, 9440, 9428, 9431, 9430, 9429,
+    9423, 9424, 9425, 9421, 9511, 9583, 11151, 10458, 9805, 9881, 10749, 10848, 9656,
+    9730, 10948, 11049, 8915, 8908, 8911, 8910, 8909, 8903, 8904, 8905, 8901, 9506, 9578,
+    11146, 10453, 9800, 9876, 10744, 10843, 9651, 9725, 10943, 11044, 8399, 8405, 8401,
+    8400, 8395, 9479, 9551, 11123, 10430, 9747, 9823, 10697, 10796, 9598, 9672, 10896,
+    10997, 9512, 9584, 11152, 10459, 9585, 11153, 10460, 11192, 11185, 10492, 9810, 9886,
     10754, 10853, 9887, 10755, 10854, 10786, 10885, 10886, 9659, 9733, 10951, 11052,
-    9734, 10952, 11053, 10987, 11088, 11089, 12121, 12218, 12277, 12334, 12110, 12111,
-    12113, 12114, 12103, 12098, 12079, 12219, 12278, 12335, 12207, 12208, 12210, 12211,
-    12200, 12195, 12176, 12279, 12336, 12267, 12268, 12270, 12271, 12260, 12255, 12236,
-    12337, 12324, 12325, 12327, 12328, 12317, 12312, 12293, 9965, 10043, 10561, 10658,
-    9958, 9953, 9923, 9926, 9925, 9924, 9916, 9917, 9918, 9959, 9960, 11158, 10465, 9963,
-    9964, 10756, 10855, 9961, 9962, 10955, 11056, 10044, 10562, 10659, 10036, 10031,
-    10001, 10004, 10003, 10002, 9994, 9995, 9996, 10037, 10038, 11159, 10466, 10041,
-    10042, 10757, 10856, 10039, 10040, 10956, 11057, 10589, 10686, 10554, 10549, 10523,
-    10526, 10525, 10524, 10516, 10517, 10518, 10555, 10556, 11186, 10588, 10559, 10560,
-    10784, 10883, 10557, 10558, 10983, 11084, 10687, 10651, 10646, 10620, 10623, 10622,
-    10621, 10613, 10614, 10615, 10652, 10653, 11187, 10685, 10656, 10657, 10785, 10884,
-    10654, 10655, 10984, 11085, 9440, 9428, 9431, 9430, 9429, 9423, 9424, 9425, 9421,
-    9511, 9583, 11151, 10458, 9805, 9881, 10749, 10848, 9656, 9730, 10948, 11049, 8915,
-    8908, 8911, 8910, 8909, 8903, 8904, 8905, 8901, 9506, 9578, 11146, 10453, 9800, 9876,
-    10744, 10843, 9651, 9725, 10943, 11044, 8399, 8405, 8401, 8400, 8395, 9479, 9551,
-    11123, 10430, 9747, 9823, 10697, 10796, 9598, 9672, 10896, 10997, 9512, 9584, 11152,
-    10459, 9585, 11153, 10460, 11192, 11185, 10492, 9810, 9886, 10754, 10853, 9887,
-    10755, 10854, 10786, 10885, 10886, 9659, 9733, 10951, 11052, 9734, 10952, 11053,
-    10987, 11088, 11089, 12121, 12218, 12277, 12334, 12108, 12109, 12115, 12116, 12099,
-    12100, 12086, 12219, 12278, 12335, 12205, 12206, 12212, 12213, 12196, 12197, 12183,
-    12279, 12336, 12265, 12266, 12272, 12273, 12256, 12257, 12243, 12337, 12322, 12323,
-    12329, 12330, 12313, 12314, 12300, 9810, 9886, 10754, 10853, 9801, 9802, 9781, 9784,
-    9783, 9782, 9774, 9775, 9776, 9806, 9807, 11156, 10463, 9963, 10041, 10559, 10656,
-    9808, 9809, 10953, 11054, 9887, 10755, 10854, 9877, 9878, 9857, 9860, 9859, 9858,
-    9850, 9851, 9852, 9882, 9883, 11157, 10464, 9964, 10042, 10560, 10657, 9884, 9885,
-    10954, 11055, 10786, 10885, 10745, 10746, 10727, 10730, 10729, 10728, 10720, 10721,
-    10722, 10750, 10751, 11188, 10783, 10756, 10757, 10784, 10785, 10752, 10753, 10985,
-    11086, 10886, 10844, 10845, 10826, 10829, 10828, 10827, 10819, 10820, 10821, 10849,
-    10850, 11189, 10882, 10855, 10856, 10883, 10884, 10851, 10852, 10986, 11087, 9018,
-    9010, 9013, 9012, 9011, 9005, 9006, 9007, 9003, 9507, 9579, 11147, 10454, 9954,
-    10032, 10550, 10647, 9652, 9726, 10944, 11045, 9122, 9113, 9116, 9115, 9114, 9108,
-    9109, 9110, 9106, 9508, 9580, 11148, 10455, 9955, 10033, 10551, 10648, 9653, 9727,
-    10945, 11046, 8490, 8496, 8492, 8491, 8486, 9490, 9562, 11132, 10439, 9937, 10015,
-    10535, 10632, 9603, 9677, 10901, 11002, 9512, 9584, 11152, 10459, 9585, 11153, 10460,
-    11192, 11185, 10492, 9965, 10043, 10561, 10658, 10044, 10562, 10659, 10589, 10686,
-    10687, 9659, 9733, 10951, 11052, 9734, 10952, 11053, 10987, 11088, 11089, 12121,
-    12218, 12277, 12334, 12106, 12107, 12117, 12118, 12101, 12102, 12093, 12219, 12278,
-    12335, 12203, 12204, 12214, 12215, 12198, 12199, 12190, 12279, 12336, 12263, 12264,
-    12274, 12275, 12258, 12259, 12250, 12337, 12320, 12321, 12331, 12332, 12315, 12316,
-    12307, 9659, 9733, 10951, 11052, 9654, 9655, 9643, 9646, 9645, 9644, 9636, 9637,
-    9638, 9657, 9658, 11154, 10461, 9961, 10039, 10557, 10654, 9808, 9884, 10752, 10851,
-    9734, 10952, 11053, 9728, 9729, 9717, 9720, 9719, 9718, 9710, 9711, 9712, 9731, 9732,
-    11155, 10462, 9962, 10040, 10558, 10655, 9809, 9885, 10753, 10852, 10987, 11088,
-    10946, 10947, 10935, 10938, 10937, 10936, 10928, 10929, 10930, 10949, 10950, 11190,
-    10982, 10955, 10956, 10983, 10984, 10953, 10954, 10985, 10986, 11089, 11047, 11048,
-    11036, 11039, 11038, 11037, 11029, 11030, 11031, 11050, 11051, 11191, 11083, 11056,
-    11057, 11084, 11085, 11054, 11055, 11086, 11087, 9227, 9217, 9220, 9219, 9218, 9212,
-    9213, 9214, 9210, 9509, 9581, 11149, 10456, 9956, 10034, 10552, 10649, 9803, 9879,
-    10747, 10846, 9333, 9322, 9325, 9324, 9323, 9317, 9318, 9319, 9315, 9510, 9582,
-    11150, 10457, 9957, 10035, 10553, 10650, 9804, 9880, 10748, 10847, 8587, 8593, 8589,
-    8588, 8583, 9501, 9573, 11141, 10448, 9948, 10026, 10544, 10641, 9795, 9871, 10739,
-    10838, 9512, 9584, 11152, 10459, 9585, 11153, 10460, 11192, 11185, 10492, 9965,
-    10043, 10561, 10658, 10044, 10562, 10659, 10589, 10686, 10687, 9810, 9886, 10754,
-    10853, 9887, 10755, 10854, 10786, 10885, 10886, 7574, 7531, 7532, 7571, 7535, 7565,
-    7534, 7567, 7533, 7569, 7700, 7655, 7656, 7688, 7659, 7690, 7658, 7692, 7657, 7694,
-    7419, 7381, 7382, 2847, 2848, 4556, 4628, 5624, 7324, 6095, 6703, 5934, 6906, 5777,
-    7113, 4629, 5701, 6604, 6178, 6805, 6015, 7010, 5856, 7219, 2784, 2789, 2772, 5636,
-    7336, 5713, 6616, 7376, 6648, 6113, 6721, 6196, 6823, 6749, 6851, 5950, 6922, 6031,
-    7026, 6954, 7058, 5791, 7127, 5870, 7233, 7163, 7269, 2263, 2269, 2275, 2281, 2792,
-    2819, 2822, 2825, 2800, 2799, 2798, 2797, 2796, 2795, 2794, 2793, 7574, 7698, 7572,
-    7615, 8251, 8169, 8677, 8777, 7571, 7564, 7540, 7700, 7696, 7699, 8253, 8171, 8679,
-    8779, 7695, 7688, 7664, 7419, 7613, 8249, 8167, 8675, 8775, 7418, 7411, 7387, 7616,
-    8252, 8170, 8678, 8778, 7612, 7605, 7581, 8260, 8259, 8686, 8786, 8248, 8241, 8202,
-    8205, 8204, 8203, 8195, 8196, 8197, 8254, 8250, 9407, 8887, 8256, 8255, 8989, 9092,
-    8258, 8257, 9196, 9301, 8177, 8685, 8785, 8166, 8159, 8120, 8123, 8122, 8121, 8113,
-    8114, 8115, 8172, 8168, 9406, 8886, 8174, 8173, 8988, 9091, 8176, 8175, 9195, 9300,
-    8712, 8812, 8674, 8667, 8634, 8637, 8636, 8635, 8627, 8628, 8629, 8680, 8676, 9433,
-    8913, 8682, 8681, 9015, 9118, 8684, 8683, 9222, 9327, 8813, 8774, 8767, 8734, 8737,
-    8736, 8735, 8727, 8728, 8729, 8780, 8776, 9434, 8914, 8782, 8781, 9016, 9119, 8784,
-    8783, 9223, 9328, 7376, 7364, 7367, 7366, 7365, 7359, 7360, 7361, 7357, 7771, 7490,
-    9395, 8875, 7926, 7848, 8977, 9080, 8085, 8005, 9184, 9289, 6648, 6643, 6646, 6645,
-    6644, 6638, 6639, 6640, 6636, 7764, 7483, 9388, 8868, 7919, 7841, 8970, 9073, 8078,
-    7998, 9177, 9282, 6250, 6256, 6252, 6251, 6246, 7708, 7427, 9338, 8818, 7863, 7785,
-    8920, 9023, 8022, 7942, 9127, 9232, 7777, 7773, 9401, 8881, 7492, 9397, 8877, 9440,
-    9435, 8915, 7934, 7933, 8985, 9088, 7855, 8984, 9087, 9018, 9121, 9122, 8095, 8094,
-    9194, 9299, 8014, 9193, 9298, 9227, 9332, 9333, 7574, 7698, 7572, 7615, 7774, 7573,
-    9398, 8878, 7565, 7566, 7547, 7700, 7696, 7699, 7776, 7697, 9400, 8880, 7689, 7690,
-    7671, 7419, 7613, 7772, 7491, 9396, 8876, 7412, 7413, 7394, 7616, 7775, 7614, 9399,
-    8879, 7606, 7607, 7588, 7777, 7773, 9401, 8881, 7765, 7766, 7736, 7739, 7738, 7737,
-    7729, 7730, 7731, 8254, 8172, 8680, 8780, 7932, 7854, 8983, 9086, 8091, 8011, 9190,
-    9295, 7492, 9397, 8877, 7484, 7485, 7455, 7458, 7457, 7456, 7448, 7449, 7450, 8250,
-    8168, 8676, 8776, 7928, 7850, 8979, 9082, 8087, 8007, 9186, 9291, 9440, 9435, 9389,
-    9390, 9364, 9367, 9366, 9365, 9357, 9358, 9359, 9407, 9406, 9433, 9434, 9403, 9402,
-    9436, 9437, 9405, 9404, 9438, 9439, 8915, 8869, 8870, 8844, 8847, 8846, 8845, 8837,
-    8838, 8839, 8887, 8886, 8913, 8914, 8883, 8882, 9017, 9120, 8885, 8884, 9224, 9329,
-    6749, 6743, 6746, 6745, 6744, 6738, 6739, 6740, 6736, 8242, 8160, 8668, 8768, 7920,
-    7842, 8971, 9074, 8079, 7999, 9178, 9283, 6851, 6844, 6847, 6846, 6845, 6839, 6840,
-    6841, 6837, 8243, 8161, 8669, 8769, 7921, 7843, 8972, 9075, 8080, 8000, 9179, 9284,
-    6335, 6341, 6337, 6336, 6331, 8216, 8134, 8646, 8746, 7868, 7790, 8925, 9028, 8027,
-    7947, 9132, 9237, 8260, 8259, 8686, 8786, 8177, 8685, 8785, 8712, 8812, 8813, 7934,
-    7933, 8985, 9088, 7855, 8984, 9087, 9018, 9121, 9122, 8095, 8094, 9194, 9299, 8014,
-    9193, 9298, 9227, 9332, 9333, 7574, 7698, 7572, 7615, 7929, 7851, 8980, 9083, 7567,
-    7568, 7554, 7700, 7696, 7699, 7931, 7853, 8982, 9085, 7691, 7692, 7678, 7419, 7613,
-    7927, 7849, 8978, 9081, 7414, 7415, 7401, 7616, 7930, 7852, 8981, 9084, 7608, 7609,
-    7595, 7934, 7933, 8985, 9088, 7922, 7923, 7902, 7905, 7904, 7903, 7895, 7896, 7897,
-    8256, 8174, 8682, 8782, 7932, 7928, 9403, 8883, 8093, 8013, 9192, 9297, 7855, 8984,
-    9087, 7844, 7845, 7824, 7827, 7826, 7825, 7817, 7818, 7819, 8255, 8173, 8681, 8781,
-    7854, 7850, 9402, 8882, 8092, 8012, 9191, 9296, 9018, 9121, 8973, 8974, 8955, 8958,
-    8957, 8956, 8948, 8949, 8950, 8989, 8988, 9015, 9016, 8983, 8979, 9436, 9017, 8987,
-    8986, 9225, 9330, 9122, 9076, 9077, 9058, 9061, 9060, 9059, 9051, 9052, 9053, 9092,
-    9091, 9118, 9119, 9086, 9082, 9437, 9120, 9090, 9089, 9226, 9331, 6954, 6946, 6949,
-    6948, 6947, 6941, 6942, 6943, 6939, 8244, 8162, 8670, 8770, 7767, 7486, 9391, 8871,
-    8081, 8001, 9180, 9285, 7058, 7049, 7052, 7051, 7050, 7044, 7045, 7046, 7042, 8245,
-    8163, 8671, 8771, 7768, 7487, 9392, 8872, 8082, 8002, 9181, 9286, 6426, 6432, 6428,
-    6427, 6422, 8227, 8145, 8655, 8755, 7750, 7469, 9376, 8856, 8032, 7952, 9137, 9242,
-    8260, 8259, 8686, 8786, 8177, 8685, 8785, 8712, 8812, 8813, 7777, 7773, 9401, 8881,
-    7492, 9397, 8877, 9440, 9435, 8915, 8095, 8094, 9194, 9299, 8014, 9193, 9298, 9227,
-    9332, 9333, 7574, 7698, 7572, 7615, 8088, 8008, 9187, 9292, 7569, 7570, 7561, 7700,
-    7696, 7699, 8090, 8010, 9189, 9294, 7693, 7694, 7685, 7419, 7613, 8086, 8006, 9185,
-    9290, 7416, 7417, 7408, 7616, 8089, 8009, 9188, 9293, 7610, 7611, 7602, 8095, 8094,
-    9194, 9299, 8083, 8084, 8072, 8075, 8074, 8073, 8065, 8066, 8067, 8258, 8176, 8684,
-    8784, 8091, 8087, 9405, 8885, 8093, 8092, 8987, 9090, 8014, 9193, 9298, 8003, 8004,
-    7992, 7995, 7994, 7993, 7985, 7986, 7987, 8257, 8175, 8683, 8783, 8011, 8007, 9404,
-    8884, 8013, 8012, 8986, 9089, 9227, 9332, 9182, 9183, 9171, 9174, 9173, 9172, 9164,
-    9165, 9166, 9196, 9195, 9222, 9223, 9190, 9186, 9438, 9224, 9192, 9191, 9225, 9226,
-    9333, 9287, 9288, 9276, 9279, 9278, 9277, 9269, 9270, 9271, 9301, 9300, 9327, 9328,
-    9295, 9291, 9439, 9329, 9297, 9296, 9330, 9331, 7163, 7153, 7156, 7155, 7154, 7148,
-    7149, 7150, 7146, 8246, 8164, 8672, 8772, 7769, 7488, 9393, 8873, 7924, 7846, 8975,
-    9078, 7269, 7258, 7261, 7260, 7259, 7253, 7254, 7255, 7251, 8247, 8165, 8673, 8773,
-    7770, 7489, 9394, 8874, 7925, 7847, 8976, 9079, 6523, 6529, 6525, 6524, 6519, 8238,
-    8156, 8664, 8764, 7761, 7480, 9385, 8865, 7916, 7838, 8967, 9070, 8260, 8259, 8686,
-    8786, 8177, 8685, 8785, 8712, 8812, 8813, 7777, 7773, 9401, 8881, 7492, 9397, 8877,
-    9440, 9435, 8915, 7934, 7933, 8985, 9088, 7855, 8984, 9087, 9018, 9121, 9122, 4556,
-    4555, 4554, 4800, 4551, 5549, 4552, 5115, 4553, 5330, 4629, 4627, 4626, 4905, 4623,
-    5010, 4624, 5223, 4625, 5440, 4666, 4660, 4663, 2851, 2855, 4222, 4309, 4221, 4796,
-    4215, 5545, 4217, 5111, 4219, 5326, 4310, 4307, 4901, 4301, 5006, 4303, 5219, 4305,
-    5436, 2749, 2641, 2780, 4135, 4795, 4056, 4898, 4804, 4909, 3676, 5538, 3603, 4997,
-    5560, 5015, 3825, 5106, 3750, 5212, 5122, 5230, 3978, 5323, 3901, 5431, 5339, 5449,
-    2863, 2869, 2875, 2881, 2644, 2671, 2674, 2677, 2652, 2651, 2650, 2649, 2648, 2647,
-    2646, 2645, 4556, 4628, 4664, 4697, 5624, 5700, 7324, 6603, 4800, 4904, 4501, 4629,
-    4665, 4698, 5625, 5701, 7325, 6604, 4801, 4905, 4573, 4666, 4699, 5626, 5702, 7326,
-    6605, 4802, 4906, 4634, 4700, 5627, 5703, 7327, 6606, 4803, 4907, 4671, 5636, 5712,
-    7336, 6615, 5628, 5629, 5584, 5587, 5586, 5585, 5577, 5578, 5579, 6107, 6189, 6715,
-    6816, 5946, 6026, 6918, 7021, 5789, 5867, 7125, 7230, 5713, 7337, 6616, 5704, 5705,
-    5660, 5663, 5662, 5661, 5653, 5654, 5655, 6108, 6190, 6716, 6817, 5947, 6027, 6919,
-    7022, 5790, 5868, 7126, 7231, 7376, 7369, 7328, 7329, 7291, 7294, 7293, 7292, 7284,
-    7285, 7286, 7342, 7343, 7370, 7371, 7340, 7341, 7372, 7373, 7338, 7339, 7374, 7375,
-    6648, 6607, 6608, 6570, 6573, 6572, 6571, 6563, 6564, 6565, 6621, 6622, 6748, 6849,
-    6619, 6620, 6951, 7054, 6617, 6618, 7158, 7263, 4804, 4721, 4724, 4723, 4722, 4716,
-    4717, 4718, 4714, 6099, 6181, 6707, 6808, 5938, 6018, 6910, 7013, 5781, 5859, 7117,
-    7222, 4909, 4825, 4828, 4827, 4826, 4820, 4821, 4822, 4818, 6100, 6182, 6708, 6809,
-    5939, 6019, 6911, 7014, 5782, 5860, 7118, 7223, 2340, 2346, 2342, 2341, 2336, 6038,
-    6120, 6653, 6754, 5877, 5957, 6856, 6959, 5720, 5798, 7063, 7168, 6113, 6195, 6721,
-    6822, 6196, 6722, 6823, 6749, 6850, 6851, 5950, 6030, 6922, 7025, 6031, 6923, 7026,
-    6954, 7057, 7058, 5791, 5869, 7127, 7232, 5870, 7128, 7233, 7163, 7268, 7269, 4556,
-    4628, 4664, 4697, 6095, 6177, 6703, 6804, 5549, 5009, 4508, 4629, 4665, 4698, 6096,
-    6178, 6704, 6805, 5550, 5010, 4580, 4666, 4699, 6097, 6179, 6705, 6806, 5551, 5011,
-    4641, 4700, 6098, 6180, 6706, 6807, 5552, 5012, 4678, 6113, 6195, 6721, 6822, 6106,
-    6101, 6066, 6069, 6068, 6067, 6059, 6060, 6061, 6107, 6108, 7342, 6621, 6111, 6112,
-    6924, 7027, 6109, 6110, 7131, 7236, 6196, 6722, 6823, 6188, 6183, 6148, 6151, 6150,
-    6149, 6141, 6142, 6143, 6189, 6190, 7343, 6622, 6193, 6194, 6925, 7028, 6191, 6192,
-    7132, 7237, 6749, 6850, 6714, 6709, 6679, 6682, 6681, 6680, 6672, 6673, 6674, 6715,
-    6716, 7370, 6748, 6719, 6720, 6952, 7055, 6717, 6718, 7159, 7264, 6851, 6815, 6810,
-    6780, 6783, 6782, 6781, 6773, 6774, 6775, 6816, 6817, 7371, 6849, 6820, 6821, 6953,
-    7056, 6818, 6819, 7160, 7265, 5560, 5470, 5473, 5472, 5471, 5465, 5466, 5467, 5463,
-    5635, 5711, 7335, 6614, 5945, 6025, 6917, 7020, 5788, 5866, 7124, 7229, 5015, 4930,
-    4933, 4932, 4931, 4925, 4926, 4927, 4923, 5630, 5706, 7330, 6609, 5940, 6020, 6912,
-    7015, 5783, 5861, 7119, 7224, 2425, 2431, 2427, 2426, 2421, 5598, 5674, 7303, 6582,
-    5882, 5962, 6861, 6964, 5725, 5803, 7068, 7173, 5636, 5712, 7336, 6615, 5713, 7337,
-    6616, 7376, 7369, 6648, 5950, 6030, 6922, 7025, 6031, 6923, 7026, 6954, 7057, 7058,
-    5791, 5869, 7127, 7232, 5870, 7128, 7233, 7163, 7268, 7269, 4556, 4628, 4664, 4697,
-    5934, 6014, 6906, 7009, 5115, 5222, 4515, 4629, 4665, 4698, 5935, 6015, 6907, 7010,
-    5116, 5223, 4587, 4666, 4699, 5936, 6016, 6908, 7011, 5117, 5224, 4648, 4700, 5937,
-    6017, 6909, 7012, 5118, 5225, 4685, 5950, 6030, 6922, 7025, 5941, 5942, 5916, 5919,
-    5918, 5917, 5909, 5910, 5911, 5946, 5947, 7340, 6619, 6111, 6193, 6719, 6820, 5948,
-    5949, 7129, 7234, 6031, 6923, 7026, 6021, 6022, 5996, 5999, 5998, 5997, 5989, 5990,
-    5991, 6026, 6027, 7341, 6620, 6112, 6194, 6720, 6821, 6028, 6029, 7130, 7235, 6954,
-    7057, 6913, 6914, 6891, 6894, 6893, 6892, 6884, 6885, 6886, 6918, 6919, 7372, 6951,
-    6924, 6925, 6952, 6953, 6920, 6921, 7161, 7266, 7058, 7016, 7017, 6994, 6997, 6996,
-    6995, 6987, 6988, 6989, 7021, 7022, 7373, 7054, 7027, 7028, 7055, 7056, 7023, 7024,
-    7162, 7267, 5122, 5036, 5039, 5038, 5037, 5031, 5032, 5033, 5029, 5631, 5707, 7331,
-    6610, 6102, 6184, 6710, 6811, 5784, 5862, 7120, 7225, 5230, 5143, 5146, 5145, 5144,
-    5138, 5139, 5140, 5136, 5632, 5708, 7332, 6611, 6103, 6185, 6711, 6812, 5785, 5863,
-    7121, 7226, 2516, 2522, 2518, 2517, 2512, 5609, 5685, 7312, 6591, 6080, 6162, 6691,
-    6792, 5730, 5808, 7073, 7178, 5636, 5712, 7336, 6615, 5713, 7337, 6616, 7376, 7369,
-    6648, 6113, 6195, 6721, 6822, 6196, 6722, 6823, 6749, 6850, 6851, 5791, 5869, 7127,
-    7232, 5870, 7128, 7233, 7163, 7268, 7269, 4556, 4628, 4664, 4697, 5777, 5855, 7113,
-    7218, 5330, 5439, 4522, 4629, 4665, 4698, 5778, 5856, 7114, 7219, 5331, 5440, 4594,
-    4666, 4699, 5779, 5857, 7115, 7220, 5332, 5441, 4655, 4700, 5780, 5858, 7116, 7221,
-    5333, 5442, 4692, 5791, 5869, 7127, 7232, 5786, 5787, 5770, 5773, 5772, 5771, 5763,
-    5764, 5765, 5789, 5790, 7338, 6617, 6109, 6191, 6717, 6818, 5948, 6028, 6920, 7023,
-    5870, 7128, 7233, 5864, 5865, 5848, 5851, 5850, 5849, 5841, 5842, 5843, 5867, 5868,
-    7339, 6618, 6110, 6192, 6718, 6819, 5949, 6029, 6921, 7024, 7163, 7268, 7122, 7123,
-    7107, 7110, 7109, 7108, 7100, 7101, 7102, 7125, 7126, 7374, 7158, 7131, 7132, 7159,
-    7160, 7129, 7130, 7161, 7162, 7269, 7227, 7228, 7212, 7215, 7214, 7213, 7205, 7206,
-    7207, 7230, 7231, 7375, 7263, 7236, 7237, 7264, 7265, 7234, 7235, 7266, 7267, 5339,
-    5251, 5254, 5253, 5252, 5246, 5247, 5248, 5244, 5633, 5709, 7333, 6612, 6104, 6186,
-    6712, 6813, 5943, 6023, 6915, 7018, 5449, 5360, 5363, 5362, 5361, 5355, 5356, 5357,
-    5353, 5634, 5710, 7334, 6613, 6105, 6187, 6713, 6814, 5944, 6024, 6916, 7019, 2613,
-    2619, 2615, 2614, 2609, 5620, 5696, 7321, 6600, 6091, 6173, 6700, 6801, 5930, 6010,
-    6903, 7006, 5636, 5712, 7336, 6615, 5713, 7337, 6616, 7376, 7369, 6648, 6113, 6195,
-    6721, 6822, 6196, 6722, 6823, 6749, 6850, 6851, 5950, 6030, 6922, 7025, 6031, 6923,
-    7026, 6954, 7057, 7058, 4222, 4482, 4171, 4213, 4173, 4204, 4175, 4195, 4177, 4186,
-    4310, 4447, 4257, 4299, 4259, 4290, 4261, 4281, 4263, 4272, 4363, 4314, 4313, 2764,
-    2761, 4484, 4483, 4468, 4481, 4471, 4480, 4474, 4479, 4477, 4478, 4448, 4432, 4446,
-    4435, 4445, 4438, 4444, 4441, 4443, 2753, 2739, 2745, 2902, 3505, 2895, 3475, 3531,
-    3502, 2917, 3368, 2910, 3338, 3394, 3365, 2932, 3225, 2925, 3195, 3251, 3222, 2947,
-    3076, 2940, 3046, 3102, 3073, 2890, 2905, 2920, 2935, 2695, 2722, 2725, 2728, 2703,
-    2702, 2701, 2700, 2699, 2698, 2697, 2696, 4222, 4309, 4361, 4410, 4221, 4220, 4796,
-    4900, 4213, 4212, 4209, 4310, 4362, 4411, 4308, 4307, 4797, 4901, 4300, 4299, 4296,
-    4363, 4412, 4360, 4359, 4798, 4902, 4352, 4351, 4348, 4413, 4409, 4408, 4799, 4903,
-    4401, 4400, 4397, 4135, 4134, 4795, 4899, 4127, 4126, 4120, 4123, 4122, 4121, 4113,
-    4114, 4115, 4129, 4128, 5544, 5004, 4131, 4130, 5110, 5217, 4133, 4132, 5325, 5434,
-    4056, 4794, 4898, 4049, 4048, 4042, 4045, 4044, 4043, 4035, 4036, 4037, 4051, 4050,
-    5543, 5003, 4053, 4052, 5109, 5216, 4055, 4054, 5324, 5433, 4804, 4908, 4787, 4786,
-    4780, 4783, 4782, 4781, 4773, 4774, 4775, 4789, 4788, 5553, 5013, 4791, 4790, 5119,
-    5226, 4793, 4792, 5334, 5443, 4909, 4891, 4890, 4884, 4887, 4886, 4885, 4877, 4878,
-    4879, 4893, 4892, 5554, 5014, 4895, 4894, 5120, 5227, 4897, 4896, 5335, 5444, 3531,
-    3526, 3529, 3528, 3527, 3521, 3522, 3523, 3519, 3674, 3602, 5536, 4996, 3821, 3747,
-    5102, 5209, 3972, 3896, 5317, 5426, 3502, 3497, 3500, 3499, 3498, 3492, 3493, 3494,
-    3490, 3673, 3601, 5535, 4995, 3820, 3746, 5101, 5208, 3971, 3895, 5316, 5425, 3448,
-    3454, 3450, 3449, 3444, 3670, 3598, 5532, 4992, 3817, 3743, 5098, 5205, 3968, 3892,
-    5313, 5422, 3676, 3675, 5538, 4998, 3603, 5537, 4997, 5560, 5555, 5015, 3825, 3824,
-    5106, 5213, 3750, 5105, 5212, 5122, 5229, 5230, 3978, 3977, 5323, 5432, 3901, 5322,
-    5431, 5339, 5448, 5449, 4222, 4309, 4361, 4410, 4215, 4214, 5545, 5005, 4204, 4203,
-    4200, 4310, 4362, 4411, 4302, 4301, 5546, 5006, 4291, 4290, 4287, 4363, 4412, 4354,
-    4353, 5547, 5007, 4343, 4342, 4339, 4413, 4403, 4402, 5548, 5008, 4392, 4391, 4388,
-    3676, 3675, 5538, 4998, 3667, 3666, 3660, 3663, 3662, 3661, 3653, 3654, 3655, 4129,
-    4051, 4789, 4893, 3823, 3749, 5104, 5211, 3974, 3898, 5319, 5428, 3603, 5537, 4997,
-    3595, 3594, 3588, 3591, 3590, 3589, 3581, 3582, 3583, 4128, 4050, 4788, 4892, 3822,
-    3748, 5103, 5210, 3973, 3897, 5318, 5427, 5560, 5555, 5529, 5528, 5522, 5525, 5524,
-    5523, 5515, 5516, 5517, 5544, 5543, 5553, 5554, 5540, 5539, 5556, 5557, 5542, 5541,
-    5558, 5559, 5015, 4989, 4988, 4982, 4985, 4984, 4983, 4975, 4976, 4977, 5004, 5003,
-    5013, 5014, 5000, 4999, 5121, 5228, 5002, 5001, 5336, 5445, 3394, 3389, 3392, 3391,
-    3390, 3384, 3385, 3386, 3382, 4100, 4022, 4760, 4864, 3814, 3740, 5095, 5202, 3965,
-    3889, 5310, 5419, 3365, 3360, 3363, 3362, 3361, 3355, 3356, 3357, 3353, 4099, 4021,
-    4759, 4863, 3813, 3739, 5094, 5201, 3964, 3888, 5309, 5418, 3311, 3317, 3313, 3312,
-    3307, 4096, 4018, 4756, 4860, 3810, 3736, 5091, 5198, 3961, 3885, 5306, 5415, 4135,
-    4134, 4795, 4899, 4056, 4794, 4898, 4804, 4908, 4909, 3825, 3824, 5106, 5213, 3750,
-    5105, 5212, 5122, 5229, 5230, 3978, 3977, 5323, 5432, 3901, 5322, 5431, 5339, 5448,
-    5449, 4222, 4309, 4361, 4410, 4217, 4216, 5111, 5218, 4195, 4194, 4191, 4310, 4362,
-    4411, 4304, 4303, 5112, 5219, 4282, 4281, 4278, 4363, 4412, 4356, 4355, 5113, 5220,
-    4334, 4333, 4330, 4413, 4405, 4404, 5114, 5221, 4383, 4382, 4379, 3825, 3824, 5106,
-    5213, 3807, 3806, 3800, 3803, 3802, 3801, 3793, 3794, 3795, 4131, 4053, 4791, 4895,
-    3823, 3822, 5540, 5000, 3976, 3900, 5321, 5430, 3750, 5105, 5212, 3733, 3732, 3726,
-    3729, 3728, 3727, 3719, 3720, 3721, 4130, 4052, 4790, 4894, 3749, 3748, 5539, 4999,
-    3975, 3899, 5320, 5429, 5122, 5229, 5088, 5087, 5081, 5084, 5083, 5082, 5074, 5075,
-    5076, 5110, 5109, 5119, 5120, 5104, 5103, 5556, 5121, 5108, 5107, 5337, 5446, 5230,
-    5195, 5194, 5188, 5191, 5190, 5189, 5181, 5182, 5183, 5217, 5216, 5226, 5227, 5211,
-    5210, 5557, 5228, 5215, 5214, 5338, 5447, 3251, 3246, 3249, 3248, 3247, 3241, 3242,
-    3243, 3239, 4087, 4009, 4749, 4853, 3634, 3562, 5498, 4958, 3958, 3882, 5303, 5412,
-    3222, 3217, 3220, 3219, 3218, 3212, 3213, 3214, 3210, 4086, 4008, 4748, 4852, 3633,
-    3561, 5497, 4957, 3957, 3881, 5302, 5411, 3168, 3174, 3170, 3169, 3164, 4083, 4005,
-    4745, 4849, 3630, 3558, 5494, 4954, 3954, 3878, 5299, 5408, 4135, 4134, 4795, 4899,
-    4056, 4794, 4898, 4804, 4908, 4909, 3676, 3675, 5538, 4998, 3603, 5537, 4997, 5560,
-    5555, 5015, 3978, 3977, 5323, 5432, 3901, 5322, 5431, 5339, 5448, 5449, 4222, 4309,
-    4361, 4410, 4219, 4218, 5326, 5435, 4186, 4185, 4182, 4310, 4362, 4411, 4306, 4305,
-    5327, 5436, 4273, 4272, 4269, 4363, 4412, 4358, 4357, 5328, 5437, 4325, 4324, 4321,
-    4413, 4407, 4406, 5329, 5438, 4374, 4373, 4370, 3978, 3977, 5323, 5432, 3951, 3950,
-    3944, 3947, 3946, 3945, 3937, 3938, 3939, 4133, 4055, 4793, 4897, 3974, 3973, 5542,
-    5002, 3976, 3975, 5108, 5215, 3901, 5322, 5431, 3875, 3874, 3868, 3871, 3870, 3869,
-    3861, 3862, 3863, 4132, 4054, 4792, 4896, 3898, 3897, 5541, 5001, 3900, 3899, 5107,
-    5214, 5339, 5448, 5296, 5295, 5289, 5292, 5291, 5290, 5282, 5283, 5284, 5325, 5324,
-    5334, 5335, 5319, 5318, 5558, 5336, 5321, 5320, 5337, 5338, 5449, 5405, 5404, 5398,
-    5401, 5400, 5399, 5391, 5392, 5393, 5434, 5433, 5443, 5444, 5428, 5427, 5559, 5445,
-    5430, 5429, 5446, 5447, 3102, 3097, 3100, 3099, 3098, 3092, 3093, 3094, 3090, 4074,
-    3996, 4738, 4842, 3621, 3549, 5487, 4947, 3768, 3694, 5053, 5160, 3073, 3068, 3071,
-    3070, 3069, 3063, 3064, 3065, 3061, 4073, 3995, 4737, 4841, 3620, 3548, 5486, 4946,
-    3767, 3693, 5052, 5159, 3019, 3025, 3021, 3020, 3015, 4070, 3992, 4734, 4838, 3617,
-    3545, 5483, 4943, 3764, 3690, 5049, 5156, 4135, 4134, 4795, 4899, 4056, 4794, 4898,
-    4804, 4908, 4909, 3676, 3675, 5538, 4998, 3603, 5537, 4997, 5560, 5555, 5015, 3825,
-    3824, 5106, 5213, 3750, 5105, 5212, 5122, 5229, 5230,
+    9734, 10952, 11053, 10987, 11088, 11089, 12121, 12218, 12277, 12334, 12108, 12109,
+    12115, 12116, 12099, 12100, 12086, 12219, 12278, 12335, 12205, 12206, 12212, 12213,
+    12196, 12197, 12183, 12279, 12336, 12265, 12266, 12272, 12273, 12256, 12257, 12243,
+    12337, 12322, 12323, 12329, 12330, 12313, 12314, 12300, 9810, 9886, 10754, 10853,
+    9801, 9802, 9781, 9784, 9783, 9782, 9774, 9775, 9776, 9806, 9807, 11156, 10463, 9963,
+    10041, 10559, 10656, 9808, 9809, 10953, 11054, 9887, 10755, 10854, 9877, 9878, 9857,
+    9860, 9859, 9858, 9850, 9851, 9852, 9882, 9883, 11157, 10464, 9964, 10042, 10560,
+    10657, 9884, 9885, 10954, 11055, 10786, 10885, 10745, 10746, 10727, 10730, 10729,
+    10728, 10720, 10721, 10722, 10750, 10751, 11188, 10783, 10756, 10757, 10784, 10785,
+    10752, 10753, 10985, 11086, 10886, 10844, 10845, 10826, 10829, 10828, 10827, 10819,
+    10820, 10821, 10849, 10850, 11189, 10882, 10855, 10856, 10883, 10884, 10851, 10852,
+    10986, 11087, 9018, 9010, 9013, 9012, 9011, 9005, 9006, 9007, 9003, 9507, 9579,
+    11147, 10454, 9954, 10032, 10550, 10647, 9652, 9726, 10944, 11045, 9122, 9113, 9116,
+    9115, 9114, 9108, 9109, 9110, 9106, 9508, 9580, 11148, 10455, 9955, 10033, 10551,
+    10648, 9653, 9727, 10945, 11046, 8490, 8496, 8492, 8491, 8486, 9490, 9562, 11132,
+    10439, 9937, 10015, 10535, 10632, 9603, 9677, 10901, 11002, 9512, 9584, 11152, 10459,
+    9585, 11153, 10460, 11192, 11185, 10492, 9965, 10043, 10561, 10658, 10044, 10562,
+    10659, 10589, 10686, 10687, 9659, 9733, 10951, 11052, 9734, 10952, 11053, 10987,
+    11088, 11089, 12121, 12218, 12277, 12334, 12106, 12107, 12117, 12118, 12101, 12102,
+    12093, 12219, 12278, 12335, 12203, 12204, 12214, 12215, 12198, 12199, 12190, 12279,
+    12336, 12263, 12264, 12274, 12275, 12258, 12259, 12250, 12337, 12320, 12321, 12331,
+    12332, 12315, 12316, 12307, 9659, 9733, 10951, 11052, 9654, 9655, 9643, 9646, 9645,
+    9644, 9636, 9637, 9638, 9657, 9658, 11154, 10461, 9961, 10039, 10557, 10654, 9808,
+    9884, 10752, 10851, 9734, 10952, 11053, 9728, 9729, 9717, 9720, 9719, 9718, 9710,
+    9711, 9712, 9731, 9732, 11155, 10462, 9962, 10040, 10558, 10655, 9809, 9885, 10753,
+    10852, 10987, 11088, 10946, 10947, 10935, 10938, 10937, 10936, 10928, 10929, 10930,
+    10949, 10950, 11190, 10982, 10955, 10956, 10983, 10984, 10953, 10954, 10985, 10986,
+    11089, 11047, 11048, 11036, 11039, 11038, 11037, 11029, 11030, 11031, 11050, 11051,
+    11191, 11083, 11056, 11057, 11084, 11085, 11054, 11055, 11086, 11087, 9227, 9217,
+    9220, 9219, 9218, 9212, 9213, 9214, 9210, 9509, 9581, 11149, 10456, 9956, 10034,
+    10552, 10649, 9803, 9879, 10747, 10846, 9333, 9322, 9325, 9324, 9323, 9317, 9318,
+    9319, 9315, 9510, 9582, 11150, 10457, 9957, 10035, 10553, 10650, 9804, 9880, 10748,
+    10847, 8587, 8593, 8589, 8588, 8583, 9501, 9573, 11141, 10448, 9948, 10026, 10544,
+    10641, 9795, 9871, 10739, 10838, 9512, 9584, 11152, 10459, 9585, 11153, 10460, 11192,
+    11185, 10492, 9965, 10043, 10561, 10658, 10044, 10562, 10659, 10589, 10686, 10687,
+    9810, 9886, 10754, 10853, 9887, 10755, 10854, 10786, 10885, 10886, 7574, 7531, 7532,
+    7571, 7535, 7565, 7534, 7567, 7533, 7569, 7700, 7655, 7656, 7688, 7659, 7690, 7658,
+    7692, 7657, 7694, 7419, 7381, 7382, 2847, 2848, 4556, 4628, 5624, 7324, 6095, 6703,
+    5934, 6906, 5777, 7113, 4629, 5701, 6604, 6178, 6805, 6015, 7010, 5856, 7219, 4666,
+    2784, 2789, 2772, 5636, 7336, 5713, 6616, 7376, 6648, 6113, 6721, 6196, 6823, 6749,
+    6851, 5950, 6922, 6031, 7026, 6954, 7058, 5791, 7127, 5870, 7233, 7163, 7269, 2263,
+    2269, 2275, 2281, 2792, 2819, 2822, 2825, 2800, 2799, 2798, 2797, 2796, 2795, 2794,
+    2793, 7574, 7698, 7572, 7615, 8251, 8169, 8677, 8777, 7571, 7564, 7540, 7700, 7696,
+    7699, 8253, 8171, 8679, 8779, 7695, 7688, 7664, 7419, 7613, 8249, 8167, 8675, 8775,
+    7418, 7411, 7387, 7616, 8252, 8170, 8678, 8778, 7612, 7605, 7581, 8260, 8259, 8686,
+    8786, 8248, 8241, 8202, 8205, 8204, 8203, 8195, 8196, 8197, 8254, 8250, 9407, 8887,
+    8256, 8255, 8989, 9092, 8258, 8257, 9196, 9301, 8177, 8685, 8785, 8166, 8159, 8120,
+    8123, 8122, 8121, 8113, 8114, 8115, 8172, 8168, 9406, 8886, 8174, 8173, 8988, 9091,
+    8176, 8175, 9195, 9300, 8712, 8812, 8674, 8667, 8634, 8637, 8636, 8635, 8627, 8628,
+    8629, 8680, 8676, 9433, 8913, 8682, 8681, 9015, 9118, 8684, 8683, 9222, 9327, 8813,
+    8774, 8767, 8734, 8737, 8736, 8735, 8727, 8728, 8729, 8780, 8776, 9434, 8914, 8782,
+    8781, 9016, 9119, 8784, 8783, 9223, 9328, 7376, 7364, 7367, 7366, 7365, 7359, 7360,
+    7361, 7357, 7771, 7490, 9395, 8875, 7926, 7848, 8977, 9080, 8085, 8005, 9184, 9289,
+    6648, 6643, 6646, 6645, 6644, 6638, 6639, 6640, 6636, 7764, 7483, 9388, 8868, 7919,
+    7841, 8970, 9073, 8078, 7998, 9177, 9282, 6250, 6256, 6252, 6251, 6246, 7708, 7427,
+    9338, 8818, 7863, 7785, 8920, 9023, 8022, 7942, 9127, 9232, 7777, 7773, 9401, 8881,
+    7492, 9397, 8877, 9440, 9435, 8915, 7934, 7933, 8985, 9088, 7855, 8984, 9087, 9018,
+    9121, 9122, 8095, 8094, 9194, 9299, 8014, 9193, 9298, 9227, 9332, 9333, 7574, 7698,
+    7572, 7615, 7774, 7573, 9398, 8878, 7565, 7566, 7547, 7700, 7696, 7699, 7776, 7697,
+    9400, 8880, 7689, 7690, 7671, 7419, 7613, 7772, 7491, 9396, 8876, 7412, 7413, 7394,
+    7616, 7775, 7614, 9399, 8879, 7606, 7607, 7588, 7777, 7773, 9401, 8881, 7765, 7766,
+    7736, 7739, 7738, 7737, 7729, 7730, 7731, 8254, 8172, 8680, 8780, 7932, 7854, 8983,
+    9086, 8091, 8011, 9190, 9295, 7492, 9397, 8877, 7484, 7485, 7455, 7458, 7457, 7456,
+    7448, 7449, 7450, 8250, 8168, 8676, 8776, 7928, 7850, 8979, 9082, 8087, 8007, 9186,
+    9291, 9440, 9435, 9389, 9390, 9364, 9367, 9366, 9365, 9357, 9358, 9359, 9407, 9406,
+    9433, 9434, 9403, 9402, 9436, 9437, 9405, 9404, 9438, 9439, 8915, 8869, 8870, 8844,
+    8847, 8846, 8845, 8837, 8838, 8839, 8887, 8886, 8913, 8914, 8883, 8882, 9017, 9120,
+    8885, 8884, 9224, 9329, 6749, 6743, 6746, 6745, 6744, 6738, 6739, 6740, 6736, 8242,
+    8160, 8668, 8768, 7920, 7842, 8971, 9074, 8079, 7999, 9178, 9283, 6851, 6844, 6847,
+    6846, 6845, 6839, 6840, 6841, 6837, 8243, 8161, 8669, 8769, 7921, 7843, 8972, 9075,
+    8080, 8000, 9179, 9284, 6335, 6341, 6337, 6336, 6331, 8216, 8134, 8646, 8746, 7868,
+    7790, 8925, 9028, 8027, 7947, 9132, 9237, 8260, 8259, 8686, 8786, 8177, 8685, 8785,
+    8712, 8812, 8813, 7934, 7933, 8985, 9088, 7855, 8984, 9087, 9018, 9121, 9122, 8095,
+    8094, 9194, 9299, 8014, 9193, 9298, 9227, 9332, 9333, 7574, 7698, 7572, 7615, 7929,
+    7851, 8980, 9083, 7567, 7568, 7554, 7700, 7696, 7699, 7931, 7853, 8982, 9085, 7691,
+    7692, 7678, 7419, 7613, 7927, 7849, 8978, 9081, 7414, 7415, 7401, 7616, 7930, 7852,
+    8981, 9084, 7608, 7609, 7595, 7934, 7933, 8985, 9088, 7922, 7923, 7902, 7905, 7904,
+    7903, 7895, 7896, 7897, 8256, 8174, 8682, 8782, 7932, 7928, 9403, 8883, 8093, 8013,
+    9192, 9297, 7855, 8984, 9087, 7844, 7845, 7824, 7827, 7826, 7825, 7817, 7818, 7819,
+    8255, 8173, 8681, 8781, 7854, 7850, 9402, 8882, 8092, 8012, 9191, 9296, 9018, 9121,
+    8973, 8974, 8955, 8958, 8957, 8956, 8948, 8949, 8950, 8989, 8988, 9015, 9016, 8983,
+    8979, 9436, 9017, 8987, 8986, 9225, 9330, 9122, 9076, 9077, 9058, 9061, 9060, 9059,
+    9051, 9052, 9053, 9092, 9091, 9118, 9119, 9086, 9082, 9437, 9120, 9090, 9089, 9226,
+    9331, 6954, 6946, 6949, 6948, 6947, 6941, 6942, 6943, 6939, 8244, 8162, 8670, 8770,
+    7767, 7486, 9391, 8871, 8081, 8001, 9180, 9285, 7058, 7049, 7052, 7051, 7050, 7044,
+    7045, 7046, 7042, 8245, 8163, 8671, 8771, 7768, 7487, 9392, 8872, 8082, 8002, 9181,
+    9286, 6426, 6432, 6428, 6427, 6422, 8227, 8145, 8655, 8755, 7750, 7469, 9376, 8856,
+    8032, 7952, 9137, 9242, 8260, 8259, 8686, 8786, 8177, 8685, 8785, 8712, 8812, 8813,
+    7777, 7773, 9401, 8881, 7492, 9397, 8877, 9440, 9435, 8915, 8095, 8094, 9194, 9299,
+    8014, 9193, 9298, 9227, 9332, 9333, 7574, 7698, 7572, 7615, 8088, 8008, 9187, 9292,
+    7569, 7570, 7561, 7700, 7696, 7699, 8090, 8010, 9189, 9294, 7693, 7694, 7685, 7419,
+    7613, 8086, 8006, 9185, 9290, 7416, 7417, 7408, 7616, 8089, 8009, 9188, 9293, 7610,
+    7611, 7602, 8095, 8094, 9194, 9299, 8083, 8084, 8072, 8075, 8074, 8073, 8065, 8066,
+    8067, 8258, 8176, 8684, 8784, 8091, 8087, 9405, 8885, 8093, 8092, 8987, 9090, 8014,
+    9193, 9298, 8003, 8004, 7992, 7995, 7994, 7993, 7985, 7986, 7987, 8257, 8175, 8683,
+    8783, 8011, 8007, 9404, 8884, 8013, 8012, 8986, 9089, 9227, 9332, 9182, 9183, 9171,
+    9174, 9173, 9172, 9164, 9165, 9166, 9196, 9195, 9222, 9223, 9190, 9186, 9438, 9224,
+    9192, 9191, 9225, 9226, 9333, 9287, 9288, 9276, 9279, 9278, 9277, 9269, 9270, 9271,
+    9301, 9300, 9327, 9328, 9295, 9291, 9439, 9329, 9297, 9296, 9330, 9331, 7163, 7153,
+    7156, 7155, 7154, 7148, 7149, 7150, 7146, 8246, 8164, 8672, 8772, 7769, 7488, 9393,
+    8873, 7924, 7846, 8975, 9078, 7269, 7258, 7261, 7260, 7259, 7253, 7254, 7255, 7251,
+    8247, 8165, 8673, 8773, 7770, 7489, 9394, 8874, 7925, 7847, 8976, 9079, 6523, 6529,
+    6525, 6524, 6519, 8238, 8156, 8664, 8764, 7761, 7480, 9385, 8865, 7916, 7838, 8967,
+    9070, 8260, 8259, 8686, 8786, 8177, 8685, 8785, 8712, 8812, 8813, 7777, 7773, 9401,
+    8881, 7492, 9397, 8877, 9440, 9435, 8915, 7934, 7933, 8985, 9088, 7855, 8984, 9087,
+    9018, 9121, 9122, 4556, 4555, 4554, 4800, 4551, 5549, 4552, 5115, 4553, 5330, 4629,
+    4627, 4626, 4905, 4623, 5010, 4624, 5223, 4625, 5440, 4666, 4660, 4663, 2851, 2855,
+    4222, 4309, 4221, 4796, 4215, 5545, 4217, 5111, 4219, 5326, 4310, 4307, 4901, 4301,
+    5006, 4303, 5219, 4305, 5436, 4363, 2749, 2641, 2780, 4135, 4795, 4056, 4898, 4804,
+    4909, 3676, 5538, 3603, 4997, 5560, 5015, 3825, 5106, 3750, 5212, 5122, 5230, 3978,
+    5323, 3901, 5431, 5339, 5449, 2863, 2869, 2875, 2881, 2644, 2671, 2674, 2677, 2652,
+    2651, 2650, 2649, 2648, 2647, 2646, 2645, 4556, 4628, 4664, 4697, 5624, 5700, 7324,
+    6603, 4800, 4904, 4501, 4629, 4665, 4698, 5625, 5701, 7325, 6604, 4801, 4905, 4573,
+    4666, 4699, 5626, 5702, 7326, 6605, 4802, 4906, 4634, 4700, 5627, 5703, 7327, 6606,
+    4803, 4907, 4671, 5636, 5712, 7336, 6615, 5628, 5629, 5584, 5587, 5586, 5585, 5577,
+    5578, 5579, 6107, 6189, 6715, 6816, 5946, 6026, 6918, 7021, 5789, 5867, 7125, 7230,
+    5713, 7337, 6616, 5704, 5705, 5660, 5663, 5662, 5661, 5653, 5654, 5655, 6108, 6190,
+    6716, 6817, 5947, 6027, 6919, 7022, 5790, 5868, 7126, 7231, 7376, 7369, 7328, 7329,
+    7291, 7294, 7293, 7292, 7284, 7285, 7286, 7342, 7343, 7370, 7371, 7340, 7341, 7372,
+    7373, 7338, 7339, 7374, 7375, 6648, 6607, 6608, 6570, 6573, 6572, 6571, 6563, 6564,
+    6565, 6621, 6622, 6748, 6849, 6619, 6620, 6951, 7054, 6617, 6618, 7158, 7263, 4804,
+    4721, 4724, 4723, 4722, 4716, 4717, 4718, 4714, 6099, 6181, 6707, 6808, 5938, 6018,
+    6910, 7013, 5781, 5859, 7117, 7222, 4909, 4825, 4828, 4827, 4826, 4820, 4821, 4822,
+    4818, 6100, 6182, 6708, 6809, 5939, 6019, 6911, 7014, 5782, 5860, 7118, 7223, 2340,
+    2346, 2342, 2341, 2336, 6038, 6120, 6653, 6754, 5877, 5957, 6856, 6959, 5720, 5798,
+    7063, 7168, 6113, 6195, 6721, 6822, 6196, 6722, 6823, 6749, 6850, 6851, 5950, 6030,
+    6922, 7025, 6031, 6923, 7026, 6954, 7057, 7058, 5791, 5869, 7127, 7232, 5870, 7128,
+    7233, 7163, 7268, 7269, 4556, 4628, 4664, 4697, 6095, 6177, 6703, 6804, 5549, 5009,
+    4508, 4629, 4665, 4698, 6096, 6178, 6704, 6805, 5550, 5010, 4580, 4666, 4699, 6097,
+    6179, 6705, 6806, 5551, 5011, 4641, 4700, 6098, 6180, 6706, 6807, 5552, 5012, 4678,
+    6113, 6195, 6721, 6822, 6106, 6101, 6066, 6069, 6068, 6067, 6059, 6060, 6061, 6107,
+    6108, 7342, 6621, 6111, 6112, 6924, 7027, 6109, 6110, 7131, 7236, 6196, 6722, 6823,
+    6188, 6183, 6148, 6151, 6150, 6149, 6141, 6142, 6143, 6189, 6190, 7343, 6622, 6193,
+    6194, 6925, 7028, 6191, 6192, 7132, 7237, 6749, 6850, 6714, 6709, 6679, 6682, 6681,
+    6680, 6672, 6673, 6674, 6715, 6716, 7370, 6748, 6719, 6720, 6952, 7055, 6717, 6718,
+    7159, 7264, 6851, 6815, 6810, 6780, 6783, 6782, 6781, 6773, 6774, 6775, 6816, 6817,
+    7371, 6849, 6820, 6821, 6953, 7056, 6818, 6819, 7160, 7265, 5560, 5470, 5473, 5472,
+    5471, 5465, 5466, 5467, 5463, 5635, 5711, 7335, 6614, 5945, 6025, 6917, 7020, 5788,
+    5866, 7124, 7229, 5015, 4930, 4933, 4932, 4931, 4925, 4926, 4927, 4923, 5630, 5706,
+    7330, 6609, 5940, 6020, 6912, 7015, 5783, 5861, 7119, 7224, 2425, 2431, 2427, 2426,
+    2421, 5598, 5674, 7303, 6582, 5882, 5962, 6861, 6964, 5725, 5803, 7068, 7173, 5636,
+    5712, 7336, 6615, 5713, 7337, 6616, 7376, 7369, 6648, 5950, 6030, 6922, 7025, 6031,
+    6923, 7026, 6954, 7057, 7058, 5791, 5869, 7127, 7232, 5870, 7128, 7233, 7163, 7268,
+    7269, 4556, 4628, 4664, 4697, 5934, 6014, 6906, 7009, 5115, 5222, 4515, 4629, 4665,
+    4698, 5935, 6015, 6907, 7010, 5116, 5223, 4587, 4666, 4699, 5936, 6016, 6908, 7011,
+    5117, 5224, 4648, 4700, 5937, 6017, 6909, 7012, 5118, 5225, 4685, 5950, 6030, 6922,
+    7025, 5941, 5942, 5916, 5919, 5918, 5917, 5909, 5910, 5911, 5946, 5947, 7340, 6619,
+    6111, 6193, 6719, 6820, 5948, 5949, 7129, 7234, 6031, 6923, 7026, 6021, 6022, 5996,
+    5999, 5998, 5997, 5989, 5990, 5991, 6026, 6027, 7341, 6620, 6112, 6194, 6720, 6821,
+    6028, 6029, 7130, 7235, 6954, 7057, 6913, 6914, 6891, 6894, 6893, 6892, 6884, 6885,
+    6886, 6918, 6919, 7372, 6951, 6924, 6925, 6952, 6953, 6920, 6921, 7161, 7266, 7058,
+    7016, 7017, 6994, 6997, 6996, 6995, 6987, 6988, 6989, 7021, 7022, 7373, 7054, 7027,
+    7028, 7055, 7056, 7023, 7024, 7162, 7267, 5122, 5036, 5039, 5038, 5037, 5031, 5032,
+    5033, 5029, 5631, 5707, 7331, 6610, 6102, 6184, 6710, 6811, 5784, 5862, 7120, 7225,
+    5230, 5143, 5146, 5145, 5144, 5138, 5139, 5140, 5136, 5632, 5708, 7332, 6611, 6103,
+    6185, 6711, 6812, 5785, 5863, 7121, 7226, 2516, 2522, 2518, 2517, 2512, 5609, 5685,
+    7312, 6591, 6080, 6162, 6691, 6792, 5730, 5808, 7073, 7178, 5636, 5712, 7336, 6615,
+    5713, 7337, 6616, 7376, 7369, 6648, 6113, 6195, 6721, 6822, 6196, 6722, 6823, 6749,
+    6850, 6851, 5791, 5869, 7127, 7232, 5870, 7128, 7233, 7163, 7268, 7269, 4556, 4628,
+    4664, 4697, 5777, 5855, 7113, 7218, 5330, 5439, 4522, 4629, 4665, 4698, 5778, 5856,
+    7114, 7219, 5331, 5440, 4594, 4666, 4699, 5779, 5857, 7115, 7220, 5332, 5441, 4655,
+    4700, 5780, 5858, 7116, 7221, 5333, 5442, 4692, 5791, 5869, 7127, 7232, 5786, 5787,
+    5770, 5773, 5772, 5771, 5763, 5764, 5765, 5789, 5790, 7338, 6617, 6109, 6191, 6717,
+    6818, 5948, 6028, 6920, 7023, 5870, 7128, 7233, 5864, 5865, 5848, 5851, 5850, 5849,
+    5841, 5842, 5843, 5867, 5868, 7339, 6618, 6110, 6192, 6718, 6819, 5949, 6029, 6921,
+    7024, 7163, 7268, 7122, 7123, 7107, 7110, 7109, 7108, 7100, 7101, 7102, 7125, 7126,
+    7374, 7158, 7131, 7132, 7159, 7160, 7129, 7130, 7161, 7162, 7269, 7227, 7228, 7212,
+    7215, 7214, 7213, 7205, 7206, 7207, 7230, 7231, 7375, 7263, 7236, 7237, 7264, 7265,
+    7234, 7235, 7266, 7267, 5339, 5251, 5254, 5253, 5252, 5246, 5247, 5248, 5244, 5633,
+    5709, 7333, 6612, 6104, 6186, 6712, 6813, 5943, 6023, 6915, 7018, 5449, 5360, 5363,
+    5362, 5361, 5355, 5356, 5357, 5353, 5634, 5710, 7334, 6613, 6105, 6187, 6713, 6814,
+    5944, 6024, 6916, 7019, 2613, 2619, 2615, 2614, 2609, 5620, 5696, 7321, 6600, 6091,
+    6173, 6700, 6801, 5930, 6010, 6903, 7006, 5636, 5712, 7336, 6615, 5713, 7337, 6616,
+    7376, 7369, 6648, 6113, 6195, 6721, 6822, 6196, 6722, 6823, 6749, 6850, 6851, 5950,
+    6030, 6922, 7025, 6031, 6923, 7026, 6954, 7057, 7058, 4222, 4482, 4171, 4213, 4173,
+    4204, 4175, 4195, 4177, 4186, 4310, 4447, 4257, 4299, 4259, 4290, 4261, 4281, 4263,
+    4272, 4363, 4314, 4313, 2764, 2761, 4484, 4483, 4468, 4481, 4471, 4480, 4474, 4479,
+    4477, 4478, 4448, 4432, 4446, 4435, 4445, 4438, 4444, 4441, 4443, 2752, 2753, 2739,
+    2745, 2902, 3505, 2895, 3475, 3531, 3502, 2917, 3368, 2910, 3338, 3394, 3365, 2932,
+    3225, 2925, 3195, 3251, 3222, 2947, 3076, 2940, 3046, 3102, 3073, 2890, 2905, 2920,
+    2935, 2695, 2722, 2725, 2728, 2703, 2702, 2701, 2700, 2699, 2698, 2697, 2696, 4222,
+    4309, 4361, 4410, 4221, 4220, 4796, 4900, 4213, 4212, 4209, 4310, 4362, 4411, 4308,
+    4307, 4797, 4901, 4300, 4299, 4296, 4363, 4412, 4360, 4359, 4798, 4902, 4352, 4351,
+    4348, 4413, 4409, 4408, 4799, 4903, 4401, 4400, 4397, 4135, 4134, 4795, 4899, 4127,
+    4126, 4120, 4123, 4122, 4121, 4113, 4114, 4115, 4129, 4128, 5544, 5004, 4131, 4130,
+    5110, 5217, 4133, 4132, 5325, 5434, 4056, 4794, 4898, 4049, 4048, 4042, 4045, 4044,
+    4043, 4035, 4036, 4037, 4051, 4050, 5543, 5003, 4053, 4052, 5109, 5216, 4055, 4054,
+    5324, 5433, 4804, 4908, 4787, 4786, 4780, 4783, 4782, 4781, 4773, 4774, 4775, 4789,
+    4788, 5553, 5013, 4791, 4790, 5119, 5226, 4793, 4792, 5334, 5443, 4909, 4891, 4890,
+    4884, 4887, 4886, 4885, 4877, 4878, 4879, 4893, 4892, 5554, 5014, 4895, 4894, 5120,
+    5227, 4897, 4896, 5335, 5444, 3531, 3526, 3529, 3528, 3527, 3521, 3522, 3523, 3519,
+    3674, 3602, 5536, 4996, 3821, 3747, 5102, 5209, 3972, 3896, 5317, 5426, 3502, 3497,
+    3500, 3499, 3498, 3492, 3493, 3494, 3490, 3673, 3601, 5535, 4995, 3820, 3746, 5101,
+    5208, 3971, 3895, 5316, 5425, 3448, 3454, 3450, 3449, 3444, 3670, 3598, 5532, 4992,
+    3817, 3743, 5098, 5205, 3968, 3892, 5313, 5422, 3676, 3675, 5538, 4998, 3603, 5537,
+    4997, 5560, 5555, 5015, 3825, 3824, 5106, 5213, 3750, 5105, 5212, 5122, 5229, 5230,
+    3978, 3977, 5323, 5432, 3901, 5322, 5431, 5339, 5448, 5449, 4222, 4309, 4361, 4410,
+    4215, 4214, 5545, 5005, 4204, 4203, 4200, 4310, 4362, 4411, 4302, 4301, 5546, 5006,
+    4291, 4290, 4287, 4363, 4412, 4354, 4353, 5547, 5007, 4343, 4342, 4339, 4413, 4403,
+    4402, 5548, 5008, 4392, 4391, 4388, 3676, 3675, 5538, 4998, 3667, 3666, 3660, 3663,
+    3662, 3661, 3653, 3654, 3655, 4129, 4051, 4789, 4893, 3823, 3749, 5104, 5211, 3974,
+    3898, 5319, 5428, 3603, 5537, 4997, 3595, 3594, 3588, 3591, 3590, 3589, 3581, 3582,
+    3583, 4128, 4050, 4788, 4892, 3822, 3748, 5103, 5210, 3973, 3897, 5318, 5427, 5560,
+    5555, 5529, 5528, 5522, 5525, 5524, 5523, 5515, 5516, 5517, 5544, 5543, 5553, 5554,
+    5540, 5539, 5556, 5557, 5542, 5541, 5558, 5559, 5015, 4989, 4988, 4982, 4985, 4984,
+    4983, 4975, 4976, 4977, 5004, 5003, 5013, 5014, 5000, 4999, 5121, 5228, 5002, 5001,
+    5336, 5445, 3394, 3389, 3392, 3391, 3390, 3384, 3385, 3386, 3382, 4100, 4022, 4760,
+    4864, 3814, 3740, 5095, 5202, 3965, 3889, 5310, 5419, 3365, 3360, 3363, 3362, 3361,
+    3355, 3356, 3357, 3353, 4099, 4021, 4759, 4863, 3813, 3739, 5094, 5201, 3964, 3888,
+    5309, 5418, 3311, 3317, 3313, 3312, 3307, 4096, 4018, 4756, 4860, 3810, 3736, 5091,
+    5198, 3961, 3885, 5306, 5415, 4135, 4134, 4795, 4899, 4056, 4794, 4898, 4804, 4908,
+    4909, 3825, 3824, 5106, 5213, 3750, 5105, 5212, 5122, 5229, 5230, 3978, 3977, 5323,
+    5432, 3901, 5322, 5431, 5339, 5448, 5449, 4222, 4309, 4361, 4410, 4217, 4216, 5111,
+    5218, 4195, 4194, 4191, 4310, 4362, 4411, 4304, 4303, 5112, 5219, 4282, 4281, 4278,
+    4363, 4412, 4356, 4355, 5113, 5220, 4334, 4333, 4330, 4413, 4405, 4404, 5114, 5221,
+    4383, 4382, 4379, 3825, 3824, 5106, 5213, 3807, 3806, 3800, 3803, 3802, 3801, 3793,
+    3794, 3795, 4131, 4053, 4791, 4895, 3823, 3822, 5540, 5000, 3976, 3900, 5321, 5430,
+    3750, 5105, 5212, 3733, 3732, 3726, 3729, 3728, 3727, 3719, 3720, 3721, 4130, 4052,
+    4790, 4894, 3749, 3748, 5539, 4999, 3975, 3899, 5320, 5429, 5122, 5229, 5088, 5087,
+    5081, 5084, 5083, 5082, 5074, 5075, 5076, 5110, 5109, 5119, 5120, 5104, 5103, 5556,
+    5121, 5108, 5107, 5337, 5446, 5230, 5195, 5194, 5188, 5191, 5190, 5189, 5181, 5182,
+    5183, 5217, 5216, 5226, 5227, 5211, 5210, 5557, 5228, 5215, 5214, 5338, 5447, 3251,
+    3246, 3249, 3248, 3247, 3241, 3242, 3243, 3239, 4087, 4009, 4749, 4853, 3634, 3562,
+    5498, 4958, 3958, 3882, 5303, 5412, 3222, 3217, 3220, 3219, 3218, 3212, 3213, 3214,
+    3210, 4086, 4008, 4748, 4852, 3633, 3561, 5497, 4957, 3957, 3881, 5302, 5411, 3168,
+    3174, 3170, 3169, 3164, 4083, 4005, 4745, 4849, 3630, 3558, 5494, 4954, 3954, 3878,
+    5299, 5408, 4135, 4134, 4795, 4899, 4056, 4794, 4898, 4804, 4908, 4909, 3676, 3675,
+    5538, 4998, 3603, 5537, 4997, 5560, 5555, 5015, 3978, 3977, 5323, 5432, 3901, 5322,
+    5431, 5339, 5448, 5449, 4222, 4309, 4361, 4410, 4219, 4218, 5326, 5435, 4186, 4185,
+    4182, 4310, 4362, 4411, 4306, 4305, 5327, 5436, 4273, 4272, 4269, 4363, 4412, 4358,
+    4357, 5328, 5437, 4325, 4324, 4321, 4413, 4407, 4406, 5329, 5438, 4374, 4373, 4370,
+    3978, 3977, 5323, 5432, 3951, 3950, 3944, 3947, 3946, 3945, 3937, 3938, 3939, 4133,
+    4055, 4793, 4897, 3974, 3973, 5542, 5002, 3976, 3975, 5108, 5215, 3901, 5322, 5431,
+    3875, 3874, 3868, 3871, 3870, 3869, 3861, 3862, 3863, 4132, 4054, 4792, 4896, 3898,
+    3897, 5541, 5001, 3900, 3899, 5107, 5214, 5339, 5448, 5296, 5295, 5289, 5292, 5291,
+    5290, 5282, 5283, 5284, 5325, 5324, 5334, 5335, 5319, 5318, 5558, 5336, 5321, 5320,
+    5337, 5338, 5449, 5405, 5404, 5398, 5401, 5400, 5399, 5391, 5392, 5393, 5434, 5433,
+    5443, 5444, 5428, 5427, 5559, 5445, 5430, 5429, 5446, 5447, 3102, 3097, 3100, 3099,
+    3098, 3092, 3093, 3094, 3090, 4074, 3996, 4738, 4842, 3621, 3549, 5487, 4947, 3768,
+    3694, 5053, 5160, 3073, 3068, 3071, 3070, 3069, 3063, 3064, 3065, 3061, 4073, 3995,
+    4737, 4841, 3620, 3548, 5486, 4946, 3767, 3693, 5052, 5159, 3019, 3025, 3021, 3020,
+    3015, 4070, 3992, 4734, 4838, 3617, 3545, 5483, 4943, 3764, 3690, 5049, 5156, 4135,
+    4134, 4795, 4899, 4056, 4794, 4898, 4804, 4908, 4909, 3676, 3675, 5538, 4998, 3603,
+    5537, 4997, 5560, 5555, 5015, 3825, 3824, 5106, 5213, 3750, 5105, 5212, 5122, 5229,
+    5230,
 ];
 pub static KKT_JAC_POS: [u32; 10351usize] = [
     14533, 14591, 14648, 14700, 2017, 17417, 17420, 1351, 1275, 386, 440, 910, 840, 504,
@@ -37021,7 +37028,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
     n_p: N_P,
     n_g: N_G,
     jac_nnz: 10351usize,
-    hess_nnz: 7768usize,
+    hess_nnz: 7776usize,
     kinds: &[
         BlockKind {
             name: "init",
@@ -37043,7 +37050,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
         BlockKind {
             name: "stage",
             n_x: 48usize,
-            n_p: 202usize,
+            n_p: 205usize,
             n_g: 31usize,
             eval: stage_eval,
             grad: stage_grad,
@@ -37101,7 +37108,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_2,
             row_offset: 54usize,
             jac_offset: 158usize,
-            hess_offset: 87usize,
+            hess_offset: 88usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -37110,7 +37117,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_3,
             row_offset: 89usize,
             jac_offset: 447usize,
-            hess_offset: 308usize,
+            hess_offset: 309usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -37119,7 +37126,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_4,
             row_offset: 124usize,
             jac_offset: 736usize,
-            hess_offset: 529usize,
+            hess_offset: 530usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -37128,7 +37135,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_5,
             row_offset: 159usize,
             jac_offset: 1025usize,
-            hess_offset: 750usize,
+            hess_offset: 751usize,
         },
         BlockInstance {
             kind: 1usize,
@@ -37137,7 +37144,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_6,
             row_offset: 194usize,
             jac_offset: 1314usize,
-            hess_offset: 971usize,
+            hess_offset: 972usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -37146,7 +37153,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_7,
             row_offset: 225usize,
             jac_offset: 1449usize,
-            hess_offset: 1058usize,
+            hess_offset: 1060usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -37155,7 +37162,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_8,
             row_offset: 260usize,
             jac_offset: 1738usize,
-            hess_offset: 1279usize,
+            hess_offset: 1281usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -37164,7 +37171,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_9,
             row_offset: 295usize,
             jac_offset: 2027usize,
-            hess_offset: 1500usize,
+            hess_offset: 1502usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -37173,7 +37180,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_10,
             row_offset: 330usize,
             jac_offset: 2316usize,
-            hess_offset: 1721usize,
+            hess_offset: 1723usize,
         },
         BlockInstance {
             kind: 1usize,
@@ -37182,7 +37189,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_11,
             row_offset: 365usize,
             jac_offset: 2605usize,
-            hess_offset: 1942usize,
+            hess_offset: 1944usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -37191,7 +37198,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_12,
             row_offset: 396usize,
             jac_offset: 2740usize,
-            hess_offset: 2029usize,
+            hess_offset: 2032usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -37200,7 +37207,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_13,
             row_offset: 431usize,
             jac_offset: 3029usize,
-            hess_offset: 2250usize,
+            hess_offset: 2253usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -37209,7 +37216,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_14,
             row_offset: 466usize,
             jac_offset: 3318usize,
-            hess_offset: 2471usize,
+            hess_offset: 2474usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -37218,7 +37225,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_15,
             row_offset: 501usize,
             jac_offset: 3607usize,
-            hess_offset: 2692usize,
+            hess_offset: 2695usize,
         },
         BlockInstance {
             kind: 1usize,
@@ -37227,7 +37234,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_16,
             row_offset: 536usize,
             jac_offset: 3896usize,
-            hess_offset: 2913usize,
+            hess_offset: 2916usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -37236,7 +37243,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_17,
             row_offset: 567usize,
             jac_offset: 4031usize,
-            hess_offset: 3000usize,
+            hess_offset: 3004usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -37245,7 +37252,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_18,
             row_offset: 602usize,
             jac_offset: 4320usize,
-            hess_offset: 3221usize,
+            hess_offset: 3225usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -37254,7 +37261,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_19,
             row_offset: 637usize,
             jac_offset: 4609usize,
-            hess_offset: 3442usize,
+            hess_offset: 3446usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -37263,7 +37270,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_20,
             row_offset: 672usize,
             jac_offset: 4898usize,
-            hess_offset: 3663usize,
+            hess_offset: 3667usize,
         },
         BlockInstance {
             kind: 1usize,
@@ -37272,7 +37279,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_21,
             row_offset: 707usize,
             jac_offset: 5187usize,
-            hess_offset: 3884usize,
+            hess_offset: 3888usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -37281,7 +37288,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_22,
             row_offset: 738usize,
             jac_offset: 5322usize,
-            hess_offset: 3971usize,
+            hess_offset: 3976usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -37290,7 +37297,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_23,
             row_offset: 773usize,
             jac_offset: 5611usize,
-            hess_offset: 4192usize,
+            hess_offset: 4197usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -37299,7 +37306,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_24,
             row_offset: 808usize,
             jac_offset: 5900usize,
-            hess_offset: 4413usize,
+            hess_offset: 4418usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -37308,7 +37315,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_25,
             row_offset: 843usize,
             jac_offset: 6189usize,
-            hess_offset: 4634usize,
+            hess_offset: 4639usize,
         },
         BlockInstance {
             kind: 1usize,
@@ -37317,7 +37324,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_26,
             row_offset: 878usize,
             jac_offset: 6478usize,
-            hess_offset: 4855usize,
+            hess_offset: 4860usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -37326,7 +37333,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_27,
             row_offset: 909usize,
             jac_offset: 6613usize,
-            hess_offset: 4942usize,
+            hess_offset: 4948usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -37335,7 +37342,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_28,
             row_offset: 944usize,
             jac_offset: 6902usize,
-            hess_offset: 5163usize,
+            hess_offset: 5169usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -37344,7 +37351,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_29,
             row_offset: 979usize,
             jac_offset: 7191usize,
-            hess_offset: 5384usize,
+            hess_offset: 5390usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -37353,7 +37360,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_30,
             row_offset: 1014usize,
             jac_offset: 7480usize,
-            hess_offset: 5605usize,
+            hess_offset: 5611usize,
         },
         BlockInstance {
             kind: 1usize,
@@ -37362,7 +37369,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_31,
             row_offset: 1049usize,
             jac_offset: 7769usize,
-            hess_offset: 5826usize,
+            hess_offset: 5832usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -37371,7 +37378,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_32,
             row_offset: 1080usize,
             jac_offset: 7904usize,
-            hess_offset: 5913usize,
+            hess_offset: 5920usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -37380,7 +37387,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_33,
             row_offset: 1115usize,
             jac_offset: 8193usize,
-            hess_offset: 6134usize,
+            hess_offset: 6141usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -37389,7 +37396,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_34,
             row_offset: 1150usize,
             jac_offset: 8482usize,
-            hess_offset: 6355usize,
+            hess_offset: 6362usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -37398,7 +37405,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_35,
             row_offset: 1185usize,
             jac_offset: 8771usize,
-            hess_offset: 6576usize,
+            hess_offset: 6583usize,
         },
         BlockInstance {
             kind: 1usize,
@@ -37407,7 +37414,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_36,
             row_offset: 1220usize,
             jac_offset: 9060usize,
-            hess_offset: 6797usize,
+            hess_offset: 6804usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -37416,7 +37423,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_37,
             row_offset: 1251usize,
             jac_offset: 9195usize,
-            hess_offset: 6884usize,
+            hess_offset: 6892usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -37425,7 +37432,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_38,
             row_offset: 1286usize,
             jac_offset: 9484usize,
-            hess_offset: 7105usize,
+            hess_offset: 7113usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -37434,7 +37441,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_39,
             row_offset: 1321usize,
             jac_offset: 9773usize,
-            hess_offset: 7326usize,
+            hess_offset: 7334usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -37443,7 +37450,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             par_map: &PAR_MAP_40,
             row_offset: 1356usize,
             jac_offset: 10062usize,
-            hess_offset: 7547usize,
+            hess_offset: 7555usize,
         },
     ],
     bounds,

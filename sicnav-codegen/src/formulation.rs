@@ -146,7 +146,10 @@ pub fn stage_block<S: Real>(l: &Layout, dt: f64, x: &[S], p: &[S]) -> Rows<S> {
     let sig = &x[o.sigma..o.sigma + l.n_coll];
 
     // ---- cost
+    // heading alignment (set on the last step while the robot faces away)
+    let heading = p[ps + 4] * (one - (xn[2].cos() * p[ps + 5] + xn[2].sin() * p[ps + 6]));
     let mut cost = w_pos * (v2::norm_sq(v2::sub([xn[0], xn[1]], r_ref)))
+        + heading
         + p[c.w_v_dot] * xn[5].sq()
         + p[c.w_omega] * xn[4].sq()
         + p[c.w_omega_dot] * xn[6].sq();

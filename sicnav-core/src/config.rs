@@ -199,6 +199,14 @@ pub struct Weights {
     pub slack_l1: f64,
     /// Quadratic penalty on clearance slacks.
     pub slack_l2: f64,
+    /// Terminal heading alignment `w (1 - cos(theta_K - theta_ref))`, towards
+    /// the direction from the robot to its terminal reference, applied only
+    /// while the robot faces away from it (more than 90 degrees) and is more
+    /// than 1 m from the goal. A 2 s horizon cannot see the payoff of a
+    /// 3 s turn on the spot, so without it a robot that has turned away
+    /// (dodging) reverses to its goal at `v_min` for the rest of the episode;
+    /// 0 switches it off.
+    pub heading_recovery: f64,
 }
 
 impl Default for Weights {
@@ -211,6 +219,7 @@ impl Default for Weights {
             omega_dot: 0.01,
             slack_l1: 1.0e3,
             slack_l2: 1.0e4,
+            heading_recovery: 300.0,
         }
     }
 }
@@ -445,6 +454,7 @@ impl ModelConfig {
         nonneg("weights.v_dot", w.v_dot)?;
         nonneg("weights.omega", w.omega)?;
         nonneg("weights.omega_dot", w.omega_dot)?;
+        nonneg("weights.heading_recovery", w.heading_recovery)?;
         pos("weights.slack_l1", w.slack_l1)?;
         pos("weights.slack_l2", w.slack_l2)?;
         let v = &self.solver;

@@ -14,7 +14,7 @@
 //!
 //! ## Parameters `p`
 //! A common block (see [`Common`]) followed by one block of
-//! [`STAGE_PARAMS`] per step: `[ref_x, ref_y, w_pos, t_next]`, then, for
+//! [`STAGE_PARAMS`] per step: `[ref_x, ref_y, w_pos, t_next, w_heading, cos, sin]`, then, for
 //! each step `t` and ORCA human `j`, the frozen ORCA cases of its agent lines
 //! (robot, then the other ORCA humans in slot order), [`CASE_FLAGS`] each
 //! (see [`crate::orca::AgentCase`]), then its frozen active set, two flags
@@ -39,8 +39,9 @@ pub const CV_SLOT_PARAMS: usize = 6;
 /// Parameters per segment slot: `a (2), b (2), active, side` (the robot's
 /// side, see [`crate::model::sided_dist_sq_point_segment`]).
 pub const SEG_SLOT_PARAMS: usize = 6;
-/// Per-step parameters: `ref (2), w_pos, t_next`.
-pub const STAGE_PARAMS: usize = 4;
+/// Per-step parameters: `ref (2), w_pos, t_next, w_heading, heading_ref
+/// (cos, sin)`.
+pub const STAGE_PARAMS: usize = 7;
 /// Flags per agent line: `frozen, no_collision, on_circle, is_left` (the
 /// case flags are used where `frozen` and the common `freeze_cases` are 1).
 pub const CASE_FLAGS: usize = 4;

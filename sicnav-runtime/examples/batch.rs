@@ -4,6 +4,10 @@ fn main() {
     let args: Vec<String> = std::env::args().collect();
     let n: u64 = args[2].parse().unwrap();
     let mut mpc = Mpc::new(&args[1]).unwrap();
+    if std::env::var_os("TRACE").is_some() {
+        mpc.settings.trace = true;
+        mpc.warm_settings.trace = true;
+    }
     if std::env::var_os("NO_DEADLINE").is_some() {
         mpc.settings.deadline = None;
         mpc.settings.max_iter = 500;

@@ -166,3 +166,39 @@ fn warm_start_shifts_and_converges() {
         (r1.info.objective - r0.info.objective).abs() <= 1e-6 * (1.0 + r0.info.objective.abs())
     );
 }
+
+/// A robot that has turned away from its goal (dodging) turns back towards
+/// it instead of reversing there at `v_min` (`weights.heading_recovery`); with
+/// the term switched off it reverses, which is what left robots in the
+/// corridor reversing to their goals until the episode timed out.
+#[test]
+fn a_robot_facing_away_from_its_goal_turns_back() {
+    use sicnav_core::nav::{Observation, RobotState};
+    let obs = Observation {
+        robot: RobotState {
+            // 160 degrees away (exactly opposite is a saddle of the term)
+            theta: -1.2,
+            ..Default::default()
+        },
+        robot_radius: 0.25,
+        goal: [0.0, 4.0],
+        ..Default::default()
+    };
+    for model in ["sicnav_h2_k8", "cvmm_k8"] {
+        let mut m = Mpc::new(model).unwrap();
+        no_deadline(&mut m);
+        let r = m.solve(&obs, false);
+        assert_eq!(r.status, Status::Converged, "{model}");
+        let turn: f64 = r.robot_inputs.iter().map(|u| u[1].abs()).sum::<f64>();
+        let v_end = r.robot_plan[r.robot_plan.len() - 1][3];
+        assert!(
+            turn > 2.0 && v_end > -0.05,
+            "{model}: turn {turn}, v_end {v_end}"
+        );
+        m.config_mut().weights.heading_recovery = 0.0;
+        m.reset();
+        let r = m.solve(&obs, false);
+        let v_end = r.robot_plan[r.robot_plan.len() - 1][3];
+        assert!(v_end < -0.1, "{model} without the term: v_end {v_end}");
+    }
+}

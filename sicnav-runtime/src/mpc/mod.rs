@@ -155,6 +155,9 @@ pub struct Mpc {
     y: Vec<f64>,
     prev: Option<Prev>,
     case_changes: Vec<u8>,
+    /// Per ORCA slot: the indices (into the segments used) of its
+    /// lower-level segments, in its slot order.
+    human_segs: Vec<Vec<usize>>,
 }
 
 /// What [`Mpc::prepare`] decided, for [`Mpc::finish`].
@@ -239,6 +242,7 @@ impl Mpc {
             warm_settings,
             prev: None,
             case_changes: Vec::new(),
+            human_segs: Vec::new(),
         })
     }
 
@@ -420,18 +424,31 @@ impl Mpc {
             }
         }
         let segs = nearest_segments(&obs.segments, [x0[0], x0[1]], l.n_seg);
-        // each ORCA human's lower level sees its own nearest segments
+        // each ORCA human's lower level sees its own nearest segments of those
+        // (the others are beyond its reach in all but crowded maps: a segment
+        // farther than r + tau_obst v_max from a human cannot bind)
+        self.human_segs.clear();
         for j in 0..l.n_orca {
             let q = l.p_orca(j);
-            let near = if p[q + 8] != 0.0 {
-                nearest_segments(&obs.segments, [p[q], p[q + 1]], l.n_seg_orca)
+            let near: Vec<usize> = if p[q + 8] != 0.0 {
+                let hp = [p[q], p[q + 1]];
+                let mut v: Vec<(f64, usize)> = segs
+                    .iter()
+                    .enumerate()
+                    .map(|(i, g)| (dist_sq_point_segment(hp, g[0], g[1]), i))
+                    .collect();
+                v.sort_by(|a, b| a.0.total_cmp(&b.0));
+                v.into_iter().take(l.n_seg_orca).map(|e| e.1).collect()
             } else {
                 Vec::new()
             };
             for s in 0..l.n_seg_orca {
                 let r = l.p_orca_seg(j, s);
                 let v = match near.get(s) {
-                    Some(g) => [g[0][0], g[0][1], g[1][0], g[1][1], 1.0],
+                    Some(&i) => {
+                        let g = segs[i];
+                        [g[0][0], g[0][1], g[1][0], g[1][1], 1.0]
+                    }
                     None => {
                         // a unit segment far away (finite geometry when unused)
                         let fp = [
@@ -443,6 +460,7 @@ impl Mpc {
                 };
                 p[r..r + HSEG_PARAMS].copy_from_slice(&v);
             }
+            self.human_segs.push(near);
         }
         for s in 0..l.n_seg {
             let q = l.p_seg(s);
@@ -506,12 +524,37 @@ impl Mpc {
         for t in 0..l.horizon {
             let q = l.p_stage(t);
             let r = point_at(&path, s0 + (t + 1) as f64 * dt * rb.pref_speed);
-            let wp = if t + 1 == l.horizon {
+            let last = t + 1 == l.horizon;
+            let wp = if last {
                 w.position * w.terminal_factor
             } else {
                 w.position
             };
-            p[q..q + STAGE_PARAMS].copy_from_slice(&[r[0], r[1], wp, (t + 1) as f64 * dt]);
+            // heading recovery: towards the terminal reference, only while
+            // the robot faces away from it, far from the goal
+            let d = [r[0] - x0[0], r[1] - x0[1]];
+            let len = d[0].hypot(d[1]);
+            let (hc, hs) = if len > 1e-6 {
+                (d[0] / len, d[1] / len)
+            } else {
+                (x0[2].cos(), x0[2].sin())
+            };
+            let away = hc * x0[2].cos() + hs * x0[2].sin() < 0.0;
+            let far = !goal_ok || (obs.goal[0] - x0[0]).hypot(obs.goal[1] - x0[1]) > 1.0;
+            let wh = if last && away && far {
+                w.heading_recovery
+            } else {
+                0.0
+            };
+            p[q..q + STAGE_PARAMS].copy_from_slice(&[
+                r[0],
+                r[1],
+                wp,
+                (t + 1) as f64 * dt,
+                wh,
+                hc,
+                hs,
+            ]);
         }
         (roles, segs)
     }
@@ -1095,9 +1138,22 @@ impl Mpc {
                         })
                         .collect();
                     let mut mults = Vec::with_capacity(k);
+                    let n_agents = l.n_orca;
                     for t in 0..k {
                         let lam = &x[l.lam(j, t)..l.lam(j, t) + l.n_ll];
-                        mults.push(lam.to_vec());
+                        // reported in the interface order: agents, every
+                        // segment used (0 where not in this lower level),
+                        // speed, xi
+                        let mut full = vec![0.0; n_agents + segs.len() + 2];
+                        full[..n_agents].copy_from_slice(&lam[..n_agents]);
+                        if let Some(own) = self.human_segs.get(j) {
+                            for (s, &i) in own.iter().enumerate() {
+                                full[n_agents + i] = lam[n_agents + s];
+                            }
+                        }
+                        let tail = full.len() - 2;
+                        full[tail..].copy_from_slice(&lam[l.n_ll - 2..]);
+                        mults.push(full);
                         // rows of instance "step t human j": dyn 2, stationarity 3, compl n_ll, feas n_ll
                         let inst = &self.nlp.instances[1 + t * (1 + l.n_orca) + 1 + j];
                         let cr = inst.row_offset + 5;
