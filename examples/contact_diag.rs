@@ -64,6 +64,11 @@ fn main() {
     let cfg = WorldConfig::default();
     let (mut robot_err, mut human_err, mut human_err_near) = (vec![], vec![], vec![]);
     let mut contacts = 0;
+    // freezing cycles (|v_cmd| < 0.04 m/s, more than r_r from the goal) by status
+    let mut freeze: std::collections::BTreeMap<String, usize> = Default::default();
+    let mut freeze_near = vec![];
+    let mut freeze_t = vec![];
+    let mut late = std::collections::BTreeSet::new();
     for i in 0..n {
         if show && i + 1 != n {
             continue;
@@ -91,6 +96,26 @@ fn main() {
                 );
             }
             return;
+        }
+        for (o, out) in &rec.log {
+            let gd = (o.goal[0] - o.robot.x).hypot(o.goal[1] - o.robot.y);
+            if out.command.v.abs() < 0.04 && gd > o.robot_radius {
+                *freeze.entry(format!("{:?}", out.status)).or_default() += 1;
+                let near = o
+                    .humans
+                    .iter()
+                    .map(|h| {
+                        (h.position[0] - o.robot.x).hypot(h.position[1] - o.robot.y)
+                            - h.radius
+                            - o.robot_radius
+                    })
+                    .fold(f64::INFINITY, f64::min);
+                freeze_near.push(near);
+                freeze_t.push(o.time);
+                if o.time > 12.0 {
+                    late.insert(i);
+                }
+            }
         }
         for w in rec.log.windows(2) {
             let ((o0, out), (o1, _)) = (&w[0], &w[1]);
@@ -138,6 +163,13 @@ fn main() {
         }
     }
     println!("instants inside a human: {contacts}");
+    println!("freezing cycles by status: {freeze:?}");
+    println!(
+        "  clearance to the nearest human then: {}",
+        quantiles(freeze_near)
+    );
+    println!("  at times (s): {}", quantiles(freeze_t));
+    println!("  scenarios frozen after 12 s: {late:?}");
     println!("robot one-step error: {}", quantiles(robot_err));
     println!(
         "human one-step error (predicted humans): {}",
