@@ -174,17 +174,22 @@ fn warm_start_shifts_and_converges() {
 #[test]
 fn a_robot_facing_away_from_its_goal_turns_back() {
     use sicnav_core::nav::{Observation, RobotState};
-    let obs = Observation {
-        robot: RobotState {
-            // 160 degrees away (exactly opposite is a saddle of the term)
-            theta: -1.2,
+    // 160 degrees away, and exactly away (a saddle of 1 - cos, broken by
+    // turning the reference a little)
+    for (model, theta) in [
+        ("sicnav_h2_k8", -1.2),
+        ("cvmm_k8", -1.2),
+        ("sicnav_h2_k8", -std::f64::consts::FRAC_PI_2),
+    ] {
+        let obs = Observation {
+            robot: RobotState {
+                theta,
+                ..Default::default()
+            },
+            robot_radius: 0.25,
+            goal: [0.0, 4.0],
             ..Default::default()
-        },
-        robot_radius: 0.25,
-        goal: [0.0, 4.0],
-        ..Default::default()
-    };
-    for model in ["sicnav_h2_k8", "cvmm_k8"] {
+        };
         let mut m = Mpc::new(model).unwrap();
         no_deadline(&mut m);
         let r = m.solve(&obs, false);

@@ -540,6 +540,15 @@ impl Mpc {
                 (x0[2].cos(), x0[2].sin())
             };
             let away = hc * x0[2].cos() + hs * x0[2].sin() < 0.0;
+            // facing (nearly) exactly away is a saddle of 1 - cos: turn the
+            // reference 0.2 rad towards the side the robot already leans to
+            let lean = x0[2].sin() * hc - x0[2].cos() * hs;
+            let (hc, hs) = if away && lean.abs() < 0.1 {
+                let a: f64 = if lean >= 0.0 { 0.2 } else { -0.2 };
+                (hc * a.cos() - hs * a.sin(), hc * a.sin() + hs * a.cos())
+            } else {
+                (hc, hs)
+            };
             let far = !goal_ok || (obs.goal[0] - x0[0]).hypot(obs.goal[1] - x0[1]) > 1.0;
             let wh = if last && away && far {
                 w.heading_recovery
