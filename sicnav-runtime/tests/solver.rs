@@ -207,3 +207,21 @@ fn a_robot_facing_away_from_its_goal_turns_back() {
         assert!(v_end < -0.1, "{model} without the term: v_end {v_end}");
     }
 }
+
+/// After `reset`, a solve is bit for bit the solve of a fresh MPC (an
+/// episode does not depend on the episodes before it).
+#[test]
+fn a_reset_mpc_solves_like_a_fresh_one() {
+    let mut fresh = Mpc::new("sicnav_h2_k8").unwrap();
+    no_deadline(&mut fresh);
+    // situation 26 used to leave an inertia correction behind that changed
+    // the path of situation 9 (32 vs 54 iterations)
+    let a = fresh.solve(&situation(1, 9), false);
+    let mut used = Mpc::new("sicnav_h2_k8").unwrap();
+    no_deadline(&mut used);
+    let _ = used.solve(&situation(1, 26), false);
+    used.reset();
+    let b = used.solve(&situation(1, 9), false);
+    assert_eq!(a.info.iterations, b.info.iterations);
+    assert_eq!(a.robot_inputs, b.robot_inputs);
+}

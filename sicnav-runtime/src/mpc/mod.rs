@@ -273,9 +273,11 @@ impl Mpc {
         self.ipm.evaluator().row_name(row)
     }
 
-    /// Forgets the warm start.
+    /// Forgets the warm start and everything earlier solves leave behind, so
+    /// a solve after a reset is the solve of a fresh MPC.
     pub fn reset(&mut self) {
         self.prev = None;
+        self.case_changes.clear();
     }
 
     /// The last primal solution.

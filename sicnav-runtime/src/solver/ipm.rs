@@ -399,6 +399,10 @@ impl Ipm {
         assert_eq!(x.len(), self.n, "primal vector length");
         assert_eq!(y.len(), self.m, "multiplier vector length");
         let t0 = Instant::now();
+        // every solve starts its inertia corrections afresh: carried over
+        // from an unrelated earlier solve, the last one changed the path of
+        // the next (32 vs 54 iterations in one of the bench situations)
+        self.dw_last = 0.0;
         let mut info = Info::default();
         let (n, m) = (self.n, self.m);
         self.p.copy_from_slice(p);
