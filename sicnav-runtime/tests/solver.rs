@@ -225,3 +225,36 @@ fn a_reset_mpc_solves_like_a_fresh_one() {
     assert_eq!(a.info.iterations, b.info.iterations);
     assert_eq!(a.robot_inputs, b.robot_inputs);
 }
+
+/// A robot pushed into a wall (its centre across the wall's line) keeps the
+/// side it came from, instead of being held on the far side by the one-sided
+/// wall rows (which left robots stuck outside the corridor).
+#[test]
+fn a_robot_pushed_into_a_wall_keeps_its_side() {
+    use sicnav_core::nav::{Observation, RobotState};
+    let wall = [[0.875, -6.5], [0.875, 6.5]];
+    let at = |x: f64| Observation {
+        robot: RobotState {
+            x,
+            theta: std::f64::consts::FRAC_PI_2,
+            ..Default::default()
+        },
+        robot_radius: 0.25,
+        goal: [0.0, 4.0],
+        segments: vec![wall],
+        ..Default::default()
+    };
+    let side = |m: &Mpc| m.params()[m.layout().p_seg(0) + 5];
+    let mut m = Mpc::new("sicnav_h2_k8").unwrap();
+    no_deadline(&mut m);
+    let _ = m.solve(&at(0.5), false);
+    let inside = side(&m);
+    assert!(inside != 0.0);
+    let _ = m.solve(&at(0.9), true);
+    assert_eq!(side(&m), inside, "kept while touching");
+    // a fresh MPC that first sees the robot across the line takes that side
+    let mut f = Mpc::new("sicnav_h2_k8").unwrap();
+    no_deadline(&mut f);
+    let _ = f.solve(&at(0.9), false);
+    assert_eq!(side(&f), -inside);
+}

@@ -158,6 +158,8 @@ pub struct Mpc {
     /// Per ORCA slot: the indices (into the segments used) of its
     /// lower-level segments, in its slot order.
     human_segs: Vec<Vec<usize>>,
+    /// The side of the robot kept for each segment in the last cycle.
+    last_sides: Vec<(Segment, f64)>,
 }
 
 /// What [`Mpc::prepare`] decided, for [`Mpc::finish`].
@@ -185,6 +187,13 @@ pub fn find_model(name: &str) -> Result<&'static NlpDescriptor, MpcError> {
         let known: Vec<&str> = sicnav_generated::MODELS.iter().map(|m| m.model).collect();
         MpcError::UnknownModel(name.to_string(), known.join(", "))
     })
+}
+
+/// Whether two observations of a segment are the same wall (endpoints within
+/// 0.2 m, either orientation): segments are re-observed with noise every cycle.
+fn same_segment(a: &Segment, b: &Segment) -> bool {
+    let close = |p: [f64; 2], q: [f64; 2]| (p[0] - q[0]).hypot(p[1] - q[1]) < 0.2;
+    (close(a[0], b[0]) && close(a[1], b[1])) || (close(a[0], b[1]) && close(a[1], b[0]))
 }
 
 /// The finite segments of `segments`, nearest to `point` first, at most `n`.
@@ -243,6 +252,7 @@ impl Mpc {
             prev: None,
             case_changes: Vec::new(),
             human_segs: Vec::new(),
+            last_sides: Vec::new(),
         })
     }
 
@@ -278,6 +288,7 @@ impl Mpc {
     pub fn reset(&mut self) {
         self.prev = None;
         self.case_changes.clear();
+        self.last_sides.clear();
     }
 
     /// The last primal solution.
@@ -369,6 +380,7 @@ impl Mpc {
         let x0 = self.clamped_state(obs);
         let roles = self.assign(obs);
         let freezing = self.case_rounds() > 0;
+        let rr0 = obs.robot_radius.max(1e-3);
         let p = &mut self.p;
         p.fill(0.0);
         p[c.x0..c.x0 + NX_ROBOT].copy_from_slice(&x0);
@@ -464,15 +476,27 @@ impl Mpc {
             }
             self.human_segs.push(near);
         }
+        let mut sides = Vec::with_capacity(segs.len());
         for s in 0..l.n_seg {
             let q = l.p_seg(s);
             match segs.get(s) {
                 Some(seg) => {
                     let side = if cfg.clearance.one_sided_segments {
-                        segment_side([x0[0], x0[1]], seg[0], seg[1])
+                        let here = segment_side([x0[0], x0[1]], seg[0], seg[1]);
+                        // a robot pushed into a wall keeps the side it came
+                        // from: the side of a centre within the robot radius
+                        // of the line is the side of the last cycle for the
+                        // same wall, else the robot is kept on the far side
+                        let touching =
+                            dist_sq_point_segment([x0[0], x0[1]], seg[0], seg[1]) < rr0 * rr0;
+                        match self.last_sides.iter().find(|(g, _)| same_segment(g, seg)) {
+                            Some(&(_, prev)) if touching && prev != 0.0 => prev,
+                            _ => here,
+                        }
                     } else {
                         0.0
                     };
+                    sides.push((*seg, side));
                     p[q..q + 6]
                         .copy_from_slice(&[seg[0][0], seg[0][1], seg[1][0], seg[1][1], 1.0, side])
                 }
@@ -482,6 +506,7 @@ impl Mpc {
                 }
             }
         }
+        self.last_sides = sides;
         let rb = &cfg.robot;
         let o = &cfg.orca;
         let w = &cfg.weights;
