@@ -196,15 +196,25 @@ fn same_segment(a: &Segment, b: &Segment) -> bool {
     (close(a[0], b[0]) && close(a[1], b[1])) || (close(a[0], b[1]) && close(a[1], b[0]))
 }
 
-/// The finite segments of `segments`, nearest to `point` first, at most `n`.
-fn nearest_segments(segments: &[Segment], point: [f64; 2], n: usize) -> Vec<Segment> {
-    let mut v: Vec<(f64, Segment)> = segments
+/// The indices of the finite segments of `segments`, nearest to `point`
+/// first, at most `n`.
+fn nearest_indices(segments: &[Segment], point: [f64; 2], n: usize) -> Vec<usize> {
+    let mut v: Vec<(f64, usize)> = segments
         .iter()
-        .filter(|s| finite2(s[0]) && finite2(s[1]))
-        .map(|s| (dist_sq_point_segment(point, s[0], s[1]), *s))
+        .enumerate()
+        .filter(|(_, s)| finite2(s[0]) && finite2(s[1]))
+        .map(|(i, s)| (dist_sq_point_segment(point, s[0], s[1]), i))
         .collect();
     v.sort_by(|a, b| a.0.total_cmp(&b.0));
-    v.into_iter().take(n).map(|s| s.1).collect()
+    v.into_iter().take(n).map(|e| e.1).collect()
+}
+
+/// The finite segments of `segments`, nearest to `point` first, at most `n`.
+fn nearest_segments(segments: &[Segment], point: [f64; 2], n: usize) -> Vec<Segment> {
+    nearest_indices(segments, point, n)
+        .into_iter()
+        .map(|i| segments[i])
+        .collect()
 }
 
 fn finite2(v: [f64; 2]) -> bool {
@@ -444,15 +454,8 @@ impl Mpc {
         self.human_segs.clear();
         for j in 0..l.n_orca {
             let q = l.p_orca(j);
-            let near: Vec<usize> = if p[q + 8] != 0.0 {
-                let hp = [p[q], p[q + 1]];
-                let mut v: Vec<(f64, usize)> = segs
-                    .iter()
-                    .enumerate()
-                    .map(|(i, g)| (dist_sq_point_segment(hp, g[0], g[1]), i))
-                    .collect();
-                v.sort_by(|a, b| a.0.total_cmp(&b.0));
-                v.into_iter().take(l.n_seg_orca).map(|e| e.1).collect()
+            let near = if p[q + 8] != 0.0 {
+                nearest_indices(&segs, [p[q], p[q + 1]], l.n_seg_orca)
             } else {
                 Vec::new()
             };
@@ -548,17 +551,11 @@ impl Mpc {
             vec![[x0[0], x0[1]], [x0[0], x0[1]]]
         };
         let s0 = project_on_path(&path, [x0[0], x0[1]]);
-        for t in 0..l.horizon {
-            let q = l.p_stage(t);
-            let r = point_at(&path, s0 + (t + 1) as f64 * dt * rb.pref_speed);
-            let last = t + 1 == l.horizon;
-            let wp = if last {
-                w.position * w.terminal_factor
-            } else {
-                w.position
-            };
-            // heading recovery: towards the terminal reference, only while
-            // the robot faces away from it, far from the goal
+        let reference = |t: usize| point_at(&path, s0 + (t + 1) as f64 * dt * rb.pref_speed);
+        // heading recovery on the last step: towards the terminal reference,
+        // only while the robot faces away from it, far from the goal
+        let (wh, hc, hs) = {
+            let r = reference(l.horizon - 1);
             let d = [r[0] - x0[0], r[1] - x0[1]];
             let len = d[0].hypot(d[1]);
             let (hc, hs) = if len > 1e-6 {
@@ -577,10 +574,17 @@ impl Mpc {
                 (hc, hs)
             };
             let far = !goal_ok || (obs.goal[0] - x0[0]).hypot(obs.goal[1] - x0[1]) > 1.0;
-            let wh = if last && away && far {
-                w.heading_recovery
+            let wh = if away && far { w.heading_recovery } else { 0.0 };
+            (wh, hc, hs)
+        };
+        for t in 0..l.horizon {
+            let q = l.p_stage(t);
+            let r = reference(t);
+            let last = t + 1 == l.horizon;
+            let (wp, wh) = if last {
+                (w.position * w.terminal_factor, wh)
             } else {
-                0.0
+                (w.position, 0.0)
             };
             p[q..q + STAGE_PARAMS].copy_from_slice(&[
                 r[0],
