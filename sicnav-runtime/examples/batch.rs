@@ -47,6 +47,7 @@ fn main() {
     let mut counts = std::collections::BTreeMap::new();
     let mut times = vec![];
     let mut its = vec![];
+    let mut wall: Vec<f64> = vec![];
     for i in 0..n {
         if let Ok(o) = std::env::var("ONLY") {
             if o.parse::<u64>().unwrap() != i {
@@ -65,7 +66,20 @@ fn main() {
         if std::env::var_os("WARM").is_some() {
             // the next control period, warm-started
             let next = next_period(&obs, r.robot_inputs[0], mpc.config().sizes.dt);
+            let tw = std::time::Instant::now();
             r = mpc.solve(&next, true);
+            wall.push(tw.elapsed().as_secs_f64() * 1e3);
+        }
+        if std::env::var_os("TOPY").is_some() {
+            let names: Vec<String> = (0..mpc.iterate_mut().2.len())
+                .map(|r| mpc.row_name(r))
+                .collect();
+            let y = mpc.iterate_mut().2.to_vec();
+            let mut idx: Vec<usize> = (0..y.len()).collect();
+            idx.sort_by(|a, b| y[*b].abs().partial_cmp(&y[*a].abs()).unwrap());
+            for &r in idx.iter().take(8) {
+                println!("  y[{r}] = {:.3e} {}", y[r], names[r]);
+            }
         }
         *counts.entry(format!("{:?}", r.status)).or_insert(0) += 1;
         times.push(r.info.time_total.as_secs_f64() * 1e3);
@@ -84,6 +98,11 @@ fn main() {
                 mpc.row_name(r.info.worst_row)
             );
         }
+    }
+    if !wall.is_empty() {
+        let ipm: f64 = times.iter().sum();
+        let all: f64 = wall.iter().sum();
+        println!("whole cycles {all:.1} ms, in the IPM {ipm:.1} ms");
     }
     times.sort_by(|a, b| a.partial_cmp(b).unwrap());
     its.sort();

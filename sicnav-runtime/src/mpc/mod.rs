@@ -153,6 +153,9 @@ pub struct Mpc {
     p: Vec<f64>,
     x: Vec<f64>,
     y: Vec<f64>,
+    /// Shifted bound duals of a warm start (workspace).
+    zl_warm: Vec<f64>,
+    zu_warm: Vec<f64>,
     prev: Option<Prev>,
     case_changes: Vec<u8>,
     /// Per ORCA slot: the indices (into the segments used) of its
@@ -178,6 +181,8 @@ pub struct Prepared {
 struct Prev {
     x: Vec<f64>,
     y: Vec<f64>,
+    /// Bound duals `(z_l, z_u)`.
+    z: (Vec<f64>, Vec<f64>),
     ids: Vec<Option<u64>>,
 }
 
@@ -254,6 +259,8 @@ impl Mpc {
             p: vec![0.0; lay.n_p],
             x: vec![0.0; lay.n_x],
             y: vec![0.0; nlp.n_g],
+            zl_warm: vec![0.0; lay.n_x],
+            zu_warm: vec![0.0; lay.n_x],
             cfg,
             lay,
             ipm,
@@ -706,7 +713,6 @@ impl Mpc {
             .map(|g| g.a[0] * sol.v[0] + g.a[1] * sol.v[1] + g.a_xi * sol.xi + g.c)
             .collect();
         gs.push(qp.v_max.powi(2) - sol.v[0].powi(2) - sol.v[1].powi(2));
-        gs.push(sol.xi);
         (qp, gs, sol)
     }
 
@@ -886,6 +892,20 @@ impl Mpc {
                     self.y[dst.row_offset..dst.row_offset + n]
                         .copy_from_slice(&prev.y[src.row_offset..src.row_offset + n]);
                 }
+                // the bound duals of each step's variables (inputs,
+                // accelerations, multipliers, clearance slacks) from the
+                // next step of the previous solution; the initial block has
+                // no bounds
+                let l = &self.lay;
+                let (zl, zu) = (&mut self.zl_warm, &mut self.zu_warm);
+                zl.copy_from_slice(&prev.z.0);
+                zu.copy_from_slice(&prev.z.1);
+                for t in 0..l.horizon {
+                    let (dst, src) = (l.u(t), l.u((t + 1).min(l.horizon - 1)));
+                    zl[dst..dst + l.n_step].copy_from_slice(&prev.z.0[src..src + l.n_step]);
+                    zu[dst..dst + l.n_step].copy_from_slice(&prev.z.1[src..src + l.n_step]);
+                }
+                self.ipm.warm_bound_duals(Some((zl, zu)));
             }
         }
         Prepared {
@@ -1114,9 +1134,11 @@ impl Mpc {
             status,
             Status::Converged | Status::MaxIterations | Status::Deadline
         ) {
+            let (zl, zu) = self.ipm.bound_duals();
             self.prev = Some(Prev {
                 x: self.x.clone(),
                 y: self.y.clone(),
+                z: (zl.to_vec(), zu.to_vec()),
                 ids: prep.ids,
             });
         } else {
@@ -1191,8 +1213,10 @@ impl Mpc {
                                 full[n_agents + i] = lam[n_agents + s];
                             }
                         }
+                        // the speed multiplier; xi >= 0 is implied in the
+                        // lower level (see Layout::n_ll): its multiplier is 0
                         let tail = full.len() - 2;
-                        full[tail..].copy_from_slice(&lam[l.n_ll - 2..]);
+                        full[tail] = lam[l.n_ll - 1];
                         mults.push(full);
                         // rows of instance "step t human j": dyn 2, stationarity 3, compl n_ll, feas n_ll
                         let inst = &self.nlp.instances[1 + t * (1 + l.n_orca) + 1 + j];

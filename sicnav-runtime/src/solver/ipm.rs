@@ -15,9 +15,13 @@
 //!   ordering, elimination tree and fill were fixed at code generation;
 //! * inertia correction (`dw` raised until the factor has `n_x` positive
 //!   pivots), `dc > 0` on singular Jacobians;
-//! * fraction-to-the-boundary, a backtracking line search on the l1 merit
-//!   function `phi_mu + nu ||c||_1` with a second-order correction, and
+//! * fraction-to-the-boundary, a backtracking filter line search on
+//!   (`||c||_1`, `phi_mu`) (Waechter & Biegler 2006; no restoration phase:
+//!   when no trial point is acceptable, the one that reduced the
+//!   infeasibility most is taken and the filter restarts), and
 //!   `kappa_Sigma` safeguarding of the bound duals;
+//! * warm starts of all duals: the constraint multipliers `y` are passed in,
+//!   the bound duals through [`Ipm::warm_bound_duals`];
 //! * iterative refinement of every linear solve.
 //!
 //! No allocation happens in [`Ipm::solve`].
@@ -186,6 +190,9 @@ pub struct Ipm {
     rd: Vec<f64>,
     p: Vec<f64>,
     dw_last: f64,
+    /// The next solve starts from the bound duals in `zl`, `zu` (see
+    /// [`Ipm::warm_bound_duals`]) instead of `mu / distance`.
+    z_given: bool,
 }
 
 /// Static primal regularisation of the KKT matrix. Without it a variable
@@ -254,6 +261,7 @@ impl Ipm {
             rd: z(n),
             p: z(nlp.n_p),
             dw_last: 0.0,
+            z_given: false,
         })
     }
 
@@ -270,6 +278,31 @@ impl Ipm {
     /// The constraint values at the last iterate.
     pub fn constraints(&self) -> &[f64] {
         &self.g
+    }
+
+    /// The bound duals `(z_l, z_u)` of the last iterate (0 where a variable
+    /// has no such bound).
+    pub fn bound_duals(&self) -> (&[f64], &[f64]) {
+        (&self.zl, &self.zu)
+    }
+
+    /// Starts the next solve from these bound duals (`None`: from the last
+    /// iterate's, for a re-solve of a nearby problem) instead of
+    /// `mu / distance to the bound`. A warm start needs them: reset to
+    /// `mu / d`, the duals of active bounds (the robot's acceleration
+    /// limits) are orders of magnitude too small, the Newton step drives the
+    /// variable through its bound, and the fraction-to-the-boundary rule cut
+    /// a third of all steps below 0.1. Each value is raised to at least
+    /// `mu / d` at the start; non-finite values are replaced by it.
+    ///
+    /// # Panics
+    /// If a slice does not have length `n_x` (API misuse).
+    pub fn warm_bound_duals(&mut self, z: Option<(&[f64], &[f64])>) {
+        if let Some((zl, zu)) = z {
+            self.zl.copy_from_slice(zl);
+            self.zu.copy_from_slice(zu);
+        }
+        self.z_given = true;
     }
 
     /// The parameter vector of the last solve (with the final homotopy value).
@@ -458,14 +491,22 @@ impl Ipm {
                 self.v[r] = 0.0;
             }
         }
+        let z_given = std::mem::take(&mut self.z_given);
+        let start = |given: f64, central: f64| {
+            if z_given && given.is_finite() {
+                given.max(central)
+            } else {
+                central
+            }
+        };
         for i in 0..n {
             self.zl[i] = if self.has_l[i] {
-                mu / (x[i] - self.xl[i])
+                start(self.zl[i], mu / (x[i] - self.xl[i]))
             } else {
                 0.0
             };
             self.zu[i] = if self.has_u[i] {
-                mu / (self.xu[i] - x[i])
+                start(self.zu[i], mu / (self.xu[i] - x[i]))
             } else {
                 0.0
             };
@@ -555,9 +596,12 @@ impl Ipm {
             info.objective = f;
             info.mu = mu;
             if trace {
+                let wd = (0..n)
+                    .max_by(|&a, &b| self.rd[a].abs().total_cmp(&self.rd[b].abs()))
+                    .unwrap_or(0);
                 eprintln!(
-                    "it {it:3} f {f:12.6e} prim {prim:8.2e} dual {dual:8.2e} compl {c0:8.2e} mu {mu:8.2e} dw {:8.2e} worst {worst}",
-                    self.dw_last
+                    "it {it:3} f {f:12.6e} prim {prim:8.2e} dual {dual:8.2e} compl {c0:8.2e} mu {mu:8.2e} dw {:8.2e} worst {worst} dual-worst x[{wd}] = {:.3e} (rd {:.2e})",
+                    self.dw_last, x[wd], self.rd[wd]
                 );
             }
             let at_final = mu <= set.mu_final * 1.000001;
